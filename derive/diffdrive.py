@@ -1,0 +1,89 @@
+"""The mobile robot with two actuated wheels of Section IV (Fig. 1), eqs. (20)-(55)."""
+
+import sympy as sp
+
+from nhcodegen.model import Coordinates, KinematicController, Robot
+
+q = Coordinates("x y phi theta_r theta_l")  # eq. (20)
+x, y, phi, theta_r, theta_l = q.q
+x_dot, y_dot, phi_dot, theta_r_dot, theta_l_dot = q.dq
+b, d, r, m_c, m_w, I_c, I_w, I_m = sp.symbols("b d r m_c m_w I_c I_w I_m")
+c, s = sp.cos(phi), sp.sin(phi)
+
+# eq. (25): no side slip of P0, rolling of the right and the left wheel
+A = sp.Matrix([
+    [s, -c, 0, 0, 0],
+    [c, s, b, -r, 0],
+    [c, s, -b, 0, -r],
+])
+
+
+def speed2(vx, vy):
+    return vx**2 + vy**2
+
+
+# kinetic energy: body (centre of mass Pc a distance d ahead of P0), two wheels at -b and +b
+T = (
+    m_c / 2 * speed2(x_dot - d * s * phi_dot, y_dot + d * c * phi_dot)
+    + I_c / 2 * phi_dot**2
+    + m_w / 2 * speed2(x_dot + b * c * phi_dot, y_dot + b * s * phi_dot)  # right wheel
+    + m_w / 2 * speed2(x_dot - b * c * phi_dot, y_dot - b * s * phi_dot)  # left wheel
+    + I_m * phi_dot**2  # both wheels about a diameter
+    + I_w / 2 * (theta_r_dot**2 + theta_l_dot**2)  # both wheels about the axle
+)
+
+# the motors' torques act on the wheel angles
+B = sp.Matrix([[0, 0], [0, 0], [0, 0], [1, 0], [0, 1]])
+
+robot = Robot(
+    name="diffdrive",
+    description="Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.",
+    q=q,
+    A=A,
+    T=T,
+    U=0,
+    B=B,
+    parameters={b: 0.75, d: 0.3, r: 0.15, m_c: 30.0, m_w: 1.0, I_c: 15.625, I_w: 0.005, I_m: 0.0025},
+    unknown=[b, d, r, m_c, m_w, I_c, I_w, I_m],
+    independent_velocities=[theta_r, theta_l],  # nu = (theta_r_dot, theta_l_dot), eq. (30)
+    input_names=("tau_r", "tau_l"),
+    units={"x": "m", "y": "m", "phi": "rad", "theta_r": "rad", "theta_l": "rad", "nu1": "rad/s",
+           "nu2": "rad/s", "b": "m", "d": "m", "r": "m", "m_c": "kg", "m_w": "kg", "I_c": "kg m^2",
+           "I_w": "kg m^2", "I_m": "kg m^2", "tau_r": "N m", "tau_l": "N m"},
+)
+
+# ---- the adaptive kinematic controller of Section IV-B (a modified Kanayama controller) ----
+x_r, y_r, phi_r = sp.symbols("x_r y_r phi_r")
+v_r, w_r = sp.symbols("v_r w_r")
+a1_hat, a2_hat = sp.symbols("a1_hat a2_hat")
+K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda_, delta = sp.symbols(
+    "K1 K2 K3 k_d gamma1 gamma2 gamma lambda_ delta"
+)
+
+# eq. (34): the error of the reference robot seen from the real one
+e = sp.Matrix([[c, s, 0], [-s, c, 0], [0, 0, 1]]) * sp.Matrix([x_r - x, y_r - y, phi_r - phi])
+e1, e2, e3 = e
+v_f = v_r * sp.cos(e3) + K1 * e1  # eq. (35)
+w_f = w_r + v_r * K2 * e2 + K3 * sp.sin(e3)  # eq. (35), as printed (NOTES.md)
+f0 = gamma2 * w_f * sp.sin(e3) / K2
+f = sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0**2 + 1), True))  # eq. (47)
+a1, a2 = 1 / r, b / r  # eq. (40)
+
+controller = KinematicController(
+    q_r=(x_r, y_r, phi_r),
+    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)
+    u_r=(v_r, w_r),
+    a_hat=(a1_hat, a2_hat),
+    a=(a1, a2),
+    nu_c=sp.Matrix([[a1_hat, a2_hat], [a1_hat, -a2_hat]]) * sp.Matrix([v_f, w_f]),  # eq. (41)
+    T=sp.Matrix([gamma1 * e1 * v_f, gamma2 * w_f * sp.sin(e3) / K2 + f]),  # eq. (46)
+    V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2  # eqs. (37), (44)
+    + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
+    gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
+    outputs={"errors": (("e1", "e2", "e3"), e)},
+    equations={"errors": "eq. 34", "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
+               "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53",
+               "dV1_dq": "after eq. 55"},
+    units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
+           "w_r_dot": "rad/s^2"},
+)

@@ -1,0 +1,1 @@
+"""Generated robots (make derive). Do not edit."""

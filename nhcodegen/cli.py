@@ -1,0 +1,85 @@
+"""The ``nhcodegen`` command line: derive, simulate (and more as the project grows).
+
+Errors the user can fix end with one line on stderr naming what is wrong, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from nhcodegen.errors import NhcodegenError
+
+
+def cmd_derive(args: argparse.Namespace) -> int:
+    from nhcodegen.pipeline import derive_all
+
+    t0 = time.perf_counter()
+    results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None)
+    for res in results:
+        D = res.derivation
+        p = ", ".join(f"{k} = {v}" for k, v in D.p.items())
+        th = ", ".join(f"{k} = {v}" for k, v in D.theta.items()) or "none"
+        print(f"{D.robot.name}: {len(res.files)} files in {Path(args.out) / D.robot.name}")
+        if not args.quiet:
+            print(f"  p:     {p}")
+            print(f"  theta: {th}")
+    if not args.quiet:
+        print(f"derived {len(results)} robot(s) in {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from nhcodegen.runtime.commands import simulate_command
+
+    return simulate_command(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="nhcodegen",
+        description="Verified controller and simulator code for nonholonomic robots (Fukao et al. 2000).",
+    )
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    d = sub.add_parser("derive", help="derive robots from derive/*.py and rewrite generated/",
+                       description="Run the symbolic pipeline for derive/<robot>.py and write generated/<robot>/.")
+    d.add_argument("robots", nargs="*", metavar="ROBOT", help="robots to derive (default: all in --derive-dir)")
+    d.add_argument("--derive-dir", default="derive", help="folder of robot descriptions (default: derive)")
+    d.add_argument("--out", default="generated", help="output folder (default: generated)")
+    d.add_argument("-q", "--quiet", action="store_true", help="print one line per robot")
+    d.set_defaults(func=cmd_derive)
+
+    s = sub.add_parser("simulate", help="run a scenario and write trajectory, metrics and figures",
+                       description="Simulate a scenario (a shipped name such as fukao2000, or a TOML path).")
+    s.add_argument("scenario", help="shipped scenario name or path to a TOML file")
+    s.add_argument("--backend", choices=("python", "c"), default="c", help="generated code to run (default: c)")
+    s.add_argument("--method", choices=("rk4", "solve_ivp"), default="rk4", help="integrator (default: rk4)")
+    s.add_argument("--t-end", type=float, default=None, help="horizon in s (default: the scenario's)")
+    s.add_argument("--dt", type=float, default=None, help="RK4 step in s (default: the scenario's)")
+    s.add_argument("--sample", type=float, default=0.01, help="output interval in s (default: 0.01)")
+    s.add_argument("--out", default="results", help="output folder (default: results)")
+    s.add_argument("--no-figures", action="store_true", help="skip the figures")
+    s.add_argument("--compare", action="store_true",
+                   help="also run the controller with exact and with wrong parameters, adaptation off")
+    s.set_defaults(func=cmd_simulate)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except NhcodegenError as exc:
+        msg = str(exc).strip().splitlines()
+        print(f"nhcodegen: error: {msg[0] if msg else exc.__class__.__name__}", file=sys.stderr)
+        for line in msg[1:]:
+            print(f"  {line}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""Straight-line code from a CasADi SX Function's instruction list (after CSE).
+
+The same walk produces the scalar Python (``math``) and the batched numpy bodies; CasADi's own
+code generator produces the C. Work slots are CasADi's register allocation, so the emitted code
+has as few temporaries as CasADi's C.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+OP = {name[3:]: getattr(ca, name) for name in dir(ca) if name.startswith("OP_")}
+_BY_ID = {v: k for k, v in OP.items()}
+
+_BINARY = {"ADD": "{0} + {1}", "SUB": "{0} - {1}", "MUL": "{0} * {1}", "DIV": "{0} / {1}"}
+
+_SCALAR = {
+    "NEG": "-{0}", "SQ": "{0} * {0}", "TWICE": "2.0 * {0}", "INV": "1.0 / {0}",
+    "SIN": "_m.sin({0})", "COS": "_m.cos({0})", "TAN": "_m.tan({0})", "EXP": "_m.exp({0})",
+    "LOG": "_m.log({0})", "SQRT": "_m.sqrt({0})", "ASIN": "_m.asin({0})", "ACOS": "_m.acos({0})",
+    "ATAN": "_m.atan({0})", "SINH": "_m.sinh({0})", "COSH": "_m.cosh({0})", "TANH": "_m.tanh({0})",
+    "FABS": "abs({0})", "FLOOR": "float(_m.floor({0}))", "CEIL": "float(_m.ceil({0}))", "ERF": "_m.erf({0})",
+    "SIGN": "(({0} > 0) - ({0} < 0))", "NOT": "float(not {0})",
+    "POW": "{0} ** {1}", "CONSTPOW": "{0} ** {1}", "ATAN2": "_m.atan2({0}, {1})",
+    "LT": "float({0} < {1})", "LE": "float({0} <= {1})", "EQ": "float({0} == {1})", "NE": "float({0} != {1})",
+    "AND": "float(bool({0}) and bool({1}))", "OR": "float(bool({0}) or bool({1}))",
+    "FMIN": "min({0}, {1})", "FMAX": "max({0}, {1})", "IF_ELSE_ZERO": "({1} if {0} else 0.0)",
+    "HYPOT": "_m.hypot({0}, {1})", "COPYSIGN": "_m.copysign({0}, {1})",
+}
+
+_NUMPY = {
+    "NEG": "-{0}", "SQ": "{0} * {0}", "TWICE": "2.0 * {0}", "INV": "1.0 / {0}",
+    "SIN": "_np.sin({0})", "COS": "_np.cos({0})", "TAN": "_np.tan({0})", "EXP": "_np.exp({0})",
+    "LOG": "_np.log({0})", "SQRT": "_np.sqrt({0})", "ASIN": "_np.arcsin({0})", "ACOS": "_np.arccos({0})",
+    "ATAN": "_np.arctan({0})", "SINH": "_np.sinh({0})", "COSH": "_np.cosh({0})", "TANH": "_np.tanh({0})",
+    "FABS": "_np.abs({0})", "FLOOR": "_np.floor({0})", "CEIL": "_np.ceil({0})", "ERF": "_erf({0})",
+    "SIGN": "_np.sign({0})", "NOT": "_np.logical_not({0}).astype(float)",
+    "POW": "_np.power({0}, {1})", "CONSTPOW": "_np.power({0}, {1})", "ATAN2": "_np.arctan2({0}, {1})",
+    "LT": "_np.less({0}, {1}).astype(float)", "LE": "_np.less_equal({0}, {1}).astype(float)",
+    "EQ": "_np.equal({0}, {1}).astype(float)", "NE": "_np.not_equal({0}, {1}).astype(float)",
+    "AND": "_np.logical_and({0}, {1}).astype(float)", "OR": "_np.logical_or({0}, {1}).astype(float)",
+    "FMIN": "_np.minimum({0}, {1})", "FMAX": "_np.maximum({0}, {1})",
+    "IF_ELSE_ZERO": "_np.where({0} != 0, {1}, 0.0)",
+    "HYPOT": "_np.hypot({0}, {1})", "COPYSIGN": "_np.copysign({0}, {1})",
+}
+
+
+def _const(v: float) -> str:
+    r = repr(float(v))
+    if r in ("inf", "-inf", "nan"):
+        return f"float('{r}')"
+    return r
+
+
+def body(f: ca.Function, arg_names: list[str], mode: str) -> list[str]:
+    """Python statements computing output nonzeros into the list/array ``o``.
+
+    ``mode`` is "scalar" (inputs are lists of floats) or "numpy" (inputs are (N, n) arrays).
+    """
+    table = _SCALAR if mode == "scalar" else _NUMPY
+    lines: list[str] = []
+    for k in range(f.n_instructions()):
+        op = _BY_ID[f.instruction_id(k)]
+        ins = f.instruction_input(k)
+        outs = f.instruction_output(k)
+        if op == "INPUT":
+            src = f"{arg_names[ins[0]]}[{ins[1]}]" if mode == "scalar" else f"{arg_names[ins[0]]}[:, {ins[1]}]"
+            lines.append(f"w{outs[0]} = {src}")
+        elif op == "OUTPUT":
+            dst = f"o[{outs[1]}]" if mode == "scalar" else f"o[:, {outs[1]}]"
+            lines.append(f"{dst} = w{ins[0]}")
+        elif op == "CONST":
+            lines.append(f"w{outs[0]} = {_const(f.instruction_constant(k))}")
+        elif op == "ASSIGN":
+            lines.append(f"w{outs[0]} = w{ins[0]}")
+        elif op in _BINARY:
+            lines.append(f"w{outs[0]} = " + _BINARY[op].format(f"w{ins[0]}", f"w{ins[1]}"))
+        elif op in table:
+            args = [f"w{i}" for i in ins]
+            lines.append(f"w{outs[0]} = " + table[op].format(*args))
+        else:
+            raise NotImplementedError(f"CasADi operation {op} has no Python translation")
+    return lines
+
+
+def operation_count(f: ca.Function) -> int:
+    """Arithmetic and elementary-function operations (inputs, outputs, constants and copies excluded)."""
+    skip = {OP["INPUT"], OP["OUTPUT"], OP["CONST"], OP["ASSIGN"]}
+    return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)

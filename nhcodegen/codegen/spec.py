@@ -1,0 +1,104 @@
+"""What the code generators consume: a list of functions to emit, as plain data.
+
+A :class:`FunctionSpec` has named input groups (flat float64 vectors), local bindings evaluated in
+order (an expression, or a linear system solved numerically at run time) and one output matrix.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+
+def public_name(sym: sp.Symbol) -> str:
+    """The user-facing name of a symbol: ``lambda_`` (a Python keyword otherwise) becomes ``lambda``."""
+    return str(sym).rstrip("_")
+
+
+@dataclass(frozen=True)
+class Group:
+    """One flat input vector: its name, its symbols in order, and their units where known."""
+
+    name: str
+    symbols: tuple[sp.Symbol, ...]
+    doc: str = ""
+    units: tuple[str, ...] = ()
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(public_name(s) for s in self.symbols)
+
+    @property
+    def size(self) -> int:
+        return len(self.symbols)
+
+
+@dataclass(frozen=True)
+class Solve:
+    """x with A x = b, solved at run time (Cholesky when ``spd``), never by a symbolic inverse."""
+
+    A: sp.Matrix
+    b: sp.Matrix
+    spd: bool = False
+
+
+@dataclass(frozen=True)
+class Binding:
+    """Local values ``symbols`` := ``value`` (an expression matrix of matching length, or a Solve)."""
+
+    symbols: tuple[sp.Symbol, ...]
+    value: sp.Matrix | Solve
+
+
+@dataclass(frozen=True)
+class FunctionSpec:
+    name: str
+    inputs: tuple[Group, ...]
+    output: sp.Matrix
+    doc: str
+    equation: str = ""
+    bindings: tuple[Binding, ...] = ()
+    output_names: tuple[str, ...] = ()
+    batch: bool = True
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.output.shape
+
+    @property
+    def vector_output(self) -> bool:
+        return self.output.cols == 1
+
+
+@dataclass
+class ModuleSpec:
+    """Everything one robot's generated module holds."""
+
+    robot: str
+    description: str
+    functions: list[FunctionSpec]
+    constants: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    values: dict[str, dict[str, float]] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)
+    inputs_digest: str = ""
+
+    def function(self, name: str) -> FunctionSpec:
+        for f in self.functions:
+            if f.name == name:
+                return f
+        raise KeyError(name)
+
+
+def digest(*parts: str) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(p.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def flatten_names(groups: Sequence[Group]) -> tuple[str, ...]:
+    return tuple(n for g in groups for n in g.names)

@@ -1,0 +1,198 @@
+"""sympy -> CasADi SX: one graph per emitted function, shared subtrees converted once, then CSE.
+
+The converter walks the sympy tree with a memo keyed by the (hash-consed) sympy node, so a
+subexpression that occurs many times (after substitutions) becomes one SX node; ``casadi.cse``
+then merges what remains structurally equal.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import sympy as sp
+
+from nhcodegen.codegen.spec import Binding, FunctionSpec, Solve
+
+_UNARY = {
+    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+    sp.asin: ca.asin, sp.acos: ca.acos, sp.atan: ca.atan, sp.sinh: ca.sinh, sp.cosh: ca.cosh,
+    sp.tanh: ca.tanh, sp.Abs: ca.fabs, sp.sign: ca.sign, sp.floor: ca.floor, sp.ceiling: ca.ceil,
+    sp.erf: ca.erf,
+}
+
+
+class Converter:
+    def __init__(self, env: dict[sp.Symbol, ca.SX]) -> None:
+        self.env = dict(env)
+        self.memo: dict[sp.Basic, ca.SX] = {}
+
+    def __call__(self, e) -> ca.SX:
+        e = sp.sympify(e)
+        hit = self.memo.get(e)
+        if hit is not None:
+            return hit
+        out = self._convert(e)
+        self.memo[e] = out
+        return out
+
+    def _convert(self, e: sp.Basic) -> ca.SX:
+        if e.is_Symbol:
+            try:
+                return self.env[e]
+            except KeyError:
+                raise KeyError(f"symbol '{e}' is not an input or binding of this function") from None
+        if e.is_Number:
+            return ca.SX(float(e))
+        if e is sp.pi:
+            return ca.SX(float(sp.pi))
+        if e is sp.true:
+            return ca.SX(1.0)
+        if e is sp.false:
+            return ca.SX(0.0)
+        if e.is_Add:
+            args = [self(a) for a in e.args]
+            acc = args[0]
+            for a in args[1:]:
+                acc = acc + a
+            return acc
+        if e.is_Mul:
+            num, den = [], []
+            for a in e.args:
+                if a.is_Pow and a.exp.is_Number and a.exp < 0:
+                    den.append(self(sp.Pow(a.base, -a.exp)))
+                elif a.is_Rational and not a.is_Integer and a.p == 1:
+                    den.append(ca.SX(float(a.q)))
+                else:
+                    num.append(self(a))
+            acc = num[0] if num else ca.SX(1.0)
+            for a in num[1:]:
+                acc = acc * a
+            if den:
+                d = den[0]
+                for a in den[1:]:
+                    d = d * a
+                acc = acc / d
+            return acc
+        if e.is_Pow:
+            base, ex = e.args
+            b = self(base)
+            if ex == sp.S.Half:
+                return ca.sqrt(b)
+            if ex.is_Integer:
+                k = int(ex)
+                if k == 2:
+                    return b * b
+                if k == -1:
+                    return 1 / b
+                if k < 0:
+                    return 1 / self(sp.Pow(base, -ex))
+                return ca.constpow(b, float(k))
+            if ex.is_Number:
+                return ca.constpow(b, float(ex))
+            return ca.power(b, self(ex))
+        if isinstance(e, sp.Piecewise):
+            # innermost default first; if_else(c, a, b) for each (a, c) from the last to the first
+            pieces = list(e.args)
+            expr, cond = pieces[-1]
+            if cond is not sp.true:
+                raise ValueError(f"Piecewise without a default branch: {e}")
+            acc = self(expr)
+            for expr, cond in reversed(pieces[:-1]):
+                acc = ca.if_else(self(cond), self(expr), acc)
+            return acc
+        if isinstance(e, sp.StrictGreaterThan):
+            return self(e.lhs) > self(e.rhs)
+        if isinstance(e, sp.GreaterThan):
+            return self(e.lhs) >= self(e.rhs)
+        if isinstance(e, sp.StrictLessThan):
+            return self(e.lhs) < self(e.rhs)
+        if isinstance(e, sp.LessThan):
+            return self(e.lhs) <= self(e.rhs)
+        if isinstance(e, sp.And):
+            acc = self(e.args[0])
+            for a in e.args[1:]:
+                acc = ca.logic_and(acc, self(a))
+            return acc
+        if isinstance(e, sp.Or):
+            acc = self(e.args[0])
+            for a in e.args[1:]:
+                acc = ca.logic_or(acc, self(a))
+            return acc
+        if isinstance(e, sp.Not):
+            return ca.logic_not(self(e.args[0]))
+        if isinstance(e, sp.atan2):
+            return ca.atan2(self(e.args[0]), self(e.args[1]))
+        if isinstance(e, sp.Max):
+            return ca.fmax(self(e.args[0]), self(sp.Max(*e.args[1:])) if len(e.args) > 2 else self(e.args[1]))
+        if isinstance(e, sp.Min):
+            return ca.fmin(self(e.args[0]), self(sp.Min(*e.args[1:])) if len(e.args) > 2 else self(e.args[1]))
+        f = _UNARY.get(e.func)
+        if f is not None:
+            return f(self(e.args[0]))
+        raise NotImplementedError(f"no CasADi translation for {e.func.__name__} in {sp.sstr(e)[:80]}")
+
+    def matrix(self, m: sp.Matrix) -> ca.SX:
+        out = ca.SX(m.rows, m.cols)
+        for i in range(m.rows):
+            for j in range(m.cols):
+                out[i, j] = self(m[i, j])
+        return out
+
+
+def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:
+    """x with A x = b for symmetric positive-definite A: L L^T factorization built into the graph."""
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j][k] * L[j][k]
+        L[j][j] = ca.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s = s - L[i][k] * L[j][k]
+            L[i][j] = s / L[j][j]
+    y = [None] * n
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s = s - L[i][k] * y[k]
+        y[i] = s / L[i][i]
+    x = [None] * n
+    for i in reversed(range(n)):
+        s = y[i]
+        for k in range(i + 1, n):
+            s = s - L[k][i] * x[k]
+        x[i] = s / L[i][i]
+    return ca.vertcat(*x)
+
+
+def bind(conv: Converter, binding: Binding) -> None:
+    v = binding.value
+    if isinstance(v, Solve):
+        A, b = conv.matrix(v.A), conv.matrix(v.b)
+        val = cholesky_solve(A, b) if v.spd else ca.solve(A, b)
+    else:
+        val = ca.reshape(conv.matrix(sp.Matrix(v)), -1, 1)
+    if val.numel() != len(binding.symbols):
+        raise ValueError(f"binding of {len(binding.symbols)} symbols to {val.numel()} values")
+    for k, s in enumerate(binding.symbols):
+        conv.env[s] = val[k]
+
+
+def casadi_function(spec: FunctionSpec, name: str | None = None) -> ca.Function:
+    """The CasADi Function of a spec: one dense input per group, one dense output, row-major."""
+    ins = [ca.SX.sym(g.name, g.size) for g in spec.inputs]
+    env: dict[sp.Symbol, ca.SX] = {}
+    for g, x in zip(spec.inputs, ins, strict=True):
+        for k, s in enumerate(g.symbols):
+            if s in env:
+                continue
+            env[s] = x[k]
+    conv = Converter(env)
+    for b in spec.bindings:
+        bind(conv, b)
+    out = conv.matrix(spec.output)
+    flat = ca.reshape(out.T, -1, 1)  # row-major flattening
+    flat = ca.densify(ca.cse(flat))
+    return ca.Function(name or spec.name, ins, [flat], [g.name for g in spec.inputs], ["out"])

@@ -1,0 +1,1 @@
+"""Control design: adaptive backstepping (Theorem III.1) and the closed loop."""

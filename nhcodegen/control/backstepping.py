@@ -1,0 +1,146 @@
+"""Theorem III.1: the adaptive torque controller (13)-(16) from an adaptive kinematic controller.
+
+For any robot whose derivation satisfies Assumption II.1 and Property 2'' and whose kinematic
+controller satisfies Assumptions III.1-III.3:
+
+    tau           = B_bar^-1 (-K_d nu_tilde + Y_c p_hat - (dV1/dq S_hat)^T)        (13)
+    a_hat_dot     = T(q, q_r, a_hat)                                              (14)
+    theta_hat_dot = Lambda_i (dV1/dq sigma_i)^T nu_tilde_i                        (15)
+    p_hat_dot     = -Gamma Y_c^T nu_tilde                                         (16)
+
+with nu_tilde = nu - nu_c, Y_c = Y(q, q_dot, nu_c, nu_c_dot), S_hat = S(q, theta_hat), and nu_c_dot
+the exact total derivative of nu_c. V2 of (17) is built too, for checking eq. (18) along runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from nhcodegen.errors import ControllerError
+from nhcodegen.model.controller import KinematicController
+from nhcodegen.symbolic.derivation import Derivation
+
+GAIN_NAMES = ("k_d", "gamma", "lambda_")
+
+
+@dataclass(frozen=True)
+class ControlDesign:
+    derivation: Derivation
+    controller: KinematicController
+    k_d: sp.Symbol
+    gamma: sp.Symbol
+    lam: sp.Symbol
+    theta_hat: tuple[tuple[sp.Symbol, ...], ...]
+    p_hat: tuple[sp.Symbol, ...]
+    nu_c_sym: tuple[sp.Symbol, ...]
+    nu_c_dot_sym: tuple[sp.Symbol, ...]
+    dV1_dq: sp.Matrix  # 1 x n
+    nu_c_dot: sp.Matrix  # in terms of q, q_dot, q_r, a_hat, u_r, u_r_dot
+    Y_c: sp.Matrix  # in terms of nu_c_sym, nu_c_dot_sym
+    S_hat: sp.Matrix
+    tau_pre: sp.Matrix  # B_bar tau, in terms of nu, nu_c_sym, nu_c_dot_sym
+    theta_hat_dot: sp.Matrix  # flat, in terms of nu, nu_c_sym
+    p_hat_dot: sp.Matrix  # in terms of nu, nu_c_sym, nu_c_dot_sym
+    V2: sp.Expr  # in terms of nu, nu_c_sym and the true parameters
+
+    @property
+    def theta_hat_flat(self) -> tuple[sp.Symbol, ...]:
+        return tuple(s for col in self.theta_hat for s in col)
+
+    @property
+    def design(self) -> tuple[sp.Symbol, ...]:
+        """Known physical parameters, then the controller's gains: what the controller may read."""
+        return (*self.derivation.robot.known, *self.controller.gains)
+
+
+def _check_symbols(name: str, expr, allowed: set, robot) -> None:
+    extra = sp.sympify(expr).free_symbols - allowed
+    if not extra:
+        return
+    unknown = sorted(str(s) for s in extra & set(robot.unknown))
+    if unknown:
+        raise ControllerError(
+            robot.name,
+            f"{name} contains the unknown parameter(s) {', '.join(unknown)}; the controller cannot use them "
+            "(Assumption III.1)",
+        )
+    raise ControllerError(robot.name, f"{name} contains undeclared symbol(s) {', '.join(sorted(map(str, extra)))}")
+
+
+def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
+    r = D.robot
+    n_nu = len(r.nu)
+    q, dq = sp.Matrix(r.q.q), sp.Matrix(r.q.dq)
+    gains = {str(g): g for g in K.gains}
+    for g in GAIN_NAMES:
+        if g not in gains:
+            raise ControllerError(r.name, f"the gains lack '{g}' (Theorem III.1 needs k_d, gamma and lambda_)")
+    k_d, gamma, lam = (gains[g] for g in GAIN_NAMES)
+    if K.nu_c.shape != (n_nu, 1):
+        raise ControllerError(r.name, f"nu_c has shape {K.nu_c.shape}, expected ({n_nu}, 1)")
+    if K.T.shape != (len(K.a_hat), 1):
+        raise ControllerError(r.name, f"T has {K.T.rows} rows, expected one per estimate ({len(K.a_hat)})")
+    if len(K.a) != len(K.a_hat):
+        raise ControllerError(r.name, f"{len(K.a)} true values a for {len(K.a_hat)} estimates a_hat")
+    if K.q_r_dot.shape != (len(K.q_r), 1):
+        raise ControllerError(r.name, f"q_r_dot has {K.q_r_dot.rows} rows, expected {len(K.q_r)}")
+    allowed = set(r.q.q) | set(K.q_r) | set(K.a_hat) | set(K.u_r) | set(K.gains) | set(r.known)
+    _check_symbols("nu_c", K.nu_c, allowed, r)
+    _check_symbols("the update law T", K.T, allowed, r)
+    _check_symbols("q_r_dot", K.q_r_dot, set(K.q_r) | set(K.u_r) | set(r.known), r)
+    _check_symbols("V1", K.V1, allowed | set(r.parameters), r)
+
+    # Assumption III.3
+    dV1_dq = sp.Matrix([[sp.expand(sp.diff(K.V1, qi)) for qi in r.q.q]])
+    bad = sorted(str(s) for s in dV1_dq.free_symbols & set(r.unknown))
+    if bad:
+        raise ControllerError(
+            r.name, f"dV1/dq contains the unknown parameter(s) {', '.join(bad)} (Assumption III.3)"
+        )
+
+    # the exact total derivative of nu_c (q_dot measured, reference kinematics, update laws)
+    nu_c = K.nu_c
+
+    def jac(syms, rates):
+        if not syms:
+            return sp.zeros(n_nu, 1)
+        return nu_c.jacobian(sp.Matrix(list(syms))) * sp.Matrix(rates)
+
+    nu_c_dot = jac(r.q.q, dq) + jac(K.q_r, K.q_r_dot) + jac(K.a_hat, K.T) + jac(K.u_r, K.u_r_dot)
+    nu_c_dot = nu_c_dot.applyfunc(sp.expand)
+    nu_c_sym = tuple(sp.Symbol(f"{s}_c") for s in r.nu_names)
+    nu_c_dot_sym = tuple(sp.Symbol(f"{s}_c_dot") for s in r.nu_names)
+    sub = {**dict(zip(r.nu, nu_c_sym, strict=True)), **dict(zip(r.nu_dot, nu_c_dot_sym, strict=True))}
+    Y_c = D.Y.xreplace(sub)
+
+    kin = D.kinematic
+    theta_hat = tuple(tuple(sp.Symbol(f"{nm}_hat") for nm in col) for col in kin.names)
+    p_hat = tuple(sp.Symbol(f"{nm}_hat") for nm in D.regressor.names)
+    S_hat = kin.S_of(theta_hat)
+    nu_tilde = sp.Matrix(r.nu) - sp.Matrix(nu_c_sym)
+    tau_pre = -k_d * nu_tilde + Y_c * sp.Matrix(p_hat) - (dV1_dq * S_hat).T
+
+    th_dot = []
+    for i in range(len(kin.sigma)):
+        for sig in kin.sigma[i]:
+            th_dot.append(lam * (dV1_dq * sig)[0, 0] * nu_tilde[i])
+    theta_hat_dot = sp.Matrix(th_dot) if th_dot else sp.zeros(0, 1)
+    p_hat_dot = -gamma * Y_c.T * nu_tilde
+
+    # V2 of (17), with the true p and theta as expressions of the physical parameters
+    p_tilde = sp.Matrix(p_hat) - sp.Matrix(D.regressor.p)
+    th_tilde = sp.Matrix([th - tv for col_h, col_t in zip(theta_hat, kin.theta, strict=True)
+                          for th, tv in zip(col_h, col_t, strict=True)])
+    V2 = (
+        K.V1
+        + (nu_tilde.T * D.M_bar * nu_tilde)[0, 0] / 2
+        + (p_tilde.T * p_tilde)[0, 0] / (2 * gamma)
+        + ((th_tilde.T * th_tilde)[0, 0] / (2 * lam) if th_tilde.rows else 0)
+    )
+    return ControlDesign(
+        derivation=D, controller=K, k_d=k_d, gamma=gamma, lam=lam, theta_hat=theta_hat, p_hat=p_hat,
+        nu_c_sym=nu_c_sym, nu_c_dot_sym=nu_c_dot_sym, dV1_dq=dV1_dq, nu_c_dot=nu_c_dot, Y_c=Y_c,
+        S_hat=S_hat, tau_pre=tau_pre, theta_hat_dot=theta_hat_dot, p_hat_dot=p_hat_dot, V2=V2,
+    )

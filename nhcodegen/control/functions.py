@@ -1,0 +1,203 @@
+"""The list of functions to emit for one robot: the plant's objects, the controller's and the closed loop.
+
+This is the hand-off between the symbolic side and the code generators (a ModuleSpec): names,
+named input groups, outputs, bindings and docstrings with equation numbers.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from nhcodegen.codegen.spec import Binding, FunctionSpec, Group, ModuleSpec, Solve, digest, public_name
+from nhcodegen.control.backstepping import ControlDesign
+from nhcodegen.symbolic.derivation import Derivation, to_json
+
+
+def _units(names, units) -> tuple[str, ...]:
+    return tuple(units.get(n, "") for n in names)
+
+
+def _col(syms) -> sp.Matrix:
+    return sp.Matrix(list(syms)) if syms else sp.zeros(0, 1)
+
+
+def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "") -> ModuleSpec:
+    r = D.robot
+    units = dict(r.units)
+    if C is not None:
+        units.update(C.controller.units)
+
+    def group(name, syms, doc):
+        syms = tuple(syms)
+        return Group(name, syms, doc, _units([public_name(s) for s in syms], units))
+
+    q = group("q", r.q.q, "generalized coordinates (eq. 20)")
+    q_dot = group("q_dot", r.q.dq, "measured rates of q")
+    nu = group("nu", r.nu, "reduced velocities, q_dot = S nu (eq. 4)")
+    nu_dot = group("nu_dot", r.nu_dot, "time derivative of nu")
+    tau_syms = tuple(sp.Symbol(n) for n in r.input_names)
+    tau = group("tau", tau_syms, "inputs (eq. 1)")
+    physical = group("physical", r.parameters, "true physical parameters")
+    design_syms = tuple(C.design) if C is not None else r.known
+    design = group("design", design_syms, "known parameters and design gains (never the unknown ones)")
+
+    M_bar, V_bar, G_bar, B_bar = D.M_bar, D.V_bar, D.G_bar, D.B_bar
+    nu_v, dq_v = _col(r.nu), _col(r.q.dq)
+    nu_dot_syms = tuple(sp.Symbol(f"{s}_acc") for s in r.nu_names)
+
+    def forward(tau_v) -> list[Binding]:
+        """q_dot = S nu (eq. 4); nu_dot from M_bar nu_dot = B_bar tau - V_bar nu - G_bar (eq. 5), solved."""
+        return [
+            Binding(r.q.dq, D.S * nu_v),
+            Binding(nu_dot_syms, Solve(M_bar, B_bar * tau_v - V_bar * nu_v - G_bar, spd=True)),
+        ]
+
+    fns: list[FunctionSpec] = [
+        FunctionSpec("S", (q, physical), D.S, "S(q) spanning the null space of A(q), true parameters", "eq. 4"),
+        FunctionSpec("M_bar", (q, physical), M_bar, "reduced inertia M_bar = S^T M S", "eq. 5"),
+        FunctionSpec("V_bar", (q, q_dot, physical), V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S)", "eq. 5"),
+        FunctionSpec("G_bar", (q, physical), G_bar, "reduced gravity G_bar = S^T G", "eq. 5"),
+        FunctionSpec("B_bar", (q, physical), B_bar, "reduced input matrix B_bar = S^T B", "eq. 5"),
+        FunctionSpec(
+            "regressor", (q, q_dot, nu, nu_dot, design), D.Y,
+            "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p", "eq. 8",
+        ),
+        FunctionSpec(
+            "p_true", (physical,), _col(D.regressor.p), "the parameter vector p of eq. (8) from the physical parameters",
+            "eq. 8", output_names=D.regressor.names,
+        ),
+        FunctionSpec(
+            "theta_true", (physical,), _col(D.theta.values()), "the kinematic parameters theta of eq. (7)",
+            "eq. 7", output_names=tuple(D.theta),
+        ),
+    ]
+    state = group("state", (*r.q.q, *r.nu), "plant state (q, nu)")
+    fns.append(FunctionSpec(
+        "plant_rhs", (state, tau, physical), sp.Matrix.vstack(dq_v, _col(nu_dot_syms)),
+        "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau", "eqs. 4-5",
+        bindings=tuple(forward(_col(tau_syms))),
+    ))
+    constants = {
+        "Q_NAMES": q.names,
+        "NU_NAMES": nu.names,
+        "TAU_NAMES": tau.names,
+        "PHYSICAL_NAMES": physical.names,
+        "UNKNOWN_NAMES": tuple(str(u) for u in r.unknown),
+        "DESIGN_NAMES": design.names,
+        "P_NAMES": D.regressor.names,
+        "THETA_NAMES": tuple(D.theta),
+    }
+    values = {"PHYSICAL_DEFAULTS": {str(k): v for k, v in r.parameters.items()}}
+    if C is not None:
+        fns += _controller_functions(D, C, group, q, q_dot, nu, design, physical, forward, tau_syms)
+        K = C.controller
+        constants.update({
+            "STATE_NAMES": tuple(public_name(s) for s in _state(D, C)),
+            "REF_NAMES": tuple(public_name(s) for s in (*K.u_r, *K.u_r_dot)),
+            "PARAM_NAMES": tuple(public_name(s) for s in _params(D, C)),
+            "A_NAMES": tuple(str(s) for s in K.a_hat),
+            "OUTPUT_NAMES": _output_names(D, C),
+        })
+        values["DESIGN_DEFAULTS"] = {public_name(k): v for k, v in K.gains.items()}
+    return ModuleSpec(
+        robot=r.name,
+        description=r.description,
+        functions=fns,
+        constants=constants,
+        values=values,
+        units=units,
+        inputs_digest=digest(source, to_json(D)),
+    )
+
+
+def _state(D: Derivation, C: ControlDesign):
+    K = C.controller
+    return (*D.robot.q.q, *D.robot.nu, *K.q_r, *K.a_hat, *C.theta_hat_flat, *C.p_hat)
+
+
+def _params(D: Derivation, C: ControlDesign):
+    return (*D.robot.parameters, *C.controller.gains)
+
+
+def _output_names(D: Derivation, C: ControlDesign) -> tuple[str, ...]:
+    K = C.controller
+    names = [n for out_names, _ in K.outputs.values() for n in out_names]
+    return (*names, *(str(s) for s in C.nu_c_sym), *D.robot.input_names, "V2")
+
+
+def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, physical, forward, tau_syms):
+    r, K = D.robot, C.controller
+    eq = dict(K.equations)
+    q_r = group("q_r", K.q_r, "reference robot state")
+    a_hat = group("a_hat", K.a_hat, "estimates of the kinematic controller (eq. 10)")
+    theta_hat = group("theta_hat", C.theta_hat_flat, "estimates of theta (eq. 15)")
+    p_hat = group("p_hat", C.p_hat, "estimates of p (eq. 16)")
+    u_r = group("u_r", K.u_r, "reference inputs")
+    u_r_dot = group("u_r_dot", K.u_r_dot, "time derivatives of the reference inputs")
+
+    b_nu_c = Binding(C.nu_c_sym, K.nu_c)
+    b_nu_c_dot = Binding(C.nu_c_dot_sym, C.nu_c_dot)
+    identity_B = D.B_bar == sp.eye(D.B_bar.rows)
+    b_tau = Binding(tau_syms, C.tau_pre if identity_B else Solve(D.B_bar, C.tau_pre))
+    tau_col = _col(tau_syms)
+    fns: list[FunctionSpec] = []
+    for name, (names, expr) in K.outputs.items():
+        fns.append(FunctionSpec(
+            name, (q, q_r, design), sp.Matrix(expr), f"{name} of the kinematic controller",
+            eq.get(name, ""), output_names=tuple(names),
+        ))
+    ctl_in = (q, q_r, a_hat, u_r, design)
+    fns += [
+        FunctionSpec("nu_c", ctl_in, K.nu_c, "the kinematic control nu_c", eq.get("nu_c", "eq. 10"),
+                     output_names=tuple(str(s) for s in C.nu_c_sym)),
+        FunctionSpec("nu_c_dot", (q, q_dot, q_r, a_hat, u_r, u_r_dot, design), C.nu_c_dot,
+                     "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws)",
+                     "Theorem III.1"),
+        FunctionSpec("dV1_dq", (q, q_r, design), C.dV1_dq.T, "gradient of V1 in q (Assumption III.3)",
+                     eq.get("dV1_dq", "Assumption III.3")),
+        FunctionSpec("a_hat_dot", ctl_in, K.T, "update laws of a_hat", eq.get("a_hat_dot", "eqs. 11, 14"),
+                     output_names=tuple(f"{s}_dot" for s in K.a_hat)),
+        FunctionSpec(
+            "tau", (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design), tau_col,
+            "the adaptive torque controller", eq.get("tau", "eq. 13"),
+            bindings=(b_nu_c, b_nu_c_dot, b_tau), output_names=tuple(r.input_names),
+        ),
+        FunctionSpec(
+            "theta_hat_dot", (q, nu, q_r, a_hat, u_r, design), C.theta_hat_dot,
+            "update laws of theta_hat", eq.get("theta_hat_dot", "eq. 15"), bindings=(b_nu_c,),
+            output_names=tuple(f"{s}_dot" for s in C.theta_hat_flat),
+        ),
+        FunctionSpec(
+            "p_hat_dot", (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design), C.p_hat_dot,
+            "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(b_nu_c, b_nu_c_dot),
+            output_names=tuple(f"{s}_dot" for s in C.p_hat),
+        ),
+        FunctionSpec("V1", (q, q_r, a_hat, physical, design), sp.Matrix([K.V1]),
+                     "Lyapunov function of the kinematic controller (needs the true parameters)", eq.get("V1", "eq. 12")),
+    ]
+    x = group("x", _state(D, C), "closed-loop state")
+    ref = group("ref", (*K.u_r, *K.u_r_dot), "reference inputs and their time derivatives")
+    params = group("params", _params(D, C), "true physical parameters, then the design parameters")
+    nu_dot_syms = forward(tau_col)[1].symbols
+    rhs = sp.Matrix.vstack(
+        _col(r.q.dq), _col(nu_dot_syms), K.q_r_dot, K.T, C.theta_hat_dot, C.p_hat_dot,
+    )
+    fwd = forward(tau_col)
+    cl_bind = (fwd[0], b_nu_c, b_nu_c_dot, b_tau, fwd[1])
+    fns.append(FunctionSpec(
+        "closed_loop_rhs", (x, ref, params), rhs,
+        "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws",
+        "eqs. 4-5, 13-16", bindings=cl_bind,
+    ))
+    outputs = [sp.Matrix(expr) for _, expr in K.outputs.values()]
+    out = sp.Matrix.vstack(*outputs, _col(C.nu_c_sym), tau_col, sp.Matrix([C.V2]))
+    fns.append(FunctionSpec(
+        "closed_loop_outputs", (x, ref, params), out,
+        "signals along the closed loop: the controller's outputs, nu_c, tau and V2", "eqs. 13, 17",
+        bindings=cl_bind[:4], output_names=_output_names(D, C),
+    ))
+    fns.append(FunctionSpec(
+        "V2", (x, ref, params), sp.Matrix([C.V2]), "Lyapunov function of the closed loop", "eq. 17",
+        bindings=(b_nu_c,),
+    ))
+    return fns

@@ -1,0 +1,176 @@
+"""The user's description of a nonholonomic robot (eqs. 1-2).
+
+A robot is stated by its generalized coordinates q, the constraint matrix A(q) of A(q) q_dot = 0,
+either its kinetic and potential energy T(q, q_dot), U(q) or M(q), V(q, q_dot), G(q) directly, the
+input matrix B(q), its physical parameters (which of them are unknown to the controller), and the
+choice of the reduced velocities nu: either the coordinates whose rates are taken as independent
+velocities (S is then computed from A) or an explicit S(q).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from nhcodegen.errors import ModelError
+
+
+class Coordinates:
+    """Generalized coordinates q with their rates q_dot, named ``<name>_dot``.
+
+    >>> q = Coordinates("x y phi")
+    >>> q.q, q.dq
+    ((x, y, phi), (x_dot, y_dot, phi_dot))
+    """
+
+    def __init__(self, names: str | Sequence[str]) -> None:
+        if isinstance(names, str):
+            names = names.split()
+        names = list(names)
+        if not names:
+            raise ValueError("Coordinates: at least one coordinate is needed")
+        if len(set(names)) != len(names):
+            raise ValueError(f"Coordinates: repeated name in {names}")
+        self.q: tuple[sp.Symbol, ...] = tuple(sp.Symbol(n) for n in names)
+        self.dq: tuple[sp.Symbol, ...] = tuple(sp.Symbol(f"{n}_dot") for n in names)
+
+    def __len__(self) -> int:
+        return len(self.q)
+
+    def __iter__(self):
+        return iter(self.q)
+
+
+def _matrix(value, name: str, model: str) -> sp.Matrix:
+    try:
+        return sp.Matrix(value)
+    except Exception as exc:  # sympy raises many kinds here
+        raise ModelError(model, f"{name} is not a matrix: {exc}") from None
+
+
+@dataclass
+class Robot:
+    """A robot description; see the module docstring.
+
+    Parameters
+    ----------
+    name:
+        identifier used for generated/<name>/ and the C prefix.
+    q:
+        the generalized coordinates (eq. 20).
+    A:
+        the m x n constraint matrix of A(q) q_dot = 0 (eq. 24).
+    B:
+        the n x r input matrix of eq. (1).
+    T, U:
+        kinetic energy T(q, q_dot) and potential energy U(q); or give M (and optionally V, G).
+    parameters:
+        the physical parameters with their nominal (true) values.
+    unknown:
+        the parameters unknown to the controller; all others are known constants.
+    independent_velocities:
+        coordinates whose rates form nu (S is then the null space of A solved for the others);
+    S:
+        or an explicit n x (n-m) matrix S(q) (eq. 4).
+    nu_names:
+        names of the entries of nu; default nu1, nu2, ...
+    """
+
+    name: str
+    q: Coordinates
+    A: sp.Matrix
+    B: sp.Matrix
+    parameters: Mapping[sp.Symbol, float]
+    unknown: Sequence[sp.Symbol] = ()
+    T: sp.Expr | None = None
+    U: sp.Expr | None = None
+    M: sp.Matrix | None = None
+    V: sp.Matrix | None = None
+    G: sp.Matrix | None = None
+    independent_velocities: Sequence[sp.Symbol] | None = None
+    S: sp.Matrix | None = None
+    nu_names: Sequence[str] | None = None
+    input_names: Sequence[str] | None = None
+    units: Mapping[str, str] = field(default_factory=dict)
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier():
+            raise ModelError(self.name, "the robot's name must be a Python identifier")
+        n = len(self.q)
+        self.A = _matrix(self.A, "A(q)", self.name)
+        self.B = _matrix(self.B, "B(q)", self.name)
+        if self.A.cols != n:
+            raise ModelError(self.name, f"A(q) has {self.A.cols} columns, expected {n} (one per coordinate)")
+        if self.B.rows != n:
+            raise ModelError(self.name, f"B(q) has {self.B.rows} rows, expected {n}")
+        self.parameters = {sp.Symbol(str(k)): float(v) for k, v in dict(self.parameters).items()}
+        self.unknown = tuple(sp.Symbol(str(u)) for u in self.unknown)
+        for u in self.unknown:
+            if u not in self.parameters:
+                raise ModelError(self.name, f"unknown parameter '{u}' is not among the parameters")
+        if (self.T is None) == (self.M is None):
+            raise ModelError(self.name, "give either the kinetic energy T or the mass matrix M, not both or neither")
+        if self.M is not None:
+            self.M = _matrix(self.M, "M(q)", self.name)
+            if self.M.shape != (n, n):
+                raise ModelError(self.name, f"M(q) is {self.M.shape[0]}x{self.M.shape[1]}, expected {n}x{n}")
+            if self.V is not None:
+                self.V = _matrix(self.V, "V(q, q_dot)", self.name)
+            if self.G is not None:
+                self.G = _matrix(self.G, "G(q)", self.name)
+        else:
+            self.T = sp.sympify(self.T)
+            self.U = sp.sympify(self.U if self.U is not None else 0)
+        if (self.independent_velocities is None) == (self.S is None):
+            raise ModelError(self.name, "give either independent_velocities or an explicit S, not both or neither")
+        if self.S is not None:
+            self.S = _matrix(self.S, "S(q)", self.name)
+            if self.S.rows != n:
+                raise ModelError(self.name, f"S(q) has {self.S.rows} rows, expected {n}")
+            k = self.S.cols
+        else:
+            idx = list(self.independent_velocities)
+            for c in idx:
+                if c not in self.q.q:
+                    raise ModelError(self.name, f"independent velocity '{c}' is not a coordinate")
+            k = len(idx)
+        if k != n - self.A.rows:
+            raise ModelError(self.name, f"nu has {k} entries, expected n - m = {n} - {self.A.rows} = {n - self.A.rows}")
+        self.nu_names = tuple(self.nu_names) if self.nu_names else tuple(f"nu{i + 1}" for i in range(k))
+        if len(self.nu_names) != k:
+            raise ModelError(self.name, f"nu_names has {len(self.nu_names)} names, expected {k}")
+        self.input_names = tuple(self.input_names) if self.input_names else tuple(f"tau{i + 1}" for i in range(self.B.cols))
+        if len(self.input_names) != self.B.cols:
+            raise ModelError(self.name, f"input_names has {len(self.input_names)} names, expected {self.B.cols}")
+        known_syms = set(self.q.q) | set(self.q.dq) | set(self.parameters)
+        for label, obj in (("A(q)", self.A), ("B(q)", self.B), ("T", self.T), ("U", self.U), ("M(q)", self.M),
+                           ("V(q, q_dot)", self.V), ("G(q)", self.G), ("S(q)", self.S)):
+            if obj is None:
+                continue
+            stray = sorted(str(s) for s in sp.sympify(obj).free_symbols - known_syms)
+            if stray:
+                raise ModelError(self.name, f"{label} contains undeclared symbol(s) {', '.join(stray)}")
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    @property
+    def m(self) -> int:
+        return self.A.rows
+
+    @property
+    def known(self) -> tuple[sp.Symbol, ...]:
+        """The known physical parameters, in declaration order."""
+        return tuple(p for p in self.parameters if p not in self.unknown)
+
+    @property
+    def nu(self) -> tuple[sp.Symbol, ...]:
+        return tuple(sp.Symbol(s) for s in self.nu_names)
+
+    @property
+    def nu_dot(self) -> tuple[sp.Symbol, ...]:
+        return tuple(sp.Symbol(f"{s}_dot") for s in self.nu_names)

@@ -1,0 +1,158 @@
+"""The whole pipeline for one robot: description -> derivation -> control design -> code -> files.
+
+``make derive`` runs :func:`derive_all` over derive/*.py. Each robot's files are written to a
+temporary folder beside generated/<robot>/ and swapped in only when all of them are rendered, so
+a failing derivation never leaves a half-written folder.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import sympy as sp
+
+from nhcodegen.codegen.backends.c import CConfig, render_c
+from nhcodegen.codegen.backends.python import PythonConfig, render_python
+from nhcodegen.codegen.spec import ModuleSpec
+from nhcodegen.codegen.to_casadi import casadi_function
+from nhcodegen.control.backstepping import ControlDesign, backstepping
+from nhcodegen.control.functions import module_spec
+from nhcodegen.errors import ModelError
+from nhcodegen.model.controller import KinematicController
+from nhcodegen.model.robot import Robot
+from nhcodegen.symbolic.derivation import Derivation, derive, to_dict, to_markdown
+
+
+@dataclass
+class Result:
+    derivation: Derivation
+    design: ControlDesign | None
+    spec: ModuleSpec
+    files: dict[str, str]
+
+
+def load_description(path: Path):
+    """Import derive/<robot>.py and return its ``robot`` and (optional) ``controller``."""
+    path = Path(path)
+    name = f"_nhc_derive_{path.stem}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ModelError(path.stem, f"cannot import {path}")
+    mod = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(path.parent))
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(path.parent))
+    robot = getattr(mod, "robot", None)
+    if not isinstance(robot, Robot):
+        raise ModelError(path.stem, f"{path} defines no `robot = Robot(...)`")
+    controller = getattr(mod, "controller", None)
+    if controller is not None and not isinstance(controller, KinematicController):
+        raise ModelError(robot.name, "`controller` must be a KinematicController")
+    return robot, controller, path.read_text()
+
+
+def _controller_dict(C: ControlDesign) -> dict:
+    s = lambda e: sp.sstr(e, order="lex")  # noqa: E731
+    mat = lambda m: [[s(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]  # noqa: E731
+    K = C.controller
+    return {
+        "q_r": [str(x) for x in K.q_r],
+        "u_r": [str(x) for x in K.u_r],
+        "a_hat": [str(x) for x in K.a_hat],
+        "a": [s(x) for x in K.a],
+        "gains": {str(k): v for k, v in K.gains.items()},
+        "q_r_dot": mat(K.q_r_dot),
+        "nu_c": mat(K.nu_c),
+        "T": mat(K.T),
+        "V1": s(K.V1),
+        "dV1_dq": mat(C.dV1_dq),
+        "nu_c_dot": mat(C.nu_c_dot),
+        "Y_c": mat(C.Y_c),
+        "S_hat": mat(C.S_hat),
+        "B_bar_tau": mat(C.tau_pre),
+        "theta_hat_dot": mat(C.theta_hat_dot),
+        "p_hat_dot": mat(C.p_hat_dot),
+        "V2": s(C.V2),
+    }
+
+
+def run(robot: Robot, controller: KinematicController | None = None, source: str = "") -> Result:
+    D = derive(robot)
+    C = backstepping(D, controller) if controller is not None else None
+    spec = module_spec(D, C, source)
+    funcs = {f.name: casadi_function(f, name=f"{spec.robot}_cs_{f.name}") for f in spec.functions}
+    files: dict[str, str] = {}
+    files.update(render_python(spec, funcs, PythonConfig()))
+    files.update(render_c(spec, funcs, CConfig()))
+    data = to_dict(D)
+    if C is not None:
+        data["controller"] = _controller_dict(C)
+    data["digest"] = spec.inputs_digest
+    files["derivation.json"] = json.dumps(data, indent=2, ensure_ascii=True) + "\n"
+    extra = []
+    if C is not None:
+        K = C.controller
+        extra = [
+            ("Kinematic controller (Assumption III.1)", [("\\nu_c", K.nu_c), ("\\dot{\\hat a}", K.T), ("V_1", K.V1)]),
+            ("Theorem III.1", [
+                ("\\partial V_1 / \\partial q", C.dV1_dq),
+                ("Y_c", C.Y_c),
+                ("\\bar B \\tau", C.tau_pre),
+                ("\\dot{\\hat\\theta}", C.theta_hat_dot),
+                ("\\dot{\\hat p}", C.p_hat_dot),
+            ]),
+        ]
+    files["derivation.md"] = to_markdown(D, extra)
+    return Result(D, C, spec, files)
+
+
+def write_atomic(folder: Path, files: dict[str, str]) -> None:
+    """Replace ``folder`` by exactly ``files``, all or nothing."""
+    folder = Path(folder)
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    try:
+        tmp.chmod(0o755)
+        for name, text in sorted(files.items()):
+            (tmp / name).write_text(text)
+        old = None
+        if folder.exists():
+            old = folder.with_name(f".{folder.name}.old")
+            if old.exists():
+                shutil.rmtree(old)
+            os.replace(folder, old)
+        os.replace(tmp, folder)
+        if old is not None:
+            shutil.rmtree(old)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def derive_file(path: Path, out_root: Path) -> Result:
+    robot, controller, source = load_description(path)
+    res = run(robot, controller, source)
+    write_atomic(Path(out_root) / robot.name, res.files)
+    init = Path(out_root) / "__init__.py"
+    if not init.exists():
+        init.write_text('"""Generated robots (make derive). Do not edit."""\n')
+    return res
+
+
+def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None) -> list[Result]:
+    paths = sorted(p for p in Path(derive_dir).glob("*.py") if not p.name.startswith("_"))
+    if only:
+        missing = [o for o in only if not (Path(derive_dir) / f"{o}.py").exists()]
+        if missing:
+            raise ModelError(missing[0], f"no description {Path(derive_dir) / (missing[0] + '.py')}")
+        paths = [p for p in paths if p.stem in only]
+    return [derive_file(p, out_root) for p in paths]

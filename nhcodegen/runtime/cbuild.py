@@ -1,0 +1,75 @@
+"""Compiling a generated C library on demand, cached by a hash of its sources and flags.
+
+The library is never committed: it is built with the system compiler (``$CC``, default ``cc``) into
+``$NHCODEGEN_CACHE`` (default ``~/.cache/nhcodegen``) under a key that changes whenever a source, the
+flags or the compiler change. Builds go to a temporary file that is renamed into place, so
+concurrent processes never load a half-written library.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from nhcodegen.errors import NhcodegenError
+
+DEFAULT_FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
+
+
+class BuildError(NhcodegenError):
+    pass
+
+
+def cache_root() -> Path:
+    env = os.environ.get("NHCODEGEN_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "nhcodegen"
+
+
+def compiler() -> str:
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        raise BuildError(f"no C compiler '{cc}' found (set CC) to build the C backend")
+    return cc
+
+
+def build_key(sources: list[Path], flags: tuple[str, ...], cc: str) -> str:
+    h = hashlib.sha256()
+    for p in sorted(sources):
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    h.update(" ".join(flags).encode())
+    h.update(cc.encode())
+    return h.hexdigest()[:20]
+
+
+def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extra: tuple[str, ...] = ()) -> Path:
+    """Return the path of lib<robot>.so built from src_dir/<robot>.c (cached)."""
+    src_dir = Path(src_dir)
+    main = src_dir / f"{robot}.c"
+    if not main.exists():
+        raise BuildError(f"{robot}: no C source {main}; run `make derive`")
+    sources = [main, src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
+    cc = compiler()
+    all_flags = tuple(flags) + tuple(extra)
+    key = build_key(sources, all_flags, cc)
+    out_dir = cache_root() / f"{robot}-{key}"
+    lib = out_dir / f"lib{robot}.so"
+    if lib.exists():
+        return lib
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out_dir)
+    os.close(fd)
+    cmd = [cc, *all_flags, "-o", tmp, str(main), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        os.unlink(tmp)
+        raise BuildError(f"{robot}: compiling the C backend failed:\n{' '.join(cmd)}\n{proc.stderr.strip()}")
+    os.replace(tmp, lib)
+    return lib

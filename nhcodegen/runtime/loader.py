@@ -1,0 +1,145 @@
+"""``nhcodegen.load(robot, backend)``: the generated functions of a robot from Python or from C.
+
+Both backends expose the same names: the contract's constants (STATE_NAMES, REF_NAMES, PARAM_NAMES,
+...), FUNCTIONS, and one callable per generated function with the same arguments and results. The C
+backend compiles generated/<robot>/<robot>.c on first use (cached, see cbuild) and adds
+``simulate``, the generated fixed-step RK4 loop.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib
+from importlib import resources
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+from nhcodegen.errors import InputError, NhcodegenError
+from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, build_library
+
+BACKENDS = ("python", "c")
+_CACHE: dict[tuple, object] = {}
+
+
+def generated_module(robot: str) -> ModuleType:
+    try:
+        return importlib.import_module(f"generated.{robot}")
+    except ModuleNotFoundError as exc:
+        if exc.name in (f"generated.{robot}", "generated"):
+            raise NhcodegenError(f"no generated robot '{robot}' (run `make derive`; is derive/{robot}.py there?)") from None
+        raise
+
+
+def generated_dir(robot: str) -> Path:
+    return Path(str(resources.files(f"generated.{robot}")))
+
+
+_P = ctypes.POINTER(ctypes.c_double)
+
+
+class _CFunction:
+    """A generated C function with the Python backend's calling convention (scalar or batch)."""
+
+    def __init__(self, lib: ctypes.CDLL, prefix: str, name: str, groups, shape) -> None:
+        self.name = name
+        self.groups = tuple(groups)
+        self.shape = tuple(shape)
+        self.size = int(np.prod(shape))
+        self._f = getattr(lib, f"{prefix}_{name}")
+        self._f.restype = ctypes.c_int
+        self._f.argtypes = [_P] * (len(self.groups) + 1)
+        self._fb = getattr(lib, f"{prefix}_{name}_batch")
+        self._fb.restype = ctypes.c_int
+        self._fb.argtypes = [ctypes.c_long] + [_P, ctypes.c_long] * len(self.groups) + [_P]
+        self.__doc__ = f"C backend of {name}; arguments {', '.join(g for g, _ in self.groups)}"
+
+    def __call__(self, *args):
+        if len(args) != len(self.groups):
+            raise TypeError(f"{self.name}() takes {len(self.groups)} arguments ({len(args)} given)")
+        arrs = []
+        n = None
+        for a, (g, size) in zip(args, self.groups, strict=True):
+            a = np.ascontiguousarray(a, dtype=np.float64)
+            if a.ndim == 2:
+                if a.shape[1] != size:
+                    raise InputError(f"{self.name}: argument '{g}' has {a.shape[1]} columns, expected {size}")
+                if n is None:
+                    n = a.shape[0]
+                elif a.shape[0] != n:
+                    raise InputError(f"{self.name}: argument '{g}' has {a.shape[0]} rows, expected {n}")
+            elif a.ndim != 1 or a.shape[0] != size:
+                raise InputError(f"{self.name}: argument '{g}' has shape {a.shape}, expected ({size},) or (N, {size})")
+            arrs.append(a)
+        if n is None:
+            out = np.empty(self.size)
+            self._f(*[a.ctypes.data_as(_P) for a in arrs], out.ctypes.data_as(_P))
+            return out.reshape(self._shape())
+        out = np.empty((n, self.size))
+        cargs: list = [n]
+        for a, (_, size) in zip(arrs, self.groups, strict=True):
+            cargs += [a.ctypes.data_as(_P), size if a.ndim == 2 else 0]
+        self._fb(*cargs, out.ctypes.data_as(_P))
+        return out.reshape((n, *self._shape()))
+
+    def _shape(self):
+        rows, cols = self.shape
+        return (rows,) if cols == 1 else (rows, cols)
+
+
+class CModel:
+    """The C backend of one robot, with the Python module's names."""
+
+    backend = "c"
+
+    def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS) -> None:
+        mod = generated_module(robot)
+        self._module = mod
+        self.library_path = build_library(generated_dir(robot), robot, flags)
+        self._lib = ctypes.CDLL(str(self.library_path))
+        for name in dir(mod):
+            if name.isupper():
+                setattr(self, name, getattr(mod, name))
+        for name, (groups, shape, _eq) in mod.FUNCTIONS.items():
+            setattr(self, name, _CFunction(self._lib, robot, name, groups, shape))
+        if "closed_loop_rhs" in mod.FUNCTIONS:
+            self._sim = getattr(self._lib, f"{robot}_simulate")
+            self._sim.restype = ctypes.c_long
+            self._sim.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P]
+
+    def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1) -> np.ndarray:
+        """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows)."""
+        nx, nr = len(self.STATE_NAMES), len(self.REF_NAMES)
+        x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(nx)
+        ref = np.ascontiguousarray(ref_samples, dtype=np.float64).reshape(2 * n_steps + 1, nr)
+        params = np.ascontiguousarray(params, dtype=np.float64).reshape(len(self.PARAM_NAMES))
+        stride = max(1, int(stride))
+        out = np.empty((n_steps // stride + 1, nx))
+        rc = self._sim(x0.ctypes.data_as(_P), ref.ctypes.data_as(_P), params.ctypes.data_as(_P), float(dt),
+                       int(n_steps), stride, out.ctypes.data_as(_P))
+        if rc < 0:
+            raise FloatingPointError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
+        return out
+
+
+class PythonModel:
+    """The Python backend of one robot: the generated module itself, with ``backend``."""
+
+    backend = "python"
+
+    def __init__(self, robot: str) -> None:
+        self._module = generated_module(robot)
+
+    def __getattr__(self, name: str):
+        return getattr(self._module, name)
+
+
+def load(robot: str, backend: str = "python"):
+    """The generated functions of ``robot`` for ``backend`` ("python" or "c")."""
+    if backend not in BACKENDS:
+        raise NhcodegenError(f"unknown backend '{backend}', expected one of {', '.join(BACKENDS)}")
+    key = (robot, backend)
+    if key not in _CACHE:
+        _CACHE[key] = PythonModel(robot) if backend == "python" else CModel(robot)
+    return _CACHE[key]

@@ -1,0 +1,206 @@
+"""The symbolic derivation of a robot: eqs. (1)-(8), each step checked.
+
+``derive(robot)`` returns a :class:`Derivation`, a plain data object holding every derived
+expression; ``to_json`` and ``to_markdown`` print it deterministically.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import sympy as sp
+
+from nhcodegen.errors import ModelError
+from nhcodegen.model.robot import Robot
+from nhcodegen.symbolic import checks
+from nhcodegen.symbolic.dynamics import coriolis_christoffel, gravity_vector, mass_matrix
+from nhcodegen.symbolic.parameterize import KinematicParameters, Regressor, kinematic_parameters, regressor
+from nhcodegen.symbolic.reduction import ReducedDynamics, null_space_S, reduce_dynamics
+from nhcodegen.symbolic.simplify import trig_normal_matrix
+
+
+@dataclass(frozen=True)
+class Derivation:
+    robot: Robot
+    M: sp.Matrix
+    V: sp.Matrix
+    G: sp.Matrix
+    S: sp.Matrix
+    reduced: ReducedDynamics
+    regressor: Regressor
+    kinematic: KinematicParameters
+
+    # convenience accessors named as in the paper
+    @property
+    def M_bar(self) -> sp.Matrix:
+        return self.reduced.M_bar
+
+    @property
+    def V_bar(self) -> sp.Matrix:
+        return self.reduced.V_bar
+
+    @property
+    def G_bar(self) -> sp.Matrix:
+        return self.reduced.G_bar
+
+    @property
+    def B_bar(self) -> sp.Matrix:
+        return self.reduced.B_bar
+
+    @property
+    def Y(self) -> sp.Matrix:
+        return self.regressor.Y
+
+    @property
+    def p(self) -> dict[str, sp.Expr]:
+        return dict(zip(self.regressor.names, self.regressor.p, strict=True))
+
+    @property
+    def theta(self) -> dict[str, sp.Expr]:
+        return {
+            n: t
+            for names, th in zip(self.kinematic.names, self.kinematic.theta, strict=True)
+            for n, t in zip(names, th, strict=True)
+        }
+
+
+def derive(robot: Robot) -> Derivation:
+    """Run eqs. (1)-(8) for ``robot``; raises :class:`ModelError` naming what is wrong."""
+    q, dq = robot.q.q, robot.q.dq
+    checks.check_constraints(robot)
+    if robot.S is not None:
+        S = trig_normal_matrix(robot.S, q)
+        checks.check_explicit_S(robot, S)
+    else:
+        idx = [q.index(c) for c in robot.independent_velocities]
+        S = null_space_S(robot.A, q, idx, robot.name)
+    if robot.T is not None:
+        M = mass_matrix(robot.T, dq, q)
+        V = coriolis_christoffel(M, q, dq)
+        G = gravity_vector(robot.U, q)
+    else:
+        M = trig_normal_matrix(robot.M, q)
+        V = trig_normal_matrix(robot.V, q) if robot.V is not None else coriolis_christoffel(M, q, dq)
+        G = trig_normal_matrix(robot.G, q) if robot.G is not None else sp.zeros(robot.n, 1)
+    if G.shape != (robot.n, 1):
+        raise ModelError(robot.name, f"G(q) has shape {G.shape}, expected ({robot.n}, 1)")
+    if V.shape != (robot.n, robot.n):
+        raise ModelError(robot.name, f"V(q, q_dot) has shape {V.shape}, expected ({robot.n}, {robot.n})")
+    checks.check_mass_matrix(robot, M)
+    reduced = reduce_dynamics(S, M, V, G, robot.B, q, dq)
+    checks.check_input_matrix(robot, reduced.B_bar)
+    reg = regressor(robot, reduced.M_bar, reduced.V_bar, reduced.G_bar)
+    kin = kinematic_parameters(robot, S)
+    return Derivation(robot, M, V, G, S, reduced, reg, kin)
+
+
+# --------------------------------------------------------------------------------------------
+# printing
+
+
+def _s(e) -> str:
+    return sp.sstr(e, order="lex")
+
+
+def _mat(m: sp.Matrix) -> list[list[str]]:
+    return [[_s(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
+
+
+def to_dict(d: Derivation) -> dict:
+    r = d.robot
+    k = d.kinematic
+    return {
+        "model": r.name,
+        "description": r.description,
+        "q": [str(s) for s in r.q.q],
+        "q_dot": [str(s) for s in r.q.dq],
+        "nu": [str(s) for s in r.nu],
+        "nu_dot": [str(s) for s in r.nu_dot],
+        "tau": list(r.input_names),
+        "parameters": {str(p): v for p, v in r.parameters.items()},
+        "unknown": [str(u) for u in r.unknown],
+        "A": _mat(r.A),
+        "B": _mat(r.B),
+        "M": _mat(d.M),
+        "V": _mat(d.V),
+        "G": _mat(d.G),
+        "S": _mat(d.S),
+        "M_bar": _mat(d.M_bar),
+        "V_bar": _mat(d.V_bar),
+        "G_bar": _mat(d.G_bar),
+        "B_bar": _mat(d.B_bar),
+        "Y": _mat(d.Y),
+        "p": {n: _s(e) for n, e in d.p.items()},
+        "theta": {n: _s(e) for n, e in d.theta.items()},
+        "sigma": {
+            f"sigma{i + 1}{j}": [_s(x) for x in col]
+            for i in range(len(k.sigma0))
+            for j, col in enumerate((k.sigma0[i], *k.sigma[i]))
+        },
+    }
+
+
+def to_json(d: Derivation, extra: dict | None = None) -> str:
+    data = to_dict(d)
+    if extra:
+        data.update(extra)
+    return json.dumps(data, indent=2, sort_keys=False, ensure_ascii=True) + "\n"
+
+
+def _latex_symbols(names) -> dict:
+    out = {}
+    for n in names:
+        s = str(n)
+        out[sp.Symbol(s)] = s
+    return out
+
+
+def _tex(e) -> str:
+    return sp.latex(e, order="lex")
+
+
+def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, sp.Expr]]]] = ()) -> str:
+    r = d.robot
+    lines = [
+        f"# Derivation of `{r.name}`",
+        "",
+        r.description or "",
+        "",
+        "Generated by `make derive`; do not edit. Equation numbers refer to Fukao, Nakagawa & Adachi (2000).",
+        "",
+        f"- q = $({', '.join(_tex(s) for s in r.q.q)})$",
+        f"- ν = $({', '.join(_tex(s) for s in r.nu)})$",
+        f"- unknown parameters: {', '.join(f'${_tex(u)}$' for u in r.unknown) or 'none'}",
+        f"- known parameters: {', '.join(f'${_tex(u)}$' for u in r.known) or 'none'}",
+        "",
+    ]
+
+    def block(title: str, sym: str, e) -> None:
+        lines.extend([f"## {title}", "", "$$", f"{sym} = {_tex(e)}", "$$", ""])
+
+    block("Constraints (eq. 24)", "A(q)", r.A)
+    block("Inertia (eq. 1, Property 1)", "M(q)", d.M)
+    block("Coriolis, Christoffel form (Property 3)", "V(q, \\dot q)", d.V)
+    block("Gravity", "G(q)", d.G)
+    block("Null space of A (eq. 4)", "S(q)", d.S)
+    block("Reduced inertia (eq. 5)", "\\bar M", d.M_bar)
+    block("Reduced Coriolis (eq. 5)", "\\bar V", d.V_bar)
+    block("Reduced gravity (eq. 5)", "\\bar G", d.G_bar)
+    block("Reduced input matrix (eq. 5)", "\\bar B", d.B_bar)
+    block("Regressor (Property 2'', eq. 8)", "Y", d.Y)
+    lines.extend(["## Parameters p (eq. 8)", ""])
+    for n, e in d.p.items():
+        lines.extend([f"- ${_tex(sp.Symbol(n))} = {_tex(e)}$"])
+    lines.extend(["", "## Kinematic parameters θ (Assumption II.1, eq. 7)", ""])
+    k = d.kinematic
+    for i in range(len(k.sigma0)):
+        lines.append(f"- column {i + 1}: $\\sigma_{{{i + 1}0}} = {_tex(k.sigma0[i].T)}^T$")
+        for name, th, sg in zip(k.names[i], k.theta[i], k.sigma[i], strict=True):
+            lines.append(f"  - ${_tex(sp.Symbol(name))} = {_tex(th)}$, $\\sigma = {_tex(sg.T)}^T$")
+    lines.append("")
+    for title, items in extra_sections:
+        lines.extend([f"## {title}", ""])
+        for sym, e in items:
+            lines.extend(["$$", f"{sym} = {_tex(e)}", "$$", ""])
+    return "\n".join(lines).rstrip() + "\n"

@@ -1,0 +1,70 @@
+"""A fast canonical form for the expressions of the derivation.
+
+Mechanical expressions are rational functions of the parameters and polynomials in sin/cos of the
+coordinates. ``sympy.simplify`` is far too slow for the derivation's budget (well under a second), so
+we use a normal form: sin(a), cos(a) of each coordinate a become symbols s_a, c_a, the numerator and
+denominator are expanded and reduced modulo s_a**2 + c_a**2 - 1 (s_a**2 -> 1 - c_a**2), and the
+quotient is cancelled. Two expressions equal as functions have the same normal form whenever their
+difference lies in that ideal, which is what Lagrangian mechanics of rigid bodies produces.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import sympy as sp
+
+
+def _trig_symbols(expr: sp.Expr, angles: Iterable[sp.Symbol]):
+    fwd: dict[sp.Expr, sp.Symbol] = {}
+    pairs: list[tuple[sp.Symbol, sp.Symbol]] = []
+    for a in angles:
+        if expr.has(sp.sin(a)) or expr.has(sp.cos(a)):
+            s, c = sp.Dummy(f"s_{a}"), sp.Dummy(f"c_{a}")
+            fwd[sp.sin(a)] = s
+            fwd[sp.cos(a)] = c
+            pairs.append((s, c))
+    return fwd, pairs
+
+
+def _reduce_poly(num: sp.Expr, pairs) -> sp.Expr:
+    num = sp.expand(num)
+    for s, c in pairs:
+        terms = []
+        changed = False
+        for t in sp.Add.make_args(num):
+            k = sp.degree(t, s) if t.has(s) else 0
+            if k >= 2:
+                changed = True
+                t = sp.expand(t / s**k * s ** (k % 2) * (1 - c**2) ** (k // 2))
+            terms.append(t)
+        if changed:
+            num = sp.expand(sp.Add(*terms))
+    return num
+
+
+def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
+    """Normal form of ``expr`` modulo sin(a)**2 + cos(a)**2 = 1 for each angle a (see module doc)."""
+    expr = sp.sympify(expr)
+    if expr.is_number or not expr.free_symbols:
+        return sp.nsimplify(expr) if expr.is_Float else expr
+    fwd, pairs = _trig_symbols(expr, angles)
+    e = expr.xreplace(fwd) if fwd else expr
+    num, den = sp.fraction(sp.together(e))
+    num = _reduce_poly(num, pairs)
+    den = _reduce_poly(den, pairs)
+    if num == 0:
+        return sp.S.Zero
+    out = sp.cancel(num / den) if den != 1 else num
+    if fwd:
+        out = out.xreplace({v: k for k, v in fwd.items()})
+    return out
+
+
+def trig_normal_matrix(m: sp.Matrix, angles: Iterable[sp.Symbol]) -> sp.Matrix:
+    angles = tuple(angles)
+    return m.applyfunc(lambda e: trig_normal(e, angles))
+
+
+def is_zero(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> bool:
+    return trig_normal(expr, angles) == 0
