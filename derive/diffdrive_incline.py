@@ -6,7 +6,7 @@ the gravity terms to the regressor and adapts their coefficients.
 """
 
 import sympy as sp
-from diffdrive import A, B, T, c, controller, d, m_c, m_w, phi, q, x
+from diffdrive import A, B, T, c, d, m_c, m_w, phi, q, x
 from diffdrive import robot as flat
 
 from nhcodegen.model import Robot

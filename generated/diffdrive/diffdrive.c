@@ -262,7 +262,7 @@ int diffdrive_nu_c_dot(const diffdrive_real* q, const diffdrive_real* q_dot, con
   const diffdrive_real* arg[7];
   diffdrive_real* res[1];
   casadi_int iw[1];
-  diffdrive_real w[101];
+  diffdrive_real w[34];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = q_r;
@@ -334,7 +334,7 @@ int diffdrive_tau(const diffdrive_real* q, const diffdrive_real* q_dot, const di
   const diffdrive_real* arg[10];
   diffdrive_real* res[1];
   casadi_int iw[1];
-  diffdrive_real w[107];
+  diffdrive_real w[42];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = nu;
@@ -388,7 +388,7 @@ int diffdrive_p_hat_dot(const diffdrive_real* q, const diffdrive_real* q_dot, co
   const diffdrive_real* arg[8];
   diffdrive_real* res[1];
   casadi_int iw[1];
-  diffdrive_real w[111];
+  diffdrive_real w[37];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = nu;
@@ -439,7 +439,7 @@ int diffdrive_closed_loop_rhs(const diffdrive_real* x, const diffdrive_real* ref
   const diffdrive_real* arg[3];
   diffdrive_real* res[1];
   casadi_int iw[1];
-  diffdrive_real w[123];
+  diffdrive_real w[48];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;
@@ -461,7 +461,7 @@ int diffdrive_closed_loop_outputs(const diffdrive_real* x, const diffdrive_real*
   const diffdrive_real* arg[3];
   diffdrive_real* res[1];
   casadi_int iw[1];
-  diffdrive_real w[119];
+  diffdrive_real w[52];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;

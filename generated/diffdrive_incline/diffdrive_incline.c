@@ -262,7 +262,7 @@ int diffdrive_incline_nu_c_dot(const diffdrive_incline_real* q, const diffdrive_
   const diffdrive_incline_real* arg[7];
   diffdrive_incline_real* res[1];
   casadi_int iw[1];
-  diffdrive_incline_real w[101];
+  diffdrive_incline_real w[34];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = q_r;
@@ -334,7 +334,7 @@ int diffdrive_incline_tau(const diffdrive_incline_real* q, const diffdrive_incli
   const diffdrive_incline_real* arg[10];
   diffdrive_incline_real* res[1];
   casadi_int iw[1];
-  diffdrive_incline_real w[107];
+  diffdrive_incline_real w[42];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = nu;
@@ -388,7 +388,7 @@ int diffdrive_incline_p_hat_dot(const diffdrive_incline_real* q, const diffdrive
   const diffdrive_incline_real* arg[8];
   diffdrive_incline_real* res[1];
   casadi_int iw[1];
-  diffdrive_incline_real w[111];
+  diffdrive_incline_real w[39];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = nu;
@@ -439,7 +439,7 @@ int diffdrive_incline_closed_loop_rhs(const diffdrive_incline_real* x, const dif
   const diffdrive_incline_real* arg[3];
   diffdrive_incline_real* res[1];
   casadi_int iw[1];
-  diffdrive_incline_real w[123];
+  diffdrive_incline_real w[48];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;
@@ -461,7 +461,7 @@ int diffdrive_incline_closed_loop_outputs(const diffdrive_incline_real* x, const
   const diffdrive_incline_real* arg[3];
   diffdrive_incline_real* res[1];
   casadi_int iw[1];
-  diffdrive_incline_real w[119];
+  diffdrive_incline_real w[52];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;

@@ -262,7 +262,7 @@ int unicycle_nu_c_dot(const unicycle_real* q, const unicycle_real* q_dot, const 
   const unicycle_real* arg[7];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[17];
+  unicycle_real w[19];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = q_r;
@@ -388,7 +388,7 @@ int unicycle_p_hat_dot(const unicycle_real* q, const unicycle_real* q_dot, const
   const unicycle_real* arg[8];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[24];
+  unicycle_real w[20];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = nu;
@@ -439,7 +439,7 @@ int unicycle_closed_loop_rhs(const unicycle_real* x, const unicycle_real* ref, c
   const unicycle_real* arg[3];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[26];
+  unicycle_real w[25];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;
@@ -461,7 +461,7 @@ int unicycle_closed_loop_outputs(const unicycle_real* x, const unicycle_real* re
   const unicycle_real* arg[3];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[30];
+  unicycle_real w[28];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;

@@ -72,7 +72,7 @@ def _check_symbols(name: str, expr, allowed: set, robot) -> None:
 def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     r = D.robot
     n_nu = len(r.nu)
-    q, dq = sp.Matrix(r.q.q), sp.Matrix(r.q.dq)
+    dq = sp.Matrix(r.q.dq)
     gains = {str(g): g for g in K.gains}
     for g in GAIN_NAMES:
         if g not in gains:
@@ -109,7 +109,6 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
         return nu_c.jacobian(sp.Matrix(list(syms))) * sp.Matrix(rates)
 
     nu_c_dot = jac(r.q.q, dq) + jac(K.q_r, K.q_r_dot) + jac(K.a_hat, K.T) + jac(K.u_r, K.u_r_dot)
-    nu_c_dot = nu_c_dot.applyfunc(sp.expand)
     nu_c_sym = tuple(sp.Symbol(f"{s}_c") for s in r.nu_names)
     nu_c_dot_sym = tuple(sp.Symbol(f"{s}_c_dot") for s in r.nu_names)
     sub = {**dict(zip(r.nu, nu_c_sym, strict=True)), **dict(zip(r.nu_dot, nu_c_dot_sym, strict=True))}

@@ -1,0 +1,75 @@
+"""Python backend against C backend against a direct CasADi evaluation, every function of every robot."""
+
+import numpy as np
+import pytest
+from conftest import ROBOTS
+
+import nhcodegen
+from nhcodegen.codegen.to_casadi import casadi_function
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_python_c_casadi_agree(results, name):
+    spec = results[name].spec
+    py, c = nhcodegen.load(name, "python"), nhcodegen.load(name, "c")
+    rng = np.random.default_rng(3)
+    assert set(py.FUNCTIONS) == {f.name for f in spec.functions} == set(c.FUNCTIONS)
+    for f in spec.functions:
+        cf = casadi_function(f)
+        for _ in range(20):
+            args = [rng.uniform(0.2, 2.0, g.size) for g in f.inputs]
+            want = np.array(cf(*args)).ravel()
+            a = np.asarray(getattr(py, f.name)(*args)).ravel()
+            b = np.asarray(getattr(c, f.name)(*args)).ravel()
+            scale = np.maximum(np.abs(want), 1.0)
+            assert np.all(np.abs(a - want) <= 1e-12 * scale), (f.name, a, want)
+            assert np.all(np.abs(b - want) <= 1e-12 * scale), (f.name, b, want)
+        # the batch entry points agree with the scalar ones
+        batch = [rng.uniform(0.2, 2.0, (7, g.size)) for g in f.inputs]
+        pb, cb = getattr(py, f.name)(*batch), getattr(c, f.name)(*batch)
+        sc = np.array([getattr(py, f.name)(*[b[k] for b in batch]) for k in range(7)])
+        np.testing.assert_allclose(pb, sc, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(cb, sc, rtol=1e-12, atol=1e-14)
+
+
+def test_contract_names():
+    for backend in ("python", "c"):
+        g = nhcodegen.load("diffdrive", backend)
+        assert g.STATE_NAMES == ("x", "y", "phi", "theta_r", "theta_l", "nu1", "nu2", "x_r", "y_r", "phi_r",
+                                 "a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat",
+                                 "p1_hat", "p2_hat", "p3_hat")
+        assert g.REF_NAMES == ("v_r", "w_r", "v_r_dot", "w_r_dot")
+        assert g.PARAM_NAMES == ("b", "d", "r", "m_c", "m_w", "I_c", "I_w", "I_m", "K1", "K2", "K3", "k_d",
+                                 "gamma1", "gamma2", "gamma", "lambda", "delta")
+        for fn in ("S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "nu_c", "nu_c_dot", "dV1_dq", "tau",
+                   "a_hat_dot", "theta_hat_dot", "p_hat_dot", "closed_loop_rhs"):
+            assert callable(getattr(g, fn))
+
+
+def test_python_module_imports_only_numpy_and_math():
+    import ast
+    from pathlib import Path
+
+    import generated.diffdrive as mod
+
+    tree = ast.parse(Path(mod.__file__).read_text())
+    imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imported |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert imported == {"math", "numpy"}
+
+
+def test_docstrings_give_equation_and_argument_order():
+    import generated.diffdrive as g
+
+    assert "(eqs. 13, 52)" in g.tau.__doc__
+    assert "q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]" in g.tau.__doc__
+    assert "(eqs. 46-47)" in g.a_hat_dot.__doc__
+
+
+def test_bad_shapes_are_named():
+    g = nhcodegen.load("diffdrive")
+    with pytest.raises(ValueError, match="closed_loop_rhs: argument 'x' has 3 entries, expected 19"):
+        g.closed_loop_rhs([1.0, 2.0, 3.0], np.zeros(4), np.ones(17))
+    c = nhcodegen.load("diffdrive", "c")
+    with pytest.raises(ValueError, match="argument 'ref' has shape \\(3,\\)"):
+        c.closed_loop_rhs(np.zeros(19), np.zeros(3), np.ones(17))

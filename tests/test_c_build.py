@@ -1,0 +1,56 @@
+"""The generated C builds under strict flags, as float, standalone with its Makefile, and runs clean
+under AddressSanitizer and UndefinedBehaviorSanitizer."""
+
+import shutil
+import subprocess
+
+import pytest
+from conftest import ROBOTS, ROOT
+
+CC = shutil.which("cc") or shutil.which("gcc")
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
+STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
+MAIN = ROOT / "tests" / "c" / "closed_loop_main.c"
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_strict_compile(name, real, tmp_path):
+    src = ROOT / "generated" / name / f"{name}.c"
+    subprocess.run([CC, *STRICT, f"-D{name}_real={real}", "-O1", "-c", str(src), "-o", str(tmp_path / "x.o")],
+                   check=True, capture_output=True, text=True)
+
+
+def _run(flags, tmp_path, real="double"):
+    d = ROOT / "generated" / "diffdrive"
+    exe = tmp_path / "main"
+    # the test driver uses M_PI: POSIX, not C99
+    proc = subprocess.run([CC, *STRICT, "-D_DEFAULT_SOURCE", f"-Ddiffdrive_real={real}", *flags, f"-I{d}",
+                           str(MAIN), str(d / "diffdrive.c"), "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    run = subprocess.run([str(exe)], capture_output=True, text=True, env={"UBSAN_OPTIONS": "halt_on_error=1",
+                                                                           "ASAN_OPTIONS": "detect_leaks=1"})
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert run.stdout.startswith("ok "), run.stdout
+    assert "runtime error" not in run.stderr, run.stderr
+    return run.stdout
+
+
+def test_closed_loop_runs_under_sanitizers(tmp_path):
+    out = _run(["-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer"], tmp_path)
+    plain = _run(["-O2"], tmp_path)
+    assert out == plain
+
+
+def test_float_build_runs(tmp_path):
+    out = _run(["-O2"], tmp_path, real="float")
+    assert out.startswith("ok ")
+
+
+def test_standalone_makefile(tmp_path):
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    d = tmp_path / "lib"
+    shutil.copytree(ROOT / "generated" / "diffdrive", d, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
+    subprocess.run(["make", "-s"], cwd=d, check=True, capture_output=True)
+    assert (d / "libdiffdrive.so").exists() and (d / "libdiffdrive.a").exists()

@@ -1,0 +1,57 @@
+"""Each assumption of Theorem III.1 stops a deliberately broken controller description with its name."""
+
+import dataclasses
+
+import pytest
+import sympy as sp
+from test_bad_models import dd, diffdrive
+
+from nhcodegen.errors import ControllerError, ModelError
+from nhcodegen.pipeline import run
+
+K = dd.controller
+
+
+def expect(controller, *fragments, robot=None):
+    with pytest.raises(ModelError) as info:
+        run(robot or dd.robot, controller)
+    msg = str(info.value)
+    for f in fragments:
+        assert f in msg, msg
+    return info.value
+
+
+def test_assumption_III3_dV1_dq_with_unknown():
+    bad = dataclasses.replace(K, V1=K.V1 + dd.e1**2 / dd.r)
+    err = expect(bad, "dV1/dq contains the unknown parameter(s) r", "Assumption III.3")
+    assert isinstance(err, ControllerError)
+
+
+def test_assumption_III1_nu_c_uses_unknown():
+    bad = dataclasses.replace(K, nu_c=K.nu_c * dd.b)
+    expect(bad, "nu_c contains the unknown parameter(s) b", "Assumption III.1")
+
+
+def test_update_law_uses_unknown():
+    bad = dataclasses.replace(K, T=K.T + sp.Matrix([dd.m_c, 0]))
+    expect(bad, "the update law T contains the unknown parameter(s) m_c")
+
+
+def test_assumption_III2_B_bar_unknown_with_controller():
+    robot = diffdrive(B=sp.Matrix([[0, 0], [0, 0], [0, 0], [dd.r, 0], [0, 1]]))
+    expect(K, "B_bar contains the unknown parameter(s) r", "Assumption III.2", robot=robot)
+
+
+def test_missing_backstepping_gain():
+    gains = {k: v for k, v in K.gains.items() if str(k) != "k_d"}
+    expect(dataclasses.replace(K, gains=gains), "the gains lack 'k_d'")
+
+
+def test_shape_mismatches():
+    expect(dataclasses.replace(K, T=K.T[:1, :]), "T has 1 rows, expected one per estimate (2)")
+    expect(dataclasses.replace(K, nu_c=K.nu_c[:1, :]), "nu_c has shape (1, 1), expected (2, 1)")
+    expect(dataclasses.replace(K, a=K.a[:1]), "1 true values a for 2 estimates a_hat")
+
+
+def test_undeclared_symbol_in_nu_c():
+    expect(dataclasses.replace(K, nu_c=K.nu_c + sp.Matrix([sp.Symbol("zeta"), 0])), "undeclared symbol(s) zeta")

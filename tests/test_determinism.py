@@ -1,0 +1,55 @@
+"""make derive is deterministic (across runs and PYTHONHASHSEED) and the committed generated/ is fresh."""
+
+import json
+import os
+import subprocess
+import sys
+
+import sympy as sp
+from conftest import ROBOTS, ROOT
+
+
+def _derive(out, seed):
+    env = {**os.environ, "PYTHONHASHSEED": str(seed)}
+    subprocess.run([sys.executable, "-m", "nhcodegen.cli", "derive", "-q", "--out", str(out)], cwd=ROOT, env=env,
+                   check=True, capture_output=True)
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def test_two_runs_with_different_hash_seeds_are_identical_and_match_committed(tmp_path):
+    a = _derive(tmp_path / "a", 0)
+    b = _derive(tmp_path / "b", 4242)
+    assert a.keys() == b.keys()
+    assert [k for k in a if a[k] != b[k]] == []
+    committed = {str(p.relative_to(ROOT / "generated")): p.read_bytes()
+                 for p in sorted((ROOT / "generated").rglob("*")) if p.is_file() and "__pycache__" not in p.parts}
+    stale = sorted(set(a) ^ set(committed)) + [k for k in a if k in committed and a[k] != committed[k]]
+    assert stale == [], f"generated/ is stale, run `make derive`: {stale}"
+
+
+def test_no_timestamps_in_generated():
+    for name in ROBOTS:
+        for p in (ROOT / "generated" / name).iterdir():
+            text = p.read_text()
+            assert "2026-" not in text and "2025-" not in text, p
+
+
+def test_derivation_json_round_trips(results):
+    for name, res in results.items():
+        data = json.loads((ROOT / "generated" / name / "derivation.json").read_text())
+        D = res.derivation
+        names = data["q"] + data["q_dot"] + data["nu"] + data["nu_dot"] + list(data["parameters"])
+        loc = {n: sp.Symbol(n) for n in names}
+
+        def back(s, loc=loc):
+            return sp.sympify(s, locals=loc)
+
+        for key, obj in [("S", D.S), ("M", D.M), ("V", D.V), ("M_bar", D.M_bar), ("V_bar", D.V_bar),
+                         ("G_bar", D.G_bar), ("B_bar", D.B_bar), ("Y", D.Y)]:
+            m = sp.Matrix([[back(s) for s in row] for row in data[key]]) if data[key] else sp.zeros(*obj.shape)
+            assert (m - obj).applyfunc(sp.expand) == sp.zeros(*obj.shape), (name, key)
+        for n, e in D.p.items():
+            assert sp.simplify(back(data["p"][n]) - e) == 0
+        for n, e in D.theta.items():
+            assert sp.simplify(back(data["theta"][n]) - e) == 0
+        assert data["unknown"] == [str(u) for u in D.robot.unknown]
