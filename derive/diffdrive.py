@@ -83,7 +83,7 @@ controller = KinematicController(
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
                "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53",
-               "dV1_dq": "after eq. 55"},
+               "dV1_dq": "after eq. 55", "a": "eq. 40"},
     units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
            "w_r_dot": "rad/s^2"},
 )

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 909b2dcf4cc136d2
+Model inputs digest: cf109fbb2bb3f444
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,10 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive"
-DIGEST = "909b2dcf4cc136d2"
+DIGEST = "cf109fbb2bb3f444"
 
 Q_NAMES = ("x", "y", "phi", "theta_r", "theta_l",)
 
@@ -41,6 +41,8 @@ REF_NAMES = ("v_r", "w_r", "v_r_dot", "w_r_dot",)
 PARAM_NAMES = ("b", "d", "r", "m_c", "m_w", "I_c", "I_w", "I_m", "K1", "K2", "K3", "k_d", "gamma1", "gamma2", "gamma", "lambda", "delta",)
 
 A_NAMES = ("a1_hat", "a2_hat",)
+
+ESTIMATE_NAMES = ("a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "nu1_c", "nu2_c", "tau_r", "tau_l", "V2",)
 
@@ -114,6 +116,7 @@ FUNCTIONS = {
     "tau": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 3), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )), (2, 1), "eqs. 13, 52"),
     "theta_hat_dot": (((("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )), (4, 1), "eqs. 15, 54-55"),
     "p_hat_dot": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )), (3, 1), "eqs. 16, 53"),
+    "a_true": (((("physical", 8), )), (2, 1), "eq. 40"),
     "V1": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 8), ("design", 9), )), (1, 1), "eq. 44"),
     "closed_loop_rhs": (((("x", 19), ("ref", 4), ("params", 17), )), (19, 1), "eqs. 4-5, 13-16"),
     "closed_loop_outputs": (((("x", 19), ("ref", 4), ("params", 17), )), (8, 1), "eqs. 13, 17"),
@@ -138,6 +141,7 @@ OPERATION_COUNTS = {
     "tau": 169,
     "theta_hat_dot": 49,
     "p_hat_dot": 142,
+    "a_true": 2,
     "V1": 35,
     "closed_loop_rhs": 274,
     "closed_loop_outputs": 291,
@@ -2777,6 +2781,44 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
     design = _as_list(design, 9, "p_hat_dot", "design")
     return _np.array(_p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design))
+
+
+def _a_true_scalar(physical):
+    o = [0.0] * 2
+    w0 = physical[2]
+    w1 = 1.0 / w0
+    o[0] = w1
+    w1 = physical[0]
+    w1 = w1 / w0
+    o[1] = w1
+    return o
+
+
+def _a_true_numpy(physical):
+    o = _np.empty((physical.shape[0], 2))
+    w0 = physical[:, 2]
+    w1 = 1.0 / w0
+    o[:, 0] = w1
+    w1 = physical[:, 0]
+    w1 = w1 / w0
+    o[:, 1] = w1
+    return o
+
+
+def a_true(physical):
+    """the true values a that a_hat estimates (eq. 40)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        physical (8): true physical parameters [b, d, r, m_c, m_w, I_c, I_w, I_m]
+
+
+    Returns: array of shape (2,), [a1_hat, a2_hat]
+    """
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
+        return _a_true_numpy(physical).reshape((_n, 2))
+    physical = _as_list(physical, 8, "a_true", "physical")
+    return _np.array(_a_true_scalar(physical))
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):

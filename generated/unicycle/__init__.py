@@ -13,7 +13,7 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
 DIGEST = "8e556f722a3bbff8"
@@ -41,6 +41,8 @@ REF_NAMES = ("v_r", "w_r", "v_r_dot", "w_r_dot",)
 PARAM_NAMES = ("m", "I", "K1", "K2", "K3", "k_d", "gamma", "lambda",)
 
 A_NAMES = ()
+
+ESTIMATE_NAMES = ("p1_hat", "p2_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "v_c", "w_c", "F", "M_z", "V2",)
 
@@ -90,6 +92,7 @@ FUNCTIONS = {
     "tau": (((("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "eq. 13"),
     "theta_hat_dot": (((("q", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )), (0, 1), "eq. 15"),
     "p_hat_dot": (((("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "eq. 16"),
+    "a_true": (((("physical", 2), )), (0, 1), "eq. 10"),
     "V1": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6), )), (1, 1), "eq. 12"),
     "closed_loop_rhs": (((("x", 10), ("ref", 4), ("params", 8), )), (10, 1), "eqs. 4-5, 13-16"),
     "closed_loop_outputs": (((("x", 10), ("ref", 4), ("params", 8), )), (8, 1), "eqs. 13, 17"),
@@ -114,6 +117,7 @@ OPERATION_COUNTS = {
     "tau": 94,
     "theta_hat_dot": 0,
     "p_hat_dot": 78,
+    "a_true": 0,
     "V1": 20,
     "closed_loop_rhs": 110,
     "closed_loop_outputs": 121,
@@ -1635,6 +1639,32 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
     design = _as_list(design, 6, "p_hat_dot", "design")
     return _np.array(_p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design))
+
+
+def _a_true_scalar(physical):
+    o = [0.0] * 0
+    return o
+
+
+def _a_true_numpy(physical):
+    o = _np.empty((physical.shape[0], 0))
+    return o
+
+
+def a_true(physical):
+    """the true values a that a_hat estimates (eq. 10)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        physical (2): true physical parameters [m, I]
+
+
+    Returns: array of shape (0,)
+    """
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (2, ), "a_true", ("physical", ))
+        return _a_true_numpy(physical).reshape((_n, 0))
+    physical = _as_list(physical, 2, "a_true", "physical")
+    return _np.array(_a_true_scalar(physical))
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):

@@ -411,6 +411,26 @@ int unicycle_p_hat_dot_batch(long n, const unicycle_real* q, long stride_q, cons
 }
 
 
+int unicycle_a_true(const unicycle_real* physical, unicycle_real* out) {
+  const unicycle_real* arg[1];
+  unicycle_real* res[1];
+  casadi_int iw[1];
+  unicycle_real w[1];
+  arg[0] = physical;
+  res[0] = out;
+  return unicycle_cs_a_true(arg, res, iw, w, 0);
+}
+
+int unicycle_a_true_batch(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  long k;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_a_true(physical + k * stride_physical, out + k * 0);
+    if (rc) return rc;
+  }
+  return 0;
+}
+
+
 int unicycle_V1(const unicycle_real* q, const unicycle_real* q_r, const unicycle_real* a_hat, const unicycle_real* physical, const unicycle_real* design, unicycle_real* out) {
   const unicycle_real* arg[5];
   unicycle_real* res[1];
@@ -503,23 +523,28 @@ int unicycle_V2_batch(long n, const unicycle_real* x, long stride_x, const unicy
 
 
 int unicycle_rk4_step(const unicycle_real* x, const unicycle_real* ref0, const unicycle_real* ref_mid,
-                     const unicycle_real* ref1, const unicycle_real* params, unicycle_real dt, unicycle_real* x_next) {
+                     const unicycle_real* ref1, const unicycle_real* params, unicycle_real dt,
+                     const unicycle_real* hold, unicycle_real* x_next) {
   unicycle_real k1[10], k2[10], k3[10], k4[10], tmp[10];
   const unicycle_real h = dt / 2;
   int i;
   unicycle_closed_loop_rhs(x, ref0, params, k1);
+  if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k1[i] = 0;
   for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k1[i];
   unicycle_closed_loop_rhs(tmp, ref_mid, params, k2);
+  if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k2[i] = 0;
   for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k2[i];
   unicycle_closed_loop_rhs(tmp, ref_mid, params, k3);
+  if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k3[i] = 0;
   for (i = 0; i < 10; ++i) tmp[i] = x[i] + dt * k3[i];
   unicycle_closed_loop_rhs(tmp, ref1, params, k4);
+  if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k4[i] = 0;
   for (i = 0; i < 10; ++i) x_next[i] = x[i] + dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
   return 0;
 }
 
 long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const unicycle_real* params,
-                      unicycle_real dt, long n_steps, long stride, unicycle_real* out) {
+                      unicycle_real dt, long n_steps, long stride, const unicycle_real* hold, unicycle_real* out) {
   unicycle_real x[10], xn[10];
   long k, row = 0;
   int i;
@@ -527,7 +552,7 @@ long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const 
   for (i = 0; i < 10; ++i) x[i] = out[i] = x0[i];
   for (k = 0; k < n_steps; ++k) {
     const unicycle_real* r = ref + 2 * k * 4;
-    unicycle_rk4_step(x, r, r + 4, r + 2 * 4, params, dt, xn);
+    unicycle_rk4_step(x, r, r + 4, r + 2 * 4, params, dt, hold, xn);
     for (i = 0; i < 10; ++i) x[i] = xn[i];
     if ((k + 1) % stride == 0) {
       ++row;

@@ -43,6 +43,8 @@ extern "C" {
 #define UNICYCLE_N_PARAM 8
 /* A_NAMES:  */
 #define UNICYCLE_N_A 0
+/* ESTIMATE_NAMES: 0 p1_hat, 1 p2_hat */
+#define UNICYCLE_N_ESTIMATE 2
 /* OUTPUT_NAMES: 0 e1, 1 e2, 2 e3, 3 v_c, 4 w_c, 5 F [N], 6 M_z [N m], 7 V2 */
 #define UNICYCLE_N_OUTPUT 8
 
@@ -319,6 +321,16 @@ int unicycle_p_hat_dot(const unicycle_real* q, const unicycle_real* q_dot, const
  * row k of the output is written at out[k * 2]. */
 int unicycle_p_hat_dot_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
 
+/* the true values a that a_hat estimates (eq. 10)
+ *   physical[2]: true physical parameters: 0 m [kg], 1 I [kg m^2]
+
+ *   out[0]: 0 entries
+ */
+int unicycle_a_true(const unicycle_real* physical, unicycle_real* out);
+/* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
+ * row k of the output is written at out[k * 0]. */
+int unicycle_a_true_batch(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+
 /* Lyapunov function of the kinematic controller (needs the true parameters) (eq. 12)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
 
@@ -381,16 +393,20 @@ int unicycle_V2_batch(long n, const unicycle_real* x, long stride_x, const unicy
 
 
 /* One classical RK4 step of closed_loop_rhs (fixed step dt):
- *   x[10] -> x_next[10], with the reference inputs ref0, ref_mid, ref1 [4] at t, t + dt/2, t + dt. */
+ *   x[10] -> x_next[10], with the reference inputs ref0, ref_mid, ref1 [4] at t, t + dt/2, t + dt;
+ *   hold: NULL, or 10 flags: entries with a non-zero flag have their rate set to zero
+ *         (e.g. the estimates, to run the controller with adaptation off). */
 int unicycle_rk4_step(const unicycle_real* x, const unicycle_real* ref0, const unicycle_real* ref_mid,
-                     const unicycle_real* ref1, const unicycle_real* params, unicycle_real dt, unicycle_real* x_next);
+                     const unicycle_real* ref1, const unicycle_real* params, unicycle_real dt,
+                     const unicycle_real* hold, unicycle_real* x_next);
 
 /* The whole fixed-step RK4 run from x0 over n_steps steps of dt.
  *   ref: (2 n_steps + 1) x 4, the reference inputs at t0 + k dt / 2, k = 0 .. 2 n_steps;
+ *   hold: NULL, or 10 flags, as for rk4_step: flagged entries keep their initial value;
  *   out: (n_steps / stride + 1) x 10, the state at steps 0, stride, 2 stride, ... (caller-provided).
- * Returns 0, or -(k + 1) if the state became non-finite at step k (out is filled up to there). */
+ * Returns 0, or -k if the state became non-finite at step k (out is filled up to there). */
 long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const unicycle_real* params,
-                      unicycle_real dt, long n_steps, long stride, unicycle_real* out);
+                      unicycle_real dt, long n_steps, long stride, const unicycle_real* hold, unicycle_real* out);
 
 #ifdef __cplusplus
 }

@@ -96,6 +96,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "")
             "REF_NAMES": tuple(public_name(s) for s in (*K.u_r, *K.u_r_dot)),
             "PARAM_NAMES": tuple(public_name(s) for s in _params(D, C)),
             "A_NAMES": tuple(str(s) for s in K.a_hat),
+            "ESTIMATE_NAMES": tuple(str(s) for s in (*K.a_hat, *C.theta_hat_flat, *C.p_hat)),
             "OUTPUT_NAMES": _output_names(D, C),
         })
         values["DESIGN_DEFAULTS"] = {public_name(k): v for k, v in K.gains.items()}
@@ -172,6 +173,8 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
             "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(b_nu_c, b_nu_c_dot),
             output_names=tuple(f"{s}_dot" for s in C.p_hat),
         ),
+        FunctionSpec("a_true", (physical,), _col(K.a), "the true values a that a_hat estimates", eq.get("a", "eq. 10"),
+                     output_names=tuple(str(s) for s in K.a_hat)),
         FunctionSpec("V1", (q, q_r, a_hat, physical, design), sp.Matrix([K.V1]),
                      "Lyapunov function of the kinematic controller (needs the true parameters)", eq.get("V1", "eq. 12")),
     ]

@@ -106,18 +106,24 @@ class CModel:
         if "closed_loop_rhs" in mod.FUNCTIONS:
             self._sim = getattr(self._lib, f"{robot}_simulate")
             self._sim.restype = ctypes.c_long
-            self._sim.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P]
+            self._sim.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P, _P]
 
-    def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1) -> np.ndarray:
-        """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows)."""
+    def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None) -> np.ndarray:
+        """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows).
+
+        ``hold``: optional boolean mask of state entries kept at their initial value."""
         nx, nr = len(self.STATE_NAMES), len(self.REF_NAMES)
         x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(nx)
         ref = np.ascontiguousarray(ref_samples, dtype=np.float64).reshape(2 * n_steps + 1, nr)
         params = np.ascontiguousarray(params, dtype=np.float64).reshape(len(self.PARAM_NAMES))
         stride = max(1, int(stride))
         out = np.empty((n_steps // stride + 1, nx))
+        hold_p = None
+        if hold is not None:
+            hold_a = np.ascontiguousarray(hold, dtype=np.float64).reshape(nx)
+            hold_p = hold_a.ctypes.data_as(_P)
         rc = self._sim(x0.ctypes.data_as(_P), ref.ctypes.data_as(_P), params.ctypes.data_as(_P), float(dt),
-                       int(n_steps), stride, out.ctypes.data_as(_P))
+                       int(n_steps), stride, hold_p, out.ctypes.data_as(_P))
         if rc < 0:
             raise FloatingPointError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
         return out

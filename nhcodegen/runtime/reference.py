@@ -23,6 +23,7 @@ class PaperReference:
     radius 1.5 m (right, then left), stop at 35 s, accelerate into a straight line again."""
 
     radius: float = 1.5
+    breakpoints: tuple[float, ...] = (5.0, 20.0, 25.0, 30.0, 35.0, 40.0)
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)

@@ -27,7 +27,7 @@ int main(void) {
     ref[k * 4 + 2] = 0.25 * M_PI / 5 * sin(M_PI * t / 5);
     ref[k * 4 + 3] = 0;
   }
-  rc = diffdrive_simulate(x0, ref, params, 0.001, NSTEPS, 100, out);
+  rc = diffdrive_simulate(x0, ref, params, 0.001, NSTEPS, 100, NULL, out);
   if (rc != 0) { printf("simulate failed: %ld\n", rc); return 1; }
   for (i = 0; i < DIFFDRIVE_N_STATE; ++i) {
     if (!isfinite(out[(NSTEPS / 100) * DIFFDRIVE_N_STATE + i])) { printf("non-finite state %d\n", i); return 1; }

@@ -1,0 +1,113 @@
+"""The ``nhcodegen simulate`` command: run, then write trajectory.csv, metrics.json and the figures.
+
+All files are written to a temporary folder first and moved into --out only when every one of them
+is complete, so a bad input or a failed run leaves no partial output.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from nhcodegen.runtime.metrics import true_estimates
+from nhcodegen.runtime.scenario import Scenario, load_scenario
+from nhcodegen.runtime.simulate import SimulationResult, simulate
+
+COMPARE_SEGMENTS = ((0.0, 25.0, "straight [0, 25)"), (25.0, 35.0, "S-curve [25, 35)"), (35.0, None, "straight [35, end]"))
+
+
+def comparison_runs(sc: Scenario, **kw) -> dict[str, SimulationResult]:
+    """(a) exact parameters, adaptation off; (b) the initial (wrong) estimates, adaptation off; (c) adaptive."""
+    from nhcodegen.runtime.loader import load
+
+    model = load(sc.robot, "python")
+    truth = true_estimates(model, sc.params())
+    exact = sc.with_(initial={**sc.initial, **truth}, adaptation=False)
+    return {
+        "(a) exact parameters, adaptation off": simulate(exact, **kw),
+        "(b) wrong parameters, adaptation off": simulate(sc.with_(adaptation=False), **kw),
+        "(c) adaptive (the paper)": simulate(sc.with_(adaptation=True), **kw),
+    }
+
+
+def comparison_table(runs: dict[str, SimulationResult]) -> tuple[dict, str]:
+    data: dict = {}
+    for label, res in runs.items():
+        row = {}
+        for lo, hi, seg in COMPARE_SEGMENTS:
+            hi_v = res.t[-1] if hi is None else hi
+            sel = (res.t >= lo) & ((res.t <= hi_v) if hi is None else (res.t < hi_v))
+            if sel.any():
+                e = res.e[sel]
+                row[seg] = {f"e{i + 1}": float(np.sqrt(np.mean(e[:, i] ** 2))) for i in range(3)}
+        data[label] = row
+    segs = [s for _, _, s in COMPARE_SEGMENTS if any(s in r for r in data.values())]
+    head = "| run | " + " | ".join(f"RMS e1, e2, e3 on {s}" for s in segs) + " |"
+    lines = [head, "|" + "---|" * (len(segs) + 1)]
+    for label, row in data.items():
+        cells = [", ".join(f"{row[s][k]:.4f}" for k in ("e1", "e2", "e3")) if s in row else "" for s in segs]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return data, "\n".join(lines) + "\n"
+
+
+def _summary(res: SimulationResult, out: Path) -> str:
+    m = res.metrics
+    lines = [f"{res.scenario.name}: {res.t[-1]:g} s simulated ({res.backend}, {res.method}) in {res.wall_time:.3f} s",
+             f"  final errors      e1 = {m['final']['e1']:+.2e} m, e2 = {m['final']['e2']:+.2e} m, "
+             f"e3 = {m['final']['e3']:+.2e} rad"]
+    for seg, v in m["segments"].items():
+        lines.append(f"  RMS on {seg:<9}  e1 = {v['rms']['e1']:.4f}, e2 = {v['rms']['e2']:.4f}, e3 = {v['rms']['e3']:.4f}")
+    lines.append(f"  V2                {m['V2']['initial']:.4g} -> {m['V2']['final']:.4g}, "
+                 f"largest increase between samples {m['V2']['max_increase_between_samples']:.2e}")
+    if "a2_hat" in m:
+        a = m["a2_hat"]
+        verdict = "holds" if a["holds"] else "VIOLATED"
+        lines.append(f"  min a2_hat        {a['min']:.4f} (eq. 51 bound {a['bound_eq51']:.4f}: {verdict})")
+    est = ", ".join(f"{k} {v['final']:.4g} ({v['true']:.4g})" for k, v in m["estimates"].items())
+    lines.append(f"  estimates (true)  {est}")
+    lines.append(f"  written to {out}/")
+    return "\n".join(lines)
+
+
+def write_outputs(out: Path, files: dict[str, object]) -> None:
+    """Move the finished files into ``out``; nothing is written there until all exist."""
+    out.mkdir(parents=True, exist_ok=True)
+    for name, src in files.items():
+        os.replace(src, out / name)
+
+
+def simulate_command(args) -> int:
+    sc = load_scenario(args.scenario)
+    out = Path(args.out)
+    kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
+              progress=True)
+    res = simulate(sc, **kw)
+    parent = out.parent if out.parent.exists() else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
+    try:
+        files = {"trajectory.csv": res.to_csv(tmp / "trajectory.csv")}
+        metrics = dict(res.metrics)
+        if args.compare:
+            runs = comparison_runs(sc, **{**kw, "progress": False})
+            data, table = comparison_table(runs)
+            metrics["comparison"] = data
+            (tmp / "comparison.md").write_text(
+                "# What adaptation buys\n\nRMS tracking errors (m, m, rad) of the same scenario:\n\n" + table)
+            files["comparison.md"] = tmp / "comparison.md"
+        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        files["metrics.json"] = tmp / "metrics.json"
+        if not args.no_figures:
+            for p in res.plot(tmp):
+                files[p.name] = p
+        write_outputs(out, files)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(_summary(res, out))
+    if args.compare:
+        print("\nWhat adaptation buys (RMS errors):\n" + table)
+    return 0

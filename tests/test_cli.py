@@ -1,0 +1,93 @@
+"""The nhcodegen command line end to end, and every bad input with its one-line error and no output."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nhcodegen.cli import main
+from nhcodegen.runtime.scenario import shipped_scenarios
+
+BASE = shipped_scenarios()["fukao2000"].read_text()
+
+
+def test_simulate_end_to_end(tmp_path):
+    out = tmp_path / "res"
+    proc = subprocess.run([sys.executable, "-m", "nhcodegen.cli", "simulate", "fukao2000", "--backend", "c",
+                           "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["trajectory.csv", "metrics.json", "V2.png", *(f"fig{i}.png" for i in range(3, 9))])
+    header = (out / "trajectory.csv").read_text().splitlines()[0]
+    assert header.startswith("t,x,y,phi,theta_r,theta_l,nu1,nu2,x_r,y_r,phi_r,a1_hat,a2_hat,")
+    assert header.endswith(",p3_hat,e1,e2,e3,nu1_c,nu2_c,tau_r,tau_l,V2")
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("final", "segments", "estimates", "V2", "a2_hat", "wall_time_s"):
+        assert key in m
+    assert set(m["segments"]) == {"[0, 25)", "[25, 60]"}
+    assert set(m["segments"]["[0, 25)"]) == {"rms", "max_abs"}
+    assert m["estimates"]["p1_hat"]["true"] == pytest.approx(0.37955, abs=1e-5)
+    assert "written to" in proc.stdout
+
+
+def test_compare_writes_the_table(tmp_path):
+    assert main(["simulate", "fukao2000", "--t-end", "30", "--compare", "--no-figures", "--out", str(tmp_path / "r")]) == 0
+    table = (tmp_path / "r" / "comparison.md").read_text()
+    assert "(a) exact parameters, adaptation off" in table and "(c) adaptive (the paper)" in table
+    m = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert len(m["comparison"]) == 3
+
+
+def _toml(tmp_path, text):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    return str(p)
+
+
+BAD = [
+    (lambda tp: ["simulate", "nosuch"], "scenario 'nosuch': no such file"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace("p3_hat = 0.27", ""))], "missing key 'initial.p3_hat'"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace("K3 = 5.0", "K4 = 5.0"))], "unknown key 'gains.K4' (did you mean"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace("t_end = 60.0", "t_ned = 60.0"))], "unknown key 't_ned'"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace("dt = 0.001", "dt = -0.001"))], "key 'dt' must be positive"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace("t_end = 60.0", "t_end = -1.0"))], "key 't_end' must be positive"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace("K1 = 5.0", "K1 = nan"))], "key 'gains.K1' is not a finite number"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace("y = -0.5", "y = inf"))], "key 'initial.y' is not a finite number"),
+    (lambda tp: ["simulate", _toml(tp, BASE.replace('robot = "diffdrive"', 'robot = "tank"'))], "no generated robot 'tank'"),
+    (lambda tp: ["simulate", _toml(tp, BASE + "\n[[[")], "not valid TOML"),
+    (lambda tp: ["simulate", "fukao2000", "--dt", "-0.001"], "dt must be a positive finite number"),
+    (lambda tp: ["simulate", "fukao2000", "--t-end", "-5"], "t_end must be a positive finite number"),
+    (lambda tp: ["simulate", "fukao2000", "--t-end", "nan"], "t_end must be a positive finite number"),
+    (lambda tp: ["simulate", "fukao2000", "--sample", "0.0015"], "must be a multiple of dt"),
+]
+
+
+@pytest.mark.parametrize("argv, message", BAD)
+def test_bad_input_one_line_error_no_output(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    rc = main([*argv(tmp_path), "--out", str(out), "--no-figures"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert message in err, err
+    assert len(err.strip().splitlines()) == 1, err
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".nhcodegen-")]
+
+
+def test_help_on_every_command():
+    for argv in (["--help"], ["derive", "--help"], ["simulate", "--help"]):
+        proc = subprocess.run([sys.executable, "-m", "nhcodegen.cli", *argv], capture_output=True, text=True)
+        assert proc.returncode == 0 and "usage: nhcodegen" in proc.stdout
+
+
+def test_console_script_installed():
+    exe = Path(sys.executable).parent / "nhcodegen"
+    proc = subprocess.run([str(exe), "--help"], capture_output=True, text=True)
+    assert proc.returncode == 0 and "simulate" in proc.stdout
+
+
+def test_derive_unknown_robot(capsys):
+    assert main(["derive", "nosuch"]) == 2
+    assert "no description" in capsys.readouterr().err

@@ -1,0 +1,123 @@
+"""The runtime on the paper's experiment: integrators and backends agree, and the paper's claims hold."""
+
+import math
+
+import numpy as np
+import pytest
+
+import nhcodegen
+from nhcodegen.runtime.reference import PaperReference, SampledReference
+from nhcodegen.runtime.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def run_c():
+    return nhcodegen.simulate("fukao2000", backend="c")
+
+
+def test_rk4_against_solve_ivp(run_c):
+    ref = nhcodegen.simulate("fukao2000", backend="c", method="solve_ivp", rtol=1e-10, atol=1e-10)
+    assert ref.t.shape == run_c.t.shape
+    np.testing.assert_allclose(run_c.states, ref.states, rtol=0, atol=1e-6)
+
+
+def test_python_backend_equals_c_backend(run_c):
+    py = nhcodegen.simulate("fukao2000", backend="python")
+    np.testing.assert_allclose(py.states, run_c.states, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(py.outputs, run_c.outputs, rtol=0, atol=1e-10)
+
+
+def _at(res, t):
+    return res.e[np.argmin(np.abs(res.t - t))]
+
+
+def test_errors_converge_on_the_straight_segments(run_c):
+    """e1, e2 and sin e3 small at t = 25 s and t = 60 s relative to the initial error (Theorem IV.1)."""
+    e0 = np.abs(run_c.e[0]).max()
+    for t in (25.0, 60.0):
+        e = _at(run_c, t)
+        assert abs(e[0]) < 0.01 * e0 and abs(e[1]) < 0.01 * e0 and abs(math.sin(e[2])) < 0.01 * e0, (t, e)
+
+
+def test_errors_grow_on_the_S_curve(run_c):
+    """Remark IV.1: with w_r != 0 the errors grow, and shrink again afterwards."""
+    t, e = run_c.t, np.abs(run_c.e)
+    curve = e[(t >= 25) & (t < 35)].max(axis=0)
+    start = np.abs(_at(run_c, 25.0))
+    assert np.all(curve > 10 * start)
+    assert np.all(np.abs(_at(run_c, 60.0)) < 0.1 * curve)
+
+
+def test_V2_never_increases_while_projection_inactive(run_c):
+    m = run_c.metrics
+    assert m["a2_hat"]["projection_active_samples"] == 0
+    assert m["V2"]["max_increase_projection_inactive"] <= 1e-10 * m["V2"]["initial"]
+
+
+def test_a2_hat_bound_eq51_with_the_projection_acting():
+    res = nhcodegen.simulate("fukao2000_projection", backend="c")
+    m = res.metrics["a2_hat"]
+    assert m["projection_active_samples"] > 100  # f of (47) really acts
+    assert m["min"] >= m["bound_eq51"]
+    assert res.state("a2_hat").min() == m["min"]
+
+
+def test_eq51_pointwise():
+    """Below ((2 - sqrt 2)/2) delta the law gives a2_hat_dot >= (f0 + 1)^2 / 2 >= 0 (eq. 51)."""
+    g = nhcodegen.load("diffdrive")
+    rng = np.random.default_rng(51)
+    gains = np.array([g.DESIGN_DEFAULTS[k] for k in g.DESIGN_NAMES])
+    delta = g.DESIGN_DEFAULTS["delta"]
+    q = rng.uniform(-2, 2, (500, 5))
+    q_r = q[:, :3] + rng.uniform(-1, 1, (500, 3))
+    a_hat = np.column_stack([rng.uniform(1, 8, 500), rng.uniform(-1, (2 - math.sqrt(2)) / 2 * delta, 500)])
+    u = rng.uniform(-1, 1, (500, 2))
+    rate = g.a_hat_dot(q, q_r, a_hat, u, gains)[:, 1]
+    e = g.errors(q, q_r, gains)
+    w_f = u[:, 1] + u[:, 0] * 5 * e[:, 1] + 5 * np.sin(e[:, 2])
+    f0 = 5 * w_f * np.sin(e[:, 2]) / 5
+    assert np.all(rate >= 0.5 * (f0 + 1) ** 2 - 1e-12)
+
+
+def test_paper_reference_is_continuous_with_exact_derivatives():
+    ref = PaperReference()
+    t = np.linspace(0, 60, 600001)
+    r = ref(t)
+    assert np.abs(np.diff(r[:, 0])).max() < 1e-4  # v_r continuous, also at 5, 20, 25, 30, 35, 40 s
+    dv = np.gradient(r[:, 0], t)
+    dw = np.gradient(r[:, 1], t)
+    inner = np.ones_like(t, bool)
+    inner[[0, -1]] = False  # np.gradient is one-sided there
+    for b in ref.breakpoints:
+        inner &= np.abs(t - b) > 1e-3
+    np.testing.assert_allclose(dv[inner], r[inner, 2], atol=1e-6)
+    np.testing.assert_allclose(dw[inner], r[inner, 3], atol=1e-6)
+    np.testing.assert_allclose(ref([0.0, 25.0, 30.0, 35.0])[:, 0], 0.0, atol=1e-15)
+    assert r[np.searchsorted(t, 27.5), 1] < 0 < r[np.searchsorted(t, 32.5), 1]  # right, then left
+
+
+def test_sampled_reference_reproduces_its_samples_and_derivatives():
+    t = np.linspace(0, 10, 2001)
+    v, vd = np.sin(t), np.cos(t)
+    ref = SampledReference(t, v, 0.5 * v, vd, 0.5 * vd)
+    tt = np.linspace(0, 10, 777)
+    r = ref(tt)
+    np.testing.assert_allclose(r[:, 0], np.sin(tt), atol=1e-9)
+    np.testing.assert_allclose(r[:, 2], np.cos(tt), atol=1e-6)
+
+
+def test_adaptation_off_holds_the_estimates():
+    sc = load_scenario("fukao2000").with_(adaptation=False, t_end=5.0)
+    res = nhcodegen.simulate(sc, backend="c")
+    py = nhcodegen.simulate(sc, backend="python")
+    est = [res.state_names.index(n) for n in nhcodegen.load("diffdrive").ESTIMATE_NAMES]
+    assert np.all(res.states[:, est] == res.states[0, est])
+    np.testing.assert_allclose(py.states, res.states, atol=1e-10)
+
+
+def test_result_api(run_c, tmp_path):
+    p = run_c.to_csv(tmp_path / "t.csv")
+    head = p.read_text().splitlines()[0].split(",")
+    assert head[:20] == ["t", *run_c.state_names]
+    assert head[20:] == ["e1", "e2", "e3", "nu1_c", "nu2_c", "tau_r", "tau_l", "V2"]
+    assert len(p.read_text().splitlines()) == 6002
