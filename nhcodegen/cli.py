@@ -20,6 +20,9 @@ def cmd_derive(args: argparse.Namespace) -> int:
     results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None)
     for res in results:
         D = res.derivation
+        if D is None:
+            print(f"{res.spec.robot}: {len(res.files)} files in {Path(args.out) / res.spec.robot}")
+            continue
         p = ", ".join(f"{k} = {v}" for k, v in D.p.items())
         th = ", ".join(f"{k} = {v}" for k, v in D.theta.items()) or "none"
         print(f"{D.robot.name}: {len(res.files)} files in {Path(args.out) / D.robot.name}")
@@ -35,6 +38,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from nhcodegen.runtime.commands import simulate_command
 
     return simulate_command(args)
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from nhcodegen.runtime.commands import plan_command
+
+    return plan_command(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,6 +74,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--compare", action="store_true",
                    help="also run the controller with exact and with wrong parameters, adaptation off")
     s.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("plan", help="plan paths with the classic and the new potentials (Ge & Cui 2000)",
+                       description="Descend the potential field of a planning scenario (gnron_circle, gnron_wall, "
+                                   "plan_track or a TOML path); write path CSVs, outcome.json and field.png.")
+    p.add_argument("scenario", help="shipped planning scenario or path to a TOML file")
+    p.add_argument("--backend", choices=("python", "c"), default="c", help="generated potentials to use (default: c)")
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figure")
+    p.set_defaults(func=cmd_plan)
     return ap
 
 

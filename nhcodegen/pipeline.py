@@ -32,14 +32,13 @@ from nhcodegen.symbolic.derivation import Derivation, derive, to_dict, to_markdo
 
 @dataclass
 class Result:
-    derivation: Derivation
+    derivation: Derivation | None
     design: ControlDesign | None
     spec: ModuleSpec
     files: dict[str, str]
 
 
-def load_description(path: Path):
-    """Import derive/<robot>.py and return its ``robot`` and (optional) ``controller``."""
+def _import(path: Path):
     path = Path(path)
     name = f"_nhc_derive_{path.stem}"
     spec = importlib.util.spec_from_file_location(name, path)
@@ -51,6 +50,13 @@ def load_description(path: Path):
         spec.loader.exec_module(mod)
     finally:
         sys.path.remove(str(path.parent))
+    return mod
+
+
+def load_description(path: Path):
+    """Import derive/<robot>.py and return its ``robot`` and (optional) ``controller``."""
+    path = Path(path)
+    mod = _import(path)
     robot = getattr(mod, "robot", None)
     if not isinstance(robot, Robot):
         raise ModelError(path.stem, f"{path} defines no `robot = Robot(...)`")
@@ -85,14 +91,20 @@ def _controller_dict(C: ControlDesign) -> dict:
     }
 
 
-def run(robot: Robot, controller: KinematicController | None = None, source: str = "") -> Result:
-    D = derive(robot)
-    C = backstepping(D, controller) if controller is not None else None
-    spec = module_spec(D, C, source)
+def render_all(spec: ModuleSpec) -> dict[str, str]:
+    """The Python module and the C library of a ModuleSpec."""
     funcs = {f.name: casadi_function(f, name=f"{spec.robot}_cs_{f.name}") for f in spec.functions}
     files: dict[str, str] = {}
     files.update(render_python(spec, funcs, PythonConfig()))
     files.update(render_c(spec, funcs, CConfig()))
+    return files
+
+
+def run(robot: Robot, controller: KinematicController | None = None, source: str = "") -> Result:
+    D = derive(robot)
+    C = backstepping(D, controller) if controller is not None else None
+    spec = module_spec(D, C, source)
+    files = render_all(spec)
     data = to_dict(D)
     if C is not None:
         data["controller"] = _controller_dict(C)
@@ -138,10 +150,23 @@ def write_atomic(folder: Path, files: dict[str, str]) -> None:
         raise
 
 
-def derive_file(path: Path, out_root: Path) -> Result:
-    robot, controller, source = load_description(path)
-    res = run(robot, controller, source)
-    write_atomic(Path(out_root) / robot.name, res.files)
+def derive_file(path: Path, out_root: Path):
+    """Derive one description: a robot (``robot`` [+ ``controller``]) or a plain module (``module``,
+    a ModuleSpec, with optional ``extra_files(spec) -> {name: text}``)."""
+    mod = _import(Path(path))
+    if isinstance(getattr(mod, "module", None), ModuleSpec):
+        spec = mod.module
+        files = render_all(spec)
+        extra = getattr(mod, "extra_files", None)
+        if extra is not None:
+            files.update(extra(spec))
+        res = Result(None, None, spec, files)
+        name = spec.robot
+    else:
+        robot, controller, source = load_description(path)
+        res = run(robot, controller, source)
+        name = robot.name
+    write_atomic(Path(out_root) / name, res.files)
     init = Path(out_root) / "__init__.py"
     if not init.exists():
         init.write_text('"""Generated robots (make derive). Do not edit."""\n')

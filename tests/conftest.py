@@ -11,7 +11,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # tests/paper.py
 
-ROBOTS = sorted(p.stem for p in (ROOT / "derive").glob("*.py") if not p.name.startswith("_"))
+DESCRIPTIONS = sorted(p for p in (ROOT / "derive").glob("*.py") if not p.name.startswith("_"))
+ROBOTS = [p.stem for p in DESCRIPTIONS if "Robot(" in p.read_text()]  # the others are plain modules
 
 
 @pytest.fixture(scope="session")

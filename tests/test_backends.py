@@ -8,9 +8,16 @@ import nhcodegen
 from nhcodegen.codegen.to_casadi import casadi_function
 
 
-@pytest.mark.parametrize("name", ROBOTS)
-def test_python_c_casadi_agree(results, name):
-    spec = results[name].spec
+@pytest.fixture(scope="module")
+def specs(results):
+    from nhcodegen.planning.potentials import potential_module
+
+    return {**{k: r.spec for k, r in results.items()}, "potentials": potential_module()}
+
+
+@pytest.mark.parametrize("name", [*ROBOTS, "potentials"])
+def test_python_c_casadi_agree(specs, name):
+    spec = specs[name]
     py, c = nhcodegen.load(name, "python"), nhcodegen.load(name, "c")
     rng = np.random.default_rng(3)
     assert set(py.FUNCTIONS) == {f.name for f in spec.functions} == set(c.FUNCTIONS)
@@ -28,7 +35,7 @@ def test_python_c_casadi_agree(results, name):
         batch = [rng.uniform(0.2, 2.0, (7, g.size)) for g in f.inputs]
         pb, cb = getattr(py, f.name)(*batch), getattr(c, f.name)(*batch)
         sc = np.array([getattr(py, f.name)(*[b[k] for b in batch]) for k in range(7)])
-        np.testing.assert_allclose(pb, sc, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(pb, sc, rtol=1e-13, atol=1e-300)  # numpy vs math: last-bit differences
         np.testing.assert_allclose(cb, sc, rtol=1e-12, atol=1e-14)
 
 

@@ -13,7 +13,7 @@ STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 MAIN = ROOT / "tests" / "c" / "closed_loop_main.c"
 
 
-@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("name", [*ROBOTS, "potentials"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_compile(name, real, tmp_path):
     src = ROOT / "generated" / name / f"{name}.c"

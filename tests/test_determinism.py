@@ -28,7 +28,7 @@ def test_two_runs_with_different_hash_seeds_are_identical_and_match_committed(tm
 
 
 def test_no_timestamps_in_generated():
-    for name in ROBOTS:
+    for name in [*ROBOTS, "potentials"]:
         for p in (ROOT / "generated" / name).iterdir():
             text = p.read_text()
             assert "2026-" not in text and "2025-" not in text, p

@@ -40,6 +40,19 @@ int diffdrive_S_batch(long n, const diffdrive_real* q, long stride_q, const diff
   return 0;
 }
 
+int diffdrive_S_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[10];
+  long k;
+  int i;
+  for (i = 0; i < 10; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_S(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 10; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_M_bar(const diffdrive_real* q, const diffdrive_real* physical, diffdrive_real* out) {
   const diffdrive_real* arg[2];
@@ -57,6 +70,19 @@ int diffdrive_M_bar_batch(long n, const diffdrive_real* q, long stride_q, const 
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_M_bar(q + k * stride_q, physical + k * stride_physical, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_M_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_M_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -83,6 +109,19 @@ int diffdrive_V_bar_batch(long n, const diffdrive_real* q, long stride_q, const 
   return 0;
 }
 
+int diffdrive_V_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_V_bar(q + k * stride_q, q_dot + k * stride_q_dot, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_G_bar(const diffdrive_real* q, const diffdrive_real* physical, diffdrive_real* out) {
   const diffdrive_real* arg[2];
@@ -104,6 +143,19 @@ int diffdrive_G_bar_batch(long n, const diffdrive_real* q, long stride_q, const 
   return 0;
 }
 
+int diffdrive_G_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_G_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_B_bar(const diffdrive_real* q, const diffdrive_real* physical, diffdrive_real* out) {
   const diffdrive_real* arg[2];
@@ -121,6 +173,19 @@ int diffdrive_B_bar_batch(long n, const diffdrive_real* q, long stride_q, const 
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_B_bar(q + k * stride_q, physical + k * stride_physical, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_B_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_B_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -149,6 +214,19 @@ int diffdrive_regressor_batch(long n, const diffdrive_real* q, long stride_q, co
   return 0;
 }
 
+int diffdrive_regressor_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* nu_dot, long stride_nu_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[6];
+  long k;
+  int i;
+  for (i = 0; i < 6; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_regressor(q + k * stride_q, q_dot + k * stride_q_dot, nu + k * stride_nu, nu_dot + k * stride_nu_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 6; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_p_true(const diffdrive_real* physical, diffdrive_real* out) {
   const diffdrive_real* arg[1];
@@ -169,6 +247,19 @@ int diffdrive_p_true_batch(long n, const diffdrive_real* physical, long stride_p
   return 0;
 }
 
+int diffdrive_p_true_sum(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[3];
+  long k;
+  int i;
+  for (i = 0; i < 3; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_p_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 3; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_theta_true(const diffdrive_real* physical, diffdrive_real* out) {
   const diffdrive_real* arg[1];
@@ -185,6 +276,19 @@ int diffdrive_theta_true_batch(long n, const diffdrive_real* physical, long stri
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_theta_true(physical + k * stride_physical, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_theta_true_sum(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_theta_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -211,6 +315,19 @@ int diffdrive_plant_rhs_batch(long n, const diffdrive_real* state, long stride_s
   return 0;
 }
 
+int diffdrive_plant_rhs_sum(long n, const diffdrive_real* state, long stride_state, const diffdrive_real* tau, long stride_tau, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[7];
+  long k;
+  int i;
+  for (i = 0; i < 7; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_plant_rhs(state + k * stride_state, tau + k * stride_tau, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 7; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_errors(const diffdrive_real* q, const diffdrive_real* q_r, const diffdrive_real* design, diffdrive_real* out) {
   const diffdrive_real* arg[3];
@@ -229,6 +346,19 @@ int diffdrive_errors_batch(long n, const diffdrive_real* q, long stride_q, const
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_errors(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, out + k * 3);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_errors_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[3];
+  long k;
+  int i;
+  for (i = 0; i < 3; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_errors(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 3; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -253,6 +383,19 @@ int diffdrive_nu_c_batch(long n, const diffdrive_real* q, long stride_q, const d
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_nu_c(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, out + k * 2);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_nu_c_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_nu_c(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -283,6 +426,19 @@ int diffdrive_nu_c_dot_batch(long n, const diffdrive_real* q, long stride_q, con
   return 0;
 }
 
+int diffdrive_nu_c_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_nu_c_dot(q + k * stride_q, q_dot + k * stride_q_dot, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, u_r_dot + k * stride_u_r_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_dV1_dq(const diffdrive_real* q, const diffdrive_real* q_r, const diffdrive_real* design, diffdrive_real* out) {
   const diffdrive_real* arg[3];
@@ -301,6 +457,19 @@ int diffdrive_dV1_dq_batch(long n, const diffdrive_real* q, long stride_q, const
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_dV1_dq(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, out + k * 5);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_dV1_dq_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[5];
+  long k;
+  int i;
+  for (i = 0; i < 5; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_dV1_dq(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 5; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -325,6 +494,19 @@ int diffdrive_a_hat_dot_batch(long n, const diffdrive_real* q, long stride_q, co
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_a_hat_dot(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, out + k * 2);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_a_hat_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_a_hat_dot(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -358,6 +540,19 @@ int diffdrive_tau_batch(long n, const diffdrive_real* q, long stride_q, const di
   return 0;
 }
 
+int diffdrive_tau_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* theta_hat, long stride_theta_hat, const diffdrive_real* p_hat, long stride_p_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_tau(q + k * stride_q, q_dot + k * stride_q_dot, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, theta_hat + k * stride_theta_hat, p_hat + k * stride_p_hat, u_r + k * stride_u_r, u_r_dot + k * stride_u_r_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_theta_hat_dot(const diffdrive_real* q, const diffdrive_real* nu, const diffdrive_real* q_r, const diffdrive_real* a_hat, const diffdrive_real* u_r, const diffdrive_real* design, diffdrive_real* out) {
   const diffdrive_real* arg[6];
@@ -379,6 +574,19 @@ int diffdrive_theta_hat_dot_batch(long n, const diffdrive_real* q, long stride_q
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_theta_hat_dot(q + k * stride_q, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_theta_hat_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_theta_hat_dot(q + k * stride_q, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -410,6 +618,19 @@ int diffdrive_p_hat_dot_batch(long n, const diffdrive_real* q, long stride_q, co
   return 0;
 }
 
+int diffdrive_p_hat_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[3];
+  long k;
+  int i;
+  for (i = 0; i < 3; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_p_hat_dot(q + k * stride_q, q_dot + k * stride_q_dot, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, u_r_dot + k * stride_u_r_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 3; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_a_true(const diffdrive_real* physical, diffdrive_real* out) {
   const diffdrive_real* arg[1];
@@ -426,6 +647,19 @@ int diffdrive_a_true_batch(long n, const diffdrive_real* physical, long stride_p
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_a_true(physical + k * stride_physical, out + k * 2);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_a_true_sum(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out) {
+  diffdrive_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_a_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -454,6 +688,19 @@ int diffdrive_V1_batch(long n, const diffdrive_real* q, long stride_q, const dif
   return 0;
 }
 
+int diffdrive_V1_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* physical, long stride_physical, const diffdrive_real* design, long stride_design, diffdrive_real* out) {
+  diffdrive_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 1; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_V1(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, physical + k * stride_physical, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 1; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_closed_loop_rhs(const diffdrive_real* x, const diffdrive_real* ref, const diffdrive_real* params, diffdrive_real* out) {
   const diffdrive_real* arg[3];
@@ -472,6 +719,19 @@ int diffdrive_closed_loop_rhs_batch(long n, const diffdrive_real* x, long stride
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_closed_loop_rhs(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, out + k * 19);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_closed_loop_rhs_sum(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out) {
+  diffdrive_real tmp[19];
+  long k;
+  int i;
+  for (i = 0; i < 19; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_closed_loop_rhs(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 19; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -498,6 +758,19 @@ int diffdrive_closed_loop_outputs_batch(long n, const diffdrive_real* x, long st
   return 0;
 }
 
+int diffdrive_closed_loop_outputs_sum(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out) {
+  diffdrive_real tmp[8];
+  long k;
+  int i;
+  for (i = 0; i < 8; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_closed_loop_outputs(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 8; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_V2(const diffdrive_real* x, const diffdrive_real* ref, const diffdrive_real* params, diffdrive_real* out) {
   const diffdrive_real* arg[3];
@@ -516,6 +789,19 @@ int diffdrive_V2_batch(long n, const diffdrive_real* x, long stride_x, const dif
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_V2(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, out + k * 1);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_V2_sum(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out) {
+  diffdrive_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 1; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_V2(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 1; ++i) out[i] += tmp[i];
   }
   return 0;
 }

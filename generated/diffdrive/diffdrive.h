@@ -60,6 +60,8 @@ int diffdrive_S(const diffdrive_real* q, const diffdrive_real* physical, diffdri
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 10]. */
 int diffdrive_S_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[10]. */
+int diffdrive_S_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* reduced inertia M_bar = S^T M S (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -72,6 +74,8 @@ int diffdrive_M_bar(const diffdrive_real* q, const diffdrive_real* physical, dif
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_M_bar_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_M_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -86,6 +90,8 @@ int diffdrive_V_bar(const diffdrive_real* q, const diffdrive_real* q_dot, const 
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_V_bar_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_V_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* reduced gravity G_bar = S^T G (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -98,6 +104,8 @@ int diffdrive_G_bar(const diffdrive_real* q, const diffdrive_real* physical, dif
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int diffdrive_G_bar_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_G_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* reduced input matrix B_bar = S^T B (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -110,6 +118,8 @@ int diffdrive_B_bar(const diffdrive_real* q, const diffdrive_real* physical, dif
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_B_bar_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_B_bar_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -128,6 +138,8 @@ int diffdrive_regressor(const diffdrive_real* q, const diffdrive_real* q_dot, co
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 6]. */
 int diffdrive_regressor_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* nu_dot, long stride_nu_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[6]. */
+int diffdrive_regressor_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* nu_dot, long stride_nu_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* the parameter vector p of eq. (8) from the physical parameters (eq. 8)
  *   physical[8]: true physical parameters: 0 b [m], 1 d [m], 2 r [m], 3 m_c [kg], 4 m_w [kg], 5 I_c [kg m^2], 6 I_w [kg m^2], 7 I_m [kg m^2]
@@ -138,6 +150,8 @@ int diffdrive_p_true(const diffdrive_real* physical, diffdrive_real* out);
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 3]. */
 int diffdrive_p_true_batch(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
+int diffdrive_p_true_sum(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* the kinematic parameters theta of eq. (7) (eq. 7)
  *   physical[8]: true physical parameters: 0 b [m], 1 d [m], 2 r [m], 3 m_c [kg], 4 m_w [kg], 5 I_c [kg m^2], 6 I_w [kg m^2], 7 I_m [kg m^2]
@@ -148,6 +162,8 @@ int diffdrive_theta_true(const diffdrive_real* physical, diffdrive_real* out);
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_theta_true_batch(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_theta_true_sum(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)
  *   state[7]: plant state (q, nu): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad], 5 nu1 [rad/s], 6 nu2 [rad/s]
@@ -162,6 +178,8 @@ int diffdrive_plant_rhs(const diffdrive_real* state, const diffdrive_real* tau, 
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 7]. */
 int diffdrive_plant_rhs_batch(long n, const diffdrive_real* state, long stride_state, const diffdrive_real* tau, long stride_tau, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[7]. */
+int diffdrive_plant_rhs_sum(long n, const diffdrive_real* state, long stride_state, const diffdrive_real* tau, long stride_tau, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* errors of the kinematic controller (eq. 34)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -176,6 +194,8 @@ int diffdrive_errors(const diffdrive_real* q, const diffdrive_real* q_r, const d
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 3]. */
 int diffdrive_errors_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
+int diffdrive_errors_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* the kinematic control nu_c (eq. 41)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -194,6 +214,8 @@ int diffdrive_nu_c(const diffdrive_real* q, const diffdrive_real* q_r, const dif
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int diffdrive_nu_c_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_nu_c_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -216,6 +238,8 @@ int diffdrive_nu_c_dot(const diffdrive_real* q, const diffdrive_real* q_dot, con
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int diffdrive_nu_c_dot_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_nu_c_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* gradient of V1 in q (Assumption III.3) (after eq. 55)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -230,6 +254,8 @@ int diffdrive_dV1_dq(const diffdrive_real* q, const diffdrive_real* q_r, const d
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 5]. */
 int diffdrive_dV1_dq_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[5]. */
+int diffdrive_dV1_dq_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* update laws of a_hat (eqs. 46-47)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -248,6 +274,8 @@ int diffdrive_a_hat_dot(const diffdrive_real* q, const diffdrive_real* q_r, cons
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int diffdrive_a_hat_dot_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_a_hat_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* the adaptive torque controller (eqs. 13, 52)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -276,6 +304,8 @@ int diffdrive_tau(const diffdrive_real* q, const diffdrive_real* q_dot, const di
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int diffdrive_tau_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* theta_hat, long stride_theta_hat, const diffdrive_real* p_hat, long stride_p_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_tau_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* theta_hat, long stride_theta_hat, const diffdrive_real* p_hat, long stride_p_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* update laws of theta_hat (eqs. 15, 54-55)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -296,6 +326,8 @@ int diffdrive_theta_hat_dot(const diffdrive_real* q, const diffdrive_real* nu, c
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_theta_hat_dot_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_theta_hat_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* update law of p_hat (eqs. 16, 53)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -320,6 +352,8 @@ int diffdrive_p_hat_dot(const diffdrive_real* q, const diffdrive_real* q_dot, co
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 3]. */
 int diffdrive_p_hat_dot_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
+int diffdrive_p_hat_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* the true values a that a_hat estimates (eq. 40)
  *   physical[8]: true physical parameters: 0 b [m], 1 d [m], 2 r [m], 3 m_c [kg], 4 m_w [kg], 5 I_c [kg m^2], 6 I_w [kg m^2], 7 I_m [kg m^2]
@@ -330,6 +364,8 @@ int diffdrive_a_true(const diffdrive_real* physical, diffdrive_real* out);
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int diffdrive_a_true_batch(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_a_true_sum(long n, const diffdrive_real* physical, long stride_physical, diffdrive_real* out);
 
 /* Lyapunov function of the kinematic controller (needs the true parameters) (eq. 44)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -348,6 +384,8 @@ int diffdrive_V1(const diffdrive_real* q, const diffdrive_real* q_r, const diffd
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 1]. */
 int diffdrive_V1_batch(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* physical, long stride_physical, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[1]. */
+int diffdrive_V1_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* physical, long stride_physical, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
 /* the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)
  *   x[19]: closed-loop state: 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad], 5 nu1 [rad/s], 6 nu2 [rad/s], 7 x_r [m], 8 y_r [m], 9 phi_r [rad], 10 a1_hat, 11 a2_hat, 12 theta11_hat, 13 theta12_hat, 14 theta21_hat, 15 theta22_hat, 16 p1_hat, 17 p2_hat, 18 p3_hat
@@ -362,6 +400,8 @@ int diffdrive_closed_loop_rhs(const diffdrive_real* x, const diffdrive_real* ref
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 19]. */
 int diffdrive_closed_loop_rhs_batch(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[19]. */
+int diffdrive_closed_loop_rhs_sum(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out);
 
 /* signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)
  *   x[19]: closed-loop state: 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad], 5 nu1 [rad/s], 6 nu2 [rad/s], 7 x_r [m], 8 y_r [m], 9 phi_r [rad], 10 a1_hat, 11 a2_hat, 12 theta11_hat, 13 theta12_hat, 14 theta21_hat, 15 theta22_hat, 16 p1_hat, 17 p2_hat, 18 p3_hat
@@ -376,6 +416,8 @@ int diffdrive_closed_loop_outputs(const diffdrive_real* x, const diffdrive_real*
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 8]. */
 int diffdrive_closed_loop_outputs_batch(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[8]. */
+int diffdrive_closed_loop_outputs_sum(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out);
 
 /* Lyapunov function of the closed loop (eq. 17)
  *   x[19]: closed-loop state: 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad], 5 nu1 [rad/s], 6 nu2 [rad/s], 7 x_r [m], 8 y_r [m], 9 phi_r [rad], 10 a1_hat, 11 a2_hat, 12 theta11_hat, 13 theta12_hat, 14 theta21_hat, 15 theta22_hat, 16 p1_hat, 17 p2_hat, 18 p3_hat
@@ -390,6 +432,8 @@ int diffdrive_V2(const diffdrive_real* x, const diffdrive_real* ref, const diffd
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 1]. */
 int diffdrive_V2_batch(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[1]. */
+int diffdrive_V2_sum(long n, const diffdrive_real* x, long stride_x, const diffdrive_real* ref, long stride_ref, const diffdrive_real* params, long stride_params, diffdrive_real* out);
 
 
 /* One classical RK4 step of closed_loop_rhs (fixed step dt):

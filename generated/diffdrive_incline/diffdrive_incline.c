@@ -40,6 +40,19 @@ int diffdrive_incline_S_batch(long n, const diffdrive_incline_real* q, long stri
   return 0;
 }
 
+int diffdrive_incline_S_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[10];
+  long k;
+  int i;
+  for (i = 0; i < 10; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_S(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 10; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_incline_M_bar(const diffdrive_incline_real* q, const diffdrive_incline_real* physical, diffdrive_incline_real* out) {
   const diffdrive_incline_real* arg[2];
@@ -57,6 +70,19 @@ int diffdrive_incline_M_bar_batch(long n, const diffdrive_incline_real* q, long 
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_incline_M_bar(q + k * stride_q, physical + k * stride_physical, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_incline_M_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_M_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -83,6 +109,19 @@ int diffdrive_incline_V_bar_batch(long n, const diffdrive_incline_real* q, long 
   return 0;
 }
 
+int diffdrive_incline_V_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_dot, long stride_q_dot, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_V_bar(q + k * stride_q, q_dot + k * stride_q_dot, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_incline_G_bar(const diffdrive_incline_real* q, const diffdrive_incline_real* physical, diffdrive_incline_real* out) {
   const diffdrive_incline_real* arg[2];
@@ -104,6 +143,19 @@ int diffdrive_incline_G_bar_batch(long n, const diffdrive_incline_real* q, long 
   return 0;
 }
 
+int diffdrive_incline_G_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_G_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_incline_B_bar(const diffdrive_incline_real* q, const diffdrive_incline_real* physical, diffdrive_incline_real* out) {
   const diffdrive_incline_real* arg[2];
@@ -121,6 +173,19 @@ int diffdrive_incline_B_bar_batch(long n, const diffdrive_incline_real* q, long 
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_incline_B_bar(q + k * stride_q, physical + k * stride_physical, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_incline_B_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_B_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -149,6 +214,19 @@ int diffdrive_incline_regressor_batch(long n, const diffdrive_incline_real* q, l
   return 0;
 }
 
+int diffdrive_incline_regressor_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_dot, long stride_q_dot, const diffdrive_incline_real* nu, long stride_nu, const diffdrive_incline_real* nu_dot, long stride_nu_dot, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[10];
+  long k;
+  int i;
+  for (i = 0; i < 10; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_regressor(q + k * stride_q, q_dot + k * stride_q_dot, nu + k * stride_nu, nu_dot + k * stride_nu_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 10; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_incline_p_true(const diffdrive_incline_real* physical, diffdrive_incline_real* out) {
   const diffdrive_incline_real* arg[1];
@@ -165,6 +243,19 @@ int diffdrive_incline_p_true_batch(long n, const diffdrive_incline_real* physica
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_incline_p_true(physical + k * stride_physical, out + k * 5);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_incline_p_true_sum(long n, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[5];
+  long k;
+  int i;
+  for (i = 0; i < 5; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_p_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 5; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -189,6 +280,19 @@ int diffdrive_incline_theta_true_batch(long n, const diffdrive_incline_real* phy
   return 0;
 }
 
+int diffdrive_incline_theta_true_sum(long n, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_theta_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int diffdrive_incline_plant_rhs(const diffdrive_incline_real* state, const diffdrive_incline_real* tau, const diffdrive_incline_real* physical, diffdrive_incline_real* out) {
   const diffdrive_incline_real* arg[3];
@@ -207,6 +311,19 @@ int diffdrive_incline_plant_rhs_batch(long n, const diffdrive_incline_real* stat
   for (k = 0; k < n; ++k) {
     int rc = diffdrive_incline_plant_rhs(state + k * stride_state, tau + k * stride_tau, physical + k * stride_physical, out + k * 7);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_incline_plant_rhs_sum(long n, const diffdrive_incline_real* state, long stride_state, const diffdrive_incline_real* tau, long stride_tau, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[7];
+  long k;
+  int i;
+  for (i = 0; i < 7; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_plant_rhs(state + k * stride_state, tau + k * stride_tau, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 7; ++i) out[i] += tmp[i];
   }
   return 0;
 }

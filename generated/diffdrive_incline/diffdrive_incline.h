@@ -48,6 +48,8 @@ int diffdrive_incline_S(const diffdrive_incline_real* q, const diffdrive_incline
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 10]. */
 int diffdrive_incline_S_batch(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[10]. */
+int diffdrive_incline_S_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 /* reduced inertia M_bar = S^T M S (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -60,6 +62,8 @@ int diffdrive_incline_M_bar(const diffdrive_incline_real* q, const diffdrive_inc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_incline_M_bar_batch(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_incline_M_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 /* reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -74,6 +78,8 @@ int diffdrive_incline_V_bar(const diffdrive_incline_real* q, const diffdrive_inc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_incline_V_bar_batch(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_dot, long stride_q_dot, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_incline_V_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_dot, long stride_q_dot, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 /* reduced gravity G_bar = S^T G (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -86,6 +92,8 @@ int diffdrive_incline_G_bar(const diffdrive_incline_real* q, const diffdrive_inc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int diffdrive_incline_G_bar_batch(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_incline_G_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 /* reduced input matrix B_bar = S^T B (eq. 5)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -98,6 +106,8 @@ int diffdrive_incline_B_bar(const diffdrive_incline_real* q, const diffdrive_inc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_incline_B_bar_batch(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_incline_B_bar_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 /* regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)
  *   q[5]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad]
@@ -116,6 +126,8 @@ int diffdrive_incline_regressor(const diffdrive_incline_real* q, const diffdrive
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 10]. */
 int diffdrive_incline_regressor_batch(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_dot, long stride_q_dot, const diffdrive_incline_real* nu, long stride_nu, const diffdrive_incline_real* nu_dot, long stride_nu_dot, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[10]. */
+int diffdrive_incline_regressor_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_dot, long stride_q_dot, const diffdrive_incline_real* nu, long stride_nu, const diffdrive_incline_real* nu_dot, long stride_nu_dot, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out);
 
 /* the parameter vector p of eq. (8) from the physical parameters (eq. 8)
  *   physical[10]: true physical parameters: 0 b [m], 1 d [m], 2 r [m], 3 m_c [kg], 4 m_w [kg], 5 I_c [kg m^2], 6 I_w [kg m^2], 7 I_m [kg m^2], 8 g [m/s^2], 9 alpha [rad]
@@ -126,6 +138,8 @@ int diffdrive_incline_p_true(const diffdrive_incline_real* physical, diffdrive_i
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 5]. */
 int diffdrive_incline_p_true_batch(long n, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[5]. */
+int diffdrive_incline_p_true_sum(long n, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 /* the kinematic parameters theta of eq. (7) (eq. 7)
  *   physical[10]: true physical parameters: 0 b [m], 1 d [m], 2 r [m], 3 m_c [kg], 4 m_w [kg], 5 I_c [kg m^2], 6 I_w [kg m^2], 7 I_m [kg m^2], 8 g [m/s^2], 9 alpha [rad]
@@ -136,6 +150,8 @@ int diffdrive_incline_theta_true(const diffdrive_incline_real* physical, diffdri
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int diffdrive_incline_theta_true_batch(long n, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int diffdrive_incline_theta_true_sum(long n, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 /* the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)
  *   state[7]: plant state (q, nu): 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad], 5 nu1 [rad/s], 6 nu2 [rad/s]
@@ -150,6 +166,8 @@ int diffdrive_incline_plant_rhs(const diffdrive_incline_real* state, const diffd
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 7]. */
 int diffdrive_incline_plant_rhs_batch(long n, const diffdrive_incline_real* state, long stride_state, const diffdrive_incline_real* tau, long stride_tau, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[7]. */
+int diffdrive_incline_plant_rhs_sum(long n, const diffdrive_incline_real* state, long stride_state, const diffdrive_incline_real* tau, long stride_tau, const diffdrive_incline_real* physical, long stride_physical, diffdrive_incline_real* out);
 
 
 #ifdef __cplusplus

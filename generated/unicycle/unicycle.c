@@ -40,6 +40,19 @@ int unicycle_S_batch(long n, const unicycle_real* q, long stride_q, const unicyc
   return 0;
 }
 
+int unicycle_S_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[6];
+  long k;
+  int i;
+  for (i = 0; i < 6; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_S(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 6; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_M_bar(const unicycle_real* q, const unicycle_real* physical, unicycle_real* out) {
   const unicycle_real* arg[2];
@@ -57,6 +70,19 @@ int unicycle_M_bar_batch(long n, const unicycle_real* q, long stride_q, const un
   for (k = 0; k < n; ++k) {
     int rc = unicycle_M_bar(q + k * stride_q, physical + k * stride_physical, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_M_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_M_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -83,6 +109,19 @@ int unicycle_V_bar_batch(long n, const unicycle_real* q, long stride_q, const un
   return 0;
 }
 
+int unicycle_V_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_V_bar(q + k * stride_q, q_dot + k * stride_q_dot, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_G_bar(const unicycle_real* q, const unicycle_real* physical, unicycle_real* out) {
   const unicycle_real* arg[2];
@@ -104,6 +143,19 @@ int unicycle_G_bar_batch(long n, const unicycle_real* q, long stride_q, const un
   return 0;
 }
 
+int unicycle_G_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_G_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_B_bar(const unicycle_real* q, const unicycle_real* physical, unicycle_real* out) {
   const unicycle_real* arg[2];
@@ -121,6 +173,19 @@ int unicycle_B_bar_batch(long n, const unicycle_real* q, long stride_q, const un
   for (k = 0; k < n; ++k) {
     int rc = unicycle_B_bar(q + k * stride_q, physical + k * stride_physical, out + k * 4);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_B_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_B_bar(q + k * stride_q, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -149,6 +214,19 @@ int unicycle_regressor_batch(long n, const unicycle_real* q, long stride_q, cons
   return 0;
 }
 
+int unicycle_regressor_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* nu_dot, long stride_nu_dot, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[4];
+  long k;
+  int i;
+  for (i = 0; i < 4; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_regressor(q + k * stride_q, q_dot + k * stride_q_dot, nu + k * stride_nu, nu_dot + k * stride_nu_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 4; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_p_true(const unicycle_real* physical, unicycle_real* out) {
   const unicycle_real* arg[1];
@@ -169,6 +247,19 @@ int unicycle_p_true_batch(long n, const unicycle_real* physical, long stride_phy
   return 0;
 }
 
+int unicycle_p_true_sum(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_p_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_theta_true(const unicycle_real* physical, unicycle_real* out) {
   const unicycle_real* arg[1];
@@ -185,6 +276,19 @@ int unicycle_theta_true_batch(long n, const unicycle_real* physical, long stride
   for (k = 0; k < n; ++k) {
     int rc = unicycle_theta_true(physical + k * stride_physical, out + k * 0);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_theta_true_sum(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 0; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_theta_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 0; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -211,6 +315,19 @@ int unicycle_plant_rhs_batch(long n, const unicycle_real* state, long stride_sta
   return 0;
 }
 
+int unicycle_plant_rhs_sum(long n, const unicycle_real* state, long stride_state, const unicycle_real* tau, long stride_tau, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[5];
+  long k;
+  int i;
+  for (i = 0; i < 5; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_plant_rhs(state + k * stride_state, tau + k * stride_tau, physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 5; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_errors(const unicycle_real* q, const unicycle_real* q_r, const unicycle_real* design, unicycle_real* out) {
   const unicycle_real* arg[3];
@@ -229,6 +346,19 @@ int unicycle_errors_batch(long n, const unicycle_real* q, long stride_q, const u
   for (k = 0; k < n; ++k) {
     int rc = unicycle_errors(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, out + k * 3);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_errors_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[3];
+  long k;
+  int i;
+  for (i = 0; i < 3; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_errors(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 3; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -253,6 +383,19 @@ int unicycle_nu_c_batch(long n, const unicycle_real* q, long stride_q, const uni
   for (k = 0; k < n; ++k) {
     int rc = unicycle_nu_c(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, out + k * 2);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_nu_c_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_nu_c(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -283,6 +426,19 @@ int unicycle_nu_c_dot_batch(long n, const unicycle_real* q, long stride_q, const
   return 0;
 }
 
+int unicycle_nu_c_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_nu_c_dot(q + k * stride_q, q_dot + k * stride_q_dot, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, u_r_dot + k * stride_u_r_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_dV1_dq(const unicycle_real* q, const unicycle_real* q_r, const unicycle_real* design, unicycle_real* out) {
   const unicycle_real* arg[3];
@@ -301,6 +457,19 @@ int unicycle_dV1_dq_batch(long n, const unicycle_real* q, long stride_q, const u
   for (k = 0; k < n; ++k) {
     int rc = unicycle_dV1_dq(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, out + k * 3);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_dV1_dq_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[3];
+  long k;
+  int i;
+  for (i = 0; i < 3; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_dV1_dq(q + k * stride_q, q_r + k * stride_q_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 3; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -325,6 +494,19 @@ int unicycle_a_hat_dot_batch(long n, const unicycle_real* q, long stride_q, cons
   for (k = 0; k < n; ++k) {
     int rc = unicycle_a_hat_dot(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, out + k * 0);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_a_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 0; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_a_hat_dot(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 0; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -358,6 +540,19 @@ int unicycle_tau_batch(long n, const unicycle_real* q, long stride_q, const unic
   return 0;
 }
 
+int unicycle_tau_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* theta_hat, long stride_theta_hat, const unicycle_real* p_hat, long stride_p_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_tau(q + k * stride_q, q_dot + k * stride_q_dot, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, theta_hat + k * stride_theta_hat, p_hat + k * stride_p_hat, u_r + k * stride_u_r, u_r_dot + k * stride_u_r_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_theta_hat_dot(const unicycle_real* q, const unicycle_real* nu, const unicycle_real* q_r, const unicycle_real* a_hat, const unicycle_real* u_r, const unicycle_real* design, unicycle_real* out) {
   const unicycle_real* arg[6];
@@ -379,6 +574,19 @@ int unicycle_theta_hat_dot_batch(long n, const unicycle_real* q, long stride_q, 
   for (k = 0; k < n; ++k) {
     int rc = unicycle_theta_hat_dot(q + k * stride_q, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, out + k * 0);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_theta_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 0; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_theta_hat_dot(q + k * stride_q, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 0; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -410,6 +618,19 @@ int unicycle_p_hat_dot_batch(long n, const unicycle_real* q, long stride_q, cons
   return 0;
 }
 
+int unicycle_p_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_p_hat_dot(q + k * stride_q, q_dot + k * stride_q_dot, nu + k * stride_nu, q_r + k * stride_q_r, a_hat + k * stride_a_hat, u_r + k * stride_u_r, u_r_dot + k * stride_u_r_dot, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_a_true(const unicycle_real* physical, unicycle_real* out) {
   const unicycle_real* arg[1];
@@ -426,6 +647,19 @@ int unicycle_a_true_batch(long n, const unicycle_real* physical, long stride_phy
   for (k = 0; k < n; ++k) {
     int rc = unicycle_a_true(physical + k * stride_physical, out + k * 0);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_a_true_sum(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out) {
+  unicycle_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 0; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_a_true(physical + k * stride_physical, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 0; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -454,6 +688,19 @@ int unicycle_V1_batch(long n, const unicycle_real* q, long stride_q, const unicy
   return 0;
 }
 
+int unicycle_V1_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* physical, long stride_physical, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 1; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_V1(q + k * stride_q, q_r + k * stride_q_r, a_hat + k * stride_a_hat, physical + k * stride_physical, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 1; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_closed_loop_rhs(const unicycle_real* x, const unicycle_real* ref, const unicycle_real* params, unicycle_real* out) {
   const unicycle_real* arg[3];
@@ -472,6 +719,19 @@ int unicycle_closed_loop_rhs_batch(long n, const unicycle_real* x, long stride_x
   for (k = 0; k < n; ++k) {
     int rc = unicycle_closed_loop_rhs(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, out + k * 10);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_closed_loop_rhs_sum(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out) {
+  unicycle_real tmp[10];
+  long k;
+  int i;
+  for (i = 0; i < 10; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_closed_loop_rhs(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 10; ++i) out[i] += tmp[i];
   }
   return 0;
 }
@@ -498,6 +758,19 @@ int unicycle_closed_loop_outputs_batch(long n, const unicycle_real* x, long stri
   return 0;
 }
 
+int unicycle_closed_loop_outputs_sum(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out) {
+  unicycle_real tmp[8];
+  long k;
+  int i;
+  for (i = 0; i < 8; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_closed_loop_outputs(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 8; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
 
 int unicycle_V2(const unicycle_real* x, const unicycle_real* ref, const unicycle_real* params, unicycle_real* out) {
   const unicycle_real* arg[3];
@@ -516,6 +789,19 @@ int unicycle_V2_batch(long n, const unicycle_real* x, long stride_x, const unicy
   for (k = 0; k < n; ++k) {
     int rc = unicycle_V2(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, out + k * 1);
     if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_V2_sum(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out) {
+  unicycle_real tmp[1];
+  long k;
+  int i;
+  for (i = 0; i < 1; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_V2(x + k * stride_x, ref + k * stride_ref, params + k * stride_params, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 1; ++i) out[i] += tmp[i];
   }
   return 0;
 }

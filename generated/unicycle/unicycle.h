@@ -60,6 +60,8 @@ int unicycle_S(const unicycle_real* q, const unicycle_real* physical, unicycle_r
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 6]. */
 int unicycle_S_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[6]. */
+int unicycle_S_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* reduced inertia M_bar = S^T M S (eq. 5)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -72,6 +74,8 @@ int unicycle_M_bar(const unicycle_real* q, const unicycle_real* physical, unicyc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int unicycle_M_bar_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int unicycle_M_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -86,6 +90,8 @@ int unicycle_V_bar(const unicycle_real* q, const unicycle_real* q_dot, const uni
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int unicycle_V_bar_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int unicycle_V_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* reduced gravity G_bar = S^T G (eq. 5)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -98,6 +104,8 @@ int unicycle_G_bar(const unicycle_real* q, const unicycle_real* physical, unicyc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int unicycle_G_bar_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int unicycle_G_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* reduced input matrix B_bar = S^T B (eq. 5)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -110,6 +118,8 @@ int unicycle_B_bar(const unicycle_real* q, const unicycle_real* physical, unicyc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int unicycle_B_bar_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int unicycle_B_bar_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -128,6 +138,8 @@ int unicycle_regressor(const unicycle_real* q, const unicycle_real* q_dot, const
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 4]. */
 int unicycle_regressor_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* nu_dot, long stride_nu_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[4]. */
+int unicycle_regressor_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* nu_dot, long stride_nu_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* the parameter vector p of eq. (8) from the physical parameters (eq. 8)
  *   physical[2]: true physical parameters: 0 m [kg], 1 I [kg m^2]
@@ -138,6 +150,8 @@ int unicycle_p_true(const unicycle_real* physical, unicycle_real* out);
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int unicycle_p_true_batch(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int unicycle_p_true_sum(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* the kinematic parameters theta of eq. (7) (eq. 7)
  *   physical[2]: true physical parameters: 0 m [kg], 1 I [kg m^2]
@@ -148,6 +162,8 @@ int unicycle_theta_true(const unicycle_real* physical, unicycle_real* out);
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 0]. */
 int unicycle_theta_true_batch(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[0]. */
+int unicycle_theta_true_sum(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)
  *   state[5]: plant state (q, nu): 0 x [m], 1 y [m], 2 phi [rad], 3 v [m/s], 4 w [rad/s]
@@ -162,6 +178,8 @@ int unicycle_plant_rhs(const unicycle_real* state, const unicycle_real* tau, con
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 5]. */
 int unicycle_plant_rhs_batch(long n, const unicycle_real* state, long stride_state, const unicycle_real* tau, long stride_tau, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[5]. */
+int unicycle_plant_rhs_sum(long n, const unicycle_real* state, long stride_state, const unicycle_real* tau, long stride_tau, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* errors of the kinematic controller (eq. 34)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -176,6 +194,8 @@ int unicycle_errors(const unicycle_real* q, const unicycle_real* q_r, const unic
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 3]. */
 int unicycle_errors_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
+int unicycle_errors_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* the kinematic control nu_c (eq. 35)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -194,6 +214,8 @@ int unicycle_nu_c(const unicycle_real* q, const unicycle_real* q_r, const unicyc
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int unicycle_nu_c_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int unicycle_nu_c_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -216,6 +238,8 @@ int unicycle_nu_c_dot(const unicycle_real* q, const unicycle_real* q_dot, const 
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int unicycle_nu_c_dot_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int unicycle_nu_c_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* gradient of V1 in q (Assumption III.3) (Assumption III.3)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -230,6 +254,8 @@ int unicycle_dV1_dq(const unicycle_real* q, const unicycle_real* q_r, const unic
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 3]. */
 int unicycle_dV1_dq_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
+int unicycle_dV1_dq_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* update laws of a_hat (eqs. 11, 14)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -248,6 +274,8 @@ int unicycle_a_hat_dot(const unicycle_real* q, const unicycle_real* q_r, const u
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 0]. */
 int unicycle_a_hat_dot_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[0]. */
+int unicycle_a_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* the adaptive torque controller (eq. 13)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -276,6 +304,8 @@ int unicycle_tau(const unicycle_real* q, const unicycle_real* q_dot, const unicy
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int unicycle_tau_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* theta_hat, long stride_theta_hat, const unicycle_real* p_hat, long stride_p_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int unicycle_tau_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* theta_hat, long stride_theta_hat, const unicycle_real* p_hat, long stride_p_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* update laws of theta_hat (eq. 15)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -296,6 +326,8 @@ int unicycle_theta_hat_dot(const unicycle_real* q, const unicycle_real* nu, cons
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 0]. */
 int unicycle_theta_hat_dot_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[0]. */
+int unicycle_theta_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* update law of p_hat (eq. 16)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -320,6 +352,8 @@ int unicycle_p_hat_dot(const unicycle_real* q, const unicycle_real* q_dot, const
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 2]. */
 int unicycle_p_hat_dot_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int unicycle_p_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* the true values a that a_hat estimates (eq. 10)
  *   physical[2]: true physical parameters: 0 m [kg], 1 I [kg m^2]
@@ -330,6 +364,8 @@ int unicycle_a_true(const unicycle_real* physical, unicycle_real* out);
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 0]. */
 int unicycle_a_true_batch(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[0]. */
+int unicycle_a_true_sum(long n, const unicycle_real* physical, long stride_physical, unicycle_real* out);
 
 /* Lyapunov function of the kinematic controller (needs the true parameters) (eq. 12)
  *   q[3]: generalized coordinates (eq. 20): 0 x [m], 1 y [m], 2 phi [rad]
@@ -348,6 +384,8 @@ int unicycle_V1(const unicycle_real* q, const unicycle_real* q_r, const unicycle
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 1]. */
 int unicycle_V1_batch(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* physical, long stride_physical, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[1]. */
+int unicycle_V1_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* physical, long stride_physical, const unicycle_real* design, long stride_design, unicycle_real* out);
 
 /* the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)
  *   x[10]: closed-loop state: 0 x [m], 1 y [m], 2 phi [rad], 3 v [m/s], 4 w [rad/s], 5 x_r, 6 y_r, 7 phi_r, 8 p1_hat, 9 p2_hat
@@ -362,6 +400,8 @@ int unicycle_closed_loop_rhs(const unicycle_real* x, const unicycle_real* ref, c
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 10]. */
 int unicycle_closed_loop_rhs_batch(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[10]. */
+int unicycle_closed_loop_rhs_sum(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out);
 
 /* signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)
  *   x[10]: closed-loop state: 0 x [m], 1 y [m], 2 phi [rad], 3 v [m/s], 4 w [rad/s], 5 x_r, 6 y_r, 7 phi_r, 8 p1_hat, 9 p2_hat
@@ -376,6 +416,8 @@ int unicycle_closed_loop_outputs(const unicycle_real* x, const unicycle_real* re
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 8]. */
 int unicycle_closed_loop_outputs_batch(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[8]. */
+int unicycle_closed_loop_outputs_sum(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out);
 
 /* Lyapunov function of the closed loop (eq. 17)
  *   x[10]: closed-loop state: 0 x [m], 1 y [m], 2 phi [rad], 3 v [m/s], 4 w [rad/s], 5 x_r, 6 y_r, 7 phi_r, 8 p1_hat, 9 p2_hat
@@ -390,6 +432,8 @@ int unicycle_V2(const unicycle_real* x, const unicycle_real* ref, const unicycle
 /* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
  * row k of the output is written at out[k * 1]. */
 int unicycle_V2_batch(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[1]. */
+int unicycle_V2_sum(long n, const unicycle_real* x, long stride_x, const unicycle_real* ref, long stride_ref, const unicycle_real* params, long stride_params, unicycle_real* out);
 
 
 /* One classical RK4 step of closed_loop_rhs (fixed step dt):

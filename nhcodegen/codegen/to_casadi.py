@@ -107,6 +107,12 @@ class Converter:
             return self(e.lhs) < self(e.rhs)
         if isinstance(e, sp.LessThan):
             return self(e.lhs) <= self(e.rhs)
+        if isinstance(e, sp.ITE):
+            return ca.if_else(self(e.args[0]), self(e.args[1]), self(e.args[2]))
+        if isinstance(e, sp.Eq):
+            return self(e.lhs) == self(e.rhs)
+        if isinstance(e, sp.Ne):
+            return self(e.lhs) != self(e.rhs)
         if isinstance(e, sp.And):
             acc = self(e.args[0])
             for a in e.args[1:]:

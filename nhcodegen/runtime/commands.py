@@ -82,6 +82,10 @@ def write_outputs(out: Path, files: dict[str, object]) -> None:
 
 
 def simulate_command(args) -> int:
+    from nhcodegen.runtime.plan_scenario import is_plan_scenario
+
+    if is_plan_scenario(args.scenario):
+        return plan_track_command(args)
     sc = load_scenario(args.scenario)
     out = Path(args.out)
     kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
@@ -110,4 +114,73 @@ def simulate_command(args) -> int:
     print(_summary(res, out))
     if args.compare:
         print("\nWhat adaptation buys (RMS errors):\n" + table)
+    return 0
+
+
+def _label_file(label: str) -> str:
+    return "path_" + label.replace(" ", "_").replace("=", "") + ".csv"
+
+
+def _write_path(path_arr, dest: Path) -> Path:
+    np.savetxt(dest, path_arr, delimiter=",", header="x,y", comments="", fmt="%.10g")
+    return dest
+
+
+def plan_command(args) -> int:
+    from nhcodegen.runtime.plan_plots import plot_plans
+    from nhcodegen.runtime.plan_scenario import load_plan_scenario, run_plans
+
+    sc = load_plan_scenario(args.scenario)
+    results = run_plans(sc, args.backend)
+    out = Path(args.out)
+    parent = out.parent if out.parent.exists() else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
+    try:
+        files = {}
+        for r in results:
+            name = _label_file(r.label)
+            files[name] = _write_path(r.path, tmp / name)
+        outcome = {"scenario": sc.name, "runs": [r.summary() for r in results]}
+        (tmp / "outcome.json").write_text(json.dumps(outcome, indent=2) + "\n")
+        files["outcome.json"] = tmp / "outcome.json"
+        if not args.no_figures:
+            p = plot_plans(sc, results, tmp)
+            files[p.name] = p
+        write_outputs(out, files)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(f"{sc.name}: {len(results)} run(s), written to {out}/")
+    print(f"  {'potential':<12} {'outcome':<15} {'final distance [m]':>19} {'force evals':>12} {'min clearance [m]':>18}")
+    for r in results:
+        print(f"  {r.label:<12} {r.outcome:<15} {r.final_distance:>19.4f} {r.force_evaluations:>12d} {r.min_clearance:>18.3f}")
+    return 0
+
+
+def plan_track_command(args) -> int:
+    from nhcodegen.runtime.plan_plots import plot_plan_track, plot_plans
+    from nhcodegen.runtime.plan_scenario import load_plan_scenario
+    from nhcodegen.runtime.plan_track import plan_and_track
+
+    sc = load_plan_scenario(args.scenario)
+    pt = plan_and_track(sc, backend=args.backend, sample=args.sample)
+    out = Path(args.out)
+    parent = out.parent if out.parent.exists() else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
+    try:
+        files = {"planned_path.csv": _write_path(pt.tracked_plan.path, tmp / "planned_path.csv"),
+                 "trajectory.csv": pt.simulation.to_csv(tmp / "trajectory.csv")}
+        (tmp / "metrics.json").write_text(json.dumps(pt.metrics(), indent=2) + "\n")
+        files["metrics.json"] = tmp / "metrics.json"
+        if not args.no_figures:
+            for p in [*plot_plan_track(sc, pt, tmp), plot_plans(sc, pt.plans, tmp)]:
+                files[p.name] = p
+        write_outputs(out, files)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    m = pt.simulation.metrics
+    print(f"{sc.name}: planned with '{pt.tracked_plan.label}' ({pt.tracked_plan.outcome}), "
+          f"{pt.reference.length:.2f} m in {pt.reference.duration:.1f} s, tracked by the adaptive controller")
+    print(f"  final distance to the goal {pt.final_distance_to_goal:.4f} m (tolerance {pt.goal_tolerance:g} m), "
+          f"max |e| {max(v['max_abs']['e1'] for v in m['segments'].values()):.3f} m along track")
+    print(f"  written to {out}/")
     return 0

@@ -53,9 +53,12 @@ class _CFunction:
         self._fb = getattr(lib, f"{prefix}_{name}_batch")
         self._fb.restype = ctypes.c_int
         self._fb.argtypes = [ctypes.c_long] + [_P, ctypes.c_long] * len(self.groups) + [_P]
+        self._fs = getattr(lib, f"{prefix}_{name}_sum")
+        self._fs.restype = ctypes.c_int
+        self._fs.argtypes = self._fb.argtypes
         self.__doc__ = f"C backend of {name}; arguments {', '.join(g for g, _ in self.groups)}"
 
-    def __call__(self, *args):
+    def _prepare(self, args):
         if len(args) != len(self.groups):
             raise TypeError(f"{self.name}() takes {len(self.groups)} arguments ({len(args)} given)")
         arrs = []
@@ -72,15 +75,29 @@ class _CFunction:
             elif a.ndim != 1 or a.shape[0] != size:
                 raise InputError(f"{self.name}: argument '{g}' has shape {a.shape}, expected ({size},) or (N, {size})")
             arrs.append(a)
+        return arrs, n
+
+    def _strided(self, arrs, n):
+        cargs: list = [n]
+        for a, (_, size) in zip(arrs, self.groups, strict=True):
+            cargs += [a.ctypes.data_as(_P), size if a.ndim == 2 else 0]
+        return cargs
+
+    def sum(self, *args) -> np.ndarray:
+        """The sum over the rows of the (N, n) arguments, computed in C (e.g. the force of N obstacles)."""
+        arrs, n = self._prepare(args)
+        out = np.empty(self.size)
+        self._fs(*self._strided(arrs, 1 if n is None else n), out.ctypes.data_as(_P))
+        return out.reshape(self._shape())
+
+    def __call__(self, *args):
+        arrs, n = self._prepare(args)
         if n is None:
             out = np.empty(self.size)
             self._f(*[a.ctypes.data_as(_P) for a in arrs], out.ctypes.data_as(_P))
             return out.reshape(self._shape())
         out = np.empty((n, self.size))
-        cargs: list = [n]
-        for a, (_, size) in zip(arrs, self.groups, strict=True):
-            cargs += [a.ctypes.data_as(_P), size if a.ndim == 2 else 0]
-        self._fb(*cargs, out.ctypes.data_as(_P))
+        self._fb(*self._strided(arrs, n), out.ctypes.data_as(_P))
         return out.reshape((n, *self._shape()))
 
     def _shape(self):
@@ -103,7 +120,7 @@ class CModel:
                 setattr(self, name, getattr(mod, name))
         for name, (groups, shape, _eq) in mod.FUNCTIONS.items():
             setattr(self, name, _CFunction(self._lib, robot, name, groups, shape))
-        if "closed_loop_rhs" in mod.FUNCTIONS:
+        if "closed_loop_rhs" in mod.FUNCTIONS and hasattr(mod, "STATE_NAMES"):
             self._sim = getattr(self._lib, f"{robot}_simulate")
             self._sim.restype = ctypes.c_long
             self._sim.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P, _P]

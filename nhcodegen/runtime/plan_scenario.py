@@ -1,0 +1,243 @@
+"""Planning scenarios (TOML) and running them.
+
+Keys (all required unless marked):
+
+    name = "gnron_circle"
+    kind = "plan"                       # marks a planning scenario
+    start = [x, y]                      # m
+    goal = [x, y]                       # m
+    xi = 1.0                            # attractive scaling factor (> 0)
+    eta = 1.0                           # repulsive scaling factor (> 0)
+    rho0 = 2.0                          # influence distance of the obstacles, m (> 0)
+    m = 2                               # attractive exponent, 1 or 2
+    n = [0.5, 1.0, 2.0]                 # exponent(s) of the new potential (> 0); one run each
+    potentials = ["classic", "new"]     # (optional) which potentials to run, default both
+    step = 0.05                         # largest step of the descent, m (> 0)
+    tolerance = 0.02                    # goal tolerance, m (> 0)
+    max_iterations = 5000               # iteration limit (> 0)
+    window = 200                        # (optional) steps without progress before stalled/oscillating
+
+    [[obstacles]]                       # any number of them
+    kind = "circle"                     # centre = [x, y], radius = R (>= 0)
+    kind = "point"                      # at = [x, y]
+    kind = "wall"                       # from = [x, y], to = [x, y] (distinct)
+
+    [track]                             # (optional) plan, then track the plan with the dynamic robot
+    scenario = "fukao2000"              # whose robot, gains and initial estimates are used
+    v_max = 0.4                         # m/s;  a_max = 0.2 (m/s^2);  a_lat_max = 0.3 (m/s^2)
+    potential = "new"                   # the run whose path is tracked; n = 2.0 picks among the n
+    goal_tolerance = 0.1                # m: the tracked robot must end this close to the goal
+    smoothing = 0.03                    # m: RMS distance the smoothed reference curve may keep from the path
+
+Every bad value gives a ScenarioError naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from nhcodegen.errors import ScenarioError
+from nhcodegen.runtime.field import Obstacles, PotentialField
+from nhcodegen.runtime.planner import PlanResult, plan
+from nhcodegen.runtime.scenario import _suggest, shipped_scenarios
+
+KEYS = {"name", "kind", "start", "goal", "xi", "eta", "rho0", "m", "n", "potentials", "step", "tolerance",
+        "max_iterations", "window", "obstacles", "track"}
+REQUIRED = ("name", "start", "goal", "xi", "eta", "rho0", "m", "n", "step", "tolerance", "max_iterations")
+TRACK_KEYS = {"scenario", "v_max", "a_max", "a_lat_max", "potential", "n", "goal_tolerance", "smoothing"}
+
+
+@dataclass
+class PlanScenario:
+    name: str
+    start: np.ndarray
+    goal: np.ndarray
+    obstacles: Obstacles
+    xi: float
+    eta: float
+    rho0: float
+    m: int
+    n: tuple[float, ...]
+    potentials: tuple[str, ...]
+    step: float
+    tolerance: float
+    max_iterations: int
+    window: int = 200
+    track: dict | None = None
+    source: str = "<object>"
+    info: dict = field(default_factory=dict)
+
+    def runs(self) -> list[tuple[str, str, float]]:
+        """(label, kind, n) of every run: the classic potential, then the new one for each n."""
+        out = []
+        if "classic" in self.potentials:
+            out.append(("classic", "classic", 0.0))
+        if "new" in self.potentials:
+            out += [(f"new n={nv:g}", "new", nv) for nv in self.n]
+        return out
+
+    def field(self, kind: str, n: float, backend: str = "python") -> PotentialField:
+        return PotentialField(self.goal, self.obstacles, self.xi, self.eta, self.rho0, n=n, m=self.m, kind=kind,
+                              backend=backend)
+
+
+def _err(src, msg):
+    return ScenarioError(f"scenario {src}: {msg}")
+
+
+def _num(v, key, src, *, positive=False, nonneg=False) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise _err(src, f"key '{key}' must be a number, got {v!r}")
+    v = float(v)
+    if not math.isfinite(v):
+        raise _err(src, f"key '{key}' is not a finite number ({v})")
+    if positive and v <= 0:
+        raise _err(src, f"key '{key}' must be positive, got {v:g}")
+    if nonneg and v < 0:
+        raise _err(src, f"key '{key}' must not be negative, got {v:g}")
+    return v
+
+
+def _point(v, key, src) -> np.ndarray:
+    if not isinstance(v, list) or len(v) != 2:
+        raise _err(src, f"key '{key}' must be a point [x, y]")
+    return np.array([_num(c, f"{key}[{i}]", src) for i, c in enumerate(v)])
+
+
+def _obstacles(items, src) -> Obstacles:
+    if items is None:
+        items = []
+    if not isinstance(items, list):
+        raise _err(src, "key 'obstacles' must be an array of tables ([[obstacles]])")
+    circles, walls = [], []
+    for i, ob in enumerate(items):
+        where = f"obstacles[{i}]"
+        if not isinstance(ob, dict) or "kind" not in ob:
+            raise _err(src, f"{where} needs a 'kind' (circle, point or wall)")
+        kind = ob["kind"]
+        allowed = {"circle": {"kind", "centre", "radius"}, "point": {"kind", "at"}, "wall": {"kind", "from", "to"}}
+        if kind not in allowed:
+            raise _err(src, f"key '{where}.kind' must be circle, point or wall, got {kind!r}")
+        for k in ob:
+            if k not in allowed[kind]:
+                raise _err(src, f"unknown key '{where}.{k}'{_suggest(k, allowed[kind])}")
+        for k in allowed[kind] - {"kind"}:
+            if k not in ob:
+                raise _err(src, f"missing key '{where}.{k}'")
+        if kind == "circle":
+            c = _point(ob["centre"], f"{where}.centre", src)
+            circles.append([*c, _num(ob["radius"], f"{where}.radius", src, nonneg=True)])
+        elif kind == "point":
+            circles.append([*_point(ob["at"], f"{where}.at", src), 0.0])
+        else:
+            a, b = _point(ob["from"], f"{where}.from", src), _point(ob["to"], f"{where}.to", src)
+            if np.linalg.norm(b - a) == 0:
+                raise _err(src, f"{where}: a wall of zero length (from == to)")
+            walls.append([*a, *b])
+    return Obstacles(np.array(circles).reshape(-1, 3), np.array(walls).reshape(-1, 4))
+
+
+def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
+    for k in data:
+        if k not in KEYS:
+            raise _err(src, f"unknown key '{k}'{_suggest(k, KEYS)}")
+    for k in REQUIRED:
+        if k not in data:
+            raise _err(src, f"missing key '{k}'")
+    m = data["m"]
+    if m not in (1, 2) or isinstance(m, bool):
+        raise _err(src, f"key 'm' must be 1 or 2, got {m!r}")
+    ns = data["n"] if isinstance(data["n"], list) else [data["n"]]
+    if not ns:
+        raise _err(src, "key 'n' must be a positive number or a list of them")
+    ns = tuple(_num(v, "n", src, positive=True) for v in ns)
+    pots = data.get("potentials", ["classic", "new"])
+    if not isinstance(pots, list) or not pots or any(p not in ("classic", "new") for p in pots):
+        raise _err(src, "key 'potentials' must be a list of \"classic\" and/or \"new\"")
+    iters = data["max_iterations"]
+    if isinstance(iters, bool) or not isinstance(iters, int) or iters <= 0:
+        raise _err(src, f"key 'max_iterations' must be a positive integer, got {iters!r}")
+    window = data.get("window", 200)
+    if isinstance(window, bool) or not isinstance(window, int) or window <= 1:
+        raise _err(src, f"key 'window' must be an integer > 1, got {window!r}")
+    sc = PlanScenario(
+        name=str(data["name"]), start=_point(data["start"], "start", src), goal=_point(data["goal"], "goal", src),
+        obstacles=_obstacles(data.get("obstacles"), src), xi=_num(data["xi"], "xi", src, positive=True),
+        eta=_num(data["eta"], "eta", src, positive=True), rho0=_num(data["rho0"], "rho0", src, positive=True),
+        m=int(m), n=ns, potentials=tuple(pots), step=_num(data["step"], "step", src, positive=True),
+        tolerance=_num(data["tolerance"], "tolerance", src, positive=True), max_iterations=iters, window=window,
+        source=src,
+    )
+    for label, p in (("start", sc.start), ("goal", sc.goal)):
+        c = sc.obstacles.clearance(p)
+        if c <= 0:
+            raise _err(src, f"key '{label}' {p.tolist()} is inside or on an obstacle (clearance {c:.3g} m)")
+    if "track" in data:
+        sc.track = _track(data["track"], src, sc)
+    return sc
+
+
+def _track(t, src, sc) -> dict:
+    if not isinstance(t, dict):
+        raise _err(src, "[track] must be a table")
+    for k in t:
+        if k not in TRACK_KEYS:
+            raise _err(src, f"unknown key 'track.{k}'{_suggest(k, TRACK_KEYS)}")
+    out = {
+        "scenario": str(t.get("scenario", "fukao2000")),
+        "v_max": _num(t.get("v_max", 0.4), "track.v_max", src, positive=True),
+        "a_max": _num(t.get("a_max", 0.2), "track.a_max", src, positive=True),
+        "a_lat_max": _num(t.get("a_lat_max", 0.3), "track.a_lat_max", src, positive=True),
+        "potential": t.get("potential", "new"),
+        "n": _num(t.get("n", sc.n[-1]), "track.n", src, positive=True),
+        "goal_tolerance": _num(t.get("goal_tolerance", 0.1), "track.goal_tolerance", src, positive=True),
+        "smoothing": _num(t.get("smoothing", 0.03), "track.smoothing", src, positive=True),
+    }
+    if out["potential"] not in ("classic", "new"):
+        raise _err(src, "key 'track.potential' must be \"classic\" or \"new\"")
+    return out
+
+
+def load_plan_scenario(scenario) -> PlanScenario:
+    if isinstance(scenario, PlanScenario):
+        return scenario
+    text = str(scenario)
+    shipped = shipped_scenarios()
+    path = shipped[text] if text in shipped else Path(text)
+    if not path.is_file():
+        raise ScenarioError(f"scenario '{text}': no such file, and no shipped scenario of that name")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario {path.name}: not valid TOML: {exc}") from None
+    return from_dict(data, src=path.name)
+
+
+def is_plan_scenario(scenario) -> bool:
+    if isinstance(scenario, PlanScenario):
+        return True
+    text = str(scenario)
+    shipped = shipped_scenarios()
+    path = shipped[text] if text in shipped else Path(text)
+    if not path.is_file():
+        return False
+    try:
+        return tomllib.loads(path.read_text()).get("kind") == "plan"
+    except tomllib.TOMLDecodeError:
+        return False
+
+
+def run_plans(sc: PlanScenario, backend: str = "python") -> list[PlanResult]:
+    results = []
+    for label, kind, n in sc.runs():
+        pf = sc.field(kind, n, backend)
+        res = plan(pf, sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=sc.max_iterations,
+                   window=sc.window, label=label)
+        res.info.update({"kind": kind, "n": n if kind == "new" else None})
+        results.append(res)
+    return results
