@@ -29,12 +29,15 @@ def test_python_c_casadi_agree(specs, name):
             a = np.asarray(getattr(py, f.name)(*args)).ravel()
             b = np.asarray(getattr(c, f.name)(*args)).ravel()
             scale = np.maximum(np.abs(want), 1.0)
-            assert np.all(np.abs(a - want) <= 1e-12 * scale), (f.name, a, want)
-            assert np.all(np.abs(b - want) <= 1e-12 * scale), (f.name, b, want)
+            same_nan = np.isnan(want)
+            assert np.array_equal(np.isnan(a), same_nan) and np.array_equal(np.isnan(b), same_nan), (f.name, a, b, want)
+            assert np.all(np.abs(a - want)[~same_nan] <= 1e-12 * scale[~same_nan]), (f.name, a, want)
+            assert np.all(np.abs(b - want)[~same_nan] <= 1e-12 * scale[~same_nan]), (f.name, b, want)
         # the batch entry points agree with the scalar ones
         batch = [rng.uniform(0.2, 2.0, (7, g.size)) for g in f.inputs]
-        pb, cb = getattr(py, f.name)(*batch), getattr(c, f.name)(*batch)
         sc = np.array([getattr(py, f.name)(*[b[k] for b in batch]) for k in range(7)])
+        with np.errstate(all="ignore"):
+            pb, cb = getattr(py, f.name)(*batch), getattr(c, f.name)(*batch)
         np.testing.assert_allclose(pb, sc, rtol=1e-13, atol=1e-300)  # numpy vs math: last-bit differences
         np.testing.assert_allclose(cb, sc, rtol=1e-12, atol=1e-14)
 

@@ -151,6 +151,15 @@ OPERATION_COUNTS = {
 _erf = _np.vectorize(_m.erf, otypes=[float])
 
 
+def _pow(a, b):
+    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
+    try:
+        return _m.pow(a, b)
+    except (ValueError, ZeroDivisionError, OverflowError):
+        with _np.errstate(all="ignore"):
+            return float(_np.power(float(a), float(b)))
+
+
 def _as_list(a, size, fname, gname):
     if isinstance(a, _np.ndarray):
         a = a.tolist()

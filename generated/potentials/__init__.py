@@ -78,6 +78,15 @@ OPERATION_COUNTS = {
 _erf = _np.vectorize(_m.erf, otypes=[float])
 
 
+def _pow(a, b):
+    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
+    try:
+        return _m.pow(a, b)
+    except (ValueError, ZeroDivisionError, OverflowError):
+        with _np.errstate(all="ignore"):
+            return float(_np.power(float(a), float(b)))
+
+
 def _as_list(a, size, fname, gname):
     if isinstance(a, _np.ndarray):
         a = a.tolist()
@@ -740,7 +749,7 @@ def _U_new_circle_scalar(q, goal, circle, rep_n):
     w2 = rep_n[2]
     w6 = 2.0
     w2 = w2 / w6
-    w0 = w0 ** w2
+    w0 = _pow(w0, w2)
     w5 = w5 * w0
     w1 = 1.0 / w1
     w0 = -1.0
@@ -848,7 +857,7 @@ def _F_new_circle_scalar(q, goal, circle, rep_n):
     w12 = w12 + w14
     w14 = 2.0
     w9 = w9 / w14
-    w9 = w12 ** w9
+    w9 = _pow(w12, w9)
     w10 = w10 * w9
     w14 = 1.0 / w5
     w15 = -1.0
@@ -1054,7 +1063,7 @@ def _U_rep_wall_scalar(q, wall, rep):
     w6 = w6 * w6
     w1 = w1 + w6
     w6 = -0.5
-    w1 = w1 ** w6
+    w1 = _pow(w1, w6)
     w6 = -1.0
     w6 = w6 / w13
     w1 = w1 + w6
@@ -1244,7 +1253,7 @@ def _F_rep_wall_scalar(q, wall, rep):
     w14 = w6 * w6
     w8 = w8 + w14
     w14 = -0.5
-    w15 = w8 ** w14
+    w15 = _pow(w8, w14)
     w10 = -1.0
     w10 = w10 / w13
     w15 = w15 + w10
@@ -1266,7 +1275,7 @@ def _F_rep_wall_scalar(q, wall, rep):
     w10 = w10 + w5
     w10 = w3 * w10
     w5 = 1.5
-    w8 = w8 ** w5
+    w8 = _pow(w8, w5)
     w10 = w10 / w8
     w10 = -w10
     w10 = (w10 if w12 else 0.0)
@@ -1495,7 +1504,7 @@ def _U_new_wall_scalar(q, goal, wall, rep_n):
     w8 = rep_n[2]
     w16 = 2.0
     w8 = w8 / w16
-    w3 = w3 ** w8
+    w3 = _pow(w3, w8)
     w0 = w0 * w3
     w15 = (w14 if w15 else 0.0)
     w5 = (w10 if w5 else 0.0)
@@ -1512,7 +1521,7 @@ def _U_new_wall_scalar(q, goal, wall, rep_n):
     w6 = w6 * w6
     w1 = w1 + w6
     w6 = -0.5
-    w1 = w1 ** w6
+    w1 = _pow(w1, w6)
     w6 = -1.0
     w6 = w6 / w13
     w1 = w1 + w6
@@ -1710,7 +1719,7 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w19 = rep_n[2]
     w20 = 2.0
     w21 = w19 / w20
-    w21 = w4 ** w21
+    w21 = _pow(w4, w21)
     w22 = w0 * w21
     w15 = (w15 if w16 else 0.0)
     w5 = (w10 if w5 else 0.0)
@@ -1727,7 +1736,7 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w14 = w6 * w6
     w5 = w5 + w14
     w14 = -0.5
-    w15 = w5 ** w14
+    w15 = _pow(w5, w14)
     w10 = -1.0
     w10 = w10 / w13
     w15 = w15 + w10
@@ -1748,7 +1757,7 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w10 = w10 + w23
     w10 = w22 * w10
     w23 = 1.5
-    w5 = w5 ** w23
+    w5 = _pow(w5, w23)
     w10 = w10 / w5
     w0 = w0 * w19
     w0 = w0 * w21
@@ -1977,7 +1986,7 @@ def _kappa_scalar(line):
     w4 = w3 * w0
     w4 = w4 / w2
     w4 = -w4
-    w4 = w4 ** w0
+    w4 = _pow(w4, w0)
     w2 = w2 * w2
     w2 = w2 * w2
     w4 = w4 * w2
@@ -1990,7 +1999,7 @@ def _kappa_scalar(line):
     w4 = (w4 if w1 else 0.0)
     w1 = float(not w1)
     w3 = w5 - w3
-    w3 = w3 ** w0
+    w3 = _pow(w3, w0)
     w0 = 2.0 * w0
     w5 = w5 * w5
     w5 = w5 * w5

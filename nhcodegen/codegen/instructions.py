@@ -21,7 +21,7 @@ _SCALAR = {
     "ATAN": "_m.atan({0})", "SINH": "_m.sinh({0})", "COSH": "_m.cosh({0})", "TANH": "_m.tanh({0})",
     "FABS": "abs({0})", "FLOOR": "float(_m.floor({0}))", "CEIL": "float(_m.ceil({0}))", "ERF": "_m.erf({0})",
     "SIGN": "(({0} > 0) - ({0} < 0))", "NOT": "float(not {0})",
-    "POW": "{0} ** {1}", "CONSTPOW": "{0} ** {1}", "ATAN2": "_m.atan2({0}, {1})",
+    "POW": "_pow({0}, {1})", "CONSTPOW": "_pow({0}, {1})", "ATAN2": "_m.atan2({0}, {1})",
     "LT": "float({0} < {1})", "LE": "float({0} <= {1})", "EQ": "float({0} == {1})", "NE": "float({0} != {1})",
     "AND": "float(bool({0}) and bool({1}))", "OR": "float(bool({0}) or bool({1}))",
     "FMIN": "min({0}, {1})", "FMAX": "max({0}, {1})", "IF_ELSE_ZERO": "({1} if {0} else 0.0)",
