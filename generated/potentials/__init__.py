@@ -61,17 +61,17 @@ OPERATION_COUNTS = {
     "rho_circle": 7,
     "rho_wall": 30,
     "U_att1": 8,
-    "F_att1": 11,
+    "F_att1": 13,
     "U_att2": 7,
-    "F_att2": 9,
+    "F_att2": 12,
     "U_rep_circle": 15,
     "F_rep_circle": 21,
     "U_new_circle": 23,
-    "F_new_circle": 48,
+    "F_new_circle": 50,
     "U_rep_wall": 65,
     "F_rep_wall": 95,
     "U_new_wall": 73,
-    "F_new_wall": 120,
+    "F_new_wall": 122,
     "kappa": 29,
 }
 
@@ -288,40 +288,40 @@ def rho_wall(q, wall):
 
 def _U_att1_scalar(q, goal, att):
     o = [0.0] * 1
-    w0 = att[0]
-    w1 = q[0]
-    w2 = goal[0]
-    w1 = w1 - w2
-    w1 = w1 * w1
-    w2 = q[1]
-    w3 = goal[1]
+    w0 = 0.5
+    w1 = att[0]
+    w2 = q[0]
+    w3 = goal[0]
     w2 = w2 - w3
     w2 = w2 * w2
-    w1 = w1 + w2
-    w1 = _m.sqrt(w1)
+    w3 = q[1]
+    w4 = goal[1]
+    w3 = w3 - w4
+    w3 = w3 * w3
+    w2 = w2 + w3
+    w2 = _m.sqrt(w2)
+    w1 = w1 * w2
     w0 = w0 * w1
-    w1 = 2.0
-    w0 = w0 / w1
     o[0] = w0
     return o
 
 
 def _U_att1_numpy(q, goal, att):
     o = _np.empty((q.shape[0], 1))
-    w0 = att[:, 0]
-    w1 = q[:, 0]
-    w2 = goal[:, 0]
-    w1 = w1 - w2
-    w1 = w1 * w1
-    w2 = q[:, 1]
-    w3 = goal[:, 1]
+    w0 = 0.5
+    w1 = att[:, 0]
+    w2 = q[:, 0]
+    w3 = goal[:, 0]
     w2 = w2 - w3
     w2 = w2 * w2
-    w1 = w1 + w2
-    w1 = _np.sqrt(w1)
+    w3 = q[:, 1]
+    w4 = goal[:, 1]
+    w3 = w3 - w4
+    w3 = w3 * w3
+    w2 = w2 + w3
+    w2 = _np.sqrt(w2)
+    w1 = w1 * w2
     w0 = w0 * w1
-    w1 = 2.0
-    w0 = w0 / w1
     o[:, 0] = w0
     return o
 
@@ -350,9 +350,7 @@ def U_att1(q, goal, att):
 
 def _F_att1_scalar(q, goal, att):
     o = [0.0] * 2
-    w0 = -0.5
-    w1 = att[0]
-    w0 = w0 * w1
+    w0 = att[0]
     w1 = q[0]
     w2 = goal[0]
     w1 = w1 - w2
@@ -364,19 +362,20 @@ def _F_att1_scalar(q, goal, att):
     w4 = w3 * w3
     w1 = w1 + w4
     w1 = _m.sqrt(w1)
+    w1 = 2.0 * w1
     w2 = w2 / w1
+    w2 = -w2
     o[0] = w2
     w0 = w0 * w3
     w0 = w0 / w1
+    w0 = -w0
     o[1] = w0
     return o
 
 
 def _F_att1_numpy(q, goal, att):
     o = _np.empty((q.shape[0], 2))
-    w0 = -0.5
-    w1 = att[:, 0]
-    w0 = w0 * w1
+    w0 = att[:, 0]
     w1 = q[:, 0]
     w2 = goal[:, 0]
     w1 = w1 - w2
@@ -388,10 +387,13 @@ def _F_att1_numpy(q, goal, att):
     w4 = w3 * w3
     w1 = w1 + w4
     w1 = _np.sqrt(w1)
+    w1 = 2.0 * w1
     w2 = w2 / w1
+    w2 = -w2
     o[:, 0] = w2
     w0 = w0 * w3
     w0 = w0 / w1
+    w0 = -w0
     o[:, 1] = w0
     return o
 
@@ -420,38 +422,38 @@ def F_att1(q, goal, att):
 
 def _U_att2_scalar(q, goal, att):
     o = [0.0] * 1
-    w0 = att[0]
-    w1 = q[0]
-    w2 = goal[0]
-    w1 = w1 - w2
-    w1 = w1 * w1
-    w2 = q[1]
-    w3 = goal[1]
+    w0 = 0.5
+    w1 = att[0]
+    w2 = q[0]
+    w3 = goal[0]
     w2 = w2 - w3
     w2 = w2 * w2
-    w1 = w1 + w2
+    w3 = q[1]
+    w4 = goal[1]
+    w3 = w3 - w4
+    w3 = w3 * w3
+    w2 = w2 + w3
+    w1 = w1 * w2
     w0 = w0 * w1
-    w1 = 2.0
-    w0 = w0 / w1
     o[0] = w0
     return o
 
 
 def _U_att2_numpy(q, goal, att):
     o = _np.empty((q.shape[0], 1))
-    w0 = att[:, 0]
-    w1 = q[:, 0]
-    w2 = goal[:, 0]
-    w1 = w1 - w2
-    w1 = w1 * w1
-    w2 = q[:, 1]
-    w3 = goal[:, 1]
+    w0 = 0.5
+    w1 = att[:, 0]
+    w2 = q[:, 0]
+    w3 = goal[:, 0]
     w2 = w2 - w3
     w2 = w2 * w2
-    w1 = w1 + w2
+    w3 = q[:, 1]
+    w4 = goal[:, 1]
+    w3 = w3 - w4
+    w3 = w3 * w3
+    w2 = w2 + w3
+    w1 = w1 * w2
     w0 = w0 * w1
-    w1 = 2.0
-    w0 = w0 / w1
     o[:, 0] = w0
     return o
 
@@ -480,46 +482,52 @@ def U_att2(q, goal, att):
 
 def _F_att2_scalar(q, goal, att):
     o = [0.0] * 2
-    w0 = -0.5
+    w0 = 0.5
     w1 = att[0]
-    w0 = w0 * w1
-    w1 = -2.0
-    w2 = goal[0]
-    w2 = w1 * w2
-    w3 = q[0]
+    w2 = -2.0
+    w3 = goal[0]
+    w3 = w2 * w3
+    w4 = q[0]
+    w4 = 2.0 * w4
+    w3 = w3 + w4
+    w3 = w1 * w3
+    w3 = w0 * w3
+    w3 = -w3
+    o[0] = w3
+    w3 = goal[1]
+    w2 = w2 * w3
+    w3 = q[1]
     w3 = 2.0 * w3
     w2 = w2 + w3
-    w2 = w0 * w2
-    o[0] = w2
-    w2 = goal[1]
     w1 = w1 * w2
-    w2 = q[1]
-    w2 = 2.0 * w2
-    w1 = w1 + w2
     w0 = w0 * w1
+    w0 = -w0
     o[1] = w0
     return o
 
 
 def _F_att2_numpy(q, goal, att):
     o = _np.empty((q.shape[0], 2))
-    w0 = -0.5
+    w0 = 0.5
     w1 = att[:, 0]
-    w0 = w0 * w1
-    w1 = -2.0
-    w2 = goal[:, 0]
-    w2 = w1 * w2
-    w3 = q[:, 0]
+    w2 = -2.0
+    w3 = goal[:, 0]
+    w3 = w2 * w3
+    w4 = q[:, 0]
+    w4 = 2.0 * w4
+    w3 = w3 + w4
+    w3 = w1 * w3
+    w3 = w0 * w3
+    w3 = -w3
+    o[:, 0] = w3
+    w3 = goal[:, 1]
+    w2 = w2 * w3
+    w3 = q[:, 1]
     w3 = 2.0 * w3
     w2 = w2 + w3
-    w2 = w0 * w2
-    o[:, 0] = w2
-    w2 = goal[:, 1]
     w1 = w1 * w2
-    w2 = q[:, 1]
-    w2 = 2.0 * w2
-    w1 = w1 + w2
     w0 = w0 * w1
+    w0 = -w0
     o[:, 1] = w0
     return o
 
@@ -562,15 +570,14 @@ def _U_rep_circle_scalar(q, circle, rep):
     w0 = w0 - w1
     w1 = rep[1]
     w2 = float(w0 <= w1)
-    w3 = rep[0]
+    w3 = 0.5
+    w4 = rep[0]
     w0 = 1.0 / w0
-    w4 = -1.0
-    w4 = w4 / w1
-    w0 = w0 + w4
+    w1 = 1.0 / w1
+    w0 = w0 - w1
     w0 = w0 * w0
-    w3 = w3 * w0
-    w0 = 2.0
-    w3 = w3 / w0
+    w4 = w4 * w0
+    w3 = w3 * w4
     w2 = (w3 if w2 else 0.0)
     o[0] = w2
     return o
@@ -592,15 +599,14 @@ def _U_rep_circle_numpy(q, circle, rep):
     w0 = w0 - w1
     w1 = rep[:, 1]
     w2 = _np.less_equal(w0, w1).astype(float)
-    w3 = rep[:, 0]
+    w3 = 0.5
+    w4 = rep[:, 0]
     w0 = 1.0 / w0
-    w4 = -1.0
-    w4 = w4 / w1
-    w0 = w0 + w4
+    w1 = 1.0 / w1
+    w0 = w0 - w1
     w0 = w0 * w0
-    w3 = w3 * w0
-    w0 = 2.0
-    w3 = w3 / w0
+    w4 = w4 * w0
+    w3 = w3 * w4
     w2 = _np.where(w2 != 0, w3, 0.0)
     o[:, 0] = w2
     return o
@@ -647,9 +653,8 @@ def _F_rep_circle_scalar(q, circle, rep):
     w6 = rep[0]
     w0 = w6 * w0
     w7 = 1.0 / w3
-    w8 = -1.0
-    w8 = w8 / w4
-    w7 = w7 + w8
+    w4 = 1.0 / w4
+    w7 = w7 - w4
     w0 = w0 * w7
     w3 = w3 * w3
     w1 = w1 * w3
@@ -683,9 +688,8 @@ def _F_rep_circle_numpy(q, circle, rep):
     w6 = rep[:, 0]
     w0 = w6 * w0
     w7 = 1.0 / w3
-    w8 = -1.0
-    w8 = w8 / w4
-    w7 = w7 + w8
+    w4 = 1.0 / w4
+    w7 = w7 - w4
     w0 = w0 * w7
     w3 = w3 * w3
     w1 = w1 * w3
@@ -738,26 +742,25 @@ def _U_new_circle_scalar(q, goal, circle, rep_n):
     w1 = w1 - w3
     w3 = rep_n[1]
     w4 = float(w1 <= w3)
-    w5 = rep_n[0]
-    w6 = goal[0]
-    w0 = w0 - w6
+    w5 = 0.5
+    w6 = rep_n[0]
+    w7 = goal[0]
+    w0 = w0 - w7
     w0 = w0 * w0
-    w6 = goal[1]
-    w2 = w2 - w6
+    w7 = goal[1]
+    w2 = w2 - w7
     w2 = w2 * w2
     w0 = w0 + w2
     w2 = rep_n[2]
-    w6 = 2.0
-    w2 = w2 / w6
+    w2 = w5 * w2
     w0 = _pow(w0, w2)
-    w5 = w5 * w0
+    w6 = w6 * w0
     w1 = 1.0 / w1
-    w0 = -1.0
-    w0 = w0 / w3
-    w1 = w1 + w0
+    w3 = 1.0 / w3
+    w1 = w1 - w3
     w1 = w1 * w1
-    w5 = w5 * w1
-    w5 = w5 / w6
+    w6 = w6 * w1
+    w5 = w5 * w6
     w4 = (w5 if w4 else 0.0)
     o[0] = w4
     return o
@@ -779,26 +782,25 @@ def _U_new_circle_numpy(q, goal, circle, rep_n):
     w1 = w1 - w3
     w3 = rep_n[:, 1]
     w4 = _np.less_equal(w1, w3).astype(float)
-    w5 = rep_n[:, 0]
-    w6 = goal[:, 0]
-    w0 = w0 - w6
+    w5 = 0.5
+    w6 = rep_n[:, 0]
+    w7 = goal[:, 0]
+    w0 = w0 - w7
     w0 = w0 * w0
-    w6 = goal[:, 1]
-    w2 = w2 - w6
+    w7 = goal[:, 1]
+    w2 = w2 - w7
     w2 = w2 * w2
     w0 = w0 + w2
     w2 = rep_n[:, 2]
-    w6 = 2.0
-    w2 = w2 / w6
+    w2 = w5 * w2
     w0 = _np.power(w0, w2)
-    w5 = w5 * w0
+    w6 = w6 * w0
     w1 = 1.0 / w1
-    w0 = -1.0
-    w0 = w0 / w3
-    w1 = w1 + w0
+    w3 = 1.0 / w3
+    w1 = w1 - w3
     w1 = w1 * w1
-    w5 = w5 * w1
-    w5 = w5 / w6
+    w6 = w6 * w1
+    w5 = w5 * w6
     w4 = _np.where(w4 != 0, w5, 0.0)
     o[:, 0] = w4
     return o
@@ -854,28 +856,29 @@ def _F_new_circle_scalar(q, goal, circle, rep_n):
     w13 = goal[1]
     w14 = w3 - w13
     w14 = w14 * w14
-    w12 = w12 + w14
-    w14 = 2.0
-    w9 = w9 / w14
-    w9 = _pow(w12, w9)
-    w10 = w10 * w9
-    w14 = 1.0 / w5
-    w15 = -1.0
-    w15 = w15 / w6
-    w14 = w14 + w15
-    w15 = w14 * w14
+    w15 = w12 + w14
+    w16 = 0.5
+    w16 = w16 * w9
+    w15 = _pow(w15, w16)
     w10 = w10 * w15
-    w15 = -2.0
-    w11 = w15 * w11
+    w16 = 1.0 / w5
+    w6 = 1.0 / w6
+    w16 = w16 - w6
+    w6 = w16 * w16
+    w10 = w10 * w6
+    w6 = -2.0
+    w11 = w6 * w11
     w0 = 2.0 * w0
     w11 = w11 + w0
     w11 = w10 * w11
     w0 = 4.0
-    w0 = w0 * w12
-    w11 = w11 / w0
-    w8 = w8 * w9
+    w12 = w0 * w12
+    w0 = w0 * w14
+    w12 = w12 + w0
+    w11 = w11 / w12
+    w8 = w8 * w15
     w1 = w8 * w1
-    w1 = w1 * w14
+    w1 = w1 * w16
     w5 = w5 * w5
     w2 = w2 * w5
     w1 = w1 / w2
@@ -883,13 +886,13 @@ def _F_new_circle_scalar(q, goal, circle, rep_n):
     w11 = -w11
     w11 = (w11 if w7 else 0.0)
     o[0] = w11
-    w15 = w15 * w13
+    w6 = w6 * w13
     w3 = 2.0 * w3
-    w15 = w15 + w3
-    w10 = w10 * w15
-    w10 = w10 / w0
+    w6 = w6 + w3
+    w10 = w10 * w6
+    w10 = w10 / w12
     w8 = w8 * w4
-    w8 = w8 * w14
+    w8 = w8 * w16
     w8 = w8 / w2
     w10 = w10 - w8
     w10 = -w10
@@ -923,28 +926,29 @@ def _F_new_circle_numpy(q, goal, circle, rep_n):
     w13 = goal[:, 1]
     w14 = w3 - w13
     w14 = w14 * w14
-    w12 = w12 + w14
-    w14 = 2.0
-    w9 = w9 / w14
-    w9 = _np.power(w12, w9)
-    w10 = w10 * w9
-    w14 = 1.0 / w5
-    w15 = -1.0
-    w15 = w15 / w6
-    w14 = w14 + w15
-    w15 = w14 * w14
+    w15 = w12 + w14
+    w16 = 0.5
+    w16 = w16 * w9
+    w15 = _np.power(w15, w16)
     w10 = w10 * w15
-    w15 = -2.0
-    w11 = w15 * w11
+    w16 = 1.0 / w5
+    w6 = 1.0 / w6
+    w16 = w16 - w6
+    w6 = w16 * w16
+    w10 = w10 * w6
+    w6 = -2.0
+    w11 = w6 * w11
     w0 = 2.0 * w0
     w11 = w11 + w0
     w11 = w10 * w11
     w0 = 4.0
-    w0 = w0 * w12
-    w11 = w11 / w0
-    w8 = w8 * w9
+    w12 = w0 * w12
+    w0 = w0 * w14
+    w12 = w12 + w0
+    w11 = w11 / w12
+    w8 = w8 * w15
     w1 = w8 * w1
-    w1 = w1 * w14
+    w1 = w1 * w16
     w5 = w5 * w5
     w2 = w2 * w5
     w1 = w1 / w2
@@ -952,13 +956,13 @@ def _F_new_circle_numpy(q, goal, circle, rep_n):
     w11 = -w11
     w11 = _np.where(w7 != 0, w11, 0.0)
     o[:, 0] = w11
-    w15 = w15 * w13
+    w6 = w6 * w13
     w3 = 2.0 * w3
-    w15 = w15 + w3
-    w10 = w10 * w15
-    w10 = w10 / w0
+    w6 = w6 + w3
+    w10 = w10 * w6
+    w10 = w10 / w12
     w8 = w8 * w4
-    w8 = w8 * w14
+    w8 = w8 * w16
     w8 = w8 / w2
     w10 = w10 - w8
     w10 = -w10
@@ -1047,7 +1051,8 @@ def _U_rep_wall_scalar(q, wall, rep):
     w3 = w3 + w5
     w3 = (w3 if w11 else 0.0)
     w12 = w12 + w3
-    w3 = rep[0]
+    w3 = 0.5
+    w5 = rep[0]
     w15 = (w14 if w15 else 0.0)
     w8 = (w10 if w8 else 0.0)
     w15 = w15 + w8
@@ -1064,13 +1069,11 @@ def _U_rep_wall_scalar(q, wall, rep):
     w1 = w1 + w6
     w6 = -0.5
     w1 = _pow(w1, w6)
-    w6 = -1.0
-    w6 = w6 / w13
-    w1 = w1 + w6
+    w13 = 1.0 / w13
+    w1 = w1 - w13
     w1 = w1 * w1
-    w3 = w3 * w1
-    w1 = 2.0
-    w3 = w3 / w1
+    w5 = w5 * w1
+    w3 = w3 * w5
     w12 = (w3 if w12 else 0.0)
     o[0] = w12
     return o
@@ -1131,7 +1134,8 @@ def _U_rep_wall_numpy(q, wall, rep):
     w3 = w3 + w5
     w3 = _np.where(w11 != 0, w3, 0.0)
     w12 = w12 + w3
-    w3 = rep[:, 0]
+    w3 = 0.5
+    w5 = rep[:, 0]
     w15 = _np.where(w15 != 0, w14, 0.0)
     w8 = _np.where(w8 != 0, w10, 0.0)
     w15 = w15 + w8
@@ -1148,13 +1152,11 @@ def _U_rep_wall_numpy(q, wall, rep):
     w1 = w1 + w6
     w6 = -0.5
     w1 = _np.power(w1, w6)
-    w6 = -1.0
-    w6 = w6 / w13
-    w1 = w1 + w6
+    w13 = 1.0 / w13
+    w1 = w1 - w13
     w1 = w1 * w1
-    w3 = w3 * w1
-    w1 = 2.0
-    w3 = w3 / w1
+    w5 = w5 * w1
+    w3 = w3 * w5
     w12 = _np.where(w12 != 0, w3, 0.0)
     o[:, 0] = w12
     return o
@@ -1253,45 +1255,45 @@ def _F_rep_wall_scalar(q, wall, rep):
     w14 = w6 * w6
     w8 = w8 + w14
     w14 = -0.5
-    w15 = _pow(w8, w14)
-    w10 = -1.0
-    w10 = w10 / w13
-    w15 = w15 + w10
-    w3 = w3 * w15
-    w15 = 2.0
+    w14 = _pow(w8, w14)
+    w13 = 1.0 / w13
+    w14 = w14 - w13
+    w3 = w3 * w14
     w16 = float(bool(w16) or bool(w11))
     w16 = float(not w16)
-    w11 = -2.0
-    w10 = w11 * w2
-    w13 = w2 / w9
-    w10 = w10 * w13
-    w10 = (w10 if w16 else 0.0)
-    w10 = w15 + w10
-    w10 = w14 * w10
-    w10 = w10 * w1
-    w5 = w7 * w6
-    w5 = w5 * w13
+    w11 = w7 * w6
+    w14 = w2 / w9
+    w11 = w11 * w14
+    w11 = (w11 if w16 else 0.0)
+    w13 = 0.5
+    w15 = 2.0
+    w10 = -2.0
+    w5 = w10 * w2
+    w5 = w5 * w14
     w5 = (w5 if w16 else 0.0)
-    w10 = w10 + w5
-    w10 = w3 * w10
+    w5 = w15 + w5
+    w5 = w5 * w1
+    w5 = w13 * w5
+    w11 = w11 - w5
+    w11 = w3 * w11
     w5 = 1.5
     w8 = _pow(w8, w5)
-    w10 = w10 / w8
-    w10 = -w10
-    w10 = (w10 if w12 else 0.0)
-    o[0] = w10
-    w11 = w11 * w7
-    w7 = w7 / w9
-    w11 = w11 * w7
-    w11 = (w11 if w16 else 0.0)
-    w15 = w15 + w11
-    w14 = w14 * w15
-    w14 = w14 * w6
+    w11 = w11 / w8
+    w11 = -w11
+    w11 = (w11 if w12 else 0.0)
+    o[0] = w11
     w2 = w2 * w1
-    w2 = w2 * w7
-    w16 = (w2 if w16 else 0.0)
-    w14 = w14 + w16
-    w3 = w3 * w14
+    w9 = w7 / w9
+    w2 = w2 * w9
+    w2 = (w2 if w16 else 0.0)
+    w10 = w10 * w7
+    w10 = w10 * w9
+    w16 = (w10 if w16 else 0.0)
+    w15 = w15 + w16
+    w15 = w15 * w6
+    w13 = w13 * w15
+    w2 = w2 - w13
+    w3 = w3 * w2
     w3 = w3 / w8
     w3 = -w3
     w12 = (w3 if w12 else 0.0)
@@ -1370,45 +1372,45 @@ def _F_rep_wall_numpy(q, wall, rep):
     w14 = w6 * w6
     w8 = w8 + w14
     w14 = -0.5
-    w15 = _np.power(w8, w14)
-    w10 = -1.0
-    w10 = w10 / w13
-    w15 = w15 + w10
-    w3 = w3 * w15
-    w15 = 2.0
+    w14 = _np.power(w8, w14)
+    w13 = 1.0 / w13
+    w14 = w14 - w13
+    w3 = w3 * w14
     w16 = _np.logical_or(w16, w11).astype(float)
     w16 = _np.logical_not(w16).astype(float)
-    w11 = -2.0
-    w10 = w11 * w2
-    w13 = w2 / w9
-    w10 = w10 * w13
-    w10 = _np.where(w16 != 0, w10, 0.0)
-    w10 = w15 + w10
-    w10 = w14 * w10
-    w10 = w10 * w1
-    w5 = w7 * w6
-    w5 = w5 * w13
+    w11 = w7 * w6
+    w14 = w2 / w9
+    w11 = w11 * w14
+    w11 = _np.where(w16 != 0, w11, 0.0)
+    w13 = 0.5
+    w15 = 2.0
+    w10 = -2.0
+    w5 = w10 * w2
+    w5 = w5 * w14
     w5 = _np.where(w16 != 0, w5, 0.0)
-    w10 = w10 + w5
-    w10 = w3 * w10
+    w5 = w15 + w5
+    w5 = w5 * w1
+    w5 = w13 * w5
+    w11 = w11 - w5
+    w11 = w3 * w11
     w5 = 1.5
     w8 = _np.power(w8, w5)
-    w10 = w10 / w8
-    w10 = -w10
-    w10 = _np.where(w12 != 0, w10, 0.0)
-    o[:, 0] = w10
-    w11 = w11 * w7
-    w7 = w7 / w9
-    w11 = w11 * w7
-    w11 = _np.where(w16 != 0, w11, 0.0)
-    w15 = w15 + w11
-    w14 = w14 * w15
-    w14 = w14 * w6
+    w11 = w11 / w8
+    w11 = -w11
+    w11 = _np.where(w12 != 0, w11, 0.0)
+    o[:, 0] = w11
     w2 = w2 * w1
-    w2 = w2 * w7
-    w16 = _np.where(w16 != 0, w2, 0.0)
-    w14 = w14 + w16
-    w3 = w3 * w14
+    w9 = w7 / w9
+    w2 = w2 * w9
+    w2 = _np.where(w16 != 0, w2, 0.0)
+    w10 = w10 * w7
+    w10 = w10 * w9
+    w16 = _np.where(w16 != 0, w10, 0.0)
+    w15 = w15 + w16
+    w15 = w15 * w6
+    w13 = w13 * w15
+    w2 = w2 - w13
+    w3 = w3 * w2
     w3 = w3 / w8
     w3 = -w3
     w12 = _np.where(w12 != 0, w3, 0.0)
@@ -1493,19 +1495,19 @@ def _U_new_wall_scalar(q, goal, wall, rep_n):
     w0 = w0 + w16
     w0 = (w0 if w11 else 0.0)
     w12 = w12 + w0
-    w0 = rep_n[0]
-    w16 = goal[0]
-    w3 = w3 - w16
+    w0 = 0.5
+    w16 = rep_n[0]
+    w4 = goal[0]
+    w3 = w3 - w4
     w3 = w3 * w3
-    w16 = goal[1]
-    w8 = w8 - w16
+    w4 = goal[1]
+    w8 = w8 - w4
     w8 = w8 * w8
     w3 = w3 + w8
     w8 = rep_n[2]
-    w16 = 2.0
-    w8 = w8 / w16
+    w8 = w0 * w8
     w3 = _pow(w3, w8)
-    w0 = w0 * w3
+    w16 = w16 * w3
     w15 = (w14 if w15 else 0.0)
     w5 = (w10 if w5 else 0.0)
     w15 = w15 + w5
@@ -1522,12 +1524,11 @@ def _U_new_wall_scalar(q, goal, wall, rep_n):
     w1 = w1 + w6
     w6 = -0.5
     w1 = _pow(w1, w6)
-    w6 = -1.0
-    w6 = w6 / w13
-    w1 = w1 + w6
+    w13 = 1.0 / w13
+    w1 = w1 - w13
     w1 = w1 * w1
-    w0 = w0 * w1
-    w0 = w0 / w16
+    w16 = w16 * w1
+    w0 = w0 * w16
     w12 = (w0 if w12 else 0.0)
     o[0] = w12
     return o
@@ -1588,19 +1589,19 @@ def _U_new_wall_numpy(q, goal, wall, rep_n):
     w0 = w0 + w16
     w0 = _np.where(w11 != 0, w0, 0.0)
     w12 = w12 + w0
-    w0 = rep_n[:, 0]
-    w16 = goal[:, 0]
-    w3 = w3 - w16
+    w0 = 0.5
+    w16 = rep_n[:, 0]
+    w4 = goal[:, 0]
+    w3 = w3 - w4
     w3 = w3 * w3
-    w16 = goal[:, 1]
-    w8 = w8 - w16
+    w4 = goal[:, 1]
+    w8 = w8 - w4
     w8 = w8 * w8
     w3 = w3 + w8
     w8 = rep_n[:, 2]
-    w16 = 2.0
-    w8 = w8 / w16
+    w8 = w0 * w8
     w3 = _np.power(w3, w8)
-    w0 = w0 * w3
+    w16 = w16 * w3
     w15 = _np.where(w15 != 0, w14, 0.0)
     w5 = _np.where(w5 != 0, w10, 0.0)
     w15 = w15 + w5
@@ -1617,12 +1618,11 @@ def _U_new_wall_numpy(q, goal, wall, rep_n):
     w1 = w1 + w6
     w6 = -0.5
     w1 = _np.power(w1, w6)
-    w6 = -1.0
-    w6 = w6 / w13
-    w1 = w1 + w6
+    w13 = 1.0 / w13
+    w1 = w1 - w13
     w1 = w1 * w1
-    w0 = w0 * w1
-    w0 = w0 / w16
+    w16 = w16 * w1
+    w0 = w0 * w16
     w12 = _np.where(w12 != 0, w0, 0.0)
     o[:, 0] = w12
     return o
@@ -1715,12 +1715,12 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w18 = goal[1]
     w19 = w8 - w18
     w19 = w19 * w19
-    w4 = w4 + w19
-    w19 = rep_n[2]
-    w20 = 2.0
-    w21 = w19 / w20
-    w21 = _pow(w4, w21)
-    w22 = w0 * w21
+    w20 = w4 + w19
+    w21 = 0.5
+    w22 = rep_n[2]
+    w23 = w21 * w22
+    w20 = _pow(w20, w23)
+    w23 = w0 * w20
     w15 = (w15 if w16 else 0.0)
     w5 = (w10 if w5 else 0.0)
     w15 = w15 + w5
@@ -1736,65 +1736,67 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w14 = w6 * w6
     w5 = w5 + w14
     w14 = -0.5
-    w15 = _pow(w5, w14)
-    w10 = -1.0
-    w10 = w10 / w13
-    w15 = w15 + w10
-    w22 = w22 * w15
+    w14 = _pow(w5, w14)
+    w13 = 1.0 / w13
+    w14 = w14 - w13
+    w23 = w23 * w14
     w16 = float(bool(w16) or bool(w11))
     w16 = float(not w16)
-    w11 = -2.0
-    w10 = w11 * w2
+    w11 = w7 * w6
     w13 = w2 / w9
-    w10 = w10 * w13
-    w10 = (w10 if w16 else 0.0)
-    w10 = w20 + w10
-    w10 = w14 * w10
-    w10 = w10 * w1
-    w23 = w7 * w6
-    w23 = w23 * w13
-    w23 = (w23 if w16 else 0.0)
-    w10 = w10 + w23
-    w10 = w22 * w10
-    w23 = 1.5
-    w5 = _pow(w5, w23)
-    w10 = w10 / w5
-    w0 = w0 * w19
-    w0 = w0 * w21
-    w15 = w15 * w15
-    w0 = w0 * w15
-    w17 = w11 * w17
+    w11 = w11 * w13
+    w11 = (w11 if w16 else 0.0)
+    w15 = 2.0
+    w10 = -2.0
+    w24 = w10 * w2
+    w24 = w24 * w13
+    w24 = (w24 if w16 else 0.0)
+    w24 = w15 + w24
+    w24 = w24 * w1
+    w24 = w21 * w24
+    w11 = w11 - w24
+    w11 = w23 * w11
+    w24 = 1.5
+    w5 = _pow(w5, w24)
+    w11 = w11 / w5
+    w0 = w0 * w22
+    w0 = w0 * w20
+    w14 = w14 * w14
+    w0 = w0 * w14
+    w17 = w10 * w17
     w3 = 2.0 * w3
     w17 = w17 + w3
     w17 = w0 * w17
     w3 = 4.0
-    w3 = w3 * w4
-    w17 = w17 / w3
-    w10 = w10 + w17
-    w10 = -w10
-    w10 = (w10 if w12 else 0.0)
-    o[0] = w10
-    w10 = w11 * w7
-    w7 = w7 / w9
-    w10 = w10 * w7
-    w10 = (w10 if w16 else 0.0)
-    w20 = w20 + w10
-    w14 = w14 * w20
-    w14 = w14 * w6
+    w4 = w3 * w4
+    w3 = w3 * w19
+    w4 = w4 + w3
+    w17 = w17 / w4
+    w11 = w11 + w17
+    w11 = -w11
+    w11 = (w11 if w12 else 0.0)
+    o[0] = w11
     w2 = w2 * w1
-    w2 = w2 * w7
-    w16 = (w2 if w16 else 0.0)
-    w14 = w14 + w16
-    w22 = w22 * w14
-    w22 = w22 / w5
-    w11 = w11 * w18
+    w9 = w7 / w9
+    w2 = w2 * w9
+    w2 = (w2 if w16 else 0.0)
+    w7 = w10 * w7
+    w7 = w7 * w9
+    w16 = (w7 if w16 else 0.0)
+    w15 = w15 + w16
+    w15 = w15 * w6
+    w21 = w21 * w15
+    w2 = w2 - w21
+    w23 = w23 * w2
+    w23 = w23 / w5
+    w10 = w10 * w18
     w8 = 2.0 * w8
-    w11 = w11 + w8
-    w0 = w0 * w11
-    w0 = w0 / w3
-    w22 = w22 + w0
-    w22 = -w22
-    w12 = (w22 if w12 else 0.0)
+    w10 = w10 + w8
+    w0 = w0 * w10
+    w0 = w0 / w4
+    w23 = w23 + w0
+    w23 = -w23
+    w12 = (w23 if w12 else 0.0)
     o[1] = w12
     return o
 
@@ -1861,12 +1863,12 @@ def _F_new_wall_numpy(q, goal, wall, rep_n):
     w18 = goal[:, 1]
     w19 = w8 - w18
     w19 = w19 * w19
-    w4 = w4 + w19
-    w19 = rep_n[:, 2]
-    w20 = 2.0
-    w21 = w19 / w20
-    w21 = _np.power(w4, w21)
-    w22 = w0 * w21
+    w20 = w4 + w19
+    w21 = 0.5
+    w22 = rep_n[:, 2]
+    w23 = w21 * w22
+    w20 = _np.power(w20, w23)
+    w23 = w0 * w20
     w15 = _np.where(w16 != 0, w15, 0.0)
     w5 = _np.where(w5 != 0, w10, 0.0)
     w15 = w15 + w5
@@ -1882,65 +1884,67 @@ def _F_new_wall_numpy(q, goal, wall, rep_n):
     w14 = w6 * w6
     w5 = w5 + w14
     w14 = -0.5
-    w15 = _np.power(w5, w14)
-    w10 = -1.0
-    w10 = w10 / w13
-    w15 = w15 + w10
-    w22 = w22 * w15
+    w14 = _np.power(w5, w14)
+    w13 = 1.0 / w13
+    w14 = w14 - w13
+    w23 = w23 * w14
     w16 = _np.logical_or(w16, w11).astype(float)
     w16 = _np.logical_not(w16).astype(float)
-    w11 = -2.0
-    w10 = w11 * w2
+    w11 = w7 * w6
     w13 = w2 / w9
-    w10 = w10 * w13
-    w10 = _np.where(w16 != 0, w10, 0.0)
-    w10 = w20 + w10
-    w10 = w14 * w10
-    w10 = w10 * w1
-    w23 = w7 * w6
-    w23 = w23 * w13
-    w23 = _np.where(w16 != 0, w23, 0.0)
-    w10 = w10 + w23
-    w10 = w22 * w10
-    w23 = 1.5
-    w5 = _np.power(w5, w23)
-    w10 = w10 / w5
-    w0 = w0 * w19
-    w0 = w0 * w21
-    w15 = w15 * w15
-    w0 = w0 * w15
-    w17 = w11 * w17
+    w11 = w11 * w13
+    w11 = _np.where(w16 != 0, w11, 0.0)
+    w15 = 2.0
+    w10 = -2.0
+    w24 = w10 * w2
+    w24 = w24 * w13
+    w24 = _np.where(w16 != 0, w24, 0.0)
+    w24 = w15 + w24
+    w24 = w24 * w1
+    w24 = w21 * w24
+    w11 = w11 - w24
+    w11 = w23 * w11
+    w24 = 1.5
+    w5 = _np.power(w5, w24)
+    w11 = w11 / w5
+    w0 = w0 * w22
+    w0 = w0 * w20
+    w14 = w14 * w14
+    w0 = w0 * w14
+    w17 = w10 * w17
     w3 = 2.0 * w3
     w17 = w17 + w3
     w17 = w0 * w17
     w3 = 4.0
-    w3 = w3 * w4
-    w17 = w17 / w3
-    w10 = w10 + w17
-    w10 = -w10
-    w10 = _np.where(w12 != 0, w10, 0.0)
-    o[:, 0] = w10
-    w10 = w11 * w7
-    w7 = w7 / w9
-    w10 = w10 * w7
-    w10 = _np.where(w16 != 0, w10, 0.0)
-    w20 = w20 + w10
-    w14 = w14 * w20
-    w14 = w14 * w6
+    w4 = w3 * w4
+    w3 = w3 * w19
+    w4 = w4 + w3
+    w17 = w17 / w4
+    w11 = w11 + w17
+    w11 = -w11
+    w11 = _np.where(w12 != 0, w11, 0.0)
+    o[:, 0] = w11
     w2 = w2 * w1
-    w2 = w2 * w7
-    w16 = _np.where(w16 != 0, w2, 0.0)
-    w14 = w14 + w16
-    w22 = w22 * w14
-    w22 = w22 / w5
-    w11 = w11 * w18
+    w9 = w7 / w9
+    w2 = w2 * w9
+    w2 = _np.where(w16 != 0, w2, 0.0)
+    w7 = w10 * w7
+    w7 = w7 * w9
+    w16 = _np.where(w16 != 0, w7, 0.0)
+    w15 = w15 + w16
+    w15 = w15 * w6
+    w21 = w21 * w15
+    w2 = w2 - w21
+    w23 = w23 * w2
+    w23 = w23 / w5
+    w10 = w10 * w18
     w8 = 2.0 * w8
-    w11 = w11 + w8
-    w0 = w0 * w11
-    w0 = w0 / w3
-    w22 = w22 + w0
-    w22 = -w22
-    w12 = _np.where(w12 != 0, w22, 0.0)
+    w10 = w10 + w8
+    w0 = w0 * w10
+    w0 = w0 / w4
+    w23 = w23 + w0
+    w23 = -w23
+    w12 = _np.where(w12 != 0, w23, 0.0)
     o[:, 1] = w12
     return o
 
@@ -1991,10 +1995,10 @@ def _kappa_scalar(line):
     w2 = w2 * w2
     w4 = w4 * w2
     w2 = 512.0
+    w2 = w2 * w0
     w6 = w3 * w3
     w6 = w6 * w6
     w2 = w2 * w6
-    w2 = w2 * w0
     w4 = w4 / w2
     w4 = (w4 if w1 else 0.0)
     w1 = float(not w1)
@@ -2032,10 +2036,10 @@ def _kappa_numpy(line):
     w2 = w2 * w2
     w4 = w4 * w2
     w2 = 512.0
+    w2 = w2 * w0
     w6 = w3 * w3
     w6 = w6 * w6
     w2 = w2 * w6
-    w2 = w2 * w0
     w4 = w4 / w2
     w4 = _np.where(w1 != 0, w4, 0.0)
     w1 = _np.logical_not(w1).astype(float)

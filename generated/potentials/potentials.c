@@ -92,7 +92,7 @@ int potentials_U_att1(const potentials_real* q, const potentials_real* goal, con
   const potentials_real* arg[3];
   potentials_real* res[1];
   casadi_int iw[1];
-  potentials_real w[4];
+  potentials_real w[5];
   arg[0] = q;
   arg[1] = goal;
   arg[2] = att;
@@ -162,7 +162,7 @@ int potentials_U_att2(const potentials_real* q, const potentials_real* goal, con
   const potentials_real* arg[3];
   potentials_real* res[1];
   casadi_int iw[1];
-  potentials_real w[4];
+  potentials_real w[5];
   arg[0] = q;
   arg[1] = goal;
   arg[2] = att;
@@ -197,7 +197,7 @@ int potentials_F_att2(const potentials_real* q, const potentials_real* goal, con
   const potentials_real* arg[3];
   potentials_real* res[1];
   casadi_int iw[1];
-  potentials_real w[4];
+  potentials_real w[5];
   arg[0] = q;
   arg[1] = goal;
   arg[2] = att;
@@ -267,7 +267,7 @@ int potentials_F_rep_circle(const potentials_real* q, const potentials_real* cir
   const potentials_real* arg[3];
   potentials_real* res[1];
   casadi_int iw[1];
-  potentials_real w[9];
+  potentials_real w[8];
   arg[0] = q;
   arg[1] = circle;
   arg[2] = rep;
@@ -302,7 +302,7 @@ int potentials_U_new_circle(const potentials_real* q, const potentials_real* goa
   const potentials_real* arg[4];
   potentials_real* res[1];
   casadi_int iw[1];
-  potentials_real w[7];
+  potentials_real w[8];
   arg[0] = q;
   arg[1] = goal;
   arg[2] = circle;
@@ -338,7 +338,7 @@ int potentials_F_new_circle(const potentials_real* q, const potentials_real* goa
   const potentials_real* arg[4];
   potentials_real* res[1];
   casadi_int iw[1];
-  potentials_real w[16];
+  potentials_real w[17];
   arg[0] = q;
   arg[1] = goal;
   arg[2] = circle;
@@ -480,7 +480,7 @@ int potentials_F_new_wall(const potentials_real* q, const potentials_real* goal,
   const potentials_real* arg[4];
   potentials_real* res[1];
   casadi_int iw[1];
-  potentials_real w[24];
+  potentials_real w[25];
   arg[0] = q;
   arg[1] = goal;
   arg[2] = wall;

@@ -405,7 +405,7 @@ int unicycle_nu_c_dot(const unicycle_real* q, const unicycle_real* q_dot, const 
   const unicycle_real* arg[7];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[19];
+  unicycle_real w[16];
   arg[0] = q;
   arg[1] = q_dot;
   arg[2] = q_r;
@@ -444,7 +444,7 @@ int unicycle_dV1_dq(const unicycle_real* q, const unicycle_real* q_r, const unic
   const unicycle_real* arg[3];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[5];
+  unicycle_real w[2];
   arg[0] = q;
   arg[1] = q_r;
   arg[2] = design;
@@ -669,7 +669,7 @@ int unicycle_V1(const unicycle_real* q, const unicycle_real* q_r, const unicycle
   const unicycle_real* arg[5];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[7];
+  unicycle_real w[8];
   arg[0] = q;
   arg[1] = q_r;
   arg[2] = a_hat;
@@ -706,7 +706,7 @@ int unicycle_closed_loop_rhs(const unicycle_real* x, const unicycle_real* ref, c
   const unicycle_real* arg[3];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[25];
+  unicycle_real w[28];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;
@@ -741,7 +741,7 @@ int unicycle_closed_loop_outputs(const unicycle_real* x, const unicycle_real* re
   const unicycle_real* arg[3];
   unicycle_real* res[1];
   casadi_int iw[1];
-  unicycle_real w[28];
+  unicycle_real w[30];
   arg[0] = x;
   arg[1] = ref;
   arg[2] = params;
@@ -829,17 +829,59 @@ int unicycle_rk4_step(const unicycle_real* x, const unicycle_real* ref0, const u
   return 0;
 }
 
+
+/* The closed loop with its parameter-only part precomputed once per run (nhcodegen/codegen/hoist.py). */
+static void unicycle_closed_loop_pre(const unicycle_real* params, unicycle_real* pre) {
+  const unicycle_real* arg[1];
+  unicycle_real* res[1];
+  casadi_int iw[1];
+  unicycle_real w[28];
+  arg[0] = params;
+  res[0] = pre;
+  unicycle_cs_closed_loop_rhs_pre(arg, res, iw, w, 0);
+}
+
+static void unicycle_closed_loop_core(const unicycle_real* x, const unicycle_real* ref,
+                                          const unicycle_real* params, const unicycle_real* pre,
+                                          unicycle_real* out) {
+  const unicycle_real* arg[4];
+  unicycle_real* res[1];
+  casadi_int iw[1];
+  unicycle_real w[28];
+  arg[0] = x;
+  arg[1] = ref;
+  arg[2] = params;
+  arg[3] = pre;
+  res[0] = out;
+  unicycle_cs_closed_loop_rhs_core(arg, res, iw, w, 0);
+}
+#define NHC_RHS(x, r, f) unicycle_closed_loop_core(x, r, params, pre, f)
+
+
 long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const unicycle_real* params,
                       unicycle_real dt, long n_steps, long stride, const unicycle_real* hold, unicycle_real* out) {
-  unicycle_real x[10], xn[10];
+  unicycle_real x[10], k1[10], k2[10], k3[10], k4[10], tmp[10];
+  unicycle_real pre[7];
+  const unicycle_real h = dt / 2, h6 = dt / 6;
   long k, row = 0;
   int i;
   if (stride < 1) stride = 1;
+  unicycle_closed_loop_pre(params, pre);
   for (i = 0; i < 10; ++i) x[i] = out[i] = x0[i];
   for (k = 0; k < n_steps; ++k) {
     const unicycle_real* r = ref + 2 * k * 4;
-    unicycle_rk4_step(x, r, r + 4, r + 2 * 4, params, dt, hold, xn);
-    for (i = 0; i < 10; ++i) x[i] = xn[i];
+    NHC_RHS(x, r, k1);
+    if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k1[i] = 0;
+    for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k1[i];
+    NHC_RHS(tmp, r + 4, k2);
+    if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k2[i] = 0;
+    for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k2[i];
+    NHC_RHS(tmp, r + 4, k3);
+    if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k3[i] = 0;
+    for (i = 0; i < 10; ++i) tmp[i] = x[i] + dt * k3[i];
+    NHC_RHS(tmp, r + 2 * 4, k4);
+    if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k4[i] = 0;
+    for (i = 0; i < 10; ++i) x[i] += h6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     if ((k + 1) % stride == 0) {
       ++row;
       for (i = 0; i < 10; ++i) {
@@ -850,4 +892,5 @@ long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const 
   }
   return 0;
 }
+#undef NHC_RHS
 

@@ -46,11 +46,22 @@ class Solve:
 
 
 @dataclass(frozen=True)
+class TotalDerivative:
+    """d/dt of ``expr`` = (d expr / d wrt) rates, evaluated by forward-mode AD in the generated graph
+    (the chain rule through the expression, as one would write it by hand), not by expanding the
+    symbolic Jacobian; exact, never a finite difference."""
+
+    expr: sp.Matrix
+    wrt: tuple[sp.Symbol, ...]
+    rates: sp.Matrix
+
+
+@dataclass(frozen=True)
 class Binding:
-    """Local values ``symbols`` := ``value`` (an expression matrix of matching length, or a Solve)."""
+    """Local values ``symbols`` := ``value`` (an expression matrix, a Solve or a TotalDerivative)."""
 
     symbols: tuple[sp.Symbol, ...]
-    value: sp.Matrix | Solve
+    value: sp.Matrix | Solve | TotalDerivative
 
 
 @dataclass(frozen=True)

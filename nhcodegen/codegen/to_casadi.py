@@ -10,7 +10,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from nhcodegen.codegen.spec import Binding, FunctionSpec, Solve
+from nhcodegen.codegen.spec import Binding, FunctionSpec, Solve, TotalDerivative
 
 _UNARY = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
@@ -23,7 +23,7 @@ _UNARY = {
 class Converter:
     def __init__(self, env: dict[sp.Symbol, ca.SX]) -> None:
         self.env = dict(env)
-        self.memo: dict[sp.Basic, ca.SX] = {}
+        self.memo: dict = {}
 
     def __call__(self, e) -> ca.SX:
         e = sp.sympify(e)
@@ -55,22 +55,23 @@ class Converter:
                 acc = acc + a
             return acc
         if e.is_Mul:
+            # a / d is computed as a * (1 / d), with 1 / d converted once per distinct d: repeated
+            # divisions by the same denominator (common after differentiation) cost one division, and
+            # a denominator that depends on parameters only can be hoisted out of a simulation loop
             num, den = [], []
             for a in e.args:
                 if a.is_Pow and a.exp.is_Number and a.exp < 0:
-                    den.append(self(sp.Pow(a.base, -a.exp)))
-                elif a.is_Rational and not a.is_Integer and a.p == 1:
-                    den.append(ca.SX(float(a.q)))
+                    den.append(sp.Pow(a.base, -a.exp))
+                elif a.is_Rational and not a.is_Integer:
+                    num.append(ca.SX(float(a.p)))
+                    den.append(sp.Integer(a.q))
                 else:
                     num.append(self(a))
             acc = num[0] if num else ca.SX(1.0)
             for a in num[1:]:
                 acc = acc * a
             if den:
-                d = den[0]
-                for a in den[1:]:
-                    d = d * a
-                acc = acc / d
+                acc = acc * self.reciprocal(sp.Mul(*den))
             return acc
         if e.is_Pow:
             base, ex = e.args
@@ -81,10 +82,8 @@ class Converter:
                 k = int(ex)
                 if k == 2:
                     return b * b
-                if k == -1:
-                    return 1 / b
                 if k < 0:
-                    return 1 / self(sp.Pow(base, -ex))
+                    return self.reciprocal(sp.Pow(base, -ex))
                 return ca.constpow(b, float(k))
             if ex.is_Number:
                 return ca.constpow(b, float(ex))
@@ -136,6 +135,14 @@ class Converter:
             return f(self(e.args[0]))
         raise NotImplementedError(f"no CasADi translation for {e.func.__name__} in {sp.sstr(e)[:80]}")
 
+    def reciprocal(self, d: sp.Expr) -> ca.SX:
+        key = ("1/", d)
+        hit = self.memo.get(key)
+        if hit is None:
+            hit = 1 / self(d) if not d.is_Number else ca.SX(1.0 / float(d))
+            self.memo[key] = hit
+        return hit
+
     def matrix(self, m: sp.Matrix) -> ca.SX:
         out = ca.SX(m.rows, m.cols)
         for i in range(m.rows):
@@ -178,6 +185,10 @@ def bind(conv: Converter, binding: Binding) -> None:
     if isinstance(v, Solve):
         A, b = conv.matrix(v.A), conv.matrix(v.b)
         val = cholesky_solve(A, b) if v.spd else ca.solve(A, b)
+    elif isinstance(v, TotalDerivative):
+        ex = ca.reshape(conv.matrix(v.expr), -1, 1)
+        arg = ca.vertcat(*(conv.env[s] for s in v.wrt))
+        val = ca.jtimes(ex, arg, ca.reshape(conv.matrix(v.rates), -1, 1))
     else:
         val = ca.reshape(conv.matrix(sp.Matrix(v)), -1, 1)
     if val.numel() != len(binding.symbols):

@@ -21,6 +21,7 @@ import sympy as sp
 from nhcodegen.errors import ControllerError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.symbolic.derivation import Derivation
+from nhcodegen.symbolic.simplify import trig_normal
 
 GAIN_NAMES = ("k_d", "gamma", "lambda_")
 
@@ -93,7 +94,8 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     _check_symbols("V1", K.V1, allowed | set(r.parameters), r)
 
     # Assumption III.3
-    dV1_dq = sp.Matrix([[sp.expand(sp.diff(K.V1, qi)) for qi in r.q.q]])
+    angles = (*r.q.q, *K.q_r)
+    dV1_dq = sp.Matrix([[trig_normal(sp.diff(K.V1, qi), angles) for qi in r.q.q]])
     bad = sorted(str(s) for s in dV1_dq.free_symbols & set(r.unknown))
     if bad:
         raise ControllerError(

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from nhcodegen.codegen.spec import Binding, FunctionSpec, Group, ModuleSpec, Solve, digest, public_name
+from nhcodegen.codegen.spec import Binding, FunctionSpec, Group, ModuleSpec, Solve, TotalDerivative, digest, public_name
 from nhcodegen.control.backstepping import ControlDesign
 from nhcodegen.symbolic.derivation import Derivation, to_json
 
@@ -137,7 +137,9 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
     u_r_dot = group("u_r_dot", K.u_r_dot, "time derivatives of the reference inputs")
 
     b_nu_c = Binding(C.nu_c_sym, K.nu_c)
-    b_nu_c_dot = Binding(C.nu_c_dot_sym, C.nu_c_dot)
+    # nu_c_dot: the same total derivative as C.nu_c_dot, evaluated by the chain rule in the graph
+    rates = sp.Matrix.vstack(_col(r.q.dq), K.q_r_dot, K.T if K.a_hat else sp.zeros(0, 1), _col(K.u_r_dot))
+    b_nu_c_dot = Binding(C.nu_c_dot_sym, TotalDerivative(K.nu_c, (*r.q.q, *K.q_r, *K.a_hat, *K.u_r), rates))
     identity_B = D.B_bar == sp.eye(D.B_bar.rows)
     b_tau = Binding(tau_syms, C.tau_pre if identity_B else Solve(D.B_bar, C.tau_pre))
     tau_col = _col(tau_syms)
@@ -151,9 +153,9 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
     fns += [
         FunctionSpec("nu_c", ctl_in, K.nu_c, "the kinematic control nu_c", eq.get("nu_c", "eq. 10"),
                      output_names=tuple(str(s) for s in C.nu_c_sym)),
-        FunctionSpec("nu_c_dot", (q, q_dot, q_r, a_hat, u_r, u_r_dot, design), C.nu_c_dot,
+        FunctionSpec("nu_c_dot", (q, q_dot, q_r, a_hat, u_r, u_r_dot, design), _col(C.nu_c_dot_sym),
                      "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws)",
-                     "Theorem III.1"),
+                     "Theorem III.1", bindings=(b_nu_c_dot,)),
         FunctionSpec("dV1_dq", (q, q_r, design), C.dV1_dq.T, "gradient of V1 in q (Assumption III.3)",
                      eq.get("dV1_dq", "Assumption III.3")),
         FunctionSpec("a_hat_dot", ctl_in, K.T, "update laws of a_hat", eq.get("a_hat_dot", "eqs. 11, 14"),

@@ -50,6 +50,13 @@ def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
         return sp.nsimplify(expr) if expr.is_Float else expr
     fwd, pairs = _trig_symbols(expr, angles)
     e = expr.xreplace(fwd) if fwd else expr
+    trig = {v for pair in pairs for v in pair}
+    if not any(p.exp.is_negative and p.base.free_symbols & trig for p in e.atoms(sp.Pow)):
+        # fast path: no trigonometric function in a denominator, so the expanded sum is reduced term
+        # by term; terms equal up to their (parameter) coefficients are then merged by expand
+        out = _reduce_poly(e, pairs)
+        out = sp.expand(out)
+        return out.xreplace({v: k for k, v in fwd.items()}) if fwd else out
     num, den = sp.fraction(sp.together(e))
     num = _reduce_poly(num, pairs)
     den = _reduce_poly(den, pairs)

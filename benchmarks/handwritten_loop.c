@@ -1,0 +1,77 @@
+/* The two-wheeled robot's closed loop and a fixed-step RK4 loop written by hand in C: the
+ * benchmarks' "practical limit" for the generated simulation loop. Same equations, state order and
+ * reference sampling (2 n_steps + 1 rows, at every half step) as diffdrive_simulate. */
+#include <math.h>
+
+#define NX 19
+
+static void rhs(const double* x, const double* ref, const double* p, double* f) {
+  const double X = x[0], Y = x[1], phi = x[2], nu1 = x[5], nu2 = x[6], xr = x[7], yr = x[8], phr = x[9];
+  const double a1 = x[10], a2 = x[11], t11 = x[12], t12 = x[13], t21 = x[14], t22 = x[15];
+  const double p1h = x[16], p2h = x[17], p3h = x[18];
+  const double v_r = ref[0], w_r = ref[1], v_r_dot = ref[2], w_r_dot = ref[3];
+  const double b = p[0], d = p[1], r = p[2], m_c = p[3], m_w = p[4], I_c = p[5], I_w = p[6], I_m = p[7];
+  const double K1 = p[8], K2 = p[9], K3 = p[10], kd = p[11], g1 = p[12], g2 = p[13], gam = p[14], lam = p[15];
+  const double delta = p[16];
+  const double c = cos(phi), s = sin(phi);
+  const double v = r / 2 * (nu1 + nu2), w = r / (2 * b) * (nu1 - nu2);
+  const double xd = v * c, yd = v * s, phid = w;
+  const double xrd = v_r * cos(phr), yrd = v_r * sin(phr), phrd = w_r;
+  const double dx = xr - X, dy = yr - Y;
+  const double e1 = c * dx + s * dy, e2 = -s * dx + c * dy, e3 = phr - phi;
+  const double e1d = phid * e2 + c * (xrd - xd) + s * (yrd - yd);
+  const double e2d = -phid * e1 - s * (xrd - xd) + c * (yrd - yd);
+  const double e3d = phrd - phid;
+  const double c3 = cos(e3), s3 = sin(e3);
+  const double vf = v_r * c3 + K1 * e1, wf = w_r + v_r * K2 * e2 + K3 * s3;
+  const double f0 = g2 * wf * s3 / K2;
+  const double proj = a2 > delta ? 0.0 : (1 - a2 / delta) * (1 - a2 / delta) * (f0 * f0 + 1);
+  const double a1d = g1 * e1 * vf, a2d = f0 + proj;
+  const double nu1c = a1 * vf + a2 * wf, nu2c = a1 * vf - a2 * wf;
+  const double vfd = v_r_dot * c3 - v_r * s3 * e3d + K1 * e1d;
+  const double wfd = w_r_dot + v_r_dot * K2 * e2 + v_r * K2 * e2d + K3 * c3 * e3d;
+  const double nu1cd = a1d * vf + a2d * wf + a1 * vfd + a2 * wfd;
+  const double nu2cd = a1d * vf - a2d * wf + a1 * vfd - a2 * wfd;
+  const double Vx = -e1 * c + e2 * s, Vy = -e1 * s - e2 * c, Vphi = -s3 / K2, lin = Vx * c + Vy * s;
+  const double n1t = nu1 - nu1c, n2t = nu2 - nu2c;
+  const double tau_r = -kd * n1t + nu1cd * p1h + nu2cd * p2h + phid * nu2c * p3h - (t11 * lin + t12 * Vphi);
+  const double tau_l = -kd * n2t + nu2cd * p1h + nu1cd * p2h - phid * nu1c * p3h - (t21 * lin - t22 * Vphi);
+  const double m = m_c + 2 * m_w, I = m_c * d * d + 2 * m_w * b * b + I_c + 2 * I_m, k = r * r / (4 * b * b);
+  const double M11 = k * (m * b * b + I) + I_w, M12 = k * (m * b * b - I);
+  const double vb = r * r / (2 * b) * m_c * d * phid;
+  const double rhs1 = tau_r - vb * nu2, rhs2 = tau_l + vb * nu1, det = M11 * M11 - M12 * M12;
+  f[0] = xd; f[1] = yd; f[2] = phid; f[3] = nu1; f[4] = nu2;
+  f[5] = (M11 * rhs1 - M12 * rhs2) / det;
+  f[6] = (M11 * rhs2 - M12 * rhs1) / det;
+  f[7] = xrd; f[8] = yrd; f[9] = phrd; f[10] = a1d; f[11] = a2d;
+  f[12] = lam * lin * n1t; f[13] = lam * Vphi * n1t; f[14] = lam * lin * n2t; f[15] = -lam * Vphi * n2t;
+  f[16] = -gam * (nu1cd * n1t + nu2cd * n2t);
+  f[17] = -gam * (nu2cd * n1t + nu1cd * n2t);
+  f[18] = -gam * (phid * nu2c * n1t - phid * nu1c * n2t);
+}
+
+void handwritten_rhs(const double* x, const double* ref, const double* p, double* f) { rhs(x, ref, p, f); }
+
+long handwritten_simulate(const double* x0, const double* ref, const double* p, double dt, long n_steps, long stride,
+                          double* out) {
+  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX];
+  long k, row = 0;
+  int i;
+  for (i = 0; i < NX; ++i) x[i] = out[i] = x0[i];
+  for (k = 0; k < n_steps; ++k) {
+    const double* r = ref + 8 * k;
+    rhs(x, r, p, k1);
+    for (i = 0; i < NX; ++i) tmp[i] = x[i] + dt / 2 * k1[i];
+    rhs(tmp, r + 4, p, k2);
+    for (i = 0; i < NX; ++i) tmp[i] = x[i] + dt / 2 * k2[i];
+    rhs(tmp, r + 4, p, k3);
+    for (i = 0; i < NX; ++i) tmp[i] = x[i] + dt * k3[i];
+    rhs(tmp, r + 8, p, k4);
+    for (i = 0; i < NX; ++i) x[i] += dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    if ((k + 1) % stride == 0) {
+      ++row;
+      for (i = 0; i < NX; ++i) out[row * NX + i] = x[i];
+    }
+  }
+  return 0;
+}

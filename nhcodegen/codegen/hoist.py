@@ -1,0 +1,160 @@
+"""Hoisting the parameter-only work of a function out of a simulation loop.
+
+In a fixed-step run the parameters do not change, yet the closed loop recomputes everything that
+depends on them alone (M_bar, r / 2b, 1 / K2, the Cholesky factor of M_bar, ...) four times per
+step. ``split(spec, group)`` rewrites a FunctionSpec into
+
+    pre(params) -> h            every maximal parameter-only subexpression (reciprocals included,
+                                so that the loop multiplies instead of dividing), and the Cholesky
+                                factor (with the inverse of its diagonal) of any parameter-only
+                                matrix that a binding solves with
+    core(x, ..., params, h)     the rest, which the generated simulation loop calls
+
+with core(x, ..., params, pre(params)) equal to the original function.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import sympy as sp
+
+from nhcodegen.codegen.spec import Binding, FunctionSpec, Solve, TotalDerivative
+from nhcodegen.codegen.to_casadi import Converter, bind
+
+
+class _Hoister:
+    def __init__(self, params: set[sp.Symbol]) -> None:
+        self.params = params
+        self.exprs: list[sp.Expr] = []
+        self.symbols: list[sp.Symbol] = []
+        self.memo: dict[sp.Expr, sp.Expr] = {}
+
+    def _param_only(self, e) -> bool:
+        return bool(e.free_symbols) and e.free_symbols <= self.params
+
+    def _new(self, e: sp.Expr) -> sp.Symbol:
+        hit = self.memo.get(e)
+        if hit is None:
+            hit = sp.Symbol(f"_h{len(self.symbols)}")
+            self.memo[e] = hit
+            self.exprs.append(e)
+            self.symbols.append(hit)
+        return hit
+
+    def __call__(self, e):
+        e = sp.sympify(e)
+        if e.is_Atom:
+            return e
+        if self._param_only(e) and not isinstance(e, sp.Piecewise | sp.ITE):
+            return self._new(e)
+        if e.is_Add or e.is_Mul:
+            const = [a for a in e.args if self._param_only(a) or a.is_Number]
+            rest = [self(a) for a in e.args if not (self._param_only(a) or a.is_Number)]
+            if len(const) > 1 or (const and not const[0].is_Number and not const[0].is_Symbol):
+                grouped = e.func(*const)
+                const = [self._new(grouped)] if not grouped.is_Number else [grouped]
+            return e.func(*const, *rest)
+        return e.func(*[self(a) for a in e.args])
+
+
+def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Function, ca.Function, int]:
+    """The pre and core CasADi functions of ``spec`` (see the module docstring)."""
+    group = next(g for g in spec.inputs if g.name == param_group)
+    H = _Hoister(set(group.symbols))
+    new_bindings: list[Binding] = []
+    factored: list[tuple[Binding, sp.Matrix]] = []
+    for b in spec.bindings:
+        v = b.value
+        if isinstance(v, Solve):
+            A = v.A
+            if v.spd and A.free_symbols <= H.params:
+                factored.append((b, A))
+                new_bindings.append(Binding(b.symbols, Solve(A, v.b.applyfunc(H), spd=True)))
+                continue
+            new_bindings.append(Binding(b.symbols, Solve(v.A.applyfunc(H), v.b.applyfunc(H), v.spd)))
+        elif isinstance(v, TotalDerivative):
+            new_bindings.append(Binding(b.symbols, TotalDerivative(v.expr.applyfunc(H), v.wrt, v.rates.applyfunc(H))))
+        else:
+            new_bindings.append(Binding(b.symbols, sp.Matrix(v).applyfunc(H)))
+    output = spec.output.applyfunc(H)
+
+    # pre(params): the hoisted expressions, then L and 1/diag(L) of every factored matrix
+    p_sym = ca.SX.sym(group.name, group.size)
+    conv = Converter({s: p_sym[k] for k, s in enumerate(group.symbols)})
+    pre_vals = [conv(e) for e in H.exprs]
+    factors = []
+    for _, A in factored:
+        L = _cholesky(conv.matrix(A))
+        n = A.rows
+        vals = [L[i][j] for i in range(n) for j in range(i)] + [1 / L[i][i] for i in range(n)]
+        factors.append((len(pre_vals), n))
+        pre_vals += vals
+    n_pre = len(pre_vals)
+    pre = ca.Function(f"{prefix}_cs_{spec.name}_pre", [p_sym], [ca.densify(ca.vertcat(*pre_vals)) if pre_vals
+                                                                 else ca.SX(0, 1)], [group.name], ["pre"])
+
+    # core(inputs..., pre)
+    ins = [ca.SX.sym(g.name, g.size) for g in spec.inputs]
+    h_sym = ca.SX.sym("pre", n_pre)
+    env = {}
+    for g, x in zip(spec.inputs, ins, strict=True):
+        for k, s in enumerate(g.symbols):
+            env.setdefault(s, x[k])
+    for k, s in enumerate(H.symbols):
+        env[s] = h_sym[k]
+    conv = Converter(env)
+    fac_iter = iter(factors)
+    for b in new_bindings:
+        v = b.value
+        if isinstance(v, Solve) and v.spd and v.A.free_symbols <= H.params:
+            start, n = next(fac_iter)
+            _solve_with_factor(conv, b, h_sym, start, n)
+        else:
+            bind(conv, b)
+    out = ca.densify(ca.cse(ca.reshape(conv.matrix(output).T, -1, 1)))
+    core = ca.Function(f"{prefix}_cs_{spec.name}_core", [*ins, h_sym], [out], [*(g.name for g in spec.inputs), "pre"],
+                       ["out"])
+    return pre, core, n_pre
+
+
+def _cholesky(A: ca.SX):
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j][k] * L[j][k]
+        L[j][j] = ca.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s = s - L[i][k] * L[j][k]
+            L[i][j] = s / L[j][j]
+    return L
+
+
+def _solve_with_factor(conv: Converter, b: Binding, h: ca.SX, start: int, n: int) -> None:
+    """x with L L^T x = rhs, L and 1/diag(L) read from the precomputed vector h."""
+    k = start
+    L = [[None] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i):
+            L[i][j] = h[k]
+            k += 1
+    inv = [h[k + i] for i in range(n)]
+    rhs = conv.matrix(b.value.b)
+    y = [None] * n
+    for i in range(n):
+        s = rhs[i]
+        for j in range(i):
+            s = s - L[i][j] * y[j]
+        y[i] = s * inv[i]
+    x = [None] * n
+    for i in reversed(range(n)):
+        s = y[i]
+        for j in range(i + 1, n):
+            s = s - L[j][i] * x[j]
+        x[i] = s * inv[i]
+    for s_, v in zip(b.symbols, x, strict=True):
+        conv.env[s_] = v
+
