@@ -81,5 +81,11 @@ def test_bad_shapes_are_named():
     with pytest.raises(ValueError, match="closed_loop_rhs: argument 'x' has 3 entries, expected 19"):
         g.closed_loop_rhs([1.0, 2.0, 3.0], np.zeros(4), np.ones(17))
     c = nhcodegen.load("diffdrive", "c")
-    with pytest.raises(ValueError, match="argument 'ref' has shape \\(3,\\)"):
+    with pytest.raises(ValueError, match="closed_loop_rhs: argument 'ref' has 3 entries, expected 4"):
         c.closed_loop_rhs(np.zeros(19), np.zeros(3), np.ones(17))
+    with pytest.raises(ValueError, match="closed_loop_rhs: argument 'ref' has 5 rows, expected 4"):
+        c.closed_loop_rhs(np.zeros((4, 19)), np.zeros((5, 4)), np.ones(17))
+    assert c.call_interface == "extension"
+    ct = c._ctypes["closed_loop_rhs"]  # the ctypes fallback names the same problems
+    with pytest.raises(ValueError, match="argument 'ref' has shape \\(3,\\)"):
+        ct(np.zeros(19), np.zeros(3), np.ones(17))

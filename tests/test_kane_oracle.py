@@ -13,7 +13,7 @@ from conftest import ROOT
 import nhcodegen
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from kane_diffdrive import kane_diffdrive  # noqa: E402
+from kane_diffdrive import kane_diffdrive
 
 
 def _check(name: str, incline: bool):

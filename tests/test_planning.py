@@ -67,7 +67,7 @@ def test_repulsion_vanishes_outside_rho0_and_sums_over_obstacles():
     circles = np.column_stack([rng.uniform(-5, 5, (100, 2)), rng.uniform(0, 0.3, 100)])
     q, goal, rep_n = np.array([0.05, 0.1]), np.array([2.0, 1.0]), np.array([1.0, 2.0, 2.0])
     total = sum(np.asarray(py.F_new_circle(q, goal, ci, rep_n)) for ci in circles)
-    np.testing.assert_allclose(c.F_new_circle.sum(q, goal, circles, rep_n), total, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(c.sum("F_new_circle", q, goal, circles, rep_n), total, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(py.F_new_circle(q, goal, circles, rep_n).sum(axis=0), total, rtol=1e-12, atol=1e-12)
 
 

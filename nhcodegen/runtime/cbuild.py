@@ -49,6 +49,43 @@ def build_key(sources: list[Path], flags: tuple[str, ...], cc: str) -> str:
     return h.hexdigest()[:20]
 
 
+def _compile(cmd: list[str], tmp: str, lib: Path, what: str) -> Path:
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        os.unlink(tmp)
+        raise BuildError(f"{what}: compiling failed:\n{' '.join(cmd)}\n{proc.stderr.strip()}")
+    os.replace(tmp, lib)
+    return lib
+
+
+def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] = ("-O2", "-fPIC", "-shared")) -> Path:
+    """Build (cached) the CPython extension _<robot>_ext from <robot>_pymodule.c; needs Python's
+    headers and numpy's. Raises BuildError when they or the compiler are missing."""
+    import sysconfig
+
+    import numpy
+
+    src_dir = Path(src_dir)
+    main = src_dir / f"{robot}_pymodule.c"
+    if not main.exists():
+        raise BuildError(f"{robot}: no {main.name}; run `make derive`")
+    inc_py = sysconfig.get_paths()["include"]
+    if not (Path(inc_py) / "Python.h").exists():
+        raise BuildError(f"{robot}: Python's headers are not installed ({inc_py}/Python.h)")
+    cc = compiler()
+    all_flags = (*flags, f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
+    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
+    key = build_key(sources, (*all_flags, numpy.__version__, sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
+    out_dir = cache_root() / f"{robot}-ext-{key}"
+    lib = out_dir / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
+    if lib.exists():
+        return lib
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out_dir)
+    os.close(fd)
+    return _compile([cc, *all_flags, "-o", tmp, str(main), "-lm"], tmp, lib, f"{robot} extension")
+
+
 def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extra: tuple[str, ...] = ()) -> Path:
     """Return the path of lib<robot>.so built from src_dir/<robot>.c (cached)."""
     src_dir = Path(src_dir)
@@ -66,10 +103,4 @@ def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FL
     out_dir.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=out_dir)
     os.close(fd)
-    cmd = [cc, *all_flags, "-o", tmp, str(main), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        raise BuildError(f"{robot}: compiling the C backend failed:\n{' '.join(cmd)}\n{proc.stderr.strip()}")
-    os.replace(tmp, lib)
-    return lib
+    return _compile([cc, *all_flags, "-o", tmp, str(main), "-lm"], tmp, lib, f"{robot} C backend")

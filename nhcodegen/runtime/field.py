@@ -96,9 +96,9 @@ class PotentialField:
         for shape, arr in (("circle", self.obstacles.circles), ("wall", self.obstacles.walls)):
             if not len(arr):
                 continue
-            fn = getattr(self._mod, f"{what}_{fname_kind}_{shape}")
+            name = f"{what}_{fname_kind}_{shape}"
             args = (q, arr, self._rep) if fname_kind == "rep" else (q, self.goal, arr, self._rep)
-            v = fn.sum(*args) if self._sum else np.asarray(fn(*args)).sum(axis=0)
+            v = self._mod.sum(name, *args) if self._sum else np.asarray(getattr(self._mod, name)(*args)).sum(axis=0)
             total = v if total is None else total + v
         return total
 

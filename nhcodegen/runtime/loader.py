@@ -17,7 +17,7 @@ from types import ModuleType
 import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError
-from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, build_library
+from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, BuildError, build_extension, build_library
 
 BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
@@ -105,12 +105,33 @@ class _CFunction:
         return (rows,) if cols == 1 else (rows, cols)
 
 
+def _load_extension(robot: str):
+    """The compiled CPython extension of a robot (about 1 us per call), or None if it cannot be built."""
+    import importlib.machinery
+    import importlib.util
+
+    try:
+        path = build_extension(generated_dir(robot), robot)
+    except (BuildError, ImportError):
+        return None
+    name = f"_{robot}_ext"
+    loader = importlib.machinery.ExtensionFileLoader(name, str(path))
+    spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    return mod
+
+
 class CModel:
-    """The C backend of one robot, with the Python module's names."""
+    """The C backend of one robot, with the Python module's names.
+
+    Functions are called through a small compiled extension when Python's headers are available
+    (``call_interface == "extension"``), else through ctypes (``"ctypes"``); both accept the same
+    arguments. ``sum(name, *args)`` adds a function's rows in C (e.g. the force of many obstacles)."""
 
     backend = "c"
 
-    def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS) -> None:
+    def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extension: bool = True) -> None:
         mod = generated_module(robot)
         self._module = mod
         self.library_path = build_library(generated_dir(robot), robot, flags)
@@ -118,12 +139,20 @@ class CModel:
         for name in dir(mod):
             if name.isupper():
                 setattr(self, name, getattr(mod, name))
-        for name, (groups, shape, _eq) in mod.FUNCTIONS.items():
-            setattr(self, name, _CFunction(self._lib, robot, name, groups, shape))
+        self._ctypes = {name: _CFunction(self._lib, robot, name, groups, shape)
+                        for name, (groups, shape, _eq) in mod.FUNCTIONS.items()}
+        ext = _load_extension(robot) if extension else None
+        self.call_interface = "extension" if ext is not None else "ctypes"
+        for name, fn in self._ctypes.items():
+            setattr(self, name, getattr(ext, name) if ext is not None else fn)
         if "closed_loop_rhs" in mod.FUNCTIONS and hasattr(mod, "STATE_NAMES"):
             self._sim = getattr(self._lib, f"{robot}_simulate")
             self._sim.restype = ctypes.c_long
             self._sim.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P, _P]
+
+    def sum(self, name: str, *args) -> np.ndarray:
+        """The sum over the rows of the (N, n) arguments of function ``name``, computed in C."""
+        return self._ctypes[name].sum(*args)
 
     def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None) -> np.ndarray:
         """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows).

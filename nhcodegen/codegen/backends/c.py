@@ -64,6 +64,8 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
             "size": rows * cols,
             "sz_w": max(1, int(cf.sz_w())),
             "sz_iw": max(1, int(cf.sz_iw())),
+            "rows": rows,
+            "cols": cols,
             "doc_c": _doc(f),
             "returns": (f"[{', '.join(f.output_names)}]" if f.output_names
                         else (f"{rows} x {cols}, row-major" if cols > 1 else f"{rows} entries")),
@@ -106,4 +108,5 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         f"{spec.robot}.h": render("c", "header.h.j2", **common),
         f"{spec.robot}.c": render("c", "library.c.j2", **common),
         "Makefile": render("c", "Makefile.j2", **common),
+        f"{spec.robot}_pymodule.c": render("c", "pymodule.c.j2", **common),
     }
