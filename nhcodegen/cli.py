@@ -46,6 +46,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return plan_command(args)
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from nhcodegen.runtime.commands import sweep_command
+
+    return sweep_command(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="nhcodegen",
@@ -83,6 +89,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--no-figures", action="store_true", help="skip the figure")
     p.set_defaults(func=cmd_plan)
+
+    w = sub.add_parser("sweep", help="Monte-Carlo sweep over the true robot's parameters",
+                       description="Draw the true physical parameters (the scenario's [sweep] section, default "
+                                   "+-30 %%), run the closed loop for each, write sweep.csv and summary.json.")
+    w.add_argument("scenario", help="shipped scenario name or path to a TOML file")
+    w.add_argument("--samples", type=int, required=True, help="number of draws")
+    w.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's, else 0)")
+    w.add_argument("--workers", type=int, default=2, help="local worker processes (default: 2; 1 runs in-process)")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a dask.distributed cluster, e.g. tcp://127.0.0.1:8786")
+    w.add_argument("--chunk", type=int, default=25, help="runs per task (default: 25)")
+    w.add_argument("--out", default="results/sweep", help="output folder (default: results/sweep)")
+    w.set_defaults(func=cmd_sweep)
     return ap
 
 

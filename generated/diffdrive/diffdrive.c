@@ -855,7 +855,7 @@ static void diffdrive_closed_loop_core(const diffdrive_real* x, const diffdrive_
   res[0] = out;
   diffdrive_cs_closed_loop_rhs_core(arg, res, iw, w, 0);
 }
-#define NHC_RHS(x, r, f) diffdrive_closed_loop_core(x, r, params, pre, f)
+#define NHC_RHS(x, r, P, f) diffdrive_closed_loop_core(x, r, P, pre, f)
 
 
 long diffdrive_simulate(const diffdrive_real* x0, const diffdrive_real* ref, const diffdrive_real* params,
@@ -870,16 +870,16 @@ long diffdrive_simulate(const diffdrive_real* x0, const diffdrive_real* ref, con
   for (i = 0; i < 19; ++i) x[i] = out[i] = x0[i];
   for (k = 0; k < n_steps; ++k) {
     const diffdrive_real* r = ref + 2 * k * 4;
-    NHC_RHS(x, r, k1);
+    NHC_RHS(x, r, params, k1);
     if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k1[i] = 0;
     for (i = 0; i < 19; ++i) tmp[i] = x[i] + h * k1[i];
-    NHC_RHS(tmp, r + 4, k2);
+    NHC_RHS(tmp, r + 4, params, k2);
     if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k2[i] = 0;
     for (i = 0; i < 19; ++i) tmp[i] = x[i] + h * k2[i];
-    NHC_RHS(tmp, r + 4, k3);
+    NHC_RHS(tmp, r + 4, params, k3);
     if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k3[i] = 0;
     for (i = 0; i < 19; ++i) tmp[i] = x[i] + dt * k3[i];
-    NHC_RHS(tmp, r + 2 * 4, k4);
+    NHC_RHS(tmp, r + 2 * 4, params, k4);
     if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k4[i] = 0;
     for (i = 0; i < 19; ++i) x[i] += h6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     if ((k + 1) % stride == 0) {
@@ -891,6 +891,61 @@ long diffdrive_simulate(const diffdrive_real* x0, const diffdrive_real* ref, con
     }
   }
   return 0;
+}
+
+long diffdrive_simulate_many(long n, const diffdrive_real* x0, const diffdrive_real* ref,
+                           const diffdrive_real* params, diffdrive_real dt, long n_steps, long stride,
+                           const diffdrive_real* hold, diffdrive_real bound, diffdrive_real* final,
+                           diffdrive_real* metrics, long* status) {
+  long j, failed = 0;
+  for (j = 0; j < n; ++j) {
+    const diffdrive_real* p = params + j * 17;
+    diffdrive_real x[19], k1[19], k2[19], k3[19], k4[19], tmp[19], y[8];
+    diffdrive_real pre[18];
+    diffdrive_real* m = metrics + j * 3 * 8;
+    const diffdrive_real h = dt / 2, h6 = dt / 6;
+    long k, samples = 0;
+    int i;
+    diffdrive_closed_loop_pre(p, pre);
+    for (i = 0; i < 19; ++i) x[i] = x0[j * 19 + i];
+    for (i = 0; i < 3 * 8; ++i) m[i] = 0;
+    status[j] = 0;
+    for (k = 0; k <= n_steps; ++k) {
+      const diffdrive_real* r = ref + 2 * k * 4;
+      if (k % stride == 0 || k == n_steps) {
+        diffdrive_closed_loop_outputs(x, r, p, y);
+        for (i = 0; i < 8; ++i) {
+          const diffdrive_real a = y[i] < 0 ? -y[i] : y[i];
+          m[3 * i] += y[i] * y[i];
+          if (a > m[3 * i + 1]) m[3 * i + 1] = a;
+          m[3 * i + 2] = y[i];
+        }
+        ++samples;
+        for (i = 0; i < 19; ++i) {
+          if (!isfinite(x[i])) { status[j] = k > 0 ? k : 1; break; }
+          if (x[i] > bound || x[i] < -bound) { status[j] = -(k > 0 ? k : 1); break; }
+        }
+        if (status[j] != 0) break;
+      }
+      if (k == n_steps) break;
+      NHC_RHS(x, r, p, k1);
+      if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k1[i] = 0;
+      for (i = 0; i < 19; ++i) tmp[i] = x[i] + h * k1[i];
+      NHC_RHS(tmp, r + 4, p, k2);
+      if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k2[i] = 0;
+      for (i = 0; i < 19; ++i) tmp[i] = x[i] + h * k2[i];
+      NHC_RHS(tmp, r + 4, p, k3);
+      if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k3[i] = 0;
+      for (i = 0; i < 19; ++i) tmp[i] = x[i] + dt * k3[i];
+      NHC_RHS(tmp, r + 2 * 4, p, k4);
+      if (hold) for (i = 0; i < 19; ++i) if (hold[i] != 0) k4[i] = 0;
+      for (i = 0; i < 19; ++i) x[i] += h6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    }
+    for (i = 0; i < 8; ++i) m[3 * i] = sqrt(m[3 * i] / (samples > 0 ? samples : 1));
+    for (i = 0; i < 19; ++i) final[j * 19 + i] = x[i];
+    if (status[j] != 0) ++failed;
+  }
+  return failed;
 }
 #undef NHC_RHS
 

@@ -452,6 +452,17 @@ int diffdrive_rk4_step(const diffdrive_real* x, const diffdrive_real* ref0, cons
 long diffdrive_simulate(const diffdrive_real* x0, const diffdrive_real* ref, const diffdrive_real* params,
                       diffdrive_real dt, long n_steps, long stride, const diffdrive_real* hold, diffdrive_real* out);
 
+/* n robots over the same reference, without storing trajectories (Monte-Carlo sweeps):
+ *   x0: n x 19 initial states; params: n x 17; ref, dt, n_steps, hold: as for simulate;
+ *   every `stride` steps closed_loop_outputs (8 signals) is evaluated and, per robot and
+ *   signal, metrics[j][i] = (RMS, max |.|, last value) over those samples; final: n x 19 states;
+ *   status[j]: 0, k > 0 if the state became non-finite at step k, -k if some |x_i| > bound at step k.
+ * Returns the number of failed robots. */
+long diffdrive_simulate_many(long n, const diffdrive_real* x0, const diffdrive_real* ref,
+                           const diffdrive_real* params, diffdrive_real dt, long n_steps, long stride,
+                           const diffdrive_real* hold, diffdrive_real bound, diffdrive_real* final,
+                           diffdrive_real* metrics, long* status);
+
 #ifdef __cplusplus
 }
 #endif

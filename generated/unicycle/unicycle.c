@@ -855,7 +855,7 @@ static void unicycle_closed_loop_core(const unicycle_real* x, const unicycle_rea
   res[0] = out;
   unicycle_cs_closed_loop_rhs_core(arg, res, iw, w, 0);
 }
-#define NHC_RHS(x, r, f) unicycle_closed_loop_core(x, r, params, pre, f)
+#define NHC_RHS(x, r, P, f) unicycle_closed_loop_core(x, r, P, pre, f)
 
 
 long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const unicycle_real* params,
@@ -870,16 +870,16 @@ long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const 
   for (i = 0; i < 10; ++i) x[i] = out[i] = x0[i];
   for (k = 0; k < n_steps; ++k) {
     const unicycle_real* r = ref + 2 * k * 4;
-    NHC_RHS(x, r, k1);
+    NHC_RHS(x, r, params, k1);
     if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k1[i] = 0;
     for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k1[i];
-    NHC_RHS(tmp, r + 4, k2);
+    NHC_RHS(tmp, r + 4, params, k2);
     if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k2[i] = 0;
     for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k2[i];
-    NHC_RHS(tmp, r + 4, k3);
+    NHC_RHS(tmp, r + 4, params, k3);
     if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k3[i] = 0;
     for (i = 0; i < 10; ++i) tmp[i] = x[i] + dt * k3[i];
-    NHC_RHS(tmp, r + 2 * 4, k4);
+    NHC_RHS(tmp, r + 2 * 4, params, k4);
     if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k4[i] = 0;
     for (i = 0; i < 10; ++i) x[i] += h6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     if ((k + 1) % stride == 0) {
@@ -891,6 +891,61 @@ long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const 
     }
   }
   return 0;
+}
+
+long unicycle_simulate_many(long n, const unicycle_real* x0, const unicycle_real* ref,
+                           const unicycle_real* params, unicycle_real dt, long n_steps, long stride,
+                           const unicycle_real* hold, unicycle_real bound, unicycle_real* final,
+                           unicycle_real* metrics, long* status) {
+  long j, failed = 0;
+  for (j = 0; j < n; ++j) {
+    const unicycle_real* p = params + j * 8;
+    unicycle_real x[10], k1[10], k2[10], k3[10], k4[10], tmp[10], y[8];
+    unicycle_real pre[7];
+    unicycle_real* m = metrics + j * 3 * 8;
+    const unicycle_real h = dt / 2, h6 = dt / 6;
+    long k, samples = 0;
+    int i;
+    unicycle_closed_loop_pre(p, pre);
+    for (i = 0; i < 10; ++i) x[i] = x0[j * 10 + i];
+    for (i = 0; i < 3 * 8; ++i) m[i] = 0;
+    status[j] = 0;
+    for (k = 0; k <= n_steps; ++k) {
+      const unicycle_real* r = ref + 2 * k * 4;
+      if (k % stride == 0 || k == n_steps) {
+        unicycle_closed_loop_outputs(x, r, p, y);
+        for (i = 0; i < 8; ++i) {
+          const unicycle_real a = y[i] < 0 ? -y[i] : y[i];
+          m[3 * i] += y[i] * y[i];
+          if (a > m[3 * i + 1]) m[3 * i + 1] = a;
+          m[3 * i + 2] = y[i];
+        }
+        ++samples;
+        for (i = 0; i < 10; ++i) {
+          if (!isfinite(x[i])) { status[j] = k > 0 ? k : 1; break; }
+          if (x[i] > bound || x[i] < -bound) { status[j] = -(k > 0 ? k : 1); break; }
+        }
+        if (status[j] != 0) break;
+      }
+      if (k == n_steps) break;
+      NHC_RHS(x, r, p, k1);
+      if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k1[i] = 0;
+      for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k1[i];
+      NHC_RHS(tmp, r + 4, p, k2);
+      if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k2[i] = 0;
+      for (i = 0; i < 10; ++i) tmp[i] = x[i] + h * k2[i];
+      NHC_RHS(tmp, r + 4, p, k3);
+      if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k3[i] = 0;
+      for (i = 0; i < 10; ++i) tmp[i] = x[i] + dt * k3[i];
+      NHC_RHS(tmp, r + 2 * 4, p, k4);
+      if (hold) for (i = 0; i < 10; ++i) if (hold[i] != 0) k4[i] = 0;
+      for (i = 0; i < 10; ++i) x[i] += h6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    }
+    for (i = 0; i < 8; ++i) m[3 * i] = sqrt(m[3 * i] / (samples > 0 ? samples : 1));
+    for (i = 0; i < 10; ++i) final[j * 10 + i] = x[i];
+    if (status[j] != 0) ++failed;
+  }
+  return failed;
 }
 #undef NHC_RHS
 

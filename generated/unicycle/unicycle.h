@@ -452,6 +452,17 @@ int unicycle_rk4_step(const unicycle_real* x, const unicycle_real* ref0, const u
 long unicycle_simulate(const unicycle_real* x0, const unicycle_real* ref, const unicycle_real* params,
                       unicycle_real dt, long n_steps, long stride, const unicycle_real* hold, unicycle_real* out);
 
+/* n robots over the same reference, without storing trajectories (Monte-Carlo sweeps):
+ *   x0: n x 10 initial states; params: n x 8; ref, dt, n_steps, hold: as for simulate;
+ *   every `stride` steps closed_loop_outputs (8 signals) is evaluated and, per robot and
+ *   signal, metrics[j][i] = (RMS, max |.|, last value) over those samples; final: n x 10 states;
+ *   status[j]: 0, k > 0 if the state became non-finite at step k, -k if some |x_i| > bound at step k.
+ * Returns the number of failed robots. */
+long unicycle_simulate_many(long n, const unicycle_real* x0, const unicycle_real* ref,
+                           const unicycle_real* params, unicycle_real dt, long n_steps, long stride,
+                           const unicycle_real* hold, unicycle_real bound, unicycle_real* final,
+                           unicycle_real* metrics, long* status);
+
 #ifdef __cplusplus
 }
 #endif

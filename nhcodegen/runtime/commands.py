@@ -184,3 +184,35 @@ def plan_track_command(args) -> int:
           f"max |e| {max(v['max_abs']['e1'] for v in m['segments'].values()):.3f} m along track")
     print(f"  written to {out}/")
     return 0
+
+
+def sweep_command(args) -> int:
+    import sys
+
+    from nhcodegen.runtime.sweep import sweep
+
+    def progress(done, total):
+        pct = int(100 * done / total)
+        sys.stderr.write(f"\r  sweeping [{'#' * (pct // 4):<25}] {done}/{total}")
+        sys.stderr.flush()
+
+    res = sweep(args.scenario, args.samples, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                chunk=args.chunk, progress=progress)
+    sys.stderr.write("\n")
+    out = Path(args.out)
+    parent = out.parent if out.parent.exists() else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
+    try:
+        files = {p.name: p for p in res.write(tmp)}
+        write_outputs(out, files)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    s = res.summary()
+    print(f"{s['scenario']}: {s['samples']} runs ({s['failed']} failed) on {s['scheduler']} in {s['wall_time_s']:.2f} s "
+          f"({s['robot_seconds_per_wall_second']:.0f} robot-s per s)")
+    for key in ("rms_e1", "rms_e2", "rms_e3", "final_e1", "final_e2"):
+        if key in s["metrics"]:
+            v = s["metrics"][key]
+            print(f"  {key:<9} median {v['median']:+.4f}  5-95 % [{v['p05']:+.4f}, {v['p95']:+.4f}]")
+    print(f"  written to {out}/")
+    return 0

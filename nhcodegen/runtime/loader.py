@@ -149,6 +149,49 @@ class CModel:
             self._sim = getattr(self._lib, f"{robot}_simulate")
             self._sim.restype = ctypes.c_long
             self._sim.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P, _P]
+            self._many = getattr(self._lib, f"{robot}_simulate_many")
+            self._many.restype = ctypes.c_long
+            self._many.argtypes = [ctypes.c_long, _P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P,
+                                   ctypes.c_double, _P, _P, ctypes.POINTER(ctypes.c_long)]
+
+    def simulate_many(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 10, hold=None,
+                      bound: float = 1e6, threads: int = 1) -> dict:
+        """n robots (rows of x0 and params) over one reference, metrics computed as the run goes.
+
+        Returns ``final`` (n, nx), ``metrics`` (n, n_outputs, 3: RMS, max |.|, last value of each of
+        OUTPUT_NAMES, sampled every ``stride`` steps) and ``status`` (n: 0, k > 0 non-finite at step k,
+        -k some |x| above ``bound`` at step k). ``threads`` > 1 splits the robots over threads (the C
+        loop runs without the GIL)."""
+        nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
+        x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
+        n = x0.shape[0]
+        params = np.ascontiguousarray(np.broadcast_to(np.asarray(params, dtype=np.float64), (n, npar)))
+        if x0.shape[1] != nx:
+            raise InputError(f"simulate_many: x0 has {x0.shape[1]} columns, expected {nx}")
+        ref = np.ascontiguousarray(ref_samples, dtype=np.float64).reshape(2 * n_steps + 1, nr)
+        hold_a = None if hold is None else np.ascontiguousarray(hold, dtype=np.float64).reshape(nx)
+        final = np.empty((n, nx))
+        metrics = np.empty((n, nout, 3))
+        status = np.zeros(n, dtype=np.int64)
+        fn = self._many
+
+        def run(lo: int, hi: int) -> None:
+            if hi <= lo:
+                return
+            fn(hi - lo, x0[lo:hi].ctypes.data_as(_P), ref.ctypes.data_as(_P), params[lo:hi].ctypes.data_as(_P), float(dt),
+               int(n_steps), max(1, int(stride)), None if hold_a is None else hold_a.ctypes.data_as(_P), float(bound),
+               final[lo:hi].ctypes.data_as(_P), metrics[lo:hi].ctypes.data_as(_P),
+               status[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+
+        if threads <= 1 or n < 2:
+            run(0, n)
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            edges = np.linspace(0, n, threads + 1).astype(int)
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(lambda ab: run(*ab), zip(edges[:-1], edges[1:], strict=True)))
+        return {"final": final, "metrics": metrics, "status": status}
 
     def sum(self, name: str, *args) -> np.ndarray:
         """The sum over the rows of the (N, n) arguments of function ``name``, computed in C."""

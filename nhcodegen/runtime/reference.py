@@ -49,6 +49,19 @@ class PaperReference:
 
 
 @dataclass(frozen=True)
+class ConstantReference:
+    """Constant v_r, w_r (a straight line or a circle)."""
+
+    v_r: float = 0.0
+    w_r: float = 0.0
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        z = np.zeros_like(t)
+        return np.stack([z + self.v_r, z + self.w_r, z, z], axis=-1)
+
+
+@dataclass(frozen=True)
 class FunctionReference:
     """v_r(t), w_r(t) and their derivatives from four Python callables (vectorized over t)."""
 

@@ -18,9 +18,9 @@ import numpy as np
 
 from nhcodegen.errors import NhcodegenError, ScenarioError
 from nhcodegen.runtime.loader import generated_module
-from nhcodegen.runtime.reference import FunctionReference, PaperReference, SampledReference
+from nhcodegen.runtime.reference import ConstantReference, PaperReference, SampledReference
 
-TOP_KEYS = {"name", "robot", "t_end", "dt", "robot_params", "gains", "initial", "reference", "adaptation"}
+TOP_KEYS = {"name", "robot", "t_end", "dt", "robot_params", "gains", "initial", "reference", "adaptation", "sweep"}
 REQUIRED_TOP = ("name", "robot", "t_end", "dt", "robot_params", "gains", "initial")
 REFERENCE_KINDS = ("paper", "constant", "sampled")
 
@@ -42,6 +42,7 @@ class Scenario:
     reference: object = field(default_factory=PaperReference)
     adaptation: bool = True
     source: str = "<object>"
+    sweep: dict = field(default_factory=lambda: {"relative": 0.3, "ranges": {}, "seed": 0})
 
     def module(self):
         return generated_module(self.robot)
@@ -110,7 +111,7 @@ def _reference(spec, src: str, base: Path | None):
     if kind == "constant":
         v = _number(spec.get("v_r", 0.0), "reference.v_r", src)
         w = _number(spec.get("w_r", 0.0), "reference.w_r", src)
-        return FunctionReference(lambda t: v, lambda t: w, lambda t: 0.0, lambda t: 0.0)
+        return ConstantReference(v, w)
     path = Path(spec.get("file", ""))
     if not path.is_absolute() and base is not None:
         path = base / path
@@ -126,6 +127,39 @@ def _reference(spec, src: str, base: Path | None):
                                 arr["w_r_dot"] if "w_r_dot" in cols else None)
     except NhcodegenError as exc:
         raise ScenarioError(f"{_where(src)}: {exc}") from None
+
+
+def _sweep(spec, names, src: str) -> dict:
+    """[sweep]: relative = 0.3 (every true parameter within +-30 %), ranges = {b = [lo, hi], ...}, seed = 0."""
+    out = {"relative": 0.3, "ranges": {}, "seed": 0}
+    if spec is None:
+        return out
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{_where(src)}: [sweep] must be a table")
+    for k in spec:
+        if k not in out:
+            raise ScenarioError(f"{_where(src)}: unknown key 'sweep.{k}'{_suggest(k, out)}")
+    if "relative" in spec:
+        out["relative"] = _number(spec["relative"], "sweep.relative", src)
+        if not 0 <= out["relative"] < 1:
+            raise ScenarioError(f"{_where(src)}: key 'sweep.relative' must be in [0, 1), got {out['relative']:g}")
+    seed = spec.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"{_where(src)}: key 'sweep.seed' must be a non-negative integer")
+    out["seed"] = seed
+    ranges = spec.get("ranges", {})
+    if not isinstance(ranges, dict):
+        raise ScenarioError(f"{_where(src)}: key 'sweep.ranges' must be a table of name = [low, high]")
+    for k, v in ranges.items():
+        if k not in names:
+            raise ScenarioError(f"{_where(src)}: unknown key 'sweep.ranges.{k}'{_suggest(k, names)}")
+        if not isinstance(v, list) or len(v) != 2:
+            raise ScenarioError(f"{_where(src)}: key 'sweep.ranges.{k}' must be [low, high]")
+        lo, hi = (_number(x, f"sweep.ranges.{k}", src) for x in v)
+        if not lo < hi:
+            raise ScenarioError(f"{_where(src)}: key 'sweep.ranges.{k}' needs low < high")
+        out["ranges"][k] = (lo, hi)
+    return out
 
 
 def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scenario:
@@ -151,7 +185,9 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
     adaptation = data.get("adaptation", {"enabled": True})
     if not isinstance(adaptation, dict) or set(adaptation) - {"enabled"} or not isinstance(adaptation.get("enabled", True), bool):
         raise ScenarioError(f"{_where(src)}: [adaptation] takes one key, enabled = true | false")
+    sweep = _sweep(data.get("sweep"), mod.PHYSICAL_NAMES, src)
     return Scenario(
+        sweep=sweep,
         name=str(data["name"]),
         robot=robot,
         t_end=t_end,

@@ -90,6 +90,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         closed_loop=has_cl,
         hoist=hoist,
         nparam=len(spec.constants.get("PARAM_NAMES", ())),
+        nout=len(spec.constants.get("OUTPUT_NAMES", ())),
         nx=len(spec.constants.get("STATE_NAMES", ())),
         nref=len(spec.constants.get("REF_NAMES", ())),
     )

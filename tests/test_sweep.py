@@ -1,0 +1,60 @@
+"""Monte-Carlo sweeps: deterministic draws, failures recorded, local pool and Dask equal run for run."""
+
+import json
+
+import numpy as np
+import pytest
+
+from nhcodegen.cli import main
+from nhcodegen.runtime.scenario import load_scenario, shipped_scenarios
+from nhcodegen.runtime.sweep import draw_parameters, sweep
+
+
+@pytest.fixture(scope="module")
+def short():
+    return load_scenario("fukao2000").with_(t_end=4.0)
+
+
+def test_draws_are_within_ranges_and_reproducible(short):
+    a, b = draw_parameters(short, 200, seed=3), draw_parameters(short, 200, seed=3)
+    assert np.array_equal(a, b)
+    base = short.params()
+    n_phys = len(short.module().PHYSICAL_NAMES)
+    ratio = a[:, :n_phys] / base[:n_phys]
+    assert ratio.min() >= 0.7 and ratio.max() <= 1.3 and ratio.std() > 0.1
+    assert np.all(a[:, n_phys:] == base[n_phys:])  # the controller's gains are not drawn
+
+
+def test_failed_runs_are_recorded_not_fatal(short):
+    P = draw_parameters(short, 6, seed=1)
+    P[2, 3] = -30.0  # a negative body mass: M_bar is not positive-definite, the state becomes NaN
+    P[4, 2] = 1e-9  # a vanishing wheel radius: the estimates blow up
+    res = sweep(short, 6, params=P, workers=1)
+    status = [r["status"] for r in res.rows]
+    assert status[2] == "failed" and "non-finite" in res.rows[2]["reason"]
+    assert status[4] == "failed" and res.rows[4]["reason"]
+    assert [s for i, s in enumerate(status) if i not in (2, 4)] == ["ok"] * 4
+    assert res.summary()["failed"] == 2
+
+
+def test_serial_pool_and_dask_agree_run_for_run(short):
+    distributed = pytest.importorskip("distributed")
+    serial = sweep(short, 12, seed=5, workers=1, chunk=4)
+    pool = sweep(short, 12, seed=5, workers=2, chunk=4)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
+                                  processes=True) as cluster:
+        dask = sweep(short, 12, seed=5, scheduler=cluster.scheduler_address, chunk=4)
+    assert dask.scheduler.startswith("dask tcp://127.0.0.1")
+    for a, b, c in zip(serial.rows, pool.rows, dask.rows, strict=True):
+        assert a == b == c
+
+
+def test_cli_sweep(tmp_path):
+    p = tmp_path / "short.toml"
+    text = shipped_scenarios()["fukao2000"].read_text()
+    p.write_text(text.replace("t_end = 60.0", "t_end = 3.0") + "\n[sweep]\nrelative = 0.2\nseed = 7\n")
+    assert main(["sweep", str(p), "--samples", "8", "--workers", "1", "--out", str(tmp_path / "s")]) == 0
+    s = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert s["samples"] == 8 and s["failed"] == 0 and "rms_e1" in s["metrics"]
+    rows = (tmp_path / "s" / "sweep.csv").read_text().splitlines()
+    assert len(rows) == 9 and rows[0].startswith("run,status,reason,b,d,r")
