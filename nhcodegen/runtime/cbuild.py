@@ -17,7 +17,9 @@ from pathlib import Path
 
 from nhcodegen.errors import NhcodegenError
 
-DEFAULT_FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
+# -fno-semantic-interposition lets the compiler inline the library's own exported functions into its
+# loops (about 4 % of the simulation loop); the benchmarks build the hand-written baseline with the same flags.
+DEFAULT_FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition")
 
 
 class BuildError(NhcodegenError):
@@ -58,7 +60,8 @@ def _compile(cmd: list[str], tmp: str, lib: Path, what: str) -> Path:
     return lib
 
 
-def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] = ("-O2", "-fPIC", "-shared")) -> Path:
+def build_extension(src_dir: Path, robot: str,
+                    flags: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-fno-semantic-interposition")) -> Path:
     """Build (cached) the CPython extension _<robot>_ext from <robot>_pymodule.c; needs Python's
     headers and numpy's. Raises BuildError when they or the compiler are missing."""
     import sysconfig

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import importlib
+import itertools
 from importlib import resources
 from pathlib import Path
 from types import ModuleType
@@ -190,7 +191,7 @@ class CModel:
 
             edges = np.linspace(0, n, threads + 1).astype(int)
             with ThreadPoolExecutor(threads) as pool:
-                list(pool.map(lambda ab: run(*ab), zip(edges[:-1], edges[1:], strict=True)))
+                list(pool.map(lambda ab: run(*ab), itertools.pairwise(edges)))
         return {"final": final, "metrics": metrics, "status": status}
 
     def sum(self, name: str, *args) -> np.ndarray:

@@ -1,0 +1,377 @@
+"""`make bench`: the benchmark suite. Prints one table and writes results/bench.json.
+
+Every figure is a median over repeated runs in this script, next to the baseline it is compared
+with, measured in the same run (this machine is shared and noisy). Sections:
+
+1. derivation, each in a fresh process, against sympy.physics.mechanics (KanesMethod);
+2. one closed-loop right-hand side called from Python;
+3. the whole 60 s fukao2000 run at dt = 1 ms;
+4. batches of robots (1 and 2 threads), robot-seconds per wall second and peak memory;
+5. growth with model size: the two-wheeled robot pulling N on-axle trailers.
+
+Options: --quick (fewer repeats, smaller batches and family; for a smoke test).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+PY = sys.executable
+ROWS: list[dict] = []
+
+
+def row(section, what, times, baseline=None, unit="s", note=""):
+    med = statistics.median(times)
+    spread = (max(times) - min(times)) if len(times) > 1 else 0.0
+    r = {"section": section, "what": what, "median": med, "spread": spread, "unit": unit, "runs": len(times),
+         "baseline": baseline, "ratio": None, "note": note}
+    if baseline is not None:
+        base = next(x for x in ROWS if x["what"] == baseline)
+        r["ratio"] = med / base["median"]
+    ROWS.append(r)
+    return med
+
+
+def fresh(code: str, repeats: int) -> list[float]:
+    """Wall time of ``code`` in fresh interpreters (import included)."""
+    out = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        subprocess.run([PY, "-c", code], cwd=ROOT, check=True, capture_output=True)
+        out.append(time.perf_counter() - t)
+    return out
+
+
+def per_call(f, args, n: int, repeats: int) -> list[float]:
+    f(*args)
+    out = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(n):
+            f(*args)
+        out.append((time.perf_counter() - t) / n)
+    return out
+
+
+# --------------------------------------------------------------------------------------------- 1
+def bench_derivation(repeats: int) -> None:
+    tmp = tempfile.mkdtemp()
+    kane = fresh(f"import runpy, sys; sys.argv = ['k']; runpy.run_path({str(HERE / 'kane_diffdrive.py')!r}, "
+                 "run_name='__main__')", repeats)
+    row("1 derivation", "sympy.physics.mechanics KanesMethod: EoM + lambdify (diffdrive)", kane)
+    eom = ("from pathlib import Path; from nhcodegen.pipeline import load_description;"
+           "from nhcodegen.symbolic.derivation import derive;"
+           "r, c, s = load_description(Path('derive/diffdrive.py')); derive(r)")
+    row("1 derivation", "nhcodegen: EoM only (S, M_bar, V_bar, Y p, theta) (diffdrive)", fresh(eom, repeats),
+        "sympy.physics.mechanics KanesMethod: EoM + lambdify (diffdrive)")
+    for robot in ("diffdrive", "diffdrive_incline", "unicycle", "potentials"):
+        t = fresh(f"from nhcodegen.cli import main; main(['derive', '-q', '{robot}', '--out', {tmp!r}])", repeats)
+        row("1 derivation", f"make derive {robot} (derivation, control, Python + C, files)", t,
+            "sympy.physics.mechanics KanesMethod: EoM + lambdify (diffdrive)" if robot == "diffdrive" else None)
+
+
+# --------------------------------------------------------------------------------------------- 2
+def lambdified_closed_loop():
+    """sympy.lambdify(cse=True) of the closed loop's expressions, bindings substituted."""
+    import sympy as sp
+
+    from nhcodegen.pipeline import load_description, run
+
+    res = run(*load_description(ROOT / "derive" / "diffdrive.py"))
+    D, C = res.derivation, res.design
+    r, K = D.robot, C.controller
+    f = res.spec.function("closed_loop_rhs")
+    sub = {}
+    q_dot = D.S * sp.Matrix(r.nu)
+    sub.update(dict(zip(r.q.dq, q_dot, strict=True)))
+    nu_c = K.nu_c
+    nu_c_dot = C.nu_c_dot.xreplace(sub)
+    sub.update(dict(zip(C.nu_c_sym, nu_c, strict=True)))
+    sub.update(dict(zip(C.nu_c_dot_sym, nu_c_dot, strict=True)))
+    tau = C.tau_pre.xreplace(sub)
+    nu_dot = D.M_bar.LUsolve(tau - D.V_bar.xreplace(sub) * sp.Matrix(r.nu))
+    rhs = sp.Matrix.vstack(q_dot, nu_dot, K.q_r_dot, K.T.xreplace(sub), C.theta_hat_dot.xreplace(sub),
+                           C.p_hat_dot.xreplace(sub))
+    groups = [list(g.symbols) for g in f.inputs]
+    return sp.lambdify(groups, list(rhs), modules="math", cse=True)
+
+
+def bench_rhs(repeats: int, n: int) -> None:
+    import casadi as ca
+    import handwritten
+
+    import nhcodegen
+    from nhcodegen.codegen.to_casadi import casadi_function
+    from nhcodegen.pipeline import load_description, run
+    from nhcodegen.runtime.scenario import load_scenario
+
+    sc = load_scenario("fukao2000")
+    x, p = sc.x0(), sc.params()
+    x[5:7] = [0.3, -0.2]
+    ref = np.array([0.3, 0.1, 0.05, 0.0])
+    py = nhcodegen.load("diffdrive", "python")
+    c = nhcodegen.load("diffdrive", "c")
+    xl, rl, pl = x.tolist(), ref.tolist(), p.tolist()
+    base = "hand-written pure Python closed loop"
+    row("2 one rhs", base, per_call(handwritten.closed_loop_rhs, (xl, rl, pl), n, repeats), unit="s/call")
+    row("2 one rhs", "generated Python", per_call(py.closed_loop_rhs, (x, ref, p), n, repeats), base, "s/call")
+    row("2 one rhs", "generated C, extension", per_call(c.closed_loop_rhs, (x, ref, p), n, repeats), base, "s/call")
+    row("2 one rhs", "generated C, ctypes", per_call(c._ctypes["closed_loop_rhs"], (x, ref, p), n // 5, repeats),
+        base, "s/call")
+    row("2 one rhs", "hand-written numpy closed loop", per_call(handwritten.closed_loop_rhs_numpy, (x, ref, p),
+                                                                n // 5, repeats), base, "s/call")
+    lam = lambdified_closed_loop()
+    row("2 one rhs", "sympy.lambdify(cse=True)", per_call(lam, (xl, rl, pl), n // 5, repeats), base, "s/call")
+    spec = run(*load_description(ROOT / "derive" / "diffdrive.py")).spec
+    cf = casadi_function(spec.function("closed_loop_rhs"))
+    row("2 one rhs", "CasADi Function call", per_call(cf, (x, ref, p), n // 5, repeats), base, "s/call")
+    ops = py.OPERATION_COUNTS["closed_loop_rhs"]
+    ROWS[-1]["note"] = f"closed loop after CSE: {ops} operations"
+    globals()["_cf"] = cf
+    globals()["_ca"] = ca
+
+
+# --------------------------------------------------------------------------------------------- 3
+def _compile(src: Path, out: Path, extra=()) -> ctypes.CDLL:
+    from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, compiler
+
+    subprocess.run([compiler(), *DEFAULT_FLAGS, *extra, "-o", str(out), str(src), "-lm"], check=True,
+                   capture_output=True)
+    return ctypes.CDLL(str(out))
+
+
+def casadi_mapaccum(cf, n_steps: int, dt: float, tmp: Path):
+    """CasADi's own RK4 step, mapaccum'ed over the run and generated to C (same flags)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", 19)
+    r = ca.SX.sym("r", 12)
+    p = ca.SX.sym("p", 17)
+    r0, r1, r2 = r[0:4], r[4:8], r[8:12]
+    k1 = cf(x, r0, p)
+    k2 = cf(x + dt / 2 * k1, r1, p)
+    k3 = cf(x + dt / 2 * k2, r1, p)
+    k4 = cf(x + dt * k3, r2, p)
+    step = ca.Function("rk4", [x, r, p], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    F = step.mapaccum("rk4_run", n_steps)
+    src = tmp / "rk4_run.c"
+    cg = ca.CodeGenerator(str(src.name), {"with_header": False})
+    cg.add(F)
+    cg.generate(str(tmp) + "/")
+    lib = _compile(src, tmp / "rk4_run.so")
+    fn = lib.rk4_run
+    fn.restype = ctypes.c_int
+    return F, fn
+
+
+def bench_run(repeats: int) -> None:
+    import handwritten
+
+    import nhcodegen
+    from nhcodegen.runtime.reference import half_step_samples
+    from nhcodegen.runtime.scenario import load_scenario
+    from nhcodegen.runtime.simulate import _rk4_python
+
+    sc = load_scenario("fukao2000")
+    x0, p, dt = sc.x0(), sc.params(), sc.dt
+    n = round(sc.t_end / dt)
+    R = half_step_samples(sc.reference, 0.0, dt, n)
+    c = nhcodegen.load("diffdrive", "c")
+    tmp = Path(tempfile.mkdtemp())
+    hw = _compile(HERE / "handwritten_loop.c", tmp / "hw.so")
+    P = ctypes.POINTER(ctypes.c_double)
+    hw.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
+    out = np.empty((n // 10 + 1, 19))
+
+    def hand():
+        hw.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10,
+                                out.ctypes.data_as(P))
+
+    def gen():
+        c.simulate(x0, R, p, dt, n, 10)
+
+    th, tg = [], []
+    for _ in range(repeats):  # interleaved, so that both see the same machine load
+        t = time.perf_counter()
+        hand()
+        th.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        gen()
+        tg.append(time.perf_counter() - t)
+    base = "hand-written C RK4 loop (same flags)"
+    row("3 60 s run", base, th)
+    row("3 60 s run", "generated C simulation loop", tg, base)
+    ref_out = out.copy()
+    gen_out = c.simulate(x0, R, p, dt, n, 10)
+    ROWS[-1]["note"] = f"max |generated - hand-written| state difference {np.abs(gen_out - ref_out).max():.1e}"
+    # CasADi RK4 + mapaccum, generated to C
+    cf = globals().get("_cf")
+    if cf is not None:
+        F, fn = casadi_mapaccum(cf, n, dt, tmp)
+        # CasADi is column-major: a 12 x n input is n contiguous columns, i.e. a C-ordered (n, 12) array
+        rr = np.ascontiguousarray(np.stack([R[0:-1:2], R[1::2], R[2::2]], axis=1).reshape(n, 12))
+        pp = np.ascontiguousarray(np.tile(p, (n, 1)))
+        res = np.empty((n, 19))
+        iw = (ctypes.c_longlong * max(1, F.sz_iw()))()
+        w = (ctypes.c_double * max(1, F.sz_w()))()
+        args = (ctypes.c_void_p * max(3, F.sz_arg()))(x0.ctypes.data, rr.ctypes.data, pp.ctypes.data)
+        ress = (ctypes.c_void_p * max(1, F.sz_res()))(res.ctypes.data)
+        tc = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            fn(args, ress, iw, w, 0)
+            tc.append(time.perf_counter() - t)
+        row("3 60 s run", "CasADi RK4 step + mapaccum, generated C", tc, "generated C simulation loop",
+            note=f"final state differs from ours by {np.abs(res[-1] - gen_out[-1]).max():.1e}")
+    # scipy solve_ivp with a numpy right-hand side
+    from scipy.integrate import solve_ivp
+
+    def ivp():
+        return solve_ivp(lambda t, x: handwritten.closed_loop_rhs_numpy(x, sc.reference(t), p), (0, sc.t_end), x0,
+                         method="RK45", rtol=1e-8, atol=1e-8)
+
+    t = time.perf_counter()
+    sol = ivp()
+    row("3 60 s run", "scipy solve_ivp (RK45, rtol 1e-8) with a numpy rhs", [time.perf_counter() - t],
+        "generated C simulation loop", note=f"{sol.nfev} rhs evaluations")
+    py = nhcodegen.load("diffdrive", "python")
+    t = time.perf_counter()
+
+    def noop(k):
+        return None
+
+    _rk4_python(py, x0, R, p, dt, n, 10, None, noop)
+    row("3 60 s run", "Python RK4 with the generated Python rhs", [time.perf_counter() - t],
+        "generated C simulation loop")
+
+
+# --------------------------------------------------------------------------------------------- 4
+BATCH = r"""
+import json, resource, sys, time
+import numpy as np
+import nhcodegen
+from nhcodegen.runtime.reference import half_step_samples
+from nhcodegen.runtime.scenario import load_scenario
+from nhcodegen.runtime.sweep import draw_parameters
+n_robots, threads = int(sys.argv[1]), int(sys.argv[2])
+sc = load_scenario("fukao2000")
+c = nhcodegen.load("diffdrive", "c")
+n = round(sc.t_end / sc.dt)
+R = half_step_samples(sc.reference, 0.0, sc.dt, n)
+P = draw_parameters(sc, n_robots, seed=1)
+X0 = np.tile(sc.x0(), (n_robots, 1))
+t = time.perf_counter()
+out = c.simulate_many(X0, R, P, sc.dt, n, 10, threads=threads)
+wall = time.perf_counter() - t
+print(json.dumps({"wall": wall, "failed": int((out["status"] != 0).sum()),
+                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def bench_batch(sizes) -> None:
+    for threads in (1, 2):
+        for N in sizes:
+            proc = subprocess.run([PY, "-c", BATCH, str(N), str(threads)], cwd=ROOT, check=True, capture_output=True,
+                                  text=True)
+            d = json.loads(proc.stdout.strip().splitlines()[-1])
+            row("4 batch", f"{N} robots x 60 s, {threads} thread(s)", [d["wall"]], unit="s",
+                note=f"{N * 60 / d['wall']:.0f} robot-s per s, peak {d['peak_mb']:.0f} MB, {d['failed']} failed")
+            ROWS[-1]["robot_seconds_per_second"] = N * 60 / d["wall"]
+            ROWS[-1]["peak_mb"] = d["peak_mb"]
+
+
+# --------------------------------------------------------------------------------------------- 5
+FAMILY = r"""
+import json, re, sys, time
+t0 = time.perf_counter()
+sys.path.insert(0, "benchmarks")
+from trailers import trailer_robot
+from nhcodegen.pipeline import run
+N = int(sys.argv[1])
+res = run(trailer_robot(N))
+t_derive = time.perf_counter() - t0
+ns = {}
+exec(compile(res.files["__init__.py"], "trailers", "exec"), ns)
+import numpy as np
+x = np.random.default_rng(0).uniform(-1, 1, len(ns["Q_NAMES"]) + 2)
+tau = np.array([0.1, -0.1])
+phys = np.array(list(ns["PHYSICAL_DEFAULTS"].values()))
+f = ns["plant_rhs"]
+f(x, tau, phys)
+t = time.perf_counter()
+for _ in range(2000):
+    f(x, tau, phys)
+print(json.dumps({"derive": t_derive, "ops": ns["OPERATION_COUNTS"]["plant_rhs"], "rhs_s": (time.perf_counter() - t) / 2000,
+                  "p": len(res.derivation.p), "n": len(ns["Q_NAMES"])}))
+"""
+
+
+def bench_family(Ns, timeout: float) -> None:
+    for N in Ns:
+        t = time.perf_counter()
+        try:
+            proc = subprocess.run([PY, "-c", FAMILY, str(N)], cwd=ROOT, check=True, capture_output=True, text=True,
+                                  timeout=timeout)
+        except subprocess.TimeoutExpired:
+            row("5 growth", f"{N} trailers: derivation", [time.perf_counter() - t],
+                note=f"stopped after {timeout:.0f} s (did not finish)")
+            break
+        d = json.loads(proc.stdout.strip().splitlines()[-1])
+        row("5 growth", f"{N} trailers (n = {d['n']}): derivation + codegen", [d["derive"]],
+            note=f"{d['ops']} operations in plant_rhs after CSE, {d['p']} parameters in p, "
+                 f"{d['rhs_s'] * 1e6:.1f} us per generated-Python rhs")
+        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N})
+
+
+def print_table() -> None:
+    def fmt(v, unit):
+        if unit == "s/call":
+            return f"{v * 1e6:9.2f} us"
+        return f"{v:9.4f} s " if v < 10 else f"{v:9.2f} s "
+
+    print(f"\n{'section':<12} {'what':<72} {'median':>12} {'spread':>12} {'ratio':>8}  note")
+    for r in ROWS:
+        ratio = f"{r['ratio']:8.3f}" if r["ratio"] is not None else " " * 8
+        print(f"{r['section']:<12} {r['what'][:72]:<72} {fmt(r['median'], r['unit'])} {fmt(r['spread'], r['unit'])} "
+              f"{ratio}  {r['note']}")
+    print("\nratio = median / median of the row it is compared with (below 1: faster).")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a smoke test: fewer repeats, small batches")
+    ap.add_argument("--out", default=str(ROOT / "results" / "bench.json"))
+    args = ap.parse_args()
+    q = args.quick
+    t0 = time.perf_counter()
+    bench_derivation(2 if q else 5)
+    bench_rhs(3 if q else 7, 2000 if q else 20000)
+    bench_run(3 if q else 9)
+    bench_batch((1, 10) if q else (1, 10, 100, 1000))
+    bench_family((0, 1) if q else (0, 1, 2, 3, 4), 60 if q else 150)
+    print_table()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}, "wall_time_s": time.perf_counter() - t0,
+            "quick": q}
+    out.write_text(json.dumps({"meta": meta, "rows": ROWS}, indent=2) + "\n")
+    print(f"written to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,51 @@
+"""The benchmarks' hand-written baselines compute the same closed loop as the generated code, so that
+their timings compare like with like."""
+
+import ctypes
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import nhcodegen
+from nhcodegen.runtime.reference import PaperReference, half_step_samples
+from nhcodegen.runtime.scenario import load_scenario
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import handwritten
+
+
+def test_handwritten_python_and_numpy_match_generated():
+    g = nhcodegen.load("diffdrive")
+    sc = load_scenario("fukao2000")
+    rng = np.random.default_rng(9)
+    for _ in range(50):
+        x = sc.x0() + rng.normal(scale=0.3, size=19)
+        x[11] = rng.uniform(0.1, 3.0)  # both sides of delta
+        ref = rng.normal(size=4)
+        p = sc.params()
+        want = g.closed_loop_rhs(x, ref, p)
+        np.testing.assert_allclose(handwritten.closed_loop_rhs(x.tolist(), ref.tolist(), p.tolist()), want,
+                                   rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(handwritten.closed_loop_rhs_numpy(x, ref, p), want, rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_handwritten_c_loop_matches_generated_loop(tmp_path):
+    lib = tmp_path / "hw.so"
+    subprocess.run(["cc", "-O2", "-std=c99", "-fPIC", "-shared", "-o", str(lib), str(ROOT / "benchmarks" / "handwritten_loop.c"),
+                    "-lm"], check=True)
+    hw = ctypes.CDLL(str(lib))
+    P = ctypes.POINTER(ctypes.c_double)
+    hw.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
+    sc = load_scenario("fukao2000")
+    n = 10000
+    R = half_step_samples(PaperReference(), 0.0, 1e-3, n)
+    x0, p = sc.x0(), sc.params()
+    out = np.empty((n // 10 + 1, 19))
+    hw.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), 1e-3, n, 10, out.ctypes.data_as(P))
+    gen = nhcodegen.load("diffdrive", "c").simulate(x0, R, p, 1e-3, n, 10)
+    np.testing.assert_allclose(out, gen, atol=1e-10)
