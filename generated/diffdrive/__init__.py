@@ -160,6 +160,22 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
+def _vec(a, size):
+    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
+    if type(a) is _np.ndarray:
+        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
+    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
+        return a
+    return None
+
+
+def _stack(cols, n):
+    out = _np.empty((n, len(cols)))
+    for k, c in enumerate(cols):
+        out[:, k] = c
+    return out
+
+
 def _as_list(a, size, fname, gname):
     if isinstance(a, _np.ndarray):
         a = a.tolist()
@@ -198,63 +214,54 @@ def _batch(args, sizes, fname, names):
 
 
 def _S_scalar(q, physical):
-    o = [0.0] * 10
-    w0 = 0.5
-    w1 = physical[2]
-    w2 = q[2]
-    w3 = _m.cos(w2)
-    w3 = w1 * w3
-    w3 = w0 * w3
-    o[0] = w3
-    o[1] = w3
-    w2 = _m.sin(w2)
-    w2 = w1 * w2
-    w0 = w0 * w2
-    o[2] = w0
-    o[3] = w0
-    w0 = physical[0]
-    w0 = 2.0 * w0
-    w1 = w1 / w0
-    o[4] = w1
+    _, _, q_2, _, _ = q
+    physical_0, _, physical_2, _, _, _, _, _ = physical
+    w3 = _m.cos(q_2)
+    w3 = physical_2 * w3
+    w3 = 0.5 * w3
+    o0 = w3
+    o1 = w3
+    w2 = _m.sin(q_2)
+    w2 = physical_2 * w2
+    w0 = 0.5 * w2
+    o2 = w0
+    o3 = w0
+    w0 = 2.0 * physical_0
+    w1 = physical_2 / w0
+    o4 = w1
     w1 = -w1
-    o[5] = w1
-    w1 = 1.0
-    o[6] = w1
-    w0 = 0.0
-    o[7] = w0
-    o[8] = w0
-    o[9] = w1
-    return o
+    o5 = w1
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
 
 
 def _S_numpy(q, physical):
-    o = _np.empty((q.shape[0], 10))
-    w0 = 0.5
-    w1 = physical[:, 2]
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
-    w3 = w1 * w3
-    w3 = w0 * w3
-    o[:, 0] = w3
-    o[:, 1] = w3
-    w2 = _np.sin(w2)
-    w2 = w1 * w2
-    w0 = w0 * w2
-    o[:, 2] = w0
-    o[:, 3] = w0
-    w0 = physical[:, 0]
-    w0 = 2.0 * w0
-    w1 = w1 / w0
-    o[:, 4] = w1
+    q_2 = q[:, 2]
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    w3 = _np.cos(q_2)
+    w3 = physical_2 * w3
+    w3 = 0.5 * w3
+    o0 = w3
+    o1 = w3
+    w2 = _np.sin(q_2)
+    w2 = physical_2 * w2
+    w0 = 0.5 * w2
+    o2 = w0
+    o3 = w0
+    w0 = 2.0 * physical_0
+    w1 = physical_2 / w0
+    o4 = w1
     w1 = -w1
-    o[:, 5] = w1
-    w1 = 1.0
-    o[:, 6] = w1
-    w0 = 0.0
-    o[:, 7] = w0
-    o[:, 8] = w0
-    o[:, 9] = w1
-    return o
+    o5 = w1
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], q.shape[0])
 
 
 def S(q, physical):
@@ -268,96 +275,87 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 5, 2))
-    q = _as_list(q, 5, "S", "q")
-    physical = _as_list(physical, 8, "S", "physical")
-    return _np.array(_S_scalar(q, physical)).reshape(5, 2)
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 8)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "S", ("q", "physical", ))
+            return _S_numpy(q, physical).reshape((_n, 5, 2))
+        _q = _as_list(q, 5, "S", "q")
+        _physical = _as_list(physical, 8, "S", "physical")
+    return _np.array(_S_scalar(_q, _physical)).reshape(5, 2)
 
 
 def _M_bar_scalar(q, physical):
-    o = [0.0] * 4
-    w0 = physical[6]
-    w1 = physical[4]
-    w2 = physical[2]
-    w2 = w2 * w2
-    w1 = w1 * w2
+    _, _, _, _, _ = q
+    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
+    w2 = physical_2 * physical_2
+    w1 = physical_4 * w2
+    w0 = physical_6 + w1
+    w4 = physical_3 * w2
+    w1 = 0.25 * w4
     w0 = w0 + w1
-    w1 = 0.25
-    w3 = physical[3]
-    w4 = w3 * w2
-    w1 = w1 * w4
-    w0 = w0 + w1
-    w4 = physical[7]
-    w4 = w4 * w2
-    w5 = physical[0]
-    w5 = w5 * w5
+    w4 = physical_7 * w2
+    w5 = physical_0 * physical_0
     w6 = 2.0 * w5
     w4 = w4 / w6
     w0 = w0 + w4
-    w6 = physical[5]
-    w6 = w6 * w2
-    w7 = 4.0
-    w7 = w7 * w5
+    w6 = physical_5 * w2
+    w7 = 4.0 * w5
     w6 = w6 / w7
     w0 = w0 + w6
-    w5 = physical[1]
-    w5 = w5 * w5
-    w3 = w3 * w5
+    w5 = physical_1 * physical_1
+    w3 = physical_3 * w5
     w3 = w3 * w2
     w3 = w3 / w7
     w0 = w0 + w3
-    o[0] = w0
+    o0 = w0
     w1 = w1 - w4
     w1 = w1 - w6
     w1 = w1 - w3
-    o[1] = w1
-    o[2] = w1
-    o[3] = w0
-    return o
+    o1 = w1
+    o2 = w1
+    o3 = w0
+    return [o0, o1, o2, o3]
 
 
 def _M_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = physical[:, 6]
-    w1 = physical[:, 4]
-    w2 = physical[:, 2]
-    w2 = w2 * w2
-    w1 = w1 * w2
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    physical_4 = physical[:, 4]
+    physical_5 = physical[:, 5]
+    physical_6 = physical[:, 6]
+    physical_7 = physical[:, 7]
+    w2 = physical_2 * physical_2
+    w1 = physical_4 * w2
+    w0 = physical_6 + w1
+    w4 = physical_3 * w2
+    w1 = 0.25 * w4
     w0 = w0 + w1
-    w1 = 0.25
-    w3 = physical[:, 3]
-    w4 = w3 * w2
-    w1 = w1 * w4
-    w0 = w0 + w1
-    w4 = physical[:, 7]
-    w4 = w4 * w2
-    w5 = physical[:, 0]
-    w5 = w5 * w5
+    w4 = physical_7 * w2
+    w5 = physical_0 * physical_0
     w6 = 2.0 * w5
     w4 = w4 / w6
     w0 = w0 + w4
-    w6 = physical[:, 5]
-    w6 = w6 * w2
-    w7 = 4.0
-    w7 = w7 * w5
+    w6 = physical_5 * w2
+    w7 = 4.0 * w5
     w6 = w6 / w7
     w0 = w0 + w6
-    w5 = physical[:, 1]
-    w5 = w5 * w5
-    w3 = w3 * w5
+    w5 = physical_1 * physical_1
+    w3 = physical_3 * w5
     w3 = w3 * w2
     w3 = w3 / w7
     w0 = w0 + w3
-    o[:, 0] = w0
+    o0 = w0
     w1 = w1 - w4
     w1 = w1 - w6
     w1 = w1 - w3
-    o[:, 1] = w1
-    o[:, 2] = w1
-    o[:, 3] = w0
-    return o
+    o1 = w1
+    o2 = w1
+    o3 = w0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def M_bar(q, physical):
@@ -371,56 +369,53 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 5, "M_bar", "q")
-    physical = _as_list(physical, 8, "M_bar", "physical")
-    return _np.array(_M_bar_scalar(q, physical)).reshape(2, 2)
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 8)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "M_bar", ("q", "physical", ))
+            return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 5, "M_bar", "q")
+        _physical = _as_list(physical, 8, "M_bar", "physical")
+    return _np.array(_M_bar_scalar(_q, _physical)).reshape(2, 2)
 
 
 def _V_bar_scalar(q, q_dot, physical):
-    o = [0.0] * 4
-    w0 = 0.0
-    o[0] = w0
-    w1 = physical[1]
-    w2 = physical[3]
+    _, _, _, _, _ = q
+    _, _, q_dot_2, _, _ = q_dot
+    physical_0, physical_1, physical_2, physical_3, _, _, _, _ = physical
+    o0 = 0.0
+    w1 = physical_1 * physical_3
+    w1 = w1 * q_dot_2
+    w2 = physical_2 * physical_2
     w1 = w1 * w2
-    w2 = q_dot[2]
-    w1 = w1 * w2
-    w2 = physical[2]
-    w2 = w2 * w2
-    w1 = w1 * w2
-    w2 = physical[0]
-    w2 = 2.0 * w2
+    w2 = 2.0 * physical_0
     w1 = w1 / w2
-    o[1] = w1
+    o1 = w1
     w1 = -w1
-    o[2] = w1
-    o[3] = w0
-    return o
+    o2 = w1
+    o3 = 0.0
+    return [o0, o1, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = 0.0
-    o[:, 0] = w0
-    w1 = physical[:, 1]
-    w2 = physical[:, 3]
+    q_dot_2 = q_dot[:, 2]
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    o0 = 0.0
+    w1 = physical_1 * physical_3
+    w1 = w1 * q_dot_2
+    w2 = physical_2 * physical_2
     w1 = w1 * w2
-    w2 = q_dot[:, 2]
-    w1 = w1 * w2
-    w2 = physical[:, 2]
-    w2 = w2 * w2
-    w1 = w1 * w2
-    w2 = physical[:, 0]
-    w2 = 2.0 * w2
+    w2 = 2.0 * physical_0
     w1 = w1 / w2
-    o[:, 1] = w1
+    o1 = w1
     w1 = -w1
-    o[:, 2] = w1
-    o[:, 3] = w0
-    return o
+    o2 = w1
+    o3 = 0.0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def V_bar(q, q_dot, physical):
@@ -436,29 +431,31 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 8, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 5, "V_bar", "q")
-    q_dot = _as_list(q_dot, 5, "V_bar", "q_dot")
-    physical = _as_list(physical, 8, "V_bar", "physical")
-    return _np.array(_V_bar_scalar(q, q_dot, physical)).reshape(2, 2)
+    _q = _vec(q, 5)
+    _q_dot = _vec(q_dot, 5)
+    _physical = _vec(physical, 8)
+    if _q is None or _q_dot is None or _physical is None:
+        if _any_batch(q, q_dot, physical):
+            _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 8, ), "V_bar", ("q", "q_dot", "physical", ))
+            return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 5, "V_bar", "q")
+        _q_dot = _as_list(q_dot, 5, "V_bar", "q_dot")
+        _physical = _as_list(physical, 8, "V_bar", "physical")
+    return _np.array(_V_bar_scalar(_q, _q_dot, _physical)).reshape(2, 2)
 
 
 def _G_bar_scalar(q, physical):
-    o = [0.0] * 2
-    w0 = 0.0
-    o[0] = w0
-    o[1] = w0
-    return o
+    _, _, _, _, _ = q
+    _, _, _, _, _, _, _, _ = physical
+    o0 = 0.0
+    o1 = 0.0
+    return [o0, o1]
 
 
 def _G_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 2))
-    w0 = 0.0
-    o[:, 0] = w0
-    o[:, 1] = w0
-    return o
+    o0 = 0.0
+    o1 = 0.0
+    return _stack([o0, o1], q.shape[0])
 
 
 def G_bar(q, physical):
@@ -472,34 +469,33 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    q = _as_list(q, 5, "G_bar", "q")
-    physical = _as_list(physical, 8, "G_bar", "physical")
-    return _np.array(_G_bar_scalar(q, physical))
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 8)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "G_bar", ("q", "physical", ))
+            return _G_bar_numpy(q, physical).reshape((_n, 2))
+        _q = _as_list(q, 5, "G_bar", "q")
+        _physical = _as_list(physical, 8, "G_bar", "physical")
+    return _np.array(_G_bar_scalar(_q, _physical))
 
 
 def _B_bar_scalar(q, physical):
-    o = [0.0] * 4
-    w0 = 1.0
-    o[0] = w0
-    w1 = 0.0
-    o[1] = w1
-    o[2] = w1
-    o[3] = w0
-    return o
+    _, _, _, _, _ = q
+    _, _, _, _, _, _, _, _ = physical
+    o0 = 1.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 1.0
+    return [o0, o1, o2, o3]
 
 
 def _B_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = 1.0
-    o[:, 0] = w0
-    w1 = 0.0
-    o[:, 1] = w1
-    o[:, 2] = w1
-    o[:, 3] = w0
-    return o
+    o0 = 1.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 1.0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def B_bar(q, physical):
@@ -513,50 +509,51 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 5, "B_bar", "q")
-    physical = _as_list(physical, 8, "B_bar", "physical")
-    return _np.array(_B_bar_scalar(q, physical)).reshape(2, 2)
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 8)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "B_bar", ("q", "physical", ))
+            return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 5, "B_bar", "q")
+        _physical = _as_list(physical, 8, "B_bar", "physical")
+    return _np.array(_B_bar_scalar(_q, _physical)).reshape(2, 2)
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    o = [0.0] * 6
-    w0 = nu_dot[0]
-    o[0] = w0
-    w1 = nu_dot[1]
-    o[1] = w1
-    w2 = nu[1]
-    w3 = q_dot[2]
-    w2 = w2 * w3
-    o[2] = w2
-    o[3] = w1
-    o[4] = w0
-    w0 = nu[0]
-    w0 = w0 * w3
+    _, _, _, _, _ = q
+    _, _, q_dot_2, _, _ = q_dot
+    nu_0, nu_1 = nu
+    nu_dot_0, nu_dot_1 = nu_dot
+    _, _, _, _, _, _, _, _, _ = design
+    o0 = nu_dot_0
+    o1 = nu_dot_1
+    w2 = nu_1 * q_dot_2
+    o2 = w2
+    o3 = nu_dot_1
+    o4 = nu_dot_0
+    w0 = nu_0 * q_dot_2
     w0 = -w0
-    o[5] = w0
-    return o
+    o5 = w0
+    return [o0, o1, o2, o3, o4, o5]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    o = _np.empty((q.shape[0], 6))
-    w0 = nu_dot[:, 0]
-    o[:, 0] = w0
-    w1 = nu_dot[:, 1]
-    o[:, 1] = w1
-    w2 = nu[:, 1]
-    w3 = q_dot[:, 2]
-    w2 = w2 * w3
-    o[:, 2] = w2
-    o[:, 3] = w1
-    o[:, 4] = w0
-    w0 = nu[:, 0]
-    w0 = w0 * w3
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    nu_dot_0 = nu_dot[:, 0]
+    nu_dot_1 = nu_dot[:, 1]
+    o0 = nu_dot_0
+    o1 = nu_dot_1
+    w2 = nu_1 * q_dot_2
+    o2 = w2
+    o3 = nu_dot_1
+    o4 = nu_dot_0
+    w0 = nu_0 * q_dot_2
     w0 = -w0
-    o[:, 5] = w0
-    return o
+    o5 = w0
+    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -576,115 +573,108 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 9, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
-    q = _as_list(q, 5, "regressor", "q")
-    q_dot = _as_list(q_dot, 5, "regressor", "q_dot")
-    nu = _as_list(nu, 2, "regressor", "nu")
-    nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
-    design = _as_list(design, 9, "regressor", "design")
-    return _np.array(_regressor_scalar(q, q_dot, nu, nu_dot, design)).reshape(2, 3)
+    _q = _vec(q, 5)
+    _q_dot = _vec(q_dot, 5)
+    _nu = _vec(nu, 2)
+    _nu_dot = _vec(nu_dot, 2)
+    _design = _vec(design, 9)
+    if _q is None or _q_dot is None or _nu is None or _nu_dot is None or _design is None:
+        if _any_batch(q, q_dot, nu, nu_dot, design):
+            _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 9, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
+            return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
+        _q = _as_list(q, 5, "regressor", "q")
+        _q_dot = _as_list(q_dot, 5, "regressor", "q_dot")
+        _nu = _as_list(nu, 2, "regressor", "nu")
+        _nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
+        _design = _as_list(design, 9, "regressor", "design")
+    return _np.array(_regressor_scalar(_q, _q_dot, _nu, _nu_dot, _design)).reshape(2, 3)
 
 
 def _p_true_scalar(physical):
-    o = [0.0] * 3
-    w0 = physical[5]
-    w1 = physical[2]
-    w1 = w1 * w1
-    w2 = w0 * w1
-    w3 = physical[7]
-    w4 = 2.0 * w3
+    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
+    w1 = physical_2 * physical_2
+    w2 = physical_5 * w1
+    w4 = 2.0 * physical_7
     w4 = w4 * w1
     w2 = w2 + w4
-    w4 = 4.0
-    w5 = physical[6]
-    w5 = w4 * w5
-    w6 = physical[0]
-    w7 = w6 * w6
+    w5 = 4.0 * physical_6
+    w7 = physical_0 * physical_0
     w5 = w5 * w7
     w2 = w2 + w5
-    w5 = physical[3]
-    w8 = w5 * w7
+    w8 = physical_3 * w7
     w9 = w8 * w1
     w2 = w2 + w9
-    w9 = physical[1]
-    w10 = w9 * w9
-    w10 = w5 * w10
+    w10 = physical_1 * physical_1
+    w10 = physical_3 * w10
     w11 = w10 * w1
     w2 = w2 + w11
-    w11 = physical[4]
-    w11 = w4 * w11
+    w11 = 4.0 * physical_4
     w11 = w11 * w7
     w11 = w11 * w1
     w2 = w2 + w11
-    w4 = w4 * w7
+    w4 = 4.0 * w7
     w2 = w2 / w4
-    o[0] = w2
-    w2 = -2.0
-    w2 = w2 * w3
-    w2 = w2 - w0
+    o0 = w2
+    w2 = (-2.0) * physical_7
+    w2 = w2 - physical_5
     w2 = w2 + w8
     w2 = w2 - w10
     w2 = w1 * w2
     w2 = w2 / w4
-    o[1] = w2
-    w9 = w9 * w5
+    o1 = w2
+    w9 = physical_1 * physical_3
     w9 = w9 * w1
-    w6 = 2.0 * w6
+    w6 = 2.0 * physical_0
     w9 = w9 / w6
-    o[2] = w9
-    return o
+    o2 = w9
+    return [o0, o1, o2]
 
 
 def _p_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 3))
-    w0 = physical[:, 5]
-    w1 = physical[:, 2]
-    w1 = w1 * w1
-    w2 = w0 * w1
-    w3 = physical[:, 7]
-    w4 = 2.0 * w3
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    physical_4 = physical[:, 4]
+    physical_5 = physical[:, 5]
+    physical_6 = physical[:, 6]
+    physical_7 = physical[:, 7]
+    w1 = physical_2 * physical_2
+    w2 = physical_5 * w1
+    w4 = 2.0 * physical_7
     w4 = w4 * w1
     w2 = w2 + w4
-    w4 = 4.0
-    w5 = physical[:, 6]
-    w5 = w4 * w5
-    w6 = physical[:, 0]
-    w7 = w6 * w6
+    w5 = 4.0 * physical_6
+    w7 = physical_0 * physical_0
     w5 = w5 * w7
     w2 = w2 + w5
-    w5 = physical[:, 3]
-    w8 = w5 * w7
+    w8 = physical_3 * w7
     w9 = w8 * w1
     w2 = w2 + w9
-    w9 = physical[:, 1]
-    w10 = w9 * w9
-    w10 = w5 * w10
+    w10 = physical_1 * physical_1
+    w10 = physical_3 * w10
     w11 = w10 * w1
     w2 = w2 + w11
-    w11 = physical[:, 4]
-    w11 = w4 * w11
+    w11 = 4.0 * physical_4
     w11 = w11 * w7
     w11 = w11 * w1
     w2 = w2 + w11
-    w4 = w4 * w7
+    w4 = 4.0 * w7
     w2 = w2 / w4
-    o[:, 0] = w2
-    w2 = -2.0
-    w2 = w2 * w3
-    w2 = w2 - w0
+    o0 = w2
+    w2 = (-2.0) * physical_7
+    w2 = w2 - physical_5
     w2 = w2 + w8
     w2 = w2 - w10
     w2 = w1 * w2
     w2 = w2 / w4
-    o[:, 1] = w2
-    w9 = w9 * w5
+    o1 = w2
+    w9 = physical_1 * physical_3
     w9 = w9 * w1
-    w6 = 2.0 * w6
+    w6 = 2.0 * physical_0
     w9 = w9 / w6
-    o[:, 2] = w9
-    return o
+    o2 = w9
+    return _stack([o0, o1, o2], physical.shape[0])
 
 
 def p_true(physical):
@@ -696,41 +686,38 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 3))
-    physical = _as_list(physical, 8, "p_true", "physical")
-    return _np.array(_p_true_scalar(physical))
+    _physical = _vec(physical, 8)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (8, ), "p_true", ("physical", ))
+            return _p_true_numpy(physical).reshape((_n, 3))
+        _physical = _as_list(physical, 8, "p_true", "physical")
+    return _np.array(_p_true_scalar(_physical))
 
 
 def _theta_true_scalar(physical):
-    o = [0.0] * 4
-    w0 = 0.5
-    w1 = physical[2]
-    w0 = w0 * w1
-    o[0] = w0
-    w2 = physical[0]
-    w2 = 2.0 * w2
-    w1 = w1 / w2
-    o[1] = w1
-    o[2] = w0
-    o[3] = w1
-    return o
+    physical_0, _, physical_2, _, _, _, _, _ = physical
+    w0 = 0.5 * physical_2
+    o0 = w0
+    w2 = 2.0 * physical_0
+    w1 = physical_2 / w2
+    o1 = w1
+    o2 = w0
+    o3 = w1
+    return [o0, o1, o2, o3]
 
 
 def _theta_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 4))
-    w0 = 0.5
-    w1 = physical[:, 2]
-    w0 = w0 * w1
-    o[:, 0] = w0
-    w2 = physical[:, 0]
-    w2 = 2.0 * w2
-    w1 = w1 / w2
-    o[:, 1] = w1
-    o[:, 2] = w0
-    o[:, 3] = w1
-    return o
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    w0 = 0.5 * physical_2
+    o0 = w0
+    w2 = 2.0 * physical_0
+    w1 = physical_2 / w2
+    o1 = w1
+    o2 = w0
+    o3 = w1
+    return _stack([o0, o1, o2, o3], physical.shape[0])
 
 
 def theta_true(physical):
@@ -742,76 +729,65 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 4))
-    physical = _as_list(physical, 8, "theta_true", "physical")
-    return _np.array(_theta_true_scalar(physical))
+    _physical = _vec(physical, 8)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (8, ), "theta_true", ("physical", ))
+            return _theta_true_numpy(physical).reshape((_n, 4))
+        _physical = _as_list(physical, 8, "theta_true", "physical")
+    return _np.array(_theta_true_scalar(_physical))
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    o = [0.0] * 7
-    w0 = 0.5
-    w1 = state[5]
-    w2 = physical[2]
-    w3 = w1 * w2
-    w4 = state[2]
-    w5 = _m.cos(w4)
+    _, _, state_2, _, _, state_5, state_6 = state
+    tau_0, tau_1 = tau
+    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
+    w3 = state_5 * physical_2
+    w5 = _m.cos(state_2)
     w6 = w3 * w5
-    w6 = w0 * w6
-    w7 = state[6]
-    w8 = w7 * w2
+    w6 = 0.5 * w6
+    w8 = state_6 * physical_2
     w5 = w8 * w5
-    w5 = w0 * w5
+    w5 = 0.5 * w5
     w6 = w6 + w5
-    o[0] = w6
-    w4 = _m.sin(w4)
+    o0 = w6
+    w4 = _m.sin(state_2)
     w6 = w3 * w4
-    w6 = w0 * w6
+    w6 = 0.5 * w6
     w4 = w8 * w4
-    w0 = w0 * w4
+    w0 = 0.5 * w4
     w6 = w6 + w0
-    o[1] = w6
-    w6 = physical[0]
-    w0 = 2.0 * w6
+    o1 = w6
+    w0 = 2.0 * physical_0
     w3 = w3 / w0
     w8 = w8 / w0
     w3 = w3 - w8
-    o[2] = w3
-    o[3] = w1
-    o[4] = w7
-    w8 = tau[0]
-    w4 = physical[1]
-    w5 = physical[3]
-    w9 = w4 * w5
-    w7 = w9 * w7
+    o2 = w3
+    o3 = state_5
+    o4 = state_6
+    w9 = physical_1 * physical_3
+    w7 = w9 * state_6
     w7 = w7 * w3
-    w2 = w2 * w2
+    w2 = physical_2 * physical_2
     w7 = w7 * w2
     w7 = w7 / w0
-    w8 = w8 - w7
-    w7 = physical[6]
-    w10 = physical[4]
-    w10 = w10 * w2
+    w8 = tau_0 - w7
+    w10 = physical_4 * w2
+    w7 = physical_6 + w10
+    w11 = physical_3 * w2
+    w10 = 0.25 * w11
     w7 = w7 + w10
-    w10 = 0.25
-    w11 = w5 * w2
-    w10 = w10 * w11
-    w7 = w7 + w10
-    w11 = physical[7]
-    w11 = w11 * w2
-    w6 = w6 * w6
+    w11 = physical_7 * w2
+    w6 = physical_0 * physical_0
     w12 = 2.0 * w6
     w11 = w11 / w12
     w7 = w7 + w11
-    w12 = physical[5]
-    w12 = w12 * w2
-    w13 = 4.0
-    w13 = w13 * w6
+    w12 = physical_5 * w2
+    w13 = 4.0 * w6
     w12 = w12 / w13
     w7 = w7 + w12
-    w4 = w4 * w4
-    w5 = w5 * w4
+    w4 = physical_1 * physical_1
+    w5 = physical_3 * w4
     w5 = w5 * w2
     w5 = w5 / w13
     w7 = w7 + w5
@@ -821,12 +797,11 @@ def _plant_rhs_scalar(state, tau, physical):
     w10 = w10 - w12
     w10 = w10 - w5
     w10 = w10 / w13
-    w5 = tau[1]
-    w9 = w9 * w1
+    w9 = w9 * state_5
     w9 = w9 * w3
     w9 = w9 * w2
     w9 = w9 / w0
-    w5 = w5 + w9
+    w5 = tau_1 + w9
     w9 = w10 * w8
     w5 = w5 - w9
     w9 = w10 * w10
@@ -837,74 +812,71 @@ def _plant_rhs_scalar(state, tau, physical):
     w10 = w10 * w5
     w8 = w8 - w10
     w8 = w8 / w13
-    o[5] = w8
-    o[6] = w5
-    return o
+    o5 = w8
+    o6 = w5
+    return [o0, o1, o2, o3, o4, o5, o6]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    o = _np.empty((state.shape[0], 7))
-    w0 = 0.5
-    w1 = state[:, 5]
-    w2 = physical[:, 2]
-    w3 = w1 * w2
-    w4 = state[:, 2]
-    w5 = _np.cos(w4)
+    state_2 = state[:, 2]
+    state_5 = state[:, 5]
+    state_6 = state[:, 6]
+    tau_0 = tau[:, 0]
+    tau_1 = tau[:, 1]
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    physical_4 = physical[:, 4]
+    physical_5 = physical[:, 5]
+    physical_6 = physical[:, 6]
+    physical_7 = physical[:, 7]
+    w3 = state_5 * physical_2
+    w5 = _np.cos(state_2)
     w6 = w3 * w5
-    w6 = w0 * w6
-    w7 = state[:, 6]
-    w8 = w7 * w2
+    w6 = 0.5 * w6
+    w8 = state_6 * physical_2
     w5 = w8 * w5
-    w5 = w0 * w5
+    w5 = 0.5 * w5
     w6 = w6 + w5
-    o[:, 0] = w6
-    w4 = _np.sin(w4)
+    o0 = w6
+    w4 = _np.sin(state_2)
     w6 = w3 * w4
-    w6 = w0 * w6
+    w6 = 0.5 * w6
     w4 = w8 * w4
-    w0 = w0 * w4
+    w0 = 0.5 * w4
     w6 = w6 + w0
-    o[:, 1] = w6
-    w6 = physical[:, 0]
-    w0 = 2.0 * w6
+    o1 = w6
+    w0 = 2.0 * physical_0
     w3 = w3 / w0
     w8 = w8 / w0
     w3 = w3 - w8
-    o[:, 2] = w3
-    o[:, 3] = w1
-    o[:, 4] = w7
-    w8 = tau[:, 0]
-    w4 = physical[:, 1]
-    w5 = physical[:, 3]
-    w9 = w4 * w5
-    w7 = w9 * w7
+    o2 = w3
+    o3 = state_5
+    o4 = state_6
+    w9 = physical_1 * physical_3
+    w7 = w9 * state_6
     w7 = w7 * w3
-    w2 = w2 * w2
+    w2 = physical_2 * physical_2
     w7 = w7 * w2
     w7 = w7 / w0
-    w8 = w8 - w7
-    w7 = physical[:, 6]
-    w10 = physical[:, 4]
-    w10 = w10 * w2
+    w8 = tau_0 - w7
+    w10 = physical_4 * w2
+    w7 = physical_6 + w10
+    w11 = physical_3 * w2
+    w10 = 0.25 * w11
     w7 = w7 + w10
-    w10 = 0.25
-    w11 = w5 * w2
-    w10 = w10 * w11
-    w7 = w7 + w10
-    w11 = physical[:, 7]
-    w11 = w11 * w2
-    w6 = w6 * w6
+    w11 = physical_7 * w2
+    w6 = physical_0 * physical_0
     w12 = 2.0 * w6
     w11 = w11 / w12
     w7 = w7 + w11
-    w12 = physical[:, 5]
-    w12 = w12 * w2
-    w13 = 4.0
-    w13 = w13 * w6
+    w12 = physical_5 * w2
+    w13 = 4.0 * w6
     w12 = w12 / w13
     w7 = w7 + w12
-    w4 = w4 * w4
-    w5 = w5 * w4
+    w4 = physical_1 * physical_1
+    w5 = physical_3 * w4
     w5 = w5 * w2
     w5 = w5 / w13
     w7 = w7 + w5
@@ -914,12 +886,11 @@ def _plant_rhs_numpy(state, tau, physical):
     w10 = w10 - w12
     w10 = w10 - w5
     w10 = w10 / w13
-    w5 = tau[:, 1]
-    w9 = w9 * w1
+    w9 = w9 * state_5
     w9 = w9 * w3
     w9 = w9 * w2
     w9 = w9 / w0
-    w5 = w5 + w9
+    w5 = tau_1 + w9
     w9 = w10 * w8
     w5 = w5 - w9
     w9 = w10 * w10
@@ -930,9 +901,9 @@ def _plant_rhs_numpy(state, tau, physical):
     w10 = w10 * w5
     w8 = w8 - w10
     w8 = w8 / w13
-    o[:, 5] = w8
-    o[:, 6] = w5
-    return o
+    o5 = w8
+    o6 = w5
+    return _stack([o0, o1, o2, o3, o4, o5, o6], state.shape[0])
 
 
 def plant_rhs(state, tau, physical):
@@ -948,63 +919,62 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 8, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
-    state = _as_list(state, 7, "plant_rhs", "state")
-    tau = _as_list(tau, 2, "plant_rhs", "tau")
-    physical = _as_list(physical, 8, "plant_rhs", "physical")
-    return _np.array(_plant_rhs_scalar(state, tau, physical))
+    _state = _vec(state, 7)
+    _tau = _vec(tau, 2)
+    _physical = _vec(physical, 8)
+    if _state is None or _tau is None or _physical is None:
+        if _any_batch(state, tau, physical):
+            _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 8, ), "plant_rhs", ("state", "tau", "physical", ))
+            return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
+        _state = _as_list(state, 7, "plant_rhs", "state")
+        _tau = _as_list(tau, 2, "plant_rhs", "tau")
+        _physical = _as_list(physical, 8, "plant_rhs", "physical")
+    return _np.array(_plant_rhs_scalar(_state, _tau, _physical))
 
 
 def _errors_scalar(q, q_r, design):
-    o = [0.0] * 3
-    w0 = q_r[0]
-    w1 = q[0]
-    w0 = w0 - w1
-    w1 = q[2]
-    w2 = _m.cos(w1)
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, _, _, _, _, _, _, _, _ = design
+    w0 = q_r_0 - q_0
+    w2 = _m.cos(q_2)
     w3 = w0 * w2
-    w4 = q_r[1]
-    w5 = q[1]
-    w4 = w4 - w5
-    w5 = _m.sin(w1)
+    w4 = q_r_1 - q_1
+    w5 = _m.sin(q_2)
     w6 = w4 * w5
     w3 = w3 + w6
-    o[0] = w3
+    o0 = w3
     w4 = w4 * w2
     w0 = w0 * w5
     w4 = w4 - w0
-    o[1] = w4
-    w4 = q_r[2]
-    w4 = w4 - w1
-    o[2] = w4
-    return o
+    o1 = w4
+    w4 = q_r_2 - q_2
+    o2 = w4
+    return [o0, o1, o2]
 
 
 def _errors_numpy(q, q_r, design):
-    o = _np.empty((q.shape[0], 3))
-    w0 = q_r[:, 0]
-    w1 = q[:, 0]
-    w0 = w0 - w1
-    w1 = q[:, 2]
-    w2 = _np.cos(w1)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    w0 = q_r_0 - q_0
+    w2 = _np.cos(q_2)
     w3 = w0 * w2
-    w4 = q_r[:, 1]
-    w5 = q[:, 1]
-    w4 = w4 - w5
-    w5 = _np.sin(w1)
+    w4 = q_r_1 - q_1
+    w5 = _np.sin(q_2)
     w6 = w4 * w5
     w3 = w3 + w6
-    o[:, 0] = w3
+    o0 = w3
     w4 = w4 * w2
     w0 = w0 * w5
     w4 = w4 - w0
-    o[:, 1] = w4
-    w4 = q_r[:, 2]
-    w4 = w4 - w1
-    o[:, 2] = w4
-    return o
+    o1 = w4
+    w4 = q_r_2 - q_2
+    o2 = w4
+    return _stack([o0, o1, o2], q.shape[0])
 
 
 def errors(q, q_r, design):
@@ -1020,103 +990,97 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "errors", ("q", "q_r", "design", ))
-        return _errors_numpy(q, q_r, design).reshape((_n, 3))
-    q = _as_list(q, 5, "errors", "q")
-    q_r = _as_list(q_r, 3, "errors", "q_r")
-    design = _as_list(design, 9, "errors", "design")
-    return _np.array(_errors_scalar(q, q_r, design))
+    _q = _vec(q, 5)
+    _q_r = _vec(q_r, 3)
+    _design = _vec(design, 9)
+    if _q is None or _q_r is None or _design is None:
+        if _any_batch(q, q_r, design):
+            _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "errors", ("q", "q_r", "design", ))
+            return _errors_numpy(q, q_r, design).reshape((_n, 3))
+        _q = _as_list(q, 5, "errors", "q")
+        _q_r = _as_list(q_r, 3, "errors", "q_r")
+        _design = _as_list(design, 9, "errors", "design")
+    return _np.array(_errors_scalar(_q, _q_r, _design))
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    o = [0.0] * 2
-    w0 = a_hat[0]
-    w1 = design[0]
-    w2 = q_r[0]
-    w3 = q[0]
-    w2 = w2 - w3
-    w3 = q[2]
-    w4 = _m.cos(w3)
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    design_0, design_1, design_2, _, _, _, _, _, _ = design
+    w2 = q_r_0 - q_0
+    w4 = _m.cos(q_2)
     w5 = w2 * w4
-    w6 = q_r[1]
-    w7 = q[1]
-    w6 = w6 - w7
-    w7 = _m.sin(w3)
+    w6 = q_r_1 - q_1
+    w7 = _m.sin(q_2)
     w8 = w6 * w7
     w5 = w5 + w8
-    w1 = w1 * w5
-    w5 = u_r[0]
-    w8 = q_r[2]
-    w3 = w3 - w8
+    w1 = design_0 * w5
+    w3 = q_2 - q_r_2
     w8 = _m.cos(w3)
-    w8 = w5 * w8
+    w8 = u_r_0 * w8
     w1 = w1 + w8
-    w0 = w0 * w1
-    w1 = a_hat[1]
-    w8 = u_r[1]
-    w9 = design[2]
+    w0 = a_hat_0 * w1
     w3 = _m.sin(w3)
-    w9 = w9 * w3
-    w8 = w8 - w9
-    w9 = design[1]
-    w9 = w9 * w5
+    w9 = design_2 * w3
+    w8 = u_r_1 - w9
+    w9 = design_1 * u_r_0
     w6 = w6 * w4
     w2 = w2 * w7
     w6 = w6 - w2
     w9 = w9 * w6
     w8 = w8 + w9
-    w1 = w1 * w8
+    w1 = a_hat_1 * w8
     w8 = w0 + w1
-    o[0] = w8
+    o0 = w8
     w0 = w0 - w1
-    o[1] = w0
-    return o
+    o1 = w0
+    return [o0, o1]
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = a_hat[:, 0]
-    w1 = design[:, 0]
-    w2 = q_r[:, 0]
-    w3 = q[:, 0]
-    w2 = w2 - w3
-    w3 = q[:, 2]
-    w4 = _np.cos(w3)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    w2 = q_r_0 - q_0
+    w4 = _np.cos(q_2)
     w5 = w2 * w4
-    w6 = q_r[:, 1]
-    w7 = q[:, 1]
-    w6 = w6 - w7
-    w7 = _np.sin(w3)
+    w6 = q_r_1 - q_1
+    w7 = _np.sin(q_2)
     w8 = w6 * w7
     w5 = w5 + w8
-    w1 = w1 * w5
-    w5 = u_r[:, 0]
-    w8 = q_r[:, 2]
-    w3 = w3 - w8
+    w1 = design_0 * w5
+    w3 = q_2 - q_r_2
     w8 = _np.cos(w3)
-    w8 = w5 * w8
+    w8 = u_r_0 * w8
     w1 = w1 + w8
-    w0 = w0 * w1
-    w1 = a_hat[:, 1]
-    w8 = u_r[:, 1]
-    w9 = design[:, 2]
+    w0 = a_hat_0 * w1
     w3 = _np.sin(w3)
-    w9 = w9 * w3
-    w8 = w8 - w9
-    w9 = design[:, 1]
-    w9 = w9 * w5
+    w9 = design_2 * w3
+    w8 = u_r_1 - w9
+    w9 = design_1 * u_r_0
     w6 = w6 * w4
     w2 = w2 * w7
     w6 = w6 - w2
     w9 = w9 * w6
     w8 = w8 + w9
-    w1 = w1 * w8
+    w1 = a_hat_1 * w8
     w8 = w0 + w1
-    o[:, 0] = w8
+    o0 = w8
     w0 = w0 - w1
-    o[:, 1] = w0
-    return o
+    o1 = w0
+    return _stack([o0, o1], q.shape[0])
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
@@ -1136,113 +1100,103 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    q = _as_list(q, 5, "nu_c", "q")
-    q_r = _as_list(q_r, 3, "nu_c", "q_r")
-    a_hat = _as_list(a_hat, 2, "nu_c", "a_hat")
-    u_r = _as_list(u_r, 2, "nu_c", "u_r")
-    design = _as_list(design, 9, "nu_c", "design")
-    return _np.array(_nu_c_scalar(q, q_r, a_hat, u_r, design))
+    _q = _vec(q, 5)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 2)
+    _u_r = _vec(u_r, 2)
+    _design = _vec(design, 9)
+    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
+        if _any_batch(q, q_r, a_hat, u_r, design):
+            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
+            return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+        _q = _as_list(q, 5, "nu_c", "q")
+        _q_r = _as_list(q_r, 3, "nu_c", "q_r")
+        _a_hat = _as_list(a_hat, 2, "nu_c", "a_hat")
+        _u_r = _as_list(u_r, 2, "nu_c", "u_r")
+        _design = _as_list(design, 9, "nu_c", "design")
+    return _np.array(_nu_c_scalar(_q, _q_r, _a_hat, _u_r, _design))
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    o = [0.0] * 2
-    w0 = design[0]
-    w1 = q_r[0]
-    w2 = q[0]
-    w1 = w1 - w2
-    w2 = q[2]
-    w3 = _m.cos(w2)
+    q_0, q_1, q_2, _, _ = q
+    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, _, design_4, design_5, _, _, design_8 = design
+    w1 = q_r_0 - q_0
+    w3 = _m.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[1]
-    w6 = q[1]
-    w5 = w5 - w6
-    w6 = _m.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _m.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
-    w7 = w0 * w4
-    w8 = u_r[0]
-    w9 = q_r[2]
-    w2 = w2 - w9
+    w7 = design_0 * w4
+    w2 = q_2 - q_r_2
     w10 = _m.cos(w2)
-    w11 = w8 * w10
+    w11 = u_r_0 * w10
     w7 = w7 + w11
-    w11 = design[4]
-    w11 = w11 * w7
+    w11 = design_4 * w7
     w11 = w11 * w4
     w7 = w7 * w11
-    w11 = a_hat[0]
-    w4 = _m.cos(w9)
-    w4 = w8 * w4
-    w12 = q_dot[0]
-    w4 = w4 - w12
+    w4 = _m.cos(q_r_2)
+    w4 = u_r_0 * w4
+    w4 = w4 - q_dot_0
     w12 = w3 * w4
-    w13 = q_dot[2]
-    w14 = w6 * w13
+    w14 = w6 * q_dot_2
     w15 = w1 * w14
     w12 = w12 - w15
-    w9 = _m.sin(w9)
-    w9 = w8 * w9
-    w15 = q_dot[1]
-    w9 = w9 - w15
+    w9 = _m.sin(q_r_2)
+    w9 = u_r_0 * w9
+    w9 = w9 - q_dot_1
     w15 = w6 * w9
-    w16 = w3 * w13
+    w16 = w3 * q_dot_2
     w17 = w5 * w16
     w15 = w15 + w17
     w12 = w12 + w15
-    w0 = w0 * w12
-    w12 = u_r_dot[0]
-    w15 = w10 * w12
+    w0 = design_0 * w12
+    w15 = w10 * u_r_dot_0
     w2 = _m.sin(w2)
-    w17 = u_r[1]
-    w13 = w13 - w17
+    w13 = q_dot_2 - u_r_1
     w18 = w2 * w13
-    w18 = w8 * w18
+    w18 = u_r_0 * w18
     w15 = w15 - w18
     w0 = w0 + w15
-    w11 = w11 * w0
+    w11 = a_hat_0 * w0
     w7 = w7 + w11
-    w11 = design[2]
-    w0 = w11 * w2
-    w17 = w17 - w0
-    w0 = design[1]
-    w8 = w0 * w8
+    w0 = design_2 * w2
+    w17 = u_r_1 - w0
+    w8 = design_1 * u_r_0
     w15 = w5 * w3
     w18 = w1 * w6
     w15 = w15 - w18
     w18 = w8 * w15
     w17 = w17 + w18
-    w18 = design[8]
-    w19 = a_hat[1]
-    w20 = float(w18 < w19)
+    w20 = float(design_8 < a_hat_1)
     w20 = float(not w20)
-    w21 = 1.0
-    w18 = w19 / w18
-    w18 = w21 - w18
+    w18 = a_hat_1 / design_8
+    w18 = 1.0 - w18
     w18 = w18 * w18
-    w22 = design[5]
-    w23 = w22 * w22
+    w23 = design_5 * design_5
     w24 = w17 * w17
     w23 = w23 * w24
     w24 = w2 * w2
     w23 = w23 * w24
-    w24 = w0 * w0
+    w24 = design_1 * design_1
     w23 = w23 / w24
-    w21 = w21 + w23
+    w21 = 1.0 + w23
     w18 = w18 * w21
     w20 = (w18 if w20 else 0.0)
-    w22 = w22 * w17
+    w22 = design_5 * w17
     w22 = w22 * w2
-    w22 = w22 / w0
+    w22 = w22 / design_1
     w20 = w20 - w22
     w17 = w17 * w20
-    w20 = u_r_dot[1]
     w10 = w10 * w13
-    w11 = w11 * w10
-    w20 = w20 - w11
-    w0 = w0 * w12
+    w11 = design_2 * w10
+    w20 = u_r_dot_1 - w11
+    w0 = design_1 * u_r_dot_0
     w15 = w15 * w0
     w3 = w3 * w9
     w5 = w5 * w14
@@ -1254,111 +1208,109 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     w8 = w8 * w3
     w15 = w15 + w8
     w20 = w20 + w15
-    w19 = w19 * w20
+    w19 = a_hat_1 * w20
     w17 = w17 + w19
     w19 = w7 + w17
-    o[0] = w19
+    o0 = w19
     w7 = w7 - w17
-    o[1] = w7
-    return o
+    o1 = w7
+    return [o0, o1]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = design[:, 0]
-    w1 = q_r[:, 0]
-    w2 = q[:, 0]
-    w1 = w1 - w2
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_4 = design[:, 4]
+    design_5 = design[:, 5]
+    design_8 = design[:, 8]
+    w1 = q_r_0 - q_0
+    w3 = _np.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[:, 1]
-    w6 = q[:, 1]
-    w5 = w5 - w6
-    w6 = _np.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _np.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
-    w7 = w0 * w4
-    w8 = u_r[:, 0]
-    w9 = q_r[:, 2]
-    w2 = w2 - w9
+    w7 = design_0 * w4
+    w2 = q_2 - q_r_2
     w10 = _np.cos(w2)
-    w11 = w8 * w10
+    w11 = u_r_0 * w10
     w7 = w7 + w11
-    w11 = design[:, 4]
-    w11 = w11 * w7
+    w11 = design_4 * w7
     w11 = w11 * w4
     w7 = w7 * w11
-    w11 = a_hat[:, 0]
-    w4 = _np.cos(w9)
-    w4 = w8 * w4
-    w12 = q_dot[:, 0]
-    w4 = w4 - w12
+    w4 = _np.cos(q_r_2)
+    w4 = u_r_0 * w4
+    w4 = w4 - q_dot_0
     w12 = w3 * w4
-    w13 = q_dot[:, 2]
-    w14 = w6 * w13
+    w14 = w6 * q_dot_2
     w15 = w1 * w14
     w12 = w12 - w15
-    w9 = _np.sin(w9)
-    w9 = w8 * w9
-    w15 = q_dot[:, 1]
-    w9 = w9 - w15
+    w9 = _np.sin(q_r_2)
+    w9 = u_r_0 * w9
+    w9 = w9 - q_dot_1
     w15 = w6 * w9
-    w16 = w3 * w13
+    w16 = w3 * q_dot_2
     w17 = w5 * w16
     w15 = w15 + w17
     w12 = w12 + w15
-    w0 = w0 * w12
-    w12 = u_r_dot[:, 0]
-    w15 = w10 * w12
+    w0 = design_0 * w12
+    w15 = w10 * u_r_dot_0
     w2 = _np.sin(w2)
-    w17 = u_r[:, 1]
-    w13 = w13 - w17
+    w13 = q_dot_2 - u_r_1
     w18 = w2 * w13
-    w18 = w8 * w18
+    w18 = u_r_0 * w18
     w15 = w15 - w18
     w0 = w0 + w15
-    w11 = w11 * w0
+    w11 = a_hat_0 * w0
     w7 = w7 + w11
-    w11 = design[:, 2]
-    w0 = w11 * w2
-    w17 = w17 - w0
-    w0 = design[:, 1]
-    w8 = w0 * w8
+    w0 = design_2 * w2
+    w17 = u_r_1 - w0
+    w8 = design_1 * u_r_0
     w15 = w5 * w3
     w18 = w1 * w6
     w15 = w15 - w18
     w18 = w8 * w15
     w17 = w17 + w18
-    w18 = design[:, 8]
-    w19 = a_hat[:, 1]
-    w20 = _np.less(w18, w19).astype(float)
+    w20 = _np.less(design_8, a_hat_1).astype(float)
     w20 = _np.logical_not(w20).astype(float)
-    w21 = 1.0
-    w18 = w19 / w18
-    w18 = w21 - w18
+    w18 = a_hat_1 / design_8
+    w18 = 1.0 - w18
     w18 = w18 * w18
-    w22 = design[:, 5]
-    w23 = w22 * w22
+    w23 = design_5 * design_5
     w24 = w17 * w17
     w23 = w23 * w24
     w24 = w2 * w2
     w23 = w23 * w24
-    w24 = w0 * w0
+    w24 = design_1 * design_1
     w23 = w23 / w24
-    w21 = w21 + w23
+    w21 = 1.0 + w23
     w18 = w18 * w21
     w20 = _np.where(w20 != 0, w18, 0.0)
-    w22 = w22 * w17
+    w22 = design_5 * w17
     w22 = w22 * w2
-    w22 = w22 / w0
+    w22 = w22 / design_1
     w20 = w20 - w22
     w17 = w17 * w20
-    w20 = u_r_dot[:, 1]
     w10 = w10 * w13
-    w11 = w11 * w10
-    w20 = w20 - w11
-    w0 = w0 * w12
+    w11 = design_2 * w10
+    w20 = u_r_dot_1 - w11
+    w0 = design_1 * u_r_dot_0
     w15 = w15 * w0
     w3 = w3 * w9
     w5 = w5 * w14
@@ -1370,13 +1322,13 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     w8 = w8 * w3
     w15 = w15 + w8
     w20 = w20 + w15
-    w19 = w19 * w20
+    w19 = a_hat_1 * w20
     w17 = w17 + w19
     w19 = w7 + w17
-    o[:, 0] = w19
+    o0 = w19
     w7 = w7 - w17
-    o[:, 1] = w7
-    return o
+    o1 = w7
+    return _stack([o0, o1], q.shape[0])
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -1400,63 +1352,63 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 2, 2, 2, 9, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    q = _as_list(q, 5, "nu_c_dot", "q")
-    q_dot = _as_list(q_dot, 5, "nu_c_dot", "q_dot")
-    q_r = _as_list(q_r, 3, "nu_c_dot", "q_r")
-    a_hat = _as_list(a_hat, 2, "nu_c_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "nu_c_dot", "u_r")
-    u_r_dot = _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot")
-    design = _as_list(design, 9, "nu_c_dot", "design")
-    return _np.array(_nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design))
+    _q = _vec(q, 5)
+    _q_dot = _vec(q_dot, 5)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 2)
+    _u_r = _vec(u_r, 2)
+    _u_r_dot = _vec(u_r_dot, 2)
+    _design = _vec(design, 9)
+    if _q is None or _q_dot is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
+        if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+            _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 2, 2, 2, 9, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+            return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
+        _q = _as_list(q, 5, "nu_c_dot", "q")
+        _q_dot = _as_list(q_dot, 5, "nu_c_dot", "q_dot")
+        _q_r = _as_list(q_r, 3, "nu_c_dot", "q_r")
+        _a_hat = _as_list(a_hat, 2, "nu_c_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "nu_c_dot", "u_r")
+        _u_r_dot = _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot")
+        _design = _as_list(design, 9, "nu_c_dot", "design")
+    return _np.array(_nu_c_dot_scalar(_q, _q_dot, _q_r, _a_hat, _u_r, _u_r_dot, _design))
 
 
 def _dV1_dq_scalar(q, q_r, design):
-    o = [0.0] * 5
-    w0 = q[0]
-    w1 = q_r[0]
-    w0 = w0 - w1
-    o[0] = w0
-    w0 = q[1]
-    w1 = q_r[1]
-    w0 = w0 - w1
-    o[1] = w0
-    w0 = q[2]
-    w1 = q_r[2]
-    w0 = w0 - w1
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, design_1, _, _, _, _, _, _, _ = design
+    w0 = q_0 - q_r_0
+    o0 = w0
+    w0 = q_1 - q_r_1
+    o1 = w0
+    w0 = q_2 - q_r_2
     w0 = _m.sin(w0)
-    w1 = design[1]
-    w0 = w0 / w1
-    o[2] = w0
-    w0 = 0.0
-    o[3] = w0
-    o[4] = w0
-    return o
+    w0 = w0 / design_1
+    o2 = w0
+    o3 = 0.0
+    o4 = 0.0
+    return [o0, o1, o2, o3, o4]
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    o = _np.empty((q.shape[0], 5))
-    w0 = q[:, 0]
-    w1 = q_r[:, 0]
-    w0 = w0 - w1
-    o[:, 0] = w0
-    w0 = q[:, 1]
-    w1 = q_r[:, 1]
-    w0 = w0 - w1
-    o[:, 1] = w0
-    w0 = q[:, 2]
-    w1 = q_r[:, 2]
-    w0 = w0 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    design_1 = design[:, 1]
+    w0 = q_0 - q_r_0
+    o0 = w0
+    w0 = q_1 - q_r_1
+    o1 = w0
+    w0 = q_2 - q_r_2
     w0 = _np.sin(w0)
-    w1 = design[:, 1]
-    w0 = w0 / w1
-    o[:, 2] = w0
-    w0 = 0.0
-    o[:, 3] = w0
-    o[:, 4] = w0
-    return o
+    w0 = w0 / design_1
+    o2 = w0
+    o3 = 0.0
+    o4 = 0.0
+    return _stack([o0, o1, o2, o3, o4], q.shape[0])
 
 
 def dV1_dq(q, q_r, design):
@@ -1472,58 +1424,50 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "dV1_dq", ("q", "q_r", "design", ))
-        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
-    q = _as_list(q, 5, "dV1_dq", "q")
-    q_r = _as_list(q_r, 3, "dV1_dq", "q_r")
-    design = _as_list(design, 9, "dV1_dq", "design")
-    return _np.array(_dV1_dq_scalar(q, q_r, design))
+    _q = _vec(q, 5)
+    _q_r = _vec(q_r, 3)
+    _design = _vec(design, 9)
+    if _q is None or _q_r is None or _design is None:
+        if _any_batch(q, q_r, design):
+            _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "dV1_dq", ("q", "q_r", "design", ))
+            return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
+        _q = _as_list(q, 5, "dV1_dq", "q")
+        _q_r = _as_list(q_r, 3, "dV1_dq", "q_r")
+        _design = _as_list(design, 9, "dV1_dq", "design")
+    return _np.array(_dV1_dq_scalar(_q, _q_r, _design))
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    o = [0.0] * 2
-    w0 = design[4]
-    w1 = design[0]
-    w2 = q_r[0]
-    w3 = q[0]
-    w2 = w2 - w3
-    w3 = q[2]
-    w4 = _m.cos(w3)
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    design_0, design_1, design_2, _, design_4, design_5, _, _, design_8 = design
+    w2 = q_r_0 - q_0
+    w4 = _m.cos(q_2)
     w5 = w2 * w4
-    w6 = q_r[1]
-    w7 = q[1]
-    w6 = w6 - w7
-    w7 = _m.sin(w3)
+    w6 = q_r_1 - q_1
+    w7 = _m.sin(q_2)
     w8 = w6 * w7
     w5 = w5 + w8
-    w1 = w1 * w5
-    w8 = u_r[0]
-    w9 = q_r[2]
-    w3 = w3 - w9
+    w1 = design_0 * w5
+    w3 = q_2 - q_r_2
     w9 = _m.cos(w3)
-    w9 = w8 * w9
+    w9 = u_r_0 * w9
     w1 = w1 + w9
-    w0 = w0 * w1
+    w0 = design_4 * w1
     w0 = w0 * w5
-    o[0] = w0
-    w0 = design[8]
-    w5 = a_hat[1]
-    w1 = float(w0 < w5)
+    o0 = w0
+    w1 = float(design_8 < a_hat_1)
     w1 = float(not w1)
-    w9 = 1.0
-    w5 = w5 / w0
-    w5 = w9 - w5
+    w5 = a_hat_1 / design_8
+    w5 = 1.0 - w5
     w5 = w5 * w5
-    w0 = design[5]
-    w10 = w0 * w0
-    w11 = u_r[1]
-    w12 = design[2]
+    w10 = design_5 * design_5
     w3 = _m.sin(w3)
-    w12 = w12 * w3
-    w11 = w11 - w12
-    w12 = design[1]
-    w8 = w12 * w8
+    w12 = design_2 * w3
+    w11 = u_r_1 - w12
+    w8 = design_1 * u_r_0
     w6 = w6 * w4
     w2 = w2 * w7
     w6 = w6 - w2
@@ -1533,62 +1477,60 @@ def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
     w10 = w10 * w8
     w8 = w3 * w3
     w10 = w10 * w8
-    w8 = w12 * w12
+    w8 = design_1 * design_1
     w10 = w10 / w8
-    w9 = w9 + w10
+    w9 = 1.0 + w10
     w5 = w5 * w9
     w1 = (w5 if w1 else 0.0)
-    w0 = w0 * w11
+    w0 = design_5 * w11
     w0 = w0 * w3
-    w0 = w0 / w12
+    w0 = w0 / design_1
     w1 = w1 - w0
-    o[1] = w1
-    return o
+    o1 = w1
+    return [o0, o1]
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = design[:, 4]
-    w1 = design[:, 0]
-    w2 = q_r[:, 0]
-    w3 = q[:, 0]
-    w2 = w2 - w3
-    w3 = q[:, 2]
-    w4 = _np.cos(w3)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_4 = design[:, 4]
+    design_5 = design[:, 5]
+    design_8 = design[:, 8]
+    w2 = q_r_0 - q_0
+    w4 = _np.cos(q_2)
     w5 = w2 * w4
-    w6 = q_r[:, 1]
-    w7 = q[:, 1]
-    w6 = w6 - w7
-    w7 = _np.sin(w3)
+    w6 = q_r_1 - q_1
+    w7 = _np.sin(q_2)
     w8 = w6 * w7
     w5 = w5 + w8
-    w1 = w1 * w5
-    w8 = u_r[:, 0]
-    w9 = q_r[:, 2]
-    w3 = w3 - w9
+    w1 = design_0 * w5
+    w3 = q_2 - q_r_2
     w9 = _np.cos(w3)
-    w9 = w8 * w9
+    w9 = u_r_0 * w9
     w1 = w1 + w9
-    w0 = w0 * w1
+    w0 = design_4 * w1
     w0 = w0 * w5
-    o[:, 0] = w0
-    w0 = design[:, 8]
-    w5 = a_hat[:, 1]
-    w1 = _np.less(w0, w5).astype(float)
+    o0 = w0
+    w1 = _np.less(design_8, a_hat_1).astype(float)
     w1 = _np.logical_not(w1).astype(float)
-    w9 = 1.0
-    w5 = w5 / w0
-    w5 = w9 - w5
+    w5 = a_hat_1 / design_8
+    w5 = 1.0 - w5
     w5 = w5 * w5
-    w0 = design[:, 5]
-    w10 = w0 * w0
-    w11 = u_r[:, 1]
-    w12 = design[:, 2]
+    w10 = design_5 * design_5
     w3 = _np.sin(w3)
-    w12 = w12 * w3
-    w11 = w11 - w12
-    w12 = design[:, 1]
-    w8 = w12 * w8
+    w12 = design_2 * w3
+    w11 = u_r_1 - w12
+    w8 = design_1 * u_r_0
     w6 = w6 * w4
     w2 = w2 * w7
     w6 = w6 - w2
@@ -1598,17 +1540,17 @@ def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
     w10 = w10 * w8
     w8 = w3 * w3
     w10 = w10 * w8
-    w8 = w12 * w12
+    w8 = design_1 * design_1
     w10 = w10 / w8
-    w9 = w9 + w10
+    w9 = 1.0 + w10
     w5 = w5 * w9
     w1 = _np.where(w1 != 0, w5, 0.0)
-    w0 = w0 * w11
+    w0 = design_5 * w11
     w0 = w0 * w3
-    w0 = w0 / w12
+    w0 = w0 / design_1
     w1 = w1 - w0
-    o[:, 1] = w1
-    return o
+    o1 = w1
+    return _stack([o0, o1], q.shape[0])
 
 
 def a_hat_dot(q, q_r, a_hat, u_r, design):
@@ -1628,113 +1570,106 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    q = _as_list(q, 5, "a_hat_dot", "q")
-    q_r = _as_list(q_r, 3, "a_hat_dot", "q_r")
-    a_hat = _as_list(a_hat, 2, "a_hat_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "a_hat_dot", "u_r")
-    design = _as_list(design, 9, "a_hat_dot", "design")
-    return _np.array(_a_hat_dot_scalar(q, q_r, a_hat, u_r, design))
+    _q = _vec(q, 5)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 2)
+    _u_r = _vec(u_r, 2)
+    _design = _vec(design, 9)
+    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
+        if _any_batch(q, q_r, a_hat, u_r, design):
+            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
+            return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+        _q = _as_list(q, 5, "a_hat_dot", "q")
+        _q_r = _as_list(q_r, 3, "a_hat_dot", "q_r")
+        _a_hat = _as_list(a_hat, 2, "a_hat_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "a_hat_dot", "u_r")
+        _design = _as_list(design, 9, "a_hat_dot", "design")
+    return _np.array(_a_hat_dot_scalar(_q, _q_r, _a_hat, _u_r, _design))
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    o = [0.0] * 2
-    w0 = design[0]
-    w1 = q_r[0]
-    w2 = q[0]
-    w3 = w1 - w2
-    w4 = q[2]
-    w5 = _m.cos(w4)
+    q_0, q_1, q_2, _, _ = q
+    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    theta_hat_0, theta_hat_1, theta_hat_2, theta_hat_3 = theta_hat
+    p_hat_0, p_hat_1, p_hat_2 = p_hat
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, design_3, design_4, design_5, _, _, design_8 = design
+    w3 = q_r_0 - q_0
+    w5 = _m.cos(q_2)
     w6 = w3 * w5
-    w7 = q_r[1]
-    w8 = q[1]
-    w9 = w7 - w8
-    w10 = _m.sin(w4)
+    w9 = q_r_1 - q_1
+    w10 = _m.sin(q_2)
     w11 = w9 * w10
     w6 = w6 + w11
-    w11 = w0 * w6
-    w12 = u_r[0]
-    w13 = q_r[2]
-    w4 = w4 - w13
+    w11 = design_0 * w6
+    w4 = q_2 - q_r_2
     w14 = _m.cos(w4)
-    w15 = w12 * w14
+    w15 = u_r_0 * w14
     w11 = w11 + w15
-    w15 = design[4]
-    w15 = w15 * w11
+    w15 = design_4 * w11
     w15 = w15 * w6
     w15 = w11 * w15
-    w6 = a_hat[0]
-    w16 = _m.cos(w13)
-    w16 = w12 * w16
-    w17 = q_dot[0]
-    w16 = w16 - w17
+    w16 = _m.cos(q_r_2)
+    w16 = u_r_0 * w16
+    w16 = w16 - q_dot_0
     w17 = w5 * w16
-    w18 = q_dot[2]
-    w19 = w10 * w18
+    w19 = w10 * q_dot_2
     w20 = w3 * w19
     w17 = w17 - w20
-    w13 = _m.sin(w13)
-    w13 = w12 * w13
-    w20 = q_dot[1]
-    w13 = w13 - w20
+    w13 = _m.sin(q_r_2)
+    w13 = u_r_0 * w13
+    w13 = w13 - q_dot_1
     w20 = w10 * w13
-    w21 = w5 * w18
+    w21 = w5 * q_dot_2
     w22 = w9 * w21
     w20 = w20 + w22
     w17 = w17 + w20
-    w0 = w0 * w17
-    w17 = u_r_dot[0]
-    w20 = w14 * w17
+    w0 = design_0 * w17
+    w20 = w14 * u_r_dot_0
     w4 = _m.sin(w4)
-    w22 = u_r[1]
-    w23 = w18 - w22
+    w23 = q_dot_2 - u_r_1
     w24 = w4 * w23
-    w24 = w12 * w24
+    w24 = u_r_0 * w24
     w20 = w20 - w24
     w0 = w0 + w20
-    w0 = w6 * w0
+    w0 = a_hat_0 * w0
     w15 = w15 + w0
-    w0 = design[2]
-    w20 = w0 * w4
-    w22 = w22 - w20
-    w20 = design[1]
-    w12 = w20 * w12
+    w20 = design_2 * w4
+    w22 = u_r_1 - w20
+    w12 = design_1 * u_r_0
     w24 = w9 * w5
     w25 = w3 * w10
     w24 = w24 - w25
     w25 = w12 * w24
     w22 = w22 + w25
-    w25 = design[8]
-    w26 = a_hat[1]
-    w27 = float(w25 < w26)
+    w27 = float(design_8 < a_hat_1)
     w27 = float(not w27)
-    w28 = 1.0
-    w25 = w26 / w25
-    w25 = w28 - w25
+    w25 = a_hat_1 / design_8
+    w25 = 1.0 - w25
     w25 = w25 * w25
-    w29 = design[5]
-    w30 = w29 * w29
+    w30 = design_5 * design_5
     w31 = w22 * w22
     w30 = w30 * w31
     w31 = w4 * w4
     w30 = w30 * w31
-    w31 = w20 * w20
+    w31 = design_1 * design_1
     w30 = w30 / w31
-    w28 = w28 + w30
+    w28 = 1.0 + w30
     w25 = w25 * w28
     w27 = (w25 if w27 else 0.0)
-    w29 = w29 * w22
+    w29 = design_5 * w22
     w29 = w29 * w4
-    w29 = w29 / w20
+    w29 = w29 / design_1
     w27 = w27 - w29
     w27 = w22 * w27
-    w29 = u_r_dot[1]
     w14 = w14 * w23
-    w0 = w0 * w14
-    w29 = w29 - w0
-    w17 = w20 * w17
+    w0 = design_2 * w14
+    w29 = u_r_dot_1 - w0
+    w17 = design_1 * u_r_dot_0
     w24 = w24 * w17
     w13 = w5 * w13
     w9 = w9 * w19
@@ -1746,163 +1681,161 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     w12 = w12 * w13
     w24 = w24 + w12
     w29 = w29 + w24
-    w29 = w26 * w29
+    w29 = a_hat_1 * w29
     w27 = w27 + w29
     w29 = w15 + w27
-    w24 = p_hat[0]
-    w12 = w29 * w24
+    w12 = w29 * p_hat_0
     w15 = w15 - w27
-    w27 = p_hat[1]
-    w13 = w15 * w27
+    w13 = w15 * p_hat_1
     w12 = w12 + w13
-    w13 = design[3]
-    w16 = nu[0]
-    w6 = w6 * w11
-    w26 = w26 * w22
+    w6 = a_hat_0 * w11
+    w26 = a_hat_1 * w22
     w22 = w6 + w26
-    w16 = w16 - w22
-    w16 = w13 * w16
+    w16 = nu_0 - w22
+    w16 = design_3 * w16
     w12 = w12 - w16
     w6 = w6 - w26
-    w26 = p_hat[2]
-    w16 = w6 * w26
-    w16 = w16 * w18
+    w16 = w6 * p_hat_2
+    w16 = w16 * q_dot_2
     w12 = w12 + w16
-    w16 = theta_hat[0]
-    w2 = w2 - w1
-    w1 = w16 * w2
+    w2 = q_0 - q_r_0
+    w1 = theta_hat_0 * w2
     w1 = w1 * w5
     w12 = w12 - w1
-    w8 = w8 - w7
-    w16 = w16 * w8
+    w8 = q_1 - q_r_1
+    w16 = theta_hat_0 * w8
     w16 = w16 * w10
     w12 = w12 - w16
-    w16 = theta_hat[1]
-    w16 = w16 * w4
-    w16 = w16 / w20
+    w16 = theta_hat_1 * w4
+    w16 = w16 / design_1
     w12 = w12 - w16
-    o[0] = w12
-    w29 = w29 * w27
-    w15 = w15 * w24
+    o0 = w12
+    w29 = w29 * p_hat_1
+    w15 = w15 * p_hat_0
     w29 = w29 + w15
-    w15 = nu[1]
-    w15 = w15 - w6
-    w13 = w13 * w15
+    w15 = nu_1 - w6
+    w13 = design_3 * w15
     w29 = w29 - w13
-    w13 = theta_hat[3]
-    w13 = w13 * w4
-    w13 = w13 / w20
+    w13 = theta_hat_3 * w4
+    w13 = w13 / design_1
     w29 = w29 + w13
-    w22 = w22 * w26
-    w22 = w22 * w18
+    w22 = w22 * p_hat_2
+    w22 = w22 * q_dot_2
     w29 = w29 - w22
-    w22 = theta_hat[2]
-    w2 = w22 * w2
+    w2 = theta_hat_2 * w2
     w2 = w2 * w5
     w29 = w29 - w2
-    w22 = w22 * w8
+    w22 = theta_hat_2 * w8
     w22 = w22 * w10
     w29 = w29 - w22
-    o[1] = w29
-    return o
+    o1 = w29
+    return [o0, o1]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = design[:, 0]
-    w1 = q_r[:, 0]
-    w2 = q[:, 0]
-    w3 = w1 - w2
-    w4 = q[:, 2]
-    w5 = _np.cos(w4)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    theta_hat_0 = theta_hat[:, 0]
+    theta_hat_1 = theta_hat[:, 1]
+    theta_hat_2 = theta_hat[:, 2]
+    theta_hat_3 = theta_hat[:, 3]
+    p_hat_0 = p_hat[:, 0]
+    p_hat_1 = p_hat[:, 1]
+    p_hat_2 = p_hat[:, 2]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    design_4 = design[:, 4]
+    design_5 = design[:, 5]
+    design_8 = design[:, 8]
+    w3 = q_r_0 - q_0
+    w5 = _np.cos(q_2)
     w6 = w3 * w5
-    w7 = q_r[:, 1]
-    w8 = q[:, 1]
-    w9 = w7 - w8
-    w10 = _np.sin(w4)
+    w9 = q_r_1 - q_1
+    w10 = _np.sin(q_2)
     w11 = w9 * w10
     w6 = w6 + w11
-    w11 = w0 * w6
-    w12 = u_r[:, 0]
-    w13 = q_r[:, 2]
-    w4 = w4 - w13
+    w11 = design_0 * w6
+    w4 = q_2 - q_r_2
     w14 = _np.cos(w4)
-    w15 = w12 * w14
+    w15 = u_r_0 * w14
     w11 = w11 + w15
-    w15 = design[:, 4]
-    w15 = w15 * w11
+    w15 = design_4 * w11
     w15 = w15 * w6
     w15 = w11 * w15
-    w6 = a_hat[:, 0]
-    w16 = _np.cos(w13)
-    w16 = w12 * w16
-    w17 = q_dot[:, 0]
-    w16 = w16 - w17
+    w16 = _np.cos(q_r_2)
+    w16 = u_r_0 * w16
+    w16 = w16 - q_dot_0
     w17 = w5 * w16
-    w18 = q_dot[:, 2]
-    w19 = w10 * w18
+    w19 = w10 * q_dot_2
     w20 = w3 * w19
     w17 = w17 - w20
-    w13 = _np.sin(w13)
-    w13 = w12 * w13
-    w20 = q_dot[:, 1]
-    w13 = w13 - w20
+    w13 = _np.sin(q_r_2)
+    w13 = u_r_0 * w13
+    w13 = w13 - q_dot_1
     w20 = w10 * w13
-    w21 = w5 * w18
+    w21 = w5 * q_dot_2
     w22 = w9 * w21
     w20 = w20 + w22
     w17 = w17 + w20
-    w0 = w0 * w17
-    w17 = u_r_dot[:, 0]
-    w20 = w14 * w17
+    w0 = design_0 * w17
+    w20 = w14 * u_r_dot_0
     w4 = _np.sin(w4)
-    w22 = u_r[:, 1]
-    w23 = w18 - w22
+    w23 = q_dot_2 - u_r_1
     w24 = w4 * w23
-    w24 = w12 * w24
+    w24 = u_r_0 * w24
     w20 = w20 - w24
     w0 = w0 + w20
-    w0 = w6 * w0
+    w0 = a_hat_0 * w0
     w15 = w15 + w0
-    w0 = design[:, 2]
-    w20 = w0 * w4
-    w22 = w22 - w20
-    w20 = design[:, 1]
-    w12 = w20 * w12
+    w20 = design_2 * w4
+    w22 = u_r_1 - w20
+    w12 = design_1 * u_r_0
     w24 = w9 * w5
     w25 = w3 * w10
     w24 = w24 - w25
     w25 = w12 * w24
     w22 = w22 + w25
-    w25 = design[:, 8]
-    w26 = a_hat[:, 1]
-    w27 = _np.less(w25, w26).astype(float)
+    w27 = _np.less(design_8, a_hat_1).astype(float)
     w27 = _np.logical_not(w27).astype(float)
-    w28 = 1.0
-    w25 = w26 / w25
-    w25 = w28 - w25
+    w25 = a_hat_1 / design_8
+    w25 = 1.0 - w25
     w25 = w25 * w25
-    w29 = design[:, 5]
-    w30 = w29 * w29
+    w30 = design_5 * design_5
     w31 = w22 * w22
     w30 = w30 * w31
     w31 = w4 * w4
     w30 = w30 * w31
-    w31 = w20 * w20
+    w31 = design_1 * design_1
     w30 = w30 / w31
-    w28 = w28 + w30
+    w28 = 1.0 + w30
     w25 = w25 * w28
     w27 = _np.where(w27 != 0, w25, 0.0)
-    w29 = w29 * w22
+    w29 = design_5 * w22
     w29 = w29 * w4
-    w29 = w29 / w20
+    w29 = w29 / design_1
     w27 = w27 - w29
     w27 = w22 * w27
-    w29 = u_r_dot[:, 1]
     w14 = w14 * w23
-    w0 = w0 * w14
-    w29 = w29 - w0
-    w17 = w20 * w17
+    w0 = design_2 * w14
+    w29 = u_r_dot_1 - w0
+    w17 = design_1 * u_r_dot_0
     w24 = w24 * w17
     w13 = w5 * w13
     w9 = w9 * w19
@@ -1914,65 +1847,55 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     w12 = w12 * w13
     w24 = w24 + w12
     w29 = w29 + w24
-    w29 = w26 * w29
+    w29 = a_hat_1 * w29
     w27 = w27 + w29
     w29 = w15 + w27
-    w24 = p_hat[:, 0]
-    w12 = w29 * w24
+    w12 = w29 * p_hat_0
     w15 = w15 - w27
-    w27 = p_hat[:, 1]
-    w13 = w15 * w27
+    w13 = w15 * p_hat_1
     w12 = w12 + w13
-    w13 = design[:, 3]
-    w16 = nu[:, 0]
-    w6 = w6 * w11
-    w26 = w26 * w22
+    w6 = a_hat_0 * w11
+    w26 = a_hat_1 * w22
     w22 = w6 + w26
-    w16 = w16 - w22
-    w16 = w13 * w16
+    w16 = nu_0 - w22
+    w16 = design_3 * w16
     w12 = w12 - w16
     w6 = w6 - w26
-    w26 = p_hat[:, 2]
-    w16 = w6 * w26
-    w16 = w16 * w18
+    w16 = w6 * p_hat_2
+    w16 = w16 * q_dot_2
     w12 = w12 + w16
-    w16 = theta_hat[:, 0]
-    w2 = w2 - w1
-    w1 = w16 * w2
+    w2 = q_0 - q_r_0
+    w1 = theta_hat_0 * w2
     w1 = w1 * w5
     w12 = w12 - w1
-    w8 = w8 - w7
-    w16 = w16 * w8
+    w8 = q_1 - q_r_1
+    w16 = theta_hat_0 * w8
     w16 = w16 * w10
     w12 = w12 - w16
-    w16 = theta_hat[:, 1]
-    w16 = w16 * w4
-    w16 = w16 / w20
+    w16 = theta_hat_1 * w4
+    w16 = w16 / design_1
     w12 = w12 - w16
-    o[:, 0] = w12
-    w29 = w29 * w27
-    w15 = w15 * w24
+    o0 = w12
+    w29 = w29 * p_hat_1
+    w15 = w15 * p_hat_0
     w29 = w29 + w15
-    w15 = nu[:, 1]
-    w15 = w15 - w6
-    w13 = w13 * w15
+    w15 = nu_1 - w6
+    w13 = design_3 * w15
     w29 = w29 - w13
-    w13 = theta_hat[:, 3]
-    w13 = w13 * w4
-    w13 = w13 / w20
+    w13 = theta_hat_3 * w4
+    w13 = w13 / design_1
     w29 = w29 + w13
-    w22 = w22 * w26
-    w22 = w22 * w18
+    w22 = w22 * p_hat_2
+    w22 = w22 * q_dot_2
     w29 = w29 - w22
-    w22 = theta_hat[:, 2]
-    w2 = w22 * w2
+    w2 = theta_hat_2 * w2
     w2 = w2 * w5
     w29 = w29 - w2
-    w22 = w22 * w8
+    w22 = theta_hat_2 * w8
     w22 = w22 * w10
     w29 = w29 - w22
-    o[:, 1] = w29
-    return o
+    o1 = w29
+    return _stack([o0, o1], q.shape[0])
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -2002,152 +1925,151 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 4, 3, 2, 2, 9, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    q = _as_list(q, 5, "tau", "q")
-    q_dot = _as_list(q_dot, 5, "tau", "q_dot")
-    nu = _as_list(nu, 2, "tau", "nu")
-    q_r = _as_list(q_r, 3, "tau", "q_r")
-    a_hat = _as_list(a_hat, 2, "tau", "a_hat")
-    theta_hat = _as_list(theta_hat, 4, "tau", "theta_hat")
-    p_hat = _as_list(p_hat, 3, "tau", "p_hat")
-    u_r = _as_list(u_r, 2, "tau", "u_r")
-    u_r_dot = _as_list(u_r_dot, 2, "tau", "u_r_dot")
-    design = _as_list(design, 9, "tau", "design")
-    return _np.array(_tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design))
+    _q = _vec(q, 5)
+    _q_dot = _vec(q_dot, 5)
+    _nu = _vec(nu, 2)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 2)
+    _theta_hat = _vec(theta_hat, 4)
+    _p_hat = _vec(p_hat, 3)
+    _u_r = _vec(u_r, 2)
+    _u_r_dot = _vec(u_r_dot, 2)
+    _design = _vec(design, 9)
+    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _theta_hat is None or _p_hat is None or _u_r is None or _u_r_dot is None or _design is None:
+        if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+            _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 4, 3, 2, 2, 9, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
+            return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
+        _q = _as_list(q, 5, "tau", "q")
+        _q_dot = _as_list(q_dot, 5, "tau", "q_dot")
+        _nu = _as_list(nu, 2, "tau", "nu")
+        _q_r = _as_list(q_r, 3, "tau", "q_r")
+        _a_hat = _as_list(a_hat, 2, "tau", "a_hat")
+        _theta_hat = _as_list(theta_hat, 4, "tau", "theta_hat")
+        _p_hat = _as_list(p_hat, 3, "tau", "p_hat")
+        _u_r = _as_list(u_r, 2, "tau", "u_r")
+        _u_r_dot = _as_list(u_r_dot, 2, "tau", "u_r_dot")
+        _design = _as_list(design, 9, "tau", "design")
+    return _np.array(_tau_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _theta_hat, _p_hat, _u_r, _u_r_dot, _design))
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    o = [0.0] * 4
-    w0 = design[7]
-    w1 = nu[0]
-    w2 = a_hat[0]
-    w3 = design[0]
-    w4 = q_r[0]
-    w5 = q[0]
-    w6 = w4 - w5
-    w7 = q[2]
-    w8 = _m.cos(w7)
+    q_0, q_1, q_2, _, _ = q
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    design_0, design_1, design_2, _, _, _, _, design_7, _ = design
+    w6 = q_r_0 - q_0
+    w8 = _m.cos(q_2)
     w9 = w6 * w8
-    w10 = q_r[1]
-    w11 = q[1]
-    w12 = w10 - w11
-    w13 = _m.sin(w7)
+    w12 = q_r_1 - q_1
+    w13 = _m.sin(q_2)
     w14 = w12 * w13
     w9 = w9 + w14
-    w3 = w3 * w9
-    w9 = u_r[0]
-    w14 = q_r[2]
-    w7 = w7 - w14
+    w3 = design_0 * w9
+    w7 = q_2 - q_r_2
     w14 = _m.cos(w7)
-    w14 = w9 * w14
+    w14 = u_r_0 * w14
     w3 = w3 + w14
-    w2 = w2 * w3
-    w3 = a_hat[1]
-    w14 = u_r[1]
-    w15 = design[2]
+    w2 = a_hat_0 * w3
     w7 = _m.sin(w7)
-    w15 = w15 * w7
-    w14 = w14 - w15
-    w15 = design[1]
-    w9 = w15 * w9
+    w15 = design_2 * w7
+    w14 = u_r_1 - w15
+    w9 = design_1 * u_r_0
     w12 = w12 * w8
     w6 = w6 * w13
     w12 = w12 - w6
     w9 = w9 * w12
     w14 = w14 + w9
-    w3 = w3 * w14
+    w3 = a_hat_1 * w14
     w14 = w2 + w3
-    w1 = w1 - w14
-    w1 = w0 * w1
-    w5 = w5 - w4
+    w1 = nu_0 - w14
+    w1 = design_7 * w1
+    w5 = q_0 - q_r_0
     w5 = w5 * w8
-    w11 = w11 - w10
+    w11 = q_1 - q_r_1
     w11 = w11 * w13
     w5 = w5 + w11
     w11 = w1 * w5
-    o[0] = w11
+    o0 = w11
     w1 = w1 * w7
-    w1 = w1 / w15
-    o[1] = w1
-    w1 = nu[1]
+    w1 = w1 / design_1
+    o1 = w1
     w2 = w2 - w3
-    w1 = w1 - w2
-    w0 = w0 * w1
+    w1 = nu_1 - w2
+    w0 = design_7 * w1
     w5 = w0 * w5
-    o[2] = w5
+    o2 = w5
     w0 = w0 * w7
-    w0 = w0 / w15
+    w0 = w0 / design_1
     w0 = -w0
-    o[3] = w0
-    return o
+    o3 = w0
+    return [o0, o1, o2, o3]
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    o = _np.empty((q.shape[0], 4))
-    w0 = design[:, 7]
-    w1 = nu[:, 0]
-    w2 = a_hat[:, 0]
-    w3 = design[:, 0]
-    w4 = q_r[:, 0]
-    w5 = q[:, 0]
-    w6 = w4 - w5
-    w7 = q[:, 2]
-    w8 = _np.cos(w7)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_7 = design[:, 7]
+    w6 = q_r_0 - q_0
+    w8 = _np.cos(q_2)
     w9 = w6 * w8
-    w10 = q_r[:, 1]
-    w11 = q[:, 1]
-    w12 = w10 - w11
-    w13 = _np.sin(w7)
+    w12 = q_r_1 - q_1
+    w13 = _np.sin(q_2)
     w14 = w12 * w13
     w9 = w9 + w14
-    w3 = w3 * w9
-    w9 = u_r[:, 0]
-    w14 = q_r[:, 2]
-    w7 = w7 - w14
+    w3 = design_0 * w9
+    w7 = q_2 - q_r_2
     w14 = _np.cos(w7)
-    w14 = w9 * w14
+    w14 = u_r_0 * w14
     w3 = w3 + w14
-    w2 = w2 * w3
-    w3 = a_hat[:, 1]
-    w14 = u_r[:, 1]
-    w15 = design[:, 2]
+    w2 = a_hat_0 * w3
     w7 = _np.sin(w7)
-    w15 = w15 * w7
-    w14 = w14 - w15
-    w15 = design[:, 1]
-    w9 = w15 * w9
+    w15 = design_2 * w7
+    w14 = u_r_1 - w15
+    w9 = design_1 * u_r_0
     w12 = w12 * w8
     w6 = w6 * w13
     w12 = w12 - w6
     w9 = w9 * w12
     w14 = w14 + w9
-    w3 = w3 * w14
+    w3 = a_hat_1 * w14
     w14 = w2 + w3
-    w1 = w1 - w14
-    w1 = w0 * w1
-    w5 = w5 - w4
+    w1 = nu_0 - w14
+    w1 = design_7 * w1
+    w5 = q_0 - q_r_0
     w5 = w5 * w8
-    w11 = w11 - w10
+    w11 = q_1 - q_r_1
     w11 = w11 * w13
     w5 = w5 + w11
     w11 = w1 * w5
-    o[:, 0] = w11
+    o0 = w11
     w1 = w1 * w7
-    w1 = w1 / w15
-    o[:, 1] = w1
-    w1 = nu[:, 1]
+    w1 = w1 / design_1
+    o1 = w1
     w2 = w2 - w3
-    w1 = w1 - w2
-    w0 = w0 * w1
+    w1 = nu_1 - w2
+    w0 = design_7 * w1
     w5 = w0 * w5
-    o[:, 2] = w5
+    o2 = w5
     w0 = w0 * w7
-    w0 = w0 / w15
+    w0 = w0 / design_1
     w0 = -w0
-    o[:, 3] = w0
-    return o
+    o3 = w0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
@@ -2169,115 +2091,106 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    if _any_batch(q, nu, q_r, a_hat, u_r, design):
-        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 9, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
-    q = _as_list(q, 5, "theta_hat_dot", "q")
-    nu = _as_list(nu, 2, "theta_hat_dot", "nu")
-    q_r = _as_list(q_r, 3, "theta_hat_dot", "q_r")
-    a_hat = _as_list(a_hat, 2, "theta_hat_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "theta_hat_dot", "u_r")
-    design = _as_list(design, 9, "theta_hat_dot", "design")
-    return _np.array(_theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design))
+    _q = _vec(q, 5)
+    _nu = _vec(nu, 2)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 2)
+    _u_r = _vec(u_r, 2)
+    _design = _vec(design, 9)
+    if _q is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
+        if _any_batch(q, nu, q_r, a_hat, u_r, design):
+            _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 9, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
+            return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
+        _q = _as_list(q, 5, "theta_hat_dot", "q")
+        _nu = _as_list(nu, 2, "theta_hat_dot", "nu")
+        _q_r = _as_list(q_r, 3, "theta_hat_dot", "q_r")
+        _a_hat = _as_list(a_hat, 2, "theta_hat_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "theta_hat_dot", "u_r")
+        _design = _as_list(design, 9, "theta_hat_dot", "design")
+    return _np.array(_theta_hat_dot_scalar(_q, _nu, _q_r, _a_hat, _u_r, _design))
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    o = [0.0] * 3
-    w0 = design[6]
-    w1 = design[0]
-    w2 = q_r[0]
-    w3 = q[0]
-    w2 = w2 - w3
-    w3 = q[2]
-    w4 = _m.cos(w3)
+    q_0, q_1, q_2, _, _ = q
+    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, _, design_4, design_5, design_6, _, design_8 = design
+    w2 = q_r_0 - q_0
+    w4 = _m.cos(q_2)
     w5 = w2 * w4
-    w6 = q_r[1]
-    w7 = q[1]
-    w6 = w6 - w7
-    w7 = _m.sin(w3)
+    w6 = q_r_1 - q_1
+    w7 = _m.sin(q_2)
     w8 = w6 * w7
     w5 = w5 + w8
-    w8 = w1 * w5
-    w9 = u_r[0]
-    w10 = q_r[2]
-    w3 = w3 - w10
+    w8 = design_0 * w5
+    w3 = q_2 - q_r_2
     w11 = _m.cos(w3)
-    w12 = w9 * w11
+    w12 = u_r_0 * w11
     w8 = w8 + w12
-    w12 = design[4]
-    w12 = w12 * w8
+    w12 = design_4 * w8
     w12 = w12 * w5
     w12 = w8 * w12
-    w5 = a_hat[0]
-    w13 = _m.cos(w10)
-    w13 = w9 * w13
-    w14 = q_dot[0]
-    w13 = w13 - w14
+    w13 = _m.cos(q_r_2)
+    w13 = u_r_0 * w13
+    w13 = w13 - q_dot_0
     w14 = w4 * w13
-    w15 = q_dot[2]
-    w16 = w7 * w15
+    w16 = w7 * q_dot_2
     w17 = w2 * w16
     w14 = w14 - w17
-    w10 = _m.sin(w10)
-    w10 = w9 * w10
-    w17 = q_dot[1]
-    w10 = w10 - w17
+    w10 = _m.sin(q_r_2)
+    w10 = u_r_0 * w10
+    w10 = w10 - q_dot_1
     w17 = w7 * w10
-    w18 = w4 * w15
+    w18 = w4 * q_dot_2
     w19 = w6 * w18
     w17 = w17 + w19
     w14 = w14 + w17
-    w1 = w1 * w14
-    w14 = u_r_dot[0]
-    w17 = w11 * w14
+    w1 = design_0 * w14
+    w17 = w11 * u_r_dot_0
     w3 = _m.sin(w3)
-    w19 = u_r[1]
-    w20 = w15 - w19
+    w20 = q_dot_2 - u_r_1
     w21 = w3 * w20
-    w21 = w9 * w21
+    w21 = u_r_0 * w21
     w17 = w17 - w21
     w1 = w1 + w17
-    w1 = w5 * w1
+    w1 = a_hat_0 * w1
     w12 = w12 + w1
-    w1 = design[2]
-    w17 = w1 * w3
-    w19 = w19 - w17
-    w17 = design[1]
-    w9 = w17 * w9
+    w17 = design_2 * w3
+    w19 = u_r_1 - w17
+    w9 = design_1 * u_r_0
     w21 = w6 * w4
     w22 = w2 * w7
     w21 = w21 - w22
     w22 = w9 * w21
     w19 = w19 + w22
-    w22 = design[8]
-    w23 = a_hat[1]
-    w24 = float(w22 < w23)
+    w24 = float(design_8 < a_hat_1)
     w24 = float(not w24)
-    w25 = 1.0
-    w22 = w23 / w22
-    w22 = w25 - w22
+    w22 = a_hat_1 / design_8
+    w22 = 1.0 - w22
     w22 = w22 * w22
-    w26 = design[5]
-    w27 = w26 * w26
+    w27 = design_5 * design_5
     w28 = w19 * w19
     w27 = w27 * w28
     w28 = w3 * w3
     w27 = w27 * w28
-    w28 = w17 * w17
+    w28 = design_1 * design_1
     w27 = w27 / w28
-    w25 = w25 + w27
+    w25 = 1.0 + w27
     w22 = w22 * w25
     w24 = (w22 if w24 else 0.0)
-    w26 = w26 * w19
+    w26 = design_5 * w19
     w26 = w26 * w3
-    w26 = w26 / w17
+    w26 = w26 / design_1
     w24 = w24 - w26
     w24 = w19 * w24
-    w26 = u_r_dot[1]
     w11 = w11 * w20
-    w1 = w1 * w11
-    w26 = w26 - w1
-    w17 = w17 * w14
+    w1 = design_2 * w11
+    w26 = u_r_dot_1 - w1
+    w17 = design_1 * u_r_dot_0
     w21 = w21 * w17
     w4 = w4 * w10
     w6 = w6 * w16
@@ -2289,138 +2202,136 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     w9 = w9 * w4
     w21 = w21 + w9
     w26 = w26 + w21
-    w26 = w23 * w26
+    w26 = a_hat_1 * w26
     w24 = w24 + w26
     w26 = w12 + w24
-    w26 = w0 * w26
-    w21 = nu[0]
-    w5 = w5 * w8
-    w23 = w23 * w19
+    w26 = design_6 * w26
+    w5 = a_hat_0 * w8
+    w23 = a_hat_1 * w19
     w19 = w5 + w23
-    w21 = w21 - w19
+    w21 = nu_0 - w19
     w8 = w26 * w21
     w12 = w12 - w24
-    w12 = w0 * w12
-    w24 = nu[1]
+    w12 = design_6 * w12
     w5 = w5 - w23
-    w24 = w24 - w5
+    w24 = nu_1 - w5
     w23 = w12 * w24
     w8 = w8 + w23
     w8 = -w8
-    o[0] = w8
+    o0 = w8
     w26 = w26 * w24
     w12 = w12 * w21
     w26 = w26 + w12
     w26 = -w26
-    o[1] = w26
-    w19 = w0 * w19
-    w19 = w19 * w15
+    o1 = w26
+    w19 = design_6 * w19
+    w19 = w19 * q_dot_2
     w19 = w19 * w24
-    w0 = w0 * w5
-    w0 = w0 * w15
+    w0 = design_6 * w5
+    w0 = w0 * q_dot_2
     w0 = w0 * w21
     w19 = w19 - w0
-    o[2] = w19
-    return o
+    o2 = w19
+    return [o0, o1, o2]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    o = _np.empty((q.shape[0], 3))
-    w0 = design[:, 6]
-    w1 = design[:, 0]
-    w2 = q_r[:, 0]
-    w3 = q[:, 0]
-    w2 = w2 - w3
-    w3 = q[:, 2]
-    w4 = _np.cos(w3)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_4 = design[:, 4]
+    design_5 = design[:, 5]
+    design_6 = design[:, 6]
+    design_8 = design[:, 8]
+    w2 = q_r_0 - q_0
+    w4 = _np.cos(q_2)
     w5 = w2 * w4
-    w6 = q_r[:, 1]
-    w7 = q[:, 1]
-    w6 = w6 - w7
-    w7 = _np.sin(w3)
+    w6 = q_r_1 - q_1
+    w7 = _np.sin(q_2)
     w8 = w6 * w7
     w5 = w5 + w8
-    w8 = w1 * w5
-    w9 = u_r[:, 0]
-    w10 = q_r[:, 2]
-    w3 = w3 - w10
+    w8 = design_0 * w5
+    w3 = q_2 - q_r_2
     w11 = _np.cos(w3)
-    w12 = w9 * w11
+    w12 = u_r_0 * w11
     w8 = w8 + w12
-    w12 = design[:, 4]
-    w12 = w12 * w8
+    w12 = design_4 * w8
     w12 = w12 * w5
     w12 = w8 * w12
-    w5 = a_hat[:, 0]
-    w13 = _np.cos(w10)
-    w13 = w9 * w13
-    w14 = q_dot[:, 0]
-    w13 = w13 - w14
+    w13 = _np.cos(q_r_2)
+    w13 = u_r_0 * w13
+    w13 = w13 - q_dot_0
     w14 = w4 * w13
-    w15 = q_dot[:, 2]
-    w16 = w7 * w15
+    w16 = w7 * q_dot_2
     w17 = w2 * w16
     w14 = w14 - w17
-    w10 = _np.sin(w10)
-    w10 = w9 * w10
-    w17 = q_dot[:, 1]
-    w10 = w10 - w17
+    w10 = _np.sin(q_r_2)
+    w10 = u_r_0 * w10
+    w10 = w10 - q_dot_1
     w17 = w7 * w10
-    w18 = w4 * w15
+    w18 = w4 * q_dot_2
     w19 = w6 * w18
     w17 = w17 + w19
     w14 = w14 + w17
-    w1 = w1 * w14
-    w14 = u_r_dot[:, 0]
-    w17 = w11 * w14
+    w1 = design_0 * w14
+    w17 = w11 * u_r_dot_0
     w3 = _np.sin(w3)
-    w19 = u_r[:, 1]
-    w20 = w15 - w19
+    w20 = q_dot_2 - u_r_1
     w21 = w3 * w20
-    w21 = w9 * w21
+    w21 = u_r_0 * w21
     w17 = w17 - w21
     w1 = w1 + w17
-    w1 = w5 * w1
+    w1 = a_hat_0 * w1
     w12 = w12 + w1
-    w1 = design[:, 2]
-    w17 = w1 * w3
-    w19 = w19 - w17
-    w17 = design[:, 1]
-    w9 = w17 * w9
+    w17 = design_2 * w3
+    w19 = u_r_1 - w17
+    w9 = design_1 * u_r_0
     w21 = w6 * w4
     w22 = w2 * w7
     w21 = w21 - w22
     w22 = w9 * w21
     w19 = w19 + w22
-    w22 = design[:, 8]
-    w23 = a_hat[:, 1]
-    w24 = _np.less(w22, w23).astype(float)
+    w24 = _np.less(design_8, a_hat_1).astype(float)
     w24 = _np.logical_not(w24).astype(float)
-    w25 = 1.0
-    w22 = w23 / w22
-    w22 = w25 - w22
+    w22 = a_hat_1 / design_8
+    w22 = 1.0 - w22
     w22 = w22 * w22
-    w26 = design[:, 5]
-    w27 = w26 * w26
+    w27 = design_5 * design_5
     w28 = w19 * w19
     w27 = w27 * w28
     w28 = w3 * w3
     w27 = w27 * w28
-    w28 = w17 * w17
+    w28 = design_1 * design_1
     w27 = w27 / w28
-    w25 = w25 + w27
+    w25 = 1.0 + w27
     w22 = w22 * w25
     w24 = _np.where(w24 != 0, w22, 0.0)
-    w26 = w26 * w19
+    w26 = design_5 * w19
     w26 = w26 * w3
-    w26 = w26 / w17
+    w26 = w26 / design_1
     w24 = w24 - w26
     w24 = w19 * w24
-    w26 = u_r_dot[:, 1]
     w11 = w11 * w20
-    w1 = w1 * w11
-    w26 = w26 - w1
-    w17 = w17 * w14
+    w1 = design_2 * w11
+    w26 = u_r_dot_1 - w1
+    w17 = design_1 * u_r_dot_0
     w21 = w21 * w17
     w4 = w4 * w10
     w6 = w6 * w16
@@ -2432,39 +2343,37 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     w9 = w9 * w4
     w21 = w21 + w9
     w26 = w26 + w21
-    w26 = w23 * w26
+    w26 = a_hat_1 * w26
     w24 = w24 + w26
     w26 = w12 + w24
-    w26 = w0 * w26
-    w21 = nu[:, 0]
-    w5 = w5 * w8
-    w23 = w23 * w19
+    w26 = design_6 * w26
+    w5 = a_hat_0 * w8
+    w23 = a_hat_1 * w19
     w19 = w5 + w23
-    w21 = w21 - w19
+    w21 = nu_0 - w19
     w8 = w26 * w21
     w12 = w12 - w24
-    w12 = w0 * w12
-    w24 = nu[:, 1]
+    w12 = design_6 * w12
     w5 = w5 - w23
-    w24 = w24 - w5
+    w24 = nu_1 - w5
     w23 = w12 * w24
     w8 = w8 + w23
     w8 = -w8
-    o[:, 0] = w8
+    o0 = w8
     w26 = w26 * w24
     w12 = w12 * w21
     w26 = w26 + w12
     w26 = -w26
-    o[:, 1] = w26
-    w19 = w0 * w19
-    w19 = w19 * w15
+    o1 = w26
+    w19 = design_6 * w19
+    w19 = w19 * q_dot_2
     w19 = w19 * w24
-    w0 = w0 * w5
-    w0 = w0 * w15
+    w0 = design_6 * w5
+    w0 = w0 * q_dot_2
     w0 = w0 * w21
     w19 = w19 - w0
-    o[:, 2] = w19
-    return o
+    o2 = w19
+    return _stack([o0, o1, o2], q.shape[0])
 
 
 def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -2490,40 +2399,46 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (3,), [p1_hat_dot, p2_hat_dot, p3_hat_dot]
     """
-    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 2, 2, 9, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 3))
-    q = _as_list(q, 5, "p_hat_dot", "q")
-    q_dot = _as_list(q_dot, 5, "p_hat_dot", "q_dot")
-    nu = _as_list(nu, 2, "p_hat_dot", "nu")
-    q_r = _as_list(q_r, 3, "p_hat_dot", "q_r")
-    a_hat = _as_list(a_hat, 2, "p_hat_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "p_hat_dot", "u_r")
-    u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
-    design = _as_list(design, 9, "p_hat_dot", "design")
-    return _np.array(_p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design))
+    _q = _vec(q, 5)
+    _q_dot = _vec(q_dot, 5)
+    _nu = _vec(nu, 2)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 2)
+    _u_r = _vec(u_r, 2)
+    _u_r_dot = _vec(u_r_dot, 2)
+    _design = _vec(design, 9)
+    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
+        if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+            _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 2, 2, 9, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+            return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 3))
+        _q = _as_list(q, 5, "p_hat_dot", "q")
+        _q_dot = _as_list(q_dot, 5, "p_hat_dot", "q_dot")
+        _nu = _as_list(nu, 2, "p_hat_dot", "nu")
+        _q_r = _as_list(q_r, 3, "p_hat_dot", "q_r")
+        _a_hat = _as_list(a_hat, 2, "p_hat_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "p_hat_dot", "u_r")
+        _u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
+        _design = _as_list(design, 9, "p_hat_dot", "design")
+    return _np.array(_p_hat_dot_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _u_r, _u_r_dot, _design))
 
 
 def _a_true_scalar(physical):
-    o = [0.0] * 2
-    w0 = physical[2]
-    w1 = 1.0 / w0
-    o[0] = w1
-    w1 = physical[0]
-    w1 = w1 / w0
-    o[1] = w1
-    return o
+    physical_0, _, physical_2, _, _, _, _, _ = physical
+    w1 = 1.0 / physical_2
+    o0 = w1
+    w1 = physical_0 / physical_2
+    o1 = w1
+    return [o0, o1]
 
 
 def _a_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 2))
-    w0 = physical[:, 2]
-    w1 = 1.0 / w0
-    o[:, 0] = w1
-    w1 = physical[:, 0]
-    w1 = w1 / w0
-    o[:, 1] = w1
-    return o
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    w1 = 1.0 / physical_2
+    o0 = w1
+    w1 = physical_0 / physical_2
+    o1 = w1
+    return _stack([o0, o1], physical.shape[0])
 
 
 def a_true(physical):
@@ -2535,123 +2450,111 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
-        return _a_true_numpy(physical).reshape((_n, 2))
-    physical = _as_list(physical, 8, "a_true", "physical")
-    return _np.array(_a_true_scalar(physical))
+    _physical = _vec(physical, 8)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
+            return _a_true_numpy(physical).reshape((_n, 2))
+        _physical = _as_list(physical, 8, "a_true", "physical")
+    return _np.array(_a_true_scalar(_physical))
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
-    o = [0.0] * 1
-    w0 = 0.5
-    w1 = q_r[0]
-    w2 = q[0]
-    w1 = w1 - w2
-    w2 = q[2]
-    w3 = _m.cos(w2)
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    physical_0, _, physical_2, _, _, _, _, _ = physical
+    _, design_1, _, _, design_4, design_5, _, _, _ = design
+    w1 = q_r_0 - q_0
+    w3 = _m.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[1]
-    w6 = q[1]
-    w5 = w5 - w6
-    w6 = _m.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _m.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w4 = w4 * w4
-    w4 = w0 * w4
+    w4 = 0.5 * w4
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w5 = w5 * w5
-    w0 = w0 * w5
+    w0 = 0.5 * w5
     w4 = w4 + w0
-    w0 = 1.0
-    w5 = q_r[2]
-    w2 = w2 - w5
+    w2 = q_2 - q_r_2
     w2 = _m.cos(w2)
-    w0 = w0 - w2
-    w2 = design[1]
-    w0 = w0 / w2
+    w0 = 1.0 - w2
+    w0 = w0 / design_1
     w4 = w4 + w0
-    w0 = physical[2]
-    w2 = a_hat[0]
-    w5 = 1.0 / w0
-    w2 = w2 - w5
+    w5 = 1.0 / physical_2
+    w2 = a_hat_0 - w5
     w2 = w2 * w2
-    w2 = w0 * w2
-    w5 = design[4]
-    w5 = 2.0 * w5
+    w2 = physical_2 * w2
+    w5 = 2.0 * design_4
     w2 = w2 / w5
     w4 = w4 + w2
-    w2 = a_hat[1]
-    w5 = physical[0]
-    w1 = w5 / w0
-    w2 = w2 - w1
+    w1 = physical_0 / physical_2
+    w2 = a_hat_1 - w1
     w2 = w2 * w2
-    w0 = w0 * w2
-    w5 = 2.0 * w5
-    w2 = design[5]
-    w5 = w5 * w2
+    w0 = physical_2 * w2
+    w5 = 2.0 * physical_0
+    w5 = w5 * design_5
     w0 = w0 / w5
     w4 = w4 + w0
-    o[0] = w4
-    return o
+    o0 = w4
+    return [o0]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    o = _np.empty((q.shape[0], 1))
-    w0 = 0.5
-    w1 = q_r[:, 0]
-    w2 = q[:, 0]
-    w1 = w1 - w2
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    design_1 = design[:, 1]
+    design_4 = design[:, 4]
+    design_5 = design[:, 5]
+    w1 = q_r_0 - q_0
+    w3 = _np.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[:, 1]
-    w6 = q[:, 1]
-    w5 = w5 - w6
-    w6 = _np.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _np.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w4 = w4 * w4
-    w4 = w0 * w4
+    w4 = 0.5 * w4
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w5 = w5 * w5
-    w0 = w0 * w5
+    w0 = 0.5 * w5
     w4 = w4 + w0
-    w0 = 1.0
-    w5 = q_r[:, 2]
-    w2 = w2 - w5
+    w2 = q_2 - q_r_2
     w2 = _np.cos(w2)
-    w0 = w0 - w2
-    w2 = design[:, 1]
-    w0 = w0 / w2
+    w0 = 1.0 - w2
+    w0 = w0 / design_1
     w4 = w4 + w0
-    w0 = physical[:, 2]
-    w2 = a_hat[:, 0]
-    w5 = 1.0 / w0
-    w2 = w2 - w5
+    w5 = 1.0 / physical_2
+    w2 = a_hat_0 - w5
     w2 = w2 * w2
-    w2 = w0 * w2
-    w5 = design[:, 4]
-    w5 = 2.0 * w5
+    w2 = physical_2 * w2
+    w5 = 2.0 * design_4
     w2 = w2 / w5
     w4 = w4 + w2
-    w2 = a_hat[:, 1]
-    w5 = physical[:, 0]
-    w1 = w5 / w0
-    w2 = w2 - w1
+    w1 = physical_0 / physical_2
+    w2 = a_hat_1 - w1
     w2 = w2 * w2
-    w0 = w0 * w2
-    w5 = 2.0 * w5
-    w2 = design[:, 5]
-    w5 = w5 * w2
+    w0 = physical_2 * w2
+    w5 = 2.0 * physical_0
+    w5 = w5 * design_5
     w0 = w0 / w5
     w4 = w4 + w0
-    o[:, 0] = w4
-    return o
+    o0 = w4
+    return _stack([o0], q.shape[0])
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -2671,136 +2574,120 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, q_r, a_hat, physical, design):
-        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 8, 9, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-    q = _as_list(q, 5, "V1", "q")
-    q_r = _as_list(q_r, 3, "V1", "q_r")
-    a_hat = _as_list(a_hat, 2, "V1", "a_hat")
-    physical = _as_list(physical, 8, "V1", "physical")
-    design = _as_list(design, 9, "V1", "design")
-    return _np.array(_V1_scalar(q, q_r, a_hat, physical, design))
+    _q = _vec(q, 5)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 2)
+    _physical = _vec(physical, 8)
+    _design = _vec(design, 9)
+    if _q is None or _q_r is None or _a_hat is None or _physical is None or _design is None:
+        if _any_batch(q, q_r, a_hat, physical, design):
+            _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 8, 9, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
+            return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
+        _q = _as_list(q, 5, "V1", "q")
+        _q_r = _as_list(q_r, 3, "V1", "q_r")
+        _a_hat = _as_list(a_hat, 2, "V1", "a_hat")
+        _physical = _as_list(physical, 8, "V1", "physical")
+        _design = _as_list(design, 9, "V1", "design")
+    return _np.array(_V1_scalar(_q, _q_r, _a_hat, _physical, _design))
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
-    o = [0.0] * 19
-    w0 = 0.5
-    w1 = x[5]
-    w2 = params[2]
-    w3 = w1 * w2
-    w4 = x[2]
-    w5 = _m.cos(w4)
+    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
+    ref_0, ref_1, ref_2, ref_3 = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16 = params
+    w3 = x_5 * params_2
+    w5 = _m.cos(x_2)
     w6 = w3 * w5
-    w6 = w0 * w6
-    w7 = x[6]
-    w8 = w7 * w2
+    w6 = 0.5 * w6
+    w8 = x_6 * params_2
     w9 = w8 * w5
-    w9 = w0 * w9
+    w9 = 0.5 * w9
     w6 = w6 + w9
-    o[0] = w6
-    w9 = _m.sin(w4)
+    o0 = w6
+    w9 = _m.sin(x_2)
     w10 = w3 * w9
-    w10 = w0 * w10
+    w10 = 0.5 * w10
     w11 = w8 * w9
-    w0 = w0 * w11
+    w0 = 0.5 * w11
     w10 = w10 + w0
-    o[1] = w10
-    w0 = params[0]
-    w11 = 2.0 * w0
+    o1 = w10
+    w11 = 2.0 * params_0
     w3 = w3 / w11
     w8 = w8 / w11
     w3 = w3 - w8
-    o[2] = w3
-    o[3] = w1
-    o[4] = w7
-    w8 = params[8]
-    w12 = x[7]
-    w13 = x[0]
-    w14 = w12 - w13
+    o2 = w3
+    o3 = x_5
+    o4 = x_6
+    w14 = x_7 - x_0
     w15 = w14 * w5
-    w16 = x[8]
-    w17 = x[1]
-    w18 = w16 - w17
+    w18 = x_8 - x_1
     w19 = w18 * w9
     w15 = w15 + w19
-    w19 = w8 * w15
-    w20 = ref[0]
-    w21 = x[9]
-    w4 = w4 - w21
+    w19 = params_8 * w15
+    w4 = x_2 - x_9
     w22 = _m.cos(w4)
-    w23 = w20 * w22
+    w23 = ref_0 * w22
     w19 = w19 + w23
-    w23 = params[12]
-    w23 = w23 * w19
+    w23 = params_12 * w19
     w23 = w23 * w15
     w15 = w19 * w23
-    w24 = x[10]
-    w25 = _m.cos(w21)
-    w25 = w20 * w25
+    w25 = _m.cos(x_9)
+    w25 = ref_0 * w25
     w6 = w25 - w6
     w26 = w5 * w6
     w27 = w9 * w3
     w28 = w14 * w27
     w26 = w26 - w28
-    w21 = _m.sin(w21)
-    w21 = w20 * w21
+    w21 = _m.sin(x_9)
+    w21 = ref_0 * w21
     w10 = w21 - w10
     w28 = w9 * w10
     w29 = w5 * w3
     w30 = w18 * w29
     w28 = w28 + w30
     w26 = w26 + w28
-    w8 = w8 * w26
-    w26 = ref[2]
-    w28 = w22 * w26
+    w8 = params_8 * w26
+    w28 = w22 * ref_2
     w4 = _m.sin(w4)
-    w30 = ref[1]
-    w31 = w3 - w30
+    w31 = w3 - ref_1
     w32 = w4 * w31
-    w32 = w20 * w32
+    w32 = ref_0 * w32
     w28 = w28 - w32
     w8 = w8 + w28
-    w8 = w24 * w8
+    w8 = x_10 * w8
     w15 = w15 + w8
-    w8 = params[10]
-    w28 = w8 * w4
-    w28 = w30 - w28
-    w32 = params[9]
-    w20 = w32 * w20
+    w28 = params_10 * w4
+    w28 = ref_1 - w28
+    w20 = params_9 * ref_0
     w33 = w18 * w5
     w34 = w14 * w9
     w33 = w33 - w34
     w34 = w20 * w33
     w28 = w28 + w34
-    w34 = params[16]
-    w35 = x[11]
-    w36 = float(w34 < w35)
+    w36 = float(params_16 < x_11)
     w36 = float(not w36)
-    w37 = 1.0
-    w34 = w35 / w34
-    w34 = w37 - w34
+    w34 = x_11 / params_16
+    w34 = 1.0 - w34
     w34 = w34 * w34
-    w38 = params[13]
-    w39 = w38 * w38
+    w39 = params_13 * params_13
     w40 = w28 * w28
     w39 = w39 * w40
     w40 = w4 * w4
     w39 = w39 * w40
-    w40 = w32 * w32
+    w40 = params_9 * params_9
     w39 = w39 / w40
-    w37 = w37 + w39
+    w37 = 1.0 + w39
     w34 = w34 * w37
     w36 = (w34 if w36 else 0.0)
-    w38 = w38 * w28
+    w38 = params_13 * w28
     w38 = w38 * w4
-    w38 = w38 / w32
+    w38 = w38 / params_9
     w36 = w36 - w38
     w38 = w28 * w36
-    w34 = ref[3]
     w22 = w22 * w31
-    w8 = w8 * w22
-    w34 = w34 - w8
-    w26 = w32 * w26
+    w8 = params_10 * w22
+    w34 = ref_3 - w8
+    w26 = params_9 * ref_2
     w33 = w33 * w26
     w10 = w5 * w10
     w18 = w18 * w27
@@ -2812,71 +2699,57 @@ def _closed_loop_rhs_scalar(x, ref, params):
     w20 = w20 * w10
     w33 = w33 + w20
     w34 = w34 + w33
-    w34 = w35 * w34
+    w34 = x_11 * w34
     w38 = w38 + w34
     w34 = w15 + w38
-    w33 = x[16]
-    w20 = w34 * w33
+    w20 = w34 * x_16
     w15 = w15 - w38
-    w38 = x[17]
-    w10 = w15 * w38
+    w10 = w15 * x_17
     w20 = w20 + w10
-    w10 = params[11]
-    w24 = w24 * w19
-    w35 = w35 * w28
+    w24 = x_10 * w19
+    w35 = x_11 * w28
     w28 = w24 + w35
-    w19 = w1 - w28
-    w6 = w10 * w19
+    w19 = x_5 - w28
+    w6 = params_11 * w19
     w20 = w20 - w6
     w24 = w24 - w35
-    w35 = x[18]
-    w6 = w24 * w35
+    w6 = w24 * x_18
     w6 = w6 * w3
     w20 = w20 + w6
-    w6 = x[12]
-    w13 = w13 - w12
-    w12 = w6 * w13
+    w13 = x_0 - x_7
+    w12 = x_12 * w13
     w12 = w12 * w5
     w20 = w20 - w12
-    w17 = w17 - w16
-    w6 = w6 * w17
+    w17 = x_1 - x_8
+    w6 = x_12 * w17
     w6 = w6 * w9
     w20 = w20 - w6
-    w6 = x[13]
-    w6 = w6 * w4
-    w6 = w6 / w32
+    w6 = x_13 * w4
+    w6 = w6 / params_9
     w20 = w20 - w6
-    w6 = params[1]
-    w16 = params[3]
-    w12 = w6 * w16
-    w14 = w12 * w7
+    w12 = params_1 * params_3
+    w14 = w12 * x_6
     w14 = w14 * w3
-    w2 = w2 * w2
+    w2 = params_2 * params_2
     w14 = w14 * w2
     w14 = w14 / w11
     w20 = w20 - w14
-    w14 = params[6]
-    w29 = params[4]
-    w29 = w29 * w2
+    w29 = params_4 * w2
+    w14 = params_6 + w29
+    w18 = params_3 * w2
+    w29 = 0.25 * w18
     w14 = w14 + w29
-    w29 = 0.25
-    w18 = w16 * w2
-    w29 = w29 * w18
-    w14 = w14 + w29
-    w18 = params[7]
-    w18 = w18 * w2
-    w0 = w0 * w0
+    w18 = params_7 * w2
+    w0 = params_0 * params_0
     w27 = 2.0 * w0
     w18 = w18 / w27
     w14 = w14 + w18
-    w27 = params[5]
-    w27 = w27 * w2
-    w26 = 4.0
-    w26 = w26 * w0
+    w27 = params_5 * w2
+    w26 = 4.0 * w0
     w27 = w27 / w26
     w14 = w14 + w27
-    w6 = w6 * w6
-    w16 = w16 * w6
+    w6 = params_1 * params_1
+    w16 = params_3 * w6
     w16 = w16 * w2
     w16 = w16 / w26
     w14 = w14 + w16
@@ -2886,27 +2759,25 @@ def _closed_loop_rhs_scalar(x, ref, params):
     w29 = w29 - w27
     w29 = w29 - w16
     w29 = w29 / w26
-    w38 = w34 * w38
-    w33 = w15 * w33
+    w38 = w34 * x_17
+    w33 = w15 * x_16
     w38 = w38 + w33
-    w7 = w7 - w24
-    w10 = w10 * w7
+    w7 = x_6 - w24
+    w10 = params_11 * w7
     w38 = w38 - w10
-    w10 = x[15]
-    w10 = w10 * w4
-    w10 = w10 / w32
+    w10 = x_15 * w4
+    w10 = w10 / params_9
     w38 = w38 + w10
-    w35 = w28 * w35
+    w35 = w28 * x_18
     w35 = w35 * w3
     w38 = w38 - w35
-    w35 = x[14]
-    w10 = w35 * w13
+    w10 = x_14 * w13
     w10 = w10 * w5
     w38 = w38 - w10
-    w35 = w35 * w17
+    w35 = x_14 * w17
     w35 = w35 * w9
     w38 = w38 - w35
-    w12 = w12 * w1
+    w12 = w12 * x_5
     w12 = w12 * w3
     w12 = w12 * w2
     w12 = w12 / w11
@@ -2921,173 +2792,184 @@ def _closed_loop_rhs_scalar(x, ref, params):
     w29 = w29 * w38
     w20 = w20 - w29
     w20 = w20 / w26
-    o[5] = w20
-    o[6] = w38
-    o[7] = w25
-    o[8] = w21
-    o[9] = w30
-    o[10] = w23
-    o[11] = w36
-    w36 = params[15]
-    w23 = w36 * w19
+    o5 = w20
+    o6 = w38
+    o7 = w25
+    o8 = w21
+    o9 = ref_1
+    o10 = w23
+    o11 = w36
+    w23 = params_15 * w19
     w13 = w13 * w5
     w17 = w17 * w9
     w13 = w13 + w17
     w17 = w23 * w13
-    o[12] = w17
+    o12 = w17
     w23 = w23 * w4
-    w23 = w23 / w32
-    o[13] = w23
-    w36 = w36 * w7
+    w23 = w23 / params_9
+    o13 = w23
+    w36 = params_15 * w7
     w13 = w36 * w13
-    o[14] = w13
+    o14 = w13
     w36 = w36 * w4
-    w36 = w36 / w32
+    w36 = w36 / params_9
     w36 = -w36
-    o[15] = w36
-    w36 = params[14]
-    w34 = w36 * w34
+    o15 = w36
+    w34 = params_14 * w34
     w32 = w34 * w19
-    w15 = w36 * w15
+    w15 = params_14 * w15
     w4 = w15 * w7
     w32 = w32 + w4
     w32 = -w32
-    o[16] = w32
+    o16 = w32
     w34 = w34 * w7
     w15 = w15 * w19
     w34 = w34 + w15
     w34 = -w34
-    o[17] = w34
-    w28 = w36 * w28
+    o17 = w34
+    w28 = params_14 * w28
     w28 = w28 * w3
     w28 = w28 * w7
-    w36 = w36 * w24
+    w36 = params_14 * w24
     w36 = w36 * w3
     w36 = w36 * w19
     w28 = w28 - w36
-    o[18] = w28
-    return o
+    o18 = w28
+    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18]
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
-    o = _np.empty((x.shape[0], 19))
-    w0 = 0.5
-    w1 = x[:, 5]
-    w2 = params[:, 2]
-    w3 = w1 * w2
-    w4 = x[:, 2]
-    w5 = _np.cos(w4)
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    x_10 = x[:, 10]
+    x_11 = x[:, 11]
+    x_12 = x[:, 12]
+    x_13 = x[:, 13]
+    x_14 = x[:, 14]
+    x_15 = x[:, 15]
+    x_16 = x[:, 16]
+    x_17 = x[:, 17]
+    x_18 = x[:, 18]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    ref_2 = ref[:, 2]
+    ref_3 = ref[:, 3]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    params_7 = params[:, 7]
+    params_8 = params[:, 8]
+    params_9 = params[:, 9]
+    params_10 = params[:, 10]
+    params_11 = params[:, 11]
+    params_12 = params[:, 12]
+    params_13 = params[:, 13]
+    params_14 = params[:, 14]
+    params_15 = params[:, 15]
+    params_16 = params[:, 16]
+    w3 = x_5 * params_2
+    w5 = _np.cos(x_2)
     w6 = w3 * w5
-    w6 = w0 * w6
-    w7 = x[:, 6]
-    w8 = w7 * w2
+    w6 = 0.5 * w6
+    w8 = x_6 * params_2
     w9 = w8 * w5
-    w9 = w0 * w9
+    w9 = 0.5 * w9
     w6 = w6 + w9
-    o[:, 0] = w6
-    w9 = _np.sin(w4)
+    o0 = w6
+    w9 = _np.sin(x_2)
     w10 = w3 * w9
-    w10 = w0 * w10
+    w10 = 0.5 * w10
     w11 = w8 * w9
-    w0 = w0 * w11
+    w0 = 0.5 * w11
     w10 = w10 + w0
-    o[:, 1] = w10
-    w0 = params[:, 0]
-    w11 = 2.0 * w0
+    o1 = w10
+    w11 = 2.0 * params_0
     w3 = w3 / w11
     w8 = w8 / w11
     w3 = w3 - w8
-    o[:, 2] = w3
-    o[:, 3] = w1
-    o[:, 4] = w7
-    w8 = params[:, 8]
-    w12 = x[:, 7]
-    w13 = x[:, 0]
-    w14 = w12 - w13
+    o2 = w3
+    o3 = x_5
+    o4 = x_6
+    w14 = x_7 - x_0
     w15 = w14 * w5
-    w16 = x[:, 8]
-    w17 = x[:, 1]
-    w18 = w16 - w17
+    w18 = x_8 - x_1
     w19 = w18 * w9
     w15 = w15 + w19
-    w19 = w8 * w15
-    w20 = ref[:, 0]
-    w21 = x[:, 9]
-    w4 = w4 - w21
+    w19 = params_8 * w15
+    w4 = x_2 - x_9
     w22 = _np.cos(w4)
-    w23 = w20 * w22
+    w23 = ref_0 * w22
     w19 = w19 + w23
-    w23 = params[:, 12]
-    w23 = w23 * w19
+    w23 = params_12 * w19
     w23 = w23 * w15
     w15 = w19 * w23
-    w24 = x[:, 10]
-    w25 = _np.cos(w21)
-    w25 = w20 * w25
+    w25 = _np.cos(x_9)
+    w25 = ref_0 * w25
     w6 = w25 - w6
     w26 = w5 * w6
     w27 = w9 * w3
     w28 = w14 * w27
     w26 = w26 - w28
-    w21 = _np.sin(w21)
-    w21 = w20 * w21
+    w21 = _np.sin(x_9)
+    w21 = ref_0 * w21
     w10 = w21 - w10
     w28 = w9 * w10
     w29 = w5 * w3
     w30 = w18 * w29
     w28 = w28 + w30
     w26 = w26 + w28
-    w8 = w8 * w26
-    w26 = ref[:, 2]
-    w28 = w22 * w26
+    w8 = params_8 * w26
+    w28 = w22 * ref_2
     w4 = _np.sin(w4)
-    w30 = ref[:, 1]
-    w31 = w3 - w30
+    w31 = w3 - ref_1
     w32 = w4 * w31
-    w32 = w20 * w32
+    w32 = ref_0 * w32
     w28 = w28 - w32
     w8 = w8 + w28
-    w8 = w24 * w8
+    w8 = x_10 * w8
     w15 = w15 + w8
-    w8 = params[:, 10]
-    w28 = w8 * w4
-    w28 = w30 - w28
-    w32 = params[:, 9]
-    w20 = w32 * w20
+    w28 = params_10 * w4
+    w28 = ref_1 - w28
+    w20 = params_9 * ref_0
     w33 = w18 * w5
     w34 = w14 * w9
     w33 = w33 - w34
     w34 = w20 * w33
     w28 = w28 + w34
-    w34 = params[:, 16]
-    w35 = x[:, 11]
-    w36 = _np.less(w34, w35).astype(float)
+    w36 = _np.less(params_16, x_11).astype(float)
     w36 = _np.logical_not(w36).astype(float)
-    w37 = 1.0
-    w34 = w35 / w34
-    w34 = w37 - w34
+    w34 = x_11 / params_16
+    w34 = 1.0 - w34
     w34 = w34 * w34
-    w38 = params[:, 13]
-    w39 = w38 * w38
+    w39 = params_13 * params_13
     w40 = w28 * w28
     w39 = w39 * w40
     w40 = w4 * w4
     w39 = w39 * w40
-    w40 = w32 * w32
+    w40 = params_9 * params_9
     w39 = w39 / w40
-    w37 = w37 + w39
+    w37 = 1.0 + w39
     w34 = w34 * w37
     w36 = _np.where(w36 != 0, w34, 0.0)
-    w38 = w38 * w28
+    w38 = params_13 * w28
     w38 = w38 * w4
-    w38 = w38 / w32
+    w38 = w38 / params_9
     w36 = w36 - w38
     w38 = w28 * w36
-    w34 = ref[:, 3]
     w22 = w22 * w31
-    w8 = w8 * w22
-    w34 = w34 - w8
-    w26 = w32 * w26
+    w8 = params_10 * w22
+    w34 = ref_3 - w8
+    w26 = params_9 * ref_2
     w33 = w33 * w26
     w10 = w5 * w10
     w18 = w18 * w27
@@ -3099,71 +2981,57 @@ def _closed_loop_rhs_numpy(x, ref, params):
     w20 = w20 * w10
     w33 = w33 + w20
     w34 = w34 + w33
-    w34 = w35 * w34
+    w34 = x_11 * w34
     w38 = w38 + w34
     w34 = w15 + w38
-    w33 = x[:, 16]
-    w20 = w34 * w33
+    w20 = w34 * x_16
     w15 = w15 - w38
-    w38 = x[:, 17]
-    w10 = w15 * w38
+    w10 = w15 * x_17
     w20 = w20 + w10
-    w10 = params[:, 11]
-    w24 = w24 * w19
-    w35 = w35 * w28
+    w24 = x_10 * w19
+    w35 = x_11 * w28
     w28 = w24 + w35
-    w19 = w1 - w28
-    w6 = w10 * w19
+    w19 = x_5 - w28
+    w6 = params_11 * w19
     w20 = w20 - w6
     w24 = w24 - w35
-    w35 = x[:, 18]
-    w6 = w24 * w35
+    w6 = w24 * x_18
     w6 = w6 * w3
     w20 = w20 + w6
-    w6 = x[:, 12]
-    w13 = w13 - w12
-    w12 = w6 * w13
+    w13 = x_0 - x_7
+    w12 = x_12 * w13
     w12 = w12 * w5
     w20 = w20 - w12
-    w17 = w17 - w16
-    w6 = w6 * w17
+    w17 = x_1 - x_8
+    w6 = x_12 * w17
     w6 = w6 * w9
     w20 = w20 - w6
-    w6 = x[:, 13]
-    w6 = w6 * w4
-    w6 = w6 / w32
+    w6 = x_13 * w4
+    w6 = w6 / params_9
     w20 = w20 - w6
-    w6 = params[:, 1]
-    w16 = params[:, 3]
-    w12 = w6 * w16
-    w14 = w12 * w7
+    w12 = params_1 * params_3
+    w14 = w12 * x_6
     w14 = w14 * w3
-    w2 = w2 * w2
+    w2 = params_2 * params_2
     w14 = w14 * w2
     w14 = w14 / w11
     w20 = w20 - w14
-    w14 = params[:, 6]
-    w29 = params[:, 4]
-    w29 = w29 * w2
+    w29 = params_4 * w2
+    w14 = params_6 + w29
+    w18 = params_3 * w2
+    w29 = 0.25 * w18
     w14 = w14 + w29
-    w29 = 0.25
-    w18 = w16 * w2
-    w29 = w29 * w18
-    w14 = w14 + w29
-    w18 = params[:, 7]
-    w18 = w18 * w2
-    w0 = w0 * w0
+    w18 = params_7 * w2
+    w0 = params_0 * params_0
     w27 = 2.0 * w0
     w18 = w18 / w27
     w14 = w14 + w18
-    w27 = params[:, 5]
-    w27 = w27 * w2
-    w26 = 4.0
-    w26 = w26 * w0
+    w27 = params_5 * w2
+    w26 = 4.0 * w0
     w27 = w27 / w26
     w14 = w14 + w27
-    w6 = w6 * w6
-    w16 = w16 * w6
+    w6 = params_1 * params_1
+    w16 = params_3 * w6
     w16 = w16 * w2
     w16 = w16 / w26
     w14 = w14 + w16
@@ -3173,27 +3041,25 @@ def _closed_loop_rhs_numpy(x, ref, params):
     w29 = w29 - w27
     w29 = w29 - w16
     w29 = w29 / w26
-    w38 = w34 * w38
-    w33 = w15 * w33
+    w38 = w34 * x_17
+    w33 = w15 * x_16
     w38 = w38 + w33
-    w7 = w7 - w24
-    w10 = w10 * w7
+    w7 = x_6 - w24
+    w10 = params_11 * w7
     w38 = w38 - w10
-    w10 = x[:, 15]
-    w10 = w10 * w4
-    w10 = w10 / w32
+    w10 = x_15 * w4
+    w10 = w10 / params_9
     w38 = w38 + w10
-    w35 = w28 * w35
+    w35 = w28 * x_18
     w35 = w35 * w3
     w38 = w38 - w35
-    w35 = x[:, 14]
-    w10 = w35 * w13
+    w10 = x_14 * w13
     w10 = w10 * w5
     w38 = w38 - w10
-    w35 = w35 * w17
+    w35 = x_14 * w17
     w35 = w35 * w9
     w38 = w38 - w35
-    w12 = w12 * w1
+    w12 = w12 * x_5
     w12 = w12 * w3
     w12 = w12 * w2
     w12 = w12 / w11
@@ -3208,52 +3074,50 @@ def _closed_loop_rhs_numpy(x, ref, params):
     w29 = w29 * w38
     w20 = w20 - w29
     w20 = w20 / w26
-    o[:, 5] = w20
-    o[:, 6] = w38
-    o[:, 7] = w25
-    o[:, 8] = w21
-    o[:, 9] = w30
-    o[:, 10] = w23
-    o[:, 11] = w36
-    w36 = params[:, 15]
-    w23 = w36 * w19
+    o5 = w20
+    o6 = w38
+    o7 = w25
+    o8 = w21
+    o9 = ref_1
+    o10 = w23
+    o11 = w36
+    w23 = params_15 * w19
     w13 = w13 * w5
     w17 = w17 * w9
     w13 = w13 + w17
     w17 = w23 * w13
-    o[:, 12] = w17
+    o12 = w17
     w23 = w23 * w4
-    w23 = w23 / w32
-    o[:, 13] = w23
-    w36 = w36 * w7
+    w23 = w23 / params_9
+    o13 = w23
+    w36 = params_15 * w7
     w13 = w36 * w13
-    o[:, 14] = w13
+    o14 = w13
     w36 = w36 * w4
-    w36 = w36 / w32
+    w36 = w36 / params_9
     w36 = -w36
-    o[:, 15] = w36
-    w36 = params[:, 14]
-    w34 = w36 * w34
+    o15 = w36
+    w34 = params_14 * w34
     w32 = w34 * w19
-    w15 = w36 * w15
+    w15 = params_14 * w15
     w4 = w15 * w7
     w32 = w32 + w4
     w32 = -w32
-    o[:, 16] = w32
+    o16 = w32
     w34 = w34 * w7
     w15 = w15 * w19
     w34 = w34 + w15
     w34 = -w34
-    o[:, 17] = w34
-    w28 = w36 * w28
+    o17 = w34
+    w28 = params_14 * w28
     w28 = w28 * w3
     w28 = w28 * w7
-    w36 = w36 * w24
+    w36 = params_14 * w24
     w36 = w36 * w3
     w36 = w36 * w19
     w28 = w28 - w36
-    o[:, 18] = w28
-    return o
+    o18 = w28
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18], x.shape[0])
 
 
 def closed_loop_rhs(x, ref, params):
@@ -3269,94 +3133,81 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (19,)
     """
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_rhs", ("x", "ref", "params", ))
-        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 19))
-    x = _as_list(x, 19, "closed_loop_rhs", "x")
-    ref = _as_list(ref, 4, "closed_loop_rhs", "ref")
-    params = _as_list(params, 17, "closed_loop_rhs", "params")
-    return _np.array(_closed_loop_rhs_scalar(x, ref, params))
+    _x = _vec(x, 19)
+    _ref = _vec(ref, 4)
+    _params = _vec(params, 17)
+    if _x is None or _ref is None or _params is None:
+        if _any_batch(x, ref, params):
+            _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_rhs", ("x", "ref", "params", ))
+            return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 19))
+        _x = _as_list(x, 19, "closed_loop_rhs", "x")
+        _ref = _as_list(ref, 4, "closed_loop_rhs", "ref")
+        _params = _as_list(params, 17, "closed_loop_rhs", "params")
+    return _np.array(_closed_loop_rhs_scalar(_x, _ref, _params))
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
-    o = [0.0] * 8
-    w0 = x[7]
-    w1 = x[0]
-    w2 = w0 - w1
-    w3 = x[2]
-    w4 = _m.cos(w3)
+    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
+    ref_0, ref_1, ref_2, ref_3 = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16 = params
+    w2 = x_7 - x_0
+    w4 = _m.cos(x_2)
     w5 = w2 * w4
-    w6 = x[8]
-    w7 = x[1]
-    w8 = w6 - w7
-    w9 = _m.sin(w3)
+    w8 = x_8 - x_1
+    w9 = _m.sin(x_2)
     w10 = w8 * w9
     w5 = w5 + w10
-    o[0] = w5
+    o0 = w5
     w10 = w8 * w4
     w11 = w2 * w9
     w10 = w10 - w11
-    o[1] = w10
-    w11 = x[9]
-    w12 = w11 - w3
-    o[2] = w12
-    w12 = x[10]
-    w13 = params[8]
-    w14 = w13 * w5
-    w15 = ref[0]
-    w3 = w3 - w11
+    o1 = w10
+    w12 = x_9 - x_2
+    o2 = w12
+    w14 = params_8 * w5
+    w3 = x_2 - x_9
     w16 = _m.cos(w3)
-    w17 = w15 * w16
+    w17 = ref_0 * w16
     w14 = w14 + w17
-    w17 = w12 * w14
-    w18 = x[11]
-    w19 = ref[1]
-    w20 = params[10]
+    w17 = x_10 * w14
     w3 = _m.sin(w3)
-    w21 = w20 * w3
-    w21 = w19 - w21
-    w22 = params[9]
-    w23 = w22 * w15
+    w21 = params_10 * w3
+    w21 = ref_1 - w21
+    w23 = params_9 * ref_0
     w24 = w23 * w10
     w21 = w21 + w24
-    w24 = w18 * w21
+    w24 = x_11 * w21
     w25 = w17 + w24
-    o[3] = w25
+    o3 = w25
     w17 = w17 - w24
-    o[4] = w17
-    w24 = params[12]
-    w26 = w24 * w14
+    o4 = w17
+    w26 = params_12 * w14
     w26 = w26 * w5
     w14 = w14 * w26
-    w26 = _m.cos(w11)
-    w26 = w15 * w26
-    w27 = 0.5
-    w28 = x[5]
-    w29 = params[2]
-    w30 = w28 * w29
+    w26 = _m.cos(x_9)
+    w26 = ref_0 * w26
+    w30 = x_5 * params_2
     w31 = w30 * w4
-    w31 = w27 * w31
-    w32 = x[6]
-    w33 = w32 * w29
+    w31 = 0.5 * w31
+    w33 = x_6 * params_2
     w34 = w33 * w4
-    w34 = w27 * w34
+    w34 = 0.5 * w34
     w31 = w31 + w34
     w26 = w26 - w31
     w31 = w4 * w26
-    w34 = params[0]
-    w35 = 2.0 * w34
+    w35 = 2.0 * params_0
     w36 = w30 / w35
     w37 = w33 / w35
     w36 = w36 - w37
     w37 = w9 * w36
     w38 = w2 * w37
     w31 = w31 - w38
-    w11 = _m.sin(w11)
-    w11 = w15 * w11
+    w11 = _m.sin(x_9)
+    w11 = ref_0 * w11
     w30 = w30 * w9
-    w30 = w27 * w30
+    w30 = 0.5 * w30
     w33 = w33 * w9
-    w33 = w27 * w33
+    w33 = 0.5 * w33
     w30 = w30 + w33
     w11 = w11 - w30
     w30 = w9 * w11
@@ -3364,44 +3215,39 @@ def _closed_loop_outputs_scalar(x, ref, params):
     w38 = w8 * w33
     w30 = w30 + w38
     w31 = w31 + w30
-    w13 = w13 * w31
-    w31 = ref[2]
-    w30 = w16 * w31
-    w19 = w36 - w19
+    w13 = params_8 * w31
+    w30 = w16 * ref_2
+    w19 = w36 - ref_1
     w38 = w3 * w19
-    w15 = w15 * w38
+    w15 = ref_0 * w38
     w30 = w30 - w15
     w13 = w13 + w30
-    w13 = w12 * w13
+    w13 = x_10 * w13
     w14 = w14 + w13
-    w13 = params[16]
-    w30 = float(w13 < w18)
+    w30 = float(params_16 < x_11)
     w30 = float(not w30)
-    w15 = 1.0
-    w13 = w18 / w13
-    w13 = w15 - w13
+    w13 = x_11 / params_16
+    w13 = 1.0 - w13
     w13 = w13 * w13
-    w38 = params[13]
-    w39 = w38 * w38
+    w39 = params_13 * params_13
     w40 = w21 * w21
     w39 = w39 * w40
     w40 = w3 * w3
     w39 = w39 * w40
-    w40 = w22 * w22
+    w40 = params_9 * params_9
     w39 = w39 / w40
-    w39 = w15 + w39
+    w39 = 1.0 + w39
     w13 = w13 * w39
     w30 = (w13 if w30 else 0.0)
-    w13 = w38 * w21
+    w13 = params_13 * w21
     w13 = w13 * w3
-    w13 = w13 / w22
+    w13 = w13 / params_9
     w30 = w30 - w13
     w21 = w21 * w30
-    w30 = ref[3]
     w19 = w16 * w19
-    w20 = w20 * w19
-    w30 = w30 - w20
-    w31 = w22 * w31
+    w20 = params_10 * w19
+    w30 = ref_3 - w20
+    w31 = params_9 * ref_2
     w31 = w10 * w31
     w11 = w4 * w11
     w8 = w8 * w37
@@ -3413,141 +3259,122 @@ def _closed_loop_outputs_scalar(x, ref, params):
     w23 = w23 * w11
     w31 = w31 + w23
     w30 = w30 + w31
-    w30 = w18 * w30
+    w30 = x_11 * w30
     w21 = w21 + w30
     w30 = w14 + w21
-    w31 = x[16]
-    w23 = w30 * w31
+    w23 = w30 * x_16
     w14 = w14 - w21
-    w21 = x[17]
-    w11 = w14 * w21
+    w11 = w14 * x_17
     w23 = w23 + w11
-    w11 = params[11]
-    w28 = w28 - w25
-    w26 = w11 * w28
+    w28 = x_5 - w25
+    w26 = params_11 * w28
     w23 = w23 - w26
-    w26 = x[18]
-    w2 = w17 * w26
+    w2 = w17 * x_18
     w2 = w2 * w36
     w23 = w23 + w2
-    w2 = x[12]
-    w1 = w1 - w0
-    w0 = w2 * w1
+    w1 = x_0 - x_7
+    w0 = x_12 * w1
     w0 = w0 * w4
     w23 = w23 - w0
-    w7 = w7 - w6
-    w6 = w2 * w7
+    w7 = x_1 - x_8
+    w6 = x_12 * w7
     w6 = w6 * w9
     w23 = w23 - w6
-    w6 = x[13]
-    w0 = w6 * w3
-    w0 = w0 / w22
+    w0 = x_13 * w3
+    w0 = w0 / params_9
     w23 = w23 - w0
-    o[5] = w23
-    w30 = w30 * w21
-    w14 = w14 * w31
+    o5 = w23
+    w30 = w30 * x_17
+    w14 = w14 * x_16
     w30 = w30 + w14
-    w32 = w32 - w17
-    w11 = w11 * w32
+    w32 = x_6 - w17
+    w11 = params_11 * w32
     w30 = w30 - w11
-    w11 = x[15]
-    w3 = w11 * w3
-    w3 = w3 / w22
+    w3 = x_15 * w3
+    w3 = w3 / params_9
     w30 = w30 + w3
-    w25 = w25 * w26
+    w25 = w25 * x_18
     w25 = w25 * w36
     w30 = w30 - w25
-    w25 = x[14]
-    w1 = w25 * w1
+    w1 = x_14 * w1
     w1 = w1 * w4
     w30 = w30 - w1
-    w7 = w25 * w7
+    w7 = x_14 * w7
     w7 = w7 * w9
     w30 = w30 - w7
-    o[6] = w30
+    o6 = w30
     w5 = w5 * w5
-    w5 = w27 * w5
+    w5 = 0.5 * w5
     w10 = w10 * w10
-    w10 = w27 * w10
+    w10 = 0.5 * w10
     w5 = w5 + w10
-    w15 = w15 - w16
-    w15 = w15 / w22
+    w15 = 1.0 - w16
+    w15 = w15 / params_9
     w5 = w5 + w15
-    w15 = params[5]
-    w22 = w29 * w29
-    w16 = w15 * w22
-    w10 = params[7]
-    w30 = 2.0 * w10
+    w22 = params_2 * params_2
+    w16 = params_5 * w22
+    w30 = 2.0 * params_7
     w30 = w30 * w22
     w30 = w16 + w30
-    w7 = 4.0
-    w9 = params[6]
-    w1 = w7 * w9
-    w4 = w34 * w34
+    w1 = 4.0 * params_6
+    w4 = params_0 * params_0
     w1 = w1 * w4
     w30 = w30 + w1
-    w1 = params[3]
-    w36 = w1 * w4
+    w36 = params_3 * w4
     w3 = w36 * w22
     w30 = w30 + w3
-    w3 = params[1]
-    w17 = w3 * w3
-    w17 = w1 * w17
+    w17 = params_1 * params_1
+    w17 = params_3 * w17
     w14 = w17 * w22
     w30 = w30 + w14
-    w23 = params[4]
-    w0 = w7 * w23
+    w0 = 4.0 * params_4
     w0 = w0 * w4
     w0 = w0 * w22
     w30 = w30 + w0
-    w7 = w7 * w4
+    w7 = 4.0 * w4
     w30 = w30 / w7
-    w31 = w31 - w30
+    w31 = x_16 - w30
     w31 = w31 * w31
-    w30 = -2.0
-    w30 = w30 * w10
-    w30 = w30 - w15
+    w30 = (-2.0) * params_7
+    w30 = w30 - params_5
     w30 = w30 + w36
     w30 = w30 - w17
     w30 = w22 * w30
     w30 = w30 / w7
-    w21 = w21 - w30
+    w21 = x_17 - w30
     w21 = w21 * w21
     w31 = w31 + w21
-    w3 = w3 * w1
+    w3 = params_1 * params_3
     w3 = w3 * w22
     w3 = w3 / w35
-    w26 = w26 - w3
+    w26 = x_18 - w3
     w26 = w26 * w26
     w31 = w31 + w26
-    w26 = params[14]
-    w26 = 2.0 * w26
+    w26 = 2.0 * params_14
     w31 = w31 / w26
     w5 = w5 + w31
-    w31 = w27 * w29
-    w2 = w2 - w31
+    w31 = 0.5 * params_2
+    w2 = x_12 - w31
     w2 = w2 * w2
-    w26 = w29 / w35
-    w6 = w6 - w26
+    w26 = params_2 / w35
+    w6 = x_13 - w26
     w6 = w6 * w6
     w2 = w2 + w6
-    w25 = w25 - w31
+    w25 = x_14 - w31
     w25 = w25 * w25
     w2 = w2 + w25
-    w11 = w11 - w26
+    w11 = x_15 - w26
     w11 = w11 * w11
     w2 = w2 + w11
-    w11 = params[15]
-    w11 = 2.0 * w11
+    w11 = 2.0 * params_15
     w2 = w2 / w11
     w5 = w5 + w2
-    w23 = w23 * w22
+    w23 = params_4 * w22
+    w9 = params_6 + w23
+    w1 = params_3 * w22
+    w23 = 0.25 * w1
     w9 = w9 + w23
-    w23 = 0.25
-    w1 = w1 * w22
-    w23 = w23 * w1
-    w9 = w9 + w23
-    w10 = w10 * w22
+    w10 = params_7 * w22
     w4 = 2.0 * w4
     w10 = w10 / w4
     w9 = w9 + w10
@@ -3562,111 +3389,129 @@ def _closed_loop_outputs_scalar(x, ref, params):
     w14 = w32 * w23
     w7 = w7 + w14
     w7 = w28 * w7
-    w7 = w27 * w7
+    w7 = 0.5 * w7
     w5 = w5 + w7
     w28 = w28 * w23
     w9 = w32 * w9
     w28 = w28 + w9
     w32 = w32 * w28
-    w27 = w27 * w32
+    w27 = 0.5 * w32
     w5 = w5 + w27
-    w27 = 1.0 / w29
-    w12 = w12 - w27
+    w27 = 1.0 / params_2
+    w12 = x_10 - w27
     w12 = w12 * w12
-    w12 = w29 * w12
-    w24 = 2.0 * w24
+    w12 = params_2 * w12
+    w24 = 2.0 * params_12
     w12 = w12 / w24
     w5 = w5 + w12
-    w34 = w34 / w29
-    w18 = w18 - w34
+    w34 = params_0 / params_2
+    w18 = x_11 - w34
     w18 = w18 * w18
-    w29 = w29 * w18
-    w35 = w35 * w38
+    w29 = params_2 * w18
+    w35 = w35 * params_13
     w29 = w29 / w35
     w5 = w5 + w29
-    o[7] = w5
-    return o
+    o7 = w5
+    return [o0, o1, o2, o3, o4, o5, o6, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    o = _np.empty((x.shape[0], 8))
-    w0 = x[:, 7]
-    w1 = x[:, 0]
-    w2 = w0 - w1
-    w3 = x[:, 2]
-    w4 = _np.cos(w3)
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    x_10 = x[:, 10]
+    x_11 = x[:, 11]
+    x_12 = x[:, 12]
+    x_13 = x[:, 13]
+    x_14 = x[:, 14]
+    x_15 = x[:, 15]
+    x_16 = x[:, 16]
+    x_17 = x[:, 17]
+    x_18 = x[:, 18]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    ref_2 = ref[:, 2]
+    ref_3 = ref[:, 3]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    params_7 = params[:, 7]
+    params_8 = params[:, 8]
+    params_9 = params[:, 9]
+    params_10 = params[:, 10]
+    params_11 = params[:, 11]
+    params_12 = params[:, 12]
+    params_13 = params[:, 13]
+    params_14 = params[:, 14]
+    params_15 = params[:, 15]
+    params_16 = params[:, 16]
+    w2 = x_7 - x_0
+    w4 = _np.cos(x_2)
     w5 = w2 * w4
-    w6 = x[:, 8]
-    w7 = x[:, 1]
-    w8 = w6 - w7
-    w9 = _np.sin(w3)
+    w8 = x_8 - x_1
+    w9 = _np.sin(x_2)
     w10 = w8 * w9
     w5 = w5 + w10
-    o[:, 0] = w5
+    o0 = w5
     w10 = w8 * w4
     w11 = w2 * w9
     w10 = w10 - w11
-    o[:, 1] = w10
-    w11 = x[:, 9]
-    w12 = w11 - w3
-    o[:, 2] = w12
-    w12 = x[:, 10]
-    w13 = params[:, 8]
-    w14 = w13 * w5
-    w15 = ref[:, 0]
-    w3 = w3 - w11
+    o1 = w10
+    w12 = x_9 - x_2
+    o2 = w12
+    w14 = params_8 * w5
+    w3 = x_2 - x_9
     w16 = _np.cos(w3)
-    w17 = w15 * w16
+    w17 = ref_0 * w16
     w14 = w14 + w17
-    w17 = w12 * w14
-    w18 = x[:, 11]
-    w19 = ref[:, 1]
-    w20 = params[:, 10]
+    w17 = x_10 * w14
     w3 = _np.sin(w3)
-    w21 = w20 * w3
-    w21 = w19 - w21
-    w22 = params[:, 9]
-    w23 = w22 * w15
+    w21 = params_10 * w3
+    w21 = ref_1 - w21
+    w23 = params_9 * ref_0
     w24 = w23 * w10
     w21 = w21 + w24
-    w24 = w18 * w21
+    w24 = x_11 * w21
     w25 = w17 + w24
-    o[:, 3] = w25
+    o3 = w25
     w17 = w17 - w24
-    o[:, 4] = w17
-    w24 = params[:, 12]
-    w26 = w24 * w14
+    o4 = w17
+    w26 = params_12 * w14
     w26 = w26 * w5
     w14 = w14 * w26
-    w26 = _np.cos(w11)
-    w26 = w15 * w26
-    w27 = 0.5
-    w28 = x[:, 5]
-    w29 = params[:, 2]
-    w30 = w28 * w29
+    w26 = _np.cos(x_9)
+    w26 = ref_0 * w26
+    w30 = x_5 * params_2
     w31 = w30 * w4
-    w31 = w27 * w31
-    w32 = x[:, 6]
-    w33 = w32 * w29
+    w31 = 0.5 * w31
+    w33 = x_6 * params_2
     w34 = w33 * w4
-    w34 = w27 * w34
+    w34 = 0.5 * w34
     w31 = w31 + w34
     w26 = w26 - w31
     w31 = w4 * w26
-    w34 = params[:, 0]
-    w35 = 2.0 * w34
+    w35 = 2.0 * params_0
     w36 = w30 / w35
     w37 = w33 / w35
     w36 = w36 - w37
     w37 = w9 * w36
     w38 = w2 * w37
     w31 = w31 - w38
-    w11 = _np.sin(w11)
-    w11 = w15 * w11
+    w11 = _np.sin(x_9)
+    w11 = ref_0 * w11
     w30 = w30 * w9
-    w30 = w27 * w30
+    w30 = 0.5 * w30
     w33 = w33 * w9
-    w33 = w27 * w33
+    w33 = 0.5 * w33
     w30 = w30 + w33
     w11 = w11 - w30
     w30 = w9 * w11
@@ -3674,44 +3519,39 @@ def _closed_loop_outputs_numpy(x, ref, params):
     w38 = w8 * w33
     w30 = w30 + w38
     w31 = w31 + w30
-    w13 = w13 * w31
-    w31 = ref[:, 2]
-    w30 = w16 * w31
-    w19 = w36 - w19
+    w13 = params_8 * w31
+    w30 = w16 * ref_2
+    w19 = w36 - ref_1
     w38 = w3 * w19
-    w15 = w15 * w38
+    w15 = ref_0 * w38
     w30 = w30 - w15
     w13 = w13 + w30
-    w13 = w12 * w13
+    w13 = x_10 * w13
     w14 = w14 + w13
-    w13 = params[:, 16]
-    w30 = _np.less(w13, w18).astype(float)
+    w30 = _np.less(params_16, x_11).astype(float)
     w30 = _np.logical_not(w30).astype(float)
-    w15 = 1.0
-    w13 = w18 / w13
-    w13 = w15 - w13
+    w13 = x_11 / params_16
+    w13 = 1.0 - w13
     w13 = w13 * w13
-    w38 = params[:, 13]
-    w39 = w38 * w38
+    w39 = params_13 * params_13
     w40 = w21 * w21
     w39 = w39 * w40
     w40 = w3 * w3
     w39 = w39 * w40
-    w40 = w22 * w22
+    w40 = params_9 * params_9
     w39 = w39 / w40
-    w39 = w15 + w39
+    w39 = 1.0 + w39
     w13 = w13 * w39
     w30 = _np.where(w30 != 0, w13, 0.0)
-    w13 = w38 * w21
+    w13 = params_13 * w21
     w13 = w13 * w3
-    w13 = w13 / w22
+    w13 = w13 / params_9
     w30 = w30 - w13
     w21 = w21 * w30
-    w30 = ref[:, 3]
     w19 = w16 * w19
-    w20 = w20 * w19
-    w30 = w30 - w20
-    w31 = w22 * w31
+    w20 = params_10 * w19
+    w30 = ref_3 - w20
+    w31 = params_9 * ref_2
     w31 = w10 * w31
     w11 = w4 * w11
     w8 = w8 * w37
@@ -3723,141 +3563,122 @@ def _closed_loop_outputs_numpy(x, ref, params):
     w23 = w23 * w11
     w31 = w31 + w23
     w30 = w30 + w31
-    w30 = w18 * w30
+    w30 = x_11 * w30
     w21 = w21 + w30
     w30 = w14 + w21
-    w31 = x[:, 16]
-    w23 = w30 * w31
+    w23 = w30 * x_16
     w14 = w14 - w21
-    w21 = x[:, 17]
-    w11 = w14 * w21
+    w11 = w14 * x_17
     w23 = w23 + w11
-    w11 = params[:, 11]
-    w28 = w28 - w25
-    w26 = w11 * w28
+    w28 = x_5 - w25
+    w26 = params_11 * w28
     w23 = w23 - w26
-    w26 = x[:, 18]
-    w2 = w17 * w26
+    w2 = w17 * x_18
     w2 = w2 * w36
     w23 = w23 + w2
-    w2 = x[:, 12]
-    w1 = w1 - w0
-    w0 = w2 * w1
+    w1 = x_0 - x_7
+    w0 = x_12 * w1
     w0 = w0 * w4
     w23 = w23 - w0
-    w7 = w7 - w6
-    w6 = w2 * w7
+    w7 = x_1 - x_8
+    w6 = x_12 * w7
     w6 = w6 * w9
     w23 = w23 - w6
-    w6 = x[:, 13]
-    w0 = w6 * w3
-    w0 = w0 / w22
+    w0 = x_13 * w3
+    w0 = w0 / params_9
     w23 = w23 - w0
-    o[:, 5] = w23
-    w30 = w30 * w21
-    w14 = w14 * w31
+    o5 = w23
+    w30 = w30 * x_17
+    w14 = w14 * x_16
     w30 = w30 + w14
-    w32 = w32 - w17
-    w11 = w11 * w32
+    w32 = x_6 - w17
+    w11 = params_11 * w32
     w30 = w30 - w11
-    w11 = x[:, 15]
-    w3 = w11 * w3
-    w3 = w3 / w22
+    w3 = x_15 * w3
+    w3 = w3 / params_9
     w30 = w30 + w3
-    w25 = w25 * w26
+    w25 = w25 * x_18
     w25 = w25 * w36
     w30 = w30 - w25
-    w25 = x[:, 14]
-    w1 = w25 * w1
+    w1 = x_14 * w1
     w1 = w1 * w4
     w30 = w30 - w1
-    w7 = w25 * w7
+    w7 = x_14 * w7
     w7 = w7 * w9
     w30 = w30 - w7
-    o[:, 6] = w30
+    o6 = w30
     w5 = w5 * w5
-    w5 = w27 * w5
+    w5 = 0.5 * w5
     w10 = w10 * w10
-    w10 = w27 * w10
+    w10 = 0.5 * w10
     w5 = w5 + w10
-    w15 = w15 - w16
-    w15 = w15 / w22
+    w15 = 1.0 - w16
+    w15 = w15 / params_9
     w5 = w5 + w15
-    w15 = params[:, 5]
-    w22 = w29 * w29
-    w16 = w15 * w22
-    w10 = params[:, 7]
-    w30 = 2.0 * w10
+    w22 = params_2 * params_2
+    w16 = params_5 * w22
+    w30 = 2.0 * params_7
     w30 = w30 * w22
     w30 = w16 + w30
-    w7 = 4.0
-    w9 = params[:, 6]
-    w1 = w7 * w9
-    w4 = w34 * w34
+    w1 = 4.0 * params_6
+    w4 = params_0 * params_0
     w1 = w1 * w4
     w30 = w30 + w1
-    w1 = params[:, 3]
-    w36 = w1 * w4
+    w36 = params_3 * w4
     w3 = w36 * w22
     w30 = w30 + w3
-    w3 = params[:, 1]
-    w17 = w3 * w3
-    w17 = w1 * w17
+    w17 = params_1 * params_1
+    w17 = params_3 * w17
     w14 = w17 * w22
     w30 = w30 + w14
-    w23 = params[:, 4]
-    w0 = w7 * w23
+    w0 = 4.0 * params_4
     w0 = w0 * w4
     w0 = w0 * w22
     w30 = w30 + w0
-    w7 = w7 * w4
+    w7 = 4.0 * w4
     w30 = w30 / w7
-    w31 = w31 - w30
+    w31 = x_16 - w30
     w31 = w31 * w31
-    w30 = -2.0
-    w30 = w30 * w10
-    w30 = w30 - w15
+    w30 = (-2.0) * params_7
+    w30 = w30 - params_5
     w30 = w30 + w36
     w30 = w30 - w17
     w30 = w22 * w30
     w30 = w30 / w7
-    w21 = w21 - w30
+    w21 = x_17 - w30
     w21 = w21 * w21
     w31 = w31 + w21
-    w3 = w3 * w1
+    w3 = params_1 * params_3
     w3 = w3 * w22
     w3 = w3 / w35
-    w26 = w26 - w3
+    w26 = x_18 - w3
     w26 = w26 * w26
     w31 = w31 + w26
-    w26 = params[:, 14]
-    w26 = 2.0 * w26
+    w26 = 2.0 * params_14
     w31 = w31 / w26
     w5 = w5 + w31
-    w31 = w27 * w29
-    w2 = w2 - w31
+    w31 = 0.5 * params_2
+    w2 = x_12 - w31
     w2 = w2 * w2
-    w26 = w29 / w35
-    w6 = w6 - w26
+    w26 = params_2 / w35
+    w6 = x_13 - w26
     w6 = w6 * w6
     w2 = w2 + w6
-    w25 = w25 - w31
+    w25 = x_14 - w31
     w25 = w25 * w25
     w2 = w2 + w25
-    w11 = w11 - w26
+    w11 = x_15 - w26
     w11 = w11 * w11
     w2 = w2 + w11
-    w11 = params[:, 15]
-    w11 = 2.0 * w11
+    w11 = 2.0 * params_15
     w2 = w2 / w11
     w5 = w5 + w2
-    w23 = w23 * w22
+    w23 = params_4 * w22
+    w9 = params_6 + w23
+    w1 = params_3 * w22
+    w23 = 0.25 * w1
     w9 = w9 + w23
-    w23 = 0.25
-    w1 = w1 * w22
-    w23 = w23 * w1
-    w9 = w9 + w23
-    w10 = w10 * w22
+    w10 = params_7 * w22
     w4 = 2.0 * w4
     w10 = w10 / w4
     w9 = w9 + w10
@@ -3872,30 +3693,30 @@ def _closed_loop_outputs_numpy(x, ref, params):
     w14 = w32 * w23
     w7 = w7 + w14
     w7 = w28 * w7
-    w7 = w27 * w7
+    w7 = 0.5 * w7
     w5 = w5 + w7
     w28 = w28 * w23
     w9 = w32 * w9
     w28 = w28 + w9
     w32 = w32 * w28
-    w27 = w27 * w32
+    w27 = 0.5 * w32
     w5 = w5 + w27
-    w27 = 1.0 / w29
-    w12 = w12 - w27
+    w27 = 1.0 / params_2
+    w12 = x_10 - w27
     w12 = w12 * w12
-    w12 = w29 * w12
-    w24 = 2.0 * w24
+    w12 = params_2 * w12
+    w24 = 2.0 * params_12
     w12 = w12 / w24
     w5 = w5 + w12
-    w34 = w34 / w29
-    w18 = w18 - w34
+    w34 = params_0 / params_2
+    w18 = x_11 - w34
     w18 = w18 * w18
-    w29 = w29 * w18
-    w35 = w35 * w38
+    w29 = params_2 * w18
+    w35 = w35 * params_13
     w29 = w29 / w35
     w5 = w5 + w29
-    o[:, 7] = w5
-    return o
+    o7 = w5
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7], x.shape[0])
 
 
 def closed_loop_outputs(x, ref, params):
@@ -3911,151 +3732,121 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_outputs", ("x", "ref", "params", ))
-        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-    x = _as_list(x, 19, "closed_loop_outputs", "x")
-    ref = _as_list(ref, 4, "closed_loop_outputs", "ref")
-    params = _as_list(params, 17, "closed_loop_outputs", "params")
-    return _np.array(_closed_loop_outputs_scalar(x, ref, params))
+    _x = _vec(x, 19)
+    _ref = _vec(ref, 4)
+    _params = _vec(params, 17)
+    if _x is None or _ref is None or _params is None:
+        if _any_batch(x, ref, params):
+            _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_outputs", ("x", "ref", "params", ))
+            return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
+        _x = _as_list(x, 19, "closed_loop_outputs", "x")
+        _ref = _as_list(ref, 4, "closed_loop_outputs", "ref")
+        _params = _as_list(params, 17, "closed_loop_outputs", "params")
+    return _np.array(_closed_loop_outputs_scalar(_x, _ref, _params))
 
 
 def _V2_scalar(x, ref, params):
-    o = [0.0] * 1
-    w0 = 0.5
-    w1 = x[7]
-    w2 = x[0]
-    w1 = w1 - w2
-    w2 = x[2]
-    w3 = _m.cos(w2)
+    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
+    ref_0, ref_1, _, _ = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, _, params_12, params_13, params_14, params_15, _ = params
+    w1 = x_7 - x_0
+    w3 = _m.cos(x_2)
     w4 = w1 * w3
-    w5 = x[8]
-    w6 = x[1]
-    w5 = w5 - w6
-    w6 = _m.sin(w2)
+    w5 = x_8 - x_1
+    w6 = _m.sin(x_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w7 = w4 * w4
-    w7 = w0 * w7
+    w7 = 0.5 * w7
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w1 = w5 * w5
-    w1 = w0 * w1
+    w1 = 0.5 * w1
     w7 = w7 + w1
-    w1 = 1.0
-    w6 = x[9]
-    w2 = w2 - w6
+    w2 = x_2 - x_9
     w6 = _m.cos(w2)
-    w1 = w1 - w6
-    w3 = params[9]
-    w1 = w1 / w3
+    w1 = 1.0 - w6
+    w1 = w1 / params_9
     w7 = w7 + w1
-    w1 = x[16]
-    w8 = params[5]
-    w9 = params[2]
-    w10 = w9 * w9
-    w11 = w8 * w10
-    w12 = params[7]
-    w13 = 2.0 * w12
+    w10 = params_2 * params_2
+    w11 = params_5 * w10
+    w13 = 2.0 * params_7
     w13 = w13 * w10
     w13 = w11 + w13
-    w14 = 4.0
-    w15 = params[6]
-    w16 = w14 * w15
-    w17 = params[0]
-    w18 = w17 * w17
+    w16 = 4.0 * params_6
+    w18 = params_0 * params_0
     w16 = w16 * w18
     w13 = w13 + w16
-    w16 = params[3]
-    w19 = w16 * w18
+    w19 = params_3 * w18
     w20 = w19 * w10
     w13 = w13 + w20
-    w20 = params[1]
-    w21 = w20 * w20
-    w21 = w16 * w21
+    w21 = params_1 * params_1
+    w21 = params_3 * w21
     w22 = w21 * w10
     w13 = w13 + w22
-    w23 = params[4]
-    w24 = w14 * w23
+    w24 = 4.0 * params_4
     w24 = w24 * w18
     w24 = w24 * w10
     w13 = w13 + w24
-    w14 = w14 * w18
+    w14 = 4.0 * w18
     w13 = w13 / w14
-    w1 = w1 - w13
+    w1 = x_16 - w13
     w1 = w1 * w1
-    w13 = x[17]
-    w24 = -2.0
-    w24 = w24 * w12
-    w24 = w24 - w8
+    w24 = (-2.0) * params_7
+    w24 = w24 - params_5
     w24 = w24 + w19
     w24 = w24 - w21
     w24 = w10 * w24
     w24 = w24 / w14
-    w13 = w13 - w24
+    w13 = x_17 - w24
     w13 = w13 * w13
     w1 = w1 + w13
-    w13 = x[18]
-    w20 = w20 * w16
+    w20 = params_1 * params_3
     w20 = w20 * w10
-    w24 = 2.0 * w17
+    w24 = 2.0 * params_0
     w20 = w20 / w24
-    w13 = w13 - w20
+    w13 = x_18 - w20
     w13 = w13 * w13
     w1 = w1 + w13
-    w13 = params[14]
-    w13 = 2.0 * w13
+    w13 = 2.0 * params_14
     w1 = w1 / w13
     w7 = w7 + w1
-    w1 = x[12]
-    w13 = w0 * w9
-    w1 = w1 - w13
+    w13 = 0.5 * params_2
+    w1 = x_12 - w13
     w1 = w1 * w1
-    w20 = x[13]
-    w21 = w9 / w24
-    w20 = w20 - w21
+    w21 = params_2 / w24
+    w20 = x_13 - w21
     w20 = w20 * w20
     w1 = w1 + w20
-    w20 = x[14]
-    w20 = w20 - w13
+    w20 = x_14 - w13
     w20 = w20 * w20
     w1 = w1 + w20
-    w20 = x[15]
-    w20 = w20 - w21
+    w20 = x_15 - w21
     w20 = w20 * w20
     w1 = w1 + w20
-    w20 = params[15]
-    w20 = 2.0 * w20
+    w20 = 2.0 * params_15
     w1 = w1 / w20
     w7 = w7 + w1
-    w1 = x[5]
-    w20 = x[10]
-    w21 = params[8]
-    w21 = w21 * w4
-    w4 = ref[0]
-    w6 = w4 * w6
+    w21 = params_8 * w4
+    w6 = ref_0 * w6
     w21 = w21 + w6
-    w21 = w20 * w21
-    w6 = x[11]
-    w13 = ref[1]
-    w19 = params[10]
+    w21 = x_10 * w21
     w2 = _m.sin(w2)
-    w19 = w19 * w2
-    w13 = w13 - w19
-    w3 = w3 * w4
+    w19 = params_10 * w2
+    w13 = ref_1 - w19
+    w3 = params_9 * ref_0
     w3 = w3 * w5
     w13 = w13 + w3
-    w13 = w6 * w13
+    w13 = x_11 * w13
     w3 = w21 + w13
-    w1 = w1 - w3
-    w23 = w23 * w10
+    w1 = x_5 - w3
+    w23 = params_4 * w10
+    w15 = params_6 + w23
+    w16 = params_3 * w10
+    w23 = 0.25 * w16
     w15 = w15 + w23
-    w23 = 0.25
-    w16 = w16 * w10
-    w23 = w23 * w16
-    w15 = w15 + w23
-    w12 = w12 * w10
+    w12 = params_7 * w10
     w18 = 2.0 * w18
     w12 = w12 / w18
     w15 = w15 + w12
@@ -4064,179 +3855,173 @@ def _V2_scalar(x, ref, params):
     w22 = w22 / w14
     w15 = w15 + w22
     w14 = w1 * w15
-    w18 = x[6]
     w21 = w21 - w13
-    w18 = w18 - w21
+    w18 = x_6 - w21
     w23 = w23 - w12
     w23 = w23 - w11
     w23 = w23 - w22
     w22 = w18 * w23
     w14 = w14 + w22
     w14 = w1 * w14
-    w14 = w0 * w14
+    w14 = 0.5 * w14
     w7 = w7 + w14
     w1 = w1 * w23
     w15 = w18 * w15
     w1 = w1 + w15
     w18 = w18 * w1
-    w0 = w0 * w18
+    w0 = 0.5 * w18
     w7 = w7 + w0
-    w0 = 1.0 / w9
-    w20 = w20 - w0
+    w0 = 1.0 / params_2
+    w20 = x_10 - w0
     w20 = w20 * w20
-    w20 = w9 * w20
-    w0 = params[12]
-    w0 = 2.0 * w0
+    w20 = params_2 * w20
+    w0 = 2.0 * params_12
     w20 = w20 / w0
     w7 = w7 + w20
-    w17 = w17 / w9
-    w6 = w6 - w17
+    w17 = params_0 / params_2
+    w6 = x_11 - w17
     w6 = w6 * w6
-    w9 = w9 * w6
-    w6 = params[13]
-    w24 = w24 * w6
+    w9 = params_2 * w6
+    w24 = w24 * params_13
     w9 = w9 / w24
     w7 = w7 + w9
-    o[0] = w7
-    return o
+    o0 = w7
+    return [o0]
 
 
 def _V2_numpy(x, ref, params):
-    o = _np.empty((x.shape[0], 1))
-    w0 = 0.5
-    w1 = x[:, 7]
-    w2 = x[:, 0]
-    w1 = w1 - w2
-    w2 = x[:, 2]
-    w3 = _np.cos(w2)
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    x_10 = x[:, 10]
+    x_11 = x[:, 11]
+    x_12 = x[:, 12]
+    x_13 = x[:, 13]
+    x_14 = x[:, 14]
+    x_15 = x[:, 15]
+    x_16 = x[:, 16]
+    x_17 = x[:, 17]
+    x_18 = x[:, 18]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    params_7 = params[:, 7]
+    params_8 = params[:, 8]
+    params_9 = params[:, 9]
+    params_10 = params[:, 10]
+    params_12 = params[:, 12]
+    params_13 = params[:, 13]
+    params_14 = params[:, 14]
+    params_15 = params[:, 15]
+    w1 = x_7 - x_0
+    w3 = _np.cos(x_2)
     w4 = w1 * w3
-    w5 = x[:, 8]
-    w6 = x[:, 1]
-    w5 = w5 - w6
-    w6 = _np.sin(w2)
+    w5 = x_8 - x_1
+    w6 = _np.sin(x_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w7 = w4 * w4
-    w7 = w0 * w7
+    w7 = 0.5 * w7
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w1 = w5 * w5
-    w1 = w0 * w1
+    w1 = 0.5 * w1
     w7 = w7 + w1
-    w1 = 1.0
-    w6 = x[:, 9]
-    w2 = w2 - w6
+    w2 = x_2 - x_9
     w6 = _np.cos(w2)
-    w1 = w1 - w6
-    w3 = params[:, 9]
-    w1 = w1 / w3
+    w1 = 1.0 - w6
+    w1 = w1 / params_9
     w7 = w7 + w1
-    w1 = x[:, 16]
-    w8 = params[:, 5]
-    w9 = params[:, 2]
-    w10 = w9 * w9
-    w11 = w8 * w10
-    w12 = params[:, 7]
-    w13 = 2.0 * w12
+    w10 = params_2 * params_2
+    w11 = params_5 * w10
+    w13 = 2.0 * params_7
     w13 = w13 * w10
     w13 = w11 + w13
-    w14 = 4.0
-    w15 = params[:, 6]
-    w16 = w14 * w15
-    w17 = params[:, 0]
-    w18 = w17 * w17
+    w16 = 4.0 * params_6
+    w18 = params_0 * params_0
     w16 = w16 * w18
     w13 = w13 + w16
-    w16 = params[:, 3]
-    w19 = w16 * w18
+    w19 = params_3 * w18
     w20 = w19 * w10
     w13 = w13 + w20
-    w20 = params[:, 1]
-    w21 = w20 * w20
-    w21 = w16 * w21
+    w21 = params_1 * params_1
+    w21 = params_3 * w21
     w22 = w21 * w10
     w13 = w13 + w22
-    w23 = params[:, 4]
-    w24 = w14 * w23
+    w24 = 4.0 * params_4
     w24 = w24 * w18
     w24 = w24 * w10
     w13 = w13 + w24
-    w14 = w14 * w18
+    w14 = 4.0 * w18
     w13 = w13 / w14
-    w1 = w1 - w13
+    w1 = x_16 - w13
     w1 = w1 * w1
-    w13 = x[:, 17]
-    w24 = -2.0
-    w24 = w24 * w12
-    w24 = w24 - w8
+    w24 = (-2.0) * params_7
+    w24 = w24 - params_5
     w24 = w24 + w19
     w24 = w24 - w21
     w24 = w10 * w24
     w24 = w24 / w14
-    w13 = w13 - w24
+    w13 = x_17 - w24
     w13 = w13 * w13
     w1 = w1 + w13
-    w13 = x[:, 18]
-    w20 = w20 * w16
+    w20 = params_1 * params_3
     w20 = w20 * w10
-    w24 = 2.0 * w17
+    w24 = 2.0 * params_0
     w20 = w20 / w24
-    w13 = w13 - w20
+    w13 = x_18 - w20
     w13 = w13 * w13
     w1 = w1 + w13
-    w13 = params[:, 14]
-    w13 = 2.0 * w13
+    w13 = 2.0 * params_14
     w1 = w1 / w13
     w7 = w7 + w1
-    w1 = x[:, 12]
-    w13 = w0 * w9
-    w1 = w1 - w13
+    w13 = 0.5 * params_2
+    w1 = x_12 - w13
     w1 = w1 * w1
-    w20 = x[:, 13]
-    w21 = w9 / w24
-    w20 = w20 - w21
+    w21 = params_2 / w24
+    w20 = x_13 - w21
     w20 = w20 * w20
     w1 = w1 + w20
-    w20 = x[:, 14]
-    w20 = w20 - w13
+    w20 = x_14 - w13
     w20 = w20 * w20
     w1 = w1 + w20
-    w20 = x[:, 15]
-    w20 = w20 - w21
+    w20 = x_15 - w21
     w20 = w20 * w20
     w1 = w1 + w20
-    w20 = params[:, 15]
-    w20 = 2.0 * w20
+    w20 = 2.0 * params_15
     w1 = w1 / w20
     w7 = w7 + w1
-    w1 = x[:, 5]
-    w20 = x[:, 10]
-    w21 = params[:, 8]
-    w21 = w21 * w4
-    w4 = ref[:, 0]
-    w6 = w4 * w6
+    w21 = params_8 * w4
+    w6 = ref_0 * w6
     w21 = w21 + w6
-    w21 = w20 * w21
-    w6 = x[:, 11]
-    w13 = ref[:, 1]
-    w19 = params[:, 10]
+    w21 = x_10 * w21
     w2 = _np.sin(w2)
-    w19 = w19 * w2
-    w13 = w13 - w19
-    w3 = w3 * w4
+    w19 = params_10 * w2
+    w13 = ref_1 - w19
+    w3 = params_9 * ref_0
     w3 = w3 * w5
     w13 = w13 + w3
-    w13 = w6 * w13
+    w13 = x_11 * w13
     w3 = w21 + w13
-    w1 = w1 - w3
-    w23 = w23 * w10
+    w1 = x_5 - w3
+    w23 = params_4 * w10
+    w15 = params_6 + w23
+    w16 = params_3 * w10
+    w23 = 0.25 * w16
     w15 = w15 + w23
-    w23 = 0.25
-    w16 = w16 * w10
-    w23 = w23 * w16
-    w15 = w15 + w23
-    w12 = w12 * w10
+    w12 = params_7 * w10
     w18 = 2.0 * w18
     w12 = w12 / w18
     w15 = w15 + w12
@@ -4245,41 +4030,38 @@ def _V2_numpy(x, ref, params):
     w22 = w22 / w14
     w15 = w15 + w22
     w14 = w1 * w15
-    w18 = x[:, 6]
     w21 = w21 - w13
-    w18 = w18 - w21
+    w18 = x_6 - w21
     w23 = w23 - w12
     w23 = w23 - w11
     w23 = w23 - w22
     w22 = w18 * w23
     w14 = w14 + w22
     w14 = w1 * w14
-    w14 = w0 * w14
+    w14 = 0.5 * w14
     w7 = w7 + w14
     w1 = w1 * w23
     w15 = w18 * w15
     w1 = w1 + w15
     w18 = w18 * w1
-    w0 = w0 * w18
+    w0 = 0.5 * w18
     w7 = w7 + w0
-    w0 = 1.0 / w9
-    w20 = w20 - w0
+    w0 = 1.0 / params_2
+    w20 = x_10 - w0
     w20 = w20 * w20
-    w20 = w9 * w20
-    w0 = params[:, 12]
-    w0 = 2.0 * w0
+    w20 = params_2 * w20
+    w0 = 2.0 * params_12
     w20 = w20 / w0
     w7 = w7 + w20
-    w17 = w17 / w9
-    w6 = w6 - w17
+    w17 = params_0 / params_2
+    w6 = x_11 - w17
     w6 = w6 * w6
-    w9 = w9 * w6
-    w6 = params[:, 13]
-    w24 = w24 * w6
+    w9 = params_2 * w6
+    w24 = w24 * params_13
     w9 = w9 / w24
     w7 = w7 + w9
-    o[:, 0] = w7
-    return o
+    o0 = w7
+    return _stack([o0], x.shape[0])
 
 
 def V2(x, ref, params):
@@ -4295,11 +4077,15 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "V2", ("x", "ref", "params", ))
-        return _V2_numpy(x, ref, params).reshape((_n, 1))
-    x = _as_list(x, 19, "V2", "x")
-    ref = _as_list(ref, 4, "V2", "ref")
-    params = _as_list(params, 17, "V2", "params")
-    return _np.array(_V2_scalar(x, ref, params))
+    _x = _vec(x, 19)
+    _ref = _vec(ref, 4)
+    _params = _vec(params, 17)
+    if _x is None or _ref is None or _params is None:
+        if _any_batch(x, ref, params):
+            _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "V2", ("x", "ref", "params", ))
+            return _V2_numpy(x, ref, params).reshape((_n, 1))
+        _x = _as_list(x, 19, "V2", "x")
+        _ref = _as_list(ref, 4, "V2", "ref")
+        _params = _as_list(params, 17, "V2", "params")
+    return _np.array(_V2_scalar(_x, _ref, _params))
 

@@ -107,6 +107,22 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
+def _vec(a, size):
+    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
+    if type(a) is _np.ndarray:
+        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
+    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
+        return a
+    return None
+
+
+def _stack(cols, n):
+    out = _np.empty((n, len(cols)))
+    for k, c in enumerate(cols):
+        out[:, k] = c
+    return out
+
+
 def _as_list(a, size, fname, gname):
     if isinstance(a, _np.ndarray):
         a = a.tolist()
@@ -145,63 +161,54 @@ def _batch(args, sizes, fname, names):
 
 
 def _S_scalar(q, physical):
-    o = [0.0] * 10
-    w0 = 0.5
-    w1 = physical[2]
-    w2 = q[2]
-    w3 = _m.cos(w2)
-    w3 = w1 * w3
-    w3 = w0 * w3
-    o[0] = w3
-    o[1] = w3
-    w2 = _m.sin(w2)
-    w2 = w1 * w2
-    w0 = w0 * w2
-    o[2] = w0
-    o[3] = w0
-    w0 = physical[0]
-    w0 = 2.0 * w0
-    w1 = w1 / w0
-    o[4] = w1
+    _, _, q_2, _, _ = q
+    physical_0, _, physical_2, _, _, _, _, _, _, _ = physical
+    w3 = _m.cos(q_2)
+    w3 = physical_2 * w3
+    w3 = 0.5 * w3
+    o0 = w3
+    o1 = w3
+    w2 = _m.sin(q_2)
+    w2 = physical_2 * w2
+    w0 = 0.5 * w2
+    o2 = w0
+    o3 = w0
+    w0 = 2.0 * physical_0
+    w1 = physical_2 / w0
+    o4 = w1
     w1 = -w1
-    o[5] = w1
-    w1 = 1.0
-    o[6] = w1
-    w0 = 0.0
-    o[7] = w0
-    o[8] = w0
-    o[9] = w1
-    return o
+    o5 = w1
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
 
 
 def _S_numpy(q, physical):
-    o = _np.empty((q.shape[0], 10))
-    w0 = 0.5
-    w1 = physical[:, 2]
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
-    w3 = w1 * w3
-    w3 = w0 * w3
-    o[:, 0] = w3
-    o[:, 1] = w3
-    w2 = _np.sin(w2)
-    w2 = w1 * w2
-    w0 = w0 * w2
-    o[:, 2] = w0
-    o[:, 3] = w0
-    w0 = physical[:, 0]
-    w0 = 2.0 * w0
-    w1 = w1 / w0
-    o[:, 4] = w1
+    q_2 = q[:, 2]
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    w3 = _np.cos(q_2)
+    w3 = physical_2 * w3
+    w3 = 0.5 * w3
+    o0 = w3
+    o1 = w3
+    w2 = _np.sin(q_2)
+    w2 = physical_2 * w2
+    w0 = 0.5 * w2
+    o2 = w0
+    o3 = w0
+    w0 = 2.0 * physical_0
+    w1 = physical_2 / w0
+    o4 = w1
     w1 = -w1
-    o[:, 5] = w1
-    w1 = 1.0
-    o[:, 6] = w1
-    w0 = 0.0
-    o[:, 7] = w0
-    o[:, 8] = w0
-    o[:, 9] = w1
-    return o
+    o5 = w1
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], q.shape[0])
 
 
 def S(q, physical):
@@ -215,96 +222,87 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 5, 2))
-    q = _as_list(q, 5, "S", "q")
-    physical = _as_list(physical, 10, "S", "physical")
-    return _np.array(_S_scalar(q, physical)).reshape(5, 2)
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 10)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "S", ("q", "physical", ))
+            return _S_numpy(q, physical).reshape((_n, 5, 2))
+        _q = _as_list(q, 5, "S", "q")
+        _physical = _as_list(physical, 10, "S", "physical")
+    return _np.array(_S_scalar(_q, _physical)).reshape(5, 2)
 
 
 def _M_bar_scalar(q, physical):
-    o = [0.0] * 4
-    w0 = physical[6]
-    w1 = physical[4]
-    w2 = physical[2]
-    w2 = w2 * w2
-    w1 = w1 * w2
+    _, _, _, _, _ = q
+    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, _, _ = physical
+    w2 = physical_2 * physical_2
+    w1 = physical_4 * w2
+    w0 = physical_6 + w1
+    w4 = physical_3 * w2
+    w1 = 0.25 * w4
     w0 = w0 + w1
-    w1 = 0.25
-    w3 = physical[3]
-    w4 = w3 * w2
-    w1 = w1 * w4
-    w0 = w0 + w1
-    w4 = physical[7]
-    w4 = w4 * w2
-    w5 = physical[0]
-    w5 = w5 * w5
+    w4 = physical_7 * w2
+    w5 = physical_0 * physical_0
     w6 = 2.0 * w5
     w4 = w4 / w6
     w0 = w0 + w4
-    w6 = physical[5]
-    w6 = w6 * w2
-    w7 = 4.0
-    w7 = w7 * w5
+    w6 = physical_5 * w2
+    w7 = 4.0 * w5
     w6 = w6 / w7
     w0 = w0 + w6
-    w5 = physical[1]
-    w5 = w5 * w5
-    w3 = w3 * w5
+    w5 = physical_1 * physical_1
+    w3 = physical_3 * w5
     w3 = w3 * w2
     w3 = w3 / w7
     w0 = w0 + w3
-    o[0] = w0
+    o0 = w0
     w1 = w1 - w4
     w1 = w1 - w6
     w1 = w1 - w3
-    o[1] = w1
-    o[2] = w1
-    o[3] = w0
-    return o
+    o1 = w1
+    o2 = w1
+    o3 = w0
+    return [o0, o1, o2, o3]
 
 
 def _M_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = physical[:, 6]
-    w1 = physical[:, 4]
-    w2 = physical[:, 2]
-    w2 = w2 * w2
-    w1 = w1 * w2
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    physical_4 = physical[:, 4]
+    physical_5 = physical[:, 5]
+    physical_6 = physical[:, 6]
+    physical_7 = physical[:, 7]
+    w2 = physical_2 * physical_2
+    w1 = physical_4 * w2
+    w0 = physical_6 + w1
+    w4 = physical_3 * w2
+    w1 = 0.25 * w4
     w0 = w0 + w1
-    w1 = 0.25
-    w3 = physical[:, 3]
-    w4 = w3 * w2
-    w1 = w1 * w4
-    w0 = w0 + w1
-    w4 = physical[:, 7]
-    w4 = w4 * w2
-    w5 = physical[:, 0]
-    w5 = w5 * w5
+    w4 = physical_7 * w2
+    w5 = physical_0 * physical_0
     w6 = 2.0 * w5
     w4 = w4 / w6
     w0 = w0 + w4
-    w6 = physical[:, 5]
-    w6 = w6 * w2
-    w7 = 4.0
-    w7 = w7 * w5
+    w6 = physical_5 * w2
+    w7 = 4.0 * w5
     w6 = w6 / w7
     w0 = w0 + w6
-    w5 = physical[:, 1]
-    w5 = w5 * w5
-    w3 = w3 * w5
+    w5 = physical_1 * physical_1
+    w3 = physical_3 * w5
     w3 = w3 * w2
     w3 = w3 / w7
     w0 = w0 + w3
-    o[:, 0] = w0
+    o0 = w0
     w1 = w1 - w4
     w1 = w1 - w6
     w1 = w1 - w3
-    o[:, 1] = w1
-    o[:, 2] = w1
-    o[:, 3] = w0
-    return o
+    o1 = w1
+    o2 = w1
+    o3 = w0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def M_bar(q, physical):
@@ -318,56 +316,53 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 5, "M_bar", "q")
-    physical = _as_list(physical, 10, "M_bar", "physical")
-    return _np.array(_M_bar_scalar(q, physical)).reshape(2, 2)
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 10)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "M_bar", ("q", "physical", ))
+            return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 5, "M_bar", "q")
+        _physical = _as_list(physical, 10, "M_bar", "physical")
+    return _np.array(_M_bar_scalar(_q, _physical)).reshape(2, 2)
 
 
 def _V_bar_scalar(q, q_dot, physical):
-    o = [0.0] * 4
-    w0 = 0.0
-    o[0] = w0
-    w1 = physical[1]
-    w2 = physical[3]
+    _, _, _, _, _ = q
+    _, _, q_dot_2, _, _ = q_dot
+    physical_0, physical_1, physical_2, physical_3, _, _, _, _, _, _ = physical
+    o0 = 0.0
+    w1 = physical_1 * physical_3
+    w1 = w1 * q_dot_2
+    w2 = physical_2 * physical_2
     w1 = w1 * w2
-    w2 = q_dot[2]
-    w1 = w1 * w2
-    w2 = physical[2]
-    w2 = w2 * w2
-    w1 = w1 * w2
-    w2 = physical[0]
-    w2 = 2.0 * w2
+    w2 = 2.0 * physical_0
     w1 = w1 / w2
-    o[1] = w1
+    o1 = w1
     w1 = -w1
-    o[2] = w1
-    o[3] = w0
-    return o
+    o2 = w1
+    o3 = 0.0
+    return [o0, o1, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = 0.0
-    o[:, 0] = w0
-    w1 = physical[:, 1]
-    w2 = physical[:, 3]
+    q_dot_2 = q_dot[:, 2]
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    o0 = 0.0
+    w1 = physical_1 * physical_3
+    w1 = w1 * q_dot_2
+    w2 = physical_2 * physical_2
     w1 = w1 * w2
-    w2 = q_dot[:, 2]
-    w1 = w1 * w2
-    w2 = physical[:, 2]
-    w2 = w2 * w2
-    w1 = w1 * w2
-    w2 = physical[:, 0]
-    w2 = 2.0 * w2
+    w2 = 2.0 * physical_0
     w1 = w1 / w2
-    o[:, 1] = w1
+    o1 = w1
     w1 = -w1
-    o[:, 2] = w1
-    o[:, 3] = w0
-    return o
+    o2 = w1
+    o3 = 0.0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def V_bar(q, q_dot, physical):
@@ -383,89 +378,83 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 10, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 5, "V_bar", "q")
-    q_dot = _as_list(q_dot, 5, "V_bar", "q_dot")
-    physical = _as_list(physical, 10, "V_bar", "physical")
-    return _np.array(_V_bar_scalar(q, q_dot, physical)).reshape(2, 2)
+    _q = _vec(q, 5)
+    _q_dot = _vec(q_dot, 5)
+    _physical = _vec(physical, 10)
+    if _q is None or _q_dot is None or _physical is None:
+        if _any_batch(q, q_dot, physical):
+            _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 10, ), "V_bar", ("q", "q_dot", "physical", ))
+            return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 5, "V_bar", "q")
+        _q_dot = _as_list(q_dot, 5, "V_bar", "q_dot")
+        _physical = _as_list(physical, 10, "V_bar", "physical")
+    return _np.array(_V_bar_scalar(_q, _q_dot, _physical)).reshape(2, 2)
 
 
 def _G_bar_scalar(q, physical):
-    o = [0.0] * 2
-    w0 = physical[8]
-    w1 = physical[4]
-    w1 = w0 * w1
-    w2 = physical[2]
-    w1 = w1 * w2
-    w3 = q[2]
-    w4 = _m.cos(w3)
+    _, _, q_2, _, _ = q
+    physical_0, physical_1, physical_2, physical_3, physical_4, _, _, _, physical_8, physical_9 = physical
+    w1 = physical_8 * physical_4
+    w1 = w1 * physical_2
+    w4 = _m.cos(q_2)
     w1 = w1 * w4
-    w5 = physical[9]
-    w5 = _m.sin(w5)
+    w5 = _m.sin(physical_9)
     w1 = w1 * w5
-    w6 = 0.5
-    w7 = physical[3]
-    w8 = w0 * w7
-    w8 = w8 * w2
+    w8 = physical_8 * physical_3
+    w8 = w8 * physical_2
     w8 = w8 * w4
     w8 = w8 * w5
-    w6 = w6 * w8
+    w6 = 0.5 * w8
     w1 = w1 + w6
-    w6 = physical[1]
-    w6 = w6 * w0
-    w6 = w6 * w7
-    w6 = w6 * w2
+    w6 = physical_1 * physical_8
+    w6 = w6 * physical_3
+    w6 = w6 * physical_2
     w6 = w6 * w5
-    w3 = _m.sin(w3)
+    w3 = _m.sin(q_2)
     w6 = w6 * w3
-    w3 = physical[0]
-    w3 = 2.0 * w3
+    w3 = 2.0 * physical_0
     w6 = w6 / w3
     w3 = w1 - w6
-    o[0] = w3
+    o0 = w3
     w1 = w1 + w6
-    o[1] = w1
-    return o
+    o1 = w1
+    return [o0, o1]
 
 
 def _G_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 2))
-    w0 = physical[:, 8]
-    w1 = physical[:, 4]
-    w1 = w0 * w1
-    w2 = physical[:, 2]
-    w1 = w1 * w2
-    w3 = q[:, 2]
-    w4 = _np.cos(w3)
+    q_2 = q[:, 2]
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    physical_4 = physical[:, 4]
+    physical_8 = physical[:, 8]
+    physical_9 = physical[:, 9]
+    w1 = physical_8 * physical_4
+    w1 = w1 * physical_2
+    w4 = _np.cos(q_2)
     w1 = w1 * w4
-    w5 = physical[:, 9]
-    w5 = _np.sin(w5)
+    w5 = _np.sin(physical_9)
     w1 = w1 * w5
-    w6 = 0.5
-    w7 = physical[:, 3]
-    w8 = w0 * w7
-    w8 = w8 * w2
+    w8 = physical_8 * physical_3
+    w8 = w8 * physical_2
     w8 = w8 * w4
     w8 = w8 * w5
-    w6 = w6 * w8
+    w6 = 0.5 * w8
     w1 = w1 + w6
-    w6 = physical[:, 1]
-    w6 = w6 * w0
-    w6 = w6 * w7
-    w6 = w6 * w2
+    w6 = physical_1 * physical_8
+    w6 = w6 * physical_3
+    w6 = w6 * physical_2
     w6 = w6 * w5
-    w3 = _np.sin(w3)
+    w3 = _np.sin(q_2)
     w6 = w6 * w3
-    w3 = physical[:, 0]
-    w3 = 2.0 * w3
+    w3 = 2.0 * physical_0
     w6 = w6 / w3
     w3 = w1 - w6
-    o[:, 0] = w3
+    o0 = w3
     w1 = w1 + w6
-    o[:, 1] = w1
-    return o
+    o1 = w1
+    return _stack([o0, o1], q.shape[0])
 
 
 def G_bar(q, physical):
@@ -479,34 +468,33 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    q = _as_list(q, 5, "G_bar", "q")
-    physical = _as_list(physical, 10, "G_bar", "physical")
-    return _np.array(_G_bar_scalar(q, physical))
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 10)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "G_bar", ("q", "physical", ))
+            return _G_bar_numpy(q, physical).reshape((_n, 2))
+        _q = _as_list(q, 5, "G_bar", "q")
+        _physical = _as_list(physical, 10, "G_bar", "physical")
+    return _np.array(_G_bar_scalar(_q, _physical))
 
 
 def _B_bar_scalar(q, physical):
-    o = [0.0] * 4
-    w0 = 1.0
-    o[0] = w0
-    w1 = 0.0
-    o[1] = w1
-    o[2] = w1
-    o[3] = w0
-    return o
+    _, _, _, _, _ = q
+    _, _, _, _, _, _, _, _, _, _ = physical
+    o0 = 1.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 1.0
+    return [o0, o1, o2, o3]
 
 
 def _B_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = 1.0
-    o[:, 0] = w0
-    w1 = 0.0
-    o[:, 1] = w1
-    o[:, 2] = w1
-    o[:, 3] = w0
-    return o
+    o0 = 1.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 1.0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def B_bar(q, physical):
@@ -520,80 +508,78 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 5, "B_bar", "q")
-    physical = _as_list(physical, 10, "B_bar", "physical")
-    return _np.array(_B_bar_scalar(q, physical)).reshape(2, 2)
+    _q = _vec(q, 5)
+    _physical = _vec(physical, 10)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "B_bar", ("q", "physical", ))
+            return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 5, "B_bar", "q")
+        _physical = _as_list(physical, 10, "B_bar", "physical")
+    return _np.array(_B_bar_scalar(_q, _physical)).reshape(2, 2)
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    o = [0.0] * 10
-    w0 = nu_dot[0]
-    o[0] = w0
-    w1 = nu_dot[1]
-    o[1] = w1
-    w2 = nu[1]
-    w3 = q_dot[2]
-    w2 = w2 * w3
-    o[2] = w2
-    w2 = design[0]
-    w4 = design[1]
-    w4 = _m.sin(w4)
-    w5 = w2 * w4
-    w6 = q[2]
-    w7 = _m.sin(w6)
+    _, _, q_2, _, _ = q
+    _, _, q_dot_2, _, _ = q_dot
+    nu_0, nu_1 = nu
+    nu_dot_0, nu_dot_1 = nu_dot
+    design_0, design_1 = design
+    o0 = nu_dot_0
+    o1 = nu_dot_1
+    w2 = nu_1 * q_dot_2
+    o2 = w2
+    w4 = _m.sin(design_1)
+    w5 = design_0 * w4
+    w7 = _m.sin(q_2)
     w5 = w5 * w7
-    o[3] = w5
-    w6 = _m.cos(w6)
-    w2 = w2 * w6
+    o3 = w5
+    w6 = _m.cos(q_2)
+    w2 = design_0 * w6
     w2 = w2 * w4
-    o[4] = w2
-    o[5] = w1
-    o[6] = w0
-    w0 = nu[0]
-    w0 = w0 * w3
+    o4 = w2
+    o5 = nu_dot_1
+    o6 = nu_dot_0
+    w0 = nu_0 * q_dot_2
     w0 = -w0
-    o[7] = w0
+    o7 = w0
     w5 = -w5
-    o[8] = w5
-    o[9] = w2
-    return o
+    o8 = w5
+    o9 = w2
+    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    o = _np.empty((q.shape[0], 10))
-    w0 = nu_dot[:, 0]
-    o[:, 0] = w0
-    w1 = nu_dot[:, 1]
-    o[:, 1] = w1
-    w2 = nu[:, 1]
-    w3 = q_dot[:, 2]
-    w2 = w2 * w3
-    o[:, 2] = w2
-    w2 = design[:, 0]
-    w4 = design[:, 1]
-    w4 = _np.sin(w4)
-    w5 = w2 * w4
-    w6 = q[:, 2]
-    w7 = _np.sin(w6)
+    q_2 = q[:, 2]
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    nu_dot_0 = nu_dot[:, 0]
+    nu_dot_1 = nu_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    o0 = nu_dot_0
+    o1 = nu_dot_1
+    w2 = nu_1 * q_dot_2
+    o2 = w2
+    w4 = _np.sin(design_1)
+    w5 = design_0 * w4
+    w7 = _np.sin(q_2)
     w5 = w5 * w7
-    o[:, 3] = w5
-    w6 = _np.cos(w6)
-    w2 = w2 * w6
+    o3 = w5
+    w6 = _np.cos(q_2)
+    w2 = design_0 * w6
     w2 = w2 * w4
-    o[:, 4] = w2
-    o[:, 5] = w1
-    o[:, 6] = w0
-    w0 = nu[:, 0]
-    w0 = w0 * w3
+    o4 = w2
+    o5 = nu_dot_1
+    o6 = nu_dot_0
+    w0 = nu_0 * q_dot_2
     w0 = -w0
-    o[:, 7] = w0
+    o7 = w0
     w5 = -w5
-    o[:, 8] = w5
-    o[:, 9] = w2
-    return o
+    o8 = w5
+    o9 = w2
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], q.shape[0])
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -613,135 +599,126 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 5)
     """
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 2, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 5))
-    q = _as_list(q, 5, "regressor", "q")
-    q_dot = _as_list(q_dot, 5, "regressor", "q_dot")
-    nu = _as_list(nu, 2, "regressor", "nu")
-    nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
-    design = _as_list(design, 2, "regressor", "design")
-    return _np.array(_regressor_scalar(q, q_dot, nu, nu_dot, design)).reshape(2, 5)
+    _q = _vec(q, 5)
+    _q_dot = _vec(q_dot, 5)
+    _nu = _vec(nu, 2)
+    _nu_dot = _vec(nu_dot, 2)
+    _design = _vec(design, 2)
+    if _q is None or _q_dot is None or _nu is None or _nu_dot is None or _design is None:
+        if _any_batch(q, q_dot, nu, nu_dot, design):
+            _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 2, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
+            return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 5))
+        _q = _as_list(q, 5, "regressor", "q")
+        _q_dot = _as_list(q_dot, 5, "regressor", "q_dot")
+        _nu = _as_list(nu, 2, "regressor", "nu")
+        _nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
+        _design = _as_list(design, 2, "regressor", "design")
+    return _np.array(_regressor_scalar(_q, _q_dot, _nu, _nu_dot, _design)).reshape(2, 5)
 
 
 def _p_true_scalar(physical):
-    o = [0.0] * 5
-    w0 = physical[5]
-    w1 = physical[2]
-    w2 = w1 * w1
-    w3 = w0 * w2
-    w4 = physical[7]
-    w5 = 2.0 * w4
+    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, _, _ = physical
+    w2 = physical_2 * physical_2
+    w3 = physical_5 * w2
+    w5 = 2.0 * physical_7
     w5 = w5 * w2
     w3 = w3 + w5
-    w5 = 4.0
-    w6 = physical[6]
-    w6 = w5 * w6
-    w7 = physical[0]
-    w8 = w7 * w7
+    w6 = 4.0 * physical_6
+    w8 = physical_0 * physical_0
     w6 = w6 * w8
     w3 = w3 + w6
-    w6 = physical[3]
-    w9 = w6 * w8
+    w9 = physical_3 * w8
     w10 = w9 * w2
     w3 = w3 + w10
-    w10 = physical[1]
-    w11 = w10 * w10
-    w11 = w6 * w11
+    w11 = physical_1 * physical_1
+    w11 = physical_3 * w11
     w12 = w11 * w2
     w3 = w3 + w12
-    w12 = physical[4]
-    w13 = w5 * w12
+    w13 = 4.0 * physical_4
     w13 = w13 * w8
     w13 = w13 * w2
     w3 = w3 + w13
-    w5 = w5 * w8
+    w5 = 4.0 * w8
     w3 = w3 / w5
-    o[0] = w3
-    w3 = -2.0
-    w3 = w3 * w4
-    w3 = w3 - w0
+    o0 = w3
+    w3 = (-2.0) * physical_7
+    w3 = w3 - physical_5
     w3 = w3 + w9
     w3 = w3 - w11
     w3 = w2 * w3
     w3 = w3 / w5
-    o[1] = w3
-    w10 = w10 * w6
+    o1 = w3
+    w10 = physical_1 * physical_3
     w2 = w10 * w2
-    w7 = 2.0 * w7
+    w7 = 2.0 * physical_0
     w2 = w2 / w7
-    o[2] = w2
-    w10 = w10 * w1
+    o2 = w2
+    w10 = w10 * physical_2
     w10 = w10 / w7
     w10 = -w10
-    o[3] = w10
-    w10 = 0.5
-    w12 = 2.0 * w12
-    w6 = w6 + w12
-    w1 = w1 * w6
-    w10 = w10 * w1
-    o[4] = w10
-    return o
+    o3 = w10
+    w12 = 2.0 * physical_4
+    w6 = physical_3 + w12
+    w1 = physical_2 * w6
+    w10 = 0.5 * w1
+    o4 = w10
+    return [o0, o1, o2, o3, o4]
 
 
 def _p_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 5))
-    w0 = physical[:, 5]
-    w1 = physical[:, 2]
-    w2 = w1 * w1
-    w3 = w0 * w2
-    w4 = physical[:, 7]
-    w5 = 2.0 * w4
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    physical_4 = physical[:, 4]
+    physical_5 = physical[:, 5]
+    physical_6 = physical[:, 6]
+    physical_7 = physical[:, 7]
+    w2 = physical_2 * physical_2
+    w3 = physical_5 * w2
+    w5 = 2.0 * physical_7
     w5 = w5 * w2
     w3 = w3 + w5
-    w5 = 4.0
-    w6 = physical[:, 6]
-    w6 = w5 * w6
-    w7 = physical[:, 0]
-    w8 = w7 * w7
+    w6 = 4.0 * physical_6
+    w8 = physical_0 * physical_0
     w6 = w6 * w8
     w3 = w3 + w6
-    w6 = physical[:, 3]
-    w9 = w6 * w8
+    w9 = physical_3 * w8
     w10 = w9 * w2
     w3 = w3 + w10
-    w10 = physical[:, 1]
-    w11 = w10 * w10
-    w11 = w6 * w11
+    w11 = physical_1 * physical_1
+    w11 = physical_3 * w11
     w12 = w11 * w2
     w3 = w3 + w12
-    w12 = physical[:, 4]
-    w13 = w5 * w12
+    w13 = 4.0 * physical_4
     w13 = w13 * w8
     w13 = w13 * w2
     w3 = w3 + w13
-    w5 = w5 * w8
+    w5 = 4.0 * w8
     w3 = w3 / w5
-    o[:, 0] = w3
-    w3 = -2.0
-    w3 = w3 * w4
-    w3 = w3 - w0
+    o0 = w3
+    w3 = (-2.0) * physical_7
+    w3 = w3 - physical_5
     w3 = w3 + w9
     w3 = w3 - w11
     w3 = w2 * w3
     w3 = w3 / w5
-    o[:, 1] = w3
-    w10 = w10 * w6
+    o1 = w3
+    w10 = physical_1 * physical_3
     w2 = w10 * w2
-    w7 = 2.0 * w7
+    w7 = 2.0 * physical_0
     w2 = w2 / w7
-    o[:, 2] = w2
-    w10 = w10 * w1
+    o2 = w2
+    w10 = w10 * physical_2
     w10 = w10 / w7
     w10 = -w10
-    o[:, 3] = w10
-    w10 = 0.5
-    w12 = 2.0 * w12
-    w6 = w6 + w12
-    w1 = w1 * w6
-    w10 = w10 * w1
-    o[:, 4] = w10
-    return o
+    o3 = w10
+    w12 = 2.0 * physical_4
+    w6 = physical_3 + w12
+    w1 = physical_2 * w6
+    w10 = 0.5 * w1
+    o4 = w10
+    return _stack([o0, o1, o2, o3, o4], physical.shape[0])
 
 
 def p_true(physical):
@@ -753,41 +730,38 @@ def p_true(physical):
 
     Returns: array of shape (5,), [p1, p2, p3, p4, p5]
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (10, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 5))
-    physical = _as_list(physical, 10, "p_true", "physical")
-    return _np.array(_p_true_scalar(physical))
+    _physical = _vec(physical, 10)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (10, ), "p_true", ("physical", ))
+            return _p_true_numpy(physical).reshape((_n, 5))
+        _physical = _as_list(physical, 10, "p_true", "physical")
+    return _np.array(_p_true_scalar(_physical))
 
 
 def _theta_true_scalar(physical):
-    o = [0.0] * 4
-    w0 = 0.5
-    w1 = physical[2]
-    w0 = w0 * w1
-    o[0] = w0
-    w2 = physical[0]
-    w2 = 2.0 * w2
-    w1 = w1 / w2
-    o[1] = w1
-    o[2] = w0
-    o[3] = w1
-    return o
+    physical_0, _, physical_2, _, _, _, _, _, _, _ = physical
+    w0 = 0.5 * physical_2
+    o0 = w0
+    w2 = 2.0 * physical_0
+    w1 = physical_2 / w2
+    o1 = w1
+    o2 = w0
+    o3 = w1
+    return [o0, o1, o2, o3]
 
 
 def _theta_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 4))
-    w0 = 0.5
-    w1 = physical[:, 2]
-    w0 = w0 * w1
-    o[:, 0] = w0
-    w2 = physical[:, 0]
-    w2 = 2.0 * w2
-    w1 = w1 / w2
-    o[:, 1] = w1
-    o[:, 2] = w0
-    o[:, 3] = w1
-    return o
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    w0 = 0.5 * physical_2
+    o0 = w0
+    w2 = 2.0 * physical_0
+    w1 = physical_2 / w2
+    o1 = w1
+    o2 = w0
+    o3 = w1
+    return _stack([o0, o1, o2, o3], physical.shape[0])
 
 
 def theta_true(physical):
@@ -799,97 +773,84 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (10, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 4))
-    physical = _as_list(physical, 10, "theta_true", "physical")
-    return _np.array(_theta_true_scalar(physical))
+    _physical = _vec(physical, 10)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (10, ), "theta_true", ("physical", ))
+            return _theta_true_numpy(physical).reshape((_n, 4))
+        _physical = _as_list(physical, 10, "theta_true", "physical")
+    return _np.array(_theta_true_scalar(_physical))
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    o = [0.0] * 7
-    w0 = 0.5
-    w1 = state[5]
-    w2 = physical[2]
-    w3 = w1 * w2
-    w4 = state[2]
-    w5 = _m.cos(w4)
+    _, _, state_2, _, _, state_5, state_6 = state
+    tau_0, tau_1 = tau
+    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8, physical_9 = physical
+    w3 = state_5 * physical_2
+    w5 = _m.cos(state_2)
     w6 = w3 * w5
-    w6 = w0 * w6
-    w7 = state[6]
-    w8 = w7 * w2
+    w6 = 0.5 * w6
+    w8 = state_6 * physical_2
     w9 = w8 * w5
-    w9 = w0 * w9
+    w9 = 0.5 * w9
     w6 = w6 + w9
-    o[0] = w6
-    w4 = _m.sin(w4)
+    o0 = w6
+    w4 = _m.sin(state_2)
     w6 = w3 * w4
-    w6 = w0 * w6
+    w6 = 0.5 * w6
     w9 = w8 * w4
-    w9 = w0 * w9
+    w9 = 0.5 * w9
     w6 = w6 + w9
-    o[1] = w6
-    w6 = physical[0]
-    w9 = 2.0 * w6
+    o1 = w6
+    w9 = 2.0 * physical_0
     w3 = w3 / w9
     w8 = w8 / w9
     w3 = w3 - w8
-    o[2] = w3
-    o[3] = w1
-    o[4] = w7
-    w8 = tau[0]
-    w10 = physical[8]
-    w11 = physical[4]
-    w12 = w10 * w11
-    w12 = w12 * w2
+    o2 = w3
+    o3 = state_5
+    o4 = state_6
+    w12 = physical_8 * physical_4
+    w12 = w12 * physical_2
     w12 = w12 * w5
-    w13 = physical[9]
-    w13 = _m.sin(w13)
+    w13 = _m.sin(physical_9)
     w12 = w12 * w13
-    w8 = w8 - w12
-    w14 = physical[3]
-    w15 = w10 * w14
-    w15 = w15 * w2
+    w8 = tau_0 - w12
+    w15 = physical_8 * physical_3
+    w15 = w15 * physical_2
     w15 = w15 * w5
     w15 = w15 * w13
-    w0 = w0 * w15
+    w0 = 0.5 * w15
     w8 = w8 - w0
-    w15 = physical[1]
-    w5 = w15 * w14
-    w7 = w5 * w7
+    w5 = physical_1 * physical_3
+    w7 = w5 * state_6
     w7 = w7 * w3
-    w16 = w2 * w2
+    w16 = physical_2 * physical_2
     w7 = w7 * w16
     w7 = w7 / w9
     w8 = w8 - w7
-    w10 = w15 * w10
-    w10 = w10 * w14
-    w10 = w10 * w2
+    w10 = physical_1 * physical_8
+    w10 = w10 * physical_3
+    w10 = w10 * physical_2
     w10 = w10 * w13
     w10 = w10 * w4
     w10 = w10 / w9
     w8 = w8 + w10
-    w4 = physical[6]
-    w11 = w11 * w16
+    w11 = physical_4 * w16
+    w4 = physical_6 + w11
+    w13 = physical_3 * w16
+    w11 = 0.25 * w13
     w4 = w4 + w11
-    w11 = 0.25
-    w13 = w14 * w16
-    w11 = w11 * w13
-    w4 = w4 + w11
-    w13 = physical[7]
-    w13 = w13 * w16
-    w6 = w6 * w6
+    w13 = physical_7 * w16
+    w6 = physical_0 * physical_0
     w2 = 2.0 * w6
     w13 = w13 / w2
     w4 = w4 + w13
-    w2 = physical[5]
-    w2 = w2 * w16
-    w7 = 4.0
-    w7 = w7 * w6
+    w2 = physical_5 * w16
+    w7 = 4.0 * w6
     w2 = w2 / w7
     w4 = w4 + w2
-    w15 = w15 * w15
-    w14 = w14 * w15
+    w15 = physical_1 * physical_1
+    w14 = physical_3 * w15
     w14 = w14 * w16
     w14 = w14 / w7
     w4 = w4 + w14
@@ -899,10 +860,9 @@ def _plant_rhs_scalar(state, tau, physical):
     w11 = w11 - w2
     w11 = w11 - w14
     w11 = w11 / w7
-    w14 = tau[1]
-    w14 = w14 - w12
+    w14 = tau_1 - w12
     w14 = w14 - w0
-    w5 = w5 * w1
+    w5 = w5 * state_5
     w5 = w5 * w3
     w5 = w5 * w16
     w5 = w5 / w9
@@ -918,95 +878,92 @@ def _plant_rhs_scalar(state, tau, physical):
     w11 = w11 * w14
     w8 = w8 - w11
     w8 = w8 / w7
-    o[5] = w8
-    o[6] = w14
-    return o
+    o5 = w8
+    o6 = w14
+    return [o0, o1, o2, o3, o4, o5, o6]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    o = _np.empty((state.shape[0], 7))
-    w0 = 0.5
-    w1 = state[:, 5]
-    w2 = physical[:, 2]
-    w3 = w1 * w2
-    w4 = state[:, 2]
-    w5 = _np.cos(w4)
+    state_2 = state[:, 2]
+    state_5 = state[:, 5]
+    state_6 = state[:, 6]
+    tau_0 = tau[:, 0]
+    tau_1 = tau[:, 1]
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    physical_2 = physical[:, 2]
+    physical_3 = physical[:, 3]
+    physical_4 = physical[:, 4]
+    physical_5 = physical[:, 5]
+    physical_6 = physical[:, 6]
+    physical_7 = physical[:, 7]
+    physical_8 = physical[:, 8]
+    physical_9 = physical[:, 9]
+    w3 = state_5 * physical_2
+    w5 = _np.cos(state_2)
     w6 = w3 * w5
-    w6 = w0 * w6
-    w7 = state[:, 6]
-    w8 = w7 * w2
+    w6 = 0.5 * w6
+    w8 = state_6 * physical_2
     w9 = w8 * w5
-    w9 = w0 * w9
+    w9 = 0.5 * w9
     w6 = w6 + w9
-    o[:, 0] = w6
-    w4 = _np.sin(w4)
+    o0 = w6
+    w4 = _np.sin(state_2)
     w6 = w3 * w4
-    w6 = w0 * w6
+    w6 = 0.5 * w6
     w9 = w8 * w4
-    w9 = w0 * w9
+    w9 = 0.5 * w9
     w6 = w6 + w9
-    o[:, 1] = w6
-    w6 = physical[:, 0]
-    w9 = 2.0 * w6
+    o1 = w6
+    w9 = 2.0 * physical_0
     w3 = w3 / w9
     w8 = w8 / w9
     w3 = w3 - w8
-    o[:, 2] = w3
-    o[:, 3] = w1
-    o[:, 4] = w7
-    w8 = tau[:, 0]
-    w10 = physical[:, 8]
-    w11 = physical[:, 4]
-    w12 = w10 * w11
-    w12 = w12 * w2
+    o2 = w3
+    o3 = state_5
+    o4 = state_6
+    w12 = physical_8 * physical_4
+    w12 = w12 * physical_2
     w12 = w12 * w5
-    w13 = physical[:, 9]
-    w13 = _np.sin(w13)
+    w13 = _np.sin(physical_9)
     w12 = w12 * w13
-    w8 = w8 - w12
-    w14 = physical[:, 3]
-    w15 = w10 * w14
-    w15 = w15 * w2
+    w8 = tau_0 - w12
+    w15 = physical_8 * physical_3
+    w15 = w15 * physical_2
     w15 = w15 * w5
     w15 = w15 * w13
-    w0 = w0 * w15
+    w0 = 0.5 * w15
     w8 = w8 - w0
-    w15 = physical[:, 1]
-    w5 = w15 * w14
-    w7 = w5 * w7
+    w5 = physical_1 * physical_3
+    w7 = w5 * state_6
     w7 = w7 * w3
-    w16 = w2 * w2
+    w16 = physical_2 * physical_2
     w7 = w7 * w16
     w7 = w7 / w9
     w8 = w8 - w7
-    w10 = w15 * w10
-    w10 = w10 * w14
-    w10 = w10 * w2
+    w10 = physical_1 * physical_8
+    w10 = w10 * physical_3
+    w10 = w10 * physical_2
     w10 = w10 * w13
     w10 = w10 * w4
     w10 = w10 / w9
     w8 = w8 + w10
-    w4 = physical[:, 6]
-    w11 = w11 * w16
+    w11 = physical_4 * w16
+    w4 = physical_6 + w11
+    w13 = physical_3 * w16
+    w11 = 0.25 * w13
     w4 = w4 + w11
-    w11 = 0.25
-    w13 = w14 * w16
-    w11 = w11 * w13
-    w4 = w4 + w11
-    w13 = physical[:, 7]
-    w13 = w13 * w16
-    w6 = w6 * w6
+    w13 = physical_7 * w16
+    w6 = physical_0 * physical_0
     w2 = 2.0 * w6
     w13 = w13 / w2
     w4 = w4 + w13
-    w2 = physical[:, 5]
-    w2 = w2 * w16
-    w7 = 4.0
-    w7 = w7 * w6
+    w2 = physical_5 * w16
+    w7 = 4.0 * w6
     w2 = w2 / w7
     w4 = w4 + w2
-    w15 = w15 * w15
-    w14 = w14 * w15
+    w15 = physical_1 * physical_1
+    w14 = physical_3 * w15
     w14 = w14 * w16
     w14 = w14 / w7
     w4 = w4 + w14
@@ -1016,10 +973,9 @@ def _plant_rhs_numpy(state, tau, physical):
     w11 = w11 - w2
     w11 = w11 - w14
     w11 = w11 / w7
-    w14 = tau[:, 1]
-    w14 = w14 - w12
+    w14 = tau_1 - w12
     w14 = w14 - w0
-    w5 = w5 * w1
+    w5 = w5 * state_5
     w5 = w5 * w3
     w5 = w5 * w16
     w5 = w5 / w9
@@ -1035,9 +991,9 @@ def _plant_rhs_numpy(state, tau, physical):
     w11 = w11 * w14
     w8 = w8 - w11
     w8 = w8 / w7
-    o[:, 5] = w8
-    o[:, 6] = w14
-    return o
+    o5 = w8
+    o6 = w14
+    return _stack([o0, o1, o2, o3, o4, o5, o6], state.shape[0])
 
 
 def plant_rhs(state, tau, physical):
@@ -1053,11 +1009,15 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 10, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
-    state = _as_list(state, 7, "plant_rhs", "state")
-    tau = _as_list(tau, 2, "plant_rhs", "tau")
-    physical = _as_list(physical, 10, "plant_rhs", "physical")
-    return _np.array(_plant_rhs_scalar(state, tau, physical))
+    _state = _vec(state, 7)
+    _tau = _vec(tau, 2)
+    _physical = _vec(physical, 10)
+    if _state is None or _tau is None or _physical is None:
+        if _any_batch(state, tau, physical):
+            _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 10, ), "plant_rhs", ("state", "tau", "physical", ))
+            return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
+        _state = _as_list(state, 7, "plant_rhs", "state")
+        _tau = _as_list(tau, 2, "plant_rhs", "tau")
+        _physical = _as_list(physical, 10, "plant_rhs", "physical")
+    return _np.array(_plant_rhs_scalar(_state, _tau, _physical))
 

@@ -87,6 +87,22 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
+def _vec(a, size):
+    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
+    if type(a) is _np.ndarray:
+        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
+    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
+        return a
+    return None
+
+
+def _stack(cols, n):
+    out = _np.empty((n, len(cols)))
+    for k, c in enumerate(cols):
+        out[:, k] = c
+    return out
+
+
 def _as_list(a, size, fname, gname):
     if isinstance(a, _np.ndarray):
         a = a.tolist()
@@ -125,39 +141,34 @@ def _batch(args, sizes, fname, names):
 
 
 def _rho_circle_scalar(q, circle):
-    o = [0.0] * 1
-    w0 = q[0]
-    w1 = circle[0]
-    w0 = w0 - w1
+    q_0, q_1 = q
+    circle_0, circle_1, circle_2 = circle
+    w0 = q_0 - circle_0
     w0 = w0 * w0
-    w1 = q[1]
-    w2 = circle[1]
-    w1 = w1 - w2
+    w1 = q_1 - circle_1
     w1 = w1 * w1
     w0 = w0 + w1
     w0 = _m.sqrt(w0)
-    w1 = circle[2]
-    w0 = w0 - w1
-    o[0] = w0
-    return o
+    w0 = w0 - circle_2
+    o0 = w0
+    return [o0]
 
 
 def _rho_circle_numpy(q, circle):
-    o = _np.empty((q.shape[0], 1))
-    w0 = q[:, 0]
-    w1 = circle[:, 0]
-    w0 = w0 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    circle_0 = circle[:, 0]
+    circle_1 = circle[:, 1]
+    circle_2 = circle[:, 2]
+    w0 = q_0 - circle_0
     w0 = w0 * w0
-    w1 = q[:, 1]
-    w2 = circle[:, 1]
-    w1 = w1 - w2
+    w1 = q_1 - circle_1
     w1 = w1 * w1
     w0 = w0 + w1
     w0 = _np.sqrt(w0)
-    w1 = circle[:, 2]
-    w0 = w0 - w1
-    o[:, 0] = w0
-    return o
+    w0 = w0 - circle_2
+    o0 = w0
+    return _stack([o0], q.shape[0])
 
 
 def rho_circle(q, circle):
@@ -171,39 +182,35 @@ def rho_circle(q, circle):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, circle):
-        _n, (q, circle,) = _batch((q, circle,), (2, 3, ), "rho_circle", ("q", "circle", ))
-        return _rho_circle_numpy(q, circle).reshape((_n, 1))
-    q = _as_list(q, 2, "rho_circle", "q")
-    circle = _as_list(circle, 3, "rho_circle", "circle")
-    return _np.array(_rho_circle_scalar(q, circle))
+    _q = _vec(q, 2)
+    _circle = _vec(circle, 3)
+    if _q is None or _circle is None:
+        if _any_batch(q, circle):
+            _n, (q, circle,) = _batch((q, circle,), (2, 3, ), "rho_circle", ("q", "circle", ))
+            return _rho_circle_numpy(q, circle).reshape((_n, 1))
+        _q = _as_list(q, 2, "rho_circle", "q")
+        _circle = _as_list(circle, 3, "rho_circle", "circle")
+    return _np.array(_rho_circle_scalar(_q, _circle))
 
 
 def _rho_wall_scalar(q, wall):
-    o = [0.0] * 1
-    w0 = q[0]
-    w1 = wall[0]
-    w0 = w0 - w1
-    w2 = wall[2]
-    w2 = w2 - w1
+    q_0, q_1 = q
+    wall_0, wall_1, wall_2, wall_3 = wall
+    w0 = q_0 - wall_0
+    w2 = wall_2 - wall_0
     w1 = w2 * w0
-    w3 = wall[3]
-    w4 = wall[1]
-    w3 = w3 - w4
-    w5 = q[1]
-    w5 = w5 - w4
+    w3 = wall_3 - wall_1
+    w5 = q_1 - wall_1
     w4 = w3 * w5
     w1 = w1 + w4
     w4 = w2 * w2
     w6 = w3 * w3
     w4 = w4 + w6
     w1 = w1 / w4
-    w4 = 0.0
-    w4 = float(w1 < w4)
+    w4 = float(w1 < 0.0)
     w4 = float(not w4)
-    w6 = 1.0
-    w7 = float(w6 < w1)
-    w6 = (w6 if w7 else 0.0)
+    w7 = float(1.0 < w1)
+    w6 = (1.0 if w7 else 0.0)
     w7 = float(not w7)
     w7 = (w1 if w7 else 0.0)
     w6 = w6 + w7
@@ -219,35 +226,32 @@ def _rho_wall_scalar(q, wall):
     w5 = w5 * w5
     w0 = w0 + w5
     w0 = _m.sqrt(w0)
-    o[0] = w0
-    return o
+    o0 = w0
+    return [o0]
 
 
 def _rho_wall_numpy(q, wall):
-    o = _np.empty((q.shape[0], 1))
-    w0 = q[:, 0]
-    w1 = wall[:, 0]
-    w0 = w0 - w1
-    w2 = wall[:, 2]
-    w2 = w2 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    wall_0 = wall[:, 0]
+    wall_1 = wall[:, 1]
+    wall_2 = wall[:, 2]
+    wall_3 = wall[:, 3]
+    w0 = q_0 - wall_0
+    w2 = wall_2 - wall_0
     w1 = w2 * w0
-    w3 = wall[:, 3]
-    w4 = wall[:, 1]
-    w3 = w3 - w4
-    w5 = q[:, 1]
-    w5 = w5 - w4
+    w3 = wall_3 - wall_1
+    w5 = q_1 - wall_1
     w4 = w3 * w5
     w1 = w1 + w4
     w4 = w2 * w2
     w6 = w3 * w3
     w4 = w4 + w6
     w1 = w1 / w4
-    w4 = 0.0
-    w4 = _np.less(w1, w4).astype(float)
+    w4 = _np.less(w1, 0.0).astype(float)
     w4 = _np.logical_not(w4).astype(float)
-    w6 = 1.0
-    w7 = _np.less(w6, w1).astype(float)
-    w6 = _np.where(w7 != 0, w6, 0.0)
+    w7 = _np.less(1.0, w1).astype(float)
+    w6 = _np.where(w7 != 0, 1.0, 0.0)
     w7 = _np.logical_not(w7).astype(float)
     w7 = _np.where(w7 != 0, w1, 0.0)
     w6 = w6 + w7
@@ -263,8 +267,8 @@ def _rho_wall_numpy(q, wall):
     w5 = w5 * w5
     w0 = w0 + w5
     w0 = _np.sqrt(w0)
-    o[:, 0] = w0
-    return o
+    o0 = w0
+    return _stack([o0], q.shape[0])
 
 
 def rho_wall(q, wall):
@@ -278,52 +282,49 @@ def rho_wall(q, wall):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, wall):
-        _n, (q, wall,) = _batch((q, wall,), (2, 4, ), "rho_wall", ("q", "wall", ))
-        return _rho_wall_numpy(q, wall).reshape((_n, 1))
-    q = _as_list(q, 2, "rho_wall", "q")
-    wall = _as_list(wall, 4, "rho_wall", "wall")
-    return _np.array(_rho_wall_scalar(q, wall))
+    _q = _vec(q, 2)
+    _wall = _vec(wall, 4)
+    if _q is None or _wall is None:
+        if _any_batch(q, wall):
+            _n, (q, wall,) = _batch((q, wall,), (2, 4, ), "rho_wall", ("q", "wall", ))
+            return _rho_wall_numpy(q, wall).reshape((_n, 1))
+        _q = _as_list(q, 2, "rho_wall", "q")
+        _wall = _as_list(wall, 4, "rho_wall", "wall")
+    return _np.array(_rho_wall_scalar(_q, _wall))
 
 
 def _U_att1_scalar(q, goal, att):
-    o = [0.0] * 1
-    w0 = 0.5
-    w1 = att[0]
-    w2 = q[0]
-    w3 = goal[0]
-    w2 = w2 - w3
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    att_0, = att
+    w2 = q_0 - goal_0
     w2 = w2 * w2
-    w3 = q[1]
-    w4 = goal[1]
-    w3 = w3 - w4
+    w3 = q_1 - goal_1
     w3 = w3 * w3
     w2 = w2 + w3
     w2 = _m.sqrt(w2)
-    w1 = w1 * w2
-    w0 = w0 * w1
-    o[0] = w0
-    return o
+    w1 = att_0 * w2
+    w0 = 0.5 * w1
+    o0 = w0
+    return [o0]
 
 
 def _U_att1_numpy(q, goal, att):
-    o = _np.empty((q.shape[0], 1))
-    w0 = 0.5
-    w1 = att[:, 0]
-    w2 = q[:, 0]
-    w3 = goal[:, 0]
-    w2 = w2 - w3
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    att_0 = att[:, 0]
+    w2 = q_0 - goal_0
     w2 = w2 * w2
-    w3 = q[:, 1]
-    w4 = goal[:, 1]
-    w3 = w3 - w4
+    w3 = q_1 - goal_1
     w3 = w3 * w3
     w2 = w2 + w3
     w2 = _np.sqrt(w2)
-    w1 = w1 * w2
-    w0 = w0 * w1
-    o[:, 0] = w0
-    return o
+    w1 = att_0 * w2
+    w0 = 0.5 * w1
+    o0 = w0
+    return _stack([o0], q.shape[0])
 
 
 def U_att1(q, goal, att):
@@ -339,63 +340,63 @@ def U_att1(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att1", ("q", "goal", "att", ))
-        return _U_att1_numpy(q, goal, att).reshape((_n, 1))
-    q = _as_list(q, 2, "U_att1", "q")
-    goal = _as_list(goal, 2, "U_att1", "goal")
-    att = _as_list(att, 1, "U_att1", "att")
-    return _np.array(_U_att1_scalar(q, goal, att))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _att = _vec(att, 1)
+    if _q is None or _goal is None or _att is None:
+        if _any_batch(q, goal, att):
+            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att1", ("q", "goal", "att", ))
+            return _U_att1_numpy(q, goal, att).reshape((_n, 1))
+        _q = _as_list(q, 2, "U_att1", "q")
+        _goal = _as_list(goal, 2, "U_att1", "goal")
+        _att = _as_list(att, 1, "U_att1", "att")
+    return _np.array(_U_att1_scalar(_q, _goal, _att))
 
 
 def _F_att1_scalar(q, goal, att):
-    o = [0.0] * 2
-    w0 = att[0]
-    w1 = q[0]
-    w2 = goal[0]
-    w1 = w1 - w2
-    w2 = w0 * w1
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    att_0, = att
+    w1 = q_0 - goal_0
+    w2 = att_0 * w1
     w1 = w1 * w1
-    w3 = q[1]
-    w4 = goal[1]
-    w3 = w3 - w4
+    w3 = q_1 - goal_1
     w4 = w3 * w3
     w1 = w1 + w4
     w1 = _m.sqrt(w1)
     w1 = 2.0 * w1
     w2 = w2 / w1
     w2 = -w2
-    o[0] = w2
-    w0 = w0 * w3
+    o0 = w2
+    w0 = att_0 * w3
     w0 = w0 / w1
     w0 = -w0
-    o[1] = w0
-    return o
+    o1 = w0
+    return [o0, o1]
 
 
 def _F_att1_numpy(q, goal, att):
-    o = _np.empty((q.shape[0], 2))
-    w0 = att[:, 0]
-    w1 = q[:, 0]
-    w2 = goal[:, 0]
-    w1 = w1 - w2
-    w2 = w0 * w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    att_0 = att[:, 0]
+    w1 = q_0 - goal_0
+    w2 = att_0 * w1
     w1 = w1 * w1
-    w3 = q[:, 1]
-    w4 = goal[:, 1]
-    w3 = w3 - w4
+    w3 = q_1 - goal_1
     w4 = w3 * w3
     w1 = w1 + w4
     w1 = _np.sqrt(w1)
     w1 = 2.0 * w1
     w2 = w2 / w1
     w2 = -w2
-    o[:, 0] = w2
-    w0 = w0 * w3
+    o0 = w2
+    w0 = att_0 * w3
     w0 = w0 / w1
     w0 = -w0
-    o[:, 1] = w0
-    return o
+    o1 = w0
+    return _stack([o0, o1], q.shape[0])
 
 
 def F_att1(q, goal, att):
@@ -411,51 +412,49 @@ def F_att1(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att1", ("q", "goal", "att", ))
-        return _F_att1_numpy(q, goal, att).reshape((_n, 2))
-    q = _as_list(q, 2, "F_att1", "q")
-    goal = _as_list(goal, 2, "F_att1", "goal")
-    att = _as_list(att, 1, "F_att1", "att")
-    return _np.array(_F_att1_scalar(q, goal, att))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _att = _vec(att, 1)
+    if _q is None or _goal is None or _att is None:
+        if _any_batch(q, goal, att):
+            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att1", ("q", "goal", "att", ))
+            return _F_att1_numpy(q, goal, att).reshape((_n, 2))
+        _q = _as_list(q, 2, "F_att1", "q")
+        _goal = _as_list(goal, 2, "F_att1", "goal")
+        _att = _as_list(att, 1, "F_att1", "att")
+    return _np.array(_F_att1_scalar(_q, _goal, _att))
 
 
 def _U_att2_scalar(q, goal, att):
-    o = [0.0] * 1
-    w0 = 0.5
-    w1 = att[0]
-    w2 = q[0]
-    w3 = goal[0]
-    w2 = w2 - w3
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    att_0, = att
+    w2 = q_0 - goal_0
     w2 = w2 * w2
-    w3 = q[1]
-    w4 = goal[1]
-    w3 = w3 - w4
+    w3 = q_1 - goal_1
     w3 = w3 * w3
     w2 = w2 + w3
-    w1 = w1 * w2
-    w0 = w0 * w1
-    o[0] = w0
-    return o
+    w1 = att_0 * w2
+    w0 = 0.5 * w1
+    o0 = w0
+    return [o0]
 
 
 def _U_att2_numpy(q, goal, att):
-    o = _np.empty((q.shape[0], 1))
-    w0 = 0.5
-    w1 = att[:, 0]
-    w2 = q[:, 0]
-    w3 = goal[:, 0]
-    w2 = w2 - w3
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    att_0 = att[:, 0]
+    w2 = q_0 - goal_0
     w2 = w2 * w2
-    w3 = q[:, 1]
-    w4 = goal[:, 1]
-    w3 = w3 - w4
+    w3 = q_1 - goal_1
     w3 = w3 * w3
     w2 = w2 + w3
-    w1 = w1 * w2
-    w0 = w0 * w1
-    o[:, 0] = w0
-    return o
+    w1 = att_0 * w2
+    w0 = 0.5 * w1
+    o0 = w0
+    return _stack([o0], q.shape[0])
 
 
 def U_att2(q, goal, att):
@@ -471,65 +470,61 @@ def U_att2(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att2", ("q", "goal", "att", ))
-        return _U_att2_numpy(q, goal, att).reshape((_n, 1))
-    q = _as_list(q, 2, "U_att2", "q")
-    goal = _as_list(goal, 2, "U_att2", "goal")
-    att = _as_list(att, 1, "U_att2", "att")
-    return _np.array(_U_att2_scalar(q, goal, att))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _att = _vec(att, 1)
+    if _q is None or _goal is None or _att is None:
+        if _any_batch(q, goal, att):
+            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att2", ("q", "goal", "att", ))
+            return _U_att2_numpy(q, goal, att).reshape((_n, 1))
+        _q = _as_list(q, 2, "U_att2", "q")
+        _goal = _as_list(goal, 2, "U_att2", "goal")
+        _att = _as_list(att, 1, "U_att2", "att")
+    return _np.array(_U_att2_scalar(_q, _goal, _att))
 
 
 def _F_att2_scalar(q, goal, att):
-    o = [0.0] * 2
-    w0 = 0.5
-    w1 = att[0]
-    w2 = -2.0
-    w3 = goal[0]
-    w3 = w2 * w3
-    w4 = q[0]
-    w4 = 2.0 * w4
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    att_0, = att
+    w3 = (-2.0) * goal_0
+    w4 = 2.0 * q_0
     w3 = w3 + w4
-    w3 = w1 * w3
-    w3 = w0 * w3
+    w3 = att_0 * w3
+    w3 = 0.5 * w3
     w3 = -w3
-    o[0] = w3
-    w3 = goal[1]
-    w2 = w2 * w3
-    w3 = q[1]
-    w3 = 2.0 * w3
+    o0 = w3
+    w2 = (-2.0) * goal_1
+    w3 = 2.0 * q_1
     w2 = w2 + w3
-    w1 = w1 * w2
-    w0 = w0 * w1
+    w1 = att_0 * w2
+    w0 = 0.5 * w1
     w0 = -w0
-    o[1] = w0
-    return o
+    o1 = w0
+    return [o0, o1]
 
 
 def _F_att2_numpy(q, goal, att):
-    o = _np.empty((q.shape[0], 2))
-    w0 = 0.5
-    w1 = att[:, 0]
-    w2 = -2.0
-    w3 = goal[:, 0]
-    w3 = w2 * w3
-    w4 = q[:, 0]
-    w4 = 2.0 * w4
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    att_0 = att[:, 0]
+    w3 = (-2.0) * goal_0
+    w4 = 2.0 * q_0
     w3 = w3 + w4
-    w3 = w1 * w3
-    w3 = w0 * w3
+    w3 = att_0 * w3
+    w3 = 0.5 * w3
     w3 = -w3
-    o[:, 0] = w3
-    w3 = goal[:, 1]
-    w2 = w2 * w3
-    w3 = q[:, 1]
-    w3 = 2.0 * w3
+    o0 = w3
+    w2 = (-2.0) * goal_1
+    w3 = 2.0 * q_1
     w2 = w2 + w3
-    w1 = w1 * w2
-    w0 = w0 * w1
+    w1 = att_0 * w2
+    w0 = 0.5 * w1
     w0 = -w0
-    o[:, 1] = w0
-    return o
+    o1 = w0
+    return _stack([o0, o1], q.shape[0])
 
 
 def F_att2(q, goal, att):
@@ -545,71 +540,67 @@ def F_att2(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att2", ("q", "goal", "att", ))
-        return _F_att2_numpy(q, goal, att).reshape((_n, 2))
-    q = _as_list(q, 2, "F_att2", "q")
-    goal = _as_list(goal, 2, "F_att2", "goal")
-    att = _as_list(att, 1, "F_att2", "att")
-    return _np.array(_F_att2_scalar(q, goal, att))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _att = _vec(att, 1)
+    if _q is None or _goal is None or _att is None:
+        if _any_batch(q, goal, att):
+            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att2", ("q", "goal", "att", ))
+            return _F_att2_numpy(q, goal, att).reshape((_n, 2))
+        _q = _as_list(q, 2, "F_att2", "q")
+        _goal = _as_list(goal, 2, "F_att2", "goal")
+        _att = _as_list(att, 1, "F_att2", "att")
+    return _np.array(_F_att2_scalar(_q, _goal, _att))
 
 
 def _U_rep_circle_scalar(q, circle, rep):
-    o = [0.0] * 1
-    w0 = q[0]
-    w1 = circle[0]
-    w0 = w0 - w1
+    q_0, q_1 = q
+    circle_0, circle_1, circle_2 = circle
+    rep_0, rep_1 = rep
+    w0 = q_0 - circle_0
     w0 = w0 * w0
-    w1 = q[1]
-    w2 = circle[1]
-    w1 = w1 - w2
+    w1 = q_1 - circle_1
     w1 = w1 * w1
     w0 = w0 + w1
     w0 = _m.sqrt(w0)
-    w1 = circle[2]
-    w0 = w0 - w1
-    w1 = rep[1]
-    w2 = float(w0 <= w1)
-    w3 = 0.5
-    w4 = rep[0]
+    w0 = w0 - circle_2
+    w2 = float(w0 <= rep_1)
     w0 = 1.0 / w0
-    w1 = 1.0 / w1
+    w1 = 1.0 / rep_1
     w0 = w0 - w1
     w0 = w0 * w0
-    w4 = w4 * w0
-    w3 = w3 * w4
+    w4 = rep_0 * w0
+    w3 = 0.5 * w4
     w2 = (w3 if w2 else 0.0)
-    o[0] = w2
-    return o
+    o0 = w2
+    return [o0]
 
 
 def _U_rep_circle_numpy(q, circle, rep):
-    o = _np.empty((q.shape[0], 1))
-    w0 = q[:, 0]
-    w1 = circle[:, 0]
-    w0 = w0 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    circle_0 = circle[:, 0]
+    circle_1 = circle[:, 1]
+    circle_2 = circle[:, 2]
+    rep_0 = rep[:, 0]
+    rep_1 = rep[:, 1]
+    w0 = q_0 - circle_0
     w0 = w0 * w0
-    w1 = q[:, 1]
-    w2 = circle[:, 1]
-    w1 = w1 - w2
+    w1 = q_1 - circle_1
     w1 = w1 * w1
     w0 = w0 + w1
     w0 = _np.sqrt(w0)
-    w1 = circle[:, 2]
-    w0 = w0 - w1
-    w1 = rep[:, 1]
-    w2 = _np.less_equal(w0, w1).astype(float)
-    w3 = 0.5
-    w4 = rep[:, 0]
+    w0 = w0 - circle_2
+    w2 = _np.less_equal(w0, rep_1).astype(float)
     w0 = 1.0 / w0
-    w1 = 1.0 / w1
+    w1 = 1.0 / rep_1
     w0 = w0 - w1
     w0 = w0 * w0
-    w4 = w4 * w0
-    w3 = w3 * w4
+    w4 = rep_0 * w0
+    w3 = 0.5 * w4
     w2 = _np.where(w2 != 0, w3, 0.0)
-    o[:, 0] = w2
-    return o
+    o0 = w2
+    return _stack([o0], q.shape[0])
 
 
 def U_rep_circle(q, circle, rep):
@@ -625,83 +616,81 @@ def U_rep_circle(q, circle, rep):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, circle, rep):
-        _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "U_rep_circle", ("q", "circle", "rep", ))
-        return _U_rep_circle_numpy(q, circle, rep).reshape((_n, 1))
-    q = _as_list(q, 2, "U_rep_circle", "q")
-    circle = _as_list(circle, 3, "U_rep_circle", "circle")
-    rep = _as_list(rep, 2, "U_rep_circle", "rep")
-    return _np.array(_U_rep_circle_scalar(q, circle, rep))
+    _q = _vec(q, 2)
+    _circle = _vec(circle, 3)
+    _rep = _vec(rep, 2)
+    if _q is None or _circle is None or _rep is None:
+        if _any_batch(q, circle, rep):
+            _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "U_rep_circle", ("q", "circle", "rep", ))
+            return _U_rep_circle_numpy(q, circle, rep).reshape((_n, 1))
+        _q = _as_list(q, 2, "U_rep_circle", "q")
+        _circle = _as_list(circle, 3, "U_rep_circle", "circle")
+        _rep = _as_list(rep, 2, "U_rep_circle", "rep")
+    return _np.array(_U_rep_circle_scalar(_q, _circle, _rep))
 
 
 def _F_rep_circle_scalar(q, circle, rep):
-    o = [0.0] * 2
-    w0 = q[0]
-    w1 = circle[0]
-    w0 = w0 - w1
+    q_0, q_1 = q
+    circle_0, circle_1, circle_2 = circle
+    rep_0, rep_1 = rep
+    w0 = q_0 - circle_0
     w1 = w0 * w0
-    w2 = q[1]
-    w3 = circle[1]
-    w2 = w2 - w3
+    w2 = q_1 - circle_1
     w3 = w2 * w2
     w1 = w1 + w3
     w1 = _m.sqrt(w1)
-    w3 = circle[2]
-    w3 = w1 - w3
-    w4 = rep[1]
-    w5 = float(w3 <= w4)
-    w6 = rep[0]
-    w0 = w6 * w0
+    w3 = w1 - circle_2
+    w5 = float(w3 <= rep_1)
+    w0 = rep_0 * w0
     w7 = 1.0 / w3
-    w4 = 1.0 / w4
+    w4 = 1.0 / rep_1
     w7 = w7 - w4
     w0 = w0 * w7
     w3 = w3 * w3
     w1 = w1 * w3
     w0 = w0 / w1
     w0 = (w0 if w5 else 0.0)
-    o[0] = w0
-    w6 = w6 * w2
+    o0 = w0
+    w6 = rep_0 * w2
     w6 = w6 * w7
     w6 = w6 / w1
     w5 = (w6 if w5 else 0.0)
-    o[1] = w5
-    return o
+    o1 = w5
+    return [o0, o1]
 
 
 def _F_rep_circle_numpy(q, circle, rep):
-    o = _np.empty((q.shape[0], 2))
-    w0 = q[:, 0]
-    w1 = circle[:, 0]
-    w0 = w0 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    circle_0 = circle[:, 0]
+    circle_1 = circle[:, 1]
+    circle_2 = circle[:, 2]
+    rep_0 = rep[:, 0]
+    rep_1 = rep[:, 1]
+    w0 = q_0 - circle_0
     w1 = w0 * w0
-    w2 = q[:, 1]
-    w3 = circle[:, 1]
-    w2 = w2 - w3
+    w2 = q_1 - circle_1
     w3 = w2 * w2
     w1 = w1 + w3
     w1 = _np.sqrt(w1)
-    w3 = circle[:, 2]
-    w3 = w1 - w3
-    w4 = rep[:, 1]
-    w5 = _np.less_equal(w3, w4).astype(float)
-    w6 = rep[:, 0]
-    w0 = w6 * w0
+    w3 = w1 - circle_2
+    w5 = _np.less_equal(w3, rep_1).astype(float)
+    w0 = rep_0 * w0
     w7 = 1.0 / w3
-    w4 = 1.0 / w4
+    w4 = 1.0 / rep_1
     w7 = w7 - w4
     w0 = w0 * w7
     w3 = w3 * w3
     w1 = w1 * w3
     w0 = w0 / w1
     w0 = _np.where(w5 != 0, w0, 0.0)
-    o[:, 0] = w0
-    w6 = w6 * w2
+    o0 = w0
+    w6 = rep_0 * w2
     w6 = w6 * w7
     w6 = w6 / w1
     w5 = _np.where(w5 != 0, w6, 0.0)
-    o[:, 1] = w5
-    return o
+    o1 = w5
+    return _stack([o0, o1], q.shape[0])
 
 
 def F_rep_circle(q, circle, rep):
@@ -717,93 +706,87 @@ def F_rep_circle(q, circle, rep):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, circle, rep):
-        _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "F_rep_circle", ("q", "circle", "rep", ))
-        return _F_rep_circle_numpy(q, circle, rep).reshape((_n, 2))
-    q = _as_list(q, 2, "F_rep_circle", "q")
-    circle = _as_list(circle, 3, "F_rep_circle", "circle")
-    rep = _as_list(rep, 2, "F_rep_circle", "rep")
-    return _np.array(_F_rep_circle_scalar(q, circle, rep))
+    _q = _vec(q, 2)
+    _circle = _vec(circle, 3)
+    _rep = _vec(rep, 2)
+    if _q is None or _circle is None or _rep is None:
+        if _any_batch(q, circle, rep):
+            _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "F_rep_circle", ("q", "circle", "rep", ))
+            return _F_rep_circle_numpy(q, circle, rep).reshape((_n, 2))
+        _q = _as_list(q, 2, "F_rep_circle", "q")
+        _circle = _as_list(circle, 3, "F_rep_circle", "circle")
+        _rep = _as_list(rep, 2, "F_rep_circle", "rep")
+    return _np.array(_F_rep_circle_scalar(_q, _circle, _rep))
 
 
 def _U_new_circle_scalar(q, goal, circle, rep_n):
-    o = [0.0] * 1
-    w0 = q[0]
-    w1 = circle[0]
-    w1 = w0 - w1
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    circle_0, circle_1, circle_2 = circle
+    rep_n_0, rep_n_1, rep_n_2 = rep_n
+    w1 = q_0 - circle_0
     w1 = w1 * w1
-    w2 = q[1]
-    w3 = circle[1]
-    w3 = w2 - w3
+    w3 = q_1 - circle_1
     w3 = w3 * w3
     w1 = w1 + w3
     w1 = _m.sqrt(w1)
-    w3 = circle[2]
-    w1 = w1 - w3
-    w3 = rep_n[1]
-    w4 = float(w1 <= w3)
-    w5 = 0.5
-    w6 = rep_n[0]
-    w7 = goal[0]
-    w0 = w0 - w7
+    w1 = w1 - circle_2
+    w4 = float(w1 <= rep_n_1)
+    w0 = q_0 - goal_0
     w0 = w0 * w0
-    w7 = goal[1]
-    w2 = w2 - w7
+    w2 = q_1 - goal_1
     w2 = w2 * w2
     w0 = w0 + w2
-    w2 = rep_n[2]
-    w2 = w5 * w2
+    w2 = 0.5 * rep_n_2
     w0 = _pow(w0, w2)
-    w6 = w6 * w0
+    w6 = rep_n_0 * w0
     w1 = 1.0 / w1
-    w3 = 1.0 / w3
+    w3 = 1.0 / rep_n_1
     w1 = w1 - w3
     w1 = w1 * w1
     w6 = w6 * w1
-    w5 = w5 * w6
+    w5 = 0.5 * w6
     w4 = (w5 if w4 else 0.0)
-    o[0] = w4
-    return o
+    o0 = w4
+    return [o0]
 
 
 def _U_new_circle_numpy(q, goal, circle, rep_n):
-    o = _np.empty((q.shape[0], 1))
-    w0 = q[:, 0]
-    w1 = circle[:, 0]
-    w1 = w0 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    circle_0 = circle[:, 0]
+    circle_1 = circle[:, 1]
+    circle_2 = circle[:, 2]
+    rep_n_0 = rep_n[:, 0]
+    rep_n_1 = rep_n[:, 1]
+    rep_n_2 = rep_n[:, 2]
+    w1 = q_0 - circle_0
     w1 = w1 * w1
-    w2 = q[:, 1]
-    w3 = circle[:, 1]
-    w3 = w2 - w3
+    w3 = q_1 - circle_1
     w3 = w3 * w3
     w1 = w1 + w3
     w1 = _np.sqrt(w1)
-    w3 = circle[:, 2]
-    w1 = w1 - w3
-    w3 = rep_n[:, 1]
-    w4 = _np.less_equal(w1, w3).astype(float)
-    w5 = 0.5
-    w6 = rep_n[:, 0]
-    w7 = goal[:, 0]
-    w0 = w0 - w7
+    w1 = w1 - circle_2
+    w4 = _np.less_equal(w1, rep_n_1).astype(float)
+    w0 = q_0 - goal_0
     w0 = w0 * w0
-    w7 = goal[:, 1]
-    w2 = w2 - w7
+    w2 = q_1 - goal_1
     w2 = w2 * w2
     w0 = w0 + w2
-    w2 = rep_n[:, 2]
-    w2 = w5 * w2
+    w2 = 0.5 * rep_n_2
     w0 = _np.power(w0, w2)
-    w6 = w6 * w0
+    w6 = rep_n_0 * w0
     w1 = 1.0 / w1
-    w3 = 1.0 / w3
+    w3 = 1.0 / rep_n_1
     w1 = w1 - w3
     w1 = w1 * w1
     w6 = w6 * w1
-    w5 = w5 * w6
+    w5 = 0.5 * w6
     w4 = _np.where(w4 != 0, w5, 0.0)
-    o[:, 0] = w4
-    return o
+    o0 = w4
+    return _stack([o0], q.shape[0])
 
 
 def U_new_circle(q, goal, circle, rep_n):
@@ -821,62 +804,57 @@ def U_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, goal, circle, rep_n):
-        _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "U_new_circle", ("q", "goal", "circle", "rep_n", ))
-        return _U_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 1))
-    q = _as_list(q, 2, "U_new_circle", "q")
-    goal = _as_list(goal, 2, "U_new_circle", "goal")
-    circle = _as_list(circle, 3, "U_new_circle", "circle")
-    rep_n = _as_list(rep_n, 3, "U_new_circle", "rep_n")
-    return _np.array(_U_new_circle_scalar(q, goal, circle, rep_n))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _circle = _vec(circle, 3)
+    _rep_n = _vec(rep_n, 3)
+    if _q is None or _goal is None or _circle is None or _rep_n is None:
+        if _any_batch(q, goal, circle, rep_n):
+            _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "U_new_circle", ("q", "goal", "circle", "rep_n", ))
+            return _U_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 1))
+        _q = _as_list(q, 2, "U_new_circle", "q")
+        _goal = _as_list(goal, 2, "U_new_circle", "goal")
+        _circle = _as_list(circle, 3, "U_new_circle", "circle")
+        _rep_n = _as_list(rep_n, 3, "U_new_circle", "rep_n")
+    return _np.array(_U_new_circle_scalar(_q, _goal, _circle, _rep_n))
 
 
 def _F_new_circle_scalar(q, goal, circle, rep_n):
-    o = [0.0] * 2
-    w0 = q[0]
-    w1 = circle[0]
-    w1 = w0 - w1
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    circle_0, circle_1, circle_2 = circle
+    rep_n_0, rep_n_1, rep_n_2 = rep_n
+    w1 = q_0 - circle_0
     w2 = w1 * w1
-    w3 = q[1]
-    w4 = circle[1]
-    w4 = w3 - w4
+    w4 = q_1 - circle_1
     w5 = w4 * w4
     w2 = w2 + w5
     w2 = _m.sqrt(w2)
-    w5 = circle[2]
-    w5 = w2 - w5
-    w6 = rep_n[1]
-    w7 = float(w5 <= w6)
-    w8 = rep_n[0]
-    w9 = rep_n[2]
-    w10 = w8 * w9
-    w11 = goal[0]
-    w12 = w0 - w11
+    w5 = w2 - circle_2
+    w7 = float(w5 <= rep_n_1)
+    w10 = rep_n_0 * rep_n_2
+    w12 = q_0 - goal_0
     w12 = w12 * w12
-    w13 = goal[1]
-    w14 = w3 - w13
+    w14 = q_1 - goal_1
     w14 = w14 * w14
     w15 = w12 + w14
-    w16 = 0.5
-    w16 = w16 * w9
+    w16 = 0.5 * rep_n_2
     w15 = _pow(w15, w16)
     w10 = w10 * w15
     w16 = 1.0 / w5
-    w6 = 1.0 / w6
+    w6 = 1.0 / rep_n_1
     w16 = w16 - w6
     w6 = w16 * w16
     w10 = w10 * w6
-    w6 = -2.0
-    w11 = w6 * w11
-    w0 = 2.0 * w0
+    w11 = (-2.0) * goal_0
+    w0 = 2.0 * q_0
     w11 = w11 + w0
     w11 = w10 * w11
-    w0 = 4.0
-    w12 = w0 * w12
-    w0 = w0 * w14
+    w12 = 4.0 * w12
+    w0 = 4.0 * w14
     w12 = w12 + w0
     w11 = w11 / w12
-    w8 = w8 * w15
+    w8 = rep_n_0 * w15
     w1 = w8 * w1
     w1 = w1 * w16
     w5 = w5 * w5
@@ -885,9 +863,9 @@ def _F_new_circle_scalar(q, goal, circle, rep_n):
     w11 = w11 - w1
     w11 = -w11
     w11 = (w11 if w7 else 0.0)
-    o[0] = w11
-    w6 = w6 * w13
-    w3 = 2.0 * w3
+    o0 = w11
+    w6 = (-2.0) * goal_1
+    w3 = 2.0 * q_1
     w6 = w6 + w3
     w10 = w10 * w6
     w10 = w10 / w12
@@ -897,56 +875,52 @@ def _F_new_circle_scalar(q, goal, circle, rep_n):
     w10 = w10 - w8
     w10 = -w10
     w7 = (w10 if w7 else 0.0)
-    o[1] = w7
-    return o
+    o1 = w7
+    return [o0, o1]
 
 
 def _F_new_circle_numpy(q, goal, circle, rep_n):
-    o = _np.empty((q.shape[0], 2))
-    w0 = q[:, 0]
-    w1 = circle[:, 0]
-    w1 = w0 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    circle_0 = circle[:, 0]
+    circle_1 = circle[:, 1]
+    circle_2 = circle[:, 2]
+    rep_n_0 = rep_n[:, 0]
+    rep_n_1 = rep_n[:, 1]
+    rep_n_2 = rep_n[:, 2]
+    w1 = q_0 - circle_0
     w2 = w1 * w1
-    w3 = q[:, 1]
-    w4 = circle[:, 1]
-    w4 = w3 - w4
+    w4 = q_1 - circle_1
     w5 = w4 * w4
     w2 = w2 + w5
     w2 = _np.sqrt(w2)
-    w5 = circle[:, 2]
-    w5 = w2 - w5
-    w6 = rep_n[:, 1]
-    w7 = _np.less_equal(w5, w6).astype(float)
-    w8 = rep_n[:, 0]
-    w9 = rep_n[:, 2]
-    w10 = w8 * w9
-    w11 = goal[:, 0]
-    w12 = w0 - w11
+    w5 = w2 - circle_2
+    w7 = _np.less_equal(w5, rep_n_1).astype(float)
+    w10 = rep_n_0 * rep_n_2
+    w12 = q_0 - goal_0
     w12 = w12 * w12
-    w13 = goal[:, 1]
-    w14 = w3 - w13
+    w14 = q_1 - goal_1
     w14 = w14 * w14
     w15 = w12 + w14
-    w16 = 0.5
-    w16 = w16 * w9
+    w16 = 0.5 * rep_n_2
     w15 = _np.power(w15, w16)
     w10 = w10 * w15
     w16 = 1.0 / w5
-    w6 = 1.0 / w6
+    w6 = 1.0 / rep_n_1
     w16 = w16 - w6
     w6 = w16 * w16
     w10 = w10 * w6
-    w6 = -2.0
-    w11 = w6 * w11
-    w0 = 2.0 * w0
+    w11 = (-2.0) * goal_0
+    w0 = 2.0 * q_0
     w11 = w11 + w0
     w11 = w10 * w11
-    w0 = 4.0
-    w12 = w0 * w12
-    w0 = w0 * w14
+    w12 = 4.0 * w12
+    w0 = 4.0 * w14
     w12 = w12 + w0
     w11 = w11 / w12
-    w8 = w8 * w15
+    w8 = rep_n_0 * w15
     w1 = w8 * w1
     w1 = w1 * w16
     w5 = w5 * w5
@@ -955,9 +929,9 @@ def _F_new_circle_numpy(q, goal, circle, rep_n):
     w11 = w11 - w1
     w11 = -w11
     w11 = _np.where(w7 != 0, w11, 0.0)
-    o[:, 0] = w11
-    w6 = w6 * w13
-    w3 = 2.0 * w3
+    o0 = w11
+    w6 = (-2.0) * goal_1
+    w3 = 2.0 * q_1
     w6 = w6 + w3
     w10 = w10 * w6
     w10 = w10 / w12
@@ -967,8 +941,8 @@ def _F_new_circle_numpy(q, goal, circle, rep_n):
     w10 = w10 - w8
     w10 = -w10
     w7 = _np.where(w7 != 0, w10, 0.0)
-    o[:, 1] = w7
-    return o
+    o1 = w7
+    return _stack([o0, o1], q.shape[0])
 
 
 def F_new_circle(q, goal, circle, rep_n):
@@ -986,54 +960,52 @@ def F_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, goal, circle, rep_n):
-        _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "F_new_circle", ("q", "goal", "circle", "rep_n", ))
-        return _F_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 2))
-    q = _as_list(q, 2, "F_new_circle", "q")
-    goal = _as_list(goal, 2, "F_new_circle", "goal")
-    circle = _as_list(circle, 3, "F_new_circle", "circle")
-    rep_n = _as_list(rep_n, 3, "F_new_circle", "rep_n")
-    return _np.array(_F_new_circle_scalar(q, goal, circle, rep_n))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _circle = _vec(circle, 3)
+    _rep_n = _vec(rep_n, 3)
+    if _q is None or _goal is None or _circle is None or _rep_n is None:
+        if _any_batch(q, goal, circle, rep_n):
+            _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "F_new_circle", ("q", "goal", "circle", "rep_n", ))
+            return _F_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 2))
+        _q = _as_list(q, 2, "F_new_circle", "q")
+        _goal = _as_list(goal, 2, "F_new_circle", "goal")
+        _circle = _as_list(circle, 3, "F_new_circle", "circle")
+        _rep_n = _as_list(rep_n, 3, "F_new_circle", "rep_n")
+    return _np.array(_F_new_circle_scalar(_q, _goal, _circle, _rep_n))
 
 
 def _U_rep_wall_scalar(q, wall, rep):
-    o = [0.0] * 1
-    w0 = wall[2]
-    w1 = wall[0]
-    w2 = w0 - w1
-    w3 = q[0]
-    w1 = w3 - w1
+    q_0, q_1 = q
+    wall_0, wall_1, wall_2, wall_3 = wall
+    rep_0, rep_1 = rep
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[3]
-    w6 = wall[1]
-    w7 = w5 - w6
-    w8 = q[1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = float(w10 < w11)
+    w11 = float(w10 < 0.0)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _m.sqrt(w12)
-    w13 = rep[1]
-    w12 = float(w12 <= w13)
+    w12 = float(w12 <= rep_1)
     w12 = (w12 if w11 else 0.0)
     w11 = float(not w11)
-    w14 = 1.0
-    w15 = float(w14 < w10)
-    w3 = w3 - w0
+    w15 = float(1.0 < w10)
+    w3 = q_0 - wall_2
     w3 = w3 * w3
-    w8 = w8 - w5
+    w8 = q_1 - wall_3
     w8 = w8 * w8
     w3 = w3 + w8
     w3 = _m.sqrt(w3)
-    w3 = float(w3 <= w13)
+    w3 = float(w3 <= rep_1)
     w3 = (w3 if w15 else 0.0)
     w8 = float(not w15)
     w5 = w2 * w4
@@ -1046,14 +1018,12 @@ def _U_rep_wall_scalar(q, wall, rep):
     w4 = w4 * w4
     w5 = w5 + w4
     w5 = _m.sqrt(w5)
-    w5 = float(w5 <= w13)
+    w5 = float(w5 <= rep_1)
     w5 = (w5 if w8 else 0.0)
     w3 = w3 + w5
     w3 = (w3 if w11 else 0.0)
     w12 = w12 + w3
-    w3 = 0.5
-    w5 = rep[0]
-    w15 = (w14 if w15 else 0.0)
+    w15 = (1.0 if w15 else 0.0)
     w8 = (w10 if w8 else 0.0)
     w15 = w15 + w8
     w2 = w2 * w15
@@ -1067,56 +1037,53 @@ def _U_rep_wall_scalar(q, wall, rep):
     w6 = w6 + w11
     w6 = w6 * w6
     w1 = w1 + w6
-    w6 = -0.5
-    w1 = _pow(w1, w6)
-    w13 = 1.0 / w13
+    w1 = _pow(w1, (-0.5))
+    w13 = 1.0 / rep_1
     w1 = w1 - w13
     w1 = w1 * w1
-    w5 = w5 * w1
-    w3 = w3 * w5
+    w5 = rep_0 * w1
+    w3 = 0.5 * w5
     w12 = (w3 if w12 else 0.0)
-    o[0] = w12
-    return o
+    o0 = w12
+    return [o0]
 
 
 def _U_rep_wall_numpy(q, wall, rep):
-    o = _np.empty((q.shape[0], 1))
-    w0 = wall[:, 2]
-    w1 = wall[:, 0]
-    w2 = w0 - w1
-    w3 = q[:, 0]
-    w1 = w3 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    wall_0 = wall[:, 0]
+    wall_1 = wall[:, 1]
+    wall_2 = wall[:, 2]
+    wall_3 = wall[:, 3]
+    rep_0 = rep[:, 0]
+    rep_1 = rep[:, 1]
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[:, 3]
-    w6 = wall[:, 1]
-    w7 = w5 - w6
-    w8 = q[:, 1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = _np.less(w10, w11).astype(float)
+    w11 = _np.less(w10, 0.0).astype(float)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _np.sqrt(w12)
-    w13 = rep[:, 1]
-    w12 = _np.less_equal(w12, w13).astype(float)
+    w12 = _np.less_equal(w12, rep_1).astype(float)
     w12 = _np.where(w11 != 0, w12, 0.0)
     w11 = _np.logical_not(w11).astype(float)
-    w14 = 1.0
-    w15 = _np.less(w14, w10).astype(float)
-    w3 = w3 - w0
+    w15 = _np.less(1.0, w10).astype(float)
+    w3 = q_0 - wall_2
     w3 = w3 * w3
-    w8 = w8 - w5
+    w8 = q_1 - wall_3
     w8 = w8 * w8
     w3 = w3 + w8
     w3 = _np.sqrt(w3)
-    w3 = _np.less_equal(w3, w13).astype(float)
+    w3 = _np.less_equal(w3, rep_1).astype(float)
     w3 = _np.where(w15 != 0, w3, 0.0)
     w8 = _np.logical_not(w15).astype(float)
     w5 = w2 * w4
@@ -1129,14 +1096,12 @@ def _U_rep_wall_numpy(q, wall, rep):
     w4 = w4 * w4
     w5 = w5 + w4
     w5 = _np.sqrt(w5)
-    w5 = _np.less_equal(w5, w13).astype(float)
+    w5 = _np.less_equal(w5, rep_1).astype(float)
     w5 = _np.where(w8 != 0, w5, 0.0)
     w3 = w3 + w5
     w3 = _np.where(w11 != 0, w3, 0.0)
     w12 = w12 + w3
-    w3 = 0.5
-    w5 = rep[:, 0]
-    w15 = _np.where(w15 != 0, w14, 0.0)
+    w15 = _np.where(w15 != 0, 1.0, 0.0)
     w8 = _np.where(w8 != 0, w10, 0.0)
     w15 = w15 + w8
     w2 = w2 * w15
@@ -1150,16 +1115,15 @@ def _U_rep_wall_numpy(q, wall, rep):
     w6 = w6 + w11
     w6 = w6 * w6
     w1 = w1 + w6
-    w6 = -0.5
-    w1 = _np.power(w1, w6)
-    w13 = 1.0 / w13
+    w1 = _np.power(w1, (-0.5))
+    w13 = 1.0 / rep_1
     w1 = w1 - w13
     w1 = w1 * w1
-    w5 = w5 * w1
-    w3 = w3 * w5
+    w5 = rep_0 * w1
+    w3 = 0.5 * w5
     w12 = _np.where(w12 != 0, w3, 0.0)
-    o[:, 0] = w12
-    return o
+    o0 = w12
+    return _stack([o0], q.shape[0])
 
 
 def U_rep_wall(q, wall, rep):
@@ -1175,53 +1139,50 @@ def U_rep_wall(q, wall, rep):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, wall, rep):
-        _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "U_rep_wall", ("q", "wall", "rep", ))
-        return _U_rep_wall_numpy(q, wall, rep).reshape((_n, 1))
-    q = _as_list(q, 2, "U_rep_wall", "q")
-    wall = _as_list(wall, 4, "U_rep_wall", "wall")
-    rep = _as_list(rep, 2, "U_rep_wall", "rep")
-    return _np.array(_U_rep_wall_scalar(q, wall, rep))
+    _q = _vec(q, 2)
+    _wall = _vec(wall, 4)
+    _rep = _vec(rep, 2)
+    if _q is None or _wall is None or _rep is None:
+        if _any_batch(q, wall, rep):
+            _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "U_rep_wall", ("q", "wall", "rep", ))
+            return _U_rep_wall_numpy(q, wall, rep).reshape((_n, 1))
+        _q = _as_list(q, 2, "U_rep_wall", "q")
+        _wall = _as_list(wall, 4, "U_rep_wall", "wall")
+        _rep = _as_list(rep, 2, "U_rep_wall", "rep")
+    return _np.array(_U_rep_wall_scalar(_q, _wall, _rep))
 
 
 def _F_rep_wall_scalar(q, wall, rep):
-    o = [0.0] * 2
-    w0 = wall[2]
-    w1 = wall[0]
-    w2 = w0 - w1
-    w3 = q[0]
-    w1 = w3 - w1
+    q_0, q_1 = q
+    wall_0, wall_1, wall_2, wall_3 = wall
+    rep_0, rep_1 = rep
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[3]
-    w6 = wall[1]
-    w7 = w5 - w6
-    w8 = q[1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = float(w10 < w11)
+    w11 = float(w10 < 0.0)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _m.sqrt(w12)
-    w13 = rep[1]
-    w12 = float(w12 <= w13)
+    w12 = float(w12 <= rep_1)
     w12 = (w12 if w11 else 0.0)
     w14 = float(not w11)
-    w15 = 1.0
-    w16 = float(w15 < w10)
-    w3 = w3 - w0
+    w16 = float(1.0 < w10)
+    w3 = q_0 - wall_2
     w3 = w3 * w3
-    w8 = w8 - w5
+    w8 = q_1 - wall_3
     w8 = w8 * w8
     w3 = w3 + w8
     w3 = _m.sqrt(w3)
-    w3 = float(w3 <= w13)
+    w3 = float(w3 <= rep_1)
     w3 = (w3 if w16 else 0.0)
     w8 = float(not w16)
     w5 = w2 * w4
@@ -1234,13 +1195,12 @@ def _F_rep_wall_scalar(q, wall, rep):
     w4 = w4 * w4
     w5 = w5 + w4
     w5 = _m.sqrt(w5)
-    w5 = float(w5 <= w13)
+    w5 = float(w5 <= rep_1)
     w5 = (w5 if w8 else 0.0)
     w3 = w3 + w5
     w3 = (w3 if w14 else 0.0)
     w12 = w12 + w3
-    w3 = rep[0]
-    w15 = (w15 if w16 else 0.0)
+    w15 = (1.0 if w16 else 0.0)
     w8 = (w10 if w8 else 0.0)
     w15 = w15 + w8
     w8 = w2 * w15
@@ -1254,91 +1214,84 @@ def _F_rep_wall_scalar(q, wall, rep):
     w6 = w6 + w14
     w14 = w6 * w6
     w8 = w8 + w14
-    w14 = -0.5
-    w14 = _pow(w8, w14)
-    w13 = 1.0 / w13
+    w14 = _pow(w8, (-0.5))
+    w13 = 1.0 / rep_1
     w14 = w14 - w13
-    w3 = w3 * w14
+    w3 = rep_0 * w14
     w16 = float(bool(w16) or bool(w11))
     w16 = float(not w16)
     w11 = w7 * w6
     w14 = w2 / w9
     w11 = w11 * w14
     w11 = (w11 if w16 else 0.0)
-    w13 = 0.5
-    w15 = 2.0
-    w10 = -2.0
-    w5 = w10 * w2
+    w5 = (-2.0) * w2
     w5 = w5 * w14
     w5 = (w5 if w16 else 0.0)
-    w5 = w15 + w5
+    w5 = 2.0 + w5
     w5 = w5 * w1
-    w5 = w13 * w5
+    w5 = 0.5 * w5
     w11 = w11 - w5
     w11 = w3 * w11
-    w5 = 1.5
-    w8 = _pow(w8, w5)
+    w8 = _pow(w8, 1.5)
     w11 = w11 / w8
     w11 = -w11
     w11 = (w11 if w12 else 0.0)
-    o[0] = w11
+    o0 = w11
     w2 = w2 * w1
     w9 = w7 / w9
     w2 = w2 * w9
     w2 = (w2 if w16 else 0.0)
-    w10 = w10 * w7
+    w10 = (-2.0) * w7
     w10 = w10 * w9
     w16 = (w10 if w16 else 0.0)
-    w15 = w15 + w16
+    w15 = 2.0 + w16
     w15 = w15 * w6
-    w13 = w13 * w15
+    w13 = 0.5 * w15
     w2 = w2 - w13
     w3 = w3 * w2
     w3 = w3 / w8
     w3 = -w3
     w12 = (w3 if w12 else 0.0)
-    o[1] = w12
-    return o
+    o1 = w12
+    return [o0, o1]
 
 
 def _F_rep_wall_numpy(q, wall, rep):
-    o = _np.empty((q.shape[0], 2))
-    w0 = wall[:, 2]
-    w1 = wall[:, 0]
-    w2 = w0 - w1
-    w3 = q[:, 0]
-    w1 = w3 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    wall_0 = wall[:, 0]
+    wall_1 = wall[:, 1]
+    wall_2 = wall[:, 2]
+    wall_3 = wall[:, 3]
+    rep_0 = rep[:, 0]
+    rep_1 = rep[:, 1]
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[:, 3]
-    w6 = wall[:, 1]
-    w7 = w5 - w6
-    w8 = q[:, 1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = _np.less(w10, w11).astype(float)
+    w11 = _np.less(w10, 0.0).astype(float)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _np.sqrt(w12)
-    w13 = rep[:, 1]
-    w12 = _np.less_equal(w12, w13).astype(float)
+    w12 = _np.less_equal(w12, rep_1).astype(float)
     w12 = _np.where(w11 != 0, w12, 0.0)
     w14 = _np.logical_not(w11).astype(float)
-    w15 = 1.0
-    w16 = _np.less(w15, w10).astype(float)
-    w3 = w3 - w0
+    w16 = _np.less(1.0, w10).astype(float)
+    w3 = q_0 - wall_2
     w3 = w3 * w3
-    w8 = w8 - w5
+    w8 = q_1 - wall_3
     w8 = w8 * w8
     w3 = w3 + w8
     w3 = _np.sqrt(w3)
-    w3 = _np.less_equal(w3, w13).astype(float)
+    w3 = _np.less_equal(w3, rep_1).astype(float)
     w3 = _np.where(w16 != 0, w3, 0.0)
     w8 = _np.logical_not(w16).astype(float)
     w5 = w2 * w4
@@ -1351,13 +1304,12 @@ def _F_rep_wall_numpy(q, wall, rep):
     w4 = w4 * w4
     w5 = w5 + w4
     w5 = _np.sqrt(w5)
-    w5 = _np.less_equal(w5, w13).astype(float)
+    w5 = _np.less_equal(w5, rep_1).astype(float)
     w5 = _np.where(w8 != 0, w5, 0.0)
     w3 = w3 + w5
     w3 = _np.where(w14 != 0, w3, 0.0)
     w12 = w12 + w3
-    w3 = rep[:, 0]
-    w15 = _np.where(w16 != 0, w15, 0.0)
+    w15 = _np.where(w16 != 0, 1.0, 0.0)
     w8 = _np.where(w8 != 0, w10, 0.0)
     w15 = w15 + w8
     w8 = w2 * w15
@@ -1371,51 +1323,46 @@ def _F_rep_wall_numpy(q, wall, rep):
     w6 = w6 + w14
     w14 = w6 * w6
     w8 = w8 + w14
-    w14 = -0.5
-    w14 = _np.power(w8, w14)
-    w13 = 1.0 / w13
+    w14 = _np.power(w8, (-0.5))
+    w13 = 1.0 / rep_1
     w14 = w14 - w13
-    w3 = w3 * w14
+    w3 = rep_0 * w14
     w16 = _np.logical_or(w16, w11).astype(float)
     w16 = _np.logical_not(w16).astype(float)
     w11 = w7 * w6
     w14 = w2 / w9
     w11 = w11 * w14
     w11 = _np.where(w16 != 0, w11, 0.0)
-    w13 = 0.5
-    w15 = 2.0
-    w10 = -2.0
-    w5 = w10 * w2
+    w5 = (-2.0) * w2
     w5 = w5 * w14
     w5 = _np.where(w16 != 0, w5, 0.0)
-    w5 = w15 + w5
+    w5 = 2.0 + w5
     w5 = w5 * w1
-    w5 = w13 * w5
+    w5 = 0.5 * w5
     w11 = w11 - w5
     w11 = w3 * w11
-    w5 = 1.5
-    w8 = _np.power(w8, w5)
+    w8 = _np.power(w8, 1.5)
     w11 = w11 / w8
     w11 = -w11
     w11 = _np.where(w12 != 0, w11, 0.0)
-    o[:, 0] = w11
+    o0 = w11
     w2 = w2 * w1
     w9 = w7 / w9
     w2 = w2 * w9
     w2 = _np.where(w16 != 0, w2, 0.0)
-    w10 = w10 * w7
+    w10 = (-2.0) * w7
     w10 = w10 * w9
     w16 = _np.where(w16 != 0, w10, 0.0)
-    w15 = w15 + w16
+    w15 = 2.0 + w16
     w15 = w15 * w6
-    w13 = w13 * w15
+    w13 = 0.5 * w15
     w2 = w2 - w13
     w3 = w3 * w2
     w3 = w3 / w8
     w3 = -w3
     w12 = _np.where(w12 != 0, w3, 0.0)
-    o[:, 1] = w12
-    return o
+    o1 = w12
+    return _stack([o0, o1], q.shape[0])
 
 
 def F_rep_wall(q, wall, rep):
@@ -1431,53 +1378,51 @@ def F_rep_wall(q, wall, rep):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, wall, rep):
-        _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "F_rep_wall", ("q", "wall", "rep", ))
-        return _F_rep_wall_numpy(q, wall, rep).reshape((_n, 2))
-    q = _as_list(q, 2, "F_rep_wall", "q")
-    wall = _as_list(wall, 4, "F_rep_wall", "wall")
-    rep = _as_list(rep, 2, "F_rep_wall", "rep")
-    return _np.array(_F_rep_wall_scalar(q, wall, rep))
+    _q = _vec(q, 2)
+    _wall = _vec(wall, 4)
+    _rep = _vec(rep, 2)
+    if _q is None or _wall is None or _rep is None:
+        if _any_batch(q, wall, rep):
+            _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "F_rep_wall", ("q", "wall", "rep", ))
+            return _F_rep_wall_numpy(q, wall, rep).reshape((_n, 2))
+        _q = _as_list(q, 2, "F_rep_wall", "q")
+        _wall = _as_list(wall, 4, "F_rep_wall", "wall")
+        _rep = _as_list(rep, 2, "F_rep_wall", "rep")
+    return _np.array(_F_rep_wall_scalar(_q, _wall, _rep))
 
 
 def _U_new_wall_scalar(q, goal, wall, rep_n):
-    o = [0.0] * 1
-    w0 = wall[2]
-    w1 = wall[0]
-    w2 = w0 - w1
-    w3 = q[0]
-    w1 = w3 - w1
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    wall_0, wall_1, wall_2, wall_3 = wall
+    rep_n_0, rep_n_1, rep_n_2 = rep_n
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[3]
-    w6 = wall[1]
-    w7 = w5 - w6
-    w8 = q[1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = float(w10 < w11)
+    w11 = float(w10 < 0.0)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _m.sqrt(w12)
-    w13 = rep_n[1]
-    w12 = float(w12 <= w13)
+    w12 = float(w12 <= rep_n_1)
     w12 = (w12 if w11 else 0.0)
     w11 = float(not w11)
-    w14 = 1.0
-    w15 = float(w14 < w10)
-    w0 = w3 - w0
+    w15 = float(1.0 < w10)
+    w0 = q_0 - wall_2
     w0 = w0 * w0
-    w5 = w8 - w5
+    w5 = q_1 - wall_3
     w5 = w5 * w5
     w0 = w0 + w5
     w0 = _m.sqrt(w0)
-    w0 = float(w0 <= w13)
+    w0 = float(w0 <= rep_n_1)
     w0 = (w0 if w15 else 0.0)
     w5 = float(not w15)
     w16 = w2 * w4
@@ -1490,25 +1435,20 @@ def _U_new_wall_scalar(q, goal, wall, rep_n):
     w4 = w4 * w4
     w16 = w16 + w4
     w16 = _m.sqrt(w16)
-    w16 = float(w16 <= w13)
+    w16 = float(w16 <= rep_n_1)
     w16 = (w16 if w5 else 0.0)
     w0 = w0 + w16
     w0 = (w0 if w11 else 0.0)
     w12 = w12 + w0
-    w0 = 0.5
-    w16 = rep_n[0]
-    w4 = goal[0]
-    w3 = w3 - w4
+    w3 = q_0 - goal_0
     w3 = w3 * w3
-    w4 = goal[1]
-    w8 = w8 - w4
+    w8 = q_1 - goal_1
     w8 = w8 * w8
     w3 = w3 + w8
-    w8 = rep_n[2]
-    w8 = w0 * w8
+    w8 = 0.5 * rep_n_2
     w3 = _pow(w3, w8)
-    w16 = w16 * w3
-    w15 = (w14 if w15 else 0.0)
+    w16 = rep_n_0 * w3
+    w15 = (1.0 if w15 else 0.0)
     w5 = (w10 if w5 else 0.0)
     w15 = w15 + w5
     w2 = w2 * w15
@@ -1522,56 +1462,56 @@ def _U_new_wall_scalar(q, goal, wall, rep_n):
     w6 = w6 + w11
     w6 = w6 * w6
     w1 = w1 + w6
-    w6 = -0.5
-    w1 = _pow(w1, w6)
-    w13 = 1.0 / w13
+    w1 = _pow(w1, (-0.5))
+    w13 = 1.0 / rep_n_1
     w1 = w1 - w13
     w1 = w1 * w1
     w16 = w16 * w1
-    w0 = w0 * w16
+    w0 = 0.5 * w16
     w12 = (w0 if w12 else 0.0)
-    o[0] = w12
-    return o
+    o0 = w12
+    return [o0]
 
 
 def _U_new_wall_numpy(q, goal, wall, rep_n):
-    o = _np.empty((q.shape[0], 1))
-    w0 = wall[:, 2]
-    w1 = wall[:, 0]
-    w2 = w0 - w1
-    w3 = q[:, 0]
-    w1 = w3 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    wall_0 = wall[:, 0]
+    wall_1 = wall[:, 1]
+    wall_2 = wall[:, 2]
+    wall_3 = wall[:, 3]
+    rep_n_0 = rep_n[:, 0]
+    rep_n_1 = rep_n[:, 1]
+    rep_n_2 = rep_n[:, 2]
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[:, 3]
-    w6 = wall[:, 1]
-    w7 = w5 - w6
-    w8 = q[:, 1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = _np.less(w10, w11).astype(float)
+    w11 = _np.less(w10, 0.0).astype(float)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _np.sqrt(w12)
-    w13 = rep_n[:, 1]
-    w12 = _np.less_equal(w12, w13).astype(float)
+    w12 = _np.less_equal(w12, rep_n_1).astype(float)
     w12 = _np.where(w11 != 0, w12, 0.0)
     w11 = _np.logical_not(w11).astype(float)
-    w14 = 1.0
-    w15 = _np.less(w14, w10).astype(float)
-    w0 = w3 - w0
+    w15 = _np.less(1.0, w10).astype(float)
+    w0 = q_0 - wall_2
     w0 = w0 * w0
-    w5 = w8 - w5
+    w5 = q_1 - wall_3
     w5 = w5 * w5
     w0 = w0 + w5
     w0 = _np.sqrt(w0)
-    w0 = _np.less_equal(w0, w13).astype(float)
+    w0 = _np.less_equal(w0, rep_n_1).astype(float)
     w0 = _np.where(w15 != 0, w0, 0.0)
     w5 = _np.logical_not(w15).astype(float)
     w16 = w2 * w4
@@ -1584,25 +1524,20 @@ def _U_new_wall_numpy(q, goal, wall, rep_n):
     w4 = w4 * w4
     w16 = w16 + w4
     w16 = _np.sqrt(w16)
-    w16 = _np.less_equal(w16, w13).astype(float)
+    w16 = _np.less_equal(w16, rep_n_1).astype(float)
     w16 = _np.where(w5 != 0, w16, 0.0)
     w0 = w0 + w16
     w0 = _np.where(w11 != 0, w0, 0.0)
     w12 = w12 + w0
-    w0 = 0.5
-    w16 = rep_n[:, 0]
-    w4 = goal[:, 0]
-    w3 = w3 - w4
+    w3 = q_0 - goal_0
     w3 = w3 * w3
-    w4 = goal[:, 1]
-    w8 = w8 - w4
+    w8 = q_1 - goal_1
     w8 = w8 * w8
     w3 = w3 + w8
-    w8 = rep_n[:, 2]
-    w8 = w0 * w8
+    w8 = 0.5 * rep_n_2
     w3 = _np.power(w3, w8)
-    w16 = w16 * w3
-    w15 = _np.where(w15 != 0, w14, 0.0)
+    w16 = rep_n_0 * w3
+    w15 = _np.where(w15 != 0, 1.0, 0.0)
     w5 = _np.where(w5 != 0, w10, 0.0)
     w15 = w15 + w5
     w2 = w2 * w15
@@ -1616,16 +1551,15 @@ def _U_new_wall_numpy(q, goal, wall, rep_n):
     w6 = w6 + w11
     w6 = w6 * w6
     w1 = w1 + w6
-    w6 = -0.5
-    w1 = _np.power(w1, w6)
-    w13 = 1.0 / w13
+    w1 = _np.power(w1, (-0.5))
+    w13 = 1.0 / rep_n_1
     w1 = w1 - w13
     w1 = w1 * w1
     w16 = w16 * w1
-    w0 = w0 * w16
+    w0 = 0.5 * w16
     w12 = _np.where(w12 != 0, w0, 0.0)
-    o[:, 0] = w12
-    return o
+    o0 = w12
+    return _stack([o0], q.shape[0])
 
 
 def U_new_wall(q, goal, wall, rep_n):
@@ -1643,54 +1577,53 @@ def U_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, goal, wall, rep_n):
-        _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "U_new_wall", ("q", "goal", "wall", "rep_n", ))
-        return _U_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 1))
-    q = _as_list(q, 2, "U_new_wall", "q")
-    goal = _as_list(goal, 2, "U_new_wall", "goal")
-    wall = _as_list(wall, 4, "U_new_wall", "wall")
-    rep_n = _as_list(rep_n, 3, "U_new_wall", "rep_n")
-    return _np.array(_U_new_wall_scalar(q, goal, wall, rep_n))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _wall = _vec(wall, 4)
+    _rep_n = _vec(rep_n, 3)
+    if _q is None or _goal is None or _wall is None or _rep_n is None:
+        if _any_batch(q, goal, wall, rep_n):
+            _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "U_new_wall", ("q", "goal", "wall", "rep_n", ))
+            return _U_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 1))
+        _q = _as_list(q, 2, "U_new_wall", "q")
+        _goal = _as_list(goal, 2, "U_new_wall", "goal")
+        _wall = _as_list(wall, 4, "U_new_wall", "wall")
+        _rep_n = _as_list(rep_n, 3, "U_new_wall", "rep_n")
+    return _np.array(_U_new_wall_scalar(_q, _goal, _wall, _rep_n))
 
 
 def _F_new_wall_scalar(q, goal, wall, rep_n):
-    o = [0.0] * 2
-    w0 = wall[2]
-    w1 = wall[0]
-    w2 = w0 - w1
-    w3 = q[0]
-    w1 = w3 - w1
+    q_0, q_1 = q
+    goal_0, goal_1 = goal
+    wall_0, wall_1, wall_2, wall_3 = wall
+    rep_n_0, rep_n_1, rep_n_2 = rep_n
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[3]
-    w6 = wall[1]
-    w7 = w5 - w6
-    w8 = q[1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = float(w10 < w11)
+    w11 = float(w10 < 0.0)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _m.sqrt(w12)
-    w13 = rep_n[1]
-    w12 = float(w12 <= w13)
+    w12 = float(w12 <= rep_n_1)
     w12 = (w12 if w11 else 0.0)
     w14 = float(not w11)
-    w15 = 1.0
-    w16 = float(w15 < w10)
-    w0 = w3 - w0
+    w16 = float(1.0 < w10)
+    w0 = q_0 - wall_2
     w0 = w0 * w0
-    w5 = w8 - w5
+    w5 = q_1 - wall_3
     w5 = w5 * w5
     w0 = w0 + w5
     w0 = _m.sqrt(w0)
-    w0 = float(w0 <= w13)
+    w0 = float(w0 <= rep_n_1)
     w0 = (w0 if w16 else 0.0)
     w5 = float(not w16)
     w17 = w2 * w4
@@ -1703,25 +1636,20 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w4 = w4 * w4
     w17 = w17 + w4
     w17 = _m.sqrt(w17)
-    w17 = float(w17 <= w13)
+    w17 = float(w17 <= rep_n_1)
     w17 = (w17 if w5 else 0.0)
     w0 = w0 + w17
     w0 = (w0 if w14 else 0.0)
     w12 = w12 + w0
-    w0 = rep_n[0]
-    w17 = goal[0]
-    w4 = w3 - w17
+    w4 = q_0 - goal_0
     w4 = w4 * w4
-    w18 = goal[1]
-    w19 = w8 - w18
+    w19 = q_1 - goal_1
     w19 = w19 * w19
     w20 = w4 + w19
-    w21 = 0.5
-    w22 = rep_n[2]
-    w23 = w21 * w22
+    w23 = 0.5 * rep_n_2
     w20 = _pow(w20, w23)
-    w23 = w0 * w20
-    w15 = (w15 if w16 else 0.0)
+    w23 = rep_n_0 * w20
+    w15 = (1.0 if w16 else 0.0)
     w5 = (w10 if w5 else 0.0)
     w15 = w15 + w5
     w5 = w2 * w15
@@ -1735,9 +1663,8 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w6 = w6 + w14
     w14 = w6 * w6
     w5 = w5 + w14
-    w14 = -0.5
-    w14 = _pow(w5, w14)
-    w13 = 1.0 / w13
+    w14 = _pow(w5, (-0.5))
+    w13 = 1.0 / rep_n_1
     w14 = w14 - w13
     w23 = w23 * w14
     w16 = float(bool(w16) or bool(w11))
@@ -1746,99 +1673,96 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     w13 = w2 / w9
     w11 = w11 * w13
     w11 = (w11 if w16 else 0.0)
-    w15 = 2.0
-    w10 = -2.0
-    w24 = w10 * w2
+    w24 = (-2.0) * w2
     w24 = w24 * w13
     w24 = (w24 if w16 else 0.0)
-    w24 = w15 + w24
+    w24 = 2.0 + w24
     w24 = w24 * w1
-    w24 = w21 * w24
+    w24 = 0.5 * w24
     w11 = w11 - w24
     w11 = w23 * w11
-    w24 = 1.5
-    w5 = _pow(w5, w24)
+    w5 = _pow(w5, 1.5)
     w11 = w11 / w5
-    w0 = w0 * w22
+    w0 = rep_n_0 * rep_n_2
     w0 = w0 * w20
     w14 = w14 * w14
     w0 = w0 * w14
-    w17 = w10 * w17
-    w3 = 2.0 * w3
+    w17 = (-2.0) * goal_0
+    w3 = 2.0 * q_0
     w17 = w17 + w3
     w17 = w0 * w17
-    w3 = 4.0
-    w4 = w3 * w4
-    w3 = w3 * w19
+    w4 = 4.0 * w4
+    w3 = 4.0 * w19
     w4 = w4 + w3
     w17 = w17 / w4
     w11 = w11 + w17
     w11 = -w11
     w11 = (w11 if w12 else 0.0)
-    o[0] = w11
+    o0 = w11
     w2 = w2 * w1
     w9 = w7 / w9
     w2 = w2 * w9
     w2 = (w2 if w16 else 0.0)
-    w7 = w10 * w7
+    w7 = (-2.0) * w7
     w7 = w7 * w9
     w16 = (w7 if w16 else 0.0)
-    w15 = w15 + w16
+    w15 = 2.0 + w16
     w15 = w15 * w6
-    w21 = w21 * w15
+    w21 = 0.5 * w15
     w2 = w2 - w21
     w23 = w23 * w2
     w23 = w23 / w5
-    w10 = w10 * w18
-    w8 = 2.0 * w8
+    w10 = (-2.0) * goal_1
+    w8 = 2.0 * q_1
     w10 = w10 + w8
     w0 = w0 * w10
     w0 = w0 / w4
     w23 = w23 + w0
     w23 = -w23
     w12 = (w23 if w12 else 0.0)
-    o[1] = w12
-    return o
+    o1 = w12
+    return [o0, o1]
 
 
 def _F_new_wall_numpy(q, goal, wall, rep_n):
-    o = _np.empty((q.shape[0], 2))
-    w0 = wall[:, 2]
-    w1 = wall[:, 0]
-    w2 = w0 - w1
-    w3 = q[:, 0]
-    w1 = w3 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    goal_0 = goal[:, 0]
+    goal_1 = goal[:, 1]
+    wall_0 = wall[:, 0]
+    wall_1 = wall[:, 1]
+    wall_2 = wall[:, 2]
+    wall_3 = wall[:, 3]
+    rep_n_0 = rep_n[:, 0]
+    rep_n_1 = rep_n[:, 1]
+    rep_n_2 = rep_n[:, 2]
+    w2 = wall_2 - wall_0
+    w1 = q_0 - wall_0
     w4 = w2 * w1
-    w5 = wall[:, 3]
-    w6 = wall[:, 1]
-    w7 = w5 - w6
-    w8 = q[:, 1]
-    w6 = w8 - w6
+    w7 = wall_3 - wall_1
+    w6 = q_1 - wall_1
     w9 = w7 * w6
     w4 = w4 + w9
     w9 = w2 * w2
     w10 = w7 * w7
     w9 = w9 + w10
     w10 = w4 / w9
-    w11 = 0.0
-    w11 = _np.less(w10, w11).astype(float)
+    w11 = _np.less(w10, 0.0).astype(float)
     w12 = w1 * w1
     w13 = w6 * w6
     w12 = w12 + w13
     w12 = _np.sqrt(w12)
-    w13 = rep_n[:, 1]
-    w12 = _np.less_equal(w12, w13).astype(float)
+    w12 = _np.less_equal(w12, rep_n_1).astype(float)
     w12 = _np.where(w11 != 0, w12, 0.0)
     w14 = _np.logical_not(w11).astype(float)
-    w15 = 1.0
-    w16 = _np.less(w15, w10).astype(float)
-    w0 = w3 - w0
+    w16 = _np.less(1.0, w10).astype(float)
+    w0 = q_0 - wall_2
     w0 = w0 * w0
-    w5 = w8 - w5
+    w5 = q_1 - wall_3
     w5 = w5 * w5
     w0 = w0 + w5
     w0 = _np.sqrt(w0)
-    w0 = _np.less_equal(w0, w13).astype(float)
+    w0 = _np.less_equal(w0, rep_n_1).astype(float)
     w0 = _np.where(w16 != 0, w0, 0.0)
     w5 = _np.logical_not(w16).astype(float)
     w17 = w2 * w4
@@ -1851,25 +1775,20 @@ def _F_new_wall_numpy(q, goal, wall, rep_n):
     w4 = w4 * w4
     w17 = w17 + w4
     w17 = _np.sqrt(w17)
-    w17 = _np.less_equal(w17, w13).astype(float)
+    w17 = _np.less_equal(w17, rep_n_1).astype(float)
     w17 = _np.where(w5 != 0, w17, 0.0)
     w0 = w0 + w17
     w0 = _np.where(w14 != 0, w0, 0.0)
     w12 = w12 + w0
-    w0 = rep_n[:, 0]
-    w17 = goal[:, 0]
-    w4 = w3 - w17
+    w4 = q_0 - goal_0
     w4 = w4 * w4
-    w18 = goal[:, 1]
-    w19 = w8 - w18
+    w19 = q_1 - goal_1
     w19 = w19 * w19
     w20 = w4 + w19
-    w21 = 0.5
-    w22 = rep_n[:, 2]
-    w23 = w21 * w22
+    w23 = 0.5 * rep_n_2
     w20 = _np.power(w20, w23)
-    w23 = w0 * w20
-    w15 = _np.where(w16 != 0, w15, 0.0)
+    w23 = rep_n_0 * w20
+    w15 = _np.where(w16 != 0, 1.0, 0.0)
     w5 = _np.where(w5 != 0, w10, 0.0)
     w15 = w15 + w5
     w5 = w2 * w15
@@ -1883,9 +1802,8 @@ def _F_new_wall_numpy(q, goal, wall, rep_n):
     w6 = w6 + w14
     w14 = w6 * w6
     w5 = w5 + w14
-    w14 = -0.5
-    w14 = _np.power(w5, w14)
-    w13 = 1.0 / w13
+    w14 = _np.power(w5, (-0.5))
+    w13 = 1.0 / rep_n_1
     w14 = w14 - w13
     w23 = w23 * w14
     w16 = _np.logical_or(w16, w11).astype(float)
@@ -1894,59 +1812,55 @@ def _F_new_wall_numpy(q, goal, wall, rep_n):
     w13 = w2 / w9
     w11 = w11 * w13
     w11 = _np.where(w16 != 0, w11, 0.0)
-    w15 = 2.0
-    w10 = -2.0
-    w24 = w10 * w2
+    w24 = (-2.0) * w2
     w24 = w24 * w13
     w24 = _np.where(w16 != 0, w24, 0.0)
-    w24 = w15 + w24
+    w24 = 2.0 + w24
     w24 = w24 * w1
-    w24 = w21 * w24
+    w24 = 0.5 * w24
     w11 = w11 - w24
     w11 = w23 * w11
-    w24 = 1.5
-    w5 = _np.power(w5, w24)
+    w5 = _np.power(w5, 1.5)
     w11 = w11 / w5
-    w0 = w0 * w22
+    w0 = rep_n_0 * rep_n_2
     w0 = w0 * w20
     w14 = w14 * w14
     w0 = w0 * w14
-    w17 = w10 * w17
-    w3 = 2.0 * w3
+    w17 = (-2.0) * goal_0
+    w3 = 2.0 * q_0
     w17 = w17 + w3
     w17 = w0 * w17
-    w3 = 4.0
-    w4 = w3 * w4
-    w3 = w3 * w19
+    w4 = 4.0 * w4
+    w3 = 4.0 * w19
     w4 = w4 + w3
     w17 = w17 / w4
     w11 = w11 + w17
     w11 = -w11
     w11 = _np.where(w12 != 0, w11, 0.0)
-    o[:, 0] = w11
+    o0 = w11
     w2 = w2 * w1
     w9 = w7 / w9
     w2 = w2 * w9
     w2 = _np.where(w16 != 0, w2, 0.0)
-    w7 = w10 * w7
+    w7 = (-2.0) * w7
     w7 = w7 * w9
     w16 = _np.where(w16 != 0, w7, 0.0)
-    w15 = w15 + w16
+    w15 = 2.0 + w16
     w15 = w15 * w6
-    w21 = w21 * w15
+    w21 = 0.5 * w15
     w2 = w2 - w21
     w23 = w23 * w2
     w23 = w23 / w5
-    w10 = w10 * w18
-    w8 = 2.0 * w8
+    w10 = (-2.0) * goal_1
+    w8 = 2.0 * q_1
     w10 = w10 + w8
     w0 = w0 * w10
     w0 = w0 / w4
     w23 = w23 + w0
     w23 = -w23
     w12 = _np.where(w12 != 0, w23, 0.0)
-    o[:, 1] = w12
-    return o
+    o1 = w12
+    return _stack([o0, o1], q.shape[0])
 
 
 def F_new_wall(q, goal, wall, rep_n):
@@ -1964,96 +1878,91 @@ def F_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, goal, wall, rep_n):
-        _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "F_new_wall", ("q", "goal", "wall", "rep_n", ))
-        return _F_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 2))
-    q = _as_list(q, 2, "F_new_wall", "q")
-    goal = _as_list(goal, 2, "F_new_wall", "goal")
-    wall = _as_list(wall, 4, "F_new_wall", "wall")
-    rep_n = _as_list(rep_n, 3, "F_new_wall", "rep_n")
-    return _np.array(_F_new_wall_scalar(q, goal, wall, rep_n))
+    _q = _vec(q, 2)
+    _goal = _vec(goal, 2)
+    _wall = _vec(wall, 4)
+    _rep_n = _vec(rep_n, 3)
+    if _q is None or _goal is None or _wall is None or _rep_n is None:
+        if _any_batch(q, goal, wall, rep_n):
+            _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "F_new_wall", ("q", "goal", "wall", "rep_n", ))
+            return _F_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 2))
+        _q = _as_list(q, 2, "F_new_wall", "q")
+        _goal = _as_list(goal, 2, "F_new_wall", "goal")
+        _wall = _as_list(wall, 4, "F_new_wall", "wall")
+        _rep_n = _as_list(rep_n, 3, "F_new_wall", "rep_n")
+    return _np.array(_F_new_wall_scalar(_q, _goal, _wall, _rep_n))
 
 
 def _kappa_scalar(line):
-    o = [0.0] * 1
-    w0 = line[2]
-    w1 = 4.0
-    w1 = float(w0 < w1)
-    w2 = -4.0
-    w3 = line[0]
-    w4 = w2 * w3
-    w2 = w2 + w0
+    line_0, line_1, line_2 = line
+    w1 = float(line_2 < 4.0)
+    w4 = (-4.0) * line_0
+    w2 = (-4.0) + line_2
     w4 = w4 / w2
-    w5 = line[1]
-    w4 = float(w4 <= w5)
+    w4 = float(w4 <= line_1)
     w1 = float(bool(w1) and bool(w4))
-    w4 = w3 * w0
+    w4 = line_0 * line_2
     w4 = w4 / w2
     w4 = -w4
-    w4 = _pow(w4, w0)
+    w4 = _pow(w4, line_2)
     w2 = w2 * w2
     w2 = w2 * w2
     w4 = w4 * w2
-    w2 = 512.0
-    w2 = w2 * w0
-    w6 = w3 * w3
+    w2 = 512.0 * line_2
+    w6 = line_0 * line_0
     w6 = w6 * w6
     w2 = w2 * w6
     w4 = w4 / w2
     w4 = (w4 if w1 else 0.0)
     w1 = float(not w1)
-    w3 = w5 - w3
-    w3 = _pow(w3, w0)
-    w0 = 2.0 * w0
-    w5 = w5 * w5
+    w3 = line_1 - line_0
+    w3 = _pow(w3, line_2)
+    w0 = 2.0 * line_2
+    w5 = line_1 * line_1
     w5 = w5 * w5
     w0 = w0 * w5
     w3 = w3 / w0
     w1 = (w3 if w1 else 0.0)
     w4 = w4 + w1
-    o[0] = w4
-    return o
+    o0 = w4
+    return [o0]
 
 
 def _kappa_numpy(line):
-    o = _np.empty((line.shape[0], 1))
-    w0 = line[:, 2]
-    w1 = 4.0
-    w1 = _np.less(w0, w1).astype(float)
-    w2 = -4.0
-    w3 = line[:, 0]
-    w4 = w2 * w3
-    w2 = w2 + w0
+    line_0 = line[:, 0]
+    line_1 = line[:, 1]
+    line_2 = line[:, 2]
+    w1 = _np.less(line_2, 4.0).astype(float)
+    w4 = (-4.0) * line_0
+    w2 = (-4.0) + line_2
     w4 = w4 / w2
-    w5 = line[:, 1]
-    w4 = _np.less_equal(w4, w5).astype(float)
+    w4 = _np.less_equal(w4, line_1).astype(float)
     w1 = _np.logical_and(w1, w4).astype(float)
-    w4 = w3 * w0
+    w4 = line_0 * line_2
     w4 = w4 / w2
     w4 = -w4
-    w4 = _np.power(w4, w0)
+    w4 = _np.power(w4, line_2)
     w2 = w2 * w2
     w2 = w2 * w2
     w4 = w4 * w2
-    w2 = 512.0
-    w2 = w2 * w0
-    w6 = w3 * w3
+    w2 = 512.0 * line_2
+    w6 = line_0 * line_0
     w6 = w6 * w6
     w2 = w2 * w6
     w4 = w4 / w2
     w4 = _np.where(w1 != 0, w4, 0.0)
     w1 = _np.logical_not(w1).astype(float)
-    w3 = w5 - w3
-    w3 = _np.power(w3, w0)
-    w0 = 2.0 * w0
-    w5 = w5 * w5
+    w3 = line_1 - line_0
+    w3 = _np.power(w3, line_2)
+    w0 = 2.0 * line_2
+    w5 = line_1 * line_1
     w5 = w5 * w5
     w0 = w0 * w5
     w3 = w3 / w0
     w1 = _np.where(w1 != 0, w3, 0.0)
     w4 = w4 + w1
-    o[:, 0] = w4
-    return o
+    o0 = w4
+    return _stack([o0], line.shape[0])
 
 
 def kappa(line):
@@ -2065,9 +1974,11 @@ def kappa(line):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(line):
-        _n, (line,) = _batch((line,), (3, ), "kappa", ("line", ))
-        return _kappa_numpy(line).reshape((_n, 1))
-    line = _as_list(line, 3, "kappa", "line")
-    return _np.array(_kappa_scalar(line))
+    _line = _vec(line, 3)
+    if _line is None:
+        if _any_batch(line):
+            _n, (line,) = _batch((line,), (3, ), "kappa", ("line", ))
+            return _kappa_numpy(line).reshape((_n, 1))
+        _line = _as_list(line, 3, "kappa", "line")
+    return _np.array(_kappa_scalar(_line))
 

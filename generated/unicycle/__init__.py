@@ -136,6 +136,22 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
+def _vec(a, size):
+    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
+    if type(a) is _np.ndarray:
+        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
+    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
+        return a
+    return None
+
+
+def _stack(cols, n):
+    out = _np.empty((n, len(cols)))
+    for k, c in enumerate(cols):
+        out[:, k] = c
+    return out
+
+
 def _as_list(a, size, fname, gname):
     if isinstance(a, _np.ndarray):
         a = a.tolist()
@@ -174,35 +190,30 @@ def _batch(args, sizes, fname, names):
 
 
 def _S_scalar(q, physical):
-    o = [0.0] * 6
-    w0 = q[2]
-    w1 = _m.cos(w0)
-    o[0] = w1
-    w1 = 0.0
-    o[1] = w1
-    w0 = _m.sin(w0)
-    o[2] = w0
-    o[3] = w1
-    o[4] = w1
-    w1 = 1.0
-    o[5] = w1
-    return o
+    _, _, q_2 = q
+    _, _ = physical
+    w1 = _m.cos(q_2)
+    o0 = w1
+    o1 = 0.0
+    w0 = _m.sin(q_2)
+    o2 = w0
+    o3 = 0.0
+    o4 = 0.0
+    o5 = 1.0
+    return [o0, o1, o2, o3, o4, o5]
 
 
 def _S_numpy(q, physical):
-    o = _np.empty((q.shape[0], 6))
-    w0 = q[:, 2]
-    w1 = _np.cos(w0)
-    o[:, 0] = w1
-    w1 = 0.0
-    o[:, 1] = w1
-    w0 = _np.sin(w0)
-    o[:, 2] = w0
-    o[:, 3] = w1
-    o[:, 4] = w1
-    w1 = 1.0
-    o[:, 5] = w1
-    return o
+    q_2 = q[:, 2]
+    w1 = _np.cos(q_2)
+    o0 = w1
+    o1 = 0.0
+    w0 = _np.sin(q_2)
+    o2 = w0
+    o3 = 0.0
+    o4 = 0.0
+    o5 = 1.0
+    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
 
 
 def S(q, physical):
@@ -216,36 +227,35 @@ def S(q, physical):
 
     Returns: array of shape (3, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 3, 2))
-    q = _as_list(q, 3, "S", "q")
-    physical = _as_list(physical, 2, "S", "physical")
-    return _np.array(_S_scalar(q, physical)).reshape(3, 2)
+    _q = _vec(q, 3)
+    _physical = _vec(physical, 2)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "S", ("q", "physical", ))
+            return _S_numpy(q, physical).reshape((_n, 3, 2))
+        _q = _as_list(q, 3, "S", "q")
+        _physical = _as_list(physical, 2, "S", "physical")
+    return _np.array(_S_scalar(_q, _physical)).reshape(3, 2)
 
 
 def _M_bar_scalar(q, physical):
-    o = [0.0] * 4
-    w0 = physical[0]
-    o[0] = w0
-    w0 = 0.0
-    o[1] = w0
-    o[2] = w0
-    w0 = physical[1]
-    o[3] = w0
-    return o
+    _, _, _ = q
+    physical_0, physical_1 = physical
+    o0 = physical_0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = physical_1
+    return [o0, o1, o2, o3]
 
 
 def _M_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = physical[:, 0]
-    o[:, 0] = w0
-    w0 = 0.0
-    o[:, 1] = w0
-    o[:, 2] = w0
-    w0 = physical[:, 1]
-    o[:, 3] = w0
-    return o
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    o0 = physical_0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = physical_1
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def M_bar(q, physical):
@@ -259,32 +269,34 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 3, "M_bar", "q")
-    physical = _as_list(physical, 2, "M_bar", "physical")
-    return _np.array(_M_bar_scalar(q, physical)).reshape(2, 2)
+    _q = _vec(q, 3)
+    _physical = _vec(physical, 2)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "M_bar", ("q", "physical", ))
+            return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 3, "M_bar", "q")
+        _physical = _as_list(physical, 2, "M_bar", "physical")
+    return _np.array(_M_bar_scalar(_q, _physical)).reshape(2, 2)
 
 
 def _V_bar_scalar(q, q_dot, physical):
-    o = [0.0] * 4
-    w0 = 0.0
-    o[0] = w0
-    o[1] = w0
-    o[2] = w0
-    o[3] = w0
-    return o
+    _, _, _ = q
+    _, _, _ = q_dot
+    _, _ = physical
+    o0 = 0.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 0.0
+    return [o0, o1, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = 0.0
-    o[:, 0] = w0
-    o[:, 1] = w0
-    o[:, 2] = w0
-    o[:, 3] = w0
-    return o
+    o0 = 0.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 0.0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def V_bar(q, q_dot, physical):
@@ -300,29 +312,31 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (3, 3, 2, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 3, "V_bar", "q")
-    q_dot = _as_list(q_dot, 3, "V_bar", "q_dot")
-    physical = _as_list(physical, 2, "V_bar", "physical")
-    return _np.array(_V_bar_scalar(q, q_dot, physical)).reshape(2, 2)
+    _q = _vec(q, 3)
+    _q_dot = _vec(q_dot, 3)
+    _physical = _vec(physical, 2)
+    if _q is None or _q_dot is None or _physical is None:
+        if _any_batch(q, q_dot, physical):
+            _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (3, 3, 2, ), "V_bar", ("q", "q_dot", "physical", ))
+            return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 3, "V_bar", "q")
+        _q_dot = _as_list(q_dot, 3, "V_bar", "q_dot")
+        _physical = _as_list(physical, 2, "V_bar", "physical")
+    return _np.array(_V_bar_scalar(_q, _q_dot, _physical)).reshape(2, 2)
 
 
 def _G_bar_scalar(q, physical):
-    o = [0.0] * 2
-    w0 = 0.0
-    o[0] = w0
-    o[1] = w0
-    return o
+    _, _, _ = q
+    _, _ = physical
+    o0 = 0.0
+    o1 = 0.0
+    return [o0, o1]
 
 
 def _G_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 2))
-    w0 = 0.0
-    o[:, 0] = w0
-    o[:, 1] = w0
-    return o
+    o0 = 0.0
+    o1 = 0.0
+    return _stack([o0, o1], q.shape[0])
 
 
 def G_bar(q, physical):
@@ -336,34 +350,33 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    q = _as_list(q, 3, "G_bar", "q")
-    physical = _as_list(physical, 2, "G_bar", "physical")
-    return _np.array(_G_bar_scalar(q, physical))
+    _q = _vec(q, 3)
+    _physical = _vec(physical, 2)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "G_bar", ("q", "physical", ))
+            return _G_bar_numpy(q, physical).reshape((_n, 2))
+        _q = _as_list(q, 3, "G_bar", "q")
+        _physical = _as_list(physical, 2, "G_bar", "physical")
+    return _np.array(_G_bar_scalar(_q, _physical))
 
 
 def _B_bar_scalar(q, physical):
-    o = [0.0] * 4
-    w0 = 1.0
-    o[0] = w0
-    w1 = 0.0
-    o[1] = w1
-    o[2] = w1
-    o[3] = w0
-    return o
+    _, _, _ = q
+    _, _ = physical
+    o0 = 1.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 1.0
+    return [o0, o1, o2, o3]
 
 
 def _B_bar_numpy(q, physical):
-    o = _np.empty((q.shape[0], 4))
-    w0 = 1.0
-    o[:, 0] = w0
-    w1 = 0.0
-    o[:, 1] = w1
-    o[:, 2] = w1
-    o[:, 3] = w0
-    return o
+    o0 = 1.0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = 1.0
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def B_bar(q, physical):
@@ -377,36 +390,38 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    q = _as_list(q, 3, "B_bar", "q")
-    physical = _as_list(physical, 2, "B_bar", "physical")
-    return _np.array(_B_bar_scalar(q, physical)).reshape(2, 2)
+    _q = _vec(q, 3)
+    _physical = _vec(physical, 2)
+    if _q is None or _physical is None:
+        if _any_batch(q, physical):
+            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "B_bar", ("q", "physical", ))
+            return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
+        _q = _as_list(q, 3, "B_bar", "q")
+        _physical = _as_list(physical, 2, "B_bar", "physical")
+    return _np.array(_B_bar_scalar(_q, _physical)).reshape(2, 2)
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    o = [0.0] * 4
-    w0 = nu_dot[0]
-    o[0] = w0
-    w0 = 0.0
-    o[1] = w0
-    o[2] = w0
-    w0 = nu_dot[1]
-    o[3] = w0
-    return o
+    _, _, _ = q
+    _, _, _ = q_dot
+    _, _ = nu
+    nu_dot_0, nu_dot_1 = nu_dot
+    _, _, _, _, _, _ = design
+    o0 = nu_dot_0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = nu_dot_1
+    return [o0, o1, o2, o3]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    o = _np.empty((q.shape[0], 4))
-    w0 = nu_dot[:, 0]
-    o[:, 0] = w0
-    w0 = 0.0
-    o[:, 1] = w0
-    o[:, 2] = w0
-    w0 = nu_dot[:, 1]
-    o[:, 3] = w0
-    return o
+    nu_dot_0 = nu_dot[:, 0]
+    nu_dot_1 = nu_dot[:, 1]
+    o0 = nu_dot_0
+    o1 = 0.0
+    o2 = 0.0
+    o3 = nu_dot_1
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -426,33 +441,36 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 2)
     """
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (3, 3, 2, 2, 6, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 2))
-    q = _as_list(q, 3, "regressor", "q")
-    q_dot = _as_list(q_dot, 3, "regressor", "q_dot")
-    nu = _as_list(nu, 2, "regressor", "nu")
-    nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
-    design = _as_list(design, 6, "regressor", "design")
-    return _np.array(_regressor_scalar(q, q_dot, nu, nu_dot, design)).reshape(2, 2)
+    _q = _vec(q, 3)
+    _q_dot = _vec(q_dot, 3)
+    _nu = _vec(nu, 2)
+    _nu_dot = _vec(nu_dot, 2)
+    _design = _vec(design, 6)
+    if _q is None or _q_dot is None or _nu is None or _nu_dot is None or _design is None:
+        if _any_batch(q, q_dot, nu, nu_dot, design):
+            _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (3, 3, 2, 2, 6, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
+            return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 2))
+        _q = _as_list(q, 3, "regressor", "q")
+        _q_dot = _as_list(q_dot, 3, "regressor", "q_dot")
+        _nu = _as_list(nu, 2, "regressor", "nu")
+        _nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
+        _design = _as_list(design, 6, "regressor", "design")
+    return _np.array(_regressor_scalar(_q, _q_dot, _nu, _nu_dot, _design)).reshape(2, 2)
 
 
 def _p_true_scalar(physical):
-    o = [0.0] * 2
-    w0 = physical[0]
-    o[0] = w0
-    w0 = physical[1]
-    o[1] = w0
-    return o
+    physical_0, physical_1 = physical
+    o0 = physical_0
+    o1 = physical_1
+    return [o0, o1]
 
 
 def _p_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 2))
-    w0 = physical[:, 0]
-    o[:, 0] = w0
-    w0 = physical[:, 1]
-    o[:, 1] = w0
-    return o
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    o0 = physical_0
+    o1 = physical_1
+    return _stack([o0, o1], physical.shape[0])
 
 
 def p_true(physical):
@@ -464,21 +482,22 @@ def p_true(physical):
 
     Returns: array of shape (2,), [p1, p2]
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (2, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 2))
-    physical = _as_list(physical, 2, "p_true", "physical")
-    return _np.array(_p_true_scalar(physical))
+    _physical = _vec(physical, 2)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (2, ), "p_true", ("physical", ))
+            return _p_true_numpy(physical).reshape((_n, 2))
+        _physical = _as_list(physical, 2, "p_true", "physical")
+    return _np.array(_p_true_scalar(_physical))
 
 
 def _theta_true_scalar(physical):
-    o = [0.0] * 0
-    return o
+    _, _ = physical
+    return []
 
 
 def _theta_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 0))
-    return o
+    return _stack([], physical.shape[0])
 
 
 def theta_true(physical):
@@ -490,65 +509,61 @@ def theta_true(physical):
 
     Returns: array of shape (0,)
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (2, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 0))
-    physical = _as_list(physical, 2, "theta_true", "physical")
-    return _np.array(_theta_true_scalar(physical))
+    _physical = _vec(physical, 2)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (2, ), "theta_true", ("physical", ))
+            return _theta_true_numpy(physical).reshape((_n, 0))
+        _physical = _as_list(physical, 2, "theta_true", "physical")
+    return _np.array(_theta_true_scalar(_physical))
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    o = [0.0] * 5
-    w0 = state[3]
-    w1 = state[2]
-    w2 = _m.cos(w1)
-    w2 = w0 * w2
-    o[0] = w2
-    w1 = _m.sin(w1)
-    w0 = w0 * w1
-    o[1] = w0
-    w0 = state[4]
-    o[2] = w0
-    w0 = tau[0]
-    w1 = physical[0]
-    w1 = _m.sqrt(w1)
+    _, _, state_2, state_3, state_4 = state
+    tau_0, tau_1 = tau
+    physical_0, physical_1 = physical
+    w2 = _m.cos(state_2)
+    w2 = state_3 * w2
+    o0 = w2
+    w1 = _m.sin(state_2)
+    w0 = state_3 * w1
+    o1 = w0
+    o2 = state_4
+    w1 = _m.sqrt(physical_0)
+    w0 = tau_0 / w1
     w0 = w0 / w1
+    o3 = w0
+    w1 = _m.sqrt(physical_1)
+    w0 = tau_1 / w1
     w0 = w0 / w1
-    o[3] = w0
-    w0 = tau[1]
-    w1 = physical[1]
-    w1 = _m.sqrt(w1)
-    w0 = w0 / w1
-    w0 = w0 / w1
-    o[4] = w0
-    return o
+    o4 = w0
+    return [o0, o1, o2, o3, o4]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    o = _np.empty((state.shape[0], 5))
-    w0 = state[:, 3]
-    w1 = state[:, 2]
-    w2 = _np.cos(w1)
-    w2 = w0 * w2
-    o[:, 0] = w2
-    w1 = _np.sin(w1)
-    w0 = w0 * w1
-    o[:, 1] = w0
-    w0 = state[:, 4]
-    o[:, 2] = w0
-    w0 = tau[:, 0]
-    w1 = physical[:, 0]
-    w1 = _np.sqrt(w1)
+    state_2 = state[:, 2]
+    state_3 = state[:, 3]
+    state_4 = state[:, 4]
+    tau_0 = tau[:, 0]
+    tau_1 = tau[:, 1]
+    physical_0 = physical[:, 0]
+    physical_1 = physical[:, 1]
+    w2 = _np.cos(state_2)
+    w2 = state_3 * w2
+    o0 = w2
+    w1 = _np.sin(state_2)
+    w0 = state_3 * w1
+    o1 = w0
+    o2 = state_4
+    w1 = _np.sqrt(physical_0)
+    w0 = tau_0 / w1
     w0 = w0 / w1
+    o3 = w0
+    w1 = _np.sqrt(physical_1)
+    w0 = tau_1 / w1
     w0 = w0 / w1
-    o[:, 3] = w0
-    w0 = tau[:, 1]
-    w1 = physical[:, 1]
-    w1 = _np.sqrt(w1)
-    w0 = w0 / w1
-    w0 = w0 / w1
-    o[:, 4] = w0
-    return o
+    o4 = w0
+    return _stack([o0, o1, o2, o3, o4], state.shape[0])
 
 
 def plant_rhs(state, tau, physical):
@@ -564,63 +579,62 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (5,)
     """
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (5, 2, 2, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 5))
-    state = _as_list(state, 5, "plant_rhs", "state")
-    tau = _as_list(tau, 2, "plant_rhs", "tau")
-    physical = _as_list(physical, 2, "plant_rhs", "physical")
-    return _np.array(_plant_rhs_scalar(state, tau, physical))
+    _state = _vec(state, 5)
+    _tau = _vec(tau, 2)
+    _physical = _vec(physical, 2)
+    if _state is None or _tau is None or _physical is None:
+        if _any_batch(state, tau, physical):
+            _n, (state, tau, physical,) = _batch((state, tau, physical,), (5, 2, 2, ), "plant_rhs", ("state", "tau", "physical", ))
+            return _plant_rhs_numpy(state, tau, physical).reshape((_n, 5))
+        _state = _as_list(state, 5, "plant_rhs", "state")
+        _tau = _as_list(tau, 2, "plant_rhs", "tau")
+        _physical = _as_list(physical, 2, "plant_rhs", "physical")
+    return _np.array(_plant_rhs_scalar(_state, _tau, _physical))
 
 
 def _errors_scalar(q, q_r, design):
-    o = [0.0] * 3
-    w0 = q_r[0]
-    w1 = q[0]
-    w0 = w0 - w1
-    w1 = q[2]
-    w2 = _m.cos(w1)
+    q_0, q_1, q_2 = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, _, _, _, _, _ = design
+    w0 = q_r_0 - q_0
+    w2 = _m.cos(q_2)
     w3 = w0 * w2
-    w4 = q_r[1]
-    w5 = q[1]
-    w4 = w4 - w5
-    w5 = _m.sin(w1)
+    w4 = q_r_1 - q_1
+    w5 = _m.sin(q_2)
     w6 = w4 * w5
     w3 = w3 + w6
-    o[0] = w3
+    o0 = w3
     w4 = w4 * w2
     w0 = w0 * w5
     w4 = w4 - w0
-    o[1] = w4
-    w4 = q_r[2]
-    w4 = w4 - w1
-    o[2] = w4
-    return o
+    o1 = w4
+    w4 = q_r_2 - q_2
+    o2 = w4
+    return [o0, o1, o2]
 
 
 def _errors_numpy(q, q_r, design):
-    o = _np.empty((q.shape[0], 3))
-    w0 = q_r[:, 0]
-    w1 = q[:, 0]
-    w0 = w0 - w1
-    w1 = q[:, 2]
-    w2 = _np.cos(w1)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    w0 = q_r_0 - q_0
+    w2 = _np.cos(q_2)
     w3 = w0 * w2
-    w4 = q_r[:, 1]
-    w5 = q[:, 1]
-    w4 = w4 - w5
-    w5 = _np.sin(w1)
+    w4 = q_r_1 - q_1
+    w5 = _np.sin(q_2)
     w6 = w4 * w5
     w3 = w3 + w6
-    o[:, 0] = w3
+    o0 = w3
     w4 = w4 * w2
     w0 = w0 * w5
     w4 = w4 - w0
-    o[:, 1] = w4
-    w4 = q_r[:, 2]
-    w4 = w4 - w1
-    o[:, 2] = w4
-    return o
+    o1 = w4
+    w4 = q_r_2 - q_2
+    o2 = w4
+    return _stack([o0, o1, o2], q.shape[0])
 
 
 def errors(q, q_r, design):
@@ -636,91 +650,86 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "errors", ("q", "q_r", "design", ))
-        return _errors_numpy(q, q_r, design).reshape((_n, 3))
-    q = _as_list(q, 3, "errors", "q")
-    q_r = _as_list(q_r, 3, "errors", "q_r")
-    design = _as_list(design, 6, "errors", "design")
-    return _np.array(_errors_scalar(q, q_r, design))
+    _q = _vec(q, 3)
+    _q_r = _vec(q_r, 3)
+    _design = _vec(design, 6)
+    if _q is None or _q_r is None or _design is None:
+        if _any_batch(q, q_r, design):
+            _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "errors", ("q", "q_r", "design", ))
+            return _errors_numpy(q, q_r, design).reshape((_n, 3))
+        _q = _as_list(q, 3, "errors", "q")
+        _q_r = _as_list(q_r, 3, "errors", "q_r")
+        _design = _as_list(design, 6, "errors", "design")
+    return _np.array(_errors_scalar(_q, _q_r, _design))
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    o = [0.0] * 2
-    w0 = design[0]
-    w1 = q_r[0]
-    w2 = q[0]
-    w1 = w1 - w2
-    w2 = q[2]
-    w3 = _m.cos(w2)
+    q_0, q_1, q_2 = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    u_r_0, u_r_1 = u_r
+    design_0, design_1, design_2, _, _, _ = design
+    w1 = q_r_0 - q_0
+    w3 = _m.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[1]
-    w6 = q[1]
-    w5 = w5 - w6
-    w6 = _m.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _m.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
-    w0 = w0 * w4
-    w4 = u_r[0]
-    w7 = q_r[2]
-    w2 = w2 - w7
+    w0 = design_0 * w4
+    w2 = q_2 - q_r_2
     w7 = _m.cos(w2)
-    w7 = w4 * w7
+    w7 = u_r_0 * w7
     w0 = w0 + w7
-    o[0] = w0
-    w0 = u_r[1]
-    w7 = design[2]
+    o0 = w0
     w2 = _m.sin(w2)
-    w7 = w7 * w2
-    w0 = w0 - w7
-    w7 = design[1]
-    w7 = w7 * w4
+    w7 = design_2 * w2
+    w0 = u_r_1 - w7
+    w7 = design_1 * u_r_0
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w7 = w7 * w5
     w0 = w0 + w7
-    o[1] = w0
-    return o
+    o1 = w0
+    return [o0, o1]
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = design[:, 0]
-    w1 = q_r[:, 0]
-    w2 = q[:, 0]
-    w1 = w1 - w2
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    w1 = q_r_0 - q_0
+    w3 = _np.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[:, 1]
-    w6 = q[:, 1]
-    w5 = w5 - w6
-    w6 = _np.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _np.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
-    w0 = w0 * w4
-    w4 = u_r[:, 0]
-    w7 = q_r[:, 2]
-    w2 = w2 - w7
+    w0 = design_0 * w4
+    w2 = q_2 - q_r_2
     w7 = _np.cos(w2)
-    w7 = w4 * w7
+    w7 = u_r_0 * w7
     w0 = w0 + w7
-    o[:, 0] = w0
-    w0 = u_r[:, 1]
-    w7 = design[:, 2]
+    o0 = w0
     w2 = _np.sin(w2)
-    w7 = w7 * w2
-    w0 = w0 - w7
-    w7 = design[:, 1]
-    w7 = w7 * w4
+    w7 = design_2 * w2
+    w0 = u_r_1 - w7
+    w7 = design_1 * u_r_0
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w7 = w7 * w5
     w0 = w0 + w7
-    o[:, 1] = w0
-    return o
+    o1 = w0
+    return _stack([o0, o1], q.shape[0])
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
@@ -740,74 +749,69 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [v_c, w_c]
     """
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    q = _as_list(q, 3, "nu_c", "q")
-    q_r = _as_list(q_r, 3, "nu_c", "q_r")
-    a_hat = _as_list(a_hat, 0, "nu_c", "a_hat")
-    u_r = _as_list(u_r, 2, "nu_c", "u_r")
-    design = _as_list(design, 6, "nu_c", "design")
-    return _np.array(_nu_c_scalar(q, q_r, a_hat, u_r, design))
+    _q = _vec(q, 3)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 0)
+    _u_r = _vec(u_r, 2)
+    _design = _vec(design, 6)
+    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
+        if _any_batch(q, q_r, a_hat, u_r, design):
+            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
+            return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+        _q = _as_list(q, 3, "nu_c", "q")
+        _q_r = _as_list(q_r, 3, "nu_c", "q_r")
+        _a_hat = _as_list(a_hat, 0, "nu_c", "a_hat")
+        _u_r = _as_list(u_r, 2, "nu_c", "u_r")
+        _design = _as_list(design, 6, "nu_c", "design")
+    return _np.array(_nu_c_scalar(_q, _q_r, _a_hat, _u_r, _design))
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    o = [0.0] * 2
-    w0 = design[0]
-    w1 = q[2]
-    w2 = _m.cos(w1)
-    w3 = u_r[0]
-    w4 = q_r[2]
-    w5 = _m.cos(w4)
-    w5 = w3 * w5
-    w6 = q_dot[0]
-    w5 = w5 - w6
+    q_0, q_1, q_2 = q
+    q_dot_0, q_dot_1, q_dot_2 = q_dot
+    q_r_0, q_r_1, q_r_2 = q_r
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, _, _, _ = design
+    w2 = _m.cos(q_2)
+    w5 = _m.cos(q_r_2)
+    w5 = u_r_0 * w5
+    w5 = w5 - q_dot_0
     w6 = w2 * w5
-    w7 = q_r[0]
-    w8 = q[0]
-    w7 = w7 - w8
-    w8 = _m.sin(w1)
-    w9 = q_dot[2]
-    w10 = w8 * w9
+    w7 = q_r_0 - q_0
+    w8 = _m.sin(q_2)
+    w10 = w8 * q_dot_2
     w11 = w7 * w10
     w6 = w6 - w11
-    w11 = _m.sin(w4)
-    w11 = w3 * w11
-    w12 = q_dot[1]
-    w11 = w11 - w12
+    w11 = _m.sin(q_r_2)
+    w11 = u_r_0 * w11
+    w11 = w11 - q_dot_1
     w12 = w8 * w11
-    w13 = q_r[1]
-    w14 = q[1]
-    w13 = w13 - w14
-    w14 = w2 * w9
+    w13 = q_r_1 - q_1
+    w14 = w2 * q_dot_2
     w15 = w13 * w14
     w12 = w12 + w15
     w6 = w6 + w12
-    w0 = w0 * w6
-    w1 = w1 - w4
+    w0 = design_0 * w6
+    w1 = q_2 - q_r_2
     w4 = _m.cos(w1)
-    w6 = u_r_dot[0]
-    w12 = w4 * w6
+    w12 = w4 * u_r_dot_0
     w1 = _m.sin(w1)
-    w15 = u_r[1]
-    w9 = w9 - w15
+    w9 = q_dot_2 - u_r_1
     w1 = w1 * w9
-    w1 = w3 * w1
+    w1 = u_r_0 * w1
     w12 = w12 - w1
     w0 = w0 + w12
-    o[0] = w0
-    w0 = u_r_dot[1]
-    w12 = design[2]
+    o0 = w0
     w4 = w4 * w9
-    w12 = w12 * w4
-    w0 = w0 - w12
+    w12 = design_2 * w4
+    w0 = u_r_dot_1 - w12
     w12 = w13 * w2
     w4 = w7 * w8
     w12 = w12 - w4
-    w4 = design[1]
-    w6 = w4 * w6
+    w6 = design_1 * u_r_dot_0
     w12 = w12 * w6
-    w4 = w4 * w3
+    w4 = design_1 * u_r_0
     w2 = w2 * w11
     w13 = w13 * w10
     w2 = w2 - w13
@@ -818,67 +822,66 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     w4 = w4 * w2
     w12 = w12 + w4
     w0 = w0 + w12
-    o[1] = w0
-    return o
+    o1 = w0
+    return [o0, o1]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = design[:, 0]
-    w1 = q[:, 2]
-    w2 = _np.cos(w1)
-    w3 = u_r[:, 0]
-    w4 = q_r[:, 2]
-    w5 = _np.cos(w4)
-    w5 = w3 * w5
-    w6 = q_dot[:, 0]
-    w5 = w5 - w6
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    w2 = _np.cos(q_2)
+    w5 = _np.cos(q_r_2)
+    w5 = u_r_0 * w5
+    w5 = w5 - q_dot_0
     w6 = w2 * w5
-    w7 = q_r[:, 0]
-    w8 = q[:, 0]
-    w7 = w7 - w8
-    w8 = _np.sin(w1)
-    w9 = q_dot[:, 2]
-    w10 = w8 * w9
+    w7 = q_r_0 - q_0
+    w8 = _np.sin(q_2)
+    w10 = w8 * q_dot_2
     w11 = w7 * w10
     w6 = w6 - w11
-    w11 = _np.sin(w4)
-    w11 = w3 * w11
-    w12 = q_dot[:, 1]
-    w11 = w11 - w12
+    w11 = _np.sin(q_r_2)
+    w11 = u_r_0 * w11
+    w11 = w11 - q_dot_1
     w12 = w8 * w11
-    w13 = q_r[:, 1]
-    w14 = q[:, 1]
-    w13 = w13 - w14
-    w14 = w2 * w9
+    w13 = q_r_1 - q_1
+    w14 = w2 * q_dot_2
     w15 = w13 * w14
     w12 = w12 + w15
     w6 = w6 + w12
-    w0 = w0 * w6
-    w1 = w1 - w4
+    w0 = design_0 * w6
+    w1 = q_2 - q_r_2
     w4 = _np.cos(w1)
-    w6 = u_r_dot[:, 0]
-    w12 = w4 * w6
+    w12 = w4 * u_r_dot_0
     w1 = _np.sin(w1)
-    w15 = u_r[:, 1]
-    w9 = w9 - w15
+    w9 = q_dot_2 - u_r_1
     w1 = w1 * w9
-    w1 = w3 * w1
+    w1 = u_r_0 * w1
     w12 = w12 - w1
     w0 = w0 + w12
-    o[:, 0] = w0
-    w0 = u_r_dot[:, 1]
-    w12 = design[:, 2]
+    o0 = w0
     w4 = w4 * w9
-    w12 = w12 * w4
-    w0 = w0 - w12
+    w12 = design_2 * w4
+    w0 = u_r_dot_1 - w12
     w12 = w13 * w2
     w4 = w7 * w8
     w12 = w12 - w4
-    w4 = design[:, 1]
-    w6 = w4 * w6
+    w6 = design_1 * u_r_dot_0
     w12 = w12 * w6
-    w4 = w4 * w3
+    w4 = design_1 * u_r_0
     w2 = w2 * w11
     w13 = w13 * w10
     w2 = w2 - w13
@@ -889,8 +892,8 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     w4 = w4 * w2
     w12 = w12 + w4
     w0 = w0 + w12
-    o[:, 1] = w0
-    return o
+    o1 = w0
+    return _stack([o0, o1], q.shape[0])
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -914,57 +917,59 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 3, 0, 2, 2, 6, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    q = _as_list(q, 3, "nu_c_dot", "q")
-    q_dot = _as_list(q_dot, 3, "nu_c_dot", "q_dot")
-    q_r = _as_list(q_r, 3, "nu_c_dot", "q_r")
-    a_hat = _as_list(a_hat, 0, "nu_c_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "nu_c_dot", "u_r")
-    u_r_dot = _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot")
-    design = _as_list(design, 6, "nu_c_dot", "design")
-    return _np.array(_nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design))
+    _q = _vec(q, 3)
+    _q_dot = _vec(q_dot, 3)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 0)
+    _u_r = _vec(u_r, 2)
+    _u_r_dot = _vec(u_r_dot, 2)
+    _design = _vec(design, 6)
+    if _q is None or _q_dot is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
+        if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+            _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 3, 0, 2, 2, 6, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+            return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
+        _q = _as_list(q, 3, "nu_c_dot", "q")
+        _q_dot = _as_list(q_dot, 3, "nu_c_dot", "q_dot")
+        _q_r = _as_list(q_r, 3, "nu_c_dot", "q_r")
+        _a_hat = _as_list(a_hat, 0, "nu_c_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "nu_c_dot", "u_r")
+        _u_r_dot = _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot")
+        _design = _as_list(design, 6, "nu_c_dot", "design")
+    return _np.array(_nu_c_dot_scalar(_q, _q_dot, _q_r, _a_hat, _u_r, _u_r_dot, _design))
 
 
 def _dV1_dq_scalar(q, q_r, design):
-    o = [0.0] * 3
-    w0 = q[0]
-    w1 = q_r[0]
-    w0 = w0 - w1
-    o[0] = w0
-    w0 = q[1]
-    w1 = q_r[1]
-    w0 = w0 - w1
-    o[1] = w0
-    w0 = q[2]
-    w1 = q_r[2]
-    w0 = w0 - w1
+    q_0, q_1, q_2 = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, design_1, _, _, _, _ = design
+    w0 = q_0 - q_r_0
+    o0 = w0
+    w0 = q_1 - q_r_1
+    o1 = w0
+    w0 = q_2 - q_r_2
     w0 = _m.sin(w0)
-    w1 = design[1]
-    w0 = w0 / w1
-    o[2] = w0
-    return o
+    w0 = w0 / design_1
+    o2 = w0
+    return [o0, o1, o2]
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    o = _np.empty((q.shape[0], 3))
-    w0 = q[:, 0]
-    w1 = q_r[:, 0]
-    w0 = w0 - w1
-    o[:, 0] = w0
-    w0 = q[:, 1]
-    w1 = q_r[:, 1]
-    w0 = w0 - w1
-    o[:, 1] = w0
-    w0 = q[:, 2]
-    w1 = q_r[:, 2]
-    w0 = w0 - w1
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    design_1 = design[:, 1]
+    w0 = q_0 - q_r_0
+    o0 = w0
+    w0 = q_1 - q_r_1
+    o1 = w0
+    w0 = q_2 - q_r_2
     w0 = _np.sin(w0)
-    w1 = design[:, 1]
-    w0 = w0 / w1
-    o[:, 2] = w0
-    return o
+    w0 = w0 / design_1
+    o2 = w0
+    return _stack([o0, o1, o2], q.shape[0])
 
 
 def dV1_dq(q, q_r, design):
@@ -980,23 +985,29 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (3,)
     """
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "dV1_dq", ("q", "q_r", "design", ))
-        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 3))
-    q = _as_list(q, 3, "dV1_dq", "q")
-    q_r = _as_list(q_r, 3, "dV1_dq", "q_r")
-    design = _as_list(design, 6, "dV1_dq", "design")
-    return _np.array(_dV1_dq_scalar(q, q_r, design))
+    _q = _vec(q, 3)
+    _q_r = _vec(q_r, 3)
+    _design = _vec(design, 6)
+    if _q is None or _q_r is None or _design is None:
+        if _any_batch(q, q_r, design):
+            _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "dV1_dq", ("q", "q_r", "design", ))
+            return _dV1_dq_numpy(q, q_r, design).reshape((_n, 3))
+        _q = _as_list(q, 3, "dV1_dq", "q")
+        _q_r = _as_list(q_r, 3, "dV1_dq", "q_r")
+        _design = _as_list(design, 6, "dV1_dq", "design")
+    return _np.array(_dV1_dq_scalar(_q, _q_r, _design))
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    o = [0.0] * 0
-    return o
+    _, _, _ = q
+    _, _, _ = q_r
+    _, _ = u_r
+    _, _, _, _, _, _ = design
+    return []
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    o = _np.empty((q.shape[0], 0))
-    return o
+    return _stack([], q.shape[0])
 
 
 def a_hat_dot(q, q_r, a_hat, u_r, design):
@@ -1016,94 +1027,87 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 0))
-    q = _as_list(q, 3, "a_hat_dot", "q")
-    q_r = _as_list(q_r, 3, "a_hat_dot", "q_r")
-    a_hat = _as_list(a_hat, 0, "a_hat_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "a_hat_dot", "u_r")
-    design = _as_list(design, 6, "a_hat_dot", "design")
-    return _np.array(_a_hat_dot_scalar(q, q_r, a_hat, u_r, design))
+    _q = _vec(q, 3)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 0)
+    _u_r = _vec(u_r, 2)
+    _design = _vec(design, 6)
+    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
+        if _any_batch(q, q_r, a_hat, u_r, design):
+            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
+            return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 0))
+        _q = _as_list(q, 3, "a_hat_dot", "q")
+        _q_r = _as_list(q_r, 3, "a_hat_dot", "q_r")
+        _a_hat = _as_list(a_hat, 0, "a_hat_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "a_hat_dot", "u_r")
+        _design = _as_list(design, 6, "a_hat_dot", "design")
+    return _np.array(_a_hat_dot_scalar(_q, _q_r, _a_hat, _u_r, _design))
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    o = [0.0] * 2
-    w0 = p_hat[0]
-    w1 = design[0]
-    w2 = q[2]
-    w3 = _m.cos(w2)
-    w4 = u_r[0]
-    w5 = q_r[2]
-    w6 = _m.cos(w5)
-    w6 = w4 * w6
-    w7 = q_dot[0]
-    w6 = w6 - w7
+    q_0, q_1, q_2 = q
+    q_dot_0, q_dot_1, q_dot_2 = q_dot
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    p_hat_0, p_hat_1 = p_hat
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, design_3, _, _ = design
+    w3 = _m.cos(q_2)
+    w6 = _m.cos(q_r_2)
+    w6 = u_r_0 * w6
+    w6 = w6 - q_dot_0
     w7 = w3 * w6
-    w8 = q_r[0]
-    w9 = q[0]
-    w10 = w8 - w9
-    w11 = _m.sin(w2)
-    w12 = q_dot[2]
-    w13 = w11 * w12
+    w10 = q_r_0 - q_0
+    w11 = _m.sin(q_2)
+    w13 = w11 * q_dot_2
     w14 = w10 * w13
     w7 = w7 - w14
-    w14 = _m.sin(w5)
-    w14 = w4 * w14
-    w15 = q_dot[1]
-    w14 = w14 - w15
+    w14 = _m.sin(q_r_2)
+    w14 = u_r_0 * w14
+    w14 = w14 - q_dot_1
     w15 = w11 * w14
-    w16 = q_r[1]
-    w17 = q[1]
-    w18 = w16 - w17
-    w19 = w3 * w12
+    w18 = q_r_1 - q_1
+    w19 = w3 * q_dot_2
     w20 = w18 * w19
     w15 = w15 + w20
     w7 = w7 + w15
-    w7 = w1 * w7
-    w2 = w2 - w5
+    w7 = design_0 * w7
+    w2 = q_2 - q_r_2
     w5 = _m.cos(w2)
-    w15 = u_r_dot[0]
-    w20 = w5 * w15
+    w20 = w5 * u_r_dot_0
     w2 = _m.sin(w2)
-    w21 = u_r[1]
-    w12 = w12 - w21
+    w12 = q_dot_2 - u_r_1
     w22 = w2 * w12
-    w22 = w4 * w22
+    w22 = u_r_0 * w22
     w20 = w20 - w22
     w7 = w7 + w20
-    w0 = w0 * w7
-    w7 = design[3]
-    w20 = nu[0]
+    w0 = p_hat_0 * w7
     w22 = w10 * w3
     w23 = w18 * w11
     w22 = w22 + w23
-    w1 = w1 * w22
-    w22 = w4 * w5
+    w1 = design_0 * w22
+    w22 = u_r_0 * w5
     w1 = w1 + w22
-    w20 = w20 - w1
-    w20 = w7 * w20
+    w20 = nu_0 - w1
+    w20 = design_3 * w20
     w0 = w0 - w20
-    w9 = w9 - w8
+    w9 = q_0 - q_r_0
     w9 = w9 * w3
     w0 = w0 - w9
-    w17 = w17 - w16
+    w17 = q_1 - q_r_1
     w17 = w17 * w11
     w0 = w0 - w17
-    o[0] = w0
-    w0 = p_hat[1]
-    w17 = u_r_dot[1]
-    w16 = design[2]
+    o0 = w0
     w5 = w5 * w12
-    w5 = w16 * w5
-    w17 = w17 - w5
+    w5 = design_2 * w5
+    w17 = u_r_dot_1 - w5
     w5 = w18 * w3
     w12 = w10 * w11
     w5 = w5 - w12
-    w12 = design[1]
-    w15 = w12 * w15
+    w15 = design_1 * u_r_dot_0
     w15 = w5 * w15
-    w4 = w12 * w4
+    w4 = design_1 * u_r_0
     w3 = w3 * w14
     w18 = w18 * w13
     w3 = w3 - w18
@@ -1114,98 +1118,97 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     w3 = w4 * w3
     w15 = w15 + w3
     w17 = w17 + w15
-    w0 = w0 * w17
-    w17 = nu[1]
-    w16 = w16 * w2
-    w21 = w21 - w16
+    w0 = p_hat_1 * w17
+    w16 = design_2 * w2
+    w21 = u_r_1 - w16
     w4 = w4 * w5
     w21 = w21 + w4
-    w17 = w17 - w21
-    w7 = w7 * w17
+    w17 = nu_1 - w21
+    w7 = design_3 * w17
     w0 = w0 - w7
-    w2 = w2 / w12
+    w2 = w2 / design_1
     w0 = w0 - w2
-    o[1] = w0
-    return o
+    o1 = w0
+    return [o0, o1]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = p_hat[:, 0]
-    w1 = design[:, 0]
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
-    w4 = u_r[:, 0]
-    w5 = q_r[:, 2]
-    w6 = _np.cos(w5)
-    w6 = w4 * w6
-    w7 = q_dot[:, 0]
-    w6 = w6 - w7
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    p_hat_0 = p_hat[:, 0]
+    p_hat_1 = p_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    w3 = _np.cos(q_2)
+    w6 = _np.cos(q_r_2)
+    w6 = u_r_0 * w6
+    w6 = w6 - q_dot_0
     w7 = w3 * w6
-    w8 = q_r[:, 0]
-    w9 = q[:, 0]
-    w10 = w8 - w9
-    w11 = _np.sin(w2)
-    w12 = q_dot[:, 2]
-    w13 = w11 * w12
+    w10 = q_r_0 - q_0
+    w11 = _np.sin(q_2)
+    w13 = w11 * q_dot_2
     w14 = w10 * w13
     w7 = w7 - w14
-    w14 = _np.sin(w5)
-    w14 = w4 * w14
-    w15 = q_dot[:, 1]
-    w14 = w14 - w15
+    w14 = _np.sin(q_r_2)
+    w14 = u_r_0 * w14
+    w14 = w14 - q_dot_1
     w15 = w11 * w14
-    w16 = q_r[:, 1]
-    w17 = q[:, 1]
-    w18 = w16 - w17
-    w19 = w3 * w12
+    w18 = q_r_1 - q_1
+    w19 = w3 * q_dot_2
     w20 = w18 * w19
     w15 = w15 + w20
     w7 = w7 + w15
-    w7 = w1 * w7
-    w2 = w2 - w5
+    w7 = design_0 * w7
+    w2 = q_2 - q_r_2
     w5 = _np.cos(w2)
-    w15 = u_r_dot[:, 0]
-    w20 = w5 * w15
+    w20 = w5 * u_r_dot_0
     w2 = _np.sin(w2)
-    w21 = u_r[:, 1]
-    w12 = w12 - w21
+    w12 = q_dot_2 - u_r_1
     w22 = w2 * w12
-    w22 = w4 * w22
+    w22 = u_r_0 * w22
     w20 = w20 - w22
     w7 = w7 + w20
-    w0 = w0 * w7
-    w7 = design[:, 3]
-    w20 = nu[:, 0]
+    w0 = p_hat_0 * w7
     w22 = w10 * w3
     w23 = w18 * w11
     w22 = w22 + w23
-    w1 = w1 * w22
-    w22 = w4 * w5
+    w1 = design_0 * w22
+    w22 = u_r_0 * w5
     w1 = w1 + w22
-    w20 = w20 - w1
-    w20 = w7 * w20
+    w20 = nu_0 - w1
+    w20 = design_3 * w20
     w0 = w0 - w20
-    w9 = w9 - w8
+    w9 = q_0 - q_r_0
     w9 = w9 * w3
     w0 = w0 - w9
-    w17 = w17 - w16
+    w17 = q_1 - q_r_1
     w17 = w17 * w11
     w0 = w0 - w17
-    o[:, 0] = w0
-    w0 = p_hat[:, 1]
-    w17 = u_r_dot[:, 1]
-    w16 = design[:, 2]
+    o0 = w0
     w5 = w5 * w12
-    w5 = w16 * w5
-    w17 = w17 - w5
+    w5 = design_2 * w5
+    w17 = u_r_dot_1 - w5
     w5 = w18 * w3
     w12 = w10 * w11
     w5 = w5 - w12
-    w12 = design[:, 1]
-    w15 = w12 * w15
+    w15 = design_1 * u_r_dot_0
     w15 = w5 * w15
-    w4 = w12 * w4
+    w4 = design_1 * u_r_0
     w3 = w3 * w14
     w18 = w18 * w13
     w3 = w3 - w18
@@ -1216,19 +1219,18 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     w3 = w4 * w3
     w15 = w15 + w3
     w17 = w17 + w15
-    w0 = w0 * w17
-    w17 = nu[:, 1]
-    w16 = w16 * w2
-    w21 = w21 - w16
+    w0 = p_hat_1 * w17
+    w16 = design_2 * w2
+    w21 = u_r_1 - w16
     w4 = w4 * w5
     w21 = w21 + w4
-    w17 = w17 - w21
-    w7 = w7 * w17
+    w17 = nu_1 - w21
+    w7 = design_3 * w17
     w0 = w0 - w7
-    w2 = w2 / w12
+    w2 = w2 / design_1
     w0 = w0 - w2
-    o[:, 1] = w0
-    return o
+    o1 = w0
+    return _stack([o0, o1], q.shape[0])
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1258,30 +1260,44 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [F, M_z]
     """
-    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 0, 2, 2, 2, 6, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    q = _as_list(q, 3, "tau", "q")
-    q_dot = _as_list(q_dot, 3, "tau", "q_dot")
-    nu = _as_list(nu, 2, "tau", "nu")
-    q_r = _as_list(q_r, 3, "tau", "q_r")
-    a_hat = _as_list(a_hat, 0, "tau", "a_hat")
-    theta_hat = _as_list(theta_hat, 0, "tau", "theta_hat")
-    p_hat = _as_list(p_hat, 2, "tau", "p_hat")
-    u_r = _as_list(u_r, 2, "tau", "u_r")
-    u_r_dot = _as_list(u_r_dot, 2, "tau", "u_r_dot")
-    design = _as_list(design, 6, "tau", "design")
-    return _np.array(_tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design))
+    _q = _vec(q, 3)
+    _q_dot = _vec(q_dot, 3)
+    _nu = _vec(nu, 2)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 0)
+    _theta_hat = _vec(theta_hat, 0)
+    _p_hat = _vec(p_hat, 2)
+    _u_r = _vec(u_r, 2)
+    _u_r_dot = _vec(u_r_dot, 2)
+    _design = _vec(design, 6)
+    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _theta_hat is None or _p_hat is None or _u_r is None or _u_r_dot is None or _design is None:
+        if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+            _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 0, 2, 2, 2, 6, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
+            return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
+        _q = _as_list(q, 3, "tau", "q")
+        _q_dot = _as_list(q_dot, 3, "tau", "q_dot")
+        _nu = _as_list(nu, 2, "tau", "nu")
+        _q_r = _as_list(q_r, 3, "tau", "q_r")
+        _a_hat = _as_list(a_hat, 0, "tau", "a_hat")
+        _theta_hat = _as_list(theta_hat, 0, "tau", "theta_hat")
+        _p_hat = _as_list(p_hat, 2, "tau", "p_hat")
+        _u_r = _as_list(u_r, 2, "tau", "u_r")
+        _u_r_dot = _as_list(u_r_dot, 2, "tau", "u_r_dot")
+        _design = _as_list(design, 6, "tau", "design")
+    return _np.array(_tau_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _theta_hat, _p_hat, _u_r, _u_r_dot, _design))
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    o = [0.0] * 0
-    return o
+    _, _, _ = q
+    _, _ = nu
+    _, _, _ = q_r
+    _, _ = u_r
+    _, _, _, _, _, _ = design
+    return []
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    o = _np.empty((q.shape[0], 0))
-    return o
+    return _stack([], q.shape[0])
 
 
 def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
@@ -1303,87 +1319,82 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    if _any_batch(q, nu, q_r, a_hat, u_r, design):
-        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (3, 2, 3, 0, 2, 6, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 0))
-    q = _as_list(q, 3, "theta_hat_dot", "q")
-    nu = _as_list(nu, 2, "theta_hat_dot", "nu")
-    q_r = _as_list(q_r, 3, "theta_hat_dot", "q_r")
-    a_hat = _as_list(a_hat, 0, "theta_hat_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "theta_hat_dot", "u_r")
-    design = _as_list(design, 6, "theta_hat_dot", "design")
-    return _np.array(_theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design))
+    _q = _vec(q, 3)
+    _nu = _vec(nu, 2)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 0)
+    _u_r = _vec(u_r, 2)
+    _design = _vec(design, 6)
+    if _q is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
+        if _any_batch(q, nu, q_r, a_hat, u_r, design):
+            _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (3, 2, 3, 0, 2, 6, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
+            return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 0))
+        _q = _as_list(q, 3, "theta_hat_dot", "q")
+        _nu = _as_list(nu, 2, "theta_hat_dot", "nu")
+        _q_r = _as_list(q_r, 3, "theta_hat_dot", "q_r")
+        _a_hat = _as_list(a_hat, 0, "theta_hat_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "theta_hat_dot", "u_r")
+        _design = _as_list(design, 6, "theta_hat_dot", "design")
+    return _np.array(_theta_hat_dot_scalar(_q, _nu, _q_r, _a_hat, _u_r, _design))
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    o = [0.0] * 2
-    w0 = design[4]
-    w1 = design[0]
-    w2 = q[2]
-    w3 = _m.cos(w2)
-    w4 = u_r[0]
-    w5 = q_r[2]
-    w6 = _m.cos(w5)
-    w6 = w4 * w6
-    w7 = q_dot[0]
-    w6 = w6 - w7
+    q_0, q_1, q_2 = q
+    q_dot_0, q_dot_1, q_dot_2 = q_dot
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, _, design_4, _ = design
+    w3 = _m.cos(q_2)
+    w6 = _m.cos(q_r_2)
+    w6 = u_r_0 * w6
+    w6 = w6 - q_dot_0
     w7 = w3 * w6
-    w8 = q_r[0]
-    w9 = q[0]
-    w8 = w8 - w9
-    w9 = _m.sin(w2)
-    w10 = q_dot[2]
-    w11 = w9 * w10
+    w8 = q_r_0 - q_0
+    w9 = _m.sin(q_2)
+    w11 = w9 * q_dot_2
     w12 = w8 * w11
     w7 = w7 - w12
-    w12 = _m.sin(w5)
-    w12 = w4 * w12
-    w13 = q_dot[1]
-    w12 = w12 - w13
+    w12 = _m.sin(q_r_2)
+    w12 = u_r_0 * w12
+    w12 = w12 - q_dot_1
     w13 = w9 * w12
-    w14 = q_r[1]
-    w15 = q[1]
-    w14 = w14 - w15
-    w15 = w3 * w10
+    w14 = q_r_1 - q_1
+    w15 = w3 * q_dot_2
     w16 = w14 * w15
     w13 = w13 + w16
     w7 = w7 + w13
-    w7 = w1 * w7
-    w2 = w2 - w5
+    w7 = design_0 * w7
+    w2 = q_2 - q_r_2
     w5 = _m.cos(w2)
-    w13 = u_r_dot[0]
-    w16 = w5 * w13
+    w16 = w5 * u_r_dot_0
     w2 = _m.sin(w2)
-    w17 = u_r[1]
-    w10 = w10 - w17
+    w10 = q_dot_2 - u_r_1
     w18 = w2 * w10
-    w18 = w4 * w18
+    w18 = u_r_0 * w18
     w16 = w16 - w18
     w7 = w7 + w16
-    w7 = w0 * w7
-    w16 = nu[0]
+    w7 = design_4 * w7
     w18 = w8 * w3
     w19 = w14 * w9
     w18 = w18 + w19
-    w1 = w1 * w18
-    w18 = w4 * w5
+    w1 = design_0 * w18
+    w18 = u_r_0 * w5
     w1 = w1 + w18
-    w16 = w16 - w1
+    w16 = nu_0 - w1
     w7 = w7 * w16
     w7 = -w7
-    o[0] = w7
-    w7 = u_r_dot[1]
-    w16 = design[2]
+    o0 = w7
     w5 = w5 * w10
-    w5 = w16 * w5
-    w7 = w7 - w5
+    w5 = design_2 * w5
+    w7 = u_r_dot_1 - w5
     w5 = w14 * w3
     w10 = w8 * w9
     w5 = w5 - w10
-    w10 = design[1]
-    w13 = w10 * w13
+    w13 = design_1 * u_r_dot_0
     w13 = w5 * w13
-    w10 = w10 * w4
+    w10 = design_1 * u_r_0
     w3 = w3 * w12
     w14 = w14 * w11
     w3 = w3 - w14
@@ -1394,88 +1405,87 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     w3 = w10 * w3
     w13 = w13 + w3
     w7 = w7 + w13
-    w0 = w0 * w7
-    w7 = nu[1]
-    w16 = w16 * w2
-    w17 = w17 - w16
+    w0 = design_4 * w7
+    w16 = design_2 * w2
+    w17 = u_r_1 - w16
     w10 = w10 * w5
     w17 = w17 + w10
-    w7 = w7 - w17
+    w7 = nu_1 - w17
     w0 = w0 * w7
     w0 = -w0
-    o[1] = w0
-    return o
+    o1 = w0
+    return [o0, o1]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    o = _np.empty((q.shape[0], 2))
-    w0 = design[:, 4]
-    w1 = design[:, 0]
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
-    w4 = u_r[:, 0]
-    w5 = q_r[:, 2]
-    w6 = _np.cos(w5)
-    w6 = w4 * w6
-    w7 = q_dot[:, 0]
-    w6 = w6 - w7
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_4 = design[:, 4]
+    w3 = _np.cos(q_2)
+    w6 = _np.cos(q_r_2)
+    w6 = u_r_0 * w6
+    w6 = w6 - q_dot_0
     w7 = w3 * w6
-    w8 = q_r[:, 0]
-    w9 = q[:, 0]
-    w8 = w8 - w9
-    w9 = _np.sin(w2)
-    w10 = q_dot[:, 2]
-    w11 = w9 * w10
+    w8 = q_r_0 - q_0
+    w9 = _np.sin(q_2)
+    w11 = w9 * q_dot_2
     w12 = w8 * w11
     w7 = w7 - w12
-    w12 = _np.sin(w5)
-    w12 = w4 * w12
-    w13 = q_dot[:, 1]
-    w12 = w12 - w13
+    w12 = _np.sin(q_r_2)
+    w12 = u_r_0 * w12
+    w12 = w12 - q_dot_1
     w13 = w9 * w12
-    w14 = q_r[:, 1]
-    w15 = q[:, 1]
-    w14 = w14 - w15
-    w15 = w3 * w10
+    w14 = q_r_1 - q_1
+    w15 = w3 * q_dot_2
     w16 = w14 * w15
     w13 = w13 + w16
     w7 = w7 + w13
-    w7 = w1 * w7
-    w2 = w2 - w5
+    w7 = design_0 * w7
+    w2 = q_2 - q_r_2
     w5 = _np.cos(w2)
-    w13 = u_r_dot[:, 0]
-    w16 = w5 * w13
+    w16 = w5 * u_r_dot_0
     w2 = _np.sin(w2)
-    w17 = u_r[:, 1]
-    w10 = w10 - w17
+    w10 = q_dot_2 - u_r_1
     w18 = w2 * w10
-    w18 = w4 * w18
+    w18 = u_r_0 * w18
     w16 = w16 - w18
     w7 = w7 + w16
-    w7 = w0 * w7
-    w16 = nu[:, 0]
+    w7 = design_4 * w7
     w18 = w8 * w3
     w19 = w14 * w9
     w18 = w18 + w19
-    w1 = w1 * w18
-    w18 = w4 * w5
+    w1 = design_0 * w18
+    w18 = u_r_0 * w5
     w1 = w1 + w18
-    w16 = w16 - w1
+    w16 = nu_0 - w1
     w7 = w7 * w16
     w7 = -w7
-    o[:, 0] = w7
-    w7 = u_r_dot[:, 1]
-    w16 = design[:, 2]
+    o0 = w7
     w5 = w5 * w10
-    w5 = w16 * w5
-    w7 = w7 - w5
+    w5 = design_2 * w5
+    w7 = u_r_dot_1 - w5
     w5 = w14 * w3
     w10 = w8 * w9
     w5 = w5 - w10
-    w10 = design[:, 1]
-    w13 = w10 * w13
+    w13 = design_1 * u_r_dot_0
     w13 = w5 * w13
-    w10 = w10 * w4
+    w10 = design_1 * u_r_0
     w3 = w3 * w12
     w14 = w14 * w11
     w3 = w3 - w14
@@ -1486,17 +1496,16 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     w3 = w10 * w3
     w13 = w13 + w3
     w7 = w7 + w13
-    w0 = w0 * w7
-    w7 = nu[:, 1]
-    w16 = w16 * w2
-    w17 = w17 - w16
+    w0 = design_4 * w7
+    w16 = design_2 * w2
+    w17 = u_r_1 - w16
     w10 = w10 * w5
     w17 = w17 + w10
-    w7 = w7 - w17
+    w7 = nu_1 - w17
     w0 = w0 * w7
     w0 = -w0
-    o[:, 1] = w0
-    return o
+    o1 = w0
+    return _stack([o0, o1], q.shape[0])
 
 
 def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -1522,28 +1531,36 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [p1_hat_dot, p2_hat_dot]
     """
-    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 2, 2, 6, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    q = _as_list(q, 3, "p_hat_dot", "q")
-    q_dot = _as_list(q_dot, 3, "p_hat_dot", "q_dot")
-    nu = _as_list(nu, 2, "p_hat_dot", "nu")
-    q_r = _as_list(q_r, 3, "p_hat_dot", "q_r")
-    a_hat = _as_list(a_hat, 0, "p_hat_dot", "a_hat")
-    u_r = _as_list(u_r, 2, "p_hat_dot", "u_r")
-    u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
-    design = _as_list(design, 6, "p_hat_dot", "design")
-    return _np.array(_p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design))
+    _q = _vec(q, 3)
+    _q_dot = _vec(q_dot, 3)
+    _nu = _vec(nu, 2)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 0)
+    _u_r = _vec(u_r, 2)
+    _u_r_dot = _vec(u_r_dot, 2)
+    _design = _vec(design, 6)
+    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
+        if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+            _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 2, 2, 6, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+            return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
+        _q = _as_list(q, 3, "p_hat_dot", "q")
+        _q_dot = _as_list(q_dot, 3, "p_hat_dot", "q_dot")
+        _nu = _as_list(nu, 2, "p_hat_dot", "nu")
+        _q_r = _as_list(q_r, 3, "p_hat_dot", "q_r")
+        _a_hat = _as_list(a_hat, 0, "p_hat_dot", "a_hat")
+        _u_r = _as_list(u_r, 2, "p_hat_dot", "u_r")
+        _u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
+        _design = _as_list(design, 6, "p_hat_dot", "design")
+    return _np.array(_p_hat_dot_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _u_r, _u_r_dot, _design))
 
 
 def _a_true_scalar(physical):
-    o = [0.0] * 0
-    return o
+    _, _ = physical
+    return []
 
 
 def _a_true_numpy(physical):
-    o = _np.empty((physical.shape[0], 0))
-    return o
+    return _stack([], physical.shape[0])
 
 
 def a_true(physical):
@@ -1555,81 +1572,74 @@ def a_true(physical):
 
     Returns: array of shape (0,)
     """
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (2, ), "a_true", ("physical", ))
-        return _a_true_numpy(physical).reshape((_n, 0))
-    physical = _as_list(physical, 2, "a_true", "physical")
-    return _np.array(_a_true_scalar(physical))
+    _physical = _vec(physical, 2)
+    if _physical is None:
+        if _any_batch(physical):
+            _n, (physical,) = _batch((physical,), (2, ), "a_true", ("physical", ))
+            return _a_true_numpy(physical).reshape((_n, 0))
+        _physical = _as_list(physical, 2, "a_true", "physical")
+    return _np.array(_a_true_scalar(_physical))
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
-    o = [0.0] * 1
-    w0 = 0.5
-    w1 = q_r[0]
-    w2 = q[0]
-    w1 = w1 - w2
-    w2 = q[2]
-    w3 = _m.cos(w2)
+    q_0, q_1, q_2 = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, _ = physical
+    _, design_1, _, _, _, _ = design
+    w1 = q_r_0 - q_0
+    w3 = _m.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[1]
-    w6 = q[1]
-    w5 = w5 - w6
-    w6 = _m.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _m.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w4 = w4 * w4
-    w4 = w0 * w4
+    w4 = 0.5 * w4
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w5 = w5 * w5
-    w0 = w0 * w5
+    w0 = 0.5 * w5
     w4 = w4 + w0
-    w0 = 1.0
-    w5 = q_r[2]
-    w2 = w2 - w5
+    w2 = q_2 - q_r_2
     w2 = _m.cos(w2)
-    w0 = w0 - w2
-    w2 = design[1]
-    w0 = w0 / w2
+    w0 = 1.0 - w2
+    w0 = w0 / design_1
     w4 = w4 + w0
-    o[0] = w4
-    return o
+    o0 = w4
+    return [o0]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    o = _np.empty((q.shape[0], 1))
-    w0 = 0.5
-    w1 = q_r[:, 0]
-    w2 = q[:, 0]
-    w1 = w1 - w2
-    w2 = q[:, 2]
-    w3 = _np.cos(w2)
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    design_1 = design[:, 1]
+    w1 = q_r_0 - q_0
+    w3 = _np.cos(q_2)
     w4 = w1 * w3
-    w5 = q_r[:, 1]
-    w6 = q[:, 1]
-    w5 = w5 - w6
-    w6 = _np.sin(w2)
+    w5 = q_r_1 - q_1
+    w6 = _np.sin(q_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w4 = w4 * w4
-    w4 = w0 * w4
+    w4 = 0.5 * w4
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w5 = w5 * w5
-    w0 = w0 * w5
+    w0 = 0.5 * w5
     w4 = w4 + w0
-    w0 = 1.0
-    w5 = q_r[:, 2]
-    w2 = w2 - w5
+    w2 = q_2 - q_r_2
     w2 = _np.cos(w2)
-    w0 = w0 - w2
-    w2 = design[:, 1]
-    w0 = w0 / w2
+    w0 = 1.0 - w2
+    w0 = w0 / design_1
     w4 = w4 + w0
-    o[:, 0] = w4
-    return o
+    o0 = w4
+    return _stack([o0], q.shape[0])
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -1649,101 +1659,90 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(q, q_r, a_hat, physical, design):
-        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (3, 3, 0, 2, 6, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-    q = _as_list(q, 3, "V1", "q")
-    q_r = _as_list(q_r, 3, "V1", "q_r")
-    a_hat = _as_list(a_hat, 0, "V1", "a_hat")
-    physical = _as_list(physical, 2, "V1", "physical")
-    design = _as_list(design, 6, "V1", "design")
-    return _np.array(_V1_scalar(q, q_r, a_hat, physical, design))
+    _q = _vec(q, 3)
+    _q_r = _vec(q_r, 3)
+    _a_hat = _vec(a_hat, 0)
+    _physical = _vec(physical, 2)
+    _design = _vec(design, 6)
+    if _q is None or _q_r is None or _a_hat is None or _physical is None or _design is None:
+        if _any_batch(q, q_r, a_hat, physical, design):
+            _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (3, 3, 0, 2, 6, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
+            return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
+        _q = _as_list(q, 3, "V1", "q")
+        _q_r = _as_list(q_r, 3, "V1", "q_r")
+        _a_hat = _as_list(a_hat, 0, "V1", "a_hat")
+        _physical = _as_list(physical, 2, "V1", "physical")
+        _design = _as_list(design, 6, "V1", "design")
+    return _np.array(_V1_scalar(_q, _q_r, _a_hat, _physical, _design))
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
-    o = [0.0] * 10
-    w0 = x[3]
-    w1 = x[2]
-    w2 = _m.cos(w1)
-    w3 = w0 * w2
-    o[0] = w3
-    w4 = _m.sin(w1)
-    w5 = w0 * w4
-    o[1] = w5
-    w6 = x[4]
-    o[2] = w6
-    w7 = x[8]
-    w8 = params[2]
-    w9 = ref[0]
-    w10 = x[7]
-    w11 = _m.cos(w10)
-    w11 = w9 * w11
+    x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
+    ref_0, ref_1, ref_2, ref_3 = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, _ = params
+    w2 = _m.cos(x_2)
+    w3 = x_3 * w2
+    o0 = w3
+    w4 = _m.sin(x_2)
+    w5 = x_3 * w4
+    o1 = w5
+    o2 = x_4
+    w11 = _m.cos(x_7)
+    w11 = ref_0 * w11
     w3 = w11 - w3
     w12 = w2 * w3
-    w13 = x[5]
-    w14 = x[0]
-    w15 = w13 - w14
-    w16 = w4 * w6
+    w15 = x_5 - x_0
+    w16 = w4 * x_4
     w17 = w15 * w16
     w12 = w12 - w17
-    w17 = _m.sin(w10)
-    w17 = w9 * w17
+    w17 = _m.sin(x_7)
+    w17 = ref_0 * w17
     w5 = w17 - w5
     w18 = w4 * w5
-    w19 = x[6]
-    w20 = x[1]
-    w21 = w19 - w20
-    w22 = w2 * w6
+    w21 = x_6 - x_1
+    w22 = w2 * x_4
     w23 = w21 * w22
     w18 = w18 + w23
     w12 = w12 + w18
-    w12 = w8 * w12
-    w1 = w1 - w10
+    w12 = params_2 * w12
+    w1 = x_2 - x_7
     w10 = _m.cos(w1)
-    w18 = ref[2]
-    w23 = w10 * w18
+    w23 = w10 * ref_2
     w1 = _m.sin(w1)
-    w24 = ref[1]
-    w25 = w6 - w24
+    w25 = x_4 - ref_1
     w26 = w1 * w25
-    w26 = w9 * w26
+    w26 = ref_0 * w26
     w23 = w23 - w26
     w12 = w12 + w23
-    w7 = w7 * w12
-    w23 = params[5]
+    w7 = x_8 * w12
     w26 = w15 * w2
     w27 = w21 * w4
     w26 = w26 + w27
-    w8 = w8 * w26
-    w26 = w9 * w10
+    w8 = params_2 * w26
+    w26 = ref_0 * w10
     w8 = w8 + w26
-    w0 = w0 - w8
-    w8 = w23 * w0
+    w0 = x_3 - w8
+    w8 = params_5 * w0
     w7 = w7 - w8
-    w14 = w14 - w13
+    w14 = x_0 - x_5
     w14 = w14 * w2
     w7 = w7 - w14
-    w20 = w20 - w19
+    w20 = x_1 - x_6
     w20 = w20 * w4
     w7 = w7 - w20
-    w20 = params[0]
-    w20 = _m.sqrt(w20)
+    w20 = _m.sqrt(params_0)
     w7 = w7 / w20
     w7 = w7 / w20
-    o[3] = w7
-    w7 = x[9]
-    w20 = ref[3]
-    w19 = params[4]
+    o3 = w7
     w10 = w10 * w25
-    w10 = w19 * w10
-    w20 = w20 - w10
+    w10 = params_4 * w10
+    w20 = ref_3 - w10
     w10 = w21 * w2
     w25 = w15 * w4
     w10 = w10 - w25
-    w25 = params[3]
-    w18 = w25 * w18
+    w18 = params_3 * ref_2
     w18 = w10 * w18
-    w9 = w25 * w9
+    w9 = params_3 * ref_0
     w2 = w2 * w5
     w21 = w21 * w16
     w2 = w2 - w21
@@ -1754,120 +1753,119 @@ def _closed_loop_rhs_scalar(x, ref, params):
     w2 = w9 * w2
     w18 = w18 + w2
     w20 = w20 + w18
-    w7 = w7 * w20
-    w19 = w19 * w1
-    w19 = w24 - w19
+    w7 = x_9 * w20
+    w19 = params_4 * w1
+    w19 = ref_1 - w19
     w9 = w9 * w10
     w19 = w19 + w9
-    w6 = w6 - w19
-    w23 = w23 * w6
+    w6 = x_4 - w19
+    w23 = params_5 * w6
     w7 = w7 - w23
-    w1 = w1 / w25
+    w1 = w1 / params_3
     w7 = w7 - w1
-    w1 = params[1]
-    w1 = _m.sqrt(w1)
+    w1 = _m.sqrt(params_1)
     w7 = w7 / w1
     w7 = w7 / w1
-    o[4] = w7
-    o[5] = w11
-    o[6] = w17
-    o[7] = w24
-    w24 = params[6]
-    w12 = w24 * w12
+    o4 = w7
+    o5 = w11
+    o6 = w17
+    o7 = ref_1
+    w12 = params_6 * w12
     w12 = w12 * w0
     w12 = -w12
-    o[8] = w12
-    w24 = w24 * w20
+    o8 = w12
+    w24 = params_6 * w20
     w24 = w24 * w6
     w24 = -w24
-    o[9] = w24
-    return o
+    o9 = w24
+    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
-    o = _np.empty((x.shape[0], 10))
-    w0 = x[:, 3]
-    w1 = x[:, 2]
-    w2 = _np.cos(w1)
-    w3 = w0 * w2
-    o[:, 0] = w3
-    w4 = _np.sin(w1)
-    w5 = w0 * w4
-    o[:, 1] = w5
-    w6 = x[:, 4]
-    o[:, 2] = w6
-    w7 = x[:, 8]
-    w8 = params[:, 2]
-    w9 = ref[:, 0]
-    w10 = x[:, 7]
-    w11 = _np.cos(w10)
-    w11 = w9 * w11
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_3 = x[:, 3]
+    x_4 = x[:, 4]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    ref_2 = ref[:, 2]
+    ref_3 = ref[:, 3]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    w2 = _np.cos(x_2)
+    w3 = x_3 * w2
+    o0 = w3
+    w4 = _np.sin(x_2)
+    w5 = x_3 * w4
+    o1 = w5
+    o2 = x_4
+    w11 = _np.cos(x_7)
+    w11 = ref_0 * w11
     w3 = w11 - w3
     w12 = w2 * w3
-    w13 = x[:, 5]
-    w14 = x[:, 0]
-    w15 = w13 - w14
-    w16 = w4 * w6
+    w15 = x_5 - x_0
+    w16 = w4 * x_4
     w17 = w15 * w16
     w12 = w12 - w17
-    w17 = _np.sin(w10)
-    w17 = w9 * w17
+    w17 = _np.sin(x_7)
+    w17 = ref_0 * w17
     w5 = w17 - w5
     w18 = w4 * w5
-    w19 = x[:, 6]
-    w20 = x[:, 1]
-    w21 = w19 - w20
-    w22 = w2 * w6
+    w21 = x_6 - x_1
+    w22 = w2 * x_4
     w23 = w21 * w22
     w18 = w18 + w23
     w12 = w12 + w18
-    w12 = w8 * w12
-    w1 = w1 - w10
+    w12 = params_2 * w12
+    w1 = x_2 - x_7
     w10 = _np.cos(w1)
-    w18 = ref[:, 2]
-    w23 = w10 * w18
+    w23 = w10 * ref_2
     w1 = _np.sin(w1)
-    w24 = ref[:, 1]
-    w25 = w6 - w24
+    w25 = x_4 - ref_1
     w26 = w1 * w25
-    w26 = w9 * w26
+    w26 = ref_0 * w26
     w23 = w23 - w26
     w12 = w12 + w23
-    w7 = w7 * w12
-    w23 = params[:, 5]
+    w7 = x_8 * w12
     w26 = w15 * w2
     w27 = w21 * w4
     w26 = w26 + w27
-    w8 = w8 * w26
-    w26 = w9 * w10
+    w8 = params_2 * w26
+    w26 = ref_0 * w10
     w8 = w8 + w26
-    w0 = w0 - w8
-    w8 = w23 * w0
+    w0 = x_3 - w8
+    w8 = params_5 * w0
     w7 = w7 - w8
-    w14 = w14 - w13
+    w14 = x_0 - x_5
     w14 = w14 * w2
     w7 = w7 - w14
-    w20 = w20 - w19
+    w20 = x_1 - x_6
     w20 = w20 * w4
     w7 = w7 - w20
-    w20 = params[:, 0]
-    w20 = _np.sqrt(w20)
+    w20 = _np.sqrt(params_0)
     w7 = w7 / w20
     w7 = w7 / w20
-    o[:, 3] = w7
-    w7 = x[:, 9]
-    w20 = ref[:, 3]
-    w19 = params[:, 4]
+    o3 = w7
     w10 = w10 * w25
-    w10 = w19 * w10
-    w20 = w20 - w10
+    w10 = params_4 * w10
+    w20 = ref_3 - w10
     w10 = w21 * w2
     w25 = w15 * w4
     w10 = w10 - w25
-    w25 = params[:, 3]
-    w18 = w25 * w18
+    w18 = params_3 * ref_2
     w18 = w10 * w18
-    w9 = w25 * w9
+    w9 = params_3 * ref_0
     w2 = w2 * w5
     w21 = w21 * w16
     w2 = w2 - w21
@@ -1878,34 +1876,32 @@ def _closed_loop_rhs_numpy(x, ref, params):
     w2 = w9 * w2
     w18 = w18 + w2
     w20 = w20 + w18
-    w7 = w7 * w20
-    w19 = w19 * w1
-    w19 = w24 - w19
+    w7 = x_9 * w20
+    w19 = params_4 * w1
+    w19 = ref_1 - w19
     w9 = w9 * w10
     w19 = w19 + w9
-    w6 = w6 - w19
-    w23 = w23 * w6
+    w6 = x_4 - w19
+    w23 = params_5 * w6
     w7 = w7 - w23
-    w1 = w1 / w25
+    w1 = w1 / params_3
     w7 = w7 - w1
-    w1 = params[:, 1]
-    w1 = _np.sqrt(w1)
+    w1 = _np.sqrt(params_1)
     w7 = w7 / w1
     w7 = w7 / w1
-    o[:, 4] = w7
-    o[:, 5] = w11
-    o[:, 6] = w17
-    o[:, 7] = w24
-    w24 = params[:, 6]
-    w12 = w24 * w12
+    o4 = w7
+    o5 = w11
+    o6 = w17
+    o7 = ref_1
+    w12 = params_6 * w12
     w12 = w12 * w0
     w12 = -w12
-    o[:, 8] = w12
-    w24 = w24 * w20
+    o8 = w12
+    w24 = params_6 * w20
     w24 = w24 * w6
     w24 = -w24
-    o[:, 9] = w24
-    return o
+    o9 = w24
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], x.shape[0])
 
 
 def closed_loop_rhs(x, ref, params):
@@ -1921,101 +1917,89 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (10,)
     """
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_rhs", ("x", "ref", "params", ))
-        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 10))
-    x = _as_list(x, 10, "closed_loop_rhs", "x")
-    ref = _as_list(ref, 4, "closed_loop_rhs", "ref")
-    params = _as_list(params, 8, "closed_loop_rhs", "params")
-    return _np.array(_closed_loop_rhs_scalar(x, ref, params))
+    _x = _vec(x, 10)
+    _ref = _vec(ref, 4)
+    _params = _vec(params, 8)
+    if _x is None or _ref is None or _params is None:
+        if _any_batch(x, ref, params):
+            _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_rhs", ("x", "ref", "params", ))
+            return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 10))
+        _x = _as_list(x, 10, "closed_loop_rhs", "x")
+        _ref = _as_list(ref, 4, "closed_loop_rhs", "ref")
+        _params = _as_list(params, 8, "closed_loop_rhs", "params")
+    return _np.array(_closed_loop_rhs_scalar(_x, _ref, _params))
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
-    o = [0.0] * 8
-    w0 = x[5]
-    w1 = x[0]
-    w2 = w0 - w1
-    w3 = x[2]
-    w4 = _m.cos(w3)
+    x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
+    ref_0, ref_1, ref_2, ref_3 = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, _ = params
+    w2 = x_5 - x_0
+    w4 = _m.cos(x_2)
     w5 = w2 * w4
-    w6 = x[6]
-    w7 = x[1]
-    w8 = w6 - w7
-    w9 = _m.sin(w3)
+    w8 = x_6 - x_1
+    w9 = _m.sin(x_2)
     w10 = w8 * w9
     w5 = w5 + w10
-    o[0] = w5
+    o0 = w5
     w10 = w8 * w4
     w11 = w2 * w9
     w10 = w10 - w11
-    o[1] = w10
-    w11 = x[7]
-    w12 = w11 - w3
-    o[2] = w12
-    w12 = params[2]
-    w13 = w12 * w5
-    w14 = ref[0]
-    w3 = w3 - w11
+    o1 = w10
+    w12 = x_7 - x_2
+    o2 = w12
+    w13 = params_2 * w5
+    w3 = x_2 - x_7
     w15 = _m.cos(w3)
-    w16 = w14 * w15
+    w16 = ref_0 * w15
     w13 = w13 + w16
-    o[3] = w13
-    w16 = ref[1]
-    w17 = params[4]
+    o3 = w13
     w3 = _m.sin(w3)
-    w18 = w17 * w3
-    w18 = w16 - w18
-    w19 = params[3]
-    w20 = w19 * w14
+    w18 = params_4 * w3
+    w18 = ref_1 - w18
+    w20 = params_3 * ref_0
     w21 = w20 * w10
     w18 = w18 + w21
-    o[4] = w18
-    w21 = x[8]
-    w22 = _m.cos(w11)
-    w22 = w14 * w22
-    w23 = x[3]
-    w24 = w23 * w4
+    o4 = w18
+    w22 = _m.cos(x_7)
+    w22 = ref_0 * w22
+    w24 = x_3 * w4
     w22 = w22 - w24
     w24 = w4 * w22
-    w25 = x[4]
-    w26 = w9 * w25
+    w26 = w9 * x_4
     w27 = w2 * w26
     w24 = w24 - w27
-    w11 = _m.sin(w11)
-    w11 = w14 * w11
-    w27 = w23 * w9
+    w11 = _m.sin(x_7)
+    w11 = ref_0 * w11
+    w27 = x_3 * w9
     w11 = w11 - w27
     w27 = w9 * w11
-    w28 = w4 * w25
+    w28 = w4 * x_4
     w29 = w8 * w28
     w27 = w27 + w29
     w24 = w24 + w27
-    w12 = w12 * w24
-    w24 = ref[2]
-    w27 = w15 * w24
-    w16 = w25 - w16
+    w12 = params_2 * w24
+    w27 = w15 * ref_2
+    w16 = x_4 - ref_1
     w29 = w3 * w16
-    w14 = w14 * w29
+    w14 = ref_0 * w29
     w27 = w27 - w14
     w12 = w12 + w27
-    w12 = w21 * w12
-    w27 = params[5]
-    w23 = w23 - w13
-    w13 = w27 * w23
+    w12 = x_8 * w12
+    w23 = x_3 - w13
+    w13 = params_5 * w23
     w12 = w12 - w13
-    w1 = w1 - w0
+    w1 = x_0 - x_5
     w1 = w1 * w4
     w12 = w12 - w1
-    w7 = w7 - w6
+    w7 = x_1 - x_6
     w7 = w7 * w9
     w12 = w12 - w7
-    o[5] = w12
-    w12 = x[9]
-    w7 = ref[3]
+    o5 = w12
     w16 = w15 * w16
-    w17 = w17 * w16
-    w7 = w7 - w17
-    w24 = w19 * w24
+    w17 = params_4 * w16
+    w7 = ref_3 - w17
+    w24 = params_3 * ref_2
     w24 = w10 * w24
     w4 = w4 * w11
     w8 = w8 * w26
@@ -2027,132 +2011,129 @@ def _closed_loop_outputs_scalar(x, ref, params):
     w20 = w20 * w4
     w24 = w24 + w20
     w7 = w7 + w24
-    w7 = w12 * w7
-    w25 = w25 - w18
-    w27 = w27 * w25
+    w7 = x_9 * w7
+    w25 = x_4 - w18
+    w27 = params_5 * w25
     w7 = w7 - w27
-    w3 = w3 / w19
+    w3 = w3 / params_3
     w7 = w7 - w3
-    o[6] = w7
-    w7 = 0.5
+    o6 = w7
     w5 = w5 * w5
-    w5 = w7 * w5
+    w5 = 0.5 * w5
     w10 = w10 * w10
-    w10 = w7 * w10
+    w10 = 0.5 * w10
     w5 = w5 + w10
-    w10 = 1.0
-    w10 = w10 - w15
-    w10 = w10 / w19
+    w10 = 1.0 - w15
+    w10 = w10 / params_3
     w5 = w5 + w10
-    w10 = params[1]
     w25 = w25 * w25
-    w25 = w10 * w25
-    w25 = w7 * w25
+    w25 = params_1 * w25
+    w25 = 0.5 * w25
     w5 = w5 + w25
-    w25 = params[0]
     w23 = w23 * w23
-    w23 = w25 * w23
-    w7 = w7 * w23
+    w23 = params_0 * w23
+    w7 = 0.5 * w23
     w5 = w5 + w7
-    w21 = w21 - w25
+    w21 = x_8 - params_0
     w21 = w21 * w21
-    w12 = w12 - w10
+    w12 = x_9 - params_1
     w12 = w12 * w12
     w21 = w21 + w12
-    w12 = params[6]
-    w12 = 2.0 * w12
+    w12 = 2.0 * params_6
     w21 = w21 / w12
     w5 = w5 + w21
-    o[7] = w5
-    return o
+    o7 = w5
+    return [o0, o1, o2, o3, o4, o5, o6, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    o = _np.empty((x.shape[0], 8))
-    w0 = x[:, 5]
-    w1 = x[:, 0]
-    w2 = w0 - w1
-    w3 = x[:, 2]
-    w4 = _np.cos(w3)
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_3 = x[:, 3]
+    x_4 = x[:, 4]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    ref_2 = ref[:, 2]
+    ref_3 = ref[:, 3]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    w2 = x_5 - x_0
+    w4 = _np.cos(x_2)
     w5 = w2 * w4
-    w6 = x[:, 6]
-    w7 = x[:, 1]
-    w8 = w6 - w7
-    w9 = _np.sin(w3)
+    w8 = x_6 - x_1
+    w9 = _np.sin(x_2)
     w10 = w8 * w9
     w5 = w5 + w10
-    o[:, 0] = w5
+    o0 = w5
     w10 = w8 * w4
     w11 = w2 * w9
     w10 = w10 - w11
-    o[:, 1] = w10
-    w11 = x[:, 7]
-    w12 = w11 - w3
-    o[:, 2] = w12
-    w12 = params[:, 2]
-    w13 = w12 * w5
-    w14 = ref[:, 0]
-    w3 = w3 - w11
+    o1 = w10
+    w12 = x_7 - x_2
+    o2 = w12
+    w13 = params_2 * w5
+    w3 = x_2 - x_7
     w15 = _np.cos(w3)
-    w16 = w14 * w15
+    w16 = ref_0 * w15
     w13 = w13 + w16
-    o[:, 3] = w13
-    w16 = ref[:, 1]
-    w17 = params[:, 4]
+    o3 = w13
     w3 = _np.sin(w3)
-    w18 = w17 * w3
-    w18 = w16 - w18
-    w19 = params[:, 3]
-    w20 = w19 * w14
+    w18 = params_4 * w3
+    w18 = ref_1 - w18
+    w20 = params_3 * ref_0
     w21 = w20 * w10
     w18 = w18 + w21
-    o[:, 4] = w18
-    w21 = x[:, 8]
-    w22 = _np.cos(w11)
-    w22 = w14 * w22
-    w23 = x[:, 3]
-    w24 = w23 * w4
+    o4 = w18
+    w22 = _np.cos(x_7)
+    w22 = ref_0 * w22
+    w24 = x_3 * w4
     w22 = w22 - w24
     w24 = w4 * w22
-    w25 = x[:, 4]
-    w26 = w9 * w25
+    w26 = w9 * x_4
     w27 = w2 * w26
     w24 = w24 - w27
-    w11 = _np.sin(w11)
-    w11 = w14 * w11
-    w27 = w23 * w9
+    w11 = _np.sin(x_7)
+    w11 = ref_0 * w11
+    w27 = x_3 * w9
     w11 = w11 - w27
     w27 = w9 * w11
-    w28 = w4 * w25
+    w28 = w4 * x_4
     w29 = w8 * w28
     w27 = w27 + w29
     w24 = w24 + w27
-    w12 = w12 * w24
-    w24 = ref[:, 2]
-    w27 = w15 * w24
-    w16 = w25 - w16
+    w12 = params_2 * w24
+    w27 = w15 * ref_2
+    w16 = x_4 - ref_1
     w29 = w3 * w16
-    w14 = w14 * w29
+    w14 = ref_0 * w29
     w27 = w27 - w14
     w12 = w12 + w27
-    w12 = w21 * w12
-    w27 = params[:, 5]
-    w23 = w23 - w13
-    w13 = w27 * w23
+    w12 = x_8 * w12
+    w23 = x_3 - w13
+    w13 = params_5 * w23
     w12 = w12 - w13
-    w1 = w1 - w0
+    w1 = x_0 - x_5
     w1 = w1 * w4
     w12 = w12 - w1
-    w7 = w7 - w6
+    w7 = x_1 - x_6
     w7 = w7 * w9
     w12 = w12 - w7
-    o[:, 5] = w12
-    w12 = x[:, 9]
-    w7 = ref[:, 3]
+    o5 = w12
     w16 = w15 * w16
-    w17 = w17 * w16
-    w7 = w7 - w17
-    w24 = w19 * w24
+    w17 = params_4 * w16
+    w7 = ref_3 - w17
+    w24 = params_3 * ref_2
     w24 = w10 * w24
     w4 = w4 * w11
     w8 = w8 * w26
@@ -2164,44 +2145,39 @@ def _closed_loop_outputs_numpy(x, ref, params):
     w20 = w20 * w4
     w24 = w24 + w20
     w7 = w7 + w24
-    w7 = w12 * w7
-    w25 = w25 - w18
-    w27 = w27 * w25
+    w7 = x_9 * w7
+    w25 = x_4 - w18
+    w27 = params_5 * w25
     w7 = w7 - w27
-    w3 = w3 / w19
+    w3 = w3 / params_3
     w7 = w7 - w3
-    o[:, 6] = w7
-    w7 = 0.5
+    o6 = w7
     w5 = w5 * w5
-    w5 = w7 * w5
+    w5 = 0.5 * w5
     w10 = w10 * w10
-    w10 = w7 * w10
+    w10 = 0.5 * w10
     w5 = w5 + w10
-    w10 = 1.0
-    w10 = w10 - w15
-    w10 = w10 / w19
+    w10 = 1.0 - w15
+    w10 = w10 / params_3
     w5 = w5 + w10
-    w10 = params[:, 1]
     w25 = w25 * w25
-    w25 = w10 * w25
-    w25 = w7 * w25
+    w25 = params_1 * w25
+    w25 = 0.5 * w25
     w5 = w5 + w25
-    w25 = params[:, 0]
     w23 = w23 * w23
-    w23 = w25 * w23
-    w7 = w7 * w23
+    w23 = params_0 * w23
+    w7 = 0.5 * w23
     w5 = w5 + w7
-    w21 = w21 - w25
+    w21 = x_8 - params_0
     w21 = w21 * w21
-    w12 = w12 - w10
+    w12 = x_9 - params_1
     w12 = w12 * w12
     w21 = w21 + w12
-    w12 = params[:, 6]
-    w12 = 2.0 * w12
+    w12 = 2.0 * params_6
     w21 = w21 / w12
     w5 = w5 + w21
-    o[:, 7] = w5
-    return o
+    o7 = w5
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7], x.shape[0])
 
 
 def closed_loop_outputs(x, ref, params):
@@ -2217,159 +2193,142 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, v_c, w_c, F, M_z, V2]
     """
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_outputs", ("x", "ref", "params", ))
-        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-    x = _as_list(x, 10, "closed_loop_outputs", "x")
-    ref = _as_list(ref, 4, "closed_loop_outputs", "ref")
-    params = _as_list(params, 8, "closed_loop_outputs", "params")
-    return _np.array(_closed_loop_outputs_scalar(x, ref, params))
+    _x = _vec(x, 10)
+    _ref = _vec(ref, 4)
+    _params = _vec(params, 8)
+    if _x is None or _ref is None or _params is None:
+        if _any_batch(x, ref, params):
+            _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_outputs", ("x", "ref", "params", ))
+            return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
+        _x = _as_list(x, 10, "closed_loop_outputs", "x")
+        _ref = _as_list(ref, 4, "closed_loop_outputs", "ref")
+        _params = _as_list(params, 8, "closed_loop_outputs", "params")
+    return _np.array(_closed_loop_outputs_scalar(_x, _ref, _params))
 
 
 def _V2_scalar(x, ref, params):
-    o = [0.0] * 1
-    w0 = 0.5
-    w1 = x[5]
-    w2 = x[0]
-    w1 = w1 - w2
-    w2 = x[2]
-    w3 = _m.cos(w2)
+    x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
+    ref_0, ref_1, _, _ = ref
+    params_0, params_1, params_2, params_3, params_4, _, params_6, _ = params
+    w1 = x_5 - x_0
+    w3 = _m.cos(x_2)
     w4 = w1 * w3
-    w5 = x[6]
-    w6 = x[1]
-    w5 = w5 - w6
-    w6 = _m.sin(w2)
+    w5 = x_6 - x_1
+    w6 = _m.sin(x_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w7 = w4 * w4
-    w7 = w0 * w7
+    w7 = 0.5 * w7
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w1 = w5 * w5
-    w1 = w0 * w1
+    w1 = 0.5 * w1
     w7 = w7 + w1
-    w1 = 1.0
-    w6 = x[7]
-    w2 = w2 - w6
+    w2 = x_2 - x_7
     w6 = _m.cos(w2)
-    w1 = w1 - w6
-    w3 = params[3]
-    w1 = w1 / w3
+    w1 = 1.0 - w6
+    w1 = w1 / params_3
     w7 = w7 + w1
-    w1 = params[1]
-    w8 = x[4]
-    w9 = ref[1]
-    w10 = params[4]
     w2 = _m.sin(w2)
-    w10 = w10 * w2
-    w9 = w9 - w10
-    w10 = ref[0]
-    w3 = w3 * w10
+    w10 = params_4 * w2
+    w9 = ref_1 - w10
+    w3 = params_3 * ref_0
     w3 = w3 * w5
     w9 = w9 + w3
-    w8 = w8 - w9
+    w8 = x_4 - w9
     w8 = w8 * w8
-    w8 = w1 * w8
-    w8 = w0 * w8
+    w8 = params_1 * w8
+    w8 = 0.5 * w8
     w7 = w7 + w8
-    w8 = params[0]
-    w9 = x[3]
-    w3 = params[2]
-    w3 = w3 * w4
-    w10 = w10 * w6
+    w3 = params_2 * w4
+    w10 = ref_0 * w6
     w3 = w3 + w10
-    w9 = w9 - w3
+    w9 = x_3 - w3
     w9 = w9 * w9
-    w9 = w8 * w9
-    w0 = w0 * w9
+    w9 = params_0 * w9
+    w0 = 0.5 * w9
     w7 = w7 + w0
-    w0 = x[8]
-    w0 = w0 - w8
+    w0 = x_8 - params_0
     w0 = w0 * w0
-    w8 = x[9]
-    w8 = w8 - w1
+    w8 = x_9 - params_1
     w8 = w8 * w8
     w0 = w0 + w8
-    w8 = params[6]
-    w8 = 2.0 * w8
+    w8 = 2.0 * params_6
     w0 = w0 / w8
     w7 = w7 + w0
-    o[0] = w7
-    return o
+    o0 = w7
+    return [o0]
 
 
 def _V2_numpy(x, ref, params):
-    o = _np.empty((x.shape[0], 1))
-    w0 = 0.5
-    w1 = x[:, 5]
-    w2 = x[:, 0]
-    w1 = w1 - w2
-    w2 = x[:, 2]
-    w3 = _np.cos(w2)
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_3 = x[:, 3]
+    x_4 = x[:, 4]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_6 = params[:, 6]
+    w1 = x_5 - x_0
+    w3 = _np.cos(x_2)
     w4 = w1 * w3
-    w5 = x[:, 6]
-    w6 = x[:, 1]
-    w5 = w5 - w6
-    w6 = _np.sin(w2)
+    w5 = x_6 - x_1
+    w6 = _np.sin(x_2)
     w7 = w5 * w6
     w4 = w4 + w7
     w7 = w4 * w4
-    w7 = w0 * w7
+    w7 = 0.5 * w7
     w5 = w5 * w3
     w1 = w1 * w6
     w5 = w5 - w1
     w1 = w5 * w5
-    w1 = w0 * w1
+    w1 = 0.5 * w1
     w7 = w7 + w1
-    w1 = 1.0
-    w6 = x[:, 7]
-    w2 = w2 - w6
+    w2 = x_2 - x_7
     w6 = _np.cos(w2)
-    w1 = w1 - w6
-    w3 = params[:, 3]
-    w1 = w1 / w3
+    w1 = 1.0 - w6
+    w1 = w1 / params_3
     w7 = w7 + w1
-    w1 = params[:, 1]
-    w8 = x[:, 4]
-    w9 = ref[:, 1]
-    w10 = params[:, 4]
     w2 = _np.sin(w2)
-    w10 = w10 * w2
-    w9 = w9 - w10
-    w10 = ref[:, 0]
-    w3 = w3 * w10
+    w10 = params_4 * w2
+    w9 = ref_1 - w10
+    w3 = params_3 * ref_0
     w3 = w3 * w5
     w9 = w9 + w3
-    w8 = w8 - w9
+    w8 = x_4 - w9
     w8 = w8 * w8
-    w8 = w1 * w8
-    w8 = w0 * w8
+    w8 = params_1 * w8
+    w8 = 0.5 * w8
     w7 = w7 + w8
-    w8 = params[:, 0]
-    w9 = x[:, 3]
-    w3 = params[:, 2]
-    w3 = w3 * w4
-    w10 = w10 * w6
+    w3 = params_2 * w4
+    w10 = ref_0 * w6
     w3 = w3 + w10
-    w9 = w9 - w3
+    w9 = x_3 - w3
     w9 = w9 * w9
-    w9 = w8 * w9
-    w0 = w0 * w9
+    w9 = params_0 * w9
+    w0 = 0.5 * w9
     w7 = w7 + w0
-    w0 = x[:, 8]
-    w0 = w0 - w8
+    w0 = x_8 - params_0
     w0 = w0 * w0
-    w8 = x[:, 9]
-    w8 = w8 - w1
+    w8 = x_9 - params_1
     w8 = w8 * w8
     w0 = w0 + w8
-    w8 = params[:, 6]
-    w8 = 2.0 * w8
+    w8 = 2.0 * params_6
     w0 = w0 / w8
     w7 = w7 + w0
-    o[:, 0] = w7
-    return o
+    o0 = w7
+    return _stack([o0], x.shape[0])
 
 
 def V2(x, ref, params):
@@ -2385,11 +2344,15 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "V2", ("x", "ref", "params", ))
-        return _V2_numpy(x, ref, params).reshape((_n, 1))
-    x = _as_list(x, 10, "V2", "x")
-    ref = _as_list(ref, 4, "V2", "ref")
-    params = _as_list(params, 8, "V2", "params")
-    return _np.array(_V2_scalar(x, ref, params))
+    _x = _vec(x, 10)
+    _ref = _vec(ref, 4)
+    _params = _vec(params, 8)
+    if _x is None or _ref is None or _params is None:
+        if _any_batch(x, ref, params):
+            _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "V2", ("x", "ref", "params", ))
+            return _V2_numpy(x, ref, params).reshape((_n, 1))
+        _x = _as_list(x, 10, "V2", "x")
+        _ref = _as_list(ref, 4, "V2", "ref")
+        _params = _as_list(params, 8, "V2", "params")
+    return _np.array(_V2_scalar(_x, _ref, _params))
 

@@ -53,34 +53,65 @@ def _const(v: float) -> str:
 
 
 def body(f: ca.Function, arg_names: list[str], mode: str) -> list[str]:
-    """Python statements computing output nonzeros into the list/array ``o``.
+    """Python statements computing the function's output as the list/array ``o``.
 
-    ``mode`` is "scalar" (inputs are lists of floats) or "numpy" (inputs are (N, n) arrays).
+    ``mode`` is "scalar" (inputs are lists of floats, unpacked into locals at the top) or "numpy"
+    (inputs are (N, n) arrays, read column by column). Inputs, constants and copies emit no
+    statement: a register that holds one is replaced by its name or literal where it is read.
     """
     table = _SCALAR if mode == "scalar" else _NUMPY
+    sizes = [f.size1_in(i) * f.size2_in(i) for i in range(f.n_in())]
+    n_out = f.size1_out(0) * f.size2_out(0)
     lines: list[str] = []
+    used: set[tuple[int, int]] = set()
+    alias: dict[int, str] = {}
+    outs_done: dict[int, str] = {}
+
+    def read(slot: int) -> str:
+        return alias.get(slot, f"w{slot}")
+
     for k in range(f.n_instructions()):
         op = _BY_ID[f.instruction_id(k)]
         ins = f.instruction_input(k)
         outs = f.instruction_output(k)
         if op == "INPUT":
-            src = f"{arg_names[ins[0]]}[{ins[1]}]" if mode == "scalar" else f"{arg_names[ins[0]]}[:, {ins[1]}]"
-            lines.append(f"w{outs[0]} = {src}")
-        elif op == "OUTPUT":
-            dst = f"o[{outs[1]}]" if mode == "scalar" else f"o[:, {outs[1]}]"
-            lines.append(f"{dst} = w{ins[0]}")
-        elif op == "CONST":
-            lines.append(f"w{outs[0]} = {_const(f.instruction_constant(k))}")
-        elif op == "ASSIGN":
-            lines.append(f"w{outs[0]} = w{ins[0]}")
-        elif op in _BINARY:
-            lines.append(f"w{outs[0]} = " + _BINARY[op].format(f"w{ins[0]}", f"w{ins[1]}"))
+            used.add((ins[0], ins[1]))
+            alias[outs[0]] = f"{arg_names[ins[0]]}_{ins[1]}"
+            continue
+        if op == "CONST":
+            v = _const(f.instruction_constant(k))
+            alias[outs[0]] = f"({v})" if v.startswith("-") else v
+            continue
+        if op == "ASSIGN":
+            alias[outs[0]] = read(ins[0])
+            continue
+        if op == "OUTPUT":
+            lines.append(f"o{outs[1]} = {read(ins[0])}")
+            outs_done[outs[1]] = f"o{outs[1]}"
+            continue
+        if op in _BINARY:
+            expr = _BINARY[op].format(read(ins[0]), read(ins[1]))
         elif op in table:
-            args = [f"w{i}" for i in ins]
-            lines.append(f"w{outs[0]} = " + table[op].format(*args))
+            expr = table[op].format(*[read(i) for i in ins])
         else:
             raise NotImplementedError(f"CasADi operation {op} has no Python translation")
-    return lines
+        alias.pop(outs[0], None)
+        lines.append(f"w{outs[0]} = {expr}")
+    head: list[str] = []
+    for i, name in enumerate(arg_names):
+        if mode == "scalar":
+            if sizes[i]:
+                names = [f"{name}_{j}" if (i, j) in used else "_" for j in range(sizes[i])]
+                head.append(f"{', '.join(names)}, = {name}" if len(names) == 1 else f"{', '.join(names)} = {name}")
+        else:
+            head += [f"{name}_{j} = {name}[:, {j}]" for j in range(sizes[i]) if (i, j) in used]
+    zero = "0.0"
+    outs_list = [outs_done.get(j, zero) for j in range(n_out)]
+    if mode == "scalar":
+        tail = [f"return [{', '.join(outs_list)}]"]
+    else:
+        tail = ["return _stack([" + ", ".join(outs_list) + f"], {arg_names[0]}.shape[0])"]
+    return head + lines + tail
 
 
 def operation_count(f: ca.Function) -> int:
