@@ -19,7 +19,7 @@ import casadi as ca
 import sympy as sp
 
 from nhcodegen.codegen.spec import Binding, FunctionSpec, Solve, TotalDerivative
-from nhcodegen.codegen.to_casadi import Converter, bind
+from nhcodegen.codegen.to_casadi import Converter, bind, cholesky_factor, cholesky_substitute
 
 
 class _Hoister:
@@ -84,9 +84,9 @@ def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Functio
     pre_vals = [conv(e) for e in H.exprs]
     factors = []
     for _, A in factored:
-        L = _cholesky(conv.matrix(A))
+        L, inv = cholesky_factor(conv.matrix(A))
         n = A.rows
-        vals = [L[i][j] for i in range(n) for j in range(i)] + [1 / L[i][i] for i in range(n)]
+        vals = [L[i][j] for i in range(n) for j in range(i)] + inv
         factors.append((len(pre_vals), n))
         pre_vals += vals
     n_pre = len(pre_vals)
@@ -117,22 +117,6 @@ def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Functio
     return pre, core, n_pre
 
 
-def _cholesky(A: ca.SX):
-    n = A.shape[0]
-    L = [[None] * n for _ in range(n)]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s = s - L[j][k] * L[j][k]
-        L[j][j] = ca.sqrt(s)
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s = s - L[i][k] * L[j][k]
-            L[i][j] = s / L[j][j]
-    return L
-
-
 def _solve_with_factor(conv: Converter, b: Binding, h: ca.SX, start: int, n: int) -> None:
     """x with L L^T x = rhs, L and 1/diag(L) read from the precomputed vector h."""
     k = start
@@ -142,19 +126,6 @@ def _solve_with_factor(conv: Converter, b: Binding, h: ca.SX, start: int, n: int
             L[i][j] = h[k]
             k += 1
     inv = [h[k + i] for i in range(n)]
-    rhs = conv.matrix(b.value.b)
-    y = [None] * n
-    for i in range(n):
-        s = rhs[i]
-        for j in range(i):
-            s = s - L[i][j] * y[j]
-        y[i] = s * inv[i]
-    x = [None] * n
-    for i in reversed(range(n)):
-        s = y[i]
-        for j in range(i + 1, n):
-            s = s - L[j][i] * x[j]
-        x[i] = s * inv[i]
+    x = cholesky_substitute(L, inv, conv.matrix(b.value.b))
     for s_, v in zip(b.symbols, x, strict=True):
         conv.env[s_] = v
-

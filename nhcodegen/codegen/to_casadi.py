@@ -151,33 +151,47 @@ class Converter:
         return out
 
 
-def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:
-    """x with A x = b for symmetric positive-definite A: L L^T factorization built into the graph."""
+def cholesky_factor(A: ca.SX):
+    """L (lower triangle, as nested lists) and 1 / diag(L) with A = L L^T, built into the graph."""
     n = A.shape[0]
     L = [[None] * n for _ in range(n)]
+    inv = [None] * n
     for j in range(n):
         s = A[j, j]
         for k in range(j):
             s = s - L[j][k] * L[j][k]
         L[j][j] = ca.sqrt(s)
+        inv[j] = 1 / L[j][j]
         for i in range(j + 1, n):
             s = A[i, j]
             for k in range(j):
                 s = s - L[i][k] * L[j][k]
-            L[i][j] = s / L[j][j]
+            L[i][j] = s * inv[j]
+    return L, inv
+
+
+def cholesky_substitute(L, inv, b) -> list:
+    """x with L L^T x = b by forward and back substitution (multiplying by the inverse diagonal)."""
+    n = len(inv)
     y = [None] * n
     for i in range(n):
         s = b[i]
         for k in range(i):
             s = s - L[i][k] * y[k]
-        y[i] = s / L[i][i]
+        y[i] = s * inv[i]
     x = [None] * n
     for i in reversed(range(n)):
         s = y[i]
         for k in range(i + 1, n):
             s = s - L[k][i] * x[k]
-        x[i] = s / L[i][i]
-    return ca.vertcat(*x)
+        x[i] = s * inv[i]
+    return x
+
+
+def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:
+    """x with A x = b for symmetric positive-definite A: the factorization is part of the graph."""
+    L, inv = cholesky_factor(A)
+    return ca.vertcat(*cholesky_substitute(L, inv, b))
 
 
 def bind(conv: Converter, binding: Binding) -> None:

@@ -51,7 +51,14 @@ def build_key(sources: list[Path], flags: tuple[str, ...], cc: str) -> str:
     return h.hexdigest()[:20]
 
 
-def _compile(cmd: list[str], tmp: str, lib: Path, what: str) -> Path:
+def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: str) -> Path:
+    """Compile ``main`` into ``lib`` unless it is there; into a temporary file first, then renamed."""
+    if lib.exists():
+        return lib
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    os.close(fd)
+    cmd = [cc, *flags, "-o", tmp, str(main), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         os.unlink(tmp)
@@ -79,14 +86,8 @@ def build_extension(src_dir: Path, robot: str,
     all_flags = (*flags, f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
     sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
     key = build_key(sources, (*all_flags, numpy.__version__, sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
-    out_dir = cache_root() / f"{robot}-ext-{key}"
-    lib = out_dir / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
-    if lib.exists():
-        return lib
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out_dir)
-    os.close(fd)
-    return _compile([cc, *all_flags, "-o", tmp, str(main), "-lm"], tmp, lib, f"{robot} extension")
+    lib = cache_root() / f"{robot}-ext-{key}" / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
+    return _cached_build(lib, cc, all_flags, main, f"{robot} extension")
 
 
 def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extra: tuple[str, ...] = ()) -> Path:
@@ -99,11 +100,4 @@ def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FL
     cc = compiler()
     all_flags = tuple(flags) + tuple(extra)
     key = build_key(sources, all_flags, cc)
-    out_dir = cache_root() / f"{robot}-{key}"
-    lib = out_dir / f"lib{robot}.so"
-    if lib.exists():
-        return lib
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out_dir)
-    os.close(fd)
-    return _compile([cc, *all_flags, "-o", tmp, str(main), "-lm"], tmp, lib, f"{robot} C backend")
+    return _cached_build(cache_root() / f"{robot}-{key}" / f"lib{robot}.so", cc, all_flags, main, f"{robot} C backend")

@@ -35,16 +35,14 @@ Every bad value gives a ScenarioError naming the key.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.field import Obstacles, PotentialField
 from nhcodegen.runtime.planner import PlanResult, plan
-from nhcodegen.runtime.scenario import _suggest, shipped_scenarios
+from nhcodegen.runtime.scenario import _suggest, read_toml
 
 KEYS = {"name", "kind", "start", "goal", "xi", "eta", "rho0", "m", "n", "potentials", "step", "tolerance",
         "max_iterations", "window", "obstacles", "track"}
@@ -206,30 +204,18 @@ def _track(t, src, sc) -> dict:
 def load_plan_scenario(scenario) -> PlanScenario:
     if isinstance(scenario, PlanScenario):
         return scenario
-    text = str(scenario)
-    shipped = shipped_scenarios()
-    path = shipped[text] if text in shipped else Path(text)
-    if not path.is_file():
-        raise ScenarioError(f"scenario '{text}': no such file, and no shipped scenario of that name")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario {path.name}: not valid TOML: {exc}") from None
+    data, path = read_toml(scenario)
     return from_dict(data, src=path.name)
 
 
 def is_plan_scenario(scenario) -> bool:
     if isinstance(scenario, PlanScenario):
         return True
-    text = str(scenario)
-    shipped = shipped_scenarios()
-    path = shipped[text] if text in shipped else Path(text)
-    if not path.is_file():
-        return False
     try:
-        return tomllib.loads(path.read_text()).get("kind") == "plan"
-    except tomllib.TOMLDecodeError:
+        data, _ = read_toml(scenario)
+    except ScenarioError:
         return False
+    return data.get("kind") == "plan"
 
 
 def run_plans(sc: PlanScenario, backend: str = "python") -> list[PlanResult]:

@@ -207,17 +207,19 @@ def load_scenario(scenario) -> Scenario:
         return scenario
     if isinstance(scenario, dict):
         return from_dict(scenario)
+    data, path = read_toml(scenario)
+    return from_dict(data, src=path.name, base=path.parent)
+
+
+def read_toml(scenario) -> tuple[dict, Path]:
+    """The parsed TOML of a shipped scenario name or a path, with one-line errors."""
     text = str(scenario)
     shipped = shipped_scenarios()
-    if text in shipped:
-        path = shipped[text]
-    else:
-        path = Path(text)
-        if not path.is_file():
-            names = ", ".join(sorted(shipped))
-            raise ScenarioError(f"scenario '{text}': no such file, and no shipped scenario of that name (shipped: {names})")
+    path = shipped[text] if text in shipped else Path(text)
+    if not path.is_file():
+        names = ", ".join(sorted(shipped))
+        raise ScenarioError(f"scenario '{text}': no such file, and no shipped scenario of that name (shipped: {names})")
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text()), path
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{_where(path.name)}: not valid TOML: {exc}") from None
-    return from_dict(data, src=path.name, base=path.parent)
