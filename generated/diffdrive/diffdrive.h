@@ -355,6 +355,22 @@ int diffdrive_p_hat_dot_batch(long n, const diffdrive_real* q, long stride_q, co
 /* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
 int diffdrive_p_hat_dot_sum(long n, const diffdrive_real* q, long stride_q, const diffdrive_real* q_dot, long stride_q_dot, const diffdrive_real* nu, long stride_nu, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* a_hat, long stride_a_hat, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* u_r_dot, long stride_u_r_dot, const diffdrive_real* design, long stride_design, diffdrive_real* out);
 
+/* kinematics of the reference robot (eq. 33)
+ *   q_r[3]: reference robot state: 0 x_r [m], 1 y_r [m], 2 phi_r [rad]
+
+ *   u_r[2]: reference inputs: 0 v_r [m/s], 1 w_r [rad/s]
+
+ *   design[9]: known parameters and design gains (never the unknown ones): 0 K1, 1 K2, 2 K3, 3 k_d, 4 gamma1, 5 gamma2, 6 gamma, 7 lambda, 8 delta
+
+ *   out[3]: 3 entries
+ */
+int diffdrive_reference_rhs(const diffdrive_real* q_r, const diffdrive_real* u_r, const diffdrive_real* design, diffdrive_real* out);
+/* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
+ * row k of the output is written at out[k * 3]. */
+int diffdrive_reference_rhs_batch(long n, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
+int diffdrive_reference_rhs_sum(long n, const diffdrive_real* q_r, long stride_q_r, const diffdrive_real* u_r, long stride_u_r, const diffdrive_real* design, long stride_design, diffdrive_real* out);
+
 /* the true values a that a_hat estimates (eq. 40)
  *   physical[8]: true physical parameters: 0 b [m], 1 d [m], 2 r [m], 3 m_c [kg], 4 m_w [kg], 5 I_c [kg m^2], 6 I_w [kg m^2], 7 I_m [kg m^2]
 

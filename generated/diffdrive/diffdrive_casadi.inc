@@ -36,6 +36,7 @@
 #define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f23 CASADI_PREFIX(f23)
+#define casadi_f24 CASADI_PREFIX(f24)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -2374,8 +2375,99 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_p_hat_dot_work_bytes(casadi_int *sz_arg, c
   return 0;
 }
 
-/* diffdrive_cs_a_true:(physical[8])->(out[2]) */
+/* diffdrive_cs_reference_rhs:(q_r[3],u_r[2],design[9])->(out[3]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2;
+  a0=arg[1][0];
+  a1=arg[0][2];
+  a2=cos(a1);
+  a2=(a0*a2);
+  res[0][0]=a2;
+  a1=sin(a1);
+  a0=(a0*a1);
+  res[0][1]=a0;
+  a0=arg[1][1];
+  res[0][2]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_reference_rhs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_reference_rhs_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_cs_reference_rhs_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_cs_reference_rhs_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_cs_reference_rhs_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_cs_reference_rhs_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_cs_reference_rhs_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_cs_reference_rhs_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_cs_reference_rhs_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q_r";
+    case 1: return "u_r";
+    case 2: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_cs_reference_rhs_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_cs_reference_rhs_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s7;
+    case 1: return casadi_s4;
+    case 2: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_cs_reference_rhs_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_reference_rhs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_reference_rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_cs_a_true:(physical[8])->(out[2]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1;
   a0=arg[0][2];
   a1=(1./a0);
@@ -2387,7 +2479,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_a_true(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_a_true_checkout(void) {
@@ -2458,7 +2550,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_a_true_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* diffdrive_cs_V1:(q[5],q_r[3],a_hat[2],physical[8],design[9])->(out) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=5.0000000000000000e-01;
   a1=arg[1][0];
@@ -2515,7 +2607,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_V1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_V1_checkout(void) {
@@ -2594,7 +2686,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_V1_work_bytes(casadi_int *sz_arg, casadi_i
 }
 
 /* diffdrive_cs_closed_loop_rhs:(x[19],ref[4],params[17])->(out[19]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -2885,7 +2977,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_checkout(void) {
@@ -2960,7 +3052,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_work_bytes(casadi_int *sz_
 }
 
 /* diffdrive_cs_closed_loop_outputs:(x[19],ref[4],params[17])->(out[8]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -3274,7 +3366,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_outputs_checkout(void) {
@@ -3349,7 +3441,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_outputs_work_bytes(casadi_int 
 }
 
 /* diffdrive_cs_V2:(x[19],ref[4],params[17])->(out) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24;
@@ -3533,7 +3625,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_V2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_V2_checkout(void) {
@@ -3608,7 +3700,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_V2_work_bytes(casadi_int *sz_arg, casadi_i
 }
 
 /* diffdrive_cs_closed_loop_rhs_pre:(params[17])->(pre[18]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=5.0000000000000000e-01;
   a01=arg[0][2];
@@ -3714,7 +3806,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_pre(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_pre_checkout(void) {
@@ -3785,7 +3877,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_pre_work_bytes(casadi_int 
 }
 
 /* diffdrive_cs_closed_loop_rhs_core:(x[19],ref[4],params[17],pre[18])->(out[19]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4035,7 +4127,7 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_core(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f23(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_core_checkout(void) {

@@ -894,6 +894,57 @@ fail:
 }
 
 
+static PyObject* py_reference_rhs(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q_r", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 2, 9, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "reference_rhs() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "reference_rhs", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "reference_rhs: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 3, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_reference_rhs((const diffdrive_real*)PyArray_DATA(a[0]), (const diffdrive_real*)PyArray_DATA(a[1]), (const diffdrive_real*)PyArray_DATA(a[2]), (diffdrive_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 3, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_reference_rhs_batch(n, (const diffdrive_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const diffdrive_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 9 : 0, (diffdrive_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+
 static PyObject* py_a_true(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "physical", NULL };
   static const npy_intp sizes[] = { 8, 0 };
@@ -1167,6 +1218,7 @@ static PyMethodDef methods[] = {
   {"tau", (PyCFunction)(void (*)(void))py_tau, METH_FASTCALL, "the adaptive torque controller (eqs. 13, 52)"},
   {"theta_hat_dot", (PyCFunction)(void (*)(void))py_theta_hat_dot, METH_FASTCALL, "update laws of theta_hat (eqs. 15, 54-55)"},
   {"p_hat_dot", (PyCFunction)(void (*)(void))py_p_hat_dot, METH_FASTCALL, "update law of p_hat (eqs. 16, 53)"},
+  {"reference_rhs", (PyCFunction)(void (*)(void))py_reference_rhs, METH_FASTCALL, "kinematics of the reference robot (eq. 33)"},
   {"a_true", (PyCFunction)(void (*)(void))py_a_true, METH_FASTCALL, "the true values a that a_hat estimates (eq. 40)"},
   {"V1", (PyCFunction)(void (*)(void))py_V1, METH_FASTCALL, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 44)"},
   {"closed_loop_rhs", (PyCFunction)(void (*)(void))py_closed_loop_rhs, METH_FASTCALL, "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)"},

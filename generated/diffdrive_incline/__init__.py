@@ -13,7 +13,7 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
+__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "diffdrive_incline"
 DIGEST = "f49c796221da9add"
@@ -33,6 +33,8 @@ DESIGN_NAMES = ("g", "alpha",)
 P_NAMES = ("p1", "p2", "p3", "p4", "p5",)
 
 THETA_NAMES = ("theta11", "theta12", "theta21", "theta22",)
+
+NU_INDEX = (3, 4,)
 
 
 PHYSICAL_DEFAULTS = {

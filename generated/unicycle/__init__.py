@@ -13,7 +13,7 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
 DIGEST = "8e556f722a3bbff8"
@@ -33,6 +33,8 @@ DESIGN_NAMES = ("K1", "K2", "K3", "k_d", "gamma", "lambda",)
 P_NAMES = ("p1", "p2",)
 
 THETA_NAMES = ()
+
+NU_INDEX = ()
 
 STATE_NAMES = ("x", "y", "phi", "v", "w", "x_r", "y_r", "phi_r", "p1_hat", "p2_hat",)
 
@@ -92,6 +94,7 @@ FUNCTIONS = {
     "tau": (((("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "eq. 13"),
     "theta_hat_dot": (((("q", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )), (0, 1), "eq. 15"),
     "p_hat_dot": (((("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "eq. 16"),
+    "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 6), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 2), )), (0, 1), "eq. 10"),
     "V1": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6), )), (1, 1), "eq. 12"),
     "closed_loop_rhs": (((("x", 10), ("ref", 4), ("params", 8), )), (10, 1), "eqs. 4-5, 13-16"),
@@ -117,6 +120,7 @@ OPERATION_COUNTS = {
     "tau": 74,
     "theta_hat_dot": 0,
     "p_hat_dot": 66,
+    "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
     "closed_loop_rhs": 88,
@@ -1552,6 +1556,60 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
         _u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
         _design = _as_list(design, 6, "p_hat_dot", "design")
     return _np.array(_p_hat_dot_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _u_r, _u_r_dot, _design))
+
+
+def _reference_rhs_scalar(q_r, u_r, design):
+    _, _, q_r_2 = q_r
+    u_r_0, u_r_1 = u_r
+    _, _, _, _, _, _ = design
+    w2 = _m.cos(q_r_2)
+    w2 = u_r_0 * w2
+    o0 = w2
+    w1 = _m.sin(q_r_2)
+    w0 = u_r_0 * w1
+    o1 = w0
+    o2 = u_r_1
+    return [o0, o1, o2]
+
+
+def _reference_rhs_numpy(q_r, u_r, design):
+    q_r_2 = q_r[:, 2]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    w2 = _np.cos(q_r_2)
+    w2 = u_r_0 * w2
+    o0 = w2
+    w1 = _np.sin(q_r_2)
+    w0 = u_r_0 * w1
+    o1 = w0
+    o2 = u_r_1
+    return _stack([o0, o1, o2], q_r.shape[0])
+
+
+def reference_rhs(q_r, u_r, design):
+    """kinematics of the reference robot (eq. 33)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        design (6): known parameters and design gains (never the unknown ones) [K1, K2, K3, k_d, gamma, lambda]
+
+
+    Returns: array of shape (3,)
+    """
+    _q_r = _vec(q_r, 3)
+    _u_r = _vec(u_r, 2)
+    _design = _vec(design, 6)
+    if _q_r is None or _u_r is None or _design is None:
+        if _any_batch(q_r, u_r, design):
+            _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 6, ), "reference_rhs", ("q_r", "u_r", "design", ))
+            return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
+        _q_r = _as_list(q_r, 3, "reference_rhs", "q_r")
+        _u_r = _as_list(u_r, 2, "reference_rhs", "u_r")
+        _design = _as_list(design, 6, "reference_rhs", "design")
+    return _np.array(_reference_rhs_scalar(_q_r, _u_r, _design))
 
 
 def _a_true_scalar(physical):

@@ -632,6 +632,41 @@ int unicycle_p_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const 
 }
 
 
+int unicycle_reference_rhs(const unicycle_real* q_r, const unicycle_real* u_r, const unicycle_real* design, unicycle_real* out) {
+  const unicycle_real* arg[3];
+  unicycle_real* res[1];
+  casadi_int iw[1];
+  unicycle_real w[3];
+  arg[0] = q_r;
+  arg[1] = u_r;
+  arg[2] = design;
+  res[0] = out;
+  return unicycle_cs_reference_rhs(arg, res, iw, w, 0);
+}
+
+int unicycle_reference_rhs_batch(long n, const unicycle_real* q_r, long stride_q_r, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  long k;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_reference_rhs(q_r + k * stride_q_r, u_r + k * stride_u_r, design + k * stride_design, out + k * 3);
+    if (rc) return rc;
+  }
+  return 0;
+}
+
+int unicycle_reference_rhs_sum(long n, const unicycle_real* q_r, long stride_q_r, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out) {
+  unicycle_real tmp[3];
+  long k;
+  int i;
+  for (i = 0; i < 3; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = unicycle_reference_rhs(q_r + k * stride_q_r, u_r + k * stride_u_r, design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 3; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
+
 int unicycle_a_true(const unicycle_real* physical, unicycle_real* out) {
   const unicycle_real* arg[1];
   unicycle_real* res[1];

@@ -355,6 +355,22 @@ int unicycle_p_hat_dot_batch(long n, const unicycle_real* q, long stride_q, cons
 /* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
 int unicycle_p_hat_dot_sum(long n, const unicycle_real* q, long stride_q, const unicycle_real* q_dot, long stride_q_dot, const unicycle_real* nu, long stride_nu, const unicycle_real* q_r, long stride_q_r, const unicycle_real* a_hat, long stride_a_hat, const unicycle_real* u_r, long stride_u_r, const unicycle_real* u_r_dot, long stride_u_r_dot, const unicycle_real* design, long stride_design, unicycle_real* out);
 
+/* kinematics of the reference robot (eq. 33)
+ *   q_r[3]: reference robot state: 0 x_r, 1 y_r, 2 phi_r
+
+ *   u_r[2]: reference inputs: 0 v_r, 1 w_r
+
+ *   design[6]: known parameters and design gains (never the unknown ones): 0 K1, 1 K2, 2 K3, 3 k_d, 4 gamma, 5 lambda
+
+ *   out[3]: 3 entries
+ */
+int unicycle_reference_rhs(const unicycle_real* q_r, const unicycle_real* u_r, const unicycle_real* design, unicycle_real* out);
+/* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
+ * row k of the output is written at out[k * 3]. */
+int unicycle_reference_rhs_batch(long n, const unicycle_real* q_r, long stride_q_r, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[3]. */
+int unicycle_reference_rhs_sum(long n, const unicycle_real* q_r, long stride_q_r, const unicycle_real* u_r, long stride_u_r, const unicycle_real* design, long stride_design, unicycle_real* out);
+
 /* the true values a that a_hat estimates (eq. 10)
  *   physical[2]: true physical parameters: 0 m [kg], 1 I [kg m^2]
 

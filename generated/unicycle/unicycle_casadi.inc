@@ -36,6 +36,7 @@
 #define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f23 CASADI_PREFIX(f23)
+#define casadi_f24 CASADI_PREFIX(f24)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -1887,13 +1888,104 @@ CASADI_SYMBOL_EXPORT int unicycle_cs_p_hat_dot_work_bytes(casadi_int *sz_arg, ca
   return 0;
 }
 
-/* unicycle_cs_a_true:(physical[2])->(out[0]) */
+/* unicycle_cs_reference_rhs:(q_r[3],u_r[2],design[6])->(out[3]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2;
+  a0=arg[1][0];
+  a1=arg[0][2];
+  a2=cos(a1);
+  a2=(a0*a2);
+  res[0][0]=a2;
+  a1=sin(a1);
+  a0=(a0*a1);
+  res[0][1]=a0;
+  a0=arg[1][1];
+  res[0][2]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int unicycle_cs_reference_rhs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int unicycle_cs_reference_rhs_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void unicycle_cs_reference_rhs_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void unicycle_cs_reference_rhs_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void unicycle_cs_reference_rhs_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int unicycle_cs_reference_rhs_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int unicycle_cs_reference_rhs_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real unicycle_cs_reference_rhs_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* unicycle_cs_reference_rhs_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q_r";
+    case 1: return "u_r";
+    case 2: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* unicycle_cs_reference_rhs_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* unicycle_cs_reference_rhs_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* unicycle_cs_reference_rhs_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int unicycle_cs_reference_rhs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int unicycle_cs_reference_rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* unicycle_cs_a_true:(physical[2])->(out[0]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_a_true(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_a_true_checkout(void) {
@@ -1964,7 +2056,7 @@ CASADI_SYMBOL_EXPORT int unicycle_cs_a_true_work_bytes(casadi_int *sz_arg, casad
 }
 
 /* unicycle_cs_V1:(q[3],q_r[3],a_hat[0],physical[2],design[6])->(out) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=5.0000000000000000e-01;
   a1=arg[1][0];
@@ -2000,7 +2092,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_V1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_V1_checkout(void) {
@@ -2079,7 +2171,7 @@ CASADI_SYMBOL_EXPORT int unicycle_cs_V1_work_bytes(casadi_int *sz_arg, casadi_in
 }
 
 /* unicycle_cs_closed_loop_rhs:(x[10],ref[4],params[8])->(out[10]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
@@ -2206,7 +2298,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs_checkout(void) {
@@ -2281,7 +2373,7 @@ CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs_work_bytes(casadi_int *sz_a
 }
 
 /* unicycle_cs_closed_loop_outputs:(x[10],ref[4],params[8])->(out[8]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29;
@@ -2421,7 +2513,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_outputs_checkout(void) {
@@ -2496,7 +2588,7 @@ CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_outputs_work_bytes(casadi_int *
 }
 
 /* unicycle_cs_V2:(x[10],ref[4],params[8])->(out) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=5.0000000000000000e-01;
   a01=arg[0][5];
@@ -2570,7 +2662,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_V2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_V2_checkout(void) {
@@ -2645,7 +2737,7 @@ CASADI_SYMBOL_EXPORT int unicycle_cs_V2_work_bytes(casadi_int *sz_arg, casadi_in
 }
 
 /* unicycle_cs_closed_loop_rhs_pre:(params[8])->(pre[7]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0;
   a0=arg[0][4];
   a0=(-a0);
@@ -2674,7 +2766,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs_pre(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs_pre_checkout(void) {
@@ -2745,7 +2837,7 @@ CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs_pre_work_bytes(casadi_int *
 }
 
 /* unicycle_cs_closed_loop_rhs_core:(x[10],ref[4],params[8],pre[7])->(out[10]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
@@ -2874,7 +2966,7 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs_core(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f23(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int unicycle_cs_closed_loop_rhs_core_checkout(void) {

@@ -87,6 +87,9 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "")
         "P_NAMES": D.regressor.names,
         "THETA_NAMES": tuple(D.theta),
     }
+    nu_index = (tuple(r.q.q.index(c) for c in r.independent_velocities) if r.independent_velocities is not None
+                else ())
+    constants["NU_INDEX"] = nu_index  # nu = q_dot[NU_INDEX] when nu are independent rates of q
     values = {"PHYSICAL_DEFAULTS": {str(k): v for k, v in r.parameters.items()}}
     if C is not None:
         fns += _controller_functions(D, C, group, q, q_dot, nu, design, physical, forward, tau_syms)
@@ -175,6 +178,8 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
             "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(b_nu_c, b_nu_c_dot),
             output_names=tuple(f"{s}_dot" for s in C.p_hat),
         ),
+        FunctionSpec("reference_rhs", (q_r, u_r, design), K.q_r_dot, "kinematics of the reference robot",
+                     eq.get("reference_rhs", "eq. 33")),
         FunctionSpec("a_true", (physical,), _col(K.a), "the true values a that a_hat estimates", eq.get("a", "eq. 10"),
                      output_names=tuple(str(s) for s in K.a_hat)),
         FunctionSpec("V1", (q, q_r, a_hat, physical, design), sp.Matrix([K.V1]),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import casadi as ca
@@ -58,7 +59,7 @@ def render_python(spec: ModuleSpec, funcs: dict[str, ca.Function], config: Pytho
         robot=spec.robot,
         description=spec.description,
         digest=spec.inputs_digest,
-        constants=list(spec.constants.items()),
+        constants=[(k, "(" + "".join(json.dumps(v) + ", " for v in vals).rstrip() + ")") for k, vals in spec.constants.items()],
         value_tables=[(k, [(n, repr(float(v))) for n, v in m.items()]) for k, m in spec.values.items()],
         units=sorted(spec.units.items()),
         functions=ctx,
