@@ -73,7 +73,7 @@ def bench_derivation(repeats: int) -> None:
     kane = fresh(f"import runpy, sys; sys.argv = ['k']; runpy.run_path({str(HERE / 'kane_diffdrive.py')!r}, "
                  "run_name='__main__')", repeats)
     row("1 derivation", "sympy.physics.mechanics KanesMethod: EoM + lambdify (diffdrive)", kane)
-    eom = ("from pathlib import Path; from nhcodegen.pipeline import load_description;"
+    eom = ("from pathlib import Path; from nhcodegen.model.description import load_description;"
            "from nhcodegen.symbolic.derivation import derive;"
            "r, c, s = load_description(Path('derive/diffdrive.py')); derive(r)")
     row("1 derivation", "nhcodegen: EoM only (S, M_bar, V_bar, Y p, theta) (diffdrive)", fresh(eom, repeats),

@@ -7,11 +7,9 @@ a failing derivation never leaves a half-written folder.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import shutil
-import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +24,7 @@ from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
 from nhcodegen.errors import ModelError
 from nhcodegen.model.controller import KinematicController
+from nhcodegen.model.description import _import, load_description
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic.derivation import Derivation, derive, to_dict, to_markdown
 
@@ -36,34 +35,6 @@ class Result:
     design: ControlDesign | None
     spec: ModuleSpec
     files: dict[str, str]
-
-
-def _import(path: Path):
-    path = Path(path)
-    name = f"_nhc_derive_{path.stem}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        raise ModelError(path.stem, f"cannot import {path}")
-    mod = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(path.parent))
-    try:
-        spec.loader.exec_module(mod)
-    finally:
-        sys.path.remove(str(path.parent))
-    return mod
-
-
-def load_description(path: Path):
-    """Import derive/<robot>.py and return its ``robot`` and (optional) ``controller``."""
-    path = Path(path)
-    mod = _import(path)
-    robot = getattr(mod, "robot", None)
-    if not isinstance(robot, Robot):
-        raise ModelError(path.stem, f"{path} defines no `robot = Robot(...)`")
-    controller = getattr(mod, "controller", None)
-    if controller is not None and not isinstance(controller, KinematicController):
-        raise ModelError(robot.name, "`controller` must be a KinematicController")
-    return robot, controller, path.read_text()
 
 
 def _controller_dict(C: ControlDesign) -> dict:

@@ -25,8 +25,15 @@ def sample_points(symbols: Sequence[sp.Symbol], n: int = N_SAMPLES, scale: float
 
 def evaluate_samples(expr: sp.Matrix, symbols: Sequence[sp.Symbol], points: np.ndarray) -> np.ndarray:
     """Evaluate a matrix expression at each row of ``points``; shape (n_points, rows, cols)."""
-    f = sp.lambdify(list(symbols), expr, modules="numpy")
-    return np.array([np.array(f(*p), dtype=float) for p in points])
+    # the "math" printer: a numpy lambdify costs ~0.1 s of printer set-up on its first call
+    f = sp.lambdify(list(symbols), sp.Matrix(expr).tolist(), modules="math", docstring_limit=0)
+    out = []
+    for p in points:
+        try:
+            out.append(np.array(f(*p), dtype=float))
+        except (ZeroDivisionError, ValueError, OverflowError):
+            out.append(np.full(sp.Matrix(expr).shape, np.nan))
+    return np.array(out)
 
 
 def _numeric(robot, expr: sp.Matrix, extra: Sequence[sp.Symbol] = ()) -> np.ndarray:
