@@ -164,13 +164,7 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
-def _vec(a, size):
-    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
-    if type(a) is _np.ndarray:
-        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
-    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
-        return a
-    return None
+_nd = _np.ndarray
 
 
 def _stack(cols, n):
@@ -220,52 +214,30 @@ def _batch(args, sizes, fname, names):
 def _S_scalar(q, physical):
     _, _, q_2, _, _ = q
     physical_0, _, physical_2, _, _, _, _, _ = physical
-    w3 = _m.cos(q_2)
-    w3 = physical_2 * w3
-    w3 = 0.5 * w3
-    o0 = w3
-    o1 = w3
-    w2 = _m.sin(q_2)
-    w2 = physical_2 * w2
-    w0 = 0.5 * w2
-    o2 = w0
-    o3 = w0
-    w0 = 2.0 * physical_0
-    w1 = physical_2 / w0
-    o4 = w1
-    w1 = -w1
-    o5 = w1
+    v5 = 0.5 * (physical_2 * (_m.cos(q_2)))
+    v10 = 0.5 * (physical_2 * (_m.sin(q_2)))
+    v15 = physical_2 / (2.0 * physical_0)
+    o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
-    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
+    return [v5, v5, v10, v10, v15, o5, o6, o7, o8, o9]
 
 
 def _S_numpy(q, physical):
     q_2 = q[:, 2]
     physical_0 = physical[:, 0]
     physical_2 = physical[:, 2]
-    w3 = _np.cos(q_2)
-    w3 = physical_2 * w3
-    w3 = 0.5 * w3
-    o0 = w3
-    o1 = w3
-    w2 = _np.sin(q_2)
-    w2 = physical_2 * w2
-    w0 = 0.5 * w2
-    o2 = w0
-    o3 = w0
-    w0 = 2.0 * physical_0
-    w1 = physical_2 / w0
-    o4 = w1
-    w1 = -w1
-    o5 = w1
+    v5 = 0.5 * (physical_2 * (_np.cos(q_2)))
+    v10 = 0.5 * (physical_2 * (_np.sin(q_2)))
+    v15 = physical_2 / (2.0 * physical_0)
+    o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], q.shape[0])
+    return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
 
 
 def S(q, physical):
@@ -279,48 +251,27 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 8)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "S", ("q", "physical", ))
-            return _S_numpy(q, physical).reshape((_n, 5, 2))
-        _q = _as_list(q, 5, "S", "q")
-        _physical = _as_list(physical, 8, "S", "physical")
-    return _np.array(_S_scalar(_q, _physical)).reshape(5, 2)
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(5, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "S", ("q", "physical", ))
+        return _S_numpy(q, physical).reshape((_n, 5, 2))
+    return _np.array(_S_scalar(_as_list(q, 5, "S", "q"), _as_list(physical, 8, "S", "physical")), float).reshape(5, 2)
 
 
 def _M_bar_scalar(q, physical):
     _, _, _, _, _ = q
     physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    w2 = physical_2 * physical_2
-    w1 = physical_4 * w2
-    w0 = physical_6 + w1
-    w4 = physical_3 * w2
-    w1 = 0.25 * w4
-    w0 = w0 + w1
-    w4 = physical_7 * w2
-    w5 = physical_0 * physical_0
-    w6 = 2.0 * w5
-    w4 = w4 / w6
-    w0 = w0 + w4
-    w6 = physical_5 * w2
-    w7 = 4.0 * w5
-    w6 = w6 / w7
-    w0 = w0 + w6
-    w5 = physical_1 * physical_1
-    w3 = physical_3 * w5
-    w3 = w3 * w2
-    w3 = w3 / w7
-    w0 = w0 + w3
-    o0 = w0
-    w1 = w1 - w4
-    w1 = w1 - w6
-    w1 = w1 - w3
-    o1 = w1
-    o2 = w1
-    o3 = w0
-    return [o0, o1, o2, o3]
+    v3 = physical_2 * physical_2
+    v9 = 0.25 * (physical_3 * v3)
+    v14 = physical_0 * physical_0
+    v16 = (physical_7 * v3) / (2.0 * v14)
+    v21 = 4.0 * v14
+    v22 = (physical_5 * v3) / v21
+    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
+    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v33 = ((v9 - v16) - v22) - v28
+    return [v29, v33, v33, v29]
 
 
 def _M_bar_numpy(q, physical):
@@ -332,34 +283,16 @@ def _M_bar_numpy(q, physical):
     physical_5 = physical[:, 5]
     physical_6 = physical[:, 6]
     physical_7 = physical[:, 7]
-    w2 = physical_2 * physical_2
-    w1 = physical_4 * w2
-    w0 = physical_6 + w1
-    w4 = physical_3 * w2
-    w1 = 0.25 * w4
-    w0 = w0 + w1
-    w4 = physical_7 * w2
-    w5 = physical_0 * physical_0
-    w6 = 2.0 * w5
-    w4 = w4 / w6
-    w0 = w0 + w4
-    w6 = physical_5 * w2
-    w7 = 4.0 * w5
-    w6 = w6 / w7
-    w0 = w0 + w6
-    w5 = physical_1 * physical_1
-    w3 = physical_3 * w5
-    w3 = w3 * w2
-    w3 = w3 / w7
-    w0 = w0 + w3
-    o0 = w0
-    w1 = w1 - w4
-    w1 = w1 - w6
-    w1 = w1 - w3
-    o1 = w1
-    o2 = w1
-    o3 = w0
-    return _stack([o0, o1, o2, o3], q.shape[0])
+    v3 = physical_2 * physical_2
+    v9 = 0.25 * (physical_3 * v3)
+    v14 = physical_0 * physical_0
+    v16 = (physical_7 * v3) / (2.0 * v14)
+    v21 = 4.0 * v14
+    v22 = (physical_5 * v3) / v21
+    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
+    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v33 = ((v9 - v16) - v22) - v28
+    return _stack([v29, v33, v33, v29], q.shape[0])
 
 
 def M_bar(q, physical):
@@ -373,15 +306,12 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 8)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "M_bar", ("q", "physical", ))
-            return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 5, "M_bar", "q")
-        _physical = _as_list(physical, 8, "M_bar", "physical")
-    return _np.array(_M_bar_scalar(_q, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "M_bar", ("q", "physical", ))
+        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
+    return _np.array(_M_bar_scalar(_as_list(q, 5, "M_bar", "q"), _as_list(physical, 8, "M_bar", "physical")), float).reshape(2, 2)
 
 
 def _V_bar_scalar(q, q_dot, physical):
@@ -389,17 +319,10 @@ def _V_bar_scalar(q, q_dot, physical):
     _, _, q_dot_2, _, _ = q_dot
     physical_0, physical_1, physical_2, physical_3, _, _, _, _ = physical
     o0 = 0.0
-    w1 = physical_1 * physical_3
-    w1 = w1 * q_dot_2
-    w2 = physical_2 * physical_2
-    w1 = w1 * w2
-    w2 = 2.0 * physical_0
-    w1 = w1 / w2
-    o1 = w1
-    w1 = -w1
-    o2 = w1
+    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    o2 = (-v12)
     o3 = 0.0
-    return [o0, o1, o2, o3]
+    return [o0, v12, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
@@ -409,17 +332,10 @@ def _V_bar_numpy(q, q_dot, physical):
     physical_2 = physical[:, 2]
     physical_3 = physical[:, 3]
     o0 = 0.0
-    w1 = physical_1 * physical_3
-    w1 = w1 * q_dot_2
-    w2 = physical_2 * physical_2
-    w1 = w1 * w2
-    w2 = 2.0 * physical_0
-    w1 = w1 / w2
-    o1 = w1
-    w1 = -w1
-    o2 = w1
+    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    o2 = (-v12)
     o3 = 0.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
+    return _stack([o0, v12, o2, o3], q.shape[0])
 
 
 def V_bar(q, q_dot, physical):
@@ -435,17 +351,12 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 5)
-    _q_dot = _vec(q_dot, 5)
-    _physical = _vec(physical, 8)
-    if _q is None or _q_dot is None or _physical is None:
-        if _any_batch(q, q_dot, physical):
-            _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 8, ), "V_bar", ("q", "q_dot", "physical", ))
-            return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 5, "V_bar", "q")
-        _q_dot = _as_list(q_dot, 5, "V_bar", "q_dot")
-        _physical = _as_list(physical, 8, "V_bar", "physical")
-    return _np.array(_V_bar_scalar(_q, _q_dot, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, q_dot, physical):
+        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 8, ), "V_bar", ("q", "q_dot", "physical", ))
+        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
+    return _np.array(_V_bar_scalar(_as_list(q, 5, "V_bar", "q"), _as_list(q_dot, 5, "V_bar", "q_dot"), _as_list(physical, 8, "V_bar", "physical")), float).reshape(2, 2)
 
 
 def _G_bar_scalar(q, physical):
@@ -473,15 +384,12 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 8)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "G_bar", ("q", "physical", ))
-            return _G_bar_numpy(q, physical).reshape((_n, 2))
-        _q = _as_list(q, 5, "G_bar", "q")
-        _physical = _as_list(physical, 8, "G_bar", "physical")
-    return _np.array(_G_bar_scalar(_q, _physical))
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "G_bar", ("q", "physical", ))
+        return _G_bar_numpy(q, physical).reshape((_n, 2))
+    return _np.array(_G_bar_scalar(_as_list(q, 5, "G_bar", "q"), _as_list(physical, 8, "G_bar", "physical")), float)
 
 
 def _B_bar_scalar(q, physical):
@@ -513,15 +421,12 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 8)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "B_bar", ("q", "physical", ))
-            return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 5, "B_bar", "q")
-        _physical = _as_list(physical, 8, "B_bar", "physical")
-    return _np.array(_B_bar_scalar(_q, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "B_bar", ("q", "physical", ))
+        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
+    return _np.array(_B_bar_scalar(_as_list(q, 5, "B_bar", "q"), _as_list(physical, 8, "B_bar", "physical")), float).reshape(2, 2)
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
@@ -530,16 +435,9 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     nu_0, nu_1 = nu
     nu_dot_0, nu_dot_1 = nu_dot
     _, _, _, _, _, _, _, _, _ = design
-    o0 = nu_dot_0
-    o1 = nu_dot_1
-    w2 = nu_1 * q_dot_2
-    o2 = w2
-    o3 = nu_dot_1
-    o4 = nu_dot_0
-    w0 = nu_0 * q_dot_2
-    w0 = -w0
-    o5 = w0
-    return [o0, o1, o2, o3, o4, o5]
+    o2 = (nu_1 * q_dot_2)
+    o5 = (-(nu_0 * q_dot_2))
+    return [nu_dot_0, nu_dot_1, o2, nu_dot_1, nu_dot_0, o5]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
@@ -548,16 +446,9 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     nu_1 = nu[:, 1]
     nu_dot_0 = nu_dot[:, 0]
     nu_dot_1 = nu_dot[:, 1]
-    o0 = nu_dot_0
-    o1 = nu_dot_1
-    w2 = nu_1 * q_dot_2
-    o2 = w2
-    o3 = nu_dot_1
-    o4 = nu_dot_0
-    w0 = nu_0 * q_dot_2
-    w0 = -w0
-    o5 = w0
-    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
+    o2 = (nu_1 * q_dot_2)
+    o5 = (-(nu_0 * q_dot_2))
+    return _stack([nu_dot_0, nu_dot_1, o2, nu_dot_1, nu_dot_0, o5], q.shape[0])
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -577,60 +468,24 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    _q = _vec(q, 5)
-    _q_dot = _vec(q_dot, 5)
-    _nu = _vec(nu, 2)
-    _nu_dot = _vec(nu_dot, 2)
-    _design = _vec(design, 9)
-    if _q is None or _q_dot is None or _nu is None or _nu_dot is None or _design is None:
-        if _any_batch(q, q_dot, nu, nu_dot, design):
-            _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 9, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-            return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
-        _q = _as_list(q, 5, "regressor", "q")
-        _q_dot = _as_list(q_dot, 5, "regressor", "q_dot")
-        _nu = _as_list(nu, 2, "regressor", "nu")
-        _nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
-        _design = _as_list(design, 9, "regressor", "design")
-    return _np.array(_regressor_scalar(_q, _q_dot, _nu, _nu_dot, _design)).reshape(2, 3)
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 3)
+    if _any_batch(q, q_dot, nu, nu_dot, design):
+        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 9, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
+        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
+    return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 9, "regressor", "design")), float).reshape(2, 3)
 
 
 def _p_true_scalar(physical):
     physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    w1 = physical_2 * physical_2
-    w2 = physical_5 * w1
-    w4 = 2.0 * physical_7
-    w4 = w4 * w1
-    w2 = w2 + w4
-    w5 = 4.0 * physical_6
-    w7 = physical_0 * physical_0
-    w5 = w5 * w7
-    w2 = w2 + w5
-    w8 = physical_3 * w7
-    w9 = w8 * w1
-    w2 = w2 + w9
-    w10 = physical_1 * physical_1
-    w10 = physical_3 * w10
-    w11 = w10 * w1
-    w2 = w2 + w11
-    w11 = 4.0 * physical_4
-    w11 = w11 * w7
-    w11 = w11 * w1
-    w2 = w2 + w11
-    w4 = 4.0 * w7
-    w2 = w2 / w4
-    o0 = w2
-    w2 = (-2.0) * physical_7
-    w2 = w2 - physical_5
-    w2 = w2 + w8
-    w2 = w2 - w10
-    w2 = w1 * w2
-    w2 = w2 / w4
-    o1 = w2
-    w9 = physical_1 * physical_3
-    w9 = w9 * w1
-    w6 = 2.0 * physical_0
-    w9 = w9 / w6
-    o2 = w9
+    v2 = physical_2 * physical_2
+    v12 = physical_0 * physical_0
+    v16 = physical_3 * v12
+    v21 = physical_3 * (physical_1 * physical_1)
+    v29 = 4.0 * v12
+    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
+    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
+    o2 = (((physical_1 * physical_3) * v2) / (2.0 * physical_0))
     return [o0, o1, o2]
 
 
@@ -643,41 +498,14 @@ def _p_true_numpy(physical):
     physical_5 = physical[:, 5]
     physical_6 = physical[:, 6]
     physical_7 = physical[:, 7]
-    w1 = physical_2 * physical_2
-    w2 = physical_5 * w1
-    w4 = 2.0 * physical_7
-    w4 = w4 * w1
-    w2 = w2 + w4
-    w5 = 4.0 * physical_6
-    w7 = physical_0 * physical_0
-    w5 = w5 * w7
-    w2 = w2 + w5
-    w8 = physical_3 * w7
-    w9 = w8 * w1
-    w2 = w2 + w9
-    w10 = physical_1 * physical_1
-    w10 = physical_3 * w10
-    w11 = w10 * w1
-    w2 = w2 + w11
-    w11 = 4.0 * physical_4
-    w11 = w11 * w7
-    w11 = w11 * w1
-    w2 = w2 + w11
-    w4 = 4.0 * w7
-    w2 = w2 / w4
-    o0 = w2
-    w2 = (-2.0) * physical_7
-    w2 = w2 - physical_5
-    w2 = w2 + w8
-    w2 = w2 - w10
-    w2 = w1 * w2
-    w2 = w2 / w4
-    o1 = w2
-    w9 = physical_1 * physical_3
-    w9 = w9 * w1
-    w6 = 2.0 * physical_0
-    w9 = w9 / w6
-    o2 = w9
+    v2 = physical_2 * physical_2
+    v12 = physical_0 * physical_0
+    v16 = physical_3 * v12
+    v21 = physical_3 * (physical_1 * physical_1)
+    v29 = 4.0 * v12
+    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
+    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
+    o2 = (((physical_1 * physical_3) * v2) / (2.0 * physical_0))
     return _stack([o0, o1, o2], physical.shape[0])
 
 
@@ -690,38 +518,27 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    _physical = _vec(physical, 8)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (8, ), "p_true", ("physical", ))
-            return _p_true_numpy(physical).reshape((_n, 3))
-        _physical = _as_list(physical, 8, "p_true", "physical")
-    return _np.array(_p_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_p_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (8, ), "p_true", ("physical", ))
+        return _p_true_numpy(physical).reshape((_n, 3))
+    return _np.array(_p_true_scalar(_as_list(physical, 8, "p_true", "physical")), float)
 
 
 def _theta_true_scalar(physical):
     physical_0, _, physical_2, _, _, _, _, _ = physical
-    w0 = 0.5 * physical_2
-    o0 = w0
-    w2 = 2.0 * physical_0
-    w1 = physical_2 / w2
-    o1 = w1
-    o2 = w0
-    o3 = w1
-    return [o0, o1, o2, o3]
+    v2 = 0.5 * physical_2
+    v6 = physical_2 / (2.0 * physical_0)
+    return [v2, v6, v2, v6]
 
 
 def _theta_true_numpy(physical):
     physical_0 = physical[:, 0]
     physical_2 = physical[:, 2]
-    w0 = 0.5 * physical_2
-    o0 = w0
-    w2 = 2.0 * physical_0
-    w1 = physical_2 / w2
-    o1 = w1
-    o2 = w0
-    o3 = w1
-    return _stack([o0, o1, o2, o3], physical.shape[0])
+    v2 = 0.5 * physical_2
+    v6 = physical_2 / (2.0 * physical_0)
+    return _stack([v2, v6, v2, v6], physical.shape[0])
 
 
 def theta_true(physical):
@@ -733,92 +550,42 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    _physical = _vec(physical, 8)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (8, ), "theta_true", ("physical", ))
-            return _theta_true_numpy(physical).reshape((_n, 4))
-        _physical = _as_list(physical, 8, "theta_true", "physical")
-    return _np.array(_theta_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_theta_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (8, ), "theta_true", ("physical", ))
+        return _theta_true_numpy(physical).reshape((_n, 4))
+    return _np.array(_theta_true_scalar(_as_list(physical, 8, "theta_true", "physical")), float)
 
 
 def _plant_rhs_scalar(state, tau, physical):
     _, _, state_2, _, _, state_5, state_6 = state
     tau_0, tau_1 = tau
     physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    w3 = state_5 * physical_2
-    w5 = _m.cos(state_2)
-    w6 = w3 * w5
-    w6 = 0.5 * w6
-    w8 = state_6 * physical_2
-    w5 = w8 * w5
-    w5 = 0.5 * w5
-    w6 = w6 + w5
-    o0 = w6
-    w4 = _m.sin(state_2)
-    w6 = w3 * w4
-    w6 = 0.5 * w6
-    w4 = w8 * w4
-    w0 = 0.5 * w4
-    w6 = w6 + w0
-    o1 = w6
-    w0 = 2.0 * physical_0
-    w3 = w3 / w0
-    w8 = w8 / w0
-    w3 = w3 - w8
-    o2 = w3
-    o3 = state_5
-    o4 = state_6
-    w9 = physical_1 * physical_3
-    w7 = w9 * state_6
-    w7 = w7 * w3
-    w2 = physical_2 * physical_2
-    w7 = w7 * w2
-    w7 = w7 / w0
-    w8 = tau_0 - w7
-    w10 = physical_4 * w2
-    w7 = physical_6 + w10
-    w11 = physical_3 * w2
-    w10 = 0.25 * w11
-    w7 = w7 + w10
-    w11 = physical_7 * w2
-    w6 = physical_0 * physical_0
-    w12 = 2.0 * w6
-    w11 = w11 / w12
-    w7 = w7 + w11
-    w12 = physical_5 * w2
-    w13 = 4.0 * w6
-    w12 = w12 / w13
-    w7 = w7 + w12
-    w4 = physical_1 * physical_1
-    w5 = physical_3 * w4
-    w5 = w5 * w2
-    w5 = w5 / w13
-    w7 = w7 + w5
-    w13 = _m.sqrt(w7)
-    w8 = w8 / w13
-    w10 = w10 - w11
-    w10 = w10 - w12
-    w10 = w10 - w5
-    w10 = w10 / w13
-    w9 = w9 * state_5
-    w9 = w9 * w3
-    w9 = w9 * w2
-    w9 = w9 / w0
-    w5 = tau_1 + w9
-    w9 = w10 * w8
-    w5 = w5 - w9
-    w9 = w10 * w10
-    w7 = w7 - w9
-    w7 = _m.sqrt(w7)
-    w5 = w5 / w7
-    w5 = w5 / w7
-    w10 = w10 * w5
-    w8 = w8 - w10
-    w8 = w8 / w13
-    o5 = w8
-    o6 = w5
-    return [o0, o1, o2, o3, o4, o5, o6]
+    v3 = state_5 * physical_2
+    v5 = _m.cos(state_2)
+    v9 = state_6 * physical_2
+    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+    v14 = _m.sin(state_2)
+    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+    v22 = 2.0 * physical_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v32 = physical_1 * physical_3
+    v35 = physical_2 * physical_2
+    v45 = 0.25 * (physical_3 * v35)
+    v49 = physical_0 * physical_0
+    v51 = (physical_7 * v35) / (2.0 * v49)
+    v56 = 4.0 * v49
+    v57 = (physical_5 * v35) / v56
+    v62 = ((physical_3 * (physical_1 * physical_1)) * v35) / v56
+    v63 = ((((physical_6 + (physical_4 * v35)) + v45) + v51) + v57) + v62
+    v64 = _m.sqrt(v63)
+    v65 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v64
+    v69 = (((v45 - v51) - v57) - v62) / v64
+    v80 = _m.sqrt((v63 - (v69 * v69)))
+    v82 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+    o5 = ((v65 - (v69 * v82)) / v64)
+    return [o0, o1, v25, state_5, state_6, o5, v82]
 
 
 def _plant_rhs_numpy(state, tau, physical):
@@ -835,79 +602,30 @@ def _plant_rhs_numpy(state, tau, physical):
     physical_5 = physical[:, 5]
     physical_6 = physical[:, 6]
     physical_7 = physical[:, 7]
-    w3 = state_5 * physical_2
-    w5 = _np.cos(state_2)
-    w6 = w3 * w5
-    w6 = 0.5 * w6
-    w8 = state_6 * physical_2
-    w5 = w8 * w5
-    w5 = 0.5 * w5
-    w6 = w6 + w5
-    o0 = w6
-    w4 = _np.sin(state_2)
-    w6 = w3 * w4
-    w6 = 0.5 * w6
-    w4 = w8 * w4
-    w0 = 0.5 * w4
-    w6 = w6 + w0
-    o1 = w6
-    w0 = 2.0 * physical_0
-    w3 = w3 / w0
-    w8 = w8 / w0
-    w3 = w3 - w8
-    o2 = w3
-    o3 = state_5
-    o4 = state_6
-    w9 = physical_1 * physical_3
-    w7 = w9 * state_6
-    w7 = w7 * w3
-    w2 = physical_2 * physical_2
-    w7 = w7 * w2
-    w7 = w7 / w0
-    w8 = tau_0 - w7
-    w10 = physical_4 * w2
-    w7 = physical_6 + w10
-    w11 = physical_3 * w2
-    w10 = 0.25 * w11
-    w7 = w7 + w10
-    w11 = physical_7 * w2
-    w6 = physical_0 * physical_0
-    w12 = 2.0 * w6
-    w11 = w11 / w12
-    w7 = w7 + w11
-    w12 = physical_5 * w2
-    w13 = 4.0 * w6
-    w12 = w12 / w13
-    w7 = w7 + w12
-    w4 = physical_1 * physical_1
-    w5 = physical_3 * w4
-    w5 = w5 * w2
-    w5 = w5 / w13
-    w7 = w7 + w5
-    w13 = _np.sqrt(w7)
-    w8 = w8 / w13
-    w10 = w10 - w11
-    w10 = w10 - w12
-    w10 = w10 - w5
-    w10 = w10 / w13
-    w9 = w9 * state_5
-    w9 = w9 * w3
-    w9 = w9 * w2
-    w9 = w9 / w0
-    w5 = tau_1 + w9
-    w9 = w10 * w8
-    w5 = w5 - w9
-    w9 = w10 * w10
-    w7 = w7 - w9
-    w7 = _np.sqrt(w7)
-    w5 = w5 / w7
-    w5 = w5 / w7
-    w10 = w10 * w5
-    w8 = w8 - w10
-    w8 = w8 / w13
-    o5 = w8
-    o6 = w5
-    return _stack([o0, o1, o2, o3, o4, o5, o6], state.shape[0])
+    v3 = state_5 * physical_2
+    v5 = _np.cos(state_2)
+    v9 = state_6 * physical_2
+    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+    v14 = _np.sin(state_2)
+    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+    v22 = 2.0 * physical_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v32 = physical_1 * physical_3
+    v35 = physical_2 * physical_2
+    v45 = 0.25 * (physical_3 * v35)
+    v49 = physical_0 * physical_0
+    v51 = (physical_7 * v35) / (2.0 * v49)
+    v56 = 4.0 * v49
+    v57 = (physical_5 * v35) / v56
+    v62 = ((physical_3 * (physical_1 * physical_1)) * v35) / v56
+    v63 = ((((physical_6 + (physical_4 * v35)) + v45) + v51) + v57) + v62
+    v64 = _np.sqrt(v63)
+    v65 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v64
+    v69 = (((v45 - v51) - v57) - v62) / v64
+    v80 = _np.sqrt((v63 - (v69 * v69)))
+    v82 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+    o5 = ((v65 - (v69 * v82)) / v64)
+    return _stack([o0, o1, v25, state_5, state_6, o5, v82], state.shape[0])
 
 
 def plant_rhs(state, tau, physical):
@@ -923,37 +641,25 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    _state = _vec(state, 7)
-    _tau = _vec(tau, 2)
-    _physical = _vec(physical, 8)
-    if _state is None or _tau is None or _physical is None:
-        if _any_batch(state, tau, physical):
-            _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 8, ), "plant_rhs", ("state", "tau", "physical", ))
-            return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
-        _state = _as_list(state, 7, "plant_rhs", "state")
-        _tau = _as_list(tau, 2, "plant_rhs", "tau")
-        _physical = _as_list(physical, 8, "plant_rhs", "physical")
-    return _np.array(_plant_rhs_scalar(_state, _tau, _physical))
+    if type(state) is _nd and state.shape == (7,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
+    if _any_batch(state, tau, physical):
+        _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 8, ), "plant_rhs", ("state", "tau", "physical", ))
+        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
+    return _np.array(_plant_rhs_scalar(_as_list(state, 7, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 8, "plant_rhs", "physical")), float)
 
 
 def _errors_scalar(q, q_r, design):
     q_0, q_1, q_2, _, _ = q
     q_r_0, q_r_1, q_r_2 = q_r
     _, _, _, _, _, _, _, _, _ = design
-    w0 = q_r_0 - q_0
-    w2 = _m.cos(q_2)
-    w3 = w0 * w2
-    w4 = q_r_1 - q_1
-    w5 = _m.sin(q_2)
-    w6 = w4 * w5
-    w3 = w3 + w6
-    o0 = w3
-    w4 = w4 * w2
-    w0 = w0 * w5
-    w4 = w4 - w0
-    o1 = w4
-    w4 = q_r_2 - q_2
-    o2 = w4
+    v2 = q_r_0 - q_0
+    v4 = _m.cos(q_2)
+    v8 = q_r_1 - q_1
+    v9 = _m.sin(q_2)
+    o0 = ((v2 * v4) + (v8 * v9))
+    o1 = ((v8 * v4) - (v2 * v9))
+    o2 = (q_r_2 - q_2)
     return [o0, o1, o2]
 
 
@@ -964,20 +670,13 @@ def _errors_numpy(q, q_r, design):
     q_r_0 = q_r[:, 0]
     q_r_1 = q_r[:, 1]
     q_r_2 = q_r[:, 2]
-    w0 = q_r_0 - q_0
-    w2 = _np.cos(q_2)
-    w3 = w0 * w2
-    w4 = q_r_1 - q_1
-    w5 = _np.sin(q_2)
-    w6 = w4 * w5
-    w3 = w3 + w6
-    o0 = w3
-    w4 = w4 * w2
-    w0 = w0 * w5
-    w4 = w4 - w0
-    o1 = w4
-    w4 = q_r_2 - q_2
-    o2 = w4
+    v2 = q_r_0 - q_0
+    v4 = _np.cos(q_2)
+    v8 = q_r_1 - q_1
+    v9 = _np.sin(q_2)
+    o0 = ((v2 * v4) + (v8 * v9))
+    o1 = ((v8 * v4) - (v2 * v9))
+    o2 = (q_r_2 - q_2)
     return _stack([o0, o1, o2], q.shape[0])
 
 
@@ -994,17 +693,12 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    _q = _vec(q, 5)
-    _q_r = _vec(q_r, 3)
-    _design = _vec(design, 9)
-    if _q is None or _q_r is None or _design is None:
-        if _any_batch(q, q_r, design):
-            _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "errors", ("q", "q_r", "design", ))
-            return _errors_numpy(q, q_r, design).reshape((_n, 3))
-        _q = _as_list(q, 5, "errors", "q")
-        _q_r = _as_list(q_r, 3, "errors", "q_r")
-        _design = _as_list(design, 9, "errors", "design")
-    return _np.array(_errors_scalar(_q, _q_r, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, design):
+        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "errors", ("q", "q_r", "design", ))
+        return _errors_numpy(q, q_r, design).reshape((_n, 3))
+    return _np.array(_errors_scalar(_as_list(q, 5, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 9, "errors", "design")), float)
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
@@ -1013,33 +707,15 @@ def _nu_c_scalar(q, q_r, a_hat, u_r, design):
     a_hat_0, a_hat_1 = a_hat
     u_r_0, u_r_1 = u_r
     design_0, design_1, design_2, _, _, _, _, _, _ = design
-    w2 = q_r_0 - q_0
-    w4 = _m.cos(q_2)
-    w5 = w2 * w4
-    w6 = q_r_1 - q_1
-    w7 = _m.sin(q_2)
-    w8 = w6 * w7
-    w5 = w5 + w8
-    w1 = design_0 * w5
-    w3 = q_2 - q_r_2
-    w8 = _m.cos(w3)
-    w8 = u_r_0 * w8
-    w1 = w1 + w8
-    w0 = a_hat_0 * w1
-    w3 = _m.sin(w3)
-    w9 = design_2 * w3
-    w8 = u_r_1 - w9
-    w9 = design_1 * u_r_0
-    w6 = w6 * w4
-    w2 = w2 * w7
-    w6 = w6 - w2
-    w9 = w9 * w6
-    w8 = w8 + w9
-    w1 = a_hat_1 * w8
-    w8 = w0 + w1
-    o0 = w8
-    w0 = w0 - w1
-    o1 = w0
+    v4 = q_r_0 - q_0
+    v6 = _m.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _m.sin(q_2)
+    v17 = q_2 - q_r_2
+    v21 = a_hat_0 * ((design_0 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_m.cos(v17))))
+    v35 = a_hat_1 * ((u_r_1 - (design_2 * (_m.sin(v17)))) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    o0 = (v21 + v35)
+    o1 = (v21 - v35)
     return [o0, o1]
 
 
@@ -1057,33 +733,15 @@ def _nu_c_numpy(q, q_r, a_hat, u_r, design):
     design_0 = design[:, 0]
     design_1 = design[:, 1]
     design_2 = design[:, 2]
-    w2 = q_r_0 - q_0
-    w4 = _np.cos(q_2)
-    w5 = w2 * w4
-    w6 = q_r_1 - q_1
-    w7 = _np.sin(q_2)
-    w8 = w6 * w7
-    w5 = w5 + w8
-    w1 = design_0 * w5
-    w3 = q_2 - q_r_2
-    w8 = _np.cos(w3)
-    w8 = u_r_0 * w8
-    w1 = w1 + w8
-    w0 = a_hat_0 * w1
-    w3 = _np.sin(w3)
-    w9 = design_2 * w3
-    w8 = u_r_1 - w9
-    w9 = design_1 * u_r_0
-    w6 = w6 * w4
-    w2 = w2 * w7
-    w6 = w6 - w2
-    w9 = w9 * w6
-    w8 = w8 + w9
-    w1 = a_hat_1 * w8
-    w8 = w0 + w1
-    o0 = w8
-    w0 = w0 - w1
-    o1 = w0
+    v4 = q_r_0 - q_0
+    v6 = _np.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _np.sin(q_2)
+    v17 = q_2 - q_r_2
+    v21 = a_hat_0 * ((design_0 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_np.cos(v17))))
+    v35 = a_hat_1 * ((u_r_1 - (design_2 * (_np.sin(v17)))) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    o0 = (v21 + v35)
+    o1 = (v21 - v35)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1104,21 +762,12 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    _q = _vec(q, 5)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 2)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 9)
-    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
-        if _any_batch(q, q_r, a_hat, u_r, design):
-            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-            return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-        _q = _as_list(q, 5, "nu_c", "q")
-        _q_r = _as_list(q_r, 3, "nu_c", "q_r")
-        _a_hat = _as_list(a_hat, 2, "nu_c", "a_hat")
-        _u_r = _as_list(u_r, 2, "nu_c", "u_r")
-        _design = _as_list(design, 9, "nu_c", "design")
-    return _np.array(_nu_c_scalar(_q, _q_r, _a_hat, _u_r, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, u_r, design):
+        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
+        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+    return _np.array(_nu_c_scalar(_as_list(q, 5, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 2, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 9, "nu_c", "design")), float)
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -1129,95 +778,28 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     u_r_0, u_r_1 = u_r
     u_r_dot_0, u_r_dot_1 = u_r_dot
     design_0, design_1, design_2, _, design_4, design_5, _, _, design_8 = design
-    w1 = q_r_0 - q_0
-    w3 = _m.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _m.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w7 = design_0 * w4
-    w2 = q_2 - q_r_2
-    w10 = _m.cos(w2)
-    w11 = u_r_0 * w10
-    w7 = w7 + w11
-    w11 = design_4 * w7
-    w11 = w11 * w4
-    w7 = w7 * w11
-    w4 = _m.cos(q_r_2)
-    w4 = u_r_0 * w4
-    w4 = w4 - q_dot_0
-    w12 = w3 * w4
-    w14 = w6 * q_dot_2
-    w15 = w1 * w14
-    w12 = w12 - w15
-    w9 = _m.sin(q_r_2)
-    w9 = u_r_0 * w9
-    w9 = w9 - q_dot_1
-    w15 = w6 * w9
-    w16 = w3 * q_dot_2
-    w17 = w5 * w16
-    w15 = w15 + w17
-    w12 = w12 + w15
-    w0 = design_0 * w12
-    w15 = w10 * u_r_dot_0
-    w2 = _m.sin(w2)
-    w13 = q_dot_2 - u_r_1
-    w18 = w2 * w13
-    w18 = u_r_0 * w18
-    w15 = w15 - w18
-    w0 = w0 + w15
-    w11 = a_hat_0 * w0
-    w7 = w7 + w11
-    w0 = design_2 * w2
-    w17 = u_r_1 - w0
-    w8 = design_1 * u_r_0
-    w15 = w5 * w3
-    w18 = w1 * w6
-    w15 = w15 - w18
-    w18 = w8 * w15
-    w17 = w17 + w18
-    w20 = float(design_8 < a_hat_1)
-    w20 = float(not w20)
-    w18 = a_hat_1 / design_8
-    w18 = 1.0 - w18
-    w18 = w18 * w18
-    w23 = design_5 * design_5
-    w24 = w17 * w17
-    w23 = w23 * w24
-    w24 = w2 * w2
-    w23 = w23 * w24
-    w24 = design_1 * design_1
-    w23 = w23 / w24
-    w21 = 1.0 + w23
-    w18 = w18 * w21
-    w20 = (w18 if w20 else 0.0)
-    w22 = design_5 * w17
-    w22 = w22 * w2
-    w22 = w22 / design_1
-    w20 = w20 - w22
-    w17 = w17 * w20
-    w10 = w10 * w13
-    w11 = design_2 * w10
-    w20 = u_r_dot_1 - w11
-    w0 = design_1 * u_r_dot_0
-    w15 = w15 * w0
-    w3 = w3 * w9
-    w5 = w5 * w14
-    w3 = w3 - w5
-    w6 = w6 * w4
-    w1 = w1 * w16
-    w6 = w6 + w1
-    w3 = w3 - w6
-    w8 = w8 * w3
-    w15 = w15 + w8
-    w20 = w20 + w15
-    w19 = a_hat_1 * w20
-    w17 = w17 + w19
-    w19 = w7 + w17
-    o0 = w19
-    w7 = w7 - w17
-    o1 = w7
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _m.cos(v16)
+    v19 = (design_0 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _m.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_1 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
+    v83 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
+    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    o0 = (v54 + v106)
+    o1 = (v54 - v106)
     return [o0, o1]
 
 
@@ -1243,95 +825,28 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     design_4 = design[:, 4]
     design_5 = design[:, 5]
     design_8 = design[:, 8]
-    w1 = q_r_0 - q_0
-    w3 = _np.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _np.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w7 = design_0 * w4
-    w2 = q_2 - q_r_2
-    w10 = _np.cos(w2)
-    w11 = u_r_0 * w10
-    w7 = w7 + w11
-    w11 = design_4 * w7
-    w11 = w11 * w4
-    w7 = w7 * w11
-    w4 = _np.cos(q_r_2)
-    w4 = u_r_0 * w4
-    w4 = w4 - q_dot_0
-    w12 = w3 * w4
-    w14 = w6 * q_dot_2
-    w15 = w1 * w14
-    w12 = w12 - w15
-    w9 = _np.sin(q_r_2)
-    w9 = u_r_0 * w9
-    w9 = w9 - q_dot_1
-    w15 = w6 * w9
-    w16 = w3 * q_dot_2
-    w17 = w5 * w16
-    w15 = w15 + w17
-    w12 = w12 + w15
-    w0 = design_0 * w12
-    w15 = w10 * u_r_dot_0
-    w2 = _np.sin(w2)
-    w13 = q_dot_2 - u_r_1
-    w18 = w2 * w13
-    w18 = u_r_0 * w18
-    w15 = w15 - w18
-    w0 = w0 + w15
-    w11 = a_hat_0 * w0
-    w7 = w7 + w11
-    w0 = design_2 * w2
-    w17 = u_r_1 - w0
-    w8 = design_1 * u_r_0
-    w15 = w5 * w3
-    w18 = w1 * w6
-    w15 = w15 - w18
-    w18 = w8 * w15
-    w17 = w17 + w18
-    w20 = _np.less(design_8, a_hat_1).astype(float)
-    w20 = _np.logical_not(w20).astype(float)
-    w18 = a_hat_1 / design_8
-    w18 = 1.0 - w18
-    w18 = w18 * w18
-    w23 = design_5 * design_5
-    w24 = w17 * w17
-    w23 = w23 * w24
-    w24 = w2 * w2
-    w23 = w23 * w24
-    w24 = design_1 * design_1
-    w23 = w23 / w24
-    w21 = 1.0 + w23
-    w18 = w18 * w21
-    w20 = _np.where(w20 != 0, w18, 0.0)
-    w22 = design_5 * w17
-    w22 = w22 * w2
-    w22 = w22 / design_1
-    w20 = w20 - w22
-    w17 = w17 * w20
-    w10 = w10 * w13
-    w11 = design_2 * w10
-    w20 = u_r_dot_1 - w11
-    w0 = design_1 * u_r_dot_0
-    w15 = w15 * w0
-    w3 = w3 * w9
-    w5 = w5 * w14
-    w3 = w3 - w5
-    w6 = w6 * w4
-    w1 = w1 * w16
-    w6 = w6 + w1
-    w3 = w3 - w6
-    w8 = w8 * w3
-    w15 = w15 + w8
-    w20 = w20 + w15
-    w19 = a_hat_1 * w20
-    w17 = w17 + w19
-    w19 = w7 + w17
-    o0 = w19
-    w7 = w7 - w17
-    o1 = w7
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _np.cos(v16)
+    v19 = (design_0 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _np.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_1 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
+    v83 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))), 0.0)
+    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    o0 = (v54 + v106)
+    o1 = (v54 - v106)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1356,39 +871,21 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 5)
-    _q_dot = _vec(q_dot, 5)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 2)
-    _u_r = _vec(u_r, 2)
-    _u_r_dot = _vec(u_r_dot, 2)
-    _design = _vec(design, 9)
-    if _q is None or _q_dot is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
-        if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-            _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 2, 2, 2, 9, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-            return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-        _q = _as_list(q, 5, "nu_c_dot", "q")
-        _q_dot = _as_list(q_dot, 5, "nu_c_dot", "q_dot")
-        _q_r = _as_list(q_r, 3, "nu_c_dot", "q_r")
-        _a_hat = _as_list(a_hat, 2, "nu_c_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "nu_c_dot", "u_r")
-        _u_r_dot = _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot")
-        _design = _as_list(design, 9, "nu_c_dot", "design")
-    return _np.array(_nu_c_dot_scalar(_q, _q_dot, _q_r, _a_hat, _u_r, _u_r_dot, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 2, 2, 2, 9, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
+    return _np.array(_nu_c_dot_scalar(_as_list(q, 5, "nu_c_dot", "q"), _as_list(q_dot, 5, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 2, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 9, "nu_c_dot", "design")), float)
 
 
 def _dV1_dq_scalar(q, q_r, design):
     q_0, q_1, q_2, _, _ = q
     q_r_0, q_r_1, q_r_2 = q_r
     _, design_1, _, _, _, _, _, _, _ = design
-    w0 = q_0 - q_r_0
-    o0 = w0
-    w0 = q_1 - q_r_1
-    o1 = w0
-    w0 = q_2 - q_r_2
-    w0 = _m.sin(w0)
-    w0 = w0 / design_1
-    o2 = w0
+    o0 = (q_0 - q_r_0)
+    o1 = (q_1 - q_r_1)
+    o2 = ((_m.sin((q_2 - q_r_2))) / design_1)
     o3 = 0.0
     o4 = 0.0
     return [o0, o1, o2, o3, o4]
@@ -1402,14 +899,9 @@ def _dV1_dq_numpy(q, q_r, design):
     q_r_1 = q_r[:, 1]
     q_r_2 = q_r[:, 2]
     design_1 = design[:, 1]
-    w0 = q_0 - q_r_0
-    o0 = w0
-    w0 = q_1 - q_r_1
-    o1 = w0
-    w0 = q_2 - q_r_2
-    w0 = _np.sin(w0)
-    w0 = w0 / design_1
-    o2 = w0
+    o0 = (q_0 - q_r_0)
+    o1 = (q_1 - q_r_1)
+    o2 = ((_np.sin((q_2 - q_r_2))) / design_1)
     o3 = 0.0
     o4 = 0.0
     return _stack([o0, o1, o2, o3, o4], q.shape[0])
@@ -1428,17 +920,12 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    _q = _vec(q, 5)
-    _q_r = _vec(q_r, 3)
-    _design = _vec(design, 9)
-    if _q is None or _q_r is None or _design is None:
-        if _any_batch(q, q_r, design):
-            _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "dV1_dq", ("q", "q_r", "design", ))
-            return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
-        _q = _as_list(q, 5, "dV1_dq", "q")
-        _q_r = _as_list(q_r, 3, "dV1_dq", "q_r")
-        _design = _as_list(design, 9, "dV1_dq", "design")
-    return _np.array(_dV1_dq_scalar(_q, _q_r, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, design):
+        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "dV1_dq", ("q", "q_r", "design", ))
+        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
+    return _np.array(_dV1_dq_scalar(_as_list(q, 5, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 9, "dV1_dq", "design")), float)
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
@@ -1447,50 +934,17 @@ def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
     _, a_hat_1 = a_hat
     u_r_0, u_r_1 = u_r
     design_0, design_1, design_2, _, design_4, design_5, _, _, design_8 = design
-    w2 = q_r_0 - q_0
-    w4 = _m.cos(q_2)
-    w5 = w2 * w4
-    w6 = q_r_1 - q_1
-    w7 = _m.sin(q_2)
-    w8 = w6 * w7
-    w5 = w5 + w8
-    w1 = design_0 * w5
-    w3 = q_2 - q_r_2
-    w9 = _m.cos(w3)
-    w9 = u_r_0 * w9
-    w1 = w1 + w9
-    w0 = design_4 * w1
-    w0 = w0 * w5
-    o0 = w0
-    w1 = float(design_8 < a_hat_1)
-    w1 = float(not w1)
-    w5 = a_hat_1 / design_8
-    w5 = 1.0 - w5
-    w5 = w5 * w5
-    w10 = design_5 * design_5
-    w3 = _m.sin(w3)
-    w12 = design_2 * w3
-    w11 = u_r_1 - w12
-    w8 = design_1 * u_r_0
-    w6 = w6 * w4
-    w2 = w2 * w7
-    w6 = w6 - w2
-    w8 = w8 * w6
-    w11 = w11 + w8
-    w8 = w11 * w11
-    w10 = w10 * w8
-    w8 = w3 * w3
-    w10 = w10 * w8
-    w8 = design_1 * design_1
-    w10 = w10 / w8
-    w9 = 1.0 + w10
-    w5 = w5 * w9
-    w1 = (w5 if w1 else 0.0)
-    w0 = design_5 * w11
-    w0 = w0 * w3
-    w0 = w0 / design_1
-    w1 = w1 - w0
-    o1 = w1
+    v4 = q_r_0 - q_0
+    v6 = _m.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _m.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    o0 = ((design_4 * ((design_0 * v13) + (u_r_0 * (_m.cos(v17))))) * v13)
+    v36 = _m.sin(v17)
+    v45 = (u_r_1 - (design_2 * v36)) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11)))
+    v54 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v45 * v45)) * (v36 * v36)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
+    o1 = (v54 - (((design_5 * v45) * v36) / design_1))
     return [o0, o1]
 
 
@@ -1510,50 +964,17 @@ def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
     design_4 = design[:, 4]
     design_5 = design[:, 5]
     design_8 = design[:, 8]
-    w2 = q_r_0 - q_0
-    w4 = _np.cos(q_2)
-    w5 = w2 * w4
-    w6 = q_r_1 - q_1
-    w7 = _np.sin(q_2)
-    w8 = w6 * w7
-    w5 = w5 + w8
-    w1 = design_0 * w5
-    w3 = q_2 - q_r_2
-    w9 = _np.cos(w3)
-    w9 = u_r_0 * w9
-    w1 = w1 + w9
-    w0 = design_4 * w1
-    w0 = w0 * w5
-    o0 = w0
-    w1 = _np.less(design_8, a_hat_1).astype(float)
-    w1 = _np.logical_not(w1).astype(float)
-    w5 = a_hat_1 / design_8
-    w5 = 1.0 - w5
-    w5 = w5 * w5
-    w10 = design_5 * design_5
-    w3 = _np.sin(w3)
-    w12 = design_2 * w3
-    w11 = u_r_1 - w12
-    w8 = design_1 * u_r_0
-    w6 = w6 * w4
-    w2 = w2 * w7
-    w6 = w6 - w2
-    w8 = w8 * w6
-    w11 = w11 + w8
-    w8 = w11 * w11
-    w10 = w10 * w8
-    w8 = w3 * w3
-    w10 = w10 * w8
-    w8 = design_1 * design_1
-    w10 = w10 / w8
-    w9 = 1.0 + w10
-    w5 = w5 * w9
-    w1 = _np.where(w1 != 0, w5, 0.0)
-    w0 = design_5 * w11
-    w0 = w0 * w3
-    w0 = w0 / design_1
-    w1 = w1 - w0
-    o1 = w1
+    v4 = q_r_0 - q_0
+    v6 = _np.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _np.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    o0 = ((design_4 * ((design_0 * v13) + (u_r_0 * (_np.cos(v17))))) * v13)
+    v36 = _np.sin(v17)
+    v45 = (u_r_1 - (design_2 * v36)) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11)))
+    v54 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v45 * v45)) * (v36 * v36)) / (design_1 * design_1)))), 0.0)
+    o1 = (v54 - (((design_5 * v45) * v36) / design_1))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1574,21 +995,12 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    _q = _vec(q, 5)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 2)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 9)
-    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
-        if _any_batch(q, q_r, a_hat, u_r, design):
-            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-            return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-        _q = _as_list(q, 5, "a_hat_dot", "q")
-        _q_r = _as_list(q_r, 3, "a_hat_dot", "q_r")
-        _a_hat = _as_list(a_hat, 2, "a_hat_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "a_hat_dot", "u_r")
-        _design = _as_list(design, 9, "a_hat_dot", "design")
-    return _np.array(_a_hat_dot_scalar(_q, _q_r, _a_hat, _u_r, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, u_r, design):
+        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
+        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+    return _np.array(_a_hat_dot_scalar(_as_list(q, 5, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 2, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 9, "a_hat_dot", "design")), float)
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1602,137 +1014,38 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     u_r_0, u_r_1 = u_r
     u_r_dot_0, u_r_dot_1 = u_r_dot
     design_0, design_1, design_2, design_3, design_4, design_5, _, _, design_8 = design
-    w3 = q_r_0 - q_0
-    w5 = _m.cos(q_2)
-    w6 = w3 * w5
-    w9 = q_r_1 - q_1
-    w10 = _m.sin(q_2)
-    w11 = w9 * w10
-    w6 = w6 + w11
-    w11 = design_0 * w6
-    w4 = q_2 - q_r_2
-    w14 = _m.cos(w4)
-    w15 = u_r_0 * w14
-    w11 = w11 + w15
-    w15 = design_4 * w11
-    w15 = w15 * w6
-    w15 = w11 * w15
-    w16 = _m.cos(q_r_2)
-    w16 = u_r_0 * w16
-    w16 = w16 - q_dot_0
-    w17 = w5 * w16
-    w19 = w10 * q_dot_2
-    w20 = w3 * w19
-    w17 = w17 - w20
-    w13 = _m.sin(q_r_2)
-    w13 = u_r_0 * w13
-    w13 = w13 - q_dot_1
-    w20 = w10 * w13
-    w21 = w5 * q_dot_2
-    w22 = w9 * w21
-    w20 = w20 + w22
-    w17 = w17 + w20
-    w0 = design_0 * w17
-    w20 = w14 * u_r_dot_0
-    w4 = _m.sin(w4)
-    w23 = q_dot_2 - u_r_1
-    w24 = w4 * w23
-    w24 = u_r_0 * w24
-    w20 = w20 - w24
-    w0 = w0 + w20
-    w0 = a_hat_0 * w0
-    w15 = w15 + w0
-    w20 = design_2 * w4
-    w22 = u_r_1 - w20
-    w12 = design_1 * u_r_0
-    w24 = w9 * w5
-    w25 = w3 * w10
-    w24 = w24 - w25
-    w25 = w12 * w24
-    w22 = w22 + w25
-    w27 = float(design_8 < a_hat_1)
-    w27 = float(not w27)
-    w25 = a_hat_1 / design_8
-    w25 = 1.0 - w25
-    w25 = w25 * w25
-    w30 = design_5 * design_5
-    w31 = w22 * w22
-    w30 = w30 * w31
-    w31 = w4 * w4
-    w30 = w30 * w31
-    w31 = design_1 * design_1
-    w30 = w30 / w31
-    w28 = 1.0 + w30
-    w25 = w25 * w28
-    w27 = (w25 if w27 else 0.0)
-    w29 = design_5 * w22
-    w29 = w29 * w4
-    w29 = w29 / design_1
-    w27 = w27 - w29
-    w27 = w22 * w27
-    w14 = w14 * w23
-    w0 = design_2 * w14
-    w29 = u_r_dot_1 - w0
-    w17 = design_1 * u_r_dot_0
-    w24 = w24 * w17
-    w13 = w5 * w13
-    w9 = w9 * w19
-    w13 = w13 - w9
-    w16 = w10 * w16
-    w3 = w3 * w21
-    w16 = w16 + w3
-    w13 = w13 - w16
-    w12 = w12 * w13
-    w24 = w24 + w12
-    w29 = w29 + w24
-    w29 = a_hat_1 * w29
-    w27 = w27 + w29
-    w29 = w15 + w27
-    w12 = w29 * p_hat_0
-    w15 = w15 - w27
-    w13 = w15 * p_hat_1
-    w12 = w12 + w13
-    w6 = a_hat_0 * w11
-    w26 = a_hat_1 * w22
-    w22 = w6 + w26
-    w16 = nu_0 - w22
-    w16 = design_3 * w16
-    w12 = w12 - w16
-    w6 = w6 - w26
-    w16 = w6 * p_hat_2
-    w16 = w16 * q_dot_2
-    w12 = w12 + w16
-    w2 = q_0 - q_r_0
-    w1 = theta_hat_0 * w2
-    w1 = w1 * w5
-    w12 = w12 - w1
-    w8 = q_1 - q_r_1
-    w16 = theta_hat_0 * w8
-    w16 = w16 * w10
-    w12 = w12 - w16
-    w16 = theta_hat_1 * w4
-    w16 = w16 / design_1
-    w12 = w12 - w16
-    o0 = w12
-    w29 = w29 * p_hat_1
-    w15 = w15 * p_hat_0
-    w29 = w29 + w15
-    w15 = nu_1 - w6
-    w13 = design_3 * w15
-    w29 = w29 - w13
-    w13 = theta_hat_3 * w4
-    w13 = w13 / design_1
-    w29 = w29 + w13
-    w22 = w22 * p_hat_2
-    w22 = w22 * q_dot_2
-    w29 = w29 - w22
-    w2 = theta_hat_2 * w2
-    w2 = w2 * w5
-    w29 = w29 - w2
-    w22 = theta_hat_2 * w8
-    w22 = w22 * w10
-    w29 = w29 - w22
-    o1 = w29
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _m.cos(v16)
+    v19 = (design_0 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _m.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_1 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
+    v83 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
+    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v107 = v54 + v106
+    v110 = v54 - v106
+    v116 = a_hat_0 * v19
+    v117 = a_hat_1 * v64
+    v118 = v116 + v117
+    v122 = v116 - v117
+    v128 = q_0 - q_r_0
+    v132 = q_1 - q_r_1
+    v135 = (((((v107 * p_hat_0) + (v110 * p_hat_1)) - (design_3 * (nu_0 - v118))) + ((v122 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v128) * v5)) - ((theta_hat_0 * v132) * v10)
+    o0 = (v135 - ((theta_hat_1 * v46) / design_1))
+    v158 = (((((v107 * p_hat_1) + (v110 * p_hat_0)) - (design_3 * (nu_1 - v122))) + ((theta_hat_3 * v46) / design_1)) - ((v118 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v128) * v5)
+    o1 = (v158 - ((theta_hat_2 * v132) * v10))
     return [o0, o1]
 
 
@@ -1768,137 +1081,38 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     design_4 = design[:, 4]
     design_5 = design[:, 5]
     design_8 = design[:, 8]
-    w3 = q_r_0 - q_0
-    w5 = _np.cos(q_2)
-    w6 = w3 * w5
-    w9 = q_r_1 - q_1
-    w10 = _np.sin(q_2)
-    w11 = w9 * w10
-    w6 = w6 + w11
-    w11 = design_0 * w6
-    w4 = q_2 - q_r_2
-    w14 = _np.cos(w4)
-    w15 = u_r_0 * w14
-    w11 = w11 + w15
-    w15 = design_4 * w11
-    w15 = w15 * w6
-    w15 = w11 * w15
-    w16 = _np.cos(q_r_2)
-    w16 = u_r_0 * w16
-    w16 = w16 - q_dot_0
-    w17 = w5 * w16
-    w19 = w10 * q_dot_2
-    w20 = w3 * w19
-    w17 = w17 - w20
-    w13 = _np.sin(q_r_2)
-    w13 = u_r_0 * w13
-    w13 = w13 - q_dot_1
-    w20 = w10 * w13
-    w21 = w5 * q_dot_2
-    w22 = w9 * w21
-    w20 = w20 + w22
-    w17 = w17 + w20
-    w0 = design_0 * w17
-    w20 = w14 * u_r_dot_0
-    w4 = _np.sin(w4)
-    w23 = q_dot_2 - u_r_1
-    w24 = w4 * w23
-    w24 = u_r_0 * w24
-    w20 = w20 - w24
-    w0 = w0 + w20
-    w0 = a_hat_0 * w0
-    w15 = w15 + w0
-    w20 = design_2 * w4
-    w22 = u_r_1 - w20
-    w12 = design_1 * u_r_0
-    w24 = w9 * w5
-    w25 = w3 * w10
-    w24 = w24 - w25
-    w25 = w12 * w24
-    w22 = w22 + w25
-    w27 = _np.less(design_8, a_hat_1).astype(float)
-    w27 = _np.logical_not(w27).astype(float)
-    w25 = a_hat_1 / design_8
-    w25 = 1.0 - w25
-    w25 = w25 * w25
-    w30 = design_5 * design_5
-    w31 = w22 * w22
-    w30 = w30 * w31
-    w31 = w4 * w4
-    w30 = w30 * w31
-    w31 = design_1 * design_1
-    w30 = w30 / w31
-    w28 = 1.0 + w30
-    w25 = w25 * w28
-    w27 = _np.where(w27 != 0, w25, 0.0)
-    w29 = design_5 * w22
-    w29 = w29 * w4
-    w29 = w29 / design_1
-    w27 = w27 - w29
-    w27 = w22 * w27
-    w14 = w14 * w23
-    w0 = design_2 * w14
-    w29 = u_r_dot_1 - w0
-    w17 = design_1 * u_r_dot_0
-    w24 = w24 * w17
-    w13 = w5 * w13
-    w9 = w9 * w19
-    w13 = w13 - w9
-    w16 = w10 * w16
-    w3 = w3 * w21
-    w16 = w16 + w3
-    w13 = w13 - w16
-    w12 = w12 * w13
-    w24 = w24 + w12
-    w29 = w29 + w24
-    w29 = a_hat_1 * w29
-    w27 = w27 + w29
-    w29 = w15 + w27
-    w12 = w29 * p_hat_0
-    w15 = w15 - w27
-    w13 = w15 * p_hat_1
-    w12 = w12 + w13
-    w6 = a_hat_0 * w11
-    w26 = a_hat_1 * w22
-    w22 = w6 + w26
-    w16 = nu_0 - w22
-    w16 = design_3 * w16
-    w12 = w12 - w16
-    w6 = w6 - w26
-    w16 = w6 * p_hat_2
-    w16 = w16 * q_dot_2
-    w12 = w12 + w16
-    w2 = q_0 - q_r_0
-    w1 = theta_hat_0 * w2
-    w1 = w1 * w5
-    w12 = w12 - w1
-    w8 = q_1 - q_r_1
-    w16 = theta_hat_0 * w8
-    w16 = w16 * w10
-    w12 = w12 - w16
-    w16 = theta_hat_1 * w4
-    w16 = w16 / design_1
-    w12 = w12 - w16
-    o0 = w12
-    w29 = w29 * p_hat_1
-    w15 = w15 * p_hat_0
-    w29 = w29 + w15
-    w15 = nu_1 - w6
-    w13 = design_3 * w15
-    w29 = w29 - w13
-    w13 = theta_hat_3 * w4
-    w13 = w13 / design_1
-    w29 = w29 + w13
-    w22 = w22 * p_hat_2
-    w22 = w22 * q_dot_2
-    w29 = w29 - w22
-    w2 = theta_hat_2 * w2
-    w2 = w2 * w5
-    w29 = w29 - w2
-    w22 = theta_hat_2 * w8
-    w22 = w22 * w10
-    w29 = w29 - w22
-    o1 = w29
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _np.cos(v16)
+    v19 = (design_0 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _np.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_1 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
+    v83 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))), 0.0)
+    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v107 = v54 + v106
+    v110 = v54 - v106
+    v116 = a_hat_0 * v19
+    v117 = a_hat_1 * v64
+    v118 = v116 + v117
+    v122 = v116 - v117
+    v128 = q_0 - q_r_0
+    v132 = q_1 - q_r_1
+    v135 = (((((v107 * p_hat_0) + (v110 * p_hat_1)) - (design_3 * (nu_0 - v118))) + ((v122 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v128) * v5)) - ((theta_hat_0 * v132) * v10)
+    o0 = (v135 - ((theta_hat_1 * v46) / design_1))
+    v158 = (((((v107 * p_hat_1) + (v110 * p_hat_0)) - (design_3 * (nu_1 - v122))) + ((theta_hat_3 * v46) / design_1)) - ((v118 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v128) * v5)
+    o1 = (v158 - ((theta_hat_2 * v132) * v10))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1929,31 +1143,12 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    _q = _vec(q, 5)
-    _q_dot = _vec(q_dot, 5)
-    _nu = _vec(nu, 2)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 2)
-    _theta_hat = _vec(theta_hat, 4)
-    _p_hat = _vec(p_hat, 3)
-    _u_r = _vec(u_r, 2)
-    _u_r_dot = _vec(u_r_dot, 2)
-    _design = _vec(design, 9)
-    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _theta_hat is None or _p_hat is None or _u_r is None or _u_r_dot is None or _design is None:
-        if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-            _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 4, 3, 2, 2, 9, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-            return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-        _q = _as_list(q, 5, "tau", "q")
-        _q_dot = _as_list(q_dot, 5, "tau", "q_dot")
-        _nu = _as_list(nu, 2, "tau", "nu")
-        _q_r = _as_list(q_r, 3, "tau", "q_r")
-        _a_hat = _as_list(a_hat, 2, "tau", "a_hat")
-        _theta_hat = _as_list(theta_hat, 4, "tau", "theta_hat")
-        _p_hat = _as_list(p_hat, 3, "tau", "p_hat")
-        _u_r = _as_list(u_r, 2, "tau", "u_r")
-        _u_r_dot = _as_list(u_r_dot, 2, "tau", "u_r_dot")
-        _design = _as_list(design, 9, "tau", "design")
-    return _np.array(_tau_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _theta_hat, _p_hat, _u_r, _u_r_dot, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(theta_hat) is _nd and theta_hat.shape == (4,) and type(p_hat) is _nd and p_hat.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 4, 3, 2, 2, 9, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
+        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
+    return _np.array(_tau_scalar(_as_list(q, 5, "tau", "q"), _as_list(q_dot, 5, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 2, "tau", "a_hat"), _as_list(theta_hat, 4, "tau", "theta_hat"), _as_list(p_hat, 3, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 9, "tau", "design")), float)
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
@@ -1963,51 +1158,21 @@ def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
     a_hat_0, a_hat_1 = a_hat
     u_r_0, u_r_1 = u_r
     design_0, design_1, design_2, _, _, _, _, design_7, _ = design
-    w6 = q_r_0 - q_0
-    w8 = _m.cos(q_2)
-    w9 = w6 * w8
-    w12 = q_r_1 - q_1
-    w13 = _m.sin(q_2)
-    w14 = w12 * w13
-    w9 = w9 + w14
-    w3 = design_0 * w9
-    w7 = q_2 - q_r_2
-    w14 = _m.cos(w7)
-    w14 = u_r_0 * w14
-    w3 = w3 + w14
-    w2 = a_hat_0 * w3
-    w7 = _m.sin(w7)
-    w15 = design_2 * w7
-    w14 = u_r_1 - w15
-    w9 = design_1 * u_r_0
-    w12 = w12 * w8
-    w6 = w6 * w13
-    w12 = w12 - w6
-    w9 = w9 * w12
-    w14 = w14 + w9
-    w3 = a_hat_1 * w14
-    w14 = w2 + w3
-    w1 = nu_0 - w14
-    w1 = design_7 * w1
-    w5 = q_0 - q_r_0
-    w5 = w5 * w8
-    w11 = q_1 - q_r_1
-    w11 = w11 * w13
-    w5 = w5 + w11
-    w11 = w1 * w5
-    o0 = w11
-    w1 = w1 * w7
-    w1 = w1 / design_1
-    o1 = w1
-    w2 = w2 - w3
-    w1 = nu_1 - w2
-    w0 = design_7 * w1
-    w5 = w0 * w5
-    o2 = w5
-    w0 = w0 * w7
-    w0 = w0 / design_1
-    w0 = -w0
-    o3 = w0
+    v6 = q_r_0 - q_0
+    v8 = _m.cos(q_2)
+    v12 = q_r_1 - q_1
+    v13 = _m.sin(q_2)
+    v19 = q_2 - q_r_2
+    v23 = a_hat_0 * ((design_0 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_m.cos(v19))))
+    v27 = _m.sin(v19)
+    v37 = a_hat_1 * ((u_r_1 - (design_2 * v27)) + ((design_1 * u_r_0) * ((v12 * v8) - (v6 * v13))))
+    v40 = design_7 * (nu_0 - (v23 + v37))
+    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    o0 = (v40 * v45)
+    o1 = ((v40 * v27) / design_1)
+    v54 = design_7 * (nu_1 - (v23 - v37))
+    o2 = (v54 * v45)
+    o3 = (-((v54 * v27) / design_1))
     return [o0, o1, o2, o3]
 
 
@@ -2028,51 +1193,21 @@ def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
     design_1 = design[:, 1]
     design_2 = design[:, 2]
     design_7 = design[:, 7]
-    w6 = q_r_0 - q_0
-    w8 = _np.cos(q_2)
-    w9 = w6 * w8
-    w12 = q_r_1 - q_1
-    w13 = _np.sin(q_2)
-    w14 = w12 * w13
-    w9 = w9 + w14
-    w3 = design_0 * w9
-    w7 = q_2 - q_r_2
-    w14 = _np.cos(w7)
-    w14 = u_r_0 * w14
-    w3 = w3 + w14
-    w2 = a_hat_0 * w3
-    w7 = _np.sin(w7)
-    w15 = design_2 * w7
-    w14 = u_r_1 - w15
-    w9 = design_1 * u_r_0
-    w12 = w12 * w8
-    w6 = w6 * w13
-    w12 = w12 - w6
-    w9 = w9 * w12
-    w14 = w14 + w9
-    w3 = a_hat_1 * w14
-    w14 = w2 + w3
-    w1 = nu_0 - w14
-    w1 = design_7 * w1
-    w5 = q_0 - q_r_0
-    w5 = w5 * w8
-    w11 = q_1 - q_r_1
-    w11 = w11 * w13
-    w5 = w5 + w11
-    w11 = w1 * w5
-    o0 = w11
-    w1 = w1 * w7
-    w1 = w1 / design_1
-    o1 = w1
-    w2 = w2 - w3
-    w1 = nu_1 - w2
-    w0 = design_7 * w1
-    w5 = w0 * w5
-    o2 = w5
-    w0 = w0 * w7
-    w0 = w0 / design_1
-    w0 = -w0
-    o3 = w0
+    v6 = q_r_0 - q_0
+    v8 = _np.cos(q_2)
+    v12 = q_r_1 - q_1
+    v13 = _np.sin(q_2)
+    v19 = q_2 - q_r_2
+    v23 = a_hat_0 * ((design_0 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_np.cos(v19))))
+    v27 = _np.sin(v19)
+    v37 = a_hat_1 * ((u_r_1 - (design_2 * v27)) + ((design_1 * u_r_0) * ((v12 * v8) - (v6 * v13))))
+    v40 = design_7 * (nu_0 - (v23 + v37))
+    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    o0 = (v40 * v45)
+    o1 = ((v40 * v27) / design_1)
+    v54 = design_7 * (nu_1 - (v23 - v37))
+    o2 = (v54 * v45)
+    o3 = (-((v54 * v27) / design_1))
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
@@ -2095,23 +1230,12 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    _q = _vec(q, 5)
-    _nu = _vec(nu, 2)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 2)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 9)
-    if _q is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
-        if _any_batch(q, nu, q_r, a_hat, u_r, design):
-            _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 9, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-            return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
-        _q = _as_list(q, 5, "theta_hat_dot", "q")
-        _nu = _as_list(nu, 2, "theta_hat_dot", "nu")
-        _q_r = _as_list(q_r, 3, "theta_hat_dot", "q_r")
-        _a_hat = _as_list(a_hat, 2, "theta_hat_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "theta_hat_dot", "u_r")
-        _design = _as_list(design, 9, "theta_hat_dot", "design")
-    return _np.array(_theta_hat_dot_scalar(_q, _nu, _q_r, _a_hat, _u_r, _design))
+    if type(q) is _nd and q.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, nu, q_r, a_hat, u_r, design):
+        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 9, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
+        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
+    return _np.array(_theta_hat_dot_scalar(_as_list(q, 5, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 2, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 9, "theta_hat_dot", "design")), float)
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -2123,119 +1247,37 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     u_r_0, u_r_1 = u_r
     u_r_dot_0, u_r_dot_1 = u_r_dot
     design_0, design_1, design_2, _, design_4, design_5, design_6, _, design_8 = design
-    w2 = q_r_0 - q_0
-    w4 = _m.cos(q_2)
-    w5 = w2 * w4
-    w6 = q_r_1 - q_1
-    w7 = _m.sin(q_2)
-    w8 = w6 * w7
-    w5 = w5 + w8
-    w8 = design_0 * w5
-    w3 = q_2 - q_r_2
-    w11 = _m.cos(w3)
-    w12 = u_r_0 * w11
-    w8 = w8 + w12
-    w12 = design_4 * w8
-    w12 = w12 * w5
-    w12 = w8 * w12
-    w13 = _m.cos(q_r_2)
-    w13 = u_r_0 * w13
-    w13 = w13 - q_dot_0
-    w14 = w4 * w13
-    w16 = w7 * q_dot_2
-    w17 = w2 * w16
-    w14 = w14 - w17
-    w10 = _m.sin(q_r_2)
-    w10 = u_r_0 * w10
-    w10 = w10 - q_dot_1
-    w17 = w7 * w10
-    w18 = w4 * q_dot_2
-    w19 = w6 * w18
-    w17 = w17 + w19
-    w14 = w14 + w17
-    w1 = design_0 * w14
-    w17 = w11 * u_r_dot_0
-    w3 = _m.sin(w3)
-    w20 = q_dot_2 - u_r_1
-    w21 = w3 * w20
-    w21 = u_r_0 * w21
-    w17 = w17 - w21
-    w1 = w1 + w17
-    w1 = a_hat_0 * w1
-    w12 = w12 + w1
-    w17 = design_2 * w3
-    w19 = u_r_1 - w17
-    w9 = design_1 * u_r_0
-    w21 = w6 * w4
-    w22 = w2 * w7
-    w21 = w21 - w22
-    w22 = w9 * w21
-    w19 = w19 + w22
-    w24 = float(design_8 < a_hat_1)
-    w24 = float(not w24)
-    w22 = a_hat_1 / design_8
-    w22 = 1.0 - w22
-    w22 = w22 * w22
-    w27 = design_5 * design_5
-    w28 = w19 * w19
-    w27 = w27 * w28
-    w28 = w3 * w3
-    w27 = w27 * w28
-    w28 = design_1 * design_1
-    w27 = w27 / w28
-    w25 = 1.0 + w27
-    w22 = w22 * w25
-    w24 = (w22 if w24 else 0.0)
-    w26 = design_5 * w19
-    w26 = w26 * w3
-    w26 = w26 / design_1
-    w24 = w24 - w26
-    w24 = w19 * w24
-    w11 = w11 * w20
-    w1 = design_2 * w11
-    w26 = u_r_dot_1 - w1
-    w17 = design_1 * u_r_dot_0
-    w21 = w21 * w17
-    w4 = w4 * w10
-    w6 = w6 * w16
-    w4 = w4 - w6
-    w7 = w7 * w13
-    w2 = w2 * w18
-    w7 = w7 + w2
-    w4 = w4 - w7
-    w9 = w9 * w4
-    w21 = w21 + w9
-    w26 = w26 + w21
-    w26 = a_hat_1 * w26
-    w24 = w24 + w26
-    w26 = w12 + w24
-    w26 = design_6 * w26
-    w5 = a_hat_0 * w8
-    w23 = a_hat_1 * w19
-    w19 = w5 + w23
-    w21 = nu_0 - w19
-    w8 = w26 * w21
-    w12 = w12 - w24
-    w12 = design_6 * w12
-    w5 = w5 - w23
-    w24 = nu_1 - w5
-    w23 = w12 * w24
-    w8 = w8 + w23
-    w8 = -w8
-    o0 = w8
-    w26 = w26 * w24
-    w12 = w12 * w21
-    w26 = w26 + w12
-    w26 = -w26
-    o1 = w26
-    w19 = design_6 * w19
-    w19 = w19 * q_dot_2
-    w19 = w19 * w24
-    w0 = design_6 * w5
-    w0 = w0 * q_dot_2
-    w0 = w0 * w21
-    w19 = w19 - w0
-    o2 = w19
+    v4 = q_r_0 - q_0
+    v6 = _m.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _m.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    v18 = _m.cos(v17)
+    v20 = (design_0 * v13) + (u_r_0 * v18)
+    v29 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v32 = v11 * q_dot_2
+    v38 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v40 = v6 * q_dot_2
+    v47 = _m.sin(v17)
+    v49 = q_dot_2 - u_r_1
+    v55 = (v20 * ((design_4 * v20) * v13)) + (a_hat_0 * ((design_0 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
+    v60 = design_1 * u_r_0
+    v63 = (v10 * v6) - (v4 * v11)
+    v65 = (u_r_1 - (design_2 * v47)) + (v60 * v63)
+    v84 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v65 * v65)) * (v47 * v47)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
+    v107 = (v65 * (v84 - (((design_5 * v65) * v47) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v18 * v49))) + ((v63 * (design_1 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v109 = design_6 * (v55 + v107)
+    v111 = a_hat_0 * v20
+    v112 = a_hat_1 * v65
+    v113 = v111 + v112
+    v114 = nu_0 - v113
+    v117 = design_6 * (v55 - v107)
+    v119 = v111 - v112
+    v120 = nu_1 - v119
+    o0 = (-((v109 * v114) + (v117 * v120)))
+    o1 = (-((v109 * v120) + (v117 * v114)))
+    o2 = ((((design_6 * v113) * q_dot_2) * v120) - (((design_6 * v119) * q_dot_2) * v114))
     return [o0, o1, o2]
 
 
@@ -2264,119 +1306,37 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     design_5 = design[:, 5]
     design_6 = design[:, 6]
     design_8 = design[:, 8]
-    w2 = q_r_0 - q_0
-    w4 = _np.cos(q_2)
-    w5 = w2 * w4
-    w6 = q_r_1 - q_1
-    w7 = _np.sin(q_2)
-    w8 = w6 * w7
-    w5 = w5 + w8
-    w8 = design_0 * w5
-    w3 = q_2 - q_r_2
-    w11 = _np.cos(w3)
-    w12 = u_r_0 * w11
-    w8 = w8 + w12
-    w12 = design_4 * w8
-    w12 = w12 * w5
-    w12 = w8 * w12
-    w13 = _np.cos(q_r_2)
-    w13 = u_r_0 * w13
-    w13 = w13 - q_dot_0
-    w14 = w4 * w13
-    w16 = w7 * q_dot_2
-    w17 = w2 * w16
-    w14 = w14 - w17
-    w10 = _np.sin(q_r_2)
-    w10 = u_r_0 * w10
-    w10 = w10 - q_dot_1
-    w17 = w7 * w10
-    w18 = w4 * q_dot_2
-    w19 = w6 * w18
-    w17 = w17 + w19
-    w14 = w14 + w17
-    w1 = design_0 * w14
-    w17 = w11 * u_r_dot_0
-    w3 = _np.sin(w3)
-    w20 = q_dot_2 - u_r_1
-    w21 = w3 * w20
-    w21 = u_r_0 * w21
-    w17 = w17 - w21
-    w1 = w1 + w17
-    w1 = a_hat_0 * w1
-    w12 = w12 + w1
-    w17 = design_2 * w3
-    w19 = u_r_1 - w17
-    w9 = design_1 * u_r_0
-    w21 = w6 * w4
-    w22 = w2 * w7
-    w21 = w21 - w22
-    w22 = w9 * w21
-    w19 = w19 + w22
-    w24 = _np.less(design_8, a_hat_1).astype(float)
-    w24 = _np.logical_not(w24).astype(float)
-    w22 = a_hat_1 / design_8
-    w22 = 1.0 - w22
-    w22 = w22 * w22
-    w27 = design_5 * design_5
-    w28 = w19 * w19
-    w27 = w27 * w28
-    w28 = w3 * w3
-    w27 = w27 * w28
-    w28 = design_1 * design_1
-    w27 = w27 / w28
-    w25 = 1.0 + w27
-    w22 = w22 * w25
-    w24 = _np.where(w24 != 0, w22, 0.0)
-    w26 = design_5 * w19
-    w26 = w26 * w3
-    w26 = w26 / design_1
-    w24 = w24 - w26
-    w24 = w19 * w24
-    w11 = w11 * w20
-    w1 = design_2 * w11
-    w26 = u_r_dot_1 - w1
-    w17 = design_1 * u_r_dot_0
-    w21 = w21 * w17
-    w4 = w4 * w10
-    w6 = w6 * w16
-    w4 = w4 - w6
-    w7 = w7 * w13
-    w2 = w2 * w18
-    w7 = w7 + w2
-    w4 = w4 - w7
-    w9 = w9 * w4
-    w21 = w21 + w9
-    w26 = w26 + w21
-    w26 = a_hat_1 * w26
-    w24 = w24 + w26
-    w26 = w12 + w24
-    w26 = design_6 * w26
-    w5 = a_hat_0 * w8
-    w23 = a_hat_1 * w19
-    w19 = w5 + w23
-    w21 = nu_0 - w19
-    w8 = w26 * w21
-    w12 = w12 - w24
-    w12 = design_6 * w12
-    w5 = w5 - w23
-    w24 = nu_1 - w5
-    w23 = w12 * w24
-    w8 = w8 + w23
-    w8 = -w8
-    o0 = w8
-    w26 = w26 * w24
-    w12 = w12 * w21
-    w26 = w26 + w12
-    w26 = -w26
-    o1 = w26
-    w19 = design_6 * w19
-    w19 = w19 * q_dot_2
-    w19 = w19 * w24
-    w0 = design_6 * w5
-    w0 = w0 * q_dot_2
-    w0 = w0 * w21
-    w19 = w19 - w0
-    o2 = w19
+    v4 = q_r_0 - q_0
+    v6 = _np.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _np.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    v18 = _np.cos(v17)
+    v20 = (design_0 * v13) + (u_r_0 * v18)
+    v29 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v32 = v11 * q_dot_2
+    v38 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v40 = v6 * q_dot_2
+    v47 = _np.sin(v17)
+    v49 = q_dot_2 - u_r_1
+    v55 = (v20 * ((design_4 * v20) * v13)) + (a_hat_0 * ((design_0 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
+    v60 = design_1 * u_r_0
+    v63 = (v10 * v6) - (v4 * v11)
+    v65 = (u_r_1 - (design_2 * v47)) + (v60 * v63)
+    v84 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v65 * v65)) * (v47 * v47)) / (design_1 * design_1)))), 0.0)
+    v107 = (v65 * (v84 - (((design_5 * v65) * v47) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v18 * v49))) + ((v63 * (design_1 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v109 = design_6 * (v55 + v107)
+    v111 = a_hat_0 * v20
+    v112 = a_hat_1 * v65
+    v113 = v111 + v112
+    v114 = nu_0 - v113
+    v117 = design_6 * (v55 - v107)
+    v119 = v111 - v112
+    v120 = nu_1 - v119
+    o0 = (-((v109 * v114) + (v117 * v120)))
+    o1 = (-((v109 * v120) + (v117 * v114)))
+    o2 = ((((design_6 * v113) * q_dot_2) * v120) - (((design_6 * v119) * q_dot_2) * v114))
     return _stack([o0, o1, o2], q.shape[0])
 
 
@@ -2403,55 +1363,30 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (3,), [p1_hat_dot, p2_hat_dot, p3_hat_dot]
     """
-    _q = _vec(q, 5)
-    _q_dot = _vec(q_dot, 5)
-    _nu = _vec(nu, 2)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 2)
-    _u_r = _vec(u_r, 2)
-    _u_r_dot = _vec(u_r_dot, 2)
-    _design = _vec(design, 9)
-    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
-        if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-            _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 2, 2, 9, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-            return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 3))
-        _q = _as_list(q, 5, "p_hat_dot", "q")
-        _q_dot = _as_list(q_dot, 5, "p_hat_dot", "q_dot")
-        _nu = _as_list(nu, 2, "p_hat_dot", "nu")
-        _q_r = _as_list(q_r, 3, "p_hat_dot", "q_r")
-        _a_hat = _as_list(a_hat, 2, "p_hat_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "p_hat_dot", "u_r")
-        _u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
-        _design = _as_list(design, 9, "p_hat_dot", "design")
-    return _np.array(_p_hat_dot_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _u_r, _u_r_dot, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 2, 2, 9, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 3))
+    return _np.array(_p_hat_dot_scalar(_as_list(q, 5, "p_hat_dot", "q"), _as_list(q_dot, 5, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 2, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 9, "p_hat_dot", "design")), float)
 
 
 def _reference_rhs_scalar(q_r, u_r, design):
     _, _, q_r_2 = q_r
     u_r_0, u_r_1 = u_r
     _, _, _, _, _, _, _, _, _ = design
-    w2 = _m.cos(q_r_2)
-    w2 = u_r_0 * w2
-    o0 = w2
-    w1 = _m.sin(q_r_2)
-    w0 = u_r_0 * w1
-    o1 = w0
-    o2 = u_r_1
-    return [o0, o1, o2]
+    o0 = (u_r_0 * (_m.cos(q_r_2)))
+    o1 = (u_r_0 * (_m.sin(q_r_2)))
+    return [o0, o1, u_r_1]
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
     q_r_2 = q_r[:, 2]
     u_r_0 = u_r[:, 0]
     u_r_1 = u_r[:, 1]
-    w2 = _np.cos(q_r_2)
-    w2 = u_r_0 * w2
-    o0 = w2
-    w1 = _np.sin(q_r_2)
-    w0 = u_r_0 * w1
-    o1 = w0
-    o2 = u_r_1
-    return _stack([o0, o1, o2], q_r.shape[0])
+    o0 = (u_r_0 * (_np.cos(q_r_2)))
+    o1 = (u_r_0 * (_np.sin(q_r_2)))
+    return _stack([o0, o1, u_r_1], q_r.shape[0])
 
 
 def reference_rhs(q_r, u_r, design):
@@ -2467,35 +1402,26 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    _q_r = _vec(q_r, 3)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 9)
-    if _q_r is None or _u_r is None or _design is None:
-        if _any_batch(q_r, u_r, design):
-            _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 9, ), "reference_rhs", ("q_r", "u_r", "design", ))
-            return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
-        _q_r = _as_list(q_r, 3, "reference_rhs", "q_r")
-        _u_r = _as_list(u_r, 2, "reference_rhs", "u_r")
-        _design = _as_list(design, 9, "reference_rhs", "design")
-    return _np.array(_reference_rhs_scalar(_q_r, _u_r, _design))
+    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q_r, u_r, design):
+        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 9, ), "reference_rhs", ("q_r", "u_r", "design", ))
+        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
+    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 9, "reference_rhs", "design")), float)
 
 
 def _a_true_scalar(physical):
     physical_0, _, physical_2, _, _, _, _, _ = physical
-    w1 = 1.0 / physical_2
-    o0 = w1
-    w1 = physical_0 / physical_2
-    o1 = w1
+    o0 = (1.0 / physical_2)
+    o1 = (physical_0 / physical_2)
     return [o0, o1]
 
 
 def _a_true_numpy(physical):
     physical_0 = physical[:, 0]
     physical_2 = physical[:, 2]
-    w1 = 1.0 / physical_2
-    o0 = w1
-    w1 = physical_0 / physical_2
-    o1 = w1
+    o0 = (1.0 / physical_2)
+    o1 = (physical_0 / physical_2)
     return _stack([o0, o1], physical.shape[0])
 
 
@@ -2508,13 +1434,12 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    _physical = _vec(physical, 8)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
-            return _a_true_numpy(physical).reshape((_n, 2))
-        _physical = _as_list(physical, 8, "a_true", "physical")
-    return _np.array(_a_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (8,):
+        return _np.array(_a_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
+        return _a_true_numpy(physical).reshape((_n, 2))
+    return _np.array(_a_true_scalar(_as_list(physical, 8, "a_true", "physical")), float)
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
@@ -2523,43 +1448,13 @@ def _V1_scalar(q, q_r, a_hat, physical, design):
     a_hat_0, a_hat_1 = a_hat
     physical_0, _, physical_2, _, _, _, _, _ = physical
     _, design_1, _, _, design_4, design_5, _, _, _ = design
-    w1 = q_r_0 - q_0
-    w3 = _m.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _m.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w4 = w4 * w4
-    w4 = 0.5 * w4
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w5 = w5 * w5
-    w0 = 0.5 * w5
-    w4 = w4 + w0
-    w2 = q_2 - q_r_2
-    w2 = _m.cos(w2)
-    w0 = 1.0 - w2
-    w0 = w0 / design_1
-    w4 = w4 + w0
-    w5 = 1.0 / physical_2
-    w2 = a_hat_0 - w5
-    w2 = w2 * w2
-    w2 = physical_2 * w2
-    w5 = 2.0 * design_4
-    w2 = w2 / w5
-    w4 = w4 + w2
-    w1 = physical_0 / physical_2
-    w2 = a_hat_1 - w1
-    w2 = w2 * w2
-    w0 = physical_2 * w2
-    w5 = 2.0 * physical_0
-    w5 = w5 * design_5
-    w0 = w0 / w5
-    w4 = w4 + w0
-    o0 = w4
-    return [o0]
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_m.cos((q_2 - q_r_2)))) / design_1)
+    v49 = (v28 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_4))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_5))
+    return [v49]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
@@ -2576,43 +1471,13 @@ def _V1_numpy(q, q_r, a_hat, physical, design):
     design_1 = design[:, 1]
     design_4 = design[:, 4]
     design_5 = design[:, 5]
-    w1 = q_r_0 - q_0
-    w3 = _np.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _np.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w4 = w4 * w4
-    w4 = 0.5 * w4
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w5 = w5 * w5
-    w0 = 0.5 * w5
-    w4 = w4 + w0
-    w2 = q_2 - q_r_2
-    w2 = _np.cos(w2)
-    w0 = 1.0 - w2
-    w0 = w0 / design_1
-    w4 = w4 + w0
-    w5 = 1.0 / physical_2
-    w2 = a_hat_0 - w5
-    w2 = w2 * w2
-    w2 = physical_2 * w2
-    w5 = 2.0 * design_4
-    w2 = w2 / w5
-    w4 = w4 + w2
-    w1 = physical_0 / physical_2
-    w2 = a_hat_1 - w1
-    w2 = w2 * w2
-    w0 = physical_2 * w2
-    w5 = 2.0 * physical_0
-    w5 = w5 * design_5
-    w0 = w0 / w5
-    w4 = w4 + w0
-    o0 = w4
-    return _stack([o0], q.shape[0])
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_np.cos((q_2 - q_r_2)))) / design_1)
+    v49 = (v28 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_4))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_5))
+    return _stack([v49], q.shape[0])
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -2632,268 +1497,88 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 5)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 2)
-    _physical = _vec(physical, 8)
-    _design = _vec(design, 9)
-    if _q is None or _q_r is None or _a_hat is None or _physical is None or _design is None:
-        if _any_batch(q, q_r, a_hat, physical, design):
-            _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 8, 9, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-            return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-        _q = _as_list(q, 5, "V1", "q")
-        _q_r = _as_list(q_r, 3, "V1", "q_r")
-        _a_hat = _as_list(a_hat, 2, "V1", "a_hat")
-        _physical = _as_list(physical, 8, "V1", "physical")
-        _design = _as_list(design, 9, "V1", "design")
-    return _np.array(_V1_scalar(_q, _q_r, _a_hat, _physical, _design))
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(physical) is _nd and physical.shape == (8,) and type(design) is _nd and design.shape == (9,):
+        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, physical, design):
+        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 8, 9, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
+        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
+    return _np.array(_V1_scalar(_as_list(q, 5, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 2, "V1", "a_hat"), _as_list(physical, 8, "V1", "physical"), _as_list(design, 9, "V1", "design")), float)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
     ref_0, ref_1, ref_2, ref_3 = ref
     params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16 = params
-    w3 = x_5 * params_2
-    w5 = _m.cos(x_2)
-    w6 = w3 * w5
-    w6 = 0.5 * w6
-    w8 = x_6 * params_2
-    w9 = w8 * w5
-    w9 = 0.5 * w9
-    w6 = w6 + w9
-    o0 = w6
-    w9 = _m.sin(x_2)
-    w10 = w3 * w9
-    w10 = 0.5 * w10
-    w11 = w8 * w9
-    w0 = 0.5 * w11
-    w10 = w10 + w0
-    o1 = w10
-    w11 = 2.0 * params_0
-    w3 = w3 / w11
-    w8 = w8 / w11
-    w3 = w3 - w8
-    o2 = w3
-    o3 = x_5
-    o4 = x_6
-    w14 = x_7 - x_0
-    w15 = w14 * w5
-    w18 = x_8 - x_1
-    w19 = w18 * w9
-    w15 = w15 + w19
-    w19 = params_8 * w15
-    w4 = x_2 - x_9
-    w22 = _m.cos(w4)
-    w23 = ref_0 * w22
-    w19 = w19 + w23
-    w23 = params_12 * w19
-    w23 = w23 * w15
-    w15 = w19 * w23
-    w25 = _m.cos(x_9)
-    w25 = ref_0 * w25
-    w6 = w25 - w6
-    w26 = w5 * w6
-    w27 = w9 * w3
-    w28 = w14 * w27
-    w26 = w26 - w28
-    w21 = _m.sin(x_9)
-    w21 = ref_0 * w21
-    w10 = w21 - w10
-    w28 = w9 * w10
-    w29 = w5 * w3
-    w30 = w18 * w29
-    w28 = w28 + w30
-    w26 = w26 + w28
-    w8 = params_8 * w26
-    w28 = w22 * ref_2
-    w4 = _m.sin(w4)
-    w31 = w3 - ref_1
-    w32 = w4 * w31
-    w32 = ref_0 * w32
-    w28 = w28 - w32
-    w8 = w8 + w28
-    w8 = x_10 * w8
-    w15 = w15 + w8
-    w28 = params_10 * w4
-    w28 = ref_1 - w28
-    w20 = params_9 * ref_0
-    w33 = w18 * w5
-    w34 = w14 * w9
-    w33 = w33 - w34
-    w34 = w20 * w33
-    w28 = w28 + w34
-    w36 = float(params_16 < x_11)
-    w36 = float(not w36)
-    w34 = x_11 / params_16
-    w34 = 1.0 - w34
-    w34 = w34 * w34
-    w39 = params_13 * params_13
-    w40 = w28 * w28
-    w39 = w39 * w40
-    w40 = w4 * w4
-    w39 = w39 * w40
-    w40 = params_9 * params_9
-    w39 = w39 / w40
-    w37 = 1.0 + w39
-    w34 = w34 * w37
-    w36 = (w34 if w36 else 0.0)
-    w38 = params_13 * w28
-    w38 = w38 * w4
-    w38 = w38 / params_9
-    w36 = w36 - w38
-    w38 = w28 * w36
-    w22 = w22 * w31
-    w8 = params_10 * w22
-    w34 = ref_3 - w8
-    w26 = params_9 * ref_2
-    w33 = w33 * w26
-    w10 = w5 * w10
-    w18 = w18 * w27
-    w10 = w10 - w18
-    w6 = w9 * w6
-    w14 = w14 * w29
-    w6 = w6 + w14
-    w10 = w10 - w6
-    w20 = w20 * w10
-    w33 = w33 + w20
-    w34 = w34 + w33
-    w34 = x_11 * w34
-    w38 = w38 + w34
-    w34 = w15 + w38
-    w20 = w34 * x_16
-    w15 = w15 - w38
-    w10 = w15 * x_17
-    w20 = w20 + w10
-    w24 = x_10 * w19
-    w35 = x_11 * w28
-    w28 = w24 + w35
-    w19 = x_5 - w28
-    w6 = params_11 * w19
-    w20 = w20 - w6
-    w24 = w24 - w35
-    w6 = w24 * x_18
-    w6 = w6 * w3
-    w20 = w20 + w6
-    w13 = x_0 - x_7
-    w12 = x_12 * w13
-    w12 = w12 * w5
-    w20 = w20 - w12
-    w17 = x_1 - x_8
-    w6 = x_12 * w17
-    w6 = w6 * w9
-    w20 = w20 - w6
-    w6 = x_13 * w4
-    w6 = w6 / params_9
-    w20 = w20 - w6
-    w12 = params_1 * params_3
-    w14 = w12 * x_6
-    w14 = w14 * w3
-    w2 = params_2 * params_2
-    w14 = w14 * w2
-    w14 = w14 / w11
-    w20 = w20 - w14
-    w29 = params_4 * w2
-    w14 = params_6 + w29
-    w18 = params_3 * w2
-    w29 = 0.25 * w18
-    w14 = w14 + w29
-    w18 = params_7 * w2
-    w0 = params_0 * params_0
-    w27 = 2.0 * w0
-    w18 = w18 / w27
-    w14 = w14 + w18
-    w27 = params_5 * w2
-    w26 = 4.0 * w0
-    w27 = w27 / w26
-    w14 = w14 + w27
-    w6 = params_1 * params_1
-    w16 = params_3 * w6
-    w16 = w16 * w2
-    w16 = w16 / w26
-    w14 = w14 + w16
-    w26 = _m.sqrt(w14)
-    w20 = w20 / w26
-    w29 = w29 - w18
-    w29 = w29 - w27
-    w29 = w29 - w16
-    w29 = w29 / w26
-    w38 = w34 * x_17
-    w33 = w15 * x_16
-    w38 = w38 + w33
-    w7 = x_6 - w24
-    w10 = params_11 * w7
-    w38 = w38 - w10
-    w10 = x_15 * w4
-    w10 = w10 / params_9
-    w38 = w38 + w10
-    w35 = w28 * x_18
-    w35 = w35 * w3
-    w38 = w38 - w35
-    w10 = x_14 * w13
-    w10 = w10 * w5
-    w38 = w38 - w10
-    w35 = x_14 * w17
-    w35 = w35 * w9
-    w38 = w38 - w35
-    w12 = w12 * x_5
-    w12 = w12 * w3
-    w12 = w12 * w2
-    w12 = w12 / w11
-    w38 = w38 + w12
-    w12 = w29 * w20
-    w38 = w38 - w12
-    w12 = w29 * w29
-    w14 = w14 - w12
-    w14 = _m.sqrt(w14)
-    w38 = w38 / w14
-    w38 = w38 / w14
-    w29 = w29 * w38
-    w20 = w20 - w29
-    w20 = w20 / w26
-    o5 = w20
-    o6 = w38
-    o7 = w25
-    o8 = w21
-    o9 = ref_1
-    o10 = w23
-    o11 = w36
-    w23 = params_15 * w19
-    w13 = w13 * w5
-    w17 = w17 * w9
-    w13 = w13 + w17
-    w17 = w23 * w13
-    o12 = w17
-    w23 = w23 * w4
-    w23 = w23 / params_9
-    o13 = w23
-    w36 = params_15 * w7
-    w13 = w36 * w13
-    o14 = w13
-    w36 = w36 * w4
-    w36 = w36 / params_9
-    w36 = -w36
-    o15 = w36
-    w34 = params_14 * w34
-    w32 = w34 * w19
-    w15 = params_14 * w15
-    w4 = w15 * w7
-    w32 = w32 + w4
-    w32 = -w32
-    o16 = w32
-    w34 = w34 * w7
-    w15 = w15 * w19
-    w34 = w34 + w15
-    w34 = -w34
-    o17 = w34
-    w28 = params_14 * w28
-    w28 = w28 * w3
-    w28 = w28 * w7
-    w36 = params_14 * w24
-    w36 = w36 * w3
-    w36 = w36 * w19
-    w28 = w28 - w36
-    o18 = w28
-    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18]
+    v3 = x_5 * params_2
+    v5 = _m.cos(x_2)
+    v9 = x_6 * params_2
+    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
+    v14 = _m.sin(x_2)
+    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
+    v22 = 2.0 * params_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v32 = x_7 - x_0
+    v36 = x_8 - x_1
+    v38 = (v32 * v5) + (v36 * v14)
+    v42 = x_2 - x_9
+    v43 = _m.cos(v42)
+    v45 = (params_8 * v38) + (ref_0 * v43)
+    v48 = (params_12 * v45) * v38
+    v52 = ref_0 * (_m.cos(x_9))
+    v53 = v52 - v12
+    v55 = v14 * v25
+    v59 = ref_0 * (_m.sin(x_9))
+    v60 = v59 - v19
+    v62 = v5 * v25
+    v69 = _m.sin(v42)
+    v71 = v25 - ref_1
+    v77 = (v45 * v48) + (x_10 * ((params_8 * (((v5 * v53) - (v32 * v55)) + ((v14 * v60) + (v36 * v62)))) + ((v43 * ref_2) - (ref_0 * (v69 * v71)))))
+    v82 = params_9 * ref_0
+    v85 = (v36 * v5) - (v32 * v14)
+    v87 = (ref_1 - (params_10 * v69)) + (v82 * v85)
+    v106 = ((((1.0 - (x_11 / params_16)) * (1.0 - (x_11 / params_16))) * (1.0 + ((((params_13 * params_13) * (v87 * v87)) * (v69 * v69)) / (params_9 * params_9)))) if (float(not (float(params_16 < x_11)))) else 0.0)
+    v110 = v106 - (((params_13 * v87) * v69) / params_9)
+    v129 = (v87 * v110) + (x_11 * ((ref_3 - (params_10 * (v43 * v71))) + ((v85 * (params_9 * ref_2)) + (v82 * (((v5 * v60) - (v36 * v55)) - ((v14 * v53) + (v32 * v62)))))))
+    v130 = v77 + v129
+    v133 = v77 - v129
+    v138 = x_10 * v45
+    v139 = x_11 * v87
+    v140 = v138 + v139
+    v141 = x_5 - v140
+    v144 = v138 - v139
+    v150 = x_0 - x_7
+    v154 = x_1 - x_8
+    v164 = params_1 * params_3
+    v167 = params_2 * params_2
+    v170 = (((((((v130 * x_16) + (v133 * x_17)) - (params_11 * v141)) + ((v144 * x_18) * v25)) - ((x_12 * v150) * v5)) - ((x_12 * v154) * v14)) - ((x_13 * v69) / params_9)) - ((((v164 * x_6) * v25) * v167) / v22)
+    v177 = 0.25 * (params_3 * v167)
+    v181 = params_0 * params_0
+    v183 = (params_7 * v167) / (2.0 * v181)
+    v188 = 4.0 * v181
+    v189 = (params_5 * v167) / v188
+    v194 = ((params_3 * (params_1 * params_1)) * v167) / v188
+    v195 = ((((params_6 + (params_4 * v167)) + v177) + v183) + v189) + v194
+    v196 = _m.sqrt(v195)
+    v197 = v170 / v196
+    v201 = (((v177 - v183) - v189) - v194) / v196
+    v205 = x_6 - v144
+    v226 = (((((((v130 * x_17) + (v133 * x_16)) - (params_11 * v205)) + ((x_15 * v69) / params_9)) - ((v140 * x_18) * v25)) - ((x_14 * v150) * v5)) - ((x_14 * v154) * v14)) + ((((v164 * x_5) * v25) * v167) / v22)
+    v231 = _m.sqrt((v195 - (v201 * v201)))
+    v233 = ((v226 - (v201 * v197)) / v231) / v231
+    o5 = ((v197 - (v201 * v233)) / v196)
+    v245 = params_15 * v141
+    v248 = (v150 * v5) + (v154 * v14)
+    o12 = (v245 * v248)
+    o13 = ((v245 * v69) / params_9)
+    v254 = params_15 * v205
+    o14 = (v254 * v248)
+    o15 = (-((v254 * v69) / params_9))
+    v262 = params_14 * v130
+    v264 = params_14 * v133
+    o16 = (-((v262 * v141) + (v264 * v205)))
+    o17 = (-((v262 * v205) + (v264 * v141)))
+    o18 = ((((params_14 * v140) * v25) * v205) - (((params_14 * v144) * v25) * v141))
+    return [v12, v19, v25, x_5, x_6, o5, v233, v52, v59, ref_1, v48, v110, o12, o13, o14, o15, o16, o17, o18]
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
@@ -2935,247 +1620,76 @@ def _closed_loop_rhs_numpy(x, ref, params):
     params_14 = params[:, 14]
     params_15 = params[:, 15]
     params_16 = params[:, 16]
-    w3 = x_5 * params_2
-    w5 = _np.cos(x_2)
-    w6 = w3 * w5
-    w6 = 0.5 * w6
-    w8 = x_6 * params_2
-    w9 = w8 * w5
-    w9 = 0.5 * w9
-    w6 = w6 + w9
-    o0 = w6
-    w9 = _np.sin(x_2)
-    w10 = w3 * w9
-    w10 = 0.5 * w10
-    w11 = w8 * w9
-    w0 = 0.5 * w11
-    w10 = w10 + w0
-    o1 = w10
-    w11 = 2.0 * params_0
-    w3 = w3 / w11
-    w8 = w8 / w11
-    w3 = w3 - w8
-    o2 = w3
-    o3 = x_5
-    o4 = x_6
-    w14 = x_7 - x_0
-    w15 = w14 * w5
-    w18 = x_8 - x_1
-    w19 = w18 * w9
-    w15 = w15 + w19
-    w19 = params_8 * w15
-    w4 = x_2 - x_9
-    w22 = _np.cos(w4)
-    w23 = ref_0 * w22
-    w19 = w19 + w23
-    w23 = params_12 * w19
-    w23 = w23 * w15
-    w15 = w19 * w23
-    w25 = _np.cos(x_9)
-    w25 = ref_0 * w25
-    w6 = w25 - w6
-    w26 = w5 * w6
-    w27 = w9 * w3
-    w28 = w14 * w27
-    w26 = w26 - w28
-    w21 = _np.sin(x_9)
-    w21 = ref_0 * w21
-    w10 = w21 - w10
-    w28 = w9 * w10
-    w29 = w5 * w3
-    w30 = w18 * w29
-    w28 = w28 + w30
-    w26 = w26 + w28
-    w8 = params_8 * w26
-    w28 = w22 * ref_2
-    w4 = _np.sin(w4)
-    w31 = w3 - ref_1
-    w32 = w4 * w31
-    w32 = ref_0 * w32
-    w28 = w28 - w32
-    w8 = w8 + w28
-    w8 = x_10 * w8
-    w15 = w15 + w8
-    w28 = params_10 * w4
-    w28 = ref_1 - w28
-    w20 = params_9 * ref_0
-    w33 = w18 * w5
-    w34 = w14 * w9
-    w33 = w33 - w34
-    w34 = w20 * w33
-    w28 = w28 + w34
-    w36 = _np.less(params_16, x_11).astype(float)
-    w36 = _np.logical_not(w36).astype(float)
-    w34 = x_11 / params_16
-    w34 = 1.0 - w34
-    w34 = w34 * w34
-    w39 = params_13 * params_13
-    w40 = w28 * w28
-    w39 = w39 * w40
-    w40 = w4 * w4
-    w39 = w39 * w40
-    w40 = params_9 * params_9
-    w39 = w39 / w40
-    w37 = 1.0 + w39
-    w34 = w34 * w37
-    w36 = _np.where(w36 != 0, w34, 0.0)
-    w38 = params_13 * w28
-    w38 = w38 * w4
-    w38 = w38 / params_9
-    w36 = w36 - w38
-    w38 = w28 * w36
-    w22 = w22 * w31
-    w8 = params_10 * w22
-    w34 = ref_3 - w8
-    w26 = params_9 * ref_2
-    w33 = w33 * w26
-    w10 = w5 * w10
-    w18 = w18 * w27
-    w10 = w10 - w18
-    w6 = w9 * w6
-    w14 = w14 * w29
-    w6 = w6 + w14
-    w10 = w10 - w6
-    w20 = w20 * w10
-    w33 = w33 + w20
-    w34 = w34 + w33
-    w34 = x_11 * w34
-    w38 = w38 + w34
-    w34 = w15 + w38
-    w20 = w34 * x_16
-    w15 = w15 - w38
-    w10 = w15 * x_17
-    w20 = w20 + w10
-    w24 = x_10 * w19
-    w35 = x_11 * w28
-    w28 = w24 + w35
-    w19 = x_5 - w28
-    w6 = params_11 * w19
-    w20 = w20 - w6
-    w24 = w24 - w35
-    w6 = w24 * x_18
-    w6 = w6 * w3
-    w20 = w20 + w6
-    w13 = x_0 - x_7
-    w12 = x_12 * w13
-    w12 = w12 * w5
-    w20 = w20 - w12
-    w17 = x_1 - x_8
-    w6 = x_12 * w17
-    w6 = w6 * w9
-    w20 = w20 - w6
-    w6 = x_13 * w4
-    w6 = w6 / params_9
-    w20 = w20 - w6
-    w12 = params_1 * params_3
-    w14 = w12 * x_6
-    w14 = w14 * w3
-    w2 = params_2 * params_2
-    w14 = w14 * w2
-    w14 = w14 / w11
-    w20 = w20 - w14
-    w29 = params_4 * w2
-    w14 = params_6 + w29
-    w18 = params_3 * w2
-    w29 = 0.25 * w18
-    w14 = w14 + w29
-    w18 = params_7 * w2
-    w0 = params_0 * params_0
-    w27 = 2.0 * w0
-    w18 = w18 / w27
-    w14 = w14 + w18
-    w27 = params_5 * w2
-    w26 = 4.0 * w0
-    w27 = w27 / w26
-    w14 = w14 + w27
-    w6 = params_1 * params_1
-    w16 = params_3 * w6
-    w16 = w16 * w2
-    w16 = w16 / w26
-    w14 = w14 + w16
-    w26 = _np.sqrt(w14)
-    w20 = w20 / w26
-    w29 = w29 - w18
-    w29 = w29 - w27
-    w29 = w29 - w16
-    w29 = w29 / w26
-    w38 = w34 * x_17
-    w33 = w15 * x_16
-    w38 = w38 + w33
-    w7 = x_6 - w24
-    w10 = params_11 * w7
-    w38 = w38 - w10
-    w10 = x_15 * w4
-    w10 = w10 / params_9
-    w38 = w38 + w10
-    w35 = w28 * x_18
-    w35 = w35 * w3
-    w38 = w38 - w35
-    w10 = x_14 * w13
-    w10 = w10 * w5
-    w38 = w38 - w10
-    w35 = x_14 * w17
-    w35 = w35 * w9
-    w38 = w38 - w35
-    w12 = w12 * x_5
-    w12 = w12 * w3
-    w12 = w12 * w2
-    w12 = w12 / w11
-    w38 = w38 + w12
-    w12 = w29 * w20
-    w38 = w38 - w12
-    w12 = w29 * w29
-    w14 = w14 - w12
-    w14 = _np.sqrt(w14)
-    w38 = w38 / w14
-    w38 = w38 / w14
-    w29 = w29 * w38
-    w20 = w20 - w29
-    w20 = w20 / w26
-    o5 = w20
-    o6 = w38
-    o7 = w25
-    o8 = w21
-    o9 = ref_1
-    o10 = w23
-    o11 = w36
-    w23 = params_15 * w19
-    w13 = w13 * w5
-    w17 = w17 * w9
-    w13 = w13 + w17
-    w17 = w23 * w13
-    o12 = w17
-    w23 = w23 * w4
-    w23 = w23 / params_9
-    o13 = w23
-    w36 = params_15 * w7
-    w13 = w36 * w13
-    o14 = w13
-    w36 = w36 * w4
-    w36 = w36 / params_9
-    w36 = -w36
-    o15 = w36
-    w34 = params_14 * w34
-    w32 = w34 * w19
-    w15 = params_14 * w15
-    w4 = w15 * w7
-    w32 = w32 + w4
-    w32 = -w32
-    o16 = w32
-    w34 = w34 * w7
-    w15 = w15 * w19
-    w34 = w34 + w15
-    w34 = -w34
-    o17 = w34
-    w28 = params_14 * w28
-    w28 = w28 * w3
-    w28 = w28 * w7
-    w36 = params_14 * w24
-    w36 = w36 * w3
-    w36 = w36 * w19
-    w28 = w28 - w36
-    o18 = w28
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18], x.shape[0])
+    v3 = x_5 * params_2
+    v5 = _np.cos(x_2)
+    v9 = x_6 * params_2
+    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
+    v14 = _np.sin(x_2)
+    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
+    v22 = 2.0 * params_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v32 = x_7 - x_0
+    v36 = x_8 - x_1
+    v38 = (v32 * v5) + (v36 * v14)
+    v42 = x_2 - x_9
+    v43 = _np.cos(v42)
+    v45 = (params_8 * v38) + (ref_0 * v43)
+    v48 = (params_12 * v45) * v38
+    v52 = ref_0 * (_np.cos(x_9))
+    v53 = v52 - v12
+    v55 = v14 * v25
+    v59 = ref_0 * (_np.sin(x_9))
+    v60 = v59 - v19
+    v62 = v5 * v25
+    v69 = _np.sin(v42)
+    v71 = v25 - ref_1
+    v77 = (v45 * v48) + (x_10 * ((params_8 * (((v5 * v53) - (v32 * v55)) + ((v14 * v60) + (v36 * v62)))) + ((v43 * ref_2) - (ref_0 * (v69 * v71)))))
+    v82 = params_9 * ref_0
+    v85 = (v36 * v5) - (v32 * v14)
+    v87 = (ref_1 - (params_10 * v69)) + (v82 * v85)
+    v106 = _np.where((_np.logical_not((_np.less(params_16, x_11).astype(float))).astype(float)) != 0, (((1.0 - (x_11 / params_16)) * (1.0 - (x_11 / params_16))) * (1.0 + ((((params_13 * params_13) * (v87 * v87)) * (v69 * v69)) / (params_9 * params_9)))), 0.0)
+    v110 = v106 - (((params_13 * v87) * v69) / params_9)
+    v129 = (v87 * v110) + (x_11 * ((ref_3 - (params_10 * (v43 * v71))) + ((v85 * (params_9 * ref_2)) + (v82 * (((v5 * v60) - (v36 * v55)) - ((v14 * v53) + (v32 * v62)))))))
+    v130 = v77 + v129
+    v133 = v77 - v129
+    v138 = x_10 * v45
+    v139 = x_11 * v87
+    v140 = v138 + v139
+    v141 = x_5 - v140
+    v144 = v138 - v139
+    v150 = x_0 - x_7
+    v154 = x_1 - x_8
+    v164 = params_1 * params_3
+    v167 = params_2 * params_2
+    v170 = (((((((v130 * x_16) + (v133 * x_17)) - (params_11 * v141)) + ((v144 * x_18) * v25)) - ((x_12 * v150) * v5)) - ((x_12 * v154) * v14)) - ((x_13 * v69) / params_9)) - ((((v164 * x_6) * v25) * v167) / v22)
+    v177 = 0.25 * (params_3 * v167)
+    v181 = params_0 * params_0
+    v183 = (params_7 * v167) / (2.0 * v181)
+    v188 = 4.0 * v181
+    v189 = (params_5 * v167) / v188
+    v194 = ((params_3 * (params_1 * params_1)) * v167) / v188
+    v195 = ((((params_6 + (params_4 * v167)) + v177) + v183) + v189) + v194
+    v196 = _np.sqrt(v195)
+    v197 = v170 / v196
+    v201 = (((v177 - v183) - v189) - v194) / v196
+    v205 = x_6 - v144
+    v226 = (((((((v130 * x_17) + (v133 * x_16)) - (params_11 * v205)) + ((x_15 * v69) / params_9)) - ((v140 * x_18) * v25)) - ((x_14 * v150) * v5)) - ((x_14 * v154) * v14)) + ((((v164 * x_5) * v25) * v167) / v22)
+    v231 = _np.sqrt((v195 - (v201 * v201)))
+    v233 = ((v226 - (v201 * v197)) / v231) / v231
+    o5 = ((v197 - (v201 * v233)) / v196)
+    v245 = params_15 * v141
+    v248 = (v150 * v5) + (v154 * v14)
+    o12 = (v245 * v248)
+    o13 = ((v245 * v69) / params_9)
+    v254 = params_15 * v205
+    o14 = (v254 * v248)
+    o15 = (-((v254 * v69) / params_9))
+    v262 = params_14 * v130
+    v264 = params_14 * v133
+    o16 = (-((v262 * v141) + (v264 * v205)))
+    o17 = (-((v262 * v205) + (v264 * v141)))
+    o18 = ((((params_14 * v140) * v25) * v205) - (((params_14 * v144) * v25) * v141))
+    return _stack([v12, v19, v25, x_5, x_6, o5, v233, v52, v59, ref_1, v48, v110, o12, o13, o14, o15, o16, o17, o18], x.shape[0])
 
 
 def closed_loop_rhs(x, ref, params):
@@ -3191,286 +1705,77 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (19,)
     """
-    _x = _vec(x, 19)
-    _ref = _vec(ref, 4)
-    _params = _vec(params, 17)
-    if _x is None or _ref is None or _params is None:
-        if _any_batch(x, ref, params):
-            _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_rhs", ("x", "ref", "params", ))
-            return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 19))
-        _x = _as_list(x, 19, "closed_loop_rhs", "x")
-        _ref = _as_list(ref, 4, "closed_loop_rhs", "ref")
-        _params = _as_list(params, 17, "closed_loop_rhs", "params")
-    return _np.array(_closed_loop_rhs_scalar(_x, _ref, _params))
+    if type(x) is _nd and x.shape == (19,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (17,):
+        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_rhs", ("x", "ref", "params", ))
+        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 19))
+    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 19, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 17, "closed_loop_rhs", "params")), float)
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
     x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
     ref_0, ref_1, ref_2, ref_3 = ref
     params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16 = params
-    w2 = x_7 - x_0
-    w4 = _m.cos(x_2)
-    w5 = w2 * w4
-    w8 = x_8 - x_1
-    w9 = _m.sin(x_2)
-    w10 = w8 * w9
-    w5 = w5 + w10
-    o0 = w5
-    w10 = w8 * w4
-    w11 = w2 * w9
-    w10 = w10 - w11
-    o1 = w10
-    w12 = x_9 - x_2
-    o2 = w12
-    w14 = params_8 * w5
-    w3 = x_2 - x_9
-    w16 = _m.cos(w3)
-    w17 = ref_0 * w16
-    w14 = w14 + w17
-    w17 = x_10 * w14
-    w3 = _m.sin(w3)
-    w21 = params_10 * w3
-    w21 = ref_1 - w21
-    w23 = params_9 * ref_0
-    w24 = w23 * w10
-    w21 = w21 + w24
-    w24 = x_11 * w21
-    w25 = w17 + w24
-    o3 = w25
-    w17 = w17 - w24
-    o4 = w17
-    w26 = params_12 * w14
-    w26 = w26 * w5
-    w14 = w14 * w26
-    w26 = _m.cos(x_9)
-    w26 = ref_0 * w26
-    w30 = x_5 * params_2
-    w31 = w30 * w4
-    w31 = 0.5 * w31
-    w33 = x_6 * params_2
-    w34 = w33 * w4
-    w34 = 0.5 * w34
-    w31 = w31 + w34
-    w26 = w26 - w31
-    w31 = w4 * w26
-    w35 = 2.0 * params_0
-    w36 = w30 / w35
-    w37 = w33 / w35
-    w36 = w36 - w37
-    w37 = w9 * w36
-    w38 = w2 * w37
-    w31 = w31 - w38
-    w11 = _m.sin(x_9)
-    w11 = ref_0 * w11
-    w30 = w30 * w9
-    w30 = 0.5 * w30
-    w33 = w33 * w9
-    w33 = 0.5 * w33
-    w30 = w30 + w33
-    w11 = w11 - w30
-    w30 = w9 * w11
-    w33 = w4 * w36
-    w38 = w8 * w33
-    w30 = w30 + w38
-    w31 = w31 + w30
-    w13 = params_8 * w31
-    w30 = w16 * ref_2
-    w19 = w36 - ref_1
-    w38 = w3 * w19
-    w15 = ref_0 * w38
-    w30 = w30 - w15
-    w13 = w13 + w30
-    w13 = x_10 * w13
-    w14 = w14 + w13
-    w30 = float(params_16 < x_11)
-    w30 = float(not w30)
-    w13 = x_11 / params_16
-    w13 = 1.0 - w13
-    w13 = w13 * w13
-    w39 = params_13 * params_13
-    w40 = w21 * w21
-    w39 = w39 * w40
-    w40 = w3 * w3
-    w39 = w39 * w40
-    w40 = params_9 * params_9
-    w39 = w39 / w40
-    w39 = 1.0 + w39
-    w13 = w13 * w39
-    w30 = (w13 if w30 else 0.0)
-    w13 = params_13 * w21
-    w13 = w13 * w3
-    w13 = w13 / params_9
-    w30 = w30 - w13
-    w21 = w21 * w30
-    w19 = w16 * w19
-    w20 = params_10 * w19
-    w30 = ref_3 - w20
-    w31 = params_9 * ref_2
-    w31 = w10 * w31
-    w11 = w4 * w11
-    w8 = w8 * w37
-    w11 = w11 - w8
-    w26 = w9 * w26
-    w2 = w2 * w33
-    w26 = w26 + w2
-    w11 = w11 - w26
-    w23 = w23 * w11
-    w31 = w31 + w23
-    w30 = w30 + w31
-    w30 = x_11 * w30
-    w21 = w21 + w30
-    w30 = w14 + w21
-    w23 = w30 * x_16
-    w14 = w14 - w21
-    w11 = w14 * x_17
-    w23 = w23 + w11
-    w28 = x_5 - w25
-    w26 = params_11 * w28
-    w23 = w23 - w26
-    w2 = w17 * x_18
-    w2 = w2 * w36
-    w23 = w23 + w2
-    w1 = x_0 - x_7
-    w0 = x_12 * w1
-    w0 = w0 * w4
-    w23 = w23 - w0
-    w7 = x_1 - x_8
-    w6 = x_12 * w7
-    w6 = w6 * w9
-    w23 = w23 - w6
-    w0 = x_13 * w3
-    w0 = w0 / params_9
-    w23 = w23 - w0
-    o5 = w23
-    w30 = w30 * x_17
-    w14 = w14 * x_16
-    w30 = w30 + w14
-    w32 = x_6 - w17
-    w11 = params_11 * w32
-    w30 = w30 - w11
-    w3 = x_15 * w3
-    w3 = w3 / params_9
-    w30 = w30 + w3
-    w25 = w25 * x_18
-    w25 = w25 * w36
-    w30 = w30 - w25
-    w1 = x_14 * w1
-    w1 = w1 * w4
-    w30 = w30 - w1
-    w7 = x_14 * w7
-    w7 = w7 * w9
-    w30 = w30 - w7
-    o6 = w30
-    w5 = w5 * w5
-    w5 = 0.5 * w5
-    w10 = w10 * w10
-    w10 = 0.5 * w10
-    w5 = w5 + w10
-    w15 = 1.0 - w16
-    w15 = w15 / params_9
-    w5 = w5 + w15
-    w22 = params_2 * params_2
-    w16 = params_5 * w22
-    w30 = 2.0 * params_7
-    w30 = w30 * w22
-    w30 = w16 + w30
-    w1 = 4.0 * params_6
-    w4 = params_0 * params_0
-    w1 = w1 * w4
-    w30 = w30 + w1
-    w36 = params_3 * w4
-    w3 = w36 * w22
-    w30 = w30 + w3
-    w17 = params_1 * params_1
-    w17 = params_3 * w17
-    w14 = w17 * w22
-    w30 = w30 + w14
-    w0 = 4.0 * params_4
-    w0 = w0 * w4
-    w0 = w0 * w22
-    w30 = w30 + w0
-    w7 = 4.0 * w4
-    w30 = w30 / w7
-    w31 = x_16 - w30
-    w31 = w31 * w31
-    w30 = (-2.0) * params_7
-    w30 = w30 - params_5
-    w30 = w30 + w36
-    w30 = w30 - w17
-    w30 = w22 * w30
-    w30 = w30 / w7
-    w21 = x_17 - w30
-    w21 = w21 * w21
-    w31 = w31 + w21
-    w3 = params_1 * params_3
-    w3 = w3 * w22
-    w3 = w3 / w35
-    w26 = x_18 - w3
-    w26 = w26 * w26
-    w31 = w31 + w26
-    w26 = 2.0 * params_14
-    w31 = w31 / w26
-    w5 = w5 + w31
-    w31 = 0.5 * params_2
-    w2 = x_12 - w31
-    w2 = w2 * w2
-    w26 = params_2 / w35
-    w6 = x_13 - w26
-    w6 = w6 * w6
-    w2 = w2 + w6
-    w25 = x_14 - w31
-    w25 = w25 * w25
-    w2 = w2 + w25
-    w11 = x_15 - w26
-    w11 = w11 * w11
-    w2 = w2 + w11
-    w11 = 2.0 * params_15
-    w2 = w2 / w11
-    w5 = w5 + w2
-    w23 = params_4 * w22
-    w9 = params_6 + w23
-    w1 = params_3 * w22
-    w23 = 0.25 * w1
-    w9 = w9 + w23
-    w10 = params_7 * w22
-    w4 = 2.0 * w4
-    w10 = w10 / w4
-    w9 = w9 + w10
-    w16 = w16 / w7
-    w9 = w9 + w16
-    w14 = w14 / w7
-    w9 = w9 + w14
-    w7 = w28 * w9
-    w23 = w23 - w10
-    w23 = w23 - w16
-    w23 = w23 - w14
-    w14 = w32 * w23
-    w7 = w7 + w14
-    w7 = w28 * w7
-    w7 = 0.5 * w7
-    w5 = w5 + w7
-    w28 = w28 * w23
-    w9 = w32 * w9
-    w28 = w28 + w9
-    w32 = w32 * w28
-    w27 = 0.5 * w32
-    w5 = w5 + w27
-    w27 = 1.0 / params_2
-    w12 = x_10 - w27
-    w12 = w12 * w12
-    w12 = params_2 * w12
-    w24 = 2.0 * params_12
-    w12 = w12 / w24
-    w5 = w5 + w12
-    w34 = params_0 / params_2
-    w18 = x_11 - w34
-    w18 = w18 * w18
-    w29 = params_2 * w18
-    w35 = w35 * params_13
-    w29 = w29 / w35
-    w5 = w5 + w29
-    o7 = w5
-    return [o0, o1, o2, o3, o4, o5, o6, o7]
+    v2 = x_7 - x_0
+    v4 = _m.cos(x_2)
+    v8 = x_8 - x_1
+    v9 = _m.sin(x_2)
+    v11 = (v2 * v4) + (v8 * v9)
+    v15 = (v8 * v4) - (v2 * v9)
+    o2 = (x_9 - x_2)
+    v24 = x_2 - x_9
+    v25 = _m.cos(v24)
+    v27 = (params_8 * v11) + (ref_0 * v25)
+    v28 = x_10 * v27
+    v32 = _m.sin(v24)
+    v36 = params_9 * ref_0
+    v38 = (ref_1 - (params_10 * v32)) + (v36 * v15)
+    v39 = x_11 * v38
+    v40 = v28 + v39
+    v42 = v28 - v39
+    v53 = x_5 * params_2
+    v57 = x_6 * params_2
+    v61 = (ref_0 * (_m.cos(x_9))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * params_0
+    v67 = (v53 / v64) - (v57 / v64)
+    v68 = v9 * v67
+    v78 = (ref_0 * (_m.sin(x_9))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v80 = v4 * v67
+    v87 = v67 - ref_1
+    v93 = (v27 * ((params_12 * v27) * v11)) + (x_10 * ((params_8 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
+    v111 = ((((1.0 - (x_11 / params_16)) * (1.0 - (x_11 / params_16))) * (1.0 + ((((params_13 * params_13) * (v38 * v38)) * (v32 * v32)) / (params_9 * params_9)))) if (float(not (float(params_16 < x_11)))) else 0.0)
+    v134 = (v38 * (v111 - (((params_13 * v38) * v32) / params_9))) + (x_11 * ((ref_3 - (params_10 * (v25 * v87))) + ((v15 * (params_9 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v135 = v93 + v134
+    v138 = v93 - v134
+    v143 = x_5 - v40
+    v151 = x_0 - x_7
+    v155 = x_1 - x_8
+    o5 = (((((((v135 * x_16) + (v138 * x_17)) - (params_11 * v143)) + ((v42 * x_18) * v67)) - ((x_12 * v151) * v4)) - ((x_12 * v155) * v9)) - ((x_13 * v32) / params_9))
+    v167 = x_6 - v42
+    o6 = (((((((v135 * x_17) + (v138 * x_16)) - (params_11 * v167)) + ((x_15 * v32) / params_9)) - ((v40 * x_18) * v67)) - ((x_14 * v151) * v4)) - ((x_14 * v155) * v9))
+    v194 = params_2 * params_2
+    v195 = params_5 * v194
+    v203 = params_0 * params_0
+    v207 = params_3 * v203
+    v212 = params_3 * (params_1 * params_1)
+    v213 = v212 * v194
+    v220 = 4.0 * v203
+    v223 = (x_16 - ((((((v195 + ((2.0 * params_7) * v194)) + ((4.0 * params_6) * v203)) + (v207 * v194)) + v213) + (((4.0 * params_4) * v203) * v194)) / v220)) * (x_16 - ((((((v195 + ((2.0 * params_7) * v194)) + ((4.0 * params_6) * v203)) + (v207 * v194)) + v213) + (((4.0 * params_4) * v203) * v194)) / v220))
+    v233 = v223 + ((x_17 - ((v194 * (((((-2.0) * params_7) - params_5) + v207) - v212)) / v220)) * (x_17 - ((v194 * (((((-2.0) * params_7) - params_5) + v207) - v212)) / v220)))
+    v243 = (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_9)) + ((v233 + ((x_18 - (((params_1 * params_3) * v194) / v64)) * (x_18 - (((params_1 * params_3) * v194) / v64)))) / (2.0 * params_14))
+    v244 = 0.5 * params_2
+    v247 = params_2 / v64
+    v260 = v243 + ((((((x_12 - v244) * (x_12 - v244)) + ((x_13 - v247) * (x_13 - v247))) + ((x_14 - v244) * (x_14 - v244))) + ((x_15 - v247) * (x_15 - v247))) / (2.0 * params_15))
+    v265 = 0.25 * (params_3 * v194)
+    v269 = (params_7 * v194) / (2.0 * v203)
+    v271 = v195 / v220
+    v273 = v213 / v220
+    v274 = ((((params_6 + (params_4 * v194)) + v265) + v269) + v271) + v273
+    v278 = ((v265 - v269) - v271) - v273
+    v296 = ((v260 + (0.5 * (v143 * ((v143 * v274) + (v167 * v278))))) + (0.5 * (v167 * ((v143 * v278) + (v167 * v274))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_12))
+    o7 = (v296 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v64 * params_13)))
+    return [v11, v15, o2, v40, v42, o5, o6, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -3512,269 +1817,65 @@ def _closed_loop_outputs_numpy(x, ref, params):
     params_14 = params[:, 14]
     params_15 = params[:, 15]
     params_16 = params[:, 16]
-    w2 = x_7 - x_0
-    w4 = _np.cos(x_2)
-    w5 = w2 * w4
-    w8 = x_8 - x_1
-    w9 = _np.sin(x_2)
-    w10 = w8 * w9
-    w5 = w5 + w10
-    o0 = w5
-    w10 = w8 * w4
-    w11 = w2 * w9
-    w10 = w10 - w11
-    o1 = w10
-    w12 = x_9 - x_2
-    o2 = w12
-    w14 = params_8 * w5
-    w3 = x_2 - x_9
-    w16 = _np.cos(w3)
-    w17 = ref_0 * w16
-    w14 = w14 + w17
-    w17 = x_10 * w14
-    w3 = _np.sin(w3)
-    w21 = params_10 * w3
-    w21 = ref_1 - w21
-    w23 = params_9 * ref_0
-    w24 = w23 * w10
-    w21 = w21 + w24
-    w24 = x_11 * w21
-    w25 = w17 + w24
-    o3 = w25
-    w17 = w17 - w24
-    o4 = w17
-    w26 = params_12 * w14
-    w26 = w26 * w5
-    w14 = w14 * w26
-    w26 = _np.cos(x_9)
-    w26 = ref_0 * w26
-    w30 = x_5 * params_2
-    w31 = w30 * w4
-    w31 = 0.5 * w31
-    w33 = x_6 * params_2
-    w34 = w33 * w4
-    w34 = 0.5 * w34
-    w31 = w31 + w34
-    w26 = w26 - w31
-    w31 = w4 * w26
-    w35 = 2.0 * params_0
-    w36 = w30 / w35
-    w37 = w33 / w35
-    w36 = w36 - w37
-    w37 = w9 * w36
-    w38 = w2 * w37
-    w31 = w31 - w38
-    w11 = _np.sin(x_9)
-    w11 = ref_0 * w11
-    w30 = w30 * w9
-    w30 = 0.5 * w30
-    w33 = w33 * w9
-    w33 = 0.5 * w33
-    w30 = w30 + w33
-    w11 = w11 - w30
-    w30 = w9 * w11
-    w33 = w4 * w36
-    w38 = w8 * w33
-    w30 = w30 + w38
-    w31 = w31 + w30
-    w13 = params_8 * w31
-    w30 = w16 * ref_2
-    w19 = w36 - ref_1
-    w38 = w3 * w19
-    w15 = ref_0 * w38
-    w30 = w30 - w15
-    w13 = w13 + w30
-    w13 = x_10 * w13
-    w14 = w14 + w13
-    w30 = _np.less(params_16, x_11).astype(float)
-    w30 = _np.logical_not(w30).astype(float)
-    w13 = x_11 / params_16
-    w13 = 1.0 - w13
-    w13 = w13 * w13
-    w39 = params_13 * params_13
-    w40 = w21 * w21
-    w39 = w39 * w40
-    w40 = w3 * w3
-    w39 = w39 * w40
-    w40 = params_9 * params_9
-    w39 = w39 / w40
-    w39 = 1.0 + w39
-    w13 = w13 * w39
-    w30 = _np.where(w30 != 0, w13, 0.0)
-    w13 = params_13 * w21
-    w13 = w13 * w3
-    w13 = w13 / params_9
-    w30 = w30 - w13
-    w21 = w21 * w30
-    w19 = w16 * w19
-    w20 = params_10 * w19
-    w30 = ref_3 - w20
-    w31 = params_9 * ref_2
-    w31 = w10 * w31
-    w11 = w4 * w11
-    w8 = w8 * w37
-    w11 = w11 - w8
-    w26 = w9 * w26
-    w2 = w2 * w33
-    w26 = w26 + w2
-    w11 = w11 - w26
-    w23 = w23 * w11
-    w31 = w31 + w23
-    w30 = w30 + w31
-    w30 = x_11 * w30
-    w21 = w21 + w30
-    w30 = w14 + w21
-    w23 = w30 * x_16
-    w14 = w14 - w21
-    w11 = w14 * x_17
-    w23 = w23 + w11
-    w28 = x_5 - w25
-    w26 = params_11 * w28
-    w23 = w23 - w26
-    w2 = w17 * x_18
-    w2 = w2 * w36
-    w23 = w23 + w2
-    w1 = x_0 - x_7
-    w0 = x_12 * w1
-    w0 = w0 * w4
-    w23 = w23 - w0
-    w7 = x_1 - x_8
-    w6 = x_12 * w7
-    w6 = w6 * w9
-    w23 = w23 - w6
-    w0 = x_13 * w3
-    w0 = w0 / params_9
-    w23 = w23 - w0
-    o5 = w23
-    w30 = w30 * x_17
-    w14 = w14 * x_16
-    w30 = w30 + w14
-    w32 = x_6 - w17
-    w11 = params_11 * w32
-    w30 = w30 - w11
-    w3 = x_15 * w3
-    w3 = w3 / params_9
-    w30 = w30 + w3
-    w25 = w25 * x_18
-    w25 = w25 * w36
-    w30 = w30 - w25
-    w1 = x_14 * w1
-    w1 = w1 * w4
-    w30 = w30 - w1
-    w7 = x_14 * w7
-    w7 = w7 * w9
-    w30 = w30 - w7
-    o6 = w30
-    w5 = w5 * w5
-    w5 = 0.5 * w5
-    w10 = w10 * w10
-    w10 = 0.5 * w10
-    w5 = w5 + w10
-    w15 = 1.0 - w16
-    w15 = w15 / params_9
-    w5 = w5 + w15
-    w22 = params_2 * params_2
-    w16 = params_5 * w22
-    w30 = 2.0 * params_7
-    w30 = w30 * w22
-    w30 = w16 + w30
-    w1 = 4.0 * params_6
-    w4 = params_0 * params_0
-    w1 = w1 * w4
-    w30 = w30 + w1
-    w36 = params_3 * w4
-    w3 = w36 * w22
-    w30 = w30 + w3
-    w17 = params_1 * params_1
-    w17 = params_3 * w17
-    w14 = w17 * w22
-    w30 = w30 + w14
-    w0 = 4.0 * params_4
-    w0 = w0 * w4
-    w0 = w0 * w22
-    w30 = w30 + w0
-    w7 = 4.0 * w4
-    w30 = w30 / w7
-    w31 = x_16 - w30
-    w31 = w31 * w31
-    w30 = (-2.0) * params_7
-    w30 = w30 - params_5
-    w30 = w30 + w36
-    w30 = w30 - w17
-    w30 = w22 * w30
-    w30 = w30 / w7
-    w21 = x_17 - w30
-    w21 = w21 * w21
-    w31 = w31 + w21
-    w3 = params_1 * params_3
-    w3 = w3 * w22
-    w3 = w3 / w35
-    w26 = x_18 - w3
-    w26 = w26 * w26
-    w31 = w31 + w26
-    w26 = 2.0 * params_14
-    w31 = w31 / w26
-    w5 = w5 + w31
-    w31 = 0.5 * params_2
-    w2 = x_12 - w31
-    w2 = w2 * w2
-    w26 = params_2 / w35
-    w6 = x_13 - w26
-    w6 = w6 * w6
-    w2 = w2 + w6
-    w25 = x_14 - w31
-    w25 = w25 * w25
-    w2 = w2 + w25
-    w11 = x_15 - w26
-    w11 = w11 * w11
-    w2 = w2 + w11
-    w11 = 2.0 * params_15
-    w2 = w2 / w11
-    w5 = w5 + w2
-    w23 = params_4 * w22
-    w9 = params_6 + w23
-    w1 = params_3 * w22
-    w23 = 0.25 * w1
-    w9 = w9 + w23
-    w10 = params_7 * w22
-    w4 = 2.0 * w4
-    w10 = w10 / w4
-    w9 = w9 + w10
-    w16 = w16 / w7
-    w9 = w9 + w16
-    w14 = w14 / w7
-    w9 = w9 + w14
-    w7 = w28 * w9
-    w23 = w23 - w10
-    w23 = w23 - w16
-    w23 = w23 - w14
-    w14 = w32 * w23
-    w7 = w7 + w14
-    w7 = w28 * w7
-    w7 = 0.5 * w7
-    w5 = w5 + w7
-    w28 = w28 * w23
-    w9 = w32 * w9
-    w28 = w28 + w9
-    w32 = w32 * w28
-    w27 = 0.5 * w32
-    w5 = w5 + w27
-    w27 = 1.0 / params_2
-    w12 = x_10 - w27
-    w12 = w12 * w12
-    w12 = params_2 * w12
-    w24 = 2.0 * params_12
-    w12 = w12 / w24
-    w5 = w5 + w12
-    w34 = params_0 / params_2
-    w18 = x_11 - w34
-    w18 = w18 * w18
-    w29 = params_2 * w18
-    w35 = w35 * params_13
-    w29 = w29 / w35
-    w5 = w5 + w29
-    o7 = w5
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7], x.shape[0])
+    v2 = x_7 - x_0
+    v4 = _np.cos(x_2)
+    v8 = x_8 - x_1
+    v9 = _np.sin(x_2)
+    v11 = (v2 * v4) + (v8 * v9)
+    v15 = (v8 * v4) - (v2 * v9)
+    o2 = (x_9 - x_2)
+    v24 = x_2 - x_9
+    v25 = _np.cos(v24)
+    v27 = (params_8 * v11) + (ref_0 * v25)
+    v28 = x_10 * v27
+    v32 = _np.sin(v24)
+    v36 = params_9 * ref_0
+    v38 = (ref_1 - (params_10 * v32)) + (v36 * v15)
+    v39 = x_11 * v38
+    v40 = v28 + v39
+    v42 = v28 - v39
+    v53 = x_5 * params_2
+    v57 = x_6 * params_2
+    v61 = (ref_0 * (_np.cos(x_9))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * params_0
+    v67 = (v53 / v64) - (v57 / v64)
+    v68 = v9 * v67
+    v78 = (ref_0 * (_np.sin(x_9))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v80 = v4 * v67
+    v87 = v67 - ref_1
+    v93 = (v27 * ((params_12 * v27) * v11)) + (x_10 * ((params_8 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
+    v111 = _np.where((_np.logical_not((_np.less(params_16, x_11).astype(float))).astype(float)) != 0, (((1.0 - (x_11 / params_16)) * (1.0 - (x_11 / params_16))) * (1.0 + ((((params_13 * params_13) * (v38 * v38)) * (v32 * v32)) / (params_9 * params_9)))), 0.0)
+    v134 = (v38 * (v111 - (((params_13 * v38) * v32) / params_9))) + (x_11 * ((ref_3 - (params_10 * (v25 * v87))) + ((v15 * (params_9 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v135 = v93 + v134
+    v138 = v93 - v134
+    v143 = x_5 - v40
+    v151 = x_0 - x_7
+    v155 = x_1 - x_8
+    o5 = (((((((v135 * x_16) + (v138 * x_17)) - (params_11 * v143)) + ((v42 * x_18) * v67)) - ((x_12 * v151) * v4)) - ((x_12 * v155) * v9)) - ((x_13 * v32) / params_9))
+    v167 = x_6 - v42
+    o6 = (((((((v135 * x_17) + (v138 * x_16)) - (params_11 * v167)) + ((x_15 * v32) / params_9)) - ((v40 * x_18) * v67)) - ((x_14 * v151) * v4)) - ((x_14 * v155) * v9))
+    v194 = params_2 * params_2
+    v195 = params_5 * v194
+    v203 = params_0 * params_0
+    v207 = params_3 * v203
+    v212 = params_3 * (params_1 * params_1)
+    v213 = v212 * v194
+    v220 = 4.0 * v203
+    v223 = (x_16 - ((((((v195 + ((2.0 * params_7) * v194)) + ((4.0 * params_6) * v203)) + (v207 * v194)) + v213) + (((4.0 * params_4) * v203) * v194)) / v220)) * (x_16 - ((((((v195 + ((2.0 * params_7) * v194)) + ((4.0 * params_6) * v203)) + (v207 * v194)) + v213) + (((4.0 * params_4) * v203) * v194)) / v220))
+    v233 = v223 + ((x_17 - ((v194 * (((((-2.0) * params_7) - params_5) + v207) - v212)) / v220)) * (x_17 - ((v194 * (((((-2.0) * params_7) - params_5) + v207) - v212)) / v220)))
+    v243 = (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_9)) + ((v233 + ((x_18 - (((params_1 * params_3) * v194) / v64)) * (x_18 - (((params_1 * params_3) * v194) / v64)))) / (2.0 * params_14))
+    v244 = 0.5 * params_2
+    v247 = params_2 / v64
+    v260 = v243 + ((((((x_12 - v244) * (x_12 - v244)) + ((x_13 - v247) * (x_13 - v247))) + ((x_14 - v244) * (x_14 - v244))) + ((x_15 - v247) * (x_15 - v247))) / (2.0 * params_15))
+    v265 = 0.25 * (params_3 * v194)
+    v269 = (params_7 * v194) / (2.0 * v203)
+    v271 = v195 / v220
+    v273 = v213 / v220
+    v274 = ((((params_6 + (params_4 * v194)) + v265) + v269) + v271) + v273
+    v278 = ((v265 - v269) - v271) - v273
+    v296 = ((v260 + (0.5 * (v143 * ((v143 * v274) + (v167 * v278))))) + (0.5 * (v167 * ((v143 * v278) + (v167 * v274))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_12))
+    o7 = (v296 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v64 * params_13)))
+    return _stack([v11, v15, o2, v40, v42, o5, o6, o7], x.shape[0])
 
 
 def closed_loop_outputs(x, ref, params):
@@ -3790,160 +1891,51 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    _x = _vec(x, 19)
-    _ref = _vec(ref, 4)
-    _params = _vec(params, 17)
-    if _x is None or _ref is None or _params is None:
-        if _any_batch(x, ref, params):
-            _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_outputs", ("x", "ref", "params", ))
-            return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-        _x = _as_list(x, 19, "closed_loop_outputs", "x")
-        _ref = _as_list(ref, 4, "closed_loop_outputs", "ref")
-        _params = _as_list(params, 17, "closed_loop_outputs", "params")
-    return _np.array(_closed_loop_outputs_scalar(_x, _ref, _params))
+    if type(x) is _nd and x.shape == (19,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (17,):
+        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_outputs", ("x", "ref", "params", ))
+        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
+    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 19, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 17, "closed_loop_outputs", "params")), float)
 
 
 def _V2_scalar(x, ref, params):
     x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
     ref_0, ref_1, _, _ = ref
     params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, _, params_12, params_13, params_14, params_15, _ = params
-    w1 = x_7 - x_0
-    w3 = _m.cos(x_2)
-    w4 = w1 * w3
-    w5 = x_8 - x_1
-    w6 = _m.sin(x_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w7 = w4 * w4
-    w7 = 0.5 * w7
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w1 = w5 * w5
-    w1 = 0.5 * w1
-    w7 = w7 + w1
-    w2 = x_2 - x_9
-    w6 = _m.cos(w2)
-    w1 = 1.0 - w6
-    w1 = w1 / params_9
-    w7 = w7 + w1
-    w10 = params_2 * params_2
-    w11 = params_5 * w10
-    w13 = 2.0 * params_7
-    w13 = w13 * w10
-    w13 = w11 + w13
-    w16 = 4.0 * params_6
-    w18 = params_0 * params_0
-    w16 = w16 * w18
-    w13 = w13 + w16
-    w19 = params_3 * w18
-    w20 = w19 * w10
-    w13 = w13 + w20
-    w21 = params_1 * params_1
-    w21 = params_3 * w21
-    w22 = w21 * w10
-    w13 = w13 + w22
-    w24 = 4.0 * params_4
-    w24 = w24 * w18
-    w24 = w24 * w10
-    w13 = w13 + w24
-    w14 = 4.0 * w18
-    w13 = w13 / w14
-    w1 = x_16 - w13
-    w1 = w1 * w1
-    w24 = (-2.0) * params_7
-    w24 = w24 - params_5
-    w24 = w24 + w19
-    w24 = w24 - w21
-    w24 = w10 * w24
-    w24 = w24 / w14
-    w13 = x_17 - w24
-    w13 = w13 * w13
-    w1 = w1 + w13
-    w20 = params_1 * params_3
-    w20 = w20 * w10
-    w24 = 2.0 * params_0
-    w20 = w20 / w24
-    w13 = x_18 - w20
-    w13 = w13 * w13
-    w1 = w1 + w13
-    w13 = 2.0 * params_14
-    w1 = w1 / w13
-    w7 = w7 + w1
-    w13 = 0.5 * params_2
-    w1 = x_12 - w13
-    w1 = w1 * w1
-    w21 = params_2 / w24
-    w20 = x_13 - w21
-    w20 = w20 * w20
-    w1 = w1 + w20
-    w20 = x_14 - w13
-    w20 = w20 * w20
-    w1 = w1 + w20
-    w20 = x_15 - w21
-    w20 = w20 * w20
-    w1 = w1 + w20
-    w20 = 2.0 * params_15
-    w1 = w1 / w20
-    w7 = w7 + w1
-    w21 = params_8 * w4
-    w6 = ref_0 * w6
-    w21 = w21 + w6
-    w21 = x_10 * w21
-    w2 = _m.sin(w2)
-    w19 = params_10 * w2
-    w13 = ref_1 - w19
-    w3 = params_9 * ref_0
-    w3 = w3 * w5
-    w13 = w13 + w3
-    w13 = x_11 * w13
-    w3 = w21 + w13
-    w1 = x_5 - w3
-    w23 = params_4 * w10
-    w15 = params_6 + w23
-    w16 = params_3 * w10
-    w23 = 0.25 * w16
-    w15 = w15 + w23
-    w12 = params_7 * w10
-    w18 = 2.0 * w18
-    w12 = w12 / w18
-    w15 = w15 + w12
-    w11 = w11 / w14
-    w15 = w15 + w11
-    w22 = w22 / w14
-    w15 = w15 + w22
-    w14 = w1 * w15
-    w21 = w21 - w13
-    w18 = x_6 - w21
-    w23 = w23 - w12
-    w23 = w23 - w11
-    w23 = w23 - w22
-    w22 = w18 * w23
-    w14 = w14 + w22
-    w14 = w1 * w14
-    w14 = 0.5 * w14
-    w7 = w7 + w14
-    w1 = w1 * w23
-    w15 = w18 * w15
-    w1 = w1 + w15
-    w18 = w18 * w1
-    w0 = 0.5 * w18
-    w7 = w7 + w0
-    w0 = 1.0 / params_2
-    w20 = x_10 - w0
-    w20 = w20 * w20
-    w20 = params_2 * w20
-    w0 = 2.0 * params_12
-    w20 = w20 / w0
-    w7 = w7 + w20
-    w17 = params_0 / params_2
-    w6 = x_11 - w17
-    w6 = w6 * w6
-    w9 = params_2 * w6
-    w24 = w24 * params_13
-    w9 = w9 / w24
-    w7 = w7 + w9
-    o0 = w7
+    v3 = x_7 - x_0
+    v5 = _m.cos(x_2)
+    v9 = x_8 - x_1
+    v10 = _m.sin(x_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v17 = (v9 * v5) - (v3 * v10)
+    v23 = x_2 - x_9
+    v24 = _m.cos(v23)
+    v32 = params_2 * params_2
+    v33 = params_5 * v32
+    v42 = params_0 * params_0
+    v46 = params_3 * v42
+    v51 = params_3 * (params_1 * params_1)
+    v52 = v51 * v32
+    v59 = 4.0 * v42
+    v62 = (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59)) * (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59))
+    v77 = 2.0 * params_0
+    v81 = (v62 + ((x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)) * (x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)))) + ((x_18 - (((params_1 * params_3) * v32) / v77)) * (x_18 - (((params_1 * params_3) * v32) / v77)))
+    v87 = 0.5 * params_2
+    v91 = params_2 / v77
+    v106 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_9)) + (v81 / (2.0 * params_14))) + ((((((x_12 - v87) * (x_12 - v87)) + ((x_13 - v91) * (x_13 - v91))) + ((x_14 - v87) * (x_14 - v87))) + ((x_15 - v91) * (x_15 - v91))) / (2.0 * params_15))
+    v114 = x_10 * ((params_8 * v12) + (ref_0 * v24))
+    v124 = x_11 * ((ref_1 - (params_10 * (_m.sin(v23)))) + ((params_9 * ref_0) * v17))
+    v126 = x_5 - (v114 + v124)
+    v131 = 0.25 * (params_3 * v32)
+    v135 = (params_7 * v32) / (2.0 * v42)
+    v137 = v33 / v59
+    v139 = v52 / v59
+    v140 = ((((params_6 + (params_4 * v32)) + v131) + v135) + v137) + v139
+    v144 = x_6 - (v114 - v124)
+    v147 = ((v131 - v135) - v137) - v139
+    v166 = ((v106 + (0.5 * (v126 * ((v126 * v140) + (v144 * v147))))) + (0.5 * (v144 * ((v126 * v147) + (v144 * v140))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_12))
+    o0 = (v166 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v77 * params_13)))
     return [o0]
 
 
@@ -3982,143 +1974,39 @@ def _V2_numpy(x, ref, params):
     params_13 = params[:, 13]
     params_14 = params[:, 14]
     params_15 = params[:, 15]
-    w1 = x_7 - x_0
-    w3 = _np.cos(x_2)
-    w4 = w1 * w3
-    w5 = x_8 - x_1
-    w6 = _np.sin(x_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w7 = w4 * w4
-    w7 = 0.5 * w7
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w1 = w5 * w5
-    w1 = 0.5 * w1
-    w7 = w7 + w1
-    w2 = x_2 - x_9
-    w6 = _np.cos(w2)
-    w1 = 1.0 - w6
-    w1 = w1 / params_9
-    w7 = w7 + w1
-    w10 = params_2 * params_2
-    w11 = params_5 * w10
-    w13 = 2.0 * params_7
-    w13 = w13 * w10
-    w13 = w11 + w13
-    w16 = 4.0 * params_6
-    w18 = params_0 * params_0
-    w16 = w16 * w18
-    w13 = w13 + w16
-    w19 = params_3 * w18
-    w20 = w19 * w10
-    w13 = w13 + w20
-    w21 = params_1 * params_1
-    w21 = params_3 * w21
-    w22 = w21 * w10
-    w13 = w13 + w22
-    w24 = 4.0 * params_4
-    w24 = w24 * w18
-    w24 = w24 * w10
-    w13 = w13 + w24
-    w14 = 4.0 * w18
-    w13 = w13 / w14
-    w1 = x_16 - w13
-    w1 = w1 * w1
-    w24 = (-2.0) * params_7
-    w24 = w24 - params_5
-    w24 = w24 + w19
-    w24 = w24 - w21
-    w24 = w10 * w24
-    w24 = w24 / w14
-    w13 = x_17 - w24
-    w13 = w13 * w13
-    w1 = w1 + w13
-    w20 = params_1 * params_3
-    w20 = w20 * w10
-    w24 = 2.0 * params_0
-    w20 = w20 / w24
-    w13 = x_18 - w20
-    w13 = w13 * w13
-    w1 = w1 + w13
-    w13 = 2.0 * params_14
-    w1 = w1 / w13
-    w7 = w7 + w1
-    w13 = 0.5 * params_2
-    w1 = x_12 - w13
-    w1 = w1 * w1
-    w21 = params_2 / w24
-    w20 = x_13 - w21
-    w20 = w20 * w20
-    w1 = w1 + w20
-    w20 = x_14 - w13
-    w20 = w20 * w20
-    w1 = w1 + w20
-    w20 = x_15 - w21
-    w20 = w20 * w20
-    w1 = w1 + w20
-    w20 = 2.0 * params_15
-    w1 = w1 / w20
-    w7 = w7 + w1
-    w21 = params_8 * w4
-    w6 = ref_0 * w6
-    w21 = w21 + w6
-    w21 = x_10 * w21
-    w2 = _np.sin(w2)
-    w19 = params_10 * w2
-    w13 = ref_1 - w19
-    w3 = params_9 * ref_0
-    w3 = w3 * w5
-    w13 = w13 + w3
-    w13 = x_11 * w13
-    w3 = w21 + w13
-    w1 = x_5 - w3
-    w23 = params_4 * w10
-    w15 = params_6 + w23
-    w16 = params_3 * w10
-    w23 = 0.25 * w16
-    w15 = w15 + w23
-    w12 = params_7 * w10
-    w18 = 2.0 * w18
-    w12 = w12 / w18
-    w15 = w15 + w12
-    w11 = w11 / w14
-    w15 = w15 + w11
-    w22 = w22 / w14
-    w15 = w15 + w22
-    w14 = w1 * w15
-    w21 = w21 - w13
-    w18 = x_6 - w21
-    w23 = w23 - w12
-    w23 = w23 - w11
-    w23 = w23 - w22
-    w22 = w18 * w23
-    w14 = w14 + w22
-    w14 = w1 * w14
-    w14 = 0.5 * w14
-    w7 = w7 + w14
-    w1 = w1 * w23
-    w15 = w18 * w15
-    w1 = w1 + w15
-    w18 = w18 * w1
-    w0 = 0.5 * w18
-    w7 = w7 + w0
-    w0 = 1.0 / params_2
-    w20 = x_10 - w0
-    w20 = w20 * w20
-    w20 = params_2 * w20
-    w0 = 2.0 * params_12
-    w20 = w20 / w0
-    w7 = w7 + w20
-    w17 = params_0 / params_2
-    w6 = x_11 - w17
-    w6 = w6 * w6
-    w9 = params_2 * w6
-    w24 = w24 * params_13
-    w9 = w9 / w24
-    w7 = w7 + w9
-    o0 = w7
+    v3 = x_7 - x_0
+    v5 = _np.cos(x_2)
+    v9 = x_8 - x_1
+    v10 = _np.sin(x_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v17 = (v9 * v5) - (v3 * v10)
+    v23 = x_2 - x_9
+    v24 = _np.cos(v23)
+    v32 = params_2 * params_2
+    v33 = params_5 * v32
+    v42 = params_0 * params_0
+    v46 = params_3 * v42
+    v51 = params_3 * (params_1 * params_1)
+    v52 = v51 * v32
+    v59 = 4.0 * v42
+    v62 = (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59)) * (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59))
+    v77 = 2.0 * params_0
+    v81 = (v62 + ((x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)) * (x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)))) + ((x_18 - (((params_1 * params_3) * v32) / v77)) * (x_18 - (((params_1 * params_3) * v32) / v77)))
+    v87 = 0.5 * params_2
+    v91 = params_2 / v77
+    v106 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_9)) + (v81 / (2.0 * params_14))) + ((((((x_12 - v87) * (x_12 - v87)) + ((x_13 - v91) * (x_13 - v91))) + ((x_14 - v87) * (x_14 - v87))) + ((x_15 - v91) * (x_15 - v91))) / (2.0 * params_15))
+    v114 = x_10 * ((params_8 * v12) + (ref_0 * v24))
+    v124 = x_11 * ((ref_1 - (params_10 * (_np.sin(v23)))) + ((params_9 * ref_0) * v17))
+    v126 = x_5 - (v114 + v124)
+    v131 = 0.25 * (params_3 * v32)
+    v135 = (params_7 * v32) / (2.0 * v42)
+    v137 = v33 / v59
+    v139 = v52 / v59
+    v140 = ((((params_6 + (params_4 * v32)) + v131) + v135) + v137) + v139
+    v144 = x_6 - (v114 - v124)
+    v147 = ((v131 - v135) - v137) - v139
+    v166 = ((v106 + (0.5 * (v126 * ((v126 * v140) + (v144 * v147))))) + (0.5 * (v144 * ((v126 * v147) + (v144 * v140))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_12))
+    o0 = (v166 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v77 * params_13)))
     return _stack([o0], x.shape[0])
 
 
@@ -4135,15 +2023,10 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    _x = _vec(x, 19)
-    _ref = _vec(ref, 4)
-    _params = _vec(params, 17)
-    if _x is None or _ref is None or _params is None:
-        if _any_batch(x, ref, params):
-            _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "V2", ("x", "ref", "params", ))
-            return _V2_numpy(x, ref, params).reshape((_n, 1))
-        _x = _as_list(x, 19, "V2", "x")
-        _ref = _as_list(ref, 4, "V2", "ref")
-        _params = _as_list(params, 17, "V2", "params")
-    return _np.array(_V2_scalar(_x, _ref, _params))
+    if type(x) is _nd and x.shape == (19,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (17,):
+        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "V2", ("x", "ref", "params", ))
+        return _V2_numpy(x, ref, params).reshape((_n, 1))
+    return _np.array(_V2_scalar(_as_list(x, 19, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 17, "V2", "params")), float)
 

@@ -109,13 +109,7 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
-def _vec(a, size):
-    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
-    if type(a) is _np.ndarray:
-        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
-    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
-        return a
-    return None
+_nd = _np.ndarray
 
 
 def _stack(cols, n):
@@ -165,52 +159,30 @@ def _batch(args, sizes, fname, names):
 def _S_scalar(q, physical):
     _, _, q_2, _, _ = q
     physical_0, _, physical_2, _, _, _, _, _, _, _ = physical
-    w3 = _m.cos(q_2)
-    w3 = physical_2 * w3
-    w3 = 0.5 * w3
-    o0 = w3
-    o1 = w3
-    w2 = _m.sin(q_2)
-    w2 = physical_2 * w2
-    w0 = 0.5 * w2
-    o2 = w0
-    o3 = w0
-    w0 = 2.0 * physical_0
-    w1 = physical_2 / w0
-    o4 = w1
-    w1 = -w1
-    o5 = w1
+    v5 = 0.5 * (physical_2 * (_m.cos(q_2)))
+    v10 = 0.5 * (physical_2 * (_m.sin(q_2)))
+    v15 = physical_2 / (2.0 * physical_0)
+    o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
-    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
+    return [v5, v5, v10, v10, v15, o5, o6, o7, o8, o9]
 
 
 def _S_numpy(q, physical):
     q_2 = q[:, 2]
     physical_0 = physical[:, 0]
     physical_2 = physical[:, 2]
-    w3 = _np.cos(q_2)
-    w3 = physical_2 * w3
-    w3 = 0.5 * w3
-    o0 = w3
-    o1 = w3
-    w2 = _np.sin(q_2)
-    w2 = physical_2 * w2
-    w0 = 0.5 * w2
-    o2 = w0
-    o3 = w0
-    w0 = 2.0 * physical_0
-    w1 = physical_2 / w0
-    o4 = w1
-    w1 = -w1
-    o5 = w1
+    v5 = 0.5 * (physical_2 * (_np.cos(q_2)))
+    v10 = 0.5 * (physical_2 * (_np.sin(q_2)))
+    v15 = physical_2 / (2.0 * physical_0)
+    o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], q.shape[0])
+    return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
 
 
 def S(q, physical):
@@ -224,48 +196,27 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 10)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "S", ("q", "physical", ))
-            return _S_numpy(q, physical).reshape((_n, 5, 2))
-        _q = _as_list(q, 5, "S", "q")
-        _physical = _as_list(physical, 10, "S", "physical")
-    return _np.array(_S_scalar(_q, _physical)).reshape(5, 2)
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(5, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "S", ("q", "physical", ))
+        return _S_numpy(q, physical).reshape((_n, 5, 2))
+    return _np.array(_S_scalar(_as_list(q, 5, "S", "q"), _as_list(physical, 10, "S", "physical")), float).reshape(5, 2)
 
 
 def _M_bar_scalar(q, physical):
     _, _, _, _, _ = q
     physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, _, _ = physical
-    w2 = physical_2 * physical_2
-    w1 = physical_4 * w2
-    w0 = physical_6 + w1
-    w4 = physical_3 * w2
-    w1 = 0.25 * w4
-    w0 = w0 + w1
-    w4 = physical_7 * w2
-    w5 = physical_0 * physical_0
-    w6 = 2.0 * w5
-    w4 = w4 / w6
-    w0 = w0 + w4
-    w6 = physical_5 * w2
-    w7 = 4.0 * w5
-    w6 = w6 / w7
-    w0 = w0 + w6
-    w5 = physical_1 * physical_1
-    w3 = physical_3 * w5
-    w3 = w3 * w2
-    w3 = w3 / w7
-    w0 = w0 + w3
-    o0 = w0
-    w1 = w1 - w4
-    w1 = w1 - w6
-    w1 = w1 - w3
-    o1 = w1
-    o2 = w1
-    o3 = w0
-    return [o0, o1, o2, o3]
+    v3 = physical_2 * physical_2
+    v9 = 0.25 * (physical_3 * v3)
+    v14 = physical_0 * physical_0
+    v16 = (physical_7 * v3) / (2.0 * v14)
+    v21 = 4.0 * v14
+    v22 = (physical_5 * v3) / v21
+    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
+    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v33 = ((v9 - v16) - v22) - v28
+    return [v29, v33, v33, v29]
 
 
 def _M_bar_numpy(q, physical):
@@ -277,34 +228,16 @@ def _M_bar_numpy(q, physical):
     physical_5 = physical[:, 5]
     physical_6 = physical[:, 6]
     physical_7 = physical[:, 7]
-    w2 = physical_2 * physical_2
-    w1 = physical_4 * w2
-    w0 = physical_6 + w1
-    w4 = physical_3 * w2
-    w1 = 0.25 * w4
-    w0 = w0 + w1
-    w4 = physical_7 * w2
-    w5 = physical_0 * physical_0
-    w6 = 2.0 * w5
-    w4 = w4 / w6
-    w0 = w0 + w4
-    w6 = physical_5 * w2
-    w7 = 4.0 * w5
-    w6 = w6 / w7
-    w0 = w0 + w6
-    w5 = physical_1 * physical_1
-    w3 = physical_3 * w5
-    w3 = w3 * w2
-    w3 = w3 / w7
-    w0 = w0 + w3
-    o0 = w0
-    w1 = w1 - w4
-    w1 = w1 - w6
-    w1 = w1 - w3
-    o1 = w1
-    o2 = w1
-    o3 = w0
-    return _stack([o0, o1, o2, o3], q.shape[0])
+    v3 = physical_2 * physical_2
+    v9 = 0.25 * (physical_3 * v3)
+    v14 = physical_0 * physical_0
+    v16 = (physical_7 * v3) / (2.0 * v14)
+    v21 = 4.0 * v14
+    v22 = (physical_5 * v3) / v21
+    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
+    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v33 = ((v9 - v16) - v22) - v28
+    return _stack([v29, v33, v33, v29], q.shape[0])
 
 
 def M_bar(q, physical):
@@ -318,15 +251,12 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 10)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "M_bar", ("q", "physical", ))
-            return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 5, "M_bar", "q")
-        _physical = _as_list(physical, 10, "M_bar", "physical")
-    return _np.array(_M_bar_scalar(_q, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "M_bar", ("q", "physical", ))
+        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
+    return _np.array(_M_bar_scalar(_as_list(q, 5, "M_bar", "q"), _as_list(physical, 10, "M_bar", "physical")), float).reshape(2, 2)
 
 
 def _V_bar_scalar(q, q_dot, physical):
@@ -334,17 +264,10 @@ def _V_bar_scalar(q, q_dot, physical):
     _, _, q_dot_2, _, _ = q_dot
     physical_0, physical_1, physical_2, physical_3, _, _, _, _, _, _ = physical
     o0 = 0.0
-    w1 = physical_1 * physical_3
-    w1 = w1 * q_dot_2
-    w2 = physical_2 * physical_2
-    w1 = w1 * w2
-    w2 = 2.0 * physical_0
-    w1 = w1 / w2
-    o1 = w1
-    w1 = -w1
-    o2 = w1
+    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    o2 = (-v12)
     o3 = 0.0
-    return [o0, o1, o2, o3]
+    return [o0, v12, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
@@ -354,17 +277,10 @@ def _V_bar_numpy(q, q_dot, physical):
     physical_2 = physical[:, 2]
     physical_3 = physical[:, 3]
     o0 = 0.0
-    w1 = physical_1 * physical_3
-    w1 = w1 * q_dot_2
-    w2 = physical_2 * physical_2
-    w1 = w1 * w2
-    w2 = 2.0 * physical_0
-    w1 = w1 / w2
-    o1 = w1
-    w1 = -w1
-    o2 = w1
+    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    o2 = (-v12)
     o3 = 0.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
+    return _stack([o0, v12, o2, o3], q.shape[0])
 
 
 def V_bar(q, q_dot, physical):
@@ -380,46 +296,23 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 5)
-    _q_dot = _vec(q_dot, 5)
-    _physical = _vec(physical, 10)
-    if _q is None or _q_dot is None or _physical is None:
-        if _any_batch(q, q_dot, physical):
-            _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 10, ), "V_bar", ("q", "q_dot", "physical", ))
-            return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 5, "V_bar", "q")
-        _q_dot = _as_list(q_dot, 5, "V_bar", "q_dot")
-        _physical = _as_list(physical, 10, "V_bar", "physical")
-    return _np.array(_V_bar_scalar(_q, _q_dot, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, q_dot, physical):
+        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 10, ), "V_bar", ("q", "q_dot", "physical", ))
+        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
+    return _np.array(_V_bar_scalar(_as_list(q, 5, "V_bar", "q"), _as_list(q_dot, 5, "V_bar", "q_dot"), _as_list(physical, 10, "V_bar", "physical")), float).reshape(2, 2)
 
 
 def _G_bar_scalar(q, physical):
     _, _, q_2, _, _ = q
     physical_0, physical_1, physical_2, physical_3, physical_4, _, _, _, physical_8, physical_9 = physical
-    w1 = physical_8 * physical_4
-    w1 = w1 * physical_2
-    w4 = _m.cos(q_2)
-    w1 = w1 * w4
-    w5 = _m.sin(physical_9)
-    w1 = w1 * w5
-    w8 = physical_8 * physical_3
-    w8 = w8 * physical_2
-    w8 = w8 * w4
-    w8 = w8 * w5
-    w6 = 0.5 * w8
-    w1 = w1 + w6
-    w6 = physical_1 * physical_8
-    w6 = w6 * physical_3
-    w6 = w6 * physical_2
-    w6 = w6 * w5
-    w3 = _m.sin(q_2)
-    w6 = w6 * w3
-    w3 = 2.0 * physical_0
-    w6 = w6 / w3
-    w3 = w1 - w6
-    o0 = w3
-    w1 = w1 + w6
-    o1 = w1
+    v6 = _m.cos(q_2)
+    v9 = _m.sin(physical_9)
+    v18 = ((((physical_8 * physical_4) * physical_2) * v6) * v9) + (0.5 * ((((physical_8 * physical_3) * physical_2) * v6) * v9))
+    v28 = (((((physical_1 * physical_8) * physical_3) * physical_2) * v9) * (_m.sin(q_2))) / (2.0 * physical_0)
+    o0 = (v18 - v28)
+    o1 = (v18 + v28)
     return [o0, o1]
 
 
@@ -432,30 +325,12 @@ def _G_bar_numpy(q, physical):
     physical_4 = physical[:, 4]
     physical_8 = physical[:, 8]
     physical_9 = physical[:, 9]
-    w1 = physical_8 * physical_4
-    w1 = w1 * physical_2
-    w4 = _np.cos(q_2)
-    w1 = w1 * w4
-    w5 = _np.sin(physical_9)
-    w1 = w1 * w5
-    w8 = physical_8 * physical_3
-    w8 = w8 * physical_2
-    w8 = w8 * w4
-    w8 = w8 * w5
-    w6 = 0.5 * w8
-    w1 = w1 + w6
-    w6 = physical_1 * physical_8
-    w6 = w6 * physical_3
-    w6 = w6 * physical_2
-    w6 = w6 * w5
-    w3 = _np.sin(q_2)
-    w6 = w6 * w3
-    w3 = 2.0 * physical_0
-    w6 = w6 / w3
-    w3 = w1 - w6
-    o0 = w3
-    w1 = w1 + w6
-    o1 = w1
+    v6 = _np.cos(q_2)
+    v9 = _np.sin(physical_9)
+    v18 = ((((physical_8 * physical_4) * physical_2) * v6) * v9) + (0.5 * ((((physical_8 * physical_3) * physical_2) * v6) * v9))
+    v28 = (((((physical_1 * physical_8) * physical_3) * physical_2) * v9) * (_np.sin(q_2))) / (2.0 * physical_0)
+    o0 = (v18 - v28)
+    o1 = (v18 + v28)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -470,15 +345,12 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 10)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "G_bar", ("q", "physical", ))
-            return _G_bar_numpy(q, physical).reshape((_n, 2))
-        _q = _as_list(q, 5, "G_bar", "q")
-        _physical = _as_list(physical, 10, "G_bar", "physical")
-    return _np.array(_G_bar_scalar(_q, _physical))
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "G_bar", ("q", "physical", ))
+        return _G_bar_numpy(q, physical).reshape((_n, 2))
+    return _np.array(_G_bar_scalar(_as_list(q, 5, "G_bar", "q"), _as_list(physical, 10, "G_bar", "physical")), float)
 
 
 def _B_bar_scalar(q, physical):
@@ -510,15 +382,12 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 5)
-    _physical = _vec(physical, 10)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "B_bar", ("q", "physical", ))
-            return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 5, "B_bar", "q")
-        _physical = _as_list(physical, 10, "B_bar", "physical")
-    return _np.array(_B_bar_scalar(_q, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (5, 10, ), "B_bar", ("q", "physical", ))
+        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
+    return _np.array(_B_bar_scalar(_as_list(q, 5, "B_bar", "q"), _as_list(physical, 10, "B_bar", "physical")), float).reshape(2, 2)
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
@@ -527,28 +396,13 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     nu_0, nu_1 = nu
     nu_dot_0, nu_dot_1 = nu_dot
     design_0, design_1 = design
-    o0 = nu_dot_0
-    o1 = nu_dot_1
-    w2 = nu_1 * q_dot_2
-    o2 = w2
-    w4 = _m.sin(design_1)
-    w5 = design_0 * w4
-    w7 = _m.sin(q_2)
-    w5 = w5 * w7
-    o3 = w5
-    w6 = _m.cos(q_2)
-    w2 = design_0 * w6
-    w2 = w2 * w4
-    o4 = w2
-    o5 = nu_dot_1
-    o6 = nu_dot_0
-    w0 = nu_0 * q_dot_2
-    w0 = -w0
-    o7 = w0
-    w5 = -w5
-    o8 = w5
-    o9 = w2
-    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
+    o2 = (nu_1 * q_dot_2)
+    v10 = _m.sin(design_1)
+    v14 = (design_0 * v10) * (_m.sin(q_2))
+    v18 = (design_0 * (_m.cos(q_2))) * v10
+    o7 = (-(nu_0 * q_dot_2))
+    o8 = (-v14)
+    return [nu_dot_0, nu_dot_1, o2, v14, v18, nu_dot_1, nu_dot_0, o7, o8, v18]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
@@ -560,28 +414,13 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     nu_dot_1 = nu_dot[:, 1]
     design_0 = design[:, 0]
     design_1 = design[:, 1]
-    o0 = nu_dot_0
-    o1 = nu_dot_1
-    w2 = nu_1 * q_dot_2
-    o2 = w2
-    w4 = _np.sin(design_1)
-    w5 = design_0 * w4
-    w7 = _np.sin(q_2)
-    w5 = w5 * w7
-    o3 = w5
-    w6 = _np.cos(q_2)
-    w2 = design_0 * w6
-    w2 = w2 * w4
-    o4 = w2
-    o5 = nu_dot_1
-    o6 = nu_dot_0
-    w0 = nu_0 * q_dot_2
-    w0 = -w0
-    o7 = w0
-    w5 = -w5
-    o8 = w5
-    o9 = w2
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], q.shape[0])
+    o2 = (nu_1 * q_dot_2)
+    v10 = _np.sin(design_1)
+    v14 = (design_0 * v10) * (_np.sin(q_2))
+    v18 = (design_0 * (_np.cos(q_2))) * v10
+    o7 = (-(nu_0 * q_dot_2))
+    o8 = (-v14)
+    return _stack([nu_dot_0, nu_dot_1, o2, v14, v18, nu_dot_1, nu_dot_0, o7, o8, v18], q.shape[0])
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -601,69 +440,28 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 5)
     """
-    _q = _vec(q, 5)
-    _q_dot = _vec(q_dot, 5)
-    _nu = _vec(nu, 2)
-    _nu_dot = _vec(nu_dot, 2)
-    _design = _vec(design, 2)
-    if _q is None or _q_dot is None or _nu is None or _nu_dot is None or _design is None:
-        if _any_batch(q, q_dot, nu, nu_dot, design):
-            _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 2, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-            return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 5))
-        _q = _as_list(q, 5, "regressor", "q")
-        _q_dot = _as_list(q_dot, 5, "regressor", "q_dot")
-        _nu = _as_list(nu, 2, "regressor", "nu")
-        _nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
-        _design = _as_list(design, 2, "regressor", "design")
-    return _np.array(_regressor_scalar(_q, _q_dot, _nu, _nu_dot, _design)).reshape(2, 5)
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (2,):
+        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 5)
+    if _any_batch(q, q_dot, nu, nu_dot, design):
+        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 2, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
+        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 5))
+    return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 2, "regressor", "design")), float).reshape(2, 5)
 
 
 def _p_true_scalar(physical):
     physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, _, _ = physical
-    w2 = physical_2 * physical_2
-    w3 = physical_5 * w2
-    w5 = 2.0 * physical_7
-    w5 = w5 * w2
-    w3 = w3 + w5
-    w6 = 4.0 * physical_6
-    w8 = physical_0 * physical_0
-    w6 = w6 * w8
-    w3 = w3 + w6
-    w9 = physical_3 * w8
-    w10 = w9 * w2
-    w3 = w3 + w10
-    w11 = physical_1 * physical_1
-    w11 = physical_3 * w11
-    w12 = w11 * w2
-    w3 = w3 + w12
-    w13 = 4.0 * physical_4
-    w13 = w13 * w8
-    w13 = w13 * w2
-    w3 = w3 + w13
-    w5 = 4.0 * w8
-    w3 = w3 / w5
-    o0 = w3
-    w3 = (-2.0) * physical_7
-    w3 = w3 - physical_5
-    w3 = w3 + w9
-    w3 = w3 - w11
-    w3 = w2 * w3
-    w3 = w3 / w5
-    o1 = w3
-    w10 = physical_1 * physical_3
-    w2 = w10 * w2
-    w7 = 2.0 * physical_0
-    w2 = w2 / w7
-    o2 = w2
-    w10 = w10 * physical_2
-    w10 = w10 / w7
-    w10 = -w10
-    o3 = w10
-    w12 = 2.0 * physical_4
-    w6 = physical_3 + w12
-    w1 = physical_2 * w6
-    w10 = 0.5 * w1
-    o4 = w10
+    v2 = physical_2 * physical_2
+    v12 = physical_0 * physical_0
+    v16 = physical_3 * v12
+    v21 = physical_3 * (physical_1 * physical_1)
+    v29 = 4.0 * v12
+    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
+    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
+    v40 = physical_1 * physical_3
+    v42 = 2.0 * physical_0
+    o2 = ((v40 * v2) / v42)
+    o3 = (-((v40 * physical_2) / v42))
+    o4 = (0.5 * (physical_2 * (physical_3 + (2.0 * physical_4))))
     return [o0, o1, o2, o3, o4]
 
 
@@ -676,50 +474,18 @@ def _p_true_numpy(physical):
     physical_5 = physical[:, 5]
     physical_6 = physical[:, 6]
     physical_7 = physical[:, 7]
-    w2 = physical_2 * physical_2
-    w3 = physical_5 * w2
-    w5 = 2.0 * physical_7
-    w5 = w5 * w2
-    w3 = w3 + w5
-    w6 = 4.0 * physical_6
-    w8 = physical_0 * physical_0
-    w6 = w6 * w8
-    w3 = w3 + w6
-    w9 = physical_3 * w8
-    w10 = w9 * w2
-    w3 = w3 + w10
-    w11 = physical_1 * physical_1
-    w11 = physical_3 * w11
-    w12 = w11 * w2
-    w3 = w3 + w12
-    w13 = 4.0 * physical_4
-    w13 = w13 * w8
-    w13 = w13 * w2
-    w3 = w3 + w13
-    w5 = 4.0 * w8
-    w3 = w3 / w5
-    o0 = w3
-    w3 = (-2.0) * physical_7
-    w3 = w3 - physical_5
-    w3 = w3 + w9
-    w3 = w3 - w11
-    w3 = w2 * w3
-    w3 = w3 / w5
-    o1 = w3
-    w10 = physical_1 * physical_3
-    w2 = w10 * w2
-    w7 = 2.0 * physical_0
-    w2 = w2 / w7
-    o2 = w2
-    w10 = w10 * physical_2
-    w10 = w10 / w7
-    w10 = -w10
-    o3 = w10
-    w12 = 2.0 * physical_4
-    w6 = physical_3 + w12
-    w1 = physical_2 * w6
-    w10 = 0.5 * w1
-    o4 = w10
+    v2 = physical_2 * physical_2
+    v12 = physical_0 * physical_0
+    v16 = physical_3 * v12
+    v21 = physical_3 * (physical_1 * physical_1)
+    v29 = 4.0 * v12
+    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
+    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
+    v40 = physical_1 * physical_3
+    v42 = 2.0 * physical_0
+    o2 = ((v40 * v2) / v42)
+    o3 = (-((v40 * physical_2) / v42))
+    o4 = (0.5 * (physical_2 * (physical_3 + (2.0 * physical_4))))
     return _stack([o0, o1, o2, o3, o4], physical.shape[0])
 
 
@@ -732,38 +498,27 @@ def p_true(physical):
 
     Returns: array of shape (5,), [p1, p2, p3, p4, p5]
     """
-    _physical = _vec(physical, 10)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (10, ), "p_true", ("physical", ))
-            return _p_true_numpy(physical).reshape((_n, 5))
-        _physical = _as_list(physical, 10, "p_true", "physical")
-    return _np.array(_p_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_p_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (10, ), "p_true", ("physical", ))
+        return _p_true_numpy(physical).reshape((_n, 5))
+    return _np.array(_p_true_scalar(_as_list(physical, 10, "p_true", "physical")), float)
 
 
 def _theta_true_scalar(physical):
     physical_0, _, physical_2, _, _, _, _, _, _, _ = physical
-    w0 = 0.5 * physical_2
-    o0 = w0
-    w2 = 2.0 * physical_0
-    w1 = physical_2 / w2
-    o1 = w1
-    o2 = w0
-    o3 = w1
-    return [o0, o1, o2, o3]
+    v2 = 0.5 * physical_2
+    v6 = physical_2 / (2.0 * physical_0)
+    return [v2, v6, v2, v6]
 
 
 def _theta_true_numpy(physical):
     physical_0 = physical[:, 0]
     physical_2 = physical[:, 2]
-    w0 = 0.5 * physical_2
-    o0 = w0
-    w2 = 2.0 * physical_0
-    w1 = physical_2 / w2
-    o1 = w1
-    o2 = w0
-    o3 = w1
-    return _stack([o0, o1, o2, o3], physical.shape[0])
+    v2 = 0.5 * physical_2
+    v6 = physical_2 / (2.0 * physical_0)
+    return _stack([v2, v6, v2, v6], physical.shape[0])
 
 
 def theta_true(physical):
@@ -775,114 +530,46 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    _physical = _vec(physical, 10)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (10, ), "theta_true", ("physical", ))
-            return _theta_true_numpy(physical).reshape((_n, 4))
-        _physical = _as_list(physical, 10, "theta_true", "physical")
-    return _np.array(_theta_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_theta_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (10, ), "theta_true", ("physical", ))
+        return _theta_true_numpy(physical).reshape((_n, 4))
+    return _np.array(_theta_true_scalar(_as_list(physical, 10, "theta_true", "physical")), float)
 
 
 def _plant_rhs_scalar(state, tau, physical):
     _, _, state_2, _, _, state_5, state_6 = state
     tau_0, tau_1 = tau
     physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8, physical_9 = physical
-    w3 = state_5 * physical_2
-    w5 = _m.cos(state_2)
-    w6 = w3 * w5
-    w6 = 0.5 * w6
-    w8 = state_6 * physical_2
-    w9 = w8 * w5
-    w9 = 0.5 * w9
-    w6 = w6 + w9
-    o0 = w6
-    w4 = _m.sin(state_2)
-    w6 = w3 * w4
-    w6 = 0.5 * w6
-    w9 = w8 * w4
-    w9 = 0.5 * w9
-    w6 = w6 + w9
-    o1 = w6
-    w9 = 2.0 * physical_0
-    w3 = w3 / w9
-    w8 = w8 / w9
-    w3 = w3 - w8
-    o2 = w3
-    o3 = state_5
-    o4 = state_6
-    w12 = physical_8 * physical_4
-    w12 = w12 * physical_2
-    w12 = w12 * w5
-    w13 = _m.sin(physical_9)
-    w12 = w12 * w13
-    w8 = tau_0 - w12
-    w15 = physical_8 * physical_3
-    w15 = w15 * physical_2
-    w15 = w15 * w5
-    w15 = w15 * w13
-    w0 = 0.5 * w15
-    w8 = w8 - w0
-    w5 = physical_1 * physical_3
-    w7 = w5 * state_6
-    w7 = w7 * w3
-    w16 = physical_2 * physical_2
-    w7 = w7 * w16
-    w7 = w7 / w9
-    w8 = w8 - w7
-    w10 = physical_1 * physical_8
-    w10 = w10 * physical_3
-    w10 = w10 * physical_2
-    w10 = w10 * w13
-    w10 = w10 * w4
-    w10 = w10 / w9
-    w8 = w8 + w10
-    w11 = physical_4 * w16
-    w4 = physical_6 + w11
-    w13 = physical_3 * w16
-    w11 = 0.25 * w13
-    w4 = w4 + w11
-    w13 = physical_7 * w16
-    w6 = physical_0 * physical_0
-    w2 = 2.0 * w6
-    w13 = w13 / w2
-    w4 = w4 + w13
-    w2 = physical_5 * w16
-    w7 = 4.0 * w6
-    w2 = w2 / w7
-    w4 = w4 + w2
-    w15 = physical_1 * physical_1
-    w14 = physical_3 * w15
-    w14 = w14 * w16
-    w14 = w14 / w7
-    w4 = w4 + w14
-    w7 = _m.sqrt(w4)
-    w8 = w8 / w7
-    w11 = w11 - w13
-    w11 = w11 - w2
-    w11 = w11 - w14
-    w11 = w11 / w7
-    w14 = tau_1 - w12
-    w14 = w14 - w0
-    w5 = w5 * state_5
-    w5 = w5 * w3
-    w5 = w5 * w16
-    w5 = w5 / w9
-    w14 = w14 + w5
-    w14 = w14 - w10
-    w10 = w11 * w8
-    w14 = w14 - w10
-    w10 = w11 * w11
-    w4 = w4 - w10
-    w4 = _m.sqrt(w4)
-    w14 = w14 / w4
-    w14 = w14 / w4
-    w11 = w11 * w14
-    w8 = w8 - w11
-    w8 = w8 / w7
-    o5 = w8
-    o6 = w14
-    return [o0, o1, o2, o3, o4, o5, o6]
+    v3 = state_5 * physical_2
+    v5 = _m.cos(state_2)
+    v9 = state_6 * physical_2
+    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+    v14 = _m.sin(state_2)
+    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+    v22 = 2.0 * physical_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v36 = _m.sin(physical_9)
+    v37 = (((physical_8 * physical_4) * physical_2) * v5) * v36
+    v44 = 0.5 * ((((physical_8 * physical_3) * physical_2) * v5) * v36)
+    v47 = physical_1 * physical_3
+    v50 = physical_2 * physical_2
+    v59 = (((((physical_1 * physical_8) * physical_3) * physical_2) * v36) * v14) / v22
+    v66 = 0.25 * (physical_3 * v50)
+    v70 = physical_0 * physical_0
+    v72 = (physical_7 * v50) / (2.0 * v70)
+    v77 = 4.0 * v70
+    v78 = (physical_5 * v50) / v77
+    v83 = ((physical_3 * (physical_1 * physical_1)) * v50) / v77
+    v84 = ((((physical_6 + (physical_4 * v50)) + v66) + v72) + v78) + v83
+    v85 = _m.sqrt(v84)
+    v86 = ((((tau_0 - v37) - v44) - ((((v47 * state_6) * v25) * v50) / v22)) + v59) / v85
+    v90 = (((v66 - v72) - v78) - v83) / v85
+    v104 = _m.sqrt((v84 - (v90 * v90)))
+    v106 = ((((((tau_1 - v37) - v44) + ((((v47 * state_5) * v25) * v50) / v22)) - v59) - (v90 * v86)) / v104) / v104
+    o5 = ((v86 - (v90 * v106)) / v85)
+    return [o0, o1, v25, state_5, state_6, o5, v106]
 
 
 def _plant_rhs_numpy(state, tau, physical):
@@ -901,101 +588,34 @@ def _plant_rhs_numpy(state, tau, physical):
     physical_7 = physical[:, 7]
     physical_8 = physical[:, 8]
     physical_9 = physical[:, 9]
-    w3 = state_5 * physical_2
-    w5 = _np.cos(state_2)
-    w6 = w3 * w5
-    w6 = 0.5 * w6
-    w8 = state_6 * physical_2
-    w9 = w8 * w5
-    w9 = 0.5 * w9
-    w6 = w6 + w9
-    o0 = w6
-    w4 = _np.sin(state_2)
-    w6 = w3 * w4
-    w6 = 0.5 * w6
-    w9 = w8 * w4
-    w9 = 0.5 * w9
-    w6 = w6 + w9
-    o1 = w6
-    w9 = 2.0 * physical_0
-    w3 = w3 / w9
-    w8 = w8 / w9
-    w3 = w3 - w8
-    o2 = w3
-    o3 = state_5
-    o4 = state_6
-    w12 = physical_8 * physical_4
-    w12 = w12 * physical_2
-    w12 = w12 * w5
-    w13 = _np.sin(physical_9)
-    w12 = w12 * w13
-    w8 = tau_0 - w12
-    w15 = physical_8 * physical_3
-    w15 = w15 * physical_2
-    w15 = w15 * w5
-    w15 = w15 * w13
-    w0 = 0.5 * w15
-    w8 = w8 - w0
-    w5 = physical_1 * physical_3
-    w7 = w5 * state_6
-    w7 = w7 * w3
-    w16 = physical_2 * physical_2
-    w7 = w7 * w16
-    w7 = w7 / w9
-    w8 = w8 - w7
-    w10 = physical_1 * physical_8
-    w10 = w10 * physical_3
-    w10 = w10 * physical_2
-    w10 = w10 * w13
-    w10 = w10 * w4
-    w10 = w10 / w9
-    w8 = w8 + w10
-    w11 = physical_4 * w16
-    w4 = physical_6 + w11
-    w13 = physical_3 * w16
-    w11 = 0.25 * w13
-    w4 = w4 + w11
-    w13 = physical_7 * w16
-    w6 = physical_0 * physical_0
-    w2 = 2.0 * w6
-    w13 = w13 / w2
-    w4 = w4 + w13
-    w2 = physical_5 * w16
-    w7 = 4.0 * w6
-    w2 = w2 / w7
-    w4 = w4 + w2
-    w15 = physical_1 * physical_1
-    w14 = physical_3 * w15
-    w14 = w14 * w16
-    w14 = w14 / w7
-    w4 = w4 + w14
-    w7 = _np.sqrt(w4)
-    w8 = w8 / w7
-    w11 = w11 - w13
-    w11 = w11 - w2
-    w11 = w11 - w14
-    w11 = w11 / w7
-    w14 = tau_1 - w12
-    w14 = w14 - w0
-    w5 = w5 * state_5
-    w5 = w5 * w3
-    w5 = w5 * w16
-    w5 = w5 / w9
-    w14 = w14 + w5
-    w14 = w14 - w10
-    w10 = w11 * w8
-    w14 = w14 - w10
-    w10 = w11 * w11
-    w4 = w4 - w10
-    w4 = _np.sqrt(w4)
-    w14 = w14 / w4
-    w14 = w14 / w4
-    w11 = w11 * w14
-    w8 = w8 - w11
-    w8 = w8 / w7
-    o5 = w8
-    o6 = w14
-    return _stack([o0, o1, o2, o3, o4, o5, o6], state.shape[0])
+    v3 = state_5 * physical_2
+    v5 = _np.cos(state_2)
+    v9 = state_6 * physical_2
+    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+    v14 = _np.sin(state_2)
+    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+    v22 = 2.0 * physical_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v36 = _np.sin(physical_9)
+    v37 = (((physical_8 * physical_4) * physical_2) * v5) * v36
+    v44 = 0.5 * ((((physical_8 * physical_3) * physical_2) * v5) * v36)
+    v47 = physical_1 * physical_3
+    v50 = physical_2 * physical_2
+    v59 = (((((physical_1 * physical_8) * physical_3) * physical_2) * v36) * v14) / v22
+    v66 = 0.25 * (physical_3 * v50)
+    v70 = physical_0 * physical_0
+    v72 = (physical_7 * v50) / (2.0 * v70)
+    v77 = 4.0 * v70
+    v78 = (physical_5 * v50) / v77
+    v83 = ((physical_3 * (physical_1 * physical_1)) * v50) / v77
+    v84 = ((((physical_6 + (physical_4 * v50)) + v66) + v72) + v78) + v83
+    v85 = _np.sqrt(v84)
+    v86 = ((((tau_0 - v37) - v44) - ((((v47 * state_6) * v25) * v50) / v22)) + v59) / v85
+    v90 = (((v66 - v72) - v78) - v83) / v85
+    v104 = _np.sqrt((v84 - (v90 * v90)))
+    v106 = ((((((tau_1 - v37) - v44) + ((((v47 * state_5) * v25) * v50) / v22)) - v59) - (v90 * v86)) / v104) / v104
+    o5 = ((v86 - (v90 * v106)) / v85)
+    return _stack([o0, o1, v25, state_5, state_6, o5, v106], state.shape[0])
 
 
 def plant_rhs(state, tau, physical):
@@ -1011,15 +631,10 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    _state = _vec(state, 7)
-    _tau = _vec(tau, 2)
-    _physical = _vec(physical, 10)
-    if _state is None or _tau is None or _physical is None:
-        if _any_batch(state, tau, physical):
-            _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 10, ), "plant_rhs", ("state", "tau", "physical", ))
-            return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
-        _state = _as_list(state, 7, "plant_rhs", "state")
-        _tau = _as_list(tau, 2, "plant_rhs", "tau")
-        _physical = _as_list(physical, 10, "plant_rhs", "physical")
-    return _np.array(_plant_rhs_scalar(_state, _tau, _physical))
+    if type(state) is _nd and state.shape == (7,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
+    if _any_batch(state, tau, physical):
+        _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 10, ), "plant_rhs", ("state", "tau", "physical", ))
+        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
+    return _np.array(_plant_rhs_scalar(_as_list(state, 7, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 10, "plant_rhs", "physical")), float)
 

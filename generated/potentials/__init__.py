@@ -87,13 +87,7 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
-def _vec(a, size):
-    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
-    if type(a) is _np.ndarray:
-        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
-    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
-        return a
-    return None
+_nd = _np.ndarray
 
 
 def _stack(cols, n):
@@ -143,14 +137,7 @@ def _batch(args, sizes, fname, names):
 def _rho_circle_scalar(q, circle):
     q_0, q_1 = q
     circle_0, circle_1, circle_2 = circle
-    w0 = q_0 - circle_0
-    w0 = w0 * w0
-    w1 = q_1 - circle_1
-    w1 = w1 * w1
-    w0 = w0 + w1
-    w0 = _m.sqrt(w0)
-    w0 = w0 - circle_2
-    o0 = w0
+    o0 = ((_m.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2)
     return [o0]
 
 
@@ -160,14 +147,7 @@ def _rho_circle_numpy(q, circle):
     circle_0 = circle[:, 0]
     circle_1 = circle[:, 1]
     circle_2 = circle[:, 2]
-    w0 = q_0 - circle_0
-    w0 = w0 * w0
-    w1 = q_1 - circle_1
-    w1 = w1 * w1
-    w0 = w0 + w1
-    w0 = _np.sqrt(w0)
-    w0 = w0 - circle_2
-    o0 = w0
+    o0 = ((_np.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2)
     return _stack([o0], q.shape[0])
 
 
@@ -182,51 +162,27 @@ def rho_circle(q, circle):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _circle = _vec(circle, 3)
-    if _q is None or _circle is None:
-        if _any_batch(q, circle):
-            _n, (q, circle,) = _batch((q, circle,), (2, 3, ), "rho_circle", ("q", "circle", ))
-            return _rho_circle_numpy(q, circle).reshape((_n, 1))
-        _q = _as_list(q, 2, "rho_circle", "q")
-        _circle = _as_list(circle, 3, "rho_circle", "circle")
-    return _np.array(_rho_circle_scalar(_q, _circle))
+    if type(q) is _nd and q.shape == (2,) and type(circle) is _nd and circle.shape == (3,):
+        return _np.array(_rho_circle_scalar(q.tolist(), circle.tolist()), float)
+    if _any_batch(q, circle):
+        _n, (q, circle,) = _batch((q, circle,), (2, 3, ), "rho_circle", ("q", "circle", ))
+        return _rho_circle_numpy(q, circle).reshape((_n, 1))
+    return _np.array(_rho_circle_scalar(_as_list(q, 2, "rho_circle", "q"), _as_list(circle, 3, "rho_circle", "circle")), float)
 
 
 def _rho_wall_scalar(q, wall):
     q_0, q_1 = q
     wall_0, wall_1, wall_2, wall_3 = wall
-    w0 = q_0 - wall_0
-    w2 = wall_2 - wall_0
-    w1 = w2 * w0
-    w3 = wall_3 - wall_1
-    w5 = q_1 - wall_1
-    w4 = w3 * w5
-    w1 = w1 + w4
-    w4 = w2 * w2
-    w6 = w3 * w3
-    w4 = w4 + w6
-    w1 = w1 / w4
-    w4 = float(w1 < 0.0)
-    w4 = float(not w4)
-    w7 = float(1.0 < w1)
-    w6 = (1.0 if w7 else 0.0)
-    w7 = float(not w7)
-    w7 = (w1 if w7 else 0.0)
-    w6 = w6 + w7
-    w2 = w2 * w6
-    w2 = -w2
-    w2 = (w2 if w4 else 0.0)
-    w0 = w0 + w2
-    w0 = w0 * w0
-    w3 = w3 * w6
-    w3 = -w3
-    w4 = (w3 if w4 else 0.0)
-    w5 = w5 + w4
-    w5 = w5 * w5
-    w0 = w0 + w5
-    w0 = _m.sqrt(w0)
-    o0 = w0
+    v2 = q_0 - wall_0
+    v4 = wall_2 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
+    v19 = float(not (float(v16 < 0.0)))
+    v21 = float(1.0 < v16)
+    v25 = ((1.0 if v21 else 0.0)) + ((v16 if (float(not v21)) else 0.0))
+    v36 = ((v2 + (((-(v4 * v25)) if v19 else 0.0))) * (v2 + (((-(v4 * v25)) if v19 else 0.0)))) + ((v10 + (((-(v8 * v25)) if v19 else 0.0))) * (v10 + (((-(v8 * v25)) if v19 else 0.0))))
+    o0 = (_m.sqrt(v36))
     return [o0]
 
 
@@ -237,37 +193,16 @@ def _rho_wall_numpy(q, wall):
     wall_1 = wall[:, 1]
     wall_2 = wall[:, 2]
     wall_3 = wall[:, 3]
-    w0 = q_0 - wall_0
-    w2 = wall_2 - wall_0
-    w1 = w2 * w0
-    w3 = wall_3 - wall_1
-    w5 = q_1 - wall_1
-    w4 = w3 * w5
-    w1 = w1 + w4
-    w4 = w2 * w2
-    w6 = w3 * w3
-    w4 = w4 + w6
-    w1 = w1 / w4
-    w4 = _np.less(w1, 0.0).astype(float)
-    w4 = _np.logical_not(w4).astype(float)
-    w7 = _np.less(1.0, w1).astype(float)
-    w6 = _np.where(w7 != 0, 1.0, 0.0)
-    w7 = _np.logical_not(w7).astype(float)
-    w7 = _np.where(w7 != 0, w1, 0.0)
-    w6 = w6 + w7
-    w2 = w2 * w6
-    w2 = -w2
-    w2 = _np.where(w4 != 0, w2, 0.0)
-    w0 = w0 + w2
-    w0 = w0 * w0
-    w3 = w3 * w6
-    w3 = -w3
-    w4 = _np.where(w4 != 0, w3, 0.0)
-    w5 = w5 + w4
-    w5 = w5 * w5
-    w0 = w0 + w5
-    w0 = _np.sqrt(w0)
-    o0 = w0
+    v2 = q_0 - wall_0
+    v4 = wall_2 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
+    v19 = _np.logical_not((_np.less(v16, 0.0).astype(float))).astype(float)
+    v21 = _np.less(1.0, v16).astype(float)
+    v25 = (_np.where(v21 != 0, 1.0, 0.0)) + (_np.where((_np.logical_not(v21).astype(float)) != 0, v16, 0.0))
+    v36 = ((v2 + (_np.where(v19 != 0, (-(v4 * v25)), 0.0))) * (v2 + (_np.where(v19 != 0, (-(v4 * v25)), 0.0)))) + ((v10 + (_np.where(v19 != 0, (-(v8 * v25)), 0.0))) * (v10 + (_np.where(v19 != 0, (-(v8 * v25)), 0.0))))
+    o0 = (_np.sqrt(v36))
     return _stack([o0], q.shape[0])
 
 
@@ -282,30 +217,19 @@ def rho_wall(q, wall):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _wall = _vec(wall, 4)
-    if _q is None or _wall is None:
-        if _any_batch(q, wall):
-            _n, (q, wall,) = _batch((q, wall,), (2, 4, ), "rho_wall", ("q", "wall", ))
-            return _rho_wall_numpy(q, wall).reshape((_n, 1))
-        _q = _as_list(q, 2, "rho_wall", "q")
-        _wall = _as_list(wall, 4, "rho_wall", "wall")
-    return _np.array(_rho_wall_scalar(_q, _wall))
+    if type(q) is _nd and q.shape == (2,) and type(wall) is _nd and wall.shape == (4,):
+        return _np.array(_rho_wall_scalar(q.tolist(), wall.tolist()), float)
+    if _any_batch(q, wall):
+        _n, (q, wall,) = _batch((q, wall,), (2, 4, ), "rho_wall", ("q", "wall", ))
+        return _rho_wall_numpy(q, wall).reshape((_n, 1))
+    return _np.array(_rho_wall_scalar(_as_list(q, 2, "rho_wall", "q"), _as_list(wall, 4, "rho_wall", "wall")), float)
 
 
 def _U_att1_scalar(q, goal, att):
     q_0, q_1 = q
     goal_0, goal_1 = goal
     att_0, = att
-    w2 = q_0 - goal_0
-    w2 = w2 * w2
-    w3 = q_1 - goal_1
-    w3 = w3 * w3
-    w2 = w2 + w3
-    w2 = _m.sqrt(w2)
-    w1 = att_0 * w2
-    w0 = 0.5 * w1
-    o0 = w0
+    o0 = (0.5 * (att_0 * (_m.sqrt((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))))
     return [o0]
 
 
@@ -315,15 +239,7 @@ def _U_att1_numpy(q, goal, att):
     goal_0 = goal[:, 0]
     goal_1 = goal[:, 1]
     att_0 = att[:, 0]
-    w2 = q_0 - goal_0
-    w2 = w2 * w2
-    w3 = q_1 - goal_1
-    w3 = w3 * w3
-    w2 = w2 + w3
-    w2 = _np.sqrt(w2)
-    w1 = att_0 * w2
-    w0 = 0.5 * w1
-    o0 = w0
+    o0 = (0.5 * (att_0 * (_np.sqrt((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))))
     return _stack([o0], q.shape[0])
 
 
@@ -340,38 +256,23 @@ def U_att1(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _att = _vec(att, 1)
-    if _q is None or _goal is None or _att is None:
-        if _any_batch(q, goal, att):
-            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att1", ("q", "goal", "att", ))
-            return _U_att1_numpy(q, goal, att).reshape((_n, 1))
-        _q = _as_list(q, 2, "U_att1", "q")
-        _goal = _as_list(goal, 2, "U_att1", "goal")
-        _att = _as_list(att, 1, "U_att1", "att")
-    return _np.array(_U_att1_scalar(_q, _goal, _att))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
+        return _np.array(_U_att1_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
+    if _any_batch(q, goal, att):
+        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att1", ("q", "goal", "att", ))
+        return _U_att1_numpy(q, goal, att).reshape((_n, 1))
+    return _np.array(_U_att1_scalar(_as_list(q, 2, "U_att1", "q"), _as_list(goal, 2, "U_att1", "goal"), _as_list(att, 1, "U_att1", "att")), float)
 
 
 def _F_att1_scalar(q, goal, att):
     q_0, q_1 = q
     goal_0, goal_1 = goal
     att_0, = att
-    w1 = q_0 - goal_0
-    w2 = att_0 * w1
-    w1 = w1 * w1
-    w3 = q_1 - goal_1
-    w4 = w3 * w3
-    w1 = w1 + w4
-    w1 = _m.sqrt(w1)
-    w1 = 2.0 * w1
-    w2 = w2 / w1
-    w2 = -w2
-    o0 = w2
-    w0 = att_0 * w3
-    w0 = w0 / w1
-    w0 = -w0
-    o1 = w0
+    v3 = q_0 - goal_0
+    v8 = q_1 - goal_1
+    v12 = 2.0 * (_m.sqrt(((v3 * v3) + (v8 * v8))))
+    o0 = (-((att_0 * v3) / v12))
+    o1 = (-((att_0 * v8) / v12))
     return [o0, o1]
 
 
@@ -381,21 +282,11 @@ def _F_att1_numpy(q, goal, att):
     goal_0 = goal[:, 0]
     goal_1 = goal[:, 1]
     att_0 = att[:, 0]
-    w1 = q_0 - goal_0
-    w2 = att_0 * w1
-    w1 = w1 * w1
-    w3 = q_1 - goal_1
-    w4 = w3 * w3
-    w1 = w1 + w4
-    w1 = _np.sqrt(w1)
-    w1 = 2.0 * w1
-    w2 = w2 / w1
-    w2 = -w2
-    o0 = w2
-    w0 = att_0 * w3
-    w0 = w0 / w1
-    w0 = -w0
-    o1 = w0
+    v3 = q_0 - goal_0
+    v8 = q_1 - goal_1
+    v12 = 2.0 * (_np.sqrt(((v3 * v3) + (v8 * v8))))
+    o0 = (-((att_0 * v3) / v12))
+    o1 = (-((att_0 * v8) / v12))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -412,31 +303,19 @@ def F_att1(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _att = _vec(att, 1)
-    if _q is None or _goal is None or _att is None:
-        if _any_batch(q, goal, att):
-            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att1", ("q", "goal", "att", ))
-            return _F_att1_numpy(q, goal, att).reshape((_n, 2))
-        _q = _as_list(q, 2, "F_att1", "q")
-        _goal = _as_list(goal, 2, "F_att1", "goal")
-        _att = _as_list(att, 1, "F_att1", "att")
-    return _np.array(_F_att1_scalar(_q, _goal, _att))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
+        return _np.array(_F_att1_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
+    if _any_batch(q, goal, att):
+        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att1", ("q", "goal", "att", ))
+        return _F_att1_numpy(q, goal, att).reshape((_n, 2))
+    return _np.array(_F_att1_scalar(_as_list(q, 2, "F_att1", "q"), _as_list(goal, 2, "F_att1", "goal"), _as_list(att, 1, "F_att1", "att")), float)
 
 
 def _U_att2_scalar(q, goal, att):
     q_0, q_1 = q
     goal_0, goal_1 = goal
     att_0, = att
-    w2 = q_0 - goal_0
-    w2 = w2 * w2
-    w3 = q_1 - goal_1
-    w3 = w3 * w3
-    w2 = w2 + w3
-    w1 = att_0 * w2
-    w0 = 0.5 * w1
-    o0 = w0
+    o0 = (0.5 * (att_0 * (((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))
     return [o0]
 
 
@@ -446,14 +325,7 @@ def _U_att2_numpy(q, goal, att):
     goal_0 = goal[:, 0]
     goal_1 = goal[:, 1]
     att_0 = att[:, 0]
-    w2 = q_0 - goal_0
-    w2 = w2 * w2
-    w3 = q_1 - goal_1
-    w3 = w3 * w3
-    w2 = w2 + w3
-    w1 = att_0 * w2
-    w0 = 0.5 * w1
-    o0 = w0
+    o0 = (0.5 * (att_0 * (((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))
     return _stack([o0], q.shape[0])
 
 
@@ -470,37 +342,20 @@ def U_att2(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _att = _vec(att, 1)
-    if _q is None or _goal is None or _att is None:
-        if _any_batch(q, goal, att):
-            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att2", ("q", "goal", "att", ))
-            return _U_att2_numpy(q, goal, att).reshape((_n, 1))
-        _q = _as_list(q, 2, "U_att2", "q")
-        _goal = _as_list(goal, 2, "U_att2", "goal")
-        _att = _as_list(att, 1, "U_att2", "att")
-    return _np.array(_U_att2_scalar(_q, _goal, _att))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
+        return _np.array(_U_att2_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
+    if _any_batch(q, goal, att):
+        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att2", ("q", "goal", "att", ))
+        return _U_att2_numpy(q, goal, att).reshape((_n, 1))
+    return _np.array(_U_att2_scalar(_as_list(q, 2, "U_att2", "q"), _as_list(goal, 2, "U_att2", "goal"), _as_list(att, 1, "U_att2", "att")), float)
 
 
 def _F_att2_scalar(q, goal, att):
     q_0, q_1 = q
     goal_0, goal_1 = goal
     att_0, = att
-    w3 = (-2.0) * goal_0
-    w4 = 2.0 * q_0
-    w3 = w3 + w4
-    w3 = att_0 * w3
-    w3 = 0.5 * w3
-    w3 = -w3
-    o0 = w3
-    w2 = (-2.0) * goal_1
-    w3 = 2.0 * q_1
-    w2 = w2 + w3
-    w1 = att_0 * w2
-    w0 = 0.5 * w1
-    w0 = -w0
-    o1 = w0
+    o0 = (-(0.5 * (att_0 * (((-2.0) * goal_0) + (2.0 * q_0)))))
+    o1 = (-(0.5 * (att_0 * (((-2.0) * goal_1) + (2.0 * q_1)))))
     return [o0, o1]
 
 
@@ -510,20 +365,8 @@ def _F_att2_numpy(q, goal, att):
     goal_0 = goal[:, 0]
     goal_1 = goal[:, 1]
     att_0 = att[:, 0]
-    w3 = (-2.0) * goal_0
-    w4 = 2.0 * q_0
-    w3 = w3 + w4
-    w3 = att_0 * w3
-    w3 = 0.5 * w3
-    w3 = -w3
-    o0 = w3
-    w2 = (-2.0) * goal_1
-    w3 = 2.0 * q_1
-    w2 = w2 + w3
-    w1 = att_0 * w2
-    w0 = 0.5 * w1
-    w0 = -w0
-    o1 = w0
+    o0 = (-(0.5 * (att_0 * (((-2.0) * goal_0) + (2.0 * q_0)))))
+    o1 = (-(0.5 * (att_0 * (((-2.0) * goal_1) + (2.0 * q_1)))))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -540,39 +383,20 @@ def F_att2(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _att = _vec(att, 1)
-    if _q is None or _goal is None or _att is None:
-        if _any_batch(q, goal, att):
-            _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att2", ("q", "goal", "att", ))
-            return _F_att2_numpy(q, goal, att).reshape((_n, 2))
-        _q = _as_list(q, 2, "F_att2", "q")
-        _goal = _as_list(goal, 2, "F_att2", "goal")
-        _att = _as_list(att, 1, "F_att2", "att")
-    return _np.array(_F_att2_scalar(_q, _goal, _att))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
+        return _np.array(_F_att2_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
+    if _any_batch(q, goal, att):
+        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att2", ("q", "goal", "att", ))
+        return _F_att2_numpy(q, goal, att).reshape((_n, 2))
+    return _np.array(_F_att2_scalar(_as_list(q, 2, "F_att2", "q"), _as_list(goal, 2, "F_att2", "goal"), _as_list(att, 1, "F_att2", "att")), float)
 
 
 def _U_rep_circle_scalar(q, circle, rep):
     q_0, q_1 = q
     circle_0, circle_1, circle_2 = circle
     rep_0, rep_1 = rep
-    w0 = q_0 - circle_0
-    w0 = w0 * w0
-    w1 = q_1 - circle_1
-    w1 = w1 * w1
-    w0 = w0 + w1
-    w0 = _m.sqrt(w0)
-    w0 = w0 - circle_2
-    w2 = float(w0 <= rep_1)
-    w0 = 1.0 / w0
-    w1 = 1.0 / rep_1
-    w0 = w0 - w1
-    w0 = w0 * w0
-    w4 = rep_0 * w0
-    w3 = 0.5 * w4
-    w2 = (w3 if w2 else 0.0)
-    o0 = w2
+    v11 = (_m.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
+    o0 = (((0.5 * (rep_0 * (((1.0 / v11) - (1.0 / rep_1)) * ((1.0 / v11) - (1.0 / rep_1))))) if (float(v11 <= rep_1)) else 0.0))
     return [o0]
 
 
@@ -584,22 +408,8 @@ def _U_rep_circle_numpy(q, circle, rep):
     circle_2 = circle[:, 2]
     rep_0 = rep[:, 0]
     rep_1 = rep[:, 1]
-    w0 = q_0 - circle_0
-    w0 = w0 * w0
-    w1 = q_1 - circle_1
-    w1 = w1 * w1
-    w0 = w0 + w1
-    w0 = _np.sqrt(w0)
-    w0 = w0 - circle_2
-    w2 = _np.less_equal(w0, rep_1).astype(float)
-    w0 = 1.0 / w0
-    w1 = 1.0 / rep_1
-    w0 = w0 - w1
-    w0 = w0 * w0
-    w4 = rep_0 * w0
-    w3 = 0.5 * w4
-    w2 = _np.where(w2 != 0, w3, 0.0)
-    o0 = w2
+    v11 = (_np.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
+    o0 = (_np.where((_np.less_equal(v11, rep_1).astype(float)) != 0, (0.5 * (rep_0 * (((1.0 / v11) - (1.0 / rep_1)) * ((1.0 / v11) - (1.0 / rep_1))))), 0.0))
     return _stack([o0], q.shape[0])
 
 
@@ -616,46 +426,27 @@ def U_rep_circle(q, circle, rep):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _circle = _vec(circle, 3)
-    _rep = _vec(rep, 2)
-    if _q is None or _circle is None or _rep is None:
-        if _any_batch(q, circle, rep):
-            _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "U_rep_circle", ("q", "circle", "rep", ))
-            return _U_rep_circle_numpy(q, circle, rep).reshape((_n, 1))
-        _q = _as_list(q, 2, "U_rep_circle", "q")
-        _circle = _as_list(circle, 3, "U_rep_circle", "circle")
-        _rep = _as_list(rep, 2, "U_rep_circle", "rep")
-    return _np.array(_U_rep_circle_scalar(_q, _circle, _rep))
+    if type(q) is _nd and q.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep) is _nd and rep.shape == (2,):
+        return _np.array(_U_rep_circle_scalar(q.tolist(), circle.tolist(), rep.tolist()), float)
+    if _any_batch(q, circle, rep):
+        _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "U_rep_circle", ("q", "circle", "rep", ))
+        return _U_rep_circle_numpy(q, circle, rep).reshape((_n, 1))
+    return _np.array(_U_rep_circle_scalar(_as_list(q, 2, "U_rep_circle", "q"), _as_list(circle, 3, "U_rep_circle", "circle"), _as_list(rep, 2, "U_rep_circle", "rep")), float)
 
 
 def _F_rep_circle_scalar(q, circle, rep):
     q_0, q_1 = q
     circle_0, circle_1, circle_2 = circle
     rep_0, rep_1 = rep
-    w0 = q_0 - circle_0
-    w1 = w0 * w0
-    w2 = q_1 - circle_1
-    w3 = w2 * w2
-    w1 = w1 + w3
-    w1 = _m.sqrt(w1)
-    w3 = w1 - circle_2
-    w5 = float(w3 <= rep_1)
-    w0 = rep_0 * w0
-    w7 = 1.0 / w3
-    w4 = 1.0 / rep_1
-    w7 = w7 - w4
-    w0 = w0 * w7
-    w3 = w3 * w3
-    w1 = w1 * w3
-    w0 = w0 / w1
-    w0 = (w0 if w5 else 0.0)
-    o0 = w0
-    w6 = rep_0 * w2
-    w6 = w6 * w7
-    w6 = w6 / w1
-    w5 = (w6 if w5 else 0.0)
-    o1 = w5
+    v2 = q_0 - circle_0
+    v6 = q_1 - circle_1
+    v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
+    v11 = v9 - circle_2
+    v13 = float(v11 <= rep_1)
+    v18 = (1.0 / v11) - (1.0 / rep_1)
+    v21 = v9 * (v11 * v11)
+    o0 = (((((rep_0 * v2) * v18) / v21) if v13 else 0.0))
+    o1 = (((((rep_0 * v6) * v18) / v21) if v13 else 0.0))
     return [o0, o1]
 
 
@@ -667,29 +458,15 @@ def _F_rep_circle_numpy(q, circle, rep):
     circle_2 = circle[:, 2]
     rep_0 = rep[:, 0]
     rep_1 = rep[:, 1]
-    w0 = q_0 - circle_0
-    w1 = w0 * w0
-    w2 = q_1 - circle_1
-    w3 = w2 * w2
-    w1 = w1 + w3
-    w1 = _np.sqrt(w1)
-    w3 = w1 - circle_2
-    w5 = _np.less_equal(w3, rep_1).astype(float)
-    w0 = rep_0 * w0
-    w7 = 1.0 / w3
-    w4 = 1.0 / rep_1
-    w7 = w7 - w4
-    w0 = w0 * w7
-    w3 = w3 * w3
-    w1 = w1 * w3
-    w0 = w0 / w1
-    w0 = _np.where(w5 != 0, w0, 0.0)
-    o0 = w0
-    w6 = rep_0 * w2
-    w6 = w6 * w7
-    w6 = w6 / w1
-    w5 = _np.where(w5 != 0, w6, 0.0)
-    o1 = w5
+    v2 = q_0 - circle_0
+    v6 = q_1 - circle_1
+    v9 = _np.sqrt(((v2 * v2) + (v6 * v6)))
+    v11 = v9 - circle_2
+    v13 = _np.less_equal(v11, rep_1).astype(float)
+    v18 = (1.0 / v11) - (1.0 / rep_1)
+    v21 = v9 * (v11 * v11)
+    o0 = (_np.where(v13 != 0, (((rep_0 * v2) * v18) / v21), 0.0))
+    o1 = (_np.where(v13 != 0, (((rep_0 * v6) * v18) / v21), 0.0))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -706,17 +483,12 @@ def F_rep_circle(q, circle, rep):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 2)
-    _circle = _vec(circle, 3)
-    _rep = _vec(rep, 2)
-    if _q is None or _circle is None or _rep is None:
-        if _any_batch(q, circle, rep):
-            _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "F_rep_circle", ("q", "circle", "rep", ))
-            return _F_rep_circle_numpy(q, circle, rep).reshape((_n, 2))
-        _q = _as_list(q, 2, "F_rep_circle", "q")
-        _circle = _as_list(circle, 3, "F_rep_circle", "circle")
-        _rep = _as_list(rep, 2, "F_rep_circle", "rep")
-    return _np.array(_F_rep_circle_scalar(_q, _circle, _rep))
+    if type(q) is _nd and q.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep) is _nd and rep.shape == (2,):
+        return _np.array(_F_rep_circle_scalar(q.tolist(), circle.tolist(), rep.tolist()), float)
+    if _any_batch(q, circle, rep):
+        _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "F_rep_circle", ("q", "circle", "rep", ))
+        return _F_rep_circle_numpy(q, circle, rep).reshape((_n, 2))
+    return _np.array(_F_rep_circle_scalar(_as_list(q, 2, "F_rep_circle", "q"), _as_list(circle, 3, "F_rep_circle", "circle"), _as_list(rep, 2, "F_rep_circle", "rep")), float)
 
 
 def _U_new_circle_scalar(q, goal, circle, rep_n):
@@ -724,30 +496,9 @@ def _U_new_circle_scalar(q, goal, circle, rep_n):
     goal_0, goal_1 = goal
     circle_0, circle_1, circle_2 = circle
     rep_n_0, rep_n_1, rep_n_2 = rep_n
-    w1 = q_0 - circle_0
-    w1 = w1 * w1
-    w3 = q_1 - circle_1
-    w3 = w3 * w3
-    w1 = w1 + w3
-    w1 = _m.sqrt(w1)
-    w1 = w1 - circle_2
-    w4 = float(w1 <= rep_n_1)
-    w0 = q_0 - goal_0
-    w0 = w0 * w0
-    w2 = q_1 - goal_1
-    w2 = w2 * w2
-    w0 = w0 + w2
-    w2 = 0.5 * rep_n_2
-    w0 = _pow(w0, w2)
-    w6 = rep_n_0 * w0
-    w1 = 1.0 / w1
-    w3 = 1.0 / rep_n_1
-    w1 = w1 - w3
-    w1 = w1 * w1
-    w6 = w6 * w1
-    w5 = 0.5 * w6
-    w4 = (w5 if w4 else 0.0)
-    o0 = w4
+    v11 = (_m.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
+    v31 = (rep_n_0 * (_pow((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((1.0 / v11) - (1.0 / rep_n_1)) * ((1.0 / v11) - (1.0 / rep_n_1)))
+    o0 = (((0.5 * v31) if (float(v11 <= rep_n_1)) else 0.0))
     return [o0]
 
 
@@ -762,30 +513,9 @@ def _U_new_circle_numpy(q, goal, circle, rep_n):
     rep_n_0 = rep_n[:, 0]
     rep_n_1 = rep_n[:, 1]
     rep_n_2 = rep_n[:, 2]
-    w1 = q_0 - circle_0
-    w1 = w1 * w1
-    w3 = q_1 - circle_1
-    w3 = w3 * w3
-    w1 = w1 + w3
-    w1 = _np.sqrt(w1)
-    w1 = w1 - circle_2
-    w4 = _np.less_equal(w1, rep_n_1).astype(float)
-    w0 = q_0 - goal_0
-    w0 = w0 * w0
-    w2 = q_1 - goal_1
-    w2 = w2 * w2
-    w0 = w0 + w2
-    w2 = 0.5 * rep_n_2
-    w0 = _np.power(w0, w2)
-    w6 = rep_n_0 * w0
-    w1 = 1.0 / w1
-    w3 = 1.0 / rep_n_1
-    w1 = w1 - w3
-    w1 = w1 * w1
-    w6 = w6 * w1
-    w5 = 0.5 * w6
-    w4 = _np.where(w4 != 0, w5, 0.0)
-    o0 = w4
+    v11 = (_np.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
+    v31 = (rep_n_0 * (_np.power((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((1.0 / v11) - (1.0 / rep_n_1)) * ((1.0 / v11) - (1.0 / rep_n_1)))
+    o0 = (_np.where((_np.less_equal(v11, rep_n_1).astype(float)) != 0, (0.5 * v31), 0.0))
     return _stack([o0], q.shape[0])
 
 
@@ -804,19 +534,12 @@ def U_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _circle = _vec(circle, 3)
-    _rep_n = _vec(rep_n, 3)
-    if _q is None or _goal is None or _circle is None or _rep_n is None:
-        if _any_batch(q, goal, circle, rep_n):
-            _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "U_new_circle", ("q", "goal", "circle", "rep_n", ))
-            return _U_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 1))
-        _q = _as_list(q, 2, "U_new_circle", "q")
-        _goal = _as_list(goal, 2, "U_new_circle", "goal")
-        _circle = _as_list(circle, 3, "U_new_circle", "circle")
-        _rep_n = _as_list(rep_n, 3, "U_new_circle", "rep_n")
-    return _np.array(_U_new_circle_scalar(_q, _goal, _circle, _rep_n))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep_n) is _nd and rep_n.shape == (3,):
+        return _np.array(_U_new_circle_scalar(q.tolist(), goal.tolist(), circle.tolist(), rep_n.tolist()), float)
+    if _any_batch(q, goal, circle, rep_n):
+        _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "U_new_circle", ("q", "goal", "circle", "rep_n", ))
+        return _U_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 1))
+    return _np.array(_U_new_circle_scalar(_as_list(q, 2, "U_new_circle", "q"), _as_list(goal, 2, "U_new_circle", "goal"), _as_list(circle, 3, "U_new_circle", "circle"), _as_list(rep_n, 3, "U_new_circle", "rep_n")), float)
 
 
 def _F_new_circle_scalar(q, goal, circle, rep_n):
@@ -824,58 +547,21 @@ def _F_new_circle_scalar(q, goal, circle, rep_n):
     goal_0, goal_1 = goal
     circle_0, circle_1, circle_2 = circle
     rep_n_0, rep_n_1, rep_n_2 = rep_n
-    w1 = q_0 - circle_0
-    w2 = w1 * w1
-    w4 = q_1 - circle_1
-    w5 = w4 * w4
-    w2 = w2 + w5
-    w2 = _m.sqrt(w2)
-    w5 = w2 - circle_2
-    w7 = float(w5 <= rep_n_1)
-    w10 = rep_n_0 * rep_n_2
-    w12 = q_0 - goal_0
-    w12 = w12 * w12
-    w14 = q_1 - goal_1
-    w14 = w14 * w14
-    w15 = w12 + w14
-    w16 = 0.5 * rep_n_2
-    w15 = _pow(w15, w16)
-    w10 = w10 * w15
-    w16 = 1.0 / w5
-    w6 = 1.0 / rep_n_1
-    w16 = w16 - w6
-    w6 = w16 * w16
-    w10 = w10 * w6
-    w11 = (-2.0) * goal_0
-    w0 = 2.0 * q_0
-    w11 = w11 + w0
-    w11 = w10 * w11
-    w12 = 4.0 * w12
-    w0 = 4.0 * w14
-    w12 = w12 + w0
-    w11 = w11 / w12
-    w8 = rep_n_0 * w15
-    w1 = w8 * w1
-    w1 = w1 * w16
-    w5 = w5 * w5
-    w2 = w2 * w5
-    w1 = w1 / w2
-    w11 = w11 - w1
-    w11 = -w11
-    w11 = (w11 if w7 else 0.0)
-    o0 = w11
-    w6 = (-2.0) * goal_1
-    w3 = 2.0 * q_1
-    w6 = w6 + w3
-    w10 = w10 * w6
-    w10 = w10 / w12
-    w8 = w8 * w4
-    w8 = w8 * w16
-    w8 = w8 / w2
-    w10 = w10 - w8
-    w10 = -w10
-    w7 = (w10 if w7 else 0.0)
-    o1 = w7
+    v2 = q_0 - circle_0
+    v6 = q_1 - circle_1
+    v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
+    v11 = v9 - circle_2
+    v13 = float(v11 <= rep_n_1)
+    v19 = (q_0 - goal_0) * (q_0 - goal_0)
+    v22 = (q_1 - goal_1) * (q_1 - goal_1)
+    v26 = _pow((v19 + v22), (0.5 * rep_n_2))
+    v30 = (1.0 / v11) - (1.0 / rep_n_1)
+    v32 = ((rep_n_0 * rep_n_2) * v26) * (v30 * v30)
+    v41 = (4.0 * v19) + (4.0 * v22)
+    v43 = rep_n_0 * v26
+    v47 = v9 * (v11 * v11)
+    o0 = (((-(((v32 * (((-2.0) * goal_0) + (2.0 * q_0))) / v41) - (((v43 * v2) * v30) / v47))) if v13 else 0.0))
+    o1 = (((-(((v32 * (((-2.0) * goal_1) + (2.0 * q_1))) / v41) - (((v43 * v6) * v30) / v47))) if v13 else 0.0))
     return [o0, o1]
 
 
@@ -890,58 +576,21 @@ def _F_new_circle_numpy(q, goal, circle, rep_n):
     rep_n_0 = rep_n[:, 0]
     rep_n_1 = rep_n[:, 1]
     rep_n_2 = rep_n[:, 2]
-    w1 = q_0 - circle_0
-    w2 = w1 * w1
-    w4 = q_1 - circle_1
-    w5 = w4 * w4
-    w2 = w2 + w5
-    w2 = _np.sqrt(w2)
-    w5 = w2 - circle_2
-    w7 = _np.less_equal(w5, rep_n_1).astype(float)
-    w10 = rep_n_0 * rep_n_2
-    w12 = q_0 - goal_0
-    w12 = w12 * w12
-    w14 = q_1 - goal_1
-    w14 = w14 * w14
-    w15 = w12 + w14
-    w16 = 0.5 * rep_n_2
-    w15 = _np.power(w15, w16)
-    w10 = w10 * w15
-    w16 = 1.0 / w5
-    w6 = 1.0 / rep_n_1
-    w16 = w16 - w6
-    w6 = w16 * w16
-    w10 = w10 * w6
-    w11 = (-2.0) * goal_0
-    w0 = 2.0 * q_0
-    w11 = w11 + w0
-    w11 = w10 * w11
-    w12 = 4.0 * w12
-    w0 = 4.0 * w14
-    w12 = w12 + w0
-    w11 = w11 / w12
-    w8 = rep_n_0 * w15
-    w1 = w8 * w1
-    w1 = w1 * w16
-    w5 = w5 * w5
-    w2 = w2 * w5
-    w1 = w1 / w2
-    w11 = w11 - w1
-    w11 = -w11
-    w11 = _np.where(w7 != 0, w11, 0.0)
-    o0 = w11
-    w6 = (-2.0) * goal_1
-    w3 = 2.0 * q_1
-    w6 = w6 + w3
-    w10 = w10 * w6
-    w10 = w10 / w12
-    w8 = w8 * w4
-    w8 = w8 * w16
-    w8 = w8 / w2
-    w10 = w10 - w8
-    w10 = -w10
-    w7 = _np.where(w7 != 0, w10, 0.0)
-    o1 = w7
+    v2 = q_0 - circle_0
+    v6 = q_1 - circle_1
+    v9 = _np.sqrt(((v2 * v2) + (v6 * v6)))
+    v11 = v9 - circle_2
+    v13 = _np.less_equal(v11, rep_n_1).astype(float)
+    v19 = (q_0 - goal_0) * (q_0 - goal_0)
+    v22 = (q_1 - goal_1) * (q_1 - goal_1)
+    v26 = _np.power((v19 + v22), (0.5 * rep_n_2))
+    v30 = (1.0 / v11) - (1.0 / rep_n_1)
+    v32 = ((rep_n_0 * rep_n_2) * v26) * (v30 * v30)
+    v41 = (4.0 * v19) + (4.0 * v22)
+    v43 = rep_n_0 * v26
+    v47 = v9 * (v11 * v11)
+    o0 = (_np.where(v13 != 0, (-(((v32 * (((-2.0) * goal_0) + (2.0 * q_0))) / v41) - (((v43 * v2) * v30) / v47))), 0.0))
+    o1 = (_np.where(v13 != 0, (-(((v32 * (((-2.0) * goal_1) + (2.0 * q_1))) / v41) - (((v43 * v6) * v30) / v47))), 0.0))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -960,91 +609,34 @@ def F_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _circle = _vec(circle, 3)
-    _rep_n = _vec(rep_n, 3)
-    if _q is None or _goal is None or _circle is None or _rep_n is None:
-        if _any_batch(q, goal, circle, rep_n):
-            _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "F_new_circle", ("q", "goal", "circle", "rep_n", ))
-            return _F_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 2))
-        _q = _as_list(q, 2, "F_new_circle", "q")
-        _goal = _as_list(goal, 2, "F_new_circle", "goal")
-        _circle = _as_list(circle, 3, "F_new_circle", "circle")
-        _rep_n = _as_list(rep_n, 3, "F_new_circle", "rep_n")
-    return _np.array(_F_new_circle_scalar(_q, _goal, _circle, _rep_n))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep_n) is _nd and rep_n.shape == (3,):
+        return _np.array(_F_new_circle_scalar(q.tolist(), goal.tolist(), circle.tolist(), rep_n.tolist()), float)
+    if _any_batch(q, goal, circle, rep_n):
+        _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "F_new_circle", ("q", "goal", "circle", "rep_n", ))
+        return _F_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 2))
+    return _np.array(_F_new_circle_scalar(_as_list(q, 2, "F_new_circle", "q"), _as_list(goal, 2, "F_new_circle", "goal"), _as_list(circle, 3, "F_new_circle", "circle"), _as_list(rep_n, 3, "F_new_circle", "rep_n")), float)
 
 
 def _U_rep_wall_scalar(q, wall, rep):
     q_0, q_1 = q
     wall_0, wall_1, wall_2, wall_3 = wall
     rep_0, rep_1 = rep
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = float(w10 < 0.0)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _m.sqrt(w12)
-    w12 = float(w12 <= rep_1)
-    w12 = (w12 if w11 else 0.0)
-    w11 = float(not w11)
-    w15 = float(1.0 < w10)
-    w3 = q_0 - wall_2
-    w3 = w3 * w3
-    w8 = q_1 - wall_3
-    w8 = w8 * w8
-    w3 = w3 + w8
-    w3 = _m.sqrt(w3)
-    w3 = float(w3 <= rep_1)
-    w3 = (w3 if w15 else 0.0)
-    w8 = float(not w15)
-    w5 = w2 * w4
-    w5 = w5 / w9
-    w5 = w1 - w5
-    w5 = w5 * w5
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w5 = w5 + w4
-    w5 = _m.sqrt(w5)
-    w5 = float(w5 <= rep_1)
-    w5 = (w5 if w8 else 0.0)
-    w3 = w3 + w5
-    w3 = (w3 if w11 else 0.0)
-    w12 = w12 + w3
-    w15 = (1.0 if w15 else 0.0)
-    w8 = (w10 if w8 else 0.0)
-    w15 = w15 + w8
-    w2 = w2 * w15
-    w2 = -w2
-    w2 = (w2 if w11 else 0.0)
-    w1 = w1 + w2
-    w1 = w1 * w1
-    w7 = w7 * w15
-    w7 = -w7
-    w11 = (w7 if w11 else 0.0)
-    w6 = w6 + w11
-    w6 = w6 * w6
-    w1 = w1 + w6
-    w1 = _pow(w1, (-0.5))
-    w13 = 1.0 / rep_1
-    w1 = w1 - w13
-    w1 = w1 * w1
-    w5 = rep_0 * w1
-    w3 = 0.5 * w5
-    w12 = (w3 if w12 else 0.0)
-    o0 = w12
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = float(v16 < 0.0)
+    v26 = float(not v18)
+    v28 = float(1.0 < v16)
+    v37 = float(not v28)
+    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_1)) if v37 else 0.0)
+    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
+    v57 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
+    v68 = ((v4 + (((-(v2 * v57)) if v26 else 0.0))) * (v4 + (((-(v2 * v57)) if v26 else 0.0)))) + ((v10 + (((-(v8 * v57)) if v26 else 0.0))) * (v10 + (((-(v8 * v57)) if v26 else 0.0))))
+    o0 = (((0.5 * (rep_0 * (((_pow(v68, (-0.5))) - (1.0 / rep_1)) * ((_pow(v68, (-0.5))) - (1.0 / rep_1))))) if v52 else 0.0))
     return [o0]
 
 
@@ -1057,73 +649,23 @@ def _U_rep_wall_numpy(q, wall, rep):
     wall_3 = wall[:, 3]
     rep_0 = rep[:, 0]
     rep_1 = rep[:, 1]
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = _np.less(w10, 0.0).astype(float)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _np.sqrt(w12)
-    w12 = _np.less_equal(w12, rep_1).astype(float)
-    w12 = _np.where(w11 != 0, w12, 0.0)
-    w11 = _np.logical_not(w11).astype(float)
-    w15 = _np.less(1.0, w10).astype(float)
-    w3 = q_0 - wall_2
-    w3 = w3 * w3
-    w8 = q_1 - wall_3
-    w8 = w8 * w8
-    w3 = w3 + w8
-    w3 = _np.sqrt(w3)
-    w3 = _np.less_equal(w3, rep_1).astype(float)
-    w3 = _np.where(w15 != 0, w3, 0.0)
-    w8 = _np.logical_not(w15).astype(float)
-    w5 = w2 * w4
-    w5 = w5 / w9
-    w5 = w1 - w5
-    w5 = w5 * w5
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w5 = w5 + w4
-    w5 = _np.sqrt(w5)
-    w5 = _np.less_equal(w5, rep_1).astype(float)
-    w5 = _np.where(w8 != 0, w5, 0.0)
-    w3 = w3 + w5
-    w3 = _np.where(w11 != 0, w3, 0.0)
-    w12 = w12 + w3
-    w15 = _np.where(w15 != 0, 1.0, 0.0)
-    w8 = _np.where(w8 != 0, w10, 0.0)
-    w15 = w15 + w8
-    w2 = w2 * w15
-    w2 = -w2
-    w2 = _np.where(w11 != 0, w2, 0.0)
-    w1 = w1 + w2
-    w1 = w1 * w1
-    w7 = w7 * w15
-    w7 = -w7
-    w11 = _np.where(w11 != 0, w7, 0.0)
-    w6 = w6 + w11
-    w6 = w6 * w6
-    w1 = w1 + w6
-    w1 = _np.power(w1, (-0.5))
-    w13 = 1.0 / rep_1
-    w1 = w1 - w13
-    w1 = w1 * w1
-    w5 = rep_0 * w1
-    w3 = 0.5 * w5
-    w12 = _np.where(w12 != 0, w3, 0.0)
-    o0 = w12
-    return _stack([o0], q.shape[0])
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = _np.less(v16, 0.0).astype(float)
+    v26 = _np.logical_not(v18).astype(float)
+    v28 = _np.less(1.0, v16).astype(float)
+    v37 = _np.logical_not(v28).astype(float)
+    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_1).astype(float)
+    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
+    v57 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
+    v68 = ((v4 + (_np.where(v26 != 0, (-(v2 * v57)), 0.0))) * (v4 + (_np.where(v26 != 0, (-(v2 * v57)), 0.0)))) + ((v10 + (_np.where(v26 != 0, (-(v8 * v57)), 0.0))) * (v10 + (_np.where(v26 != 0, (-(v8 * v57)), 0.0))))
+    v76 = _np.where(((_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))) != 0, (0.5 * (rep_0 * (((_np.power(v68, (-0.5))) - (1.0 / rep_1)) * ((_np.power(v68, (-0.5))) - (1.0 / rep_1))))), 0.0)
+    return _stack([v76], q.shape[0])
 
 
 def U_rep_wall(q, wall, rep):
@@ -1139,120 +681,42 @@ def U_rep_wall(q, wall, rep):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _wall = _vec(wall, 4)
-    _rep = _vec(rep, 2)
-    if _q is None or _wall is None or _rep is None:
-        if _any_batch(q, wall, rep):
-            _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "U_rep_wall", ("q", "wall", "rep", ))
-            return _U_rep_wall_numpy(q, wall, rep).reshape((_n, 1))
-        _q = _as_list(q, 2, "U_rep_wall", "q")
-        _wall = _as_list(wall, 4, "U_rep_wall", "wall")
-        _rep = _as_list(rep, 2, "U_rep_wall", "rep")
-    return _np.array(_U_rep_wall_scalar(_q, _wall, _rep))
+    if type(q) is _nd and q.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep) is _nd and rep.shape == (2,):
+        return _np.array(_U_rep_wall_scalar(q.tolist(), wall.tolist(), rep.tolist()), float)
+    if _any_batch(q, wall, rep):
+        _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "U_rep_wall", ("q", "wall", "rep", ))
+        return _U_rep_wall_numpy(q, wall, rep).reshape((_n, 1))
+    return _np.array(_U_rep_wall_scalar(_as_list(q, 2, "U_rep_wall", "q"), _as_list(wall, 4, "U_rep_wall", "wall"), _as_list(rep, 2, "U_rep_wall", "rep")), float)
 
 
 def _F_rep_wall_scalar(q, wall, rep):
     q_0, q_1 = q
     wall_0, wall_1, wall_2, wall_3 = wall
     rep_0, rep_1 = rep
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = float(w10 < 0.0)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _m.sqrt(w12)
-    w12 = float(w12 <= rep_1)
-    w12 = (w12 if w11 else 0.0)
-    w14 = float(not w11)
-    w16 = float(1.0 < w10)
-    w3 = q_0 - wall_2
-    w3 = w3 * w3
-    w8 = q_1 - wall_3
-    w8 = w8 * w8
-    w3 = w3 + w8
-    w3 = _m.sqrt(w3)
-    w3 = float(w3 <= rep_1)
-    w3 = (w3 if w16 else 0.0)
-    w8 = float(not w16)
-    w5 = w2 * w4
-    w5 = w5 / w9
-    w5 = w1 - w5
-    w5 = w5 * w5
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w5 = w5 + w4
-    w5 = _m.sqrt(w5)
-    w5 = float(w5 <= rep_1)
-    w5 = (w5 if w8 else 0.0)
-    w3 = w3 + w5
-    w3 = (w3 if w14 else 0.0)
-    w12 = w12 + w3
-    w15 = (1.0 if w16 else 0.0)
-    w8 = (w10 if w8 else 0.0)
-    w15 = w15 + w8
-    w8 = w2 * w15
-    w8 = -w8
-    w8 = (w8 if w14 else 0.0)
-    w1 = w1 + w8
-    w8 = w1 * w1
-    w15 = w7 * w15
-    w15 = -w15
-    w14 = (w15 if w14 else 0.0)
-    w6 = w6 + w14
-    w14 = w6 * w6
-    w8 = w8 + w14
-    w14 = _pow(w8, (-0.5))
-    w13 = 1.0 / rep_1
-    w14 = w14 - w13
-    w3 = rep_0 * w14
-    w16 = float(bool(w16) or bool(w11))
-    w16 = float(not w16)
-    w11 = w7 * w6
-    w14 = w2 / w9
-    w11 = w11 * w14
-    w11 = (w11 if w16 else 0.0)
-    w5 = (-2.0) * w2
-    w5 = w5 * w14
-    w5 = (w5 if w16 else 0.0)
-    w5 = 2.0 + w5
-    w5 = w5 * w1
-    w5 = 0.5 * w5
-    w11 = w11 - w5
-    w11 = w3 * w11
-    w8 = _pow(w8, 1.5)
-    w11 = w11 / w8
-    w11 = -w11
-    w11 = (w11 if w12 else 0.0)
-    o0 = w11
-    w2 = w2 * w1
-    w9 = w7 / w9
-    w2 = w2 * w9
-    w2 = (w2 if w16 else 0.0)
-    w10 = (-2.0) * w7
-    w10 = w10 * w9
-    w16 = (w10 if w16 else 0.0)
-    w15 = 2.0 + w16
-    w15 = w15 * w6
-    w13 = 0.5 * w15
-    w2 = w2 - w13
-    w3 = w3 * w2
-    w3 = w3 / w8
-    w3 = -w3
-    w12 = (w3 if w12 else 0.0)
-    o1 = w12
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = float(v16 < 0.0)
+    v26 = float(not v18)
+    v28 = float(1.0 < v16)
+    v37 = float(not v28)
+    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_1)) if v37 else 0.0)
+    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
+    v56 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
+    v60 = v4 + (((-(v2 * v56)) if v26 else 0.0))
+    v65 = v10 + (((-(v8 * v56)) if v26 else 0.0))
+    v67 = (v60 * v60) + (v65 * v65)
+    v72 = rep_0 * ((_pow(v67, (-0.5))) - (1.0 / rep_1))
+    v74 = float(not (float(bool(v28) or bool(v18))))
+    v76 = v2 / v15
+    v91 = _pow(v67, 1.5)
+    o0 = (((-((v72 * (((((v8 * v65) * v76) if v74 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v2) * v76) if v74 else 0.0))) * v60)))) / v91)) if v52 else 0.0))
+    v97 = v8 / v15
+    o1 = (((-((v72 * (((((v2 * v60) * v97) if v74 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v8) * v97) if v74 else 0.0))) * v65)))) / v91)) if v52 else 0.0))
     return [o0, o1]
 
 
@@ -1265,104 +729,32 @@ def _F_rep_wall_numpy(q, wall, rep):
     wall_3 = wall[:, 3]
     rep_0 = rep[:, 0]
     rep_1 = rep[:, 1]
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = _np.less(w10, 0.0).astype(float)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _np.sqrt(w12)
-    w12 = _np.less_equal(w12, rep_1).astype(float)
-    w12 = _np.where(w11 != 0, w12, 0.0)
-    w14 = _np.logical_not(w11).astype(float)
-    w16 = _np.less(1.0, w10).astype(float)
-    w3 = q_0 - wall_2
-    w3 = w3 * w3
-    w8 = q_1 - wall_3
-    w8 = w8 * w8
-    w3 = w3 + w8
-    w3 = _np.sqrt(w3)
-    w3 = _np.less_equal(w3, rep_1).astype(float)
-    w3 = _np.where(w16 != 0, w3, 0.0)
-    w8 = _np.logical_not(w16).astype(float)
-    w5 = w2 * w4
-    w5 = w5 / w9
-    w5 = w1 - w5
-    w5 = w5 * w5
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w5 = w5 + w4
-    w5 = _np.sqrt(w5)
-    w5 = _np.less_equal(w5, rep_1).astype(float)
-    w5 = _np.where(w8 != 0, w5, 0.0)
-    w3 = w3 + w5
-    w3 = _np.where(w14 != 0, w3, 0.0)
-    w12 = w12 + w3
-    w15 = _np.where(w16 != 0, 1.0, 0.0)
-    w8 = _np.where(w8 != 0, w10, 0.0)
-    w15 = w15 + w8
-    w8 = w2 * w15
-    w8 = -w8
-    w8 = _np.where(w14 != 0, w8, 0.0)
-    w1 = w1 + w8
-    w8 = w1 * w1
-    w15 = w7 * w15
-    w15 = -w15
-    w14 = _np.where(w14 != 0, w15, 0.0)
-    w6 = w6 + w14
-    w14 = w6 * w6
-    w8 = w8 + w14
-    w14 = _np.power(w8, (-0.5))
-    w13 = 1.0 / rep_1
-    w14 = w14 - w13
-    w3 = rep_0 * w14
-    w16 = _np.logical_or(w16, w11).astype(float)
-    w16 = _np.logical_not(w16).astype(float)
-    w11 = w7 * w6
-    w14 = w2 / w9
-    w11 = w11 * w14
-    w11 = _np.where(w16 != 0, w11, 0.0)
-    w5 = (-2.0) * w2
-    w5 = w5 * w14
-    w5 = _np.where(w16 != 0, w5, 0.0)
-    w5 = 2.0 + w5
-    w5 = w5 * w1
-    w5 = 0.5 * w5
-    w11 = w11 - w5
-    w11 = w3 * w11
-    w8 = _np.power(w8, 1.5)
-    w11 = w11 / w8
-    w11 = -w11
-    w11 = _np.where(w12 != 0, w11, 0.0)
-    o0 = w11
-    w2 = w2 * w1
-    w9 = w7 / w9
-    w2 = w2 * w9
-    w2 = _np.where(w16 != 0, w2, 0.0)
-    w10 = (-2.0) * w7
-    w10 = w10 * w9
-    w16 = _np.where(w16 != 0, w10, 0.0)
-    w15 = 2.0 + w16
-    w15 = w15 * w6
-    w13 = 0.5 * w15
-    w2 = w2 - w13
-    w3 = w3 * w2
-    w3 = w3 / w8
-    w3 = -w3
-    w12 = _np.where(w12 != 0, w3, 0.0)
-    o1 = w12
-    return _stack([o0, o1], q.shape[0])
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = _np.less(v16, 0.0).astype(float)
+    v26 = _np.logical_not(v18).astype(float)
+    v28 = _np.less(1.0, v16).astype(float)
+    v37 = _np.logical_not(v28).astype(float)
+    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_1).astype(float)
+    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
+    v52 = (_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))
+    v56 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
+    v60 = v4 + (_np.where(v26 != 0, (-(v2 * v56)), 0.0))
+    v65 = v10 + (_np.where(v26 != 0, (-(v8 * v56)), 0.0))
+    v67 = (v60 * v60) + (v65 * v65)
+    v72 = rep_0 * ((_np.power(v67, (-0.5))) - (1.0 / rep_1))
+    v74 = _np.logical_not((_np.logical_or(v28, v18).astype(float))).astype(float)
+    v76 = v2 / v15
+    v91 = _np.power(v67, 1.5)
+    v94 = _np.where(v52 != 0, (-((v72 * ((_np.where(v74 != 0, ((v8 * v65) * v76), 0.0)) - (0.5 * ((2.0 + (_np.where(v74 != 0, (((-2.0) * v2) * v76), 0.0))) * v60)))) / v91)), 0.0)
+    v97 = v8 / v15
+    v110 = _np.where(v52 != 0, (-((v72 * ((_np.where(v74 != 0, ((v2 * v60) * v97), 0.0)) - (0.5 * ((2.0 + (_np.where(v74 != 0, (((-2.0) * v8) * v97), 0.0))) * v65)))) / v91)), 0.0)
+    return _stack([v94, v110], q.shape[0])
 
 
 def F_rep_wall(q, wall, rep):
@@ -1378,17 +770,12 @@ def F_rep_wall(q, wall, rep):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 2)
-    _wall = _vec(wall, 4)
-    _rep = _vec(rep, 2)
-    if _q is None or _wall is None or _rep is None:
-        if _any_batch(q, wall, rep):
-            _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "F_rep_wall", ("q", "wall", "rep", ))
-            return _F_rep_wall_numpy(q, wall, rep).reshape((_n, 2))
-        _q = _as_list(q, 2, "F_rep_wall", "q")
-        _wall = _as_list(wall, 4, "F_rep_wall", "wall")
-        _rep = _as_list(rep, 2, "F_rep_wall", "rep")
-    return _np.array(_F_rep_wall_scalar(_q, _wall, _rep))
+    if type(q) is _nd and q.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep) is _nd and rep.shape == (2,):
+        return _np.array(_F_rep_wall_scalar(q.tolist(), wall.tolist(), rep.tolist()), float)
+    if _any_batch(q, wall, rep):
+        _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "F_rep_wall", ("q", "wall", "rep", ))
+        return _F_rep_wall_numpy(q, wall, rep).reshape((_n, 2))
+    return _np.array(_F_rep_wall_scalar(_as_list(q, 2, "F_rep_wall", "q"), _as_list(wall, 4, "F_rep_wall", "wall"), _as_list(rep, 2, "F_rep_wall", "rep")), float)
 
 
 def _U_new_wall_scalar(q, goal, wall, rep_n):
@@ -1396,80 +783,23 @@ def _U_new_wall_scalar(q, goal, wall, rep_n):
     goal_0, goal_1 = goal
     wall_0, wall_1, wall_2, wall_3 = wall
     rep_n_0, rep_n_1, rep_n_2 = rep_n
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = float(w10 < 0.0)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _m.sqrt(w12)
-    w12 = float(w12 <= rep_n_1)
-    w12 = (w12 if w11 else 0.0)
-    w11 = float(not w11)
-    w15 = float(1.0 < w10)
-    w0 = q_0 - wall_2
-    w0 = w0 * w0
-    w5 = q_1 - wall_3
-    w5 = w5 * w5
-    w0 = w0 + w5
-    w0 = _m.sqrt(w0)
-    w0 = float(w0 <= rep_n_1)
-    w0 = (w0 if w15 else 0.0)
-    w5 = float(not w15)
-    w16 = w2 * w4
-    w16 = w16 / w9
-    w16 = w1 - w16
-    w16 = w16 * w16
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w16 = w16 + w4
-    w16 = _m.sqrt(w16)
-    w16 = float(w16 <= rep_n_1)
-    w16 = (w16 if w5 else 0.0)
-    w0 = w0 + w16
-    w0 = (w0 if w11 else 0.0)
-    w12 = w12 + w0
-    w3 = q_0 - goal_0
-    w3 = w3 * w3
-    w8 = q_1 - goal_1
-    w8 = w8 * w8
-    w3 = w3 + w8
-    w8 = 0.5 * rep_n_2
-    w3 = _pow(w3, w8)
-    w16 = rep_n_0 * w3
-    w15 = (1.0 if w15 else 0.0)
-    w5 = (w10 if w5 else 0.0)
-    w15 = w15 + w5
-    w2 = w2 * w15
-    w2 = -w2
-    w2 = (w2 if w11 else 0.0)
-    w1 = w1 + w2
-    w1 = w1 * w1
-    w7 = w7 * w15
-    w7 = -w7
-    w11 = (w7 if w11 else 0.0)
-    w6 = w6 + w11
-    w6 = w6 * w6
-    w1 = w1 + w6
-    w1 = _pow(w1, (-0.5))
-    w13 = 1.0 / rep_n_1
-    w1 = w1 - w13
-    w1 = w1 * w1
-    w16 = w16 * w1
-    w0 = 0.5 * w16
-    w12 = (w0 if w12 else 0.0)
-    o0 = w12
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = float(v16 < 0.0)
+    v26 = float(not v18)
+    v28 = float(1.0 < v16)
+    v37 = float(not v28)
+    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_n_1)) if v37 else 0.0)
+    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_n_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_n_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
+    v68 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
+    v79 = ((v4 + (((-(v2 * v68)) if v26 else 0.0))) * (v4 + (((-(v2 * v68)) if v26 else 0.0)))) + ((v10 + (((-(v8 * v68)) if v26 else 0.0))) * (v10 + (((-(v8 * v68)) if v26 else 0.0))))
+    v85 = (rep_n_0 * (_pow((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((_pow(v79, (-0.5))) - (1.0 / rep_n_1)) * ((_pow(v79, (-0.5))) - (1.0 / rep_n_1)))
+    o0 = (((0.5 * v85) if v52 else 0.0))
     return [o0]
 
 
@@ -1485,81 +815,24 @@ def _U_new_wall_numpy(q, goal, wall, rep_n):
     rep_n_0 = rep_n[:, 0]
     rep_n_1 = rep_n[:, 1]
     rep_n_2 = rep_n[:, 2]
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = _np.less(w10, 0.0).astype(float)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _np.sqrt(w12)
-    w12 = _np.less_equal(w12, rep_n_1).astype(float)
-    w12 = _np.where(w11 != 0, w12, 0.0)
-    w11 = _np.logical_not(w11).astype(float)
-    w15 = _np.less(1.0, w10).astype(float)
-    w0 = q_0 - wall_2
-    w0 = w0 * w0
-    w5 = q_1 - wall_3
-    w5 = w5 * w5
-    w0 = w0 + w5
-    w0 = _np.sqrt(w0)
-    w0 = _np.less_equal(w0, rep_n_1).astype(float)
-    w0 = _np.where(w15 != 0, w0, 0.0)
-    w5 = _np.logical_not(w15).astype(float)
-    w16 = w2 * w4
-    w16 = w16 / w9
-    w16 = w1 - w16
-    w16 = w16 * w16
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w16 = w16 + w4
-    w16 = _np.sqrt(w16)
-    w16 = _np.less_equal(w16, rep_n_1).astype(float)
-    w16 = _np.where(w5 != 0, w16, 0.0)
-    w0 = w0 + w16
-    w0 = _np.where(w11 != 0, w0, 0.0)
-    w12 = w12 + w0
-    w3 = q_0 - goal_0
-    w3 = w3 * w3
-    w8 = q_1 - goal_1
-    w8 = w8 * w8
-    w3 = w3 + w8
-    w8 = 0.5 * rep_n_2
-    w3 = _np.power(w3, w8)
-    w16 = rep_n_0 * w3
-    w15 = _np.where(w15 != 0, 1.0, 0.0)
-    w5 = _np.where(w5 != 0, w10, 0.0)
-    w15 = w15 + w5
-    w2 = w2 * w15
-    w2 = -w2
-    w2 = _np.where(w11 != 0, w2, 0.0)
-    w1 = w1 + w2
-    w1 = w1 * w1
-    w7 = w7 * w15
-    w7 = -w7
-    w11 = _np.where(w11 != 0, w7, 0.0)
-    w6 = w6 + w11
-    w6 = w6 * w6
-    w1 = w1 + w6
-    w1 = _np.power(w1, (-0.5))
-    w13 = 1.0 / rep_n_1
-    w1 = w1 - w13
-    w1 = w1 * w1
-    w16 = w16 * w1
-    w0 = 0.5 * w16
-    w12 = _np.where(w12 != 0, w0, 0.0)
-    o0 = w12
-    return _stack([o0], q.shape[0])
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = _np.less(v16, 0.0).astype(float)
+    v26 = _np.logical_not(v18).astype(float)
+    v28 = _np.less(1.0, v16).astype(float)
+    v37 = _np.logical_not(v28).astype(float)
+    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_n_1).astype(float)
+    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_n_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
+    v68 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
+    v79 = ((v4 + (_np.where(v26 != 0, (-(v2 * v68)), 0.0))) * (v4 + (_np.where(v26 != 0, (-(v2 * v68)), 0.0)))) + ((v10 + (_np.where(v26 != 0, (-(v8 * v68)), 0.0))) * (v10 + (_np.where(v26 != 0, (-(v8 * v68)), 0.0))))
+    v85 = (rep_n_0 * (_np.power((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((_np.power(v79, (-0.5))) - (1.0 / rep_n_1)) * ((_np.power(v79, (-0.5))) - (1.0 / rep_n_1)))
+    v87 = _np.where(((_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_n_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))) != 0, (0.5 * v85), 0.0)
+    return _stack([v87], q.shape[0])
 
 
 def U_new_wall(q, goal, wall, rep_n):
@@ -1577,19 +850,12 @@ def U_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _wall = _vec(wall, 4)
-    _rep_n = _vec(rep_n, 3)
-    if _q is None or _goal is None or _wall is None or _rep_n is None:
-        if _any_batch(q, goal, wall, rep_n):
-            _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "U_new_wall", ("q", "goal", "wall", "rep_n", ))
-            return _U_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 1))
-        _q = _as_list(q, 2, "U_new_wall", "q")
-        _goal = _as_list(goal, 2, "U_new_wall", "goal")
-        _wall = _as_list(wall, 4, "U_new_wall", "wall")
-        _rep_n = _as_list(rep_n, 3, "U_new_wall", "rep_n")
-    return _np.array(_U_new_wall_scalar(_q, _goal, _wall, _rep_n))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep_n) is _nd and rep_n.shape == (3,):
+        return _np.array(_U_new_wall_scalar(q.tolist(), goal.tolist(), wall.tolist(), rep_n.tolist()), float)
+    if _any_batch(q, goal, wall, rep_n):
+        _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "U_new_wall", ("q", "goal", "wall", "rep_n", ))
+        return _U_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 1))
+    return _np.array(_U_new_wall_scalar(_as_list(q, 2, "U_new_wall", "q"), _as_list(goal, 2, "U_new_wall", "goal"), _as_list(wall, 4, "U_new_wall", "wall"), _as_list(rep_n, 3, "U_new_wall", "rep_n")), float)
 
 
 def _F_new_wall_scalar(q, goal, wall, rep_n):
@@ -1597,130 +863,38 @@ def _F_new_wall_scalar(q, goal, wall, rep_n):
     goal_0, goal_1 = goal
     wall_0, wall_1, wall_2, wall_3 = wall
     rep_n_0, rep_n_1, rep_n_2 = rep_n
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = float(w10 < 0.0)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _m.sqrt(w12)
-    w12 = float(w12 <= rep_n_1)
-    w12 = (w12 if w11 else 0.0)
-    w14 = float(not w11)
-    w16 = float(1.0 < w10)
-    w0 = q_0 - wall_2
-    w0 = w0 * w0
-    w5 = q_1 - wall_3
-    w5 = w5 * w5
-    w0 = w0 + w5
-    w0 = _m.sqrt(w0)
-    w0 = float(w0 <= rep_n_1)
-    w0 = (w0 if w16 else 0.0)
-    w5 = float(not w16)
-    w17 = w2 * w4
-    w17 = w17 / w9
-    w17 = w1 - w17
-    w17 = w17 * w17
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w17 = w17 + w4
-    w17 = _m.sqrt(w17)
-    w17 = float(w17 <= rep_n_1)
-    w17 = (w17 if w5 else 0.0)
-    w0 = w0 + w17
-    w0 = (w0 if w14 else 0.0)
-    w12 = w12 + w0
-    w4 = q_0 - goal_0
-    w4 = w4 * w4
-    w19 = q_1 - goal_1
-    w19 = w19 * w19
-    w20 = w4 + w19
-    w23 = 0.5 * rep_n_2
-    w20 = _pow(w20, w23)
-    w23 = rep_n_0 * w20
-    w15 = (1.0 if w16 else 0.0)
-    w5 = (w10 if w5 else 0.0)
-    w15 = w15 + w5
-    w5 = w2 * w15
-    w5 = -w5
-    w5 = (w5 if w14 else 0.0)
-    w1 = w1 + w5
-    w5 = w1 * w1
-    w15 = w7 * w15
-    w15 = -w15
-    w14 = (w15 if w14 else 0.0)
-    w6 = w6 + w14
-    w14 = w6 * w6
-    w5 = w5 + w14
-    w14 = _pow(w5, (-0.5))
-    w13 = 1.0 / rep_n_1
-    w14 = w14 - w13
-    w23 = w23 * w14
-    w16 = float(bool(w16) or bool(w11))
-    w16 = float(not w16)
-    w11 = w7 * w6
-    w13 = w2 / w9
-    w11 = w11 * w13
-    w11 = (w11 if w16 else 0.0)
-    w24 = (-2.0) * w2
-    w24 = w24 * w13
-    w24 = (w24 if w16 else 0.0)
-    w24 = 2.0 + w24
-    w24 = w24 * w1
-    w24 = 0.5 * w24
-    w11 = w11 - w24
-    w11 = w23 * w11
-    w5 = _pow(w5, 1.5)
-    w11 = w11 / w5
-    w0 = rep_n_0 * rep_n_2
-    w0 = w0 * w20
-    w14 = w14 * w14
-    w0 = w0 * w14
-    w17 = (-2.0) * goal_0
-    w3 = 2.0 * q_0
-    w17 = w17 + w3
-    w17 = w0 * w17
-    w4 = 4.0 * w4
-    w3 = 4.0 * w19
-    w4 = w4 + w3
-    w17 = w17 / w4
-    w11 = w11 + w17
-    w11 = -w11
-    w11 = (w11 if w12 else 0.0)
-    o0 = w11
-    w2 = w2 * w1
-    w9 = w7 / w9
-    w2 = w2 * w9
-    w2 = (w2 if w16 else 0.0)
-    w7 = (-2.0) * w7
-    w7 = w7 * w9
-    w16 = (w7 if w16 else 0.0)
-    w15 = 2.0 + w16
-    w15 = w15 * w6
-    w21 = 0.5 * w15
-    w2 = w2 - w21
-    w23 = w23 * w2
-    w23 = w23 / w5
-    w10 = (-2.0) * goal_1
-    w8 = 2.0 * q_1
-    w10 = w10 + w8
-    w0 = w0 * w10
-    w0 = w0 / w4
-    w23 = w23 + w0
-    w23 = -w23
-    w12 = (w23 if w12 else 0.0)
-    o1 = w12
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = float(v16 < 0.0)
+    v26 = float(not v18)
+    v28 = float(1.0 < v16)
+    v37 = float(not v28)
+    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_n_1)) if v37 else 0.0)
+    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_n_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_n_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
+    v56 = (q_0 - goal_0) * (q_0 - goal_0)
+    v59 = (q_1 - goal_1) * (q_1 - goal_1)
+    v64 = _pow((v56 + v59), (0.5 * rep_n_2))
+    v68 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
+    v72 = v4 + (((-(v2 * v68)) if v26 else 0.0))
+    v77 = v10 + (((-(v8 * v68)) if v26 else 0.0))
+    v79 = (v72 * v72) + (v77 * v77)
+    v83 = (_pow(v79, (-0.5))) - (1.0 / rep_n_1)
+    v84 = (rep_n_0 * v64) * v83
+    v86 = float(not (float(bool(v28) or bool(v18))))
+    v88 = v2 / v15
+    v102 = _pow(v79, 1.5)
+    v107 = ((rep_n_0 * rep_n_2) * v64) * (v83 * v83)
+    v115 = (4.0 * v56) + (4.0 * v59)
+    v117 = ((v84 * (((((v8 * v77) * v88) if v86 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v2) * v88) if v86 else 0.0))) * v72)))) / v102) + ((v107 * (((-2.0) * goal_0) + (2.0 * q_0))) / v115)
+    o0 = (((-v117) if v52 else 0.0))
+    v122 = v8 / v15
+    v139 = ((v84 * (((((v2 * v72) * v122) if v86 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v8) * v122) if v86 else 0.0))) * v77)))) / v102) + ((v107 * (((-2.0) * goal_1) + (2.0 * q_1))) / v115)
+    o1 = (((-v139) if v52 else 0.0))
     return [o0, o1]
 
 
@@ -1736,130 +910,39 @@ def _F_new_wall_numpy(q, goal, wall, rep_n):
     rep_n_0 = rep_n[:, 0]
     rep_n_1 = rep_n[:, 1]
     rep_n_2 = rep_n[:, 2]
-    w2 = wall_2 - wall_0
-    w1 = q_0 - wall_0
-    w4 = w2 * w1
-    w7 = wall_3 - wall_1
-    w6 = q_1 - wall_1
-    w9 = w7 * w6
-    w4 = w4 + w9
-    w9 = w2 * w2
-    w10 = w7 * w7
-    w9 = w9 + w10
-    w10 = w4 / w9
-    w11 = _np.less(w10, 0.0).astype(float)
-    w12 = w1 * w1
-    w13 = w6 * w6
-    w12 = w12 + w13
-    w12 = _np.sqrt(w12)
-    w12 = _np.less_equal(w12, rep_n_1).astype(float)
-    w12 = _np.where(w11 != 0, w12, 0.0)
-    w14 = _np.logical_not(w11).astype(float)
-    w16 = _np.less(1.0, w10).astype(float)
-    w0 = q_0 - wall_2
-    w0 = w0 * w0
-    w5 = q_1 - wall_3
-    w5 = w5 * w5
-    w0 = w0 + w5
-    w0 = _np.sqrt(w0)
-    w0 = _np.less_equal(w0, rep_n_1).astype(float)
-    w0 = _np.where(w16 != 0, w0, 0.0)
-    w5 = _np.logical_not(w16).astype(float)
-    w17 = w2 * w4
-    w17 = w17 / w9
-    w17 = w1 - w17
-    w17 = w17 * w17
-    w4 = w7 * w4
-    w4 = w4 / w9
-    w4 = w6 - w4
-    w4 = w4 * w4
-    w17 = w17 + w4
-    w17 = _np.sqrt(w17)
-    w17 = _np.less_equal(w17, rep_n_1).astype(float)
-    w17 = _np.where(w5 != 0, w17, 0.0)
-    w0 = w0 + w17
-    w0 = _np.where(w14 != 0, w0, 0.0)
-    w12 = w12 + w0
-    w4 = q_0 - goal_0
-    w4 = w4 * w4
-    w19 = q_1 - goal_1
-    w19 = w19 * w19
-    w20 = w4 + w19
-    w23 = 0.5 * rep_n_2
-    w20 = _np.power(w20, w23)
-    w23 = rep_n_0 * w20
-    w15 = _np.where(w16 != 0, 1.0, 0.0)
-    w5 = _np.where(w5 != 0, w10, 0.0)
-    w15 = w15 + w5
-    w5 = w2 * w15
-    w5 = -w5
-    w5 = _np.where(w14 != 0, w5, 0.0)
-    w1 = w1 + w5
-    w5 = w1 * w1
-    w15 = w7 * w15
-    w15 = -w15
-    w14 = _np.where(w14 != 0, w15, 0.0)
-    w6 = w6 + w14
-    w14 = w6 * w6
-    w5 = w5 + w14
-    w14 = _np.power(w5, (-0.5))
-    w13 = 1.0 / rep_n_1
-    w14 = w14 - w13
-    w23 = w23 * w14
-    w16 = _np.logical_or(w16, w11).astype(float)
-    w16 = _np.logical_not(w16).astype(float)
-    w11 = w7 * w6
-    w13 = w2 / w9
-    w11 = w11 * w13
-    w11 = _np.where(w16 != 0, w11, 0.0)
-    w24 = (-2.0) * w2
-    w24 = w24 * w13
-    w24 = _np.where(w16 != 0, w24, 0.0)
-    w24 = 2.0 + w24
-    w24 = w24 * w1
-    w24 = 0.5 * w24
-    w11 = w11 - w24
-    w11 = w23 * w11
-    w5 = _np.power(w5, 1.5)
-    w11 = w11 / w5
-    w0 = rep_n_0 * rep_n_2
-    w0 = w0 * w20
-    w14 = w14 * w14
-    w0 = w0 * w14
-    w17 = (-2.0) * goal_0
-    w3 = 2.0 * q_0
-    w17 = w17 + w3
-    w17 = w0 * w17
-    w4 = 4.0 * w4
-    w3 = 4.0 * w19
-    w4 = w4 + w3
-    w17 = w17 / w4
-    w11 = w11 + w17
-    w11 = -w11
-    w11 = _np.where(w12 != 0, w11, 0.0)
-    o0 = w11
-    w2 = w2 * w1
-    w9 = w7 / w9
-    w2 = w2 * w9
-    w2 = _np.where(w16 != 0, w2, 0.0)
-    w7 = (-2.0) * w7
-    w7 = w7 * w9
-    w16 = _np.where(w16 != 0, w7, 0.0)
-    w15 = 2.0 + w16
-    w15 = w15 * w6
-    w21 = 0.5 * w15
-    w2 = w2 - w21
-    w23 = w23 * w2
-    w23 = w23 / w5
-    w10 = (-2.0) * goal_1
-    w8 = 2.0 * q_1
-    w10 = w10 + w8
-    w0 = w0 * w10
-    w0 = w0 / w4
-    w23 = w23 + w0
-    w23 = -w23
-    w12 = _np.where(w12 != 0, w23, 0.0)
-    o1 = w12
+    v2 = wall_2 - wall_0
+    v4 = q_0 - wall_0
+    v8 = wall_3 - wall_1
+    v10 = q_1 - wall_1
+    v12 = (v2 * v4) + (v8 * v10)
+    v15 = (v2 * v2) + (v8 * v8)
+    v16 = v12 / v15
+    v18 = _np.less(v16, 0.0).astype(float)
+    v26 = _np.logical_not(v18).astype(float)
+    v28 = _np.less(1.0, v16).astype(float)
+    v37 = _np.logical_not(v28).astype(float)
+    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_n_1).astype(float)
+    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_n_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
+    v52 = (_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_n_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))
+    v56 = (q_0 - goal_0) * (q_0 - goal_0)
+    v59 = (q_1 - goal_1) * (q_1 - goal_1)
+    v64 = _np.power((v56 + v59), (0.5 * rep_n_2))
+    v68 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
+    v72 = v4 + (_np.where(v26 != 0, (-(v2 * v68)), 0.0))
+    v77 = v10 + (_np.where(v26 != 0, (-(v8 * v68)), 0.0))
+    v79 = (v72 * v72) + (v77 * v77)
+    v83 = (_np.power(v79, (-0.5))) - (1.0 / rep_n_1)
+    v84 = (rep_n_0 * v64) * v83
+    v86 = _np.logical_not((_np.logical_or(v28, v18).astype(float))).astype(float)
+    v88 = v2 / v15
+    v102 = _np.power(v79, 1.5)
+    v107 = ((rep_n_0 * rep_n_2) * v64) * (v83 * v83)
+    v115 = (4.0 * v56) + (4.0 * v59)
+    v117 = ((v84 * ((_np.where(v86 != 0, ((v8 * v77) * v88), 0.0)) - (0.5 * ((2.0 + (_np.where(v86 != 0, (((-2.0) * v2) * v88), 0.0))) * v72)))) / v102) + ((v107 * (((-2.0) * goal_0) + (2.0 * q_0))) / v115)
+    o0 = (_np.where(v52 != 0, (-v117), 0.0))
+    v122 = v8 / v15
+    v139 = ((v84 * ((_np.where(v86 != 0, ((v2 * v72) * v122), 0.0)) - (0.5 * ((2.0 + (_np.where(v86 != 0, (((-2.0) * v8) * v122), 0.0))) * v77)))) / v102) + ((v107 * (((-2.0) * goal_1) + (2.0 * q_1))) / v115)
+    o1 = (_np.where(v52 != 0, (-v139), 0.0))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1878,91 +961,31 @@ def F_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 2)
-    _goal = _vec(goal, 2)
-    _wall = _vec(wall, 4)
-    _rep_n = _vec(rep_n, 3)
-    if _q is None or _goal is None or _wall is None or _rep_n is None:
-        if _any_batch(q, goal, wall, rep_n):
-            _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "F_new_wall", ("q", "goal", "wall", "rep_n", ))
-            return _F_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 2))
-        _q = _as_list(q, 2, "F_new_wall", "q")
-        _goal = _as_list(goal, 2, "F_new_wall", "goal")
-        _wall = _as_list(wall, 4, "F_new_wall", "wall")
-        _rep_n = _as_list(rep_n, 3, "F_new_wall", "rep_n")
-    return _np.array(_F_new_wall_scalar(_q, _goal, _wall, _rep_n))
+    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep_n) is _nd and rep_n.shape == (3,):
+        return _np.array(_F_new_wall_scalar(q.tolist(), goal.tolist(), wall.tolist(), rep_n.tolist()), float)
+    if _any_batch(q, goal, wall, rep_n):
+        _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "F_new_wall", ("q", "goal", "wall", "rep_n", ))
+        return _F_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 2))
+    return _np.array(_F_new_wall_scalar(_as_list(q, 2, "F_new_wall", "q"), _as_list(goal, 2, "F_new_wall", "goal"), _as_list(wall, 4, "F_new_wall", "wall"), _as_list(rep_n, 3, "F_new_wall", "rep_n")), float)
 
 
 def _kappa_scalar(line):
     line_0, line_1, line_2 = line
-    w1 = float(line_2 < 4.0)
-    w4 = (-4.0) * line_0
-    w2 = (-4.0) + line_2
-    w4 = w4 / w2
-    w4 = float(w4 <= line_1)
-    w1 = float(bool(w1) and bool(w4))
-    w4 = line_0 * line_2
-    w4 = w4 / w2
-    w4 = -w4
-    w4 = _pow(w4, line_2)
-    w2 = w2 * w2
-    w2 = w2 * w2
-    w4 = w4 * w2
-    w2 = 512.0 * line_2
-    w6 = line_0 * line_0
-    w6 = w6 * w6
-    w2 = w2 * w6
-    w4 = w4 / w2
-    w4 = (w4 if w1 else 0.0)
-    w1 = float(not w1)
-    w3 = line_1 - line_0
-    w3 = _pow(w3, line_2)
-    w0 = 2.0 * line_2
-    w5 = line_1 * line_1
-    w5 = w5 * w5
-    w0 = w0 * w5
-    w3 = w3 / w0
-    w1 = (w3 if w1 else 0.0)
-    w4 = w4 + w1
-    o0 = w4
-    return [o0]
+    v6 = (-4.0) + line_2
+    v10 = float(bool((float(line_2 < 4.0))) and bool((float((((-4.0) * line_0) / v6) <= line_1))))
+    v34 = (((((_pow((-((line_0 * line_2) / v6)), line_2)) * ((v6 * v6) * (v6 * v6))) / ((512.0 * line_2) * ((line_0 * line_0) * (line_0 * line_0)))) if v10 else 0.0)) + ((((_pow((line_1 - line_0), line_2)) / ((2.0 * line_2) * ((line_1 * line_1) * (line_1 * line_1)))) if (float(not v10)) else 0.0))
+    return [v34]
 
 
 def _kappa_numpy(line):
     line_0 = line[:, 0]
     line_1 = line[:, 1]
     line_2 = line[:, 2]
-    w1 = _np.less(line_2, 4.0).astype(float)
-    w4 = (-4.0) * line_0
-    w2 = (-4.0) + line_2
-    w4 = w4 / w2
-    w4 = _np.less_equal(w4, line_1).astype(float)
-    w1 = _np.logical_and(w1, w4).astype(float)
-    w4 = line_0 * line_2
-    w4 = w4 / w2
-    w4 = -w4
-    w4 = _np.power(w4, line_2)
-    w2 = w2 * w2
-    w2 = w2 * w2
-    w4 = w4 * w2
-    w2 = 512.0 * line_2
-    w6 = line_0 * line_0
-    w6 = w6 * w6
-    w2 = w2 * w6
-    w4 = w4 / w2
-    w4 = _np.where(w1 != 0, w4, 0.0)
-    w1 = _np.logical_not(w1).astype(float)
-    w3 = line_1 - line_0
-    w3 = _np.power(w3, line_2)
-    w0 = 2.0 * line_2
-    w5 = line_1 * line_1
-    w5 = w5 * w5
-    w0 = w0 * w5
-    w3 = w3 / w0
-    w1 = _np.where(w1 != 0, w3, 0.0)
-    w4 = w4 + w1
-    o0 = w4
-    return _stack([o0], line.shape[0])
+    v6 = (-4.0) + line_2
+    v10 = _np.logical_and((_np.less(line_2, 4.0).astype(float)), (_np.less_equal((((-4.0) * line_0) / v6), line_1).astype(float))).astype(float)
+    v24 = _np.where(v10 != 0, (((_np.power((-((line_0 * line_2) / v6)), line_2)) * ((v6 * v6) * (v6 * v6))) / ((512.0 * line_2) * ((line_0 * line_0) * (line_0 * line_0)))), 0.0)
+    v34 = v24 + (_np.where((_np.logical_not(v10).astype(float)) != 0, ((_np.power((line_1 - line_0), line_2)) / ((2.0 * line_2) * ((line_1 * line_1) * (line_1 * line_1)))), 0.0))
+    return _stack([v34], line.shape[0])
 
 
 def kappa(line):
@@ -1974,11 +997,10 @@ def kappa(line):
 
     Returns: array of shape (1,)
     """
-    _line = _vec(line, 3)
-    if _line is None:
-        if _any_batch(line):
-            _n, (line,) = _batch((line,), (3, ), "kappa", ("line", ))
-            return _kappa_numpy(line).reshape((_n, 1))
-        _line = _as_list(line, 3, "kappa", "line")
-    return _np.array(_kappa_scalar(_line))
+    if type(line) is _nd and line.shape == (3,):
+        return _np.array(_kappa_scalar(line.tolist()), float)
+    if _any_batch(line):
+        _n, (line,) = _batch((line,), (3, ), "kappa", ("line", ))
+        return _kappa_numpy(line).reshape((_n, 1))
+    return _np.array(_kappa_scalar(_as_list(line, 3, "kappa", "line")), float)
 

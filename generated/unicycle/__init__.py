@@ -140,13 +140,7 @@ def _pow(a, b):
             return float(_np.power(float(a), float(b)))
 
 
-def _vec(a, size):
-    """The fast path: a 1-D float64 array (or a list) of the right size as a list, else None."""
-    if type(a) is _np.ndarray:
-        return a.tolist() if a.ndim == 1 and a.shape[0] == size else None
-    if type(a) is list and len(a) == size and (size == 0 or type(a[0]) is float):
-        return a
-    return None
+_nd = _np.ndarray
 
 
 def _stack(cols, n):
@@ -196,11 +190,9 @@ def _batch(args, sizes, fname, names):
 def _S_scalar(q, physical):
     _, _, q_2 = q
     _, _ = physical
-    w1 = _m.cos(q_2)
-    o0 = w1
+    o0 = (_m.cos(q_2))
     o1 = 0.0
-    w0 = _m.sin(q_2)
-    o2 = w0
+    o2 = (_m.sin(q_2))
     o3 = 0.0
     o4 = 0.0
     o5 = 1.0
@@ -209,11 +201,9 @@ def _S_scalar(q, physical):
 
 def _S_numpy(q, physical):
     q_2 = q[:, 2]
-    w1 = _np.cos(q_2)
-    o0 = w1
+    o0 = (_np.cos(q_2))
     o1 = 0.0
-    w0 = _np.sin(q_2)
-    o2 = w0
+    o2 = (_np.sin(q_2))
     o3 = 0.0
     o4 = 0.0
     o5 = 1.0
@@ -231,35 +221,28 @@ def S(q, physical):
 
     Returns: array of shape (3, 2)
     """
-    _q = _vec(q, 3)
-    _physical = _vec(physical, 2)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "S", ("q", "physical", ))
-            return _S_numpy(q, physical).reshape((_n, 3, 2))
-        _q = _as_list(q, 3, "S", "q")
-        _physical = _as_list(physical, 2, "S", "physical")
-    return _np.array(_S_scalar(_q, _physical)).reshape(3, 2)
+    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(3, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "S", ("q", "physical", ))
+        return _S_numpy(q, physical).reshape((_n, 3, 2))
+    return _np.array(_S_scalar(_as_list(q, 3, "S", "q"), _as_list(physical, 2, "S", "physical")), float).reshape(3, 2)
 
 
 def _M_bar_scalar(q, physical):
     _, _, _ = q
     physical_0, physical_1 = physical
-    o0 = physical_0
     o1 = 0.0
     o2 = 0.0
-    o3 = physical_1
-    return [o0, o1, o2, o3]
+    return [physical_0, o1, o2, physical_1]
 
 
 def _M_bar_numpy(q, physical):
     physical_0 = physical[:, 0]
     physical_1 = physical[:, 1]
-    o0 = physical_0
     o1 = 0.0
     o2 = 0.0
-    o3 = physical_1
-    return _stack([o0, o1, o2, o3], q.shape[0])
+    return _stack([physical_0, o1, o2, physical_1], q.shape[0])
 
 
 def M_bar(q, physical):
@@ -273,15 +256,12 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 3)
-    _physical = _vec(physical, 2)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "M_bar", ("q", "physical", ))
-            return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 3, "M_bar", "q")
-        _physical = _as_list(physical, 2, "M_bar", "physical")
-    return _np.array(_M_bar_scalar(_q, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "M_bar", ("q", "physical", ))
+        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
+    return _np.array(_M_bar_scalar(_as_list(q, 3, "M_bar", "q"), _as_list(physical, 2, "M_bar", "physical")), float).reshape(2, 2)
 
 
 def _V_bar_scalar(q, q_dot, physical):
@@ -316,17 +296,12 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 3)
-    _q_dot = _vec(q_dot, 3)
-    _physical = _vec(physical, 2)
-    if _q is None or _q_dot is None or _physical is None:
-        if _any_batch(q, q_dot, physical):
-            _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (3, 3, 2, ), "V_bar", ("q", "q_dot", "physical", ))
-            return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 3, "V_bar", "q")
-        _q_dot = _as_list(q_dot, 3, "V_bar", "q_dot")
-        _physical = _as_list(physical, 2, "V_bar", "physical")
-    return _np.array(_V_bar_scalar(_q, _q_dot, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, q_dot, physical):
+        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (3, 3, 2, ), "V_bar", ("q", "q_dot", "physical", ))
+        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
+    return _np.array(_V_bar_scalar(_as_list(q, 3, "V_bar", "q"), _as_list(q_dot, 3, "V_bar", "q_dot"), _as_list(physical, 2, "V_bar", "physical")), float).reshape(2, 2)
 
 
 def _G_bar_scalar(q, physical):
@@ -354,15 +329,12 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 3)
-    _physical = _vec(physical, 2)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "G_bar", ("q", "physical", ))
-            return _G_bar_numpy(q, physical).reshape((_n, 2))
-        _q = _as_list(q, 3, "G_bar", "q")
-        _physical = _as_list(physical, 2, "G_bar", "physical")
-    return _np.array(_G_bar_scalar(_q, _physical))
+    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "G_bar", ("q", "physical", ))
+        return _G_bar_numpy(q, physical).reshape((_n, 2))
+    return _np.array(_G_bar_scalar(_as_list(q, 3, "G_bar", "q"), _as_list(physical, 2, "G_bar", "physical")), float)
 
 
 def _B_bar_scalar(q, physical):
@@ -394,15 +366,12 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 3)
-    _physical = _vec(physical, 2)
-    if _q is None or _physical is None:
-        if _any_batch(q, physical):
-            _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "B_bar", ("q", "physical", ))
-            return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-        _q = _as_list(q, 3, "B_bar", "q")
-        _physical = _as_list(physical, 2, "B_bar", "physical")
-    return _np.array(_B_bar_scalar(_q, _physical)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
+    if _any_batch(q, physical):
+        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "B_bar", ("q", "physical", ))
+        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
+    return _np.array(_B_bar_scalar(_as_list(q, 3, "B_bar", "q"), _as_list(physical, 2, "B_bar", "physical")), float).reshape(2, 2)
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
@@ -411,21 +380,17 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     _, _ = nu
     nu_dot_0, nu_dot_1 = nu_dot
     _, _, _, _, _, _ = design
-    o0 = nu_dot_0
     o1 = 0.0
     o2 = 0.0
-    o3 = nu_dot_1
-    return [o0, o1, o2, o3]
+    return [nu_dot_0, o1, o2, nu_dot_1]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     nu_dot_0 = nu_dot[:, 0]
     nu_dot_1 = nu_dot[:, 1]
-    o0 = nu_dot_0
     o1 = 0.0
     o2 = 0.0
-    o3 = nu_dot_1
-    return _stack([o0, o1, o2, o3], q.shape[0])
+    return _stack([nu_dot_0, o1, o2, nu_dot_1], q.shape[0])
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -445,36 +410,23 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 2)
     """
-    _q = _vec(q, 3)
-    _q_dot = _vec(q_dot, 3)
-    _nu = _vec(nu, 2)
-    _nu_dot = _vec(nu_dot, 2)
-    _design = _vec(design, 6)
-    if _q is None or _q_dot is None or _nu is None or _nu_dot is None or _design is None:
-        if _any_batch(q, q_dot, nu, nu_dot, design):
-            _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (3, 3, 2, 2, 6, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-            return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 2))
-        _q = _as_list(q, 3, "regressor", "q")
-        _q_dot = _as_list(q_dot, 3, "regressor", "q_dot")
-        _nu = _as_list(nu, 2, "regressor", "nu")
-        _nu_dot = _as_list(nu_dot, 2, "regressor", "nu_dot")
-        _design = _as_list(design, 6, "regressor", "design")
-    return _np.array(_regressor_scalar(_q, _q_dot, _nu, _nu_dot, _design)).reshape(2, 2)
+    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 2)
+    if _any_batch(q, q_dot, nu, nu_dot, design):
+        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (3, 3, 2, 2, 6, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
+        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 2))
+    return _np.array(_regressor_scalar(_as_list(q, 3, "regressor", "q"), _as_list(q_dot, 3, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 6, "regressor", "design")), float).reshape(2, 2)
 
 
 def _p_true_scalar(physical):
     physical_0, physical_1 = physical
-    o0 = physical_0
-    o1 = physical_1
-    return [o0, o1]
+    return [physical_0, physical_1]
 
 
 def _p_true_numpy(physical):
     physical_0 = physical[:, 0]
     physical_1 = physical[:, 1]
-    o0 = physical_0
-    o1 = physical_1
-    return _stack([o0, o1], physical.shape[0])
+    return _stack([physical_0, physical_1], physical.shape[0])
 
 
 def p_true(physical):
@@ -486,13 +438,12 @@ def p_true(physical):
 
     Returns: array of shape (2,), [p1, p2]
     """
-    _physical = _vec(physical, 2)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (2, ), "p_true", ("physical", ))
-            return _p_true_numpy(physical).reshape((_n, 2))
-        _physical = _as_list(physical, 2, "p_true", "physical")
-    return _np.array(_p_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_p_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (2, ), "p_true", ("physical", ))
+        return _p_true_numpy(physical).reshape((_n, 2))
+    return _np.array(_p_true_scalar(_as_list(physical, 2, "p_true", "physical")), float)
 
 
 def _theta_true_scalar(physical):
@@ -513,35 +464,25 @@ def theta_true(physical):
 
     Returns: array of shape (0,)
     """
-    _physical = _vec(physical, 2)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (2, ), "theta_true", ("physical", ))
-            return _theta_true_numpy(physical).reshape((_n, 0))
-        _physical = _as_list(physical, 2, "theta_true", "physical")
-    return _np.array(_theta_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_theta_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (2, ), "theta_true", ("physical", ))
+        return _theta_true_numpy(physical).reshape((_n, 0))
+    return _np.array(_theta_true_scalar(_as_list(physical, 2, "theta_true", "physical")), float)
 
 
 def _plant_rhs_scalar(state, tau, physical):
     _, _, state_2, state_3, state_4 = state
     tau_0, tau_1 = tau
     physical_0, physical_1 = physical
-    w2 = _m.cos(state_2)
-    w2 = state_3 * w2
-    o0 = w2
-    w1 = _m.sin(state_2)
-    w0 = state_3 * w1
-    o1 = w0
-    o2 = state_4
-    w1 = _m.sqrt(physical_0)
-    w0 = tau_0 / w1
-    w0 = w0 / w1
-    o3 = w0
-    w1 = _m.sqrt(physical_1)
-    w0 = tau_1 / w1
-    w0 = w0 / w1
-    o4 = w0
-    return [o0, o1, o2, o3, o4]
+    o0 = (state_3 * (_m.cos(state_2)))
+    o1 = (state_3 * (_m.sin(state_2)))
+    v12 = _m.sqrt(physical_0)
+    o3 = ((tau_0 / v12) / v12)
+    v18 = _m.sqrt(physical_1)
+    o4 = ((tau_1 / v18) / v18)
+    return [o0, o1, state_4, o3, o4]
 
 
 def _plant_rhs_numpy(state, tau, physical):
@@ -552,22 +493,13 @@ def _plant_rhs_numpy(state, tau, physical):
     tau_1 = tau[:, 1]
     physical_0 = physical[:, 0]
     physical_1 = physical[:, 1]
-    w2 = _np.cos(state_2)
-    w2 = state_3 * w2
-    o0 = w2
-    w1 = _np.sin(state_2)
-    w0 = state_3 * w1
-    o1 = w0
-    o2 = state_4
-    w1 = _np.sqrt(physical_0)
-    w0 = tau_0 / w1
-    w0 = w0 / w1
-    o3 = w0
-    w1 = _np.sqrt(physical_1)
-    w0 = tau_1 / w1
-    w0 = w0 / w1
-    o4 = w0
-    return _stack([o0, o1, o2, o3, o4], state.shape[0])
+    o0 = (state_3 * (_np.cos(state_2)))
+    o1 = (state_3 * (_np.sin(state_2)))
+    v12 = _np.sqrt(physical_0)
+    o3 = ((tau_0 / v12) / v12)
+    v18 = _np.sqrt(physical_1)
+    o4 = ((tau_1 / v18) / v18)
+    return _stack([o0, o1, state_4, o3, o4], state.shape[0])
 
 
 def plant_rhs(state, tau, physical):
@@ -583,37 +515,25 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (5,)
     """
-    _state = _vec(state, 5)
-    _tau = _vec(tau, 2)
-    _physical = _vec(physical, 2)
-    if _state is None or _tau is None or _physical is None:
-        if _any_batch(state, tau, physical):
-            _n, (state, tau, physical,) = _batch((state, tau, physical,), (5, 2, 2, ), "plant_rhs", ("state", "tau", "physical", ))
-            return _plant_rhs_numpy(state, tau, physical).reshape((_n, 5))
-        _state = _as_list(state, 5, "plant_rhs", "state")
-        _tau = _as_list(tau, 2, "plant_rhs", "tau")
-        _physical = _as_list(physical, 2, "plant_rhs", "physical")
-    return _np.array(_plant_rhs_scalar(_state, _tau, _physical))
+    if type(state) is _nd and state.shape == (5,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
+    if _any_batch(state, tau, physical):
+        _n, (state, tau, physical,) = _batch((state, tau, physical,), (5, 2, 2, ), "plant_rhs", ("state", "tau", "physical", ))
+        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 5))
+    return _np.array(_plant_rhs_scalar(_as_list(state, 5, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 2, "plant_rhs", "physical")), float)
 
 
 def _errors_scalar(q, q_r, design):
     q_0, q_1, q_2 = q
     q_r_0, q_r_1, q_r_2 = q_r
     _, _, _, _, _, _ = design
-    w0 = q_r_0 - q_0
-    w2 = _m.cos(q_2)
-    w3 = w0 * w2
-    w4 = q_r_1 - q_1
-    w5 = _m.sin(q_2)
-    w6 = w4 * w5
-    w3 = w3 + w6
-    o0 = w3
-    w4 = w4 * w2
-    w0 = w0 * w5
-    w4 = w4 - w0
-    o1 = w4
-    w4 = q_r_2 - q_2
-    o2 = w4
+    v2 = q_r_0 - q_0
+    v4 = _m.cos(q_2)
+    v8 = q_r_1 - q_1
+    v9 = _m.sin(q_2)
+    o0 = ((v2 * v4) + (v8 * v9))
+    o1 = ((v8 * v4) - (v2 * v9))
+    o2 = (q_r_2 - q_2)
     return [o0, o1, o2]
 
 
@@ -624,20 +544,13 @@ def _errors_numpy(q, q_r, design):
     q_r_0 = q_r[:, 0]
     q_r_1 = q_r[:, 1]
     q_r_2 = q_r[:, 2]
-    w0 = q_r_0 - q_0
-    w2 = _np.cos(q_2)
-    w3 = w0 * w2
-    w4 = q_r_1 - q_1
-    w5 = _np.sin(q_2)
-    w6 = w4 * w5
-    w3 = w3 + w6
-    o0 = w3
-    w4 = w4 * w2
-    w0 = w0 * w5
-    w4 = w4 - w0
-    o1 = w4
-    w4 = q_r_2 - q_2
-    o2 = w4
+    v2 = q_r_0 - q_0
+    v4 = _np.cos(q_2)
+    v8 = q_r_1 - q_1
+    v9 = _np.sin(q_2)
+    o0 = ((v2 * v4) + (v8 * v9))
+    o1 = ((v8 * v4) - (v2 * v9))
+    o2 = (q_r_2 - q_2)
     return _stack([o0, o1, o2], q.shape[0])
 
 
@@ -654,17 +567,12 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    _q = _vec(q, 3)
-    _q_r = _vec(q_r, 3)
-    _design = _vec(design, 6)
-    if _q is None or _q_r is None or _design is None:
-        if _any_batch(q, q_r, design):
-            _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "errors", ("q", "q_r", "design", ))
-            return _errors_numpy(q, q_r, design).reshape((_n, 3))
-        _q = _as_list(q, 3, "errors", "q")
-        _q_r = _as_list(q_r, 3, "errors", "q_r")
-        _design = _as_list(design, 6, "errors", "design")
-    return _np.array(_errors_scalar(_q, _q_r, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, design):
+        _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "errors", ("q", "q_r", "design", ))
+        return _errors_numpy(q, q_r, design).reshape((_n, 3))
+    return _np.array(_errors_scalar(_as_list(q, 3, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 6, "errors", "design")), float)
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
@@ -672,29 +580,13 @@ def _nu_c_scalar(q, q_r, a_hat, u_r, design):
     q_r_0, q_r_1, q_r_2 = q_r
     u_r_0, u_r_1 = u_r
     design_0, design_1, design_2, _, _, _ = design
-    w1 = q_r_0 - q_0
-    w3 = _m.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _m.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w0 = design_0 * w4
-    w2 = q_2 - q_r_2
-    w7 = _m.cos(w2)
-    w7 = u_r_0 * w7
-    w0 = w0 + w7
-    o0 = w0
-    w2 = _m.sin(w2)
-    w7 = design_2 * w2
-    w0 = u_r_1 - w7
-    w7 = design_1 * u_r_0
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w7 = w7 * w5
-    w0 = w0 + w7
-    o1 = w0
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v16 = q_2 - q_r_2
+    o0 = ((design_0 * ((v3 * v5) + (v9 * v10))) + (u_r_0 * (_m.cos(v16))))
+    o1 = ((u_r_1 - (design_2 * (_m.sin(v16)))) + ((design_1 * u_r_0) * ((v9 * v5) - (v3 * v10))))
     return [o0, o1]
 
 
@@ -710,29 +602,13 @@ def _nu_c_numpy(q, q_r, a_hat, u_r, design):
     design_0 = design[:, 0]
     design_1 = design[:, 1]
     design_2 = design[:, 2]
-    w1 = q_r_0 - q_0
-    w3 = _np.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _np.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w0 = design_0 * w4
-    w2 = q_2 - q_r_2
-    w7 = _np.cos(w2)
-    w7 = u_r_0 * w7
-    w0 = w0 + w7
-    o0 = w0
-    w2 = _np.sin(w2)
-    w7 = design_2 * w2
-    w0 = u_r_1 - w7
-    w7 = design_1 * u_r_0
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w7 = w7 * w5
-    w0 = w0 + w7
-    o1 = w0
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v16 = q_2 - q_r_2
+    o0 = ((design_0 * ((v3 * v5) + (v9 * v10))) + (u_r_0 * (_np.cos(v16))))
+    o1 = ((u_r_1 - (design_2 * (_np.sin(v16)))) + ((design_1 * u_r_0) * ((v9 * v5) - (v3 * v10))))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -753,21 +629,12 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [v_c, w_c]
     """
-    _q = _vec(q, 3)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 0)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 6)
-    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
-        if _any_batch(q, q_r, a_hat, u_r, design):
-            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-            return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-        _q = _as_list(q, 3, "nu_c", "q")
-        _q_r = _as_list(q_r, 3, "nu_c", "q_r")
-        _a_hat = _as_list(a_hat, 0, "nu_c", "a_hat")
-        _u_r = _as_list(u_r, 2, "nu_c", "u_r")
-        _design = _as_list(design, 6, "nu_c", "design")
-    return _np.array(_nu_c_scalar(_q, _q_r, _a_hat, _u_r, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, u_r, design):
+        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
+        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+    return _np.array(_nu_c_scalar(_as_list(q, 3, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 0, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 6, "nu_c", "design")), float)
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -777,57 +644,20 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     u_r_0, u_r_1 = u_r
     u_r_dot_0, u_r_dot_1 = u_r_dot
     design_0, design_1, design_2, _, _, _ = design
-    w2 = _m.cos(q_2)
-    w5 = _m.cos(q_r_2)
-    w5 = u_r_0 * w5
-    w5 = w5 - q_dot_0
-    w6 = w2 * w5
-    w7 = q_r_0 - q_0
-    w8 = _m.sin(q_2)
-    w10 = w8 * q_dot_2
-    w11 = w7 * w10
-    w6 = w6 - w11
-    w11 = _m.sin(q_r_2)
-    w11 = u_r_0 * w11
-    w11 = w11 - q_dot_1
-    w12 = w8 * w11
-    w13 = q_r_1 - q_1
-    w14 = w2 * q_dot_2
-    w15 = w13 * w14
-    w12 = w12 + w15
-    w6 = w6 + w12
-    w0 = design_0 * w6
-    w1 = q_2 - q_r_2
-    w4 = _m.cos(w1)
-    w12 = w4 * u_r_dot_0
-    w1 = _m.sin(w1)
-    w9 = q_dot_2 - u_r_1
-    w1 = w1 * w9
-    w1 = u_r_0 * w1
-    w12 = w12 - w1
-    w0 = w0 + w12
-    o0 = w0
-    w4 = w4 * w9
-    w12 = design_2 * w4
-    w0 = u_r_dot_1 - w12
-    w12 = w13 * w2
-    w4 = w7 * w8
-    w12 = w12 - w4
-    w6 = design_1 * u_r_dot_0
-    w12 = w12 * w6
-    w4 = design_1 * u_r_0
-    w2 = w2 * w11
-    w13 = w13 * w10
-    w2 = w2 - w13
-    w8 = w8 * w5
-    w7 = w7 * w14
-    w8 = w8 + w7
-    w2 = w2 - w8
-    w4 = w4 * w2
-    w12 = w12 + w4
-    w0 = w0 + w12
-    o1 = w0
-    return [o0, o1]
+    v2 = _m.cos(q_2)
+    v8 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v12 = q_r_0 - q_0
+    v13 = _m.sin(q_2)
+    v15 = v13 * q_dot_2
+    v21 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v25 = q_r_1 - q_1
+    v26 = v2 * q_dot_2
+    v31 = q_2 - q_r_2
+    v32 = _m.cos(v31)
+    v37 = q_dot_2 - u_r_1
+    o0 = ((design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * u_r_dot_0) - (u_r_0 * ((_m.sin(v31)) * v37))))
+    v64 = (u_r_dot_1 - (design_2 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (design_1 * u_r_dot_0)) + ((design_1 * u_r_0) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+    return [o0, v64]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -847,57 +677,20 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     design_0 = design[:, 0]
     design_1 = design[:, 1]
     design_2 = design[:, 2]
-    w2 = _np.cos(q_2)
-    w5 = _np.cos(q_r_2)
-    w5 = u_r_0 * w5
-    w5 = w5 - q_dot_0
-    w6 = w2 * w5
-    w7 = q_r_0 - q_0
-    w8 = _np.sin(q_2)
-    w10 = w8 * q_dot_2
-    w11 = w7 * w10
-    w6 = w6 - w11
-    w11 = _np.sin(q_r_2)
-    w11 = u_r_0 * w11
-    w11 = w11 - q_dot_1
-    w12 = w8 * w11
-    w13 = q_r_1 - q_1
-    w14 = w2 * q_dot_2
-    w15 = w13 * w14
-    w12 = w12 + w15
-    w6 = w6 + w12
-    w0 = design_0 * w6
-    w1 = q_2 - q_r_2
-    w4 = _np.cos(w1)
-    w12 = w4 * u_r_dot_0
-    w1 = _np.sin(w1)
-    w9 = q_dot_2 - u_r_1
-    w1 = w1 * w9
-    w1 = u_r_0 * w1
-    w12 = w12 - w1
-    w0 = w0 + w12
-    o0 = w0
-    w4 = w4 * w9
-    w12 = design_2 * w4
-    w0 = u_r_dot_1 - w12
-    w12 = w13 * w2
-    w4 = w7 * w8
-    w12 = w12 - w4
-    w6 = design_1 * u_r_dot_0
-    w12 = w12 * w6
-    w4 = design_1 * u_r_0
-    w2 = w2 * w11
-    w13 = w13 * w10
-    w2 = w2 - w13
-    w8 = w8 * w5
-    w7 = w7 * w14
-    w8 = w8 + w7
-    w2 = w2 - w8
-    w4 = w4 * w2
-    w12 = w12 + w4
-    w0 = w0 + w12
-    o1 = w0
-    return _stack([o0, o1], q.shape[0])
+    v2 = _np.cos(q_2)
+    v8 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v12 = q_r_0 - q_0
+    v13 = _np.sin(q_2)
+    v15 = v13 * q_dot_2
+    v21 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v25 = q_r_1 - q_1
+    v26 = v2 * q_dot_2
+    v31 = q_2 - q_r_2
+    v32 = _np.cos(v31)
+    v37 = q_dot_2 - u_r_1
+    o0 = ((design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * u_r_dot_0) - (u_r_0 * ((_np.sin(v31)) * v37))))
+    v64 = (u_r_dot_1 - (design_2 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (design_1 * u_r_dot_0)) + ((design_1 * u_r_0) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+    return _stack([o0, v64], q.shape[0])
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -921,39 +714,21 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    _q = _vec(q, 3)
-    _q_dot = _vec(q_dot, 3)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 0)
-    _u_r = _vec(u_r, 2)
-    _u_r_dot = _vec(u_r_dot, 2)
-    _design = _vec(design, 6)
-    if _q is None or _q_dot is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
-        if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-            _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 3, 0, 2, 2, 6, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-            return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-        _q = _as_list(q, 3, "nu_c_dot", "q")
-        _q_dot = _as_list(q_dot, 3, "nu_c_dot", "q_dot")
-        _q_r = _as_list(q_r, 3, "nu_c_dot", "q_r")
-        _a_hat = _as_list(a_hat, 0, "nu_c_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "nu_c_dot", "u_r")
-        _u_r_dot = _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot")
-        _design = _as_list(design, 6, "nu_c_dot", "design")
-    return _np.array(_nu_c_dot_scalar(_q, _q_dot, _q_r, _a_hat, _u_r, _u_r_dot, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 3, 0, 2, 2, 6, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
+    return _np.array(_nu_c_dot_scalar(_as_list(q, 3, "nu_c_dot", "q"), _as_list(q_dot, 3, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 0, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 6, "nu_c_dot", "design")), float)
 
 
 def _dV1_dq_scalar(q, q_r, design):
     q_0, q_1, q_2 = q
     q_r_0, q_r_1, q_r_2 = q_r
     _, design_1, _, _, _, _ = design
-    w0 = q_0 - q_r_0
-    o0 = w0
-    w0 = q_1 - q_r_1
-    o1 = w0
-    w0 = q_2 - q_r_2
-    w0 = _m.sin(w0)
-    w0 = w0 / design_1
-    o2 = w0
+    o0 = (q_0 - q_r_0)
+    o1 = (q_1 - q_r_1)
+    o2 = ((_m.sin((q_2 - q_r_2))) / design_1)
     return [o0, o1, o2]
 
 
@@ -965,14 +740,9 @@ def _dV1_dq_numpy(q, q_r, design):
     q_r_1 = q_r[:, 1]
     q_r_2 = q_r[:, 2]
     design_1 = design[:, 1]
-    w0 = q_0 - q_r_0
-    o0 = w0
-    w0 = q_1 - q_r_1
-    o1 = w0
-    w0 = q_2 - q_r_2
-    w0 = _np.sin(w0)
-    w0 = w0 / design_1
-    o2 = w0
+    o0 = (q_0 - q_r_0)
+    o1 = (q_1 - q_r_1)
+    o2 = ((_np.sin((q_2 - q_r_2))) / design_1)
     return _stack([o0, o1, o2], q.shape[0])
 
 
@@ -989,17 +759,12 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (3,)
     """
-    _q = _vec(q, 3)
-    _q_r = _vec(q_r, 3)
-    _design = _vec(design, 6)
-    if _q is None or _q_r is None or _design is None:
-        if _any_batch(q, q_r, design):
-            _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "dV1_dq", ("q", "q_r", "design", ))
-            return _dV1_dq_numpy(q, q_r, design).reshape((_n, 3))
-        _q = _as_list(q, 3, "dV1_dq", "q")
-        _q_r = _as_list(q_r, 3, "dV1_dq", "q_r")
-        _design = _as_list(design, 6, "dV1_dq", "design")
-    return _np.array(_dV1_dq_scalar(_q, _q_r, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, design):
+        _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "dV1_dq", ("q", "q_r", "design", ))
+        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 3))
+    return _np.array(_dV1_dq_scalar(_as_list(q, 3, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 6, "dV1_dq", "design")), float)
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
@@ -1031,21 +796,12 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    _q = _vec(q, 3)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 0)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 6)
-    if _q is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
-        if _any_batch(q, q_r, a_hat, u_r, design):
-            _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-            return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 0))
-        _q = _as_list(q, 3, "a_hat_dot", "q")
-        _q_r = _as_list(q_r, 3, "a_hat_dot", "q_r")
-        _a_hat = _as_list(a_hat, 0, "a_hat_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "a_hat_dot", "u_r")
-        _design = _as_list(design, 6, "a_hat_dot", "design")
-    return _np.array(_a_hat_dot_scalar(_q, _q_r, _a_hat, _u_r, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, u_r, design):
+        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
+        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 0))
+    return _np.array(_a_hat_dot_scalar(_as_list(q, 3, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 0, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 6, "a_hat_dot", "design")), float)
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1057,82 +813,24 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     u_r_0, u_r_1 = u_r
     u_r_dot_0, u_r_dot_1 = u_r_dot
     design_0, design_1, design_2, design_3, _, _ = design
-    w3 = _m.cos(q_2)
-    w6 = _m.cos(q_r_2)
-    w6 = u_r_0 * w6
-    w6 = w6 - q_dot_0
-    w7 = w3 * w6
-    w10 = q_r_0 - q_0
-    w11 = _m.sin(q_2)
-    w13 = w11 * q_dot_2
-    w14 = w10 * w13
-    w7 = w7 - w14
-    w14 = _m.sin(q_r_2)
-    w14 = u_r_0 * w14
-    w14 = w14 - q_dot_1
-    w15 = w11 * w14
-    w18 = q_r_1 - q_1
-    w19 = w3 * q_dot_2
-    w20 = w18 * w19
-    w15 = w15 + w20
-    w7 = w7 + w15
-    w7 = design_0 * w7
-    w2 = q_2 - q_r_2
-    w5 = _m.cos(w2)
-    w20 = w5 * u_r_dot_0
-    w2 = _m.sin(w2)
-    w12 = q_dot_2 - u_r_1
-    w22 = w2 * w12
-    w22 = u_r_0 * w22
-    w20 = w20 - w22
-    w7 = w7 + w20
-    w0 = p_hat_0 * w7
-    w22 = w10 * w3
-    w23 = w18 * w11
-    w22 = w22 + w23
-    w1 = design_0 * w22
-    w22 = u_r_0 * w5
-    w1 = w1 + w22
-    w20 = nu_0 - w1
-    w20 = design_3 * w20
-    w0 = w0 - w20
-    w9 = q_0 - q_r_0
-    w9 = w9 * w3
-    w0 = w0 - w9
-    w17 = q_1 - q_r_1
-    w17 = w17 * w11
-    w0 = w0 - w17
-    o0 = w0
-    w5 = w5 * w12
-    w5 = design_2 * w5
-    w17 = u_r_dot_1 - w5
-    w5 = w18 * w3
-    w12 = w10 * w11
-    w5 = w5 - w12
-    w15 = design_1 * u_r_dot_0
-    w15 = w5 * w15
-    w4 = design_1 * u_r_0
-    w3 = w3 * w14
-    w18 = w18 * w13
-    w3 = w3 - w18
-    w11 = w11 * w6
-    w10 = w10 * w19
-    w11 = w11 + w10
-    w3 = w3 - w11
-    w3 = w4 * w3
-    w15 = w15 + w3
-    w17 = w17 + w15
-    w0 = p_hat_1 * w17
-    w16 = design_2 * w2
-    w21 = u_r_1 - w16
-    w4 = w4 * w5
-    w21 = w21 + w4
-    w17 = nu_1 - w21
-    w7 = design_3 * w17
-    w0 = w0 - w7
-    w2 = w2 / design_1
-    w0 = w0 - w2
-    o1 = w0
+    v3 = _m.cos(q_2)
+    v9 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v13 = q_r_0 - q_0
+    v14 = _m.sin(q_2)
+    v16 = v14 * q_dot_2
+    v22 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v26 = q_r_1 - q_1
+    v27 = v3 * q_dot_2
+    v32 = q_2 - q_r_2
+    v33 = _m.cos(v32)
+    v36 = _m.sin(v32)
+    v38 = q_dot_2 - u_r_1
+    v54 = (p_hat_0 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) - (design_3 * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33))))
+    o0 = ((v54 - ((q_0 - q_r_0) * v3)) - ((q_1 - q_r_1) * v14))
+    v70 = (v26 * v3) - (v13 * v14)
+    v74 = design_1 * u_r_0
+    v93 = (p_hat_1 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v70 * (design_1 * u_r_dot_0)) + (v74 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (design_3 * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v74 * v70))))
+    o1 = (v93 - (v36 / design_1))
     return [o0, o1]
 
 
@@ -1158,82 +856,24 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     design_1 = design[:, 1]
     design_2 = design[:, 2]
     design_3 = design[:, 3]
-    w3 = _np.cos(q_2)
-    w6 = _np.cos(q_r_2)
-    w6 = u_r_0 * w6
-    w6 = w6 - q_dot_0
-    w7 = w3 * w6
-    w10 = q_r_0 - q_0
-    w11 = _np.sin(q_2)
-    w13 = w11 * q_dot_2
-    w14 = w10 * w13
-    w7 = w7 - w14
-    w14 = _np.sin(q_r_2)
-    w14 = u_r_0 * w14
-    w14 = w14 - q_dot_1
-    w15 = w11 * w14
-    w18 = q_r_1 - q_1
-    w19 = w3 * q_dot_2
-    w20 = w18 * w19
-    w15 = w15 + w20
-    w7 = w7 + w15
-    w7 = design_0 * w7
-    w2 = q_2 - q_r_2
-    w5 = _np.cos(w2)
-    w20 = w5 * u_r_dot_0
-    w2 = _np.sin(w2)
-    w12 = q_dot_2 - u_r_1
-    w22 = w2 * w12
-    w22 = u_r_0 * w22
-    w20 = w20 - w22
-    w7 = w7 + w20
-    w0 = p_hat_0 * w7
-    w22 = w10 * w3
-    w23 = w18 * w11
-    w22 = w22 + w23
-    w1 = design_0 * w22
-    w22 = u_r_0 * w5
-    w1 = w1 + w22
-    w20 = nu_0 - w1
-    w20 = design_3 * w20
-    w0 = w0 - w20
-    w9 = q_0 - q_r_0
-    w9 = w9 * w3
-    w0 = w0 - w9
-    w17 = q_1 - q_r_1
-    w17 = w17 * w11
-    w0 = w0 - w17
-    o0 = w0
-    w5 = w5 * w12
-    w5 = design_2 * w5
-    w17 = u_r_dot_1 - w5
-    w5 = w18 * w3
-    w12 = w10 * w11
-    w5 = w5 - w12
-    w15 = design_1 * u_r_dot_0
-    w15 = w5 * w15
-    w4 = design_1 * u_r_0
-    w3 = w3 * w14
-    w18 = w18 * w13
-    w3 = w3 - w18
-    w11 = w11 * w6
-    w10 = w10 * w19
-    w11 = w11 + w10
-    w3 = w3 - w11
-    w3 = w4 * w3
-    w15 = w15 + w3
-    w17 = w17 + w15
-    w0 = p_hat_1 * w17
-    w16 = design_2 * w2
-    w21 = u_r_1 - w16
-    w4 = w4 * w5
-    w21 = w21 + w4
-    w17 = nu_1 - w21
-    w7 = design_3 * w17
-    w0 = w0 - w7
-    w2 = w2 / design_1
-    w0 = w0 - w2
-    o1 = w0
+    v3 = _np.cos(q_2)
+    v9 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v13 = q_r_0 - q_0
+    v14 = _np.sin(q_2)
+    v16 = v14 * q_dot_2
+    v22 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v26 = q_r_1 - q_1
+    v27 = v3 * q_dot_2
+    v32 = q_2 - q_r_2
+    v33 = _np.cos(v32)
+    v36 = _np.sin(v32)
+    v38 = q_dot_2 - u_r_1
+    v54 = (p_hat_0 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) - (design_3 * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33))))
+    o0 = ((v54 - ((q_0 - q_r_0) * v3)) - ((q_1 - q_r_1) * v14))
+    v70 = (v26 * v3) - (v13 * v14)
+    v74 = design_1 * u_r_0
+    v93 = (p_hat_1 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v70 * (design_1 * u_r_dot_0)) + (v74 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (design_3 * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v74 * v70))))
+    o1 = (v93 - (v36 / design_1))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1264,31 +904,12 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [F, M_z]
     """
-    _q = _vec(q, 3)
-    _q_dot = _vec(q_dot, 3)
-    _nu = _vec(nu, 2)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 0)
-    _theta_hat = _vec(theta_hat, 0)
-    _p_hat = _vec(p_hat, 2)
-    _u_r = _vec(u_r, 2)
-    _u_r_dot = _vec(u_r_dot, 2)
-    _design = _vec(design, 6)
-    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _theta_hat is None or _p_hat is None or _u_r is None or _u_r_dot is None or _design is None:
-        if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-            _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 0, 2, 2, 2, 6, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-            return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-        _q = _as_list(q, 3, "tau", "q")
-        _q_dot = _as_list(q_dot, 3, "tau", "q_dot")
-        _nu = _as_list(nu, 2, "tau", "nu")
-        _q_r = _as_list(q_r, 3, "tau", "q_r")
-        _a_hat = _as_list(a_hat, 0, "tau", "a_hat")
-        _theta_hat = _as_list(theta_hat, 0, "tau", "theta_hat")
-        _p_hat = _as_list(p_hat, 2, "tau", "p_hat")
-        _u_r = _as_list(u_r, 2, "tau", "u_r")
-        _u_r_dot = _as_list(u_r_dot, 2, "tau", "u_r_dot")
-        _design = _as_list(design, 6, "tau", "design")
-    return _np.array(_tau_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _theta_hat, _p_hat, _u_r, _u_r_dot, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(theta_hat) is _nd and theta_hat.shape == (0,) and type(p_hat) is _nd and p_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 0, 2, 2, 2, 6, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
+        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
+    return _np.array(_tau_scalar(_as_list(q, 3, "tau", "q"), _as_list(q_dot, 3, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 0, "tau", "a_hat"), _as_list(theta_hat, 0, "tau", "theta_hat"), _as_list(p_hat, 2, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 6, "tau", "design")), float)
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
@@ -1323,23 +944,12 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    _q = _vec(q, 3)
-    _nu = _vec(nu, 2)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 0)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 6)
-    if _q is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _design is None:
-        if _any_batch(q, nu, q_r, a_hat, u_r, design):
-            _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (3, 2, 3, 0, 2, 6, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-            return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 0))
-        _q = _as_list(q, 3, "theta_hat_dot", "q")
-        _nu = _as_list(nu, 2, "theta_hat_dot", "nu")
-        _q_r = _as_list(q_r, 3, "theta_hat_dot", "q_r")
-        _a_hat = _as_list(a_hat, 0, "theta_hat_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "theta_hat_dot", "u_r")
-        _design = _as_list(design, 6, "theta_hat_dot", "design")
-    return _np.array(_theta_hat_dot_scalar(_q, _nu, _q_r, _a_hat, _u_r, _design))
+    if type(q) is _nd and q.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, nu, q_r, a_hat, u_r, design):
+        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (3, 2, 3, 0, 2, 6, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
+        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 0))
+    return _np.array(_theta_hat_dot_scalar(_as_list(q, 3, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 0, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 6, "theta_hat_dot", "design")), float)
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -1350,74 +960,24 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     u_r_0, u_r_1 = u_r
     u_r_dot_0, u_r_dot_1 = u_r_dot
     design_0, design_1, design_2, _, design_4, _ = design
-    w3 = _m.cos(q_2)
-    w6 = _m.cos(q_r_2)
-    w6 = u_r_0 * w6
-    w6 = w6 - q_dot_0
-    w7 = w3 * w6
-    w8 = q_r_0 - q_0
-    w9 = _m.sin(q_2)
-    w11 = w9 * q_dot_2
-    w12 = w8 * w11
-    w7 = w7 - w12
-    w12 = _m.sin(q_r_2)
-    w12 = u_r_0 * w12
-    w12 = w12 - q_dot_1
-    w13 = w9 * w12
-    w14 = q_r_1 - q_1
-    w15 = w3 * q_dot_2
-    w16 = w14 * w15
-    w13 = w13 + w16
-    w7 = w7 + w13
-    w7 = design_0 * w7
-    w2 = q_2 - q_r_2
-    w5 = _m.cos(w2)
-    w16 = w5 * u_r_dot_0
-    w2 = _m.sin(w2)
-    w10 = q_dot_2 - u_r_1
-    w18 = w2 * w10
-    w18 = u_r_0 * w18
-    w16 = w16 - w18
-    w7 = w7 + w16
-    w7 = design_4 * w7
-    w18 = w8 * w3
-    w19 = w14 * w9
-    w18 = w18 + w19
-    w1 = design_0 * w18
-    w18 = u_r_0 * w5
-    w1 = w1 + w18
-    w16 = nu_0 - w1
-    w7 = w7 * w16
-    w7 = -w7
-    o0 = w7
-    w5 = w5 * w10
-    w5 = design_2 * w5
-    w7 = u_r_dot_1 - w5
-    w5 = w14 * w3
-    w10 = w8 * w9
-    w5 = w5 - w10
-    w13 = design_1 * u_r_dot_0
-    w13 = w5 * w13
-    w10 = design_1 * u_r_0
-    w3 = w3 * w12
-    w14 = w14 * w11
-    w3 = w3 - w14
-    w9 = w9 * w6
-    w8 = w8 * w15
-    w9 = w9 + w8
-    w3 = w3 - w9
-    w3 = w10 * w3
-    w13 = w13 + w3
-    w7 = w7 + w13
-    w0 = design_4 * w7
-    w16 = design_2 * w2
-    w17 = u_r_1 - w16
-    w10 = w10 * w5
-    w17 = w17 + w10
-    w7 = nu_1 - w17
-    w0 = w0 * w7
-    w0 = -w0
-    o1 = w0
+    v3 = _m.cos(q_2)
+    v9 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v13 = q_r_0 - q_0
+    v14 = _m.sin(q_2)
+    v16 = v14 * q_dot_2
+    v22 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v26 = q_r_1 - q_1
+    v27 = v3 * q_dot_2
+    v32 = q_2 - q_r_2
+    v33 = _m.cos(v32)
+    v36 = _m.sin(v32)
+    v38 = q_dot_2 - u_r_1
+    v52 = (design_4 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33)))
+    o0 = (-v52)
+    v62 = (v26 * v3) - (v13 * v14)
+    v66 = design_1 * u_r_0
+    v84 = (design_4 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v62 * (design_1 * u_r_dot_0)) + (v66 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v66 * v62)))
+    o1 = (-v84)
     return [o0, o1]
 
 
@@ -1441,74 +1001,24 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     design_1 = design[:, 1]
     design_2 = design[:, 2]
     design_4 = design[:, 4]
-    w3 = _np.cos(q_2)
-    w6 = _np.cos(q_r_2)
-    w6 = u_r_0 * w6
-    w6 = w6 - q_dot_0
-    w7 = w3 * w6
-    w8 = q_r_0 - q_0
-    w9 = _np.sin(q_2)
-    w11 = w9 * q_dot_2
-    w12 = w8 * w11
-    w7 = w7 - w12
-    w12 = _np.sin(q_r_2)
-    w12 = u_r_0 * w12
-    w12 = w12 - q_dot_1
-    w13 = w9 * w12
-    w14 = q_r_1 - q_1
-    w15 = w3 * q_dot_2
-    w16 = w14 * w15
-    w13 = w13 + w16
-    w7 = w7 + w13
-    w7 = design_0 * w7
-    w2 = q_2 - q_r_2
-    w5 = _np.cos(w2)
-    w16 = w5 * u_r_dot_0
-    w2 = _np.sin(w2)
-    w10 = q_dot_2 - u_r_1
-    w18 = w2 * w10
-    w18 = u_r_0 * w18
-    w16 = w16 - w18
-    w7 = w7 + w16
-    w7 = design_4 * w7
-    w18 = w8 * w3
-    w19 = w14 * w9
-    w18 = w18 + w19
-    w1 = design_0 * w18
-    w18 = u_r_0 * w5
-    w1 = w1 + w18
-    w16 = nu_0 - w1
-    w7 = w7 * w16
-    w7 = -w7
-    o0 = w7
-    w5 = w5 * w10
-    w5 = design_2 * w5
-    w7 = u_r_dot_1 - w5
-    w5 = w14 * w3
-    w10 = w8 * w9
-    w5 = w5 - w10
-    w13 = design_1 * u_r_dot_0
-    w13 = w5 * w13
-    w10 = design_1 * u_r_0
-    w3 = w3 * w12
-    w14 = w14 * w11
-    w3 = w3 - w14
-    w9 = w9 * w6
-    w8 = w8 * w15
-    w9 = w9 + w8
-    w3 = w3 - w9
-    w3 = w10 * w3
-    w13 = w13 + w3
-    w7 = w7 + w13
-    w0 = design_4 * w7
-    w16 = design_2 * w2
-    w17 = u_r_1 - w16
-    w10 = w10 * w5
-    w17 = w17 + w10
-    w7 = nu_1 - w17
-    w0 = w0 * w7
-    w0 = -w0
-    o1 = w0
+    v3 = _np.cos(q_2)
+    v9 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v13 = q_r_0 - q_0
+    v14 = _np.sin(q_2)
+    v16 = v14 * q_dot_2
+    v22 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v26 = q_r_1 - q_1
+    v27 = v3 * q_dot_2
+    v32 = q_2 - q_r_2
+    v33 = _np.cos(v32)
+    v36 = _np.sin(v32)
+    v38 = q_dot_2 - u_r_1
+    v52 = (design_4 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33)))
+    o0 = (-v52)
+    v62 = (v26 * v3) - (v13 * v14)
+    v66 = design_1 * u_r_0
+    v84 = (design_4 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v62 * (design_1 * u_r_dot_0)) + (v66 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v66 * v62)))
+    o1 = (-v84)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1535,55 +1045,30 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [p1_hat_dot, p2_hat_dot]
     """
-    _q = _vec(q, 3)
-    _q_dot = _vec(q_dot, 3)
-    _nu = _vec(nu, 2)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 0)
-    _u_r = _vec(u_r, 2)
-    _u_r_dot = _vec(u_r_dot, 2)
-    _design = _vec(design, 6)
-    if _q is None or _q_dot is None or _nu is None or _q_r is None or _a_hat is None or _u_r is None or _u_r_dot is None or _design is None:
-        if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-            _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 2, 2, 6, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-            return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-        _q = _as_list(q, 3, "p_hat_dot", "q")
-        _q_dot = _as_list(q_dot, 3, "p_hat_dot", "q_dot")
-        _nu = _as_list(nu, 2, "p_hat_dot", "nu")
-        _q_r = _as_list(q_r, 3, "p_hat_dot", "q_r")
-        _a_hat = _as_list(a_hat, 0, "p_hat_dot", "a_hat")
-        _u_r = _as_list(u_r, 2, "p_hat_dot", "u_r")
-        _u_r_dot = _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot")
-        _design = _as_list(design, 6, "p_hat_dot", "design")
-    return _np.array(_p_hat_dot_scalar(_q, _q_dot, _nu, _q_r, _a_hat, _u_r, _u_r_dot, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 2, 2, 6, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
+    return _np.array(_p_hat_dot_scalar(_as_list(q, 3, "p_hat_dot", "q"), _as_list(q_dot, 3, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 0, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 6, "p_hat_dot", "design")), float)
 
 
 def _reference_rhs_scalar(q_r, u_r, design):
     _, _, q_r_2 = q_r
     u_r_0, u_r_1 = u_r
     _, _, _, _, _, _ = design
-    w2 = _m.cos(q_r_2)
-    w2 = u_r_0 * w2
-    o0 = w2
-    w1 = _m.sin(q_r_2)
-    w0 = u_r_0 * w1
-    o1 = w0
-    o2 = u_r_1
-    return [o0, o1, o2]
+    o0 = (u_r_0 * (_m.cos(q_r_2)))
+    o1 = (u_r_0 * (_m.sin(q_r_2)))
+    return [o0, o1, u_r_1]
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
     q_r_2 = q_r[:, 2]
     u_r_0 = u_r[:, 0]
     u_r_1 = u_r[:, 1]
-    w2 = _np.cos(q_r_2)
-    w2 = u_r_0 * w2
-    o0 = w2
-    w1 = _np.sin(q_r_2)
-    w0 = u_r_0 * w1
-    o1 = w0
-    o2 = u_r_1
-    return _stack([o0, o1, o2], q_r.shape[0])
+    o0 = (u_r_0 * (_np.cos(q_r_2)))
+    o1 = (u_r_0 * (_np.sin(q_r_2)))
+    return _stack([o0, o1, u_r_1], q_r.shape[0])
 
 
 def reference_rhs(q_r, u_r, design):
@@ -1599,17 +1084,12 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    _q_r = _vec(q_r, 3)
-    _u_r = _vec(u_r, 2)
-    _design = _vec(design, 6)
-    if _q_r is None or _u_r is None or _design is None:
-        if _any_batch(q_r, u_r, design):
-            _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 6, ), "reference_rhs", ("q_r", "u_r", "design", ))
-            return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
-        _q_r = _as_list(q_r, 3, "reference_rhs", "q_r")
-        _u_r = _as_list(u_r, 2, "reference_rhs", "u_r")
-        _design = _as_list(design, 6, "reference_rhs", "design")
-    return _np.array(_reference_rhs_scalar(_q_r, _u_r, _design))
+    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q_r, u_r, design):
+        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 6, ), "reference_rhs", ("q_r", "u_r", "design", ))
+        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
+    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 6, "reference_rhs", "design")), float)
 
 
 def _a_true_scalar(physical):
@@ -1630,13 +1110,12 @@ def a_true(physical):
 
     Returns: array of shape (0,)
     """
-    _physical = _vec(physical, 2)
-    if _physical is None:
-        if _any_batch(physical):
-            _n, (physical,) = _batch((physical,), (2, ), "a_true", ("physical", ))
-            return _a_true_numpy(physical).reshape((_n, 0))
-        _physical = _as_list(physical, 2, "a_true", "physical")
-    return _np.array(_a_true_scalar(_physical))
+    if type(physical) is _nd and physical.shape == (2,):
+        return _np.array(_a_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (2, ), "a_true", ("physical", ))
+        return _a_true_numpy(physical).reshape((_n, 0))
+    return _np.array(_a_true_scalar(_as_list(physical, 2, "a_true", "physical")), float)
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
@@ -1644,28 +1123,12 @@ def _V1_scalar(q, q_r, a_hat, physical, design):
     q_r_0, q_r_1, q_r_2 = q_r
     _, _ = physical
     _, design_1, _, _, _, _ = design
-    w1 = q_r_0 - q_0
-    w3 = _m.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _m.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w4 = w4 * w4
-    w4 = 0.5 * w4
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w5 = w5 * w5
-    w0 = 0.5 * w5
-    w4 = w4 + w0
-    w2 = q_2 - q_r_2
-    w2 = _m.cos(w2)
-    w0 = 1.0 - w2
-    w0 = w0 / design_1
-    w4 = w4 + w0
-    o0 = w4
-    return [o0]
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_m.cos((q_2 - q_r_2)))) / design_1)
+    return [v28]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
@@ -1676,28 +1139,12 @@ def _V1_numpy(q, q_r, a_hat, physical, design):
     q_r_1 = q_r[:, 1]
     q_r_2 = q_r[:, 2]
     design_1 = design[:, 1]
-    w1 = q_r_0 - q_0
-    w3 = _np.cos(q_2)
-    w4 = w1 * w3
-    w5 = q_r_1 - q_1
-    w6 = _np.sin(q_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w4 = w4 * w4
-    w4 = 0.5 * w4
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w5 = w5 * w5
-    w0 = 0.5 * w5
-    w4 = w4 + w0
-    w2 = q_2 - q_r_2
-    w2 = _np.cos(w2)
-    w0 = 1.0 - w2
-    w0 = w0 / design_1
-    w4 = w4 + w0
-    o0 = w4
-    return _stack([o0], q.shape[0])
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_np.cos((q_2 - q_r_2)))) / design_1)
+    return _stack([v28], q.shape[0])
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -1717,126 +1164,47 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    _q = _vec(q, 3)
-    _q_r = _vec(q_r, 3)
-    _a_hat = _vec(a_hat, 0)
-    _physical = _vec(physical, 2)
-    _design = _vec(design, 6)
-    if _q is None or _q_r is None or _a_hat is None or _physical is None or _design is None:
-        if _any_batch(q, q_r, a_hat, physical, design):
-            _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (3, 3, 0, 2, 6, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-            return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-        _q = _as_list(q, 3, "V1", "q")
-        _q_r = _as_list(q_r, 3, "V1", "q_r")
-        _a_hat = _as_list(a_hat, 0, "V1", "a_hat")
-        _physical = _as_list(physical, 2, "V1", "physical")
-        _design = _as_list(design, 6, "V1", "design")
-    return _np.array(_V1_scalar(_q, _q_r, _a_hat, _physical, _design))
+    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(physical) is _nd and physical.shape == (2,) and type(design) is _nd and design.shape == (6,):
+        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, physical, design):
+        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (3, 3, 0, 2, 6, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
+        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
+    return _np.array(_V1_scalar(_as_list(q, 3, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 0, "V1", "a_hat"), _as_list(physical, 2, "V1", "physical"), _as_list(design, 6, "V1", "design")), float)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
     ref_0, ref_1, ref_2, ref_3 = ref
     params_0, params_1, params_2, params_3, params_4, params_5, params_6, _ = params
-    w2 = _m.cos(x_2)
-    w3 = x_3 * w2
-    o0 = w3
-    w4 = _m.sin(x_2)
-    w5 = x_3 * w4
-    o1 = w5
-    o2 = x_4
-    w11 = _m.cos(x_7)
-    w11 = ref_0 * w11
-    w3 = w11 - w3
-    w12 = w2 * w3
-    w15 = x_5 - x_0
-    w16 = w4 * x_4
-    w17 = w15 * w16
-    w12 = w12 - w17
-    w17 = _m.sin(x_7)
-    w17 = ref_0 * w17
-    w5 = w17 - w5
-    w18 = w4 * w5
-    w21 = x_6 - x_1
-    w22 = w2 * x_4
-    w23 = w21 * w22
-    w18 = w18 + w23
-    w12 = w12 + w18
-    w12 = params_2 * w12
-    w1 = x_2 - x_7
-    w10 = _m.cos(w1)
-    w23 = w10 * ref_2
-    w1 = _m.sin(w1)
-    w25 = x_4 - ref_1
-    w26 = w1 * w25
-    w26 = ref_0 * w26
-    w23 = w23 - w26
-    w12 = w12 + w23
-    w7 = x_8 * w12
-    w26 = w15 * w2
-    w27 = w21 * w4
-    w26 = w26 + w27
-    w8 = params_2 * w26
-    w26 = ref_0 * w10
-    w8 = w8 + w26
-    w0 = x_3 - w8
-    w8 = params_5 * w0
-    w7 = w7 - w8
-    w14 = x_0 - x_5
-    w14 = w14 * w2
-    w7 = w7 - w14
-    w20 = x_1 - x_6
-    w20 = w20 * w4
-    w7 = w7 - w20
-    w20 = _m.sqrt(params_0)
-    w7 = w7 / w20
-    w7 = w7 / w20
-    o3 = w7
-    w10 = w10 * w25
-    w10 = params_4 * w10
-    w20 = ref_3 - w10
-    w10 = w21 * w2
-    w25 = w15 * w4
-    w10 = w10 - w25
-    w18 = params_3 * ref_2
-    w18 = w10 * w18
-    w9 = params_3 * ref_0
-    w2 = w2 * w5
-    w21 = w21 * w16
-    w2 = w2 - w21
-    w4 = w4 * w3
-    w15 = w15 * w22
-    w4 = w4 + w15
-    w2 = w2 - w4
-    w2 = w9 * w2
-    w18 = w18 + w2
-    w20 = w20 + w18
-    w7 = x_9 * w20
-    w19 = params_4 * w1
-    w19 = ref_1 - w19
-    w9 = w9 * w10
-    w19 = w19 + w9
-    w6 = x_4 - w19
-    w23 = params_5 * w6
-    w7 = w7 - w23
-    w1 = w1 / params_3
-    w7 = w7 - w1
-    w1 = _m.sqrt(params_1)
-    w7 = w7 / w1
-    w7 = w7 / w1
-    o4 = w7
-    o5 = w11
-    o6 = w17
-    o7 = ref_1
-    w12 = params_6 * w12
-    w12 = w12 * w0
-    w12 = -w12
-    o8 = w12
-    w24 = params_6 * w20
-    w24 = w24 * w6
-    w24 = -w24
-    o9 = w24
-    return [o0, o1, o2, o3, o4, o5, o6, o7, o8, o9]
+    v2 = _m.cos(x_2)
+    v3 = x_3 * v2
+    v5 = _m.sin(x_2)
+    v6 = x_3 * v5
+    v15 = ref_0 * (_m.cos(x_7))
+    v16 = v15 - v3
+    v20 = x_5 - x_0
+    v21 = v5 * x_4
+    v25 = ref_0 * (_m.sin(x_7))
+    v26 = v25 - v6
+    v30 = x_6 - x_1
+    v31 = v2 * x_4
+    v36 = x_2 - x_7
+    v37 = _m.cos(v36)
+    v40 = _m.sin(v36)
+    v42 = x_4 - ref_1
+    v46 = (params_2 * (((v2 * v16) - (v20 * v21)) + ((v5 * v26) + (v30 * v31)))) + ((v37 * ref_2) - (ref_0 * (v40 * v42)))
+    v55 = x_3 - ((params_2 * ((v20 * v2) + (v30 * v5))) + (ref_0 * v37))
+    v65 = _m.sqrt(params_0)
+    o3 = ((((((x_8 * v46) - (params_5 * v55)) - ((x_0 - x_5) * v2)) - ((x_1 - x_6) * v5)) / v65) / v65)
+    v77 = (v30 * v2) - (v20 * v5)
+    v81 = params_3 * ref_0
+    v91 = (ref_3 - (params_4 * (v37 * v42))) + ((v77 * (params_3 * ref_2)) + (v81 * (((v2 * v26) - (v30 * v21)) - ((v5 * v16) + (v20 * v31)))))
+    v97 = x_4 - ((ref_1 - (params_4 * v40)) + (v81 * v77))
+    v103 = _m.sqrt(params_1)
+    o4 = (((((x_9 * v91) - (params_5 * v97)) - (v40 / params_3)) / v103) / v103)
+    o8 = (-((params_6 * v46) * v55))
+    o9 = (-((params_6 * v91) * v97))
+    return [v3, v6, x_4, o3, o4, v15, v25, ref_1, o8, o9]
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
@@ -1861,105 +1229,35 @@ def _closed_loop_rhs_numpy(x, ref, params):
     params_4 = params[:, 4]
     params_5 = params[:, 5]
     params_6 = params[:, 6]
-    w2 = _np.cos(x_2)
-    w3 = x_3 * w2
-    o0 = w3
-    w4 = _np.sin(x_2)
-    w5 = x_3 * w4
-    o1 = w5
-    o2 = x_4
-    w11 = _np.cos(x_7)
-    w11 = ref_0 * w11
-    w3 = w11 - w3
-    w12 = w2 * w3
-    w15 = x_5 - x_0
-    w16 = w4 * x_4
-    w17 = w15 * w16
-    w12 = w12 - w17
-    w17 = _np.sin(x_7)
-    w17 = ref_0 * w17
-    w5 = w17 - w5
-    w18 = w4 * w5
-    w21 = x_6 - x_1
-    w22 = w2 * x_4
-    w23 = w21 * w22
-    w18 = w18 + w23
-    w12 = w12 + w18
-    w12 = params_2 * w12
-    w1 = x_2 - x_7
-    w10 = _np.cos(w1)
-    w23 = w10 * ref_2
-    w1 = _np.sin(w1)
-    w25 = x_4 - ref_1
-    w26 = w1 * w25
-    w26 = ref_0 * w26
-    w23 = w23 - w26
-    w12 = w12 + w23
-    w7 = x_8 * w12
-    w26 = w15 * w2
-    w27 = w21 * w4
-    w26 = w26 + w27
-    w8 = params_2 * w26
-    w26 = ref_0 * w10
-    w8 = w8 + w26
-    w0 = x_3 - w8
-    w8 = params_5 * w0
-    w7 = w7 - w8
-    w14 = x_0 - x_5
-    w14 = w14 * w2
-    w7 = w7 - w14
-    w20 = x_1 - x_6
-    w20 = w20 * w4
-    w7 = w7 - w20
-    w20 = _np.sqrt(params_0)
-    w7 = w7 / w20
-    w7 = w7 / w20
-    o3 = w7
-    w10 = w10 * w25
-    w10 = params_4 * w10
-    w20 = ref_3 - w10
-    w10 = w21 * w2
-    w25 = w15 * w4
-    w10 = w10 - w25
-    w18 = params_3 * ref_2
-    w18 = w10 * w18
-    w9 = params_3 * ref_0
-    w2 = w2 * w5
-    w21 = w21 * w16
-    w2 = w2 - w21
-    w4 = w4 * w3
-    w15 = w15 * w22
-    w4 = w4 + w15
-    w2 = w2 - w4
-    w2 = w9 * w2
-    w18 = w18 + w2
-    w20 = w20 + w18
-    w7 = x_9 * w20
-    w19 = params_4 * w1
-    w19 = ref_1 - w19
-    w9 = w9 * w10
-    w19 = w19 + w9
-    w6 = x_4 - w19
-    w23 = params_5 * w6
-    w7 = w7 - w23
-    w1 = w1 / params_3
-    w7 = w7 - w1
-    w1 = _np.sqrt(params_1)
-    w7 = w7 / w1
-    w7 = w7 / w1
-    o4 = w7
-    o5 = w11
-    o6 = w17
-    o7 = ref_1
-    w12 = params_6 * w12
-    w12 = w12 * w0
-    w12 = -w12
-    o8 = w12
-    w24 = params_6 * w20
-    w24 = w24 * w6
-    w24 = -w24
-    o9 = w24
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9], x.shape[0])
+    v2 = _np.cos(x_2)
+    v3 = x_3 * v2
+    v5 = _np.sin(x_2)
+    v6 = x_3 * v5
+    v15 = ref_0 * (_np.cos(x_7))
+    v16 = v15 - v3
+    v20 = x_5 - x_0
+    v21 = v5 * x_4
+    v25 = ref_0 * (_np.sin(x_7))
+    v26 = v25 - v6
+    v30 = x_6 - x_1
+    v31 = v2 * x_4
+    v36 = x_2 - x_7
+    v37 = _np.cos(v36)
+    v40 = _np.sin(v36)
+    v42 = x_4 - ref_1
+    v46 = (params_2 * (((v2 * v16) - (v20 * v21)) + ((v5 * v26) + (v30 * v31)))) + ((v37 * ref_2) - (ref_0 * (v40 * v42)))
+    v55 = x_3 - ((params_2 * ((v20 * v2) + (v30 * v5))) + (ref_0 * v37))
+    v65 = _np.sqrt(params_0)
+    o3 = ((((((x_8 * v46) - (params_5 * v55)) - ((x_0 - x_5) * v2)) - ((x_1 - x_6) * v5)) / v65) / v65)
+    v77 = (v30 * v2) - (v20 * v5)
+    v81 = params_3 * ref_0
+    v91 = (ref_3 - (params_4 * (v37 * v42))) + ((v77 * (params_3 * ref_2)) + (v81 * (((v2 * v26) - (v30 * v21)) - ((v5 * v16) + (v20 * v31)))))
+    v97 = x_4 - ((ref_1 - (params_4 * v40)) + (v81 * v77))
+    v103 = _np.sqrt(params_1)
+    o4 = (((((x_9 * v91) - (params_5 * v97)) - (v40 / params_3)) / v103) / v103)
+    o8 = (-((params_6 * v46) * v55))
+    o9 = (-((params_6 * v91) * v97))
+    return _stack([v3, v6, x_4, o3, o4, v15, v25, ref_1, o8, o9], x.shape[0])
 
 
 def closed_loop_rhs(x, ref, params):
@@ -1975,133 +1273,43 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (10,)
     """
-    _x = _vec(x, 10)
-    _ref = _vec(ref, 4)
-    _params = _vec(params, 8)
-    if _x is None or _ref is None or _params is None:
-        if _any_batch(x, ref, params):
-            _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_rhs", ("x", "ref", "params", ))
-            return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 10))
-        _x = _as_list(x, 10, "closed_loop_rhs", "x")
-        _ref = _as_list(ref, 4, "closed_loop_rhs", "ref")
-        _params = _as_list(params, 8, "closed_loop_rhs", "params")
-    return _np.array(_closed_loop_rhs_scalar(_x, _ref, _params))
+    if type(x) is _nd and x.shape == (10,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (8,):
+        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_rhs", ("x", "ref", "params", ))
+        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 10))
+    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 10, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 8, "closed_loop_rhs", "params")), float)
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
     x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
     ref_0, ref_1, ref_2, ref_3 = ref
     params_0, params_1, params_2, params_3, params_4, params_5, params_6, _ = params
-    w2 = x_5 - x_0
-    w4 = _m.cos(x_2)
-    w5 = w2 * w4
-    w8 = x_6 - x_1
-    w9 = _m.sin(x_2)
-    w10 = w8 * w9
-    w5 = w5 + w10
-    o0 = w5
-    w10 = w8 * w4
-    w11 = w2 * w9
-    w10 = w10 - w11
-    o1 = w10
-    w12 = x_7 - x_2
-    o2 = w12
-    w13 = params_2 * w5
-    w3 = x_2 - x_7
-    w15 = _m.cos(w3)
-    w16 = ref_0 * w15
-    w13 = w13 + w16
-    o3 = w13
-    w3 = _m.sin(w3)
-    w18 = params_4 * w3
-    w18 = ref_1 - w18
-    w20 = params_3 * ref_0
-    w21 = w20 * w10
-    w18 = w18 + w21
-    o4 = w18
-    w22 = _m.cos(x_7)
-    w22 = ref_0 * w22
-    w24 = x_3 * w4
-    w22 = w22 - w24
-    w24 = w4 * w22
-    w26 = w9 * x_4
-    w27 = w2 * w26
-    w24 = w24 - w27
-    w11 = _m.sin(x_7)
-    w11 = ref_0 * w11
-    w27 = x_3 * w9
-    w11 = w11 - w27
-    w27 = w9 * w11
-    w28 = w4 * x_4
-    w29 = w8 * w28
-    w27 = w27 + w29
-    w24 = w24 + w27
-    w12 = params_2 * w24
-    w27 = w15 * ref_2
-    w16 = x_4 - ref_1
-    w29 = w3 * w16
-    w14 = ref_0 * w29
-    w27 = w27 - w14
-    w12 = w12 + w27
-    w12 = x_8 * w12
-    w23 = x_3 - w13
-    w13 = params_5 * w23
-    w12 = w12 - w13
-    w1 = x_0 - x_5
-    w1 = w1 * w4
-    w12 = w12 - w1
-    w7 = x_1 - x_6
-    w7 = w7 * w9
-    w12 = w12 - w7
-    o5 = w12
-    w16 = w15 * w16
-    w17 = params_4 * w16
-    w7 = ref_3 - w17
-    w24 = params_3 * ref_2
-    w24 = w10 * w24
-    w4 = w4 * w11
-    w8 = w8 * w26
-    w4 = w4 - w8
-    w9 = w9 * w22
-    w2 = w2 * w28
-    w9 = w9 + w2
-    w4 = w4 - w9
-    w20 = w20 * w4
-    w24 = w24 + w20
-    w7 = w7 + w24
-    w7 = x_9 * w7
-    w25 = x_4 - w18
-    w27 = params_5 * w25
-    w7 = w7 - w27
-    w3 = w3 / params_3
-    w7 = w7 - w3
-    o6 = w7
-    w5 = w5 * w5
-    w5 = 0.5 * w5
-    w10 = w10 * w10
-    w10 = 0.5 * w10
-    w5 = w5 + w10
-    w10 = 1.0 - w15
-    w10 = w10 / params_3
-    w5 = w5 + w10
-    w25 = w25 * w25
-    w25 = params_1 * w25
-    w25 = 0.5 * w25
-    w5 = w5 + w25
-    w23 = w23 * w23
-    w23 = params_0 * w23
-    w7 = 0.5 * w23
-    w5 = w5 + w7
-    w21 = x_8 - params_0
-    w21 = w21 * w21
-    w12 = x_9 - params_1
-    w12 = w12 * w12
-    w21 = w21 + w12
-    w12 = 2.0 * params_6
-    w21 = w21 / w12
-    w5 = w5 + w21
-    o7 = w5
-    return [o0, o1, o2, o3, o4, o5, o6, o7]
+    v2 = x_5 - x_0
+    v4 = _m.cos(x_2)
+    v8 = x_6 - x_1
+    v9 = _m.sin(x_2)
+    v11 = (v2 * v4) + (v8 * v9)
+    v15 = (v8 * v4) - (v2 * v9)
+    o2 = (x_7 - x_2)
+    v23 = x_2 - x_7
+    v24 = _m.cos(v23)
+    v26 = (params_2 * v11) + (ref_0 * v24)
+    v30 = _m.sin(v23)
+    v34 = params_3 * ref_0
+    v36 = (ref_1 - (params_4 * v30)) + (v34 * v15)
+    v43 = (ref_0 * (_m.cos(x_7))) - (x_3 * v4)
+    v46 = v9 * x_4
+    v52 = (ref_0 * (_m.sin(x_7))) - (x_3 * v9)
+    v54 = v4 * x_4
+    v61 = x_4 - ref_1
+    v68 = x_3 - v26
+    v73 = ((x_8 * ((params_2 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 * ref_2) - (ref_0 * (v30 * v61))))) - (params_5 * v68)) - ((x_0 - x_5) * v4)
+    o5 = (v73 - ((x_1 - x_6) * v9))
+    v96 = x_4 - v36
+    v100 = ((x_9 * ((ref_3 - (params_4 * (v24 * v61))) + ((v15 * (params_3 * ref_2)) + (v34 * (((v4 * v52) - (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (params_5 * v96)) - (v30 / params_3)
+    v130 = (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / params_3)) + (0.5 * (params_1 * (v96 * v96)))) + (0.5 * (params_0 * (v68 * v68)))) + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6))
+    return [v11, v15, o2, v26, v36, o5, v100, v130]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -2126,116 +1334,31 @@ def _closed_loop_outputs_numpy(x, ref, params):
     params_4 = params[:, 4]
     params_5 = params[:, 5]
     params_6 = params[:, 6]
-    w2 = x_5 - x_0
-    w4 = _np.cos(x_2)
-    w5 = w2 * w4
-    w8 = x_6 - x_1
-    w9 = _np.sin(x_2)
-    w10 = w8 * w9
-    w5 = w5 + w10
-    o0 = w5
-    w10 = w8 * w4
-    w11 = w2 * w9
-    w10 = w10 - w11
-    o1 = w10
-    w12 = x_7 - x_2
-    o2 = w12
-    w13 = params_2 * w5
-    w3 = x_2 - x_7
-    w15 = _np.cos(w3)
-    w16 = ref_0 * w15
-    w13 = w13 + w16
-    o3 = w13
-    w3 = _np.sin(w3)
-    w18 = params_4 * w3
-    w18 = ref_1 - w18
-    w20 = params_3 * ref_0
-    w21 = w20 * w10
-    w18 = w18 + w21
-    o4 = w18
-    w22 = _np.cos(x_7)
-    w22 = ref_0 * w22
-    w24 = x_3 * w4
-    w22 = w22 - w24
-    w24 = w4 * w22
-    w26 = w9 * x_4
-    w27 = w2 * w26
-    w24 = w24 - w27
-    w11 = _np.sin(x_7)
-    w11 = ref_0 * w11
-    w27 = x_3 * w9
-    w11 = w11 - w27
-    w27 = w9 * w11
-    w28 = w4 * x_4
-    w29 = w8 * w28
-    w27 = w27 + w29
-    w24 = w24 + w27
-    w12 = params_2 * w24
-    w27 = w15 * ref_2
-    w16 = x_4 - ref_1
-    w29 = w3 * w16
-    w14 = ref_0 * w29
-    w27 = w27 - w14
-    w12 = w12 + w27
-    w12 = x_8 * w12
-    w23 = x_3 - w13
-    w13 = params_5 * w23
-    w12 = w12 - w13
-    w1 = x_0 - x_5
-    w1 = w1 * w4
-    w12 = w12 - w1
-    w7 = x_1 - x_6
-    w7 = w7 * w9
-    w12 = w12 - w7
-    o5 = w12
-    w16 = w15 * w16
-    w17 = params_4 * w16
-    w7 = ref_3 - w17
-    w24 = params_3 * ref_2
-    w24 = w10 * w24
-    w4 = w4 * w11
-    w8 = w8 * w26
-    w4 = w4 - w8
-    w9 = w9 * w22
-    w2 = w2 * w28
-    w9 = w9 + w2
-    w4 = w4 - w9
-    w20 = w20 * w4
-    w24 = w24 + w20
-    w7 = w7 + w24
-    w7 = x_9 * w7
-    w25 = x_4 - w18
-    w27 = params_5 * w25
-    w7 = w7 - w27
-    w3 = w3 / params_3
-    w7 = w7 - w3
-    o6 = w7
-    w5 = w5 * w5
-    w5 = 0.5 * w5
-    w10 = w10 * w10
-    w10 = 0.5 * w10
-    w5 = w5 + w10
-    w10 = 1.0 - w15
-    w10 = w10 / params_3
-    w5 = w5 + w10
-    w25 = w25 * w25
-    w25 = params_1 * w25
-    w25 = 0.5 * w25
-    w5 = w5 + w25
-    w23 = w23 * w23
-    w23 = params_0 * w23
-    w7 = 0.5 * w23
-    w5 = w5 + w7
-    w21 = x_8 - params_0
-    w21 = w21 * w21
-    w12 = x_9 - params_1
-    w12 = w12 * w12
-    w21 = w21 + w12
-    w12 = 2.0 * params_6
-    w21 = w21 / w12
-    w5 = w5 + w21
-    o7 = w5
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7], x.shape[0])
+    v2 = x_5 - x_0
+    v4 = _np.cos(x_2)
+    v8 = x_6 - x_1
+    v9 = _np.sin(x_2)
+    v11 = (v2 * v4) + (v8 * v9)
+    v15 = (v8 * v4) - (v2 * v9)
+    o2 = (x_7 - x_2)
+    v23 = x_2 - x_7
+    v24 = _np.cos(v23)
+    v26 = (params_2 * v11) + (ref_0 * v24)
+    v30 = _np.sin(v23)
+    v34 = params_3 * ref_0
+    v36 = (ref_1 - (params_4 * v30)) + (v34 * v15)
+    v43 = (ref_0 * (_np.cos(x_7))) - (x_3 * v4)
+    v46 = v9 * x_4
+    v52 = (ref_0 * (_np.sin(x_7))) - (x_3 * v9)
+    v54 = v4 * x_4
+    v61 = x_4 - ref_1
+    v68 = x_3 - v26
+    v73 = ((x_8 * ((params_2 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 * ref_2) - (ref_0 * (v30 * v61))))) - (params_5 * v68)) - ((x_0 - x_5) * v4)
+    o5 = (v73 - ((x_1 - x_6) * v9))
+    v96 = x_4 - v36
+    v100 = ((x_9 * ((ref_3 - (params_4 * (v24 * v61))) + ((v15 * (params_3 * ref_2)) + (v34 * (((v4 * v52) - (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (params_5 * v96)) - (v30 / params_3)
+    v130 = (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / params_3)) + (0.5 * (params_1 * (v96 * v96)))) + (0.5 * (params_0 * (v68 * v68)))) + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6))
+    return _stack([v11, v15, o2, v26, v36, o5, v100, v130], x.shape[0])
 
 
 def closed_loop_outputs(x, ref, params):
@@ -2251,71 +1374,29 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, v_c, w_c, F, M_z, V2]
     """
-    _x = _vec(x, 10)
-    _ref = _vec(ref, 4)
-    _params = _vec(params, 8)
-    if _x is None or _ref is None or _params is None:
-        if _any_batch(x, ref, params):
-            _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_outputs", ("x", "ref", "params", ))
-            return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-        _x = _as_list(x, 10, "closed_loop_outputs", "x")
-        _ref = _as_list(ref, 4, "closed_loop_outputs", "ref")
-        _params = _as_list(params, 8, "closed_loop_outputs", "params")
-    return _np.array(_closed_loop_outputs_scalar(_x, _ref, _params))
+    if type(x) is _nd and x.shape == (10,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (8,):
+        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_outputs", ("x", "ref", "params", ))
+        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
+    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 10, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 8, "closed_loop_outputs", "params")), float)
 
 
 def _V2_scalar(x, ref, params):
     x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
     ref_0, ref_1, _, _ = ref
     params_0, params_1, params_2, params_3, params_4, _, params_6, _ = params
-    w1 = x_5 - x_0
-    w3 = _m.cos(x_2)
-    w4 = w1 * w3
-    w5 = x_6 - x_1
-    w6 = _m.sin(x_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w7 = w4 * w4
-    w7 = 0.5 * w7
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w1 = w5 * w5
-    w1 = 0.5 * w1
-    w7 = w7 + w1
-    w2 = x_2 - x_7
-    w6 = _m.cos(w2)
-    w1 = 1.0 - w6
-    w1 = w1 / params_3
-    w7 = w7 + w1
-    w2 = _m.sin(w2)
-    w10 = params_4 * w2
-    w9 = ref_1 - w10
-    w3 = params_3 * ref_0
-    w3 = w3 * w5
-    w9 = w9 + w3
-    w8 = x_4 - w9
-    w8 = w8 * w8
-    w8 = params_1 * w8
-    w8 = 0.5 * w8
-    w7 = w7 + w8
-    w3 = params_2 * w4
-    w10 = ref_0 * w6
-    w3 = w3 + w10
-    w9 = x_3 - w3
-    w9 = w9 * w9
-    w9 = params_0 * w9
-    w0 = 0.5 * w9
-    w7 = w7 + w0
-    w0 = x_8 - params_0
-    w0 = w0 * w0
-    w8 = x_9 - params_1
-    w8 = w8 * w8
-    w0 = w0 + w8
-    w8 = 2.0 * params_6
-    w0 = w0 / w8
-    w7 = w7 + w0
-    o0 = w7
+    v3 = x_5 - x_0
+    v5 = _m.cos(x_2)
+    v9 = x_6 - x_1
+    v10 = _m.sin(x_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v17 = (v9 * v5) - (v3 * v10)
+    v23 = x_2 - x_7
+    v24 = _m.cos(v23)
+    v42 = params_1 * ((x_4 - ((ref_1 - (params_4 * (_m.sin(v23)))) + ((params_3 * ref_0) * v17))) * (x_4 - ((ref_1 - (params_4 * (_m.sin(v23)))) + ((params_3 * ref_0) * v17))))
+    v55 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_3)) + (0.5 * v42)) + (0.5 * (params_0 * ((x_3 - ((params_2 * v12) + (ref_0 * v24))) * (x_3 - ((params_2 * v12) + (ref_0 * v24))))))
+    o0 = (v55 + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6)))
     return [o0]
 
 
@@ -2338,54 +1419,17 @@ def _V2_numpy(x, ref, params):
     params_3 = params[:, 3]
     params_4 = params[:, 4]
     params_6 = params[:, 6]
-    w1 = x_5 - x_0
-    w3 = _np.cos(x_2)
-    w4 = w1 * w3
-    w5 = x_6 - x_1
-    w6 = _np.sin(x_2)
-    w7 = w5 * w6
-    w4 = w4 + w7
-    w7 = w4 * w4
-    w7 = 0.5 * w7
-    w5 = w5 * w3
-    w1 = w1 * w6
-    w5 = w5 - w1
-    w1 = w5 * w5
-    w1 = 0.5 * w1
-    w7 = w7 + w1
-    w2 = x_2 - x_7
-    w6 = _np.cos(w2)
-    w1 = 1.0 - w6
-    w1 = w1 / params_3
-    w7 = w7 + w1
-    w2 = _np.sin(w2)
-    w10 = params_4 * w2
-    w9 = ref_1 - w10
-    w3 = params_3 * ref_0
-    w3 = w3 * w5
-    w9 = w9 + w3
-    w8 = x_4 - w9
-    w8 = w8 * w8
-    w8 = params_1 * w8
-    w8 = 0.5 * w8
-    w7 = w7 + w8
-    w3 = params_2 * w4
-    w10 = ref_0 * w6
-    w3 = w3 + w10
-    w9 = x_3 - w3
-    w9 = w9 * w9
-    w9 = params_0 * w9
-    w0 = 0.5 * w9
-    w7 = w7 + w0
-    w0 = x_8 - params_0
-    w0 = w0 * w0
-    w8 = x_9 - params_1
-    w8 = w8 * w8
-    w0 = w0 + w8
-    w8 = 2.0 * params_6
-    w0 = w0 / w8
-    w7 = w7 + w0
-    o0 = w7
+    v3 = x_5 - x_0
+    v5 = _np.cos(x_2)
+    v9 = x_6 - x_1
+    v10 = _np.sin(x_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v17 = (v9 * v5) - (v3 * v10)
+    v23 = x_2 - x_7
+    v24 = _np.cos(v23)
+    v42 = params_1 * ((x_4 - ((ref_1 - (params_4 * (_np.sin(v23)))) + ((params_3 * ref_0) * v17))) * (x_4 - ((ref_1 - (params_4 * (_np.sin(v23)))) + ((params_3 * ref_0) * v17))))
+    v55 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_3)) + (0.5 * v42)) + (0.5 * (params_0 * ((x_3 - ((params_2 * v12) + (ref_0 * v24))) * (x_3 - ((params_2 * v12) + (ref_0 * v24))))))
+    o0 = (v55 + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6)))
     return _stack([o0], x.shape[0])
 
 
@@ -2402,15 +1446,10 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    _x = _vec(x, 10)
-    _ref = _vec(ref, 4)
-    _params = _vec(params, 8)
-    if _x is None or _ref is None or _params is None:
-        if _any_batch(x, ref, params):
-            _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "V2", ("x", "ref", "params", ))
-            return _V2_numpy(x, ref, params).reshape((_n, 1))
-        _x = _as_list(x, 10, "V2", "x")
-        _ref = _as_list(ref, 4, "V2", "ref")
-        _params = _as_list(params, 8, "V2", "params")
-    return _np.array(_V2_scalar(_x, _ref, _params))
+    if type(x) is _nd and x.shape == (10,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (8,):
+        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "V2", ("x", "ref", "params", ))
+        return _V2_numpy(x, ref, params).reshape((_n, 1))
+    return _np.array(_V2_scalar(_as_list(x, 10, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 8, "V2", "params")), float)
 

@@ -52,23 +52,40 @@ def _const(v: float) -> str:
     return r
 
 
-def body(f: ca.Function, arg_names: list[str], mode: str) -> list[str]:
-    """Python statements computing the function's output as the list/array ``o``.
+def _use_counts(f: ca.Function) -> list[int]:
+    """How often the value defined by each instruction is read before its register is reused."""
+    uses = [0] * f.n_instructions()
+    live: dict[int, int] = {}
+    for k in range(f.n_instructions()):
+        op = _BY_ID[f.instruction_id(k)]
+        ins = f.instruction_input(k)
+        outs = f.instruction_output(k)
+        if op != "INPUT":
+            for slot in ins:
+                if slot in live:
+                    uses[live[slot]] += 1
+        if op != "OUTPUT":
+            live[outs[0]] = k
+    return uses
+
+
+def body(f: ca.Function, arg_names: list[str], mode: str, max_inline: int = 160) -> list[str]:
+    """Python statements computing the function's output, returned at the end.
 
     ``mode`` is "scalar" (inputs are lists of floats, unpacked into locals at the top) or "numpy"
-    (inputs are (N, n) arrays, read column by column). Inputs, constants and copies emit no
-    statement: a register that holds one is replaced by its name or literal where it is read.
+    (inputs are (N, n) arrays, read column by column). Every value gets its own name (no register
+    reuse), so a value read once is folded into the expression that reads it; inputs, constants
+    and copies emit no statement at all. Fewer statements and temporaries: faster Python, fewer
+    temporary arrays.
     """
     table = _SCALAR if mode == "scalar" else _NUMPY
     sizes = [f.size1_in(i) * f.size2_in(i) for i in range(f.n_in())]
     n_out = f.size1_out(0) * f.size2_out(0)
+    uses = _use_counts(f)
     lines: list[str] = []
     used: set[tuple[int, int]] = set()
-    alias: dict[int, str] = {}
+    value: dict[int, str] = {}  # register -> the name or expression it holds now
     outs_done: dict[int, str] = {}
-
-    def read(slot: int) -> str:
-        return alias.get(slot, f"w{slot}")
 
     for k in range(f.n_instructions()):
         op = _BY_ID[f.instruction_id(k)]
@@ -76,27 +93,35 @@ def body(f: ca.Function, arg_names: list[str], mode: str) -> list[str]:
         outs = f.instruction_output(k)
         if op == "INPUT":
             used.add((ins[0], ins[1]))
-            alias[outs[0]] = f"{arg_names[ins[0]]}_{ins[1]}"
+            value[outs[0]] = f"{arg_names[ins[0]]}_{ins[1]}"
             continue
         if op == "CONST":
             v = _const(f.instruction_constant(k))
-            alias[outs[0]] = f"({v})" if v.startswith("-") else v
+            value[outs[0]] = f"({v})" if v.startswith("-") else v
             continue
         if op == "ASSIGN":
-            alias[outs[0]] = read(ins[0])
+            value[outs[0]] = value[ins[0]]
             continue
         if op == "OUTPUT":
-            lines.append(f"o{outs[1]} = {read(ins[0])}")
-            outs_done[outs[1]] = f"o{outs[1]}"
+            src = value[ins[0]]
+            if src.isidentifier():
+                outs_done[outs[1]] = src
+            else:
+                lines.append(f"o{outs[1]} = {src}")
+                outs_done[outs[1]] = f"o{outs[1]}"
             continue
+        args = [value[i] for i in ins]
         if op in _BINARY:
-            expr = _BINARY[op].format(read(ins[0]), read(ins[1]))
+            expr = _BINARY[op].format(*args)
         elif op in table:
-            expr = table[op].format(*[read(i) for i in ins])
+            expr = table[op].format(*args)
         else:
             raise NotImplementedError(f"CasADi operation {op} has no Python translation")
-        alias.pop(outs[0], None)
-        lines.append(f"w{outs[0]} = {expr}")
+        if uses[k] == 1 and len(expr) <= max_inline:
+            value[outs[0]] = f"({expr})"
+        else:
+            lines.append(f"v{k} = {expr}")
+            value[outs[0]] = f"v{k}"
     head: list[str] = []
     for i, name in enumerate(arg_names):
         if mode == "scalar":
@@ -105,8 +130,7 @@ def body(f: ca.Function, arg_names: list[str], mode: str) -> list[str]:
                 head.append(f"{', '.join(names)}, = {name}" if len(names) == 1 else f"{', '.join(names)} = {name}")
         else:
             head += [f"{name}_{j} = {name}[:, {j}]" for j in range(sizes[i]) if (i, j) in used]
-    zero = "0.0"
-    outs_list = [outs_done.get(j, zero) for j in range(n_out)]
+    outs_list = [outs_done.get(j, "0.0") for j in range(n_out)]
     if mode == "scalar":
         tail = [f"return [{', '.join(outs_list)}]"]
     else:
