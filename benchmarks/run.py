@@ -7,7 +7,8 @@ with, measured in the same run (this machine is shared and noisy). Sections:
 2. one closed-loop right-hand side called from Python;
 3. the whole 60 s fukao2000 run at dt = 1 ms;
 4. batches of robots (1 and 2 threads), robot-seconds per wall second and peak memory;
-5. growth with model size: the two-wheeled robot pulling N on-axle trailers.
+5. growth with model size: the two-wheeled robot pulling N on-axle trailers;
+6. planning: the shipped scenarios end to end, and the force of many obstacles.
 
 Options: --quick (fewer repeats, smaller batches and family; for a smoke test).
 """
@@ -337,6 +338,34 @@ def bench_family(Ns, timeout: float) -> None:
         ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N})
 
 
+# --------------------------------------------------------------------------------------------- 6
+def bench_planning(repeats: int) -> None:
+    import nhcodegen
+    from nhcodegen.runtime.plan_scenario import load_plan_scenario, run_plans
+
+    for name in ("gnron_circle", "gnron_wall", "plan_track"):
+        sc = load_plan_scenario(name)
+        times, evals = [], 0
+        for _ in range(repeats):
+            t = time.perf_counter()
+            res = run_plans(sc, "c")
+            times.append(time.perf_counter() - t)
+            evals = sum(r.force_evaluations for r in res)
+        row("6 planning", f"plan {name}: all {len(res)} potentials, end to end (C)", times,
+            note=f"{evals} force evaluations; " + ", ".join(f"{r.label} {r.outcome}" for r in res))
+    c, py = nhcodegen.load("potentials", "c"), nhcodegen.load("potentials", "python")
+    rng = np.random.default_rng(1)
+    circles = np.column_stack([rng.uniform(-5, 5, (100, 2)), rng.uniform(0, 0.3, 100)])
+    q, goal, rep = np.array([0.05, 0.1]), np.array([2.0, 1.0]), np.array([1.0, 2.0, 2.0])
+    base = "force of 100 circles at one point: Python backend, batched numpy"
+    row("6 planning", base, per_call(lambda: py.F_new_circle(q, goal, circles, rep).sum(axis=0), (), 2000, repeats),
+        unit="s/call")
+    row("6 planning", "force of 100 circles at one point: C backend (_sum, extension)",
+        per_call(lambda: c.sum("F_new_circle", q, goal, circles, rep), (), 20000, repeats), base, "s/call")
+    row("6 planning", "force of 1 circle at one point: C backend (call overhead)",
+        per_call(lambda: c.sum("F_new_circle", q, goal, circles[:1], rep), (), 20000, repeats), base, "s/call")
+
+
 def print_table() -> None:
     def fmt(v, unit):
         if unit == "s/call":
@@ -363,6 +392,7 @@ def main() -> int:
     bench_run(3 if q else 9)
     bench_batch((1, 10) if q else (1, 10, 100, 1000))
     bench_family((0, 1) if q else (0, 1, 2, 3, 4), 60 if q else 150)
+    bench_planning(3 if q else 7)
     print_table()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

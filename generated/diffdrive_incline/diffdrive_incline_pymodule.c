@@ -77,6 +77,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_S_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 5, 10, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 5, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "S_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "S_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_S_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_M_bar(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "physical", NULL };
@@ -126,6 +155,35 @@ static PyObject* py_M_bar(PyObject* self, PyObject* const* args, Py_ssize_t narg
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_M_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 5, 10, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "M_bar_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "M_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_M_bar_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -179,6 +237,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_V_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "physical", NULL };
+  static const npy_intp sizes[] = { 5, 5, 10, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "V_bar_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_V_bar_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_G_bar(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "physical", NULL };
@@ -228,6 +315,35 @@ static PyObject* py_G_bar(PyObject* self, PyObject* const* args, Py_ssize_t narg
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_G_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 5, 10, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "G_bar_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "G_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_G_bar_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -281,6 +397,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_B_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 5, 10, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "B_bar_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "B_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_B_bar_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_regressor(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
@@ -330,6 +475,35 @@ static PyObject* py_regressor(PyObject* self, PyObject* const* args, Py_ssize_t 
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_regressor_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
+  static const npy_intp sizes[] = { 5, 5, 2, 2, 2, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 5 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "regressor_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "regressor_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_regressor_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -383,6 +557,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_p_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "physical", NULL };
+  static const npy_intp sizes[] = { 10, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 5, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "p_true_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "p_true_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_p_true_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_theta_true(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "physical", NULL };
@@ -432,6 +635,35 @@ static PyObject* py_theta_true(PyObject* self, PyObject* const* args, Py_ssize_t
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_theta_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "physical", NULL };
+  static const npy_intp sizes[] = { 10, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 4, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "theta_true_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "theta_true_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_theta_true_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -485,17 +717,55 @@ fail:
   return NULL;
 }
 
+static PyObject* py_plant_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "state", "tau", "physical", NULL };
+  static const npy_intp sizes[] = { 7, 2, 10, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 7, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "plant_rhs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "plant_rhs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_plant_rhs_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 7 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyMethodDef methods[] = {
   {"S", (PyCFunction)(void (*)(void))py_S, METH_FASTCALL, "S(q) spanning the null space of A(q), true parameters (eq. 4)"},
+  {"S_sum", (PyCFunction)(void (*)(void))py_S_sum, METH_FASTCALL, "the sum of S over the rows of its (N, n) arguments"},
   {"M_bar", (PyCFunction)(void (*)(void))py_M_bar, METH_FASTCALL, "reduced inertia M_bar = S^T M S (eq. 5)"},
+  {"M_bar_sum", (PyCFunction)(void (*)(void))py_M_bar_sum, METH_FASTCALL, "the sum of M_bar over the rows of its (N, n) arguments"},
   {"V_bar", (PyCFunction)(void (*)(void))py_V_bar, METH_FASTCALL, "reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)"},
+  {"V_bar_sum", (PyCFunction)(void (*)(void))py_V_bar_sum, METH_FASTCALL, "the sum of V_bar over the rows of its (N, n) arguments"},
   {"G_bar", (PyCFunction)(void (*)(void))py_G_bar, METH_FASTCALL, "reduced gravity G_bar = S^T G (eq. 5)"},
+  {"G_bar_sum", (PyCFunction)(void (*)(void))py_G_bar_sum, METH_FASTCALL, "the sum of G_bar over the rows of its (N, n) arguments"},
   {"B_bar", (PyCFunction)(void (*)(void))py_B_bar, METH_FASTCALL, "reduced input matrix B_bar = S^T B (eq. 5)"},
+  {"B_bar_sum", (PyCFunction)(void (*)(void))py_B_bar_sum, METH_FASTCALL, "the sum of B_bar over the rows of its (N, n) arguments"},
   {"regressor", (PyCFunction)(void (*)(void))py_regressor, METH_FASTCALL, "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)"},
+  {"regressor_sum", (PyCFunction)(void (*)(void))py_regressor_sum, METH_FASTCALL, "the sum of regressor over the rows of its (N, n) arguments"},
   {"p_true", (PyCFunction)(void (*)(void))py_p_true, METH_FASTCALL, "the parameter vector p of eq. (8) from the physical parameters (eq. 8)"},
+  {"p_true_sum", (PyCFunction)(void (*)(void))py_p_true_sum, METH_FASTCALL, "the sum of p_true over the rows of its (N, n) arguments"},
   {"theta_true", (PyCFunction)(void (*)(void))py_theta_true, METH_FASTCALL, "the kinematic parameters theta of eq. (7) (eq. 7)"},
+  {"theta_true_sum", (PyCFunction)(void (*)(void))py_theta_true_sum, METH_FASTCALL, "the sum of theta_true over the rows of its (N, n) arguments"},
   {"plant_rhs", (PyCFunction)(void (*)(void))py_plant_rhs, METH_FASTCALL, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)"},
+  {"plant_rhs_sum", (PyCFunction)(void (*)(void))py_plant_rhs_sum, METH_FASTCALL, "the sum of plant_rhs over the rows of its (N, n) arguments"},
   {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_diffdrive_incline_ext", "Generated by nhcodegen.", -1, methods,

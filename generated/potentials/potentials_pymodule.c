@@ -77,6 +77,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_rho_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "circle", NULL };
+  static const npy_intp sizes[] = { 2, 3, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "rho_circle_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "rho_circle_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_rho_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_rho_wall(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "wall", NULL };
@@ -126,6 +155,35 @@ static PyObject* py_rho_wall(PyObject* self, PyObject* const* args, Py_ssize_t n
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_rho_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "wall", NULL };
+  static const npy_intp sizes[] = { 2, 4, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "rho_wall_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "rho_wall_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_rho_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -179,6 +237,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_U_att1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "att", NULL };
+  static const npy_intp sizes[] = { 2, 2, 1, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "U_att1_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "U_att1_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_U_att1_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_F_att1(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "goal", "att", NULL };
@@ -228,6 +315,35 @@ static PyObject* py_F_att1(PyObject* self, PyObject* const* args, Py_ssize_t nar
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_F_att1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "att", NULL };
+  static const npy_intp sizes[] = { 2, 2, 1, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "F_att1_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "F_att1_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_F_att1_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -281,6 +397,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_U_att2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "att", NULL };
+  static const npy_intp sizes[] = { 2, 2, 1, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "U_att2_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "U_att2_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_U_att2_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_F_att2(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "goal", "att", NULL };
@@ -330,6 +475,35 @@ static PyObject* py_F_att2(PyObject* self, PyObject* const* args, Py_ssize_t nar
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_F_att2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "att", NULL };
+  static const npy_intp sizes[] = { 2, 2, 1, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "F_att2_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "F_att2_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_F_att2_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -383,6 +557,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_U_rep_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "circle", "rep", NULL };
+  static const npy_intp sizes[] = { 2, 3, 2, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "U_rep_circle_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "U_rep_circle_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_U_rep_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_F_rep_circle(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "circle", "rep", NULL };
@@ -432,6 +635,35 @@ static PyObject* py_F_rep_circle(PyObject* self, PyObject* const* args, Py_ssize
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_F_rep_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "circle", "rep", NULL };
+  static const npy_intp sizes[] = { 2, 3, 2, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "F_rep_circle_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "F_rep_circle_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_F_rep_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -485,6 +717,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_U_new_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "circle", "rep_n", NULL };
+  static const npy_intp sizes[] = { 2, 2, 3, 3, 0 };
+  PyArrayObject* a[4];
+  npy_intp rows[4];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 4) {
+    PyErr_Format(PyExc_TypeError, "U_new_circle_sum() takes 4 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "U_new_circle_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_U_new_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_F_new_circle(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "goal", "circle", "rep_n", NULL };
@@ -534,6 +795,35 @@ static PyObject* py_F_new_circle(PyObject* self, PyObject* const* args, Py_ssize
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_F_new_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "circle", "rep_n", NULL };
+  static const npy_intp sizes[] = { 2, 2, 3, 3, 0 };
+  PyArrayObject* a[4];
+  npy_intp rows[4];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 4) {
+    PyErr_Format(PyExc_TypeError, "F_new_circle_sum() takes 4 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "F_new_circle_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_F_new_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -587,6 +877,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_U_rep_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "wall", "rep", NULL };
+  static const npy_intp sizes[] = { 2, 4, 2, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "U_rep_wall_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "U_rep_wall_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_U_rep_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_F_rep_wall(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "wall", "rep", NULL };
@@ -636,6 +955,35 @@ static PyObject* py_F_rep_wall(PyObject* self, PyObject* const* args, Py_ssize_t
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_F_rep_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "wall", "rep", NULL };
+  static const npy_intp sizes[] = { 2, 4, 2, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "F_rep_wall_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "F_rep_wall_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_F_rep_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -689,6 +1037,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_U_new_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "wall", "rep_n", NULL };
+  static const npy_intp sizes[] = { 2, 2, 4, 3, 0 };
+  PyArrayObject* a[4];
+  npy_intp rows[4];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 4) {
+    PyErr_Format(PyExc_TypeError, "U_new_wall_sum() takes 4 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "U_new_wall_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_U_new_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_F_new_wall(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "goal", "wall", "rep_n", NULL };
@@ -738,6 +1115,35 @@ static PyObject* py_F_new_wall(PyObject* self, PyObject* const* args, Py_ssize_t
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_F_new_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "goal", "wall", "rep_n", NULL };
+  static const npy_intp sizes[] = { 2, 2, 4, 3, 0 };
+  PyArrayObject* a[4];
+  npy_intp rows[4];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 4) {
+    PyErr_Format(PyExc_TypeError, "F_new_wall_sum() takes 4 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "F_new_wall_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_F_new_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -791,23 +1197,67 @@ fail:
   return NULL;
 }
 
+static PyObject* py_kappa_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "line", NULL };
+  static const npy_intp sizes[] = { 3, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "kappa_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "kappa_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    potentials_kappa_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyMethodDef methods[] = {
   {"rho_circle", (PyCFunction)(void (*)(void))py_rho_circle, METH_FASTCALL, "distance to a circle's surface"},
+  {"rho_circle_sum", (PyCFunction)(void (*)(void))py_rho_circle_sum, METH_FASTCALL, "the sum of rho_circle over the rows of its (N, n) arguments"},
   {"rho_wall", (PyCFunction)(void (*)(void))py_rho_wall, METH_FASTCALL, "distance to a wall segment"},
+  {"rho_wall_sum", (PyCFunction)(void (*)(void))py_rho_wall_sum, METH_FASTCALL, "the sum of rho_wall over the rows of its (N, n) arguments"},
   {"U_att1", (PyCFunction)(void (*)(void))py_U_att1, METH_FASTCALL, "attractive potential, m = 1 (Ge & Cui eq. 1)"},
+  {"U_att1_sum", (PyCFunction)(void (*)(void))py_U_att1_sum, METH_FASTCALL, "the sum of U_att1 over the rows of its (N, n) arguments"},
   {"F_att1", (PyCFunction)(void (*)(void))py_F_att1, METH_FASTCALL, "attractive force -grad U_att, m = 1 (Ge & Cui eq. 2)"},
+  {"F_att1_sum", (PyCFunction)(void (*)(void))py_F_att1_sum, METH_FASTCALL, "the sum of F_att1 over the rows of its (N, n) arguments"},
   {"U_att2", (PyCFunction)(void (*)(void))py_U_att2, METH_FASTCALL, "attractive potential, m = 2 (Ge & Cui eq. 1)"},
+  {"U_att2_sum", (PyCFunction)(void (*)(void))py_U_att2_sum, METH_FASTCALL, "the sum of U_att2 over the rows of its (N, n) arguments"},
   {"F_att2", (PyCFunction)(void (*)(void))py_F_att2, METH_FASTCALL, "attractive force -grad U_att, m = 2 (Ge & Cui eq. 2)"},
+  {"F_att2_sum", (PyCFunction)(void (*)(void))py_F_att2_sum, METH_FASTCALL, "the sum of F_att2 over the rows of its (N, n) arguments"},
   {"U_rep_circle", (PyCFunction)(void (*)(void))py_U_rep_circle, METH_FASTCALL, "classic repulsive potential of one circle (Ge & Cui eq. 3)"},
+  {"U_rep_circle_sum", (PyCFunction)(void (*)(void))py_U_rep_circle_sum, METH_FASTCALL, "the sum of U_rep_circle over the rows of its (N, n) arguments"},
   {"F_rep_circle", (PyCFunction)(void (*)(void))py_F_rep_circle, METH_FASTCALL, "classic repulsive force of one circle (-grad of Ge & Cui eq. 3)"},
+  {"F_rep_circle_sum", (PyCFunction)(void (*)(void))py_F_rep_circle_sum, METH_FASTCALL, "the sum of F_rep_circle over the rows of its (N, n) arguments"},
   {"U_new_circle", (PyCFunction)(void (*)(void))py_U_new_circle, METH_FASTCALL, "new repulsive potential of one circle (vanishes at the goal) (Ge & Cui Sec. III)"},
+  {"U_new_circle_sum", (PyCFunction)(void (*)(void))py_U_new_circle_sum, METH_FASTCALL, "the sum of U_new_circle over the rows of its (N, n) arguments"},
   {"F_new_circle", (PyCFunction)(void (*)(void))py_F_new_circle, METH_FASTCALL, "new repulsive force of one circle (Ge & Cui Sec. III)"},
+  {"F_new_circle_sum", (PyCFunction)(void (*)(void))py_F_new_circle_sum, METH_FASTCALL, "the sum of F_new_circle over the rows of its (N, n) arguments"},
   {"U_rep_wall", (PyCFunction)(void (*)(void))py_U_rep_wall, METH_FASTCALL, "classic repulsive potential of one wall (Ge & Cui eq. 3)"},
+  {"U_rep_wall_sum", (PyCFunction)(void (*)(void))py_U_rep_wall_sum, METH_FASTCALL, "the sum of U_rep_wall over the rows of its (N, n) arguments"},
   {"F_rep_wall", (PyCFunction)(void (*)(void))py_F_rep_wall, METH_FASTCALL, "classic repulsive force of one wall (-grad of Ge & Cui eq. 3)"},
+  {"F_rep_wall_sum", (PyCFunction)(void (*)(void))py_F_rep_wall_sum, METH_FASTCALL, "the sum of F_rep_wall over the rows of its (N, n) arguments"},
   {"U_new_wall", (PyCFunction)(void (*)(void))py_U_new_wall, METH_FASTCALL, "new repulsive potential of one wall (vanishes at the goal) (Ge & Cui Sec. III)"},
+  {"U_new_wall_sum", (PyCFunction)(void (*)(void))py_U_new_wall_sum, METH_FASTCALL, "the sum of U_new_wall over the rows of its (N, n) arguments"},
   {"F_new_wall", (PyCFunction)(void (*)(void))py_F_new_wall, METH_FASTCALL, "new repulsive force of one wall (Ge & Cui Sec. III)"},
+  {"F_new_wall_sum", (PyCFunction)(void (*)(void))py_F_new_wall_sum, METH_FASTCALL, "the sum of F_new_wall over the rows of its (N, n) arguments"},
   {"kappa", (PyCFunction)(void (*)(void))py_kappa, METH_FASTCALL, "sufficient bound: no spurious equilibrium on the obstacle-goal line when xi / eta > kappa (m = 2, point obstacle; our result) (nhcodegen, not Ge & Cui)"},
+  {"kappa_sum", (PyCFunction)(void (*)(void))py_kappa_sum, METH_FASTCALL, "the sum of kappa over the rows of its (N, n) arguments"},
   {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_potentials_ext", "Generated by nhcodegen.", -1, methods,

@@ -77,6 +77,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_S_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 3, 2, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 3, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "S_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "S_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_S_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_M_bar(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "physical", NULL };
@@ -126,6 +155,35 @@ static PyObject* py_M_bar(PyObject* self, PyObject* const* args, Py_ssize_t narg
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_M_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 3, 2, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "M_bar_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "M_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_M_bar_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -179,6 +237,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_V_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "physical", NULL };
+  static const npy_intp sizes[] = { 3, 3, 2, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "V_bar_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_V_bar_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_G_bar(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "physical", NULL };
@@ -228,6 +315,35 @@ static PyObject* py_G_bar(PyObject* self, PyObject* const* args, Py_ssize_t narg
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_G_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 3, 2, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "G_bar_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "G_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_G_bar_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -281,6 +397,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_B_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "physical", NULL };
+  static const npy_intp sizes[] = { 3, 2, 0 };
+  PyArrayObject* a[2];
+  npy_intp rows[2];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 2) {
+    PyErr_Format(PyExc_TypeError, "B_bar_sum() takes 2 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "B_bar_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_B_bar_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_regressor(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
@@ -330,6 +475,35 @@ static PyObject* py_regressor(PyObject* self, PyObject* const* args, Py_ssize_t 
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_regressor_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 2, 2, 6, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "regressor_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "regressor_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_regressor_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -383,6 +557,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_p_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "physical", NULL };
+  static const npy_intp sizes[] = { 2, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "p_true_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "p_true_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_p_true_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_theta_true(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "physical", NULL };
@@ -432,6 +635,35 @@ static PyObject* py_theta_true(PyObject* self, PyObject* const* args, Py_ssize_t
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_theta_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "physical", NULL };
+  static const npy_intp sizes[] = { 2, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 0, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "theta_true_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "theta_true_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_theta_true_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -485,6 +717,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_plant_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "state", "tau", "physical", NULL };
+  static const npy_intp sizes[] = { 5, 2, 2, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 5, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "plant_rhs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "plant_rhs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_plant_rhs_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_errors(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_r", "design", NULL };
@@ -534,6 +795,35 @@ static PyObject* py_errors(PyObject* self, PyObject* const* args, Py_ssize_t nar
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_errors_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 6, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 3, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "errors_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "errors_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_errors_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -587,6 +877,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_nu_c_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 0, 2, 6, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "nu_c_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "nu_c_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_nu_c_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_nu_c_dot(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
@@ -636,6 +955,35 @@ static PyObject* py_nu_c_dot(PyObject* self, PyObject* const* args, Py_ssize_t n
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_nu_c_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 3, 0, 2, 2, 6, 0 };
+  PyArrayObject* a[7];
+  npy_intp rows[7];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 7) {
+    PyErr_Format(PyExc_TypeError, "nu_c_dot_sum() takes 7 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "nu_c_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_nu_c_dot_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -689,6 +1037,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_dV1_dq_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 6, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 3, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "dV1_dq_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "dV1_dq_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_dV1_dq_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_a_hat_dot(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
@@ -738,6 +1115,35 @@ static PyObject* py_a_hat_dot(PyObject* self, PyObject* const* args, Py_ssize_t 
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_a_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 0, 2, 6, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 0, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "a_hat_dot_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "a_hat_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_a_hat_dot_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -791,6 +1197,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_tau_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 2, 3, 0, 0, 2, 2, 2, 6, 0 };
+  PyArrayObject* a[10];
+  npy_intp rows[10];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 10) {
+    PyErr_Format(PyExc_TypeError, "tau_sum() takes 10 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "tau_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_tau_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_theta_hat_dot(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "nu", "q_r", "a_hat", "u_r", "design", NULL };
@@ -840,6 +1275,35 @@ static PyObject* py_theta_hat_dot(PyObject* self, PyObject* const* args, Py_ssiz
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_theta_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "nu", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 2, 3, 0, 2, 6, 0 };
+  PyArrayObject* a[6];
+  npy_intp rows[6];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 0, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 6) {
+    PyErr_Format(PyExc_TypeError, "theta_hat_dot_sum() takes 6 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "theta_hat_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_theta_hat_dot_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -893,6 +1357,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_p_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 2, 3, 0, 2, 2, 6, 0 };
+  PyArrayObject* a[8];
+  npy_intp rows[8];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 8) {
+    PyErr_Format(PyExc_TypeError, "p_hat_dot_sum() takes 8 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "p_hat_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_p_hat_dot_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_reference_rhs(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q_r", "u_r", "design", NULL };
@@ -942,6 +1435,35 @@ static PyObject* py_reference_rhs(PyObject* self, PyObject* const* args, Py_ssiz
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_reference_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q_r", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 2, 6, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 3, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "reference_rhs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "reference_rhs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_reference_rhs_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -995,6 +1517,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_a_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "physical", NULL };
+  static const npy_intp sizes[] = { 2, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 0, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "a_true_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "a_true_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_a_true_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_V1(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_r", "a_hat", "physical", "design", NULL };
@@ -1044,6 +1595,35 @@ static PyObject* py_V1(PyObject* self, PyObject* const* args, Py_ssize_t nargs) 
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_V1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "physical", "design", NULL };
+  static const npy_intp sizes[] = { 3, 3, 0, 2, 6, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "V1_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V1_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_V1_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const unicycle_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const unicycle_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 6 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -1097,6 +1677,35 @@ fail:
   return NULL;
 }
 
+static PyObject* py_closed_loop_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 10, 4, 8, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 10, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "closed_loop_rhs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "closed_loop_rhs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_closed_loop_rhs_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 10 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyObject* py_closed_loop_outputs(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "x", "ref", "params", NULL };
@@ -1146,6 +1755,35 @@ static PyObject* py_closed_loop_outputs(PyObject* self, PyObject* const* args, P
 fail:
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return NULL;
+}
+
+static PyObject* py_closed_loop_outputs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 10, 4, 8, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 8, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "closed_loop_outputs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "closed_loop_outputs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_closed_loop_outputs_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 10 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
 }
 
 
@@ -1199,31 +1837,83 @@ fail:
   return NULL;
 }
 
+static PyObject* py_V2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 10, 4, 8, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "V2_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V2_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    unicycle_V2_sum(n, (const unicycle_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 10 : 0, (const unicycle_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const unicycle_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (unicycle_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
 
 static PyMethodDef methods[] = {
   {"S", (PyCFunction)(void (*)(void))py_S, METH_FASTCALL, "S(q) spanning the null space of A(q), true parameters (eq. 4)"},
+  {"S_sum", (PyCFunction)(void (*)(void))py_S_sum, METH_FASTCALL, "the sum of S over the rows of its (N, n) arguments"},
   {"M_bar", (PyCFunction)(void (*)(void))py_M_bar, METH_FASTCALL, "reduced inertia M_bar = S^T M S (eq. 5)"},
+  {"M_bar_sum", (PyCFunction)(void (*)(void))py_M_bar_sum, METH_FASTCALL, "the sum of M_bar over the rows of its (N, n) arguments"},
   {"V_bar", (PyCFunction)(void (*)(void))py_V_bar, METH_FASTCALL, "reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)"},
+  {"V_bar_sum", (PyCFunction)(void (*)(void))py_V_bar_sum, METH_FASTCALL, "the sum of V_bar over the rows of its (N, n) arguments"},
   {"G_bar", (PyCFunction)(void (*)(void))py_G_bar, METH_FASTCALL, "reduced gravity G_bar = S^T G (eq. 5)"},
+  {"G_bar_sum", (PyCFunction)(void (*)(void))py_G_bar_sum, METH_FASTCALL, "the sum of G_bar over the rows of its (N, n) arguments"},
   {"B_bar", (PyCFunction)(void (*)(void))py_B_bar, METH_FASTCALL, "reduced input matrix B_bar = S^T B (eq. 5)"},
+  {"B_bar_sum", (PyCFunction)(void (*)(void))py_B_bar_sum, METH_FASTCALL, "the sum of B_bar over the rows of its (N, n) arguments"},
   {"regressor", (PyCFunction)(void (*)(void))py_regressor, METH_FASTCALL, "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)"},
+  {"regressor_sum", (PyCFunction)(void (*)(void))py_regressor_sum, METH_FASTCALL, "the sum of regressor over the rows of its (N, n) arguments"},
   {"p_true", (PyCFunction)(void (*)(void))py_p_true, METH_FASTCALL, "the parameter vector p of eq. (8) from the physical parameters (eq. 8)"},
+  {"p_true_sum", (PyCFunction)(void (*)(void))py_p_true_sum, METH_FASTCALL, "the sum of p_true over the rows of its (N, n) arguments"},
   {"theta_true", (PyCFunction)(void (*)(void))py_theta_true, METH_FASTCALL, "the kinematic parameters theta of eq. (7) (eq. 7)"},
+  {"theta_true_sum", (PyCFunction)(void (*)(void))py_theta_true_sum, METH_FASTCALL, "the sum of theta_true over the rows of its (N, n) arguments"},
   {"plant_rhs", (PyCFunction)(void (*)(void))py_plant_rhs, METH_FASTCALL, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)"},
+  {"plant_rhs_sum", (PyCFunction)(void (*)(void))py_plant_rhs_sum, METH_FASTCALL, "the sum of plant_rhs over the rows of its (N, n) arguments"},
   {"errors", (PyCFunction)(void (*)(void))py_errors, METH_FASTCALL, "errors of the kinematic controller (eq. 34)"},
+  {"errors_sum", (PyCFunction)(void (*)(void))py_errors_sum, METH_FASTCALL, "the sum of errors over the rows of its (N, n) arguments"},
   {"nu_c", (PyCFunction)(void (*)(void))py_nu_c, METH_FASTCALL, "the kinematic control nu_c (eq. 35)"},
+  {"nu_c_sum", (PyCFunction)(void (*)(void))py_nu_c_sum, METH_FASTCALL, "the sum of nu_c over the rows of its (N, n) arguments"},
   {"nu_c_dot", (PyCFunction)(void (*)(void))py_nu_c_dot, METH_FASTCALL, "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)"},
+  {"nu_c_dot_sum", (PyCFunction)(void (*)(void))py_nu_c_dot_sum, METH_FASTCALL, "the sum of nu_c_dot over the rows of its (N, n) arguments"},
   {"dV1_dq", (PyCFunction)(void (*)(void))py_dV1_dq, METH_FASTCALL, "gradient of V1 in q (Assumption III.3) (Assumption III.3)"},
+  {"dV1_dq_sum", (PyCFunction)(void (*)(void))py_dV1_dq_sum, METH_FASTCALL, "the sum of dV1_dq over the rows of its (N, n) arguments"},
   {"a_hat_dot", (PyCFunction)(void (*)(void))py_a_hat_dot, METH_FASTCALL, "update laws of a_hat (eqs. 11, 14)"},
+  {"a_hat_dot_sum", (PyCFunction)(void (*)(void))py_a_hat_dot_sum, METH_FASTCALL, "the sum of a_hat_dot over the rows of its (N, n) arguments"},
   {"tau", (PyCFunction)(void (*)(void))py_tau, METH_FASTCALL, "the adaptive torque controller (eq. 13)"},
+  {"tau_sum", (PyCFunction)(void (*)(void))py_tau_sum, METH_FASTCALL, "the sum of tau over the rows of its (N, n) arguments"},
   {"theta_hat_dot", (PyCFunction)(void (*)(void))py_theta_hat_dot, METH_FASTCALL, "update laws of theta_hat (eq. 15)"},
+  {"theta_hat_dot_sum", (PyCFunction)(void (*)(void))py_theta_hat_dot_sum, METH_FASTCALL, "the sum of theta_hat_dot over the rows of its (N, n) arguments"},
   {"p_hat_dot", (PyCFunction)(void (*)(void))py_p_hat_dot, METH_FASTCALL, "update law of p_hat (eq. 16)"},
+  {"p_hat_dot_sum", (PyCFunction)(void (*)(void))py_p_hat_dot_sum, METH_FASTCALL, "the sum of p_hat_dot over the rows of its (N, n) arguments"},
   {"reference_rhs", (PyCFunction)(void (*)(void))py_reference_rhs, METH_FASTCALL, "kinematics of the reference robot (eq. 33)"},
+  {"reference_rhs_sum", (PyCFunction)(void (*)(void))py_reference_rhs_sum, METH_FASTCALL, "the sum of reference_rhs over the rows of its (N, n) arguments"},
   {"a_true", (PyCFunction)(void (*)(void))py_a_true, METH_FASTCALL, "the true values a that a_hat estimates (eq. 10)"},
+  {"a_true_sum", (PyCFunction)(void (*)(void))py_a_true_sum, METH_FASTCALL, "the sum of a_true over the rows of its (N, n) arguments"},
   {"V1", (PyCFunction)(void (*)(void))py_V1, METH_FASTCALL, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 12)"},
+  {"V1_sum", (PyCFunction)(void (*)(void))py_V1_sum, METH_FASTCALL, "the sum of V1 over the rows of its (N, n) arguments"},
   {"closed_loop_rhs", (PyCFunction)(void (*)(void))py_closed_loop_rhs, METH_FASTCALL, "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)"},
+  {"closed_loop_rhs_sum", (PyCFunction)(void (*)(void))py_closed_loop_rhs_sum, METH_FASTCALL, "the sum of closed_loop_rhs over the rows of its (N, n) arguments"},
   {"closed_loop_outputs", (PyCFunction)(void (*)(void))py_closed_loop_outputs, METH_FASTCALL, "signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)"},
+  {"closed_loop_outputs_sum", (PyCFunction)(void (*)(void))py_closed_loop_outputs_sum, METH_FASTCALL, "the sum of closed_loop_outputs over the rows of its (N, n) arguments"},
   {"V2", (PyCFunction)(void (*)(void))py_V2, METH_FASTCALL, "Lyapunov function of the closed loop (eq. 17)"},
+  {"V2_sum", (PyCFunction)(void (*)(void))py_V2_sum, METH_FASTCALL, "the sum of V2 over the rows of its (N, n) arguments"},
   {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_unicycle_ext", "Generated by nhcodegen.", -1, methods,

@@ -143,6 +143,7 @@ class CModel:
         self._ctypes = {name: _CFunction(self._lib, robot, name, groups, shape)
                         for name, (groups, shape, _eq) in mod.FUNCTIONS.items()}
         ext = _load_extension(robot) if extension else None
+        self._ext = ext
         self.call_interface = "extension" if ext is not None else "ctypes"
         for name, fn in self._ctypes.items():
             setattr(self, name, getattr(ext, name) if ext is not None else fn)
@@ -196,6 +197,8 @@ class CModel:
 
     def sum(self, name: str, *args) -> np.ndarray:
         """The sum over the rows of the (N, n) arguments of function ``name``, computed in C."""
+        if self._ext is not None:
+            return getattr(self._ext, f"{name}_sum")(*args)
         return self._ctypes[name].sum(*args)
 
     def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None) -> np.ndarray:
