@@ -29,3 +29,7 @@ class ScenarioError(NhcodegenError):
 
 class InputError(NhcodegenError, ValueError):
     """A numeric input of the wrong shape, or with NaN/inf entries."""
+
+
+class SimulationError(NhcodegenError, FloatingPointError):
+    """A run whose state became non-finite (the message names the time and the state entry)."""

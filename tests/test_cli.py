@@ -91,3 +91,14 @@ def test_console_script_installed():
 def test_derive_unknown_robot(capsys):
     assert main(["derive", "nosuch"]) == 2
     assert "no description" in capsys.readouterr().err
+
+
+def test_diverging_run_is_one_line(tmp_path, capsys):
+    p = tmp_path / "neg.toml"
+    p.write_text(BASE.replace("m_c = 30.0", "m_c = -30.0"))  # M_bar not positive-definite: NaN at once
+    for backend in ("c", "python"):
+        out = tmp_path / f"o_{backend}"
+        assert main(["simulate", str(p), "--backend", backend, "--no-figures", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "the state became non-finite" in err and len(err.strip().splitlines()) == 1, err
+        assert not out.exists()

@@ -17,7 +17,7 @@ from types import ModuleType
 
 import numpy as np
 
-from nhcodegen.errors import InputError, NhcodegenError
+from nhcodegen.errors import InputError, NhcodegenError, SimulationError
 from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, BuildError, build_extension, build_library
 
 BACKENDS = ("python", "c")
@@ -218,7 +218,7 @@ class CModel:
         rc = self._sim(x0.ctypes.data_as(_P), ref.ctypes.data_as(_P), params.ctypes.data_as(_P), float(dt),
                        int(n_steps), stride, hold_p, out.ctypes.data_as(_P))
         if rc < 0:
-            raise FloatingPointError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
+            raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
         return out
 
 

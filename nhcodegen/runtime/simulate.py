@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nhcodegen.errors import InputError, NhcodegenError, ScenarioError
+from nhcodegen.errors import InputError, NhcodegenError, ScenarioError, SimulationError
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.reference import half_step_samples
 from nhcodegen.runtime.scenario import Scenario, load_scenario
@@ -107,24 +107,27 @@ def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress
     h = dt / 2
     for k in range(n_steps):
         r0, r1, r2 = ref_half[2 * k], ref_half[2 * k + 1], ref_half[2 * k + 2]
-        k1 = rhs(x, r0, params)
-        if keep is not None:
-            k1 = k1 * keep
-        k2 = rhs(x + h * k1, r1, params)
-        if keep is not None:
-            k2 = k2 * keep
-        k3 = rhs(x + h * k2, r1, params)
-        if keep is not None:
-            k3 = k3 * keep
-        k4 = rhs(x + dt * k3, r2, params)
-        if keep is not None:
-            k4 = k4 * keep
+        try:
+            k1 = rhs(x, r0, params)
+            if keep is not None:
+                k1 = k1 * keep
+            k2 = rhs(x + h * k1, r1, params)
+            if keep is not None:
+                k2 = k2 * keep
+            k3 = rhs(x + h * k2, r1, params)
+            if keep is not None:
+                k3 = k3 * keep
+            k4 = rhs(x + dt * k3, r2, params)
+            if keep is not None:
+                k4 = k4 * keep
+        except (ValueError, ZeroDivisionError, OverflowError) as exc:  # the Python backend's scalar math
+            raise SimulationError(f"the state became non-finite at t = {k * dt:g} s ({exc})") from None
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if (k + 1) % stride == 0:
             if not np.all(np.isfinite(x)):
                 bad = int(np.flatnonzero(~np.isfinite(x))[0])
-                raise FloatingPointError(f"the state became non-finite at t = {(k + 1) * dt:g} s "
-                                         f"(index {bad}, {model.STATE_NAMES[bad]})")
+                raise SimulationError(f"the state became non-finite at t = {(k + 1) * dt:g} s "
+                                      f"(index {bad}, {model.STATE_NAMES[bad]})")
             out[(k + 1) // stride] = x
             if k % 600 == 0:
                 progress(k)
@@ -153,7 +156,7 @@ def _solve_ivp(model, reference, x0, params, t_end, t_samples, hold, rtol, atol)
         te_full = te if te.size and te[-1] == b else np.append(te, b)
         sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=rtol, atol=atol, t_eval=te_full)
         if sol.status != 0:
-            raise FloatingPointError(f"solve_ivp failed on [{a:g}, {b:g}]: {sol.message}")
+            raise SimulationError(f"solve_ivp failed on [{a:g}, {b:g}]: {sol.message}")
         out[sel] = sol.y[:, : te.size].T
         x = sol.y[:, -1]
     return out
