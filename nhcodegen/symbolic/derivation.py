@@ -148,20 +148,23 @@ def to_json(d: Derivation, extra: dict | None = None) -> str:
     return json.dumps(data, indent=2, sort_keys=False, ensure_ascii=True) + "\n"
 
 
-def _latex_symbols(names) -> dict:
+def _dot_names(r) -> dict:
+    """q_dot and nu_dot print as dotted symbols (\\dot{\\phi}, \\dot{\\nu}_{1})."""
     out = {}
-    for n in names:
-        s = str(n)
-        out[sp.Symbol(s)] = s
+    for q, qd in zip(r.q.q, r.q.dq, strict=True):
+        out[qd] = r"\dot{" + sp.latex(q) + "}"
+    for n, nd in zip(r.nu, r.nu_dot, strict=True):
+        out[nd] = r"\dot{" + sp.latex(n) + "}"
     return out
-
-
-def _tex(e) -> str:
-    return sp.latex(e, order="lex")
 
 
 def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, sp.Expr]]]] = ()) -> str:
     r = d.robot
+    names = _dot_names(r)
+
+    def _tex(e) -> str:
+        return sp.latex(e, order="lex", symbol_names=names)
+
     lines = [
         f"# Derivation of `{r.name}`",
         "",
