@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 
 import sympy as sp
 
@@ -27,12 +28,86 @@ class LinearForm:
     E0: sp.Matrix
 
 
+class _GreedyBasis:
+    """Vectors (dicts monomial -> Fraction) added in order; the independent ones are kept (``chosen``),
+    and each added vector is returned as its coordinates {j: c} in the kept ones. Echelon rows carry
+    their expression in the kept vectors, so no matrix is ever refactored."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[sp.Expr, dict, dict]] = []  # (pivot, row, row as a combination of chosen)
+        self.chosen: list[int] = []
+        self.count = 0
+
+    def add(self, d: dict) -> dict:
+        index = self.count
+        self.count += 1
+        r = {m: Fraction(int(c.p), int(c.q)) for m, c in d.items()}
+        used: dict[int, Fraction] = {}
+        for piv, row, comb in self.rows:
+            f = r.get(piv)
+            if not f:
+                continue
+            f = f / row[piv]
+            for m, c in row.items():
+                v = r.get(m, 0) - f * c
+                if v:
+                    r[m] = v
+                else:
+                    r.pop(m, None)
+            for j, c in comb.items():
+                used[j] = used.get(j, 0) + f * c
+        used = {j: c for j, c in used.items() if c}
+        if not r:
+            return used
+        J = len(self.chosen)
+        self.chosen.append(index)
+        comb = {j: -c for j, c in used.items()}
+        comb[J] = Fraction(1)
+        self.rows.append((next(iter(r)), r, comb))
+        return {J: Fraction(1)}
+
+
 def _param_monomials(g: sp.Expr) -> dict[sp.Expr, sp.Rational]:
     out: dict[sp.Expr, sp.Rational] = {}
     for t in sp.Add.make_args(sp.expand(g)):
         c, mono = t.as_coeff_Mul()
         out[mono] = out.get(mono, 0) + c
     return {k: v for k, v in out.items() if v != 0}
+
+
+def _ring_terms(e: sp.Expr, unknowns: set) -> dict | None:
+    """The terms of e as {known part: parameter part}, computed in a sparse polynomial ring.
+
+    e must be a Laurent polynomial in its symbols once sin/cos/other function atoms that contain no
+    unknown are treated as symbols; None otherwise (the caller then takes the slow, general path)."""
+    atoms = {a: sp.Dummy() for a in e.atoms(sp.Function) if not a.free_symbols & unknowns}
+    e = e.xreplace(atoms) if atoms else e
+    inv: dict = {}
+    for p in e.atoms(sp.Pow):
+        if p.exp.is_negative:
+            if not (p.exp.is_Integer and p.base.is_Symbol):
+                return None
+            inv.setdefault(p.base, sp.Dummy())
+    e2 = e.xreplace({p: inv[p.base] ** (-p.exp) for p in e.atoms(sp.Pow) if p.exp.is_negative}) if inv else e
+    gens = sorted(e2.free_symbols, key=str)
+    if not gens:
+        return None
+    try:
+        R, *_ = sp.ring(gens, sp.QQ)
+        poly = R(e2)
+    except (sp.polys.polyerrors.CoercionFailed, sp.polys.polyerrors.GeneratorsError, TypeError, ValueError):
+        return None
+    back = {v: 1 / k for k, v in inv.items()}
+    back.update({v: k for k, v in atoms.items()})
+    param_pos = [k for k, g in enumerate(gens) if g in unknowns or back.get(g, sp.S.One).free_symbols & unknowns]
+    acc: dict = {}
+    for monom, coeff in poly.terms():
+        known = sp.Mul(*[gens[k] ** m for k, m in enumerate(monom) if m and k not in param_pos])
+        par = sp.Mul(*[gens[k] ** m for k, m in enumerate(monom) if m and k in param_pos])
+        c = sp.Rational(coeff.numerator, coeff.denominator)
+        known, par = known.xreplace(back), par.xreplace(back)
+        acc[known] = acc.get(known, 0) + c * par
+    return acc
 
 
 def linear_form(
@@ -57,6 +132,19 @@ def linear_form(
     # (row, known part) -> parameter function
     groups: list[tuple[int, sp.Expr, sp.Expr]] = []
     for i in range(E.rows):
+        fast = _ring_terms(E[i], unknown_set) if E[i] != 0 else {}
+        if fast is not None:
+            acc = {}
+            for known, dep in fast.items():
+                if dep.free_symbols & unknown_set:
+                    acc[known] = acc.get(known, 0) + dep
+                else:
+                    E0[i] += known * dep
+            for key in sorted(acc, key=order):
+                g = sp.expand(acc[key])
+                if g != 0:
+                    groups.append((i, key, g))
+            continue
         acc: dict[sp.Expr, sp.Expr] = {}
         for term in sp.Add.make_args(sp.expand(E[i])):
             if not term.free_symbols & unknown_set:
@@ -77,44 +165,21 @@ def linear_form(
             g = sp.expand(acc[key])
             if g != 0:
                 groups.append((i, key, g))
-    # greedy basis over the monomials of the parameters
-    monos: list[sp.Expr] = []
-    vecs: list[dict[sp.Expr, sp.Rational]] = []
-    for _, _, g in groups:
-        d = _param_monomials(g)
-        vecs.append(d)
-        for mo in d:
-            if mo not in monos:
-                monos.append(mo)
-    basis_idx: list[int] = []
-    basis = sp.zeros(len(monos), 0)
-
-    def as_vec(d):
-        return sp.Matrix([d.get(mo, 0) for mo in monos])
-
-    for gi, d in enumerate(vecs):
-        v = as_vec(d)
-        if basis.cols:
-            cand = basis.row_join(v)
-            if cand.rank() == basis.cols:
-                continue
-            basis = cand
-        else:
-            basis = v
-        basis_idx.append(gi)
-    p = [groups[k][2] for k in basis_idx]
+    # greedy basis over the monomials of the parameters, by exact sparse elimination
+    vecs = [_param_monomials(g) for _, _, g in groups]
+    basis = _GreedyBasis()
+    coords = [basis.add(d) for d in vecs]
+    p = [groups[k][2] for k in basis.chosen]
     signs = [1] * len(p)
     if normalize_sign:
         for j, pj in enumerate(p):
             if pj.could_extract_minus_sign():
                 p[j], signs[j] = -pj, -1
-    # coordinates of every group in the basis
+    terms: dict[tuple[int, int], list] = {}
+    for (i, key, _), c in zip(groups, coords, strict=True):
+        for j, cj in c.items():
+            terms.setdefault((i, j), []).append(key * sp.Rational(cj.numerator, cj.denominator) * signs[j])
     Y = sp.zeros(E.rows, len(p))
-    if basis.cols:
-        pinv_solver = basis.T * basis
-        for (i, key, _), d in zip(groups, vecs, strict=True):
-            c = pinv_solver.LUsolve(basis.T * as_vec(d))
-            for j in range(len(p)):
-                if c[j] != 0:
-                    Y[i, j] += key * c[j] * signs[j]
+    for (i, j), ts in terms.items():
+        Y[i, j] = sp.Add(*ts)  # one Add per entry: += in a loop is quadratic in the number of terms
     return LinearForm(Y=Y, p=tuple(p), E0=E0)

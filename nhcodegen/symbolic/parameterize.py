@@ -62,8 +62,7 @@ def _dynamic_key(nu_dot: Sequence[sp.Symbol]):
 def regressor(robot, M_bar, V_bar, G_bar) -> Regressor:
     """Y and a minimal p with M_bar nu_dot + V_bar nu + G_bar = Y p (Property 2'')."""
     nu, nu_dot = sp.Matrix(robot.nu), sp.Matrix(robot.nu_dot)
-    E = M_bar * nu_dot + V_bar * nu + G_bar
-    E = E.applyfunc(sp.expand)
+    E = M_bar * nu_dot + V_bar * nu + G_bar  # expanded by linear_form (in a polynomial ring when it can)
     signals = set(robot.q.q) | set(robot.q.dq) | set(robot.nu) | set(robot.nu_dot) | set(robot.known)
     form = linear_form(
         E, robot.unknown, signals, model=robot.name, what="M_bar nu_dot + V_bar nu + G_bar",

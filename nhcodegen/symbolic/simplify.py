@@ -43,6 +43,36 @@ def _reduce_poly(num: sp.Expr, pairs) -> sp.Expr:
     return num
 
 
+def _ring_normal(e: sp.Expr, pairs) -> sp.Expr | None:
+    """The fast path in sympy's sparse polynomial rings: e must be a Laurent polynomial (negative
+    integer powers of symbols only) in the trig symbols and the others; None if it is not."""
+    trig = [v for pair in pairs for v in pair]
+    inv: dict[sp.Expr, sp.Expr] = {}
+    back: dict[sp.Symbol, sp.Expr] = {}
+    for p in e.atoms(sp.Pow):
+        if p.exp.is_negative:
+            if not (p.exp.is_Integer and p.base.is_Symbol) or p.base in trig:
+                return None
+            ib = back_key = sp.Dummy(f"inv_{p.base}")
+            for k, v in back.items():  # one inverse symbol per base
+                if v == 1 / p.base:
+                    ib = back_key = k
+                    break
+            back[back_key] = 1 / p.base
+            inv[p] = ib ** (-p.exp)
+    e2 = e.xreplace(inv) if inv else e
+    others = sorted(e2.free_symbols - set(trig), key=lambda x: str(x))
+    try:
+        R, *_ = sp.ring([*trig, *others], sp.QQ)
+        poly = R(e2)
+    except (sp.polys.polyerrors.CoercionFailed, sp.polys.polyerrors.GeneratorsError, TypeError, ValueError):
+        return None
+    if pairs:
+        poly = poly.rem([R(s**2 + c**2 - 1) for s, c in pairs])
+    out = poly.as_expr()
+    return out.xreplace(back) if back else out
+
+
 def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
     """Normal form of ``expr`` modulo sin(a)**2 + cos(a)**2 = 1 for each angle a (see module doc)."""
     expr = sp.sympify(expr)
@@ -51,6 +81,9 @@ def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
     fwd, pairs = _trig_symbols(expr, angles)
     e = expr.xreplace(fwd) if fwd else expr
     trig = {v for pair in pairs for v in pair}
+    fast = _ring_normal(e, pairs)
+    if fast is not None:
+        return fast.xreplace({v: k for k, v in fwd.items()}) if fwd else fast
     if not any(p.exp.is_negative and p.base.free_symbols & trig for p in e.atoms(sp.Pow)):
         # fast path: no trigonometric function in a denominator, so the expanded sum is reduced term
         # by term; terms equal up to their (parameter) coefficients are then merged by expand
