@@ -121,3 +121,16 @@ def test_result_api(run_c, tmp_path):
     assert head[:20] == ["t", *run_c.state_names]
     assert head[20:] == ["e1", "e2", "e3", "nu1_c", "nu2_c", "tau_r", "tau_l", "V2"]
     assert len(p.read_text().splitlines()) == 6002
+
+
+def test_function_reference_drives_a_circle():
+    """A user-given reference as functions: constant v_r, w_r trace a circle of radius v_r / w_r."""
+    from nhcodegen.runtime.reference import FunctionReference
+
+    ref = FunctionReference(lambda t: 0.4 + 0 * t, lambda t: 0.2 + 0 * t, lambda t: 0 * t, lambda t: 0 * t)
+    sc = load_scenario("fukao2000").with_(reference=ref, t_end=20.0)
+    res = nhcodegen.simulate(sc, backend="c")
+    r = np.hypot(res.state("x_r") - 0.0, res.state("y_r") - 2.0)  # centre (0, v_r / w_r)
+    np.testing.assert_allclose(r, 2.0, atol=1e-9)
+    # on a circle (w_r != 0) the errors stay bounded but need not vanish (Remark IV.1)
+    assert np.abs(res.e).max() < 0.6 and np.all(np.isfinite(res.states))

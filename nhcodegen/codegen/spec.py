@@ -7,7 +7,6 @@ order (an expression, or a linear system solved numerically at run time) and one
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -110,6 +109,3 @@ def digest(*parts: str) -> str:
         h.update(b"\0")
     return h.hexdigest()[:16]
 
-
-def flatten_names(groups: Sequence[Group]) -> tuple[str, ...]:
-    return tuple(n for g in groups for n in g.names)

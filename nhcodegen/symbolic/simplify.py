@@ -105,6 +105,3 @@ def trig_normal_matrix(m: sp.Matrix, angles: Iterable[sp.Symbol]) -> sp.Matrix:
     angles = tuple(angles)
     return m.applyfunc(lambda e: trig_normal(e, angles))
 
-
-def is_zero(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> bool:
-    return trig_normal(expr, angles) == 0
