@@ -28,6 +28,9 @@ generated/%/__init__.py: derive/%.py $(PIPELINE) | $(STAMP)
 
 demo: $(STAMP) $(GENERATED)
 	$(PYTHON) -m nhcodegen.cli simulate fukao2000 --backend c --compare --out results/fukao2000
+	@echo
+	$(PYTHON) -m nhcodegen.cli plan gnron_circle --out results/gnron_circle
+	$(PYTHON) -m nhcodegen.cli simulate plan_track --out results/plan_track
 
 test: $(STAMP)
 	$(PYTHON) -m pytest -q
