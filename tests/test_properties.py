@@ -35,11 +35,15 @@ def test_property_3prime_skew(results, name, rng):
     """dM_bar/dt - 2 V_bar is skew-symmetric (q_dot free), symbolically and at random points."""
     D = results[name].derivation
     r = D.robot
-    N = D.M_bar.applyfunc(lambda e: time_derivative(e, r.q.q, r.q.dq)) - 2 * D.V_bar
+    Md = D.M_bar.applyfunc(lambda e: time_derivative(e, r.q.q, r.q.dq))
+    N = Md - 2 * D.V_bar
     assert (N + N.T).applyfunc(sp.simplify) == sp.zeros(*N.shape)
-    for Nv in _num(r, N, (*r.q.q, *r.q.dq), rng):
-        x = rng.normal(size=Nv.shape[0])
-        assert abs(x @ Nv @ x) < 1e-12 * (1 + np.abs(Nv).max())
+    syms = (*r.q.q, *r.q.dq)
+    for a, b in zip(_num(r, Md, syms, np.random.default_rng(2)), _num(r, 2 * D.V_bar, syms, np.random.default_rng(2)),
+                    strict=True):
+        x = rng.normal(size=a.shape[0])
+        # relative to the size of the two terms, which cancel (tan(psi) can be large)
+        assert abs(x @ (a - b) @ x) <= 1e-10 * (abs(x @ a @ x) + abs(x @ b @ x) + 1)
 
 
 @pytest.mark.parametrize("name", ROBOTS)

@@ -43,6 +43,19 @@ def _numeric(robot, expr: sp.Matrix, extra: Sequence[sp.Symbol] = ()) -> np.ndar
     return evaluate_samples(e, syms, sample_points(syms))
 
 
+def vanishes(robot, expr: sp.Expr) -> bool:
+    """expr == 0 as a function of q: the trig normal form first; then with tan written as sin/cos and
+    sums of angles expanded; last, numerically at sampled configurations (an identity our normal form
+    does not see, such as sin(phi + psi) cos(phi) - ..., must not stop a valid model)."""
+    if trig_normal(expr, robot.q.q) == 0:
+        return True
+    e = sp.expand_trig(sp.sympify(expr).replace(sp.tan, lambda a: sp.sin(a) / sp.cos(a)))
+    if trig_normal(e, robot.q.q) == 0:
+        return True
+    vals = _numeric(robot, sp.Matrix([expr]))
+    return bool(np.all(np.isfinite(vals)) and np.abs(vals).max() < 1e-9)
+
+
 def check_constraints(robot) -> None:
     """A(q) must have full row rank m (eq. 2)."""
     vals = _numeric(robot, robot.A)
@@ -56,7 +69,7 @@ def check_explicit_S(robot, S: sp.Matrix) -> None:
     AS = robot.A * S
     for i in range(AS.rows):
         for j in range(AS.cols):
-            if trig_normal(AS[i, j], robot.q.q) != 0:
+            if not vanishes(robot, AS[i, j]):
                 raise ModelError(
                     robot.name, f"A(q) S(q) is not zero: entry ({i + 1}, {j + 1}) is {sp.sstr(AS[i, j])}"
                 )
@@ -70,7 +83,7 @@ def check_mass_matrix(robot, M: sp.Matrix) -> None:
     """M(q) symmetric (symbolically) and positive-definite at sampled configurations (Property 1)."""
     for i in range(M.rows):
         for j in range(i + 1, M.cols):
-            if trig_normal(M[i, j] - M[j, i], robot.q.q) != 0:
+            if not vanishes(robot, M[i, j] - M[j, i]):
                 raise ModelError(robot.name, f"M(q) is not symmetric: M[{i + 1},{j + 1}] != M[{j + 1},{i + 1}]")
     for k, m in enumerate(_numeric(robot, M)):
         eig = np.linalg.eigvalsh(m)
