@@ -126,3 +126,15 @@ def test_failed_derivation_leaves_generated_untouched(tmp_path):
     after = {p.name: p.read_bytes() for p in (out / "uni").iterdir()}
     assert before == after
     assert sorted(p.name for p in out.iterdir()) == ["__init__.py", "uni"]
+
+
+def test_linear_form_with_function_atoms_in_denominators():
+    """Known functions of the signals in denominators (1/cos) stay in Y; unknowns stay in p."""
+    from nhcodegen.symbolic.linear import linear_form
+
+    x, psi, m, L = sp.symbols("x psi m L")
+    E = sp.Matrix([m * x / sp.cos(psi) ** 2 + x * m / L / sp.cos(psi)])
+    f = linear_form(E, [m, L], {x, psi}, model="t", what="E")
+    assert f.p == (m, m / L)
+    assert sp.simplify(f.Y[0, 0] - x / sp.cos(psi) ** 2) == 0 and sp.simplify(f.Y[0, 1] - x / sp.cos(psi)) == 0
+    assert not f.Y.free_symbols & {m, L}

@@ -97,15 +97,16 @@ def _ring_terms(e: sp.Expr, unknowns: set) -> dict | None:
         poly = R(e2)
     except (sp.polys.polyerrors.CoercionFailed, sp.polys.polyerrors.GeneratorsError, TypeError, ValueError):
         return None
-    back = {v: 1 / k for k, v in inv.items()}
-    back.update({v: k for k, v in atoms.items()})
-    param_pos = [k for k, g in enumerate(gens) if g in unknowns or back.get(g, sp.S.One).free_symbols & unknowns]
+    back_inv = {v: 1 / k for k, v in inv.items()}  # inverse symbols, then function atoms (two passes:
+    back_atoms = {v: k for k, v in atoms.items()}  # an inverse may stand for 1 / cos(psi))
+    param_pos = [k for k, g in enumerate(gens) if g in unknowns or back_inv.get(g, sp.S.One).free_symbols & unknowns]
     acc: dict = {}
     for monom, coeff in poly.terms():
         known = sp.Mul(*[gens[k] ** m for k, m in enumerate(monom) if m and k not in param_pos])
         par = sp.Mul(*[gens[k] ** m for k, m in enumerate(monom) if m and k in param_pos])
         c = sp.Rational(coeff.numerator, coeff.denominator)
-        known, par = known.xreplace(back), par.xreplace(back)
+        known = known.xreplace(back_inv).xreplace(back_atoms)
+        par = par.xreplace(back_inv).xreplace(back_atoms)
         acc[known] = acc.get(known, 0) + c * par
     return acc
 
