@@ -7,6 +7,7 @@ the gravity terms to the regressor and adapts their coefficients.
 
 import sympy as sp
 from diffdrive import A, B, T, c, d, m_c, m_w, phi, q, x
+from diffdrive import controller as flat_controller
 from diffdrive import robot as flat
 
 from nhcodegen.model import Robot
@@ -32,3 +33,6 @@ robot = Robot(
 )
 
 assert phi in q.q  # the same coordinates as the flat robot
+
+# the paper's kinematic controller, unchanged: Theorem III.1 adds the gravity columns to Y
+controller = flat_controller

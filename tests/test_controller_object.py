@@ -13,7 +13,7 @@ from nhcodegen.runtime.scenario import load_scenario
 def _objects(backend):
     sc = load_scenario("fukao2000")
     m = nhcodegen.load("diffdrive", backend)
-    ctrl = AdaptiveController("diffdrive", sc.gains, [sc.initial[n] for n in ("x_r", "y_r", "phi_r")],
+    ctrl = AdaptiveController("diffdrive", sc.design(), [sc.initial[n] for n in ("x_r", "y_r", "phi_r")],
                               {n: sc.initial[n] for n in m.ESTIMATE_NAMES}, backend=backend)
     plant = Plant("diffdrive", sc.robot_params, backend=backend)
     return sc, m, ctrl, plant

@@ -134,3 +134,18 @@ def test_function_reference_drives_a_circle():
     np.testing.assert_allclose(r, 2.0, atol=1e-9)
     # on a circle (w_r != 0) the errors stay bounded but need not vanish (Remark IV.1)
     assert np.abs(res.e).max() < 0.6 and np.all(np.isfinite(res.states))
+
+
+def test_incline_adapts_the_gravity_terms():
+    """The robot on a slope (Gbar != 0): Theorem III.1 adds gravity columns to Y, V2 still never increases,
+    and the estimate of the dominant gravity term p5 = r m / 2 converges."""
+    g = nhcodegen.load("diffdrive_incline")
+    assert g.STATE_NAMES[-2:] == ("p4_hat", "p5_hat")  # the robot has its controller
+    res = nhcodegen.simulate("incline", backend="c")
+    m = res.metrics
+    assert m["V2"]["max_increase_projection_inactive"] <= 1e-9 * m["V2"]["initial"]
+    est = m["estimates"]["p5_hat"]
+    assert abs(est["final"] - est["true"]) < 0.02 * abs(est["true"])  # started at 0
+    assert np.abs(res.e[-1]).max() < 0.01
+    flat = nhcodegen.simulate(load_scenario("fukao2000").with_(adaptation=True), backend="c")
+    assert np.abs(res.e[-1] - flat.e[-1]).max() < 0.01  # tracks as well as on the flat

@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.
 
-Model inputs digest: f49c796221da9add
+Model inputs digest: a340712cf62c9ba4
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,10 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
+__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
-DIGEST = "f49c796221da9add"
+DIGEST = "a340712cf62c9ba4"
 
 Q_NAMES = ("x", "y", "phi", "theta_r", "theta_l",)
 
@@ -28,13 +28,25 @@ PHYSICAL_NAMES = ("b", "d", "r", "m_c", "m_w", "I_c", "I_w", "I_m", "g", "alpha"
 
 UNKNOWN_NAMES = ("b", "d", "r", "m_c", "m_w", "I_c", "I_w", "I_m",)
 
-DESIGN_NAMES = ("g", "alpha",)
+DESIGN_NAMES = ("g", "alpha", "K1", "K2", "K3", "k_d", "gamma1", "gamma2", "gamma", "lambda", "delta",)
 
 P_NAMES = ("p1", "p2", "p3", "p4", "p5",)
 
 THETA_NAMES = ("theta11", "theta12", "theta21", "theta22",)
 
 NU_INDEX = (3, 4,)
+
+STATE_NAMES = ("x", "y", "phi", "theta_r", "theta_l", "nu1", "nu2", "x_r", "y_r", "phi_r", "a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat",)
+
+REF_NAMES = ("v_r", "w_r", "v_r_dot", "w_r_dot",)
+
+PARAM_NAMES = ("b", "d", "r", "m_c", "m_w", "I_c", "I_w", "I_m", "g", "alpha", "K1", "K2", "K3", "k_d", "gamma1", "gamma2", "gamma", "lambda", "delta",)
+
+A_NAMES = ("a1_hat", "a2_hat",)
+
+ESTIMATE_NAMES = ("a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat",)
+
+OUTPUT_NAMES = ("e1", "e2", "e3", "nu1_c", "nu2_c", "tau_r", "tau_l", "V2",)
 
 
 PHYSICAL_DEFAULTS = {
@@ -50,6 +62,18 @@ PHYSICAL_DEFAULTS = {
     "alpha": 0.1,
 }
 
+DESIGN_DEFAULTS = {
+    "K1": 5.0,
+    "K2": 5.0,
+    "K3": 5.0,
+    "k_d": 5.0,
+    "gamma1": 5.0,
+    "gamma2": 5.0,
+    "gamma": 5.0,
+    "lambda": 5.0,
+    "delta": 0.5,
+}
+
 UNITS = {
     "I_c": "kg m^2",
     "I_m": "kg m^2",
@@ -63,13 +87,20 @@ UNITS = {
     "nu1": "rad/s",
     "nu2": "rad/s",
     "phi": "rad",
+    "phi_r": "rad",
     "r": "m",
     "tau_l": "N m",
     "tau_r": "N m",
     "theta_l": "rad",
     "theta_r": "rad",
+    "v_r": "m/s",
+    "v_r_dot": "m/s^2",
+    "w_r": "rad/s",
+    "w_r_dot": "rad/s^2",
     "x": "m",
+    "x_r": "m",
     "y": "m",
+    "y_r": "m",
 }
 
 # name -> (input groups with sizes, output shape, equation)
@@ -79,10 +110,24 @@ FUNCTIONS = {
     "V_bar": (((("q", 5), ("q_dot", 5), ("physical", 10), )), (2, 2), "eq. 5"),
     "G_bar": (((("q", 5), ("physical", 10), )), (2, 1), "eq. 5"),
     "B_bar": (((("q", 5), ("physical", 10), )), (2, 2), "eq. 5"),
-    "regressor": (((("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 2), )), (2, 5), "eq. 8"),
+    "regressor": (((("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 11), )), (2, 5), "eq. 8"),
     "p_true": (((("physical", 10), )), (5, 1), "eq. 8"),
     "theta_true": (((("physical", 10), )), (4, 1), "eq. 7"),
     "plant_rhs": (((("state", 7), ("tau", 2), ("physical", 10), )), (7, 1), "eqs. 4-5"),
+    "errors": (((("q", 5), ("q_r", 3), ("design", 11), )), (3, 1), "eq. 34"),
+    "nu_c": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (2, 1), "eq. 41"),
+    "nu_c_dot": (((("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "Theorem III.1"),
+    "dV1_dq": (((("q", 5), ("q_r", 3), ("design", 11), )), (5, 1), "after eq. 55"),
+    "a_hat_dot": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (2, 1), "eqs. 46-47"),
+    "tau": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 5), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "eqs. 13, 52"),
+    "theta_hat_dot": (((("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (4, 1), "eqs. 15, 54-55"),
+    "p_hat_dot": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (5, 1), "eqs. 16, 53"),
+    "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 11), )), (3, 1), "eq. 33"),
+    "a_true": (((("physical", 10), )), (2, 1), "eq. 40"),
+    "V1": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 10), ("design", 11), )), (1, 1), "eq. 44"),
+    "closed_loop_rhs": (((("x", 21), ("ref", 4), ("params", 19), )), (21, 1), "eqs. 4-5, 13-16"),
+    "closed_loop_outputs": (((("x", 21), ("ref", 4), ("params", 19), )), (8, 1), "eqs. 13, 17"),
+    "V2": (((("x", 21), ("ref", 4), ("params", 19), )), (1, 1), "eq. 17"),
 }
 
 OPERATION_COUNTS = {
@@ -95,6 +140,20 @@ OPERATION_COUNTS = {
     "p_true": 39,
     "theta_true": 3,
     "plant_rhs": 87,
+    "errors": 11,
+    "nu_c": 25,
+    "nu_c_dot": 87,
+    "dV1_dq": 5,
+    "a_hat_dot": 42,
+    "tau": 140,
+    "theta_hat_dot": 41,
+    "p_hat_dot": 125,
+    "reference_rhs": 4,
+    "a_true": 2,
+    "V1": 35,
+    "closed_loop_rhs": 267,
+    "closed_loop_outputs": 277,
+    "V2": 148,
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
@@ -395,7 +454,7 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     _, _, q_dot_2, _, _ = q_dot
     nu_0, nu_1 = nu
     nu_dot_0, nu_dot_1 = nu_dot
-    design_0, design_1 = design
+    design_0, design_1, _, _, _, _, _, _, _, _, _ = design
     o2 = (nu_1 * q_dot_2)
     v10 = _m.sin(design_1)
     v14 = (design_0 * v10) * (_m.sin(q_2))
@@ -435,17 +494,17 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
         nu_dot (2): time derivative of nu [nu1_dot, nu2_dot]
 
-        design (2): known parameters and design gains (never the unknown ones) [g, alpha]
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
 
 
     Returns: array of shape (2, 5)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (2,):
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
         return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 5)
     if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 2, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
+        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 11, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
         return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 5))
-    return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 2, "regressor", "design")), float).reshape(2, 5)
+    return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 11, "regressor", "design")), float).reshape(2, 5)
 
 
 def _p_true_scalar(physical):
@@ -637,4 +696,1458 @@ def plant_rhs(state, tau, physical):
         _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 10, ), "plant_rhs", ("state", "tau", "physical", ))
         return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
     return _np.array(_plant_rhs_scalar(_as_list(state, 7, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 10, "plant_rhs", "physical")), float)
+
+
+def _errors_scalar(q, q_r, design):
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, _, _, _, _, _, _, _, _, _, _ = design
+    v2 = q_r_0 - q_0
+    v4 = _m.cos(q_2)
+    v8 = q_r_1 - q_1
+    v9 = _m.sin(q_2)
+    o0 = ((v2 * v4) + (v8 * v9))
+    o1 = ((v8 * v4) - (v2 * v9))
+    o2 = (q_r_2 - q_2)
+    return [o0, o1, o2]
+
+
+def _errors_numpy(q, q_r, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    v2 = q_r_0 - q_0
+    v4 = _np.cos(q_2)
+    v8 = q_r_1 - q_1
+    v9 = _np.sin(q_2)
+    o0 = ((v2 * v4) + (v8 * v9))
+    o1 = ((v8 * v4) - (v2 * v9))
+    o2 = (q_r_2 - q_2)
+    return _stack([o0, o1, o2], q.shape[0])
+
+
+def errors(q, q_r, design):
+    """errors of the kinematic controller (eq. 34)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (3,), [e1, e2, e3]
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, design):
+        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 11, ), "errors", ("q", "q_r", "design", ))
+        return _errors_numpy(q, q_r, design).reshape((_n, 3))
+    return _np.array(_errors_scalar(_as_list(q, 5, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 11, "errors", "design")), float)
+
+
+def _nu_c_scalar(q, q_r, a_hat, u_r, design):
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    _, _, design_2, design_3, design_4, _, _, _, _, _, _ = design
+    v4 = q_r_0 - q_0
+    v6 = _m.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _m.sin(q_2)
+    v17 = q_2 - q_r_2
+    v21 = a_hat_0 * ((design_2 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_m.cos(v17))))
+    v35 = a_hat_1 * ((u_r_1 - (design_4 * (_m.sin(v17)))) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    o0 = (v21 + v35)
+    o1 = (v21 - v35)
+    return [o0, o1]
+
+
+def _nu_c_numpy(q, q_r, a_hat, u_r, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    design_4 = design[:, 4]
+    v4 = q_r_0 - q_0
+    v6 = _np.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _np.sin(q_2)
+    v17 = q_2 - q_r_2
+    v21 = a_hat_0 * ((design_2 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_np.cos(v17))))
+    v35 = a_hat_1 * ((u_r_1 - (design_4 * (_np.sin(v17)))) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    o0 = (v21 + v35)
+    o1 = (v21 - v35)
+    return _stack([o0, o1], q.shape[0])
+
+
+def nu_c(q, q_r, a_hat, u_r, design):
+    """the kinematic control nu_c (eq. 41)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        a_hat (2): estimates of the kinematic controller (eq. 10) [a1_hat, a2_hat]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (2,), [nu1_c, nu2_c]
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, u_r, design):
+        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 11, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
+        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+    return _np.array(_nu_c_scalar(_as_list(q, 5, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 2, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 11, "nu_c", "design")), float)
+
+
+def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    q_0, q_1, q_2, _, _ = q
+    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    _, _, design_2, design_3, design_4, _, design_6, design_7, _, _, design_10 = design
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _m.cos(v16)
+    v19 = (design_2 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _m.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_3 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
+    v83 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
+    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    o0 = (v54 + v106)
+    o1 = (v54 - v106)
+    return [o0, o1]
+
+
+def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    design_4 = design[:, 4]
+    design_6 = design[:, 6]
+    design_7 = design[:, 7]
+    design_10 = design[:, 10]
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _np.cos(v16)
+    v19 = (design_2 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _np.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_3 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
+    v83 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))), 0.0)
+    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    o0 = (v54 + v106)
+    o1 = (v54 - v106)
+    return _stack([o0, o1], q.shape[0])
+
+
+def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    """exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_dot (5): measured rates of q [x_dot, y_dot, phi_dot, theta_r_dot, theta_l_dot]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        a_hat (2): estimates of the kinematic controller (eq. 10) [a1_hat, a2_hat]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        u_r_dot (2): time derivatives of the reference inputs [v_r_dot, w_r_dot]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (2,)
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 2, 2, 2, 11, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
+    return _np.array(_nu_c_dot_scalar(_as_list(q, 5, "nu_c_dot", "q"), _as_list(q_dot, 5, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 2, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 11, "nu_c_dot", "design")), float)
+
+
+def _dV1_dq_scalar(q, q_r, design):
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, _, _, design_3, _, _, _, _, _, _, _ = design
+    o0 = (q_0 - q_r_0)
+    o1 = (q_1 - q_r_1)
+    o2 = ((_m.sin((q_2 - q_r_2))) / design_3)
+    o3 = 0.0
+    o4 = 0.0
+    return [o0, o1, o2, o3, o4]
+
+
+def _dV1_dq_numpy(q, q_r, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    design_3 = design[:, 3]
+    o0 = (q_0 - q_r_0)
+    o1 = (q_1 - q_r_1)
+    o2 = ((_np.sin((q_2 - q_r_2))) / design_3)
+    o3 = 0.0
+    o4 = 0.0
+    return _stack([o0, o1, o2, o3, o4], q.shape[0])
+
+
+def dV1_dq(q, q_r, design):
+    """gradient of V1 in q (Assumption III.3) (after eq. 55)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (5,)
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, design):
+        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 11, ), "dV1_dq", ("q", "q_r", "design", ))
+        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
+    return _np.array(_dV1_dq_scalar(_as_list(q, 5, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 11, "dV1_dq", "design")), float)
+
+
+def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    _, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    _, _, design_2, design_3, design_4, _, design_6, design_7, _, _, design_10 = design
+    v4 = q_r_0 - q_0
+    v6 = _m.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _m.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    o0 = ((design_6 * ((design_2 * v13) + (u_r_0 * (_m.cos(v17))))) * v13)
+    v36 = _m.sin(v17)
+    v45 = (u_r_1 - (design_4 * v36)) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11)))
+    v54 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v45 * v45)) * (v36 * v36)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
+    o1 = (v54 - (((design_7 * v45) * v36) / design_3))
+    return [o0, o1]
+
+
+def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    design_4 = design[:, 4]
+    design_6 = design[:, 6]
+    design_7 = design[:, 7]
+    design_10 = design[:, 10]
+    v4 = q_r_0 - q_0
+    v6 = _np.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _np.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    o0 = ((design_6 * ((design_2 * v13) + (u_r_0 * (_np.cos(v17))))) * v13)
+    v36 = _np.sin(v17)
+    v45 = (u_r_1 - (design_4 * v36)) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11)))
+    v54 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v45 * v45)) * (v36 * v36)) / (design_3 * design_3)))), 0.0)
+    o1 = (v54 - (((design_7 * v45) * v36) / design_3))
+    return _stack([o0, o1], q.shape[0])
+
+
+def a_hat_dot(q, q_r, a_hat, u_r, design):
+    """update laws of a_hat (eqs. 46-47)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        a_hat (2): estimates of the kinematic controller (eq. 10) [a1_hat, a2_hat]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, u_r, design):
+        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 11, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
+        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
+    return _np.array(_a_hat_dot_scalar(_as_list(q, 5, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 2, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 11, "a_hat_dot", "design")), float)
+
+
+def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    q_0, q_1, q_2, _, _ = q
+    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    theta_hat_0, theta_hat_1, theta_hat_2, theta_hat_3 = theta_hat
+    p_hat_0, p_hat_1, p_hat_2, p_hat_3, p_hat_4 = p_hat
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, design_3, design_4, design_5, design_6, design_7, _, _, design_10 = design
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _m.cos(v16)
+    v19 = (design_2 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _m.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_3 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
+    v83 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
+    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v107 = v54 + v106
+    v110 = v54 - v106
+    v116 = a_hat_0 * v19
+    v117 = a_hat_1 * v64
+    v118 = v116 + v117
+    v122 = v116 - v117
+    v128 = q_0 - q_r_0
+    v132 = q_1 - q_r_1
+    v135 = (((((v107 * p_hat_0) + (v110 * p_hat_1)) - (design_5 * (nu_0 - v118))) + ((v122 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v128) * v5)) - ((theta_hat_0 * v132) * v10)
+    v144 = _m.sin(design_1)
+    v146 = ((design_0 * p_hat_3) * v144) * v10
+    v151 = ((design_0 * p_hat_4) * v5) * v144
+    o0 = (((v135 - ((theta_hat_1 * v46) / design_3)) + v146) + v151)
+    v171 = (((((v107 * p_hat_1) + (v110 * p_hat_0)) - (design_5 * (nu_1 - v122))) + ((theta_hat_3 * v46) / design_3)) - ((v118 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v128) * v5)
+    o1 = (((v171 - ((theta_hat_2 * v132) * v10)) + v151) - v146)
+    return [o0, o1]
+
+
+def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    theta_hat_0 = theta_hat[:, 0]
+    theta_hat_1 = theta_hat[:, 1]
+    theta_hat_2 = theta_hat[:, 2]
+    theta_hat_3 = theta_hat[:, 3]
+    p_hat_0 = p_hat[:, 0]
+    p_hat_1 = p_hat[:, 1]
+    p_hat_2 = p_hat[:, 2]
+    p_hat_3 = p_hat[:, 3]
+    p_hat_4 = p_hat[:, 4]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    design_4 = design[:, 4]
+    design_5 = design[:, 5]
+    design_6 = design[:, 6]
+    design_7 = design[:, 7]
+    design_10 = design[:, 10]
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v16 = q_2 - q_r_2
+    v17 = _np.cos(v16)
+    v19 = (design_2 * v12) + (u_r_0 * v17)
+    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v31 = v10 * q_dot_2
+    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v39 = v5 * q_dot_2
+    v46 = _np.sin(v16)
+    v48 = q_dot_2 - u_r_1
+    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
+    v59 = design_3 * u_r_0
+    v62 = (v9 * v5) - (v3 * v10)
+    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
+    v83 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))), 0.0)
+    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v107 = v54 + v106
+    v110 = v54 - v106
+    v116 = a_hat_0 * v19
+    v117 = a_hat_1 * v64
+    v118 = v116 + v117
+    v122 = v116 - v117
+    v128 = q_0 - q_r_0
+    v132 = q_1 - q_r_1
+    v135 = (((((v107 * p_hat_0) + (v110 * p_hat_1)) - (design_5 * (nu_0 - v118))) + ((v122 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v128) * v5)) - ((theta_hat_0 * v132) * v10)
+    v144 = _np.sin(design_1)
+    v146 = ((design_0 * p_hat_3) * v144) * v10
+    v151 = ((design_0 * p_hat_4) * v5) * v144
+    o0 = (((v135 - ((theta_hat_1 * v46) / design_3)) + v146) + v151)
+    v171 = (((((v107 * p_hat_1) + (v110 * p_hat_0)) - (design_5 * (nu_1 - v122))) + ((theta_hat_3 * v46) / design_3)) - ((v118 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v128) * v5)
+    o1 = (((v171 - ((theta_hat_2 * v132) * v10)) + v151) - v146)
+    return _stack([o0, o1], q.shape[0])
+
+
+def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    """the adaptive torque controller (eqs. 13, 52)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_dot (5): measured rates of q [x_dot, y_dot, phi_dot, theta_r_dot, theta_l_dot]
+
+        nu (2): reduced velocities, q_dot = S nu (eq. 4) [nu1, nu2]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        a_hat (2): estimates of the kinematic controller (eq. 10) [a1_hat, a2_hat]
+
+        theta_hat (4): estimates of theta (eq. 15) [theta11_hat, theta12_hat, theta21_hat, theta22_hat]
+
+        p_hat (5): estimates of p (eq. 16) [p1_hat, p2_hat, p3_hat, p4_hat, p5_hat]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        u_r_dot (2): time derivatives of the reference inputs [v_r_dot, w_r_dot]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (2,), [tau_r, tau_l]
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(theta_hat) is _nd and theta_hat.shape == (4,) and type(p_hat) is _nd and p_hat.shape == (5,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 4, 5, 2, 2, 11, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
+        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
+    return _np.array(_tau_scalar(_as_list(q, 5, "tau", "q"), _as_list(q_dot, 5, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 2, "tau", "a_hat"), _as_list(theta_hat, 4, "tau", "theta_hat"), _as_list(p_hat, 5, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 11, "tau", "design")), float)
+
+
+def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
+    q_0, q_1, q_2, _, _ = q
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    _, _, design_2, design_3, design_4, _, _, _, _, design_9, _ = design
+    v6 = q_r_0 - q_0
+    v8 = _m.cos(q_2)
+    v12 = q_r_1 - q_1
+    v13 = _m.sin(q_2)
+    v19 = q_2 - q_r_2
+    v23 = a_hat_0 * ((design_2 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_m.cos(v19))))
+    v27 = _m.sin(v19)
+    v37 = a_hat_1 * ((u_r_1 - (design_4 * v27)) + ((design_3 * u_r_0) * ((v12 * v8) - (v6 * v13))))
+    v40 = design_9 * (nu_0 - (v23 + v37))
+    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    o0 = (v40 * v45)
+    o1 = ((v40 * v27) / design_3)
+    v54 = design_9 * (nu_1 - (v23 - v37))
+    o2 = (v54 * v45)
+    o3 = (-((v54 * v27) / design_3))
+    return [o0, o1, o2, o3]
+
+
+def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    design_4 = design[:, 4]
+    design_9 = design[:, 9]
+    v6 = q_r_0 - q_0
+    v8 = _np.cos(q_2)
+    v12 = q_r_1 - q_1
+    v13 = _np.sin(q_2)
+    v19 = q_2 - q_r_2
+    v23 = a_hat_0 * ((design_2 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_np.cos(v19))))
+    v27 = _np.sin(v19)
+    v37 = a_hat_1 * ((u_r_1 - (design_4 * v27)) + ((design_3 * u_r_0) * ((v12 * v8) - (v6 * v13))))
+    v40 = design_9 * (nu_0 - (v23 + v37))
+    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    o0 = (v40 * v45)
+    o1 = ((v40 * v27) / design_3)
+    v54 = design_9 * (nu_1 - (v23 - v37))
+    o2 = (v54 * v45)
+    o3 = (-((v54 * v27) / design_3))
+    return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
+    """update laws of theta_hat (eqs. 15, 54-55)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        nu (2): reduced velocities, q_dot = S nu (eq. 4) [nu1, nu2]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        a_hat (2): estimates of the kinematic controller (eq. 10) [a1_hat, a2_hat]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
+    """
+    if type(q) is _nd and q.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q, nu, q_r, a_hat, u_r, design):
+        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 11, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
+        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
+    return _np.array(_theta_hat_dot_scalar(_as_list(q, 5, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 2, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 11, "theta_hat_dot", "design")), float)
+
+
+def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    q_0, q_1, q_2, _, _ = q
+    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
+    nu_0, nu_1 = nu
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    u_r_0, u_r_1 = u_r
+    u_r_dot_0, u_r_dot_1 = u_r_dot
+    design_0, design_1, design_2, design_3, design_4, _, design_6, design_7, design_8, _, design_10 = design
+    v4 = q_r_0 - q_0
+    v6 = _m.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _m.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    v18 = _m.cos(v17)
+    v20 = (design_2 * v13) + (u_r_0 * v18)
+    v29 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
+    v32 = v11 * q_dot_2
+    v38 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
+    v40 = v6 * q_dot_2
+    v47 = _m.sin(v17)
+    v49 = q_dot_2 - u_r_1
+    v55 = (v20 * ((design_6 * v20) * v13)) + (a_hat_0 * ((design_2 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
+    v60 = design_3 * u_r_0
+    v63 = (v10 * v6) - (v4 * v11)
+    v65 = (u_r_1 - (design_4 * v47)) + (v60 * v63)
+    v84 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v65 * v65)) * (v47 * v47)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
+    v107 = (v65 * (v84 - (((design_7 * v65) * v47) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v18 * v49))) + ((v63 * (design_3 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v109 = design_8 * (v55 + v107)
+    v111 = a_hat_0 * v20
+    v112 = a_hat_1 * v65
+    v113 = v111 + v112
+    v114 = nu_0 - v113
+    v117 = design_8 * (v55 - v107)
+    v119 = v111 - v112
+    v120 = nu_1 - v119
+    o0 = (-((v109 * v114) + (v117 * v120)))
+    o1 = (-((v109 * v120) + (v117 * v114)))
+    o2 = ((((design_8 * v113) * q_dot_2) * v120) - (((design_8 * v119) * q_dot_2) * v114))
+    v139 = design_0 * design_8
+    v140 = v139 * v120
+    v142 = _m.sin(design_1)
+    v145 = v139 * v114
+    o3 = (((v140 * v142) * v11) - ((v145 * v142) * v11))
+    o4 = (-(((v145 * v6) * v142) + ((v140 * v6) * v142)))
+    return [o0, o1, o2, o3, o4]
+
+
+def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_dot_0 = q_dot[:, 0]
+    q_dot_1 = q_dot[:, 1]
+    q_dot_2 = q_dot[:, 2]
+    nu_0 = nu[:, 0]
+    nu_1 = nu[:, 1]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    u_r_dot_0 = u_r_dot[:, 0]
+    u_r_dot_1 = u_r_dot[:, 1]
+    design_0 = design[:, 0]
+    design_1 = design[:, 1]
+    design_2 = design[:, 2]
+    design_3 = design[:, 3]
+    design_4 = design[:, 4]
+    design_6 = design[:, 6]
+    design_7 = design[:, 7]
+    design_8 = design[:, 8]
+    design_10 = design[:, 10]
+    v4 = q_r_0 - q_0
+    v6 = _np.cos(q_2)
+    v10 = q_r_1 - q_1
+    v11 = _np.sin(q_2)
+    v13 = (v4 * v6) + (v10 * v11)
+    v17 = q_2 - q_r_2
+    v18 = _np.cos(v17)
+    v20 = (design_2 * v13) + (u_r_0 * v18)
+    v29 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
+    v32 = v11 * q_dot_2
+    v38 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
+    v40 = v6 * q_dot_2
+    v47 = _np.sin(v17)
+    v49 = q_dot_2 - u_r_1
+    v55 = (v20 * ((design_6 * v20) * v13)) + (a_hat_0 * ((design_2 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
+    v60 = design_3 * u_r_0
+    v63 = (v10 * v6) - (v4 * v11)
+    v65 = (u_r_1 - (design_4 * v47)) + (v60 * v63)
+    v84 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v65 * v65)) * (v47 * v47)) / (design_3 * design_3)))), 0.0)
+    v107 = (v65 * (v84 - (((design_7 * v65) * v47) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v18 * v49))) + ((v63 * (design_3 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v109 = design_8 * (v55 + v107)
+    v111 = a_hat_0 * v20
+    v112 = a_hat_1 * v65
+    v113 = v111 + v112
+    v114 = nu_0 - v113
+    v117 = design_8 * (v55 - v107)
+    v119 = v111 - v112
+    v120 = nu_1 - v119
+    o0 = (-((v109 * v114) + (v117 * v120)))
+    o1 = (-((v109 * v120) + (v117 * v114)))
+    o2 = ((((design_8 * v113) * q_dot_2) * v120) - (((design_8 * v119) * q_dot_2) * v114))
+    v139 = design_0 * design_8
+    v140 = v139 * v120
+    v142 = _np.sin(design_1)
+    v145 = v139 * v114
+    o3 = (((v140 * v142) * v11) - ((v145 * v142) * v11))
+    o4 = (-(((v145 * v6) * v142) + ((v140 * v6) * v142)))
+    return _stack([o0, o1, o2, o3, o4], q.shape[0])
+
+
+def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    """update law of p_hat (eqs. 16, 53)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_dot (5): measured rates of q [x_dot, y_dot, phi_dot, theta_r_dot, theta_l_dot]
+
+        nu (2): reduced velocities, q_dot = S nu (eq. 4) [nu1, nu2]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        a_hat (2): estimates of the kinematic controller (eq. 10) [a1_hat, a2_hat]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        u_r_dot (2): time derivatives of the reference inputs [v_r_dot, w_r_dot]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (5,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot]
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
+    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 2, 2, 11, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
+        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 5))
+    return _np.array(_p_hat_dot_scalar(_as_list(q, 5, "p_hat_dot", "q"), _as_list(q_dot, 5, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 2, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 11, "p_hat_dot", "design")), float)
+
+
+def _reference_rhs_scalar(q_r, u_r, design):
+    _, _, q_r_2 = q_r
+    u_r_0, u_r_1 = u_r
+    _, _, _, _, _, _, _, _, _, _, _ = design
+    o0 = (u_r_0 * (_m.cos(q_r_2)))
+    o1 = (u_r_0 * (_m.sin(q_r_2)))
+    return [o0, o1, u_r_1]
+
+
+def _reference_rhs_numpy(q_r, u_r, design):
+    q_r_2 = q_r[:, 2]
+    u_r_0 = u_r[:, 0]
+    u_r_1 = u_r[:, 1]
+    o0 = (u_r_0 * (_np.cos(q_r_2)))
+    o1 = (u_r_0 * (_np.sin(q_r_2)))
+    return _stack([o0, o1, u_r_1], q_r.shape[0])
+
+
+def reference_rhs(q_r, u_r, design):
+    """kinematics of the reference robot (eq. 33)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        u_r (2): reference inputs [v_r, w_r]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (3,)
+    """
+    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
+    if _any_batch(q_r, u_r, design):
+        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 11, ), "reference_rhs", ("q_r", "u_r", "design", ))
+        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
+    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 11, "reference_rhs", "design")), float)
+
+
+def _a_true_scalar(physical):
+    physical_0, _, physical_2, _, _, _, _, _, _, _ = physical
+    o0 = (1.0 / physical_2)
+    o1 = (physical_0 / physical_2)
+    return [o0, o1]
+
+
+def _a_true_numpy(physical):
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    o0 = (1.0 / physical_2)
+    o1 = (physical_0 / physical_2)
+    return _stack([o0, o1], physical.shape[0])
+
+
+def a_true(physical):
+    """the true values a that a_hat estimates (eq. 40)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        physical (10): true physical parameters [b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha]
+
+
+    Returns: array of shape (2,), [a1_hat, a2_hat]
+    """
+    if type(physical) is _nd and physical.shape == (10,):
+        return _np.array(_a_true_scalar(physical.tolist()), float)
+    if _any_batch(physical):
+        _n, (physical,) = _batch((physical,), (10, ), "a_true", ("physical", ))
+        return _a_true_numpy(physical).reshape((_n, 2))
+    return _np.array(_a_true_scalar(_as_list(physical, 10, "a_true", "physical")), float)
+
+
+def _V1_scalar(q, q_r, a_hat, physical, design):
+    q_0, q_1, q_2, _, _ = q
+    q_r_0, q_r_1, q_r_2 = q_r
+    a_hat_0, a_hat_1 = a_hat
+    physical_0, _, physical_2, _, _, _, _, _, _, _ = physical
+    _, _, _, design_3, _, _, design_6, design_7, _, _, _ = design
+    v3 = q_r_0 - q_0
+    v5 = _m.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _m.sin(q_2)
+    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_m.cos((q_2 - q_r_2)))) / design_3)
+    v49 = (v28 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_6))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_7))
+    return [v49]
+
+
+def _V1_numpy(q, q_r, a_hat, physical, design):
+    q_0 = q[:, 0]
+    q_1 = q[:, 1]
+    q_2 = q[:, 2]
+    q_r_0 = q_r[:, 0]
+    q_r_1 = q_r[:, 1]
+    q_r_2 = q_r[:, 2]
+    a_hat_0 = a_hat[:, 0]
+    a_hat_1 = a_hat[:, 1]
+    physical_0 = physical[:, 0]
+    physical_2 = physical[:, 2]
+    design_3 = design[:, 3]
+    design_6 = design[:, 6]
+    design_7 = design[:, 7]
+    v3 = q_r_0 - q_0
+    v5 = _np.cos(q_2)
+    v9 = q_r_1 - q_1
+    v10 = _np.sin(q_2)
+    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_np.cos((q_2 - q_r_2)))) / design_3)
+    v49 = (v28 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_6))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_7))
+    return _stack([v49], q.shape[0])
+
+
+def V1(q, q_r, a_hat, physical, design):
+    """Lyapunov function of the kinematic controller (needs the true parameters) (eq. 44)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]
+
+        q_r (3): reference robot state [x_r, y_r, phi_r]
+
+        a_hat (2): estimates of the kinematic controller (eq. 10) [a1_hat, a2_hat]
+
+        physical (10): true physical parameters [b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha]
+
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (1,)
+    """
+    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(physical) is _nd and physical.shape == (10,) and type(design) is _nd and design.shape == (11,):
+        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
+    if _any_batch(q, q_r, a_hat, physical, design):
+        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 10, 11, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
+        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
+    return _np.array(_V1_scalar(_as_list(q, 5, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 2, "V1", "a_hat"), _as_list(physical, 10, "V1", "physical"), _as_list(design, 11, "V1", "design")), float)
+
+
+def _closed_loop_rhs_scalar(x, ref, params):
+    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19, x_20 = x
+    ref_0, ref_1, ref_2, ref_3 = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16, params_17, params_18 = params
+    v3 = x_5 * params_2
+    v5 = _m.cos(x_2)
+    v9 = x_6 * params_2
+    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
+    v14 = _m.sin(x_2)
+    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
+    v22 = 2.0 * params_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v32 = x_7 - x_0
+    v36 = x_8 - x_1
+    v38 = (v32 * v5) + (v36 * v14)
+    v42 = x_2 - x_9
+    v43 = _m.cos(v42)
+    v45 = (params_10 * v38) + (ref_0 * v43)
+    v48 = (params_14 * v45) * v38
+    v52 = ref_0 * (_m.cos(x_9))
+    v53 = v52 - v12
+    v55 = v14 * v25
+    v59 = ref_0 * (_m.sin(x_9))
+    v60 = v59 - v19
+    v62 = v5 * v25
+    v69 = _m.sin(v42)
+    v71 = v25 - ref_1
+    v77 = (v45 * v48) + (x_10 * ((params_10 * (((v5 * v53) - (v32 * v55)) + ((v14 * v60) + (v36 * v62)))) + ((v43 * ref_2) - (ref_0 * (v69 * v71)))))
+    v82 = params_11 * ref_0
+    v85 = (v36 * v5) - (v32 * v14)
+    v87 = (ref_1 - (params_12 * v69)) + (v82 * v85)
+    v106 = ((((1.0 - (x_11 / params_18)) * (1.0 - (x_11 / params_18))) * (1.0 + ((((params_15 * params_15) * (v87 * v87)) * (v69 * v69)) / (params_11 * params_11)))) if (float(not (float(params_18 < x_11)))) else 0.0)
+    v110 = v106 - (((params_15 * v87) * v69) / params_11)
+    v129 = (v87 * v110) + (x_11 * ((ref_3 - (params_12 * (v43 * v71))) + ((v85 * (params_11 * ref_2)) + (v82 * (((v5 * v60) - (v36 * v55)) - ((v14 * v53) + (v32 * v62)))))))
+    v130 = v77 + v129
+    v133 = v77 - v129
+    v138 = x_10 * v45
+    v139 = x_11 * v87
+    v140 = v138 + v139
+    v141 = x_5 - v140
+    v144 = v138 - v139
+    v150 = x_0 - x_7
+    v154 = x_1 - x_8
+    v166 = _m.sin(params_9)
+    v168 = ((params_8 * x_19) * v166) * v14
+    v169 = (((((((v130 * x_16) + (v133 * x_17)) - (params_13 * v141)) + ((v144 * x_18) * v25)) - ((x_12 * v150) * v5)) - ((x_12 * v154) * v14)) - ((x_13 * v69) / params_11)) + v168
+    v173 = ((params_8 * x_20) * v5) * v166
+    v179 = (((params_8 * params_4) * params_2) * v5) * v166
+    v186 = 0.5 * ((((params_8 * params_3) * params_2) * v5) * v166)
+    v189 = params_1 * params_3
+    v192 = params_2 * params_2
+    v201 = (((((params_1 * params_8) * params_3) * params_2) * v166) * v14) / v22
+    v208 = 0.25 * (params_3 * v192)
+    v212 = params_0 * params_0
+    v214 = (params_7 * v192) / (2.0 * v212)
+    v219 = 4.0 * v212
+    v220 = (params_5 * v192) / v219
+    v225 = ((params_3 * (params_1 * params_1)) * v192) / v219
+    v226 = ((((params_6 + (params_4 * v192)) + v208) + v214) + v220) + v225
+    v227 = _m.sqrt(v226)
+    v228 = (((((v169 + v173) - v179) - v186) - ((((v189 * x_6) * v25) * v192) / v22)) + v201) / v227
+    v232 = (((v208 - v214) - v220) - v225) / v227
+    v236 = x_6 - v144
+    v253 = (((((((v130 * x_17) + (v133 * x_16)) - (params_13 * v236)) + ((x_15 * v69) / params_11)) - ((v140 * x_18) * v25)) - ((x_14 * v150) * v5)) - ((x_14 * v154) * v14)) + v173
+    v267 = _m.sqrt((v226 - (v232 * v232)))
+    v269 = (((((((v253 - v168) - v179) - v186) + ((((v189 * x_5) * v25) * v192) / v22)) - v201) - (v232 * v228)) / v267) / v267
+    o5 = ((v228 - (v232 * v269)) / v227)
+    v281 = params_17 * v141
+    v284 = (v150 * v5) + (v154 * v14)
+    o12 = (v281 * v284)
+    o13 = ((v281 * v69) / params_11)
+    v290 = params_17 * v236
+    o14 = (v290 * v284)
+    o15 = (-((v290 * v69) / params_11))
+    v298 = params_16 * v130
+    v300 = params_16 * v133
+    o16 = (-((v298 * v141) + (v300 * v236)))
+    o17 = (-((v298 * v236) + (v300 * v141)))
+    o18 = ((((params_16 * v140) * v25) * v236) - (((params_16 * v144) * v25) * v141))
+    v318 = params_8 * params_16
+    v319 = v318 * v236
+    v322 = v318 * v141
+    o19 = (((v319 * v166) * v14) - ((v322 * v166) * v14))
+    o20 = (-(((v322 * v5) * v166) + ((v319 * v5) * v166)))
+    return [v12, v19, v25, x_5, x_6, o5, v269, v52, v59, ref_1, v48, v110, o12, o13, o14, o15, o16, o17, o18, o19, o20]
+
+
+def _closed_loop_rhs_numpy(x, ref, params):
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    x_10 = x[:, 10]
+    x_11 = x[:, 11]
+    x_12 = x[:, 12]
+    x_13 = x[:, 13]
+    x_14 = x[:, 14]
+    x_15 = x[:, 15]
+    x_16 = x[:, 16]
+    x_17 = x[:, 17]
+    x_18 = x[:, 18]
+    x_19 = x[:, 19]
+    x_20 = x[:, 20]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    ref_2 = ref[:, 2]
+    ref_3 = ref[:, 3]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    params_7 = params[:, 7]
+    params_8 = params[:, 8]
+    params_9 = params[:, 9]
+    params_10 = params[:, 10]
+    params_11 = params[:, 11]
+    params_12 = params[:, 12]
+    params_13 = params[:, 13]
+    params_14 = params[:, 14]
+    params_15 = params[:, 15]
+    params_16 = params[:, 16]
+    params_17 = params[:, 17]
+    params_18 = params[:, 18]
+    v3 = x_5 * params_2
+    v5 = _np.cos(x_2)
+    v9 = x_6 * params_2
+    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
+    v14 = _np.sin(x_2)
+    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
+    v22 = 2.0 * params_0
+    v25 = (v3 / v22) - (v9 / v22)
+    v32 = x_7 - x_0
+    v36 = x_8 - x_1
+    v38 = (v32 * v5) + (v36 * v14)
+    v42 = x_2 - x_9
+    v43 = _np.cos(v42)
+    v45 = (params_10 * v38) + (ref_0 * v43)
+    v48 = (params_14 * v45) * v38
+    v52 = ref_0 * (_np.cos(x_9))
+    v53 = v52 - v12
+    v55 = v14 * v25
+    v59 = ref_0 * (_np.sin(x_9))
+    v60 = v59 - v19
+    v62 = v5 * v25
+    v69 = _np.sin(v42)
+    v71 = v25 - ref_1
+    v77 = (v45 * v48) + (x_10 * ((params_10 * (((v5 * v53) - (v32 * v55)) + ((v14 * v60) + (v36 * v62)))) + ((v43 * ref_2) - (ref_0 * (v69 * v71)))))
+    v82 = params_11 * ref_0
+    v85 = (v36 * v5) - (v32 * v14)
+    v87 = (ref_1 - (params_12 * v69)) + (v82 * v85)
+    v106 = _np.where((_np.logical_not((_np.less(params_18, x_11).astype(float))).astype(float)) != 0, (((1.0 - (x_11 / params_18)) * (1.0 - (x_11 / params_18))) * (1.0 + ((((params_15 * params_15) * (v87 * v87)) * (v69 * v69)) / (params_11 * params_11)))), 0.0)
+    v110 = v106 - (((params_15 * v87) * v69) / params_11)
+    v129 = (v87 * v110) + (x_11 * ((ref_3 - (params_12 * (v43 * v71))) + ((v85 * (params_11 * ref_2)) + (v82 * (((v5 * v60) - (v36 * v55)) - ((v14 * v53) + (v32 * v62)))))))
+    v130 = v77 + v129
+    v133 = v77 - v129
+    v138 = x_10 * v45
+    v139 = x_11 * v87
+    v140 = v138 + v139
+    v141 = x_5 - v140
+    v144 = v138 - v139
+    v150 = x_0 - x_7
+    v154 = x_1 - x_8
+    v166 = _np.sin(params_9)
+    v168 = ((params_8 * x_19) * v166) * v14
+    v169 = (((((((v130 * x_16) + (v133 * x_17)) - (params_13 * v141)) + ((v144 * x_18) * v25)) - ((x_12 * v150) * v5)) - ((x_12 * v154) * v14)) - ((x_13 * v69) / params_11)) + v168
+    v173 = ((params_8 * x_20) * v5) * v166
+    v179 = (((params_8 * params_4) * params_2) * v5) * v166
+    v186 = 0.5 * ((((params_8 * params_3) * params_2) * v5) * v166)
+    v189 = params_1 * params_3
+    v192 = params_2 * params_2
+    v201 = (((((params_1 * params_8) * params_3) * params_2) * v166) * v14) / v22
+    v208 = 0.25 * (params_3 * v192)
+    v212 = params_0 * params_0
+    v214 = (params_7 * v192) / (2.0 * v212)
+    v219 = 4.0 * v212
+    v220 = (params_5 * v192) / v219
+    v225 = ((params_3 * (params_1 * params_1)) * v192) / v219
+    v226 = ((((params_6 + (params_4 * v192)) + v208) + v214) + v220) + v225
+    v227 = _np.sqrt(v226)
+    v228 = (((((v169 + v173) - v179) - v186) - ((((v189 * x_6) * v25) * v192) / v22)) + v201) / v227
+    v232 = (((v208 - v214) - v220) - v225) / v227
+    v236 = x_6 - v144
+    v253 = (((((((v130 * x_17) + (v133 * x_16)) - (params_13 * v236)) + ((x_15 * v69) / params_11)) - ((v140 * x_18) * v25)) - ((x_14 * v150) * v5)) - ((x_14 * v154) * v14)) + v173
+    v267 = _np.sqrt((v226 - (v232 * v232)))
+    v269 = (((((((v253 - v168) - v179) - v186) + ((((v189 * x_5) * v25) * v192) / v22)) - v201) - (v232 * v228)) / v267) / v267
+    o5 = ((v228 - (v232 * v269)) / v227)
+    v281 = params_17 * v141
+    v284 = (v150 * v5) + (v154 * v14)
+    o12 = (v281 * v284)
+    o13 = ((v281 * v69) / params_11)
+    v290 = params_17 * v236
+    o14 = (v290 * v284)
+    o15 = (-((v290 * v69) / params_11))
+    v298 = params_16 * v130
+    v300 = params_16 * v133
+    o16 = (-((v298 * v141) + (v300 * v236)))
+    o17 = (-((v298 * v236) + (v300 * v141)))
+    o18 = ((((params_16 * v140) * v25) * v236) - (((params_16 * v144) * v25) * v141))
+    v318 = params_8 * params_16
+    v319 = v318 * v236
+    v322 = v318 * v141
+    o19 = (((v319 * v166) * v14) - ((v322 * v166) * v14))
+    o20 = (-(((v322 * v5) * v166) + ((v319 * v5) * v166)))
+    return _stack([v12, v19, v25, x_5, x_6, o5, v269, v52, v59, ref_1, v48, v110, o12, o13, o14, o15, o16, o17, o18, o19, o20], x.shape[0])
+
+
+def closed_loop_rhs(x, ref, params):
+    """the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        x (21): closed-loop state [x, y, phi, theta_r, theta_l, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat]
+
+        ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
+
+        params (19): true physical parameters, then the design parameters [b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (21,)
+    """
+    if type(x) is _nd and x.shape == (21,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (19,):
+        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (21, 4, 19, ), "closed_loop_rhs", ("x", "ref", "params", ))
+        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 21))
+    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 21, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 19, "closed_loop_rhs", "params")), float)
+
+
+def _closed_loop_outputs_scalar(x, ref, params):
+    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19, x_20 = x
+    ref_0, ref_1, ref_2, ref_3 = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16, params_17, params_18 = params
+    v2 = x_7 - x_0
+    v4 = _m.cos(x_2)
+    v8 = x_8 - x_1
+    v9 = _m.sin(x_2)
+    v11 = (v2 * v4) + (v8 * v9)
+    v15 = (v8 * v4) - (v2 * v9)
+    o2 = (x_9 - x_2)
+    v24 = x_2 - x_9
+    v25 = _m.cos(v24)
+    v27 = (params_10 * v11) + (ref_0 * v25)
+    v28 = x_10 * v27
+    v32 = _m.sin(v24)
+    v36 = params_11 * ref_0
+    v38 = (ref_1 - (params_12 * v32)) + (v36 * v15)
+    v39 = x_11 * v38
+    v40 = v28 + v39
+    v42 = v28 - v39
+    v53 = x_5 * params_2
+    v57 = x_6 * params_2
+    v61 = (ref_0 * (_m.cos(x_9))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * params_0
+    v67 = (v53 / v64) - (v57 / v64)
+    v68 = v9 * v67
+    v78 = (ref_0 * (_m.sin(x_9))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v80 = v4 * v67
+    v87 = v67 - ref_1
+    v93 = (v27 * ((params_14 * v27) * v11)) + (x_10 * ((params_10 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
+    v111 = ((((1.0 - (x_11 / params_18)) * (1.0 - (x_11 / params_18))) * (1.0 + ((((params_15 * params_15) * (v38 * v38)) * (v32 * v32)) / (params_11 * params_11)))) if (float(not (float(params_18 < x_11)))) else 0.0)
+    v134 = (v38 * (v111 - (((params_15 * v38) * v32) / params_11))) + (x_11 * ((ref_3 - (params_12 * (v25 * v87))) + ((v15 * (params_11 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v135 = v93 + v134
+    v138 = v93 - v134
+    v143 = x_5 - v40
+    v151 = x_0 - x_7
+    v155 = x_1 - x_8
+    v167 = _m.sin(params_9)
+    v169 = ((params_8 * x_19) * v167) * v9
+    v170 = (((((((v135 * x_16) + (v138 * x_17)) - (params_13 * v143)) + ((v42 * x_18) * v67)) - ((x_12 * v151) * v4)) - ((x_12 * v155) * v9)) - ((x_13 * v32) / params_11)) + v169
+    v174 = ((params_8 * x_20) * v4) * v167
+    o5 = (v170 + v174)
+    v180 = x_6 - v42
+    v197 = (((((((v135 * x_17) + (v138 * x_16)) - (params_13 * v180)) + ((x_15 * v32) / params_11)) - ((v40 * x_18) * v67)) - ((x_14 * v151) * v4)) - ((x_14 * v155) * v9)) + v174
+    o6 = (v197 - v169)
+    v209 = params_2 * params_2
+    v210 = params_5 * v209
+    v218 = params_0 * params_0
+    v222 = params_3 * v218
+    v227 = params_3 * (params_1 * params_1)
+    v228 = v227 * v209
+    v235 = 4.0 * v218
+    v238 = (x_16 - ((((((v210 + ((2.0 * params_7) * v209)) + ((4.0 * params_6) * v218)) + (v222 * v209)) + v228) + (((4.0 * params_4) * v218) * v209)) / v235)) * (x_16 - ((((((v210 + ((2.0 * params_7) * v209)) + ((4.0 * params_6) * v218)) + (v222 * v209)) + v228) + (((4.0 * params_4) * v218) * v209)) / v235))
+    v248 = v238 + ((x_17 - ((v209 * (((((-2.0) * params_7) - params_5) + v222) - v227)) / v235)) * (x_17 - ((v209 * (((((-2.0) * params_7) - params_5) + v222) - v227)) / v235)))
+    v249 = params_1 * params_3
+    v266 = ((v248 + ((x_18 - ((v249 * v209) / v64)) * (x_18 - ((v249 * v209) / v64)))) + ((x_19 + ((v249 * params_2) / v64)) * (x_19 + ((v249 * params_2) / v64)))) + ((x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))) * (x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))))
+    v271 = 0.5 * params_2
+    v274 = params_2 / v64
+    v287 = ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_11)) + (v266 / (2.0 * params_16))) + ((((((x_12 - v271) * (x_12 - v271)) + ((x_13 - v274) * (x_13 - v274))) + ((x_14 - v271) * (x_14 - v271))) + ((x_15 - v274) * (x_15 - v274))) / (2.0 * params_17))
+    v292 = 0.25 * (params_3 * v209)
+    v296 = (params_7 * v209) / (2.0 * v218)
+    v298 = v210 / v235
+    v300 = v228 / v235
+    v301 = ((((params_6 + (params_4 * v209)) + v292) + v296) + v298) + v300
+    v305 = ((v292 - v296) - v298) - v300
+    v323 = ((v287 + (0.5 * (v143 * ((v143 * v301) + (v180 * v305))))) + (0.5 * (v180 * ((v143 * v305) + (v180 * v301))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_14))
+    o7 = (v323 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v64 * params_15)))
+    return [v11, v15, o2, v40, v42, o5, o6, o7]
+
+
+def _closed_loop_outputs_numpy(x, ref, params):
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    x_10 = x[:, 10]
+    x_11 = x[:, 11]
+    x_12 = x[:, 12]
+    x_13 = x[:, 13]
+    x_14 = x[:, 14]
+    x_15 = x[:, 15]
+    x_16 = x[:, 16]
+    x_17 = x[:, 17]
+    x_18 = x[:, 18]
+    x_19 = x[:, 19]
+    x_20 = x[:, 20]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    ref_2 = ref[:, 2]
+    ref_3 = ref[:, 3]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    params_7 = params[:, 7]
+    params_8 = params[:, 8]
+    params_9 = params[:, 9]
+    params_10 = params[:, 10]
+    params_11 = params[:, 11]
+    params_12 = params[:, 12]
+    params_13 = params[:, 13]
+    params_14 = params[:, 14]
+    params_15 = params[:, 15]
+    params_16 = params[:, 16]
+    params_17 = params[:, 17]
+    params_18 = params[:, 18]
+    v2 = x_7 - x_0
+    v4 = _np.cos(x_2)
+    v8 = x_8 - x_1
+    v9 = _np.sin(x_2)
+    v11 = (v2 * v4) + (v8 * v9)
+    v15 = (v8 * v4) - (v2 * v9)
+    o2 = (x_9 - x_2)
+    v24 = x_2 - x_9
+    v25 = _np.cos(v24)
+    v27 = (params_10 * v11) + (ref_0 * v25)
+    v28 = x_10 * v27
+    v32 = _np.sin(v24)
+    v36 = params_11 * ref_0
+    v38 = (ref_1 - (params_12 * v32)) + (v36 * v15)
+    v39 = x_11 * v38
+    v40 = v28 + v39
+    v42 = v28 - v39
+    v53 = x_5 * params_2
+    v57 = x_6 * params_2
+    v61 = (ref_0 * (_np.cos(x_9))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * params_0
+    v67 = (v53 / v64) - (v57 / v64)
+    v68 = v9 * v67
+    v78 = (ref_0 * (_np.sin(x_9))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v80 = v4 * v67
+    v87 = v67 - ref_1
+    v93 = (v27 * ((params_14 * v27) * v11)) + (x_10 * ((params_10 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
+    v111 = _np.where((_np.logical_not((_np.less(params_18, x_11).astype(float))).astype(float)) != 0, (((1.0 - (x_11 / params_18)) * (1.0 - (x_11 / params_18))) * (1.0 + ((((params_15 * params_15) * (v38 * v38)) * (v32 * v32)) / (params_11 * params_11)))), 0.0)
+    v134 = (v38 * (v111 - (((params_15 * v38) * v32) / params_11))) + (x_11 * ((ref_3 - (params_12 * (v25 * v87))) + ((v15 * (params_11 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v135 = v93 + v134
+    v138 = v93 - v134
+    v143 = x_5 - v40
+    v151 = x_0 - x_7
+    v155 = x_1 - x_8
+    v167 = _np.sin(params_9)
+    v169 = ((params_8 * x_19) * v167) * v9
+    v170 = (((((((v135 * x_16) + (v138 * x_17)) - (params_13 * v143)) + ((v42 * x_18) * v67)) - ((x_12 * v151) * v4)) - ((x_12 * v155) * v9)) - ((x_13 * v32) / params_11)) + v169
+    v174 = ((params_8 * x_20) * v4) * v167
+    o5 = (v170 + v174)
+    v180 = x_6 - v42
+    v197 = (((((((v135 * x_17) + (v138 * x_16)) - (params_13 * v180)) + ((x_15 * v32) / params_11)) - ((v40 * x_18) * v67)) - ((x_14 * v151) * v4)) - ((x_14 * v155) * v9)) + v174
+    o6 = (v197 - v169)
+    v209 = params_2 * params_2
+    v210 = params_5 * v209
+    v218 = params_0 * params_0
+    v222 = params_3 * v218
+    v227 = params_3 * (params_1 * params_1)
+    v228 = v227 * v209
+    v235 = 4.0 * v218
+    v238 = (x_16 - ((((((v210 + ((2.0 * params_7) * v209)) + ((4.0 * params_6) * v218)) + (v222 * v209)) + v228) + (((4.0 * params_4) * v218) * v209)) / v235)) * (x_16 - ((((((v210 + ((2.0 * params_7) * v209)) + ((4.0 * params_6) * v218)) + (v222 * v209)) + v228) + (((4.0 * params_4) * v218) * v209)) / v235))
+    v248 = v238 + ((x_17 - ((v209 * (((((-2.0) * params_7) - params_5) + v222) - v227)) / v235)) * (x_17 - ((v209 * (((((-2.0) * params_7) - params_5) + v222) - v227)) / v235)))
+    v249 = params_1 * params_3
+    v266 = ((v248 + ((x_18 - ((v249 * v209) / v64)) * (x_18 - ((v249 * v209) / v64)))) + ((x_19 + ((v249 * params_2) / v64)) * (x_19 + ((v249 * params_2) / v64)))) + ((x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))) * (x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))))
+    v271 = 0.5 * params_2
+    v274 = params_2 / v64
+    v287 = ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_11)) + (v266 / (2.0 * params_16))) + ((((((x_12 - v271) * (x_12 - v271)) + ((x_13 - v274) * (x_13 - v274))) + ((x_14 - v271) * (x_14 - v271))) + ((x_15 - v274) * (x_15 - v274))) / (2.0 * params_17))
+    v292 = 0.25 * (params_3 * v209)
+    v296 = (params_7 * v209) / (2.0 * v218)
+    v298 = v210 / v235
+    v300 = v228 / v235
+    v301 = ((((params_6 + (params_4 * v209)) + v292) + v296) + v298) + v300
+    v305 = ((v292 - v296) - v298) - v300
+    v323 = ((v287 + (0.5 * (v143 * ((v143 * v301) + (v180 * v305))))) + (0.5 * (v180 * ((v143 * v305) + (v180 * v301))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_14))
+    o7 = (v323 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v64 * params_15)))
+    return _stack([v11, v15, o2, v40, v42, o5, o6, o7], x.shape[0])
+
+
+def closed_loop_outputs(x, ref, params):
+    """signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        x (21): closed-loop state [x, y, phi, theta_r, theta_l, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat]
+
+        ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
+
+        params (19): true physical parameters, then the design parameters [b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
+    """
+    if type(x) is _nd and x.shape == (21,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (19,):
+        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (21, 4, 19, ), "closed_loop_outputs", ("x", "ref", "params", ))
+        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
+    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 21, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 19, "closed_loop_outputs", "params")), float)
+
+
+def _V2_scalar(x, ref, params):
+    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19, x_20 = x
+    ref_0, ref_1, _, _ = ref
+    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, _, _, params_10, params_11, params_12, _, params_14, params_15, params_16, params_17, _ = params
+    v3 = x_7 - x_0
+    v5 = _m.cos(x_2)
+    v9 = x_8 - x_1
+    v10 = _m.sin(x_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v17 = (v9 * v5) - (v3 * v10)
+    v23 = x_2 - x_9
+    v24 = _m.cos(v23)
+    v32 = params_2 * params_2
+    v33 = params_5 * v32
+    v42 = params_0 * params_0
+    v46 = params_3 * v42
+    v51 = params_3 * (params_1 * params_1)
+    v52 = v51 * v32
+    v59 = 4.0 * v42
+    v62 = (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59)) * (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59))
+    v75 = params_1 * params_3
+    v77 = 2.0 * params_0
+    v81 = (v62 + ((x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)) * (x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)))) + ((x_18 - ((v75 * v32) / v77)) * (x_18 - ((v75 * v32) / v77)))
+    v95 = (v81 + ((x_19 + ((v75 * params_2) / v77)) * (x_19 + ((v75 * params_2) / v77)))) + ((x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))) * (x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))))
+    v101 = 0.5 * params_2
+    v105 = params_2 / v77
+    v120 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_11)) + (v95 / (2.0 * params_16))) + ((((((x_12 - v101) * (x_12 - v101)) + ((x_13 - v105) * (x_13 - v105))) + ((x_14 - v101) * (x_14 - v101))) + ((x_15 - v105) * (x_15 - v105))) / (2.0 * params_17))
+    v128 = x_10 * ((params_10 * v12) + (ref_0 * v24))
+    v138 = x_11 * ((ref_1 - (params_12 * (_m.sin(v23)))) + ((params_11 * ref_0) * v17))
+    v140 = x_5 - (v128 + v138)
+    v145 = 0.25 * (params_3 * v32)
+    v149 = (params_7 * v32) / (2.0 * v42)
+    v151 = v33 / v59
+    v153 = v52 / v59
+    v154 = ((((params_6 + (params_4 * v32)) + v145) + v149) + v151) + v153
+    v158 = x_6 - (v128 - v138)
+    v161 = ((v145 - v149) - v151) - v153
+    v180 = ((v120 + (0.5 * (v140 * ((v140 * v154) + (v158 * v161))))) + (0.5 * (v158 * ((v140 * v161) + (v158 * v154))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_14))
+    o0 = (v180 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v77 * params_15)))
+    return [o0]
+
+
+def _V2_numpy(x, ref, params):
+    x_0 = x[:, 0]
+    x_1 = x[:, 1]
+    x_2 = x[:, 2]
+    x_5 = x[:, 5]
+    x_6 = x[:, 6]
+    x_7 = x[:, 7]
+    x_8 = x[:, 8]
+    x_9 = x[:, 9]
+    x_10 = x[:, 10]
+    x_11 = x[:, 11]
+    x_12 = x[:, 12]
+    x_13 = x[:, 13]
+    x_14 = x[:, 14]
+    x_15 = x[:, 15]
+    x_16 = x[:, 16]
+    x_17 = x[:, 17]
+    x_18 = x[:, 18]
+    x_19 = x[:, 19]
+    x_20 = x[:, 20]
+    ref_0 = ref[:, 0]
+    ref_1 = ref[:, 1]
+    params_0 = params[:, 0]
+    params_1 = params[:, 1]
+    params_2 = params[:, 2]
+    params_3 = params[:, 3]
+    params_4 = params[:, 4]
+    params_5 = params[:, 5]
+    params_6 = params[:, 6]
+    params_7 = params[:, 7]
+    params_10 = params[:, 10]
+    params_11 = params[:, 11]
+    params_12 = params[:, 12]
+    params_14 = params[:, 14]
+    params_15 = params[:, 15]
+    params_16 = params[:, 16]
+    params_17 = params[:, 17]
+    v3 = x_7 - x_0
+    v5 = _np.cos(x_2)
+    v9 = x_8 - x_1
+    v10 = _np.sin(x_2)
+    v12 = (v3 * v5) + (v9 * v10)
+    v17 = (v9 * v5) - (v3 * v10)
+    v23 = x_2 - x_9
+    v24 = _np.cos(v23)
+    v32 = params_2 * params_2
+    v33 = params_5 * v32
+    v42 = params_0 * params_0
+    v46 = params_3 * v42
+    v51 = params_3 * (params_1 * params_1)
+    v52 = v51 * v32
+    v59 = 4.0 * v42
+    v62 = (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59)) * (x_16 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59))
+    v75 = params_1 * params_3
+    v77 = 2.0 * params_0
+    v81 = (v62 + ((x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)) * (x_17 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)))) + ((x_18 - ((v75 * v32) / v77)) * (x_18 - ((v75 * v32) / v77)))
+    v95 = (v81 + ((x_19 + ((v75 * params_2) / v77)) * (x_19 + ((v75 * params_2) / v77)))) + ((x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))) * (x_20 - (0.5 * (params_2 * (params_3 + (2.0 * params_4))))))
+    v101 = 0.5 * params_2
+    v105 = params_2 / v77
+    v120 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_11)) + (v95 / (2.0 * params_16))) + ((((((x_12 - v101) * (x_12 - v101)) + ((x_13 - v105) * (x_13 - v105))) + ((x_14 - v101) * (x_14 - v101))) + ((x_15 - v105) * (x_15 - v105))) / (2.0 * params_17))
+    v128 = x_10 * ((params_10 * v12) + (ref_0 * v24))
+    v138 = x_11 * ((ref_1 - (params_12 * (_np.sin(v23)))) + ((params_11 * ref_0) * v17))
+    v140 = x_5 - (v128 + v138)
+    v145 = 0.25 * (params_3 * v32)
+    v149 = (params_7 * v32) / (2.0 * v42)
+    v151 = v33 / v59
+    v153 = v52 / v59
+    v154 = ((((params_6 + (params_4 * v32)) + v145) + v149) + v151) + v153
+    v158 = x_6 - (v128 - v138)
+    v161 = ((v145 - v149) - v151) - v153
+    v180 = ((v120 + (0.5 * (v140 * ((v140 * v154) + (v158 * v161))))) + (0.5 * (v158 * ((v140 * v161) + (v158 * v154))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_14))
+    o0 = (v180 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v77 * params_15)))
+    return _stack([o0], x.shape[0])
+
+
+def V2(x, ref, params):
+    """Lyapunov function of the closed loop (eq. 17)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        x (21): closed-loop state [x, y, phi, theta_r, theta_l, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat]
+
+        ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
+
+        params (19): true physical parameters, then the design parameters [b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (1,)
+    """
+    if type(x) is _nd and x.shape == (21,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (19,):
+        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
+    if _any_batch(x, ref, params):
+        _n, (x, ref, params,) = _batch((x, ref, params,), (21, 4, 19, ), "V2", ("x", "ref", "params", ))
+        return _V2_numpy(x, ref, params).reshape((_n, 1))
+    return _np.array(_V2_scalar(_as_list(x, 21, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 19, "V2", "params")), float)
 

@@ -21,18 +21,41 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f10 CASADI_PREFIX(f10)
+#define casadi_f11 CASADI_PREFIX(f11)
+#define casadi_f12 CASADI_PREFIX(f12)
+#define casadi_f13 CASADI_PREFIX(f13)
+#define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
+#define casadi_f23 CASADI_PREFIX(f23)
+#define casadi_f24 CASADI_PREFIX(f24)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
+#define casadi_s11 CASADI_PREFIX(s11)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
+#define casadi_s6 CASADI_PREFIX(s6)
+#define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -65,7 +88,14 @@ static const casadi_int casadi_s0[3] = {5, 1, 1};
 static const casadi_int casadi_s1[3] = {10, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
 static const casadi_int casadi_s3[3] = {2, 1, 1};
-static const casadi_int casadi_s4[3] = {7, 1, 1};
+static const casadi_int casadi_s4[3] = {11, 1, 1};
+static const casadi_int casadi_s5[3] = {7, 1, 1};
+static const casadi_int casadi_s6[3] = {3, 1, 1};
+static const casadi_int casadi_s7[3] = {1, 1, 1};
+static const casadi_int casadi_s8[3] = {21, 1, 1};
+static const casadi_int casadi_s9[3] = {19, 1, 1};
+static const casadi_int casadi_s10[3] = {8, 1, 1};
+static const casadi_int casadi_s11[3] = {26, 1, 1};
 
 /* diffdrive_incline_cs_S:(q[5],physical[10])->(out[10]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -582,7 +612,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_B_bar_work_bytes(casadi_int *sz_ar
   return 0;
 }
 
-/* diffdrive_incline_cs_regressor:(q[5],q_dot[5],nu[2],nu_dot[2],design[2])->(out[10]) */
+/* diffdrive_incline_cs_regressor:(q[5],q_dot[5],nu[2],nu_dot[2],design[11])->(out[10]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=arg[3][0];
@@ -668,7 +698,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_regressor_sparsity_i
     case 1: return casadi_s0;
     case 2: return casadi_s3;
     case 3: return casadi_s3;
-    case 4: return casadi_s3;
+    case 4: return casadi_s4;
     default: return 0;
   }
 }
@@ -1080,7 +1110,7 @@ CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_plant_rhs_name_out(casadi_
 
 CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_plant_rhs_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     case 1: return casadi_s3;
     case 2: return casadi_s1;
     default: return 0;
@@ -1089,7 +1119,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_plant_rhs_sparsity_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_plant_rhs_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -1104,6 +1134,3354 @@ CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_plant_rhs_work(casadi_int *sz_arg,
 
 CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_plant_rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_errors:(q[5],q_r[3],design[11])->(out[3]) */
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6;
+  a0=arg[1][0];
+  a1=arg[0][0];
+  a0=(a0-a1);
+  a1=arg[0][2];
+  a2=cos(a1);
+  a3=(a0*a2);
+  a4=arg[1][1];
+  a5=arg[0][1];
+  a4=(a4-a5);
+  a5=sin(a1);
+  a6=(a4*a5);
+  a3=(a3+a6);
+  res[0][0]=a3;
+  a4=(a4*a2);
+  a0=(a0*a5);
+  a4=(a4-a0);
+  res[0][1]=a4;
+  a4=arg[1][2];
+  a4=(a4-a1);
+  res[0][2]=a4;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_errors(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_errors_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_errors_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_errors_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_errors_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_errors_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_errors_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_errors_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_errors_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_r";
+    case 2: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_errors_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_errors_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s6;
+    case 2: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_errors_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_errors_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_errors_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_nu_c:(q[5],q_r[3],a_hat[2],u_r[2],design[11])->(out[2]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  a0=arg[2][0];
+  a1=arg[4][2];
+  a2=arg[1][0];
+  a3=arg[0][0];
+  a2=(a2-a3);
+  a3=arg[0][2];
+  a4=cos(a3);
+  a5=(a2*a4);
+  a6=arg[1][1];
+  a7=arg[0][1];
+  a6=(a6-a7);
+  a7=sin(a3);
+  a8=(a6*a7);
+  a5=(a5+a8);
+  a1=(a1*a5);
+  a5=arg[3][0];
+  a8=arg[1][2];
+  a3=(a3-a8);
+  a8=cos(a3);
+  a8=(a5*a8);
+  a1=(a1+a8);
+  a0=(a0*a1);
+  a1=arg[2][1];
+  a8=arg[3][1];
+  a9=arg[4][4];
+  a3=sin(a3);
+  a9=(a9*a3);
+  a8=(a8-a9);
+  a9=arg[4][3];
+  a9=(a9*a5);
+  a6=(a6*a4);
+  a2=(a2*a7);
+  a6=(a6-a2);
+  a9=(a9*a6);
+  a8=(a8+a9);
+  a1=(a1*a8);
+  a8=(a0+a1);
+  res[0][0]=a8;
+  a0=(a0-a1);
+  res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_nu_c_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_nu_c_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_nu_c_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_nu_c_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_nu_c_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_nu_c_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_nu_c_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_r";
+    case 2: return "a_hat";
+    case 3: return "u_r";
+    case 4: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_nu_c_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_nu_c_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s6;
+    case 2: return casadi_s3;
+    case 3: return casadi_s3;
+    case 4: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_nu_c_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_nu_c_dot:(q[5],q_dot[5],q_r[3],a_hat[2],u_r[2],u_r_dot[2],design[11])->(out[2]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24;
+  a00=arg[6][2];
+  a01=arg[2][0];
+  a02=arg[0][0];
+  a01=(a01-a02);
+  a02=arg[0][2];
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=arg[2][1];
+  a06=arg[0][1];
+  a05=(a05-a06);
+  a06=sin(a02);
+  a07=(a05*a06);
+  a04=(a04+a07);
+  a07=(a00*a04);
+  a08=arg[4][0];
+  a09=arg[2][2];
+  a02=(a02-a09);
+  a10=cos(a02);
+  a11=(a08*a10);
+  a07=(a07+a11);
+  a11=arg[6][6];
+  a11=(a11*a07);
+  a11=(a11*a04);
+  a07=(a07*a11);
+  a11=arg[3][0];
+  a04=cos(a09);
+  a04=(a08*a04);
+  a12=arg[1][0];
+  a04=(a04-a12);
+  a12=(a03*a04);
+  a13=arg[1][2];
+  a14=(a06*a13);
+  a15=(a01*a14);
+  a12=(a12-a15);
+  a09=sin(a09);
+  a09=(a08*a09);
+  a15=arg[1][1];
+  a09=(a09-a15);
+  a15=(a06*a09);
+  a16=(a03*a13);
+  a17=(a05*a16);
+  a15=(a15+a17);
+  a12=(a12+a15);
+  a00=(a00*a12);
+  a12=arg[5][0];
+  a15=(a10*a12);
+  a02=sin(a02);
+  a17=arg[4][1];
+  a13=(a13-a17);
+  a18=(a02*a13);
+  a18=(a08*a18);
+  a15=(a15-a18);
+  a00=(a00+a15);
+  a11=(a11*a00);
+  a07=(a07+a11);
+  a11=arg[6][4];
+  a00=(a11*a02);
+  a17=(a17-a00);
+  a00=arg[6][3];
+  a08=(a00*a08);
+  a15=(a05*a03);
+  a18=(a01*a06);
+  a15=(a15-a18);
+  a18=(a08*a15);
+  a17=(a17+a18);
+  a18=arg[6][10];
+  a19=arg[3][1];
+  a20=(a18<a19);
+  a20=(!a20);
+  a21=1.;
+  a18=(a19/a18);
+  a18=(a21-a18);
+  a18=casadi_sq(a18);
+  a22=arg[6][7];
+  a23=casadi_sq(a22);
+  a24=casadi_sq(a17);
+  a23=(a23*a24);
+  a24=casadi_sq(a02);
+  a23=(a23*a24);
+  a24=casadi_sq(a00);
+  a23=(a23/a24);
+  a21=(a21+a23);
+  a18=(a18*a21);
+  a20=(a20?a18:0);
+  a22=(a22*a17);
+  a22=(a22*a02);
+  a22=(a22/a00);
+  a20=(a20-a22);
+  a17=(a17*a20);
+  a20=arg[5][1];
+  a10=(a10*a13);
+  a11=(a11*a10);
+  a20=(a20-a11);
+  a00=(a00*a12);
+  a15=(a15*a00);
+  a03=(a03*a09);
+  a05=(a05*a14);
+  a03=(a03-a05);
+  a06=(a06*a04);
+  a01=(a01*a16);
+  a06=(a06+a01);
+  a03=(a03-a06);
+  a08=(a08*a03);
+  a15=(a15+a08);
+  a20=(a20+a15);
+  a19=(a19*a20);
+  a17=(a17+a19);
+  a19=(a07+a17);
+  res[0][0]=a19;
+  a07=(a07-a17);
+  res[0][1]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c_dot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f11(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c_dot_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_nu_c_dot_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_nu_c_dot_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_nu_c_dot_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_nu_c_dot_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_nu_c_dot_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_nu_c_dot_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_nu_c_dot_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_dot";
+    case 2: return "q_r";
+    case 3: return "a_hat";
+    case 4: return "u_r";
+    case 5: return "u_r_dot";
+    case 6: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_nu_c_dot_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_nu_c_dot_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s6;
+    case 3: return casadi_s3;
+    case 4: return casadi_s3;
+    case 5: return casadi_s3;
+    case 6: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_nu_c_dot_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c_dot_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_nu_c_dot_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_dV1_dq:(q[5],q_r[3],design[11])->(out[5]) */
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1;
+  a0=arg[0][0];
+  a1=arg[1][0];
+  a0=(a0-a1);
+  res[0][0]=a0;
+  a0=arg[0][1];
+  a1=arg[1][1];
+  a0=(a0-a1);
+  res[0][1]=a0;
+  a0=arg[0][2];
+  a1=arg[1][2];
+  a0=(a0-a1);
+  a0=sin(a0);
+  a1=arg[2][3];
+  a0=(a0/a1);
+  res[0][2]=a0;
+  a0=0.;
+  res[0][3]=a0;
+  res[0][4]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_dV1_dq(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f12(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_dV1_dq_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_dV1_dq_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_dV1_dq_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_dV1_dq_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_dV1_dq_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_dV1_dq_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_dV1_dq_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_dV1_dq_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_r";
+    case 2: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_dV1_dq_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_dV1_dq_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s6;
+    case 2: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_dV1_dq_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_dV1_dq_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_dV1_dq_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_a_hat_dot:(q[5],q_r[3],a_hat[2],u_r[2],design[11])->(out[2]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12;
+  a00=arg[4][6];
+  a01=arg[4][2];
+  a02=arg[1][0];
+  a03=arg[0][0];
+  a02=(a02-a03);
+  a03=arg[0][2];
+  a04=cos(a03);
+  a05=(a02*a04);
+  a06=arg[1][1];
+  a07=arg[0][1];
+  a06=(a06-a07);
+  a07=sin(a03);
+  a08=(a06*a07);
+  a05=(a05+a08);
+  a01=(a01*a05);
+  a08=arg[3][0];
+  a09=arg[1][2];
+  a03=(a03-a09);
+  a09=cos(a03);
+  a09=(a08*a09);
+  a01=(a01+a09);
+  a00=(a00*a01);
+  a00=(a00*a05);
+  res[0][0]=a00;
+  a00=arg[4][10];
+  a05=arg[2][1];
+  a01=(a00<a05);
+  a01=(!a01);
+  a09=1.;
+  a05=(a05/a00);
+  a05=(a09-a05);
+  a05=casadi_sq(a05);
+  a00=arg[4][7];
+  a10=casadi_sq(a00);
+  a11=arg[3][1];
+  a12=arg[4][4];
+  a03=sin(a03);
+  a12=(a12*a03);
+  a11=(a11-a12);
+  a12=arg[4][3];
+  a08=(a12*a08);
+  a06=(a06*a04);
+  a02=(a02*a07);
+  a06=(a06-a02);
+  a08=(a08*a06);
+  a11=(a11+a08);
+  a08=casadi_sq(a11);
+  a10=(a10*a08);
+  a08=casadi_sq(a03);
+  a10=(a10*a08);
+  a08=casadi_sq(a12);
+  a10=(a10/a08);
+  a09=(a09+a10);
+  a05=(a05*a09);
+  a01=(a01?a05:0);
+  a00=(a00*a11);
+  a00=(a00*a03);
+  a00=(a00/a12);
+  a01=(a01-a00);
+  res[0][1]=a01;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_hat_dot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f13(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_hat_dot_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_a_hat_dot_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_a_hat_dot_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_a_hat_dot_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_a_hat_dot_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_a_hat_dot_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_a_hat_dot_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_a_hat_dot_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_r";
+    case 2: return "a_hat";
+    case 3: return "u_r";
+    case 4: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_a_hat_dot_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_a_hat_dot_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s6;
+    case 2: return casadi_s3;
+    case 3: return casadi_s3;
+    case 4: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_a_hat_dot_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_hat_dot_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_hat_dot_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_tau:(q[5],q_dot[5],nu[2],q_r[3],a_hat[2],theta_hat[4],p_hat[5],u_r[2],u_r_dot[2],design[11])->(out[2]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=arg[9][2];
+  a01=arg[3][0];
+  a02=arg[0][0];
+  a03=(a01-a02);
+  a04=arg[0][2];
+  a05=cos(a04);
+  a06=(a03*a05);
+  a07=arg[3][1];
+  a08=arg[0][1];
+  a09=(a07-a08);
+  a10=sin(a04);
+  a11=(a09*a10);
+  a06=(a06+a11);
+  a11=(a00*a06);
+  a12=arg[7][0];
+  a13=arg[3][2];
+  a04=(a04-a13);
+  a14=cos(a04);
+  a15=(a12*a14);
+  a11=(a11+a15);
+  a15=arg[9][6];
+  a15=(a15*a11);
+  a15=(a15*a06);
+  a15=(a11*a15);
+  a06=arg[4][0];
+  a16=cos(a13);
+  a16=(a12*a16);
+  a17=arg[1][0];
+  a16=(a16-a17);
+  a17=(a05*a16);
+  a18=arg[1][2];
+  a19=(a10*a18);
+  a20=(a03*a19);
+  a17=(a17-a20);
+  a13=sin(a13);
+  a13=(a12*a13);
+  a20=arg[1][1];
+  a13=(a13-a20);
+  a20=(a10*a13);
+  a21=(a05*a18);
+  a22=(a09*a21);
+  a20=(a20+a22);
+  a17=(a17+a20);
+  a00=(a00*a17);
+  a17=arg[8][0];
+  a20=(a14*a17);
+  a04=sin(a04);
+  a22=arg[7][1];
+  a23=(a18-a22);
+  a24=(a04*a23);
+  a24=(a12*a24);
+  a20=(a20-a24);
+  a00=(a00+a20);
+  a00=(a06*a00);
+  a15=(a15+a00);
+  a00=arg[9][4];
+  a20=(a00*a04);
+  a22=(a22-a20);
+  a20=arg[9][3];
+  a12=(a20*a12);
+  a24=(a09*a05);
+  a25=(a03*a10);
+  a24=(a24-a25);
+  a25=(a12*a24);
+  a22=(a22+a25);
+  a25=arg[9][10];
+  a26=arg[4][1];
+  a27=(a25<a26);
+  a27=(!a27);
+  a28=1.;
+  a25=(a26/a25);
+  a25=(a28-a25);
+  a25=casadi_sq(a25);
+  a29=arg[9][7];
+  a30=casadi_sq(a29);
+  a31=casadi_sq(a22);
+  a30=(a30*a31);
+  a31=casadi_sq(a04);
+  a30=(a30*a31);
+  a31=casadi_sq(a20);
+  a30=(a30/a31);
+  a28=(a28+a30);
+  a25=(a25*a28);
+  a27=(a27?a25:0);
+  a29=(a29*a22);
+  a29=(a29*a04);
+  a29=(a29/a20);
+  a27=(a27-a29);
+  a27=(a22*a27);
+  a29=arg[8][1];
+  a14=(a14*a23);
+  a00=(a00*a14);
+  a29=(a29-a00);
+  a17=(a20*a17);
+  a24=(a24*a17);
+  a13=(a05*a13);
+  a09=(a09*a19);
+  a13=(a13-a09);
+  a16=(a10*a16);
+  a03=(a03*a21);
+  a16=(a16+a03);
+  a13=(a13-a16);
+  a12=(a12*a13);
+  a24=(a24+a12);
+  a29=(a29+a24);
+  a29=(a26*a29);
+  a27=(a27+a29);
+  a29=(a15+a27);
+  a24=arg[6][0];
+  a12=(a29*a24);
+  a15=(a15-a27);
+  a27=arg[6][1];
+  a13=(a15*a27);
+  a12=(a12+a13);
+  a13=arg[9][5];
+  a16=arg[2][0];
+  a06=(a06*a11);
+  a26=(a26*a22);
+  a22=(a06+a26);
+  a16=(a16-a22);
+  a16=(a13*a16);
+  a12=(a12-a16);
+  a06=(a06-a26);
+  a26=arg[6][2];
+  a16=(a06*a26);
+  a16=(a16*a18);
+  a12=(a12+a16);
+  a16=arg[5][0];
+  a02=(a02-a01);
+  a01=(a16*a02);
+  a01=(a01*a05);
+  a12=(a12-a01);
+  a08=(a08-a07);
+  a16=(a16*a08);
+  a16=(a16*a10);
+  a12=(a12-a16);
+  a16=arg[5][1];
+  a16=(a16*a04);
+  a16=(a16/a20);
+  a12=(a12-a16);
+  a16=arg[9][0];
+  a07=arg[6][3];
+  a07=(a16*a07);
+  a01=arg[9][1];
+  a01=sin(a01);
+  a07=(a07*a01);
+  a07=(a07*a10);
+  a12=(a12+a07);
+  a11=arg[6][4];
+  a16=(a16*a11);
+  a16=(a16*a05);
+  a16=(a16*a01);
+  a12=(a12+a16);
+  res[0][0]=a12;
+  a29=(a29*a27);
+  a15=(a15*a24);
+  a29=(a29+a15);
+  a15=arg[2][1];
+  a15=(a15-a06);
+  a13=(a13*a15);
+  a29=(a29-a13);
+  a13=arg[5][3];
+  a13=(a13*a04);
+  a13=(a13/a20);
+  a29=(a29+a13);
+  a22=(a22*a26);
+  a22=(a22*a18);
+  a29=(a29-a22);
+  a22=arg[5][2];
+  a02=(a22*a02);
+  a02=(a02*a05);
+  a29=(a29-a02);
+  a22=(a22*a08);
+  a22=(a22*a10);
+  a29=(a29-a22);
+  a29=(a29+a16);
+  a29=(a29-a07);
+  res[0][1]=a29;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f14(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_tau_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_tau_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_tau_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_tau_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_tau_n_in(void) { return 10;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_tau_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_tau_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_tau_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_dot";
+    case 2: return "nu";
+    case 3: return "q_r";
+    case 4: return "a_hat";
+    case 5: return "theta_hat";
+    case 6: return "p_hat";
+    case 7: return "u_r";
+    case 8: return "u_r_dot";
+    case 9: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_tau_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_tau_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s3;
+    case 3: return casadi_s6;
+    case 4: return casadi_s3;
+    case 5: return casadi_s2;
+    case 6: return casadi_s0;
+    case 7: return casadi_s3;
+    case 8: return casadi_s3;
+    case 9: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_tau_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_tau_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 10;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_tau_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 10*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_theta_hat_dot:(q[5],nu[2],q_r[3],a_hat[2],u_r[2],design[11])->(out[4]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15;
+  a00=arg[5][9];
+  a01=arg[1][0];
+  a02=arg[3][0];
+  a03=arg[5][2];
+  a04=arg[2][0];
+  a05=arg[0][0];
+  a06=(a04-a05);
+  a07=arg[0][2];
+  a08=cos(a07);
+  a09=(a06*a08);
+  a10=arg[2][1];
+  a11=arg[0][1];
+  a12=(a10-a11);
+  a13=sin(a07);
+  a14=(a12*a13);
+  a09=(a09+a14);
+  a03=(a03*a09);
+  a09=arg[4][0];
+  a14=arg[2][2];
+  a07=(a07-a14);
+  a14=cos(a07);
+  a14=(a09*a14);
+  a03=(a03+a14);
+  a02=(a02*a03);
+  a03=arg[3][1];
+  a14=arg[4][1];
+  a15=arg[5][4];
+  a07=sin(a07);
+  a15=(a15*a07);
+  a14=(a14-a15);
+  a15=arg[5][3];
+  a09=(a15*a09);
+  a12=(a12*a08);
+  a06=(a06*a13);
+  a12=(a12-a06);
+  a09=(a09*a12);
+  a14=(a14+a09);
+  a03=(a03*a14);
+  a14=(a02+a03);
+  a01=(a01-a14);
+  a01=(a00*a01);
+  a05=(a05-a04);
+  a05=(a05*a08);
+  a11=(a11-a10);
+  a11=(a11*a13);
+  a05=(a05+a11);
+  a11=(a01*a05);
+  res[0][0]=a11;
+  a01=(a01*a07);
+  a01=(a01/a15);
+  res[0][1]=a01;
+  a01=arg[1][1];
+  a02=(a02-a03);
+  a01=(a01-a02);
+  a00=(a00*a01);
+  a05=(a00*a05);
+  res[0][2]=a05;
+  a00=(a00*a07);
+  a00=(a00/a15);
+  a00=(-a00);
+  res[0][3]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_theta_hat_dot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f15(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_theta_hat_dot_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_theta_hat_dot_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_theta_hat_dot_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_theta_hat_dot_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_theta_hat_dot_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_theta_hat_dot_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_theta_hat_dot_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_theta_hat_dot_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "nu";
+    case 2: return "q_r";
+    case 3: return "a_hat";
+    case 4: return "u_r";
+    case 5: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_theta_hat_dot_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_theta_hat_dot_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    case 2: return casadi_s6;
+    case 3: return casadi_s3;
+    case 4: return casadi_s3;
+    case 5: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_theta_hat_dot_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_theta_hat_dot_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_theta_hat_dot_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_p_hat_dot:(q[5],q_dot[5],nu[2],q_r[3],a_hat[2],u_r[2],u_r_dot[2],design[11])->(out[5]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28;
+  a00=arg[7][8];
+  a01=arg[7][2];
+  a02=arg[3][0];
+  a03=arg[0][0];
+  a02=(a02-a03);
+  a03=arg[0][2];
+  a04=cos(a03);
+  a05=(a02*a04);
+  a06=arg[3][1];
+  a07=arg[0][1];
+  a06=(a06-a07);
+  a07=sin(a03);
+  a08=(a06*a07);
+  a05=(a05+a08);
+  a08=(a01*a05);
+  a09=arg[5][0];
+  a10=arg[3][2];
+  a03=(a03-a10);
+  a11=cos(a03);
+  a12=(a09*a11);
+  a08=(a08+a12);
+  a12=arg[7][6];
+  a12=(a12*a08);
+  a12=(a12*a05);
+  a12=(a08*a12);
+  a05=arg[4][0];
+  a13=cos(a10);
+  a13=(a09*a13);
+  a14=arg[1][0];
+  a13=(a13-a14);
+  a14=(a04*a13);
+  a15=arg[1][2];
+  a16=(a07*a15);
+  a17=(a02*a16);
+  a14=(a14-a17);
+  a10=sin(a10);
+  a10=(a09*a10);
+  a17=arg[1][1];
+  a10=(a10-a17);
+  a17=(a07*a10);
+  a18=(a04*a15);
+  a19=(a06*a18);
+  a17=(a17+a19);
+  a14=(a14+a17);
+  a01=(a01*a14);
+  a14=arg[6][0];
+  a17=(a11*a14);
+  a03=sin(a03);
+  a19=arg[5][1];
+  a20=(a15-a19);
+  a21=(a03*a20);
+  a21=(a09*a21);
+  a17=(a17-a21);
+  a01=(a01+a17);
+  a01=(a05*a01);
+  a12=(a12+a01);
+  a01=arg[7][4];
+  a17=(a01*a03);
+  a19=(a19-a17);
+  a17=arg[7][3];
+  a09=(a17*a09);
+  a21=(a06*a04);
+  a22=(a02*a07);
+  a21=(a21-a22);
+  a22=(a09*a21);
+  a19=(a19+a22);
+  a22=arg[7][10];
+  a23=arg[4][1];
+  a24=(a22<a23);
+  a24=(!a24);
+  a25=1.;
+  a22=(a23/a22);
+  a22=(a25-a22);
+  a22=casadi_sq(a22);
+  a26=arg[7][7];
+  a27=casadi_sq(a26);
+  a28=casadi_sq(a19);
+  a27=(a27*a28);
+  a28=casadi_sq(a03);
+  a27=(a27*a28);
+  a28=casadi_sq(a17);
+  a27=(a27/a28);
+  a25=(a25+a27);
+  a22=(a22*a25);
+  a24=(a24?a22:0);
+  a26=(a26*a19);
+  a26=(a26*a03);
+  a26=(a26/a17);
+  a24=(a24-a26);
+  a24=(a19*a24);
+  a26=arg[6][1];
+  a11=(a11*a20);
+  a01=(a01*a11);
+  a26=(a26-a01);
+  a17=(a17*a14);
+  a21=(a21*a17);
+  a10=(a04*a10);
+  a06=(a06*a16);
+  a10=(a10-a06);
+  a13=(a07*a13);
+  a02=(a02*a18);
+  a13=(a13+a02);
+  a10=(a10-a13);
+  a09=(a09*a10);
+  a21=(a21+a09);
+  a26=(a26+a21);
+  a26=(a23*a26);
+  a24=(a24+a26);
+  a26=(a12+a24);
+  a26=(a00*a26);
+  a21=arg[2][0];
+  a05=(a05*a08);
+  a23=(a23*a19);
+  a19=(a05+a23);
+  a21=(a21-a19);
+  a08=(a26*a21);
+  a12=(a12-a24);
+  a12=(a00*a12);
+  a24=arg[2][1];
+  a05=(a05-a23);
+  a24=(a24-a05);
+  a23=(a12*a24);
+  a08=(a08+a23);
+  a08=(-a08);
+  res[0][0]=a08;
+  a26=(a26*a24);
+  a12=(a12*a21);
+  a26=(a26+a12);
+  a26=(-a26);
+  res[0][1]=a26;
+  a19=(a00*a19);
+  a19=(a19*a15);
+  a19=(a19*a24);
+  a05=(a00*a05);
+  a05=(a05*a15);
+  a05=(a05*a21);
+  a19=(a19-a05);
+  res[0][2]=a19;
+  a19=arg[7][0];
+  a19=(a19*a00);
+  a24=(a19*a24);
+  a00=arg[7][1];
+  a00=sin(a00);
+  a05=(a24*a00);
+  a05=(a05*a07);
+  a19=(a19*a21);
+  a21=(a19*a00);
+  a21=(a21*a07);
+  a05=(a05-a21);
+  res[0][3]=a05;
+  a19=(a19*a04);
+  a19=(a19*a00);
+  a24=(a24*a04);
+  a24=(a24*a00);
+  a19=(a19+a24);
+  a19=(-a19);
+  res[0][4]=a19;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_p_hat_dot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_p_hat_dot_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_p_hat_dot_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_p_hat_dot_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_p_hat_dot_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_p_hat_dot_n_in(void) { return 8;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_p_hat_dot_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_p_hat_dot_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_p_hat_dot_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_dot";
+    case 2: return "nu";
+    case 3: return "q_r";
+    case 4: return "a_hat";
+    case 5: return "u_r";
+    case 6: return "u_r_dot";
+    case 7: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_p_hat_dot_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_p_hat_dot_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s3;
+    case 3: return casadi_s6;
+    case 4: return casadi_s3;
+    case 5: return casadi_s3;
+    case 6: return casadi_s3;
+    case 7: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_p_hat_dot_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_p_hat_dot_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 8;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_p_hat_dot_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 8*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_reference_rhs:(q_r[3],u_r[2],design[11])->(out[3]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2;
+  a0=arg[1][0];
+  a1=arg[0][2];
+  a2=cos(a1);
+  a2=(a0*a2);
+  res[0][0]=a2;
+  a1=sin(a1);
+  a0=(a0*a1);
+  res[0][1]=a0;
+  a0=arg[1][1];
+  res[0][2]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_reference_rhs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_reference_rhs_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_reference_rhs_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_reference_rhs_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_reference_rhs_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_reference_rhs_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_reference_rhs_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_reference_rhs_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_reference_rhs_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q_r";
+    case 1: return "u_r";
+    case 2: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_reference_rhs_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_reference_rhs_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    case 1: return casadi_s3;
+    case 2: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_reference_rhs_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_reference_rhs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_reference_rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_a_true:(physical[10])->(out[2]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1;
+  a0=arg[0][2];
+  a1=(1./a0);
+  res[0][0]=a1;
+  a1=arg[0][0];
+  a1=(a1/a0);
+  res[0][1]=a1;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_true(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_true_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_a_true_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_a_true_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_a_true_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_a_true_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_a_true_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_a_true_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_a_true_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "physical";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_a_true_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_a_true_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_a_true_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_true_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_a_true_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_V1:(q[5],q_r[3],a_hat[2],physical[10],design[11])->(out) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
+  a0=5.0000000000000000e-01;
+  a1=arg[1][0];
+  a2=arg[0][0];
+  a1=(a1-a2);
+  a2=arg[0][2];
+  a3=cos(a2);
+  a4=(a1*a3);
+  a5=arg[1][1];
+  a6=arg[0][1];
+  a5=(a5-a6);
+  a6=sin(a2);
+  a7=(a5*a6);
+  a4=(a4+a7);
+  a4=casadi_sq(a4);
+  a4=(a0*a4);
+  a5=(a5*a3);
+  a1=(a1*a6);
+  a5=(a5-a1);
+  a5=casadi_sq(a5);
+  a0=(a0*a5);
+  a4=(a4+a0);
+  a0=1.;
+  a5=arg[1][2];
+  a2=(a2-a5);
+  a2=cos(a2);
+  a0=(a0-a2);
+  a2=arg[4][3];
+  a0=(a0/a2);
+  a4=(a4+a0);
+  a0=arg[3][2];
+  a2=arg[2][0];
+  a5=(1./a0);
+  a2=(a2-a5);
+  a2=casadi_sq(a2);
+  a2=(a0*a2);
+  a5=arg[4][6];
+  a5=(2.*a5);
+  a2=(a2/a5);
+  a4=(a4+a2);
+  a2=arg[2][1];
+  a5=arg[3][0];
+  a1=(a5/a0);
+  a2=(a2-a1);
+  a2=casadi_sq(a2);
+  a0=(a0*a2);
+  a5=(2.*a5);
+  a2=arg[4][7];
+  a5=(a5*a2);
+  a0=(a0/a5);
+  a4=(a4+a0);
+  res[0][0]=a4;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V1_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_V1_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_V1_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_V1_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_V1_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_V1_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_V1_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_V1_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "q_r";
+    case 2: return "a_hat";
+    case 3: return "physical";
+    case 4: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_V1_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_V1_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s6;
+    case 2: return casadi_s3;
+    case 3: return casadi_s1;
+    case 4: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_V1_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V1_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V1_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_closed_loop_rhs:(x[21],ref[4],params[19])->(out[21]) */
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41;
+  a00=5.0000000000000000e-01;
+  a01=arg[0][5];
+  a02=arg[2][2];
+  a03=(a01*a02);
+  a04=arg[0][2];
+  a05=cos(a04);
+  a06=(a03*a05);
+  a06=(a00*a06);
+  a07=arg[0][6];
+  a08=(a07*a02);
+  a09=(a08*a05);
+  a09=(a00*a09);
+  a06=(a06+a09);
+  res[0][0]=a06;
+  a09=sin(a04);
+  a10=(a03*a09);
+  a10=(a00*a10);
+  a11=(a08*a09);
+  a11=(a00*a11);
+  a10=(a10+a11);
+  res[0][1]=a10;
+  a11=arg[2][0];
+  a12=(2.*a11);
+  a03=(a03/a12);
+  a08=(a08/a12);
+  a03=(a03-a08);
+  res[0][2]=a03;
+  res[0][3]=a01;
+  res[0][4]=a07;
+  a08=arg[2][10];
+  a13=arg[0][7];
+  a14=arg[0][0];
+  a15=(a13-a14);
+  a16=(a15*a05);
+  a17=arg[0][8];
+  a18=arg[0][1];
+  a19=(a17-a18);
+  a20=(a19*a09);
+  a16=(a16+a20);
+  a20=(a08*a16);
+  a21=arg[1][0];
+  a22=arg[0][9];
+  a04=(a04-a22);
+  a23=cos(a04);
+  a24=(a21*a23);
+  a20=(a20+a24);
+  a24=arg[2][14];
+  a24=(a24*a20);
+  a24=(a24*a16);
+  a16=(a20*a24);
+  a25=arg[0][10];
+  a26=cos(a22);
+  a26=(a21*a26);
+  a06=(a26-a06);
+  a27=(a05*a06);
+  a28=(a09*a03);
+  a29=(a15*a28);
+  a27=(a27-a29);
+  a22=sin(a22);
+  a22=(a21*a22);
+  a10=(a22-a10);
+  a29=(a09*a10);
+  a30=(a05*a03);
+  a31=(a19*a30);
+  a29=(a29+a31);
+  a27=(a27+a29);
+  a08=(a08*a27);
+  a27=arg[1][2];
+  a29=(a23*a27);
+  a04=sin(a04);
+  a31=arg[1][1];
+  a32=(a03-a31);
+  a33=(a04*a32);
+  a33=(a21*a33);
+  a29=(a29-a33);
+  a08=(a08+a29);
+  a08=(a25*a08);
+  a16=(a16+a08);
+  a08=arg[2][12];
+  a29=(a08*a04);
+  a29=(a31-a29);
+  a33=arg[2][11];
+  a21=(a33*a21);
+  a34=(a19*a05);
+  a35=(a15*a09);
+  a34=(a34-a35);
+  a35=(a21*a34);
+  a29=(a29+a35);
+  a35=arg[2][18];
+  a36=arg[0][11];
+  a37=(a35<a36);
+  a37=(!a37);
+  a38=1.;
+  a35=(a36/a35);
+  a35=(a38-a35);
+  a35=casadi_sq(a35);
+  a39=arg[2][15];
+  a40=casadi_sq(a39);
+  a41=casadi_sq(a29);
+  a40=(a40*a41);
+  a41=casadi_sq(a04);
+  a40=(a40*a41);
+  a41=casadi_sq(a33);
+  a40=(a40/a41);
+  a38=(a38+a40);
+  a35=(a35*a38);
+  a37=(a37?a35:0);
+  a39=(a39*a29);
+  a39=(a39*a04);
+  a39=(a39/a33);
+  a37=(a37-a39);
+  a39=(a29*a37);
+  a35=arg[1][3];
+  a23=(a23*a32);
+  a08=(a08*a23);
+  a35=(a35-a08);
+  a27=(a33*a27);
+  a34=(a34*a27);
+  a10=(a05*a10);
+  a19=(a19*a28);
+  a10=(a10-a19);
+  a06=(a09*a06);
+  a15=(a15*a30);
+  a06=(a06+a15);
+  a10=(a10-a06);
+  a21=(a21*a10);
+  a34=(a34+a21);
+  a35=(a35+a34);
+  a35=(a36*a35);
+  a39=(a39+a35);
+  a35=(a16+a39);
+  a34=arg[0][16];
+  a21=(a35*a34);
+  a16=(a16-a39);
+  a39=arg[0][17];
+  a10=(a16*a39);
+  a21=(a21+a10);
+  a10=arg[2][13];
+  a25=(a25*a20);
+  a36=(a36*a29);
+  a29=(a25+a36);
+  a20=(a01-a29);
+  a06=(a10*a20);
+  a21=(a21-a06);
+  a25=(a25-a36);
+  a36=arg[0][18];
+  a06=(a25*a36);
+  a06=(a06*a03);
+  a21=(a21+a06);
+  a06=arg[0][12];
+  a14=(a14-a13);
+  a13=(a06*a14);
+  a13=(a13*a05);
+  a21=(a21-a13);
+  a18=(a18-a17);
+  a06=(a06*a18);
+  a06=(a06*a09);
+  a21=(a21-a06);
+  a06=arg[0][13];
+  a06=(a06*a04);
+  a06=(a06/a33);
+  a21=(a21-a06);
+  a06=arg[2][8];
+  a17=arg[0][19];
+  a17=(a06*a17);
+  a13=arg[2][9];
+  a13=sin(a13);
+  a17=(a17*a13);
+  a17=(a17*a09);
+  a21=(a21+a17);
+  a15=arg[0][20];
+  a15=(a06*a15);
+  a15=(a15*a05);
+  a15=(a15*a13);
+  a21=(a21+a15);
+  a30=arg[2][4];
+  a19=(a06*a30);
+  a19=(a19*a02);
+  a19=(a19*a05);
+  a19=(a19*a13);
+  a21=(a21-a19);
+  a28=arg[2][3];
+  a27=(a06*a28);
+  a27=(a27*a02);
+  a27=(a27*a05);
+  a27=(a27*a13);
+  a00=(a00*a27);
+  a21=(a21-a00);
+  a27=arg[2][1];
+  a08=(a27*a28);
+  a23=(a08*a07);
+  a23=(a23*a03);
+  a32=casadi_sq(a02);
+  a23=(a23*a32);
+  a23=(a23/a12);
+  a21=(a21-a23);
+  a23=(a27*a06);
+  a23=(a23*a28);
+  a23=(a23*a02);
+  a23=(a23*a13);
+  a23=(a23*a09);
+  a23=(a23/a12);
+  a21=(a21+a23);
+  a02=arg[2][6];
+  a30=(a30*a32);
+  a02=(a02+a30);
+  a30=2.5000000000000000e-01;
+  a38=(a28*a32);
+  a30=(a30*a38);
+  a02=(a02+a30);
+  a38=arg[2][7];
+  a38=(a38*a32);
+  a11=casadi_sq(a11);
+  a40=(2.*a11);
+  a38=(a38/a40);
+  a02=(a02+a38);
+  a40=arg[2][5];
+  a40=(a40*a32);
+  a41=4.;
+  a41=(a41*a11);
+  a40=(a40/a41);
+  a02=(a02+a40);
+  a27=casadi_sq(a27);
+  a28=(a28*a27);
+  a28=(a28*a32);
+  a28=(a28/a41);
+  a02=(a02+a28);
+  a41=sqrt(a02);
+  a21=(a21/a41);
+  a30=(a30-a38);
+  a30=(a30-a40);
+  a30=(a30-a28);
+  a30=(a30/a41);
+  a39=(a35*a39);
+  a34=(a16*a34);
+  a39=(a39+a34);
+  a07=(a07-a25);
+  a10=(a10*a07);
+  a39=(a39-a10);
+  a10=arg[0][15];
+  a10=(a10*a04);
+  a10=(a10/a33);
+  a39=(a39+a10);
+  a36=(a29*a36);
+  a36=(a36*a03);
+  a39=(a39-a36);
+  a36=arg[0][14];
+  a10=(a36*a14);
+  a10=(a10*a05);
+  a39=(a39-a10);
+  a36=(a36*a18);
+  a36=(a36*a09);
+  a39=(a39-a36);
+  a39=(a39+a15);
+  a39=(a39-a17);
+  a39=(a39-a19);
+  a39=(a39-a00);
+  a08=(a08*a01);
+  a08=(a08*a03);
+  a08=(a08*a32);
+  a08=(a08/a12);
+  a39=(a39+a08);
+  a39=(a39-a23);
+  a23=(a30*a21);
+  a39=(a39-a23);
+  a23=casadi_sq(a30);
+  a02=(a02-a23);
+  a02=sqrt(a02);
+  a39=(a39/a02);
+  a39=(a39/a02);
+  a30=(a30*a39);
+  a21=(a21-a30);
+  a21=(a21/a41);
+  res[0][5]=a21;
+  res[0][6]=a39;
+  res[0][7]=a26;
+  res[0][8]=a22;
+  res[0][9]=a31;
+  res[0][10]=a24;
+  res[0][11]=a37;
+  a37=arg[2][17];
+  a24=(a37*a20);
+  a14=(a14*a05);
+  a18=(a18*a09);
+  a14=(a14+a18);
+  a18=(a24*a14);
+  res[0][12]=a18;
+  a24=(a24*a04);
+  a24=(a24/a33);
+  res[0][13]=a24;
+  a37=(a37*a07);
+  a14=(a37*a14);
+  res[0][14]=a14;
+  a37=(a37*a04);
+  a37=(a37/a33);
+  a37=(-a37);
+  res[0][15]=a37;
+  a37=arg[2][16];
+  a35=(a37*a35);
+  a33=(a35*a20);
+  a16=(a37*a16);
+  a04=(a16*a07);
+  a33=(a33+a04);
+  a33=(-a33);
+  res[0][16]=a33;
+  a35=(a35*a07);
+  a16=(a16*a20);
+  a35=(a35+a16);
+  a35=(-a35);
+  res[0][17]=a35;
+  a29=(a37*a29);
+  a29=(a29*a03);
+  a29=(a29*a07);
+  a25=(a37*a25);
+  a25=(a25*a03);
+  a25=(a25*a20);
+  a29=(a29-a25);
+  res[0][18]=a29;
+  a06=(a06*a37);
+  a07=(a06*a07);
+  a37=(a07*a13);
+  a37=(a37*a09);
+  a06=(a06*a20);
+  a20=(a06*a13);
+  a20=(a20*a09);
+  a37=(a37-a20);
+  res[0][19]=a37;
+  a06=(a06*a05);
+  a06=(a06*a13);
+  a07=(a07*a05);
+  a07=(a07*a13);
+  a06=(a06+a07);
+  a06=(-a06);
+  res[0][20]=a06;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_rhs_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_rhs_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_closed_loop_rhs_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_rhs_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "ref";
+    case 2: return "params";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_rhs_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_rhs_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    case 1: return casadi_s2;
+    case 2: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_rhs_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_closed_loop_outputs:(x[21],ref[4],params[19])->(out[8]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40;
+  a00=arg[0][7];
+  a01=arg[0][0];
+  a02=(a00-a01);
+  a03=arg[0][2];
+  a04=cos(a03);
+  a05=(a02*a04);
+  a06=arg[0][8];
+  a07=arg[0][1];
+  a08=(a06-a07);
+  a09=sin(a03);
+  a10=(a08*a09);
+  a05=(a05+a10);
+  res[0][0]=a05;
+  a10=(a08*a04);
+  a11=(a02*a09);
+  a10=(a10-a11);
+  res[0][1]=a10;
+  a11=arg[0][9];
+  a12=(a11-a03);
+  res[0][2]=a12;
+  a12=arg[0][10];
+  a13=arg[2][10];
+  a14=(a13*a05);
+  a15=arg[1][0];
+  a03=(a03-a11);
+  a16=cos(a03);
+  a17=(a15*a16);
+  a14=(a14+a17);
+  a17=(a12*a14);
+  a18=arg[0][11];
+  a19=arg[1][1];
+  a20=arg[2][12];
+  a03=sin(a03);
+  a21=(a20*a03);
+  a21=(a19-a21);
+  a22=arg[2][11];
+  a23=(a22*a15);
+  a24=(a23*a10);
+  a21=(a21+a24);
+  a24=(a18*a21);
+  a25=(a17+a24);
+  res[0][3]=a25;
+  a17=(a17-a24);
+  res[0][4]=a17;
+  a24=arg[2][14];
+  a26=(a24*a14);
+  a26=(a26*a05);
+  a14=(a14*a26);
+  a26=cos(a11);
+  a26=(a15*a26);
+  a27=5.0000000000000000e-01;
+  a28=arg[0][5];
+  a29=arg[2][2];
+  a30=(a28*a29);
+  a31=(a30*a04);
+  a31=(a27*a31);
+  a32=arg[0][6];
+  a33=(a32*a29);
+  a34=(a33*a04);
+  a34=(a27*a34);
+  a31=(a31+a34);
+  a26=(a26-a31);
+  a31=(a04*a26);
+  a34=arg[2][0];
+  a35=(2.*a34);
+  a36=(a30/a35);
+  a37=(a33/a35);
+  a36=(a36-a37);
+  a37=(a09*a36);
+  a38=(a02*a37);
+  a31=(a31-a38);
+  a11=sin(a11);
+  a11=(a15*a11);
+  a30=(a30*a09);
+  a30=(a27*a30);
+  a33=(a33*a09);
+  a33=(a27*a33);
+  a30=(a30+a33);
+  a11=(a11-a30);
+  a30=(a09*a11);
+  a33=(a04*a36);
+  a38=(a08*a33);
+  a30=(a30+a38);
+  a31=(a31+a30);
+  a13=(a13*a31);
+  a31=arg[1][2];
+  a30=(a16*a31);
+  a19=(a36-a19);
+  a38=(a03*a19);
+  a15=(a15*a38);
+  a30=(a30-a15);
+  a13=(a13+a30);
+  a13=(a12*a13);
+  a14=(a14+a13);
+  a13=arg[2][18];
+  a30=(a13<a18);
+  a30=(!a30);
+  a15=1.;
+  a13=(a18/a13);
+  a13=(a15-a13);
+  a13=casadi_sq(a13);
+  a38=arg[2][15];
+  a39=casadi_sq(a38);
+  a40=casadi_sq(a21);
+  a39=(a39*a40);
+  a40=casadi_sq(a03);
+  a39=(a39*a40);
+  a40=casadi_sq(a22);
+  a39=(a39/a40);
+  a39=(a15+a39);
+  a13=(a13*a39);
+  a30=(a30?a13:0);
+  a13=(a38*a21);
+  a13=(a13*a03);
+  a13=(a13/a22);
+  a30=(a30-a13);
+  a21=(a21*a30);
+  a30=arg[1][3];
+  a19=(a16*a19);
+  a20=(a20*a19);
+  a30=(a30-a20);
+  a31=(a22*a31);
+  a31=(a10*a31);
+  a11=(a04*a11);
+  a08=(a08*a37);
+  a11=(a11-a08);
+  a26=(a09*a26);
+  a02=(a02*a33);
+  a26=(a26+a02);
+  a11=(a11-a26);
+  a23=(a23*a11);
+  a31=(a31+a23);
+  a30=(a30+a31);
+  a30=(a18*a30);
+  a21=(a21+a30);
+  a30=(a14+a21);
+  a31=arg[0][16];
+  a23=(a30*a31);
+  a14=(a14-a21);
+  a21=arg[0][17];
+  a11=(a14*a21);
+  a23=(a23+a11);
+  a11=arg[2][13];
+  a28=(a28-a25);
+  a26=(a11*a28);
+  a23=(a23-a26);
+  a26=arg[0][18];
+  a02=(a17*a26);
+  a02=(a02*a36);
+  a23=(a23+a02);
+  a02=arg[0][12];
+  a01=(a01-a00);
+  a00=(a02*a01);
+  a00=(a00*a04);
+  a23=(a23-a00);
+  a07=(a07-a06);
+  a06=(a02*a07);
+  a06=(a06*a09);
+  a23=(a23-a06);
+  a06=arg[0][13];
+  a00=(a06*a03);
+  a00=(a00/a22);
+  a23=(a23-a00);
+  a00=arg[2][8];
+  a33=arg[0][19];
+  a08=(a00*a33);
+  a37=arg[2][9];
+  a37=sin(a37);
+  a08=(a08*a37);
+  a08=(a08*a09);
+  a23=(a23+a08);
+  a20=arg[0][20];
+  a00=(a00*a20);
+  a00=(a00*a04);
+  a00=(a00*a37);
+  a23=(a23+a00);
+  res[0][5]=a23;
+  a30=(a30*a21);
+  a14=(a14*a31);
+  a30=(a30+a14);
+  a32=(a32-a17);
+  a11=(a11*a32);
+  a30=(a30-a11);
+  a11=arg[0][15];
+  a03=(a11*a03);
+  a03=(a03/a22);
+  a30=(a30+a03);
+  a25=(a25*a26);
+  a25=(a25*a36);
+  a30=(a30-a25);
+  a25=arg[0][14];
+  a01=(a25*a01);
+  a01=(a01*a04);
+  a30=(a30-a01);
+  a07=(a25*a07);
+  a07=(a07*a09);
+  a30=(a30-a07);
+  a30=(a30+a00);
+  a30=(a30-a08);
+  res[0][6]=a30;
+  a05=casadi_sq(a05);
+  a05=(a27*a05);
+  a10=casadi_sq(a10);
+  a10=(a27*a10);
+  a05=(a05+a10);
+  a15=(a15-a16);
+  a15=(a15/a22);
+  a05=(a05+a15);
+  a15=arg[2][5];
+  a22=casadi_sq(a29);
+  a16=(a15*a22);
+  a10=arg[2][7];
+  a30=(2.*a10);
+  a30=(a30*a22);
+  a30=(a16+a30);
+  a08=4.;
+  a00=arg[2][6];
+  a07=(a08*a00);
+  a09=casadi_sq(a34);
+  a07=(a07*a09);
+  a30=(a30+a07);
+  a07=arg[2][3];
+  a01=(a07*a09);
+  a04=(a01*a22);
+  a30=(a30+a04);
+  a04=arg[2][1];
+  a36=casadi_sq(a04);
+  a36=(a07*a36);
+  a03=(a36*a22);
+  a30=(a30+a03);
+  a17=arg[2][4];
+  a14=(a08*a17);
+  a14=(a14*a09);
+  a14=(a14*a22);
+  a30=(a30+a14);
+  a08=(a08*a09);
+  a30=(a30/a08);
+  a31=(a31-a30);
+  a31=casadi_sq(a31);
+  a30=-2.;
+  a30=(a30*a10);
+  a30=(a30-a15);
+  a30=(a30+a01);
+  a30=(a30-a36);
+  a30=(a22*a30);
+  a30=(a30/a08);
+  a21=(a21-a30);
+  a21=casadi_sq(a21);
+  a31=(a31+a21);
+  a04=(a04*a07);
+  a21=(a04*a22);
+  a21=(a21/a35);
+  a26=(a26-a21);
+  a26=casadi_sq(a26);
+  a31=(a31+a26);
+  a04=(a04*a29);
+  a04=(a04/a35);
+  a33=(a33+a04);
+  a33=casadi_sq(a33);
+  a31=(a31+a33);
+  a33=(2.*a17);
+  a33=(a07+a33);
+  a33=(a29*a33);
+  a33=(a27*a33);
+  a20=(a20-a33);
+  a20=casadi_sq(a20);
+  a31=(a31+a20);
+  a20=arg[2][16];
+  a20=(2.*a20);
+  a31=(a31/a20);
+  a05=(a05+a31);
+  a31=(a27*a29);
+  a02=(a02-a31);
+  a02=casadi_sq(a02);
+  a20=(a29/a35);
+  a06=(a06-a20);
+  a06=casadi_sq(a06);
+  a02=(a02+a06);
+  a25=(a25-a31);
+  a25=casadi_sq(a25);
+  a02=(a02+a25);
+  a11=(a11-a20);
+  a11=casadi_sq(a11);
+  a02=(a02+a11);
+  a11=arg[2][17];
+  a11=(2.*a11);
+  a02=(a02/a11);
+  a05=(a05+a02);
+  a17=(a17*a22);
+  a00=(a00+a17);
+  a17=2.5000000000000000e-01;
+  a07=(a07*a22);
+  a17=(a17*a07);
+  a00=(a00+a17);
+  a10=(a10*a22);
+  a09=(2.*a09);
+  a10=(a10/a09);
+  a00=(a00+a10);
+  a16=(a16/a08);
+  a00=(a00+a16);
+  a03=(a03/a08);
+  a00=(a00+a03);
+  a08=(a28*a00);
+  a17=(a17-a10);
+  a17=(a17-a16);
+  a17=(a17-a03);
+  a03=(a32*a17);
+  a08=(a08+a03);
+  a08=(a28*a08);
+  a08=(a27*a08);
+  a05=(a05+a08);
+  a28=(a28*a17);
+  a00=(a32*a00);
+  a28=(a28+a00);
+  a32=(a32*a28);
+  a27=(a27*a32);
+  a05=(a05+a27);
+  a27=(1./a29);
+  a12=(a12-a27);
+  a12=casadi_sq(a12);
+  a12=(a29*a12);
+  a24=(2.*a24);
+  a12=(a12/a24);
+  a05=(a05+a12);
+  a34=(a34/a29);
+  a18=(a18-a34);
+  a18=casadi_sq(a18);
+  a29=(a29*a18);
+  a35=(a35*a38);
+  a29=(a29/a35);
+  a05=(a05+a29);
+  res[0][7]=a05;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_outputs_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_outputs_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_outputs_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_outputs_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_outputs_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_outputs_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_closed_loop_outputs_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_outputs_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "ref";
+    case 2: return "params";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_outputs_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_outputs_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    case 1: return casadi_s2;
+    case 2: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_outputs_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s10;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_outputs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_outputs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_V2:(x[21],ref[4],params[19])->(out) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24;
+  a00=5.0000000000000000e-01;
+  a01=arg[0][7];
+  a02=arg[0][0];
+  a01=(a01-a02);
+  a02=arg[0][2];
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=arg[0][8];
+  a06=arg[0][1];
+  a05=(a05-a06);
+  a06=sin(a02);
+  a07=(a05*a06);
+  a04=(a04+a07);
+  a07=casadi_sq(a04);
+  a07=(a00*a07);
+  a05=(a05*a03);
+  a01=(a01*a06);
+  a05=(a05-a01);
+  a01=casadi_sq(a05);
+  a01=(a00*a01);
+  a07=(a07+a01);
+  a01=1.;
+  a06=arg[0][9];
+  a02=(a02-a06);
+  a06=cos(a02);
+  a01=(a01-a06);
+  a03=arg[2][11];
+  a01=(a01/a03);
+  a07=(a07+a01);
+  a01=arg[0][16];
+  a08=arg[2][5];
+  a09=arg[2][2];
+  a10=casadi_sq(a09);
+  a11=(a08*a10);
+  a12=arg[2][7];
+  a13=(2.*a12);
+  a13=(a13*a10);
+  a13=(a11+a13);
+  a14=4.;
+  a15=arg[2][6];
+  a16=(a14*a15);
+  a17=arg[2][0];
+  a18=casadi_sq(a17);
+  a16=(a16*a18);
+  a13=(a13+a16);
+  a16=arg[2][3];
+  a19=(a16*a18);
+  a20=(a19*a10);
+  a13=(a13+a20);
+  a20=arg[2][1];
+  a21=casadi_sq(a20);
+  a21=(a16*a21);
+  a22=(a21*a10);
+  a13=(a13+a22);
+  a23=arg[2][4];
+  a24=(a14*a23);
+  a24=(a24*a18);
+  a24=(a24*a10);
+  a13=(a13+a24);
+  a14=(a14*a18);
+  a13=(a13/a14);
+  a01=(a01-a13);
+  a01=casadi_sq(a01);
+  a13=arg[0][17];
+  a24=-2.;
+  a24=(a24*a12);
+  a24=(a24-a08);
+  a24=(a24+a19);
+  a24=(a24-a21);
+  a24=(a10*a24);
+  a24=(a24/a14);
+  a13=(a13-a24);
+  a13=casadi_sq(a13);
+  a01=(a01+a13);
+  a13=arg[0][18];
+  a20=(a20*a16);
+  a24=(a20*a10);
+  a21=(2.*a17);
+  a24=(a24/a21);
+  a13=(a13-a24);
+  a13=casadi_sq(a13);
+  a01=(a01+a13);
+  a13=arg[0][19];
+  a20=(a20*a09);
+  a20=(a20/a21);
+  a13=(a13+a20);
+  a13=casadi_sq(a13);
+  a01=(a01+a13);
+  a13=arg[0][20];
+  a20=(2.*a23);
+  a20=(a16+a20);
+  a20=(a09*a20);
+  a20=(a00*a20);
+  a13=(a13-a20);
+  a13=casadi_sq(a13);
+  a01=(a01+a13);
+  a13=arg[2][16];
+  a13=(2.*a13);
+  a01=(a01/a13);
+  a07=(a07+a01);
+  a01=arg[0][12];
+  a13=(a00*a09);
+  a01=(a01-a13);
+  a01=casadi_sq(a01);
+  a20=arg[0][13];
+  a24=(a09/a21);
+  a20=(a20-a24);
+  a20=casadi_sq(a20);
+  a01=(a01+a20);
+  a20=arg[0][14];
+  a20=(a20-a13);
+  a20=casadi_sq(a20);
+  a01=(a01+a20);
+  a20=arg[0][15];
+  a20=(a20-a24);
+  a20=casadi_sq(a20);
+  a01=(a01+a20);
+  a20=arg[2][17];
+  a20=(2.*a20);
+  a01=(a01/a20);
+  a07=(a07+a01);
+  a01=arg[0][5];
+  a20=arg[0][10];
+  a24=arg[2][10];
+  a24=(a24*a04);
+  a04=arg[1][0];
+  a06=(a04*a06);
+  a24=(a24+a06);
+  a24=(a20*a24);
+  a06=arg[0][11];
+  a13=arg[1][1];
+  a19=arg[2][12];
+  a02=sin(a02);
+  a19=(a19*a02);
+  a13=(a13-a19);
+  a03=(a03*a04);
+  a03=(a03*a05);
+  a13=(a13+a03);
+  a13=(a06*a13);
+  a03=(a24+a13);
+  a01=(a01-a03);
+  a23=(a23*a10);
+  a15=(a15+a23);
+  a23=2.5000000000000000e-01;
+  a16=(a16*a10);
+  a23=(a23*a16);
+  a15=(a15+a23);
+  a12=(a12*a10);
+  a18=(2.*a18);
+  a12=(a12/a18);
+  a15=(a15+a12);
+  a11=(a11/a14);
+  a15=(a15+a11);
+  a22=(a22/a14);
+  a15=(a15+a22);
+  a14=(a01*a15);
+  a18=arg[0][6];
+  a24=(a24-a13);
+  a18=(a18-a24);
+  a23=(a23-a12);
+  a23=(a23-a11);
+  a23=(a23-a22);
+  a22=(a18*a23);
+  a14=(a14+a22);
+  a14=(a01*a14);
+  a14=(a00*a14);
+  a07=(a07+a14);
+  a01=(a01*a23);
+  a15=(a18*a15);
+  a01=(a01+a15);
+  a18=(a18*a01);
+  a00=(a00*a18);
+  a07=(a07+a00);
+  a00=(1./a09);
+  a20=(a20-a00);
+  a20=casadi_sq(a20);
+  a20=(a09*a20);
+  a00=arg[2][14];
+  a00=(2.*a00);
+  a20=(a20/a00);
+  a07=(a07+a20);
+  a17=(a17/a09);
+  a06=(a06-a17);
+  a06=casadi_sq(a06);
+  a09=(a09*a06);
+  a06=arg[2][15];
+  a21=(a21*a06);
+  a09=(a09/a21);
+  a07=(a07+a09);
+  res[0][0]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f22(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V2_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_V2_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_V2_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_V2_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_V2_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_V2_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_V2_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_V2_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "ref";
+    case 2: return "params";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_V2_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_V2_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    case 1: return casadi_s2;
+    case 2: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_V2_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V2_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_V2_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_closed_loop_rhs_pre:(params[19])->(pre[26]) */
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=5.0000000000000000e-01;
+  a01=arg[0][2];
+  a02=(a00*a01);
+  res[0][0]=a02;
+  a02=arg[0][0];
+  a03=(2.*a02);
+  a04=(a01/a03);
+  res[0][1]=a04;
+  a04=(a01/a03);
+  a04=(-a04);
+  res[0][2]=a04;
+  a04=arg[0][12];
+  a04=(-a04);
+  res[0][3]=a04;
+  a04=arg[0][15];
+  a05=arg[0][11];
+  a06=(a04/a05);
+  a06=(-a06);
+  res[0][4]=a06;
+  a06=arg[0][18];
+  a06=(1./a06);
+  a06=(-a06);
+  res[0][5]=a06;
+  a04=casadi_sq(a04);
+  a06=casadi_sq(a05);
+  a04=(a04/a06);
+  res[0][6]=a04;
+  a04=arg[0][13];
+  a04=(-a04);
+  res[0][7]=a04;
+  a04=(1./a05);
+  a06=(-a04);
+  res[0][8]=a06;
+  a06=arg[0][8];
+  a07=arg[0][9];
+  a07=sin(a07);
+  a08=(a06*a07);
+  res[0][9]=a08;
+  res[0][10]=a04;
+  a04=(a06*a07);
+  a04=(-a04);
+  res[0][11]=a04;
+  a04=arg[0][4];
+  a08=(a06*a04);
+  a08=(a08*a01);
+  a08=(a08*a07);
+  a08=(-a08);
+  res[0][12]=a08;
+  a08=arg[0][3];
+  a09=(a06*a08);
+  a09=(a09*a01);
+  a09=(a09*a07);
+  a00=(a00*a09);
+  a00=(-a00);
+  res[0][13]=a00;
+  a00=arg[0][1];
+  a09=(a00*a08);
+  a10=casadi_sq(a01);
+  a09=(a09*a10);
+  a09=(a09/a03);
+  a09=(-a09);
+  res[0][14]=a09;
+  a09=(a00*a06);
+  a09=(a09*a08);
+  a09=(a09*a01);
+  a09=(a09*a07);
+  a09=(a09/a03);
+  res[0][15]=a09;
+  a09=(a00*a08);
+  a09=(a09*a10);
+  a09=(a09/a03);
+  res[0][16]=a09;
+  a09=(a00*a06);
+  a09=(a09*a08);
+  a09=(a09*a01);
+  a09=(a09*a07);
+  a09=(a09/a03);
+  a09=(-a09);
+  res[0][17]=a09;
+  a09=arg[0][17];
+  a03=(a09/a05);
+  res[0][18]=a03;
+  a09=(a09/a05);
+  a09=(-a09);
+  res[0][19]=a09;
+  a09=arg[0][16];
+  a05=(-a09);
+  res[0][20]=a05;
+  a05=(a06*a09);
+  a05=(a05*a07);
+  res[0][21]=a05;
+  a06=(a06*a09);
+  a06=(a06*a07);
+  a06=(-a06);
+  res[0][22]=a06;
+  a06=2.5000000000000000e-01;
+  a07=(a08*a10);
+  a06=(a06*a07);
+  a07=arg[0][7];
+  a09=(a07*a10);
+  a02=casadi_sq(a02);
+  a05=(2.*a02);
+  a09=(a09/a05);
+  a09=(a06-a09);
+  a03=arg[0][5];
+  a01=(a03*a10);
+  a11=4.;
+  a11=(a11*a02);
+  a01=(a01/a11);
+  a09=(a09-a01);
+  a00=casadi_sq(a00);
+  a01=(a08*a00);
+  a01=(a01*a10);
+  a01=(a01/a11);
+  a09=(a09-a01);
+  a01=arg[0][6];
+  a04=(a04*a10);
+  a01=(a01+a04);
+  a01=(a01+a06);
+  a07=(a07*a10);
+  a07=(a07/a05);
+  a01=(a01+a07);
+  a03=(a03*a10);
+  a03=(a03/a11);
+  a01=(a01+a03);
+  a08=(a08*a00);
+  a08=(a08*a10);
+  a08=(a08/a11);
+  a01=(a01+a08);
+  a08=sqrt(a01);
+  a09=(a09/a08);
+  res[0][23]=a09;
+  a08=(1./a08);
+  res[0][24]=a08;
+  a09=casadi_sq(a09);
+  a01=(a01-a09);
+  a01=sqrt(a01);
+  a01=(1./a01);
+  res[0][25]=a01;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_pre(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f23(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_pre_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_pre_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_pre_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_pre_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_rhs_pre_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_rhs_pre_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_closed_loop_rhs_pre_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_rhs_pre_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "params";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_rhs_pre_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pre";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_rhs_pre_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_rhs_pre_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s11;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_pre_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_pre_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_incline_cs_closed_loop_rhs_core:(x[21],ref[4],params[19],pre[26])->(out[21]) */
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41;
+  a00=arg[3][0];
+  a01=arg[0][5];
+  a02=(a00*a01);
+  a03=arg[0][2];
+  a04=cos(a03);
+  a05=(a02*a04);
+  a06=arg[0][6];
+  a00=(a00*a06);
+  a07=(a00*a04);
+  a05=(a05+a07);
+  res[0][0]=a05;
+  a07=sin(a03);
+  a02=(a02*a07);
+  a00=(a00*a07);
+  a02=(a02+a00);
+  res[0][1]=a02;
+  a00=arg[3][1];
+  a00=(a00*a01);
+  a08=arg[3][2];
+  a08=(a08*a06);
+  a00=(a00+a08);
+  res[0][2]=a00;
+  res[0][3]=a01;
+  res[0][4]=a06;
+  a08=arg[3][7];
+  a09=arg[0][10];
+  a10=arg[2][10];
+  a11=arg[0][7];
+  a12=arg[0][0];
+  a13=(a11-a12);
+  a14=(a13*a04);
+  a15=arg[0][8];
+  a16=arg[0][1];
+  a17=(a15-a16);
+  a18=(a17*a07);
+  a14=(a14+a18);
+  a18=(a10*a14);
+  a19=arg[1][0];
+  a20=arg[0][9];
+  a03=(a03-a20);
+  a21=cos(a03);
+  a22=(a19*a21);
+  a18=(a18+a22);
+  a22=(a09*a18);
+  a23=arg[0][11];
+  a24=arg[1][1];
+  a25=arg[3][3];
+  a03=sin(a03);
+  a26=(a25*a03);
+  a26=(a24+a26);
+  a27=arg[2][11];
+  a28=(a27*a19);
+  a29=(a17*a04);
+  a30=(a13*a07);
+  a29=(a29-a30);
+  a30=(a28*a29);
+  a26=(a26+a30);
+  a30=(a23*a26);
+  a31=(a22+a30);
+  a32=(a01-a31);
+  a33=(a08*a32);
+  a34=arg[2][14];
+  a34=(a34*a18);
+  a34=(a34*a14);
+  a18=(a18*a34);
+  a14=cos(a20);
+  a14=(a19*a14);
+  a05=(a14-a05);
+  a35=(a04*a05);
+  a36=(a07*a00);
+  a37=(a13*a36);
+  a35=(a35-a37);
+  a20=sin(a20);
+  a20=(a19*a20);
+  a02=(a20-a02);
+  a37=(a07*a02);
+  a38=(a04*a00);
+  a39=(a17*a38);
+  a37=(a37+a39);
+  a35=(a35+a37);
+  a10=(a10*a35);
+  a35=arg[1][2];
+  a37=(a21*a35);
+  a39=(a00-a24);
+  a40=(a03*a39);
+  a19=(a19*a40);
+  a37=(a37-a19);
+  a10=(a10+a37);
+  a09=(a09*a10);
+  a18=(a18+a09);
+  a09=arg[3][4];
+  a09=(a09*a26);
+  a09=(a09*a03);
+  a10=arg[2][18];
+  a10=(a10<a23);
+  a10=(!a10);
+  a37=1.;
+  a19=arg[3][5];
+  a19=(a19*a23);
+  a19=(a37+a19);
+  a19=casadi_sq(a19);
+  a40=arg[3][6];
+  a41=casadi_sq(a26);
+  a40=(a40*a41);
+  a41=casadi_sq(a03);
+  a40=(a40*a41);
+  a37=(a37+a40);
+  a19=(a19*a37);
+  a10=(a10?a19:0);
+  a09=(a09+a10);
+  a26=(a26*a09);
+  a10=arg[1][3];
+  a21=(a21*a39);
+  a25=(a25*a21);
+  a10=(a10+a25);
+  a27=(a27*a35);
+  a29=(a29*a27);
+  a02=(a04*a02);
+  a17=(a17*a36);
+  a02=(a02-a17);
+  a05=(a07*a05);
+  a13=(a13*a38);
+  a05=(a05+a13);
+  a02=(a02-a05);
+  a28=(a28*a02);
+  a29=(a29+a28);
+  a10=(a10+a29);
+  a23=(a23*a10);
+  a26=(a26+a23);
+  a23=(a18+a26);
+  a10=arg[0][16];
+  a29=(a23*a10);
+  a33=(a33+a29);
+  a18=(a18-a26);
+  a26=arg[0][17];
+  a29=(a18*a26);
+  a33=(a33+a29);
+  a29=arg[3][8];
+  a28=arg[0][13];
+  a29=(a29*a28);
+  a29=(a29*a03);
+  a33=(a33+a29);
+  a29=arg[3][9];
+  a28=arg[0][19];
+  a02=(a29*a28);
+  a02=(a02*a07);
+  a33=(a33+a02);
+  a02=arg[0][20];
+  a29=(a29*a02);
+  a29=(a29*a04);
+  a33=(a33+a29);
+  a22=(a22-a30);
+  a30=arg[0][18];
+  a02=(a22*a30);
+  a02=(a02*a00);
+  a33=(a33+a02);
+  a02=arg[0][12];
+  a12=(a12-a11);
+  a11=(a02*a12);
+  a11=(a11*a04);
+  a33=(a33-a11);
+  a16=(a16-a15);
+  a02=(a02*a16);
+  a02=(a02*a07);
+  a33=(a33-a02);
+  a02=arg[3][12];
+  a02=(a02*a04);
+  a33=(a33+a02);
+  a15=arg[3][13];
+  a15=(a15*a04);
+  a33=(a33+a15);
+  a11=arg[3][15];
+  a11=(a11*a07);
+  a33=(a33+a11);
+  a11=arg[3][14];
+  a11=(a11*a06);
+  a11=(a11*a00);
+  a33=(a33+a11);
+  a11=arg[3][24];
+  a33=(a33*a11);
+  a05=arg[3][23];
+  a06=(a06-a22);
+  a08=(a08*a06);
+  a26=(a23*a26);
+  a08=(a08+a26);
+  a10=(a18*a10);
+  a08=(a08+a10);
+  a10=arg[3][10];
+  a26=arg[0][15];
+  a10=(a10*a26);
+  a10=(a10*a03);
+  a08=(a08+a10);
+  a10=arg[3][11];
+  a10=(a10*a28);
+  a10=(a10*a07);
+  a08=(a08+a10);
+  a08=(a08+a29);
+  a30=(a31*a30);
+  a30=(a30*a00);
+  a08=(a08-a30);
+  a30=arg[0][14];
+  a29=(a30*a12);
+  a29=(a29*a04);
+  a08=(a08-a29);
+  a30=(a30*a16);
+  a30=(a30*a07);
+  a08=(a08-a30);
+  a08=(a08+a02);
+  a08=(a08+a15);
+  a15=arg[3][17];
+  a15=(a15*a07);
+  a08=(a08+a15);
+  a15=arg[3][16];
+  a15=(a15*a01);
+  a15=(a15*a00);
+  a08=(a08+a15);
+  a15=(a05*a33);
+  a08=(a08-a15);
+  a15=arg[3][25];
+  a08=(a08*a15);
+  a08=(a08*a15);
+  a05=(a05*a08);
+  a33=(a33-a05);
+  a33=(a33*a11);
+  res[0][5]=a33;
+  res[0][6]=a08;
+  res[0][7]=a14;
+  res[0][8]=a20;
+  res[0][9]=a24;
+  res[0][10]=a34;
+  res[0][11]=a09;
+  a09=arg[2][17];
+  a34=(a09*a32);
+  a12=(a12*a04);
+  a16=(a16*a07);
+  a12=(a12+a16);
+  a34=(a34*a12);
+  res[0][12]=a34;
+  a34=arg[3][18];
+  a34=(a34*a32);
+  a34=(a34*a03);
+  res[0][13]=a34;
+  a09=(a09*a06);
+  a09=(a09*a12);
+  res[0][14]=a09;
+  a09=arg[3][19];
+  a09=(a09*a06);
+  a09=(a09*a03);
+  res[0][15]=a09;
+  a09=arg[3][20];
+  a23=(a09*a23);
+  a03=(a23*a32);
+  a18=(a09*a18);
+  a12=(a18*a06);
+  a03=(a03+a12);
+  res[0][16]=a03;
+  a23=(a23*a06);
+  a18=(a18*a32);
+  a23=(a23+a18);
+  res[0][17]=a23;
+  a09=(a09*a22);
+  a09=(a09*a00);
+  a09=(a09*a32);
+  a22=arg[2][16];
+  a22=(a22*a31);
+  a22=(a22*a00);
+  a22=(a22*a06);
+  a09=(a09+a22);
+  res[0][18]=a09;
+  a09=arg[3][21];
+  a09=(a09*a06);
+  a09=(a09*a07);
+  a22=arg[3][22];
+  a32=(a22*a32);
+  a07=(a32*a07);
+  a09=(a09+a07);
+  res[0][19]=a09;
+  a32=(a32*a04);
+  a22=(a22*a06);
+  a22=(a22*a04);
+  a32=(a32+a22);
+  res[0][20]=a32;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_core(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f24(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_core_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_core_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_core_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_incline_cs_closed_loop_rhs_core_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_rhs_core_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_incline_cs_closed_loop_rhs_core_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_incline_cs_closed_loop_rhs_core_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_rhs_core_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "ref";
+    case 2: return "params";
+    case 3: return "pre";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_incline_cs_closed_loop_rhs_core_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_rhs_core_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    case 1: return casadi_s2;
+    case 2: return casadi_s9;
+    case 3: return casadi_s11;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_incline_cs_closed_loop_rhs_core_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_core_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_incline_cs_closed_loop_rhs_core_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -429,7 +429,7 @@ static PyObject* py_B_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t 
 
 static PyObject* py_regressor(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
-  static const npy_intp sizes[] = { 5, 5, 2, 2, 2, 0 };
+  static const npy_intp sizes[] = { 5, 5, 2, 2, 11, 0 };
   PyArrayObject* a[5];
   npy_intp rows[5];
   npy_intp n = -1;
@@ -466,7 +466,7 @@ static PyObject* py_regressor(PyObject* self, PyObject* const* args, Py_ssize_t 
     out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
     if (out == NULL) goto fail;
     Py_BEGIN_ALLOW_THREADS
-    rc = diffdrive_incline_regressor_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    rc = diffdrive_incline_regressor_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
     Py_END_ALLOW_THREADS
   }
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
@@ -479,7 +479,7 @@ fail:
 
 static PyObject* py_regressor_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
-  static const npy_intp sizes[] = { 5, 5, 2, 2, 2, 0 };
+  static const npy_intp sizes[] = { 5, 5, 2, 2, 11, 0 };
   PyArrayObject* a[5];
   npy_intp rows[5];
   npy_intp n = 1;
@@ -500,7 +500,7 @@ static PyObject* py_regressor_sum(PyObject* self, PyObject* const* args, Py_ssiz
   }
   out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
   if (out != NULL) {
-    diffdrive_incline_regressor_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    diffdrive_incline_regressor_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
   }
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return (PyObject*)out;
@@ -747,6 +747,1126 @@ static PyObject* py_plant_rhs_sum(PyObject* self, PyObject* const* args, Py_ssiz
 }
 
 
+static PyObject* py_errors(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 11, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "errors() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "errors", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "errors: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 3, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_errors((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 3, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_errors_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_errors_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 11, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 3, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "errors_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "errors_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_errors_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_nu_c(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 2, 2, 11, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "nu_c() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "nu_c", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "nu_c: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_nu_c((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (const diffdrive_incline_real*)PyArray_DATA(a[3]), (const diffdrive_incline_real*)PyArray_DATA(a[4]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_nu_c_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_nu_c_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 2, 2, 11, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "nu_c_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "nu_c_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_nu_c_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_nu_c_dot(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 5, 5, 3, 2, 2, 2, 11, 0 };
+  PyArrayObject* a[7];
+  npy_intp rows[7];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 7) {
+    PyErr_Format(PyExc_TypeError, "nu_c_dot() takes 7 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "nu_c_dot", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "nu_c_dot: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_nu_c_dot((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (const diffdrive_incline_real*)PyArray_DATA(a[3]), (const diffdrive_incline_real*)PyArray_DATA(a[4]), (const diffdrive_incline_real*)PyArray_DATA(a[5]), (const diffdrive_incline_real*)PyArray_DATA(a[6]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_nu_c_dot_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_nu_c_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 5, 5, 3, 2, 2, 2, 11, 0 };
+  PyArrayObject* a[7];
+  npy_intp rows[7];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 7) {
+    PyErr_Format(PyExc_TypeError, "nu_c_dot_sum() takes 7 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "nu_c_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_nu_c_dot_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_dV1_dq(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 11, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "dV1_dq() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "dV1_dq", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "dV1_dq: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 5, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_dV1_dq((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 5, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_dV1_dq_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_dV1_dq_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 11, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 5, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "dV1_dq_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "dV1_dq_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_dV1_dq_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_a_hat_dot(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 2, 2, 11, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "a_hat_dot() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "a_hat_dot", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "a_hat_dot: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_a_hat_dot((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (const diffdrive_incline_real*)PyArray_DATA(a[3]), (const diffdrive_incline_real*)PyArray_DATA(a[4]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_a_hat_dot_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_a_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 2, 2, 11, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "a_hat_dot_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "a_hat_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_a_hat_dot_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_tau(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 5, 5, 2, 3, 2, 4, 5, 2, 2, 11, 0 };
+  PyArrayObject* a[10];
+  npy_intp rows[10];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 10) {
+    PyErr_Format(PyExc_TypeError, "tau() takes 10 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "tau", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "tau: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_tau((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (const diffdrive_incline_real*)PyArray_DATA(a[3]), (const diffdrive_incline_real*)PyArray_DATA(a[4]), (const diffdrive_incline_real*)PyArray_DATA(a[5]), (const diffdrive_incline_real*)PyArray_DATA(a[6]), (const diffdrive_incline_real*)PyArray_DATA(a[7]), (const diffdrive_incline_real*)PyArray_DATA(a[8]), (const diffdrive_incline_real*)PyArray_DATA(a[9]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_tau_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_tau_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 5, 5, 2, 3, 2, 4, 5, 2, 2, 11, 0 };
+  PyArrayObject* a[10];
+  npy_intp rows[10];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 10) {
+    PyErr_Format(PyExc_TypeError, "tau_sum() takes 10 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "tau_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_tau_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_theta_hat_dot(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "nu", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 2, 3, 2, 2, 11, 0 };
+  PyArrayObject* a[6];
+  npy_intp rows[6];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 6) {
+    PyErr_Format(PyExc_TypeError, "theta_hat_dot() takes 6 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "theta_hat_dot", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "theta_hat_dot: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 4, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_theta_hat_dot((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (const diffdrive_incline_real*)PyArray_DATA(a[3]), (const diffdrive_incline_real*)PyArray_DATA(a[4]), (const diffdrive_incline_real*)PyArray_DATA(a[5]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 4, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_theta_hat_dot_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_theta_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "nu", "q_r", "a_hat", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 5, 2, 3, 2, 2, 11, 0 };
+  PyArrayObject* a[6];
+  npy_intp rows[6];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 4, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 6) {
+    PyErr_Format(PyExc_TypeError, "theta_hat_dot_sum() takes 6 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "theta_hat_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_theta_hat_dot_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_p_hat_dot(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 5, 5, 2, 3, 2, 2, 2, 11, 0 };
+  PyArrayObject* a[8];
+  npy_intp rows[8];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 8) {
+    PyErr_Format(PyExc_TypeError, "p_hat_dot() takes 8 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "p_hat_dot", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "p_hat_dot: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 5, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_p_hat_dot((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (const diffdrive_incline_real*)PyArray_DATA(a[3]), (const diffdrive_incline_real*)PyArray_DATA(a[4]), (const diffdrive_incline_real*)PyArray_DATA(a[5]), (const diffdrive_incline_real*)PyArray_DATA(a[6]), (const diffdrive_incline_real*)PyArray_DATA(a[7]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 5, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_p_hat_dot_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_p_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+  static const npy_intp sizes[] = { 5, 5, 2, 3, 2, 2, 2, 11, 0 };
+  PyArrayObject* a[8];
+  npy_intp rows[8];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 5, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 8) {
+    PyErr_Format(PyExc_TypeError, "p_hat_dot_sum() takes 8 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "p_hat_dot_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_p_hat_dot_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_reference_rhs(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q_r", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 2, 11, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "reference_rhs() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "reference_rhs", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "reference_rhs: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 3, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_reference_rhs((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 3, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_reference_rhs_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_reference_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q_r", "u_r", "design", NULL };
+  static const npy_intp sizes[] = { 3, 2, 11, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 3, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "reference_rhs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "reference_rhs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_reference_rhs_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_a_true(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "physical", NULL };
+  static const npy_intp sizes[] = { 10, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "a_true() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "a_true", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "a_true: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_a_true((const diffdrive_incline_real*)PyArray_DATA(a[0]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_a_true_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_a_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "physical", NULL };
+  static const npy_intp sizes[] = { 10, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "a_true_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "a_true_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_a_true_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 10 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_V1(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "physical", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 2, 10, 11, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "V1() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V1", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "V1: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 1, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_V1((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (const diffdrive_incline_real*)PyArray_DATA(a[3]), (const diffdrive_incline_real*)PyArray_DATA(a[4]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 1, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_V1_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 10 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_V1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "q", "q_r", "a_hat", "physical", "design", NULL };
+  static const npy_intp sizes[] = { 5, 3, 2, 10, 11, 0 };
+  PyArrayObject* a[5];
+  npy_intp rows[5];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 5) {
+    PyErr_Format(PyExc_TypeError, "V1_sum() takes 5 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V1_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_V1_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 10 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_closed_loop_rhs(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 21, 4, 19, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "closed_loop_rhs() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "closed_loop_rhs", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "closed_loop_rhs: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 21, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_closed_loop_rhs((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 21, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_closed_loop_rhs_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 21 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 19 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_closed_loop_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 21, 4, 19, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 21, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "closed_loop_rhs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "closed_loop_rhs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_closed_loop_rhs_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 21 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 19 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_closed_loop_outputs(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 21, 4, 19, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "closed_loop_outputs() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "closed_loop_outputs", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "closed_loop_outputs: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 8, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_closed_loop_outputs((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 8, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_closed_loop_outputs_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 21 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 19 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_closed_loop_outputs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 21, 4, 19, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 8, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "closed_loop_outputs_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "closed_loop_outputs_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_closed_loop_outputs_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 21 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 19 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+static PyObject* py_V2(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 21, 4, 19, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "V2() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V2", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "V2: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 1, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_V2((const diffdrive_incline_real*)PyArray_DATA(a[0]), (const diffdrive_incline_real*)PyArray_DATA(a[1]), (const diffdrive_incline_real*)PyArray_DATA(a[2]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 1, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_V2_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 21 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 19 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_V2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "x", "ref", "params", NULL };
+  static const npy_intp sizes[] = { 21, 4, 19, 0 };
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 1, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "V2_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "V2_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_V2_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 21 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_incline_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 19 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
 static PyMethodDef methods[] = {
   {"S", (PyCFunction)(void (*)(void))py_S, METH_FASTCALL, "S(q) spanning the null space of A(q), true parameters (eq. 4)"},
   {"S_sum", (PyCFunction)(void (*)(void))py_S_sum, METH_FASTCALL, "the sum of S over the rows of its (N, n) arguments"},
@@ -766,6 +1886,34 @@ static PyMethodDef methods[] = {
   {"theta_true_sum", (PyCFunction)(void (*)(void))py_theta_true_sum, METH_FASTCALL, "the sum of theta_true over the rows of its (N, n) arguments"},
   {"plant_rhs", (PyCFunction)(void (*)(void))py_plant_rhs, METH_FASTCALL, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)"},
   {"plant_rhs_sum", (PyCFunction)(void (*)(void))py_plant_rhs_sum, METH_FASTCALL, "the sum of plant_rhs over the rows of its (N, n) arguments"},
+  {"errors", (PyCFunction)(void (*)(void))py_errors, METH_FASTCALL, "errors of the kinematic controller (eq. 34)"},
+  {"errors_sum", (PyCFunction)(void (*)(void))py_errors_sum, METH_FASTCALL, "the sum of errors over the rows of its (N, n) arguments"},
+  {"nu_c", (PyCFunction)(void (*)(void))py_nu_c, METH_FASTCALL, "the kinematic control nu_c (eq. 41)"},
+  {"nu_c_sum", (PyCFunction)(void (*)(void))py_nu_c_sum, METH_FASTCALL, "the sum of nu_c over the rows of its (N, n) arguments"},
+  {"nu_c_dot", (PyCFunction)(void (*)(void))py_nu_c_dot, METH_FASTCALL, "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)"},
+  {"nu_c_dot_sum", (PyCFunction)(void (*)(void))py_nu_c_dot_sum, METH_FASTCALL, "the sum of nu_c_dot over the rows of its (N, n) arguments"},
+  {"dV1_dq", (PyCFunction)(void (*)(void))py_dV1_dq, METH_FASTCALL, "gradient of V1 in q (Assumption III.3) (after eq. 55)"},
+  {"dV1_dq_sum", (PyCFunction)(void (*)(void))py_dV1_dq_sum, METH_FASTCALL, "the sum of dV1_dq over the rows of its (N, n) arguments"},
+  {"a_hat_dot", (PyCFunction)(void (*)(void))py_a_hat_dot, METH_FASTCALL, "update laws of a_hat (eqs. 46-47)"},
+  {"a_hat_dot_sum", (PyCFunction)(void (*)(void))py_a_hat_dot_sum, METH_FASTCALL, "the sum of a_hat_dot over the rows of its (N, n) arguments"},
+  {"tau", (PyCFunction)(void (*)(void))py_tau, METH_FASTCALL, "the adaptive torque controller (eqs. 13, 52)"},
+  {"tau_sum", (PyCFunction)(void (*)(void))py_tau_sum, METH_FASTCALL, "the sum of tau over the rows of its (N, n) arguments"},
+  {"theta_hat_dot", (PyCFunction)(void (*)(void))py_theta_hat_dot, METH_FASTCALL, "update laws of theta_hat (eqs. 15, 54-55)"},
+  {"theta_hat_dot_sum", (PyCFunction)(void (*)(void))py_theta_hat_dot_sum, METH_FASTCALL, "the sum of theta_hat_dot over the rows of its (N, n) arguments"},
+  {"p_hat_dot", (PyCFunction)(void (*)(void))py_p_hat_dot, METH_FASTCALL, "update law of p_hat (eqs. 16, 53)"},
+  {"p_hat_dot_sum", (PyCFunction)(void (*)(void))py_p_hat_dot_sum, METH_FASTCALL, "the sum of p_hat_dot over the rows of its (N, n) arguments"},
+  {"reference_rhs", (PyCFunction)(void (*)(void))py_reference_rhs, METH_FASTCALL, "kinematics of the reference robot (eq. 33)"},
+  {"reference_rhs_sum", (PyCFunction)(void (*)(void))py_reference_rhs_sum, METH_FASTCALL, "the sum of reference_rhs over the rows of its (N, n) arguments"},
+  {"a_true", (PyCFunction)(void (*)(void))py_a_true, METH_FASTCALL, "the true values a that a_hat estimates (eq. 40)"},
+  {"a_true_sum", (PyCFunction)(void (*)(void))py_a_true_sum, METH_FASTCALL, "the sum of a_true over the rows of its (N, n) arguments"},
+  {"V1", (PyCFunction)(void (*)(void))py_V1, METH_FASTCALL, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 44)"},
+  {"V1_sum", (PyCFunction)(void (*)(void))py_V1_sum, METH_FASTCALL, "the sum of V1 over the rows of its (N, n) arguments"},
+  {"closed_loop_rhs", (PyCFunction)(void (*)(void))py_closed_loop_rhs, METH_FASTCALL, "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)"},
+  {"closed_loop_rhs_sum", (PyCFunction)(void (*)(void))py_closed_loop_rhs_sum, METH_FASTCALL, "the sum of closed_loop_rhs over the rows of its (N, n) arguments"},
+  {"closed_loop_outputs", (PyCFunction)(void (*)(void))py_closed_loop_outputs, METH_FASTCALL, "signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)"},
+  {"closed_loop_outputs_sum", (PyCFunction)(void (*)(void))py_closed_loop_outputs_sum, METH_FASTCALL, "the sum of closed_loop_outputs over the rows of its (N, n) arguments"},
+  {"V2", (PyCFunction)(void (*)(void))py_V2, METH_FASTCALL, "Lyapunov function of the closed loop (eq. 17)"},
+  {"V2_sum", (PyCFunction)(void (*)(void))py_V2_sum, METH_FASTCALL, "the sum of V2 over the rows of its (N, n) arguments"},
   {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_diffdrive_incline_ext", "Generated by nhcodegen.", -1, methods,

@@ -55,6 +55,11 @@ class Scenario:
         both = {**self.robot_params, **self.gains}
         return np.array([both[n] for n in m.PARAM_NAMES], dtype=float)
 
+    def design(self) -> dict[str, float]:
+        """What the controller may know: the known physical parameters and the gains (DESIGN_NAMES)."""
+        both = {**self.robot_params, **self.gains}
+        return {n: both[n] for n in self.module().DESIGN_NAMES}
+
     def with_(self, **changes) -> Scenario:
         return replace(self, **changes)
 
@@ -193,7 +198,7 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         t_end=t_end,
         dt=dt,
         robot_params=_table(data, "robot_params", mod.PHYSICAL_NAMES, src),
-        gains=_table(data, "gains", mod.DESIGN_NAMES, src),
+        gains=_table(data, "gains", tuple(n for n in mod.DESIGN_NAMES if n not in mod.PHYSICAL_NAMES), src),
         initial=_table(data, "initial", mod.STATE_NAMES, src),
         reference=_reference(data.get("reference"), src, base),
         adaptation=adaptation.get("enabled", True),
