@@ -130,6 +130,8 @@ def bench_rhs(repeats: int, n: int) -> None:
     base = "hand-written pure Python closed loop"
     row("2 one rhs", base, per_call(handwritten.closed_loop_rhs, (xl, rl, pl), n, repeats), unit="s/call")
     row("2 one rhs", "generated Python", per_call(py.closed_loop_rhs, (x, ref, p), n, repeats), base, "s/call")
+    row("2 one rhs", "generated Python, lists in and out (.lists)", per_call(py.closed_loop_rhs.lists, (xl, rl, pl), n,
+                                                                            repeats), base, "s/call")
     row("2 one rhs", "generated C, extension", per_call(c.closed_loop_rhs, (x, ref, p), n, repeats), base, "s/call")
     row("2 one rhs", "generated C, ctypes", per_call(c._ctypes["closed_loop_rhs"], (x, ref, p), n // 5, repeats),
         base, "s/call")

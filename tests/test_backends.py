@@ -89,3 +89,12 @@ def test_bad_shapes_are_named():
     ct = c._ctypes["closed_loop_rhs"]  # the ctypes fallback names the same problems
     with pytest.raises(ValueError, match="argument 'ref' has shape \\(3,\\)"):
         ct(np.zeros(19), np.zeros(3), np.ones(17))
+
+
+def test_list_fast_path_equals_the_array_call():
+    g = nhcodegen.load("diffdrive")
+    rng = np.random.default_rng(8)
+    x, ref, p = rng.uniform(0.2, 2, 19), rng.uniform(-1, 1, 4), rng.uniform(0.5, 2, 17)
+    assert g.closed_loop_rhs.lists(x.tolist(), ref.tolist(), p.tolist()) == g.closed_loop_rhs(x, ref, p).tolist()
+    S = g.S.lists(x[:5].tolist(), p[:8].tolist())
+    assert S == g.S(x[:5], p[:8]).ravel().tolist()  # row-major

@@ -191,6 +191,10 @@ def S(q, physical):
     return _np.array(_S_scalar(_as_list(q, 4, "S", "q"), _as_list(physical, 4, "S", "physical")), float).reshape(4, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+S.lists = _S_scalar
+
+
 def _M_bar_scalar(q, physical):
     _, _, _, q_3 = q
     physical_0, physical_1, physical_2, physical_3 = physical
@@ -229,6 +233,10 @@ def M_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (4, 4, ), "M_bar", ("q", "physical", ))
         return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
     return _np.array(_M_bar_scalar(_as_list(q, 4, "M_bar", "q"), _as_list(physical, 4, "M_bar", "physical")), float).reshape(2, 2)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+M_bar.lists = _M_bar_scalar
 
 
 def _V_bar_scalar(q, q_dot, physical):
@@ -281,6 +289,10 @@ def V_bar(q, q_dot, physical):
     return _np.array(_V_bar_scalar(_as_list(q, 4, "V_bar", "q"), _as_list(q_dot, 4, "V_bar", "q_dot"), _as_list(physical, 4, "V_bar", "physical")), float).reshape(2, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+V_bar.lists = _V_bar_scalar
+
+
 def _G_bar_scalar(q, physical):
     _, _, _, _ = q
     _, _, _, _ = physical
@@ -312,6 +324,10 @@ def G_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (4, 4, ), "G_bar", ("q", "physical", ))
         return _G_bar_numpy(q, physical).reshape((_n, 2))
     return _np.array(_G_bar_scalar(_as_list(q, 4, "G_bar", "q"), _as_list(physical, 4, "G_bar", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+G_bar.lists = _G_bar_scalar
 
 
 def _B_bar_scalar(q, physical):
@@ -349,6 +365,10 @@ def B_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (4, 4, ), "B_bar", ("q", "physical", ))
         return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
     return _np.array(_B_bar_scalar(_as_list(q, 4, "B_bar", "q"), _as_list(physical, 4, "B_bar", "physical")), float).reshape(2, 2)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+B_bar.lists = _B_bar_scalar
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
@@ -407,6 +427,10 @@ def regressor(q, q_dot, nu, nu_dot, design):
     return _np.array(_regressor_scalar(_as_list(q, 4, "regressor", "q"), _as_list(q_dot, 4, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 0, "regressor", "design")), float).reshape(2, 3)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+regressor.lists = _regressor_scalar
+
+
 def _p_true_scalar(physical):
     physical_0, physical_1, physical_2, physical_3 = physical
     o1 = (physical_1 / (physical_3 * physical_3))
@@ -439,6 +463,10 @@ def p_true(physical):
     return _np.array(_p_true_scalar(_as_list(physical, 4, "p_true", "physical")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+p_true.lists = _p_true_scalar
+
+
 def _theta_true_scalar(physical):
     _, _, _, physical_3 = physical
     o0 = (1.0 / physical_3)
@@ -466,6 +494,10 @@ def theta_true(physical):
         _n, (physical,) = _batch((physical,), (4, ), "theta_true", ("physical", ))
         return _theta_true_numpy(physical).reshape((_n, 1))
     return _np.array(_theta_true_scalar(_as_list(physical, 4, "theta_true", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+theta_true.lists = _theta_true_scalar
 
 
 def _plant_rhs_scalar(state, tau, physical):
@@ -530,4 +562,8 @@ def plant_rhs(state, tau, physical):
         _n, (state, tau, physical,) = _batch((state, tau, physical,), (6, 2, 4, ), "plant_rhs", ("state", "tau", "physical", ))
         return _plant_rhs_numpy(state, tau, physical).reshape((_n, 6))
     return _np.array(_plant_rhs_scalar(_as_list(state, 6, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 4, "plant_rhs", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+plant_rhs.lists = _plant_rhs_scalar
 

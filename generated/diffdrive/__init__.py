@@ -259,6 +259,10 @@ def S(q, physical):
     return _np.array(_S_scalar(_as_list(q, 5, "S", "q"), _as_list(physical, 8, "S", "physical")), float).reshape(5, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+S.lists = _S_scalar
+
+
 def _M_bar_scalar(q, physical):
     _, _, _, _, _ = q
     physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
@@ -314,6 +318,10 @@ def M_bar(q, physical):
     return _np.array(_M_bar_scalar(_as_list(q, 5, "M_bar", "q"), _as_list(physical, 8, "M_bar", "physical")), float).reshape(2, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+M_bar.lists = _M_bar_scalar
+
+
 def _V_bar_scalar(q, q_dot, physical):
     _, _, _, _, _ = q
     _, _, q_dot_2, _, _ = q_dot
@@ -359,6 +367,10 @@ def V_bar(q, q_dot, physical):
     return _np.array(_V_bar_scalar(_as_list(q, 5, "V_bar", "q"), _as_list(q_dot, 5, "V_bar", "q_dot"), _as_list(physical, 8, "V_bar", "physical")), float).reshape(2, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+V_bar.lists = _V_bar_scalar
+
+
 def _G_bar_scalar(q, physical):
     _, _, _, _, _ = q
     _, _, _, _, _, _, _, _ = physical
@@ -390,6 +402,10 @@ def G_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "G_bar", ("q", "physical", ))
         return _G_bar_numpy(q, physical).reshape((_n, 2))
     return _np.array(_G_bar_scalar(_as_list(q, 5, "G_bar", "q"), _as_list(physical, 8, "G_bar", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+G_bar.lists = _G_bar_scalar
 
 
 def _B_bar_scalar(q, physical):
@@ -427,6 +443,10 @@ def B_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "B_bar", ("q", "physical", ))
         return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
     return _np.array(_B_bar_scalar(_as_list(q, 5, "B_bar", "q"), _as_list(physical, 8, "B_bar", "physical")), float).reshape(2, 2)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+B_bar.lists = _B_bar_scalar
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
@@ -474,6 +494,10 @@ def regressor(q, q_dot, nu, nu_dot, design):
         _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 9, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
         return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
     return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 9, "regressor", "design")), float).reshape(2, 3)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+regressor.lists = _regressor_scalar
 
 
 def _p_true_scalar(physical):
@@ -526,6 +550,10 @@ def p_true(physical):
     return _np.array(_p_true_scalar(_as_list(physical, 8, "p_true", "physical")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+p_true.lists = _p_true_scalar
+
+
 def _theta_true_scalar(physical):
     physical_0, _, physical_2, _, _, _, _, _ = physical
     v2 = 0.5 * physical_2
@@ -556,6 +584,10 @@ def theta_true(physical):
         _n, (physical,) = _batch((physical,), (8, ), "theta_true", ("physical", ))
         return _theta_true_numpy(physical).reshape((_n, 4))
     return _np.array(_theta_true_scalar(_as_list(physical, 8, "theta_true", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+theta_true.lists = _theta_true_scalar
 
 
 def _plant_rhs_scalar(state, tau, physical):
@@ -649,6 +681,10 @@ def plant_rhs(state, tau, physical):
     return _np.array(_plant_rhs_scalar(_as_list(state, 7, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 8, "plant_rhs", "physical")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+plant_rhs.lists = _plant_rhs_scalar
+
+
 def _errors_scalar(q, q_r, design):
     q_0, q_1, q_2, _, _ = q
     q_r_0, q_r_1, q_r_2 = q_r
@@ -699,6 +735,10 @@ def errors(q, q_r, design):
         _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "errors", ("q", "q_r", "design", ))
         return _errors_numpy(q, q_r, design).reshape((_n, 3))
     return _np.array(_errors_scalar(_as_list(q, 5, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 9, "errors", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+errors.lists = _errors_scalar
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
@@ -768,6 +808,10 @@ def nu_c(q, q_r, a_hat, u_r, design):
         _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
         return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
     return _np.array(_nu_c_scalar(_as_list(q, 5, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 2, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 9, "nu_c", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+nu_c.lists = _nu_c_scalar
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -879,6 +923,10 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     return _np.array(_nu_c_dot_scalar(_as_list(q, 5, "nu_c_dot", "q"), _as_list(q_dot, 5, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 2, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 9, "nu_c_dot", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+nu_c_dot.lists = _nu_c_dot_scalar
+
+
 def _dV1_dq_scalar(q, q_r, design):
     q_0, q_1, q_2, _, _ = q
     q_r_0, q_r_1, q_r_2 = q_r
@@ -926,6 +974,10 @@ def dV1_dq(q, q_r, design):
         _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "dV1_dq", ("q", "q_r", "design", ))
         return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
     return _np.array(_dV1_dq_scalar(_as_list(q, 5, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 9, "dV1_dq", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+dV1_dq.lists = _dV1_dq_scalar
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
@@ -1001,6 +1053,10 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
         _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
         return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
     return _np.array(_a_hat_dot_scalar(_as_list(q, 5, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 2, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 9, "a_hat_dot", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+a_hat_dot.lists = _a_hat_dot_scalar
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1151,6 +1207,10 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
     return _np.array(_tau_scalar(_as_list(q, 5, "tau", "q"), _as_list(q_dot, 5, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 2, "tau", "a_hat"), _as_list(theta_hat, 4, "tau", "theta_hat"), _as_list(p_hat, 3, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 9, "tau", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+tau.lists = _tau_scalar
+
+
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
     q_0, q_1, q_2, _, _ = q
     nu_0, nu_1 = nu
@@ -1236,6 +1296,10 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
         _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 9, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
         return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
     return _np.array(_theta_hat_dot_scalar(_as_list(q, 5, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 2, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 9, "theta_hat_dot", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+theta_hat_dot.lists = _theta_hat_dot_scalar
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -1371,6 +1435,10 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     return _np.array(_p_hat_dot_scalar(_as_list(q, 5, "p_hat_dot", "q"), _as_list(q_dot, 5, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 2, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 9, "p_hat_dot", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+p_hat_dot.lists = _p_hat_dot_scalar
+
+
 def _reference_rhs_scalar(q_r, u_r, design):
     _, _, q_r_2 = q_r
     u_r_0, u_r_1 = u_r
@@ -1410,6 +1478,10 @@ def reference_rhs(q_r, u_r, design):
     return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 9, "reference_rhs", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+reference_rhs.lists = _reference_rhs_scalar
+
+
 def _a_true_scalar(physical):
     physical_0, _, physical_2, _, _, _, _, _ = physical
     o0 = (1.0 / physical_2)
@@ -1440,6 +1512,10 @@ def a_true(physical):
         _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
         return _a_true_numpy(physical).reshape((_n, 2))
     return _np.array(_a_true_scalar(_as_list(physical, 8, "a_true", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+a_true.lists = _a_true_scalar
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
@@ -1503,6 +1579,10 @@ def V1(q, q_r, a_hat, physical, design):
         _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 8, 9, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
         return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
     return _np.array(_V1_scalar(_as_list(q, 5, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 2, "V1", "a_hat"), _as_list(physical, 8, "V1", "physical"), _as_list(design, 9, "V1", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+V1.lists = _V1_scalar
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
@@ -1713,6 +1793,10 @@ def closed_loop_rhs(x, ref, params):
     return _np.array(_closed_loop_rhs_scalar(_as_list(x, 19, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 17, "closed_loop_rhs", "params")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+closed_loop_rhs.lists = _closed_loop_rhs_scalar
+
+
 def _closed_loop_outputs_scalar(x, ref, params):
     x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
     ref_0, ref_1, ref_2, ref_3 = ref
@@ -1899,6 +1983,10 @@ def closed_loop_outputs(x, ref, params):
     return _np.array(_closed_loop_outputs_scalar(_as_list(x, 19, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 17, "closed_loop_outputs", "params")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+closed_loop_outputs.lists = _closed_loop_outputs_scalar
+
+
 def _V2_scalar(x, ref, params):
     x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
     ref_0, ref_1, _, _ = ref
@@ -2029,4 +2117,8 @@ def V2(x, ref, params):
         _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "V2", ("x", "ref", "params", ))
         return _V2_numpy(x, ref, params).reshape((_n, 1))
     return _np.array(_V2_scalar(_as_list(x, 19, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 17, "V2", "params")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+V2.lists = _V2_scalar
 

@@ -170,6 +170,10 @@ def rho_circle(q, circle):
     return _np.array(_rho_circle_scalar(_as_list(q, 2, "rho_circle", "q"), _as_list(circle, 3, "rho_circle", "circle")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+rho_circle.lists = _rho_circle_scalar
+
+
 def _rho_wall_scalar(q, wall):
     q_0, q_1 = q
     wall_0, wall_1, wall_2, wall_3 = wall
@@ -225,6 +229,10 @@ def rho_wall(q, wall):
     return _np.array(_rho_wall_scalar(_as_list(q, 2, "rho_wall", "q"), _as_list(wall, 4, "rho_wall", "wall")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+rho_wall.lists = _rho_wall_scalar
+
+
 def _U_att1_scalar(q, goal, att):
     q_0, q_1 = q
     goal_0, goal_1 = goal
@@ -262,6 +270,10 @@ def U_att1(q, goal, att):
         _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att1", ("q", "goal", "att", ))
         return _U_att1_numpy(q, goal, att).reshape((_n, 1))
     return _np.array(_U_att1_scalar(_as_list(q, 2, "U_att1", "q"), _as_list(goal, 2, "U_att1", "goal"), _as_list(att, 1, "U_att1", "att")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+U_att1.lists = _U_att1_scalar
 
 
 def _F_att1_scalar(q, goal, att):
@@ -311,6 +323,10 @@ def F_att1(q, goal, att):
     return _np.array(_F_att1_scalar(_as_list(q, 2, "F_att1", "q"), _as_list(goal, 2, "F_att1", "goal"), _as_list(att, 1, "F_att1", "att")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+F_att1.lists = _F_att1_scalar
+
+
 def _U_att2_scalar(q, goal, att):
     q_0, q_1 = q
     goal_0, goal_1 = goal
@@ -348,6 +364,10 @@ def U_att2(q, goal, att):
         _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att2", ("q", "goal", "att", ))
         return _U_att2_numpy(q, goal, att).reshape((_n, 1))
     return _np.array(_U_att2_scalar(_as_list(q, 2, "U_att2", "q"), _as_list(goal, 2, "U_att2", "goal"), _as_list(att, 1, "U_att2", "att")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+U_att2.lists = _U_att2_scalar
 
 
 def _F_att2_scalar(q, goal, att):
@@ -391,6 +411,10 @@ def F_att2(q, goal, att):
     return _np.array(_F_att2_scalar(_as_list(q, 2, "F_att2", "q"), _as_list(goal, 2, "F_att2", "goal"), _as_list(att, 1, "F_att2", "att")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+F_att2.lists = _F_att2_scalar
+
+
 def _U_rep_circle_scalar(q, circle, rep):
     q_0, q_1 = q
     circle_0, circle_1, circle_2 = circle
@@ -432,6 +456,10 @@ def U_rep_circle(q, circle, rep):
         _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "U_rep_circle", ("q", "circle", "rep", ))
         return _U_rep_circle_numpy(q, circle, rep).reshape((_n, 1))
     return _np.array(_U_rep_circle_scalar(_as_list(q, 2, "U_rep_circle", "q"), _as_list(circle, 3, "U_rep_circle", "circle"), _as_list(rep, 2, "U_rep_circle", "rep")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+U_rep_circle.lists = _U_rep_circle_scalar
 
 
 def _F_rep_circle_scalar(q, circle, rep):
@@ -491,6 +519,10 @@ def F_rep_circle(q, circle, rep):
     return _np.array(_F_rep_circle_scalar(_as_list(q, 2, "F_rep_circle", "q"), _as_list(circle, 3, "F_rep_circle", "circle"), _as_list(rep, 2, "F_rep_circle", "rep")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+F_rep_circle.lists = _F_rep_circle_scalar
+
+
 def _U_new_circle_scalar(q, goal, circle, rep_n):
     q_0, q_1 = q
     goal_0, goal_1 = goal
@@ -540,6 +572,10 @@ def U_new_circle(q, goal, circle, rep_n):
         _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "U_new_circle", ("q", "goal", "circle", "rep_n", ))
         return _U_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 1))
     return _np.array(_U_new_circle_scalar(_as_list(q, 2, "U_new_circle", "q"), _as_list(goal, 2, "U_new_circle", "goal"), _as_list(circle, 3, "U_new_circle", "circle"), _as_list(rep_n, 3, "U_new_circle", "rep_n")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+U_new_circle.lists = _U_new_circle_scalar
 
 
 def _F_new_circle_scalar(q, goal, circle, rep_n):
@@ -617,6 +653,10 @@ def F_new_circle(q, goal, circle, rep_n):
     return _np.array(_F_new_circle_scalar(_as_list(q, 2, "F_new_circle", "q"), _as_list(goal, 2, "F_new_circle", "goal"), _as_list(circle, 3, "F_new_circle", "circle"), _as_list(rep_n, 3, "F_new_circle", "rep_n")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+F_new_circle.lists = _F_new_circle_scalar
+
+
 def _U_rep_wall_scalar(q, wall, rep):
     q_0, q_1 = q
     wall_0, wall_1, wall_2, wall_3 = wall
@@ -687,6 +727,10 @@ def U_rep_wall(q, wall, rep):
         _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "U_rep_wall", ("q", "wall", "rep", ))
         return _U_rep_wall_numpy(q, wall, rep).reshape((_n, 1))
     return _np.array(_U_rep_wall_scalar(_as_list(q, 2, "U_rep_wall", "q"), _as_list(wall, 4, "U_rep_wall", "wall"), _as_list(rep, 2, "U_rep_wall", "rep")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+U_rep_wall.lists = _U_rep_wall_scalar
 
 
 def _F_rep_wall_scalar(q, wall, rep):
@@ -778,6 +822,10 @@ def F_rep_wall(q, wall, rep):
     return _np.array(_F_rep_wall_scalar(_as_list(q, 2, "F_rep_wall", "q"), _as_list(wall, 4, "F_rep_wall", "wall"), _as_list(rep, 2, "F_rep_wall", "rep")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+F_rep_wall.lists = _F_rep_wall_scalar
+
+
 def _U_new_wall_scalar(q, goal, wall, rep_n):
     q_0, q_1 = q
     goal_0, goal_1 = goal
@@ -856,6 +904,10 @@ def U_new_wall(q, goal, wall, rep_n):
         _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "U_new_wall", ("q", "goal", "wall", "rep_n", ))
         return _U_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 1))
     return _np.array(_U_new_wall_scalar(_as_list(q, 2, "U_new_wall", "q"), _as_list(goal, 2, "U_new_wall", "goal"), _as_list(wall, 4, "U_new_wall", "wall"), _as_list(rep_n, 3, "U_new_wall", "rep_n")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+U_new_wall.lists = _U_new_wall_scalar
 
 
 def _F_new_wall_scalar(q, goal, wall, rep_n):
@@ -969,6 +1021,10 @@ def F_new_wall(q, goal, wall, rep_n):
     return _np.array(_F_new_wall_scalar(_as_list(q, 2, "F_new_wall", "q"), _as_list(goal, 2, "F_new_wall", "goal"), _as_list(wall, 4, "F_new_wall", "wall"), _as_list(rep_n, 3, "F_new_wall", "rep_n")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+F_new_wall.lists = _F_new_wall_scalar
+
+
 def _kappa_scalar(line):
     line_0, line_1, line_2 = line
     v6 = (-4.0) + line_2
@@ -1003,4 +1059,8 @@ def kappa(line):
         _n, (line,) = _batch((line,), (3, ), "kappa", ("line", ))
         return _kappa_numpy(line).reshape((_n, 1))
     return _np.array(_kappa_scalar(_as_list(line, 3, "kappa", "line")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+kappa.lists = _kappa_scalar
 

@@ -229,6 +229,10 @@ def S(q, physical):
     return _np.array(_S_scalar(_as_list(q, 3, "S", "q"), _as_list(physical, 2, "S", "physical")), float).reshape(3, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+S.lists = _S_scalar
+
+
 def _M_bar_scalar(q, physical):
     _, _, _ = q
     physical_0, physical_1 = physical
@@ -262,6 +266,10 @@ def M_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "M_bar", ("q", "physical", ))
         return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
     return _np.array(_M_bar_scalar(_as_list(q, 3, "M_bar", "q"), _as_list(physical, 2, "M_bar", "physical")), float).reshape(2, 2)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+M_bar.lists = _M_bar_scalar
 
 
 def _V_bar_scalar(q, q_dot, physical):
@@ -304,6 +312,10 @@ def V_bar(q, q_dot, physical):
     return _np.array(_V_bar_scalar(_as_list(q, 3, "V_bar", "q"), _as_list(q_dot, 3, "V_bar", "q_dot"), _as_list(physical, 2, "V_bar", "physical")), float).reshape(2, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+V_bar.lists = _V_bar_scalar
+
+
 def _G_bar_scalar(q, physical):
     _, _, _ = q
     _, _ = physical
@@ -335,6 +347,10 @@ def G_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "G_bar", ("q", "physical", ))
         return _G_bar_numpy(q, physical).reshape((_n, 2))
     return _np.array(_G_bar_scalar(_as_list(q, 3, "G_bar", "q"), _as_list(physical, 2, "G_bar", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+G_bar.lists = _G_bar_scalar
 
 
 def _B_bar_scalar(q, physical):
@@ -372,6 +388,10 @@ def B_bar(q, physical):
         _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "B_bar", ("q", "physical", ))
         return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
     return _np.array(_B_bar_scalar(_as_list(q, 3, "B_bar", "q"), _as_list(physical, 2, "B_bar", "physical")), float).reshape(2, 2)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+B_bar.lists = _B_bar_scalar
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
@@ -418,6 +438,10 @@ def regressor(q, q_dot, nu, nu_dot, design):
     return _np.array(_regressor_scalar(_as_list(q, 3, "regressor", "q"), _as_list(q_dot, 3, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 6, "regressor", "design")), float).reshape(2, 2)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+regressor.lists = _regressor_scalar
+
+
 def _p_true_scalar(physical):
     physical_0, physical_1 = physical
     return [physical_0, physical_1]
@@ -446,6 +470,10 @@ def p_true(physical):
     return _np.array(_p_true_scalar(_as_list(physical, 2, "p_true", "physical")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+p_true.lists = _p_true_scalar
+
+
 def _theta_true_scalar(physical):
     _, _ = physical
     return []
@@ -470,6 +498,10 @@ def theta_true(physical):
         _n, (physical,) = _batch((physical,), (2, ), "theta_true", ("physical", ))
         return _theta_true_numpy(physical).reshape((_n, 0))
     return _np.array(_theta_true_scalar(_as_list(physical, 2, "theta_true", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+theta_true.lists = _theta_true_scalar
 
 
 def _plant_rhs_scalar(state, tau, physical):
@@ -523,6 +555,10 @@ def plant_rhs(state, tau, physical):
     return _np.array(_plant_rhs_scalar(_as_list(state, 5, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 2, "plant_rhs", "physical")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+plant_rhs.lists = _plant_rhs_scalar
+
+
 def _errors_scalar(q, q_r, design):
     q_0, q_1, q_2 = q
     q_r_0, q_r_1, q_r_2 = q_r
@@ -573,6 +609,10 @@ def errors(q, q_r, design):
         _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "errors", ("q", "q_r", "design", ))
         return _errors_numpy(q, q_r, design).reshape((_n, 3))
     return _np.array(_errors_scalar(_as_list(q, 3, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 6, "errors", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+errors.lists = _errors_scalar
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
@@ -635,6 +675,10 @@ def nu_c(q, q_r, a_hat, u_r, design):
         _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
         return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
     return _np.array(_nu_c_scalar(_as_list(q, 3, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 0, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 6, "nu_c", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+nu_c.lists = _nu_c_scalar
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -722,6 +766,10 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     return _np.array(_nu_c_dot_scalar(_as_list(q, 3, "nu_c_dot", "q"), _as_list(q_dot, 3, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 0, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 6, "nu_c_dot", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+nu_c_dot.lists = _nu_c_dot_scalar
+
+
 def _dV1_dq_scalar(q, q_r, design):
     q_0, q_1, q_2 = q
     q_r_0, q_r_1, q_r_2 = q_r
@@ -767,6 +815,10 @@ def dV1_dq(q, q_r, design):
     return _np.array(_dV1_dq_scalar(_as_list(q, 3, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 6, "dV1_dq", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+dV1_dq.lists = _dV1_dq_scalar
+
+
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
     _, _, _ = q
     _, _, _ = q_r
@@ -802,6 +854,10 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
         _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
         return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 0))
     return _np.array(_a_hat_dot_scalar(_as_list(q, 3, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 0, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 6, "a_hat_dot", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+a_hat_dot.lists = _a_hat_dot_scalar
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -912,6 +968,10 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
     return _np.array(_tau_scalar(_as_list(q, 3, "tau", "q"), _as_list(q_dot, 3, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 0, "tau", "a_hat"), _as_list(theta_hat, 0, "tau", "theta_hat"), _as_list(p_hat, 2, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 6, "tau", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+tau.lists = _tau_scalar
+
+
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
     _, _, _ = q
     _, _ = nu
@@ -950,6 +1010,10 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
         _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (3, 2, 3, 0, 2, 6, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
         return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 0))
     return _np.array(_theta_hat_dot_scalar(_as_list(q, 3, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 0, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 6, "theta_hat_dot", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+theta_hat_dot.lists = _theta_hat_dot_scalar
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -1053,6 +1117,10 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     return _np.array(_p_hat_dot_scalar(_as_list(q, 3, "p_hat_dot", "q"), _as_list(q_dot, 3, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 0, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 6, "p_hat_dot", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+p_hat_dot.lists = _p_hat_dot_scalar
+
+
 def _reference_rhs_scalar(q_r, u_r, design):
     _, _, q_r_2 = q_r
     u_r_0, u_r_1 = u_r
@@ -1092,6 +1160,10 @@ def reference_rhs(q_r, u_r, design):
     return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 6, "reference_rhs", "design")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+reference_rhs.lists = _reference_rhs_scalar
+
+
 def _a_true_scalar(physical):
     _, _ = physical
     return []
@@ -1116,6 +1188,10 @@ def a_true(physical):
         _n, (physical,) = _batch((physical,), (2, ), "a_true", ("physical", ))
         return _a_true_numpy(physical).reshape((_n, 0))
     return _np.array(_a_true_scalar(_as_list(physical, 2, "a_true", "physical")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+a_true.lists = _a_true_scalar
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
@@ -1170,6 +1246,10 @@ def V1(q, q_r, a_hat, physical, design):
         _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (3, 3, 0, 2, 6, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
         return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
     return _np.array(_V1_scalar(_as_list(q, 3, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 0, "V1", "a_hat"), _as_list(physical, 2, "V1", "physical"), _as_list(design, 6, "V1", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+V1.lists = _V1_scalar
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
@@ -1281,6 +1361,10 @@ def closed_loop_rhs(x, ref, params):
     return _np.array(_closed_loop_rhs_scalar(_as_list(x, 10, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 8, "closed_loop_rhs", "params")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+closed_loop_rhs.lists = _closed_loop_rhs_scalar
+
+
 def _closed_loop_outputs_scalar(x, ref, params):
     x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
     ref_0, ref_1, ref_2, ref_3 = ref
@@ -1382,6 +1466,10 @@ def closed_loop_outputs(x, ref, params):
     return _np.array(_closed_loop_outputs_scalar(_as_list(x, 10, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 8, "closed_loop_outputs", "params")), float)
 
 
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+closed_loop_outputs.lists = _closed_loop_outputs_scalar
+
+
 def _V2_scalar(x, ref, params):
     x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
     ref_0, ref_1, _, _ = ref
@@ -1452,4 +1540,8 @@ def V2(x, ref, params):
         _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "V2", ("x", "ref", "params", ))
         return _V2_numpy(x, ref, params).reshape((_n, 1))
     return _np.array(_V2_scalar(_as_list(x, 10, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 8, "V2", "params")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+V2.lists = _V2_scalar
 
