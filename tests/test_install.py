@@ -16,6 +16,8 @@ assert g.STATE_NAMES[0] == "x" and not g.__file__.startswith(sys.argv[1]) if has
 from nhcodegen.pipeline import derive_file
 res = derive_file(pathlib.Path(sys.argv[1]) / "derive" / "unicycle.py", pathlib.Path("out"))
 assert (pathlib.Path("out") / "unicycle" / "unicycle.c").exists()
+res = nhcodegen.simulate("fukao2000", backend="c", t_end=2.0)  # shipped scenario, C compiled from the install
+assert res.states.shape[0] == 201 and nhcodegen.load("diffdrive", "c").call_interface == "extension"
 print("installed ok")
 """
 
@@ -30,7 +32,7 @@ def test_non_editable_install(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert (target / "nhcodegen" / "templates" / "python" / "module.py.j2").exists()
     assert (target / "generated" / "diffdrive" / "diffdrive.c").exists()
-    env = {**os.environ, "PYTHONPATH": str(target)}
+    env = {**os.environ, "PYTHONPATH": str(target), "NHCODEGEN_CACHE": str(tmp_path / "cache")}
     run = subprocess.run([sys.executable, "-c", SCRIPT, str(ROOT)], cwd=tmp_path, env=env, capture_output=True,
                          text=True)
     assert run.returncode == 0, run.stdout + run.stderr
