@@ -14,8 +14,6 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import sympy as sp
-
 from nhcodegen.codegen.backends.c import CConfig, render_c
 from nhcodegen.codegen.backends.python import PythonConfig, render_python
 from nhcodegen.codegen.spec import ModuleSpec
@@ -26,7 +24,7 @@ from nhcodegen.errors import ModelError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.description import _import, load_description
 from nhcodegen.model.robot import Robot
-from nhcodegen.symbolic.derivation import Derivation, derive, to_dict, to_markdown
+from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
 
 @dataclass
@@ -38,8 +36,7 @@ class Result:
 
 
 def _controller_dict(C: ControlDesign) -> dict:
-    s = lambda e: sp.sstr(e, order="lex")  # noqa: E731
-    mat = lambda m: [[s(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]  # noqa: E731
+    s, mat = expr_string, matrix_strings
     K = C.controller
     return {
         "q_r": [str(x) for x in K.q_r],

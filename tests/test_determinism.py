@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -31,7 +32,8 @@ def test_no_timestamps_in_generated():
     for name in [*ROBOTS, "potentials"]:
         for p in (ROOT / "generated" / name).iterdir():
             text = p.read_text()
-            assert "2026-" not in text and "2025-" not in text, p
+            # no dates (2026-12-15) or clock times (02:46:14) anywhere in generated files
+            assert not re.search(r"\b(19|20)\d\d-\d\d-\d\d\b|\b\d\d:\d\d:\d\d\b", text), p
 
 
 def test_derivation_json_round_trips(results):

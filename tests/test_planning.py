@@ -1,8 +1,8 @@
 """Potential-field planning (Ge & Cui 2000): generated forces, GNRON outcomes, the parameter condition,
 plan-then-track, and bad inputs."""
 
+import dataclasses
 import json
-import math
 
 import numpy as np
 import pytest
@@ -118,11 +118,9 @@ def test_condition_predicts_the_spurious_equilibrium():
     sc = load_plan_scenario("gnron_circle")
     assert g.kappa([0.5, 2.0, 0.5])[0] == pytest.approx(2.5, rel=1e-2)
     assert g.kappa([0.5, 2.0, 2.0])[0] == pytest.approx(0.0625)
+    strong = dataclasses.replace(sc, eta=1.0)  # xi / eta = 1 instead of 3.3
     for n, expect in ((0.5, "stalled"), (2.0, "reached")):
-        pf = sc.field("new", n)
-        pf.eta = 1.0
-        pf.__post_init__()
-        r = plan(pf, sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=sc.max_iterations)
+        r = plan(strong.field("new", n), sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=sc.max_iterations)
         assert r.outcome == expect
     # the stalled point is the predicted equilibrium: Phi(s) = 0 beyond the goal
     s = np.linspace(0.5 + 1e-6, 2.0, 200001)
@@ -130,10 +128,7 @@ def test_condition_predicts_the_spurious_equilibrium():
     phi = e**1.5 - u * e / s**2 + 0.25 * u**2
     # Phi < 0 on (s1, s2): s1 is a ridge of U along the line, s2 the spurious (stable) equilibrium
     s_eq = s[np.flatnonzero(phi < 0)[-1] + 1]
-    pf = sc.field("new", 0.5)
-    pf.eta = 1.0
-    pf.__post_init__()
-    r = plan(pf, sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=sc.max_iterations)
+    r = plan(strong.field("new", 0.5), sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=sc.max_iterations)
     assert abs((r.stalled_at[1] - 6.0) - s_eq) < 0.02  # distance to the circle's surface (y = 6)
 
 
@@ -250,4 +245,3 @@ def test_bad_planning_input(tmp_path, capsys, text, message):
     assert message in err, err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
-    assert math.isfinite(1.0)

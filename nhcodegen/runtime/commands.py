@@ -10,13 +10,14 @@ import json
 import os
 import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from nhcodegen.runtime.metrics import true_estimates
 from nhcodegen.runtime.scenario import Scenario, load_scenario
-from nhcodegen.runtime.simulate import SimulationResult, simulate
+from nhcodegen.runtime.simulate import Progress, SimulationResult, simulate
 
 COMPARE_SEGMENTS = ((0.0, 25.0, "straight [0, 25)"), (25.0, 35.0, "S-curve [25, 35)"), (35.0, None, "straight [35, end]"))
 
@@ -74,11 +75,19 @@ def _summary(res: SimulationResult, out: Path) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(out: Path, files: dict[str, object]) -> None:
-    """Move the finished files into ``out``; nothing is written there until all exist."""
-    out.mkdir(parents=True, exist_ok=True)
-    for name, src in files.items():
-        os.replace(src, out / name)
+@contextmanager
+def staged_output(out: Path):
+    """A temporary folder beside ``out`` to write into; its files move into ``out`` only when the block
+    finishes without an error, so a failure leaves no partial output."""
+    parent = out.parent if out.parent.exists() else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
+    try:
+        yield tmp
+        out.mkdir(parents=True, exist_ok=True)
+        for f in sorted(tmp.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def simulate_command(args) -> int:
@@ -91,10 +100,8 @@ def simulate_command(args) -> int:
     kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
               progress=True)
     res = simulate(sc, **kw)
-    parent = out.parent if out.parent.exists() else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
-    try:
-        files = {"trajectory.csv": res.to_csv(tmp / "trajectory.csv")}
+    with staged_output(out) as tmp:
+        res.to_csv(tmp / "trajectory.csv")
         metrics = dict(res.metrics)
         if args.compare:
             runs = comparison_runs(sc, **{**kw, "progress": False})
@@ -102,15 +109,9 @@ def simulate_command(args) -> int:
             metrics["comparison"] = data
             (tmp / "comparison.md").write_text(
                 "# What adaptation buys\n\nRMS tracking errors (m, m, rad) of the same scenario:\n\n" + table)
-            files["comparison.md"] = tmp / "comparison.md"
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        files["metrics.json"] = tmp / "metrics.json"
         if not args.no_figures:
-            for p in res.plot(tmp):
-                files[p.name] = p
-        write_outputs(out, files)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+            res.plot(tmp)
     print(_summary(res, out))
     if args.compare:
         print("\nWhat adaptation buys (RMS errors):\n" + table)
@@ -133,22 +134,13 @@ def plan_command(args) -> int:
     sc = load_plan_scenario(args.scenario)
     results = run_plans(sc, args.backend)
     out = Path(args.out)
-    parent = out.parent if out.parent.exists() else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
-    try:
-        files = {}
+    with staged_output(out) as tmp:
         for r in results:
-            name = _label_file(r.label)
-            files[name] = _write_path(r.path, tmp / name)
+            _write_path(r.path, tmp / _label_file(r.label))
         outcome = {"scenario": sc.name, "runs": [r.summary() for r in results]}
         (tmp / "outcome.json").write_text(json.dumps(outcome, indent=2) + "\n")
-        files["outcome.json"] = tmp / "outcome.json"
         if not args.no_figures:
-            p = plot_plans(sc, results, tmp)
-            files[p.name] = p
-        write_outputs(out, files)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+            plot_plans(sc, results, tmp)
     print(f"{sc.name}: {len(results)} run(s), written to {out}/")
     print(f"  {'potential':<12} {'outcome':<15} {'final distance [m]':>19} {'force evals':>12} {'min clearance [m]':>18}")
     for r in results:
@@ -164,19 +156,13 @@ def plan_track_command(args) -> int:
     sc = load_plan_scenario(args.scenario)
     pt = plan_and_track(sc, backend=args.backend, sample=args.sample)
     out = Path(args.out)
-    parent = out.parent if out.parent.exists() else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
-    try:
-        files = {"planned_path.csv": _write_path(pt.tracked_plan.path, tmp / "planned_path.csv"),
-                 "trajectory.csv": pt.simulation.to_csv(tmp / "trajectory.csv")}
+    with staged_output(out) as tmp:
+        _write_path(pt.tracked_plan.path, tmp / "planned_path.csv")
+        pt.simulation.to_csv(tmp / "trajectory.csv")
         (tmp / "metrics.json").write_text(json.dumps(pt.metrics(), indent=2) + "\n")
-        files["metrics.json"] = tmp / "metrics.json"
         if not args.no_figures:
-            for p in [*plot_plan_track(sc, pt, tmp), plot_plans(sc, pt.plans, tmp)]:
-                files[p.name] = p
-        write_outputs(out, files)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+            plot_plan_track(sc, pt, tmp)
+            plot_plans(sc, pt.plans, tmp)
     m = pt.simulation.metrics
     print(f"{sc.name}: planned with '{pt.tracked_plan.label}' ({pt.tracked_plan.outcome}), "
           f"{pt.reference.length:.2f} m in {pt.reference.duration:.1f} s, tracked by the adaptive controller")
@@ -187,26 +173,15 @@ def plan_track_command(args) -> int:
 
 
 def sweep_command(args) -> int:
-    import sys
-
     from nhcodegen.runtime.sweep import sweep
 
-    def progress(done, total):
-        pct = int(100 * done / total)
-        sys.stderr.write(f"\r  sweeping [{'#' * (pct // 4):<25}] {done}/{total}")
-        sys.stderr.flush()
-
+    bar = Progress(max(1, args.samples), enabled=True, label="sweeping", delay=0.0)
     res = sweep(args.scenario, args.samples, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                chunk=args.chunk, progress=progress)
-    sys.stderr.write("\n")
+                chunk=args.chunk, progress=lambda done, total: bar(done))
+    bar.close()
     out = Path(args.out)
-    parent = out.parent if out.parent.exists() else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=".nhcodegen-", dir=parent))
-    try:
-        files = {p.name: p for p in res.write(tmp)}
-        write_outputs(out, files)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with staged_output(out) as tmp:
+        res.write(tmp)
     s = res.summary()
     print(f"{s['scenario']}: {s['samples']} runs ({s['failed']} failed) on {s['scheduler']} in {s['wall_time_s']:.2f} s "
           f"({s['robot_seconds_per_wall_second']:.0f} robot-s per s)")

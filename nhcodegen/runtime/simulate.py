@@ -70,20 +70,21 @@ class SimulationResult:
         return plot_result(self, Path(folder))
 
 
-class _Progress:
-    """A small progress bar on stderr, shown only for runs that take more than a moment."""
+class Progress:
+    """A small progress bar on stderr, shown once the work has taken more than ``delay`` seconds."""
 
-    def __init__(self, total: int, enabled: bool) -> None:
+    def __init__(self, total: int, enabled: bool, label: str = "simulating", delay: float = 0.5) -> None:
         self.total, self.enabled, self.t0, self.last = total, enabled, time.perf_counter(), -1
+        self.label, self.delay = label, delay
 
     def __call__(self, done: int) -> None:
-        if not self.enabled or time.perf_counter() - self.t0 < 0.5:
+        if not self.enabled or time.perf_counter() - self.t0 < self.delay:
             return
         pct = int(100 * done / self.total)
         if pct != self.last:
             self.last = pct
             bar = "#" * (pct // 4)
-            sys.stderr.write(f"\r  simulating [{bar:<25}] {pct:3d}%")
+            sys.stderr.write(f"\r  {self.label} [{bar:<25}] {pct:3d}%")
             sys.stderr.flush()
 
     def close(self) -> None:
@@ -91,7 +92,8 @@ class _Progress:
             sys.stderr.write("\n")
 
 
-def _hold_mask(model, adaptation: bool) -> np.ndarray | None:
+def hold_mask(model, adaptation: bool) -> np.ndarray | None:
+    """Flags of the state entries to hold (the estimates) when adaptation is off; None when it is on."""
     if adaptation:
         return None
     est = set(getattr(model, "ESTIMATE_NAMES", ()))
@@ -201,9 +203,9 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         if not np.all(np.isfinite(arr)):
             k = int(np.flatnonzero(~np.isfinite(arr))[0])
             raise InputError(f"{label} contains NaN or inf at index {k} ({names[k]})")
-    hold = _hold_mask(model, sc.adaptation if adaptation is None else adaptation)
+    hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation)
     t_samples = dt * stride * np.arange(n_steps // stride + 1)
-    bar = _Progress(n_steps, progress)
+    bar = Progress(n_steps, progress)
     t0 = time.perf_counter()
     if method == "rk4":
         ref_half = half_step_samples(sc.reference, 0.0, dt, n_steps)

@@ -21,6 +21,7 @@ import numpy as np
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.reference import half_step_samples
 from nhcodegen.runtime.scenario import Scenario, load_scenario
+from nhcodegen.runtime.simulate import hold_mask
 
 DIVERGENCE_BOUND = 1e6
 SIGNALS = ("e1", "e2", "e3")
@@ -47,11 +48,7 @@ def run_chunk(sc: Scenario, params: np.ndarray, stride: int = 10) -> dict:
     n_steps = round(sc.t_end / sc.dt)
     ref = half_step_samples(sc.reference, 0.0, sc.dt, n_steps)
     x0 = np.tile(sc.x0(), (len(params), 1))
-    hold = None
-    if not sc.adaptation:
-        est = set(model.ESTIMATE_NAMES)
-        hold = np.array([1.0 if n in est else 0.0 for n in model.STATE_NAMES])
-    out = model.simulate_many(x0, ref, params, sc.dt, n_steps, stride, hold, DIVERGENCE_BOUND)
+    out = model.simulate_many(x0, ref, params, sc.dt, n_steps, stride, hold_mask(model, sc.adaptation), DIVERGENCE_BOUND)
     out["dt"] = sc.dt
     return out
 

@@ -99,12 +99,12 @@ def derive(robot: Robot) -> Derivation:
 # printing
 
 
-def _s(e) -> str:
+def expr_string(e) -> str:
     return sp.sstr(e, order="lex")
 
 
-def _mat(m: sp.Matrix) -> list[list[str]]:
-    return [[_s(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
+def matrix_strings(m: sp.Matrix) -> list[list[str]]:
+    return [[expr_string(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
 
 
 def to_dict(d: Derivation) -> dict:
@@ -120,21 +120,21 @@ def to_dict(d: Derivation) -> dict:
         "tau": list(r.input_names),
         "parameters": {str(p): v for p, v in r.parameters.items()},
         "unknown": [str(u) for u in r.unknown],
-        "A": _mat(r.A),
-        "B": _mat(r.B),
-        "M": _mat(d.M),
-        "V": _mat(d.V),
-        "G": _mat(d.G),
-        "S": _mat(d.S),
-        "M_bar": _mat(d.M_bar),
-        "V_bar": _mat(d.V_bar),
-        "G_bar": _mat(d.G_bar),
-        "B_bar": _mat(d.B_bar),
-        "Y": _mat(d.Y),
-        "p": {n: _s(e) for n, e in d.p.items()},
-        "theta": {n: _s(e) for n, e in d.theta.items()},
+        "A": matrix_strings(r.A),
+        "B": matrix_strings(r.B),
+        "M": matrix_strings(d.M),
+        "V": matrix_strings(d.V),
+        "G": matrix_strings(d.G),
+        "S": matrix_strings(d.S),
+        "M_bar": matrix_strings(d.M_bar),
+        "V_bar": matrix_strings(d.V_bar),
+        "G_bar": matrix_strings(d.G_bar),
+        "B_bar": matrix_strings(d.B_bar),
+        "Y": matrix_strings(d.Y),
+        "p": {n: expr_string(e) for n, e in d.p.items()},
+        "theta": {n: expr_string(e) for n, e in d.theta.items()},
         "sigma": {
-            f"sigma{i + 1}{j}": [_s(x) for x in col]
+            f"sigma{i + 1}{j}": [expr_string(x) for x in col]
             for i in range(len(k.sigma0))
             for j, col in enumerate((k.sigma0[i], *k.sigma[i]))
         },
