@@ -23,6 +23,7 @@ robot = Robot(
     name="carlike",
     description="Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.",
     q=q,
+    pose=(x, y, phi),
     A=A,
     T=m / 2 * (x_dot**2 + y_dot**2) + I / 2 * phi_dot**2 + I_s / 2 * psi_dot**2,
     U=0,

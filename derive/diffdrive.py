@@ -39,6 +39,7 @@ robot = Robot(
     name="diffdrive",
     description="Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.",
     q=q,
+    pose=(x, y, phi),
     A=A,
     T=T,
     U=0,
@@ -70,6 +71,8 @@ f = sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0**2 + 1), 
 a1, a2 = 1 / r, b / r  # eq. (40)
 
 controller = KinematicController(
+    name="fukao",
+    pose=(x_r, y_r, phi_r),
     q_r=(x_r, y_r, phi_r),
     q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)
     u_r=(v_r, w_r),

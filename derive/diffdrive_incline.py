@@ -21,6 +21,7 @@ robot = Robot(
     name="diffdrive_incline",
     description="Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.",
     q=q,
+    pose=flat.pose,
     A=A,
     T=T,
     U=U,

@@ -21,6 +21,7 @@ robot = Robot(
     name="unicycle",
     description="Unicycle with a forward force and a yaw torque; mass and inertia unknown.",
     q=q,
+    pose=(x, y, phi),
     A=sp.Matrix([[s, -c, 0]]),
     T=m / 2 * (x_dot**2 + y_dot**2) + I / 2 * phi_dot**2,
     U=0,
@@ -41,6 +42,8 @@ e = sp.Matrix([[c, s, 0], [-s, c, 0], [0, 0, 1]]) * sp.Matrix([x_r - x, y_r - y,
 e1, e2, e3 = e
 
 controller = KinematicController(
+    name="kanayama",
+    pose=(x_r, y_r, phi_r),
     q_r=(x_r, y_r, phi_r),
     q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),
     u_r=(v_r, w_r),

@@ -22,7 +22,7 @@ from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
 from nhcodegen.errors import ModelError
 from nhcodegen.model.controller import KinematicController
-from nhcodegen.model.description import _import, load_description
+from nhcodegen.model.description import _import, load_controllers, load_description, module_names
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
@@ -68,10 +68,14 @@ def render_all(spec: ModuleSpec) -> dict[str, str]:
     return files
 
 
-def run(robot: Robot, controller: KinematicController | None = None, source: str = "") -> Result:
-    D = derive(robot)
+def run(robot: Robot, controller: KinematicController | None = None, source: str = "", *, module: str | None = None,
+        controllers: dict[str, str] | None = None, derivation: Derivation | None = None) -> Result:
+    """Derive ``robot`` (or reuse ``derivation``), design ``controller`` by Theorem III.1, and render the
+    files of one generated module (named ``module``, default the robot's name; ``controllers``: every
+    controller of the robot and its module, declared in each module as CONTROLLERS)."""
+    D = derivation if derivation is not None else derive(robot)
     C = backstepping(D, controller) if controller is not None else None
-    spec = module_spec(D, C, source)
+    spec = module_spec(D, C, source, module=module, controllers=controllers)
     files = render_all(spec)
     data = to_dict(D)
     if C is not None:
@@ -118,9 +122,11 @@ def write_atomic(folder: Path, files: dict[str, str]) -> None:
         raise
 
 
-def derive_file(path: Path, out_root: Path):
-    """Derive one description: a robot (``robot`` [+ ``controller``]) or a plain module (``module``,
-    a ModuleSpec, with optional ``extra_files(spec) -> {name: text}``)."""
+def derive_file(path: Path, out_root: Path) -> list[Result]:
+    """Derive one description: a robot (``robot`` with its controllers, one module per controller) or a
+    plain module (``module``, a ModuleSpec, with optional ``extra_files(spec) -> {name: text}``).
+
+    Every module is rendered before any is written, so a failure leaves generated/ untouched."""
     mod = _import(Path(path))
     if isinstance(getattr(mod, "module", None), ModuleSpec):
         spec = mod.module
@@ -128,17 +134,24 @@ def derive_file(path: Path, out_root: Path):
         extra = getattr(mod, "extra_files", None)
         if extra is not None:
             files.update(extra(spec))
-        res = Result(None, None, spec, files)
-        name = spec.robot
+        results = [Result(None, None, spec, files)]
     else:
-        robot, controller, source = load_description(path)
-        res = run(robot, controller, source)
-        name = robot.name
-    write_atomic(Path(out_root) / name, res.files)
+        robot, controllers, source = load_controllers(path)
+        names = module_names(robot, controllers)
+        taken = [n for n in names[1:] if (Path(path).parent / f"{n}.py").exists()]
+        if taken:
+            raise ModelError(robot.name, f"the module of a controller, '{taken[0]}', is also the name of a description "
+                                         f"({Path(path).parent / (taken[0] + '.py')}); rename the controller")
+        table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
+        D = derive(robot)
+        results = ([run(robot, c, source, module=n, controllers=table, derivation=D) for c, n in zip(controllers, names, strict=True)]
+                   if controllers else [run(robot, None, source, derivation=D)])
+    for res in results:
+        write_atomic(Path(out_root) / res.spec.robot, res.files)
     init = Path(out_root) / "__init__.py"
     if not init.exists():
         init.write_text('"""Generated robots (make derive). Do not edit."""\n')
-    return res
+    return results
 
 
 def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None) -> list[Result]:
@@ -148,4 +161,4 @@ def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None) 
         if missing:
             raise ModelError(missing[0], f"no description {Path(derive_dir) / (missing[0] + '.py')}")
         paths = [p for p in paths if p.stem in only]
-    return [derive_file(p, out_root) for p in paths]
+    return [res for p in paths for res in derive_file(p, out_root)]

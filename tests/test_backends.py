@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import ROBOTS
+from conftest import MODULES
 
 import nhcodegen
 from nhcodegen.codegen.to_casadi import casadi_function
@@ -15,7 +15,7 @@ def specs(results):
     return {**{k: r.spec for k, r in results.items()}, "potentials": potential_module()}
 
 
-@pytest.mark.parametrize("name", [*ROBOTS, "potentials"])
+@pytest.mark.parametrize("name", [*MODULES, "potentials"])
 def test_python_c_casadi_agree(specs, name):
     spec = specs[name]
     py, c = nhcodegen.load(name, "python"), nhcodegen.load(name, "c")

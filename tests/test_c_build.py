@@ -5,7 +5,7 @@ import shutil
 import subprocess
 
 import pytest
-from conftest import ROBOTS, ROOT
+from conftest import MODULES, ROOT
 
 CC = shutil.which("cc") or shutil.which("gcc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
@@ -13,7 +13,7 @@ STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 MAIN = ROOT / "tests" / "c" / "closed_loop_main.c"
 
 
-@pytest.mark.parametrize("name", [*ROBOTS, "potentials"])
+@pytest.mark.parametrize("name", [*MODULES, "potentials"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_compile(name, real, tmp_path):
     src = ROOT / "generated" / name / f"{name}.c"

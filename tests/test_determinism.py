@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import sympy as sp
-from conftest import ROBOTS, ROOT
+from conftest import MODULES, ROOT
 
 
 def _derive(out, seed):
@@ -29,7 +29,7 @@ def test_two_runs_with_different_hash_seeds_are_identical_and_match_committed(tm
 
 
 def test_no_timestamps_in_generated():
-    for name in [*ROBOTS, "potentials"]:
+    for name in [*MODULES, "potentials"]:
         for p in (ROOT / "generated" / name).iterdir():
             text = p.read_text()
             # no dates (2026-12-15) or clock times (02:46:14) anywhere in generated files

@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.
 
-Model inputs digest: a340712cf62c9ba4
+Model inputs digest: 38fcbf5d4ccb549b
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,20 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
-DIGEST = "a340712cf62c9ba4"
+DIGEST = "38fcbf5d4ccb549b"
+
+ROBOT_NAME = "diffdrive_incline"
+
+CONTROLLER = "fukao"
+
+CONTROLLERS = {"fukao": "diffdrive_incline"}
+
+POSE_NAMES = ("x", "y", "phi",)
+
+PLANT_STATE_NAMES = ("x", "y", "phi", "theta_r", "theta_l", "nu1", "nu2",)
 
 Q_NAMES = ("x", "y", "phi", "theta_r", "theta_l",)
 
@@ -47,6 +57,20 @@ A_NAMES = ("a1_hat", "a2_hat",)
 ESTIMATE_NAMES = ("a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "nu1_c", "nu2_c", "tau_r", "tau_l", "V2",)
+
+OUTPUT_GROUPS = {"errors": ("e1", "e2", "e3",), "nu_c": ("nu1_c", "nu2_c",), "tau": ("tau_r", "tau_l",), "V2": ("V2",)}
+
+ERROR_NAMES = ("e1", "e2", "e3",)
+
+STATE_GROUPS = {"q": ("x", "y", "phi", "theta_r", "theta_l",), "nu": ("nu1", "nu2",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": ("a1_hat", "a2_hat",), "theta_hat": ("theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat",), "p_hat": ("p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat",)}
+
+REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
+
+REF_UNICYCLE = True
+
+EQUATIONS = {"V1": "eq. 44", "a": "eq. 40", "a_hat_dot": "eqs. 46-47", "dV1_dq": "after eq. 55", "errors": "eq. 34", "nu_c": "eq. 41", "p_hat_dot": "eqs. 16, 53", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55"}
+
+CONTROLLER_DESCRIPTION = ""
 
 
 PHYSICAL_DEFAULTS = {

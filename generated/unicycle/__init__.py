@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 8e556f722a3bbff8
+Model inputs digest: 3f7a957b67630a99
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,20 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "8e556f722a3bbff8"
+DIGEST = "3f7a957b67630a99"
+
+ROBOT_NAME = "unicycle"
+
+CONTROLLER = "kanayama"
+
+CONTROLLERS = {"kanayama": "unicycle"}
+
+POSE_NAMES = ("x", "y", "phi",)
+
+PLANT_STATE_NAMES = ("x", "y", "phi", "v", "w",)
 
 Q_NAMES = ("x", "y", "phi",)
 
@@ -47,6 +57,20 @@ A_NAMES = ()
 ESTIMATE_NAMES = ("p1_hat", "p2_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "v_c", "w_c", "F", "M_z", "V2",)
+
+OUTPUT_GROUPS = {"errors": ("e1", "e2", "e3",), "nu_c": ("v_c", "w_c",), "tau": ("F", "M_z",), "V2": ("V2",)}
+
+ERROR_NAMES = ("e1", "e2", "e3",)
+
+STATE_GROUPS = {"q": ("x", "y", "phi",), "nu": ("v", "w",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": (), "theta_hat": (), "p_hat": ("p1_hat", "p2_hat",)}
+
+REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
+
+REF_UNICYCLE = True
+
+EQUATIONS = {"errors": "eq. 34", "nu_c": "eq. 35"}
+
+CONTROLLER_DESCRIPTION = ""
 
 
 PHYSICAL_DEFAULTS = {

@@ -72,6 +72,10 @@ def _check_symbols(name: str, expr, allowed: set, robot) -> None:
 
 def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     r = D.robot
+    if not r.unknown:
+        raise ControllerError(r.name, f"controller '{K.name}': the robot has no unknown parameter, so Theorem III.1 "
+                                      "has nothing to adapt; declare the unknown ones, or derive the robot as a plant "
+                                      "(no controller)")
     n_nu = len(r.nu)
     dq = sp.Matrix(r.q.dq)
     gains = {str(g): g for g in K.gains}

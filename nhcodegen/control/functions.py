@@ -21,7 +21,11 @@ def _col(syms) -> sp.Matrix:
     return sp.Matrix(list(syms)) if syms else sp.zeros(0, 1)
 
 
-def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "") -> ModuleSpec:
+def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "", module: str | None = None,
+                controllers: dict[str, str] | None = None) -> ModuleSpec:
+    """The functions and declarations of one generated module: the robot's plant and, with ``C``, one
+    controller's closed loop. ``module`` names the module (default: the robot's name); ``controllers``
+    maps every controller of the robot to its module, default first (declared as CONTROLLERS)."""
     r = D.robot
     units = dict(r.units)
     if C is not None:
@@ -77,7 +81,12 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "")
         "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau", "eqs. 4-5",
         bindings=tuple(forward(_col(tau_syms))),
     ))
-    constants = {
+    constants: dict = {
+        "ROBOT_NAME": r.name,
+        "CONTROLLER": C.controller.name if C is not None else "",
+        "CONTROLLERS": dict(controllers or ({C.controller.name: r.name} if C is not None else {})),
+        "POSE_NAMES": tuple(str(p) for p in r.pose) if r.pose else (),
+        "PLANT_STATE_NAMES": (*q.names, *nu.names),
         "Q_NAMES": q.names,
         "NU_NAMES": nu.names,
         "TAU_NAMES": tau.names,
@@ -101,10 +110,11 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "")
             "A_NAMES": tuple(str(s) for s in K.a_hat),
             "ESTIMATE_NAMES": tuple(str(s) for s in (*K.a_hat, *C.theta_hat_flat, *C.p_hat)),
             "OUTPUT_NAMES": _output_names(D, C),
+            **_declarations(D, C),
         })
         values["DESIGN_DEFAULTS"] = {public_name(k): v for k, v in K.gains.items()}
     return ModuleSpec(
-        robot=r.name,
+        robot=module or r.name,
         description=r.description,
         functions=fns,
         constants=constants,
@@ -112,6 +122,37 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "")
         units=units,
         inputs_digest=digest(source, to_json(D)),
     )
+
+
+def _declarations(D: Derivation, C: ControlDesign) -> dict:
+    """What the runtime needs to know of a controller without a name written into shared code: its
+    output groups, its tracking errors, the state's groups, the reference robot's pose and whether the
+    reference robot is a unicycle in that pose (so that path references can drive it)."""
+    r, K = D.robot, C.controller
+    groups = {name: tuple(names) for name, (names, _) in K.outputs.items()}
+    groups.update({"nu_c": tuple(str(s) for s in C.nu_c_sym), "tau": tuple(r.input_names), "V2": ("V2",)})
+    state_groups = {
+        "q": tuple(str(s) for s in r.q.q), "nu": tuple(r.nu_names), "q_r": tuple(str(s) for s in K.q_r),
+        "a_hat": tuple(str(s) for s in K.a_hat), "theta_hat": tuple(str(s) for s in C.theta_hat_flat),
+        "p_hat": tuple(str(s) for s in C.p_hat),
+    }
+    pose = K.pose or ()
+    unicycle = False
+    if pose and len(K.u_r) == 2:
+        xr, yr, hr = pose
+        v, w = K.u_r
+        want = {xr: v * sp.cos(hr), yr: v * sp.sin(hr), hr: w}
+        rates = dict(zip(K.q_r, K.q_r_dot, strict=True))
+        unicycle = all(sp.simplify(rates[k] - e) == 0 for k, e in want.items())
+    return {
+        "OUTPUT_GROUPS": groups,
+        "ERROR_NAMES": groups.get(K.errors, ()) if K.errors else (),
+        "STATE_GROUPS": state_groups,
+        "REF_POSE_NAMES": tuple(str(p) for p in pose),
+        "REF_UNICYCLE": unicycle,
+        "EQUATIONS": {k: str(v) for k, v in sorted(K.equations.items())},
+        "CONTROLLER_DESCRIPTION": K.description,
+    }
 
 
 def _state(D: Derivation, C: ControlDesign):

@@ -8,6 +8,16 @@ V1(q, q_r, a_tilde) (eq. 12), its design gains, and named extra outputs (e.g. th
 ``gains`` holds every design parameter in the order of the generated PARAM_NAMES, including those of
 Theorem III.1: ``k_d`` (K_d = k_d I in eq. 13), ``gamma`` (Gamma = gamma I, eq. 16) and ``lambda_``
 (Lambda_i = lambda I, eq. 15; named ``lambda`` in the generated code).
+
+Declarations the runtime reads (nothing about a controller is written into shared code):
+
+- ``name``: the controller's name; a robot may carry several (``controllers = [...]`` in its
+  description), and a scenario picks one by name (``controller = "..."``).
+- ``errors``: the name of the output group holding the tracking errors (default: the first group of
+  ``outputs``); metrics, sweeps and figures report it.
+- ``pose``: the reference robot's planar pose among ``q_r`` as (x, y, heading), when it has one; with
+  the robot's own ``pose`` it gives the x-y figure, and when ``q_r_dot`` is the unicycle kinematics of
+  that pose with ``u_r`` = (forward speed, turn rate), waypoint and planned-path references can drive it.
 """
 
 from __future__ import annotations
@@ -16,6 +26,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import sympy as sp
+
+from nhcodegen.errors import ControllerError
 
 
 @dataclass
@@ -32,8 +44,14 @@ class KinematicController:
     outputs: Mapping[str, tuple[Sequence[str], sp.Matrix]] = field(default_factory=dict)
     equations: Mapping[str, str] = field(default_factory=dict)
     units: Mapping[str, str] = field(default_factory=dict)
+    name: str = "default"
+    errors: str | None = None
+    pose: Sequence[sp.Symbol] | None = None
+    description: str = ""
 
     def __post_init__(self) -> None:
+        if not str(self.name).isidentifier():
+            raise ControllerError(f"controller {self.name!r}", "the name must be a Python identifier")
         self.q_r = tuple(self.q_r)
         self.u_r = tuple(self.u_r)
         self.a_hat = tuple(self.a_hat)
@@ -43,6 +61,15 @@ class KinematicController:
         self.T = sp.Matrix(self.T)
         self.V1 = sp.sympify(self.V1)
         self.gains = {sp.Symbol(str(k)): float(v) for k, v in dict(self.gains).items()}
+        if self.errors is None:
+            self.errors = next(iter(self.outputs), None)
+        elif self.errors not in self.outputs:
+            raise ControllerError(f"controller '{self.name}'", f"errors = {self.errors!r} is not one of its outputs "
+                                  f"({', '.join(self.outputs) or 'none'})")
+        if self.pose is not None:
+            self.pose = tuple(sp.Symbol(str(p)) for p in self.pose)
+            if len(self.pose) != 3 or any(p not in self.q_r for p in self.pose):
+                raise ControllerError(f"controller '{self.name}'", "pose must name three entries of q_r (x, y, heading)")
 
     @property
     def u_r_dot(self) -> tuple[sp.Symbol, ...]:

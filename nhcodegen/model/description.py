@@ -1,5 +1,11 @@
 """Importing a description file derive/<robot>.py (no code generation is imported here, so a
-derivation alone stays light)."""
+derivation alone stays light).
+
+A description defines ``robot = Robot(...)`` and optionally its kinematic controllers: ``controller``
+(one, the default) and/or ``controllers = [c1, c2, ...]`` (several, each with a distinct ``name``;
+the default is ``controller`` when given, else the first). The default's generated module is
+``generated/<robot>/``; every other controller's is ``generated/<robot>_<name>/``.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ from nhcodegen.errors import ModelError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.robot import Robot
 
-__all__ = ["load_description"]
+__all__ = ["load_controllers", "load_description", "module_names"]
 
 
 def _import(path: Path):
@@ -29,14 +35,46 @@ def _import(path: Path):
     return mod
 
 
-def load_description(path: Path):
-    """Import derive/<robot>.py and return its ``robot`` and (optional) ``controller``."""
+def controllers_of(mod, robot: Robot) -> list[KinematicController]:
+    """The description's controllers, the default first (see the module docstring)."""
+    default = getattr(mod, "controller", None)
+    many = getattr(mod, "controllers", None)
+    if default is not None and not isinstance(default, KinematicController):
+        raise ModelError(robot.name, "`controller` must be a KinematicController")
+    if many is None:
+        return [default] if default is not None else []
+    if not isinstance(many, list | tuple) or not all(isinstance(c, KinematicController) for c in many):
+        raise ModelError(robot.name, "`controllers` must be a list of KinematicController")
+    many = list(many)
+    if default is not None:
+        if not any(c is default for c in many):
+            raise ModelError(robot.name, "`controller` (the default) must be one of `controllers`")
+        many = [default, *(c for c in many if c is not default)]
+    names = [c.name for c in many]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ModelError(robot.name, f"two controllers are named '{dup[0]}' (give each a distinct name=...)")
+    return many
+
+
+def module_names(robot: Robot, controllers: list[KinematicController]) -> list[str]:
+    """The generated module of each controller: the default's is the robot's name, the others' <robot>_<name>."""
+    if not controllers:
+        return [robot.name]
+    return [robot.name, *(f"{robot.name}_{c.name}" for c in controllers[1:])]
+
+
+def load_controllers(path: Path) -> tuple[Robot, list[KinematicController], str]:
+    """Import derive/<robot>.py; return its ``robot``, all its controllers (default first) and its source text."""
     path = Path(path)
     mod = _import(path)
     robot = getattr(mod, "robot", None)
     if not isinstance(robot, Robot):
         raise ModelError(path.stem, f"{path} defines no `robot = Robot(...)`")
-    controller = getattr(mod, "controller", None)
-    if controller is not None and not isinstance(controller, KinematicController):
-        raise ModelError(robot.name, "`controller` must be a KinematicController")
-    return robot, controller, path.read_text()
+    return robot, controllers_of(mod, robot), path.read_text()
+
+
+def load_description(path: Path) -> tuple[Robot, KinematicController | None, str]:
+    """Import derive/<robot>.py; return its ``robot``, its default controller (or None) and its source text."""
+    robot, controllers, source = load_controllers(path)
+    return robot, (controllers[0] if controllers else None), source

@@ -76,6 +76,9 @@ class Robot:
         or an explicit n x (n-m) matrix S(q) (eq. 4).
     nu_names:
         names of the entries of nu; default nu1, nu2, ...
+    pose:
+        (optional) the coordinates of the planar pose (x, y, heading) of the point the controller
+        tracks; the runtime draws the x-y path and the animation from it.
     """
 
     name: str
@@ -95,6 +98,7 @@ class Robot:
     input_names: Sequence[str] | None = None
     units: Mapping[str, str] = field(default_factory=dict)
     description: str = ""
+    pose: Sequence[sp.Symbol] | None = None
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -145,6 +149,10 @@ class Robot:
         self.input_names = tuple(self.input_names) if self.input_names else tuple(f"tau{i + 1}" for i in range(self.B.cols))
         if len(self.input_names) != self.B.cols:
             raise ModelError(self.name, f"input_names has {len(self.input_names)} names, expected {self.B.cols}")
+        if self.pose is not None:
+            self.pose = tuple(sp.Symbol(str(p)) for p in self.pose)
+            if len(self.pose) != 3 or any(p not in self.q.q for p in self.pose):
+                raise ModelError(self.name, "pose must name three coordinates (x, y, heading)")
         known_syms = set(self.q.q) | set(self.q.dq) | set(self.parameters)
         for label, obj in (("A(q)", self.A), ("B(q)", self.B), ("T", self.T), ("U", self.U), ("M(q)", self.M),
                            ("V(q, q_dot)", self.V), ("G(q)", self.G), ("S(q)", self.S)):

@@ -62,6 +62,8 @@ def _dynamic_key(nu_dot: Sequence[sp.Symbol]):
 def regressor(robot, M_bar, V_bar, G_bar) -> Regressor:
     """Y and a minimal p with M_bar nu_dot + V_bar nu + G_bar = Y p (Property 2'')."""
     nu, nu_dot = sp.Matrix(robot.nu), sp.Matrix(robot.nu_dot)
+    if not robot.unknown:  # a fully known robot: a plant, nothing to adapt (Theorem III.1 refuses it)
+        return Regressor(Y=sp.zeros(len(robot.nu), 0), p=(), names=())
     E = M_bar * nu_dot + V_bar * nu + G_bar  # expanded by linear_form (in a polynomial ring when it can)
     signals = set(robot.q.q) | set(robot.q.dq) | set(robot.nu) | set(robot.nu_dot) | set(robot.known)
     form = linear_form(

@@ -50,6 +50,15 @@ def function_context(f: FunctionSpec, cf: ca.Function) -> dict:
     }
 
 
+def literal(value) -> str:
+    """A deterministic Python literal of a declaration: a string, a bool, a tuple or a dict of them."""
+    if isinstance(value, bool | int | float | str):
+        return json.dumps(value) if not isinstance(value, bool) else repr(value)
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{json.dumps(k)}: {literal(v)}" for k, v in value.items()) + "}"
+    return "(" + "".join(literal(v) + ", " for v in value).rstrip() + ")"
+
+
 def render_python(spec: ModuleSpec, funcs: dict[str, ca.Function], config: PythonConfig = PythonConfig()) -> dict[str, str]:
     ctx = [function_context(f, funcs[f.name]) for f in spec.functions]
     names = [*spec.constants, *spec.values, "UNITS", "FUNCTIONS", "OPERATION_COUNTS", *(f.name for f in spec.functions)]
@@ -59,7 +68,7 @@ def render_python(spec: ModuleSpec, funcs: dict[str, ca.Function], config: Pytho
         robot=spec.robot,
         description=spec.description,
         digest=spec.inputs_digest,
-        constants=[(k, "(" + "".join(json.dumps(v) + ", " for v in vals).rstrip() + ")") for k, vals in spec.constants.items()],
+        constants=[(k, literal(v)) for k, v in spec.constants.items()],
         value_tables=[(k, [(n, repr(float(v))) for n, v in m.items()]) for k, m in spec.values.items()],
         units=sorted(spec.units.items()),
         functions=ctx,
