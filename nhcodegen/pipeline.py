@@ -26,6 +26,8 @@ from nhcodegen.model.description import _import, load_controllers, load_descript
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
+__all__ = ["Result", "derive_all", "derive_file", "load_controllers", "load_description", "render_all", "run", "write_atomic"]
+
 
 @dataclass
 class Result:
@@ -144,8 +146,8 @@ def derive_file(path: Path, out_root: Path) -> list[Result]:
                                          f"({Path(path).parent / (taken[0] + '.py')}); rename the controller")
         table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
         D = derive(robot)
-        results = ([run(robot, c, source, module=n, controllers=table, derivation=D) for c, n in zip(controllers, names, strict=True)]
-                   if controllers else [run(robot, None, source, derivation=D)])
+        pairs = list(zip(controllers, names, strict=True)) if controllers else [(None, robot.name)]
+        results = [run(robot, c, source, module=n, controllers=table, derivation=D) for c, n in pairs]
     for res in results:
         write_atomic(Path(out_root) / res.spec.robot, res.files)
     init = Path(out_root) / "__init__.py"
