@@ -118,7 +118,7 @@ def bench_rhs(repeats: int, n: int) -> None:
     import nhcodegen
     from nhcodegen.codegen.to_casadi import casadi_function
     from nhcodegen.pipeline import load_description, run
-    from nhcodegen.runtime.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario import load_scenario
 
     sc = load_scenario("fukao2000")
     x, p = sc.x0(), sc.params()
@@ -185,9 +185,9 @@ def bench_run(repeats: int) -> None:
     import handwritten
 
     import nhcodegen
-    from nhcodegen.runtime.reference import half_step_samples
-    from nhcodegen.runtime.scenario import load_scenario
-    from nhcodegen.runtime.simulate import _rk4_python
+    from nhcodegen.runtime.simulation.reference import half_step_samples
+    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.simulate import _rk4_python
 
     sc = load_scenario("fukao2000")
     x0, p, dt = sc.x0(), sc.params(), sc.dt
@@ -267,9 +267,9 @@ BATCH = r"""
 import json, resource, sys, time
 import numpy as np
 import nhcodegen
-from nhcodegen.runtime.reference import half_step_samples
-from nhcodegen.runtime.scenario import load_scenario
-from nhcodegen.runtime.sweep import draw_parameters
+from nhcodegen.runtime.simulation.reference import half_step_samples
+from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.sweep import draw_parameters
 n_robots, threads = int(sys.argv[1]), int(sys.argv[2])
 sc = load_scenario("fukao2000")
 c = nhcodegen.load("diffdrive", "c")
@@ -343,7 +343,7 @@ def bench_family(Ns, timeout: float) -> None:
 # --------------------------------------------------------------------------------------------- 6
 def bench_planning(repeats: int) -> None:
     import nhcodegen
-    from nhcodegen.runtime.plan_scenario import load_plan_scenario, run_plans
+    from nhcodegen.runtime.planning.scenario import load_plan_scenario, run_plans
 
     for name in ("gnron_circle", "gnron_wall", "plan_track"):
         sc = load_plan_scenario(name)

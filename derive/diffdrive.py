@@ -84,9 +84,12 @@ controller = KinematicController(
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
     outputs={"errors": (("e1", "e2", "e3"), e)},
-    equations={"errors": "eq. 34", "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
+    projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # f of (47) acts at or below delta; eq. (51)
+    equations={"projection_bounds": "eqs. 47, 51", "errors": "eq. 34",
+               "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
                "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53",
                "dV1_dq": "after eq. 55", "a": "eq. 40"},
-    units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
+    units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s",
+           "v_r_dot": "m/s^2",
            "w_r_dot": "rad/s^2"},
 )

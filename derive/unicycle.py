@@ -55,4 +55,5 @@ controller = KinematicController(
     gains={K1: 2.0, K2: 5.0, K3: 3.0, k_d: 5.0, gamma: 2.0, lambda_: 1.0},
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "nu_c": "eq. 35"},
+    units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s"},
 )

@@ -20,6 +20,6 @@ def load(robot: str, backend: str = "python"):
 
 def simulate(scenario, backend: str = "python", method: str = "rk4", **options):
     """Run a scenario (a shipped name, a TOML path or a Scenario); see nhcodegen.runtime.simulate."""
-    from nhcodegen.runtime.simulate import simulate as _simulate
+    from nhcodegen.runtime.simulation.simulate import simulate as _simulate
 
     return _simulate(scenario, backend=backend, method=method, **options)

@@ -25,7 +25,8 @@ def cmd_derive(args: argparse.Namespace) -> int:
             continue
         p = ", ".join(f"{k} = {v}" for k, v in D.p.items())
         th = ", ".join(f"{k} = {v}" for k, v in D.theta.items()) or "none"
-        print(f"{D.robot.name}: {len(res.files)} files in {Path(args.out) / D.robot.name}")
+        ctl = f" (controller {res.design.controller.name})" if res.design is not None else ""
+        print(f"{res.spec.robot}: {len(res.files)} files in {Path(args.out) / res.spec.robot}{ctl}")
         if not args.quiet:
             print(f"  p:     {p}")
             print(f"  theta: {th}")
@@ -35,19 +36,19 @@ def cmd_derive(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from nhcodegen.runtime.commands import simulate_command
+    from nhcodegen.runtime.commands.simulate import simulate_command
 
     return simulate_command(args)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from nhcodegen.runtime.commands import plan_command
+    from nhcodegen.runtime.commands.plan import plan_command
 
     return plan_command(args)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from nhcodegen.runtime.commands import sweep_command
+    from nhcodegen.runtime.commands.sweep import sweep_command
 
     return sweep_command(args)
 
@@ -75,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--t-end", type=float, default=None, help="horizon in s (default: the scenario's)")
     s.add_argument("--dt", type=float, default=None, help="RK4 step in s (default: the scenario's)")
     s.add_argument("--sample", type=float, default=0.01, help="output interval in s (default: 0.01)")
-    s.add_argument("--out", default="results", help="output folder (default: results)")
+    s.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
     s.add_argument("--no-figures", action="store_true", help="skip the figures")
     s.add_argument("--compare", action="store_true",
                    help="also run the controller with exact and with wrong parameters, adaptation off")
@@ -86,13 +87,13 @@ def build_parser() -> argparse.ArgumentParser:
                                    "plan_track or a TOML path); write path CSVs, outcome.json and field.png.")
     p.add_argument("scenario", help="shipped planning scenario or path to a TOML file")
     p.add_argument("--backend", choices=("python", "c"), default="c", help="generated potentials to use (default: c)")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
     p.add_argument("--no-figures", action="store_true", help="skip the figure")
     p.set_defaults(func=cmd_plan)
 
     w = sub.add_parser("sweep", help="Monte-Carlo sweep over the true robot's parameters",
                        description="Draw the true physical parameters (the scenario's [sweep] section, default "
-                                   "+-30 %%), run the closed loop for each, write sweep.csv and summary.json.")
+                                   "+-30 %), run the closed loop for each, write sweep.csv and summary.json.")
     w.add_argument("scenario", help="shipped scenario name or path to a TOML file")
     w.add_argument("--samples", type=int, required=True, help="number of draws")
     w.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's, else 0)")
@@ -100,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a dask.distributed cluster, e.g. tcp://127.0.0.1:8786")
     w.add_argument("--chunk", type=int, default=25, help="runs per task (default: 25)")
-    w.add_argument("--out", default="results/sweep", help="output folder (default: results/sweep)")
+    w.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_sweep)")
     w.set_defaults(func=cmd_sweep)
     return ap
 

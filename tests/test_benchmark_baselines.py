@@ -11,8 +11,8 @@ import pytest
 from conftest import ROOT
 
 import nhcodegen
-from nhcodegen.runtime.reference import PaperReference, half_step_samples
-from nhcodegen.runtime.scenario import load_scenario
+from nhcodegen.runtime.simulation.reference import half_step_samples
+from nhcodegen.runtime.simulation.scenario import load_scenario
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import handwritten
@@ -43,7 +43,7 @@ def test_handwritten_c_loop_matches_generated_loop(tmp_path):
     hw.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
     sc = load_scenario("fukao2000")
     n = 10000
-    R = half_step_samples(PaperReference(), 0.0, 1e-3, n)
+    R = half_step_samples(load_scenario("fukao2000").reference, 0.0, 1e-3, n)
     x0, p = sc.x0(), sc.params()
     out = np.empty((n // 10 + 1, 19))
     hw.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), 1e-3, n, 10, out.ctypes.data_as(P))

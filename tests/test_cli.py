@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from nhcodegen.cli import main
-from nhcodegen.runtime.scenario import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario import shipped_scenarios
 
 BASE = shipped_scenarios()["fukao2000"].read_text()
 
@@ -19,15 +19,19 @@ def test_simulate_end_to_end(tmp_path):
                            "--out", str(out)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(["trajectory.csv", "metrics.json", "V2.png", *(f"fig{i}.png" for i in range(3, 9))])
+    figures = ["reference", "path", "errors", "nu_tilde", "inputs", "estimates_a_hat", "estimates_theta_hat",
+               "estimates_p_hat", "V2"]
+    assert names == sorted([".nhcodegen-output", "trajectory.csv", "metrics.json", *(f"{f}.png" for f in figures)])
     header = (out / "trajectory.csv").read_text().splitlines()[0]
     assert header.startswith("t,x,y,phi,theta_r,theta_l,nu1,nu2,x_r,y_r,phi_r,a1_hat,a2_hat,")
     assert header.endswith(",p3_hat,e1,e2,e3,nu1_c,nu2_c,tau_r,tau_l,V2")
     m = json.loads((out / "metrics.json").read_text())
-    for key in ("final", "segments", "estimates", "V2", "a2_hat", "wall_time_s"):
+    for key in ("final", "segments", "estimates", "V2", "projections", "wall_time_s"):
         assert key in m
-    assert set(m["segments"]) == {"[0, 25)", "[25, 60]"}
-    assert set(m["segments"]["[0, 25)"]) == {"rms", "max_abs"}
+    # the scenario declares its segments ([metrics] in fukao2000.toml)
+    assert list(m["segments"]) == ["straight [0, 25)", "S-curve [25, 35)", "straight [35, 60]"]
+    assert set(m["segments"]["straight [0, 25)"]) == {"rms", "max_abs"}
+    assert set(m["segments"]["straight [0, 25)"]["rms"]) == {"e1", "e2", "e3"}
     assert m["estimates"]["p1_hat"]["true"] == pytest.approx(0.37955, abs=1e-5)
     assert "written to" in proc.stdout
 
@@ -35,7 +39,7 @@ def test_simulate_end_to_end(tmp_path):
 def test_compare_writes_the_table(tmp_path):
     assert main(["simulate", "fukao2000", "--t-end", "30", "--compare", "--no-figures", "--out", str(tmp_path / "r")]) == 0
     table = (tmp_path / "r" / "comparison.md").read_text()
-    assert "(a) exact parameters, adaptation off" in table and "(c) adaptive (the paper)" in table
+    assert "(a) exact parameters, adaptation off" in table and "(c) adaptive" in table
     m = json.loads((tmp_path / "r" / "metrics.json").read_text())
     assert len(m["comparison"]) == 3
 

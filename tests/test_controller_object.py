@@ -5,9 +5,8 @@ import pytest
 
 import nhcodegen
 from nhcodegen.errors import InputError
-from nhcodegen.runtime.controller import AdaptiveController, Plant
-from nhcodegen.runtime.reference import PaperReference
-from nhcodegen.runtime.scenario import load_scenario
+from nhcodegen.runtime.simulation.controller import AdaptiveController, Plant
+from nhcodegen.runtime.simulation.scenario import load_scenario
 
 
 def _objects(backend):
@@ -36,7 +35,7 @@ def test_controller_plus_plant_is_the_closed_loop(backend):
 def test_sampled_data_loop_tracks():
     """A 1 kHz loop: measure, compute tau, hold it while the plant moves (RK4), update the estimates."""
     sc, m, ctrl, plant = _objects("c")
-    ref = PaperReference()
+    ref = load_scenario("fukao2000").reference
     s = np.concatenate([[sc.initial[n] for n in m.Q_NAMES], [0.0, 0.0]])
     dt = 1e-3
     for k in range(20000):

@@ -3,14 +3,15 @@
 import numpy as np
 
 import nhcodegen
-from nhcodegen.runtime.reference import PaperReference, half_step_samples
+from nhcodegen.runtime.simulation.reference import half_step_samples
+from nhcodegen.runtime.simulation.scenario import load_scenario
 
 
 def _run(x0, t_end=12.0, dt=1e-3):
     c = nhcodegen.load("diffdrive", "c")
     params = np.array([c.PHYSICAL_DEFAULTS[k] for k in c.PHYSICAL_NAMES] + [c.DESIGN_DEFAULTS[k] for k in c.DESIGN_NAMES])
     n = round(t_end / dt)
-    ref = half_step_samples(PaperReference(), 0.0, dt, n)
+    ref = half_step_samples(load_scenario("fukao2000").reference, 0.0, dt, n)
     X = c.simulate(x0, ref, params, dt, n, 1)
     V2 = c.V2(X, ref[::2], params)[:, 0]
     return X, V2, params
@@ -28,7 +29,7 @@ def test_V2_non_increasing_while_projection_inactive():
 
 
 def _rk4_V2(rhs, V2, x0, params, t_end=4.0, dt=2e-3):
-    ref = PaperReference()
+    ref = load_scenario("fukao2000").reference
     x, t, out = np.array(x0, float), 0.0, []
     for _ in range(int(t_end / dt)):
         r0, r1, r2 = ref(t), ref(t + dt / 2), ref(t + dt)

@@ -10,10 +10,10 @@ from conftest import ROOT
 
 import nhcodegen
 from nhcodegen.cli import main
-from nhcodegen.runtime.field import Obstacles
-from nhcodegen.runtime.plan_scenario import load_plan_scenario, run_plans
-from nhcodegen.runtime.planner import plan
-from nhcodegen.runtime.scenario import shipped_scenarios
+from nhcodegen.runtime.planning.field import Obstacles
+from nhcodegen.runtime.planning.planner import plan
+from nhcodegen.runtime.planning.scenario import load_plan_scenario, run_plans
+from nhcodegen.runtime.simulation.scenario import shipped_scenarios
 
 GNRON = ("gnron_circle", "gnron_wall")
 
@@ -177,7 +177,7 @@ def test_outcomes_oscillating_and_max_iterations():
 
 
 def test_plan_then_track(tmp_path):
-    from nhcodegen.runtime.plan_track import plan_and_track
+    from nhcodegen.runtime.planning.track import plan_and_track
 
     sc = load_plan_scenario("plan_track")
     pt = plan_and_track(sc)
@@ -206,8 +206,8 @@ def test_plan_then_track(tmp_path):
 def test_cli_plan_and_simulate(tmp_path):
     assert main(["plan", "gnron_circle", "--out", str(tmp_path / "p")]) == 0
     names = sorted(p.name for p in (tmp_path / "p").iterdir())
-    assert names == ["field.png", "outcome.json", "path_classic.csv", "path_new_n0.5.csv", "path_new_n1.csv",
-                     "path_new_n2.csv"]
+    assert names == [".nhcodegen-output", "field.png", "outcome.json", "path_classic.csv", "path_new_n0.5.csv",
+                     "path_new_n1.csv", "path_new_n2.csv"]
     out = json.loads((tmp_path / "p" / "outcome.json").read_text())
     assert [r["outcome"] for r in out["runs"]] == ["stalled", "reached", "reached", "reached"]
     assert main(["simulate", "plan_track", "--no-figures", "--out", str(tmp_path / "s")]) == 0

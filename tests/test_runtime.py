@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import nhcodegen
-from nhcodegen.runtime.reference import PaperReference, SampledReference
-from nhcodegen.runtime.scenario import load_scenario
+from nhcodegen.runtime.simulation.reference import SampledReference
+from nhcodegen.runtime.simulation.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -50,15 +50,16 @@ def test_errors_grow_on_the_S_curve(run_c):
 
 def test_V2_never_increases_while_projection_inactive(run_c):
     m = run_c.metrics
-    assert m["a2_hat"]["projection_active_samples"] == 0
+    assert m["projections"]["a2_hat"]["projection_active_samples"] == 0
     assert m["V2"]["max_increase_projection_inactive"] <= 1e-10 * m["V2"]["initial"]
 
 
 def test_a2_hat_bound_eq51_with_the_projection_acting():
     res = nhcodegen.simulate("fukao2000_projection", backend="c")
-    m = res.metrics["a2_hat"]
+    m = res.metrics["projections"]["a2_hat"]
     assert m["projection_active_samples"] > 100  # f of (47) really acts
-    assert m["min"] >= m["bound_eq51"]
+    assert m["bound"] == pytest.approx((2 - math.sqrt(2)) / 2 * 0.5)  # eq. (51), declared in derive/diffdrive.py
+    assert m["min"] >= m["bound"]
     assert res.state("a2_hat").min() == m["min"]
 
 
@@ -79,10 +80,23 @@ def test_eq51_pointwise():
     assert np.all(rate >= 0.5 * (f0 + 1) ** 2 - 1e-12)
 
 
+def _paper_by_hand(t):
+    """Section IV-D's reference written out by hand (independent of the shipped expression file)."""
+    v = np.select([t < 5, t < 20, t < 25, t < 35, t < 40],
+                  [0.25 * (1 - np.cos(np.pi * t / 5)), 0.5 + 0 * t, 0.25 * (1 + np.cos(np.pi * t / 5)),
+                   0.15 * np.pi * (1 - np.cos(2 * np.pi * t / 5)), 0.25 * (1 + np.cos(np.pi * t / 5))], 0.5)
+    w = np.select([t < 25, t < 30, t < 35], [0 * t, -v / 1.5, v / 1.5], 0.0)
+    return v, w
+
+
 def test_paper_reference_is_continuous_with_exact_derivatives():
-    ref = PaperReference()
+    ref = load_scenario("fukao2000").reference
+    assert ref.names == ("v_r", "w_r") and ref.breakpoints == (5.0, 20.0, 25.0, 30.0, 35.0, 40.0)
     t = np.linspace(0, 60, 600001)
     r = ref(t)
+    v, w = _paper_by_hand(t)
+    np.testing.assert_allclose(r[:, 0], v, atol=1e-15)
+    np.testing.assert_allclose(r[:, 1], w, atol=1e-15)
     assert np.abs(np.diff(r[:, 0])).max() < 1e-4  # v_r continuous, also at 5, 20, 25, 30, 35, 40 s
     dv = np.gradient(r[:, 0], t)
     dw = np.gradient(r[:, 1], t)
@@ -99,7 +113,7 @@ def test_paper_reference_is_continuous_with_exact_derivatives():
 def test_sampled_reference_reproduces_its_samples_and_derivatives():
     t = np.linspace(0, 10, 2001)
     v, vd = np.sin(t), np.cos(t)
-    ref = SampledReference(t, v, 0.5 * v, vd, 0.5 * vd)
+    ref = SampledReference(t, {"v_r": v, "w_r": 0.5 * v}, {"v_r": vd, "w_r": 0.5 * vd})
     tt = np.linspace(0, 10, 777)
     r = ref(tt)
     np.testing.assert_allclose(r[:, 0], np.sin(tt), atol=1e-9)
@@ -125,9 +139,9 @@ def test_result_api(run_c, tmp_path):
 
 def test_function_reference_drives_a_circle():
     """A user-given reference as functions: constant v_r, w_r trace a circle of radius v_r / w_r."""
-    from nhcodegen.runtime.reference import FunctionReference
+    from nhcodegen.runtime.simulation.reference import FunctionReference
 
-    ref = FunctionReference(lambda t: 0.4 + 0 * t, lambda t: 0.2 + 0 * t, lambda t: 0 * t, lambda t: 0 * t)
+    ref = FunctionReference(("v_r", "w_r"), (lambda t: 0.4 + 0 * t, lambda t: 0.2 + 0 * t), (lambda t: 0 * t, lambda t: 0 * t))
     sc = load_scenario("fukao2000").with_(reference=ref, t_end=20.0)
     res = nhcodegen.simulate(sc, backend="c")
     r = np.hypot(res.state("x_r") - 0.0, res.state("y_r") - 2.0)  # centre (0, v_r / w_r)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from nhcodegen.cli import main
-from nhcodegen.runtime.scenario import load_scenario, shipped_scenarios
-from nhcodegen.runtime.sweep import draw_parameters, sweep
+from nhcodegen.runtime.simulation.scenario import load_scenario, shipped_scenarios
+from nhcodegen.runtime.simulation.sweep import draw_parameters, sweep
 
 
 @pytest.fixture(scope="module")

@@ -37,6 +37,7 @@
 #define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f23 CASADI_PREFIX(f23)
 #define casadi_f24 CASADI_PREFIX(f24)
+#define casadi_f25 CASADI_PREFIX(f25)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -2685,8 +2686,90 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_V1_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* diffdrive_cs_closed_loop_rhs:(x[19],ref[4],params[17])->(out[19]) */
+/* diffdrive_cs_projection_bounds:(design[9])->(out[2]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1;
+  a0=arg[0][8];
+  res[0][0]=a0;
+  a1=2.9289321881345243e-01;
+  a1=(a1*a0);
+  res[0][1]=a1;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_projection_bounds(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_projection_bounds_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_cs_projection_bounds_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_cs_projection_bounds_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void diffdrive_cs_projection_bounds_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_cs_projection_bounds_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int diffdrive_cs_projection_bounds_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real diffdrive_cs_projection_bounds_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_cs_projection_bounds_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "design";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* diffdrive_cs_projection_bounds_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "out";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_cs_projection_bounds_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* diffdrive_cs_projection_bounds_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_projection_bounds_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int diffdrive_cs_projection_bounds_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* diffdrive_cs_closed_loop_rhs:(x[19],ref[4],params[17])->(out[19]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -2977,7 +3060,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_checkout(void) {
@@ -3052,7 +3135,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_work_bytes(casadi_int *sz_
 }
 
 /* diffdrive_cs_closed_loop_outputs:(x[19],ref[4],params[17])->(out[8]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -3366,7 +3449,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_outputs_checkout(void) {
@@ -3441,7 +3524,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_outputs_work_bytes(casadi_int 
 }
 
 /* diffdrive_cs_V2:(x[19],ref[4],params[17])->(out) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24;
@@ -3625,7 +3708,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_V2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_V2_checkout(void) {
@@ -3700,7 +3783,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_V2_work_bytes(casadi_int *sz_arg, casadi_i
 }
 
 /* diffdrive_cs_closed_loop_rhs_pre:(params[17])->(pre[18]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=5.0000000000000000e-01;
   a01=arg[0][2];
@@ -3806,7 +3889,7 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_pre(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f23(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_pre_checkout(void) {
@@ -3877,7 +3960,7 @@ CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_pre_work_bytes(casadi_int 
 }
 
 /* diffdrive_cs_closed_loop_rhs_core:(x[19],ref[4],params[17],pre[18])->(out[19]) */
-static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4127,7 +4210,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_core(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f24(arg, res, iw, w, mem);
+  return casadi_f25(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int diffdrive_cs_closed_loop_rhs_core_checkout(void) {

@@ -13,7 +13,7 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
 DIGEST = "38fcbf5d4ccb549b"
@@ -68,9 +68,11 @@ REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
 
 REF_UNICYCLE = True
 
-EQUATIONS = {"V1": "eq. 44", "a": "eq. 40", "a_hat_dot": "eqs. 46-47", "dV1_dq": "after eq. 55", "errors": "eq. 34", "nu_c": "eq. 41", "p_hat_dot": "eqs. 16, 53", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55"}
+EQUATIONS = {"V1": "eq. 44", "a": "eq. 40", "a_hat_dot": "eqs. 46-47", "dV1_dq": "after eq. 55", "errors": "eq. 34", "nu_c": "eq. 41", "p_hat_dot": "eqs. 16, 53", "projection_bounds": "eqs. 47, 51", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55"}
 
 CONTROLLER_DESCRIPTION = ""
+
+PROJECTION_NAMES = ("a2_hat",)
 
 
 PHYSICAL_DEFAULTS = {
@@ -105,6 +107,9 @@ UNITS = {
     "alpha": "rad",
     "b": "m",
     "d": "m",
+    "e1": "m",
+    "e2": "m",
+    "e3": "rad",
     "g": "m/s^2",
     "m_c": "kg",
     "m_w": "kg",
@@ -149,6 +154,7 @@ FUNCTIONS = {
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 11), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 10), )), (2, 1), "eq. 40"),
     "V1": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 10), ("design", 11), )), (1, 1), "eq. 44"),
+    "projection_bounds": (((("design", 11), )), (2, 1), "eqs. 47, 51"),
     "closed_loop_rhs": (((("x", 21), ("ref", 4), ("params", 19), )), (21, 1), "eqs. 4-5, 13-16"),
     "closed_loop_outputs": (((("x", 21), ("ref", 4), ("params", 19), )), (8, 1), "eqs. 13, 17"),
     "V2": (((("x", 21), ("ref", 4), ("params", 19), )), (1, 1), "eq. 17"),
@@ -175,6 +181,7 @@ OPERATION_COUNTS = {
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
+    "projection_bounds": 1,
     "closed_loop_rhs": 267,
     "closed_loop_outputs": 277,
     "V2": 148,
@@ -1680,6 +1687,39 @@ def V1(q, q_r, a_hat, physical, design):
 
 # lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
 V1.lists = _V1_scalar
+
+
+def _projection_bounds_scalar(design):
+    _, _, _, _, _, _, _, _, _, _, design_10 = design
+    o1 = (0.2928932188134524 * design_10)
+    return [design_10, o1]
+
+
+def _projection_bounds_numpy(design):
+    design_10 = design[:, 10]
+    o1 = (0.2928932188134524 * design_10)
+    return _stack([design_10, o1], design.shape[0])
+
+
+def projection_bounds(design):
+    """thresholds below which each projection acts, then the bounds it guarantees (eqs. 47, 51)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        design (11): known parameters and design gains (never the unknown ones) [g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (2,), [a2_hat_threshold, a2_hat_bound]
+    """
+    if type(design) is _nd and design.shape == (11,):
+        return _np.array(_projection_bounds_scalar(design.tolist()), float)
+    if _any_batch(design):
+        _n, (design,) = _batch((design,), (11, ), "projection_bounds", ("design", ))
+        return _projection_bounds_numpy(design).reshape((_n, 2))
+    return _np.array(_projection_bounds_scalar(_as_list(design, 11, "projection_bounds", "design")), float)
+
+
+# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
+projection_bounds.lists = _projection_bounds_scalar
 
 
 def _closed_loop_rhs_scalar(x, ref, params):

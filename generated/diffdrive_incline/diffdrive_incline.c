@@ -737,6 +737,39 @@ int diffdrive_incline_V1_sum(long n, const diffdrive_incline_real* q, long strid
 }
 
 
+int diffdrive_incline_projection_bounds(const diffdrive_incline_real* design, diffdrive_incline_real* out) {
+  const diffdrive_incline_real* arg[1];
+  diffdrive_incline_real* res[1];
+  casadi_int iw[1];
+  diffdrive_incline_real w[2];
+  arg[0] = design;
+  res[0] = out;
+  return diffdrive_incline_cs_projection_bounds(arg, res, iw, w, 0);
+}
+
+int diffdrive_incline_projection_bounds_batch(long n, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out) {
+  long k;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_projection_bounds(design + k * stride_design, out + k * 2);
+    if (rc) return rc;
+  }
+  return 0;
+}
+
+int diffdrive_incline_projection_bounds_sum(long n, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out) {
+  diffdrive_incline_real tmp[2];
+  long k;
+  int i;
+  for (i = 0; i < 2; ++i) out[i] = 0;
+  for (k = 0; k < n; ++k) {
+    int rc = diffdrive_incline_projection_bounds(design + k * stride_design, tmp);
+    if (rc) return rc;
+    for (i = 0; i < 2; ++i) out[i] += tmp[i];
+  }
+  return 0;
+}
+
+
 int diffdrive_incline_closed_loop_rhs(const diffdrive_incline_real* x, const diffdrive_incline_real* ref, const diffdrive_incline_real* params, diffdrive_incline_real* out) {
   const diffdrive_incline_real* arg[3];
   diffdrive_incline_real* res[1];

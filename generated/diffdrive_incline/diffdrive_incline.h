@@ -49,12 +49,14 @@ extern "C" {
 #define DIFFDRIVE_INCLINE_N_A 2
 /* ESTIMATE_NAMES: 0 a1_hat, 1 a2_hat, 2 theta11_hat, 3 theta12_hat, 4 theta21_hat, 5 theta22_hat, 6 p1_hat, 7 p2_hat, 8 p3_hat, 9 p4_hat, 10 p5_hat */
 #define DIFFDRIVE_INCLINE_N_ESTIMATE 11
-/* OUTPUT_NAMES: 0 e1, 1 e2, 2 e3, 3 nu1_c, 4 nu2_c, 5 tau_r [N m], 6 tau_l [N m], 7 V2 */
+/* OUTPUT_NAMES: 0 e1 [m], 1 e2 [m], 2 e3 [rad], 3 nu1_c, 4 nu2_c, 5 tau_r [N m], 6 tau_l [N m], 7 V2 */
 #define DIFFDRIVE_INCLINE_N_OUTPUT 8
-/* ERROR_NAMES: 0 e1, 1 e2, 2 e3 */
+/* ERROR_NAMES: 0 e1 [m], 1 e2 [m], 2 e3 [rad] */
 #define DIFFDRIVE_INCLINE_N_ERROR 3
 /* REF_POSE_NAMES: 0 x_r [m], 1 y_r [m], 2 phi_r [rad] */
 #define DIFFDRIVE_INCLINE_N_REF_POSE 3
+/* PROJECTION_NAMES: 0 a2_hat */
+#define DIFFDRIVE_INCLINE_N_PROJECTION 1
 
 
 /* S(q) spanning the null space of A(q), true parameters (eq. 4)
@@ -410,6 +412,18 @@ int diffdrive_incline_V1(const diffdrive_incline_real* q, const diffdrive_inclin
 int diffdrive_incline_V1_batch(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_r, long stride_q_r, const diffdrive_incline_real* a_hat, long stride_a_hat, const diffdrive_incline_real* physical, long stride_physical, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out);
 /* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[1]. */
 int diffdrive_incline_V1_sum(long n, const diffdrive_incline_real* q, long stride_q, const diffdrive_incline_real* q_r, long stride_q_r, const diffdrive_incline_real* a_hat, long stride_a_hat, const diffdrive_incline_real* physical, long stride_physical, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out);
+
+/* thresholds below which each projection acts, then the bounds it guarantees (eqs. 47, 51)
+ *   design[11]: known parameters and design gains (never the unknown ones): 0 g [m/s^2], 1 alpha [rad], 2 K1, 3 K2, 4 K3, 5 k_d, 6 gamma1, 7 gamma2, 8 gamma, 9 lambda, 10 delta
+
+ *   out[2]: [a2_hat_threshold, a2_hat_bound]
+ */
+int diffdrive_incline_projection_bounds(const diffdrive_incline_real* design, diffdrive_incline_real* out);
+/* The same for n rows: each input X is read at X + k * stride_X (stride 0 broadcasts one vector),
+ * row k of the output is written at out[k * 2]. */
+int diffdrive_incline_projection_bounds_batch(long n, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out);
+/* The sum of the n rows (e.g. the force of n obstacles at one point), written to out[2]. */
+int diffdrive_incline_projection_bounds_sum(long n, const diffdrive_incline_real* design, long stride_design, diffdrive_incline_real* out);
 
 /* the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)
  *   x[21]: closed-loop state: 0 x [m], 1 y [m], 2 phi [rad], 3 theta_r [rad], 4 theta_l [rad], 5 nu1 [rad/s], 6 nu2 [rad/s], 7 x_r [m], 8 y_r [m], 9 phi_r [rad], 10 a1_hat, 11 a2_hat, 12 theta11_hat, 13 theta12_hat, 14 theta21_hat, 15 theta22_hat, 16 p1_hat, 17 p2_hat, 18 p3_hat, 19 p4_hat, 20 p5_hat

@@ -1627,6 +1627,86 @@ static PyObject* py_V1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nar
 }
 
 
+static PyObject* py_projection_bounds(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "design", NULL };
+  static const npy_intp sizes[] = { 11, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  int rc;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "projection_bounds() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "projection_bounds", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(PyExc_ValueError, "projection_bounds: argument '%s' has %zd rows, expected %zd", names[i],
+                     (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    rc = diffdrive_incline_projection_bounds((const diffdrive_incline_real*)PyArray_DATA(a[0]), (diffdrive_incline_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 2, 1 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out == NULL) goto fail;
+    Py_BEGIN_ALLOW_THREADS
+    rc = diffdrive_incline_projection_bounds_batch(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+    Py_END_ALLOW_THREADS
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  (void)rc;
+  return (PyObject*)out;
+fail:
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return NULL;
+}
+
+static PyObject* py_projection_bounds_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  static const char* names[] = { "design", NULL };
+  static const npy_intp sizes[] = { 11, 0 };
+  PyArrayObject* a[1];
+  npy_intp rows[1];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 2, 1 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 1) {
+    PyErr_Format(PyExc_TypeError, "projection_bounds_sum() takes 1 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "projection_bounds_sum", names[i], sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_incline_projection_bounds_sum(n, (const diffdrive_incline_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 11 : 0, (diffdrive_incline_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
 static PyObject* py_closed_loop_rhs(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   static const char* names[] = { "x", "ref", "params", NULL };
   static const npy_intp sizes[] = { 21, 4, 19, 0 };
@@ -1908,6 +1988,8 @@ static PyMethodDef methods[] = {
   {"a_true_sum", (PyCFunction)(void (*)(void))py_a_true_sum, METH_FASTCALL, "the sum of a_true over the rows of its (N, n) arguments"},
   {"V1", (PyCFunction)(void (*)(void))py_V1, METH_FASTCALL, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 44)"},
   {"V1_sum", (PyCFunction)(void (*)(void))py_V1_sum, METH_FASTCALL, "the sum of V1 over the rows of its (N, n) arguments"},
+  {"projection_bounds", (PyCFunction)(void (*)(void))py_projection_bounds, METH_FASTCALL, "thresholds below which each projection acts, then the bounds it guarantees (eqs. 47, 51)"},
+  {"projection_bounds_sum", (PyCFunction)(void (*)(void))py_projection_bounds_sum, METH_FASTCALL, "the sum of projection_bounds over the rows of its (N, n) arguments"},
   {"closed_loop_rhs", (PyCFunction)(void (*)(void))py_closed_loop_rhs, METH_FASTCALL, "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)"},
   {"closed_loop_rhs_sum", (PyCFunction)(void (*)(void))py_closed_loop_rhs_sum, METH_FASTCALL, "the sum of closed_loop_rhs over the rows of its (N, n) arguments"},
   {"closed_loop_outputs", (PyCFunction)(void (*)(void))py_closed_loop_outputs, METH_FASTCALL, "signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)"},

@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 3f7a957b67630a99
+Model inputs digest: e05165a9e93e8379
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,10 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "3f7a957b67630a99"
+DIGEST = "e05165a9e93e8379"
 
 ROBOT_NAME = "unicycle"
 
@@ -72,6 +72,8 @@ EQUATIONS = {"errors": "eq. 34", "nu_c": "eq. 35"}
 
 CONTROLLER_DESCRIPTION = ""
 
+PROJECTION_NAMES = ()
+
 
 PHYSICAL_DEFAULTS = {
     "m": 10.0,
@@ -91,12 +93,20 @@ UNITS = {
     "F": "N",
     "I": "kg m^2",
     "M_z": "N m",
+    "e1": "m",
+    "e2": "m",
+    "e3": "rad",
     "m": "kg",
     "phi": "rad",
+    "phi_r": "rad",
     "v": "m/s",
+    "v_r": "m/s",
     "w": "rad/s",
+    "w_r": "rad/s",
     "x": "m",
+    "x_r": "m",
     "y": "m",
+    "y_r": "m",
 }
 
 # name -> (input groups with sizes, output shape, equation)

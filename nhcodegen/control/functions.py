@@ -152,6 +152,7 @@ def _declarations(D: Derivation, C: ControlDesign) -> dict:
         "REF_UNICYCLE": unicycle,
         "EQUATIONS": {k: str(v) for k, v in sorted(K.equations.items())},
         "CONTROLLER_DESCRIPTION": K.description,
+        "PROJECTION_NAMES": tuple(str(a) for a in K.projections),
     }
 
 
@@ -226,6 +227,23 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
         FunctionSpec("V1", (q, q_r, a_hat, physical, design), sp.Matrix([K.V1]),
                      "Lyapunov function of the kinematic controller (needs the true parameters)", eq.get("V1", "eq. 12")),
     ]
+    if K.projections:
+        allowed = set(design.symbols)
+        for a, (th, bound) in K.projections.items():
+            extra = (sp.sympify(th).free_symbols | sp.sympify(bound).free_symbols) - allowed
+            if extra:
+                from nhcodegen.errors import ControllerError
+
+                raise ControllerError(r.name, f"the projection of {a} uses {', '.join(sorted(map(str, extra)))}, "
+                                              "which are not design parameters")
+        names = tuple(str(a) for a in K.projections)
+        fns.append(FunctionSpec(
+            "projection_bounds", (design,),
+            sp.Matrix([*(th for th, _ in K.projections.values()), *(b for _, b in K.projections.values())]),
+            "thresholds below which each projection acts, then the bounds it guarantees",
+            eq.get("projection_bounds", "eq. 11"),
+            output_names=(*(f"{n}_threshold" for n in names), *(f"{n}_bound" for n in names)),
+        ))
     x = group("x", _state(D, C), "closed-loop state")
     ref = group("ref", (*K.u_r, *K.u_r_dot), "reference inputs and their time derivatives")
     params = group("params", _params(D, C), "true physical parameters, then the design parameters")

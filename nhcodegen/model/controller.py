@@ -18,6 +18,9 @@ Declarations the runtime reads (nothing about a controller is written into share
 - ``pose``: the reference robot's planar pose among ``q_r`` as (x, y, heading), when it has one; with
   the robot's own ``pose`` it gives the x-y figure, and when ``q_r_dot`` is the unicycle kinematics of
   that pose with ``u_r`` = (forward speed, turn rate), waypoint and planned-path references can drive it.
+- ``projections``: estimate -> (threshold, bound) for estimates kept up by a projection (e.g. eq. 47):
+  the projection acts where the estimate is at or below ``threshold`` and guarantees that it never
+  falls below ``bound`` once it starts at or above it (e.g. eq. 51); both expressions of the gains.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ class KinematicController:
     errors: str | None = None
     pose: Sequence[sp.Symbol] | None = None
     description: str = ""
+    projections: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not str(self.name).isidentifier():
@@ -66,6 +70,13 @@ class KinematicController:
         elif self.errors not in self.outputs:
             raise ControllerError(f"controller '{self.name}'", f"errors = {self.errors!r} is not one of its outputs "
                                   f"({', '.join(self.outputs) or 'none'})")
+        proj = {}
+        for k, v in dict(self.projections).items():
+            k = sp.Symbol(str(k))
+            if k not in self.a_hat or not isinstance(v, tuple | list) or len(v) != 2:
+                raise ControllerError(f"controller '{self.name}'", "projections maps an estimate a_hat to (threshold, bound)")
+            proj[k] = (sp.sympify(v[0]), sp.sympify(v[1]))
+        self.projections = proj
         if self.pose is not None:
             self.pose = tuple(sp.Symbol(str(p)) for p in self.pose)
             if len(self.pose) != 3 or any(p not in self.q_r for p in self.pose):

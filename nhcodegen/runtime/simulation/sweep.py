@@ -19,12 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from nhcodegen.errors import NhcodegenError
-from nhcodegen.runtime.reference import half_step_samples
-from nhcodegen.runtime.scenario import Scenario, load_scenario
-from nhcodegen.runtime.simulate import hold_mask
+from nhcodegen.runtime.simulation.reference import half_step_samples
+from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
+from nhcodegen.runtime.simulation.simulate import hold_mask
 
 DIVERGENCE_BOUND = 1e6
-SIGNALS = ("e1", "e2", "e3")
 
 
 def draw_parameters(sc: Scenario, samples: int, seed: int | None = None) -> np.ndarray:
@@ -44,7 +43,7 @@ def run_chunk(sc: Scenario, params: np.ndarray, stride: int = 10) -> dict:
     """Run the rows of ``params`` through the generated C loop (one worker's share)."""
     from nhcodegen.runtime.loader import load
 
-    model = load(sc.robot, "c")
+    model = load(sc.module_name, "c")
     n_steps = round(sc.t_end / sc.dt)
     ref = half_step_samples(sc.reference, 0.0, sc.dt, n_steps)
     x0 = np.tile(sc.x0(), (len(params), 1))
@@ -61,6 +60,11 @@ class SweepResult:
     rows: list[dict]
     wall_time: float
     scheduler: str
+
+    def reported_keys(self) -> list[str]:
+        """The summary's headline metrics: RMS and final value of every declared tracking error."""
+        errors = self.scenario.module().ERROR_NAMES
+        return [*(f"rms_{n}" for n in errors), *(f"final_{n}" for n in errors)]
 
     def summary(self) -> dict:
         ok = [r for r in self.rows if r["status"] == "ok"]
@@ -112,7 +116,7 @@ def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names) -> list[dic
             reason = f"diverged: |{big}| > {DIVERGENCE_BOUND:g} at t = {-st * sc.dt:g} s"
         row = {"run": j, "status": "ok" if st == 0 else "failed", "reason": reason}
         row.update({n: float(v) for n, v in zip(names, params[j], strict=True)})
-        for s in SIGNALS:
+        for s in mod.ERROR_NAMES:
             i = out_names.index(s)
             row[f"rms_{s}"] = float(metrics[j, i, 0])
             row[f"max_abs_{s}"] = float(metrics[j, i, 1])
@@ -129,6 +133,8 @@ def sweep(scenario, samples: int, *, seed: int | None = None, workers: int = 2, 
     ``scheduler``: None for a local process pool of ``workers`` processes (1: in this process), or the
     address of a dask.distributed scheduler ("tcp://host:port")."""
     sc = load_scenario(scenario)
+    if not sc.closed_loop:
+        raise NhcodegenError(f"sweep: '{sc.module_name}' has no controller; a sweep runs the closed loop")
     if params is None:
         if samples < 1:
             raise NhcodegenError(f"--samples must be at least 1, got {samples}")

@@ -1,5 +1,7 @@
-"""Plan, then track: the planned path becomes the reference of the adaptive tracking controller,
-which drives the dynamic two-wheeled robot (with the unknown parameters of a base scenario) along it."""
+"""Plan, then track: the planned path becomes the reference of a tracking controller, which drives its
+robot (with the true parameters, gains and initial estimates of a base scenario) along it. Any robot
+whose controller declares a reference robot with unicycle kinematics in a planar pose (REF_UNICYCLE)
+can track a plan; the robot and the reference robot start on the path's first point, heading along it."""
 
 from __future__ import annotations
 
@@ -9,11 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.path_reference import PathReference
-from nhcodegen.runtime.plan_scenario import PlanScenario, run_plans
-from nhcodegen.runtime.planner import PlanResult
-from nhcodegen.runtime.scenario import load_scenario
-from nhcodegen.runtime.simulate import SimulationResult, simulate
+from nhcodegen.runtime.planning.path_reference import PathReference
+from nhcodegen.runtime.planning.planner import PlanResult
+from nhcodegen.runtime.planning.scenario import PlanScenario, run_plans
+from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.simulate import SimulationResult, simulate
 
 SETTLE = 10.0  # s of simulation after the reference has stopped at the goal
 
@@ -53,11 +55,18 @@ def plan_and_track(sc: PlanScenario, backend: str = "c", sample: float = 0.01) -
                             f"({chosen.outcome}); nothing to track")
     ref = PathReference(chosen.path, tr["v_max"], tr["a_max"], tr["a_lat_max"], smoothing=tr["smoothing"])
     base = load_scenario(tr["scenario"])
-    x0, y0, phi0 = ref.pose(0.0)[0]
-    initial = {**base.initial, "x": x0, "y": y0, "phi": phi0, "x_r": x0, "y_r": y0, "phi_r": phi0,
-               "nu1": 0.0, "nu2": 0.0, "theta_r": 0.0, "theta_l": 0.0}
+    mod = base.module()
+    if not base.closed_loop or not getattr(mod, "REF_UNICYCLE", False) or not mod.POSE_NAMES:
+        raise ScenarioError(f"scenario {sc.source}: key 'track.scenario': '{base.module_name}' cannot track a path: it "
+                            "needs a controller whose reference robot is a unicycle in a declared pose, and a robot pose")
+    ref.names = tuple(mod.REF_NAMES[:2])
+    start = dict(zip(("x", "y", "heading"), (float(v) for v in ref.pose(0.0)[0]), strict=True))
+    initial = dict(base.initial)
+    for names in (mod.POSE_NAMES, mod.REF_POSE_NAMES):
+        initial.update(zip(names, start.values(), strict=True))
     t_end = math.ceil((ref.duration + SETTLE) / sample) * sample
     tsc = base.with_(name=f"{sc.name}_track", reference=ref, initial=initial, t_end=t_end)
     res = simulate(tsc, backend=backend, sample=sample)
-    final = float(np.hypot(res.state("x")[-1] - sc.goal[0], res.state("y")[-1] - sc.goal[1]))
+    px, py = mod.POSE_NAMES[:2]
+    final = float(np.hypot(res.state(px)[-1] - sc.goal[0], res.state(py)[-1] - sc.goal[1]))
     return PlanTrackResult(plans, chosen, ref, res, final, tr["goal_tolerance"])

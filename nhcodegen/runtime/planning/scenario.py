@@ -23,7 +23,7 @@ Keys (all required unless marked):
     kind = "wall"                       # from = [x, y], to = [x, y] (distinct)
 
     [track]                             # (optional) plan, then track the plan with the dynamic robot
-    scenario = "fukao2000"              # whose robot, gains and initial estimates are used
+    scenario = "fukao2000"              # (required) whose robot, controller, gains and initial estimates are used
     v_max = 0.4                         # m/s;  a_max = 0.2 (m/s^2);  a_lat_max = 0.3 (m/s^2)
     potential = "new"                   # the run whose path is tracked; n = 2.0 picks among the n
     goal_tolerance = 0.1                # m: the tracked robot must end this close to the goal
@@ -34,15 +34,15 @@ Every bad value gives a ScenarioError naming the key.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.field import Obstacles, PotentialField
-from nhcodegen.runtime.planner import PlanResult, plan
-from nhcodegen.runtime.scenario import _suggest, read_toml
+from nhcodegen.runtime.numbers import number, suggest
+from nhcodegen.runtime.planning.field import Obstacles, PotentialField
+from nhcodegen.runtime.planning.planner import PlanResult, plan
+from nhcodegen.runtime.simulation.scenario import read_toml
 
 KEYS = {"name", "kind", "start", "goal", "xi", "eta", "rho0", "m", "n", "potentials", "step", "tolerance",
         "max_iterations", "window", "obstacles", "track"}
@@ -88,23 +88,10 @@ def _err(src, msg):
     return ScenarioError(f"scenario {src}: {msg}")
 
 
-def _num(v, key, src, *, positive=False, nonneg=False) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise _err(src, f"key '{key}' must be a number, got {v!r}")
-    v = float(v)
-    if not math.isfinite(v):
-        raise _err(src, f"key '{key}' is not a finite number ({v})")
-    if positive and v <= 0:
-        raise _err(src, f"key '{key}' must be positive, got {v:g}")
-    if nonneg and v < 0:
-        raise _err(src, f"key '{key}' must not be negative, got {v:g}")
-    return v
-
-
 def _point(v, key, src) -> np.ndarray:
     if not isinstance(v, list) or len(v) != 2:
         raise _err(src, f"key '{key}' must be a point [x, y]")
-    return np.array([_num(c, f"{key}[{i}]", src) for i, c in enumerate(v)])
+    return np.array([number(c, f"{key}[{i}]", f"scenario {src}") for i, c in enumerate(v)])
 
 
 def _obstacles(items, src) -> Obstacles:
@@ -123,13 +110,13 @@ def _obstacles(items, src) -> Obstacles:
             raise _err(src, f"key '{where}.kind' must be circle, point or wall, got {kind!r}")
         for k in ob:
             if k not in allowed[kind]:
-                raise _err(src, f"unknown key '{where}.{k}'{_suggest(k, allowed[kind])}")
+                raise _err(src, f"unknown key '{where}.{k}'{suggest(k, allowed[kind])}")
         for k in allowed[kind] - {"kind"}:
             if k not in ob:
                 raise _err(src, f"missing key '{where}.{k}'")
         if kind == "circle":
             c = _point(ob["centre"], f"{where}.centre", src)
-            circles.append([*c, _num(ob["radius"], f"{where}.radius", src, nonneg=True)])
+            circles.append([*c, number(ob["radius"], f"{where}.radius", f"scenario {src}", nonnegative=True)])
         elif kind == "point":
             circles.append([*_point(ob["at"], f"{where}.at", src), 0.0])
         else:
@@ -143,7 +130,7 @@ def _obstacles(items, src) -> Obstacles:
 def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
     for k in data:
         if k not in KEYS:
-            raise _err(src, f"unknown key '{k}'{_suggest(k, KEYS)}")
+            raise _err(src, f"unknown key '{k}'{suggest(k, KEYS)}")
     for k in REQUIRED:
         if k not in data:
             raise _err(src, f"missing key '{k}'")
@@ -153,7 +140,7 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
     ns = data["n"] if isinstance(data["n"], list) else [data["n"]]
     if not ns:
         raise _err(src, "key 'n' must be a positive number or a list of them")
-    ns = tuple(_num(v, "n", src, positive=True) for v in ns)
+    ns = tuple(number(v, "n", f"scenario {src}", positive=True) for v in ns)
     pots = data.get("potentials", ["classic", "new"])
     if not isinstance(pots, list) or not pots or any(p not in ("classic", "new") for p in pots):
         raise _err(src, "key 'potentials' must be a list of \"classic\" and/or \"new\"")
@@ -165,10 +152,11 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
         raise _err(src, f"key 'window' must be an integer > 1, got {window!r}")
     sc = PlanScenario(
         name=str(data["name"]), start=_point(data["start"], "start", src), goal=_point(data["goal"], "goal", src),
-        obstacles=_obstacles(data.get("obstacles"), src), xi=_num(data["xi"], "xi", src, positive=True),
-        eta=_num(data["eta"], "eta", src, positive=True), rho0=_num(data["rho0"], "rho0", src, positive=True),
-        m=int(m), n=ns, potentials=tuple(pots), step=_num(data["step"], "step", src, positive=True),
-        tolerance=_num(data["tolerance"], "tolerance", src, positive=True), max_iterations=iters, window=window,
+        obstacles=_obstacles(data.get("obstacles"), src), xi=number(data["xi"], "xi", f"scenario {src}", positive=True),
+        eta=number(data["eta"], "eta", f"scenario {src}", positive=True),
+        rho0=number(data["rho0"], "rho0", f"scenario {src}", positive=True),
+        m=int(m), n=ns, potentials=tuple(pots), step=number(data["step"], "step", f"scenario {src}", positive=True),
+        tolerance=number(data["tolerance"], "tolerance", f"scenario {src}", positive=True), max_iterations=iters, window=window,
         source=src,
     )
     for label, p in (("start", sc.start), ("goal", sc.goal)):
@@ -180,21 +168,25 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
     return sc
 
 
+def _missing_track_scenario(src):
+    raise _err(src, "key 'track.scenario' must name the scenario whose robot, gains and initial estimates track the plan")
+
+
 def _track(t, src, sc) -> dict:
     if not isinstance(t, dict):
         raise _err(src, "[track] must be a table")
     for k in t:
         if k not in TRACK_KEYS:
-            raise _err(src, f"unknown key 'track.{k}'{_suggest(k, TRACK_KEYS)}")
+            raise _err(src, f"unknown key 'track.{k}'{suggest(k, TRACK_KEYS)}")
     out = {
-        "scenario": str(t.get("scenario", "fukao2000")),
-        "v_max": _num(t.get("v_max", 0.4), "track.v_max", src, positive=True),
-        "a_max": _num(t.get("a_max", 0.2), "track.a_max", src, positive=True),
-        "a_lat_max": _num(t.get("a_lat_max", 0.3), "track.a_lat_max", src, positive=True),
+        "scenario": t["scenario"] if isinstance(t.get("scenario"), str) else _missing_track_scenario(src),
+        "v_max": number(t.get("v_max", 0.4), "track.v_max", f"scenario {src}", positive=True),
+        "a_max": number(t.get("a_max", 0.2), "track.a_max", f"scenario {src}", positive=True),
+        "a_lat_max": number(t.get("a_lat_max", 0.3), "track.a_lat_max", f"scenario {src}", positive=True),
         "potential": t.get("potential", "new"),
-        "n": _num(t.get("n", sc.n[-1]), "track.n", src, positive=True),
-        "goal_tolerance": _num(t.get("goal_tolerance", 0.1), "track.goal_tolerance", src, positive=True),
-        "smoothing": _num(t.get("smoothing", 0.03), "track.smoothing", src, positive=True),
+        "n": number(t.get("n", sc.n[-1]), "track.n", f"scenario {src}", positive=True),
+        "goal_tolerance": number(t.get("goal_tolerance", 0.1), "track.goal_tolerance", f"scenario {src}", positive=True),
+        "smoothing": number(t.get("smoothing", 0.03), "track.smoothing", f"scenario {src}", positive=True),
     }
     if out["potential"] not in ("classic", "new"):
         raise _err(src, "key 'track.potential' must be \"classic\" or \"new\"")

@@ -1,6 +1,7 @@
 """Simulating a scenario: fixed-step RK4 in Python or through the generated C loop, or scipy's
 ``solve_ivp`` as the accurate cross-check. The controller only ever sees the state (q, q_dot from
-the plant, its own estimates) and the design gains, through the generated closed loop.
+the plant, its own estimates) and the design gains, through the generated closed loop. A robot
+without a controller runs open loop: its plant (eqs. 4-5) driven by the scenario's inputs.
 """
 
 from __future__ import annotations
@@ -8,7 +9,6 @@ from __future__ import annotations
 import csv
 import itertools
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,8 +17,9 @@ import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError, ScenarioError, SimulationError
 from nhcodegen.runtime.loader import load
-from nhcodegen.runtime.reference import half_step_samples
-from nhcodegen.runtime.scenario import Scenario, load_scenario
+from nhcodegen.runtime.progress import Progress
+from nhcodegen.runtime.simulation.reference import check_names, half_step_samples
+from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
 
 METHODS = ("rk4", "solve_ivp")
 
@@ -45,16 +46,25 @@ class SimulationResult:
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
 
+    error_names: tuple[str, ...] = ()
+
     @property
     def e(self) -> np.ndarray:
-        return np.stack([self.output(n) for n in ("e1", "e2", "e3")], axis=1)
+        """The controller's tracking errors (its declared ERROR_NAMES), one column each."""
+        return np.stack([self.output(n) for n in self.error_names], axis=1) if self.error_names else np.zeros((self.t.size, 0))
 
     @property
-    def V2(self) -> np.ndarray:
-        return self.output("V2")
+    def V2(self) -> np.ndarray | None:
+        """V2 of eq. (17) along the run (None for an open-loop run)."""
+        return self.output("V2") if "V2" in self.output_names else None
+
+    @property
+    def closed_loop(self) -> bool:
+        return "V2" in self.output_names
 
     def to_csv(self, path) -> Path:
-        """Header row, then t, the STATE_NAMES, then e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2 per sample."""
+        """Header row, then per sample t, the state (STATE_NAMES) and the outputs (OUTPUT_NAMES; the inputs
+        of an open-loop run)."""
         path = Path(path)
         data = np.column_stack([self.t, self.states, self.outputs])
         with path.open("w", newline="") as fh:
@@ -65,31 +75,9 @@ class SimulationResult:
         return path
 
     def plot(self, folder) -> list[Path]:
-        from nhcodegen.runtime.plots import plot_result
+        from nhcodegen.runtime.simulation.plots import plot_result
 
         return plot_result(self, Path(folder))
-
-
-class Progress:
-    """A small progress bar on stderr, shown once the work has taken more than ``delay`` seconds."""
-
-    def __init__(self, total: int, enabled: bool, label: str = "simulating", delay: float = 0.5) -> None:
-        self.total, self.enabled, self.t0, self.last = total, enabled, time.perf_counter(), -1
-        self.label, self.delay = label, delay
-
-    def __call__(self, done: int) -> None:
-        if not self.enabled or time.perf_counter() - self.t0 < self.delay:
-            return
-        pct = int(100 * done / self.total)
-        if pct != self.last:
-            self.last = pct
-            bar = "#" * (pct // 4)
-            sys.stderr.write(f"\r  {self.label} [{bar:<25}] {pct:3d}%")
-            sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled and self.last >= 0:
-            sys.stderr.write("\n")
 
 
 def hold_mask(model, adaptation: bool) -> np.ndarray | None:
@@ -126,10 +114,7 @@ def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress
             raise SimulationError(f"the state became non-finite at t = {k * dt:g} s ({exc})") from None
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if (k + 1) % stride == 0:
-            if not np.all(np.isfinite(x)):
-                bad = int(np.flatnonzero(~np.isfinite(x))[0])
-                raise SimulationError(f"the state became non-finite at t = {(k + 1) * dt:g} s "
-                                      f"(index {bad}, {model.STATE_NAMES[bad]})")
+            _check_finite(x, (k + 1) * dt, model.STATE_NAMES)
             out[(k + 1) // stride] = x
             if k % 600 == 0:
                 progress(k)
@@ -180,9 +165,11 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     "c"; ``method``: "rk4" (fixed step dt) or "solve_ivp" (DOP853 at rtol/atol). Samples every
     ``sample`` seconds (a multiple of dt for RK4).
     """
-    from nhcodegen.runtime.metrics import compute_metrics
+    from nhcodegen.runtime.simulation.metrics import compute_metrics
 
     sc = load_scenario(scenario)
+    if backend not in ("python", "c"):
+        raise NhcodegenError(f"unknown backend '{backend}', expected python or c")
     if method not in METHODS:
         raise NhcodegenError(f"unknown method '{method}', expected one of {', '.join(METHODS)}")
     t_end = _check_positive(sc.t_end if t_end is None else t_end, "t_end")
@@ -197,16 +184,38 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     if abs(n_steps * dt - t_end) > 1e-9 * t_end:
         raise ScenarioError(f"t_end ({t_end:g} s) must be a multiple of dt ({dt:g} s)")
     n_steps -= n_steps % stride
-    model = load(sc.robot, backend)
+    if n_steps < 1:
+        raise ScenarioError(f"t_end ({t_end:g} s) is shorter than one output interval ({sample:g} s)")
+    model = load(sc.module_name, backend)
     x0, params = sc.x0(), sc.params()
-    for label, arr, names in (("initial state", x0, model.STATE_NAMES), ("parameters", params, model.PARAM_NAMES)):
+    signal = sc.reference if sc.closed_loop else sc.inputs
+    check_names(signal, model.REF_NAMES if sc.closed_loop else (*model.TAU_NAMES, *model.TAU_NAMES),
+                f"scenario {sc.source}")
+    if hasattr(signal, "check_horizon"):
+        try:
+            signal.check_horizon(n_steps * dt)
+        except InputError as exc:
+            raise ScenarioError(str(exc)) from None
+    names_x = sc.state_names
+    names_p = model.PARAM_NAMES if sc.closed_loop else model.PHYSICAL_NAMES
+    for label, arr, names in (("initial state", x0, names_x), ("parameters", params, names_p)):
         if not np.all(np.isfinite(arr)):
             k = int(np.flatnonzero(~np.isfinite(arr))[0])
             raise InputError(f"{label} contains NaN or inf at index {k} ({names[k]})")
-    hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation)
     t_samples = dt * stride * np.arange(n_steps // stride + 1)
     bar = Progress(n_steps, progress)
     t0 = time.perf_counter()
+    if not sc.closed_loop:
+        X, U = _open_loop(model, sc.inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar)
+        bar.close()
+        res = SimulationResult(
+            scenario=sc, backend=backend, method=method, t=t_samples, states=X, state_names=names_x, outputs=U,
+            output_names=tuple(model.TAU_NAMES), reference=np.zeros((t_samples.size, 0)), reference_names=(),
+            params=params, wall_time=time.perf_counter() - t0,
+        )
+        res.metrics = compute_metrics(res, model)
+        return res
+    hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation)
     if method == "rk4":
         ref_half = half_step_samples(sc.reference, 0.0, dt, n_steps)
         if backend == "c":
@@ -216,7 +225,7 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         R = ref_half[:: 2 * stride]
     else:
         X = _solve_ivp(model, sc.reference, x0, params, t_samples[-1], t_samples, hold, rtol, atol)
-        R = np.asarray(sc.reference(t_samples))
+        R = np.asarray(sc.reference(t_samples)).reshape(t_samples.size, -1)
     bar.close()
     with np.errstate(all="ignore"):
         Y = np.asarray(model.closed_loop_outputs(X, R, params))
@@ -224,7 +233,50 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     res = SimulationResult(
         scenario=sc, backend=backend, method=method, t=t_samples, states=X, state_names=tuple(model.STATE_NAMES),
         outputs=Y, output_names=tuple(model.OUTPUT_NAMES), reference=R, reference_names=tuple(model.REF_NAMES),
-        params=params, wall_time=wall,
+        params=params, wall_time=wall, error_names=tuple(getattr(model, "ERROR_NAMES", ())),
     )
     res.metrics = compute_metrics(res, model)
     return res
+
+
+def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar):
+    """The plant alone, (q_dot, nu_dot) = plant_rhs((q, nu), tau(t), physical) (eqs. 4-5): RK4 at dt (the
+    inputs sampled at the half steps), or solve_ivp; returns the states and the inputs at the samples."""
+    n_tau = len(model.TAU_NAMES)
+    rhs = model.plant_rhs
+    if method == "rk4":
+        U = half_step_samples(inputs, 0.0, dt, n_steps)[:, :n_tau]
+        x = np.array(x0, dtype=float)
+        out = np.empty((n_steps // stride + 1, x.size))
+        out[0] = x
+        h = dt / 2
+        with np.errstate(all="ignore"):
+            for k in range(n_steps):
+                u0, u1, u2 = U[2 * k], U[2 * k + 1], U[2 * k + 2]
+                k1 = rhs(x, u0, params)
+                k2 = rhs(x + h * k1, u1, params)
+                k3 = rhs(x + h * k2, u1, params)
+                k4 = rhs(x + dt * k3, u2, params)
+                x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                if (k + 1) % stride == 0:
+                    _check_finite(x, (k + 1) * dt, model.PLANT_STATE_NAMES)
+                    out[(k + 1) // stride] = x
+                    if k % 600 == 0:
+                        bar(k)
+        return out, U[:: 2 * stride]
+    from scipy.integrate import solve_ivp
+
+    def f(t, x):
+        return rhs(x, inputs(t)[:n_tau], params)
+
+    sol = solve_ivp(f, (0.0, float(t_samples[-1])), np.asarray(x0, dtype=float), method="DOP853", rtol=rtol,
+                    atol=atol, t_eval=t_samples)
+    if sol.status != 0 or sol.y.shape[1] != t_samples.size:
+        raise SimulationError(f"solve_ivp failed: {sol.message}")
+    return sol.y.T, np.asarray(inputs(t_samples))[:, :n_tau]
+
+
+def _check_finite(x, t, names) -> None:
+    if not np.all(np.isfinite(x)):
+        bad = int(np.flatnonzero(~np.isfinite(x))[0])
+        raise SimulationError(f"the state became non-finite at t = {t:g} s (index {bad}, {names[bad]})")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nhcodegen.runtime.plots import _plt, _save
+from nhcodegen.runtime.simulation.plots import _plt, _save
 
 
 def _extent(sc, paths) -> tuple[float, float, float, float]:
@@ -73,7 +73,9 @@ def plot_plan_track(sc, pt, folder: Path) -> list[Path]:
     P = pt.tracked_plan.path
     ax.plot(P[:, 0], P[:, 1], ":", color="0.3", lw=1.5, label=f"planned path ({pt.tracked_plan.label})")
     ax.plot(pt.reference.curve[:, 0], pt.reference.curve[:, 1], "--", color="C1", label="reference (smoothed)")
-    ax.plot(res.state("x"), res.state("y"), color="C0", label="tracked robot (P0)")
+    mod = res.scenario.module()
+    px, py = mod.POSE_NAMES[:2]
+    ax.plot(res.state(px), res.state(py), color="C0", label=f"tracked robot ({res.scenario.module_name})")
     x0, x1, y0, y1 = _extent(sc, [P])
     ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x [m]", ylabel="y [m]",
            title=f"{sc.name}: plan, then track (final distance {pt.final_distance_to_goal:.3f} m)")
@@ -81,11 +83,12 @@ def plot_plan_track(sc, pt, folder: Path) -> list[Path]:
     ax.legend(loc="lower right", fontsize=8)
     out = [_save(fig, folder / "plan_track.png")]
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    for i, unit in enumerate(("m", "m", "rad")):
-        ax.plot(res.t, res.e[:, i], label=f"$e_{i + 1}$ [{unit}]")
+    units = dict(mod.UNITS)
+    for i, n in enumerate(res.error_names):
+        ax.plot(res.t, res.e[:, i], label=f"{n} [{units[n]}]" if units.get(n) else n)
     ax.axvline(pt.reference.duration, color="0.5", ls="--", lw=1)
     ax.set(xlabel="t [s]", ylabel="tracking error", title=f"{sc.name}: tracking errors (dashed: reference stops)")
-    ax.legend()
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
     ax.grid(alpha=0.3)
     out.append(_save(fig, folder / "tracking_errors.png"))
     plt.close("all")

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from nhcodegen.runtime.field import PotentialField
+from nhcodegen.runtime.planning.field import PotentialField
 
 OUTCOMES = ("reached", "stalled", "oscillating", "max_iterations")
 

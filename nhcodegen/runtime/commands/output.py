@@ -1,0 +1,74 @@
+"""Output folders of the commands.
+
+``check_output(out)`` runs before any work: the folder must be creatable and writable, must not be
+an existing file, and may already exist only when it is empty or was written by nhcodegen before
+(it then holds the marker file ``.nhcodegen-output``). ``staged_output(out)`` gives a temporary folder
+beside it; when the block finishes, the old folder is replaced by the new one in one rename, so a
+failed run leaves the previous results untouched and a reused folder never mixes old and new files.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from nhcodegen.errors import NhcodegenError
+
+MARKER = ".nhcodegen-output"
+
+
+class OutputError(NhcodegenError):
+    """An --out folder that cannot be written, or that holds files nhcodegen did not write."""
+
+
+def check_output(out) -> Path:
+    """The absolute output folder, or an OutputError naming what is wrong with it."""
+    if out is None or str(out).strip() == "":
+        raise OutputError("--out is empty: name a folder for the results")
+    out = Path(out).expanduser().absolute()
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out} is an existing file, not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():
+        raise OutputError(f"--out {out} is not empty and was not written by nhcodegen; choose a new or empty folder")
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"--out {out}: cannot create {parent} ({exc.strerror or exc})") from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"--out {out}: the folder {parent} is not writable")
+    try:  # some file systems (/proc, read-only mounts) pass access() and still refuse
+        probe = Path(tempfile.mkdtemp(prefix=".nhcodegen-probe-", dir=parent))
+        probe.rmdir()
+    except OSError as exc:
+        raise OutputError(f"--out {out}: cannot write in {parent} ({exc.strerror or exc})") from None
+    return out
+
+
+@contextmanager
+def staged_output(out):
+    """A temporary folder beside ``out`` to write into; it replaces ``out`` only when the block finishes
+    without an error, so a failure leaves no partial output and the old results stay as they were."""
+    out = check_output(out)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.nhcodegen-", dir=out.parent))
+    try:
+        yield tmp
+        (tmp / MARKER).write_text("written by nhcodegen; the whole folder is replaced by the next run\n")
+        tmp.chmod(0o755)
+        old = None
+        if out.exists():
+            old = out.with_name(f".{out.name}.nhcodegen-old-{os.getpid()}")
+            os.replace(out, old)
+        try:
+            os.replace(tmp, out)
+        except OSError:
+            if old is not None:
+                os.replace(old, out)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

@@ -1,0 +1,110 @@
+"""The ``nhcodegen simulate`` command: run, then write trajectory.csv, metrics.json and the figures;
+``--compare`` adds the same scenario with exact and with wrong parameters, adaptation off."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from nhcodegen.runtime.commands.output import check_output, staged_output
+from nhcodegen.runtime.simulation.metrics import segment_table, true_estimates
+from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
+from nhcodegen.runtime.simulation.simulate import SimulationResult, simulate
+
+COMPARE_LABELS = ("(a) exact parameters, adaptation off", "(b) wrong parameters, adaptation off", "(c) adaptive")
+
+
+def comparison_runs(sc: Scenario, **kw) -> dict[str, SimulationResult]:
+    """(a) exact parameters, adaptation off; (b) the initial (wrong) estimates, adaptation off; (c) adaptive."""
+    from nhcodegen.runtime.loader import load
+
+    model = load(sc.module_name, "python")
+    truth = true_estimates(model, sc.params())
+    exact = sc.with_(initial={**sc.initial, **truth}, adaptation=False)
+    runs = (exact, sc.with_(adaptation=False), sc.with_(adaptation=True))
+    return {label: simulate(s, **kw) for label, s in zip(COMPARE_LABELS, runs, strict=True)}
+
+
+def comparison_table(runs: dict[str, SimulationResult]) -> tuple[dict, str]:
+    """RMS of the declared errors per declared segment, for every run; and the same as a markdown table."""
+    data: dict = {}
+    names: tuple[str, ...] = ()
+    for label, res in runs.items():
+        names = res.error_names
+        data[label] = {seg: v["rms"] for seg, v in segment_table(res, res.e, names).items()}
+    segs = list(dict.fromkeys(s for row in data.values() for s in row))
+    head = "| run | " + " | ".join(f"RMS {', '.join(names)} on {s}" for s in segs) + " |"
+    lines = [head, "|" + "---|" * (len(segs) + 1)]
+    for label, row in data.items():
+        cells = [", ".join(f"{row[s][k]:.4f}" for k in names) if s in row else "" for s in segs]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return data, "\n".join(lines) + "\n"
+
+
+def _fmt(values: dict, units: dict) -> str:
+    return ", ".join(f"{k} = {v:+.2e}{' ' + units[k] if units.get(k) else ''}" for k, v in values.items())
+
+
+def summary(res: SimulationResult, out: Path) -> str:
+    """The one-screen summary the command prints."""
+    m = res.metrics
+    units = dict(res.scenario.module().UNITS)
+    lines = [f"{res.scenario.name}: {res.t[-1]:g} s simulated ({res.backend}, {res.method}) in {res.wall_time:.3f} s"]
+    if not res.closed_loop:
+        lines.append(f"  final state       {_fmt(m['final_state'], units)}")
+        lines.append(f"  written to {out}/")
+        return "\n".join(lines)
+    if m["final"]:
+        lines.append(f"  final errors      {_fmt(m['final'], units)}")
+    for seg, v in m["segments"].items():
+        lines.append(f"  RMS on {seg:<9}  " + ", ".join(f"{k} = {x:.4f}" for k, x in v["rms"].items()))
+    lines.append(f"  V2                {m['V2']['initial']:.4g} -> {m['V2']['final']:.4g}, "
+                 f"largest increase between samples {m['V2']['max_increase_between_samples']:.2e}")
+    for name, p in m.get("projections", {}).items():
+        verdict = "holds" if p["holds"] else "VIOLATED"
+        lines.append(f"  min {name:<13} {p['min']:.4f} (guaranteed bound {p['bound']:.4f}: {verdict})")
+    est = ", ".join(f"{k} {v['final']:.4g} ({v['true']:.4g})" for k, v in m["estimates"].items())
+    lines.append(f"  estimates (true)  {est}")
+    lines.append(f"  written to {out}/")
+    return "\n".join(lines)
+
+
+def simulate_command(args) -> int:
+    from nhcodegen.runtime.commands.plan import plan_track_command
+    from nhcodegen.runtime.planning.scenario import is_plan_scenario
+
+    if is_plan_scenario(args.scenario):
+        return plan_track_command(args)
+    sc = load_scenario(args.scenario)
+    out = check_output(args.out if args.out is not None else Path("results") / sc.name)
+    kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
+              progress=True)
+    res = simulate(sc, **kw)
+    table = ""
+    with staged_output(out) as tmp:
+        res.to_csv(tmp / "trajectory.csv")
+        metrics = dict(res.metrics)
+        if args.compare:
+            if not res.closed_loop:
+                from nhcodegen.errors import ScenarioError
+
+                raise ScenarioError(f"--compare needs a controller; '{sc.module_name}' is a plant")
+            runs = comparison_runs(sc, **{**kw, "progress": False})
+            data, table = comparison_table(runs)
+            metrics["comparison"] = data
+            (tmp / "comparison.md").write_text(
+                "# What adaptation buys\n\nRMS tracking errors of the same scenario:\n\n" + table)
+        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        if not args.no_figures:
+            res.plot(tmp)
+    print(summary(res, out))
+    if args.compare:
+        print("\nWhat adaptation buys (RMS errors):\n" + table)
+    return 0
+
+
+def write_path(path_arr, dest: Path) -> Path:
+    np.savetxt(dest, path_arr, delimiter=",", header="x,y", comments="", fmt="%.10g")
+    return dest

@@ -1,0 +1,37 @@
+"""The one validator of numbers read from scenario and planning files: every bad value ends in one
+line naming the file, the key and the rule."""
+
+from __future__ import annotations
+
+import math
+
+from nhcodegen.errors import ScenarioError
+
+
+def number(value, key: str, where: str, *, positive: bool = False, nonnegative: bool = False, integer: bool = False,
+           low: float | None = None, high: float | None = None) -> float:
+    """``value`` as a finite float (an int when ``integer``), or a ScenarioError "<where>: key '<key>' ..."."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f"{where}: key '{key}' must be a number, got {value!r}")
+    if integer and (not float(value).is_integer() or (isinstance(value, float) and not math.isfinite(value))):
+        raise ScenarioError(f"{where}: key '{key}' must be an integer, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ScenarioError(f"{where}: key '{key}' is not a finite number ({v})")
+    if positive and v <= 0:
+        raise ScenarioError(f"{where}: key '{key}' must be positive, got {v:g}")
+    if nonnegative and v < 0:
+        raise ScenarioError(f"{where}: key '{key}' must not be negative, got {v:g}")
+    if low is not None and v < low:
+        raise ScenarioError(f"{where}: key '{key}' must be at least {low:g}, got {v:g}")
+    if high is not None and v > high:
+        raise ScenarioError(f"{where}: key '{key}' must be at most {high:g}, got {v:g}")
+    return int(v) if integer else v
+
+
+def suggest(key: str, options) -> str:
+    """' (did you mean 'x'?)' for a misspelled key, or ''."""
+    import difflib
+
+    close = difflib.get_close_matches(key, sorted(options), n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""

@@ -1,0 +1,222 @@
+"""Signals of time written as text in a scenario (``w_r = "0.4 * sin(2 * pi * t / 30)"``), parsed safely.
+
+The text is parsed by Python's ``ast`` into a tree whose every node is checked against a short
+whitelist (numbers, ``t``, ``pi``, ``e``, the scenario's named constants, signals defined before,
++ - * / ** %, comparisons, ``and``/``or``/``not``, ``a if c else b``, the functions of FUNCTIONS and
+``piecewise(c1, v1, c2, v2, ..., default)``); nothing is ever passed to ``eval`` or ``sympify``. The
+tree becomes a CasADi expression in t, so that the time derivatives are exact (CasADi's
+differentiation; a piecewise signal differentiates branch by branch), and the breakpoints of the
+piecewise parts (the constants c of ``t < c``) are collected for integrators that must not step over
+a kink. Evaluation over an array of times runs CasADi's instruction list as numpy operations.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from nhcodegen.errors import ScenarioError
+
+MAX_LENGTH = 4000
+MAX_DEPTH = 60
+
+FUNCTIONS = {
+    "sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp, "log": ca.log, "sqrt": ca.sqrt,
+    "abs": ca.fabs, "tanh": ca.tanh, "sinh": ca.sinh, "cosh": ca.cosh, "asin": ca.asin, "acos": ca.acos,
+    "atan": ca.atan, "atan2": ca.atan2, "min": ca.fmin, "max": ca.fmax, "floor": ca.floor, "ceil": ca.ceil,
+    "sign": ca.sign,
+}
+ARITY = {"atan2": 2, "min": 2, "max": 2}
+CONSTANTS = {"pi": math.pi, "e": math.e}
+
+_BIN = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
+        ast.Div: lambda a, b: a / b, ast.Pow: lambda a, b: a**b, ast.Mod: lambda a, b: ca.fmod(a, b)}
+_CMP = {ast.Lt: lambda a, b: a < b, ast.LtE: lambda a, b: a <= b, ast.Gt: lambda a, b: a > b,
+        ast.GtE: lambda a, b: a >= b, ast.Eq: lambda a, b: a == b, ast.NotEq: lambda a, b: a != b}
+
+
+class _Parser:
+    def __init__(self, text: str, names: Mapping[str, object], t: ca.SX, where: str) -> None:
+        self.text, self.names, self.t, self.where = text, names, t, where
+        self.breakpoints: set[float] = set()
+
+    def fail(self, node, message: str):
+        col = getattr(node, "col_offset", None)
+        at = f" at column {col + 1}" if col is not None else ""
+        raise ScenarioError(f"{self.where}: {message}{at} in {self.text!r}")
+
+    def __call__(self, node, depth: int = 0):
+        if depth > MAX_DEPTH:
+            self.fail(node, f"the expression is nested deeper than {MAX_DEPTH} levels")
+        rec = lambda n: self(n, depth + 1)  # noqa: E731
+        if isinstance(node, ast.Expression):
+            return rec(node.body)
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, int | float):
+                self.fail(node, f"{node.value!r} is not a number")
+            return ca.SX(float(node.value))
+        if isinstance(node, ast.Name):
+            if node.id == "t":
+                return self.t
+            if node.id in self.names:
+                return self.names[node.id]
+            if node.id in CONSTANTS:
+                return ca.SX(CONSTANTS[node.id])
+            known = ", ".join(["t", *CONSTANTS, *self.names])
+            self.fail(node, f"unknown name '{node.id}' (known: {known})")
+        if isinstance(node, ast.BinOp) and type(node.op) in _BIN:
+            return _BIN[type(node.op)](rec(node.left), rec(node.right))
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.USub):
+                return -rec(node.operand)
+            if isinstance(node.op, ast.UAdd):
+                return rec(node.operand)
+            if isinstance(node.op, ast.Not):
+                return ca.logic_not(rec(node.operand))
+        if isinstance(node, ast.Compare):
+            out = None
+            left = node.left
+            for op, right in zip(node.ops, node.comparators, strict=True):
+                if type(op) not in _CMP:
+                    self.fail(node, "only <, <=, >, >=, ==, != compare numbers")
+                a, b = rec(left), rec(right)
+                self._breakpoint(a, b)
+                c = _CMP[type(op)](a, b)
+                out = c if out is None else ca.logic_and(out, c)
+                left = right
+            return out
+        if isinstance(node, ast.BoolOp):
+            vals = [rec(v) for v in node.values]
+            f = ca.logic_and if isinstance(node.op, ast.And) else ca.logic_or
+            out = vals[0]
+            for v in vals[1:]:
+                out = f(out, v)
+            return out
+        if isinstance(node, ast.IfExp):
+            return ca.if_else(rec(node.test), rec(node.body), rec(node.orelse))
+        if isinstance(node, ast.Call):
+            if not isinstance(node.func, ast.Name) or node.keywords:
+                self.fail(node, "only plain calls of the known functions are allowed")
+            name = node.func.id
+            args = [rec(a) for a in node.args]
+            if name == "piecewise":
+                if len(args) < 3 or len(args) % 2 == 0:
+                    self.fail(node, "piecewise takes (condition, value, ..., default): an odd number of at least 3 arguments")
+                out = args[-1]
+                for k in range(len(args) - 3, -1, -2):
+                    out = ca.if_else(args[k], args[k + 1], out)
+                return out
+            if name not in FUNCTIONS:
+                self.fail(node, f"unknown function '{name}' (known: {', '.join([*FUNCTIONS, 'piecewise'])})")
+            want = ARITY.get(name, 1)
+            if len(args) != want:
+                self.fail(node, f"{name} takes {want} argument{'s' if want > 1 else ''}, got {len(args)}")
+            return FUNCTIONS[name](*args)
+        self.fail(node, f"'{ast.unparse(node) if hasattr(ast, 'unparse') else type(node).__name__}' is not allowed")
+
+    def _breakpoint(self, a, b) -> None:
+        for x, y in ((a, b), (b, a)):
+            if ca.is_equal(x, self.t) and not ca.depends_on(y, self.t) and y.is_constant():
+                self.breakpoints.add(float(ca.evalf(y)))
+
+
+def parse_signals(exprs: Mapping[str, str], where: str, constants: Mapping[str, float] | None = None):
+    """CasADi expressions in t of the signals ``exprs`` (name -> text), in order: a later signal may use
+    an earlier one by name. Returns (t, {name: SX}, sorted breakpoints)."""
+    t = ca.SX.sym("t")
+    names: dict[str, object] = {k: ca.SX(float(v)) for k, v in (constants or {}).items()}
+    out: dict[str, ca.SX] = {}
+    breaks: set[float] = set()
+    for name, text in exprs.items():
+        key = f"{where}.{name}"
+        if not isinstance(text, str | int | float) or isinstance(text, bool):
+            raise ScenarioError(f"{key}: must be an expression of t in quotes, got {text!r}")
+        text = str(text)
+        if len(text) > MAX_LENGTH:
+            raise ScenarioError(f"{key}: the expression is longer than {MAX_LENGTH} characters")
+        try:
+            tree = ast.parse(text.strip(), mode="eval")
+        except SyntaxError as exc:
+            raise ScenarioError(f"{key}: not a valid expression ({exc.msg}) in {text!r}") from None
+        p = _Parser(text, names, t, key)
+        value = p(tree)
+        out[name] = value
+        names[name] = value
+        breaks |= p.breakpoints
+    return t, out, tuple(sorted(breaks))
+
+
+_NP_UNARY = {
+    "NEG": np.negative, "SQ": np.square, "TWICE": lambda a: 2.0 * a, "INV": lambda a: 1.0 / a, "SIN": np.sin,
+    "COS": np.cos, "TAN": np.tan, "EXP": np.exp, "LOG": np.log, "SQRT": np.sqrt, "ASIN": np.arcsin,
+    "ACOS": np.arccos, "ATAN": np.arctan, "SINH": np.sinh, "COSH": np.cosh, "TANH": np.tanh, "FABS": np.abs,
+    "FLOOR": np.floor, "CEIL": np.ceil, "SIGN": np.sign, "NOT": lambda a: np.logical_not(a).astype(float),
+}
+_NP_BINARY = {
+    "ADD": np.add, "SUB": np.subtract, "MUL": np.multiply, "DIV": np.divide, "POW": np.power,
+    "CONSTPOW": np.power, "ATAN2": np.arctan2, "FMIN": np.minimum, "FMAX": np.maximum, "FMOD": np.fmod,
+    "LT": lambda a, b: np.less(a, b).astype(float), "LE": lambda a, b: np.less_equal(a, b).astype(float),
+    "EQ": lambda a, b: np.equal(a, b).astype(float), "NE": lambda a, b: np.not_equal(a, b).astype(float),
+    "AND": lambda a, b: np.logical_and(a, b).astype(float), "OR": lambda a, b: np.logical_or(a, b).astype(float),
+    "IF_ELSE_ZERO": lambda c, a: np.where(c != 0, a, 0.0), "HYPOT": np.hypot, "COPYSIGN": np.copysign,
+}
+_OPS = {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
+
+
+class Vectorized:
+    """A CasADi function of one scalar input (t) evaluated over a numpy array of times: its
+    instruction list run as numpy operations on whole arrays (exact, no interpolation)."""
+
+    def __init__(self, f: ca.Function) -> None:
+        if f.n_in() != 1 or f.nnz_in(0) != 1:
+            raise ValueError("Vectorized needs a function of one scalar input")
+        self.f = f
+        self.n_out = f.nnz_out(0)
+        prog = []
+        for k in range(f.n_instructions()):
+            op = _OPS[f.instruction_id(k)]
+            ins, outs = list(f.instruction_input(k)), list(f.instruction_output(k))
+            if op == "CONST":
+                prog.append(("CONST", outs[0], float(f.instruction_constant(k))))
+            elif op in ("INPUT", "OUTPUT", "ASSIGN"):
+                prog.append((op, outs, ins))
+            elif op in _NP_UNARY:
+                prog.append(("U", outs[0], _NP_UNARY[op], ins[0]))
+            elif op in _NP_BINARY:
+                prog.append(("B", outs[0], _NP_BINARY[op], ins[0], ins[1]))
+            else:
+                raise ValueError(f"CasADi operation {op} has no numpy translation")
+        self.prog = prog
+
+    def __call__(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        flat = t.reshape(-1)
+        out = np.zeros((flat.size, self.n_out))
+        w: dict[int, object] = {}
+        with np.errstate(all="ignore"):
+            for ins in self.prog:
+                kind = ins[0]
+                if kind == "B":
+                    w[ins[1]] = ins[2](w[ins[3]], w[ins[4]])
+                elif kind == "U":
+                    w[ins[1]] = ins[2](w[ins[3]])
+                elif kind == "CONST":
+                    w[ins[1]] = ins[2]
+                elif kind == "INPUT":
+                    w[ins[1][0]] = flat
+                elif kind == "ASSIGN":
+                    w[ins[1][0]] = w[ins[2][0]]
+                else:  # OUTPUT: (output index, element) <- register
+                    out[:, ins[1][1]] = w[ins[2][0]]
+        return out.reshape((*t.shape, self.n_out))
+
+
+def signal_function(names: Sequence[str], exprs: Mapping[str, ca.SX], t: ca.SX, derivatives: bool) -> ca.Function:
+    """f(t) -> [signals..., their time derivatives...] (the derivatives when ``derivatives``)."""
+    vals = [exprs[n] for n in names]
+    outs = vals + ([ca.jacobian(v, t) for v in vals] if derivatives else [])
+    return ca.Function("signals", [t], [ca.vertcat(*outs)] if outs else [ca.SX(0, 1)])
