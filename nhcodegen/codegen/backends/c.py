@@ -1,5 +1,6 @@
 """The C backend: CasADi emits the bodies; templates/c/ renders the header, the typed entry points,
-the batches, the RK4 step, the simulation loop and a Makefile."""
+the batches, the RK4 step, the simulation loop, a Makefile, and a CMake package (CMakeLists.txt with a
+pkg-config template) so that CMake consumers ``find_package(<robot>)``."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from nhcodegen import __version__
 from nhcodegen.codegen.hoist import split
 from nhcodegen.codegen.spec import ModuleSpec
 from nhcodegen.codegen.templates import render
@@ -93,6 +95,8 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         nout=len(spec.constants.get("OUTPUT_NAMES", ())),
         nx=len(spec.constants.get("STATE_NAMES", ())),
         nref=len(spec.constants.get("REF_NAMES", ())),
+        version=__version__,
+        description_pc=" ".join(spec.description.split()),
     )
     body = cg.dump()
     if config.assume_nonnull:
@@ -109,5 +113,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         f"{spec.robot}.h": render("c", "header.h.j2", **common),
         f"{spec.robot}.c": render("c", "library.c.j2", **common),
         "Makefile": render("c", "Makefile.j2", **common),
+        "CMakeLists.txt": render("c", "CMakeLists.txt.j2", **common),
+        f"{spec.robot}.pc.in": render("c", "pc.in.j2", **common),
         f"{spec.robot}_pymodule.c": render("c", "pymodule.c.j2", **common),
     }
