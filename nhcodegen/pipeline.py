@@ -21,6 +21,7 @@ from nhcodegen.codegen.to_casadi import casadi_function
 from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
 from nhcodegen.errors import ModelError
+from nhcodegen.interop.casadi import serialized_files
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.description import _import, load_controllers, load_description, module_names
 from nhcodegen.model.robot import Robot
@@ -62,11 +63,12 @@ def _controller_dict(C: ControlDesign) -> dict:
 
 
 def render_all(spec: ModuleSpec) -> dict[str, str]:
-    """The Python module and the C library of a ModuleSpec."""
+    """The Python module, the C library and the serialized CasADi functions of a ModuleSpec."""
     funcs = {f.name: casadi_function(f, name=f"{spec.robot}_cs_{f.name}") for f in spec.functions}
     files: dict[str, str] = {}
     files.update(render_python(spec, funcs, PythonConfig()))
     files.update(render_c(spec, funcs, CConfig()))
+    files.update(serialized_files(spec, funcs))
     return files
 
 
