@@ -85,3 +85,9 @@ def function(folder: Path, robot: str, name: str) -> ca.Function:
 def names(folder: Path, robot: str) -> tuple[str, ...]:
     """The names of the functions available as CasADi Functions."""
     return tuple(_read(str(Path(folder) / file_name(robot)))["functions"])
+
+
+def of_module(module, name: str) -> ca.Function:
+    """The ``casadi.Function`` of ``name`` for a generated module (generated.<robot>): what
+    ``CModel.casadi`` and ``PythonModel.casadi`` return."""
+    return function(Path(module.__file__).parent, module.__name__.rsplit(".", 1)[-1], name)

@@ -195,6 +195,13 @@ class CModel:
                 list(pool.map(lambda ab: run(*ab), itertools.pairwise(edges)))
         return {"final": final, "metrics": metrics, "status": status}
 
+    def casadi(self, name: str):
+        """Generated function ``name`` as a ``casadi.Function``: the graph its code was emitted from,
+        with the same input groups (see nhcodegen.interop.casadi)."""
+        from nhcodegen.interop.casadi import of_module
+
+        return of_module(self._module, name)
+
     def sum(self, name: str, *args) -> np.ndarray:
         """The sum over the rows of the (N, n) arguments of function ``name``, computed in C."""
         if self._ext is not None:
@@ -232,6 +239,13 @@ class PythonModel:
 
     def __getattr__(self, name: str):
         return getattr(self._module, name)
+
+    def casadi(self, name: str):
+        """Generated function ``name`` as a ``casadi.Function``: the graph its code was emitted from,
+        with the same input groups (see nhcodegen.interop.casadi)."""
+        from nhcodegen.interop.casadi import of_module
+
+        return of_module(self._module, name)
 
 
 def load(robot: str, backend: str = "python"):

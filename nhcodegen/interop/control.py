@@ -1,0 +1,121 @@
+"""The generated plant in python-control (the optional extra ``control``, version 0.10).
+
+``plant_system(robot)`` is the reduced dynamics (eqs. 4-5) q_dot = S(q) nu,
+M_bar nu_dot + V_bar nu + G_bar = B_bar tau as a ``control.NonlinearIOSystem``: inputs TAU_NAMES,
+states and outputs Q_NAMES + NU_NAMES, parameters the true physical parameters (PHYSICAL_NAMES, by
+name: ``params={"m_c": 35.0}`` in ``input_output_response`` overrides one). Its right-hand side is the
+generated ``plant_rhs``.
+
+``linearize(robot, x0, u0)`` is the linearization about a point (x0, u0) of a trajectory, from the
+exact derivatives of the generated CasADi graph (not a finite difference): for a trajectory
+x*(t), u*(t) of the plant, deviations obey d(dx)/dt = A dx + B du with A, B taken at (x*(t), u*(t)).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from nhcodegen.errors import InputError, NhcodegenError
+from nhcodegen.runtime.loader import load
+
+try:
+    import control
+except ImportError:  # pragma: no cover - exercised only where the extra is missing
+    control = None
+
+
+def _control():
+    if control is None:
+        raise NhcodegenError("python-control is not installed: pip install 'nhcodegen[control]' (control 0.10)")
+    return control
+
+
+def _plant_model(robot: str, backend: str):
+    m = load(robot, backend)
+    if "plant_rhs" not in m.FUNCTIONS:
+        raise NhcodegenError(f"{robot}: no generated plant_rhs (is it a robot? plant functions: S, M_bar, plant_rhs)")
+    return m
+
+
+def _physical(m, robot: str, physical) -> dict[str, float]:
+    values = dict(m.PHYSICAL_DEFAULTS)
+    if physical is None:
+        return values
+    if isinstance(physical, dict):
+        unknown = [k for k in physical if k not in values]
+        if unknown:
+            raise InputError(f"{robot}: no physical parameter '{unknown[0]}' (PHYSICAL_NAMES: {', '.join(values)})")
+        values.update({k: float(v) for k, v in physical.items()})
+        return values
+    arr = np.asarray(physical, dtype=float).ravel()
+    if arr.size != len(values):
+        raise InputError(f"{robot}: physical has {arr.size} entries, expected {len(values)} ({', '.join(values)})")
+    return dict(zip(values, arr.tolist(), strict=True))
+
+
+def plant_system(robot: str, physical=None, backend: str = "python", name: str | None = None):
+    """The plant of ``robot`` as a ``control.NonlinearIOSystem`` (eqs. 4-5).
+
+    Args:
+        robot: a generated robot with a plant (``diffdrive``, ``unicycle``, ...).
+        physical: the true physical parameters, a dict by name (missing ones take PHYSICAL_DEFAULTS)
+            or a vector in PHYSICAL_NAMES order; they become the system's ``params``.
+        backend: which generated code evaluates plant_rhs ("python" or "c").
+        name: the system's name (default: the robot's).
+
+    Returns:
+        A continuous-time NonlinearIOSystem with inputs TAU_NAMES, states and outputs
+        Q_NAMES + NU_NAMES (full-state output).
+    """
+    ct = _control()
+    m = _plant_model(robot, backend)
+    params = _physical(m, robot, physical)
+    order = tuple(m.PHYSICAL_NAMES)
+    rhs = m.plant_rhs
+
+    def updfcn(t, x, u, p):
+        return rhs(x, u, np.array([p[k] for k in order]))
+
+    def outfcn(t, x, u, p):
+        return x
+
+    states = [*m.Q_NAMES, *m.NU_NAMES]
+    return ct.nlsys(updfcn, outfcn, inputs=list(m.TAU_NAMES), states=states, outputs=states,
+                    params=params, name=name or robot)
+
+
+def linearize(robot: str, x0, u0, physical=None):
+    """The plant linearized about (x0, u0): a ``control.StateSpace`` with A = d plant_rhs / dx,
+    B = d plant_rhs / d tau (exact, by CasADi's AD of the generated graph), C = I, D = 0.
+
+    Args:
+        robot: a generated robot with a plant.
+        x0: the state (q, nu) at the point, Q_NAMES + NU_NAMES order.
+        u0: the torque at the point, TAU_NAMES order.
+        physical: as for :func:`plant_system`.
+
+    Returns:
+        The StateSpace of the deviations from the trajectory through (x0, u0), with the signal
+        names of :func:`plant_system`; its attribute ``rate`` holds plant_rhs(x0, u0).
+    """
+    ct = _control()
+    m = _plant_model(robot, "python")
+    p = np.array(list(_physical(m, robot, physical).values()))
+    states = [*m.Q_NAMES, *m.NU_NAMES]
+    x0 = np.asarray(x0, dtype=float).ravel()
+    u0 = np.asarray(u0, dtype=float).ravel()
+    if x0.size != len(states):
+        raise InputError(f"{robot}: x0 has {x0.size} entries, expected {len(states)} ({', '.join(states)})")
+    if u0.size != len(m.TAU_NAMES):
+        raise InputError(f"{robot}: u0 has {u0.size} entries, expected {len(m.TAU_NAMES)} ({', '.join(m.TAU_NAMES)})")
+    f = m.casadi("plant_rhs")
+    x, u = ca.SX.sym("x", len(states)), ca.SX.sym("u", len(m.TAU_NAMES))
+    out = f(x, u, p)
+    jac = ca.Function("plant_linearization", [x, u], [out, ca.jacobian(out, x), ca.jacobian(out, u)])
+    rate, A, B = (np.array(v, dtype=float) for v in jac(x0, u0))
+    n = len(states)
+    sys = ct.ss(A, B, np.eye(n), np.zeros((n, len(m.TAU_NAMES))), inputs=list(m.TAU_NAMES), states=states,
+                outputs=states, name=f"{robot}_linearized")
+    sys.rate = rate.ravel()
+    return sys
