@@ -39,7 +39,7 @@ bench: $(STAMP)
 	$(PYTHON) benchmarks/run.py
 
 lint: $(STAMP)
-	$(PYTHON) -m ruff check nhcodegen derive tests benchmarks
+	$(PYTHON) -m ruff check nhcodegen derive tests benchmarks examples
 
 clean:
 	rm -rf results build *.egg-info .pytest_cache
