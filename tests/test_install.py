@@ -12,6 +12,7 @@ import nhcodegen
 from nhcodegen.codegen.templates import templates_dir
 assert not str(templates_dir()).startswith(sys.argv[1]), templates_dir()
 g = nhcodegen.load("diffdrive")
+assert g.casadi("plant_rhs").size1_out(0) == 7  # the serialized CasADi functions are installed
 assert g.STATE_NAMES[0] == "x" and not g.__file__.startswith(sys.argv[1]) if hasattr(g, "__file__") else True
 from nhcodegen.pipeline import derive_file
 res = derive_file(pathlib.Path(sys.argv[1]) / "derive" / "unicycle.py", pathlib.Path("out"))
@@ -32,6 +33,8 @@ def test_non_editable_install(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert (target / "nhcodegen" / "templates" / "python" / "module.py.j2").exists()
     assert (target / "generated" / "diffdrive" / "diffdrive.c").exists()
+    for name in ("CMakeLists.txt", "diffdrive.pc.in", "diffdrive_casadi.json"):  # the CMake package, CasADi
+        assert (target / "generated" / "diffdrive" / name).exists(), name
     env = {**os.environ, "PYTHONPATH": str(target), "NHCODEGEN_CACHE": str(tmp_path / "cache")}
     run = subprocess.run([sys.executable, "-c", SCRIPT, str(ROOT)], cwd=tmp_path, env=env, capture_output=True,
                          text=True)
