@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 import nhcodegen
-from nhcodegen.runtime.reference import PaperReference
+from nhcodegen.runtime.simulation.scenario import load_scenario
 
 ROBOT = "diffdrive"
 
@@ -28,7 +28,7 @@ ROBOT = "diffdrive"
 def reference_trajectory(model, t: np.ndarray, q_r0, substeps: int = 10) -> np.ndarray:
     """q_r at the times t: the reference robot (eq. 33, generated reference_rhs) under the paper's
     v_r, w_r, integrated by RK4."""
-    ref, design = PaperReference(), np.array(list(model.DESIGN_DEFAULTS.values()))
+    ref, design = load_scenario("fukao2000").reference, np.array(list(model.DESIGN_DEFAULTS.values()))
     out = [np.asarray(q_r0, dtype=float)]
     for t0, t1 in itertools.pairwise(t):
         q, h = out[-1].copy(), (t1 - t0) / substeps

@@ -1,5 +1,9 @@
 """``nhcodegen.load(robot, backend)``: the generated functions of a robot from Python or from C.
 
+Generated modules are the package ``generated`` (the project's generated/ folder, installed with
+it); folders of one's own (``nhcodegen derive --out DIR``) join it through the environment variable
+``NHCODEGEN_GENERATED`` (folders separated by the path separator) or :func:`add_generated_path`.
+
 Both backends expose the same names: the contract's constants (STATE_NAMES, REF_NAMES, PARAM_NAMES,
 ...), FUNCTIONS, and one callable per generated function with the same arguments and results. The C
 backend compiles generated/<robot>/<robot>.c on first use (cached, see cbuild) and adds
@@ -11,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import importlib
 import itertools
+import os
 from importlib import resources
 from pathlib import Path
 from types import ModuleType
@@ -24,12 +29,36 @@ BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
 
 
+def _generated_package() -> ModuleType:
+    pkg = importlib.import_module("generated")
+    for d in os.environ.get("NHCODEGEN_GENERATED", "").split(os.pathsep):
+        if d and str(Path(d).absolute()) not in pkg.__path__:
+            pkg.__path__.insert(0, str(Path(d).absolute()))
+    return pkg
+
+
+def add_generated_path(folder) -> None:
+    """Make the modules in ``folder`` (the output of ``nhcodegen derive --out folder``) loadable by name;
+    they take precedence over the shipped ones of the same name."""
+    folder = Path(folder).absolute()
+    if not folder.is_dir():
+        raise NhcodegenError(f"no folder {folder} of generated robots")
+    pkg = _generated_package()
+    if str(folder) not in pkg.__path__:
+        pkg.__path__.insert(0, str(folder))
+
+
 def generated_module(robot: str) -> ModuleType:
+    if not isinstance(robot, str) or not robot.isidentifier():
+        raise NhcodegenError(f"robot name {robot!r} is not a Python identifier")
+    pkg = _generated_package()
     try:
         return importlib.import_module(f"generated.{robot}")
     except ModuleNotFoundError as exc:
         if exc.name in (f"generated.{robot}", "generated"):
-            raise NhcodegenError(f"no generated robot '{robot}' (run `make derive`; is derive/{robot}.py there?)") from None
+            where = ", ".join(str(p) for p in pkg.__path__)
+            raise NhcodegenError(f"no generated robot '{robot}' in {where} (run `make derive`; is derive/{robot}.py "
+                                 "there? folders of your own go in NHCODEGEN_GENERATED)") from None
         raise
 
 

@@ -2,14 +2,15 @@
 
 The path (a polyline from the planner) is resampled by arc length and fitted by a smoothing quintic
 B-spline (C^4, so curvature and its derivative are continuous). Along it the speed follows
-sinusoidal ramps (v = v_c (1 - cos(pi t / T_a)) / 2, as in the paper's reference) up to a cruise
-speed v_c <= v_max with peak acceleration <= a_max and lateral acceleration v_c^2 |kappa| <= a_lat_max,
+sinusoidal ramps (v = v_cruise (1 - cos(pi t / T_a)) / 2, as in the paper's reference) up to a cruise
+speed v_cruise <= v_max with peak acceleration <= a_max and lateral acceleration v_cruise^2 |kappa| <= a_lat_max,
 and back down to rest at the end. Then, exactly, with s(t) the arc length travelled:
 
-    v_r = ds/dt,   w_r = kappa(s) v_r,   v_r_dot = dv/dt,   w_r_dot = kappa'(s) v_r^2 + kappa(s) v_r_dot,
+    v = ds/dt,   w = kappa(s) v,   v_dot = dv/dt,   w_dot = kappa'(s) v^2 + kappa(s) v_dot,
 
-and x_r, y_r, phi_r are the spline's point and tangent angle at s(t), so that the reference robot (33)
-driven by (v_r, w_r) moves along the curve.
+and the reference pose (x, y, heading) is the spline's point and tangent angle at s(t), so that a
+reference robot with unicycle kinematics (eq. 33) driven by the speed v and turn rate w moves along
+the curve.
 """
 
 from __future__ import annotations
@@ -54,13 +55,13 @@ class PathReference:
         S = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))])
         self.u, self.S, self.kappa_u, self.dkappa_ds_u, self.length = u, S, kappa, dkappa_du / speed, float(S[-1])
         kmax = float(np.max(np.abs(kappa)))
-        v_c = v_max if kmax == 0 else min(v_max, np.sqrt(a_lat_max / kmax))
-        T_a = np.pi * v_c / (2 * a_max)  # the peak of dv/dt of a sinusoidal ramp is pi v_c / (2 T_a)
-        if v_c * T_a > self.length:  # too short to reach v_c: ramp up and straight down again
-            v_c = np.sqrt(2 * a_max * self.length / np.pi)
-            T_a = np.pi * v_c / (2 * a_max)
-        self.v_c, self.T_a = float(v_c), float(T_a)
-        self.T_cruise = float((self.length - v_c * T_a) / v_c)
+        v_cruise = v_max if kmax == 0 else min(v_max, np.sqrt(a_lat_max / kmax))
+        T_a = np.pi * v_cruise / (2 * a_max)  # the peak of dv/dt of a sinusoidal ramp is pi v_cruise / (2 T_a)
+        if v_cruise * T_a > self.length:  # too short to reach v_cruise: ramp up and straight down again
+            v_cruise = np.sqrt(2 * a_max * self.length / np.pi)
+            T_a = np.pi * v_cruise / (2 * a_max)
+        self.v_cruise, self.T_a = float(v_cruise), float(T_a)
+        self.T_cruise = float((self.length - v_cruise * T_a) / v_cruise)
         self.duration = 2 * self.T_a + self.T_cruise
         self.limits = {"v_max": v_max, "a_max": a_max, "a_lat_max": a_lat_max}
         xy = np.array(splev(np.linspace(0, 1, 2000), tck)).T
@@ -71,23 +72,23 @@ class PathReference:
     # ---- the speed profile s(t), v(t), v_dot(t)
     def _profile(self, t):
         t = np.asarray(t, dtype=float)
-        v_c, T_a, T_c = self.v_c, self.T_a, self.T_cruise
+        v_cruise, T_a, T_c = self.v_cruise, self.T_a, self.T_cruise
         w = np.pi / T_a
         s = np.empty_like(t)
         v = np.empty_like(t)
         a = np.empty_like(t)
         up = t < T_a
-        s[up] = v_c / 2 * (t[up] - np.sin(w * t[up]) / w)
-        v[up] = v_c / 2 * (1 - np.cos(w * t[up]))
-        a[up] = v_c / 2 * w * np.sin(w * t[up])
+        s[up] = v_cruise / 2 * (t[up] - np.sin(w * t[up]) / w)
+        v[up] = v_cruise / 2 * (1 - np.cos(w * t[up]))
+        a[up] = v_cruise / 2 * w * np.sin(w * t[up])
         cr = (t >= T_a) & (t < T_a + T_c)
-        s[cr] = v_c * T_a / 2 + v_c * (t[cr] - T_a)
-        v[cr], a[cr] = v_c, 0.0
+        s[cr] = v_cruise * T_a / 2 + v_cruise * (t[cr] - T_a)
+        v[cr], a[cr] = v_cruise, 0.0
         dn = (t >= T_a + T_c) & (t < self.duration)
         tau = t[dn] - T_a - T_c
-        s[dn] = v_c * T_a / 2 + v_c * T_c + v_c / 2 * (tau + np.sin(w * tau) / w)
-        v[dn] = v_c / 2 * (1 + np.cos(w * tau))
-        a[dn] = -v_c / 2 * w * np.sin(w * tau)
+        s[dn] = v_cruise * T_a / 2 + v_cruise * T_c + v_cruise / 2 * (tau + np.sin(w * tau) / w)
+        v[dn] = v_cruise / 2 * (1 + np.cos(w * tau))
+        a[dn] = -v_cruise / 2 * w * np.sin(w * tau)
         end = t >= self.duration
         s[end], v[end], a[end] = self.length, 0.0, 0.0
         lo = t < 0
@@ -98,7 +99,7 @@ class PathReference:
         return np.interp(s, self.S, self.u)
 
     def __call__(self, t):
-        """(v_r, w_r, v_r_dot, w_r_dot) at t (scalar or array)."""
+        """(v, w, v_dot, w_dot) at t (scalar or array): speed, turn rate and their derivatives."""
         s, v, a = self._profile(np.atleast_1d(t))
         k = np.interp(s, self.S, self.kappa_u)
         dk = np.interp(s, self.S, self.dkappa_ds_u)
@@ -106,15 +107,15 @@ class PathReference:
         return out[0] if np.ndim(t) == 0 else out
 
     def pose(self, t):
-        """x_r, y_r, phi_r (unwrapped) on the curve at t."""
+        """The pose (x, y, heading; heading unwrapped) on the curve at t."""
         from scipy.interpolate import splev
 
         s, _, _ = self._profile(np.atleast_1d(t))
         u = self._u_of_s(s)
         x, y = splev(u, self._tck)
         dx, dy = splev(u, self._tck, der=1)
-        phi = np.unwrap(np.arctan2(dy, dx))
-        return np.column_stack([x, y, phi])
+        heading = np.unwrap(np.arctan2(dy, dx))
+        return np.column_stack([x, y, heading])
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
@@ -124,7 +125,7 @@ class PathReference:
         t = np.linspace(0, self.duration, 20001)
         r = self(t)
         return {
-            "length_m": self.length, "duration_s": float(self.duration), "cruise_speed": self.v_c,
+            "length_m": self.length, "duration_s": float(self.duration), "cruise_speed": self.v_cruise,
             "max_v": float(np.abs(r[:, 0]).max()), "max_acc": float(np.abs(r[:, 2]).max()),
             "max_lateral_acc": float(np.abs(r[:, 0] * r[:, 1]).max()), "max_deviation_from_path_m": self.max_deviation,
             **self.limits,

@@ -81,7 +81,7 @@ def plot_plan_track(sc, pt, folder: Path) -> list[Path]:
            title=f"{sc.name}: plan, then track (final distance {pt.final_distance_to_goal:.3f} m)")
     ax.set_aspect("equal")
     ax.legend(loc="lower right", fontsize=8)
-    out = [_save(fig, folder / "plan_track.png")]
+    out = [_save(fig, folder / "tracked_plan.png")]
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     units = dict(mod.UNITS)
     for i, n in enumerate(res.error_names):

@@ -204,8 +204,9 @@ def _expressions(spec: dict, names, section: str, src: str) -> ExpressionReferen
 def _paper(spec: dict, names, src: str) -> ExpressionReference:
     _check_keys(spec, {"kind", "radius"}, "reference", src)
     data = tomllib.loads(shipped_reference("paper").read_text())
-    if tuple(names) != ("v_r", "w_r"):
-        raise ScenarioError(f"{_where(src)}: the paper's reference gives (v_r, w_r), the controller takes "
+    gives = tuple(k for k in data if k not in ("kind", "constants"))
+    if tuple(names) != gives:
+        raise ScenarioError(f"{_where(src)}: the paper's reference gives ({', '.join(gives)}), the controller takes "
                             f"({', '.join(names)}): give a [reference] table")
     consts = dict(data["constants"])
     if "radius" in spec:
