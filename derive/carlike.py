@@ -31,6 +31,7 @@ robot = Robot(
     parameters={m: 800.0, I: 1200.0, I_s: 1.0, L: 2.5},
     unknown=[m, I, I_s, L],
     S=S,
+    domains={m: "positive", I: "positive", I_s: "positive", L: "positive"},
     nu_names=("v", "omega_s"),
     input_names=("F", "T_s"),
     units={"x": "m", "y": "m", "phi": "rad", "psi": "rad", "v": "m/s", "omega_s": "rad/s", "m": "kg",

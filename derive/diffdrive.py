@@ -47,6 +47,8 @@ robot = Robot(
     parameters={b: 0.75, d: 0.3, r: 0.15, m_c: 30.0, m_w: 1.0, I_c: 15.625, I_w: 0.005, I_m: 0.0025},
     unknown=[b, d, r, m_c, m_w, I_c, I_w, I_m],
     independent_velocities=[theta_r, theta_l],  # nu = (theta_r_dot, theta_l_dot), eq. (30)
+    domains={b: "positive", r: "positive", m_c: "positive", I_c: "positive", d: "nonnegative", m_w: "nonnegative",
+             I_w: "nonnegative", I_m: "nonnegative"},
     input_names=("tau_r", "tau_l"),
     units={"x": "m", "y": "m", "phi": "rad", "theta_r": "rad", "theta_l": "rad", "nu1": "rad/s",
            "nu2": "rad/s", "b": "m", "d": "m", "r": "m", "m_c": "kg", "m_w": "kg", "I_c": "kg m^2",
@@ -84,7 +86,8 @@ controller = KinematicController(
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
     outputs={"errors": (("e1", "e2", "e3"), e)},
-    projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # f of (47) acts at or below delta; eq. (51)
+    projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},
+    domains={K1: "positive", K2: "positive", K3: "positive", gamma1: "positive", gamma2: "positive", delta: "positive"},  # f of (47) acts at or below delta; eq. (51)
     equations={"projection_bounds": "eqs. 47, 51", "errors": "eq. 34",
                "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
                "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53",

@@ -22,6 +22,7 @@ robot = Robot(
     description="Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.",
     q=q,
     pose=flat.pose,
+    domains={**flat.domains, g: "nonnegative", alpha: (-1.5, 1.5)},
     A=A,
     T=T,
     U=U,

@@ -29,6 +29,7 @@ robot = Robot(
     parameters={m: 10.0, I: 2.0},
     unknown=[m, I],
     S=S,
+    domains={m: "positive", I: "positive"},
     nu_names=("v", "w"),
     input_names=("F", "M_z"),
     units={"x": "m", "y": "m", "phi": "rad", "v": "m/s", "w": "rad/s", "m": "kg", "I": "kg m^2",
@@ -54,6 +55,7 @@ controller = KinematicController(
     V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2,
     gains={K1: 2.0, K2: 5.0, K3: 3.0, k_d: 5.0, gamma: 2.0, lambda_: 1.0},
     outputs={"errors": (("e1", "e2", "e3"), e)},
+    domains={K1: "positive", K2: "positive", K3: "positive"},
     equations={"errors": "eq. 34", "nu_c": "eq. 35"},
     units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s"},
 )

@@ -160,6 +160,9 @@ def derive_file(path: Path, out_root: Path) -> list[Result]:
 
 def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None) -> list[Result]:
     paths = sorted(p for p in Path(derive_dir).glob("*.py") if not p.name.startswith("_"))
+    if not paths:
+        raise ModelError("derive", f"no robot descriptions (*.py) in {Path(derive_dir).absolute()}: run from the "
+                                   "project's root, or pass --derive-dir")
     if only:
         missing = [o for o in only if not (Path(derive_dir) / f"{o}.py").exists()]
         if missing:

@@ -2,7 +2,7 @@
 
 Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.
 
-Model inputs digest: aa87d4a90e9da53d
+Model inputs digest: 0eb5a82c2a5685b2
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,10 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "carlike"
-DIGEST = "aa87d4a90e9da53d"
+DIGEST = "0eb5a82c2a5685b2"
 
 ROBOT_NAME = "carlike"
 
@@ -27,6 +27,8 @@ CONTROLLERS = {}
 POSE_NAMES = ("x", "y", "phi",)
 
 PLANT_STATE_NAMES = ("x", "y", "phi", "psi", "v", "omega_s",)
+
+DOMAINS = {"m": "positive", "I": "positive", "I_s": "positive", "L": "positive"}
 
 Q_NAMES = ("x", "y", "phi", "psi",)
 

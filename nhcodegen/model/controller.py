@@ -18,6 +18,9 @@ Declarations the runtime reads (nothing about a controller is written into share
 - ``pose``: the reference robot's planar pose among ``q_r`` as (x, y, heading), when it has one; with
   the robot's own ``pose`` it gives the x-y figure, and when ``q_r_dot`` is the unicycle kinematics of
   that pose with ``u_r`` = (forward speed, turn rate), waypoint and planned-path references can drive it.
+- ``domains``: the admissible values of the gains ("positive", "nonnegative", "nonzero" or (low,
+  high)), e.g. the signs the controller's Lyapunov argument needs; Theorem III.1's own gains k_d,
+  gamma and lambda_ are always positive.
 - ``projections``: estimate -> (threshold, bound) for estimates kept up by a projection (e.g. eq. 47):
   the projection acts where the estimate is at or below ``threshold`` and guarantees that it never
   falls below ``bound`` once it starts at or above it (e.g. eq. 51); both expressions of the gains.
@@ -52,6 +55,7 @@ class KinematicController:
     pose: Sequence[sp.Symbol] | None = None
     description: str = ""
     projections: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]] = field(default_factory=dict)
+    domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not str(self.name).isidentifier():
@@ -65,6 +69,14 @@ class KinematicController:
         self.T = sp.Matrix(self.T)
         self.V1 = sp.sympify(self.V1)
         self.gains = {sp.Symbol(str(k)): float(v) for k, v in dict(self.gains).items()}
+        from nhcodegen.domains import check_domains
+
+        public = {str(g): ("lambda" if str(g) == "lambda_" else str(g)) for g in self.gains}
+        self.domains = check_domains({public.get(str(k), str(k)): v for k, v in dict(self.domains).items()},
+                                     public.values(), f"controller '{self.name}'")
+        for g in ("k_d", "gamma", "lambda"):  # Theorem III.1: K_d, Gamma, Lambda positive-definite
+            if g in public.values():
+                self.domains.setdefault(g, "positive")
         if self.errors is None:
             self.errors = next(iter(self.outputs), None)
         elif self.errors not in self.outputs:

@@ -30,9 +30,27 @@ def _import(path: Path):
     sys.path.insert(0, str(path.parent))
     try:
         spec.loader.exec_module(mod)
+    except SyntaxError as exc:
+        raise ModelError(path.stem, f"{path}:{exc.lineno}: syntax error: {exc.msg}") from None
+    except ModelError as exc:
+        msg = str(exc).removeprefix(f"{exc.model}: ")
+        raise ModelError(exc.model, f"{path}:{_line(exc, path)}: {msg}") from None
+    except Exception as exc:  # the description is the user's code: name the file and line, not a traceback
+        raise ModelError(path.stem, f"{path}:{_line(exc, path)}: {type(exc).__name__}: {exc}") from None
     finally:
         sys.path.remove(str(path.parent))
     return mod
+
+
+def _line(exc: BaseException, path: Path) -> int | str:
+    """The line of ``path`` where ``exc`` was raised (the innermost frame in that file)."""
+    line: int | str = "?"
+    tb = exc.__traceback__
+    while tb is not None:
+        if Path(tb.tb_frame.f_code.co_filename).resolve() == path.resolve():
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    return line
 
 
 def controllers_of(mod, robot: Robot) -> list[KinematicController]:
@@ -71,6 +89,9 @@ def load_controllers(path: Path) -> tuple[Robot, list[KinematicController], str]
     robot = getattr(mod, "robot", None)
     if not isinstance(robot, Robot):
         raise ModelError(path.stem, f"{path} defines no `robot = Robot(...)`")
+    if robot.name != path.stem:
+        raise ModelError(path.stem, f"{path} defines the robot '{robot.name}': name the file {robot.name}.py or the "
+                                    f"robot '{path.stem}' (generated/{robot.name}/ belongs to {robot.name}.py)")
     return robot, controllers_of(mod, robot), path.read_text()
 
 

@@ -9,11 +9,13 @@ velocities (S is then computed from A) or an explicit S(q).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import sympy as sp
 
+from nhcodegen.domains import check_domains, in_domain
 from nhcodegen.errors import ModelError
 
 
@@ -79,6 +81,9 @@ class Robot:
     pose:
         (optional) the coordinates of the planar pose (x, y, heading) of the point the controller
         tracks; the runtime draws the x-y path and the animation from it.
+    domains:
+        (optional) the admissible values of parameters: "positive", "nonnegative", "nonzero" or an
+        interval (low, high); scenarios and sweeps outside them are refused before a run.
     """
 
     name: str
@@ -99,6 +104,7 @@ class Robot:
     units: Mapping[str, str] = field(default_factory=dict)
     description: str = ""
     pose: Sequence[sp.Symbol] | None = None
+    domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -153,6 +159,13 @@ class Robot:
             self.pose = tuple(sp.Symbol(str(p)) for p in self.pose)
             if len(self.pose) != 3 or any(p not in self.q.q for p in self.pose):
                 raise ModelError(self.name, "pose must name three coordinates (x, y, heading)")
+        self.domains = check_domains(self.domains, self.parameters, self.name)
+        for k, v in self.parameters.items():
+            if not math.isfinite(v):
+                raise ModelError(self.name, f"parameter '{k}' has the non-finite value {v}")
+            rule = self.domains.get(str(k))
+            if rule and not in_domain(v, rule):
+                raise ModelError(self.name, f"parameter '{k}' = {v:g} is outside its domain ({rule})")
         known_syms = set(self.q.q) | set(self.q.dq) | set(self.parameters)
         for label, obj in (("A(q)", self.A), ("B(q)", self.B), ("T", self.T), ("U", self.U), ("M(q)", self.M),
                            ("V(q, q_dot)", self.V), ("G(q)", self.G), ("S(q)", self.S)):

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nhcodegen.domains import describe, in_domain
 from nhcodegen.errors import NhcodegenError, ScenarioError
 from nhcodegen.runtime.loader import generated_module
 from nhcodegen.runtime.numbers import number, suggest
@@ -389,6 +390,9 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         initial.update(zip(optional, (float(v) for v in reference.pose(0.0)[0]), strict=True))
         initial = {n: initial[n] for n in state_names}
     gains_names = tuple(n for n in mod.DESIGN_NAMES if n not in mod.PHYSICAL_NAMES) if closed else ()
+    robot_params = _table(data, "robot_params", mod.PHYSICAL_NAMES, src)
+    gains = _table(data, "gains", gains_names, src) if closed else {}
+    check_admissible(mod, robot_params, gains, initial, src)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{_where(src)}: key 'description' must be a string")
@@ -400,8 +404,8 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         module_name=module_name,
         t_end=t_end,
         dt=dt,
-        robot_params=_table(data, "robot_params", mod.PHYSICAL_NAMES, src),
-        gains=_table(data, "gains", gains_names, src) if closed else {},
+        robot_params=robot_params,
+        gains=gains,
         initial=initial,
         reference=reference,
         inputs=inputs,
@@ -411,6 +415,27 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         description=description,
         source=src,
     )
+
+
+def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: str) -> None:
+    """Parameters and gains inside the domains the description declares (DOMAINS), and every estimate
+    kept up by a projection starting at or above the bound the projection guarantees (e.g. eq. 51)."""
+    domains = dict(getattr(mod, "DOMAINS", {}))
+    for section, values in (("robot_params", robot_params), ("gains", gains)):
+        for name, v in values.items():
+            rule = domains.get(name)
+            if rule and not in_domain(v, rule):
+                raise ScenarioError(f"{_where(src)}: key '{section}.{name}' = {v:g} must be {describe(rule)} "
+                                    f"(the domain {mod.ROBOT_NAME} declares)")
+    names = getattr(mod, "PROJECTION_NAMES", ())
+    if names:
+        both = {**robot_params, **gains}
+        vals = np.asarray(mod.projection_bounds(np.array([both[n] for n in mod.DESIGN_NAMES]))).ravel()
+        for i, n in enumerate(names):
+            bound = float(vals[len(names) + i])
+            if initial[n] < bound:
+                raise ScenarioError(f"{_where(src)}: key 'initial.{n}' = {initial[n]:g} is below {bound:.6g}, the "
+                                    f"lowest value its projection keeps (controller '{mod.CONTROLLER}'); start at or above it")
 
 
 def _check_keys_top(data: dict, src: str) -> None:

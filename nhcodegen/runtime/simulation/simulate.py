@@ -18,6 +18,7 @@ import numpy as np
 from nhcodegen.errors import InputError, NhcodegenError, ScenarioError, SimulationError
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.progress import Progress
+from nhcodegen.runtime.simulation.budget import Budget
 from nhcodegen.runtime.simulation.reference import check_names, half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
 
@@ -88,7 +89,7 @@ def hold_mask(model, adaptation: bool) -> np.ndarray | None:
     return np.array([1.0 if n in est else 0.0 for n in model.STATE_NAMES])
 
 
-def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress) -> np.ndarray:
+def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress, budget: Budget) -> np.ndarray:
     rhs = model.closed_loop_rhs
     x = np.array(x0, dtype=float)
     out = np.empty((n_steps // stride + 1, x.size))
@@ -118,16 +119,18 @@ def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress
             out[(k + 1) // stride] = x
             if k % 600 == 0:
                 progress(k)
+                budget.tick((k + 1) * dt)
     return out
 
 
-def _solve_ivp(model, reference, x0, params, t_end, t_samples, hold, rtol, atol) -> np.ndarray:
+def _solve_ivp(model, reference, x0, params, t_end, t_samples, hold, rtol, atol, budget: Budget) -> np.ndarray:
     from scipy.integrate import solve_ivp
 
     keep = None if hold is None else (hold == 0).astype(float)
     rhs_f = model.closed_loop_rhs
 
     def rhs(t, x):
+        budget.tick(t, 1)
         f = rhs_f(x, reference(t), params)
         return f if keep is None else f * keep
 
@@ -158,12 +161,13 @@ def _check_positive(value, name) -> float:
 
 def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: float | None = None,
              dt: float | None = None, sample: float = 0.01, progress: bool = False, rtol: float = 1e-10,
-             atol: float = 1e-10, adaptation: bool | None = None) -> SimulationResult:
+             atol: float = 1e-10, adaptation: bool | None = None, budget: Budget | None = None) -> SimulationResult:
     """Run ``scenario`` and return a SimulationResult with the trajectory, the signals and the metrics.
 
     ``scenario``: a shipped name ("fukao2000"), a TOML path or a Scenario. ``backend``: "python" or
     "c"; ``method``: "rk4" (fixed step dt) or "solve_ivp" (DOP853 at rtol/atol). Samples every
-    ``sample`` seconds (a multiple of dt for RK4).
+    ``sample`` seconds (a multiple of dt for RK4). ``budget`` bounds the steps, the memory stored, the
+    wall time and the evaluations of solve_ivp (see budget.py); a run over it is refused or stopped.
     """
     from nhcodegen.runtime.simulation.metrics import compute_metrics
 
@@ -187,6 +191,12 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     if n_steps < 1:
         raise ScenarioError(f"t_end ({t_end:g} s) is shorter than one output interval ({sample:g} s)")
     model = load(sc.module_name, backend)
+    budget = (budget or Budget()).start()
+    width = len(sc.state_names) + len(getattr(model, "OUTPUT_NAMES", model.TAU_NAMES)) + 1
+    n_ref = len(model.REF_NAMES) if sc.closed_loop else 2 * len(model.TAU_NAMES)
+    budget.check_plan(n_steps if method == "rk4" else 0,
+                      8 * ((n_steps // stride + 1) * (width + n_ref) + (2 * n_steps + 1) * n_ref * (method == "rk4")),
+                      f"scenario {sc.source} ({t_end:g} s at dt = {dt:g} s, samples every {sample:g} s)")
     x0, params = sc.x0(), sc.params()
     signal = sc.reference if sc.closed_loop else sc.inputs
     check_names(signal, model.REF_NAMES if sc.closed_loop else (*model.TAU_NAMES, *model.TAU_NAMES),
@@ -206,7 +216,7 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     bar = Progress(n_steps, progress)
     t0 = time.perf_counter()
     if not sc.closed_loop:
-        X, U = _open_loop(model, sc.inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar)
+        X, U = _open_loop(model, sc.inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget)
         bar.close()
         res = SimulationResult(
             scenario=sc, backend=backend, method=method, t=t_samples, states=X, state_names=names_x, outputs=U,
@@ -221,10 +231,10 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         if backend == "c":
             X = model.simulate(x0, ref_half, params, dt, n_steps, stride, hold)
         else:
-            X = _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, bar)
+            X = _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, bar, budget)
         R = ref_half[:: 2 * stride]
     else:
-        X = _solve_ivp(model, sc.reference, x0, params, t_samples[-1], t_samples, hold, rtol, atol)
+        X = _solve_ivp(model, sc.reference, x0, params, t_samples[-1], t_samples, hold, rtol, atol, budget)
         R = np.asarray(sc.reference(t_samples)).reshape(t_samples.size, -1)
     bar.close()
     with np.errstate(all="ignore"):
@@ -239,7 +249,7 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     return res
 
 
-def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar):
+def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget):
     """The plant alone, (q_dot, nu_dot) = plant_rhs((q, nu), tau(t), physical) (eqs. 4-5): RK4 at dt (the
     inputs sampled at the half steps), or solve_ivp; returns the states and the inputs at the samples."""
     n_tau = len(model.TAU_NAMES)
@@ -263,10 +273,12 @@ def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples
                     out[(k + 1) // stride] = x
                     if k % 600 == 0:
                         bar(k)
+                        budget.tick((k + 1) * dt)
         return out, U[:: 2 * stride]
     from scipy.integrate import solve_ivp
 
     def f(t, x):
+        budget.tick(t, 1)
         return rhs(x, inputs(t)[:n_tau], params)
 
     sol = solve_ivp(f, (0.0, float(t_samples[-1])), np.asarray(x0, dtype=float), method="DOP853", rtol=rtol,

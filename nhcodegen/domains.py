@@ -1,0 +1,45 @@
+"""Admissible values of parameters and gains, declared in a description (``domains=``) and checked by
+the runtime before a run (no sympy here: the runtime imports it)."""
+
+from __future__ import annotations
+
+from nhcodegen.errors import ModelError
+
+DOMAIN_WORDS = ("positive", "nonnegative", "nonzero")
+
+
+def check_domains(domains, names, model: str) -> dict[str, str]:
+    """Domains as the generated module declares them: name -> "positive" | "nonnegative" | "nonzero" | "[lo, hi]"."""
+    known = {str(n) for n in names}
+    out = {}
+    for k, rule in dict(domains).items():
+        k = str(k)
+        if k not in known:
+            raise ModelError(model, f"domain given for '{k}', which is not among {', '.join(sorted(known))}")
+        if isinstance(rule, str):
+            if rule not in DOMAIN_WORDS:
+                raise ModelError(model, f"domain of '{k}' must be one of {', '.join(DOMAIN_WORDS)} or (low, high)")
+            out[k] = rule
+        elif isinstance(rule, tuple | list) and len(rule) == 2 and all(isinstance(x, int | float) for x in rule) \
+                and rule[0] < rule[1]:
+            out[k] = f"[{float(rule[0])!r}, {float(rule[1])!r}]"
+        else:
+            raise ModelError(model, f"domain of '{k}' must be one of {', '.join(DOMAIN_WORDS)} or (low, high)")
+    return out
+
+
+def in_domain(value: float, rule: str) -> bool:
+    """Whether ``value`` satisfies a declared domain (see check_domains)."""
+    if rule == "positive":
+        return value > 0
+    if rule == "nonnegative":
+        return value >= 0
+    if rule == "nonzero":
+        return value != 0
+    lo, hi = (float(x) for x in rule.strip("[]").split(","))
+    return lo <= value <= hi
+
+
+def describe(rule: str) -> str:
+    """The rule in words, for messages: 'positive', 'in [-1.5, 1.5]'."""
+    return rule if not rule.startswith("[") else f"in {rule}"
