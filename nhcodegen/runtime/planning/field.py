@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from nhcodegen.errors import InputError
+
 from nhcodegen.runtime.loader import load
 
 KINDS = ("classic", "new")
@@ -103,12 +105,31 @@ class PotentialField:
         return total
 
     def force(self, q) -> np.ndarray:
-        """F = -grad (U_att + sum of U_rep) at q."""
+        """F = -grad (U_att + sum of U_rep) at q.
+
+        At the goal itself the force is its limit where one exists: 0 for the parabolic attraction (m = 2)
+        with the classic repulsion or the new one with n > 1 (both of its parts vanish there). For m = 1
+        or n <= 1 the limit does not exist (the direction to the goal is undefined, and for n < 1 the
+        force grows without bound): an InputError says so. The planner never asks: it stops first."""
         q = np.asarray(q, dtype=float)
+        if q.shape == (2,) and np.array_equal(q, self.goal):
+            return self._force_at_goal()
         self.evaluations += 1
         F = np.asarray(getattr(self._mod, f"F_att{self.m}")(q, self.goal, self._att), dtype=float)
         rep = self._rep_terms("rep" if self.kind == "classic" else "new", q, "F")
         return F if rep is None else F + rep
+
+    def _force_at_goal(self) -> np.ndarray:
+        if self.m != 2:
+            raise InputError("force at the goal: the attraction with m = 1 has no limit there (its direction is undefined)")
+        if self.kind == "new" and self.n <= 1:
+            raise InputError(f"force at the goal: the new repulsion with n = {self.n:g} <= 1 has no limit there")
+        self.evaluations += 1
+        if self.kind == "classic":
+            # the classic repulsion is smooth at the goal (outside every obstacle)
+            rep = self._rep_terms("rep", self.goal, "F")
+            return np.zeros(2) if rep is None else np.asarray(rep, dtype=float)
+        return np.zeros(2)
 
     def potential(self, q) -> float:
         q = np.asarray(q, dtype=float)

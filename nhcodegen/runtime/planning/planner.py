@@ -90,6 +90,9 @@ def plan(pf: PotentialField, start, *, step: float, tolerance: float, max_iterat
         path.append(q.copy())
         prev_dir = direction
         d_new = float(np.linalg.norm(q - goal))
+        if d_new <= tolerance:  # also when this was the last allowed step
+            outcome = "reached"
+            break
         if d_new < best - 1e-3 * tolerance:
             best, best_at = d_new, k
         elif k - best_at >= window:
