@@ -99,7 +99,7 @@ def test_derive_unknown_robot(capsys):
 
 def test_diverging_run_is_one_line(tmp_path, capsys):
     p = tmp_path / "neg.toml"
-    p.write_text(BASE.replace("m_c = 30.0", "m_c = -30.0"))  # M_bar not positive-definite: NaN at once
+    p.write_text(BASE.replace("K1 = 5.0 ", "K1 = 1e6 "))  # in its domain, but far too stiff for RK4 at 1 ms
     for backend in ("c", "python"):
         out = tmp_path / f"o_{backend}"
         assert main(["simulate", str(p), "--backend", backend, "--no-figures", "--out", str(out)]) == 2

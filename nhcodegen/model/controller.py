@@ -72,9 +72,11 @@ class KinematicController:
         from nhcodegen.domains import check_domains
 
         public = {str(g): ("lambda" if str(g) == "lambda_" else str(g)) for g in self.gains}
-        self.domains = check_domains({public.get(str(k), str(k)): v for k, v in dict(self.domains).items()},
-                                     public.values(), f"controller '{self.name}'")
-        for g in ("k_d", "gamma", "lambda"):  # Theorem III.1: K_d, Gamma, Lambda positive-definite
+        given = {public.get(str(k), str(k)): v for k, v in dict(self.domains).items()}
+        theorem = ("k_d", "gamma", "lambda")
+        given = {k: v for k, v in given.items() if k not in theorem or k in public.values()}
+        self.domains = check_domains(given, public.values(), f"controller '{self.name}'")
+        for g in theorem:  # Theorem III.1: K_d, Gamma, Lambda positive-definite
             if g in public.values():
                 self.domains.setdefault(g, "positive")
         if self.errors is None:

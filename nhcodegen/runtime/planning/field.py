@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nhcodegen.errors import InputError
-
 from nhcodegen.runtime.loader import load
 
 KINDS = ("classic", "new")
