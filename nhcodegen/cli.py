@@ -53,12 +53,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return sweep_command(args)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (``nhcodegen: error: ...``, exit 2) instead of usage + error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        where = f"{self.prog.split(' ', 1)[1]}: " if " " in self.prog else ""
+        self.exit(2, f"nhcodegen: error: {where}{message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="nhcodegen",
         description="Verified controller and simulator code for nonholonomic robots (Fukao et al. 2000).",
     )
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     d = sub.add_parser("derive", help="derive robots from derive/*.py and rewrite generated/",
                        description="Run the symbolic pipeline for derive/<robot>.py and write generated/<robot>/.")
