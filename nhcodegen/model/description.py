@@ -64,14 +64,14 @@ def controllers_of(mod, robot: Robot) -> list[KinematicController]:
     if not isinstance(many, list | tuple) or not all(isinstance(c, KinematicController) for c in many):
         raise ModelError(robot.name, "`controllers` must be a list of KinematicController")
     many = list(many)
-    if default is not None:
-        if not any(c is default for c in many):
-            raise ModelError(robot.name, "`controller` (the default) must be one of `controllers`")
-        many = [default, *(c for c in many if c is not default)]
     names = [c.name for c in many]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ModelError(robot.name, f"two controllers are named '{dup[0]}' (give each a distinct name=...)")
+    if default is not None:
+        if not any(c is default for c in many):
+            raise ModelError(robot.name, "`controller` (the default) must be one of `controllers`")
+        many = [default, *(c for c in many if c is not default)]
     return many
 
 

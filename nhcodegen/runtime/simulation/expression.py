@@ -102,6 +102,8 @@ class _Parser:
             if not isinstance(node.func, ast.Name) or node.keywords:
                 self.fail(node, "only plain calls of the known functions are allowed")
             name = node.func.id
+            if name != "piecewise" and name not in FUNCTIONS:
+                self.fail(node, f"unknown function '{name}' (known: {', '.join([*FUNCTIONS, 'piecewise'])})")
             args = [rec(a) for a in node.args]
             if name == "piecewise":
                 if len(args) < 3 or len(args) % 2 == 0:
@@ -110,8 +112,6 @@ class _Parser:
                 for k in range(len(args) - 3, -1, -2):
                     out = ca.if_else(args[k], args[k + 1], out)
                 return out
-            if name not in FUNCTIONS:
-                self.fail(node, f"unknown function '{name}' (known: {', '.join([*FUNCTIONS, 'piecewise'])})")
             want = ARITY.get(name, 1)
             if len(args) != want:
                 self.fail(node, f"{name} takes {want} argument{'s' if want > 1 else ''}, got {len(args)}")

@@ -117,9 +117,9 @@ def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress
         if (k + 1) % stride == 0:
             _check_finite(x, (k + 1) * dt, model.STATE_NAMES)
             out[(k + 1) // stride] = x
-            if k % 600 == 0:
-                progress(k)
-                budget.tick((k + 1) * dt)
+        if k % 500 == 0:
+            progress(k)
+            budget.tick((k + 1) * dt)
     return out
 
 
@@ -271,9 +271,9 @@ def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples
                 if (k + 1) % stride == 0:
                     _check_finite(x, (k + 1) * dt, model.PLANT_STATE_NAMES)
                     out[(k + 1) // stride] = x
-                    if k % 600 == 0:
-                        bar(k)
-                        budget.tick((k + 1) * dt)
+                if k % 500 == 0:
+                    bar(k)
+                    budget.tick((k + 1) * dt)
         return out, U[:: 2 * stride]
     from scipy.integrate import solve_ivp
 
