@@ -191,7 +191,7 @@ def _outs(tmp: Path):
 @pytest.mark.parametrize("k", range(4))
 @pytest.mark.parametrize("command", ["simulate", "plan"])
 def test_bad_output_folder(tmp_path, capsys, k, command):
-    case, out, message = _outs(tmp_path)[k]
+    _case, out, message = _outs(tmp_path)[k]
     scenario = "fukao2000" if command == "simulate" else "gnron_circle"
     _one_line(capsys, main([command, scenario, "--no-figures", "--out", out]), message)
     assert (tmp_path / "foreign" / "notes.txt").read_text() == "mine"
