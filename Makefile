@@ -3,9 +3,6 @@ PY ?= python3
 VENV := .venv
 PYTHON := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-ROBOTS := $(basename $(notdir $(wildcard derive/[!_]*.py)))
-GENERATED := $(foreach r,$(ROBOTS),generated/$(r)/__init__.py)
-PIPELINE := $(shell find nhcodegen -name '*.py' -not -path '*/runtime/*') $(wildcard templates/*/*.j2)
 
 .PHONY: all venv derive demo test bench lint clean
 
@@ -22,11 +19,10 @@ venv: $(STAMP)
 derive: $(STAMP)
 	$(PYTHON) -m nhcodegen.cli derive
 
-# only the robots whose description or pipeline changed (used by demo)
-generated/%/__init__.py: derive/%.py $(PIPELINE) | $(STAMP)
-	$(PYTHON) -m nhcodegen.cli derive -q $*
-
-demo: $(STAMP) $(GENERATED)
+# demo re-derives only the robots whose generated files do not carry the digest of their description
+# and of this toolchain (file times say nothing in a fresh clone)
+demo: $(STAMP)
+	$(PYTHON) -m nhcodegen.cli derive -q --if-stale
 	$(PYTHON) -m nhcodegen.cli simulate fukao2000 --backend c --compare --out results/fukao2000
 	@echo
 	$(PYTHON) -m nhcodegen.cli plan gnron_circle --out results/gnron_circle

@@ -17,7 +17,9 @@ def cmd_derive(args: argparse.Namespace) -> int:
     from nhcodegen.pipeline import derive_all
 
     t0 = time.perf_counter()
-    results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None)
+    results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None, if_stale=args.if_stale)
+    if args.if_stale and not results:
+        print(f"generated/ is up to date (the digests in {args.out}/ match derive/ and the toolchain)")
     for res in results:
         D = res.derivation
         if D is None:
@@ -32,6 +34,13 @@ def cmd_derive(args: argparse.Namespace) -> int:
             print(f"  theta: {th}")
     if not args.quiet:
         print(f"derived {len(results)} robot(s) in {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from nhcodegen.runtime.catalog import listing
+
+    print(listing())
     return 0
 
 
@@ -66,7 +75,14 @@ def build_parser() -> argparse.ArgumentParser:
         prog="nhcodegen",
         description="Verified controller and simulator code for nonholonomic robots (Fukao et al. 2000).",
     )
+    from nhcodegen import __version__
+
+    ap.add_argument("--version", action="version", version=f"nhcodegen {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    ls = sub.add_parser("list", help="list the generated robots (controllers, parameters) and the shipped scenarios",
+                        description="List the generated robots with their controllers and parameters, and the "
+                                    "shipped scenarios with their one-line descriptions.")
+    ls.set_defaults(func=cmd_list)
 
     d = sub.add_parser("derive", help="derive robots from derive/*.py and rewrite generated/",
                        description="Run the symbolic pipeline for derive/<robot>.py and write generated/<robot>/.")
@@ -74,6 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--derive-dir", default="derive", help="folder of robot descriptions (default: derive)")
     d.add_argument("--out", default="generated", help="output folder (default: generated)")
     d.add_argument("-q", "--quiet", action="store_true", help="print one line per robot")
+    d.add_argument("--if-stale", action="store_true",
+                   help="skip robots whose generated files carry the digest of their description and this toolchain")
     d.set_defaults(func=cmd_derive)
 
     s = sub.add_parser("simulate", help="run a scenario and write trajectory, metrics and figures",

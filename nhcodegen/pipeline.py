@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ from pathlib import Path
 
 from nhcodegen.codegen.backends.c import CConfig, render_c
 from nhcodegen.codegen.backends.python import PythonConfig, render_python
-from nhcodegen.codegen.spec import ModuleSpec
+from nhcodegen.codegen.spec import ModuleSpec, inputs_digest
 from nhcodegen.codegen.to_casadi import casadi_function
 from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
@@ -27,7 +28,7 @@ from nhcodegen.model.description import _import, load_controllers, load_descript
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
-__all__ = ["Result", "derive_all", "derive_file", "load_controllers", "load_description", "render_all", "run", "write_atomic"]
+__all__ = ["Result", "derive_all", "derive_file", "is_fresh", "load_controllers", "load_description", "render_all", "run", "write_atomic"]
 
 
 @dataclass
@@ -134,6 +135,7 @@ def derive_file(path: Path, out_root: Path) -> list[Result]:
     mod = _import(Path(path))
     if isinstance(getattr(mod, "module", None), ModuleSpec):
         spec = mod.module
+        spec.inputs_digest = inputs_digest(Path(path).read_text())
         files = render_all(spec)
         extra = getattr(mod, "extra_files", None)
         if extra is not None:
@@ -158,7 +160,34 @@ def derive_file(path: Path, out_root: Path) -> list[Result]:
     return results
 
 
-def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None) -> list[Result]:
+_DIGEST = re.compile(r'^DIGEST = "([0-9a-f]+)"$', re.M)
+_CONTROLLERS = re.compile(r"^CONTROLLERS = \{(.*)\}$", re.M)
+
+
+def is_fresh(path: Path, out_root: Path) -> bool:
+    """Whether the generated module(s) of description ``path`` carry the digest of its text and of this
+    toolchain (so that deriving again would write the same files); judged without deriving."""
+    path = Path(path)
+    init = Path(out_root) / path.stem / "__init__.py"
+    if not init.is_file():
+        return False
+    want = inputs_digest(path.read_text())
+    text = init.read_text()
+    m = _DIGEST.search(text)
+    if not m or m.group(1) != want:
+        return False
+    c = _CONTROLLERS.search(text)
+    for module in re.findall(r'"[^"]+": "([^"]+)"', c.group(1)) if c else ():
+        other = Path(out_root) / module / "__init__.py"
+        om = _DIGEST.search(other.read_text()) if other.is_file() else None
+        if not om or om.group(1) != want:
+            return False
+    return True
+
+
+def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None, if_stale: bool = False) -> list[Result]:
+    """Derive every description in ``derive_dir`` (or those named in ``only``) into ``out_root``; with
+    ``if_stale``, skip those whose generated files are up to date (:func:`is_fresh`)."""
     paths = sorted(p for p in Path(derive_dir).glob("*.py") if not p.name.startswith("_"))
     if not paths:
         raise ModelError("derive", f"no robot descriptions (*.py) in {Path(derive_dir).absolute()}: run from the "
@@ -168,4 +197,6 @@ def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None) 
         if missing:
             raise ModelError(missing[0], f"no description {Path(derive_dir) / (missing[0] + '.py')}")
         paths = [p for p in paths if p.stem in only]
+    if if_stale:
+        paths = [p for p in paths if not is_fresh(p, out_root)]
     return [res for p in paths for res in derive_file(p, out_root)]

@@ -1,6 +1,7 @@
 """The nhcodegen command line end to end, and every bad input with its one-line error and no output."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -106,3 +107,44 @@ def test_diverging_run_is_one_line(tmp_path, capsys):
         err = capsys.readouterr().err
         assert "the state became non-finite" in err and len(err.strip().splitlines()) == 1, err
         assert not out.exists()
+
+
+def test_version_and_list(capsys):
+    import nhcodegen
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"nhcodegen {nhcodegen.__version__}"
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "controller 'fukao' (module diffdrive)" in out and "plant only" in out
+    assert "fukao2000 " in out and "the paper's experiment" in out
+
+
+def test_derive_if_stale_judges_by_digest(tmp_path, capsys):
+    d = tmp_path / "derive"
+    d.mkdir()
+    text = (Path(__file__).resolve().parents[1] / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
+    (d / "uni.py").write_text(text)
+    gen = tmp_path / "gen"
+    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q"]) == 0
+    first = (gen / "uni" / "__init__.py").read_text()
+    capsys.readouterr()
+    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q", "--if-stale"]) == 0
+    assert "up to date" in capsys.readouterr().out
+    os.utime(d / "uni.py", (1, 1))  # file times do not matter, only the digest
+    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q", "--if-stale"]) == 0
+    assert "up to date" in capsys.readouterr().out
+    (d / "uni.py").write_text(text.replace("m: 10.0", "m: 11.0"))
+    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q", "--if-stale"]) == 0
+    assert "uni: " in capsys.readouterr().out
+    assert (gen / "uni" / "__init__.py").read_text() != first
+
+
+def test_committed_generated_is_fresh_by_digest():
+    """What a fresh clone's `make demo` relies on: no robot needs deriving."""
+    from nhcodegen.pipeline import is_fresh
+
+    root = Path(__file__).resolve().parents[1]
+    stale = [p.stem for p in sorted((root / "derive").glob("[!_]*.py")) if not is_fresh(p, root / "generated")]
+    assert stale == []

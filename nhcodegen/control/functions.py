@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from nhcodegen.codegen.spec import Binding, FunctionSpec, Group, ModuleSpec, Solve, TotalDerivative, digest, public_name
+from nhcodegen.codegen.spec import Binding, FunctionSpec, Group, ModuleSpec, Solve, TotalDerivative, inputs_digest, public_name
 from nhcodegen.control.backstepping import ControlDesign
-from nhcodegen.symbolic.derivation import Derivation, to_json
+from nhcodegen.symbolic.derivation import Derivation
 
 
 def _units(names, units) -> tuple[str, ...]:
@@ -121,7 +121,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
         constants=constants,
         values=values,
         units=units,
-        inputs_digest=digest(source, to_json(D)),
+        inputs_digest=inputs_digest(source),
     )
 
 

@@ -1,0 +1,69 @@
+"""What is there to run: the generated robots (their controllers and parameters) and the shipped
+scenarios (their one-line descriptions), for ``nhcodegen list``."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from nhcodegen.runtime.loader import generated_module
+from nhcodegen.runtime.simulation.scenario import read_toml, shipped_scenarios
+
+
+def generated_modules() -> list[str]:
+    """The names of every generated module (robots and their controllers, and plain modules)."""
+    import generated
+    from nhcodegen.runtime.loader import _generated_package
+
+    _generated_package()
+    names = set()
+    for folder in generated.__path__:
+        names |= {p.parent.name for p in Path(folder).glob("*/__init__.py")}
+    return sorted(names)
+
+
+def _scenario_line(path: Path) -> str:
+    """A scenario's ``description``, else its first comment line."""
+    try:
+        data, _ = read_toml(path)
+    except Exception:  # a broken file is still listed
+        return "(unreadable)"
+    if isinstance(data.get("description"), str):
+        return data["description"]
+    for line in path.read_text().splitlines():
+        if line.startswith("#"):
+            return line.lstrip("# ").strip()
+    return ""
+
+
+def listing() -> str:
+    lines = ["Robots (generated/):"]
+    robots: dict[str, list] = {}
+    for name in generated_modules():
+        mod = generated_module(name)
+        if not hasattr(mod, "ROBOT_NAME"):
+            lines.append(f"  {name:<22} {mod.__doc__.strip().splitlines()[2] if mod.__doc__ else ''}".rstrip())
+            continue
+        robots.setdefault(mod.ROBOT_NAME, []).append(mod)
+    for robot, mods in sorted(robots.items()):
+        base = next((m for m in mods if m.ROBOT == robot), mods[0])
+        unknown = ", ".join(base.UNKNOWN_NAMES) or "none"
+        known = ", ".join(n for n in base.PHYSICAL_NAMES if n not in base.UNKNOWN_NAMES) or "none"
+        lines.append(f"  {robot:<22} unknown: {unknown}; known: {known}")
+        ctl = dict(base.CONTROLLERS)
+        if not ctl:
+            lines.append(f"  {'':<22} plant only (no controller)")
+        for c, module in ctl.items():
+            m = generated_module(module)
+            lines.append(f"  {'':<22} controller {c!r} (module {module}): gains {', '.join(n for n in m.DESIGN_NAMES if n not in m.PHYSICAL_NAMES)}")
+    lines.append("")
+    lines.append("Scenarios (nhcodegen/scenarios/):")
+    for name, path in sorted(shipped_scenarios().items()):
+        try:
+            data = tomllib.loads(path.read_text())
+        except (tomllib.TOMLDecodeError, OSError):
+            data = {}
+        what = "plan" if data.get("kind") == "plan" else data.get("robot", "?") + (
+            f"/{data['controller']}" if data.get("controller") else "")
+        lines.append(f"  {name:<26} {what:<24} {_scenario_line(path)}")
+    return "\n".join(lines)
