@@ -28,7 +28,8 @@ from nhcodegen.model.description import _import, load_controllers, load_descript
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
-__all__ = ["Result", "derive_all", "derive_file", "is_fresh", "load_controllers", "load_description", "render_all", "run", "write_atomic"]
+__all__ = ["Result", "derive_all", "derive_file", "is_fresh", "load_controllers", "load_description", "render_all", "run",
+           "write_atomic"]
 
 
 @dataclass

@@ -55,7 +55,8 @@ def listing() -> str:
             lines.append(f"  {'':<22} plant only (no controller)")
         for c, module in ctl.items():
             m = generated_module(module)
-            lines.append(f"  {'':<22} controller {c!r} (module {module}): gains {', '.join(n for n in m.DESIGN_NAMES if n not in m.PHYSICAL_NAMES)}")
+            gains = ", ".join(n for n in m.DESIGN_NAMES if n not in m.PHYSICAL_NAMES)
+            lines.append(f"  {'':<22} controller {c!r} (module {module}): gains {gains}")
     lines.append("")
     lines.append("Scenarios (nhcodegen/scenarios/):")
     for name, path in sorted(shipped_scenarios().items()):
