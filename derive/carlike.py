@@ -33,6 +33,8 @@ robot = Robot(
     S=S,
     domains={m: "positive", I: "positive", I_s: "positive", L: "positive"},
     nu_names=("v", "omega_s"),
+    drawing={"body": (3.5, 1.7), "offset": 1.25, "wheels": [(0.0, -0.75, 0.3), (0.0, 0.75, 0.3), ("L", -0.75, 0.3),
+                                                             ("L", 0.75, 0.3)]},
     input_names=("F", "T_s"),
     units={"x": "m", "y": "m", "phi": "rad", "psi": "rad", "v": "m/s", "omega_s": "rad/s", "m": "kg",
            "I": "kg m^2", "I_s": "kg m^2", "L": "m", "F": "N", "T_s": "N m"},

@@ -31,6 +31,7 @@ robot = Robot(
     S=S,
     domains={m: "positive", I: "positive"},
     nu_names=("v", "w"),
+    drawing={"body": (0.6, 0.4)},
     input_names=("F", "M_z"),
     units={"x": "m", "y": "m", "phi": "rad", "v": "m/s", "w": "rad/s", "m": "kg", "I": "kg m^2",
            "F": "N", "M_z": "N m"},

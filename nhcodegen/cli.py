@@ -104,6 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--sample", type=float, default=0.01, help="output interval in s (default: 0.01)")
     s.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
     s.add_argument("--no-figures", action="store_true", help="skip the figures")
+    s.add_argument("--animate", action="store_true",
+                   help="also write animation.gif (and .mp4 where ffmpeg exists) of the robot following the reference")
     s.add_argument("--compare", action="store_true",
                    help="also run the controller with exact and with wrong parameters, adaptation off")
     s.set_defaults(func=cmd_simulate)
@@ -115,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=("python", "c"), default="c", help="generated potentials to use (default: c)")
     p.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
     p.add_argument("--no-figures", action="store_true", help="skip the figure")
+    p.add_argument("--animate", action="store_true", help="also write planning.gif: the paths growing over the field")
     p.set_defaults(func=cmd_plan)
 
     w = sub.add_parser("sweep", help="Monte-Carlo sweep over the true robot's parameters",

@@ -148,3 +148,16 @@ def test_committed_generated_is_fresh_by_digest():
     root = Path(__file__).resolve().parents[1]
     stale = [p.stem for p in sorted((root / "derive").glob("[!_]*.py")) if not is_fresh(p, root / "generated")]
     assert stale == []
+
+
+def test_animations(tmp_path):
+    from PIL import Image
+
+    assert main(["simulate", "fukao2000", "--t-end", "6", "--no-figures", "--animate", "--out", str(tmp_path / "s")]) == 0
+    gif = tmp_path / "s" / "animation.gif"
+    with Image.open(gif) as im:
+        assert im.n_frames >= 30 and im.size[0] >= 400
+    assert gif.stat().st_size < 5e6
+    assert main(["plan", "gnron_circle", "--no-figures", "--animate", "--out", str(tmp_path / "p")]) == 0
+    with Image.open(tmp_path / "p" / "planning.gif") as im:
+        assert im.n_frames >= 30

@@ -163,3 +163,12 @@ def test_incline_adapts_the_gravity_terms():
     assert np.abs(res.e[-1]).max() < 0.01
     flat = nhcodegen.simulate(load_scenario("fukao2000").with_(adaptation=True), backend="c")
     assert np.abs(res.e[-1] - flat.e[-1]).max() < 0.01  # tracks as well as on the flat
+
+
+def test_expression_reference_with_a_constant_input():
+    """A constant entry has a structurally zero derivative; it is still a column (of zeros)."""
+    from nhcodegen.runtime.simulation.reference import ExpressionReference
+
+    r = ExpressionReference({"v_r": "0.5", "w_r": "sin(t)"})([0.1, 0.2])
+    assert r.shape == (2, 4)
+    np.testing.assert_allclose(r, [[0.5, np.sin(0.1), 0.0, np.cos(0.1)], [0.5, np.sin(0.2), 0.0, np.cos(0.2)]])

@@ -2,7 +2,7 @@
 
 Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.
 
-Model inputs digest: 1e511dd8c8650227
+Model inputs digest: 26228f2035ae170a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,10 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "carlike"
-DIGEST = "1e511dd8c8650227"
+DIGEST = "26228f2035ae170a"
 
 ROBOT_NAME = "carlike"
 
@@ -25,6 +25,8 @@ CONTROLLER = ""
 CONTROLLERS = {}
 
 POSE_NAMES = ("x", "y", "phi",)
+
+DRAWING = {"body": (3.5, 1.7,), "offset": 1.25, "wheels": ((0.0, -0.75, 0.3,), (0.0, 0.75, 0.3,), ("L", -0.75, 0.3,), ("L", 0.75, 0.3,),)}
 
 PLANT_STATE_NAMES = ("x", "y", "phi", "psi", "v", "omega_s",)
 

@@ -19,6 +19,32 @@ from nhcodegen.domains import check_domains, in_domain
 from nhcodegen.errors import ModelError
 
 
+def _check_drawing(drawing, params: set[str], model: str) -> dict:
+    """The drawing declaration with every length a number or a (signed) parameter name."""
+    def length(v, where):
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            return float(v)
+        if isinstance(v, str) and v.lstrip("-") in params:
+            return v
+        raise ModelError(model, f"drawing: {where} must be a number or a parameter name, got {v!r}")
+
+    out: dict = {}
+    for k, v in dict(drawing).items():
+        if k == "body":
+            if not isinstance(v, tuple | list) or len(v) != 2:
+                raise ModelError(model, "drawing: body must be (length, width)")
+            out[k] = tuple(length(x, "body") for x in v)
+        elif k == "offset":
+            out[k] = length(v, "offset")
+        elif k == "wheels":
+            if not isinstance(v, list | tuple) or not all(isinstance(w, tuple | list) and len(w) == 3 for w in v):
+                raise ModelError(model, "drawing: wheels must be a list of (x, y, radius)")
+            out[k] = tuple(tuple(length(x, "wheel") for x in w) for w in v)
+        else:
+            raise ModelError(model, f"drawing: unknown key '{k}' (body, offset, wheels)")
+    return out
+
+
 class Coordinates:
     """Generalized coordinates q with their rates q_dot, named ``<name>_dot``.
 
@@ -81,6 +107,10 @@ class Robot:
     pose:
         (optional) the coordinates of the planar pose (x, y, heading) of the point the controller
         tracks; the runtime draws the x-y path and the animation from it.
+    drawing:
+        (optional) how animations draw the robot around its pose, in the body frame (x ahead, y to
+        the left), lengths in m given as numbers or parameter names ("b", "-b"): ``{"body": (length,
+        width), "offset": x of the body's centre, "wheels": [(x, y, radius), ...]}``.
     domains:
         (optional) the admissible values of parameters: "positive", "nonnegative", "nonzero" or an
         interval (low, high); scenarios and sweeps outside them are refused before a run.
@@ -105,6 +135,7 @@ class Robot:
     description: str = ""
     pose: Sequence[sp.Symbol] | None = None
     domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
+    drawing: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -160,6 +191,7 @@ class Robot:
             if len(self.pose) != 3 or any(p not in self.q.q for p in self.pose):
                 raise ModelError(self.name, "pose must name three coordinates (x, y, heading)")
         self.domains = check_domains(self.domains, self.parameters, self.name)
+        self.drawing = _check_drawing(self.drawing, {str(p) for p in self.parameters}, self.name)
         for k, v in self.parameters.items():
             if not math.isfinite(v):
                 raise ModelError(self.name, f"parameter '{k}' has the non-finite value {v}")

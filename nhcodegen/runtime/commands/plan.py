@@ -27,6 +27,10 @@ def plan_command(args) -> int:
         (tmp / "outcome.json").write_text(json.dumps(outcome, indent=2) + "\n")
         if not args.no_figures:
             plot_plans(sc, results, tmp)
+        if getattr(args, "animate", False):
+            from nhcodegen.runtime.simulation.animate import animate_plans
+
+            animate_plans(sc, results, tmp)
     print(f"{sc.name}: {len(results)} run(s), written to {out}/")
     print(f"  {'potential':<12} {'outcome':<15} {'final distance [m]':>19} {'force evals':>12} {'min clearance [m]':>18}")
     for r in results:
@@ -49,6 +53,10 @@ def plan_track_command(args) -> int:
         if not args.no_figures:
             plot_plan_track(sc, pt, tmp)
             plot_plans(sc, pt.plans, tmp)
+        if getattr(args, "animate", False):
+            from nhcodegen.runtime.simulation.animate import animate_run
+
+            animate_run(pt.simulation, tmp)
     m = pt.simulation.metrics
     ctrl = pt.simulation.scenario.module()
     worst = {n: max(v["max_abs"][n] for v in m["segments"].values()) for n in m["errors"]}

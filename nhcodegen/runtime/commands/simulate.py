@@ -99,6 +99,10 @@ def simulate_command(args) -> int:
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         if not args.no_figures:
             res.plot(tmp)
+        if getattr(args, "animate", False):
+            from nhcodegen.runtime.simulation.animate import animate_run
+
+            animate_run(res, tmp)
     print(summary(res, out))
     if args.compare:
         print("\nWhat adaptation buys (RMS errors):\n" + table)

@@ -44,7 +44,7 @@ from nhcodegen.runtime.planning.field import Obstacles, PotentialField
 from nhcodegen.runtime.planning.planner import PlanResult, plan
 from nhcodegen.runtime.simulation.scenario import read_toml
 
-KEYS = {"name", "kind", "start", "goal", "xi", "eta", "rho0", "m", "n", "potentials", "step", "tolerance",
+KEYS = {"name", "description", "kind", "start", "goal", "xi", "eta", "rho0", "m", "n", "potentials", "step", "tolerance",
         "max_iterations", "window", "obstacles", "track"}
 REQUIRED = ("name", "start", "goal", "xi", "eta", "rho0", "m", "n", "step", "tolerance", "max_iterations")
 TRACK_KEYS = {"scenario", "v_max", "a_max", "a_lat_max", "potential", "n", "goal_tolerance", "smoothing"}

@@ -219,4 +219,5 @@ def signal_function(names: Sequence[str], exprs: Mapping[str, ca.SX], t: ca.SX, 
     """f(t) -> [signals..., their time derivatives...] (the derivatives when ``derivatives``)."""
     vals = [exprs[n] for n in names]
     outs = vals + ([ca.jacobian(v, t) for v in vals] if derivatives else [])
-    return ca.Function("signals", [t], [ca.vertcat(*outs)] if outs else [ca.SX(0, 1)])
+    # densify: a constant signal's derivative is a structural zero, which must still be an output entry
+    return ca.Function("signals", [t], [ca.densify(ca.vertcat(*outs))] if outs else [ca.SX(0, 1)])

@@ -1,0 +1,166 @@
+"""Watching the robot move: an animated GIF (and an MP4 where ffmpeg exists) of a run, or of planned
+paths growing over their potential field (matplotlib's animation with the pillow writer).
+
+The robot is drawn at its declared pose (POSE_NAMES) with the body and wheels its description
+declares (DRAWING, lengths resolved from the run's true parameters), its heading as an arrow, and a
+translucent ghost at the reference robot's pose (REF_POSE_NAMES) when its controller has one; the
+traces of both grow behind them. Defaults: about 6 s at 15 frames per second, 80 dpi (a GIF of a
+few MB at most).
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from nhcodegen.errors import NhcodegenError
+from nhcodegen.runtime.progress import Progress
+
+FPS = 15
+SECONDS = 6.0
+DPI = 80
+
+
+def _plt():
+    from nhcodegen.runtime.simulation.plots import _plt as plt
+
+    return plt()
+
+
+def _length(v, params: dict) -> float:
+    if isinstance(v, str):
+        return -params[v[1:]] if v.startswith("-") else params[v]
+    return float(v)
+
+
+def _shapes(drawing: dict, params: dict) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Body polygon and wheel rectangles in the body frame (x ahead, y to the left)."""
+    L, W = (_length(v, params) for v in drawing.get("body", (0.5, 0.35)))
+    off = _length(drawing.get("offset", 0.0), params)
+    body = np.array([[off - L / 2, -W / 2], [off + L / 2, -W / 2], [off + L / 2 + 0.15 * L, 0.0], [off + L / 2, W / 2],
+                     [off - L / 2, W / 2]])
+    wheels = []
+    for x, y, r in drawing.get("wheels", ()):
+        x, y, r = _length(x, params), _length(y, params), abs(_length(r, params))
+        w = max(0.25 * r, 0.02)
+        wheels.append(np.array([[x - r, y - w], [x + r, y - w], [x + r, y + w], [x - r, y + w]]))
+    return body, wheels
+
+
+def _place(shape: np.ndarray, x: float, y: float, heading: float) -> np.ndarray:
+    c, s = np.cos(heading), np.sin(heading)
+    return shape @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def _save(anim, fig, path: Path, frames: int, label: str) -> list[Path]:
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+
+    bar = Progress(frames, enabled=True, label=label, delay=0.0)
+    out = [path]
+    anim.save(path, writer=PillowWriter(fps=FPS), dpi=DPI, progress_callback=lambda i, n: bar(i + 1))
+    bar.close()
+    if shutil.which("ffmpeg"):
+        mp4 = path.with_suffix(".mp4")
+        anim.save(mp4, writer=FFMpegWriter(fps=FPS), dpi=DPI)
+        out.append(mp4)
+    _plt().close(fig)
+    return out
+
+
+def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
+    """animation.gif (and .mp4 with ffmpeg) of a run of a robot with a declared planar pose."""
+    from matplotlib.animation import FuncAnimation
+
+    from nhcodegen.runtime.loader import load
+
+    m = load(res.scenario.module_name, "python")
+    pose = tuple(getattr(m, "POSE_NAMES", ()))
+    if not pose:
+        raise NhcodegenError(f"--animate: '{m.ROBOT_NAME}' declares no planar pose (Robot(pose=...)) to draw")
+    ref_pose = tuple(getattr(m, "REF_POSE_NAMES", ())) if res.closed_loop else ()
+    params = dict(zip(m.PHYSICAL_NAMES, np.asarray(res.params)[: len(m.PHYSICAL_NAMES)], strict=True))
+    body, wheels = _shapes(dict(getattr(m, "DRAWING", {})), params)
+    X = np.column_stack([res.state(n) for n in pose])
+    R = np.column_stack([res.state(n) for n in ref_pose]) if ref_pose else None
+    n = max(2, min(len(res.t), int(seconds * FPS)))
+    idx = np.linspace(0, len(res.t) - 1, n).round().astype(int)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    pts = np.vstack([X[:, :2], R[:, :2]]) if R is not None else X[:, :2]
+    size = float(np.max(np.abs(body))) + 0.1
+    lo, hi = pts.min(axis=0) - size, pts.max(axis=0) + size
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), xlabel=f"{pose[0]} [m]", ylabel=f"{pose[1]} [m]")
+    ax.set_aspect("equal", adjustable="box")
+    ax.grid(alpha=0.3)
+    trace, = ax.plot([], [], color="C0", lw=1.5, label="robot")
+    ghost_trace = ax.plot([], [], "--", color="0.4", lw=1.2, label="reference robot")[0] if R is not None else None
+    body_patch = plt.Polygon(body, closed=True, fc="C0", ec="k", alpha=0.8, zorder=4)
+    ax.add_patch(body_patch)
+    wheel_patches = [plt.Polygon(w, closed=True, fc="0.15", ec="k", zorder=5) for w in wheels]
+    for p in wheel_patches:
+        ax.add_patch(p)
+    ghost = None
+    if R is not None:
+        ghost = plt.Polygon(body, closed=True, fc="0.6", ec="0.3", alpha=0.35, zorder=3)
+        ax.add_patch(ghost)
+    arrow = ax.annotate("", xy=(0, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "C3", "lw": 2}, zorder=6)
+    title = ax.set_title("")
+    ax.legend(loc="upper left", fontsize="small")
+
+    def frame(k: int):
+        i = idx[k]
+        x, y, h = X[i]
+        trace.set_data(X[: i + 1, 0], X[: i + 1, 1])
+        body_patch.set_xy(_place(body, x, y, h))
+        for p, w in zip(wheel_patches, wheels, strict=True):
+            p.set_xy(_place(w, x, y, h))
+        if R is not None:
+            ghost_trace.set_data(R[: i + 1, 0], R[: i + 1, 1])
+            ghost.set_xy(_place(body, *R[i]))
+        arrow.set_position((x, y))
+        arrow.xy = (x + size * np.cos(h), y + size * np.sin(h))
+        title.set_text(f"{res.scenario.name}: t = {res.t[i]:.1f} s")
+        return (trace, body_patch, *wheel_patches, arrow, title)
+
+    anim = FuncAnimation(fig, frame, frames=n, interval=1000 / FPS, blit=False)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    return _save(anim, fig, folder / "animation.gif", n, "rendering")
+
+
+def animate_plans(sc, results, folder: Path, seconds: float = SECONDS) -> list[Path]:
+    """planning.gif: every run's path growing over the potential field of the first 'new' run."""
+    from matplotlib.animation import FuncAnimation
+
+    from nhcodegen.runtime.planning.plots import _extent, _obstacles
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 5.4))
+    x0, x1, y0, y1 = _extent(sc, [r.path for r in results])
+    Xg, Yg = np.meshgrid(np.linspace(x0, x1, 160), np.linspace(y0, y1, 160))
+    base = next((r for r in results if r.info.get("kind") == "new"), results[0])
+    U = sc.field(base.info["kind"], base.info["n"] or 0.0).potential_grid(Xg, Yg)
+    U = np.where(np.isfinite(U) & (U > 0), U, np.nan)
+    ax.contour(Xg, Yg, U, levels=np.geomspace(np.nanpercentile(U, 1), np.nanpercentile(U, 99), 20), cmap="viridis",
+               linewidths=0.6)
+    _obstacles(ax, sc)
+    lines = [ax.plot([], [], lw=2, color=f"C{k + 1}", label=r.label)[0] for k, r in enumerate(results)]
+    ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x [m]", ylabel="y [m]", title=f"{sc.name}: planning")
+    ax.set_aspect("equal")
+    ax.legend(loc="upper right", fontsize="small")
+    longest = max(len(r.path) for r in results)
+    n = max(2, int(seconds * FPS))
+
+    def frame(k: int):
+        upto = round((k + 1) / n * longest)
+        for line, r in zip(lines, results, strict=True):
+            P = r.path[: max(1, min(upto, len(r.path)))]
+            line.set_data(P[:, 0], P[:, 1])
+        return lines
+
+    anim = FuncAnimation(fig, frame, frames=n, interval=1000 / FPS, blit=False)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    return _save(anim, fig, folder / "planning.gif", n, "rendering")
