@@ -96,3 +96,33 @@ controller = KinematicController(
            "v_r_dot": "m/s^2",
            "w_r_dot": "rad/s^2"},
 )
+
+# ---- a second controller: Kanayama et al. (1990) with known kinematics (Fierro & Lewis 1997) ----
+# r and b are unknown to Theorem III.1 (it adapts theta and p), but this kinematic law is given them
+# as design gains r_n, b_n ("known to the designer"); a scenario sets them to the true values.
+r_n, b_n = sp.symbols("r_n b_n")
+v_c = v_r * sp.cos(e3) + K1 * e1  # Kanayama et al. (1990), eq. (35)
+w_c = w_r + v_r * K2 * e2 + K3 * sp.sin(e3)
+
+kanayama = KinematicController(
+    name="kanayama",
+    description="Kanayama et al. (1990) with the kinematics known to the designer (Fierro & Lewis 1997).",
+    pose=(x_r, y_r, phi_r),
+    q_r=(x_r, y_r, phi_r),
+    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)
+    u_r=(v_r, w_r),
+    a_hat=(),
+    a=(),
+    # (v_c, w_c) -> wheel rates through the designer's r_n, b_n: theta_r_dot = (v + b w) / r
+    nu_c=sp.Matrix([(v_c + b_n * w_c) / r_n, (v_c - b_n * w_c) / r_n]),
+    T=sp.zeros(0, 1),
+    V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2,  # eq. (37)
+    gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma: 5.0, lambda_: 5.0, r_n: 0.15, b_n: 0.75},
+    outputs={"errors": (("e1", "e2", "e3"), e)},
+    equations={"errors": "eq. 34", "nu_c": "eq. 35 (Kanayama), wheel rates", "V1": "eq. 37",
+               "tau": "eq. 13", "theta_hat_dot": "eq. 15", "p_hat_dot": "eq. 16"},
+    units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
+           "w_r_dot": "rad/s^2", "r_n": "m", "b_n": "m"},
+)
+
+controllers = [controller, kanayama]
