@@ -8,8 +8,7 @@ controller is the paper's (Section IV-B), unchanged.
 """
 
 import sympy as sp
-from diffdrive import A, B, I_c, I_m, I_w, b, m_c, m_w, phi_dot, q, r, theta_l_dot, theta_r_dot, x_dot, y_dot
-from diffdrive import c, s, speed2
+from diffdrive import A, B, I_c, I_m, I_w, b, c, m_c, m_w, phi_dot, q, r, s, speed2, theta_l_dot, theta_r_dot, x_dot, y_dot
 from diffdrive import controller as flat_controller
 from diffdrive import robot as flat
 
