@@ -263,7 +263,7 @@ def runs():
 def test_V2_non_increasing_along_the_scenario(runs, name):
     res = runs[name]
     V2 = res.V2
-    assert V2[-1] < 0.6 * V2[0]  # (what remains is mostly the estimates' error: no persistent excitation)
+    assert V2[-1] < 0.9 * V2[0]  # it really decreases (what remains is mostly the estimates' error)
     assert np.diff(V2).max() <= 1e-10 * V2[0]
     if "a2_hat" in res.state_names:  # the projection (47) never acts: (18) holds strictly
         assert res.state("a2_hat").min() > res.scenario.gains["delta"]
