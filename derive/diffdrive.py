@@ -118,6 +118,7 @@ kanayama = KinematicController(
     T=sp.zeros(0, 1),
     V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2,  # eq. (37)
     gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma: 5.0, lambda_: 5.0, r_n: 0.15, b_n: 0.75},
+    domains={K1: "positive", K2: "positive", K3: "positive", r_n: "positive", b_n: "positive"},
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "nu_c": "eq. 35 (Kanayama), wheel rates", "V1": "eq. 37",
                "tau": "eq. 13", "theta_hat_dot": "eq. 15", "p_hat_dot": "eq. 16"},

@@ -39,6 +39,7 @@ robot = Robot(
     B=B,
     parameters=parameters,
     unknown=list(parameters),
+    domains={k: v for k, v in flat.domains.items() if k != "d"},  # d_x, d_y: either sign
     independent_velocities=flat.independent_velocities,
     input_names=flat.input_names,
     units={**{k: v for k, v in flat.units.items() if k != "d"}, "d_x": "m", "d_y": "m"},

@@ -58,6 +58,7 @@ robot = Robot(
     B=B,
     parameters={**flat.parameters, m_t: 10.0, I_t: 2.0, h: 0.2, L: 1.0},
     unknown=[*flat.unknown, m_t, I_t],
+    domains={**flat.domains, m_t: "positive", I_t: "positive", h: "nonnegative", L: "positive"},
     independent_velocities=[theta_r, theta_l],
     input_names=flat.input_names,
     units={**flat.units, "phi_1": "rad", "m_t": "kg", "I_t": "kg m^2", "h": "m", "L": "m"},
