@@ -72,15 +72,10 @@ class FunctionSpec:
     equation: str = ""
     bindings: tuple[Binding, ...] = ()
     output_names: tuple[str, ...] = ()
-    batch: bool = True
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.output.shape
-
-    @property
-    def vector_output(self) -> bool:
-        return self.output.cols == 1
 
 
 @dataclass

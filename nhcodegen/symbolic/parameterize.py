@@ -43,10 +43,6 @@ class KinematicParameters:
             cols.append(col)
         return sp.Matrix.hstack(*cols)
 
-    @property
-    def flat_names(self) -> tuple[str, ...]:
-        return tuple(n for col in self.names for n in col)
-
 
 def _dynamic_key(nu_dot: Sequence[sp.Symbol]):
     """Order the known parts: accelerations first, in the order of nu, then the rest."""

@@ -14,8 +14,6 @@ import numpy as np
 from nhcodegen.errors import InputError
 from nhcodegen.runtime.loader import load
 
-KINDS = ("classic", "new")
-
 
 @dataclass
 class Obstacles:

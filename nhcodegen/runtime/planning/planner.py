@@ -21,8 +21,6 @@ import numpy as np
 
 from nhcodegen.runtime.planning.field import PotentialField
 
-OUTCOMES = ("reached", "stalled", "oscillating", "max_iterations")
-
 
 @dataclass
 class PlanResult:
