@@ -90,3 +90,50 @@ controller = KinematicController(
     units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
            "w_r_dot": "rad/s^2"},
 )
+
+# ---- a second adaptive kinematic controller: e -> 0 on curved references too (beyond Remark IV.1) ----
+# Adaptive backstepping on the heading (Jiang & Nijmeijer, "Tracking control of mobile robots: a case
+# study in backstepping", Automatica 33(7), 1997, with the virtual heading error alpha(e2)), made
+# adaptive in the paper's way (estimates of a1 = 1/r, a2 = b/r multiplying the commands, eq. 41) with
+# the Lyapunov function and the cancellations derived here (see docs/curved.md):
+#
+#   alpha = -2 atan(K4 e2)                      the heading error that steers e2 to zero
+#   z     = e3 - alpha                          V1 = (e1^2 + e2^2)/2 + 4 (1 - cos(z/2))/K2 + sum a~^2/(2 gamma_i a_i)
+#   w_f   = w_r - alpha' v_r sin e3 + K2 v_r e2 cos((e3 + alpha)/2) + 2 K3 sin(z/2)
+#   A     = v_r cos e3 + (2/K2) sin(z/2) alpha' w_f,   nu1 + nu2 = 2 (a1_hat A + K1 e1),  nu1 - nu2 = 2 a2_hat w_f
+#   a1_hat_dot = gamma1 e1 A,   a2_hat_dot = gamma2 (2/K2) sin(z/2) (1 - alpha' e1) w_f
+#
+# along the kinematic loop V1_dot = -W with W = K1 r e1^2 + 2 K4 v_r e2^2/(1 + K4^2 e2^2)
+# + (4 K3/K2) sin^2(z/2) >= 0 whenever v_r >= 0; W vanishes only at e = 0 when v_r > 0, so e -> 0 for
+# any bounded reference with v_r >= v_min > 0 and bounded derivatives (w_r need not go to zero), without
+# projection and without persistent excitation (the estimates need not converge).
+K4 = sp.Symbol("K4")
+atan_e2 = sp.atan(K4 * e2)
+alpha = -2 * atan_e2
+alpha_p = -2 * K4 / (1 + K4**2 * e2**2)  # d alpha / d e2
+z_half = e3 / 2 + atan_e2  # (e3 - alpha)/2
+w_c = w_r - alpha_p * v_r * sp.sin(e3) + K2 * v_r * e2 * sp.cos(e3 / 2 - atan_e2) + 2 * K3 * sp.sin(z_half)
+A_c = v_r * sp.cos(e3) + 2 / K2 * sp.sin(z_half) * alpha_p * w_c
+
+curved = KinematicController(
+    name="curved",
+    description="Adaptive backstepping on the heading: converges on curved references with r and b unknown.",
+    pose=(x_r, y_r, phi_r),
+    q_r=(x_r, y_r, phi_r),
+    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)
+    u_r=(v_r, w_r),
+    a_hat=(a1_hat, a2_hat),
+    a=(a1, a2),
+    nu_c=sp.Matrix([[a1_hat, a2_hat], [a1_hat, -a2_hat]]) * sp.Matrix([A_c, w_c]) + K1 * e1 * sp.Matrix([1, 1]),
+    T=sp.Matrix([gamma1 * e1 * A_c, gamma2 * 2 / K2 * sp.sin(z_half) * (1 - alpha_p * e1) * w_c]),
+    V1=(e1**2 + e2**2) / 2 + 4 * (1 - sp.cos(z_half)) / K2
+    + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
+    gains={K1: 5.0, K2: 5.0, K3: 5.0, K4: 4.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0},
+    outputs={"errors": (("e1", "e2", "e3"), e)},
+    equations={"errors": "eq. 34", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55",
+               "p_hat_dot": "eqs. 16, 53", "a": "eq. 40"},
+    units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
+           "w_r_dot": "rad/s^2"},
+)
+
+controllers = [controller, curved]

@@ -80,6 +80,11 @@ def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
         return sp.nsimplify(expr) if expr.is_Float else expr
     fwd, pairs = _trig_symbols(expr, angles)
     e = expr.xreplace(fwd) if fwd else expr
+    # any other function application (sin of a sum, atan, ...) is an opaque atom of the normal form
+    opaque = {a: sp.Dummy(f"f{i}") for i, a in enumerate(sorted(e.atoms(sp.Function), key=sp.default_sort_key))}
+    if opaque:
+        e = e.xreplace(opaque)
+        fwd = {**fwd, **{a.xreplace({v: k for k, v in fwd.items()}): d for a, d in opaque.items()}}
     trig = {v for pair in pairs for v in pair}
     fast = _ring_normal(e, pairs)
     if fast is not None:
