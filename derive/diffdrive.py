@@ -83,6 +83,8 @@ controller = KinematicController(
     V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2  # eqs. (37), (44)
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
+    dissipation=K1 * e1**2 + K3 * sp.sin(e3) ** 2 / K2,  # eq. (38); plus the projection term of eq. (48)
+    domain={a2_hat: (0.1464, 20.0)},  # above ((2 - sqrt 2)/2) delta, eq. (51), where the projection keeps it
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
                "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53",
@@ -129,6 +131,8 @@ curved = KinematicController(
     V1=(e1**2 + e2**2) / 2 + 4 * (1 - sp.cos(z_half)) / K2
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, K4: 4.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0},
+    dissipation=K1 * r * e1**2 - v_r * e2 * sp.sin(alpha) + 4 * K3 / K2 * sp.sin(z_half) ** 2,
+    domain={v_r: (0.0, 1.0)},  # forward references: W >= 0 needs v_r >= 0
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55",
                "p_hat_dot": "eqs. 16, 53", "a": "eq. 40"},

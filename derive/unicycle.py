@@ -52,6 +52,7 @@ controller = KinematicController(
     nu_c=sp.Matrix([v_r * sp.cos(e3) + K1 * e1, w_r + v_r * K2 * e2 + K3 * sp.sin(e3)]),
     T=sp.zeros(0, 1),
     V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2,
+    dissipation=K1 * e1**2 + K3 * sp.sin(e3) ** 2 / K2,
     gains={K1: 2.0, K2: 5.0, K3: 3.0, k_d: 5.0, gamma: 2.0, lambda_: 1.0},
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "nu_c": "eq. 35"},

@@ -20,6 +20,7 @@ from nhcodegen.codegen.spec import ModuleSpec
 from nhcodegen.codegen.to_casadi import casadi_function
 from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
+from nhcodegen.control.lyapunov import check_lyapunov
 from nhcodegen.errors import ModelError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.description import _import, load_controllers, load_description, module_names
@@ -77,11 +78,13 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
     controller of the robot and its module, declared in each module as CONTROLLERS)."""
     D = derivation if derivation is not None else derive(robot)
     C = backstepping(D, controller) if controller is not None else None
+    check = check_lyapunov(D, controller) if controller is not None else None  # eq. 12, before synthesis
     spec = module_spec(D, C, source, module=module, controllers=controllers)
     files = render_all(spec)
     data = to_dict(D)
     if C is not None:
         data["controller"] = _controller_dict(C)
+        data["controller"]["lyapunov_check"] = check.to_dict()
     data["digest"] = spec.inputs_digest
     files["derivation.json"] = json.dumps(data, indent=2, ensure_ascii=True) + "\n"
     extra = []
@@ -96,6 +99,7 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
                 ("\\dot{\\hat\\theta}", C.theta_hat_dot),
                 ("\\dot{\\hat p}", C.p_hat_dot),
             ]),
+            ("Kinematic Lyapunov check (eq. 12)", check.markdown_lines()),
         ]
     files["derivation.md"] = to_markdown(D, extra)
     return Result(D, C, spec, files)

@@ -18,6 +18,13 @@ Declarations the runtime reads (nothing about a controller is written into share
 - ``pose``: the reference robot's planar pose among ``q_r`` as (x, y, heading), when it has one; with
   the robot's own ``pose`` it gives the x-y figure, and when ``q_r_dot`` is the unicycle kinematics of
   that pose with ``u_r`` = (forward speed, turn rate), waypoint and planned-path references can drive it.
+
+What the Lyapunov check (nhcodegen/control/lyapunov.py) reads:
+
+- ``dissipation``: W with the claim V1_dot = -W, W >= 0 along the kinematic closed loop (eq. 12);
+  proved exactly where the check can, sampled always.
+- ``domain``: {symbol: (low, high)} for the check's random points, for entries of q, q_r, u_r and
+  a_hat whose admissible set is not the default (e.g. v_r >= 0, or the projection set of an estimate).
 """
 
 from __future__ import annotations
@@ -48,6 +55,8 @@ class KinematicController:
     errors: str | None = None
     pose: Sequence[sp.Symbol] | None = None
     description: str = ""
+    dissipation: sp.Expr | None = None
+    domain: Mapping[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not str(self.name).isidentifier():
@@ -61,6 +70,9 @@ class KinematicController:
         self.T = sp.Matrix(self.T)
         self.V1 = sp.sympify(self.V1)
         self.gains = {sp.Symbol(str(k)): float(v) for k, v in dict(self.gains).items()}
+        if self.dissipation is not None:
+            self.dissipation = sp.sympify(self.dissipation)
+        self.domain = {sp.Symbol(str(k)): (float(v[0]), float(v[1])) for k, v in dict(self.domain).items()}
         if self.errors is None:
             self.errors = next(iter(self.outputs), None)
         elif self.errors not in self.outputs:

@@ -158,7 +158,8 @@ def _dot_names(r) -> dict:
     return out
 
 
-def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, sp.Expr]]]] = ()) -> str:
+def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, sp.Expr] | str]]] = ()) -> str:
+    """The derivation as Markdown; an item of an extra section is (symbol, expression) or a line of text."""
     r = d.robot
     names = _dot_names(r)
 
@@ -204,6 +205,10 @@ def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, s
     lines.append("")
     for title, items in extra_sections:
         lines.extend([f"## {title}", ""])
-        for sym, e in items:
+        for item in items:
+            if isinstance(item, str):  # a line of text
+                lines.append(item)
+                continue
+            sym, e = item
             lines.extend(["$$", f"{sym} = {_tex(e)}", "$$", ""])
     return "\n".join(lines).rstrip() + "\n"

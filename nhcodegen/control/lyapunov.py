@@ -1,0 +1,406 @@
+"""The kinematic controller's Lyapunov claim, checked before Theorem III.1 is applied.
+
+Theorem III.1 takes as its hypothesis that V1 decreases along the *kinematic* closed loop (eq. 12):
+nu = nu_c (eq. 10), q_dot = S(q, theta) nu_c with the true theta, q_r_dot the reference kinematics and
+a_hat_dot = T (eq. 11). :func:`check_lyapunov` computes
+
+    V1_dot = dV1/dq S(q, theta) nu_c + dV1/dq_r q_r_dot + dV1/da_hat T
+
+symbolically and then
+
+- exactly, when the controller declares ``dissipation`` W (the claim V1_dot = -W): V1_dot + W is put
+  in a normal form (sin and cos of every angle, half angles and atan terms included, as symbols s, c
+  with s^2 + c^2 = 1) and must vanish, region by region of any Piecewise (a projection); W >= 0 is
+  asked of sympy's sign rules with the gains and parameters positive and the declared domains;
+- always, at random admissible points (a seeded generator, so the outcome is deterministic): q and q_r
+  in [-pi, pi], u_r in [-1, 1], each estimate in [0.1, 4] times its true value at the nominal
+  parameters (the initial estimates the paper allows), unless the controller's ``domain`` says
+  otherwise, the unknown parameters within +-30 % of their nominal values and the gains at theirs.
+  Each region of a Piecewise gets at least ``min_per_region`` points.
+
+A point with V1_dot > 0 stops the derivation with one line naming the controller and the point. What
+this proves: the identity V1_dot = -W where "exact" is reported, W >= 0 where "proved" is; what it
+does not: nothing is proved where only sampling is reported, and no sampling is exhaustive.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from nhcodegen.errors import ControllerError
+from nhcodegen.model.controller import KinematicController
+from nhcodegen.symbolic.derivation import Derivation
+
+N_POINTS = 2000
+MIN_PER_REGION = 200
+SEED = 0
+PARAM_SPREAD = 0.3
+
+
+@dataclass
+class Region:
+    condition: str  # "everywhere" or the condition of the region (a Piecewise's branch)
+    exact: bool | None  # V1_dot + W vanishes identically (None: no W declared)
+    latex: str = ""
+    points: int = 0
+    max_V1_dot: float = -math.inf
+
+
+@dataclass
+class LyapunovReport:
+    controller: str
+    V1_dot: sp.Expr
+    W: sp.Expr | None
+    W_nonnegative: bool | None
+    regions: list[Region] = field(default_factory=list)
+    points: int = 0
+    max_V1_dot: float = -math.inf
+    domains: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    @property
+    def exact(self) -> bool:
+        return bool(self.W_nonnegative) and all(r.exact for r in self.regions)
+
+    def summary(self) -> str:
+        if self.exact:
+            how = "proved exactly (V1_dot = -W, W >= 0)"
+        elif self.W is not None and any(r.exact for r in self.regions):
+            how = "proved exactly where " + ", ".join(r.condition for r in self.regions if r.exact) + "; sampled elsewhere"
+        else:
+            how = "sampled only"
+        return f"{how}; {self.points} random points, max V1_dot = {_fmt(self.max_V1_dot)}"
+
+    def to_dict(self) -> dict:
+        return {
+            "summary": self.summary(),
+            "W": None if self.W is None else sp.sstr(self.W, order="lex"),
+            "W_nonnegative": self.W_nonnegative,
+            "points": self.points,
+            "max_V1_dot": _fmt(self.max_V1_dot),
+            "regions": [{"where": r.condition, "exact": r.exact, "points": r.points, "max_V1_dot": _fmt(r.max_V1_dot)}
+                        for r in self.regions],
+            "domains": {k: list(v) for k, v in self.domains.items()},
+        }
+
+    def markdown_lines(self) -> list[str]:
+        """The check and its outcome, for derivation.md."""
+        out = [
+            "V̇1 along the kinematic closed loop (ν = ν_c, q̇ = S(q, θ) ν_c with the true θ, the reference",
+            "kinematics, the estimate laws â̇ = T; eq. 12), computed symbolically by nhcodegen/control/lyapunov.py.",
+            "",
+        ]
+        if self.W is None:
+            out.append("- no dissipation W declared: no exact proof attempted.")
+        else:
+            out.append(f"- declared W = ${sp.latex(self.W)}$")
+            out.append("- W ≥ 0: " + ("proved (sign rules; positive gains and parameters, the domains below)"
+                                      if self.W_nonnegative else "not proved symbolically (sampled)"))
+        for r in self.regions:
+            where = "everywhere" if r.condition == "everywhere" else f"where ${r.latex}$"
+            if r.exact is None:
+                ex = "sampled only"
+            elif r.exact:
+                ex = "V̇1 = −W identically (proved)"
+            else:
+                ex = "V̇1 + W does not vanish identically (e.g. a projection term acts); V̇1 ≤ 0 there is sampled only"
+            out.append(f"- {where}: {ex}; {r.points} points, max V̇1 = {_fmt(r.max_V1_dot)}")
+        dom = ", ".join(f"{k} ∈ [{lo:g}, {hi:g}]" for k, (lo, hi) in self.domains.items())
+        out.append(f"- sampled: {self.points} points (seed {SEED}): {dom}; the unknown parameters within "
+                   f"±{PARAM_SPREAD:.0%} of their nominal values, the gains at theirs.")
+        out.append(f"- outcome: {self.summary()}.")
+        return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.2e}" if math.isfinite(x) else str(x)
+
+
+# --------------------------------------------------------------------------------------------
+# the symbolic V1_dot
+
+
+def v1_dot(D: Derivation, K: KinematicController) -> sp.Expr:
+    """V1_dot along the kinematic closed loop with the true parameters (eq. 12)."""
+    r = D.robot
+    q_dot = D.S * K.nu_c
+    terms = [sp.diff(K.V1, qi) * qdi for qi, qdi in zip(r.q.q, q_dot, strict=True)]
+    terms += [sp.diff(K.V1, s) * sd for s, sd in zip(K.q_r, K.q_r_dot, strict=True)]
+    terms += [sp.diff(K.V1, s) * sd for s, sd in zip(K.a_hat, K.T, strict=True)]
+    terms += [sp.diff(K.V1, s) * sd for s, sd in zip(K.u_r, K.u_r_dot, strict=True)]
+    return sp.Add(*terms)
+
+
+# --------------------------------------------------------------------------------------------
+# exact: a normal form modulo sin^2 + cos^2 = 1
+
+
+def _trig_bases(expr: sp.Expr):
+    """Each sin/cos argument as a rational combination of bases (symbols or other function terms);
+    None when an argument is not of that form."""
+    combos: dict[sp.Expr, dict[sp.Expr, sp.Rational]] = {}
+    for f in expr.atoms(sp.sin, sp.cos):
+        arg = f.args[0]
+        if arg in combos:
+            continue
+        comb = {}
+        for term, coeff in arg.as_coefficients_dict().items():
+            if not coeff.is_Rational or term == 1 or not (term.is_Symbol or isinstance(term, sp.Function)):
+                return None
+            comb[term] = comb.get(term, 0) + coeff
+        combos[arg] = comb
+    return combos
+
+
+def _is_zero(expr: sp.Expr) -> bool:
+    """True when ``expr`` vanishes identically by the normal form (sound: opaque atoms and the circle
+    relations only); False when the normal form is not zero (inconclusive, not a counterexample)."""
+    expr = sp.sympify(expr)
+    combos = _trig_bases(expr)
+    if combos is None:
+        return False
+    denom: dict[sp.Expr, int] = {}
+    for comb in combos.values():
+        for base, c in comb.items():
+            denom[base] = math.lcm(denom.get(base, 1), int(c.q))
+    bases = sorted(denom, key=sp.default_sort_key)
+    U = {b: sp.Dummy(f"u{i}") for i, b in enumerate(bases)}
+    S = {b: sp.Dummy(f"s{i}") for i, b in enumerate(bases)}
+    C = {b: sp.Dummy(f"c{i}") for i, b in enumerate(bases)}
+    to_sc = {**{sp.sin(U[b]): S[b] for b in bases}, **{sp.cos(U[b]): C[b] for b in bases}}
+    rep = {}
+    for f in expr.atoms(sp.sin, sp.cos):
+        comb = combos[f.args[0]]
+        arg = sp.Add(*[(c * denom[b]) * U[b] for b, c in comb.items()])
+        rep[f] = sp.expand(sp.expand_trig(f.func(arg))).xreplace(to_sc)
+    e = expr.xreplace(rep)
+    opaque = {a: sp.Dummy(f"o{i}") for i, a in enumerate(sorted(e.atoms(sp.Function), key=sp.default_sort_key))}
+    e = e.xreplace(opaque)
+    for p in sorted(e.atoms(sp.Pow), key=sp.default_sort_key):
+        if not p.exp.is_Integer:
+            e = e.xreplace({p: sp.Dummy("p")})
+    # 1/D for each denominator D becomes a symbol of its own: a Laurent polynomial then (sound; an
+    # identity that needs D * (1/D) = 1 across different terms is reported as not proved)
+    # a symbol b's inverse gets the relation b * (1/b) = 1 (leading monomials pairwise coprime with the
+    # circles', so the remainder is a normal form)
+    inv: dict[sp.Expr, sp.Dummy] = {}
+    for p in sorted(e.atoms(sp.Pow), key=sp.default_sort_key):
+        if p.exp.is_Integer and p.exp < 0:
+            d = inv.setdefault(p.base, sp.Dummy("i"))
+            e = e.xreplace({p: d ** (-p.exp)})
+    gens = sorted(e.free_symbols | {b for b in inv if b.is_Symbol} | set(S.values()) | set(C.values()),
+                  key=sp.default_sort_key)
+    if not gens:
+        return sp.simplify(e) == 0
+    try:
+        R, *_ = sp.ring(gens, sp.QQ)
+        num = R(e)
+    except (sp.polys.polyerrors.CoercionFailed, sp.polys.polyerrors.GeneratorsError, TypeError, ValueError):
+        return False
+    pos = {g: k for k, g in enumerate(gens)}
+    terms: dict[tuple, object] = dict(num.items())
+    for b, d in inv.items():  # Laurent monomials: b^j (1/b)^k -> b^(j-k)
+        if b.is_Symbol:
+            terms = _merge_inverse(terms, pos[b], pos[d])
+    for b in bases:  # c^2 -> 1 - s^2
+        terms = _reduce_circle(terms, pos[S[b]], pos[C[b]])
+    return not any(terms.values())
+
+
+def _add(out: dict, m: tuple, c) -> None:
+    v = out.get(m, 0) + c
+    if v:
+        out[m] = v
+    else:
+        out.pop(m, None)
+
+
+def _merge_inverse(terms: dict, ib: int, ii: int) -> dict:
+    out: dict = {}
+    for m, c in terms.items():
+        if m[ii]:
+            m = list(m)
+            m[ib] -= m[ii]
+            m[ii] = 0
+            m = tuple(m)
+        _add(out, m, c)
+    return out
+
+
+def _reduce_circle(terms: dict, i_s: int, i_c: int) -> dict:
+    out: dict = {}
+    for m, c in terms.items():
+        k = m[i_c]
+        if k < 2:
+            _add(out, m, c)
+            continue
+        half = k // 2
+        base = list(m)
+        base[i_c] = k % 2
+        for j in range(half + 1):  # (1 - s^2)^half
+            mm = list(base)
+            mm[i_s] += 2 * j
+            _add(out, tuple(mm), c * math.comb(half, j) * (-1) ** j)
+    return out
+
+
+def _nonnegative(W: sp.Expr, K: KinematicController, D: Derivation, domains: dict) -> bool:
+    """W >= 0 by sympy's sign rules: gains and physical parameters positive (as declared), the domains'
+    bounds, every other symbol real."""
+    r = D.robot
+    sub = {}
+    for s in W.free_symbols:
+        val = {**r.parameters, **K.gains}.get(s)
+        lo, hi = domains.get(str(s), (-math.inf, math.inf))
+        if (val is not None and val > 0) or lo > 0:
+            sub[s] = sp.Dummy(str(s), positive=True)
+        elif lo >= 0:
+            sub[s] = sp.Dummy(str(s), nonnegative=True)
+        elif hi <= 0:
+            sub[s] = sp.Dummy(str(s), nonpositive=True)
+        else:
+            sub[s] = sp.Dummy(str(s), real=True)
+    w = W.xreplace(sub)
+    u = sp.Wild("u")
+    double_atan = w.replace(sp.sin(2 * sp.atan(u)), 2 * u / (1 + u**2)).replace(
+        sp.cos(2 * sp.atan(u)), (1 - u**2) / (1 + u**2))
+    for form in (w, double_atan):
+        if form.is_nonnegative or all(t.is_nonnegative for t in sp.Add.make_args(form)):
+            return True
+    return False
+
+
+# --------------------------------------------------------------------------------------------
+# sampling
+
+
+def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, float]]:
+    r = D.robot
+    nominal = {**r.parameters, **K.gains}
+    out: dict[str, tuple[float, float]] = {}
+    for s in (*r.q.q, *K.q_r):
+        out[str(s)] = (-math.pi, math.pi)
+    for s in (*K.u_r, *K.u_r_dot):
+        out[str(s)] = (-1.0, 1.0)
+    for s, a in zip(K.a_hat, K.a, strict=True):
+        v = float(sp.sympify(a).xreplace(nominal))
+        out[str(s)] = tuple(sorted((0.1 * v, 4.0 * v))) if v != 0 else (-1.0, 1.0)
+    for s, (lo, hi) in K.domain.items():
+        if str(s) not in out:
+            raise ControllerError(D.robot.name, f"controller '{K.name}': domain names '{s}', which is not an entry "
+                                                "of q, q_r, u_r or a_hat")
+        if not lo < hi:
+            raise ControllerError(D.robot.name, f"controller '{K.name}': domain of '{s}' needs low < high")
+        out[str(s)] = (lo, hi)
+    return out
+
+
+def _draw(rng, syms, domains, params, n):
+    cols = {}
+    for s in syms:
+        name = str(s)
+        if name in domains:
+            lo, hi = domains[name]
+            cols[s] = rng.uniform(lo, hi, n)
+        elif s in params["unknown"]:
+            v = params["nominal"][s]
+            cols[s] = v * rng.uniform(1 - PARAM_SPREAD, 1 + PARAM_SPREAD, n)
+        else:
+            cols[s] = np.full(n, float(params["nominal"][s]))
+    return cols
+
+
+def _point_text(syms, cols, i) -> str:
+    return ", ".join(f"{s}={cols[s][i]:.4g}" for s in syms)
+
+
+def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, seed: int = SEED,
+                   min_per_region: int = MIN_PER_REGION) -> LyapunovReport:
+    """Check V1_dot <= 0 along the kinematic closed loop (see the module docstring); raise
+    ControllerError naming the controller and a point where V1_dot > 0."""
+    r = D.robot
+    Vd = v1_dot(D, K)
+    W = K.dissipation
+    domains = _domains(D, K)
+    params = {"nominal": {**r.parameters, **K.gains}, "unknown": set(r.unknown)}
+
+    # regions of the Piecewise terms (a projection), first true condition wins, as in Piecewise
+    pw = sorted(Vd.atoms(sp.Piecewise), key=sp.default_sort_key)
+    conds = []
+    for p in pw:
+        for _, c in p.args:
+            if c not in (sp.true, True) and c not in conds:
+                conds.append(c)
+    residual = sp.piecewise_fold(Vd + W) if W is not None else None
+    regions: list[tuple[sp.Basic, Region]] = []
+    if residual is not None and isinstance(residual, sp.Piecewise):
+        pieces = [(c, e) for e, c in residual.args]
+    elif residual is not None:
+        pieces = [(sp.true, residual)]
+    else:
+        pieces = [(c, None) for c in conds] + [(sp.true, None)]
+    before = []
+    for cond_i, expr_i in pieces:
+        where = sp.And(cond_i, *[sp.Not(c) for c in before])
+        before.append(cond_i)
+        label = "everywhere" if where in (sp.true, True) else sp.sstr(where)
+        regions.append((cond_i, Region(label, None if expr_i is None else _is_zero(expr_i), sp.latex(where))))
+
+    syms = sorted(Vd.free_symbols | (W.free_symbols if W is not None else set()) | set().union(*(c.free_symbols for c, _ in regions)), key=sp.default_sort_key)
+    f = sp.lambdify(syms, Vd, modules="numpy", cse=True)
+    cond_fns = [sp.lambdify(syms, c, modules="numpy") if c not in (sp.true, True) else None for c, _ in regions]
+    rng = np.random.default_rng(seed)
+
+    def which(cols):
+        args = [cols[s] for s in syms]
+        idx = np.full(len(args[0]) if args else 0, -1)
+        for k, fn in enumerate(cond_fns):
+            hit = np.ones_like(idx, dtype=bool) if fn is None else np.asarray(fn(*args), dtype=bool)
+            idx = np.where((idx < 0) & hit, k, idx)
+        return idx
+
+    batches = [_draw(rng, syms, domains, params, n)]
+    counts = np.bincount(which(batches[0]), minlength=len(regions))
+    tries = 0
+    while len(regions) > 1 and counts.min() < min_per_region and tries < 50:
+        extra = _draw(rng, syms, domains, params, n)
+        w = which(extra)
+        keep = np.isin(w, np.flatnonzero(counts < min_per_region))
+        if keep.any():
+            batches.append({s: v[keep] for s, v in extra.items()})
+            counts += np.bincount(w[keep], minlength=len(regions))
+        tries += 1
+    cols = {s: np.concatenate([b[s] for b in batches]) for s in syms}
+    vals = np.broadcast_to(np.asarray(f(*[cols[s] for s in syms]), dtype=float), cols[syms[0]].shape)
+    reg = which(cols)
+    tol = 1e-9 * (1.0 + float(np.max(np.abs(vals))))
+    worst = int(np.argmax(vals))
+    if not np.all(np.isfinite(vals)):
+        bad = int(np.flatnonzero(~np.isfinite(vals))[0])
+        raise ControllerError(r.name, f"controller '{K.name}': V1_dot is not finite at {_point_text(syms, cols, bad)}")
+    if vals[worst] > tol:
+        raise ControllerError(
+            r.name,
+            f"controller '{K.name}': V1_dot = {vals[worst]:.3g} > 0 along the kinematic closed loop at "
+            f"{_point_text(syms, cols, worst)} (Assumption III.1, eq. 12)",
+        )
+    used = {str(s) for s in syms}
+    report = LyapunovReport(K.name, Vd, W, _nonnegative(W, K, D, domains) if W is not None else None,
+                            points=int(vals.size), max_V1_dot=float(vals.max()),
+                            domains={k: v for k, v in domains.items() if k in used})
+    for k, (_, region) in enumerate(regions):
+        sel = reg == k
+        region.points = int(sel.sum())
+        region.max_V1_dot = float(vals[sel].max()) if sel.any() else -math.inf
+        report.regions.append(region)
+    if W is not None:
+        Wf = sp.lambdify(syms, W, modules="numpy")
+        wv = np.broadcast_to(np.asarray(Wf(*[cols[s] for s in syms]), dtype=float), vals.shape)
+        if np.min(wv) < -tol:
+            i = int(np.argmin(wv))
+            raise ControllerError(r.name, f"controller '{K.name}': the declared dissipation W = {wv[i]:.3g} < 0 at "
+                                          f"{_point_text(syms, cols, i)}")
+    return report
