@@ -22,6 +22,7 @@ from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
 from nhcodegen.control.lyapunov import check_lyapunov
 from nhcodegen.errors import ModelError
+from nhcodegen.interop.casadi import serialized_files
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.description import _import, load_controllers, load_description, module_names
 from nhcodegen.model.robot import Robot
@@ -63,11 +64,12 @@ def _controller_dict(C: ControlDesign) -> dict:
 
 
 def render_all(spec: ModuleSpec) -> dict[str, str]:
-    """The Python module and the C library of a ModuleSpec."""
+    """The Python module, the C library and the serialized CasADi functions of a ModuleSpec."""
     funcs = {f.name: casadi_function(f, name=f"{spec.robot}_cs_{f.name}") for f in spec.functions}
     files: dict[str, str] = {}
     files.update(render_python(spec, funcs, PythonConfig()))
     files.update(render_c(spec, funcs, CConfig()))
+    files.update(serialized_files(spec, funcs))
     return files
 
 
@@ -162,6 +164,9 @@ def derive_file(path: Path, out_root: Path) -> list[Result]:
 
 def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None) -> list[Result]:
     paths = sorted(p for p in Path(derive_dir).glob("*.py") if not p.name.startswith("_"))
+    if not paths:
+        raise ModelError("derive", f"no robot descriptions (*.py) in {Path(derive_dir).absolute()}: run from the "
+                                   "project's root, or pass --derive-dir")
     if only:
         missing = [o for o in only if not (Path(derive_dir) / f"{o}.py").exists()]
         if missing:

@@ -14,8 +14,8 @@ symbolically and then
   asked of sympy's sign rules with the gains and parameters positive and the declared domains;
 - always, at random admissible points (a seeded generator, so the outcome is deterministic): q and q_r
   in [-pi, pi], u_r in [-1, 1], each estimate in [0.1, 4] times its true value at the nominal
-  parameters (the initial estimates the paper allows), unless the controller's ``domain`` says
-  otherwise, the unknown parameters within +-30 % of their nominal values and the gains at theirs.
+  parameters (the initial estimates the paper allows), or from its projection's bound up (a declared
+  ``projections`` entry, e.g. eq. 51), unless the controller's ``admissible`` says otherwise, the unknown parameters within +-30 % of their nominal values and the gains at theirs.
   Each region of a Piecewise gets at least ``min_per_region`` points.
 
 A point with V1_dot > 0 stops the derivation with one line naming the controller and the point. What
@@ -288,12 +288,15 @@ def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, fl
     for s, a in zip(K.a_hat, K.a, strict=True):
         v = float(sp.sympify(a).xreplace(nominal))
         out[str(s)] = tuple(sorted((0.1 * v, 4.0 * v))) if v != 0 else (-1.0, 1.0)
-    for s, (lo, hi) in K.domain.items():
+        if s in K.projections:  # kept above its bound (e.g. eq. 51): sample the whole projection set
+            bound = float(sp.sympify(K.projections[s][1]).xreplace(nominal))
+            out[str(s)] = (bound, max(4.0 * v, bound + 1.0))
+    for s, (lo, hi) in K.admissible.items():
         if str(s) not in out:
-            raise ControllerError(D.robot.name, f"controller '{K.name}': domain names '{s}', which is not an entry "
+            raise ControllerError(D.robot.name, f"controller '{K.name}': admissible names '{s}', which is not an entry "
                                                 "of q, q_r, u_r or a_hat")
         if not lo < hi:
-            raise ControllerError(D.robot.name, f"controller '{K.name}': domain of '{s}' needs low < high")
+            raise ControllerError(D.robot.name, f"controller '{K.name}': admissible range of '{s}' needs low < high")
         out[str(s)] = (lo, hi)
     return out
 

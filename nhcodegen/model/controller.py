@@ -18,13 +18,20 @@ Declarations the runtime reads (nothing about a controller is written into share
 - ``pose``: the reference robot's planar pose among ``q_r`` as (x, y, heading), when it has one; with
   the robot's own ``pose`` it gives the x-y figure, and when ``q_r_dot`` is the unicycle kinematics of
   that pose with ``u_r`` = (forward speed, turn rate), waypoint and planned-path references can drive it.
+- ``domains``: the admissible values of the gains ("positive", "nonnegative", "nonzero" or (low,
+  high)), e.g. the signs the controller's Lyapunov argument needs; Theorem III.1's own gains k_d,
+  gamma and lambda_ are always positive.
+- ``projections``: estimate -> (threshold, bound) for estimates kept up by a projection (e.g. eq. 47):
+  the projection acts where the estimate is at or below ``threshold`` and guarantees that it never
+  falls below ``bound`` once it starts at or above it (e.g. eq. 51); both expressions of the gains.
 
 What the Lyapunov check (nhcodegen/control/lyapunov.py) reads:
 
 - ``dissipation``: W with the claim V1_dot = -W, W >= 0 along the kinematic closed loop (eq. 12);
   proved exactly where the check can, sampled always.
-- ``domain``: {symbol: (low, high)} for the check's random points, for entries of q, q_r, u_r and
-  a_hat whose admissible set is not the default (e.g. v_r >= 0, or the projection set of an estimate).
+- ``admissible``: {symbol: (low, high)} for the check's random points, for entries of q, q_r, u_r and
+  a_hat whose admissible set is not the default (e.g. v_r >= 0 for a forward-only design); an
+  estimate with a declared projection is sampled above its bound.
 """
 
 from __future__ import annotations
@@ -55,8 +62,10 @@ class KinematicController:
     errors: str | None = None
     pose: Sequence[sp.Symbol] | None = None
     description: str = ""
+    projections: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]] = field(default_factory=dict)
+    domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
     dissipation: sp.Expr | None = None
-    domain: Mapping[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
+    admissible: Mapping[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not str(self.name).isidentifier():
@@ -70,14 +79,29 @@ class KinematicController:
         self.T = sp.Matrix(self.T)
         self.V1 = sp.sympify(self.V1)
         self.gains = {sp.Symbol(str(k)): float(v) for k, v in dict(self.gains).items()}
+        from nhcodegen.domains import check_domains
+
+        public = {str(g): ("lambda" if str(g) == "lambda_" else str(g)) for g in self.gains}
+        self.domains = check_domains({public.get(str(k), str(k)): v for k, v in dict(self.domains).items()},
+                                     public.values(), f"controller '{self.name}'")
+        for g in ("k_d", "gamma", "lambda"):  # Theorem III.1: K_d, Gamma, Lambda positive-definite
+            if g in public.values():
+                self.domains.setdefault(g, "positive")
         if self.dissipation is not None:
             self.dissipation = sp.sympify(self.dissipation)
-        self.domain = {sp.Symbol(str(k)): (float(v[0]), float(v[1])) for k, v in dict(self.domain).items()}
+        self.admissible = {sp.Symbol(str(k)): (float(v[0]), float(v[1])) for k, v in dict(self.admissible).items()}
         if self.errors is None:
             self.errors = next(iter(self.outputs), None)
         elif self.errors not in self.outputs:
             raise ControllerError(f"controller '{self.name}'", f"errors = {self.errors!r} is not one of its outputs "
                                   f"({', '.join(self.outputs) or 'none'})")
+        proj = {}
+        for k, v in dict(self.projections).items():
+            k = sp.Symbol(str(k))
+            if k not in self.a_hat or not isinstance(v, tuple | list) or len(v) != 2:
+                raise ControllerError(f"controller '{self.name}'", "projections maps an estimate a_hat to (threshold, bound)")
+            proj[k] = (sp.sympify(v[0]), sp.sympify(v[1]))
+        self.projections = proj
         if self.pose is not None:
             self.pose = tuple(sp.Symbol(str(p)) for p in self.pose)
             if len(self.pose) != 3 or any(p not in self.q_r for p in self.pose):

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from nhcodegen.runtime.field import PotentialField
+from nhcodegen.runtime.planning.field import PotentialField
 
 OUTCOMES = ("reached", "stalled", "oscillating", "max_iterations")
 
@@ -90,6 +90,9 @@ def plan(pf: PotentialField, start, *, step: float, tolerance: float, max_iterat
         path.append(q.copy())
         prev_dir = direction
         d_new = float(np.linalg.norm(q - goal))
+        if d_new <= tolerance:  # also when this was the last allowed step
+            outcome = "reached"
+            break
         if d_new < best - 1e-3 * tolerance:
             best, best_at = d_new, k
         elif k - best_at >= window:
