@@ -86,7 +86,6 @@ controller = KinematicController(
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
     dissipation=K1 * e1**2 + K3 * sp.sin(e3) ** 2 / K2,  # eq. (38); plus the projection term of eq. (48)
-    
     outputs={"errors": (("e1", "e2", "e3"), e)},
     projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # f of (47) acts at or below delta; eq. (51)
     domains={K1: "positive", K2: "positive", K3: "positive", gamma1: "positive", gamma2: "positive", delta: "positive"},

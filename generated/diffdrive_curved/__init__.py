@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 41ef0179b49e6dad
+Model inputs digest: 20e68739bb451f64
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -13,10 +13,10 @@ import math as _m
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_curved"
-DIGEST = "41ef0179b49e6dad"
+DIGEST = "20e68739bb451f64"
 
 ROBOT_NAME = "diffdrive"
 
@@ -27,6 +27,8 @@ CONTROLLERS = {"fukao": "diffdrive", "curved": "diffdrive_curved"}
 POSE_NAMES = ("x", "y", "phi",)
 
 PLANT_STATE_NAMES = ("x", "y", "phi", "theta_r", "theta_l", "nu1", "nu2",)
+
+DOMAINS = {"b": "positive", "r": "positive", "m_c": "positive", "I_c": "positive", "d": "nonnegative", "m_w": "nonnegative", "I_w": "nonnegative", "I_m": "nonnegative", "K1": "positive", "K2": "positive", "K3": "positive", "K4": "positive", "gamma1": "positive", "gamma2": "positive", "k_d": "positive", "gamma": "positive", "lambda": "positive"}
 
 Q_NAMES = ("x", "y", "phi", "theta_r", "theta_l",)
 
@@ -71,6 +73,8 @@ REF_UNICYCLE = True
 EQUATIONS = {"a": "eq. 40", "errors": "eq. 34", "p_hat_dot": "eqs. 16, 53", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55"}
 
 CONTROLLER_DESCRIPTION = "Adaptive backstepping on the heading: converges on curved references with r and b unknown."
+
+PROJECTION_NAMES = ()
 
 
 PHYSICAL_DEFAULTS = {

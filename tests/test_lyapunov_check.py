@@ -1,0 +1,112 @@
+"""The kinematic Lyapunov check (nhcodegen/control/lyapunov.py): every shipped controller passes (the
+exact proofs where claimed), a broken law is caught with one line naming the controller and a point,
+and the normal form behind the exact proofs is sound."""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+import sympy as sp
+
+from nhcodegen.control.lyapunov import _is_zero, check_lyapunov
+from nhcodegen.errors import ControllerError
+from nhcodegen.model.description import load_controllers
+from nhcodegen.pipeline import run
+from nhcodegen.symbolic.derivation import derive
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def diffdrive_parts():
+    robot, controllers, source = load_controllers(ROOT / "derive" / "diffdrive.py")
+    return robot, derive(robot), {c.name: c for c in controllers}, source
+
+
+def test_every_shipped_controller_passes_and_reports(results):
+    checked = {n: json.loads(r.files["derivation.json"])["controller"]["lyapunov_check"]
+               for n, r in results.items() if r.design is not None}
+    assert {"diffdrive", "diffdrive_curved", "unicycle", "diffdrive_incline"} <= set(checked)
+    for name, rep in checked.items():
+        assert float(rep["max_V1_dot"]) <= 0, name
+        assert rep["points"] >= 2000
+        assert "Kinematic Lyapunov check" in results[name].files["derivation.md"]
+    # proved exactly: the curved design and the unicycle everywhere; the paper's where (47) is inactive
+    for name in ("diffdrive_curved", "unicycle"):
+        assert checked[name]["W_nonnegative"] and all(r["exact"] for r in checked[name]["regions"]), name
+        assert checked[name]["summary"].startswith("proved exactly (V1_dot = -W, W >= 0)")
+    paper = checked["diffdrive"]
+    assert [(r["where"], r["exact"]) for r in paper["regions"]] == [("a2_hat > delta", True), ("a2_hat <= delta", False)]
+    assert all(r["points"] >= 200 for r in paper["regions"])  # the projection region is sampled too
+    assert paper["domains"]["a2_hat"][0] == pytest.approx((2 - 2**0.5) / 2 * 0.5)  # from eq. (51)
+
+
+def _broken(K, **changes):
+    return dataclasses.replace(K, **changes)
+
+
+def test_a_sign_flipped_in_the_papers_a1_law_is_caught(diffdrive_parts):
+    robot, D, ks, _ = diffdrive_parts
+    K = ks["fukao"]
+    bad = _broken(K, T=sp.Matrix([-K.T[0], K.T[1]]))
+    with pytest.raises(ControllerError) as exc:
+        check_lyapunov(D, bad)
+    msg = str(exc.value)
+    assert msg.startswith("diffdrive: controller 'fukao': V1_dot = ") and "> 0" in msg and "a1_hat=" in msg
+    assert "\n" not in msg
+
+
+def test_a_sign_flipped_in_the_curved_a2_law_is_caught_in_the_pipeline(diffdrive_parts):
+    robot, D, ks, source = diffdrive_parts
+    K = ks["curved"]
+    bad = _broken(K, T=sp.Matrix([K.T[0], -K.T[1]]))
+    with pytest.raises(ControllerError, match=r"^diffdrive: controller 'curved': V1_dot = \S+ > 0 .* at .*v_r="):
+        run(robot, bad, source, module="diffdrive_curved", derivation=D)
+
+
+def test_the_curved_design_needs_forward_references(diffdrive_parts):
+    """Its W >= 0 needs v_r >= 0: with v_r admitted down to -1 the check finds a point with V1_dot > 0."""
+    robot, D, ks, _ = diffdrive_parts
+    with pytest.raises(ControllerError, match="controller 'curved': V1_dot"):
+        check_lyapunov(D, _broken(ks["curved"], admissible={}))
+
+
+def test_a_wrong_declared_W_is_not_proved_but_sampled(diffdrive_parts):
+    robot, D, ks, _ = diffdrive_parts
+    K = ks["curved"]
+    rep = check_lyapunov(D, _broken(K, dissipation=2 * K.dissipation))
+    assert not rep.exact and rep.regions[0].exact is False and rep.max_V1_dot <= 0
+
+
+def test_unicycle_with_a_flipped_heading_gain_is_caught():
+    robot, controllers, _ = load_controllers(ROOT / "derive" / "unicycle.py")
+    K = controllers[0]
+    bad = _broken(K, nu_c=sp.Matrix([K.nu_c[0], K.nu_c[1].subs(sp.Symbol("K3"), -sp.Symbol("K3"))]))
+    with pytest.raises(ControllerError, match="^unicycle: controller 'kanayama': V1_dot"):
+        check_lyapunov(derive(robot), bad)
+
+
+def test_deterministic(diffdrive_parts):
+    _, D, ks, _ = diffdrive_parts
+    assert check_lyapunov(D, ks["curved"]).to_dict() == check_lyapunov(D, ks["curved"]).to_dict()
+
+
+def test_admissible_must_name_an_entry(diffdrive_parts):
+    _, D, ks, _ = diffdrive_parts
+    with pytest.raises(ControllerError, match="admissible names 'K1'"):
+        check_lyapunov(D, _broken(ks["curved"], admissible={sp.Symbol("K1"): (0.0, 1.0)}))
+
+
+def test_normal_form_is_sound():
+    x, y, t = sp.symbols("x y t")
+    assert _is_zero(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1)
+    assert _is_zero(2 * sp.sin(x / 2) * sp.cos(x / 2) - sp.sin(x))
+    a = 2 * sp.atan(y)
+    assert _is_zero(sp.sin(x / 2 - a) - sp.sin(x / 2) * sp.cos(a) + sp.cos(x / 2) * sp.sin(a))
+    assert _is_zero(t * (y - 1 / t) - t * y + 1)
+    assert not _is_zero(sp.sin(x) - x)
+    assert not _is_zero(sp.sin(x) ** 2)
+    assert not _is_zero(sp.cos(x / 2) ** 2 - sp.cos(x))  # the half-angle formula differs by (1 + cos x)/2
+    # incomplete, not unsound: an identity that needs the algebraic value of sin(2 atan y) is not proved
+    assert not _is_zero(sp.sin(a) - 2 * y / (1 + y**2))
