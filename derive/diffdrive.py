@@ -102,7 +102,7 @@ controller = KinematicController(
 # Adaptive backstepping on the heading (Jiang & Nijmeijer, "Tracking control of mobile robots: a case
 # study in backstepping", Automatica 33(7), 1997, with the virtual heading error alpha(e2)), made
 # adaptive in the paper's way (estimates of a1 = 1/r, a2 = b/r multiplying the commands, eq. 41) with
-# the Lyapunov function and the cancellations derived here (see docs/curved.md):
+# the Lyapunov function and the cancellations derived here (README, "Beyond Remark IV.1"):
 #
 #   alpha = -2 atan(K4 e2)                      the heading error that steers e2 to zero
 #   z     = e3 - alpha                          V1 = (e1^2 + e2^2)/2 + 4 (1 - cos(z/2))/K2 + sum a~^2/(2 gamma_i a_i)
@@ -124,7 +124,8 @@ A_c = v_r * sp.cos(e3) + 2 / K2 * sp.sin(z_half) * alpha_p * w_c
 
 curved = KinematicController(
     name="curved",
-    description="Adaptive backstepping on the heading: converges on curved references with r and b unknown.",
+    description="Adaptive backstepping on the heading (after Jiang & Nijmeijer 1997): converges on curved "
+                "references with r and b unknown.",
     pose=(x_r, y_r, phi_r),
     q_r=(x_r, y_r, phi_r),
     q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)

@@ -47,7 +47,7 @@ def _broken(K, **changes):
 
 
 def test_a_sign_flipped_in_the_papers_a1_law_is_caught(diffdrive_parts):
-    robot, D, ks, _ = diffdrive_parts
+    _, D, ks, _ = diffdrive_parts
     K = ks["fukao"]
     bad = _broken(K, T=sp.Matrix([-K.T[0], K.T[1]]))
     with pytest.raises(ControllerError) as exc:
@@ -67,13 +67,13 @@ def test_a_sign_flipped_in_the_curved_a2_law_is_caught_in_the_pipeline(diffdrive
 
 def test_the_curved_design_needs_forward_references(diffdrive_parts):
     """Its W >= 0 needs v_r >= 0: with v_r admitted down to -1 the check finds a point with V1_dot > 0."""
-    robot, D, ks, _ = diffdrive_parts
+    _, D, ks, _ = diffdrive_parts
     with pytest.raises(ControllerError, match="controller 'curved': V1_dot"):
         check_lyapunov(D, _broken(ks["curved"], admissible={}))
 
 
 def test_a_wrong_declared_W_is_not_proved_but_sampled(diffdrive_parts):
-    robot, D, ks, _ = diffdrive_parts
+    _, D, ks, _ = diffdrive_parts
     K = ks["curved"]
     rep = check_lyapunov(D, _broken(K, dissipation=2 * K.dissipation))
     assert not rep.exact and rep.regions[0].exact is False and rep.max_V1_dot <= 0
@@ -83,7 +83,7 @@ def test_unicycle_with_a_flipped_heading_gain_is_caught():
     robot, controllers, _ = load_controllers(ROOT / "derive" / "unicycle.py")
     K = controllers[0]
     bad = _broken(K, nu_c=sp.Matrix([K.nu_c[0], K.nu_c[1].subs(sp.Symbol("K3"), -sp.Symbol("K3"))]))
-    with pytest.raises(ControllerError, match="^unicycle: controller 'kanayama': V1_dot"):
+    with pytest.raises(ControllerError, match=r"^unicycle: controller 'kanayama': V1_dot"):
         check_lyapunov(derive(robot), bad)
 
 

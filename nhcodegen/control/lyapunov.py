@@ -15,7 +15,8 @@ symbolically and then
 - always, at random admissible points (a seeded generator, so the outcome is deterministic): q and q_r
   in [-pi, pi], u_r in [-1, 1], each estimate in [0.1, 4] times its true value at the nominal
   parameters (the initial estimates the paper allows), or from its projection's bound up (a declared
-  ``projections`` entry, e.g. eq. 51), unless the controller's ``admissible`` says otherwise, the unknown parameters within +-30 % of their nominal values and the gains at theirs.
+  ``projections`` entry, e.g. eq. 51), unless the controller's ``admissible`` says otherwise; the
+  unknown parameters within +-30 % of their nominal values and the gains at theirs.
   Each region of a Piecewise gets at least ``min_per_region`` points.
 
 A point with V1_dot > 0 stops the derivation with one line naming the controller and the point. What
@@ -352,7 +353,8 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
         label = "everywhere" if where in (sp.true, True) else sp.sstr(where)
         regions.append((cond_i, Region(label, None if expr_i is None else _is_zero(expr_i), sp.latex(where))))
 
-    syms = sorted(Vd.free_symbols | (W.free_symbols if W is not None else set()) | set().union(*(c.free_symbols for c, _ in regions)), key=sp.default_sort_key)
+    free = Vd.free_symbols | (W.free_symbols if W is not None else set())
+    syms = sorted(free.union(*(c.free_symbols for c, _ in regions)), key=sp.default_sort_key)
     f = sp.lambdify(syms, Vd, modules="numpy", cse=True)
     cond_fns = [sp.lambdify(syms, c, modules="numpy") if c not in (sp.true, True) else None for c, _ in regions]
     rng = np.random.default_rng(seed)
