@@ -355,17 +355,25 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
 
     free = Vd.free_symbols | (W.free_symbols if W is not None else set())
     syms = sorted(free.union(*(c.free_symbols for c, _ in regions)), key=sp.default_sort_key)
-    f = sp.lambdify(syms, Vd, modules="numpy", cse=True)
-    cond_fns = [sp.lambdify(syms, c, modules="numpy") if c not in (sp.true, True) else None for c, _ in regions]
+    # one numpy function for V1_dot, W and the regions' conditions (lambdify's set-up is the cost)
+    conds_i = [k for k, (c, _) in enumerate(regions) if c not in (sp.true, True)]
+    fn = sp.lambdify(syms, [Vd, W if W is not None else sp.S.Zero, *[regions[k][0] for k in conds_i]],
+                     modules="numpy", cse=True)
     rng = np.random.default_rng(seed)
 
-    def which(cols):
+    def evaluate(cols):
         args = [cols[s] for s in syms]
-        idx = np.full(len(args[0]) if args else 0, -1)
-        for k, fn in enumerate(cond_fns):
-            hit = np.ones_like(idx, dtype=bool) if fn is None else np.asarray(fn(*args), dtype=bool)
+        n_pts = len(args[0])
+        out = [np.broadcast_to(np.asarray(v, dtype=float), (n_pts,)) for v in fn(*args)]
+        idx = np.full(n_pts, -1)
+        hits = dict(zip(conds_i, out[2:], strict=True))
+        for k in range(len(regions)):
+            hit = hits[k].astype(bool) if k in hits else np.ones(n_pts, dtype=bool)
             idx = np.where((idx < 0) & hit, k, idx)
-        return idx
+        return out[0], out[1], idx
+
+    def which(cols):
+        return evaluate(cols)[2]
 
     batches = [_draw(rng, syms, domains, params, n)]
     counts = np.bincount(which(batches[0]), minlength=len(regions))
@@ -379,8 +387,7 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
             counts += np.bincount(w[keep], minlength=len(regions))
         tries += 1
     cols = {s: np.concatenate([b[s] for b in batches]) for s in syms}
-    vals = np.broadcast_to(np.asarray(f(*[cols[s] for s in syms]), dtype=float), cols[syms[0]].shape)
-    reg = which(cols)
+    vals, wv, reg = evaluate(cols)
     tol = 1e-9 * (1.0 + float(np.max(np.abs(vals))))
     worst = int(np.argmax(vals))
     if not np.all(np.isfinite(vals)):
@@ -402,8 +409,6 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
         region.max_V1_dot = float(vals[sel].max()) if sel.any() else -math.inf
         report.regions.append(region)
     if W is not None:
-        Wf = sp.lambdify(syms, W, modules="numpy")
-        wv = np.broadcast_to(np.asarray(Wf(*[cols[s] for s in syms]), dtype=float), vals.shape)
         if np.min(wv) < -tol:
             i = int(np.argmin(wv))
             raise ControllerError(r.name, f"controller '{K.name}': the declared dissipation W = {wv[i]:.3g} < 0 at "
