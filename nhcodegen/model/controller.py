@@ -24,6 +24,16 @@ Declarations the runtime reads (nothing about a controller is written into share
 - ``projections``: estimate -> (threshold, bound) for estimates kept up by a projection (e.g. eq. 47):
   the projection acts where the estimate is at or below ``threshold`` and guarantees that it never
   falls below ``bound`` once it starts at or above it (e.g. eq. 51); both expressions of the gains.
+
+What the Lyapunov check (nhcodegen/control/lyapunov.py) reads:
+
+- ``dissipation``: W with the claim V1_dot = -W, W >= 0 along the kinematic closed loop (eq. 12);
+  proved exactly where the check can, sampled always.
+- ``assumes``: {gain: expression of the true parameters} that the claim holds under, e.g.
+  ``{r_n: r}`` for a law given the kinematics as design gains; the check of V1 substitutes it.
+- ``admissible``: {symbol: (low, high)} for the check's random points, for entries of q, q_r, u_r and
+  a_hat whose admissible set is not the default (e.g. v_r >= 0 for a forward-only design); an
+  estimate with a declared projection is sampled above its bound.
 """
 
 from __future__ import annotations
@@ -56,6 +66,9 @@ class KinematicController:
     description: str = ""
     projections: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]] = field(default_factory=dict)
     domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
+    dissipation: sp.Expr | None = None
+    assumes: Mapping[sp.Symbol, sp.Expr] = field(default_factory=dict)
+    admissible: Mapping[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not str(self.name).isidentifier():
@@ -79,6 +92,13 @@ class KinematicController:
         for g in theorem:  # Theorem III.1: K_d, Gamma, Lambda positive-definite
             if g in public.values():
                 self.domains.setdefault(g, "positive")
+        if self.dissipation is not None:
+            self.dissipation = sp.sympify(self.dissipation)
+        self.assumes = {sp.Symbol(str(k)): sp.sympify(v) for k, v in dict(self.assumes).items()}
+        for k in self.assumes:
+            if k not in self.gains:
+                raise ControllerError(f"controller '{self.name}'", f"assumes relates '{k}', which is not one of its gains")
+        self.admissible = {sp.Symbol(str(k)): (float(v[0]), float(v[1])) for k, v in dict(self.admissible).items()}
         if self.errors is None:
             self.errors = next(iter(self.outputs), None)
         elif self.errors not in self.outputs:
