@@ -122,7 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("sweep", help="Monte-Carlo sweep over the true robot's parameters",
                        description="Draw the true physical parameters (the scenario's [sweep] section, default "
-                                   "+-30 %), run the closed loop for each, write sweep.csv and summary.json.")
+                                   "+-30 %), run the closed loop for each, write sweep.csv and summary.json. "
+                                   "A killed sweep is completed by the same command with --resume.")
     w.add_argument("scenario", help="shipped scenario name or path to a TOML file")
     w.add_argument("--samples", type=int, required=True, help="number of draws")
     w.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's, else 0)")
@@ -130,7 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a dask.distributed cluster, e.g. tcp://127.0.0.1:8786")
     w.add_argument("--chunk", type=int, default=25, help="runs per task (default: 25)")
-    w.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_sweep)")
+    w.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
+                   help="how long to wait for the --scheduler and its first worker (default: 10)")
+    w.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_sweep); while the "
+                                               "sweep runs, rows appear in <out>.partial/sweep.csv as chunks finish")
+    w.add_argument("--resume", action="store_true",
+                   help="complete an interrupted sweep (same options and --out) without recomputing finished chunks")
     w.set_defaults(func=cmd_sweep)
     return ap
 

@@ -56,19 +56,26 @@ def staged_output(out):
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.nhcodegen-", dir=out.parent))
     try:
         yield tmp
-        (tmp / MARKER).write_text("written by nhcodegen; the whole folder is replaced by the next run\n")
-        tmp.chmod(0o755)
-        old = None
-        if out.exists():
-            old = out.with_name(f".{out.name}.nhcodegen-old-{os.getpid()}")
-            os.replace(out, old)
-        try:
-            os.replace(tmp, out)
-        except OSError:
-            if old is not None:
-                os.replace(old, out)
-            raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        install(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def install(folder, out) -> None:
+    """Mark ``folder`` (beside ``out``, on the same file system) as nhcodegen's and put it in the place of
+    ``out`` by renames; the previous ``out``, if any, is removed only once the new one is in place."""
+    folder, out = Path(folder), Path(out)
+    (folder / MARKER).write_text("written by nhcodegen; the whole folder is replaced by the next run\n")
+    folder.chmod(0o755)
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.nhcodegen-old-{os.getpid()}")
+        os.replace(out, old)
+    try:
+        os.replace(folder, out)
+    except OSError:
+        if old is not None:
+            os.replace(old, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

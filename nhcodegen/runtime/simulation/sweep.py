@@ -6,14 +6,21 @@ the explicit ``ranges`` of the scenario's [sweep] section; the controller (gains
 is the scenario's. A run whose state becomes non-finite or diverges is recorded as failed, with its
 reason; it does not stop the sweep. The same seed gives the same draws, and every backend of the
 sweep (serial, process pool, Dask) gives the same numbers run for run.
+
+With ``store`` (a folder), the rows of every chunk are written to ``store/sweep.csv`` as the chunk
+finishes (see sweep_store.py), and ``resume=True`` reads them back instead of recomputing them: a
+sweep killed at any moment and resumed gives the same table as one never interrupted.
 """
 
 from __future__ import annotations
 
-import csv
+import hashlib
 import json
+import math
+import numbers
+import re
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +29,14 @@ from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.simulation.reference import half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
 from nhcodegen.runtime.simulation.simulate import hold_mask
+from nhcodegen.runtime.simulation.sweep_store import MANIFEST, TABLE, SweepStore, table_text, write_atomic
 
 DIVERGENCE_BOUND = 1e6
+SCHEDULER_ADDRESS = re.compile(r"^(?:(tcp|tls|ws|wss|ucx|inproc)://)?(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})/?$")
+
+
+class SweepError(NhcodegenError):
+    """A sweep option out of range, or a cluster that cannot be reached."""
 
 
 def draw_parameters(sc: Scenario, samples: int, seed: int | None = None) -> np.ndarray:
@@ -60,6 +73,8 @@ class SweepResult:
     rows: list[dict]
     wall_time: float
     scheduler: str
+    resumed: int = 0
+    identity: dict = field(default_factory=dict)
 
     def reported_keys(self) -> list[str]:
         """The summary's headline metrics: RMS and final value of every declared tracking error."""
@@ -67,6 +82,8 @@ class SweepResult:
         return [*(f"rms_{n}" for n in errors), *(f"final_{n}" for n in errors)]
 
     def summary(self) -> dict:
+        """Statistics of every metric over the runs that finished; ``resumed`` runs were read from disk,
+        and the speed counts only the runs computed by this call."""
         ok = [r for r in self.rows if r["status"] == "ok"]
         stats = {}
         for key in self.rows[0] if self.rows else ():
@@ -77,27 +94,40 @@ class SweepResult:
                 stats[key] = {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()),
                               "p05": float(np.percentile(v, 5)), "median": float(np.median(v)),
                               "p95": float(np.percentile(v, 95)), "max": float(v.max())}
+        computed = len(self.rows) - self.resumed
         return {"scenario": self.scenario.name, "samples": len(self.rows), "failed": len(self.rows) - len(ok),
                 "failures": [{"run": r["run"], "reason": r["reason"]} for r in self.rows if r["status"] != "ok"],
-                "scheduler": self.scheduler, "wall_time_s": self.wall_time,
-                "robot_seconds_per_wall_second": len(self.rows) * self.scenario.t_end / max(self.wall_time, 1e-12),
+                "scheduler": self.scheduler, "resumed": self.resumed, "wall_time_s": self.wall_time,
+                "robot_seconds_per_wall_second": computed * self.scenario.t_end / max(self.wall_time, 1e-12),
                 "metrics": stats}
 
     def write(self, folder: Path) -> list[Path]:
+        """sweep.csv (one row per run, in run order, floats exact), summary.json and manifest.json; each
+        file is replaced whole, so a kill while writing leaves the old file or the new one."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        table = folder / "sweep.csv"
-        with table.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(self.rows[0]))
-            w.writeheader()
-            for r in self.rows:
-                w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+        table = folder / TABLE
+        write_atomic(table, table_text(list(self.rows[0]) if self.rows else columns(self.scenario), self.rows, header=True))
         summ = folder / "summary.json"
-        summ.write_text(json.dumps(self.summary(), indent=2) + "\n")
-        return [table, summ]
+        write_atomic(summ, json.dumps(self.summary(), indent=2) + "\n")
+        paths = [table, summ]
+        if self.identity:
+            man = folder / MANIFEST
+            write_atomic(man, json.dumps({"format": 1, **self.identity, "complete": True}, indent=2) + "\n")
+            paths.append(man)
+        return paths
 
 
-def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names) -> list[dict]:
+def columns(sc: Scenario) -> list[str]:
+    """The columns of a sweep's table, in order (the keys of every row of ``_rows``)."""
+    mod = sc.module()
+    cols = ["run", "status", "reason", *mod.PARAM_NAMES]
+    for s in mod.ERROR_NAMES:
+        cols += [f"rms_{s}", f"max_abs_{s}", f"final_{s}"]
+    return [*cols, "final_V2"]
+
+
+def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names, first: int = 0) -> list[dict]:
     mod = sc.module()
     out_names = tuple(mod.OUTPUT_NAMES)
     final = np.vstack([o["final"] for o in outs])
@@ -114,7 +144,7 @@ def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names) -> list[dic
         else:
             big = mod.STATE_NAMES[int(np.argmax(np.abs(np.nan_to_num(final[j], nan=0.0))))]
             reason = f"diverged: |{big}| > {DIVERGENCE_BOUND:g} at t = {-st * sc.dt:g} s"
-        row = {"run": j, "status": "ok" if st == 0 else "failed", "reason": reason}
+        row = {"run": first + j, "status": "ok" if st == 0 else "failed", "reason": reason}
         row.update({n: float(v) for n, v in zip(names, params[j], strict=True)})
         for s in mod.ERROR_NAMES:
             i = out_names.index(s)
@@ -126,59 +156,171 @@ def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names) -> list[dic
     return rows
 
 
-def sweep(scenario, samples: int, *, seed: int | None = None, workers: int = 2, scheduler: str | None = None,
-          chunk: int = 25, params: np.ndarray | None = None, progress=None) -> SweepResult:
+def _whole(name: str, value, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise SweepError(f"{name} must be a whole number >= {low}, got {value!r}")
+    if value < low:
+        raise SweepError(f"{name} must be at least {low}, got {value}")
+    return int(value)
+
+
+def check_options(samples=1, seed=None, workers=1, scheduler=None, chunk=1, connect_timeout=10.0) -> None:
+    """One-line SweepErrors for options out of range, before any work (the CLI and ``sweep`` call it)."""
+    if samples is not None:
+        _whole("--samples", samples, 1)
+    if seed is not None:
+        _whole("--seed", seed, 0)
+    _whole("--workers", workers, 1)
+    _whole("--chunk", chunk, 1)
+    if isinstance(connect_timeout, bool) or not isinstance(connect_timeout, numbers.Real) \
+            or not math.isfinite(connect_timeout) or connect_timeout <= 0:
+        raise SweepError(f"--connect-timeout must be a positive number of seconds, got {connect_timeout!r}")
+    if scheduler is not None:
+        m = SCHEDULER_ADDRESS.match(str(scheduler)) if isinstance(scheduler, str) else None
+        if m is None or not 1 <= int(m.group(3)) <= 65535:
+            raise SweepError(f"--scheduler {scheduler!r} is not a scheduler address; expected tcp://HOST:PORT "
+                             "(e.g. tcp://127.0.0.1:8786)")
+
+
+def scenario_digest(sc: Scenario) -> str:
+    """A digest of everything the runs of a sweep depend on: the generated module, horizon, step,
+    initial state, parameters, draw ranges and the reference at every half step."""
+    mod = sc.module()
+    n_steps = round(sc.t_end / sc.dt)
+    meta = {"name": sc.name, "module": sc.module_name, "digest": getattr(mod, "DIGEST", ""), "t_end": sc.t_end,
+            "dt": sc.dt, "adaptation": bool(sc.adaptation), "relative": sc.sweep["relative"],
+            "ranges": {k: [float(x) for x in v] for k, v in sorted(sc.sweep["ranges"].items())}}
+    h = hashlib.sha256(json.dumps(meta, sort_keys=True).encode())
+    for a in (sc.x0(), sc.params(), half_step_samples(sc.reference, 0.0, sc.dt, n_steps)):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def sweep_identity(sc: Scenario, params: np.ndarray, seed: int | None, chunk: int) -> dict:
+    """What a resumed sweep must share with the one it continues (stored in manifest.json)."""
+    return {"scenario": sc.name, "scenario_digest": scenario_digest(sc), "samples": len(params), "seed": seed,
+            "chunk": chunk, "draws_digest": hashlib.sha256(np.ascontiguousarray(params, dtype=np.float64).tobytes()).hexdigest()}
+
+
+def prepare(scenario, samples: int | None, seed: int | None = None, chunk: int = 25,
+            params: np.ndarray | None = None) -> tuple[Scenario, np.ndarray, int | None, dict]:
+    """The scenario, the parameter rows, the seed used (None for given rows) and the sweep's identity."""
+    sc = load_scenario(scenario)
+    if not sc.closed_loop:
+        raise SweepError(f"sweep: '{sc.module_name}' has no controller; a sweep runs the closed loop")
+    npar = len(sc.module().PARAM_NAMES)
+    if params is None:
+        if samples is None:
+            raise SweepError("sweep: give the number of samples (--samples N) or the parameter rows")
+        check_options(samples=samples, seed=seed, chunk=chunk)
+        seed = int(sc.sweep["seed"] if seed is None else seed)
+        params = draw_parameters(sc, samples, seed)
+    else:
+        params = np.asarray(params, dtype=float)
+        if params.ndim != 2 or params.shape[1] != npar or len(params) < 1:
+            raise SweepError(f"sweep: params must have shape (samples >= 1, {npar}), got {params.shape}")
+        if samples is not None and samples != len(params):
+            raise SweepError(f"sweep: samples is {samples} but params has {len(params)} rows")
+        seed = None
+    return sc, params, seed, sweep_identity(sc, params, seed, chunk)
+
+
+def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: int = 2, scheduler: str | None = None,
+          chunk: int = 25, params: np.ndarray | None = None, progress=None, store=None, resume: bool = False,
+          connect_timeout: float = 10.0) -> SweepResult:
     """Run ``samples`` draws of ``scenario`` (or the given ``params`` rows); see the module docstring.
 
     ``scheduler``: None for a local process pool of ``workers`` processes (1: in this process), or the
-    address of a dask.distributed scheduler ("tcp://host:port")."""
-    sc = load_scenario(scenario)
-    if not sc.closed_loop:
-        raise NhcodegenError(f"sweep: '{sc.module_name}' has no controller; a sweep runs the closed loop")
-    if params is None:
-        if samples < 1:
-            raise NhcodegenError(f"--samples must be at least 1, got {samples}")
-        params = draw_parameters(sc, samples, seed)
-    params = np.asarray(params, dtype=float)
-    chunks = [params[i:i + chunk] for i in range(0, len(params), chunk)]
-    t0 = time.perf_counter()
-    done = 0
-
-    def tick(n):
-        nonlocal done
-        done += n
-        if progress is not None:
-            progress(done, len(params))
-
-    if scheduler:
-        try:
-            from distributed import Client, as_completed
-        except ImportError:
-            raise NhcodegenError("--scheduler needs dask.distributed (pip install distributed)") from None
-        with Client(scheduler, timeout="10s") as client:
-            futs = [client.submit(run_chunk, sc, c, pure=False) for c in chunks]
-            index = {f.key: k for k, f in enumerate(futs)}
-            outs = [None] * len(chunks)
-            for f in as_completed(futs):
-                outs[index[f.key]] = f.result()
-                tick(len(chunks[index[f.key]]))
-        label = f"dask {scheduler}"
-    elif workers <= 1:
-        outs = []
-        for c in chunks:
-            outs.append(run_chunk(sc, c))
-            tick(len(c))
-        label = "serial"
-    else:
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(workers) as pool:
-            futs = [pool.submit(run_chunk, sc, c) for c in chunks]
-            outs = []
-            for f, c in zip(futs, chunks, strict=True):
-                outs.append(f.result())
-                tick(len(c))
-        label = f"process pool ({workers})"
-    wall = time.perf_counter() - t0
+    address of a dask.distributed scheduler ("tcp://host:port"), waited for at most ``connect_timeout``
+    seconds (for the connection and for a first worker). ``store``: a folder the rows of every finished
+    chunk are appended to; with ``resume`` the rows already there are kept, not recomputed (the folder's
+    manifest must have this sweep's identity). Options out of range raise a one-line SweepError."""
+    check_options(samples=samples, seed=seed, workers=workers,
+                  scheduler=scheduler, chunk=chunk, connect_timeout=connect_timeout)
+    sc, params, seed, identity = prepare(scenario, samples, seed, chunk, params)
     names = tuple(sc.module().PARAM_NAMES)
-    return SweepResult(sc, params, names, _rows(sc, params, outs, names), wall, label)
+    n = len(params)
+    spans = [(lo, min(n, lo + chunk)) for lo in range(0, n, chunk)]
+    db = SweepStore(store, identity, columns(sc), resume) if store is not None else None
+    rows: dict[int, dict] = dict(db.rows) if db is not None else {}
+    resumed = len(rows)
+    todo = [(lo, hi) for lo, hi in spans if not all(j in rows for j in range(lo, hi))]
+    t0 = time.perf_counter()
+    if progress is not None and resumed:
+        progress(resumed, n)
+
+    def finished(span: tuple[int, int], out: dict) -> None:
+        lo, hi = span
+        new = _rows(sc, params[lo:hi], [out], names, first=lo)
+        if db is not None:
+            db.append(new)
+        rows.update((r["run"], r) for r in new)
+        if progress is not None:
+            progress(len(rows), n)
+
+    try:
+        if scheduler:
+            _run_dask(sc, params, todo, scheduler, connect_timeout, finished)
+            label = f"dask {scheduler}"
+        elif workers <= 1:
+            for lo, hi in todo:
+                finished((lo, hi), run_chunk(sc, params[lo:hi]))
+            label = "serial"
+        else:
+            _run_pool(sc, params, todo, workers, finished)
+            label = f"process pool ({workers})"
+    finally:
+        if db is not None:
+            db.close()
+    wall = time.perf_counter() - t0
+    ordered = [rows[j] for j in range(n)]
+    return SweepResult(sc, params, names, ordered, wall, label, resumed=resumed, identity=identity)
+
+
+def _run_pool(sc: Scenario, params: np.ndarray, todo, workers: int, finished) -> None:
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    if not todo:
+        return
+    try:
+        with ProcessPoolExecutor(min(workers, len(todo))) as pool:
+            pending = {pool.submit(run_chunk, sc, params[lo:hi]): (lo, hi) for lo, hi in todo}
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in sorted(done, key=lambda f: pending[f]):
+                    finished(pending.pop(f), f.result())
+    except BrokenProcessPool:
+        raise SweepError("a worker process of the sweep died (killed, or out of memory); the chunks finished "
+                         "so far are kept: run the same command with --resume to complete the sweep") from None
+
+
+def _run_dask(sc: Scenario, params: np.ndarray, todo, scheduler: str, timeout: float, finished) -> None:
+    try:
+        from distributed import Client, as_completed
+        from distributed.scheduler import KilledWorker
+    except ImportError:
+        raise SweepError("--scheduler needs dask.distributed (pip install distributed)") from None
+    try:
+        client = Client(scheduler, timeout=f"{timeout}s")
+    except (OSError, TimeoutError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
+        raise SweepError(f"--scheduler {scheduler}: no dask scheduler answered within {timeout:g} s ({first})") from None
+    with client:
+        if not todo:
+            return
+        try:
+            client.wait_for_workers(1, timeout=timeout)
+        except (OSError, TimeoutError):
+            raise SweepError(f"--scheduler {scheduler}: the scheduler has no workers (waited {timeout:g} s)") from None
+        futs = {client.submit(run_chunk, sc, params[lo:hi], pure=False): (lo, hi) for lo, hi in todo}
+        try:
+            for f in as_completed(list(futs)):
+                finished(futs[f], f.result())
+        except (ImportError, OSError) as exc:
+            raise SweepError(f"--scheduler {scheduler}: a task failed on the cluster "
+                             f"({exc.__class__.__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}); "
+                             "the chunks finished so far are kept (--resume)") from None
+        except KilledWorker as exc:
+            raise SweepError(f"--scheduler {scheduler}: a chunk killed every worker that ran it ({exc}); the chunks "
+                             "finished so far are kept (--resume)") from None
