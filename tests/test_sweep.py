@@ -58,3 +58,69 @@ def test_cli_sweep(tmp_path):
     assert s["samples"] == 8 and s["failed"] == 0 and "rms_e1" in s["metrics"]
     rows = (tmp_path / "s" / "sweep.csv").read_text().splitlines()
     assert len(rows) == 9 and rows[0].startswith("run,status,reason,b,d,r")
+
+
+BAD_OPTIONS = [
+    (["--chunk", "0"], "--chunk must be at least 1, got 0"),
+    (["--chunk", "-4"], "--chunk must be at least 1, got -4"),
+    (["--seed", "-1"], "--seed must be at least 0, got -1"),
+    (["--samples", "0"], "--samples must be at least 1, got 0"),
+    (["--samples", "-5"], "--samples must be at least 1, got -5"),
+    (["--workers", "0"], "--workers must be at least 1, got 0"),
+    (["--workers", "-2"], "--workers must be at least 1, got -2"),
+    (["--scheduler", "notaurl"], "--scheduler 'notaurl' is not a scheduler address; expected tcp://HOST:PORT"),
+    (["--scheduler", "tcp://127.0.0.1"], "is not a scheduler address"),
+    (["--scheduler", "tcp://127.0.0.1:99999"], "is not a scheduler address"),
+    (["--scheduler", "http://host:80 x"], "is not a scheduler address"),
+    (["--connect-timeout", "0"], "--connect-timeout must be a positive number of seconds"),
+    (["--connect-timeout", "inf"], "--connect-timeout must be a positive number of seconds"),
+]
+
+
+@pytest.mark.parametrize(("extra", "words"), BAD_OPTIONS, ids=[" ".join(e) for e, _ in BAD_OPTIONS])
+def test_bad_sweep_options_get_one_line(tmp_path, capsys, extra, words):
+    args = ["sweep", "fukao2000", "--samples", "3", "--out", str(tmp_path / "o")]
+    i = args.index("--samples")
+    if extra[0] == "--samples":
+        args[i + 1] = extra[1]
+        extra = []
+    assert main([*args, *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("nhcodegen: error: ") and words in err[0]
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
+
+
+@pytest.mark.parametrize(("kw", "words"), [
+    ({"chunk": 0}, "--chunk must be at least 1"), ({"chunk": 2.5}, "--chunk must be a whole number"),
+    ({"seed": -1}, "--seed must be at least 0"), ({"workers": 0}, "--workers must be at least 1"),
+    ({"workers": True}, "--workers must be a whole number"), ({"scheduler": "notaurl"}, "not a scheduler address"),
+    ({"connect_timeout": -1.0}, "--connect-timeout must be a positive"),
+])
+def test_sweep_api_checks_its_options(short, kw, words):
+    from nhcodegen.runtime.simulation.sweep import SweepError
+
+    with pytest.raises(SweepError, match=words):
+        sweep(short, 3, **kw)
+    with pytest.raises(SweepError, match="--samples must be at least 1"):
+        sweep(short, 0)
+    with pytest.raises(SweepError, match="params has 4 rows"):
+        sweep(short, 3, params=draw_parameters(short, 4))
+
+
+def test_scheduler_without_distributed_is_one_line(tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed raises ImportError
+    assert main(["sweep", "fukao2000", "--samples", "2", "--scheduler", "tcp://127.0.0.1:8786",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["nhcodegen: error: --scheduler needs dask.distributed (pip install distributed)"]
+
+
+def test_scheduler_without_workers_is_a_bounded_wait(short):
+    distributed = pytest.importorskip("distributed")
+    from nhcodegen.runtime.simulation.sweep import SweepError
+
+    with distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None, processes=True) as cluster, \
+            pytest.raises(SweepError, match="the scheduler has no workers \\(waited 1 s\\)"):
+        sweep(short, 2, scheduler=cluster.scheduler_address, connect_timeout=1.0)
