@@ -44,6 +44,19 @@ def rows_on_disk(table: Path) -> int:
         return 0
 
 
+def live_in_group(pgid: int) -> list[int]:
+    """Processes of the process group ``pgid`` that still run (zombies left out); [] without /proc."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            pids.append(int(stat.parent.name))
+    return pids
+
+
 def results_only(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k not in RUN_KEYS}
 
@@ -60,6 +73,10 @@ def test_killed_sweep_resumes_to_the_uninterrupted_table(tmp_path, scenario5):
         assert proc.poll() is None, "the sweep ended before it could be killed"
         os.kill(proc.pid, signal.SIGKILL)  # the main process only, as a kill -9 would
         proc.wait(timeout=30)
+        deadline = time.monotonic() + 30
+        while live_in_group(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not live_in_group(proc.pid), "pool workers outlived the killed sweep"
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)  # and its pool workers

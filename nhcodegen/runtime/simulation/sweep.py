@@ -18,7 +18,9 @@ import hashlib
 import json
 import math
 import numbers
+import os
 import re
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -284,7 +286,7 @@ def _run_pool(sc: Scenario, params: np.ndarray, todo, workers: int, finished) ->
     if not todo:
         return
     try:
-        with ProcessPoolExecutor(min(workers, len(todo))) as pool:
+        with ProcessPoolExecutor(min(workers, len(todo)), initializer=_exit_with_parent) as pool:
             pending = {pool.submit(run_chunk, sc, params[lo:hi]): (lo, hi) for lo, hi in todo}
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -293,6 +295,19 @@ def _run_pool(sc: Scenario, params: np.ndarray, todo, workers: int, finished) ->
     except BrokenProcessPool:
         raise SweepError("a worker process of the sweep died (killed, or out of memory); the chunks finished "
                          "so far are kept: run the same command with --resume to complete the sweep") from None
+
+
+def _exit_with_parent() -> None:
+    """In a pool worker: end when the process that started it is gone (the sweep killed), instead of
+    lingering as an orphan."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def _run_dask(sc: Scenario, params: np.ndarray, todo, scheduler: str, timeout: float, finished) -> None:
