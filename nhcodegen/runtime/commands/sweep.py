@@ -31,6 +31,7 @@ def sweep_command(args) -> int:
     check_options(samples=args.samples, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                   chunk=args.chunk, connect_timeout=args.connect_timeout)
     sc = load_scenario(args.scenario)
+    _, _, _, identity = prepare(sc, args.samples, args.seed, args.chunk)  # a plant, bad draws: one line now
     out = check_output(args.out if args.out is not None else Path("results") / f"{sc.name}_sweep")
     partial = partial_folder(out)
     if partial.exists():
@@ -42,7 +43,6 @@ def sweep_command(args) -> int:
             raise OutputError(f"an interrupted sweep is in {partial} ({have} of {stored.get('samples')} runs on disk); "
                               "add --resume to complete it, or remove that folder to start again")
     elif args.resume:
-        _, _, _, identity = prepare(sc, args.samples, args.seed, args.chunk)
         done = read_manifest(out) if (out / MANIFEST).exists() else None
         if done is not None and done.get("complete") and mismatch(done, identity) is None:
             print(f"{sc.name}: the sweep in {out} is already complete; nothing to resume")
