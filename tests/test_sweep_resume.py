@@ -175,3 +175,19 @@ def test_a_failed_connection_leaves_no_progress_folder(tmp_path, scenario5, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no dask scheduler answered within 1 s" in err[0]
     assert not (tmp_path / "o.partial").exists() and not (tmp_path / "o").exists()
+
+
+def test_two_sweeps_never_write_the_same_progress_folder(tmp_path):
+    from nhcodegen.runtime.simulation.sweep_store import SweepStore
+
+    pytest.importorskip("fcntl")
+    sc = load_scenario("fukao2000").with_(t_end=1.0)
+    store = tmp_path / "p"
+    first = SweepStore(store, {"samples": 2, "chunk": 1}, ["run"], resume=False)
+    try:
+        with pytest.raises(SweepStoreError, match="another sweep is writing to"):
+            sweep(sc, 2, workers=1, chunk=1, store=store, resume=True)
+    finally:
+        first.close()
+    assert len(sweep(sc, 2, workers=1, chunk=1, store=store).rows) == 2  # the lock went with it
+    assert not (store / ".lock").exists()

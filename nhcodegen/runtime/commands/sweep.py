@@ -26,7 +26,7 @@ def partial_folder(out: Path) -> Path:
 def sweep_command(args) -> int:
     from nhcodegen.runtime.simulation.scenario import load_scenario
     from nhcodegen.runtime.simulation.sweep import SweepResult, check_options, prepare, sweep
-    from nhcodegen.runtime.simulation.sweep_store import MANIFEST, TABLE, mismatch, read_manifest
+    from nhcodegen.runtime.simulation.sweep_store import LOCK, MANIFEST, TABLE, mismatch, read_manifest
 
     check_options(samples=args.samples, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                   chunk=args.chunk, connect_timeout=args.connect_timeout)
@@ -35,7 +35,7 @@ def sweep_command(args) -> int:
     out = check_output(args.out if args.out is not None else Path("results") / f"{sc.name}_sweep")
     partial = partial_folder(out)
     if partial.exists():
-        if not partial.is_dir() or (any(partial.iterdir()) and not (partial / MANIFEST).exists()):
+        if not partial.is_dir() or (any(f.name != LOCK for f in partial.iterdir()) and not (partial / MANIFEST).exists()):
             raise OutputError(f"{partial} exists and is not a sweep's progress folder; move it away")
         stored = read_manifest(partial)
         have = _rows_on_disk(partial / TABLE)

@@ -23,6 +23,7 @@ from nhcodegen.errors import NhcodegenError
 
 MANIFEST = "manifest.json"
 TABLE = "sweep.csv"
+LOCK = ".lock"
 FORMAT = 1
 TEXT_COLUMNS = ("status", "reason")
 
@@ -121,12 +122,31 @@ class SweepStore:
         self.identity = {"format": FORMAT, **identity}
         self.columns = list(columns)
         self.table = self.folder / TABLE
-        self._fh = None
+        self._fh = self._lock = None
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
+            self._take_lock()
             self.rows = self._open(resume)
         except OSError as exc:
+            self.close()
             raise SweepStoreError(f"sweep progress folder {self.folder}: {exc.strerror or exc}") from None
+        except BaseException:
+            self.close()
+            raise
+
+    def _take_lock(self) -> None:
+        """One sweep at a time per folder: an exclusive lock that the system drops when the process dies."""
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock
+            return
+        self._lock = (self.folder / LOCK).open("a")
+        try:
+            fcntl.flock(self._lock.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._lock.close()
+            self._lock = None
+            raise SweepStoreError(f"another sweep is writing to {self.folder}; wait for it to end") from None
 
     def _open(self, resume: bool) -> dict[int, dict]:
         stored = read_manifest(self.folder)
@@ -187,3 +207,7 @@ class SweepStore:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
+        if self._lock is not None:
+            (self.folder / LOCK).unlink(missing_ok=True)
+            self._lock.close()
+            self._lock = None
