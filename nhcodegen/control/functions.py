@@ -6,6 +6,8 @@ named input groups, outputs, bindings and docstrings with equation numbers.
 
 from __future__ import annotations
 
+import dataclasses
+
 import sympy as sp
 
 from nhcodegen.codegen.spec import Binding, FunctionSpec, Group, ModuleSpec, Solve, TotalDerivative, inputs_digest, public_name
@@ -49,15 +51,21 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
     nu_v, dq_v = _col(r.nu), _col(r.q.dq)
     nu_dot_syms = tuple(sp.Symbol(f"{s}_acc") for s in r.nu_names)
 
+    F = D.factored
+    S_out = D.S if F is None else F.S_sym  # factored: S by its recursive definitions
+
     def forward(tau_v) -> list[Binding]:
         """q_dot = S nu (eq. 4); nu_dot from M_bar nu_dot = B_bar tau - V_bar nu - G_bar (eq. 5), solved."""
-        return [
-            Binding(r.q.dq, D.S * nu_v),
-            Binding(nu_dot_syms, Solve(M_bar, B_bar * tau_v - V_bar * nu_v - G_bar, spd=True)),
-        ]
+        solve = Binding(nu_dot_syms, Solve(M_bar, B_bar * tau_v - V_bar * nu_v - G_bar, spd=True))
+        if F is None:
+            return [Binding(r.q.dq, D.S * nu_v), solve]
+        # factored: S's definitions, q_dot = S nu, then S_dot's (along that q_dot), then the solve
+        pre = _needed(D.definitions, [F.S_sym], set(r.q.q) | set(r.parameters))
+        post = _needed(D.definitions, [M_bar, V_bar], set(r.q.q) | set(r.parameters) | set(r.q.dq), pre)
+        return [*pre, Binding(r.q.dq, F.S_sym * nu_v), *post, solve]
 
     fns: list[FunctionSpec] = [
-        FunctionSpec("S", (q, physical), D.S, "S(q) spanning the null space of A(q), true parameters", "eq. 4"),
+        FunctionSpec("S", (q, physical), S_out, "S(q) spanning the null space of A(q), true parameters", "eq. 4"),
         FunctionSpec("M_bar", (q, physical), M_bar, "reduced inertia M_bar = S^T M S", "eq. 5"),
         FunctionSpec("V_bar", (q, q_dot, physical), V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S)", "eq. 5"),
         FunctionSpec("G_bar", (q, physical), G_bar, "reduced gravity G_bar = S^T G", "eq. 5"),
@@ -115,6 +123,8 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
             **_declarations(D, C),
         })
         values["DESIGN_DEFAULTS"] = {public_name(k): v for k, v in K.gains.items()}
+    if D.definitions:
+        fns = [_with_definitions(D, f) for f in fns]
     return ModuleSpec(
         robot=module or r.name,
         description=r.description,
@@ -156,6 +166,33 @@ def _declarations(D: Derivation, C: ControlDesign) -> dict:
         "CONTROLLER_DESCRIPTION": K.description,
         "PROJECTION_NAMES": tuple(str(a) for a in K.projections),
     }
+
+
+def _value_symbols(v) -> set:
+    if isinstance(v, Solve):
+        return v.A.free_symbols | v.b.free_symbols
+    if isinstance(v, TotalDerivative):
+        return v.expr.free_symbols | v.rates.free_symbols | set(v.wrt)
+    return sp.Matrix(v).free_symbols
+
+
+def _needed(defs, exprs, available: set, already=()) -> list[Binding]:
+    """The definitions (in order) that ``exprs`` use, directly or through other definitions."""
+    have = {s for b in already for s in b.symbols}
+    need = set().union(*(sp.Matrix(e).free_symbols if not isinstance(e, Binding) else _value_symbols(e.value)
+                         for e in exprs)) if exprs else set()
+    chosen = []
+    for b in reversed(defs):
+        if set(b.symbols) & need and not set(b.symbols) <= have:
+            chosen.append(b)
+            need |= _value_symbols(b.value)
+    return [b for b in reversed(chosen)]
+
+
+def _with_definitions(D: Derivation, f: FunctionSpec) -> FunctionSpec:
+    """f with the definitions of a factored derivation that it uses bound first."""
+    pre = _needed(D.definitions, [f.output, *f.bindings], set(), f.bindings)
+    return dataclasses.replace(f, bindings=(*pre, *f.bindings)) if pre else f
 
 
 def _state(D: Derivation, C: ControlDesign):

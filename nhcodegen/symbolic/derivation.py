@@ -13,7 +13,7 @@ import sympy as sp
 
 from nhcodegen.errors import ModelError
 from nhcodegen.model.robot import Robot
-from nhcodegen.symbolic import checks
+from nhcodegen.symbolic import checks, factored
 from nhcodegen.symbolic.dynamics import coriolis_christoffel, gravity_vector, mass_matrix
 from nhcodegen.symbolic.parameterize import KinematicParameters, Regressor, kinematic_parameters, regressor
 from nhcodegen.symbolic.reduction import ReducedDynamics, null_space_S, reduce_dynamics
@@ -30,6 +30,25 @@ class Derivation:
     reduced: ReducedDynamics
     regressor: Regressor
     kinematic: KinematicParameters
+    #: None for the expanded derivation; else the definitions M_bar, V_bar and Y are written in
+    factored: factored.Factored | None = None
+
+    @property
+    def definitions(self) -> tuple:
+        return self.factored.definitions if self.factored is not None else ()
+
+    def explicit(self, m: sp.Matrix) -> sp.Matrix:
+        """``m`` with the definitions substituted (time derivatives expanded): for checks on small models."""
+        out: dict = {}
+        for b in self.definitions:
+            v = b.value
+            if isinstance(v, factored.TotalDerivative):
+                vals = [sum((sp.diff(e.xreplace(out), s) * rt for s, rt in zip(v.wrt, v.rates, strict=True)),
+                            sp.S.Zero) for e in v.expr]
+            else:
+                vals = [e.xreplace(out) for e in v]
+            out.update(zip(b.symbols, vals, strict=True))
+        return sp.Matrix(m).xreplace(out) if out else sp.Matrix(m)
 
     # convenience accessors named as in the paper
     @property
@@ -65,16 +84,30 @@ class Derivation:
         }
 
 
-def derive(robot: Robot) -> Derivation:
-    """Run eqs. (1)-(8) for ``robot``; raises :class:`ModelError` naming what is wrong."""
+def derive(robot: Robot, factor: bool | None = None) -> Derivation:
+    """Run eqs. (1)-(8) for ``robot``; raises :class:`ModelError` naming what is wrong.
+
+    ``factor``: True for the factored derivation (:mod:`nhcodegen.symbolic.factored`), False for the
+    expanded one, None (default) to choose by the size of S; a model the factored path does not
+    handle is derived expanded.
+    """
     q, dq = robot.q.q, robot.q.dq
     checks.check_constraints(robot)
+    rec = None
     if robot.S is not None:
         S = trig_normal_matrix(robot.S, q)
         checks.check_explicit_S(robot, S)
     else:
         idx = [q.index(c) for c in robot.independent_velocities]
-        S = null_space_S(robot.A, q, idx, robot.name)
+        if factor is not False:
+            taken = {str(s) for s in (*robot.q.q, *robot.q.dq, *robot.nu, *robot.nu_dot, *robot.parameters)}
+            try:
+                rec = (taken, factored.recursive_S(robot.A, q, idx, robot.unknown, robot.name, taken))
+            except factored.Unsupported:
+                rec = None
+            if rec is not None and factor is None and not factored.use_factored(rec[1]):
+                rec = None
+        S = rec[1].S_sym if rec is not None else null_space_S(robot.A, q, idx, robot.name)
     if robot.T is not None:
         M = mass_matrix(robot.T, dq, q)
         V = coriolis_christoffel(M, q, dq)
@@ -88,6 +121,11 @@ def derive(robot: Robot) -> Derivation:
     if V.shape != (robot.n, robot.n):
         raise ModelError(robot.name, f"V(q, q_dot) has shape {V.shape}, expected ({robot.n}, {robot.n})")
     checks.check_mass_matrix(robot, M)
+    if rec is not None:
+        try:
+            return _derive_factored(robot, rec, M, V, G)
+        except factored.Unsupported:
+            pass
     reduced = reduce_dynamics(S, M, V, G, robot.B, q, dq)
     checks.check_input_matrix(robot, reduced.B_bar)
     reg = regressor(robot, reduced.M_bar, reduced.V_bar, reduced.G_bar)
@@ -95,8 +133,44 @@ def derive(robot: Robot) -> Derivation:
     return Derivation(robot, M, V, G, S, reduced, reg, kin)
 
 
+def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
+    """Eqs. (4), (5), (8) with products kept as products (see :mod:`nhcodegen.symbolic.factored`).
+
+    S, M_bar, V_bar, G_bar, Y and the sigma of theta are written in the definitions."""
+    taken, R = rec
+    q, dq = robot.q.q, robot.q.dq
+    S = R.S_sym
+    Sd_defs, S_dot = factored.S_dot_definitions(S, q, dq, taken)
+    M_bar, V_bar = factored.reduced_matrices(S, S_dot, M, V)
+    B_bar = S.T * robot.B
+    if B_bar.free_symbols & {s for b in R.S_defs for s in b.symbols}:
+        B_bar = B_bar.xreplace(factored.explicit_map(R.S_defs, q))
+    reduced = ReducedDynamics(M_bar=M_bar, V_bar=V_bar, G_bar=factored._product(S, G),
+                              B_bar=trig_normal_matrix(B_bar, q))
+    checks.check_input_matrix(robot, reduced.B_bar)
+    fr = factored.regressor(robot, R, M, V, G, taken)
+    p = tuple(sp.factor_terms(sp.together(pj)) for pj in fr.p)
+    reg = Regressor(Y=fr.Y, p=p, names=tuple(f"p{j + 1}" for j in range(len(p))))
+    kin = factored.kinematic_parameters(R)
+    F = factored.Factored(definitions=(*R.S_defs, *Sd_defs, *fr.definitions), S_sym=S, S_dot_sym=S_dot)
+    return Derivation(robot, M, V, G, S, reduced, reg, kin, F)
+
+
 # --------------------------------------------------------------------------------------------
 # printing
+
+
+def _definition_strings(d: Derivation) -> dict[str, str]:
+    out = {}
+    for b in d.definitions:
+        v = b.value
+        if isinstance(v, factored.TotalDerivative):
+            for s, e in zip(b.symbols, v.expr, strict=True):
+                out[str(s)] = f"d/dt({expr_string(e)})"
+        else:
+            for s, e in zip(b.symbols, v, strict=True):
+                out[str(s)] = expr_string(e)
+    return out
 
 
 def expr_string(e) -> str:
@@ -138,6 +212,7 @@ def to_dict(d: Derivation) -> dict:
             for i in range(len(k.sigma0))
             for j, col in enumerate((k.sigma0[i], *k.sigma[i]))
         },
+        **({"definitions": _definition_strings(d)} if d.definitions else {}),
     }
 
 
@@ -182,6 +257,11 @@ def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, s
     def block(title: str, sym: str, e) -> None:
         lines.extend([f"## {title}", "", "$$", f"{sym} = {_tex(e)}", "$$", ""])
 
+    if d.definitions:
+        lines.extend(["## Definitions (factored derivation)", "",
+                      "M_bar, V_bar and Y below are written in these; d/dt along q_dot.", ""])
+        lines.extend(f"- `{n} = {e}`" for n, e in _definition_strings(d).items())
+        lines.append("")
     block("Constraints (eq. 24)", "A(q)", r.A)
     block("Inertia (eq. 1, Property 1)", "M(q)", d.M)
     block("Coriolis, Christoffel form (Property 3)", "V(q, \\dot q)", d.V)
