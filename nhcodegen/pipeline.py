@@ -79,7 +79,8 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
     """Derive ``robot`` (or reuse ``derivation``), design ``controller`` by Theorem III.1, and render the
     files of one generated module (named ``module``, default the robot's name; ``controllers``: every
     controller of the robot and its module, declared in each module as CONTROLLERS)."""
-    D = derivation if derivation is not None else derive(robot)
+    # the controller design needs the expanded derivation (substitution into Y and M_bar)
+    D = derivation if derivation is not None else derive(robot, factor=False if controller is not None else None)
     C = backstepping(D, controller) if controller is not None else None
     spec = module_spec(D, C, source, module=module, controllers=controllers)
     files = render_all(spec)
@@ -150,7 +151,7 @@ def derive_file(path: Path, out_root: Path) -> list[Result]:
             raise ModelError(robot.name, f"the module of a controller, '{taken[0]}', is also the name of a description "
                                          f"({Path(path).parent / (taken[0] + '.py')}); rename the controller")
         table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
-        D = derive(robot)
+        D = derive(robot, factor=False if controllers else None)
         pairs = list(zip(controllers, names, strict=True)) if controllers else [(None, robot.name)]
         results = [run(robot, c, source, module=n, controllers=table, derivation=D) for c, n in pairs]
     for res in results:

@@ -76,6 +76,8 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
         raise ControllerError(r.name, f"controller '{K.name}': the robot has no unknown parameter, so Theorem III.1 "
                                       "has nothing to adapt; declare the unknown ones, or derive the robot as a plant "
                                       "(no controller)")
+    if D.factored is not None:  # Y, M_bar there are written in definitions that substitution cannot reach
+        raise ControllerError(r.name, "the controller design needs the expanded derivation: derive(robot, factor=False)")
     n_nu = len(r.nu)
     dq = sp.Matrix(r.q.dq)
     gains = {str(g): g for g in K.gains}

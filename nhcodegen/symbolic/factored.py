@@ -497,7 +497,8 @@ class _Exact:
     """Exact evaluation with forward-mode derivative along q_dot: each expression gives (value, d/dt value).
 
     Coordinates may occur only inside sin and cos (d/dt sin q = cos q q_dot); the other signals and the
-    known parameters are constants of the derivative, as in a TotalDerivative over q."""
+    known parameters are constants of the derivative, as in a TotalDerivative over q. A derivative of a
+    value that is itself a derivative is not needed here and is None."""
 
     def __init__(self, robot, vals):
         self.vals = vals  # symbol -> (value, derivative)
@@ -528,18 +529,18 @@ class _Exact:
             v = d = zero
             for a in e.args:
                 av, ad = self(a)
-                v, d = v + av, d + ad
+                v, d = v + av, (None if d is None or ad is None else d + ad)
             return v, d
         if e.is_Mul:
             v, d = Fraction(1), zero
             for a in e.args:
                 av, ad = self(a)
-                v, d = v * av, d * av + v * ad
+                v, d = v * av, (None if d is None or ad is None else d * av + v * ad)
             return v, d
         if e.is_Pow and e.exp.is_Integer:
             bv, bd = self(e.base)
             k = int(e.exp)
-            return bv**k, k * bv ** (k - 1) * bd
+            return bv**k, (None if bd is None else k * bv ** (k - 1) * bd)
         raise Unsupported(f"no exact evaluation of {e.func.__name__}")
 
 
@@ -554,12 +555,15 @@ def _confirm(robot, defs, cols, chosen, comb) -> None:
             for b in defs:
                 if isinstance(b.value, TotalDerivative):
                     for s, x in zip(b.symbols, b.value.expr, strict=True):
-                        ev.vals[s] = (ev(x)[1], None)
+                        d = ev(x)[1]
+                        if d is None:
+                            raise Unsupported("a second derivative")
+                        ev.vals[s] = (d, None)
                 else:
                     for s, x in zip(b.symbols, b.value, strict=True):
                         ev.vals[s] = ev(x)
             ev_cols = [[ev(x)[0] for x in c] for c in cols]
-        except (Unsupported, TypeError):
+        except Unsupported:
             return  # exact evaluation not available for this model: the sampled rank stands
         for k, cj in comb.items():
             for i in range(len(ev_cols[k])):
