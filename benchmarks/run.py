@@ -7,7 +7,8 @@ with, measured in the same run (this machine is shared and noisy). Sections:
 2. one closed-loop right-hand side called from Python;
 3. the whole 60 s fukao2000 run at dt = 1 ms;
 4. batches of robots (1 and 2 threads), robot-seconds per wall second and peak memory;
-5. growth with model size: the two-wheeled robot pulling N on-axle trailers;
+5. growth with model size: the two-wheeled robot pulling N on-axle trailers (N = 0..8), beside the
+   expanded derivation forced (N = 0..3), with the targets N = 4 in 10 s, N = 6 in 60 s, quadratic ops;
 6. planning: the shipped scenarios end to end, and the force of many obstacles.
 
 Options: --quick (fewer repeats, smaller batches and family; for a smoke test).
@@ -303,12 +304,21 @@ import json, re, sys, time
 t0 = time.perf_counter()
 sys.path.insert(0, "benchmarks")
 from trailers import trailer_robot
-from nhcodegen.pipeline import run
-N = int(sys.argv[1])
-res = run(trailer_robot(N))
+N, mode = int(sys.argv[1]), sys.argv[2]
+if mode == "default":  # what a user gets: nhcodegen.pipeline.run, the path chosen by the model's size
+    from nhcodegen.pipeline import run
+    res = run(trailer_robot(N))
+    D, files = res.derivation, res.files
+else:  # the baseline in the same run: the expanded derivation forced, then the same steps as run()
+    from nhcodegen.control.functions import module_spec
+    from nhcodegen.pipeline import render_all
+    from nhcodegen.symbolic.derivation import derive, to_dict, to_markdown
+    D = derive(trailer_robot(N), factor=False)
+    files = render_all(module_spec(D))
+    json.dumps(to_dict(D)), to_markdown(D)
 t_derive = time.perf_counter() - t0
 ns = {}
-exec(compile(res.files["__init__.py"], "trailers", "exec"), ns)
+exec(compile(files["__init__.py"], "trailers", "exec"), ns)
 import numpy as np
 x = np.random.default_rng(0).uniform(-1, 1, len(ns["Q_NAMES"]) + 2)
 tau = np.array([0.1, -0.1])
@@ -319,25 +329,82 @@ t = time.perf_counter()
 for _ in range(2000):
     f(x, tau, phys)
 print(json.dumps({"derive": t_derive, "ops": ns["OPERATION_COUNTS"]["plant_rhs"], "rhs_s": (time.perf_counter() - t) / 2000,
-                  "p": len(res.derivation.p), "n": len(ns["Q_NAMES"])}))
+                  "p": len(D.p), "n": len(ns["Q_NAMES"]), "factored": D.factored is not None}))
 """
 
 
-def bench_family(Ns, timeout: float) -> None:
+def _family_run(N: int, mode: str, timeout: float) -> dict | None:
+    try:
+        proc = subprocess.run([PY, "-c", FAMILY, str(N), mode], cwd=ROOT, check=True, capture_output=True, text=True,
+                              timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def bench_family(Ns, baseline_Ns, timeout: float) -> None:
+    """The growth table: pipeline.run(trailer_robot(N)) in a fresh process for each N, beside the
+    expanded derivation forced (the pre-factored core) for the smaller N, measured in this run."""
+    base = {}
+    for N in baseline_Ns:
+        t = time.perf_counter()
+        d = _family_run(N, "expanded", timeout)
+        what = f"{N} trailers: expanded derivation + codegen (baseline)"
+        if d is None:
+            row("5 growth", what, [time.perf_counter() - t], note=f"stopped after {timeout:.0f} s (did not finish)")
+            break
+        base[N] = what
+        row("5 growth", what, [d["derive"]], note=f"{d['ops']} operations in plant_rhs after CSE, "
+                                                  f"{d['rhs_s'] * 1e6:.1f} us per generated-Python rhs")
+        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N, "path": "expanded"})
+    table = {}
     for N in Ns:
         t = time.perf_counter()
-        try:
-            proc = subprocess.run([PY, "-c", FAMILY, str(N)], cwd=ROOT, check=True, capture_output=True, text=True,
-                                  timeout=timeout)
-        except subprocess.TimeoutExpired:
-            row("5 growth", f"{N} trailers: derivation", [time.perf_counter() - t],
+        d = _family_run(N, "default", timeout)
+        if d is None:
+            row("5 growth", f"{N} trailers: derivation + codegen", [time.perf_counter() - t],
                 note=f"stopped after {timeout:.0f} s (did not finish)")
             break
-        d = json.loads(proc.stdout.strip().splitlines()[-1])
-        row("5 growth", f"{N} trailers (n = {d['n']}): derivation + codegen", [d["derive"]],
+        table[N] = d
+        path = "factored" if d["factored"] else "expanded"
+        row("5 growth", f"{N} trailers (n = {d['n']}): derivation + codegen ({path})", [d["derive"]], base.get(N),
             note=f"{d['ops']} operations in plant_rhs after CSE, {d['p']} parameters in p, "
                  f"{d['rhs_s'] * 1e6:.1f} us per generated-Python rhs")
-        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N})
+        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N, "path": path})
+    for N, limit in ((4, 10.0), (6, 60.0)):
+        if N in table:
+            t = table[N]["derive"]
+            row("5 growth", f"target: {N} trailers derived in <= {limit:.0f} s", [t],
+                note=f"{'met' if t <= limit else 'NOT met'} ({t / limit:.2f} of the limit)")
+    ks = sorted(table)
+    if len(ks) >= 5:
+        # at most quadratic: doubling N at most quadruples the operations, and the third differences
+        # of the operation counts (zero for a quadratic) stay small against the second ones
+        ops = np.array([table[k]["ops"] for k in ks], dtype=float)
+        hi = ks[-1]
+        lo = hi // 2 if hi // 2 in table else ks[len(ks) // 2]
+        ratio = table[hi]["ops"] / table[lo]["ops"]
+        bound = ((hi + 1) / (lo + 1)) ** 2
+        d2, d3 = np.diff(ops[2:], 2), np.diff(ops[2:], 3)
+        row("5 growth", f"target: operations after CSE at most quadratic in N ({ks[0]}..{hi})", [ratio], unit="x",
+            note=f"{'met' if ratio <= bound else 'NOT met'}: ops({hi}) / ops({lo}) = {ratio:.2f} "
+                 f"(quadratic in N + 1: {bound:.2f}); second differences {d2.astype(int).tolist()}, "
+                 f"third {d3.astype(int).tolist()}")
+    GROWTH.update(table)
+
+
+GROWTH: dict = {}
+
+
+def print_growth_table(table: dict) -> None:
+    if not table:
+        return
+    print("\ngrowth table: tractor + N on-axle trailers, pipeline.run in a fresh process")
+    print(f"{'N':>3} {'n':>3} {'path':>9} {'derivation + codegen [s]':>25} {'ops after CSE':>14} {'us per rhs':>11}"
+          f" {'p':>3}")
+    for N, d in sorted(table.items()):
+        print(f"{N:>3} {d['n']:>3} {'factored' if d['factored'] else 'expanded':>9} {d['derive']:>25.2f} "
+              f"{d['ops']:>14} {d['rhs_s'] * 1e6:>11.1f} {d['p']:>3}")
 
 
 # --------------------------------------------------------------------------------------------- 6
@@ -372,6 +439,8 @@ def print_table() -> None:
     def fmt(v, unit):
         if unit == "s/call":
             return f"{v * 1e6:9.2f} us"
+        if unit == "x":
+            return f"{v:9.2f} x "
         return f"{v:9.4f} s " if v < 10 else f"{v:9.2f} s "
 
     print(f"\n{'section':<12} {'what':<72} {'median':>12} {'spread':>12} {'ratio':>8}  note")
@@ -393,9 +462,10 @@ def main() -> int:
     bench_rhs(3 if q else 7, 2000 if q else 20000)
     bench_run(3 if q else 9)
     bench_batch((1, 10) if q else (1, 10, 100, 1000))
-    bench_family((0, 1) if q else (0, 1, 2, 3, 4), 60 if q else 150)
+    bench_family((0, 1, 2) if q else tuple(range(9)), (0, 1) if q else (0, 1, 2, 3), 60 if q else 300)
     bench_planning(3 if q else 7)
     print_table()
+    print_growth_table(GROWTH)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     meta = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}, "wall_time_s": time.perf_counter() - t0,

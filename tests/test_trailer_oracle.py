@@ -21,7 +21,7 @@ from nhcodegen.symbolic import factored
 from nhcodegen.symbolic.derivation import derive
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from trailers import trailer_robot  # noqa: E402
+from trailers import trailer_robot
 
 
 def _module(files):
@@ -138,3 +138,15 @@ def test_controller_design_refuses_a_factored_derivation(results):
     K = results["diffdrive"].design.controller
     with pytest.raises(ControllerError, match="expanded derivation"):
         backstepping(derive(results["diffdrive"].derivation.robot, factor=True), K)
+
+
+def test_factored_output_is_deterministic_across_hash_seeds():
+    import os
+    import subprocess
+
+    code = ("import sys, hashlib; sys.path.insert(0, 'benchmarks'); from trailers import trailer_robot; "
+            "from nhcodegen.pipeline import run; f = run(trailer_robot(2)).files; "
+            "print(hashlib.sha256(''.join(k + v for k, v in sorted(f.items())).encode()).hexdigest())")
+    out = [subprocess.run([sys.executable, "-c", code], cwd=ROOT, env={**os.environ, "PYTHONHASHSEED": s},
+                          check=True, capture_output=True, text=True).stdout for s in ("0", "4242")]
+    assert out[0] == out[1] and len(out[0].strip()) == 64
