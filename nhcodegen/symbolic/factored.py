@@ -1,26 +1,28 @@
-"""The factored derivation of eqs. (4), (5) and (8) for large models: products kept as products.
+"""The factored derivation of eqs. (4), (5), (7) and (8) for chained models: products kept as products.
 
-The expanded normal form of S^T M S is exponential in the number of bodies of a chain (for a tractor
-with N trailers, sin/cos products of N + 1 angles), while the physics is not: each dependent velocity
-follows from a few earlier ones. This module keeps the structure and lets the generated graph hold
-the products:
+Expanded, S^T M S of a chain of bodies is exponential in their number (for a tractor with N trailers,
+products of sin/cos of N + 1 angles), while the physics is not: each dependent velocity follows from
+a few earlier ones. This module keeps that structure, and the generated graph holds the products:
 
-- S by block-triangular elimination of A(q) q_dot = 0 (a matching and the strongly connected
-  components of the constraint pattern): every dependent entry of S is a *definition*, a short
-  expression of earlier entries (eq. 4); its expanded normal form is computed once, for S itself;
-- M_bar = S^T M S and V_bar = S^T (M S_dot + V S) (eq. 5) as expressions of those definitions, with
-  S_dot by forward-mode AD in the graph;
-- the regressor (eq. 8) from S = sum_a theta_a Sigma_a and M = sum_pi pi M_pi (known matrices
-  Sigma_a, M_pi, V_pi, G_pi; theta_a, pi monomials of the unknowns): E = sum_mu mu W_mu with
-  W_mu = sum Sigma_a^T (M_pi (Sigma_b nu_dot + Sigma_b_dot nu) + V_pi Sigma_b nu) + Sigma_a^T G_pi over
-  theta_a theta_b pi = mu; the minimal p is found as base-parameter identification does, by the rank
-  of sampled columns W_mu (greedy, in a fixed order), each dependent column written in the kept ones
-  with rational coefficients, which are then confirmed exactly: the dependent column minus its
-  combination vanishes at random rational points of the circles (sin, cos) = (2t, 1 - t^2)/(1 + t^2),
-  evaluated in exact arithmetic, with S_dot from the exact derivative of the polynomial parts.
+- S (eq. 4) by block-triangular elimination of A_d q_dot_d = -A_i nu (a perfect matching and the
+  strongly connected components of the pattern of A_d): an entry is a short expression inline, or a
+  *definition*, a short expression of earlier entries; nothing is multiplied out;
+- the split S = sum_mu mu Sigma_mu (mu monomials of the unknowns, Sigma_mu known) follows the same
+  recursion where a block and its coupling to earlier blocks are free of the unknowns (and is taken
+  from the explicit entries of the block otherwise); it gives theta and sigma (eq. 7);
+- M_bar = S^T M S and V_bar = S^T (M S_dot + V S) (eq. 5) as products of the definitions, S_dot by
+  forward-mode AD in the graph (a TotalDerivative);
+- the regressor (eq. 8): with M = sum_pi pi M_pi (likewise V, G), E = M_bar nu_dot + V_bar nu + G_bar
+  = sum_mu mu W_mu, W_mu = sum Sigma_a^T (M_pi (Sigma_b nu_dot + Sigma_b_dot nu) + V_pi Sigma_b nu)
+  + Sigma_a^T G_pi over theta_a theta_b pi = mu. The minimal p is found as base-parameter
+  identification does it: the columns W_mu are sampled at random points, the independent ones kept
+  greedily in a fixed order (Y), each other one written in the kept ones with rational coefficients
+  (so p_j = mu_j + sum_d k_dj mu_d); those coefficients are then confirmed exactly: the dependent
+  column minus its combination vanishes at random rational points of the circles
+  (sin, cos) = (2t, 1 - t^2) / (1 + t^2), in exact arithmetic with forward-mode derivatives.
 
 Definitions are :class:`~nhcodegen.codegen.spec.Binding` objects, so the code generators bind them
-like any other local value.
+like any other local value; ``Derivation.explicit`` substitutes them back (for small models).
 """
 
 from __future__ import annotations
@@ -135,6 +137,7 @@ class _Entries:
     taken: set[str]
     q: Sequence[sp.Symbol]
     defined: set = None  # symbols of all definitions made so far (shared between matrices)
+    same: dict = None  # value -> its symbol: an entry equal to an earlier one reuses it
 
     def value(self, k: int, j: int, x: sp.Expr, syms: list, vals: list) -> sp.Expr:
         if x == 0:
@@ -145,7 +148,10 @@ class _Entries:
                 return x
         elif not x.is_Add and len(x.atoms(sp.Symbol) & self.defined) <= 1 and x.count_ops() <= 4:
             return x
+        if x in self.same:
+            return self.same[x]
         s = _symbol(f"{self.prefix}_{k + 1}_{j + 1}", self.taken)
+        self.same[x] = s
         self.defined.add(s)
         syms.append(s)
         vals.append(x)
@@ -190,8 +196,8 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
     edges = [sorted(row_of_col[j] for j in pattern[i] if j != match[i]) for i in range(m)]
     n_nu = len(independent)
     defined: set = set()
-    S_ent = _Entries("S", taken, q, defined)
-    Sig_ent = _Entries("", taken, q, defined)
+    S_ent = _Entries("S", taken, q, defined, {})
+    Sig_ent = _Entries("", taken, q, defined, {})
     S_sym = sp.zeros(n, n_nu)
     for c, k in enumerate(independent):
         S_sym[k, c] = sp.S.One
@@ -272,6 +278,9 @@ def S_dot_definitions(S_sym: sp.Matrix, q, dq, taken: set[str]) -> tuple[list[Bi
         for j in range(S_sym.cols):
             e = S_sym[k, j]
             if e.is_Symbol and e.name.startswith("S_"):
+                if e in exprs:  # an entry equal to an earlier one (S_sym reuses its symbol)
+                    Sd[k, j] = syms[exprs.index(e)]
+                    continue
                 s = _symbol(f"Sd_{k + 1}_{j + 1}", taken)
                 syms.append(s)
                 exprs.append(e)
@@ -357,26 +366,40 @@ def regressor(robot, rec: RecursiveS, M: sp.Matrix, V: sp.Matrix, G: sp.Matrix, 
     order = sorted(sig_sym, key=sp.default_sort_key)
     defs: list[Binding] = list(rec.Sig_defs)
     z_sym, u_sym, w_sym = {}, {}, {}
+    sig_defined = {s for b in defs for s in b.symbols}
     for a, mono in enumerate(order):
         Ssym = sig_sym[mono]
+        values = {}
         for name, vec, store in (("z", nu, z_sym), ("u", nu_dot, u_sym)):
             val = _mat_vec(Ssym, vec)
-            syms = [_symbol(f"{name}{a + 1}_{k + 1}", taken) if val[k] != 0 else None for k in range(val.rows)]
-            store[mono] = sp.Matrix([s if s is not None else 0 for s in syms])
-            kept = [(s, v) for s, v in zip(syms, val, strict=True) if s is not None]
-            if kept:
-                defs.append(Binding(tuple(s for s, _ in kept), sp.Matrix([v for _, v in kept])))
-        z = z_sym[mono]
-        kept = [(k, z[k]) for k in range(z.rows) if z[k] != 0]
-        w = sp.zeros(z.rows, 1)
-        syms = []
-        for k, _ in kept:
-            s = _symbol(f"w{a + 1}_{k + 1}", taken)
-            syms.append(s)
-            w[k] = s
-        if kept:
-            defs.append(Binding(tuple(syms), TotalDerivative(sp.Matrix([v for _, v in kept]), tuple(q),
-                                                            sp.Matrix(dq))))
+            out = sp.zeros(val.rows, 1)
+            syms, vals = [], []
+            for k in range(val.rows):
+                v = val[k]
+                if v == 0:
+                    continue
+                if not v.is_Add:
+                    out[k] = v  # one term: inline
+                else:
+                    out[k] = _symbol(f"{name}{a + 1}_{k + 1}", taken)
+                    syms.append(out[k])
+                    vals.append(v)
+            if syms:
+                defs.append(Binding(tuple(syms), sp.Matrix(vals)))
+            store[mono] = out
+            values[name] = val
+        # w = Sigma_dot nu = d/dt (Sigma nu) along q_dot, nu held: zero where Sigma nu is free of q
+        w = sp.zeros(values["z"].rows, 1)
+        syms, exprs = [], []
+        for k in range(w.rows):
+            v = values["z"][k]
+            if v == 0 or not v.free_symbols & (set(q) | sig_defined):
+                continue
+            w[k] = _symbol(f"w{a + 1}_{k + 1}", taken)
+            syms.append(w[k])
+            exprs.append(z_sym[mono][k])
+        if syms:
+            defs.append(Binding(tuple(syms), TotalDerivative(sp.Matrix(exprs), tuple(q), sp.Matrix(dq))))
         w_sym[mono] = w
     # W_mu for every monomial mu = theta_a theta_b pi
     W: dict[sp.Expr, list] = {}
@@ -472,6 +495,9 @@ def _base_parameters(robot, defs, cols) -> tuple[list[int], dict[int, dict[int, 
         x, *_ = np.linalg.lstsq(B, W[:, k], rcond=None)
         fr = {j: Fraction(float(c)).limit_denominator(10**6) for j, c in enumerate(x)}
         comb[k] = {j: c for j, c in fr.items() if c != 0}
+        back = B @ np.array([float(fr[j]) for j in range(len(chosen))]) if chosen else 0 * W[:, k]
+        if np.linalg.norm(back - W[:, k]) > 1e-8 * norms[k]:
+            raise Unsupported(f"column {k + 1} is not a rational combination of the kept ones")
     return chosen, comb
 
 
