@@ -6,6 +6,7 @@ expression; ``to_json`` and ``to_markdown`` print it deterministically.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass
 
@@ -173,8 +174,18 @@ def _definition_strings(d: Derivation) -> dict[str, str]:
     return out
 
 
-def expr_string(e) -> str:
+@functools.lru_cache(maxsize=8192)
+def _sstr(e) -> str:
     return sp.sstr(e, order="lex")
+
+
+def expr_string(e) -> str:
+    """The printed form (sympy's str, terms in lex order); memoized, since a derivation is printed
+    more than once (its digest, derivation.json, derivation.md)."""
+    try:
+        return _sstr(e)
+    except TypeError:  # unhashable
+        return sp.sstr(e, order="lex")
 
 
 def matrix_strings(m: sp.Matrix) -> list[list[str]]:
