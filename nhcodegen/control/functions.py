@@ -60,8 +60,8 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
         if F is None:
             return [Binding(r.q.dq, D.S * nu_v), solve]
         # factored: S's definitions, q_dot = S nu, then S_dot's (along that q_dot), then the solve
-        pre = _needed(D.definitions, [F.S_sym], set(r.q.q) | set(r.parameters))
-        post = _needed(D.definitions, [M_bar, V_bar], set(r.q.q) | set(r.parameters) | set(r.q.dq), pre)
+        pre = _needed(D.definitions, [F.S_sym])
+        post = _needed(D.definitions, [M_bar, V_bar], pre)
         return [*pre, Binding(r.q.dq, F.S_sym * nu_v), *post, solve]
 
     fns: list[FunctionSpec] = [
@@ -176,8 +176,9 @@ def _value_symbols(v) -> set:
     return sp.Matrix(v).free_symbols
 
 
-def _needed(defs, exprs, available: set, already=()) -> list[Binding]:
-    """The definitions (in order) that ``exprs`` use, directly or through other definitions."""
+def _needed(defs, exprs, already=()) -> list[Binding]:
+    """The definitions (in order) that ``exprs`` use, directly or through other definitions, less those
+    bound ``already``."""
     have = {s for b in already for s in b.symbols}
     need = set().union(*(sp.Matrix(e).free_symbols if not isinstance(e, Binding) else _value_symbols(e.value)
                          for e in exprs)) if exprs else set()
@@ -191,7 +192,7 @@ def _needed(defs, exprs, available: set, already=()) -> list[Binding]:
 
 def _with_definitions(D: Derivation, f: FunctionSpec) -> FunctionSpec:
     """f with the definitions of a factored derivation that it uses bound first."""
-    pre = _needed(D.definitions, [f.output, *f.bindings], set(), f.bindings)
+    pre = _needed(D.definitions, [f.output, *f.bindings], f.bindings)
     return dataclasses.replace(f, bindings=(*pre, *f.bindings)) if pre else f
 
 
