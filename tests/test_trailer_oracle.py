@@ -150,3 +150,17 @@ def test_factored_output_is_deterministic_across_hash_seeds():
     out = [subprocess.run([sys.executable, "-c", code], cwd=ROOT, env={**os.environ, "PYTHONHASHSEED": s},
                           check=True, capture_output=True, text=True).stdout for s in ("0", "4242")]
     assert out[0] == out[1] and len(out[0].strip()) == 64
+
+
+def test_mass_matrix_reads_the_quadratic_form_as_the_hessian(results):
+    from nhcodegen.symbolic.dynamics import mass_matrix
+    from nhcodegen.symbolic.simplify import trig_normal_matrix
+
+    robots = [res.derivation.robot for res in results.values() if res.derivation.robot.T is not None]
+    for r in [*robots, trailer_robot(2)]:
+        want = trig_normal_matrix(sp.hessian(sp.expand(r.T), list(r.q.dq)), r.q.q)
+        assert mass_matrix(r.T, r.q.dq, r.q.q) == want, r.name
+    x, y = sp.symbols("x y")
+    xd, yd = sp.symbols("x_dot y_dot")
+    T = xd**2 * yd**2 + sp.cos(x) * xd * yd  # not a quadratic form: differentiated
+    assert mass_matrix(T, [xd, yd], [x, y]) == sp.hessian(sp.expand(T), [xd, yd])

@@ -265,8 +265,15 @@ def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, s
         "",
     ]
 
-    def block(title: str, sym: str, e) -> None:
+    def block(title: str, sym: str, e, plain: str = "") -> None:
+        if plain and e.free_symbols & defined:
+            # written in the definitions (factored): the printed form of derivation.json, row by row
+            rows = [f"    [{', '.join(expr_string(x) for x in e.row(i))}]" for i in range(e.rows)]
+            lines.extend([f"## {title}", "", f"{plain} (in the definitions above), by rows:", "", *rows, ""])
+            return
         lines.extend([f"## {title}", "", "$$", f"{sym} = {_tex(e)}", "$$", ""])
+
+    defined = {s for b in d.definitions for s in b.symbols}
 
     if d.definitions:
         lines.extend(["## Definitions (factored derivation)", "",
@@ -278,11 +285,11 @@ def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, s
     block("Coriolis, Christoffel form (Property 3)", "V(q, \\dot q)", d.V)
     block("Gravity", "G(q)", d.G)
     block("Null space of A (eq. 4)", "S(q)", d.S)
-    block("Reduced inertia (eq. 5)", "\\bar M", d.M_bar)
-    block("Reduced Coriolis (eq. 5)", "\\bar V", d.V_bar)
-    block("Reduced gravity (eq. 5)", "\\bar G", d.G_bar)
+    block("Reduced inertia (eq. 5)", "\\bar M", d.M_bar, "M_bar")
+    block("Reduced Coriolis (eq. 5)", "\\bar V", d.V_bar, "V_bar")
+    block("Reduced gravity (eq. 5)", "\\bar G", d.G_bar, "G_bar")
     block("Reduced input matrix (eq. 5)", "\\bar B", d.B_bar)
-    block("Regressor (Property 2'', eq. 8)", "Y", d.Y)
+    block("Regressor (Property 2'', eq. 8)", "Y", d.Y, "Y")
     lines.extend(["## Parameters p (eq. 8)", ""])
     for n, e in d.p.items():
         lines.extend([f"- ${_tex(sp.Symbol(n))} = {_tex(e)}$"])

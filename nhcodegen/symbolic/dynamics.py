@@ -10,8 +10,31 @@ from nhcodegen.symbolic.simplify import trig_normal, trig_normal_matrix
 
 
 def mass_matrix(T: sp.Expr, dq: Sequence[sp.Symbol], angles: Sequence[sp.Symbol]) -> sp.Matrix:
-    """M(q) as the Hessian of the kinetic energy T in q_dot (Property 1)."""
-    return trig_normal_matrix(sp.hessian(sp.expand(T), list(dq)), angles)
+    """M(q) as the Hessian of the kinetic energy T in q_dot (Property 1).
+
+    T is a quadratic form in q_dot: its expanded terms are read off directly (c q_dot_i q_dot_j gives
+    c to M_ij and M_ji, c q_dot_i**2 gives 2c to M_ii), which is the Hessian without differentiating
+    every term n**2 times; a T that is not a quadratic form is differentiated."""
+    dq = list(dq)
+    T = sp.expand(T)
+    index = {v: k for k, v in enumerate(dq)}
+    acc: dict[tuple[int, int], list] = {}
+    for term in sp.Add.make_args(T):
+        rates = [(index[v], e) for v, e in term.as_powers_dict().items() if v in index]
+        rest = term / sp.Mul(*[dq[k] ** e for k, e in rates])
+        if (sorted(e for _, e in rates) not in ([2], [1, 1])) or rest.free_symbols & set(dq):
+            return trig_normal_matrix(sp.hessian(T, dq), angles)
+        if len(rates) == 1:
+            k = rates[0][0]
+            acc.setdefault((k, k), []).append(2 * rest)
+        else:
+            (i, _), (j, _) = sorted(rates)
+            acc.setdefault((i, j), []).append(rest)
+    n = len(dq)
+    M = sp.zeros(n, n)
+    for (i, j), ts in acc.items():
+        M[i, j] = M[j, i] = sp.Add(*ts)
+    return trig_normal_matrix(M, angles)
 
 
 def coriolis_christoffel(M: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]) -> sp.Matrix:
