@@ -317,6 +317,9 @@ else:  # the baseline in the same run: the expanded derivation forced, then the 
     files = render_all(module_spec(D))
     json.dumps(to_dict(D)), to_markdown(D)
 t_derive = time.perf_counter() - t0
+import resource
+ru = resource.getrusage(resource.RUSAGE_SELF)
+cpu = ru.ru_utime + ru.ru_stime  # this process's CPU time: steadier than wall time on a loaded machine
 ns = {}
 exec(compile(files["__init__.py"], "trailers", "exec"), ns)
 import numpy as np
@@ -328,7 +331,8 @@ f(x, tau, phys)
 t = time.perf_counter()
 for _ in range(2000):
     f(x, tau, phys)
-print(json.dumps({"derive": t_derive, "ops": ns["OPERATION_COUNTS"]["plant_rhs"], "rhs_s": (time.perf_counter() - t) / 2000,
+print(json.dumps({"derive": t_derive, "cpu": cpu,
+                  "ops": ns["OPERATION_COUNTS"]["plant_rhs"], "rhs_s": (time.perf_counter() - t) / 2000,
                   "p": len(D.p), "n": len(ns["Q_NAMES"]), "factored": D.factored is not None}))
 """
 
@@ -354,9 +358,9 @@ def bench_family(Ns, baseline_Ns, timeout: float) -> None:
             row("5 growth", what, [time.perf_counter() - t], note=f"stopped after {timeout:.0f} s (did not finish)")
             break
         base[N] = what
-        row("5 growth", what, [d["derive"]], note=f"{d['ops']} operations in plant_rhs after CSE, "
+        row("5 growth", what, [d["derive"]], note=f"CPU {d['cpu']:.2f} s; {d['ops']} operations in plant_rhs after CSE, "
                                                   f"{d['rhs_s'] * 1e6:.1f} us per generated-Python rhs")
-        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N, "path": "expanded"})
+        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N, "path": "expanded", "cpu_s": d["cpu"]})
     table = {}
     for N in Ns:
         t = time.perf_counter()
@@ -368,9 +372,9 @@ def bench_family(Ns, baseline_Ns, timeout: float) -> None:
         table[N] = d
         path = "factored" if d["factored"] else "expanded"
         row("5 growth", f"{N} trailers (n = {d['n']}): derivation + codegen ({path})", [d["derive"]], base.get(N),
-            note=f"{d['ops']} operations in plant_rhs after CSE, {d['p']} parameters in p, "
+            note=f"CPU {d['cpu']:.2f} s; {d['ops']} operations in plant_rhs after CSE, {d['p']} parameters in p, "
                  f"{d['rhs_s'] * 1e6:.1f} us per generated-Python rhs")
-        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N, "path": path})
+        ROWS[-1].update({"ops": d["ops"], "rhs_s": d["rhs_s"], "N": N, "path": path, "cpu_s": d["cpu"]})
     for N, limit in ((4, 10.0), (6, 60.0)):
         if N in table:
             t = table[N]["derive"]
@@ -400,11 +404,11 @@ def print_growth_table(table: dict) -> None:
     if not table:
         return
     print("\ngrowth table: tractor + N on-axle trailers, pipeline.run in a fresh process")
-    print(f"{'N':>3} {'n':>3} {'path':>9} {'derivation + codegen [s]':>25} {'ops after CSE':>14} {'us per rhs':>11}"
-          f" {'p':>3}")
+    print(f"{'N':>3} {'n':>3} {'path':>9} {'derivation + codegen [s]':>25} {'(CPU [s])':>10} {'ops after CSE':>14}"
+          f" {'us per rhs':>11} {'p':>3}")
     for N, d in sorted(table.items()):
         print(f"{N:>3} {d['n']:>3} {'factored' if d['factored'] else 'expanded':>9} {d['derive']:>25.2f} "
-              f"{d['ops']:>14} {d['rhs_s'] * 1e6:>11.1f} {d['p']:>3}")
+              f"{d['cpu']:>10.2f} {d['ops']:>14} {d['rhs_s'] * 1e6:>11.1f} {d['p']:>3}")
 
 
 # --------------------------------------------------------------------------------------------- 6
