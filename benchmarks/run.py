@@ -258,7 +258,9 @@ def bench_run(repeats: int) -> None:
     def noop(k):
         return None
 
-    _rk4_python(py, x0, R, p, dt, n, 10, None, noop)
+    from nhcodegen.runtime.simulation.budget import Budget
+
+    _rk4_python(py, x0, R, p, dt, n, 10, None, noop, Budget().start())
     row("3 60 s run", "Python RK4 with the generated Python rhs", [time.perf_counter() - t],
         "generated C simulation loop")
 
