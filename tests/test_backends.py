@@ -6,6 +6,7 @@ from conftest import MODULES
 
 import nhcodegen
 from nhcodegen.codegen.to_casadi import casadi_function
+from nhcodegen.errors import InputError
 
 
 @pytest.fixture(scope="module")
@@ -63,9 +64,14 @@ def test_python_module_imports_only_numpy_and_math():
     import generated.diffdrive as mod
 
     tree = ast.parse(Path(mod.__file__).read_text())
+    optional = {n.module for t in ast.walk(tree) if isinstance(t, ast.Try)
+                if any(h.type is not None and getattr(h.type, "id", "") == "ImportError" for h in t.handlers)
+                for n in t.body if isinstance(n, ast.ImportFrom)}
+    assert optional == {"nhcodegen.errors"}  # InputError, defined in the module where nhcodegen is absent
     imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    imported |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert imported == {"math", "numpy"}
+    imported |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+                 and n.module not in optional}
+    assert imported == {"math", "numpy", "struct"}  # struct: the standard library's
 
 
 def test_docstrings_give_equation_and_argument_order():
@@ -78,16 +84,17 @@ def test_docstrings_give_equation_and_argument_order():
 
 def test_bad_shapes_are_named():
     g = nhcodegen.load("diffdrive")
-    with pytest.raises(ValueError, match="closed_loop_rhs: argument 'x' has 3 entries, expected 19"):
+    want = r"expected real numbers of shape \(19,\) or \(N, 19\)"
+    with pytest.raises(InputError, match=r"closed_loop_rhs: argument 'x' has shape \(3,\), " + want):
         g.closed_loop_rhs([1.0, 2.0, 3.0], np.zeros(4), np.ones(17))
     c = nhcodegen.load("diffdrive", "c")
-    with pytest.raises(ValueError, match="closed_loop_rhs: argument 'ref' has 3 entries, expected 4"):
+    with pytest.raises(InputError, match=r"closed_loop_rhs: argument 'ref' has shape \(3,\), expected"):
         c.closed_loop_rhs(np.zeros(19), np.zeros(3), np.ones(17))
-    with pytest.raises(ValueError, match="closed_loop_rhs: argument 'ref' has 5 rows, expected 4"):
+    with pytest.raises(InputError, match="closed_loop_rhs: argument 'ref' has 5 rows, expected 4"):
         c.closed_loop_rhs(np.zeros((4, 19)), np.zeros((5, 4)), np.ones(17))
     assert c.call_interface == "extension"
     ct = c._ctypes["closed_loop_rhs"]  # the ctypes fallback names the same problems
-    with pytest.raises(ValueError, match="argument 'ref' has shape \\(3,\\)"):
+    with pytest.raises(InputError, match="argument 'ref' has shape \\(3,\\)"):
         ct(np.zeros(19), np.zeros(3), np.ones(17))
 
 

@@ -7,17 +7,21 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from nhcodegen.codegen.instructions import body, operation_count
+from nhcodegen.codegen.hoist import hoist_targets, split
+from nhcodegen.codegen.instructions import body, local_names, operation_count
 from nhcodegen.codegen.spec import FunctionSpec, ModuleSpec
 from nhcodegen.codegen.templates import render
 
 
 @dataclass(frozen=True)
 class PythonConfig:
-    """Options of the Python backend."""
+    """Options of the Python backend. With ``hoist_parameters`` the functions that the C loop hoists
+    (see codegen/hoist.py) also compute their parameter-only part once per parameter vector in
+    Python: a one-entry cache keyed by the parameters' bytes."""
 
     template: str = "module.py.j2"
     filename: str = "__init__.py"
+    hoist_parameters: bool = True
 
 
 def _returns(f: FunctionSpec) -> str:
@@ -28,10 +32,17 @@ def _returns(f: FunctionSpec) -> str:
     return f"array of shape ({rows}, {cols})"
 
 
-def function_context(f: FunctionSpec, cf: ca.Function) -> dict:
+def _entry_names(f: FunctionSpec) -> list[list[str]]:
+    return [[str(s) for s in g.symbols] for g in f.inputs]
+
+
+def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = None) -> dict:
+    """What templates/python/module.py.j2 needs of one function; ``hoist`` is (group, pre, core,
+    n_pre) of codegen/hoist.py's split, or None."""
     rows, cols = f.shape
     argnames = [g.name for g in f.inputs]
-    return {
+    names = local_names(argnames, _entry_names(f))
+    ctx = {
         "name": f.name,
         "inputs": f.inputs,
         "args": f.inputs,
@@ -39,15 +50,31 @@ def function_context(f: FunctionSpec, cf: ca.Function) -> dict:
         "rows": rows,
         "cols": cols,
         "size": rows * cols,
+        "shape": f"({rows},)" if cols == 1 else f"({rows}, {cols})",
         "equation": f.equation,
         "doc": f.doc + (f" ({f.equation})" if f.equation else ""),
         "returns": _returns(f),
-        "scalar": body(cf, argnames, "scalar"),
-        "numpy": body(cf, argnames, "numpy"),
         "ops": operation_count(cf),
         "reshape": "" if cols == 1 else f".reshape({rows}, {cols})",
-        "out_shape_tail": f", {rows}" if cols == 1 else f", {rows}, {cols}",
+        "hoist": None,
     }
+    if hoist is None:
+        ctx["scalar"] = body(cf, argnames, "scalar", names=names)
+        ctx["numpy"] = body(cf, argnames, "numpy", names=names)
+        return ctx
+    group, pre, core, n_pre = hoist
+    gi = argnames.index(group)
+    pre_names = [[f"h{k}" for k in range(n_pre)]]
+    ctx["hoist"] = {
+        "group": group,
+        "size": f.inputs[gi].size,
+        "n_pre": n_pre,
+        "pre_scalar": body(pre, [group], "scalar", names=[names[gi]], ret="tuple"),
+        "pre_numpy": body(pre, [group], "numpy", names=[names[gi]]),
+        "core_scalar": body(core, [*argnames, "pre"], "scalar", names=[*names, *pre_names]),
+        "core_numpy": body(core, [*argnames, "pre"], "numpy", names=[*names, *pre_names]),
+    }
+    return ctx
 
 
 def literal(value) -> str:
@@ -60,8 +87,17 @@ def literal(value) -> str:
 
 
 def render_python(spec: ModuleSpec, funcs: dict[str, ca.Function], config: PythonConfig = PythonConfig()) -> dict[str, str]:
-    ctx = [function_context(f, funcs[f.name]) for f in spec.functions]
-    names = [*spec.constants, *spec.values, "UNITS", "FUNCTIONS", "OPERATION_COUNTS", *(f.name for f in spec.functions)]
+    targets = dict(hoist_targets(spec)) if config.hoist_parameters else {}
+    ctx = []
+    for f in spec.functions:
+        h = None
+        if f.name in targets:
+            pre, core, n_pre = split(f, targets[f.name], spec.robot)
+            h = (targets[f.name], pre, core, n_pre)
+        ctx.append(function_context(f, funcs[f.name], h))
+    names = [*spec.constants, *spec.values, "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError",
+             *(f.name for f in spec.functions)]
+    sizes = sorted({g.size for f in spec.functions for g in f.inputs} | {c["size"] for c in ctx})
     text = render(
         "python",
         config.template,
@@ -73,5 +109,6 @@ def render_python(spec: ModuleSpec, funcs: dict[str, ca.Function], config: Pytho
         units=sorted(spec.units.items()),
         functions=ctx,
         all_names=names,
+        sizes=sizes,
     )
     return {config.filename: text}
