@@ -69,6 +69,27 @@ def generated_dir(robot: str) -> Path:
 _P = ctypes.POINTER(ctypes.c_double)
 
 
+def _checked_arg(a, size: int, fname: str, gname: str) -> np.ndarray:
+    """``a`` as float64 of shape (size,) or (N, size), or InputError in the words of the generated
+    module and the extension (the same bad-value rules on every call interface)."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, str | bytes):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    if arr.dtype.kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if arr.dtype.kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(np.float64, copy=False)
+
+
 class _CFunction:
     """A generated C function with the Python backend's calling convention (scalar or batch)."""
 
@@ -94,16 +115,13 @@ class _CFunction:
         arrs = []
         n = None
         for a, (g, size) in zip(args, self.groups, strict=True):
-            a = np.ascontiguousarray(a, dtype=np.float64)
+            a = np.ascontiguousarray(_checked_arg(a, size, self.name, g))
             if a.ndim == 2:
-                if a.shape[1] != size:
-                    raise InputError(f"{self.name}: argument '{g}' has {a.shape[1]} columns, expected {size}")
                 if n is None:
                     n = a.shape[0]
                 elif a.shape[0] != n:
-                    raise InputError(f"{self.name}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-            elif a.ndim != 1 or a.shape[0] != size:
-                raise InputError(f"{self.name}: argument '{g}' has shape {a.shape}, expected ({size},) or (N, {size})")
+                    raise InputError(f"{self.name}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other "
+                                     "batch arguments")
             arrs.append(a)
         return arrs, n
 
@@ -129,6 +147,10 @@ class _CFunction:
         out = np.empty((n, self.size))
         self._fb(*self._strided(arrs, n), out.ctypes.data_as(_P))
         return out.reshape((n, *self._shape()))
+
+    def lists(self, *args) -> list:
+        """Lists of floats in, a flat list out (row-major), like the extension's and the Python backend's."""
+        return self(*args).ravel().tolist()
 
     def _shape(self):
         rows, cols = self.shape
