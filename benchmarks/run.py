@@ -133,6 +133,13 @@ def bench_rhs(repeats: int, n: int) -> None:
     row("2 one rhs", "generated Python, lists in and out (.lists)", per_call(py.closed_loop_rhs.lists, (xl, rl, pl), n,
                                                                             repeats), base, "s/call")
     row("2 one rhs", "generated C, extension", per_call(c.closed_loop_rhs, (x, ref, p), n, repeats), base, "s/call")
+    row("2 one rhs", "generated C, extension, lists in and out (.lists)",
+        per_call(c.closed_loop_rhs.lists, (xl, rl, pl), n, repeats), base, "s/call")
+    # the parameter-only part is cached per parameter vector: its worst case, new parameters every call
+    ps = [p * (1 + 1e-9 * k) for k in range(64)]
+    it = iter(range(10**9))
+    row("2 one rhs", "generated Python (numpy), parameters changing every call",
+        per_call(lambda: py.closed_loop_rhs(x, ref, ps[next(it) & 63]), (), n, repeats), base, "s/call")
     row("2 one rhs", "generated C, ctypes", per_call(c._ctypes["closed_loop_rhs"], (x, ref, p), n // 5, repeats),
         base, "s/call")
     row("2 one rhs", "hand-written numpy closed loop", per_call(handwritten.closed_loop_rhs_numpy, (x, ref, p),
@@ -386,15 +393,23 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a smoke test: fewer repeats, small batches")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench.json"))
+    ap.add_argument("--only", default="1,2,3,4,5,6", help="the sections to run, e.g. --only 2,3")
     args = ap.parse_args()
     q = args.quick
+    only = set(args.only.split(","))
     t0 = time.perf_counter()
-    bench_derivation(2 if q else 5)
-    bench_rhs(3 if q else 7, 2000 if q else 20000)
-    bench_run(3 if q else 9)
-    bench_batch((1, 10) if q else (1, 10, 100, 1000))
-    bench_family((0, 1) if q else (0, 1, 2, 3, 4), 60 if q else 150)
-    bench_planning(3 if q else 7)
+    if "1" in only:
+        bench_derivation(2 if q else 5)
+    if "2" in only:
+        bench_rhs(3 if q else 7, 2000 if q else 20000)
+    if "3" in only:
+        bench_run(3 if q else 9)
+    if "4" in only:
+        bench_batch((1, 10) if q else (1, 10, 100, 1000))
+    if "5" in only:
+        bench_family((0, 1) if q else (0, 1, 2, 3, 4), 60 if q else 150)
+    if "6" in only:
+        bench_planning(3 if q else 7)
     print_table()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

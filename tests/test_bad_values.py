@@ -6,6 +6,7 @@ x / 0 -> inf or NaN), never an exception; zero-length batches give zero-length r
 from __future__ import annotations
 
 import inspect
+import re
 
 import numpy as np
 import pytest
@@ -182,7 +183,7 @@ def _branches(mod, fname) -> bool:
     """Whether the generated function compares values (a piecewise definition)."""
     src = inspect.getsource(mod._module)
     body = src[src.index(f"def _{fname}_"):src.index(f"def {fname}(")]
-    return " if " in body
+    return re.search(r"\bif\b", body) is not None
 
 
 @pytest.mark.parametrize("robot", MODULES)
@@ -220,3 +221,23 @@ def test_zero_length_batches(robot):
                 mixed = [np.zeros((0, groups[0][1])), *[np.ones(s) for _, s in groups[1:]]]
                 assert get(fname)(*mixed).shape == (0, *tail), (name, fname)
                 assert get(fname).lists(*empty) == [], (name, fname)
+
+
+def test_the_parameter_cache_follows_every_change(rng):
+    """The Python closed loop caches its parameter-only part for the last parameter vector (keyed by
+    its bytes): alternating vectors, +0 against -0, NaN parameters, lists and arrays all give the C
+    backend's answer, which computes that part afresh on every call."""
+    py, c = nhcodegen.load("diffdrive", "python"), nhcodegen.load("diffdrive", "c")
+    x, ref = rng.uniform(0.2, 1.0, 19), np.array([0.3, 0.1, 0.0, 0.0])
+    p1 = np.array([*py.PHYSICAL_DEFAULTS.values(), *py.DESIGN_DEFAULTS.values()])
+    p2 = p1 * 1.1
+    pz, pm = p1.copy(), p1.copy()
+    pz[9], pm[9] = 0.0, -0.0  # K2 = +0 and -0: 1 / K2 is +inf and -inf
+    pn = p1.copy()
+    pn[3] = np.nan
+    for p in (p1, p2, p1, pz, pm, pz, pn, pn, p2):
+        want = c.closed_loop_rhs(x, ref, p)
+        _same(py.closed_loop_rhs(x, ref, p), want)
+        _same(py.closed_loop_rhs.lists(x.tolist(), ref.tolist(), p.tolist()), want)
+    # the +0 / -0 pair matters: a cache keyed by == (0.0 == -0.0) would have answered wrongly
+    assert not np.array_equal(c.closed_loop_rhs(x, ref, pz), c.closed_loop_rhs(x, ref, pm), equal_nan=True)

@@ -95,11 +95,12 @@ def test_batches_agree_with_one_call_on_extreme_values(data):
     if not any(a.ndim == 2 for a in args):
         return  # no batch argument: covered by the one-call test
     a, b = _check(robot, fname, args)
-    assert a.shape[0] == n
-    py = nhcodegen.load(robot)
+    assert a.shape[0] == b.shape[0] == n
+    py, c = nhcodegen.load(robot, "python"), nhcodegen.load(robot, "c")
     for k in range(n):  # each row equals the call on that row alone
         row = [x[k] if x.ndim == 2 else x for x in args]
-        assert agree(getattr(py, fname)(*row), a[k]), (robot, fname, k)
+        assert agree(getattr(py, fname)(*row), a[k]), (robot, fname, k, "python")
+        assert agree(getattr(c, fname)(*row), b[k]), (robot, fname, k, "c")
 
 
 def test_a_large_batch_of_extreme_values():

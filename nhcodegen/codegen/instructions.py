@@ -64,6 +64,14 @@ def _const(v: float) -> str:
     return r
 
 
+def _is_number(s: str) -> bool:
+    try:
+        float(s.strip("()"))
+    except ValueError:
+        return False
+    return True
+
+
 def _use_counts(f: ca.Function) -> list[int]:
     """How often the value defined by each instruction is read before its register is reused."""
     uses = [0] * f.n_instructions()
@@ -107,6 +115,9 @@ def wrap(line: str, indent: str = "", width: int = LINE) -> list[str]:
         return [line]
     if line.startswith("return "):
         head, rhs = "return ", line[len("return "):]
+    elif " = " not in line.split("(", 1)[0]:  # a call statement f(a, b, ...)
+        name, args = line.split("(", 1)
+        return _fill(name + "(", args[:-1], ")", indent, width)
     else:
         lhs, rhs = line.split(" = ", 1)
         if "," in lhs:  # an unpacking: wrap the targets instead
@@ -144,7 +155,8 @@ def _fill(head: str, body: str, tail: str, indent: str, width: int) -> list[str]
 
 
 def body(f: ca.Function, arg_names: list[str], mode: str, max_inline: int = 160,
-         names: list[list[str]] | None = None, ret: str | None = None) -> list[str]:
+         names: list[list[str]] | None = None, ret: str | None = None, sources: list[str] | None = None,
+         indent: int = 4) -> list[str]:
     """Python statements computing the function's output, returned at the end.
 
     ``mode`` is "scalar" (inputs are sequences of floats, unpacked into locals at the top) or
@@ -152,8 +164,11 @@ def body(f: ca.Function, arg_names: list[str], mode: str, max_inline: int = 160,
     local name (default ``<argument>_<index>``). Every value gets its own name (no register reuse),
     so a value read once is folded into the expression that reads it; inputs, constants and copies
     emit no statement at all. Fewer statements and temporaries: faster Python, fewer temporary
-    arrays. The scalar body returns a list (``ret="list"``) or a tuple (``"tuple"``), the numpy body
-    an (N, n_out) array (``ret="stack"``) or the list of its columns (``"columns"``).
+    arrays. The scalar body returns a list (``ret="list"``), a tuple (``"tuple"``) or a new float64
+    array (``"array"`` or ``"array.reshape(r, c)"``); the numpy body an (N, n_out) array (``ret="stack"``)
+    or the list of its columns (``"columns"``). ``sources`` are the expressions the scalar body
+    unpacks its arguments from (default: the argument names); ``indent`` is where the body starts,
+    for the line wrapping.
     """
     scalar = mode == "scalar"
     ret = ret or ("list" if scalar else "stack")
@@ -227,6 +242,9 @@ def body(f: ca.Function, arg_names: list[str], mode: str, max_inline: int = 160,
             expr = f"{v} if {c} else 0.0" if scalar else f"_np.where({c}, {v}, 0.0)"
         else:
             args = [num(i) for i in ins]
+            if op == "SQ" and not args[0].isidentifier() and not _is_number(args[0]):
+                lines.append(f"v{k}_ = {args[0]}")  # squared: evaluate the operand once
+                args = [f"v{k}_"]
             if op in _BINARY:
                 expr = _BINARY[op].format(*args)
             elif op in table:
@@ -244,7 +262,8 @@ def body(f: ca.Function, arg_names: list[str], mode: str, max_inline: int = 160,
         if scalar:
             if sizes[i]:
                 targets = [names[i][j] if (i, j) in used else "_" for j in range(sizes[i])]
-                head.append(f"{targets[0]}, = {name}" if len(targets) == 1 else f"{', '.join(targets)} = {name}")
+                src = sources[i] if sources else name
+                head.append(f"{targets[0]}, = {src}" if len(targets) == 1 else f"{', '.join(targets)} = {src}")
         else:
             head += [f"{names[i][j]} = {name}[:, {j}]" for j in range(sizes[i]) if (i, j) in used]
     outs_list = ", ".join(outs_done.get(j, "0.0") for j in range(n_out))
@@ -252,11 +271,13 @@ def body(f: ca.Function, arg_names: list[str], mode: str, max_inline: int = 160,
         tail = [f"return [{outs_list}]"]
     elif ret == "tuple":
         tail = [f"return ({outs_list}{',' if n_out == 1 else ''})"]
+    elif ret.startswith("array"):
+        tail = [f"_out = _np.empty({n_out})", f"_pi{n_out}(_out, 0, {outs_list})", f"return _out{ret[len('array'):]}"]
     elif ret == "columns":
         tail = [f"return [{outs_list}]"]
     else:
         tail = [f"return _stack([{outs_list}], {arg_names[0]}.shape[0])"]
-    return [w for line in head + lines + tail for w in wrap(line, " " * 4)]
+    return [w for line in head + lines + tail for w in wrap(line, " " * indent)]
 
 
 def operation_count(f: ca.Function) -> int:

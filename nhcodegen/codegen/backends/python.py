@@ -58,9 +58,13 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
         "reshape": "" if cols == 1 else f".reshape({rows}, {cols})",
         "hoist": None,
     }
+    array = "array" + ctx["reshape"]
     if hoist is None:
         ctx["scalar"] = body(cf, argnames, "scalar", names=names)
         ctx["numpy"] = body(cf, argnames, "numpy", names=names)
+        # the fast path of the public function: the same statements, unpacking float64 buffers
+        ctx["fast"] = body(cf, argnames, "scalar", names=names, ret=array, indent=12,
+                           sources=[f"_u{g.size}({g.name})" for g in f.inputs])
         return ctx
     group, pre, core, n_pre = hoist
     gi = argnames.index(group)
@@ -74,6 +78,9 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
         "core_scalar": body(core, [*argnames, "pre"], "scalar", names=[*names, *pre_names]),
         "core_numpy": body(core, [*argnames, "pre"], "numpy", names=[*names, *pre_names]),
     }
+    ctx["fast"] = body(core, [*argnames, "pre"], "scalar", names=[*names, *pre_names], ret=array, indent=12,
+                       sources=[*("memo[1]" if g.name == group else f"_u{g.size}({g.name})" for g in f.inputs),
+                                "memo[2]"])
     return ctx
 
 
