@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from nhcodegen.codegen.hoist import hoist_targets, split
-from nhcodegen.codegen.instructions import body, local_names, operation_count
+from nhcodegen.codegen.instructions import LINE, body, local_names, operation_count, wrap
 from nhcodegen.codegen.spec import FunctionSpec, ModuleSpec
 from nhcodegen.codegen.templates import render
 
@@ -58,6 +58,13 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
         "reshape": "" if cols == 1 else f".reshape({rows}, {cols})",
         "hoist": None,
     }
+    dtypes = " is ".join(f"{a}.dtype" for a in argnames) + " is _F8"
+    ndims = " == ".join(f"{a}.ndim" for a in argnames) + " == 1"
+    check = f"if {dtypes} and {ndims}:"
+    ctx["check"] = [check] if len(check) <= LINE - 8 else ["if (", f"    {dtypes}", f"    and {ndims}", "):"]
+    tup = ", ".join(argnames) + ("," if len(argnames) == 1 else "")
+    ctx["call"] = wrap(f'return _call("{f.name}", _{f.name}_groups, _{f.name}_scalar, _{f.name}_numpy, ({tup}), '
+                       f'{ctx["shape"]})', "    ")
     array = "array" + ctx["reshape"]
     if hoist is None:
         ctx["scalar"] = body(cf, argnames, "scalar", names=names)
