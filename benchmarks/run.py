@@ -192,6 +192,7 @@ def bench_run(repeats: int) -> None:
     import handwritten
 
     import nhcodegen
+    from nhcodegen.runtime.simulation.budget import Budget
     from nhcodegen.runtime.simulation.reference import half_step_samples
     from nhcodegen.runtime.simulation.scenario import load_scenario
     from nhcodegen.runtime.simulation.simulate import _rk4_python
@@ -264,7 +265,7 @@ def bench_run(repeats: int) -> None:
     def noop(k):
         return None
 
-    _rk4_python(py, x0, R, p, dt, n, 10, None, noop)
+    _rk4_python(py, x0, R, p, dt, n, 10, None, noop, Budget().start())
     row("3 60 s run", "Python RK4 with the generated Python rhs", [time.perf_counter() - t],
         "generated C simulation loop")
 
