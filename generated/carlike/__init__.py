@@ -2,21 +2,38 @@
 
 Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.
 
-Model inputs digest: e08f80dbfd5aad31
+Model inputs digest: d48d7965eb59c8fb
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
-batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
-Needs only numpy and math at run time.
+batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
+with a leading axis N. ``f.lists(...)`` takes lists of floats and returns a flat list (row-major),
+for tight pure-Python loops. Needs only numpy and math at run time.
+
+Bad values, the same on the C backend: an argument that is not a real vector of the expected
+length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
+match) raises InputError naming the function, the argument and the expected shape. Numbers follow
+IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
+(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+
+State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
+for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
 """
 
 import math as _m
+import struct as _struct
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
+try:
+    from nhcodegen.errors import InputError
+except ImportError:  # the module used on its own, without nhcodegen
+    class InputError(ValueError):
+        """An argument of the wrong type or shape."""
+
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "carlike"
-DIGEST = "e08f80dbfd5aad31"
+DIGEST = "d48d7965eb59c8fb"
 
 ROBOT_NAME = "carlike"
 
@@ -99,18 +116,46 @@ OPERATION_COUNTS = {
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
+_F8 = _np.dtype(_np.float64)
+# what a fast path may raise on an unusual argument or value: the general path then decides
+_RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
+_u0 = _struct.Struct("0d").unpack
+_p0 = _struct.Struct("0d").pack
+_pi0 = _struct.Struct("0d").pack_into
+_u1 = _struct.Struct("1d").unpack
+_p1 = _struct.Struct("1d").pack
+_pi1 = _struct.Struct("1d").pack_into
+_u2 = _struct.Struct("2d").unpack
+_p2 = _struct.Struct("2d").pack
+_pi2 = _struct.Struct("2d").pack_into
+_u3 = _struct.Struct("3d").unpack
+_p3 = _struct.Struct("3d").pack
+_pi3 = _struct.Struct("3d").pack_into
+_u4 = _struct.Struct("4d").unpack
+_p4 = _struct.Struct("4d").pack
+_pi4 = _struct.Struct("4d").pack_into
+_u6 = _struct.Struct("6d").unpack
+_p6 = _struct.Struct("6d").pack
+_pi6 = _struct.Struct("6d").pack_into
+_u8 = _struct.Struct("8d").unpack
+_p8 = _struct.Struct("8d").pack
+_pi8 = _struct.Struct("8d").pack_into
 
 
-def _pow(a, b):
-    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
-    try:
-        return _m.pow(a, b)
-    except (ValueError, ZeroDivisionError, OverflowError):
-        with _np.errstate(all="ignore"):
-            return float(_np.power(float(a), float(b)))
+
+def _sign(a):
+    """C's sign: -1, 0 or 1, NaN for NaN."""
+    return a if a != a else float((a > 0) - (a < 0))
 
 
-_nd = _np.ndarray
+def _fmin(a, b):
+    """C's fmin: the other argument where one is NaN."""
+    return b if a != a or b < a else a
+
+
+def _fmax(a, b):
+    """C's fmax: the other argument where one is NaN."""
+    return b if a != a or b > a else a
 
 
 def _stack(cols, n):
@@ -120,51 +165,65 @@ def _stack(cols, n):
     return out
 
 
-def _as_list(a, size, fname, gname):
-    if isinstance(a, _np.ndarray):
-        a = a.tolist()
-    elif not isinstance(a, list):
-        a = list(a)
-    if len(a) != size:
-        raise ValueError(f"{fname}: argument '{gname}' has {len(a)} entries, expected {size}")
-    return a
+def _arg(a, size, fname, gname):
+    """``a`` as a float64 array of shape (size,) or (N, size), or InputError naming what is wrong."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, (str, bytes)):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = _np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(_F8, copy=False)
 
 
-def _any_batch(*args):
-    for a in args:
-        if isinstance(a, _np.ndarray):
-            if a.ndim > 1:
-                return True
-        elif a and isinstance(a[0], (list, tuple, _np.ndarray)):
-            return True
-    return False
-
-
-def _batch(args, sizes, fname, names):
-    arrs = [_np.asarray(a, dtype=float) for a in args]
+def _call(fname, groups, scalar, numpy, args, shape):
+    """The general path of every function: check the arguments, then one call through the scalar
+    code (rerun through the numpy code where Python floats raise) or a batch through the numpy code."""
+    if len(args) != len(groups):
+        raise InputError(f"{fname}: takes {len(groups)} arguments ({', '.join(g for g, _ in groups)}), {len(args)} given")
+    arrs = [_arg(a, s, fname, g) for a, (g, s) in zip(args, groups)]
     n = None
-    for a, s, g in zip(arrs, sizes, names):
+    for a, (g, _s) in zip(arrs, groups):
         if a.ndim == 2:
-            if a.shape[1] != s:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[1]} columns, expected {s}")
             if n is None:
                 n = a.shape[0]
             elif a.shape[0] != n:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-        elif a.ndim != 1 or a.shape[0] != s:
-            raise ValueError(f"{fname}: argument '{g}' has shape {a.shape}, expected ({s},) or (N, {s})")
-    return n, [a if a.ndim == 2 else _np.broadcast_to(a, (n, a.shape[0])) for a in arrs]
+                raise InputError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other batch arguments")
+    if n is None:
+        try:
+            return _np.array(scalar(*[a.tolist() for a in arrs]), float).reshape(shape)
+        except (ArithmeticError, ValueError):
+            pass
+        m = 1
+    else:
+        m = n
+    with _np.errstate(all="ignore"):
+        out = numpy(*[a if a.ndim == 2 else _np.broadcast_to(a, (m, a.shape[0])) for a in arrs])
+    out = out.reshape((m, *shape))
+    return out if n is not None else out[0]
+
+
 
 
 
 def _S_scalar(q, physical):
-    _, _, q_2, q_3 = q
-    _, _, _, physical_3 = physical
-    o0 = (_m.cos(q_2))
+    _, _, phi, psi = q
+    _, _, _, L = physical
+    o0 = (_m.cos(phi))
     o1 = 0.0
-    o2 = (_m.sin(q_2))
+    o2 = (_m.sin(phi))
     o3 = 0.0
-    o4 = ((_m.tan(q_3)) / physical_3)
+    o4 = ((_m.tan(psi)) / L)
     o5 = 0.0
     o6 = 0.0
     o7 = 1.0
@@ -172,18 +231,22 @@ def _S_scalar(q, physical):
 
 
 def _S_numpy(q, physical):
-    q_2 = q[:, 2]
-    q_3 = q[:, 3]
-    physical_3 = physical[:, 3]
-    o0 = (_np.cos(q_2))
+    phi = q[:, 2]
+    psi = q[:, 3]
+    L = physical[:, 3]
+    o0 = (_np.cos(phi))
     o1 = 0.0
-    o2 = (_np.sin(q_2))
+    o2 = (_np.sin(phi))
     o3 = 0.0
-    o4 = ((_np.tan(q_3)) / physical_3)
+    o4 = ((_np.tan(psi)) / L)
     o5 = 0.0
     o6 = 0.0
     o7 = 1.0
     return _stack([o0, o1, o2, o3, o4, o5, o6, o7], q.shape[0])
+
+
+
+_S_groups = (("q", 4), ("physical", 4), )
 
 
 def S(q, physical):
@@ -197,37 +260,67 @@ def S(q, physical):
 
     Returns: array of shape (4, 2)
     """
-    if type(q) is _nd and q.shape == (4,) and type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(4, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (4, 4, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 4, 2))
-    return _np.array(_S_scalar(_as_list(q, 4, "S", "q"), _as_list(physical, 4, "S", "physical")), float).reshape(4, 2)
+    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, phi, psi = _u4(q)
+            _, _, _, L = _u4(physical)
+            o0 = (_m.cos(phi))
+            o1 = 0.0
+            o2 = (_m.sin(phi))
+            o3 = 0.0
+            o4 = ((_m.tan(psi)) / L)
+            o5 = 0.0
+            o6 = 0.0
+            o7 = 1.0
+            _out = _np.empty(8)
+            _pi8(_out, 0, o0, o1, o2, o3, o4, o5, o6, o7)
+            return _out.reshape(4, 2)
+    except _RETRY:
+        pass
+    return _call("S", _S_groups, _S_scalar, _S_numpy, (q, physical), (4, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-S.lists = _S_scalar
+def _S_lists(q, physical):
+    """S with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_scalar(_u4(_p4(*q)), _u4(_p4(*physical)))
+    except _RETRY:
+        return S(q, physical).ravel().tolist()
+
+
+S.lists = _S_lists
+
+
+
 
 
 def _M_bar_scalar(q, physical):
-    _, _, _, q_3 = q
-    physical_0, physical_1, physical_2, physical_3 = physical
-    o0 = (physical_0 + ((physical_1 * ((_m.tan(q_3)) * (_m.tan(q_3)))) / (physical_3 * physical_3)))
+    _, _, _, psi = q
+    m, I, I_s, L = physical
+    v4_ = (_m.tan(psi))
+    o0 = (m + ((I * (v4_ * v4_)) / (L * L)))
     o1 = 0.0
     o2 = 0.0
-    return [o0, o1, o2, physical_2]
+    return [o0, o1, o2, I_s]
 
 
 def _M_bar_numpy(q, physical):
-    q_3 = q[:, 3]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    o0 = (physical_0 + ((physical_1 * ((_np.tan(q_3)) * (_np.tan(q_3)))) / (physical_3 * physical_3)))
+    psi = q[:, 3]
+    m = physical[:, 0]
+    I = physical[:, 1]
+    I_s = physical[:, 2]
+    L = physical[:, 3]
+    v4_ = (_np.tan(psi))
+    o0 = (m + ((I * (v4_ * v4_)) / (L * L)))
     o1 = 0.0
     o2 = 0.0
-    return _stack([o0, o1, o2, physical_2], q.shape[0])
+    return _stack([o0, o1, o2, I_s], q.shape[0])
+
+
+
+_M_bar_groups = (("q", 4), ("physical", 4), )
 
 
 def M_bar(q, physical):
@@ -241,25 +334,45 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (4,) and type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (4, 4, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_M_bar_scalar(_as_list(q, 4, "M_bar", "q"), _as_list(physical, 4, "M_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, psi = _u4(q)
+            m, I, I_s, L = _u4(physical)
+            v4_ = (_m.tan(psi))
+            o0 = (m + ((I * (v4_ * v4_)) / (L * L)))
+            o1 = 0.0
+            o2 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, I_s)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("M_bar", _M_bar_groups, _M_bar_scalar, _M_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-M_bar.lists = _M_bar_scalar
+def _M_bar_lists(q, physical):
+    """M_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _M_bar_scalar(_u4(_p4(*q)), _u4(_p4(*physical)))
+    except _RETRY:
+        return M_bar(q, physical).ravel().tolist()
+
+
+M_bar.lists = _M_bar_lists
+
+
+
 
 
 def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, q_3 = q
-    _, _, _, q_dot_3 = q_dot
-    _, physical_1, _, physical_3 = physical
-    v2 = physical_1 * q_dot_3
-    v4 = _m.tan(q_3)
-    v9 = physical_3 * physical_3
+    _, _, _, psi = q
+    _, _, _, psi_dot = q_dot
+    _, I, _, L = physical
+    v2 = I * psi_dot
+    v4 = _m.tan(psi)
+    v9 = L * L
     o0 = (((v2 * (v4 * (v4 * v4))) / v9) + ((v2 * v4) / v9))
     o1 = 0.0
     o2 = 0.0
@@ -268,18 +381,22 @@ def _V_bar_scalar(q, q_dot, physical):
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    q_3 = q[:, 3]
-    q_dot_3 = q_dot[:, 3]
-    physical_1 = physical[:, 1]
-    physical_3 = physical[:, 3]
-    v2 = physical_1 * q_dot_3
-    v4 = _np.tan(q_3)
-    v9 = physical_3 * physical_3
+    psi = q[:, 3]
+    psi_dot = q_dot[:, 3]
+    I = physical[:, 1]
+    L = physical[:, 3]
+    v2 = I * psi_dot
+    v4 = _np.tan(psi)
+    v9 = L * L
     o0 = (((v2 * (v4 * (v4 * v4))) / v9) + ((v2 * v4) / v9))
     o1 = 0.0
     o2 = 0.0
     o3 = 0.0
     return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+
+_V_bar_groups = (("q", 4), ("q_dot", 4), ("physical", 4), )
 
 
 def V_bar(q, q_dot, physical):
@@ -295,16 +412,43 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (4,) and type(q_dot) is _nd and q_dot.shape == (4,) and type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (4, 4, 4, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    return _np.array(_V_bar_scalar(_as_list(q, 4, "V_bar", "q"), _as_list(q_dot, 4, "V_bar", "q_dot"), _as_list(physical, 4, "V_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+        if (
+            q.dtype is q_dot.dtype is physical.dtype is _F8
+            and q.ndim == q_dot.ndim == physical.ndim == 1
+        ):
+
+            _, _, _, psi = _u4(q)
+            _, _, _, psi_dot = _u4(q_dot)
+            _, I, _, L = _u4(physical)
+            v2 = I * psi_dot
+            v4 = _m.tan(psi)
+            v9 = L * L
+            o0 = (((v2 * (v4 * (v4 * v4))) / v9) + ((v2 * v4) / v9))
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("V_bar", _V_bar_groups, _V_bar_scalar, _V_bar_numpy, (q, q_dot, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V_bar.lists = _V_bar_scalar
+def _V_bar_lists(q, q_dot, physical):
+    """V_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V_bar_scalar(_u4(_p4(*q)), _u4(_p4(*q_dot)), _u4(_p4(*physical)))
+    except _RETRY:
+        return V_bar(q, q_dot, physical).ravel().tolist()
+
+
+V_bar.lists = _V_bar_lists
+
+
+
 
 
 def _G_bar_scalar(q, physical):
@@ -321,6 +465,10 @@ def _G_bar_numpy(q, physical):
     return _stack([o0, o1], q.shape[0])
 
 
+
+_G_bar_groups = (("q", 4), ("physical", 4), )
+
+
 def G_bar(q, physical):
     """reduced gravity G_bar = S^T G (eq. 5)
 
@@ -332,16 +480,34 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (4,) and type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (4, 4, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    return _np.array(_G_bar_scalar(_as_list(q, 4, "G_bar", "q"), _as_list(physical, 4, "G_bar", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _ = _u4(q)
+            _, _, _, _ = _u4(physical)
+            o0 = 0.0
+            o1 = 0.0
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("G_bar", _G_bar_groups, _G_bar_scalar, _G_bar_numpy, (q, physical), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-G_bar.lists = _G_bar_scalar
+def _G_bar_lists(q, physical):
+    """G_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _G_bar_scalar(_u4(_p4(*q)), _u4(_p4(*physical)))
+    except _RETRY:
+        return G_bar(q, physical).ravel().tolist()
+
+
+G_bar.lists = _G_bar_lists
+
+
+
 
 
 def _B_bar_scalar(q, physical):
@@ -362,6 +528,10 @@ def _B_bar_numpy(q, physical):
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
+
+_B_bar_groups = (("q", 4), ("physical", 4), )
+
+
 def B_bar(q, physical):
     """reduced input matrix B_bar = S^T B (eq. 5)
 
@@ -373,47 +543,71 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (4,) and type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (4, 4, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_B_bar_scalar(_as_list(q, 4, "B_bar", "q"), _as_list(physical, 4, "B_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _ = _u4(q)
+            _, _, _, _ = _u4(physical)
+            o0 = 1.0
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 1.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("B_bar", _B_bar_groups, _B_bar_scalar, _B_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-B_bar.lists = _B_bar_scalar
+def _B_bar_lists(q, physical):
+    """B_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _B_bar_scalar(_u4(_p4(*q)), _u4(_p4(*physical)))
+    except _RETRY:
+        return B_bar(q, physical).ravel().tolist()
+
+
+B_bar.lists = _B_bar_lists
+
+
+
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _, q_3 = q
-    _, _, _, q_dot_3 = q_dot
-    nu_0, _ = nu
-    nu_dot_0, nu_dot_1 = nu_dot
-    v3 = _m.tan(q_3)
+    _, _, _, psi = q
+    _, _, _, psi_dot = q_dot
+    v, _ = nu
+    v_dot, omega_s_dot = nu_dot
+    v3 = _m.tan(psi)
     v4 = v3 * v3
-    v8 = q_dot_3 * nu_0
-    o1 = (((nu_dot_0 * v4) + (v8 * (v3 * v4))) + (v8 * v3))
+    v8 = psi_dot * v
+    o1 = (((v_dot * v4) + (v8 * (v3 * v4))) + (v8 * v3))
     o2 = 0.0
     o3 = 0.0
     o4 = 0.0
-    return [nu_dot_0, o1, o2, o3, o4, nu_dot_1]
+    return [v_dot, o1, o2, o3, o4, omega_s_dot]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    q_3 = q[:, 3]
-    q_dot_3 = q_dot[:, 3]
-    nu_0 = nu[:, 0]
-    nu_dot_0 = nu_dot[:, 0]
-    nu_dot_1 = nu_dot[:, 1]
-    v3 = _np.tan(q_3)
+    psi = q[:, 3]
+    psi_dot = q_dot[:, 3]
+    v = nu[:, 0]
+    v_dot = nu_dot[:, 0]
+    omega_s_dot = nu_dot[:, 1]
+    v3 = _np.tan(psi)
     v4 = v3 * v3
-    v8 = q_dot_3 * nu_0
-    o1 = (((nu_dot_0 * v4) + (v8 * (v3 * v4))) + (v8 * v3))
+    v8 = psi_dot * v
+    o1 = (((v_dot * v4) + (v8 * (v3 * v4))) + (v8 * v3))
     o2 = 0.0
     o3 = 0.0
     o4 = 0.0
-    return _stack([nu_dot_0, o1, o2, o3, o4, nu_dot_1], q.shape[0])
+    return _stack([v_dot, o1, o2, o3, o4, omega_s_dot], q.shape[0])
+
+
+
+_regressor_groups = (("q", 4), ("q_dot", 4), ("nu", 2), ("nu_dot", 2), ("design", 0), )
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -433,31 +627,66 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    if type(q) is _nd and q.shape == (4,) and type(q_dot) is _nd and q_dot.shape == (4,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (0,):
-        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 3)
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (4, 4, 2, 2, 0, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
-    return _np.array(_regressor_scalar(_as_list(q, 4, "regressor", "q"), _as_list(q_dot, 4, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 0, "regressor", "design")), float).reshape(2, 3)
+    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
+        ):
+
+            _, _, _, psi = _u4(q)
+            _, _, _, psi_dot = _u4(q_dot)
+            v, _ = _u2(nu)
+            v_dot, omega_s_dot = _u2(nu_dot)
+            v3 = _m.tan(psi)
+            v4 = v3 * v3
+            v8 = psi_dot * v
+            o1 = (((v_dot * v4) + (v8 * (v3 * v4))) + (v8 * v3))
+            o2 = 0.0
+            o3 = 0.0
+            o4 = 0.0
+            _out = _np.empty(6)
+            _pi6(_out, 0, v_dot, o1, o2, o3, o4, omega_s_dot)
+            return _out.reshape(2, 3)
+    except _RETRY:
+        pass
+    return (
+        _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
+        nu_dot, design), (2, 3))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-regressor.lists = _regressor_scalar
+def _regressor_lists(q, q_dot, nu, nu_dot, design):
+    """regressor with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _regressor_scalar(_u4(_p4(*q)), _u4(_p4(*q_dot)), _u2(_p2(*nu)), _u2(_p2(*nu_dot)), _u0(_p0(*design)))
+    except _RETRY:
+        return regressor(q, q_dot, nu, nu_dot, design).ravel().tolist()
+
+
+regressor.lists = _regressor_lists
+
+
+
 
 
 def _p_true_scalar(physical):
-    physical_0, physical_1, physical_2, physical_3 = physical
-    o1 = (physical_1 / (physical_3 * physical_3))
-    return [physical_0, o1, physical_2]
+    m, I, I_s, L = physical
+    o1 = (I / (L * L))
+    return [m, o1, I_s]
 
 
 def _p_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    o1 = (physical_1 / (physical_3 * physical_3))
-    return _stack([physical_0, o1, physical_2], physical.shape[0])
+    m = physical[:, 0]
+    I = physical[:, 1]
+    I_s = physical[:, 2]
+    L = physical[:, 3]
+    o1 = (I / (L * L))
+    return _stack([m, o1, I_s], physical.shape[0])
+
+
+
+_p_true_groups = (("physical", 4), )
 
 
 def p_true(physical):
@@ -469,28 +698,48 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    if type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_p_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (4, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 3))
-    return _np.array(_p_true_scalar(_as_list(physical, 4, "p_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            m, I, I_s, L = _u4(physical)
+            o1 = (I / (L * L))
+            _out = _np.empty(3)
+            _pi3(_out, 0, m, o1, I_s)
+            return _out
+    except _RETRY:
+        pass
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_true.lists = _p_true_scalar
+def _p_true_lists(physical):
+    """p_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_true_scalar(_u4(_p4(*physical)))
+    except _RETRY:
+        return p_true(physical).ravel().tolist()
+
+
+p_true.lists = _p_true_lists
+
+
+
 
 
 def _theta_true_scalar(physical):
-    _, _, _, physical_3 = physical
-    o0 = (1.0 / physical_3)
+    _, _, _, L = physical
+    o0 = (1.0 / L)
     return [o0]
 
 
 def _theta_true_numpy(physical):
-    physical_3 = physical[:, 3]
-    o0 = (1.0 / physical_3)
+    L = physical[:, 3]
+    o0 = (1.0 / L)
     return _stack([o0], physical.shape[0])
+
+
+
+_theta_true_groups = (("physical", 4), )
 
 
 def theta_true(physical):
@@ -502,59 +751,82 @@ def theta_true(physical):
 
     Returns: array of shape (1,), [theta11]
     """
-    if type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_theta_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (4, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 1))
-    return _np.array(_theta_true_scalar(_as_list(physical, 4, "theta_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            _, _, _, L = _u4(physical)
+            o0 = (1.0 / L)
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_true", _theta_true_groups, _theta_true_scalar, _theta_true_numpy, (physical,),
+        (1,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_true.lists = _theta_true_scalar
+def _theta_true_lists(physical):
+    """theta_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_true_scalar(_u4(_p4(*physical)))
+    except _RETRY:
+        return theta_true(physical).ravel().tolist()
+
+
+theta_true.lists = _theta_true_lists
+
+
+
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    _, _, state_2, state_3, state_4, state_5 = state
-    tau_0, tau_1 = tau
-    physical_0, physical_1, physical_2, physical_3 = physical
-    o0 = (state_4 * (_m.cos(state_2)))
-    o1 = (state_4 * (_m.sin(state_2)))
-    v9 = _m.tan(state_3)
-    o2 = ((state_4 * v9) / physical_3)
-    v18 = physical_1 * state_5
+    _, _, phi, psi, v, omega_s = state
+    F, T_s = tau
+    m, I, I_s, L = physical
+    o0 = (v * (_m.cos(phi)))
+    o1 = (v * (_m.sin(phi)))
+    v9 = _m.tan(psi)
+    o2 = ((v * v9) / L)
+    v18 = I * omega_s
     v19 = v9 * v9
-    v22 = physical_3 * physical_3
-    v33 = _m.sqrt((physical_0 + ((physical_1 * v19) / v22)))
-    o4 = (((tau_0 - (state_4 * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
-    v39 = _m.sqrt(physical_2)
-    o5 = ((tau_1 / v39) / v39)
-    return [o0, o1, o2, state_5, o4, o5]
+    v22 = L * L
+    v33 = _m.sqrt((m + ((I * v19) / v22)))
+    o4 = (((F - (v * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
+    v39 = _m.sqrt(I_s)
+    o5 = ((T_s / v39) / v39)
+    return [o0, o1, o2, omega_s, o4, o5]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    state_2 = state[:, 2]
-    state_3 = state[:, 3]
-    state_4 = state[:, 4]
-    state_5 = state[:, 5]
-    tau_0 = tau[:, 0]
-    tau_1 = tau[:, 1]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    o0 = (state_4 * (_np.cos(state_2)))
-    o1 = (state_4 * (_np.sin(state_2)))
-    v9 = _np.tan(state_3)
-    o2 = ((state_4 * v9) / physical_3)
-    v18 = physical_1 * state_5
+    phi = state[:, 2]
+    psi = state[:, 3]
+    v = state[:, 4]
+    omega_s = state[:, 5]
+    F = tau[:, 0]
+    T_s = tau[:, 1]
+    m = physical[:, 0]
+    I = physical[:, 1]
+    I_s = physical[:, 2]
+    L = physical[:, 3]
+    o0 = (v * (_np.cos(phi)))
+    o1 = (v * (_np.sin(phi)))
+    v9 = _np.tan(psi)
+    o2 = ((v * v9) / L)
+    v18 = I * omega_s
     v19 = v9 * v9
-    v22 = physical_3 * physical_3
-    v33 = _np.sqrt((physical_0 + ((physical_1 * v19) / v22)))
-    o4 = (((tau_0 - (state_4 * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
-    v39 = _np.sqrt(physical_2)
-    o5 = ((tau_1 / v39) / v39)
-    return _stack([o0, o1, o2, state_5, o4, o5], state.shape[0])
+    v22 = L * L
+    v33 = _np.sqrt((m + ((I * v19) / v22)))
+    o4 = (((F - (v * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
+    v39 = _np.sqrt(I_s)
+    o5 = ((T_s / v39) / v39)
+    return _stack([o0, o1, o2, omega_s, o4, o5], state.shape[0])
+
+
+
+_plant_rhs_groups = (("state", 6), ("tau", 2), ("physical", 4), )
 
 
 def plant_rhs(state, tau, physical):
@@ -570,14 +842,45 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (6,)
     """
-    if type(state) is _nd and state.shape == (6,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (4,):
-        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (6, 2, 4, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 6))
-    return _np.array(_plant_rhs_scalar(_as_list(state, 6, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 4, "plant_rhs", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+        if (
+            state.dtype is tau.dtype is physical.dtype is _F8
+            and state.ndim == tau.ndim == physical.ndim == 1
+        ):
+
+            _, _, phi, psi, v, omega_s = _u6(state)
+            F, T_s = _u2(tau)
+            m, I, I_s, L = _u4(physical)
+            o0 = (v * (_m.cos(phi)))
+            o1 = (v * (_m.sin(phi)))
+            v9 = _m.tan(psi)
+            o2 = ((v * v9) / L)
+            v18 = I * omega_s
+            v19 = v9 * v9
+            v22 = L * L
+            v33 = _m.sqrt((m + ((I * v19) / v22)))
+            o4 = (((F - (v * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
+            v39 = _m.sqrt(I_s)
+            o5 = ((T_s / v39) / v39)
+            _out = _np.empty(6)
+            _pi6(_out, 0, o0, o1, o2, omega_s, o4, o5)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("plant_rhs", _plant_rhs_groups, _plant_rhs_scalar, _plant_rhs_numpy, (state, tau,
+        physical), (6,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-plant_rhs.lists = _plant_rhs_scalar
+def _plant_rhs_lists(state, tau, physical):
+    """plant_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _plant_rhs_scalar(_u6(_p6(*state)), _u2(_p2(*tau)), _u4(_p4(*physical)))
+    except _RETRY:
+        return plant_rhs(state, tau, physical).ravel().tolist()
+
+
+plant_rhs.lists = _plant_rhs_lists
 

@@ -2,21 +2,38 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 979b24156fbd2292
+Model inputs digest: 80d4a7f64c866173
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
-batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
-Needs only numpy and math at run time.
+batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
+with a leading axis N. ``f.lists(...)`` takes lists of floats and returns a flat list (row-major),
+for tight pure-Python loops. Needs only numpy and math at run time.
+
+Bad values, the same on the C backend: an argument that is not a real vector of the expected
+length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
+match) raises InputError naming the function, the argument and the expected shape. Numbers follow
+IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
+(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+
+State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
+for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
 """
 
 import math as _m
+import struct as _struct
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+try:
+    from nhcodegen.errors import InputError
+except ImportError:  # the module used on its own, without nhcodegen
+    class InputError(ValueError):
+        """An argument of the wrong type or shape."""
+
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_curved"
-DIGEST = "979b24156fbd2292"
+DIGEST = "80d4a7f64c866173"
 
 ROBOT_NAME = "diffdrive"
 
@@ -183,18 +200,61 @@ OPERATION_COUNTS = {
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
+_F8 = _np.dtype(_np.float64)
+# what a fast path may raise on an unusual argument or value: the general path then decides
+_RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
+_u1 = _struct.Struct("1d").unpack
+_p1 = _struct.Struct("1d").pack
+_pi1 = _struct.Struct("1d").pack_into
+_u2 = _struct.Struct("2d").unpack
+_p2 = _struct.Struct("2d").pack
+_pi2 = _struct.Struct("2d").pack_into
+_u3 = _struct.Struct("3d").unpack
+_p3 = _struct.Struct("3d").pack
+_pi3 = _struct.Struct("3d").pack_into
+_u4 = _struct.Struct("4d").unpack
+_p4 = _struct.Struct("4d").pack
+_pi4 = _struct.Struct("4d").pack_into
+_u5 = _struct.Struct("5d").unpack
+_p5 = _struct.Struct("5d").pack
+_pi5 = _struct.Struct("5d").pack_into
+_u6 = _struct.Struct("6d").unpack
+_p6 = _struct.Struct("6d").pack
+_pi6 = _struct.Struct("6d").pack_into
+_u7 = _struct.Struct("7d").unpack
+_p7 = _struct.Struct("7d").pack
+_pi7 = _struct.Struct("7d").pack_into
+_u8 = _struct.Struct("8d").unpack
+_p8 = _struct.Struct("8d").pack
+_pi8 = _struct.Struct("8d").pack_into
+_u9 = _struct.Struct("9d").unpack
+_p9 = _struct.Struct("9d").pack
+_pi9 = _struct.Struct("9d").pack_into
+_u10 = _struct.Struct("10d").unpack
+_p10 = _struct.Struct("10d").pack
+_pi10 = _struct.Struct("10d").pack_into
+_u17 = _struct.Struct("17d").unpack
+_p17 = _struct.Struct("17d").pack
+_pi17 = _struct.Struct("17d").pack_into
+_u19 = _struct.Struct("19d").unpack
+_p19 = _struct.Struct("19d").pack
+_pi19 = _struct.Struct("19d").pack_into
 
 
-def _pow(a, b):
-    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
-    try:
-        return _m.pow(a, b)
-    except (ValueError, ZeroDivisionError, OverflowError):
-        with _np.errstate(all="ignore"):
-            return float(_np.power(float(a), float(b)))
+
+def _sign(a):
+    """C's sign: -1, 0 or 1, NaN for NaN."""
+    return a if a != a else float((a > 0) - (a < 0))
 
 
-_nd = _np.ndarray
+def _fmin(a, b):
+    """C's fmin: the other argument where one is NaN."""
+    return b if a != a or b < a else a
+
+
+def _fmax(a, b):
+    """C's fmax: the other argument where one is NaN."""
+    return b if a != a or b > a else a
 
 
 def _stack(cols, n):
@@ -204,49 +264,63 @@ def _stack(cols, n):
     return out
 
 
-def _as_list(a, size, fname, gname):
-    if isinstance(a, _np.ndarray):
-        a = a.tolist()
-    elif not isinstance(a, list):
-        a = list(a)
-    if len(a) != size:
-        raise ValueError(f"{fname}: argument '{gname}' has {len(a)} entries, expected {size}")
-    return a
+def _arg(a, size, fname, gname):
+    """``a`` as a float64 array of shape (size,) or (N, size), or InputError naming what is wrong."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, (str, bytes)):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = _np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(_F8, copy=False)
 
 
-def _any_batch(*args):
-    for a in args:
-        if isinstance(a, _np.ndarray):
-            if a.ndim > 1:
-                return True
-        elif a and isinstance(a[0], (list, tuple, _np.ndarray)):
-            return True
-    return False
-
-
-def _batch(args, sizes, fname, names):
-    arrs = [_np.asarray(a, dtype=float) for a in args]
+def _call(fname, groups, scalar, numpy, args, shape):
+    """The general path of every function: check the arguments, then one call through the scalar
+    code (rerun through the numpy code where Python floats raise) or a batch through the numpy code."""
+    if len(args) != len(groups):
+        raise InputError(f"{fname}: takes {len(groups)} arguments ({', '.join(g for g, _ in groups)}), {len(args)} given")
+    arrs = [_arg(a, s, fname, g) for a, (g, s) in zip(args, groups)]
     n = None
-    for a, s, g in zip(arrs, sizes, names):
+    for a, (g, _s) in zip(arrs, groups):
         if a.ndim == 2:
-            if a.shape[1] != s:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[1]} columns, expected {s}")
             if n is None:
                 n = a.shape[0]
             elif a.shape[0] != n:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-        elif a.ndim != 1 or a.shape[0] != s:
-            raise ValueError(f"{fname}: argument '{g}' has shape {a.shape}, expected ({s},) or (N, {s})")
-    return n, [a if a.ndim == 2 else _np.broadcast_to(a, (n, a.shape[0])) for a in arrs]
+                raise InputError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other batch arguments")
+    if n is None:
+        try:
+            return _np.array(scalar(*[a.tolist() for a in arrs]), float).reshape(shape)
+        except (ArithmeticError, ValueError):
+            pass
+        m = 1
+    else:
+        m = n
+    with _np.errstate(all="ignore"):
+        out = numpy(*[a if a.ndim == 2 else _np.broadcast_to(a, (m, a.shape[0])) for a in arrs])
+    out = out.reshape((m, *shape))
+    return out if n is not None else out[0]
+
+
 
 
 
 def _S_scalar(q, physical):
-    _, _, q_2, _, _ = q
-    physical_0, _, physical_2, _, _, _, _, _ = physical
-    v5 = 0.5 * (physical_2 * (_m.cos(q_2)))
-    v10 = 0.5 * (physical_2 * (_m.sin(q_2)))
-    v15 = physical_2 / (2.0 * physical_0)
+    _, _, phi, _, _ = q
+    b, _, r, _, _, _, _, _ = physical
+    v5 = 0.5 * (r * (_m.cos(phi)))
+    v10 = 0.5 * (r * (_m.sin(phi)))
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
@@ -256,18 +330,22 @@ def _S_scalar(q, physical):
 
 
 def _S_numpy(q, physical):
-    q_2 = q[:, 2]
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    v5 = 0.5 * (physical_2 * (_np.cos(q_2)))
-    v10 = 0.5 * (physical_2 * (_np.sin(q_2)))
-    v15 = physical_2 / (2.0 * physical_0)
+    phi = q[:, 2]
+    b = physical[:, 0]
+    r = physical[:, 2]
+    v5 = 0.5 * (r * (_np.cos(phi)))
+    v10 = 0.5 * (r * (_np.sin(phi)))
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
     return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
+
+
+
+_S_groups = (("q", 5), ("physical", 8), )
 
 
 def S(q, physical):
@@ -281,52 +359,80 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(5, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 5, 2))
-    return _np.array(_S_scalar(_as_list(q, 5, "S", "q"), _as_list(physical, 8, "S", "physical")), float).reshape(5, 2)
+    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, phi, _, _ = _u5(q)
+            b, _, r, _, _, _, _, _ = _u8(physical)
+            v5 = 0.5 * (r * (_m.cos(phi)))
+            v10 = 0.5 * (r * (_m.sin(phi)))
+            v15 = r / (2.0 * b)
+            o5 = (-v15)
+            o6 = 1.0
+            o7 = 0.0
+            o8 = 0.0
+            o9 = 1.0
+            _out = _np.empty(10)
+            _pi10(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9)
+            return _out.reshape(5, 2)
+    except _RETRY:
+        pass
+    return _call("S", _S_groups, _S_scalar, _S_numpy, (q, physical), (5, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-S.lists = _S_scalar
+def _S_lists(q, physical):
+    """S with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return S(q, physical).ravel().tolist()
+
+
+S.lists = _S_lists
+
+
+
 
 
 def _M_bar_scalar(q, physical):
     _, _, _, _, _ = q
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    v3 = physical_2 * physical_2
-    v9 = 0.25 * (physical_3 * v3)
-    v14 = physical_0 * physical_0
-    v16 = (physical_7 * v3) / (2.0 * v14)
+    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v14 = b * b
+    v16 = (I_m * v3) / (2.0 * v14)
     v21 = 4.0 * v14
-    v22 = (physical_5 * v3) / v21
-    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
-    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v22 = (I_c * v3) / v21
+    v28 = ((m_c * (d * d)) * v3) / v21
+    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
     v33 = ((v9 - v16) - v22) - v28
     return [v29, v33, v33, v29]
 
 
 def _M_bar_numpy(q, physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    v3 = physical_2 * physical_2
-    v9 = 0.25 * (physical_3 * v3)
-    v14 = physical_0 * physical_0
-    v16 = (physical_7 * v3) / (2.0 * v14)
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v14 = b * b
+    v16 = (I_m * v3) / (2.0 * v14)
     v21 = 4.0 * v14
-    v22 = (physical_5 * v3) / v21
-    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
-    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v22 = (I_c * v3) / v21
+    v28 = ((m_c * (d * d)) * v3) / v21
+    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
     v33 = ((v9 - v16) - v22) - v28
     return _stack([v29, v33, v33, v29], q.shape[0])
+
+
+
+_M_bar_groups = (("q", 5), ("physical", 8), )
 
 
 def M_bar(q, physical):
@@ -340,40 +446,69 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_M_bar_scalar(_as_list(q, 5, "M_bar", "q"), _as_list(physical, 8, "M_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
+            v3 = r * r
+            v9 = 0.25 * (m_c * v3)
+            v14 = b * b
+            v16 = (I_m * v3) / (2.0 * v14)
+            v21 = 4.0 * v14
+            v22 = (I_c * v3) / v21
+            v28 = ((m_c * (d * d)) * v3) / v21
+            v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
+            v33 = ((v9 - v16) - v22) - v28
+            _out = _np.empty(4)
+            _pi4(_out, 0, v29, v33, v33, v29)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("M_bar", _M_bar_groups, _M_bar_scalar, _M_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-M_bar.lists = _M_bar_scalar
+def _M_bar_lists(q, physical):
+    """M_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _M_bar_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return M_bar(q, physical).ravel().tolist()
+
+
+M_bar.lists = _M_bar_lists
+
+
+
 
 
 def _V_bar_scalar(q, q_dot, physical):
     _, _, _, _, _ = q
-    _, _, q_dot_2, _, _ = q_dot
-    physical_0, physical_1, physical_2, physical_3, _, _, _, _ = physical
+    _, _, phi_dot, _, _ = q_dot
+    b, d, r, m_c, _, _, _, _ = physical
     o0 = 0.0
-    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
     o2 = (-v12)
     o3 = 0.0
     return [o0, v12, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    q_dot_2 = q_dot[:, 2]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
+    phi_dot = q_dot[:, 2]
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
     o0 = 0.0
-    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
     o2 = (-v12)
     o3 = 0.0
     return _stack([o0, v12, o2, o3], q.shape[0])
+
+
+
+_V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 8), )
 
 
 def V_bar(q, q_dot, physical):
@@ -389,16 +524,40 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 8, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    return _np.array(_V_bar_scalar(_as_list(q, 5, "V_bar", "q"), _as_list(q_dot, 5, "V_bar", "q_dot"), _as_list(physical, 8, "V_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+        if (
+            q.dtype is q_dot.dtype is physical.dtype is _F8
+            and q.ndim == q_dot.ndim == physical.ndim == 1
+        ):
+
+            _, _, _, _, _ = _u5(q)
+            _, _, phi_dot, _, _ = _u5(q_dot)
+            b, d, r, m_c, _, _, _, _ = _u8(physical)
+            o0 = 0.0
+            v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
+            o2 = (-v12)
+            o3 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, v12, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("V_bar", _V_bar_groups, _V_bar_scalar, _V_bar_numpy, (q, q_dot, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V_bar.lists = _V_bar_scalar
+def _V_bar_lists(q, q_dot, physical):
+    """V_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V_bar_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u8(_p8(*physical)))
+    except _RETRY:
+        return V_bar(q, q_dot, physical).ravel().tolist()
+
+
+V_bar.lists = _V_bar_lists
+
+
+
 
 
 def _G_bar_scalar(q, physical):
@@ -415,6 +574,10 @@ def _G_bar_numpy(q, physical):
     return _stack([o0, o1], q.shape[0])
 
 
+
+_G_bar_groups = (("q", 5), ("physical", 8), )
+
+
 def G_bar(q, physical):
     """reduced gravity G_bar = S^T G (eq. 5)
 
@@ -426,16 +589,34 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    return _np.array(_G_bar_scalar(_as_list(q, 5, "G_bar", "q"), _as_list(physical, 8, "G_bar", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            _, _, _, _, _, _, _, _ = _u8(physical)
+            o0 = 0.0
+            o1 = 0.0
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("G_bar", _G_bar_groups, _G_bar_scalar, _G_bar_numpy, (q, physical), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-G_bar.lists = _G_bar_scalar
+def _G_bar_lists(q, physical):
+    """G_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _G_bar_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return G_bar(q, physical).ravel().tolist()
+
+
+G_bar.lists = _G_bar_lists
+
+
+
 
 
 def _B_bar_scalar(q, physical):
@@ -456,6 +637,10 @@ def _B_bar_numpy(q, physical):
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
+
+_B_bar_groups = (("q", 5), ("physical", 8), )
+
+
 def B_bar(q, physical):
     """reduced input matrix B_bar = S^T B (eq. 5)
 
@@ -467,38 +652,62 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_B_bar_scalar(_as_list(q, 5, "B_bar", "q"), _as_list(physical, 8, "B_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            _, _, _, _, _, _, _, _ = _u8(physical)
+            o0 = 1.0
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 1.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("B_bar", _B_bar_groups, _B_bar_scalar, _B_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-B_bar.lists = _B_bar_scalar
+def _B_bar_lists(q, physical):
+    """B_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _B_bar_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return B_bar(q, physical).ravel().tolist()
+
+
+B_bar.lists = _B_bar_lists
+
+
+
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     _, _, _, _, _ = q
-    _, _, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    nu_dot_0, nu_dot_1 = nu_dot
+    _, _, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    nu1_dot, nu2_dot = nu_dot
     _, _, _, _, _, _, _, _, _ = design
-    o2 = (nu_1 * q_dot_2)
-    o5 = (-(nu_0 * q_dot_2))
-    return [nu_dot_0, nu_dot_1, o2, nu_dot_1, nu_dot_0, o5]
+    o2 = (nu2 * phi_dot)
+    o5 = (-(nu1 * phi_dot))
+    return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    nu_dot_0 = nu_dot[:, 0]
-    nu_dot_1 = nu_dot[:, 1]
-    o2 = (nu_1 * q_dot_2)
-    o5 = (-(nu_0 * q_dot_2))
-    return _stack([nu_dot_0, nu_dot_1, o2, nu_dot_1, nu_dot_0, o5], q.shape[0])
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    nu1_dot = nu_dot[:, 0]
+    nu2_dot = nu_dot[:, 1]
+    o2 = (nu2 * phi_dot)
+    o5 = (-(nu1 * phi_dot))
+    return _stack([nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5], q.shape[0])
+
+
+
+_regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 9), )
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -518,49 +727,86 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 3)
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 9, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
-    return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 9, "regressor", "design")), float).reshape(2, 3)
+    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
+        ):
+
+            _, _, _, _, _ = _u5(q)
+            _, _, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            nu1_dot, nu2_dot = _u2(nu_dot)
+            _, _, _, _, _, _, _, _, _ = _u9(design)
+            o2 = (nu2 * phi_dot)
+            o5 = (-(nu1 * phi_dot))
+            _out = _np.empty(6)
+            _pi6(_out, 0, nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5)
+            return _out.reshape(2, 3)
+    except _RETRY:
+        pass
+    return (
+        _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
+        nu_dot, design), (2, 3))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-regressor.lists = _regressor_scalar
+def _regressor_lists(q, q_dot, nu, nu_dot, design):
+    """regressor with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _regressor_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u2(_p2(*nu_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return regressor(q, q_dot, nu, nu_dot, design).ravel().tolist()
+
+
+regressor.lists = _regressor_lists
+
+
+
 
 
 def _p_true_scalar(physical):
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    v2 = physical_2 * physical_2
-    v12 = physical_0 * physical_0
-    v16 = physical_3 * v12
-    v21 = physical_3 * (physical_1 * physical_1)
+    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d * d)
     v29 = 4.0 * v12
-    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
-    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
-    o2 = (((physical_1 * physical_3) * v2) / (2.0 * physical_0))
+    o0 = (
+        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (((4.0 * m_w) * v12) * v2)) / v29
+    )
+    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
+    o2 = (((d * m_c) * v2) / (2.0 * b))
     return [o0, o1, o2]
 
 
 def _p_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    v2 = physical_2 * physical_2
-    v12 = physical_0 * physical_0
-    v16 = physical_3 * v12
-    v21 = physical_3 * (physical_1 * physical_1)
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d * d)
     v29 = 4.0 * v12
-    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
-    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
-    o2 = (((physical_1 * physical_3) * v2) / (2.0 * physical_0))
+    o0 = (
+        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (((4.0 * m_w) * v12) * v2)) / v29
+    )
+    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
+    o2 = (((d * m_c) * v2) / (2.0 * b))
     return _stack([o0, o1, o2], physical.shape[0])
+
+
+
+_p_true_groups = (("physical", 8), )
 
 
 def p_true(physical):
@@ -572,31 +818,61 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    if type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_p_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 3))
-    return _np.array(_p_true_scalar(_as_list(physical, 8, "p_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
+            v2 = r * r
+            v12 = b * b
+            v16 = m_c * v12
+            v21 = m_c * (d * d)
+            v29 = 4.0 * v12
+            o0 = (
+                ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
+                v2)) + (((4.0 * m_w) * v12) * v2)) / v29
+            )
+            o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
+            o2 = (((d * m_c) * v2) / (2.0 * b))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_true.lists = _p_true_scalar
+def _p_true_lists(physical):
+    """p_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_true_scalar(_u8(_p8(*physical)))
+    except _RETRY:
+        return p_true(physical).ravel().tolist()
+
+
+p_true.lists = _p_true_lists
+
+
+
 
 
 def _theta_true_scalar(physical):
-    physical_0, _, physical_2, _, _, _, _, _ = physical
-    v2 = 0.5 * physical_2
-    v6 = physical_2 / (2.0 * physical_0)
+    b, _, r, _, _, _, _, _ = physical
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return [v2, v6, v2, v6]
 
 
 def _theta_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    v2 = 0.5 * physical_2
-    v6 = physical_2 / (2.0 * physical_0)
+    b = physical[:, 0]
+    r = physical[:, 2]
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return _stack([v2, v6, v2, v6], physical.shape[0])
+
+
+
+_theta_true_groups = (("physical", 8), )
 
 
 def theta_true(physical):
@@ -608,86 +884,110 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    if type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_theta_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 4))
-    return _np.array(_theta_true_scalar(_as_list(physical, 8, "theta_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, _, r, _, _, _, _, _ = _u8(physical)
+            v2 = 0.5 * r
+            v6 = r / (2.0 * b)
+            _out = _np.empty(4)
+            _pi4(_out, 0, v2, v6, v2, v6)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_true", _theta_true_groups, _theta_true_scalar, _theta_true_numpy, (physical,),
+        (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_true.lists = _theta_true_scalar
+def _theta_true_lists(physical):
+    """theta_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_true_scalar(_u8(_p8(*physical)))
+    except _RETRY:
+        return theta_true(physical).ravel().tolist()
+
+
+theta_true.lists = _theta_true_lists
+
+
+
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    _, _, state_2, _, _, state_5, state_6 = state
-    tau_0, tau_1 = tau
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    v3 = state_5 * physical_2
-    v5 = _m.cos(state_2)
-    v9 = state_6 * physical_2
+    _, _, phi, _, _, nu1, nu2 = state
+    tau_r, tau_l = tau
+    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+    v3 = nu1 * r
+    v5 = _m.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(state_2)
+    v14 = _m.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v32 = physical_1 * physical_3
-    v35 = physical_2 * physical_2
-    v45 = 0.25 * (physical_3 * v35)
-    v49 = physical_0 * physical_0
-    v51 = (physical_7 * v35) / (2.0 * v49)
+    v32 = d * m_c
+    v35 = r * r
+    v45 = 0.25 * (m_c * v35)
+    v49 = b * b
+    v51 = (I_m * v35) / (2.0 * v49)
     v56 = 4.0 * v49
-    v57 = (physical_5 * v35) / v56
-    v62 = ((physical_3 * (physical_1 * physical_1)) * v35) / v56
-    v63 = ((((physical_6 + (physical_4 * v35)) + v45) + v51) + v57) + v62
+    v57 = (I_c * v35) / v56
+    v62 = ((m_c * (d * d)) * v35) / v56
+    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
     v64 = _m.sqrt(v63)
-    v65 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v64
+    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
     v69 = (((v45 - v51) - v57) - v62) / v64
     v80 = _m.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
     o5 = ((v65 - (v69 * v82)) / v64)
-    return [o0, o1, v25, state_5, state_6, o5, v82]
+    return [o0, o1, v25, nu1, nu2, o5, v82]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    state_2 = state[:, 2]
-    state_5 = state[:, 5]
-    state_6 = state[:, 6]
-    tau_0 = tau[:, 0]
-    tau_1 = tau[:, 1]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    v3 = state_5 * physical_2
-    v5 = _np.cos(state_2)
-    v9 = state_6 * physical_2
+    phi = state[:, 2]
+    nu1 = state[:, 5]
+    nu2 = state[:, 6]
+    tau_r = tau[:, 0]
+    tau_l = tau[:, 1]
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    v3 = nu1 * r
+    v5 = _np.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(state_2)
+    v14 = _np.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v32 = physical_1 * physical_3
-    v35 = physical_2 * physical_2
-    v45 = 0.25 * (physical_3 * v35)
-    v49 = physical_0 * physical_0
-    v51 = (physical_7 * v35) / (2.0 * v49)
+    v32 = d * m_c
+    v35 = r * r
+    v45 = 0.25 * (m_c * v35)
+    v49 = b * b
+    v51 = (I_m * v35) / (2.0 * v49)
     v56 = 4.0 * v49
-    v57 = (physical_5 * v35) / v56
-    v62 = ((physical_3 * (physical_1 * physical_1)) * v35) / v56
-    v63 = ((((physical_6 + (physical_4 * v35)) + v45) + v51) + v57) + v62
+    v57 = (I_c * v35) / v56
+    v62 = ((m_c * (d * d)) * v35) / v56
+    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
     v64 = _np.sqrt(v63)
-    v65 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v64
+    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
     v69 = (((v45 - v51) - v57) - v62) / v64
     v80 = _np.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
     o5 = ((v65 - (v69 * v82)) / v64)
-    return _stack([o0, o1, v25, state_5, state_6, o5, v82], state.shape[0])
+    return _stack([o0, o1, v25, nu1, nu2, o5, v82], state.shape[0])
+
+
+
+_plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 8), )
 
 
 def plant_rhs(state, tau, physical):
@@ -703,47 +1003,97 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    if type(state) is _nd and state.shape == (7,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 8, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
-    return _np.array(_plant_rhs_scalar(_as_list(state, 7, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 8, "plant_rhs", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+        if (
+            state.dtype is tau.dtype is physical.dtype is _F8
+            and state.ndim == tau.ndim == physical.ndim == 1
+        ):
+
+            _, _, phi, _, _, nu1, nu2 = _u7(state)
+            tau_r, tau_l = _u2(tau)
+            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
+            v3 = nu1 * r
+            v5 = _m.cos(phi)
+            v9 = nu2 * r
+            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+            v14 = _m.sin(phi)
+            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+            v22 = 2.0 * b
+            v25 = (v3 / v22) - (v9 / v22)
+            v32 = d * m_c
+            v35 = r * r
+            v45 = 0.25 * (m_c * v35)
+            v49 = b * b
+            v51 = (I_m * v35) / (2.0 * v49)
+            v56 = 4.0 * v49
+            v57 = (I_c * v35) / v56
+            v62 = ((m_c * (d * d)) * v35) / v56
+            v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
+            v64 = _m.sqrt(v63)
+            v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
+            v69 = (((v45 - v51) - v57) - v62) / v64
+            v80 = _m.sqrt((v63 - (v69 * v69)))
+            v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+            o5 = ((v65 - (v69 * v82)) / v64)
+            _out = _np.empty(7)
+            _pi7(_out, 0, o0, o1, v25, nu1, nu2, o5, v82)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("plant_rhs", _plant_rhs_groups, _plant_rhs_scalar, _plant_rhs_numpy, (state, tau,
+        physical), (7,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-plant_rhs.lists = _plant_rhs_scalar
+def _plant_rhs_lists(state, tau, physical):
+    """plant_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _plant_rhs_scalar(_u7(_p7(*state)), _u2(_p2(*tau)), _u8(_p8(*physical)))
+    except _RETRY:
+        return plant_rhs(state, tau, physical).ravel().tolist()
+
+
+plant_rhs.lists = _plant_rhs_lists
+
+
+
 
 
 def _errors_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
     _, _, _, _, _, _, _, _, _ = design
-    v2 = q_r_0 - q_0
-    v4 = _m.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _m.sin(q_2)
+    v2 = x_r - x
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return [o0, o1, o2]
 
 
 def _errors_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    v2 = q_r_0 - q_0
-    v4 = _np.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v2 = x_r - x
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_errors_groups = (("q", 5), ("q_r", 3), ("design", 9), )
 
 
 def errors(q, q_r, design):
@@ -759,75 +1109,115 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "errors", ("q", "q_r", "design", ))
-        return _errors_numpy(q, q_r, design).reshape((_n, 3))
-    return _np.array(_errors_scalar(_as_list(q, 5, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 9, "errors", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _, _, _, _, _, _, _, _ = _u9(design)
+            v2 = x_r - x
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            o0 = ((v2 * v4) + (v8 * v9))
+            o1 = ((v8 * v4) - (v2 * v9))
+            o2 = (phi_r - phi)
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("errors", _errors_groups, _errors_scalar, _errors_numpy, (q, q_r, design), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-errors.lists = _errors_scalar
+def _errors_lists(q, q_r, design):
+    """errors with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _errors_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return errors(q, q_r, design).ravel().tolist()
+
+
+errors.lists = _errors_lists
+
+
+
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, design_3, _, _, _, _, _ = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
-    v17 = q_2 - q_r_2
-    v27 = 0.5 * q_r_2
-    v28 = 0.5 * q_2
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    K1, K2, K3, K4, _, _, _, _, _ = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v17 = phi - phi_r
+    v27 = 0.5 * phi_r
+    v28 = 0.5 * phi
     v32 = (v9 * v5) - (v3 * v10)
-    v34 = _m.atan((design_3 * v32))
+    v34 = _m.atan((K4 * v32))
     v36 = _m.sin(((v27 - v28) + v34))
-    v56 = 1.0 + ((design_3 * design_3) * (v32 * v32))
-    v58 = ((u_r_1 + ((2.0 * design_2) * v36)) + (((design_1 * u_r_0) * v32) * (_m.cos(((v28 - v27) + v34))))) + (((((-2.0) * design_3) * u_r_0) * (_m.sin(v17))) / v56)
-    v65 = (design_0 * ((v3 * v5) + (v9 * v10))) + (a_hat_0 * ((u_r_0 * (_m.cos(v17))) + (((((-4.0) * design_3) * v58) * v36) / (design_1 * v56))))
-    v67 = a_hat_1 * v58
+    v56 = 1.0 + ((K4 * K4) * (v32 * v32))
+    v58 = (
+        ((w_r + ((2.0 * K3) * v36)) + (((K2 * v_r) * v32) * (_m.cos(((v28 - v27) + v34))))) +
+        (((((-2.0) * K4) * v_r) * (_m.sin(v17))) / v56)
+    )
+    v65 = (
+        (K1 * ((v3 * v5) + (v9 * v10))) + (a1_hat * ((v_r * (_m.cos(v17))) + (((((-4.0) * K4) * v58)
+        * v36) / (K2 * v56))))
+    )
+    v67 = a2_hat * v58
     o0 = (v65 + v67)
     o1 = (v65 - v67)
     return [o0, o1]
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
-    v17 = q_2 - q_r_2
-    v27 = 0.5 * q_r_2
-    v28 = 0.5 * q_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    K4 = design[:, 3]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v17 = phi - phi_r
+    v27 = 0.5 * phi_r
+    v28 = 0.5 * phi
     v32 = (v9 * v5) - (v3 * v10)
-    v34 = _np.arctan((design_3 * v32))
+    v34 = _np.arctan((K4 * v32))
     v36 = _np.sin(((v27 - v28) + v34))
-    v56 = 1.0 + ((design_3 * design_3) * (v32 * v32))
-    v58 = ((u_r_1 + ((2.0 * design_2) * v36)) + (((design_1 * u_r_0) * v32) * (_np.cos(((v28 - v27) + v34))))) + (((((-2.0) * design_3) * u_r_0) * (_np.sin(v17))) / v56)
-    v65 = (design_0 * ((v3 * v5) + (v9 * v10))) + (a_hat_0 * ((u_r_0 * (_np.cos(v17))) + (((((-4.0) * design_3) * v58) * v36) / (design_1 * v56))))
-    v67 = a_hat_1 * v58
+    v56 = 1.0 + ((K4 * K4) * (v32 * v32))
+    v58 = (
+        ((w_r + ((2.0 * K3) * v36)) + (((K2 * v_r) * v32) * (_np.cos(((v28 - v27) + v34))))) +
+        (((((-2.0) * K4) * v_r) * (_np.sin(v17))) / v56)
+    )
+    v65 = (
+        (K1 * ((v3 * v5) + (v9 * v10))) + (a1_hat * ((v_r * (_np.cos(v17))) + (((((-4.0) * K4) *
+        v58) * v36) / (K2 * v56))))
+    )
+    v67 = a2_hat * v58
     o0 = (v65 + v67)
     o1 = (v65 - v67)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
@@ -847,148 +1237,218 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_nu_c_scalar(_as_list(q, 5, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 2, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 9, "nu_c", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, K4, _, _, _, _, _ = _u9(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v17 = phi - phi_r
+            v27 = 0.5 * phi_r
+            v28 = 0.5 * phi
+            v32 = (v9 * v5) - (v3 * v10)
+            v34 = _m.atan((K4 * v32))
+            v36 = _m.sin(((v27 - v28) + v34))
+            v56 = 1.0 + ((K4 * K4) * (v32 * v32))
+            v58 = (
+                ((w_r + ((2.0 * K3) * v36)) + (((K2 * v_r) * v32) * (_m.cos(((v28 - v27) + v34)))))
+                + (((((-2.0) * K4) * v_r) * (_m.sin(v17))) / v56)
+            )
+            v65 = (
+                (K1 * ((v3 * v5) + (v9 * v10))) + (a1_hat * ((v_r * (_m.cos(v17))) + (((((-4.0) *
+                K4) * v58) * v36) / (K2 * v56))))
+            )
+            v67 = a2_hat * v58
+            o0 = (v65 + v67)
+            o1 = (v65 - v67)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c", _nu_c_groups, _nu_c_scalar, _nu_c_numpy, (q, q_r, a_hat, u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c.lists = _nu_c_scalar
+def _nu_c_lists(q, q_r, a_hat, u_r, design):
+    """nu_c with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return nu_c(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+nu_c.lists = _nu_c_lists
+
+
+
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, _, design_5, design_6, _, _ = design
-    v2 = _m.cos(q_2)
-    v8 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _m.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v31 = q_2 - q_r_2
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, K4, _, gamma1, gamma2, _, _ = design
+    v2 = _m.cos(phi)
+    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _m.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v31 = phi - phi_r
     v32 = _m.cos(v31)
-    v36 = (-4.0) * design_3
-    v39 = 2.0 * design_2
-    v41 = 0.5 * q_r_2
-    v42 = 0.5 * q_2
+    v36 = (-4.0) * K4
+    v39 = 2.0 * K3
+    v41 = 0.5 * phi_r
+    v42 = 0.5 * phi
     v46 = (v25 * v2) - (v12 * v13)
-    v47 = design_3 * v46
+    v47 = K4 * v46
     v48 = _m.atan(v47)
     v49 = (v41 - v42) + v48
     v50 = _m.sin(v49)
-    v54 = design_1 * u_r_0
+    v54 = K2 * v_r
     v55 = v54 * v46
     v57 = (v42 - v41) + v48
     v58 = _m.cos(v57)
-    v62 = (-2.0) * design_3
-    v63 = v62 * u_r_0
+    v62 = (-2.0) * K4
+    v63 = v62 * v_r
     v64 = _m.sin(v31)
-    v67 = design_3 * design_3
+    v67 = K4 * K4
     v70 = 1.0 + (v67 * (v46 * v46))
     v71 = (v63 * v64) / v70
-    v72 = ((u_r_1 + (v39 * v50)) + (v55 * v58)) + v71
+    v72 = ((w_r + (v39 * v50)) + (v55 * v58)) + v71
     v73 = v36 * v72
-    v75 = design_1 * v70
+    v75 = K2 * v70
     v76 = (v73 * v50) / v75
-    v77 = (u_r_0 * v32) + v76
+    v77 = (v_r * v32) + v76
     v82 = (v12 * v2) + (v25 * v13)
-    v88 = q_dot_2 - u_r_1
-    v94 = 0.5 * u_r_1
-    v95 = 0.5 * q_dot_2
+    v88 = phi_dot - w_r
+    v94 = 0.5 * w_r
+    v95 = 0.5 * phi_dot
     v103 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v107 = (design_3 * v103) / (1.0 + (v47 * v47))
+    v107 = (K4 * v103) / (1.0 + (v47 * v47))
     v109 = (_m.cos(v49)) * ((v94 - v95) + v107)
     v133 = v67 * ((2.0 * v46) * v103)
-    v136 = ((u_r_dot_1 + (v39 * v109)) + ((v58 * ((v46 * (design_1 * u_r_dot_0)) + (v54 * v103))) - (v55 * ((_m.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * u_r_dot_0)) + (v63 * (v32 * v88))) / v70) - ((v71 / v70) * v133))
-    v148 = (v77 * ((design_5 * v77) * v82)) + (a_hat_0 * (((v32 * u_r_dot_0) - (u_r_0 * (v64 * v88))) + ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (design_1 * v133)))))
-    v149 = (design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
-    v163 = (v72 * (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v82) / v70))) * v72) * v50) / design_1)) + (a_hat_1 * v136)
+    v136 = (
+        ((w_r_dot + (v39 * v109)) + ((v58 * ((v46 * (K2 * v_r_dot)) + (v54 * v103))) - (v55 *
+        ((_m.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * v_r_dot)) + (v63 * (v32 *
+        v88))) / v70) - ((v71 / v70) * v133))
+    )
+    v148 = (
+        (v77 * ((gamma1 * v77) * v82)) + (a1_hat * (((v32 * v_r_dot) - (v_r * (v64 * v88))) +
+        ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (K2 * v133)))))
+    )
+    v149 = (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
+    v163 = (
+        (v72 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v82) / v70))) * v72) * v50) / K2)) +
+        (a2_hat * v136)
+    )
     o0 = (v149 + v163)
     o1 = (v149 - v163)
     return [o0, o1]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    v2 = _np.cos(q_2)
-    v8 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _np.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v31 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    K4 = design[:, 3]
+    gamma1 = design[:, 5]
+    gamma2 = design[:, 6]
+    v2 = _np.cos(phi)
+    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _np.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v31 = phi - phi_r
     v32 = _np.cos(v31)
-    v36 = (-4.0) * design_3
-    v39 = 2.0 * design_2
-    v41 = 0.5 * q_r_2
-    v42 = 0.5 * q_2
+    v36 = (-4.0) * K4
+    v39 = 2.0 * K3
+    v41 = 0.5 * phi_r
+    v42 = 0.5 * phi
     v46 = (v25 * v2) - (v12 * v13)
-    v47 = design_3 * v46
+    v47 = K4 * v46
     v48 = _np.arctan(v47)
     v49 = (v41 - v42) + v48
     v50 = _np.sin(v49)
-    v54 = design_1 * u_r_0
+    v54 = K2 * v_r
     v55 = v54 * v46
     v57 = (v42 - v41) + v48
     v58 = _np.cos(v57)
-    v62 = (-2.0) * design_3
-    v63 = v62 * u_r_0
+    v62 = (-2.0) * K4
+    v63 = v62 * v_r
     v64 = _np.sin(v31)
-    v67 = design_3 * design_3
+    v67 = K4 * K4
     v70 = 1.0 + (v67 * (v46 * v46))
     v71 = (v63 * v64) / v70
-    v72 = ((u_r_1 + (v39 * v50)) + (v55 * v58)) + v71
+    v72 = ((w_r + (v39 * v50)) + (v55 * v58)) + v71
     v73 = v36 * v72
-    v75 = design_1 * v70
+    v75 = K2 * v70
     v76 = (v73 * v50) / v75
-    v77 = (u_r_0 * v32) + v76
+    v77 = (v_r * v32) + v76
     v82 = (v12 * v2) + (v25 * v13)
-    v88 = q_dot_2 - u_r_1
-    v94 = 0.5 * u_r_1
-    v95 = 0.5 * q_dot_2
+    v88 = phi_dot - w_r
+    v94 = 0.5 * w_r
+    v95 = 0.5 * phi_dot
     v103 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v107 = (design_3 * v103) / (1.0 + (v47 * v47))
+    v107 = (K4 * v103) / (1.0 + (v47 * v47))
     v109 = (_np.cos(v49)) * ((v94 - v95) + v107)
     v133 = v67 * ((2.0 * v46) * v103)
-    v136 = ((u_r_dot_1 + (v39 * v109)) + ((v58 * ((v46 * (design_1 * u_r_dot_0)) + (v54 * v103))) - (v55 * ((_np.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * u_r_dot_0)) + (v63 * (v32 * v88))) / v70) - ((v71 / v70) * v133))
-    v148 = (v77 * ((design_5 * v77) * v82)) + (a_hat_0 * (((v32 * u_r_dot_0) - (u_r_0 * (v64 * v88))) + ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (design_1 * v133)))))
-    v149 = (design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
-    v163 = (v72 * (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v82) / v70))) * v72) * v50) / design_1)) + (a_hat_1 * v136)
+    v136 = (
+        ((w_r_dot + (v39 * v109)) + ((v58 * ((v46 * (K2 * v_r_dot)) + (v54 * v103))) - (v55 *
+        ((_np.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * v_r_dot)) + (v63 * (v32 *
+        v88))) / v70) - ((v71 / v70) * v133))
+    )
+    v148 = (
+        (v77 * ((gamma1 * v77) * v82)) + (a1_hat * (((v32 * v_r_dot) - (v_r * (v64 * v88))) +
+        ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (K2 * v133)))))
+    )
+    v149 = (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
+    v163 = (
+        (v72 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v82) / v70))) * v72) * v50) / K2)) +
+        (a2_hat * v136)
+    )
     o0 = (v149 + v163)
     o1 = (v149 - v163)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -1012,167 +1472,350 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 2, 2, 2, 9, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_nu_c_dot_scalar(_as_list(q, 5, "nu_c_dot", "q"), _as_list(q_dot, 5, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 2, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 9, "nu_c_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, K4, _, gamma1, gamma2, _, _ = _u9(design)
+            v2 = _m.cos(phi)
+            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v12 = x_r - x
+            v13 = _m.sin(phi)
+            v15 = v13 * phi_dot
+            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v25 = y_r - y
+            v26 = v2 * phi_dot
+            v31 = phi - phi_r
+            v32 = _m.cos(v31)
+            v36 = (-4.0) * K4
+            v39 = 2.0 * K3
+            v41 = 0.5 * phi_r
+            v42 = 0.5 * phi
+            v46 = (v25 * v2) - (v12 * v13)
+            v47 = K4 * v46
+            v48 = _m.atan(v47)
+            v49 = (v41 - v42) + v48
+            v50 = _m.sin(v49)
+            v54 = K2 * v_r
+            v55 = v54 * v46
+            v57 = (v42 - v41) + v48
+            v58 = _m.cos(v57)
+            v62 = (-2.0) * K4
+            v63 = v62 * v_r
+            v64 = _m.sin(v31)
+            v67 = K4 * K4
+            v70 = 1.0 + (v67 * (v46 * v46))
+            v71 = (v63 * v64) / v70
+            v72 = ((w_r + (v39 * v50)) + (v55 * v58)) + v71
+            v73 = v36 * v72
+            v75 = K2 * v70
+            v76 = (v73 * v50) / v75
+            v77 = (v_r * v32) + v76
+            v82 = (v12 * v2) + (v25 * v13)
+            v88 = phi_dot - w_r
+            v94 = 0.5 * w_r
+            v95 = 0.5 * phi_dot
+            v103 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
+            v107 = (K4 * v103) / (1.0 + (v47 * v47))
+            v109 = (_m.cos(v49)) * ((v94 - v95) + v107)
+            v133 = v67 * ((2.0 * v46) * v103)
+            v136 = (
+                ((w_r_dot + (v39 * v109)) + ((v58 * ((v46 * (K2 * v_r_dot)) + (v54 * v103))) - (v55
+                * ((_m.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * v_r_dot)) + (v63 *
+                (v32 * v88))) / v70) - ((v71 / v70) * v133))
+            )
+            v148 = (
+                (v77 * ((gamma1 * v77) * v82)) + (a1_hat * (((v32 * v_r_dot) - (v_r * (v64 * v88)))
+                + ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (K2 * v133)))))
+            )
+            v149 = (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
+            v163 = (
+                (v72 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v82) / v70))) * v72) * v50) / K2))
+                + (a2_hat * v136)
+            )
+            o0 = (v149 + v163)
+            o1 = (v149 - v163)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c_dot", _nu_c_dot_groups, _nu_c_dot_scalar, _nu_c_dot_numpy, (q, q_dot, q_r,
+        a_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c_dot.lists = _nu_c_dot_scalar
+def _nu_c_dot_lists(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    """nu_c_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_dot_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+nu_c_dot.lists = _nu_c_dot_lists
+
+
+
 
 
 def _dV1_dq_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    _, design_1, _, design_3, _, _, _, _, _ = design
-    v2 = design_1 * q_r_0
-    v4 = design_1 * q_0
-    v7 = design_3 * design_3
-    v8 = design_1 * v7
-    v9 = q_r_0 * q_r_0
-    v11 = v8 * (q_r_0 * v9)
-    v13 = q_0 * q_0
-    v15 = v8 * (q_0 * v13)
-    v18 = (-4.0) * design_3
-    v20 = _m.sin(q_2)
-    v30 = _m.cos(q_2)
-    v38 = _m.sin((((0.5 * q_r_2) - (0.5 * q_2)) + (_m.atan((design_3 * (((q_r_1 - q_1) * v30) - ((q_r_0 - q_0) * v20)))))))
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    _, K2, _, K4, _, _, _, _, _ = design
+    v2 = K2 * x_r
+    v4 = K2 * x
+    v7 = K4 * K4
+    v8 = K2 * v7
+    v9 = x_r * x_r
+    v11 = v8 * (x_r * v9)
+    v13 = x * x
+    v15 = v8 * (x * v13)
+    v18 = (-4.0) * K4
+    v20 = _m.sin(phi)
+    v30 = _m.cos(phi)
+    v38 = (
+        _m.sin((((0.5 * phi_r) - (0.5 * phi)) + (_m.atan((K4 * (((y_r - y) * v30) - ((x_r - x) *
+        v20)))))))
+    )
     v41 = v30 * v30
-    v47 = (-3.0) * design_1
-    v53 = 3.0 * design_1
+    v47 = (-3.0) * K2
+    v53 = 3.0 * K2
     v58 = v2 * v7
-    v59 = q_1 * q_1
-    v62 = ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41)) + (((v47 * q_0) * v7) * v9)) + (((v53 * q_r_0) * v7) * v13)) + ((v58 * v59) * v41)
-    v63 = q_r_1 * q_r_1
+    v59 = y * y
+    v62 = (
+        ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41)) + (((v47
+        * x) * v7) * v9)) + (((v53 * x_r) * v7) * v13)) + ((v58 * v59) * v41)
+    )
+    v63 = y_r * y_r
     v67 = v4 * v7
-    v85 = (-2.0) * design_1
-    v86 = v85 * q_r_0
-    v87 = v86 * q_1
-    v91 = (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) + ((((v47 * q_r_0) * v7) * v13) * v41)) + ((((v53 * q_0) * v7) * v9) * v41)) + (((v87 * q_r_1) * v7) * v41)
-    v93 = (v85 * q_r_1) * v7
-    v102 = 2.0 * design_1
-    v103 = v102 * q_0
-    v104 = v103 * q_1
-    v109 = v102 * q_1
+    v85 = (-2.0) * K2
+    v86 = v85 * x_r
+    v87 = v86 * y
+    v91 = (
+        (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) + ((((v47 *
+        x_r) * v7) * v13) * v41)) + ((((v53 * x) * v7) * v9) * v41)) + (((v87 * y_r) * v7) * v41)
+    )
+    v93 = (v85 * y_r) * v7
+    v102 = 2.0 * K2
+    v103 = v102 * x
+    v104 = v103 * y
+    v109 = v102 * y
     v110 = v109 * v7
-    v118 = ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 * q_r_1) * v7) * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
-    v120 = ((-4.0) * design_1) * q_0
-    v128 = 4.0 * design_1
+    v118 = (
+        ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 * y_r) * v7)
+        * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
+    )
+    v120 = ((-4.0) * K2) * x
+    v128 = 4.0 * K2
     v136 = v8 * v13
     v139 = v8 * v9
-    v150 = v103 * q_r_0
-    v153 = v85 * q_0
-    v154 = v153 * q_r_0
-    v161 = (((((((v136 * v41) - ((design_1 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) - ((v8 * v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * q_r_1) * v7) * v41)
-    v180 = (((v161 + ((((v153 * q_r_1) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) + (((v104 * v7) * v30) * v20)) + (((((v102 * q_r_0) * q_r_1) * v7) * v30) * v20)
-    o0 = (((v118 + (((((v120 * q_r_0) * q_1) * v7) * v30) * v20)) + ((((((v128 * q_0) * q_r_0) * q_r_1) * v7) * v30) * v20)) / v180)
-    v183 = design_1 * q_r_1
-    v184 = design_1 * q_1
-    v186 = 4.0 * design_3
+    v150 = v103 * x_r
+    v153 = v85 * x
+    v154 = v153 * x_r
+    v161 = (
+        (((((((v136 * v41) - ((K2 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) - ((v8 *
+        v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * y_r) * v7) * v41)
+    )
+    v180 = (
+        (((v161 + ((((v153 * y_r) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) + (((v104 * v7)
+        * v30) * v20)) + (((((v102 * x_r) * y_r) * v7) * v30) * v20)
+    )
+    o0 = (
+        ((v118 + (((((v120 * x_r) * y) * v7) * v30) * v20)) + ((((((v128 * x) * x_r) * y_r) * v7) *
+        v30) * v20)) / v180
+    )
+    v183 = K2 * y_r
+    v184 = K2 * y
+    v186 = 4.0 * K4
     v190 = v183 * v7
     v191 = v190 * v13
     v193 = v190 * v9
     v199 = v184 * v7
     v200 = v199 * v13
     v202 = v199 * v9
-    v211 = (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (q_r_1 * v63)) * v41)) - v200) - v202) - ((v8 * (q_1 * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
-    v231 = (((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * q_1) * v7) * v63) * v41)) + ((v154 * q_r_1) * v7)) + ((v150 * q_1) * v7)) + ((((v53 * q_r_1) * v7) * v59) * v41)
+    v211 = (
+        (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (y_r * v63)) * v41))
+        - v200) - v202) - ((v8 * (y * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
+    )
+    v235 = (
+        ((((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * y) * v7) * v63) * v41)) + ((v154 *
+        y_r) * v7)) + ((v150 * y) * v7)) + ((((v53 * y_r) * v7) * v59) * v41)) + (((v154 * y) * v7)
+        * v41)
+    )
     v236 = v86 * v7
     v249 = v103 * v7
-    v253 = ((((v231 + (((v154 * q_1) * v7) * v41)) + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 * q_r_1) * v7) * v41)) + (((v249 * v59) * v30) * v20)
-    o1 = ((((v253 + (((v249 * v63) * v30) * v20)) + (((((v120 * q_1) * q_r_1) * v7) * v30) * v20)) + ((((((v128 * q_r_0) * q_1) * q_r_1) * v7) * v30) * v20)) / v180)
+    v257 = (
+        ((((v235 + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 * y_r) *
+        v7) * v41)) + (((v249 * v59) * v30) * v20)) + (((v249 * v63) * v30) * v20)
+    )
+    o1 = (
+        ((v257 + (((((v120 * y) * y_r) * v7) * v30) * v20)) + ((((((v128 * x_r) * y) * y_r) * v7) *
+        v30) * v20)) / v180
+    )
     v274 = 2.0 * v7
-    v289 = (-4.0) * q_0
+    v289 = (-4.0) * x
     v294 = (-2.0) * v7
-    v298 = ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * q_0) * v30) * v38)) + (((v18 * q_1) * v20) * v38)) + (((v289 * q_r_0) * v7) * v38)) + (((v294 * v13) * v41) * v38)
-    v318 = ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 * v63) * v41) * v38)) + (((v186 * q_r_0) * v30) * v38)) + (((v186 * q_r_1) * v20) * v38)
-    v325 = 4.0 * q_0
-    v343 = (((v318 + ((((((-4.0) * q_1) * q_r_1) * v7) * v41) * v38)) + ((((v325 * q_r_0) * v7) * v41) * v38)) + (((((v289 * q_1) * v7) * v30) * v20) * v38)) + (((((((-4.0) * q_r_0) * q_r_1) * v7) * v30) * v20) * v38)
-    o2 = (((v343 + (((((v325 * q_r_1) * v7) * v30) * v20) * v38)) + ((((((4.0 * q_r_0) * q_1) * v7) * v30) * v20) * v38)) / v180)
+    v298 = (
+        ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * x) * v30) * v38))
+        + (((v18 * y) * v20) * v38)) + (((v289 * x_r) * v7) * v38)) + (((v294 * v13) * v41) * v38)
+    )
+    v318 = (
+        ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 * v63) *
+        v41) * v38)) + (((v186 * x_r) * v30) * v38)) + (((v186 * y_r) * v20) * v38)
+    )
+    v325 = 4.0 * x
+    v343 = (
+        (((v318 + ((((((-4.0) * y) * y_r) * v7) * v41) * v38)) + ((((v325 * x_r) * v7) * v41) *
+        v38)) + (((((v289 * y) * v7) * v30) * v20) * v38)) + (((((((-4.0) * x_r) * y_r) * v7) * v30)
+        * v20) * v38)
+    )
+    o2 = (
+        ((v343 + (((((v325 * y_r) * v7) * v30) * v20) * v38)) + ((((((4.0 * x_r) * y) * v7) * v30) *
+        v20) * v38)) / v180
+    )
     o3 = 0.0
     o4 = 0.0
     return [o0, o1, o2, o3, o4]
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    design_1 = design[:, 1]
-    design_3 = design[:, 3]
-    v2 = design_1 * q_r_0
-    v4 = design_1 * q_0
-    v7 = design_3 * design_3
-    v8 = design_1 * v7
-    v9 = q_r_0 * q_r_0
-    v11 = v8 * (q_r_0 * v9)
-    v13 = q_0 * q_0
-    v15 = v8 * (q_0 * v13)
-    v18 = (-4.0) * design_3
-    v20 = _np.sin(q_2)
-    v30 = _np.cos(q_2)
-    v38 = _np.sin((((0.5 * q_r_2) - (0.5 * q_2)) + (_np.arctan((design_3 * (((q_r_1 - q_1) * v30) - ((q_r_0 - q_0) * v20)))))))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    K2 = design[:, 1]
+    K4 = design[:, 3]
+    v2 = K2 * x_r
+    v4 = K2 * x
+    v7 = K4 * K4
+    v8 = K2 * v7
+    v9 = x_r * x_r
+    v11 = v8 * (x_r * v9)
+    v13 = x * x
+    v15 = v8 * (x * v13)
+    v18 = (-4.0) * K4
+    v20 = _np.sin(phi)
+    v30 = _np.cos(phi)
+    v38 = (
+        _np.sin((((0.5 * phi_r) - (0.5 * phi)) + (_np.arctan((K4 * (((y_r - y) * v30) - ((x_r - x) *
+        v20)))))))
+    )
     v41 = v30 * v30
-    v47 = (-3.0) * design_1
-    v53 = 3.0 * design_1
+    v47 = (-3.0) * K2
+    v53 = 3.0 * K2
     v58 = v2 * v7
-    v59 = q_1 * q_1
-    v62 = ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41)) + (((v47 * q_0) * v7) * v9)) + (((v53 * q_r_0) * v7) * v13)) + ((v58 * v59) * v41)
-    v63 = q_r_1 * q_r_1
+    v59 = y * y
+    v62 = (
+        ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41)) + (((v47
+        * x) * v7) * v9)) + (((v53 * x_r) * v7) * v13)) + ((v58 * v59) * v41)
+    )
+    v63 = y_r * y_r
     v67 = v4 * v7
-    v85 = (-2.0) * design_1
-    v86 = v85 * q_r_0
-    v87 = v86 * q_1
-    v91 = (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) + ((((v47 * q_r_0) * v7) * v13) * v41)) + ((((v53 * q_0) * v7) * v9) * v41)) + (((v87 * q_r_1) * v7) * v41)
-    v93 = (v85 * q_r_1) * v7
-    v102 = 2.0 * design_1
-    v103 = v102 * q_0
-    v104 = v103 * q_1
-    v109 = v102 * q_1
+    v85 = (-2.0) * K2
+    v86 = v85 * x_r
+    v87 = v86 * y
+    v91 = (
+        (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) + ((((v47 *
+        x_r) * v7) * v13) * v41)) + ((((v53 * x) * v7) * v9) * v41)) + (((v87 * y_r) * v7) * v41)
+    )
+    v93 = (v85 * y_r) * v7
+    v102 = 2.0 * K2
+    v103 = v102 * x
+    v104 = v103 * y
+    v109 = v102 * y
     v110 = v109 * v7
-    v118 = ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 * q_r_1) * v7) * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
-    v120 = ((-4.0) * design_1) * q_0
-    v128 = 4.0 * design_1
+    v118 = (
+        ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 * y_r) * v7)
+        * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
+    )
+    v120 = ((-4.0) * K2) * x
+    v128 = 4.0 * K2
     v136 = v8 * v13
     v139 = v8 * v9
-    v150 = v103 * q_r_0
-    v153 = v85 * q_0
-    v154 = v153 * q_r_0
-    v161 = (((((((v136 * v41) - ((design_1 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) - ((v8 * v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * q_r_1) * v7) * v41)
-    v180 = (((v161 + ((((v153 * q_r_1) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) + (((v104 * v7) * v30) * v20)) + (((((v102 * q_r_0) * q_r_1) * v7) * v30) * v20)
-    o0 = (((v118 + (((((v120 * q_r_0) * q_1) * v7) * v30) * v20)) + ((((((v128 * q_0) * q_r_0) * q_r_1) * v7) * v30) * v20)) / v180)
-    v183 = design_1 * q_r_1
-    v184 = design_1 * q_1
-    v186 = 4.0 * design_3
+    v150 = v103 * x_r
+    v153 = v85 * x
+    v154 = v153 * x_r
+    v161 = (
+        (((((((v136 * v41) - ((K2 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) - ((v8 *
+        v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * y_r) * v7) * v41)
+    )
+    v180 = (
+        (((v161 + ((((v153 * y_r) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) + (((v104 * v7)
+        * v30) * v20)) + (((((v102 * x_r) * y_r) * v7) * v30) * v20)
+    )
+    o0 = (
+        ((v118 + (((((v120 * x_r) * y) * v7) * v30) * v20)) + ((((((v128 * x) * x_r) * y_r) * v7) *
+        v30) * v20)) / v180
+    )
+    v183 = K2 * y_r
+    v184 = K2 * y
+    v186 = 4.0 * K4
     v190 = v183 * v7
     v191 = v190 * v13
     v193 = v190 * v9
     v199 = v184 * v7
     v200 = v199 * v13
     v202 = v199 * v9
-    v211 = (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (q_r_1 * v63)) * v41)) - v200) - v202) - ((v8 * (q_1 * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
-    v231 = (((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * q_1) * v7) * v63) * v41)) + ((v154 * q_r_1) * v7)) + ((v150 * q_1) * v7)) + ((((v53 * q_r_1) * v7) * v59) * v41)
+    v211 = (
+        (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (y_r * v63)) * v41))
+        - v200) - v202) - ((v8 * (y * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
+    )
+    v235 = (
+        ((((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * y) * v7) * v63) * v41)) + ((v154 *
+        y_r) * v7)) + ((v150 * y) * v7)) + ((((v53 * y_r) * v7) * v59) * v41)) + (((v154 * y) * v7)
+        * v41)
+    )
     v236 = v86 * v7
     v249 = v103 * v7
-    v253 = ((((v231 + (((v154 * q_1) * v7) * v41)) + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 * q_r_1) * v7) * v41)) + (((v249 * v59) * v30) * v20)
-    o1 = ((((v253 + (((v249 * v63) * v30) * v20)) + (((((v120 * q_1) * q_r_1) * v7) * v30) * v20)) + ((((((v128 * q_r_0) * q_1) * q_r_1) * v7) * v30) * v20)) / v180)
+    v257 = (
+        ((((v235 + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 * y_r) *
+        v7) * v41)) + (((v249 * v59) * v30) * v20)) + (((v249 * v63) * v30) * v20)
+    )
+    o1 = (
+        ((v257 + (((((v120 * y) * y_r) * v7) * v30) * v20)) + ((((((v128 * x_r) * y) * y_r) * v7) *
+        v30) * v20)) / v180
+    )
     v274 = 2.0 * v7
-    v289 = (-4.0) * q_0
+    v289 = (-4.0) * x
     v294 = (-2.0) * v7
-    v298 = ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * q_0) * v30) * v38)) + (((v18 * q_1) * v20) * v38)) + (((v289 * q_r_0) * v7) * v38)) + (((v294 * v13) * v41) * v38)
-    v318 = ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 * v63) * v41) * v38)) + (((v186 * q_r_0) * v30) * v38)) + (((v186 * q_r_1) * v20) * v38)
-    v325 = 4.0 * q_0
-    v343 = (((v318 + ((((((-4.0) * q_1) * q_r_1) * v7) * v41) * v38)) + ((((v325 * q_r_0) * v7) * v41) * v38)) + (((((v289 * q_1) * v7) * v30) * v20) * v38)) + (((((((-4.0) * q_r_0) * q_r_1) * v7) * v30) * v20) * v38)
-    o2 = (((v343 + (((((v325 * q_r_1) * v7) * v30) * v20) * v38)) + ((((((4.0 * q_r_0) * q_1) * v7) * v30) * v20) * v38)) / v180)
+    v298 = (
+        ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * x) * v30) * v38))
+        + (((v18 * y) * v20) * v38)) + (((v289 * x_r) * v7) * v38)) + (((v294 * v13) * v41) * v38)
+    )
+    v318 = (
+        ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 * v63) *
+        v41) * v38)) + (((v186 * x_r) * v30) * v38)) + (((v186 * y_r) * v20) * v38)
+    )
+    v325 = 4.0 * x
+    v343 = (
+        (((v318 + ((((((-4.0) * y) * y_r) * v7) * v41) * v38)) + ((((v325 * x_r) * v7) * v41) *
+        v38)) + (((((v289 * y) * v7) * v30) * v20) * v38)) + (((((((-4.0) * x_r) * y_r) * v7) * v30)
+        * v20) * v38)
+    )
+    o2 = (
+        ((v343 + (((((v325 * y_r) * v7) * v30) * v20) * v38)) + ((((((4.0 * x_r) * y) * v7) * v30) *
+        v20) * v38)) / v180
+    )
     o3 = 0.0
     o4 = 0.0
     return _stack([o0, o1, o2, o3, o4], q.shape[0])
+
+
+
+_dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 9), )
 
 
 def dV1_dq(q, q_r, design):
@@ -1188,72 +1831,215 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "dV1_dq", ("q", "q_r", "design", ))
-        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
-    return _np.array(_dV1_dq_scalar(_as_list(q, 5, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 9, "dV1_dq", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, K2, _, K4, _, _, _, _, _ = _u9(design)
+            v2 = K2 * x_r
+            v4 = K2 * x
+            v7 = K4 * K4
+            v8 = K2 * v7
+            v9 = x_r * x_r
+            v11 = v8 * (x_r * v9)
+            v13 = x * x
+            v15 = v8 * (x * v13)
+            v18 = (-4.0) * K4
+            v20 = _m.sin(phi)
+            v30 = _m.cos(phi)
+            v38 = (
+                _m.sin((((0.5 * phi_r) - (0.5 * phi)) + (_m.atan((K4 * (((y_r - y) * v30) - ((x_r -
+                x) * v20)))))))
+            )
+            v41 = v30 * v30
+            v47 = (-3.0) * K2
+            v53 = 3.0 * K2
+            v58 = v2 * v7
+            v59 = y * y
+            v62 = (
+                ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41))
+                + (((v47 * x) * v7) * v9)) + (((v53 * x_r) * v7) * v13)) + ((v58 * v59) * v41)
+            )
+            v63 = y_r * y_r
+            v67 = v4 * v7
+            v85 = (-2.0) * K2
+            v86 = v85 * x_r
+            v87 = v86 * y
+            v91 = (
+                (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) +
+                ((((v47 * x_r) * v7) * v13) * v41)) + ((((v53 * x) * v7) * v9) * v41)) + (((v87 *
+                y_r) * v7) * v41)
+            )
+            v93 = (v85 * y_r) * v7
+            v102 = 2.0 * K2
+            v103 = v102 * x
+            v104 = v103 * y
+            v109 = v102 * y
+            v110 = v109 * v7
+            v118 = (
+                ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 *
+                y_r) * v7) * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
+            )
+            v120 = ((-4.0) * K2) * x
+            v128 = 4.0 * K2
+            v136 = v8 * v13
+            v139 = v8 * v9
+            v150 = v103 * x_r
+            v153 = v85 * x
+            v154 = v153 * x_r
+            v161 = (
+                (((((((v136 * v41) - ((K2 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) -
+                ((v8 * v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * y_r) * v7) *
+                v41)
+            )
+            v180 = (
+                (((v161 + ((((v153 * y_r) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) +
+                (((v104 * v7) * v30) * v20)) + (((((v102 * x_r) * y_r) * v7) * v30) * v20)
+            )
+            o0 = (
+                ((v118 + (((((v120 * x_r) * y) * v7) * v30) * v20)) + ((((((v128 * x) * x_r) * y_r)
+                * v7) * v30) * v20)) / v180
+            )
+            v183 = K2 * y_r
+            v184 = K2 * y
+            v186 = 4.0 * K4
+            v190 = v183 * v7
+            v191 = v190 * v13
+            v193 = v190 * v9
+            v199 = v184 * v7
+            v200 = v199 * v13
+            v202 = v199 * v9
+            v211 = (
+                (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (y_r * v63))
+                * v41)) - v200) - v202) - ((v8 * (y * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
+            )
+            v235 = (
+                ((((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * y) * v7) * v63) * v41)) +
+                ((v154 * y_r) * v7)) + ((v150 * y) * v7)) + ((((v53 * y_r) * v7) * v59) * v41)) +
+                (((v154 * y) * v7) * v41)
+            )
+            v236 = v86 * v7
+            v249 = v103 * v7
+            v257 = (
+                ((((v235 + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 *
+                y_r) * v7) * v41)) + (((v249 * v59) * v30) * v20)) + (((v249 * v63) * v30) * v20)
+            )
+            o1 = (
+                ((v257 + (((((v120 * y) * y_r) * v7) * v30) * v20)) + ((((((v128 * x_r) * y) * y_r)
+                * v7) * v30) * v20)) / v180
+            )
+            v274 = 2.0 * v7
+            v289 = (-4.0) * x
+            v294 = (-2.0) * v7
+            v298 = (
+                ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * x) * v30)
+                * v38)) + (((v18 * y) * v20) * v38)) + (((v289 * x_r) * v7) * v38)) + (((v294 * v13)
+                * v41) * v38)
+            )
+            v318 = (
+                ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 *
+                v63) * v41) * v38)) + (((v186 * x_r) * v30) * v38)) + (((v186 * y_r) * v20) * v38)
+            )
+            v325 = 4.0 * x
+            v343 = (
+                (((v318 + ((((((-4.0) * y) * y_r) * v7) * v41) * v38)) + ((((v325 * x_r) * v7) *
+                v41) * v38)) + (((((v289 * y) * v7) * v30) * v20) * v38)) + (((((((-4.0) * x_r) *
+                y_r) * v7) * v30) * v20) * v38)
+            )
+            o2 = (
+                ((v343 + (((((v325 * y_r) * v7) * v30) * v20) * v38)) + ((((((4.0 * x_r) * y) * v7)
+                * v30) * v20) * v38)) / v180
+            )
+            o3 = 0.0
+            o4 = 0.0
+            _out = _np.empty(5)
+            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            return _out
+    except _RETRY:
+        pass
+    return _call("dV1_dq", _dV1_dq_groups, _dV1_dq_scalar, _dV1_dq_numpy, (q, q_r, design), (5,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-dV1_dq.lists = _dV1_dq_scalar
+def _dV1_dq_lists(q, q_r, design):
+    """dV1_dq with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _dV1_dq_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return dV1_dq(q, q_r, design).ravel().tolist()
+
+
+dV1_dq.lists = _dV1_dq_lists
+
+
+
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
     _, _ = a_hat
-    u_r_0, u_r_1 = u_r
-    _, design_1, design_2, design_3, _, design_5, design_6, _, _ = design
-    v4 = q_2 - q_r_2
-    v14 = 0.5 * q_r_2
-    v15 = 0.5 * q_2
-    v19 = q_r_1 - q_1
-    v20 = _m.cos(q_2)
-    v24 = q_r_0 - q_0
-    v25 = _m.sin(q_2)
+    v_r, w_r = u_r
+    _, K2, K3, K4, _, gamma1, gamma2, _, _ = design
+    v4 = phi - phi_r
+    v14 = 0.5 * phi_r
+    v15 = 0.5 * phi
+    v19 = y_r - y
+    v20 = _m.cos(phi)
+    v24 = x_r - x
+    v25 = _m.sin(phi)
     v27 = (v19 * v20) - (v24 * v25)
-    v29 = _m.atan((design_3 * v27))
+    v29 = _m.atan((K4 * v27))
     v31 = _m.sin(((v14 - v15) + v29))
-    v51 = 1.0 + ((design_3 * design_3) * (v27 * v27))
-    v53 = ((u_r_1 + ((2.0 * design_2) * v31)) + (((design_1 * u_r_0) * v27) * (_m.cos(((v15 - v14) + v29))))) + (((((-2.0) * design_3) * u_r_0) * (_m.sin(v4))) / v51)
+    v51 = 1.0 + ((K4 * K4) * (v27 * v27))
+    v53 = (
+        ((w_r + ((2.0 * K3) * v31)) + (((K2 * v_r) * v27) * (_m.cos(((v15 - v14) + v29))))) +
+        (((((-2.0) * K4) * v_r) * (_m.sin(v4))) / v51)
+    )
     v62 = (v24 * v20) + (v19 * v25)
-    o0 = ((design_5 * ((u_r_0 * (_m.cos(v4))) + (((((-4.0) * design_3) * v53) * v31) / (design_1 * v51)))) * v62)
-    o1 = (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v62) / v51))) * v53) * v31) / design_1)
+    o0 = ((gamma1 * ((v_r * (_m.cos(v4))) + (((((-4.0) * K4) * v53) * v31) / (K2 * v51)))) * v62)
+    o1 = (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v62) / v51))) * v53) * v31) / K2)
     return [o0, o1]
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    v4 = q_2 - q_r_2
-    v14 = 0.5 * q_r_2
-    v15 = 0.5 * q_2
-    v19 = q_r_1 - q_1
-    v20 = _np.cos(q_2)
-    v24 = q_r_0 - q_0
-    v25 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    K4 = design[:, 3]
+    gamma1 = design[:, 5]
+    gamma2 = design[:, 6]
+    v4 = phi - phi_r
+    v14 = 0.5 * phi_r
+    v15 = 0.5 * phi
+    v19 = y_r - y
+    v20 = _np.cos(phi)
+    v24 = x_r - x
+    v25 = _np.sin(phi)
     v27 = (v19 * v20) - (v24 * v25)
-    v29 = _np.arctan((design_3 * v27))
+    v29 = _np.arctan((K4 * v27))
     v31 = _np.sin(((v14 - v15) + v29))
-    v51 = 1.0 + ((design_3 * design_3) * (v27 * v27))
-    v53 = ((u_r_1 + ((2.0 * design_2) * v31)) + (((design_1 * u_r_0) * v27) * (_np.cos(((v15 - v14) + v29))))) + (((((-2.0) * design_3) * u_r_0) * (_np.sin(v4))) / v51)
+    v51 = 1.0 + ((K4 * K4) * (v27 * v27))
+    v53 = (
+        ((w_r + ((2.0 * K3) * v31)) + (((K2 * v_r) * v27) * (_np.cos(((v15 - v14) + v29))))) +
+        (((((-2.0) * K4) * v_r) * (_np.sin(v4))) / v51)
+    )
     v62 = (v24 * v20) + (v19 * v25)
-    o0 = ((design_5 * ((u_r_0 * (_np.cos(v4))) + (((((-4.0) * design_3) * v53) * v31) / (design_1 * v51)))) * v62)
-    o1 = (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v62) / v51))) * v53) * v31) / design_1)
+    o0 = ((gamma1 * ((v_r * (_np.cos(v4))) + (((((-4.0) * K4) * v53) * v31) / (K2 * v51)))) * v62)
+    o1 = (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v62) / v51))) * v53) * v31) / K2)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
 
 
 def a_hat_dot(q, q_r, a_hat, u_r, design):
@@ -1273,295 +2059,469 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_a_hat_dot_scalar(_as_list(q, 5, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 2, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 9, "a_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _ = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            _, K2, K3, K4, _, gamma1, gamma2, _, _ = _u9(design)
+            v4 = phi - phi_r
+            v14 = 0.5 * phi_r
+            v15 = 0.5 * phi
+            v19 = y_r - y
+            v20 = _m.cos(phi)
+            v24 = x_r - x
+            v25 = _m.sin(phi)
+            v27 = (v19 * v20) - (v24 * v25)
+            v29 = _m.atan((K4 * v27))
+            v31 = _m.sin(((v14 - v15) + v29))
+            v51 = 1.0 + ((K4 * K4) * (v27 * v27))
+            v53 = (
+                ((w_r + ((2.0 * K3) * v31)) + (((K2 * v_r) * v27) * (_m.cos(((v15 - v14) + v29)))))
+                + (((((-2.0) * K4) * v_r) * (_m.sin(v4))) / v51)
+            )
+            v62 = (v24 * v20) + (v19 * v25)
+            o0 = (
+                (gamma1 * ((v_r * (_m.cos(v4))) + (((((-4.0) * K4) * v53) * v31) / (K2 * v51)))) *
+                v62
+            )
+            o1 = (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v62) / v51))) * v53) * v31) / K2)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("a_hat_dot", _a_hat_dot_groups, _a_hat_dot_scalar, _a_hat_dot_numpy, (q, q_r, a_hat,
+        u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_hat_dot.lists = _a_hat_dot_scalar
+def _a_hat_dot_lists(q, q_r, a_hat, u_r, design):
+    """a_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_hat_dot_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return a_hat_dot(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+a_hat_dot.lists = _a_hat_dot_lists
+
+
+
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    theta_hat_0, theta_hat_1, theta_hat_2, theta_hat_3 = theta_hat
-    p_hat_0, p_hat_1, p_hat_2 = p_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, design_4, design_5, design_6, _, _ = design
-    v2 = _m.cos(q_2)
-    v8 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _m.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v31 = q_2 - q_r_2
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+    p1_hat, p2_hat, p3_hat = p_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, K4, k_d, gamma1, gamma2, _, _ = design
+    v2 = _m.cos(phi)
+    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _m.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v31 = phi - phi_r
     v32 = _m.cos(v31)
-    v36 = (-4.0) * design_3
-    v39 = 2.0 * design_2
-    v41 = 0.5 * q_r_2
-    v42 = 0.5 * q_2
+    v36 = (-4.0) * K4
+    v39 = 2.0 * K3
+    v41 = 0.5 * phi_r
+    v42 = 0.5 * phi
     v46 = (v25 * v2) - (v12 * v13)
-    v47 = design_3 * v46
+    v47 = K4 * v46
     v48 = _m.atan(v47)
     v49 = (v41 - v42) + v48
     v50 = _m.sin(v49)
-    v54 = design_1 * u_r_0
+    v54 = K2 * v_r
     v55 = v54 * v46
     v57 = (v42 - v41) + v48
     v58 = _m.cos(v57)
-    v62 = (-2.0) * design_3
-    v63 = v62 * u_r_0
+    v62 = (-2.0) * K4
+    v63 = v62 * v_r
     v64 = _m.sin(v31)
-    v67 = design_3 * design_3
+    v67 = K4 * K4
     v70 = 1.0 + (v67 * (v46 * v46))
     v71 = (v63 * v64) / v70
-    v72 = ((u_r_1 + (v39 * v50)) + (v55 * v58)) + v71
+    v72 = ((w_r + (v39 * v50)) + (v55 * v58)) + v71
     v73 = v36 * v72
-    v75 = design_1 * v70
+    v75 = K2 * v70
     v76 = (v73 * v50) / v75
-    v77 = (u_r_0 * v32) + v76
+    v77 = (v_r * v32) + v76
     v82 = (v12 * v2) + (v25 * v13)
-    v88 = q_dot_2 - u_r_1
-    v94 = 0.5 * u_r_1
-    v95 = 0.5 * q_dot_2
+    v88 = phi_dot - w_r
+    v94 = 0.5 * w_r
+    v95 = 0.5 * phi_dot
     v103 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v107 = (design_3 * v103) / (1.0 + (v47 * v47))
+    v107 = (K4 * v103) / (1.0 + (v47 * v47))
     v109 = (_m.cos(v49)) * ((v94 - v95) + v107)
     v133 = v67 * ((2.0 * v46) * v103)
-    v136 = ((u_r_dot_1 + (v39 * v109)) + ((v58 * ((v46 * (design_1 * u_r_dot_0)) + (v54 * v103))) - (v55 * ((_m.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * u_r_dot_0)) + (v63 * (v32 * v88))) / v70) - ((v71 / v70) * v133))
-    v148 = (v77 * ((design_5 * v77) * v82)) + (a_hat_0 * (((v32 * u_r_dot_0) - (u_r_0 * (v64 * v88))) + ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (design_1 * v133)))))
-    v149 = (design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
-    v163 = (v72 * (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v82) / v70))) * v72) * v50) / design_1)) + (a_hat_1 * v136)
+    v136 = (
+        ((w_r_dot + (v39 * v109)) + ((v58 * ((v46 * (K2 * v_r_dot)) + (v54 * v103))) - (v55 *
+        ((_m.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * v_r_dot)) + (v63 * (v32 *
+        v88))) / v70) - ((v71 / v70) * v133))
+    )
+    v148 = (
+        (v77 * ((gamma1 * v77) * v82)) + (a1_hat * (((v32 * v_r_dot) - (v_r * (v64 * v88))) +
+        ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (K2 * v133)))))
+    )
+    v149 = (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
+    v163 = (
+        (v72 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v82) / v70))) * v72) * v50) / K2)) +
+        (a2_hat * v136)
+    )
     v164 = v149 + v163
     v167 = v149 - v163
-    v175 = (design_0 * v82) + (a_hat_0 * v77)
-    v176 = a_hat_1 * v72
+    v175 = (K1 * v82) + (a1_hat * v77)
+    v176 = a2_hat * v72
     v177 = v175 + v176
     v181 = v175 - v176
     v188 = 2.0 * v67
-    v189 = q_0 * q_0
-    v193 = q_r_0 * q_r_0
-    v205 = (-4.0) * q_0
+    v189 = x * x
+    v193 = x_r * x_r
+    v205 = (-4.0) * x
     v210 = (-2.0) * v67
     v212 = v2 * v2
-    v215 = ((((((2.0 * v50) + ((v188 * v189) * v50)) + ((v188 * v193) * v50)) + (((v36 * q_0) * v2) * v50)) + (((v36 * q_1) * v13) * v50)) + (((v205 * q_r_0) * v67) * v50)) + (((v210 * v189) * v212) * v50)
-    v220 = q_1 * q_1
-    v225 = q_r_1 * q_r_1
-    v231 = 4.0 * design_3
-    v239 = ((((v215 + (((v210 * v193) * v212) * v50)) + (((v188 * v220) * v212) * v50)) + (((v188 * v225) * v212) * v50)) + (((v231 * q_r_0) * v2) * v50)) + (((v231 * q_r_1) * v13) * v50)
-    v246 = 4.0 * q_0
-    v264 = (((v239 + ((((((-4.0) * q_1) * q_r_1) * v67) * v212) * v50)) + ((((v246 * q_r_0) * v67) * v212) * v50)) + (((((v205 * q_1) * v67) * v2) * v13) * v50)) + (((((((-4.0) * q_r_0) * q_r_1) * v67) * v2) * v13) * v50)
-    v277 = (v264 + (((((v246 * q_r_1) * v67) * v2) * v13) * v50)) + ((((((4.0 * q_r_0) * q_1) * v67) * v2) * v13) * v50)
-    v279 = design_1 * v67
+    v215 = (
+        ((((((2.0 * v50) + ((v188 * v189) * v50)) + ((v188 * v193) * v50)) + (((v36 * x) * v2) *
+        v50)) + (((v36 * y) * v13) * v50)) + (((v205 * x_r) * v67) * v50)) + (((v210 * v189) * v212)
+        * v50)
+    )
+    v220 = y * y
+    v225 = y_r * y_r
+    v231 = 4.0 * K4
+    v239 = (
+        ((((v215 + (((v210 * v193) * v212) * v50)) + (((v188 * v220) * v212) * v50)) + (((v188 *
+        v225) * v212) * v50)) + (((v231 * x_r) * v2) * v50)) + (((v231 * y_r) * v13) * v50)
+    )
+    v246 = 4.0 * x
+    v264 = (
+        (((v239 + ((((((-4.0) * y) * y_r) * v67) * v212) * v50)) + ((((v246 * x_r) * v67) * v212) *
+        v50)) + (((((v205 * y) * v67) * v2) * v13) * v50)) + (((((((-4.0) * x_r) * y_r) * v67) * v2)
+        * v13) * v50)
+    )
+    v277 = (
+        (v264 + (((((v246 * y_r) * v67) * v2) * v13) * v50)) + ((((((4.0 * x_r) * y) * v67) * v2) *
+        v13) * v50)
+    )
+    v279 = K2 * v67
     v280 = v279 * v189
     v283 = v279 * v193
-    v294 = 2.0 * design_1
-    v295 = v294 * q_0
-    v296 = v295 * q_r_0
-    v299 = (-2.0) * design_1
-    v300 = v299 * q_0
-    v301 = v300 * q_r_0
-    v305 = v294 * q_1
-    v309 = (((((((v280 * v212) - ((design_1 + v280) + v283)) + (v283 * v212)) - ((v279 * v220) * v212)) - ((v279 * v225) * v212)) + (v296 * v67)) + ((v301 * v67) * v212)) + (((v305 * q_r_1) * v67) * v212)
-    v315 = v299 * q_r_0
-    v316 = v315 * q_1
-    v321 = v295 * q_1
-    v331 = (((v309 + ((((v300 * q_r_1) * v67) * v2) * v13)) + (((v316 * v67) * v2) * v13)) + (((v321 * v67) * v2) * v13)) + (((((v294 * q_r_0) * q_r_1) * v67) * v2) * v13)
-    v335 = design_1 * q_r_0
-    v336 = design_1 * q_0
-    v339 = v279 * (q_r_0 * v193)
-    v342 = v279 * (q_0 * v189)
-    v352 = (-3.0) * design_1
-    v358 = 3.0 * design_1
+    v294 = 2.0 * K2
+    v295 = v294 * x
+    v296 = v295 * x_r
+    v299 = (-2.0) * K2
+    v300 = v299 * x
+    v301 = v300 * x_r
+    v305 = v294 * y
+    v309 = (
+        (((((((v280 * v212) - ((K2 + v280) + v283)) + (v283 * v212)) - ((v279 * v220) * v212)) -
+        ((v279 * v225) * v212)) + (v296 * v67)) + ((v301 * v67) * v212)) + (((v305 * y_r) * v67) *
+        v212)
+    )
+    v315 = v299 * x_r
+    v316 = v315 * y
+    v321 = v295 * y
+    v331 = (
+        (((v309 + ((((v300 * y_r) * v67) * v2) * v13)) + (((v316 * v67) * v2) * v13)) + (((v321 *
+        v67) * v2) * v13)) + (((((v294 * x_r) * y_r) * v67) * v2) * v13)
+    )
+    v335 = K2 * x_r
+    v336 = K2 * x
+    v339 = v279 * (x_r * v193)
+    v342 = v279 * (x * v189)
+    v352 = (-3.0) * K2
+    v358 = 3.0 * K2
     v363 = v335 * v67
-    v366 = ((((((((v335 - v336) + v339) - v342) + ((v36 * v13) * v50)) + (v342 * v212)) - (v339 * v212)) + (((v352 * q_0) * v67) * v193)) + (((v358 * q_r_0) * v67) * v189)) + ((v363 * v220) * v212)
+    v366 = (
+        ((((((((v335 - v336) + v339) - v342) + ((v36 * v13) * v50)) + (v342 * v212)) - (v339 *
+        v212)) + (((v352 * x) * v67) * v193)) + (((v358 * x_r) * v67) * v189)) + ((v363 * v220) *
+        v212)
+    )
     v370 = v336 * v67
-    v386 = ((((v366 + ((v363 * v225) * v212)) - ((v370 * v220) * v212)) - ((v370 * v225) * v212)) + ((((v352 * q_r_0) * v67) * v189) * v212)) + ((((v358 * q_0) * v67) * v193) * v212)
-    v392 = (v299 * q_r_1) * v67
+    v386 = (
+        ((((v366 + ((v363 * v225) * v212)) - ((v370 * v220) * v212)) - ((v370 * v225) * v212)) +
+        ((((v352 * x_r) * v67) * v189) * v212)) + ((((v358 * x) * v67) * v193) * v212)
+    )
+    v392 = (v299 * y_r) * v67
     v405 = v305 * v67
-    v409 = ((((v386 + (((v316 * q_r_1) * v67) * v212)) + (((v392 * v189) * v2) * v13)) + (((v392 * v193) * v2) * v13)) + (((v321 * q_r_1) * v67) * v212)) + (((v405 * v189) * v2) * v13)
-    v415 = ((-4.0) * design_1) * q_0
-    v422 = 4.0 * design_1
-    v429 = ((v409 + (((v405 * v193) * v2) * v13)) + (((((v415 * q_r_0) * q_1) * v67) * v2) * v13)) + ((((((v422 * q_0) * q_r_0) * q_r_1) * v67) * v2) * v13)
-    v433 = (((((v164 * p_hat_0) + (v167 * p_hat_1)) - (design_4 * (nu_0 - v177))) + ((v181 * p_hat_2) * q_dot_2)) - ((theta_hat_1 * v277) / v331)) - (((theta_hat_0 * v429) * v2) / v331)
-    v434 = design_1 * q_r_1
-    v435 = design_1 * q_1
+    v409 = (
+        ((((v386 + (((v316 * y_r) * v67) * v212)) + (((v392 * v189) * v2) * v13)) + (((v392 * v193)
+        * v2) * v13)) + (((v321 * y_r) * v67) * v212)) + (((v405 * v189) * v2) * v13)
+    )
+    v415 = ((-4.0) * K2) * x
+    v422 = 4.0 * K2
+    v429 = (
+        ((v409 + (((v405 * v193) * v2) * v13)) + (((((v415 * x_r) * y) * v67) * v2) * v13)) +
+        ((((((v422 * x) * x_r) * y_r) * v67) * v2) * v13)
+    )
+    v433 = (
+        (((((v164 * p1_hat) + (v167 * p2_hat)) - (k_d * (nu1 - v177))) + ((v181 * p3_hat) *
+        phi_dot)) - ((theta12_hat * v277) / v331)) - (((theta11_hat * v429) * v2) / v331)
+    )
+    v434 = K2 * y_r
+    v435 = K2 * y
     v440 = v434 * v67
     v441 = v440 * v189
     v443 = v440 * v193
     v449 = v435 * v67
     v450 = v449 * v189
     v452 = v449 * v193
-    v459 = ((((((((v434 - v435) + ((v231 * v2) * v50)) + v441) + v443) + ((v279 * (q_r_1 * v225)) * v212)) - v450) - v452) - ((v279 * (q_1 * v220)) * v212)) + (v450 * v212)
-    v481 = ((((((v459 + (v452 * v212)) - (v441 * v212)) - (v443 * v212)) + ((((v352 * q_1) * v67) * v225) * v212)) + ((v301 * q_r_1) * v67)) + ((v296 * q_1) * v67)) + ((((v358 * q_r_1) * v67) * v220) * v212)
+    v461 = (
+        (((((((((v434 - v435) + ((v231 * v2) * v50)) + v441) + v443) + ((v279 * (y_r * v225)) *
+        v212)) - v450) - v452) - ((v279 * (y * v220)) * v212)) + (v450 * v212)) + (v452 * v212)
+    )
+    v481 = (
+        (((((v461 - (v441 * v212)) - (v443 * v212)) + ((((v352 * y) * v67) * v225) * v212)) + ((v301
+        * y_r) * v67)) + ((v296 * y) * v67)) + ((((v358 * y_r) * v67) * v220) * v212)
+    )
     v486 = v315 * v67
     v499 = v295 * v67
-    v503 = ((((v481 + (((v301 * q_1) * v67) * v212)) + (((v486 * v220) * v2) * v13)) + (((v486 * v225) * v2) * v13)) + (((v296 * q_r_1) * v67) * v212)) + (((v499 * v220) * v2) * v13)
-    v520 = ((v503 + (((v499 * v225) * v2) * v13)) + (((((v415 * q_1) * q_r_1) * v67) * v2) * v13)) + ((((((v422 * q_r_0) * q_1) * q_r_1) * v67) * v2) * v13)
-    o0 = (v433 - (((theta_hat_0 * v520) * v13) / v331))
-    v544 = (((((v164 * p_hat_1) + (v167 * p_hat_0)) - (design_4 * (nu_1 - v181))) + ((theta_hat_3 * v277) / v331)) - ((v177 * p_hat_2) * q_dot_2)) - (((theta_hat_2 * v429) * v2) / v331)
-    o1 = (v544 - (((theta_hat_2 * v520) * v13) / v331))
+    v503 = (
+        ((((v481 + (((v301 * y) * v67) * v212)) + (((v486 * v220) * v2) * v13)) + (((v486 * v225) *
+        v2) * v13)) + (((v296 * y_r) * v67) * v212)) + (((v499 * v220) * v2) * v13)
+    )
+    v520 = (
+        ((v503 + (((v499 * v225) * v2) * v13)) + (((((v415 * y) * y_r) * v67) * v2) * v13)) +
+        ((((((v422 * x_r) * y) * y_r) * v67) * v2) * v13)
+    )
+    o0 = (v433 - (((theta11_hat * v520) * v13) / v331))
+    v544 = (
+        (((((v164 * p2_hat) + (v167 * p1_hat)) - (k_d * (nu2 - v181))) + ((theta22_hat * v277) /
+        v331)) - ((v177 * p3_hat) * phi_dot)) - (((theta21_hat * v429) * v2) / v331)
+    )
+    o1 = (v544 - (((theta21_hat * v520) * v13) / v331))
     return [o0, o1]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    theta_hat_0 = theta_hat[:, 0]
-    theta_hat_1 = theta_hat[:, 1]
-    theta_hat_2 = theta_hat[:, 2]
-    theta_hat_3 = theta_hat[:, 3]
-    p_hat_0 = p_hat[:, 0]
-    p_hat_1 = p_hat[:, 1]
-    p_hat_2 = p_hat[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    v2 = _np.cos(q_2)
-    v8 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _np.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v31 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    theta11_hat = theta_hat[:, 0]
+    theta12_hat = theta_hat[:, 1]
+    theta21_hat = theta_hat[:, 2]
+    theta22_hat = theta_hat[:, 3]
+    p1_hat = p_hat[:, 0]
+    p2_hat = p_hat[:, 1]
+    p3_hat = p_hat[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    K4 = design[:, 3]
+    k_d = design[:, 4]
+    gamma1 = design[:, 5]
+    gamma2 = design[:, 6]
+    v2 = _np.cos(phi)
+    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _np.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v31 = phi - phi_r
     v32 = _np.cos(v31)
-    v36 = (-4.0) * design_3
-    v39 = 2.0 * design_2
-    v41 = 0.5 * q_r_2
-    v42 = 0.5 * q_2
+    v36 = (-4.0) * K4
+    v39 = 2.0 * K3
+    v41 = 0.5 * phi_r
+    v42 = 0.5 * phi
     v46 = (v25 * v2) - (v12 * v13)
-    v47 = design_3 * v46
+    v47 = K4 * v46
     v48 = _np.arctan(v47)
     v49 = (v41 - v42) + v48
     v50 = _np.sin(v49)
-    v54 = design_1 * u_r_0
+    v54 = K2 * v_r
     v55 = v54 * v46
     v57 = (v42 - v41) + v48
     v58 = _np.cos(v57)
-    v62 = (-2.0) * design_3
-    v63 = v62 * u_r_0
+    v62 = (-2.0) * K4
+    v63 = v62 * v_r
     v64 = _np.sin(v31)
-    v67 = design_3 * design_3
+    v67 = K4 * K4
     v70 = 1.0 + (v67 * (v46 * v46))
     v71 = (v63 * v64) / v70
-    v72 = ((u_r_1 + (v39 * v50)) + (v55 * v58)) + v71
+    v72 = ((w_r + (v39 * v50)) + (v55 * v58)) + v71
     v73 = v36 * v72
-    v75 = design_1 * v70
+    v75 = K2 * v70
     v76 = (v73 * v50) / v75
-    v77 = (u_r_0 * v32) + v76
+    v77 = (v_r * v32) + v76
     v82 = (v12 * v2) + (v25 * v13)
-    v88 = q_dot_2 - u_r_1
-    v94 = 0.5 * u_r_1
-    v95 = 0.5 * q_dot_2
+    v88 = phi_dot - w_r
+    v94 = 0.5 * w_r
+    v95 = 0.5 * phi_dot
     v103 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v107 = (design_3 * v103) / (1.0 + (v47 * v47))
+    v107 = (K4 * v103) / (1.0 + (v47 * v47))
     v109 = (_np.cos(v49)) * ((v94 - v95) + v107)
     v133 = v67 * ((2.0 * v46) * v103)
-    v136 = ((u_r_dot_1 + (v39 * v109)) + ((v58 * ((v46 * (design_1 * u_r_dot_0)) + (v54 * v103))) - (v55 * ((_np.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * u_r_dot_0)) + (v63 * (v32 * v88))) / v70) - ((v71 / v70) * v133))
-    v148 = (v77 * ((design_5 * v77) * v82)) + (a_hat_0 * (((v32 * u_r_dot_0) - (u_r_0 * (v64 * v88))) + ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (design_1 * v133)))))
-    v149 = (design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
-    v163 = (v72 * (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v82) / v70))) * v72) * v50) / design_1)) + (a_hat_1 * v136)
+    v136 = (
+        ((w_r_dot + (v39 * v109)) + ((v58 * ((v46 * (K2 * v_r_dot)) + (v54 * v103))) - (v55 *
+        ((_np.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * v_r_dot)) + (v63 * (v32 *
+        v88))) / v70) - ((v71 / v70) * v133))
+    )
+    v148 = (
+        (v77 * ((gamma1 * v77) * v82)) + (a1_hat * (((v32 * v_r_dot) - (v_r * (v64 * v88))) +
+        ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (K2 * v133)))))
+    )
+    v149 = (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
+    v163 = (
+        (v72 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v82) / v70))) * v72) * v50) / K2)) +
+        (a2_hat * v136)
+    )
     v164 = v149 + v163
     v167 = v149 - v163
-    v175 = (design_0 * v82) + (a_hat_0 * v77)
-    v176 = a_hat_1 * v72
+    v175 = (K1 * v82) + (a1_hat * v77)
+    v176 = a2_hat * v72
     v177 = v175 + v176
     v181 = v175 - v176
     v188 = 2.0 * v67
-    v189 = q_0 * q_0
-    v193 = q_r_0 * q_r_0
-    v205 = (-4.0) * q_0
+    v189 = x * x
+    v193 = x_r * x_r
+    v205 = (-4.0) * x
     v210 = (-2.0) * v67
     v212 = v2 * v2
-    v215 = ((((((2.0 * v50) + ((v188 * v189) * v50)) + ((v188 * v193) * v50)) + (((v36 * q_0) * v2) * v50)) + (((v36 * q_1) * v13) * v50)) + (((v205 * q_r_0) * v67) * v50)) + (((v210 * v189) * v212) * v50)
-    v220 = q_1 * q_1
-    v225 = q_r_1 * q_r_1
-    v231 = 4.0 * design_3
-    v239 = ((((v215 + (((v210 * v193) * v212) * v50)) + (((v188 * v220) * v212) * v50)) + (((v188 * v225) * v212) * v50)) + (((v231 * q_r_0) * v2) * v50)) + (((v231 * q_r_1) * v13) * v50)
-    v246 = 4.0 * q_0
-    v264 = (((v239 + ((((((-4.0) * q_1) * q_r_1) * v67) * v212) * v50)) + ((((v246 * q_r_0) * v67) * v212) * v50)) + (((((v205 * q_1) * v67) * v2) * v13) * v50)) + (((((((-4.0) * q_r_0) * q_r_1) * v67) * v2) * v13) * v50)
-    v277 = (v264 + (((((v246 * q_r_1) * v67) * v2) * v13) * v50)) + ((((((4.0 * q_r_0) * q_1) * v67) * v2) * v13) * v50)
-    v279 = design_1 * v67
+    v215 = (
+        ((((((2.0 * v50) + ((v188 * v189) * v50)) + ((v188 * v193) * v50)) + (((v36 * x) * v2) *
+        v50)) + (((v36 * y) * v13) * v50)) + (((v205 * x_r) * v67) * v50)) + (((v210 * v189) * v212)
+        * v50)
+    )
+    v220 = y * y
+    v225 = y_r * y_r
+    v231 = 4.0 * K4
+    v239 = (
+        ((((v215 + (((v210 * v193) * v212) * v50)) + (((v188 * v220) * v212) * v50)) + (((v188 *
+        v225) * v212) * v50)) + (((v231 * x_r) * v2) * v50)) + (((v231 * y_r) * v13) * v50)
+    )
+    v246 = 4.0 * x
+    v264 = (
+        (((v239 + ((((((-4.0) * y) * y_r) * v67) * v212) * v50)) + ((((v246 * x_r) * v67) * v212) *
+        v50)) + (((((v205 * y) * v67) * v2) * v13) * v50)) + (((((((-4.0) * x_r) * y_r) * v67) * v2)
+        * v13) * v50)
+    )
+    v277 = (
+        (v264 + (((((v246 * y_r) * v67) * v2) * v13) * v50)) + ((((((4.0 * x_r) * y) * v67) * v2) *
+        v13) * v50)
+    )
+    v279 = K2 * v67
     v280 = v279 * v189
     v283 = v279 * v193
-    v294 = 2.0 * design_1
-    v295 = v294 * q_0
-    v296 = v295 * q_r_0
-    v299 = (-2.0) * design_1
-    v300 = v299 * q_0
-    v301 = v300 * q_r_0
-    v305 = v294 * q_1
-    v309 = (((((((v280 * v212) - ((design_1 + v280) + v283)) + (v283 * v212)) - ((v279 * v220) * v212)) - ((v279 * v225) * v212)) + (v296 * v67)) + ((v301 * v67) * v212)) + (((v305 * q_r_1) * v67) * v212)
-    v315 = v299 * q_r_0
-    v316 = v315 * q_1
-    v321 = v295 * q_1
-    v331 = (((v309 + ((((v300 * q_r_1) * v67) * v2) * v13)) + (((v316 * v67) * v2) * v13)) + (((v321 * v67) * v2) * v13)) + (((((v294 * q_r_0) * q_r_1) * v67) * v2) * v13)
-    v335 = design_1 * q_r_0
-    v336 = design_1 * q_0
-    v339 = v279 * (q_r_0 * v193)
-    v342 = v279 * (q_0 * v189)
-    v352 = (-3.0) * design_1
-    v358 = 3.0 * design_1
+    v294 = 2.0 * K2
+    v295 = v294 * x
+    v296 = v295 * x_r
+    v299 = (-2.0) * K2
+    v300 = v299 * x
+    v301 = v300 * x_r
+    v305 = v294 * y
+    v309 = (
+        (((((((v280 * v212) - ((K2 + v280) + v283)) + (v283 * v212)) - ((v279 * v220) * v212)) -
+        ((v279 * v225) * v212)) + (v296 * v67)) + ((v301 * v67) * v212)) + (((v305 * y_r) * v67) *
+        v212)
+    )
+    v315 = v299 * x_r
+    v316 = v315 * y
+    v321 = v295 * y
+    v331 = (
+        (((v309 + ((((v300 * y_r) * v67) * v2) * v13)) + (((v316 * v67) * v2) * v13)) + (((v321 *
+        v67) * v2) * v13)) + (((((v294 * x_r) * y_r) * v67) * v2) * v13)
+    )
+    v335 = K2 * x_r
+    v336 = K2 * x
+    v339 = v279 * (x_r * v193)
+    v342 = v279 * (x * v189)
+    v352 = (-3.0) * K2
+    v358 = 3.0 * K2
     v363 = v335 * v67
-    v366 = ((((((((v335 - v336) + v339) - v342) + ((v36 * v13) * v50)) + (v342 * v212)) - (v339 * v212)) + (((v352 * q_0) * v67) * v193)) + (((v358 * q_r_0) * v67) * v189)) + ((v363 * v220) * v212)
+    v366 = (
+        ((((((((v335 - v336) + v339) - v342) + ((v36 * v13) * v50)) + (v342 * v212)) - (v339 *
+        v212)) + (((v352 * x) * v67) * v193)) + (((v358 * x_r) * v67) * v189)) + ((v363 * v220) *
+        v212)
+    )
     v370 = v336 * v67
-    v386 = ((((v366 + ((v363 * v225) * v212)) - ((v370 * v220) * v212)) - ((v370 * v225) * v212)) + ((((v352 * q_r_0) * v67) * v189) * v212)) + ((((v358 * q_0) * v67) * v193) * v212)
-    v392 = (v299 * q_r_1) * v67
+    v386 = (
+        ((((v366 + ((v363 * v225) * v212)) - ((v370 * v220) * v212)) - ((v370 * v225) * v212)) +
+        ((((v352 * x_r) * v67) * v189) * v212)) + ((((v358 * x) * v67) * v193) * v212)
+    )
+    v392 = (v299 * y_r) * v67
     v405 = v305 * v67
-    v409 = ((((v386 + (((v316 * q_r_1) * v67) * v212)) + (((v392 * v189) * v2) * v13)) + (((v392 * v193) * v2) * v13)) + (((v321 * q_r_1) * v67) * v212)) + (((v405 * v189) * v2) * v13)
-    v415 = ((-4.0) * design_1) * q_0
-    v422 = 4.0 * design_1
-    v429 = ((v409 + (((v405 * v193) * v2) * v13)) + (((((v415 * q_r_0) * q_1) * v67) * v2) * v13)) + ((((((v422 * q_0) * q_r_0) * q_r_1) * v67) * v2) * v13)
-    v433 = (((((v164 * p_hat_0) + (v167 * p_hat_1)) - (design_4 * (nu_0 - v177))) + ((v181 * p_hat_2) * q_dot_2)) - ((theta_hat_1 * v277) / v331)) - (((theta_hat_0 * v429) * v2) / v331)
-    v434 = design_1 * q_r_1
-    v435 = design_1 * q_1
+    v409 = (
+        ((((v386 + (((v316 * y_r) * v67) * v212)) + (((v392 * v189) * v2) * v13)) + (((v392 * v193)
+        * v2) * v13)) + (((v321 * y_r) * v67) * v212)) + (((v405 * v189) * v2) * v13)
+    )
+    v415 = ((-4.0) * K2) * x
+    v422 = 4.0 * K2
+    v429 = (
+        ((v409 + (((v405 * v193) * v2) * v13)) + (((((v415 * x_r) * y) * v67) * v2) * v13)) +
+        ((((((v422 * x) * x_r) * y_r) * v67) * v2) * v13)
+    )
+    v433 = (
+        (((((v164 * p1_hat) + (v167 * p2_hat)) - (k_d * (nu1 - v177))) + ((v181 * p3_hat) *
+        phi_dot)) - ((theta12_hat * v277) / v331)) - (((theta11_hat * v429) * v2) / v331)
+    )
+    v434 = K2 * y_r
+    v435 = K2 * y
     v440 = v434 * v67
     v441 = v440 * v189
     v443 = v440 * v193
     v449 = v435 * v67
     v450 = v449 * v189
     v452 = v449 * v193
-    v459 = ((((((((v434 - v435) + ((v231 * v2) * v50)) + v441) + v443) + ((v279 * (q_r_1 * v225)) * v212)) - v450) - v452) - ((v279 * (q_1 * v220)) * v212)) + (v450 * v212)
-    v481 = ((((((v459 + (v452 * v212)) - (v441 * v212)) - (v443 * v212)) + ((((v352 * q_1) * v67) * v225) * v212)) + ((v301 * q_r_1) * v67)) + ((v296 * q_1) * v67)) + ((((v358 * q_r_1) * v67) * v220) * v212)
+    v461 = (
+        (((((((((v434 - v435) + ((v231 * v2) * v50)) + v441) + v443) + ((v279 * (y_r * v225)) *
+        v212)) - v450) - v452) - ((v279 * (y * v220)) * v212)) + (v450 * v212)) + (v452 * v212)
+    )
+    v481 = (
+        (((((v461 - (v441 * v212)) - (v443 * v212)) + ((((v352 * y) * v67) * v225) * v212)) + ((v301
+        * y_r) * v67)) + ((v296 * y) * v67)) + ((((v358 * y_r) * v67) * v220) * v212)
+    )
     v486 = v315 * v67
     v499 = v295 * v67
-    v503 = ((((v481 + (((v301 * q_1) * v67) * v212)) + (((v486 * v220) * v2) * v13)) + (((v486 * v225) * v2) * v13)) + (((v296 * q_r_1) * v67) * v212)) + (((v499 * v220) * v2) * v13)
-    v520 = ((v503 + (((v499 * v225) * v2) * v13)) + (((((v415 * q_1) * q_r_1) * v67) * v2) * v13)) + ((((((v422 * q_r_0) * q_1) * q_r_1) * v67) * v2) * v13)
-    o0 = (v433 - (((theta_hat_0 * v520) * v13) / v331))
-    v544 = (((((v164 * p_hat_1) + (v167 * p_hat_0)) - (design_4 * (nu_1 - v181))) + ((theta_hat_3 * v277) / v331)) - ((v177 * p_hat_2) * q_dot_2)) - (((theta_hat_2 * v429) * v2) / v331)
-    o1 = (v544 - (((theta_hat_2 * v520) * v13) / v331))
+    v503 = (
+        ((((v481 + (((v301 * y) * v67) * v212)) + (((v486 * v220) * v2) * v13)) + (((v486 * v225) *
+        v2) * v13)) + (((v296 * y_r) * v67) * v212)) + (((v499 * v220) * v2) * v13)
+    )
+    v520 = (
+        ((v503 + (((v499 * v225) * v2) * v13)) + (((((v415 * y) * y_r) * v67) * v2) * v13)) +
+        ((((((v422 * x_r) * y) * y_r) * v67) * v2) * v13)
+    )
+    o0 = (v433 - (((theta11_hat * v520) * v13) / v331))
+    v544 = (
+        (((((v164 * p2_hat) + (v167 * p1_hat)) - (k_d * (nu2 - v181))) + ((theta22_hat * v277) /
+        v331)) - ((v177 * p3_hat) * phi_dot)) - (((theta21_hat * v429) * v2) / v331)
+    )
+    o1 = (v544 - (((theta21_hat * v520) * v13) / v331))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 3), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1591,209 +2551,521 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(theta_hat) is _nd and theta_hat.shape == (4,) and type(p_hat) is _nd and p_hat.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 4, 3, 2, 2, 9, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_tau_scalar(_as_list(q, 5, "tau", "q"), _as_list(q_dot, 5, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 2, "tau", "a_hat"), _as_list(theta_hat, 4, "tau", "theta_hat"), _as_list(p_hat, 3, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 9, "tau", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
+            p1_hat, p2_hat, p3_hat = _u3(p_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, K4, k_d, gamma1, gamma2, _, _ = _u9(design)
+            v2 = _m.cos(phi)
+            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v12 = x_r - x
+            v13 = _m.sin(phi)
+            v15 = v13 * phi_dot
+            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v25 = y_r - y
+            v26 = v2 * phi_dot
+            v31 = phi - phi_r
+            v32 = _m.cos(v31)
+            v36 = (-4.0) * K4
+            v39 = 2.0 * K3
+            v41 = 0.5 * phi_r
+            v42 = 0.5 * phi
+            v46 = (v25 * v2) - (v12 * v13)
+            v47 = K4 * v46
+            v48 = _m.atan(v47)
+            v49 = (v41 - v42) + v48
+            v50 = _m.sin(v49)
+            v54 = K2 * v_r
+            v55 = v54 * v46
+            v57 = (v42 - v41) + v48
+            v58 = _m.cos(v57)
+            v62 = (-2.0) * K4
+            v63 = v62 * v_r
+            v64 = _m.sin(v31)
+            v67 = K4 * K4
+            v70 = 1.0 + (v67 * (v46 * v46))
+            v71 = (v63 * v64) / v70
+            v72 = ((w_r + (v39 * v50)) + (v55 * v58)) + v71
+            v73 = v36 * v72
+            v75 = K2 * v70
+            v76 = (v73 * v50) / v75
+            v77 = (v_r * v32) + v76
+            v82 = (v12 * v2) + (v25 * v13)
+            v88 = phi_dot - w_r
+            v94 = 0.5 * w_r
+            v95 = 0.5 * phi_dot
+            v103 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
+            v107 = (K4 * v103) / (1.0 + (v47 * v47))
+            v109 = (_m.cos(v49)) * ((v94 - v95) + v107)
+            v133 = v67 * ((2.0 * v46) * v103)
+            v136 = (
+                ((w_r_dot + (v39 * v109)) + ((v58 * ((v46 * (K2 * v_r_dot)) + (v54 * v103))) - (v55
+                * ((_m.sin(v57)) * ((v95 - v94) + v107))))) + ((((v64 * (v62 * v_r_dot)) + (v63 *
+                (v32 * v88))) / v70) - ((v71 / v70) * v133))
+            )
+            v148 = (
+                (v77 * ((gamma1 * v77) * v82)) + (a1_hat * (((v32 * v_r_dot) - (v_r * (v64 * v88)))
+                + ((((v50 * (v36 * v136)) + (v73 * v109)) / v75) - ((v76 / v75) * (K2 * v133)))))
+            )
+            v149 = (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + v148
+            v163 = (
+                (v72 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v82) / v70))) * v72) * v50) / K2))
+                + (a2_hat * v136)
+            )
+            v164 = v149 + v163
+            v167 = v149 - v163
+            v175 = (K1 * v82) + (a1_hat * v77)
+            v176 = a2_hat * v72
+            v177 = v175 + v176
+            v181 = v175 - v176
+            v188 = 2.0 * v67
+            v189 = x * x
+            v193 = x_r * x_r
+            v205 = (-4.0) * x
+            v210 = (-2.0) * v67
+            v212 = v2 * v2
+            v215 = (
+                ((((((2.0 * v50) + ((v188 * v189) * v50)) + ((v188 * v193) * v50)) + (((v36 * x) *
+                v2) * v50)) + (((v36 * y) * v13) * v50)) + (((v205 * x_r) * v67) * v50)) + (((v210 *
+                v189) * v212) * v50)
+            )
+            v220 = y * y
+            v225 = y_r * y_r
+            v231 = 4.0 * K4
+            v239 = (
+                ((((v215 + (((v210 * v193) * v212) * v50)) + (((v188 * v220) * v212) * v50)) +
+                (((v188 * v225) * v212) * v50)) + (((v231 * x_r) * v2) * v50)) + (((v231 * y_r) *
+                v13) * v50)
+            )
+            v246 = 4.0 * x
+            v264 = (
+                (((v239 + ((((((-4.0) * y) * y_r) * v67) * v212) * v50)) + ((((v246 * x_r) * v67) *
+                v212) * v50)) + (((((v205 * y) * v67) * v2) * v13) * v50)) + (((((((-4.0) * x_r) *
+                y_r) * v67) * v2) * v13) * v50)
+            )
+            v277 = (
+                (v264 + (((((v246 * y_r) * v67) * v2) * v13) * v50)) + ((((((4.0 * x_r) * y) * v67)
+                * v2) * v13) * v50)
+            )
+            v279 = K2 * v67
+            v280 = v279 * v189
+            v283 = v279 * v193
+            v294 = 2.0 * K2
+            v295 = v294 * x
+            v296 = v295 * x_r
+            v299 = (-2.0) * K2
+            v300 = v299 * x
+            v301 = v300 * x_r
+            v305 = v294 * y
+            v309 = (
+                (((((((v280 * v212) - ((K2 + v280) + v283)) + (v283 * v212)) - ((v279 * v220) *
+                v212)) - ((v279 * v225) * v212)) + (v296 * v67)) + ((v301 * v67) * v212)) + (((v305
+                * y_r) * v67) * v212)
+            )
+            v315 = v299 * x_r
+            v316 = v315 * y
+            v321 = v295 * y
+            v331 = (
+                (((v309 + ((((v300 * y_r) * v67) * v2) * v13)) + (((v316 * v67) * v2) * v13)) +
+                (((v321 * v67) * v2) * v13)) + (((((v294 * x_r) * y_r) * v67) * v2) * v13)
+            )
+            v335 = K2 * x_r
+            v336 = K2 * x
+            v339 = v279 * (x_r * v193)
+            v342 = v279 * (x * v189)
+            v352 = (-3.0) * K2
+            v358 = 3.0 * K2
+            v363 = v335 * v67
+            v366 = (
+                ((((((((v335 - v336) + v339) - v342) + ((v36 * v13) * v50)) + (v342 * v212)) - (v339
+                * v212)) + (((v352 * x) * v67) * v193)) + (((v358 * x_r) * v67) * v189)) + ((v363 *
+                v220) * v212)
+            )
+            v370 = v336 * v67
+            v386 = (
+                ((((v366 + ((v363 * v225) * v212)) - ((v370 * v220) * v212)) - ((v370 * v225) *
+                v212)) + ((((v352 * x_r) * v67) * v189) * v212)) + ((((v358 * x) * v67) * v193) *
+                v212)
+            )
+            v392 = (v299 * y_r) * v67
+            v405 = v305 * v67
+            v409 = (
+                ((((v386 + (((v316 * y_r) * v67) * v212)) + (((v392 * v189) * v2) * v13)) + (((v392
+                * v193) * v2) * v13)) + (((v321 * y_r) * v67) * v212)) + (((v405 * v189) * v2) *
+                v13)
+            )
+            v415 = ((-4.0) * K2) * x
+            v422 = 4.0 * K2
+            v429 = (
+                ((v409 + (((v405 * v193) * v2) * v13)) + (((((v415 * x_r) * y) * v67) * v2) * v13))
+                + ((((((v422 * x) * x_r) * y_r) * v67) * v2) * v13)
+            )
+            v433 = (
+                (((((v164 * p1_hat) + (v167 * p2_hat)) - (k_d * (nu1 - v177))) + ((v181 * p3_hat) *
+                phi_dot)) - ((theta12_hat * v277) / v331)) - (((theta11_hat * v429) * v2) / v331)
+            )
+            v434 = K2 * y_r
+            v435 = K2 * y
+            v440 = v434 * v67
+            v441 = v440 * v189
+            v443 = v440 * v193
+            v449 = v435 * v67
+            v450 = v449 * v189
+            v452 = v449 * v193
+            v461 = (
+                (((((((((v434 - v435) + ((v231 * v2) * v50)) + v441) + v443) + ((v279 * (y_r *
+                v225)) * v212)) - v450) - v452) - ((v279 * (y * v220)) * v212)) + (v450 * v212)) +
+                (v452 * v212)
+            )
+            v481 = (
+                (((((v461 - (v441 * v212)) - (v443 * v212)) + ((((v352 * y) * v67) * v225) * v212))
+                + ((v301 * y_r) * v67)) + ((v296 * y) * v67)) + ((((v358 * y_r) * v67) * v220) *
+                v212)
+            )
+            v486 = v315 * v67
+            v499 = v295 * v67
+            v503 = (
+                ((((v481 + (((v301 * y) * v67) * v212)) + (((v486 * v220) * v2) * v13)) + (((v486 *
+                v225) * v2) * v13)) + (((v296 * y_r) * v67) * v212)) + (((v499 * v220) * v2) * v13)
+            )
+            v520 = (
+                ((v503 + (((v499 * v225) * v2) * v13)) + (((((v415 * y) * y_r) * v67) * v2) * v13))
+                + ((((((v422 * x_r) * y) * y_r) * v67) * v2) * v13)
+            )
+            o0 = (v433 - (((theta11_hat * v520) * v13) / v331))
+            v544 = (
+                (((((v164 * p2_hat) + (v167 * p1_hat)) - (k_d * (nu2 - v181))) + ((theta22_hat *
+                v277) / v331)) - ((v177 * p3_hat) * phi_dot)) - (((theta21_hat * v429) * v2) / v331)
+            )
+            o1 = (v544 - (((theta21_hat * v520) * v13) / v331))
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("tau", _tau_groups, _tau_scalar, _tau_numpy, (q, q_dot, nu, q_r, a_hat, theta_hat,
+        p_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-tau.lists = _tau_scalar
+def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _tau_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u4(_p4(*theta_hat)), _u3(_p3(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+tau.lists = _tau_lists
+
+
+
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, design_3, _, _, _, _, design_8 = design
-    v5 = q_r_0 - q_0
-    v7 = _m.cos(q_2)
-    v11 = q_r_1 - q_1
-    v12 = _m.sin(q_2)
-    v19 = q_2 - q_r_2
-    v24 = (-4.0) * design_3
-    v29 = 0.5 * q_r_2
-    v30 = 0.5 * q_2
+    x, y, phi, _, _ = q
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    K1, K2, K3, K4, _, _, _, _, lambda_ = design
+    v5 = x_r - x
+    v7 = _m.cos(phi)
+    v11 = y_r - y
+    v12 = _m.sin(phi)
+    v19 = phi - phi_r
+    v24 = (-4.0) * K4
+    v29 = 0.5 * phi_r
+    v30 = 0.5 * phi
     v34 = (v11 * v7) - (v5 * v12)
-    v36 = _m.atan((design_3 * v34))
+    v36 = _m.atan((K4 * v34))
     v38 = _m.sin(((v29 - v30) + v36))
-    v55 = design_3 * design_3
+    v55 = K4 * K4
     v58 = 1.0 + (v55 * (v34 * v34))
-    v60 = ((u_r_1 + ((2.0 * design_2) * v38)) + (((design_1 * u_r_0) * v34) * (_m.cos(((v30 - v29) + v36))))) + (((((-2.0) * design_3) * u_r_0) * (_m.sin(v19))) / v58)
-    v67 = (design_0 * ((v5 * v7) + (v11 * v12))) + (a_hat_0 * ((u_r_0 * (_m.cos(v19))) + (((v24 * v60) * v38) / (design_1 * v58))))
-    v69 = a_hat_1 * v60
-    v72 = design_8 * (nu_0 - (v67 + v69))
-    v73 = design_1 * q_r_0
-    v74 = design_1 * q_0
-    v76 = design_1 * v55
-    v77 = q_r_0 * q_r_0
-    v79 = v76 * (q_r_0 * v77)
-    v81 = q_0 * q_0
-    v83 = v76 * (q_0 * v81)
+    v60 = (
+        ((w_r + ((2.0 * K3) * v38)) + (((K2 * v_r) * v34) * (_m.cos(((v30 - v29) + v36))))) +
+        (((((-2.0) * K4) * v_r) * (_m.sin(v19))) / v58)
+    )
+    v67 = (
+        (K1 * ((v5 * v7) + (v11 * v12))) + (a1_hat * ((v_r * (_m.cos(v19))) + (((v24 * v60) * v38) /
+        (K2 * v58))))
+    )
+    v69 = a2_hat * v60
+    v72 = lambda_ * (nu1 - (v67 + v69))
+    v73 = K2 * x_r
+    v74 = K2 * x
+    v76 = K2 * v55
+    v77 = x_r * x_r
+    v79 = v76 * (x_r * v77)
+    v81 = x * x
+    v83 = v76 * (x * v81)
     v88 = v7 * v7
-    v94 = (-3.0) * design_1
-    v100 = 3.0 * design_1
+    v94 = (-3.0) * K2
+    v100 = 3.0 * K2
     v105 = v73 * v55
-    v106 = q_1 * q_1
-    v109 = ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 * v88)) + (((v94 * q_0) * v55) * v77)) + (((v100 * q_r_0) * v55) * v81)) + ((v105 * v106) * v88)
-    v110 = q_r_1 * q_r_1
+    v106 = y * y
+    v109 = (
+        ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 * v88)) +
+        (((v94 * x) * v55) * v77)) + (((v100 * x_r) * v55) * v81)) + ((v105 * v106) * v88)
+    )
+    v110 = y_r * y_r
     v114 = v74 * v55
-    v130 = ((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88)) + ((((v94 * q_r_0) * v55) * v81) * v88)) + ((((v100 * q_0) * v55) * v77) * v88)
-    v131 = (-2.0) * design_1
-    v132 = v131 * q_r_0
-    v133 = v132 * q_1
-    v139 = (v131 * q_r_1) * v55
-    v148 = 2.0 * design_1
-    v149 = v148 * q_0
-    v150 = v149 * q_1
-    v155 = v148 * q_1
+    v131 = (-2.0) * K2
+    v132 = v131 * x_r
+    v133 = v132 * y
+    v137 = (
+        (((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88)) +
+        ((((v94 * x_r) * v55) * v81) * v88)) + ((((v100 * x) * v55) * v77) * v88)) + (((v133 * y_r)
+        * v55) * v88)
+    )
+    v139 = (v131 * y_r) * v55
+    v148 = 2.0 * K2
+    v149 = v148 * x
+    v150 = v149 * y
+    v155 = v148 * y
     v156 = v155 * v55
-    v160 = ((((v130 + (((v133 * q_r_1) * v55) * v88)) + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 * q_r_1) * v55) * v88)) + (((v156 * v81) * v7) * v12)
-    v166 = ((-4.0) * design_1) * q_0
-    v174 = 4.0 * design_1
+    v164 = (
+        ((((v137 + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 * y_r) *
+        v55) * v88)) + (((v156 * v81) * v7) * v12)) + (((v156 * v77) * v7) * v12)
+    )
+    v166 = ((-4.0) * K2) * x
+    v174 = 4.0 * K2
     v183 = v76 * v81
     v186 = v76 * v77
-    v197 = v149 * q_r_0
-    v200 = v131 * q_0
-    v201 = v200 * q_r_0
-    v208 = (((((((v183 * v88) - ((design_1 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) - ((v76 * v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * q_r_1) * v55) * v88)
-    v227 = (((v208 + ((((v200 * q_r_1) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) + (((v150 * v55) * v7) * v12)) + (((((v148 * q_r_0) * q_r_1) * v55) * v7) * v12)
-    v229 = design_1 * q_r_1
-    v230 = design_1 * q_1
-    v232 = 4.0 * design_3
+    v197 = v149 * x_r
+    v200 = v131 * x
+    v201 = v200 * x_r
+    v208 = (
+        (((((((v183 * v88) - ((K2 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) - ((v76 *
+        v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * y_r) * v55) * v88)
+    )
+    v227 = (
+        (((v208 + ((((v200 * y_r) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) + (((v150 *
+        v55) * v7) * v12)) + (((((v148 * x_r) * y_r) * v55) * v7) * v12)
+    )
+    v229 = K2 * y_r
+    v230 = K2 * y
+    v232 = 4.0 * K4
     v236 = v229 * v55
     v237 = v236 * v81
     v239 = v236 * v77
     v245 = v230 * v55
     v246 = v245 * v81
     v248 = v245 * v77
-    v257 = (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (q_r_1 * v110)) * v88)) - v246) - v248) - ((v76 * (q_1 * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
-    v277 = (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * q_1) * v55) * v110) * v88)) + ((v201 * q_r_1) * v55)) + ((v197 * q_1) * v55)) + ((((v100 * q_r_1) * v55) * v106) * v88)
+    v257 = (
+        (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (y_r * v110)) * v88))
+        - v246) - v248) - ((v76 * (y * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
+    )
+    v277 = (
+        (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * y) * v55) * v110) * v88)) + ((v201 *
+        y_r) * v55)) + ((v197 * y) * v55)) + ((((v100 * y_r) * v55) * v106) * v88)
+    )
     v282 = v132 * v55
     v295 = v149 * v55
-    v299 = ((((v277 + (((v201 * q_1) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 * v110) * v7) * v12)) + (((v197 * q_r_1) * v55) * v88)) + (((v295 * v106) * v7) * v12)
-    v318 = ((((v299 + (((v295 * v110) * v7) * v12)) + (((((v166 * q_1) * q_r_1) * v55) * v7) * v12)) + ((((((v174 * q_r_0) * q_1) * q_r_1) * v55) * v7) * v12)) * v12) / v227
-    v319 = (((((v160 + (((v156 * v77) * v7) * v12)) + (((((v166 * q_r_0) * q_1) * v55) * v7) * v12)) + ((((((v174 * q_0) * q_r_0) * q_r_1) * v55) * v7) * v12)) * v7) / v227) + v318
+    v299 = (
+        ((((v277 + (((v201 * y) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 * v110) *
+        v7) * v12)) + (((v197 * y_r) * v55) * v88)) + (((v295 * v106) * v7) * v12)
+    )
+    v319 = (
+        ((((v164 + (((((v166 * x_r) * y) * v55) * v7) * v12)) + ((((((v174 * x) * x_r) * y_r) * v55)
+        * v7) * v12)) * v7) / v227) + (((((v299 + (((v295 * v110) * v7) * v12)) + (((((v166 * y) *
+        y_r) * v55) * v7) * v12)) + ((((((v174 * x_r) * y) * y_r) * v55) * v7) * v12)) * v12) /
+        v227)
+    )
     o0 = (v72 * v319)
     v323 = 2.0 * v55
-    v338 = (-4.0) * q_0
+    v338 = (-4.0) * x
     v343 = (-2.0) * v55
-    v347 = ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * q_0) * v7) * v38)) + (((v24 * q_1) * v12) * v38)) + (((v338 * q_r_0) * v55) * v38)) + (((v343 * v81) * v88) * v38)
-    v367 = ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323 * v110) * v88) * v38)) + (((v232 * q_r_0) * v7) * v38)) + (((v232 * q_r_1) * v12) * v38)
-    v374 = 4.0 * q_0
-    v392 = (((v367 + ((((((-4.0) * q_1) * q_r_1) * v55) * v88) * v38)) + ((((v374 * q_r_0) * v55) * v88) * v38)) + (((((v338 * q_1) * v55) * v7) * v12) * v38)) + (((((((-4.0) * q_r_0) * q_r_1) * v55) * v7) * v12) * v38)
-    v405 = (v392 + (((((v374 * q_r_1) * v55) * v7) * v12) * v38)) + ((((((4.0 * q_r_0) * q_1) * v55) * v7) * v12) * v38)
+    v347 = (
+        ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * x) * v7) * v38))
+        + (((v24 * y) * v12) * v38)) + (((v338 * x_r) * v55) * v38)) + (((v343 * v81) * v88) * v38)
+    )
+    v367 = (
+        ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323 * v110)
+        * v88) * v38)) + (((v232 * x_r) * v7) * v38)) + (((v232 * y_r) * v12) * v38)
+    )
+    v374 = 4.0 * x
+    v392 = (
+        (((v367 + ((((((-4.0) * y) * y_r) * v55) * v88) * v38)) + ((((v374 * x_r) * v55) * v88) *
+        v38)) + (((((v338 * y) * v55) * v7) * v12) * v38)) + (((((((-4.0) * x_r) * y_r) * v55) * v7)
+        * v12) * v38)
+    )
+    v405 = (
+        (v392 + (((((v374 * y_r) * v55) * v7) * v12) * v38)) + ((((((4.0 * x_r) * y) * v55) * v7) *
+        v12) * v38)
+    )
     o1 = ((v72 * v405) / v227)
-    v412 = design_8 * (nu_1 - (v67 - v69))
+    v412 = lambda_ * (nu2 - (v67 - v69))
     o2 = (v412 * v319)
     o3 = (-((v412 * v405) / v227))
     return [o0, o1, o2, o3]
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_8 = design[:, 8]
-    v5 = q_r_0 - q_0
-    v7 = _np.cos(q_2)
-    v11 = q_r_1 - q_1
-    v12 = _np.sin(q_2)
-    v19 = q_2 - q_r_2
-    v24 = (-4.0) * design_3
-    v29 = 0.5 * q_r_2
-    v30 = 0.5 * q_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    K4 = design[:, 3]
+    lambda_ = design[:, 8]
+    v5 = x_r - x
+    v7 = _np.cos(phi)
+    v11 = y_r - y
+    v12 = _np.sin(phi)
+    v19 = phi - phi_r
+    v24 = (-4.0) * K4
+    v29 = 0.5 * phi_r
+    v30 = 0.5 * phi
     v34 = (v11 * v7) - (v5 * v12)
-    v36 = _np.arctan((design_3 * v34))
+    v36 = _np.arctan((K4 * v34))
     v38 = _np.sin(((v29 - v30) + v36))
-    v55 = design_3 * design_3
+    v55 = K4 * K4
     v58 = 1.0 + (v55 * (v34 * v34))
-    v60 = ((u_r_1 + ((2.0 * design_2) * v38)) + (((design_1 * u_r_0) * v34) * (_np.cos(((v30 - v29) + v36))))) + (((((-2.0) * design_3) * u_r_0) * (_np.sin(v19))) / v58)
-    v67 = (design_0 * ((v5 * v7) + (v11 * v12))) + (a_hat_0 * ((u_r_0 * (_np.cos(v19))) + (((v24 * v60) * v38) / (design_1 * v58))))
-    v69 = a_hat_1 * v60
-    v72 = design_8 * (nu_0 - (v67 + v69))
-    v73 = design_1 * q_r_0
-    v74 = design_1 * q_0
-    v76 = design_1 * v55
-    v77 = q_r_0 * q_r_0
-    v79 = v76 * (q_r_0 * v77)
-    v81 = q_0 * q_0
-    v83 = v76 * (q_0 * v81)
+    v60 = (
+        ((w_r + ((2.0 * K3) * v38)) + (((K2 * v_r) * v34) * (_np.cos(((v30 - v29) + v36))))) +
+        (((((-2.0) * K4) * v_r) * (_np.sin(v19))) / v58)
+    )
+    v67 = (
+        (K1 * ((v5 * v7) + (v11 * v12))) + (a1_hat * ((v_r * (_np.cos(v19))) + (((v24 * v60) * v38)
+        / (K2 * v58))))
+    )
+    v69 = a2_hat * v60
+    v72 = lambda_ * (nu1 - (v67 + v69))
+    v73 = K2 * x_r
+    v74 = K2 * x
+    v76 = K2 * v55
+    v77 = x_r * x_r
+    v79 = v76 * (x_r * v77)
+    v81 = x * x
+    v83 = v76 * (x * v81)
     v88 = v7 * v7
-    v94 = (-3.0) * design_1
-    v100 = 3.0 * design_1
+    v94 = (-3.0) * K2
+    v100 = 3.0 * K2
     v105 = v73 * v55
-    v106 = q_1 * q_1
-    v109 = ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 * v88)) + (((v94 * q_0) * v55) * v77)) + (((v100 * q_r_0) * v55) * v81)) + ((v105 * v106) * v88)
-    v110 = q_r_1 * q_r_1
+    v106 = y * y
+    v109 = (
+        ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 * v88)) +
+        (((v94 * x) * v55) * v77)) + (((v100 * x_r) * v55) * v81)) + ((v105 * v106) * v88)
+    )
+    v110 = y_r * y_r
     v114 = v74 * v55
-    v130 = ((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88)) + ((((v94 * q_r_0) * v55) * v81) * v88)) + ((((v100 * q_0) * v55) * v77) * v88)
-    v131 = (-2.0) * design_1
-    v132 = v131 * q_r_0
-    v133 = v132 * q_1
-    v139 = (v131 * q_r_1) * v55
-    v148 = 2.0 * design_1
-    v149 = v148 * q_0
-    v150 = v149 * q_1
-    v155 = v148 * q_1
+    v131 = (-2.0) * K2
+    v132 = v131 * x_r
+    v133 = v132 * y
+    v137 = (
+        (((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88)) +
+        ((((v94 * x_r) * v55) * v81) * v88)) + ((((v100 * x) * v55) * v77) * v88)) + (((v133 * y_r)
+        * v55) * v88)
+    )
+    v139 = (v131 * y_r) * v55
+    v148 = 2.0 * K2
+    v149 = v148 * x
+    v150 = v149 * y
+    v155 = v148 * y
     v156 = v155 * v55
-    v160 = ((((v130 + (((v133 * q_r_1) * v55) * v88)) + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 * q_r_1) * v55) * v88)) + (((v156 * v81) * v7) * v12)
-    v166 = ((-4.0) * design_1) * q_0
-    v174 = 4.0 * design_1
+    v164 = (
+        ((((v137 + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 * y_r) *
+        v55) * v88)) + (((v156 * v81) * v7) * v12)) + (((v156 * v77) * v7) * v12)
+    )
+    v166 = ((-4.0) * K2) * x
+    v174 = 4.0 * K2
     v183 = v76 * v81
     v186 = v76 * v77
-    v197 = v149 * q_r_0
-    v200 = v131 * q_0
-    v201 = v200 * q_r_0
-    v208 = (((((((v183 * v88) - ((design_1 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) - ((v76 * v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * q_r_1) * v55) * v88)
-    v227 = (((v208 + ((((v200 * q_r_1) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) + (((v150 * v55) * v7) * v12)) + (((((v148 * q_r_0) * q_r_1) * v55) * v7) * v12)
-    v229 = design_1 * q_r_1
-    v230 = design_1 * q_1
-    v232 = 4.0 * design_3
+    v197 = v149 * x_r
+    v200 = v131 * x
+    v201 = v200 * x_r
+    v208 = (
+        (((((((v183 * v88) - ((K2 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) - ((v76 *
+        v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * y_r) * v55) * v88)
+    )
+    v227 = (
+        (((v208 + ((((v200 * y_r) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) + (((v150 *
+        v55) * v7) * v12)) + (((((v148 * x_r) * y_r) * v55) * v7) * v12)
+    )
+    v229 = K2 * y_r
+    v230 = K2 * y
+    v232 = 4.0 * K4
     v236 = v229 * v55
     v237 = v236 * v81
     v239 = v236 * v77
     v245 = v230 * v55
     v246 = v245 * v81
     v248 = v245 * v77
-    v257 = (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (q_r_1 * v110)) * v88)) - v246) - v248) - ((v76 * (q_1 * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
-    v277 = (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * q_1) * v55) * v110) * v88)) + ((v201 * q_r_1) * v55)) + ((v197 * q_1) * v55)) + ((((v100 * q_r_1) * v55) * v106) * v88)
+    v257 = (
+        (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (y_r * v110)) * v88))
+        - v246) - v248) - ((v76 * (y * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
+    )
+    v277 = (
+        (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * y) * v55) * v110) * v88)) + ((v201 *
+        y_r) * v55)) + ((v197 * y) * v55)) + ((((v100 * y_r) * v55) * v106) * v88)
+    )
     v282 = v132 * v55
     v295 = v149 * v55
-    v299 = ((((v277 + (((v201 * q_1) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 * v110) * v7) * v12)) + (((v197 * q_r_1) * v55) * v88)) + (((v295 * v106) * v7) * v12)
-    v318 = ((((v299 + (((v295 * v110) * v7) * v12)) + (((((v166 * q_1) * q_r_1) * v55) * v7) * v12)) + ((((((v174 * q_r_0) * q_1) * q_r_1) * v55) * v7) * v12)) * v12) / v227
-    v319 = (((((v160 + (((v156 * v77) * v7) * v12)) + (((((v166 * q_r_0) * q_1) * v55) * v7) * v12)) + ((((((v174 * q_0) * q_r_0) * q_r_1) * v55) * v7) * v12)) * v7) / v227) + v318
+    v299 = (
+        ((((v277 + (((v201 * y) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 * v110) *
+        v7) * v12)) + (((v197 * y_r) * v55) * v88)) + (((v295 * v106) * v7) * v12)
+    )
+    v319 = (
+        ((((v164 + (((((v166 * x_r) * y) * v55) * v7) * v12)) + ((((((v174 * x) * x_r) * y_r) * v55)
+        * v7) * v12)) * v7) / v227) + (((((v299 + (((v295 * v110) * v7) * v12)) + (((((v166 * y) *
+        y_r) * v55) * v7) * v12)) + ((((((v174 * x_r) * y) * y_r) * v55) * v7) * v12)) * v12) /
+        v227)
+    )
     o0 = (v72 * v319)
     v323 = 2.0 * v55
-    v338 = (-4.0) * q_0
+    v338 = (-4.0) * x
     v343 = (-2.0) * v55
-    v347 = ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * q_0) * v7) * v38)) + (((v24 * q_1) * v12) * v38)) + (((v338 * q_r_0) * v55) * v38)) + (((v343 * v81) * v88) * v38)
-    v367 = ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323 * v110) * v88) * v38)) + (((v232 * q_r_0) * v7) * v38)) + (((v232 * q_r_1) * v12) * v38)
-    v374 = 4.0 * q_0
-    v392 = (((v367 + ((((((-4.0) * q_1) * q_r_1) * v55) * v88) * v38)) + ((((v374 * q_r_0) * v55) * v88) * v38)) + (((((v338 * q_1) * v55) * v7) * v12) * v38)) + (((((((-4.0) * q_r_0) * q_r_1) * v55) * v7) * v12) * v38)
-    v405 = (v392 + (((((v374 * q_r_1) * v55) * v7) * v12) * v38)) + ((((((4.0 * q_r_0) * q_1) * v55) * v7) * v12) * v38)
+    v347 = (
+        ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * x) * v7) * v38))
+        + (((v24 * y) * v12) * v38)) + (((v338 * x_r) * v55) * v38)) + (((v343 * v81) * v88) * v38)
+    )
+    v367 = (
+        ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323 * v110)
+        * v88) * v38)) + (((v232 * x_r) * v7) * v38)) + (((v232 * y_r) * v12) * v38)
+    )
+    v374 = 4.0 * x
+    v392 = (
+        (((v367 + ((((((-4.0) * y) * y_r) * v55) * v88) * v38)) + ((((v374 * x_r) * v55) * v88) *
+        v38)) + (((((v338 * y) * v55) * v7) * v12) * v38)) + (((((((-4.0) * x_r) * y_r) * v55) * v7)
+        * v12) * v38)
+    )
+    v405 = (
+        (v392 + (((((v374 * y_r) * v55) * v7) * v12) * v38)) + ((((((4.0 * x_r) * y) * v55) * v7) *
+        v12) * v38)
+    )
     o1 = ((v72 * v405) / v227)
-    v412 = design_8 * (nu_1 - (v67 - v69))
+    v412 = lambda_ * (nu2 - (v67 - v69))
     o2 = (v412 * v319)
     o3 = (-((v412 * v405) / v227))
     return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+
+_theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
 
 
 def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
@@ -1815,170 +3087,352 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, nu, q_r, a_hat, u_r, design):
-        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 9, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
-    return _np.array(_theta_hat_dot_scalar(_as_list(q, 5, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 2, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 9, "theta_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+        if (
+            q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, K4, _, _, _, _, lambda_ = _u9(design)
+            v5 = x_r - x
+            v7 = _m.cos(phi)
+            v11 = y_r - y
+            v12 = _m.sin(phi)
+            v19 = phi - phi_r
+            v24 = (-4.0) * K4
+            v29 = 0.5 * phi_r
+            v30 = 0.5 * phi
+            v34 = (v11 * v7) - (v5 * v12)
+            v36 = _m.atan((K4 * v34))
+            v38 = _m.sin(((v29 - v30) + v36))
+            v55 = K4 * K4
+            v58 = 1.0 + (v55 * (v34 * v34))
+            v60 = (
+                ((w_r + ((2.0 * K3) * v38)) + (((K2 * v_r) * v34) * (_m.cos(((v30 - v29) + v36)))))
+                + (((((-2.0) * K4) * v_r) * (_m.sin(v19))) / v58)
+            )
+            v67 = (
+                (K1 * ((v5 * v7) + (v11 * v12))) + (a1_hat * ((v_r * (_m.cos(v19))) + (((v24 * v60)
+                * v38) / (K2 * v58))))
+            )
+            v69 = a2_hat * v60
+            v72 = lambda_ * (nu1 - (v67 + v69))
+            v73 = K2 * x_r
+            v74 = K2 * x
+            v76 = K2 * v55
+            v77 = x_r * x_r
+            v79 = v76 * (x_r * v77)
+            v81 = x * x
+            v83 = v76 * (x * v81)
+            v88 = v7 * v7
+            v94 = (-3.0) * K2
+            v100 = 3.0 * K2
+            v105 = v73 * v55
+            v106 = y * y
+            v109 = (
+                ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 *
+                v88)) + (((v94 * x) * v55) * v77)) + (((v100 * x_r) * v55) * v81)) + ((v105 * v106)
+                * v88)
+            )
+            v110 = y_r * y_r
+            v114 = v74 * v55
+            v131 = (-2.0) * K2
+            v132 = v131 * x_r
+            v133 = v132 * y
+            v137 = (
+                (((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88))
+                + ((((v94 * x_r) * v55) * v81) * v88)) + ((((v100 * x) * v55) * v77) * v88)) +
+                (((v133 * y_r) * v55) * v88)
+            )
+            v139 = (v131 * y_r) * v55
+            v148 = 2.0 * K2
+            v149 = v148 * x
+            v150 = v149 * y
+            v155 = v148 * y
+            v156 = v155 * v55
+            v164 = (
+                ((((v137 + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 *
+                y_r) * v55) * v88)) + (((v156 * v81) * v7) * v12)) + (((v156 * v77) * v7) * v12)
+            )
+            v166 = ((-4.0) * K2) * x
+            v174 = 4.0 * K2
+            v183 = v76 * v81
+            v186 = v76 * v77
+            v197 = v149 * x_r
+            v200 = v131 * x
+            v201 = v200 * x_r
+            v208 = (
+                (((((((v183 * v88) - ((K2 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) -
+                ((v76 * v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * y_r) *
+                v55) * v88)
+            )
+            v227 = (
+                (((v208 + ((((v200 * y_r) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) +
+                (((v150 * v55) * v7) * v12)) + (((((v148 * x_r) * y_r) * v55) * v7) * v12)
+            )
+            v229 = K2 * y_r
+            v230 = K2 * y
+            v232 = 4.0 * K4
+            v236 = v229 * v55
+            v237 = v236 * v81
+            v239 = v236 * v77
+            v245 = v230 * v55
+            v246 = v245 * v81
+            v248 = v245 * v77
+            v257 = (
+                (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (y_r * v110))
+                * v88)) - v246) - v248) - ((v76 * (y * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
+            )
+            v277 = (
+                (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * y) * v55) * v110) * v88)) +
+                ((v201 * y_r) * v55)) + ((v197 * y) * v55)) + ((((v100 * y_r) * v55) * v106) * v88)
+            )
+            v282 = v132 * v55
+            v295 = v149 * v55
+            v299 = (
+                ((((v277 + (((v201 * y) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 *
+                v110) * v7) * v12)) + (((v197 * y_r) * v55) * v88)) + (((v295 * v106) * v7) * v12)
+            )
+            v319 = (
+                ((((v164 + (((((v166 * x_r) * y) * v55) * v7) * v12)) + ((((((v174 * x) * x_r) *
+                y_r) * v55) * v7) * v12)) * v7) / v227) + (((((v299 + (((v295 * v110) * v7) * v12))
+                + (((((v166 * y) * y_r) * v55) * v7) * v12)) + ((((((v174 * x_r) * y) * y_r) * v55)
+                * v7) * v12)) * v12) / v227)
+            )
+            o0 = (v72 * v319)
+            v323 = 2.0 * v55
+            v338 = (-4.0) * x
+            v343 = (-2.0) * v55
+            v347 = (
+                ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * x) * v7)
+                * v38)) + (((v24 * y) * v12) * v38)) + (((v338 * x_r) * v55) * v38)) + (((v343 *
+                v81) * v88) * v38)
+            )
+            v367 = (
+                ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323
+                * v110) * v88) * v38)) + (((v232 * x_r) * v7) * v38)) + (((v232 * y_r) * v12) * v38)
+            )
+            v374 = 4.0 * x
+            v392 = (
+                (((v367 + ((((((-4.0) * y) * y_r) * v55) * v88) * v38)) + ((((v374 * x_r) * v55) *
+                v88) * v38)) + (((((v338 * y) * v55) * v7) * v12) * v38)) + (((((((-4.0) * x_r) *
+                y_r) * v55) * v7) * v12) * v38)
+            )
+            v405 = (
+                (v392 + (((((v374 * y_r) * v55) * v7) * v12) * v38)) + ((((((4.0 * x_r) * y) * v55)
+                * v7) * v12) * v38)
+            )
+            o1 = ((v72 * v405) / v227)
+            v412 = lambda_ * (nu2 - (v67 - v69))
+            o2 = (v412 * v319)
+            o3 = (-((v412 * v405) / v227))
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_hat_dot", _theta_hat_dot_groups, _theta_hat_dot_scalar, _theta_hat_dot_numpy,
+        (q, nu, q_r, a_hat, u_r, design), (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_hat_dot.lists = _theta_hat_dot_scalar
+def _theta_hat_dot_lists(q, nu, q_r, a_hat, u_r, design):
+    """theta_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_hat_dot_scalar(_u5(_p5(*q)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return theta_hat_dot(q, nu, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+theta_hat_dot.lists = _theta_hat_dot_lists
+
+
+
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, _, design_5, design_6, design_7, _ = design
-    v3 = _m.cos(q_2)
-    v9 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _m.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v32 = q_2 - q_r_2
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, K4, _, gamma1, gamma2, gamma, _ = design
+    v3 = _m.cos(phi)
+    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _m.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v32 = phi - phi_r
     v33 = _m.cos(v32)
-    v37 = (-4.0) * design_3
-    v40 = 2.0 * design_2
-    v42 = 0.5 * q_r_2
-    v43 = 0.5 * q_2
+    v37 = (-4.0) * K4
+    v40 = 2.0 * K3
+    v42 = 0.5 * phi_r
+    v43 = 0.5 * phi
     v47 = (v26 * v3) - (v13 * v14)
-    v48 = design_3 * v47
+    v48 = K4 * v47
     v49 = _m.atan(v48)
     v50 = (v42 - v43) + v49
     v51 = _m.sin(v50)
-    v55 = design_1 * u_r_0
+    v55 = K2 * v_r
     v56 = v55 * v47
     v58 = (v43 - v42) + v49
     v59 = _m.cos(v58)
-    v63 = (-2.0) * design_3
-    v64 = v63 * u_r_0
+    v63 = (-2.0) * K4
+    v64 = v63 * v_r
     v65 = _m.sin(v32)
-    v68 = design_3 * design_3
+    v68 = K4 * K4
     v71 = 1.0 + (v68 * (v47 * v47))
     v72 = (v64 * v65) / v71
-    v73 = ((u_r_1 + (v40 * v51)) + (v56 * v59)) + v72
+    v73 = ((w_r + (v40 * v51)) + (v56 * v59)) + v72
     v74 = v37 * v73
-    v76 = design_1 * v71
+    v76 = K2 * v71
     v77 = (v74 * v51) / v76
-    v78 = (u_r_0 * v33) + v77
+    v78 = (v_r * v33) + v77
     v83 = (v13 * v3) + (v26 * v14)
-    v89 = q_dot_2 - u_r_1
-    v95 = 0.5 * u_r_1
-    v96 = 0.5 * q_dot_2
+    v89 = phi_dot - w_r
+    v95 = 0.5 * w_r
+    v96 = 0.5 * phi_dot
     v104 = ((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))
-    v108 = (design_3 * v104) / (1.0 + (v48 * v48))
+    v108 = (K4 * v104) / (1.0 + (v48 * v48))
     v110 = (_m.cos(v50)) * ((v95 - v96) + v108)
     v134 = v68 * ((2.0 * v47) * v104)
-    v137 = ((u_r_dot_1 + (v40 * v110)) + ((v59 * ((v47 * (design_1 * u_r_dot_0)) + (v55 * v104))) - (v56 * ((_m.sin(v58)) * ((v96 - v95) + v108))))) + ((((v65 * (v63 * u_r_dot_0)) + (v64 * (v33 * v89))) / v71) - ((v72 / v71) * v134))
-    v149 = (v78 * ((design_5 * v78) * v83)) + (a_hat_0 * (((v33 * u_r_dot_0) - (u_r_0 * (v65 * v89))) + ((((v51 * (v37 * v137)) + (v74 * v110)) / v76) - ((v77 / v76) * (design_1 * v134)))))
-    v150 = (design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + v149
-    v164 = (v73 * (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v83) / v71))) * v73) * v51) / design_1)) + (a_hat_1 * v137)
-    v166 = design_7 * (v150 + v164)
-    v170 = (design_0 * v83) + (a_hat_0 * v78)
-    v171 = a_hat_1 * v73
+    v137 = (
+        ((w_r_dot + (v40 * v110)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v104))) - (v56 *
+        ((_m.sin(v58)) * ((v96 - v95) + v108))))) + ((((v65 * (v63 * v_r_dot)) + (v64 * (v33 *
+        v89))) / v71) - ((v72 / v71) * v134))
+    )
+    v149 = (
+        (v78 * ((gamma1 * v78) * v83)) + (a1_hat * (((v33 * v_r_dot) - (v_r * (v65 * v89))) +
+        ((((v51 * (v37 * v137)) + (v74 * v110)) / v76) - ((v77 / v76) * (K2 * v134)))))
+    )
+    v150 = (K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + v149
+    v164 = (
+        (v73 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v83) / v71))) * v73) * v51) / K2)) +
+        (a2_hat * v137)
+    )
+    v166 = gamma * (v150 + v164)
+    v170 = (K1 * v83) + (a1_hat * v78)
+    v171 = a2_hat * v73
     v172 = v170 + v171
-    v173 = nu_0 - v172
-    v176 = design_7 * (v150 - v164)
+    v173 = nu1 - v172
+    v176 = gamma * (v150 - v164)
     v178 = v170 - v171
-    v179 = nu_1 - v178
+    v179 = nu2 - v178
     o0 = (-((v166 * v173) + (v176 * v179)))
     o1 = (-((v166 * v179) + (v176 * v173)))
-    o2 = ((((design_7 * v172) * q_dot_2) * v179) - (((design_7 * v178) * q_dot_2) * v173))
+    o2 = ((((gamma * v172) * phi_dot) * v179) - (((gamma * v178) * phi_dot) * v173))
     return [o0, o1, o2]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    v3 = _np.cos(q_2)
-    v9 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _np.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v32 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    K4 = design[:, 3]
+    gamma1 = design[:, 5]
+    gamma2 = design[:, 6]
+    gamma = design[:, 7]
+    v3 = _np.cos(phi)
+    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _np.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v32 = phi - phi_r
     v33 = _np.cos(v32)
-    v37 = (-4.0) * design_3
-    v40 = 2.0 * design_2
-    v42 = 0.5 * q_r_2
-    v43 = 0.5 * q_2
+    v37 = (-4.0) * K4
+    v40 = 2.0 * K3
+    v42 = 0.5 * phi_r
+    v43 = 0.5 * phi
     v47 = (v26 * v3) - (v13 * v14)
-    v48 = design_3 * v47
+    v48 = K4 * v47
     v49 = _np.arctan(v48)
     v50 = (v42 - v43) + v49
     v51 = _np.sin(v50)
-    v55 = design_1 * u_r_0
+    v55 = K2 * v_r
     v56 = v55 * v47
     v58 = (v43 - v42) + v49
     v59 = _np.cos(v58)
-    v63 = (-2.0) * design_3
-    v64 = v63 * u_r_0
+    v63 = (-2.0) * K4
+    v64 = v63 * v_r
     v65 = _np.sin(v32)
-    v68 = design_3 * design_3
+    v68 = K4 * K4
     v71 = 1.0 + (v68 * (v47 * v47))
     v72 = (v64 * v65) / v71
-    v73 = ((u_r_1 + (v40 * v51)) + (v56 * v59)) + v72
+    v73 = ((w_r + (v40 * v51)) + (v56 * v59)) + v72
     v74 = v37 * v73
-    v76 = design_1 * v71
+    v76 = K2 * v71
     v77 = (v74 * v51) / v76
-    v78 = (u_r_0 * v33) + v77
+    v78 = (v_r * v33) + v77
     v83 = (v13 * v3) + (v26 * v14)
-    v89 = q_dot_2 - u_r_1
-    v95 = 0.5 * u_r_1
-    v96 = 0.5 * q_dot_2
+    v89 = phi_dot - w_r
+    v95 = 0.5 * w_r
+    v96 = 0.5 * phi_dot
     v104 = ((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))
-    v108 = (design_3 * v104) / (1.0 + (v48 * v48))
+    v108 = (K4 * v104) / (1.0 + (v48 * v48))
     v110 = (_np.cos(v50)) * ((v95 - v96) + v108)
     v134 = v68 * ((2.0 * v47) * v104)
-    v137 = ((u_r_dot_1 + (v40 * v110)) + ((v59 * ((v47 * (design_1 * u_r_dot_0)) + (v55 * v104))) - (v56 * ((_np.sin(v58)) * ((v96 - v95) + v108))))) + ((((v65 * (v63 * u_r_dot_0)) + (v64 * (v33 * v89))) / v71) - ((v72 / v71) * v134))
-    v149 = (v78 * ((design_5 * v78) * v83)) + (a_hat_0 * (((v33 * u_r_dot_0) - (u_r_0 * (v65 * v89))) + ((((v51 * (v37 * v137)) + (v74 * v110)) / v76) - ((v77 / v76) * (design_1 * v134)))))
-    v150 = (design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + v149
-    v164 = (v73 * (((((2.0 * design_6) * (1.0 + (((2.0 * design_3) * v83) / v71))) * v73) * v51) / design_1)) + (a_hat_1 * v137)
-    v166 = design_7 * (v150 + v164)
-    v170 = (design_0 * v83) + (a_hat_0 * v78)
-    v171 = a_hat_1 * v73
+    v137 = (
+        ((w_r_dot + (v40 * v110)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v104))) - (v56 *
+        ((_np.sin(v58)) * ((v96 - v95) + v108))))) + ((((v65 * (v63 * v_r_dot)) + (v64 * (v33 *
+        v89))) / v71) - ((v72 / v71) * v134))
+    )
+    v149 = (
+        (v78 * ((gamma1 * v78) * v83)) + (a1_hat * (((v33 * v_r_dot) - (v_r * (v65 * v89))) +
+        ((((v51 * (v37 * v137)) + (v74 * v110)) / v76) - ((v77 / v76) * (K2 * v134)))))
+    )
+    v150 = (K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + v149
+    v164 = (
+        (v73 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v83) / v71))) * v73) * v51) / K2)) +
+        (a2_hat * v137)
+    )
+    v166 = gamma * (v150 + v164)
+    v170 = (K1 * v83) + (a1_hat * v78)
+    v171 = a2_hat * v73
     v172 = v170 + v171
-    v173 = nu_0 - v172
-    v176 = design_7 * (v150 - v164)
+    v173 = nu1 - v172
+    v176 = gamma * (v150 - v164)
     v178 = v170 - v171
-    v179 = nu_1 - v178
+    v179 = nu2 - v178
     o0 = (-((v166 * v173) + (v176 * v179)))
     o1 = (-((v166 * v179) + (v176 * v173)))
-    o2 = ((((design_7 * v172) * q_dot_2) * v179) - (((design_7 * v178) * q_dot_2) * v173))
+    o2 = ((((gamma * v172) * phi_dot) * v179) - (((gamma * v178) * phi_dot) * v173))
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
 
 
 def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -2004,34 +3458,133 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (3,), [p1_hat_dot, p2_hat_dot, p3_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 2, 2, 9, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 3))
-    return _np.array(_p_hat_dot_scalar(_as_list(q, 5, "p_hat_dot", "q"), _as_list(q_dot, 5, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 2, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 9, "p_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, K4, _, gamma1, gamma2, gamma, _ = _u9(design)
+            v3 = _m.cos(phi)
+            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v13 = x_r - x
+            v14 = _m.sin(phi)
+            v16 = v14 * phi_dot
+            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v26 = y_r - y
+            v27 = v3 * phi_dot
+            v32 = phi - phi_r
+            v33 = _m.cos(v32)
+            v37 = (-4.0) * K4
+            v40 = 2.0 * K3
+            v42 = 0.5 * phi_r
+            v43 = 0.5 * phi
+            v47 = (v26 * v3) - (v13 * v14)
+            v48 = K4 * v47
+            v49 = _m.atan(v48)
+            v50 = (v42 - v43) + v49
+            v51 = _m.sin(v50)
+            v55 = K2 * v_r
+            v56 = v55 * v47
+            v58 = (v43 - v42) + v49
+            v59 = _m.cos(v58)
+            v63 = (-2.0) * K4
+            v64 = v63 * v_r
+            v65 = _m.sin(v32)
+            v68 = K4 * K4
+            v71 = 1.0 + (v68 * (v47 * v47))
+            v72 = (v64 * v65) / v71
+            v73 = ((w_r + (v40 * v51)) + (v56 * v59)) + v72
+            v74 = v37 * v73
+            v76 = K2 * v71
+            v77 = (v74 * v51) / v76
+            v78 = (v_r * v33) + v77
+            v83 = (v13 * v3) + (v26 * v14)
+            v89 = phi_dot - w_r
+            v95 = 0.5 * w_r
+            v96 = 0.5 * phi_dot
+            v104 = ((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))
+            v108 = (K4 * v104) / (1.0 + (v48 * v48))
+            v110 = (_m.cos(v50)) * ((v95 - v96) + v108)
+            v134 = v68 * ((2.0 * v47) * v104)
+            v137 = (
+                ((w_r_dot + (v40 * v110)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v104))) - (v56
+                * ((_m.sin(v58)) * ((v96 - v95) + v108))))) + ((((v65 * (v63 * v_r_dot)) + (v64 *
+                (v33 * v89))) / v71) - ((v72 / v71) * v134))
+            )
+            v149 = (
+                (v78 * ((gamma1 * v78) * v83)) + (a1_hat * (((v33 * v_r_dot) - (v_r * (v65 * v89)))
+                + ((((v51 * (v37 * v137)) + (v74 * v110)) / v76) - ((v77 / v76) * (K2 * v134)))))
+            )
+            v150 = (K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + v149
+            v164 = (
+                (v73 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v83) / v71))) * v73) * v51) / K2))
+                + (a2_hat * v137)
+            )
+            v166 = gamma * (v150 + v164)
+            v170 = (K1 * v83) + (a1_hat * v78)
+            v171 = a2_hat * v73
+            v172 = v170 + v171
+            v173 = nu1 - v172
+            v176 = gamma * (v150 - v164)
+            v178 = v170 - v171
+            v179 = nu2 - v178
+            o0 = (-((v166 * v173) + (v176 * v179)))
+            o1 = (-((v166 * v179) + (v176 * v173)))
+            o2 = ((((gamma * v172) * phi_dot) * v179) - (((gamma * v178) * phi_dot) * v173))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
+        q_r, a_hat, u_r, u_r_dot, design), (3,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_hat_dot.lists = _p_hat_dot_scalar
+def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    """p_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_hat_dot_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+p_hat_dot.lists = _p_hat_dot_lists
+
+
+
 
 
 def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
+    _, _, phi_r = q_r
+    v_r, w_r = u_r
     _, _, _, _, _, _, _, _, _ = design
-    o0 = (u_r_0 * (_m.cos(q_r_2)))
-    o1 = (u_r_0 * (_m.sin(q_r_2)))
-    return [o0, o1, u_r_1]
+    o0 = (v_r * (_m.cos(phi_r)))
+    o1 = (v_r * (_m.sin(phi_r)))
+    return [o0, o1, w_r]
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    o0 = (u_r_0 * (_np.cos(q_r_2)))
-    o1 = (u_r_0 * (_np.sin(q_r_2)))
-    return _stack([o0, o1, u_r_1], q_r.shape[0])
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    o0 = (v_r * (_np.cos(phi_r)))
+    o1 = (v_r * (_np.sin(phi_r)))
+    return _stack([o0, o1, w_r], q_r.shape[0])
+
+
+
+_reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 9), )
 
 
 def reference_rhs(q_r, u_r, design):
@@ -2047,31 +3600,60 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q_r, u_r, design):
-        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 9, ), "reference_rhs", ("q_r", "u_r", "design", ))
-        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
-    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 9, "reference_rhs", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+        if (
+            q_r.dtype is u_r.dtype is design.dtype is _F8
+            and q_r.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            _, _, _, _, _, _, _, _, _ = _u9(design)
+            o0 = (v_r * (_m.cos(phi_r)))
+            o1 = (v_r * (_m.sin(phi_r)))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, w_r)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("reference_rhs", _reference_rhs_groups, _reference_rhs_scalar, _reference_rhs_numpy,
+        (q_r, u_r, design), (3,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-reference_rhs.lists = _reference_rhs_scalar
+def _reference_rhs_lists(q_r, u_r, design):
+    """reference_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _reference_rhs_scalar(_u3(_p3(*q_r)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return reference_rhs(q_r, u_r, design).ravel().tolist()
+
+
+reference_rhs.lists = _reference_rhs_lists
+
+
+
 
 
 def _a_true_scalar(physical):
-    physical_0, _, physical_2, _, _, _, _, _ = physical
-    o0 = (1.0 / physical_2)
-    o1 = (physical_0 / physical_2)
+    b, _, r, _, _, _, _, _ = physical
+    o0 = (1.0 / r)
+    o1 = (b / r)
     return [o0, o1]
 
 
 def _a_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    o0 = (1.0 / physical_2)
-    o1 = (physical_0 / physical_2)
+    b = physical[:, 0]
+    r = physical[:, 2]
+    o0 = (1.0 / r)
+    o1 = (b / r)
     return _stack([o0, o1], physical.shape[0])
+
+
+
+_a_true_groups = (("physical", 8), )
 
 
 def a_true(physical):
@@ -2083,57 +3665,91 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    if type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_a_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
-        return _a_true_numpy(physical).reshape((_n, 2))
-    return _np.array(_a_true_scalar(_as_list(physical, 8, "a_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, _, r, _, _, _, _, _ = _u8(physical)
+            o0 = (1.0 / r)
+            o1 = (b / r)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("a_true", _a_true_groups, _a_true_scalar, _a_true_numpy, (physical,), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_true.lists = _a_true_scalar
+def _a_true_lists(physical):
+    """a_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_true_scalar(_u8(_p8(*physical)))
+    except _RETRY:
+        return a_true(physical).ravel().tolist()
+
+
+a_true.lists = _a_true_lists
+
+
+
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    physical_0, _, physical_2, _, _, _, _, _ = physical
-    _, design_1, _, design_3, _, design_5, design_6, _, _ = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    b, _, r, _, _, _, _, _ = physical
+    _, K2, _, K4, _, gamma1, gamma2, _, _ = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
     v17 = (v9 * v5) - (v3 * v10)
-    v36 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_m.cos((((0.5 * q_r_2) - (0.5 * q_2)) + (_m.atan((design_3 * v17)))))))) / design_1)
-    v57 = (v36 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_5))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_6))
-    return [v57]
+    v41_ = (a1_hat - (1.0 / r))
+    v46 = (
+        (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_m.cos((((0.5 * phi_r) -
+        (0.5 * phi)) + (_m.atan((K4 * v17)))))))) / K2)) + ((r * (v41_ * v41_)) / (2.0 * gamma1))
+    )
+    v51_ = (a2_hat - (b / r))
+    o0 = (v46 + ((r * (v51_ * v51_)) / ((2.0 * b) * gamma2)))
+    return [o0]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    design_1 = design[:, 1]
-    design_3 = design[:, 3]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    b = physical[:, 0]
+    r = physical[:, 2]
+    K2 = design[:, 1]
+    K4 = design[:, 3]
+    gamma1 = design[:, 5]
+    gamma2 = design[:, 6]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
     v17 = (v9 * v5) - (v3 * v10)
-    v36 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_np.cos((((0.5 * q_r_2) - (0.5 * q_2)) + (_np.arctan((design_3 * v17)))))))) / design_1)
-    v57 = (v36 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_5))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_6))
-    return _stack([v57], q.shape[0])
+    v41_ = (a1_hat - (1.0 / r))
+    v46 = (
+        (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_np.cos((((0.5 * phi_r)
+        - (0.5 * phi)) + (_np.arctan((K4 * v17)))))))) / K2)) + ((r * (v41_ * v41_)) / (2.0 *
+        gamma1))
+    )
+    v51_ = (a2_hat - (b / r))
+    o0 = (v46 + ((r * (v51_ * v51_)) / ((2.0 * b) * gamma2)))
+    return _stack([o0], q.shape[0])
+
+
+
+_V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 8), ("design", 9), )
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -2153,367 +3769,621 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(physical) is _nd and physical.shape == (8,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, physical, design):
-        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 8, 9, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-    return _np.array(_V1_scalar(_as_list(q, 5, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 2, "V1", "a_hat"), _as_list(physical, 8, "V1", "physical"), _as_list(design, 9, "V1", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            b, _, r, _, _, _, _, _ = _u8(physical)
+            _, K2, _, K4, _, gamma1, gamma2, _, _ = _u9(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v13_ = ((v3 * v5) + (v9 * v10))
+            v17 = (v9 * v5) - (v3 * v10)
+            v41_ = (a1_hat - (1.0 / r))
+            v46 = (
+                (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_m.cos((((0.5 *
+                phi_r) - (0.5 * phi)) + (_m.atan((K4 * v17)))))))) / K2)) + ((r * (v41_ * v41_)) /
+                (2.0 * gamma1))
+            )
+            v51_ = (a2_hat - (b / r))
+            o0 = (v46 + ((r * (v51_ * v51_)) / ((2.0 * b) * gamma2)))
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V1", _V1_groups, _V1_scalar, _V1_numpy, (q, q_r, a_hat, physical, design), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V1.lists = _V1_scalar
+def _V1_lists(q, q_r, a_hat, physical, design):
+    """V1 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V1_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u8(_p8(*physical)), _u9(_p9(*design)))
+    except _RETRY:
+        return V1(q, q_r, a_hat, physical, design).ravel().tolist()
+
+
+V1.lists = _V1_lists
+
+
+
+
+
+
+def _closed_loop_rhs_pre(params):
+    """The parameter-only part of closed_loop_rhs (32 values, see nhcodegen/codegen/hoist.py)."""
+    b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, K4, k_d, _, gamma2, gamma, lambda_ = params
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    v12 = K4 * K4
+    o4 = (2.0 * K3)
+    o5 = ((-2.0) * K4)
+    o6 = (((-4.0) * K4) / K2)
+    o7 = (2.0 * K4)
+    o8 = ((2.0 * gamma2) / K2)
+    o9 = (-k_d)
+    o10 = (-(K2 * v12))
+    o11 = (K2 * v12)
+    o12 = ((2.0 * K2) * v12)
+    o13 = (((-2.0) * K2) * v12)
+    o14 = (-K2)
+    o15 = (2.0 * v12)
+    o16 = ((-4.0) * K4)
+    o17 = ((-4.0) * v12)
+    o18 = ((-2.0) * v12)
+    o19 = (4.0 * K4)
+    o20 = (4.0 * v12)
+    o21 = (((-3.0) * K2) * v12)
+    o22 = ((3.0 * K2) * v12)
+    o23 = (((-4.0) * K2) * v12)
+    o24 = ((4.0 * K2) * v12)
+    v77 = r * r
+    o25 = (-(((d * m_c) * v77) / v5))
+    o26 = (((d * m_c) * v77) / v5)
+    o27 = (-lambda_)
+    o28 = (-gamma)
+    v94 = 0.25 * (m_c * v77)
+    v97 = b * b
+    v98 = 2.0 * v97
+    v103 = 4.0 * v97
+    v106 = d * d
+    v125 = (
+        ((((I_w + (m_w * v77)) + v94) + ((I_m * v77) / v98)) + ((I_c * v77) / v103)) + (((m_c *
+        v106) * v77) / v103)
+    )
+    v126 = _m.sqrt(v125)
+    v127 = (
+        (((v94 - ((I_m * v77) / v98)) - ((I_c * v77) / v103)) - (((m_c * v106) * v77) / v103)) /
+        v126
+    )
+    o30 = (1.0 / v126)
+    o31 = (1.0 / (_m.sqrt((v125 - (v127 * v127)))))
+    return (
+        o0, o1, o2, v12, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18, o19,
+        o20, o21, o22, o23, o24, o25, o26, o27, o28, v127, o30, o31
+    )
+
+
+def _closed_loop_rhs_core(x, ref, params, pre):
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, lambda_ = params
+    (
+        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
+        h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
+    ) = pre
+    v2 = h0 * nu1
+    v4 = _m.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _m.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v28 = x_r - x_
+    v32 = y_r - y
+    v34 = (v28 * v4) + (v32 * v11)
+    v39 = phi - phi_r
+    v40 = _m.cos(v39)
+    v46 = 0.5 * phi_r
+    v47 = 0.5 * phi
+    v52 = (v32 * v4) - (v28 * v11)
+    v53 = K4 * v52
+    v54 = _m.atan(v53)
+    v55 = (v46 - v47) + v54
+    v56 = _m.sin(v55)
+    v60 = K2 * v_r
+    v61 = v60 * v52
+    v63 = (v47 - v46) + v54
+    v64 = _m.cos(v63)
+    v68 = h5 * v_r
+    v69 = _m.sin(v39)
+    v75 = 1.0 + (h3 * (v52 * v52))
+    v76 = (v68 * v69) / v75
+    v77 = ((w_r + (h4 * v56)) + (v61 * v64)) + v76
+    v78 = h6 * v77
+    v80 = (v78 * v56) / v75
+    v81 = (v_r * v40) + v80
+    v83 = (K1 * v34) + (a1_hat * v81)
+    v85 = a2_hat * v77
+    v86 = v83 + v85
+    v87 = nu1 - v86
+    v90 = v_r * (_m.cos(phi_r))
+    v91 = v90 - v9
+    v93 = v11 * v20
+    v97 = v_r * (_m.sin(phi_r))
+    v98 = v97 - v14
+    v100 = v4 * v20
+    v107 = (gamma1 * v81) * v34
+    v111 = v20 - w_r
+    v117 = 0.5 * w_r
+    v118 = 0.5 * v20
+    v126 = ((v4 * v98) - (v32 * v93)) - ((v11 * v91) + (v28 * v100))
+    v130 = (K4 * v126) / (1.0 + (v53 * v53))
+    v132 = (_m.cos(v55)) * ((v117 - v118) + v130)
+    v156 = h3 * ((2.0 * v52) * v126)
+    v159 = (
+        ((w_r_dot + (h4 * v132)) + ((v64 * ((v52 * (K2 * v_r_dot)) + (v60 * v126))) - (v61 *
+        ((_m.sin(v63)) * ((v118 - v117) + v130))))) + ((((v69 * (h5 * v_r_dot)) + (v68 * (v40 *
+        v111))) / v75) - ((v76 / v75) * v156))
+    )
+    v171 = (
+        (K1 * (((v4 * v91) - (v28 * v93)) + ((v11 * v98) + (v32 * v100)))) + ((v81 * v107) + (a1_hat
+        * (((v40 * v_r_dot) - (v_r * (v69 * v111))) + ((((v56 * (h6 * v159)) + (v78 * v132)) / v75)
+        - ((v80 / v75) * v156)))))
+    )
+    v179 = ((h8 * (1.0 + ((h7 * v34) / v75))) * v77) * v56
+    v182 = (v77 * v179) + (a2_hat * v159)
+    v183 = v171 + v182
+    v187 = v171 - v182
+    v191 = v83 - v85
+    v199 = x_ * x_
+    v203 = x_r * x_r
+    v207 = y * y
+    v209 = v4 * v4
+    v213 = y_r * y_r
+    v226 = (
+        ((((((2.0 * v56) + ((h15 * v199) * v56)) + ((h15 * v203) * v56)) + (((h15 * v207) * v209) *
+        v56)) + (((h15 * v213) * v209) * v56)) + (((h16 * x_) * v4) * v56)) + (((h16 * y) * v11) *
+        v56)
+    )
+    v228 = h17 * x_
+    v254 = (
+        (((((v226 + ((v228 * x_r) * v56)) + (((h18 * v199) * v209) * v56)) + (((h18 * v203) * v209)
+        * v56)) + (((h19 * x_r) * v4) * v56)) + (((h19 * y_r) * v11) * v56)) + ((((h17 * y) * y_r) *
+        v209) * v56)
+    )
+    v256 = h20 * x_
+    v276 = (
+        (((v254 + (((v256 * x_r) * v209) * v56)) + ((((v228 * y) * v4) * v11) * v56)) + (((((h17 *
+        x_r) * y_r) * v4) * v11) * v56)) + ((((v256 * y_r) * v4) * v11) * v56)
+    )
+    v282 = v276 + (((((h20 * x_r) * y) * v4) * v11) * v56)
+    v304 = h12 * x_
+    v305 = v304 * x_r
+    v307 = h12 * y
+    v310 = (
+        (((((((h14 + (h10 * v199)) + (h10 * v203)) + ((h10 * v207) * v209)) + ((h10 * v213) * v209))
+        + ((h11 * v199) * v209)) + ((h11 * v203) * v209)) + v305) + ((v307 * y_r) * v209)
+    )
+    v312 = h13 * x_
+    v313 = v312 * x_r
+    v316 = v304 * y
+    v329 = h13 * x_r
+    v330 = v329 * y
+    v333 = (
+        ((((v310 + (v313 * v209)) + ((v316 * v4) * v11)) + ((((h12 * x_r) * y_r) * v4) * v11)) +
+        (((v312 * y_r) * v4) * v11)) + ((v330 * v4) * v11)
+    )
+    v338 = x_ * v199
+    v341 = x_r * v203
+    v362 = (
+        ((((((((K2 * x_r) + (h10 * v338)) + (h11 * v341)) + (h14 * x_)) + ((h10 * v341) * v209)) +
+        ((h11 * v338) * v209)) + ((h16 * v11) * v56)) + ((h21 * x_) * v203)) + ((h22 * x_r) * v199)
+    )
+    v363 = h10 * x_
+    v370 = h11 * x_r
+    v384 = (
+        (((((v362 + ((v363 * v207) * v209)) + ((v363 * v213) * v209)) + ((v370 * v207) * v209)) +
+        ((v370 * v213) * v209)) + (((h21 * x_r) * v199) * v209)) + (((h22 * x_) * v203) * v209)
+    )
+    v399 = h13 * y_r
+    v407 = (
+        (((((v384 + ((v316 * y_r) * v209)) + (((v307 * v199) * v4) * v11)) + (((v307 * v203) * v4) *
+        v11)) + ((v330 * y_r) * v209)) + (((v399 * v199) * v4) * v11)) + (((v399 * v203) * v4) *
+        v11)
+    )
+    v409 = h23 * x_
+    v421 = (v407 + ((((v409 * x_r) * y) * v4) * v11)) + (((((h24 * x_) * x_r) * y_r) * v4) * v11)
+    v429 = h10 * y
+    v438 = h11 * y_r
+    v449 = (
+        ((((((((K2 * y_r) + (h14 * y)) + (v429 * v199)) + (v429 * v203)) + ((h10 * (y * v207)) *
+        v209)) + (v438 * v199)) + (v438 * v203)) + ((h11 * (y_r * v213)) * v209)) + ((h19 * v4) *
+        v56)
+    )
+    v450 = h10 * y_r
+    v457 = h11 * y
+    v471 = (
+        ((((((v449 + ((v450 * v199) * v209)) + ((v450 * v203) * v209)) + ((v457 * v199) * v209)) +
+        ((v457 * v203) * v209)) + (v305 * y)) + (v313 * y_r)) + (((h21 * y) * v213) * v209)
+    )
+    v493 = (
+        (((((v471 + (((h22 * y_r) * v207) * v209)) + ((v305 * y_r) * v209)) + (((v304 * v207) * v4)
+        * v11)) + (((v304 * v213) * v4) * v11)) + ((v313 * y) * v209)) + (((v329 * v207) * v4) *
+        v11)
+    )
+    v508 = (
+        ((v493 + (((v329 * v213) * v4) * v11)) + ((((v409 * y) * y_r) * v4) * v11)) + (((((h24 *
+        x_r) * y) * y_r) * v4) * v11)
+    )
+    v512 = (
+        ((((((h9 * v87) + (v183 * p1_hat)) + (v187 * p2_hat)) + ((v191 * p3_hat) * v20)) -
+        ((theta12_hat * v282) / v333)) - (((theta11_hat * v421) * v4) / v333)) - (((theta11_hat *
+        v508) * v11) / v333)
+    )
+    v518 = (v512 + ((h25 * nu2) * v20)) * h30
+    v520 = nu2 - v191
+    v541 = (
+        ((((((h9 * v520) + (v183 * p2_hat)) + (v187 * p1_hat)) + ((theta22_hat * v282) / v333)) -
+        ((v86 * p3_hat) * v20)) - (((theta21_hat * v421) * v4) / v333)) - (((theta21_hat * v508) *
+        v11) / v333)
+    )
+    v550 = (((v541 + ((h26 * nu1) * v20)) - (h29 * v518)) * h31) * h31
+    o5 = ((v518 - (h29 * v550)) * h30)
+    v562 = lambda_ * v87
+    v567 = ((v421 * v4) / v333) + ((v508 * v11) / v333)
+    o12 = (v562 * v567)
+    o13 = ((v562 * v282) / v333)
+    o14 = ((lambda_ * v520) * v567)
+    o15 = (((h27 * v520) * v282) / v333)
+    v582 = h28 * v183
+    v584 = h28 * v187
+    o16 = ((v582 * v87) + (v584 * v520))
+    o17 = ((v582 * v520) + (v584 * v87))
+    o18 = ((((h28 * v191) * v20) * v87) + (((gamma * v86) * v20) * v520))
+    return [
+        v9, v14, v20, nu1, nu2, o5, v550, v90, v97, w_r, v107, v179, o12, o13, o14, o15, o16, o17,
+        o18
+    ]
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16 = params
-    v3 = x_5 * params_2
-    v5 = _m.cos(x_2)
-    v9 = x_6 * params_2
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _m.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v33 = ref_0 * (_m.cos(x_9))
-    v34 = v33 - v12
-    v38 = x_7 - x_0
-    v39 = v14 * v25
-    v43 = ref_0 * (_m.sin(x_9))
-    v44 = v43 - v19
-    v48 = x_8 - x_1
-    v49 = v5 * v25
-    v54 = x_2 - x_9
-    v55 = _m.cos(v54)
-    v59 = (-4.0) * params_11
-    v62 = 2.0 * params_10
-    v63 = 0.5 * x_9
-    v64 = 0.5 * x_2
-    v68 = (v48 * v5) - (v38 * v14)
-    v69 = params_11 * v68
-    v70 = _m.atan(v69)
-    v71 = (v63 - v64) + v70
-    v72 = _m.sin(v71)
-    v76 = params_9 * ref_0
-    v77 = v76 * v68
-    v79 = (v64 - v63) + v70
-    v80 = _m.cos(v79)
-    v84 = (-2.0) * params_11
-    v85 = v84 * ref_0
-    v86 = _m.sin(v54)
-    v89 = params_11 * params_11
-    v92 = 1.0 + (v89 * (v68 * v68))
-    v93 = (v85 * v86) / v92
-    v94 = ((ref_1 + (v62 * v72)) + (v77 * v80)) + v93
-    v95 = v59 * v94
-    v97 = params_9 * v92
-    v98 = (v95 * v72) / v97
-    v99 = (ref_0 * v55) + v98
-    v104 = (v38 * v5) + (v48 * v14)
-    v105 = (params_13 * v99) * v104
-    v110 = v25 - ref_1
-    v116 = 0.5 * ref_1
-    v117 = 0.5 * v25
-    v125 = ((v5 * v44) - (v48 * v39)) - ((v14 * v34) + (v38 * v49))
-    v129 = (params_11 * v125) / (1.0 + (v69 * v69))
-    v131 = (_m.cos(v71)) * ((v116 - v117) + v129)
-    v155 = v89 * ((2.0 * v68) * v125)
-    v158 = ((ref_3 + (v62 * v131)) + ((v80 * ((v68 * (params_9 * ref_2)) + (v76 * v125))) - (v77 * ((_m.sin(v79)) * ((v117 - v116) + v129))))) + ((((v86 * (v84 * ref_2)) + (v85 * (v55 * v110))) / v92) - ((v93 / v92) * v155))
-    v171 = (params_8 * (((v5 * v34) - (v38 * v39)) + ((v14 * v44) + (v48 * v49)))) + ((v99 * v105) + (x_10 * (((v55 * ref_2) - (ref_0 * (v86 * v110))) + ((((v72 * (v59 * v158)) + (v95 * v131)) / v97) - ((v98 / v97) * (params_9 * v155))))))
-    v181 = ((((2.0 * params_14) * (1.0 + (((2.0 * params_11) * v104) / v92))) * v94) * v72) / params_9
-    v185 = (v94 * v181) + (x_11 * v158)
-    v186 = v171 + v185
-    v189 = v171 - v185
-    v196 = (params_8 * v104) + (x_10 * v99)
-    v197 = x_11 * v94
-    v198 = v196 + v197
-    v199 = x_5 - v198
-    v202 = v196 - v197
-    v209 = 2.0 * v89
-    v210 = x_0 * x_0
-    v214 = x_7 * x_7
-    v226 = (-4.0) * x_0
-    v231 = (-2.0) * v89
-    v233 = v5 * v5
-    v236 = ((((((2.0 * v72) + ((v209 * v210) * v72)) + ((v209 * v214) * v72)) + (((v59 * x_0) * v5) * v72)) + (((v59 * x_1) * v14) * v72)) + (((v226 * x_7) * v89) * v72)) + (((v231 * v210) * v233) * v72)
-    v241 = x_1 * x_1
-    v246 = x_8 * x_8
-    v252 = 4.0 * params_11
-    v260 = ((((v236 + (((v231 * v214) * v233) * v72)) + (((v209 * v241) * v233) * v72)) + (((v209 * v246) * v233) * v72)) + (((v252 * x_7) * v5) * v72)) + (((v252 * x_8) * v14) * v72)
-    v267 = 4.0 * x_0
-    v285 = (((v260 + ((((((-4.0) * x_1) * x_8) * v89) * v233) * v72)) + ((((v267 * x_7) * v89) * v233) * v72)) + (((((v226 * x_1) * v89) * v5) * v14) * v72)) + (((((((-4.0) * x_7) * x_8) * v89) * v5) * v14) * v72)
-    v298 = (v285 + (((((v267 * x_8) * v89) * v5) * v14) * v72)) + ((((((4.0 * x_7) * x_1) * v89) * v5) * v14) * v72)
-    v300 = params_9 * v89
-    v301 = v300 * v210
-    v304 = v300 * v214
-    v315 = 2.0 * params_9
-    v316 = v315 * x_0
-    v317 = v316 * x_7
-    v320 = (-2.0) * params_9
-    v321 = v320 * x_0
-    v322 = v321 * x_7
-    v326 = v315 * x_1
-    v330 = (((((((v301 * v233) - ((params_9 + v301) + v304)) + (v304 * v233)) - ((v300 * v241) * v233)) - ((v300 * v246) * v233)) + (v317 * v89)) + ((v322 * v89) * v233)) + (((v326 * x_8) * v89) * v233)
-    v336 = v320 * x_7
-    v337 = v336 * x_1
-    v342 = v316 * x_1
-    v352 = (((v330 + ((((v321 * x_8) * v89) * v5) * v14)) + (((v337 * v89) * v5) * v14)) + (((v342 * v89) * v5) * v14)) + (((((v315 * x_7) * x_8) * v89) * v5) * v14)
-    v356 = params_9 * x_7
-    v357 = params_9 * x_0
-    v360 = v300 * (x_7 * v214)
-    v363 = v300 * (x_0 * v210)
-    v373 = (-3.0) * params_9
-    v379 = 3.0 * params_9
-    v384 = v356 * v89
-    v387 = ((((((((v356 - v357) + v360) - v363) + ((v59 * v14) * v72)) + (v363 * v233)) - (v360 * v233)) + (((v373 * x_0) * v89) * v214)) + (((v379 * x_7) * v89) * v210)) + ((v384 * v241) * v233)
-    v391 = v357 * v89
-    v407 = ((((v387 + ((v384 * v246) * v233)) - ((v391 * v241) * v233)) - ((v391 * v246) * v233)) + ((((v373 * x_7) * v89) * v210) * v233)) + ((((v379 * x_0) * v89) * v214) * v233)
-    v413 = (v320 * x_8) * v89
-    v426 = v326 * v89
-    v430 = ((((v407 + (((v337 * x_8) * v89) * v233)) + (((v413 * v210) * v5) * v14)) + (((v413 * v214) * v5) * v14)) + (((v342 * x_8) * v89) * v233)) + (((v426 * v210) * v5) * v14)
-    v436 = ((-4.0) * params_9) * x_0
-    v443 = 4.0 * params_9
-    v450 = ((v430 + (((v426 * v214) * v5) * v14)) + (((((v436 * x_7) * x_1) * v89) * v5) * v14)) + ((((((v443 * x_0) * x_7) * x_8) * v89) * v5) * v14)
-    v455 = params_9 * x_8
-    v456 = params_9 * x_1
-    v461 = v455 * v89
-    v462 = v461 * v210
-    v464 = v461 * v214
-    v470 = v456 * v89
-    v471 = v470 * v210
-    v473 = v470 * v214
-    v482 = (((((((((v455 - v456) + ((v252 * v5) * v72)) + v462) + v464) + ((v300 * (x_8 * v246)) * v233)) - v471) - v473) - ((v300 * (x_1 * v241)) * v233)) + (v471 * v233)) + (v473 * v233)
-    v502 = (((((v482 - (v462 * v233)) - (v464 * v233)) + ((((v373 * x_1) * v89) * v246) * v233)) + ((v322 * x_8) * v89)) + ((v317 * x_1) * v89)) + ((((v379 * x_8) * v89) * v241) * v233)
-    v507 = v336 * v89
-    v520 = v316 * v89
-    v524 = ((((v502 + (((v322 * x_1) * v89) * v233)) + (((v507 * v241) * v5) * v14)) + (((v507 * v246) * v5) * v14)) + (((v317 * x_8) * v89) * v233)) + (((v520 * v241) * v5) * v14)
-    v541 = ((v524 + (((v520 * v246) * v5) * v14)) + (((((v436 * x_1) * x_8) * v89) * v5) * v14)) + ((((((v443 * x_7) * x_1) * x_8) * v89) * v5) * v14)
-    v545 = ((((((v186 * x_16) + (v189 * x_17)) - (params_12 * v199)) + ((v202 * x_18) * v25)) - ((x_13 * v298) / v352)) - (((x_12 * v450) * v5) / v352)) - (((x_12 * v541) * v14) / v352)
-    v548 = params_1 * params_3
-    v551 = params_2 * params_2
-    v561 = 0.25 * (params_3 * v551)
-    v565 = params_0 * params_0
-    v567 = (params_7 * v551) / (2.0 * v565)
-    v571 = 4.0 * v565
-    v572 = (params_5 * v551) / v571
-    v577 = ((params_3 * (params_1 * params_1)) * v551) / v571
-    v578 = ((((params_6 + (params_4 * v551)) + v561) + v567) + v572) + v577
-    v579 = _m.sqrt(v578)
-    v580 = (v545 - ((((v548 * x_6) * v25) * v551) / v22)) / v579
-    v584 = (((v561 - v567) - v572) - v577) / v579
-    v588 = x_6 - v202
-    v606 = ((((((v186 * x_17) + (v189 * x_16)) - (params_12 * v588)) + ((x_15 * v298) / v352)) - ((v198 * x_18) * v25)) - (((x_14 * v450) * v5) / v352)) - (((x_14 * v541) * v14) / v352)
-    v616 = _m.sqrt((v578 - (v584 * v584)))
-    v618 = (((v606 + ((((v548 * x_5) * v25) * v551) / v22)) - (v584 * v580)) / v616) / v616
-    o5 = ((v580 - (v584 * v618)) / v579)
-    v630 = params_16 * v199
-    v635 = ((v450 * v5) / v352) + ((v541 * v14) / v352)
-    o12 = (v630 * v635)
-    o13 = ((v630 * v298) / v352)
-    v641 = params_16 * v588
-    o14 = (v641 * v635)
-    o15 = (-((v641 * v298) / v352))
-    v649 = params_15 * v186
-    v651 = params_15 * v189
-    o16 = (-((v649 * v199) + (v651 * v588)))
-    o17 = (-((v649 * v588) + (v651 * v199)))
-    o18 = ((((params_15 * v198) * v25) * v588) - (((params_15 * v202) * v25) * v199))
-    return [v12, v19, v25, x_5, x_6, o5, v618, v33, v43, ref_1, v105, v181, o12, o13, o14, o15, o16, o17, o18]
+    return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
+
+
+def _closed_loop_rhs_pre_numpy(params):
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    K2 = params[:, 9]
+    K3 = params[:, 10]
+    K4 = params[:, 11]
+    k_d = params[:, 12]
+    gamma2 = params[:, 14]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    v12 = K4 * K4
+    o4 = (2.0 * K3)
+    o5 = ((-2.0) * K4)
+    o6 = (((-4.0) * K4) / K2)
+    o7 = (2.0 * K4)
+    o8 = ((2.0 * gamma2) / K2)
+    o9 = (-k_d)
+    o10 = (-(K2 * v12))
+    o11 = (K2 * v12)
+    o12 = ((2.0 * K2) * v12)
+    o13 = (((-2.0) * K2) * v12)
+    o14 = (-K2)
+    o15 = (2.0 * v12)
+    o16 = ((-4.0) * K4)
+    o17 = ((-4.0) * v12)
+    o18 = ((-2.0) * v12)
+    o19 = (4.0 * K4)
+    o20 = (4.0 * v12)
+    o21 = (((-3.0) * K2) * v12)
+    o22 = ((3.0 * K2) * v12)
+    o23 = (((-4.0) * K2) * v12)
+    o24 = ((4.0 * K2) * v12)
+    v77 = r * r
+    o25 = (-(((d * m_c) * v77) / v5))
+    o26 = (((d * m_c) * v77) / v5)
+    o27 = (-lambda_)
+    o28 = (-gamma)
+    v94 = 0.25 * (m_c * v77)
+    v97 = b * b
+    v98 = 2.0 * v97
+    v103 = 4.0 * v97
+    v106 = d * d
+    v125 = (
+        ((((I_w + (m_w * v77)) + v94) + ((I_m * v77) / v98)) + ((I_c * v77) / v103)) + (((m_c *
+        v106) * v77) / v103)
+    )
+    v126 = _np.sqrt(v125)
+    v127 = (
+        (((v94 - ((I_m * v77) / v98)) - ((I_c * v77) / v103)) - (((m_c * v106) * v77) / v103)) /
+        v126
+    )
+    o30 = (1.0 / v126)
+    o31 = (1.0 / (_np.sqrt((v125 - (v127 * v127)))))
+    return (
+        _stack([o0, o1, o2, v12, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17,
+        o18, o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, v127, o30, o31], params.shape[0])
+    )
+
+
+def _closed_loop_rhs_core_numpy(x, ref, params, pre):
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    a1_hat = x[:, 10]
+    a2_hat = x[:, 11]
+    theta11_hat = x[:, 12]
+    theta12_hat = x[:, 13]
+    theta21_hat = x[:, 14]
+    theta22_hat = x[:, 15]
+    p1_hat = x[:, 16]
+    p2_hat = x[:, 17]
+    p3_hat = x[:, 18]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    K1 = params[:, 8]
+    K2 = params[:, 9]
+    K4 = params[:, 11]
+    gamma1 = params[:, 13]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    h0 = pre[:, 0]
+    h1 = pre[:, 1]
+    h2 = pre[:, 2]
+    h3 = pre[:, 3]
+    h4 = pre[:, 4]
+    h5 = pre[:, 5]
+    h6 = pre[:, 6]
+    h7 = pre[:, 7]
+    h8 = pre[:, 8]
+    h9 = pre[:, 9]
+    h10 = pre[:, 10]
+    h11 = pre[:, 11]
+    h12 = pre[:, 12]
+    h13 = pre[:, 13]
+    h14 = pre[:, 14]
+    h15 = pre[:, 15]
+    h16 = pre[:, 16]
+    h17 = pre[:, 17]
+    h18 = pre[:, 18]
+    h19 = pre[:, 19]
+    h20 = pre[:, 20]
+    h21 = pre[:, 21]
+    h22 = pre[:, 22]
+    h23 = pre[:, 23]
+    h24 = pre[:, 24]
+    h25 = pre[:, 25]
+    h26 = pre[:, 26]
+    h27 = pre[:, 27]
+    h28 = pre[:, 28]
+    h29 = pre[:, 29]
+    h30 = pre[:, 30]
+    h31 = pre[:, 31]
+    v2 = h0 * nu1
+    v4 = _np.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _np.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v28 = x_r - x_
+    v32 = y_r - y
+    v34 = (v28 * v4) + (v32 * v11)
+    v39 = phi - phi_r
+    v40 = _np.cos(v39)
+    v46 = 0.5 * phi_r
+    v47 = 0.5 * phi
+    v52 = (v32 * v4) - (v28 * v11)
+    v53 = K4 * v52
+    v54 = _np.arctan(v53)
+    v55 = (v46 - v47) + v54
+    v56 = _np.sin(v55)
+    v60 = K2 * v_r
+    v61 = v60 * v52
+    v63 = (v47 - v46) + v54
+    v64 = _np.cos(v63)
+    v68 = h5 * v_r
+    v69 = _np.sin(v39)
+    v75 = 1.0 + (h3 * (v52 * v52))
+    v76 = (v68 * v69) / v75
+    v77 = ((w_r + (h4 * v56)) + (v61 * v64)) + v76
+    v78 = h6 * v77
+    v80 = (v78 * v56) / v75
+    v81 = (v_r * v40) + v80
+    v83 = (K1 * v34) + (a1_hat * v81)
+    v85 = a2_hat * v77
+    v86 = v83 + v85
+    v87 = nu1 - v86
+    v90 = v_r * (_np.cos(phi_r))
+    v91 = v90 - v9
+    v93 = v11 * v20
+    v97 = v_r * (_np.sin(phi_r))
+    v98 = v97 - v14
+    v100 = v4 * v20
+    v107 = (gamma1 * v81) * v34
+    v111 = v20 - w_r
+    v117 = 0.5 * w_r
+    v118 = 0.5 * v20
+    v126 = ((v4 * v98) - (v32 * v93)) - ((v11 * v91) + (v28 * v100))
+    v130 = (K4 * v126) / (1.0 + (v53 * v53))
+    v132 = (_np.cos(v55)) * ((v117 - v118) + v130)
+    v156 = h3 * ((2.0 * v52) * v126)
+    v159 = (
+        ((w_r_dot + (h4 * v132)) + ((v64 * ((v52 * (K2 * v_r_dot)) + (v60 * v126))) - (v61 *
+        ((_np.sin(v63)) * ((v118 - v117) + v130))))) + ((((v69 * (h5 * v_r_dot)) + (v68 * (v40 *
+        v111))) / v75) - ((v76 / v75) * v156))
+    )
+    v171 = (
+        (K1 * (((v4 * v91) - (v28 * v93)) + ((v11 * v98) + (v32 * v100)))) + ((v81 * v107) + (a1_hat
+        * (((v40 * v_r_dot) - (v_r * (v69 * v111))) + ((((v56 * (h6 * v159)) + (v78 * v132)) / v75)
+        - ((v80 / v75) * v156)))))
+    )
+    v179 = ((h8 * (1.0 + ((h7 * v34) / v75))) * v77) * v56
+    v182 = (v77 * v179) + (a2_hat * v159)
+    v183 = v171 + v182
+    v187 = v171 - v182
+    v191 = v83 - v85
+    v199 = x_ * x_
+    v203 = x_r * x_r
+    v207 = y * y
+    v209 = v4 * v4
+    v213 = y_r * y_r
+    v226 = (
+        ((((((2.0 * v56) + ((h15 * v199) * v56)) + ((h15 * v203) * v56)) + (((h15 * v207) * v209) *
+        v56)) + (((h15 * v213) * v209) * v56)) + (((h16 * x_) * v4) * v56)) + (((h16 * y) * v11) *
+        v56)
+    )
+    v228 = h17 * x_
+    v254 = (
+        (((((v226 + ((v228 * x_r) * v56)) + (((h18 * v199) * v209) * v56)) + (((h18 * v203) * v209)
+        * v56)) + (((h19 * x_r) * v4) * v56)) + (((h19 * y_r) * v11) * v56)) + ((((h17 * y) * y_r) *
+        v209) * v56)
+    )
+    v256 = h20 * x_
+    v276 = (
+        (((v254 + (((v256 * x_r) * v209) * v56)) + ((((v228 * y) * v4) * v11) * v56)) + (((((h17 *
+        x_r) * y_r) * v4) * v11) * v56)) + ((((v256 * y_r) * v4) * v11) * v56)
+    )
+    v282 = v276 + (((((h20 * x_r) * y) * v4) * v11) * v56)
+    v304 = h12 * x_
+    v305 = v304 * x_r
+    v307 = h12 * y
+    v310 = (
+        (((((((h14 + (h10 * v199)) + (h10 * v203)) + ((h10 * v207) * v209)) + ((h10 * v213) * v209))
+        + ((h11 * v199) * v209)) + ((h11 * v203) * v209)) + v305) + ((v307 * y_r) * v209)
+    )
+    v312 = h13 * x_
+    v313 = v312 * x_r
+    v316 = v304 * y
+    v329 = h13 * x_r
+    v330 = v329 * y
+    v333 = (
+        ((((v310 + (v313 * v209)) + ((v316 * v4) * v11)) + ((((h12 * x_r) * y_r) * v4) * v11)) +
+        (((v312 * y_r) * v4) * v11)) + ((v330 * v4) * v11)
+    )
+    v338 = x_ * v199
+    v341 = x_r * v203
+    v362 = (
+        ((((((((K2 * x_r) + (h10 * v338)) + (h11 * v341)) + (h14 * x_)) + ((h10 * v341) * v209)) +
+        ((h11 * v338) * v209)) + ((h16 * v11) * v56)) + ((h21 * x_) * v203)) + ((h22 * x_r) * v199)
+    )
+    v363 = h10 * x_
+    v370 = h11 * x_r
+    v384 = (
+        (((((v362 + ((v363 * v207) * v209)) + ((v363 * v213) * v209)) + ((v370 * v207) * v209)) +
+        ((v370 * v213) * v209)) + (((h21 * x_r) * v199) * v209)) + (((h22 * x_) * v203) * v209)
+    )
+    v399 = h13 * y_r
+    v407 = (
+        (((((v384 + ((v316 * y_r) * v209)) + (((v307 * v199) * v4) * v11)) + (((v307 * v203) * v4) *
+        v11)) + ((v330 * y_r) * v209)) + (((v399 * v199) * v4) * v11)) + (((v399 * v203) * v4) *
+        v11)
+    )
+    v409 = h23 * x_
+    v421 = (v407 + ((((v409 * x_r) * y) * v4) * v11)) + (((((h24 * x_) * x_r) * y_r) * v4) * v11)
+    v429 = h10 * y
+    v438 = h11 * y_r
+    v449 = (
+        ((((((((K2 * y_r) + (h14 * y)) + (v429 * v199)) + (v429 * v203)) + ((h10 * (y * v207)) *
+        v209)) + (v438 * v199)) + (v438 * v203)) + ((h11 * (y_r * v213)) * v209)) + ((h19 * v4) *
+        v56)
+    )
+    v450 = h10 * y_r
+    v457 = h11 * y
+    v471 = (
+        ((((((v449 + ((v450 * v199) * v209)) + ((v450 * v203) * v209)) + ((v457 * v199) * v209)) +
+        ((v457 * v203) * v209)) + (v305 * y)) + (v313 * y_r)) + (((h21 * y) * v213) * v209)
+    )
+    v493 = (
+        (((((v471 + (((h22 * y_r) * v207) * v209)) + ((v305 * y_r) * v209)) + (((v304 * v207) * v4)
+        * v11)) + (((v304 * v213) * v4) * v11)) + ((v313 * y) * v209)) + (((v329 * v207) * v4) *
+        v11)
+    )
+    v508 = (
+        ((v493 + (((v329 * v213) * v4) * v11)) + ((((v409 * y) * y_r) * v4) * v11)) + (((((h24 *
+        x_r) * y) * y_r) * v4) * v11)
+    )
+    v512 = (
+        ((((((h9 * v87) + (v183 * p1_hat)) + (v187 * p2_hat)) + ((v191 * p3_hat) * v20)) -
+        ((theta12_hat * v282) / v333)) - (((theta11_hat * v421) * v4) / v333)) - (((theta11_hat *
+        v508) * v11) / v333)
+    )
+    v518 = (v512 + ((h25 * nu2) * v20)) * h30
+    v520 = nu2 - v191
+    v541 = (
+        ((((((h9 * v520) + (v183 * p2_hat)) + (v187 * p1_hat)) + ((theta22_hat * v282) / v333)) -
+        ((v86 * p3_hat) * v20)) - (((theta21_hat * v421) * v4) / v333)) - (((theta21_hat * v508) *
+        v11) / v333)
+    )
+    v550 = (((v541 + ((h26 * nu1) * v20)) - (h29 * v518)) * h31) * h31
+    o5 = ((v518 - (h29 * v550)) * h30)
+    v562 = lambda_ * v87
+    v567 = ((v421 * v4) / v333) + ((v508 * v11) / v333)
+    o12 = (v562 * v567)
+    o13 = ((v562 * v282) / v333)
+    o14 = ((lambda_ * v520) * v567)
+    o15 = (((h27 * v520) * v282) / v333)
+    v582 = h28 * v183
+    v584 = h28 * v187
+    o16 = ((v582 * v87) + (v584 * v520))
+    o17 = ((v582 * v520) + (v584 * v87))
+    o18 = ((((h28 * v191) * v20) * v87) + (((gamma * v86) * v20) * v520))
+    return (
+        _stack([v9, v14, v20, nu1, nu2, o5, v550, v90, v97, w_r, v107, v179, o12, o13, o14, o15,
+        o16, o17, o18], x.shape[0])
+    )
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    v3 = x_5 * params_2
-    v5 = _np.cos(x_2)
-    v9 = x_6 * params_2
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _np.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v33 = ref_0 * (_np.cos(x_9))
-    v34 = v33 - v12
-    v38 = x_7 - x_0
-    v39 = v14 * v25
-    v43 = ref_0 * (_np.sin(x_9))
-    v44 = v43 - v19
-    v48 = x_8 - x_1
-    v49 = v5 * v25
-    v54 = x_2 - x_9
-    v55 = _np.cos(v54)
-    v59 = (-4.0) * params_11
-    v62 = 2.0 * params_10
-    v63 = 0.5 * x_9
-    v64 = 0.5 * x_2
-    v68 = (v48 * v5) - (v38 * v14)
-    v69 = params_11 * v68
-    v70 = _np.arctan(v69)
-    v71 = (v63 - v64) + v70
-    v72 = _np.sin(v71)
-    v76 = params_9 * ref_0
-    v77 = v76 * v68
-    v79 = (v64 - v63) + v70
-    v80 = _np.cos(v79)
-    v84 = (-2.0) * params_11
-    v85 = v84 * ref_0
-    v86 = _np.sin(v54)
-    v89 = params_11 * params_11
-    v92 = 1.0 + (v89 * (v68 * v68))
-    v93 = (v85 * v86) / v92
-    v94 = ((ref_1 + (v62 * v72)) + (v77 * v80)) + v93
-    v95 = v59 * v94
-    v97 = params_9 * v92
-    v98 = (v95 * v72) / v97
-    v99 = (ref_0 * v55) + v98
-    v104 = (v38 * v5) + (v48 * v14)
-    v105 = (params_13 * v99) * v104
-    v110 = v25 - ref_1
-    v116 = 0.5 * ref_1
-    v117 = 0.5 * v25
-    v125 = ((v5 * v44) - (v48 * v39)) - ((v14 * v34) + (v38 * v49))
-    v129 = (params_11 * v125) / (1.0 + (v69 * v69))
-    v131 = (_np.cos(v71)) * ((v116 - v117) + v129)
-    v155 = v89 * ((2.0 * v68) * v125)
-    v158 = ((ref_3 + (v62 * v131)) + ((v80 * ((v68 * (params_9 * ref_2)) + (v76 * v125))) - (v77 * ((_np.sin(v79)) * ((v117 - v116) + v129))))) + ((((v86 * (v84 * ref_2)) + (v85 * (v55 * v110))) / v92) - ((v93 / v92) * v155))
-    v171 = (params_8 * (((v5 * v34) - (v38 * v39)) + ((v14 * v44) + (v48 * v49)))) + ((v99 * v105) + (x_10 * (((v55 * ref_2) - (ref_0 * (v86 * v110))) + ((((v72 * (v59 * v158)) + (v95 * v131)) / v97) - ((v98 / v97) * (params_9 * v155))))))
-    v181 = ((((2.0 * params_14) * (1.0 + (((2.0 * params_11) * v104) / v92))) * v94) * v72) / params_9
-    v185 = (v94 * v181) + (x_11 * v158)
-    v186 = v171 + v185
-    v189 = v171 - v185
-    v196 = (params_8 * v104) + (x_10 * v99)
-    v197 = x_11 * v94
-    v198 = v196 + v197
-    v199 = x_5 - v198
-    v202 = v196 - v197
-    v209 = 2.0 * v89
-    v210 = x_0 * x_0
-    v214 = x_7 * x_7
-    v226 = (-4.0) * x_0
-    v231 = (-2.0) * v89
-    v233 = v5 * v5
-    v236 = ((((((2.0 * v72) + ((v209 * v210) * v72)) + ((v209 * v214) * v72)) + (((v59 * x_0) * v5) * v72)) + (((v59 * x_1) * v14) * v72)) + (((v226 * x_7) * v89) * v72)) + (((v231 * v210) * v233) * v72)
-    v241 = x_1 * x_1
-    v246 = x_8 * x_8
-    v252 = 4.0 * params_11
-    v260 = ((((v236 + (((v231 * v214) * v233) * v72)) + (((v209 * v241) * v233) * v72)) + (((v209 * v246) * v233) * v72)) + (((v252 * x_7) * v5) * v72)) + (((v252 * x_8) * v14) * v72)
-    v267 = 4.0 * x_0
-    v285 = (((v260 + ((((((-4.0) * x_1) * x_8) * v89) * v233) * v72)) + ((((v267 * x_7) * v89) * v233) * v72)) + (((((v226 * x_1) * v89) * v5) * v14) * v72)) + (((((((-4.0) * x_7) * x_8) * v89) * v5) * v14) * v72)
-    v298 = (v285 + (((((v267 * x_8) * v89) * v5) * v14) * v72)) + ((((((4.0 * x_7) * x_1) * v89) * v5) * v14) * v72)
-    v300 = params_9 * v89
-    v301 = v300 * v210
-    v304 = v300 * v214
-    v315 = 2.0 * params_9
-    v316 = v315 * x_0
-    v317 = v316 * x_7
-    v320 = (-2.0) * params_9
-    v321 = v320 * x_0
-    v322 = v321 * x_7
-    v326 = v315 * x_1
-    v330 = (((((((v301 * v233) - ((params_9 + v301) + v304)) + (v304 * v233)) - ((v300 * v241) * v233)) - ((v300 * v246) * v233)) + (v317 * v89)) + ((v322 * v89) * v233)) + (((v326 * x_8) * v89) * v233)
-    v336 = v320 * x_7
-    v337 = v336 * x_1
-    v342 = v316 * x_1
-    v352 = (((v330 + ((((v321 * x_8) * v89) * v5) * v14)) + (((v337 * v89) * v5) * v14)) + (((v342 * v89) * v5) * v14)) + (((((v315 * x_7) * x_8) * v89) * v5) * v14)
-    v356 = params_9 * x_7
-    v357 = params_9 * x_0
-    v360 = v300 * (x_7 * v214)
-    v363 = v300 * (x_0 * v210)
-    v373 = (-3.0) * params_9
-    v379 = 3.0 * params_9
-    v384 = v356 * v89
-    v387 = ((((((((v356 - v357) + v360) - v363) + ((v59 * v14) * v72)) + (v363 * v233)) - (v360 * v233)) + (((v373 * x_0) * v89) * v214)) + (((v379 * x_7) * v89) * v210)) + ((v384 * v241) * v233)
-    v391 = v357 * v89
-    v407 = ((((v387 + ((v384 * v246) * v233)) - ((v391 * v241) * v233)) - ((v391 * v246) * v233)) + ((((v373 * x_7) * v89) * v210) * v233)) + ((((v379 * x_0) * v89) * v214) * v233)
-    v413 = (v320 * x_8) * v89
-    v426 = v326 * v89
-    v430 = ((((v407 + (((v337 * x_8) * v89) * v233)) + (((v413 * v210) * v5) * v14)) + (((v413 * v214) * v5) * v14)) + (((v342 * x_8) * v89) * v233)) + (((v426 * v210) * v5) * v14)
-    v436 = ((-4.0) * params_9) * x_0
-    v443 = 4.0 * params_9
-    v450 = ((v430 + (((v426 * v214) * v5) * v14)) + (((((v436 * x_7) * x_1) * v89) * v5) * v14)) + ((((((v443 * x_0) * x_7) * x_8) * v89) * v5) * v14)
-    v455 = params_9 * x_8
-    v456 = params_9 * x_1
-    v461 = v455 * v89
-    v462 = v461 * v210
-    v464 = v461 * v214
-    v470 = v456 * v89
-    v471 = v470 * v210
-    v473 = v470 * v214
-    v482 = (((((((((v455 - v456) + ((v252 * v5) * v72)) + v462) + v464) + ((v300 * (x_8 * v246)) * v233)) - v471) - v473) - ((v300 * (x_1 * v241)) * v233)) + (v471 * v233)) + (v473 * v233)
-    v502 = (((((v482 - (v462 * v233)) - (v464 * v233)) + ((((v373 * x_1) * v89) * v246) * v233)) + ((v322 * x_8) * v89)) + ((v317 * x_1) * v89)) + ((((v379 * x_8) * v89) * v241) * v233)
-    v507 = v336 * v89
-    v520 = v316 * v89
-    v524 = ((((v502 + (((v322 * x_1) * v89) * v233)) + (((v507 * v241) * v5) * v14)) + (((v507 * v246) * v5) * v14)) + (((v317 * x_8) * v89) * v233)) + (((v520 * v241) * v5) * v14)
-    v541 = ((v524 + (((v520 * v246) * v5) * v14)) + (((((v436 * x_1) * x_8) * v89) * v5) * v14)) + ((((((v443 * x_7) * x_1) * x_8) * v89) * v5) * v14)
-    v545 = ((((((v186 * x_16) + (v189 * x_17)) - (params_12 * v199)) + ((v202 * x_18) * v25)) - ((x_13 * v298) / v352)) - (((x_12 * v450) * v5) / v352)) - (((x_12 * v541) * v14) / v352)
-    v548 = params_1 * params_3
-    v551 = params_2 * params_2
-    v561 = 0.25 * (params_3 * v551)
-    v565 = params_0 * params_0
-    v567 = (params_7 * v551) / (2.0 * v565)
-    v571 = 4.0 * v565
-    v572 = (params_5 * v551) / v571
-    v577 = ((params_3 * (params_1 * params_1)) * v551) / v571
-    v578 = ((((params_6 + (params_4 * v551)) + v561) + v567) + v572) + v577
-    v579 = _np.sqrt(v578)
-    v580 = (v545 - ((((v548 * x_6) * v25) * v551) / v22)) / v579
-    v584 = (((v561 - v567) - v572) - v577) / v579
-    v588 = x_6 - v202
-    v606 = ((((((v186 * x_17) + (v189 * x_16)) - (params_12 * v588)) + ((x_15 * v298) / v352)) - ((v198 * x_18) * v25)) - (((x_14 * v450) * v5) / v352)) - (((x_14 * v541) * v14) / v352)
-    v616 = _np.sqrt((v578 - (v584 * v584)))
-    v618 = (((v606 + ((((v548 * x_5) * v25) * v551) / v22)) - (v584 * v580)) / v616) / v616
-    o5 = ((v580 - (v584 * v618)) / v579)
-    v630 = params_16 * v199
-    v635 = ((v450 * v5) / v352) + ((v541 * v14) / v352)
-    o12 = (v630 * v635)
-    o13 = ((v630 * v298) / v352)
-    v641 = params_16 * v588
-    o14 = (v641 * v635)
-    o15 = (-((v641 * v298) / v352))
-    v649 = params_15 * v186
-    v651 = params_15 * v189
-    o16 = (-((v649 * v199) + (v651 * v588)))
-    o17 = (-((v649 * v588) + (v651 * v199)))
-    o18 = ((((params_15 * v198) * v25) * v588) - (((params_15 * v202) * v25) * v199))
-    return _stack([v12, v19, v25, x_5, x_6, o5, v618, v33, v43, ref_1, v105, v181, o12, o13, o14, o15, o16, o17, o18], x.shape[0])
+    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+
+
+# the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
+_closed_loop_rhs_memo = [(None, None, None)]
+
+
+def _closed_loop_rhs_remember(key):
+    p = _u17(key)
+    memo = (key, p, _closed_loop_rhs_pre(p))
+    _closed_loop_rhs_memo[0] = memo
+    return memo
+
+
+_closed_loop_rhs_groups = (("x", 19), ("ref", 4), ("params", 17), )
 
 
 def closed_loop_rhs(x, ref, params):
@@ -2529,351 +4399,730 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (19,)
     """
-    if type(x) is _nd and x.shape == (19,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (17,):
-        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_rhs", ("x", "ref", "params", ))
-        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 19))
-    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 19, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 17, "closed_loop_rhs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            key = params.tobytes()
+            memo = _closed_loop_rhs_memo[0]
+            if key != memo[0]:
+                memo = _closed_loop_rhs_remember(key)
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+            ) = _u19(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, lambda_ = memo[1]
+            (
+                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+                h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
+            ) = memo[2]
+            v2 = h0 * nu1
+            v4 = _m.cos(phi)
+            v7 = h0 * nu2
+            v9 = (v2 * v4) + (v7 * v4)
+            v11 = _m.sin(phi)
+            v14 = (v2 * v11) + (v7 * v11)
+            v20 = (h1 * nu1) + (h2 * nu2)
+            v28 = x_r - x_
+            v32 = y_r - y
+            v34 = (v28 * v4) + (v32 * v11)
+            v39 = phi - phi_r
+            v40 = _m.cos(v39)
+            v46 = 0.5 * phi_r
+            v47 = 0.5 * phi
+            v52 = (v32 * v4) - (v28 * v11)
+            v53 = K4 * v52
+            v54 = _m.atan(v53)
+            v55 = (v46 - v47) + v54
+            v56 = _m.sin(v55)
+            v60 = K2 * v_r
+            v61 = v60 * v52
+            v63 = (v47 - v46) + v54
+            v64 = _m.cos(v63)
+            v68 = h5 * v_r
+            v69 = _m.sin(v39)
+            v75 = 1.0 + (h3 * (v52 * v52))
+            v76 = (v68 * v69) / v75
+            v77 = ((w_r + (h4 * v56)) + (v61 * v64)) + v76
+            v78 = h6 * v77
+            v80 = (v78 * v56) / v75
+            v81 = (v_r * v40) + v80
+            v83 = (K1 * v34) + (a1_hat * v81)
+            v85 = a2_hat * v77
+            v86 = v83 + v85
+            v87 = nu1 - v86
+            v90 = v_r * (_m.cos(phi_r))
+            v91 = v90 - v9
+            v93 = v11 * v20
+            v97 = v_r * (_m.sin(phi_r))
+            v98 = v97 - v14
+            v100 = v4 * v20
+            v107 = (gamma1 * v81) * v34
+            v111 = v20 - w_r
+            v117 = 0.5 * w_r
+            v118 = 0.5 * v20
+            v126 = ((v4 * v98) - (v32 * v93)) - ((v11 * v91) + (v28 * v100))
+            v130 = (K4 * v126) / (1.0 + (v53 * v53))
+            v132 = (_m.cos(v55)) * ((v117 - v118) + v130)
+            v156 = h3 * ((2.0 * v52) * v126)
+            v159 = (
+                ((w_r_dot + (h4 * v132)) + ((v64 * ((v52 * (K2 * v_r_dot)) + (v60 * v126))) - (v61 *
+                ((_m.sin(v63)) * ((v118 - v117) + v130))))) + ((((v69 * (h5 * v_r_dot)) + (v68 *
+                (v40 * v111))) / v75) - ((v76 / v75) * v156))
+            )
+            v171 = (
+                (K1 * (((v4 * v91) - (v28 * v93)) + ((v11 * v98) + (v32 * v100)))) + ((v81 * v107) +
+                (a1_hat * (((v40 * v_r_dot) - (v_r * (v69 * v111))) + ((((v56 * (h6 * v159)) + (v78
+                * v132)) / v75) - ((v80 / v75) * v156)))))
+            )
+            v179 = ((h8 * (1.0 + ((h7 * v34) / v75))) * v77) * v56
+            v182 = (v77 * v179) + (a2_hat * v159)
+            v183 = v171 + v182
+            v187 = v171 - v182
+            v191 = v83 - v85
+            v199 = x_ * x_
+            v203 = x_r * x_r
+            v207 = y * y
+            v209 = v4 * v4
+            v213 = y_r * y_r
+            v226 = (
+                ((((((2.0 * v56) + ((h15 * v199) * v56)) + ((h15 * v203) * v56)) + (((h15 * v207) *
+                v209) * v56)) + (((h15 * v213) * v209) * v56)) + (((h16 * x_) * v4) * v56)) + (((h16
+                * y) * v11) * v56)
+            )
+            v228 = h17 * x_
+            v254 = (
+                (((((v226 + ((v228 * x_r) * v56)) + (((h18 * v199) * v209) * v56)) + (((h18 * v203)
+                * v209) * v56)) + (((h19 * x_r) * v4) * v56)) + (((h19 * y_r) * v11) * v56)) +
+                ((((h17 * y) * y_r) * v209) * v56)
+            )
+            v256 = h20 * x_
+            v276 = (
+                (((v254 + (((v256 * x_r) * v209) * v56)) + ((((v228 * y) * v4) * v11) * v56)) +
+                (((((h17 * x_r) * y_r) * v4) * v11) * v56)) + ((((v256 * y_r) * v4) * v11) * v56)
+            )
+            v282 = v276 + (((((h20 * x_r) * y) * v4) * v11) * v56)
+            v304 = h12 * x_
+            v305 = v304 * x_r
+            v307 = h12 * y
+            v310 = (
+                (((((((h14 + (h10 * v199)) + (h10 * v203)) + ((h10 * v207) * v209)) + ((h10 * v213)
+                * v209)) + ((h11 * v199) * v209)) + ((h11 * v203) * v209)) + v305) + ((v307 * y_r) *
+                v209)
+            )
+            v312 = h13 * x_
+            v313 = v312 * x_r
+            v316 = v304 * y
+            v329 = h13 * x_r
+            v330 = v329 * y
+            v333 = (
+                ((((v310 + (v313 * v209)) + ((v316 * v4) * v11)) + ((((h12 * x_r) * y_r) * v4) *
+                v11)) + (((v312 * y_r) * v4) * v11)) + ((v330 * v4) * v11)
+            )
+            v338 = x_ * v199
+            v341 = x_r * v203
+            v362 = (
+                ((((((((K2 * x_r) + (h10 * v338)) + (h11 * v341)) + (h14 * x_)) + ((h10 * v341) *
+                v209)) + ((h11 * v338) * v209)) + ((h16 * v11) * v56)) + ((h21 * x_) * v203)) +
+                ((h22 * x_r) * v199)
+            )
+            v363 = h10 * x_
+            v370 = h11 * x_r
+            v384 = (
+                (((((v362 + ((v363 * v207) * v209)) + ((v363 * v213) * v209)) + ((v370 * v207) *
+                v209)) + ((v370 * v213) * v209)) + (((h21 * x_r) * v199) * v209)) + (((h22 * x_) *
+                v203) * v209)
+            )
+            v399 = h13 * y_r
+            v407 = (
+                (((((v384 + ((v316 * y_r) * v209)) + (((v307 * v199) * v4) * v11)) + (((v307 * v203)
+                * v4) * v11)) + ((v330 * y_r) * v209)) + (((v399 * v199) * v4) * v11)) + (((v399 *
+                v203) * v4) * v11)
+            )
+            v409 = h23 * x_
+            v421 = (
+                (v407 + ((((v409 * x_r) * y) * v4) * v11)) + (((((h24 * x_) * x_r) * y_r) * v4) *
+                v11)
+            )
+            v429 = h10 * y
+            v438 = h11 * y_r
+            v449 = (
+                ((((((((K2 * y_r) + (h14 * y)) + (v429 * v199)) + (v429 * v203)) + ((h10 * (y *
+                v207)) * v209)) + (v438 * v199)) + (v438 * v203)) + ((h11 * (y_r * v213)) * v209)) +
+                ((h19 * v4) * v56)
+            )
+            v450 = h10 * y_r
+            v457 = h11 * y
+            v471 = (
+                ((((((v449 + ((v450 * v199) * v209)) + ((v450 * v203) * v209)) + ((v457 * v199) *
+                v209)) + ((v457 * v203) * v209)) + (v305 * y)) + (v313 * y_r)) + (((h21 * y) * v213)
+                * v209)
+            )
+            v493 = (
+                (((((v471 + (((h22 * y_r) * v207) * v209)) + ((v305 * y_r) * v209)) + (((v304 *
+                v207) * v4) * v11)) + (((v304 * v213) * v4) * v11)) + ((v313 * y) * v209)) + (((v329
+                * v207) * v4) * v11)
+            )
+            v508 = (
+                ((v493 + (((v329 * v213) * v4) * v11)) + ((((v409 * y) * y_r) * v4) * v11)) +
+                (((((h24 * x_r) * y) * y_r) * v4) * v11)
+            )
+            v512 = (
+                ((((((h9 * v87) + (v183 * p1_hat)) + (v187 * p2_hat)) + ((v191 * p3_hat) * v20)) -
+                ((theta12_hat * v282) / v333)) - (((theta11_hat * v421) * v4) / v333)) -
+                (((theta11_hat * v508) * v11) / v333)
+            )
+            v518 = (v512 + ((h25 * nu2) * v20)) * h30
+            v520 = nu2 - v191
+            v541 = (
+                ((((((h9 * v520) + (v183 * p2_hat)) + (v187 * p1_hat)) + ((theta22_hat * v282) /
+                v333)) - ((v86 * p3_hat) * v20)) - (((theta21_hat * v421) * v4) / v333)) -
+                (((theta21_hat * v508) * v11) / v333)
+            )
+            v550 = (((v541 + ((h26 * nu1) * v20)) - (h29 * v518)) * h31) * h31
+            o5 = ((v518 - (h29 * v550)) * h30)
+            v562 = lambda_ * v87
+            v567 = ((v421 * v4) / v333) + ((v508 * v11) / v333)
+            o12 = (v562 * v567)
+            o13 = ((v562 * v282) / v333)
+            o14 = ((lambda_ * v520) * v567)
+            o15 = (((h27 * v520) * v282) / v333)
+            v582 = h28 * v183
+            v584 = h28 * v187
+            o16 = ((v582 * v87) + (v584 * v520))
+            o17 = ((v582 * v520) + (v584 * v87))
+            o18 = ((((h28 * v191) * v20) * v87) + (((gamma * v86) * v20) * v520))
+            _out = _np.empty(19)
+            _pi19(
+                _out, 0, v9, v14, v20, nu1, nu2, o5, v550, v90, v97, w_r, v107, v179, o12, o13, o14,
+                o15, o16, o17, o18
+            )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
+        _closed_loop_rhs_numpy, (x, ref, params), (19,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_rhs.lists = _closed_loop_rhs_scalar
+def _closed_loop_rhs_lists(x, ref, params):
+    """closed_loop_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        key = _p17(*params)
+        memo = _closed_loop_rhs_memo[0]
+        if key != memo[0]:
+            memo = _closed_loop_rhs_remember(key)
+        return _closed_loop_rhs_core(_u19(_p19(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+    except _RETRY:
+        return closed_loop_rhs(x, ref, params).ravel().tolist()
+
+
+closed_loop_rhs.lists = _closed_loop_rhs_lists
+
+
+
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16 = params
-    v2 = x_7 - x_0
-    v4 = _m.cos(x_2)
-    v8 = x_8 - x_1
-    v9 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, k_d, gamma1, gamma2, gamma, lambda_ = params
+    v2 = x_r - x_
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_9 - x_2)
-    v24 = x_2 - x_9
+    o2 = (phi_r - phi)
+    v24 = phi - phi_r
     v25 = _m.cos(v24)
-    v29 = (-4.0) * params_11
-    v32 = 2.0 * params_10
-    v34 = 0.5 * x_9
-    v35 = 0.5 * x_2
-    v37 = params_11 * v15
+    v29 = (-4.0) * K4
+    v32 = 2.0 * K3
+    v34 = 0.5 * phi_r
+    v35 = 0.5 * phi
+    v37 = K4 * v15
     v38 = _m.atan(v37)
     v39 = (v34 - v35) + v38
     v40 = _m.sin(v39)
-    v44 = params_9 * ref_0
+    v44 = K2 * v_r
     v45 = v44 * v15
     v47 = (v35 - v34) + v38
     v48 = _m.cos(v47)
-    v52 = (-2.0) * params_11
-    v53 = v52 * ref_0
+    v52 = (-2.0) * K4
+    v53 = v52 * v_r
     v54 = _m.sin(v24)
-    v57 = params_11 * params_11
+    v57 = K4 * K4
     v58 = v15 * v15
     v60 = 1.0 + (v57 * v58)
     v61 = (v53 * v54) / v60
-    v62 = ((ref_1 + (v32 * v40)) + (v45 * v48)) + v61
+    v62 = ((w_r + (v32 * v40)) + (v45 * v48)) + v61
     v63 = v29 * v62
-    v65 = params_9 * v60
+    v65 = K2 * v60
     v66 = (v63 * v40) / v65
-    v67 = (ref_0 * v25) + v66
-    v69 = (params_8 * v11) + (x_10 * v67)
-    v71 = x_11 * v62
+    v67 = (v_r * v25) + v66
+    v69 = (K1 * v11) + (a1_hat * v67)
+    v71 = a2_hat * v62
     v72 = v69 + v71
     v74 = v69 - v71
-    v80 = x_5 * params_2
-    v84 = x_6 * params_2
-    v88 = (ref_0 * (_m.cos(x_9))) - ((0.5 * (v80 * v4)) + (0.5 * (v84 * v4)))
-    v91 = 2.0 * params_0
+    v80 = nu1 * r
+    v84 = nu2 * r
+    v88 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v80 * v4)) + (0.5 * (v84 * v4)))
+    v91 = 2.0 * b
     v94 = (v80 / v91) - (v84 / v91)
     v95 = v9 * v94
-    v105 = (ref_0 * (_m.sin(x_9))) - ((0.5 * (v80 * v9)) + (0.5 * (v84 * v9)))
+    v105 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v80 * v9)) + (0.5 * (v84 * v9)))
     v107 = v4 * v94
-    v118 = v94 - ref_1
+    v118 = v94 - w_r
     v123 = _m.cos(v39)
-    v124 = 0.5 * ref_1
+    v124 = 0.5 * w_r
     v125 = 0.5 * v94
     v133 = ((v4 * v105) - (v8 * v95)) - ((v9 * v88) + (v2 * v107))
-    v137 = (params_11 * v133) / (1.0 + (v37 * v37))
+    v137 = (K4 * v133) / (1.0 + (v37 * v37))
     v139 = v123 * ((v124 - v125) + v137)
     v163 = v57 * ((2.0 * v15) * v133)
-    v166 = ((ref_3 + (v32 * v139)) + ((v48 * ((v15 * (params_9 * ref_2)) + (v44 * v133))) - (v45 * ((_m.sin(v47)) * ((v125 - v124) + v137))))) + ((((v54 * (v52 * ref_2)) + (v53 * (v25 * v118))) / v60) - ((v61 / v60) * v163))
-    v178 = (v67 * ((params_13 * v67) * v11)) + (x_10 * (((v25 * ref_2) - (ref_0 * (v54 * v118))) + ((((v40 * (v29 * v166)) + (v63 * v139)) / v65) - ((v66 / v65) * (params_9 * v163)))))
-    v179 = (params_8 * (((v4 * v88) - (v2 * v95)) + ((v9 * v105) + (v8 * v107)))) + v178
-    v192 = (v62 * (((((2.0 * params_14) * (1.0 + (((2.0 * params_11) * v11) / v60))) * v62) * v40) / params_9)) + (x_11 * v166)
+    v166 = (
+        ((w_r_dot + (v32 * v139)) + ((v48 * ((v15 * (K2 * v_r_dot)) + (v44 * v133))) - (v45 *
+        ((_m.sin(v47)) * ((v125 - v124) + v137))))) + ((((v54 * (v52 * v_r_dot)) + (v53 * (v25 *
+        v118))) / v60) - ((v61 / v60) * v163))
+    )
+    v178 = (
+        (v67 * ((gamma1 * v67) * v11)) + (a1_hat * (((v25 * v_r_dot) - (v_r * (v54 * v118))) +
+        ((((v40 * (v29 * v166)) + (v63 * v139)) / v65) - ((v66 / v65) * (K2 * v163)))))
+    )
+    v179 = (K1 * (((v4 * v88) - (v2 * v95)) + ((v9 * v105) + (v8 * v107)))) + v178
+    v192 = (
+        (v62 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v11) / v60))) * v62) * v40) / K2)) +
+        (a2_hat * v166)
+    )
     v193 = v179 + v192
     v196 = v179 - v192
-    v201 = x_5 - v72
+    v201 = nu1 - v72
     v210 = 2.0 * v57
-    v211 = x_0 * x_0
-    v215 = x_7 * x_7
-    v227 = (-4.0) * x_0
+    v211 = x_ * x_
+    v215 = x_r * x_r
+    v227 = (-4.0) * x_
     v232 = (-2.0) * v57
     v234 = v4 * v4
-    v237 = ((((((2.0 * v40) + ((v210 * v211) * v40)) + ((v210 * v215) * v40)) + (((v29 * x_0) * v4) * v40)) + (((v29 * x_1) * v9) * v40)) + (((v227 * x_7) * v57) * v40)) + (((v232 * v211) * v234) * v40)
-    v242 = x_1 * x_1
-    v247 = x_8 * x_8
-    v253 = 4.0 * params_11
-    v261 = ((((v237 + (((v232 * v215) * v234) * v40)) + (((v210 * v242) * v234) * v40)) + (((v210 * v247) * v234) * v40)) + (((v253 * x_7) * v4) * v40)) + (((v253 * x_8) * v9) * v40)
-    v268 = 4.0 * x_0
-    v286 = (((v261 + ((((((-4.0) * x_1) * x_8) * v57) * v234) * v40)) + ((((v268 * x_7) * v57) * v234) * v40)) + (((((v227 * x_1) * v57) * v4) * v9) * v40)) + (((((((-4.0) * x_7) * x_8) * v57) * v4) * v9) * v40)
-    v299 = (v286 + (((((v268 * x_8) * v57) * v4) * v9) * v40)) + ((((((4.0 * x_7) * x_1) * v57) * v4) * v9) * v40)
-    v301 = params_9 * v57
+    v237 = (
+        ((((((2.0 * v40) + ((v210 * v211) * v40)) + ((v210 * v215) * v40)) + (((v29 * x_) * v4) *
+        v40)) + (((v29 * y) * v9) * v40)) + (((v227 * x_r) * v57) * v40)) + (((v232 * v211) * v234)
+        * v40)
+    )
+    v242 = y * y
+    v247 = y_r * y_r
+    v253 = 4.0 * K4
+    v261 = (
+        ((((v237 + (((v232 * v215) * v234) * v40)) + (((v210 * v242) * v234) * v40)) + (((v210 *
+        v247) * v234) * v40)) + (((v253 * x_r) * v4) * v40)) + (((v253 * y_r) * v9) * v40)
+    )
+    v268 = 4.0 * x_
+    v286 = (
+        (((v261 + ((((((-4.0) * y) * y_r) * v57) * v234) * v40)) + ((((v268 * x_r) * v57) * v234) *
+        v40)) + (((((v227 * y) * v57) * v4) * v9) * v40)) + (((((((-4.0) * x_r) * y_r) * v57) * v4)
+        * v9) * v40)
+    )
+    v299 = (
+        (v286 + (((((v268 * y_r) * v57) * v4) * v9) * v40)) + ((((((4.0 * x_r) * y) * v57) * v4) *
+        v9) * v40)
+    )
+    v301 = K2 * v57
     v302 = v301 * v211
     v305 = v301 * v215
-    v316 = 2.0 * params_9
-    v317 = v316 * x_0
-    v318 = v317 * x_7
-    v321 = (-2.0) * params_9
-    v322 = v321 * x_0
-    v323 = v322 * x_7
-    v327 = v316 * x_1
-    v331 = (((((((v302 * v234) - ((params_9 + v302) + v305)) + (v305 * v234)) - ((v301 * v242) * v234)) - ((v301 * v247) * v234)) + (v318 * v57)) + ((v323 * v57) * v234)) + (((v327 * x_8) * v57) * v234)
-    v337 = v321 * x_7
-    v338 = v337 * x_1
-    v343 = v317 * x_1
-    v353 = (((v331 + ((((v322 * x_8) * v57) * v4) * v9)) + (((v338 * v57) * v4) * v9)) + (((v343 * v57) * v4) * v9)) + (((((v316 * x_7) * x_8) * v57) * v4) * v9)
-    v357 = params_9 * x_7
-    v358 = params_9 * x_0
-    v361 = v301 * (x_7 * v215)
-    v364 = v301 * (x_0 * v211)
-    v374 = (-3.0) * params_9
-    v380 = 3.0 * params_9
+    v316 = 2.0 * K2
+    v317 = v316 * x_
+    v318 = v317 * x_r
+    v321 = (-2.0) * K2
+    v322 = v321 * x_
+    v323 = v322 * x_r
+    v327 = v316 * y
+    v331 = (
+        (((((((v302 * v234) - ((K2 + v302) + v305)) + (v305 * v234)) - ((v301 * v242) * v234)) -
+        ((v301 * v247) * v234)) + (v318 * v57)) + ((v323 * v57) * v234)) + (((v327 * y_r) * v57) *
+        v234)
+    )
+    v337 = v321 * x_r
+    v338 = v337 * y
+    v343 = v317 * y
+    v353 = (
+        (((v331 + ((((v322 * y_r) * v57) * v4) * v9)) + (((v338 * v57) * v4) * v9)) + (((v343 * v57)
+        * v4) * v9)) + (((((v316 * x_r) * y_r) * v57) * v4) * v9)
+    )
+    v357 = K2 * x_r
+    v358 = K2 * x_
+    v361 = v301 * (x_r * v215)
+    v364 = v301 * (x_ * v211)
+    v374 = (-3.0) * K2
+    v380 = 3.0 * K2
     v385 = v357 * v57
-    v388 = ((((((((v357 - v358) + v361) - v364) + ((v29 * v9) * v40)) + (v364 * v234)) - (v361 * v234)) + (((v374 * x_0) * v57) * v215)) + (((v380 * x_7) * v57) * v211)) + ((v385 * v242) * v234)
+    v388 = (
+        ((((((((v357 - v358) + v361) - v364) + ((v29 * v9) * v40)) + (v364 * v234)) - (v361 * v234))
+        + (((v374 * x_) * v57) * v215)) + (((v380 * x_r) * v57) * v211)) + ((v385 * v242) * v234)
+    )
     v392 = v358 * v57
-    v408 = ((((v388 + ((v385 * v247) * v234)) - ((v392 * v242) * v234)) - ((v392 * v247) * v234)) + ((((v374 * x_7) * v57) * v211) * v234)) + ((((v380 * x_0) * v57) * v215) * v234)
-    v414 = (v321 * x_8) * v57
+    v408 = (
+        ((((v388 + ((v385 * v247) * v234)) - ((v392 * v242) * v234)) - ((v392 * v247) * v234)) +
+        ((((v374 * x_r) * v57) * v211) * v234)) + ((((v380 * x_) * v57) * v215) * v234)
+    )
+    v414 = (v321 * y_r) * v57
     v427 = v327 * v57
-    v431 = ((((v408 + (((v338 * x_8) * v57) * v234)) + (((v414 * v211) * v4) * v9)) + (((v414 * v215) * v4) * v9)) + (((v343 * x_8) * v57) * v234)) + (((v427 * v211) * v4) * v9)
-    v437 = ((-4.0) * params_9) * x_0
-    v444 = 4.0 * params_9
-    v451 = ((v431 + (((v427 * v215) * v4) * v9)) + (((((v437 * x_7) * x_1) * v57) * v4) * v9)) + ((((((v444 * x_0) * x_7) * x_8) * v57) * v4) * v9)
-    v456 = params_9 * x_8
-    v457 = params_9 * x_1
+    v431 = (
+        ((((v408 + (((v338 * y_r) * v57) * v234)) + (((v414 * v211) * v4) * v9)) + (((v414 * v215) *
+        v4) * v9)) + (((v343 * y_r) * v57) * v234)) + (((v427 * v211) * v4) * v9)
+    )
+    v437 = ((-4.0) * K2) * x_
+    v444 = 4.0 * K2
+    v451 = (
+        ((v431 + (((v427 * v215) * v4) * v9)) + (((((v437 * x_r) * y) * v57) * v4) * v9)) +
+        ((((((v444 * x_) * x_r) * y_r) * v57) * v4) * v9)
+    )
+    v456 = K2 * y_r
+    v457 = K2 * y
     v462 = v456 * v57
     v463 = v462 * v211
     v465 = v462 * v215
     v471 = v457 * v57
     v472 = v471 * v211
     v474 = v471 * v215
-    v483 = (((((((((v456 - v457) + ((v253 * v4) * v40)) + v463) + v465) + ((v301 * (x_8 * v247)) * v234)) - v472) - v474) - ((v301 * (x_1 * v242)) * v234)) + (v472 * v234)) + (v474 * v234)
-    v503 = (((((v483 - (v463 * v234)) - (v465 * v234)) + ((((v374 * x_1) * v57) * v247) * v234)) + ((v323 * x_8) * v57)) + ((v318 * x_1) * v57)) + ((((v380 * x_8) * v57) * v242) * v234)
+    v483 = (
+        (((((((((v456 - v457) + ((v253 * v4) * v40)) + v463) + v465) + ((v301 * (y_r * v247)) *
+        v234)) - v472) - v474) - ((v301 * (y * v242)) * v234)) + (v472 * v234)) + (v474 * v234)
+    )
+    v503 = (
+        (((((v483 - (v463 * v234)) - (v465 * v234)) + ((((v374 * y) * v57) * v247) * v234)) + ((v323
+        * y_r) * v57)) + ((v318 * y) * v57)) + ((((v380 * y_r) * v57) * v242) * v234)
+    )
     v508 = v337 * v57
     v521 = v317 * v57
-    v525 = ((((v503 + (((v323 * x_1) * v57) * v234)) + (((v508 * v242) * v4) * v9)) + (((v508 * v247) * v4) * v9)) + (((v318 * x_8) * v57) * v234)) + (((v521 * v242) * v4) * v9)
-    v542 = ((v525 + (((v521 * v247) * v4) * v9)) + (((((v437 * x_1) * x_8) * v57) * v4) * v9)) + ((((((v444 * x_7) * x_1) * x_8) * v57) * v4) * v9)
-    v546 = ((((((v193 * x_16) + (v196 * x_17)) - (params_12 * v201)) + ((v74 * x_18) * v94)) - ((x_13 * v299) / v353)) - (((x_12 * v451) * v4) / v353)) - (((x_12 * v542) * v9) / v353)
-    v551 = x_6 - v74
-    v569 = ((((((v193 * x_17) + (v196 * x_16)) - (params_12 * v551)) + ((x_15 * v299) / v353)) - ((v72 * x_18) * v94)) - (((x_14 * v451) * v4) / v353)) - (((x_14 * v542) * v9) / v353)
-    v580 = params_2 * params_2
-    v581 = params_5 * v580
-    v588 = params_0 * params_0
-    v592 = params_3 * v588
-    v597 = params_3 * (params_1 * params_1)
+    v525 = (
+        ((((v503 + (((v323 * y) * v57) * v234)) + (((v508 * v242) * v4) * v9)) + (((v508 * v247) *
+        v4) * v9)) + (((v318 * y_r) * v57) * v234)) + (((v521 * v242) * v4) * v9)
+    )
+    v542 = (
+        ((v525 + (((v521 * v247) * v4) * v9)) + (((((v437 * y) * y_r) * v57) * v4) * v9)) +
+        ((((((v444 * x_r) * y) * y_r) * v57) * v4) * v9)
+    )
+    v546 = (
+        ((((((v193 * p1_hat) + (v196 * p2_hat)) - (k_d * v201)) + ((v74 * p3_hat) * v94)) -
+        ((theta12_hat * v299) / v353)) - (((theta11_hat * v451) * v4) / v353)) - (((theta11_hat *
+        v542) * v9) / v353)
+    )
+    v551 = nu2 - v74
+    v569 = (
+        ((((((v193 * p2_hat) + (v196 * p1_hat)) - (k_d * v551)) + ((theta22_hat * v299) / v353)) -
+        ((v72 * p3_hat) * v94)) - (((theta21_hat * v451) * v4) / v353)) - (((theta21_hat * v542) *
+        v9) / v353)
+    )
+    v580 = r * r
+    v581 = I_c * v580
+    v588 = b * b
+    v592 = m_c * v588
+    v597 = m_c * (d * d)
     v598 = v597 * v580
     v605 = 4.0 * v588
-    v608 = (x_16 - ((((((v581 + ((2.0 * params_7) * v580)) + ((4.0 * params_6) * v588)) + (v592 * v580)) + v598) + (((4.0 * params_4) * v588) * v580)) / v605)) * (x_16 - ((((((v581 + ((2.0 * params_7) * v580)) + ((4.0 * params_6) * v588)) + (v592 * v580)) + v598) + (((4.0 * params_4) * v588) * v580)) / v605))
-    v617 = v608 + ((x_17 - ((v580 * (((((-2.0) * params_7) - params_5) + v592) - v597)) / v605)) * (x_17 - ((v580 * (((((-2.0) * params_7) - params_5) + v592) - v597)) / v605)))
-    v627 = (((0.5 * (v11 * v11)) + (0.5 * v58)) + ((4.0 + ((-4.0) * v123)) / params_9)) + ((v617 + ((x_18 - (((params_1 * params_3) * v580) / v91)) * (x_18 - (((params_1 * params_3) * v580) / v91)))) / (2.0 * params_15))
-    v628 = 0.5 * params_2
-    v631 = params_2 / v91
-    v644 = v627 + ((((((x_12 - v628) * (x_12 - v628)) + ((x_13 - v631) * (x_13 - v631))) + ((x_14 - v628) * (x_14 - v628))) + ((x_15 - v631) * (x_15 - v631))) / (2.0 * params_16))
-    v649 = 0.25 * (params_3 * v580)
-    v653 = (params_7 * v580) / (2.0 * v588)
+    v608_ = (
+        p1_hat - ((((((v581 + ((2.0 * I_m) * v580)) + ((4.0 * I_w) * v588)) + (v592 * v580)) + v598)
+        + (((4.0 * m_w) * v588) * v580)) / v605)
+    )
+    v616_ = (p2_hat - ((v580 * (((((-2.0) * I_m) - I_c) + v592) - v597)) / v605))
+    v622_ = (p3_hat - (((d * m_c) * v580) / v91))
+    v628 = 0.5 * r
+    v630_ = (theta11_hat - v628)
+    v631 = r / v91
+    v633_ = (theta12_hat - v631)
+    v636_ = (theta21_hat - v628)
+    v639_ = (theta22_hat - v631)
+    v644 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * v58)) + ((4.0 + ((-4.0) * v123)) / K2)) + ((((v608_ * v608_)
+        + (v616_ * v616_)) + (v622_ * v622_)) / (2.0 * gamma))) + (((((v630_ * v630_) + (v633_ *
+        v633_)) + (v636_ * v636_)) + (v639_ * v639_)) / (2.0 * lambda_))
+    )
+    v649 = 0.25 * (m_c * v580)
+    v653 = (I_m * v580) / (2.0 * v588)
     v655 = v581 / v605
     v657 = v598 / v605
-    v658 = ((((params_6 + (params_4 * v580)) + v649) + v653) + v655) + v657
+    v658 = ((((I_w + (m_w * v580)) + v649) + v653) + v655) + v657
     v662 = ((v649 - v653) - v655) - v657
-    v680 = ((v644 + (0.5 * (v201 * ((v201 * v658) + (v551 * v662))))) + (0.5 * (v551 * ((v201 * v662) + (v551 * v658))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_13))
-    o7 = (v680 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v91 * params_14)))
-    return [v11, v15, o2, v72, v74, v546, v569, o7]
+    v676_ = (a1_hat - (1.0 / r))
+    v683_ = (a2_hat - (b / r))
+    v687 = (
+        (((v644 + (0.5 * (v201 * ((v201 * v658) + (v551 * v662))))) + (0.5 * (v551 * ((v201 * v662)
+        + (v551 * v658))))) + ((r * (v676_ * v676_)) / (2.0 * gamma1))) + ((r * (v683_ * v683_)) /
+        (v91 * gamma2))
+    )
+    return [v11, v15, o2, v72, v74, v546, v569, v687]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    v2 = x_7 - x_0
-    v4 = _np.cos(x_2)
-    v8 = x_8 - x_1
-    v9 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    a1_hat = x[:, 10]
+    a2_hat = x[:, 11]
+    theta11_hat = x[:, 12]
+    theta12_hat = x[:, 13]
+    theta21_hat = x[:, 14]
+    theta22_hat = x[:, 15]
+    p1_hat = x[:, 16]
+    p2_hat = x[:, 17]
+    p3_hat = x[:, 18]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    K1 = params[:, 8]
+    K2 = params[:, 9]
+    K3 = params[:, 10]
+    K4 = params[:, 11]
+    k_d = params[:, 12]
+    gamma1 = params[:, 13]
+    gamma2 = params[:, 14]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    v2 = x_r - x_
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_9 - x_2)
-    v24 = x_2 - x_9
+    o2 = (phi_r - phi)
+    v24 = phi - phi_r
     v25 = _np.cos(v24)
-    v29 = (-4.0) * params_11
-    v32 = 2.0 * params_10
-    v34 = 0.5 * x_9
-    v35 = 0.5 * x_2
-    v37 = params_11 * v15
+    v29 = (-4.0) * K4
+    v32 = 2.0 * K3
+    v34 = 0.5 * phi_r
+    v35 = 0.5 * phi
+    v37 = K4 * v15
     v38 = _np.arctan(v37)
     v39 = (v34 - v35) + v38
     v40 = _np.sin(v39)
-    v44 = params_9 * ref_0
+    v44 = K2 * v_r
     v45 = v44 * v15
     v47 = (v35 - v34) + v38
     v48 = _np.cos(v47)
-    v52 = (-2.0) * params_11
-    v53 = v52 * ref_0
+    v52 = (-2.0) * K4
+    v53 = v52 * v_r
     v54 = _np.sin(v24)
-    v57 = params_11 * params_11
+    v57 = K4 * K4
     v58 = v15 * v15
     v60 = 1.0 + (v57 * v58)
     v61 = (v53 * v54) / v60
-    v62 = ((ref_1 + (v32 * v40)) + (v45 * v48)) + v61
+    v62 = ((w_r + (v32 * v40)) + (v45 * v48)) + v61
     v63 = v29 * v62
-    v65 = params_9 * v60
+    v65 = K2 * v60
     v66 = (v63 * v40) / v65
-    v67 = (ref_0 * v25) + v66
-    v69 = (params_8 * v11) + (x_10 * v67)
-    v71 = x_11 * v62
+    v67 = (v_r * v25) + v66
+    v69 = (K1 * v11) + (a1_hat * v67)
+    v71 = a2_hat * v62
     v72 = v69 + v71
     v74 = v69 - v71
-    v80 = x_5 * params_2
-    v84 = x_6 * params_2
-    v88 = (ref_0 * (_np.cos(x_9))) - ((0.5 * (v80 * v4)) + (0.5 * (v84 * v4)))
-    v91 = 2.0 * params_0
+    v80 = nu1 * r
+    v84 = nu2 * r
+    v88 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v80 * v4)) + (0.5 * (v84 * v4)))
+    v91 = 2.0 * b
     v94 = (v80 / v91) - (v84 / v91)
     v95 = v9 * v94
-    v105 = (ref_0 * (_np.sin(x_9))) - ((0.5 * (v80 * v9)) + (0.5 * (v84 * v9)))
+    v105 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v80 * v9)) + (0.5 * (v84 * v9)))
     v107 = v4 * v94
-    v118 = v94 - ref_1
+    v118 = v94 - w_r
     v123 = _np.cos(v39)
-    v124 = 0.5 * ref_1
+    v124 = 0.5 * w_r
     v125 = 0.5 * v94
     v133 = ((v4 * v105) - (v8 * v95)) - ((v9 * v88) + (v2 * v107))
-    v137 = (params_11 * v133) / (1.0 + (v37 * v37))
+    v137 = (K4 * v133) / (1.0 + (v37 * v37))
     v139 = v123 * ((v124 - v125) + v137)
     v163 = v57 * ((2.0 * v15) * v133)
-    v166 = ((ref_3 + (v32 * v139)) + ((v48 * ((v15 * (params_9 * ref_2)) + (v44 * v133))) - (v45 * ((_np.sin(v47)) * ((v125 - v124) + v137))))) + ((((v54 * (v52 * ref_2)) + (v53 * (v25 * v118))) / v60) - ((v61 / v60) * v163))
-    v178 = (v67 * ((params_13 * v67) * v11)) + (x_10 * (((v25 * ref_2) - (ref_0 * (v54 * v118))) + ((((v40 * (v29 * v166)) + (v63 * v139)) / v65) - ((v66 / v65) * (params_9 * v163)))))
-    v179 = (params_8 * (((v4 * v88) - (v2 * v95)) + ((v9 * v105) + (v8 * v107)))) + v178
-    v192 = (v62 * (((((2.0 * params_14) * (1.0 + (((2.0 * params_11) * v11) / v60))) * v62) * v40) / params_9)) + (x_11 * v166)
+    v166 = (
+        ((w_r_dot + (v32 * v139)) + ((v48 * ((v15 * (K2 * v_r_dot)) + (v44 * v133))) - (v45 *
+        ((_np.sin(v47)) * ((v125 - v124) + v137))))) + ((((v54 * (v52 * v_r_dot)) + (v53 * (v25 *
+        v118))) / v60) - ((v61 / v60) * v163))
+    )
+    v178 = (
+        (v67 * ((gamma1 * v67) * v11)) + (a1_hat * (((v25 * v_r_dot) - (v_r * (v54 * v118))) +
+        ((((v40 * (v29 * v166)) + (v63 * v139)) / v65) - ((v66 / v65) * (K2 * v163)))))
+    )
+    v179 = (K1 * (((v4 * v88) - (v2 * v95)) + ((v9 * v105) + (v8 * v107)))) + v178
+    v192 = (
+        (v62 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v11) / v60))) * v62) * v40) / K2)) +
+        (a2_hat * v166)
+    )
     v193 = v179 + v192
     v196 = v179 - v192
-    v201 = x_5 - v72
+    v201 = nu1 - v72
     v210 = 2.0 * v57
-    v211 = x_0 * x_0
-    v215 = x_7 * x_7
-    v227 = (-4.0) * x_0
+    v211 = x_ * x_
+    v215 = x_r * x_r
+    v227 = (-4.0) * x_
     v232 = (-2.0) * v57
     v234 = v4 * v4
-    v237 = ((((((2.0 * v40) + ((v210 * v211) * v40)) + ((v210 * v215) * v40)) + (((v29 * x_0) * v4) * v40)) + (((v29 * x_1) * v9) * v40)) + (((v227 * x_7) * v57) * v40)) + (((v232 * v211) * v234) * v40)
-    v242 = x_1 * x_1
-    v247 = x_8 * x_8
-    v253 = 4.0 * params_11
-    v261 = ((((v237 + (((v232 * v215) * v234) * v40)) + (((v210 * v242) * v234) * v40)) + (((v210 * v247) * v234) * v40)) + (((v253 * x_7) * v4) * v40)) + (((v253 * x_8) * v9) * v40)
-    v268 = 4.0 * x_0
-    v286 = (((v261 + ((((((-4.0) * x_1) * x_8) * v57) * v234) * v40)) + ((((v268 * x_7) * v57) * v234) * v40)) + (((((v227 * x_1) * v57) * v4) * v9) * v40)) + (((((((-4.0) * x_7) * x_8) * v57) * v4) * v9) * v40)
-    v299 = (v286 + (((((v268 * x_8) * v57) * v4) * v9) * v40)) + ((((((4.0 * x_7) * x_1) * v57) * v4) * v9) * v40)
-    v301 = params_9 * v57
+    v237 = (
+        ((((((2.0 * v40) + ((v210 * v211) * v40)) + ((v210 * v215) * v40)) + (((v29 * x_) * v4) *
+        v40)) + (((v29 * y) * v9) * v40)) + (((v227 * x_r) * v57) * v40)) + (((v232 * v211) * v234)
+        * v40)
+    )
+    v242 = y * y
+    v247 = y_r * y_r
+    v253 = 4.0 * K4
+    v261 = (
+        ((((v237 + (((v232 * v215) * v234) * v40)) + (((v210 * v242) * v234) * v40)) + (((v210 *
+        v247) * v234) * v40)) + (((v253 * x_r) * v4) * v40)) + (((v253 * y_r) * v9) * v40)
+    )
+    v268 = 4.0 * x_
+    v286 = (
+        (((v261 + ((((((-4.0) * y) * y_r) * v57) * v234) * v40)) + ((((v268 * x_r) * v57) * v234) *
+        v40)) + (((((v227 * y) * v57) * v4) * v9) * v40)) + (((((((-4.0) * x_r) * y_r) * v57) * v4)
+        * v9) * v40)
+    )
+    v299 = (
+        (v286 + (((((v268 * y_r) * v57) * v4) * v9) * v40)) + ((((((4.0 * x_r) * y) * v57) * v4) *
+        v9) * v40)
+    )
+    v301 = K2 * v57
     v302 = v301 * v211
     v305 = v301 * v215
-    v316 = 2.0 * params_9
-    v317 = v316 * x_0
-    v318 = v317 * x_7
-    v321 = (-2.0) * params_9
-    v322 = v321 * x_0
-    v323 = v322 * x_7
-    v327 = v316 * x_1
-    v331 = (((((((v302 * v234) - ((params_9 + v302) + v305)) + (v305 * v234)) - ((v301 * v242) * v234)) - ((v301 * v247) * v234)) + (v318 * v57)) + ((v323 * v57) * v234)) + (((v327 * x_8) * v57) * v234)
-    v337 = v321 * x_7
-    v338 = v337 * x_1
-    v343 = v317 * x_1
-    v353 = (((v331 + ((((v322 * x_8) * v57) * v4) * v9)) + (((v338 * v57) * v4) * v9)) + (((v343 * v57) * v4) * v9)) + (((((v316 * x_7) * x_8) * v57) * v4) * v9)
-    v357 = params_9 * x_7
-    v358 = params_9 * x_0
-    v361 = v301 * (x_7 * v215)
-    v364 = v301 * (x_0 * v211)
-    v374 = (-3.0) * params_9
-    v380 = 3.0 * params_9
+    v316 = 2.0 * K2
+    v317 = v316 * x_
+    v318 = v317 * x_r
+    v321 = (-2.0) * K2
+    v322 = v321 * x_
+    v323 = v322 * x_r
+    v327 = v316 * y
+    v331 = (
+        (((((((v302 * v234) - ((K2 + v302) + v305)) + (v305 * v234)) - ((v301 * v242) * v234)) -
+        ((v301 * v247) * v234)) + (v318 * v57)) + ((v323 * v57) * v234)) + (((v327 * y_r) * v57) *
+        v234)
+    )
+    v337 = v321 * x_r
+    v338 = v337 * y
+    v343 = v317 * y
+    v353 = (
+        (((v331 + ((((v322 * y_r) * v57) * v4) * v9)) + (((v338 * v57) * v4) * v9)) + (((v343 * v57)
+        * v4) * v9)) + (((((v316 * x_r) * y_r) * v57) * v4) * v9)
+    )
+    v357 = K2 * x_r
+    v358 = K2 * x_
+    v361 = v301 * (x_r * v215)
+    v364 = v301 * (x_ * v211)
+    v374 = (-3.0) * K2
+    v380 = 3.0 * K2
     v385 = v357 * v57
-    v388 = ((((((((v357 - v358) + v361) - v364) + ((v29 * v9) * v40)) + (v364 * v234)) - (v361 * v234)) + (((v374 * x_0) * v57) * v215)) + (((v380 * x_7) * v57) * v211)) + ((v385 * v242) * v234)
+    v388 = (
+        ((((((((v357 - v358) + v361) - v364) + ((v29 * v9) * v40)) + (v364 * v234)) - (v361 * v234))
+        + (((v374 * x_) * v57) * v215)) + (((v380 * x_r) * v57) * v211)) + ((v385 * v242) * v234)
+    )
     v392 = v358 * v57
-    v408 = ((((v388 + ((v385 * v247) * v234)) - ((v392 * v242) * v234)) - ((v392 * v247) * v234)) + ((((v374 * x_7) * v57) * v211) * v234)) + ((((v380 * x_0) * v57) * v215) * v234)
-    v414 = (v321 * x_8) * v57
+    v408 = (
+        ((((v388 + ((v385 * v247) * v234)) - ((v392 * v242) * v234)) - ((v392 * v247) * v234)) +
+        ((((v374 * x_r) * v57) * v211) * v234)) + ((((v380 * x_) * v57) * v215) * v234)
+    )
+    v414 = (v321 * y_r) * v57
     v427 = v327 * v57
-    v431 = ((((v408 + (((v338 * x_8) * v57) * v234)) + (((v414 * v211) * v4) * v9)) + (((v414 * v215) * v4) * v9)) + (((v343 * x_8) * v57) * v234)) + (((v427 * v211) * v4) * v9)
-    v437 = ((-4.0) * params_9) * x_0
-    v444 = 4.0 * params_9
-    v451 = ((v431 + (((v427 * v215) * v4) * v9)) + (((((v437 * x_7) * x_1) * v57) * v4) * v9)) + ((((((v444 * x_0) * x_7) * x_8) * v57) * v4) * v9)
-    v456 = params_9 * x_8
-    v457 = params_9 * x_1
+    v431 = (
+        ((((v408 + (((v338 * y_r) * v57) * v234)) + (((v414 * v211) * v4) * v9)) + (((v414 * v215) *
+        v4) * v9)) + (((v343 * y_r) * v57) * v234)) + (((v427 * v211) * v4) * v9)
+    )
+    v437 = ((-4.0) * K2) * x_
+    v444 = 4.0 * K2
+    v451 = (
+        ((v431 + (((v427 * v215) * v4) * v9)) + (((((v437 * x_r) * y) * v57) * v4) * v9)) +
+        ((((((v444 * x_) * x_r) * y_r) * v57) * v4) * v9)
+    )
+    v456 = K2 * y_r
+    v457 = K2 * y
     v462 = v456 * v57
     v463 = v462 * v211
     v465 = v462 * v215
     v471 = v457 * v57
     v472 = v471 * v211
     v474 = v471 * v215
-    v483 = (((((((((v456 - v457) + ((v253 * v4) * v40)) + v463) + v465) + ((v301 * (x_8 * v247)) * v234)) - v472) - v474) - ((v301 * (x_1 * v242)) * v234)) + (v472 * v234)) + (v474 * v234)
-    v503 = (((((v483 - (v463 * v234)) - (v465 * v234)) + ((((v374 * x_1) * v57) * v247) * v234)) + ((v323 * x_8) * v57)) + ((v318 * x_1) * v57)) + ((((v380 * x_8) * v57) * v242) * v234)
+    v483 = (
+        (((((((((v456 - v457) + ((v253 * v4) * v40)) + v463) + v465) + ((v301 * (y_r * v247)) *
+        v234)) - v472) - v474) - ((v301 * (y * v242)) * v234)) + (v472 * v234)) + (v474 * v234)
+    )
+    v503 = (
+        (((((v483 - (v463 * v234)) - (v465 * v234)) + ((((v374 * y) * v57) * v247) * v234)) + ((v323
+        * y_r) * v57)) + ((v318 * y) * v57)) + ((((v380 * y_r) * v57) * v242) * v234)
+    )
     v508 = v337 * v57
     v521 = v317 * v57
-    v525 = ((((v503 + (((v323 * x_1) * v57) * v234)) + (((v508 * v242) * v4) * v9)) + (((v508 * v247) * v4) * v9)) + (((v318 * x_8) * v57) * v234)) + (((v521 * v242) * v4) * v9)
-    v542 = ((v525 + (((v521 * v247) * v4) * v9)) + (((((v437 * x_1) * x_8) * v57) * v4) * v9)) + ((((((v444 * x_7) * x_1) * x_8) * v57) * v4) * v9)
-    v546 = ((((((v193 * x_16) + (v196 * x_17)) - (params_12 * v201)) + ((v74 * x_18) * v94)) - ((x_13 * v299) / v353)) - (((x_12 * v451) * v4) / v353)) - (((x_12 * v542) * v9) / v353)
-    v551 = x_6 - v74
-    v569 = ((((((v193 * x_17) + (v196 * x_16)) - (params_12 * v551)) + ((x_15 * v299) / v353)) - ((v72 * x_18) * v94)) - (((x_14 * v451) * v4) / v353)) - (((x_14 * v542) * v9) / v353)
-    v580 = params_2 * params_2
-    v581 = params_5 * v580
-    v588 = params_0 * params_0
-    v592 = params_3 * v588
-    v597 = params_3 * (params_1 * params_1)
+    v525 = (
+        ((((v503 + (((v323 * y) * v57) * v234)) + (((v508 * v242) * v4) * v9)) + (((v508 * v247) *
+        v4) * v9)) + (((v318 * y_r) * v57) * v234)) + (((v521 * v242) * v4) * v9)
+    )
+    v542 = (
+        ((v525 + (((v521 * v247) * v4) * v9)) + (((((v437 * y) * y_r) * v57) * v4) * v9)) +
+        ((((((v444 * x_r) * y) * y_r) * v57) * v4) * v9)
+    )
+    v546 = (
+        ((((((v193 * p1_hat) + (v196 * p2_hat)) - (k_d * v201)) + ((v74 * p3_hat) * v94)) -
+        ((theta12_hat * v299) / v353)) - (((theta11_hat * v451) * v4) / v353)) - (((theta11_hat *
+        v542) * v9) / v353)
+    )
+    v551 = nu2 - v74
+    v569 = (
+        ((((((v193 * p2_hat) + (v196 * p1_hat)) - (k_d * v551)) + ((theta22_hat * v299) / v353)) -
+        ((v72 * p3_hat) * v94)) - (((theta21_hat * v451) * v4) / v353)) - (((theta21_hat * v542) *
+        v9) / v353)
+    )
+    v580 = r * r
+    v581 = I_c * v580
+    v588 = b * b
+    v592 = m_c * v588
+    v597 = m_c * (d * d)
     v598 = v597 * v580
     v605 = 4.0 * v588
-    v608 = (x_16 - ((((((v581 + ((2.0 * params_7) * v580)) + ((4.0 * params_6) * v588)) + (v592 * v580)) + v598) + (((4.0 * params_4) * v588) * v580)) / v605)) * (x_16 - ((((((v581 + ((2.0 * params_7) * v580)) + ((4.0 * params_6) * v588)) + (v592 * v580)) + v598) + (((4.0 * params_4) * v588) * v580)) / v605))
-    v617 = v608 + ((x_17 - ((v580 * (((((-2.0) * params_7) - params_5) + v592) - v597)) / v605)) * (x_17 - ((v580 * (((((-2.0) * params_7) - params_5) + v592) - v597)) / v605)))
-    v627 = (((0.5 * (v11 * v11)) + (0.5 * v58)) + ((4.0 + ((-4.0) * v123)) / params_9)) + ((v617 + ((x_18 - (((params_1 * params_3) * v580) / v91)) * (x_18 - (((params_1 * params_3) * v580) / v91)))) / (2.0 * params_15))
-    v628 = 0.5 * params_2
-    v631 = params_2 / v91
-    v644 = v627 + ((((((x_12 - v628) * (x_12 - v628)) + ((x_13 - v631) * (x_13 - v631))) + ((x_14 - v628) * (x_14 - v628))) + ((x_15 - v631) * (x_15 - v631))) / (2.0 * params_16))
-    v649 = 0.25 * (params_3 * v580)
-    v653 = (params_7 * v580) / (2.0 * v588)
+    v608_ = (
+        p1_hat - ((((((v581 + ((2.0 * I_m) * v580)) + ((4.0 * I_w) * v588)) + (v592 * v580)) + v598)
+        + (((4.0 * m_w) * v588) * v580)) / v605)
+    )
+    v616_ = (p2_hat - ((v580 * (((((-2.0) * I_m) - I_c) + v592) - v597)) / v605))
+    v622_ = (p3_hat - (((d * m_c) * v580) / v91))
+    v628 = 0.5 * r
+    v630_ = (theta11_hat - v628)
+    v631 = r / v91
+    v633_ = (theta12_hat - v631)
+    v636_ = (theta21_hat - v628)
+    v639_ = (theta22_hat - v631)
+    v644 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * v58)) + ((4.0 + ((-4.0) * v123)) / K2)) + ((((v608_ * v608_)
+        + (v616_ * v616_)) + (v622_ * v622_)) / (2.0 * gamma))) + (((((v630_ * v630_) + (v633_ *
+        v633_)) + (v636_ * v636_)) + (v639_ * v639_)) / (2.0 * lambda_))
+    )
+    v649 = 0.25 * (m_c * v580)
+    v653 = (I_m * v580) / (2.0 * v588)
     v655 = v581 / v605
     v657 = v598 / v605
-    v658 = ((((params_6 + (params_4 * v580)) + v649) + v653) + v655) + v657
+    v658 = ((((I_w + (m_w * v580)) + v649) + v653) + v655) + v657
     v662 = ((v649 - v653) - v655) - v657
-    v680 = ((v644 + (0.5 * (v201 * ((v201 * v658) + (v551 * v662))))) + (0.5 * (v551 * ((v201 * v662) + (v551 * v658))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_13))
-    o7 = (v680 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v91 * params_14)))
-    return _stack([v11, v15, o2, v72, v74, v546, v569, o7], x.shape[0])
+    v676_ = (a1_hat - (1.0 / r))
+    v683_ = (a2_hat - (b / r))
+    v687 = (
+        (((v644 + (0.5 * (v201 * ((v201 * v658) + (v551 * v662))))) + (0.5 * (v551 * ((v201 * v662)
+        + (v551 * v658))))) + ((r * (v676_ * v676_)) / (2.0 * gamma1))) + ((r * (v683_ * v683_)) /
+        (v91 * gamma2))
+    )
+    return _stack([v11, v15, o2, v72, v74, v546, v569, v687], x.shape[0])
+
+
+
+_closed_loop_outputs_groups = (("x", 19), ("ref", 4), ("params", 17), )
 
 
 def closed_loop_outputs(x, ref, params):
@@ -2889,142 +5138,448 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    if type(x) is _nd and x.shape == (19,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (17,):
-        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "closed_loop_outputs", ("x", "ref", "params", ))
-        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 19, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 17, "closed_loop_outputs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+            ) = _u19(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            (
+                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, k_d, gamma1, gamma2, gamma,
+                lambda_
+            ) = _u17(params)
+            v2 = x_r - x_
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            v11 = (v2 * v4) + (v8 * v9)
+            v15 = (v8 * v4) - (v2 * v9)
+            o2 = (phi_r - phi)
+            v24 = phi - phi_r
+            v25 = _m.cos(v24)
+            v29 = (-4.0) * K4
+            v32 = 2.0 * K3
+            v34 = 0.5 * phi_r
+            v35 = 0.5 * phi
+            v37 = K4 * v15
+            v38 = _m.atan(v37)
+            v39 = (v34 - v35) + v38
+            v40 = _m.sin(v39)
+            v44 = K2 * v_r
+            v45 = v44 * v15
+            v47 = (v35 - v34) + v38
+            v48 = _m.cos(v47)
+            v52 = (-2.0) * K4
+            v53 = v52 * v_r
+            v54 = _m.sin(v24)
+            v57 = K4 * K4
+            v58 = v15 * v15
+            v60 = 1.0 + (v57 * v58)
+            v61 = (v53 * v54) / v60
+            v62 = ((w_r + (v32 * v40)) + (v45 * v48)) + v61
+            v63 = v29 * v62
+            v65 = K2 * v60
+            v66 = (v63 * v40) / v65
+            v67 = (v_r * v25) + v66
+            v69 = (K1 * v11) + (a1_hat * v67)
+            v71 = a2_hat * v62
+            v72 = v69 + v71
+            v74 = v69 - v71
+            v80 = nu1 * r
+            v84 = nu2 * r
+            v88 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v80 * v4)) + (0.5 * (v84 * v4)))
+            v91 = 2.0 * b
+            v94 = (v80 / v91) - (v84 / v91)
+            v95 = v9 * v94
+            v105 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v80 * v9)) + (0.5 * (v84 * v9)))
+            v107 = v4 * v94
+            v118 = v94 - w_r
+            v123 = _m.cos(v39)
+            v124 = 0.5 * w_r
+            v125 = 0.5 * v94
+            v133 = ((v4 * v105) - (v8 * v95)) - ((v9 * v88) + (v2 * v107))
+            v137 = (K4 * v133) / (1.0 + (v37 * v37))
+            v139 = v123 * ((v124 - v125) + v137)
+            v163 = v57 * ((2.0 * v15) * v133)
+            v166 = (
+                ((w_r_dot + (v32 * v139)) + ((v48 * ((v15 * (K2 * v_r_dot)) + (v44 * v133))) - (v45
+                * ((_m.sin(v47)) * ((v125 - v124) + v137))))) + ((((v54 * (v52 * v_r_dot)) + (v53 *
+                (v25 * v118))) / v60) - ((v61 / v60) * v163))
+            )
+            v178 = (
+                (v67 * ((gamma1 * v67) * v11)) + (a1_hat * (((v25 * v_r_dot) - (v_r * (v54 * v118)))
+                + ((((v40 * (v29 * v166)) + (v63 * v139)) / v65) - ((v66 / v65) * (K2 * v163)))))
+            )
+            v179 = (K1 * (((v4 * v88) - (v2 * v95)) + ((v9 * v105) + (v8 * v107)))) + v178
+            v192 = (
+                (v62 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v11) / v60))) * v62) * v40) / K2))
+                + (a2_hat * v166)
+            )
+            v193 = v179 + v192
+            v196 = v179 - v192
+            v201 = nu1 - v72
+            v210 = 2.0 * v57
+            v211 = x_ * x_
+            v215 = x_r * x_r
+            v227 = (-4.0) * x_
+            v232 = (-2.0) * v57
+            v234 = v4 * v4
+            v237 = (
+                ((((((2.0 * v40) + ((v210 * v211) * v40)) + ((v210 * v215) * v40)) + (((v29 * x_) *
+                v4) * v40)) + (((v29 * y) * v9) * v40)) + (((v227 * x_r) * v57) * v40)) + (((v232 *
+                v211) * v234) * v40)
+            )
+            v242 = y * y
+            v247 = y_r * y_r
+            v253 = 4.0 * K4
+            v261 = (
+                ((((v237 + (((v232 * v215) * v234) * v40)) + (((v210 * v242) * v234) * v40)) +
+                (((v210 * v247) * v234) * v40)) + (((v253 * x_r) * v4) * v40)) + (((v253 * y_r) *
+                v9) * v40)
+            )
+            v268 = 4.0 * x_
+            v286 = (
+                (((v261 + ((((((-4.0) * y) * y_r) * v57) * v234) * v40)) + ((((v268 * x_r) * v57) *
+                v234) * v40)) + (((((v227 * y) * v57) * v4) * v9) * v40)) + (((((((-4.0) * x_r) *
+                y_r) * v57) * v4) * v9) * v40)
+            )
+            v299 = (
+                (v286 + (((((v268 * y_r) * v57) * v4) * v9) * v40)) + ((((((4.0 * x_r) * y) * v57) *
+                v4) * v9) * v40)
+            )
+            v301 = K2 * v57
+            v302 = v301 * v211
+            v305 = v301 * v215
+            v316 = 2.0 * K2
+            v317 = v316 * x_
+            v318 = v317 * x_r
+            v321 = (-2.0) * K2
+            v322 = v321 * x_
+            v323 = v322 * x_r
+            v327 = v316 * y
+            v331 = (
+                (((((((v302 * v234) - ((K2 + v302) + v305)) + (v305 * v234)) - ((v301 * v242) *
+                v234)) - ((v301 * v247) * v234)) + (v318 * v57)) + ((v323 * v57) * v234)) + (((v327
+                * y_r) * v57) * v234)
+            )
+            v337 = v321 * x_r
+            v338 = v337 * y
+            v343 = v317 * y
+            v353 = (
+                (((v331 + ((((v322 * y_r) * v57) * v4) * v9)) + (((v338 * v57) * v4) * v9)) +
+                (((v343 * v57) * v4) * v9)) + (((((v316 * x_r) * y_r) * v57) * v4) * v9)
+            )
+            v357 = K2 * x_r
+            v358 = K2 * x_
+            v361 = v301 * (x_r * v215)
+            v364 = v301 * (x_ * v211)
+            v374 = (-3.0) * K2
+            v380 = 3.0 * K2
+            v385 = v357 * v57
+            v388 = (
+                ((((((((v357 - v358) + v361) - v364) + ((v29 * v9) * v40)) + (v364 * v234)) - (v361
+                * v234)) + (((v374 * x_) * v57) * v215)) + (((v380 * x_r) * v57) * v211)) + ((v385 *
+                v242) * v234)
+            )
+            v392 = v358 * v57
+            v408 = (
+                ((((v388 + ((v385 * v247) * v234)) - ((v392 * v242) * v234)) - ((v392 * v247) *
+                v234)) + ((((v374 * x_r) * v57) * v211) * v234)) + ((((v380 * x_) * v57) * v215) *
+                v234)
+            )
+            v414 = (v321 * y_r) * v57
+            v427 = v327 * v57
+            v431 = (
+                ((((v408 + (((v338 * y_r) * v57) * v234)) + (((v414 * v211) * v4) * v9)) + (((v414 *
+                v215) * v4) * v9)) + (((v343 * y_r) * v57) * v234)) + (((v427 * v211) * v4) * v9)
+            )
+            v437 = ((-4.0) * K2) * x_
+            v444 = 4.0 * K2
+            v451 = (
+                ((v431 + (((v427 * v215) * v4) * v9)) + (((((v437 * x_r) * y) * v57) * v4) * v9)) +
+                ((((((v444 * x_) * x_r) * y_r) * v57) * v4) * v9)
+            )
+            v456 = K2 * y_r
+            v457 = K2 * y
+            v462 = v456 * v57
+            v463 = v462 * v211
+            v465 = v462 * v215
+            v471 = v457 * v57
+            v472 = v471 * v211
+            v474 = v471 * v215
+            v483 = (
+                (((((((((v456 - v457) + ((v253 * v4) * v40)) + v463) + v465) + ((v301 * (y_r *
+                v247)) * v234)) - v472) - v474) - ((v301 * (y * v242)) * v234)) + (v472 * v234)) +
+                (v474 * v234)
+            )
+            v503 = (
+                (((((v483 - (v463 * v234)) - (v465 * v234)) + ((((v374 * y) * v57) * v247) * v234))
+                + ((v323 * y_r) * v57)) + ((v318 * y) * v57)) + ((((v380 * y_r) * v57) * v242) *
+                v234)
+            )
+            v508 = v337 * v57
+            v521 = v317 * v57
+            v525 = (
+                ((((v503 + (((v323 * y) * v57) * v234)) + (((v508 * v242) * v4) * v9)) + (((v508 *
+                v247) * v4) * v9)) + (((v318 * y_r) * v57) * v234)) + (((v521 * v242) * v4) * v9)
+            )
+            v542 = (
+                ((v525 + (((v521 * v247) * v4) * v9)) + (((((v437 * y) * y_r) * v57) * v4) * v9)) +
+                ((((((v444 * x_r) * y) * y_r) * v57) * v4) * v9)
+            )
+            v546 = (
+                ((((((v193 * p1_hat) + (v196 * p2_hat)) - (k_d * v201)) + ((v74 * p3_hat) * v94)) -
+                ((theta12_hat * v299) / v353)) - (((theta11_hat * v451) * v4) / v353)) -
+                (((theta11_hat * v542) * v9) / v353)
+            )
+            v551 = nu2 - v74
+            v569 = (
+                ((((((v193 * p2_hat) + (v196 * p1_hat)) - (k_d * v551)) + ((theta22_hat * v299) /
+                v353)) - ((v72 * p3_hat) * v94)) - (((theta21_hat * v451) * v4) / v353)) -
+                (((theta21_hat * v542) * v9) / v353)
+            )
+            v580 = r * r
+            v581 = I_c * v580
+            v588 = b * b
+            v592 = m_c * v588
+            v597 = m_c * (d * d)
+            v598 = v597 * v580
+            v605 = 4.0 * v588
+            v608_ = (
+                p1_hat - ((((((v581 + ((2.0 * I_m) * v580)) + ((4.0 * I_w) * v588)) + (v592 * v580))
+                + v598) + (((4.0 * m_w) * v588) * v580)) / v605)
+            )
+            v616_ = (p2_hat - ((v580 * (((((-2.0) * I_m) - I_c) + v592) - v597)) / v605))
+            v622_ = (p3_hat - (((d * m_c) * v580) / v91))
+            v628 = 0.5 * r
+            v630_ = (theta11_hat - v628)
+            v631 = r / v91
+            v633_ = (theta12_hat - v631)
+            v636_ = (theta21_hat - v628)
+            v639_ = (theta22_hat - v631)
+            v644 = (
+                ((((0.5 * (v11 * v11)) + (0.5 * v58)) + ((4.0 + ((-4.0) * v123)) / K2)) + ((((v608_
+                * v608_) + (v616_ * v616_)) + (v622_ * v622_)) / (2.0 * gamma))) + (((((v630_ *
+                v630_) + (v633_ * v633_)) + (v636_ * v636_)) + (v639_ * v639_)) / (2.0 * lambda_))
+            )
+            v649 = 0.25 * (m_c * v580)
+            v653 = (I_m * v580) / (2.0 * v588)
+            v655 = v581 / v605
+            v657 = v598 / v605
+            v658 = ((((I_w + (m_w * v580)) + v649) + v653) + v655) + v657
+            v662 = ((v649 - v653) - v655) - v657
+            v676_ = (a1_hat - (1.0 / r))
+            v683_ = (a2_hat - (b / r))
+            v687 = (
+                (((v644 + (0.5 * (v201 * ((v201 * v658) + (v551 * v662))))) + (0.5 * (v551 * ((v201
+                * v662) + (v551 * v658))))) + ((r * (v676_ * v676_)) / (2.0 * gamma1))) + ((r *
+                (v683_ * v683_)) / (v91 * gamma2))
+            )
+            _out = _np.empty(8)
+            _pi8(_out, 0, v11, v15, o2, v72, v74, v546, v569, v687)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_outputs", _closed_loop_outputs_groups, _closed_loop_outputs_scalar,
+        _closed_loop_outputs_numpy, (x, ref, params), (8,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_outputs.lists = _closed_loop_outputs_scalar
+def _closed_loop_outputs_lists(x, ref, params):
+    """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _closed_loop_outputs_scalar(_u19(_p19(*x)), _u4(_p4(*ref)), _u17(_p17(*params)))
+    except _RETRY:
+        return closed_loop_outputs(x, ref, params).ravel().tolist()
+
+
+closed_loop_outputs.lists = _closed_loop_outputs_lists
+
+
+
 
 
 def _V2_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18 = x
-    ref_0, ref_1, _, _ = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, _, params_13, params_14, params_15, params_16 = params
-    v3 = x_7 - x_0
-    v5 = _m.cos(x_2)
-    v9 = x_8 - x_1
-    v10 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+    ) = x
+    v_r, w_r, _, _ = ref
+    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, _, gamma1, gamma2, gamma, lambda_ = params
+    v3 = x_r - x_
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
     v18 = v17 * v17
-    v24 = 0.5 * x_9
-    v25 = 0.5 * x_2
-    v29 = _m.atan((params_11 * v17))
+    v24 = 0.5 * phi_r
+    v25 = 0.5 * phi
+    v29 = _m.atan((K4 * v17))
     v30 = (v24 - v25) + v29
-    v40 = params_2 * params_2
-    v41 = params_5 * v40
-    v49 = params_0 * params_0
-    v53 = params_3 * v49
-    v58 = params_3 * (params_1 * params_1)
+    v40 = r * r
+    v41 = I_c * v40
+    v49 = b * b
+    v53 = m_c * v49
+    v58 = m_c * (d * d)
     v59 = v58 * v40
     v66 = 4.0 * v49
-    v69 = (x_16 - ((((((v41 + ((2.0 * params_7) * v40)) + ((4.0 * params_6) * v49)) + (v53 * v40)) + v59) + (((4.0 * params_4) * v49) * v40)) / v66)) * (x_16 - ((((((v41 + ((2.0 * params_7) * v40)) + ((4.0 * params_6) * v49)) + (v53 * v40)) + v59) + (((4.0 * params_4) * v49) * v40)) / v66))
-    v84 = 2.0 * params_0
-    v88 = (v69 + ((x_17 - ((v40 * (((((-2.0) * params_7) - params_5) + v53) - v58)) / v66)) * (x_17 - ((v40 * (((((-2.0) * params_7) - params_5) + v53) - v58)) / v66)))) + ((x_18 - (((params_1 * params_3) * v40) / v84)) * (x_18 - (((params_1 * params_3) * v40) / v84)))
-    v94 = 0.5 * params_2
-    v98 = params_2 / v84
-    v113 = ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_m.cos(v30)))) / params_9)) + (v88 / (2.0 * params_15))) + ((((((x_12 - v94) * (x_12 - v94)) + ((x_13 - v98) * (x_13 - v98))) + ((x_14 - v94) * (x_14 - v94))) + ((x_15 - v98) * (x_15 - v98))) / (2.0 * params_16))
-    v119 = x_2 - x_9
+    v69_ = (
+        p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v49)) + (v53 * v40)) + v59) +
+        (((4.0 * m_w) * v49) * v40)) / v66)
+    )
+    v79_ = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
+    v84 = 2.0 * b
+    v87_ = (p3_hat - (((d * m_c) * v40) / v84))
+    v94 = 0.5 * r
+    v96_ = (theta11_hat - v94)
+    v98 = r / v84
+    v100_ = (theta12_hat - v98)
+    v104_ = (theta21_hat - v94)
+    v108_ = (theta22_hat - v98)
+    v113 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_m.cos(v30)))) / K2)) + ((((v69_
+        * v69_) + (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ * v96_) + (v100_ *
+        v100_)) + (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
+    )
+    v119 = phi - phi_r
     v126 = _m.sin(v30)
-    v143 = 1.0 + ((params_11 * params_11) * v18)
-    v145 = ((ref_1 + ((2.0 * params_10) * v126)) + (((params_9 * ref_0) * v17) * (_m.cos(((v25 - v24) + v29))))) + (((((-2.0) * params_11) * ref_0) * (_m.sin(v119))) / v143)
-    v152 = (params_8 * v12) + (x_10 * ((ref_0 * (_m.cos(v119))) + (((((-4.0) * params_11) * v145) * v126) / (params_9 * v143))))
-    v154 = x_11 * v145
-    v156 = x_5 - (v152 + v154)
-    v161 = 0.25 * (params_3 * v40)
-    v165 = (params_7 * v40) / (2.0 * v49)
+    v143 = 1.0 + ((K4 * K4) * v18)
+    v145 = (
+        ((w_r + ((2.0 * K3) * v126)) + (((K2 * v_r) * v17) * (_m.cos(((v25 - v24) + v29))))) +
+        (((((-2.0) * K4) * v_r) * (_m.sin(v119))) / v143)
+    )
+    v152 = (
+        (K1 * v12) + (a1_hat * ((v_r * (_m.cos(v119))) + (((((-4.0) * K4) * v145) * v126) / (K2 *
+        v143))))
+    )
+    v154 = a2_hat * v145
+    v156 = nu1 - (v152 + v154)
+    v161 = 0.25 * (m_c * v40)
+    v165 = (I_m * v40) / (2.0 * v49)
     v167 = v41 / v66
     v169 = v59 / v66
-    v170 = ((((params_6 + (params_4 * v40)) + v161) + v165) + v167) + v169
-    v174 = x_6 - (v152 - v154)
+    v170 = ((((I_w + (m_w * v40)) + v161) + v165) + v167) + v169
+    v174 = nu2 - (v152 - v154)
     v177 = ((v161 - v165) - v167) - v169
-    v196 = ((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156 * v177) + (v174 * v170))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_13))
-    o0 = (v196 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v84 * params_14)))
-    return [o0]
+    v191_ = (a1_hat - (1.0 / r))
+    v199_ = (a2_hat - (b / r))
+    v204 = (
+        (((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156 * v177)
+        + (v174 * v170))))) + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r * (v199_ * v199_)) /
+        (v84 * gamma2))
+    )
+    return [v204]
 
 
 def _V2_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    v3 = x_7 - x_0
-    v5 = _np.cos(x_2)
-    v9 = x_8 - x_1
-    v10 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    a1_hat = x[:, 10]
+    a2_hat = x[:, 11]
+    theta11_hat = x[:, 12]
+    theta12_hat = x[:, 13]
+    theta21_hat = x[:, 14]
+    theta22_hat = x[:, 15]
+    p1_hat = x[:, 16]
+    p2_hat = x[:, 17]
+    p3_hat = x[:, 18]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    K1 = params[:, 8]
+    K2 = params[:, 9]
+    K3 = params[:, 10]
+    K4 = params[:, 11]
+    gamma1 = params[:, 13]
+    gamma2 = params[:, 14]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    v3 = x_r - x_
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
     v18 = v17 * v17
-    v24 = 0.5 * x_9
-    v25 = 0.5 * x_2
-    v29 = _np.arctan((params_11 * v17))
+    v24 = 0.5 * phi_r
+    v25 = 0.5 * phi
+    v29 = _np.arctan((K4 * v17))
     v30 = (v24 - v25) + v29
-    v40 = params_2 * params_2
-    v41 = params_5 * v40
-    v49 = params_0 * params_0
-    v53 = params_3 * v49
-    v58 = params_3 * (params_1 * params_1)
+    v40 = r * r
+    v41 = I_c * v40
+    v49 = b * b
+    v53 = m_c * v49
+    v58 = m_c * (d * d)
     v59 = v58 * v40
     v66 = 4.0 * v49
-    v69 = (x_16 - ((((((v41 + ((2.0 * params_7) * v40)) + ((4.0 * params_6) * v49)) + (v53 * v40)) + v59) + (((4.0 * params_4) * v49) * v40)) / v66)) * (x_16 - ((((((v41 + ((2.0 * params_7) * v40)) + ((4.0 * params_6) * v49)) + (v53 * v40)) + v59) + (((4.0 * params_4) * v49) * v40)) / v66))
-    v84 = 2.0 * params_0
-    v88 = (v69 + ((x_17 - ((v40 * (((((-2.0) * params_7) - params_5) + v53) - v58)) / v66)) * (x_17 - ((v40 * (((((-2.0) * params_7) - params_5) + v53) - v58)) / v66)))) + ((x_18 - (((params_1 * params_3) * v40) / v84)) * (x_18 - (((params_1 * params_3) * v40) / v84)))
-    v94 = 0.5 * params_2
-    v98 = params_2 / v84
-    v113 = ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_np.cos(v30)))) / params_9)) + (v88 / (2.0 * params_15))) + ((((((x_12 - v94) * (x_12 - v94)) + ((x_13 - v98) * (x_13 - v98))) + ((x_14 - v94) * (x_14 - v94))) + ((x_15 - v98) * (x_15 - v98))) / (2.0 * params_16))
-    v119 = x_2 - x_9
+    v69_ = (
+        p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v49)) + (v53 * v40)) + v59) +
+        (((4.0 * m_w) * v49) * v40)) / v66)
+    )
+    v79_ = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
+    v84 = 2.0 * b
+    v87_ = (p3_hat - (((d * m_c) * v40) / v84))
+    v94 = 0.5 * r
+    v96_ = (theta11_hat - v94)
+    v98 = r / v84
+    v100_ = (theta12_hat - v98)
+    v104_ = (theta21_hat - v94)
+    v108_ = (theta22_hat - v98)
+    v113 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_np.cos(v30)))) / K2)) + ((((v69_
+        * v69_) + (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ * v96_) + (v100_ *
+        v100_)) + (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
+    )
+    v119 = phi - phi_r
     v126 = _np.sin(v30)
-    v143 = 1.0 + ((params_11 * params_11) * v18)
-    v145 = ((ref_1 + ((2.0 * params_10) * v126)) + (((params_9 * ref_0) * v17) * (_np.cos(((v25 - v24) + v29))))) + (((((-2.0) * params_11) * ref_0) * (_np.sin(v119))) / v143)
-    v152 = (params_8 * v12) + (x_10 * ((ref_0 * (_np.cos(v119))) + (((((-4.0) * params_11) * v145) * v126) / (params_9 * v143))))
-    v154 = x_11 * v145
-    v156 = x_5 - (v152 + v154)
-    v161 = 0.25 * (params_3 * v40)
-    v165 = (params_7 * v40) / (2.0 * v49)
+    v143 = 1.0 + ((K4 * K4) * v18)
+    v145 = (
+        ((w_r + ((2.0 * K3) * v126)) + (((K2 * v_r) * v17) * (_np.cos(((v25 - v24) + v29))))) +
+        (((((-2.0) * K4) * v_r) * (_np.sin(v119))) / v143)
+    )
+    v152 = (
+        (K1 * v12) + (a1_hat * ((v_r * (_np.cos(v119))) + (((((-4.0) * K4) * v145) * v126) / (K2 *
+        v143))))
+    )
+    v154 = a2_hat * v145
+    v156 = nu1 - (v152 + v154)
+    v161 = 0.25 * (m_c * v40)
+    v165 = (I_m * v40) / (2.0 * v49)
     v167 = v41 / v66
     v169 = v59 / v66
-    v170 = ((((params_6 + (params_4 * v40)) + v161) + v165) + v167) + v169
-    v174 = x_6 - (v152 - v154)
+    v170 = ((((I_w + (m_w * v40)) + v161) + v165) + v167) + v169
+    v174 = nu2 - (v152 - v154)
     v177 = ((v161 - v165) - v167) - v169
-    v196 = ((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156 * v177) + (v174 * v170))))) + ((params_2 * ((x_10 - (1.0 / params_2)) * (x_10 - (1.0 / params_2)))) / (2.0 * params_13))
-    o0 = (v196 + ((params_2 * ((x_11 - (params_0 / params_2)) * (x_11 - (params_0 / params_2)))) / (v84 * params_14)))
-    return _stack([o0], x.shape[0])
+    v191_ = (a1_hat - (1.0 / r))
+    v199_ = (a2_hat - (b / r))
+    v204 = (
+        (((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156 * v177)
+        + (v174 * v170))))) + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r * (v199_ * v199_)) /
+        (v84 * gamma2))
+    )
+    return _stack([v204], x.shape[0])
+
+
+
+_V2_groups = (("x", 19), ("ref", 4), ("params", 17), )
 
 
 def V2(x, ref, params):
@@ -3040,14 +5595,96 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    if type(x) is _nd and x.shape == (19,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (17,):
-        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (19, 4, 17, ), "V2", ("x", "ref", "params", ))
-        return _V2_numpy(x, ref, params).reshape((_n, 1))
-    return _np.array(_V2_scalar(_as_list(x, 19, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 17, "V2", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+            ) = _u19(x)
+            v_r, w_r, _, _ = _u4(ref)
+            (
+                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, _, gamma1, gamma2, gamma, lambda_
+            ) = _u17(params)
+            v3 = x_r - x_
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v17 = (v9 * v5) - (v3 * v10)
+            v18 = v17 * v17
+            v24 = 0.5 * phi_r
+            v25 = 0.5 * phi
+            v29 = _m.atan((K4 * v17))
+            v30 = (v24 - v25) + v29
+            v40 = r * r
+            v41 = I_c * v40
+            v49 = b * b
+            v53 = m_c * v49
+            v58 = m_c * (d * d)
+            v59 = v58 * v40
+            v66 = 4.0 * v49
+            v69_ = (
+                p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v49)) + (v53 * v40)) +
+                v59) + (((4.0 * m_w) * v49) * v40)) / v66)
+            )
+            v79_ = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
+            v84 = 2.0 * b
+            v87_ = (p3_hat - (((d * m_c) * v40) / v84))
+            v94 = 0.5 * r
+            v96_ = (theta11_hat - v94)
+            v98 = r / v84
+            v100_ = (theta12_hat - v98)
+            v104_ = (theta21_hat - v94)
+            v108_ = (theta22_hat - v98)
+            v113 = (
+                ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_m.cos(v30)))) / K2)) +
+                ((((v69_ * v69_) + (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ *
+                v96_) + (v100_ * v100_)) + (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
+            )
+            v119 = phi - phi_r
+            v126 = _m.sin(v30)
+            v143 = 1.0 + ((K4 * K4) * v18)
+            v145 = (
+                ((w_r + ((2.0 * K3) * v126)) + (((K2 * v_r) * v17) * (_m.cos(((v25 - v24) + v29)))))
+                + (((((-2.0) * K4) * v_r) * (_m.sin(v119))) / v143)
+            )
+            v152 = (
+                (K1 * v12) + (a1_hat * ((v_r * (_m.cos(v119))) + (((((-4.0) * K4) * v145) * v126) /
+                (K2 * v143))))
+            )
+            v154 = a2_hat * v145
+            v156 = nu1 - (v152 + v154)
+            v161 = 0.25 * (m_c * v40)
+            v165 = (I_m * v40) / (2.0 * v49)
+            v167 = v41 / v66
+            v169 = v59 / v66
+            v170 = ((((I_w + (m_w * v40)) + v161) + v165) + v167) + v169
+            v174 = nu2 - (v152 - v154)
+            v177 = ((v161 - v165) - v167) - v169
+            v191_ = (a1_hat - (1.0 / r))
+            v199_ = (a2_hat - (b / r))
+            v204 = (
+                (((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156
+                * v177) + (v174 * v170))))) + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r *
+                (v199_ * v199_)) / (v84 * gamma2))
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, v204)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V2", _V2_groups, _V2_scalar, _V2_numpy, (x, ref, params), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V2.lists = _V2_scalar
+def _V2_lists(x, ref, params):
+    """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V2_scalar(_u19(_p19(*x)), _u4(_p4(*ref)), _u17(_p17(*params)))
+    except _RETRY:
+        return V2(x, ref, params).ravel().tolist()
+
+
+V2.lists = _V2_lists
 

@@ -2,21 +2,38 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 979b24156fbd2292
+Model inputs digest: 80d4a7f64c866173
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
-batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
-Needs only numpy and math at run time.
+batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
+with a leading axis N. ``f.lists(...)`` takes lists of floats and returns a flat list (row-major),
+for tight pure-Python loops. Needs only numpy and math at run time.
+
+Bad values, the same on the C backend: an argument that is not a real vector of the expected
+length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
+match) raises InputError naming the function, the argument and the expected shape. Numbers follow
+IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
+(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+
+State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
+for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
 """
 
 import math as _m
+import struct as _struct
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+try:
+    from nhcodegen.errors import InputError
+except ImportError:  # the module used on its own, without nhcodegen
+    class InputError(ValueError):
+        """An argument of the wrong type or shape."""
+
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "979b24156fbd2292"
+DIGEST = "80d4a7f64c866173"
 
 ROBOT_NAME = "diffdrive"
 
@@ -184,18 +201,61 @@ OPERATION_COUNTS = {
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
+_F8 = _np.dtype(_np.float64)
+# what a fast path may raise on an unusual argument or value: the general path then decides
+_RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
+_u0 = _struct.Struct("0d").unpack
+_p0 = _struct.Struct("0d").pack
+_pi0 = _struct.Struct("0d").pack_into
+_u1 = _struct.Struct("1d").unpack
+_p1 = _struct.Struct("1d").pack
+_pi1 = _struct.Struct("1d").pack_into
+_u2 = _struct.Struct("2d").unpack
+_p2 = _struct.Struct("2d").pack
+_pi2 = _struct.Struct("2d").pack_into
+_u3 = _struct.Struct("3d").unpack
+_p3 = _struct.Struct("3d").pack
+_pi3 = _struct.Struct("3d").pack_into
+_u4 = _struct.Struct("4d").unpack
+_p4 = _struct.Struct("4d").pack
+_pi4 = _struct.Struct("4d").pack_into
+_u5 = _struct.Struct("5d").unpack
+_p5 = _struct.Struct("5d").pack
+_pi5 = _struct.Struct("5d").pack_into
+_u6 = _struct.Struct("6d").unpack
+_p6 = _struct.Struct("6d").pack
+_pi6 = _struct.Struct("6d").pack_into
+_u7 = _struct.Struct("7d").unpack
+_p7 = _struct.Struct("7d").pack
+_pi7 = _struct.Struct("7d").pack_into
+_u8 = _struct.Struct("8d").unpack
+_p8 = _struct.Struct("8d").pack
+_pi8 = _struct.Struct("8d").pack_into
+_u10 = _struct.Struct("10d").unpack
+_p10 = _struct.Struct("10d").pack
+_pi10 = _struct.Struct("10d").pack_into
+_u16 = _struct.Struct("16d").unpack
+_p16 = _struct.Struct("16d").pack
+_pi16 = _struct.Struct("16d").pack_into
+_u17 = _struct.Struct("17d").unpack
+_p17 = _struct.Struct("17d").pack
+_pi17 = _struct.Struct("17d").pack_into
 
 
-def _pow(a, b):
-    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
-    try:
-        return _m.pow(a, b)
-    except (ValueError, ZeroDivisionError, OverflowError):
-        with _np.errstate(all="ignore"):
-            return float(_np.power(float(a), float(b)))
+
+def _sign(a):
+    """C's sign: -1, 0 or 1, NaN for NaN."""
+    return a if a != a else float((a > 0) - (a < 0))
 
 
-_nd = _np.ndarray
+def _fmin(a, b):
+    """C's fmin: the other argument where one is NaN."""
+    return b if a != a or b < a else a
+
+
+def _fmax(a, b):
+    """C's fmax: the other argument where one is NaN."""
+    return b if a != a or b > a else a
 
 
 def _stack(cols, n):
@@ -205,49 +265,63 @@ def _stack(cols, n):
     return out
 
 
-def _as_list(a, size, fname, gname):
-    if isinstance(a, _np.ndarray):
-        a = a.tolist()
-    elif not isinstance(a, list):
-        a = list(a)
-    if len(a) != size:
-        raise ValueError(f"{fname}: argument '{gname}' has {len(a)} entries, expected {size}")
-    return a
+def _arg(a, size, fname, gname):
+    """``a`` as a float64 array of shape (size,) or (N, size), or InputError naming what is wrong."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, (str, bytes)):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = _np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(_F8, copy=False)
 
 
-def _any_batch(*args):
-    for a in args:
-        if isinstance(a, _np.ndarray):
-            if a.ndim > 1:
-                return True
-        elif a and isinstance(a[0], (list, tuple, _np.ndarray)):
-            return True
-    return False
-
-
-def _batch(args, sizes, fname, names):
-    arrs = [_np.asarray(a, dtype=float) for a in args]
+def _call(fname, groups, scalar, numpy, args, shape):
+    """The general path of every function: check the arguments, then one call through the scalar
+    code (rerun through the numpy code where Python floats raise) or a batch through the numpy code."""
+    if len(args) != len(groups):
+        raise InputError(f"{fname}: takes {len(groups)} arguments ({', '.join(g for g, _ in groups)}), {len(args)} given")
+    arrs = [_arg(a, s, fname, g) for a, (g, s) in zip(args, groups)]
     n = None
-    for a, s, g in zip(arrs, sizes, names):
+    for a, (g, _s) in zip(arrs, groups):
         if a.ndim == 2:
-            if a.shape[1] != s:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[1]} columns, expected {s}")
             if n is None:
                 n = a.shape[0]
             elif a.shape[0] != n:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-        elif a.ndim != 1 or a.shape[0] != s:
-            raise ValueError(f"{fname}: argument '{g}' has shape {a.shape}, expected ({s},) or (N, {s})")
-    return n, [a if a.ndim == 2 else _np.broadcast_to(a, (n, a.shape[0])) for a in arrs]
+                raise InputError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other batch arguments")
+    if n is None:
+        try:
+            return _np.array(scalar(*[a.tolist() for a in arrs]), float).reshape(shape)
+        except (ArithmeticError, ValueError):
+            pass
+        m = 1
+    else:
+        m = n
+    with _np.errstate(all="ignore"):
+        out = numpy(*[a if a.ndim == 2 else _np.broadcast_to(a, (m, a.shape[0])) for a in arrs])
+    out = out.reshape((m, *shape))
+    return out if n is not None else out[0]
+
+
 
 
 
 def _S_scalar(q, physical):
-    _, _, q_2, _, _ = q
-    physical_0, _, physical_2, _, _, _, _, _ = physical
-    v5 = 0.5 * (physical_2 * (_m.cos(q_2)))
-    v10 = 0.5 * (physical_2 * (_m.sin(q_2)))
-    v15 = physical_2 / (2.0 * physical_0)
+    _, _, phi, _, _ = q
+    b, _, r, _, _, _, _, _ = physical
+    v5 = 0.5 * (r * (_m.cos(phi)))
+    v10 = 0.5 * (r * (_m.sin(phi)))
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
@@ -257,18 +331,22 @@ def _S_scalar(q, physical):
 
 
 def _S_numpy(q, physical):
-    q_2 = q[:, 2]
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    v5 = 0.5 * (physical_2 * (_np.cos(q_2)))
-    v10 = 0.5 * (physical_2 * (_np.sin(q_2)))
-    v15 = physical_2 / (2.0 * physical_0)
+    phi = q[:, 2]
+    b = physical[:, 0]
+    r = physical[:, 2]
+    v5 = 0.5 * (r * (_np.cos(phi)))
+    v10 = 0.5 * (r * (_np.sin(phi)))
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
     return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
+
+
+
+_S_groups = (("q", 5), ("physical", 8), )
 
 
 def S(q, physical):
@@ -282,52 +360,80 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(5, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 5, 2))
-    return _np.array(_S_scalar(_as_list(q, 5, "S", "q"), _as_list(physical, 8, "S", "physical")), float).reshape(5, 2)
+    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, phi, _, _ = _u5(q)
+            b, _, r, _, _, _, _, _ = _u8(physical)
+            v5 = 0.5 * (r * (_m.cos(phi)))
+            v10 = 0.5 * (r * (_m.sin(phi)))
+            v15 = r / (2.0 * b)
+            o5 = (-v15)
+            o6 = 1.0
+            o7 = 0.0
+            o8 = 0.0
+            o9 = 1.0
+            _out = _np.empty(10)
+            _pi10(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9)
+            return _out.reshape(5, 2)
+    except _RETRY:
+        pass
+    return _call("S", _S_groups, _S_scalar, _S_numpy, (q, physical), (5, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-S.lists = _S_scalar
+def _S_lists(q, physical):
+    """S with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return S(q, physical).ravel().tolist()
+
+
+S.lists = _S_lists
+
+
+
 
 
 def _M_bar_scalar(q, physical):
     _, _, _, _, _ = q
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    v3 = physical_2 * physical_2
-    v9 = 0.25 * (physical_3 * v3)
-    v14 = physical_0 * physical_0
-    v16 = (physical_7 * v3) / (2.0 * v14)
+    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v14 = b * b
+    v16 = (I_m * v3) / (2.0 * v14)
     v21 = 4.0 * v14
-    v22 = (physical_5 * v3) / v21
-    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
-    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v22 = (I_c * v3) / v21
+    v28 = ((m_c * (d * d)) * v3) / v21
+    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
     v33 = ((v9 - v16) - v22) - v28
     return [v29, v33, v33, v29]
 
 
 def _M_bar_numpy(q, physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    v3 = physical_2 * physical_2
-    v9 = 0.25 * (physical_3 * v3)
-    v14 = physical_0 * physical_0
-    v16 = (physical_7 * v3) / (2.0 * v14)
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v14 = b * b
+    v16 = (I_m * v3) / (2.0 * v14)
     v21 = 4.0 * v14
-    v22 = (physical_5 * v3) / v21
-    v28 = ((physical_3 * (physical_1 * physical_1)) * v3) / v21
-    v29 = ((((physical_6 + (physical_4 * v3)) + v9) + v16) + v22) + v28
+    v22 = (I_c * v3) / v21
+    v28 = ((m_c * (d * d)) * v3) / v21
+    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
     v33 = ((v9 - v16) - v22) - v28
     return _stack([v29, v33, v33, v29], q.shape[0])
+
+
+
+_M_bar_groups = (("q", 5), ("physical", 8), )
 
 
 def M_bar(q, physical):
@@ -341,40 +447,69 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_M_bar_scalar(_as_list(q, 5, "M_bar", "q"), _as_list(physical, 8, "M_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
+            v3 = r * r
+            v9 = 0.25 * (m_c * v3)
+            v14 = b * b
+            v16 = (I_m * v3) / (2.0 * v14)
+            v21 = 4.0 * v14
+            v22 = (I_c * v3) / v21
+            v28 = ((m_c * (d * d)) * v3) / v21
+            v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
+            v33 = ((v9 - v16) - v22) - v28
+            _out = _np.empty(4)
+            _pi4(_out, 0, v29, v33, v33, v29)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("M_bar", _M_bar_groups, _M_bar_scalar, _M_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-M_bar.lists = _M_bar_scalar
+def _M_bar_lists(q, physical):
+    """M_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _M_bar_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return M_bar(q, physical).ravel().tolist()
+
+
+M_bar.lists = _M_bar_lists
+
+
+
 
 
 def _V_bar_scalar(q, q_dot, physical):
     _, _, _, _, _ = q
-    _, _, q_dot_2, _, _ = q_dot
-    physical_0, physical_1, physical_2, physical_3, _, _, _, _ = physical
+    _, _, phi_dot, _, _ = q_dot
+    b, d, r, m_c, _, _, _, _ = physical
     o0 = 0.0
-    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
     o2 = (-v12)
     o3 = 0.0
     return [o0, v12, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    q_dot_2 = q_dot[:, 2]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
+    phi_dot = q_dot[:, 2]
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
     o0 = 0.0
-    v12 = (((physical_1 * physical_3) * q_dot_2) * (physical_2 * physical_2)) / (2.0 * physical_0)
+    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
     o2 = (-v12)
     o3 = 0.0
     return _stack([o0, v12, o2, o3], q.shape[0])
+
+
+
+_V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 8), )
 
 
 def V_bar(q, q_dot, physical):
@@ -390,16 +525,40 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 8, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    return _np.array(_V_bar_scalar(_as_list(q, 5, "V_bar", "q"), _as_list(q_dot, 5, "V_bar", "q_dot"), _as_list(physical, 8, "V_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+        if (
+            q.dtype is q_dot.dtype is physical.dtype is _F8
+            and q.ndim == q_dot.ndim == physical.ndim == 1
+        ):
+
+            _, _, _, _, _ = _u5(q)
+            _, _, phi_dot, _, _ = _u5(q_dot)
+            b, d, r, m_c, _, _, _, _ = _u8(physical)
+            o0 = 0.0
+            v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
+            o2 = (-v12)
+            o3 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, v12, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("V_bar", _V_bar_groups, _V_bar_scalar, _V_bar_numpy, (q, q_dot, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V_bar.lists = _V_bar_scalar
+def _V_bar_lists(q, q_dot, physical):
+    """V_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V_bar_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u8(_p8(*physical)))
+    except _RETRY:
+        return V_bar(q, q_dot, physical).ravel().tolist()
+
+
+V_bar.lists = _V_bar_lists
+
+
+
 
 
 def _G_bar_scalar(q, physical):
@@ -416,6 +575,10 @@ def _G_bar_numpy(q, physical):
     return _stack([o0, o1], q.shape[0])
 
 
+
+_G_bar_groups = (("q", 5), ("physical", 8), )
+
+
 def G_bar(q, physical):
     """reduced gravity G_bar = S^T G (eq. 5)
 
@@ -427,16 +590,34 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    return _np.array(_G_bar_scalar(_as_list(q, 5, "G_bar", "q"), _as_list(physical, 8, "G_bar", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            _, _, _, _, _, _, _, _ = _u8(physical)
+            o0 = 0.0
+            o1 = 0.0
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("G_bar", _G_bar_groups, _G_bar_scalar, _G_bar_numpy, (q, physical), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-G_bar.lists = _G_bar_scalar
+def _G_bar_lists(q, physical):
+    """G_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _G_bar_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return G_bar(q, physical).ravel().tolist()
+
+
+G_bar.lists = _G_bar_lists
+
+
+
 
 
 def _B_bar_scalar(q, physical):
@@ -457,6 +638,10 @@ def _B_bar_numpy(q, physical):
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
+
+_B_bar_groups = (("q", 5), ("physical", 8), )
+
+
 def B_bar(q, physical):
     """reduced input matrix B_bar = S^T B (eq. 5)
 
@@ -468,38 +653,62 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 8, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_B_bar_scalar(_as_list(q, 5, "B_bar", "q"), _as_list(physical, 8, "B_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            _, _, _, _, _, _, _, _ = _u8(physical)
+            o0 = 1.0
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 1.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("B_bar", _B_bar_groups, _B_bar_scalar, _B_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-B_bar.lists = _B_bar_scalar
+def _B_bar_lists(q, physical):
+    """B_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _B_bar_scalar(_u5(_p5(*q)), _u8(_p8(*physical)))
+    except _RETRY:
+        return B_bar(q, physical).ravel().tolist()
+
+
+B_bar.lists = _B_bar_lists
+
+
+
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     _, _, _, _, _ = q
-    _, _, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    nu_dot_0, nu_dot_1 = nu_dot
+    _, _, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    nu1_dot, nu2_dot = nu_dot
     _, _, _, _, _, _, _, _ = design
-    o2 = (nu_1 * q_dot_2)
-    o5 = (-(nu_0 * q_dot_2))
-    return [nu_dot_0, nu_dot_1, o2, nu_dot_1, nu_dot_0, o5]
+    o2 = (nu2 * phi_dot)
+    o5 = (-(nu1 * phi_dot))
+    return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    nu_dot_0 = nu_dot[:, 0]
-    nu_dot_1 = nu_dot[:, 1]
-    o2 = (nu_1 * q_dot_2)
-    o5 = (-(nu_0 * q_dot_2))
-    return _stack([nu_dot_0, nu_dot_1, o2, nu_dot_1, nu_dot_0, o5], q.shape[0])
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    nu1_dot = nu_dot[:, 0]
+    nu2_dot = nu_dot[:, 1]
+    o2 = (nu2 * phi_dot)
+    o5 = (-(nu1 * phi_dot))
+    return _stack([nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5], q.shape[0])
+
+
+
+_regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 8), )
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -519,49 +728,86 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 3)
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 8, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 3))
-    return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 8, "regressor", "design")), float).reshape(2, 3)
+    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
+        ):
+
+            _, _, _, _, _ = _u5(q)
+            _, _, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            nu1_dot, nu2_dot = _u2(nu_dot)
+            _, _, _, _, _, _, _, _ = _u8(design)
+            o2 = (nu2 * phi_dot)
+            o5 = (-(nu1 * phi_dot))
+            _out = _np.empty(6)
+            _pi6(_out, 0, nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5)
+            return _out.reshape(2, 3)
+    except _RETRY:
+        pass
+    return (
+        _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
+        nu_dot, design), (2, 3))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-regressor.lists = _regressor_scalar
+def _regressor_lists(q, q_dot, nu, nu_dot, design):
+    """regressor with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _regressor_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u2(_p2(*nu_dot)), _u8(_p8(*design)))
+    except _RETRY:
+        return regressor(q, q_dot, nu, nu_dot, design).ravel().tolist()
+
+
+regressor.lists = _regressor_lists
+
+
+
 
 
 def _p_true_scalar(physical):
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    v2 = physical_2 * physical_2
-    v12 = physical_0 * physical_0
-    v16 = physical_3 * v12
-    v21 = physical_3 * (physical_1 * physical_1)
+    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d * d)
     v29 = 4.0 * v12
-    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
-    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
-    o2 = (((physical_1 * physical_3) * v2) / (2.0 * physical_0))
+    o0 = (
+        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (((4.0 * m_w) * v12) * v2)) / v29
+    )
+    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
+    o2 = (((d * m_c) * v2) / (2.0 * b))
     return [o0, o1, o2]
 
 
 def _p_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    v2 = physical_2 * physical_2
-    v12 = physical_0 * physical_0
-    v16 = physical_3 * v12
-    v21 = physical_3 * (physical_1 * physical_1)
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d * d)
     v29 = 4.0 * v12
-    o0 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v29)
-    o1 = ((v2 * (((((-2.0) * physical_7) - physical_5) + v16) - v21)) / v29)
-    o2 = (((physical_1 * physical_3) * v2) / (2.0 * physical_0))
+    o0 = (
+        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (((4.0 * m_w) * v12) * v2)) / v29
+    )
+    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
+    o2 = (((d * m_c) * v2) / (2.0 * b))
     return _stack([o0, o1, o2], physical.shape[0])
+
+
+
+_p_true_groups = (("physical", 8), )
 
 
 def p_true(physical):
@@ -573,31 +819,61 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    if type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_p_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 3))
-    return _np.array(_p_true_scalar(_as_list(physical, 8, "p_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
+            v2 = r * r
+            v12 = b * b
+            v16 = m_c * v12
+            v21 = m_c * (d * d)
+            v29 = 4.0 * v12
+            o0 = (
+                ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
+                v2)) + (((4.0 * m_w) * v12) * v2)) / v29
+            )
+            o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
+            o2 = (((d * m_c) * v2) / (2.0 * b))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_true.lists = _p_true_scalar
+def _p_true_lists(physical):
+    """p_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_true_scalar(_u8(_p8(*physical)))
+    except _RETRY:
+        return p_true(physical).ravel().tolist()
+
+
+p_true.lists = _p_true_lists
+
+
+
 
 
 def _theta_true_scalar(physical):
-    physical_0, _, physical_2, _, _, _, _, _ = physical
-    v2 = 0.5 * physical_2
-    v6 = physical_2 / (2.0 * physical_0)
+    b, _, r, _, _, _, _, _ = physical
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return [v2, v6, v2, v6]
 
 
 def _theta_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    v2 = 0.5 * physical_2
-    v6 = physical_2 / (2.0 * physical_0)
+    b = physical[:, 0]
+    r = physical[:, 2]
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return _stack([v2, v6, v2, v6], physical.shape[0])
+
+
+
+_theta_true_groups = (("physical", 8), )
 
 
 def theta_true(physical):
@@ -609,86 +885,110 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    if type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_theta_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 4))
-    return _np.array(_theta_true_scalar(_as_list(physical, 8, "theta_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, _, r, _, _, _, _, _ = _u8(physical)
+            v2 = 0.5 * r
+            v6 = r / (2.0 * b)
+            _out = _np.empty(4)
+            _pi4(_out, 0, v2, v6, v2, v6)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_true", _theta_true_groups, _theta_true_scalar, _theta_true_numpy, (physical,),
+        (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_true.lists = _theta_true_scalar
+def _theta_true_lists(physical):
+    """theta_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_true_scalar(_u8(_p8(*physical)))
+    except _RETRY:
+        return theta_true(physical).ravel().tolist()
+
+
+theta_true.lists = _theta_true_lists
+
+
+
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    _, _, state_2, _, _, state_5, state_6 = state
-    tau_0, tau_1 = tau
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7 = physical
-    v3 = state_5 * physical_2
-    v5 = _m.cos(state_2)
-    v9 = state_6 * physical_2
+    _, _, phi, _, _, nu1, nu2 = state
+    tau_r, tau_l = tau
+    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+    v3 = nu1 * r
+    v5 = _m.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(state_2)
+    v14 = _m.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v32 = physical_1 * physical_3
-    v35 = physical_2 * physical_2
-    v45 = 0.25 * (physical_3 * v35)
-    v49 = physical_0 * physical_0
-    v51 = (physical_7 * v35) / (2.0 * v49)
+    v32 = d * m_c
+    v35 = r * r
+    v45 = 0.25 * (m_c * v35)
+    v49 = b * b
+    v51 = (I_m * v35) / (2.0 * v49)
     v56 = 4.0 * v49
-    v57 = (physical_5 * v35) / v56
-    v62 = ((physical_3 * (physical_1 * physical_1)) * v35) / v56
-    v63 = ((((physical_6 + (physical_4 * v35)) + v45) + v51) + v57) + v62
+    v57 = (I_c * v35) / v56
+    v62 = ((m_c * (d * d)) * v35) / v56
+    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
     v64 = _m.sqrt(v63)
-    v65 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v64
+    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
     v69 = (((v45 - v51) - v57) - v62) / v64
     v80 = _m.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
     o5 = ((v65 - (v69 * v82)) / v64)
-    return [o0, o1, v25, state_5, state_6, o5, v82]
+    return [o0, o1, v25, nu1, nu2, o5, v82]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    state_2 = state[:, 2]
-    state_5 = state[:, 5]
-    state_6 = state[:, 6]
-    tau_0 = tau[:, 0]
-    tau_1 = tau[:, 1]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    v3 = state_5 * physical_2
-    v5 = _np.cos(state_2)
-    v9 = state_6 * physical_2
+    phi = state[:, 2]
+    nu1 = state[:, 5]
+    nu2 = state[:, 6]
+    tau_r = tau[:, 0]
+    tau_l = tau[:, 1]
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    v3 = nu1 * r
+    v5 = _np.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(state_2)
+    v14 = _np.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v32 = physical_1 * physical_3
-    v35 = physical_2 * physical_2
-    v45 = 0.25 * (physical_3 * v35)
-    v49 = physical_0 * physical_0
-    v51 = (physical_7 * v35) / (2.0 * v49)
+    v32 = d * m_c
+    v35 = r * r
+    v45 = 0.25 * (m_c * v35)
+    v49 = b * b
+    v51 = (I_m * v35) / (2.0 * v49)
     v56 = 4.0 * v49
-    v57 = (physical_5 * v35) / v56
-    v62 = ((physical_3 * (physical_1 * physical_1)) * v35) / v56
-    v63 = ((((physical_6 + (physical_4 * v35)) + v45) + v51) + v57) + v62
+    v57 = (I_c * v35) / v56
+    v62 = ((m_c * (d * d)) * v35) / v56
+    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
     v64 = _np.sqrt(v63)
-    v65 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v64
+    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
     v69 = (((v45 - v51) - v57) - v62) / v64
     v80 = _np.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
     o5 = ((v65 - (v69 * v82)) / v64)
-    return _stack([o0, o1, v25, state_5, state_6, o5, v82], state.shape[0])
+    return _stack([o0, o1, v25, nu1, nu2, o5, v82], state.shape[0])
+
+
+
+_plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 8), )
 
 
 def plant_rhs(state, tau, physical):
@@ -704,47 +1004,97 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    if type(state) is _nd and state.shape == (7,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 8, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
-    return _np.array(_plant_rhs_scalar(_as_list(state, 7, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 8, "plant_rhs", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+        if (
+            state.dtype is tau.dtype is physical.dtype is _F8
+            and state.ndim == tau.ndim == physical.ndim == 1
+        ):
+
+            _, _, phi, _, _, nu1, nu2 = _u7(state)
+            tau_r, tau_l = _u2(tau)
+            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
+            v3 = nu1 * r
+            v5 = _m.cos(phi)
+            v9 = nu2 * r
+            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+            v14 = _m.sin(phi)
+            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+            v22 = 2.0 * b
+            v25 = (v3 / v22) - (v9 / v22)
+            v32 = d * m_c
+            v35 = r * r
+            v45 = 0.25 * (m_c * v35)
+            v49 = b * b
+            v51 = (I_m * v35) / (2.0 * v49)
+            v56 = 4.0 * v49
+            v57 = (I_c * v35) / v56
+            v62 = ((m_c * (d * d)) * v35) / v56
+            v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
+            v64 = _m.sqrt(v63)
+            v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
+            v69 = (((v45 - v51) - v57) - v62) / v64
+            v80 = _m.sqrt((v63 - (v69 * v69)))
+            v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
+            o5 = ((v65 - (v69 * v82)) / v64)
+            _out = _np.empty(7)
+            _pi7(_out, 0, o0, o1, v25, nu1, nu2, o5, v82)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("plant_rhs", _plant_rhs_groups, _plant_rhs_scalar, _plant_rhs_numpy, (state, tau,
+        physical), (7,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-plant_rhs.lists = _plant_rhs_scalar
+def _plant_rhs_lists(state, tau, physical):
+    """plant_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _plant_rhs_scalar(_u7(_p7(*state)), _u2(_p2(*tau)), _u8(_p8(*physical)))
+    except _RETRY:
+        return plant_rhs(state, tau, physical).ravel().tolist()
+
+
+plant_rhs.lists = _plant_rhs_lists
+
+
+
 
 
 def _errors_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
     _, _, _, _, _, _, _, _ = design
-    v2 = q_r_0 - q_0
-    v4 = _m.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _m.sin(q_2)
+    v2 = x_r - x
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return [o0, o1, o2]
 
 
 def _errors_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    v2 = q_r_0 - q_0
-    v4 = _np.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v2 = x_r - x
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_errors_groups = (("q", 5), ("q_r", 3), ("design", 8), )
 
 
 def errors(q, q_r, design):
@@ -760,61 +1110,89 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 8, ), "errors", ("q", "q_r", "design", ))
-        return _errors_numpy(q, q_r, design).reshape((_n, 3))
-    return _np.array(_errors_scalar(_as_list(q, 5, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 8, "errors", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _, _, _, _, _, _, _ = _u8(design)
+            v2 = x_r - x
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            o0 = ((v2 * v4) + (v8 * v9))
+            o1 = ((v8 * v4) - (v2 * v9))
+            o2 = (phi_r - phi)
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("errors", _errors_groups, _errors_scalar, _errors_numpy, (q, q_r, design), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-errors.lists = _errors_scalar
+def _errors_lists(q, q_r, design):
+    """errors with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _errors_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u8(_p8(*design)))
+    except _RETRY:
+        return errors(q, q_r, design).ravel().tolist()
+
+
+errors.lists = _errors_lists
+
+
+
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, _, _, _, design_6, design_7 = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
-    v13 = design_0 * ((v3 * v5) + (v9 * v10))
-    v18 = q_2 - q_r_2
-    v30 = design_7 * ((u_r_1 - (design_2 * (_m.sin(v18)))) + ((design_1 * u_r_0) * ((v9 * v5) - (v3 * v10))))
-    v33 = u_r_0 * (_m.cos(v18))
-    o0 = (((v13 + v30) + v33) / design_6)
-    o1 = (((v13 + v33) - v30) / design_6)
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    v_r, w_r = u_r
+    K1, K2, K3, _, _, _, r_n, b_n = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v13 = K1 * ((v3 * v5) + (v9 * v10))
+    v18 = phi - phi_r
+    v30 = b_n * ((w_r - (K3 * (_m.sin(v18)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
+    v33 = v_r * (_m.cos(v18))
+    o0 = (((v13 + v30) + v33) / r_n)
+    o1 = (((v13 + v33) - v30) / r_n)
     return [o0, o1]
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
-    v13 = design_0 * ((v3 * v5) + (v9 * v10))
-    v18 = q_2 - q_r_2
-    v30 = design_7 * ((u_r_1 - (design_2 * (_np.sin(v18)))) + ((design_1 * u_r_0) * ((v9 * v5) - (v3 * v10))))
-    v33 = u_r_0 * (_np.cos(v18))
-    o0 = (((v13 + v30) + v33) / design_6)
-    o1 = (((v13 + v33) - v30) / design_6)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    r_n = design[:, 6]
+    b_n = design[:, 7]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v13 = K1 * ((v3 * v5) + (v9 * v10))
+    v18 = phi - phi_r
+    v30 = b_n * ((w_r - (K3 * (_np.sin(v18)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
+    v33 = v_r * (_np.cos(v18))
+    o0 = (((v13 + v30) + v33) / r_n)
+    o1 = (((v13 + v33) - v30) / r_n)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
@@ -834,82 +1212,123 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 0, 2, 8, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_nu_c_scalar(_as_list(q, 5, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 0, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 8, "nu_c", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, _, _, _, r_n, b_n = _u8(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v13 = K1 * ((v3 * v5) + (v9 * v10))
+            v18 = phi - phi_r
+            v30 = b_n * ((w_r - (K3 * (_m.sin(v18)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
+            v33 = v_r * (_m.cos(v18))
+            o0 = (((v13 + v30) + v33) / r_n)
+            o1 = (((v13 + v33) - v30) / r_n)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c", _nu_c_groups, _nu_c_scalar, _nu_c_numpy, (q, q_r, a_hat, u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c.lists = _nu_c_scalar
+def _nu_c_lists(q, q_r, a_hat, u_r, design):
+    """nu_c with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u8(_p8(*design)))
+    except _RETRY:
+        return nu_c(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+nu_c.lists = _nu_c_lists
+
+
+
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    q_r_0, q_r_1, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, _, _, _, design_6, design_7 = design
-    v2 = _m.cos(q_2)
-    v8 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _m.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v30 = design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = q_2 - q_r_2
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    x_r, y_r, phi_r = q_r
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, _, _, _, r_n, b_n = design
+    v2 = _m.cos(phi)
+    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _m.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
+    v34 = phi - phi_r
     v35 = _m.cos(v34)
-    v37 = q_dot_2 - u_r_1
-    v58 = (u_r_dot_1 - (design_2 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (design_1 * u_r_dot_0)) + ((design_1 * u_r_0) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    v59 = design_7 * v58
-    v65 = (v35 * u_r_dot_0) - (u_r_0 * ((_m.sin(v34)) * v37))
-    o0 = (((v30 + v59) + v65) / design_6)
-    o1 = (((v30 + v65) - v59) / design_6)
+    v37 = phi_dot - w_r
+    v59 = (
+        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) +
+        ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    )
+    v65 = (v35 * v_r_dot) - (v_r * ((_m.sin(v34)) * v37))
+    o0 = (((v30 + v59) + v65) / r_n)
+    o1 = (((v30 + v65) - v59) / r_n)
     return [o0, o1]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    v2 = _np.cos(q_2)
-    v8 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _np.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v30 = design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    r_n = design[:, 6]
+    b_n = design[:, 7]
+    v2 = _np.cos(phi)
+    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _np.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
+    v34 = phi - phi_r
     v35 = _np.cos(v34)
-    v37 = q_dot_2 - u_r_1
-    v58 = (u_r_dot_1 - (design_2 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (design_1 * u_r_dot_0)) + ((design_1 * u_r_0) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    v59 = design_7 * v58
-    v65 = (v35 * u_r_dot_0) - (u_r_0 * ((_np.sin(v34)) * v37))
-    o0 = (((v30 + v59) + v65) / design_6)
-    o1 = (((v30 + v65) - v59) / design_6)
+    v37 = phi_dot - w_r
+    v59 = (
+        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) +
+        ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    )
+    v65 = (v35 * v_r_dot) - (v_r * ((_np.sin(v34)) * v37))
+    o0 = (((v30 + v59) + v65) / r_n)
+    o1 = (((v30 + v65) - v59) / r_n)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -933,44 +1352,94 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 0, 2, 2, 8, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_nu_c_dot_scalar(_as_list(q, 5, "nu_c_dot", "q"), _as_list(q_dot, 5, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 0, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 8, "nu_c_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            x_r, y_r, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, _, _, _, r_n, b_n = _u8(design)
+            v2 = _m.cos(phi)
+            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v12 = x_r - x
+            v13 = _m.sin(phi)
+            v15 = v13 * phi_dot
+            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v25 = y_r - y
+            v26 = v2 * phi_dot
+            v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
+            v34 = phi - phi_r
+            v35 = _m.cos(v34)
+            v37 = phi_dot - w_r
+            v59 = (
+                b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 *
+                v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 *
+                v26))))))
+            )
+            v65 = (v35 * v_r_dot) - (v_r * ((_m.sin(v34)) * v37))
+            o0 = (((v30 + v59) + v65) / r_n)
+            o1 = (((v30 + v65) - v59) / r_n)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c_dot", _nu_c_dot_groups, _nu_c_dot_scalar, _nu_c_dot_numpy, (q, q_dot, q_r,
+        a_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c_dot.lists = _nu_c_dot_scalar
+def _nu_c_dot_lists(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    """nu_c_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_dot_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u8(_p8(*design)))
+    except _RETRY:
+        return nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+nu_c_dot.lists = _nu_c_dot_lists
+
+
+
 
 
 def _dV1_dq_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    _, design_1, _, _, _, _, _, _ = design
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_m.sin((q_2 - q_r_2))) / design_1)
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    _, K2, _, _, _, _, _, _ = design
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_m.sin((phi - phi_r))) / K2)
     o3 = 0.0
     o4 = 0.0
     return [o0, o1, o2, o3, o4]
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    design_1 = design[:, 1]
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_np.sin((q_2 - q_r_2))) / design_1)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    K2 = design[:, 1]
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_np.sin((phi - phi_r))) / K2)
     o3 = 0.0
     o4 = 0.0
     return _stack([o0, o1, o2, o3, o4], q.shape[0])
+
+
+
+_dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 8), )
 
 
 def dV1_dq(q, q_r, design):
@@ -986,16 +1455,38 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 8, ), "dV1_dq", ("q", "q_r", "design", ))
-        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
-    return _np.array(_dV1_dq_scalar(_as_list(q, 5, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 8, "dV1_dq", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, K2, _, _, _, _, _, _ = _u8(design)
+            o0 = (x - x_r)
+            o1 = (y - y_r)
+            o2 = ((_m.sin((phi - phi_r))) / K2)
+            o3 = 0.0
+            o4 = 0.0
+            _out = _np.empty(5)
+            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            return _out
+    except _RETRY:
+        pass
+    return _call("dV1_dq", _dV1_dq_groups, _dV1_dq_scalar, _dV1_dq_numpy, (q, q_r, design), (5,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-dV1_dq.lists = _dV1_dq_scalar
+def _dV1_dq_lists(q, q_r, design):
+    """dV1_dq with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _dV1_dq_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u8(_p8(*design)))
+    except _RETRY:
+        return dV1_dq(q, q_r, design).ravel().tolist()
+
+
+dV1_dq.lists = _dV1_dq_lists
+
+
+
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
@@ -1008,6 +1499,10 @@ def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
     return _stack([], q.shape[0])
+
+
+
+_a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
 
 
 def a_hat_dot(q, q_r, a_hat, u_r, design):
@@ -1027,119 +1522,163 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 0, 2, 8, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 0))
-    return _np.array(_a_hat_dot_scalar(_as_list(q, 5, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 0, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 8, "a_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, _, _, _ = _u5(q)
+            _, _, _ = _u3(q_r)
+            _, _ = _u2(u_r)
+            _, _, _, _, _, _, _, _ = _u8(design)
+            _out = _np.empty(0)
+            _pi0(_out, 0, )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("a_hat_dot", _a_hat_dot_groups, _a_hat_dot_scalar, _a_hat_dot_numpy, (q, q_r, a_hat,
+        u_r, design), (0,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_hat_dot.lists = _a_hat_dot_scalar
+def _a_hat_dot_lists(q, q_r, a_hat, u_r, design):
+    """a_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_hat_dot_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u8(_p8(*design)))
+    except _RETRY:
+        return a_hat_dot(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+a_hat_dot.lists = _a_hat_dot_lists
+
+
+
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    theta_hat_0, theta_hat_1, theta_hat_2, theta_hat_3 = theta_hat
-    p_hat_0, p_hat_1, p_hat_2 = p_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, _, _, design_6, design_7 = design
-    v2 = _m.cos(q_2)
-    v8 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _m.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v30 = design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = q_2 - q_r_2
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+    p1_hat, p2_hat, p3_hat = p_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, k_d, _, _, r_n, b_n = design
+    v2 = _m.cos(phi)
+    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _m.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
+    v34 = phi - phi_r
     v35 = _m.cos(v34)
-    v37 = q_dot_2 - u_r_1
+    v37 = phi_dot - w_r
     v43 = (v25 * v2) - (v12 * v13)
-    v48 = design_1 * u_r_0
-    v59 = design_7 * ((u_r_dot_1 - (design_2 * (v35 * v37))) + ((v43 * (design_1 * u_r_dot_0)) + (v48 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v48 = K2 * v_r
+    v59 = (
+        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((v43 * (K2 * v_r_dot)) + (v48 * (((v2 * v21) - (v25
+        * v15)) - ((v13 * v8) + (v12 * v26))))))
+    )
     v62 = _m.sin(v34)
-    v65 = (v35 * u_r_dot_0) - (u_r_0 * (v62 * v37))
-    v68 = ((v30 + v59) + v65) / design_6
-    v73 = ((v30 + v65) - v59) / design_6
-    v82 = design_0 * ((v12 * v2) + (v25 * v13))
-    v87 = design_7 * ((u_r_1 - (design_2 * v62)) + (v48 * v43))
-    v89 = u_r_0 * v35
-    v91 = ((v82 + v87) + v89) / design_6
-    v97 = ((v82 + v89) - v87) / design_6
-    v103 = q_0 - q_r_0
-    v107 = q_1 - q_r_1
-    v114 = ((((((v68 * p_hat_0) + (v73 * p_hat_1)) - (design_3 * (nu_0 - v91))) + ((v97 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v103) * v2)) - ((theta_hat_0 * v107) * v13)) - ((theta_hat_1 * v62) / design_1)
-    v133 = (((((v68 * p_hat_1) + (v73 * p_hat_0)) - (design_3 * (nu_1 - v97))) + ((theta_hat_3 * v62) / design_1)) - ((v91 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v103) * v2)
-    o1 = (v133 - ((theta_hat_2 * v107) * v13))
-    return [v114, o1]
+    v65 = (v35 * v_r_dot) - (v_r * (v62 * v37))
+    v68 = ((v30 + v59) + v65) / r_n
+    v73 = ((v30 + v65) - v59) / r_n
+    v82 = K1 * ((v12 * v2) + (v25 * v13))
+    v87 = b_n * ((w_r - (K3 * v62)) + (v48 * v43))
+    v89 = v_r * v35
+    v91 = ((v82 + v87) + v89) / r_n
+    v97 = ((v82 + v89) - v87) / r_n
+    v103 = x - x_r
+    v107 = y - y_r
+    v114 = (
+        ((((((v68 * p1_hat) + (v73 * p2_hat)) - (k_d * (nu1 - v91))) + ((v97 * p3_hat) * phi_dot)) -
+        ((theta11_hat * v103) * v2)) - ((theta11_hat * v107) * v13)) - ((theta12_hat * v62) / K2)
+    )
+    v136 = (
+        ((((((v68 * p2_hat) + (v73 * p1_hat)) - (k_d * (nu2 - v97))) + ((theta22_hat * v62) / K2)) -
+        ((v91 * p3_hat) * phi_dot)) - ((theta21_hat * v103) * v2)) - ((theta21_hat * v107) * v13)
+    )
+    return [v114, v136]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    theta_hat_0 = theta_hat[:, 0]
-    theta_hat_1 = theta_hat[:, 1]
-    theta_hat_2 = theta_hat[:, 2]
-    theta_hat_3 = theta_hat[:, 3]
-    p_hat_0 = p_hat[:, 0]
-    p_hat_1 = p_hat[:, 1]
-    p_hat_2 = p_hat[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    v2 = _np.cos(q_2)
-    v8 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _np.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v30 = design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    theta11_hat = theta_hat[:, 0]
+    theta12_hat = theta_hat[:, 1]
+    theta21_hat = theta_hat[:, 2]
+    theta22_hat = theta_hat[:, 3]
+    p1_hat = p_hat[:, 0]
+    p2_hat = p_hat[:, 1]
+    p3_hat = p_hat[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    k_d = design[:, 3]
+    r_n = design[:, 6]
+    b_n = design[:, 7]
+    v2 = _np.cos(phi)
+    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _np.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
+    v34 = phi - phi_r
     v35 = _np.cos(v34)
-    v37 = q_dot_2 - u_r_1
+    v37 = phi_dot - w_r
     v43 = (v25 * v2) - (v12 * v13)
-    v48 = design_1 * u_r_0
-    v59 = design_7 * ((u_r_dot_1 - (design_2 * (v35 * v37))) + ((v43 * (design_1 * u_r_dot_0)) + (v48 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v48 = K2 * v_r
+    v59 = (
+        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((v43 * (K2 * v_r_dot)) + (v48 * (((v2 * v21) - (v25
+        * v15)) - ((v13 * v8) + (v12 * v26))))))
+    )
     v62 = _np.sin(v34)
-    v65 = (v35 * u_r_dot_0) - (u_r_0 * (v62 * v37))
-    v68 = ((v30 + v59) + v65) / design_6
-    v73 = ((v30 + v65) - v59) / design_6
-    v82 = design_0 * ((v12 * v2) + (v25 * v13))
-    v87 = design_7 * ((u_r_1 - (design_2 * v62)) + (v48 * v43))
-    v89 = u_r_0 * v35
-    v91 = ((v82 + v87) + v89) / design_6
-    v97 = ((v82 + v89) - v87) / design_6
-    v103 = q_0 - q_r_0
-    v107 = q_1 - q_r_1
-    v114 = ((((((v68 * p_hat_0) + (v73 * p_hat_1)) - (design_3 * (nu_0 - v91))) + ((v97 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v103) * v2)) - ((theta_hat_0 * v107) * v13)) - ((theta_hat_1 * v62) / design_1)
-    v133 = (((((v68 * p_hat_1) + (v73 * p_hat_0)) - (design_3 * (nu_1 - v97))) + ((theta_hat_3 * v62) / design_1)) - ((v91 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v103) * v2)
-    o1 = (v133 - ((theta_hat_2 * v107) * v13))
-    return _stack([v114, o1], q.shape[0])
+    v65 = (v35 * v_r_dot) - (v_r * (v62 * v37))
+    v68 = ((v30 + v59) + v65) / r_n
+    v73 = ((v30 + v65) - v59) / r_n
+    v82 = K1 * ((v12 * v2) + (v25 * v13))
+    v87 = b_n * ((w_r - (K3 * v62)) + (v48 * v43))
+    v89 = v_r * v35
+    v91 = ((v82 + v87) + v89) / r_n
+    v97 = ((v82 + v89) - v87) / r_n
+    v103 = x - x_r
+    v107 = y - y_r
+    v114 = (
+        ((((((v68 * p1_hat) + (v73 * p2_hat)) - (k_d * (nu1 - v91))) + ((v97 * p3_hat) * phi_dot)) -
+        ((theta11_hat * v103) * v2)) - ((theta11_hat * v107) * v13)) - ((theta12_hat * v62) / K2)
+    )
+    v136 = (
+        ((((((v68 * p2_hat) + (v73 * p1_hat)) - (k_d * (nu2 - v97))) + ((theta22_hat * v62) / K2)) -
+        ((v91 * p3_hat) * phi_dot)) - ((theta21_hat * v103) * v2)) - ((theta21_hat * v107) * v13)
+    )
+    return _stack([v114, v136], q.shape[0])
+
+
+
+_tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 4), ("p_hat", 3), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1169,77 +1708,149 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(theta_hat) is _nd and theta_hat.shape == (4,) and type(p_hat) is _nd and p_hat.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 0, 4, 3, 2, 2, 8, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_tau_scalar(_as_list(q, 5, "tau", "q"), _as_list(q_dot, 5, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 0, "tau", "a_hat"), _as_list(theta_hat, 4, "tau", "theta_hat"), _as_list(p_hat, 3, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 8, "tau", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
+            p1_hat, p2_hat, p3_hat = _u3(p_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, k_d, _, _, r_n, b_n = _u8(design)
+            v2 = _m.cos(phi)
+            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v12 = x_r - x
+            v13 = _m.sin(phi)
+            v15 = v13 * phi_dot
+            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v25 = y_r - y
+            v26 = v2 * phi_dot
+            v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
+            v34 = phi - phi_r
+            v35 = _m.cos(v34)
+            v37 = phi_dot - w_r
+            v43 = (v25 * v2) - (v12 * v13)
+            v48 = K2 * v_r
+            v59 = (
+                b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((v43 * (K2 * v_r_dot)) + (v48 * (((v2 *
+                v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+            )
+            v62 = _m.sin(v34)
+            v65 = (v35 * v_r_dot) - (v_r * (v62 * v37))
+            v68 = ((v30 + v59) + v65) / r_n
+            v73 = ((v30 + v65) - v59) / r_n
+            v82 = K1 * ((v12 * v2) + (v25 * v13))
+            v87 = b_n * ((w_r - (K3 * v62)) + (v48 * v43))
+            v89 = v_r * v35
+            v91 = ((v82 + v87) + v89) / r_n
+            v97 = ((v82 + v89) - v87) / r_n
+            v103 = x - x_r
+            v107 = y - y_r
+            v114 = (
+                ((((((v68 * p1_hat) + (v73 * p2_hat)) - (k_d * (nu1 - v91))) + ((v97 * p3_hat) *
+                phi_dot)) - ((theta11_hat * v103) * v2)) - ((theta11_hat * v107) * v13)) -
+                ((theta12_hat * v62) / K2)
+            )
+            v136 = (
+                ((((((v68 * p2_hat) + (v73 * p1_hat)) - (k_d * (nu2 - v97))) + ((theta22_hat * v62)
+                / K2)) - ((v91 * p3_hat) * phi_dot)) - ((theta21_hat * v103) * v2)) - ((theta21_hat
+                * v107) * v13)
+            )
+            _out = _np.empty(2)
+            _pi2(_out, 0, v114, v136)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("tau", _tau_groups, _tau_scalar, _tau_numpy, (q, q_dot, nu, q_r, a_hat, theta_hat,
+        p_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-tau.lists = _tau_scalar
+def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _tau_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u4(_p4(*theta_hat)), _u3(_p3(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u8(_p8(*design)))
+    except _RETRY:
+        return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+tau.lists = _tau_lists
+
+
+
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, _, _, design_5, design_6, design_7 = design
-    v5 = q_r_0 - q_0
-    v7 = _m.cos(q_2)
-    v11 = q_r_1 - q_1
-    v12 = _m.sin(q_2)
-    v15 = design_0 * ((v5 * v7) + (v11 * v12))
-    v20 = q_2 - q_r_2
+    x, y, phi, _, _ = q
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    v_r, w_r = u_r
+    K1, K2, K3, _, _, lambda_, r_n, b_n = design
+    v5 = x_r - x
+    v7 = _m.cos(phi)
+    v11 = y_r - y
+    v12 = _m.sin(phi)
+    v15 = K1 * ((v5 * v7) + (v11 * v12))
+    v20 = phi - phi_r
     v21 = _m.sin(v20)
-    v32 = design_7 * ((u_r_1 - (design_2 * v21)) + ((design_1 * u_r_0) * ((v11 * v7) - (v5 * v12))))
-    v35 = u_r_0 * (_m.cos(v20))
-    v40 = design_5 * (nu_0 - (((v15 + v32) + v35) / design_6))
-    v45 = ((q_0 - q_r_0) * v7) + ((q_1 - q_r_1) * v12)
+    v32 = b_n * ((w_r - (K3 * v21)) + ((K2 * v_r) * ((v11 * v7) - (v5 * v12))))
+    v35 = v_r * (_m.cos(v20))
+    v40 = lambda_ * (nu1 - (((v15 + v32) + v35) / r_n))
+    v45 = ((x - x_r) * v7) + ((y - y_r) * v12)
     o0 = (v40 * v45)
-    o1 = ((v40 * v21) / design_1)
-    v56 = design_5 * (nu_1 - (((v15 + v35) - v32) / design_6))
+    o1 = ((v40 * v21) / K2)
+    v56 = lambda_ * (nu2 - (((v15 + v35) - v32) / r_n))
     o2 = (v56 * v45)
-    o3 = (-((v56 * v21) / design_1))
+    o3 = (-((v56 * v21) / K2))
     return [o0, o1, o2, o3]
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    v5 = q_r_0 - q_0
-    v7 = _np.cos(q_2)
-    v11 = q_r_1 - q_1
-    v12 = _np.sin(q_2)
-    v15 = design_0 * ((v5 * v7) + (v11 * v12))
-    v20 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    lambda_ = design[:, 5]
+    r_n = design[:, 6]
+    b_n = design[:, 7]
+    v5 = x_r - x
+    v7 = _np.cos(phi)
+    v11 = y_r - y
+    v12 = _np.sin(phi)
+    v15 = K1 * ((v5 * v7) + (v11 * v12))
+    v20 = phi - phi_r
     v21 = _np.sin(v20)
-    v32 = design_7 * ((u_r_1 - (design_2 * v21)) + ((design_1 * u_r_0) * ((v11 * v7) - (v5 * v12))))
-    v35 = u_r_0 * (_np.cos(v20))
-    v40 = design_5 * (nu_0 - (((v15 + v32) + v35) / design_6))
-    v45 = ((q_0 - q_r_0) * v7) + ((q_1 - q_r_1) * v12)
+    v32 = b_n * ((w_r - (K3 * v21)) + ((K2 * v_r) * ((v11 * v7) - (v5 * v12))))
+    v35 = v_r * (_np.cos(v20))
+    v40 = lambda_ * (nu1 - (((v15 + v32) + v35) / r_n))
+    v45 = ((x - x_r) * v7) + ((y - y_r) * v12)
     o0 = (v40 * v45)
-    o1 = ((v40 * v21) / design_1)
-    v56 = design_5 * (nu_1 - (((v15 + v35) - v32) / design_6))
+    o1 = ((v40 * v21) / K2)
+    v56 = lambda_ * (nu2 - (((v15 + v35) - v32) / r_n))
     o2 = (v56 * v45)
-    o3 = (-((v56 * v21) / design_1))
+    o3 = (-((v56 * v21) / K2))
     return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+
+_theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
 
 
 def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
@@ -1261,110 +1872,161 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, nu, q_r, a_hat, u_r, design):
-        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 0, 2, 8, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
-    return _np.array(_theta_hat_dot_scalar(_as_list(q, 5, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 0, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 8, "theta_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+        if (
+            q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, _, _, lambda_, r_n, b_n = _u8(design)
+            v5 = x_r - x
+            v7 = _m.cos(phi)
+            v11 = y_r - y
+            v12 = _m.sin(phi)
+            v15 = K1 * ((v5 * v7) + (v11 * v12))
+            v20 = phi - phi_r
+            v21 = _m.sin(v20)
+            v32 = b_n * ((w_r - (K3 * v21)) + ((K2 * v_r) * ((v11 * v7) - (v5 * v12))))
+            v35 = v_r * (_m.cos(v20))
+            v40 = lambda_ * (nu1 - (((v15 + v32) + v35) / r_n))
+            v45 = ((x - x_r) * v7) + ((y - y_r) * v12)
+            o0 = (v40 * v45)
+            o1 = ((v40 * v21) / K2)
+            v56 = lambda_ * (nu2 - (((v15 + v35) - v32) / r_n))
+            o2 = (v56 * v45)
+            o3 = (-((v56 * v21) / K2))
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_hat_dot", _theta_hat_dot_groups, _theta_hat_dot_scalar, _theta_hat_dot_numpy,
+        (q, nu, q_r, a_hat, u_r, design), (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_hat_dot.lists = _theta_hat_dot_scalar
+def _theta_hat_dot_lists(q, nu, q_r, a_hat, u_r, design):
+    """theta_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_hat_dot_scalar(_u5(_p5(*q)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u8(_p8(*design)))
+    except _RETRY:
+        return theta_hat_dot(q, nu, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+theta_hat_dot.lists = _theta_hat_dot_lists
+
+
+
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, _, design_4, _, design_6, design_7 = design
-    v3 = _m.cos(q_2)
-    v9 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _m.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v31 = design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v35 = q_2 - q_r_2
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, _, gamma, _, r_n, b_n = design
+    v3 = _m.cos(phi)
+    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _m.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
+    v35 = phi - phi_r
     v36 = _m.cos(v35)
-    v38 = q_dot_2 - u_r_1
+    v38 = phi_dot - w_r
     v44 = (v26 * v3) - (v13 * v14)
-    v49 = design_1 * u_r_0
-    v60 = design_7 * ((u_r_dot_1 - (design_2 * (v36 * v38))) + ((v44 * (design_1 * u_r_dot_0)) + (v49 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))
+    v49 = K2 * v_r
+    v60 = (
+        b_n * ((w_r_dot - (K3 * (v36 * v38))) + ((v44 * (K2 * v_r_dot)) + (v49 * (((v3 * v22) - (v26
+        * v16)) - ((v14 * v9) + (v13 * v27))))))
+    )
     v63 = _m.sin(v35)
-    v66 = (v36 * u_r_dot_0) - (u_r_0 * (v63 * v38))
-    v70 = design_4 * (((v31 + v60) + v66) / design_6)
-    v75 = design_0 * ((v13 * v3) + (v26 * v14))
-    v80 = design_7 * ((u_r_1 - (design_2 * v63)) + (v49 * v44))
-    v82 = u_r_0 * v36
-    v84 = ((v75 + v80) + v82) / design_6
-    v85 = nu_0 - v84
-    v90 = design_4 * (((v31 + v66) - v60) / design_6)
-    v94 = ((v75 + v82) - v80) / design_6
-    v95 = nu_1 - v94
+    v66 = (v36 * v_r_dot) - (v_r * (v63 * v38))
+    v70 = gamma * (((v31 + v60) + v66) / r_n)
+    v75 = K1 * ((v13 * v3) + (v26 * v14))
+    v80 = b_n * ((w_r - (K3 * v63)) + (v49 * v44))
+    v82 = v_r * v36
+    v84 = ((v75 + v80) + v82) / r_n
+    v85 = nu1 - v84
+    v90 = gamma * (((v31 + v66) - v60) / r_n)
+    v94 = ((v75 + v82) - v80) / r_n
+    v95 = nu2 - v94
     o0 = (-((v70 * v85) + (v90 * v95)))
     o1 = (-((v70 * v95) + (v90 * v85)))
-    o2 = ((((design_4 * v84) * q_dot_2) * v95) - (((design_4 * v94) * q_dot_2) * v85))
+    o2 = ((((gamma * v84) * phi_dot) * v95) - (((gamma * v94) * phi_dot) * v85))
     return [o0, o1, o2]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_4 = design[:, 4]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    v3 = _np.cos(q_2)
-    v9 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _np.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v31 = design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v35 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    gamma = design[:, 4]
+    r_n = design[:, 6]
+    b_n = design[:, 7]
+    v3 = _np.cos(phi)
+    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _np.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
+    v35 = phi - phi_r
     v36 = _np.cos(v35)
-    v38 = q_dot_2 - u_r_1
+    v38 = phi_dot - w_r
     v44 = (v26 * v3) - (v13 * v14)
-    v49 = design_1 * u_r_0
-    v60 = design_7 * ((u_r_dot_1 - (design_2 * (v36 * v38))) + ((v44 * (design_1 * u_r_dot_0)) + (v49 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))
+    v49 = K2 * v_r
+    v60 = (
+        b_n * ((w_r_dot - (K3 * (v36 * v38))) + ((v44 * (K2 * v_r_dot)) + (v49 * (((v3 * v22) - (v26
+        * v16)) - ((v14 * v9) + (v13 * v27))))))
+    )
     v63 = _np.sin(v35)
-    v66 = (v36 * u_r_dot_0) - (u_r_0 * (v63 * v38))
-    v70 = design_4 * (((v31 + v60) + v66) / design_6)
-    v75 = design_0 * ((v13 * v3) + (v26 * v14))
-    v80 = design_7 * ((u_r_1 - (design_2 * v63)) + (v49 * v44))
-    v82 = u_r_0 * v36
-    v84 = ((v75 + v80) + v82) / design_6
-    v85 = nu_0 - v84
-    v90 = design_4 * (((v31 + v66) - v60) / design_6)
-    v94 = ((v75 + v82) - v80) / design_6
-    v95 = nu_1 - v94
+    v66 = (v36 * v_r_dot) - (v_r * (v63 * v38))
+    v70 = gamma * (((v31 + v60) + v66) / r_n)
+    v75 = K1 * ((v13 * v3) + (v26 * v14))
+    v80 = b_n * ((w_r - (K3 * v63)) + (v49 * v44))
+    v82 = v_r * v36
+    v84 = ((v75 + v80) + v82) / r_n
+    v85 = nu1 - v84
+    v90 = gamma * (((v31 + v66) - v60) / r_n)
+    v94 = ((v75 + v82) - v80) / r_n
+    v95 = nu2 - v94
     o0 = (-((v70 * v85) + (v90 * v95)))
     o1 = (-((v70 * v95) + (v90 * v85)))
-    o2 = ((((design_4 * v84) * q_dot_2) * v95) - (((design_4 * v94) * q_dot_2) * v85))
+    o2 = ((((gamma * v84) * phi_dot) * v95) - (((gamma * v94) * phi_dot) * v85))
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
 
 
 def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -1390,34 +2052,97 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (3,), [p1_hat_dot, p2_hat_dot, p3_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 0, 2, 2, 8, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 3))
-    return _np.array(_p_hat_dot_scalar(_as_list(q, 5, "p_hat_dot", "q"), _as_list(q_dot, 5, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 0, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 8, "p_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, _, gamma, _, r_n, b_n = _u8(design)
+            v3 = _m.cos(phi)
+            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v13 = x_r - x
+            v14 = _m.sin(phi)
+            v16 = v14 * phi_dot
+            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v26 = y_r - y
+            v27 = v3 * phi_dot
+            v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
+            v35 = phi - phi_r
+            v36 = _m.cos(v35)
+            v38 = phi_dot - w_r
+            v44 = (v26 * v3) - (v13 * v14)
+            v49 = K2 * v_r
+            v60 = (
+                b_n * ((w_r_dot - (K3 * (v36 * v38))) + ((v44 * (K2 * v_r_dot)) + (v49 * (((v3 *
+                v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))
+            )
+            v63 = _m.sin(v35)
+            v66 = (v36 * v_r_dot) - (v_r * (v63 * v38))
+            v70 = gamma * (((v31 + v60) + v66) / r_n)
+            v75 = K1 * ((v13 * v3) + (v26 * v14))
+            v80 = b_n * ((w_r - (K3 * v63)) + (v49 * v44))
+            v82 = v_r * v36
+            v84 = ((v75 + v80) + v82) / r_n
+            v85 = nu1 - v84
+            v90 = gamma * (((v31 + v66) - v60) / r_n)
+            v94 = ((v75 + v82) - v80) / r_n
+            v95 = nu2 - v94
+            o0 = (-((v70 * v85) + (v90 * v95)))
+            o1 = (-((v70 * v95) + (v90 * v85)))
+            o2 = ((((gamma * v84) * phi_dot) * v95) - (((gamma * v94) * phi_dot) * v85))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
+        q_r, a_hat, u_r, u_r_dot, design), (3,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_hat_dot.lists = _p_hat_dot_scalar
+def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    """p_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_hat_dot_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u8(_p8(*design)))
+    except _RETRY:
+        return p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+p_hat_dot.lists = _p_hat_dot_lists
+
+
+
 
 
 def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
+    _, _, phi_r = q_r
+    v_r, w_r = u_r
     _, _, _, _, _, _, _, _ = design
-    o0 = (u_r_0 * (_m.cos(q_r_2)))
-    o1 = (u_r_0 * (_m.sin(q_r_2)))
-    return [o0, o1, u_r_1]
+    o0 = (v_r * (_m.cos(phi_r)))
+    o1 = (v_r * (_m.sin(phi_r)))
+    return [o0, o1, w_r]
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    o0 = (u_r_0 * (_np.cos(q_r_2)))
-    o1 = (u_r_0 * (_np.sin(q_r_2)))
-    return _stack([o0, o1, u_r_1], q_r.shape[0])
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    o0 = (v_r * (_np.cos(phi_r)))
+    o1 = (v_r * (_np.sin(phi_r)))
+    return _stack([o0, o1, w_r], q_r.shape[0])
+
+
+
+_reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 8), )
 
 
 def reference_rhs(q_r, u_r, design):
@@ -1433,16 +2158,41 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q_r, u_r, design):
-        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 8, ), "reference_rhs", ("q_r", "u_r", "design", ))
-        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
-    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 8, "reference_rhs", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+        if (
+            q_r.dtype is u_r.dtype is design.dtype is _F8
+            and q_r.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            _, _, _, _, _, _, _, _ = _u8(design)
+            o0 = (v_r * (_m.cos(phi_r)))
+            o1 = (v_r * (_m.sin(phi_r)))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, w_r)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("reference_rhs", _reference_rhs_groups, _reference_rhs_scalar, _reference_rhs_numpy,
+        (q_r, u_r, design), (3,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-reference_rhs.lists = _reference_rhs_scalar
+def _reference_rhs_lists(q_r, u_r, design):
+    """reference_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _reference_rhs_scalar(_u3(_p3(*q_r)), _u2(_p2(*u_r)), _u8(_p8(*design)))
+    except _RETRY:
+        return reference_rhs(q_r, u_r, design).ravel().tolist()
+
+
+reference_rhs.lists = _reference_rhs_lists
+
+
+
 
 
 def _a_true_scalar(physical):
@@ -1454,6 +2204,10 @@ def _a_true_numpy(physical):
     return _stack([], physical.shape[0])
 
 
+
+_a_true_groups = (("physical", 8), )
+
+
 def a_true(physical):
     """the true values a that a_hat estimates (eq. 10)
 
@@ -1463,45 +2217,68 @@ def a_true(physical):
 
     Returns: array of shape (0,)
     """
-    if type(physical) is _nd and physical.shape == (8,):
-        return _np.array(_a_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (8, ), "a_true", ("physical", ))
-        return _a_true_numpy(physical).reshape((_n, 0))
-    return _np.array(_a_true_scalar(_as_list(physical, 8, "a_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            _, _, _, _, _, _, _, _ = _u8(physical)
+            _out = _np.empty(0)
+            _pi0(_out, 0, )
+            return _out
+    except _RETRY:
+        pass
+    return _call("a_true", _a_true_groups, _a_true_scalar, _a_true_numpy, (physical,), (0,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_true.lists = _a_true_scalar
+def _a_true_lists(physical):
+    """a_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_true_scalar(_u8(_p8(*physical)))
+    except _RETRY:
+        return a_true(physical).ravel().tolist()
+
+
+a_true.lists = _a_true_lists
+
+
+
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
     _, _, _, _, _, _, _, _ = physical
-    _, design_1, _, _, _, _, _, _ = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_m.cos((q_2 - q_r_2)))) / design_1)
-    return [v28]
+    _, K2, _, _, _, _, _, _ = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
+    return [o0]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    design_1 = design[:, 1]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_np.cos((q_2 - q_r_2)))) / design_1)
-    return _stack([v28], q.shape[0])
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    K2 = design[:, 1]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
+    return _stack([o0], q.shape[0])
+
+
+
+_V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("physical", 8), ("design", 8), )
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -1521,192 +2298,333 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(physical) is _nd and physical.shape == (8,) and type(design) is _nd and design.shape == (8,):
-        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, physical, design):
-        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 0, 8, 8, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-    return _np.array(_V1_scalar(_as_list(q, 5, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 0, "V1", "a_hat"), _as_list(physical, 8, "V1", "physical"), _as_list(design, 8, "V1", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _, _, _, _, _, _, _ = _u8(physical)
+            _, K2, _, _, _, _, _, _ = _u8(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v13_ = ((v3 * v5) + (v9 * v10))
+            v18_ = ((v9 * v5) - (v3 * v10))
+            o0 = (
+                ((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) /
+                K2)
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V1", _V1_groups, _V1_scalar, _V1_numpy, (q, q_r, a_hat, physical, design), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V1.lists = _V1_scalar
+def _V1_lists(q, q_r, a_hat, physical, design):
+    """V1 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V1_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u8(_p8(*physical)), _u8(_p8(*design)))
+    except _RETRY:
+        return V1(q, q_r, a_hat, physical, design).ravel().tolist()
+
+
+V1.lists = _V1_lists
+
+
+
+
+
+
+def _closed_loop_rhs_pre(params):
+    """The parameter-only part of closed_loop_rhs (17 values, see nhcodegen/codegen/hoist.py)."""
+    b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    o3 = (-K3)
+    o4 = (1.0 / r_n)
+    o5 = (-b_n)
+    o6 = (-k_d)
+    v24 = 1.0 / K2
+    o7 = (-v24)
+    v31 = r * r
+    o9 = (-(((d * m_c) * v31) / v5))
+    o10 = (((d * m_c) * v31) / v5)
+    o11 = (lambda_ / K2)
+    o12 = (-(lambda_ / K2))
+    o13 = (-gamma)
+    v51 = 0.25 * (m_c * v31)
+    v54 = b * b
+    v55 = 2.0 * v54
+    v61 = 4.0 * v54
+    v64 = d * d
+    v83 = (
+        ((((I_w + (m_w * v31)) + v51) + ((I_m * v31) / v55)) + ((I_c * v31) / v61)) + (((m_c * v64)
+        * v31) / v61)
+    )
+    v84 = _m.sqrt(v83)
+    v85 = (((v51 - ((I_m * v31) / v55)) - ((I_c * v31) / v61)) - (((m_c * v64) * v31) / v61)) / v84
+    o15 = (1.0 / v84)
+    o16 = (1.0 / (_m.sqrt((v83 - (v85 * v85)))))
+    return (o0, o1, o2, o3, o4, o5, o6, o7, v24, o9, o10, o11, o12, o13, v85, o15, o16)
+
+
+def _closed_loop_rhs_core(x, ref, params, pre):
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+        theta22_hat, p1_hat, p2_hat, p3_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, lambda_, _, b_n = params
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16 = pre
+    v2 = h0 * nu1
+    v4 = _m.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _m.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v29 = x_r - x_
+    v33 = y_r - y
+    v36 = K1 * ((v29 * v4) + (v33 * v11))
+    v41 = phi - phi_r
+    v42 = _m.sin(v41)
+    v47 = K2 * v_r
+    v50 = (v33 * v4) - (v29 * v11)
+    v52 = (w_r + (h3 * v42)) + (v47 * v50)
+    v55 = _m.cos(v41)
+    v56 = v_r * v55
+    v58 = h4 * ((v36 + (b_n * v52)) + v56)
+    v59 = nu1 - v58
+    v62 = v_r * (_m.cos(phi_r))
+    v63 = v62 - v9
+    v65 = v11 * v20
+    v69 = v_r * (_m.sin(phi_r))
+    v70 = v69 - v14
+    v72 = v4 * v20
+    v76 = K1 * (((v4 * v63) - (v29 * v65)) + ((v11 * v70) + (v33 * v72)))
+    v78 = v20 - w_r
+    v94 = (
+        (w_r_dot + (h3 * (v55 * v78))) + ((v50 * (K2 * v_r_dot)) + (v47 * (((v4 * v70) - (v33 *
+        v65)) - ((v11 * v63) + (v29 * v72)))))
+    )
+    v100 = (v55 * v_r_dot) - (v_r * (v42 * v78))
+    v102 = h4 * ((v76 + (b_n * v94)) + v100)
+    v110 = h4 * ((v76 + (h5 * v94)) + v100)
+    v122 = h4 * ((v36 + (h5 * v52)) + v56)
+    v128 = x_ - x_r
+    v132 = y - y_r
+    v135 = (
+        ((((((h6 * v59) + (v102 * p1_hat)) + (v110 * p2_hat)) + ((h7 * theta12_hat) * v42)) + ((v122
+        * p3_hat) * v20)) - ((theta11_hat * v128) * v4)) - ((theta11_hat * v132) * v11)
+    )
+    v141 = (v135 + ((h9 * nu2) * v20)) * h15
+    v143 = nu2 - v122
+    v163 = (
+        ((((((h6 * v143) + (v102 * p2_hat)) + (v110 * p1_hat)) + ((h8 * theta22_hat) * v42)) - ((v58
+        * p3_hat) * v20)) - ((theta21_hat * v128) * v4)) - ((theta21_hat * v132) * v11)
+    )
+    v172 = (((v163 + ((h10 * nu1) * v20)) - (h14 * v141)) * h16) * h16
+    o5 = ((v141 - (h14 * v172)) * h15)
+    v185 = (v128 * v4) + (v132 * v11)
+    o10 = ((lambda_ * v59) * v185)
+    o11 = ((h11 * v59) * v42)
+    o12 = ((lambda_ * v143) * v185)
+    o13 = ((h12 * v143) * v42)
+    v200 = h13 * v102
+    v202 = h13 * v110
+    o14 = ((v200 * v59) + (v202 * v143))
+    o15 = ((v200 * v143) + (v202 * v59))
+    o16 = ((((h13 * v122) * v20) * v59) + (((gamma * v58) * v20) * v143))
+    return [v9, v14, v20, nu1, nu2, o5, v172, v62, v69, w_r, o10, o11, o12, o13, o14, o15, o16]
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15 = params
-    v3 = x_5 * params_2
-    v5 = _m.cos(x_2)
-    v9 = x_6 * params_2
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _m.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v33 = ref_0 * (_m.cos(x_9))
-    v34 = v33 - v12
-    v38 = x_7 - x_0
-    v39 = v14 * v25
-    v43 = ref_0 * (_m.sin(x_9))
-    v44 = v43 - v19
-    v48 = x_8 - x_1
-    v49 = v5 * v25
-    v53 = params_8 * (((v5 * v34) - (v38 * v39)) + ((v14 * v44) + (v48 * v49)))
-    v57 = x_2 - x_9
-    v58 = _m.cos(v57)
-    v60 = v25 - ref_1
-    v66 = (v48 * v5) - (v38 * v14)
-    v71 = params_9 * ref_0
-    v82 = params_15 * ((ref_3 - (params_10 * (v58 * v60))) + ((v66 * (params_9 * ref_2)) + (v71 * (((v5 * v44) - (v48 * v39)) - ((v14 * v34) + (v38 * v49))))))
-    v85 = _m.sin(v57)
-    v88 = (v58 * ref_2) - (ref_0 * (v85 * v60))
-    v91 = ((v53 + v82) + v88) / params_14
-    v96 = ((v53 + v88) - v82) / params_14
-    v104 = params_8 * ((v38 * v5) + (v48 * v14))
-    v109 = params_15 * ((ref_1 - (params_10 * v85)) + (v71 * v66))
-    v111 = ref_0 * v58
-    v113 = ((v104 + v109) + v111) / params_14
-    v114 = x_5 - v113
-    v119 = ((v104 + v111) - v109) / params_14
-    v125 = x_0 - x_7
-    v129 = x_1 - x_8
-    v139 = params_1 * params_3
-    v142 = params_2 * params_2
-    v145 = (((((((v91 * x_14) + (v96 * x_15)) - (params_11 * v114)) + ((v119 * x_16) * v25)) - ((x_10 * v125) * v5)) - ((x_10 * v129) * v14)) - ((x_11 * v85) / params_9)) - ((((v139 * x_6) * v25) * v142) / v22)
-    v152 = 0.25 * (params_3 * v142)
-    v156 = params_0 * params_0
-    v158 = (params_7 * v142) / (2.0 * v156)
-    v163 = 4.0 * v156
-    v164 = (params_5 * v142) / v163
-    v169 = ((params_3 * (params_1 * params_1)) * v142) / v163
-    v170 = ((((params_6 + (params_4 * v142)) + v152) + v158) + v164) + v169
-    v171 = _m.sqrt(v170)
-    v172 = v145 / v171
-    v176 = (((v152 - v158) - v164) - v169) / v171
-    v180 = x_6 - v119
-    v201 = (((((((v91 * x_15) + (v96 * x_14)) - (params_11 * v180)) + ((x_13 * v85) / params_9)) - ((v113 * x_16) * v25)) - ((x_12 * v125) * v5)) - ((x_12 * v129) * v14)) + ((((v139 * x_5) * v25) * v142) / v22)
-    v206 = _m.sqrt((v170 - (v176 * v176)))
-    v208 = ((v201 - (v176 * v172)) / v206) / v206
-    o5 = ((v172 - (v176 * v208)) / v171)
-    v218 = params_13 * v114
-    v221 = (v125 * v5) + (v129 * v14)
-    o10 = (v218 * v221)
-    o11 = ((v218 * v85) / params_9)
-    v227 = params_13 * v180
-    o12 = (v227 * v221)
-    o13 = (-((v227 * v85) / params_9))
-    v235 = params_12 * v91
-    v237 = params_12 * v96
-    o14 = (-((v235 * v114) + (v237 * v180)))
-    o15 = (-((v235 * v180) + (v237 * v114)))
-    o16 = ((((params_12 * v113) * v25) * v180) - (((params_12 * v119) * v25) * v114))
-    return [v12, v19, v25, x_5, x_6, o5, v208, v33, v43, ref_1, o10, o11, o12, o13, o14, o15, o16]
+    return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
+
+
+def _closed_loop_rhs_pre_numpy(params):
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    K2 = params[:, 9]
+    K3 = params[:, 10]
+    k_d = params[:, 11]
+    gamma = params[:, 12]
+    lambda_ = params[:, 13]
+    r_n = params[:, 14]
+    b_n = params[:, 15]
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    o3 = (-K3)
+    o4 = (1.0 / r_n)
+    o5 = (-b_n)
+    o6 = (-k_d)
+    v24 = 1.0 / K2
+    o7 = (-v24)
+    v31 = r * r
+    o9 = (-(((d * m_c) * v31) / v5))
+    o10 = (((d * m_c) * v31) / v5)
+    o11 = (lambda_ / K2)
+    o12 = (-(lambda_ / K2))
+    o13 = (-gamma)
+    v51 = 0.25 * (m_c * v31)
+    v54 = b * b
+    v55 = 2.0 * v54
+    v61 = 4.0 * v54
+    v64 = d * d
+    v83 = (
+        ((((I_w + (m_w * v31)) + v51) + ((I_m * v31) / v55)) + ((I_c * v31) / v61)) + (((m_c * v64)
+        * v31) / v61)
+    )
+    v84 = _np.sqrt(v83)
+    v85 = (((v51 - ((I_m * v31) / v55)) - ((I_c * v31) / v61)) - (((m_c * v64) * v31) / v61)) / v84
+    o15 = (1.0 / v84)
+    o16 = (1.0 / (_np.sqrt((v83 - (v85 * v85)))))
+    return (
+        _stack([o0, o1, o2, o3, o4, o5, o6, o7, v24, o9, o10, o11, o12, o13, v85, o15, o16],
+        params.shape[0])
+    )
+
+
+def _closed_loop_rhs_core_numpy(x, ref, params, pre):
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    theta11_hat = x[:, 10]
+    theta12_hat = x[:, 11]
+    theta21_hat = x[:, 12]
+    theta22_hat = x[:, 13]
+    p1_hat = x[:, 14]
+    p2_hat = x[:, 15]
+    p3_hat = x[:, 16]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    K1 = params[:, 8]
+    K2 = params[:, 9]
+    gamma = params[:, 12]
+    lambda_ = params[:, 13]
+    b_n = params[:, 15]
+    h0 = pre[:, 0]
+    h1 = pre[:, 1]
+    h2 = pre[:, 2]
+    h3 = pre[:, 3]
+    h4 = pre[:, 4]
+    h5 = pre[:, 5]
+    h6 = pre[:, 6]
+    h7 = pre[:, 7]
+    h8 = pre[:, 8]
+    h9 = pre[:, 9]
+    h10 = pre[:, 10]
+    h11 = pre[:, 11]
+    h12 = pre[:, 12]
+    h13 = pre[:, 13]
+    h14 = pre[:, 14]
+    h15 = pre[:, 15]
+    h16 = pre[:, 16]
+    v2 = h0 * nu1
+    v4 = _np.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _np.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v29 = x_r - x_
+    v33 = y_r - y
+    v36 = K1 * ((v29 * v4) + (v33 * v11))
+    v41 = phi - phi_r
+    v42 = _np.sin(v41)
+    v47 = K2 * v_r
+    v50 = (v33 * v4) - (v29 * v11)
+    v52 = (w_r + (h3 * v42)) + (v47 * v50)
+    v55 = _np.cos(v41)
+    v56 = v_r * v55
+    v58 = h4 * ((v36 + (b_n * v52)) + v56)
+    v59 = nu1 - v58
+    v62 = v_r * (_np.cos(phi_r))
+    v63 = v62 - v9
+    v65 = v11 * v20
+    v69 = v_r * (_np.sin(phi_r))
+    v70 = v69 - v14
+    v72 = v4 * v20
+    v76 = K1 * (((v4 * v63) - (v29 * v65)) + ((v11 * v70) + (v33 * v72)))
+    v78 = v20 - w_r
+    v94 = (
+        (w_r_dot + (h3 * (v55 * v78))) + ((v50 * (K2 * v_r_dot)) + (v47 * (((v4 * v70) - (v33 *
+        v65)) - ((v11 * v63) + (v29 * v72)))))
+    )
+    v100 = (v55 * v_r_dot) - (v_r * (v42 * v78))
+    v102 = h4 * ((v76 + (b_n * v94)) + v100)
+    v110 = h4 * ((v76 + (h5 * v94)) + v100)
+    v122 = h4 * ((v36 + (h5 * v52)) + v56)
+    v128 = x_ - x_r
+    v132 = y - y_r
+    v135 = (
+        ((((((h6 * v59) + (v102 * p1_hat)) + (v110 * p2_hat)) + ((h7 * theta12_hat) * v42)) + ((v122
+        * p3_hat) * v20)) - ((theta11_hat * v128) * v4)) - ((theta11_hat * v132) * v11)
+    )
+    v141 = (v135 + ((h9 * nu2) * v20)) * h15
+    v143 = nu2 - v122
+    v163 = (
+        ((((((h6 * v143) + (v102 * p2_hat)) + (v110 * p1_hat)) + ((h8 * theta22_hat) * v42)) - ((v58
+        * p3_hat) * v20)) - ((theta21_hat * v128) * v4)) - ((theta21_hat * v132) * v11)
+    )
+    v172 = (((v163 + ((h10 * nu1) * v20)) - (h14 * v141)) * h16) * h16
+    o5 = ((v141 - (h14 * v172)) * h15)
+    v185 = (v128 * v4) + (v132 * v11)
+    o10 = ((lambda_ * v59) * v185)
+    o11 = ((h11 * v59) * v42)
+    o12 = ((lambda_ * v143) * v185)
+    o13 = ((h12 * v143) * v42)
+    v200 = h13 * v102
+    v202 = h13 * v110
+    o14 = ((v200 * v59) + (v202 * v143))
+    o15 = ((v200 * v143) + (v202 * v59))
+    o16 = ((((h13 * v122) * v20) * v59) + (((gamma * v58) * v20) * v143))
+    return (
+        _stack([v9, v14, v20, nu1, nu2, o5, v172, v62, v69, w_r, o10, o11, o12, o13, o14, o15, o16],
+        x.shape[0])
+    )
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    v3 = x_5 * params_2
-    v5 = _np.cos(x_2)
-    v9 = x_6 * params_2
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _np.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v33 = ref_0 * (_np.cos(x_9))
-    v34 = v33 - v12
-    v38 = x_7 - x_0
-    v39 = v14 * v25
-    v43 = ref_0 * (_np.sin(x_9))
-    v44 = v43 - v19
-    v48 = x_8 - x_1
-    v49 = v5 * v25
-    v53 = params_8 * (((v5 * v34) - (v38 * v39)) + ((v14 * v44) + (v48 * v49)))
-    v57 = x_2 - x_9
-    v58 = _np.cos(v57)
-    v60 = v25 - ref_1
-    v66 = (v48 * v5) - (v38 * v14)
-    v71 = params_9 * ref_0
-    v82 = params_15 * ((ref_3 - (params_10 * (v58 * v60))) + ((v66 * (params_9 * ref_2)) + (v71 * (((v5 * v44) - (v48 * v39)) - ((v14 * v34) + (v38 * v49))))))
-    v85 = _np.sin(v57)
-    v88 = (v58 * ref_2) - (ref_0 * (v85 * v60))
-    v91 = ((v53 + v82) + v88) / params_14
-    v96 = ((v53 + v88) - v82) / params_14
-    v104 = params_8 * ((v38 * v5) + (v48 * v14))
-    v109 = params_15 * ((ref_1 - (params_10 * v85)) + (v71 * v66))
-    v111 = ref_0 * v58
-    v113 = ((v104 + v109) + v111) / params_14
-    v114 = x_5 - v113
-    v119 = ((v104 + v111) - v109) / params_14
-    v125 = x_0 - x_7
-    v129 = x_1 - x_8
-    v139 = params_1 * params_3
-    v142 = params_2 * params_2
-    v145 = (((((((v91 * x_14) + (v96 * x_15)) - (params_11 * v114)) + ((v119 * x_16) * v25)) - ((x_10 * v125) * v5)) - ((x_10 * v129) * v14)) - ((x_11 * v85) / params_9)) - ((((v139 * x_6) * v25) * v142) / v22)
-    v152 = 0.25 * (params_3 * v142)
-    v156 = params_0 * params_0
-    v158 = (params_7 * v142) / (2.0 * v156)
-    v163 = 4.0 * v156
-    v164 = (params_5 * v142) / v163
-    v169 = ((params_3 * (params_1 * params_1)) * v142) / v163
-    v170 = ((((params_6 + (params_4 * v142)) + v152) + v158) + v164) + v169
-    v171 = _np.sqrt(v170)
-    v172 = v145 / v171
-    v176 = (((v152 - v158) - v164) - v169) / v171
-    v180 = x_6 - v119
-    v201 = (((((((v91 * x_15) + (v96 * x_14)) - (params_11 * v180)) + ((x_13 * v85) / params_9)) - ((v113 * x_16) * v25)) - ((x_12 * v125) * v5)) - ((x_12 * v129) * v14)) + ((((v139 * x_5) * v25) * v142) / v22)
-    v206 = _np.sqrt((v170 - (v176 * v176)))
-    v208 = ((v201 - (v176 * v172)) / v206) / v206
-    o5 = ((v172 - (v176 * v208)) / v171)
-    v218 = params_13 * v114
-    v221 = (v125 * v5) + (v129 * v14)
-    o10 = (v218 * v221)
-    o11 = ((v218 * v85) / params_9)
-    v227 = params_13 * v180
-    o12 = (v227 * v221)
-    o13 = (-((v227 * v85) / params_9))
-    v235 = params_12 * v91
-    v237 = params_12 * v96
-    o14 = (-((v235 * v114) + (v237 * v180)))
-    o15 = (-((v235 * v180) + (v237 * v114)))
-    o16 = ((((params_12 * v113) * v25) * v180) - (((params_12 * v119) * v25) * v114))
-    return _stack([v12, v19, v25, x_5, x_6, o5, v208, v33, v43, ref_1, o10, o11, o12, o13, o14, o15, o16], x.shape[0])
+    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+
+
+# the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
+_closed_loop_rhs_memo = [(None, None, None)]
+
+
+def _closed_loop_rhs_remember(key):
+    p = _u16(key)
+    memo = (key, p, _closed_loop_rhs_pre(p))
+    _closed_loop_rhs_memo[0] = memo
+    return memo
+
+
+_closed_loop_rhs_groups = (("x", 17), ("ref", 4), ("params", 16), )
 
 
 def closed_loop_rhs(x, ref, params):
@@ -1722,174 +2640,323 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (17,)
     """
-    if type(x) is _nd and x.shape == (17,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (16,):
-        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (17, 4, 16, ), "closed_loop_rhs", ("x", "ref", "params", ))
-        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 17))
-    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 17, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 16, "closed_loop_rhs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            key = params.tobytes()
+            memo = _closed_loop_rhs_memo[0]
+            if key != memo[0]:
+                memo = _closed_loop_rhs_remember(key)
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+                theta22_hat, p1_hat, p2_hat, p3_hat
+            ) = _u17(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, lambda_, _, b_n = memo[1]
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16 = memo[2]
+            v2 = h0 * nu1
+            v4 = _m.cos(phi)
+            v7 = h0 * nu2
+            v9 = (v2 * v4) + (v7 * v4)
+            v11 = _m.sin(phi)
+            v14 = (v2 * v11) + (v7 * v11)
+            v20 = (h1 * nu1) + (h2 * nu2)
+            v29 = x_r - x_
+            v33 = y_r - y
+            v36 = K1 * ((v29 * v4) + (v33 * v11))
+            v41 = phi - phi_r
+            v42 = _m.sin(v41)
+            v47 = K2 * v_r
+            v50 = (v33 * v4) - (v29 * v11)
+            v52 = (w_r + (h3 * v42)) + (v47 * v50)
+            v55 = _m.cos(v41)
+            v56 = v_r * v55
+            v58 = h4 * ((v36 + (b_n * v52)) + v56)
+            v59 = nu1 - v58
+            v62 = v_r * (_m.cos(phi_r))
+            v63 = v62 - v9
+            v65 = v11 * v20
+            v69 = v_r * (_m.sin(phi_r))
+            v70 = v69 - v14
+            v72 = v4 * v20
+            v76 = K1 * (((v4 * v63) - (v29 * v65)) + ((v11 * v70) + (v33 * v72)))
+            v78 = v20 - w_r
+            v94 = (
+                (w_r_dot + (h3 * (v55 * v78))) + ((v50 * (K2 * v_r_dot)) + (v47 * (((v4 * v70) -
+                (v33 * v65)) - ((v11 * v63) + (v29 * v72)))))
+            )
+            v100 = (v55 * v_r_dot) - (v_r * (v42 * v78))
+            v102 = h4 * ((v76 + (b_n * v94)) + v100)
+            v110 = h4 * ((v76 + (h5 * v94)) + v100)
+            v122 = h4 * ((v36 + (h5 * v52)) + v56)
+            v128 = x_ - x_r
+            v132 = y - y_r
+            v135 = (
+                ((((((h6 * v59) + (v102 * p1_hat)) + (v110 * p2_hat)) + ((h7 * theta12_hat) * v42))
+                + ((v122 * p3_hat) * v20)) - ((theta11_hat * v128) * v4)) - ((theta11_hat * v132) *
+                v11)
+            )
+            v141 = (v135 + ((h9 * nu2) * v20)) * h15
+            v143 = nu2 - v122
+            v163 = (
+                ((((((h6 * v143) + (v102 * p2_hat)) + (v110 * p1_hat)) + ((h8 * theta22_hat) * v42))
+                - ((v58 * p3_hat) * v20)) - ((theta21_hat * v128) * v4)) - ((theta21_hat * v132) *
+                v11)
+            )
+            v172 = (((v163 + ((h10 * nu1) * v20)) - (h14 * v141)) * h16) * h16
+            o5 = ((v141 - (h14 * v172)) * h15)
+            v185 = (v128 * v4) + (v132 * v11)
+            o10 = ((lambda_ * v59) * v185)
+            o11 = ((h11 * v59) * v42)
+            o12 = ((lambda_ * v143) * v185)
+            o13 = ((h12 * v143) * v42)
+            v200 = h13 * v102
+            v202 = h13 * v110
+            o14 = ((v200 * v59) + (v202 * v143))
+            o15 = ((v200 * v143) + (v202 * v59))
+            o16 = ((((h13 * v122) * v20) * v59) + (((gamma * v58) * v20) * v143))
+            _out = _np.empty(17)
+            _pi17(
+                _out, 0, v9, v14, v20, nu1, nu2, o5, v172, v62, v69, w_r, o10, o11, o12, o13, o14,
+                o15, o16
+            )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
+        _closed_loop_rhs_numpy, (x, ref, params), (17,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_rhs.lists = _closed_loop_rhs_scalar
+def _closed_loop_rhs_lists(x, ref, params):
+    """closed_loop_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        key = _p16(*params)
+        memo = _closed_loop_rhs_memo[0]
+        if key != memo[0]:
+            memo = _closed_loop_rhs_remember(key)
+        return _closed_loop_rhs_core(_u17(_p17(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+    except _RETRY:
+        return closed_loop_rhs(x, ref, params).ravel().tolist()
+
+
+closed_loop_rhs.lists = _closed_loop_rhs_lists
+
+
+
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15 = params
-    v2 = x_7 - x_0
-    v4 = _m.cos(x_2)
-    v8 = x_8 - x_1
-    v9 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+        theta22_hat, p1_hat, p2_hat, p3_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
+    v2 = x_r - x_
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_9 - x_2)
-    v21 = params_8 * v11
-    v25 = x_2 - x_9
+    o2 = (phi_r - phi)
+    v21 = K1 * v11
+    v25 = phi - phi_r
     v26 = _m.sin(v25)
-    v31 = params_9 * ref_0
-    v34 = params_15 * ((ref_1 - (params_10 * v26)) + (v31 * v15))
+    v31 = K2 * v_r
+    v34 = b_n * ((w_r - (K3 * v26)) + (v31 * v15))
     v36 = _m.cos(v25)
-    v37 = ref_0 * v36
-    v40 = ((v21 + v34) + v37) / params_14
-    v44 = ((v21 + v37) - v34) / params_14
-    v51 = x_5 * params_2
-    v55 = x_6 * params_2
-    v59 = (ref_0 * (_m.cos(x_9))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
-    v62 = 2.0 * params_0
+    v37 = v_r * v36
+    v40 = ((v21 + v34) + v37) / r_n
+    v44 = ((v21 + v37) - v34) / r_n
+    v51 = nu1 * r
+    v55 = nu2 * r
+    v59 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
+    v62 = 2.0 * b
     v65 = (v51 / v62) - (v55 / v62)
     v66 = v9 * v65
-    v76 = (ref_0 * (_m.sin(x_9))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
+    v76 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
     v78 = v4 * v65
-    v82 = params_8 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
-    v84 = v65 - ref_1
-    v101 = params_15 * ((ref_3 - (params_10 * (v36 * v84))) + ((v15 * (params_9 * ref_2)) + (v31 * (((v4 * v76) - (v8 * v66)) - ((v9 * v59) + (v2 * v78))))))
-    v106 = (v36 * ref_2) - (ref_0 * (v26 * v84))
-    v108 = ((v82 + v101) + v106) / params_14
-    v113 = ((v82 + v106) - v101) / params_14
-    v118 = x_5 - v40
-    v126 = x_0 - x_7
-    v130 = x_1 - x_8
-    o5 = (((((((v108 * x_14) + (v113 * x_15)) - (params_11 * v118)) + ((v44 * x_16) * v65)) - ((x_10 * v126) * v4)) - ((x_10 * v130) * v9)) - ((x_11 * v26) / params_9))
-    v142 = x_6 - v44
-    o6 = (((((((v108 * x_15) + (v113 * x_14)) - (params_11 * v142)) + ((x_13 * v26) / params_9)) - ((v40 * x_16) * v65)) - ((x_12 * v126) * v4)) - ((x_12 * v130) * v9))
-    v170 = params_2 * params_2
-    v171 = params_5 * v170
-    v179 = params_0 * params_0
-    v183 = params_3 * v179
-    v188 = params_3 * (params_1 * params_1)
+    v82 = K1 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
+    v84 = v65 - w_r
+    v101 = (
+        b_n * ((w_r_dot - (K3 * (v36 * v84))) + ((v15 * (K2 * v_r_dot)) + (v31 * (((v4 * v76) - (v8
+        * v66)) - ((v9 * v59) + (v2 * v78))))))
+    )
+    v106 = (v36 * v_r_dot) - (v_r * (v26 * v84))
+    v108 = ((v82 + v101) + v106) / r_n
+    v113 = ((v82 + v106) - v101) / r_n
+    v118 = nu1 - v40
+    v126 = x_ - x_r
+    v130 = y - y_r
+    v137 = (
+        ((((((v108 * p1_hat) + (v113 * p2_hat)) - (k_d * v118)) + ((v44 * p3_hat) * v65)) -
+        ((theta11_hat * v126) * v4)) - ((theta11_hat * v130) * v9)) - ((theta12_hat * v26) / K2)
+    )
+    v142 = nu2 - v44
+    v158 = (
+        ((((((v108 * p2_hat) + (v113 * p1_hat)) - (k_d * v142)) + ((theta22_hat * v26) / K2)) -
+        ((v40 * p3_hat) * v65)) - ((theta21_hat * v126) * v4)) - ((theta21_hat * v130) * v9)
+    )
+    v170 = r * r
+    v171 = I_c * v170
+    v179 = b * b
+    v183 = m_c * v179
+    v188 = m_c * (d * d)
     v189 = v188 * v170
     v196 = 4.0 * v179
-    v199 = (x_14 - ((((((v171 + ((2.0 * params_7) * v170)) + ((4.0 * params_6) * v179)) + (v183 * v170)) + v189) + (((4.0 * params_4) * v179) * v170)) / v196)) * (x_14 - ((((((v171 + ((2.0 * params_7) * v170)) + ((4.0 * params_6) * v179)) + (v183 * v170)) + v189) + (((4.0 * params_4) * v179) * v170)) / v196))
-    v209 = v199 + ((x_15 - ((v170 * (((((-2.0) * params_7) - params_5) + v183) - v188)) / v196)) * (x_15 - ((v170 * (((((-2.0) * params_7) - params_5) + v183) - v188)) / v196)))
-    v219 = (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / params_9)) + ((v209 + ((x_16 - (((params_1 * params_3) * v170) / v62)) * (x_16 - (((params_1 * params_3) * v170) / v62)))) / (2.0 * params_12))
-    v220 = 0.5 * params_2
-    v223 = params_2 / v62
-    v236 = v219 + ((((((x_10 - v220) * (x_10 - v220)) + ((x_11 - v223) * (x_11 - v223))) + ((x_12 - v220) * (x_12 - v220))) + ((x_13 - v223) * (x_13 - v223))) / (2.0 * params_13))
-    v241 = 0.25 * (params_3 * v170)
-    v245 = (params_7 * v170) / (2.0 * v179)
+    v199_ = (
+        p1_hat - ((((((v171 + ((2.0 * I_m) * v170)) + ((4.0 * I_w) * v179)) + (v183 * v170)) + v189)
+        + (((4.0 * m_w) * v179) * v170)) / v196)
+    )
+    v208_ = (p2_hat - ((v170 * (((((-2.0) * I_m) - I_c) + v183) - v188)) / v196))
+    v214_ = (p3_hat - (((d * m_c) * v170) / v62))
+    v220 = 0.5 * r
+    v222_ = (theta11_hat - v220)
+    v223 = r / v62
+    v225_ = (theta12_hat - v223)
+    v228_ = (theta21_hat - v220)
+    v231_ = (theta22_hat - v223)
+    v236 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / K2)) + ((((v199_ * v199_) +
+        (v208_ * v208_)) + (v214_ * v214_)) / (2.0 * gamma))) + (((((v222_ * v222_) + (v225_ *
+        v225_)) + (v228_ * v228_)) + (v231_ * v231_)) / (2.0 * lambda_))
+    )
+    v241 = 0.25 * (m_c * v170)
+    v245 = (I_m * v170) / (2.0 * v179)
     v247 = v171 / v196
     v249 = v189 / v196
-    v250 = ((((params_6 + (params_4 * v170)) + v241) + v245) + v247) + v249
+    v250 = ((((I_w + (m_w * v170)) + v241) + v245) + v247) + v249
     v254 = ((v241 - v245) - v247) - v249
-    o7 = ((v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 * v254) + (v142 * v250)))))
-    return [v11, v15, o2, v40, v44, o5, o6, o7]
+    o7 = (
+        (v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 * v254) +
+        (v142 * v250))))
+    )
+    return [v11, v15, o2, v40, v44, v137, v158, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    v2 = x_7 - x_0
-    v4 = _np.cos(x_2)
-    v8 = x_8 - x_1
-    v9 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    theta11_hat = x[:, 10]
+    theta12_hat = x[:, 11]
+    theta21_hat = x[:, 12]
+    theta22_hat = x[:, 13]
+    p1_hat = x[:, 14]
+    p2_hat = x[:, 15]
+    p3_hat = x[:, 16]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    K1 = params[:, 8]
+    K2 = params[:, 9]
+    K3 = params[:, 10]
+    k_d = params[:, 11]
+    gamma = params[:, 12]
+    lambda_ = params[:, 13]
+    r_n = params[:, 14]
+    b_n = params[:, 15]
+    v2 = x_r - x_
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_9 - x_2)
-    v21 = params_8 * v11
-    v25 = x_2 - x_9
+    o2 = (phi_r - phi)
+    v21 = K1 * v11
+    v25 = phi - phi_r
     v26 = _np.sin(v25)
-    v31 = params_9 * ref_0
-    v34 = params_15 * ((ref_1 - (params_10 * v26)) + (v31 * v15))
+    v31 = K2 * v_r
+    v34 = b_n * ((w_r - (K3 * v26)) + (v31 * v15))
     v36 = _np.cos(v25)
-    v37 = ref_0 * v36
-    v40 = ((v21 + v34) + v37) / params_14
-    v44 = ((v21 + v37) - v34) / params_14
-    v51 = x_5 * params_2
-    v55 = x_6 * params_2
-    v59 = (ref_0 * (_np.cos(x_9))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
-    v62 = 2.0 * params_0
+    v37 = v_r * v36
+    v40 = ((v21 + v34) + v37) / r_n
+    v44 = ((v21 + v37) - v34) / r_n
+    v51 = nu1 * r
+    v55 = nu2 * r
+    v59 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
+    v62 = 2.0 * b
     v65 = (v51 / v62) - (v55 / v62)
     v66 = v9 * v65
-    v76 = (ref_0 * (_np.sin(x_9))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
+    v76 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
     v78 = v4 * v65
-    v82 = params_8 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
-    v84 = v65 - ref_1
-    v101 = params_15 * ((ref_3 - (params_10 * (v36 * v84))) + ((v15 * (params_9 * ref_2)) + (v31 * (((v4 * v76) - (v8 * v66)) - ((v9 * v59) + (v2 * v78))))))
-    v106 = (v36 * ref_2) - (ref_0 * (v26 * v84))
-    v108 = ((v82 + v101) + v106) / params_14
-    v113 = ((v82 + v106) - v101) / params_14
-    v118 = x_5 - v40
-    v126 = x_0 - x_7
-    v130 = x_1 - x_8
-    o5 = (((((((v108 * x_14) + (v113 * x_15)) - (params_11 * v118)) + ((v44 * x_16) * v65)) - ((x_10 * v126) * v4)) - ((x_10 * v130) * v9)) - ((x_11 * v26) / params_9))
-    v142 = x_6 - v44
-    o6 = (((((((v108 * x_15) + (v113 * x_14)) - (params_11 * v142)) + ((x_13 * v26) / params_9)) - ((v40 * x_16) * v65)) - ((x_12 * v126) * v4)) - ((x_12 * v130) * v9))
-    v170 = params_2 * params_2
-    v171 = params_5 * v170
-    v179 = params_0 * params_0
-    v183 = params_3 * v179
-    v188 = params_3 * (params_1 * params_1)
+    v82 = K1 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
+    v84 = v65 - w_r
+    v101 = (
+        b_n * ((w_r_dot - (K3 * (v36 * v84))) + ((v15 * (K2 * v_r_dot)) + (v31 * (((v4 * v76) - (v8
+        * v66)) - ((v9 * v59) + (v2 * v78))))))
+    )
+    v106 = (v36 * v_r_dot) - (v_r * (v26 * v84))
+    v108 = ((v82 + v101) + v106) / r_n
+    v113 = ((v82 + v106) - v101) / r_n
+    v118 = nu1 - v40
+    v126 = x_ - x_r
+    v130 = y - y_r
+    v137 = (
+        ((((((v108 * p1_hat) + (v113 * p2_hat)) - (k_d * v118)) + ((v44 * p3_hat) * v65)) -
+        ((theta11_hat * v126) * v4)) - ((theta11_hat * v130) * v9)) - ((theta12_hat * v26) / K2)
+    )
+    v142 = nu2 - v44
+    v158 = (
+        ((((((v108 * p2_hat) + (v113 * p1_hat)) - (k_d * v142)) + ((theta22_hat * v26) / K2)) -
+        ((v40 * p3_hat) * v65)) - ((theta21_hat * v126) * v4)) - ((theta21_hat * v130) * v9)
+    )
+    v170 = r * r
+    v171 = I_c * v170
+    v179 = b * b
+    v183 = m_c * v179
+    v188 = m_c * (d * d)
     v189 = v188 * v170
     v196 = 4.0 * v179
-    v199 = (x_14 - ((((((v171 + ((2.0 * params_7) * v170)) + ((4.0 * params_6) * v179)) + (v183 * v170)) + v189) + (((4.0 * params_4) * v179) * v170)) / v196)) * (x_14 - ((((((v171 + ((2.0 * params_7) * v170)) + ((4.0 * params_6) * v179)) + (v183 * v170)) + v189) + (((4.0 * params_4) * v179) * v170)) / v196))
-    v209 = v199 + ((x_15 - ((v170 * (((((-2.0) * params_7) - params_5) + v183) - v188)) / v196)) * (x_15 - ((v170 * (((((-2.0) * params_7) - params_5) + v183) - v188)) / v196)))
-    v219 = (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / params_9)) + ((v209 + ((x_16 - (((params_1 * params_3) * v170) / v62)) * (x_16 - (((params_1 * params_3) * v170) / v62)))) / (2.0 * params_12))
-    v220 = 0.5 * params_2
-    v223 = params_2 / v62
-    v236 = v219 + ((((((x_10 - v220) * (x_10 - v220)) + ((x_11 - v223) * (x_11 - v223))) + ((x_12 - v220) * (x_12 - v220))) + ((x_13 - v223) * (x_13 - v223))) / (2.0 * params_13))
-    v241 = 0.25 * (params_3 * v170)
-    v245 = (params_7 * v170) / (2.0 * v179)
+    v199_ = (
+        p1_hat - ((((((v171 + ((2.0 * I_m) * v170)) + ((4.0 * I_w) * v179)) + (v183 * v170)) + v189)
+        + (((4.0 * m_w) * v179) * v170)) / v196)
+    )
+    v208_ = (p2_hat - ((v170 * (((((-2.0) * I_m) - I_c) + v183) - v188)) / v196))
+    v214_ = (p3_hat - (((d * m_c) * v170) / v62))
+    v220 = 0.5 * r
+    v222_ = (theta11_hat - v220)
+    v223 = r / v62
+    v225_ = (theta12_hat - v223)
+    v228_ = (theta21_hat - v220)
+    v231_ = (theta22_hat - v223)
+    v236 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / K2)) + ((((v199_ * v199_) +
+        (v208_ * v208_)) + (v214_ * v214_)) / (2.0 * gamma))) + (((((v222_ * v222_) + (v225_ *
+        v225_)) + (v228_ * v228_)) + (v231_ * v231_)) / (2.0 * lambda_))
+    )
+    v241 = 0.25 * (m_c * v170)
+    v245 = (I_m * v170) / (2.0 * v179)
     v247 = v171 / v196
     v249 = v189 / v196
-    v250 = ((((params_6 + (params_4 * v170)) + v241) + v245) + v247) + v249
+    v250 = ((((I_w + (m_w * v170)) + v241) + v245) + v247) + v249
     v254 = ((v241 - v245) - v247) - v249
-    o7 = ((v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 * v254) + (v142 * v250)))))
-    return _stack([v11, v15, o2, v40, v44, o5, o6, o7], x.shape[0])
+    o7 = (
+        (v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 * v254) +
+        (v142 * v250))))
+    )
+    return _stack([v11, v15, o2, v40, v44, v137, v158, o7], x.shape[0])
+
+
+
+_closed_loop_outputs_groups = (("x", 17), ("ref", 4), ("params", 16), )
 
 
 def closed_loop_outputs(x, ref, params):
@@ -1905,125 +2972,268 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    if type(x) is _nd and x.shape == (17,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (16,):
-        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (17, 4, 16, ), "closed_loop_outputs", ("x", "ref", "params", ))
-        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 17, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 16, "closed_loop_outputs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+                theta22_hat, p1_hat, p2_hat, p3_hat
+            ) = _u17(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            (
+                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, k_d, gamma, lambda_, r_n, b_n
+            ) = _u16(params)
+            v2 = x_r - x_
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            v11 = (v2 * v4) + (v8 * v9)
+            v15 = (v8 * v4) - (v2 * v9)
+            o2 = (phi_r - phi)
+            v21 = K1 * v11
+            v25 = phi - phi_r
+            v26 = _m.sin(v25)
+            v31 = K2 * v_r
+            v34 = b_n * ((w_r - (K3 * v26)) + (v31 * v15))
+            v36 = _m.cos(v25)
+            v37 = v_r * v36
+            v40 = ((v21 + v34) + v37) / r_n
+            v44 = ((v21 + v37) - v34) / r_n
+            v51 = nu1 * r
+            v55 = nu2 * r
+            v59 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
+            v62 = 2.0 * b
+            v65 = (v51 / v62) - (v55 / v62)
+            v66 = v9 * v65
+            v76 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
+            v78 = v4 * v65
+            v82 = K1 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
+            v84 = v65 - w_r
+            v101 = (
+                b_n * ((w_r_dot - (K3 * (v36 * v84))) + ((v15 * (K2 * v_r_dot)) + (v31 * (((v4 *
+                v76) - (v8 * v66)) - ((v9 * v59) + (v2 * v78))))))
+            )
+            v106 = (v36 * v_r_dot) - (v_r * (v26 * v84))
+            v108 = ((v82 + v101) + v106) / r_n
+            v113 = ((v82 + v106) - v101) / r_n
+            v118 = nu1 - v40
+            v126 = x_ - x_r
+            v130 = y - y_r
+            v137 = (
+                ((((((v108 * p1_hat) + (v113 * p2_hat)) - (k_d * v118)) + ((v44 * p3_hat) * v65)) -
+                ((theta11_hat * v126) * v4)) - ((theta11_hat * v130) * v9)) - ((theta12_hat * v26) /
+                K2)
+            )
+            v142 = nu2 - v44
+            v158 = (
+                ((((((v108 * p2_hat) + (v113 * p1_hat)) - (k_d * v142)) + ((theta22_hat * v26) /
+                K2)) - ((v40 * p3_hat) * v65)) - ((theta21_hat * v126) * v4)) - ((theta21_hat *
+                v130) * v9)
+            )
+            v170 = r * r
+            v171 = I_c * v170
+            v179 = b * b
+            v183 = m_c * v179
+            v188 = m_c * (d * d)
+            v189 = v188 * v170
+            v196 = 4.0 * v179
+            v199_ = (
+                p1_hat - ((((((v171 + ((2.0 * I_m) * v170)) + ((4.0 * I_w) * v179)) + (v183 * v170))
+                + v189) + (((4.0 * m_w) * v179) * v170)) / v196)
+            )
+            v208_ = (p2_hat - ((v170 * (((((-2.0) * I_m) - I_c) + v183) - v188)) / v196))
+            v214_ = (p3_hat - (((d * m_c) * v170) / v62))
+            v220 = 0.5 * r
+            v222_ = (theta11_hat - v220)
+            v223 = r / v62
+            v225_ = (theta12_hat - v223)
+            v228_ = (theta21_hat - v220)
+            v231_ = (theta22_hat - v223)
+            v236 = (
+                ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / K2)) + ((((v199_ *
+                v199_) + (v208_ * v208_)) + (v214_ * v214_)) / (2.0 * gamma))) + (((((v222_ * v222_)
+                + (v225_ * v225_)) + (v228_ * v228_)) + (v231_ * v231_)) / (2.0 * lambda_))
+            )
+            v241 = 0.25 * (m_c * v170)
+            v245 = (I_m * v170) / (2.0 * v179)
+            v247 = v171 / v196
+            v249 = v189 / v196
+            v250 = ((((I_w + (m_w * v170)) + v241) + v245) + v247) + v249
+            v254 = ((v241 - v245) - v247) - v249
+            o7 = (
+                (v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 *
+                v254) + (v142 * v250))))
+            )
+            _out = _np.empty(8)
+            _pi8(_out, 0, v11, v15, o2, v40, v44, v137, v158, o7)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_outputs", _closed_loop_outputs_groups, _closed_loop_outputs_scalar,
+        _closed_loop_outputs_numpy, (x, ref, params), (8,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_outputs.lists = _closed_loop_outputs_scalar
+def _closed_loop_outputs_lists(x, ref, params):
+    """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _closed_loop_outputs_scalar(_u17(_p17(*x)), _u4(_p4(*ref)), _u16(_p16(*params)))
+    except _RETRY:
+        return closed_loop_outputs(x, ref, params).ravel().tolist()
+
+
+closed_loop_outputs.lists = _closed_loop_outputs_lists
+
+
+
 
 
 def _V2_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16 = x
-    ref_0, ref_1, _, _ = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, _, params_12, params_13, params_14, params_15 = params
-    v3 = x_7 - x_0
-    v5 = _m.cos(x_2)
-    v9 = x_8 - x_1
-    v10 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+        theta22_hat, p1_hat, p2_hat, p3_hat
+    ) = x
+    v_r, w_r, _, _ = ref
+    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, _, gamma, lambda_, r_n, b_n = params
+    v3 = x_r - x_
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_9
+    v23 = phi - phi_r
     v24 = _m.cos(v23)
-    v32 = params_2 * params_2
-    v33 = params_5 * v32
-    v42 = params_0 * params_0
-    v46 = params_3 * v42
-    v51 = params_3 * (params_1 * params_1)
+    v32 = r * r
+    v33 = I_c * v32
+    v42 = b * b
+    v46 = m_c * v42
+    v51 = m_c * (d * d)
     v52 = v51 * v32
     v59 = 4.0 * v42
-    v62 = (x_14 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59)) * (x_14 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59))
-    v77 = 2.0 * params_0
-    v81 = (v62 + ((x_15 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)) * (x_15 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)))) + ((x_16 - (((params_1 * params_3) * v32) / v77)) * (x_16 - (((params_1 * params_3) * v32) / v77)))
-    v87 = 0.5 * params_2
-    v91 = params_2 / v77
-    v106 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_9)) + (v81 / (2.0 * params_12))) + ((((((x_10 - v87) * (x_10 - v87)) + ((x_11 - v91) * (x_11 - v91))) + ((x_12 - v87) * (x_12 - v87))) + ((x_13 - v91) * (x_13 - v91))) / (2.0 * params_13))
-    v109 = params_8 * v12
-    v120 = params_15 * ((ref_1 - (params_10 * (_m.sin(v23)))) + ((params_9 * ref_0) * v17))
-    v122 = ref_0 * v24
-    v126 = x_5 - (((v109 + v120) + v122) / params_14)
-    v131 = 0.25 * (params_3 * v32)
-    v135 = (params_7 * v32) / (2.0 * v42)
+    v62_ = (
+        p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
+        (((4.0 * m_w) * v42) * v32)) / v59)
+    )
+    v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
+    v77 = 2.0 * b
+    v80_ = (p3_hat - (((d * m_c) * v32) / v77))
+    v87 = 0.5 * r
+    v89_ = (theta11_hat - v87)
+    v91 = r / v77
+    v93_ = (theta12_hat - v91)
+    v97_ = (theta21_hat - v87)
+    v101_ = (theta22_hat - v91)
+    v106 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((v62_ * v62_) +
+        (v72_ * v72_)) + (v80_ * v80_)) / (2.0 * gamma))) + (((((v89_ * v89_) + (v93_ * v93_)) +
+        (v97_ * v97_)) + (v101_ * v101_)) / (2.0 * lambda_))
+    )
+    v109 = K1 * v12
+    v120 = b_n * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+    v122 = v_r * v24
+    v126 = nu1 - (((v109 + v120) + v122) / r_n)
+    v131 = 0.25 * (m_c * v32)
+    v135 = (I_m * v32) / (2.0 * v42)
     v137 = v33 / v59
     v139 = v52 / v59
-    v140 = ((((params_6 + (params_4 * v32)) + v131) + v135) + v137) + v139
-    v146 = x_6 - (((v109 + v122) - v120) / params_14)
+    v140 = ((((I_w + (m_w * v32)) + v131) + v135) + v137) + v139
+    v146 = nu2 - (((v109 + v122) - v120) / r_n)
     v149 = ((v131 - v135) - v137) - v139
-    o0 = ((v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 * v149) + (v146 * v140)))))
+    o0 = (
+        (v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 * v149) +
+        (v146 * v140))))
+    )
     return [o0]
 
 
 def _V2_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    v3 = x_7 - x_0
-    v5 = _np.cos(x_2)
-    v9 = x_8 - x_1
-    v10 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    theta11_hat = x[:, 10]
+    theta12_hat = x[:, 11]
+    theta21_hat = x[:, 12]
+    theta22_hat = x[:, 13]
+    p1_hat = x[:, 14]
+    p2_hat = x[:, 15]
+    p3_hat = x[:, 16]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    K1 = params[:, 8]
+    K2 = params[:, 9]
+    K3 = params[:, 10]
+    gamma = params[:, 12]
+    lambda_ = params[:, 13]
+    r_n = params[:, 14]
+    b_n = params[:, 15]
+    v3 = x_r - x_
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_9
+    v23 = phi - phi_r
     v24 = _np.cos(v23)
-    v32 = params_2 * params_2
-    v33 = params_5 * v32
-    v42 = params_0 * params_0
-    v46 = params_3 * v42
-    v51 = params_3 * (params_1 * params_1)
+    v32 = r * r
+    v33 = I_c * v32
+    v42 = b * b
+    v46 = m_c * v42
+    v51 = m_c * (d * d)
     v52 = v51 * v32
     v59 = 4.0 * v42
-    v62 = (x_14 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59)) * (x_14 - ((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (((4.0 * params_4) * v42) * v32)) / v59))
-    v77 = 2.0 * params_0
-    v81 = (v62 + ((x_15 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)) * (x_15 - ((v32 * (((((-2.0) * params_7) - params_5) + v46) - v51)) / v59)))) + ((x_16 - (((params_1 * params_3) * v32) / v77)) * (x_16 - (((params_1 * params_3) * v32) / v77)))
-    v87 = 0.5 * params_2
-    v91 = params_2 / v77
-    v106 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_9)) + (v81 / (2.0 * params_12))) + ((((((x_10 - v87) * (x_10 - v87)) + ((x_11 - v91) * (x_11 - v91))) + ((x_12 - v87) * (x_12 - v87))) + ((x_13 - v91) * (x_13 - v91))) / (2.0 * params_13))
-    v109 = params_8 * v12
-    v120 = params_15 * ((ref_1 - (params_10 * (_np.sin(v23)))) + ((params_9 * ref_0) * v17))
-    v122 = ref_0 * v24
-    v126 = x_5 - (((v109 + v120) + v122) / params_14)
-    v131 = 0.25 * (params_3 * v32)
-    v135 = (params_7 * v32) / (2.0 * v42)
+    v62_ = (
+        p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
+        (((4.0 * m_w) * v42) * v32)) / v59)
+    )
+    v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
+    v77 = 2.0 * b
+    v80_ = (p3_hat - (((d * m_c) * v32) / v77))
+    v87 = 0.5 * r
+    v89_ = (theta11_hat - v87)
+    v91 = r / v77
+    v93_ = (theta12_hat - v91)
+    v97_ = (theta21_hat - v87)
+    v101_ = (theta22_hat - v91)
+    v106 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((v62_ * v62_) +
+        (v72_ * v72_)) + (v80_ * v80_)) / (2.0 * gamma))) + (((((v89_ * v89_) + (v93_ * v93_)) +
+        (v97_ * v97_)) + (v101_ * v101_)) / (2.0 * lambda_))
+    )
+    v109 = K1 * v12
+    v120 = b_n * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
+    v122 = v_r * v24
+    v126 = nu1 - (((v109 + v120) + v122) / r_n)
+    v131 = 0.25 * (m_c * v32)
+    v135 = (I_m * v32) / (2.0 * v42)
     v137 = v33 / v59
     v139 = v52 / v59
-    v140 = ((((params_6 + (params_4 * v32)) + v131) + v135) + v137) + v139
-    v146 = x_6 - (((v109 + v122) - v120) / params_14)
+    v140 = ((((I_w + (m_w * v32)) + v131) + v135) + v137) + v139
+    v146 = nu2 - (((v109 + v122) - v120) / r_n)
     v149 = ((v131 - v135) - v137) - v139
-    o0 = ((v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 * v149) + (v146 * v140)))))
+    o0 = (
+        (v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 * v149) +
+        (v146 * v140))))
+    )
     return _stack([o0], x.shape[0])
+
+
+
+_V2_groups = (("x", 17), ("ref", 4), ("params", 16), )
 
 
 def V2(x, ref, params):
@@ -2039,14 +3249,79 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    if type(x) is _nd and x.shape == (17,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (16,):
-        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (17, 4, 16, ), "V2", ("x", "ref", "params", ))
-        return _V2_numpy(x, ref, params).reshape((_n, 1))
-    return _np.array(_V2_scalar(_as_list(x, 17, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 16, "V2", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+                theta22_hat, p1_hat, p2_hat, p3_hat
+            ) = _u17(x)
+            v_r, w_r, _, _ = _u4(ref)
+            b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, _, gamma, lambda_, r_n, b_n = _u16(params)
+            v3 = x_r - x_
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v17 = (v9 * v5) - (v3 * v10)
+            v23 = phi - phi_r
+            v24 = _m.cos(v23)
+            v32 = r * r
+            v33 = I_c * v32
+            v42 = b * b
+            v46 = m_c * v42
+            v51 = m_c * (d * d)
+            v52 = v51 * v32
+            v59 = 4.0 * v42
+            v62_ = (
+                p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) +
+                v52) + (((4.0 * m_w) * v42) * v32)) / v59)
+            )
+            v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
+            v77 = 2.0 * b
+            v80_ = (p3_hat - (((d * m_c) * v32) / v77))
+            v87 = 0.5 * r
+            v89_ = (theta11_hat - v87)
+            v91 = r / v77
+            v93_ = (theta12_hat - v91)
+            v97_ = (theta21_hat - v87)
+            v101_ = (theta22_hat - v91)
+            v106 = (
+                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((v62_ *
+                v62_) + (v72_ * v72_)) + (v80_ * v80_)) / (2.0 * gamma))) + (((((v89_ * v89_) +
+                (v93_ * v93_)) + (v97_ * v97_)) + (v101_ * v101_)) / (2.0 * lambda_))
+            )
+            v109 = K1 * v12
+            v120 = b_n * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+            v122 = v_r * v24
+            v126 = nu1 - (((v109 + v120) + v122) / r_n)
+            v131 = 0.25 * (m_c * v32)
+            v135 = (I_m * v32) / (2.0 * v42)
+            v137 = v33 / v59
+            v139 = v52 / v59
+            v140 = ((((I_w + (m_w * v32)) + v131) + v135) + v137) + v139
+            v146 = nu2 - (((v109 + v122) - v120) / r_n)
+            v149 = ((v131 - v135) - v137) - v139
+            o0 = (
+                (v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 *
+                v149) + (v146 * v140))))
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V2", _V2_groups, _V2_scalar, _V2_numpy, (x, ref, params), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V2.lists = _V2_scalar
+def _V2_lists(x, ref, params):
+    """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V2_scalar(_u17(_p17(*x)), _u4(_p4(*ref)), _u16(_p16(*params)))
+    except _RETRY:
+        return V2(x, ref, params).ravel().tolist()
+
+
+V2.lists = _V2_lists
 

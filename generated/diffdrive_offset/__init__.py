@@ -2,21 +2,38 @@
 
 Two-wheeled robot whose centre of mass is offset ahead of and beside the axle midpoint.
 
-Model inputs digest: 1fe01477bb2f6123
+Model inputs digest: f7b845270df38d8c
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
-batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
-Needs only numpy and math at run time.
+batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
+with a leading axis N. ``f.lists(...)`` takes lists of floats and returns a flat list (row-major),
+for tight pure-Python loops. Needs only numpy and math at run time.
+
+Bad values, the same on the C backend: an argument that is not a real vector of the expected
+length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
+match) raises InputError naming the function, the argument and the expected shape. Numbers follow
+IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
+(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+
+State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
+for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
 """
 
 import math as _m
+import struct as _struct
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+try:
+    from nhcodegen.errors import InputError
+except ImportError:  # the module used on its own, without nhcodegen
+    class InputError(ValueError):
+        """An argument of the wrong type or shape."""
+
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_offset"
-DIGEST = "1fe01477bb2f6123"
+DIGEST = "f7b845270df38d8c"
 
 ROBOT_NAME = "diffdrive_offset"
 
@@ -190,18 +207,58 @@ OPERATION_COUNTS = {
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
+_F8 = _np.dtype(_np.float64)
+# what a fast path may raise on an unusual argument or value: the general path then decides
+_RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
+_u1 = _struct.Struct("1d").unpack
+_p1 = _struct.Struct("1d").pack
+_pi1 = _struct.Struct("1d").pack_into
+_u2 = _struct.Struct("2d").unpack
+_p2 = _struct.Struct("2d").pack
+_pi2 = _struct.Struct("2d").pack_into
+_u3 = _struct.Struct("3d").unpack
+_p3 = _struct.Struct("3d").pack
+_pi3 = _struct.Struct("3d").pack_into
+_u4 = _struct.Struct("4d").unpack
+_p4 = _struct.Struct("4d").pack
+_pi4 = _struct.Struct("4d").pack_into
+_u5 = _struct.Struct("5d").unpack
+_p5 = _struct.Struct("5d").pack
+_pi5 = _struct.Struct("5d").pack_into
+_u7 = _struct.Struct("7d").unpack
+_p7 = _struct.Struct("7d").pack
+_pi7 = _struct.Struct("7d").pack_into
+_u8 = _struct.Struct("8d").unpack
+_p8 = _struct.Struct("8d").pack
+_pi8 = _struct.Struct("8d").pack_into
+_u9 = _struct.Struct("9d").unpack
+_p9 = _struct.Struct("9d").pack
+_pi9 = _struct.Struct("9d").pack_into
+_u10 = _struct.Struct("10d").unpack
+_p10 = _struct.Struct("10d").pack
+_pi10 = _struct.Struct("10d").pack_into
+_u18 = _struct.Struct("18d").unpack
+_p18 = _struct.Struct("18d").pack
+_pi18 = _struct.Struct("18d").pack_into
+_u20 = _struct.Struct("20d").unpack
+_p20 = _struct.Struct("20d").pack
+_pi20 = _struct.Struct("20d").pack_into
 
 
-def _pow(a, b):
-    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
-    try:
-        return _m.pow(a, b)
-    except (ValueError, ZeroDivisionError, OverflowError):
-        with _np.errstate(all="ignore"):
-            return float(_np.power(float(a), float(b)))
+
+def _sign(a):
+    """C's sign: -1, 0 or 1, NaN for NaN."""
+    return a if a != a else float((a > 0) - (a < 0))
 
 
-_nd = _np.ndarray
+def _fmin(a, b):
+    """C's fmin: the other argument where one is NaN."""
+    return b if a != a or b < a else a
+
+
+def _fmax(a, b):
+    """C's fmax: the other argument where one is NaN."""
+    return b if a != a or b > a else a
 
 
 def _stack(cols, n):
@@ -211,49 +268,63 @@ def _stack(cols, n):
     return out
 
 
-def _as_list(a, size, fname, gname):
-    if isinstance(a, _np.ndarray):
-        a = a.tolist()
-    elif not isinstance(a, list):
-        a = list(a)
-    if len(a) != size:
-        raise ValueError(f"{fname}: argument '{gname}' has {len(a)} entries, expected {size}")
-    return a
+def _arg(a, size, fname, gname):
+    """``a`` as a float64 array of shape (size,) or (N, size), or InputError naming what is wrong."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, (str, bytes)):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = _np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(_F8, copy=False)
 
 
-def _any_batch(*args):
-    for a in args:
-        if isinstance(a, _np.ndarray):
-            if a.ndim > 1:
-                return True
-        elif a and isinstance(a[0], (list, tuple, _np.ndarray)):
-            return True
-    return False
-
-
-def _batch(args, sizes, fname, names):
-    arrs = [_np.asarray(a, dtype=float) for a in args]
+def _call(fname, groups, scalar, numpy, args, shape):
+    """The general path of every function: check the arguments, then one call through the scalar
+    code (rerun through the numpy code where Python floats raise) or a batch through the numpy code."""
+    if len(args) != len(groups):
+        raise InputError(f"{fname}: takes {len(groups)} arguments ({', '.join(g for g, _ in groups)}), {len(args)} given")
+    arrs = [_arg(a, s, fname, g) for a, (g, s) in zip(args, groups)]
     n = None
-    for a, s, g in zip(arrs, sizes, names):
+    for a, (g, _s) in zip(arrs, groups):
         if a.ndim == 2:
-            if a.shape[1] != s:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[1]} columns, expected {s}")
             if n is None:
                 n = a.shape[0]
             elif a.shape[0] != n:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-        elif a.ndim != 1 or a.shape[0] != s:
-            raise ValueError(f"{fname}: argument '{g}' has shape {a.shape}, expected ({s},) or (N, {s})")
-    return n, [a if a.ndim == 2 else _np.broadcast_to(a, (n, a.shape[0])) for a in arrs]
+                raise InputError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other batch arguments")
+    if n is None:
+        try:
+            return _np.array(scalar(*[a.tolist() for a in arrs]), float).reshape(shape)
+        except (ArithmeticError, ValueError):
+            pass
+        m = 1
+    else:
+        m = n
+    with _np.errstate(all="ignore"):
+        out = numpy(*[a if a.ndim == 2 else _np.broadcast_to(a, (m, a.shape[0])) for a in arrs])
+    out = out.reshape((m, *shape))
+    return out if n is not None else out[0]
+
+
 
 
 
 def _S_scalar(q, physical):
-    _, _, q_2, _, _ = q
-    physical_0, _, _, physical_3, _, _, _, _, _ = physical
-    v5 = 0.5 * (physical_3 * (_m.cos(q_2)))
-    v10 = 0.5 * (physical_3 * (_m.sin(q_2)))
-    v15 = physical_3 / (2.0 * physical_0)
+    _, _, phi, _, _ = q
+    b, _, _, r, _, _, _, _, _ = physical
+    v5 = 0.5 * (r * (_m.cos(phi)))
+    v10 = 0.5 * (r * (_m.sin(phi)))
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
@@ -263,18 +334,22 @@ def _S_scalar(q, physical):
 
 
 def _S_numpy(q, physical):
-    q_2 = q[:, 2]
-    physical_0 = physical[:, 0]
-    physical_3 = physical[:, 3]
-    v5 = 0.5 * (physical_3 * (_np.cos(q_2)))
-    v10 = 0.5 * (physical_3 * (_np.sin(q_2)))
-    v15 = physical_3 / (2.0 * physical_0)
+    phi = q[:, 2]
+    b = physical[:, 0]
+    r = physical[:, 3]
+    v5 = 0.5 * (r * (_np.cos(phi)))
+    v10 = 0.5 * (r * (_np.sin(phi)))
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
     return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
+
+
+
+_S_groups = (("q", 5), ("physical", 9), )
 
 
 def S(q, physical):
@@ -288,31 +363,55 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(5, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 9, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 5, 2))
-    return _np.array(_S_scalar(_as_list(q, 5, "S", "q"), _as_list(physical, 9, "S", "physical")), float).reshape(5, 2)
+    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, phi, _, _ = _u5(q)
+            b, _, _, r, _, _, _, _, _ = _u9(physical)
+            v5 = 0.5 * (r * (_m.cos(phi)))
+            v10 = 0.5 * (r * (_m.sin(phi)))
+            v15 = r / (2.0 * b)
+            o5 = (-v15)
+            o6 = 1.0
+            o7 = 0.0
+            o8 = 0.0
+            o9 = 1.0
+            _out = _np.empty(10)
+            _pi10(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9)
+            return _out.reshape(5, 2)
+    except _RETRY:
+        pass
+    return _call("S", _S_groups, _S_scalar, _S_numpy, (q, physical), (5, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-S.lists = _S_scalar
+def _S_lists(q, physical):
+    """S with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_scalar(_u5(_p5(*q)), _u9(_p9(*physical)))
+    except _RETRY:
+        return S(q, physical).ravel().tolist()
+
+
+S.lists = _S_lists
+
+
+
 
 
 def _M_bar_scalar(q, physical):
     _, _, _, _, _ = q
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8 = physical
-    v3 = physical_3 * physical_3
-    v9 = 0.25 * (physical_4 * v3)
-    v14 = physical_0 * physical_0
-    v16 = (physical_8 * v3) / (2.0 * v14)
+    b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m = physical
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v14 = b * b
+    v16 = (I_m * v3) / (2.0 * v14)
     v21 = 4.0 * v14
-    v22 = (physical_6 * v3) / v21
-    v23 = (((physical_7 + (physical_5 * v3)) + v9) + v16) + v22
-    v28 = ((physical_2 * physical_4) * v3) / (2.0 * physical_0)
-    v34 = ((physical_4 * (physical_1 * physical_1)) * v3) / v21
-    v39 = ((physical_4 * (physical_2 * physical_2)) * v3) / v21
+    v22 = (I_c * v3) / v21
+    v23 = (((I_w + (m_w * v3)) + v9) + v16) + v22
+    v28 = ((d_y * m_c) * v3) / (2.0 * b)
+    v34 = ((m_c * (d_x * d_x)) * v3) / v21
+    v39 = ((m_c * (d_y * d_y)) * v3) / v21
     o0 = (((v23 - v28) + v34) + v39)
     v45 = (((v9 - v16) - v22) - v34) - v39
     o3 = (((v23 + v28) + v34) + v39)
@@ -320,29 +419,33 @@ def _M_bar_scalar(q, physical):
 
 
 def _M_bar_numpy(q, physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    physical_8 = physical[:, 8]
-    v3 = physical_3 * physical_3
-    v9 = 0.25 * (physical_4 * v3)
-    v14 = physical_0 * physical_0
-    v16 = (physical_8 * v3) / (2.0 * v14)
+    b = physical[:, 0]
+    d_x = physical[:, 1]
+    d_y = physical[:, 2]
+    r = physical[:, 3]
+    m_c = physical[:, 4]
+    m_w = physical[:, 5]
+    I_c = physical[:, 6]
+    I_w = physical[:, 7]
+    I_m = physical[:, 8]
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v14 = b * b
+    v16 = (I_m * v3) / (2.0 * v14)
     v21 = 4.0 * v14
-    v22 = (physical_6 * v3) / v21
-    v23 = (((physical_7 + (physical_5 * v3)) + v9) + v16) + v22
-    v28 = ((physical_2 * physical_4) * v3) / (2.0 * physical_0)
-    v34 = ((physical_4 * (physical_1 * physical_1)) * v3) / v21
-    v39 = ((physical_4 * (physical_2 * physical_2)) * v3) / v21
+    v22 = (I_c * v3) / v21
+    v23 = (((I_w + (m_w * v3)) + v9) + v16) + v22
+    v28 = ((d_y * m_c) * v3) / (2.0 * b)
+    v34 = ((m_c * (d_x * d_x)) * v3) / v21
+    v39 = ((m_c * (d_y * d_y)) * v3) / v21
     o0 = (((v23 - v28) + v34) + v39)
     v45 = (((v9 - v16) - v22) - v34) - v39
     o3 = (((v23 + v28) + v34) + v39)
     return _stack([o0, v45, v45, o3], q.shape[0])
+
+
+
+_M_bar_groups = (("q", 5), ("physical", 9), )
 
 
 def M_bar(q, physical):
@@ -356,40 +459,73 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 9, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_M_bar_scalar(_as_list(q, 5, "M_bar", "q"), _as_list(physical, 9, "M_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m = _u9(physical)
+            v3 = r * r
+            v9 = 0.25 * (m_c * v3)
+            v14 = b * b
+            v16 = (I_m * v3) / (2.0 * v14)
+            v21 = 4.0 * v14
+            v22 = (I_c * v3) / v21
+            v23 = (((I_w + (m_w * v3)) + v9) + v16) + v22
+            v28 = ((d_y * m_c) * v3) / (2.0 * b)
+            v34 = ((m_c * (d_x * d_x)) * v3) / v21
+            v39 = ((m_c * (d_y * d_y)) * v3) / v21
+            o0 = (((v23 - v28) + v34) + v39)
+            v45 = (((v9 - v16) - v22) - v34) - v39
+            o3 = (((v23 + v28) + v34) + v39)
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, v45, v45, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("M_bar", _M_bar_groups, _M_bar_scalar, _M_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-M_bar.lists = _M_bar_scalar
+def _M_bar_lists(q, physical):
+    """M_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _M_bar_scalar(_u5(_p5(*q)), _u9(_p9(*physical)))
+    except _RETRY:
+        return M_bar(q, physical).ravel().tolist()
+
+
+M_bar.lists = _M_bar_lists
+
+
+
 
 
 def _V_bar_scalar(q, q_dot, physical):
     _, _, _, _, _ = q
-    _, _, q_dot_2, _, _ = q_dot
-    physical_0, physical_1, _, physical_3, physical_4, _, _, _, _ = physical
+    _, _, phi_dot, _, _ = q_dot
+    b, d_x, _, r, m_c, _, _, _, _ = physical
     o0 = 0.0
-    v12 = (((physical_1 * physical_4) * q_dot_2) * (physical_3 * physical_3)) / (2.0 * physical_0)
+    v12 = (((d_x * m_c) * phi_dot) * (r * r)) / (2.0 * b)
     o2 = (-v12)
     o3 = 0.0
     return [o0, v12, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    q_dot_2 = q_dot[:, 2]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
+    phi_dot = q_dot[:, 2]
+    b = physical[:, 0]
+    d_x = physical[:, 1]
+    r = physical[:, 3]
+    m_c = physical[:, 4]
     o0 = 0.0
-    v12 = (((physical_1 * physical_4) * q_dot_2) * (physical_3 * physical_3)) / (2.0 * physical_0)
+    v12 = (((d_x * m_c) * phi_dot) * (r * r)) / (2.0 * b)
     o2 = (-v12)
     o3 = 0.0
     return _stack([o0, v12, o2, o3], q.shape[0])
+
+
+
+_V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 9), )
 
 
 def V_bar(q, q_dot, physical):
@@ -405,16 +541,40 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (5, 5, 9, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    return _np.array(_V_bar_scalar(_as_list(q, 5, "V_bar", "q"), _as_list(q_dot, 5, "V_bar", "q_dot"), _as_list(physical, 9, "V_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+        if (
+            q.dtype is q_dot.dtype is physical.dtype is _F8
+            and q.ndim == q_dot.ndim == physical.ndim == 1
+        ):
+
+            _, _, _, _, _ = _u5(q)
+            _, _, phi_dot, _, _ = _u5(q_dot)
+            b, d_x, _, r, m_c, _, _, _, _ = _u9(physical)
+            o0 = 0.0
+            v12 = (((d_x * m_c) * phi_dot) * (r * r)) / (2.0 * b)
+            o2 = (-v12)
+            o3 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, v12, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("V_bar", _V_bar_groups, _V_bar_scalar, _V_bar_numpy, (q, q_dot, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V_bar.lists = _V_bar_scalar
+def _V_bar_lists(q, q_dot, physical):
+    """V_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V_bar_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u9(_p9(*physical)))
+    except _RETRY:
+        return V_bar(q, q_dot, physical).ravel().tolist()
+
+
+V_bar.lists = _V_bar_lists
+
+
+
 
 
 def _G_bar_scalar(q, physical):
@@ -431,6 +591,10 @@ def _G_bar_numpy(q, physical):
     return _stack([o0, o1], q.shape[0])
 
 
+
+_G_bar_groups = (("q", 5), ("physical", 9), )
+
+
 def G_bar(q, physical):
     """reduced gravity G_bar = S^T G (eq. 5)
 
@@ -442,16 +606,34 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 9, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    return _np.array(_G_bar_scalar(_as_list(q, 5, "G_bar", "q"), _as_list(physical, 9, "G_bar", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            _, _, _, _, _, _, _, _, _ = _u9(physical)
+            o0 = 0.0
+            o1 = 0.0
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("G_bar", _G_bar_groups, _G_bar_scalar, _G_bar_numpy, (q, physical), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-G_bar.lists = _G_bar_scalar
+def _G_bar_lists(q, physical):
+    """G_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _G_bar_scalar(_u5(_p5(*q)), _u9(_p9(*physical)))
+    except _RETRY:
+        return G_bar(q, physical).ravel().tolist()
+
+
+G_bar.lists = _G_bar_lists
+
+
+
 
 
 def _B_bar_scalar(q, physical):
@@ -472,6 +654,10 @@ def _B_bar_numpy(q, physical):
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
+
+_B_bar_groups = (("q", 5), ("physical", 9), )
+
+
 def B_bar(q, physical):
     """reduced input matrix B_bar = S^T B (eq. 5)
 
@@ -483,42 +669,66 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (5,) and type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (5, 9, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_B_bar_scalar(_as_list(q, 5, "B_bar", "q"), _as_list(physical, 9, "B_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _ = _u5(q)
+            _, _, _, _, _, _, _, _, _ = _u9(physical)
+            o0 = 1.0
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 1.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("B_bar", _B_bar_groups, _B_bar_scalar, _B_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-B_bar.lists = _B_bar_scalar
+def _B_bar_lists(q, physical):
+    """B_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _B_bar_scalar(_u5(_p5(*q)), _u9(_p9(*physical)))
+    except _RETRY:
+        return B_bar(q, physical).ravel().tolist()
+
+
+B_bar.lists = _B_bar_lists
+
+
+
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     _, _, _, _, _ = q
-    _, _, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    nu_dot_0, nu_dot_1 = nu_dot
+    _, _, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    nu1_dot, nu2_dot = nu_dot
     _, _, _, _, _, _, _, _, _ = design
-    o2 = (nu_1 * q_dot_2)
+    o2 = (nu2 * phi_dot)
     o3 = 0.0
     o4 = 0.0
-    o6 = (-(nu_0 * q_dot_2))
-    return [nu_dot_0, nu_dot_1, o2, o3, o4, nu_dot_0, o6, nu_dot_1]
+    o6 = (-(nu1 * phi_dot))
+    return [nu1_dot, nu2_dot, o2, o3, o4, nu1_dot, o6, nu2_dot]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    nu_dot_0 = nu_dot[:, 0]
-    nu_dot_1 = nu_dot[:, 1]
-    o2 = (nu_1 * q_dot_2)
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    nu1_dot = nu_dot[:, 0]
+    nu2_dot = nu_dot[:, 1]
+    o2 = (nu2 * phi_dot)
     o3 = 0.0
     o4 = 0.0
-    o6 = (-(nu_0 * q_dot_2))
-    return _stack([nu_dot_0, nu_dot_1, o2, o3, o4, nu_dot_0, o6, nu_dot_1], q.shape[0])
+    o6 = (-(nu1 * phi_dot))
+    return _stack([nu1_dot, nu2_dot, o2, o3, o4, nu1_dot, o6, nu2_dot], q.shape[0])
+
+
+
+_regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 9), )
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -538,58 +748,97 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 4)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 4)
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (5, 5, 2, 2, 9, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 4))
-    return _np.array(_regressor_scalar(_as_list(q, 5, "regressor", "q"), _as_list(q_dot, 5, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 9, "regressor", "design")), float).reshape(2, 4)
+    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
+        ):
+
+            _, _, _, _, _ = _u5(q)
+            _, _, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            nu1_dot, nu2_dot = _u2(nu_dot)
+            _, _, _, _, _, _, _, _, _ = _u9(design)
+            o2 = (nu2 * phi_dot)
+            o3 = 0.0
+            o4 = 0.0
+            o6 = (-(nu1 * phi_dot))
+            _out = _np.empty(8)
+            _pi8(_out, 0, nu1_dot, nu2_dot, o2, o3, o4, nu1_dot, o6, nu2_dot)
+            return _out.reshape(2, 4)
+    except _RETRY:
+        pass
+    return (
+        _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
+        nu_dot, design), (2, 4))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-regressor.lists = _regressor_scalar
+def _regressor_lists(q, q_dot, nu, nu_dot, design):
+    """regressor with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _regressor_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u2(_p2(*nu_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return regressor(q, q_dot, nu, nu_dot, design).ravel().tolist()
+
+
+regressor.lists = _regressor_lists
+
+
+
 
 
 def _p_true_scalar(physical):
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8 = physical
-    v2 = physical_3 * physical_3
-    v12 = physical_0 * physical_0
-    v16 = physical_4 * v12
-    v21 = physical_4 * (physical_1 * physical_1)
-    v26 = physical_4 * (physical_2 * physical_2)
-    v33 = ((((((physical_6 * v2) + ((2.0 * physical_8) * v2)) + ((4.0 * physical_7) * v12)) + (v16 * v2)) + (v21 * v2)) + (v26 * v2)) + (((4.0 * physical_5) * v12) * v2)
+    b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m = physical
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d_x * d_x)
+    v26 = m_c * (d_y * d_y)
+    v33 = (
+        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (v26 * v2)) + (((4.0 * m_w) * v12) * v2)
+    )
     v40 = 4.0 * v12
-    o0 = ((v33 + (((((-2.0) * physical_0) * physical_2) * physical_4) * v2)) / v40)
-    o1 = ((v2 * ((((((-2.0) * physical_8) - physical_6) + v16) - v21) - v26)) / v40)
-    v53 = 2.0 * physical_0
-    o2 = (((physical_1 * physical_4) * v2) / v53)
-    o3 = ((v33 + (((v53 * physical_2) * physical_4) * v2)) / v40)
+    o0 = ((v33 + (((((-2.0) * b) * d_y) * m_c) * v2)) / v40)
+    o1 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) - v21) - v26)) / v40)
+    v53 = 2.0 * b
+    o2 = (((d_x * m_c) * v2) / v53)
+    o3 = ((v33 + (((v53 * d_y) * m_c) * v2)) / v40)
     return [o0, o1, o2, o3]
 
 
 def _p_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    physical_8 = physical[:, 8]
-    v2 = physical_3 * physical_3
-    v12 = physical_0 * physical_0
-    v16 = physical_4 * v12
-    v21 = physical_4 * (physical_1 * physical_1)
-    v26 = physical_4 * (physical_2 * physical_2)
-    v33 = ((((((physical_6 * v2) + ((2.0 * physical_8) * v2)) + ((4.0 * physical_7) * v12)) + (v16 * v2)) + (v21 * v2)) + (v26 * v2)) + (((4.0 * physical_5) * v12) * v2)
+    b = physical[:, 0]
+    d_x = physical[:, 1]
+    d_y = physical[:, 2]
+    r = physical[:, 3]
+    m_c = physical[:, 4]
+    m_w = physical[:, 5]
+    I_c = physical[:, 6]
+    I_w = physical[:, 7]
+    I_m = physical[:, 8]
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d_x * d_x)
+    v26 = m_c * (d_y * d_y)
+    v33 = (
+        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (v26 * v2)) + (((4.0 * m_w) * v12) * v2)
+    )
     v40 = 4.0 * v12
-    o0 = ((v33 + (((((-2.0) * physical_0) * physical_2) * physical_4) * v2)) / v40)
-    o1 = ((v2 * ((((((-2.0) * physical_8) - physical_6) + v16) - v21) - v26)) / v40)
-    v53 = 2.0 * physical_0
-    o2 = (((physical_1 * physical_4) * v2) / v53)
-    o3 = ((v33 + (((v53 * physical_2) * physical_4) * v2)) / v40)
+    o0 = ((v33 + (((((-2.0) * b) * d_y) * m_c) * v2)) / v40)
+    o1 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) - v21) - v26)) / v40)
+    v53 = 2.0 * b
+    o2 = (((d_x * m_c) * v2) / v53)
+    o3 = ((v33 + (((v53 * d_y) * m_c) * v2)) / v40)
     return _stack([o0, o1, o2, o3], physical.shape[0])
+
+
+
+_p_true_groups = (("physical", 9), )
 
 
 def p_true(physical):
@@ -601,31 +850,65 @@ def p_true(physical):
 
     Returns: array of shape (4,), [p1, p2, p3, p4]
     """
-    if type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_p_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (9, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 4))
-    return _np.array(_p_true_scalar(_as_list(physical, 9, "p_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m = _u9(physical)
+            v2 = r * r
+            v12 = b * b
+            v16 = m_c * v12
+            v21 = m_c * (d_x * d_x)
+            v26 = m_c * (d_y * d_y)
+            v33 = (
+                ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
+                v2)) + (v26 * v2)) + (((4.0 * m_w) * v12) * v2)
+            )
+            v40 = 4.0 * v12
+            o0 = ((v33 + (((((-2.0) * b) * d_y) * m_c) * v2)) / v40)
+            o1 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) - v21) - v26)) / v40)
+            v53 = 2.0 * b
+            o2 = (((d_x * m_c) * v2) / v53)
+            o3 = ((v33 + (((v53 * d_y) * m_c) * v2)) / v40)
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out
+    except _RETRY:
+        pass
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (4,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_true.lists = _p_true_scalar
+def _p_true_lists(physical):
+    """p_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_true_scalar(_u9(_p9(*physical)))
+    except _RETRY:
+        return p_true(physical).ravel().tolist()
+
+
+p_true.lists = _p_true_lists
+
+
+
 
 
 def _theta_true_scalar(physical):
-    physical_0, _, _, physical_3, _, _, _, _, _ = physical
-    v2 = 0.5 * physical_3
-    v6 = physical_3 / (2.0 * physical_0)
+    b, _, _, r, _, _, _, _, _ = physical
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return [v2, v6, v2, v6]
 
 
 def _theta_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_3 = physical[:, 3]
-    v2 = 0.5 * physical_3
-    v6 = physical_3 / (2.0 * physical_0)
+    b = physical[:, 0]
+    r = physical[:, 3]
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return _stack([v2, v6, v2, v6], physical.shape[0])
+
+
+
+_theta_true_groups = (("physical", 9), )
 
 
 def theta_true(physical):
@@ -637,91 +920,115 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    if type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_theta_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (9, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 4))
-    return _np.array(_theta_true_scalar(_as_list(physical, 9, "theta_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, _, _, r, _, _, _, _, _ = _u9(physical)
+            v2 = 0.5 * r
+            v6 = r / (2.0 * b)
+            _out = _np.empty(4)
+            _pi4(_out, 0, v2, v6, v2, v6)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_true", _theta_true_groups, _theta_true_scalar, _theta_true_numpy, (physical,),
+        (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_true.lists = _theta_true_scalar
+def _theta_true_lists(physical):
+    """theta_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_true_scalar(_u9(_p9(*physical)))
+    except _RETRY:
+        return theta_true(physical).ravel().tolist()
+
+
+theta_true.lists = _theta_true_lists
+
+
+
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    _, _, state_2, _, _, state_5, state_6 = state
-    tau_0, tau_1 = tau
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8 = physical
-    v3 = state_5 * physical_3
-    v5 = _m.cos(state_2)
-    v9 = state_6 * physical_3
+    _, _, phi, _, _, nu1, nu2 = state
+    tau_r, tau_l = tau
+    b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m = physical
+    v3 = nu1 * r
+    v5 = _m.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(state_2)
+    v14 = _m.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v32 = physical_1 * physical_4
-    v35 = physical_3 * physical_3
-    v45 = 0.25 * (physical_4 * v35)
-    v49 = physical_0 * physical_0
-    v51 = (physical_8 * v35) / (2.0 * v49)
+    v32 = d_x * m_c
+    v35 = r * r
+    v45 = 0.25 * (m_c * v35)
+    v49 = b * b
+    v51 = (I_m * v35) / (2.0 * v49)
     v56 = 4.0 * v49
-    v57 = (physical_6 * v35) / v56
-    v58 = (((physical_7 + (physical_5 * v35)) + v45) + v51) + v57
-    v62 = ((physical_2 * physical_4) * v35) / v22
-    v67 = ((physical_4 * (physical_1 * physical_1)) * v35) / v56
-    v72 = ((physical_4 * (physical_2 * physical_2)) * v35) / v56
+    v57 = (I_c * v35) / v56
+    v58 = (((I_w + (m_w * v35)) + v45) + v51) + v57
+    v62 = ((d_y * m_c) * v35) / v22
+    v67 = ((m_c * (d_x * d_x)) * v35) / v56
+    v72 = ((m_c * (d_y * d_y)) * v35) / v56
     v74 = _m.sqrt((((v58 - v62) + v67) + v72))
-    v75 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v74
+    v75 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v74
     v80 = ((((v45 - v51) - v57) - v67) - v72) / v74
     v94 = _m.sqrt(((((v58 + v62) + v67) + v72) - (v80 * v80)))
-    v96 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v80 * v75)) / v94) / v94
+    v96 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v80 * v75)) / v94) / v94
     o5 = ((v75 - (v80 * v96)) / v74)
-    return [o0, o1, v25, state_5, state_6, o5, v96]
+    return [o0, o1, v25, nu1, nu2, o5, v96]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    state_2 = state[:, 2]
-    state_5 = state[:, 5]
-    state_6 = state[:, 6]
-    tau_0 = tau[:, 0]
-    tau_1 = tau[:, 1]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    physical_8 = physical[:, 8]
-    v3 = state_5 * physical_3
-    v5 = _np.cos(state_2)
-    v9 = state_6 * physical_3
+    phi = state[:, 2]
+    nu1 = state[:, 5]
+    nu2 = state[:, 6]
+    tau_r = tau[:, 0]
+    tau_l = tau[:, 1]
+    b = physical[:, 0]
+    d_x = physical[:, 1]
+    d_y = physical[:, 2]
+    r = physical[:, 3]
+    m_c = physical[:, 4]
+    m_w = physical[:, 5]
+    I_c = physical[:, 6]
+    I_w = physical[:, 7]
+    I_m = physical[:, 8]
+    v3 = nu1 * r
+    v5 = _np.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(state_2)
+    v14 = _np.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v32 = physical_1 * physical_4
-    v35 = physical_3 * physical_3
-    v45 = 0.25 * (physical_4 * v35)
-    v49 = physical_0 * physical_0
-    v51 = (physical_8 * v35) / (2.0 * v49)
+    v32 = d_x * m_c
+    v35 = r * r
+    v45 = 0.25 * (m_c * v35)
+    v49 = b * b
+    v51 = (I_m * v35) / (2.0 * v49)
     v56 = 4.0 * v49
-    v57 = (physical_6 * v35) / v56
-    v58 = (((physical_7 + (physical_5 * v35)) + v45) + v51) + v57
-    v62 = ((physical_2 * physical_4) * v35) / v22
-    v67 = ((physical_4 * (physical_1 * physical_1)) * v35) / v56
-    v72 = ((physical_4 * (physical_2 * physical_2)) * v35) / v56
+    v57 = (I_c * v35) / v56
+    v58 = (((I_w + (m_w * v35)) + v45) + v51) + v57
+    v62 = ((d_y * m_c) * v35) / v22
+    v67 = ((m_c * (d_x * d_x)) * v35) / v56
+    v72 = ((m_c * (d_y * d_y)) * v35) / v56
     v74 = _np.sqrt((((v58 - v62) + v67) + v72))
-    v75 = (tau_0 - ((((v32 * state_6) * v25) * v35) / v22)) / v74
+    v75 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v74
     v80 = ((((v45 - v51) - v57) - v67) - v72) / v74
     v94 = _np.sqrt(((((v58 + v62) + v67) + v72) - (v80 * v80)))
-    v96 = (((tau_1 + ((((v32 * state_5) * v25) * v35) / v22)) - (v80 * v75)) / v94) / v94
+    v96 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v80 * v75)) / v94) / v94
     o5 = ((v75 - (v80 * v96)) / v74)
-    return _stack([o0, o1, v25, state_5, state_6, o5, v96], state.shape[0])
+    return _stack([o0, o1, v25, nu1, nu2, o5, v96], state.shape[0])
+
+
+
+_plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 9), )
 
 
 def plant_rhs(state, tau, physical):
@@ -737,47 +1044,99 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    if type(state) is _nd and state.shape == (7,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (7, 2, 9, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 7))
-    return _np.array(_plant_rhs_scalar(_as_list(state, 7, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 9, "plant_rhs", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+        if (
+            state.dtype is tau.dtype is physical.dtype is _F8
+            and state.ndim == tau.ndim == physical.ndim == 1
+        ):
+
+            _, _, phi, _, _, nu1, nu2 = _u7(state)
+            tau_r, tau_l = _u2(tau)
+            b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m = _u9(physical)
+            v3 = nu1 * r
+            v5 = _m.cos(phi)
+            v9 = nu2 * r
+            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+            v14 = _m.sin(phi)
+            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+            v22 = 2.0 * b
+            v25 = (v3 / v22) - (v9 / v22)
+            v32 = d_x * m_c
+            v35 = r * r
+            v45 = 0.25 * (m_c * v35)
+            v49 = b * b
+            v51 = (I_m * v35) / (2.0 * v49)
+            v56 = 4.0 * v49
+            v57 = (I_c * v35) / v56
+            v58 = (((I_w + (m_w * v35)) + v45) + v51) + v57
+            v62 = ((d_y * m_c) * v35) / v22
+            v67 = ((m_c * (d_x * d_x)) * v35) / v56
+            v72 = ((m_c * (d_y * d_y)) * v35) / v56
+            v74 = _m.sqrt((((v58 - v62) + v67) + v72))
+            v75 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v74
+            v80 = ((((v45 - v51) - v57) - v67) - v72) / v74
+            v94 = _m.sqrt(((((v58 + v62) + v67) + v72) - (v80 * v80)))
+            v96 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v80 * v75)) / v94) / v94
+            o5 = ((v75 - (v80 * v96)) / v74)
+            _out = _np.empty(7)
+            _pi7(_out, 0, o0, o1, v25, nu1, nu2, o5, v96)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("plant_rhs", _plant_rhs_groups, _plant_rhs_scalar, _plant_rhs_numpy, (state, tau,
+        physical), (7,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-plant_rhs.lists = _plant_rhs_scalar
+def _plant_rhs_lists(state, tau, physical):
+    """plant_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _plant_rhs_scalar(_u7(_p7(*state)), _u2(_p2(*tau)), _u9(_p9(*physical)))
+    except _RETRY:
+        return plant_rhs(state, tau, physical).ravel().tolist()
+
+
+plant_rhs.lists = _plant_rhs_lists
+
+
+
 
 
 def _errors_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
     _, _, _, _, _, _, _, _, _ = design
-    v2 = q_r_0 - q_0
-    v4 = _m.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _m.sin(q_2)
+    v2 = x_r - x
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return [o0, o1, o2]
 
 
 def _errors_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    v2 = q_r_0 - q_0
-    v4 = _np.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v2 = x_r - x
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_errors_groups = (("q", 5), ("q_r", 3), ("design", 9), )
 
 
 def errors(q, q_r, design):
@@ -793,60 +1152,88 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "errors", ("q", "q_r", "design", ))
-        return _errors_numpy(q, q_r, design).reshape((_n, 3))
-    return _np.array(_errors_scalar(_as_list(q, 5, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 9, "errors", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _, _, _, _, _, _, _, _ = _u9(design)
+            v2 = x_r - x
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            o0 = ((v2 * v4) + (v8 * v9))
+            o1 = ((v8 * v4) - (v2 * v9))
+            o2 = (phi_r - phi)
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("errors", _errors_groups, _errors_scalar, _errors_numpy, (q, q_r, design), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-errors.lists = _errors_scalar
+def _errors_lists(q, q_r, design):
+    """errors with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _errors_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return errors(q, q_r, design).ravel().tolist()
+
+
+errors.lists = _errors_lists
+
+
+
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, _, _, _, _, _, _ = design
-    v4 = q_r_0 - q_0
-    v6 = _m.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _m.sin(q_2)
-    v17 = q_2 - q_r_2
-    v21 = a_hat_0 * ((design_0 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_m.cos(v17))))
-    v35 = a_hat_1 * ((u_r_1 - (design_2 * (_m.sin(v17)))) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    K1, K2, K3, _, _, _, _, _, _ = design
+    v4 = x_r - x
+    v6 = _m.cos(phi)
+    v10 = y_r - y
+    v11 = _m.sin(phi)
+    v17 = phi - phi_r
+    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
+    v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
     o0 = (v21 + v35)
     o1 = (v21 - v35)
     return [o0, o1]
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    v4 = q_r_0 - q_0
-    v6 = _np.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _np.sin(q_2)
-    v17 = q_2 - q_r_2
-    v21 = a_hat_0 * ((design_0 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_np.cos(v17))))
-    v35 = a_hat_1 * ((u_r_1 - (design_2 * (_np.sin(v17)))) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    v4 = x_r - x
+    v6 = _np.cos(phi)
+    v10 = y_r - y
+    v11 = _np.sin(phi)
+    v17 = phi - phi_r
+    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_np.cos(v17))))
+    v35 = a2_hat * ((w_r - (K3 * (_np.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
     o0 = (v21 + v35)
     o1 = (v21 - v35)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
@@ -866,96 +1253,153 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_nu_c_scalar(_as_list(q, 5, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 2, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 9, "nu_c", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, _, _, _, _, _, _ = _u9(design)
+            v4 = x_r - x
+            v6 = _m.cos(phi)
+            v10 = y_r - y
+            v11 = _m.sin(phi)
+            v17 = phi - phi_r
+            v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
+            v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
+            o0 = (v21 + v35)
+            o1 = (v21 - v35)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c", _nu_c_groups, _nu_c_scalar, _nu_c_numpy, (q, q_r, a_hat, u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c.lists = _nu_c_scalar
+def _nu_c_lists(q, q_r, a_hat, u_r, design):
+    """nu_c with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return nu_c(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+nu_c.lists = _nu_c_lists
+
+
+
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, _, design_4, design_5, _, _, design_8 = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _m.cos(v16)
-    v19 = (design_0 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_m.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_m.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _m.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_1 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
-    v83 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
-    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v88 = (
+        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    )
+    v106 = (
+        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
+        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     o0 = (v54 + v106)
     o1 = (v54 - v106)
     return [o0, o1]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_4 = design[:, 4]
-    design_5 = design[:, 5]
-    design_8 = design[:, 8]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    gamma1 = design[:, 4]
+    gamma2 = design[:, 5]
+    delta = design[:, 8]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _np.cos(v16)
-    v19 = (design_0 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_np.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_np.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _np.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_1 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
-    v83 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))), 0.0)
-    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v87 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
+        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    )
+    v106 = (
+        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     o0 = (v54 + v106)
     o1 = (v54 - v106)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -979,44 +1423,107 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 3, 2, 2, 2, 9, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_nu_c_dot_scalar(_as_list(q, 5, "nu_c_dot", "q"), _as_list(q_dot, 5, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 2, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 9, "nu_c_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u9(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v16 = phi - phi_r
+            v17 = _m.cos(v16)
+            v19 = (K1 * v12) + (v_r * v17)
+            v28 = (v_r * (_m.cos(phi_r))) - x_dot
+            v31 = v10 * phi_dot
+            v37 = (v_r * (_m.sin(phi_r))) - y_dot
+            v39 = v5 * phi_dot
+            v46 = _m.sin(v16)
+            v48 = phi_dot - w_r
+            v54 = (
+                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
+                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            )
+            v59 = K2 * v_r
+            v62 = (v9 * v5) - (v3 * v10)
+            v64 = (w_r - (K3 * v46)) + (v59 * v62)
+            v72_ = (1.0 - (a2_hat / delta))
+            v88 = (
+                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            )
+            v106 = (
+                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            )
+            o0 = (v54 + v106)
+            o1 = (v54 - v106)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c_dot", _nu_c_dot_groups, _nu_c_dot_scalar, _nu_c_dot_numpy, (q, q_dot, q_r,
+        a_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c_dot.lists = _nu_c_dot_scalar
+def _nu_c_dot_lists(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    """nu_c_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_dot_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+nu_c_dot.lists = _nu_c_dot_lists
+
+
+
 
 
 def _dV1_dq_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    _, design_1, _, _, _, _, _, _, _ = design
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_m.sin((q_2 - q_r_2))) / design_1)
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    _, K2, _, _, _, _, _, _, _ = design
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_m.sin((phi - phi_r))) / K2)
     o3 = 0.0
     o4 = 0.0
     return [o0, o1, o2, o3, o4]
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    design_1 = design[:, 1]
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_np.sin((q_2 - q_r_2))) / design_1)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    K2 = design[:, 1]
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_np.sin((phi - phi_r))) / K2)
     o3 = 0.0
     o4 = 0.0
     return _stack([o0, o1, o2, o3, o4], q.shape[0])
+
+
+
+_dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 9), )
 
 
 def dV1_dq(q, q_r, design):
@@ -1032,66 +1539,98 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (5, 3, 9, ), "dV1_dq", ("q", "q_r", "design", ))
-        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 5))
-    return _np.array(_dV1_dq_scalar(_as_list(q, 5, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 9, "dV1_dq", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, K2, _, _, _, _, _, _, _ = _u9(design)
+            o0 = (x - x_r)
+            o1 = (y - y_r)
+            o2 = ((_m.sin((phi - phi_r))) / K2)
+            o3 = 0.0
+            o4 = 0.0
+            _out = _np.empty(5)
+            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            return _out
+    except _RETRY:
+        pass
+    return _call("dV1_dq", _dV1_dq_groups, _dV1_dq_scalar, _dV1_dq_numpy, (q, q_r, design), (5,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-dV1_dq.lists = _dV1_dq_scalar
+def _dV1_dq_lists(q, q_r, design):
+    """dV1_dq with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _dV1_dq_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return dV1_dq(q, q_r, design).ravel().tolist()
+
+
+dV1_dq.lists = _dV1_dq_lists
+
+
+
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    _, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, _, design_4, design_5, _, _, design_8 = design
-    v4 = q_r_0 - q_0
-    v6 = _m.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _m.sin(q_2)
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    _, a2_hat = a_hat
+    v_r, w_r = u_r
+    K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+    v4 = x_r - x
+    v6 = _m.cos(phi)
+    v10 = y_r - y
+    v11 = _m.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
-    o0 = ((design_4 * ((design_0 * v13) + (u_r_0 * (_m.cos(v17))))) * v13)
+    v17 = phi - phi_r
+    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
+    v31_ = (1.0 - (a2_hat / delta))
     v36 = _m.sin(v17)
-    v45 = (u_r_1 - (design_2 * v36)) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11)))
-    v54 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v45 * v45)) * (v36 * v36)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
-    o1 = (v54 - (((design_5 * v45) * v36) / design_1))
+    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
+    o1 = (
+        (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 * K2))))
+        if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
+    )
     return [o0, o1]
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_4 = design[:, 4]
-    design_5 = design[:, 5]
-    design_8 = design[:, 8]
-    v4 = q_r_0 - q_0
-    v6 = _np.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    gamma1 = design[:, 4]
+    gamma2 = design[:, 5]
+    delta = design[:, 8]
+    v4 = x_r - x
+    v6 = _np.cos(phi)
+    v10 = y_r - y
+    v11 = _np.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
-    o0 = ((design_4 * ((design_0 * v13) + (u_r_0 * (_np.cos(v17))))) * v13)
+    v17 = phi - phi_r
+    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_np.cos(v17))))) * v13)
+    v31_ = (1.0 - (a2_hat / delta))
     v36 = _np.sin(v17)
-    v45 = (u_r_1 - (design_2 * v36)) + ((design_1 * u_r_0) * ((v10 * v6) - (v4 * v11)))
-    v54 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v45 * v45)) * (v36 * v36)) / (design_1 * design_1)))), 0.0)
-    o1 = (v54 - (((design_5 * v45) * v36) / design_1))
-    return _stack([o0, o1], q.shape[0])
+    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
+    v58 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45
+        * v45)) * (v36 * v36)) / (K2 * K2)))), 0.0)) - (((gamma2 * v45) * v36) / K2)
+    )
+    return _stack([o0, v58], q.shape[0])
+
+
+
+_a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
 
 
 def a_hat_dot(q, q_r, a_hat, u_r, design):
@@ -1111,130 +1650,205 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (5, 3, 2, 2, 9, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_a_hat_dot_scalar(_as_list(q, 5, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 2, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 9, "a_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u9(design)
+            v4 = x_r - x
+            v6 = _m.cos(phi)
+            v10 = y_r - y
+            v11 = _m.sin(phi)
+            v13 = (v4 * v6) + (v10 * v11)
+            v17 = phi - phi_r
+            o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
+            v31_ = (1.0 - (a2_hat / delta))
+            v36 = _m.sin(v17)
+            v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
+            o1 = (
+                (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 *
+                K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
+            )
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("a_hat_dot", _a_hat_dot_groups, _a_hat_dot_scalar, _a_hat_dot_numpy, (q, q_r, a_hat,
+        u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_hat_dot.lists = _a_hat_dot_scalar
+def _a_hat_dot_lists(q, q_r, a_hat, u_r, design):
+    """a_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_hat_dot_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return a_hat_dot(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+a_hat_dot.lists = _a_hat_dot_lists
+
+
+
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    theta_hat_0, theta_hat_1, theta_hat_2, theta_hat_3 = theta_hat
-    p_hat_0, p_hat_1, p_hat_2, p_hat_3 = p_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, design_4, design_5, _, _, design_8 = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+    p1_hat, p2_hat, p3_hat, p4_hat = p_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _m.cos(v16)
-    v19 = (design_0 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_m.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_m.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _m.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_1 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
-    v83 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
-    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v88 = (
+        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    )
+    v106 = (
+        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
+        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     v107 = v54 + v106
     v110 = v54 - v106
-    v116 = a_hat_0 * v19
-    v117 = a_hat_1 * v64
+    v116 = a1_hat * v19
+    v117 = a2_hat * v64
     v118 = v116 + v117
     v122 = v116 - v117
-    v128 = q_0 - q_r_0
-    v132 = q_1 - q_r_1
-    v135 = (((((v107 * p_hat_0) + (v110 * p_hat_1)) - (design_3 * (nu_0 - v118))) + ((v122 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v128) * v5)) - ((theta_hat_0 * v132) * v10)
-    o0 = (v135 - ((theta_hat_1 * v46) / design_1))
-    v159 = (((((v107 * p_hat_1) + (v110 * p_hat_3)) - (design_3 * (nu_1 - v122))) + ((theta_hat_3 * v46) / design_1)) - ((v118 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v128) * v5)
-    o1 = (v159 - ((theta_hat_2 * v132) * v10))
-    return [o0, o1]
+    v128 = x - x_r
+    v132 = y - y_r
+    v139 = (
+        ((((((v107 * p1_hat) + (v110 * p2_hat)) - (k_d * (nu1 - v118))) + ((v122 * p3_hat) *
+        phi_dot)) - ((theta11_hat * v128) * v5)) - ((theta11_hat * v132) * v10)) - ((theta12_hat *
+        v46) / K2)
+    )
+    v162 = (
+        ((((((v107 * p2_hat) + (v110 * p4_hat)) - (k_d * (nu2 - v122))) + ((theta22_hat * v46) /
+        K2)) - ((v118 * p3_hat) * phi_dot)) - ((theta21_hat * v128) * v5)) - ((theta21_hat * v132) *
+        v10)
+    )
+    return [v139, v162]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    theta_hat_0 = theta_hat[:, 0]
-    theta_hat_1 = theta_hat[:, 1]
-    theta_hat_2 = theta_hat[:, 2]
-    theta_hat_3 = theta_hat[:, 3]
-    p_hat_0 = p_hat[:, 0]
-    p_hat_1 = p_hat[:, 1]
-    p_hat_2 = p_hat[:, 2]
-    p_hat_3 = p_hat[:, 3]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    design_5 = design[:, 5]
-    design_8 = design[:, 8]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    theta11_hat = theta_hat[:, 0]
+    theta12_hat = theta_hat[:, 1]
+    theta21_hat = theta_hat[:, 2]
+    theta22_hat = theta_hat[:, 3]
+    p1_hat = p_hat[:, 0]
+    p2_hat = p_hat[:, 1]
+    p3_hat = p_hat[:, 2]
+    p4_hat = p_hat[:, 3]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    k_d = design[:, 3]
+    gamma1 = design[:, 4]
+    gamma2 = design[:, 5]
+    delta = design[:, 8]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _np.cos(v16)
-    v19 = (design_0 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_np.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_np.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _np.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_4 * v19) * v12)) + (a_hat_0 * ((design_0 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_1 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_2 * v46)) + (v59 * v62)
-    v83 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v64 * v64)) * (v46 * v46)) / (design_1 * design_1)))), 0.0)
-    v106 = (v64 * (v83 - (((design_5 * v64) * v46) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v17 * v48))) + ((v62 * (design_1 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v87 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
+        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    )
+    v106 = (
+        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     v107 = v54 + v106
     v110 = v54 - v106
-    v116 = a_hat_0 * v19
-    v117 = a_hat_1 * v64
+    v116 = a1_hat * v19
+    v117 = a2_hat * v64
     v118 = v116 + v117
     v122 = v116 - v117
-    v128 = q_0 - q_r_0
-    v132 = q_1 - q_r_1
-    v135 = (((((v107 * p_hat_0) + (v110 * p_hat_1)) - (design_3 * (nu_0 - v118))) + ((v122 * p_hat_2) * q_dot_2)) - ((theta_hat_0 * v128) * v5)) - ((theta_hat_0 * v132) * v10)
-    o0 = (v135 - ((theta_hat_1 * v46) / design_1))
-    v159 = (((((v107 * p_hat_1) + (v110 * p_hat_3)) - (design_3 * (nu_1 - v122))) + ((theta_hat_3 * v46) / design_1)) - ((v118 * p_hat_2) * q_dot_2)) - ((theta_hat_2 * v128) * v5)
-    o1 = (v159 - ((theta_hat_2 * v132) * v10))
-    return _stack([o0, o1], q.shape[0])
+    v128 = x - x_r
+    v132 = y - y_r
+    v139 = (
+        ((((((v107 * p1_hat) + (v110 * p2_hat)) - (k_d * (nu1 - v118))) + ((v122 * p3_hat) *
+        phi_dot)) - ((theta11_hat * v128) * v5)) - ((theta11_hat * v132) * v10)) - ((theta12_hat *
+        v46) / K2)
+    )
+    v162 = (
+        ((((((v107 * p2_hat) + (v110 * p4_hat)) - (k_d * (nu2 - v122))) + ((theta22_hat * v46) /
+        K2)) - ((v118 * p3_hat) * phi_dot)) - ((theta21_hat * v128) * v5)) - ((theta21_hat * v132) *
+        v10)
+    )
+    return _stack([v139, v162], q.shape[0])
+
+
+
+_tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1264,76 +1878,158 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(theta_hat) is _nd and theta_hat.shape == (4,) and type(p_hat) is _nd and p_hat.shape == (4,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 4, 4, 2, 2, 9, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_tau_scalar(_as_list(q, 5, "tau", "q"), _as_list(q_dot, 5, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 2, "tau", "a_hat"), _as_list(theta_hat, 4, "tau", "theta_hat"), _as_list(p_hat, 4, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 9, "tau", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
+            p1_hat, p2_hat, p3_hat, p4_hat = _u4(p_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = _u9(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v16 = phi - phi_r
+            v17 = _m.cos(v16)
+            v19 = (K1 * v12) + (v_r * v17)
+            v28 = (v_r * (_m.cos(phi_r))) - x_dot
+            v31 = v10 * phi_dot
+            v37 = (v_r * (_m.sin(phi_r))) - y_dot
+            v39 = v5 * phi_dot
+            v46 = _m.sin(v16)
+            v48 = phi_dot - w_r
+            v54 = (
+                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
+                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            )
+            v59 = K2 * v_r
+            v62 = (v9 * v5) - (v3 * v10)
+            v64 = (w_r - (K3 * v46)) + (v59 * v62)
+            v72_ = (1.0 - (a2_hat / delta))
+            v88 = (
+                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            )
+            v106 = (
+                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            )
+            v107 = v54 + v106
+            v110 = v54 - v106
+            v116 = a1_hat * v19
+            v117 = a2_hat * v64
+            v118 = v116 + v117
+            v122 = v116 - v117
+            v128 = x - x_r
+            v132 = y - y_r
+            v139 = (
+                ((((((v107 * p1_hat) + (v110 * p2_hat)) - (k_d * (nu1 - v118))) + ((v122 * p3_hat) *
+                phi_dot)) - ((theta11_hat * v128) * v5)) - ((theta11_hat * v132) * v10)) -
+                ((theta12_hat * v46) / K2)
+            )
+            v162 = (
+                ((((((v107 * p2_hat) + (v110 * p4_hat)) - (k_d * (nu2 - v122))) + ((theta22_hat *
+                v46) / K2)) - ((v118 * p3_hat) * phi_dot)) - ((theta21_hat * v128) * v5)) -
+                ((theta21_hat * v132) * v10)
+            )
+            _out = _np.empty(2)
+            _pi2(_out, 0, v139, v162)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("tau", _tau_groups, _tau_scalar, _tau_numpy, (q, q_dot, nu, q_r, a_hat, theta_hat,
+        p_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-tau.lists = _tau_scalar
+def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _tau_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u4(_p4(*theta_hat)), _u4(_p4(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+tau.lists = _tau_lists
+
+
+
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _ = q
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, _, _, _, _, design_7, _ = design
-    v6 = q_r_0 - q_0
-    v8 = _m.cos(q_2)
-    v12 = q_r_1 - q_1
-    v13 = _m.sin(q_2)
-    v19 = q_2 - q_r_2
-    v23 = a_hat_0 * ((design_0 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_m.cos(v19))))
+    x, y, phi, _, _ = q
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    K1, K2, K3, _, _, _, _, lambda_, _ = design
+    v6 = x_r - x
+    v8 = _m.cos(phi)
+    v12 = y_r - y
+    v13 = _m.sin(phi)
+    v19 = phi - phi_r
+    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
     v27 = _m.sin(v19)
-    v37 = a_hat_1 * ((u_r_1 - (design_2 * v27)) + ((design_1 * u_r_0) * ((v12 * v8) - (v6 * v13))))
-    v40 = design_7 * (nu_0 - (v23 + v37))
-    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
+    v40 = lambda_ * (nu1 - (v23 + v37))
+    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
     o0 = (v40 * v45)
-    o1 = ((v40 * v27) / design_1)
-    v54 = design_7 * (nu_1 - (v23 - v37))
+    o1 = ((v40 * v27) / K2)
+    v54 = lambda_ * (nu2 - (v23 - v37))
     o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / design_1))
+    o3 = (-((v54 * v27) / K2))
     return [o0, o1, o2, o3]
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_7 = design[:, 7]
-    v6 = q_r_0 - q_0
-    v8 = _np.cos(q_2)
-    v12 = q_r_1 - q_1
-    v13 = _np.sin(q_2)
-    v19 = q_2 - q_r_2
-    v23 = a_hat_0 * ((design_0 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_np.cos(v19))))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    lambda_ = design[:, 7]
+    v6 = x_r - x
+    v8 = _np.cos(phi)
+    v12 = y_r - y
+    v13 = _np.sin(phi)
+    v19 = phi - phi_r
+    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_np.cos(v19))))
     v27 = _np.sin(v19)
-    v37 = a_hat_1 * ((u_r_1 - (design_2 * v27)) + ((design_1 * u_r_0) * ((v12 * v8) - (v6 * v13))))
-    v40 = design_7 * (nu_0 - (v23 + v37))
-    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
+    v40 = lambda_ * (nu1 - (v23 + v37))
+    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
     o0 = (v40 * v45)
-    o1 = ((v40 * v27) / design_1)
-    v54 = design_7 * (nu_1 - (v23 - v37))
+    o1 = ((v40 * v27) / K2)
+    v54 = lambda_ * (nu2 - (v23 - v37))
     o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / design_1))
+    o3 = (-((v54 * v27) / K2))
     return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+
+_theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
 
 
 def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
@@ -1355,120 +2051,185 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, nu, q_r, a_hat, u_r, design):
-        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (5, 2, 3, 2, 2, 9, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
-    return _np.array(_theta_hat_dot_scalar(_as_list(q, 5, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 2, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 9, "theta_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+        if (
+            q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, _, _, _, _, lambda_, _ = _u9(design)
+            v6 = x_r - x
+            v8 = _m.cos(phi)
+            v12 = y_r - y
+            v13 = _m.sin(phi)
+            v19 = phi - phi_r
+            v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
+            v27 = _m.sin(v19)
+            v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
+            v40 = lambda_ * (nu1 - (v23 + v37))
+            v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
+            o0 = (v40 * v45)
+            o1 = ((v40 * v27) / K2)
+            v54 = lambda_ * (nu2 - (v23 - v37))
+            o2 = (v54 * v45)
+            o3 = (-((v54 * v27) / K2))
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_hat_dot", _theta_hat_dot_groups, _theta_hat_dot_scalar, _theta_hat_dot_numpy,
+        (q, nu, q_r, a_hat, u_r, design), (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_hat_dot.lists = _theta_hat_dot_scalar
+def _theta_hat_dot_lists(q, nu, q_r, a_hat, u_r, design):
+    """theta_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_hat_dot_scalar(_u5(_p5(*q)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return theta_hat_dot(q, nu, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+theta_hat_dot.lists = _theta_hat_dot_lists
+
+
+
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _ = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, _, design_4, design_5, design_6, _, design_8 = design
-    v4 = q_r_0 - q_0
-    v6 = _m.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _m.sin(q_2)
+    x, y, phi, _, _ = q
+    x_dot, y_dot, phi_dot, _, _ = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
+    v4 = x_r - x
+    v6 = _m.cos(phi)
+    v10 = y_r - y
+    v11 = _m.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
+    v17 = phi - phi_r
     v18 = _m.cos(v17)
-    v20 = (design_0 * v13) + (u_r_0 * v18)
-    v29 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v32 = v11 * q_dot_2
-    v38 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v40 = v6 * q_dot_2
+    v20 = (K1 * v13) + (v_r * v18)
+    v29 = (v_r * (_m.cos(phi_r))) - x_dot
+    v32 = v11 * phi_dot
+    v38 = (v_r * (_m.sin(phi_r))) - y_dot
+    v40 = v6 * phi_dot
     v47 = _m.sin(v17)
-    v49 = q_dot_2 - u_r_1
-    v55 = (v20 * ((design_4 * v20) * v13)) + (a_hat_0 * ((design_0 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
-    v60 = design_1 * u_r_0
+    v49 = phi_dot - w_r
+    v55 = (
+        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
+        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    )
+    v60 = K2 * v_r
     v63 = (v10 * v6) - (v4 * v11)
-    v65 = (u_r_1 - (design_2 * v47)) + (v60 * v63)
-    v84 = ((((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v65 * v65)) * (v47 * v47)) / (design_1 * design_1)))) if (float(not (float(design_8 < a_hat_1)))) else 0.0)
-    v107 = (v65 * (v84 - (((design_5 * v65) * v47) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v18 * v49))) + ((v63 * (design_1 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
-    v109 = design_6 * (v55 + v107)
-    v111 = a_hat_0 * v20
-    v112 = a_hat_1 * v65
+    v65 = (w_r - (K3 * v47)) + (v60 * v63)
+    v73_ = (1.0 - (a2_hat / delta))
+    v89 = (
+        v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+    )
+    v107 = (
+        v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 * (((v6 *
+        v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    )
+    v109 = gamma * (v55 + v107)
+    v111 = a1_hat * v20
+    v112 = a2_hat * v65
     v113 = v111 + v112
-    v114 = nu_0 - v113
+    v114 = nu1 - v113
     o0 = (-(v109 * v114))
     v119 = v111 - v112
-    v120 = nu_1 - v119
-    v123 = design_6 * (v55 - v107)
+    v120 = nu2 - v119
+    v123 = gamma * (v55 - v107)
     o1 = (-((v109 * v120) + (v123 * v114)))
-    o2 = ((((design_6 * v113) * q_dot_2) * v120) - (((design_6 * v119) * q_dot_2) * v114))
+    o2 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
     o3 = (-(v123 * v120))
     return [o0, o1, o2, o3]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_4 = design[:, 4]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    design_8 = design[:, 8]
-    v4 = q_r_0 - q_0
-    v6 = _np.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    gamma1 = design[:, 4]
+    gamma2 = design[:, 5]
+    gamma = design[:, 6]
+    delta = design[:, 8]
+    v4 = x_r - x
+    v6 = _np.cos(phi)
+    v10 = y_r - y
+    v11 = _np.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
+    v17 = phi - phi_r
     v18 = _np.cos(v17)
-    v20 = (design_0 * v13) + (u_r_0 * v18)
-    v29 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v32 = v11 * q_dot_2
-    v38 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v40 = v6 * q_dot_2
+    v20 = (K1 * v13) + (v_r * v18)
+    v29 = (v_r * (_np.cos(phi_r))) - x_dot
+    v32 = v11 * phi_dot
+    v38 = (v_r * (_np.sin(phi_r))) - y_dot
+    v40 = v6 * phi_dot
     v47 = _np.sin(v17)
-    v49 = q_dot_2 - u_r_1
-    v55 = (v20 * ((design_4 * v20) * v13)) + (a_hat_0 * ((design_0 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
-    v60 = design_1 * u_r_0
+    v49 = phi_dot - w_r
+    v55 = (
+        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
+        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    )
+    v60 = K2 * v_r
     v63 = (v10 * v6) - (v4 * v11)
-    v65 = (u_r_1 - (design_2 * v47)) + (v60 * v63)
-    v84 = _np.where((_np.logical_not((_np.less(design_8, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_8)) * (1.0 - (a_hat_1 / design_8))) * (1.0 + ((((design_5 * design_5) * (v65 * v65)) * (v47 * v47)) / (design_1 * design_1)))), 0.0)
-    v107 = (v65 * (v84 - (((design_5 * v65) * v47) / design_1))) + (a_hat_1 * ((u_r_dot_1 - (design_2 * (v18 * v49))) + ((v63 * (design_1 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
-    v109 = design_6 * (v55 + v107)
-    v111 = a_hat_0 * v20
-    v112 = a_hat_1 * v65
+    v65 = (w_r - (K3 * v47)) + (v60 * v63)
+    v73_ = (1.0 - (a2_hat / delta))
+    v88 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65
+        * v65)) * (v47 * v47)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v47) / K2)
+    )
+    v107 = (
+        (v65 * v88) + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
+        (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    )
+    v109 = gamma * (v55 + v107)
+    v111 = a1_hat * v20
+    v112 = a2_hat * v65
     v113 = v111 + v112
-    v114 = nu_0 - v113
+    v114 = nu1 - v113
     o0 = (-(v109 * v114))
     v119 = v111 - v112
-    v120 = nu_1 - v119
-    v123 = design_6 * (v55 - v107)
+    v120 = nu2 - v119
+    v123 = gamma * (v55 - v107)
     o1 = (-((v109 * v120) + (v123 * v114)))
-    o2 = ((((design_6 * v113) * q_dot_2) * v120) - (((design_6 * v119) * q_dot_2) * v114))
+    o2 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
     o3 = (-(v123 * v120))
     return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+
+_p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
 
 
 def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -1494,34 +2255,108 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (4,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot]
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_dot) is _nd and q_dot.shape == (5,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (5, 5, 2, 3, 2, 2, 2, 9, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 4))
-    return _np.array(_p_hat_dot_scalar(_as_list(q, 5, "p_hat_dot", "q"), _as_list(q_dot, 5, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 2, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 9, "p_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = _u9(design)
+            v4 = x_r - x
+            v6 = _m.cos(phi)
+            v10 = y_r - y
+            v11 = _m.sin(phi)
+            v13 = (v4 * v6) + (v10 * v11)
+            v17 = phi - phi_r
+            v18 = _m.cos(v17)
+            v20 = (K1 * v13) + (v_r * v18)
+            v29 = (v_r * (_m.cos(phi_r))) - x_dot
+            v32 = v11 * phi_dot
+            v38 = (v_r * (_m.sin(phi_r))) - y_dot
+            v40 = v6 * phi_dot
+            v47 = _m.sin(v17)
+            v49 = phi_dot - w_r
+            v55 = (
+                (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11
+                * v38) + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+            )
+            v60 = K2 * v_r
+            v63 = (v10 * v6) - (v4 * v11)
+            v65 = (w_r - (K3 * v47)) + (v60 * v63)
+            v73_ = (1.0 - (a2_hat / delta))
+            v89 = (
+                v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+            )
+            v107 = (
+                v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
+                (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+            )
+            v109 = gamma * (v55 + v107)
+            v111 = a1_hat * v20
+            v112 = a2_hat * v65
+            v113 = v111 + v112
+            v114 = nu1 - v113
+            o0 = (-(v109 * v114))
+            v119 = v111 - v112
+            v120 = nu2 - v119
+            v123 = gamma * (v55 - v107)
+            o1 = (-((v109 * v120) + (v123 * v114)))
+            o2 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
+            o3 = (-(v123 * v120))
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
+        q_r, a_hat, u_r, u_r_dot, design), (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_hat_dot.lists = _p_hat_dot_scalar
+def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    """p_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_hat_dot_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u9(_p9(*design)))
+    except _RETRY:
+        return p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+p_hat_dot.lists = _p_hat_dot_lists
+
+
+
 
 
 def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
+    _, _, phi_r = q_r
+    v_r, w_r = u_r
     _, _, _, _, _, _, _, _, _ = design
-    o0 = (u_r_0 * (_m.cos(q_r_2)))
-    o1 = (u_r_0 * (_m.sin(q_r_2)))
-    return [o0, o1, u_r_1]
+    o0 = (v_r * (_m.cos(phi_r)))
+    o1 = (v_r * (_m.sin(phi_r)))
+    return [o0, o1, w_r]
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    o0 = (u_r_0 * (_np.cos(q_r_2)))
-    o1 = (u_r_0 * (_np.sin(q_r_2)))
-    return _stack([o0, o1, u_r_1], q_r.shape[0])
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    o0 = (v_r * (_np.cos(phi_r)))
+    o1 = (v_r * (_np.sin(phi_r)))
+    return _stack([o0, o1, w_r], q_r.shape[0])
+
+
+
+_reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 9), )
 
 
 def reference_rhs(q_r, u_r, design):
@@ -1537,31 +2372,60 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q_r, u_r, design):
-        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 9, ), "reference_rhs", ("q_r", "u_r", "design", ))
-        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
-    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 9, "reference_rhs", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+        if (
+            q_r.dtype is u_r.dtype is design.dtype is _F8
+            and q_r.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            _, _, _, _, _, _, _, _, _ = _u9(design)
+            o0 = (v_r * (_m.cos(phi_r)))
+            o1 = (v_r * (_m.sin(phi_r)))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, w_r)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("reference_rhs", _reference_rhs_groups, _reference_rhs_scalar, _reference_rhs_numpy,
+        (q_r, u_r, design), (3,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-reference_rhs.lists = _reference_rhs_scalar
+def _reference_rhs_lists(q_r, u_r, design):
+    """reference_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _reference_rhs_scalar(_u3(_p3(*q_r)), _u2(_p2(*u_r)), _u9(_p9(*design)))
+    except _RETRY:
+        return reference_rhs(q_r, u_r, design).ravel().tolist()
+
+
+reference_rhs.lists = _reference_rhs_lists
+
+
+
 
 
 def _a_true_scalar(physical):
-    physical_0, _, _, physical_3, _, _, _, _, _ = physical
-    o0 = (1.0 / physical_3)
-    o1 = (physical_0 / physical_3)
+    b, _, _, r, _, _, _, _, _ = physical
+    o0 = (1.0 / r)
+    o1 = (b / r)
     return [o0, o1]
 
 
 def _a_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_3 = physical[:, 3]
-    o0 = (1.0 / physical_3)
-    o1 = (physical_0 / physical_3)
+    b = physical[:, 0]
+    r = physical[:, 3]
+    o0 = (1.0 / r)
+    o1 = (b / r)
     return _stack([o0, o1], physical.shape[0])
+
+
+
+_a_true_groups = (("physical", 9), )
 
 
 def a_true(physical):
@@ -1573,54 +2437,87 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    if type(physical) is _nd and physical.shape == (9,):
-        return _np.array(_a_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (9, ), "a_true", ("physical", ))
-        return _a_true_numpy(physical).reshape((_n, 2))
-    return _np.array(_a_true_scalar(_as_list(physical, 9, "a_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, _, _, r, _, _, _, _, _ = _u9(physical)
+            o0 = (1.0 / r)
+            o1 = (b / r)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("a_true", _a_true_groups, _a_true_scalar, _a_true_numpy, (physical,), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_true.lists = _a_true_scalar
+def _a_true_lists(physical):
+    """a_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_true_scalar(_u9(_p9(*physical)))
+    except _RETRY:
+        return a_true(physical).ravel().tolist()
+
+
+a_true.lists = _a_true_lists
+
+
+
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
-    q_0, q_1, q_2, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    physical_0, _, _, physical_3, _, _, _, _, _ = physical
-    _, design_1, _, _, design_4, design_5, _, _, _ = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_m.cos((q_2 - q_r_2)))) / design_1)
-    v49 = (v28 + ((physical_3 * ((a_hat_0 - (1.0 / physical_3)) * (a_hat_0 - (1.0 / physical_3)))) / (2.0 * design_4))) + ((physical_3 * ((a_hat_1 - (physical_0 / physical_3)) * (a_hat_1 - (physical_0 / physical_3)))) / ((2.0 * physical_0) * design_5))
+    x, y, phi, _, _ = q
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    b, _, _, r, _, _, _, _, _ = physical
+    _, K2, _, _, gamma1, gamma2, _, _, _ = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    v33_ = (a1_hat - (1.0 / r))
+    v43_ = (a2_hat - (b / r))
+    v49 = (
+        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
+        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
+    )
     return [v49]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    physical_0 = physical[:, 0]
-    physical_3 = physical[:, 3]
-    design_1 = design[:, 1]
-    design_4 = design[:, 4]
-    design_5 = design[:, 5]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_np.cos((q_2 - q_r_2)))) / design_1)
-    v49 = (v28 + ((physical_3 * ((a_hat_0 - (1.0 / physical_3)) * (a_hat_0 - (1.0 / physical_3)))) / (2.0 * design_4))) + ((physical_3 * ((a_hat_1 - (physical_0 / physical_3)) * (a_hat_1 - (physical_0 / physical_3)))) / ((2.0 * physical_0) * design_5))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    b = physical[:, 0]
+    r = physical[:, 3]
+    K2 = design[:, 1]
+    gamma1 = design[:, 4]
+    gamma2 = design[:, 5]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    v33_ = (a1_hat - (1.0 / r))
+    v43_ = (a2_hat - (b / r))
+    v49 = (
+        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
+        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
+    )
     return _stack([v49], q.shape[0])
+
+
+
+_V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 9), ("design", 9), )
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -1640,28 +2537,67 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (5,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(physical) is _nd and physical.shape == (9,) and type(design) is _nd and design.shape == (9,):
-        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, physical, design):
-        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (5, 3, 2, 9, 9, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-    return _np.array(_V1_scalar(_as_list(q, 5, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 2, "V1", "a_hat"), _as_list(physical, 9, "V1", "physical"), _as_list(design, 9, "V1", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _ = _u5(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            b, _, _, r, _, _, _, _, _ = _u9(physical)
+            _, K2, _, _, gamma1, gamma2, _, _, _ = _u9(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v13_ = ((v3 * v5) + (v9 * v10))
+            v18_ = ((v9 * v5) - (v3 * v10))
+            v33_ = (a1_hat - (1.0 / r))
+            v43_ = (a2_hat - (b / r))
+            v49 = (
+                ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r))))
+                / K2)) + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b)
+                * gamma2))
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, v49)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V1", _V1_groups, _V1_scalar, _V1_numpy, (q, q_r, a_hat, physical, design), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V1.lists = _V1_scalar
+def _V1_lists(q, q_r, a_hat, physical, design):
+    """V1 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V1_scalar(_u5(_p5(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u9(_p9(*physical)), _u9(_p9(*design)))
+    except _RETRY:
+        return V1(q, q_r, a_hat, physical, design).ravel().tolist()
+
+
+V1.lists = _V1_lists
+
+
+
 
 
 def _projection_bounds_scalar(design):
-    _, _, _, _, _, _, _, _, design_8 = design
-    o1 = (0.2928932188134524 * design_8)
-    return [design_8, o1]
+    _, _, _, _, _, _, _, _, delta = design
+    o1 = (0.2928932188134524 * delta)
+    return [delta, o1]
 
 
 def _projection_bounds_numpy(design):
-    design_8 = design[:, 8]
-    o1 = (0.2928932188134524 * design_8)
-    return _stack([design_8, o1], design.shape[0])
+    delta = design[:, 8]
+    o1 = (0.2928932188134524 * delta)
+    return _stack([delta, o1], design.shape[0])
+
+
+
+_projection_bounds_groups = (("design", 9), )
 
 
 def projection_bounds(design):
@@ -1673,211 +2609,377 @@ def projection_bounds(design):
 
     Returns: array of shape (2,), [a2_hat_threshold, a2_hat_bound]
     """
-    if type(design) is _nd and design.shape == (9,):
-        return _np.array(_projection_bounds_scalar(design.tolist()), float)
-    if _any_batch(design):
-        _n, (design,) = _batch((design,), (9, ), "projection_bounds", ("design", ))
-        return _projection_bounds_numpy(design).reshape((_n, 2))
-    return _np.array(_projection_bounds_scalar(_as_list(design, 9, "projection_bounds", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _projection_bounds_scalar)
+        if design.dtype is _F8 and design.ndim == 1:
+
+            _, _, _, _, _, _, _, _, delta = _u9(design)
+            o1 = (0.2928932188134524 * delta)
+            _out = _np.empty(2)
+            _pi2(_out, 0, delta, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("projection_bounds", _projection_bounds_groups, _projection_bounds_scalar,
+        _projection_bounds_numpy, (design,), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-projection_bounds.lists = _projection_bounds_scalar
+def _projection_bounds_lists(design):
+    """projection_bounds with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _projection_bounds_scalar(_u9(_p9(*design)))
+    except _RETRY:
+        return projection_bounds(design).ravel().tolist()
+
+
+projection_bounds.lists = _projection_bounds_lists
+
+
+
+
+
+
+def _closed_loop_rhs_pre(params):
+    """The parameter-only part of closed_loop_rhs (18 values, see nhcodegen/codegen/hoist.py)."""
+    (
+        b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, _, gamma2, gamma, lambda_, delta
+    ) = params
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    o3 = (-K3)
+    o4 = (-(gamma2 / K2))
+    o5 = (-(1.0 / delta))
+    o6 = ((gamma2 * gamma2) / (K2 * K2))
+    o7 = (-k_d)
+    v30 = 1.0 / K2
+    o8 = (-v30)
+    v37 = r * r
+    o10 = (-(((d_x * m_c) * v37) / v5))
+    o11 = (((d_x * m_c) * v37) / v5)
+    o12 = (lambda_ / K2)
+    o13 = (-(lambda_ / K2))
+    o14 = (-gamma)
+    v57 = 0.25 * (m_c * v37)
+    v60 = b * b
+    v61 = 2.0 * v60
+    v67 = 4.0 * v60
+    v70 = d_x * d_x
+    v76 = d_y * d_y
+    v83 = m_w * v37
+    v87 = (I_m * v37) / v61
+    v90 = (I_c * v37) / v67
+    v98 = ((m_c * v70) * v37) / v67
+    v102 = ((m_c * v76) * v37) / v67
+    v104 = (
+        _m.sqrt((((((((I_w + v83) + v57) + v87) + v90) - (((d_y * m_c) * v37) / v5)) + v98) + v102))
+    )
+    v105 = (
+        ((((v57 - ((I_m * v37) / v61)) - ((I_c * v37) / v67)) - (((m_c * v70) * v37) / v67)) -
+        (((m_c * v76) * v37) / v67)) / v104
+    )
+    o16 = (1.0 / v104)
+    o17 = (
+        1.0 / (_m.sqrt(((((((((I_w + v83) + v57) + v87) + v90) + (((d_y * m_c) * v37) / v5)) + v98)
+        + v102) - (v105 * v105))))
+    )
+    return (o0, o1, o2, o3, o4, o5, o6, o7, o8, v30, o10, o11, o12, o13, o14, v105, o16, o17)
+
+
+def _closed_loop_rhs_core(x, ref, params, pre):
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17 = pre
+    v2 = h0 * nu1
+    v4 = _m.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _m.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v29 = x_r - x_
+    v33 = y_r - y
+    v35 = (v29 * v4) + (v33 * v11)
+    v39 = phi - phi_r
+    v40 = _m.cos(v39)
+    v42 = (K1 * v35) + (v_r * v40)
+    v43 = a1_hat * v42
+    v47 = _m.sin(v39)
+    v51 = K2 * v_r
+    v54 = (v33 * v4) - (v29 * v11)
+    v56 = (w_r + (h3 * v47)) + (v51 * v54)
+    v57 = a2_hat * v56
+    v58 = v43 + v57
+    v59 = nu1 - v58
+    v63 = (gamma1 * v42) * v35
+    v66 = v_r * (_m.cos(phi_r))
+    v67 = v66 - v9
+    v69 = v11 * v20
+    v73 = v_r * (_m.sin(phi_r))
+    v74 = v73 - v14
+    v76 = v4 * v20
+    v83 = v20 - w_r
+    v89 = (
+        (v42 * v63) + (a1_hat * ((K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v74) + (v33 * v76)))) +
+        ((v40 * v_r_dot) - (v_r * (v47 * v83)))))
+    )
+    v100_ = (1.0 + (h5 * a2_hat))
+    v109 = (
+        ((h4 * v56) * v47) + (((v100_ * v100_) * (1.0 + ((h6 * (v56 * v56)) * (v47 * v47)))) if (not
+        (delta < a2_hat)) else 0.0)
+    )
+    v128 = (
+        (v56 * v109) + (a2_hat * ((w_r_dot + (h3 * (v40 * v83))) + ((v54 * (K2 * v_r_dot)) + (v51 *
+        (((v4 * v74) - (v33 * v69)) - ((v11 * v67) + (v29 * v76)))))))
+    )
+    v129 = v89 + v128
+    v133 = v89 - v128
+    v142 = v43 - v57
+    v148 = x_ - x_r
+    v152 = y - y_r
+    v155 = (
+        ((((((h7 * v59) + (v129 * p1_hat)) + (v133 * p2_hat)) + ((h8 * theta12_hat) * v47)) + ((v142
+        * p3_hat) * v20)) - ((theta11_hat * v148) * v4)) - ((theta11_hat * v152) * v11)
+    )
+    v161 = (v155 + ((h10 * nu2) * v20)) * h16
+    v163 = nu2 - v142
+    v184 = (
+        ((((((h7 * v163) + (v129 * p2_hat)) + (v133 * p4_hat)) + ((h9 * theta22_hat) * v47)) - ((v58
+        * p3_hat) * v20)) - ((theta21_hat * v148) * v4)) - ((theta21_hat * v152) * v11)
+    )
+    v193 = (((v184 + ((h11 * nu1) * v20)) - (h15 * v161)) * h17) * h17
+    o5 = ((v161 - (h15 * v193)) * h16)
+    v208 = (v148 * v4) + (v152 * v11)
+    o12 = ((lambda_ * v59) * v208)
+    o13 = ((h12 * v59) * v47)
+    o14 = ((lambda_ * v163) * v208)
+    o15 = ((h13 * v163) * v47)
+    v223 = h14 * v129
+    o16 = (v223 * v59)
+    v227 = h14 * v133
+    o17 = ((v223 * v163) + (v227 * v59))
+    o18 = ((((h14 * v142) * v20) * v59) + (((gamma * v58) * v20) * v163))
+    o19 = (v227 * v163)
+    return [
+        v9, v14, v20, nu1, nu2, o5, v193, v66, v73, w_r, v63, v109, o12, o13, o14, o15, o16, o17,
+        o18, o19
+    ]
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16, params_17 = params
-    v3 = x_5 * params_3
-    v5 = _m.cos(x_2)
-    v9 = x_6 * params_3
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _m.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = x_7 - x_0
-    v36 = x_8 - x_1
-    v38 = (v32 * v5) + (v36 * v14)
-    v42 = x_2 - x_9
-    v43 = _m.cos(v42)
-    v45 = (params_9 * v38) + (ref_0 * v43)
-    v48 = (params_13 * v45) * v38
-    v52 = ref_0 * (_m.cos(x_9))
-    v53 = v52 - v12
-    v55 = v14 * v25
-    v59 = ref_0 * (_m.sin(x_9))
-    v60 = v59 - v19
-    v62 = v5 * v25
-    v69 = _m.sin(v42)
-    v71 = v25 - ref_1
-    v77 = (v45 * v48) + (x_10 * ((params_9 * (((v5 * v53) - (v32 * v55)) + ((v14 * v60) + (v36 * v62)))) + ((v43 * ref_2) - (ref_0 * (v69 * v71)))))
-    v82 = params_10 * ref_0
-    v85 = (v36 * v5) - (v32 * v14)
-    v87 = (ref_1 - (params_11 * v69)) + (v82 * v85)
-    v106 = ((((1.0 - (x_11 / params_17)) * (1.0 - (x_11 / params_17))) * (1.0 + ((((params_14 * params_14) * (v87 * v87)) * (v69 * v69)) / (params_10 * params_10)))) if (float(not (float(params_17 < x_11)))) else 0.0)
-    v110 = v106 - (((params_14 * v87) * v69) / params_10)
-    v129 = (v87 * v110) + (x_11 * ((ref_3 - (params_11 * (v43 * v71))) + ((v85 * (params_10 * ref_2)) + (v82 * (((v5 * v60) - (v36 * v55)) - ((v14 * v53) + (v32 * v62)))))))
-    v130 = v77 + v129
-    v133 = v77 - v129
-    v138 = x_10 * v45
-    v139 = x_11 * v87
-    v140 = v138 + v139
-    v141 = x_5 - v140
-    v144 = v138 - v139
-    v150 = x_0 - x_7
-    v154 = x_1 - x_8
-    v164 = params_1 * params_4
-    v167 = params_3 * params_3
-    v170 = (((((((v130 * x_16) + (v133 * x_17)) - (params_12 * v141)) + ((v144 * x_18) * v25)) - ((x_12 * v150) * v5)) - ((x_12 * v154) * v14)) - ((x_13 * v69) / params_10)) - ((((v164 * x_6) * v25) * v167) / v22)
-    v177 = 0.25 * (params_4 * v167)
-    v181 = params_0 * params_0
-    v183 = (params_8 * v167) / (2.0 * v181)
-    v188 = 4.0 * v181
-    v189 = (params_6 * v167) / v188
-    v190 = (((params_7 + (params_5 * v167)) + v177) + v183) + v189
-    v194 = ((params_2 * params_4) * v167) / v22
-    v199 = ((params_4 * (params_1 * params_1)) * v167) / v188
-    v204 = ((params_4 * (params_2 * params_2)) * v167) / v188
-    v206 = _m.sqrt((((v190 - v194) + v199) + v204))
-    v207 = v170 / v206
-    v212 = ((((v177 - v183) - v189) - v199) - v204) / v206
-    v217 = x_6 - v144
-    v238 = (((((((v130 * x_17) + (v133 * x_19)) - (params_12 * v217)) + ((x_15 * v69) / params_10)) - ((v140 * x_18) * v25)) - ((x_14 * v150) * v5)) - ((x_14 * v154) * v14)) + ((((v164 * x_5) * v25) * v167) / v22)
-    v246 = _m.sqrt(((((v190 + v194) + v199) + v204) - (v212 * v212)))
-    v248 = ((v238 - (v212 * v207)) / v246) / v246
-    o5 = ((v207 - (v212 * v248)) / v206)
-    v260 = params_16 * v141
-    v263 = (v150 * v5) + (v154 * v14)
-    o12 = (v260 * v263)
-    o13 = ((v260 * v69) / params_10)
-    v269 = params_16 * v217
-    o14 = (v269 * v263)
-    o15 = (-((v269 * v69) / params_10))
-    v277 = params_15 * v130
-    o16 = (-(v277 * v141))
-    v282 = params_15 * v133
-    o17 = (-((v277 * v217) + (v282 * v141)))
-    o18 = ((((params_15 * v140) * v25) * v217) - (((params_15 * v144) * v25) * v141))
-    o19 = (-(v282 * v217))
-    return [v12, v19, v25, x_5, x_6, o5, v248, v52, v59, ref_1, v48, v110, o12, o13, o14, o15, o16, o17, o18, o19]
+    return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
+
+
+def _closed_loop_rhs_pre_numpy(params):
+    b = params[:, 0]
+    d_x = params[:, 1]
+    d_y = params[:, 2]
+    r = params[:, 3]
+    m_c = params[:, 4]
+    m_w = params[:, 5]
+    I_c = params[:, 6]
+    I_w = params[:, 7]
+    I_m = params[:, 8]
+    K2 = params[:, 10]
+    K3 = params[:, 11]
+    k_d = params[:, 12]
+    gamma2 = params[:, 14]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    delta = params[:, 17]
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    o3 = (-K3)
+    o4 = (-(gamma2 / K2))
+    o5 = (-(1.0 / delta))
+    o6 = ((gamma2 * gamma2) / (K2 * K2))
+    o7 = (-k_d)
+    v30 = 1.0 / K2
+    o8 = (-v30)
+    v37 = r * r
+    o10 = (-(((d_x * m_c) * v37) / v5))
+    o11 = (((d_x * m_c) * v37) / v5)
+    o12 = (lambda_ / K2)
+    o13 = (-(lambda_ / K2))
+    o14 = (-gamma)
+    v57 = 0.25 * (m_c * v37)
+    v60 = b * b
+    v61 = 2.0 * v60
+    v67 = 4.0 * v60
+    v70 = d_x * d_x
+    v76 = d_y * d_y
+    v83 = m_w * v37
+    v87 = (I_m * v37) / v61
+    v90 = (I_c * v37) / v67
+    v98 = ((m_c * v70) * v37) / v67
+    v102 = ((m_c * v76) * v37) / v67
+    v104 = (
+        _np.sqrt((((((((I_w + v83) + v57) + v87) + v90) - (((d_y * m_c) * v37) / v5)) + v98) +
+        v102))
+    )
+    v105 = (
+        ((((v57 - ((I_m * v37) / v61)) - ((I_c * v37) / v67)) - (((m_c * v70) * v37) / v67)) -
+        (((m_c * v76) * v37) / v67)) / v104
+    )
+    o16 = (1.0 / v104)
+    o17 = (
+        1.0 / (_np.sqrt(((((((((I_w + v83) + v57) + v87) + v90) + (((d_y * m_c) * v37) / v5)) + v98)
+        + v102) - (v105 * v105))))
+    )
+    return (
+        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, v30, o10, o11, o12, o13, o14, v105, o16, o17],
+        params.shape[0])
+    )
+
+
+def _closed_loop_rhs_core_numpy(x, ref, params, pre):
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    a1_hat = x[:, 10]
+    a2_hat = x[:, 11]
+    theta11_hat = x[:, 12]
+    theta12_hat = x[:, 13]
+    theta21_hat = x[:, 14]
+    theta22_hat = x[:, 15]
+    p1_hat = x[:, 16]
+    p2_hat = x[:, 17]
+    p3_hat = x[:, 18]
+    p4_hat = x[:, 19]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    K1 = params[:, 9]
+    K2 = params[:, 10]
+    gamma1 = params[:, 13]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    delta = params[:, 17]
+    h0 = pre[:, 0]
+    h1 = pre[:, 1]
+    h2 = pre[:, 2]
+    h3 = pre[:, 3]
+    h4 = pre[:, 4]
+    h5 = pre[:, 5]
+    h6 = pre[:, 6]
+    h7 = pre[:, 7]
+    h8 = pre[:, 8]
+    h9 = pre[:, 9]
+    h10 = pre[:, 10]
+    h11 = pre[:, 11]
+    h12 = pre[:, 12]
+    h13 = pre[:, 13]
+    h14 = pre[:, 14]
+    h15 = pre[:, 15]
+    h16 = pre[:, 16]
+    h17 = pre[:, 17]
+    v2 = h0 * nu1
+    v4 = _np.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _np.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v29 = x_r - x_
+    v33 = y_r - y
+    v35 = (v29 * v4) + (v33 * v11)
+    v39 = phi - phi_r
+    v40 = _np.cos(v39)
+    v42 = (K1 * v35) + (v_r * v40)
+    v43 = a1_hat * v42
+    v47 = _np.sin(v39)
+    v51 = K2 * v_r
+    v54 = (v33 * v4) - (v29 * v11)
+    v56 = (w_r + (h3 * v47)) + (v51 * v54)
+    v57 = a2_hat * v56
+    v58 = v43 + v57
+    v59 = nu1 - v58
+    v63 = (gamma1 * v42) * v35
+    v66 = v_r * (_np.cos(phi_r))
+    v67 = v66 - v9
+    v69 = v11 * v20
+    v73 = v_r * (_np.sin(phi_r))
+    v74 = v73 - v14
+    v76 = v4 * v20
+    v83 = v20 - w_r
+    v89 = (
+        (v42 * v63) + (a1_hat * ((K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v74) + (v33 * v76)))) +
+        ((v40 * v_r_dot) - (v_r * (v47 * v83)))))
+    )
+    v100_ = (1.0 + (h5 * a2_hat))
+    v109 = (
+        ((h4 * v56) * v47) + (_np.where((~(_np.less(delta, a2_hat))), ((v100_ * v100_) * (1.0 + ((h6
+        * (v56 * v56)) * (v47 * v47)))), 0.0))
+    )
+    v128 = (
+        (v56 * v109) + (a2_hat * ((w_r_dot + (h3 * (v40 * v83))) + ((v54 * (K2 * v_r_dot)) + (v51 *
+        (((v4 * v74) - (v33 * v69)) - ((v11 * v67) + (v29 * v76)))))))
+    )
+    v129 = v89 + v128
+    v133 = v89 - v128
+    v142 = v43 - v57
+    v148 = x_ - x_r
+    v152 = y - y_r
+    v155 = (
+        ((((((h7 * v59) + (v129 * p1_hat)) + (v133 * p2_hat)) + ((h8 * theta12_hat) * v47)) + ((v142
+        * p3_hat) * v20)) - ((theta11_hat * v148) * v4)) - ((theta11_hat * v152) * v11)
+    )
+    v161 = (v155 + ((h10 * nu2) * v20)) * h16
+    v163 = nu2 - v142
+    v184 = (
+        ((((((h7 * v163) + (v129 * p2_hat)) + (v133 * p4_hat)) + ((h9 * theta22_hat) * v47)) - ((v58
+        * p3_hat) * v20)) - ((theta21_hat * v148) * v4)) - ((theta21_hat * v152) * v11)
+    )
+    v193 = (((v184 + ((h11 * nu1) * v20)) - (h15 * v161)) * h17) * h17
+    o5 = ((v161 - (h15 * v193)) * h16)
+    v208 = (v148 * v4) + (v152 * v11)
+    o12 = ((lambda_ * v59) * v208)
+    o13 = ((h12 * v59) * v47)
+    o14 = ((lambda_ * v163) * v208)
+    o15 = ((h13 * v163) * v47)
+    v223 = h14 * v129
+    o16 = (v223 * v59)
+    v227 = h14 * v133
+    o17 = ((v223 * v163) + (v227 * v59))
+    o18 = ((((h14 * v142) * v20) * v59) + (((gamma * v58) * v20) * v163))
+    o19 = (v227 * v163)
+    return (
+        _stack([v9, v14, v20, nu1, nu2, o5, v193, v66, v73, w_r, v63, v109, o12, o13, o14, o15, o16,
+        o17, o18, o19], x.shape[0])
+    )
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    x_19 = x[:, 19]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    params_17 = params[:, 17]
-    v3 = x_5 * params_3
-    v5 = _np.cos(x_2)
-    v9 = x_6 * params_3
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _np.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = x_7 - x_0
-    v36 = x_8 - x_1
-    v38 = (v32 * v5) + (v36 * v14)
-    v42 = x_2 - x_9
-    v43 = _np.cos(v42)
-    v45 = (params_9 * v38) + (ref_0 * v43)
-    v48 = (params_13 * v45) * v38
-    v52 = ref_0 * (_np.cos(x_9))
-    v53 = v52 - v12
-    v55 = v14 * v25
-    v59 = ref_0 * (_np.sin(x_9))
-    v60 = v59 - v19
-    v62 = v5 * v25
-    v69 = _np.sin(v42)
-    v71 = v25 - ref_1
-    v77 = (v45 * v48) + (x_10 * ((params_9 * (((v5 * v53) - (v32 * v55)) + ((v14 * v60) + (v36 * v62)))) + ((v43 * ref_2) - (ref_0 * (v69 * v71)))))
-    v82 = params_10 * ref_0
-    v85 = (v36 * v5) - (v32 * v14)
-    v87 = (ref_1 - (params_11 * v69)) + (v82 * v85)
-    v106 = _np.where((_np.logical_not((_np.less(params_17, x_11).astype(float))).astype(float)) != 0, (((1.0 - (x_11 / params_17)) * (1.0 - (x_11 / params_17))) * (1.0 + ((((params_14 * params_14) * (v87 * v87)) * (v69 * v69)) / (params_10 * params_10)))), 0.0)
-    v110 = v106 - (((params_14 * v87) * v69) / params_10)
-    v129 = (v87 * v110) + (x_11 * ((ref_3 - (params_11 * (v43 * v71))) + ((v85 * (params_10 * ref_2)) + (v82 * (((v5 * v60) - (v36 * v55)) - ((v14 * v53) + (v32 * v62)))))))
-    v130 = v77 + v129
-    v133 = v77 - v129
-    v138 = x_10 * v45
-    v139 = x_11 * v87
-    v140 = v138 + v139
-    v141 = x_5 - v140
-    v144 = v138 - v139
-    v150 = x_0 - x_7
-    v154 = x_1 - x_8
-    v164 = params_1 * params_4
-    v167 = params_3 * params_3
-    v170 = (((((((v130 * x_16) + (v133 * x_17)) - (params_12 * v141)) + ((v144 * x_18) * v25)) - ((x_12 * v150) * v5)) - ((x_12 * v154) * v14)) - ((x_13 * v69) / params_10)) - ((((v164 * x_6) * v25) * v167) / v22)
-    v177 = 0.25 * (params_4 * v167)
-    v181 = params_0 * params_0
-    v183 = (params_8 * v167) / (2.0 * v181)
-    v188 = 4.0 * v181
-    v189 = (params_6 * v167) / v188
-    v190 = (((params_7 + (params_5 * v167)) + v177) + v183) + v189
-    v194 = ((params_2 * params_4) * v167) / v22
-    v199 = ((params_4 * (params_1 * params_1)) * v167) / v188
-    v204 = ((params_4 * (params_2 * params_2)) * v167) / v188
-    v206 = _np.sqrt((((v190 - v194) + v199) + v204))
-    v207 = v170 / v206
-    v212 = ((((v177 - v183) - v189) - v199) - v204) / v206
-    v217 = x_6 - v144
-    v238 = (((((((v130 * x_17) + (v133 * x_19)) - (params_12 * v217)) + ((x_15 * v69) / params_10)) - ((v140 * x_18) * v25)) - ((x_14 * v150) * v5)) - ((x_14 * v154) * v14)) + ((((v164 * x_5) * v25) * v167) / v22)
-    v246 = _np.sqrt(((((v190 + v194) + v199) + v204) - (v212 * v212)))
-    v248 = ((v238 - (v212 * v207)) / v246) / v246
-    o5 = ((v207 - (v212 * v248)) / v206)
-    v260 = params_16 * v141
-    v263 = (v150 * v5) + (v154 * v14)
-    o12 = (v260 * v263)
-    o13 = ((v260 * v69) / params_10)
-    v269 = params_16 * v217
-    o14 = (v269 * v263)
-    o15 = (-((v269 * v69) / params_10))
-    v277 = params_15 * v130
-    o16 = (-(v277 * v141))
-    v282 = params_15 * v133
-    o17 = (-((v277 * v217) + (v282 * v141)))
-    o18 = ((((params_15 * v140) * v25) * v217) - (((params_15 * v144) * v25) * v141))
-    o19 = (-(v282 * v217))
-    return _stack([v12, v19, v25, x_5, x_6, o5, v248, v52, v59, ref_1, v48, v110, o12, o13, o14, o15, o16, o17, o18, o19], x.shape[0])
+    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+
+
+# the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
+_closed_loop_rhs_memo = [(None, None, None)]
+
+
+def _closed_loop_rhs_remember(key):
+    p = _u18(key)
+    memo = (key, p, _closed_loop_rhs_pre(p))
+    _closed_loop_rhs_memo[0] = memo
+    return memo
+
+
+_closed_loop_rhs_groups = (("x", 20), ("ref", 4), ("params", 18), )
 
 
 def closed_loop_rhs(x, ref, params):
@@ -1893,193 +2995,380 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (20,)
     """
-    if type(x) is _nd and x.shape == (20,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (18,):
-        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (20, 4, 18, ), "closed_loop_rhs", ("x", "ref", "params", ))
-        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 20))
-    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 20, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 18, "closed_loop_rhs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            key = params.tobytes()
+            memo = _closed_loop_rhs_memo[0]
+            if key != memo[0]:
+                memo = _closed_loop_rhs_remember(key)
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u20(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = memo[1]
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17 = memo[2]
+            v2 = h0 * nu1
+            v4 = _m.cos(phi)
+            v7 = h0 * nu2
+            v9 = (v2 * v4) + (v7 * v4)
+            v11 = _m.sin(phi)
+            v14 = (v2 * v11) + (v7 * v11)
+            v20 = (h1 * nu1) + (h2 * nu2)
+            v29 = x_r - x_
+            v33 = y_r - y
+            v35 = (v29 * v4) + (v33 * v11)
+            v39 = phi - phi_r
+            v40 = _m.cos(v39)
+            v42 = (K1 * v35) + (v_r * v40)
+            v43 = a1_hat * v42
+            v47 = _m.sin(v39)
+            v51 = K2 * v_r
+            v54 = (v33 * v4) - (v29 * v11)
+            v56 = (w_r + (h3 * v47)) + (v51 * v54)
+            v57 = a2_hat * v56
+            v58 = v43 + v57
+            v59 = nu1 - v58
+            v63 = (gamma1 * v42) * v35
+            v66 = v_r * (_m.cos(phi_r))
+            v67 = v66 - v9
+            v69 = v11 * v20
+            v73 = v_r * (_m.sin(phi_r))
+            v74 = v73 - v14
+            v76 = v4 * v20
+            v83 = v20 - w_r
+            v89 = (
+                (v42 * v63) + (a1_hat * ((K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v74) + (v33 *
+                v76)))) + ((v40 * v_r_dot) - (v_r * (v47 * v83)))))
+            )
+            v100_ = (1.0 + (h5 * a2_hat))
+            v109 = (
+                ((h4 * v56) * v47) + (((v100_ * v100_) * (1.0 + ((h6 * (v56 * v56)) * (v47 * v47))))
+                if (not (delta < a2_hat)) else 0.0)
+            )
+            v128 = (
+                (v56 * v109) + (a2_hat * ((w_r_dot + (h3 * (v40 * v83))) + ((v54 * (K2 * v_r_dot)) +
+                (v51 * (((v4 * v74) - (v33 * v69)) - ((v11 * v67) + (v29 * v76)))))))
+            )
+            v129 = v89 + v128
+            v133 = v89 - v128
+            v142 = v43 - v57
+            v148 = x_ - x_r
+            v152 = y - y_r
+            v155 = (
+                ((((((h7 * v59) + (v129 * p1_hat)) + (v133 * p2_hat)) + ((h8 * theta12_hat) * v47))
+                + ((v142 * p3_hat) * v20)) - ((theta11_hat * v148) * v4)) - ((theta11_hat * v152) *
+                v11)
+            )
+            v161 = (v155 + ((h10 * nu2) * v20)) * h16
+            v163 = nu2 - v142
+            v184 = (
+                ((((((h7 * v163) + (v129 * p2_hat)) + (v133 * p4_hat)) + ((h9 * theta22_hat) * v47))
+                - ((v58 * p3_hat) * v20)) - ((theta21_hat * v148) * v4)) - ((theta21_hat * v152) *
+                v11)
+            )
+            v193 = (((v184 + ((h11 * nu1) * v20)) - (h15 * v161)) * h17) * h17
+            o5 = ((v161 - (h15 * v193)) * h16)
+            v208 = (v148 * v4) + (v152 * v11)
+            o12 = ((lambda_ * v59) * v208)
+            o13 = ((h12 * v59) * v47)
+            o14 = ((lambda_ * v163) * v208)
+            o15 = ((h13 * v163) * v47)
+            v223 = h14 * v129
+            o16 = (v223 * v59)
+            v227 = h14 * v133
+            o17 = ((v223 * v163) + (v227 * v59))
+            o18 = ((((h14 * v142) * v20) * v59) + (((gamma * v58) * v20) * v163))
+            o19 = (v227 * v163)
+            _out = _np.empty(20)
+            _pi20(
+                _out, 0, v9, v14, v20, nu1, nu2, o5, v193, v66, v73, w_r, v63, v109, o12, o13, o14,
+                o15, o16, o17, o18, o19
+            )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
+        _closed_loop_rhs_numpy, (x, ref, params), (20,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_rhs.lists = _closed_loop_rhs_scalar
+def _closed_loop_rhs_lists(x, ref, params):
+    """closed_loop_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        key = _p18(*params)
+        memo = _closed_loop_rhs_memo[0]
+        if key != memo[0]:
+            memo = _closed_loop_rhs_remember(key)
+        return _closed_loop_rhs_core(_u20(_p20(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+    except _RETRY:
+        return closed_loop_rhs(x, ref, params).ravel().tolist()
+
+
+closed_loop_rhs.lists = _closed_loop_rhs_lists
+
+
+
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16, params_17 = params
-    v2 = x_7 - x_0
-    v4 = _m.cos(x_2)
-    v8 = x_8 - x_1
-    v9 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    (
+        b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda_,
+        delta
+    ) = params
+    v2 = x_r - x_
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_9 - x_2)
-    v24 = x_2 - x_9
+    o2 = (phi_r - phi)
+    v24 = phi - phi_r
     v25 = _m.cos(v24)
-    v27 = (params_9 * v11) + (ref_0 * v25)
-    v28 = x_10 * v27
+    v27 = (K1 * v11) + (v_r * v25)
+    v28 = a1_hat * v27
     v32 = _m.sin(v24)
-    v36 = params_10 * ref_0
-    v38 = (ref_1 - (params_11 * v32)) + (v36 * v15)
-    v39 = x_11 * v38
+    v36 = K2 * v_r
+    v38 = (w_r - (K3 * v32)) + (v36 * v15)
+    v39 = a2_hat * v38
     v40 = v28 + v39
     v42 = v28 - v39
-    v53 = x_5 * params_3
-    v57 = x_6 * params_3
-    v61 = (ref_0 * (_m.cos(x_9))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * params_0
+    v53 = nu1 * r
+    v57 = nu2 * r
+    v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * b
     v67 = (v53 / v64) - (v57 / v64)
     v68 = v9 * v67
-    v78 = (ref_0 * (_m.sin(x_9))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
     v80 = v4 * v67
-    v87 = v67 - ref_1
-    v93 = (v27 * ((params_13 * v27) * v11)) + (x_10 * ((params_9 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
-    v111 = ((((1.0 - (x_11 / params_17)) * (1.0 - (x_11 / params_17))) * (1.0 + ((((params_14 * params_14) * (v38 * v38)) * (v32 * v32)) / (params_10 * params_10)))) if (float(not (float(params_17 < x_11)))) else 0.0)
-    v134 = (v38 * (v111 - (((params_14 * v38) * v32) / params_10))) + (x_11 * ((ref_3 - (params_11 * (v25 * v87))) + ((v15 * (params_10 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v87 = v67 - w_r
+    v93 = (
+        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
+        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    )
+    v100_ = (1.0 - (a2_hat / delta))
+    v116 = (
+        v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+    )
+    v134 = (
+        v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 * (((v4 *
+        v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    )
     v135 = v93 + v134
     v138 = v93 - v134
-    v143 = x_5 - v40
-    v151 = x_0 - x_7
-    v155 = x_1 - x_8
-    o5 = (((((((v135 * x_16) + (v138 * x_17)) - (params_12 * v143)) + ((v42 * x_18) * v67)) - ((x_12 * v151) * v4)) - ((x_12 * v155) * v9)) - ((x_13 * v32) / params_10))
-    v168 = x_6 - v42
-    o6 = (((((((v135 * x_17) + (v138 * x_19)) - (params_12 * v168)) + ((x_15 * v32) / params_10)) - ((v40 * x_18) * v67)) - ((x_14 * v151) * v4)) - ((x_14 * v155) * v9))
-    v195 = params_3 * params_3
-    v196 = params_6 * v195
-    v204 = params_0 * params_0
-    v208 = params_4 * v204
-    v213 = params_4 * (params_1 * params_1)
+    v143 = nu1 - v40
+    v151 = x_ - x_r
+    v155 = y - y_r
+    v162 = (
+        ((((((v135 * p1_hat) + (v138 * p2_hat)) - (k_d * v143)) + ((v42 * p3_hat) * v67)) -
+        ((theta11_hat * v151) * v4)) - ((theta11_hat * v155) * v9)) - ((theta12_hat * v32) / K2)
+    )
+    v168 = nu2 - v42
+    v184 = (
+        ((((((v135 * p2_hat) + (v138 * p4_hat)) - (k_d * v168)) + ((theta22_hat * v32) / K2)) -
+        ((v40 * p3_hat) * v67)) - ((theta21_hat * v151) * v4)) - ((theta21_hat * v155) * v9)
+    )
+    v195 = r * r
+    v196 = I_c * v195
+    v204 = b * b
+    v208 = m_c * v204
+    v213 = m_c * (d_x * d_x)
     v214 = v213 * v195
-    v218 = params_4 * (params_2 * params_2)
+    v218 = m_c * (d_y * d_y)
     v219 = v218 * v195
-    v225 = (((((v196 + ((2.0 * params_8) * v195)) + ((4.0 * params_7) * v204)) + (v208 * v195)) + v214) + v219) + (((4.0 * params_5) * v204) * v195)
+    v225 = (
+        (((((v196 + ((2.0 * I_m) * v195)) + ((4.0 * I_w) * v204)) + (v208 * v195)) + v214) + v219) +
+        (((4.0 * m_w) * v204) * v195)
+    )
     v232 = 4.0 * v204
-    v235 = (x_16 - ((v225 + (((((-2.0) * params_0) * params_2) * params_4) * v195)) / v232)) * (x_16 - ((v225 + (((((-2.0) * params_0) * params_2) * params_4) * v195)) / v232))
-    v244 = (x_17 - ((v195 * ((((((-2.0) * params_8) - params_6) + v208) - v213) - v218)) / v232)) * (x_17 - ((v195 * ((((((-2.0) * params_8) - params_6) + v208) - v213) - v218)) / v232))
-    v259 = ((v235 + v244) + ((x_18 - (((params_1 * params_4) * v195) / v64)) * (x_18 - (((params_1 * params_4) * v195) / v64)))) + ((x_19 - ((v225 + (((v64 * params_2) * params_4) * v195)) / v232)) * (x_19 - ((v225 + (((v64 * params_2) * params_4) * v195)) / v232)))
-    v264 = 0.5 * params_3
-    v267 = params_3 / v64
-    v280 = ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_10)) + (v259 / (2.0 * params_15))) + ((((((x_12 - v264) * (x_12 - v264)) + ((x_13 - v267) * (x_13 - v267))) + ((x_14 - v264) * (x_14 - v264))) + ((x_15 - v267) * (x_15 - v267))) / (2.0 * params_16))
-    v285 = 0.25 * (params_4 * v195)
-    v289 = (params_8 * v195) / (2.0 * v204)
+    v235_ = (p1_hat - ((v225 + (((((-2.0) * b) * d_y) * m_c) * v195)) / v232))
+    v244_ = (p2_hat - ((v195 * ((((((-2.0) * I_m) - I_c) + v208) - v213) - v218)) / v232))
+    v250_ = (p3_hat - (((d_x * m_c) * v195) / v64))
+    v258_ = (p4_hat - ((v225 + (((v64 * d_y) * m_c) * v195)) / v232))
+    v263 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v235_ * v235_) +
+        (v244_ * v244_)) + (v250_ * v250_)) + (v258_ * v258_)) / (2.0 * gamma))
+    )
+    v264 = 0.5 * r
+    v266_ = (theta11_hat - v264)
+    v267 = r / v64
+    v269_ = (theta12_hat - v267)
+    v272_ = (theta21_hat - v264)
+    v275_ = (theta22_hat - v267)
+    v285 = 0.25 * (m_c * v195)
+    v289 = (I_m * v195) / (2.0 * v204)
     v291 = v196 / v232
-    v292 = (((params_7 + (params_5 * v195)) + v285) + v289) + v291
-    v295 = ((params_2 * params_4) * v195) / v64
+    v292 = (((I_w + (m_w * v195)) + v285) + v289) + v291
+    v295 = ((d_y * m_c) * v195) / v64
     v297 = v214 / v232
     v299 = v219 / v232
     v305 = (((v285 - v289) - v291) - v297) - v299
-    v319 = (v280 + (0.5 * (v143 * ((v143 * (((v292 - v295) + v297) + v299)) + (v168 * v305))))) + (0.5 * (v168 * ((v143 * v305) + (v168 * (((v292 + v295) + v297) + v299)))))
-    v333 = (v319 + ((params_3 * ((x_10 - (1.0 / params_3)) * (x_10 - (1.0 / params_3)))) / (2.0 * params_13))) + ((params_3 * ((x_11 - (params_0 / params_3)) * (x_11 - (params_0 / params_3)))) / (v64 * params_14))
-    return [v11, v15, o2, v40, v42, o5, o6, v333]
+    v310 = (
+        (v263 + (((((v266_ * v266_) + (v269_ * v269_)) + (v272_ * v272_)) + (v275_ * v275_)) / (2.0
+        * lambda_))) + (0.5 * (v143 * ((v143 * (((v292 - v295) + v297) + v299)) + (v168 * v305))))
+    )
+    v322_ = (a1_hat - (1.0 / r))
+    v329_ = (a2_hat - (b / r))
+    v333 = (
+        ((v310 + (0.5 * (v168 * ((v143 * v305) + (v168 * (((v292 + v295) + v297) + v299)))))) + ((r
+        * (v322_ * v322_)) / (2.0 * gamma1))) + ((r * (v329_ * v329_)) / (v64 * gamma2))
+    )
+    return [v11, v15, o2, v40, v42, v162, v184, v333]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    x_19 = x[:, 19]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    params_17 = params[:, 17]
-    v2 = x_7 - x_0
-    v4 = _np.cos(x_2)
-    v8 = x_8 - x_1
-    v9 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    a1_hat = x[:, 10]
+    a2_hat = x[:, 11]
+    theta11_hat = x[:, 12]
+    theta12_hat = x[:, 13]
+    theta21_hat = x[:, 14]
+    theta22_hat = x[:, 15]
+    p1_hat = x[:, 16]
+    p2_hat = x[:, 17]
+    p3_hat = x[:, 18]
+    p4_hat = x[:, 19]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    b = params[:, 0]
+    d_x = params[:, 1]
+    d_y = params[:, 2]
+    r = params[:, 3]
+    m_c = params[:, 4]
+    m_w = params[:, 5]
+    I_c = params[:, 6]
+    I_w = params[:, 7]
+    I_m = params[:, 8]
+    K1 = params[:, 9]
+    K2 = params[:, 10]
+    K3 = params[:, 11]
+    k_d = params[:, 12]
+    gamma1 = params[:, 13]
+    gamma2 = params[:, 14]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    delta = params[:, 17]
+    v2 = x_r - x_
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_9 - x_2)
-    v24 = x_2 - x_9
+    o2 = (phi_r - phi)
+    v24 = phi - phi_r
     v25 = _np.cos(v24)
-    v27 = (params_9 * v11) + (ref_0 * v25)
-    v28 = x_10 * v27
+    v27 = (K1 * v11) + (v_r * v25)
+    v28 = a1_hat * v27
     v32 = _np.sin(v24)
-    v36 = params_10 * ref_0
-    v38 = (ref_1 - (params_11 * v32)) + (v36 * v15)
-    v39 = x_11 * v38
+    v36 = K2 * v_r
+    v38 = (w_r - (K3 * v32)) + (v36 * v15)
+    v39 = a2_hat * v38
     v40 = v28 + v39
     v42 = v28 - v39
-    v53 = x_5 * params_3
-    v57 = x_6 * params_3
-    v61 = (ref_0 * (_np.cos(x_9))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * params_0
+    v53 = nu1 * r
+    v57 = nu2 * r
+    v61 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * b
     v67 = (v53 / v64) - (v57 / v64)
     v68 = v9 * v67
-    v78 = (ref_0 * (_np.sin(x_9))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v78 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
     v80 = v4 * v67
-    v87 = v67 - ref_1
-    v93 = (v27 * ((params_13 * v27) * v11)) + (x_10 * ((params_9 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
-    v111 = _np.where((_np.logical_not((_np.less(params_17, x_11).astype(float))).astype(float)) != 0, (((1.0 - (x_11 / params_17)) * (1.0 - (x_11 / params_17))) * (1.0 + ((((params_14 * params_14) * (v38 * v38)) * (v32 * v32)) / (params_10 * params_10)))), 0.0)
-    v134 = (v38 * (v111 - (((params_14 * v38) * v32) / params_10))) + (x_11 * ((ref_3 - (params_11 * (v25 * v87))) + ((v15 * (params_10 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v87 = v67 - w_r
+    v93 = (
+        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
+        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    )
+    v100_ = (1.0 - (a2_hat / delta))
+    v115 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) *
+        (v38 * v38)) * (v32 * v32)) / (K2 * K2)))), 0.0)) - (((gamma2 * v38) * v32) / K2)
+    )
+    v134 = (
+        (v38 * v115) + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
+        (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    )
     v135 = v93 + v134
     v138 = v93 - v134
-    v143 = x_5 - v40
-    v151 = x_0 - x_7
-    v155 = x_1 - x_8
-    o5 = (((((((v135 * x_16) + (v138 * x_17)) - (params_12 * v143)) + ((v42 * x_18) * v67)) - ((x_12 * v151) * v4)) - ((x_12 * v155) * v9)) - ((x_13 * v32) / params_10))
-    v168 = x_6 - v42
-    o6 = (((((((v135 * x_17) + (v138 * x_19)) - (params_12 * v168)) + ((x_15 * v32) / params_10)) - ((v40 * x_18) * v67)) - ((x_14 * v151) * v4)) - ((x_14 * v155) * v9))
-    v195 = params_3 * params_3
-    v196 = params_6 * v195
-    v204 = params_0 * params_0
-    v208 = params_4 * v204
-    v213 = params_4 * (params_1 * params_1)
+    v143 = nu1 - v40
+    v151 = x_ - x_r
+    v155 = y - y_r
+    v162 = (
+        ((((((v135 * p1_hat) + (v138 * p2_hat)) - (k_d * v143)) + ((v42 * p3_hat) * v67)) -
+        ((theta11_hat * v151) * v4)) - ((theta11_hat * v155) * v9)) - ((theta12_hat * v32) / K2)
+    )
+    v168 = nu2 - v42
+    v184 = (
+        ((((((v135 * p2_hat) + (v138 * p4_hat)) - (k_d * v168)) + ((theta22_hat * v32) / K2)) -
+        ((v40 * p3_hat) * v67)) - ((theta21_hat * v151) * v4)) - ((theta21_hat * v155) * v9)
+    )
+    v195 = r * r
+    v196 = I_c * v195
+    v204 = b * b
+    v208 = m_c * v204
+    v213 = m_c * (d_x * d_x)
     v214 = v213 * v195
-    v218 = params_4 * (params_2 * params_2)
+    v218 = m_c * (d_y * d_y)
     v219 = v218 * v195
-    v225 = (((((v196 + ((2.0 * params_8) * v195)) + ((4.0 * params_7) * v204)) + (v208 * v195)) + v214) + v219) + (((4.0 * params_5) * v204) * v195)
+    v225 = (
+        (((((v196 + ((2.0 * I_m) * v195)) + ((4.0 * I_w) * v204)) + (v208 * v195)) + v214) + v219) +
+        (((4.0 * m_w) * v204) * v195)
+    )
     v232 = 4.0 * v204
-    v235 = (x_16 - ((v225 + (((((-2.0) * params_0) * params_2) * params_4) * v195)) / v232)) * (x_16 - ((v225 + (((((-2.0) * params_0) * params_2) * params_4) * v195)) / v232))
-    v244 = (x_17 - ((v195 * ((((((-2.0) * params_8) - params_6) + v208) - v213) - v218)) / v232)) * (x_17 - ((v195 * ((((((-2.0) * params_8) - params_6) + v208) - v213) - v218)) / v232))
-    v259 = ((v235 + v244) + ((x_18 - (((params_1 * params_4) * v195) / v64)) * (x_18 - (((params_1 * params_4) * v195) / v64)))) + ((x_19 - ((v225 + (((v64 * params_2) * params_4) * v195)) / v232)) * (x_19 - ((v225 + (((v64 * params_2) * params_4) * v195)) / v232)))
-    v264 = 0.5 * params_3
-    v267 = params_3 / v64
-    v280 = ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_10)) + (v259 / (2.0 * params_15))) + ((((((x_12 - v264) * (x_12 - v264)) + ((x_13 - v267) * (x_13 - v267))) + ((x_14 - v264) * (x_14 - v264))) + ((x_15 - v267) * (x_15 - v267))) / (2.0 * params_16))
-    v285 = 0.25 * (params_4 * v195)
-    v289 = (params_8 * v195) / (2.0 * v204)
+    v235_ = (p1_hat - ((v225 + (((((-2.0) * b) * d_y) * m_c) * v195)) / v232))
+    v244_ = (p2_hat - ((v195 * ((((((-2.0) * I_m) - I_c) + v208) - v213) - v218)) / v232))
+    v250_ = (p3_hat - (((d_x * m_c) * v195) / v64))
+    v258_ = (p4_hat - ((v225 + (((v64 * d_y) * m_c) * v195)) / v232))
+    v263 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v235_ * v235_) +
+        (v244_ * v244_)) + (v250_ * v250_)) + (v258_ * v258_)) / (2.0 * gamma))
+    )
+    v264 = 0.5 * r
+    v266_ = (theta11_hat - v264)
+    v267 = r / v64
+    v269_ = (theta12_hat - v267)
+    v272_ = (theta21_hat - v264)
+    v275_ = (theta22_hat - v267)
+    v285 = 0.25 * (m_c * v195)
+    v289 = (I_m * v195) / (2.0 * v204)
     v291 = v196 / v232
-    v292 = (((params_7 + (params_5 * v195)) + v285) + v289) + v291
-    v295 = ((params_2 * params_4) * v195) / v64
+    v292 = (((I_w + (m_w * v195)) + v285) + v289) + v291
+    v295 = ((d_y * m_c) * v195) / v64
     v297 = v214 / v232
     v299 = v219 / v232
     v305 = (((v285 - v289) - v291) - v297) - v299
-    v319 = (v280 + (0.5 * (v143 * ((v143 * (((v292 - v295) + v297) + v299)) + (v168 * v305))))) + (0.5 * (v168 * ((v143 * v305) + (v168 * (((v292 + v295) + v297) + v299)))))
-    v333 = (v319 + ((params_3 * ((x_10 - (1.0 / params_3)) * (x_10 - (1.0 / params_3)))) / (2.0 * params_13))) + ((params_3 * ((x_11 - (params_0 / params_3)) * (x_11 - (params_0 / params_3)))) / (v64 * params_14))
-    return _stack([v11, v15, o2, v40, v42, o5, o6, v333], x.shape[0])
+    v310 = (
+        (v263 + (((((v266_ * v266_) + (v269_ * v269_)) + (v272_ * v272_)) + (v275_ * v275_)) / (2.0
+        * lambda_))) + (0.5 * (v143 * ((v143 * (((v292 - v295) + v297) + v299)) + (v168 * v305))))
+    )
+    v322_ = (a1_hat - (1.0 / r))
+    v329_ = (a2_hat - (b / r))
+    v333 = (
+        ((v310 + (0.5 * (v168 * ((v143 * v305) + (v168 * (((v292 + v295) + v297) + v299)))))) + ((r
+        * (v322_ * v322_)) / (2.0 * gamma1))) + ((r * (v329_ * v329_)) / (v64 * gamma2))
+    )
+    return _stack([v11, v15, o2, v40, v42, v162, v184, v333], x.shape[0])
+
+
+
+_closed_loop_outputs_groups = (("x", 20), ("ref", 4), ("params", 18), )
 
 
 def closed_loop_outputs(x, ref, params):
@@ -2095,141 +3384,316 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    if type(x) is _nd and x.shape == (20,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (18,):
-        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (20, 4, 18, ), "closed_loop_outputs", ("x", "ref", "params", ))
-        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 20, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 18, "closed_loop_outputs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u20(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            (
+                b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, k_d, gamma1, gamma2, gamma,
+                lambda_, delta
+            ) = _u18(params)
+            v2 = x_r - x_
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            v11 = (v2 * v4) + (v8 * v9)
+            v15 = (v8 * v4) - (v2 * v9)
+            o2 = (phi_r - phi)
+            v24 = phi - phi_r
+            v25 = _m.cos(v24)
+            v27 = (K1 * v11) + (v_r * v25)
+            v28 = a1_hat * v27
+            v32 = _m.sin(v24)
+            v36 = K2 * v_r
+            v38 = (w_r - (K3 * v32)) + (v36 * v15)
+            v39 = a2_hat * v38
+            v40 = v28 + v39
+            v42 = v28 - v39
+            v53 = nu1 * r
+            v57 = nu2 * r
+            v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+            v64 = 2.0 * b
+            v67 = (v53 / v64) - (v57 / v64)
+            v68 = v9 * v67
+            v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+            v80 = v4 * v67
+            v87 = v67 - w_r
+            v93 = (
+                (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9
+                * v78) + (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+            )
+            v100_ = (1.0 - (a2_hat / delta))
+            v116 = (
+                v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32))
+                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+            )
+            v134 = (
+                v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
+                (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+            )
+            v135 = v93 + v134
+            v138 = v93 - v134
+            v143 = nu1 - v40
+            v151 = x_ - x_r
+            v155 = y - y_r
+            v162 = (
+                ((((((v135 * p1_hat) + (v138 * p2_hat)) - (k_d * v143)) + ((v42 * p3_hat) * v67)) -
+                ((theta11_hat * v151) * v4)) - ((theta11_hat * v155) * v9)) - ((theta12_hat * v32) /
+                K2)
+            )
+            v168 = nu2 - v42
+            v184 = (
+                ((((((v135 * p2_hat) + (v138 * p4_hat)) - (k_d * v168)) + ((theta22_hat * v32) /
+                K2)) - ((v40 * p3_hat) * v67)) - ((theta21_hat * v151) * v4)) - ((theta21_hat *
+                v155) * v9)
+            )
+            v195 = r * r
+            v196 = I_c * v195
+            v204 = b * b
+            v208 = m_c * v204
+            v213 = m_c * (d_x * d_x)
+            v214 = v213 * v195
+            v218 = m_c * (d_y * d_y)
+            v219 = v218 * v195
+            v225 = (
+                (((((v196 + ((2.0 * I_m) * v195)) + ((4.0 * I_w) * v204)) + (v208 * v195)) + v214) +
+                v219) + (((4.0 * m_w) * v204) * v195)
+            )
+            v232 = 4.0 * v204
+            v235_ = (p1_hat - ((v225 + (((((-2.0) * b) * d_y) * m_c) * v195)) / v232))
+            v244_ = (p2_hat - ((v195 * ((((((-2.0) * I_m) - I_c) + v208) - v213) - v218)) / v232))
+            v250_ = (p3_hat - (((d_x * m_c) * v195) / v64))
+            v258_ = (p4_hat - ((v225 + (((v64 * d_y) * m_c) * v195)) / v232))
+            v263 = (
+                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v235_ *
+                v235_) + (v244_ * v244_)) + (v250_ * v250_)) + (v258_ * v258_)) / (2.0 * gamma))
+            )
+            v264 = 0.5 * r
+            v266_ = (theta11_hat - v264)
+            v267 = r / v64
+            v269_ = (theta12_hat - v267)
+            v272_ = (theta21_hat - v264)
+            v275_ = (theta22_hat - v267)
+            v285 = 0.25 * (m_c * v195)
+            v289 = (I_m * v195) / (2.0 * v204)
+            v291 = v196 / v232
+            v292 = (((I_w + (m_w * v195)) + v285) + v289) + v291
+            v295 = ((d_y * m_c) * v195) / v64
+            v297 = v214 / v232
+            v299 = v219 / v232
+            v305 = (((v285 - v289) - v291) - v297) - v299
+            v310 = (
+                (v263 + (((((v266_ * v266_) + (v269_ * v269_)) + (v272_ * v272_)) + (v275_ * v275_))
+                / (2.0 * lambda_))) + (0.5 * (v143 * ((v143 * (((v292 - v295) + v297) + v299)) +
+                (v168 * v305))))
+            )
+            v322_ = (a1_hat - (1.0 / r))
+            v329_ = (a2_hat - (b / r))
+            v333 = (
+                ((v310 + (0.5 * (v168 * ((v143 * v305) + (v168 * (((v292 + v295) + v297) +
+                v299)))))) + ((r * (v322_ * v322_)) / (2.0 * gamma1))) + ((r * (v329_ * v329_)) /
+                (v64 * gamma2))
+            )
+            _out = _np.empty(8)
+            _pi8(_out, 0, v11, v15, o2, v40, v42, v162, v184, v333)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_outputs", _closed_loop_outputs_groups, _closed_loop_outputs_scalar,
+        _closed_loop_outputs_numpy, (x, ref, params), (8,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_outputs.lists = _closed_loop_outputs_scalar
+def _closed_loop_outputs_lists(x, ref, params):
+    """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _closed_loop_outputs_scalar(_u20(_p20(*x)), _u4(_p4(*ref)), _u18(_p18(*params)))
+    except _RETRY:
+        return closed_loop_outputs(x, ref, params).ravel().tolist()
+
+
+closed_loop_outputs.lists = _closed_loop_outputs_lists
+
+
+
 
 
 def _V2_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19 = x
-    ref_0, ref_1, _, _ = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, _, params_13, params_14, params_15, params_16, _ = params
-    v3 = x_7 - x_0
-    v5 = _m.cos(x_2)
-    v9 = x_8 - x_1
-    v10 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat
+    ) = x
+    v_r, w_r, _, _ = ref
+    (
+        b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, _, gamma1, gamma2, gamma, lambda_, _
+    ) = params
+    v3 = x_r - x_
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_9
+    v23 = phi - phi_r
     v24 = _m.cos(v23)
-    v32 = params_3 * params_3
-    v33 = params_6 * v32
-    v42 = params_0 * params_0
-    v46 = params_4 * v42
-    v51 = params_4 * (params_1 * params_1)
+    v32 = r * r
+    v33 = I_c * v32
+    v42 = b * b
+    v46 = m_c * v42
+    v51 = m_c * (d_x * d_x)
     v52 = v51 * v32
-    v56 = params_4 * (params_2 * params_2)
+    v56 = m_c * (d_y * d_y)
     v57 = v56 * v32
-    v63 = (((((v33 + ((2.0 * params_8) * v32)) + ((4.0 * params_7) * v42)) + (v46 * v32)) + v52) + v57) + (((4.0 * params_5) * v42) * v32)
+    v63 = (
+        (((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) + v57) + (((4.0
+        * m_w) * v42) * v32)
+    )
     v70 = 4.0 * v42
-    v83 = (x_17 - ((v32 * ((((((-2.0) * params_8) - params_6) + v46) - v51) - v56)) / v70)) * (x_17 - ((v32 * ((((((-2.0) * params_8) - params_6) + v46) - v51) - v56)) / v70))
-    v84 = ((x_16 - ((v63 + (((((-2.0) * params_0) * params_2) * params_4) * v32)) / v70)) * (x_16 - ((v63 + (((((-2.0) * params_0) * params_2) * params_4) * v32)) / v70))) + v83
-    v88 = 2.0 * params_0
-    v101 = (v84 + ((x_18 - (((params_1 * params_4) * v32) / v88)) * (x_18 - (((params_1 * params_4) * v32) / v88)))) + ((x_19 - ((v63 + (((v88 * params_2) * params_4) * v32)) / v70)) * (x_19 - ((v63 + (((v88 * params_2) * params_4) * v32)) / v70)))
-    v107 = 0.5 * params_3
-    v111 = params_3 / v88
-    v126 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_10)) + (v101 / (2.0 * params_15))) + ((((((x_12 - v107) * (x_12 - v107)) + ((x_13 - v111) * (x_13 - v111))) + ((x_14 - v107) * (x_14 - v107))) + ((x_15 - v111) * (x_15 - v111))) / (2.0 * params_16))
-    v134 = x_10 * ((params_9 * v12) + (ref_0 * v24))
-    v144 = x_11 * ((ref_1 - (params_11 * (_m.sin(v23)))) + ((params_10 * ref_0) * v17))
-    v146 = x_5 - (v134 + v144)
-    v151 = 0.25 * (params_4 * v32)
-    v155 = (params_8 * v32) / (2.0 * v42)
+    v73_ = (p1_hat - ((v63 + (((((-2.0) * b) * d_y) * m_c) * v32)) / v70))
+    v83_ = (p2_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) - v51) - v56)) / v70))
+    v88 = 2.0 * b
+    v91_ = (p3_hat - (((d_x * m_c) * v32) / v88))
+    v100_ = (p4_hat - ((v63 + (((v88 * d_y) * m_c) * v32)) / v70))
+    v107 = 0.5 * r
+    v109_ = (theta11_hat - v107)
+    v111 = r / v88
+    v113_ = (theta12_hat - v111)
+    v117_ = (theta21_hat - v107)
+    v121_ = (theta22_hat - v111)
+    v126 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v73_ * v73_) +
+        (v83_ * v83_)) + (v91_ * v91_)) + (v100_ * v100_)) / (2.0 * gamma))) + (((((v109_ * v109_) +
+        (v113_ * v113_)) + (v117_ * v117_)) + (v121_ * v121_)) / (2.0 * lambda_))
+    )
+    v134 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v144 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+    v146 = nu1 - (v134 + v144)
+    v151 = 0.25 * (m_c * v32)
+    v155 = (I_m * v32) / (2.0 * v42)
     v157 = v33 / v70
-    v158 = (((params_7 + (params_5 * v32)) + v151) + v155) + v157
-    v161 = ((params_2 * params_4) * v32) / v88
+    v158 = (((I_w + (m_w * v32)) + v151) + v155) + v157
+    v161 = ((d_y * m_c) * v32) / v88
     v163 = v52 / v70
     v165 = v57 / v70
-    v170 = x_6 - (v134 - v144)
+    v170 = nu2 - (v134 - v144)
     v174 = (((v151 - v155) - v157) - v163) - v165
-    v188 = (v126 + (0.5 * (v146 * ((v146 * (((v158 - v161) + v163) + v165)) + (v170 * v174))))) + (0.5 * (v170 * ((v146 * v174) + (v170 * (((v158 + v161) + v163) + v165)))))
-    v204 = (v188 + ((params_3 * ((x_10 - (1.0 / params_3)) * (x_10 - (1.0 / params_3)))) / (2.0 * params_13))) + ((params_3 * ((x_11 - (params_0 / params_3)) * (x_11 - (params_0 / params_3)))) / (v88 * params_14))
-    return [v204]
+    v188 = (
+        (v126 + (0.5 * (v146 * ((v146 * (((v158 - v161) + v163) + v165)) + (v170 * v174))))) + (0.5
+        * (v170 * ((v146 * v174) + (v170 * (((v158 + v161) + v163) + v165)))))
+    )
+    v191_ = (a1_hat - (1.0 / r))
+    v199_ = (a2_hat - (b / r))
+    o0 = (
+        (v188 + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r * (v199_ * v199_)) / (v88 * gamma2))
+    )
+    return [o0]
 
 
 def _V2_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    x_19 = x[:, 19]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    v3 = x_7 - x_0
-    v5 = _np.cos(x_2)
-    v9 = x_8 - x_1
-    v10 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    nu1 = x[:, 5]
+    nu2 = x[:, 6]
+    x_r = x[:, 7]
+    y_r = x[:, 8]
+    phi_r = x[:, 9]
+    a1_hat = x[:, 10]
+    a2_hat = x[:, 11]
+    theta11_hat = x[:, 12]
+    theta12_hat = x[:, 13]
+    theta21_hat = x[:, 14]
+    theta22_hat = x[:, 15]
+    p1_hat = x[:, 16]
+    p2_hat = x[:, 17]
+    p3_hat = x[:, 18]
+    p4_hat = x[:, 19]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    b = params[:, 0]
+    d_x = params[:, 1]
+    d_y = params[:, 2]
+    r = params[:, 3]
+    m_c = params[:, 4]
+    m_w = params[:, 5]
+    I_c = params[:, 6]
+    I_w = params[:, 7]
+    I_m = params[:, 8]
+    K1 = params[:, 9]
+    K2 = params[:, 10]
+    K3 = params[:, 11]
+    gamma1 = params[:, 13]
+    gamma2 = params[:, 14]
+    gamma = params[:, 15]
+    lambda_ = params[:, 16]
+    v3 = x_r - x_
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_9
+    v23 = phi - phi_r
     v24 = _np.cos(v23)
-    v32 = params_3 * params_3
-    v33 = params_6 * v32
-    v42 = params_0 * params_0
-    v46 = params_4 * v42
-    v51 = params_4 * (params_1 * params_1)
+    v32 = r * r
+    v33 = I_c * v32
+    v42 = b * b
+    v46 = m_c * v42
+    v51 = m_c * (d_x * d_x)
     v52 = v51 * v32
-    v56 = params_4 * (params_2 * params_2)
+    v56 = m_c * (d_y * d_y)
     v57 = v56 * v32
-    v63 = (((((v33 + ((2.0 * params_8) * v32)) + ((4.0 * params_7) * v42)) + (v46 * v32)) + v52) + v57) + (((4.0 * params_5) * v42) * v32)
+    v63 = (
+        (((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) + v57) + (((4.0
+        * m_w) * v42) * v32)
+    )
     v70 = 4.0 * v42
-    v83 = (x_17 - ((v32 * ((((((-2.0) * params_8) - params_6) + v46) - v51) - v56)) / v70)) * (x_17 - ((v32 * ((((((-2.0) * params_8) - params_6) + v46) - v51) - v56)) / v70))
-    v84 = ((x_16 - ((v63 + (((((-2.0) * params_0) * params_2) * params_4) * v32)) / v70)) * (x_16 - ((v63 + (((((-2.0) * params_0) * params_2) * params_4) * v32)) / v70))) + v83
-    v88 = 2.0 * params_0
-    v101 = (v84 + ((x_18 - (((params_1 * params_4) * v32) / v88)) * (x_18 - (((params_1 * params_4) * v32) / v88)))) + ((x_19 - ((v63 + (((v88 * params_2) * params_4) * v32)) / v70)) * (x_19 - ((v63 + (((v88 * params_2) * params_4) * v32)) / v70)))
-    v107 = 0.5 * params_3
-    v111 = params_3 / v88
-    v126 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_10)) + (v101 / (2.0 * params_15))) + ((((((x_12 - v107) * (x_12 - v107)) + ((x_13 - v111) * (x_13 - v111))) + ((x_14 - v107) * (x_14 - v107))) + ((x_15 - v111) * (x_15 - v111))) / (2.0 * params_16))
-    v134 = x_10 * ((params_9 * v12) + (ref_0 * v24))
-    v144 = x_11 * ((ref_1 - (params_11 * (_np.sin(v23)))) + ((params_10 * ref_0) * v17))
-    v146 = x_5 - (v134 + v144)
-    v151 = 0.25 * (params_4 * v32)
-    v155 = (params_8 * v32) / (2.0 * v42)
+    v73_ = (p1_hat - ((v63 + (((((-2.0) * b) * d_y) * m_c) * v32)) / v70))
+    v83_ = (p2_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) - v51) - v56)) / v70))
+    v88 = 2.0 * b
+    v91_ = (p3_hat - (((d_x * m_c) * v32) / v88))
+    v100_ = (p4_hat - ((v63 + (((v88 * d_y) * m_c) * v32)) / v70))
+    v107 = 0.5 * r
+    v109_ = (theta11_hat - v107)
+    v111 = r / v88
+    v113_ = (theta12_hat - v111)
+    v117_ = (theta21_hat - v107)
+    v121_ = (theta22_hat - v111)
+    v126 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v73_ * v73_) +
+        (v83_ * v83_)) + (v91_ * v91_)) + (v100_ * v100_)) / (2.0 * gamma))) + (((((v109_ * v109_) +
+        (v113_ * v113_)) + (v117_ * v117_)) + (v121_ * v121_)) / (2.0 * lambda_))
+    )
+    v134 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v144 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
+    v146 = nu1 - (v134 + v144)
+    v151 = 0.25 * (m_c * v32)
+    v155 = (I_m * v32) / (2.0 * v42)
     v157 = v33 / v70
-    v158 = (((params_7 + (params_5 * v32)) + v151) + v155) + v157
-    v161 = ((params_2 * params_4) * v32) / v88
+    v158 = (((I_w + (m_w * v32)) + v151) + v155) + v157
+    v161 = ((d_y * m_c) * v32) / v88
     v163 = v52 / v70
     v165 = v57 / v70
-    v170 = x_6 - (v134 - v144)
+    v170 = nu2 - (v134 - v144)
     v174 = (((v151 - v155) - v157) - v163) - v165
-    v188 = (v126 + (0.5 * (v146 * ((v146 * (((v158 - v161) + v163) + v165)) + (v170 * v174))))) + (0.5 * (v170 * ((v146 * v174) + (v170 * (((v158 + v161) + v163) + v165)))))
-    v204 = (v188 + ((params_3 * ((x_10 - (1.0 / params_3)) * (x_10 - (1.0 / params_3)))) / (2.0 * params_13))) + ((params_3 * ((x_11 - (params_0 / params_3)) * (x_11 - (params_0 / params_3)))) / (v88 * params_14))
-    return _stack([v204], x.shape[0])
+    v188 = (
+        (v126 + (0.5 * (v146 * ((v146 * (((v158 - v161) + v163) + v165)) + (v170 * v174))))) + (0.5
+        * (v170 * ((v146 * v174) + (v170 * (((v158 + v161) + v163) + v165)))))
+    )
+    v191_ = (a1_hat - (1.0 / r))
+    v199_ = (a2_hat - (b / r))
+    o0 = (
+        (v188 + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r * (v199_ * v199_)) / (v88 * gamma2))
+    )
+    return _stack([o0], x.shape[0])
+
+
+
+_V2_groups = (("x", 20), ("ref", 4), ("params", 18), )
 
 
 def V2(x, ref, params):
@@ -2245,14 +3709,94 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    if type(x) is _nd and x.shape == (20,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (18,):
-        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (20, 4, 18, ), "V2", ("x", "ref", "params", ))
-        return _V2_numpy(x, ref, params).reshape((_n, 1))
-    return _np.array(_V2_scalar(_as_list(x, 20, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 18, "V2", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u20(x)
+            v_r, w_r, _, _ = _u4(ref)
+            (
+                b, d_x, d_y, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, _, gamma1, gamma2, gamma,
+                lambda_, _
+            ) = _u18(params)
+            v3 = x_r - x_
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v17 = (v9 * v5) - (v3 * v10)
+            v23 = phi - phi_r
+            v24 = _m.cos(v23)
+            v32 = r * r
+            v33 = I_c * v32
+            v42 = b * b
+            v46 = m_c * v42
+            v51 = m_c * (d_x * d_x)
+            v52 = v51 * v32
+            v56 = m_c * (d_y * d_y)
+            v57 = v56 * v32
+            v63 = (
+                (((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) + v57)
+                + (((4.0 * m_w) * v42) * v32)
+            )
+            v70 = 4.0 * v42
+            v73_ = (p1_hat - ((v63 + (((((-2.0) * b) * d_y) * m_c) * v32)) / v70))
+            v83_ = (p2_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) - v51) - v56)) / v70))
+            v88 = 2.0 * b
+            v91_ = (p3_hat - (((d_x * m_c) * v32) / v88))
+            v100_ = (p4_hat - ((v63 + (((v88 * d_y) * m_c) * v32)) / v70))
+            v107 = 0.5 * r
+            v109_ = (theta11_hat - v107)
+            v111 = r / v88
+            v113_ = (theta12_hat - v111)
+            v117_ = (theta21_hat - v107)
+            v121_ = (theta22_hat - v111)
+            v126 = (
+                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v73_ *
+                v73_) + (v83_ * v83_)) + (v91_ * v91_)) + (v100_ * v100_)) / (2.0 * gamma))) +
+                (((((v109_ * v109_) + (v113_ * v113_)) + (v117_ * v117_)) + (v121_ * v121_)) / (2.0
+                * lambda_))
+            )
+            v134 = a1_hat * ((K1 * v12) + (v_r * v24))
+            v144 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+            v146 = nu1 - (v134 + v144)
+            v151 = 0.25 * (m_c * v32)
+            v155 = (I_m * v32) / (2.0 * v42)
+            v157 = v33 / v70
+            v158 = (((I_w + (m_w * v32)) + v151) + v155) + v157
+            v161 = ((d_y * m_c) * v32) / v88
+            v163 = v52 / v70
+            v165 = v57 / v70
+            v170 = nu2 - (v134 - v144)
+            v174 = (((v151 - v155) - v157) - v163) - v165
+            v188 = (
+                (v126 + (0.5 * (v146 * ((v146 * (((v158 - v161) + v163) + v165)) + (v170 * v174)))))
+                + (0.5 * (v170 * ((v146 * v174) + (v170 * (((v158 + v161) + v163) + v165)))))
+            )
+            v191_ = (a1_hat - (1.0 / r))
+            v199_ = (a2_hat - (b / r))
+            o0 = (
+                (v188 + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r * (v199_ * v199_)) / (v88 *
+                gamma2))
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V2", _V2_groups, _V2_scalar, _V2_numpy, (x, ref, params), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V2.lists = _V2_scalar
+def _V2_lists(x, ref, params):
+    """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V2_scalar(_u20(_p20(*x)), _u4(_p4(*ref)), _u18(_p18(*params)))
+    except _RETRY:
+        return V2(x, ref, params).ravel().tolist()
+
+
+V2.lists = _V2_lists
 

@@ -2,21 +2,38 @@
 
 Potential fields for path planning (Ge & Cui 2000): attractive, classic and new repulsive.
 
-Model inputs digest: c25eee1769771686
+Model inputs digest: 904a21c5c960bb1d
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
-batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
-Needs only numpy and math at run time.
+batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
+with a leading axis N. ``f.lists(...)`` takes lists of floats and returns a flat list (row-major),
+for tight pure-Python loops. Needs only numpy and math at run time.
+
+Bad values, the same on the C backend: an argument that is not a real vector of the expected
+length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
+match) raises InputError naming the function, the argument and the expected shape. Numbers follow
+IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
+(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+
+State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
+for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
 """
 
 import math as _m
+import struct as _struct
 
 import numpy as _np
 
-__all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
+try:
+    from nhcodegen.errors import InputError
+except ImportError:  # the module used on its own, without nhcodegen
+    class InputError(ValueError):
+        """An argument of the wrong type or shape."""
+
+__all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
 
 ROBOT = "potentials"
-DIGEST = "c25eee1769771686"
+DIGEST = "904a21c5c960bb1d"
 
 Q_NAMES = ("x", "y",)
 
@@ -76,18 +93,37 @@ OPERATION_COUNTS = {
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
+_F8 = _np.dtype(_np.float64)
+# what a fast path may raise on an unusual argument or value: the general path then decides
+_RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
+_u1 = _struct.Struct("1d").unpack
+_p1 = _struct.Struct("1d").pack
+_pi1 = _struct.Struct("1d").pack_into
+_u2 = _struct.Struct("2d").unpack
+_p2 = _struct.Struct("2d").pack
+_pi2 = _struct.Struct("2d").pack_into
+_u3 = _struct.Struct("3d").unpack
+_p3 = _struct.Struct("3d").pack
+_pi3 = _struct.Struct("3d").pack_into
+_u4 = _struct.Struct("4d").unpack
+_p4 = _struct.Struct("4d").pack
+_pi4 = _struct.Struct("4d").pack_into
 
 
-def _pow(a, b):
-    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
-    try:
-        return _m.pow(a, b)
-    except (ValueError, ZeroDivisionError, OverflowError):
-        with _np.errstate(all="ignore"):
-            return float(_np.power(float(a), float(b)))
+
+def _sign(a):
+    """C's sign: -1, 0 or 1, NaN for NaN."""
+    return a if a != a else float((a > 0) - (a < 0))
 
 
-_nd = _np.ndarray
+def _fmin(a, b):
+    """C's fmin: the other argument where one is NaN."""
+    return b if a != a or b < a else a
+
+
+def _fmax(a, b):
+    """C's fmax: the other argument where one is NaN."""
+    return b if a != a or b > a else a
 
 
 def _stack(cols, n):
@@ -97,58 +133,80 @@ def _stack(cols, n):
     return out
 
 
-def _as_list(a, size, fname, gname):
-    if isinstance(a, _np.ndarray):
-        a = a.tolist()
-    elif not isinstance(a, list):
-        a = list(a)
-    if len(a) != size:
-        raise ValueError(f"{fname}: argument '{gname}' has {len(a)} entries, expected {size}")
-    return a
+def _arg(a, size, fname, gname):
+    """``a`` as a float64 array of shape (size,) or (N, size), or InputError naming what is wrong."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, (str, bytes)):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = _np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(_F8, copy=False)
 
 
-def _any_batch(*args):
-    for a in args:
-        if isinstance(a, _np.ndarray):
-            if a.ndim > 1:
-                return True
-        elif a and isinstance(a[0], (list, tuple, _np.ndarray)):
-            return True
-    return False
-
-
-def _batch(args, sizes, fname, names):
-    arrs = [_np.asarray(a, dtype=float) for a in args]
+def _call(fname, groups, scalar, numpy, args, shape):
+    """The general path of every function: check the arguments, then one call through the scalar
+    code (rerun through the numpy code where Python floats raise) or a batch through the numpy code."""
+    if len(args) != len(groups):
+        raise InputError(f"{fname}: takes {len(groups)} arguments ({', '.join(g for g, _ in groups)}), {len(args)} given")
+    arrs = [_arg(a, s, fname, g) for a, (g, s) in zip(args, groups)]
     n = None
-    for a, s, g in zip(arrs, sizes, names):
+    for a, (g, _s) in zip(arrs, groups):
         if a.ndim == 2:
-            if a.shape[1] != s:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[1]} columns, expected {s}")
             if n is None:
                 n = a.shape[0]
             elif a.shape[0] != n:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-        elif a.ndim != 1 or a.shape[0] != s:
-            raise ValueError(f"{fname}: argument '{g}' has shape {a.shape}, expected ({s},) or (N, {s})")
-    return n, [a if a.ndim == 2 else _np.broadcast_to(a, (n, a.shape[0])) for a in arrs]
+                raise InputError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other batch arguments")
+    if n is None:
+        try:
+            return _np.array(scalar(*[a.tolist() for a in arrs]), float).reshape(shape)
+        except (ArithmeticError, ValueError):
+            pass
+        m = 1
+    else:
+        m = n
+    with _np.errstate(all="ignore"):
+        out = numpy(*[a if a.ndim == 2 else _np.broadcast_to(a, (m, a.shape[0])) for a in arrs])
+    out = out.reshape((m, *shape))
+    return out if n is not None else out[0]
+
+
 
 
 
 def _rho_circle_scalar(q, circle):
-    q_0, q_1 = q
-    circle_0, circle_1, circle_2 = circle
-    o0 = ((_m.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2)
+    x, y = q
+    c_x, c_y, R = circle
+    v3_ = (x - c_x)
+    v7_ = (y - c_y)
+    o0 = ((_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R)
     return [o0]
 
 
 def _rho_circle_numpy(q, circle):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    circle_0 = circle[:, 0]
-    circle_1 = circle[:, 1]
-    circle_2 = circle[:, 2]
-    o0 = ((_np.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    c_x = circle[:, 0]
+    c_y = circle[:, 1]
+    R = circle[:, 2]
+    v3_ = (x - c_x)
+    v7_ = (y - c_y)
+    o0 = ((_np.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R)
     return _stack([o0], q.shape[0])
+
+
+
+_rho_circle_groups = (("q", 2), ("circle", 3), )
 
 
 def rho_circle(q, circle):
@@ -162,52 +220,80 @@ def rho_circle(q, circle):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(circle) is _nd and circle.shape == (3,):
-        return _np.array(_rho_circle_scalar(q.tolist(), circle.tolist()), float)
-    if _any_batch(q, circle):
-        _n, (q, circle,) = _batch((q, circle,), (2, 3, ), "rho_circle", ("q", "circle", ))
-        return _rho_circle_numpy(q, circle).reshape((_n, 1))
-    return _np.array(_rho_circle_scalar(_as_list(q, 2, "rho_circle", "q"), _as_list(circle, 3, "rho_circle", "circle")), float)
+    try:  # the fast path: float64 vectors (the statements of _rho_circle_scalar)
+        if q.dtype is circle.dtype is _F8 and q.ndim == circle.ndim == 1:
+
+            x, y = _u2(q)
+            c_x, c_y, R = _u3(circle)
+            v3_ = (x - c_x)
+            v7_ = (y - c_y)
+            o0 = ((_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R)
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("rho_circle", _rho_circle_groups, _rho_circle_scalar, _rho_circle_numpy, (q, circle),
+        (1,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-rho_circle.lists = _rho_circle_scalar
+def _rho_circle_lists(q, circle):
+    """rho_circle with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _rho_circle_scalar(_u2(_p2(*q)), _u3(_p3(*circle)))
+    except _RETRY:
+        return rho_circle(q, circle).ravel().tolist()
+
+
+rho_circle.lists = _rho_circle_lists
+
+
+
 
 
 def _rho_wall_scalar(q, wall):
-    q_0, q_1 = q
-    wall_0, wall_1, wall_2, wall_3 = wall
-    v2 = q_0 - wall_0
-    v4 = wall_2 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x, y = q
+    a_x, a_y, b_x, b_y = wall
+    v2 = x - a_x
+    v4 = b_x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
-    v19 = float(not (float(v16 < 0.0)))
-    v21 = float(1.0 < v16)
-    v25 = ((1.0 if v21 else 0.0)) + ((v16 if (float(not v21)) else 0.0))
-    v36 = ((v2 + (((-(v4 * v25)) if v19 else 0.0))) * (v2 + (((-(v4 * v25)) if v19 else 0.0)))) + ((v10 + (((-(v8 * v25)) if v19 else 0.0))) * (v10 + (((-(v8 * v25)) if v19 else 0.0))))
-    o0 = (_m.sqrt(v36))
+    v19 = not (v16 < 0.0)
+    v21 = 1.0 < v16
+    v25 = (1.0 if v21 else 0.0) + (v16 if (not v21) else 0.0)
+    v30_ = (v2 + ((-(v4 * v25)) if v19 else 0.0))
+    v35_ = (v10 + ((-(v8 * v25)) if v19 else 0.0))
+    o0 = (_m.sqrt(((v30_ * v30_) + (v35_ * v35_))))
     return [o0]
 
 
 def _rho_wall_numpy(q, wall):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    wall_0 = wall[:, 0]
-    wall_1 = wall[:, 1]
-    wall_2 = wall[:, 2]
-    wall_3 = wall[:, 3]
-    v2 = q_0 - wall_0
-    v4 = wall_2 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x = q[:, 0]
+    y = q[:, 1]
+    a_x = wall[:, 0]
+    a_y = wall[:, 1]
+    b_x = wall[:, 2]
+    b_y = wall[:, 3]
+    v2 = x - a_x
+    v4 = b_x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
-    v19 = _np.logical_not((_np.less(v16, 0.0).astype(float))).astype(float)
-    v21 = _np.less(1.0, v16).astype(float)
-    v25 = (_np.where(v21 != 0, 1.0, 0.0)) + (_np.where((_np.logical_not(v21).astype(float)) != 0, v16, 0.0))
-    v36 = ((v2 + (_np.where(v19 != 0, (-(v4 * v25)), 0.0))) * (v2 + (_np.where(v19 != 0, (-(v4 * v25)), 0.0)))) + ((v10 + (_np.where(v19 != 0, (-(v8 * v25)), 0.0))) * (v10 + (_np.where(v19 != 0, (-(v8 * v25)), 0.0))))
-    o0 = (_np.sqrt(v36))
+    v19 = ~(_np.less(v16, 0.0))
+    v21 = _np.less(1.0, v16)
+    v25 = (_np.where(v21, 1.0, 0.0)) + (_np.where((~v21), v16, 0.0))
+    v30_ = (v2 + (_np.where(v19, (-(v4 * v25)), 0.0)))
+    v35_ = (v10 + (_np.where(v19, (-(v8 * v25)), 0.0)))
+    o0 = (_np.sqrt(((v30_ * v30_) + (v35_ * v35_))))
     return _stack([o0], q.shape[0])
+
+
+
+_rho_wall_groups = (("q", 2), ("wall", 4), )
 
 
 def rho_wall(q, wall):
@@ -221,34 +307,69 @@ def rho_wall(q, wall):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(wall) is _nd and wall.shape == (4,):
-        return _np.array(_rho_wall_scalar(q.tolist(), wall.tolist()), float)
-    if _any_batch(q, wall):
-        _n, (q, wall,) = _batch((q, wall,), (2, 4, ), "rho_wall", ("q", "wall", ))
-        return _rho_wall_numpy(q, wall).reshape((_n, 1))
-    return _np.array(_rho_wall_scalar(_as_list(q, 2, "rho_wall", "q"), _as_list(wall, 4, "rho_wall", "wall")), float)
+    try:  # the fast path: float64 vectors (the statements of _rho_wall_scalar)
+        if q.dtype is wall.dtype is _F8 and q.ndim == wall.ndim == 1:
+
+            x, y = _u2(q)
+            a_x, a_y, b_x, b_y = _u4(wall)
+            v2 = x - a_x
+            v4 = b_x - a_x
+            v8 = b_y - a_y
+            v10 = y - a_y
+            v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
+            v19 = not (v16 < 0.0)
+            v21 = 1.0 < v16
+            v25 = (1.0 if v21 else 0.0) + (v16 if (not v21) else 0.0)
+            v30_ = (v2 + ((-(v4 * v25)) if v19 else 0.0))
+            v35_ = (v10 + ((-(v8 * v25)) if v19 else 0.0))
+            o0 = (_m.sqrt(((v30_ * v30_) + (v35_ * v35_))))
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("rho_wall", _rho_wall_groups, _rho_wall_scalar, _rho_wall_numpy, (q, wall), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-rho_wall.lists = _rho_wall_scalar
+def _rho_wall_lists(q, wall):
+    """rho_wall with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _rho_wall_scalar(_u2(_p2(*q)), _u4(_p4(*wall)))
+    except _RETRY:
+        return rho_wall(q, wall).ravel().tolist()
+
+
+rho_wall.lists = _rho_wall_lists
+
+
+
 
 
 def _U_att1_scalar(q, goal, att):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    att_0, = att
-    o0 = (0.5 * (att_0 * (_m.sqrt((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))))
+    x, y = q
+    x_goal, y_goal = goal
+    xi, = att
+    v5_ = (x - x_goal)
+    v9_ = (y - y_goal)
+    o0 = (0.5 * (xi * (_m.sqrt(((v5_ * v5_) + (v9_ * v9_))))))
     return [o0]
 
 
 def _U_att1_numpy(q, goal, att):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    att_0 = att[:, 0]
-    o0 = (0.5 * (att_0 * (_np.sqrt((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))))
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    xi = att[:, 0]
+    v5_ = (x - x_goal)
+    v9_ = (y - y_goal)
+    o0 = (0.5 * (xi * (_np.sqrt(((v5_ * v5_) + (v9_ * v9_))))))
     return _stack([o0], q.shape[0])
+
+
+
+_U_att1_groups = (("q", 2), ("goal", 2), ("att", 1), )
 
 
 def U_att1(q, goal, att):
@@ -264,42 +385,66 @@ def U_att1(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
-        return _np.array(_U_att1_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att1", ("q", "goal", "att", ))
-        return _U_att1_numpy(q, goal, att).reshape((_n, 1))
-    return _np.array(_U_att1_scalar(_as_list(q, 2, "U_att1", "q"), _as_list(goal, 2, "U_att1", "goal"), _as_list(att, 1, "U_att1", "att")), float)
+    try:  # the fast path: float64 vectors (the statements of _U_att1_scalar)
+        if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            xi, = _u1(att)
+            v5_ = (x - x_goal)
+            v9_ = (y - y_goal)
+            o0 = (0.5 * (xi * (_m.sqrt(((v5_ * v5_) + (v9_ * v9_))))))
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("U_att1", _U_att1_groups, _U_att1_scalar, _U_att1_numpy, (q, goal, att), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-U_att1.lists = _U_att1_scalar
+def _U_att1_lists(q, goal, att):
+    """U_att1 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _U_att1_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u1(_p1(*att)))
+    except _RETRY:
+        return U_att1(q, goal, att).ravel().tolist()
+
+
+U_att1.lists = _U_att1_lists
+
+
+
 
 
 def _F_att1_scalar(q, goal, att):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    att_0, = att
-    v3 = q_0 - goal_0
-    v8 = q_1 - goal_1
+    x, y = q
+    x_goal, y_goal = goal
+    xi, = att
+    v3 = x - x_goal
+    v8 = y - y_goal
     v12 = 2.0 * (_m.sqrt(((v3 * v3) + (v8 * v8))))
-    o0 = (-((att_0 * v3) / v12))
-    o1 = (-((att_0 * v8) / v12))
+    o0 = (-((xi * v3) / v12))
+    o1 = (-((xi * v8) / v12))
     return [o0, o1]
 
 
 def _F_att1_numpy(q, goal, att):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    att_0 = att[:, 0]
-    v3 = q_0 - goal_0
-    v8 = q_1 - goal_1
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    xi = att[:, 0]
+    v3 = x - x_goal
+    v8 = y - y_goal
     v12 = 2.0 * (_np.sqrt(((v3 * v3) + (v8 * v8))))
-    o0 = (-((att_0 * v3) / v12))
-    o1 = (-((att_0 * v8) / v12))
+    o0 = (-((xi * v3) / v12))
+    o1 = (-((xi * v8) / v12))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_F_att1_groups = (("q", 2), ("goal", 2), ("att", 1), )
 
 
 def F_att1(q, goal, att):
@@ -315,34 +460,64 @@ def F_att1(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
-        return _np.array(_F_att1_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att1", ("q", "goal", "att", ))
-        return _F_att1_numpy(q, goal, att).reshape((_n, 2))
-    return _np.array(_F_att1_scalar(_as_list(q, 2, "F_att1", "q"), _as_list(goal, 2, "F_att1", "goal"), _as_list(att, 1, "F_att1", "att")), float)
+    try:  # the fast path: float64 vectors (the statements of _F_att1_scalar)
+        if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            xi, = _u1(att)
+            v3 = x - x_goal
+            v8 = y - y_goal
+            v12 = 2.0 * (_m.sqrt(((v3 * v3) + (v8 * v8))))
+            o0 = (-((xi * v3) / v12))
+            o1 = (-((xi * v8) / v12))
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("F_att1", _F_att1_groups, _F_att1_scalar, _F_att1_numpy, (q, goal, att), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-F_att1.lists = _F_att1_scalar
+def _F_att1_lists(q, goal, att):
+    """F_att1 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _F_att1_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u1(_p1(*att)))
+    except _RETRY:
+        return F_att1(q, goal, att).ravel().tolist()
+
+
+F_att1.lists = _F_att1_lists
+
+
+
 
 
 def _U_att2_scalar(q, goal, att):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    att_0, = att
-    o0 = (0.5 * (att_0 * (((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))
+    x, y = q
+    x_goal, y_goal = goal
+    xi, = att
+    v5_ = (x - x_goal)
+    v9_ = (y - y_goal)
+    o0 = (0.5 * (xi * ((v5_ * v5_) + (v9_ * v9_))))
     return [o0]
 
 
 def _U_att2_numpy(q, goal, att):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    att_0 = att[:, 0]
-    o0 = (0.5 * (att_0 * (((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1)))))
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    xi = att[:, 0]
+    v5_ = (x - x_goal)
+    v9_ = (y - y_goal)
+    o0 = (0.5 * (xi * ((v5_ * v5_) + (v9_ * v9_))))
     return _stack([o0], q.shape[0])
+
+
+
+_U_att2_groups = (("q", 2), ("goal", 2), ("att", 1), )
 
 
 def U_att2(q, goal, att):
@@ -358,36 +533,60 @@ def U_att2(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
-        return _np.array(_U_att2_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "U_att2", ("q", "goal", "att", ))
-        return _U_att2_numpy(q, goal, att).reshape((_n, 1))
-    return _np.array(_U_att2_scalar(_as_list(q, 2, "U_att2", "q"), _as_list(goal, 2, "U_att2", "goal"), _as_list(att, 1, "U_att2", "att")), float)
+    try:  # the fast path: float64 vectors (the statements of _U_att2_scalar)
+        if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            xi, = _u1(att)
+            v5_ = (x - x_goal)
+            v9_ = (y - y_goal)
+            o0 = (0.5 * (xi * ((v5_ * v5_) + (v9_ * v9_))))
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("U_att2", _U_att2_groups, _U_att2_scalar, _U_att2_numpy, (q, goal, att), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-U_att2.lists = _U_att2_scalar
+def _U_att2_lists(q, goal, att):
+    """U_att2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _U_att2_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u1(_p1(*att)))
+    except _RETRY:
+        return U_att2(q, goal, att).ravel().tolist()
+
+
+U_att2.lists = _U_att2_lists
+
+
+
 
 
 def _F_att2_scalar(q, goal, att):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    att_0, = att
-    o0 = (-(0.5 * (att_0 * (((-2.0) * goal_0) + (2.0 * q_0)))))
-    o1 = (-(0.5 * (att_0 * (((-2.0) * goal_1) + (2.0 * q_1)))))
+    x, y = q
+    x_goal, y_goal = goal
+    xi, = att
+    o0 = (-(0.5 * (xi * (((-2.0) * x_goal) + (2.0 * x)))))
+    o1 = (-(0.5 * (xi * (((-2.0) * y_goal) + (2.0 * y)))))
     return [o0, o1]
 
 
 def _F_att2_numpy(q, goal, att):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    att_0 = att[:, 0]
-    o0 = (-(0.5 * (att_0 * (((-2.0) * goal_0) + (2.0 * q_0)))))
-    o1 = (-(0.5 * (att_0 * (((-2.0) * goal_1) + (2.0 * q_1)))))
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    xi = att[:, 0]
+    o0 = (-(0.5 * (xi * (((-2.0) * x_goal) + (2.0 * x)))))
+    o1 = (-(0.5 * (xi * (((-2.0) * y_goal) + (2.0 * y)))))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_F_att2_groups = (("q", 2), ("goal", 2), ("att", 1), )
 
 
 def F_att2(q, goal, att):
@@ -403,38 +602,67 @@ def F_att2(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(att) is _nd and att.shape == (1,):
-        return _np.array(_F_att2_scalar(q.tolist(), goal.tolist(), att.tolist()), float)
-    if _any_batch(q, goal, att):
-        _n, (q, goal, att,) = _batch((q, goal, att,), (2, 2, 1, ), "F_att2", ("q", "goal", "att", ))
-        return _F_att2_numpy(q, goal, att).reshape((_n, 2))
-    return _np.array(_F_att2_scalar(_as_list(q, 2, "F_att2", "q"), _as_list(goal, 2, "F_att2", "goal"), _as_list(att, 1, "F_att2", "att")), float)
+    try:  # the fast path: float64 vectors (the statements of _F_att2_scalar)
+        if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            xi, = _u1(att)
+            o0 = (-(0.5 * (xi * (((-2.0) * x_goal) + (2.0 * x)))))
+            o1 = (-(0.5 * (xi * (((-2.0) * y_goal) + (2.0 * y)))))
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("F_att2", _F_att2_groups, _F_att2_scalar, _F_att2_numpy, (q, goal, att), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-F_att2.lists = _F_att2_scalar
+def _F_att2_lists(q, goal, att):
+    """F_att2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _F_att2_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u1(_p1(*att)))
+    except _RETRY:
+        return F_att2(q, goal, att).ravel().tolist()
+
+
+F_att2.lists = _F_att2_lists
+
+
+
 
 
 def _U_rep_circle_scalar(q, circle, rep):
-    q_0, q_1 = q
-    circle_0, circle_1, circle_2 = circle
-    rep_0, rep_1 = rep
-    v11 = (_m.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
-    o0 = (((0.5 * (rep_0 * (((1.0 / v11) - (1.0 / rep_1)) * ((1.0 / v11) - (1.0 / rep_1))))) if (float(v11 <= rep_1)) else 0.0))
+    x, y = q
+    c_x, c_y, R = circle
+    eta, rho0 = rep
+    v3_ = (x - c_x)
+    v7_ = (y - c_y)
+    v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
+    v19_ = ((1.0 / v11) - (1.0 / rho0))
+    o0 = ((0.5 * (eta * (v19_ * v19_))) if (v11 <= rho0) else 0.0)
     return [o0]
 
 
 def _U_rep_circle_numpy(q, circle, rep):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    circle_0 = circle[:, 0]
-    circle_1 = circle[:, 1]
-    circle_2 = circle[:, 2]
-    rep_0 = rep[:, 0]
-    rep_1 = rep[:, 1]
-    v11 = (_np.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
-    o0 = (_np.where((_np.less_equal(v11, rep_1).astype(float)) != 0, (0.5 * (rep_0 * (((1.0 / v11) - (1.0 / rep_1)) * ((1.0 / v11) - (1.0 / rep_1))))), 0.0))
+    x = q[:, 0]
+    y = q[:, 1]
+    c_x = circle[:, 0]
+    c_y = circle[:, 1]
+    R = circle[:, 2]
+    eta = rep[:, 0]
+    rho0 = rep[:, 1]
+    v3_ = (x - c_x)
+    v7_ = (y - c_y)
+    v11 = (_np.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
+    v19_ = ((1.0 / v11) - (1.0 / rho0))
+    o0 = (_np.where((_np.less_equal(v11, rho0)), (0.5 * (eta * (v19_ * v19_))), 0.0))
     return _stack([o0], q.shape[0])
+
+
+
+_U_rep_circle_groups = (("q", 2), ("circle", 3), ("rep", 2), )
 
 
 def U_rep_circle(q, circle, rep):
@@ -450,52 +678,81 @@ def U_rep_circle(q, circle, rep):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep) is _nd and rep.shape == (2,):
-        return _np.array(_U_rep_circle_scalar(q.tolist(), circle.tolist(), rep.tolist()), float)
-    if _any_batch(q, circle, rep):
-        _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "U_rep_circle", ("q", "circle", "rep", ))
-        return _U_rep_circle_numpy(q, circle, rep).reshape((_n, 1))
-    return _np.array(_U_rep_circle_scalar(_as_list(q, 2, "U_rep_circle", "q"), _as_list(circle, 3, "U_rep_circle", "circle"), _as_list(rep, 2, "U_rep_circle", "rep")), float)
+    try:  # the fast path: float64 vectors (the statements of _U_rep_circle_scalar)
+        if q.dtype is circle.dtype is rep.dtype is _F8 and q.ndim == circle.ndim == rep.ndim == 1:
+
+            x, y = _u2(q)
+            c_x, c_y, R = _u3(circle)
+            eta, rho0 = _u2(rep)
+            v3_ = (x - c_x)
+            v7_ = (y - c_y)
+            v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
+            v19_ = ((1.0 / v11) - (1.0 / rho0))
+            o0 = ((0.5 * (eta * (v19_ * v19_))) if (v11 <= rho0) else 0.0)
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("U_rep_circle", _U_rep_circle_groups, _U_rep_circle_scalar, _U_rep_circle_numpy, (q,
+        circle, rep), (1,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-U_rep_circle.lists = _U_rep_circle_scalar
+def _U_rep_circle_lists(q, circle, rep):
+    """U_rep_circle with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _U_rep_circle_scalar(_u2(_p2(*q)), _u3(_p3(*circle)), _u2(_p2(*rep)))
+    except _RETRY:
+        return U_rep_circle(q, circle, rep).ravel().tolist()
+
+
+U_rep_circle.lists = _U_rep_circle_lists
+
+
+
 
 
 def _F_rep_circle_scalar(q, circle, rep):
-    q_0, q_1 = q
-    circle_0, circle_1, circle_2 = circle
-    rep_0, rep_1 = rep
-    v2 = q_0 - circle_0
-    v6 = q_1 - circle_1
+    x, y = q
+    c_x, c_y, R = circle
+    eta, rho0 = rep
+    v2 = x - c_x
+    v6 = y - c_y
     v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - circle_2
-    v13 = float(v11 <= rep_1)
-    v18 = (1.0 / v11) - (1.0 / rep_1)
+    v11 = v9 - R
+    v13 = v11 <= rho0
+    v18 = (1.0 / v11) - (1.0 / rho0)
     v21 = v9 * (v11 * v11)
-    o0 = (((((rep_0 * v2) * v18) / v21) if v13 else 0.0))
-    o1 = (((((rep_0 * v6) * v18) / v21) if v13 else 0.0))
+    o0 = ((((eta * v2) * v18) / v21) if v13 else 0.0)
+    o1 = ((((eta * v6) * v18) / v21) if v13 else 0.0)
     return [o0, o1]
 
 
 def _F_rep_circle_numpy(q, circle, rep):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    circle_0 = circle[:, 0]
-    circle_1 = circle[:, 1]
-    circle_2 = circle[:, 2]
-    rep_0 = rep[:, 0]
-    rep_1 = rep[:, 1]
-    v2 = q_0 - circle_0
-    v6 = q_1 - circle_1
+    x = q[:, 0]
+    y = q[:, 1]
+    c_x = circle[:, 0]
+    c_y = circle[:, 1]
+    R = circle[:, 2]
+    eta = rep[:, 0]
+    rho0 = rep[:, 1]
+    v2 = x - c_x
+    v6 = y - c_y
     v9 = _np.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - circle_2
-    v13 = _np.less_equal(v11, rep_1).astype(float)
-    v18 = (1.0 / v11) - (1.0 / rep_1)
+    v11 = v9 - R
+    v13 = _np.less_equal(v11, rho0)
+    v18 = (1.0 / v11) - (1.0 / rho0)
     v21 = v9 * (v11 * v11)
-    o0 = (_np.where(v13 != 0, (((rep_0 * v2) * v18) / v21), 0.0))
-    o1 = (_np.where(v13 != 0, (((rep_0 * v6) * v18) / v21), 0.0))
+    o0 = (_np.where(v13, (((eta * v2) * v18) / v21), 0.0))
+    o1 = (_np.where(v13, (((eta * v6) * v18) / v21), 0.0))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_F_rep_circle_groups = (("q", 2), ("circle", 3), ("rep", 2), )
 
 
 def F_rep_circle(q, circle, rep):
@@ -511,44 +768,91 @@ def F_rep_circle(q, circle, rep):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep) is _nd and rep.shape == (2,):
-        return _np.array(_F_rep_circle_scalar(q.tolist(), circle.tolist(), rep.tolist()), float)
-    if _any_batch(q, circle, rep):
-        _n, (q, circle, rep,) = _batch((q, circle, rep,), (2, 3, 2, ), "F_rep_circle", ("q", "circle", "rep", ))
-        return _F_rep_circle_numpy(q, circle, rep).reshape((_n, 2))
-    return _np.array(_F_rep_circle_scalar(_as_list(q, 2, "F_rep_circle", "q"), _as_list(circle, 3, "F_rep_circle", "circle"), _as_list(rep, 2, "F_rep_circle", "rep")), float)
+    try:  # the fast path: float64 vectors (the statements of _F_rep_circle_scalar)
+        if q.dtype is circle.dtype is rep.dtype is _F8 and q.ndim == circle.ndim == rep.ndim == 1:
+
+            x, y = _u2(q)
+            c_x, c_y, R = _u3(circle)
+            eta, rho0 = _u2(rep)
+            v2 = x - c_x
+            v6 = y - c_y
+            v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
+            v11 = v9 - R
+            v13 = v11 <= rho0
+            v18 = (1.0 / v11) - (1.0 / rho0)
+            v21 = v9 * (v11 * v11)
+            o0 = ((((eta * v2) * v18) / v21) if v13 else 0.0)
+            o1 = ((((eta * v6) * v18) / v21) if v13 else 0.0)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("F_rep_circle", _F_rep_circle_groups, _F_rep_circle_scalar, _F_rep_circle_numpy, (q,
+        circle, rep), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-F_rep_circle.lists = _F_rep_circle_scalar
+def _F_rep_circle_lists(q, circle, rep):
+    """F_rep_circle with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _F_rep_circle_scalar(_u2(_p2(*q)), _u3(_p3(*circle)), _u2(_p2(*rep)))
+    except _RETRY:
+        return F_rep_circle(q, circle, rep).ravel().tolist()
+
+
+F_rep_circle.lists = _F_rep_circle_lists
+
+
+
 
 
 def _U_new_circle_scalar(q, goal, circle, rep_n):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    circle_0, circle_1, circle_2 = circle
-    rep_n_0, rep_n_1, rep_n_2 = rep_n
-    v11 = (_m.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
-    v31 = (rep_n_0 * (_pow((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((1.0 / v11) - (1.0 / rep_n_1)) * ((1.0 / v11) - (1.0 / rep_n_1)))
-    o0 = (((0.5 * v31) if (float(v11 <= rep_n_1)) else 0.0))
+    x, y = q
+    x_goal, y_goal = goal
+    c_x, c_y, R = circle
+    eta, rho0, n = rep_n
+    v3_ = (x - c_x)
+    v7_ = (y - c_y)
+    v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
+    v18_ = (x - x_goal)
+    v21_ = (y - y_goal)
+    v30_ = ((1.0 / v11) - (1.0 / rho0))
+    o0 = (
+        (0.5 * ((eta * (_m.pow(((v18_ * v18_) + (v21_ * v21_)), (0.5 * n)))) * (v30_ * v30_))) if
+        (v11 <= rho0) else 0.0
+    )
     return [o0]
 
 
 def _U_new_circle_numpy(q, goal, circle, rep_n):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    circle_0 = circle[:, 0]
-    circle_1 = circle[:, 1]
-    circle_2 = circle[:, 2]
-    rep_n_0 = rep_n[:, 0]
-    rep_n_1 = rep_n[:, 1]
-    rep_n_2 = rep_n[:, 2]
-    v11 = (_np.sqrt((((q_0 - circle_0) * (q_0 - circle_0)) + ((q_1 - circle_1) * (q_1 - circle_1))))) - circle_2
-    v31 = (rep_n_0 * (_np.power((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((1.0 / v11) - (1.0 / rep_n_1)) * ((1.0 / v11) - (1.0 / rep_n_1)))
-    o0 = (_np.where((_np.less_equal(v11, rep_n_1).astype(float)) != 0, (0.5 * v31), 0.0))
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    c_x = circle[:, 0]
+    c_y = circle[:, 1]
+    R = circle[:, 2]
+    eta = rep_n[:, 0]
+    rho0 = rep_n[:, 1]
+    n = rep_n[:, 2]
+    v3_ = (x - c_x)
+    v7_ = (y - c_y)
+    v11 = (_np.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
+    v18_ = (x - x_goal)
+    v21_ = (y - y_goal)
+    v30_ = ((1.0 / v11) - (1.0 / rho0))
+    o0 = (
+        _np.where((_np.less_equal(v11, rho0)), (0.5 * ((eta * (_np.power(((v18_ * v18_) + (v21_ *
+        v21_)), (0.5 * n)))) * (v30_ * v30_))), 0.0)
+    )
     return _stack([o0], q.shape[0])
+
+
+
+_U_new_circle_groups = (("q", 2), ("goal", 2), ("circle", 3), ("rep_n", 3), )
 
 
 def U_new_circle(q, goal, circle, rep_n):
@@ -566,68 +870,122 @@ def U_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep_n) is _nd and rep_n.shape == (3,):
-        return _np.array(_U_new_circle_scalar(q.tolist(), goal.tolist(), circle.tolist(), rep_n.tolist()), float)
-    if _any_batch(q, goal, circle, rep_n):
-        _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "U_new_circle", ("q", "goal", "circle", "rep_n", ))
-        return _U_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 1))
-    return _np.array(_U_new_circle_scalar(_as_list(q, 2, "U_new_circle", "q"), _as_list(goal, 2, "U_new_circle", "goal"), _as_list(circle, 3, "U_new_circle", "circle"), _as_list(rep_n, 3, "U_new_circle", "rep_n")), float)
+    try:  # the fast path: float64 vectors (the statements of _U_new_circle_scalar)
+        if (
+            q.dtype is goal.dtype is circle.dtype is rep_n.dtype is _F8
+            and q.ndim == goal.ndim == circle.ndim == rep_n.ndim == 1
+        ):
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            c_x, c_y, R = _u3(circle)
+            eta, rho0, n = _u3(rep_n)
+            v3_ = (x - c_x)
+            v7_ = (y - c_y)
+            v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
+            v18_ = (x - x_goal)
+            v21_ = (y - y_goal)
+            v30_ = ((1.0 / v11) - (1.0 / rho0))
+            o0 = (
+                (0.5 * ((eta * (_m.pow(((v18_ * v18_) + (v21_ * v21_)), (0.5 * n)))) * (v30_ *
+                v30_))) if (v11 <= rho0) else 0.0
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("U_new_circle", _U_new_circle_groups, _U_new_circle_scalar, _U_new_circle_numpy, (q,
+        goal, circle, rep_n), (1,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-U_new_circle.lists = _U_new_circle_scalar
+def _U_new_circle_lists(q, goal, circle, rep_n):
+    """U_new_circle with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _U_new_circle_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u3(_p3(*circle)), _u3(_p3(*rep_n)))
+    except _RETRY:
+        return U_new_circle(q, goal, circle, rep_n).ravel().tolist()
+
+
+U_new_circle.lists = _U_new_circle_lists
+
+
+
 
 
 def _F_new_circle_scalar(q, goal, circle, rep_n):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    circle_0, circle_1, circle_2 = circle
-    rep_n_0, rep_n_1, rep_n_2 = rep_n
-    v2 = q_0 - circle_0
-    v6 = q_1 - circle_1
+    x, y = q
+    x_goal, y_goal = goal
+    c_x, c_y, R = circle
+    eta, rho0, n = rep_n
+    v2 = x - c_x
+    v6 = y - c_y
     v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - circle_2
-    v13 = float(v11 <= rep_n_1)
-    v19 = (q_0 - goal_0) * (q_0 - goal_0)
-    v22 = (q_1 - goal_1) * (q_1 - goal_1)
-    v26 = _pow((v19 + v22), (0.5 * rep_n_2))
-    v30 = (1.0 / v11) - (1.0 / rep_n_1)
-    v32 = ((rep_n_0 * rep_n_2) * v26) * (v30 * v30)
+    v11 = v9 - R
+    v13 = v11 <= rho0
+    v19_ = (x - x_goal)
+    v19 = v19_ * v19_
+    v22_ = (y - y_goal)
+    v22 = v22_ * v22_
+    v26 = _m.pow((v19 + v22), (0.5 * n))
+    v30 = (1.0 / v11) - (1.0 / rho0)
+    v32 = ((eta * n) * v26) * (v30 * v30)
     v41 = (4.0 * v19) + (4.0 * v22)
-    v43 = rep_n_0 * v26
+    v43 = eta * v26
     v47 = v9 * (v11 * v11)
-    o0 = (((-(((v32 * (((-2.0) * goal_0) + (2.0 * q_0))) / v41) - (((v43 * v2) * v30) / v47))) if v13 else 0.0))
-    o1 = (((-(((v32 * (((-2.0) * goal_1) + (2.0 * q_1))) / v41) - (((v43 * v6) * v30) / v47))) if v13 else 0.0))
+    o0 = (
+        (-(((v32 * (((-2.0) * x_goal) + (2.0 * x))) / v41) - (((v43 * v2) * v30) / v47))) if v13
+        else 0.0
+    )
+    o1 = (
+        (-(((v32 * (((-2.0) * y_goal) + (2.0 * y))) / v41) - (((v43 * v6) * v30) / v47))) if v13
+        else 0.0
+    )
     return [o0, o1]
 
 
 def _F_new_circle_numpy(q, goal, circle, rep_n):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    circle_0 = circle[:, 0]
-    circle_1 = circle[:, 1]
-    circle_2 = circle[:, 2]
-    rep_n_0 = rep_n[:, 0]
-    rep_n_1 = rep_n[:, 1]
-    rep_n_2 = rep_n[:, 2]
-    v2 = q_0 - circle_0
-    v6 = q_1 - circle_1
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    c_x = circle[:, 0]
+    c_y = circle[:, 1]
+    R = circle[:, 2]
+    eta = rep_n[:, 0]
+    rho0 = rep_n[:, 1]
+    n = rep_n[:, 2]
+    v2 = x - c_x
+    v6 = y - c_y
     v9 = _np.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - circle_2
-    v13 = _np.less_equal(v11, rep_n_1).astype(float)
-    v19 = (q_0 - goal_0) * (q_0 - goal_0)
-    v22 = (q_1 - goal_1) * (q_1 - goal_1)
-    v26 = _np.power((v19 + v22), (0.5 * rep_n_2))
-    v30 = (1.0 / v11) - (1.0 / rep_n_1)
-    v32 = ((rep_n_0 * rep_n_2) * v26) * (v30 * v30)
+    v11 = v9 - R
+    v13 = _np.less_equal(v11, rho0)
+    v19_ = (x - x_goal)
+    v19 = v19_ * v19_
+    v22_ = (y - y_goal)
+    v22 = v22_ * v22_
+    v26 = _np.power((v19 + v22), (0.5 * n))
+    v30 = (1.0 / v11) - (1.0 / rho0)
+    v32 = ((eta * n) * v26) * (v30 * v30)
     v41 = (4.0 * v19) + (4.0 * v22)
-    v43 = rep_n_0 * v26
+    v43 = eta * v26
     v47 = v9 * (v11 * v11)
-    o0 = (_np.where(v13 != 0, (-(((v32 * (((-2.0) * goal_0) + (2.0 * q_0))) / v41) - (((v43 * v2) * v30) / v47))), 0.0))
-    o1 = (_np.where(v13 != 0, (-(((v32 * (((-2.0) * goal_1) + (2.0 * q_1))) / v41) - (((v43 * v6) * v30) / v47))), 0.0))
+    o0 = (
+        _np.where(v13, (-(((v32 * (((-2.0) * x_goal) + (2.0 * x))) / v41) - (((v43 * v2) * v30) /
+        v47))), 0.0)
+    )
+    o1 = (
+        _np.where(v13, (-(((v32 * (((-2.0) * y_goal) + (2.0 * y))) / v41) - (((v43 * v6) * v30) /
+        v47))), 0.0)
+    )
     return _stack([o0, o1], q.shape[0])
+
+
+
+_F_new_circle_groups = (("q", 2), ("goal", 2), ("circle", 3), ("rep_n", 3), )
 
 
 def F_new_circle(q, goal, circle, rep_n):
@@ -645,67 +1003,143 @@ def F_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(circle) is _nd and circle.shape == (3,) and type(rep_n) is _nd and rep_n.shape == (3,):
-        return _np.array(_F_new_circle_scalar(q.tolist(), goal.tolist(), circle.tolist(), rep_n.tolist()), float)
-    if _any_batch(q, goal, circle, rep_n):
-        _n, (q, goal, circle, rep_n,) = _batch((q, goal, circle, rep_n,), (2, 2, 3, 3, ), "F_new_circle", ("q", "goal", "circle", "rep_n", ))
-        return _F_new_circle_numpy(q, goal, circle, rep_n).reshape((_n, 2))
-    return _np.array(_F_new_circle_scalar(_as_list(q, 2, "F_new_circle", "q"), _as_list(goal, 2, "F_new_circle", "goal"), _as_list(circle, 3, "F_new_circle", "circle"), _as_list(rep_n, 3, "F_new_circle", "rep_n")), float)
+    try:  # the fast path: float64 vectors (the statements of _F_new_circle_scalar)
+        if (
+            q.dtype is goal.dtype is circle.dtype is rep_n.dtype is _F8
+            and q.ndim == goal.ndim == circle.ndim == rep_n.ndim == 1
+        ):
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            c_x, c_y, R = _u3(circle)
+            eta, rho0, n = _u3(rep_n)
+            v2 = x - c_x
+            v6 = y - c_y
+            v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
+            v11 = v9 - R
+            v13 = v11 <= rho0
+            v19_ = (x - x_goal)
+            v19 = v19_ * v19_
+            v22_ = (y - y_goal)
+            v22 = v22_ * v22_
+            v26 = _m.pow((v19 + v22), (0.5 * n))
+            v30 = (1.0 / v11) - (1.0 / rho0)
+            v32 = ((eta * n) * v26) * (v30 * v30)
+            v41 = (4.0 * v19) + (4.0 * v22)
+            v43 = eta * v26
+            v47 = v9 * (v11 * v11)
+            o0 = (
+                (-(((v32 * (((-2.0) * x_goal) + (2.0 * x))) / v41) - (((v43 * v2) * v30) / v47))) if
+                v13 else 0.0
+            )
+            o1 = (
+                (-(((v32 * (((-2.0) * y_goal) + (2.0 * y))) / v41) - (((v43 * v6) * v30) / v47))) if
+                v13 else 0.0
+            )
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("F_new_circle", _F_new_circle_groups, _F_new_circle_scalar, _F_new_circle_numpy, (q,
+        goal, circle, rep_n), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-F_new_circle.lists = _F_new_circle_scalar
+def _F_new_circle_lists(q, goal, circle, rep_n):
+    """F_new_circle with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _F_new_circle_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u3(_p3(*circle)), _u3(_p3(*rep_n)))
+    except _RETRY:
+        return F_new_circle(q, goal, circle, rep_n).ravel().tolist()
+
+
+F_new_circle.lists = _F_new_circle_lists
+
+
+
 
 
 def _U_rep_wall_scalar(q, wall, rep):
-    q_0, q_1 = q
-    wall_0, wall_1, wall_2, wall_3 = wall
-    rep_0, rep_1 = rep
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x, y = q
+    a_x, a_y, b_x, b_y = wall
+    eta, rho0 = rep
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = float(v16 < 0.0)
-    v26 = float(not v18)
-    v28 = float(1.0 < v16)
-    v37 = float(not v28)
-    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_1)) if v37 else 0.0)
-    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
-    v57 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
-    v68 = ((v4 + (((-(v2 * v57)) if v26 else 0.0))) * (v4 + (((-(v2 * v57)) if v26 else 0.0)))) + ((v10 + (((-(v8 * v57)) if v26 else 0.0))) * (v10 + (((-(v8 * v57)) if v26 else 0.0))))
-    o0 = (((0.5 * (rep_0 * (((_pow(v68, (-0.5))) - (1.0 / rep_1)) * ((_pow(v68, (-0.5))) - (1.0 / rep_1))))) if v52 else 0.0))
+    v18 = v16 < 0.0
+    v26 = not v18
+    v28 = 1.0 < v16
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = not v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v51 = (
+        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
+        0.0
+    )
+    v57 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+    v62_ = (v4 + ((-(v2 * v57)) if v26 else 0.0))
+    v67_ = (v10 + ((-(v8 * v57)) if v26 else 0.0))
+    v73_ = ((_m.pow(((v62_ * v62_) + (v67_ * v67_)), (-0.5))) - (1.0 / rho0))
+    o0 = (
+        (0.5 * (eta * (v73_ * v73_))) if ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if
+        v18 else 0.0) + v51) else 0.0
+    )
     return [o0]
 
 
 def _U_rep_wall_numpy(q, wall, rep):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    wall_0 = wall[:, 0]
-    wall_1 = wall[:, 1]
-    wall_2 = wall[:, 2]
-    wall_3 = wall[:, 3]
-    rep_0 = rep[:, 0]
-    rep_1 = rep[:, 1]
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x = q[:, 0]
+    y = q[:, 1]
+    a_x = wall[:, 0]
+    a_y = wall[:, 1]
+    b_x = wall[:, 2]
+    b_y = wall[:, 3]
+    eta = rep[:, 0]
+    rho0 = rep[:, 1]
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = _np.less(v16, 0.0).astype(float)
-    v26 = _np.logical_not(v18).astype(float)
-    v28 = _np.less(1.0, v16).astype(float)
-    v37 = _np.logical_not(v28).astype(float)
-    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_1).astype(float)
-    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
-    v57 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
-    v68 = ((v4 + (_np.where(v26 != 0, (-(v2 * v57)), 0.0))) * (v4 + (_np.where(v26 != 0, (-(v2 * v57)), 0.0)))) + ((v10 + (_np.where(v26 != 0, (-(v8 * v57)), 0.0))) * (v10 + (_np.where(v26 != 0, (-(v8 * v57)), 0.0))))
-    v76 = _np.where(((_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))) != 0, (0.5 * (rep_0 * (((_np.power(v68, (-0.5))) - (1.0 / rep_1)) * ((_np.power(v68, (-0.5))) - (1.0 / rep_1))))), 0.0)
+    v18 = _np.less(v16, 0.0)
+    v26 = ~v18
+    v28 = _np.less(1.0, v16)
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = ~v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v50 = (
+        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
+        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
+        (v45_ * v45_)))), rho0)).astype(float), 0.0))
+    )
+    v57 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
+    v62_ = (v4 + (_np.where(v26, (-(v2 * v57)), 0.0)))
+    v67_ = (v10 + (_np.where(v26, (-(v8 * v57)), 0.0)))
+    v73_ = ((_np.power(((v62_ * v62_) + (v67_ * v67_)), (-0.5))) - (1.0 / rho0))
+    v76 = (
+        _np.where((((_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))),
+        rho0)).astype(float), 0.0)) + (_np.where(v26, v50, 0.0))) != 0), (0.5 * (eta * (v73_ *
+        v73_))), 0.0)
+    )
     return _stack([v76], q.shape[0])
+
+
+
+_U_rep_wall_groups = (("q", 2), ("wall", 4), ("rep", 2), )
 
 
 def U_rep_wall(q, wall, rep):
@@ -721,84 +1155,166 @@ def U_rep_wall(q, wall, rep):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep) is _nd and rep.shape == (2,):
-        return _np.array(_U_rep_wall_scalar(q.tolist(), wall.tolist(), rep.tolist()), float)
-    if _any_batch(q, wall, rep):
-        _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "U_rep_wall", ("q", "wall", "rep", ))
-        return _U_rep_wall_numpy(q, wall, rep).reshape((_n, 1))
-    return _np.array(_U_rep_wall_scalar(_as_list(q, 2, "U_rep_wall", "q"), _as_list(wall, 4, "U_rep_wall", "wall"), _as_list(rep, 2, "U_rep_wall", "rep")), float)
+    try:  # the fast path: float64 vectors (the statements of _U_rep_wall_scalar)
+        if q.dtype is wall.dtype is rep.dtype is _F8 and q.ndim == wall.ndim == rep.ndim == 1:
+
+            x, y = _u2(q)
+            a_x, a_y, b_x, b_y = _u4(wall)
+            eta, rho0 = _u2(rep)
+            v2 = b_x - a_x
+            v4 = x - a_x
+            v8 = b_y - a_y
+            v10 = y - a_y
+            v12 = (v2 * v4) + (v8 * v10)
+            v15 = (v2 * v2) + (v8 * v8)
+            v16 = v12 / v15
+            v18 = v16 < 0.0
+            v26 = not v18
+            v28 = 1.0 < v16
+            v30_ = (x - b_x)
+            v32_ = (y - b_y)
+            v37 = not v28
+            v41_ = (v4 - ((v2 * v12) / v15))
+            v45_ = (v10 - ((v8 * v12) / v15))
+            v51 = (
+                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
+                v26 else 0.0
+            )
+            v57 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+            v62_ = (v4 + ((-(v2 * v57)) if v26 else 0.0))
+            v67_ = (v10 + ((-(v8 * v57)) if v26 else 0.0))
+            v73_ = ((_m.pow(((v62_ * v62_) + (v67_ * v67_)), (-0.5))) - (1.0 / rho0))
+            o0 = (
+                (0.5 * (eta * (v73_ * v73_))) if ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <=
+                rho0)) if v18 else 0.0) + v51) else 0.0
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("U_rep_wall", _U_rep_wall_groups, _U_rep_wall_scalar, _U_rep_wall_numpy, (q, wall,
+        rep), (1,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-U_rep_wall.lists = _U_rep_wall_scalar
+def _U_rep_wall_lists(q, wall, rep):
+    """U_rep_wall with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _U_rep_wall_scalar(_u2(_p2(*q)), _u4(_p4(*wall)), _u2(_p2(*rep)))
+    except _RETRY:
+        return U_rep_wall(q, wall, rep).ravel().tolist()
+
+
+U_rep_wall.lists = _U_rep_wall_lists
+
+
+
 
 
 def _F_rep_wall_scalar(q, wall, rep):
-    q_0, q_1 = q
-    wall_0, wall_1, wall_2, wall_3 = wall
-    rep_0, rep_1 = rep
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x, y = q
+    a_x, a_y, b_x, b_y = wall
+    eta, rho0 = rep
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = float(v16 < 0.0)
-    v26 = float(not v18)
-    v28 = float(1.0 < v16)
-    v37 = float(not v28)
-    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_1)) if v37 else 0.0)
-    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
-    v56 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
-    v60 = v4 + (((-(v2 * v56)) if v26 else 0.0))
-    v65 = v10 + (((-(v8 * v56)) if v26 else 0.0))
+    v18 = v16 < 0.0
+    v26 = not v18
+    v28 = 1.0 < v16
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = not v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v51 = (
+        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
+        0.0
+    )
+    v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
+    v56 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+    v60 = v4 + ((-(v2 * v56)) if v26 else 0.0)
+    v65 = v10 + ((-(v8 * v56)) if v26 else 0.0)
     v67 = (v60 * v60) + (v65 * v65)
-    v72 = rep_0 * ((_pow(v67, (-0.5))) - (1.0 / rep_1))
-    v74 = float(not (float(bool(v28) or bool(v18))))
+    v72 = eta * ((_m.pow(v67, (-0.5))) - (1.0 / rho0))
+    v74 = not (bool(v28) or bool(v18))
     v76 = v2 / v15
-    v91 = _pow(v67, 1.5)
-    o0 = (((-((v72 * (((((v8 * v65) * v76) if v74 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v2) * v76) if v74 else 0.0))) * v60)))) / v91)) if v52 else 0.0))
+    v91 = _m.pow(v67, 1.5)
+    o0 = (
+        (-((v72 * ((((v8 * v65) * v76) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) * v76) if
+        v74 else 0.0)) * v60)))) / v91)) if v52 else 0.0
+    )
     v97 = v8 / v15
-    o1 = (((-((v72 * (((((v2 * v60) * v97) if v74 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v8) * v97) if v74 else 0.0))) * v65)))) / v91)) if v52 else 0.0))
+    o1 = (
+        (-((v72 * ((((v2 * v60) * v97) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) * v97) if
+        v74 else 0.0)) * v65)))) / v91)) if v52 else 0.0
+    )
     return [o0, o1]
 
 
 def _F_rep_wall_numpy(q, wall, rep):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    wall_0 = wall[:, 0]
-    wall_1 = wall[:, 1]
-    wall_2 = wall[:, 2]
-    wall_3 = wall[:, 3]
-    rep_0 = rep[:, 0]
-    rep_1 = rep[:, 1]
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x = q[:, 0]
+    y = q[:, 1]
+    a_x = wall[:, 0]
+    a_y = wall[:, 1]
+    b_x = wall[:, 2]
+    b_y = wall[:, 3]
+    eta = rep[:, 0]
+    rho0 = rep[:, 1]
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = _np.less(v16, 0.0).astype(float)
-    v26 = _np.logical_not(v18).astype(float)
-    v28 = _np.less(1.0, v16).astype(float)
-    v37 = _np.logical_not(v28).astype(float)
-    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_1).astype(float)
-    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
-    v52 = (_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))
-    v56 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
-    v60 = v4 + (_np.where(v26 != 0, (-(v2 * v56)), 0.0))
-    v65 = v10 + (_np.where(v26 != 0, (-(v8 * v56)), 0.0))
+    v18 = _np.less(v16, 0.0)
+    v26 = ~v18
+    v28 = _np.less(1.0, v16)
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = ~v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v50 = (
+        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
+        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
+        (v45_ * v45_)))), rho0)).astype(float), 0.0))
+    )
+    v52 = (
+        (_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rho0)).astype(float),
+        0.0)) + (_np.where(v26, v50, 0.0))
+    )
+    v56 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
+    v60 = v4 + (_np.where(v26, (-(v2 * v56)), 0.0))
+    v65 = v10 + (_np.where(v26, (-(v8 * v56)), 0.0))
     v67 = (v60 * v60) + (v65 * v65)
-    v72 = rep_0 * ((_np.power(v67, (-0.5))) - (1.0 / rep_1))
-    v74 = _np.logical_not((_np.logical_or(v28, v18).astype(float))).astype(float)
+    v72 = eta * ((_np.power(v67, (-0.5))) - (1.0 / rho0))
+    v74 = ~(_np.logical_or(v28, v18))
     v76 = v2 / v15
     v91 = _np.power(v67, 1.5)
-    v94 = _np.where(v52 != 0, (-((v72 * ((_np.where(v74 != 0, ((v8 * v65) * v76), 0.0)) - (0.5 * ((2.0 + (_np.where(v74 != 0, (((-2.0) * v2) * v76), 0.0))) * v60)))) / v91)), 0.0)
+    v94 = (
+        _np.where((v52 != 0), (-((v72 * ((_np.where(v74, ((v8 * v65) * v76), 0.0)) - (0.5 * ((2.0 +
+        (_np.where(v74, (((-2.0) * v2) * v76), 0.0))) * v60)))) / v91)), 0.0)
+    )
     v97 = v8 / v15
-    v110 = _np.where(v52 != 0, (-((v72 * ((_np.where(v74 != 0, ((v2 * v60) * v97), 0.0)) - (0.5 * ((2.0 + (_np.where(v74 != 0, (((-2.0) * v8) * v97), 0.0))) * v65)))) / v91)), 0.0)
+    v110 = (
+        _np.where((v52 != 0), (-((v72 * ((_np.where(v74, ((v2 * v60) * v97), 0.0)) - (0.5 * ((2.0 +
+        (_np.where(v74, (((-2.0) * v8) * v97), 0.0))) * v65)))) / v91)), 0.0)
+    )
     return _stack([v94, v110], q.shape[0])
+
+
+
+_F_rep_wall_groups = (("q", 2), ("wall", 4), ("rep", 2), )
 
 
 def F_rep_wall(q, wall, rep):
@@ -814,73 +1330,162 @@ def F_rep_wall(q, wall, rep):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep) is _nd and rep.shape == (2,):
-        return _np.array(_F_rep_wall_scalar(q.tolist(), wall.tolist(), rep.tolist()), float)
-    if _any_batch(q, wall, rep):
-        _n, (q, wall, rep,) = _batch((q, wall, rep,), (2, 4, 2, ), "F_rep_wall", ("q", "wall", "rep", ))
-        return _F_rep_wall_numpy(q, wall, rep).reshape((_n, 2))
-    return _np.array(_F_rep_wall_scalar(_as_list(q, 2, "F_rep_wall", "q"), _as_list(wall, 4, "F_rep_wall", "wall"), _as_list(rep, 2, "F_rep_wall", "rep")), float)
+    try:  # the fast path: float64 vectors (the statements of _F_rep_wall_scalar)
+        if q.dtype is wall.dtype is rep.dtype is _F8 and q.ndim == wall.ndim == rep.ndim == 1:
+
+            x, y = _u2(q)
+            a_x, a_y, b_x, b_y = _u4(wall)
+            eta, rho0 = _u2(rep)
+            v2 = b_x - a_x
+            v4 = x - a_x
+            v8 = b_y - a_y
+            v10 = y - a_y
+            v12 = (v2 * v4) + (v8 * v10)
+            v15 = (v2 * v2) + (v8 * v8)
+            v16 = v12 / v15
+            v18 = v16 < 0.0
+            v26 = not v18
+            v28 = 1.0 < v16
+            v30_ = (x - b_x)
+            v32_ = (y - b_y)
+            v37 = not v28
+            v41_ = (v4 - ((v2 * v12) / v15))
+            v45_ = (v10 - ((v8 * v12) / v15))
+            v51 = (
+                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
+                v26 else 0.0
+            )
+            v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
+            v56 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+            v60 = v4 + ((-(v2 * v56)) if v26 else 0.0)
+            v65 = v10 + ((-(v8 * v56)) if v26 else 0.0)
+            v67 = (v60 * v60) + (v65 * v65)
+            v72 = eta * ((_m.pow(v67, (-0.5))) - (1.0 / rho0))
+            v74 = not (bool(v28) or bool(v18))
+            v76 = v2 / v15
+            v91 = _m.pow(v67, 1.5)
+            o0 = (
+                (-((v72 * ((((v8 * v65) * v76) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) *
+                v76) if v74 else 0.0)) * v60)))) / v91)) if v52 else 0.0
+            )
+            v97 = v8 / v15
+            o1 = (
+                (-((v72 * ((((v2 * v60) * v97) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) *
+                v97) if v74 else 0.0)) * v65)))) / v91)) if v52 else 0.0
+            )
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("F_rep_wall", _F_rep_wall_groups, _F_rep_wall_scalar, _F_rep_wall_numpy, (q, wall,
+        rep), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-F_rep_wall.lists = _F_rep_wall_scalar
+def _F_rep_wall_lists(q, wall, rep):
+    """F_rep_wall with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _F_rep_wall_scalar(_u2(_p2(*q)), _u4(_p4(*wall)), _u2(_p2(*rep)))
+    except _RETRY:
+        return F_rep_wall(q, wall, rep).ravel().tolist()
+
+
+F_rep_wall.lists = _F_rep_wall_lists
+
+
+
 
 
 def _U_new_wall_scalar(q, goal, wall, rep_n):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    wall_0, wall_1, wall_2, wall_3 = wall
-    rep_n_0, rep_n_1, rep_n_2 = rep_n
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x, y = q
+    x_goal, y_goal = goal
+    a_x, a_y, b_x, b_y = wall
+    eta, rho0, n = rep_n
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = float(v16 < 0.0)
-    v26 = float(not v18)
-    v28 = float(1.0 < v16)
-    v37 = float(not v28)
-    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_n_1)) if v37 else 0.0)
-    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_n_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_n_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
-    v68 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
-    v79 = ((v4 + (((-(v2 * v68)) if v26 else 0.0))) * (v4 + (((-(v2 * v68)) if v26 else 0.0)))) + ((v10 + (((-(v8 * v68)) if v26 else 0.0))) * (v10 + (((-(v8 * v68)) if v26 else 0.0))))
-    v85 = (rep_n_0 * (_pow((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((_pow(v79, (-0.5))) - (1.0 / rep_n_1)) * ((_pow(v79, (-0.5))) - (1.0 / rep_n_1)))
-    o0 = (((0.5 * v85) if v52 else 0.0))
-    return [o0]
+    v18 = v16 < 0.0
+    v26 = not v18
+    v28 = 1.0 < v16
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = not v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v51 = (
+        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
+        0.0
+    )
+    v57_ = (x - x_goal)
+    v60_ = (y - y_goal)
+    v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+    v73_ = (v4 + ((-(v2 * v68)) if v26 else 0.0))
+    v78_ = (v10 + ((-(v8 * v68)) if v26 else 0.0))
+    v84_ = ((_m.pow(((v73_ * v73_) + (v78_ * v78_)), (-0.5))) - (1.0 / rho0))
+    v87 = (
+        (0.5 * ((eta * (_m.pow(((v57_ * v57_) + (v60_ * v60_)), (0.5 * n)))) * (v84_ * v84_))) if
+        ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51) else 0.0
+    )
+    return [v87]
 
 
 def _U_new_wall_numpy(q, goal, wall, rep_n):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    wall_0 = wall[:, 0]
-    wall_1 = wall[:, 1]
-    wall_2 = wall[:, 2]
-    wall_3 = wall[:, 3]
-    rep_n_0 = rep_n[:, 0]
-    rep_n_1 = rep_n[:, 1]
-    rep_n_2 = rep_n[:, 2]
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    a_x = wall[:, 0]
+    a_y = wall[:, 1]
+    b_x = wall[:, 2]
+    b_y = wall[:, 3]
+    eta = rep_n[:, 0]
+    rho0 = rep_n[:, 1]
+    n = rep_n[:, 2]
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = _np.less(v16, 0.0).astype(float)
-    v26 = _np.logical_not(v18).astype(float)
-    v28 = _np.less(1.0, v16).astype(float)
-    v37 = _np.logical_not(v28).astype(float)
-    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_n_1).astype(float)
-    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_n_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
-    v68 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
-    v79 = ((v4 + (_np.where(v26 != 0, (-(v2 * v68)), 0.0))) * (v4 + (_np.where(v26 != 0, (-(v2 * v68)), 0.0)))) + ((v10 + (_np.where(v26 != 0, (-(v8 * v68)), 0.0))) * (v10 + (_np.where(v26 != 0, (-(v8 * v68)), 0.0))))
-    v85 = (rep_n_0 * (_np.power((((q_0 - goal_0) * (q_0 - goal_0)) + ((q_1 - goal_1) * (q_1 - goal_1))), (0.5 * rep_n_2)))) * (((_np.power(v79, (-0.5))) - (1.0 / rep_n_1)) * ((_np.power(v79, (-0.5))) - (1.0 / rep_n_1)))
-    v87 = _np.where(((_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_n_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))) != 0, (0.5 * v85), 0.0)
+    v18 = _np.less(v16, 0.0)
+    v26 = ~v18
+    v28 = _np.less(1.0, v16)
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = ~v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v50 = (
+        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
+        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
+        (v45_ * v45_)))), rho0)).astype(float), 0.0))
+    )
+    v57_ = (x - x_goal)
+    v60_ = (y - y_goal)
+    v68 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
+    v73_ = (v4 + (_np.where(v26, (-(v2 * v68)), 0.0)))
+    v78_ = (v10 + (_np.where(v26, (-(v8 * v68)), 0.0)))
+    v84_ = ((_np.power(((v73_ * v73_) + (v78_ * v78_)), (-0.5))) - (1.0 / rho0))
+    v87 = (
+        _np.where((((_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))),
+        rho0)).astype(float), 0.0)) + (_np.where(v26, v50, 0.0))) != 0), (0.5 * ((eta *
+        (_np.power(((v57_ * v57_) + (v60_ * v60_)), (0.5 * n)))) * (v84_ * v84_))), 0.0)
+    )
     return _stack([v87], q.shape[0])
+
+
+
+_U_new_wall_groups = (("q", 2), ("goal", 2), ("wall", 4), ("rep_n", 3), )
 
 
 def U_new_wall(q, goal, wall, rep_n):
@@ -898,104 +1503,198 @@ def U_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep_n) is _nd and rep_n.shape == (3,):
-        return _np.array(_U_new_wall_scalar(q.tolist(), goal.tolist(), wall.tolist(), rep_n.tolist()), float)
-    if _any_batch(q, goal, wall, rep_n):
-        _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "U_new_wall", ("q", "goal", "wall", "rep_n", ))
-        return _U_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 1))
-    return _np.array(_U_new_wall_scalar(_as_list(q, 2, "U_new_wall", "q"), _as_list(goal, 2, "U_new_wall", "goal"), _as_list(wall, 4, "U_new_wall", "wall"), _as_list(rep_n, 3, "U_new_wall", "rep_n")), float)
+    try:  # the fast path: float64 vectors (the statements of _U_new_wall_scalar)
+        if (
+            q.dtype is goal.dtype is wall.dtype is rep_n.dtype is _F8
+            and q.ndim == goal.ndim == wall.ndim == rep_n.ndim == 1
+        ):
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            a_x, a_y, b_x, b_y = _u4(wall)
+            eta, rho0, n = _u3(rep_n)
+            v2 = b_x - a_x
+            v4 = x - a_x
+            v8 = b_y - a_y
+            v10 = y - a_y
+            v12 = (v2 * v4) + (v8 * v10)
+            v15 = (v2 * v2) + (v8 * v8)
+            v16 = v12 / v15
+            v18 = v16 < 0.0
+            v26 = not v18
+            v28 = 1.0 < v16
+            v30_ = (x - b_x)
+            v32_ = (y - b_y)
+            v37 = not v28
+            v41_ = (v4 - ((v2 * v12) / v15))
+            v45_ = (v10 - ((v8 * v12) / v15))
+            v51 = (
+                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
+                v26 else 0.0
+            )
+            v57_ = (x - x_goal)
+            v60_ = (y - y_goal)
+            v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+            v73_ = (v4 + ((-(v2 * v68)) if v26 else 0.0))
+            v78_ = (v10 + ((-(v8 * v68)) if v26 else 0.0))
+            v84_ = ((_m.pow(((v73_ * v73_) + (v78_ * v78_)), (-0.5))) - (1.0 / rho0))
+            v87 = (
+                (0.5 * ((eta * (_m.pow(((v57_ * v57_) + (v60_ * v60_)), (0.5 * n)))) * (v84_ *
+                v84_))) if ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0)
+                + v51) else 0.0
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, v87)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("U_new_wall", _U_new_wall_groups, _U_new_wall_scalar, _U_new_wall_numpy, (q, goal,
+        wall, rep_n), (1,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-U_new_wall.lists = _U_new_wall_scalar
+def _U_new_wall_lists(q, goal, wall, rep_n):
+    """U_new_wall with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _U_new_wall_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u4(_p4(*wall)), _u3(_p3(*rep_n)))
+    except _RETRY:
+        return U_new_wall(q, goal, wall, rep_n).ravel().tolist()
+
+
+U_new_wall.lists = _U_new_wall_lists
+
+
+
 
 
 def _F_new_wall_scalar(q, goal, wall, rep_n):
-    q_0, q_1 = q
-    goal_0, goal_1 = goal
-    wall_0, wall_1, wall_2, wall_3 = wall
-    rep_n_0, rep_n_1, rep_n_2 = rep_n
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x, y = q
+    x_goal, y_goal = goal
+    a_x, a_y, b_x, b_y = wall
+    eta, rho0, n = rep_n
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = float(v16 < 0.0)
-    v26 = float(not v18)
-    v28 = float(1.0 < v16)
-    v37 = float(not v28)
-    v49 = ((float((_m.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))) <= rep_n_1)) if v37 else 0.0)
-    v52 = (((float((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rep_n_1)) if v18 else 0.0)) + ((((((float((_m.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))) <= rep_n_1)) if v28 else 0.0)) + v49) if v26 else 0.0))
-    v56 = (q_0 - goal_0) * (q_0 - goal_0)
-    v59 = (q_1 - goal_1) * (q_1 - goal_1)
-    v64 = _pow((v56 + v59), (0.5 * rep_n_2))
-    v68 = ((1.0 if v28 else 0.0)) + ((v16 if v37 else 0.0))
-    v72 = v4 + (((-(v2 * v68)) if v26 else 0.0))
-    v77 = v10 + (((-(v8 * v68)) if v26 else 0.0))
+    v18 = v16 < 0.0
+    v26 = not v18
+    v28 = 1.0 < v16
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = not v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v51 = (
+        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
+        0.0
+    )
+    v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
+    v56_ = (x - x_goal)
+    v56 = v56_ * v56_
+    v59_ = (y - y_goal)
+    v59 = v59_ * v59_
+    v64 = _m.pow((v56 + v59), (0.5 * n))
+    v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+    v72 = v4 + ((-(v2 * v68)) if v26 else 0.0)
+    v77 = v10 + ((-(v8 * v68)) if v26 else 0.0)
     v79 = (v72 * v72) + (v77 * v77)
-    v83 = (_pow(v79, (-0.5))) - (1.0 / rep_n_1)
-    v84 = (rep_n_0 * v64) * v83
-    v86 = float(not (float(bool(v28) or bool(v18))))
+    v83 = (_m.pow(v79, (-0.5))) - (1.0 / rho0)
+    v84 = (eta * v64) * v83
+    v86 = not (bool(v28) or bool(v18))
     v88 = v2 / v15
-    v102 = _pow(v79, 1.5)
-    v107 = ((rep_n_0 * rep_n_2) * v64) * (v83 * v83)
+    v102 = _m.pow(v79, 1.5)
+    v107 = ((eta * n) * v64) * (v83 * v83)
     v115 = (4.0 * v56) + (4.0 * v59)
-    v117 = ((v84 * (((((v8 * v77) * v88) if v86 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v2) * v88) if v86 else 0.0))) * v72)))) / v102) + ((v107 * (((-2.0) * goal_0) + (2.0 * q_0))) / v115)
-    o0 = (((-v117) if v52 else 0.0))
+    v117 = (
+        ((v84 * ((((v8 * v77) * v88) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) * v88) if v86
+        else 0.0)) * v72)))) / v102) + ((v107 * (((-2.0) * x_goal) + (2.0 * x))) / v115)
+    )
+    o0 = ((-v117) if v52 else 0.0)
     v122 = v8 / v15
-    v139 = ((v84 * (((((v2 * v72) * v122) if v86 else 0.0)) - (0.5 * ((2.0 + (((((-2.0) * v8) * v122) if v86 else 0.0))) * v77)))) / v102) + ((v107 * (((-2.0) * goal_1) + (2.0 * q_1))) / v115)
-    o1 = (((-v139) if v52 else 0.0))
+    v139 = (
+        ((v84 * ((((v2 * v72) * v122) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) * v122) if
+        v86 else 0.0)) * v77)))) / v102) + ((v107 * (((-2.0) * y_goal) + (2.0 * y))) / v115)
+    )
+    o1 = ((-v139) if v52 else 0.0)
     return [o0, o1]
 
 
 def _F_new_wall_numpy(q, goal, wall, rep_n):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    goal_0 = goal[:, 0]
-    goal_1 = goal[:, 1]
-    wall_0 = wall[:, 0]
-    wall_1 = wall[:, 1]
-    wall_2 = wall[:, 2]
-    wall_3 = wall[:, 3]
-    rep_n_0 = rep_n[:, 0]
-    rep_n_1 = rep_n[:, 1]
-    rep_n_2 = rep_n[:, 2]
-    v2 = wall_2 - wall_0
-    v4 = q_0 - wall_0
-    v8 = wall_3 - wall_1
-    v10 = q_1 - wall_1
+    x = q[:, 0]
+    y = q[:, 1]
+    x_goal = goal[:, 0]
+    y_goal = goal[:, 1]
+    a_x = wall[:, 0]
+    a_y = wall[:, 1]
+    b_x = wall[:, 2]
+    b_y = wall[:, 3]
+    eta = rep_n[:, 0]
+    rho0 = rep_n[:, 1]
+    n = rep_n[:, 2]
+    v2 = b_x - a_x
+    v4 = x - a_x
+    v8 = b_y - a_y
+    v10 = y - a_y
     v12 = (v2 * v4) + (v8 * v10)
     v15 = (v2 * v2) + (v8 * v8)
     v16 = v12 / v15
-    v18 = _np.less(v16, 0.0).astype(float)
-    v26 = _np.logical_not(v18).astype(float)
-    v28 = _np.less(1.0, v16).astype(float)
-    v37 = _np.logical_not(v28).astype(float)
-    v48 = _np.less_equal((_np.sqrt((((v4 - ((v2 * v12) / v15)) * (v4 - ((v2 * v12) / v15))) + ((v10 - ((v8 * v12) / v15)) * (v10 - ((v8 * v12) / v15)))))), rep_n_1).astype(float)
-    v50 = (_np.where(v28 != 0, (_np.less_equal((_np.sqrt((((q_0 - wall_2) * (q_0 - wall_2)) + ((q_1 - wall_3) * (q_1 - wall_3))))), rep_n_1).astype(float)), 0.0)) + (_np.where(v37 != 0, v48, 0.0))
-    v52 = (_np.where(v18 != 0, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rep_n_1).astype(float)), 0.0)) + (_np.where(v26 != 0, v50, 0.0))
-    v56 = (q_0 - goal_0) * (q_0 - goal_0)
-    v59 = (q_1 - goal_1) * (q_1 - goal_1)
-    v64 = _np.power((v56 + v59), (0.5 * rep_n_2))
-    v68 = (_np.where(v28 != 0, 1.0, 0.0)) + (_np.where(v37 != 0, v16, 0.0))
-    v72 = v4 + (_np.where(v26 != 0, (-(v2 * v68)), 0.0))
-    v77 = v10 + (_np.where(v26 != 0, (-(v8 * v68)), 0.0))
+    v18 = _np.less(v16, 0.0)
+    v26 = ~v18
+    v28 = _np.less(1.0, v16)
+    v30_ = (x - b_x)
+    v32_ = (y - b_y)
+    v37 = ~v28
+    v41_ = (v4 - ((v2 * v12) / v15))
+    v45_ = (v10 - ((v8 * v12) / v15))
+    v50 = (
+        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
+        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
+        (v45_ * v45_)))), rho0)).astype(float), 0.0))
+    )
+    v52 = (
+        (_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rho0)).astype(float),
+        0.0)) + (_np.where(v26, v50, 0.0))
+    )
+    v56_ = (x - x_goal)
+    v56 = v56_ * v56_
+    v59_ = (y - y_goal)
+    v59 = v59_ * v59_
+    v64 = _np.power((v56 + v59), (0.5 * n))
+    v68 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
+    v72 = v4 + (_np.where(v26, (-(v2 * v68)), 0.0))
+    v77 = v10 + (_np.where(v26, (-(v8 * v68)), 0.0))
     v79 = (v72 * v72) + (v77 * v77)
-    v83 = (_np.power(v79, (-0.5))) - (1.0 / rep_n_1)
-    v84 = (rep_n_0 * v64) * v83
-    v86 = _np.logical_not((_np.logical_or(v28, v18).astype(float))).astype(float)
+    v83 = (_np.power(v79, (-0.5))) - (1.0 / rho0)
+    v84 = (eta * v64) * v83
+    v86 = ~(_np.logical_or(v28, v18))
     v88 = v2 / v15
     v102 = _np.power(v79, 1.5)
-    v107 = ((rep_n_0 * rep_n_2) * v64) * (v83 * v83)
+    v107 = ((eta * n) * v64) * (v83 * v83)
     v115 = (4.0 * v56) + (4.0 * v59)
-    v117 = ((v84 * ((_np.where(v86 != 0, ((v8 * v77) * v88), 0.0)) - (0.5 * ((2.0 + (_np.where(v86 != 0, (((-2.0) * v2) * v88), 0.0))) * v72)))) / v102) + ((v107 * (((-2.0) * goal_0) + (2.0 * q_0))) / v115)
-    o0 = (_np.where(v52 != 0, (-v117), 0.0))
+    v117 = (
+        ((v84 * ((_np.where(v86, ((v8 * v77) * v88), 0.0)) - (0.5 * ((2.0 + (_np.where(v86, (((-2.0)
+        * v2) * v88), 0.0))) * v72)))) / v102) + ((v107 * (((-2.0) * x_goal) + (2.0 * x))) / v115)
+    )
+    o0 = (_np.where((v52 != 0), (-v117), 0.0))
     v122 = v8 / v15
-    v139 = ((v84 * ((_np.where(v86 != 0, ((v2 * v72) * v122), 0.0)) - (0.5 * ((2.0 + (_np.where(v86 != 0, (((-2.0) * v8) * v122), 0.0))) * v77)))) / v102) + ((v107 * (((-2.0) * goal_1) + (2.0 * q_1))) / v115)
-    o1 = (_np.where(v52 != 0, (-v139), 0.0))
+    v139 = (
+        ((v84 * ((_np.where(v86, ((v2 * v72) * v122), 0.0)) - (0.5 * ((2.0 + (_np.where(v86,
+        (((-2.0) * v8) * v122), 0.0))) * v77)))) / v102) + ((v107 * (((-2.0) * y_goal) + (2.0 * y)))
+        / v115)
+    )
+    o1 = (_np.where((v52 != 0), (-v139), 0.0))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_F_new_wall_groups = (("q", 2), ("goal", 2), ("wall", 4), ("rep_n", 3), )
 
 
 def F_new_wall(q, goal, wall, rep_n):
@@ -1013,35 +1712,125 @@ def F_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (2,) and type(goal) is _nd and goal.shape == (2,) and type(wall) is _nd and wall.shape == (4,) and type(rep_n) is _nd and rep_n.shape == (3,):
-        return _np.array(_F_new_wall_scalar(q.tolist(), goal.tolist(), wall.tolist(), rep_n.tolist()), float)
-    if _any_batch(q, goal, wall, rep_n):
-        _n, (q, goal, wall, rep_n,) = _batch((q, goal, wall, rep_n,), (2, 2, 4, 3, ), "F_new_wall", ("q", "goal", "wall", "rep_n", ))
-        return _F_new_wall_numpy(q, goal, wall, rep_n).reshape((_n, 2))
-    return _np.array(_F_new_wall_scalar(_as_list(q, 2, "F_new_wall", "q"), _as_list(goal, 2, "F_new_wall", "goal"), _as_list(wall, 4, "F_new_wall", "wall"), _as_list(rep_n, 3, "F_new_wall", "rep_n")), float)
+    try:  # the fast path: float64 vectors (the statements of _F_new_wall_scalar)
+        if (
+            q.dtype is goal.dtype is wall.dtype is rep_n.dtype is _F8
+            and q.ndim == goal.ndim == wall.ndim == rep_n.ndim == 1
+        ):
+
+            x, y = _u2(q)
+            x_goal, y_goal = _u2(goal)
+            a_x, a_y, b_x, b_y = _u4(wall)
+            eta, rho0, n = _u3(rep_n)
+            v2 = b_x - a_x
+            v4 = x - a_x
+            v8 = b_y - a_y
+            v10 = y - a_y
+            v12 = (v2 * v4) + (v8 * v10)
+            v15 = (v2 * v2) + (v8 * v8)
+            v16 = v12 / v15
+            v18 = v16 < 0.0
+            v26 = not v18
+            v28 = 1.0 < v16
+            v30_ = (x - b_x)
+            v32_ = (y - b_y)
+            v37 = not v28
+            v41_ = (v4 - ((v2 * v12) / v15))
+            v45_ = (v10 - ((v8 * v12) / v15))
+            v51 = (
+                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
+                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
+                v26 else 0.0
+            )
+            v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
+            v56_ = (x - x_goal)
+            v56 = v56_ * v56_
+            v59_ = (y - y_goal)
+            v59 = v59_ * v59_
+            v64 = _m.pow((v56 + v59), (0.5 * n))
+            v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
+            v72 = v4 + ((-(v2 * v68)) if v26 else 0.0)
+            v77 = v10 + ((-(v8 * v68)) if v26 else 0.0)
+            v79 = (v72 * v72) + (v77 * v77)
+            v83 = (_m.pow(v79, (-0.5))) - (1.0 / rho0)
+            v84 = (eta * v64) * v83
+            v86 = not (bool(v28) or bool(v18))
+            v88 = v2 / v15
+            v102 = _m.pow(v79, 1.5)
+            v107 = ((eta * n) * v64) * (v83 * v83)
+            v115 = (4.0 * v56) + (4.0 * v59)
+            v117 = (
+                ((v84 * ((((v8 * v77) * v88) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) *
+                v88) if v86 else 0.0)) * v72)))) / v102) + ((v107 * (((-2.0) * x_goal) + (2.0 * x)))
+                / v115)
+            )
+            o0 = ((-v117) if v52 else 0.0)
+            v122 = v8 / v15
+            v139 = (
+                ((v84 * ((((v2 * v72) * v122) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) *
+                v122) if v86 else 0.0)) * v77)))) / v102) + ((v107 * (((-2.0) * y_goal) + (2.0 *
+                y))) / v115)
+            )
+            o1 = ((-v139) if v52 else 0.0)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("F_new_wall", _F_new_wall_groups, _F_new_wall_scalar, _F_new_wall_numpy, (q, goal,
+        wall, rep_n), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-F_new_wall.lists = _F_new_wall_scalar
+def _F_new_wall_lists(q, goal, wall, rep_n):
+    """F_new_wall with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _F_new_wall_scalar(_u2(_p2(*q)), _u2(_p2(*goal)), _u4(_p4(*wall)), _u3(_p3(*rep_n)))
+    except _RETRY:
+        return F_new_wall(q, goal, wall, rep_n).ravel().tolist()
+
+
+F_new_wall.lists = _F_new_wall_lists
+
+
+
 
 
 def _kappa_scalar(line):
-    line_0, line_1, line_2 = line
-    v6 = (-4.0) + line_2
-    v10 = float(bool((float(line_2 < 4.0))) and bool((float((((-4.0) * line_0) / v6) <= line_1))))
-    v34 = (((((_pow((-((line_0 * line_2) / v6)), line_2)) * ((v6 * v6) * (v6 * v6))) / ((512.0 * line_2) * ((line_0 * line_0) * (line_0 * line_0)))) if v10 else 0.0)) + ((((_pow((line_1 - line_0), line_2)) / ((2.0 * line_2) * ((line_1 * line_1) * (line_1 * line_1)))) if (float(not v10)) else 0.0))
+    g, rho0, n = line
+    v6 = (-4.0) + n
+    v10 = bool((n < 4.0)) and bool(((((-4.0) * g) / v6) <= rho0))
+    v16_ = (v6 * v6)
+    v21_ = (g * g)
+    v30_ = (rho0 * rho0)
+    v34 = (
+        ((((_m.pow((-((g * n) / v6)), n)) * (v16_ * v16_)) / ((512.0 * n) * (v21_ * v21_))) if v10
+        else 0.0) + (((_m.pow((rho0 - g), n)) / ((2.0 * n) * (v30_ * v30_))) if (not v10) else 0.0)
+    )
     return [v34]
 
 
 def _kappa_numpy(line):
-    line_0 = line[:, 0]
-    line_1 = line[:, 1]
-    line_2 = line[:, 2]
-    v6 = (-4.0) + line_2
-    v10 = _np.logical_and((_np.less(line_2, 4.0).astype(float)), (_np.less_equal((((-4.0) * line_0) / v6), line_1).astype(float))).astype(float)
-    v24 = _np.where(v10 != 0, (((_np.power((-((line_0 * line_2) / v6)), line_2)) * ((v6 * v6) * (v6 * v6))) / ((512.0 * line_2) * ((line_0 * line_0) * (line_0 * line_0)))), 0.0)
-    v34 = v24 + (_np.where((_np.logical_not(v10).astype(float)) != 0, ((_np.power((line_1 - line_0), line_2)) / ((2.0 * line_2) * ((line_1 * line_1) * (line_1 * line_1)))), 0.0))
+    g = line[:, 0]
+    rho0 = line[:, 1]
+    n = line[:, 2]
+    v6 = (-4.0) + n
+    v10 = _np.logical_and((_np.less(n, 4.0)), (_np.less_equal((((-4.0) * g) / v6), rho0)))
+    v16_ = (v6 * v6)
+    v21_ = (g * g)
+    v30_ = (rho0 * rho0)
+    v34 = (
+        (_np.where(v10, (((_np.power((-((g * n) / v6)), n)) * (v16_ * v16_)) / ((512.0 * n) * (v21_
+        * v21_))), 0.0)) + (_np.where((~v10), ((_np.power((rho0 - g), n)) / ((2.0 * n) * (v30_ *
+        v30_))), 0.0))
+    )
     return _stack([v34], line.shape[0])
+
+
+
+_kappa_groups = (("line", 3), )
 
 
 def kappa(line):
@@ -1053,14 +1842,36 @@ def kappa(line):
 
     Returns: array of shape (1,)
     """
-    if type(line) is _nd and line.shape == (3,):
-        return _np.array(_kappa_scalar(line.tolist()), float)
-    if _any_batch(line):
-        _n, (line,) = _batch((line,), (3, ), "kappa", ("line", ))
-        return _kappa_numpy(line).reshape((_n, 1))
-    return _np.array(_kappa_scalar(_as_list(line, 3, "kappa", "line")), float)
+    try:  # the fast path: float64 vectors (the statements of _kappa_scalar)
+        if line.dtype is _F8 and line.ndim == 1:
+
+            g, rho0, n = _u3(line)
+            v6 = (-4.0) + n
+            v10 = bool((n < 4.0)) and bool(((((-4.0) * g) / v6) <= rho0))
+            v16_ = (v6 * v6)
+            v21_ = (g * g)
+            v30_ = (rho0 * rho0)
+            v34 = (
+                ((((_m.pow((-((g * n) / v6)), n)) * (v16_ * v16_)) / ((512.0 * n) * (v21_ * v21_)))
+                if v10 else 0.0) + (((_m.pow((rho0 - g), n)) / ((2.0 * n) * (v30_ * v30_))) if (not
+                v10) else 0.0)
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, v34)
+            return _out
+    except _RETRY:
+        pass
+    return _call("kappa", _kappa_groups, _kappa_scalar, _kappa_numpy, (line,), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-kappa.lists = _kappa_scalar
+def _kappa_lists(line):
+    """kappa with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _kappa_scalar(_u3(_p3(*line)))
+    except _RETRY:
+        return kappa(line).ravel().tolist()
+
+
+kappa.lists = _kappa_lists
 

@@ -2,21 +2,38 @@
 
 Two-wheeled robot of Fukao et al. (2000) towing one on-axle trailer of unknown mass and inertia.
 
-Model inputs digest: ba75884a9c837933
+Model inputs digest: 9be24c97524b33d2
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
-batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
-Needs only numpy and math at run time.
+batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
+with a leading axis N. ``f.lists(...)`` takes lists of floats and returns a flat list (row-major),
+for tight pure-Python loops. Needs only numpy and math at run time.
+
+Bad values, the same on the C backend: an argument that is not a real vector of the expected
+length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
+match) raises InputError naming the function, the argument and the expected shape. Numbers follow
+IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
+(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+
+State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
+for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
 """
 
 import math as _m
+import struct as _struct
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+try:
+    from nhcodegen.errors import InputError
+except ImportError:  # the module used on its own, without nhcodegen
+    class InputError(ValueError):
+        """An argument of the wrong type or shape."""
+
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "tractor_trailer"
-DIGEST = "ba75884a9c837933"
+DIGEST = "9be24c97524b33d2"
 
 ROBOT_NAME = "tractor_trailer"
 
@@ -197,18 +214,61 @@ OPERATION_COUNTS = {
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
+_F8 = _np.dtype(_np.float64)
+# what a fast path may raise on an unusual argument or value: the general path then decides
+_RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
+_u1 = _struct.Struct("1d").unpack
+_p1 = _struct.Struct("1d").pack
+_pi1 = _struct.Struct("1d").pack_into
+_u2 = _struct.Struct("2d").unpack
+_p2 = _struct.Struct("2d").pack
+_pi2 = _struct.Struct("2d").pack_into
+_u3 = _struct.Struct("3d").unpack
+_p3 = _struct.Struct("3d").pack
+_pi3 = _struct.Struct("3d").pack_into
+_u4 = _struct.Struct("4d").unpack
+_p4 = _struct.Struct("4d").pack
+_pi4 = _struct.Struct("4d").pack_into
+_u6 = _struct.Struct("6d").unpack
+_p6 = _struct.Struct("6d").pack
+_pi6 = _struct.Struct("6d").pack_into
+_u8 = _struct.Struct("8d").unpack
+_p8 = _struct.Struct("8d").pack
+_pi8 = _struct.Struct("8d").pack_into
+_u9 = _struct.Struct("9d").unpack
+_p9 = _struct.Struct("9d").pack
+_pi9 = _struct.Struct("9d").pack_into
+_u11 = _struct.Struct("11d").unpack
+_p11 = _struct.Struct("11d").pack
+_pi11 = _struct.Struct("11d").pack_into
+_u12 = _struct.Struct("12d").unpack
+_p12 = _struct.Struct("12d").pack
+_pi12 = _struct.Struct("12d").pack_into
+_u18 = _struct.Struct("18d").unpack
+_p18 = _struct.Struct("18d").pack
+_pi18 = _struct.Struct("18d").pack_into
+_u21 = _struct.Struct("21d").unpack
+_p21 = _struct.Struct("21d").pack
+_pi21 = _struct.Struct("21d").pack_into
+_u26 = _struct.Struct("26d").unpack
+_p26 = _struct.Struct("26d").pack
+_pi26 = _struct.Struct("26d").pack_into
 
 
-def _pow(a, b):
-    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
-    try:
-        return _m.pow(a, b)
-    except (ValueError, ZeroDivisionError, OverflowError):
-        with _np.errstate(all="ignore"):
-            return float(_np.power(float(a), float(b)))
+
+def _sign(a):
+    """C's sign: -1, 0 or 1, NaN for NaN."""
+    return a if a != a else float((a > 0) - (a < 0))
 
 
-_nd = _np.ndarray
+def _fmin(a, b):
+    """C's fmin: the other argument where one is NaN."""
+    return b if a != a or b < a else a
+
+
+def _fmax(a, b):
+    """C's fmax: the other argument where one is NaN."""
+    return b if a != a or b > a else a
 
 
 def _stack(cols, n):
@@ -218,63 +278,77 @@ def _stack(cols, n):
     return out
 
 
-def _as_list(a, size, fname, gname):
-    if isinstance(a, _np.ndarray):
-        a = a.tolist()
-    elif not isinstance(a, list):
-        a = list(a)
-    if len(a) != size:
-        raise ValueError(f"{fname}: argument '{gname}' has {len(a)} entries, expected {size}")
-    return a
+def _arg(a, size, fname, gname):
+    """``a`` as a float64 array of shape (size,) or (N, size), or InputError naming what is wrong."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, (str, bytes)):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = _np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(_F8, copy=False)
 
 
-def _any_batch(*args):
-    for a in args:
-        if isinstance(a, _np.ndarray):
-            if a.ndim > 1:
-                return True
-        elif a and isinstance(a[0], (list, tuple, _np.ndarray)):
-            return True
-    return False
-
-
-def _batch(args, sizes, fname, names):
-    arrs = [_np.asarray(a, dtype=float) for a in args]
+def _call(fname, groups, scalar, numpy, args, shape):
+    """The general path of every function: check the arguments, then one call through the scalar
+    code (rerun through the numpy code where Python floats raise) or a batch through the numpy code."""
+    if len(args) != len(groups):
+        raise InputError(f"{fname}: takes {len(groups)} arguments ({', '.join(g for g, _ in groups)}), {len(args)} given")
+    arrs = [_arg(a, s, fname, g) for a, (g, s) in zip(args, groups)]
     n = None
-    for a, s, g in zip(arrs, sizes, names):
+    for a, (g, _s) in zip(arrs, groups):
         if a.ndim == 2:
-            if a.shape[1] != s:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[1]} columns, expected {s}")
             if n is None:
                 n = a.shape[0]
             elif a.shape[0] != n:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-        elif a.ndim != 1 or a.shape[0] != s:
-            raise ValueError(f"{fname}: argument '{g}' has shape {a.shape}, expected ({s},) or (N, {s})")
-    return n, [a if a.ndim == 2 else _np.broadcast_to(a, (n, a.shape[0])) for a in arrs]
+                raise InputError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other batch arguments")
+    if n is None:
+        try:
+            return _np.array(scalar(*[a.tolist() for a in arrs]), float).reshape(shape)
+        except (ArithmeticError, ValueError):
+            pass
+        m = 1
+    else:
+        m = n
+    with _np.errstate(all="ignore"):
+        out = numpy(*[a if a.ndim == 2 else _np.broadcast_to(a, (m, a.shape[0])) for a in arrs])
+    out = out.reshape((m, *shape))
+    return out if n is not None else out[0]
+
+
 
 
 
 def _S_scalar(q, physical):
-    _, _, q_2, _, _, q_5 = q
-    physical_0, _, physical_2, _, _, _, _, _, _, _, physical_10, physical_11 = physical
-    v3 = _m.cos(q_2)
-    v4 = physical_2 * v3
+    _, _, phi, _, _, phi_1 = q
+    b, _, r, _, _, _, _, _, _, _, h, L = physical
+    v3 = _m.cos(phi)
+    v4 = r * v3
     v5 = 0.5 * v4
-    v8 = _m.sin(q_2)
-    v10 = 0.5 * (physical_2 * v8)
-    v15 = physical_2 / (2.0 * physical_0)
+    v8 = _m.sin(phi)
+    v10 = 0.5 * (r * v8)
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
-    v26 = _m.cos(q_5)
-    v30 = 2.0 * physical_11
-    v32 = _m.sin(q_5)
-    v35 = (((physical_2 * v26) * v8) / v30) - ((v4 * v32) / v30)
-    v37 = physical_10 * physical_2
-    v40 = v30 * physical_0
+    v26 = _m.cos(phi_1)
+    v30 = 2.0 * L
+    v32 = _m.sin(phi_1)
+    v35 = (((r * v26) * v8) / v30) - ((v4 * v32) / v30)
+    v37 = h * r
+    v40 = v30 * b
     v41 = ((v37 * v3) * v26) / v40
     v45 = ((v37 * v8) * v32) / v40
     o10 = ((v35 - v41) - v45)
@@ -283,34 +357,38 @@ def _S_scalar(q, physical):
 
 
 def _S_numpy(q, physical):
-    q_2 = q[:, 2]
-    q_5 = q[:, 5]
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    physical_10 = physical[:, 10]
-    physical_11 = physical[:, 11]
-    v3 = _np.cos(q_2)
-    v4 = physical_2 * v3
+    phi = q[:, 2]
+    phi_1 = q[:, 5]
+    b = physical[:, 0]
+    r = physical[:, 2]
+    h = physical[:, 10]
+    L = physical[:, 11]
+    v3 = _np.cos(phi)
+    v4 = r * v3
     v5 = 0.5 * v4
-    v8 = _np.sin(q_2)
-    v10 = 0.5 * (physical_2 * v8)
-    v15 = physical_2 / (2.0 * physical_0)
+    v8 = _np.sin(phi)
+    v10 = 0.5 * (r * v8)
+    v15 = r / (2.0 * b)
     o5 = (-v15)
     o6 = 1.0
     o7 = 0.0
     o8 = 0.0
     o9 = 1.0
-    v26 = _np.cos(q_5)
-    v30 = 2.0 * physical_11
-    v32 = _np.sin(q_5)
-    v35 = (((physical_2 * v26) * v8) / v30) - ((v4 * v32) / v30)
-    v37 = physical_10 * physical_2
-    v40 = v30 * physical_0
+    v26 = _np.cos(phi_1)
+    v30 = 2.0 * L
+    v32 = _np.sin(phi_1)
+    v35 = (((r * v26) * v8) / v30) - ((v4 * v32) / v30)
+    v37 = h * r
+    v40 = v30 * b
     v41 = ((v37 * v3) * v26) / v40
     v45 = ((v37 * v8) * v32) / v40
     o10 = ((v35 - v41) - v45)
     o11 = ((v35 + v41) + v45)
     return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9, o10, o11], q.shape[0])
+
+
+
+_S_groups = (("q", 6), ("physical", 12), )
 
 
 def S(q, physical):
@@ -324,168 +402,233 @@ def S(q, physical):
 
     Returns: array of shape (6, 2)
     """
-    if type(q) is _nd and q.shape == (6,) and type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(6, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (6, 12, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 6, 2))
-    return _np.array(_S_scalar(_as_list(q, 6, "S", "q"), _as_list(physical, 12, "S", "physical")), float).reshape(6, 2)
+    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, phi, _, _, phi_1 = _u6(q)
+            b, _, r, _, _, _, _, _, _, _, h, L = _u12(physical)
+            v3 = _m.cos(phi)
+            v4 = r * v3
+            v5 = 0.5 * v4
+            v8 = _m.sin(phi)
+            v10 = 0.5 * (r * v8)
+            v15 = r / (2.0 * b)
+            o5 = (-v15)
+            o6 = 1.0
+            o7 = 0.0
+            o8 = 0.0
+            o9 = 1.0
+            v26 = _m.cos(phi_1)
+            v30 = 2.0 * L
+            v32 = _m.sin(phi_1)
+            v35 = (((r * v26) * v8) / v30) - ((v4 * v32) / v30)
+            v37 = h * r
+            v40 = v30 * b
+            v41 = ((v37 * v3) * v26) / v40
+            v45 = ((v37 * v8) * v32) / v40
+            o10 = ((v35 - v41) - v45)
+            o11 = ((v35 + v41) + v45)
+            _out = _np.empty(12)
+            _pi12(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9, o10, o11)
+            return _out.reshape(6, 2)
+    except _RETRY:
+        pass
+    return _call("S", _S_groups, _S_scalar, _S_numpy, (q, physical), (6, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-S.lists = _S_scalar
+def _S_lists(q, physical):
+    """S with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_scalar(_u6(_p6(*q)), _u12(_p12(*physical)))
+    except _RETRY:
+        return S(q, physical).ravel().tolist()
+
+
+S.lists = _S_lists
+
+
+
 
 
 def _M_bar_scalar(q, physical):
-    _, _, q_2, _, _, q_5 = q
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8, physical_9, physical_10, physical_11 = physical
-    v3 = physical_2 * physical_2
-    v9 = 0.25 * (physical_3 * v3)
-    v12 = physical_8 * v3
+    _, _, phi, _, _, phi_1 = q
+    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v12 = m_t * v3
     v13 = 0.25 * v12
-    v18 = physical_0 * physical_0
+    v18 = b * b
     v19 = 2.0 * v18
-    v20 = (physical_7 * v3) / v19
-    v23 = _m.cos(q_2)
+    v20 = (I_m * v3) / v19
+    v23 = _m.cos(phi)
     v24 = v23 * v23
     v25 = v12 * v24
     v26 = 0.25 * v25
-    v29 = _m.cos(q_5)
+    v29 = _m.cos(phi_1)
     v30 = v29 * v29
     v32 = 0.25 * (v12 * v30)
     v37 = 4.0 * v18
-    v38 = (physical_5 * v3) / v37
+    v38 = (I_c * v3) / v37
     v42 = 0.5 * (v25 * v30)
-    v45 = physical_9 * v3
+    v45 = I_t * v3
     v46 = v45 * v24
-    v48 = physical_11 * physical_11
+    v48 = L * L
     v49 = 4.0 * v48
     v50 = v46 / v49
     v53 = (v45 * v30) / v49
-    v59 = ((physical_3 * (physical_1 * physical_1)) * v3) / v37
+    v59 = ((m_c * (d * d)) * v3) / v37
     v62 = 2.0 * v48
     v63 = (v46 * v30) / v62
-    v66 = physical_10 * physical_10
-    v68 = (physical_9 * v66) * v3
+    v66 = h * h
+    v68 = (I_t * v66) * v3
     v69 = v49 * v18
     v70 = v68 / v69
-    v73 = (physical_8 * v66) * v3
+    v73 = (m_t * v66) * v3
     v74 = v73 * v24
     v75 = v74 / v37
     v78 = (v73 * v30) / v37
-    v79 = ((((((((((((((physical_6 + (physical_4 * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) + v50) + v53) + v59) - v63) + v70) + v75) + v78
-    v81 = (physical_10 * physical_8) * v3
-    v83 = _m.sin(q_5)
-    v85 = 2.0 * physical_0
+    v79 = (
+        ((((((((((((((I_w + (m_w * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) + v50) +
+        v53) + v59) - v63) + v70) + v75) + v78
+    )
+    v81 = (h * m_t) * v3
+    v83 = _m.sin(phi_1)
+    v85 = 2.0 * b
     v86 = ((v81 * v29) * v83) / v85
-    v90 = _m.sin(q_2)
+    v90 = _m.sin(phi)
     v93 = 0.5 * ((((v12 * v23) * v29) * v90) * v83)
     v97 = ((v81 * v23) * v90) / v85
     v100 = (v74 * v30) / v19
     v102 = v68 * v24
     v103 = v102 / v69
     v106 = (v68 * v30) / v69
-    v111 = (((v81 * v30) * v23) * v90) / physical_0
-    v114 = (physical_9 * physical_10) * v3
+    v111 = (((v81 * v30) * v23) * v90) / b
+    v114 = (I_t * h) * v3
     v117 = v85 * v48
     v118 = ((v114 * v23) * v90) / v117
     v121 = v62 * v18
     v122 = (v102 * v30) / v121
-    v127 = (((v81 * v24) * v29) * v83) / physical_0
+    v127 = (((v81 * v24) * v29) * v83) / b
     v131 = ((v114 * v29) * v83) / v117
     v137 = ((((v45 * v23) * v29) * v90) * v83) / v62
-    v142 = physical_0 * v48
+    v142 = b * v48
     v143 = (((v114 * v24) * v29) * v83) / v142
     v148 = (((v114 * v30) * v23) * v90) / v142
     v154 = ((((v73 * v23) * v29) * v90) * v83) / v19
     v160 = ((((v68 * v23) * v29) * v90) * v83) / v121
-    o0 = ((((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) + v122) - v127) - v131) - v137) + v143) - v148) - v154) + v160)
-    v182 = (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53) - v63) - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
+    o0 = (
+        (((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) + v122) -
+        v127) - v131) - v137) + v143) - v148) - v154) + v160
+    )
+    v182 = (
+        (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53) - v63)
+        - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
+    )
     v183 = v182 - v160
-    o3 = ((((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) + v122) - v111) - v118) - v137) + v148) - v143) - v154) + v160)
+    o3 = (
+        (((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) + v122) -
+        v111) - v118) - v137) + v148) - v143) - v154) + v160
+    )
     return [o0, v183, v183, o3]
 
 
 def _M_bar_numpy(q, physical):
-    q_2 = q[:, 2]
-    q_5 = q[:, 5]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    physical_8 = physical[:, 8]
-    physical_9 = physical[:, 9]
-    physical_10 = physical[:, 10]
-    physical_11 = physical[:, 11]
-    v3 = physical_2 * physical_2
-    v9 = 0.25 * (physical_3 * v3)
-    v12 = physical_8 * v3
+    phi = q[:, 2]
+    phi_1 = q[:, 5]
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    m_t = physical[:, 8]
+    I_t = physical[:, 9]
+    h = physical[:, 10]
+    L = physical[:, 11]
+    v3 = r * r
+    v9 = 0.25 * (m_c * v3)
+    v12 = m_t * v3
     v13 = 0.25 * v12
-    v18 = physical_0 * physical_0
+    v18 = b * b
     v19 = 2.0 * v18
-    v20 = (physical_7 * v3) / v19
-    v23 = _np.cos(q_2)
+    v20 = (I_m * v3) / v19
+    v23 = _np.cos(phi)
     v24 = v23 * v23
     v25 = v12 * v24
     v26 = 0.25 * v25
-    v29 = _np.cos(q_5)
+    v29 = _np.cos(phi_1)
     v30 = v29 * v29
     v32 = 0.25 * (v12 * v30)
     v37 = 4.0 * v18
-    v38 = (physical_5 * v3) / v37
+    v38 = (I_c * v3) / v37
     v42 = 0.5 * (v25 * v30)
-    v45 = physical_9 * v3
+    v45 = I_t * v3
     v46 = v45 * v24
-    v48 = physical_11 * physical_11
+    v48 = L * L
     v49 = 4.0 * v48
     v50 = v46 / v49
     v53 = (v45 * v30) / v49
-    v59 = ((physical_3 * (physical_1 * physical_1)) * v3) / v37
+    v59 = ((m_c * (d * d)) * v3) / v37
     v62 = 2.0 * v48
     v63 = (v46 * v30) / v62
-    v66 = physical_10 * physical_10
-    v68 = (physical_9 * v66) * v3
+    v66 = h * h
+    v68 = (I_t * v66) * v3
     v69 = v49 * v18
     v70 = v68 / v69
-    v73 = (physical_8 * v66) * v3
+    v73 = (m_t * v66) * v3
     v74 = v73 * v24
     v75 = v74 / v37
     v78 = (v73 * v30) / v37
-    v79 = ((((((((((((((physical_6 + (physical_4 * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) + v50) + v53) + v59) - v63) + v70) + v75) + v78
-    v81 = (physical_10 * physical_8) * v3
-    v83 = _np.sin(q_5)
-    v85 = 2.0 * physical_0
+    v79 = (
+        ((((((((((((((I_w + (m_w * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) + v50) +
+        v53) + v59) - v63) + v70) + v75) + v78
+    )
+    v81 = (h * m_t) * v3
+    v83 = _np.sin(phi_1)
+    v85 = 2.0 * b
     v86 = ((v81 * v29) * v83) / v85
-    v90 = _np.sin(q_2)
+    v90 = _np.sin(phi)
     v93 = 0.5 * ((((v12 * v23) * v29) * v90) * v83)
     v97 = ((v81 * v23) * v90) / v85
     v100 = (v74 * v30) / v19
     v102 = v68 * v24
     v103 = v102 / v69
     v106 = (v68 * v30) / v69
-    v111 = (((v81 * v30) * v23) * v90) / physical_0
-    v114 = (physical_9 * physical_10) * v3
+    v111 = (((v81 * v30) * v23) * v90) / b
+    v114 = (I_t * h) * v3
     v117 = v85 * v48
     v118 = ((v114 * v23) * v90) / v117
     v121 = v62 * v18
     v122 = (v102 * v30) / v121
-    v127 = (((v81 * v24) * v29) * v83) / physical_0
+    v127 = (((v81 * v24) * v29) * v83) / b
     v131 = ((v114 * v29) * v83) / v117
     v137 = ((((v45 * v23) * v29) * v90) * v83) / v62
-    v142 = physical_0 * v48
+    v142 = b * v48
     v143 = (((v114 * v24) * v29) * v83) / v142
     v148 = (((v114 * v30) * v23) * v90) / v142
     v154 = ((((v73 * v23) * v29) * v90) * v83) / v19
     v160 = ((((v68 * v23) * v29) * v90) * v83) / v121
-    o0 = ((((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) + v122) - v127) - v131) - v137) + v143) - v148) - v154) + v160)
-    v182 = (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53) - v63) - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
+    o0 = (
+        (((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) + v122) -
+        v127) - v131) - v137) + v143) - v148) - v154) + v160
+    )
+    v182 = (
+        (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53) - v63)
+        - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
+    )
     v183 = v182 - v160
-    o3 = ((((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) + v122) - v111) - v118) - v137) + v148) - v143) - v154) + v160)
+    o3 = (
+        (((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) + v122) -
+        v111) - v118) - v137) + v148) - v143) - v154) + v160
+    )
     return _stack([o0, v183, v183, o3], q.shape[0])
+
+
+
+_M_bar_groups = (("q", 6), ("physical", 12), )
 
 
 def M_bar(q, physical):
@@ -499,44 +642,136 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (6,) and type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (6, 12, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_M_bar_scalar(_as_list(q, 6, "M_bar", "q"), _as_list(physical, 12, "M_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, phi, _, _, phi_1 = _u6(q)
+            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = _u12(physical)
+            v3 = r * r
+            v9 = 0.25 * (m_c * v3)
+            v12 = m_t * v3
+            v13 = 0.25 * v12
+            v18 = b * b
+            v19 = 2.0 * v18
+            v20 = (I_m * v3) / v19
+            v23 = _m.cos(phi)
+            v24 = v23 * v23
+            v25 = v12 * v24
+            v26 = 0.25 * v25
+            v29 = _m.cos(phi_1)
+            v30 = v29 * v29
+            v32 = 0.25 * (v12 * v30)
+            v37 = 4.0 * v18
+            v38 = (I_c * v3) / v37
+            v42 = 0.5 * (v25 * v30)
+            v45 = I_t * v3
+            v46 = v45 * v24
+            v48 = L * L
+            v49 = 4.0 * v48
+            v50 = v46 / v49
+            v53 = (v45 * v30) / v49
+            v59 = ((m_c * (d * d)) * v3) / v37
+            v62 = 2.0 * v48
+            v63 = (v46 * v30) / v62
+            v66 = h * h
+            v68 = (I_t * v66) * v3
+            v69 = v49 * v18
+            v70 = v68 / v69
+            v73 = (m_t * v66) * v3
+            v74 = v73 * v24
+            v75 = v74 / v37
+            v78 = (v73 * v30) / v37
+            v79 = (
+                ((((((((((((((I_w + (m_w * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) +
+                v50) + v53) + v59) - v63) + v70) + v75) + v78
+            )
+            v81 = (h * m_t) * v3
+            v83 = _m.sin(phi_1)
+            v85 = 2.0 * b
+            v86 = ((v81 * v29) * v83) / v85
+            v90 = _m.sin(phi)
+            v93 = 0.5 * ((((v12 * v23) * v29) * v90) * v83)
+            v97 = ((v81 * v23) * v90) / v85
+            v100 = (v74 * v30) / v19
+            v102 = v68 * v24
+            v103 = v102 / v69
+            v106 = (v68 * v30) / v69
+            v111 = (((v81 * v30) * v23) * v90) / b
+            v114 = (I_t * h) * v3
+            v117 = v85 * v48
+            v118 = ((v114 * v23) * v90) / v117
+            v121 = v62 * v18
+            v122 = (v102 * v30) / v121
+            v127 = (((v81 * v24) * v29) * v83) / b
+            v131 = ((v114 * v29) * v83) / v117
+            v137 = ((((v45 * v23) * v29) * v90) * v83) / v62
+            v142 = b * v48
+            v143 = (((v114 * v24) * v29) * v83) / v142
+            v148 = (((v114 * v30) * v23) * v90) / v142
+            v154 = ((((v73 * v23) * v29) * v90) * v83) / v19
+            v160 = ((((v68 * v23) * v29) * v90) * v83) / v121
+            o0 = (
+                (((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) +
+                v122) - v127) - v131) - v137) + v143) - v148) - v154) + v160
+            )
+            v182 = (
+                (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53)
+                - v63) - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
+            )
+            v183 = v182 - v160
+            o3 = (
+                (((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) +
+                v122) - v111) - v118) - v137) + v148) - v143) - v154) + v160
+            )
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, v183, v183, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("M_bar", _M_bar_groups, _M_bar_scalar, _M_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-M_bar.lists = _M_bar_scalar
+def _M_bar_lists(q, physical):
+    """M_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _M_bar_scalar(_u6(_p6(*q)), _u12(_p12(*physical)))
+    except _RETRY:
+        return M_bar(q, physical).ravel().tolist()
+
+
+M_bar.lists = _M_bar_lists
+
+
+
 
 
 def _V_bar_scalar(q, q_dot, physical):
-    _, _, q_2, _, _, q_5 = q
-    _, _, q_dot_2, _, _, q_dot_5 = q_dot
-    physical_0, physical_1, physical_2, physical_3, _, _, _, _, physical_8, physical_9, physical_10, physical_11 = physical
-    v2 = physical_10 * physical_8
-    v6 = physical_2 * physical_2
-    v7 = (v2 * q_dot_2) * v6
-    v10 = 4.0 * physical_0
+    _, _, phi, _, _, phi_1 = q
+    _, _, phi_dot, _, _, phi_1_dot = q_dot
+    b, d, r, m_c, _, _, _, _, m_t, I_t, h, L = physical
+    v2 = h * m_t
+    v6 = r * r
+    v7 = (v2 * phi_dot) * v6
+    v10 = 4.0 * b
     v11 = v7 / v10
-    v14 = (v2 * q_dot_5) * v6
+    v14 = (v2 * phi_1_dot) * v6
     v15 = v14 / v10
-    v17 = physical_8 * q_dot_5
+    v17 = m_t * phi_1_dot
     v18 = v17 * v6
-    v20 = _m.cos(q_2)
-    v22 = _m.sin(q_2)
+    v20 = _m.cos(phi)
+    v22 = _m.sin(phi)
     v24 = 0.25 * ((v18 * v20) * v22)
-    v26 = physical_8 * q_dot_2
+    v26 = m_t * phi_dot
     v27 = v26 * v6
-    v29 = _m.cos(q_5)
-    v31 = _m.sin(q_5)
+    v29 = _m.cos(phi_1)
+    v31 = _m.sin(phi_1)
     v33 = 0.25 * ((v27 * v29) * v31)
     v38 = 0.25 * ((v18 * v29) * v31)
     v42 = 0.25 * ((v27 * v20) * v22)
     v44 = v20 * v20
     v45 = v14 * v44
-    v46 = 2.0 * physical_0
+    v46 = 2.0 * b
     v47 = v45 / v46
     v49 = v29 * v29
     v51 = (v14 * v49) / v46
@@ -547,24 +782,27 @@ def _V_bar_scalar(q, q_dot, physical):
     v68 = (v7 * v49) / v46
     v73 = 0.5 * (((v18 * v44) * v29) * v31)
     v78 = 0.5 * (((v27 * v49) * v20) * v22)
-    v81 = physical_9 * physical_10
-    v83 = (v81 * q_dot_2) * v6
-    v85 = physical_11 * physical_11
+    v81 = I_t * h
+    v83 = (v81 * phi_dot) * v6
+    v85 = L * L
     v86 = v10 * v85
     v87 = v83 / v86
-    v89 = physical_9 * q_dot_5
+    v89 = I_t * phi_1_dot
     v90 = v89 * v6
     v93 = 4.0 * v85
     v94 = ((v90 * v29) * v31) / v93
-    v96 = physical_9 * q_dot_2
+    v96 = I_t * phi_dot
     v97 = v96 * v6
     v100 = ((v97 * v20) * v22) / v93
-    v103 = (v81 * q_dot_5) * v6
+    v103 = (v81 * phi_1_dot) * v6
     v104 = v103 / v86
     v108 = ((v90 * v20) * v22) / v93
     v112 = ((v97 * v29) * v31) / v93
-    v115 = (v64 * v49) / physical_0
-    v116 = (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) + v62) - v65) - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v115
+    v115 = (v64 * v49) / b
+    v116 = (
+        (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) + v62) - v65)
+        - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v115
+    )
     v117 = v83 * v44
     v118 = v46 * v85
     v119 = v117 / v118
@@ -572,29 +810,32 @@ def _V_bar_scalar(q, q_dot, physical):
     v127 = 2.0 * v85
     v128 = (((v90 * v44) * v29) * v31) / v127
     v133 = (((v97 * v49) * v20) * v22) / v127
-    v136 = (v45 * v49) / physical_0
+    v136 = (v45 * v49) / b
     v138 = v103 * v44
     v139 = v138 / v118
     v142 = (v103 * v49) / v118
     v147 = (((v90 * v49) * v20) * v22) / v127
     v152 = (((v97 * v44) * v29) * v31) / v127
-    v154 = physical_10 * physical_10
+    v154 = h * h
     v156 = (v17 * v154) * v6
-    v159 = physical_0 * physical_0
+    v159 = b * b
     v160 = 4.0 * v159
     v161 = ((v156 * v29) * v31) / v160
     v164 = (v26 * v154) * v6
     v167 = ((v164 * v20) * v22) / v160
     v171 = ((v156 * v20) * v22) / v160
     v175 = ((v164 * v29) * v31) / v160
-    v178 = physical_0 * v85
+    v178 = b * v85
     v179 = (v138 * v49) / v178
     v184 = 2.0 * v159
     v185 = (((v156 * v44) * v29) * v31) / v184
     v190 = (((v164 * v49) * v20) * v22) / v184
     v193 = (v117 * v49) / v178
     v198 = (((v156 * v49) * v20) * v22) / v184
-    v199 = (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) - v147) - v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
+    v199 = (
+        (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) - v147) -
+        v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
+    )
     v203 = (((v164 * v44) * v29) * v31) / v184
     v206 = (v89 * v154) * v6
     v209 = v93 * v159
@@ -603,62 +844,86 @@ def _V_bar_scalar(q, q_dot, physical):
     v216 = ((v213 * v29) * v31) / v209
     v220 = ((v206 * v29) * v31) / v209
     v224 = ((v213 * v20) * v22) / v209
-    v230 = ((((v7 * v20) * v29) * v22) * v31) / physical_0
+    v230 = ((((v7 * v20) * v29) * v22) * v31) / b
     v235 = v127 * v159
     v236 = (((v206 * v49) * v20) * v22) / v235
     v241 = (((v213 * v44) * v29) * v31) / v235
-    v247 = ((((v14 * v20) * v29) * v22) * v31) / physical_0
+    v247 = ((((v14 * v20) * v29) * v22) * v31) / b
     v252 = (((v206 * v44) * v29) * v31) / v235
     v257 = (((v213 * v49) * v20) * v22) / v235
     v263 = ((((v103 * v20) * v29) * v22) * v31) / v178
     v269 = ((((v83 * v20) * v29) * v22) * v31) / v178
-    o0 = (((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) - v247) - v252) - v257) + v263) - v269)
-    v277 = (((physical_1 * physical_3) * q_dot_2) * v6) / v46
-    v296 = ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
-    o1 = (((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241)
-    v333 = (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
-    o2 = (((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241)
-    v371 = (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) + v62) - v47) - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v136
-    v389 = (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) - v147) - v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
-    o3 = (((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) - v230) - v252) - v257) + v269) - v263)
+    o0 = (
+        ((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) - v247) -
+        v252) - v257) + v263) - v269
+    )
+    v277 = (((d * m_c) * phi_dot) * v6) / v46
+    v296 = (
+        ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) - v73) - v78)
+        - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
+    )
+    o1 = (
+        ((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
+        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
+    )
+    v333 = (
+        (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) - v73) - v78)
+        - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
+    )
+    o2 = (
+        ((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
+        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
+    )
+    v371 = (
+        (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) + v62) - v47)
+        - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v136
+    )
+    v389 = (
+        (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) - v147) -
+        v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
+    )
+    o3 = (
+        ((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) - v230) -
+        v252) - v257) + v269) - v263
+    )
     return [o0, o1, o2, o3]
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    q_2 = q[:, 2]
-    q_5 = q[:, 5]
-    q_dot_2 = q_dot[:, 2]
-    q_dot_5 = q_dot[:, 5]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_8 = physical[:, 8]
-    physical_9 = physical[:, 9]
-    physical_10 = physical[:, 10]
-    physical_11 = physical[:, 11]
-    v2 = physical_10 * physical_8
-    v6 = physical_2 * physical_2
-    v7 = (v2 * q_dot_2) * v6
-    v10 = 4.0 * physical_0
+    phi = q[:, 2]
+    phi_1 = q[:, 5]
+    phi_dot = q_dot[:, 2]
+    phi_1_dot = q_dot[:, 5]
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_t = physical[:, 8]
+    I_t = physical[:, 9]
+    h = physical[:, 10]
+    L = physical[:, 11]
+    v2 = h * m_t
+    v6 = r * r
+    v7 = (v2 * phi_dot) * v6
+    v10 = 4.0 * b
     v11 = v7 / v10
-    v14 = (v2 * q_dot_5) * v6
+    v14 = (v2 * phi_1_dot) * v6
     v15 = v14 / v10
-    v17 = physical_8 * q_dot_5
+    v17 = m_t * phi_1_dot
     v18 = v17 * v6
-    v20 = _np.cos(q_2)
-    v22 = _np.sin(q_2)
+    v20 = _np.cos(phi)
+    v22 = _np.sin(phi)
     v24 = 0.25 * ((v18 * v20) * v22)
-    v26 = physical_8 * q_dot_2
+    v26 = m_t * phi_dot
     v27 = v26 * v6
-    v29 = _np.cos(q_5)
-    v31 = _np.sin(q_5)
+    v29 = _np.cos(phi_1)
+    v31 = _np.sin(phi_1)
     v33 = 0.25 * ((v27 * v29) * v31)
     v38 = 0.25 * ((v18 * v29) * v31)
     v42 = 0.25 * ((v27 * v20) * v22)
     v44 = v20 * v20
     v45 = v14 * v44
-    v46 = 2.0 * physical_0
+    v46 = 2.0 * b
     v47 = v45 / v46
     v49 = v29 * v29
     v51 = (v14 * v49) / v46
@@ -669,24 +934,27 @@ def _V_bar_numpy(q, q_dot, physical):
     v68 = (v7 * v49) / v46
     v73 = 0.5 * (((v18 * v44) * v29) * v31)
     v78 = 0.5 * (((v27 * v49) * v20) * v22)
-    v81 = physical_9 * physical_10
-    v83 = (v81 * q_dot_2) * v6
-    v85 = physical_11 * physical_11
+    v81 = I_t * h
+    v83 = (v81 * phi_dot) * v6
+    v85 = L * L
     v86 = v10 * v85
     v87 = v83 / v86
-    v89 = physical_9 * q_dot_5
+    v89 = I_t * phi_1_dot
     v90 = v89 * v6
     v93 = 4.0 * v85
     v94 = ((v90 * v29) * v31) / v93
-    v96 = physical_9 * q_dot_2
+    v96 = I_t * phi_dot
     v97 = v96 * v6
     v100 = ((v97 * v20) * v22) / v93
-    v103 = (v81 * q_dot_5) * v6
+    v103 = (v81 * phi_1_dot) * v6
     v104 = v103 / v86
     v108 = ((v90 * v20) * v22) / v93
     v112 = ((v97 * v29) * v31) / v93
-    v115 = (v64 * v49) / physical_0
-    v116 = (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) + v62) - v65) - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v115
+    v115 = (v64 * v49) / b
+    v116 = (
+        (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) + v62) - v65)
+        - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v115
+    )
     v117 = v83 * v44
     v118 = v46 * v85
     v119 = v117 / v118
@@ -694,29 +962,32 @@ def _V_bar_numpy(q, q_dot, physical):
     v127 = 2.0 * v85
     v128 = (((v90 * v44) * v29) * v31) / v127
     v133 = (((v97 * v49) * v20) * v22) / v127
-    v136 = (v45 * v49) / physical_0
+    v136 = (v45 * v49) / b
     v138 = v103 * v44
     v139 = v138 / v118
     v142 = (v103 * v49) / v118
     v147 = (((v90 * v49) * v20) * v22) / v127
     v152 = (((v97 * v44) * v29) * v31) / v127
-    v154 = physical_10 * physical_10
+    v154 = h * h
     v156 = (v17 * v154) * v6
-    v159 = physical_0 * physical_0
+    v159 = b * b
     v160 = 4.0 * v159
     v161 = ((v156 * v29) * v31) / v160
     v164 = (v26 * v154) * v6
     v167 = ((v164 * v20) * v22) / v160
     v171 = ((v156 * v20) * v22) / v160
     v175 = ((v164 * v29) * v31) / v160
-    v178 = physical_0 * v85
+    v178 = b * v85
     v179 = (v138 * v49) / v178
     v184 = 2.0 * v159
     v185 = (((v156 * v44) * v29) * v31) / v184
     v190 = (((v164 * v49) * v20) * v22) / v184
     v193 = (v117 * v49) / v178
     v198 = (((v156 * v49) * v20) * v22) / v184
-    v199 = (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) - v147) - v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
+    v199 = (
+        (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) - v147) -
+        v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
+    )
     v203 = (((v164 * v44) * v29) * v31) / v184
     v206 = (v89 * v154) * v6
     v209 = v93 * v159
@@ -725,25 +996,53 @@ def _V_bar_numpy(q, q_dot, physical):
     v216 = ((v213 * v29) * v31) / v209
     v220 = ((v206 * v29) * v31) / v209
     v224 = ((v213 * v20) * v22) / v209
-    v230 = ((((v7 * v20) * v29) * v22) * v31) / physical_0
+    v230 = ((((v7 * v20) * v29) * v22) * v31) / b
     v235 = v127 * v159
     v236 = (((v206 * v49) * v20) * v22) / v235
     v241 = (((v213 * v44) * v29) * v31) / v235
-    v247 = ((((v14 * v20) * v29) * v22) * v31) / physical_0
+    v247 = ((((v14 * v20) * v29) * v22) * v31) / b
     v252 = (((v206 * v44) * v29) * v31) / v235
     v257 = (((v213 * v49) * v20) * v22) / v235
     v263 = ((((v103 * v20) * v29) * v22) * v31) / v178
     v269 = ((((v83 * v20) * v29) * v22) * v31) / v178
-    o0 = (((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) - v247) - v252) - v257) + v263) - v269)
-    v277 = (((physical_1 * physical_3) * q_dot_2) * v6) / v46
-    v296 = ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
-    o1 = (((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241)
-    v333 = (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
-    o2 = (((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241)
-    v371 = (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) + v62) - v47) - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v136
-    v389 = (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) - v147) - v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
-    o3 = (((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) - v230) - v252) - v257) + v269) - v263)
+    o0 = (
+        ((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) - v247) -
+        v252) - v257) + v263) - v269
+    )
+    v277 = (((d * m_c) * phi_dot) * v6) / v46
+    v296 = (
+        ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) - v73) - v78)
+        - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
+    )
+    o1 = (
+        ((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
+        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
+    )
+    v333 = (
+        (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) - v73) - v78)
+        - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
+    )
+    o2 = (
+        ((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
+        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
+    )
+    v371 = (
+        (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) + v62) - v47)
+        - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v136
+    )
+    v389 = (
+        (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) - v147) -
+        v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
+    )
+    o3 = (
+        ((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) - v230) -
+        v252) - v257) + v269) - v263
+    )
     return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+
+_V_bar_groups = (("q", 6), ("q_dot", 6), ("physical", 12), )
 
 
 def V_bar(q, q_dot, physical):
@@ -759,16 +1058,174 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_dot) is _nd and q_dot.shape == (6,) and type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (6, 6, 12, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    return _np.array(_V_bar_scalar(_as_list(q, 6, "V_bar", "q"), _as_list(q_dot, 6, "V_bar", "q_dot"), _as_list(physical, 12, "V_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+        if (
+            q.dtype is q_dot.dtype is physical.dtype is _F8
+            and q.ndim == q_dot.ndim == physical.ndim == 1
+        ):
+
+            _, _, phi, _, _, phi_1 = _u6(q)
+            _, _, phi_dot, _, _, phi_1_dot = _u6(q_dot)
+            b, d, r, m_c, _, _, _, _, m_t, I_t, h, L = _u12(physical)
+            v2 = h * m_t
+            v6 = r * r
+            v7 = (v2 * phi_dot) * v6
+            v10 = 4.0 * b
+            v11 = v7 / v10
+            v14 = (v2 * phi_1_dot) * v6
+            v15 = v14 / v10
+            v17 = m_t * phi_1_dot
+            v18 = v17 * v6
+            v20 = _m.cos(phi)
+            v22 = _m.sin(phi)
+            v24 = 0.25 * ((v18 * v20) * v22)
+            v26 = m_t * phi_dot
+            v27 = v26 * v6
+            v29 = _m.cos(phi_1)
+            v31 = _m.sin(phi_1)
+            v33 = 0.25 * ((v27 * v29) * v31)
+            v38 = 0.25 * ((v18 * v29) * v31)
+            v42 = 0.25 * ((v27 * v20) * v22)
+            v44 = v20 * v20
+            v45 = v14 * v44
+            v46 = 2.0 * b
+            v47 = v45 / v46
+            v49 = v29 * v29
+            v51 = (v14 * v49) / v46
+            v57 = 0.5 * (((v18 * v49) * v20) * v22)
+            v62 = 0.5 * (((v27 * v44) * v29) * v31)
+            v64 = v7 * v44
+            v65 = v64 / v46
+            v68 = (v7 * v49) / v46
+            v73 = 0.5 * (((v18 * v44) * v29) * v31)
+            v78 = 0.5 * (((v27 * v49) * v20) * v22)
+            v81 = I_t * h
+            v83 = (v81 * phi_dot) * v6
+            v85 = L * L
+            v86 = v10 * v85
+            v87 = v83 / v86
+            v89 = I_t * phi_1_dot
+            v90 = v89 * v6
+            v93 = 4.0 * v85
+            v94 = ((v90 * v29) * v31) / v93
+            v96 = I_t * phi_dot
+            v97 = v96 * v6
+            v100 = ((v97 * v20) * v22) / v93
+            v103 = (v81 * phi_1_dot) * v6
+            v104 = v103 / v86
+            v108 = ((v90 * v20) * v22) / v93
+            v112 = ((v97 * v29) * v31) / v93
+            v115 = (v64 * v49) / b
+            v116 = (
+                (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) +
+                v62) - v65) - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) +
+                v115
+            )
+            v117 = v83 * v44
+            v118 = v46 * v85
+            v119 = v117 / v118
+            v122 = (v83 * v49) / v118
+            v127 = 2.0 * v85
+            v128 = (((v90 * v44) * v29) * v31) / v127
+            v133 = (((v97 * v49) * v20) * v22) / v127
+            v136 = (v45 * v49) / b
+            v138 = v103 * v44
+            v139 = v138 / v118
+            v142 = (v103 * v49) / v118
+            v147 = (((v90 * v49) * v20) * v22) / v127
+            v152 = (((v97 * v44) * v29) * v31) / v127
+            v154 = h * h
+            v156 = (v17 * v154) * v6
+            v159 = b * b
+            v160 = 4.0 * v159
+            v161 = ((v156 * v29) * v31) / v160
+            v164 = (v26 * v154) * v6
+            v167 = ((v164 * v20) * v22) / v160
+            v171 = ((v156 * v20) * v22) / v160
+            v175 = ((v164 * v29) * v31) / v160
+            v178 = b * v85
+            v179 = (v138 * v49) / v178
+            v184 = 2.0 * v159
+            v185 = (((v156 * v44) * v29) * v31) / v184
+            v190 = (((v164 * v49) * v20) * v22) / v184
+            v193 = (v117 * v49) / v178
+            v198 = (((v156 * v49) * v20) * v22) / v184
+            v199 = (
+                (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) -
+                v147) - v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
+            )
+            v203 = (((v164 * v44) * v29) * v31) / v184
+            v206 = (v89 * v154) * v6
+            v209 = v93 * v159
+            v210 = ((v206 * v20) * v22) / v209
+            v213 = (v96 * v154) * v6
+            v216 = ((v213 * v29) * v31) / v209
+            v220 = ((v206 * v29) * v31) / v209
+            v224 = ((v213 * v20) * v22) / v209
+            v230 = ((((v7 * v20) * v29) * v22) * v31) / b
+            v235 = v127 * v159
+            v236 = (((v206 * v49) * v20) * v22) / v235
+            v241 = (((v213 * v44) * v29) * v31) / v235
+            v247 = ((((v14 * v20) * v29) * v22) * v31) / b
+            v252 = (((v206 * v44) * v29) * v31) / v235
+            v257 = (((v213 * v49) * v20) * v22) / v235
+            v263 = ((((v103 * v20) * v29) * v22) * v31) / v178
+            v269 = ((((v83 * v20) * v29) * v22) * v31) / v178
+            o0 = (
+                ((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) -
+                v247) - v252) - v257) + v263) - v269
+            )
+            v277 = (((d * m_c) * phi_dot) * v6) / v46
+            v296 = (
+                ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) -
+                v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
+            )
+            o1 = (
+                ((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185)
+                - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
+            )
+            v333 = (
+                (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) -
+                v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
+            )
+            o2 = (
+                ((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185)
+                - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
+            )
+            v371 = (
+                (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) +
+                v62) - v47) - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) +
+                v136
+            )
+            v389 = (
+                (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) -
+                v147) - v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
+            )
+            o3 = (
+                ((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) -
+                v230) - v252) - v257) + v269) - v263
+            )
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("V_bar", _V_bar_groups, _V_bar_scalar, _V_bar_numpy, (q, q_dot, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V_bar.lists = _V_bar_scalar
+def _V_bar_lists(q, q_dot, physical):
+    """V_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V_bar_scalar(_u6(_p6(*q)), _u6(_p6(*q_dot)), _u12(_p12(*physical)))
+    except _RETRY:
+        return V_bar(q, q_dot, physical).ravel().tolist()
+
+
+V_bar.lists = _V_bar_lists
+
+
+
 
 
 def _G_bar_scalar(q, physical):
@@ -785,6 +1242,10 @@ def _G_bar_numpy(q, physical):
     return _stack([o0, o1], q.shape[0])
 
 
+
+_G_bar_groups = (("q", 6), ("physical", 12), )
+
+
 def G_bar(q, physical):
     """reduced gravity G_bar = S^T G (eq. 5)
 
@@ -796,16 +1257,34 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (6,) and type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (6, 12, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    return _np.array(_G_bar_scalar(_as_list(q, 6, "G_bar", "q"), _as_list(physical, 12, "G_bar", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _, _ = _u6(q)
+            _, _, _, _, _, _, _, _, _, _, _, _ = _u12(physical)
+            o0 = 0.0
+            o1 = 0.0
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("G_bar", _G_bar_groups, _G_bar_scalar, _G_bar_numpy, (q, physical), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-G_bar.lists = _G_bar_scalar
+def _G_bar_lists(q, physical):
+    """G_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _G_bar_scalar(_u6(_p6(*q)), _u12(_p12(*physical)))
+    except _RETRY:
+        return G_bar(q, physical).ravel().tolist()
+
+
+G_bar.lists = _G_bar_lists
+
+
+
 
 
 def _B_bar_scalar(q, physical):
@@ -826,6 +1305,10 @@ def _B_bar_numpy(q, physical):
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
+
+_B_bar_groups = (("q", 6), ("physical", 12), )
+
+
 def B_bar(q, physical):
     """reduced input matrix B_bar = S^T B (eq. 5)
 
@@ -837,79 +1320,102 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (6,) and type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (6, 12, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_B_bar_scalar(_as_list(q, 6, "B_bar", "q"), _as_list(physical, 12, "B_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _, _, _, _ = _u6(q)
+            _, _, _, _, _, _, _, _, _, _, _, _ = _u12(physical)
+            o0 = 1.0
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 1.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("B_bar", _B_bar_groups, _B_bar_scalar, _B_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-B_bar.lists = _B_bar_scalar
+def _B_bar_lists(q, physical):
+    """B_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _B_bar_scalar(_u6(_p6(*q)), _u12(_p12(*physical)))
+    except _RETRY:
+        return B_bar(q, physical).ravel().tolist()
+
+
+B_bar.lists = _B_bar_lists
+
+
+
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, q_2, _, _, q_5 = q
-    _, _, q_dot_2, _, _, q_dot_5 = q_dot
-    nu_0, nu_1 = nu
-    nu_dot_0, nu_dot_1 = nu_dot
-    design_0, design_1, _, _, _, _, _, _, _, _, _ = design
-    v3 = _m.cos(q_2)
+    _, _, phi, _, _, phi_1 = q
+    _, _, phi_dot, _, _, phi_1_dot = q_dot
+    nu1, nu2 = nu
+    nu1_dot, nu2_dot = nu_dot
+    h, L, _, _, _, _, _, _, _, _, _ = design
+    v3 = _m.cos(phi)
     v4 = v3 * v3
-    v5 = nu_dot_0 * v4
-    v7 = _m.cos(q_5)
+    v5 = nu1_dot * v4
+    v7 = _m.cos(phi_1)
     v8 = v7 * v7
-    v9 = nu_dot_0 * v8
-    v12 = nu_dot_1 * v4
-    v14 = nu_dot_1 * v8
-    v17 = (-2.0) * nu_dot_0
+    v9 = nu1_dot * v8
+    v12 = nu2_dot * v4
+    v14 = nu2_dot * v8
+    v17 = (-2.0) * nu1_dot
     v19 = (v17 * v4) * v8
-    v21 = (-2.0) * nu_dot_1
+    v21 = (-2.0) * nu2_dot
     v23 = (v21 * v4) * v8
-    v27 = nu_0 * q_dot_5
-    v29 = _m.sin(q_2)
+    v27 = nu1 * phi_1_dot
+    v29 = _m.sin(phi)
     v30 = (v27 * v3) * v29
-    v33 = nu_0 * q_dot_2
-    v35 = _m.sin(q_5)
+    v33 = nu1 * phi_dot
+    v35 = _m.sin(phi_1)
     v36 = (v33 * v7) * v35
-    v39 = nu_1 * q_dot_5
+    v39 = nu2 * phi_1_dot
     v41 = (v39 * v3) * v29
-    v43 = nu_1 * q_dot_2
+    v43 = nu2 * phi_dot
     v45 = (v43 * v7) * v35
     v48 = (v27 * v7) * v35
     v51 = (v33 * v3) * v29
     v54 = (v39 * v7) * v35
     v57 = (v43 * v3) * v29
-    v59 = (-2.0) * nu_0
-    v60 = v59 * q_dot_5
+    v59 = (-2.0) * nu1
+    v60 = v59 * phi_1_dot
     v63 = ((v60 * v8) * v3) * v29
-    v65 = v59 * q_dot_2
+    v65 = v59 * phi_dot
     v68 = ((v65 * v4) * v7) * v35
     v73 = (((v17 * v3) * v7) * v29) * v35
-    v75 = (-2.0) * nu_1
-    v76 = v75 * q_dot_5
+    v75 = (-2.0) * nu2
+    v76 = v75 * phi_1_dot
     v79 = ((v76 * v8) * v3) * v29
-    v81 = v75 * q_dot_2
+    v81 = v75 * phi_dot
     v84 = ((v81 * v4) * v7) * v35
     v89 = (((v21 * v3) * v7) * v29) * v35
-    v91 = 2.0 * nu_0
-    v92 = v91 * q_dot_5
+    v91 = 2.0 * nu1
+    v92 = v91 * phi_1_dot
     v95 = ((v92 * v4) * v7) * v35
-    v97 = v91 * q_dot_2
+    v97 = v91 * phi_dot
     v100 = ((v97 * v8) * v3) * v29
-    v101 = ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45) - v48) - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
-    v102 = 2.0 * nu_1
-    v103 = v102 * q_dot_5
+    v101 = (
+        ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45) - v48)
+        - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
+    )
+    v102 = 2.0 * nu2
+    v103 = v102 * phi_1_dot
     v106 = ((v103 * v4) * v7) * v35
-    v108 = v102 * q_dot_2
+    v108 = v102 * phi_dot
     v111 = ((v108 * v8) * v3) * v29
     v112 = (v101 + v106) + v111
-    v115 = design_0 * design_0
-    v116 = nu_dot_0 * v115
-    v118 = design_1 * design_1
+    v115 = h * h
+    v116 = nu1_dot * v115
+    v118 = L * L
     v119 = v116 / v118
-    v120 = nu_dot_1 * v115
+    v120 = nu2_dot * v115
     v121 = v120 / v118
     v123 = v120 * v4
     v124 = v123 / v118
@@ -921,7 +1427,7 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     v133 = v132 / v118
     v135 = v21 * v115
     v137 = (v135 * v4) * v8
-    v141 = (2.0 * nu_dot_0) * v115
+    v141 = (2.0 * nu1_dot) * v115
     v143 = (v141 * v4) * v8
     v146 = v27 * v115
     v148 = (v146 * v7) * v35
@@ -945,7 +1451,10 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     v180 = v179 / v118
     v182 = v60 * v115
     v185 = ((v182 * v4) * v7) * v35
-    v187 = (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143 / v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 / v118)
+    v187 = (
+        (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143 /
+        v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 / v118)
+    )
     v188 = v65 * v115
     v191 = ((v188 * v8) * v3) * v29
     v194 = v76 * v115
@@ -962,150 +1471,189 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     v233 = ((v230 * v4) * v7) * v35
     v236 = v108 * v115
     v239 = ((v236 * v8) * v3) * v29
-    v241 = ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) + (v215 / v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
-    v261 = (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) + (v23 / v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
-    v281 = (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63 / v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 / v118)
+    v241 = (
+        ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) + (v215 /
+        v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
+    )
+    v261 = (
+        (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) + (v23 /
+        v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
+    )
+    v281 = (
+        (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63 /
+        v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 / v118)
+    )
     v289 = (((v281 + (v95 / v118)) + (v100 / v118)) + (v106 / v118)) + (v111 / v118)
     v294 = v17 * v115
     v296 = (v294 * v4) * v8
-    v299 = (2.0 * nu_dot_1) * v115
+    v299 = (2.0 * nu2_dot) * v115
     v301 = (v299 * v4) * v8
     v313 = ((v182 * v8) * v3) * v29
     v317 = ((v188 * v4) * v7) * v35
     v322 = (((v294 * v3) * v7) * v29) * v35
     v326 = ((v194 * v4) * v7) * v35
     v330 = ((v200 * v8) * v3) * v29
-    v331 = (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) + v175) + v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+    v331 = (
+        (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) + v175) +
+        v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+    )
     v334 = ((v212 * v4) * v7) * v35
     v338 = ((v218 * v8) * v3) * v29
     v342 = ((v230 * v8) * v3) * v29
     v346 = ((v236 * v4) * v7) * v35
     v351 = (((v299 * v3) * v7) * v29) * v35
     o4 = (((((v331 + v334) + v338) + v342) + v346) + v351)
-    v355 = design_0 * nu_0
-    v356 = v355 * q_dot_5
-    v358 = design_0 * nu_1
-    v359 = v358 * q_dot_2
-    v362 = v355 * q_dot_2
-    v365 = v358 * q_dot_5
+    v355 = h * nu1
+    v356 = v355 * phi_1_dot
+    v358 = h * nu2
+    v359 = v358 * phi_dot
+    v362 = v355 * phi_dot
+    v365 = v358 * phi_1_dot
     v367 = (((0.5 * v356) + (0.5 * v359)) - (0.5 * v362)) - (0.5 * v365)
     v368 = v362 * v4
     v370 = v362 * v8
-    v372 = design_0 * nu_dot_0
+    v372 = h * nu1_dot
     v374 = (v372 * v3) * v29
     v376 = v356 * v4
     v378 = v356 * v8
     v381 = (v372 * v7) * v35
-    v383 = (-2.0) * design_0
-    v385 = (v383 * nu_0) * q_dot_2
+    v383 = (-2.0) * h
+    v385 = (v383 * nu1) * phi_dot
     v387 = (v385 * v4) * v8
-    v392 = (((v383 * nu_dot_0) * v8) * v3) * v29
-    v394 = 2.0 * design_0
-    v396 = (v394 * nu_0) * q_dot_5
+    v392 = (((v383 * nu1_dot) * v8) * v3) * v29
+    v394 = 2.0 * h
+    v396 = (v394 * nu1) * phi_1_dot
     v398 = (v396 * v4) * v8
-    v403 = (((v394 * nu_dot_0) * v4) * v7) * v35
+    v403 = (((v394 * nu1_dot) * v4) * v7) * v35
     v408 = (((v385 * v3) * v7) * v29) * v35
     v413 = (((v396 * v3) * v7) * v29) * v35
-    o5 = ((((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) + v398) + v403) + v408) + v413)
+    o5 = (
+        (((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) + v398) +
+        v403) + v408) + v413
+    )
     v416 = 2.0 * v118
     v417 = v356 / v416
     v418 = v365 / v416
     v420 = v362 / v416
     v422 = v359 / v416
-    v439 = ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 / v118)) - (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 / v118)
+    v439 = (
+        ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 / v118)) -
+        (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 / v118)
+    )
     o6 = ((((v439 + (v398 / v118)) + (v403 / v118)) + (v408 / v118)) + (v413 / v118))
-    v471 = (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301 / v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 / v118)
-    v489 = ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) + (v334 / v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
-    v509 = (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) + v158) + v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+    v471 = (
+        (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301 /
+        v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 / v118)
+    )
+    v489 = (
+        ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) + (v334 /
+        v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
+    )
+    v509 = (
+        (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) + v158) +
+        v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+    )
     o13 = (((((v509 + v215) + v221) + v227) + v233) + v239)
     v516 = v365 * v4
     v518 = v365 * v8
-    v520 = design_0 * nu_dot_1
+    v520 = h * nu2_dot
     v522 = (v520 * v7) * v35
     v524 = v359 * v4
     v526 = v359 * v8
     v529 = (v520 * v3) * v29
-    v532 = (v383 * nu_1) * q_dot_5
+    v532 = (v383 * nu2) * phi_1_dot
     v534 = (v532 * v4) * v8
-    v539 = (((v383 * nu_dot_1) * v4) * v7) * v35
-    v542 = (v394 * nu_1) * q_dot_2
+    v539 = (((v383 * nu2_dot) * v4) * v7) * v35
+    v542 = (v394 * nu2) * phi_dot
     v544 = (v542 * v4) * v8
-    v549 = (((v394 * nu_dot_1) * v8) * v3) * v29
+    v549 = (((v394 * nu2_dot) * v8) * v3) * v29
     v554 = (((v532 * v3) * v7) * v29) * v35
     v559 = (((v542 * v3) * v7) * v29) * v35
-    o14 = ((((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) + v544) + v549) + v554) + v559)
-    v580 = ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 / v118)) - (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 / v118)
+    o14 = (
+        (((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) + v544) +
+        v549) + v554) + v559
+    )
+    v580 = (
+        ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 / v118)) -
+        (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 / v118)
+    )
     o15 = ((((v580 + (v544 / v118)) + (v549 / v118)) + (v554 / v118)) + (v559 / v118))
     o17 = (-v33)
-    return [nu_dot_0, v112, v241, v289, o4, o5, o6, nu_dot_1, v43, nu_dot_1, v112, v489, v289, o13, o14, o15, nu_dot_0, o17]
+    return [
+        nu1_dot, v112, v241, v289, o4, o5, o6, nu2_dot, v43, nu2_dot, v112, v489, v289, o13, o14,
+        o15, nu1_dot, o17
+    ]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    q_2 = q[:, 2]
-    q_5 = q[:, 5]
-    q_dot_2 = q_dot[:, 2]
-    q_dot_5 = q_dot[:, 5]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    nu_dot_0 = nu_dot[:, 0]
-    nu_dot_1 = nu_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    v3 = _np.cos(q_2)
+    phi = q[:, 2]
+    phi_1 = q[:, 5]
+    phi_dot = q_dot[:, 2]
+    phi_1_dot = q_dot[:, 5]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    nu1_dot = nu_dot[:, 0]
+    nu2_dot = nu_dot[:, 1]
+    h = design[:, 0]
+    L = design[:, 1]
+    v3 = _np.cos(phi)
     v4 = v3 * v3
-    v5 = nu_dot_0 * v4
-    v7 = _np.cos(q_5)
+    v5 = nu1_dot * v4
+    v7 = _np.cos(phi_1)
     v8 = v7 * v7
-    v9 = nu_dot_0 * v8
-    v12 = nu_dot_1 * v4
-    v14 = nu_dot_1 * v8
-    v17 = (-2.0) * nu_dot_0
+    v9 = nu1_dot * v8
+    v12 = nu2_dot * v4
+    v14 = nu2_dot * v8
+    v17 = (-2.0) * nu1_dot
     v19 = (v17 * v4) * v8
-    v21 = (-2.0) * nu_dot_1
+    v21 = (-2.0) * nu2_dot
     v23 = (v21 * v4) * v8
-    v27 = nu_0 * q_dot_5
-    v29 = _np.sin(q_2)
+    v27 = nu1 * phi_1_dot
+    v29 = _np.sin(phi)
     v30 = (v27 * v3) * v29
-    v33 = nu_0 * q_dot_2
-    v35 = _np.sin(q_5)
+    v33 = nu1 * phi_dot
+    v35 = _np.sin(phi_1)
     v36 = (v33 * v7) * v35
-    v39 = nu_1 * q_dot_5
+    v39 = nu2 * phi_1_dot
     v41 = (v39 * v3) * v29
-    v43 = nu_1 * q_dot_2
+    v43 = nu2 * phi_dot
     v45 = (v43 * v7) * v35
     v48 = (v27 * v7) * v35
     v51 = (v33 * v3) * v29
     v54 = (v39 * v7) * v35
     v57 = (v43 * v3) * v29
-    v59 = (-2.0) * nu_0
-    v60 = v59 * q_dot_5
+    v59 = (-2.0) * nu1
+    v60 = v59 * phi_1_dot
     v63 = ((v60 * v8) * v3) * v29
-    v65 = v59 * q_dot_2
+    v65 = v59 * phi_dot
     v68 = ((v65 * v4) * v7) * v35
     v73 = (((v17 * v3) * v7) * v29) * v35
-    v75 = (-2.0) * nu_1
-    v76 = v75 * q_dot_5
+    v75 = (-2.0) * nu2
+    v76 = v75 * phi_1_dot
     v79 = ((v76 * v8) * v3) * v29
-    v81 = v75 * q_dot_2
+    v81 = v75 * phi_dot
     v84 = ((v81 * v4) * v7) * v35
     v89 = (((v21 * v3) * v7) * v29) * v35
-    v91 = 2.0 * nu_0
-    v92 = v91 * q_dot_5
+    v91 = 2.0 * nu1
+    v92 = v91 * phi_1_dot
     v95 = ((v92 * v4) * v7) * v35
-    v97 = v91 * q_dot_2
+    v97 = v91 * phi_dot
     v100 = ((v97 * v8) * v3) * v29
-    v101 = ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45) - v48) - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
-    v102 = 2.0 * nu_1
-    v103 = v102 * q_dot_5
+    v101 = (
+        ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45) - v48)
+        - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
+    )
+    v102 = 2.0 * nu2
+    v103 = v102 * phi_1_dot
     v106 = ((v103 * v4) * v7) * v35
-    v108 = v102 * q_dot_2
+    v108 = v102 * phi_dot
     v111 = ((v108 * v8) * v3) * v29
     v112 = (v101 + v106) + v111
-    v115 = design_0 * design_0
-    v116 = nu_dot_0 * v115
-    v118 = design_1 * design_1
+    v115 = h * h
+    v116 = nu1_dot * v115
+    v118 = L * L
     v119 = v116 / v118
-    v120 = nu_dot_1 * v115
+    v120 = nu2_dot * v115
     v121 = v120 / v118
     v123 = v120 * v4
     v124 = v123 / v118
@@ -1117,7 +1665,7 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     v133 = v132 / v118
     v135 = v21 * v115
     v137 = (v135 * v4) * v8
-    v141 = (2.0 * nu_dot_0) * v115
+    v141 = (2.0 * nu1_dot) * v115
     v143 = (v141 * v4) * v8
     v146 = v27 * v115
     v148 = (v146 * v7) * v35
@@ -1141,7 +1689,10 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     v180 = v179 / v118
     v182 = v60 * v115
     v185 = ((v182 * v4) * v7) * v35
-    v187 = (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143 / v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 / v118)
+    v187 = (
+        (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143 /
+        v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 / v118)
+    )
     v188 = v65 * v115
     v191 = ((v188 * v8) * v3) * v29
     v194 = v76 * v115
@@ -1158,82 +1709,122 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     v233 = ((v230 * v4) * v7) * v35
     v236 = v108 * v115
     v239 = ((v236 * v8) * v3) * v29
-    v241 = ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) + (v215 / v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
-    v261 = (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) + (v23 / v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
-    v281 = (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63 / v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 / v118)
+    v241 = (
+        ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) + (v215 /
+        v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
+    )
+    v261 = (
+        (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) + (v23 /
+        v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
+    )
+    v281 = (
+        (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63 /
+        v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 / v118)
+    )
     v289 = (((v281 + (v95 / v118)) + (v100 / v118)) + (v106 / v118)) + (v111 / v118)
     v294 = v17 * v115
     v296 = (v294 * v4) * v8
-    v299 = (2.0 * nu_dot_1) * v115
+    v299 = (2.0 * nu2_dot) * v115
     v301 = (v299 * v4) * v8
     v313 = ((v182 * v8) * v3) * v29
     v317 = ((v188 * v4) * v7) * v35
     v322 = (((v294 * v3) * v7) * v29) * v35
     v326 = ((v194 * v4) * v7) * v35
     v330 = ((v200 * v8) * v3) * v29
-    v331 = (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) + v175) + v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+    v331 = (
+        (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) + v175) +
+        v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+    )
     v334 = ((v212 * v4) * v7) * v35
     v338 = ((v218 * v8) * v3) * v29
     v342 = ((v230 * v8) * v3) * v29
     v346 = ((v236 * v4) * v7) * v35
     v351 = (((v299 * v3) * v7) * v29) * v35
     o4 = (((((v331 + v334) + v338) + v342) + v346) + v351)
-    v355 = design_0 * nu_0
-    v356 = v355 * q_dot_5
-    v358 = design_0 * nu_1
-    v359 = v358 * q_dot_2
-    v362 = v355 * q_dot_2
-    v365 = v358 * q_dot_5
+    v355 = h * nu1
+    v356 = v355 * phi_1_dot
+    v358 = h * nu2
+    v359 = v358 * phi_dot
+    v362 = v355 * phi_dot
+    v365 = v358 * phi_1_dot
     v367 = (((0.5 * v356) + (0.5 * v359)) - (0.5 * v362)) - (0.5 * v365)
     v368 = v362 * v4
     v370 = v362 * v8
-    v372 = design_0 * nu_dot_0
+    v372 = h * nu1_dot
     v374 = (v372 * v3) * v29
     v376 = v356 * v4
     v378 = v356 * v8
     v381 = (v372 * v7) * v35
-    v383 = (-2.0) * design_0
-    v385 = (v383 * nu_0) * q_dot_2
+    v383 = (-2.0) * h
+    v385 = (v383 * nu1) * phi_dot
     v387 = (v385 * v4) * v8
-    v392 = (((v383 * nu_dot_0) * v8) * v3) * v29
-    v394 = 2.0 * design_0
-    v396 = (v394 * nu_0) * q_dot_5
+    v392 = (((v383 * nu1_dot) * v8) * v3) * v29
+    v394 = 2.0 * h
+    v396 = (v394 * nu1) * phi_1_dot
     v398 = (v396 * v4) * v8
-    v403 = (((v394 * nu_dot_0) * v4) * v7) * v35
+    v403 = (((v394 * nu1_dot) * v4) * v7) * v35
     v408 = (((v385 * v3) * v7) * v29) * v35
     v413 = (((v396 * v3) * v7) * v29) * v35
-    o5 = ((((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) + v398) + v403) + v408) + v413)
+    o5 = (
+        (((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) + v398) +
+        v403) + v408) + v413
+    )
     v416 = 2.0 * v118
     v417 = v356 / v416
     v418 = v365 / v416
     v420 = v362 / v416
     v422 = v359 / v416
-    v439 = ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 / v118)) - (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 / v118)
+    v439 = (
+        ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 / v118)) -
+        (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 / v118)
+    )
     o6 = ((((v439 + (v398 / v118)) + (v403 / v118)) + (v408 / v118)) + (v413 / v118))
-    v471 = (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301 / v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 / v118)
-    v489 = ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) + (v334 / v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
-    v509 = (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) + v158) + v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+    v471 = (
+        (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301 /
+        v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 / v118)
+    )
+    v489 = (
+        ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) + (v334 /
+        v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
+    )
+    v509 = (
+        (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) + v158) +
+        v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+    )
     o13 = (((((v509 + v215) + v221) + v227) + v233) + v239)
     v516 = v365 * v4
     v518 = v365 * v8
-    v520 = design_0 * nu_dot_1
+    v520 = h * nu2_dot
     v522 = (v520 * v7) * v35
     v524 = v359 * v4
     v526 = v359 * v8
     v529 = (v520 * v3) * v29
-    v532 = (v383 * nu_1) * q_dot_5
+    v532 = (v383 * nu2) * phi_1_dot
     v534 = (v532 * v4) * v8
-    v539 = (((v383 * nu_dot_1) * v4) * v7) * v35
-    v542 = (v394 * nu_1) * q_dot_2
+    v539 = (((v383 * nu2_dot) * v4) * v7) * v35
+    v542 = (v394 * nu2) * phi_dot
     v544 = (v542 * v4) * v8
-    v549 = (((v394 * nu_dot_1) * v8) * v3) * v29
+    v549 = (((v394 * nu2_dot) * v8) * v3) * v29
     v554 = (((v532 * v3) * v7) * v29) * v35
     v559 = (((v542 * v3) * v7) * v29) * v35
-    o14 = ((((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) + v544) + v549) + v554) + v559)
-    v580 = ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 / v118)) - (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 / v118)
+    o14 = (
+        (((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) + v544) +
+        v549) + v554) + v559
+    )
+    v580 = (
+        ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 / v118)) -
+        (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 / v118)
+    )
     o15 = ((((v580 + (v544 / v118)) + (v549 / v118)) + (v554 / v118)) + (v559 / v118))
     o17 = (-v33)
-    return _stack([nu_dot_0, v112, v241, v289, o4, o5, o6, nu_dot_1, v43, nu_dot_1, v112, v489, v289, o13, o14, o15, nu_dot_0, o17], q.shape[0])
+    return (
+        _stack([nu1_dot, v112, v241, v289, o4, o5, o6, nu2_dot, v43, nu2_dot, v112, v489, v289, o13,
+        o14, o15, nu1_dot, o17], q.shape[0])
+    )
+
+
+
+_regressor_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("nu_dot", 2), ("design", 11), )
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -1253,71 +1844,335 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 9)
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_dot) is _nd and q_dot.shape == (6,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 9)
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (6, 6, 2, 2, 11, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 9))
-    return _np.array(_regressor_scalar(_as_list(q, 6, "regressor", "q"), _as_list(q_dot, 6, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 11, "regressor", "design")), float).reshape(2, 9)
+    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
+        ):
+
+            _, _, phi, _, _, phi_1 = _u6(q)
+            _, _, phi_dot, _, _, phi_1_dot = _u6(q_dot)
+            nu1, nu2 = _u2(nu)
+            nu1_dot, nu2_dot = _u2(nu_dot)
+            h, L, _, _, _, _, _, _, _, _, _ = _u11(design)
+            v3 = _m.cos(phi)
+            v4 = v3 * v3
+            v5 = nu1_dot * v4
+            v7 = _m.cos(phi_1)
+            v8 = v7 * v7
+            v9 = nu1_dot * v8
+            v12 = nu2_dot * v4
+            v14 = nu2_dot * v8
+            v17 = (-2.0) * nu1_dot
+            v19 = (v17 * v4) * v8
+            v21 = (-2.0) * nu2_dot
+            v23 = (v21 * v4) * v8
+            v27 = nu1 * phi_1_dot
+            v29 = _m.sin(phi)
+            v30 = (v27 * v3) * v29
+            v33 = nu1 * phi_dot
+            v35 = _m.sin(phi_1)
+            v36 = (v33 * v7) * v35
+            v39 = nu2 * phi_1_dot
+            v41 = (v39 * v3) * v29
+            v43 = nu2 * phi_dot
+            v45 = (v43 * v7) * v35
+            v48 = (v27 * v7) * v35
+            v51 = (v33 * v3) * v29
+            v54 = (v39 * v7) * v35
+            v57 = (v43 * v3) * v29
+            v59 = (-2.0) * nu1
+            v60 = v59 * phi_1_dot
+            v63 = ((v60 * v8) * v3) * v29
+            v65 = v59 * phi_dot
+            v68 = ((v65 * v4) * v7) * v35
+            v73 = (((v17 * v3) * v7) * v29) * v35
+            v75 = (-2.0) * nu2
+            v76 = v75 * phi_1_dot
+            v79 = ((v76 * v8) * v3) * v29
+            v81 = v75 * phi_dot
+            v84 = ((v81 * v4) * v7) * v35
+            v89 = (((v21 * v3) * v7) * v29) * v35
+            v91 = 2.0 * nu1
+            v92 = v91 * phi_1_dot
+            v95 = ((v92 * v4) * v7) * v35
+            v97 = v91 * phi_dot
+            v100 = ((v97 * v8) * v3) * v29
+            v101 = (
+                ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45)
+                - v48) - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
+            )
+            v102 = 2.0 * nu2
+            v103 = v102 * phi_1_dot
+            v106 = ((v103 * v4) * v7) * v35
+            v108 = v102 * phi_dot
+            v111 = ((v108 * v8) * v3) * v29
+            v112 = (v101 + v106) + v111
+            v115 = h * h
+            v116 = nu1_dot * v115
+            v118 = L * L
+            v119 = v116 / v118
+            v120 = nu2_dot * v115
+            v121 = v120 / v118
+            v123 = v120 * v4
+            v124 = v123 / v118
+            v126 = v120 * v8
+            v127 = v126 / v118
+            v129 = v116 * v4
+            v130 = v129 / v118
+            v132 = v116 * v8
+            v133 = v132 / v118
+            v135 = v21 * v115
+            v137 = (v135 * v4) * v8
+            v141 = (2.0 * nu1_dot) * v115
+            v143 = (v141 * v4) * v8
+            v146 = v27 * v115
+            v148 = (v146 * v7) * v35
+            v149 = v148 / v118
+            v151 = v33 * v115
+            v153 = (v151 * v3) * v29
+            v154 = v153 / v118
+            v156 = v39 * v115
+            v158 = (v156 * v3) * v29
+            v159 = v158 / v118
+            v161 = v43 * v115
+            v163 = (v161 * v7) * v35
+            v164 = v163 / v118
+            v167 = (v146 * v3) * v29
+            v168 = v167 / v118
+            v171 = (v151 * v7) * v35
+            v172 = v171 / v118
+            v175 = (v156 * v7) * v35
+            v176 = v175 / v118
+            v179 = (v161 * v3) * v29
+            v180 = v179 / v118
+            v182 = v60 * v115
+            v185 = ((v182 * v4) * v7) * v35
+            v187 = (
+                (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143
+                / v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 /
+                v118)
+            )
+            v188 = v65 * v115
+            v191 = ((v188 * v8) * v3) * v29
+            v194 = v76 * v115
+            v197 = ((v194 * v8) * v3) * v29
+            v200 = v81 * v115
+            v203 = ((v200 * v4) * v7) * v35
+            v209 = (((v135 * v3) * v7) * v29) * v35
+            v212 = v92 * v115
+            v215 = ((v212 * v8) * v3) * v29
+            v218 = v97 * v115
+            v221 = ((v218 * v4) * v7) * v35
+            v227 = (((v141 * v3) * v7) * v29) * v35
+            v230 = v103 * v115
+            v233 = ((v230 * v4) * v7) * v35
+            v236 = v108 * v115
+            v239 = ((v236 * v8) * v3) * v29
+            v241 = (
+                ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) +
+                (v215 / v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
+            )
+            v261 = (
+                (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) +
+                (v23 / v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
+            )
+            v281 = (
+                (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63
+                / v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 /
+                v118)
+            )
+            v289 = (((v281 + (v95 / v118)) + (v100 / v118)) + (v106 / v118)) + (v111 / v118)
+            v294 = v17 * v115
+            v296 = (v294 * v4) * v8
+            v299 = (2.0 * nu2_dot) * v115
+            v301 = (v299 * v4) * v8
+            v313 = ((v182 * v8) * v3) * v29
+            v317 = ((v188 * v4) * v7) * v35
+            v322 = (((v294 * v3) * v7) * v29) * v35
+            v326 = ((v194 * v4) * v7) * v35
+            v330 = ((v200 * v8) * v3) * v29
+            v331 = (
+                (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) +
+                v175) + v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+            )
+            v334 = ((v212 * v4) * v7) * v35
+            v338 = ((v218 * v8) * v3) * v29
+            v342 = ((v230 * v8) * v3) * v29
+            v346 = ((v236 * v4) * v7) * v35
+            v351 = (((v299 * v3) * v7) * v29) * v35
+            o4 = (((((v331 + v334) + v338) + v342) + v346) + v351)
+            v355 = h * nu1
+            v356 = v355 * phi_1_dot
+            v358 = h * nu2
+            v359 = v358 * phi_dot
+            v362 = v355 * phi_dot
+            v365 = v358 * phi_1_dot
+            v367 = (((0.5 * v356) + (0.5 * v359)) - (0.5 * v362)) - (0.5 * v365)
+            v368 = v362 * v4
+            v370 = v362 * v8
+            v372 = h * nu1_dot
+            v374 = (v372 * v3) * v29
+            v376 = v356 * v4
+            v378 = v356 * v8
+            v381 = (v372 * v7) * v35
+            v383 = (-2.0) * h
+            v385 = (v383 * nu1) * phi_dot
+            v387 = (v385 * v4) * v8
+            v392 = (((v383 * nu1_dot) * v8) * v3) * v29
+            v394 = 2.0 * h
+            v396 = (v394 * nu1) * phi_1_dot
+            v398 = (v396 * v4) * v8
+            v403 = (((v394 * nu1_dot) * v4) * v7) * v35
+            v408 = (((v385 * v3) * v7) * v29) * v35
+            v413 = (((v396 * v3) * v7) * v29) * v35
+            o5 = (
+                (((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) +
+                v398) + v403) + v408) + v413
+            )
+            v416 = 2.0 * v118
+            v417 = v356 / v416
+            v418 = v365 / v416
+            v420 = v362 / v416
+            v422 = v359 / v416
+            v439 = (
+                ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 /
+                v118)) - (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 /
+                v118)
+            )
+            o6 = ((((v439 + (v398 / v118)) + (v403 / v118)) + (v408 / v118)) + (v413 / v118))
+            v471 = (
+                (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301
+                / v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 /
+                v118)
+            )
+            v489 = (
+                ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) +
+                (v334 / v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
+            )
+            v509 = (
+                (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) +
+                v158) + v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+            )
+            o13 = (((((v509 + v215) + v221) + v227) + v233) + v239)
+            v516 = v365 * v4
+            v518 = v365 * v8
+            v520 = h * nu2_dot
+            v522 = (v520 * v7) * v35
+            v524 = v359 * v4
+            v526 = v359 * v8
+            v529 = (v520 * v3) * v29
+            v532 = (v383 * nu2) * phi_1_dot
+            v534 = (v532 * v4) * v8
+            v539 = (((v383 * nu2_dot) * v4) * v7) * v35
+            v542 = (v394 * nu2) * phi_dot
+            v544 = (v542 * v4) * v8
+            v549 = (((v394 * nu2_dot) * v8) * v3) * v29
+            v554 = (((v532 * v3) * v7) * v29) * v35
+            v559 = (((v542 * v3) * v7) * v29) * v35
+            o14 = (
+                (((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) +
+                v544) + v549) + v554) + v559
+            )
+            v580 = (
+                ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 /
+                v118)) - (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 /
+                v118)
+            )
+            o15 = ((((v580 + (v544 / v118)) + (v549 / v118)) + (v554 / v118)) + (v559 / v118))
+            o17 = (-v33)
+            _out = _np.empty(18)
+            _pi18(
+                _out, 0, nu1_dot, v112, v241, v289, o4, o5, o6, nu2_dot, v43, nu2_dot, v112, v489,
+                v289, o13, o14, o15, nu1_dot, o17
+            )
+            return _out.reshape(2, 9)
+    except _RETRY:
+        pass
+    return (
+        _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
+        nu_dot, design), (2, 9))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-regressor.lists = _regressor_scalar
+def _regressor_lists(q, q_dot, nu, nu_dot, design):
+    """regressor with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _regressor_scalar(_u6(_p6(*q)), _u6(_p6(*q_dot)), _u2(_p2(*nu)), _u2(_p2(*nu_dot)), _u11(_p11(*design)))
+    except _RETRY:
+        return regressor(q, q_dot, nu, nu_dot, design).ravel().tolist()
+
+
+regressor.lists = _regressor_lists
+
+
+
 
 
 def _p_true_scalar(physical):
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8, physical_9, _, _ = physical
-    v2 = physical_2 * physical_2
-    v12 = physical_0 * physical_0
-    v16 = physical_3 * v12
-    v21 = physical_3 * (physical_1 * physical_1)
-    v25 = physical_8 * v12
+    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, _, _ = physical
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d * d)
+    v25 = m_t * v12
     v33 = 4.0 * v12
-    v34 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (v25 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v33
-    v37 = physical_8 * v2
+    o0 = (
+        (((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (v25 * v2)) + (((4.0 * m_w) * v12) * v2)) / v33
+    )
+    v37 = m_t * v2
     o1 = (-(0.25 * v37))
-    v42 = physical_9 * v2
+    v42 = I_t * v2
     o2 = (v42 / v33)
     o3 = (0.25 * v42)
     o4 = (v37 / v33)
-    v49 = 2.0 * physical_0
+    v49 = 2.0 * b
     o5 = (-(v37 / v49))
     o6 = (v42 / v49)
-    o7 = ((v2 * ((((((-2.0) * physical_7) - physical_5) + v16) + v25) - v21)) / v33)
-    o8 = (((physical_1 * physical_3) * v2) / v49)
-    return [v34, o1, o2, o3, o4, o5, o6, o7, o8]
+    o7 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) + v25) - v21)) / v33)
+    o8 = (((d * m_c) * v2) / v49)
+    return [o0, o1, o2, o3, o4, o5, o6, o7, o8]
 
 
 def _p_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    physical_8 = physical[:, 8]
-    physical_9 = physical[:, 9]
-    v2 = physical_2 * physical_2
-    v12 = physical_0 * physical_0
-    v16 = physical_3 * v12
-    v21 = physical_3 * (physical_1 * physical_1)
-    v25 = physical_8 * v12
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    m_t = physical[:, 8]
+    I_t = physical[:, 9]
+    v2 = r * r
+    v12 = b * b
+    v16 = m_c * v12
+    v21 = m_c * (d * d)
+    v25 = m_t * v12
     v33 = 4.0 * v12
-    v34 = (((((((physical_5 * v2) + ((2.0 * physical_7) * v2)) + ((4.0 * physical_6) * v12)) + (v16 * v2)) + (v21 * v2)) + (v25 * v2)) + (((4.0 * physical_4) * v12) * v2)) / v33
-    v37 = physical_8 * v2
+    o0 = (
+        (((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (v25 * v2)) + (((4.0 * m_w) * v12) * v2)) / v33
+    )
+    v37 = m_t * v2
     o1 = (-(0.25 * v37))
-    v42 = physical_9 * v2
+    v42 = I_t * v2
     o2 = (v42 / v33)
     o3 = (0.25 * v42)
     o4 = (v37 / v33)
-    v49 = 2.0 * physical_0
+    v49 = 2.0 * b
     o5 = (-(v37 / v49))
     o6 = (v42 / v49)
-    o7 = ((v2 * ((((((-2.0) * physical_7) - physical_5) + v16) + v25) - v21)) / v33)
-    o8 = (((physical_1 * physical_3) * v2) / v49)
-    return _stack([v34, o1, o2, o3, o4, o5, o6, o7, o8], physical.shape[0])
+    o7 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) + v25) - v21)) / v33)
+    o8 = (((d * m_c) * v2) / v49)
+    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8], physical.shape[0])
+
+
+
+_p_true_groups = (("physical", 12), )
 
 
 def p_true(physical):
@@ -1329,31 +2184,71 @@ def p_true(physical):
 
     Returns: array of shape (9,), [p1, p2, p3, p4, p5, p6, p7, p8, p9]
     """
-    if type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_p_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (12, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 9))
-    return _np.array(_p_true_scalar(_as_list(physical, 12, "p_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, _, _ = _u12(physical)
+            v2 = r * r
+            v12 = b * b
+            v16 = m_c * v12
+            v21 = m_c * (d * d)
+            v25 = m_t * v12
+            v33 = 4.0 * v12
+            o0 = (
+                (((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
+                v2)) + (v25 * v2)) + (((4.0 * m_w) * v12) * v2)) / v33
+            )
+            v37 = m_t * v2
+            o1 = (-(0.25 * v37))
+            v42 = I_t * v2
+            o2 = (v42 / v33)
+            o3 = (0.25 * v42)
+            o4 = (v37 / v33)
+            v49 = 2.0 * b
+            o5 = (-(v37 / v49))
+            o6 = (v42 / v49)
+            o7 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) + v25) - v21)) / v33)
+            o8 = (((d * m_c) * v2) / v49)
+            _out = _np.empty(9)
+            _pi9(_out, 0, o0, o1, o2, o3, o4, o5, o6, o7, o8)
+            return _out
+    except _RETRY:
+        pass
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (9,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_true.lists = _p_true_scalar
+def _p_true_lists(physical):
+    """p_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_true_scalar(_u12(_p12(*physical)))
+    except _RETRY:
+        return p_true(physical).ravel().tolist()
+
+
+p_true.lists = _p_true_lists
+
+
+
 
 
 def _theta_true_scalar(physical):
-    physical_0, _, physical_2, _, _, _, _, _, _, _, _, _ = physical
-    v2 = 0.5 * physical_2
-    v6 = physical_2 / (2.0 * physical_0)
+    b, _, r, _, _, _, _, _, _, _, _, _ = physical
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return [v2, v6, v2, v6]
 
 
 def _theta_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    v2 = 0.5 * physical_2
-    v6 = physical_2 / (2.0 * physical_0)
+    b = physical[:, 0]
+    r = physical[:, 2]
+    v2 = 0.5 * r
+    v6 = r / (2.0 * b)
     return _stack([v2, v6, v2, v6], physical.shape[0])
+
+
+
+_theta_true_groups = (("physical", 12), )
 
 
 def theta_true(physical):
@@ -1365,50 +2260,70 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    if type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_theta_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (12, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 4))
-    return _np.array(_theta_true_scalar(_as_list(physical, 12, "theta_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, _, r, _, _, _, _, _, _, _, _, _ = _u12(physical)
+            v2 = 0.5 * r
+            v6 = r / (2.0 * b)
+            _out = _np.empty(4)
+            _pi4(_out, 0, v2, v6, v2, v6)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_true", _theta_true_groups, _theta_true_scalar, _theta_true_numpy, (physical,),
+        (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_true.lists = _theta_true_scalar
+def _theta_true_lists(physical):
+    """theta_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_true_scalar(_u12(_p12(*physical)))
+    except _RETRY:
+        return theta_true(physical).ravel().tolist()
+
+
+theta_true.lists = _theta_true_lists
+
+
+
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    _, _, state_2, _, _, state_5, state_6, state_7 = state
-    tau_0, tau_1 = tau
-    physical_0, physical_1, physical_2, physical_3, physical_4, physical_5, physical_6, physical_7, physical_8, physical_9, physical_10, physical_11 = physical
-    v3 = state_6 * physical_2
-    v5 = _m.cos(state_2)
-    v9 = state_7 * physical_2
+    _, _, phi, _, _, phi_1, nu1, nu2 = state
+    tau_r, tau_l = tau
+    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
+    v3 = nu1 * r
+    v5 = _m.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(state_2)
+    v14 = _m.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v30 = _m.cos(state_5)
-    v34 = 2.0 * physical_11
-    v37 = _m.sin(state_5)
-    v40 = (((physical_2 * v30) * v14) / v34) - (((physical_2 * v5) * v37) / v34)
-    v42 = physical_10 * physical_2
-    v45 = v34 * physical_0
+    v30 = _m.cos(phi_1)
+    v34 = 2.0 * L
+    v37 = _m.sin(phi_1)
+    v40 = (((r * v30) * v14) / v34) - (((r * v5) * v37) / v34)
+    v42 = h * r
+    v45 = v34 * b
     v46 = ((v42 * v5) * v30) / v45
     v50 = ((v42 * v14) * v37) / v45
-    v56 = (state_6 * ((v40 - v46) - v50)) + (state_7 * ((v40 + v46) + v50))
-    v60 = physical_10 * physical_8
-    v62 = physical_2 * physical_2
+    v56 = (nu1 * ((v40 - v46) - v50)) + (nu2 * ((v40 + v46) + v50))
+    v60 = h * m_t
+    v62 = r * r
     v63 = (v60 * v25) * v62
-    v65 = 4.0 * physical_0
+    v65 = 4.0 * b
     v66 = v63 / v65
     v68 = (v60 * v56) * v62
     v69 = v68 / v65
-    v71 = physical_8 * v56
+    v71 = m_t * v56
     v72 = v71 * v62
     v75 = 0.25 * ((v72 * v5) * v14)
-    v77 = physical_8 * v25
+    v77 = m_t * v25
     v78 = v77 * v62
     v81 = 0.25 * ((v78 * v30) * v37)
     v86 = 0.25 * ((v72 * v30) * v37)
@@ -1425,24 +2340,27 @@ def _plant_rhs_scalar(state, tau, physical):
     v114 = (v63 * v96) / v22
     v119 = 0.5 * (((v72 * v92) * v30) * v37)
     v124 = 0.5 * (((v78 * v96) * v5) * v14)
-    v127 = physical_9 * physical_10
+    v127 = I_t * h
     v129 = (v127 * v25) * v62
-    v130 = physical_11 * physical_11
+    v130 = L * L
     v131 = v65 * v130
     v132 = v129 / v131
-    v134 = physical_9 * v56
+    v134 = I_t * v56
     v135 = v134 * v62
     v138 = 4.0 * v130
     v139 = ((v135 * v30) * v37) / v138
-    v141 = physical_9 * v25
+    v141 = I_t * v25
     v142 = v141 * v62
     v145 = ((v142 * v5) * v14) / v138
     v148 = (v127 * v56) * v62
     v149 = v148 / v131
     v153 = ((v135 * v5) * v14) / v138
     v157 = ((v142 * v30) * v37) / v138
-    v158 = ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) + v108) - v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
-    v160 = (v110 * v96) / physical_0
+    v158 = (
+        ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) + v108) -
+        v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
+    )
+    v160 = (v110 * v96) / b
     v162 = v129 * v92
     v163 = v22 * v130
     v164 = v162 / v163
@@ -1450,28 +2368,31 @@ def _plant_rhs_scalar(state, tau, physical):
     v172 = 2.0 * v130
     v173 = (((v135 * v92) * v30) * v37) / v172
     v178 = (((v142 * v96) * v5) * v14) / v172
-    v181 = (v93 * v96) / physical_0
+    v181 = (v93 * v96) / b
     v183 = v148 * v92
     v184 = v183 / v163
     v187 = (v148 * v96) / v163
     v192 = (((v135 * v96) * v5) * v14) / v172
     v197 = (((v142 * v92) * v30) * v37) / v172
-    v199 = physical_10 * physical_10
+    v199 = h * h
     v201 = (v71 * v199) * v62
-    v204 = physical_0 * physical_0
+    v204 = b * b
     v205 = 4.0 * v204
     v206 = ((v201 * v30) * v37) / v205
     v209 = (v77 * v199) * v62
     v212 = ((v209 * v5) * v14) / v205
     v216 = ((v201 * v5) * v14) / v205
     v220 = ((v209 * v30) * v37) / v205
-    v223 = physical_0 * v130
+    v223 = b * v130
     v224 = (v183 * v96) / v223
     v229 = 2.0 * v204
     v230 = (((v201 * v92) * v30) * v37) / v229
     v235 = (((v209 * v96) * v5) * v14) / v229
     v238 = (v162 * v96) / v223
-    v239 = (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) - v187) - v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
+    v239 = (
+        (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) - v187) -
+        v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
+    )
     v243 = (((v201 * v96) * v5) * v14) / v229
     v248 = (((v209 * v92) * v30) * v37) / v229
     v251 = (v134 * v199) * v62
@@ -1481,40 +2402,49 @@ def _plant_rhs_scalar(state, tau, physical):
     v261 = ((v258 * v30) * v37) / v254
     v265 = ((v251 * v30) * v37) / v254
     v269 = ((v258 * v5) * v14) / v254
-    v275 = ((((v63 * v5) * v30) * v14) * v37) / physical_0
+    v275 = ((((v63 * v5) * v30) * v14) * v37) / b
     v280 = v172 * v204
     v281 = (((v251 * v96) * v5) * v14) / v280
     v286 = (((v258 * v92) * v30) * v37) / v280
-    v292 = ((((v68 * v5) * v30) * v14) * v37) / physical_0
+    v292 = ((((v68 * v5) * v30) * v14) * v37) / b
     v297 = (((v251 * v92) * v30) * v37) / v280
     v302 = (((v258 * v96) * v5) * v14) / v280
     v308 = ((((v148 * v5) * v30) * v14) * v37) / v223
     v314 = ((((v129 * v5) * v30) * v14) * v37) / v223
-    v323 = (((physical_1 * physical_3) * v25) * v62) / v22
-    v342 = ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
-    v360 = state_7 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    v367 = 0.25 * (physical_3 * v62)
-    v369 = physical_8 * v62
+    v323 = (((d * m_c) * v25) * v62) / v22
+    v342 = (
+        ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) - v119) -
+        v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
+    )
+    v360 = (
+        nu2 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
+        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
+    )
+    v367 = 0.25 * (m_c * v62)
+    v369 = m_t * v62
     v370 = 0.25 * v369
-    v374 = (physical_7 * v62) / v229
+    v374 = (I_m * v62) / v229
     v376 = v369 * v92
     v377 = 0.25 * v376
     v380 = 0.25 * (v369 * v96)
-    v384 = (physical_5 * v62) / v205
+    v384 = (I_c * v62) / v205
     v387 = 0.5 * (v376 * v96)
-    v389 = physical_9 * v62
+    v389 = I_t * v62
     v390 = v389 * v92
     v391 = v390 / v138
     v394 = (v389 * v96) / v138
-    v399 = ((physical_3 * (physical_1 * physical_1)) * v62) / v205
+    v399 = ((m_c * (d * d)) * v62) / v205
     v402 = (v390 * v96) / v172
-    v405 = (physical_9 * v199) * v62
+    v405 = (I_t * v199) * v62
     v406 = v405 / v254
-    v409 = (physical_8 * v199) * v62
+    v409 = (m_t * v199) * v62
     v410 = v409 * v92
     v411 = v410 / v205
     v414 = (v409 * v96) / v205
-    v415 = ((((((((((((((physical_6 + (physical_4 * v62)) + v367) + v370) + v374) - v377) - v380) + v384) + v387) + v391) + v394) + v399) - v402) + v406) + v411) + v414
+    v415 = (
+        ((((((((((((((I_w + (m_w * v62)) + v367) + v370) + v374) - v377) - v380) + v384) + v387) +
+        v391) + v394) + v399) - v402) + v406) + v411) + v414
+    )
     v416 = v60 * v62
     v419 = ((v416 * v30) * v37) / v22
     v425 = 0.5 * ((((v369 * v5) * v30) * v14) * v37)
@@ -1523,80 +2453,107 @@ def _plant_rhs_scalar(state, tau, physical):
     v434 = v405 * v92
     v435 = v434 / v254
     v438 = (v405 * v96) / v254
-    v443 = (((v416 * v96) * v5) * v14) / physical_0
+    v443 = (((v416 * v96) * v5) * v14) / b
     v445 = v127 * v62
     v448 = ((v445 * v5) * v14) / v163
     v451 = (v434 * v96) / v280
-    v456 = (((v416 * v92) * v30) * v37) / physical_0
+    v456 = (((v416 * v92) * v30) * v37) / b
     v460 = ((v445 * v30) * v37) / v163
     v466 = ((((v389 * v5) * v30) * v14) * v37) / v172
     v471 = (((v445 * v92) * v30) * v37) / v223
     v476 = (((v445 * v96) * v5) * v14) / v223
     v482 = ((((v409 * v5) * v30) * v14) * v37) / v229
     v488 = ((((v405 * v5) * v30) * v14) * v37) / v280
-    v490 = _m.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443) + v448) + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
-    v491 = ((tau_0 - (state_6 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269) + v275) + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
-    v509 = (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) + v391) + v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
+    v490 = (
+        _m.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443) + v448)
+        + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
+    )
+    v491 = (
+        ((tau_r - (nu1 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269) + v275)
+        + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
+    )
+    v509 = (
+        (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) + v391) +
+        v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
+    )
     v513 = (((v509 - v466) + v482) - v488) / v490
-    v533 = (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
-    v551 = state_6 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    v571 = ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) + v108) - v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
-    v589 = (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) - v167) - v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
-    v607 = ((tau_1 - v551) - (state_7 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265) + v269) + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 * v491)
-    v625 = ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460) + v451) - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
+    v533 = (
+        (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) - v119) -
+        v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
+    )
+    v551 = (
+        nu1 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
+        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
+    )
+    v571 = (
+        ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) + v108) -
+        v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
+    )
+    v589 = (
+        (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) - v167) -
+        v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
+    )
+    v607 = (
+        ((tau_l - v551) - (nu2 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265) + v269)
+        + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 * v491)
+    )
+    v625 = (
+        ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460) + v451)
+        - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
+    )
     v626 = _m.sqrt(v625)
     v628 = (v607 / v626) / v626
     o6 = ((v491 - (v513 * v628)) / v490)
-    return [o0, o1, v25, state_6, state_7, v56, o6, v628]
+    return [o0, o1, v25, nu1, nu2, v56, o6, v628]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    state_2 = state[:, 2]
-    state_5 = state[:, 5]
-    state_6 = state[:, 6]
-    state_7 = state[:, 7]
-    tau_0 = tau[:, 0]
-    tau_1 = tau[:, 1]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    physical_2 = physical[:, 2]
-    physical_3 = physical[:, 3]
-    physical_4 = physical[:, 4]
-    physical_5 = physical[:, 5]
-    physical_6 = physical[:, 6]
-    physical_7 = physical[:, 7]
-    physical_8 = physical[:, 8]
-    physical_9 = physical[:, 9]
-    physical_10 = physical[:, 10]
-    physical_11 = physical[:, 11]
-    v3 = state_6 * physical_2
-    v5 = _np.cos(state_2)
-    v9 = state_7 * physical_2
+    phi = state[:, 2]
+    phi_1 = state[:, 5]
+    nu1 = state[:, 6]
+    nu2 = state[:, 7]
+    tau_r = tau[:, 0]
+    tau_l = tau[:, 1]
+    b = physical[:, 0]
+    d = physical[:, 1]
+    r = physical[:, 2]
+    m_c = physical[:, 3]
+    m_w = physical[:, 4]
+    I_c = physical[:, 5]
+    I_w = physical[:, 6]
+    I_m = physical[:, 7]
+    m_t = physical[:, 8]
+    I_t = physical[:, 9]
+    h = physical[:, 10]
+    L = physical[:, 11]
+    v3 = nu1 * r
+    v5 = _np.cos(phi)
+    v9 = nu2 * r
     o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(state_2)
+    v14 = _np.sin(phi)
     o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * physical_0
+    v22 = 2.0 * b
     v25 = (v3 / v22) - (v9 / v22)
-    v30 = _np.cos(state_5)
-    v34 = 2.0 * physical_11
-    v37 = _np.sin(state_5)
-    v40 = (((physical_2 * v30) * v14) / v34) - (((physical_2 * v5) * v37) / v34)
-    v42 = physical_10 * physical_2
-    v45 = v34 * physical_0
+    v30 = _np.cos(phi_1)
+    v34 = 2.0 * L
+    v37 = _np.sin(phi_1)
+    v40 = (((r * v30) * v14) / v34) - (((r * v5) * v37) / v34)
+    v42 = h * r
+    v45 = v34 * b
     v46 = ((v42 * v5) * v30) / v45
     v50 = ((v42 * v14) * v37) / v45
-    v56 = (state_6 * ((v40 - v46) - v50)) + (state_7 * ((v40 + v46) + v50))
-    v60 = physical_10 * physical_8
-    v62 = physical_2 * physical_2
+    v56 = (nu1 * ((v40 - v46) - v50)) + (nu2 * ((v40 + v46) + v50))
+    v60 = h * m_t
+    v62 = r * r
     v63 = (v60 * v25) * v62
-    v65 = 4.0 * physical_0
+    v65 = 4.0 * b
     v66 = v63 / v65
     v68 = (v60 * v56) * v62
     v69 = v68 / v65
-    v71 = physical_8 * v56
+    v71 = m_t * v56
     v72 = v71 * v62
     v75 = 0.25 * ((v72 * v5) * v14)
-    v77 = physical_8 * v25
+    v77 = m_t * v25
     v78 = v77 * v62
     v81 = 0.25 * ((v78 * v30) * v37)
     v86 = 0.25 * ((v72 * v30) * v37)
@@ -1613,24 +2570,27 @@ def _plant_rhs_numpy(state, tau, physical):
     v114 = (v63 * v96) / v22
     v119 = 0.5 * (((v72 * v92) * v30) * v37)
     v124 = 0.5 * (((v78 * v96) * v5) * v14)
-    v127 = physical_9 * physical_10
+    v127 = I_t * h
     v129 = (v127 * v25) * v62
-    v130 = physical_11 * physical_11
+    v130 = L * L
     v131 = v65 * v130
     v132 = v129 / v131
-    v134 = physical_9 * v56
+    v134 = I_t * v56
     v135 = v134 * v62
     v138 = 4.0 * v130
     v139 = ((v135 * v30) * v37) / v138
-    v141 = physical_9 * v25
+    v141 = I_t * v25
     v142 = v141 * v62
     v145 = ((v142 * v5) * v14) / v138
     v148 = (v127 * v56) * v62
     v149 = v148 / v131
     v153 = ((v135 * v5) * v14) / v138
     v157 = ((v142 * v30) * v37) / v138
-    v158 = ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) + v108) - v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
-    v160 = (v110 * v96) / physical_0
+    v158 = (
+        ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) + v108) -
+        v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
+    )
+    v160 = (v110 * v96) / b
     v162 = v129 * v92
     v163 = v22 * v130
     v164 = v162 / v163
@@ -1638,28 +2598,31 @@ def _plant_rhs_numpy(state, tau, physical):
     v172 = 2.0 * v130
     v173 = (((v135 * v92) * v30) * v37) / v172
     v178 = (((v142 * v96) * v5) * v14) / v172
-    v181 = (v93 * v96) / physical_0
+    v181 = (v93 * v96) / b
     v183 = v148 * v92
     v184 = v183 / v163
     v187 = (v148 * v96) / v163
     v192 = (((v135 * v96) * v5) * v14) / v172
     v197 = (((v142 * v92) * v30) * v37) / v172
-    v199 = physical_10 * physical_10
+    v199 = h * h
     v201 = (v71 * v199) * v62
-    v204 = physical_0 * physical_0
+    v204 = b * b
     v205 = 4.0 * v204
     v206 = ((v201 * v30) * v37) / v205
     v209 = (v77 * v199) * v62
     v212 = ((v209 * v5) * v14) / v205
     v216 = ((v201 * v5) * v14) / v205
     v220 = ((v209 * v30) * v37) / v205
-    v223 = physical_0 * v130
+    v223 = b * v130
     v224 = (v183 * v96) / v223
     v229 = 2.0 * v204
     v230 = (((v201 * v92) * v30) * v37) / v229
     v235 = (((v209 * v96) * v5) * v14) / v229
     v238 = (v162 * v96) / v223
-    v239 = (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) - v187) - v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
+    v239 = (
+        (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) - v187) -
+        v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
+    )
     v243 = (((v201 * v96) * v5) * v14) / v229
     v248 = (((v209 * v92) * v30) * v37) / v229
     v251 = (v134 * v199) * v62
@@ -1669,40 +2632,49 @@ def _plant_rhs_numpy(state, tau, physical):
     v261 = ((v258 * v30) * v37) / v254
     v265 = ((v251 * v30) * v37) / v254
     v269 = ((v258 * v5) * v14) / v254
-    v275 = ((((v63 * v5) * v30) * v14) * v37) / physical_0
+    v275 = ((((v63 * v5) * v30) * v14) * v37) / b
     v280 = v172 * v204
     v281 = (((v251 * v96) * v5) * v14) / v280
     v286 = (((v258 * v92) * v30) * v37) / v280
-    v292 = ((((v68 * v5) * v30) * v14) * v37) / physical_0
+    v292 = ((((v68 * v5) * v30) * v14) * v37) / b
     v297 = (((v251 * v92) * v30) * v37) / v280
     v302 = (((v258 * v96) * v5) * v14) / v280
     v308 = ((((v148 * v5) * v30) * v14) * v37) / v223
     v314 = ((((v129 * v5) * v30) * v14) * v37) / v223
-    v323 = (((physical_1 * physical_3) * v25) * v62) / v22
-    v342 = ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
-    v360 = state_7 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    v367 = 0.25 * (physical_3 * v62)
-    v369 = physical_8 * v62
+    v323 = (((d * m_c) * v25) * v62) / v22
+    v342 = (
+        ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) - v119) -
+        v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
+    )
+    v360 = (
+        nu2 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
+        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
+    )
+    v367 = 0.25 * (m_c * v62)
+    v369 = m_t * v62
     v370 = 0.25 * v369
-    v374 = (physical_7 * v62) / v229
+    v374 = (I_m * v62) / v229
     v376 = v369 * v92
     v377 = 0.25 * v376
     v380 = 0.25 * (v369 * v96)
-    v384 = (physical_5 * v62) / v205
+    v384 = (I_c * v62) / v205
     v387 = 0.5 * (v376 * v96)
-    v389 = physical_9 * v62
+    v389 = I_t * v62
     v390 = v389 * v92
     v391 = v390 / v138
     v394 = (v389 * v96) / v138
-    v399 = ((physical_3 * (physical_1 * physical_1)) * v62) / v205
+    v399 = ((m_c * (d * d)) * v62) / v205
     v402 = (v390 * v96) / v172
-    v405 = (physical_9 * v199) * v62
+    v405 = (I_t * v199) * v62
     v406 = v405 / v254
-    v409 = (physical_8 * v199) * v62
+    v409 = (m_t * v199) * v62
     v410 = v409 * v92
     v411 = v410 / v205
     v414 = (v409 * v96) / v205
-    v415 = ((((((((((((((physical_6 + (physical_4 * v62)) + v367) + v370) + v374) - v377) - v380) + v384) + v387) + v391) + v394) + v399) - v402) + v406) + v411) + v414
+    v415 = (
+        ((((((((((((((I_w + (m_w * v62)) + v367) + v370) + v374) - v377) - v380) + v384) + v387) +
+        v391) + v394) + v399) - v402) + v406) + v411) + v414
+    )
     v416 = v60 * v62
     v419 = ((v416 * v30) * v37) / v22
     v425 = 0.5 * ((((v369 * v5) * v30) * v14) * v37)
@@ -1711,31 +2683,62 @@ def _plant_rhs_numpy(state, tau, physical):
     v434 = v405 * v92
     v435 = v434 / v254
     v438 = (v405 * v96) / v254
-    v443 = (((v416 * v96) * v5) * v14) / physical_0
+    v443 = (((v416 * v96) * v5) * v14) / b
     v445 = v127 * v62
     v448 = ((v445 * v5) * v14) / v163
     v451 = (v434 * v96) / v280
-    v456 = (((v416 * v92) * v30) * v37) / physical_0
+    v456 = (((v416 * v92) * v30) * v37) / b
     v460 = ((v445 * v30) * v37) / v163
     v466 = ((((v389 * v5) * v30) * v14) * v37) / v172
     v471 = (((v445 * v92) * v30) * v37) / v223
     v476 = (((v445 * v96) * v5) * v14) / v223
     v482 = ((((v409 * v5) * v30) * v14) * v37) / v229
     v488 = ((((v405 * v5) * v30) * v14) * v37) / v280
-    v490 = _np.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443) + v448) + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
-    v491 = ((tau_0 - (state_6 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269) + v275) + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
-    v509 = (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) + v391) + v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
+    v490 = (
+        _np.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443) +
+        v448) + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
+    )
+    v491 = (
+        ((tau_r - (nu1 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269) + v275)
+        + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
+    )
+    v509 = (
+        (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) + v391) +
+        v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
+    )
     v513 = (((v509 - v466) + v482) - v488) / v490
-    v533 = (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
-    v551 = state_6 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    v571 = ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) + v108) - v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
-    v589 = (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) - v167) - v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
-    v607 = ((tau_1 - v551) - (state_7 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265) + v269) + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 * v491)
-    v625 = ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460) + v451) - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
+    v533 = (
+        (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) - v119) -
+        v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
+    )
+    v551 = (
+        nu1 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
+        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
+    )
+    v571 = (
+        ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) + v108) -
+        v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
+    )
+    v589 = (
+        (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) - v167) -
+        v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
+    )
+    v607 = (
+        ((tau_l - v551) - (nu2 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265) + v269)
+        + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 * v491)
+    )
+    v625 = (
+        ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460) + v451)
+        - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
+    )
     v626 = _np.sqrt(v625)
     v628 = (v607 / v626) / v626
     o6 = ((v491 - (v513 * v628)) / v490)
-    return _stack([o0, o1, v25, state_6, state_7, v56, o6, v628], state.shape[0])
+    return _stack([o0, o1, v25, nu1, nu2, v56, o6, v628], state.shape[0])
+
+
+
+_plant_rhs_groups = (("state", 8), ("tau", 2), ("physical", 12), )
 
 
 def plant_rhs(state, tau, physical):
@@ -1751,47 +2754,283 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (8,)
     """
-    if type(state) is _nd and state.shape == (8,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (8, 2, 12, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 8))
-    return _np.array(_plant_rhs_scalar(_as_list(state, 8, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 12, "plant_rhs", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+        if (
+            state.dtype is tau.dtype is physical.dtype is _F8
+            and state.ndim == tau.ndim == physical.ndim == 1
+        ):
+
+            _, _, phi, _, _, phi_1, nu1, nu2 = _u8(state)
+            tau_r, tau_l = _u2(tau)
+            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = _u12(physical)
+            v3 = nu1 * r
+            v5 = _m.cos(phi)
+            v9 = nu2 * r
+            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
+            v14 = _m.sin(phi)
+            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
+            v22 = 2.0 * b
+            v25 = (v3 / v22) - (v9 / v22)
+            v30 = _m.cos(phi_1)
+            v34 = 2.0 * L
+            v37 = _m.sin(phi_1)
+            v40 = (((r * v30) * v14) / v34) - (((r * v5) * v37) / v34)
+            v42 = h * r
+            v45 = v34 * b
+            v46 = ((v42 * v5) * v30) / v45
+            v50 = ((v42 * v14) * v37) / v45
+            v56 = (nu1 * ((v40 - v46) - v50)) + (nu2 * ((v40 + v46) + v50))
+            v60 = h * m_t
+            v62 = r * r
+            v63 = (v60 * v25) * v62
+            v65 = 4.0 * b
+            v66 = v63 / v65
+            v68 = (v60 * v56) * v62
+            v69 = v68 / v65
+            v71 = m_t * v56
+            v72 = v71 * v62
+            v75 = 0.25 * ((v72 * v5) * v14)
+            v77 = m_t * v25
+            v78 = v77 * v62
+            v81 = 0.25 * ((v78 * v30) * v37)
+            v86 = 0.25 * ((v72 * v30) * v37)
+            v90 = 0.25 * ((v78 * v5) * v14)
+            v92 = v5 * v5
+            v93 = v68 * v92
+            v94 = v93 / v22
+            v96 = v30 * v30
+            v98 = (v68 * v96) / v22
+            v103 = 0.5 * (((v72 * v96) * v5) * v14)
+            v108 = 0.5 * (((v78 * v92) * v30) * v37)
+            v110 = v63 * v92
+            v111 = v110 / v22
+            v114 = (v63 * v96) / v22
+            v119 = 0.5 * (((v72 * v92) * v30) * v37)
+            v124 = 0.5 * (((v78 * v96) * v5) * v14)
+            v127 = I_t * h
+            v129 = (v127 * v25) * v62
+            v130 = L * L
+            v131 = v65 * v130
+            v132 = v129 / v131
+            v134 = I_t * v56
+            v135 = v134 * v62
+            v138 = 4.0 * v130
+            v139 = ((v135 * v30) * v37) / v138
+            v141 = I_t * v25
+            v142 = v141 * v62
+            v145 = ((v142 * v5) * v14) / v138
+            v148 = (v127 * v56) * v62
+            v149 = v148 / v131
+            v153 = ((v135 * v5) * v14) / v138
+            v157 = ((v142 * v30) * v37) / v138
+            v158 = (
+                ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) +
+                v108) - v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
+            )
+            v160 = (v110 * v96) / b
+            v162 = v129 * v92
+            v163 = v22 * v130
+            v164 = v162 / v163
+            v167 = (v129 * v96) / v163
+            v172 = 2.0 * v130
+            v173 = (((v135 * v92) * v30) * v37) / v172
+            v178 = (((v142 * v96) * v5) * v14) / v172
+            v181 = (v93 * v96) / b
+            v183 = v148 * v92
+            v184 = v183 / v163
+            v187 = (v148 * v96) / v163
+            v192 = (((v135 * v96) * v5) * v14) / v172
+            v197 = (((v142 * v92) * v30) * v37) / v172
+            v199 = h * h
+            v201 = (v71 * v199) * v62
+            v204 = b * b
+            v205 = 4.0 * v204
+            v206 = ((v201 * v30) * v37) / v205
+            v209 = (v77 * v199) * v62
+            v212 = ((v209 * v5) * v14) / v205
+            v216 = ((v201 * v5) * v14) / v205
+            v220 = ((v209 * v30) * v37) / v205
+            v223 = b * v130
+            v224 = (v183 * v96) / v223
+            v229 = 2.0 * v204
+            v230 = (((v201 * v92) * v30) * v37) / v229
+            v235 = (((v209 * v96) * v5) * v14) / v229
+            v238 = (v162 * v96) / v223
+            v239 = (
+                (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) -
+                v187) - v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
+            )
+            v243 = (((v201 * v96) * v5) * v14) / v229
+            v248 = (((v209 * v92) * v30) * v37) / v229
+            v251 = (v134 * v199) * v62
+            v254 = v138 * v204
+            v255 = ((v251 * v5) * v14) / v254
+            v258 = (v141 * v199) * v62
+            v261 = ((v258 * v30) * v37) / v254
+            v265 = ((v251 * v30) * v37) / v254
+            v269 = ((v258 * v5) * v14) / v254
+            v275 = ((((v63 * v5) * v30) * v14) * v37) / b
+            v280 = v172 * v204
+            v281 = (((v251 * v96) * v5) * v14) / v280
+            v286 = (((v258 * v92) * v30) * v37) / v280
+            v292 = ((((v68 * v5) * v30) * v14) * v37) / b
+            v297 = (((v251 * v92) * v30) * v37) / v280
+            v302 = (((v258 * v96) * v5) * v14) / v280
+            v308 = ((((v148 * v5) * v30) * v14) * v37) / v223
+            v314 = ((((v129 * v5) * v30) * v14) * v37) / v223
+            v323 = (((d * m_c) * v25) * v62) / v22
+            v342 = (
+                ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) -
+                v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
+            )
+            v360 = (
+                nu2 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248)
+                - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
+            )
+            v367 = 0.25 * (m_c * v62)
+            v369 = m_t * v62
+            v370 = 0.25 * v369
+            v374 = (I_m * v62) / v229
+            v376 = v369 * v92
+            v377 = 0.25 * v376
+            v380 = 0.25 * (v369 * v96)
+            v384 = (I_c * v62) / v205
+            v387 = 0.5 * (v376 * v96)
+            v389 = I_t * v62
+            v390 = v389 * v92
+            v391 = v390 / v138
+            v394 = (v389 * v96) / v138
+            v399 = ((m_c * (d * d)) * v62) / v205
+            v402 = (v390 * v96) / v172
+            v405 = (I_t * v199) * v62
+            v406 = v405 / v254
+            v409 = (m_t * v199) * v62
+            v410 = v409 * v92
+            v411 = v410 / v205
+            v414 = (v409 * v96) / v205
+            v415 = (
+                ((((((((((((((I_w + (m_w * v62)) + v367) + v370) + v374) - v377) - v380) + v384) +
+                v387) + v391) + v394) + v399) - v402) + v406) + v411) + v414
+            )
+            v416 = v60 * v62
+            v419 = ((v416 * v30) * v37) / v22
+            v425 = 0.5 * ((((v369 * v5) * v30) * v14) * v37)
+            v429 = ((v416 * v5) * v14) / v22
+            v432 = (v410 * v96) / v229
+            v434 = v405 * v92
+            v435 = v434 / v254
+            v438 = (v405 * v96) / v254
+            v443 = (((v416 * v96) * v5) * v14) / b
+            v445 = v127 * v62
+            v448 = ((v445 * v5) * v14) / v163
+            v451 = (v434 * v96) / v280
+            v456 = (((v416 * v92) * v30) * v37) / b
+            v460 = ((v445 * v30) * v37) / v163
+            v466 = ((((v389 * v5) * v30) * v14) * v37) / v172
+            v471 = (((v445 * v92) * v30) * v37) / v223
+            v476 = (((v445 * v96) * v5) * v14) / v223
+            v482 = ((((v409 * v5) * v30) * v14) * v37) / v229
+            v488 = ((((v405 * v5) * v30) * v14) * v37) / v280
+            v490 = (
+                _m.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443)
+                + v448) + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
+            )
+            v491 = (
+                ((tau_r - (nu1 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269)
+                + v275) + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
+            )
+            v509 = (
+                (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) +
+                v391) + v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
+            )
+            v513 = (((v509 - v466) + v482) - v488) / v490
+            v533 = (
+                (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) -
+                v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
+            )
+            v551 = (
+                nu1 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248)
+                - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
+            )
+            v571 = (
+                ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) +
+                v108) - v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
+            )
+            v589 = (
+                (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) -
+                v167) - v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
+            )
+            v607 = (
+                ((tau_l - v551) - (nu2 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265)
+                + v269) + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 *
+                v491)
+            )
+            v625 = (
+                ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460)
+                + v451) - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
+            )
+            v626 = _m.sqrt(v625)
+            v628 = (v607 / v626) / v626
+            o6 = ((v491 - (v513 * v628)) / v490)
+            _out = _np.empty(8)
+            _pi8(_out, 0, o0, o1, v25, nu1, nu2, v56, o6, v628)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("plant_rhs", _plant_rhs_groups, _plant_rhs_scalar, _plant_rhs_numpy, (state, tau,
+        physical), (8,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-plant_rhs.lists = _plant_rhs_scalar
+def _plant_rhs_lists(state, tau, physical):
+    """plant_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _plant_rhs_scalar(_u8(_p8(*state)), _u2(_p2(*tau)), _u12(_p12(*physical)))
+    except _RETRY:
+        return plant_rhs(state, tau, physical).ravel().tolist()
+
+
+plant_rhs.lists = _plant_rhs_lists
+
+
+
 
 
 def _errors_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi, _, _, _ = q
+    x_r, y_r, phi_r = q_r
     _, _, _, _, _, _, _, _, _, _, _ = design
-    v2 = q_r_0 - q_0
-    v4 = _m.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _m.sin(q_2)
+    v2 = x_r - x
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return [o0, o1, o2]
 
 
 def _errors_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    v2 = q_r_0 - q_0
-    v4 = _np.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v2 = x_r - x
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_errors_groups = (("q", 6), ("q_r", 3), ("design", 11), )
 
 
 def errors(q, q_r, design):
@@ -1807,60 +3046,88 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (6, 3, 11, ), "errors", ("q", "q_r", "design", ))
-        return _errors_numpy(q, q_r, design).reshape((_n, 3))
-    return _np.array(_errors_scalar(_as_list(q, 6, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 11, "errors", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _, _ = _u6(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
+            v2 = x_r - x
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            o0 = ((v2 * v4) + (v8 * v9))
+            o1 = ((v8 * v4) - (v2 * v9))
+            o2 = (phi_r - phi)
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("errors", _errors_groups, _errors_scalar, _errors_numpy, (q, q_r, design), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-errors.lists = _errors_scalar
+def _errors_lists(q, q_r, design):
+    """errors with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _errors_scalar(_u6(_p6(*q)), _u3(_p3(*q_r)), _u11(_p11(*design)))
+    except _RETRY:
+        return errors(q, q_r, design).ravel().tolist()
+
+
+errors.lists = _errors_lists
+
+
+
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    _, _, design_2, design_3, design_4, _, _, _, _, _, _ = design
-    v4 = q_r_0 - q_0
-    v6 = _m.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _m.sin(q_2)
-    v17 = q_2 - q_r_2
-    v21 = a_hat_0 * ((design_2 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_m.cos(v17))))
-    v35 = a_hat_1 * ((u_r_1 - (design_4 * (_m.sin(v17)))) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    x, y, phi, _, _, _ = q
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    _, _, K1, K2, K3, _, _, _, _, _, _ = design
+    v4 = x_r - x
+    v6 = _m.cos(phi)
+    v10 = y_r - y
+    v11 = _m.sin(phi)
+    v17 = phi - phi_r
+    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
+    v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
     o0 = (v21 + v35)
     o1 = (v21 - v35)
     return [o0, o1]
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    v4 = q_r_0 - q_0
-    v6 = _np.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _np.sin(q_2)
-    v17 = q_2 - q_r_2
-    v21 = a_hat_0 * ((design_2 * ((v4 * v6) + (v10 * v11))) + (u_r_0 * (_np.cos(v17))))
-    v35 = a_hat_1 * ((u_r_1 - (design_4 * (_np.sin(v17)))) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11))))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 2]
+    K2 = design[:, 3]
+    K3 = design[:, 4]
+    v4 = x_r - x
+    v6 = _np.cos(phi)
+    v10 = y_r - y
+    v11 = _np.sin(phi)
+    v17 = phi - phi_r
+    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_np.cos(v17))))
+    v35 = a2_hat * ((w_r - (K3 * (_np.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
     o0 = (v21 + v35)
     o1 = (v21 - v35)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_groups = (("q", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
@@ -1880,96 +3147,153 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (6, 3, 2, 2, 11, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_nu_c_scalar(_as_list(q, 6, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 2, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 11, "nu_c", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _, _ = _u6(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            _, _, K1, K2, K3, _, _, _, _, _, _ = _u11(design)
+            v4 = x_r - x
+            v6 = _m.cos(phi)
+            v10 = y_r - y
+            v11 = _m.sin(phi)
+            v17 = phi - phi_r
+            v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
+            v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
+            o0 = (v21 + v35)
+            o1 = (v21 - v35)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c", _nu_c_groups, _nu_c_scalar, _nu_c_numpy, (q, q_r, a_hat, u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c.lists = _nu_c_scalar
+def _nu_c_lists(q, q_r, a_hat, u_r, design):
+    """nu_c with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_scalar(_u6(_p6(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u11(_p11(*design)))
+    except _RETRY:
+        return nu_c(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+nu_c.lists = _nu_c_lists
+
+
+
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _, _ = q
-    q_dot_0, q_dot_1, q_dot_2, _, _, _ = q_dot
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    _, _, design_2, design_3, design_4, _, design_6, design_7, _, _, design_10 = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
+    x, y, phi, _, _, _ = q
+    x_dot, y_dot, phi_dot, _, _, _ = q_dot
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _m.cos(v16)
-    v19 = (design_2 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_m.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_m.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _m.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_3 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
-    v83 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
-    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v88 = (
+        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    )
+    v106 = (
+        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
+        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     o0 = (v54 + v106)
     o1 = (v54 - v106)
     return [o0, o1]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    design_10 = design[:, 10]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 2]
+    K2 = design[:, 3]
+    K3 = design[:, 4]
+    gamma1 = design[:, 6]
+    gamma2 = design[:, 7]
+    delta = design[:, 10]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _np.cos(v16)
-    v19 = (design_2 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_np.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_np.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _np.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_3 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
-    v83 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))), 0.0)
-    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v87 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
+        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    )
+    v106 = (
+        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     o0 = (v54 + v106)
     o1 = (v54 - v106)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_dot_groups = (("q", 6), ("q_dot", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -1993,25 +3317,84 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_dot) is _nd and q_dot.shape == (6,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (6, 6, 3, 2, 2, 2, 11, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_nu_c_dot_scalar(_as_list(q, 6, "nu_c_dot", "q"), _as_list(q_dot, 6, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 2, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 11, "nu_c_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _, _ = _u6(q)
+            x_dot, y_dot, phi_dot, _, _, _ = _u6(q_dot)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v16 = phi - phi_r
+            v17 = _m.cos(v16)
+            v19 = (K1 * v12) + (v_r * v17)
+            v28 = (v_r * (_m.cos(phi_r))) - x_dot
+            v31 = v10 * phi_dot
+            v37 = (v_r * (_m.sin(phi_r))) - y_dot
+            v39 = v5 * phi_dot
+            v46 = _m.sin(v16)
+            v48 = phi_dot - w_r
+            v54 = (
+                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
+                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            )
+            v59 = K2 * v_r
+            v62 = (v9 * v5) - (v3 * v10)
+            v64 = (w_r - (K3 * v46)) + (v59 * v62)
+            v72_ = (1.0 - (a2_hat / delta))
+            v88 = (
+                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            )
+            v106 = (
+                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            )
+            o0 = (v54 + v106)
+            o1 = (v54 - v106)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c_dot", _nu_c_dot_groups, _nu_c_dot_scalar, _nu_c_dot_numpy, (q, q_dot, q_r,
+        a_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c_dot.lists = _nu_c_dot_scalar
+def _nu_c_dot_lists(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    """nu_c_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_dot_scalar(_u6(_p6(*q)), _u6(_p6(*q_dot)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u11(_p11(*design)))
+    except _RETRY:
+        return nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+nu_c_dot.lists = _nu_c_dot_lists
+
+
+
 
 
 def _dV1_dq_scalar(q, q_r, design):
-    q_0, q_1, q_2, _, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    _, _, _, design_3, _, _, _, _, _, _, _ = design
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_m.sin((q_2 - q_r_2))) / design_3)
+    x, y, phi, _, _, _ = q
+    x_r, y_r, phi_r = q_r
+    _, _, _, K2, _, _, _, _, _, _, _ = design
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_m.sin((phi - phi_r))) / K2)
     o3 = 0.0
     o4 = 0.0
     o5 = 0.0
@@ -2019,20 +3402,24 @@ def _dV1_dq_scalar(q, q_r, design):
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    design_3 = design[:, 3]
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_np.sin((q_2 - q_r_2))) / design_3)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    K2 = design[:, 3]
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_np.sin((phi - phi_r))) / K2)
     o3 = 0.0
     o4 = 0.0
     o5 = 0.0
     return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
+
+
+
+_dV1_dq_groups = (("q", 6), ("q_r", 3), ("design", 11), )
 
 
 def dV1_dq(q, q_r, design):
@@ -2048,66 +3435,99 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (6,)
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (6, 3, 11, ), "dV1_dq", ("q", "q_r", "design", ))
-        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 6))
-    return _np.array(_dV1_dq_scalar(_as_list(q, 6, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 11, "dV1_dq", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi, _, _, _ = _u6(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _, _, K2, _, _, _, _, _, _, _ = _u11(design)
+            o0 = (x - x_r)
+            o1 = (y - y_r)
+            o2 = ((_m.sin((phi - phi_r))) / K2)
+            o3 = 0.0
+            o4 = 0.0
+            o5 = 0.0
+            _out = _np.empty(6)
+            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            return _out
+    except _RETRY:
+        pass
+    return _call("dV1_dq", _dV1_dq_groups, _dV1_dq_scalar, _dV1_dq_numpy, (q, q_r, design), (6,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-dV1_dq.lists = _dV1_dq_scalar
+def _dV1_dq_lists(q, q_r, design):
+    """dV1_dq with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _dV1_dq_scalar(_u6(_p6(*q)), _u3(_p3(*q_r)), _u11(_p11(*design)))
+    except _RETRY:
+        return dV1_dq(q, q_r, design).ravel().tolist()
+
+
+dV1_dq.lists = _dV1_dq_lists
+
+
+
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    _, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    _, _, design_2, design_3, design_4, _, design_6, design_7, _, _, design_10 = design
-    v4 = q_r_0 - q_0
-    v6 = _m.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _m.sin(q_2)
+    x, y, phi, _, _, _ = q
+    x_r, y_r, phi_r = q_r
+    _, a2_hat = a_hat
+    v_r, w_r = u_r
+    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+    v4 = x_r - x
+    v6 = _m.cos(phi)
+    v10 = y_r - y
+    v11 = _m.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
-    o0 = ((design_6 * ((design_2 * v13) + (u_r_0 * (_m.cos(v17))))) * v13)
+    v17 = phi - phi_r
+    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
+    v31_ = (1.0 - (a2_hat / delta))
     v36 = _m.sin(v17)
-    v45 = (u_r_1 - (design_4 * v36)) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11)))
-    v54 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v45 * v45)) * (v36 * v36)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
-    o1 = (v54 - (((design_7 * v45) * v36) / design_3))
+    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
+    o1 = (
+        (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 * K2))))
+        if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
+    )
     return [o0, o1]
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    design_10 = design[:, 10]
-    v4 = q_r_0 - q_0
-    v6 = _np.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 2]
+    K2 = design[:, 3]
+    K3 = design[:, 4]
+    gamma1 = design[:, 6]
+    gamma2 = design[:, 7]
+    delta = design[:, 10]
+    v4 = x_r - x
+    v6 = _np.cos(phi)
+    v10 = y_r - y
+    v11 = _np.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
-    o0 = ((design_6 * ((design_2 * v13) + (u_r_0 * (_np.cos(v17))))) * v13)
+    v17 = phi - phi_r
+    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_np.cos(v17))))) * v13)
+    v31_ = (1.0 - (a2_hat / delta))
     v36 = _np.sin(v17)
-    v45 = (u_r_1 - (design_4 * v36)) + ((design_3 * u_r_0) * ((v10 * v6) - (v4 * v11)))
-    v54 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v45 * v45)) * (v36 * v36)) / (design_3 * design_3)))), 0.0)
-    o1 = (v54 - (((design_7 * v45) * v36) / design_3))
-    return _stack([o0, o1], q.shape[0])
+    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
+    v58 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45
+        * v45)) * (v36 * v36)) / (K2 * K2)))), 0.0)) - (((gamma2 * v45) * v36) / K2)
+    )
+    return _stack([o0, v58], q.shape[0])
+
+
+
+_a_hat_dot_groups = (("q", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
 
 
 def a_hat_dot(q, q_r, a_hat, u_r, design):
@@ -2127,54 +3547,103 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (6, 3, 2, 2, 11, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_a_hat_dot_scalar(_as_list(q, 6, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 2, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 11, "a_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _, _ = _u6(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
+            v4 = x_r - x
+            v6 = _m.cos(phi)
+            v10 = y_r - y
+            v11 = _m.sin(phi)
+            v13 = (v4 * v6) + (v10 * v11)
+            v17 = phi - phi_r
+            o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
+            v31_ = (1.0 - (a2_hat / delta))
+            v36 = _m.sin(v17)
+            v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
+            o1 = (
+                (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 *
+                K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
+            )
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("a_hat_dot", _a_hat_dot_groups, _a_hat_dot_scalar, _a_hat_dot_numpy, (q, q_r, a_hat,
+        u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_hat_dot.lists = _a_hat_dot_scalar
+def _a_hat_dot_lists(q, q_r, a_hat, u_r, design):
+    """a_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_hat_dot_scalar(_u6(_p6(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u11(_p11(*design)))
+    except _RETRY:
+        return a_hat_dot(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+a_hat_dot.lists = _a_hat_dot_lists
+
+
+
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _, q_5 = q
-    q_dot_0, q_dot_1, q_dot_2, _, _, q_dot_5 = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    theta_hat_0, theta_hat_1, theta_hat_2, theta_hat_3 = theta_hat
-    p_hat_0, p_hat_1, p_hat_2, p_hat_3, p_hat_4, p_hat_5, p_hat_6, p_hat_7, p_hat_8 = p_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, design_4, design_5, design_6, design_7, _, _, design_10 = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
+    x, y, phi, _, _, phi_1 = q
+    x_dot, y_dot, phi_dot, _, _, phi_1_dot = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+    p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat = p_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    h, L, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _m.cos(v16)
-    v19 = (design_2 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_m.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_m.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _m.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_3 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
-    v83 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
-    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v88 = (
+        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    )
+    v106 = (
+        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
+        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     v107 = v54 + v106
     v110 = v54 - v106
     v115 = v5 * v5
     v116 = v107 * v115
-    v118 = _m.cos(q_5)
+    v118 = _m.cos(phi_1)
     v119 = v118 * v118
     v120 = v107 * v119
     v122 = v110 * v115
@@ -2183,50 +3652,53 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v129 = (v127 * v115) * v119
     v131 = (-2.0) * v110
     v133 = (v131 * v115) * v119
-    v135 = a_hat_0 * v19
-    v136 = a_hat_1 * v64
+    v135 = a1_hat * v19
+    v136 = a2_hat * v64
     v137 = v135 + v136
-    v139 = v137 * q_dot_5
+    v139 = v137 * phi_1_dot
     v141 = (v139 * v5) * v10
-    v143 = v137 * q_dot_2
-    v145 = _m.sin(q_5)
+    v143 = v137 * phi_dot
+    v145 = _m.sin(phi_1)
     v146 = (v143 * v118) * v145
     v148 = v135 - v136
-    v149 = v148 * q_dot_5
+    v149 = v148 * phi_1_dot
     v151 = (v149 * v5) * v10
-    v153 = v148 * q_dot_2
+    v153 = v148 * phi_dot
     v155 = (v153 * v118) * v145
     v158 = (v139 * v118) * v145
     v161 = (v143 * v5) * v10
     v164 = (v149 * v118) * v145
     v167 = (v153 * v5) * v10
     v169 = (-2.0) * v137
-    v170 = v169 * q_dot_5
+    v170 = v169 * phi_1_dot
     v173 = ((v170 * v119) * v5) * v10
-    v175 = v169 * q_dot_2
+    v175 = v169 * phi_dot
     v178 = ((v175 * v115) * v118) * v145
     v183 = (((v127 * v5) * v118) * v10) * v145
     v185 = (-2.0) * v148
-    v186 = v185 * q_dot_5
+    v186 = v185 * phi_1_dot
     v189 = ((v186 * v119) * v5) * v10
-    v191 = v185 * q_dot_2
+    v191 = v185 * phi_dot
     v194 = ((v191 * v115) * v118) * v145
-    v195 = (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) + v151) + v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+    v195 = (
+        (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) + v151) +
+        v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+    )
     v199 = (((v131 * v5) * v118) * v10) * v145
     v201 = 2.0 * v137
-    v202 = v201 * q_dot_5
+    v202 = v201 * phi_1_dot
     v205 = ((v202 * v115) * v118) * v145
-    v207 = v201 * q_dot_2
+    v207 = v201 * phi_dot
     v210 = ((v207 * v119) * v5) * v10
     v212 = 2.0 * v148
-    v213 = v212 * q_dot_5
+    v213 = v212 * phi_1_dot
     v216 = ((v213 * v115) * v118) * v145
-    v218 = v212 * q_dot_2
+    v218 = v212 * phi_dot
     v221 = ((v218 * v119) * v5) * v10
-    v223 = p_hat_1 * (((((v195 + v199) + v205) + v210) + v216) + v221)
-    v227 = design_0 * design_0
+    v223 = p2_hat * (((((v195 + v199) + v205) + v210) + v216) + v221)
+    v227 = h * h
     v228 = v107 * v227
-    v230 = design_1 * design_1
+    v230 = L * L
     v231 = v228 / v230
     v232 = v110 * v227
     v233 = v232 / v230
@@ -2264,7 +3736,10 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v292 = v291 / v230
     v294 = v170 * v227
     v297 = ((v294 * v115) * v118) * v145
-    v299 = (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255 / v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 / v230)
+    v299 = (
+        (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255 /
+        v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 / v230)
+    )
     v300 = v175 * v227
     v303 = ((v300 * v119) * v5) * v10
     v306 = v186 * v227
@@ -2281,10 +3756,22 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v345 = ((v342 * v115) * v118) * v145
     v348 = v218 * v227
     v351 = ((v348 * v119) * v5) * v10
-    v353 = ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) + (v327 / v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
-    v375 = (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 / v230)) + (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 / v230)
-    v393 = ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) + (v173 / v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
-    v404 = p_hat_3 * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 / v230)) + (v221 / v230))
+    v353 = (
+        ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) + (v327 /
+        v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
+    )
+    v375 = (
+        (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 / v230)) +
+        (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 / v230)
+    )
+    v393 = (
+        ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) + (v173 /
+        v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
+    )
+    v404 = (
+        p4_hat * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 / v230)) +
+        (v221 / v230))
+    )
     v410 = v127 * v227
     v412 = (v410 * v115) * v119
     v415 = (2.0 * v110) * v227
@@ -2294,139 +3781,182 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v438 = (((v410 * v5) * v118) * v10) * v145
     v442 = ((v306 * v115) * v118) * v145
     v446 = ((v312 * v119) * v5) * v10
-    v447 = (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) + v287) + v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+    v447 = (
+        (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) + v287) +
+        v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+    )
     v450 = ((v324 * v115) * v118) * v145
     v454 = ((v330 * v119) * v5) * v10
     v458 = ((v342 * v119) * v5) * v10
     v462 = ((v348 * v115) * v118) * v145
     v467 = (((v415 * v5) * v118) * v10) * v145
-    v473 = design_0 * v137
-    v474 = v473 * q_dot_5
-    v476 = design_0 * v148
-    v477 = v476 * q_dot_2
-    v480 = v473 * q_dot_2
-    v483 = v476 * q_dot_5
+    v473 = h * v137
+    v474 = v473 * phi_1_dot
+    v476 = h * v148
+    v477 = v476 * phi_dot
+    v480 = v473 * phi_dot
+    v483 = v476 * phi_1_dot
     v485 = (((0.5 * v474) + (0.5 * v477)) - (0.5 * v480)) - (0.5 * v483)
     v486 = v480 * v115
     v488 = v480 * v119
-    v490 = design_0 * v107
+    v490 = h * v107
     v492 = (v490 * v5) * v10
     v494 = v474 * v115
     v496 = v474 * v119
     v499 = (v490 * v118) * v145
-    v501 = (-2.0) * design_0
-    v503 = (v501 * v137) * q_dot_2
+    v501 = (-2.0) * h
+    v503 = (v501 * v137) * phi_dot
     v505 = (v503 * v115) * v119
     v510 = (((v501 * v107) * v119) * v5) * v10
-    v512 = 2.0 * design_0
-    v514 = (v512 * v137) * q_dot_5
+    v512 = 2.0 * h
+    v514 = (v512 * v137) * phi_1_dot
     v516 = (v514 * v115) * v119
     v521 = (((v512 * v107) * v115) * v118) * v145
     v526 = (((v503 * v5) * v118) * v10) * v145
     v531 = (((v514 * v5) * v118) * v10) * v145
-    v534 = ((((((v107 * p_hat_0) + (v110 * p_hat_7)) + v223) + (p_hat_2 * v353)) + v404) + (p_hat_4 * (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p_hat_5 * ((((((((((((v485 + v486) + v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) + v526) + v531))
+    v534 = (
+        ((((((v107 * p1_hat) + (v110 * p8_hat)) + v223) + (p3_hat * v353)) + v404) + (p5_hat *
+        (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p6_hat * ((((((((((((v485 + v486) +
+        v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) + v526) + v531))
+    )
     v536 = 2.0 * v230
     v537 = v474 / v536
     v538 = v483 / v536
     v540 = v480 / v536
     v542 = v477 / v536
-    v559 = ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 / v230)) - (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 / v230)
-    v580 = q_0 - q_r_0
-    v583 = (((v534 + (p_hat_6 * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) + (v531 / v230)))) - (design_5 * (nu_0 - v137))) + ((v148 * p_hat_8) * q_dot_2)) - ((theta_hat_0 * v580) * v5)
-    v584 = q_1 - q_r_1
-    o0 = ((v583 - ((theta_hat_0 * v584) * v10)) - ((theta_hat_1 * v46) / design_3))
-    v615 = (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417 / v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 / v230)
-    v633 = ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) + (v450 / v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
-    v654 = (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) + v270) + v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+    v559 = (
+        ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 / v230)) -
+        (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 / v230)
+    )
+    v580 = x - x_r
+    v583 = (
+        (((v534 + (p7_hat * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) + (v531 /
+        v230)))) - (k_d * (nu1 - v137))) + ((v148 * p9_hat) * phi_dot)) - ((theta11_hat * v580) *
+        v5)
+    )
+    v584 = y - y_r
+    o0 = ((v583 - ((theta11_hat * v584) * v10)) - ((theta12_hat * v46) / K2))
+    v615 = (
+        (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417 /
+        v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 / v230)
+    )
+    v633 = (
+        ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) + (v450 /
+        v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
+    )
+    v654 = (
+        (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) + v270) +
+        v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+    )
     v662 = v483 * v115
     v664 = v483 * v119
-    v666 = design_0 * v110
+    v666 = h * v110
     v668 = (v666 * v118) * v145
     v670 = v477 * v115
     v672 = v477 * v119
     v675 = (v666 * v5) * v10
-    v678 = (v501 * v148) * q_dot_5
+    v678 = (v501 * v148) * phi_1_dot
     v680 = (v678 * v115) * v119
     v685 = (((v501 * v110) * v115) * v118) * v145
-    v688 = (v512 * v148) * q_dot_2
+    v688 = (v512 * v148) * phi_dot
     v690 = (v688 * v115) * v119
     v695 = (((v512 * v110) * v119) * v5) * v10
     v700 = (((v678 * v5) * v118) * v10) * v145
     v705 = (((v688 * v5) * v118) * v10) * v145
-    v708 = ((((((v107 * p_hat_7) + (v110 * p_hat_0)) + v223) + (p_hat_2 * v633)) + v404) + (p_hat_4 * (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p_hat_5 * ((((((((((((v485 + v662) + v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) + v700) + v705))
-    v727 = ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 / v230)) - (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 / v230)
-    v745 = ((v708 + (p_hat_6 * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) + (v705 / v230)))) - (design_5 * (nu_1 - v148))) + ((theta_hat_3 * v46) / design_3)
-    o1 = (((v745 - ((v137 * p_hat_8) * q_dot_2)) - ((theta_hat_2 * v580) * v5)) - ((theta_hat_2 * v584) * v10))
+    v708 = (
+        ((((((v107 * p8_hat) + (v110 * p1_hat)) + v223) + (p3_hat * v633)) + v404) + (p5_hat *
+        (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p6_hat * ((((((((((((v485 + v662) +
+        v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) + v700) + v705))
+    )
+    v727 = (
+        ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 / v230)) -
+        (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 / v230)
+    )
+    v748 = (
+        (((v708 + (p7_hat * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) + (v705 /
+        v230)))) - (k_d * (nu2 - v148))) + ((theta22_hat * v46) / K2)) - ((v137 * p9_hat) * phi_dot)
+    )
+    o1 = ((v748 - ((theta21_hat * v580) * v5)) - ((theta21_hat * v584) * v10))
     return [o0, o1]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_5 = q[:, 5]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    q_dot_5 = q_dot[:, 5]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    theta_hat_0 = theta_hat[:, 0]
-    theta_hat_1 = theta_hat[:, 1]
-    theta_hat_2 = theta_hat[:, 2]
-    theta_hat_3 = theta_hat[:, 3]
-    p_hat_0 = p_hat[:, 0]
-    p_hat_1 = p_hat[:, 1]
-    p_hat_2 = p_hat[:, 2]
-    p_hat_3 = p_hat[:, 3]
-    p_hat_4 = p_hat[:, 4]
-    p_hat_5 = p_hat[:, 5]
-    p_hat_6 = p_hat[:, 6]
-    p_hat_7 = p_hat[:, 7]
-    p_hat_8 = p_hat[:, 8]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    design_5 = design[:, 5]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    design_10 = design[:, 10]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    phi_1 = q[:, 5]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    phi_1_dot = q_dot[:, 5]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    theta11_hat = theta_hat[:, 0]
+    theta12_hat = theta_hat[:, 1]
+    theta21_hat = theta_hat[:, 2]
+    theta22_hat = theta_hat[:, 3]
+    p1_hat = p_hat[:, 0]
+    p2_hat = p_hat[:, 1]
+    p3_hat = p_hat[:, 2]
+    p4_hat = p_hat[:, 3]
+    p5_hat = p_hat[:, 4]
+    p6_hat = p_hat[:, 5]
+    p7_hat = p_hat[:, 6]
+    p8_hat = p_hat[:, 7]
+    p9_hat = p_hat[:, 8]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    h = design[:, 0]
+    L = design[:, 1]
+    K1 = design[:, 2]
+    K2 = design[:, 3]
+    K3 = design[:, 4]
+    k_d = design[:, 5]
+    gamma1 = design[:, 6]
+    gamma2 = design[:, 7]
+    delta = design[:, 10]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = q_2 - q_r_2
+    v16 = phi - phi_r
     v17 = _np.cos(v16)
-    v19 = (design_2 * v12) + (u_r_0 * v17)
-    v28 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v31 = v10 * q_dot_2
-    v37 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v39 = v5 * q_dot_2
+    v19 = (K1 * v12) + (v_r * v17)
+    v28 = (v_r * (_np.cos(phi_r))) - x_dot
+    v31 = v10 * phi_dot
+    v37 = (v_r * (_np.sin(phi_r))) - y_dot
+    v39 = v5 * phi_dot
     v46 = _np.sin(v16)
-    v48 = q_dot_2 - u_r_1
-    v54 = (v19 * ((design_6 * v19) * v12)) + (a_hat_0 * ((design_2 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37) + (v9 * v39)))) + ((v17 * u_r_dot_0) - (u_r_0 * (v46 * v48)))))
-    v59 = design_3 * u_r_0
+    v48 = phi_dot - w_r
+    v54 = (
+        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
+        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    )
+    v59 = K2 * v_r
     v62 = (v9 * v5) - (v3 * v10)
-    v64 = (u_r_1 - (design_4 * v46)) + (v59 * v62)
-    v83 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v64 * v64)) * (v46 * v46)) / (design_3 * design_3)))), 0.0)
-    v106 = (v64 * (v83 - (((design_7 * v64) * v46) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v17 * v48))) + ((v62 * (design_3 * u_r_dot_0)) + (v59 * (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v64 = (w_r - (K3 * v46)) + (v59 * v62)
+    v72_ = (1.0 - (a2_hat / delta))
+    v87 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
+        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    )
+    v106 = (
+        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    )
     v107 = v54 + v106
     v110 = v54 - v106
     v115 = v5 * v5
     v116 = v107 * v115
-    v118 = _np.cos(q_5)
+    v118 = _np.cos(phi_1)
     v119 = v118 * v118
     v120 = v107 * v119
     v122 = v110 * v115
@@ -2435,50 +3965,53 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v129 = (v127 * v115) * v119
     v131 = (-2.0) * v110
     v133 = (v131 * v115) * v119
-    v135 = a_hat_0 * v19
-    v136 = a_hat_1 * v64
+    v135 = a1_hat * v19
+    v136 = a2_hat * v64
     v137 = v135 + v136
-    v139 = v137 * q_dot_5
+    v139 = v137 * phi_1_dot
     v141 = (v139 * v5) * v10
-    v143 = v137 * q_dot_2
-    v145 = _np.sin(q_5)
+    v143 = v137 * phi_dot
+    v145 = _np.sin(phi_1)
     v146 = (v143 * v118) * v145
     v148 = v135 - v136
-    v149 = v148 * q_dot_5
+    v149 = v148 * phi_1_dot
     v151 = (v149 * v5) * v10
-    v153 = v148 * q_dot_2
+    v153 = v148 * phi_dot
     v155 = (v153 * v118) * v145
     v158 = (v139 * v118) * v145
     v161 = (v143 * v5) * v10
     v164 = (v149 * v118) * v145
     v167 = (v153 * v5) * v10
     v169 = (-2.0) * v137
-    v170 = v169 * q_dot_5
+    v170 = v169 * phi_1_dot
     v173 = ((v170 * v119) * v5) * v10
-    v175 = v169 * q_dot_2
+    v175 = v169 * phi_dot
     v178 = ((v175 * v115) * v118) * v145
     v183 = (((v127 * v5) * v118) * v10) * v145
     v185 = (-2.0) * v148
-    v186 = v185 * q_dot_5
+    v186 = v185 * phi_1_dot
     v189 = ((v186 * v119) * v5) * v10
-    v191 = v185 * q_dot_2
+    v191 = v185 * phi_dot
     v194 = ((v191 * v115) * v118) * v145
-    v195 = (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) + v151) + v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+    v195 = (
+        (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) + v151) +
+        v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+    )
     v199 = (((v131 * v5) * v118) * v10) * v145
     v201 = 2.0 * v137
-    v202 = v201 * q_dot_5
+    v202 = v201 * phi_1_dot
     v205 = ((v202 * v115) * v118) * v145
-    v207 = v201 * q_dot_2
+    v207 = v201 * phi_dot
     v210 = ((v207 * v119) * v5) * v10
     v212 = 2.0 * v148
-    v213 = v212 * q_dot_5
+    v213 = v212 * phi_1_dot
     v216 = ((v213 * v115) * v118) * v145
-    v218 = v212 * q_dot_2
+    v218 = v212 * phi_dot
     v221 = ((v218 * v119) * v5) * v10
-    v223 = p_hat_1 * (((((v195 + v199) + v205) + v210) + v216) + v221)
-    v227 = design_0 * design_0
+    v223 = p2_hat * (((((v195 + v199) + v205) + v210) + v216) + v221)
+    v227 = h * h
     v228 = v107 * v227
-    v230 = design_1 * design_1
+    v230 = L * L
     v231 = v228 / v230
     v232 = v110 * v227
     v233 = v232 / v230
@@ -2516,7 +4049,10 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v292 = v291 / v230
     v294 = v170 * v227
     v297 = ((v294 * v115) * v118) * v145
-    v299 = (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255 / v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 / v230)
+    v299 = (
+        (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255 /
+        v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 / v230)
+    )
     v300 = v175 * v227
     v303 = ((v300 * v119) * v5) * v10
     v306 = v186 * v227
@@ -2533,10 +4069,22 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v345 = ((v342 * v115) * v118) * v145
     v348 = v218 * v227
     v351 = ((v348 * v119) * v5) * v10
-    v353 = ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) + (v327 / v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
-    v375 = (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 / v230)) + (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 / v230)
-    v393 = ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) + (v173 / v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
-    v404 = p_hat_3 * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 / v230)) + (v221 / v230))
+    v353 = (
+        ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) + (v327 /
+        v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
+    )
+    v375 = (
+        (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 / v230)) +
+        (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 / v230)
+    )
+    v393 = (
+        ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) + (v173 /
+        v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
+    )
+    v404 = (
+        p4_hat * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 / v230)) +
+        (v221 / v230))
+    )
     v410 = v127 * v227
     v412 = (v410 * v115) * v119
     v415 = (2.0 * v110) * v227
@@ -2546,70 +4094,107 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v438 = (((v410 * v5) * v118) * v10) * v145
     v442 = ((v306 * v115) * v118) * v145
     v446 = ((v312 * v119) * v5) * v10
-    v447 = (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) + v287) + v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+    v447 = (
+        (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) + v287) +
+        v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+    )
     v450 = ((v324 * v115) * v118) * v145
     v454 = ((v330 * v119) * v5) * v10
     v458 = ((v342 * v119) * v5) * v10
     v462 = ((v348 * v115) * v118) * v145
     v467 = (((v415 * v5) * v118) * v10) * v145
-    v473 = design_0 * v137
-    v474 = v473 * q_dot_5
-    v476 = design_0 * v148
-    v477 = v476 * q_dot_2
-    v480 = v473 * q_dot_2
-    v483 = v476 * q_dot_5
+    v473 = h * v137
+    v474 = v473 * phi_1_dot
+    v476 = h * v148
+    v477 = v476 * phi_dot
+    v480 = v473 * phi_dot
+    v483 = v476 * phi_1_dot
     v485 = (((0.5 * v474) + (0.5 * v477)) - (0.5 * v480)) - (0.5 * v483)
     v486 = v480 * v115
     v488 = v480 * v119
-    v490 = design_0 * v107
+    v490 = h * v107
     v492 = (v490 * v5) * v10
     v494 = v474 * v115
     v496 = v474 * v119
     v499 = (v490 * v118) * v145
-    v501 = (-2.0) * design_0
-    v503 = (v501 * v137) * q_dot_2
+    v501 = (-2.0) * h
+    v503 = (v501 * v137) * phi_dot
     v505 = (v503 * v115) * v119
     v510 = (((v501 * v107) * v119) * v5) * v10
-    v512 = 2.0 * design_0
-    v514 = (v512 * v137) * q_dot_5
+    v512 = 2.0 * h
+    v514 = (v512 * v137) * phi_1_dot
     v516 = (v514 * v115) * v119
     v521 = (((v512 * v107) * v115) * v118) * v145
     v526 = (((v503 * v5) * v118) * v10) * v145
     v531 = (((v514 * v5) * v118) * v10) * v145
-    v534 = ((((((v107 * p_hat_0) + (v110 * p_hat_7)) + v223) + (p_hat_2 * v353)) + v404) + (p_hat_4 * (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p_hat_5 * ((((((((((((v485 + v486) + v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) + v526) + v531))
+    v534 = (
+        ((((((v107 * p1_hat) + (v110 * p8_hat)) + v223) + (p3_hat * v353)) + v404) + (p5_hat *
+        (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p6_hat * ((((((((((((v485 + v486) +
+        v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) + v526) + v531))
+    )
     v536 = 2.0 * v230
     v537 = v474 / v536
     v538 = v483 / v536
     v540 = v480 / v536
     v542 = v477 / v536
-    v559 = ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 / v230)) - (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 / v230)
-    v580 = q_0 - q_r_0
-    v583 = (((v534 + (p_hat_6 * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) + (v531 / v230)))) - (design_5 * (nu_0 - v137))) + ((v148 * p_hat_8) * q_dot_2)) - ((theta_hat_0 * v580) * v5)
-    v584 = q_1 - q_r_1
-    o0 = ((v583 - ((theta_hat_0 * v584) * v10)) - ((theta_hat_1 * v46) / design_3))
-    v615 = (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417 / v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 / v230)
-    v633 = ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) + (v450 / v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
-    v654 = (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) + v270) + v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+    v559 = (
+        ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 / v230)) -
+        (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 / v230)
+    )
+    v580 = x - x_r
+    v583 = (
+        (((v534 + (p7_hat * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) + (v531 /
+        v230)))) - (k_d * (nu1 - v137))) + ((v148 * p9_hat) * phi_dot)) - ((theta11_hat * v580) *
+        v5)
+    )
+    v584 = y - y_r
+    o0 = ((v583 - ((theta11_hat * v584) * v10)) - ((theta12_hat * v46) / K2))
+    v615 = (
+        (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417 /
+        v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 / v230)
+    )
+    v633 = (
+        ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) + (v450 /
+        v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
+    )
+    v654 = (
+        (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) + v270) +
+        v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+    )
     v662 = v483 * v115
     v664 = v483 * v119
-    v666 = design_0 * v110
+    v666 = h * v110
     v668 = (v666 * v118) * v145
     v670 = v477 * v115
     v672 = v477 * v119
     v675 = (v666 * v5) * v10
-    v678 = (v501 * v148) * q_dot_5
+    v678 = (v501 * v148) * phi_1_dot
     v680 = (v678 * v115) * v119
     v685 = (((v501 * v110) * v115) * v118) * v145
-    v688 = (v512 * v148) * q_dot_2
+    v688 = (v512 * v148) * phi_dot
     v690 = (v688 * v115) * v119
     v695 = (((v512 * v110) * v119) * v5) * v10
     v700 = (((v678 * v5) * v118) * v10) * v145
     v705 = (((v688 * v5) * v118) * v10) * v145
-    v708 = ((((((v107 * p_hat_7) + (v110 * p_hat_0)) + v223) + (p_hat_2 * v633)) + v404) + (p_hat_4 * (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p_hat_5 * ((((((((((((v485 + v662) + v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) + v700) + v705))
-    v727 = ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 / v230)) - (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 / v230)
-    v745 = ((v708 + (p_hat_6 * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) + (v705 / v230)))) - (design_5 * (nu_1 - v148))) + ((theta_hat_3 * v46) / design_3)
-    o1 = (((v745 - ((v137 * p_hat_8) * q_dot_2)) - ((theta_hat_2 * v580) * v5)) - ((theta_hat_2 * v584) * v10))
+    v708 = (
+        ((((((v107 * p8_hat) + (v110 * p1_hat)) + v223) + (p3_hat * v633)) + v404) + (p5_hat *
+        (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p6_hat * ((((((((((((v485 + v662) +
+        v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) + v700) + v705))
+    )
+    v727 = (
+        ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 / v230)) -
+        (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 / v230)
+    )
+    v748 = (
+        (((v708 + (p7_hat * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) + (v705 /
+        v230)))) - (k_d * (nu2 - v148))) + ((theta22_hat * v46) / K2)) - ((v137 * p9_hat) * phi_dot)
+    )
+    o1 = ((v748 - ((theta21_hat * v580) * v5)) - ((theta21_hat * v584) * v10))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_tau_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 9), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -2639,76 +4224,386 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_dot) is _nd and q_dot.shape == (6,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(theta_hat) is _nd and theta_hat.shape == (4,) and type(p_hat) is _nd and p_hat.shape == (9,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (6, 6, 2, 3, 2, 4, 9, 2, 2, 11, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_tau_scalar(_as_list(q, 6, "tau", "q"), _as_list(q_dot, 6, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 2, "tau", "a_hat"), _as_list(theta_hat, 4, "tau", "theta_hat"), _as_list(p_hat, 9, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 11, "tau", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _, phi_1 = _u6(q)
+            x_dot, y_dot, phi_dot, _, _, phi_1_dot = _u6(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
+            p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat = _u9(p_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            h, L, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = _u11(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v16 = phi - phi_r
+            v17 = _m.cos(v16)
+            v19 = (K1 * v12) + (v_r * v17)
+            v28 = (v_r * (_m.cos(phi_r))) - x_dot
+            v31 = v10 * phi_dot
+            v37 = (v_r * (_m.sin(phi_r))) - y_dot
+            v39 = v5 * phi_dot
+            v46 = _m.sin(v16)
+            v48 = phi_dot - w_r
+            v54 = (
+                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
+                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            )
+            v59 = K2 * v_r
+            v62 = (v9 * v5) - (v3 * v10)
+            v64 = (w_r - (K3 * v46)) + (v59 * v62)
+            v72_ = (1.0 - (a2_hat / delta))
+            v88 = (
+                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            )
+            v106 = (
+                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
+                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            )
+            v107 = v54 + v106
+            v110 = v54 - v106
+            v115 = v5 * v5
+            v116 = v107 * v115
+            v118 = _m.cos(phi_1)
+            v119 = v118 * v118
+            v120 = v107 * v119
+            v122 = v110 * v115
+            v124 = v110 * v119
+            v127 = (-2.0) * v107
+            v129 = (v127 * v115) * v119
+            v131 = (-2.0) * v110
+            v133 = (v131 * v115) * v119
+            v135 = a1_hat * v19
+            v136 = a2_hat * v64
+            v137 = v135 + v136
+            v139 = v137 * phi_1_dot
+            v141 = (v139 * v5) * v10
+            v143 = v137 * phi_dot
+            v145 = _m.sin(phi_1)
+            v146 = (v143 * v118) * v145
+            v148 = v135 - v136
+            v149 = v148 * phi_1_dot
+            v151 = (v149 * v5) * v10
+            v153 = v148 * phi_dot
+            v155 = (v153 * v118) * v145
+            v158 = (v139 * v118) * v145
+            v161 = (v143 * v5) * v10
+            v164 = (v149 * v118) * v145
+            v167 = (v153 * v5) * v10
+            v169 = (-2.0) * v137
+            v170 = v169 * phi_1_dot
+            v173 = ((v170 * v119) * v5) * v10
+            v175 = v169 * phi_dot
+            v178 = ((v175 * v115) * v118) * v145
+            v183 = (((v127 * v5) * v118) * v10) * v145
+            v185 = (-2.0) * v148
+            v186 = v185 * phi_1_dot
+            v189 = ((v186 * v119) * v5) * v10
+            v191 = v185 * phi_dot
+            v194 = ((v191 * v115) * v118) * v145
+            v195 = (
+                (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) +
+                v151) + v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+            )
+            v199 = (((v131 * v5) * v118) * v10) * v145
+            v201 = 2.0 * v137
+            v202 = v201 * phi_1_dot
+            v205 = ((v202 * v115) * v118) * v145
+            v207 = v201 * phi_dot
+            v210 = ((v207 * v119) * v5) * v10
+            v212 = 2.0 * v148
+            v213 = v212 * phi_1_dot
+            v216 = ((v213 * v115) * v118) * v145
+            v218 = v212 * phi_dot
+            v221 = ((v218 * v119) * v5) * v10
+            v223 = p2_hat * (((((v195 + v199) + v205) + v210) + v216) + v221)
+            v227 = h * h
+            v228 = v107 * v227
+            v230 = L * L
+            v231 = v228 / v230
+            v232 = v110 * v227
+            v233 = v232 / v230
+            v235 = v232 * v115
+            v236 = v235 / v230
+            v238 = v232 * v119
+            v239 = v238 / v230
+            v241 = v228 * v115
+            v242 = v241 / v230
+            v244 = v228 * v119
+            v245 = v244 / v230
+            v247 = v131 * v227
+            v249 = (v247 * v115) * v119
+            v253 = (2.0 * v107) * v227
+            v255 = (v253 * v115) * v119
+            v258 = v139 * v227
+            v260 = (v258 * v118) * v145
+            v261 = v260 / v230
+            v263 = v143 * v227
+            v265 = (v263 * v5) * v10
+            v266 = v265 / v230
+            v268 = v149 * v227
+            v270 = (v268 * v5) * v10
+            v271 = v270 / v230
+            v273 = v153 * v227
+            v275 = (v273 * v118) * v145
+            v276 = v275 / v230
+            v279 = (v258 * v5) * v10
+            v280 = v279 / v230
+            v283 = (v263 * v118) * v145
+            v284 = v283 / v230
+            v287 = (v268 * v118) * v145
+            v288 = v287 / v230
+            v291 = (v273 * v5) * v10
+            v292 = v291 / v230
+            v294 = v170 * v227
+            v297 = ((v294 * v115) * v118) * v145
+            v299 = (
+                (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255
+                / v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 /
+                v230)
+            )
+            v300 = v175 * v227
+            v303 = ((v300 * v119) * v5) * v10
+            v306 = v186 * v227
+            v309 = ((v306 * v119) * v5) * v10
+            v312 = v191 * v227
+            v315 = ((v312 * v115) * v118) * v145
+            v321 = (((v247 * v5) * v118) * v10) * v145
+            v324 = v202 * v227
+            v327 = ((v324 * v119) * v5) * v10
+            v330 = v207 * v227
+            v333 = ((v330 * v115) * v118) * v145
+            v339 = (((v253 * v5) * v118) * v10) * v145
+            v342 = v213 * v227
+            v345 = ((v342 * v115) * v118) * v145
+            v348 = v218 * v227
+            v351 = ((v348 * v119) * v5) * v10
+            v353 = (
+                ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) +
+                (v327 / v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
+            )
+            v375 = (
+                (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 /
+                v230)) + (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 /
+                v230)
+            )
+            v393 = (
+                ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) +
+                (v173 / v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
+            )
+            v404 = (
+                p4_hat * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 /
+                v230)) + (v221 / v230))
+            )
+            v410 = v127 * v227
+            v412 = (v410 * v115) * v119
+            v415 = (2.0 * v110) * v227
+            v417 = (v415 * v115) * v119
+            v429 = ((v294 * v119) * v5) * v10
+            v433 = ((v300 * v115) * v118) * v145
+            v438 = (((v410 * v5) * v118) * v10) * v145
+            v442 = ((v306 * v115) * v118) * v145
+            v446 = ((v312 * v119) * v5) * v10
+            v447 = (
+                (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) +
+                v287) + v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+            )
+            v450 = ((v324 * v115) * v118) * v145
+            v454 = ((v330 * v119) * v5) * v10
+            v458 = ((v342 * v119) * v5) * v10
+            v462 = ((v348 * v115) * v118) * v145
+            v467 = (((v415 * v5) * v118) * v10) * v145
+            v473 = h * v137
+            v474 = v473 * phi_1_dot
+            v476 = h * v148
+            v477 = v476 * phi_dot
+            v480 = v473 * phi_dot
+            v483 = v476 * phi_1_dot
+            v485 = (((0.5 * v474) + (0.5 * v477)) - (0.5 * v480)) - (0.5 * v483)
+            v486 = v480 * v115
+            v488 = v480 * v119
+            v490 = h * v107
+            v492 = (v490 * v5) * v10
+            v494 = v474 * v115
+            v496 = v474 * v119
+            v499 = (v490 * v118) * v145
+            v501 = (-2.0) * h
+            v503 = (v501 * v137) * phi_dot
+            v505 = (v503 * v115) * v119
+            v510 = (((v501 * v107) * v119) * v5) * v10
+            v512 = 2.0 * h
+            v514 = (v512 * v137) * phi_1_dot
+            v516 = (v514 * v115) * v119
+            v521 = (((v512 * v107) * v115) * v118) * v145
+            v526 = (((v503 * v5) * v118) * v10) * v145
+            v531 = (((v514 * v5) * v118) * v10) * v145
+            v534 = (
+                ((((((v107 * p1_hat) + (v110 * p8_hat)) + v223) + (p3_hat * v353)) + v404) + (p5_hat
+                * (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p6_hat * ((((((((((((v485 +
+                v486) + v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) +
+                v526) + v531))
+            )
+            v536 = 2.0 * v230
+            v537 = v474 / v536
+            v538 = v483 / v536
+            v540 = v480 / v536
+            v542 = v477 / v536
+            v559 = (
+                ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 /
+                v230)) - (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 /
+                v230)
+            )
+            v580 = x - x_r
+            v583 = (
+                (((v534 + (p7_hat * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) +
+                (v531 / v230)))) - (k_d * (nu1 - v137))) + ((v148 * p9_hat) * phi_dot)) -
+                ((theta11_hat * v580) * v5)
+            )
+            v584 = y - y_r
+            o0 = ((v583 - ((theta11_hat * v584) * v10)) - ((theta12_hat * v46) / K2))
+            v615 = (
+                (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417
+                / v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 /
+                v230)
+            )
+            v633 = (
+                ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) +
+                (v450 / v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
+            )
+            v654 = (
+                (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) +
+                v270) + v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+            )
+            v662 = v483 * v115
+            v664 = v483 * v119
+            v666 = h * v110
+            v668 = (v666 * v118) * v145
+            v670 = v477 * v115
+            v672 = v477 * v119
+            v675 = (v666 * v5) * v10
+            v678 = (v501 * v148) * phi_1_dot
+            v680 = (v678 * v115) * v119
+            v685 = (((v501 * v110) * v115) * v118) * v145
+            v688 = (v512 * v148) * phi_dot
+            v690 = (v688 * v115) * v119
+            v695 = (((v512 * v110) * v119) * v5) * v10
+            v700 = (((v678 * v5) * v118) * v10) * v145
+            v705 = (((v688 * v5) * v118) * v10) * v145
+            v708 = (
+                ((((((v107 * p8_hat) + (v110 * p1_hat)) + v223) + (p3_hat * v633)) + v404) + (p5_hat
+                * (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p6_hat * ((((((((((((v485 +
+                v662) + v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) +
+                v700) + v705))
+            )
+            v727 = (
+                ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 /
+                v230)) - (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 /
+                v230)
+            )
+            v748 = (
+                (((v708 + (p7_hat * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) +
+                (v705 / v230)))) - (k_d * (nu2 - v148))) + ((theta22_hat * v46) / K2)) - ((v137 *
+                p9_hat) * phi_dot)
+            )
+            o1 = ((v748 - ((theta21_hat * v580) * v5)) - ((theta21_hat * v584) * v10))
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("tau", _tau_groups, _tau_scalar, _tau_numpy, (q, q_dot, nu, q_r, a_hat, theta_hat,
+        p_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-tau.lists = _tau_scalar
+def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _tau_scalar(_u6(_p6(*q)), _u6(_p6(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u4(_p4(*theta_hat)), _u9(_p9(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u11(_p11(*design)))
+    except _RETRY:
+        return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+tau.lists = _tau_lists
+
+
+
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2, _, _, _ = q
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    _, _, design_2, design_3, design_4, _, _, _, _, design_9, _ = design
-    v6 = q_r_0 - q_0
-    v8 = _m.cos(q_2)
-    v12 = q_r_1 - q_1
-    v13 = _m.sin(q_2)
-    v19 = q_2 - q_r_2
-    v23 = a_hat_0 * ((design_2 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_m.cos(v19))))
+    x, y, phi, _, _, _ = q
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    _, _, K1, K2, K3, _, _, _, _, lambda_, _ = design
+    v6 = x_r - x
+    v8 = _m.cos(phi)
+    v12 = y_r - y
+    v13 = _m.sin(phi)
+    v19 = phi - phi_r
+    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
     v27 = _m.sin(v19)
-    v37 = a_hat_1 * ((u_r_1 - (design_4 * v27)) + ((design_3 * u_r_0) * ((v12 * v8) - (v6 * v13))))
-    v40 = design_9 * (nu_0 - (v23 + v37))
-    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
+    v40 = lambda_ * (nu1 - (v23 + v37))
+    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
     o0 = (v40 * v45)
-    o1 = ((v40 * v27) / design_3)
-    v54 = design_9 * (nu_1 - (v23 - v37))
+    o1 = ((v40 * v27) / K2)
+    v54 = lambda_ * (nu2 - (v23 - v37))
     o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / design_3))
+    o3 = (-((v54 * v27) / K2))
     return [o0, o1, o2, o3]
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    design_9 = design[:, 9]
-    v6 = q_r_0 - q_0
-    v8 = _np.cos(q_2)
-    v12 = q_r_1 - q_1
-    v13 = _np.sin(q_2)
-    v19 = q_2 - q_r_2
-    v23 = a_hat_0 * ((design_2 * ((v6 * v8) + (v12 * v13))) + (u_r_0 * (_np.cos(v19))))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 2]
+    K2 = design[:, 3]
+    K3 = design[:, 4]
+    lambda_ = design[:, 9]
+    v6 = x_r - x
+    v8 = _np.cos(phi)
+    v12 = y_r - y
+    v13 = _np.sin(phi)
+    v19 = phi - phi_r
+    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_np.cos(v19))))
     v27 = _np.sin(v19)
-    v37 = a_hat_1 * ((u_r_1 - (design_4 * v27)) + ((design_3 * u_r_0) * ((v12 * v8) - (v6 * v13))))
-    v40 = design_9 * (nu_0 - (v23 + v37))
-    v45 = ((q_0 - q_r_0) * v8) + ((q_1 - q_r_1) * v13)
+    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
+    v40 = lambda_ * (nu1 - (v23 + v37))
+    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
     o0 = (v40 * v45)
-    o1 = ((v40 * v27) / design_3)
-    v54 = design_9 * (nu_1 - (v23 - v37))
+    o1 = ((v40 * v27) / K2)
+    v54 = lambda_ * (nu2 - (v23 - v37))
     o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / design_3))
+    o3 = (-((v54 * v27) / K2))
     return _stack([o0, o1, o2, o3], q.shape[0])
+
+
+
+_theta_hat_dot_groups = (("q", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
 
 
 def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
@@ -2730,62 +4625,113 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    if type(q) is _nd and q.shape == (6,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, nu, q_r, a_hat, u_r, design):
-        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (6, 2, 3, 2, 2, 11, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 4))
-    return _np.array(_theta_hat_dot_scalar(_as_list(q, 6, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 2, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 11, "theta_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+        if (
+            q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _, _ = _u6(q)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            _, _, K1, K2, K3, _, _, _, _, lambda_, _ = _u11(design)
+            v6 = x_r - x
+            v8 = _m.cos(phi)
+            v12 = y_r - y
+            v13 = _m.sin(phi)
+            v19 = phi - phi_r
+            v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
+            v27 = _m.sin(v19)
+            v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
+            v40 = lambda_ * (nu1 - (v23 + v37))
+            v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
+            o0 = (v40 * v45)
+            o1 = ((v40 * v27) / K2)
+            v54 = lambda_ * (nu2 - (v23 - v37))
+            o2 = (v54 * v45)
+            o3 = (-((v54 * v27) / K2))
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_hat_dot", _theta_hat_dot_groups, _theta_hat_dot_scalar, _theta_hat_dot_numpy,
+        (q, nu, q_r, a_hat, u_r, design), (4,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_hat_dot.lists = _theta_hat_dot_scalar
+def _theta_hat_dot_lists(q, nu, q_r, a_hat, u_r, design):
+    """theta_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_hat_dot_scalar(_u6(_p6(*q)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u11(_p11(*design)))
+    except _RETRY:
+        return theta_hat_dot(q, nu, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+theta_hat_dot.lists = _theta_hat_dot_lists
+
+
+
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2, _, _, q_5 = q
-    q_dot_0, q_dot_1, q_dot_2, _, _, q_dot_5 = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, design_4, _, design_6, design_7, design_8, _, design_10 = design
-    v4 = q_r_0 - q_0
-    v6 = _m.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _m.sin(q_2)
+    x, y, phi, _, _, phi_1 = q
+    x_dot, y_dot, phi_dot, _, _, phi_1_dot = q_dot
+    nu1, nu2 = nu
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    h, L, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
+    v4 = x_r - x
+    v6 = _m.cos(phi)
+    v10 = y_r - y
+    v11 = _m.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
+    v17 = phi - phi_r
     v18 = _m.cos(v17)
-    v20 = (design_2 * v13) + (u_r_0 * v18)
-    v29 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v32 = v11 * q_dot_2
-    v38 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v40 = v6 * q_dot_2
+    v20 = (K1 * v13) + (v_r * v18)
+    v29 = (v_r * (_m.cos(phi_r))) - x_dot
+    v32 = v11 * phi_dot
+    v38 = (v_r * (_m.sin(phi_r))) - y_dot
+    v40 = v6 * phi_dot
     v47 = _m.sin(v17)
-    v49 = q_dot_2 - u_r_1
-    v55 = (v20 * ((design_6 * v20) * v13)) + (a_hat_0 * ((design_2 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
-    v60 = design_3 * u_r_0
+    v49 = phi_dot - w_r
+    v55 = (
+        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
+        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    )
+    v60 = K2 * v_r
     v63 = (v10 * v6) - (v4 * v11)
-    v65 = (u_r_1 - (design_4 * v47)) + (v60 * v63)
-    v84 = ((((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v65 * v65)) * (v47 * v47)) / (design_3 * design_3)))) if (float(not (float(design_10 < a_hat_1)))) else 0.0)
-    v107 = (v65 * (v84 - (((design_7 * v65) * v47) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v18 * v49))) + ((v63 * (design_3 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v65 = (w_r - (K3 * v47)) + (v60 * v63)
+    v73_ = (1.0 - (a2_hat / delta))
+    v89 = (
+        v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+    )
+    v107 = (
+        v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 * (((v6 *
+        v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    )
     v108 = v55 + v107
-    v109 = design_8 * v108
-    v111 = a_hat_0 * v20
-    v112 = a_hat_1 * v65
+    v109 = gamma * v108
+    v111 = a1_hat * v20
+    v112 = a2_hat * v65
     v113 = v111 + v112
-    v114 = nu_0 - v113
+    v114 = nu1 - v113
     v116 = v55 - v107
-    v117 = design_8 * v116
+    v117 = gamma * v116
     v119 = v111 - v112
-    v120 = nu_1 - v119
+    v120 = nu2 - v119
     o0 = (-((v109 * v114) + (v117 * v120)))
-    v125 = design_8 * v114
+    v125 = gamma * v114
     v126 = v6 * v6
     v127 = v108 * v126
-    v129 = _m.cos(q_5)
+    v129 = _m.cos(phi_1)
     v130 = v129 * v129
     v131 = v108 * v130
     v133 = v116 * v126
@@ -2794,48 +4740,51 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v140 = (v138 * v126) * v130
     v142 = (-2.0) * v116
     v144 = (v142 * v126) * v130
-    v147 = v113 * q_dot_5
+    v147 = v113 * phi_1_dot
     v149 = (v147 * v6) * v11
-    v151 = v113 * q_dot_2
-    v153 = _m.sin(q_5)
+    v151 = v113 * phi_dot
+    v153 = _m.sin(phi_1)
     v154 = (v151 * v129) * v153
-    v156 = v119 * q_dot_5
+    v156 = v119 * phi_1_dot
     v158 = (v156 * v6) * v11
-    v160 = v119 * q_dot_2
+    v160 = v119 * phi_dot
     v162 = (v160 * v129) * v153
     v165 = (v147 * v129) * v153
     v168 = (v151 * v6) * v11
     v171 = (v156 * v129) * v153
     v174 = (v160 * v6) * v11
     v176 = (-2.0) * v113
-    v177 = v176 * q_dot_5
+    v177 = v176 * phi_1_dot
     v180 = ((v177 * v130) * v6) * v11
-    v182 = v176 * q_dot_2
+    v182 = v176 * phi_dot
     v185 = ((v182 * v126) * v129) * v153
     v190 = (((v138 * v6) * v129) * v11) * v153
     v192 = (-2.0) * v119
-    v193 = v192 * q_dot_5
+    v193 = v192 * phi_1_dot
     v196 = ((v193 * v130) * v6) * v11
-    v198 = v192 * q_dot_2
+    v198 = v192 * phi_dot
     v201 = ((v198 * v126) * v129) * v153
-    v202 = (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) + v158) + v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+    v202 = (
+        (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) + v158) +
+        v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+    )
     v206 = (((v142 * v6) * v129) * v11) * v153
     v208 = 2.0 * v113
-    v209 = v208 * q_dot_5
+    v209 = v208 * phi_1_dot
     v212 = ((v209 * v126) * v129) * v153
-    v214 = v208 * q_dot_2
+    v214 = v208 * phi_dot
     v217 = ((v214 * v130) * v6) * v11
     v219 = 2.0 * v119
-    v220 = v219 * q_dot_5
+    v220 = v219 * phi_1_dot
     v223 = ((v220 * v126) * v129) * v153
-    v225 = v219 * q_dot_2
+    v225 = v219 * phi_dot
     v228 = ((v225 * v130) * v6) * v11
     v229 = ((((v202 + v206) + v212) + v217) + v223) + v228
-    v231 = design_8 * v120
+    v231 = gamma * v120
     o1 = (-((v125 * v229) + (v231 * v229)))
-    v237 = design_0 * design_0
+    v237 = h * h
     v238 = v108 * v237
-    v240 = design_1 * design_1
+    v240 = L * L
     v241 = v238 / v240
     v242 = v116 * v237
     v243 = v242 / v240
@@ -2873,7 +4822,10 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v302 = v301 / v240
     v304 = v177 * v237
     v307 = ((v304 * v126) * v129) * v153
-    v309 = (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265 / v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 / v240)
+    v309 = (
+        (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265 /
+        v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 / v240)
+    )
     v310 = v182 * v237
     v313 = ((v310 * v130) * v6) * v11
     v316 = v193 * v237
@@ -2890,13 +4842,19 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v355 = ((v352 * v126) * v129) * v153
     v358 = v225 * v237
     v361 = ((v358 * v130) * v6) * v11
-    v363 = ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) + (v337 / v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+    v363 = (
+        ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) + (v337 /
+        v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+    )
     v370 = v138 * v237
     v372 = (v370 * v126) * v130
     v376 = (2.0 * v116) * v237
     v378 = (v376 * v126) * v130
     v391 = ((v304 * v130) * v6) * v11
-    v393 = (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378 / v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 / v240)
+    v393 = (
+        (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378 /
+        v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 / v240)
+    )
     v396 = ((v310 * v126) * v129) * v153
     v402 = (((v370 * v6) * v129) * v11) * v153
     v407 = ((v316 * v126) * v129) * v153
@@ -2906,134 +4864,177 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v427 = ((v352 * v130) * v6) * v11
     v432 = ((v358 * v126) * v129) * v153
     v438 = (((v376 * v6) * v129) * v11) * v153
-    v440 = ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) + (v417 / v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+    v440 = (
+        ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) + (v417 /
+        v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+    )
     o2 = (-((v125 * v363) + (v231 * v440)))
-    v463 = (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 / v240)) + (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 / v240)
-    v481 = ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) + (v180 / v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
-    v491 = ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228 / v240)
+    v463 = (
+        (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 / v240)) +
+        (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 / v240)
+    )
+    v481 = (
+        ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) + (v180 /
+        v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
+    )
+    v491 = (
+        ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228 / v240)
+    )
     o3 = (-((v125 * v491) + (v231 * v491)))
-    v514 = (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) + v297) + v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
-    v538 = (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) + v280) + v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
-    o4 = (-((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 + v337) + v343) + v349) + v355) + v361))))
-    v549 = design_0 * v113
-    v550 = v549 * q_dot_5
-    v552 = design_0 * v119
-    v553 = v552 * q_dot_2
-    v556 = v549 * q_dot_2
-    v559 = v552 * q_dot_5
+    v514 = (
+        (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) + v297) +
+        v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
+    )
+    v538 = (
+        (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) + v280) +
+        v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
+    )
+    o4 = (
+        -((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 + v337) +
+        v343) + v349) + v355) + v361)))
+    )
+    v549 = h * v113
+    v550 = v549 * phi_1_dot
+    v552 = h * v119
+    v553 = v552 * phi_dot
+    v556 = v549 * phi_dot
+    v559 = v552 * phi_1_dot
     v561 = (((0.5 * v550) + (0.5 * v553)) - (0.5 * v556)) - (0.5 * v559)
     v562 = v556 * v126
     v564 = v556 * v130
-    v566 = design_0 * v108
+    v566 = h * v108
     v568 = (v566 * v6) * v11
     v570 = v550 * v126
     v572 = v550 * v130
     v575 = (v566 * v129) * v153
-    v577 = (-2.0) * design_0
-    v579 = (v577 * v113) * q_dot_2
+    v577 = (-2.0) * h
+    v579 = (v577 * v113) * phi_dot
     v581 = (v579 * v126) * v130
     v586 = (((v577 * v108) * v130) * v6) * v11
-    v588 = 2.0 * design_0
-    v590 = (v588 * v113) * q_dot_5
+    v588 = 2.0 * h
+    v590 = (v588 * v113) * phi_1_dot
     v592 = (v590 * v126) * v130
     v597 = (((v588 * v108) * v126) * v129) * v153
     v602 = (((v579 * v6) * v129) * v11) * v153
     v607 = (((v590 * v6) * v129) * v11) * v153
     v610 = v559 * v126
     v612 = v559 * v130
-    v614 = design_0 * v116
+    v614 = h * v116
     v616 = (v614 * v129) * v153
     v618 = v553 * v126
     v620 = v553 * v130
     v623 = (v614 * v6) * v11
-    v626 = (v577 * v119) * q_dot_5
+    v626 = (v577 * v119) * phi_1_dot
     v628 = (v626 * v126) * v130
     v633 = (((v577 * v116) * v126) * v129) * v153
-    v636 = (v588 * v119) * q_dot_2
+    v636 = (v588 * v119) * phi_dot
     v638 = (v636 * v126) * v130
     v643 = (((v588 * v116) * v130) * v6) * v11
     v648 = (((v626 * v6) * v129) * v11) * v153
     v653 = (((v636 * v6) * v129) * v11) * v153
-    v656 = (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) + v586) + v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) + v616) - v618) - v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
+    v656 = (
+        (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) + v586) +
+        v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) + v616) - v618) -
+        v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
+    )
     o5 = (-v656)
     v659 = 2.0 * v240
     v660 = v550 / v659
     v661 = v559 / v659
     v663 = v556 / v659
     v665 = v553 / v659
-    v682 = ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 / v240)) - (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 / v240)
-    v710 = ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 / v240)) - (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 / v240)
-    v720 = (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 / v240))) + (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) + (v653 / v240)))
+    v682 = (
+        ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 / v240)) -
+        (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 / v240)
+    )
+    v710 = (
+        ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 / v240)) -
+        (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 / v240)
+    )
+    v720 = (
+        (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 / v240))) +
+        (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) + (v653 / v240)))
+    )
     o6 = (-v720)
     o7 = (-((v109 * v120) + (v117 * v114)))
-    o8 = ((((design_8 * v113) * q_dot_2) * v120) - (((design_8 * v119) * q_dot_2) * v114))
+    o8 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
     return [o0, o1, o2, o3, o4, o5, o6, o7, o8]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_5 = q[:, 5]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    q_dot_5 = q_dot[:, 5]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    design_4 = design[:, 4]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    design_8 = design[:, 8]
-    design_10 = design[:, 10]
-    v4 = q_r_0 - q_0
-    v6 = _np.cos(q_2)
-    v10 = q_r_1 - q_1
-    v11 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    phi_1 = q[:, 5]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    phi_1_dot = q_dot[:, 5]
+    nu1 = nu[:, 0]
+    nu2 = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    h = design[:, 0]
+    L = design[:, 1]
+    K1 = design[:, 2]
+    K2 = design[:, 3]
+    K3 = design[:, 4]
+    gamma1 = design[:, 6]
+    gamma2 = design[:, 7]
+    gamma = design[:, 8]
+    delta = design[:, 10]
+    v4 = x_r - x
+    v6 = _np.cos(phi)
+    v10 = y_r - y
+    v11 = _np.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = q_2 - q_r_2
+    v17 = phi - phi_r
     v18 = _np.cos(v17)
-    v20 = (design_2 * v13) + (u_r_0 * v18)
-    v29 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v32 = v11 * q_dot_2
-    v38 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v40 = v6 * q_dot_2
+    v20 = (K1 * v13) + (v_r * v18)
+    v29 = (v_r * (_np.cos(phi_r))) - x_dot
+    v32 = v11 * phi_dot
+    v38 = (v_r * (_np.sin(phi_r))) - y_dot
+    v40 = v6 * phi_dot
     v47 = _np.sin(v17)
-    v49 = q_dot_2 - u_r_1
-    v55 = (v20 * ((design_6 * v20) * v13)) + (a_hat_0 * ((design_2 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38) + (v10 * v40)))) + ((v18 * u_r_dot_0) - (u_r_0 * (v47 * v49)))))
-    v60 = design_3 * u_r_0
+    v49 = phi_dot - w_r
+    v55 = (
+        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
+        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    )
+    v60 = K2 * v_r
     v63 = (v10 * v6) - (v4 * v11)
-    v65 = (u_r_1 - (design_4 * v47)) + (v60 * v63)
-    v84 = _np.where((_np.logical_not((_np.less(design_10, a_hat_1).astype(float))).astype(float)) != 0, (((1.0 - (a_hat_1 / design_10)) * (1.0 - (a_hat_1 / design_10))) * (1.0 + ((((design_7 * design_7) * (v65 * v65)) * (v47 * v47)) / (design_3 * design_3)))), 0.0)
-    v107 = (v65 * (v84 - (((design_7 * v65) * v47) / design_3))) + (a_hat_1 * ((u_r_dot_1 - (design_4 * (v18 * v49))) + ((v63 * (design_3 * u_r_dot_0)) + (v60 * (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v65 = (w_r - (K3 * v47)) + (v60 * v63)
+    v73_ = (1.0 - (a2_hat / delta))
+    v88 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65
+        * v65)) * (v47 * v47)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v47) / K2)
+    )
+    v107 = (
+        (v65 * v88) + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
+        (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    )
     v108 = v55 + v107
-    v109 = design_8 * v108
-    v111 = a_hat_0 * v20
-    v112 = a_hat_1 * v65
+    v109 = gamma * v108
+    v111 = a1_hat * v20
+    v112 = a2_hat * v65
     v113 = v111 + v112
-    v114 = nu_0 - v113
+    v114 = nu1 - v113
     v116 = v55 - v107
-    v117 = design_8 * v116
+    v117 = gamma * v116
     v119 = v111 - v112
-    v120 = nu_1 - v119
+    v120 = nu2 - v119
     o0 = (-((v109 * v114) + (v117 * v120)))
-    v125 = design_8 * v114
+    v125 = gamma * v114
     v126 = v6 * v6
     v127 = v108 * v126
-    v129 = _np.cos(q_5)
+    v129 = _np.cos(phi_1)
     v130 = v129 * v129
     v131 = v108 * v130
     v133 = v116 * v126
@@ -3042,48 +5043,51 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v140 = (v138 * v126) * v130
     v142 = (-2.0) * v116
     v144 = (v142 * v126) * v130
-    v147 = v113 * q_dot_5
+    v147 = v113 * phi_1_dot
     v149 = (v147 * v6) * v11
-    v151 = v113 * q_dot_2
-    v153 = _np.sin(q_5)
+    v151 = v113 * phi_dot
+    v153 = _np.sin(phi_1)
     v154 = (v151 * v129) * v153
-    v156 = v119 * q_dot_5
+    v156 = v119 * phi_1_dot
     v158 = (v156 * v6) * v11
-    v160 = v119 * q_dot_2
+    v160 = v119 * phi_dot
     v162 = (v160 * v129) * v153
     v165 = (v147 * v129) * v153
     v168 = (v151 * v6) * v11
     v171 = (v156 * v129) * v153
     v174 = (v160 * v6) * v11
     v176 = (-2.0) * v113
-    v177 = v176 * q_dot_5
+    v177 = v176 * phi_1_dot
     v180 = ((v177 * v130) * v6) * v11
-    v182 = v176 * q_dot_2
+    v182 = v176 * phi_dot
     v185 = ((v182 * v126) * v129) * v153
     v190 = (((v138 * v6) * v129) * v11) * v153
     v192 = (-2.0) * v119
-    v193 = v192 * q_dot_5
+    v193 = v192 * phi_1_dot
     v196 = ((v193 * v130) * v6) * v11
-    v198 = v192 * q_dot_2
+    v198 = v192 * phi_dot
     v201 = ((v198 * v126) * v129) * v153
-    v202 = (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) + v158) + v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+    v202 = (
+        (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) + v158) +
+        v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+    )
     v206 = (((v142 * v6) * v129) * v11) * v153
     v208 = 2.0 * v113
-    v209 = v208 * q_dot_5
+    v209 = v208 * phi_1_dot
     v212 = ((v209 * v126) * v129) * v153
-    v214 = v208 * q_dot_2
+    v214 = v208 * phi_dot
     v217 = ((v214 * v130) * v6) * v11
     v219 = 2.0 * v119
-    v220 = v219 * q_dot_5
+    v220 = v219 * phi_1_dot
     v223 = ((v220 * v126) * v129) * v153
-    v225 = v219 * q_dot_2
+    v225 = v219 * phi_dot
     v228 = ((v225 * v130) * v6) * v11
     v229 = ((((v202 + v206) + v212) + v217) + v223) + v228
-    v231 = design_8 * v120
+    v231 = gamma * v120
     o1 = (-((v125 * v229) + (v231 * v229)))
-    v237 = design_0 * design_0
+    v237 = h * h
     v238 = v108 * v237
-    v240 = design_1 * design_1
+    v240 = L * L
     v241 = v238 / v240
     v242 = v116 * v237
     v243 = v242 / v240
@@ -3121,7 +5125,10 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v302 = v301 / v240
     v304 = v177 * v237
     v307 = ((v304 * v126) * v129) * v153
-    v309 = (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265 / v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 / v240)
+    v309 = (
+        (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265 /
+        v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 / v240)
+    )
     v310 = v182 * v237
     v313 = ((v310 * v130) * v6) * v11
     v316 = v193 * v237
@@ -3138,13 +5145,19 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v355 = ((v352 * v126) * v129) * v153
     v358 = v225 * v237
     v361 = ((v358 * v130) * v6) * v11
-    v363 = ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) + (v337 / v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+    v363 = (
+        ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) + (v337 /
+        v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+    )
     v370 = v138 * v237
     v372 = (v370 * v126) * v130
     v376 = (2.0 * v116) * v237
     v378 = (v376 * v126) * v130
     v391 = ((v304 * v130) * v6) * v11
-    v393 = (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378 / v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 / v240)
+    v393 = (
+        (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378 /
+        v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 / v240)
+    )
     v396 = ((v310 * v126) * v129) * v153
     v402 = (((v370 * v6) * v129) * v11) * v153
     v407 = ((v316 * v126) * v129) * v153
@@ -3154,68 +5167,105 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v427 = ((v352 * v130) * v6) * v11
     v432 = ((v358 * v126) * v129) * v153
     v438 = (((v376 * v6) * v129) * v11) * v153
-    v440 = ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) + (v417 / v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+    v440 = (
+        ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) + (v417 /
+        v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+    )
     o2 = (-((v125 * v363) + (v231 * v440)))
-    v463 = (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 / v240)) + (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 / v240)
-    v481 = ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) + (v180 / v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
-    v491 = ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228 / v240)
+    v463 = (
+        (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 / v240)) +
+        (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 / v240)
+    )
+    v481 = (
+        ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) + (v180 /
+        v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
+    )
+    v491 = (
+        ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228 / v240)
+    )
     o3 = (-((v125 * v491) + (v231 * v491)))
-    v514 = (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) + v297) + v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
-    v538 = (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) + v280) + v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
-    o4 = (-((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 + v337) + v343) + v349) + v355) + v361))))
-    v549 = design_0 * v113
-    v550 = v549 * q_dot_5
-    v552 = design_0 * v119
-    v553 = v552 * q_dot_2
-    v556 = v549 * q_dot_2
-    v559 = v552 * q_dot_5
+    v514 = (
+        (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) + v297) +
+        v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
+    )
+    v538 = (
+        (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) + v280) +
+        v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
+    )
+    o4 = (
+        -((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 + v337) +
+        v343) + v349) + v355) + v361)))
+    )
+    v549 = h * v113
+    v550 = v549 * phi_1_dot
+    v552 = h * v119
+    v553 = v552 * phi_dot
+    v556 = v549 * phi_dot
+    v559 = v552 * phi_1_dot
     v561 = (((0.5 * v550) + (0.5 * v553)) - (0.5 * v556)) - (0.5 * v559)
     v562 = v556 * v126
     v564 = v556 * v130
-    v566 = design_0 * v108
+    v566 = h * v108
     v568 = (v566 * v6) * v11
     v570 = v550 * v126
     v572 = v550 * v130
     v575 = (v566 * v129) * v153
-    v577 = (-2.0) * design_0
-    v579 = (v577 * v113) * q_dot_2
+    v577 = (-2.0) * h
+    v579 = (v577 * v113) * phi_dot
     v581 = (v579 * v126) * v130
     v586 = (((v577 * v108) * v130) * v6) * v11
-    v588 = 2.0 * design_0
-    v590 = (v588 * v113) * q_dot_5
+    v588 = 2.0 * h
+    v590 = (v588 * v113) * phi_1_dot
     v592 = (v590 * v126) * v130
     v597 = (((v588 * v108) * v126) * v129) * v153
     v602 = (((v579 * v6) * v129) * v11) * v153
     v607 = (((v590 * v6) * v129) * v11) * v153
     v610 = v559 * v126
     v612 = v559 * v130
-    v614 = design_0 * v116
+    v614 = h * v116
     v616 = (v614 * v129) * v153
     v618 = v553 * v126
     v620 = v553 * v130
     v623 = (v614 * v6) * v11
-    v626 = (v577 * v119) * q_dot_5
+    v626 = (v577 * v119) * phi_1_dot
     v628 = (v626 * v126) * v130
     v633 = (((v577 * v116) * v126) * v129) * v153
-    v636 = (v588 * v119) * q_dot_2
+    v636 = (v588 * v119) * phi_dot
     v638 = (v636 * v126) * v130
     v643 = (((v588 * v116) * v130) * v6) * v11
     v648 = (((v626 * v6) * v129) * v11) * v153
     v653 = (((v636 * v6) * v129) * v11) * v153
-    v656 = (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) + v586) + v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) + v616) - v618) - v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
+    v656 = (
+        (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) + v586) +
+        v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) + v616) - v618) -
+        v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
+    )
     o5 = (-v656)
     v659 = 2.0 * v240
     v660 = v550 / v659
     v661 = v559 / v659
     v663 = v556 / v659
     v665 = v553 / v659
-    v682 = ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 / v240)) - (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 / v240)
-    v710 = ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 / v240)) - (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 / v240)
-    v720 = (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 / v240))) + (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) + (v653 / v240)))
+    v682 = (
+        ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 / v240)) -
+        (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 / v240)
+    )
+    v710 = (
+        ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 / v240)) -
+        (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 / v240)
+    )
+    v720 = (
+        (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 / v240))) +
+        (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) + (v653 / v240)))
+    )
     o6 = (-v720)
     o7 = (-((v109 * v120) + (v117 * v114)))
-    o8 = ((((design_8 * v113) * q_dot_2) * v120) - (((design_8 * v119) * q_dot_2) * v114))
+    o8 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
     return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8], q.shape[0])
+
+
+
+_p_hat_dot_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
 
 
 def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -3241,34 +5291,344 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (9,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot, p6_hat_dot, p7_hat_dot, p8_hat_dot, p9_hat_dot]
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_dot) is _nd and q_dot.shape == (6,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (6, 6, 2, 3, 2, 2, 2, 11, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 9))
-    return _np.array(_p_hat_dot_scalar(_as_list(q, 6, "p_hat_dot", "q"), _as_list(q_dot, 6, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 2, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 11, "p_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _, phi_1 = _u6(q)
+            x_dot, y_dot, phi_dot, _, _, phi_1_dot = _u6(q_dot)
+            nu1, nu2 = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            h, L, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = _u11(design)
+            v4 = x_r - x
+            v6 = _m.cos(phi)
+            v10 = y_r - y
+            v11 = _m.sin(phi)
+            v13 = (v4 * v6) + (v10 * v11)
+            v17 = phi - phi_r
+            v18 = _m.cos(v17)
+            v20 = (K1 * v13) + (v_r * v18)
+            v29 = (v_r * (_m.cos(phi_r))) - x_dot
+            v32 = v11 * phi_dot
+            v38 = (v_r * (_m.sin(phi_r))) - y_dot
+            v40 = v6 * phi_dot
+            v47 = _m.sin(v17)
+            v49 = phi_dot - w_r
+            v55 = (
+                (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11
+                * v38) + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+            )
+            v60 = K2 * v_r
+            v63 = (v10 * v6) - (v4 * v11)
+            v65 = (w_r - (K3 * v47)) + (v60 * v63)
+            v73_ = (1.0 - (a2_hat / delta))
+            v89 = (
+                v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+            )
+            v107 = (
+                v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
+                (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+            )
+            v108 = v55 + v107
+            v109 = gamma * v108
+            v111 = a1_hat * v20
+            v112 = a2_hat * v65
+            v113 = v111 + v112
+            v114 = nu1 - v113
+            v116 = v55 - v107
+            v117 = gamma * v116
+            v119 = v111 - v112
+            v120 = nu2 - v119
+            o0 = (-((v109 * v114) + (v117 * v120)))
+            v125 = gamma * v114
+            v126 = v6 * v6
+            v127 = v108 * v126
+            v129 = _m.cos(phi_1)
+            v130 = v129 * v129
+            v131 = v108 * v130
+            v133 = v116 * v126
+            v135 = v116 * v130
+            v138 = (-2.0) * v108
+            v140 = (v138 * v126) * v130
+            v142 = (-2.0) * v116
+            v144 = (v142 * v126) * v130
+            v147 = v113 * phi_1_dot
+            v149 = (v147 * v6) * v11
+            v151 = v113 * phi_dot
+            v153 = _m.sin(phi_1)
+            v154 = (v151 * v129) * v153
+            v156 = v119 * phi_1_dot
+            v158 = (v156 * v6) * v11
+            v160 = v119 * phi_dot
+            v162 = (v160 * v129) * v153
+            v165 = (v147 * v129) * v153
+            v168 = (v151 * v6) * v11
+            v171 = (v156 * v129) * v153
+            v174 = (v160 * v6) * v11
+            v176 = (-2.0) * v113
+            v177 = v176 * phi_1_dot
+            v180 = ((v177 * v130) * v6) * v11
+            v182 = v176 * phi_dot
+            v185 = ((v182 * v126) * v129) * v153
+            v190 = (((v138 * v6) * v129) * v11) * v153
+            v192 = (-2.0) * v119
+            v193 = v192 * phi_1_dot
+            v196 = ((v193 * v130) * v6) * v11
+            v198 = v192 * phi_dot
+            v201 = ((v198 * v126) * v129) * v153
+            v202 = (
+                (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) +
+                v158) + v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+            )
+            v206 = (((v142 * v6) * v129) * v11) * v153
+            v208 = 2.0 * v113
+            v209 = v208 * phi_1_dot
+            v212 = ((v209 * v126) * v129) * v153
+            v214 = v208 * phi_dot
+            v217 = ((v214 * v130) * v6) * v11
+            v219 = 2.0 * v119
+            v220 = v219 * phi_1_dot
+            v223 = ((v220 * v126) * v129) * v153
+            v225 = v219 * phi_dot
+            v228 = ((v225 * v130) * v6) * v11
+            v229 = ((((v202 + v206) + v212) + v217) + v223) + v228
+            v231 = gamma * v120
+            o1 = (-((v125 * v229) + (v231 * v229)))
+            v237 = h * h
+            v238 = v108 * v237
+            v240 = L * L
+            v241 = v238 / v240
+            v242 = v116 * v237
+            v243 = v242 / v240
+            v245 = v242 * v126
+            v246 = v245 / v240
+            v248 = v242 * v130
+            v249 = v248 / v240
+            v251 = v238 * v126
+            v252 = v251 / v240
+            v254 = v238 * v130
+            v255 = v254 / v240
+            v257 = v142 * v237
+            v259 = (v257 * v126) * v130
+            v263 = (2.0 * v108) * v237
+            v265 = (v263 * v126) * v130
+            v268 = v147 * v237
+            v270 = (v268 * v129) * v153
+            v271 = v270 / v240
+            v273 = v151 * v237
+            v275 = (v273 * v6) * v11
+            v276 = v275 / v240
+            v278 = v156 * v237
+            v280 = (v278 * v6) * v11
+            v281 = v280 / v240
+            v283 = v160 * v237
+            v285 = (v283 * v129) * v153
+            v286 = v285 / v240
+            v289 = (v268 * v6) * v11
+            v290 = v289 / v240
+            v293 = (v273 * v129) * v153
+            v294 = v293 / v240
+            v297 = (v278 * v129) * v153
+            v298 = v297 / v240
+            v301 = (v283 * v6) * v11
+            v302 = v301 / v240
+            v304 = v177 * v237
+            v307 = ((v304 * v126) * v129) * v153
+            v309 = (
+                (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265
+                / v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 /
+                v240)
+            )
+            v310 = v182 * v237
+            v313 = ((v310 * v130) * v6) * v11
+            v316 = v193 * v237
+            v319 = ((v316 * v130) * v6) * v11
+            v322 = v198 * v237
+            v325 = ((v322 * v126) * v129) * v153
+            v331 = (((v257 * v6) * v129) * v11) * v153
+            v334 = v209 * v237
+            v337 = ((v334 * v130) * v6) * v11
+            v340 = v214 * v237
+            v343 = ((v340 * v126) * v129) * v153
+            v349 = (((v263 * v6) * v129) * v11) * v153
+            v352 = v220 * v237
+            v355 = ((v352 * v126) * v129) * v153
+            v358 = v225 * v237
+            v361 = ((v358 * v130) * v6) * v11
+            v363 = (
+                ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) +
+                (v337 / v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+            )
+            v370 = v138 * v237
+            v372 = (v370 * v126) * v130
+            v376 = (2.0 * v116) * v237
+            v378 = (v376 * v126) * v130
+            v391 = ((v304 * v130) * v6) * v11
+            v393 = (
+                (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378
+                / v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 /
+                v240)
+            )
+            v396 = ((v310 * v126) * v129) * v153
+            v402 = (((v370 * v6) * v129) * v11) * v153
+            v407 = ((v316 * v126) * v129) * v153
+            v412 = ((v322 * v130) * v6) * v11
+            v417 = ((v334 * v126) * v129) * v153
+            v422 = ((v340 * v130) * v6) * v11
+            v427 = ((v352 * v130) * v6) * v11
+            v432 = ((v358 * v126) * v129) * v153
+            v438 = (((v376 * v6) * v129) * v11) * v153
+            v440 = (
+                ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) +
+                (v417 / v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+            )
+            o2 = (-((v125 * v363) + (v231 * v440)))
+            v463 = (
+                (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 /
+                v240)) + (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 /
+                v240)
+            )
+            v481 = (
+                ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) +
+                (v180 / v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
+            )
+            v491 = (
+                ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228
+                / v240)
+            )
+            o3 = (-((v125 * v491) + (v231 * v491)))
+            v514 = (
+                (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) +
+                v297) + v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
+            )
+            v538 = (
+                (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) +
+                v280) + v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
+            )
+            o4 = (
+                -((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 +
+                v337) + v343) + v349) + v355) + v361)))
+            )
+            v549 = h * v113
+            v550 = v549 * phi_1_dot
+            v552 = h * v119
+            v553 = v552 * phi_dot
+            v556 = v549 * phi_dot
+            v559 = v552 * phi_1_dot
+            v561 = (((0.5 * v550) + (0.5 * v553)) - (0.5 * v556)) - (0.5 * v559)
+            v562 = v556 * v126
+            v564 = v556 * v130
+            v566 = h * v108
+            v568 = (v566 * v6) * v11
+            v570 = v550 * v126
+            v572 = v550 * v130
+            v575 = (v566 * v129) * v153
+            v577 = (-2.0) * h
+            v579 = (v577 * v113) * phi_dot
+            v581 = (v579 * v126) * v130
+            v586 = (((v577 * v108) * v130) * v6) * v11
+            v588 = 2.0 * h
+            v590 = (v588 * v113) * phi_1_dot
+            v592 = (v590 * v126) * v130
+            v597 = (((v588 * v108) * v126) * v129) * v153
+            v602 = (((v579 * v6) * v129) * v11) * v153
+            v607 = (((v590 * v6) * v129) * v11) * v153
+            v610 = v559 * v126
+            v612 = v559 * v130
+            v614 = h * v116
+            v616 = (v614 * v129) * v153
+            v618 = v553 * v126
+            v620 = v553 * v130
+            v623 = (v614 * v6) * v11
+            v626 = (v577 * v119) * phi_1_dot
+            v628 = (v626 * v126) * v130
+            v633 = (((v577 * v116) * v126) * v129) * v153
+            v636 = (v588 * v119) * phi_dot
+            v638 = (v636 * v126) * v130
+            v643 = (((v588 * v116) * v130) * v6) * v11
+            v648 = (((v626 * v6) * v129) * v11) * v153
+            v653 = (((v636 * v6) * v129) * v11) * v153
+            v656 = (
+                (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) +
+                v586) + v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) +
+                v616) - v618) - v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
+            )
+            o5 = (-v656)
+            v659 = 2.0 * v240
+            v660 = v550 / v659
+            v661 = v559 / v659
+            v663 = v556 / v659
+            v665 = v553 / v659
+            v682 = (
+                ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 /
+                v240)) - (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 /
+                v240)
+            )
+            v710 = (
+                ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 /
+                v240)) - (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 /
+                v240)
+            )
+            v720 = (
+                (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 /
+                v240))) + (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) +
+                (v653 / v240)))
+            )
+            o6 = (-v720)
+            o7 = (-((v109 * v120) + (v117 * v114)))
+            o8 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
+            _out = _np.empty(9)
+            _pi9(_out, 0, o0, o1, o2, o3, o4, o5, o6, o7, o8)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
+        q_r, a_hat, u_r, u_r_dot, design), (9,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_hat_dot.lists = _p_hat_dot_scalar
+def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    """p_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_hat_dot_scalar(_u6(_p6(*q)), _u6(_p6(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u11(_p11(*design)))
+    except _RETRY:
+        return p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+p_hat_dot.lists = _p_hat_dot_lists
+
+
+
 
 
 def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
+    _, _, phi_r = q_r
+    v_r, w_r = u_r
     _, _, _, _, _, _, _, _, _, _, _ = design
-    o0 = (u_r_0 * (_m.cos(q_r_2)))
-    o1 = (u_r_0 * (_m.sin(q_r_2)))
-    return [o0, o1, u_r_1]
+    o0 = (v_r * (_m.cos(phi_r)))
+    o1 = (v_r * (_m.sin(phi_r)))
+    return [o0, o1, w_r]
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    o0 = (u_r_0 * (_np.cos(q_r_2)))
-    o1 = (u_r_0 * (_np.sin(q_r_2)))
-    return _stack([o0, o1, u_r_1], q_r.shape[0])
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    o0 = (v_r * (_np.cos(phi_r)))
+    o1 = (v_r * (_np.sin(phi_r)))
+    return _stack([o0, o1, w_r], q_r.shape[0])
+
+
+
+_reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 11), )
 
 
 def reference_rhs(q_r, u_r, design):
@@ -3284,31 +5644,60 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q_r, u_r, design):
-        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 11, ), "reference_rhs", ("q_r", "u_r", "design", ))
-        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
-    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 11, "reference_rhs", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+        if (
+            q_r.dtype is u_r.dtype is design.dtype is _F8
+            and q_r.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
+            o0 = (v_r * (_m.cos(phi_r)))
+            o1 = (v_r * (_m.sin(phi_r)))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, w_r)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("reference_rhs", _reference_rhs_groups, _reference_rhs_scalar, _reference_rhs_numpy,
+        (q_r, u_r, design), (3,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-reference_rhs.lists = _reference_rhs_scalar
+def _reference_rhs_lists(q_r, u_r, design):
+    """reference_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _reference_rhs_scalar(_u3(_p3(*q_r)), _u2(_p2(*u_r)), _u11(_p11(*design)))
+    except _RETRY:
+        return reference_rhs(q_r, u_r, design).ravel().tolist()
+
+
+reference_rhs.lists = _reference_rhs_lists
+
+
+
 
 
 def _a_true_scalar(physical):
-    physical_0, _, physical_2, _, _, _, _, _, _, _, _, _ = physical
-    o0 = (1.0 / physical_2)
-    o1 = (physical_0 / physical_2)
+    b, _, r, _, _, _, _, _, _, _, _, _ = physical
+    o0 = (1.0 / r)
+    o1 = (b / r)
     return [o0, o1]
 
 
 def _a_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    o0 = (1.0 / physical_2)
-    o1 = (physical_0 / physical_2)
+    b = physical[:, 0]
+    r = physical[:, 2]
+    o0 = (1.0 / r)
+    o1 = (b / r)
     return _stack([o0, o1], physical.shape[0])
+
+
+
+_a_true_groups = (("physical", 12), )
 
 
 def a_true(physical):
@@ -3320,54 +5709,87 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    if type(physical) is _nd and physical.shape == (12,):
-        return _np.array(_a_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (12, ), "a_true", ("physical", ))
-        return _a_true_numpy(physical).reshape((_n, 2))
-    return _np.array(_a_true_scalar(_as_list(physical, 12, "a_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            b, _, r, _, _, _, _, _, _, _, _, _ = _u12(physical)
+            o0 = (1.0 / r)
+            o1 = (b / r)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("a_true", _a_true_groups, _a_true_scalar, _a_true_numpy, (physical,), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_true.lists = _a_true_scalar
+def _a_true_lists(physical):
+    """a_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_true_scalar(_u12(_p12(*physical)))
+    except _RETRY:
+        return a_true(physical).ravel().tolist()
+
+
+a_true.lists = _a_true_lists
+
+
+
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
-    q_0, q_1, q_2, _, _, _ = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    a_hat_0, a_hat_1 = a_hat
-    physical_0, _, physical_2, _, _, _, _, _, _, _, _, _ = physical
-    _, _, _, design_3, _, _, design_6, design_7, _, _, _ = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_m.cos((q_2 - q_r_2)))) / design_3)
-    v49 = (v28 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_6))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_7))
+    x, y, phi, _, _, _ = q
+    x_r, y_r, phi_r = q_r
+    a1_hat, a2_hat = a_hat
+    b, _, r, _, _, _, _, _, _, _, _, _ = physical
+    _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    v33_ = (a1_hat - (1.0 / r))
+    v43_ = (a2_hat - (b / r))
+    v49 = (
+        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
+        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
+    )
     return [v49]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    a_hat_0 = a_hat[:, 0]
-    a_hat_1 = a_hat[:, 1]
-    physical_0 = physical[:, 0]
-    physical_2 = physical[:, 2]
-    design_3 = design[:, 3]
-    design_6 = design[:, 6]
-    design_7 = design[:, 7]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_np.cos((q_2 - q_r_2)))) / design_3)
-    v49 = (v28 + ((physical_2 * ((a_hat_0 - (1.0 / physical_2)) * (a_hat_0 - (1.0 / physical_2)))) / (2.0 * design_6))) + ((physical_2 * ((a_hat_1 - (physical_0 / physical_2)) * (a_hat_1 - (physical_0 / physical_2)))) / ((2.0 * physical_0) * design_7))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    a1_hat = a_hat[:, 0]
+    a2_hat = a_hat[:, 1]
+    b = physical[:, 0]
+    r = physical[:, 2]
+    K2 = design[:, 3]
+    gamma1 = design[:, 6]
+    gamma2 = design[:, 7]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    v33_ = (a1_hat - (1.0 / r))
+    v43_ = (a2_hat - (b / r))
+    v49 = (
+        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
+        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
+    )
     return _stack([v49], q.shape[0])
+
+
+
+_V1_groups = (("q", 6), ("q_r", 3), ("a_hat", 2), ("physical", 12), ("design", 11), )
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -3387,28 +5809,67 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (6,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (2,) and type(physical) is _nd and physical.shape == (12,) and type(design) is _nd and design.shape == (11,):
-        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, physical, design):
-        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (6, 3, 2, 12, 11, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-    return _np.array(_V1_scalar(_as_list(q, 6, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 2, "V1", "a_hat"), _as_list(physical, 12, "V1", "physical"), _as_list(design, 11, "V1", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
+        ):
+
+            x, y, phi, _, _, _ = _u6(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            a1_hat, a2_hat = _u2(a_hat)
+            b, _, r, _, _, _, _, _, _, _, _, _ = _u12(physical)
+            _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = _u11(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v13_ = ((v3 * v5) + (v9 * v10))
+            v18_ = ((v9 * v5) - (v3 * v10))
+            v33_ = (a1_hat - (1.0 / r))
+            v43_ = (a2_hat - (b / r))
+            v49 = (
+                ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r))))
+                / K2)) + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b)
+                * gamma2))
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, v49)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V1", _V1_groups, _V1_scalar, _V1_numpy, (q, q_r, a_hat, physical, design), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V1.lists = _V1_scalar
+def _V1_lists(q, q_r, a_hat, physical, design):
+    """V1 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V1_scalar(_u6(_p6(*q)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u12(_p12(*physical)), _u11(_p11(*design)))
+    except _RETRY:
+        return V1(q, q_r, a_hat, physical, design).ravel().tolist()
+
+
+V1.lists = _V1_lists
+
+
+
 
 
 def _projection_bounds_scalar(design):
-    _, _, _, _, _, _, _, _, _, _, design_10 = design
-    o1 = (0.2928932188134524 * design_10)
-    return [design_10, o1]
+    _, _, _, _, _, _, _, _, _, _, delta = design
+    o1 = (0.2928932188134524 * delta)
+    return [delta, o1]
 
 
 def _projection_bounds_numpy(design):
-    design_10 = design[:, 10]
-    o1 = (0.2928932188134524 * design_10)
-    return _stack([design_10, o1], design.shape[0])
+    delta = design[:, 10]
+    o1 = (0.2928932188134524 * delta)
+    return _stack([delta, o1], design.shape[0])
+
+
+
+_projection_bounds_groups = (("design", 11), )
 
 
 def projection_bounds(design):
@@ -3420,866 +5881,1469 @@ def projection_bounds(design):
 
     Returns: array of shape (2,), [a2_hat_threshold, a2_hat_bound]
     """
-    if type(design) is _nd and design.shape == (11,):
-        return _np.array(_projection_bounds_scalar(design.tolist()), float)
-    if _any_batch(design):
-        _n, (design,) = _batch((design,), (11, ), "projection_bounds", ("design", ))
-        return _projection_bounds_numpy(design).reshape((_n, 2))
-    return _np.array(_projection_bounds_scalar(_as_list(design, 11, "projection_bounds", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _projection_bounds_scalar)
+        if design.dtype is _F8 and design.ndim == 1:
+
+            _, _, _, _, _, _, _, _, _, _, delta = _u11(design)
+            o1 = (0.2928932188134524 * delta)
+            _out = _np.empty(2)
+            _pi2(_out, 0, delta, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("projection_bounds", _projection_bounds_groups, _projection_bounds_scalar,
+        _projection_bounds_numpy, (design,), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-projection_bounds.lists = _projection_bounds_scalar
+def _projection_bounds_lists(design):
+    """projection_bounds with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _projection_bounds_scalar(_u11(_p11(*design)))
+    except _RETRY:
+        return projection_bounds(design).ravel().tolist()
+
+
+projection_bounds.lists = _projection_bounds_lists
+
+
+
+
+
+
+def _closed_loop_rhs_pre(params):
+    """The parameter-only part of closed_loop_rhs (72 values, see nhcodegen/codegen/hoist.py)."""
+    (
+        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, _, K2, K3, k_d, _, gamma2, gamma, lambda_,
+        delta
+    ) = params
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    v12 = 2.0 * L
+    o3 = (r / v12)
+    o4 = (-(r / v12))
+    v21 = (2.0 * L) * b
+    o5 = (-((h * r) / v21))
+    o6 = ((h * r) / v21)
+    o7 = (-K3)
+    o8 = (-(gamma2 / K2))
+    o9 = (-(1.0 / delta))
+    o10 = ((gamma2 * gamma2) / (K2 * K2))
+    v44 = h * h
+    v45 = L * L
+    o11 = (v44 / v45)
+    o12 = (-(v44 / v45))
+    o13 = (((-2.0) * v44) / v45)
+    o14 = ((2.0 * v44) / v45)
+    v58 = 1.0 / v45
+    o16 = ((-2.0) / v45)
+    o17 = (-v58)
+    o18 = (2.0 / v45)
+    o20 = (-v44)
+    o21 = ((-2.0) * v44)
+    o22 = (2.0 * v44)
+    o23 = (0.5 * h)
+    o24 = (-(0.5 * h))
+    o25 = (-h)
+    o26 = ((-2.0) * h)
+    o27 = (2.0 * h)
+    v85 = 2.0 * v45
+    o28 = (h / v85)
+    o29 = (-(h / v85))
+    o30 = (h / v45)
+    o31 = (-(h / v45))
+    o32 = (((-2.0) * h) / v45)
+    o33 = ((2.0 * h) / v45)
+    o34 = (-k_d)
+    v105 = 1.0 / K2
+    o35 = (-v105)
+    v111 = r * r
+    o37 = (-(0.25 * (m_t * v111)))
+    o38 = (0.5 * (m_t * v111))
+    v122 = 4.0 * v45
+    o39 = ((I_t * v111) / v122)
+    o40 = (-((I_t * v111) / v85))
+    v131 = b * b
+    v132 = 4.0 * v131
+    o41 = (((m_t * v44) * v111) / v132)
+    o42 = (((h * m_t) * v111) / v5)
+    o43 = (-(((h * m_t) * v111) / v5))
+    v146 = 2.0 * v131
+    o44 = (-(((m_t * v44) * v111) / v146))
+    v153 = (4.0 * v45) * v131
+    v154 = ((I_t * v44) * v111) / v153
+    o45 = (-v154)
+    o46 = (((h * m_t) * v111) / b)
+    v164 = (2.0 * b) * v45
+    o47 = (((I_t * h) * v111) / v164)
+    v170 = (2.0 * v45) * v131
+    o48 = (((I_t * v44) * v111) / v170)
+    o49 = (-(((h * m_t) * v111) / b))
+    o50 = (-(((I_t * h) * v111) / v164))
+    v185 = b * v45
+    o51 = (((I_t * h) * v111) / v185)
+    o52 = (-(((I_t * h) * v111) / v185))
+    v199 = 0.25 * (m_c * v111)
+    v202 = 0.25 * (m_t * v111)
+    v213 = d * d
+    v220 = ((I_t * v44) * v111) / v153
+    o53 = (
+        ((((((I_w + (m_w * v111)) + v199) + v202) + ((I_m * v111) / v146)) + ((I_c * v111) / v132))
+        + (((m_c * v213) * v111) / v132)) + v220
+    )
+    o54 = (-(((m_t * v44) * v111) / v132))
+    o55 = (((m_t * v44) * v111) / v146)
+    o57 = (-(((I_t * v44) * v111) / v170))
+    o58 = (
+        ((((v199 + v202) - ((I_m * v111) / v146)) - ((I_c * v111) / v132)) - (((m_c * v213) * v111)
+        / v132)) - v154
+    )
+    v253 = 4.0 * b
+    o59 = (-(((h * m_t) * v111) / v253))
+    o60 = (((h * m_t) * v111) / v253)
+    o62 = (-(0.5 * (m_t * v111)))
+    v269 = (4.0 * b) * v45
+    o63 = (-(((I_t * h) * v111) / v269))
+    o64 = (-((I_t * v111) / v122))
+    o65 = (((I_t * h) * v111) / v269)
+    o66 = ((I_t * v111) / v85)
+    o67 = (((d * m_c) * v111) / v5)
+    o68 = (-(((d * m_c) * v111) / v5))
+    o69 = (lambda_ / K2)
+    o70 = (-(lambda_ / K2))
+    o71 = (-gamma)
+    return (
+        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v58, o16, o17, o18, v44,
+        o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, o32, o33, o34, o35, v105, o37,
+        o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, o52, o53, o54, o55,
+        v220, o57, o58, o59, o60, v202, o62, o63, o64, o65, o66, o67, o68, o69, o70, o71
+    )
+
+
+def _closed_loop_rhs_core(x, ref, params, pre):
+    (
+        x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
+        p7_hat, p8_hat, p9_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
+    (
+        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
+        h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35, h36, h37,
+        h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52, h53, h54, h55,
+        h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67, h68, h69, h70, h71
+    ) = pre
+    v2 = h0 * nu1
+    v4 = _m.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _m.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v26 = _m.cos(phi_1)
+    v31 = _m.sin(phi_1)
+    v33 = ((h3 * v26) * v11) + ((h4 * v4) * v31)
+    v50 = (
+        (nu1 * ((v33 + ((h5 * v4) * v26)) + ((h5 * v11) * v31))) + (nu2 * ((v33 + ((h6 * v4) * v26))
+        + ((h6 * v11) * v31)))
+    )
+    v57 = x_r - x_
+    v61 = y_r - y
+    v63 = (v57 * v4) + (v61 * v11)
+    v67 = phi - phi_r
+    v68 = _m.cos(v67)
+    v70 = (K1 * v63) + (v_r * v68)
+    v71 = a1_hat * v70
+    v75 = _m.sin(v67)
+    v79 = K2 * v_r
+    v82 = (v61 * v4) - (v57 * v11)
+    v84 = (w_r + (h7 * v75)) + (v79 * v82)
+    v85 = a2_hat * v84
+    v86 = v71 + v85
+    v87 = nu1 - v86
+    v91 = (gamma1 * v70) * v63
+    v94 = v_r * (_m.cos(phi_r))
+    v95 = v94 - v9
+    v97 = v11 * v20
+    v101 = v_r * (_m.sin(phi_r))
+    v102 = v101 - v14
+    v104 = v4 * v20
+    v111 = v20 - w_r
+    v117 = (
+        (v70 * v91) + (a1_hat * ((K1 * (((v4 * v95) - (v57 * v97)) + ((v11 * v102) + (v61 * v104))))
+        + ((v68 * v_r_dot) - (v_r * (v75 * v111)))))
+    )
+    v128_ = (1.0 + (h9 * a2_hat))
+    v137 = (
+        ((h8 * v84) * v75) + (((v128_ * v128_) * (1.0 + ((h10 * (v84 * v84)) * (v75 * v75)))) if
+        (not (delta < a2_hat)) else 0.0)
+    )
+    v156 = (
+        (v84 * v137) + (a2_hat * ((w_r_dot + (h7 * (v68 * v111))) + ((v82 * (K2 * v_r_dot)) + (v79 *
+        (((v4 * v102) - (v61 * v97)) - ((v11 * v95) + (v57 * v104)))))))
+    )
+    v157 = v117 + v156
+    v161 = v117 - v156
+    v166 = v4 * v4
+    v168 = v26 * v26
+    v176 = (-2.0) * v157
+    v180 = (-2.0) * v161
+    v184 = v86 * v50
+    v188 = v86 * v20
+    v191 = (
+        (((((((v157 * v166) + (v157 * v168)) + (v161 * v166)) + (v161 * v168)) + ((v176 * v166) *
+        v168)) + ((v180 * v166) * v168)) + ((v184 * v4) * v11)) + ((v188 * v26) * v31)
+    )
+    v192 = v71 - v85
+    v193 = v192 * v50
+    v197 = v192 * v20
+    v213 = (-2.0) * v86
+    v218 = (
+        ((((((v191 + ((v193 * v4) * v11)) + ((v197 * v26) * v31)) - ((v184 * v26) * v31)) - ((v188 *
+        v4) * v11)) - ((v193 * v26) * v31)) - ((v197 * v4) * v11)) + ((((v213 * v50) * v168) * v4) *
+        v11)
+    )
+    v229 = (-2.0) * v192
+    v239 = (
+        (((v218 + ((((v213 * v20) * v166) * v26) * v31)) + ((((v176 * v4) * v26) * v11) * v31)) +
+        ((((v229 * v50) * v168) * v4) * v11)) + ((((v229 * v20) * v166) * v26) * v31)
+    )
+    v245 = 2.0 * v86
+    v256 = 2.0 * v192
+    v261 = (
+        (((v239 + ((((v180 * v4) * v26) * v11) * v31)) + ((((v245 * v50) * v166) * v26) * v31)) +
+        ((((v245 * v20) * v168) * v4) * v11)) + ((((v256 * v50) * v166) * v26) * v31)
+    )
+    v266 = v261 + ((((v256 * v20) * v168) * v4) * v11)
+    v267 = p2_hat * v266
+    v271 = h11 * v157
+    v273 = h12 * v161
+    v275 = h11 * v161
+    v280 = h12 * v157
+    v286 = h13 * v161
+    v291 = h14 * v157
+    v295 = h11 * v86
+    v296 = v295 * v50
+    v299 = (
+        (((((((v271 + v273) + (v275 * v166)) + (v275 * v168)) + (v280 * v166)) + (v280 * v168)) +
+        ((v286 * v166) * v168)) + ((v291 * v166) * v168)) + ((v296 * v26) * v31)
+    )
+    v300 = v295 * v20
+    v304 = h11 * v192
+    v305 = v304 * v50
+    v309 = v304 * v20
+    v313 = h12 * v86
+    v314 = v313 * v50
+    v318 = v313 * v20
+    v322 = h12 * v192
+    v323 = v322 * v50
+    v327 = v322 * v20
+    v330 = (
+        ((((((v299 + ((v300 * v4) * v11)) + ((v305 * v4) * v11)) + ((v309 * v26) * v31)) + ((v314 *
+        v4) * v11)) + ((v318 * v26) * v31)) + ((v323 * v26) * v31)) + ((v327 * v4) * v11)
+    )
+    v331 = h13 * v86
+    v332 = v331 * v50
+    v337 = v331 * v20
+    v342 = h13 * v192
+    v343 = v342 * v50
+    v348 = v342 * v20
+    v357 = (
+        ((((v330 + (((v332 * v166) * v26) * v31)) + (((v337 * v168) * v4) * v11)) + (((v343 * v168)
+        * v4) * v11)) + (((v348 * v166) * v26) * v31)) + ((((v286 * v4) * v26) * v11) * v31)
+    )
+    v358 = h14 * v86
+    v359 = v358 * v50
+    v364 = v358 * v20
+    v374 = h14 * v192
+    v375 = v374 * v50
+    v380 = v374 * v20
+    v384 = (
+        ((((v357 + (((v359 * v168) * v4) * v11)) + (((v364 * v166) * v26) * v31)) + ((((v291 * v4) *
+        v26) * v11) * v31)) + (((v375 * v166) * v26) * v31)) + (((v380 * v168) * v4) * v11)
+    )
+    v389 = h15 * v157
+    v393 = h15 * v161
+    v399 = h16 * v157
+    v403 = h16 * v161
+    v407 = h15 * v86
+    v415 = (
+        (((((((v389 * v166) + (v389 * v168)) + (v393 * v166)) + (v393 * v168)) + ((v399 * v166) *
+        v168)) + ((v403 * v166) * v168)) + (((v407 * v50) * v4) * v11)) + (((v407 * v20) * v26) *
+        v31)
+    )
+    v416 = h15 * v192
+    v426 = h17 * v86
+    v435 = h17 * v192
+    v439 = (
+        ((((v415 + (((v416 * v50) * v4) * v11)) + (((v416 * v20) * v26) * v31)) + (((v426 * v50) *
+        v26) * v31)) + (((v426 * v20) * v4) * v11)) + (((v435 * v50) * v26) * v31)
+    )
+    v444 = h16 * v86
+    v460 = h16 * v192
+    v465 = (
+        ((((v439 + (((v435 * v20) * v4) * v11)) + ((((v444 * v50) * v168) * v4) * v11)) + ((((v444 *
+        v20) * v166) * v26) * v31)) + ((((v399 * v4) * v26) * v11) * v31)) + ((((v460 * v50) * v168)
+        * v4) * v11)
+    )
+    v477 = h18 * v86
+    v487 = (
+        (((v465 + ((((v460 * v20) * v166) * v26) * v31)) + ((((v403 * v4) * v26) * v11) * v31)) +
+        ((((v477 * v50) * v166) * v26) * v31)) + ((((v477 * v20) * v168) * v4) * v11)
+    )
+    v488 = h18 * v192
+    v498 = (v487 + ((((v488 * v50) * v166) * v26) * v31)) + ((((v488 * v20) * v168) * v4) * v11)
+    v499 = p4_hat * v498
+    v503 = h19 * v157
+    v508 = h20 * v161
+    v514 = h21 * v157
+    v519 = h22 * v161
+    v523 = h19 * v86
+    v524 = v523 * v50
+    v528 = v523 * v20
+    v531 = (
+        (((((((v503 * v166) + (v503 * v168)) + (v508 * v166)) + (v508 * v168)) + ((v514 * v166) *
+        v168)) + ((v519 * v166) * v168)) + ((v524 * v4) * v11)) + ((v528 * v26) * v31)
+    )
+    v532 = h19 * v192
+    v533 = v532 * v50
+    v537 = v532 * v20
+    v541 = h20 * v86
+    v542 = v541 * v50
+    v546 = v541 * v20
+    v550 = h20 * v192
+    v551 = v550 * v50
+    v555 = v550 * v20
+    v559 = h21 * v86
+    v560 = v559 * v50
+    v564 = (
+        ((((((v531 + ((v533 * v26) * v31)) + ((v537 * v4) * v11)) + ((v542 * v26) * v31)) + ((v546 *
+        v4) * v11)) + ((v551 * v4) * v11)) + ((v555 * v26) * v31)) + (((v560 * v168) * v4) * v11)
+    )
+    v565 = v559 * v20
+    v575 = h21 * v192
+    v576 = v575 * v50
+    v581 = v575 * v20
+    v586 = h22 * v86
+    v587 = v586 * v50
+    v591 = (
+        ((((v564 + (((v565 * v166) * v26) * v31)) + ((((v514 * v4) * v26) * v11) * v31)) + (((v576 *
+        v166) * v26) * v31)) + (((v581 * v168) * v4) * v11)) + (((v587 * v166) * v26) * v31)
+    )
+    v592 = v586 * v20
+    v597 = h22 * v192
+    v598 = v597 * v50
+    v603 = v597 * v20
+    v612 = (
+        (((v591 + (((v592 * v168) * v4) * v11)) + (((v598 * v168) * v4) * v11)) + (((v603 * v166) *
+        v26) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
+    )
+    v628 = (
+        ((((h23 * v86) * v50) + ((h23 * v192) * v20)) + ((h24 * v86) * v20)) + ((h24 * v192) * v50)
+    )
+    v631 = (h25 * v86) * v50
+    v642 = (h * v86) * v20
+    v653 = (h26 * v86) * v20
+    v656 = (
+        ((((((v628 + (v631 * v166)) + (v631 * v168)) + (((h25 * v157) * v26) * v31)) + (v642 *
+        v166)) + (v642 * v168)) + (((h * v157) * v4) * v11)) + ((v653 * v166) * v168)
+    )
+    v664 = (h27 * v86) * v50
+    v682 = (
+        ((((v656 + ((((h26 * v157) * v168) * v4) * v11)) + ((v664 * v166) * v168)) + ((((h27 * v157)
+        * v166) * v26) * v31)) + ((((v653 * v4) * v26) * v11) * v31)) + ((((v664 * v4) * v26) * v11)
+        * v31)
+    )
+    v687 = h28 * v86
+    v689 = h28 * v192
+    v693 = h29 * v86
+    v696 = h29 * v192
+    v701 = (h30 * v86) * v20
+    v712 = (h31 * v86) * v50
+    v716 = (
+        ((((((((v687 * v50) + (v689 * v50)) + (v693 * v20)) + (v696 * v20)) + (v701 * v166)) + (v701
+        * v168)) + (((h30 * v157) * v4) * v11)) + (v712 * v166)) + (v712 * v168)
+    )
+    v723 = (h32 * v86) * v20
+    v734 = (h33 * v86) * v50
+    v742 = (
+        ((((v716 + (((h31 * v157) * v26) * v31)) + ((v723 * v166) * v168)) + ((((h32 * v157) * v168)
+        * v4) * v11)) + ((v734 * v166) * v168)) + ((((h33 * v157) * v166) * v26) * v31)
+    )
+    v752 = (v742 + ((((v723 * v4) * v26) * v11) * v31)) + ((((v734 * v4) * v26) * v11) * v31)
+    v759 = (
+        (((((((((h34 * v87) + (v157 * p1_hat)) + (v161 * p8_hat)) + v267) + (p3_hat * v384)) + v499)
+        + (p5_hat * v612)) + (p6_hat * v682)) + (p7_hat * v752)) + ((h35 * theta12_hat) * v75)
+    )
+    v765 = x_ - x_r
+    v769 = y - y_r
+    v777 = (h59 * v50) + (h60 * v20)
+    v779 = h63 * v20
+    v782 = h65 * v50
+    v785 = h42 * v50
+    v791 = h43 * v20
+    v797 = h47 * v20
+    v803 = h50 * v50
+    v807 = (
+        (((((((((v777 + v779) + v782) + (v785 * v166)) + (v785 * v168)) + (v791 * v166)) + (v791 *
+        v168)) + (v797 * v166)) + (v797 * v168)) + (v803 * v166)) + (v803 * v168)
+    )
+    v811 = ((h37 * v50) * v4) * v11
+    v815 = ((h37 * v20) * v26) * v31
+    v820 = ((h39 * v50) * v4) * v11
+    v824 = ((h39 * v20) * v26) * v31
+    v827 = h41 * v50
+    v829 = (v827 * v4) * v11
+    v831 = h41 * v20
+    v833 = (v831 * v26) * v31
+    v836 = h45 * v50
+    v838 = (v836 * v4) * v11
+    v840 = h45 * v20
+    v842 = (v840 * v26) * v31
+    v845 = h46 * v20
+    v850 = h49 * v50
+    v855 = h51 * v50
+    v860 = h52 * v20
+    v863 = (
+        (((((((((((v807 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v845 *
+        v166) * v168)) + ((v850 * v166) * v168)) + ((v855 * v166) * v168)) + ((v860 * v166) * v168)
+    )
+    v865 = h54 * v50
+    v867 = (v865 * v26) * v31
+    v869 = h54 * v20
+    v871 = (v869 * v4) * v11
+    v874 = h56 * v50
+    v876 = (v874 * v26) * v31
+    v878 = h56 * v20
+    v880 = (v878 * v4) * v11
+    v885 = ((h61 * v50) * v26) * v31
+    v889 = ((h61 * v20) * v4) * v11
+    v894 = ((h64 * v50) * v26) * v31
+    v898 = ((h64 * v20) * v4) * v11
+    v904 = (((h38 * v50) * v168) * v4) * v11
+    v909 = (((h38 * v20) * v166) * v26) * v31
+    v915 = (((h40 * v50) * v168) * v4) * v11
+    v920 = (((h40 * v20) * v166) * v26) * v31
+    v923 = h44 * v50
+    v926 = ((v923 * v168) * v4) * v11
+    v928 = h44 * v20
+    v931 = ((v928 * v166) * v26) * v31
+    v934 = h48 * v50
+    v937 = ((v934 * v168) * v4) * v11
+    v939 = h48 * v20
+    v942 = ((v939 * v166) * v26) * v31
+    v945 = h55 * v50
+    v948 = ((v945 * v166) * v26) * v31
+    v950 = h55 * v20
+    v953 = ((v950 * v168) * v4) * v11
+    v954 = (
+        (((((((((((((((((v863 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
+        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+    )
+    v956 = h57 * v50
+    v959 = ((v956 * v166) * v26) * v31
+    v961 = h57 * v20
+    v964 = ((v961 * v168) * v4) * v11
+    v970 = (((h62 * v50) * v166) * v26) * v31
+    v975 = (((h62 * v20) * v168) * v4) * v11
+    v981 = (((h66 * v50) * v166) * v26) * v31
+    v986 = (((h66 * v20) * v168) * v4) * v11
+    v1002 = (
+        ((((((((v954 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v845 * v4) * v26) * v11)
+        * v31)) + ((((v850 * v4) * v26) * v11) * v31)) + ((((v855 * v4) * v26) * v11) * v31)
+    )
+    v1012 = (h59 * v20) + (h60 * v50)
+    v1023 = (v827 * v26) * v31
+    v1026 = (v831 * v4) * v11
+    v1029 = (v836 * v26) * v31
+    v1032 = (v840 * v4) * v11
+    v1035 = (v865 * v4) * v11
+    v1038 = (v869 * v26) * v31
+    v1041 = (v874 * v4) * v11
+    v1044 = (v878 * v26) * v31
+    v1046 = (
+        (((((((((((((((v1012 + v779) + v782) + (h67 * v20)) + v811) + v815) + v820) + v824) + v1023)
+        + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    )
+    v1056 = ((v923 * v166) * v26) * v31
+    v1060 = ((v928 * v168) * v4) * v11
+    v1064 = ((v934 * v166) * v26) * v31
+    v1068 = ((v939 * v168) * v4) * v11
+    v1072 = ((v945 * v168) * v4) * v11
+    v1076 = ((v950 * v166) * v26) * v31
+    v1080 = ((v956 * v168) * v4) * v11
+    v1084 = ((v961 * v166) * v26) * v31
+    v1087 = (
+        ((((((((((((((((v1046 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
+        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    )
+    v1091 = (
+        ((((v759 + ((v192 * p9_hat) * v20)) - ((theta11_hat * v765) * v4)) - ((theta11_hat * v769) *
+        v11)) - (nu1 * (v1002 + ((((v860 * v4) * v26) * v11) * v31)))) - (nu2 * ((v1087 + v981) +
+        v986))
+    )
+    v1093 = h37 * v166
+    v1095 = h37 * v168
+    v1097 = h39 * v166
+    v1099 = h39 * v168
+    v1110 = (h38 * v166) * v168
+    v1113 = (h40 * v166) * v168
+    v1114 = (
+        (((((((((h53 + v1093) + v1095) + v1097) + v1099) + (h41 * v166)) + (h41 * v168)) + (h45 *
+        v166)) + (h45 * v168)) + v1110) + v1113
+    )
+    v1122 = (h44 * v166) * v168
+    v1128 = (h48 * v166) * v168
+    v1140 = (
+        (((((((v1114 + ((h42 * v26) * v31)) + ((h43 * v4) * v11)) + v1122) + ((h47 * v4) * v11)) +
+        v1128) + ((h50 * v26) * v31)) + (((h46 * v168) * v4) * v11)) + (((h49 * v166) * v26) * v31)
+    )
+    v1152 = (((h38 * v4) * v26) * v11) * v31
+    v1157 = (((h40 * v4) * v26) * v11) * v31
+    v1162 = (((h44 * v4) * v26) * v11) * v31
+    v1167 = (((h48 * v4) * v26) * v11) * v31
+    v1169 = (
+        _m.sqrt(((((((v1140 + (((h51 * v166) * v26) * v31)) + (((h52 * v168) * v4) * v11)) + v1152)
+        + v1157) + v1162) + v1167))
+    )
+    v1170 = v1091 / v1169
+    v1191 = (
+        (((((((((((h58 + v1093) + v1095) + v1097) + v1099) + (h54 * v166)) + (h54 * v168)) + (h56 *
+        v166)) + (h56 * v168)) + v1110) + v1113) + ((h55 * v166) * v168)) + ((h57 * v166) * v168)
+    )
+    v1204 = (
+        ((((v1191 + v1152) + v1157) + ((((h55 * v4) * v26) * v11) * v31)) + ((((h57 * v4) * v26) *
+        v11) * v31)) / v1169
+    )
+    v1205 = nu2 - v192
+    v1221 = h13 * v157
+    v1225 = h14 * v161
+    v1231 = (
+        (((((((v275 + v280) + (v271 * v166)) + (v271 * v168)) + (v273 * v166)) + (v273 * v168)) +
+        ((v1221 * v166) * v168)) + ((v1225 * v166) * v168)) + ((v296 * v4) * v11)
+    )
+    v1252 = (
+        ((((((v1231 + ((v300 * v26) * v31)) + ((v305 * v26) * v31)) + ((v309 * v4) * v11)) + ((v314
+        * v26) * v31)) + ((v318 * v4) * v11)) + ((v323 * v4) * v11)) + ((v327 * v26) * v31)
+    )
+    v1273 = (
+        ((((v1252 + (((v332 * v168) * v4) * v11)) + (((v337 * v166) * v26) * v31)) + ((((v1221 * v4)
+        * v26) * v11) * v31)) + (((v343 * v166) * v26) * v31)) + (((v348 * v168) * v4) * v11)
+    )
+    v1294 = (
+        ((((v1273 + (((v359 * v166) * v26) * v31)) + (((v364 * v168) * v4) * v11)) + (((v375 * v168)
+        * v4) * v11)) + (((v380 * v166) * v26) * v31)) + ((((v1225 * v4) * v26) * v11) * v31)
+    )
+    v1298 = h19 * v161
+    v1302 = h20 * v157
+    v1307 = h21 * v161
+    v1311 = h22 * v157
+    v1320 = (
+        (((((((v1298 * v166) + (v1298 * v168)) + (v1302 * v166)) + (v1302 * v168)) + ((v1307 * v166)
+        * v168)) + ((v1311 * v166) * v168)) + ((v524 * v26) * v31)) + ((v528 * v4) * v11)
+    )
+    v1342 = (
+        ((((((v1320 + ((v533 * v4) * v11)) + ((v537 * v26) * v31)) + ((v542 * v4) * v11)) + ((v546 *
+        v26) * v31)) + ((v551 * v26) * v31)) + ((v555 * v4) * v11)) + (((v560 * v166) * v26) * v31)
+    )
+    v1363 = (
+        ((((v1342 + (((v565 * v168) * v4) * v11)) + (((v576 * v168) * v4) * v11)) + (((v581 * v166)
+        * v26) * v31)) + ((((v1307 * v4) * v26) * v11) * v31)) + (((v587 * v168) * v4) * v11)
+    )
+    v1380 = (
+        (((v1363 + (((v592 * v166) * v26) * v31)) + ((((v1311 * v4) * v26) * v11) * v31)) + (((v598
+        * v166) * v26) * v31)) + (((v603 * v168) * v4) * v11)
+    )
+    v1384 = (h25 * v192) * v20
+    v1394 = (h * v192) * v50
+    v1404 = (h26 * v192) * v50
+    v1407 = (
+        ((((((v628 + (v1384 * v166)) + (v1384 * v168)) + (((h25 * v161) * v4) * v11)) + (v1394 *
+        v166)) + (v1394 * v168)) + (((h * v161) * v26) * v31)) + ((v1404 * v166) * v168)
+    )
+    v1414 = (h27 * v192) * v20
+    v1432 = (
+        ((((v1407 + ((((h26 * v161) * v166) * v26) * v31)) + ((v1414 * v166) * v168)) + ((((h27 *
+        v161) * v168) * v4) * v11)) + ((((v1404 * v4) * v26) * v11) * v31)) + ((((v1414 * v4) * v26)
+        * v11) * v31)
+    )
+    v1443 = (h30 * v192) * v50
+    v1453 = (h31 * v192) * v20
+    v1457 = (
+        ((((((((v687 * v20) + (v689 * v20)) + (v693 * v50)) + (v696 * v50)) + (v1443 * v166)) +
+        (v1443 * v168)) + (((h30 * v161) * v26) * v31)) + (v1453 * v166)) + (v1453 * v168)
+    )
+    v1463 = (h32 * v192) * v50
+    v1473 = (h33 * v192) * v20
+    v1481 = (
+        ((((v1457 + (((h31 * v161) * v4) * v11)) + ((v1463 * v166) * v168)) + ((((h32 * v161) *
+        v166) * v26) * v31)) + ((v1473 * v166) * v168)) + ((((h33 * v161) * v168) * v4) * v11)
+    )
+    v1491 = (v1481 + ((((v1463 * v4) * v26) * v11) * v31)) + ((((v1473 * v4) * v26) * v11) * v31)
+    v1498 = (
+        (((((((((h34 * v1205) + (v157 * p8_hat)) + (v161 * p1_hat)) + v267) + (p3_hat * v1294)) +
+        v499) + (p5_hat * v1380)) + (p6_hat * v1432)) + (p7_hat * v1491)) + ((h36 * theta22_hat) *
+        v75)
+    )
+    v1509 = h63 * v50
+    v1511 = h65 * v20
+    v1528 = (
+        (((((((((((((((v777 + v1509) + v1511) + (h68 * v20)) + v811) + v815) + v820) + v824) +
+        v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    )
+    v1545 = (
+        ((((((((((((((((v1528 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
+        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    )
+    v1552 = h42 * v20
+    v1557 = h43 * v50
+    v1562 = h47 * v50
+    v1567 = h50 * v20
+    v1571 = (
+        (((((((((v1012 + v1509) + v1511) + (v1552 * v166)) + (v1552 * v168)) + (v1557 * v166)) +
+        (v1557 * v168)) + (v1562 * v166)) + (v1562 * v168)) + (v1567 * v166)) + (v1567 * v168)
+    )
+    v1580 = h46 * v50
+    v1584 = h49 * v20
+    v1588 = h51 * v20
+    v1592 = h52 * v50
+    v1595 = (
+        (((((((((((v1571 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v1580 *
+        v166) * v168)) + ((v1584 * v166) * v168)) + ((v1588 * v166) * v168)) + ((v1592 * v166) *
+        v168)
+    )
+    v1613 = (
+        (((((((((((((((((v1595 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
+        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+    )
+    v1634 = (
+        ((((((((v1613 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v1580 * v4) * v26) *
+        v11) * v31)) + ((((v1584 * v4) * v26) * v11) * v31)) + ((((v1588 * v4) * v26) * v11) * v31)
+    )
+    v1641 = (
+        ((((v1498 - ((v86 * p9_hat) * v20)) - ((theta21_hat * v765) * v4)) - ((theta21_hat * v769) *
+        v11)) - (nu1 * ((v1545 + v981) + v986))) - (nu2 * (v1634 + ((((v1592 * v4) * v26) * v11) *
+        v31)))
+    )
+    v1665 = (
+        (((((((v1114 + ((h42 * v4) * v11)) + ((h43 * v26) * v31)) + v1122) + ((h47 * v26) * v31)) +
+        v1128) + ((h50 * v4) * v11)) + (((h46 * v166) * v26) * v31)) + (((h49 * v168) * v4) * v11)
+    )
+    v1680 = (
+        _m.sqrt((((((((v1665 + (((h51 * v168) * v4) * v11)) + (((h52 * v166) * v26) * v31)) + v1152)
+        + v1157) + v1162) + v1167) - (v1204 * v1204)))
+    )
+    v1682 = ((v1641 - (v1204 * v1170)) / v1680) / v1680
+    o6 = ((v1170 - (v1204 * v1682)) / v1169)
+    v1697 = (v765 * v4) + (v769 * v11)
+    o13 = ((lambda_ * v87) * v1697)
+    o14 = ((h69 * v87) * v75)
+    o15 = ((lambda_ * v1205) * v1697)
+    o16 = ((h70 * v1205) * v75)
+    v1712 = h71 * v157
+    v1714 = h71 * v161
+    o17 = ((v1712 * v87) + (v1714 * v1205))
+    v1718 = h71 * v87
+    v1720 = h71 * v1205
+    o18 = ((v1718 * v266) + (v1720 * v266))
+    o19 = ((v1718 * v384) + (v1720 * v1294))
+    o20 = ((v1718 * v498) + (v1720 * v498))
+    o21 = ((v1718 * v612) + (v1720 * v1380))
+    o22 = ((v1718 * v682) + (v1720 * v1432))
+    o23 = ((v1718 * v752) + (v1720 * v1491))
+    o24 = ((v1712 * v1205) + (v1714 * v87))
+    o25 = ((((h71 * v192) * v20) * v87) + (((gamma * v86) * v20) * v1205))
+    return [
+        v9, v14, v20, nu1, nu2, v50, o6, v1682, v94, v101, w_r, v91, v137, o13, o14, o15, o16, o17,
+        o18, o19, o20, o21, o22, o23, o24, o25
+    ]
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19, x_20, x_21, x_22, x_23, x_24, x_25 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16, params_17, params_18, params_19, params_20 = params
-    v3 = x_6 * params_2
-    v5 = _m.cos(x_2)
-    v9 = x_7 * params_2
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _m.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v30 = _m.cos(x_5)
-    v34 = 2.0 * params_11
-    v37 = _m.sin(x_5)
-    v40 = (((params_2 * v30) * v14) / v34) - (((params_2 * v5) * v37) / v34)
-    v42 = params_10 * params_2
-    v45 = v34 * params_0
-    v46 = ((v42 * v5) * v30) / v45
-    v50 = ((v42 * v14) * v37) / v45
-    v56 = (x_6 * ((v40 - v46) - v50)) + (x_7 * ((v40 + v46) + v50))
-    v61 = x_8 - x_0
-    v65 = x_9 - x_1
-    v67 = (v61 * v5) + (v65 * v14)
-    v71 = x_2 - x_10
-    v72 = _m.cos(v71)
-    v74 = (params_12 * v67) + (ref_0 * v72)
-    v77 = (params_16 * v74) * v67
-    v81 = ref_0 * (_m.cos(x_10))
-    v82 = v81 - v12
-    v84 = v14 * v25
-    v88 = ref_0 * (_m.sin(x_10))
-    v89 = v88 - v19
-    v91 = v5 * v25
-    v98 = _m.sin(v71)
-    v100 = v25 - ref_1
-    v106 = (v74 * v77) + (x_11 * ((params_12 * (((v5 * v82) - (v61 * v84)) + ((v14 * v89) + (v65 * v91)))) + ((v72 * ref_2) - (ref_0 * (v98 * v100)))))
-    v111 = params_13 * ref_0
-    v114 = (v65 * v5) - (v61 * v14)
-    v116 = (ref_1 - (params_14 * v98)) + (v111 * v114)
-    v135 = ((((1.0 - (x_12 / params_20)) * (1.0 - (x_12 / params_20))) * (1.0 + ((((params_17 * params_17) * (v116 * v116)) * (v98 * v98)) / (params_13 * params_13)))) if (float(not (float(params_20 < x_12)))) else 0.0)
-    v139 = v135 - (((params_17 * v116) * v98) / params_13)
-    v158 = (v116 * v139) + (x_12 * ((ref_3 - (params_14 * (v72 * v100))) + ((v114 * (params_13 * ref_2)) + (v111 * (((v5 * v89) - (v65 * v84)) - ((v14 * v82) + (v61 * v91)))))))
-    v159 = v106 + v158
-    v162 = v106 - v158
-    v167 = v5 * v5
-    v168 = v159 * v167
-    v169 = v30 * v30
-    v170 = v159 * v169
-    v172 = v162 * v167
-    v174 = v162 * v169
-    v177 = (-2.0) * v159
-    v179 = (v177 * v167) * v169
-    v181 = (-2.0) * v162
-    v183 = (v181 * v167) * v169
-    v185 = x_11 * v74
-    v186 = x_12 * v116
-    v187 = v185 + v186
-    v188 = v187 * v56
-    v190 = (v188 * v5) * v14
-    v192 = v187 * v25
-    v194 = (v192 * v30) * v37
-    v196 = v185 - v186
-    v197 = v196 * v56
-    v199 = (v197 * v5) * v14
-    v201 = v196 * v25
-    v203 = (v201 * v30) * v37
-    v206 = (v188 * v30) * v37
-    v209 = (v192 * v5) * v14
-    v212 = (v197 * v30) * v37
-    v215 = (v201 * v5) * v14
-    v217 = (-2.0) * v187
-    v218 = v217 * v56
-    v221 = ((v218 * v169) * v5) * v14
-    v223 = v217 * v25
-    v226 = ((v223 * v167) * v30) * v37
-    v231 = (((v177 * v5) * v30) * v14) * v37
-    v233 = (-2.0) * v196
-    v234 = v233 * v56
-    v237 = ((v234 * v169) * v5) * v14
-    v239 = v233 * v25
-    v242 = ((v239 * v167) * v30) * v37
-    v243 = (((((((((((((((((v168 + v170) + v172) + v174) + v179) + v183) + v190) + v194) + v199) + v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
-    v247 = (((v181 * v5) * v30) * v14) * v37
-    v249 = 2.0 * v187
-    v250 = v249 * v56
-    v253 = ((v250 * v167) * v30) * v37
-    v255 = v249 * v25
-    v258 = ((v255 * v169) * v5) * v14
-    v260 = 2.0 * v196
-    v261 = v260 * v56
-    v264 = ((v261 * v167) * v30) * v37
-    v266 = v260 * v25
-    v269 = ((v266 * v169) * v5) * v14
-    v270 = ((((v243 + v247) + v253) + v258) + v264) + v269
-    v271 = x_18 * v270
-    v274 = params_10 * params_10
-    v275 = v159 * v274
-    v276 = params_11 * params_11
-    v277 = v275 / v276
-    v278 = v162 * v274
-    v279 = v278 / v276
-    v281 = v278 * v167
-    v282 = v281 / v276
-    v284 = v278 * v169
-    v285 = v284 / v276
-    v287 = v275 * v167
-    v288 = v287 / v276
-    v290 = v275 * v169
-    v291 = v290 / v276
-    v293 = v181 * v274
-    v295 = (v293 * v167) * v169
-    v299 = (2.0 * v159) * v274
-    v301 = (v299 * v167) * v169
-    v304 = v188 * v274
-    v306 = (v304 * v30) * v37
-    v307 = v306 / v276
-    v309 = v192 * v274
-    v311 = (v309 * v5) * v14
-    v312 = v311 / v276
-    v314 = v197 * v274
-    v316 = (v314 * v5) * v14
-    v317 = v316 / v276
-    v319 = v201 * v274
-    v321 = (v319 * v30) * v37
-    v322 = v321 / v276
-    v325 = (v304 * v5) * v14
-    v326 = v325 / v276
-    v329 = (v309 * v30) * v37
-    v330 = v329 / v276
-    v333 = (v314 * v30) * v37
-    v334 = v333 / v276
-    v337 = (v319 * v5) * v14
-    v338 = v337 / v276
-    v340 = v218 * v274
-    v343 = ((v340 * v167) * v30) * v37
-    v345 = (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 / v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
-    v346 = v223 * v274
-    v349 = ((v346 * v169) * v5) * v14
-    v352 = v234 * v274
-    v355 = ((v352 * v169) * v5) * v14
-    v358 = v239 * v274
-    v361 = ((v358 * v167) * v30) * v37
-    v367 = (((v293 * v5) * v30) * v14) * v37
-    v370 = v250 * v274
-    v373 = ((v370 * v169) * v5) * v14
-    v376 = v255 * v274
-    v379 = ((v376 * v167) * v30) * v37
-    v385 = (((v299 * v5) * v30) * v14) * v37
-    v388 = v261 * v274
-    v391 = ((v388 * v167) * v30) * v37
-    v394 = v266 * v274
-    v397 = ((v394 * v169) * v5) * v14
-    v399 = ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 / v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
-    v421 = (((((((((v168 / v276) + (v170 / v276)) + (v172 / v276)) + (v174 / v276)) + (v179 / v276)) + (v183 / v276)) + (v190 / v276)) + (v194 / v276)) + (v199 / v276)) + (v203 / v276)
-    v439 = ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 / v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
-    v449 = ((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) + (v269 / v276)
-    v450 = x_20 * v449
-    v456 = v177 * v274
-    v458 = (v456 * v167) * v169
-    v461 = (2.0 * v162) * v274
-    v463 = (v461 * v167) * v169
-    v475 = ((v340 * v169) * v5) * v14
-    v479 = ((v346 * v167) * v30) * v37
-    v484 = (((v456 * v5) * v30) * v14) * v37
-    v488 = ((v352 * v167) * v30) * v37
-    v492 = ((v358 * v169) * v5) * v14
-    v493 = (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) + v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
-    v496 = ((v370 * v167) * v30) * v37
-    v500 = ((v376 * v169) * v5) * v14
-    v504 = ((v388 * v169) * v5) * v14
-    v508 = ((v394 * v167) * v30) * v37
-    v513 = (((v461 * v5) * v30) * v14) * v37
-    v514 = ((((v493 + v496) + v500) + v504) + v508) + v513
-    v518 = params_10 * v187
-    v519 = v518 * v56
-    v521 = params_10 * v196
-    v522 = v521 * v25
-    v525 = v518 * v25
-    v528 = v521 * v56
-    v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
-    v531 = v525 * v167
-    v533 = v525 * v169
-    v535 = params_10 * v159
-    v537 = (v535 * v5) * v14
-    v539 = v519 * v167
-    v541 = v519 * v169
-    v544 = (v535 * v30) * v37
-    v546 = (-2.0) * params_10
-    v548 = (v546 * v187) * v25
-    v550 = (v548 * v167) * v169
-    v555 = (((v546 * v159) * v169) * v5) * v14
-    v557 = 2.0 * params_10
-    v559 = (v557 * v187) * v56
-    v561 = (v559 * v167) * v169
-    v566 = (((v557 * v159) * v167) * v30) * v37
-    v571 = (((v548 * v5) * v30) * v14) * v37
-    v576 = (((v559 * v5) * v30) * v14) * v37
-    v577 = (((((((((((v530 + v531) + v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576
-    v581 = 2.0 * v276
-    v582 = v519 / v581
-    v583 = v528 / v581
-    v585 = v525 / v581
-    v587 = v522 / v581
-    v604 = ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) - (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
-    v612 = (((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 / v276)
-    v616 = x_6 - v187
-    v622 = (((((((((v159 * x_17) + (v162 * x_24)) + v271) + (x_19 * v399)) + v450) + (x_21 * v514)) + (x_22 * v577)) + (x_23 * v612)) - (params_15 * v616)) + ((v196 * x_25) * v25)
-    v624 = x_0 - x_8
-    v628 = x_1 - x_9
-    v637 = params_10 * params_8
-    v639 = params_2 * params_2
-    v640 = (v637 * v25) * v639
-    v642 = 4.0 * params_0
-    v643 = v640 / v642
-    v645 = (v637 * v56) * v639
-    v646 = v645 / v642
-    v648 = params_8 * v56
-    v649 = v648 * v639
-    v652 = 0.25 * ((v649 * v5) * v14)
-    v654 = params_8 * v25
-    v655 = v654 * v639
-    v658 = 0.25 * ((v655 * v30) * v37)
-    v663 = 0.25 * ((v649 * v30) * v37)
-    v667 = 0.25 * ((v655 * v5) * v14)
-    v669 = v645 * v167
-    v670 = v669 / v22
-    v673 = (v645 * v169) / v22
-    v678 = 0.5 * (((v649 * v169) * v5) * v14)
-    v683 = 0.5 * (((v655 * v167) * v30) * v37)
-    v685 = v640 * v167
-    v686 = v685 / v22
-    v689 = (v640 * v169) / v22
-    v694 = 0.5 * (((v649 * v167) * v30) * v37)
-    v699 = 0.5 * (((v655 * v169) * v5) * v14)
-    v702 = params_9 * params_10
-    v704 = (v702 * v25) * v639
-    v705 = v642 * v276
-    v706 = v704 / v705
-    v708 = params_9 * v56
-    v709 = v708 * v639
-    v712 = 4.0 * v276
-    v713 = ((v709 * v30) * v37) / v712
-    v715 = params_9 * v25
-    v716 = v715 * v639
-    v719 = ((v716 * v5) * v14) / v712
-    v722 = (v702 * v56) * v639
-    v723 = v722 / v705
-    v727 = ((v709 * v5) * v14) / v712
-    v728 = (((((((((((((((v643 - ((v646 + v652) + v658)) + v663) + v667) + v670) + v673) + v678) + v683) - v686) - v689) - v694) - v699) - v706) - v713) - v719) + v723) + v727
-    v731 = ((v716 * v30) * v37) / v712
-    v734 = (v685 * v169) / params_0
-    v736 = v704 * v167
-    v737 = v22 * v276
-    v738 = v736 / v737
-    v741 = (v704 * v169) / v737
-    v746 = (((v709 * v167) * v30) * v37) / v581
-    v751 = (((v716 * v169) * v5) * v14) / v581
-    v754 = (v669 * v169) / params_0
-    v756 = v722 * v167
-    v757 = v756 / v737
-    v760 = (v722 * v169) / v737
-    v765 = (((v709 * v169) * v5) * v14) / v581
-    v770 = (((v716 * v167) * v30) * v37) / v581
-    v773 = (v648 * v274) * v639
-    v776 = params_0 * params_0
-    v777 = 4.0 * v776
-    v778 = ((v773 * v30) * v37) / v777
-    v781 = (v654 * v274) * v639
-    v784 = ((v781 * v5) * v14) / v777
-    v788 = ((v773 * v5) * v14) / v777
-    v792 = ((v781 * v30) * v37) / v777
-    v795 = params_0 * v276
-    v796 = (v756 * v169) / v795
-    v801 = 2.0 * v776
-    v802 = (((v773 * v167) * v30) * v37) / v801
-    v807 = (((v781 * v169) * v5) * v14) / v801
-    v808 = (((((((((((((((((v728 + v731) + v734) + v738) + v741) + v746) + v751) - v754) - v757) - v760) - v765) - v770) - v778) - v784) + v788) + v792) + v796) + v802) + v807
-    v810 = (v736 * v169) / v795
-    v815 = (((v773 * v169) * v5) * v14) / v801
-    v820 = (((v781 * v167) * v30) * v37) / v801
-    v823 = (v708 * v274) * v639
-    v826 = v712 * v776
-    v827 = ((v823 * v5) * v14) / v826
-    v830 = (v715 * v274) * v639
-    v833 = ((v830 * v30) * v37) / v826
-    v837 = ((v823 * v30) * v37) / v826
-    v841 = ((v830 * v5) * v14) / v826
-    v847 = ((((v640 * v5) * v30) * v14) * v37) / params_0
-    v852 = v581 * v776
-    v853 = (((v823 * v169) * v5) * v14) / v852
-    v858 = (((v830 * v167) * v30) * v37) / v852
-    v864 = ((((v645 * v5) * v30) * v14) * v37) / params_0
-    v869 = (((v823 * v167) * v30) * v37) / v852
-    v874 = (((v830 * v169) * v5) * v14) / v852
-    v880 = ((((v722 * v5) * v30) * v14) * v37) / v795
-    v886 = ((((v704 * v5) * v30) * v14) * v37) / v795
-    v889 = (((v622 - ((x_13 * v624) * v5)) - ((x_13 * v628) * v14)) - ((x_14 * v98) / params_13)) - (x_6 * (((((((((((((((v808 - v810) - v815) - v820) - v827) - v833) + v837) + v841) + v847) + v853) + v858) - v864) - v869) - v874) + v880) - v886))
-    v895 = (((params_1 * params_3) * v25) * v639) / v22
-    v913 = (((((((((((((((((v895 - v643) - v652) - v658) + v646) + v663) + v667) + v678) + v683) - v694) - v699) - v706) - v713) - v719) + v723) + v727) + v731) + v746) + v751
-    v931 = (((((((((((((((((v913 - v765) - v770) - v788) - v792) + v778) + v784) + v815) + v820) - v802) - v807) - v837) - v841) + v827) + v833) + v869) + v874) - v853) - v858
-    v939 = 0.25 * (params_3 * v639)
-    v941 = params_8 * v639
-    v942 = 0.25 * v941
-    v946 = (params_7 * v639) / v801
-    v948 = v941 * v167
-    v949 = 0.25 * v948
-    v952 = 0.25 * (v941 * v169)
-    v956 = (params_5 * v639) / v777
-    v959 = 0.5 * (v948 * v169)
-    v961 = params_9 * v639
-    v962 = v961 * v167
-    v963 = v962 / v712
-    v966 = (v961 * v169) / v712
-    v971 = ((params_3 * (params_1 * params_1)) * v639) / v777
-    v974 = (v962 * v169) / v581
-    v977 = (params_9 * v274) * v639
-    v978 = v977 / v826
-    v981 = (params_8 * v274) * v639
-    v982 = v981 * v167
-    v983 = v982 / v777
-    v986 = (v981 * v169) / v777
-    v987 = ((((((((((((((params_6 + (params_4 * v639)) + v939) + v942) + v946) - v949) - v952) + v956) + v959) + v963) + v966) + v971) - v974) + v978) + v983) + v986
-    v988 = v637 * v639
-    v991 = ((v988 * v30) * v37) / v22
-    v997 = 0.5 * ((((v941 * v5) * v30) * v14) * v37)
-    v1001 = ((v988 * v5) * v14) / v22
-    v1004 = (v982 * v169) / v801
-    v1006 = v977 * v167
-    v1007 = v1006 / v826
-    v1010 = (v977 * v169) / v826
-    v1015 = (((v988 * v169) * v5) * v14) / params_0
-    v1017 = v702 * v639
-    v1020 = ((v1017 * v5) * v14) / v737
-    v1023 = (v1006 * v169) / v852
-    v1028 = (((v988 * v167) * v30) * v37) / params_0
-    v1032 = ((v1017 * v30) * v37) / v737
-    v1038 = ((((v961 * v5) * v30) * v14) * v37) / v581
-    v1043 = (((v1017 * v167) * v30) * v37) / v795
-    v1048 = (((v1017 * v169) * v5) * v14) / v795
-    v1054 = ((((v981 * v5) * v30) * v14) * v37) / v801
-    v1060 = ((((v977 * v5) * v30) * v14) * v37) / v852
-    v1062 = _m.sqrt(((((((((((((((((v987 + v991) + v997) - v1001) - v1004) - v1007) - v1010) + v1015) + v1020) + v1023) - v1028) - v1032) - v1038) + v1043) - v1048) - v1054) + v1060))
-    v1063 = (v889 - (x_7 * v931)) / v1062
-    v1081 = (((((((((((((((((v939 + v942) - v946) - v956) - v949) - v952) + v959) - v971) + v963) + v966) - v974) - v978) - v983) - v986) + v1004) + v997) + v1007) + v1010) - v1023
-    v1085 = (((v1081 - v1038) + v1054) - v1060) / v1062
-    v1108 = (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 / v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
-    v1126 = ((((((((v1108 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 / v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
-    v1147 = (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) + v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
-    v1152 = ((((v1147 + v373) + v379) + v385) + v391) + v397
-    v1155 = v528 * v167
-    v1157 = v528 * v169
-    v1159 = params_10 * v162
-    v1161 = (v1159 * v30) * v37
-    v1163 = v522 * v167
-    v1165 = v522 * v169
-    v1168 = (v1159 * v5) * v14
-    v1171 = (v546 * v196) * v56
-    v1173 = (v1171 * v167) * v169
-    v1178 = (((v546 * v162) * v167) * v30) * v37
-    v1181 = (v557 * v196) * v25
-    v1183 = (v1181 * v167) * v169
-    v1188 = (((v557 * v162) * v169) * v5) * v14
-    v1193 = (((v1171 * v5) * v30) * v14) * v37
-    v1198 = (((v1181 * v5) * v30) * v14) * v37
-    v1199 = (((((((((((v530 + v1155) + v1157) + v1161) - v1163) - v1165) - v1168) + v1173) + v1178) + v1183) + v1188) + v1193) + v1198
-    v1218 = (((((((((v585 + v587) - v582) - v583) + (v1155 / v276)) + (v1157 / v276)) + (v1161 / v276)) - (v1163 / v276)) - (v1165 / v276)) - (v1168 / v276)) + (v1173 / v276)
-    v1228 = ((((v1218 + (v1178 / v276)) + (v1183 / v276)) + (v1188 / v276)) + (v1193 / v276)) + (v1198 / v276)
-    v1231 = x_7 - v196
-    v1237 = (((((((((v159 * x_24) + (v162 * x_17)) + v271) + (x_19 * v1126)) + v450) + (x_21 * v1152)) + (x_22 * v1199)) + (x_23 * v1228)) - (params_15 * v1231)) + ((x_16 * v98) / params_13)
-    v1265 = ((((((((((((((v643 - (((v895 + v646) + v652) + v658)) + v663) + v667) + v678) + v683) - v694) - v699) - v723) - v713) - v719) + v706) + v727) + v731) + v746) + v751
-    v1283 = (((((((((((((((((v1265 - v765) - v770) - v788) - v792) + v778) + v784) + v815) + v820) - v802) - v807) - v837) - v841) + v827) + v833) + v869) + v874) - v853) - v858
-    v1303 = (((((((((((((((v646 - ((v643 + v652) + v658)) + v663) + v667) + v686) + v689) + v678) + v683) - v670) - v673) - v694) - v699) - v723) - v713) - v719) + v706) + v727
-    v1321 = (((((((((((((((((v1303 + v731) + v754) + v757) + v760) + v746) + v751) - v734) - v738) - v741) - v765) - v770) - v778) - v784) + v788) + v792) + v810) + v802) + v807
-    v1338 = ((((v1237 - ((v187 * x_25) * v25)) - ((x_15 * v624) * v5)) - ((x_15 * v628) * v14)) - (x_6 * v1283)) - (x_7 * (((((((((((((((v1321 - v796) - v815) - v820) - v827) - v833) + v837) + v841) + v864) + v853) + v858) - v847) - v869) - v874) + v886) - v880))
-    v1358 = ((((((((((((((((v987 + v1001) + v997) - v991) - v1004) - v1007) - v1010) + v1028) + v1032) + v1023) - v1015) - v1020) - v1038) + v1048) - v1043) - v1054) + v1060) - (v1085 * v1085)
-    v1359 = _m.sqrt(v1358)
-    v1361 = ((v1338 - (v1085 * v1063)) / v1359) / v1359
-    o6 = ((v1063 - (v1085 * v1361)) / v1062)
-    v1373 = params_19 * v616
-    v1376 = (v624 * v5) + (v628 * v14)
-    o13 = (v1373 * v1376)
-    o14 = ((v1373 * v98) / params_13)
-    v1382 = params_19 * v1231
-    o15 = (v1382 * v1376)
-    o16 = (-((v1382 * v98) / params_13))
-    v1390 = params_18 * v159
-    v1392 = params_18 * v162
-    o17 = (-((v1390 * v616) + (v1392 * v1231)))
-    v1397 = params_18 * v616
-    v1399 = params_18 * v1231
-    o18 = (-((v1397 * v270) + (v1399 * v270)))
-    o19 = (-((v1397 * v399) + (v1399 * v1126)))
-    o20 = (-((v1397 * v449) + (v1399 * v449)))
-    o21 = (-((v1397 * v514) + (v1399 * v1152)))
-    o22 = (-((v1397 * v577) + (v1399 * v1199)))
-    o23 = (-((v1397 * v612) + (v1399 * v1228)))
-    o24 = (-((v1390 * v1231) + (v1392 * v616)))
-    o25 = ((((params_18 * v187) * v25) * v1231) - (((params_18 * v196) * v25) * v616))
-    return [v12, v19, v25, x_6, x_7, v56, o6, v1361, v81, v88, ref_1, v77, v139, o13, o14, o15, o16, o17, o18, o19, o20, o21, o22, o23, o24, o25]
+    return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
+
+
+def _closed_loop_rhs_pre_numpy(params):
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    m_t = params[:, 8]
+    I_t = params[:, 9]
+    h = params[:, 10]
+    L = params[:, 11]
+    K2 = params[:, 13]
+    K3 = params[:, 14]
+    k_d = params[:, 15]
+    gamma2 = params[:, 17]
+    gamma = params[:, 18]
+    lambda_ = params[:, 19]
+    delta = params[:, 20]
+    o0 = (0.5 * r)
+    v5 = 2.0 * b
+    o1 = (r / v5)
+    o2 = (-(r / v5))
+    v12 = 2.0 * L
+    o3 = (r / v12)
+    o4 = (-(r / v12))
+    v21 = (2.0 * L) * b
+    o5 = (-((h * r) / v21))
+    o6 = ((h * r) / v21)
+    o7 = (-K3)
+    o8 = (-(gamma2 / K2))
+    o9 = (-(1.0 / delta))
+    o10 = ((gamma2 * gamma2) / (K2 * K2))
+    v44 = h * h
+    v45 = L * L
+    o11 = (v44 / v45)
+    o12 = (-(v44 / v45))
+    o13 = (((-2.0) * v44) / v45)
+    o14 = ((2.0 * v44) / v45)
+    v58 = 1.0 / v45
+    o16 = ((-2.0) / v45)
+    o17 = (-v58)
+    o18 = (2.0 / v45)
+    o20 = (-v44)
+    o21 = ((-2.0) * v44)
+    o22 = (2.0 * v44)
+    o23 = (0.5 * h)
+    o24 = (-(0.5 * h))
+    o25 = (-h)
+    o26 = ((-2.0) * h)
+    o27 = (2.0 * h)
+    v85 = 2.0 * v45
+    o28 = (h / v85)
+    o29 = (-(h / v85))
+    o30 = (h / v45)
+    o31 = (-(h / v45))
+    o32 = (((-2.0) * h) / v45)
+    o33 = ((2.0 * h) / v45)
+    o34 = (-k_d)
+    v105 = 1.0 / K2
+    o35 = (-v105)
+    v111 = r * r
+    o37 = (-(0.25 * (m_t * v111)))
+    o38 = (0.5 * (m_t * v111))
+    v122 = 4.0 * v45
+    o39 = ((I_t * v111) / v122)
+    o40 = (-((I_t * v111) / v85))
+    v131 = b * b
+    v132 = 4.0 * v131
+    o41 = (((m_t * v44) * v111) / v132)
+    o42 = (((h * m_t) * v111) / v5)
+    o43 = (-(((h * m_t) * v111) / v5))
+    v146 = 2.0 * v131
+    o44 = (-(((m_t * v44) * v111) / v146))
+    v153 = (4.0 * v45) * v131
+    v154 = ((I_t * v44) * v111) / v153
+    o45 = (-v154)
+    o46 = (((h * m_t) * v111) / b)
+    v164 = (2.0 * b) * v45
+    o47 = (((I_t * h) * v111) / v164)
+    v170 = (2.0 * v45) * v131
+    o48 = (((I_t * v44) * v111) / v170)
+    o49 = (-(((h * m_t) * v111) / b))
+    o50 = (-(((I_t * h) * v111) / v164))
+    v185 = b * v45
+    o51 = (((I_t * h) * v111) / v185)
+    o52 = (-(((I_t * h) * v111) / v185))
+    v199 = 0.25 * (m_c * v111)
+    v202 = 0.25 * (m_t * v111)
+    v213 = d * d
+    v220 = ((I_t * v44) * v111) / v153
+    o53 = (
+        ((((((I_w + (m_w * v111)) + v199) + v202) + ((I_m * v111) / v146)) + ((I_c * v111) / v132))
+        + (((m_c * v213) * v111) / v132)) + v220
+    )
+    o54 = (-(((m_t * v44) * v111) / v132))
+    o55 = (((m_t * v44) * v111) / v146)
+    o57 = (-(((I_t * v44) * v111) / v170))
+    o58 = (
+        ((((v199 + v202) - ((I_m * v111) / v146)) - ((I_c * v111) / v132)) - (((m_c * v213) * v111)
+        / v132)) - v154
+    )
+    v253 = 4.0 * b
+    o59 = (-(((h * m_t) * v111) / v253))
+    o60 = (((h * m_t) * v111) / v253)
+    o62 = (-(0.5 * (m_t * v111)))
+    v269 = (4.0 * b) * v45
+    o63 = (-(((I_t * h) * v111) / v269))
+    o64 = (-((I_t * v111) / v122))
+    o65 = (((I_t * h) * v111) / v269)
+    o66 = ((I_t * v111) / v85)
+    o67 = (((d * m_c) * v111) / v5)
+    o68 = (-(((d * m_c) * v111) / v5))
+    o69 = (lambda_ / K2)
+    o70 = (-(lambda_ / K2))
+    o71 = (-gamma)
+    return (
+        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v58, o16, o17, o18,
+        v44, o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, o32, o33, o34, o35, v105,
+        o37, o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, o52, o53, o54,
+        o55, v220, o57, o58, o59, o60, v202, o62, o63, o64, o65, o66, o67, o68, o69, o70, o71],
+        params.shape[0])
+    )
+
+
+def _closed_loop_rhs_core_numpy(x, ref, params, pre):
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    phi_1 = x[:, 5]
+    nu1 = x[:, 6]
+    nu2 = x[:, 7]
+    x_r = x[:, 8]
+    y_r = x[:, 9]
+    phi_r = x[:, 10]
+    a1_hat = x[:, 11]
+    a2_hat = x[:, 12]
+    theta11_hat = x[:, 13]
+    theta12_hat = x[:, 14]
+    theta21_hat = x[:, 15]
+    theta22_hat = x[:, 16]
+    p1_hat = x[:, 17]
+    p2_hat = x[:, 18]
+    p3_hat = x[:, 19]
+    p4_hat = x[:, 20]
+    p5_hat = x[:, 21]
+    p6_hat = x[:, 22]
+    p7_hat = x[:, 23]
+    p8_hat = x[:, 24]
+    p9_hat = x[:, 25]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    h = params[:, 10]
+    K1 = params[:, 12]
+    K2 = params[:, 13]
+    gamma1 = params[:, 16]
+    gamma = params[:, 18]
+    lambda_ = params[:, 19]
+    delta = params[:, 20]
+    h0 = pre[:, 0]
+    h1 = pre[:, 1]
+    h2 = pre[:, 2]
+    h3 = pre[:, 3]
+    h4 = pre[:, 4]
+    h5 = pre[:, 5]
+    h6 = pre[:, 6]
+    h7 = pre[:, 7]
+    h8 = pre[:, 8]
+    h9 = pre[:, 9]
+    h10 = pre[:, 10]
+    h11 = pre[:, 11]
+    h12 = pre[:, 12]
+    h13 = pre[:, 13]
+    h14 = pre[:, 14]
+    h15 = pre[:, 15]
+    h16 = pre[:, 16]
+    h17 = pre[:, 17]
+    h18 = pre[:, 18]
+    h19 = pre[:, 19]
+    h20 = pre[:, 20]
+    h21 = pre[:, 21]
+    h22 = pre[:, 22]
+    h23 = pre[:, 23]
+    h24 = pre[:, 24]
+    h25 = pre[:, 25]
+    h26 = pre[:, 26]
+    h27 = pre[:, 27]
+    h28 = pre[:, 28]
+    h29 = pre[:, 29]
+    h30 = pre[:, 30]
+    h31 = pre[:, 31]
+    h32 = pre[:, 32]
+    h33 = pre[:, 33]
+    h34 = pre[:, 34]
+    h35 = pre[:, 35]
+    h36 = pre[:, 36]
+    h37 = pre[:, 37]
+    h38 = pre[:, 38]
+    h39 = pre[:, 39]
+    h40 = pre[:, 40]
+    h41 = pre[:, 41]
+    h42 = pre[:, 42]
+    h43 = pre[:, 43]
+    h44 = pre[:, 44]
+    h45 = pre[:, 45]
+    h46 = pre[:, 46]
+    h47 = pre[:, 47]
+    h48 = pre[:, 48]
+    h49 = pre[:, 49]
+    h50 = pre[:, 50]
+    h51 = pre[:, 51]
+    h52 = pre[:, 52]
+    h53 = pre[:, 53]
+    h54 = pre[:, 54]
+    h55 = pre[:, 55]
+    h56 = pre[:, 56]
+    h57 = pre[:, 57]
+    h58 = pre[:, 58]
+    h59 = pre[:, 59]
+    h60 = pre[:, 60]
+    h61 = pre[:, 61]
+    h62 = pre[:, 62]
+    h63 = pre[:, 63]
+    h64 = pre[:, 64]
+    h65 = pre[:, 65]
+    h66 = pre[:, 66]
+    h67 = pre[:, 67]
+    h68 = pre[:, 68]
+    h69 = pre[:, 69]
+    h70 = pre[:, 70]
+    h71 = pre[:, 71]
+    v2 = h0 * nu1
+    v4 = _np.cos(phi)
+    v7 = h0 * nu2
+    v9 = (v2 * v4) + (v7 * v4)
+    v11 = _np.sin(phi)
+    v14 = (v2 * v11) + (v7 * v11)
+    v20 = (h1 * nu1) + (h2 * nu2)
+    v26 = _np.cos(phi_1)
+    v31 = _np.sin(phi_1)
+    v33 = ((h3 * v26) * v11) + ((h4 * v4) * v31)
+    v50 = (
+        (nu1 * ((v33 + ((h5 * v4) * v26)) + ((h5 * v11) * v31))) + (nu2 * ((v33 + ((h6 * v4) * v26))
+        + ((h6 * v11) * v31)))
+    )
+    v57 = x_r - x_
+    v61 = y_r - y
+    v63 = (v57 * v4) + (v61 * v11)
+    v67 = phi - phi_r
+    v68 = _np.cos(v67)
+    v70 = (K1 * v63) + (v_r * v68)
+    v71 = a1_hat * v70
+    v75 = _np.sin(v67)
+    v79 = K2 * v_r
+    v82 = (v61 * v4) - (v57 * v11)
+    v84 = (w_r + (h7 * v75)) + (v79 * v82)
+    v85 = a2_hat * v84
+    v86 = v71 + v85
+    v87 = nu1 - v86
+    v91 = (gamma1 * v70) * v63
+    v94 = v_r * (_np.cos(phi_r))
+    v95 = v94 - v9
+    v97 = v11 * v20
+    v101 = v_r * (_np.sin(phi_r))
+    v102 = v101 - v14
+    v104 = v4 * v20
+    v111 = v20 - w_r
+    v117 = (
+        (v70 * v91) + (a1_hat * ((K1 * (((v4 * v95) - (v57 * v97)) + ((v11 * v102) + (v61 * v104))))
+        + ((v68 * v_r_dot) - (v_r * (v75 * v111)))))
+    )
+    v128_ = (1.0 + (h9 * a2_hat))
+    v137 = (
+        ((h8 * v84) * v75) + (_np.where((~(_np.less(delta, a2_hat))), ((v128_ * v128_) * (1.0 +
+        ((h10 * (v84 * v84)) * (v75 * v75)))), 0.0))
+    )
+    v156 = (
+        (v84 * v137) + (a2_hat * ((w_r_dot + (h7 * (v68 * v111))) + ((v82 * (K2 * v_r_dot)) + (v79 *
+        (((v4 * v102) - (v61 * v97)) - ((v11 * v95) + (v57 * v104)))))))
+    )
+    v157 = v117 + v156
+    v161 = v117 - v156
+    v166 = v4 * v4
+    v168 = v26 * v26
+    v176 = (-2.0) * v157
+    v180 = (-2.0) * v161
+    v184 = v86 * v50
+    v188 = v86 * v20
+    v191 = (
+        (((((((v157 * v166) + (v157 * v168)) + (v161 * v166)) + (v161 * v168)) + ((v176 * v166) *
+        v168)) + ((v180 * v166) * v168)) + ((v184 * v4) * v11)) + ((v188 * v26) * v31)
+    )
+    v192 = v71 - v85
+    v193 = v192 * v50
+    v197 = v192 * v20
+    v213 = (-2.0) * v86
+    v218 = (
+        ((((((v191 + ((v193 * v4) * v11)) + ((v197 * v26) * v31)) - ((v184 * v26) * v31)) - ((v188 *
+        v4) * v11)) - ((v193 * v26) * v31)) - ((v197 * v4) * v11)) + ((((v213 * v50) * v168) * v4) *
+        v11)
+    )
+    v229 = (-2.0) * v192
+    v239 = (
+        (((v218 + ((((v213 * v20) * v166) * v26) * v31)) + ((((v176 * v4) * v26) * v11) * v31)) +
+        ((((v229 * v50) * v168) * v4) * v11)) + ((((v229 * v20) * v166) * v26) * v31)
+    )
+    v245 = 2.0 * v86
+    v256 = 2.0 * v192
+    v261 = (
+        (((v239 + ((((v180 * v4) * v26) * v11) * v31)) + ((((v245 * v50) * v166) * v26) * v31)) +
+        ((((v245 * v20) * v168) * v4) * v11)) + ((((v256 * v50) * v166) * v26) * v31)
+    )
+    v266 = v261 + ((((v256 * v20) * v168) * v4) * v11)
+    v267 = p2_hat * v266
+    v271 = h11 * v157
+    v273 = h12 * v161
+    v275 = h11 * v161
+    v280 = h12 * v157
+    v286 = h13 * v161
+    v291 = h14 * v157
+    v295 = h11 * v86
+    v296 = v295 * v50
+    v299 = (
+        (((((((v271 + v273) + (v275 * v166)) + (v275 * v168)) + (v280 * v166)) + (v280 * v168)) +
+        ((v286 * v166) * v168)) + ((v291 * v166) * v168)) + ((v296 * v26) * v31)
+    )
+    v300 = v295 * v20
+    v304 = h11 * v192
+    v305 = v304 * v50
+    v309 = v304 * v20
+    v313 = h12 * v86
+    v314 = v313 * v50
+    v318 = v313 * v20
+    v322 = h12 * v192
+    v323 = v322 * v50
+    v327 = v322 * v20
+    v330 = (
+        ((((((v299 + ((v300 * v4) * v11)) + ((v305 * v4) * v11)) + ((v309 * v26) * v31)) + ((v314 *
+        v4) * v11)) + ((v318 * v26) * v31)) + ((v323 * v26) * v31)) + ((v327 * v4) * v11)
+    )
+    v331 = h13 * v86
+    v332 = v331 * v50
+    v337 = v331 * v20
+    v342 = h13 * v192
+    v343 = v342 * v50
+    v348 = v342 * v20
+    v357 = (
+        ((((v330 + (((v332 * v166) * v26) * v31)) + (((v337 * v168) * v4) * v11)) + (((v343 * v168)
+        * v4) * v11)) + (((v348 * v166) * v26) * v31)) + ((((v286 * v4) * v26) * v11) * v31)
+    )
+    v358 = h14 * v86
+    v359 = v358 * v50
+    v364 = v358 * v20
+    v374 = h14 * v192
+    v375 = v374 * v50
+    v380 = v374 * v20
+    v384 = (
+        ((((v357 + (((v359 * v168) * v4) * v11)) + (((v364 * v166) * v26) * v31)) + ((((v291 * v4) *
+        v26) * v11) * v31)) + (((v375 * v166) * v26) * v31)) + (((v380 * v168) * v4) * v11)
+    )
+    v389 = h15 * v157
+    v393 = h15 * v161
+    v399 = h16 * v157
+    v403 = h16 * v161
+    v407 = h15 * v86
+    v415 = (
+        (((((((v389 * v166) + (v389 * v168)) + (v393 * v166)) + (v393 * v168)) + ((v399 * v166) *
+        v168)) + ((v403 * v166) * v168)) + (((v407 * v50) * v4) * v11)) + (((v407 * v20) * v26) *
+        v31)
+    )
+    v416 = h15 * v192
+    v426 = h17 * v86
+    v435 = h17 * v192
+    v439 = (
+        ((((v415 + (((v416 * v50) * v4) * v11)) + (((v416 * v20) * v26) * v31)) + (((v426 * v50) *
+        v26) * v31)) + (((v426 * v20) * v4) * v11)) + (((v435 * v50) * v26) * v31)
+    )
+    v444 = h16 * v86
+    v460 = h16 * v192
+    v465 = (
+        ((((v439 + (((v435 * v20) * v4) * v11)) + ((((v444 * v50) * v168) * v4) * v11)) + ((((v444 *
+        v20) * v166) * v26) * v31)) + ((((v399 * v4) * v26) * v11) * v31)) + ((((v460 * v50) * v168)
+        * v4) * v11)
+    )
+    v477 = h18 * v86
+    v487 = (
+        (((v465 + ((((v460 * v20) * v166) * v26) * v31)) + ((((v403 * v4) * v26) * v11) * v31)) +
+        ((((v477 * v50) * v166) * v26) * v31)) + ((((v477 * v20) * v168) * v4) * v11)
+    )
+    v488 = h18 * v192
+    v498 = (v487 + ((((v488 * v50) * v166) * v26) * v31)) + ((((v488 * v20) * v168) * v4) * v11)
+    v499 = p4_hat * v498
+    v503 = h19 * v157
+    v508 = h20 * v161
+    v514 = h21 * v157
+    v519 = h22 * v161
+    v523 = h19 * v86
+    v524 = v523 * v50
+    v528 = v523 * v20
+    v531 = (
+        (((((((v503 * v166) + (v503 * v168)) + (v508 * v166)) + (v508 * v168)) + ((v514 * v166) *
+        v168)) + ((v519 * v166) * v168)) + ((v524 * v4) * v11)) + ((v528 * v26) * v31)
+    )
+    v532 = h19 * v192
+    v533 = v532 * v50
+    v537 = v532 * v20
+    v541 = h20 * v86
+    v542 = v541 * v50
+    v546 = v541 * v20
+    v550 = h20 * v192
+    v551 = v550 * v50
+    v555 = v550 * v20
+    v559 = h21 * v86
+    v560 = v559 * v50
+    v564 = (
+        ((((((v531 + ((v533 * v26) * v31)) + ((v537 * v4) * v11)) + ((v542 * v26) * v31)) + ((v546 *
+        v4) * v11)) + ((v551 * v4) * v11)) + ((v555 * v26) * v31)) + (((v560 * v168) * v4) * v11)
+    )
+    v565 = v559 * v20
+    v575 = h21 * v192
+    v576 = v575 * v50
+    v581 = v575 * v20
+    v586 = h22 * v86
+    v587 = v586 * v50
+    v591 = (
+        ((((v564 + (((v565 * v166) * v26) * v31)) + ((((v514 * v4) * v26) * v11) * v31)) + (((v576 *
+        v166) * v26) * v31)) + (((v581 * v168) * v4) * v11)) + (((v587 * v166) * v26) * v31)
+    )
+    v592 = v586 * v20
+    v597 = h22 * v192
+    v598 = v597 * v50
+    v603 = v597 * v20
+    v612 = (
+        (((v591 + (((v592 * v168) * v4) * v11)) + (((v598 * v168) * v4) * v11)) + (((v603 * v166) *
+        v26) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
+    )
+    v628 = (
+        ((((h23 * v86) * v50) + ((h23 * v192) * v20)) + ((h24 * v86) * v20)) + ((h24 * v192) * v50)
+    )
+    v631 = (h25 * v86) * v50
+    v642 = (h * v86) * v20
+    v653 = (h26 * v86) * v20
+    v656 = (
+        ((((((v628 + (v631 * v166)) + (v631 * v168)) + (((h25 * v157) * v26) * v31)) + (v642 *
+        v166)) + (v642 * v168)) + (((h * v157) * v4) * v11)) + ((v653 * v166) * v168)
+    )
+    v664 = (h27 * v86) * v50
+    v682 = (
+        ((((v656 + ((((h26 * v157) * v168) * v4) * v11)) + ((v664 * v166) * v168)) + ((((h27 * v157)
+        * v166) * v26) * v31)) + ((((v653 * v4) * v26) * v11) * v31)) + ((((v664 * v4) * v26) * v11)
+        * v31)
+    )
+    v687 = h28 * v86
+    v689 = h28 * v192
+    v693 = h29 * v86
+    v696 = h29 * v192
+    v701 = (h30 * v86) * v20
+    v712 = (h31 * v86) * v50
+    v716 = (
+        ((((((((v687 * v50) + (v689 * v50)) + (v693 * v20)) + (v696 * v20)) + (v701 * v166)) + (v701
+        * v168)) + (((h30 * v157) * v4) * v11)) + (v712 * v166)) + (v712 * v168)
+    )
+    v723 = (h32 * v86) * v20
+    v734 = (h33 * v86) * v50
+    v742 = (
+        ((((v716 + (((h31 * v157) * v26) * v31)) + ((v723 * v166) * v168)) + ((((h32 * v157) * v168)
+        * v4) * v11)) + ((v734 * v166) * v168)) + ((((h33 * v157) * v166) * v26) * v31)
+    )
+    v752 = (v742 + ((((v723 * v4) * v26) * v11) * v31)) + ((((v734 * v4) * v26) * v11) * v31)
+    v759 = (
+        (((((((((h34 * v87) + (v157 * p1_hat)) + (v161 * p8_hat)) + v267) + (p3_hat * v384)) + v499)
+        + (p5_hat * v612)) + (p6_hat * v682)) + (p7_hat * v752)) + ((h35 * theta12_hat) * v75)
+    )
+    v765 = x_ - x_r
+    v769 = y - y_r
+    v777 = (h59 * v50) + (h60 * v20)
+    v779 = h63 * v20
+    v782 = h65 * v50
+    v785 = h42 * v50
+    v791 = h43 * v20
+    v797 = h47 * v20
+    v803 = h50 * v50
+    v807 = (
+        (((((((((v777 + v779) + v782) + (v785 * v166)) + (v785 * v168)) + (v791 * v166)) + (v791 *
+        v168)) + (v797 * v166)) + (v797 * v168)) + (v803 * v166)) + (v803 * v168)
+    )
+    v811 = ((h37 * v50) * v4) * v11
+    v815 = ((h37 * v20) * v26) * v31
+    v820 = ((h39 * v50) * v4) * v11
+    v824 = ((h39 * v20) * v26) * v31
+    v827 = h41 * v50
+    v829 = (v827 * v4) * v11
+    v831 = h41 * v20
+    v833 = (v831 * v26) * v31
+    v836 = h45 * v50
+    v838 = (v836 * v4) * v11
+    v840 = h45 * v20
+    v842 = (v840 * v26) * v31
+    v845 = h46 * v20
+    v850 = h49 * v50
+    v855 = h51 * v50
+    v860 = h52 * v20
+    v863 = (
+        (((((((((((v807 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v845 *
+        v166) * v168)) + ((v850 * v166) * v168)) + ((v855 * v166) * v168)) + ((v860 * v166) * v168)
+    )
+    v865 = h54 * v50
+    v867 = (v865 * v26) * v31
+    v869 = h54 * v20
+    v871 = (v869 * v4) * v11
+    v874 = h56 * v50
+    v876 = (v874 * v26) * v31
+    v878 = h56 * v20
+    v880 = (v878 * v4) * v11
+    v885 = ((h61 * v50) * v26) * v31
+    v889 = ((h61 * v20) * v4) * v11
+    v894 = ((h64 * v50) * v26) * v31
+    v898 = ((h64 * v20) * v4) * v11
+    v904 = (((h38 * v50) * v168) * v4) * v11
+    v909 = (((h38 * v20) * v166) * v26) * v31
+    v915 = (((h40 * v50) * v168) * v4) * v11
+    v920 = (((h40 * v20) * v166) * v26) * v31
+    v923 = h44 * v50
+    v926 = ((v923 * v168) * v4) * v11
+    v928 = h44 * v20
+    v931 = ((v928 * v166) * v26) * v31
+    v934 = h48 * v50
+    v937 = ((v934 * v168) * v4) * v11
+    v939 = h48 * v20
+    v942 = ((v939 * v166) * v26) * v31
+    v945 = h55 * v50
+    v948 = ((v945 * v166) * v26) * v31
+    v950 = h55 * v20
+    v953 = ((v950 * v168) * v4) * v11
+    v954 = (
+        (((((((((((((((((v863 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
+        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+    )
+    v956 = h57 * v50
+    v959 = ((v956 * v166) * v26) * v31
+    v961 = h57 * v20
+    v964 = ((v961 * v168) * v4) * v11
+    v970 = (((h62 * v50) * v166) * v26) * v31
+    v975 = (((h62 * v20) * v168) * v4) * v11
+    v981 = (((h66 * v50) * v166) * v26) * v31
+    v986 = (((h66 * v20) * v168) * v4) * v11
+    v1002 = (
+        ((((((((v954 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v845 * v4) * v26) * v11)
+        * v31)) + ((((v850 * v4) * v26) * v11) * v31)) + ((((v855 * v4) * v26) * v11) * v31)
+    )
+    v1012 = (h59 * v20) + (h60 * v50)
+    v1023 = (v827 * v26) * v31
+    v1026 = (v831 * v4) * v11
+    v1029 = (v836 * v26) * v31
+    v1032 = (v840 * v4) * v11
+    v1035 = (v865 * v4) * v11
+    v1038 = (v869 * v26) * v31
+    v1041 = (v874 * v4) * v11
+    v1044 = (v878 * v26) * v31
+    v1046 = (
+        (((((((((((((((v1012 + v779) + v782) + (h67 * v20)) + v811) + v815) + v820) + v824) + v1023)
+        + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    )
+    v1056 = ((v923 * v166) * v26) * v31
+    v1060 = ((v928 * v168) * v4) * v11
+    v1064 = ((v934 * v166) * v26) * v31
+    v1068 = ((v939 * v168) * v4) * v11
+    v1072 = ((v945 * v168) * v4) * v11
+    v1076 = ((v950 * v166) * v26) * v31
+    v1080 = ((v956 * v168) * v4) * v11
+    v1084 = ((v961 * v166) * v26) * v31
+    v1087 = (
+        ((((((((((((((((v1046 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
+        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    )
+    v1091 = (
+        ((((v759 + ((v192 * p9_hat) * v20)) - ((theta11_hat * v765) * v4)) - ((theta11_hat * v769) *
+        v11)) - (nu1 * (v1002 + ((((v860 * v4) * v26) * v11) * v31)))) - (nu2 * ((v1087 + v981) +
+        v986))
+    )
+    v1093 = h37 * v166
+    v1095 = h37 * v168
+    v1097 = h39 * v166
+    v1099 = h39 * v168
+    v1110 = (h38 * v166) * v168
+    v1113 = (h40 * v166) * v168
+    v1114 = (
+        (((((((((h53 + v1093) + v1095) + v1097) + v1099) + (h41 * v166)) + (h41 * v168)) + (h45 *
+        v166)) + (h45 * v168)) + v1110) + v1113
+    )
+    v1122 = (h44 * v166) * v168
+    v1128 = (h48 * v166) * v168
+    v1140 = (
+        (((((((v1114 + ((h42 * v26) * v31)) + ((h43 * v4) * v11)) + v1122) + ((h47 * v4) * v11)) +
+        v1128) + ((h50 * v26) * v31)) + (((h46 * v168) * v4) * v11)) + (((h49 * v166) * v26) * v31)
+    )
+    v1152 = (((h38 * v4) * v26) * v11) * v31
+    v1157 = (((h40 * v4) * v26) * v11) * v31
+    v1162 = (((h44 * v4) * v26) * v11) * v31
+    v1167 = (((h48 * v4) * v26) * v11) * v31
+    v1169 = (
+        _np.sqrt(((((((v1140 + (((h51 * v166) * v26) * v31)) + (((h52 * v168) * v4) * v11)) + v1152)
+        + v1157) + v1162) + v1167))
+    )
+    v1170 = v1091 / v1169
+    v1191 = (
+        (((((((((((h58 + v1093) + v1095) + v1097) + v1099) + (h54 * v166)) + (h54 * v168)) + (h56 *
+        v166)) + (h56 * v168)) + v1110) + v1113) + ((h55 * v166) * v168)) + ((h57 * v166) * v168)
+    )
+    v1204 = (
+        ((((v1191 + v1152) + v1157) + ((((h55 * v4) * v26) * v11) * v31)) + ((((h57 * v4) * v26) *
+        v11) * v31)) / v1169
+    )
+    v1205 = nu2 - v192
+    v1221 = h13 * v157
+    v1225 = h14 * v161
+    v1231 = (
+        (((((((v275 + v280) + (v271 * v166)) + (v271 * v168)) + (v273 * v166)) + (v273 * v168)) +
+        ((v1221 * v166) * v168)) + ((v1225 * v166) * v168)) + ((v296 * v4) * v11)
+    )
+    v1252 = (
+        ((((((v1231 + ((v300 * v26) * v31)) + ((v305 * v26) * v31)) + ((v309 * v4) * v11)) + ((v314
+        * v26) * v31)) + ((v318 * v4) * v11)) + ((v323 * v4) * v11)) + ((v327 * v26) * v31)
+    )
+    v1273 = (
+        ((((v1252 + (((v332 * v168) * v4) * v11)) + (((v337 * v166) * v26) * v31)) + ((((v1221 * v4)
+        * v26) * v11) * v31)) + (((v343 * v166) * v26) * v31)) + (((v348 * v168) * v4) * v11)
+    )
+    v1294 = (
+        ((((v1273 + (((v359 * v166) * v26) * v31)) + (((v364 * v168) * v4) * v11)) + (((v375 * v168)
+        * v4) * v11)) + (((v380 * v166) * v26) * v31)) + ((((v1225 * v4) * v26) * v11) * v31)
+    )
+    v1298 = h19 * v161
+    v1302 = h20 * v157
+    v1307 = h21 * v161
+    v1311 = h22 * v157
+    v1320 = (
+        (((((((v1298 * v166) + (v1298 * v168)) + (v1302 * v166)) + (v1302 * v168)) + ((v1307 * v166)
+        * v168)) + ((v1311 * v166) * v168)) + ((v524 * v26) * v31)) + ((v528 * v4) * v11)
+    )
+    v1342 = (
+        ((((((v1320 + ((v533 * v4) * v11)) + ((v537 * v26) * v31)) + ((v542 * v4) * v11)) + ((v546 *
+        v26) * v31)) + ((v551 * v26) * v31)) + ((v555 * v4) * v11)) + (((v560 * v166) * v26) * v31)
+    )
+    v1363 = (
+        ((((v1342 + (((v565 * v168) * v4) * v11)) + (((v576 * v168) * v4) * v11)) + (((v581 * v166)
+        * v26) * v31)) + ((((v1307 * v4) * v26) * v11) * v31)) + (((v587 * v168) * v4) * v11)
+    )
+    v1380 = (
+        (((v1363 + (((v592 * v166) * v26) * v31)) + ((((v1311 * v4) * v26) * v11) * v31)) + (((v598
+        * v166) * v26) * v31)) + (((v603 * v168) * v4) * v11)
+    )
+    v1384 = (h25 * v192) * v20
+    v1394 = (h * v192) * v50
+    v1404 = (h26 * v192) * v50
+    v1407 = (
+        ((((((v628 + (v1384 * v166)) + (v1384 * v168)) + (((h25 * v161) * v4) * v11)) + (v1394 *
+        v166)) + (v1394 * v168)) + (((h * v161) * v26) * v31)) + ((v1404 * v166) * v168)
+    )
+    v1414 = (h27 * v192) * v20
+    v1432 = (
+        ((((v1407 + ((((h26 * v161) * v166) * v26) * v31)) + ((v1414 * v166) * v168)) + ((((h27 *
+        v161) * v168) * v4) * v11)) + ((((v1404 * v4) * v26) * v11) * v31)) + ((((v1414 * v4) * v26)
+        * v11) * v31)
+    )
+    v1443 = (h30 * v192) * v50
+    v1453 = (h31 * v192) * v20
+    v1457 = (
+        ((((((((v687 * v20) + (v689 * v20)) + (v693 * v50)) + (v696 * v50)) + (v1443 * v166)) +
+        (v1443 * v168)) + (((h30 * v161) * v26) * v31)) + (v1453 * v166)) + (v1453 * v168)
+    )
+    v1463 = (h32 * v192) * v50
+    v1473 = (h33 * v192) * v20
+    v1481 = (
+        ((((v1457 + (((h31 * v161) * v4) * v11)) + ((v1463 * v166) * v168)) + ((((h32 * v161) *
+        v166) * v26) * v31)) + ((v1473 * v166) * v168)) + ((((h33 * v161) * v168) * v4) * v11)
+    )
+    v1491 = (v1481 + ((((v1463 * v4) * v26) * v11) * v31)) + ((((v1473 * v4) * v26) * v11) * v31)
+    v1498 = (
+        (((((((((h34 * v1205) + (v157 * p8_hat)) + (v161 * p1_hat)) + v267) + (p3_hat * v1294)) +
+        v499) + (p5_hat * v1380)) + (p6_hat * v1432)) + (p7_hat * v1491)) + ((h36 * theta22_hat) *
+        v75)
+    )
+    v1509 = h63 * v50
+    v1511 = h65 * v20
+    v1528 = (
+        (((((((((((((((v777 + v1509) + v1511) + (h68 * v20)) + v811) + v815) + v820) + v824) +
+        v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    )
+    v1545 = (
+        ((((((((((((((((v1528 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
+        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    )
+    v1552 = h42 * v20
+    v1557 = h43 * v50
+    v1562 = h47 * v50
+    v1567 = h50 * v20
+    v1571 = (
+        (((((((((v1012 + v1509) + v1511) + (v1552 * v166)) + (v1552 * v168)) + (v1557 * v166)) +
+        (v1557 * v168)) + (v1562 * v166)) + (v1562 * v168)) + (v1567 * v166)) + (v1567 * v168)
+    )
+    v1580 = h46 * v50
+    v1584 = h49 * v20
+    v1588 = h51 * v20
+    v1592 = h52 * v50
+    v1595 = (
+        (((((((((((v1571 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v1580 *
+        v166) * v168)) + ((v1584 * v166) * v168)) + ((v1588 * v166) * v168)) + ((v1592 * v166) *
+        v168)
+    )
+    v1613 = (
+        (((((((((((((((((v1595 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
+        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+    )
+    v1634 = (
+        ((((((((v1613 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v1580 * v4) * v26) *
+        v11) * v31)) + ((((v1584 * v4) * v26) * v11) * v31)) + ((((v1588 * v4) * v26) * v11) * v31)
+    )
+    v1641 = (
+        ((((v1498 - ((v86 * p9_hat) * v20)) - ((theta21_hat * v765) * v4)) - ((theta21_hat * v769) *
+        v11)) - (nu1 * ((v1545 + v981) + v986))) - (nu2 * (v1634 + ((((v1592 * v4) * v26) * v11) *
+        v31)))
+    )
+    v1665 = (
+        (((((((v1114 + ((h42 * v4) * v11)) + ((h43 * v26) * v31)) + v1122) + ((h47 * v26) * v31)) +
+        v1128) + ((h50 * v4) * v11)) + (((h46 * v166) * v26) * v31)) + (((h49 * v168) * v4) * v11)
+    )
+    v1680 = (
+        _np.sqrt((((((((v1665 + (((h51 * v168) * v4) * v11)) + (((h52 * v166) * v26) * v31)) +
+        v1152) + v1157) + v1162) + v1167) - (v1204 * v1204)))
+    )
+    v1682 = ((v1641 - (v1204 * v1170)) / v1680) / v1680
+    o6 = ((v1170 - (v1204 * v1682)) / v1169)
+    v1697 = (v765 * v4) + (v769 * v11)
+    o13 = ((lambda_ * v87) * v1697)
+    o14 = ((h69 * v87) * v75)
+    o15 = ((lambda_ * v1205) * v1697)
+    o16 = ((h70 * v1205) * v75)
+    v1712 = h71 * v157
+    v1714 = h71 * v161
+    o17 = ((v1712 * v87) + (v1714 * v1205))
+    v1718 = h71 * v87
+    v1720 = h71 * v1205
+    o18 = ((v1718 * v266) + (v1720 * v266))
+    o19 = ((v1718 * v384) + (v1720 * v1294))
+    o20 = ((v1718 * v498) + (v1720 * v498))
+    o21 = ((v1718 * v612) + (v1720 * v1380))
+    o22 = ((v1718 * v682) + (v1720 * v1432))
+    o23 = ((v1718 * v752) + (v1720 * v1491))
+    o24 = ((v1712 * v1205) + (v1714 * v87))
+    o25 = ((((h71 * v192) * v20) * v87) + (((gamma * v86) * v20) * v1205))
+    return (
+        _stack([v9, v14, v20, nu1, nu2, v50, o6, v1682, v94, v101, w_r, v91, v137, o13, o14, o15,
+        o16, o17, o18, o19, o20, o21, o22, o23, o24, o25], x.shape[0])
+    )
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    x_19 = x[:, 19]
-    x_20 = x[:, 20]
-    x_21 = x[:, 21]
-    x_22 = x[:, 22]
-    x_23 = x[:, 23]
-    x_24 = x[:, 24]
-    x_25 = x[:, 25]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    params_17 = params[:, 17]
-    params_18 = params[:, 18]
-    params_19 = params[:, 19]
-    params_20 = params[:, 20]
-    v3 = x_6 * params_2
-    v5 = _np.cos(x_2)
-    v9 = x_7 * params_2
-    v12 = (0.5 * (v3 * v5)) + (0.5 * (v9 * v5))
-    v14 = _np.sin(x_2)
-    v19 = (0.5 * (v3 * v14)) + (0.5 * (v9 * v14))
-    v22 = 2.0 * params_0
-    v25 = (v3 / v22) - (v9 / v22)
-    v30 = _np.cos(x_5)
-    v34 = 2.0 * params_11
-    v37 = _np.sin(x_5)
-    v40 = (((params_2 * v30) * v14) / v34) - (((params_2 * v5) * v37) / v34)
-    v42 = params_10 * params_2
-    v45 = v34 * params_0
-    v46 = ((v42 * v5) * v30) / v45
-    v50 = ((v42 * v14) * v37) / v45
-    v56 = (x_6 * ((v40 - v46) - v50)) + (x_7 * ((v40 + v46) + v50))
-    v61 = x_8 - x_0
-    v65 = x_9 - x_1
-    v67 = (v61 * v5) + (v65 * v14)
-    v71 = x_2 - x_10
-    v72 = _np.cos(v71)
-    v74 = (params_12 * v67) + (ref_0 * v72)
-    v77 = (params_16 * v74) * v67
-    v81 = ref_0 * (_np.cos(x_10))
-    v82 = v81 - v12
-    v84 = v14 * v25
-    v88 = ref_0 * (_np.sin(x_10))
-    v89 = v88 - v19
-    v91 = v5 * v25
-    v98 = _np.sin(v71)
-    v100 = v25 - ref_1
-    v106 = (v74 * v77) + (x_11 * ((params_12 * (((v5 * v82) - (v61 * v84)) + ((v14 * v89) + (v65 * v91)))) + ((v72 * ref_2) - (ref_0 * (v98 * v100)))))
-    v111 = params_13 * ref_0
-    v114 = (v65 * v5) - (v61 * v14)
-    v116 = (ref_1 - (params_14 * v98)) + (v111 * v114)
-    v135 = _np.where((_np.logical_not((_np.less(params_20, x_12).astype(float))).astype(float)) != 0, (((1.0 - (x_12 / params_20)) * (1.0 - (x_12 / params_20))) * (1.0 + ((((params_17 * params_17) * (v116 * v116)) * (v98 * v98)) / (params_13 * params_13)))), 0.0)
-    v139 = v135 - (((params_17 * v116) * v98) / params_13)
-    v158 = (v116 * v139) + (x_12 * ((ref_3 - (params_14 * (v72 * v100))) + ((v114 * (params_13 * ref_2)) + (v111 * (((v5 * v89) - (v65 * v84)) - ((v14 * v82) + (v61 * v91)))))))
-    v159 = v106 + v158
-    v162 = v106 - v158
-    v167 = v5 * v5
-    v168 = v159 * v167
-    v169 = v30 * v30
-    v170 = v159 * v169
-    v172 = v162 * v167
-    v174 = v162 * v169
-    v177 = (-2.0) * v159
-    v179 = (v177 * v167) * v169
-    v181 = (-2.0) * v162
-    v183 = (v181 * v167) * v169
-    v185 = x_11 * v74
-    v186 = x_12 * v116
-    v187 = v185 + v186
-    v188 = v187 * v56
-    v190 = (v188 * v5) * v14
-    v192 = v187 * v25
-    v194 = (v192 * v30) * v37
-    v196 = v185 - v186
-    v197 = v196 * v56
-    v199 = (v197 * v5) * v14
-    v201 = v196 * v25
-    v203 = (v201 * v30) * v37
-    v206 = (v188 * v30) * v37
-    v209 = (v192 * v5) * v14
-    v212 = (v197 * v30) * v37
-    v215 = (v201 * v5) * v14
-    v217 = (-2.0) * v187
-    v218 = v217 * v56
-    v221 = ((v218 * v169) * v5) * v14
-    v223 = v217 * v25
-    v226 = ((v223 * v167) * v30) * v37
-    v231 = (((v177 * v5) * v30) * v14) * v37
-    v233 = (-2.0) * v196
-    v234 = v233 * v56
-    v237 = ((v234 * v169) * v5) * v14
-    v239 = v233 * v25
-    v242 = ((v239 * v167) * v30) * v37
-    v243 = (((((((((((((((((v168 + v170) + v172) + v174) + v179) + v183) + v190) + v194) + v199) + v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
-    v247 = (((v181 * v5) * v30) * v14) * v37
-    v249 = 2.0 * v187
-    v250 = v249 * v56
-    v253 = ((v250 * v167) * v30) * v37
-    v255 = v249 * v25
-    v258 = ((v255 * v169) * v5) * v14
-    v260 = 2.0 * v196
-    v261 = v260 * v56
-    v264 = ((v261 * v167) * v30) * v37
-    v266 = v260 * v25
-    v269 = ((v266 * v169) * v5) * v14
-    v270 = ((((v243 + v247) + v253) + v258) + v264) + v269
-    v271 = x_18 * v270
-    v274 = params_10 * params_10
-    v275 = v159 * v274
-    v276 = params_11 * params_11
-    v277 = v275 / v276
-    v278 = v162 * v274
-    v279 = v278 / v276
-    v281 = v278 * v167
-    v282 = v281 / v276
-    v284 = v278 * v169
-    v285 = v284 / v276
-    v287 = v275 * v167
-    v288 = v287 / v276
-    v290 = v275 * v169
-    v291 = v290 / v276
-    v293 = v181 * v274
-    v295 = (v293 * v167) * v169
-    v299 = (2.0 * v159) * v274
-    v301 = (v299 * v167) * v169
-    v304 = v188 * v274
-    v306 = (v304 * v30) * v37
-    v307 = v306 / v276
-    v309 = v192 * v274
-    v311 = (v309 * v5) * v14
-    v312 = v311 / v276
-    v314 = v197 * v274
-    v316 = (v314 * v5) * v14
-    v317 = v316 / v276
-    v319 = v201 * v274
-    v321 = (v319 * v30) * v37
-    v322 = v321 / v276
-    v325 = (v304 * v5) * v14
-    v326 = v325 / v276
-    v329 = (v309 * v30) * v37
-    v330 = v329 / v276
-    v333 = (v314 * v30) * v37
-    v334 = v333 / v276
-    v337 = (v319 * v5) * v14
-    v338 = v337 / v276
-    v340 = v218 * v274
-    v343 = ((v340 * v167) * v30) * v37
-    v345 = (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 / v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
-    v346 = v223 * v274
-    v349 = ((v346 * v169) * v5) * v14
-    v352 = v234 * v274
-    v355 = ((v352 * v169) * v5) * v14
-    v358 = v239 * v274
-    v361 = ((v358 * v167) * v30) * v37
-    v367 = (((v293 * v5) * v30) * v14) * v37
-    v370 = v250 * v274
-    v373 = ((v370 * v169) * v5) * v14
-    v376 = v255 * v274
-    v379 = ((v376 * v167) * v30) * v37
-    v385 = (((v299 * v5) * v30) * v14) * v37
-    v388 = v261 * v274
-    v391 = ((v388 * v167) * v30) * v37
-    v394 = v266 * v274
-    v397 = ((v394 * v169) * v5) * v14
-    v399 = ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 / v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
-    v421 = (((((((((v168 / v276) + (v170 / v276)) + (v172 / v276)) + (v174 / v276)) + (v179 / v276)) + (v183 / v276)) + (v190 / v276)) + (v194 / v276)) + (v199 / v276)) + (v203 / v276)
-    v439 = ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 / v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
-    v449 = ((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) + (v269 / v276)
-    v450 = x_20 * v449
-    v456 = v177 * v274
-    v458 = (v456 * v167) * v169
-    v461 = (2.0 * v162) * v274
-    v463 = (v461 * v167) * v169
-    v475 = ((v340 * v169) * v5) * v14
-    v479 = ((v346 * v167) * v30) * v37
-    v484 = (((v456 * v5) * v30) * v14) * v37
-    v488 = ((v352 * v167) * v30) * v37
-    v492 = ((v358 * v169) * v5) * v14
-    v493 = (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) + v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
-    v496 = ((v370 * v167) * v30) * v37
-    v500 = ((v376 * v169) * v5) * v14
-    v504 = ((v388 * v169) * v5) * v14
-    v508 = ((v394 * v167) * v30) * v37
-    v513 = (((v461 * v5) * v30) * v14) * v37
-    v514 = ((((v493 + v496) + v500) + v504) + v508) + v513
-    v518 = params_10 * v187
-    v519 = v518 * v56
-    v521 = params_10 * v196
-    v522 = v521 * v25
-    v525 = v518 * v25
-    v528 = v521 * v56
-    v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
-    v531 = v525 * v167
-    v533 = v525 * v169
-    v535 = params_10 * v159
-    v537 = (v535 * v5) * v14
-    v539 = v519 * v167
-    v541 = v519 * v169
-    v544 = (v535 * v30) * v37
-    v546 = (-2.0) * params_10
-    v548 = (v546 * v187) * v25
-    v550 = (v548 * v167) * v169
-    v555 = (((v546 * v159) * v169) * v5) * v14
-    v557 = 2.0 * params_10
-    v559 = (v557 * v187) * v56
-    v561 = (v559 * v167) * v169
-    v566 = (((v557 * v159) * v167) * v30) * v37
-    v571 = (((v548 * v5) * v30) * v14) * v37
-    v576 = (((v559 * v5) * v30) * v14) * v37
-    v577 = (((((((((((v530 + v531) + v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576
-    v581 = 2.0 * v276
-    v582 = v519 / v581
-    v583 = v528 / v581
-    v585 = v525 / v581
-    v587 = v522 / v581
-    v604 = ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) - (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
-    v612 = (((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 / v276)
-    v616 = x_6 - v187
-    v622 = (((((((((v159 * x_17) + (v162 * x_24)) + v271) + (x_19 * v399)) + v450) + (x_21 * v514)) + (x_22 * v577)) + (x_23 * v612)) - (params_15 * v616)) + ((v196 * x_25) * v25)
-    v624 = x_0 - x_8
-    v628 = x_1 - x_9
-    v637 = params_10 * params_8
-    v639 = params_2 * params_2
-    v640 = (v637 * v25) * v639
-    v642 = 4.0 * params_0
-    v643 = v640 / v642
-    v645 = (v637 * v56) * v639
-    v646 = v645 / v642
-    v648 = params_8 * v56
-    v649 = v648 * v639
-    v652 = 0.25 * ((v649 * v5) * v14)
-    v654 = params_8 * v25
-    v655 = v654 * v639
-    v658 = 0.25 * ((v655 * v30) * v37)
-    v663 = 0.25 * ((v649 * v30) * v37)
-    v667 = 0.25 * ((v655 * v5) * v14)
-    v669 = v645 * v167
-    v670 = v669 / v22
-    v673 = (v645 * v169) / v22
-    v678 = 0.5 * (((v649 * v169) * v5) * v14)
-    v683 = 0.5 * (((v655 * v167) * v30) * v37)
-    v685 = v640 * v167
-    v686 = v685 / v22
-    v689 = (v640 * v169) / v22
-    v694 = 0.5 * (((v649 * v167) * v30) * v37)
-    v699 = 0.5 * (((v655 * v169) * v5) * v14)
-    v702 = params_9 * params_10
-    v704 = (v702 * v25) * v639
-    v705 = v642 * v276
-    v706 = v704 / v705
-    v708 = params_9 * v56
-    v709 = v708 * v639
-    v712 = 4.0 * v276
-    v713 = ((v709 * v30) * v37) / v712
-    v715 = params_9 * v25
-    v716 = v715 * v639
-    v719 = ((v716 * v5) * v14) / v712
-    v722 = (v702 * v56) * v639
-    v723 = v722 / v705
-    v727 = ((v709 * v5) * v14) / v712
-    v728 = (((((((((((((((v643 - ((v646 + v652) + v658)) + v663) + v667) + v670) + v673) + v678) + v683) - v686) - v689) - v694) - v699) - v706) - v713) - v719) + v723) + v727
-    v731 = ((v716 * v30) * v37) / v712
-    v734 = (v685 * v169) / params_0
-    v736 = v704 * v167
-    v737 = v22 * v276
-    v738 = v736 / v737
-    v741 = (v704 * v169) / v737
-    v746 = (((v709 * v167) * v30) * v37) / v581
-    v751 = (((v716 * v169) * v5) * v14) / v581
-    v754 = (v669 * v169) / params_0
-    v756 = v722 * v167
-    v757 = v756 / v737
-    v760 = (v722 * v169) / v737
-    v765 = (((v709 * v169) * v5) * v14) / v581
-    v770 = (((v716 * v167) * v30) * v37) / v581
-    v773 = (v648 * v274) * v639
-    v776 = params_0 * params_0
-    v777 = 4.0 * v776
-    v778 = ((v773 * v30) * v37) / v777
-    v781 = (v654 * v274) * v639
-    v784 = ((v781 * v5) * v14) / v777
-    v788 = ((v773 * v5) * v14) / v777
-    v792 = ((v781 * v30) * v37) / v777
-    v795 = params_0 * v276
-    v796 = (v756 * v169) / v795
-    v801 = 2.0 * v776
-    v802 = (((v773 * v167) * v30) * v37) / v801
-    v807 = (((v781 * v169) * v5) * v14) / v801
-    v808 = (((((((((((((((((v728 + v731) + v734) + v738) + v741) + v746) + v751) - v754) - v757) - v760) - v765) - v770) - v778) - v784) + v788) + v792) + v796) + v802) + v807
-    v810 = (v736 * v169) / v795
-    v815 = (((v773 * v169) * v5) * v14) / v801
-    v820 = (((v781 * v167) * v30) * v37) / v801
-    v823 = (v708 * v274) * v639
-    v826 = v712 * v776
-    v827 = ((v823 * v5) * v14) / v826
-    v830 = (v715 * v274) * v639
-    v833 = ((v830 * v30) * v37) / v826
-    v837 = ((v823 * v30) * v37) / v826
-    v841 = ((v830 * v5) * v14) / v826
-    v847 = ((((v640 * v5) * v30) * v14) * v37) / params_0
-    v852 = v581 * v776
-    v853 = (((v823 * v169) * v5) * v14) / v852
-    v858 = (((v830 * v167) * v30) * v37) / v852
-    v864 = ((((v645 * v5) * v30) * v14) * v37) / params_0
-    v869 = (((v823 * v167) * v30) * v37) / v852
-    v874 = (((v830 * v169) * v5) * v14) / v852
-    v880 = ((((v722 * v5) * v30) * v14) * v37) / v795
-    v886 = ((((v704 * v5) * v30) * v14) * v37) / v795
-    v889 = (((v622 - ((x_13 * v624) * v5)) - ((x_13 * v628) * v14)) - ((x_14 * v98) / params_13)) - (x_6 * (((((((((((((((v808 - v810) - v815) - v820) - v827) - v833) + v837) + v841) + v847) + v853) + v858) - v864) - v869) - v874) + v880) - v886))
-    v895 = (((params_1 * params_3) * v25) * v639) / v22
-    v913 = (((((((((((((((((v895 - v643) - v652) - v658) + v646) + v663) + v667) + v678) + v683) - v694) - v699) - v706) - v713) - v719) + v723) + v727) + v731) + v746) + v751
-    v931 = (((((((((((((((((v913 - v765) - v770) - v788) - v792) + v778) + v784) + v815) + v820) - v802) - v807) - v837) - v841) + v827) + v833) + v869) + v874) - v853) - v858
-    v939 = 0.25 * (params_3 * v639)
-    v941 = params_8 * v639
-    v942 = 0.25 * v941
-    v946 = (params_7 * v639) / v801
-    v948 = v941 * v167
-    v949 = 0.25 * v948
-    v952 = 0.25 * (v941 * v169)
-    v956 = (params_5 * v639) / v777
-    v959 = 0.5 * (v948 * v169)
-    v961 = params_9 * v639
-    v962 = v961 * v167
-    v963 = v962 / v712
-    v966 = (v961 * v169) / v712
-    v971 = ((params_3 * (params_1 * params_1)) * v639) / v777
-    v974 = (v962 * v169) / v581
-    v977 = (params_9 * v274) * v639
-    v978 = v977 / v826
-    v981 = (params_8 * v274) * v639
-    v982 = v981 * v167
-    v983 = v982 / v777
-    v986 = (v981 * v169) / v777
-    v987 = ((((((((((((((params_6 + (params_4 * v639)) + v939) + v942) + v946) - v949) - v952) + v956) + v959) + v963) + v966) + v971) - v974) + v978) + v983) + v986
-    v988 = v637 * v639
-    v991 = ((v988 * v30) * v37) / v22
-    v997 = 0.5 * ((((v941 * v5) * v30) * v14) * v37)
-    v1001 = ((v988 * v5) * v14) / v22
-    v1004 = (v982 * v169) / v801
-    v1006 = v977 * v167
-    v1007 = v1006 / v826
-    v1010 = (v977 * v169) / v826
-    v1015 = (((v988 * v169) * v5) * v14) / params_0
-    v1017 = v702 * v639
-    v1020 = ((v1017 * v5) * v14) / v737
-    v1023 = (v1006 * v169) / v852
-    v1028 = (((v988 * v167) * v30) * v37) / params_0
-    v1032 = ((v1017 * v30) * v37) / v737
-    v1038 = ((((v961 * v5) * v30) * v14) * v37) / v581
-    v1043 = (((v1017 * v167) * v30) * v37) / v795
-    v1048 = (((v1017 * v169) * v5) * v14) / v795
-    v1054 = ((((v981 * v5) * v30) * v14) * v37) / v801
-    v1060 = ((((v977 * v5) * v30) * v14) * v37) / v852
-    v1062 = _np.sqrt(((((((((((((((((v987 + v991) + v997) - v1001) - v1004) - v1007) - v1010) + v1015) + v1020) + v1023) - v1028) - v1032) - v1038) + v1043) - v1048) - v1054) + v1060))
-    v1063 = (v889 - (x_7 * v931)) / v1062
-    v1081 = (((((((((((((((((v939 + v942) - v946) - v956) - v949) - v952) + v959) - v971) + v963) + v966) - v974) - v978) - v983) - v986) + v1004) + v997) + v1007) + v1010) - v1023
-    v1085 = (((v1081 - v1038) + v1054) - v1060) / v1062
-    v1108 = (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 / v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
-    v1126 = ((((((((v1108 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 / v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
-    v1147 = (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) + v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
-    v1152 = ((((v1147 + v373) + v379) + v385) + v391) + v397
-    v1155 = v528 * v167
-    v1157 = v528 * v169
-    v1159 = params_10 * v162
-    v1161 = (v1159 * v30) * v37
-    v1163 = v522 * v167
-    v1165 = v522 * v169
-    v1168 = (v1159 * v5) * v14
-    v1171 = (v546 * v196) * v56
-    v1173 = (v1171 * v167) * v169
-    v1178 = (((v546 * v162) * v167) * v30) * v37
-    v1181 = (v557 * v196) * v25
-    v1183 = (v1181 * v167) * v169
-    v1188 = (((v557 * v162) * v169) * v5) * v14
-    v1193 = (((v1171 * v5) * v30) * v14) * v37
-    v1198 = (((v1181 * v5) * v30) * v14) * v37
-    v1199 = (((((((((((v530 + v1155) + v1157) + v1161) - v1163) - v1165) - v1168) + v1173) + v1178) + v1183) + v1188) + v1193) + v1198
-    v1218 = (((((((((v585 + v587) - v582) - v583) + (v1155 / v276)) + (v1157 / v276)) + (v1161 / v276)) - (v1163 / v276)) - (v1165 / v276)) - (v1168 / v276)) + (v1173 / v276)
-    v1228 = ((((v1218 + (v1178 / v276)) + (v1183 / v276)) + (v1188 / v276)) + (v1193 / v276)) + (v1198 / v276)
-    v1231 = x_7 - v196
-    v1237 = (((((((((v159 * x_24) + (v162 * x_17)) + v271) + (x_19 * v1126)) + v450) + (x_21 * v1152)) + (x_22 * v1199)) + (x_23 * v1228)) - (params_15 * v1231)) + ((x_16 * v98) / params_13)
-    v1265 = ((((((((((((((v643 - (((v895 + v646) + v652) + v658)) + v663) + v667) + v678) + v683) - v694) - v699) - v723) - v713) - v719) + v706) + v727) + v731) + v746) + v751
-    v1283 = (((((((((((((((((v1265 - v765) - v770) - v788) - v792) + v778) + v784) + v815) + v820) - v802) - v807) - v837) - v841) + v827) + v833) + v869) + v874) - v853) - v858
-    v1303 = (((((((((((((((v646 - ((v643 + v652) + v658)) + v663) + v667) + v686) + v689) + v678) + v683) - v670) - v673) - v694) - v699) - v723) - v713) - v719) + v706) + v727
-    v1321 = (((((((((((((((((v1303 + v731) + v754) + v757) + v760) + v746) + v751) - v734) - v738) - v741) - v765) - v770) - v778) - v784) + v788) + v792) + v810) + v802) + v807
-    v1338 = ((((v1237 - ((v187 * x_25) * v25)) - ((x_15 * v624) * v5)) - ((x_15 * v628) * v14)) - (x_6 * v1283)) - (x_7 * (((((((((((((((v1321 - v796) - v815) - v820) - v827) - v833) + v837) + v841) + v864) + v853) + v858) - v847) - v869) - v874) + v886) - v880))
-    v1358 = ((((((((((((((((v987 + v1001) + v997) - v991) - v1004) - v1007) - v1010) + v1028) + v1032) + v1023) - v1015) - v1020) - v1038) + v1048) - v1043) - v1054) + v1060) - (v1085 * v1085)
-    v1359 = _np.sqrt(v1358)
-    v1361 = ((v1338 - (v1085 * v1063)) / v1359) / v1359
-    o6 = ((v1063 - (v1085 * v1361)) / v1062)
-    v1373 = params_19 * v616
-    v1376 = (v624 * v5) + (v628 * v14)
-    o13 = (v1373 * v1376)
-    o14 = ((v1373 * v98) / params_13)
-    v1382 = params_19 * v1231
-    o15 = (v1382 * v1376)
-    o16 = (-((v1382 * v98) / params_13))
-    v1390 = params_18 * v159
-    v1392 = params_18 * v162
-    o17 = (-((v1390 * v616) + (v1392 * v1231)))
-    v1397 = params_18 * v616
-    v1399 = params_18 * v1231
-    o18 = (-((v1397 * v270) + (v1399 * v270)))
-    o19 = (-((v1397 * v399) + (v1399 * v1126)))
-    o20 = (-((v1397 * v449) + (v1399 * v449)))
-    o21 = (-((v1397 * v514) + (v1399 * v1152)))
-    o22 = (-((v1397 * v577) + (v1399 * v1199)))
-    o23 = (-((v1397 * v612) + (v1399 * v1228)))
-    o24 = (-((v1390 * v1231) + (v1392 * v616)))
-    o25 = ((((params_18 * v187) * v25) * v1231) - (((params_18 * v196) * v25) * v616))
-    return _stack([v12, v19, v25, x_6, x_7, v56, o6, v1361, v81, v88, ref_1, v77, v139, o13, o14, o15, o16, o17, o18, o19, o20, o21, o22, o23, o24, o25], x.shape[0])
+    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+
+
+# the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
+_closed_loop_rhs_memo = [(None, None, None)]
+
+
+def _closed_loop_rhs_remember(key):
+    p = _u21(key)
+    memo = (key, p, _closed_loop_rhs_pre(p))
+    _closed_loop_rhs_memo[0] = memo
+    return memo
+
+
+_closed_loop_rhs_groups = (("x", 26), ("ref", 4), ("params", 21), )
 
 
 def closed_loop_rhs(x, ref, params):
@@ -4295,56 +7359,674 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (26,)
     """
-    if type(x) is _nd and x.shape == (26,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (21,):
-        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (26, 4, 21, ), "closed_loop_rhs", ("x", "ref", "params", ))
-        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 26))
-    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 26, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 21, "closed_loop_rhs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            key = params.tobytes()
+            memo = _closed_loop_rhs_memo[0]
+            if key != memo[0]:
+                memo = _closed_loop_rhs_remember(key)
+            (
+                x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
+                p6_hat, p7_hat, p8_hat, p9_hat
+            ) = _u26(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            (
+                _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta
+            ) = memo[1]
+            (
+                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+                h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35,
+                h36, h37, h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52,
+                h53, h54, h55, h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67, h68, h69,
+                h70, h71
+            ) = memo[2]
+            v2 = h0 * nu1
+            v4 = _m.cos(phi)
+            v7 = h0 * nu2
+            v9 = (v2 * v4) + (v7 * v4)
+            v11 = _m.sin(phi)
+            v14 = (v2 * v11) + (v7 * v11)
+            v20 = (h1 * nu1) + (h2 * nu2)
+            v26 = _m.cos(phi_1)
+            v31 = _m.sin(phi_1)
+            v33 = ((h3 * v26) * v11) + ((h4 * v4) * v31)
+            v50 = (
+                (nu1 * ((v33 + ((h5 * v4) * v26)) + ((h5 * v11) * v31))) + (nu2 * ((v33 + ((h6 * v4)
+                * v26)) + ((h6 * v11) * v31)))
+            )
+            v57 = x_r - x_
+            v61 = y_r - y
+            v63 = (v57 * v4) + (v61 * v11)
+            v67 = phi - phi_r
+            v68 = _m.cos(v67)
+            v70 = (K1 * v63) + (v_r * v68)
+            v71 = a1_hat * v70
+            v75 = _m.sin(v67)
+            v79 = K2 * v_r
+            v82 = (v61 * v4) - (v57 * v11)
+            v84 = (w_r + (h7 * v75)) + (v79 * v82)
+            v85 = a2_hat * v84
+            v86 = v71 + v85
+            v87 = nu1 - v86
+            v91 = (gamma1 * v70) * v63
+            v94 = v_r * (_m.cos(phi_r))
+            v95 = v94 - v9
+            v97 = v11 * v20
+            v101 = v_r * (_m.sin(phi_r))
+            v102 = v101 - v14
+            v104 = v4 * v20
+            v111 = v20 - w_r
+            v117 = (
+                (v70 * v91) + (a1_hat * ((K1 * (((v4 * v95) - (v57 * v97)) + ((v11 * v102) + (v61 *
+                v104)))) + ((v68 * v_r_dot) - (v_r * (v75 * v111)))))
+            )
+            v128_ = (1.0 + (h9 * a2_hat))
+            v137 = (
+                ((h8 * v84) * v75) + (((v128_ * v128_) * (1.0 + ((h10 * (v84 * v84)) * (v75 *
+                v75)))) if (not (delta < a2_hat)) else 0.0)
+            )
+            v156 = (
+                (v84 * v137) + (a2_hat * ((w_r_dot + (h7 * (v68 * v111))) + ((v82 * (K2 * v_r_dot))
+                + (v79 * (((v4 * v102) - (v61 * v97)) - ((v11 * v95) + (v57 * v104)))))))
+            )
+            v157 = v117 + v156
+            v161 = v117 - v156
+            v166 = v4 * v4
+            v168 = v26 * v26
+            v176 = (-2.0) * v157
+            v180 = (-2.0) * v161
+            v184 = v86 * v50
+            v188 = v86 * v20
+            v191 = (
+                (((((((v157 * v166) + (v157 * v168)) + (v161 * v166)) + (v161 * v168)) + ((v176 *
+                v166) * v168)) + ((v180 * v166) * v168)) + ((v184 * v4) * v11)) + ((v188 * v26) *
+                v31)
+            )
+            v192 = v71 - v85
+            v193 = v192 * v50
+            v197 = v192 * v20
+            v213 = (-2.0) * v86
+            v218 = (
+                ((((((v191 + ((v193 * v4) * v11)) + ((v197 * v26) * v31)) - ((v184 * v26) * v31)) -
+                ((v188 * v4) * v11)) - ((v193 * v26) * v31)) - ((v197 * v4) * v11)) + ((((v213 *
+                v50) * v168) * v4) * v11)
+            )
+            v229 = (-2.0) * v192
+            v239 = (
+                (((v218 + ((((v213 * v20) * v166) * v26) * v31)) + ((((v176 * v4) * v26) * v11) *
+                v31)) + ((((v229 * v50) * v168) * v4) * v11)) + ((((v229 * v20) * v166) * v26) *
+                v31)
+            )
+            v245 = 2.0 * v86
+            v256 = 2.0 * v192
+            v261 = (
+                (((v239 + ((((v180 * v4) * v26) * v11) * v31)) + ((((v245 * v50) * v166) * v26) *
+                v31)) + ((((v245 * v20) * v168) * v4) * v11)) + ((((v256 * v50) * v166) * v26) *
+                v31)
+            )
+            v266 = v261 + ((((v256 * v20) * v168) * v4) * v11)
+            v267 = p2_hat * v266
+            v271 = h11 * v157
+            v273 = h12 * v161
+            v275 = h11 * v161
+            v280 = h12 * v157
+            v286 = h13 * v161
+            v291 = h14 * v157
+            v295 = h11 * v86
+            v296 = v295 * v50
+            v299 = (
+                (((((((v271 + v273) + (v275 * v166)) + (v275 * v168)) + (v280 * v166)) + (v280 *
+                v168)) + ((v286 * v166) * v168)) + ((v291 * v166) * v168)) + ((v296 * v26) * v31)
+            )
+            v300 = v295 * v20
+            v304 = h11 * v192
+            v305 = v304 * v50
+            v309 = v304 * v20
+            v313 = h12 * v86
+            v314 = v313 * v50
+            v318 = v313 * v20
+            v322 = h12 * v192
+            v323 = v322 * v50
+            v327 = v322 * v20
+            v330 = (
+                ((((((v299 + ((v300 * v4) * v11)) + ((v305 * v4) * v11)) + ((v309 * v26) * v31)) +
+                ((v314 * v4) * v11)) + ((v318 * v26) * v31)) + ((v323 * v26) * v31)) + ((v327 * v4)
+                * v11)
+            )
+            v331 = h13 * v86
+            v332 = v331 * v50
+            v337 = v331 * v20
+            v342 = h13 * v192
+            v343 = v342 * v50
+            v348 = v342 * v20
+            v357 = (
+                ((((v330 + (((v332 * v166) * v26) * v31)) + (((v337 * v168) * v4) * v11)) + (((v343
+                * v168) * v4) * v11)) + (((v348 * v166) * v26) * v31)) + ((((v286 * v4) * v26) *
+                v11) * v31)
+            )
+            v358 = h14 * v86
+            v359 = v358 * v50
+            v364 = v358 * v20
+            v374 = h14 * v192
+            v375 = v374 * v50
+            v380 = v374 * v20
+            v384 = (
+                ((((v357 + (((v359 * v168) * v4) * v11)) + (((v364 * v166) * v26) * v31)) + ((((v291
+                * v4) * v26) * v11) * v31)) + (((v375 * v166) * v26) * v31)) + (((v380 * v168) * v4)
+                * v11)
+            )
+            v389 = h15 * v157
+            v393 = h15 * v161
+            v399 = h16 * v157
+            v403 = h16 * v161
+            v407 = h15 * v86
+            v415 = (
+                (((((((v389 * v166) + (v389 * v168)) + (v393 * v166)) + (v393 * v168)) + ((v399 *
+                v166) * v168)) + ((v403 * v166) * v168)) + (((v407 * v50) * v4) * v11)) + (((v407 *
+                v20) * v26) * v31)
+            )
+            v416 = h15 * v192
+            v426 = h17 * v86
+            v435 = h17 * v192
+            v439 = (
+                ((((v415 + (((v416 * v50) * v4) * v11)) + (((v416 * v20) * v26) * v31)) + (((v426 *
+                v50) * v26) * v31)) + (((v426 * v20) * v4) * v11)) + (((v435 * v50) * v26) * v31)
+            )
+            v444 = h16 * v86
+            v460 = h16 * v192
+            v465 = (
+                ((((v439 + (((v435 * v20) * v4) * v11)) + ((((v444 * v50) * v168) * v4) * v11)) +
+                ((((v444 * v20) * v166) * v26) * v31)) + ((((v399 * v4) * v26) * v11) * v31)) +
+                ((((v460 * v50) * v168) * v4) * v11)
+            )
+            v477 = h18 * v86
+            v487 = (
+                (((v465 + ((((v460 * v20) * v166) * v26) * v31)) + ((((v403 * v4) * v26) * v11) *
+                v31)) + ((((v477 * v50) * v166) * v26) * v31)) + ((((v477 * v20) * v168) * v4) *
+                v11)
+            )
+            v488 = h18 * v192
+            v498 = (
+                (v487 + ((((v488 * v50) * v166) * v26) * v31)) + ((((v488 * v20) * v168) * v4) *
+                v11)
+            )
+            v499 = p4_hat * v498
+            v503 = h19 * v157
+            v508 = h20 * v161
+            v514 = h21 * v157
+            v519 = h22 * v161
+            v523 = h19 * v86
+            v524 = v523 * v50
+            v528 = v523 * v20
+            v531 = (
+                (((((((v503 * v166) + (v503 * v168)) + (v508 * v166)) + (v508 * v168)) + ((v514 *
+                v166) * v168)) + ((v519 * v166) * v168)) + ((v524 * v4) * v11)) + ((v528 * v26) *
+                v31)
+            )
+            v532 = h19 * v192
+            v533 = v532 * v50
+            v537 = v532 * v20
+            v541 = h20 * v86
+            v542 = v541 * v50
+            v546 = v541 * v20
+            v550 = h20 * v192
+            v551 = v550 * v50
+            v555 = v550 * v20
+            v559 = h21 * v86
+            v560 = v559 * v50
+            v564 = (
+                ((((((v531 + ((v533 * v26) * v31)) + ((v537 * v4) * v11)) + ((v542 * v26) * v31)) +
+                ((v546 * v4) * v11)) + ((v551 * v4) * v11)) + ((v555 * v26) * v31)) + (((v560 *
+                v168) * v4) * v11)
+            )
+            v565 = v559 * v20
+            v575 = h21 * v192
+            v576 = v575 * v50
+            v581 = v575 * v20
+            v586 = h22 * v86
+            v587 = v586 * v50
+            v591 = (
+                ((((v564 + (((v565 * v166) * v26) * v31)) + ((((v514 * v4) * v26) * v11) * v31)) +
+                (((v576 * v166) * v26) * v31)) + (((v581 * v168) * v4) * v11)) + (((v587 * v166) *
+                v26) * v31)
+            )
+            v592 = v586 * v20
+            v597 = h22 * v192
+            v598 = v597 * v50
+            v603 = v597 * v20
+            v612 = (
+                (((v591 + (((v592 * v168) * v4) * v11)) + (((v598 * v168) * v4) * v11)) + (((v603 *
+                v166) * v26) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
+            )
+            v628 = (
+                ((((h23 * v86) * v50) + ((h23 * v192) * v20)) + ((h24 * v86) * v20)) + ((h24 * v192)
+                * v50)
+            )
+            v631 = (h25 * v86) * v50
+            v642 = (h * v86) * v20
+            v653 = (h26 * v86) * v20
+            v656 = (
+                ((((((v628 + (v631 * v166)) + (v631 * v168)) + (((h25 * v157) * v26) * v31)) + (v642
+                * v166)) + (v642 * v168)) + (((h * v157) * v4) * v11)) + ((v653 * v166) * v168)
+            )
+            v664 = (h27 * v86) * v50
+            v682 = (
+                ((((v656 + ((((h26 * v157) * v168) * v4) * v11)) + ((v664 * v166) * v168)) + ((((h27
+                * v157) * v166) * v26) * v31)) + ((((v653 * v4) * v26) * v11) * v31)) + ((((v664 *
+                v4) * v26) * v11) * v31)
+            )
+            v687 = h28 * v86
+            v689 = h28 * v192
+            v693 = h29 * v86
+            v696 = h29 * v192
+            v701 = (h30 * v86) * v20
+            v712 = (h31 * v86) * v50
+            v716 = (
+                ((((((((v687 * v50) + (v689 * v50)) + (v693 * v20)) + (v696 * v20)) + (v701 * v166))
+                + (v701 * v168)) + (((h30 * v157) * v4) * v11)) + (v712 * v166)) + (v712 * v168)
+            )
+            v723 = (h32 * v86) * v20
+            v734 = (h33 * v86) * v50
+            v742 = (
+                ((((v716 + (((h31 * v157) * v26) * v31)) + ((v723 * v166) * v168)) + ((((h32 * v157)
+                * v168) * v4) * v11)) + ((v734 * v166) * v168)) + ((((h33 * v157) * v166) * v26) *
+                v31)
+            )
+            v752 = (
+                (v742 + ((((v723 * v4) * v26) * v11) * v31)) + ((((v734 * v4) * v26) * v11) * v31)
+            )
+            v759 = (
+                (((((((((h34 * v87) + (v157 * p1_hat)) + (v161 * p8_hat)) + v267) + (p3_hat * v384))
+                + v499) + (p5_hat * v612)) + (p6_hat * v682)) + (p7_hat * v752)) + ((h35 *
+                theta12_hat) * v75)
+            )
+            v765 = x_ - x_r
+            v769 = y - y_r
+            v777 = (h59 * v50) + (h60 * v20)
+            v779 = h63 * v20
+            v782 = h65 * v50
+            v785 = h42 * v50
+            v791 = h43 * v20
+            v797 = h47 * v20
+            v803 = h50 * v50
+            v807 = (
+                (((((((((v777 + v779) + v782) + (v785 * v166)) + (v785 * v168)) + (v791 * v166)) +
+                (v791 * v168)) + (v797 * v166)) + (v797 * v168)) + (v803 * v166)) + (v803 * v168)
+            )
+            v811 = ((h37 * v50) * v4) * v11
+            v815 = ((h37 * v20) * v26) * v31
+            v820 = ((h39 * v50) * v4) * v11
+            v824 = ((h39 * v20) * v26) * v31
+            v827 = h41 * v50
+            v829 = (v827 * v4) * v11
+            v831 = h41 * v20
+            v833 = (v831 * v26) * v31
+            v836 = h45 * v50
+            v838 = (v836 * v4) * v11
+            v840 = h45 * v20
+            v842 = (v840 * v26) * v31
+            v845 = h46 * v20
+            v850 = h49 * v50
+            v855 = h51 * v50
+            v860 = h52 * v20
+            v863 = (
+                (((((((((((v807 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) +
+                ((v845 * v166) * v168)) + ((v850 * v166) * v168)) + ((v855 * v166) * v168)) + ((v860
+                * v166) * v168)
+            )
+            v865 = h54 * v50
+            v867 = (v865 * v26) * v31
+            v869 = h54 * v20
+            v871 = (v869 * v4) * v11
+            v874 = h56 * v50
+            v876 = (v874 * v26) * v31
+            v878 = h56 * v20
+            v880 = (v878 * v4) * v11
+            v885 = ((h61 * v50) * v26) * v31
+            v889 = ((h61 * v20) * v4) * v11
+            v894 = ((h64 * v50) * v26) * v31
+            v898 = ((h64 * v20) * v4) * v11
+            v904 = (((h38 * v50) * v168) * v4) * v11
+            v909 = (((h38 * v20) * v166) * v26) * v31
+            v915 = (((h40 * v50) * v168) * v4) * v11
+            v920 = (((h40 * v20) * v166) * v26) * v31
+            v923 = h44 * v50
+            v926 = ((v923 * v168) * v4) * v11
+            v928 = h44 * v20
+            v931 = ((v928 * v166) * v26) * v31
+            v934 = h48 * v50
+            v937 = ((v934 * v168) * v4) * v11
+            v939 = h48 * v20
+            v942 = ((v939 * v166) * v26) * v31
+            v945 = h55 * v50
+            v948 = ((v945 * v166) * v26) * v31
+            v950 = h55 * v20
+            v953 = ((v950 * v168) * v4) * v11
+            v954 = (
+                (((((((((((((((((v863 + v867) + v871) + v876) + v880) + v885) + v889) + v894) +
+                v898) + v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+            )
+            v956 = h57 * v50
+            v959 = ((v956 * v166) * v26) * v31
+            v961 = h57 * v20
+            v964 = ((v961 * v168) * v4) * v11
+            v970 = (((h62 * v50) * v166) * v26) * v31
+            v975 = (((h62 * v20) * v168) * v4) * v11
+            v981 = (((h66 * v50) * v166) * v26) * v31
+            v986 = (((h66 * v20) * v168) * v4) * v11
+            v1002 = (
+                ((((((((v954 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v845 * v4) * v26)
+                * v11) * v31)) + ((((v850 * v4) * v26) * v11) * v31)) + ((((v855 * v4) * v26) * v11)
+                * v31)
+            )
+            v1012 = (h59 * v20) + (h60 * v50)
+            v1023 = (v827 * v26) * v31
+            v1026 = (v831 * v4) * v11
+            v1029 = (v836 * v26) * v31
+            v1032 = (v840 * v4) * v11
+            v1035 = (v865 * v4) * v11
+            v1038 = (v869 * v26) * v31
+            v1041 = (v874 * v4) * v11
+            v1044 = (v878 * v26) * v31
+            v1046 = (
+                (((((((((((((((v1012 + v779) + v782) + (h67 * v20)) + v811) + v815) + v820) + v824)
+                + v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+            )
+            v1056 = ((v923 * v166) * v26) * v31
+            v1060 = ((v928 * v168) * v4) * v11
+            v1064 = ((v934 * v166) * v26) * v31
+            v1068 = ((v939 * v168) * v4) * v11
+            v1072 = ((v945 * v168) * v4) * v11
+            v1076 = ((v950 * v166) * v26) * v31
+            v1080 = ((v956 * v168) * v4) * v11
+            v1084 = ((v961 * v166) * v26) * v31
+            v1087 = (
+                ((((((((((((((((v1046 + v889) + v894) + v898) + v904) + v909) + v915) + v920) +
+                v1056) + v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+            )
+            v1091 = (
+                ((((v759 + ((v192 * p9_hat) * v20)) - ((theta11_hat * v765) * v4)) - ((theta11_hat *
+                v769) * v11)) - (nu1 * (v1002 + ((((v860 * v4) * v26) * v11) * v31)))) - (nu2 *
+                ((v1087 + v981) + v986))
+            )
+            v1093 = h37 * v166
+            v1095 = h37 * v168
+            v1097 = h39 * v166
+            v1099 = h39 * v168
+            v1110 = (h38 * v166) * v168
+            v1113 = (h40 * v166) * v168
+            v1114 = (
+                (((((((((h53 + v1093) + v1095) + v1097) + v1099) + (h41 * v166)) + (h41 * v168)) +
+                (h45 * v166)) + (h45 * v168)) + v1110) + v1113
+            )
+            v1122 = (h44 * v166) * v168
+            v1128 = (h48 * v166) * v168
+            v1140 = (
+                (((((((v1114 + ((h42 * v26) * v31)) + ((h43 * v4) * v11)) + v1122) + ((h47 * v4) *
+                v11)) + v1128) + ((h50 * v26) * v31)) + (((h46 * v168) * v4) * v11)) + (((h49 *
+                v166) * v26) * v31)
+            )
+            v1152 = (((h38 * v4) * v26) * v11) * v31
+            v1157 = (((h40 * v4) * v26) * v11) * v31
+            v1162 = (((h44 * v4) * v26) * v11) * v31
+            v1167 = (((h48 * v4) * v26) * v11) * v31
+            v1169 = (
+                _m.sqrt(((((((v1140 + (((h51 * v166) * v26) * v31)) + (((h52 * v168) * v4) * v11)) +
+                v1152) + v1157) + v1162) + v1167))
+            )
+            v1170 = v1091 / v1169
+            v1191 = (
+                (((((((((((h58 + v1093) + v1095) + v1097) + v1099) + (h54 * v166)) + (h54 * v168)) +
+                (h56 * v166)) + (h56 * v168)) + v1110) + v1113) + ((h55 * v166) * v168)) + ((h57 *
+                v166) * v168)
+            )
+            v1204 = (
+                ((((v1191 + v1152) + v1157) + ((((h55 * v4) * v26) * v11) * v31)) + ((((h57 * v4) *
+                v26) * v11) * v31)) / v1169
+            )
+            v1205 = nu2 - v192
+            v1221 = h13 * v157
+            v1225 = h14 * v161
+            v1231 = (
+                (((((((v275 + v280) + (v271 * v166)) + (v271 * v168)) + (v273 * v166)) + (v273 *
+                v168)) + ((v1221 * v166) * v168)) + ((v1225 * v166) * v168)) + ((v296 * v4) * v11)
+            )
+            v1252 = (
+                ((((((v1231 + ((v300 * v26) * v31)) + ((v305 * v26) * v31)) + ((v309 * v4) * v11)) +
+                ((v314 * v26) * v31)) + ((v318 * v4) * v11)) + ((v323 * v4) * v11)) + ((v327 * v26)
+                * v31)
+            )
+            v1273 = (
+                ((((v1252 + (((v332 * v168) * v4) * v11)) + (((v337 * v166) * v26) * v31)) +
+                ((((v1221 * v4) * v26) * v11) * v31)) + (((v343 * v166) * v26) * v31)) + (((v348 *
+                v168) * v4) * v11)
+            )
+            v1294 = (
+                ((((v1273 + (((v359 * v166) * v26) * v31)) + (((v364 * v168) * v4) * v11)) + (((v375
+                * v168) * v4) * v11)) + (((v380 * v166) * v26) * v31)) + ((((v1225 * v4) * v26) *
+                v11) * v31)
+            )
+            v1298 = h19 * v161
+            v1302 = h20 * v157
+            v1307 = h21 * v161
+            v1311 = h22 * v157
+            v1320 = (
+                (((((((v1298 * v166) + (v1298 * v168)) + (v1302 * v166)) + (v1302 * v168)) + ((v1307
+                * v166) * v168)) + ((v1311 * v166) * v168)) + ((v524 * v26) * v31)) + ((v528 * v4) *
+                v11)
+            )
+            v1342 = (
+                ((((((v1320 + ((v533 * v4) * v11)) + ((v537 * v26) * v31)) + ((v542 * v4) * v11)) +
+                ((v546 * v26) * v31)) + ((v551 * v26) * v31)) + ((v555 * v4) * v11)) + (((v560 *
+                v166) * v26) * v31)
+            )
+            v1363 = (
+                ((((v1342 + (((v565 * v168) * v4) * v11)) + (((v576 * v168) * v4) * v11)) + (((v581
+                * v166) * v26) * v31)) + ((((v1307 * v4) * v26) * v11) * v31)) + (((v587 * v168) *
+                v4) * v11)
+            )
+            v1380 = (
+                (((v1363 + (((v592 * v166) * v26) * v31)) + ((((v1311 * v4) * v26) * v11) * v31)) +
+                (((v598 * v166) * v26) * v31)) + (((v603 * v168) * v4) * v11)
+            )
+            v1384 = (h25 * v192) * v20
+            v1394 = (h * v192) * v50
+            v1404 = (h26 * v192) * v50
+            v1407 = (
+                ((((((v628 + (v1384 * v166)) + (v1384 * v168)) + (((h25 * v161) * v4) * v11)) +
+                (v1394 * v166)) + (v1394 * v168)) + (((h * v161) * v26) * v31)) + ((v1404 * v166) *
+                v168)
+            )
+            v1414 = (h27 * v192) * v20
+            v1432 = (
+                ((((v1407 + ((((h26 * v161) * v166) * v26) * v31)) + ((v1414 * v166) * v168)) +
+                ((((h27 * v161) * v168) * v4) * v11)) + ((((v1404 * v4) * v26) * v11) * v31)) +
+                ((((v1414 * v4) * v26) * v11) * v31)
+            )
+            v1443 = (h30 * v192) * v50
+            v1453 = (h31 * v192) * v20
+            v1457 = (
+                ((((((((v687 * v20) + (v689 * v20)) + (v693 * v50)) + (v696 * v50)) + (v1443 *
+                v166)) + (v1443 * v168)) + (((h30 * v161) * v26) * v31)) + (v1453 * v166)) + (v1453
+                * v168)
+            )
+            v1463 = (h32 * v192) * v50
+            v1473 = (h33 * v192) * v20
+            v1481 = (
+                ((((v1457 + (((h31 * v161) * v4) * v11)) + ((v1463 * v166) * v168)) + ((((h32 *
+                v161) * v166) * v26) * v31)) + ((v1473 * v166) * v168)) + ((((h33 * v161) * v168) *
+                v4) * v11)
+            )
+            v1491 = (
+                (v1481 + ((((v1463 * v4) * v26) * v11) * v31)) + ((((v1473 * v4) * v26) * v11) *
+                v31)
+            )
+            v1498 = (
+                (((((((((h34 * v1205) + (v157 * p8_hat)) + (v161 * p1_hat)) + v267) + (p3_hat *
+                v1294)) + v499) + (p5_hat * v1380)) + (p6_hat * v1432)) + (p7_hat * v1491)) + ((h36
+                * theta22_hat) * v75)
+            )
+            v1509 = h63 * v50
+            v1511 = h65 * v20
+            v1528 = (
+                (((((((((((((((v777 + v1509) + v1511) + (h68 * v20)) + v811) + v815) + v820) + v824)
+                + v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+            )
+            v1545 = (
+                ((((((((((((((((v1528 + v889) + v894) + v898) + v904) + v909) + v915) + v920) +
+                v1056) + v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+            )
+            v1552 = h42 * v20
+            v1557 = h43 * v50
+            v1562 = h47 * v50
+            v1567 = h50 * v20
+            v1571 = (
+                (((((((((v1012 + v1509) + v1511) + (v1552 * v166)) + (v1552 * v168)) + (v1557 *
+                v166)) + (v1557 * v168)) + (v1562 * v166)) + (v1562 * v168)) + (v1567 * v166)) +
+                (v1567 * v168)
+            )
+            v1580 = h46 * v50
+            v1584 = h49 * v20
+            v1588 = h51 * v20
+            v1592 = h52 * v50
+            v1595 = (
+                (((((((((((v1571 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) +
+                ((v1580 * v166) * v168)) + ((v1584 * v166) * v168)) + ((v1588 * v166) * v168)) +
+                ((v1592 * v166) * v168)
+            )
+            v1613 = (
+                (((((((((((((((((v1595 + v867) + v871) + v876) + v880) + v885) + v889) + v894) +
+                v898) + v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+            )
+            v1634 = (
+                ((((((((v1613 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v1580 * v4) *
+                v26) * v11) * v31)) + ((((v1584 * v4) * v26) * v11) * v31)) + ((((v1588 * v4) * v26)
+                * v11) * v31)
+            )
+            v1641 = (
+                ((((v1498 - ((v86 * p9_hat) * v20)) - ((theta21_hat * v765) * v4)) - ((theta21_hat *
+                v769) * v11)) - (nu1 * ((v1545 + v981) + v986))) - (nu2 * (v1634 + ((((v1592 * v4) *
+                v26) * v11) * v31)))
+            )
+            v1665 = (
+                (((((((v1114 + ((h42 * v4) * v11)) + ((h43 * v26) * v31)) + v1122) + ((h47 * v26) *
+                v31)) + v1128) + ((h50 * v4) * v11)) + (((h46 * v166) * v26) * v31)) + (((h49 *
+                v168) * v4) * v11)
+            )
+            v1680 = (
+                _m.sqrt((((((((v1665 + (((h51 * v168) * v4) * v11)) + (((h52 * v166) * v26) * v31))
+                + v1152) + v1157) + v1162) + v1167) - (v1204 * v1204)))
+            )
+            v1682 = ((v1641 - (v1204 * v1170)) / v1680) / v1680
+            o6 = ((v1170 - (v1204 * v1682)) / v1169)
+            v1697 = (v765 * v4) + (v769 * v11)
+            o13 = ((lambda_ * v87) * v1697)
+            o14 = ((h69 * v87) * v75)
+            o15 = ((lambda_ * v1205) * v1697)
+            o16 = ((h70 * v1205) * v75)
+            v1712 = h71 * v157
+            v1714 = h71 * v161
+            o17 = ((v1712 * v87) + (v1714 * v1205))
+            v1718 = h71 * v87
+            v1720 = h71 * v1205
+            o18 = ((v1718 * v266) + (v1720 * v266))
+            o19 = ((v1718 * v384) + (v1720 * v1294))
+            o20 = ((v1718 * v498) + (v1720 * v498))
+            o21 = ((v1718 * v612) + (v1720 * v1380))
+            o22 = ((v1718 * v682) + (v1720 * v1432))
+            o23 = ((v1718 * v752) + (v1720 * v1491))
+            o24 = ((v1712 * v1205) + (v1714 * v87))
+            o25 = ((((h71 * v192) * v20) * v87) + (((gamma * v86) * v20) * v1205))
+            _out = _np.empty(26)
+            _pi26(
+                _out, 0, v9, v14, v20, nu1, nu2, v50, o6, v1682, v94, v101, w_r, v91, v137, o13,
+                o14, o15, o16, o17, o18, o19, o20, o21, o22, o23, o24, o25
+            )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
+        _closed_loop_rhs_numpy, (x, ref, params), (26,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_rhs.lists = _closed_loop_rhs_scalar
+def _closed_loop_rhs_lists(x, ref, params):
+    """closed_loop_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        key = _p21(*params)
+        memo = _closed_loop_rhs_memo[0]
+        if key != memo[0]:
+            memo = _closed_loop_rhs_remember(key)
+        return _closed_loop_rhs_core(_u26(_p26(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+    except _RETRY:
+        return closed_loop_rhs(x, ref, params).ravel().tolist()
+
+
+closed_loop_rhs.lists = _closed_loop_rhs_lists
+
+
+
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19, x_20, x_21, x_22, x_23, x_24, x_25 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, params_15, params_16, params_17, params_18, params_19, params_20 = params
-    v2 = x_8 - x_0
-    v4 = _m.cos(x_2)
-    v8 = x_9 - x_1
-    v9 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
+        p7_hat, p8_hat, p9_hat
+    ) = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    (
+        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, k_d, gamma1, gamma2, gamma,
+        lambda_, delta
+    ) = params
+    v2 = x_r - x_
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_10 - x_2)
-    v24 = x_2 - x_10
+    o2 = (phi_r - phi)
+    v24 = phi - phi_r
     v25 = _m.cos(v24)
-    v27 = (params_12 * v11) + (ref_0 * v25)
-    v28 = x_11 * v27
+    v27 = (K1 * v11) + (v_r * v25)
+    v28 = a1_hat * v27
     v32 = _m.sin(v24)
-    v36 = params_13 * ref_0
-    v38 = (ref_1 - (params_14 * v32)) + (v36 * v15)
-    v39 = x_12 * v38
+    v36 = K2 * v_r
+    v38 = (w_r - (K3 * v32)) + (v36 * v15)
+    v39 = a2_hat * v38
     v40 = v28 + v39
     v42 = v28 - v39
-    v53 = x_6 * params_2
-    v57 = x_7 * params_2
-    v61 = (ref_0 * (_m.cos(x_10))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * params_0
+    v53 = nu1 * r
+    v57 = nu2 * r
+    v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * b
     v67 = (v53 / v64) - (v57 / v64)
     v68 = v9 * v67
-    v78 = (ref_0 * (_m.sin(x_10))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
     v80 = v4 * v67
-    v87 = v67 - ref_1
-    v93 = (v27 * ((params_16 * v27) * v11)) + (x_11 * ((params_12 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
-    v111 = ((((1.0 - (x_12 / params_20)) * (1.0 - (x_12 / params_20))) * (1.0 + ((((params_17 * params_17) * (v38 * v38)) * (v32 * v32)) / (params_13 * params_13)))) if (float(not (float(params_20 < x_12)))) else 0.0)
-    v134 = (v38 * (v111 - (((params_17 * v38) * v32) / params_13))) + (x_12 * ((ref_3 - (params_14 * (v25 * v87))) + ((v15 * (params_13 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v87 = v67 - w_r
+    v93 = (
+        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
+        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    )
+    v100_ = (1.0 - (a2_hat / delta))
+    v116 = (
+        v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+    )
+    v134 = (
+        v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 * (((v4 *
+        v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    )
     v135 = v93 + v134
     v138 = v93 - v134
     v143 = v4 * v4
     v144 = v135 * v143
-    v146 = _m.cos(x_5)
+    v146 = _m.cos(phi_1)
     v147 = v146 * v146
     v148 = v135 * v147
     v150 = v138 * v143
@@ -4353,14 +8035,14 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v157 = (v155 * v143) * v147
     v159 = (-2.0) * v138
     v161 = (v159 * v143) * v147
-    v166 = 2.0 * params_11
-    v169 = _m.sin(x_5)
-    v172 = (((params_2 * v146) * v9) / v166) - (((params_2 * v4) * v169) / v166)
-    v174 = params_10 * params_2
-    v177 = v166 * params_0
+    v166 = 2.0 * L
+    v169 = _m.sin(phi_1)
+    v172 = (((r * v146) * v9) / v166) - (((r * v4) * v169) / v166)
+    v174 = h * r
+    v177 = v166 * b
     v178 = ((v174 * v4) * v146) / v177
     v182 = ((v174 * v9) * v169) / v177
-    v188 = (x_6 * ((v172 - v178) - v182)) + (x_7 * ((v172 + v178) + v182))
+    v188 = (nu1 * ((v172 - v178) - v182)) + (nu2 * ((v172 + v178) + v182))
     v189 = v40 * v188
     v191 = (v189 * v4) * v9
     v193 = v40 * v67
@@ -4384,7 +8066,10 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v237 = ((v234 * v147) * v4) * v9
     v239 = v233 * v67
     v242 = ((v239 * v143) * v146) * v169
-    v243 = (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) + v199) + v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+    v243 = (
+        (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) + v199) +
+        v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+    )
     v247 = (((v159 * v4) * v146) * v9) * v169
     v249 = 2.0 * v40
     v250 = v249 * v188
@@ -4396,10 +8081,10 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v264 = ((v261 * v143) * v146) * v169
     v266 = v260 * v67
     v269 = ((v266 * v147) * v4) * v9
-    v271 = x_18 * (((((v243 + v247) + v253) + v258) + v264) + v269)
-    v274 = params_10 * params_10
+    v271 = p2_hat * (((((v243 + v247) + v253) + v258) + v264) + v269)
+    v274 = h * h
     v275 = v135 * v274
-    v276 = params_11 * params_11
+    v276 = L * L
     v277 = v275 / v276
     v278 = v138 * v274
     v279 = v278 / v276
@@ -4437,7 +8122,10 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v338 = v337 / v276
     v340 = v218 * v274
     v343 = ((v340 * v143) * v146) * v169
-    v345 = (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 / v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
+    v345 = (
+        (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 /
+        v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
+    )
     v346 = v223 * v274
     v349 = ((v346 * v147) * v4) * v9
     v352 = v234 * v274
@@ -4454,10 +8142,22 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v391 = ((v388 * v143) * v146) * v169
     v394 = v266 * v274
     v397 = ((v394 * v147) * v4) * v9
-    v399 = ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 / v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
-    v421 = (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 / v276)) + (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 / v276)
-    v439 = ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 / v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
-    v450 = x_20 * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) + (v269 / v276))
+    v399 = (
+        ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 /
+        v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
+    )
+    v421 = (
+        (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 / v276)) +
+        (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 / v276)
+    )
+    v439 = (
+        ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 /
+        v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
+    )
+    v450 = (
+        p4_hat * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) +
+        (v269 / v276))
+    )
     v456 = v155 * v274
     v458 = (v456 * v143) * v147
     v461 = (2.0 * v138) * v274
@@ -4467,54 +8167,76 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v484 = (((v456 * v4) * v146) * v9) * v169
     v488 = ((v352 * v143) * v146) * v169
     v492 = ((v358 * v147) * v4) * v9
-    v493 = (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) + v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+    v493 = (
+        (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) +
+        v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+    )
     v496 = ((v370 * v143) * v146) * v169
     v500 = ((v376 * v147) * v4) * v9
     v504 = ((v388 * v147) * v4) * v9
     v508 = ((v394 * v143) * v146) * v169
     v513 = (((v461 * v4) * v146) * v9) * v169
-    v518 = params_10 * v40
+    v518 = h * v40
     v519 = v518 * v188
-    v521 = params_10 * v42
+    v521 = h * v42
     v522 = v521 * v67
     v525 = v518 * v67
     v528 = v521 * v188
     v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
     v531 = v525 * v143
     v533 = v525 * v147
-    v535 = params_10 * v135
+    v535 = h * v135
     v537 = (v535 * v4) * v9
     v539 = v519 * v143
     v541 = v519 * v147
     v544 = (v535 * v146) * v169
-    v546 = (-2.0) * params_10
+    v546 = (-2.0) * h
     v548 = (v546 * v40) * v67
     v550 = (v548 * v143) * v147
     v555 = (((v546 * v135) * v147) * v4) * v9
-    v557 = 2.0 * params_10
+    v557 = 2.0 * h
     v559 = (v557 * v40) * v188
     v561 = (v559 * v143) * v147
     v566 = (((v557 * v135) * v143) * v146) * v169
     v571 = (((v548 * v4) * v146) * v9) * v169
     v576 = (((v559 * v4) * v146) * v9) * v169
-    v579 = ((((((v135 * x_17) + (v138 * x_24)) + v271) + (x_19 * v399)) + v450) + (x_21 * (((((v493 + v496) + v500) + v504) + v508) + v513))) + (x_22 * ((((((((((((v530 + v531) + v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576))
+    v579 = (
+        ((((((v135 * p1_hat) + (v138 * p8_hat)) + v271) + (p3_hat * v399)) + v450) + (p5_hat *
+        (((((v493 + v496) + v500) + v504) + v508) + v513))) + (p6_hat * ((((((((((((v530 + v531) +
+        v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576))
+    )
     v581 = 2.0 * v276
     v582 = v519 / v581
     v583 = v528 / v581
     v585 = v525 / v581
     v587 = v522 / v581
-    v604 = ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) - (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
-    v616 = x_6 - v40
-    v624 = x_0 - x_8
-    v627 = (((v579 + (x_23 * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 / v276)))) - (params_15 * v616)) + ((v42 * x_25) * v67)) - ((x_13 * v624) * v4)
-    v628 = x_1 - x_9
-    o5 = ((v627 - ((x_13 * v628) * v9)) - ((x_14 * v32) / params_13))
-    v659 = (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 / v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
-    v677 = ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 / v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
-    v698 = (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) + v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+    v604 = (
+        ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) -
+        (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
+    )
+    v616 = nu1 - v40
+    v624 = x_ - x_r
+    v627 = (
+        (((v579 + (p7_hat * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 /
+        v276)))) - (k_d * v616)) + ((v42 * p9_hat) * v67)) - ((theta11_hat * v624) * v4)
+    )
+    v628 = y - y_r
+    o5 = ((v627 - ((theta11_hat * v628) * v9)) - ((theta12_hat * v32) / K2))
+    v659 = (
+        (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 /
+        v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
+    )
+    v677 = (
+        ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 /
+        v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
+    )
+    v698 = (
+        (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) +
+        v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+    )
     v706 = v528 * v143
     v708 = v528 * v147
-    v710 = params_10 * v138
+    v710 = h * v138
     v712 = (v710 * v146) * v169
     v714 = v522 * v143
     v716 = v522 * v147
@@ -4527,32 +8249,62 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v739 = (((v557 * v138) * v147) * v4) * v9
     v744 = (((v722 * v4) * v146) * v9) * v169
     v749 = (((v732 * v4) * v146) * v9) * v169
-    v752 = ((((((v135 * x_24) + (v138 * x_17)) + v271) + (x_19 * v677)) + v450) + (x_21 * (((((v698 + v373) + v379) + v385) + v391) + v397))) + (x_22 * ((((((((((((v530 + v706) + v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) + v744) + v749))
-    v771 = ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 / v276)) - (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 / v276)
-    v782 = x_7 - v42
-    v791 = (((v752 + (x_23 * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) + (v749 / v276)))) - (params_15 * v782)) + ((x_16 * v32) / params_13)) - ((v40 * x_25) * v67)
-    o6 = ((v791 - ((x_15 * v624) * v4)) - ((x_15 * v628) * v9))
-    v809 = params_2 * params_2
-    v810 = params_5 * v809
-    v818 = params_0 * params_0
-    v822 = params_3 * v818
-    v827 = params_3 * (params_1 * params_1)
+    v752 = (
+        ((((((v135 * p8_hat) + (v138 * p1_hat)) + v271) + (p3_hat * v677)) + v450) + (p5_hat *
+        (((((v698 + v373) + v379) + v385) + v391) + v397))) + (p6_hat * ((((((((((((v530 + v706) +
+        v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) + v744) + v749))
+    )
+    v771 = (
+        ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 / v276)) -
+        (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 / v276)
+    )
+    v782 = nu2 - v42
+    v791 = (
+        (((v752 + (p7_hat * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) + (v749 /
+        v276)))) - (k_d * v782)) + ((theta22_hat * v32) / K2)) - ((v40 * p9_hat) * v67)
+    )
+    o6 = ((v791 - ((theta21_hat * v624) * v4)) - ((theta21_hat * v628) * v9))
+    v809 = r * r
+    v810 = I_c * v809
+    v818 = b * b
+    v822 = m_c * v818
+    v827 = m_c * (d * d)
     v828 = v827 * v809
-    v831 = params_8 * v818
+    v831 = m_t * v818
     v839 = 4.0 * v818
-    v841 = x_17 - (((((((v810 + ((2.0 * params_7) * v809)) + ((4.0 * params_6) * v818)) + (v822 * v809)) + v828) + (v831 * v809)) + (((4.0 * params_4) * v818) * v809)) / v839)
-    v844 = params_8 * v809
+    v842_ = (
+        p1_hat - (((((((v810 + ((2.0 * I_m) * v809)) + ((4.0 * I_w) * v818)) + (v822 * v809)) +
+        v828) + (v831 * v809)) + (((4.0 * m_w) * v818) * v809)) / v839)
+    )
+    v844 = m_t * v809
     v845 = 0.25 * v844
-    v850 = params_9 * v809
-    v862 = ((((v841 * v841) + ((x_18 + v845) * (x_18 + v845))) + ((x_19 - (v850 / v839)) * (x_19 - (v850 / v839)))) + ((x_20 - (0.25 * v850)) * (x_20 - (0.25 * v850)))) + ((x_21 - (v844 / v839)) * (x_21 - (v844 / v839)))
-    v879 = (x_24 - ((v809 * ((((((-2.0) * params_7) - params_5) + v822) + v831) - v827)) / v839)) * (x_24 - ((v809 * ((((((-2.0) * params_7) - params_5) + v822) + v831) - v827)) / v839))
-    v886 = (((v862 + ((x_22 + (v844 / v64)) * (x_22 + (v844 / v64)))) + ((x_23 - (v850 / v64)) * (x_23 - (v850 / v64)))) + v879) + ((x_25 - (((params_1 * params_3) * v809) / v64)) * (x_25 - (((params_1 * params_3) * v809) / v64)))
-    v891 = 0.5 * params_2
-    v894 = params_2 / v64
-    v907 = ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_13)) + (v886 / (2.0 * params_18))) + ((((((x_13 - v891) * (x_13 - v891)) + ((x_14 - v894) * (x_14 - v894))) + ((x_15 - v891) * (x_15 - v891))) + ((x_16 - v894) * (x_16 - v894))) / (2.0 * params_19))
-    v911 = 0.25 * (params_3 * v809)
+    v847_ = (p2_hat + v845)
+    v850 = I_t * v809
+    v853_ = (p3_hat - (v850 / v839))
+    v857_ = (p4_hat - (0.25 * v850))
+    v861_ = (p5_hat - (v844 / v839))
+    v865_ = (p6_hat + (v844 / v64))
+    v869_ = (p7_hat - (v850 / v64))
+    v879_ = (p8_hat - ((v809 * ((((((-2.0) * I_m) - I_c) + v822) + v831) - v827)) / v839))
+    v885_ = (p9_hat - (((d * m_c) * v809) / v64))
+    v886 = (
+        ((((((((v842_ * v842_) + (v847_ * v847_)) + (v853_ * v853_)) + (v857_ * v857_)) + (v861_ *
+        v861_)) + (v865_ * v865_)) + (v869_ * v869_)) + (v879_ * v879_)) + (v885_ * v885_)
+    )
+    v891 = 0.5 * r
+    v893_ = (theta11_hat - v891)
+    v894 = r / v64
+    v896_ = (theta12_hat - v894)
+    v899_ = (theta21_hat - v891)
+    v902_ = (theta22_hat - v894)
+    v907 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (v886 / (2.0 *
+        gamma))) + (((((v893_ * v893_) + (v896_ * v896_)) + (v899_ * v899_)) + (v902_ * v902_)) /
+        (2.0 * lambda_))
+    )
+    v911 = 0.25 * (m_c * v809)
     v915 = 2.0 * v818
-    v916 = (params_7 * v809) / v915
+    v916 = (I_m * v809) / v915
     v918 = v844 * v143
     v919 = 0.25 * v918
     v922 = 0.25 * (v844 * v147)
@@ -4564,15 +8316,18 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v934 = (v850 * v147) / v930
     v936 = v828 / v839
     v939 = (v929 * v147) / v581
-    v942 = (params_9 * v274) * v809
+    v942 = (I_t * v274) * v809
     v943 = v930 * v818
     v944 = v942 / v943
-    v947 = (params_8 * v274) * v809
+    v947 = (m_t * v274) * v809
     v948 = v947 * v143
     v949 = v948 / v839
     v952 = (v947 * v147) / v839
-    v953 = ((((((((((((((params_6 + (params_4 * v809)) + v911) + v845) + v916) - v919) - v922) + v924) + v927) + v931) + v934) + v936) - v939) + v944) + v949) + v952
-    v955 = (params_10 * params_8) * v809
+    v953 = (
+        ((((((((((((((I_w + (m_w * v809)) + v911) + v845) + v916) - v919) - v922) + v924) + v927) +
+        v931) + v934) + v936) - v939) + v944) + v949) + v952
+    )
+    v955 = (h * m_t) * v809
     v958 = ((v955 * v146) * v169) / v64
     v964 = 0.5 * ((((v844 * v4) * v146) * v9) * v169)
     v968 = ((v955 * v4) * v9) / v64
@@ -4580,113 +8335,137 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v973 = v942 * v143
     v974 = v973 / v943
     v977 = (v942 * v147) / v943
-    v982 = (((v955 * v147) * v4) * v9) / params_0
-    v985 = (params_9 * params_10) * v809
+    v982 = (((v955 * v147) * v4) * v9) / b
+    v985 = (I_t * h) * v809
     v988 = v64 * v276
     v989 = ((v985 * v4) * v9) / v988
     v992 = v581 * v818
     v993 = (v973 * v147) / v992
-    v998 = (((v955 * v143) * v146) * v169) / params_0
+    v998 = (((v955 * v143) * v146) * v169) / b
     v1002 = ((v985 * v146) * v169) / v988
     v1008 = ((((v850 * v4) * v146) * v9) * v169) / v581
-    v1013 = params_0 * v276
+    v1013 = b * v276
     v1014 = (((v985 * v143) * v146) * v169) / v1013
     v1019 = (((v985 * v147) * v4) * v9) / v1013
     v1025 = ((((v947 * v4) * v146) * v9) * v169) / v915
     v1031 = ((((v942 * v4) * v146) * v9) * v169) / v992
-    v1033 = v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982) + v989) + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
-    v1051 = (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) + v931) + v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+    v1033 = (
+        v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982) + v989)
+        + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
+    )
+    v1051 = (
+        (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) + v931) +
+        v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+    )
     v1054 = ((v1051 - v1008) + v1025) - v1031
-    v1077 = v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998) + v1002) + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
-    v1088 = ((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 * v1054) + v1077)))) + ((params_2 * ((x_11 - (1.0 / params_2)) * (x_11 - (1.0 / params_2)))) / (2.0 * params_16))
-    o7 = (v1088 + ((params_2 * ((x_12 - (params_0 / params_2)) * (x_12 - (params_0 / params_2)))) / (v64 * params_17)))
-    return [v11, v15, o2, v40, v42, o5, o6, o7]
+    v1077 = (
+        v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998) + v1002)
+        + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
+    )
+    v1084_ = (a1_hat - (1.0 / r))
+    v1091_ = (a2_hat - (b / r))
+    v1095 = (
+        (((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 * v1054) +
+        v1077)))) + ((r * (v1084_ * v1084_)) / (2.0 * gamma1))) + ((r * (v1091_ * v1091_)) / (v64 *
+        gamma2))
+    )
+    return [v11, v15, o2, v40, v42, o5, o6, v1095]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    x_19 = x[:, 19]
-    x_20 = x[:, 20]
-    x_21 = x[:, 21]
-    x_22 = x[:, 22]
-    x_23 = x[:, 23]
-    x_24 = x[:, 24]
-    x_25 = x[:, 25]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_15 = params[:, 15]
-    params_16 = params[:, 16]
-    params_17 = params[:, 17]
-    params_18 = params[:, 18]
-    params_19 = params[:, 19]
-    params_20 = params[:, 20]
-    v2 = x_8 - x_0
-    v4 = _np.cos(x_2)
-    v8 = x_9 - x_1
-    v9 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    phi_1 = x[:, 5]
+    nu1 = x[:, 6]
+    nu2 = x[:, 7]
+    x_r = x[:, 8]
+    y_r = x[:, 9]
+    phi_r = x[:, 10]
+    a1_hat = x[:, 11]
+    a2_hat = x[:, 12]
+    theta11_hat = x[:, 13]
+    theta12_hat = x[:, 14]
+    theta21_hat = x[:, 15]
+    theta22_hat = x[:, 16]
+    p1_hat = x[:, 17]
+    p2_hat = x[:, 18]
+    p3_hat = x[:, 19]
+    p4_hat = x[:, 20]
+    p5_hat = x[:, 21]
+    p6_hat = x[:, 22]
+    p7_hat = x[:, 23]
+    p8_hat = x[:, 24]
+    p9_hat = x[:, 25]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    m_t = params[:, 8]
+    I_t = params[:, 9]
+    h = params[:, 10]
+    L = params[:, 11]
+    K1 = params[:, 12]
+    K2 = params[:, 13]
+    K3 = params[:, 14]
+    k_d = params[:, 15]
+    gamma1 = params[:, 16]
+    gamma2 = params[:, 17]
+    gamma = params[:, 18]
+    lambda_ = params[:, 19]
+    delta = params[:, 20]
+    v2 = x_r - x_
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_10 - x_2)
-    v24 = x_2 - x_10
+    o2 = (phi_r - phi)
+    v24 = phi - phi_r
     v25 = _np.cos(v24)
-    v27 = (params_12 * v11) + (ref_0 * v25)
-    v28 = x_11 * v27
+    v27 = (K1 * v11) + (v_r * v25)
+    v28 = a1_hat * v27
     v32 = _np.sin(v24)
-    v36 = params_13 * ref_0
-    v38 = (ref_1 - (params_14 * v32)) + (v36 * v15)
-    v39 = x_12 * v38
+    v36 = K2 * v_r
+    v38 = (w_r - (K3 * v32)) + (v36 * v15)
+    v39 = a2_hat * v38
     v40 = v28 + v39
     v42 = v28 - v39
-    v53 = x_6 * params_2
-    v57 = x_7 * params_2
-    v61 = (ref_0 * (_np.cos(x_10))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * params_0
+    v53 = nu1 * r
+    v57 = nu2 * r
+    v61 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+    v64 = 2.0 * b
     v67 = (v53 / v64) - (v57 / v64)
     v68 = v9 * v67
-    v78 = (ref_0 * (_np.sin(x_10))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+    v78 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
     v80 = v4 * v67
-    v87 = v67 - ref_1
-    v93 = (v27 * ((params_16 * v27) * v11)) + (x_11 * ((params_12 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) + (v8 * v80)))) + ((v25 * ref_2) - (ref_0 * (v32 * v87)))))
-    v111 = _np.where((_np.logical_not((_np.less(params_20, x_12).astype(float))).astype(float)) != 0, (((1.0 - (x_12 / params_20)) * (1.0 - (x_12 / params_20))) * (1.0 + ((((params_17 * params_17) * (v38 * v38)) * (v32 * v32)) / (params_13 * params_13)))), 0.0)
-    v134 = (v38 * (v111 - (((params_17 * v38) * v32) / params_13))) + (x_12 * ((ref_3 - (params_14 * (v25 * v87))) + ((v15 * (params_13 * ref_2)) + (v36 * (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v87 = v67 - w_r
+    v93 = (
+        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
+        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    )
+    v100_ = (1.0 - (a2_hat / delta))
+    v115 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) *
+        (v38 * v38)) * (v32 * v32)) / (K2 * K2)))), 0.0)) - (((gamma2 * v38) * v32) / K2)
+    )
+    v134 = (
+        (v38 * v115) + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
+        (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    )
     v135 = v93 + v134
     v138 = v93 - v134
     v143 = v4 * v4
     v144 = v135 * v143
-    v146 = _np.cos(x_5)
+    v146 = _np.cos(phi_1)
     v147 = v146 * v146
     v148 = v135 * v147
     v150 = v138 * v143
@@ -4695,14 +8474,14 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v157 = (v155 * v143) * v147
     v159 = (-2.0) * v138
     v161 = (v159 * v143) * v147
-    v166 = 2.0 * params_11
-    v169 = _np.sin(x_5)
-    v172 = (((params_2 * v146) * v9) / v166) - (((params_2 * v4) * v169) / v166)
-    v174 = params_10 * params_2
-    v177 = v166 * params_0
+    v166 = 2.0 * L
+    v169 = _np.sin(phi_1)
+    v172 = (((r * v146) * v9) / v166) - (((r * v4) * v169) / v166)
+    v174 = h * r
+    v177 = v166 * b
     v178 = ((v174 * v4) * v146) / v177
     v182 = ((v174 * v9) * v169) / v177
-    v188 = (x_6 * ((v172 - v178) - v182)) + (x_7 * ((v172 + v178) + v182))
+    v188 = (nu1 * ((v172 - v178) - v182)) + (nu2 * ((v172 + v178) + v182))
     v189 = v40 * v188
     v191 = (v189 * v4) * v9
     v193 = v40 * v67
@@ -4726,7 +8505,10 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v237 = ((v234 * v147) * v4) * v9
     v239 = v233 * v67
     v242 = ((v239 * v143) * v146) * v169
-    v243 = (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) + v199) + v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+    v243 = (
+        (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) + v199) +
+        v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+    )
     v247 = (((v159 * v4) * v146) * v9) * v169
     v249 = 2.0 * v40
     v250 = v249 * v188
@@ -4738,10 +8520,10 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v264 = ((v261 * v143) * v146) * v169
     v266 = v260 * v67
     v269 = ((v266 * v147) * v4) * v9
-    v271 = x_18 * (((((v243 + v247) + v253) + v258) + v264) + v269)
-    v274 = params_10 * params_10
+    v271 = p2_hat * (((((v243 + v247) + v253) + v258) + v264) + v269)
+    v274 = h * h
     v275 = v135 * v274
-    v276 = params_11 * params_11
+    v276 = L * L
     v277 = v275 / v276
     v278 = v138 * v274
     v279 = v278 / v276
@@ -4779,7 +8561,10 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v338 = v337 / v276
     v340 = v218 * v274
     v343 = ((v340 * v143) * v146) * v169
-    v345 = (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 / v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
+    v345 = (
+        (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 /
+        v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
+    )
     v346 = v223 * v274
     v349 = ((v346 * v147) * v4) * v9
     v352 = v234 * v274
@@ -4796,10 +8581,22 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v391 = ((v388 * v143) * v146) * v169
     v394 = v266 * v274
     v397 = ((v394 * v147) * v4) * v9
-    v399 = ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 / v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
-    v421 = (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 / v276)) + (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 / v276)
-    v439 = ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 / v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
-    v450 = x_20 * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) + (v269 / v276))
+    v399 = (
+        ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 /
+        v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
+    )
+    v421 = (
+        (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 / v276)) +
+        (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 / v276)
+    )
+    v439 = (
+        ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 /
+        v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
+    )
+    v450 = (
+        p4_hat * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) +
+        (v269 / v276))
+    )
     v456 = v155 * v274
     v458 = (v456 * v143) * v147
     v461 = (2.0 * v138) * v274
@@ -4809,54 +8606,76 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v484 = (((v456 * v4) * v146) * v9) * v169
     v488 = ((v352 * v143) * v146) * v169
     v492 = ((v358 * v147) * v4) * v9
-    v493 = (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) + v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+    v493 = (
+        (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) +
+        v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+    )
     v496 = ((v370 * v143) * v146) * v169
     v500 = ((v376 * v147) * v4) * v9
     v504 = ((v388 * v147) * v4) * v9
     v508 = ((v394 * v143) * v146) * v169
     v513 = (((v461 * v4) * v146) * v9) * v169
-    v518 = params_10 * v40
+    v518 = h * v40
     v519 = v518 * v188
-    v521 = params_10 * v42
+    v521 = h * v42
     v522 = v521 * v67
     v525 = v518 * v67
     v528 = v521 * v188
     v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
     v531 = v525 * v143
     v533 = v525 * v147
-    v535 = params_10 * v135
+    v535 = h * v135
     v537 = (v535 * v4) * v9
     v539 = v519 * v143
     v541 = v519 * v147
     v544 = (v535 * v146) * v169
-    v546 = (-2.0) * params_10
+    v546 = (-2.0) * h
     v548 = (v546 * v40) * v67
     v550 = (v548 * v143) * v147
     v555 = (((v546 * v135) * v147) * v4) * v9
-    v557 = 2.0 * params_10
+    v557 = 2.0 * h
     v559 = (v557 * v40) * v188
     v561 = (v559 * v143) * v147
     v566 = (((v557 * v135) * v143) * v146) * v169
     v571 = (((v548 * v4) * v146) * v9) * v169
     v576 = (((v559 * v4) * v146) * v9) * v169
-    v579 = ((((((v135 * x_17) + (v138 * x_24)) + v271) + (x_19 * v399)) + v450) + (x_21 * (((((v493 + v496) + v500) + v504) + v508) + v513))) + (x_22 * ((((((((((((v530 + v531) + v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576))
+    v579 = (
+        ((((((v135 * p1_hat) + (v138 * p8_hat)) + v271) + (p3_hat * v399)) + v450) + (p5_hat *
+        (((((v493 + v496) + v500) + v504) + v508) + v513))) + (p6_hat * ((((((((((((v530 + v531) +
+        v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576))
+    )
     v581 = 2.0 * v276
     v582 = v519 / v581
     v583 = v528 / v581
     v585 = v525 / v581
     v587 = v522 / v581
-    v604 = ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) - (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
-    v616 = x_6 - v40
-    v624 = x_0 - x_8
-    v627 = (((v579 + (x_23 * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 / v276)))) - (params_15 * v616)) + ((v42 * x_25) * v67)) - ((x_13 * v624) * v4)
-    v628 = x_1 - x_9
-    o5 = ((v627 - ((x_13 * v628) * v9)) - ((x_14 * v32) / params_13))
-    v659 = (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 / v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
-    v677 = ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 / v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
-    v698 = (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) + v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+    v604 = (
+        ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) -
+        (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
+    )
+    v616 = nu1 - v40
+    v624 = x_ - x_r
+    v627 = (
+        (((v579 + (p7_hat * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 /
+        v276)))) - (k_d * v616)) + ((v42 * p9_hat) * v67)) - ((theta11_hat * v624) * v4)
+    )
+    v628 = y - y_r
+    o5 = ((v627 - ((theta11_hat * v628) * v9)) - ((theta12_hat * v32) / K2))
+    v659 = (
+        (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 /
+        v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
+    )
+    v677 = (
+        ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 /
+        v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
+    )
+    v698 = (
+        (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) +
+        v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+    )
     v706 = v528 * v143
     v708 = v528 * v147
-    v710 = params_10 * v138
+    v710 = h * v138
     v712 = (v710 * v146) * v169
     v714 = v522 * v143
     v716 = v522 * v147
@@ -4869,32 +8688,62 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v739 = (((v557 * v138) * v147) * v4) * v9
     v744 = (((v722 * v4) * v146) * v9) * v169
     v749 = (((v732 * v4) * v146) * v9) * v169
-    v752 = ((((((v135 * x_24) + (v138 * x_17)) + v271) + (x_19 * v677)) + v450) + (x_21 * (((((v698 + v373) + v379) + v385) + v391) + v397))) + (x_22 * ((((((((((((v530 + v706) + v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) + v744) + v749))
-    v771 = ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 / v276)) - (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 / v276)
-    v782 = x_7 - v42
-    v791 = (((v752 + (x_23 * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) + (v749 / v276)))) - (params_15 * v782)) + ((x_16 * v32) / params_13)) - ((v40 * x_25) * v67)
-    o6 = ((v791 - ((x_15 * v624) * v4)) - ((x_15 * v628) * v9))
-    v809 = params_2 * params_2
-    v810 = params_5 * v809
-    v818 = params_0 * params_0
-    v822 = params_3 * v818
-    v827 = params_3 * (params_1 * params_1)
+    v752 = (
+        ((((((v135 * p8_hat) + (v138 * p1_hat)) + v271) + (p3_hat * v677)) + v450) + (p5_hat *
+        (((((v698 + v373) + v379) + v385) + v391) + v397))) + (p6_hat * ((((((((((((v530 + v706) +
+        v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) + v744) + v749))
+    )
+    v771 = (
+        ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 / v276)) -
+        (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 / v276)
+    )
+    v782 = nu2 - v42
+    v791 = (
+        (((v752 + (p7_hat * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) + (v749 /
+        v276)))) - (k_d * v782)) + ((theta22_hat * v32) / K2)) - ((v40 * p9_hat) * v67)
+    )
+    o6 = ((v791 - ((theta21_hat * v624) * v4)) - ((theta21_hat * v628) * v9))
+    v809 = r * r
+    v810 = I_c * v809
+    v818 = b * b
+    v822 = m_c * v818
+    v827 = m_c * (d * d)
     v828 = v827 * v809
-    v831 = params_8 * v818
+    v831 = m_t * v818
     v839 = 4.0 * v818
-    v841 = x_17 - (((((((v810 + ((2.0 * params_7) * v809)) + ((4.0 * params_6) * v818)) + (v822 * v809)) + v828) + (v831 * v809)) + (((4.0 * params_4) * v818) * v809)) / v839)
-    v844 = params_8 * v809
+    v842_ = (
+        p1_hat - (((((((v810 + ((2.0 * I_m) * v809)) + ((4.0 * I_w) * v818)) + (v822 * v809)) +
+        v828) + (v831 * v809)) + (((4.0 * m_w) * v818) * v809)) / v839)
+    )
+    v844 = m_t * v809
     v845 = 0.25 * v844
-    v850 = params_9 * v809
-    v862 = ((((v841 * v841) + ((x_18 + v845) * (x_18 + v845))) + ((x_19 - (v850 / v839)) * (x_19 - (v850 / v839)))) + ((x_20 - (0.25 * v850)) * (x_20 - (0.25 * v850)))) + ((x_21 - (v844 / v839)) * (x_21 - (v844 / v839)))
-    v879 = (x_24 - ((v809 * ((((((-2.0) * params_7) - params_5) + v822) + v831) - v827)) / v839)) * (x_24 - ((v809 * ((((((-2.0) * params_7) - params_5) + v822) + v831) - v827)) / v839))
-    v886 = (((v862 + ((x_22 + (v844 / v64)) * (x_22 + (v844 / v64)))) + ((x_23 - (v850 / v64)) * (x_23 - (v850 / v64)))) + v879) + ((x_25 - (((params_1 * params_3) * v809) / v64)) * (x_25 - (((params_1 * params_3) * v809) / v64)))
-    v891 = 0.5 * params_2
-    v894 = params_2 / v64
-    v907 = ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / params_13)) + (v886 / (2.0 * params_18))) + ((((((x_13 - v891) * (x_13 - v891)) + ((x_14 - v894) * (x_14 - v894))) + ((x_15 - v891) * (x_15 - v891))) + ((x_16 - v894) * (x_16 - v894))) / (2.0 * params_19))
-    v911 = 0.25 * (params_3 * v809)
+    v847_ = (p2_hat + v845)
+    v850 = I_t * v809
+    v853_ = (p3_hat - (v850 / v839))
+    v857_ = (p4_hat - (0.25 * v850))
+    v861_ = (p5_hat - (v844 / v839))
+    v865_ = (p6_hat + (v844 / v64))
+    v869_ = (p7_hat - (v850 / v64))
+    v879_ = (p8_hat - ((v809 * ((((((-2.0) * I_m) - I_c) + v822) + v831) - v827)) / v839))
+    v885_ = (p9_hat - (((d * m_c) * v809) / v64))
+    v886 = (
+        ((((((((v842_ * v842_) + (v847_ * v847_)) + (v853_ * v853_)) + (v857_ * v857_)) + (v861_ *
+        v861_)) + (v865_ * v865_)) + (v869_ * v869_)) + (v879_ * v879_)) + (v885_ * v885_)
+    )
+    v891 = 0.5 * r
+    v893_ = (theta11_hat - v891)
+    v894 = r / v64
+    v896_ = (theta12_hat - v894)
+    v899_ = (theta21_hat - v891)
+    v902_ = (theta22_hat - v894)
+    v907 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (v886 / (2.0 *
+        gamma))) + (((((v893_ * v893_) + (v896_ * v896_)) + (v899_ * v899_)) + (v902_ * v902_)) /
+        (2.0 * lambda_))
+    )
+    v911 = 0.25 * (m_c * v809)
     v915 = 2.0 * v818
-    v916 = (params_7 * v809) / v915
+    v916 = (I_m * v809) / v915
     v918 = v844 * v143
     v919 = 0.25 * v918
     v922 = 0.25 * (v844 * v147)
@@ -4906,15 +8755,18 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v934 = (v850 * v147) / v930
     v936 = v828 / v839
     v939 = (v929 * v147) / v581
-    v942 = (params_9 * v274) * v809
+    v942 = (I_t * v274) * v809
     v943 = v930 * v818
     v944 = v942 / v943
-    v947 = (params_8 * v274) * v809
+    v947 = (m_t * v274) * v809
     v948 = v947 * v143
     v949 = v948 / v839
     v952 = (v947 * v147) / v839
-    v953 = ((((((((((((((params_6 + (params_4 * v809)) + v911) + v845) + v916) - v919) - v922) + v924) + v927) + v931) + v934) + v936) - v939) + v944) + v949) + v952
-    v955 = (params_10 * params_8) * v809
+    v953 = (
+        ((((((((((((((I_w + (m_w * v809)) + v911) + v845) + v916) - v919) - v922) + v924) + v927) +
+        v931) + v934) + v936) - v939) + v944) + v949) + v952
+    )
+    v955 = (h * m_t) * v809
     v958 = ((v955 * v146) * v169) / v64
     v964 = 0.5 * ((((v844 * v4) * v146) * v9) * v169)
     v968 = ((v955 * v4) * v9) / v64
@@ -4922,27 +8774,45 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v973 = v942 * v143
     v974 = v973 / v943
     v977 = (v942 * v147) / v943
-    v982 = (((v955 * v147) * v4) * v9) / params_0
-    v985 = (params_9 * params_10) * v809
+    v982 = (((v955 * v147) * v4) * v9) / b
+    v985 = (I_t * h) * v809
     v988 = v64 * v276
     v989 = ((v985 * v4) * v9) / v988
     v992 = v581 * v818
     v993 = (v973 * v147) / v992
-    v998 = (((v955 * v143) * v146) * v169) / params_0
+    v998 = (((v955 * v143) * v146) * v169) / b
     v1002 = ((v985 * v146) * v169) / v988
     v1008 = ((((v850 * v4) * v146) * v9) * v169) / v581
-    v1013 = params_0 * v276
+    v1013 = b * v276
     v1014 = (((v985 * v143) * v146) * v169) / v1013
     v1019 = (((v985 * v147) * v4) * v9) / v1013
     v1025 = ((((v947 * v4) * v146) * v9) * v169) / v915
     v1031 = ((((v942 * v4) * v146) * v9) * v169) / v992
-    v1033 = v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982) + v989) + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
-    v1051 = (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) + v931) + v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+    v1033 = (
+        v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982) + v989)
+        + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
+    )
+    v1051 = (
+        (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) + v931) +
+        v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+    )
     v1054 = ((v1051 - v1008) + v1025) - v1031
-    v1077 = v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998) + v1002) + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
-    v1088 = ((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 * v1054) + v1077)))) + ((params_2 * ((x_11 - (1.0 / params_2)) * (x_11 - (1.0 / params_2)))) / (2.0 * params_16))
-    o7 = (v1088 + ((params_2 * ((x_12 - (params_0 / params_2)) * (x_12 - (params_0 / params_2)))) / (v64 * params_17)))
-    return _stack([v11, v15, o2, v40, v42, o5, o6, o7], x.shape[0])
+    v1077 = (
+        v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998) + v1002)
+        + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
+    )
+    v1084_ = (a1_hat - (1.0 / r))
+    v1091_ = (a2_hat - (b / r))
+    v1095 = (
+        (((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 * v1054) +
+        v1077)))) + ((r * (v1084_ * v1084_)) / (2.0 * gamma1))) + ((r * (v1091_ * v1091_)) / (v64 *
+        gamma2))
+    )
+    return _stack([v11, v15, o2, v40, v42, o5, o6, v1095], x.shape[0])
+
+
+
+_closed_loop_outputs_groups = (("x", 26), ("ref", 4), ("params", 21), )
 
 
 def closed_loop_outputs(x, ref, params):
@@ -4958,82 +8828,535 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    if type(x) is _nd and x.shape == (26,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (21,):
-        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (26, 4, 21, ), "closed_loop_outputs", ("x", "ref", "params", ))
-        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 26, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 21, "closed_loop_outputs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
+                p6_hat, p7_hat, p8_hat, p9_hat
+            ) = _u26(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            (
+                b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, k_d, gamma1, gamma2,
+                gamma, lambda_, delta
+            ) = _u21(params)
+            v2 = x_r - x_
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            v11 = (v2 * v4) + (v8 * v9)
+            v15 = (v8 * v4) - (v2 * v9)
+            o2 = (phi_r - phi)
+            v24 = phi - phi_r
+            v25 = _m.cos(v24)
+            v27 = (K1 * v11) + (v_r * v25)
+            v28 = a1_hat * v27
+            v32 = _m.sin(v24)
+            v36 = K2 * v_r
+            v38 = (w_r - (K3 * v32)) + (v36 * v15)
+            v39 = a2_hat * v38
+            v40 = v28 + v39
+            v42 = v28 - v39
+            v53 = nu1 * r
+            v57 = nu2 * r
+            v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
+            v64 = 2.0 * b
+            v67 = (v53 / v64) - (v57 / v64)
+            v68 = v9 * v67
+            v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
+            v80 = v4 * v67
+            v87 = v67 - w_r
+            v93 = (
+                (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9
+                * v78) + (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+            )
+            v100_ = (1.0 - (a2_hat / delta))
+            v116 = (
+                v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32))
+                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+            )
+            v134 = (
+                v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
+                (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+            )
+            v135 = v93 + v134
+            v138 = v93 - v134
+            v143 = v4 * v4
+            v144 = v135 * v143
+            v146 = _m.cos(phi_1)
+            v147 = v146 * v146
+            v148 = v135 * v147
+            v150 = v138 * v143
+            v152 = v138 * v147
+            v155 = (-2.0) * v135
+            v157 = (v155 * v143) * v147
+            v159 = (-2.0) * v138
+            v161 = (v159 * v143) * v147
+            v166 = 2.0 * L
+            v169 = _m.sin(phi_1)
+            v172 = (((r * v146) * v9) / v166) - (((r * v4) * v169) / v166)
+            v174 = h * r
+            v177 = v166 * b
+            v178 = ((v174 * v4) * v146) / v177
+            v182 = ((v174 * v9) * v169) / v177
+            v188 = (nu1 * ((v172 - v178) - v182)) + (nu2 * ((v172 + v178) + v182))
+            v189 = v40 * v188
+            v191 = (v189 * v4) * v9
+            v193 = v40 * v67
+            v195 = (v193 * v146) * v169
+            v197 = v42 * v188
+            v199 = (v197 * v4) * v9
+            v201 = v42 * v67
+            v203 = (v201 * v146) * v169
+            v206 = (v189 * v146) * v169
+            v209 = (v193 * v4) * v9
+            v212 = (v197 * v146) * v169
+            v215 = (v201 * v4) * v9
+            v217 = (-2.0) * v40
+            v218 = v217 * v188
+            v221 = ((v218 * v147) * v4) * v9
+            v223 = v217 * v67
+            v226 = ((v223 * v143) * v146) * v169
+            v231 = (((v155 * v4) * v146) * v9) * v169
+            v233 = (-2.0) * v42
+            v234 = v233 * v188
+            v237 = ((v234 * v147) * v4) * v9
+            v239 = v233 * v67
+            v242 = ((v239 * v143) * v146) * v169
+            v243 = (
+                (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) +
+                v199) + v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+            )
+            v247 = (((v159 * v4) * v146) * v9) * v169
+            v249 = 2.0 * v40
+            v250 = v249 * v188
+            v253 = ((v250 * v143) * v146) * v169
+            v255 = v249 * v67
+            v258 = ((v255 * v147) * v4) * v9
+            v260 = 2.0 * v42
+            v261 = v260 * v188
+            v264 = ((v261 * v143) * v146) * v169
+            v266 = v260 * v67
+            v269 = ((v266 * v147) * v4) * v9
+            v271 = p2_hat * (((((v243 + v247) + v253) + v258) + v264) + v269)
+            v274 = h * h
+            v275 = v135 * v274
+            v276 = L * L
+            v277 = v275 / v276
+            v278 = v138 * v274
+            v279 = v278 / v276
+            v281 = v278 * v143
+            v282 = v281 / v276
+            v284 = v278 * v147
+            v285 = v284 / v276
+            v287 = v275 * v143
+            v288 = v287 / v276
+            v290 = v275 * v147
+            v291 = v290 / v276
+            v293 = v159 * v274
+            v295 = (v293 * v143) * v147
+            v299 = (2.0 * v135) * v274
+            v301 = (v299 * v143) * v147
+            v304 = v189 * v274
+            v306 = (v304 * v146) * v169
+            v307 = v306 / v276
+            v309 = v193 * v274
+            v311 = (v309 * v4) * v9
+            v312 = v311 / v276
+            v314 = v197 * v274
+            v316 = (v314 * v4) * v9
+            v317 = v316 / v276
+            v319 = v201 * v274
+            v321 = (v319 * v146) * v169
+            v322 = v321 / v276
+            v325 = (v304 * v4) * v9
+            v326 = v325 / v276
+            v329 = (v309 * v146) * v169
+            v330 = v329 / v276
+            v333 = (v314 * v146) * v169
+            v334 = v333 / v276
+            v337 = (v319 * v4) * v9
+            v338 = v337 / v276
+            v340 = v218 * v274
+            v343 = ((v340 * v143) * v146) * v169
+            v345 = (
+                (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301
+                / v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 /
+                v276)
+            )
+            v346 = v223 * v274
+            v349 = ((v346 * v147) * v4) * v9
+            v352 = v234 * v274
+            v355 = ((v352 * v147) * v4) * v9
+            v358 = v239 * v274
+            v361 = ((v358 * v143) * v146) * v169
+            v367 = (((v293 * v4) * v146) * v9) * v169
+            v370 = v250 * v274
+            v373 = ((v370 * v147) * v4) * v9
+            v376 = v255 * v274
+            v379 = ((v376 * v143) * v146) * v169
+            v385 = (((v299 * v4) * v146) * v9) * v169
+            v388 = v261 * v274
+            v391 = ((v388 * v143) * v146) * v169
+            v394 = v266 * v274
+            v397 = ((v394 * v147) * v4) * v9
+            v399 = (
+                ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) +
+                (v373 / v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
+            )
+            v421 = (
+                (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 /
+                v276)) + (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 /
+                v276)
+            )
+            v439 = (
+                ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) +
+                (v221 / v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
+            )
+            v450 = (
+                p4_hat * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 /
+                v276)) + (v269 / v276))
+            )
+            v456 = v155 * v274
+            v458 = (v456 * v143) * v147
+            v461 = (2.0 * v138) * v274
+            v463 = (v461 * v143) * v147
+            v475 = ((v340 * v147) * v4) * v9
+            v479 = ((v346 * v143) * v146) * v169
+            v484 = (((v456 * v4) * v146) * v9) * v169
+            v488 = ((v352 * v143) * v146) * v169
+            v492 = ((v358 * v147) * v4) * v9
+            v493 = (
+                (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) +
+                v333) + v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+            )
+            v496 = ((v370 * v143) * v146) * v169
+            v500 = ((v376 * v147) * v4) * v9
+            v504 = ((v388 * v147) * v4) * v9
+            v508 = ((v394 * v143) * v146) * v169
+            v513 = (((v461 * v4) * v146) * v9) * v169
+            v518 = h * v40
+            v519 = v518 * v188
+            v521 = h * v42
+            v522 = v521 * v67
+            v525 = v518 * v67
+            v528 = v521 * v188
+            v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
+            v531 = v525 * v143
+            v533 = v525 * v147
+            v535 = h * v135
+            v537 = (v535 * v4) * v9
+            v539 = v519 * v143
+            v541 = v519 * v147
+            v544 = (v535 * v146) * v169
+            v546 = (-2.0) * h
+            v548 = (v546 * v40) * v67
+            v550 = (v548 * v143) * v147
+            v555 = (((v546 * v135) * v147) * v4) * v9
+            v557 = 2.0 * h
+            v559 = (v557 * v40) * v188
+            v561 = (v559 * v143) * v147
+            v566 = (((v557 * v135) * v143) * v146) * v169
+            v571 = (((v548 * v4) * v146) * v9) * v169
+            v576 = (((v559 * v4) * v146) * v9) * v169
+            v579 = (
+                ((((((v135 * p1_hat) + (v138 * p8_hat)) + v271) + (p3_hat * v399)) + v450) + (p5_hat
+                * (((((v493 + v496) + v500) + v504) + v508) + v513))) + (p6_hat * ((((((((((((v530 +
+                v531) + v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) +
+                v571) + v576))
+            )
+            v581 = 2.0 * v276
+            v582 = v519 / v581
+            v583 = v528 / v581
+            v585 = v525 / v581
+            v587 = v522 / v581
+            v604 = (
+                ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 /
+                v276)) - (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 /
+                v276)
+            )
+            v616 = nu1 - v40
+            v624 = x_ - x_r
+            v627 = (
+                (((v579 + (p7_hat * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) +
+                (v576 / v276)))) - (k_d * v616)) + ((v42 * p9_hat) * v67)) - ((theta11_hat * v624) *
+                v4)
+            )
+            v628 = y - y_r
+            o5 = ((v627 - ((theta11_hat * v628) * v9)) - ((theta12_hat * v32) / K2))
+            v659 = (
+                (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463
+                / v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 /
+                v276)
+            )
+            v677 = (
+                ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) +
+                (v496 / v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
+            )
+            v698 = (
+                (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) +
+                v316) + v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+            )
+            v706 = v528 * v143
+            v708 = v528 * v147
+            v710 = h * v138
+            v712 = (v710 * v146) * v169
+            v714 = v522 * v143
+            v716 = v522 * v147
+            v719 = (v710 * v4) * v9
+            v722 = (v546 * v42) * v188
+            v724 = (v722 * v143) * v147
+            v729 = (((v546 * v138) * v143) * v146) * v169
+            v732 = (v557 * v42) * v67
+            v734 = (v732 * v143) * v147
+            v739 = (((v557 * v138) * v147) * v4) * v9
+            v744 = (((v722 * v4) * v146) * v9) * v169
+            v749 = (((v732 * v4) * v146) * v9) * v169
+            v752 = (
+                ((((((v135 * p8_hat) + (v138 * p1_hat)) + v271) + (p3_hat * v677)) + v450) + (p5_hat
+                * (((((v698 + v373) + v379) + v385) + v391) + v397))) + (p6_hat * ((((((((((((v530 +
+                v706) + v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) +
+                v744) + v749))
+            )
+            v771 = (
+                ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 /
+                v276)) - (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 /
+                v276)
+            )
+            v782 = nu2 - v42
+            v791 = (
+                (((v752 + (p7_hat * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) +
+                (v749 / v276)))) - (k_d * v782)) + ((theta22_hat * v32) / K2)) - ((v40 * p9_hat) *
+                v67)
+            )
+            o6 = ((v791 - ((theta21_hat * v624) * v4)) - ((theta21_hat * v628) * v9))
+            v809 = r * r
+            v810 = I_c * v809
+            v818 = b * b
+            v822 = m_c * v818
+            v827 = m_c * (d * d)
+            v828 = v827 * v809
+            v831 = m_t * v818
+            v839 = 4.0 * v818
+            v842_ = (
+                p1_hat - (((((((v810 + ((2.0 * I_m) * v809)) + ((4.0 * I_w) * v818)) + (v822 *
+                v809)) + v828) + (v831 * v809)) + (((4.0 * m_w) * v818) * v809)) / v839)
+            )
+            v844 = m_t * v809
+            v845 = 0.25 * v844
+            v847_ = (p2_hat + v845)
+            v850 = I_t * v809
+            v853_ = (p3_hat - (v850 / v839))
+            v857_ = (p4_hat - (0.25 * v850))
+            v861_ = (p5_hat - (v844 / v839))
+            v865_ = (p6_hat + (v844 / v64))
+            v869_ = (p7_hat - (v850 / v64))
+            v879_ = (p8_hat - ((v809 * ((((((-2.0) * I_m) - I_c) + v822) + v831) - v827)) / v839))
+            v885_ = (p9_hat - (((d * m_c) * v809) / v64))
+            v886 = (
+                ((((((((v842_ * v842_) + (v847_ * v847_)) + (v853_ * v853_)) + (v857_ * v857_)) +
+                (v861_ * v861_)) + (v865_ * v865_)) + (v869_ * v869_)) + (v879_ * v879_)) + (v885_ *
+                v885_)
+            )
+            v891 = 0.5 * r
+            v893_ = (theta11_hat - v891)
+            v894 = r / v64
+            v896_ = (theta12_hat - v894)
+            v899_ = (theta21_hat - v891)
+            v902_ = (theta22_hat - v894)
+            v907 = (
+                ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (v886 / (2.0 *
+                gamma))) + (((((v893_ * v893_) + (v896_ * v896_)) + (v899_ * v899_)) + (v902_ *
+                v902_)) / (2.0 * lambda_))
+            )
+            v911 = 0.25 * (m_c * v809)
+            v915 = 2.0 * v818
+            v916 = (I_m * v809) / v915
+            v918 = v844 * v143
+            v919 = 0.25 * v918
+            v922 = 0.25 * (v844 * v147)
+            v924 = v810 / v839
+            v927 = 0.5 * (v918 * v147)
+            v929 = v850 * v143
+            v930 = 4.0 * v276
+            v931 = v929 / v930
+            v934 = (v850 * v147) / v930
+            v936 = v828 / v839
+            v939 = (v929 * v147) / v581
+            v942 = (I_t * v274) * v809
+            v943 = v930 * v818
+            v944 = v942 / v943
+            v947 = (m_t * v274) * v809
+            v948 = v947 * v143
+            v949 = v948 / v839
+            v952 = (v947 * v147) / v839
+            v953 = (
+                ((((((((((((((I_w + (m_w * v809)) + v911) + v845) + v916) - v919) - v922) + v924) +
+                v927) + v931) + v934) + v936) - v939) + v944) + v949) + v952
+            )
+            v955 = (h * m_t) * v809
+            v958 = ((v955 * v146) * v169) / v64
+            v964 = 0.5 * ((((v844 * v4) * v146) * v9) * v169)
+            v968 = ((v955 * v4) * v9) / v64
+            v971 = (v948 * v147) / v915
+            v973 = v942 * v143
+            v974 = v973 / v943
+            v977 = (v942 * v147) / v943
+            v982 = (((v955 * v147) * v4) * v9) / b
+            v985 = (I_t * h) * v809
+            v988 = v64 * v276
+            v989 = ((v985 * v4) * v9) / v988
+            v992 = v581 * v818
+            v993 = (v973 * v147) / v992
+            v998 = (((v955 * v143) * v146) * v169) / b
+            v1002 = ((v985 * v146) * v169) / v988
+            v1008 = ((((v850 * v4) * v146) * v9) * v169) / v581
+            v1013 = b * v276
+            v1014 = (((v985 * v143) * v146) * v169) / v1013
+            v1019 = (((v985 * v147) * v4) * v9) / v1013
+            v1025 = ((((v947 * v4) * v146) * v9) * v169) / v915
+            v1031 = ((((v942 * v4) * v146) * v9) * v169) / v992
+            v1033 = (
+                v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982)
+                + v989) + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
+            )
+            v1051 = (
+                (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) +
+                v931) + v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+            )
+            v1054 = ((v1051 - v1008) + v1025) - v1031
+            v1077 = (
+                v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998)
+                + v1002) + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
+            )
+            v1084_ = (a1_hat - (1.0 / r))
+            v1091_ = (a2_hat - (b / r))
+            v1095 = (
+                (((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 *
+                v1054) + v1077)))) + ((r * (v1084_ * v1084_)) / (2.0 * gamma1))) + ((r * (v1091_ *
+                v1091_)) / (v64 * gamma2))
+            )
+            _out = _np.empty(8)
+            _pi8(_out, 0, v11, v15, o2, v40, v42, o5, o6, v1095)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_outputs", _closed_loop_outputs_groups, _closed_loop_outputs_scalar,
+        _closed_loop_outputs_numpy, (x, ref, params), (8,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_outputs.lists = _closed_loop_outputs_scalar
+def _closed_loop_outputs_lists(x, ref, params):
+    """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _closed_loop_outputs_scalar(_u26(_p26(*x)), _u4(_p4(*ref)), _u21(_p21(*params)))
+    except _RETRY:
+        return closed_loop_outputs(x, ref, params).ravel().tolist()
+
+
+closed_loop_outputs.lists = _closed_loop_outputs_lists
+
+
+
 
 
 def _V2_scalar(x, ref, params):
-    x_0, x_1, x_2, _, _, x_5, x_6, x_7, x_8, x_9, x_10, x_11, x_12, x_13, x_14, x_15, x_16, x_17, x_18, x_19, x_20, x_21, x_22, x_23, x_24, x_25 = x
-    ref_0, ref_1, _, _ = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, params_7, params_8, params_9, params_10, params_11, params_12, params_13, params_14, _, params_16, params_17, params_18, params_19, _ = params
-    v3 = x_8 - x_0
-    v5 = _m.cos(x_2)
-    v9 = x_9 - x_1
-    v10 = _m.sin(x_2)
+    (
+        x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
+        p7_hat, p8_hat, p9_hat
+    ) = x
+    v_r, w_r, _, _ = ref
+    (
+        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, _, gamma1, gamma2, gamma,
+        lambda_, _
+    ) = params
+    v3 = x_r - x_
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_10
+    v23 = phi - phi_r
     v24 = _m.cos(v23)
-    v32 = params_2 * params_2
-    v33 = params_5 * v32
-    v42 = params_0 * params_0
-    v46 = params_3 * v42
-    v51 = params_3 * (params_1 * params_1)
+    v32 = r * r
+    v33 = I_c * v32
+    v42 = b * b
+    v46 = m_c * v42
+    v51 = m_c * (d * d)
     v52 = v51 * v32
-    v55 = params_8 * v42
+    v55 = m_t * v42
     v63 = 4.0 * v42
-    v66 = (x_17 - (((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (v55 * v32)) + (((4.0 * params_4) * v42) * v32)) / v63)) * (x_17 - (((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (v55 * v32)) + (((4.0 * params_4) * v42) * v32)) / v63))
-    v69 = params_8 * v32
+    v66_ = (
+        p1_hat - (((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
+        (v55 * v32)) + (((4.0 * m_w) * v42) * v32)) / v63)
+    )
+    v69 = m_t * v32
     v70 = 0.25 * v69
-    v76 = params_9 * v32
-    v90 = (((v66 + ((x_18 + v70) * (x_18 + v70))) + ((x_19 - (v76 / v63)) * (x_19 - (v76 / v63)))) + ((x_20 - (0.25 * v76)) * (x_20 - (0.25 * v76)))) + ((x_21 - (v69 / v63)) * (x_21 - (v69 / v63)))
-    v92 = 2.0 * params_0
-    v112 = (x_24 - ((v32 * ((((((-2.0) * params_7) - params_5) + v46) + v55) - v51)) / v63)) * (x_24 - ((v32 * ((((((-2.0) * params_7) - params_5) + v46) + v55) - v51)) / v63))
-    v120 = (((v90 + ((x_22 + (v69 / v92)) * (x_22 + (v69 / v92)))) + ((x_23 - (v76 / v92)) * (x_23 - (v76 / v92)))) + v112) + ((x_25 - (((params_1 * params_3) * v32) / v92)) * (x_25 - (((params_1 * params_3) * v32) / v92)))
-    v126 = 0.5 * params_2
-    v130 = params_2 / v92
-    v145 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_13)) + (v120 / (2.0 * params_18))) + ((((((x_13 - v126) * (x_13 - v126)) + ((x_14 - v130) * (x_14 - v130))) + ((x_15 - v126) * (x_15 - v126))) + ((x_16 - v130) * (x_16 - v130))) / (2.0 * params_19))
-    v153 = x_11 * ((params_12 * v12) + (ref_0 * v24))
-    v163 = x_12 * ((ref_1 - (params_14 * (_m.sin(v23)))) + ((params_13 * ref_0) * v17))
-    v165 = x_6 - (v153 + v163)
-    v169 = 0.25 * (params_3 * v32)
+    v72_ = (p2_hat + v70)
+    v76 = I_t * v32
+    v79_ = (p3_hat - (v76 / v63))
+    v84_ = (p4_hat - (0.25 * v76))
+    v89_ = (p5_hat - (v69 / v63))
+    v92 = 2.0 * b
+    v95_ = (p6_hat + (v69 / v92))
+    v100_ = (p7_hat - (v76 / v92))
+    v112_ = (p8_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) + v55) - v51)) / v63))
+    v119_ = (p9_hat - (((d * m_c) * v32) / v92))
+    v120 = (
+        ((((((((v66_ * v66_) + (v72_ * v72_)) + (v79_ * v79_)) + (v84_ * v84_)) + (v89_ * v89_)) +
+        (v95_ * v95_)) + (v100_ * v100_)) + (v112_ * v112_)) + (v119_ * v119_)
+    )
+    v126 = 0.5 * r
+    v128_ = (theta11_hat - v126)
+    v130 = r / v92
+    v132_ = (theta12_hat - v130)
+    v136_ = (theta21_hat - v126)
+    v140_ = (theta22_hat - v130)
+    v145 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (v120 / (2.0 *
+        gamma))) + (((((v128_ * v128_) + (v132_ * v132_)) + (v136_ * v136_)) + (v140_ * v140_)) /
+        (2.0 * lambda_))
+    )
+    v153 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v163 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+    v165 = nu1 - (v153 + v163)
+    v169 = 0.25 * (m_c * v32)
     v173 = 2.0 * v42
-    v174 = (params_7 * v32) / v173
+    v174 = (I_m * v32) / v173
     v176 = v5 * v5
     v177 = v69 * v176
     v178 = 0.25 * v177
-    v181 = _m.cos(x_5)
+    v181 = _m.cos(phi_1)
     v182 = v181 * v181
     v184 = 0.25 * (v69 * v182)
     v186 = v33 / v63
     v189 = 0.5 * (v177 * v182)
     v191 = v76 * v176
-    v193 = params_11 * params_11
+    v193 = L * L
     v194 = 4.0 * v193
     v195 = v191 / v194
     v198 = (v76 * v182) / v194
     v200 = v52 / v63
     v203 = 2.0 * v193
     v204 = (v191 * v182) / v203
-    v207 = params_10 * params_10
-    v209 = (params_9 * v207) * v32
+    v207 = h * h
+    v209 = (I_t * v207) * v32
     v210 = v194 * v42
     v211 = v209 / v210
-    v214 = (params_8 * v207) * v32
+    v214 = (m_t * v207) * v32
     v215 = v214 * v176
     v216 = v215 / v63
     v219 = (v214 * v182) / v63
-    v220 = ((((((((((((((params_6 + (params_4 * v32)) + v169) + v70) + v174) - v178) - v184) + v186) + v189) + v195) + v198) + v200) - v204) + v211) + v216) + v219
-    v222 = (params_10 * params_8) * v32
-    v224 = _m.sin(x_5)
+    v220 = (
+        ((((((((((((((I_w + (m_w * v32)) + v169) + v70) + v174) - v178) - v184) + v186) + v189) +
+        v195) + v198) + v200) - v204) + v211) + v216) + v219
+    )
+    v222 = (h * m_t) * v32
+    v224 = _m.sin(phi_1)
     v226 = ((v222 * v181) * v224) / v92
     v232 = 0.5 * ((((v69 * v5) * v181) * v10) * v224)
     v236 = ((v222 * v5) * v10) / v92
@@ -5041,135 +9364,172 @@ def _V2_scalar(x, ref, params):
     v241 = v209 * v176
     v242 = v241 / v210
     v245 = (v209 * v182) / v210
-    v250 = (((v222 * v182) * v5) * v10) / params_0
-    v253 = (params_9 * params_10) * v32
+    v250 = (((v222 * v182) * v5) * v10) / b
+    v253 = (I_t * h) * v32
     v256 = v92 * v193
     v257 = ((v253 * v5) * v10) / v256
     v260 = v203 * v42
     v261 = (v241 * v182) / v260
-    v266 = (((v222 * v176) * v181) * v224) / params_0
+    v266 = (((v222 * v176) * v181) * v224) / b
     v270 = ((v253 * v181) * v224) / v256
     v276 = ((((v76 * v5) * v181) * v10) * v224) / v203
-    v281 = params_0 * v193
+    v281 = b * v193
     v282 = (((v253 * v176) * v181) * v224) / v281
     v287 = (((v253 * v182) * v5) * v10) / v281
     v293 = ((((v214 * v5) * v181) * v10) * v224) / v173
     v299 = ((((v209 * v5) * v181) * v10) * v224) / v260
-    v304 = x_7 - (v153 - v163)
-    v322 = (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195) + v198) - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+    v304 = nu2 - (v153 - v163)
+    v322 = (
+        (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195) + v198)
+        - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+    )
     v325 = ((v322 - v276) + v293) - v299
-    v327 = (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250) + v257) + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 * v325)
-    v349 = (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242) - v245) + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) + v299))
-    v368 = (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((params_2 * ((x_11 - (1.0 / params_2)) * (x_11 - (1.0 / params_2)))) / (2.0 * params_16))) + ((params_2 * ((x_12 - (params_0 / params_2)) * (x_12 - (params_0 / params_2)))) / (v92 * params_17))
-    return [v368]
+    v327 = (
+        (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250) + v257)
+        + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 * v325)
+    )
+    v349 = (
+        (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242) - v245)
+        + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) + v299))
+    )
+    v355_ = (a1_hat - (1.0 / r))
+    v363_ = (a2_hat - (b / r))
+    o0 = (
+        (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((r * (v355_ * v355_)) / (2.0 *
+        gamma1))) + ((r * (v363_ * v363_)) / (v92 * gamma2))
+    )
+    return [o0]
 
 
 def _V2_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    x_10 = x[:, 10]
-    x_11 = x[:, 11]
-    x_12 = x[:, 12]
-    x_13 = x[:, 13]
-    x_14 = x[:, 14]
-    x_15 = x[:, 15]
-    x_16 = x[:, 16]
-    x_17 = x[:, 17]
-    x_18 = x[:, 18]
-    x_19 = x[:, 19]
-    x_20 = x[:, 20]
-    x_21 = x[:, 21]
-    x_22 = x[:, 22]
-    x_23 = x[:, 23]
-    x_24 = x[:, 24]
-    x_25 = x[:, 25]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    params_7 = params[:, 7]
-    params_8 = params[:, 8]
-    params_9 = params[:, 9]
-    params_10 = params[:, 10]
-    params_11 = params[:, 11]
-    params_12 = params[:, 12]
-    params_13 = params[:, 13]
-    params_14 = params[:, 14]
-    params_16 = params[:, 16]
-    params_17 = params[:, 17]
-    params_18 = params[:, 18]
-    params_19 = params[:, 19]
-    v3 = x_8 - x_0
-    v5 = _np.cos(x_2)
-    v9 = x_9 - x_1
-    v10 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    phi_1 = x[:, 5]
+    nu1 = x[:, 6]
+    nu2 = x[:, 7]
+    x_r = x[:, 8]
+    y_r = x[:, 9]
+    phi_r = x[:, 10]
+    a1_hat = x[:, 11]
+    a2_hat = x[:, 12]
+    theta11_hat = x[:, 13]
+    theta12_hat = x[:, 14]
+    theta21_hat = x[:, 15]
+    theta22_hat = x[:, 16]
+    p1_hat = x[:, 17]
+    p2_hat = x[:, 18]
+    p3_hat = x[:, 19]
+    p4_hat = x[:, 20]
+    p5_hat = x[:, 21]
+    p6_hat = x[:, 22]
+    p7_hat = x[:, 23]
+    p8_hat = x[:, 24]
+    p9_hat = x[:, 25]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    b = params[:, 0]
+    d = params[:, 1]
+    r = params[:, 2]
+    m_c = params[:, 3]
+    m_w = params[:, 4]
+    I_c = params[:, 5]
+    I_w = params[:, 6]
+    I_m = params[:, 7]
+    m_t = params[:, 8]
+    I_t = params[:, 9]
+    h = params[:, 10]
+    L = params[:, 11]
+    K1 = params[:, 12]
+    K2 = params[:, 13]
+    K3 = params[:, 14]
+    gamma1 = params[:, 16]
+    gamma2 = params[:, 17]
+    gamma = params[:, 18]
+    lambda_ = params[:, 19]
+    v3 = x_r - x_
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_10
+    v23 = phi - phi_r
     v24 = _np.cos(v23)
-    v32 = params_2 * params_2
-    v33 = params_5 * v32
-    v42 = params_0 * params_0
-    v46 = params_3 * v42
-    v51 = params_3 * (params_1 * params_1)
+    v32 = r * r
+    v33 = I_c * v32
+    v42 = b * b
+    v46 = m_c * v42
+    v51 = m_c * (d * d)
     v52 = v51 * v32
-    v55 = params_8 * v42
+    v55 = m_t * v42
     v63 = 4.0 * v42
-    v66 = (x_17 - (((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (v55 * v32)) + (((4.0 * params_4) * v42) * v32)) / v63)) * (x_17 - (((((((v33 + ((2.0 * params_7) * v32)) + ((4.0 * params_6) * v42)) + (v46 * v32)) + v52) + (v55 * v32)) + (((4.0 * params_4) * v42) * v32)) / v63))
-    v69 = params_8 * v32
+    v66_ = (
+        p1_hat - (((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
+        (v55 * v32)) + (((4.0 * m_w) * v42) * v32)) / v63)
+    )
+    v69 = m_t * v32
     v70 = 0.25 * v69
-    v76 = params_9 * v32
-    v90 = (((v66 + ((x_18 + v70) * (x_18 + v70))) + ((x_19 - (v76 / v63)) * (x_19 - (v76 / v63)))) + ((x_20 - (0.25 * v76)) * (x_20 - (0.25 * v76)))) + ((x_21 - (v69 / v63)) * (x_21 - (v69 / v63)))
-    v92 = 2.0 * params_0
-    v112 = (x_24 - ((v32 * ((((((-2.0) * params_7) - params_5) + v46) + v55) - v51)) / v63)) * (x_24 - ((v32 * ((((((-2.0) * params_7) - params_5) + v46) + v55) - v51)) / v63))
-    v120 = (((v90 + ((x_22 + (v69 / v92)) * (x_22 + (v69 / v92)))) + ((x_23 - (v76 / v92)) * (x_23 - (v76 / v92)))) + v112) + ((x_25 - (((params_1 * params_3) * v32) / v92)) * (x_25 - (((params_1 * params_3) * v32) / v92)))
-    v126 = 0.5 * params_2
-    v130 = params_2 / v92
-    v145 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_13)) + (v120 / (2.0 * params_18))) + ((((((x_13 - v126) * (x_13 - v126)) + ((x_14 - v130) * (x_14 - v130))) + ((x_15 - v126) * (x_15 - v126))) + ((x_16 - v130) * (x_16 - v130))) / (2.0 * params_19))
-    v153 = x_11 * ((params_12 * v12) + (ref_0 * v24))
-    v163 = x_12 * ((ref_1 - (params_14 * (_np.sin(v23)))) + ((params_13 * ref_0) * v17))
-    v165 = x_6 - (v153 + v163)
-    v169 = 0.25 * (params_3 * v32)
+    v72_ = (p2_hat + v70)
+    v76 = I_t * v32
+    v79_ = (p3_hat - (v76 / v63))
+    v84_ = (p4_hat - (0.25 * v76))
+    v89_ = (p5_hat - (v69 / v63))
+    v92 = 2.0 * b
+    v95_ = (p6_hat + (v69 / v92))
+    v100_ = (p7_hat - (v76 / v92))
+    v112_ = (p8_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) + v55) - v51)) / v63))
+    v119_ = (p9_hat - (((d * m_c) * v32) / v92))
+    v120 = (
+        ((((((((v66_ * v66_) + (v72_ * v72_)) + (v79_ * v79_)) + (v84_ * v84_)) + (v89_ * v89_)) +
+        (v95_ * v95_)) + (v100_ * v100_)) + (v112_ * v112_)) + (v119_ * v119_)
+    )
+    v126 = 0.5 * r
+    v128_ = (theta11_hat - v126)
+    v130 = r / v92
+    v132_ = (theta12_hat - v130)
+    v136_ = (theta21_hat - v126)
+    v140_ = (theta22_hat - v130)
+    v145 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (v120 / (2.0 *
+        gamma))) + (((((v128_ * v128_) + (v132_ * v132_)) + (v136_ * v136_)) + (v140_ * v140_)) /
+        (2.0 * lambda_))
+    )
+    v153 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v163 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
+    v165 = nu1 - (v153 + v163)
+    v169 = 0.25 * (m_c * v32)
     v173 = 2.0 * v42
-    v174 = (params_7 * v32) / v173
+    v174 = (I_m * v32) / v173
     v176 = v5 * v5
     v177 = v69 * v176
     v178 = 0.25 * v177
-    v181 = _np.cos(x_5)
+    v181 = _np.cos(phi_1)
     v182 = v181 * v181
     v184 = 0.25 * (v69 * v182)
     v186 = v33 / v63
     v189 = 0.5 * (v177 * v182)
     v191 = v76 * v176
-    v193 = params_11 * params_11
+    v193 = L * L
     v194 = 4.0 * v193
     v195 = v191 / v194
     v198 = (v76 * v182) / v194
     v200 = v52 / v63
     v203 = 2.0 * v193
     v204 = (v191 * v182) / v203
-    v207 = params_10 * params_10
-    v209 = (params_9 * v207) * v32
+    v207 = h * h
+    v209 = (I_t * v207) * v32
     v210 = v194 * v42
     v211 = v209 / v210
-    v214 = (params_8 * v207) * v32
+    v214 = (m_t * v207) * v32
     v215 = v214 * v176
     v216 = v215 / v63
     v219 = (v214 * v182) / v63
-    v220 = ((((((((((((((params_6 + (params_4 * v32)) + v169) + v70) + v174) - v178) - v184) + v186) + v189) + v195) + v198) + v200) - v204) + v211) + v216) + v219
-    v222 = (params_10 * params_8) * v32
-    v224 = _np.sin(x_5)
+    v220 = (
+        ((((((((((((((I_w + (m_w * v32)) + v169) + v70) + v174) - v178) - v184) + v186) + v189) +
+        v195) + v198) + v200) - v204) + v211) + v216) + v219
+    )
+    v222 = (h * m_t) * v32
+    v224 = _np.sin(phi_1)
     v226 = ((v222 * v181) * v224) / v92
     v232 = 0.5 * ((((v69 * v5) * v181) * v10) * v224)
     v236 = ((v222 * v5) * v10) / v92
@@ -5177,27 +9537,45 @@ def _V2_numpy(x, ref, params):
     v241 = v209 * v176
     v242 = v241 / v210
     v245 = (v209 * v182) / v210
-    v250 = (((v222 * v182) * v5) * v10) / params_0
-    v253 = (params_9 * params_10) * v32
+    v250 = (((v222 * v182) * v5) * v10) / b
+    v253 = (I_t * h) * v32
     v256 = v92 * v193
     v257 = ((v253 * v5) * v10) / v256
     v260 = v203 * v42
     v261 = (v241 * v182) / v260
-    v266 = (((v222 * v176) * v181) * v224) / params_0
+    v266 = (((v222 * v176) * v181) * v224) / b
     v270 = ((v253 * v181) * v224) / v256
     v276 = ((((v76 * v5) * v181) * v10) * v224) / v203
-    v281 = params_0 * v193
+    v281 = b * v193
     v282 = (((v253 * v176) * v181) * v224) / v281
     v287 = (((v253 * v182) * v5) * v10) / v281
     v293 = ((((v214 * v5) * v181) * v10) * v224) / v173
     v299 = ((((v209 * v5) * v181) * v10) * v224) / v260
-    v304 = x_7 - (v153 - v163)
-    v322 = (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195) + v198) - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+    v304 = nu2 - (v153 - v163)
+    v322 = (
+        (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195) + v198)
+        - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+    )
     v325 = ((v322 - v276) + v293) - v299
-    v327 = (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250) + v257) + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 * v325)
-    v349 = (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242) - v245) + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) + v299))
-    v368 = (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((params_2 * ((x_11 - (1.0 / params_2)) * (x_11 - (1.0 / params_2)))) / (2.0 * params_16))) + ((params_2 * ((x_12 - (params_0 / params_2)) * (x_12 - (params_0 / params_2)))) / (v92 * params_17))
-    return _stack([v368], x.shape[0])
+    v327 = (
+        (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250) + v257)
+        + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 * v325)
+    )
+    v349 = (
+        (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242) - v245)
+        + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) + v299))
+    )
+    v355_ = (a1_hat - (1.0 / r))
+    v363_ = (a2_hat - (b / r))
+    o0 = (
+        (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((r * (v355_ * v355_)) / (2.0 *
+        gamma1))) + ((r * (v363_ * v363_)) / (v92 * gamma2))
+    )
+    return _stack([o0], x.shape[0])
+
+
+
+_V2_groups = (("x", 26), ("ref", 4), ("params", 21), )
 
 
 def V2(x, ref, params):
@@ -5213,14 +9591,161 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    if type(x) is _nd and x.shape == (26,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (21,):
-        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (26, 4, 21, ), "V2", ("x", "ref", "params", ))
-        return _V2_numpy(x, ref, params).reshape((_n, 1))
-    return _np.array(_V2_scalar(_as_list(x, 26, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 21, "V2", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            (
+                x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
+                p6_hat, p7_hat, p8_hat, p9_hat
+            ) = _u26(x)
+            v_r, w_r, _, _ = _u4(ref)
+            (
+                b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, _, gamma1, gamma2,
+                gamma, lambda_, _
+            ) = _u21(params)
+            v3 = x_r - x_
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v17 = (v9 * v5) - (v3 * v10)
+            v23 = phi - phi_r
+            v24 = _m.cos(v23)
+            v32 = r * r
+            v33 = I_c * v32
+            v42 = b * b
+            v46 = m_c * v42
+            v51 = m_c * (d * d)
+            v52 = v51 * v32
+            v55 = m_t * v42
+            v63 = 4.0 * v42
+            v66_ = (
+                p1_hat - (((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) +
+                v52) + (v55 * v32)) + (((4.0 * m_w) * v42) * v32)) / v63)
+            )
+            v69 = m_t * v32
+            v70 = 0.25 * v69
+            v72_ = (p2_hat + v70)
+            v76 = I_t * v32
+            v79_ = (p3_hat - (v76 / v63))
+            v84_ = (p4_hat - (0.25 * v76))
+            v89_ = (p5_hat - (v69 / v63))
+            v92 = 2.0 * b
+            v95_ = (p6_hat + (v69 / v92))
+            v100_ = (p7_hat - (v76 / v92))
+            v112_ = (p8_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) + v55) - v51)) / v63))
+            v119_ = (p9_hat - (((d * m_c) * v32) / v92))
+            v120 = (
+                ((((((((v66_ * v66_) + (v72_ * v72_)) + (v79_ * v79_)) + (v84_ * v84_)) + (v89_ *
+                v89_)) + (v95_ * v95_)) + (v100_ * v100_)) + (v112_ * v112_)) + (v119_ * v119_)
+            )
+            v126 = 0.5 * r
+            v128_ = (theta11_hat - v126)
+            v130 = r / v92
+            v132_ = (theta12_hat - v130)
+            v136_ = (theta21_hat - v126)
+            v140_ = (theta22_hat - v130)
+            v145 = (
+                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (v120 / (2.0 *
+                gamma))) + (((((v128_ * v128_) + (v132_ * v132_)) + (v136_ * v136_)) + (v140_ *
+                v140_)) / (2.0 * lambda_))
+            )
+            v153 = a1_hat * ((K1 * v12) + (v_r * v24))
+            v163 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+            v165 = nu1 - (v153 + v163)
+            v169 = 0.25 * (m_c * v32)
+            v173 = 2.0 * v42
+            v174 = (I_m * v32) / v173
+            v176 = v5 * v5
+            v177 = v69 * v176
+            v178 = 0.25 * v177
+            v181 = _m.cos(phi_1)
+            v182 = v181 * v181
+            v184 = 0.25 * (v69 * v182)
+            v186 = v33 / v63
+            v189 = 0.5 * (v177 * v182)
+            v191 = v76 * v176
+            v193 = L * L
+            v194 = 4.0 * v193
+            v195 = v191 / v194
+            v198 = (v76 * v182) / v194
+            v200 = v52 / v63
+            v203 = 2.0 * v193
+            v204 = (v191 * v182) / v203
+            v207 = h * h
+            v209 = (I_t * v207) * v32
+            v210 = v194 * v42
+            v211 = v209 / v210
+            v214 = (m_t * v207) * v32
+            v215 = v214 * v176
+            v216 = v215 / v63
+            v219 = (v214 * v182) / v63
+            v220 = (
+                ((((((((((((((I_w + (m_w * v32)) + v169) + v70) + v174) - v178) - v184) + v186) +
+                v189) + v195) + v198) + v200) - v204) + v211) + v216) + v219
+            )
+            v222 = (h * m_t) * v32
+            v224 = _m.sin(phi_1)
+            v226 = ((v222 * v181) * v224) / v92
+            v232 = 0.5 * ((((v69 * v5) * v181) * v10) * v224)
+            v236 = ((v222 * v5) * v10) / v92
+            v239 = (v215 * v182) / v173
+            v241 = v209 * v176
+            v242 = v241 / v210
+            v245 = (v209 * v182) / v210
+            v250 = (((v222 * v182) * v5) * v10) / b
+            v253 = (I_t * h) * v32
+            v256 = v92 * v193
+            v257 = ((v253 * v5) * v10) / v256
+            v260 = v203 * v42
+            v261 = (v241 * v182) / v260
+            v266 = (((v222 * v176) * v181) * v224) / b
+            v270 = ((v253 * v181) * v224) / v256
+            v276 = ((((v76 * v5) * v181) * v10) * v224) / v203
+            v281 = b * v193
+            v282 = (((v253 * v176) * v181) * v224) / v281
+            v287 = (((v253 * v182) * v5) * v10) / v281
+            v293 = ((((v214 * v5) * v181) * v10) * v224) / v173
+            v299 = ((((v209 * v5) * v181) * v10) * v224) / v260
+            v304 = nu2 - (v153 - v163)
+            v322 = (
+                (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195)
+                + v198) - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+            )
+            v325 = ((v322 - v276) + v293) - v299
+            v327 = (
+                (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250)
+                + v257) + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 *
+                v325)
+            )
+            v349 = (
+                (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242)
+                - v245) + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) +
+                v299))
+            )
+            v355_ = (a1_hat - (1.0 / r))
+            v363_ = (a2_hat - (b / r))
+            o0 = (
+                (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((r * (v355_ * v355_)) /
+                (2.0 * gamma1))) + ((r * (v363_ * v363_)) / (v92 * gamma2))
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V2", _V2_groups, _V2_scalar, _V2_numpy, (x, ref, params), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V2.lists = _V2_scalar
+def _V2_lists(x, ref, params):
+    """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V2_scalar(_u26(_p26(*x)), _u4(_p4(*ref)), _u21(_p21(*params)))
+    except _RETRY:
+        return V2(x, ref, params).ravel().tolist()
+
+
+V2.lists = _V2_lists
 

@@ -2,21 +2,38 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: badbed32e63fc713
+Model inputs digest: d05146c58cbdc7db
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
-batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
-Needs only numpy and math at run time.
+batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
+with a leading axis N. ``f.lists(...)`` takes lists of floats and returns a flat list (row-major),
+for tight pure-Python loops. Needs only numpy and math at run time.
+
+Bad values, the same on the C backend: an argument that is not a real vector of the expected
+length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
+match) raises InputError naming the function, the argument and the expected shape. Numbers follow
+IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
+(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+
+State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
+for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
 """
 
 import math as _m
+import struct as _struct
 
 import numpy as _np
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+try:
+    from nhcodegen.errors import InputError
+except ImportError:  # the module used on its own, without nhcodegen
+    class InputError(ValueError):
+        """An argument of the wrong type or shape."""
+
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "badbed32e63fc713"
+DIGEST = "d05146c58cbdc7db"
 
 ROBOT_NAME = "unicycle"
 
@@ -167,18 +184,52 @@ OPERATION_COUNTS = {
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
+_F8 = _np.dtype(_np.float64)
+# what a fast path may raise on an unusual argument or value: the general path then decides
+_RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
+_u0 = _struct.Struct("0d").unpack
+_p0 = _struct.Struct("0d").pack
+_pi0 = _struct.Struct("0d").pack_into
+_u1 = _struct.Struct("1d").unpack
+_p1 = _struct.Struct("1d").pack
+_pi1 = _struct.Struct("1d").pack_into
+_u2 = _struct.Struct("2d").unpack
+_p2 = _struct.Struct("2d").pack
+_pi2 = _struct.Struct("2d").pack_into
+_u3 = _struct.Struct("3d").unpack
+_p3 = _struct.Struct("3d").pack
+_pi3 = _struct.Struct("3d").pack_into
+_u4 = _struct.Struct("4d").unpack
+_p4 = _struct.Struct("4d").pack
+_pi4 = _struct.Struct("4d").pack_into
+_u5 = _struct.Struct("5d").unpack
+_p5 = _struct.Struct("5d").pack
+_pi5 = _struct.Struct("5d").pack_into
+_u6 = _struct.Struct("6d").unpack
+_p6 = _struct.Struct("6d").pack
+_pi6 = _struct.Struct("6d").pack_into
+_u8 = _struct.Struct("8d").unpack
+_p8 = _struct.Struct("8d").pack
+_pi8 = _struct.Struct("8d").pack_into
+_u10 = _struct.Struct("10d").unpack
+_p10 = _struct.Struct("10d").pack
+_pi10 = _struct.Struct("10d").pack_into
 
 
-def _pow(a, b):
-    """C's pow: nan for a negative base and a fractional exponent, inf for 0 ** negative."""
-    try:
-        return _m.pow(a, b)
-    except (ValueError, ZeroDivisionError, OverflowError):
-        with _np.errstate(all="ignore"):
-            return float(_np.power(float(a), float(b)))
+
+def _sign(a):
+    """C's sign: -1, 0 or 1, NaN for NaN."""
+    return a if a != a else float((a > 0) - (a < 0))
 
 
-_nd = _np.ndarray
+def _fmin(a, b):
+    """C's fmin: the other argument where one is NaN."""
+    return b if a != a or b < a else a
+
+
+def _fmax(a, b):
+    """C's fmax: the other argument where one is NaN."""
+    return b if a != a or b > a else a
 
 
 def _stack(cols, n):
@@ -188,49 +239,63 @@ def _stack(cols, n):
     return out
 
 
-def _as_list(a, size, fname, gname):
-    if isinstance(a, _np.ndarray):
-        a = a.tolist()
-    elif not isinstance(a, list):
-        a = list(a)
-    if len(a) != size:
-        raise ValueError(f"{fname}: argument '{gname}' has {len(a)} entries, expected {size}")
-    return a
+def _arg(a, size, fname, gname):
+    """``a`` as a float64 array of shape (size,) or (N, size), or InputError naming what is wrong."""
+    want = f"expected real numbers of shape ({size},) or (N, {size})"
+    if a is None or isinstance(a, (str, bytes)):
+        raise InputError(f"{fname}: argument '{gname}' is {'None' if a is None else 'a string'}, {want}")
+    try:
+        arr = _np.asarray(a)
+    except (ValueError, TypeError):
+        raise InputError(f"{fname}: argument '{gname}' is not an array of numbers (ragged?), {want}") from None
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise InputError(f"{fname}: argument '{gname}' has complex entries, {want}")
+    if kind not in "biuf":
+        raise InputError(f"{fname}: argument '{gname}' has entries of type {arr.dtype}, {want}")
+    if arr.ndim == 0:
+        raise InputError(f"{fname}: argument '{gname}' is a scalar, {want}")
+    if arr.ndim > 2 or arr.shape[-1] != size:
+        raise InputError(f"{fname}: argument '{gname}' has shape {arr.shape}, {want}")
+    return arr.astype(_F8, copy=False)
 
 
-def _any_batch(*args):
-    for a in args:
-        if isinstance(a, _np.ndarray):
-            if a.ndim > 1:
-                return True
-        elif a and isinstance(a[0], (list, tuple, _np.ndarray)):
-            return True
-    return False
-
-
-def _batch(args, sizes, fname, names):
-    arrs = [_np.asarray(a, dtype=float) for a in args]
+def _call(fname, groups, scalar, numpy, args, shape):
+    """The general path of every function: check the arguments, then one call through the scalar
+    code (rerun through the numpy code where Python floats raise) or a batch through the numpy code."""
+    if len(args) != len(groups):
+        raise InputError(f"{fname}: takes {len(groups)} arguments ({', '.join(g for g, _ in groups)}), {len(args)} given")
+    arrs = [_arg(a, s, fname, g) for a, (g, s) in zip(args, groups)]
     n = None
-    for a, s, g in zip(arrs, sizes, names):
+    for a, (g, _s) in zip(arrs, groups):
         if a.ndim == 2:
-            if a.shape[1] != s:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[1]} columns, expected {s}")
             if n is None:
                 n = a.shape[0]
             elif a.shape[0] != n:
-                raise ValueError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n}")
-        elif a.ndim != 1 or a.shape[0] != s:
-            raise ValueError(f"{fname}: argument '{g}' has shape {a.shape}, expected ({s},) or (N, {s})")
-    return n, [a if a.ndim == 2 else _np.broadcast_to(a, (n, a.shape[0])) for a in arrs]
+                raise InputError(f"{fname}: argument '{g}' has {a.shape[0]} rows, expected {n} like the other batch arguments")
+    if n is None:
+        try:
+            return _np.array(scalar(*[a.tolist() for a in arrs]), float).reshape(shape)
+        except (ArithmeticError, ValueError):
+            pass
+        m = 1
+    else:
+        m = n
+    with _np.errstate(all="ignore"):
+        out = numpy(*[a if a.ndim == 2 else _np.broadcast_to(a, (m, a.shape[0])) for a in arrs])
+    out = out.reshape((m, *shape))
+    return out if n is not None else out[0]
+
+
 
 
 
 def _S_scalar(q, physical):
-    _, _, q_2 = q
+    _, _, phi = q
     _, _ = physical
-    o0 = (_m.cos(q_2))
+    o0 = (_m.cos(phi))
     o1 = 0.0
-    o2 = (_m.sin(q_2))
+    o2 = (_m.sin(phi))
     o3 = 0.0
     o4 = 0.0
     o5 = 1.0
@@ -238,14 +303,18 @@ def _S_scalar(q, physical):
 
 
 def _S_numpy(q, physical):
-    q_2 = q[:, 2]
-    o0 = (_np.cos(q_2))
+    phi = q[:, 2]
+    o0 = (_np.cos(phi))
     o1 = 0.0
-    o2 = (_np.sin(q_2))
+    o2 = (_np.sin(phi))
     o3 = 0.0
     o4 = 0.0
     o5 = 1.0
     return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
+
+
+
+_S_groups = (("q", 3), ("physical", 2), )
 
 
 def S(q, physical):
@@ -259,32 +328,58 @@ def S(q, physical):
 
     Returns: array of shape (3, 2)
     """
-    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_S_scalar(q.tolist(), physical.tolist()), float).reshape(3, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "S", ("q", "physical", ))
-        return _S_numpy(q, physical).reshape((_n, 3, 2))
-    return _np.array(_S_scalar(_as_list(q, 3, "S", "q"), _as_list(physical, 2, "S", "physical")), float).reshape(3, 2)
+    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, phi = _u3(q)
+            _, _ = _u2(physical)
+            o0 = (_m.cos(phi))
+            o1 = 0.0
+            o2 = (_m.sin(phi))
+            o3 = 0.0
+            o4 = 0.0
+            o5 = 1.0
+            _out = _np.empty(6)
+            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            return _out.reshape(3, 2)
+    except _RETRY:
+        pass
+    return _call("S", _S_groups, _S_scalar, _S_numpy, (q, physical), (3, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-S.lists = _S_scalar
+def _S_lists(q, physical):
+    """S with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_scalar(_u3(_p3(*q)), _u2(_p2(*physical)))
+    except _RETRY:
+        return S(q, physical).ravel().tolist()
+
+
+S.lists = _S_lists
+
+
+
 
 
 def _M_bar_scalar(q, physical):
     _, _, _ = q
-    physical_0, physical_1 = physical
+    m, I = physical
     o1 = 0.0
     o2 = 0.0
-    return [physical_0, o1, o2, physical_1]
+    return [m, o1, o2, I]
 
 
 def _M_bar_numpy(q, physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
+    m = physical[:, 0]
+    I = physical[:, 1]
     o1 = 0.0
     o2 = 0.0
-    return _stack([physical_0, o1, o2, physical_1], q.shape[0])
+    return _stack([m, o1, o2, I], q.shape[0])
+
+
+
+_M_bar_groups = (("q", 3), ("physical", 2), )
 
 
 def M_bar(q, physical):
@@ -298,16 +393,34 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_M_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "M_bar", ("q", "physical", ))
-        return _M_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_M_bar_scalar(_as_list(q, 3, "M_bar", "q"), _as_list(physical, 2, "M_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _ = _u3(q)
+            m, I = _u2(physical)
+            o1 = 0.0
+            o2 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, m, o1, o2, I)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("M_bar", _M_bar_groups, _M_bar_scalar, _M_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-M_bar.lists = _M_bar_scalar
+def _M_bar_lists(q, physical):
+    """M_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _M_bar_scalar(_u3(_p3(*q)), _u2(_p2(*physical)))
+    except _RETRY:
+        return M_bar(q, physical).ravel().tolist()
+
+
+M_bar.lists = _M_bar_lists
+
+
+
 
 
 def _V_bar_scalar(q, q_dot, physical):
@@ -329,6 +442,10 @@ def _V_bar_numpy(q, q_dot, physical):
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
+
+_V_bar_groups = (("q", 3), ("q_dot", 3), ("physical", 2), )
+
+
 def V_bar(q, q_dot, physical):
     """reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)
 
@@ -342,16 +459,40 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_V_bar_scalar(q.tolist(), q_dot.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, q_dot, physical):
-        _n, (q, q_dot, physical,) = _batch((q, q_dot, physical,), (3, 3, 2, ), "V_bar", ("q", "q_dot", "physical", ))
-        return _V_bar_numpy(q, q_dot, physical).reshape((_n, 2, 2))
-    return _np.array(_V_bar_scalar(_as_list(q, 3, "V_bar", "q"), _as_list(q_dot, 3, "V_bar", "q_dot"), _as_list(physical, 2, "V_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+        if (
+            q.dtype is q_dot.dtype is physical.dtype is _F8
+            and q.ndim == q_dot.ndim == physical.ndim == 1
+        ):
+
+            _, _, _ = _u3(q)
+            _, _, _ = _u3(q_dot)
+            _, _ = _u2(physical)
+            o0 = 0.0
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("V_bar", _V_bar_groups, _V_bar_scalar, _V_bar_numpy, (q, q_dot, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V_bar.lists = _V_bar_scalar
+def _V_bar_lists(q, q_dot, physical):
+    """V_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V_bar_scalar(_u3(_p3(*q)), _u3(_p3(*q_dot)), _u2(_p2(*physical)))
+    except _RETRY:
+        return V_bar(q, q_dot, physical).ravel().tolist()
+
+
+V_bar.lists = _V_bar_lists
+
+
+
 
 
 def _G_bar_scalar(q, physical):
@@ -368,6 +509,10 @@ def _G_bar_numpy(q, physical):
     return _stack([o0, o1], q.shape[0])
 
 
+
+_G_bar_groups = (("q", 3), ("physical", 2), )
+
+
 def G_bar(q, physical):
     """reduced gravity G_bar = S^T G (eq. 5)
 
@@ -379,16 +524,34 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_G_bar_scalar(q.tolist(), physical.tolist()), float)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "G_bar", ("q", "physical", ))
-        return _G_bar_numpy(q, physical).reshape((_n, 2))
-    return _np.array(_G_bar_scalar(_as_list(q, 3, "G_bar", "q"), _as_list(physical, 2, "G_bar", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _ = _u3(q)
+            _, _ = _u2(physical)
+            o0 = 0.0
+            o1 = 0.0
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return _call("G_bar", _G_bar_groups, _G_bar_scalar, _G_bar_numpy, (q, physical), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-G_bar.lists = _G_bar_scalar
+def _G_bar_lists(q, physical):
+    """G_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _G_bar_scalar(_u3(_p3(*q)), _u2(_p2(*physical)))
+    except _RETRY:
+        return G_bar(q, physical).ravel().tolist()
+
+
+G_bar.lists = _G_bar_lists
+
+
+
 
 
 def _B_bar_scalar(q, physical):
@@ -409,6 +572,10 @@ def _B_bar_numpy(q, physical):
     return _stack([o0, o1, o2, o3], q.shape[0])
 
 
+
+_B_bar_groups = (("q", 3), ("physical", 2), )
+
+
 def B_bar(q, physical):
     """reduced input matrix B_bar = S^T B (eq. 5)
 
@@ -420,35 +587,59 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (3,) and type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_B_bar_scalar(q.tolist(), physical.tolist()), float).reshape(2, 2)
-    if _any_batch(q, physical):
-        _n, (q, physical,) = _batch((q, physical,), (3, 2, ), "B_bar", ("q", "physical", ))
-        return _B_bar_numpy(q, physical).reshape((_n, 2, 2))
-    return _np.array(_B_bar_scalar(_as_list(q, 3, "B_bar", "q"), _as_list(physical, 2, "B_bar", "physical")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+        if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
+
+            _, _, _ = _u3(q)
+            _, _ = _u2(physical)
+            o0 = 1.0
+            o1 = 0.0
+            o2 = 0.0
+            o3 = 1.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return _call("B_bar", _B_bar_groups, _B_bar_scalar, _B_bar_numpy, (q, physical), (2, 2))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-B_bar.lists = _B_bar_scalar
+def _B_bar_lists(q, physical):
+    """B_bar with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _B_bar_scalar(_u3(_p3(*q)), _u2(_p2(*physical)))
+    except _RETRY:
+        return B_bar(q, physical).ravel().tolist()
+
+
+B_bar.lists = _B_bar_lists
+
+
+
 
 
 def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     _, _, _ = q
     _, _, _ = q_dot
     _, _ = nu
-    nu_dot_0, nu_dot_1 = nu_dot
+    v_dot, w_dot = nu_dot
     _, _, _, _, _, _ = design
     o1 = 0.0
     o2 = 0.0
-    return [nu_dot_0, o1, o2, nu_dot_1]
+    return [v_dot, o1, o2, w_dot]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    nu_dot_0 = nu_dot[:, 0]
-    nu_dot_1 = nu_dot[:, 1]
+    v_dot = nu_dot[:, 0]
+    w_dot = nu_dot[:, 1]
     o1 = 0.0
     o2 = 0.0
-    return _stack([nu_dot_0, o1, o2, nu_dot_1], q.shape[0])
+    return _stack([v_dot, o1, o2, w_dot], q.shape[0])
+
+
+
+_regressor_groups = (("q", 3), ("q_dot", 3), ("nu", 2), ("nu_dot", 2), ("design", 6), )
 
 
 def regressor(q, q_dot, nu, nu_dot, design):
@@ -468,27 +659,58 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 2)
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(nu_dot) is _nd and nu_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_regressor_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), nu_dot.tolist(), design.tolist()), float).reshape(2, 2)
-    if _any_batch(q, q_dot, nu, nu_dot, design):
-        _n, (q, q_dot, nu, nu_dot, design,) = _batch((q, q_dot, nu, nu_dot, design,), (3, 3, 2, 2, 6, ), "regressor", ("q", "q_dot", "nu", "nu_dot", "design", ))
-        return _regressor_numpy(q, q_dot, nu, nu_dot, design).reshape((_n, 2, 2))
-    return _np.array(_regressor_scalar(_as_list(q, 3, "regressor", "q"), _as_list(q_dot, 3, "regressor", "q_dot"), _as_list(nu, 2, "regressor", "nu"), _as_list(nu_dot, 2, "regressor", "nu_dot"), _as_list(design, 6, "regressor", "design")), float).reshape(2, 2)
+    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
+        ):
+
+            _, _, _ = _u3(q)
+            _, _, _ = _u3(q_dot)
+            _, _ = _u2(nu)
+            v_dot, w_dot = _u2(nu_dot)
+            _, _, _, _, _, _ = _u6(design)
+            o1 = 0.0
+            o2 = 0.0
+            _out = _np.empty(4)
+            _pi4(_out, 0, v_dot, o1, o2, w_dot)
+            return _out.reshape(2, 2)
+    except _RETRY:
+        pass
+    return (
+        _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
+        nu_dot, design), (2, 2))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-regressor.lists = _regressor_scalar
+def _regressor_lists(q, q_dot, nu, nu_dot, design):
+    """regressor with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _regressor_scalar(_u3(_p3(*q)), _u3(_p3(*q_dot)), _u2(_p2(*nu)), _u2(_p2(*nu_dot)), _u6(_p6(*design)))
+    except _RETRY:
+        return regressor(q, q_dot, nu, nu_dot, design).ravel().tolist()
+
+
+regressor.lists = _regressor_lists
+
+
+
 
 
 def _p_true_scalar(physical):
-    physical_0, physical_1 = physical
-    return [physical_0, physical_1]
+    m, I = physical
+    return [m, I]
 
 
 def _p_true_numpy(physical):
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    return _stack([physical_0, physical_1], physical.shape[0])
+    m = physical[:, 0]
+    I = physical[:, 1]
+    return _stack([m, I], physical.shape[0])
+
+
+
+_p_true_groups = (("physical", 2), )
 
 
 def p_true(physical):
@@ -500,16 +722,31 @@ def p_true(physical):
 
     Returns: array of shape (2,), [p1, p2]
     """
-    if type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_p_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (2, ), "p_true", ("physical", ))
-        return _p_true_numpy(physical).reshape((_n, 2))
-    return _np.array(_p_true_scalar(_as_list(physical, 2, "p_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            m, I = _u2(physical)
+            _out = _np.empty(2)
+            _pi2(_out, 0, m, I)
+            return _out
+    except _RETRY:
+        pass
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (2,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_true.lists = _p_true_scalar
+def _p_true_lists(physical):
+    """p_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_true_scalar(_u2(_p2(*physical)))
+    except _RETRY:
+        return p_true(physical).ravel().tolist()
+
+
+p_true.lists = _p_true_lists
+
+
+
 
 
 def _theta_true_scalar(physical):
@@ -521,6 +758,10 @@ def _theta_true_numpy(physical):
     return _stack([], physical.shape[0])
 
 
+
+_theta_true_groups = (("physical", 2), )
+
+
 def theta_true(physical):
     """the kinematic parameters theta of eq. (7) (eq. 7)
 
@@ -530,46 +771,68 @@ def theta_true(physical):
 
     Returns: array of shape (0,)
     """
-    if type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_theta_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (2, ), "theta_true", ("physical", ))
-        return _theta_true_numpy(physical).reshape((_n, 0))
-    return _np.array(_theta_true_scalar(_as_list(physical, 2, "theta_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            _, _ = _u2(physical)
+            _out = _np.empty(0)
+            _pi0(_out, 0, )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_true", _theta_true_groups, _theta_true_scalar, _theta_true_numpy, (physical,),
+        (0,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_true.lists = _theta_true_scalar
+def _theta_true_lists(physical):
+    """theta_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_true_scalar(_u2(_p2(*physical)))
+    except _RETRY:
+        return theta_true(physical).ravel().tolist()
+
+
+theta_true.lists = _theta_true_lists
+
+
+
 
 
 def _plant_rhs_scalar(state, tau, physical):
-    _, _, state_2, state_3, state_4 = state
-    tau_0, tau_1 = tau
-    physical_0, physical_1 = physical
-    o0 = (state_3 * (_m.cos(state_2)))
-    o1 = (state_3 * (_m.sin(state_2)))
-    v12 = _m.sqrt(physical_0)
-    o3 = ((tau_0 / v12) / v12)
-    v18 = _m.sqrt(physical_1)
-    o4 = ((tau_1 / v18) / v18)
-    return [o0, o1, state_4, o3, o4]
+    _, _, phi, v, w = state
+    F, M_z = tau
+    m, I = physical
+    o0 = (v * (_m.cos(phi)))
+    o1 = (v * (_m.sin(phi)))
+    v12 = _m.sqrt(m)
+    o3 = ((F / v12) / v12)
+    v18 = _m.sqrt(I)
+    o4 = ((M_z / v18) / v18)
+    return [o0, o1, w, o3, o4]
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    state_2 = state[:, 2]
-    state_3 = state[:, 3]
-    state_4 = state[:, 4]
-    tau_0 = tau[:, 0]
-    tau_1 = tau[:, 1]
-    physical_0 = physical[:, 0]
-    physical_1 = physical[:, 1]
-    o0 = (state_3 * (_np.cos(state_2)))
-    o1 = (state_3 * (_np.sin(state_2)))
-    v12 = _np.sqrt(physical_0)
-    o3 = ((tau_0 / v12) / v12)
-    v18 = _np.sqrt(physical_1)
-    o4 = ((tau_1 / v18) / v18)
-    return _stack([o0, o1, state_4, o3, o4], state.shape[0])
+    phi = state[:, 2]
+    v = state[:, 3]
+    w = state[:, 4]
+    F = tau[:, 0]
+    M_z = tau[:, 1]
+    m = physical[:, 0]
+    I = physical[:, 1]
+    o0 = (v * (_np.cos(phi)))
+    o1 = (v * (_np.sin(phi)))
+    v12 = _np.sqrt(m)
+    o3 = ((F / v12) / v12)
+    v18 = _np.sqrt(I)
+    o4 = ((M_z / v18) / v18)
+    return _stack([o0, o1, w, o3, o4], state.shape[0])
+
+
+
+_plant_rhs_groups = (("state", 5), ("tau", 2), ("physical", 2), )
 
 
 def plant_rhs(state, tau, physical):
@@ -585,47 +848,80 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (5,)
     """
-    if type(state) is _nd and state.shape == (5,) and type(tau) is _nd and tau.shape == (2,) and type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_plant_rhs_scalar(state.tolist(), tau.tolist(), physical.tolist()), float)
-    if _any_batch(state, tau, physical):
-        _n, (state, tau, physical,) = _batch((state, tau, physical,), (5, 2, 2, ), "plant_rhs", ("state", "tau", "physical", ))
-        return _plant_rhs_numpy(state, tau, physical).reshape((_n, 5))
-    return _np.array(_plant_rhs_scalar(_as_list(state, 5, "plant_rhs", "state"), _as_list(tau, 2, "plant_rhs", "tau"), _as_list(physical, 2, "plant_rhs", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+        if (
+            state.dtype is tau.dtype is physical.dtype is _F8
+            and state.ndim == tau.ndim == physical.ndim == 1
+        ):
+
+            _, _, phi, v, w = _u5(state)
+            F, M_z = _u2(tau)
+            m, I = _u2(physical)
+            o0 = (v * (_m.cos(phi)))
+            o1 = (v * (_m.sin(phi)))
+            v12 = _m.sqrt(m)
+            o3 = ((F / v12) / v12)
+            v18 = _m.sqrt(I)
+            o4 = ((M_z / v18) / v18)
+            _out = _np.empty(5)
+            _pi5(_out, 0, o0, o1, w, o3, o4)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("plant_rhs", _plant_rhs_groups, _plant_rhs_scalar, _plant_rhs_numpy, (state, tau,
+        physical), (5,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-plant_rhs.lists = _plant_rhs_scalar
+def _plant_rhs_lists(state, tau, physical):
+    """plant_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _plant_rhs_scalar(_u5(_p5(*state)), _u2(_p2(*tau)), _u2(_p2(*physical)))
+    except _RETRY:
+        return plant_rhs(state, tau, physical).ravel().tolist()
+
+
+plant_rhs.lists = _plant_rhs_lists
+
+
+
 
 
 def _errors_scalar(q, q_r, design):
-    q_0, q_1, q_2 = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi = q
+    x_r, y_r, phi_r = q_r
     _, _, _, _, _, _ = design
-    v2 = q_r_0 - q_0
-    v4 = _m.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _m.sin(q_2)
+    v2 = x_r - x
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return [o0, o1, o2]
 
 
 def _errors_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    v2 = q_r_0 - q_0
-    v4 = _np.cos(q_2)
-    v8 = q_r_1 - q_1
-    v9 = _np.sin(q_2)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v2 = x_r - x
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     o0 = ((v2 * v4) + (v8 * v9))
     o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (q_r_2 - q_2)
+    o2 = (phi_r - phi)
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_errors_groups = (("q", 3), ("q_r", 3), ("design", 6), )
 
 
 def errors(q, q_r, design):
@@ -641,53 +937,81 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_errors_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "errors", ("q", "q_r", "design", ))
-        return _errors_numpy(q, q_r, design).reshape((_n, 3))
-    return _np.array(_errors_scalar(_as_list(q, 3, "errors", "q"), _as_list(q_r, 3, "errors", "q_r"), _as_list(design, 6, "errors", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi = _u3(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _, _, _, _, _ = _u6(design)
+            v2 = x_r - x
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            o0 = ((v2 * v4) + (v8 * v9))
+            o1 = ((v8 * v4) - (v2 * v9))
+            o2 = (phi_r - phi)
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("errors", _errors_groups, _errors_scalar, _errors_numpy, (q, q_r, design), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-errors.lists = _errors_scalar
+def _errors_lists(q, q_r, design):
+    """errors with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _errors_scalar(_u3(_p3(*q)), _u3(_p3(*q_r)), _u6(_p6(*design)))
+    except _RETRY:
+        return errors(q, q_r, design).ravel().tolist()
+
+
+errors.lists = _errors_lists
+
+
+
 
 
 def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    q_0, q_1, q_2 = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
-    design_0, design_1, design_2, _, _, _ = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
-    v16 = q_2 - q_r_2
-    o0 = ((design_0 * ((v3 * v5) + (v9 * v10))) + (u_r_0 * (_m.cos(v16))))
-    o1 = ((u_r_1 - (design_2 * (_m.sin(v16)))) + ((design_1 * u_r_0) * ((v9 * v5) - (v3 * v10))))
+    x, y, phi = q
+    x_r, y_r, phi_r = q_r
+    v_r, w_r = u_r
+    K1, K2, K3, _, _, _ = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v16 = phi - phi_r
+    o0 = ((K1 * ((v3 * v5) + (v9 * v10))) + (v_r * (_m.cos(v16))))
+    o1 = ((w_r - (K3 * (_m.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
     return [o0, o1]
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
-    v16 = q_2 - q_r_2
-    o0 = ((design_0 * ((v3 * v5) + (v9 * v10))) + (u_r_0 * (_np.cos(v16))))
-    o1 = ((u_r_1 - (design_2 * (_np.sin(v16)))) + ((design_1 * u_r_0) * ((v9 * v5) - (v3 * v10))))
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v16 = phi - phi_r
+    o0 = ((K1 * ((v3 * v5) + (v9 * v10))) + (v_r * (_np.cos(v16))))
+    o1 = ((w_r - (K3 * (_np.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
@@ -707,72 +1031,118 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [v_c, w_c]
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_nu_c_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "nu_c", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _nu_c_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 2))
-    return _np.array(_nu_c_scalar(_as_list(q, 3, "nu_c", "q"), _as_list(q_r, 3, "nu_c", "q_r"), _as_list(a_hat, 0, "nu_c", "a_hat"), _as_list(u_r, 2, "nu_c", "u_r"), _as_list(design, 6, "nu_c", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            x, y, phi = _u3(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            K1, K2, K3, _, _, _ = _u6(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v16 = phi - phi_r
+            o0 = ((K1 * ((v3 * v5) + (v9 * v10))) + (v_r * (_m.cos(v16))))
+            o1 = ((w_r - (K3 * (_m.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c", _nu_c_groups, _nu_c_scalar, _nu_c_numpy, (q, q_r, a_hat, u_r, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c.lists = _nu_c_scalar
+def _nu_c_lists(q, q_r, a_hat, u_r, design):
+    """nu_c with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_scalar(_u3(_p3(*q)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u6(_p6(*design)))
+    except _RETRY:
+        return nu_c(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+nu_c.lists = _nu_c_lists
+
+
+
 
 
 def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2 = q
-    q_dot_0, q_dot_1, q_dot_2 = q_dot
-    q_r_0, q_r_1, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, _, _, _ = design
-    v2 = _m.cos(q_2)
-    v8 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _m.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v31 = q_2 - q_r_2
+    x, y, phi = q
+    x_dot, y_dot, phi_dot = q_dot
+    x_r, y_r, phi_r = q_r
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, _, _, _ = design
+    v2 = _m.cos(phi)
+    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _m.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v31 = phi - phi_r
     v32 = _m.cos(v31)
-    v37 = q_dot_2 - u_r_1
-    o0 = ((design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * u_r_dot_0) - (u_r_0 * ((_m.sin(v31)) * v37))))
-    v64 = (u_r_dot_1 - (design_2 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (design_1 * u_r_dot_0)) + ((design_1 * u_r_0) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    return [o0, v64]
+    v37 = phi_dot - w_r
+    o0 = (
+        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * v_r_dot) - (v_r *
+        ((_m.sin(v31)) * v37)))
+    )
+    o1 = (
+        (w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 *
+        v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+    )
+    return [o0, o1]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    v2 = _np.cos(q_2)
-    v8 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v12 = q_r_0 - q_0
-    v13 = _np.sin(q_2)
-    v15 = v13 * q_dot_2
-    v21 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v25 = q_r_1 - q_1
-    v26 = v2 * q_dot_2
-    v31 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    v2 = _np.cos(phi)
+    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v12 = x_r - x
+    v13 = _np.sin(phi)
+    v15 = v13 * phi_dot
+    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v25 = y_r - y
+    v26 = v2 * phi_dot
+    v31 = phi - phi_r
     v32 = _np.cos(v31)
-    v37 = q_dot_2 - u_r_1
-    o0 = ((design_0 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * u_r_dot_0) - (u_r_0 * ((_np.sin(v31)) * v37))))
-    v64 = (u_r_dot_1 - (design_2 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (design_1 * u_r_dot_0)) + ((design_1 * u_r_0) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    return _stack([o0, v64], q.shape[0])
+    v37 = phi_dot - w_r
+    o0 = (
+        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * v_r_dot) - (v_r *
+        ((_np.sin(v31)) * v37)))
+    )
+    o1 = (
+        (w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 *
+        v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+    )
+    return _stack([o0, o1], q.shape[0])
+
+
+
+_nu_c_dot_groups = (("q", 3), ("q_dot", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )
 
 
 def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -796,40 +1166,89 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_nu_c_dot_scalar(q.tolist(), q_dot.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 3, 0, 2, 2, 6, ), "nu_c_dot", ("q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_nu_c_dot_scalar(_as_list(q, 3, "nu_c_dot", "q"), _as_list(q_dot, 3, "nu_c_dot", "q_dot"), _as_list(q_r, 3, "nu_c_dot", "q_r"), _as_list(a_hat, 0, "nu_c_dot", "a_hat"), _as_list(u_r, 2, "nu_c_dot", "u_r"), _as_list(u_r_dot, 2, "nu_c_dot", "u_r_dot"), _as_list(design, 6, "nu_c_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi = _u3(q)
+            x_dot, y_dot, phi_dot = _u3(q_dot)
+            x_r, y_r, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, _, _, _ = _u6(design)
+            v2 = _m.cos(phi)
+            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v12 = x_r - x
+            v13 = _m.sin(phi)
+            v15 = v13 * phi_dot
+            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v25 = y_r - y
+            v26 = v2 * phi_dot
+            v31 = phi - phi_r
+            v32 = _m.cos(v31)
+            v37 = phi_dot - w_r
+            o0 = (
+                (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * v_r_dot)
+                - (v_r * ((_m.sin(v31)) * v37)))
+            )
+            o1 = (
+                (w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) +
+                ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+            )
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("nu_c_dot", _nu_c_dot_groups, _nu_c_dot_scalar, _nu_c_dot_numpy, (q, q_dot, q_r,
+        a_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-nu_c_dot.lists = _nu_c_dot_scalar
+def _nu_c_dot_lists(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+    """nu_c_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _nu_c_dot_scalar(_u3(_p3(*q)), _u3(_p3(*q_dot)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u6(_p6(*design)))
+    except _RETRY:
+        return nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+nu_c_dot.lists = _nu_c_dot_lists
+
+
+
 
 
 def _dV1_dq_scalar(q, q_r, design):
-    q_0, q_1, q_2 = q
-    q_r_0, q_r_1, q_r_2 = q_r
-    _, design_1, _, _, _, _ = design
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_m.sin((q_2 - q_r_2))) / design_1)
+    x, y, phi = q
+    x_r, y_r, phi_r = q_r
+    _, K2, _, _, _, _ = design
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_m.sin((phi - phi_r))) / K2)
     return [o0, o1, o2]
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    design_1 = design[:, 1]
-    o0 = (q_0 - q_r_0)
-    o1 = (q_1 - q_r_1)
-    o2 = ((_np.sin((q_2 - q_r_2))) / design_1)
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    K2 = design[:, 1]
+    o0 = (x - x_r)
+    o1 = (y - y_r)
+    o2 = ((_np.sin((phi - phi_r))) / K2)
     return _stack([o0, o1, o2], q.shape[0])
+
+
+
+_dV1_dq_groups = (("q", 3), ("q_r", 3), ("design", 6), )
 
 
 def dV1_dq(q, q_r, design):
@@ -845,16 +1264,36 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (3,)
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_dV1_dq_scalar(q.tolist(), q_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, design):
-        _n, (q, q_r, design,) = _batch((q, q_r, design,), (3, 3, 6, ), "dV1_dq", ("q", "q_r", "design", ))
-        return _dV1_dq_numpy(q, q_r, design).reshape((_n, 3))
-    return _np.array(_dV1_dq_scalar(_as_list(q, 3, "dV1_dq", "q"), _as_list(q_r, 3, "dV1_dq", "q_r"), _as_list(design, 6, "dV1_dq", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+        if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
+
+            x, y, phi = _u3(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, K2, _, _, _, _ = _u6(design)
+            o0 = (x - x_r)
+            o1 = (y - y_r)
+            o2 = ((_m.sin((phi - phi_r))) / K2)
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, o2)
+            return _out
+    except _RETRY:
+        pass
+    return _call("dV1_dq", _dV1_dq_groups, _dV1_dq_scalar, _dV1_dq_numpy, (q, q_r, design), (3,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-dV1_dq.lists = _dV1_dq_scalar
+def _dV1_dq_lists(q, q_r, design):
+    """dV1_dq with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _dV1_dq_scalar(_u3(_p3(*q)), _u3(_p3(*q_r)), _u6(_p6(*design)))
+    except _RETRY:
+        return dV1_dq(q, q_r, design).ravel().tolist()
+
+
+dV1_dq.lists = _dV1_dq_lists
+
+
+
 
 
 def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
@@ -867,6 +1306,10 @@ def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
     return _stack([], q.shape[0])
+
+
+
+_a_hat_dot_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )
 
 
 def a_hat_dot(q, q_r, a_hat, u_r, design):
@@ -886,89 +1329,133 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_a_hat_dot_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, u_r, design):
-        _n, (q, q_r, a_hat, u_r, design,) = _batch((q, q_r, a_hat, u_r, design,), (3, 3, 0, 2, 6, ), "a_hat_dot", ("q", "q_r", "a_hat", "u_r", "design", ))
-        return _a_hat_dot_numpy(q, q_r, a_hat, u_r, design).reshape((_n, 0))
-    return _np.array(_a_hat_dot_scalar(_as_list(q, 3, "a_hat_dot", "q"), _as_list(q_r, 3, "a_hat_dot", "q_r"), _as_list(a_hat, 0, "a_hat_dot", "a_hat"), _as_list(u_r, 2, "a_hat_dot", "u_r"), _as_list(design, 6, "a_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, _ = _u3(q)
+            _, _, _ = _u3(q_r)
+            _, _ = _u2(u_r)
+            _, _, _, _, _, _ = _u6(design)
+            _out = _np.empty(0)
+            _pi0(_out, 0, )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("a_hat_dot", _a_hat_dot_groups, _a_hat_dot_scalar, _a_hat_dot_numpy, (q, q_r, a_hat,
+        u_r, design), (0,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_hat_dot.lists = _a_hat_dot_scalar
+def _a_hat_dot_lists(q, q_r, a_hat, u_r, design):
+    """a_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_hat_dot_scalar(_u3(_p3(*q)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u6(_p6(*design)))
+    except _RETRY:
+        return a_hat_dot(q, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+a_hat_dot.lists = _a_hat_dot_lists
+
+
+
 
 
 def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2 = q
-    q_dot_0, q_dot_1, q_dot_2 = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    p_hat_0, p_hat_1 = p_hat
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, design_3, _, _ = design
-    v3 = _m.cos(q_2)
-    v9 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _m.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v32 = q_2 - q_r_2
+    x, y, phi = q
+    x_dot, y_dot, phi_dot = q_dot
+    v, w = nu
+    x_r, y_r, phi_r = q_r
+    p1_hat, p2_hat = p_hat
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, k_d, _, _ = design
+    v3 = _m.cos(phi)
+    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _m.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v32 = phi - phi_r
     v33 = _m.cos(v32)
     v36 = _m.sin(v32)
-    v38 = q_dot_2 - u_r_1
-    v54 = (p_hat_0 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) - (design_3 * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33))))
-    o0 = ((v54 - ((q_0 - q_r_0) * v3)) - ((q_1 - q_r_1) * v14))
+    v38 = phi_dot - w_r
+    v54 = (
+        (p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
+        v_r_dot) - (v_r * (v36 * v38))))) - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r *
+        v33))))
+    )
+    o0 = ((v54 - ((x - x_r) * v3)) - ((y - y_r) * v14))
     v70 = (v26 * v3) - (v13 * v14)
-    v74 = design_1 * u_r_0
-    v93 = (p_hat_1 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v70 * (design_1 * u_r_dot_0)) + (v74 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (design_3 * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v74 * v70))))
-    o1 = (v93 - (v36 / design_1))
+    v74 = K2 * v_r
+    v93 = (
+        (p2_hat * ((w_r_dot - (K3 * (v33 * v38))) + ((v70 * (K2 * v_r_dot)) + (v74 * (((v3 * v22) -
+        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (k_d * (w - ((w_r - (K3 * v36)) + (v74 *
+        v70))))
+    )
+    o1 = (v93 - (v36 / K2))
     return [o0, o1]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    p_hat_0 = p_hat[:, 0]
-    p_hat_1 = p_hat[:, 1]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_3 = design[:, 3]
-    v3 = _np.cos(q_2)
-    v9 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _np.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v32 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    v = nu[:, 0]
+    w = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    p1_hat = p_hat[:, 0]
+    p2_hat = p_hat[:, 1]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    k_d = design[:, 3]
+    v3 = _np.cos(phi)
+    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _np.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v32 = phi - phi_r
     v33 = _np.cos(v32)
     v36 = _np.sin(v32)
-    v38 = q_dot_2 - u_r_1
-    v54 = (p_hat_0 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) - (design_3 * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33))))
-    o0 = ((v54 - ((q_0 - q_r_0) * v3)) - ((q_1 - q_r_1) * v14))
+    v38 = phi_dot - w_r
+    v54 = (
+        (p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
+        v_r_dot) - (v_r * (v36 * v38))))) - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r *
+        v33))))
+    )
+    o0 = ((v54 - ((x - x_r) * v3)) - ((y - y_r) * v14))
     v70 = (v26 * v3) - (v13 * v14)
-    v74 = design_1 * u_r_0
-    v93 = (p_hat_1 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v70 * (design_1 * u_r_dot_0)) + (v74 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (design_3 * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v74 * v70))))
-    o1 = (v93 - (v36 / design_1))
+    v74 = K2 * v_r
+    v93 = (
+        (p2_hat * ((w_r_dot - (K3 * (v33 * v38))) + ((v70 * (K2 * v_r_dot)) + (v74 * (((v3 * v22) -
+        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (k_d * (w - ((w_r - (K3 * v36)) + (v74 *
+        v70))))
+    )
+    o1 = (v93 - (v36 / K2))
     return _stack([o0, o1], q.shape[0])
+
+
+
+_tau_groups = (("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -998,16 +1485,70 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [F, M_z]
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(theta_hat) is _nd and theta_hat.shape == (0,) and type(p_hat) is _nd and p_hat.shape == (2,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_tau_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), theta_hat.tolist(), p_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 0, 2, 2, 2, 6, ), "tau", ("q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", ))
-        return _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_tau_scalar(_as_list(q, 3, "tau", "q"), _as_list(q_dot, 3, "tau", "q_dot"), _as_list(nu, 2, "tau", "nu"), _as_list(q_r, 3, "tau", "q_r"), _as_list(a_hat, 0, "tau", "a_hat"), _as_list(theta_hat, 0, "tau", "theta_hat"), _as_list(p_hat, 2, "tau", "p_hat"), _as_list(u_r, 2, "tau", "u_r"), _as_list(u_r_dot, 2, "tau", "u_r_dot"), _as_list(design, 6, "tau", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi = _u3(q)
+            x_dot, y_dot, phi_dot = _u3(q_dot)
+            v, w = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            p1_hat, p2_hat = _u2(p_hat)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, k_d, _, _ = _u6(design)
+            v3 = _m.cos(phi)
+            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v13 = x_r - x
+            v14 = _m.sin(phi)
+            v16 = v14 * phi_dot
+            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v26 = y_r - y
+            v27 = v3 * phi_dot
+            v32 = phi - phi_r
+            v33 = _m.cos(v32)
+            v36 = _m.sin(v32)
+            v38 = phi_dot - w_r
+            v54 = (
+                (p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33
+                * v_r_dot) - (v_r * (v36 * v38))))) - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14)))
+                + (v_r * v33))))
+            )
+            o0 = ((v54 - ((x - x_r) * v3)) - ((y - y_r) * v14))
+            v70 = (v26 * v3) - (v13 * v14)
+            v74 = K2 * v_r
+            v93 = (
+                (p2_hat * ((w_r_dot - (K3 * (v33 * v38))) + ((v70 * (K2 * v_r_dot)) + (v74 * (((v3 *
+                v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (k_d * (w - ((w_r - (K3 *
+                v36)) + (v74 * v70))))
+            )
+            o1 = (v93 - (v36 / K2))
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("tau", _tau_groups, _tau_scalar, _tau_numpy, (q, q_dot, nu, q_r, a_hat, theta_hat,
+        p_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-tau.lists = _tau_scalar
+def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+    """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _tau_scalar(_u3(_p3(*q)), _u3(_p3(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u0(_p0(*theta_hat)), _u2(_p2(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u6(_p6(*design)))
+    except _RETRY:
+        return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+tau.lists = _tau_lists
+
+
+
 
 
 def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
@@ -1021,6 +1562,10 @@ def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
     return _stack([], q.shape[0])
+
+
+
+_theta_hat_dot_groups = (("q", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )
 
 
 def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
@@ -1042,86 +1587,127 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    if type(q) is _nd and q.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_theta_hat_dot_scalar(q.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q, nu, q_r, a_hat, u_r, design):
-        _n, (q, nu, q_r, a_hat, u_r, design,) = _batch((q, nu, q_r, a_hat, u_r, design,), (3, 2, 3, 0, 2, 6, ), "theta_hat_dot", ("q", "nu", "q_r", "a_hat", "u_r", "design", ))
-        return _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design).reshape((_n, 0))
-    return _np.array(_theta_hat_dot_scalar(_as_list(q, 3, "theta_hat_dot", "q"), _as_list(nu, 2, "theta_hat_dot", "nu"), _as_list(q_r, 3, "theta_hat_dot", "q_r"), _as_list(a_hat, 0, "theta_hat_dot", "a_hat"), _as_list(u_r, 2, "theta_hat_dot", "u_r"), _as_list(design, 6, "theta_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+        if (
+            q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
+            and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, _ = _u3(q)
+            _, _ = _u2(nu)
+            _, _, _ = _u3(q_r)
+            _, _ = _u2(u_r)
+            _, _, _, _, _, _ = _u6(design)
+            _out = _np.empty(0)
+            _pi0(_out, 0, )
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("theta_hat_dot", _theta_hat_dot_groups, _theta_hat_dot_scalar, _theta_hat_dot_numpy,
+        (q, nu, q_r, a_hat, u_r, design), (0,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-theta_hat_dot.lists = _theta_hat_dot_scalar
+def _theta_hat_dot_lists(q, nu, q_r, a_hat, u_r, design):
+    """theta_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _theta_hat_dot_scalar(_u3(_p3(*q)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u6(_p6(*design)))
+    except _RETRY:
+        return theta_hat_dot(q, nu, q_r, a_hat, u_r, design).ravel().tolist()
+
+
+theta_hat_dot.lists = _theta_hat_dot_lists
+
+
+
 
 
 def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0, q_1, q_2 = q
-    q_dot_0, q_dot_1, q_dot_2 = q_dot
-    nu_0, nu_1 = nu
-    q_r_0, q_r_1, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
-    u_r_dot_0, u_r_dot_1 = u_r_dot
-    design_0, design_1, design_2, _, design_4, _ = design
-    v3 = _m.cos(q_2)
-    v9 = (u_r_0 * (_m.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _m.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_m.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v32 = q_2 - q_r_2
+    x, y, phi = q
+    x_dot, y_dot, phi_dot = q_dot
+    v, w = nu
+    x_r, y_r, phi_r = q_r
+    v_r, w_r = u_r
+    v_r_dot, w_r_dot = u_r_dot
+    K1, K2, K3, _, gamma, _ = design
+    v3 = _m.cos(phi)
+    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _m.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v32 = phi - phi_r
     v33 = _m.cos(v32)
     v36 = _m.sin(v32)
-    v38 = q_dot_2 - u_r_1
-    v52 = (design_4 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33)))
+    v38 = phi_dot - w_r
+    v52 = (
+        (gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
+        v_r_dot) - (v_r * (v36 * v38))))) * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v33)))
+    )
     o0 = (-v52)
     v62 = (v26 * v3) - (v13 * v14)
-    v66 = design_1 * u_r_0
-    v84 = (design_4 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v62 * (design_1 * u_r_dot_0)) + (v66 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v66 * v62)))
+    v66 = K2 * v_r
+    v84 = (
+        (gamma * ((w_r_dot - (K3 * (v33 * v38))) + ((v62 * (K2 * v_r_dot)) + (v66 * (((v3 * v22) -
+        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (w - ((w_r - (K3 * v36)) + (v66 * v62)))
+    )
     o1 = (-v84)
     return [o0, o1]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_dot_0 = q_dot[:, 0]
-    q_dot_1 = q_dot[:, 1]
-    q_dot_2 = q_dot[:, 2]
-    nu_0 = nu[:, 0]
-    nu_1 = nu[:, 1]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    u_r_dot_0 = u_r_dot[:, 0]
-    u_r_dot_1 = u_r_dot[:, 1]
-    design_0 = design[:, 0]
-    design_1 = design[:, 1]
-    design_2 = design[:, 2]
-    design_4 = design[:, 4]
-    v3 = _np.cos(q_2)
-    v9 = (u_r_0 * (_np.cos(q_r_2))) - q_dot_0
-    v13 = q_r_0 - q_0
-    v14 = _np.sin(q_2)
-    v16 = v14 * q_dot_2
-    v22 = (u_r_0 * (_np.sin(q_r_2))) - q_dot_1
-    v26 = q_r_1 - q_1
-    v27 = v3 * q_dot_2
-    v32 = q_2 - q_r_2
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_dot = q_dot[:, 0]
+    y_dot = q_dot[:, 1]
+    phi_dot = q_dot[:, 2]
+    v = nu[:, 0]
+    w = nu[:, 1]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    v_r_dot = u_r_dot[:, 0]
+    w_r_dot = u_r_dot[:, 1]
+    K1 = design[:, 0]
+    K2 = design[:, 1]
+    K3 = design[:, 2]
+    gamma = design[:, 4]
+    v3 = _np.cos(phi)
+    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v13 = x_r - x
+    v14 = _np.sin(phi)
+    v16 = v14 * phi_dot
+    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v26 = y_r - y
+    v27 = v3 * phi_dot
+    v32 = phi - phi_r
     v33 = _np.cos(v32)
     v36 = _np.sin(v32)
-    v38 = q_dot_2 - u_r_1
-    v52 = (design_4 * ((design_0 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 * u_r_dot_0) - (u_r_0 * (v36 * v38))))) * (nu_0 - ((design_0 * ((v13 * v3) + (v26 * v14))) + (u_r_0 * v33)))
+    v38 = phi_dot - w_r
+    v52 = (
+        (gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
+        v_r_dot) - (v_r * (v36 * v38))))) * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v33)))
+    )
     o0 = (-v52)
     v62 = (v26 * v3) - (v13 * v14)
-    v66 = design_1 * u_r_0
-    v84 = (design_4 * ((u_r_dot_1 - (design_2 * (v33 * v38))) + ((v62 * (design_1 * u_r_dot_0)) + (v66 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (nu_1 - ((u_r_1 - (design_2 * v36)) + (v66 * v62)))
+    v66 = K2 * v_r
+    v84 = (
+        (gamma * ((w_r_dot - (K3 * (v33 * v38))) + ((v62 * (K2 * v_r_dot)) + (v66 * (((v3 * v22) -
+        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (w - ((w_r - (K3 * v36)) + (v66 * v62)))
+    )
     o1 = (-v84)
     return _stack([o0, o1], q.shape[0])
+
+
+
+_p_hat_dot_groups = (("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )
 
 
 def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -1147,34 +1733,91 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [p1_hat_dot, p2_hat_dot]
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_dot) is _nd and q_dot.shape == (3,) and type(nu) is _nd and nu.shape == (2,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(u_r) is _nd and u_r.shape == (2,) and type(u_r_dot) is _nd and u_r_dot.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_p_hat_dot_scalar(q.tolist(), q_dot.tolist(), nu.tolist(), q_r.tolist(), a_hat.tolist(), u_r.tolist(), u_r_dot.tolist(), design.tolist()), float)
-    if _any_batch(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-        _n, (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,) = _batch((q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design,), (3, 3, 2, 3, 0, 2, 2, 6, ), "p_hat_dot", ("q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", ))
-        return _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).reshape((_n, 2))
-    return _np.array(_p_hat_dot_scalar(_as_list(q, 3, "p_hat_dot", "q"), _as_list(q_dot, 3, "p_hat_dot", "q_dot"), _as_list(nu, 2, "p_hat_dot", "nu"), _as_list(q_r, 3, "p_hat_dot", "q_r"), _as_list(a_hat, 0, "p_hat_dot", "a_hat"), _as_list(u_r, 2, "p_hat_dot", "u_r"), _as_list(u_r_dot, 2, "p_hat_dot", "u_r_dot"), _as_list(design, 6, "p_hat_dot", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+        if (
+            q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
+            and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
+        ):
+
+            x, y, phi = _u3(q)
+            x_dot, y_dot, phi_dot = _u3(q_dot)
+            v, w = _u2(nu)
+            x_r, y_r, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            v_r_dot, w_r_dot = _u2(u_r_dot)
+            K1, K2, K3, _, gamma, _ = _u6(design)
+            v3 = _m.cos(phi)
+            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v13 = x_r - x
+            v14 = _m.sin(phi)
+            v16 = v14 * phi_dot
+            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v26 = y_r - y
+            v27 = v3 * phi_dot
+            v32 = phi - phi_r
+            v33 = _m.cos(v32)
+            v36 = _m.sin(v32)
+            v38 = phi_dot - w_r
+            v52 = (
+                (gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
+                v_r_dot) - (v_r * (v36 * v38))))) * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r *
+                v33)))
+            )
+            o0 = (-v52)
+            v62 = (v26 * v3) - (v13 * v14)
+            v66 = K2 * v_r
+            v84 = (
+                (gamma * ((w_r_dot - (K3 * (v33 * v38))) + ((v62 * (K2 * v_r_dot)) + (v66 * (((v3 *
+                v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (w - ((w_r - (K3 * v36)) +
+                (v66 * v62)))
+            )
+            o1 = (-v84)
+            _out = _np.empty(2)
+            _pi2(_out, 0, o0, o1)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
+        q_r, a_hat, u_r, u_r_dot, design), (2,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-p_hat_dot.lists = _p_hat_dot_scalar
+def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+    """p_hat_dot with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _p_hat_dot_scalar(_u3(_p3(*q)), _u3(_p3(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u6(_p6(*design)))
+    except _RETRY:
+        return p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design).ravel().tolist()
+
+
+p_hat_dot.lists = _p_hat_dot_lists
+
+
+
 
 
 def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, q_r_2 = q_r
-    u_r_0, u_r_1 = u_r
+    _, _, phi_r = q_r
+    v_r, w_r = u_r
     _, _, _, _, _, _ = design
-    o0 = (u_r_0 * (_m.cos(q_r_2)))
-    o1 = (u_r_0 * (_m.sin(q_r_2)))
-    return [o0, o1, u_r_1]
+    o0 = (v_r * (_m.cos(phi_r)))
+    o1 = (v_r * (_m.sin(phi_r)))
+    return [o0, o1, w_r]
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    q_r_2 = q_r[:, 2]
-    u_r_0 = u_r[:, 0]
-    u_r_1 = u_r[:, 1]
-    o0 = (u_r_0 * (_np.cos(q_r_2)))
-    o1 = (u_r_0 * (_np.sin(q_r_2)))
-    return _stack([o0, o1, u_r_1], q_r.shape[0])
+    phi_r = q_r[:, 2]
+    v_r = u_r[:, 0]
+    w_r = u_r[:, 1]
+    o0 = (v_r * (_np.cos(phi_r)))
+    o1 = (v_r * (_np.sin(phi_r)))
+    return _stack([o0, o1, w_r], q_r.shape[0])
+
+
+
+_reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 6), )
 
 
 def reference_rhs(q_r, u_r, design):
@@ -1190,16 +1833,41 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    if type(q_r) is _nd and q_r.shape == (3,) and type(u_r) is _nd and u_r.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_reference_rhs_scalar(q_r.tolist(), u_r.tolist(), design.tolist()), float)
-    if _any_batch(q_r, u_r, design):
-        _n, (q_r, u_r, design,) = _batch((q_r, u_r, design,), (3, 2, 6, ), "reference_rhs", ("q_r", "u_r", "design", ))
-        return _reference_rhs_numpy(q_r, u_r, design).reshape((_n, 3))
-    return _np.array(_reference_rhs_scalar(_as_list(q_r, 3, "reference_rhs", "q_r"), _as_list(u_r, 2, "reference_rhs", "u_r"), _as_list(design, 6, "reference_rhs", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+        if (
+            q_r.dtype is u_r.dtype is design.dtype is _F8
+            and q_r.ndim == u_r.ndim == design.ndim == 1
+        ):
+
+            _, _, phi_r = _u3(q_r)
+            v_r, w_r = _u2(u_r)
+            _, _, _, _, _, _ = _u6(design)
+            o0 = (v_r * (_m.cos(phi_r)))
+            o1 = (v_r * (_m.sin(phi_r)))
+            _out = _np.empty(3)
+            _pi3(_out, 0, o0, o1, w_r)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("reference_rhs", _reference_rhs_groups, _reference_rhs_scalar, _reference_rhs_numpy,
+        (q_r, u_r, design), (3,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-reference_rhs.lists = _reference_rhs_scalar
+def _reference_rhs_lists(q_r, u_r, design):
+    """reference_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _reference_rhs_scalar(_u3(_p3(*q_r)), _u2(_p2(*u_r)), _u6(_p6(*design)))
+    except _RETRY:
+        return reference_rhs(q_r, u_r, design).ravel().tolist()
+
+
+reference_rhs.lists = _reference_rhs_lists
+
+
+
 
 
 def _a_true_scalar(physical):
@@ -1211,6 +1879,10 @@ def _a_true_numpy(physical):
     return _stack([], physical.shape[0])
 
 
+
+_a_true_groups = (("physical", 2), )
+
+
 def a_true(physical):
     """the true values a that a_hat estimates (eq. 10)
 
@@ -1220,45 +1892,68 @@ def a_true(physical):
 
     Returns: array of shape (0,)
     """
-    if type(physical) is _nd and physical.shape == (2,):
-        return _np.array(_a_true_scalar(physical.tolist()), float)
-    if _any_batch(physical):
-        _n, (physical,) = _batch((physical,), (2, ), "a_true", ("physical", ))
-        return _a_true_numpy(physical).reshape((_n, 0))
-    return _np.array(_a_true_scalar(_as_list(physical, 2, "a_true", "physical")), float)
+    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+        if physical.dtype is _F8 and physical.ndim == 1:
+
+            _, _ = _u2(physical)
+            _out = _np.empty(0)
+            _pi0(_out, 0, )
+            return _out
+    except _RETRY:
+        pass
+    return _call("a_true", _a_true_groups, _a_true_scalar, _a_true_numpy, (physical,), (0,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-a_true.lists = _a_true_scalar
+def _a_true_lists(physical):
+    """a_true with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _a_true_scalar(_u2(_p2(*physical)))
+    except _RETRY:
+        return a_true(physical).ravel().tolist()
+
+
+a_true.lists = _a_true_lists
+
+
+
 
 
 def _V1_scalar(q, q_r, a_hat, physical, design):
-    q_0, q_1, q_2 = q
-    q_r_0, q_r_1, q_r_2 = q_r
+    x, y, phi = q
+    x_r, y_r, phi_r = q_r
     _, _ = physical
-    _, design_1, _, _, _, _ = design
-    v3 = q_r_0 - q_0
-    v5 = _m.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _m.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_m.cos((q_2 - q_r_2)))) / design_1)
-    return [v28]
+    _, K2, _, _, _, _ = design
+    v3 = x_r - x
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
+    return [o0]
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    q_0 = q[:, 0]
-    q_1 = q[:, 1]
-    q_2 = q[:, 2]
-    q_r_0 = q_r[:, 0]
-    q_r_1 = q_r[:, 1]
-    q_r_2 = q_r[:, 2]
-    design_1 = design[:, 1]
-    v3 = q_r_0 - q_0
-    v5 = _np.cos(q_2)
-    v9 = q_r_1 - q_1
-    v10 = _np.sin(q_2)
-    v28 = ((0.5 * (((v3 * v5) + (v9 * v10)) * ((v3 * v5) + (v9 * v10)))) + (0.5 * (((v9 * v5) - (v3 * v10)) * ((v9 * v5) - (v3 * v10))))) + ((1.0 - (_np.cos((q_2 - q_r_2)))) / design_1)
-    return _stack([v28], q.shape[0])
+    x = q[:, 0]
+    y = q[:, 1]
+    phi = q[:, 2]
+    x_r = q_r[:, 0]
+    y_r = q_r[:, 1]
+    phi_r = q_r[:, 2]
+    K2 = design[:, 1]
+    v3 = x_r - x
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
+    v13_ = ((v3 * v5) + (v9 * v10))
+    v18_ = ((v9 * v5) - (v3 * v10))
+    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
+    return _stack([o0], q.shape[0])
+
+
+
+_V1_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6), )
 
 
 def V1(q, q_r, a_hat, physical, design):
@@ -1278,104 +1973,201 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    if type(q) is _nd and q.shape == (3,) and type(q_r) is _nd and q_r.shape == (3,) and type(a_hat) is _nd and a_hat.shape == (0,) and type(physical) is _nd and physical.shape == (2,) and type(design) is _nd and design.shape == (6,):
-        return _np.array(_V1_scalar(q.tolist(), q_r.tolist(), a_hat.tolist(), physical.tolist(), design.tolist()), float)
-    if _any_batch(q, q_r, a_hat, physical, design):
-        _n, (q, q_r, a_hat, physical, design,) = _batch((q, q_r, a_hat, physical, design,), (3, 3, 0, 2, 6, ), "V1", ("q", "q_r", "a_hat", "physical", "design", ))
-        return _V1_numpy(q, q_r, a_hat, physical, design).reshape((_n, 1))
-    return _np.array(_V1_scalar(_as_list(q, 3, "V1", "q"), _as_list(q_r, 3, "V1", "q_r"), _as_list(a_hat, 0, "V1", "a_hat"), _as_list(physical, 2, "V1", "physical"), _as_list(design, 6, "V1", "design")), float)
+    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+        if (
+            q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
+            and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
+        ):
+
+            x, y, phi = _u3(q)
+            x_r, y_r, phi_r = _u3(q_r)
+            _, _ = _u2(physical)
+            _, K2, _, _, _, _ = _u6(design)
+            v3 = x_r - x
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v13_ = ((v3 * v5) + (v9 * v10))
+            v18_ = ((v9 * v5) - (v3 * v10))
+            o0 = (
+                ((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) /
+                K2)
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, o0)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V1", _V1_groups, _V1_scalar, _V1_numpy, (q, q_r, a_hat, physical, design), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V1.lists = _V1_scalar
+def _V1_lists(q, q_r, a_hat, physical, design):
+    """V1 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V1_scalar(_u3(_p3(*q)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u2(_p2(*physical)), _u6(_p6(*design)))
+    except _RETRY:
+        return V1(q, q_r, a_hat, physical, design).ravel().tolist()
+
+
+V1.lists = _V1_lists
+
+
+
+
+
+
+def _closed_loop_rhs_pre(params):
+    """The parameter-only part of closed_loop_rhs (7 values, see nhcodegen/codegen/hoist.py)."""
+    m, I, _, K2, K3, k_d, gamma, _ = params
+    o0 = (-K3)
+    o1 = (-k_d)
+    o2 = (-(1.0 / K2))
+    o3 = (-gamma)
+    o4 = 0.0
+    o5 = (1.0 / (_m.sqrt(m)))
+    o6 = (1.0 / (_m.sqrt(I)))
+    return (o0, o1, o2, o3, o4, o5, o6)
+
+
+def _closed_loop_rhs_core(x, ref, params, pre):
+    x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    _, _, K1, K2, _, _, _, _ = params
+    h0, h1, h2, h3, h4, h5, h6 = pre
+    v2 = _m.cos(phi)
+    v3 = v * v2
+    v5 = _m.sin(phi)
+    v6 = v * v5
+    v14 = x_r - x_
+    v18 = y_r - y
+    v24 = phi - phi_r
+    v25 = _m.cos(v24)
+    v28 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v25))
+    v32 = v_r * (_m.cos(phi_r))
+    v33 = v32 - v3
+    v35 = v5 * w
+    v39 = v_r * (_m.sin(phi_r))
+    v40 = v39 - v6
+    v42 = v2 * w
+    v49 = _m.sin(v24)
+    v51 = w - w_r
+    v55 = (
+        (K1 * (((v2 * v33) - (v14 * v35)) + ((v5 * v40) + (v18 * v42)))) + ((v25 * v_r_dot) - (v_r *
+        (v49 * v51)))
+    )
+    v65 = ((((h1 * v28) + (p1_hat * v55)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
+    v71 = K2 * v_r
+    v74 = (v18 * v2) - (v14 * v5)
+    v77 = w - ((w_r + (h0 * v49)) + (v71 * v74))
+    v98 = (
+        (w_r_dot + (h0 * (v25 * v51))) + ((v74 * (K2 * v_r_dot)) + (v71 * (((v2 * v40) - (v18 *
+        v35)) - ((v5 * v33) + (v14 * v42)))))
+    )
+    v105 = (((((h1 * v77) + (h2 * v49)) + (p2_hat * v98)) - (h4 * v65)) * h6) * h6
+    o3 = ((v65 - (h4 * v105)) * h5)
+    o8 = ((h3 * v55) * v28)
+    o9 = ((h3 * v98) * v77)
+    return [v3, v6, w, o3, v105, v32, v39, w_r, o8, o9]
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
-    x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, _ = params
-    v2 = _m.cos(x_2)
-    v3 = x_3 * v2
-    v5 = _m.sin(x_2)
-    v6 = x_3 * v5
-    v15 = ref_0 * (_m.cos(x_7))
-    v16 = v15 - v3
-    v20 = x_5 - x_0
-    v21 = v5 * x_4
-    v25 = ref_0 * (_m.sin(x_7))
-    v26 = v25 - v6
-    v30 = x_6 - x_1
-    v31 = v2 * x_4
-    v36 = x_2 - x_7
-    v37 = _m.cos(v36)
-    v40 = _m.sin(v36)
-    v42 = x_4 - ref_1
-    v46 = (params_2 * (((v2 * v16) - (v20 * v21)) + ((v5 * v26) + (v30 * v31)))) + ((v37 * ref_2) - (ref_0 * (v40 * v42)))
-    v55 = x_3 - ((params_2 * ((v20 * v2) + (v30 * v5))) + (ref_0 * v37))
-    v65 = _m.sqrt(params_0)
-    o3 = ((((((x_8 * v46) - (params_5 * v55)) - ((x_0 - x_5) * v2)) - ((x_1 - x_6) * v5)) / v65) / v65)
-    v77 = (v30 * v2) - (v20 * v5)
-    v81 = params_3 * ref_0
-    v91 = (ref_3 - (params_4 * (v37 * v42))) + ((v77 * (params_3 * ref_2)) + (v81 * (((v2 * v26) - (v30 * v21)) - ((v5 * v16) + (v20 * v31)))))
-    v97 = x_4 - ((ref_1 - (params_4 * v40)) + (v81 * v77))
-    v103 = _m.sqrt(params_1)
-    o4 = (((((x_9 * v91) - (params_5 * v97)) - (v40 / params_3)) / v103) / v103)
-    o8 = (-((params_6 * v46) * v55))
-    o9 = (-((params_6 * v91) * v97))
-    return [v3, v6, x_4, o3, o4, v15, v25, ref_1, o8, o9]
+    return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
+
+
+def _closed_loop_rhs_pre_numpy(params):
+    m = params[:, 0]
+    I = params[:, 1]
+    K2 = params[:, 3]
+    K3 = params[:, 4]
+    k_d = params[:, 5]
+    gamma = params[:, 6]
+    o0 = (-K3)
+    o1 = (-k_d)
+    o2 = (-(1.0 / K2))
+    o3 = (-gamma)
+    o4 = 0.0
+    o5 = (1.0 / (_np.sqrt(m)))
+    o6 = (1.0 / (_np.sqrt(I)))
+    return _stack([o0, o1, o2, o3, o4, o5, o6], params.shape[0])
+
+
+def _closed_loop_rhs_core_numpy(x, ref, params, pre):
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    v = x[:, 3]
+    w = x[:, 4]
+    x_r = x[:, 5]
+    y_r = x[:, 6]
+    phi_r = x[:, 7]
+    p1_hat = x[:, 8]
+    p2_hat = x[:, 9]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    K1 = params[:, 2]
+    K2 = params[:, 3]
+    h0 = pre[:, 0]
+    h1 = pre[:, 1]
+    h2 = pre[:, 2]
+    h3 = pre[:, 3]
+    h4 = pre[:, 4]
+    h5 = pre[:, 5]
+    h6 = pre[:, 6]
+    v2 = _np.cos(phi)
+    v3 = v * v2
+    v5 = _np.sin(phi)
+    v6 = v * v5
+    v14 = x_r - x_
+    v18 = y_r - y
+    v24 = phi - phi_r
+    v25 = _np.cos(v24)
+    v28 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v25))
+    v32 = v_r * (_np.cos(phi_r))
+    v33 = v32 - v3
+    v35 = v5 * w
+    v39 = v_r * (_np.sin(phi_r))
+    v40 = v39 - v6
+    v42 = v2 * w
+    v49 = _np.sin(v24)
+    v51 = w - w_r
+    v55 = (
+        (K1 * (((v2 * v33) - (v14 * v35)) + ((v5 * v40) + (v18 * v42)))) + ((v25 * v_r_dot) - (v_r *
+        (v49 * v51)))
+    )
+    v65 = ((((h1 * v28) + (p1_hat * v55)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
+    v71 = K2 * v_r
+    v74 = (v18 * v2) - (v14 * v5)
+    v77 = w - ((w_r + (h0 * v49)) + (v71 * v74))
+    v98 = (
+        (w_r_dot + (h0 * (v25 * v51))) + ((v74 * (K2 * v_r_dot)) + (v71 * (((v2 * v40) - (v18 *
+        v35)) - ((v5 * v33) + (v14 * v42)))))
+    )
+    v105 = (((((h1 * v77) + (h2 * v49)) + (p2_hat * v98)) - (h4 * v65)) * h6) * h6
+    o3 = ((v65 - (h4 * v105)) * h5)
+    o8 = ((h3 * v55) * v28)
+    o9 = ((h3 * v98) * v77)
+    return _stack([v3, v6, w, o3, v105, v32, v39, w_r, o8, o9], x.shape[0])
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_3 = x[:, 3]
-    x_4 = x[:, 4]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    v2 = _np.cos(x_2)
-    v3 = x_3 * v2
-    v5 = _np.sin(x_2)
-    v6 = x_3 * v5
-    v15 = ref_0 * (_np.cos(x_7))
-    v16 = v15 - v3
-    v20 = x_5 - x_0
-    v21 = v5 * x_4
-    v25 = ref_0 * (_np.sin(x_7))
-    v26 = v25 - v6
-    v30 = x_6 - x_1
-    v31 = v2 * x_4
-    v36 = x_2 - x_7
-    v37 = _np.cos(v36)
-    v40 = _np.sin(v36)
-    v42 = x_4 - ref_1
-    v46 = (params_2 * (((v2 * v16) - (v20 * v21)) + ((v5 * v26) + (v30 * v31)))) + ((v37 * ref_2) - (ref_0 * (v40 * v42)))
-    v55 = x_3 - ((params_2 * ((v20 * v2) + (v30 * v5))) + (ref_0 * v37))
-    v65 = _np.sqrt(params_0)
-    o3 = ((((((x_8 * v46) - (params_5 * v55)) - ((x_0 - x_5) * v2)) - ((x_1 - x_6) * v5)) / v65) / v65)
-    v77 = (v30 * v2) - (v20 * v5)
-    v81 = params_3 * ref_0
-    v91 = (ref_3 - (params_4 * (v37 * v42))) + ((v77 * (params_3 * ref_2)) + (v81 * (((v2 * v26) - (v30 * v21)) - ((v5 * v16) + (v20 * v31)))))
-    v97 = x_4 - ((ref_1 - (params_4 * v40)) + (v81 * v77))
-    v103 = _np.sqrt(params_1)
-    o4 = (((((x_9 * v91) - (params_5 * v97)) - (v40 / params_3)) / v103) / v103)
-    o8 = (-((params_6 * v46) * v55))
-    o9 = (-((params_6 * v91) * v97))
-    return _stack([v3, v6, x_4, o3, o4, v15, v25, ref_1, o8, o9], x.shape[0])
+    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+
+
+# the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
+_closed_loop_rhs_memo = [(None, None, None)]
+
+
+def _closed_loop_rhs_remember(key):
+    p = _u8(key)
+    memo = (key, p, _closed_loop_rhs_pre(p))
+    _closed_loop_rhs_memo[0] = memo
+    return memo
+
+
+_closed_loop_rhs_groups = (("x", 10), ("ref", 4), ("params", 8), )
 
 
 def closed_loop_rhs(x, ref, params):
@@ -1391,96 +2183,182 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (10,)
     """
-    if type(x) is _nd and x.shape == (10,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (8,):
-        return _np.array(_closed_loop_rhs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_rhs", ("x", "ref", "params", ))
-        return _closed_loop_rhs_numpy(x, ref, params).reshape((_n, 10))
-    return _np.array(_closed_loop_rhs_scalar(_as_list(x, 10, "closed_loop_rhs", "x"), _as_list(ref, 4, "closed_loop_rhs", "ref"), _as_list(params, 8, "closed_loop_rhs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            key = params.tobytes()
+            memo = _closed_loop_rhs_memo[0]
+            if key != memo[0]:
+                memo = _closed_loop_rhs_remember(key)
+            x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = _u10(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            _, _, K1, K2, _, _, _, _ = memo[1]
+            h0, h1, h2, h3, h4, h5, h6 = memo[2]
+            v2 = _m.cos(phi)
+            v3 = v * v2
+            v5 = _m.sin(phi)
+            v6 = v * v5
+            v14 = x_r - x_
+            v18 = y_r - y
+            v24 = phi - phi_r
+            v25 = _m.cos(v24)
+            v28 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v25))
+            v32 = v_r * (_m.cos(phi_r))
+            v33 = v32 - v3
+            v35 = v5 * w
+            v39 = v_r * (_m.sin(phi_r))
+            v40 = v39 - v6
+            v42 = v2 * w
+            v49 = _m.sin(v24)
+            v51 = w - w_r
+            v55 = (
+                (K1 * (((v2 * v33) - (v14 * v35)) + ((v5 * v40) + (v18 * v42)))) + ((v25 * v_r_dot)
+                - (v_r * (v49 * v51)))
+            )
+            v65 = ((((h1 * v28) + (p1_hat * v55)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
+            v71 = K2 * v_r
+            v74 = (v18 * v2) - (v14 * v5)
+            v77 = w - ((w_r + (h0 * v49)) + (v71 * v74))
+            v98 = (
+                (w_r_dot + (h0 * (v25 * v51))) + ((v74 * (K2 * v_r_dot)) + (v71 * (((v2 * v40) -
+                (v18 * v35)) - ((v5 * v33) + (v14 * v42)))))
+            )
+            v105 = (((((h1 * v77) + (h2 * v49)) + (p2_hat * v98)) - (h4 * v65)) * h6) * h6
+            o3 = ((v65 - (h4 * v105)) * h5)
+            o8 = ((h3 * v55) * v28)
+            o9 = ((h3 * v98) * v77)
+            _out = _np.empty(10)
+            _pi10(_out, 0, v3, v6, w, o3, v105, v32, v39, w_r, o8, o9)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
+        _closed_loop_rhs_numpy, (x, ref, params), (10,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_rhs.lists = _closed_loop_rhs_scalar
+def _closed_loop_rhs_lists(x, ref, params):
+    """closed_loop_rhs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        key = _p8(*params)
+        memo = _closed_loop_rhs_memo[0]
+        if key != memo[0]:
+            memo = _closed_loop_rhs_remember(key)
+        return _closed_loop_rhs_core(_u10(_p10(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+    except _RETRY:
+        return closed_loop_rhs(x, ref, params).ravel().tolist()
+
+
+closed_loop_rhs.lists = _closed_loop_rhs_lists
+
+
+
 
 
 def _closed_loop_outputs_scalar(x, ref, params):
-    x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
-    ref_0, ref_1, ref_2, ref_3 = ref
-    params_0, params_1, params_2, params_3, params_4, params_5, params_6, _ = params
-    v2 = x_5 - x_0
-    v4 = _m.cos(x_2)
-    v8 = x_6 - x_1
-    v9 = _m.sin(x_2)
+    x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
+    v_r, w_r, v_r_dot, w_r_dot = ref
+    m, I, K1, K2, K3, k_d, gamma, _ = params
+    v2 = x_r - x_
+    v4 = _m.cos(phi)
+    v8 = y_r - y
+    v9 = _m.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_7 - x_2)
-    v23 = x_2 - x_7
+    o2 = (phi_r - phi)
+    v23 = phi - phi_r
     v24 = _m.cos(v23)
-    v26 = (params_2 * v11) + (ref_0 * v24)
+    v26 = (K1 * v11) + (v_r * v24)
     v30 = _m.sin(v23)
-    v34 = params_3 * ref_0
-    v36 = (ref_1 - (params_4 * v30)) + (v34 * v15)
-    v43 = (ref_0 * (_m.cos(x_7))) - (x_3 * v4)
-    v46 = v9 * x_4
-    v52 = (ref_0 * (_m.sin(x_7))) - (x_3 * v9)
-    v54 = v4 * x_4
-    v61 = x_4 - ref_1
-    v68 = x_3 - v26
-    v73 = ((x_8 * ((params_2 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 * ref_2) - (ref_0 * (v30 * v61))))) - (params_5 * v68)) - ((x_0 - x_5) * v4)
-    o5 = (v73 - ((x_1 - x_6) * v9))
-    v96 = x_4 - v36
-    v100 = ((x_9 * ((ref_3 - (params_4 * (v24 * v61))) + ((v15 * (params_3 * ref_2)) + (v34 * (((v4 * v52) - (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (params_5 * v96)) - (v30 / params_3)
-    v130 = (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / params_3)) + (0.5 * (params_1 * (v96 * v96)))) + (0.5 * (params_0 * (v68 * v68)))) + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6))
-    return [v11, v15, o2, v26, v36, o5, v100, v130]
+    v34 = K2 * v_r
+    v36 = (w_r - (K3 * v30)) + (v34 * v15)
+    v43 = (v_r * (_m.cos(phi_r))) - (v * v4)
+    v46 = v9 * w
+    v52 = (v_r * (_m.sin(phi_r))) - (v * v9)
+    v54 = v4 * w
+    v61 = w - w_r
+    v68 = v - v26
+    v76 = (
+        (((p1_hat * ((K1 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 *
+        v_r_dot) - (v_r * (v30 * v61))))) - (k_d * v68)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9)
+    )
+    v96 = w - v36
+    v100 = (
+        ((p2_hat * ((w_r_dot - (K3 * (v24 * v61))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4 * v52) -
+        (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (k_d * v96)) - (v30 / K2)
+    )
+    v123_ = (p1_hat - m)
+    v125_ = (p2_hat - I)
+    v130 = (
+        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v96 *
+        v96)))) + (0.5 * (m * (v68 * v68)))) + (((v123_ * v123_) + (v125_ * v125_)) / (2.0 * gamma))
+    )
+    return [v11, v15, o2, v26, v36, v76, v100, v130]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_3 = x[:, 3]
-    x_4 = x[:, 4]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    ref_2 = ref[:, 2]
-    ref_3 = ref[:, 3]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_5 = params[:, 5]
-    params_6 = params[:, 6]
-    v2 = x_5 - x_0
-    v4 = _np.cos(x_2)
-    v8 = x_6 - x_1
-    v9 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    v = x[:, 3]
+    w = x[:, 4]
+    x_r = x[:, 5]
+    y_r = x[:, 6]
+    phi_r = x[:, 7]
+    p1_hat = x[:, 8]
+    p2_hat = x[:, 9]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    v_r_dot = ref[:, 2]
+    w_r_dot = ref[:, 3]
+    m = params[:, 0]
+    I = params[:, 1]
+    K1 = params[:, 2]
+    K2 = params[:, 3]
+    K3 = params[:, 4]
+    k_d = params[:, 5]
+    gamma = params[:, 6]
+    v2 = x_r - x_
+    v4 = _np.cos(phi)
+    v8 = y_r - y
+    v9 = _np.sin(phi)
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
-    o2 = (x_7 - x_2)
-    v23 = x_2 - x_7
+    o2 = (phi_r - phi)
+    v23 = phi - phi_r
     v24 = _np.cos(v23)
-    v26 = (params_2 * v11) + (ref_0 * v24)
+    v26 = (K1 * v11) + (v_r * v24)
     v30 = _np.sin(v23)
-    v34 = params_3 * ref_0
-    v36 = (ref_1 - (params_4 * v30)) + (v34 * v15)
-    v43 = (ref_0 * (_np.cos(x_7))) - (x_3 * v4)
-    v46 = v9 * x_4
-    v52 = (ref_0 * (_np.sin(x_7))) - (x_3 * v9)
-    v54 = v4 * x_4
-    v61 = x_4 - ref_1
-    v68 = x_3 - v26
-    v73 = ((x_8 * ((params_2 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 * ref_2) - (ref_0 * (v30 * v61))))) - (params_5 * v68)) - ((x_0 - x_5) * v4)
-    o5 = (v73 - ((x_1 - x_6) * v9))
-    v96 = x_4 - v36
-    v100 = ((x_9 * ((ref_3 - (params_4 * (v24 * v61))) + ((v15 * (params_3 * ref_2)) + (v34 * (((v4 * v52) - (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (params_5 * v96)) - (v30 / params_3)
-    v130 = (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / params_3)) + (0.5 * (params_1 * (v96 * v96)))) + (0.5 * (params_0 * (v68 * v68)))) + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6))
-    return _stack([v11, v15, o2, v26, v36, o5, v100, v130], x.shape[0])
+    v34 = K2 * v_r
+    v36 = (w_r - (K3 * v30)) + (v34 * v15)
+    v43 = (v_r * (_np.cos(phi_r))) - (v * v4)
+    v46 = v9 * w
+    v52 = (v_r * (_np.sin(phi_r))) - (v * v9)
+    v54 = v4 * w
+    v61 = w - w_r
+    v68 = v - v26
+    v76 = (
+        (((p1_hat * ((K1 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 *
+        v_r_dot) - (v_r * (v30 * v61))))) - (k_d * v68)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9)
+    )
+    v96 = w - v36
+    v100 = (
+        ((p2_hat * ((w_r_dot - (K3 * (v24 * v61))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4 * v52) -
+        (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (k_d * v96)) - (v30 / K2)
+    )
+    v123_ = (p1_hat - m)
+    v125_ = (p2_hat - I)
+    v130 = (
+        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v96 *
+        v96)))) + (0.5 * (m * (v68 * v68)))) + (((v123_ * v123_) + (v125_ * v125_)) / (2.0 * gamma))
+    )
+    return _stack([v11, v15, o2, v26, v36, v76, v100, v130], x.shape[0])
+
+
+
+_closed_loop_outputs_groups = (("x", 10), ("ref", 4), ("params", 8), )
 
 
 def closed_loop_outputs(x, ref, params):
@@ -1496,67 +2374,137 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, v_c, w_c, F, M_z, V2]
     """
-    if type(x) is _nd and x.shape == (10,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (8,):
-        return _np.array(_closed_loop_outputs_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "closed_loop_outputs", ("x", "ref", "params", ))
-        return _closed_loop_outputs_numpy(x, ref, params).reshape((_n, 8))
-    return _np.array(_closed_loop_outputs_scalar(_as_list(x, 10, "closed_loop_outputs", "x"), _as_list(ref, 4, "closed_loop_outputs", "ref"), _as_list(params, 8, "closed_loop_outputs", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = _u10(x)
+            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
+            m, I, K1, K2, K3, k_d, gamma, _ = _u8(params)
+            v2 = x_r - x_
+            v4 = _m.cos(phi)
+            v8 = y_r - y
+            v9 = _m.sin(phi)
+            v11 = (v2 * v4) + (v8 * v9)
+            v15 = (v8 * v4) - (v2 * v9)
+            o2 = (phi_r - phi)
+            v23 = phi - phi_r
+            v24 = _m.cos(v23)
+            v26 = (K1 * v11) + (v_r * v24)
+            v30 = _m.sin(v23)
+            v34 = K2 * v_r
+            v36 = (w_r - (K3 * v30)) + (v34 * v15)
+            v43 = (v_r * (_m.cos(phi_r))) - (v * v4)
+            v46 = v9 * w
+            v52 = (v_r * (_m.sin(phi_r))) - (v * v9)
+            v54 = v4 * w
+            v61 = w - w_r
+            v68 = v - v26
+            v76 = (
+                (((p1_hat * ((K1 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24
+                * v_r_dot) - (v_r * (v30 * v61))))) - (k_d * v68)) - ((x_ - x_r) * v4)) - ((y - y_r)
+                * v9)
+            )
+            v96 = w - v36
+            v100 = (
+                ((p2_hat * ((w_r_dot - (K3 * (v24 * v61))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4
+                * v52) - (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (k_d * v96)) - (v30 / K2)
+            )
+            v123_ = (p1_hat - m)
+            v125_ = (p2_hat - I)
+            v130 = (
+                (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (0.5 * (I *
+                (v96 * v96)))) + (0.5 * (m * (v68 * v68)))) + (((v123_ * v123_) + (v125_ * v125_)) /
+                (2.0 * gamma))
+            )
+            _out = _np.empty(8)
+            _pi8(_out, 0, v11, v15, o2, v26, v36, v76, v100, v130)
+            return _out
+    except _RETRY:
+        pass
+    return (
+        _call("closed_loop_outputs", _closed_loop_outputs_groups, _closed_loop_outputs_scalar,
+        _closed_loop_outputs_numpy, (x, ref, params), (8,))
+    )
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-closed_loop_outputs.lists = _closed_loop_outputs_scalar
+def _closed_loop_outputs_lists(x, ref, params):
+    """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _closed_loop_outputs_scalar(_u10(_p10(*x)), _u4(_p4(*ref)), _u8(_p8(*params)))
+    except _RETRY:
+        return closed_loop_outputs(x, ref, params).ravel().tolist()
+
+
+closed_loop_outputs.lists = _closed_loop_outputs_lists
+
+
+
 
 
 def _V2_scalar(x, ref, params):
-    x_0, x_1, x_2, x_3, x_4, x_5, x_6, x_7, x_8, x_9 = x
-    ref_0, ref_1, _, _ = ref
-    params_0, params_1, params_2, params_3, params_4, _, params_6, _ = params
-    v3 = x_5 - x_0
-    v5 = _m.cos(x_2)
-    v9 = x_6 - x_1
-    v10 = _m.sin(x_2)
+    x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
+    v_r, w_r, _, _ = ref
+    m, I, K1, K2, K3, _, gamma, _ = params
+    v3 = x_r - x_
+    v5 = _m.cos(phi)
+    v9 = y_r - y
+    v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_7
+    v23 = phi - phi_r
     v24 = _m.cos(v23)
-    v42 = params_1 * ((x_4 - ((ref_1 - (params_4 * (_m.sin(v23)))) + ((params_3 * ref_0) * v17))) * (x_4 - ((ref_1 - (params_4 * (_m.sin(v23)))) + ((params_3 * ref_0) * v17))))
-    v55 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_3)) + (0.5 * v42)) + (0.5 * (params_0 * ((x_3 - ((params_2 * v12) + (ref_0 * v24))) * (x_3 - ((params_2 * v12) + (ref_0 * v24))))))
-    o0 = (v55 + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6)))
-    return [o0]
+    v41_ = (w - ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17)))
+    v52_ = (v - ((K1 * v12) + (v_r * v24)))
+    v58_ = (p1_hat - m)
+    v61_ = (p2_hat - I)
+    v66 = (
+        (((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v41_ *
+        v41_)))) + (0.5 * (m * (v52_ * v52_)))) + (((v58_ * v58_) + (v61_ * v61_)) / (2.0 * gamma))
+    )
+    return [v66]
 
 
 def _V2_numpy(x, ref, params):
-    x_0 = x[:, 0]
-    x_1 = x[:, 1]
-    x_2 = x[:, 2]
-    x_3 = x[:, 3]
-    x_4 = x[:, 4]
-    x_5 = x[:, 5]
-    x_6 = x[:, 6]
-    x_7 = x[:, 7]
-    x_8 = x[:, 8]
-    x_9 = x[:, 9]
-    ref_0 = ref[:, 0]
-    ref_1 = ref[:, 1]
-    params_0 = params[:, 0]
-    params_1 = params[:, 1]
-    params_2 = params[:, 2]
-    params_3 = params[:, 3]
-    params_4 = params[:, 4]
-    params_6 = params[:, 6]
-    v3 = x_5 - x_0
-    v5 = _np.cos(x_2)
-    v9 = x_6 - x_1
-    v10 = _np.sin(x_2)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    phi = x[:, 2]
+    v = x[:, 3]
+    w = x[:, 4]
+    x_r = x[:, 5]
+    y_r = x[:, 6]
+    phi_r = x[:, 7]
+    p1_hat = x[:, 8]
+    p2_hat = x[:, 9]
+    v_r = ref[:, 0]
+    w_r = ref[:, 1]
+    m = params[:, 0]
+    I = params[:, 1]
+    K1 = params[:, 2]
+    K2 = params[:, 3]
+    K3 = params[:, 4]
+    gamma = params[:, 6]
+    v3 = x_r - x_
+    v5 = _np.cos(phi)
+    v9 = y_r - y
+    v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
     v17 = (v9 * v5) - (v3 * v10)
-    v23 = x_2 - x_7
+    v23 = phi - phi_r
     v24 = _np.cos(v23)
-    v42 = params_1 * ((x_4 - ((ref_1 - (params_4 * (_np.sin(v23)))) + ((params_3 * ref_0) * v17))) * (x_4 - ((ref_1 - (params_4 * (_np.sin(v23)))) + ((params_3 * ref_0) * v17))))
-    v55 = ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / params_3)) + (0.5 * v42)) + (0.5 * (params_0 * ((x_3 - ((params_2 * v12) + (ref_0 * v24))) * (x_3 - ((params_2 * v12) + (ref_0 * v24))))))
-    o0 = (v55 + ((((x_8 - params_0) * (x_8 - params_0)) + ((x_9 - params_1) * (x_9 - params_1))) / (2.0 * params_6)))
-    return _stack([o0], x.shape[0])
+    v41_ = (w - ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17)))
+    v52_ = (v - ((K1 * v12) + (v_r * v24)))
+    v58_ = (p1_hat - m)
+    v61_ = (p2_hat - I)
+    v66 = (
+        (((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v41_ *
+        v41_)))) + (0.5 * (m * (v52_ * v52_)))) + (((v58_ * v58_) + (v61_ * v61_)) / (2.0 * gamma))
+    )
+    return _stack([v66], x.shape[0])
+
+
+
+_V2_groups = (("x", 10), ("ref", 4), ("params", 8), )
 
 
 def V2(x, ref, params):
@@ -1572,14 +2520,45 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    if type(x) is _nd and x.shape == (10,) and type(ref) is _nd and ref.shape == (4,) and type(params) is _nd and params.shape == (8,):
-        return _np.array(_V2_scalar(x.tolist(), ref.tolist(), params.tolist()), float)
-    if _any_batch(x, ref, params):
-        _n, (x, ref, params,) = _batch((x, ref, params,), (10, 4, 8, ), "V2", ("x", "ref", "params", ))
-        return _V2_numpy(x, ref, params).reshape((_n, 1))
-    return _np.array(_V2_scalar(_as_list(x, 10, "V2", "x"), _as_list(ref, 4, "V2", "ref"), _as_list(params, 8, "V2", "params")), float)
+    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+        if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
+
+            x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = _u10(x)
+            v_r, w_r, _, _ = _u4(ref)
+            m, I, K1, K2, K3, _, gamma, _ = _u8(params)
+            v3 = x_r - x_
+            v5 = _m.cos(phi)
+            v9 = y_r - y
+            v10 = _m.sin(phi)
+            v12 = (v3 * v5) + (v9 * v10)
+            v17 = (v9 * v5) - (v3 * v10)
+            v23 = phi - phi_r
+            v24 = _m.cos(v23)
+            v41_ = (w - ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17)))
+            v52_ = (v - ((K1 * v12) + (v_r * v24)))
+            v58_ = (p1_hat - m)
+            v61_ = (p2_hat - I)
+            v66 = (
+                (((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (0.5 * (I *
+                (v41_ * v41_)))) + (0.5 * (m * (v52_ * v52_)))) + (((v58_ * v58_) + (v61_ * v61_)) /
+                (2.0 * gamma))
+            )
+            _out = _np.empty(1)
+            _pi1(_out, 0, v66)
+            return _out
+    except _RETRY:
+        pass
+    return _call("V2", _V2_groups, _V2_scalar, _V2_numpy, (x, ref, params), (1,))
 
 
-# lists of floats in, a flat list out (row-major), no checks: for tight loops in pure Python
-V2.lists = _V2_scalar
+def _V2_lists(x, ref, params):
+    """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _V2_scalar(_u10(_p10(*x)), _u4(_p4(*ref)), _u8(_p8(*params)))
+    except _RETRY:
+        return V2(x, ref, params).ravel().tolist()
+
+
+V2.lists = _V2_lists
 
