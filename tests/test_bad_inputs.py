@@ -298,12 +298,14 @@ def _api_cases():
     from nhcodegen.runtime.simulation.scenario import load_scenario
 
     plan = load_plan_scenario("gnron_circle")
+    g = nhcodegen.load("diffdrive", "c")
     return [
         ("load unknown robot", lambda: nhcodegen.load("nosuch"), "no generated robot 'nosuch'"),
         ("load bad name", lambda: nhcodegen.load("../etc"), "is not a Python identifier"),
         ("load backend", lambda: nhcodegen.load("diffdrive", "fortran"), "unknown backend 'fortran'"),
         ("simulate method", lambda: nhcodegen.simulate("fukao2000", method="euler"), "unknown method 'euler'"),
         ("simulate backend", lambda: nhcodegen.simulate("fukao2000", backend="gpu"), "unknown backend 'gpu'"),
+        ("C function shape", lambda: g.S(np.zeros(4), np.zeros(8)), "S: argument 'q' has shape (4,)"),
         ("controller design", lambda: AdaptiveController("diffdrive", {"K1": 1.0}, np.zeros(3), {}), "design lacks"),
         ("scenario dict", lambda: load_scenario({"name": "x"}), "missing key 'robot'"),
         ("force at the goal", lambda: plan.field("new", 0.5).force(plan.goal), "has no limit there"),
@@ -315,7 +317,7 @@ def _api_cases():
     ]
 
 
-API_IDS = ["load unknown robot", "load bad name", "load backend", "simulate method", "simulate backend",
+API_IDS = ["load unknown robot", "load bad name", "load backend", "simulate method", "simulate backend", "C function shape",
            "controller design", "scenario dict", "force at the goal", "sampled order", "wall budget", "evaluation budget"]
 
 
