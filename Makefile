@@ -34,8 +34,10 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PYTHON) benchmarks/run.py
 
+# ruff on everything, mypy on the packages (configuration: [tool.mypy] in pyproject.toml)
 lint: $(STAMP)
 	$(PYTHON) -m ruff check nhcodegen derive tests benchmarks examples
+	$(PYTHON) -m mypy
 
 clean:
 	rm -rf results build *.egg-info .pytest_cache

@@ -15,6 +15,8 @@ with core(x, ..., params, pre(params)) equal to the original function.
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import sympy as sp
 
@@ -96,7 +98,7 @@ def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Functio
     # core(inputs..., pre)
     ins = [ca.SX.sym(g.name, g.size) for g in spec.inputs]
     h_sym = ca.SX.sym("pre", n_pre)
-    env = {}
+    env: dict = {}
     for g, x in zip(spec.inputs, ins, strict=True):
         for k, s in enumerate(g.symbols):
             env.setdefault(s, x[k])
@@ -120,12 +122,12 @@ def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Functio
 def _solve_with_factor(conv: Converter, b: Binding, h: ca.SX, start: int, n: int) -> None:
     """x with L L^T x = rhs, L and 1/diag(L) read from the precomputed vector h."""
     k = start
-    L = [[None] * n for _ in range(n)]
+    L: list[list[Any]] = [[None] * n for _ in range(n)]
     for i in range(n):
         for j in range(i):
             L[i][j] = h[k]
             k += 1
     inv = [h[k + i] for i in range(n)]
-    x = cholesky_substitute(L, inv, conv.matrix(b.value.b))
+    x = cholesky_substitute(L, inv, conv.matrix(b.value.b))  # type: ignore[union-attr]  # only Solve bindings come here
     for s_, v in zip(b.symbols, x, strict=True):
         conv.env[s_] = v

@@ -7,6 +7,8 @@ then merges what remains structurally equal.
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import sympy as sp
 
@@ -154,8 +156,8 @@ class Converter:
 def cholesky_factor(A: ca.SX):
     """L (lower triangle, as nested lists) and 1 / diag(L) with A = L L^T, built into the graph."""
     n = A.shape[0]
-    L = [[None] * n for _ in range(n)]
-    inv = [None] * n
+    L: list[list[Any]] = [[None] * n for _ in range(n)]
+    inv: list[Any] = [None] * n
     for j in range(n):
         s = A[j, j]
         for k in range(j):

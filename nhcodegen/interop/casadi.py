@@ -46,7 +46,7 @@ def serialized_files(spec, funcs: dict[str, ca.Function]) -> dict[str, str]:
             "shape": list(f.shape),
             "serialized": pub.serialize(),
         }
-    data = {"format": FORMAT, "robot": spec.robot, "digest": spec.inputs_digest, "casadi": ca.__version__,
+    data = {"format": FORMAT, "robot": spec.robot, "digest": spec.inputs_digest, "casadi": ca.__version__,  # type: ignore[attr-defined]  # not in casadi's stubs
             "functions": functions}
     return {file_name(spec.robot): json.dumps(data, indent=1) + "\n"}
 
@@ -74,7 +74,7 @@ def _function(path: str, name: str) -> ca.Function:
     except RuntimeError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise NhcodegenError(f"{path}: '{name}' was serialized by CasADi {data['casadi']} and cannot be read by "
-                             f"CasADi {ca.__version__} ({first}): run `make derive`") from None
+                             f"CasADi {ca.__version__} ({first}): run `make derive`") from None  # type: ignore[attr-defined]
 
 
 def function(folder: Path, robot: str, name: str) -> ca.Function:

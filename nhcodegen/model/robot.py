@@ -129,8 +129,8 @@ class Robot:
     G: sp.Matrix | None = None
     independent_velocities: Sequence[sp.Symbol] | None = None
     S: sp.Matrix | None = None
-    nu_names: Sequence[str] | None = None
-    input_names: Sequence[str] | None = None
+    nu_names: Sequence[str] = ()
+    input_names: Sequence[str] = ()
     units: Mapping[str, str] = field(default_factory=dict)
     description: str = ""
     pose: Sequence[sp.Symbol] | None = None
@@ -173,7 +173,7 @@ class Robot:
                 raise ModelError(self.name, f"S(q) has {self.S.rows} rows, expected {n}")
             k = self.S.cols
         else:
-            idx = list(self.independent_velocities)
+            idx = list(self.independent_velocities or ())
             for c in idx:
                 if c not in self.q.q:
                     raise ModelError(self.name, f"independent velocity '{c}' is not a coordinate")

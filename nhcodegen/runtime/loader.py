@@ -147,6 +147,8 @@ def _load_extension(robot: str):
     name = f"_{robot}_ext"
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
     spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
+    if spec is None:
+        return None
     mod = importlib.util.module_from_spec(spec)
     loader.exec_module(mod)
     return mod
@@ -160,6 +162,11 @@ class CModel:
     arguments. ``sum(name, *args)`` adds a function's rows in C (e.g. the force of many obstacles)."""
 
     backend = "c"
+    # set from the generated module in __init__ (with every other constant of the contract)
+    STATE_NAMES: tuple[str, ...]
+    REF_NAMES: tuple[str, ...]
+    PARAM_NAMES: tuple[str, ...]
+    OUTPUT_NAMES: tuple[str, ...]
 
     def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extension: bool = True) -> None:
         mod = generated_module(robot)

@@ -7,6 +7,7 @@ expression; ``to_json`` and ``to_markdown`` print it deterministically.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
@@ -73,7 +74,7 @@ def derive(robot: Robot) -> Derivation:
         S = trig_normal_matrix(robot.S, q)
         checks.check_explicit_S(robot, S)
     else:
-        idx = [q.index(c) for c in robot.independent_velocities]
+        idx = [q.index(c) for c in robot.independent_velocities or ()]
         S = null_space_S(robot.A, q, idx, robot.name)
     if robot.T is not None:
         M = mass_matrix(robot.T, dq, q)
@@ -158,7 +159,7 @@ def _dot_names(r) -> dict:
     return out
 
 
-def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, sp.Expr] | str]]] = ()) -> str:
+def to_markdown(d: Derivation, extra_sections: Sequence[tuple[str, list[tuple[str, sp.Expr] | str]]] = ()) -> str:
     """The derivation as Markdown; an item of an extra section is (symbol, expression) or a line of text."""
     r = d.robot
     names = _dot_names(r)

@@ -135,7 +135,7 @@ def linear_form(
     for i in range(E.rows):
         fast = _ring_terms(E[i], unknown_set) if E[i] != 0 else {}
         if fast is not None:
-            acc = {}
+            acc: dict[sp.Expr, sp.Expr] = {}
             for known, dep in fast.items():
                 if dep.free_symbols & unknown_set:
                     acc[known] = acc.get(known, 0) + dep
@@ -146,7 +146,7 @@ def linear_form(
                 if g != 0:
                     groups.append((i, key, g))
             continue
-        acc: dict[sp.Expr, sp.Expr] = {}
+        acc = {}
         for term in sp.Add.make_args(sp.expand(E[i])):
             if not term.free_symbols & unknown_set:
                 E0[i] += term

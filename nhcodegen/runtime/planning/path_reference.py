@@ -21,6 +21,8 @@ from nhcodegen.errors import InputError
 
 
 class PathReference:
+    names: tuple[str, ...] = ()  # the reference inputs it drives (set by the scenario)
+
     def __init__(self, path, v_max: float, a_max: float, a_lat_max: float, smoothing: float = 0.03,
                  samples: int = 20001) -> None:
         """``smoothing``: the RMS distance (m) the smoothed curve may keep from the resampled path."""

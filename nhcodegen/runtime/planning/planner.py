@@ -58,7 +58,7 @@ def plan(pf: PotentialField, start, *, step: float, tolerance: float, max_iterat
     path = [q.copy()]
     h = step
     prev_dir = None
-    best = np.linalg.norm(q - goal)
+    best = float(np.linalg.norm(q - goal))
     best_at = 0
     outcome, stalled_at = "max_iterations", None
     min_step = tolerance * 1e-3

@@ -140,7 +140,7 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
     ns = data["n"] if isinstance(data["n"], list) else [data["n"]]
     if not ns:
         raise _err(src, "key 'n' must be a positive number or a list of them")
-    ns = tuple(number(v, "n", f"scenario {src}", positive=True) for v in ns)
+    n_values = tuple(number(v, "n", f"scenario {src}", positive=True) for v in ns)
     pots = data.get("potentials", ["classic", "new"])
     if not isinstance(pots, list) or not pots or any(p not in ("classic", "new") for p in pots):
         raise _err(src, "key 'potentials' must be a list of \"classic\" and/or \"new\"")
@@ -155,7 +155,7 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
         obstacles=_obstacles(data.get("obstacles"), src), xi=number(data["xi"], "xi", f"scenario {src}", positive=True),
         eta=number(data["eta"], "eta", f"scenario {src}", positive=True),
         rho0=number(data["rho0"], "rho0", f"scenario {src}", positive=True),
-        m=int(m), n=ns, potentials=tuple(pots), step=number(data["step"], "step", f"scenario {src}", positive=True),
+        m=int(m), n=n_values, potentials=tuple(pots), step=number(data["step"], "step", f"scenario {src}", positive=True),
         tolerance=number(data["tolerance"], "tolerance", f"scenario {src}", positive=True), max_iterations=iters, window=window,
         source=src,
     )

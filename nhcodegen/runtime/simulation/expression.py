@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import ast
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, NoReturn
 
 import casadi as ca
 import numpy as np
@@ -24,7 +25,7 @@ from nhcodegen.errors import ScenarioError
 MAX_LENGTH = 4000
 MAX_DEPTH = 60
 
-FUNCTIONS = {
+FUNCTIONS: dict[str, Callable[..., Any]] = {
     "sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp, "log": ca.log, "sqrt": ca.sqrt,
     "abs": ca.fabs, "tanh": ca.tanh, "sinh": ca.sinh, "cosh": ca.cosh, "asin": ca.asin, "acos": ca.acos,
     "atan": ca.atan, "atan2": ca.atan2, "min": ca.fmin, "max": ca.fmax, "floor": ca.floor, "ceil": ca.ceil,
@@ -44,7 +45,7 @@ class _Parser:
         self.text, self.names, self.t, self.where = text, names, t, where
         self.breakpoints: set[float] = set()
 
-    def fail(self, node, message: str):
+    def fail(self, node, message: str) -> NoReturn:
         col = getattr(node, "col_offset", None)
         at = f" at column {col + 1}" if col is not None else ""
         raise ScenarioError(f"{self.where}: {message}{at} in {self.text!r}")
@@ -176,7 +177,7 @@ class Vectorized:
             raise ValueError("Vectorized needs a function of one scalar input")
         self.f = f
         self.n_out = f.nnz_out(0)
-        prog = []
+        prog: list[tuple] = []
         for k in range(f.n_instructions()):
             op = _OPS[f.instruction_id(k)]
             ins, outs = list(f.instruction_input(k)), list(f.instruction_output(k))
@@ -196,7 +197,7 @@ class Vectorized:
         t = np.asarray(t, dtype=float)
         flat = t.reshape(-1)
         out = np.zeros((flat.size, self.n_out))
-        w: dict[int, object] = {}
+        w: dict[int, Any] = {}
         with np.errstate(all="ignore"):
             for ins in self.prog:
                 kind = ins[0]

@@ -76,7 +76,7 @@ def projection_checks(model, res) -> dict:
     k = len(names)
     thresholds, bounds = vals[:k], vals[k:]
     dV2 = np.diff(res.V2)
-    out = {}
+    out: dict = {}
     inactive_all = np.ones(dV2.size, dtype=bool)
     for i, n in enumerate(names):
         x = res.states[:, res.state_names.index(n)]

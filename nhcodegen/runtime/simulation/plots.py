@@ -92,8 +92,8 @@ def plot_result(res, folder: Path) -> list[Path]:
 
     pose = tuple(getattr(m, "POSE_NAMES", ()))
     if not res.closed_loop:
-        groups = (("q", m.Q_NAMES, "coordinates q"), ("nu", m.NU_NAMES, "velocities nu"))
-        for key, names, what in groups:
+        plant_groups = (("q", m.Q_NAMES, "coordinates q"), ("nu", m.NU_NAMES, "velocities nu"))
+        for key, names, what in plant_groups:
             out.append(_series(folder / f"{key}.png", t, [(res.state(n), _label(n, units)) for n in names], what,
                                f"{what} — {title}", shade))
         out.append(_series(folder / "inputs.png", t, [(res.output(n), _label(n, units)) for n in res.output_names],

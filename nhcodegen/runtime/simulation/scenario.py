@@ -27,6 +27,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -61,13 +62,13 @@ class Scenario:
     robot_params: dict[str, float]
     gains: dict[str, float]
     initial: dict[str, float]
-    reference: object = None
+    reference: Any = None
     adaptation: bool = True
     source: str = "<object>"
     sweep: dict = field(default_factory=lambda: {"relative": 0.3, "ranges": {}, "seed": 0})
     controller: str | None = None
     module_name: str = ""
-    inputs: object = None
+    inputs: Any = None
     metrics: dict = field(default_factory=lambda: {"segments": (), "labels": ()})
     figures: dict = field(default_factory=lambda: {"shade": ()})
     description: str = ""
@@ -288,7 +289,7 @@ def _inputs(spec, mod, src: str, base: Path | None):
 
 def _sweep(spec, names, src: str) -> dict:
     """[sweep]: relative = 0.3 (every true parameter within +-30 %), ranges = {b = [lo, hi], ...}, seed = 0."""
-    out = {"relative": 0.3, "ranges": {}, "seed": 0}
+    out: dict[str, Any] = {"relative": 0.3, "ranges": {}, "seed": 0}
     if spec is None:
         return out
     if not isinstance(spec, dict):
@@ -387,7 +388,7 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         if given:
             raise ScenarioError(f"{_where(src)}: key 'initial.{given[0]}' is set by the waypoint reference "
                                 "(the reference robot starts on the path); remove it")
-        initial.update(zip(optional, (float(v) for v in reference.pose(0.0)[0]), strict=True))
+        initial.update(zip(optional, (float(v) for v in reference.pose(0.0)[0]), strict=True))  # type: ignore[union-attr]
         initial = {n: initial[n] for n in state_names}
     gains_names = tuple(n for n in mod.DESIGN_NAMES if n not in mod.PHYSICAL_NAMES) if closed else ()
     robot_params = _table(data, "robot_params", mod.PHYSICAL_NAMES, src)
