@@ -1,7 +1,7 @@
 """The paper's equations for the two-wheeled robot, written by hand in plain numpy.
 
 Independent of the toolchain: nothing here touches sympy or the generated code. Arrays carry a
-leading batch axis N. Equation numbers are Fukao, Nakagawa & Adachi (2000), with NOTES.md's readings.
+leading batch axis N. Equation numbers are Fukao, Nakagawa & Adachi (2000), read as docs/paper-notes.md says.
 """
 
 from __future__ import annotations

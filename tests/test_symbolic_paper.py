@@ -69,7 +69,7 @@ def test_theta_and_sigma_of_notes(diffdrive):
 
 
 def test_true_values_of_notes(diffdrive):
-    """The table of NOTES.md: a1 = 6.6667, a2 = 5, p = (0.37955, -0.01455, 0.135), theta = (0.075, 0.1)."""
+    """The table of docs/paper-notes.md: a1 = 6.6667, a2 = 5, p = (0.37955, -0.01455, 0.135), theta = (0.075, 0.1)."""
     D = diffdrive.derivation
     vals = D.robot.parameters
     p = [float(v.subs(vals)) for v in D.p.values()]
