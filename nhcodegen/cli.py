@@ -14,6 +14,7 @@ from nhcodegen.errors import NhcodegenError
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
+    """`nhcodegen derive`: derive the robots of ``args.derive_dir`` into ``args.out``; prints p and theta per robot. Returns 0."""
     from nhcodegen.pipeline import derive_all
 
     t0 = time.perf_counter()
@@ -38,6 +39,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    """`nhcodegen list`: print the available robots (controllers, parameters) and shipped scenarios. Returns 0."""
     from nhcodegen.runtime.catalog import listing
 
     print(listing())
@@ -45,18 +47,21 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """`nhcodegen simulate`: see nhcodegen.runtime.commands.simulate. Returns the exit status."""
     from nhcodegen.runtime.commands.simulate import simulate_command
 
     return simulate_command(args)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    """`nhcodegen plan`: see nhcodegen.runtime.commands.plan. Returns the exit status."""
     from nhcodegen.runtime.commands.plan import plan_command
 
     return plan_command(args)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """`nhcodegen sweep`: see nhcodegen.runtime.commands.sweep. Returns the exit status."""
     from nhcodegen.runtime.commands.sweep import sweep_command
 
     return sweep_command(args)
@@ -66,11 +71,13 @@ class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error (``nhcodegen: error: ...``, exit 2) instead of usage + error."""
 
     def error(self, message: str):  # type: ignore[override]
+        """Print ``message`` as one line, ``nhcodegen: error: ...``, and exit with status 2."""
         where = f"{self.prog.split(' ', 1)[1]}: " if " " in self.prog else ""
         self.exit(2, f"nhcodegen: error: {where}{message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every ``nhcodegen`` subcommand (each sets ``func``, the command to run)."""
     ap = _Parser(
         prog="nhcodegen",
         description="Verified controller and simulator code for nonholonomic robots (Fukao et al. 2000).",
@@ -142,6 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: sys.argv); an NhcodegenError becomes one line on stderr and
+    exit status 2. Returns the exit status."""
     ap = build_parser()
     args = ap.parse_args(argv)
     try:

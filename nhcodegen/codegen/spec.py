@@ -28,10 +28,12 @@ class Group:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The entries' public names (trailing underscores dropped, see public_name)."""
         return tuple(public_name(s) for s in self.symbols)
 
     @property
     def size(self) -> int:
+        """The number of entries of the flat vector."""
         return len(self.symbols)
 
 
@@ -75,6 +77,7 @@ class FunctionSpec:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the output matrix."""
         return self.output.shape
 
 
@@ -91,6 +94,7 @@ class ModuleSpec:
     inputs_digest: str = ""
 
     def function(self, name: str) -> FunctionSpec:
+        """The FunctionSpec called ``name``; KeyError if the module has none."""
         for f in self.functions:
             if f.name == name:
                 return f
@@ -98,6 +102,7 @@ class ModuleSpec:
 
 
 def digest(*parts: str) -> str:
+    """A 16-hex-digit SHA-256 digest of the strings ``parts`` (the inputs digest of generated files)."""
     h = hashlib.sha256()
     for p in parts:
         h.update(p.encode())

@@ -10,6 +10,7 @@ import jinja2
 
 
 def templates_dir() -> Path:
+    """The folder of the jinja2 templates (the installed nhcodegen.templates, else the source tree's templates/)."""
     try:
         p = Path(str(resources.files("nhcodegen.templates")))
         if (p / "python").is_dir():
@@ -24,6 +25,7 @@ def templates_dir() -> Path:
 
 @cache
 def environment(language: str) -> jinja2.Environment:
+    """A jinja2 environment over the templates of ``language`` ("python" or "c"), strict about undefined names."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(templates_dir() / language)),
         undefined=jinja2.StrictUndefined,
@@ -35,4 +37,5 @@ def environment(language: str) -> jinja2.Environment:
 
 
 def render(language: str, name: str, **context) -> str:
+    """Render template ``name`` of ``language`` with ``context``; returns the text."""
     return environment(language).get_template(name).render(**context)

@@ -138,6 +138,7 @@ class Converter:
         raise NotImplementedError(f"no CasADi translation for {e.func.__name__} in {sp.sstr(e)[:80]}")
 
     def reciprocal(self, d: sp.Expr) -> ca.SX:
+        """1 / d as one shared CasADi node (divisions by the same denominator become one reciprocal)."""
         key = ("1/", d)
         hit = self.memo.get(key)
         if hit is None:
@@ -146,6 +147,7 @@ class Converter:
         return hit
 
     def matrix(self, m: sp.Matrix) -> ca.SX:
+        """A sympy matrix as a CasADi SX matrix of the same shape, entry by entry."""
         out = ca.SX(m.rows, m.cols)
         for i in range(m.rows):
             for j in range(m.cols):
@@ -197,6 +199,8 @@ def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:
 
 
 def bind(conv: Converter, binding: Binding) -> None:
+    """Evaluate ``binding`` in the graph of ``conv`` (an expression, a linear solve or a total derivative)
+    and make its symbols stand for the result in later conversions."""
     v = binding.value
     if isinstance(v, Solve):
         A, b = conv.matrix(v.A), conv.matrix(v.b)

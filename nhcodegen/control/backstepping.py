@@ -48,6 +48,7 @@ class ControlDesign:
 
     @property
     def theta_hat_flat(self) -> tuple[sp.Symbol, ...]:
+        """The estimates theta_hat of eq. (15), column by column, as one tuple."""
         return tuple(s for col in self.theta_hat for s in col)
 
     @property
@@ -71,6 +72,12 @@ def _check_symbols(name: str, expr, allowed: set, robot) -> None:
 
 
 def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
+    """Theorem III.1 for the derivation ``D`` and kinematic controller ``K``: dV1/dq, the exact total
+    derivative of nu_c, Y_c, tau of (13), the laws (15)-(16) and V2 of (17), as a ControlDesign.
+
+    Raises ControllerError when the robot has no unknown parameter, the gains lack k_d, gamma or
+    lambda_, shapes do not match, or an assumption fails: nu_c, T or q_r_dot uses an unknown parameter
+    (Assumption III.1), or dV1/dq does (Assumption III.3)."""
     r = D.robot
     if not r.unknown:
         raise ControllerError(r.name, f"controller '{K.name}': the robot has no unknown parameter, so Theorem III.1 "

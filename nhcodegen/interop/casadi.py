@@ -22,6 +22,7 @@ FORMAT = 1
 
 
 def file_name(robot: str) -> str:
+    """The file in generated/<robot>/ that holds the robot's serialized casadi.Functions."""
     return f"{robot}_casadi.json"
 
 

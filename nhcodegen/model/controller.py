@@ -118,4 +118,5 @@ class KinematicController:
 
     @property
     def u_r_dot(self) -> tuple[sp.Symbol, ...]:
+        """The time derivatives of the reference inputs, named ``<u>_dot``."""
         return tuple(sp.Symbol(f"{u}_dot") for u in self.u_r)

@@ -209,10 +209,12 @@ class Robot:
 
     @property
     def n(self) -> int:
+        """n, the number of generalized coordinates."""
         return len(self.q)
 
     @property
     def m(self) -> int:
+        """m, the number of constraints (rows of A)."""
         return self.A.rows
 
     @property
@@ -222,8 +224,10 @@ class Robot:
 
     @property
     def nu(self) -> tuple[sp.Symbol, ...]:
+        """The symbols of nu (eq. 4)."""
         return tuple(sp.Symbol(s) for s in self.nu_names)
 
     @property
     def nu_dot(self) -> tuple[sp.Symbol, ...]:
+        """The symbols of nu_dot, named ``<nu>_dot``."""
         return tuple(sp.Symbol(f"{s}_dot") for s in self.nu_names)

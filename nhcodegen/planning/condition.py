@@ -74,6 +74,7 @@ def kappa_expr() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
 
 
 def kappa_function() -> FunctionSpec:
+    """kappa(g, rho0, n) of the module docstring as the generated function ``kappa`` (our result, not Ge & Cui's)."""
     s_star, inner, edge = kappa_expr()
     gg, r0, nn = CONDITION_IN.symbols
     sub = {g: gg, rho0: r0, n: nn}
@@ -86,6 +87,8 @@ def kappa_function() -> FunctionSpec:
 
 
 def condition_files(_spec=None) -> dict[str, str]:
+    """condition.md and condition.json for generated/potentials/: every step of the derivation of kappa,
+    checked with sympy as it is written."""
     terms = part_a()
     signs = [bool(t.is_negative) for t in terms]
     phi = phi_beyond()

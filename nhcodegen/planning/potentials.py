@@ -35,6 +35,7 @@ REP_N = Group("rep_n", (eta, rho0, n), "eta, rho0 and the exponent n > 0 of the 
 
 
 def rho_goal() -> sp.Expr:
+    """rho(q, q_goal), the distance from the point to the goal (Ge & Cui eq. 1)."""
     return sp.sqrt((x - gx) ** 2 + (y - gy) ** 2)
 
 
@@ -53,14 +54,17 @@ def rho_wall() -> sp.Expr:
 
 
 def U_att(m: int) -> sp.Expr:
+    """The attractive potential 1/2 xi rho_goal^m, m = 1 or 2 (Ge & Cui eq. 1)."""
     return xi * rho_goal() ** m / 2
 
 
 def U_classic(rho: sp.Expr) -> sp.Expr:
+    """The classic repulsive potential of distance ``rho`` to the obstacle (Ge & Cui eq. 3)."""
     return sp.Piecewise((eta * (1 / rho - 1 / rho0) ** 2 / 2, rho <= rho0), (0, True))
 
 
 def U_new(rho: sp.Expr) -> sp.Expr:
+    """The new repulsive potential 1/2 eta (1/rho - 1/rho0)^2 rho_goal^n inside rho0, 0 outside (Ge & Cui Sec. III)."""
     rg = sp.Pow((x - gx) ** 2 + (y - gy) ** 2, n / 2)  # rho_g^n
     return sp.Piecewise((eta * (1 / rho - 1 / rho0) ** 2 * rg / 2, rho <= rho0), (0, True))
 
@@ -71,6 +75,8 @@ def force(U: sp.Expr) -> sp.Matrix:
 
 
 def potential_module() -> ModuleSpec:
+    """The module specification of generated/potentials/: distances, potentials and their forces -grad U
+    for circles and walls, and kappa."""
     fns: list[FunctionSpec] = [
         FunctionSpec("rho_circle", (Q, CIRCLE), sp.Matrix([rho_circle()]), "distance to a circle's surface"),
         FunctionSpec("rho_wall", (Q, WALL), sp.Matrix([rho_wall()]), "distance to a wall segment"),

@@ -37,6 +37,8 @@ def _scenario_line(path: Path) -> str:
 
 
 def listing() -> str:
+    """The text of `nhcodegen list`: the generated robots with their controllers and parameters, and the
+    shipped scenarios with their descriptions."""
     lines = ["Robots (generated/):"]
     robots: dict[str, list] = {}
     for name in generated_modules():

@@ -27,6 +27,7 @@ class BuildError(NhcodegenError):
 
 
 def cache_root() -> Path:
+    """Where compiled libraries are cached: $NHCODEGEN_CACHE, else $XDG_CACHE_HOME/nhcodegen, else ~/.cache/nhcodegen."""
     env = os.environ.get("NHCODEGEN_CACHE")
     if env:
         return Path(env)
@@ -35,6 +36,7 @@ def cache_root() -> Path:
 
 
 def compiler() -> str:
+    """The C compiler ($CC, default cc); BuildError when there is none."""
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
         raise BuildError(f"no C compiler '{cc}' found (set CC) to build the C backend")
@@ -42,6 +44,7 @@ def compiler() -> str:
 
 
 def build_key(sources: list[Path], flags: tuple[str, ...], cc: str) -> str:
+    """A digest of the sources' names and contents, the flags and the compiler: the cache key of a build."""
     h = hashlib.sha256()
     for p in sorted(sources):
         h.update(p.name.encode())

@@ -49,6 +49,8 @@ def add_generated_path(folder) -> None:
 
 
 def generated_module(robot: str) -> ModuleType:
+    """The generated Python module ``generated.<robot>`` (the shipped folder or one of NHCODEGEN_GENERATED);
+    NhcodegenError naming where it looked when there is none."""
     if not isinstance(robot, str) or not robot.isidentifier():
         raise NhcodegenError(f"robot name {robot!r} is not a Python identifier")
     pkg = _generated_package()
@@ -63,6 +65,7 @@ def generated_module(robot: str) -> ModuleType:
 
 
 def generated_dir(robot: str) -> Path:
+    """The folder of the generated module ``robot`` (its C sources live there)."""
     return Path(str(resources.files(f"generated.{robot}")))
 
 

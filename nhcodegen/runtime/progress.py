@@ -24,5 +24,6 @@ class Progress:
             sys.stderr.flush()
 
     def close(self) -> None:
+        """End the progress line (a newline on stderr) if one was drawn."""
         if self.enabled and self.last >= 0:
             sys.stderr.write("\n")

@@ -19,6 +19,7 @@ _SEED = 20000  # fixed: checks are deterministic
 
 
 def sample_points(symbols: Sequence[sp.Symbol], n: int = N_SAMPLES, scale: float = np.pi) -> np.ndarray:
+    """``n`` fixed pseudo-random points, uniform in [-scale, scale] for each of ``symbols``; shape (n, len(symbols))."""
     rng = np.random.default_rng(_SEED)
     return rng.uniform(-scale, scale, size=(n, len(symbols)))
 

@@ -35,30 +35,37 @@ class Derivation:
     # convenience accessors named as in the paper
     @property
     def M_bar(self) -> sp.Matrix:
+        """M_bar = S^T M S (eq. 5)."""
         return self.reduced.M_bar
 
     @property
     def V_bar(self) -> sp.Matrix:
+        """V_bar = S^T (M S_dot + V S) (eq. 5)."""
         return self.reduced.V_bar
 
     @property
     def G_bar(self) -> sp.Matrix:
+        """G_bar = S^T G (eq. 5)."""
         return self.reduced.G_bar
 
     @property
     def B_bar(self) -> sp.Matrix:
+        """B_bar = S^T B (eq. 5)."""
         return self.reduced.B_bar
 
     @property
     def Y(self) -> sp.Matrix:
+        """The regressor Y of M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)."""
         return self.regressor.Y
 
     @property
     def p(self) -> dict[str, sp.Expr]:
+        """The minimal parameter vector p of eq. (8), name -> expression of the physical parameters."""
         return dict(zip(self.regressor.names, self.regressor.p, strict=True))
 
     @property
     def theta(self) -> dict[str, sp.Expr]:
+        """The kinematic parameters theta_ij of eq. (7), name -> expression of the physical parameters."""
         return {
             n: t
             for names, th in zip(self.kinematic.names, self.kinematic.theta, strict=True)
@@ -101,14 +108,17 @@ def derive(robot: Robot) -> Derivation:
 
 
 def expr_string(e) -> str:
+    """A sympy expression as a deterministic string (lexicographic order), for derivation.json."""
     return sp.sstr(e, order="lex")
 
 
 def matrix_strings(m: sp.Matrix) -> list[list[str]]:
+    """A matrix as nested lists of expr_string, row by row."""
     return [[expr_string(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
 
 
 def to_dict(d: Derivation) -> dict:
+    """The derivation as plain data: the robot, M, V, G, S, M_bar, V_bar, G_bar, B_bar, Y, p, sigma and theta."""
     r = d.robot
     k = d.kinematic
     return {
@@ -143,6 +153,7 @@ def to_dict(d: Derivation) -> dict:
 
 
 def to_json(d: Derivation, extra: dict | None = None) -> str:
+    """derivation.json: to_dict (updated with ``extra``) as indented JSON."""
     data = to_dict(d)
     if extra:
         data.update(extra)

@@ -56,6 +56,7 @@ class ReducedDynamics:
 
 
 def reduce_dynamics(S, M, V, G, B, q, dq) -> ReducedDynamics:
+    """M_bar, V_bar, G_bar, B_bar of eq. (5) from S, M, V, G, B of eqs. (1), (4), in trig normal form."""
     St = S.T
     return ReducedDynamics(
         M_bar=trig_normal_matrix(St * M * S, q),

@@ -107,6 +107,7 @@ def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
 
 
 def trig_normal_matrix(m: sp.Matrix, angles: Iterable[sp.Symbol]) -> sp.Matrix:
+    """trig_normal of every entry of ``m``."""
     angles = tuple(angles)
     return m.applyfunc(lambda e: trig_normal(e, angles))
 

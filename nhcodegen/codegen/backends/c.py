@@ -46,6 +46,8 @@ def _doc(f) -> str:
 
 
 def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = CConfig()) -> dict[str, str]:
+    """The C files of one module: ``{file name: text}`` for the library, header, CasADi bodies, Python
+    extension and build glue, from the module specification and its CasADi functions (name -> Function)."""
     prefix = config.prefix or spec.robot
     cg = ca.CodeGenerator(
         f"{spec.robot}_casadi",

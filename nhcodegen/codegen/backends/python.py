@@ -29,6 +29,8 @@ def _returns(f: FunctionSpec) -> str:
 
 
 def function_context(f: FunctionSpec, cf: ca.Function) -> dict:
+    """The template context of one generated Python function: its name, argument groups with sizes and
+    entries, output shape, docstring, and the straight-line code of ``cf``'s instruction list."""
     rows, cols = f.shape
     argnames = [g.name for g in f.inputs]
     return {
@@ -60,6 +62,7 @@ def literal(value) -> str:
 
 
 def render_python(spec: ModuleSpec, funcs: dict[str, ca.Function], config: PythonConfig = PythonConfig()) -> dict[str, str]:
+    """The Python module of ``spec`` as ``{'__init__.py': text}`` (numpy and math only at run time)."""
     ctx = [function_context(f, funcs[f.name]) for f in spec.functions]
     names = [*spec.constants, *spec.values, "UNITS", "FUNCTIONS", "OPERATION_COUNTS", *(f.name for f in spec.functions)]
     text = render(

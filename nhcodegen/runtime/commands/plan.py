@@ -14,6 +14,8 @@ def _label_file(label: str) -> str:
 
 
 def plan_command(args) -> int:
+    """`nhcodegen plan`: plan with every potential of the scenario; write the paths, outcome.json and
+    field.png, print one line per run. Returns 0."""
     from nhcodegen.runtime.planning.plots import plot_plans
     from nhcodegen.runtime.planning.scenario import load_plan_scenario, run_plans
 
@@ -39,6 +41,8 @@ def plan_command(args) -> int:
 
 
 def plan_track_command(args) -> int:
+    """`nhcodegen simulate` of a plan-then-track scenario: plan, track the planned path with the dynamic
+    robot, write the paths, trajectory, metrics and figures. Returns 0."""
     from nhcodegen.runtime.planning.plots import plot_plan_track, plot_plans
     from nhcodegen.runtime.planning.scenario import load_plan_scenario
     from nhcodegen.runtime.planning.track import plan_and_track

@@ -72,6 +72,8 @@ def summary(res: SimulationResult, out: Path) -> str:
 
 
 def simulate_command(args) -> int:
+    """`nhcodegen simulate`: run the scenario, write trajectory.csv, metrics.json and the figures (and
+    comparison.md with --compare) into the output folder, print the summary. Returns 0."""
     from nhcodegen.runtime.commands.plan import plan_track_command
     from nhcodegen.runtime.planning.scenario import is_plan_scenario
 
@@ -110,5 +112,6 @@ def simulate_command(args) -> int:
 
 
 def write_path(path_arr, dest: Path) -> Path:
+    """Write an (N, 2) path as a CSV with the header x,y to ``dest``; returns ``dest``."""
     np.savetxt(dest, path_arr, delimiter=",", header="x,y", comments="", fmt="%.10g")
     return dest

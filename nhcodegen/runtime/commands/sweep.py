@@ -24,6 +24,8 @@ def partial_folder(out: Path) -> Path:
 
 
 def sweep_command(args) -> int:
+    """`nhcodegen sweep`: draw the true parameters, run them, write sweep.csv and summary.json, print the
+    summary. Returns 0."""
     from nhcodegen.runtime.simulation.scenario import load_scenario
     from nhcodegen.runtime.simulation.sweep import SweepResult, check_options, prepare, sweep
     from nhcodegen.runtime.simulation.sweep_store import LOCK, MANIFEST, TABLE, mismatch, read_manifest

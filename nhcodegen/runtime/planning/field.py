@@ -129,6 +129,7 @@ class PotentialField:
         return np.zeros(2)
 
     def potential(self, q) -> float:
+        """The total potential at the point ``q``: attractive plus every obstacle's repulsive term."""
         q = np.asarray(q, dtype=float)
         U = float(np.asarray(getattr(self._mod, f"U_att{self.m}")(q, self.goal, self._att)).ravel()[0])
         rep = self._rep_terms("rep" if self.kind == "classic" else "new", q, "U")

@@ -121,9 +121,12 @@ class PathReference:
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
+        """The times where the speed profile changes form (end of the ramp up, start of the ramp down, end)."""
         return (self.T_a, self.T_a + self.T_cruise, self.duration)
 
     def summary(self) -> dict:
+        """Length, duration, cruise speed, the largest speed, acceleration, lateral acceleration and deviation
+        from the path reached, and the limits."""
         t = np.linspace(0, self.duration, 20001)
         r = self(t)
         return {

@@ -36,6 +36,8 @@ class PlanResult:
     info: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
+        """The run as a JSON-ready dict: label, outcome, final distance to the goal, iterations, force
+        evaluations, smallest clearance, where it stalled, wall time."""
         return {
             "label": self.label,
             "outcome": self.outcome,
@@ -51,6 +53,10 @@ class PlanResult:
 
 def plan(pf: PotentialField, start, *, step: float, tolerance: float, max_iterations: int,
          window: int = 200, label: str = "") -> PlanResult:
+    """Descend the total force of ``pf`` from ``start`` with steps of at most ``step`` m until the goal is
+    within ``tolerance`` (``reached``), the distance stops improving for ``window`` iterations
+    (``stalled`` or ``oscillating``), or ``max_iterations`` pass. Steps never enter an obstacle.
+    Returns a PlanResult with the path and the outcome."""
     t0 = time.perf_counter()
     evals0 = pf.evaluations
     q = np.asarray(start, dtype=float).copy()

@@ -66,6 +66,7 @@ def plot_plans(sc, results, folder: Path, name: str = "field.png") -> Path:
 
 
 def plot_plan_track(sc, pt, folder: Path) -> list[Path]:
+    """The figure of a plan-then-track run (obstacles, planned path, tracked path) into ``folder``; returns its paths."""
     plt = _plt()
     res = pt.simulation
     fig, ax = plt.subplots(figsize=(6.4, 5.0))

@@ -80,6 +80,7 @@ class PlanScenario:
         return out
 
     def field(self, kind: str, n: float, backend: str = "python") -> PotentialField:
+        """The potential field of this scenario with the potential ``kind`` ("classic" or "new") and exponent ``n``."""
         return PotentialField(self.goal, self.obstacles, self.xi, self.eta, self.rho0, n=n, m=self.m, kind=kind,
                               backend=backend)
 
@@ -128,6 +129,7 @@ def _obstacles(items, src) -> Obstacles:
 
 
 def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
+    """A PlanScenario from parsed TOML; ScenarioError naming the key that is missing, unknown or invalid."""
     for k in data:
         if k not in KEYS:
             raise _err(src, f"unknown key '{k}'{suggest(k, KEYS)}")
@@ -194,6 +196,7 @@ def _track(t, src, sc) -> dict:
 
 
 def load_plan_scenario(scenario) -> PlanScenario:
+    """A PlanScenario from a shipped name, a TOML path or a PlanScenario (returned as is)."""
     if isinstance(scenario, PlanScenario):
         return scenario
     data, path = read_toml(scenario)
@@ -201,6 +204,7 @@ def load_plan_scenario(scenario) -> PlanScenario:
 
 
 def is_plan_scenario(scenario) -> bool:
+    """Whether ``scenario`` is a planning scenario (``kind = "plan"``) rather than a simulation one."""
     if isinstance(scenario, PlanScenario):
         return True
     try:
@@ -211,6 +215,7 @@ def is_plan_scenario(scenario) -> bool:
 
 
 def run_plans(sc: PlanScenario, backend: str = "python") -> list[PlanResult]:
+    """Plan with every (potential, n) of the scenario; one PlanResult per run, in the scenario's order."""
     results = []
     for label, kind, n in sc.runs():
         pf = sc.field(kind, n, backend)

@@ -30,6 +30,7 @@ class PlanTrackResult:
     goal_tolerance: float
 
     def metrics(self) -> dict:
+        """The plans' summaries, the tracked plan, the reference's summary and the tracking metrics, as a dict."""
         return {
             "plans": [p.summary() for p in self.plans],
             "tracked_plan": self.tracked_plan.label,
@@ -42,6 +43,8 @@ class PlanTrackResult:
 
 
 def plan_and_track(sc: PlanScenario, backend: str = "c", sample: float = 0.01) -> PlanTrackResult:
+    """Plan (run_plans), turn the chosen path into a time-parameterized reference and simulate the [track]
+    scenario's controller on it; returns a PlanTrackResult."""
     if sc.track is None:
         raise ScenarioError(f"scenario {sc.source}: no [track] section, nothing to track (use `nhcodegen plan`)")
     tr = sc.track

@@ -24,6 +24,7 @@ class Budget:
     _evals: int = field(default=0, repr=False)
 
     def start(self) -> Budget:
+        """Start the clock and the evaluation count; returns the budget."""
         self._t0, self._evals = time.perf_counter(), 0
         return self
 

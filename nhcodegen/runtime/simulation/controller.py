@@ -71,6 +71,7 @@ class AdaptiveController:
 
     @property
     def state(self) -> np.ndarray:
+        """The controller's own state: q_r, a_hat, theta_hat, p_hat, as one vector."""
         return np.concatenate([self.q_r, self.a_hat, self.theta_hat, self.p_hat])
 
     @state.setter
@@ -96,6 +97,7 @@ class Plant:
         self.n_q = len(self.m.Q_NAMES)
 
     def rhs(self, state, tau) -> np.ndarray:
+        """(q_dot, nu_dot) of the plant with the true parameters under the inputs ``tau`` (eqs. 4-5)."""
         return self.m.plant_rhs(_finite("state", state), _finite("tau", tau), self.physical)
 
     def q_dot(self, state) -> np.ndarray:

@@ -46,6 +46,7 @@ class _Parser:
         self.breakpoints: set[float] = set()
 
     def fail(self, node, message: str) -> NoReturn:
+        """Raise a ScenarioError naming the expression, the problem and its column."""
         col = getattr(node, "col_offset", None)
         at = f" at column {col + 1}" if col is not None else ""
         raise ScenarioError(f"{self.where}: {message}{at} in {self.text!r}")

@@ -89,6 +89,8 @@ def projection_checks(model, res) -> dict:
 
 
 def compute_metrics(res, model) -> dict:
+    """The metrics of a run (see the module docstring) as a JSON-ready dict; ``model`` is the generated
+    module (for the true values of the estimates and the projections' bounds)."""
     if not res.closed_loop:
         return _open_loop_metrics(res)
     e, names = res.e, res.error_names

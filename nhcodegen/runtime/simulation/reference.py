@@ -115,6 +115,7 @@ class SampledReference:
         return a
 
     def check_horizon(self, t_end: float) -> None:
+        """InputError unless the samples cover [0, t_end]."""
         if t_end > self.t[-1] * (1 + 1e-12) or self.t[0] > 0:
             raise InputError(f"{self.where}: the samples cover [{self.t[0]:g}, {self.t[-1]:g}] s, "
                              f"shorter than the run [0, {t_end:g}] s")

@@ -45,11 +45,13 @@ INPUT_KINDS = ("constant", "expression", "sampled")
 
 
 def shipped_scenarios() -> dict[str, Path]:
+    """The shipped scenario files, name -> path."""
     folder = resources.files("nhcodegen") / "scenarios"
     return {Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")}
 
 
 def shipped_reference(name: str) -> Path:
+    """The path of the shipped reference ``name`` (nhcodegen/scenarios/references/<name>.toml)."""
     return Path(str(resources.files("nhcodegen") / "scenarios" / "references" / f"{name}.toml"))
 
 
@@ -78,6 +80,7 @@ class Scenario:
             self.module_name = resolve_module(self.robot, self.controller, self.source)
 
     def module(self):
+        """The generated module this scenario runs."""
         return generated_module(self.module_name)
 
     @property
@@ -87,10 +90,12 @@ class Scenario:
 
     @property
     def state_names(self) -> tuple[str, ...]:
+        """The names of the simulated state: STATE_NAMES, or PLANT_STATE_NAMES for a plant."""
         m = self.module()
         return tuple(m.STATE_NAMES) if self.closed_loop else tuple(m.PLANT_STATE_NAMES)
 
     def x0(self) -> np.ndarray:
+        """The initial state in the order of state_names."""
         return np.array([self.initial[n] for n in self.state_names], dtype=float)
 
     def params(self) -> np.ndarray:
@@ -118,6 +123,7 @@ class Scenario:
         return out
 
     def with_(self, **changes) -> Scenario:
+        """A copy with the given fields changed."""
         return replace(self, **changes)
 
 
@@ -355,6 +361,8 @@ def _figures(spec, src: str) -> dict:
 
 
 def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scenario:
+    """A Scenario from parsed TOML, every key checked against the generated module's declarations;
+    ``src`` names it in errors, ``base`` is the folder relative file names are read from."""
     _check_keys_top(data, src)
     robot = data["robot"]
     if not isinstance(robot, str):

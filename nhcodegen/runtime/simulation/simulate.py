@@ -42,9 +42,11 @@ class SimulationResult:
     metrics: dict = field(default_factory=dict)
 
     def state(self, name: str) -> np.ndarray:
+        """The samples of state entry ``name``."""
         return self.states[:, self.state_names.index(name)]
 
     def output(self, name: str) -> np.ndarray:
+        """The samples of output signal ``name`` (OUTPUT_NAMES; the inputs of an open-loop run)."""
         return self.outputs[:, self.output_names.index(name)]
 
     error_names: tuple[str, ...] = ()
@@ -61,6 +63,7 @@ class SimulationResult:
 
     @property
     def closed_loop(self) -> bool:
+        """Whether the run had a controller (it then has V2)."""
         return "V2" in self.output_names
 
     def to_csv(self, path) -> Path:
@@ -76,6 +79,7 @@ class SimulationResult:
         return path
 
     def plot(self, folder) -> list[Path]:
+        """Write the run's figures into ``folder`` (see plots.py); returns their paths."""
         from nhcodegen.runtime.simulation.plots import plot_result
 
         return plot_result(self, Path(folder))
