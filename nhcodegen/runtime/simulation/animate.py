@@ -117,8 +117,8 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
         for p, w in zip(wheel_patches, wheels, strict=True):
             p.set_xy(_place(w, x, y, h))
         if R is not None:
-            ghost_trace.set_data(R[: i + 1, 0], R[: i + 1, 1])
-            ghost.set_xy(_place(body, *R[i]))
+            ghost_trace.set_data(R[: i + 1, 0], R[: i + 1, 1])  # type: ignore[union-attr]  # both set when R is given
+            ghost.set_xy(_place(body, *R[i]))  # type: ignore[union-attr]
         arrow.set_position((x, y))
         arrow.xy = (x + size * np.cos(h), y + size * np.sin(h))
         title.set_text(f"{res.scenario.name}: t = {res.t[i]:.1f} s")
