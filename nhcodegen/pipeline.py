@@ -88,10 +88,10 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
     data = to_dict(D)
     if C is not None:
         data["controller"] = _controller_dict(C)
-        data["controller"]["lyapunov_check"] = check.to_dict()
+        data["controller"]["lyapunov_check"] = check.to_dict()  # type: ignore[union-attr]  # checked with a controller
     data["digest"] = spec.inputs_digest
     files["derivation.json"] = json.dumps(data, indent=2, ensure_ascii=True) + "\n"
-    extra = []
+    extra: list = []
     if C is not None:
         K = C.controller
         extra = [
@@ -103,7 +103,7 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
                 ("\\dot{\\hat\\theta}", C.theta_hat_dot),
                 ("\\dot{\\hat p}", C.p_hat_dot),
             ]),
-            ("Kinematic Lyapunov check (eq. 12)", check.markdown_lines()),
+            ("Kinematic Lyapunov check (eq. 12)", check.markdown_lines()),  # type: ignore[union-attr]
         ]
     files["derivation.md"] = to_markdown(D, extra)
     return Result(D, C, spec, files)

@@ -147,7 +147,7 @@ def _trig_bases(expr: sp.Expr):
         arg = f.args[0]
         if arg in combos:
             continue
-        comb = {}
+        comb: dict = {}
         for term, coeff in arg.as_coefficients_dict().items():
             if not coeff.is_Rational or term == 1 or not (term.is_Symbol or isinstance(term, sp.Function)):
                 return None
@@ -288,7 +288,7 @@ def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, fl
         out[str(s)] = (-1.0, 1.0)
     for s, a in zip(K.a_hat, K.a, strict=True):
         v = float(sp.sympify(a).xreplace(nominal))
-        out[str(s)] = tuple(sorted((0.1 * v, 4.0 * v))) if v != 0 else (-1.0, 1.0)
+        out[str(s)] = (min(0.1 * v, 4.0 * v), max(0.1 * v, 4.0 * v)) if v != 0 else (-1.0, 1.0)
         if s in K.projections:  # kept above its bound (e.g. eq. 51): sample the whole projection set
             bound = float(sp.sympify(K.projections[s][1]).xreplace(nominal))
             out[str(s)] = (bound, max(4.0 * v, bound + 1.0))
@@ -346,7 +346,7 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
         pieces = [(sp.true, residual)]
     else:
         pieces = [(c, None) for c in conds] + [(sp.true, None)]
-    before = []
+    before: list = []
     for cond_i, expr_i in pieces:
         where = sp.And(cond_i, *[sp.Not(c) for c in before])
         before.append(cond_i)

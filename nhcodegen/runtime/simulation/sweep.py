@@ -146,7 +146,7 @@ def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names, first: int 
         else:
             big = mod.STATE_NAMES[int(np.argmax(np.abs(np.nan_to_num(final[j], nan=0.0))))]
             reason = f"diverged: |{big}| > {DIVERGENCE_BOUND:g} at t = {-st * sc.dt:g} s"
-        row = {"run": first + j, "status": "ok" if st == 0 else "failed", "reason": reason}
+        row: dict = {"run": first + j, "status": "ok" if st == 0 else "failed", "reason": reason}
         row.update({n: float(v) for n, v in zip(names, params[j], strict=True)})
         for s in mod.ERROR_NAMES:
             i = out_names.index(s)

@@ -18,6 +18,7 @@ import json
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 from nhcodegen.errors import NhcodegenError
 
@@ -122,7 +123,8 @@ class SweepStore:
         self.identity = {"format": FORMAT, **identity}
         self.columns = list(columns)
         self.table = self.folder / TABLE
-        self._fh = self._lock = None
+        self._fh: Any = None
+        self._lock: Any = None
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             self._take_lock()
