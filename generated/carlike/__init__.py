@@ -2,7 +2,7 @@
 
 Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.
 
-Model inputs digest: 4f89c57411fb9c7b
+Model inputs digest: 312a779c89dd1fff
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -16,7 +16,7 @@ import numpy as _np
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "carlike"
-DIGEST = "4f89c57411fb9c7b"
+DIGEST = "312a779c89dd1fff"
 
 ROBOT_NAME = "carlike"
 

@@ -2,7 +2,7 @@
 
 Potential fields for path planning (Ge & Cui 2000): attractive, classic and new repulsive.
 
-Model inputs digest: 59227bc514e32d7d
+Model inputs digest: 6af8e93ef785432f
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast) give outputs with a leading axis N.
@@ -16,7 +16,7 @@ import numpy as _np
 __all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
 
 ROBOT = "potentials"
-DIGEST = "59227bc514e32d7d"
+DIGEST = "6af8e93ef785432f"
 
 Q_NAMES = ("x", "y",)
 
