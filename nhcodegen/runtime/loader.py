@@ -49,6 +49,8 @@ def add_generated_path(folder) -> None:
 
 
 def generated_module(robot: str) -> ModuleType:
+    """The generated Python module ``generated.<robot>`` (the shipped folder or one of NHCODEGEN_GENERATED);
+    NhcodegenError naming where it looked when there is none."""
     if not isinstance(robot, str) or not robot.isidentifier():
         raise NhcodegenError(f"robot name {robot!r} is not a Python identifier")
     pkg = _generated_package()
@@ -63,6 +65,7 @@ def generated_module(robot: str) -> ModuleType:
 
 
 def generated_dir(robot: str) -> Path:
+    """The folder of the generated module ``robot`` (its C sources live there)."""
     return Path(str(resources.files(f"generated.{robot}")))
 
 
@@ -169,6 +172,8 @@ def _load_extension(robot: str):
     name = f"_{robot}_ext"
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
     spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
+    if spec is None:
+        return None
     mod = importlib.util.module_from_spec(spec)
     loader.exec_module(mod)
     return mod
@@ -182,6 +187,11 @@ class CModel:
     arguments. ``sum(name, *args)`` adds a function's rows in C (e.g. the force of many obstacles)."""
 
     backend = "c"
+    # set from the generated module in __init__ (with every other constant of the contract)
+    STATE_NAMES: tuple[str, ...]
+    REF_NAMES: tuple[str, ...]
+    PARAM_NAMES: tuple[str, ...]
+    OUTPUT_NAMES: tuple[str, ...]
 
     def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extension: bool = True) -> None:
         mod = generated_module(robot)

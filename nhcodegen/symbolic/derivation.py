@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
@@ -54,30 +55,37 @@ class Derivation:
     # convenience accessors named as in the paper
     @property
     def M_bar(self) -> sp.Matrix:
+        """M_bar = S^T M S (eq. 5)."""
         return self.reduced.M_bar
 
     @property
     def V_bar(self) -> sp.Matrix:
+        """V_bar = S^T (M S_dot + V S) (eq. 5)."""
         return self.reduced.V_bar
 
     @property
     def G_bar(self) -> sp.Matrix:
+        """G_bar = S^T G (eq. 5)."""
         return self.reduced.G_bar
 
     @property
     def B_bar(self) -> sp.Matrix:
+        """B_bar = S^T B (eq. 5)."""
         return self.reduced.B_bar
 
     @property
     def Y(self) -> sp.Matrix:
+        """The regressor Y of M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)."""
         return self.regressor.Y
 
     @property
     def p(self) -> dict[str, sp.Expr]:
+        """The minimal parameter vector p of eq. (8), name -> expression of the physical parameters."""
         return dict(zip(self.regressor.names, self.regressor.p, strict=True))
 
     @property
     def theta(self) -> dict[str, sp.Expr]:
+        """The kinematic parameters theta_ij of eq. (7), name -> expression of the physical parameters."""
         return {
             n: t
             for names, th in zip(self.kinematic.names, self.kinematic.theta, strict=True)
@@ -99,7 +107,7 @@ def derive(robot: Robot, factor: bool | None = None) -> Derivation:
         S = trig_normal_matrix(robot.S, q)
         checks.check_explicit_S(robot, S)
     else:
-        idx = [q.index(c) for c in robot.independent_velocities]
+        idx = [q.index(c) for c in robot.independent_velocities or ()]
         if factor is not False:
             taken = {str(s) for s in (*robot.q.q, *robot.q.dq, *robot.nu, *robot.nu_dot, *robot.parameters)}
             try:
@@ -162,6 +170,7 @@ def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
 
 
 def _definition_strings(d: Derivation) -> dict[str, str]:
+    """The printed definitions of a factored derivation, by symbol."""
     out = {}
     for b in d.definitions:
         v = b.value
@@ -189,10 +198,12 @@ def expr_string(e) -> str:
 
 
 def matrix_strings(m: sp.Matrix) -> list[list[str]]:
+    """A matrix as nested lists of expr_string, row by row."""
     return [[expr_string(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
 
 
 def to_dict(d: Derivation) -> dict:
+    """The derivation as plain data: the robot, M, V, G, S, M_bar, V_bar, G_bar, B_bar, Y, p, sigma and theta."""
     r = d.robot
     k = d.kinematic
     return {
@@ -228,6 +239,7 @@ def to_dict(d: Derivation) -> dict:
 
 
 def to_json(d: Derivation, extra: dict | None = None) -> str:
+    """derivation.json: to_dict (updated with ``extra``) as indented JSON."""
     data = to_dict(d)
     if extra:
         data.update(extra)
@@ -244,7 +256,7 @@ def _dot_names(r) -> dict:
     return out
 
 
-def to_markdown(d: Derivation, extra_sections: list[tuple[str, list[tuple[str, sp.Expr] | str]]] = ()) -> str:
+def to_markdown(d: Derivation, extra_sections: Sequence[tuple[str, list[tuple[str, sp.Expr] | str]]] = ()) -> str:
     """The derivation as Markdown; an item of an extra section is (symbol, expression) or a line of text."""
     r = d.robot
     names = _dot_names(r)

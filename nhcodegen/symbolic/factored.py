@@ -63,7 +63,7 @@ def use_factored(rec: RecursiveS) -> bool:
     """The factored path pays off once an entry of S is defined through another one (a chain of bodies:
     expanded, the products multiply out); models without such a chain are derived expanded."""
     defined = {s for b in rec.S_defs for s in b.symbols}
-    return any(b.value.free_symbols & defined for b in rec.S_defs)
+    return any(b.value.free_symbols & defined for b in rec.S_defs)  # type: ignore[union-attr]  # S's definitions are matrices
 
 
 # ------------------------------------------------------------------------------------- S (eq. 4)
@@ -136,8 +136,8 @@ class _Entries:
     prefix: str
     taken: set[str]
     q: Sequence[sp.Symbol]
-    defined: set = None  # symbols of all definitions made so far (shared between matrices)
-    same: dict = None  # value -> its symbol: an entry equal to an earlier one reuses it
+    defined: set = None  # type: ignore[assignment]  # symbols of all definitions made so far (shared between matrices)
+    same: dict = None  # type: ignore[assignment]  # value -> its symbol: an entry equal to an earlier one reuses it
 
     def value(self, k: int, j: int, x: sp.Expr, syms: list, vals: list) -> sp.Expr:
         if x == 0:
@@ -217,7 +217,8 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
         inv = (Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)).applyfunc(
             lambda e, det=det: trig_normal(e / det, q))
         coupling = [(r, c) for r in rows for c in sorted(pattern[r]) if c not in cols]
-        syms, vals = [], []
+        syms: list = []
+        vals: list = []
         for j in range(n_nu):
             rhs = sp.Matrix([-(A_i[r, j] + sp.Add(*[A_d[r, c] * S_sym[dep[c], j] for c in sorted(pattern[r])
                                                     if c not in cols])) for r in rows])
@@ -265,7 +266,7 @@ def explicit_map(defs: Sequence[Binding], q) -> dict:
     for b in defs:
         if isinstance(b.value, TotalDerivative):
             raise Unsupported("explicit form of a derivative definition")
-        for s, x in zip(b.symbols, b.value, strict=True):
+        for s, x in zip(b.symbols, b.value, strict=True):  # type: ignore[arg-type]  # a matrix here
             out[s] = trig_normal(x.xreplace(out), q)
     return out
 
@@ -273,7 +274,8 @@ def explicit_map(defs: Sequence[Binding], q) -> dict:
 def S_dot_definitions(S_sym: sp.Matrix, q, dq, taken: set[str]) -> tuple[list[Binding], sp.Matrix]:
     """S_dot = d/dt S along q_dot (q_dot measured), by forward-mode AD through the definitions."""
     Sd = sp.zeros(*S_sym.shape)
-    syms, exprs = [], []
+    syms: list = []
+    exprs: list = []
     for k in range(S_sym.rows):
         for j in range(S_sym.cols):
             e = S_sym[k, j]
@@ -365,7 +367,9 @@ def regressor(robot, rec: RecursiveS, M: sp.Matrix, V: sp.Matrix, G: sp.Matrix, 
     sig_sym = rec.Sig
     order = sorted(sig_sym, key=sp.default_sort_key)
     defs: list[Binding] = list(rec.Sig_defs)
-    z_sym, u_sym, w_sym = {}, {}, {}
+    z_sym: dict = {}
+    u_sym: dict = {}
+    w_sym: dict = {}
     sig_defined = {s for b in defs for s in b.symbols}
     for a, mono in enumerate(order):
         Ssym = sig_sym[mono]

@@ -33,6 +33,7 @@ def _returns(f: FunctionSpec) -> str:
 
 
 def _entry_names(f: FunctionSpec) -> list[list[str]]:
+    """The names of every input group's entries, group by group."""
     return [[str(s) for s in g.symbols] for g in f.inputs]
 
 
@@ -65,7 +66,7 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
     tup = ", ".join(argnames) + ("," if len(argnames) == 1 else "")
     ctx["call"] = wrap(f'return _call("{f.name}", _{f.name}_groups, _{f.name}_scalar, _{f.name}_numpy, ({tup}), '
                        f'{ctx["shape"]})', "    ")
-    array = "array" + ctx["reshape"]
+    array = "array" + str(ctx["reshape"])
     if hoist is None:
         ctx["scalar"] = body(cf, argnames, "scalar", names=names)
         ctx["numpy"] = body(cf, argnames, "numpy", names=names)
@@ -101,6 +102,7 @@ def literal(value) -> str:
 
 
 def render_python(spec: ModuleSpec, funcs: dict[str, ca.Function], config: PythonConfig = PythonConfig()) -> dict[str, str]:
+    """The Python module of ``spec`` as ``{'__init__.py': text}`` (numpy and math only at run time)."""
     targets = dict(hoist_targets(spec)) if config.hoist_parameters else {}
     ctx = []
     for f in spec.functions:

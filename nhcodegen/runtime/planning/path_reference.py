@@ -21,6 +21,8 @@ from nhcodegen.errors import InputError
 
 
 class PathReference:
+    names: tuple[str, ...] = ()  # the reference inputs it drives (set by the scenario)
+
     def __init__(self, path, v_max: float, a_max: float, a_lat_max: float, smoothing: float = 0.03,
                  samples: int = 20001) -> None:
         """``smoothing``: the RMS distance (m) the smoothed curve may keep from the resampled path."""
@@ -119,9 +121,12 @@ class PathReference:
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
+        """The times where the speed profile changes form (end of the ramp up, start of the ramp down, end)."""
         return (self.T_a, self.T_a + self.T_cruise, self.duration)
 
     def summary(self) -> dict:
+        """Length, duration, cruise speed, the largest speed, acceleration, lateral acceleration and deviation
+        from the path reached, and the limits."""
         t = np.linspace(0, self.duration, 20001)
         r = self(t)
         return {

@@ -80,6 +80,7 @@ class PlanScenario:
         return out
 
     def field(self, kind: str, n: float, backend: str = "python") -> PotentialField:
+        """The potential field of this scenario with the potential ``kind`` ("classic" or "new") and exponent ``n``."""
         return PotentialField(self.goal, self.obstacles, self.xi, self.eta, self.rho0, n=n, m=self.m, kind=kind,
                               backend=backend)
 
@@ -128,6 +129,7 @@ def _obstacles(items, src) -> Obstacles:
 
 
 def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
+    """A PlanScenario from parsed TOML; ScenarioError naming the key that is missing, unknown or invalid."""
     for k in data:
         if k not in KEYS:
             raise _err(src, f"unknown key '{k}'{suggest(k, KEYS)}")
@@ -140,7 +142,7 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
     ns = data["n"] if isinstance(data["n"], list) else [data["n"]]
     if not ns:
         raise _err(src, "key 'n' must be a positive number or a list of them")
-    ns = tuple(number(v, "n", f"scenario {src}", positive=True) for v in ns)
+    n_values = tuple(number(v, "n", f"scenario {src}", positive=True) for v in ns)
     pots = data.get("potentials", ["classic", "new"])
     if not isinstance(pots, list) or not pots or any(p not in ("classic", "new") for p in pots):
         raise _err(src, "key 'potentials' must be a list of \"classic\" and/or \"new\"")
@@ -155,7 +157,7 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
         obstacles=_obstacles(data.get("obstacles"), src), xi=number(data["xi"], "xi", f"scenario {src}", positive=True),
         eta=number(data["eta"], "eta", f"scenario {src}", positive=True),
         rho0=number(data["rho0"], "rho0", f"scenario {src}", positive=True),
-        m=int(m), n=ns, potentials=tuple(pots), step=number(data["step"], "step", f"scenario {src}", positive=True),
+        m=int(m), n=n_values, potentials=tuple(pots), step=number(data["step"], "step", f"scenario {src}", positive=True),
         tolerance=number(data["tolerance"], "tolerance", f"scenario {src}", positive=True), max_iterations=iters, window=window,
         source=src,
     )
@@ -194,6 +196,7 @@ def _track(t, src, sc) -> dict:
 
 
 def load_plan_scenario(scenario) -> PlanScenario:
+    """A PlanScenario from a shipped name, a TOML path or a PlanScenario (returned as is)."""
     if isinstance(scenario, PlanScenario):
         return scenario
     data, path = read_toml(scenario)
@@ -201,6 +204,7 @@ def load_plan_scenario(scenario) -> PlanScenario:
 
 
 def is_plan_scenario(scenario) -> bool:
+    """Whether ``scenario`` is a planning scenario (``kind = "plan"``) rather than a simulation one."""
     if isinstance(scenario, PlanScenario):
         return True
     try:
@@ -211,6 +215,7 @@ def is_plan_scenario(scenario) -> bool:
 
 
 def run_plans(sc: PlanScenario, backend: str = "python") -> list[PlanResult]:
+    """Plan with every (potential, n) of the scenario; one PlanResult per run, in the scenario's order."""
     results = []
     for label, kind, n in sc.runs():
         pf = sc.field(kind, n, backend)

@@ -27,6 +27,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,11 +45,13 @@ INPUT_KINDS = ("constant", "expression", "sampled")
 
 
 def shipped_scenarios() -> dict[str, Path]:
+    """The shipped scenario files, name -> path."""
     folder = resources.files("nhcodegen") / "scenarios"
     return {Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")}
 
 
 def shipped_reference(name: str) -> Path:
+    """The path of the shipped reference ``name`` (nhcodegen/scenarios/references/<name>.toml)."""
     return Path(str(resources.files("nhcodegen") / "scenarios" / "references" / f"{name}.toml"))
 
 
@@ -61,13 +64,13 @@ class Scenario:
     robot_params: dict[str, float]
     gains: dict[str, float]
     initial: dict[str, float]
-    reference: object = None
+    reference: Any = None
     adaptation: bool = True
     source: str = "<object>"
     sweep: dict = field(default_factory=lambda: {"relative": 0.3, "ranges": {}, "seed": 0})
     controller: str | None = None
     module_name: str = ""
-    inputs: object = None
+    inputs: Any = None
     metrics: dict = field(default_factory=lambda: {"segments": (), "labels": ()})
     figures: dict = field(default_factory=lambda: {"shade": ()})
     description: str = ""
@@ -77,6 +80,7 @@ class Scenario:
             self.module_name = resolve_module(self.robot, self.controller, self.source)
 
     def module(self):
+        """The generated module this scenario runs."""
         return generated_module(self.module_name)
 
     @property
@@ -86,10 +90,12 @@ class Scenario:
 
     @property
     def state_names(self) -> tuple[str, ...]:
+        """The names of the simulated state: STATE_NAMES, or PLANT_STATE_NAMES for a plant."""
         m = self.module()
         return tuple(m.STATE_NAMES) if self.closed_loop else tuple(m.PLANT_STATE_NAMES)
 
     def x0(self) -> np.ndarray:
+        """The initial state in the order of state_names."""
         return np.array([self.initial[n] for n in self.state_names], dtype=float)
 
     def params(self) -> np.ndarray:
@@ -117,6 +123,7 @@ class Scenario:
         return out
 
     def with_(self, **changes) -> Scenario:
+        """A copy with the given fields changed."""
         return replace(self, **changes)
 
 
@@ -288,7 +295,7 @@ def _inputs(spec, mod, src: str, base: Path | None):
 
 def _sweep(spec, names, src: str) -> dict:
     """[sweep]: relative = 0.3 (every true parameter within +-30 %), ranges = {b = [lo, hi], ...}, seed = 0."""
-    out = {"relative": 0.3, "ranges": {}, "seed": 0}
+    out: dict[str, Any] = {"relative": 0.3, "ranges": {}, "seed": 0}
     if spec is None:
         return out
     if not isinstance(spec, dict):
@@ -354,6 +361,8 @@ def _figures(spec, src: str) -> dict:
 
 
 def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scenario:
+    """A Scenario from parsed TOML, every key checked against the generated module's declarations;
+    ``src`` names it in errors, ``base`` is the folder relative file names are read from."""
     _check_keys_top(data, src)
     robot = data["robot"]
     if not isinstance(robot, str):
@@ -387,7 +396,7 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         if given:
             raise ScenarioError(f"{_where(src)}: key 'initial.{given[0]}' is set by the waypoint reference "
                                 "(the reference robot starts on the path); remove it")
-        initial.update(zip(optional, (float(v) for v in reference.pose(0.0)[0]), strict=True))
+        initial.update(zip(optional, (float(v) for v in reference.pose(0.0)[0]), strict=True))  # type: ignore[union-attr]
         initial = {n: initial[n] for n in state_names}
     gains_names = tuple(n for n in mod.DESIGN_NAMES if n not in mod.PHYSICAL_NAMES) if closed else ()
     robot_params = _table(data, "robot_params", mod.PHYSICAL_NAMES, src)
