@@ -37,6 +37,7 @@ class Converter:
         return out
 
     def _convert(self, e: sp.Basic) -> ca.SX:
+        """One sympy node to CasADi: atoms here, compound nodes through the dispatch table _BY_TYPE."""
         if e.is_Symbol:
             try:
                 return self.env[e]
@@ -50,92 +51,77 @@ class Converter:
             return ca.SX(1.0)
         if e is sp.false:
             return ca.SX(0.0)
-        if e.is_Add:
-            args = [self(a) for a in e.args]
-            acc = args[0]
-            for a in args[1:]:
-                acc = acc + a
-            return acc
-        if e.is_Mul:
-            # a / d is computed as a * (1 / d), with 1 / d converted once per distinct d: repeated
-            # divisions by the same denominator (common after differentiation) cost one division, and
-            # a denominator that depends on parameters only can be hoisted out of a simulation loop
-            num, den = [], []
-            for a in e.args:
-                if a.is_Pow and a.exp.is_Number and a.exp < 0:
-                    den.append(sp.Pow(a.base, -a.exp))
-                elif a.is_Rational and not a.is_Integer:
-                    num.append(ca.SX(float(a.p)))
-                    den.append(sp.Integer(a.q))
-                else:
-                    num.append(self(a))
-            acc = num[0] if num else ca.SX(1.0)
-            for a in num[1:]:
-                acc = acc * a
-            if den:
-                acc = acc * self.reciprocal(sp.Mul(*den))
-            return acc
-        if e.is_Pow:
-            base, ex = e.args
-            b = self(base)
-            if ex == sp.S.Half:
-                return ca.sqrt(b)
-            if ex.is_Integer:
-                k = int(ex)
-                if k == 2:
-                    return b * b
-                if k < 0:
-                    return self.reciprocal(sp.Pow(base, -ex))
-                return ca.constpow(b, float(k))
-            if ex.is_Number:
-                return ca.constpow(b, float(ex))
-            return ca.power(b, self(ex))
-        if isinstance(e, sp.Piecewise):
-            # innermost default first; if_else(c, a, b) for each (a, c) from the last to the first
-            pieces = list(e.args)
-            expr, cond = pieces[-1]
-            if cond is not sp.true:
-                raise ValueError(f"Piecewise without a default branch: {e}")
-            acc = self(expr)
-            for expr, cond in reversed(pieces[:-1]):
-                acc = ca.if_else(self(cond), self(expr), acc)
-            return acc
-        if isinstance(e, sp.StrictGreaterThan):
-            return self(e.lhs) > self(e.rhs)
-        if isinstance(e, sp.GreaterThan):
-            return self(e.lhs) >= self(e.rhs)
-        if isinstance(e, sp.StrictLessThan):
-            return self(e.lhs) < self(e.rhs)
-        if isinstance(e, sp.LessThan):
-            return self(e.lhs) <= self(e.rhs)
-        if isinstance(e, sp.ITE):
-            return ca.if_else(self(e.args[0]), self(e.args[1]), self(e.args[2]))
-        if isinstance(e, sp.Eq):
-            return self(e.lhs) == self(e.rhs)
-        if isinstance(e, sp.Ne):
-            return self(e.lhs) != self(e.rhs)
-        if isinstance(e, sp.And):
-            acc = self(e.args[0])
-            for a in e.args[1:]:
-                acc = ca.logic_and(acc, self(a))
-            return acc
-        if isinstance(e, sp.Or):
-            acc = self(e.args[0])
-            for a in e.args[1:]:
-                acc = ca.logic_or(acc, self(a))
-            return acc
-        if isinstance(e, sp.Not):
-            return ca.logic_not(self(e.args[0]))
-        if isinstance(e, sp.atan2):
-            return ca.atan2(self(e.args[0]), self(e.args[1]))
-        if isinstance(e, sp.Max):
-            return ca.fmax(self(e.args[0]), self(sp.Max(*e.args[1:])) if len(e.args) > 2 else self(e.args[1]))
-        if isinstance(e, sp.Min):
-            return ca.fmin(self(e.args[0]), self(sp.Min(*e.args[1:])) if len(e.args) > 2 else self(e.args[1]))
+        for kind, rule in _BY_TYPE:
+            if isinstance(e, kind):
+                return rule(self, e)
         f = _UNARY.get(e.func)
         if f is not None:
             return f(self(e.args[0]))
         raise NotImplementedError(f"no CasADi translation for {e.func.__name__} in {sp.sstr(e)[:80]}")
+
+    def _add(self, e: sp.Add) -> ca.SX:
+        args = [self(a) for a in e.args]
+        acc = args[0]
+        for a in args[1:]:
+            acc = acc + a
+        return acc
+
+    def _mul(self, e: sp.Mul) -> ca.SX:
+        # a / d is computed as a * (1 / d), with 1 / d converted once per distinct d: repeated
+        # divisions by the same denominator (common after differentiation) cost one division, and
+        # a denominator that depends on parameters only can be hoisted out of a simulation loop
+        num, den = [], []
+        for a in e.args:
+            if a.is_Pow and a.exp.is_Number and a.exp < 0:
+                den.append(sp.Pow(a.base, -a.exp))
+            elif a.is_Rational and not a.is_Integer:
+                num.append(ca.SX(float(a.p)))
+                den.append(sp.Integer(a.q))
+            else:
+                num.append(self(a))
+        acc = num[0] if num else ca.SX(1.0)
+        for a in num[1:]:
+            acc = acc * a
+        if den:
+            acc = acc * self.reciprocal(sp.Mul(*den))
+        return acc
+
+    def _pow(self, e: sp.Pow) -> ca.SX:
+        base, ex = e.args
+        b = self(base)
+        if ex == sp.S.Half:
+            return ca.sqrt(b)
+        if ex.is_Integer:
+            k = int(ex)
+            if k == 2:
+                return b * b
+            if k < 0:
+                return self.reciprocal(sp.Pow(base, -ex))
+            return ca.constpow(b, float(k))
+        if ex.is_Number:
+            return ca.constpow(b, float(ex))
+        return ca.power(b, self(ex))
+
+    def _piecewise(self, e: sp.Piecewise) -> ca.SX:
+        # innermost default first; if_else(c, a, b) for each (a, c) from the last to the first
+        pieces = list(e.args)
+        expr, cond = pieces[-1]
+        if cond is not sp.true:
+            raise ValueError(f"Piecewise without a default branch: {e}")
+        acc = self(expr)
+        for expr, cond in reversed(pieces[:-1]):
+            acc = ca.if_else(self(cond), self(expr), acc)
+        return acc
+
+    def _fold(self, e, op) -> ca.SX:
+        acc = self(e.args[0])
+        for a in e.args[1:]:
+            acc = op(acc, self(a))
+        return acc
+
+    def _extremum(self, e, op, kind) -> ca.SX:
+        rest = self(kind(*e.args[1:])) if len(e.args) > 2 else self(e.args[1])
+        return op(self(e.args[0]), rest)
 
     def reciprocal(self, d: sp.Expr) -> ca.SX:
         """1 / d as one shared CasADi node (divisions by the same denominator become one reciprocal)."""
@@ -153,6 +139,28 @@ class Converter:
             for j in range(m.cols):
                 out[i, j] = self(m[i, j])
         return out
+
+
+_BY_TYPE: list[tuple[type, Any]] = [
+    (sp.Add, Converter._add),
+    (sp.Mul, Converter._mul),
+    (sp.Pow, Converter._pow),
+    (sp.Piecewise, Converter._piecewise),
+    (sp.StrictGreaterThan, lambda c, e: c(e.lhs) > c(e.rhs)),
+    (sp.GreaterThan, lambda c, e: c(e.lhs) >= c(e.rhs)),
+    (sp.StrictLessThan, lambda c, e: c(e.lhs) < c(e.rhs)),
+    (sp.LessThan, lambda c, e: c(e.lhs) <= c(e.rhs)),
+    (sp.ITE, lambda c, e: ca.if_else(c(e.args[0]), c(e.args[1]), c(e.args[2]))),
+    (sp.Eq, lambda c, e: c(e.lhs) == c(e.rhs)),
+    (sp.Ne, lambda c, e: c(e.lhs) != c(e.rhs)),
+    (sp.And, lambda c, e: c._fold(e, ca.logic_and)),
+    (sp.Or, lambda c, e: c._fold(e, ca.logic_or)),
+    (sp.Not, lambda c, e: ca.logic_not(c(e.args[0]))),
+    (sp.atan2, lambda c, e: ca.atan2(c(e.args[0]), c(e.args[1]))),
+    (sp.Max, lambda c, e: c._extremum(e, ca.fmax, sp.Max)),
+    (sp.Min, lambda c, e: c._extremum(e, ca.fmin, sp.Min)),
+]
+"""Compound sympy nodes and their CasADi translation, tried in order (isinstance)."""
 
 
 def cholesky_factor(A: ca.SX):
