@@ -48,7 +48,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
     design = group("design", design_syms, "known parameters and design gains (never the unknown ones)")
 
     M_bar, V_bar, G_bar, B_bar = D.M_bar, D.V_bar, D.G_bar, D.B_bar
-    nu_v, dq_v = _col(r.nu), _col(r.q.dq)
+    nu_v = _col(r.nu)
     nu_dot_syms = tuple(sp.Symbol(f"{s}_acc") for s in r.nu_names)
 
     F = D.factored
@@ -64,31 +64,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
         post = _needed(D.definitions, [M_bar, V_bar], pre)
         return [*pre, Binding(r.q.dq, F.S_sym * nu_v), *post, solve]
 
-    fns: list[FunctionSpec] = [
-        FunctionSpec("S", (q, physical), S_out, "S(q) spanning the null space of A(q), true parameters", "eq. 4"),
-        FunctionSpec("M_bar", (q, physical), M_bar, "reduced inertia M_bar = S^T M S", "eq. 5"),
-        FunctionSpec("V_bar", (q, q_dot, physical), V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S)", "eq. 5"),
-        FunctionSpec("G_bar", (q, physical), G_bar, "reduced gravity G_bar = S^T G", "eq. 5"),
-        FunctionSpec("B_bar", (q, physical), B_bar, "reduced input matrix B_bar = S^T B", "eq. 5"),
-        FunctionSpec(
-            "regressor", (q, q_dot, nu, nu_dot, design), D.Y,
-            "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p", "eq. 8",
-        ),
-        FunctionSpec(
-            "p_true", (physical,), _col(D.regressor.p), "the parameter vector p of eq. (8) from the physical parameters",
-            "eq. 8", output_names=D.regressor.names,
-        ),
-        FunctionSpec(
-            "theta_true", (physical,), _col(D.theta.values()), "the kinematic parameters theta of eq. (7)",
-            "eq. 7", output_names=tuple(D.theta),
-        ),
-    ]
-    state = group("state", (*r.q.q, *r.nu), "plant state (q, nu)")
-    fns.append(FunctionSpec(
-        "plant_rhs", (state, tau, physical), sp.Matrix.vstack(dq_v, _col(nu_dot_syms)),
-        "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau", "eqs. 4-5",
-        bindings=tuple(forward(_col(tau_syms))),
-    ))
+    fns = _plant_functions(D, group, q, q_dot, nu, nu_dot, tau, physical, design, forward, S_out, tau_syms)
     constants: dict = {
         "ROBOT_NAME": r.name,
         "CONTROLLER": C.controller.name if C is not None else "",
@@ -211,7 +187,45 @@ def _output_names(D: Derivation, C: ControlDesign) -> tuple[str, ...]:
     return (*names, *(str(s) for s in C.nu_c_sym), *D.robot.input_names, "V2")
 
 
+def _plant_functions(D, group, q, q_dot, nu, nu_dot, tau, physical, design, forward, S_out, tau_syms) -> list[FunctionSpec]:
+    """The plant's functions (eqs. 4-8): S, M_bar, V_bar, G_bar, B_bar, the regressor, p and theta of the
+    true robot, and plant_rhs, the reduced dynamics with the true parameters."""
+    r = D.robot
+    M_bar, V_bar, G_bar, B_bar = D.M_bar, D.V_bar, D.G_bar, D.B_bar
+    dq_v = _col(r.q.dq)
+    nu_dot_syms = tuple(sp.Symbol(f"{s}_acc") for s in r.nu_names)
+    fns: list[FunctionSpec] = [
+        FunctionSpec("S", (q, physical), S_out, "S(q) spanning the null space of A(q), true parameters", "eq. 4"),
+        FunctionSpec("M_bar", (q, physical), M_bar, "reduced inertia M_bar = S^T M S", "eq. 5"),
+        FunctionSpec("V_bar", (q, q_dot, physical), V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S)", "eq. 5"),
+        FunctionSpec("G_bar", (q, physical), G_bar, "reduced gravity G_bar = S^T G", "eq. 5"),
+        FunctionSpec("B_bar", (q, physical), B_bar, "reduced input matrix B_bar = S^T B", "eq. 5"),
+        FunctionSpec(
+            "regressor", (q, q_dot, nu, nu_dot, design), D.Y,
+            "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p", "eq. 8",
+        ),
+        FunctionSpec(
+            "p_true", (physical,), _col(D.regressor.p), "the parameter vector p of eq. (8) from the physical parameters",
+            "eq. 8", output_names=D.regressor.names,
+        ),
+        FunctionSpec(
+            "theta_true", (physical,), _col(D.theta.values()), "the kinematic parameters theta of eq. (7)",
+            "eq. 7", output_names=tuple(D.theta),
+        ),
+    ]
+    state = group("state", (*r.q.q, *r.nu), "plant state (q, nu)")
+    fns.append(FunctionSpec(
+        "plant_rhs", (state, tau, physical), sp.Matrix.vstack(dq_v, _col(nu_dot_syms)),
+        "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau", "eqs. 4-5",
+        bindings=tuple(forward(_col(tau_syms))),
+    ))
+    return fns
+
+
 def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, physical, forward, tau_syms):
+    """The controller's functions: its outputs (e.g. the errors), nu_c, nu_c_dot, dV1/dq, the laws of
+    a_hat, theta_hat and p_hat, tau of eq. (13), the reference kinematics, a and V1, the projections'
+    bounds; then the closed loop's."""
     r, K = D.robot, C.controller
     eq = dict(K.equations)
     q_r = group("q_r", K.q_r, "reference robot state")
@@ -284,6 +298,16 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
             eq.get("projection_bounds", "eq. 11"),
             output_names=(*(f"{n}_threshold" for n in names), *(f"{n}_bound" for n in names)),
         ))
+    return fns + _closed_loop_functions(D, C, group, forward, (b_nu_c, b_nu_c_dot, b_tau), tau_syms)
+
+
+def _closed_loop_functions(D, C: ControlDesign, group, forward, controller_bindings, tau_syms) -> list[FunctionSpec]:
+    """The fused closed loop (plant with the true parameters, reference robot, controller and update laws,
+    eqs. 4-5, 13-16), its signals (the controller's outputs, nu_c, tau, V2) and V2 of eq. (17)."""
+    r, K = D.robot, C.controller
+    b_nu_c, b_nu_c_dot, b_tau = controller_bindings
+    tau_col = _col(tau_syms)
+    fns: list[FunctionSpec] = []
     x = group("x", _state(D, C), "closed-loop state")
     ref = group("ref", (*K.u_r, *K.u_r_dot), "reference inputs and their time derivatives")
     params = group("params", _params(D, C), "true physical parameters, then the design parameters")
