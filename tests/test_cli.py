@@ -62,9 +62,9 @@ BAD = [
     (lambda tp: ["simulate", _toml(tp, BASE.replace("y = -0.5", "y = inf"))], "key 'initial.y' is not a finite number"),
     (lambda tp: ["simulate", _toml(tp, BASE.replace('robot = "diffdrive"', 'robot = "tank"'))], "no generated robot 'tank'"),
     (lambda tp: ["simulate", _toml(tp, BASE + "\n[[[")], "not valid TOML"),
-    (lambda tp: ["simulate", "fukao2000", "--dt", "-0.001"], "dt must be a positive finite number"),
-    (lambda tp: ["simulate", "fukao2000", "--t-end", "-5"], "t_end must be a positive finite number"),
-    (lambda tp: ["simulate", "fukao2000", "--t-end", "nan"], "t_end must be a positive finite number"),
+    (lambda tp: ["simulate", "fukao2000", "--dt", "-0.001"], "dt (--dt) must be a positive finite number"),
+    (lambda tp: ["simulate", "fukao2000", "--t-end", "-5"], "t_end (--t-end) must be a positive finite number"),
+    (lambda tp: ["simulate", "fukao2000", "--t-end", "nan"], "t_end (--t-end) must be a positive finite number"),
     (lambda tp: ["simulate", "fukao2000", "--sample", "0.0015"], "must be a multiple of dt"),
 ]
 

@@ -89,9 +89,17 @@ class KinematicController:
         theorem = ("k_d", "gamma", "lambda")
         given = {k: v for k, v in given.items() if k not in theorem or k in public.values()}
         self.domains = check_domains(given, public.values(), f"controller '{self.name}'")
+        from nhcodegen.domains import describe, in_domain
+
         for g in theorem:  # Theorem III.1: K_d, Gamma, Lambda positive-definite
             if g in public.values():
                 self.domains.setdefault(g, "positive")
+        for g, v in self.gains.items():
+            name = public.get(str(g), str(g))
+            rule = self.domains.get(name)
+            if rule and not in_domain(v, rule):
+                raise ControllerError(f"controller '{self.name}'",
+                                      f"gain '{name}' = {v:g} is outside its domain ({describe(rule)})")
         if self.dissipation is not None:
             self.dissipation = sp.sympify(self.dissipation)
         self.assumes = {sp.Symbol(str(k)): sp.sympify(v) for k, v in dict(self.assumes).items()}

@@ -30,10 +30,14 @@ def _scenario_line(path: Path) -> str:
         return "(unreadable)"
     if isinstance(data.get("description"), str):
         return data["description"]
-    for line in path.read_text().splitlines():
-        if line.startswith("#"):
-            return line.lstrip("# ").strip()
-    return ""
+    words: list[str] = []
+    for line in path.read_text().splitlines():  # the first comment paragraph
+        if line.startswith("#") and line.lstrip("# ").strip():
+            words.append(line.lstrip("# ").strip())
+        elif words:
+            break
+    text = " ".join(words)
+    return text if len(text) <= 110 else text[:107].rsplit(" ", 1)[0] + " ..."
 
 
 def listing() -> str:

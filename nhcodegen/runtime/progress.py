@@ -10,6 +10,8 @@ class Progress:
     """A progress bar on stderr, shown once the work has taken more than ``delay`` seconds."""
 
     def __init__(self, total: int, enabled: bool, label: str = "simulating", delay: float = 0.5) -> None:
+        # a bar of carriage returns belongs on a terminal, not in a log file
+        enabled = enabled and sys.stderr.isatty()
         self.total, self.enabled, self.t0, self.last = max(1, total), enabled, time.perf_counter(), -1
         self.label, self.delay = label, delay
 

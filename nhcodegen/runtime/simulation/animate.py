@@ -96,16 +96,17 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     ax.grid(alpha=0.3)
     trace, = ax.plot([], [], color="C0", lw=1.5, label="robot")
     ghost_trace = ax.plot([], [], "--", color="0.4", lw=1.2, label="reference robot")[0] if R is not None else None
-    body_patch = plt.Polygon(body, closed=True, fc="C0", ec="k", alpha=0.8, zorder=4)
+    body_patch = plt.Polygon(body, closed=True, fc="C0", ec="k", alpha=0.8, zorder=4, label="robot body")
     ax.add_patch(body_patch)
     wheel_patches = [plt.Polygon(w, closed=True, fc="0.15", ec="k", zorder=5) for w in wheels]
     for p in wheel_patches:
         ax.add_patch(p)
     ghost = None
     if R is not None:
-        ghost = plt.Polygon(body, closed=True, fc="0.6", ec="0.3", alpha=0.35, zorder=3)
+        ghost = plt.Polygon(body, closed=True, fc="0.6", ec="0.3", alpha=0.35, zorder=3, label="reference robot (ghost)")
         ax.add_patch(ghost)
     arrow = ax.annotate("", xy=(0, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "C3", "lw": 2}, zorder=6)
+    ax.plot([], [], color="C3", lw=2, label="heading")
     title = ax.set_title("")
     ax.legend(loc="upper left", fontsize="small")
 

@@ -110,6 +110,7 @@ def compute_metrics(res, model) -> dict:
             "initial": float(V2[0]),
             "final": float(V2[-1]),
             "max_increase_between_samples": float(dV2.max()) if dV2.size else 0.0,
+            "max_increase_at_t": float(res.t[int(np.argmax(dV2)) + 1]) if dV2.size else 0.0,
         },
     })
     proj = projection_checks(model, res)

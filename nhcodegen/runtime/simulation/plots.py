@@ -45,7 +45,9 @@ def _series(path: Path, t, curves, ylabel: str, title: str, shade=(), truths=(),
         (ax.semilogy if log else ax.plot)(t, values, color=f"C{i % 10}", label=label)
     for i, (value, label) in enumerate(truths):
         ax.axhline(value, color=f"C{i % 10}", ls="--", lw=1.4, alpha=0.9, label=label, zorder=3)
-    ax.set(xlabel="t [s]", ylabel=ylabel, title=title)
+    ax.set(xlabel="t [s]", ylabel=ylabel)
+    ax.set_title(title, fontsize="medium")
+    ax.margins(y=0.08)  # true-value lines at the extremes stay visible
     for lo, hi in shade:
         if t[-1] > lo:
             ax.axvspan(lo, min(hi, t[-1]), color="0.92", zorder=0, lw=0)
@@ -63,8 +65,11 @@ def _path(path: Path, res, pose, ref_pose, title: str) -> Path:
         ax.plot(res.state(ref_pose[0]), res.state(ref_pose[1]), "--", color="0.3", label="reference robot")
     ax.plot(x, y, color="C0", label="robot")
     ax.plot(x[0], y[0], "o", color="C0", label="start")
-    ax.set(xlabel=f"{pose[0]} [m]", ylabel=f"{pose[1]} [m]", title=title)
-    ax.set_aspect("equal", adjustable="datalim")
+    if ref_pose:
+        ax.plot(res.state(ref_pose[0])[0], res.state(ref_pose[1])[0], "s", color="0.3", label="reference start")
+    ax.set(xlabel=f"{pose[0]} [m]", ylabel=f"{pose[1]} [m]")
+    ax.set_title(title, fontsize="medium")
+    ax.set_aspect("equal", adjustable="box")
     ax.legend(loc="best", fontsize="small")
     ax.grid(alpha=0.3)
     return _save(fig, path)

@@ -180,9 +180,12 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         raise NhcodegenError(f"unknown backend '{backend}', expected python or c")
     if method not in METHODS:
         raise NhcodegenError(f"unknown method '{method}', expected one of {', '.join(METHODS)}")
-    t_end = _check_positive(sc.t_end if t_end is None else t_end, "t_end")
-    dt = _check_positive(sc.dt if dt is None else dt, "dt")
-    sample = _check_positive(sample, "sample")
+    t_end = _check_positive(sc.t_end if t_end is None else t_end, "t_end (--t-end)")
+    dt = _check_positive(sc.dt if dt is None else dt, "dt (--dt)")
+    sample = _check_positive(sample, "sample (--sample)")
+    if dt > sample * (1 + 1e-12) and method == "rk4":
+        raise ScenarioError(f"dt ({dt:g} s) is larger than the output interval (--sample, {sample:g} s): "
+                            "take a smaller dt or a larger sample")
     if dt > t_end:
         raise ScenarioError(f"dt ({dt:g}) is larger than t_end ({t_end:g})")
     stride = round(sample / dt)

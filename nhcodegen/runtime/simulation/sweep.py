@@ -42,14 +42,28 @@ class SweepError(NhcodegenError):
 
 
 def draw_parameters(sc: Scenario, samples: int, seed: int | None = None) -> np.ndarray:
-    """(samples, len(PARAM_NAMES)) parameter rows: drawn true physical parameters, the scenario's gains."""
+    """(samples, len(PARAM_NAMES)) parameter rows: the true values of the unknown physical parameters
+    drawn (within +-relative, or the scenario's [sweep] ranges), the known ones at the scenario's values
+    unless a range names them (the controller reads the known ones: they are known), the gains the
+    scenario's. A range that leaves a parameter's declared domain is refused."""
+    from nhcodegen.domains import describe, in_domain
+    from nhcodegen.errors import ScenarioError
+
     mod = sc.module()
     rng = np.random.default_rng(sc.sweep["seed"] if seed is None else seed)
     base = sc.params()
     P = np.tile(base, (samples, 1))
     rel, ranges = sc.sweep["relative"], sc.sweep["ranges"]
+    unknown = set(mod.UNKNOWN_NAMES)
+    domains = dict(getattr(mod, "DOMAINS", {}))
     for k, name in enumerate(mod.PHYSICAL_NAMES):
+        if name not in unknown and name not in ranges:
+            continue
         lo, hi = ranges.get(name, (base[k] * (1 - rel), base[k] * (1 + rel)))
+        rule = domains.get(name)
+        if rule and not (in_domain(min(lo, hi), rule) and in_domain(max(lo, hi), rule)):
+            raise ScenarioError(f"scenario {sc.source}: the sweep draws '{name}' in [{min(lo, hi):g}, {max(lo, hi):g}], "
+                                f"which leaves its domain ({describe(rule)})")
         P[:, k] = rng.uniform(lo, hi, samples) if hi != lo else lo
     return P
 
