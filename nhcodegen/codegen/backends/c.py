@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from nhcodegen import __version__
+from nhcodegen.codegen.backends.c_batch import render_batch
 from nhcodegen.codegen.hoist import split
 from nhcodegen.codegen.spec import ModuleSpec
 from nhcodegen.codegen.templates import render
@@ -76,6 +77,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         })
     has_cl = any(f.name == "closed_loop_rhs" for f in spec.functions) and "STATE_NAMES" in spec.constants
     hoist = None
+    core = None
     if has_cl and config.hoist_parameters:
         pre, core, n_pre = split(spec.function("closed_loop_rhs"), "params", prefix)
         cg.add(pre)
@@ -110,7 +112,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
            else " */\n")
         + body
     )
-    return {
+    files = {
         f"{spec.robot}_casadi.inc": casadi_src,
         f"{spec.robot}.h": render("c", "header.h.j2", **common),
         f"{spec.robot}.c": render("c", "library.c.j2", **common),
@@ -119,3 +121,8 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         f"{spec.robot}.pc.in": render("c", "pc.in.j2", **common),
         f"{spec.robot}_pymodule.c": render("c", "pymodule.c.j2", **common),
     }
+    if has_cl:  # the vectorized batch loop and the loop with a reference callback (templates/c/batch.c.j2)
+        files[f"{spec.robot}_batch.c"] = render_batch(common, core if core is not None else funcs["closed_loop_rhs"],
+                                                     funcs["closed_loop_outputs"], hoist["n_pre"] if hoist else 0,
+                                                     config.real)
+    return files
