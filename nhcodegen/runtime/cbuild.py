@@ -104,3 +104,88 @@ def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FL
     all_flags = tuple(flags) + tuple(extra)
     key = build_key(sources, all_flags, cc)
     return _cached_build(cache_root() / f"{robot}-{key}" / f"lib{robot}.so", cc, all_flags, main, f"{robot} C backend")
+
+
+# The batch translation unit (<robot>_batch.c): -O3 and OpenMP's simd pragmas (no OpenMP runtime) so that
+# the lane loops vectorize; -fno-math-errno and -fno-trapping-math change no result, they let the compiler
+# if-convert selections and call libmvec's vector sin/cos (NHC_LIBMVEC). -std=c99 keeps a * b + c unfused.
+BATCH_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-fopenmp-simd",
+               "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
+NATIVE_FLAGS = ("-march=native", "-mprefer-vector-width=512")
+_NATIVE_OK: dict[str, bool] = {}
+
+
+def machine_id() -> str:
+    """What a -march=native build depends on: the architecture, the CPU model and its feature flags."""
+    import platform
+
+    h = hashlib.sha256(platform.machine().encode())
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+        block = text.split("\n\n", 1)[0]
+        for line in block.splitlines():
+            if line.split(":")[0].strip() in ("model name", "flags", "Features", "CPU part", "vendor_id"):
+                h.update(line.encode())
+    except OSError:
+        h.update(platform.processor().encode())
+    return h.hexdigest()[:12]
+
+
+def native_flags(cc: str) -> tuple[str, ...]:
+    """NATIVE_FLAGS where the compiler takes them and $NHCODEGEN_NATIVE is not 0, else () (portable)."""
+    if os.environ.get("NHCODEGEN_NATIVE", "1") == "0":
+        return ()
+    if cc not in _NATIVE_OK:
+        with tempfile.TemporaryDirectory() as d:
+            src = Path(d) / "t.c"
+            src.write_text("int nhc_probe(void) { return 0; }\n")
+            proc = subprocess.run([cc, *NATIVE_FLAGS, "-c", str(src), "-o", str(Path(d) / "t.o")], capture_output=True)
+            _NATIVE_OK[cc] = proc.returncode == 0
+    return NATIVE_FLAGS if _NATIVE_OK[cc] else ()
+
+
+def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
+    """lib<robot>_batch.so from src_dir/<robot>_batch.c (cached).
+
+    ``native``: the lane loops vectorized for this machine (BATCH_FLAGS and -march=native, under a key
+    that names the machine, so that a shared cache never hands the library to another CPU); raises
+    BuildError where the compiler has no -march=native. Otherwise a portable build with the flags of
+    the library itself (DEFAULT_FLAGS), for the scalar loop with a reference callback: -march=native
+    makes that loop slower (measured: AVX-512 code around libm's scalar sin/cos)."""
+    src_dir = Path(src_dir)
+    main = src_dir / f"{robot}_batch.c"
+    if not main.exists():
+        raise BuildError(f"{robot}: no {main.name}; run `make derive`")
+    cc = compiler()
+    if native:
+        extra = native_flags(cc)
+        if not extra:
+            raise BuildError(f"{robot}: no -march=native build (compiler '{cc}' or NHCODEGEN_NATIVE=0)")
+        flags = (*BATCH_FLAGS, *extra)
+    else:
+        flags = DEFAULT_FLAGS
+    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
+    key = build_key(sources, (*flags, machine_id()) if native else flags, cc)
+    tag = "native-" if native else ""
+    return _cached_build(cache_root() / f"{robot}-batch-{tag}{key}" / f"lib{robot}_batch.so", cc, flags, main,
+                         f"{robot} batch loops")
+
+
+def build_source(source: str, name: str, flags: tuple[str, ...] = ("-O2", "-std=c99", "-fPIC", "-shared")) -> Path:
+    """A shared library from C text (e.g. a reference compiled at run time), cached by a hash of the text."""
+    cc = compiler()
+    h = hashlib.sha256(source.encode())
+    h.update(" ".join(flags).encode())
+    h.update(cc.encode())
+    folder = cache_root() / f"{name}-{h.hexdigest()[:20]}"
+    lib = folder / f"lib{name}.so"
+    if lib.exists():
+        return lib
+    folder.mkdir(parents=True, exist_ok=True)
+    src = folder / f"{name}.c"
+    if not src.exists() or src.read_text() != source:
+        fd, tmp = tempfile.mkstemp(suffix=".c", dir=folder)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(source)
+        os.replace(tmp, src)
+    return _cached_build(lib, cc, flags, src, name)

@@ -23,7 +23,7 @@ from types import ModuleType
 import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError, SimulationError
-from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, BuildError, build_extension, build_library
+from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, BuildError, build_batch, build_extension, build_library
 
 BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
@@ -218,13 +218,14 @@ class CModel:
                                    ctypes.c_double, _P, _P, ctypes.POINTER(ctypes.c_long)]
 
     def simulate_many(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 10, hold=None,
-                      bound: float = 1e6, threads: int = 1) -> dict:
+                      bound: float = 1e6, threads: int = 1, lanes: bool = True) -> dict:
         """n robots (rows of x0 and params) over one reference, metrics computed as the run goes.
 
         Returns ``final`` (n, nx), ``metrics`` (n, n_outputs, 3: RMS, max |.|, last value of each of
         OUTPUT_NAMES, sampled every ``stride`` steps) and ``status`` (n: 0, k > 0 non-finite at step k,
         -k some |x| above ``bound`` at step k). ``threads`` > 1 splits the robots over threads (the C
-        loop runs without the GIL)."""
+        loop runs without the GIL). ``lanes``: several robots per instruction (<robot>_simulate_lanes of
+        the batch library) where it is built, else one at a time (<robot>_simulate_many)."""
         nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
         x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
         n = x0.shape[0]
@@ -236,7 +237,7 @@ class CModel:
         final = np.empty((n, nx))
         metrics = np.empty((n, nout, 3))
         status = np.zeros(n, dtype=np.int64)
-        fn = self._many
+        fn = (self.batch_function("lanes") if lanes else None) or self._many
 
         def run(lo: int, hi: int) -> None:
             if hi <= lo:
@@ -255,6 +256,53 @@ class CModel:
             with ThreadPoolExecutor(threads) as pool:
                 list(pool.map(lambda ab: run(*ab), itertools.pairwise(edges)))
         return {"final": final, "metrics": metrics, "status": status}
+
+    def batch_function(self, name: str):
+        """An entry point of lib<robot>_batch.so (generated/<robot>/<robot>_batch.c, see cbuild.build_batch):
+        "lanes" (<robot>_simulate_lanes, built for this machine) or "ref" (<robot>_simulate_ref, portable);
+        None where the robot has no batch source or it cannot be built. Built on first use, cached."""
+        cache = self.__dict__.setdefault("_batch_fns", {})
+        if name not in cache:
+            fn = None
+            robot = self._module.__name__.rsplit(".", 1)[-1]
+            if hasattr(self, "_sim") and (generated_dir(robot) / f"{robot}_batch.c").exists():
+                try:
+                    lib = ctypes.CDLL(str(build_batch(generated_dir(robot), robot, native=name == "lanes")))
+                except (BuildError, OSError):
+                    lib = None
+                if lib is not None and name == "lanes":
+                    fn = lib[f"{robot}_simulate_lanes"]
+                    fn.restype, fn.argtypes = self._many.restype, self._many.argtypes
+                elif lib is not None:
+                    fn = lib[f"{robot}_simulate_ref"]
+                    fn.restype = ctypes.c_long
+                    fn.argtypes = [_P, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, _P, ctypes.c_double,
+                                   ctypes.c_long, ctypes.c_long, _P, _P, _P, _P]
+            cache[name] = fn
+        return cache[name]
+
+    def simulate_ref(self, x0, ref_fn: int, ctx: int | None, params, dt: float, n_steps: int, stride: int = 1,
+                     hold=None, t0: float = 0.0):
+        """The RK4 loop of ``simulate`` with the reference computed in C by the function at address
+        ``ref_fn`` (``int f(double t, double* out, void* ctx)``, REF_NAMES order) at every half step.
+        Returns (states, reference, closed_loop_outputs) at every ``stride``-th step, or None where the
+        batch library is not available."""
+        fn = self.batch_function("ref")
+        if fn is None:
+            return None
+        nx, nr, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.OUTPUT_NAMES)
+        x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(nx)
+        params = np.ascontiguousarray(params, dtype=np.float64).reshape(len(self.PARAM_NAMES))
+        stride = max(1, int(stride))
+        rows = n_steps // stride + 1
+        out, ref_out, y_out = np.empty((rows, nx)), np.empty((rows, nr)), np.empty((rows, nout))
+        hold_a = None if hold is None else np.ascontiguousarray(hold, dtype=np.float64).reshape(nx)
+        rc = fn(x0.ctypes.data_as(_P), ref_fn, ctx, float(t0), params.ctypes.data_as(_P), float(dt), int(n_steps),
+                        stride, None if hold_a is None else hold_a.ctypes.data_as(_P), out.ctypes.data_as(_P),
+                        ref_out.ctypes.data_as(_P), y_out.ctypes.data_as(_P))
+        if rc < 0:
+            raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
+        return out, ref_out, y_out
 
     def casadi(self, name: str):
         """Generated function ``name`` as a ``casadi.Function``: the graph its code was emitted from,
