@@ -137,7 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--workers", type=int, default=2, help="local worker processes (default: 2; 1 runs in-process)")
     w.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a dask.distributed cluster, e.g. tcp://127.0.0.1:8786")
-    w.add_argument("--chunk", type=int, default=25, help="runs per task (default: 25)")
+    w.add_argument("--chunk", type=int, default=32, help="runs per task (default: 32, a multiple of the batch loop's 8 lanes)")
     w.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="how long to wait for the --scheduler and its first worker (default: 10)")
     w.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_sweep); while the "

@@ -13,6 +13,7 @@ sampled arrays (interpolated with their derivatives), Python callables, and smoo
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -37,6 +38,16 @@ class ConstantReference:
         return f"ConstantReference({dict(zip(self.names, self.values.tolist(), strict=True))})"
 
 
+@lru_cache(maxsize=128)
+def _compiled_signals(exprs: tuple, constants: tuple, where: str):
+    """(CasADi function t -> [u_r, u_r_dot], breakpoints, its numpy evaluator) of the texts, parsed once per
+    process (parsing and differentiating cost more than the C simulation itself)."""
+    names = tuple(k for k, _ in exprs)
+    t, sx, breakpoints = parse_signals(dict(exprs), where, dict(constants))
+    f = signal_function(names, sx, t, derivatives=True)
+    return f, breakpoints, Vectorized(f)
+
+
 class ExpressionReference:
     """u_r(t) from expressions of t (see expression.py), u_r_dot by exact differentiation."""
 
@@ -46,9 +57,8 @@ class ExpressionReference:
         self.exprs = dict(exprs)
         self.constants = dict(constants or {})
         self.where = where
-        t, sx, self.breakpoints = parse_signals(self.exprs, where, self.constants)
-        self.function = signal_function(self.names, sx, t, derivatives=True)
-        self._eval = Vectorized(self.function)
+        self.function, self.breakpoints, self._eval = _compiled_signals(
+            tuple(self.exprs.items()), tuple(self.constants.items()), where)
 
     def __call__(self, t):
         return self._eval(t)

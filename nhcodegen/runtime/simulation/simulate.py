@@ -19,6 +19,7 @@ from nhcodegen.errors import InputError, NhcodegenError, ScenarioError, Simulati
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.progress import Progress
 from nhcodegen.runtime.simulation.budget import Budget
+from nhcodegen.runtime.simulation.cref import simulate_c
 from nhcodegen.runtime.simulation.reference import check_names, half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
 
@@ -230,7 +231,12 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         res.metrics = compute_metrics(res, model)
         return res
     hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation)
-    if method == "rk4":
+    Y = None
+    fast = simulate_c(model, sc.reference, x0, params, dt, n_steps, stride, hold) if (
+        method == "rk4" and backend == "c") else None
+    if fast is not None:  # the reference computed in C inside the loop (cref.py)
+        X, R, Y = fast
+    elif method == "rk4":
         ref_half = half_step_samples(sc.reference, 0.0, dt, n_steps)
         if backend == "c":
             X = model.simulate(x0, ref_half, params, dt, n_steps, stride, hold)
@@ -241,8 +247,9 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         X = _solve_ivp(model, sc.reference, x0, params, t_samples[-1], t_samples, hold, rtol, atol, budget)
         R = np.asarray(sc.reference(t_samples)).reshape(t_samples.size, -1)
     bar.close()
-    with np.errstate(all="ignore"):
-        Y = np.asarray(model.closed_loop_outputs(X, R, params))
+    if Y is None:
+        with np.errstate(all="ignore"):
+            Y = np.asarray(model.closed_loop_outputs(X, R, params))
     wall = time.perf_counter() - t0
     res = SimulationResult(
         scenario=sc, backend=backend, method=method, t=t_samples, states=X, state_names=tuple(model.STATE_NAMES),

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from nhcodegen.errors import NhcodegenError
+from nhcodegen.runtime.simulation.cref import half_step_samples_fast
 from nhcodegen.runtime.simulation.reference import half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
 from nhcodegen.runtime.simulation.simulate import hold_mask
@@ -60,7 +61,7 @@ def run_chunk(sc: Scenario, params: np.ndarray, stride: int = 10) -> dict:
 
     model = load(sc.module_name, "c")
     n_steps = round(sc.t_end / sc.dt)
-    ref = half_step_samples(sc.reference, 0.0, sc.dt, n_steps)
+    ref = half_step_samples_fast(sc.reference, 0.0, sc.dt, n_steps)  # in C for a known reference
     x0 = np.tile(sc.x0(), (len(params), 1))
     out = model.simulate_many(x0, ref, params, sc.dt, n_steps, stride, hold_mask(model, sc.adaptation), DIVERGENCE_BOUND)
     out["dt"] = sc.dt
@@ -204,7 +205,7 @@ def sweep_identity(sc: Scenario, params: np.ndarray, seed: int | None, chunk: in
             "chunk": chunk, "draws_digest": hashlib.sha256(np.ascontiguousarray(params, dtype=np.float64).tobytes()).hexdigest()}
 
 
-def prepare(scenario, samples: int | None, seed: int | None = None, chunk: int = 25,
+def prepare(scenario, samples: int | None, seed: int | None = None, chunk: int = 32,
             params: np.ndarray | None = None) -> tuple[Scenario, np.ndarray, int | None, dict]:
     """The scenario, the parameter rows, the seed used (None for given rows) and the sweep's identity."""
     sc = load_scenario(scenario)
@@ -228,7 +229,7 @@ def prepare(scenario, samples: int | None, seed: int | None = None, chunk: int =
 
 
 def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: int = 2, scheduler: str | None = None,
-          chunk: int = 25, params: np.ndarray | None = None, progress=None, store=None, resume: bool = False,
+          chunk: int = 32, params: np.ndarray | None = None, progress=None, store=None, resume: bool = False,
           connect_timeout: float = 10.0) -> SweepResult:
     """Run ``samples`` draws of ``scenario`` (or the given ``params`` rows); see the module docstring.
 
