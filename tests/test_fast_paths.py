@@ -1,0 +1,203 @@
+"""The fast paths against the scalar ones (1e-12): the vectorized batch loop (<robot>_simulate_lanes, 8
+robots per instruction) against <robot>_simulate_many for every robot with a controller, and the
+reference compiled to C (runtime/simulation/cref.py) against the numpy-sampled reference, alone and
+inside nhcodegen.simulate."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+
+import numpy as np
+import pytest
+from conftest import MODULES, ROOT
+
+import nhcodegen
+import nhcodegen.runtime.simulation.simulate as simulate_mod
+from nhcodegen.errors import SimulationError
+from nhcodegen.runtime import cbuild
+from nhcodegen.runtime.simulation import cref
+from nhcodegen.runtime.simulation.reference import (
+    ConstantReference,
+    ExpressionReference,
+    SampledReference,
+    half_step_samples,
+)
+from nhcodegen.runtime.simulation.scenario import load_scenario
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+CLOSED_LOOP = [m for m in MODULES if (ROOT / "generated" / m / f"{m}_batch.c").exists()]
+TOL = {"rtol": 1e-12, "atol": 1e-12}
+
+
+def test_every_controller_has_a_batch_source():
+    import importlib
+
+    with_cl = [m for m in MODULES if "closed_loop_rhs" in importlib.import_module(f"generated.{m}").FUNCTIONS]
+    assert with_cl and CLOSED_LOOP == with_cl
+
+
+def _problem(name: str, n: int, seed: int = 0):
+    """n robots of module ``name``: unknown parameters drawn +-20 % around the defaults, estimates started
+    at 0.6-1.4 x the first robot's true values, 0.3 m beside a time-varying reference; the reference at half steps."""
+    mod = nhcodegen.load(name, "c")
+    rng = np.random.default_rng(seed)
+    both = {**mod.PHYSICAL_DEFAULTS, **mod.DESIGN_DEFAULTS}
+    P = np.tile([both[k] for k in mod.PARAM_NAMES], (n, 1))
+    for k in mod.UNKNOWN_NAMES:
+        P[:, mod.PARAM_NAMES.index(k)] *= rng.uniform(0.8, 1.2, n)
+    phys = P[0, :len(mod.PHYSICAL_NAMES)]
+    X0 = np.zeros((n, len(mod.STATE_NAMES)))
+    X0[:, mod.STATE_NAMES.index("y")] = -0.3
+    truth = {}
+    for fn, names in (("a_true", mod.A_NAMES), ("theta_true", mod.THETA_NAMES), ("p_true", mod.P_NAMES)):
+        vals = np.asarray(getattr(mod, fn)(phys)).ravel()
+        hats = names if fn == "a_true" else tuple(f"{v}_hat" for v in names)
+        truth.update(zip(hats, vals, strict=True))
+    for k, v in truth.items():
+        X0[:, mod.STATE_NAMES.index(k)] = v * rng.uniform(0.6, 1.4, n)
+    nu = len(mod.REF_NAMES) // 2
+    exprs = {mod.REF_NAMES[i]: f"0.3 + 0.1 * sin({i + 1} * t)" if i == 0 else f"0.2 * cos(0.5 * t + {i})"
+             for i in range(nu)}
+    return mod, X0, P, ExpressionReference(exprs)
+
+
+@pytest.mark.parametrize("name", CLOSED_LOOP)
+@pytest.mark.parametrize("adaptation", [True, False])
+def test_lanes_equal_the_scalar_batch_loop(name, adaptation):
+    mod, X0, P, ref = _problem(name, 11)  # one full block of 8 lanes and a partial one
+    if mod.batch_function("lanes") is None:
+        pytest.skip("no -march=native build here: the batch loop runs scalar")
+    dt, n = 0.002, 1000
+    R = half_step_samples(ref, 0.0, dt, n)
+    hold = None if adaptation else np.array([1.0 if s in mod.ESTIMATE_NAMES else 0.0 for s in mod.STATE_NAMES])
+    a = mod.simulate_many(X0, R, P, dt, n, 7, hold, lanes=False)
+    b = mod.simulate_many(X0, R, P, dt, n, 7, hold, lanes=True)
+    assert np.array_equal(a["status"], b["status"]) and not a["status"].any()
+    np.testing.assert_allclose(b["metrics"], a["metrics"], **TOL)
+    np.testing.assert_allclose(b["final"], a["final"], **TOL)
+    assert np.abs(a["final"] - X0).max() > 1e-3  # the robots moved
+    if not adaptation:
+        est = [mod.STATE_NAMES.index(s) for s in mod.ESTIMATE_NAMES]
+        assert np.array_equal(b["final"][:, est], X0[:, est])
+
+
+def test_lanes_record_failures_like_the_scalar_loop():
+    mod, X0, P, ref = _problem("diffdrive", 10, seed=3)
+    if mod.batch_function("lanes") is None:
+        pytest.skip("no -march=native build here")
+    P[2, 3] = -30.0  # a negative body mass: M_bar is not positive-definite, the state becomes NaN
+    P[6, 2] = 1e-9  # a vanishing wheel radius: the estimates blow up
+    dt, n = 0.002, 1500
+    R = half_step_samples(ref, 0.0, dt, n)
+    a = mod.simulate_many(X0, R, P, dt, n, 10, None, 1e6, lanes=False)
+    b = mod.simulate_many(X0, R, P, dt, n, 10, None, 1e6, lanes=True)
+    assert a["status"][2] != 0 and a["status"][6] != 0 and (a["status"] != 0).sum() == 2
+    assert np.array_equal(a["status"], b["status"])  # the same step for every failure
+    ok = a["status"] == 0  # a diverging run amplifies libmvec's last-bit differences: compared by status only
+    np.testing.assert_allclose(b["final"][ok], a["final"][ok], **TOL)
+    np.testing.assert_allclose(b["metrics"][ok], a["metrics"][ok], **TOL)
+    assert np.isnan(b["final"][2]).any() and not np.isfinite(a["final"][2]).all()
+
+
+def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
+    """Built without libmvec the lane loop computes exactly the scalar loop's numbers: every operation
+    of the lane bodies is printed as CasADi prints it (codegen/cemit.py)."""
+    d = ROOT / "generated" / "diffdrive"
+    flags = tuple(f for f in cbuild.BATCH_FLAGS if f != "-DNHC_LIBMVEC")
+    lib = ctypes.CDLL(str(cbuild._cached_build(tmp_path / "libexact.so", cbuild.compiler(), flags, d / "diffdrive_batch.c",
+                                               "exact")))
+    mod, X0, P, ref = _problem("diffdrive", 9, seed=5)
+    fn = lib.diffdrive_simulate_lanes
+    fn.restype, fn.argtypes = mod._many.restype, mod._many.argtypes
+    mod.__dict__.setdefault("_batch_fns", {})
+    saved = mod._batch_fns.get("lanes", "unset")
+    mod._batch_fns["lanes"] = fn
+    try:
+        R = half_step_samples(ref, 0.0, 0.002, 600)
+        a = mod.simulate_many(X0, R, P, 0.002, 600, 10, lanes=False)
+        b = mod.simulate_many(X0, R, P, 0.002, 600, 10, lanes=True)
+    finally:
+        if saved == "unset":
+            del mod._batch_fns["lanes"]
+        else:
+            mod._batch_fns["lanes"] = saved
+    assert np.array_equal(a["metrics"], b["metrics"]) and np.array_equal(a["final"], b["final"])
+
+
+# ------------------------------------------------------------------------------------ the reference in C
+REFERENCES = [
+    load_scenario("fukao2000").reference,  # the paper's: piecewise, cos and their derivatives
+    ConstantReference({"v_r": 0.4, "w_r": -0.2}),
+    ExpressionReference({"v_r": "piecewise(t <= 1, t ** 2, t > 3 and t < 4, exp(-t), 2 <= t, max(sin(t), 0.1), "
+                                "abs(cos(3 * t)) + sqrt(t))",
+                         "w_r": "atan2(v_r, 1 + t) - min(t, 2.5) * tanh(t) + (t % 0.7) + (0.5 if t >= 2.5 else -1)"}),
+]
+
+
+@pytest.mark.parametrize("ref", REFERENCES, ids=["paper", "constant", "mixed"])
+def test_reference_in_c_equals_numpy(ref):
+    cr = cref.compiled(ref)
+    assert cr is not None
+    dt, n = 0.0005, 10000
+    np.testing.assert_allclose(cr.half_steps(0.0, dt, n), half_step_samples(ref, 0.0, dt, n), **TOL)
+    breaks = [b for b in cref.comparisons_with_input(cref.program(cref.reference_function(ref)))]
+    t = np.array([*breaks, *(math.nextafter(b, -math.inf) for b in breaks), *(math.nextafter(b, math.inf) for b in breaks),
+                  -1.0, 0.0, 100.0])
+    for ti, want in zip(t, ref(t), strict=True):  # at, just below and just above every breakpoint
+        np.testing.assert_allclose(cr(ti), want, **TOL)
+
+
+def test_reference_in_c_computes_only_the_active_piece():
+    src = cref.c_source(cref.reference_function(REFERENCES[0]))
+    piece = src.split("if (t < 20.0) {")[1].split("}")[0]  # 5 < t < 20: v_r = 0.5, nothing to compute
+    assert "cos" not in piece and "sin" not in piece and "0.5" in piece
+
+
+def test_other_references_have_no_c_form_and_stay_in_numpy():
+    t = np.linspace(0, 10, 11)
+    s = SampledReference(t, {"v_r": np.sin(t), "w_r": np.cos(t)})
+    assert cref.compiled(s) is None
+    np.testing.assert_array_equal(cref.half_step_samples_fast(s, 0.0, 0.01, 500), half_step_samples(s, 0.0, 0.01, 500))
+
+
+def test_without_a_compiler_the_reference_stays_in_numpy(monkeypatch, tmp_path):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("NHCODEGEN_CACHE", str(tmp_path / "cache"))
+    ref = ExpressionReference({"v_r": "0.25 + 0.125 * t", "w_r": "0"})
+    assert cref.compiled(ref) is None
+    np.testing.assert_array_equal(cref.half_step_samples_fast(ref, 0.0, 0.01, 100), half_step_samples(ref, 0.0, 0.01, 100))
+
+
+def _flat(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flat(v, f"{prefix}{k}.")
+        elif isinstance(v, float) and k != "wall_time_s":
+            yield f"{prefix}{k}", v
+
+
+@pytest.mark.parametrize("case", [{}, {"adaptation": False, "sample": 0.05}, {"dt": 0.002, "t_end": 30.0}],
+                         ids=["default", "adaptation-off", "dt-2ms"])
+def test_simulate_with_the_reference_in_c_equals_the_sampled_path(case, monkeypatch):
+    kw = {"t_end": 40.0, **case}
+    fast = nhcodegen.simulate("fukao2000", backend="c", method="rk4", **kw)
+    assert nhcodegen.load("diffdrive", "c").batch_function("ref") is not None
+    monkeypatch.setattr(simulate_mod, "simulate_c", lambda *a, **k: None)
+    slow = nhcodegen.simulate("fukao2000", backend="c", method="rk4", **kw)
+    for a, b in ((fast.states, slow.states), (fast.outputs, slow.outputs), (fast.reference, slow.reference)):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, **TOL)
+    fa, fb = dict(_flat(fast.metrics)), dict(_flat(slow.metrics))
+    assert fa.keys() == fb.keys() and len(fa) > 20
+    for k in fa:
+        assert fa[k] == pytest.approx(fb[k], rel=1e-12, abs=1e-12), k
+
+
+def test_simulate_ref_reports_a_non_finite_state():
+    sc = load_scenario("fukao2000")
+    p = sc.params()
+    p[3] = -30.0  # a negative body mass: M_bar is not positive-definite, the state becomes NaN
+    with pytest.raises(SimulationError, match="non-finite at step"):
+        cref.simulate_c(nhcodegen.load("diffdrive", "c"), sc.reference, sc.x0(), p, 0.001, 20000, 10, None)
