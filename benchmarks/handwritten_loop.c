@@ -75,3 +75,102 @@ long handwritten_simulate(const double* x0, const double* ref, const double* p, 
   }
   return 0;
 }
+
+/* The whole experiment by hand, the baseline of `nhcodegen.simulate("fukao2000", backend="c")`: the
+ * paper's reference (Section IV-D, only the active piece computed) at every half step, the RK4 loop,
+ * the state stored every `stride` steps, and the metrics computed in the same pass: per segment
+ * [0, 25), [25, 35), [35, t_end] the RMS and max |.| of e1, e2, e3 (eq. 34), V2 of (17) (first, last,
+ * largest increase between samples, largest increase where a2_hat stays above delta), min a2_hat and
+ * the samples where the projection (47) acts. metrics[24]: rms[3][3], max[3][3] (segment-major),
+ * V2 first, last, max increase, max increase inactive, a2 min, active samples. */
+static void paper_ref(double t, double* r) {
+  const double pi = 3.141592653589793, R = 1.5;
+  double v, vd, w = 0, wd = 0;
+  if (t < 5) { v = 0.25 * (1 - cos(pi * t / 5)); vd = 0.05 * pi * sin(pi * t / 5); }
+  else if (t < 20) { v = 0.5; vd = 0; }
+  else if (t < 25) { v = 0.25 * (1 + cos(pi * t / 5)); vd = -0.05 * pi * sin(pi * t / 5); }
+  else if (t < 35) {
+    v = 0.15 * pi * (1 - cos(2 * pi * t / 5)); vd = 0.06 * pi * pi * sin(2 * pi * t / 5);
+    w = t < 30 ? -v / R : v / R; wd = t < 30 ? -vd / R : vd / R;
+  }
+  else if (t < 40) { v = 0.25 * (1 + cos(pi * t / 5)); vd = -0.05 * pi * sin(pi * t / 5); }
+  else { v = 0.5; vd = 0; }
+  r[0] = v; r[1] = w; r[2] = vd; r[3] = wd;
+}
+
+static double lyapunov(const double* x, const double* ref, const double* p, double* e) {
+  const double phi = x[2], c = cos(phi), s = sin(phi), dx = x[7] - x[0], dy = x[8] - x[1];
+  const double b = p[0], d = p[1], r = p[2], m_c = p[3], m_w = p[4], I_c = p[5], I_w = p[6], I_m = p[7];
+  const double K1 = p[8], K2 = p[9], K3 = p[10], g1 = p[12], g2 = p[13], gam = p[14], lam = p[15];
+  const double e1 = c * dx + s * dy, e2 = -s * dx + c * dy, e3 = x[9] - phi;
+  const double vf = ref[0] * cos(e3) + K1 * e1, wf = ref[1] + ref[0] * K2 * e2 + K3 * sin(e3);
+  const double a1 = 1 / r, a2 = b / r, n1 = x[5] - (x[10] * vf + x[11] * wf), n2 = x[6] - (x[10] * vf - x[11] * wf);
+  const double m = m_c + 2 * m_w, I = m_c * d * d + 2 * m_w * b * b + I_c + 2 * I_m, k = r * r / (4 * b * b);
+  const double p1 = k * (m * b * b + I) + I_w, p2 = k * (m * b * b - I), p3 = r * r / (2 * b) * m_c * d;
+  const double t1 = r / 2, t2 = r / (2 * b);
+  const double dp1 = x[16] - p1, dp2 = x[17] - p2, dp3 = x[18] - p3;
+  const double dt11 = x[12] - t1, dt12 = x[13] - t2, dt21 = x[14] - t1, dt22 = x[15] - t2;
+  e[0] = e1; e[1] = e2; e[2] = e3;
+  return (e1 * e1 + e2 * e2) / 2 + (1 - cos(e3)) / K2 + (x[10] - a1) * (x[10] - a1) / (2 * g1 * a1)
+         + (x[11] - a2) * (x[11] - a2) / (2 * g2 * a2) + (p1 * n1 * n1 + 2 * p2 * n1 * n2 + p1 * n2 * n2) / 2
+         + (dp1 * dp1 + dp2 * dp2 + dp3 * dp3) / (2 * gam)
+         + (dt11 * dt11 + dt12 * dt12 + dt21 * dt21 + dt22 * dt22) / (2 * lam);
+}
+
+long handwritten_run(const double* x0, const double* p, double dt, long n_steps, long stride, double* out,
+                     double* metrics) {
+  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX], r0[4], rm[4], r1[4], e[3];
+  double sq[3][3] = {{0}}, mx[3][3] = {{0}}, V2_prev = 0, V2_first = 0, dmax = -INFINITY, dmax_in = -INFINITY, a2min = INFINITY;
+  long cnt[3] = {0, 0, 0}, active = 0, k, row = 0;
+  const double delta = p[16], seg1 = 25.0, seg2 = 35.0;
+  int i, prev_inactive = 0;
+  for (i = 0; i < NX; ++i) x[i] = out[i] = x0[i];
+  paper_ref(0.0, r0);
+  for (k = 0; k <= n_steps; ++k) {
+    if (k % stride == 0) {
+      const double t = dt * (double)k, V2 = lyapunov(x, r0, p, e);
+      const int sg = t < seg1 ? 0 : (t < seg2 ? 1 : 2), inactive = x[11] > delta;
+      for (i = 0; i < 3; ++i) {
+        sq[sg][i] += e[i] * e[i];
+        if (fabs(e[i]) > mx[sg][i]) mx[sg][i] = fabs(e[i]);
+      }
+      ++cnt[sg];
+      if (row > 0) {
+        if (V2 - V2_prev > dmax) dmax = V2 - V2_prev;
+        if (inactive && prev_inactive && V2 - V2_prev > dmax_in) dmax_in = V2 - V2_prev;
+      } else {
+        V2_first = V2;
+      }
+      if (x[11] < a2min) a2min = x[11];
+      if (!inactive) ++active;
+      V2_prev = V2;
+      prev_inactive = inactive;
+      for (i = 0; i < NX; ++i) out[row * NX + i] = x[i];
+      ++row;
+    }
+    if (k == n_steps) break;
+    paper_ref(dt / 2 * (double)(2 * k + 1), rm);
+    paper_ref(dt / 2 * (double)(2 * k + 2), r1);
+    rhs(x, r0, p, k1);
+    for (i = 0; i < NX; ++i) tmp[i] = x[i] + dt / 2 * k1[i];
+    rhs(tmp, rm, p, k2);
+    for (i = 0; i < NX; ++i) tmp[i] = x[i] + dt / 2 * k2[i];
+    rhs(tmp, rm, p, k3);
+    for (i = 0; i < NX; ++i) tmp[i] = x[i] + dt * k3[i];
+    rhs(tmp, r1, p, k4);
+    for (i = 0; i < NX; ++i) x[i] += dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    for (i = 0; i < 4; ++i) r0[i] = r1[i];
+  }
+  for (k = 0; k < 3; ++k)
+    for (i = 0; i < 3; ++i) {
+      metrics[3 * k + i] = cnt[k] ? sqrt(sq[k][i] / cnt[k]) : 0;
+      metrics[9 + 3 * k + i] = mx[k][i];
+    }
+  metrics[18] = V2_first;
+  metrics[19] = V2_prev;
+  metrics[20] = dmax;
+  metrics[21] = dmax_in;
+  metrics[22] = a2min;
+  metrics[23] = (double)active;
+  return row;
+}

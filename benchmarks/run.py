@@ -36,7 +36,8 @@ PY = sys.executable
 ROWS: list[dict] = []
 
 
-def row(section, what, times, baseline=None, unit="s", note=""):
+def row(section, what, times, baseline=None, unit="s", note="", target=None):
+    """One table row; ``target`` (a ratio to the baseline, at most) adds "target <= x: met / not met"."""
     med = statistics.median(times)
     spread = (max(times) - min(times)) if len(times) > 1 else 0.0
     r = {"section": section, "what": what, "median": med, "spread": spread, "unit": unit, "runs": len(times),
@@ -44,6 +45,10 @@ def row(section, what, times, baseline=None, unit="s", note=""):
     if baseline is not None:
         base = next(x for x in ROWS if x["what"] == baseline)
         r["ratio"] = med / base["median"]
+    if target is not None:
+        r["target"], r["met"] = target, r["ratio"] is not None and r["ratio"] <= target
+        verdict = f"target <= {target:g}x: {'met' if r['met'] else 'NOT met'}"
+        r["note"] = f"{verdict}; {note}" if note else verdict
     ROWS.append(r)
     return med
 
@@ -271,6 +276,62 @@ def bench_run(repeats: int) -> None:
         "generated C simulation loop")
 
 
+# -------------------------------------------------------------------------------------------- 3b
+def bench_end_to_end(repeats: int) -> None:
+    """The API end to end (scenario, reference, C loop, outputs, metrics) against the whole experiment
+    written by hand in C (handwritten_run: the paper's reference, the loop, the same metrics)."""
+    import nhcodegen
+    import nhcodegen.runtime.simulation.simulate as simulate_mod
+    from nhcodegen.runtime.simulation.scenario import load_scenario
+
+    sc = load_scenario("fukao2000")
+    x0, p, dt = sc.x0(), sc.params(), sc.dt
+    n = round(sc.t_end / dt)
+    tmp = Path(tempfile.mkdtemp())
+    hw = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e.so")
+    P = ctypes.POINTER(ctypes.c_double)
+    hw.handwritten_run.restype = ctypes.c_long
+    hw.handwritten_run.argtypes = [P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P]
+    out, m = np.empty((n // 10 + 1, 19)), np.zeros(24)
+
+    def hand():
+        hw.handwritten_run(x0.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10, out.ctypes.data_as(P), m.ctypes.data_as(P))
+
+    def ours():
+        return nhcodegen.simulate("fukao2000", backend="c", method="rk4")
+
+    fast = simulate_mod.simulate_c
+
+    def before():  # the reference sampled in numpy at every half step and handed over as an array
+        simulate_mod.simulate_c = lambda *a, **k: None
+        try:
+            return ours()
+        finally:
+            simulate_mod.simulate_c = fast
+
+    res, old = ours(), before()
+    th, tg, tb = [], [], []
+    for _ in range(repeats):  # interleaved, so that all see the same machine load
+        t = time.perf_counter()
+        hand()
+        th.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        ours()
+        tg.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        before()
+        tb.append(time.perf_counter() - t)
+    seg = res.metrics["segments"]
+    mine = [seg[k][w][e] for w in ("rms", "max_abs") for k in seg for e in res.error_names]
+    base = "hand-written C: paper reference, RK4 loop, metrics (60 s at 1 ms, stored every 10 ms)"
+    row("3b end to end", base, th, note=f"its state vs ours: max difference {np.abs(out - res.states).max():.1e}; "
+                                         f"segment RMS/max {np.abs(np.array(mine) - m[:18]).max():.1e}")
+    row("3b end to end", "nhcodegen.simulate('fukao2000', backend='c', method='rk4')", tg, base, target=1.15,
+        note=f"reference in C inside the loop; results vs the numpy-sampled path: max difference "
+             f"{max(np.abs(res.states - old.states).max(), np.abs(res.outputs - old.outputs).max()):.1e}")
+    row("3b end to end", "the same with the reference sampled in numpy (the path before)", tb, base)
+
+
 # --------------------------------------------------------------------------------------------- 4
 BATCH = r"""
 import json, resource, sys, time
@@ -286,10 +347,11 @@ n = round(sc.t_end / sc.dt)
 R = half_step_samples(sc.reference, 0.0, sc.dt, n)
 P = draw_parameters(sc, n_robots, seed=1)
 X0 = np.tile(sc.x0(), (n_robots, 1))
+lanes = c.batch_function("lanes") is not None  # built (or found in the cache) before the clock starts
 t = time.perf_counter()
 out = c.simulate_many(X0, R, P, sc.dt, n, 10, threads=threads)
 wall = time.perf_counter() - t
-print(json.dumps({"wall": wall, "failed": int((out["status"] != 0).sum()),
+print(json.dumps({"wall": wall, "failed": int((out["status"] != 0).sum()), "lanes": lanes,
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
@@ -300,10 +362,73 @@ def bench_batch(sizes) -> None:
             proc = subprocess.run([PY, "-c", BATCH, str(N), str(threads)], cwd=ROOT, check=True, capture_output=True,
                                   text=True)
             d = json.loads(proc.stdout.strip().splitlines()[-1])
-            row("4 batch", f"{N} robots x 60 s, {threads} thread(s)", [d["wall"]], unit="s",
-                note=f"{N * 60 / d['wall']:.0f} robot-s per s, peak {d['peak_mb']:.0f} MB, {d['failed']} failed")
+            note = f"{N * 60 / d['wall']:.0f} robot-s per s, peak {d['peak_mb']:.0f} MB, {d['failed']} failed"
+            note += ", 8 lanes" if d["lanes"] else ", scalar loop"
+            if N == 1000 and threads == 2:
+                note = f"target < 3 s: {'met' if d['wall'] < 3.0 else 'NOT met'}; " + note
+            row("4 batch", f"{N} robots x 60 s, {threads} thread(s)", [d["wall"]], unit="s", note=note)
             ROWS[-1]["robot_seconds_per_second"] = N * 60 / d["wall"]
             ROWS[-1]["peak_mb"] = d["peak_mb"]
+
+
+# -------------------------------------------------------------------------------------------- 4b
+def bench_sweep(samples: int, repeats: int) -> None:
+    """`nhcodegen sweep fukao2000 --samples N --workers 1` (the vectorized batch loop, 8 robots per
+    instruction) against N runs of the scalar hand-written loop, and the scalar batch loop."""
+    import nhcodegen
+    from nhcodegen.cli import main as cli
+    from nhcodegen.runtime.cbuild import compiler, native_flags
+    from nhcodegen.runtime.simulation.reference import half_step_samples
+    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.sweep import draw_parameters
+
+    sc = load_scenario("fukao2000")
+    x0, dt = sc.x0(), sc.dt
+    n = round(sc.t_end / dt)
+    R = half_step_samples(sc.reference, 0.0, dt, n)
+    tmp = Path(tempfile.mkdtemp())
+    hw = _compile(HERE / "handwritten_loop.c", tmp / "hw_sweep.so")
+    P = ctypes.POINTER(ctypes.c_double)
+    hw.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
+    out = np.empty((n // 10 + 1, 19))
+    params = draw_parameters(sc, samples)
+    c = nhcodegen.load("diffdrive", "c")
+    X0 = np.tile(x0, (samples, 1))
+
+    def hand():
+        for k in range(samples):
+            hw.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), params[k].ctypes.data_as(P), dt, n, 10,
+                                    out.ctypes.data_as(P))
+
+    def sweep_cli():
+        with open(os.devnull, "w") as devnull:
+            old = sys.stdout, sys.stderr
+            sys.stdout = sys.stderr = devnull
+            try:
+                cli(["sweep", "fukao2000", "--samples", str(samples), "--workers", "1", "--out", str(tmp / "sweep")])
+            finally:
+                sys.stdout, sys.stderr = old
+
+    sweep_cli()  # builds the batch library once (cached)
+    th, ts, tl = [], [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        hand()
+        th.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        sweep_cli()
+        ts.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        scalar = c.simulate_many(X0, R, params, dt, n, 10, lanes=False)
+        tl.append(time.perf_counter() - t)
+    lanes = c.simulate_many(X0, R, params, dt, n, 10)
+    diff = np.abs(lanes["metrics"] - scalar["metrics"]) / np.maximum(1.0, np.abs(scalar["metrics"]))
+    isa = " ".join(native_flags(compiler())) or "portable (no -march=native: scalar loop)"
+    base = f"{samples} runs of the scalar hand-written C loop (60 s at 1 ms each)"
+    row("4b sweep", base, th)
+    row("4b sweep", f"nhcodegen sweep fukao2000 --samples {samples} --workers 1 (8 lanes)", ts, base, target=0.40,
+        note=f"batch library built with {isa}; metrics vs the scalar loop: max relative difference {diff.max():.1e}")
+    row("4b sweep", f"{samples} robots through the scalar batch loop (simulate_many(lanes=False))", tl, base)
 
 
 # --------------------------------------------------------------------------------------------- 5
@@ -478,8 +603,10 @@ def main() -> int:
         bench_rhs(3 if q else 7, 2000 if q else 20000)
     if "3" in only:
         bench_run(3 if q else 9)
+        bench_end_to_end(5 if q else 21)
     if "4" in only:
         bench_batch((1, 10) if q else (1, 10, 100, 1000))
+        bench_sweep(40 if q else 200, 2 if q else 3)
     if "5" in only:
         bench_family((0, 1, 2) if q else tuple(range(9)), (0, 1) if q else (0, 1, 2, 3), 60 if q else 300)
     if "6" in only:
