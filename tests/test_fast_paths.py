@@ -111,6 +111,7 @@ def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
     mod, X0, P, ref = _problem("diffdrive", 9, seed=5)
     fn = lib.diffdrive_simulate_lanes
     fn.restype, fn.argtypes = mod._many.restype, mod._many.argtypes
+    fn.lanes = lib.diffdrive_batch_lanes()
     mod.__dict__.setdefault("_batch_fns", {})
     saved = mod._batch_fns.get("lanes", "unset")
     mod._batch_fns["lanes"] = fn
@@ -201,3 +202,16 @@ def test_simulate_ref_reports_a_non_finite_state():
     p[3] = -30.0  # a negative body mass: M_bar is not positive-definite, the state becomes NaN
     with pytest.raises(SimulationError, match="non-finite at step"):
         cref.simulate_c(nhcodegen.load("diffdrive", "c"), sc.reference, sc.x0(), p, 0.001, 20000, 10, None)
+
+
+@pytest.mark.parametrize("name", CLOSED_LOOP)
+@pytest.mark.parametrize("flags", [(), ("-O3", "-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno",
+                                        "-fno-trapping-math")], ids=["plain", "simd"])
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_batch_source_compiles_strictly(name, flags, real, tmp_path):
+    import subprocess
+
+    src = ROOT / "generated" / name / f"{name}_batch.c"
+    proc = subprocess.run([cbuild.compiler(), "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", f"-D{name}_real={real}",
+                           "-O1", *flags, "-c", str(src), "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

@@ -157,18 +157,15 @@ def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
     if not main.exists():
         raise BuildError(f"{robot}: no {main.name}; run `make derive`")
     cc = compiler()
-    if native:
-        extra = native_flags(cc)
-        if not extra:
-            raise BuildError(f"{robot}: no -march=native build (compiler '{cc}' or NHCODEGEN_NATIVE=0)")
-        flags = (*BATCH_FLAGS, *extra)
-    else:
-        flags = DEFAULT_FLAGS
+    if native and os.environ.get("NHCODEGEN_NATIVE", "1") == "0":
+        raise BuildError(f"{robot}: no -march=native build (NHCODEGEN_NATIVE=0)")
+    flags = (*BATCH_FLAGS, *NATIVE_FLAGS) if native else DEFAULT_FLAGS
     sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
     key = build_key(sources, (*flags, machine_id()) if native else flags, cc)
-    tag = "native-" if native else ""
-    return _cached_build(cache_root() / f"{robot}-batch-{tag}{key}" / f"lib{robot}_batch.so", cc, flags, main,
-                         f"{robot} batch loops")
+    lib = cache_root() / f"{robot}-batch-{'native-' if native else ''}{key}" / f"lib{robot}_batch.so"
+    if native and not lib.exists() and not native_flags(cc):
+        raise BuildError(f"{robot}: the compiler '{cc}' has no {' '.join(NATIVE_FLAGS)}")
+    return _cached_build(lib, cc, flags, main, f"{robot} batch loops")
 
 
 def build_source(source: str, name: str, flags: tuple[str, ...] = ("-O2", "-std=c99", "-fPIC", "-shared")) -> Path:

@@ -225,7 +225,8 @@ class CModel:
         OUTPUT_NAMES, sampled every ``stride`` steps) and ``status`` (n: 0, k > 0 non-finite at step k,
         -k some |x| above ``bound`` at step k). ``threads`` > 1 splits the robots over threads (the C
         loop runs without the GIL). ``lanes``: several robots per instruction (<robot>_simulate_lanes of
-        the batch library) where it is built, else one at a time (<robot>_simulate_many)."""
+        the batch library, W = 8 robots per block) where it is built, else one at a time
+        (<robot>_simulate_many); a robot's results are the same either way to about 1e-13."""
         nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
         x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
         n = x0.shape[0]
@@ -237,9 +238,19 @@ class CModel:
         final = np.empty((n, nx))
         metrics = np.empty((n, nout, 3))
         status = np.zeros(n, dtype=np.int64)
-        fn = (self.batch_function("lanes") if lanes else None) or self._many
+        vec = self.batch_function("lanes") if lanes else None
+        W = vec.lanes if vec is not None else 1
 
         def run(lo: int, hi: int) -> None:
+            # whole blocks of W robots in lanes; a last partial block too unless it holds fewer than W / 3
+            # robots (a block costs about W / 3 scalar runs), those through the scalar loop
+            rem = (hi - lo) % W
+            cut = hi - rem if rem * 3 < W else hi
+            if vec is not None and cut > lo:
+                one(vec, lo, cut)
+            one(self._many, cut if vec is not None else lo, hi)
+
+        def one(fn, lo: int, hi: int) -> None:
             if hi <= lo:
                 return
             fn(hi - lo, x0[lo:hi].ctypes.data_as(_P), ref.ctypes.data_as(_P), params[lo:hi].ctypes.data_as(_P), float(dt),
@@ -273,6 +284,7 @@ class CModel:
                 if lib is not None and name == "lanes":
                     fn = lib[f"{robot}_simulate_lanes"]
                     fn.restype, fn.argtypes = self._many.restype, self._many.argtypes
+                    fn.lanes = int(lib[f"{robot}_batch_lanes"]())
                 elif lib is not None:
                     fn = lib[f"{robot}_simulate_ref"]
                     fn.restype = ctypes.c_long
