@@ -10,10 +10,11 @@ import numpy as np
 
 
 def _segment(t, e, names, lo, hi, closed=False):
-    sel = (t >= lo) & ((t <= hi) if closed else (t < hi))
-    if not sel.any():
+    # t is sorted (the sample times): the segment is a slice, found by bisection (no mask, no copy)
+    i0, i1 = int(np.searchsorted(t, lo, "left")), int(np.searchsorted(t, hi, "right" if closed else "left"))
+    if i1 <= i0:
         return None
-    seg = e[sel]
+    seg = e[i0:i1]
     return {
         "rms": {n: float(np.sqrt(np.mean(seg[:, i] ** 2))) for i, n in enumerate(names)},
         "max_abs": {n: float(np.max(np.abs(seg[:, i]))) for i, n in enumerate(names)},

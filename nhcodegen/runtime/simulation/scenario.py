@@ -23,8 +23,10 @@ raises a ScenarioError naming the key):
 from __future__ import annotations
 
 import itertools
+import pickle
 import tomllib
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -211,7 +213,7 @@ def _expressions(spec: dict, names, section: str, src: str) -> ExpressionReferen
 
 def _paper(spec: dict, names, src: str) -> ExpressionReference:
     _check_keys(spec, {"kind", "radius"}, "reference", src)
-    data = tomllib.loads(shipped_reference("paper").read_text())
+    data = _loads(shipped_reference("paper").read_text())
     gives = tuple(k for k in data if k not in ("kind", "constants"))
     if tuple(names) != gives:
         raise ScenarioError(f"{_where(src)}: the paper's reference gives ({', '.join(gives)}), the controller takes "
@@ -466,6 +468,17 @@ def load_scenario(scenario) -> Scenario:
     return from_dict(data, src=path.name, base=path.parent)
 
 
+@lru_cache(maxsize=64)
+def _parsed(text: str) -> bytes:
+    return pickle.dumps(tomllib.loads(text))
+
+
+def _loads(text: str) -> dict:
+    """tomllib.loads, parsed once per process and text (a fresh copy each call: parsing costs more than a
+    copy, and a scenario is loaded on every simulate() call)."""
+    return pickle.loads(_parsed(text))
+
+
 def read_toml(scenario) -> tuple[dict, Path]:
     """The parsed TOML of a shipped scenario name or a path, with one-line errors."""
     text = str(scenario)
@@ -475,7 +488,7 @@ def read_toml(scenario) -> tuple[dict, Path]:
         names = ", ".join(sorted(shipped))
         raise ScenarioError(f"scenario '{text}': no such file, and no shipped scenario of that name (shipped: {names})")
     try:
-        return tomllib.loads(path.read_text()), path
+        return _loads(path.read_text()), path
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{_where(path.name)}: not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
