@@ -310,8 +310,8 @@ class CModel:
         out, ref_out, y_out = np.empty((rows, nx)), np.empty((rows, nr)), np.empty((rows, nout))
         hold_a = None if hold is None else np.ascontiguousarray(hold, dtype=np.float64).reshape(nx)
         rc = fn(x0.ctypes.data_as(_P), ref_fn, ctx, float(t0), params.ctypes.data_as(_P), float(dt), int(n_steps),
-                        stride, None if hold_a is None else hold_a.ctypes.data_as(_P), out.ctypes.data_as(_P),
-                        ref_out.ctypes.data_as(_P), y_out.ctypes.data_as(_P))
+                stride, None if hold_a is None else hold_a.ctypes.data_as(_P), out.ctypes.data_as(_P),
+                ref_out.ctypes.data_as(_P), y_out.ctypes.data_as(_P))
         if rc < 0:
             raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
         return out, ref_out, y_out

@@ -57,8 +57,13 @@ class ExpressionReference:
         self.exprs = dict(exprs)
         self.constants = dict(constants or {})
         self.where = where
-        self.function, self.breakpoints, self._eval = _compiled_signals(
-            tuple(self.exprs.items()), tuple(self.constants.items()), where)
+        key = (tuple(self.exprs.items()), tuple(self.constants.items()), where)
+        try:
+            hash(key)
+        except TypeError:  # not text (a list, a table): parsed uncached, for the parser's one-line error
+            self.function, self.breakpoints, self._eval = _compiled_signals.__wrapped__(*key)
+        else:
+            self.function, self.breakpoints, self._eval = _compiled_signals(*key)
 
     def __call__(self, t):
         return self._eval(t)
