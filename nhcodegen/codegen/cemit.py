@@ -40,7 +40,7 @@ _C = {
     "IF_ELSE_ZERO": "({0}?{1}:0)", "FMOD": "fmod({0},{1})", "HYPOT": "hypot({0},{1})",
     "COPYSIGN": "copysign({0},{1})",
 }
-_PY = {  # folding constants: the same IEEE operations as the C
+_PY: dict[str, Callable[..., float]] = {  # folding constants: the same IEEE operations as the C
     "ADD": lambda a, b: a + b, "SUB": lambda a, b: a - b, "MUL": lambda a, b: a * b, "NEG": lambda a: -a,
     "SQ": lambda a: a * a, "TWICE": lambda a: 2.0 * a, "LT": lambda a, b: float(a < b),
     "LE": lambda a, b: float(a <= b), "EQ": lambda a, b: float(a == b), "NE": lambda a, b: float(a != b),

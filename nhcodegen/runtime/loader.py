@@ -284,7 +284,7 @@ class CModel:
                 if lib is not None and name == "lanes":
                     fn = lib[f"{robot}_simulate_lanes"]
                     fn.restype, fn.argtypes = self._many.restype, self._many.argtypes
-                    fn.lanes = int(lib[f"{robot}_batch_lanes"]())
+                    fn.lanes = int(lib[f"{robot}_batch_lanes"]())  # type: ignore[attr-defined]
                 elif lib is not None:
                     fn = lib[f"{robot}_simulate_ref"]
                     fn.restype = ctypes.c_long

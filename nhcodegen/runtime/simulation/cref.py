@@ -123,6 +123,7 @@ def compiled(reference) -> CReference | None:
         return None
     if key not in _LOADED:
         f = reference_function(reference)
+        assert f is not None  # every kind with a key has a function
         try:
             _LOADED[key] = CReference(c_source(f), f.nnz_out(0))
         except (BuildError, OSError):
