@@ -24,7 +24,7 @@ from nhcodegen.runtime.simulation.reference import (
     SampledReference,
     half_step_samples,
 )
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario import load_scenario, shipped_scenarios
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
 CLOSED_LOOP = [m for m in MODULES if (ROOT / "generated" / m / f"{m}_batch.c").exists()]
@@ -38,11 +38,34 @@ def test_every_controller_has_a_batch_source():
     assert with_cl and CLOSED_LOOP == with_cl
 
 
+def _shipped() -> dict:
+    """A shipped closed-loop scenario of every module that has one (its start, reference and draws)."""
+    out: dict = {}
+    for key in sorted(shipped_scenarios()):
+        try:
+            sc = load_scenario(key)
+        except Exception:
+            continue
+        if sc.closed_loop:
+            out.setdefault(sc.module_name, sc)
+    return out
+
+
+SHIPPED = _shipped()
+
+
 def _problem(name: str, n: int, seed: int = 0):
-    """n robots of module ``name``: unknown parameters drawn +-20 % around the defaults, estimates started
-    at 0.6-1.4 x the first robot's true values, 0.3 m beside a time-varying reference; the reference at half steps."""
+    """n robots of module ``name``: from its shipped scenario (unknown parameters drawn +-10 %), or
+    else unknown parameters drawn +-20 % around the defaults, estimates started at 0.6-1.4 x the first
+    robot's true values, 0.3 m beside a time-varying reference."""
     mod = nhcodegen.load(name, "c")
     rng = np.random.default_rng(seed)
+    if name in SHIPPED and name != "diffdrive":  # diffdrive: the generic problem (fukao2000 is used below)
+        sc = SHIPPED[name]
+        P = np.tile(sc.params(), (n, 1))
+        for k in mod.UNKNOWN_NAMES:
+            P[:, mod.PARAM_NAMES.index(k)] *= rng.uniform(0.9, 1.1, n)
+        return mod, np.tile(sc.x0(), (n, 1)), P, sc.reference
     both = {**mod.PHYSICAL_DEFAULTS, **mod.DESIGN_DEFAULTS}
     P = np.tile([both[k] for k in mod.PARAM_NAMES], (n, 1))
     for k in mod.UNKNOWN_NAMES:
@@ -69,7 +92,7 @@ def test_lanes_equal_the_scalar_batch_loop(name, adaptation):
     mod, X0, P, ref = _problem(name, 11)  # one full block of 8 lanes and a partial one
     if mod.batch_function("lanes") is None:
         pytest.skip("no -march=native build here: the batch loop runs scalar")
-    dt, n = 0.002, 1000
+    dt, n = 0.001, 2000
     R = half_step_samples(ref, 0.0, dt, n)
     hold = None if adaptation else np.array([1.0 if s in mod.ESTIMATE_NAMES else 0.0 for s in mod.STATE_NAMES])
     a = mod.simulate_many(X0, R, P, dt, n, 7, hold, lanes=False)
