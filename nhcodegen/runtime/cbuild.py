@@ -12,6 +12,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -58,6 +59,8 @@ def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: 
     """Compile ``main`` into ``lib`` unless it is there; into a temporary file first, then renamed."""
     if lib.exists():
         return lib
+    if sys.stderr.isatty():  # the first C run of a robot compiles it: say so, once
+        sys.stderr.write(f"  compiling the {what} (once; cached in {cache_root()})\n")
     lib.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
     os.close(fd)
