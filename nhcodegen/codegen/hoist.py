@@ -136,8 +136,10 @@ def _solve_with_factor(conv: Converter, b: Binding, h: ca.SX, start: int, n: int
 def hoist_targets(spec) -> list[tuple[str, str]]:
     """(function, parameter group) pairs whose parameter-only part the backends hoist: the closed
     loop of a module that has one (STATE_NAMES), with its parameter group."""
-    names = {f.name: f for f in spec.functions}
-    f = names.get("closed_loop_rhs")
-    if f is None or "STATE_NAMES" not in spec.constants or not any(g.name == "params" for g in f.inputs):
+    cl = spec.closed_loop
+    if cl is None:
         return []
-    return [("closed_loop_rhs", "params")]
+    f = spec.function(cl.rhs)
+    if not any(g.name == cl.params for g in f.inputs):
+        return []
+    return [(cl.rhs, cl.params)]

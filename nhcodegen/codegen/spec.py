@@ -81,9 +81,19 @@ class FunctionSpec:
         return self.output.shape
 
 
+@dataclass(frozen=True)
+class ClosedLoop:
+    """Which functions of a module form its closed loop (for the backends' fixed-step loops): the
+    right-hand side, the signals along it, and the name of its parameter input group."""
+
+    rhs: str
+    outputs: str
+    params: str
+
+
 @dataclass
 class ModuleSpec:
-    """Everything one robot's generated module holds."""
+    """Everything one robot's generated module holds (``closed_loop``: None for a plant or a plain module)."""
 
     robot: str
     description: str
@@ -92,6 +102,7 @@ class ModuleSpec:
     values: dict[str, dict[str, float]] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=dict)
     inputs_digest: str = ""
+    closed_loop: ClosedLoop | None = None
 
     def function(self, name: str) -> FunctionSpec:
         """The FunctionSpec called ``name``; KeyError if the module has none."""

@@ -10,7 +10,17 @@ import dataclasses
 
 import sympy as sp
 
-from nhcodegen.codegen.spec import Binding, FunctionSpec, Group, ModuleSpec, Solve, TotalDerivative, inputs_digest, public_name
+from nhcodegen.codegen.spec import (
+    Binding,
+    ClosedLoop,
+    FunctionSpec,
+    Group,
+    ModuleSpec,
+    Solve,
+    TotalDerivative,
+    inputs_digest,
+    public_name,
+)
 from nhcodegen.control.backstepping import ControlDesign
 from nhcodegen.symbolic.derivation import Derivation
 
@@ -102,6 +112,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
     if D.definitions:
         fns = [_with_definitions(D, f) for f in fns]
     return ModuleSpec(
+        closed_loop=ClosedLoop("closed_loop_rhs", "closed_loop_outputs", "params") if C is not None else None,
         robot=module or r.name,
         description=r.description,
         functions=fns,

@@ -75,11 +75,13 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
             "returns": (f"[{', '.join(f.output_names)}]" if f.output_names
                         else (f"{rows} x {cols}, row-major" if cols > 1 else f"{rows} entries")),
         })
-    has_cl = any(f.name == "closed_loop_rhs" for f in spec.functions) and "STATE_NAMES" in spec.constants
+    has_cl = spec.closed_loop is not None
     hoist = None
     core = None
     if has_cl and config.hoist_parameters:
-        pre, core, n_pre = split(spec.function("closed_loop_rhs"), "params", prefix)
+        cl0 = spec.closed_loop
+        assert cl0 is not None
+        pre, core, n_pre = split(spec.function(cl0.rhs), cl0.params, prefix)
         cg.add(pre)
         cg.add(core)
         hoist = {"n_pre": max(1, n_pre), "sz_w": max(1, int(pre.sz_w()), int(core.sz_w())),
@@ -94,6 +96,8 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         units=spec.units,
         guard=f"{prefix.upper()}_H_",
         closed_loop=has_cl,
+        cl_rhs=spec.closed_loop.rhs if spec.closed_loop else "",
+        cl_out=spec.closed_loop.outputs if spec.closed_loop else "",
         hoist=hoist,
         nparam=len(spec.constants.get("PARAM_NAMES", ())),
         nout=len(spec.constants.get("OUTPUT_NAMES", ())),
@@ -121,8 +125,8 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         f"{spec.robot}.pc.in": render("c", "pc.in.j2", **common),
         f"{spec.robot}_pymodule.c": render("c", "pymodule.c.j2", **common),
     }
-    if has_cl:  # the vectorized batch loop and the loop with a reference callback (templates/c/batch.c.j2)
-        files[f"{spec.robot}_batch.c"] = render_batch(common, core if core is not None else funcs["closed_loop_rhs"],
-                                                     funcs["closed_loop_outputs"], hoist["n_pre"] if hoist else 0,
-                                                     config.real)
+    if spec.closed_loop is not None:  # the vectorized batch loop and the loop with a reference callback (batch.c.j2)
+        cl = spec.closed_loop
+        files[f"{spec.robot}_batch.c"] = render_batch(common, core if core is not None else funcs[cl.rhs], funcs[cl.outputs],
+                                                     hoist["n_pre"] if hoist else 0, config.real)
     return files
