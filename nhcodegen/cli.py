@@ -18,7 +18,8 @@ def cmd_derive(args: argparse.Namespace) -> int:
     from nhcodegen.pipeline import derive_all
 
     t0 = time.perf_counter()
-    results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None, if_stale=args.if_stale)
+    results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None, if_stale=args.if_stale,
+                         config=args.config)
     if args.if_stale and not results:
         print(f"generated/ is up to date (the digests in {args.out}/ match derive/ and the toolchain)")
     for res in results:
@@ -97,6 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--derive-dir", default="derive", help="folder of robot descriptions (default: derive)")
     d.add_argument("--out", default="generated", help="output folder (default: generated)")
     d.add_argument("-q", "--quiet", action="store_true", help="print one line per robot")
+    d.add_argument("--config", action="append", default=[], metavar="BACKEND.KEY=VALUE",
+                   help="a code generator option, e.g. c.real=float, c.hoist_parameters=false, python.hoist_parameters=false "
+                        "(repeatable; after the description's own `codegen` table)")
     d.add_argument("--if-stale", action="store_true",
                    help="skip robots whose generated files carry the digest of their description and this toolchain")
     d.set_defaults(func=cmd_derive)

@@ -12,7 +12,7 @@ import os
 import re
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from nhcodegen.codegen.backends.c import CConfig, render_c
@@ -65,18 +65,71 @@ def _controller_dict(C: ControlDesign) -> dict:
     }
 
 
-def render_all(spec: ModuleSpec) -> dict[str, str]:
+@dataclass(frozen=True)
+class Backends:
+    """The code generators' options: one config object per backend (see backends/python.py, c.py)."""
+
+    python: PythonConfig = field(default_factory=PythonConfig)
+    c: CConfig = field(default_factory=CConfig)
+
+
+def backends_config(options, where: str) -> Backends:
+    """A Backends from a description's ``codegen = {"c": {...}, "python": {...}}`` table or the CLI's
+    ``--config c.real=float`` items (a dict or a list of "backend.key=value" strings); one-line errors."""
+    import dataclasses
+
+    if isinstance(options, list | tuple):
+        table: dict = {}
+        for item in options:
+            key, eq, value = str(item).partition("=")
+            backend, dot, name = key.partition(".")
+            if not eq or not dot:
+                raise ModelError(where, f"--config takes backend.key=value (e.g. c.real=float), got {item!r}")
+            low = value.strip().lower()
+            parsed = True if low == "true" else False if low == "false" else value.strip()
+            table.setdefault(backend.strip(), {})[name.strip()] = parsed
+        options = table
+    if not isinstance(options, dict):
+        raise ModelError(where, "codegen must be a table {\"c\": {...}, \"python\": {...}}")
+    out = {}
+    for backend, cls in (("python", PythonConfig), ("c", CConfig)):
+        given = options.get(backend, {})
+        if not isinstance(given, dict):
+            raise ModelError(where, f"codegen.{backend} must be a table of options")
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        for k, v in given.items():
+            if k not in fields:
+                raise ModelError(where, f"codegen.{backend}: unknown option '{k}' (options: {', '.join(fields)})")
+            default = getattr(cls(), k)
+            if isinstance(default, bool) and not isinstance(v, bool):
+                raise ModelError(where, f"codegen.{backend}.{k} must be true or false, got {v!r}")
+        try:
+            out[backend] = cls(**given)
+        except (TypeError, ValueError) as exc:
+            raise ModelError(where, f"codegen.{backend}: {exc}") from None
+    for k in options:
+        if k not in out:
+            raise ModelError(where, f"codegen: unknown backend '{k}' (python, c)")
+    return Backends(python=out["python"], c=out["c"])  # type: ignore[arg-type]
+
+
+def render_all(spec: ModuleSpec, backends: Backends | None = None) -> dict[str, str]:
     """The Python module, the C library and the serialized CasADi functions of a ModuleSpec."""
-    funcs = {f.name: casadi_function(f, name=f"{spec.robot}_cs_{f.name}") for f in spec.functions}
+    backends = backends or Backends()
+    prefix = backends.c.prefix or spec.robot
+    spec.constants["C_PREFIX"] = prefix  # the C library's symbol prefix, for the loader
+    spec.constants["C_REAL"] = backends.c.real  # its number type (the Python loader needs double)
+    funcs = {f.name: casadi_function(f, name=f"{prefix}_cs_{f.name}") for f in spec.functions}
     files: dict[str, str] = {}
-    files.update(render_python(spec, funcs, PythonConfig()))
-    files.update(render_c(spec, funcs, CConfig()))
+    files.update(render_python(spec, funcs, backends.python))
+    files.update(render_c(spec, funcs, backends.c))
     files.update(serialized_files(spec, funcs))
     return files
 
 
 def run(robot: Robot, controller: KinematicController | None = None, source: str = "", *, module: str | None = None,
-        controllers: dict[str, str] | None = None, derivation: Derivation | None = None) -> Result:
+        controllers: dict[str, str] | None = None, derivation: Derivation | None = None,
+        backends: Backends | None = None) -> Result:
     """Derive ``robot`` (or reuse ``derivation``), design ``controller`` by Theorem III.1, and render the
     files of one generated module (named ``module``, default the robot's name; ``controllers``: every
     controller of the robot and its module, declared in each module as CONTROLLERS)."""
@@ -85,7 +138,7 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
     C = backstepping(D, controller) if controller is not None else None
     check = check_lyapunov(D, controller) if controller is not None else None  # eq. 12, before synthesis
     spec = module_spec(D, C, source, module=module, controllers=controllers)
-    files = render_all(spec)
+    files = render_all(spec, backends)
     data = to_dict(D)
     if C is not None:
         data["controller"] = _controller_dict(C)
@@ -133,16 +186,29 @@ def write_atomic(folder: Path, files: dict[str, str]) -> None:
         raise
 
 
-def derive_file(path: Path, out_root: Path) -> list[Result]:
+def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> list[Result]:
     """Derive one description: a robot (``robot`` with its controllers, one module per controller) or a
     plain module (``module``, a ModuleSpec, with optional ``extra_files(spec) -> {name: text}``).
 
     Every module is rendered before any is written, so a failure leaves generated/ untouched."""
     mod = _import(Path(path))
+    # the backends' options: the description's `codegen` table, then the command line's --config items
+    backends = backends_config(getattr(mod, "codegen", {}), Path(path).stem)
+    if config:
+        import dataclasses
+
+        given = backends_config(list(config), Path(path).stem)
+
+        def over(base, new):
+            changed = {f.name: getattr(new, f.name) for f in dataclasses.fields(new)
+                       if getattr(new, f.name) != getattr(type(new)(), f.name)}
+            return dataclasses.replace(base, **changed)
+
+        backends = Backends(python=over(backends.python, given.python), c=over(backends.c, given.c))
     if isinstance(getattr(mod, "module", None), ModuleSpec):
         spec = mod.module
         spec.inputs_digest = inputs_digest(Path(path).read_text())
-        files = render_all(spec)
+        files = render_all(spec, backends)
         extra = getattr(mod, "extra_files", None)
         if extra is not None:
             files.update(extra(spec))
@@ -157,7 +223,10 @@ def derive_file(path: Path, out_root: Path) -> list[Result]:
         table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
         D = derive(robot, factor=False if controllers else None)
         pairs = list(zip(controllers, names, strict=True)) if controllers else [(None, robot.name)]
-        results = [run(robot, c, source, module=n, controllers=table, derivation=D) for c, n in pairs]
+        if backends.c.prefix and len(pairs) > 1:
+            raise ModelError(robot.name, "codegen.c.prefix names one library, but the robot has several controllers "
+                                         "(one module each); leave the prefix to their module names")
+        results = [run(robot, c, source, module=n, controllers=table, derivation=D, backends=backends) for c, n in pairs]
     for res in results:
         write_atomic(Path(out_root) / res.spec.robot, res.files)
     init = Path(out_root) / "__init__.py"
@@ -191,7 +260,8 @@ def is_fresh(path: Path, out_root: Path) -> bool:
     return True
 
 
-def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None, if_stale: bool = False) -> list[Result]:
+def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None, if_stale: bool = False,
+               config: list[str] | None = None) -> list[Result]:
     """Derive every description in ``derive_dir`` (or those named in ``only``) into ``out_root``; with
     ``if_stale``, skip those whose generated files are up to date (:func:`is_fresh`)."""
     paths = sorted(p for p in Path(derive_dir).glob("*.py") if not p.name.startswith("_"))
@@ -205,4 +275,4 @@ def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None, 
         paths = [p for p in paths if p.stem in only]
     if if_stale:
         paths = [p for p in paths if not is_fresh(p, out_root)]
-    return [res for p in paths for res in derive_file(p, out_root)]
+    return [res for p in paths for res in derive_file(p, out_root, config)]

@@ -2,7 +2,7 @@
 
 Potential fields for path planning (Ge & Cui 2000): attractive, classic and new repulsive.
 
-Model inputs digest: c5f2dad5c0c33ad7
+Model inputs digest: 4d80f11ac31aaa83
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
+__all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "C_PREFIX", "C_REAL", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
 
 ROBOT = "potentials"
-DIGEST = "c5f2dad5c0c33ad7"
+DIGEST = "4d80f11ac31aaa83"
 
 Q_NAMES = ("x", "y",)
 
@@ -42,6 +42,10 @@ GOAL_NAMES = ("x_goal", "y_goal",)
 CIRCLE_NAMES = ("c_x", "c_y", "R",)
 
 WALL_NAMES = ("a_x", "a_y", "b_x", "b_y",)
+
+C_PREFIX = "potentials"
+
+C_REAL = "double"
 
 
 UNITS = {

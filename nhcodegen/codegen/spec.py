@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from typing import Any
 
 import sympy as sp
 
@@ -98,7 +99,7 @@ class ModuleSpec:
     robot: str
     description: str
     functions: list[FunctionSpec]
-    constants: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    constants: dict[str, Any] = field(default_factory=dict)
     values: dict[str, dict[str, float]] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=dict)
     inputs_digest: str = ""

@@ -196,12 +196,16 @@ class CModel:
     def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extension: bool = True) -> None:
         mod = generated_module(robot)
         self._module = mod
+        if getattr(mod, "C_REAL", "double") != "double":
+            raise NhcodegenError(f"the C library of '{robot}' computes in {mod.C_REAL}; loading it from Python needs "
+                                 "double (derive with --config c.real=double; the float library is for C callers)")
         self.library_path = build_library(generated_dir(robot), robot, flags)
         self._lib = ctypes.CDLL(str(self.library_path))
         for name in dir(mod):
             if name.isupper():
                 setattr(self, name, getattr(mod, name))
-        self._ctypes = {name: _CFunction(self._lib, robot, name, groups, shape)
+        prefix = getattr(mod, "C_PREFIX", robot)  # the library's symbols (codegen.c.prefix, default the module)
+        self._ctypes = {name: _CFunction(self._lib, prefix, name, groups, shape)
                         for name, (groups, shape, _eq) in mod.FUNCTIONS.items()}
         ext = _load_extension(robot) if extension else None
         self._ext = ext
@@ -209,10 +213,10 @@ class CModel:
         for name, fn in self._ctypes.items():
             setattr(self, name, getattr(ext, name) if ext is not None else fn)
         if "closed_loop_rhs" in mod.FUNCTIONS and hasattr(mod, "STATE_NAMES"):
-            self._sim = getattr(self._lib, f"{robot}_simulate")
+            self._sim = getattr(self._lib, f"{prefix}_simulate")
             self._sim.restype = ctypes.c_long
             self._sim.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P, _P]
-            self._many = getattr(self._lib, f"{robot}_simulate_many")
+            self._many = getattr(self._lib, f"{prefix}_simulate_many")
             self._many.restype = ctypes.c_long
             self._many.argtypes = [ctypes.c_long, _P, _P, _P, ctypes.c_double, ctypes.c_long, ctypes.c_long, _P,
                                    ctypes.c_double, _P, _P, ctypes.POINTER(ctypes.c_long)]
@@ -281,12 +285,13 @@ class CModel:
                     lib = ctypes.CDLL(str(build_batch(generated_dir(robot), robot, native=name == "lanes")))
                 except (BuildError, OSError):
                     lib = None
+                prefix = getattr(self._module, "C_PREFIX", robot)
                 if lib is not None and name == "lanes":
-                    fn = lib[f"{robot}_simulate_lanes"]
+                    fn = lib[f"{prefix}_simulate_lanes"]
                     fn.restype, fn.argtypes = self._many.restype, self._many.argtypes
-                    fn.lanes = int(lib[f"{robot}_batch_lanes"]())  # type: ignore[attr-defined]
+                    fn.lanes = int(lib[f"{prefix}_batch_lanes"]())  # type: ignore[attr-defined]
                 elif lib is not None:
-                    fn = lib[f"{robot}_simulate_ref"]
+                    fn = lib[f"{prefix}_simulate_ref"]
                     fn.restype = ctypes.c_long
                     fn.argtypes = [_P, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, _P, ctypes.c_double,
                                    ctypes.c_long, ctypes.c_long, _P, _P, _P, _P]

@@ -27,6 +27,12 @@ class CConfig:
     hoist_parameters: bool = True
     assume_nonnull: bool = True
 
+    def __post_init__(self) -> None:
+        if self.real not in ("double", "float"):
+            raise ValueError(f"real must be double or float, got {self.real!r}")
+        if self.prefix is not None and not str(self.prefix).isidentifier():
+            raise ValueError(f"prefix must be a C identifier, got {self.prefix!r}")
+
 
 _ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _RES = re.compile(r"if \(res\[(\d+)\]!=0\) ")
@@ -96,6 +102,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         units=spec.units,
         guard=f"{prefix.upper()}_H_",
         closed_loop=has_cl,
+        real=config.real,
         cl_rhs=spec.closed_loop.rhs if spec.closed_loop else "",
         cl_out=spec.closed_loop.outputs if spec.closed_loop else "",
         hoist=hoist,
