@@ -77,7 +77,7 @@ def per_call(f, args, n: int, repeats: int) -> list[float]:
 # --------------------------------------------------------------------------------------------- 1
 def bench_derivation(repeats: int) -> None:
     tmp = tempfile.mkdtemp()
-    kane = fresh(f"import runpy, sys; sys.argv = ['k']; runpy.run_path({str(HERE / 'kane_diffdrive.py')!r}, "
+    kane = fresh(f"import runpy, sys; sys.argv = ['k']; runpy.run_path({str(ROOT / 'tests' / 'kane_diffdrive.py')!r}, "
                  "run_name='__main__')", repeats)
     row("1 derivation", "sympy.physics.mechanics KanesMethod: EoM + lambdify (diffdrive)", kane)
     eom = ("from pathlib import Path; from nhcodegen.model.description import load_description;"

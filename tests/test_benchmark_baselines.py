@@ -4,7 +4,6 @@ their timings compare like with like."""
 import ctypes
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,8 +13,18 @@ import nhcodegen
 from nhcodegen.runtime.simulation.reference import half_step_samples
 from nhcodegen.runtime.simulation.scenario import load_scenario
 
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import handwritten
+
+def _baseline(name: str):
+    """A benchmark's baseline module, loaded by path (the benchmarks are checked here, not imported as oracles)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"_bench_{name}", ROOT / "benchmarks" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+handwritten = _baseline("handwritten")
 
 
 def test_handwritten_python_and_numpy_match_generated():

@@ -5,15 +5,11 @@ the axle, two wheels spinning about the axle); its independent accelerations mus
 generated nu_dot = M_bar^-1 (B_bar tau - V_bar nu - G_bar) at random states.
 """
 
-import sys
 
 import numpy as np
-from conftest import ROOT
+from kane_diffdrive import kane_diffdrive  # the oracle lives in tests/ (benchmarks run it as a baseline)
 
 import nhcodegen
-
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from kane_diffdrive import kane_diffdrive
 
 
 def _check(name: str, incline: bool):
