@@ -45,3 +45,10 @@ def diffdrive(results):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def rtol_close(a, b, rtol=1e-12):
+    """|a - b| <= rtol max(|b|, 1) entrywise: the generated functions against an independent form."""
+    a, b = np.asarray(a), np.asarray(b)
+    scale = np.maximum(np.abs(b), 1.0)
+    assert np.all(np.abs(a - b) <= rtol * scale), np.abs(a - b).max()

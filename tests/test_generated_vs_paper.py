@@ -6,16 +6,11 @@ Hundreds of random points, scalar and batch calls, Python and C backends, to 1e-
 import numpy as np
 import paper
 import pytest
+from conftest import rtol_close
 
 import nhcodegen
 
 N = 300
-
-
-def rtol_close(a, b, rtol=1e-12):
-    a, b = np.asarray(a), np.asarray(b)
-    scale = np.maximum(np.abs(b), 1.0)
-    assert np.all(np.abs(a - b) <= rtol * scale), np.abs(a - b).max()
 
 
 @pytest.fixture(scope="module", params=["python", "c"])

@@ -94,38 +94,43 @@ def hold_mask(model, adaptation: bool) -> np.ndarray | None:
     return np.array([1.0 if n in est else 0.0 for n in model.STATE_NAMES])
 
 
-def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress, budget: Budget) -> np.ndarray:
-    rhs = model.closed_loop_rhs
+def _rk4(rhs, x0, signal_half, dt, n_steps, stride, names, progress, budget: Budget, keep=None) -> np.ndarray:
+    """Fixed-step RK4 of x_dot = rhs(x, u) with u sampled at every half step (2 n + 1 rows); the state
+    every ``stride`` steps; ``keep`` (0/1 per entry) holds the entries marked 0 at their initial value."""
     x = np.array(x0, dtype=float)
     out = np.empty((n_steps // stride + 1, x.size))
     out[0] = x
-    keep = None if hold is None else (hold == 0).astype(float)
     h = dt / 2
+
+    def f(x, u):
+        d = rhs(x, u)
+        return d if keep is None else d * keep
+
     for k in range(n_steps):
-        r0, r1, r2 = ref_half[2 * k], ref_half[2 * k + 1], ref_half[2 * k + 2]
+        u0, u1, u2 = signal_half[2 * k], signal_half[2 * k + 1], signal_half[2 * k + 2]
         try:
-            k1 = rhs(x, r0, params)
-            if keep is not None:
-                k1 = k1 * keep
-            k2 = rhs(x + h * k1, r1, params)
-            if keep is not None:
-                k2 = k2 * keep
-            k3 = rhs(x + h * k2, r1, params)
-            if keep is not None:
-                k3 = k3 * keep
-            k4 = rhs(x + dt * k3, r2, params)
-            if keep is not None:
-                k4 = k4 * keep
-        except (ValueError, ZeroDivisionError, OverflowError) as exc:  # the Python backend's scalar math
+            k1 = f(x, u0)
+            k2 = f(x + h * k1, u1)
+            k3 = f(x + h * k2, u1)
+            k4 = f(x + dt * k3, u2)
+        except (ValueError, ZeroDivisionError, OverflowError) as exc:  # a backend's scalar math
             raise SimulationError(f"the state became non-finite at t = {k * dt:g} s ({exc})") from None
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if (k + 1) % stride == 0:
-            _check_finite(x, (k + 1) * dt, model.STATE_NAMES)
+            _check_finite(x, (k + 1) * dt, names)
             out[(k + 1) // stride] = x
         if k % 500 == 0:
             progress(k)
             budget.tick((k + 1) * dt)
     return out
+
+
+def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress, budget: Budget) -> np.ndarray:
+    """The closed loop by RK4 in Python (either backend's closed_loop_rhs); ``hold`` as in hold_mask."""
+    rhs = model.closed_loop_rhs
+    keep = None if hold is None else (hold == 0).astype(float)
+    return _rk4(lambda x, r: rhs(x, r, params), x0, ref_half, dt, n_steps, stride, model.STATE_NAMES, progress,
+                budget, keep)
 
 
 def _solve_ivp(model, reference, x0, params, t_end, t_samples, hold, rtol, atol, budget: Budget) -> np.ndarray:
@@ -270,24 +275,8 @@ def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples
     rhs = model.plant_rhs
     if method == "rk4":
         U = half_step_samples(inputs, 0.0, dt, n_steps)[:, :n_tau]
-        x = np.array(x0, dtype=float)
-        out = np.empty((n_steps // stride + 1, x.size))
-        out[0] = x
-        h = dt / 2
         with np.errstate(all="ignore"):
-            for k in range(n_steps):
-                u0, u1, u2 = U[2 * k], U[2 * k + 1], U[2 * k + 2]
-                k1 = rhs(x, u0, params)
-                k2 = rhs(x + h * k1, u1, params)
-                k3 = rhs(x + h * k2, u1, params)
-                k4 = rhs(x + dt * k3, u2, params)
-                x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-                if (k + 1) % stride == 0:
-                    _check_finite(x, (k + 1) * dt, model.PLANT_STATE_NAMES)
-                    out[(k + 1) // stride] = x
-                if k % 500 == 0:
-                    bar(k)
-                    budget.tick((k + 1) * dt)
+            out = _rk4(lambda x, u: rhs(x, u, params), x0, U, dt, n_steps, stride, model.PLANT_STATE_NAMES, bar, budget)
         return out, U[:: 2 * stride]
     from scipy.integrate import solve_ivp
 
