@@ -77,7 +77,7 @@ def test_shipped_scenarios_cover_the_designs():
     pairs = {(load_scenario(n).robot, load_scenario(n).module().CONTROLLER) for n in SIM}
     closed = {p for p in pairs if p[1]}
     assert any(not p[1] for p in pairs)  # a plant-only scenario
-    assert len(closed) >= 2  # grows to five with the designs of issue 9
+    assert len(closed) >= 5  # at least five distinct robot/controller pairs
 
 
 @pytest.mark.parametrize("name", SIM)

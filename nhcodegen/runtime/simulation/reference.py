@@ -152,9 +152,9 @@ class SampledReference:
         return np.stack([p[0] for p in pairs] + [p[1] for p in pairs], axis=-1)
 
 
-def check_names(reference, ref_names: Sequence[str], where: str) -> None:
-    """The reference must give exactly the controller's reference inputs (the first half of REF_NAMES)."""
-    want = tuple(ref_names[: len(ref_names) // 2])
+def check_names(reference, names: Sequence[str], where: str) -> None:
+    """The signal must give exactly ``names`` (the controller's u_r, or the plant's inputs)."""
+    want = tuple(names)
     got = tuple(getattr(reference, "names", want))
     if got != want:
         raise InputError(f"{where}: the reference gives ({', '.join(got)}), the controller takes ({', '.join(want)})")

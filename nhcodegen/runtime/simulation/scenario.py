@@ -326,7 +326,7 @@ def _sweep(spec, names, src: str) -> dict:
     return out
 
 
-def _metrics(spec, t_end: float, src: str) -> dict:
+def _metrics(spec, src: str) -> dict:
     if spec is None:
         return {"segments": (), "labels": ()}
     if not isinstance(spec, dict):
@@ -421,7 +421,7 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         reference=reference,
         inputs=inputs,
         adaptation=adaptation.get("enabled", True),
-        metrics=_metrics(data.get("metrics"), t_end, src),
+        metrics=_metrics(data.get("metrics"), src),
         figures=_figures(data.get("figures"), src),
         description=description,
         source=src,

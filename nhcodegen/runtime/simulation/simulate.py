@@ -207,12 +207,17 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     budget = (budget or Budget()).start()
     width = len(sc.state_names) + len(getattr(model, "OUTPUT_NAMES", model.TAU_NAMES)) + 1
     n_ref = len(model.REF_NAMES) if sc.closed_loop else 2 * len(model.TAU_NAMES)
-    budget.check_plan(n_steps if method == "rk4" else 0,
-                      8 * ((n_steps // stride + 1) * (width + n_ref) + (2 * n_steps + 1) * n_ref * (method == "rk4")),
-                      f"scenario {sc.source} ({t_end:g} s at dt = {dt:g} s, samples every {sample:g} s)")
+    what = f"scenario {sc.source} ({t_end:g} s at dt = {dt:g} s, samples every {sample:g} s)"
+    # what every path stores; the paths that sample the reference at each half step check that too
+    budget.check_plan(n_steps if method == "rk4" else 0, 8 * (n_steps // stride + 1) * (width + n_ref), what)
+
+    def half_steps(signal):
+        budget.check_plan(0, 8 * (2 * n_steps + 1) * n_ref, what + ", the reference at every half step")
+        return half_step_samples(signal, 0.0, dt, n_steps)
+
     x0, params = sc.x0(), sc.params()
     signal = sc.reference if sc.closed_loop else sc.inputs
-    check_names(signal, model.REF_NAMES if sc.closed_loop else (*model.TAU_NAMES, *model.TAU_NAMES),
+    check_names(signal, model.REF_NAMES[: len(model.REF_NAMES) // 2] if sc.closed_loop else model.TAU_NAMES,
                 f"scenario {sc.source}")
     if hasattr(signal, "check_horizon"):
         try:
@@ -229,7 +234,8 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     bar = Progress(n_steps, progress)
     t0 = time.perf_counter()
     if not sc.closed_loop:
-        X, U = _open_loop(model, sc.inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget)
+        X, U = _open_loop(model, sc.inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget,
+                          half_steps)
         bar.close()
         res = SimulationResult(
             scenario=sc, backend=backend, method=method, t=t_samples, states=X, state_names=names_x, outputs=U,
@@ -245,7 +251,7 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     if fast is not None:  # the reference computed in C inside the loop (cref.py)
         X, R, Y = fast
     elif method == "rk4":
-        ref_half = half_step_samples(sc.reference, 0.0, dt, n_steps)
+        ref_half = half_steps(sc.reference)
         if backend == "c":
             X = model.simulate(x0, ref_half, params, dt, n_steps, stride, hold)
         else:
@@ -268,13 +274,13 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     return res
 
 
-def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget):
+def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget, half_steps):
     """The plant alone, (q_dot, nu_dot) = plant_rhs((q, nu), tau(t), physical) (eqs. 4-5): RK4 at dt (the
     inputs sampled at the half steps), or solve_ivp; returns the states and the inputs at the samples."""
     n_tau = len(model.TAU_NAMES)
     rhs = model.plant_rhs
     if method == "rk4":
-        U = half_step_samples(inputs, 0.0, dt, n_steps)[:, :n_tau]
+        U = half_steps(inputs)[:, :n_tau]
         with np.errstate(all="ignore"):
             out = _rk4(lambda x, u: rhs(x, u, params), x0, U, dt, n_steps, stride, model.PLANT_STATE_NAMES, bar, budget)
         return out, U[:: 2 * stride]
