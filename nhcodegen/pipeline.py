@@ -25,7 +25,7 @@ from nhcodegen.control.lyapunov import check_lyapunov
 from nhcodegen.errors import ModelError
 from nhcodegen.interop.casadi import serialized_files
 from nhcodegen.model.controller import KinematicController
-from nhcodegen.model.description import _import, load_controllers, load_description, module_names
+from nhcodegen.model.description import import_description, load_controllers, load_description, module_names
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
@@ -191,7 +191,7 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
     plain module (``module``, a ModuleSpec, with optional ``extra_files(spec) -> {name: text}``).
 
     Every module is rendered before any is written, so a failure leaves generated/ untouched."""
-    mod = _import(Path(path))
+    mod = import_description(Path(path))
     # the backends' options: the description's `codegen` table, then the command line's --config items
     backends = backends_config(getattr(mod, "codegen", {}), Path(path).stem)
     if config:

@@ -6,6 +6,7 @@ order (an expression, or a linear system solved numerically at run time) and one
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from dataclasses import dataclass, field
 from typing import Any
@@ -123,6 +124,7 @@ def digest(*parts: str) -> str:
 
 
 
+@functools.lru_cache(maxsize=1)
 def toolchain_digest() -> str:
     """A digest of everything besides a description that shapes the generated files: the symbolic and
     code-generation sources of nhcodegen, the templates, and the versions of sympy, casadi and jinja2."""

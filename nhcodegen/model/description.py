@@ -20,7 +20,8 @@ from nhcodegen.model.robot import Robot
 __all__ = ["load_controllers", "load_description", "module_names"]
 
 
-def _import(path: Path):
+def import_description(path: Path):
+    """Execute a description file as a module; its errors become one ModelError naming the file and line."""
     path = Path(path)
     name = f"_nhc_derive_{path.stem}"
     spec = importlib.util.spec_from_file_location(name, path)
@@ -85,7 +86,7 @@ def module_names(robot: Robot, controllers: list[KinematicController]) -> list[s
 def load_controllers(path: Path) -> tuple[Robot, list[KinematicController], str]:
     """Import derive/<robot>.py; return its ``robot``, all its controllers (default first) and its source text."""
     path = Path(path)
-    mod = _import(path)
+    mod = import_description(path)
     robot = getattr(mod, "robot", None)
     if not isinstance(robot, Robot):
         raise ModelError(path.stem, f"{path} defines no `robot = Robot(...)`")

@@ -13,9 +13,9 @@ from nhcodegen.runtime.simulation.scenario import read_toml, shipped_scenarios
 def generated_modules() -> list[str]:
     """The names of every generated module (robots and their controllers, and plain modules)."""
     import generated
-    from nhcodegen.runtime.loader import _generated_package
+    from nhcodegen.runtime.loader import generated_package
 
-    _generated_package()
+    generated_package()
     names = set()
     for folder in generated.__path__:
         names |= {p.parent.name for p in Path(folder).glob("*/__init__.py")}

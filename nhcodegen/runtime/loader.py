@@ -29,7 +29,8 @@ BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
 
 
-def _generated_package() -> ModuleType:
+def generated_package() -> ModuleType:
+    """The package ``generated``, its search path extended by the folders in NHCODEGEN_GENERATED."""
     pkg = importlib.import_module("generated")
     for d in os.environ.get("NHCODEGEN_GENERATED", "").split(os.pathsep):
         if d and str(Path(d).absolute()) not in pkg.__path__:
@@ -43,7 +44,7 @@ def add_generated_path(folder) -> None:
     folder = Path(folder).absolute()
     if not folder.is_dir():
         raise NhcodegenError(f"no folder {folder} of generated robots")
-    pkg = _generated_package()
+    pkg = generated_package()
     if str(folder) not in pkg.__path__:
         pkg.__path__.insert(0, str(folder))
 
@@ -53,7 +54,7 @@ def generated_module(robot: str) -> ModuleType:
     NhcodegenError naming where it looked when there is none."""
     if not isinstance(robot, str) or not robot.isidentifier():
         raise NhcodegenError(f"robot name {robot!r} is not a Python identifier")
-    pkg = _generated_package()
+    pkg = generated_package()
     try:
         return importlib.import_module(f"generated.{robot}")
     except ModuleNotFoundError as exc:

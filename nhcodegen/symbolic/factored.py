@@ -36,7 +36,7 @@ import sympy as sp
 
 from nhcodegen.codegen.spec import Binding, TotalDerivative
 from nhcodegen.errors import ModelError
-from nhcodegen.symbolic.linear import _param_monomials, _ring_terms
+from nhcodegen.symbolic.linear import param_monomials, ring_terms
 from nhcodegen.symbolic.simplify import trig_normal
 
 _SEED = 20000
@@ -335,11 +335,11 @@ def split(m: sp.Matrix, unknowns: Sequence[sp.Symbol]) -> dict[sp.Expr, sp.Matri
         e = m[idx]
         if e == 0:
             continue
-        terms = _ring_terms(e, unknown_set) if e.free_symbols & unknown_set else {e: sp.S.One}
+        terms = ring_terms(e, unknown_set) if e.free_symbols & unknown_set else {e: sp.S.One}
         if terms is None:
             raise Unsupported("an entry is not a Laurent polynomial in the unknowns")
         for known, par in terms.items():
-            for mono, c in _param_monomials(par).items():
+            for mono, c in param_monomials(par).items():
                 acc.setdefault(mono, {}).setdefault(idx, []).append(c * known)
     out: dict[sp.Expr, sp.Matrix] = {}
     for mono, entries in acc.items():

@@ -67,7 +67,7 @@ class _GreedyBasis:
         return {J: Fraction(1)}
 
 
-def _param_monomials(g: sp.Expr) -> dict[sp.Expr, sp.Rational]:
+def param_monomials(g: sp.Expr) -> dict[sp.Expr, sp.Rational]:
     out: dict[sp.Expr, sp.Rational] = {}
     for t in sp.Add.make_args(sp.expand(g)):
         c, mono = t.as_coeff_Mul()
@@ -75,7 +75,7 @@ def _param_monomials(g: sp.Expr) -> dict[sp.Expr, sp.Rational]:
     return {k: v for k, v in out.items() if v != 0}
 
 
-def _ring_terms(e: sp.Expr, unknowns: set) -> dict | None:
+def ring_terms(e: sp.Expr, unknowns: set) -> dict | None:
     """The terms of e as {known part: parameter part}, computed in a sparse polynomial ring.
 
     e must be a Laurent polynomial in its symbols once sin/cos/other function atoms that contain no
@@ -133,7 +133,7 @@ def linear_form(
     # (row, known part) -> parameter function
     groups: list[tuple[int, sp.Expr, sp.Expr]] = []
     for i in range(E.rows):
-        fast = _ring_terms(E[i], unknown_set) if E[i] != 0 else {}
+        fast = ring_terms(E[i], unknown_set) if E[i] != 0 else {}
         if fast is not None:
             acc: dict[sp.Expr, sp.Expr] = {}
             for known, dep in fast.items():
@@ -167,7 +167,7 @@ def linear_form(
             if g != 0:
                 groups.append((i, key, g))
     # greedy basis over the monomials of the parameters, by exact sparse elimination
-    vecs = [_param_monomials(g) for _, _, g in groups]
+    vecs = [param_monomials(g) for _, _, g in groups]
     basis = _GreedyBasis()
     coords = [basis.add(d) for d in vecs]
     p = [groups[k][2] for k in basis.chosen]

@@ -17,16 +17,11 @@ import numpy as np
 
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.progress import Progress
+from nhcodegen.runtime.simulation.plots import pyplot
 
 FPS = 15
 SECONDS = 6.0
 DPI = 80
-
-
-def _plt():
-    from nhcodegen.runtime.simulation.plots import _plt as plt
-
-    return plt()
 
 
 def _length(v, params: dict) -> float:
@@ -65,7 +60,7 @@ def _save(anim, fig, path: Path, frames: int, label: str) -> list[Path]:
         mp4 = path.with_suffix(".mp4")
         anim.save(mp4, writer=FFMpegWriter(fps=FPS), dpi=DPI)
         out.append(mp4)
-    _plt().close(fig)
+    pyplot().close(fig)
     return out
 
 
@@ -86,7 +81,7 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     R = np.column_stack([res.state(n) for n in ref_pose]) if ref_pose else None
     n = max(2, min(len(res.t), int(seconds * FPS)))
     idx = np.linspace(0, len(res.t) - 1, n).round().astype(int)
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     pts = np.vstack([X[:, :2], R[:, :2]]) if R is not None else X[:, :2]
     size = float(np.max(np.abs(body))) + 0.1
@@ -135,18 +130,18 @@ def animate_plans(sc, results, folder: Path, seconds: float = SECONDS) -> list[P
     """planning.gif: every run's path growing over the potential field of the first 'new' run."""
     from matplotlib.animation import FuncAnimation
 
-    from nhcodegen.runtime.planning.plots import _extent, _obstacles
+    from nhcodegen.runtime.planning.plots import draw_obstacles, plot_extent
 
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.4))
-    x0, x1, y0, y1 = _extent(sc, [r.path for r in results])
+    x0, x1, y0, y1 = plot_extent(sc, [r.path for r in results])
     Xg, Yg = np.meshgrid(np.linspace(x0, x1, 160), np.linspace(y0, y1, 160))
     base = next((r for r in results if r.info.get("kind") == "new"), results[0])
     U = sc.field(base.info["kind"], base.info["n"] or 0.0).potential_grid(Xg, Yg)
     U = np.where(np.isfinite(U) & (U > 0), U, np.nan)
     ax.contour(Xg, Yg, U, levels=np.geomspace(np.nanpercentile(U, 1), np.nanpercentile(U, 99), 20), cmap="viridis",
                linewidths=0.6)
-    _obstacles(ax, sc)
+    draw_obstacles(ax, sc)
     lines = [ax.plot([], [], lw=2, color=f"C{k + 1}", label=r.label)[0] for k, r in enumerate(results)]
     ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x [m]", ylabel="y [m]", title=f"{sc.name}: planning")
     ax.set_aspect("equal")

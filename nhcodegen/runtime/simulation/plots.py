@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the headless Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -24,10 +25,11 @@ def _plt():
     return plt
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, save at 110 dpi and close ``fig``; returns ``path``."""
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    _plt().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -39,7 +41,7 @@ def _label(name: str, units) -> str:
 def _series(path: Path, t, curves, ylabel: str, title: str, shade=(), truths=(), log: bool = False) -> Path:
     """One figure of time series: ``curves`` are (values, label); ``truths`` (value, label) are drawn as
     dashed lines in the colour of the curve with the same index; the legend sits outside the axes."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.4, 3.8))
     for i, (values, label) in enumerate(curves):
         (ax.semilogy if log else ax.plot)(t, values, color=f"C{i % 10}", label=label)
@@ -54,11 +56,11 @@ def _series(path: Path, t, curves, ylabel: str, title: str, shade=(), truths=(),
     if curves:
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
     ax.grid(alpha=0.3, which="both" if log else "major")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _path(path: Path, res, pose, ref_pose, title: str) -> Path:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     x, y = res.state(pose[0]), res.state(pose[1])
     if ref_pose:
@@ -72,7 +74,7 @@ def _path(path: Path, res, pose, ref_pose, title: str) -> Path:
     ax.set_aspect("equal", adjustable="box")
     ax.legend(loc="best", fontsize="small")
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_result(res, folder: Path) -> list[Path]:
