@@ -89,6 +89,7 @@ controller = KinematicController(
     dissipation=K1 * e1**2 + K3 * sp.sin(e3) ** 2 / K2,  # eq. (38); plus the projection term of eq. (48)
     outputs={"errors": (("e1", "e2", "e3"), e)},
     projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # f of (47) acts at or below delta; eq. (51)
+    converges_if={w_r: "zero", v_r: "positive"},  # Theorem IV.1: v_r does not go to zero, w_r does (Remark IV.1)
     domains={K1: "positive", K2: "positive", K3: "positive", gamma1: "positive", gamma2: "positive", delta: "positive"},
     equations={"projection_bounds": "eqs. 47, 51", "errors": "eq. 34",
                "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
@@ -171,7 +172,8 @@ curved = KinematicController(
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, K4: 4.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0},
     dissipation=K1 * r * e1**2 - v_r * e2 * sp.sin(alpha) + 4 * K3 / K2 * sp.sin(z_half) ** 2,
-    admissible={v_r: (0.0, 1.0)},  # forward references: W >= 0 needs v_r >= 0
+    requires={v_r: "nonnegative"},  # forward references: W >= 0 needs v_r >= 0
+    converges_if={v_r: "positive"},  # W vanishes only at e = 0 while v_r > 0
     domains={K1: "positive", K2: "positive", K3: "positive", K4: "positive", gamma1: "positive", gamma2: "positive"},
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55",

@@ -6,25 +6,29 @@ from __future__ import annotations
 from nhcodegen.errors import ModelError
 
 DOMAIN_WORDS = ("positive", "nonnegative", "nonzero")
+CONDITION_WORDS = (*DOMAIN_WORDS, "zero")  # a controller's conditions on its reference may also ask for zero
 
 
-def check_domains(domains, names, model: str) -> dict[str, str]:
-    """Domains as the generated module declares them: name -> "positive" | "nonnegative" | "nonzero" | "[lo, hi]"."""
+def check_domains(domains, names, model: str, what: str = "domain",
+                  words: tuple[str, ...] = DOMAIN_WORDS) -> dict[str, str]:
+    """Domains as the generated module declares them: name -> "positive" | "nonnegative" | "nonzero" | "[lo, hi]"
+    (``words`` may add "zero", for the conditions a controller puts on its reference)."""
     known = {str(n) for n in names}
     out = {}
+    allowed = f"one of {', '.join(words)} or (low, high)"
     for k, rule in dict(domains).items():
         k = str(k)
         if k not in known:
-            raise ModelError(model, f"domain given for '{k}', which is not among {', '.join(sorted(known))}")
+            raise ModelError(model, f"{what} given for '{k}', which is not among {', '.join(sorted(known))}")
         if isinstance(rule, str):
-            if rule not in DOMAIN_WORDS:
-                raise ModelError(model, f"domain of '{k}' must be one of {', '.join(DOMAIN_WORDS)} or (low, high)")
+            if rule not in words:
+                raise ModelError(model, f"{what} of '{k}' must be {allowed}")
             out[k] = rule
         elif isinstance(rule, tuple | list) and len(rule) == 2 and all(isinstance(x, int | float) for x in rule) \
                 and rule[0] < rule[1]:
             out[k] = f"[{float(rule[0])!r}, {float(rule[1])!r}]"
         else:
-            raise ModelError(model, f"domain of '{k}' must be one of {', '.join(DOMAIN_WORDS)} or (low, high)")
+            raise ModelError(model, f"{what} of '{k}' must be {allowed}")
     return out
 
 
@@ -36,6 +40,8 @@ def in_domain(value: float, rule: str) -> bool:
         return value >= 0
     if rule == "nonzero":
         return value != 0
+    if rule == "zero":
+        return value == 0
     lo, hi = (float(x) for x in rule.strip("[]").split(","))
     return lo <= value <= hi
 

@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 from nhcodegen.control.lyapunov import _is_zero, check_lyapunov
-from nhcodegen.errors import ControllerError
+from nhcodegen.errors import ControllerError, NhcodegenError
 from nhcodegen.model.description import load_controllers
 from nhcodegen.pipeline import run
 from nhcodegen.symbolic.derivation import derive
@@ -66,10 +66,30 @@ def test_a_sign_flipped_in_the_curved_a2_law_is_caught_in_the_pipeline(diffdrive
 
 
 def test_the_curved_design_needs_forward_references(diffdrive_parts):
-    """Its W >= 0 needs v_r >= 0: with v_r admitted down to -1 the check finds a point with V1_dot > 0."""
+    """Its W >= 0 needs v_r >= 0 (it ``requires`` it): without that, v_r is sampled down to -1 and the
+    check finds a point with V1_dot > 0."""
     _, D, ks, _ = diffdrive_parts
+    assert ks["curved"].requires == {"v_r": "nonnegative"}
+    rep = check_lyapunov(D, ks["curved"])
+    assert rep.domains["v_r"] == (0.0, 1.0) and rep.requires == {"v_r": "nonnegative"}
     with pytest.raises(ControllerError, match="controller 'curved': V1_dot"):
-        check_lyapunov(D, _broken(ks["curved"], admissible={}))
+        check_lyapunov(D, _broken(ks["curved"], requires={}))
+
+
+@pytest.mark.parametrize("field", ["requires", "converges_if"])
+def test_reference_conditions_name_reference_inputs_and_known_rules(diffdrive_parts, field):
+    _, _, ks, _ = diffdrive_parts
+    with pytest.raises(NhcodegenError, match=f"{field} given for 'K1', which is not among v_r, v_r_dot, w_r, w_r_dot"):
+        _broken(ks["curved"], **{field: {sp.Symbol("K1"): "positive"}})
+    with pytest.raises(NhcodegenError, match=f"{field} of 'v_r' must be one of positive, nonnegative, nonzero, zero"):
+        _broken(ks["curved"], **{field: {sp.Symbol("v_r"): "forward"}})
+
+
+def test_reference_conditions_are_written_into_derivation_md():
+    text = (ROOT / "generated" / "diffdrive_curved" / "derivation.md").read_text()
+    assert "references with v_r nonnegative (`requires`)" in text
+    assert "eventually, v_r positive (`converges_if`)" in text
+    assert "eventually, w_r zero and v_r positive" in (ROOT / "generated" / "diffdrive" / "derivation.md").read_text()
 
 
 def test_a_wrong_declared_W_is_not_proved_but_sampled(diffdrive_parts):

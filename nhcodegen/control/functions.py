@@ -152,6 +152,8 @@ def _declarations(D: Derivation, C: ControlDesign) -> dict:
         "EQUATIONS": {k: str(v) for k, v in sorted(K.equations.items())},
         "CONTROLLER_DESCRIPTION": K.description,
         "PROJECTION_NAMES": tuple(str(a) for a in K.projections),
+        "REFERENCE_REQUIRES": dict(K.requires),
+        "REFERENCE_CONVERGES_IF": dict(K.converges_if),
     }
 
 

@@ -15,7 +15,8 @@ symbolically and then
 - always, at random admissible points (a seeded generator, so the outcome is deterministic): q and q_r
   in [-pi, pi], u_r in [-1, 1], each estimate in [0.1, 4] times its true value at the nominal
   parameters (the initial estimates the paper allows), or from its projection's bound up (a declared
-  ``projections`` entry, e.g. eq. 51), unless the controller's ``admissible`` says otherwise; the
+  ``projections`` entry, e.g. eq. 51); u_r only where the controller ``requires`` it (e.g. v_r >= 0),
+  and anything as the controller's ``admissible`` says where it says otherwise; the
   unknown parameters within +-30 % of their nominal values and the gains at theirs.
   Each region of a Piecewise gets at least ``min_per_region`` points.
 
@@ -61,6 +62,8 @@ class LyapunovReport:
     points: int = 0
     max_V1_dot: float = -math.inf
     domains: dict[str, tuple[float, float]] = field(default_factory=dict)
+    requires: dict[str, str] = field(default_factory=dict)
+    converges_if: dict[str, str] = field(default_factory=dict)
 
     @property
     def exact(self) -> bool:
@@ -85,6 +88,8 @@ class LyapunovReport:
             "regions": [{"where": r.condition, "exact": r.exact, "points": r.points, "max_V1_dot": _fmt(r.max_V1_dot)}
                         for r in self.regions],
             "domains": {k: list(v) for k, v in self.domains.items()},
+            "requires": dict(self.requires),
+            "converges_if": dict(self.converges_if),
         }
 
     def markdown_lines(self) -> list[str]:
@@ -112,8 +117,20 @@ class LyapunovReport:
         dom = ", ".join(f"{k} ∈ [{lo:g}, {hi:g}]" for k, (lo, hi) in self.domains.items())
         out.append(f"- sampled: {self.points} points (seed {SEED}): {dom}; the unknown parameters within "
                    f"±{PARAM_SPREAD:.0%} of their nominal values, the gains at theirs.")
+        if self.requires:
+            out.append(f"- the claim holds for references with {_conditions(self.requires)} (`requires`): the check "
+                       "samples there, and a run whose reference leaves it is refused.")
+        if self.converges_if:
+            out.append(f"- the errors converge when, eventually, {_conditions(self.converges_if)} (`converges_if`): "
+                       "each run checks it over the last quarter of its horizon and notes where it does not hold.")
         out.append(f"- outcome: {self.summary()}.")
         return out
+
+
+def _conditions(rules: dict[str, str]) -> str:
+    from nhcodegen.domains import describe
+
+    return " and ".join(f"{k} {describe(v)}" for k, v in rules.items())
 
 
 def _fmt(x: float) -> str:
@@ -292,6 +309,15 @@ def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, fl
         if s in K.projections:  # kept above its bound (e.g. eq. 51): sample the whole projection set
             bound = float(sp.sympify(K.projections[s][1]).xreplace(nominal))
             out[str(s)] = (bound, max(4.0 * v, bound + 1.0))
+    for name, given in K.requires.items():  # the claim holds there (e.g. v_r >= 0): sample there
+        rule, hi = str(given), out[name][1]
+        if rule in ("positive", "nonnegative"):
+            out[name] = (0.0, hi)
+        elif rule == "zero":
+            out[name] = (0.0, 0.0)
+        elif rule.startswith("["):
+            lo, hi = (float(x) for x in rule.strip("[]").split(","))
+            out[name] = (lo, hi)
     for s, (lo, hi) in K.admissible.items():
         if str(s) not in out:
             raise ControllerError(D.robot.name, f"controller '{K.name}': admissible names '{s}', which is not an entry "
@@ -402,7 +428,8 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
     used = {str(s) for s in syms}
     report = LyapunovReport(K.name, Vd, W, _nonnegative(W, K, D, domains) if W is not None else None,
                             points=int(vals.size), max_V1_dot=float(vals.max()),
-                            domains={k: v for k, v in domains.items() if k in used})
+                            domains={k: v for k, v in domains.items() if k in used},
+                            requires=dict(K.requires), converges_if=dict(K.converges_if))
     for k, (_, region) in enumerate(regions):
         sel = reg == k
         region.points = int(sel.sum())

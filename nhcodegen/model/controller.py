@@ -32,8 +32,18 @@ What the Lyapunov check (nhcodegen/control/lyapunov.py) reads:
 - ``assumes``: {gain: expression of the true parameters} that the claim holds under, e.g.
   ``{r_n: r}`` for a law given the kinematics as design gains; the check of V1 substitutes it.
 - ``admissible``: {symbol: (low, high)} for the check's random points, for entries of q, q_r, u_r and
-  a_hat whose admissible set is not the default (e.g. v_r >= 0 for a forward-only design); an
-  estimate with a declared projection is sampled above its bound.
+  a_hat whose admissible set is not the default; an estimate with a declared projection is sampled
+  above its bound.
+
+What the controller asks of its reference (rules as for ``domains``, plus "zero"; keys are entries of
+u_r or their derivatives ``<u>_dot``), declared in the generated module and checked by every run:
+
+- ``requires``: where the claim V1_dot <= 0 holds, e.g. {v_r: "nonnegative"} for a forward-only
+  design. The Lyapunov check samples u_r there, and a run whose reference leaves it is refused.
+- ``converges_if``: what the convergence result (e -> 0) asks of the reference eventually, e.g.
+  {w_r: "zero", v_r: "positive"} for Theorem IV.1. A run whose reference does not satisfy it over the
+  last quarter of the horizon gets a note in its metrics and on the command line (not an error: the
+  loop stays stable, the errors need not vanish).
 """
 
 from __future__ import annotations
@@ -69,6 +79,8 @@ class KinematicController:
     dissipation: sp.Expr | None = None
     assumes: Mapping[sp.Symbol, sp.Expr] = field(default_factory=dict)
     admissible: Mapping[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
+    requires: Mapping[sp.Symbol, object] = field(default_factory=dict)
+    converges_if: Mapping[sp.Symbol, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not str(self.name).isidentifier():
@@ -107,6 +119,12 @@ class KinematicController:
             if k not in self.gains:
                 raise ControllerError(f"controller '{self.name}'", f"assumes relates '{k}', which is not one of its gains")
         self.admissible = {sp.Symbol(str(k)): (float(v[0]), float(v[1])) for k, v in dict(self.admissible).items()}
+        from nhcodegen.domains import CONDITION_WORDS
+
+        inputs = [str(u) for u in (*self.u_r, *self.u_r_dot)]
+        where = f"controller '{self.name}'"
+        self.requires = check_domains(self.requires, inputs, where, "requires", CONDITION_WORDS)
+        self.converges_if = check_domains(self.converges_if, inputs, where, "converges_if", CONDITION_WORDS)
         if self.errors is None:
             self.errors = next(iter(self.outputs), None)
         elif self.errors not in self.outputs:

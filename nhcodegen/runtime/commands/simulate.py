@@ -70,6 +70,7 @@ def summary(res: SimulationResult, out: Path) -> str:
         lines.append(f"  min {name:<13} {p['min']:.4f} (guaranteed bound {p['bound']:.4f}: {verdict})")
     est = ", ".join(f"{k} {v['final']:.4g} ({v['true']:.4g})" for k, v in m["estimates"].items())
     lines.append(f"  estimates (true)  {est}")
+    lines += [f"  note: {n}" for n in m.get("reference_conditions", {}).get("notes", ())]
     lines.append(f"  written to {out}/")
     return "\n".join(lines)
 

@@ -1,12 +1,15 @@
 """Metrics of a run, from what the generated module and the scenario declare: the controller's
 tracking errors (ERROR_NAMES) finally and as RMS and max |.| over the scenario's segments, the
 estimates beside their true values (a, theta and p of the true robot), the largest increase of V2
-between samples (eq. 18), and each declared projection's guaranteed bound (e.g. eq. 51). An
+between samples (eq. 18), each declared projection's guaranteed bound (e.g. eq. 51), and whether the
+reference meets what the controller's convergence result asks of it eventually (conditions.py). An
 open-loop run reports the final state and the inputs' ranges."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from nhcodegen.runtime.simulation.conditions import convergence_notes
 
 
 def _segment(t, e, names, lo, hi, closed=False):
@@ -114,6 +117,10 @@ def compute_metrics(res, model) -> dict:
             "max_increase_at_t": float(res.t[int(np.argmax(dV2)) + 1]) if dV2.size else 0.0,
         },
     })
+    rules = {k: dict(getattr(model, f"REFERENCE_{k.upper()}", {})) for k in ("requires", "converges_if")}
+    if any(rules.values()):
+        notes = convergence_notes(model, res.t, res.reference, res.reference_names)
+        m["reference_conditions"] = {**rules, "converges_if_met": not notes, "notes": notes}
     proj = projection_checks(model, res)
     if proj:
         m["V2"]["max_increase_projection_inactive"] = proj.pop("V2_max_increase_projection_inactive")

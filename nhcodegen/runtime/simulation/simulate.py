@@ -19,6 +19,7 @@ from nhcodegen.errors import InputError, NhcodegenError, ScenarioError, Simulati
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.progress import Progress
 from nhcodegen.runtime.simulation.budget import Budget
+from nhcodegen.runtime.simulation.conditions import check_requires
 from nhcodegen.runtime.simulation.cref import simulate_c
 from nhcodegen.runtime.simulation.reference import check_names, half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
@@ -231,6 +232,8 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
             k = int(np.flatnonzero(~np.isfinite(arr))[0])
             raise InputError(f"{label} contains NaN or inf at index {k} ({names[k]})")
     t_samples = dt * stride * np.arange(n_steps // stride + 1)
+    if sc.closed_loop:
+        check_requires(model, sc.reference, t_samples, f"scenario {sc.source}")
     bar = Progress(n_steps, progress)
     t0 = time.perf_counter()
     if not sc.closed_loop:

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from nhcodegen.errors import NhcodegenError
+from nhcodegen.runtime.simulation.conditions import check_requires
 from nhcodegen.runtime.simulation.cref import half_step_samples_fast
 from nhcodegen.runtime.simulation.reference import half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
@@ -225,6 +226,8 @@ def prepare(scenario, samples: int | None, seed: int | None = None, chunk: int =
     sc = load_scenario(scenario)
     if not sc.closed_loop:
         raise SweepError(f"sweep: '{sc.module_name}' has no controller; a sweep runs the closed loop")
+    n_steps = round(sc.t_end / sc.dt)  # the reference checked every 10 steps, as the runs sample it
+    check_requires(sc.module(), sc.reference, sc.dt * np.arange(0, n_steps + 1, 10), f"scenario {sc.source}")
     npar = len(sc.module().PARAM_NAMES)
     if params is None:
         if samples is None:
