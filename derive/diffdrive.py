@@ -147,7 +147,8 @@ kanayama = KinematicController(
 # along the kinematic loop V1_dot = -W with W = K1 r e1^2 + 2 K4 v_r e2^2/(1 + K4^2 e2^2)
 # + (4 K3/K2) sin^2(z/2) >= 0 whenever v_r >= 0; W vanishes only at e = 0 when v_r > 0, so e -> 0 for
 # any bounded reference with v_r >= v_min > 0 and bounded derivatives (w_r need not go to zero), without
-# projection and without persistent excitation (the estimates need not converge).
+# projection and without assuming persistent excitation; on a curve e -> 0 forces a2_hat -> b/r, so the
+# errors vanish as fast as a2_hat learns (README, "What converging on curves costs, measured").
 K4 = sp.Symbol("K4")
 atan_e2 = sp.atan(K4 * e2)
 alpha = -2 * atan_e2

@@ -141,3 +141,43 @@ def test_V2_check_fails_for_a_mutated_curved_controller(results):
             assert np.all(np.isfinite(v))
     assert rises[0] <= 1e-10
     assert rises[1] > 1e-6  # it rises (and then diverges)
+
+
+def _run(name, **changes):
+    from nhcodegen.runtime.simulation.scenario import load_scenario
+
+    sc = load_scenario(name)
+    sc = dataclasses.replace(sc, gains={**sc.gains, **changes.pop("gains", {})},
+                             initial={**sc.initial, **changes.pop("initial", {})}, **changes)
+    return nhcodegen.simulate(sc, backend="c")
+
+
+def _rms_e(res, lo, hi, i):
+    sel = (res.t >= lo) & (res.t <= hi)
+    return float(np.sqrt(np.mean(res.e[sel, i] ** 2)))
+
+
+def test_the_forward_channel_trade_the_readme_measures():
+    """README, "What converging on curves costs": with gamma1 = 5 no K1 gives both |e1(60 s)| < 1e-3 on
+    the circle and the paper's e1 RMS on its first segment, for the paper's law as for the curved one;
+    with gamma1 = 50 the paper's gets both."""
+    first, circle = {}, {}
+    for k1 in (1.0, 5.0):
+        first[k1] = _rms_e(_run("fukao2000", gains={"K1": k1}), 0, 25, 0)
+        circle[k1] = abs(_run("fukao2000_circle", gains={"K1": k1}).e[-1, 0])
+    assert circle[1.0] < 1e-3 < circle[5.0] and first[1.0] > 2 * first[5.0]
+    curved_first = _rms_e(_run("curved_fukao2000"), 0, 25, 0)
+    assert abs(_run("curved_circle").e[-1, 0]) < 1e-3 and curved_first > 4 * first[5.0]
+    fast = {"gamma1": 50.0}
+    assert _rms_e(_run("fukao2000", gains=fast), 0, 25, 0) < first[5.0]
+    assert abs(_run("fukao2000_circle", gains=fast).e[-1, 0]) < 1e-3
+
+
+def test_on_a_curve_the_errors_vanish_only_as_fast_as_a2_hat_learns():
+    """Started on the circle the curved law has little to learn b/r from: |e| still above 1e-3 after 120 s
+    while a2_hat creeps towards b/r = 5; from 0.3 m off, the approach teaches a2_hat and |e| < 1e-3."""
+    on = _run("curved_circle", initial={"y": 0.0}, t_end=120.0)
+    off = _run("curved_circle", t_end=120.0)
+    a2 = on.state("a2_hat")
+    assert np.abs(on.e[-1]).max() > 1e-3 and 2.5 < a2[on.t.size // 2] < a2[-1] < 4.0
+    assert np.abs(off.e[-1]).max() < 1e-3 and off.state("a2_hat")[-1] > a2[-1]
