@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from nhcodegen.errors import NhcodegenError
+from nhcodegen.errors import Interrupted, NhcodegenError
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
@@ -159,6 +159,12 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:  # Ctrl-C: one line, the conventional status 130 (a sweep says what it kept)
+        print("nhcodegen: interrupted", file=sys.stderr)
+        return 130
+    except Interrupted as exc:
+        print(f"nhcodegen: {exc}", file=sys.stderr)
+        return 130
     except NhcodegenError as exc:
         msg = str(exc).strip().splitlines()
         print(f"nhcodegen: error: {msg[0] if msg else exc.__class__.__name__}", file=sys.stderr)

@@ -33,3 +33,7 @@ class InputError(NhcodegenError, ValueError):
 
 class SimulationError(NhcodegenError, FloatingPointError):
     """A run whose state became non-finite (the message names the time and the state entry)."""
+
+
+class Interrupted(NhcodegenError):
+    """A long run stopped by Ctrl-C; the message says what was finished and where it is kept."""

@@ -161,3 +161,16 @@ def test_animations(tmp_path):
     assert main(["plan", "gnron_circle", "--no-figures", "--animate", "--out", str(tmp_path / "p")]) == 0
     with Image.open(tmp_path / "p" / "planning.gif") as im:
         assert im.n_frames >= 30
+
+
+def test_ctrl_c_is_one_line_and_status_130(monkeypatch, capsys):
+    """Ctrl-C in any command: `nhcodegen: interrupted` and the conventional exit status 130, no traceback
+    (a sweep says what it kept: tests/test_sweep_resume.py)."""
+    import nhcodegen.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "cmd_simulate", interrupted)
+    assert cli.main(["simulate", "fukao2000"]) == 130
+    assert capsys.readouterr().err == "nhcodegen: interrupted\n"

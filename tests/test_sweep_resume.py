@@ -104,6 +104,42 @@ def test_killed_sweep_resumes_to_the_uninterrupted_table(tmp_path, scenario5):
     assert not (tmp_path / "killed.partial").exists()
 
 
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_stops_a_sweep_with_one_line_and_keeps_what_finished(tmp_path, scenario5, workers):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it): exit status 130, one line
+    saying how many runs finished and how to resume, no traceback from the sweep or its workers, no
+    worker left running; --resume completes it."""
+    opts = ["sweep", str(scenario5), "--samples", "600", "--chunk", "5", "--workers", workers]
+    partial = tmp_path / "stopped.partial" / "sweep.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "nhcodegen.cli", *opts, "--out", "stopped"], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while rows_on_disk(partial) < 15 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.002)
+        assert proc.poll() is None, "the sweep ended before it could be stopped"
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    lines = [line for line in err.splitlines() if line.strip() and "sweeping" not in line]
+    assert proc.returncode == 130, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    kept = rows_on_disk(partial)
+    assert lines[0] == (f"nhcodegen: sweep interrupted: {kept} of 600 runs finished, kept in {partial.parent}: "
+                        "run the same command with --resume to complete the sweep")
+    assert 15 <= kept < 600 and not (tmp_path / "stopped").exists()
+    deadline = time.monotonic() + 30
+    while live_in_group(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not live_in_group(proc.pid)
+    resumed = cli(*opts, "--out", "stopped", "--resume", cwd=tmp_path)
+    assert resumed.returncode == 0 and f"{kept} read back" in resumed.stdout, resumed.stderr
+
+
 def test_torn_progress_file_is_repaired_and_rows_are_not_recomputed(tmp_path, monkeypatch):
     sc = load_scenario("fukao2000").with_(t_end=2.0)
     whole = sweep(sc, 9, seed=4, workers=1, chunk=3)

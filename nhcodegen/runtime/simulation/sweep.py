@@ -20,6 +20,8 @@ import math
 import numbers
 import os
 import re
+import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -27,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nhcodegen.errors import NhcodegenError
+from nhcodegen.errors import Interrupted, NhcodegenError
 from nhcodegen.runtime.simulation.conditions import check_requires
 from nhcodegen.runtime.simulation.cref import half_step_samples_fast
 from nhcodegen.runtime.simulation.reference import half_step_samples
@@ -279,16 +281,22 @@ def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: in
             progress(len(rows), n)
 
     try:
-        if scheduler:
-            _run_dask(sc, params, todo, scheduler, connect_timeout, finished)
-            label = f"dask {scheduler}"
-        elif workers <= 1:
-            for lo, hi in todo:
-                finished((lo, hi), run_chunk(sc, params[lo:hi]))
-            label = "serial"
-        else:
-            _run_pool(sc, params, todo, workers, finished)
-            label = f"process pool ({workers})"
+        with _CtrlC() as stop:
+            if scheduler:
+                _run_dask(sc, params, todo, scheduler, connect_timeout, finished, stop)
+                label = f"dask {scheduler}"
+            elif workers <= 1:
+                for lo, hi in todo:
+                    finished((lo, hi), run_chunk(sc, params[lo:hi]))
+                    stop.check()
+                label = "serial"
+            else:
+                _run_pool(sc, params, todo, workers, finished, stop)
+                label = f"process pool ({workers})"
+    except KeyboardInterrupt:
+        kept = (f"kept in {store}: run the same command with --resume to complete the sweep" if store is not None
+                else "not kept (no store)")
+        raise Interrupted(f"sweep interrupted: {len(rows)} of {n} runs finished, {kept}") from None
     finally:
         if db is not None:
             db.close()
@@ -297,27 +305,66 @@ def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: in
     return SweepResult(sc, params, names, ordered, wall, label, resumed=resumed, identity=identity)
 
 
-def _run_pool(sc: Scenario, params: np.ndarray, todo, workers: int, finished) -> None:
+class _CtrlC:
+    """Ctrl-C during a sweep, in the main thread: the first stops it at the next chunk boundary (so what
+    finished is on disk and counted, and no lock of the pool is left half-taken), a second at once (the
+    finished chunks are on disk; a torn last write is repaired by --resume)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old: object = None
+        self._installed = False
+
+    def __enter__(self) -> _CtrlC:
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handle)
+            self._installed = True
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested:
+            print("nhcodegen: interrupted again: stopped at once", file=sys.stderr, flush=True)
+            os._exit(130)
+        self.requested = True
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if Ctrl-C was pressed (call it between chunks)."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._old)  # type: ignore[arg-type]
+
+
+def _run_pool(sc: Scenario, params: np.ndarray, todo, workers: int, finished, stop: _CtrlC) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     if not todo:
         return
+    pool = ProcessPoolExecutor(min(workers, len(todo)), initializer=_exit_with_parent)
     try:
-        with ProcessPoolExecutor(min(workers, len(todo)), initializer=_exit_with_parent) as pool:
-            pending = {pool.submit(run_chunk, sc, params[lo:hi]): (lo, hi) for lo, hi in todo}
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in sorted(done, key=lambda f: pending[f]):
-                    finished(pending.pop(f), f.result())
+        pending = {pool.submit(run_chunk, sc, params[lo:hi]): (lo, hi) for lo, hi in todo}
+        while pending:
+            done, _ = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+            for f in sorted(done, key=lambda f: pending[f]):
+                finished(pending.pop(f), f.result())
+            stop.check()
+    except KeyboardInterrupt:  # the chunks running finish (a second or so), the others are dropped
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
     except BrokenProcessPool:
         raise SweepError("a worker process of the sweep died (killed, or out of memory); the chunks finished "
                          "so far are kept: run the same command with --resume to complete the sweep") from None
+    finally:
+        pool.shutdown(wait=True)
 
 
 def _exit_with_parent() -> None:
-    """In a pool worker: end when the process that started it is gone (the sweep killed), instead of
-    lingering as an orphan."""
+    """In a pool worker: leave Ctrl-C to the process that started it (which stops the sweep), and end
+    when that process is gone (the sweep killed), instead of lingering as an orphan."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
 
     def watch() -> None:
@@ -328,7 +375,7 @@ def _exit_with_parent() -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _run_dask(sc: Scenario, params: np.ndarray, todo, scheduler: str, timeout: float, finished) -> None:
+def _run_dask(sc: Scenario, params: np.ndarray, todo, scheduler: str, timeout: float, finished, stop: _CtrlC) -> None:
     try:
         from distributed import Client, as_completed
         from distributed.scheduler import KilledWorker
@@ -350,6 +397,7 @@ def _run_dask(sc: Scenario, params: np.ndarray, todo, scheduler: str, timeout: f
         try:
             for f in as_completed(list(futs)):
                 finished(futs[f], f.result())
+                stop.check()
         except (ImportError, OSError) as exc:
             raise SweepError(f"--scheduler {scheduler}: a task failed on the cluster "
                              f"({exc.__class__.__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}); "
