@@ -62,6 +62,9 @@ robot = Robot(
     independent_velocities=[theta_r, theta_l],
     input_names=flat.input_names,
     units={**flat.units, "phi_1": "rad", "m_t": "kg", "I_t": "kg m^2", "h": "m", "L": "m"},
+    # the tractor as in Fig. 1; the trailer's axle L behind the hitch, h behind P0, its wheels 0.5 m out
+    drawing={**flat.drawing, "trailers": [{"angle": "phi_1", "hitch": "h", "length": "L", "body": (1.0, 1.0),
+                                           "wheels": [(0.0, -0.5, 0.2), (0.0, 0.5, 0.2)]}]},
 )
 
 # the paper's adaptive kinematic controller, acting on the tractor's pose

@@ -19,8 +19,9 @@ from nhcodegen.domains import check_domains, in_domain
 from nhcodegen.errors import ModelError
 
 
-def _check_drawing(drawing, params: set[str], model: str) -> dict:
-    """The drawing declaration with every length a number or a (signed) parameter name."""
+def _check_drawing(drawing, params: set[str], model: str, coordinates: frozenset[str] | set[str] = frozenset()) -> dict:
+    """The drawing declaration with every length a number or a (signed) parameter name; a trailer's
+    ``angle`` is one of the coordinates (its absolute heading)."""
     def length(v, where):
         if isinstance(v, int | float) and not isinstance(v, bool):
             return float(v)
@@ -28,21 +29,44 @@ def _check_drawing(drawing, params: set[str], model: str) -> dict:
             return v
         raise ModelError(model, f"drawing: {where} must be a number or a parameter name, got {v!r}")
 
-    out: dict = {}
-    for k, v in dict(drawing).items():
-        if k == "body":
+    def shapes(d: dict, where: str, out: dict) -> None:
+        if "body" in d:
+            v = d["body"]
             if not isinstance(v, tuple | list) or len(v) != 2:
-                raise ModelError(model, "drawing: body must be (length, width)")
-            out[k] = tuple(length(x, "body") for x in v)
-        elif k == "offset":
-            out[k] = length(v, "offset")
-        elif k == "wheels":
+                raise ModelError(model, f"drawing: {where}body must be (length, width)")
+            out["body"] = tuple(length(x, f"{where}body") for x in v)
+        if "wheels" in d:
+            v = d["wheels"]
             if not isinstance(v, list | tuple) or not all(isinstance(w, tuple | list) and len(w) == 3 for w in v):
-                raise ModelError(model, "drawing: wheels must be a list of (x, y, radius)")
-            out[k] = tuple(tuple(length(x, "wheel") for x in w) for w in v)
-        else:
-            raise ModelError(model, f"drawing: unknown key '{k}' (body, offset, wheels)")
-    return out
+                raise ModelError(model, f"drawing: {where}wheels must be a list of (x, y, radius)")
+            out["wheels"] = tuple(tuple(length(x, f"{where}wheel") for x in w) for w in v)
+
+    out: dict = {}
+    for k in dict(drawing):
+        if k not in ("body", "offset", "wheels", "trailers"):
+            raise ModelError(model, f"drawing: unknown key '{k}' (body, offset, wheels, trailers)")
+    shapes(dict(drawing), "", out)
+    if "offset" in drawing:
+        out["offset"] = length(drawing["offset"], "offset")
+    if "trailers" in drawing:
+        trailers = drawing["trailers"]
+        if not isinstance(trailers, list | tuple) or not all(isinstance(t, dict) for t in trailers):
+            raise ModelError(model, "drawing: trailers must be a list of {angle, hitch, length[, body, wheels]}")
+        outs = []
+        for i, t in enumerate(trailers, 1):
+            where = f"trailer {i}: "
+            extra = sorted(set(t) - {"angle", "hitch", "length", "body", "wheels"})
+            if extra or "angle" not in t or "length" not in t:
+                raise ModelError(model, f"drawing: {where}needs angle and length (and may give hitch, body, wheels)"
+                                        + (f"; unknown key '{extra[0]}'" if extra else ""))
+            if t["angle"] not in coordinates:
+                raise ModelError(model, f"drawing: {where}angle must be a coordinate (its heading), got {t['angle']!r}")
+            one = {"angle": t["angle"], "hitch": length(t.get("hitch", 0.0), f"{where}hitch"),
+                   "length": length(t["length"], f"{where}length")}
+            shapes(t, where, one)
+            outs.append(one)
+        out["trailers"] = tuple(outs)
+    return {k: out[k] for k in drawing}  # in the order declared
 
 
 class Coordinates:
@@ -110,7 +134,11 @@ class Robot:
     drawing:
         (optional) how animations draw the robot around its pose, in the body frame (x ahead, y to
         the left), lengths in m given as numbers or parameter names ("b", "-b"): ``{"body": (length,
-        width), "offset": x of the body's centre, "wheels": [(x, y, radius), ...]}``.
+        width), "offset": x of the body's centre, "wheels": [(x, y, radius), ...], "trailers": [...]}``.
+        Each trailer is ``{"angle": its heading coordinate, "hitch": distance of the hitch behind the
+        pose point (or behind the previous trailer's axle), "length": hitch to axle, "body": ...,
+        "wheels": ...}`` with body and wheels in its own frame around its axle; the x-y figure draws
+        each axle's path, the animation each trailer.
     domains:
         (optional) the admissible values of parameters: "positive", "nonnegative", "nonzero" or an
         interval (low, high); scenarios and sweeps outside them are refused before a run.
@@ -191,7 +219,8 @@ class Robot:
             if len(self.pose) != 3 or any(p not in self.q.q for p in self.pose):
                 raise ModelError(self.name, "pose must name three coordinates (x, y, heading)")
         self.domains = check_domains(self.domains, self.parameters, self.name)
-        self.drawing = _check_drawing(self.drawing, {str(p) for p in self.parameters}, self.name)
+        self.drawing = _check_drawing(self.drawing, {str(p) for p in self.parameters}, self.name,
+                                      {str(c) for c in self.q.q})
         for k, v in self.parameters.items():
             if not math.isfinite(v):
                 raise ModelError(self.name, f"parameter '{k}' has the non-finite value {v}")

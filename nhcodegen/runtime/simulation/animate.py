@@ -17,31 +17,12 @@ import numpy as np
 
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.progress import Progress
+from nhcodegen.runtime.simulation.drawing import shapes, trailer_axles, trailer_shapes
 from nhcodegen.runtime.simulation.plots import pyplot
 
 FPS = 15
 SECONDS = 6.0
 DPI = 80
-
-
-def _length(v, params: dict) -> float:
-    if isinstance(v, str):
-        return -params[v[1:]] if v.startswith("-") else params[v]
-    return float(v)
-
-
-def _shapes(drawing: dict, params: dict) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Body polygon and wheel rectangles in the body frame (x ahead, y to the left)."""
-    L, W = (_length(v, params) for v in drawing.get("body", (0.5, 0.35)))
-    off = _length(drawing.get("offset", 0.0), params)
-    body = np.array([[off - L / 2, -W / 2], [off + L / 2, -W / 2], [off + L / 2 + 0.15 * L, 0.0], [off + L / 2, W / 2],
-                     [off - L / 2, W / 2]])
-    wheels = []
-    for x, y, r in drawing.get("wheels", ()):
-        x, y, r = _length(x, params), _length(y, params), abs(_length(r, params))
-        w = max(0.25 * r, 0.02)
-        wheels.append(np.array([[x - r, y - w], [x + r, y - w], [x + r, y + w], [x - r, y + w]]))
-    return body, wheels
 
 
 def _place(shape: np.ndarray, x: float, y: float, heading: float) -> np.ndarray:
@@ -76,14 +57,17 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
         raise NhcodegenError(f"--animate: '{m.ROBOT_NAME}' declares no planar pose (Robot(pose=...)) to draw")
     ref_pose = tuple(getattr(m, "REF_POSE_NAMES", ())) if res.closed_loop else ()
     params = dict(zip(m.PHYSICAL_NAMES, np.asarray(res.params)[: len(m.PHYSICAL_NAMES)], strict=True))
-    body, wheels = _shapes(dict(getattr(m, "DRAWING", {})), params)
+    drawing = dict(getattr(m, "DRAWING", {}))
+    body, wheels = shapes(drawing, params)
     X = np.column_stack([res.state(n) for n in pose])
+    towed = trailer_axles(drawing, params, X[:, 0], X[:, 1], X[:, 2], res.state)
+    towed_shapes = trailer_shapes(drawing, params)
     R = np.column_stack([res.state(n) for n in ref_pose]) if ref_pose else None
     n = max(2, min(len(res.t), int(seconds * FPS)))
     idx = np.linspace(0, len(res.t) - 1, n).round().astype(int)
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
-    pts = np.vstack([X[:, :2], R[:, :2]]) if R is not None else X[:, :2]
+    pts = np.vstack([X[:, :2], *(np.column_stack(a[:2]) for a in towed), *([R[:, :2]] if R is not None else [])])
     size = float(np.max(np.abs(body))) + 0.1
     lo, hi = pts.min(axis=0) - size, pts.max(axis=0) + size
     ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), xlabel=f"{pose[0]} [m]", ylabel=f"{pose[1]} [m]")
@@ -96,6 +80,15 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     wheel_patches = [plt.Polygon(w, closed=True, fc="0.15", ec="k", zorder=5) for w in wheels]
     for p in wheel_patches:
         ax.add_patch(p)
+    trailer_patches = []
+    for k, (tb, tw) in enumerate(towed_shapes):
+        bar, = ax.plot([], [], color="k", lw=1.2, zorder=4)
+        patch = plt.Polygon(tb, closed=True, fc="C1", ec="k", alpha=0.8, zorder=4, label="trailer" if k == 0 else None)
+        ax.add_patch(patch)
+        tws = [plt.Polygon(w, closed=True, fc="0.15", ec="k", zorder=5) for w in tw]
+        for p in tws:
+            ax.add_patch(p)
+        trailer_patches.append((bar, patch, tb, tws, tw))
     ghost = None
     if R is not None:
         ghost = plt.Polygon(body, closed=True, fc="0.6", ec="0.3", alpha=0.35, zorder=3, label="reference robot (ghost)")
@@ -112,6 +105,11 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
         body_patch.set_xy(_place(body, x, y, h))
         for p, w in zip(wheel_patches, wheels, strict=True):
             p.set_xy(_place(w, x, y, h))
+        for (bar, patch, tb, tws, tw), (ax_, ay_, a_, hx, hy) in zip(trailer_patches, towed, strict=True):
+            bar.set_data([hx[i], ax_[i]], [hy[i], ay_[i]])
+            patch.set_xy(_place(tb, ax_[i], ay_[i], a_[i]))
+            for p, w in zip(tws, tw, strict=True):
+                p.set_xy(_place(w, ax_[i], ay_[i], a_[i]))
         if R is not None:
             ghost_trace.set_data(R[: i + 1, 0], R[: i + 1, 1])  # type: ignore[union-attr]  # both set when R is given
             ghost.set_xy(_place(body, *R[i]))  # type: ignore[union-attr]

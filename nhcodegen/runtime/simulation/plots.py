@@ -59,14 +59,20 @@ def _series(path: Path, t, curves, ylabel: str, title: str, shade=(), truths=(),
     return save_figure(fig, path)
 
 
-def _path(path: Path, res, pose, ref_pose, title: str) -> Path:
+def _path(path: Path, res, pose, ref_pose, title: str, drawing: dict | None = None, params: dict | None = None) -> Path:
     plt = pyplot()
+    drawing, params = drawing or {}, params or {}
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     x, y = res.state(pose[0]), res.state(pose[1])
     if ref_pose:
         ax.plot(res.state(ref_pose[0]), res.state(ref_pose[1]), "--", color="0.3", label="reference robot")
     ax.plot(x, y, color="C0", label="robot")
     ax.plot(x[0], y[0], "o", color="C0", label="start")
+    if drawing.get("trailers"):
+        from nhcodegen.runtime.simulation.drawing import trailer_axles
+
+        for k, (tx, ty, *_) in enumerate(trailer_axles(drawing, params, x, y, res.state(pose[2]), res.state), 1):
+            ax.plot(tx, ty, ":", color=f"C{k}", label=f"trailer {k} axle")
     if ref_pose:
         ax.plot(res.state(ref_pose[0])[0], res.state(ref_pose[1])[0], "s", color="0.3", label="reference start")
     ax.set(xlabel=f"{pose[0]} [m]", ylabel=f"{pose[1]} [m]")
@@ -98,6 +104,8 @@ def plot_result(res, folder: Path) -> list[Path]:
         return f" ({eqs[key]})" if key in eqs else ""
 
     pose = tuple(getattr(m, "POSE_NAMES", ()))
+    drawing = dict(getattr(m, "DRAWING", {}))
+    params = dict(zip(m.PHYSICAL_NAMES, np.asarray(res.params)[: len(m.PHYSICAL_NAMES)], strict=True))
     if not res.closed_loop:
         plant_groups = (("q", m.Q_NAMES, "coordinates q"), ("nu", m.NU_NAMES, "velocities nu"))
         for key, names, what in plant_groups:
@@ -106,14 +114,15 @@ def plot_result(res, folder: Path) -> list[Path]:
         out.append(_series(folder / "inputs.png", t, [(res.output(n), _label(n, units)) for n in res.output_names],
                            "input", f"inputs (open loop) — {title}", shade))
         if pose:
-            out.append(_path(folder / "path.png", res, pose, (), f"x-y path — {title}"))
+            out.append(_path(folder / "path.png", res, pose, (), f"x-y path — {title}", drawing, params))
         return out
 
     u_names = res.reference_names[: len(res.reference_names) // 2]
     out.append(_series(folder / "reference.png", t, [(res.reference[:, i], _label(n, units)) for i, n in enumerate(u_names)],
                        "reference input", f"reference inputs — {title}", shade))
     if pose:
-        out.append(_path(folder / "path.png", res, pose, tuple(getattr(m, "REF_POSE_NAMES", ())), f"x-y path — {title}"))
+        out.append(_path(folder / "path.png", res, pose, tuple(getattr(m, "REF_POSE_NAMES", ())), f"x-y path — {title}",
+                         drawing, params))
     groups = dict(m.OUTPUT_GROUPS)
     errors = tuple(m.ERROR_NAMES)
     if errors:
