@@ -7,9 +7,10 @@ measured tables, on the shipped scenarios with one gain or one initial value cha
    at constant speed needs, on the circle). Both designs, K1 swept, and the paper's with gamma1 = 50.
 2. The heading channel. The curved design's virtual heading alpha = -2 atan(K4 e2) turns towards the
    path at once; the paper's turns in proportion to v_r. K4 swept: the first segment against the circle.
-3. Learning b/r. On a curve e -> 0 needs a2_hat -> b/r; the circle from other starts, and for longer.
+3. Learning b/r. On a curve e -> 0 needs a2_hat -> b/r; the circle from other starts, for longer, and
+   with larger adaptation gains (at a 0.1 ms step: the violent start is stiff).
 
-    .venv/bin/python examples/curved_tradeoff.py            # about a minute; prints Markdown tables
+    .venv/bin/python examples/curved_tradeoff.py            # a few seconds; prints Markdown tables
 """
 
 from __future__ import annotations
@@ -25,11 +26,12 @@ PAPER = {"paper (Section IV-B)": ("fukao2000", "fukao2000_circle"), "curved": ("
 TOL = 1e-3
 
 
-def run(name: str, gains: dict | None = None, initial: dict | None = None, t_end: float | None = None):
+def run(name: str, gains: dict | None = None, initial: dict | None = None, t_end: float | None = None,
+        dt: float | None = None):
     sc = load_scenario(name)
     sc = dataclasses.replace(sc, gains={**sc.gains, **(gains or {})}, initial={**sc.initial, **(initial or {})},
                              t_end=t_end or sc.t_end)
-    return nhcodegen.simulate(sc, backend="c")
+    return nhcodegen.simulate(sc, backend="c", dt=dt)
 
 
 def rms(res, lo: float, hi: float) -> np.ndarray:
@@ -79,13 +81,16 @@ def heading_channel() -> list[str]:
 
 
 def learning() -> list[str]:
-    lines = ["| start on the circle (curved) | \\|e\\| at 60 s | \\|e\\| at 120 s | â2 at 120 s (b/r = 5) | "
-             "peak \\|ν_c\\| in the first second [rad/s] |", "|---|---|---|---|---|"]
-    for y0 in (0.0, -0.1, -0.3):
-        res = run("curved_circle", initial={"y": y0}, t_end=120.0)
-        i60 = int(np.searchsorted(res.t, 60.0))
-        lines.append(f"| {abs(y0):g} m off the path | {np.abs(res.e[i60]).max():.1e} | {np.abs(res.e[-1]).max():.1e} | "
-                     f"{res.state('a2_hat')[-1]:.2f} | {peak_command(res):.1f} |")
+    lines = ["| start on the circle (curved) | γ1 = γ2 | \\|e\\| at 60 s | \\|e\\| at 120 s | â2 at 120 s (largest) "
+             "(b/r = 5) | peak \\|ν_c\\| in the first second [rad/s] |", "|---|---|---|---|---|---|"]
+    for gamma, dt in ((5.0, None), (20.0, 1e-4)):
+        for y0 in (0.0, -0.1, -0.3):
+            res = run("curved_circle", gains={"gamma1": gamma, "gamma2": gamma}, initial={"y": y0}, t_end=120.0, dt=dt)
+            i60 = int(np.searchsorted(res.t, 60.0))
+            a2 = res.state("a2_hat")
+            lines.append(f"| {abs(y0):g} m off the path | {gamma:g}{'' if dt is None else ' (0.1 ms step)'} | "
+                         f"{np.abs(res.e[i60]).max():.1e} | {np.abs(res.e[-1]).max():.1e} | {a2[-1]:.2f} ({a2.max():.2f}) | "
+                         f"{peak_command(res):.1f} |")
     return lines
 
 

@@ -6,6 +6,7 @@ Errors the user can fix end with one line on stderr naming what is wrong, and ex
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -159,6 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:  # `nhcodegen ... | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:  # Ctrl-C: one line, the conventional status 130 (a sweep says what it kept)
         print("nhcodegen: interrupted", file=sys.stderr)
         return 130

@@ -3,6 +3,8 @@ the runtime before a run (no sympy here: the runtime imports it)."""
 
 from __future__ import annotations
 
+import math
+
 from nhcodegen.errors import ModelError
 
 DOMAIN_WORDS = ("positive", "nonnegative", "nonzero")
@@ -16,6 +18,8 @@ def check_domains(domains, names, model: str, what: str = "domain",
     known = {str(n) for n in names}
     out = {}
     allowed = f"one of {', '.join(words)} or (low, high)"
+    if not hasattr(domains, "items"):
+        raise ModelError(model, f"{what} must be a dict {{name: rule}}, got {domains!r}")
     for k, rule in dict(domains).items():
         k = str(k)
         if k not in known:
@@ -24,9 +28,11 @@ def check_domains(domains, names, model: str, what: str = "domain",
             if rule not in words:
                 raise ModelError(model, f"{what} of '{k}' must be {allowed}")
             out[k] = rule
-        elif isinstance(rule, tuple | list) and len(rule) == 2 and all(isinstance(x, int | float) for x in rule) \
-                and rule[0] < rule[1]:
-            out[k] = f"[{float(rule[0])!r}, {float(rule[1])!r}]"
+        elif isinstance(rule, tuple | list) and len(rule) == 2 and all(isinstance(x, int | float) for x in rule):
+            lo, hi = (float(x) for x in rule)
+            if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
+                raise ModelError(model, f"{what} of '{k}': (low, high) must be finite with low < high, got {tuple(rule)}")
+            out[k] = f"[{lo!r}, {hi!r}]"
         else:
             raise ModelError(model, f"{what} of '{k}' must be {allowed}")
     return out

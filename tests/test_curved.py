@@ -181,3 +181,13 @@ def test_on_a_curve_the_errors_vanish_only_as_fast_as_a2_hat_learns():
     a2 = on.state("a2_hat")
     assert np.abs(on.e[-1]).max() > 1e-3 and 2.5 < a2[on.t.size // 2] < a2[-1] < 4.0
     assert np.abs(off.e[-1]).max() < 1e-3 and off.state("a2_hat")[-1] > a2[-1]
+
+
+def test_larger_adaptation_gains_are_no_cure_with_this_law():
+    """README: with gamma1 = gamma2 = 20 (at 0.1 ms: the violent start is stiff) the on-path start learns
+    faster, but the 0.3 m start drives a2_hat far past b/r = 5 and ends worse than with 5."""
+    fast = {"gamma1": 20.0, "gamma2": 20.0}
+    on = _run("curved_circle", gains=fast, initial={"y": 0.0}, dt=1e-4)
+    off = _run("curved_circle", gains=fast, dt=1e-4)
+    assert np.abs(on.e[-1]).max() < np.abs(_run("curved_circle", initial={"y": 0.0}).e[-1]).max()
+    assert off.state("a2_hat").max() > 7.5 and np.abs(off.e[-1]).max() > 1e-3 > np.abs(_run("curved_circle").e[-1]).max()

@@ -83,13 +83,20 @@ def test_reference_conditions_name_reference_inputs_and_known_rules(diffdrive_pa
         _broken(ks["curved"], **{field: {sp.Symbol("K1"): "positive"}})
     with pytest.raises(NhcodegenError, match=f"{field} of 'v_r' must be one of positive, nonnegative, nonzero, zero"):
         _broken(ks["curved"], **{field: {sp.Symbol("v_r"): "forward"}})
+    bad = rf"{field} of 'v_r': \(low, high\) must be finite with low < high, got \(1.0, 0.0\)"
+    with pytest.raises(NhcodegenError, match=bad):
+        _broken(ks["curved"], **{field: {sp.Symbol("v_r"): (1.0, 0.0)}})
+    with pytest.raises(NhcodegenError, match=rf"{field} of 'v_r': \(low, high\) must be finite"):
+        _broken(ks["curved"], **{field: {sp.Symbol("v_r"): (0.0, float("nan"))}})
+    with pytest.raises(NhcodegenError, match=rf"{field} must be a dict \{{name: rule\}}, got \[v_r\]"):
+        _broken(ks["curved"], **{field: [sp.Symbol("v_r")]})
 
 
 def test_reference_conditions_are_written_into_derivation_md():
     text = (ROOT / "generated" / "diffdrive_curved" / "derivation.md").read_text()
-    assert "references with v_r nonnegative (`requires`)" in text
-    assert "eventually, v_r positive (`converges_if`)" in text
-    assert "eventually, w_r zero and v_r positive" in (ROOT / "generated" / "diffdrive" / "derivation.md").read_text()
+    assert "the claim holds while v_r is nonnegative (`requires`)" in text
+    assert "eventually, v_r is positive (`converges_if`)" in text
+    assert "eventually, w_r is zero and v_r is positive" in (ROOT / "generated" / "diffdrive" / "derivation.md").read_text()
 
 
 def test_a_wrong_declared_W_is_not_proved_but_sampled(diffdrive_parts):

@@ -55,7 +55,7 @@ def test_a_reference_that_turns_back_midway_is_refused_at_the_first_sample_outsi
     out = tmp_path / "out"
     assert main(["simulate", str(path), "--out", str(out), "--no-figures"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "requires v_r nonnegative" in err and "v_r = -0.001 at t = 4.01 s" in err, err
+    assert err.count("\n") == 0 and "requires v_r nonnegative" in err and "v_r = -5e-05 at t = 4.0005 s" in err, err
     assert not out.exists()
 
 
@@ -81,11 +81,59 @@ def test_convergence_notes():
     rc = circle.metrics["reference_conditions"]
     assert rc["converges_if"] == {"w_r": "zero", "v_r": "positive"} and rc["converges_if_met"] is False
     assert rc["notes"] == ["controller 'fukao' makes the errors converge when, eventually, w_r is zero; the reference "
-                           "has w_r = 0.2 at t = 9 s (in the last quarter of the run), so the errors need not vanish"]
+                           "ends with w_r = 0.2 at t = 12 s, so the errors need not vanish"]
     for name in ("fukao2000", "curved_circle"):
         rc = nhcodegen.simulate(name, backend="c", t_end=12.0).metrics["reference_conditions"]
         assert rc["converges_if_met"] is True and rc["notes"] == []
     assert "reference_conditions" not in nhcodegen.simulate("kanayama_fukao2000", backend="c", t_end=1.0).metrics
+
+
+def paper(reference: str, t_end: float) -> str:
+    """fukao2000 with its reference replaced (the paper's law: converges_if w_r zero, v_r positive)."""
+    text = shipped_scenarios()["fukao2000"].read_text()
+    start = text.index("[reference]")
+    end = text.index("\n[", start + 1) if "\n[" in text[start + 1:] else len(text)
+    return (text[:start] + "[reference]\n" + reference + "\n" + text[end:]).replace("t_end = 60.0", f"t_end = {t_end}", 1)
+
+
+def test_eventually_is_judged_against_the_inputs_own_scale(tmp_path):
+    """A w_r that decays to zero is "eventually zero" (no note) although it is 1e-7 at the end; a v_r that
+    decays to zero is not "eventually positive" although it stays above zero."""
+    decays = tmp_path / "decays.toml"
+    decays.write_text(paper('kind = "expression"\nv_r = "0.5"\nw_r = "0.5 * exp(-t / 2)"', 40.0))
+    assert nhcodegen.simulate(decays, backend="c").metrics["reference_conditions"]["notes"] == []
+    fades = tmp_path / "fades.toml"
+    fades.write_text(paper('kind = "expression"\nv_r = "0.5 * exp(-t)"\nw_r = "0"', 20.0))
+    notes = nhcodegen.simulate(fades, backend="c").metrics["reference_conditions"]["notes"]
+    assert len(notes) == 1 and notes[0].startswith("controller 'fukao' makes the errors converge when, eventually, v_r "
+                                                   "is positive; the reference has its smallest value over the last "
+                                                   "quarter of the run, v_r = 1.031e-09 at t = 20 s")
+
+
+def test_requires_is_checked_between_the_samples(tmp_path):
+    """A short excursion between two output samples (here 0.5 s apart) is found at the RK4 half steps."""
+    path = tmp_path / "blip.toml"
+    path.write_text(curved('kind = "expression"\nv_r = "piecewise(t < 2.1, 0.4, t < 2.2, -0.1, 0.4)"\nw_r = "0.2"'))
+    with pytest.raises(ScenarioError, match=r"requires v_r nonnegative .* v_r = -0.1 at t = 2.1 s"):
+        nhcodegen.simulate(path, backend="c", sample=0.5)
+
+
+def test_a_sweep_reports_the_notes(tmp_path, capsys):
+    out = tmp_path / "sw"
+    assert main(["sweep", "fukao2000_circle", "--samples", "2", "--workers", "1", "--out", str(out)]) == 0
+    assert "note: controller 'fukao' makes the errors converge when, eventually, w_r is zero" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reference_conditions"]["converges_if_met"] is False
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """`nhcodegen simulate ... | head -1`: no BrokenPipeError traceback."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run(f"{sys.executable} -m nhcodegen.cli simulate fukao2000_circle --t-end 2 --no-figures "
+                          f"--out {tmp_path / 'o'} | head -1", shell=True, capture_output=True, text=True, cwd=tmp_path)
+    assert proc.stdout.startswith("fukao2000_circle: 2 s simulated") and "Traceback" not in proc.stderr, proc.stderr
 
 
 def test_a_reference_that_stops_gets_a_note_on_the_command_line(tmp_path, capsys):
@@ -95,6 +143,6 @@ def test_a_reference_that_stops_gets_a_note_on_the_command_line(tmp_path, capsys
     assert main(["simulate", str(path), "--out", str(out), "--no-figures"]) == 0
     text = capsys.readouterr().out
     assert ("note: controller 'curved' makes the errors converge when, eventually, v_r is positive; the reference "
-            "has v_r = 0 at t = 6 s") in text
+            "has its smallest value over the last quarter of the run, v_r = 0 at t = 6 s") in text
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["reference_conditions"]["converges_if_met"] is False

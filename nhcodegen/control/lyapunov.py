@@ -118,11 +118,12 @@ class LyapunovReport:
         out.append(f"- sampled: {self.points} points (seed {SEED}): {dom}; the unknown parameters within "
                    f"±{PARAM_SPREAD:.0%} of their nominal values, the gains at theirs.")
         if self.requires:
-            out.append(f"- the claim holds for references with {_conditions(self.requires)} (`requires`): the check "
+            out.append(f"- the claim holds while {_conditions(self.requires)} (`requires`): the check "
                        "samples there, and a run whose reference leaves it is refused.")
         if self.converges_if:
             out.append(f"- the errors converge when, eventually, {_conditions(self.converges_if)} (`converges_if`): "
-                       "each run checks it over the last quarter of its horizon and notes where it does not hold.")
+                       "each run checks it near its end (a zero rule at the last sample, the others over the last quarter) "
+                       "and notes where it does not hold.")
         out.append(f"- outcome: {self.summary()}.")
         return out
 
@@ -130,7 +131,7 @@ class LyapunovReport:
 def _conditions(rules: dict[str, str]) -> str:
     from nhcodegen.domains import describe
 
-    return " and ".join(f"{k} {describe(v)}" for k, v in rules.items())
+    return " and ".join(f"{k} is {describe(v)}" for k, v in rules.items())
 
 
 def _fmt(x: float) -> str:

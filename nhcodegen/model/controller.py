@@ -41,9 +41,9 @@ u_r or their derivatives ``<u>_dot``), declared in the generated module and chec
 - ``requires``: where the claim V1_dot <= 0 holds, e.g. {v_r: "nonnegative"} for a forward-only
   design. The Lyapunov check samples u_r there, and a run whose reference leaves it is refused.
 - ``converges_if``: what the convergence result (e -> 0) asks of the reference eventually, e.g.
-  {w_r: "zero", v_r: "positive"} for Theorem IV.1. A run whose reference does not satisfy it over the
-  last quarter of the horizon gets a note in its metrics and on the command line (not an error: the
-  loop stays stable, the errors need not vanish).
+  {w_r: "zero", v_r: "positive"} for Theorem IV.1. A run whose reference does not satisfy it near its
+  end (runtime/simulation/conditions.py says how "eventually" is judged) gets a note in its metrics and
+  on the command line (not an error: the loop stays stable, the errors need not vanish).
 """
 
 from __future__ import annotations

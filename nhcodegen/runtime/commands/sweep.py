@@ -73,6 +73,8 @@ def sweep_command(args) -> int:
         if key in s["metrics"]:
             v = s["metrics"][key]
             print(f"  {key:<12} median {v['median']:+.4f}  5-95 % [{v['p05']:+.4f}, {v['p95']:+.4f}]")
+    for note in s.get("reference_conditions", {}).get("notes", ()):
+        print(f"  note: {note}")
     print(f"  written to {out}/")
     return 0
 

@@ -4,14 +4,16 @@ The generated module declares two sets of rules on the reference inputs u_r and 
 (``KinematicController(requires=..., converges_if=...)``; rules as for domains, plus "zero"):
 
 - REFERENCE_REQUIRES: where the controller's claim V1_dot <= 0 holds (e.g. v_r >= 0 for a forward-only
-  design). A run whose reference leaves it anywhere on its output samples is refused before it starts.
+  design). A run whose reference leaves it at any RK4 half step is refused before it starts; values
+  within ``TOL`` of a bound count as on it (a reference that stops, v_r = 0.25 (1 + cos(pi t / 5)) at
+  t = 25 s, evaluates to about -1e-17).
 - REFERENCE_CONVERGES_IF: what the convergence result asks of the reference eventually (e.g. w_r -> 0
-  for the paper's Theorem IV.1). It is checked on the samples of the last quarter of the horizon; where
-  it fails the run gets a note (metrics.json and the command's summary), not an error: the loop stays
-  stable, but the errors need not vanish.
-
-Values within ``TOL`` of a bound count as on it (a reference that stops, v_r = 0.25 (1 + cos(pi t / 5))
-at t = 25 s, evaluates to about -1e-17).
+  and v_r not -> 0 for the paper's Theorem IV.1). A finite run can only approximate "eventually": a
+  "zero" rule asks the last sample to be within ``REL`` of the input's largest magnitude over the run
+  (so a decaying w_r passes), the other rules ask it of every sample of the last quarter of the
+  horizon (so a v_r that decays to zero is not "positive"). Where a rule fails the run gets a note
+  (metrics.json, the command's summary, a sweep's summary), not an error: the loop stays stable, the
+  errors need not vanish.
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ from nhcodegen.domains import describe
 from nhcodegen.errors import ScenarioError
 
 TOL = 1e-9
+REL = 1e-3  # converges_if: within REL x the input's largest magnitude over the run counts as zero
 EVENTUALLY = 0.75  # "eventually" is the last quarter of the horizon
+CHUNK = 100_000  # reference samples evaluated at a time by check_requires
 
 
 def satisfied(values: np.ndarray, rule: str) -> np.ndarray:
@@ -40,35 +44,57 @@ def _columns(model, reference, t: np.ndarray, names) -> dict[str, np.ndarray]:
     return {n: R[:, index[n]] for n in names}
 
 
-def check_requires(model, reference, t: np.ndarray, where: str) -> None:
-    """Refuse a reference that leaves REFERENCE_REQUIRES at any of the times ``t``, naming the input,
-    the time and the value."""
+def check_requires(model, reference, step: float, count: int, where: str) -> None:
+    """Refuse a reference that leaves REFERENCE_REQUIRES at any of the times k step, 0 <= k < count
+    (evaluated CHUNK at a time), naming the input, the first time outside and the value there."""
     rules = dict(getattr(model, "REFERENCE_REQUIRES", {}))
     if not rules:
         return
-    for name, col in _columns(model, reference, t, rules).items():
-        bad = ~satisfied(col, rules[name])
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            raise ScenarioError(
-                f"{where}: controller '{model.CONTROLLER}' requires {name} {describe(rules[name])} (its Lyapunov "
-                f"claim V1_dot <= 0 holds only there), but the reference has {name} = {col[k]:.6g} at t = {t[k]:g} s")
+    for lo in range(0, count, CHUNK):
+        ts = step * np.arange(lo, min(count, lo + CHUNK))
+        for name, col in _columns(model, reference, ts, rules).items():
+            bad = ~satisfied(col, rules[name])
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                raise ScenarioError(
+                    f"{where}: controller '{model.CONTROLLER}' requires {name} {describe(rules[name])} (its Lyapunov "
+                    f"claim V1_dot <= 0 holds only there), but the reference has {name} = {col[k]:.6g} at "
+                    f"t = {ts[k]:g} s")
+
+
+def _eventually(t: np.ndarray, col: np.ndarray, rule: str) -> tuple[bool, int, str]:
+    """Whether ``col`` satisfies ``rule`` eventually (module docstring), the sample that decides, and how
+    to say what was found there."""
+    tol = REL * max(float(np.abs(col).max()), TOL)
+    if rule == "zero":
+        return abs(col[-1]) <= tol, t.size - 1, "ends with"
+    tail = np.flatnonzero(t >= EVENTUALLY * t[-1])
+    seg = col[tail]
+    if rule in ("positive", "nonnegative"):
+        i = int(np.argmin(seg))
+        ok = seg[i] > tol if rule == "positive" else seg[i] >= -tol
+        return bool(ok), int(tail[i]), "has its smallest value over the last quarter of the run,"
+    if rule == "nonzero":
+        i = int(np.argmin(np.abs(seg)))
+        return bool(abs(seg[i]) > tol), int(tail[i]), "has its value nearest zero over the last quarter of the run,"
+    lo, hi = (float(x) for x in rule.strip("[]").split(","))
+    off = np.maximum(np.maximum(lo - seg, seg - hi), 0.0)
+    i = int(np.argmax(off))
+    return bool(off[i] <= tol), int(tail[i]), "is farthest outside over the last quarter of the run,"
 
 
 def convergence_notes(model, t: np.ndarray, R: np.ndarray, names) -> list[str]:
-    """One note per REFERENCE_CONVERGES_IF rule that the samples ``R`` (columns ``names``) break in the
-    last quarter of the run, with the first time and value where they do."""
+    """One note per REFERENCE_CONVERGES_IF rule that the samples ``R`` (columns ``names``, at times ``t``)
+    break eventually, with the value and time that decide it."""
     rules = dict(getattr(model, "REFERENCE_CONVERGES_IF", {}))
     if not rules or t.size == 0:
         return []
-    tail = t >= EVENTUALLY * t[-1]
     notes = []
     for name, rule in rules.items():
-        col = R[tail, list(names).index(name)]
-        bad = ~satisfied(col, rule)
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
+        col = np.asarray(R[:, list(names).index(name)], dtype=float)
+        ok, k, found = _eventually(t, col, rule)
+        if not ok:
             notes.append(f"controller '{model.CONTROLLER}' makes the errors converge when, eventually, {name} is "
-                         f"{describe(rule)}; the reference has {name} = {col[k]:.4g} at t = {t[tail][k]:g} s (in the "
-                         "last quarter of the run), so the errors need not vanish")
+                         f"{describe(rule)}; the reference {found} {name} = {col[k]:.4g} at t = {t[k]:g} s, so the "
+                         "errors need not vanish")
     return notes

@@ -232,8 +232,8 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
             k = int(np.flatnonzero(~np.isfinite(arr))[0])
             raise InputError(f"{label} contains NaN or inf at index {k} ({names[k]})")
     t_samples = dt * stride * np.arange(n_steps // stride + 1)
-    if sc.closed_loop:
-        check_requires(model, sc.reference, t_samples, f"scenario {sc.source}")
+    if sc.closed_loop:  # at every RK4 half step, not only at the samples
+        check_requires(model, sc.reference, 0.5 * dt, 2 * n_steps + 1, f"scenario {sc.source}")
     bar = Progress(n_steps, progress)
     t0 = time.perf_counter()
     if not sc.closed_loop:

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from nhcodegen.errors import Interrupted, NhcodegenError
-from nhcodegen.runtime.simulation.conditions import check_requires
+from nhcodegen.runtime.simulation.conditions import check_requires, convergence_notes
 from nhcodegen.runtime.simulation.cref import half_step_samples_fast
 from nhcodegen.runtime.simulation.reference import half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
@@ -95,6 +95,7 @@ class SweepResult:
     scheduler: str
     resumed: int = 0
     identity: dict = field(default_factory=dict)
+    reference_conditions: dict = field(default_factory=dict)  # as in a run's metrics (conditions.py)
 
     def reported_keys(self) -> list[str]:
         """The summary's headline metrics: RMS and final value of every declared tracking error."""
@@ -119,7 +120,8 @@ class SweepResult:
                 "failures": [{"run": r["run"], "reason": r["reason"]} for r in self.rows if r["status"] != "ok"],
                 "scheduler": self.scheduler, "resumed": self.resumed, "wall_time_s": self.wall_time,
                 "robot_seconds_per_wall_second": computed * self.scenario.t_end / max(self.wall_time, 1e-12),
-                "metrics": stats}
+                "metrics": stats, **({"reference_conditions": self.reference_conditions} if self.reference_conditions
+                                     else {})}
 
     def write(self, folder: Path) -> list[Path]:
         """sweep.csv (one row per run, in run order, floats exact), summary.json and manifest.json; each
@@ -228,8 +230,8 @@ def prepare(scenario, samples: int | None, seed: int | None = None, chunk: int =
     sc = load_scenario(scenario)
     if not sc.closed_loop:
         raise SweepError(f"sweep: '{sc.module_name}' has no controller; a sweep runs the closed loop")
-    n_steps = round(sc.t_end / sc.dt)  # the reference checked every 10 steps, as the runs sample it
-    check_requires(sc.module(), sc.reference, sc.dt * np.arange(0, n_steps + 1, 10), f"scenario {sc.source}")
+    n_steps = round(sc.t_end / sc.dt)  # the reference checked at every half step, as simulate() does
+    check_requires(sc.module(), sc.reference, 0.5 * sc.dt, 2 * n_steps + 1, f"scenario {sc.source}")
     npar = len(sc.module().PARAM_NAMES)
     if params is None:
         if samples is None:
@@ -302,7 +304,20 @@ def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: in
             db.close()
     wall = time.perf_counter() - t0
     ordered = [rows[j] for j in range(n)]
-    return SweepResult(sc, params, names, ordered, wall, label, resumed=resumed, identity=identity)
+    return SweepResult(sc, params, names, ordered, wall, label, resumed=resumed, identity=identity,
+                       reference_conditions=reference_conditions(sc))
+
+
+def reference_conditions(sc: Scenario) -> dict:
+    """What the runs' metrics say of the controller's conditions on the reference (the same for every
+    run of a sweep): the rules, whether converges_if held, the notes; {} when it declares none."""
+    mod = sc.module()
+    rules = {k: dict(getattr(mod, f"REFERENCE_{k.upper()}", {})) for k in ("requires", "converges_if")}
+    if not any(rules.values()):
+        return {}
+    t = sc.dt * np.arange(0, round(sc.t_end / sc.dt) + 1, 10)
+    notes = convergence_notes(mod, t, np.asarray(sc.reference(t)).reshape(t.size, -1), mod.REF_NAMES)
+    return {**rules, "converges_if_met": not notes, "notes": notes}
 
 
 class _CtrlC:
