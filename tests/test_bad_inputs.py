@@ -244,6 +244,15 @@ def test_bad_description(tmp_path, capsys, case, stem, text, message):
     assert not (out / "uni").exists() and not (out / "unicycle").exists()
 
 
+def test_a_controller_declaration_error_names_the_robot_file_and_line(tmp_path, capsys):
+    d = tmp_path / "derive"
+    d.mkdir()
+    (d / "uni.py").write_text(UNI.replace('name="unicycle"', 'name="uni"').replace('name="kanayama"', 'name="k k"'))
+    assert main(["derive", "--derive-dir", str(d), "--out", str(tmp_path / "gen"), "uni"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"nhcodegen: error: uni: {d / 'uni.py'}:") and ": controller 'k k': the name must be" in err, err
+
+
 def test_controller_module_colliding_with_a_description(tmp_path, capsys):
     d = tmp_path / "derive"
     d.mkdir()

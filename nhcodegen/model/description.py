@@ -35,6 +35,8 @@ def import_description(path: Path):
         raise ModelError(path.stem, f"{path}:{exc.lineno}: syntax error: {exc.msg}") from None
     except ModelError as exc:
         msg = str(exc).removeprefix(f"{exc.model}: ")
+        if exc.model != path.stem:  # e.g. "controller 'x'": the robot (the file's name) first, as everywhere
+            raise ModelError(path.stem, f"{path}:{_line(exc, path)}: {exc.model}: {msg}") from None
         raise ModelError(exc.model, f"{path}:{_line(exc, path)}: {msg}") from None
     except Exception as exc:  # the description is the user's code: name the file and line, not a traceback
         raise ModelError(path.stem, f"{path}:{_line(exc, path)}: {type(exc).__name__}: {exc}") from None
