@@ -223,16 +223,24 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
         table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
         D = derive(robot, factor=False if controllers else None)
         pairs = list(zip(controllers, names, strict=True)) if controllers else [(None, robot.name)]
-        if backends.c.prefix and len(pairs) > 1:
-            raise ModelError(robot.name, "codegen.c.prefix names one library, but the robot has several controllers "
-                                         "(one module each); leave the prefix to their module names")
-        results = [run(robot, c, source, module=n, controllers=table, derivation=D, backends=backends) for c, n in pairs]
+        results = [run(robot, c, source, module=n, controllers=table, derivation=D,
+                       backends=_prefixed(backends, k, c)) for k, (c, n) in enumerate(pairs)]
     for res in results:
         write_atomic(Path(out_root) / res.spec.robot, res.files)
     init = Path(out_root) / "__init__.py"
     if not init.exists():
         init.write_text('"""Generated robots (make derive). Do not edit."""\n')
     return results
+
+
+def _prefixed(backends: Backends, k: int, controller) -> Backends:
+    """With ``codegen.c.prefix`` and several controllers (one library each): the default controller's
+    library takes the prefix, the others ``<prefix>_<controller>``, so their symbols never collide."""
+    import dataclasses
+
+    if not backends.c.prefix or k == 0:
+        return backends
+    return dataclasses.replace(backends, c=dataclasses.replace(backends.c, prefix=f"{backends.c.prefix}_{controller.name}"))
 
 
 _DIGEST = re.compile(r'^DIGEST = "([0-9a-f]+)"$', re.M)

@@ -61,3 +61,28 @@ def test_bad_options_are_one_line(tmp_path, capsys, extra, argv, message):
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "gen" / "unibad").exists()
+
+
+def test_a_c_prefix_with_several_controllers_gives_each_library_its_own(tmp_path):
+    """The default controller's library takes the prefix, the others <prefix>_<controller>: both load,
+    agree with Python, and link into one program without a clash."""
+    extra = ('\nimport dataclasses\nsecond = dataclasses.replace(controller, name="second")\n'
+             'controllers = [controller, second]\ncodegen = {"c": {"prefix": "zz"}}\n')
+    assert _derive(tmp_path, "unitwo", extra) == 0
+    gen = tmp_path / "gen"
+    assert "int zz_closed_loop_rhs(" in (gen / "unitwo" / "unitwo.h").read_text()
+    assert "int zz_second_closed_loop_rhs(" in (gen / "unitwo_second" / "unitwo_second.h").read_text()
+    add_generated_path(gen)
+    for module, prefix in (("unitwo", "zz"), ("unitwo_second", "zz_second")):
+        c, py = nhcodegen.load(module, "c"), nhcodegen.load(module, "python")
+        assert c.C_PREFIX == prefix
+        rng = np.random.default_rng(2)
+        x, r, p = rng.uniform(0.5, 1.5, len(c.STATE_NAMES)), rng.uniform(0.1, 0.5, 4), rng.uniform(0.5, 2, len(c.PARAM_NAMES))
+        np.testing.assert_allclose(c.closed_loop_rhs(x, r, p), py.closed_loop_rhs(x, r, p), rtol=1e-12, atol=1e-12)
+    cc = shutil.which("cc") or shutil.which("gcc")
+    (tmp_path / "main.c").write_text("int main(void) { return 0; }\n")
+    objs = []
+    for module in ("unitwo", "unitwo_second"):
+        objs.append(str(tmp_path / f"{module}.o"))
+        subprocess.run([cc, "-std=c99", "-c", str(gen / module / f"{module}.c"), "-o", objs[-1]], check=True)
+    subprocess.run([cc, str(tmp_path / "main.c"), *objs, "-lm", "-o", str(tmp_path / "both")], check=True)
