@@ -258,7 +258,9 @@ def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: in
     address of a dask.distributed scheduler ("tcp://host:port"), waited for at most ``connect_timeout``
     seconds (for the connection and for a first worker). ``store``: a folder the rows of every finished
     chunk are appended to; with ``resume`` the rows already there are kept, not recomputed (the folder's
-    manifest must have this sweep's identity). Options out of range raise a one-line SweepError."""
+    manifest must have this sweep's identity). Options out of range raise a one-line SweepError; Ctrl-C
+    (SIGINT in the main thread) stops the sweep at the next chunk boundary and raises Interrupted, saying
+    how many runs finished and where they are kept."""
     check_options(samples=samples, seed=seed, workers=workers,
                   scheduler=scheduler, chunk=chunk, connect_timeout=connect_timeout)
     sc, params, seed, identity = prepare(scenario, samples, seed, chunk, params)
