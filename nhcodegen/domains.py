@@ -46,10 +46,14 @@ def in_domain(value: float, rule: str) -> bool:
         return value >= 0
     if rule == "nonzero":
         return value != 0
-    if rule == "zero":
-        return value == 0
-    lo, hi = (float(x) for x in rule.strip("[]").split(","))
+    lo, hi = interval(rule)
     return lo <= value <= hi
+
+
+def interval(rule: str) -> tuple[float, float]:
+    """The bounds of an interval rule "[lo, hi]" (as check_domains writes it)."""
+    lo, hi = (float(x) for x in rule.strip("[]").split(","))
+    return lo, hi
 
 
 def describe(rule: str) -> str:

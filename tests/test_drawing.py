@@ -3,6 +3,8 @@ figures draw, against the trailer's own no-slip constraint along a run of tracto
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -26,8 +28,7 @@ Q = {"x", "y", "phi", "phi_1"}
     ({"trailers": [{"angle": "phi_1", "length": 1.0, "wheels": [(0, 1)]}]}, "trailer 1: wheels must be a list of"),
 ])
 def test_bad_drawings_are_one_line(drawing, message):
-    with pytest.raises(ModelError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")
-                       .replace("]", r"\]").replace("{", r"\{").replace("}", r"\}")):
+    with pytest.raises(ModelError, match=re.escape(message)):
         _check_drawing(drawing, PARAMS, "cart", Q)
 
 

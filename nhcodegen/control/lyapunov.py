@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from nhcodegen.domains import describe, interval
 from nhcodegen.errors import ControllerError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.symbolic.derivation import Derivation
@@ -129,8 +130,6 @@ class LyapunovReport:
 
 
 def _conditions(rules: dict[str, str]) -> str:
-    from nhcodegen.domains import describe
-
     return " and ".join(f"{k} is {describe(v)}" for k, v in rules.items())
 
 
@@ -317,8 +316,7 @@ def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, fl
         elif rule == "zero":
             out[name] = (0.0, 0.0)
         elif rule.startswith("["):
-            lo, hi = (float(x) for x in rule.strip("[]").split(","))
-            out[name] = (lo, hi)
+            out[name] = interval(rule)
     for s, (lo, hi) in K.admissible.items():
         if str(s) not in out:
             raise ControllerError(D.robot.name, f"controller '{K.name}': admissible names '{s}', which is not an entry "

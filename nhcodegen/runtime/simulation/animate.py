@@ -17,7 +17,7 @@ import numpy as np
 
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.progress import Progress
-from nhcodegen.runtime.simulation.drawing import shapes, trailer_axles, trailer_shapes
+from nhcodegen.runtime.simulation.drawing import physical_params, shapes, trailer_axles, trailer_shapes
 from nhcodegen.runtime.simulation.plots import pyplot
 
 FPS = 15
@@ -56,7 +56,7 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     if not pose:
         raise NhcodegenError(f"--animate: '{m.ROBOT_NAME}' declares no planar pose (Robot(pose=...)) to draw")
     ref_pose = tuple(getattr(m, "REF_POSE_NAMES", ())) if res.closed_loop else ()
-    params = dict(zip(m.PHYSICAL_NAMES, np.asarray(res.params)[: len(m.PHYSICAL_NAMES)], strict=True))
+    params = physical_params(m, res.params)
     drawing = dict(getattr(m, "DRAWING", {}))
     body, wheels = shapes(drawing, params)
     X = np.column_stack([res.state(n) for n in pose])

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nhcodegen.domains import describe
+from nhcodegen.domains import describe, interval
 from nhcodegen.errors import ScenarioError
 
 TOL = 1e-9
@@ -33,7 +33,7 @@ def satisfied(values: np.ndarray, rule: str) -> np.ndarray:
     """Whether each value satisfies ``rule`` ("positive", "nonnegative", "nonzero", "zero", "[lo, hi]"), within TOL."""
     v = np.asarray(values, dtype=float)
     if rule.startswith("["):
-        lo, hi = (float(x) for x in rule.strip("[]").split(","))
+        lo, hi = interval(rule)
         return (v >= lo - TOL) & (v <= hi + TOL)
     return {"positive": v > TOL, "nonnegative": v >= -TOL, "nonzero": np.abs(v) > TOL, "zero": np.abs(v) <= TOL}[rule]
 
@@ -77,7 +77,7 @@ def _eventually(t: np.ndarray, col: np.ndarray, rule: str) -> tuple[bool, int, s
     if rule == "nonzero":
         i = int(np.argmin(np.abs(seg)))
         return bool(abs(seg[i]) > tol), int(tail[i]), "has its value nearest zero over the last quarter of the run,"
-    lo, hi = (float(x) for x in rule.strip("[]").split(","))
+    lo, hi = interval(rule)
     off = np.maximum(np.maximum(lo - seg, seg - hi), 0.0)
     i = int(np.argmax(off))
     return bool(off[i] <= tol), int(tail[i]), "is farthest outside over the last quarter of the run,"
@@ -98,3 +98,13 @@ def convergence_notes(model, t: np.ndarray, R: np.ndarray, names) -> list[str]:
                          f"{describe(rule)}; the reference {found} {name} = {col[k]:.4g} at t = {t[k]:g} s, so the "
                          "errors need not vanish")
     return notes
+
+
+def reference_conditions(model, t: np.ndarray, R: np.ndarray, names) -> dict:
+    """What metrics.json and a sweep's summary.json report: the rules, whether converges_if held and the
+    notes, for the reference samples ``R`` (columns ``names``) at times ``t``; {} without rules."""
+    rules = {k: dict(getattr(model, f"REFERENCE_{k.upper()}", {})) for k in ("requires", "converges_if")}
+    if not any(rules.values()):
+        return {}
+    notes = convergence_notes(model, t, R, names)
+    return {**rules, "converges_if_met": not notes, "notes": notes}

@@ -9,6 +9,11 @@ import numpy as np
 DEFAULT_BODY = (0.5, 0.35)
 
 
+def physical_params(model, params) -> dict[str, float]:
+    """The run's true physical parameters by name (the first PHYSICAL_NAMES entries of its parameters)."""
+    return dict(zip(model.PHYSICAL_NAMES, np.asarray(params)[: len(model.PHYSICAL_NAMES)], strict=True))
+
+
 def length(v, params: dict) -> float:
     """A declared length: a number, or a parameter name with an optional leading minus."""
     if isinstance(v, str):

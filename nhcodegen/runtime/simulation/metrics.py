@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nhcodegen.runtime.simulation.conditions import convergence_notes
+from nhcodegen.runtime.simulation.conditions import reference_conditions
 
 
 def _segment(t, e, names, lo, hi, closed=False):
@@ -117,10 +117,9 @@ def compute_metrics(res, model) -> dict:
             "max_increase_at_t": float(res.t[int(np.argmax(dV2)) + 1]) if dV2.size else 0.0,
         },
     })
-    rules = {k: dict(getattr(model, f"REFERENCE_{k.upper()}", {})) for k in ("requires", "converges_if")}
-    if any(rules.values()):
-        notes = convergence_notes(model, res.t, res.reference, res.reference_names)
-        m["reference_conditions"] = {**rules, "converges_if_met": not notes, "notes": notes}
+    conditions = reference_conditions(model, res.t, res.reference, res.reference_names)
+    if conditions:
+        m["reference_conditions"] = conditions
     proj = projection_checks(model, res)
     if proj:
         m["V2"]["max_increase_projection_inactive"] = proj.pop("V2_max_increase_projection_inactive")

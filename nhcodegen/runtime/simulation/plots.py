@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from nhcodegen.runtime.simulation.drawing import physical_params, trailer_axles
+
 
 def pyplot():
     """matplotlib.pyplot on the headless Agg backend (imported on first use)."""
@@ -59,9 +61,8 @@ def _series(path: Path, t, curves, ylabel: str, title: str, shade=(), truths=(),
     return save_figure(fig, path)
 
 
-def _path(path: Path, res, pose, ref_pose, title: str, drawing: dict | None = None, params: dict | None = None) -> Path:
+def _path(path: Path, res, pose, ref_pose, title: str, drawing: dict, params: dict) -> Path:
     plt = pyplot()
-    drawing, params = drawing or {}, params or {}
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     x, y = res.state(pose[0]), res.state(pose[1])
     if ref_pose:
@@ -69,8 +70,6 @@ def _path(path: Path, res, pose, ref_pose, title: str, drawing: dict | None = No
     ax.plot(x, y, color="C0", label="robot")
     ax.plot(x[0], y[0], "o", color="C0", label="start")
     if drawing.get("trailers"):
-        from nhcodegen.runtime.simulation.drawing import trailer_axles
-
         for k, (tx, ty, *_) in enumerate(trailer_axles(drawing, params, x, y, res.state(pose[2]), res.state), 1):
             ax.plot(tx, ty, ":", color=f"C{k}", label=f"trailer {k} axle")
     if ref_pose:
@@ -105,7 +104,7 @@ def plot_result(res, folder: Path) -> list[Path]:
 
     pose = tuple(getattr(m, "POSE_NAMES", ()))
     drawing = dict(getattr(m, "DRAWING", {}))
-    params = dict(zip(m.PHYSICAL_NAMES, np.asarray(res.params)[: len(m.PHYSICAL_NAMES)], strict=True))
+    params = physical_params(m, res.params)
     if not res.closed_loop:
         plant_groups = (("q", m.Q_NAMES, "coordinates q"), ("nu", m.NU_NAMES, "velocities nu"))
         for key, names, what in plant_groups:

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from nhcodegen.errors import Interrupted, NhcodegenError
-from nhcodegen.runtime.simulation.conditions import check_requires, convergence_notes
+from nhcodegen.runtime.simulation.conditions import check_requires, reference_conditions
 from nhcodegen.runtime.simulation.cref import half_step_samples_fast
 from nhcodegen.runtime.simulation.reference import half_step_samples
 from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
@@ -306,20 +306,11 @@ def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: in
             db.close()
     wall = time.perf_counter() - t0
     ordered = [rows[j] for j in range(n)]
-    return SweepResult(sc, params, names, ordered, wall, label, resumed=resumed, identity=identity,
-                       reference_conditions=reference_conditions(sc))
-
-
-def reference_conditions(sc: Scenario) -> dict:
-    """What the runs' metrics say of the controller's conditions on the reference (the same for every
-    run of a sweep): the rules, whether converges_if held, the notes; {} when it declares none."""
-    mod = sc.module()
-    rules = {k: dict(getattr(mod, f"REFERENCE_{k.upper()}", {})) for k in ("requires", "converges_if")}
-    if not any(rules.values()):
-        return {}
+    mod = sc.module()  # the reference is the same for every run: its conditions are judged once
     t = sc.dt * np.arange(0, round(sc.t_end / sc.dt) + 1, 10)
-    notes = convergence_notes(mod, t, np.asarray(sc.reference(t)).reshape(t.size, -1), mod.REF_NAMES)
-    return {**rules, "converges_if_met": not notes, "notes": notes}
+    conditions = reference_conditions(mod, t, np.asarray(sc.reference(t)).reshape(t.size, -1), mod.REF_NAMES)
+    return SweepResult(sc, params, names, ordered, wall, label, resumed=resumed, identity=identity,
+                       reference_conditions=conditions)
 
 
 class _CtrlC:
@@ -368,14 +359,11 @@ def _run_pool(sc: Scenario, params: np.ndarray, todo, workers: int, finished, st
             for f in sorted(done, key=lambda f: pending[f]):
                 finished(pending.pop(f), f.result())
             stop.check()
-    except KeyboardInterrupt:  # the chunks running finish (a second or so), the others are dropped
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
     except BrokenProcessPool:
         raise SweepError("a worker process of the sweep died (killed, or out of memory); the chunks finished "
                          "so far are kept: run the same command with --resume to complete the sweep") from None
-    finally:
-        pool.shutdown(wait=True)
+    finally:  # on Ctrl-C the chunks running finish (a second or so), the others are dropped
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _exit_with_parent() -> None:
