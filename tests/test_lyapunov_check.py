@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-from nhcodegen.control.lyapunov import _is_zero, check_lyapunov
+from nhcodegen.control import lyapunov
+from nhcodegen.control.lyapunov import _identity, check_lyapunov
 from nhcodegen.errors import ControllerError, NhcodegenError
 from nhcodegen.model.description import load_controllers
 from nhcodegen.pipeline import run
@@ -32,12 +33,17 @@ def test_every_shipped_controller_passes_and_reports(results):
         assert float(rep["max_V1_dot"]) <= 0, name
         assert rep["points"] >= 2000
         assert "Kinematic Lyapunov check" in results[name].files["derivation.md"]
-    # proved exactly: the curved design and the unicycle everywhere; the paper's where (47) is inactive
+    # proved exactly: the curved design and the unicycle everywhere; the paper's and the scheduled one
+    # where (47) is inactive
     for name in ("diffdrive_curved", "unicycle"):
         assert checked[name]["W_nonnegative"] and all(r["exact"] for r in checked[name]["regions"]), name
         assert checked[name]["summary"].startswith("proved exactly (V1_dot = -W, W >= 0)")
+    for name in ("diffdrive", "diffdrive_scheduled"):
+        rep = checked[name]
+        assert [(r["where"], r["exact"], r["method"]) for r in rep["regions"]] == [
+            ("a2_hat > delta", True, "normal form"), ("a2_hat <= delta", False, "")], name
+        assert rep["W_nonnegative"], name
     paper = checked["diffdrive"]
-    assert [(r["where"], r["exact"]) for r in paper["regions"]] == [("a2_hat > delta", True), ("a2_hat <= delta", False)]
     assert all(r["points"] >= 200 for r in paper["regions"])  # the projection region is sampled too
     assert paper["domains"]["a2_hat"][0] == pytest.approx((2 - 2**0.5) / 2 * 0.5)  # from eq. (51)
 
@@ -125,9 +131,13 @@ def test_admissible_must_name_an_entry(diffdrive_parts):
         check_lyapunov(D, _broken(ks["curved"], admissible={sp.Symbol("K1"): (0.0, 1.0)}))
 
 
+def _is_zero(expr) -> bool:
+    return _identity(expr) is not None
+
+
 def test_normal_form_is_sound():
     x, y, t = sp.symbols("x y t")
-    assert _is_zero(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1)
+    assert _identity(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1) == "normal form"
     assert _is_zero(2 * sp.sin(x / 2) * sp.cos(x / 2) - sp.sin(x))
     a = 2 * sp.atan(y)
     assert _is_zero(sp.sin(x / 2 - a) - sp.sin(x / 2) * sp.cos(a) + sp.cos(x / 2) * sp.sin(a))
@@ -137,3 +147,39 @@ def test_normal_form_is_sound():
     assert not _is_zero(sp.cos(x / 2) ** 2 - sp.cos(x))  # the half-angle formula differs by (1 + cos x)/2
     # incomplete, not unsound: an identity that needs the algebraic value of sin(2 atan y) is not proved
     assert not _is_zero(sp.sin(a) - 2 * y / (1 + y**2))
+
+
+def test_the_angles_are_written_in_a_basis_of_their_lattice():
+    """x/2 + atan(y), x and 2 atan(y) span one lattice with basis {x/2 + atan(y), x}: a tan of the half
+    angle cancels against the full angle's sin (the scheduled design's identity, in small)."""
+    x, y = sp.symbols("x y")
+    h = x / 2 + sp.atan(y)
+    assert _identity(sp.sin(2 * h) * sp.sin(h) / sp.cos(h) - 2 * sp.sin(h) ** 2) == "normal form"
+    assert _identity(sp.sin(x + 2 * sp.atan(y)) - 2 * sp.sin(h) * sp.cos(h)) == "normal form"
+    assert not _is_zero(sp.sin(x + 2 * sp.atan(y)) - 2 * sp.sin(h))
+
+
+def test_large_identities_fall_back_to_the_randomized_test(monkeypatch):
+    """Above NORMAL_FORM_OPS the identity is tested in exact rational arithmetic at random points: it
+    accepts what the normal form proves and rejects what fails, including a term of size 1e-30."""
+    x, y, t = sp.symbols("x y t")
+    monkeypatch.setattr(lyapunov, "NORMAL_FORM_OPS", 0)
+    assert _identity(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1) == "randomized"
+    assert _identity(t * (y - 1 / t) - t * y + 1) == "randomized"
+    assert _identity((sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1) + sp.Rational(1, 10**30) * y) is None
+    assert _identity(sp.cos(x / 2) ** 2 - sp.cos(x)) is None
+
+
+def test_the_scheduled_law_without_its_filter_term_is_caught(diffdrive_parts):
+    """The scheduled law cancels the reference filter's rate (alpha_sigma sigma_dot in w_f); a law that
+    leaves it out (k_sigma = 0 in nu_c and T, while sigma still moves) is caught, and so is a flipped
+    a2_hat law."""
+    _, D, ks, _ = diffdrive_parts
+    K = ks["scheduled"]
+    assert check_lyapunov(D, K).max_V1_dot <= 0
+    k_sigma = sp.Symbol("k_sigma")
+    no_filter = _broken(K, nu_c=K.nu_c.subs(k_sigma, 0), T=K.T.subs(k_sigma, 0))
+    with pytest.raises(ControllerError, match=r"^diffdrive: controller 'scheduled': V1_dot = \S+ > 0 .*sigma="):
+        check_lyapunov(D, no_filter)
+    with pytest.raises(ControllerError, match="controller 'scheduled': V1_dot"):
+        check_lyapunov(D, _broken(K, T=sp.Matrix([K.T[0], -K.T[1]])))

@@ -8,10 +8,12 @@ a_hat_dot = T (eq. 11). :func:`check_lyapunov` computes
 
 symbolically and then
 
-- exactly, when the controller declares ``dissipation`` W (the claim V1_dot = -W): V1_dot + W is put
-  in a normal form (sin and cos of every angle, half angles and atan terms included, as symbols s, c
-  with s^2 + c^2 = 1) and must vanish, region by region of any Piecewise (a projection); W >= 0 is
-  asked of sympy's sign rules with the gains and parameters positive and the declared domains;
+- exactly, when the controller declares ``dissipation`` W (the claim V1_dot = -W): V1_dot + W must
+  vanish identically, region by region of any Piecewise (a projection). It is evaluated in exact
+  rational arithmetic at random points (sin and cos of a basis of the angles, half angles and atan
+  terms included, as points (s, c) of the unit circle; a randomized identity test), and, where it is
+  small enough, put in a normal form (s, c as symbols with s^2 + c^2 = 1), which proves it; W >= 0
+  is asked of sympy's sign rules with the gains and parameters positive and the declared domains;
 - always, at random admissible points (a seeded generator, so the outcome is deterministic): q and q_r
   in [-pi, pi], u_r in [-1, 1], each estimate in [0.1, 4] times its true value at the nominal
   parameters (the initial estimates the paper allows), or from its projection's bound up (a declared
@@ -28,6 +30,7 @@ does not: nothing is proved where only sampling is reported, and no sampling is 
 from __future__ import annotations
 
 import math
+import random
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +42,8 @@ from nhcodegen.model.controller import KinematicController
 from nhcodegen.symbolic.derivation import Derivation
 
 N_POINTS = 2000
+RANDOM_POINTS = 3
+NORMAL_FORM_OPS = 20000
 MIN_PER_REGION = 200
 SEED = 0
 PARAM_SPREAD = 0.3
@@ -49,6 +54,7 @@ class Region:
     condition: str  # "everywhere" or the condition of the region (a Piecewise's branch)
     exact: bool | None  # V1_dot + W vanishes identically (None: no W declared)
     latex: str = ""
+    method: str = ""  # how: "normal form" (a proof) or "randomized" (exact arithmetic at random points)
     points: int = 0
     max_V1_dot: float = -math.inf
 
@@ -71,7 +77,9 @@ class LyapunovReport:
         return bool(self.W_nonnegative) and all(r.exact for r in self.regions)
 
     def summary(self) -> str:
-        if self.exact:
+        if self.exact and any(r.method == "randomized" for r in self.regions):
+            how = ("V1_dot = -W shown by an exact randomized identity test (Schwartz-Zippel), W >= 0 proved")
+        elif self.exact:
             how = "proved exactly (V1_dot = -W, W >= 0)"
         elif self.W is not None and any(r.exact for r in self.regions):
             how = "proved exactly where " + ", ".join(r.condition for r in self.regions if r.exact) + "; sampled elsewhere"
@@ -86,7 +94,8 @@ class LyapunovReport:
             "W_nonnegative": self.W_nonnegative,
             "points": self.points,
             "max_V1_dot": _fmt(self.max_V1_dot),
-            "regions": [{"where": r.condition, "exact": r.exact, "points": r.points, "max_V1_dot": _fmt(r.max_V1_dot)}
+            "regions": [{"where": r.condition, "exact": r.exact, "method": r.method, "points": r.points,
+                         "max_V1_dot": _fmt(r.max_V1_dot)}
                         for r in self.regions],
             "domains": {k: list(v) for k, v in self.domains.items()},
             "requires": dict(self.requires),
@@ -110,6 +119,9 @@ class LyapunovReport:
             where = "everywhere" if r.condition == "everywhere" else f"where ${r.latex}$"
             if r.exact is None:
                 ex = "sampled only"
+            elif r.exact and r.method == "randomized":
+                ex = (f"V̇1 = −W identically, by exact rational arithmetic at {RANDOM_POINTS} random points (too large "
+                      "for the normal form; a false identity passes with probability below 1e-27)")
             elif r.exact:
                 ex = "V̇1 = −W identically (proved)"
             else:
@@ -173,26 +185,67 @@ def _trig_bases(expr: sp.Expr):
     return combos
 
 
-def _is_zero(expr: sp.Expr) -> bool:
-    """True when ``expr`` vanishes identically by the normal form (sound: opaque atoms and the circle
-    relations only); False when the normal form is not zero (inconclusive, not a counterexample)."""
+def _angle_lattice(combos: dict) -> tuple[list, dict]:
+    """A basis of the lattice the trig arguments span (integer row echelon form of their coefficient
+    vectors over the atoms), and each argument's integer coordinates in it: sin/cos of the arguments
+    are then polynomials of low degree in the basis angles' sin and cos."""
+    atoms = sorted({a for comb in combos.values() for a in comb}, key=sp.default_sort_key)
+    scale = math.lcm(*[int(c.q) for comb in combos.values() for c in comb.values()], 1)
+    args = sorted(combos, key=sp.default_sort_key)
+    rows = [[int(combos[a].get(t, 0) * scale) for t in atoms] for a in args]
+    basis: list[list[int]] = []
+    work = [r[:] for r in rows if any(r)]
+    for col in range(len(atoms)):  # integer Gaussian elimination (Euclid on each column)
+        while True:
+            live = [r for r in work if r[col]]
+            if len(live) <= 1:
+                break
+            live.sort(key=lambda r: abs(r[col]))
+            piv = live[0]
+            for r in live[1:]:
+                k = r[col] // piv[col]
+                for j in range(len(atoms)):
+                    r[j] -= k * piv[j]
+            work = [r for r in work if any(r)]
+        live = [r for r in work if r[col]]
+        if live:
+            piv = live[0] if live[0][col] > 0 else [-x for x in live[0]]
+            basis.append(piv)
+            work = [r for r in work if r is not live[0]]
+    coords = {}
+    for a, row in zip(args, rows, strict=True):
+        rest, x = row[:], []
+        for b in basis:
+            col = next(j for j, v in enumerate(b) if v)
+            k, m = divmod(rest[col], b[col])
+            if m:  # not in the lattice: cannot happen for an echelon basis of these rows
+                raise ArithmeticError("argument outside its lattice")
+            x.append(k)
+            rest = [u - k * v for u, v in zip(rest, b, strict=True)]
+        coords[a] = x
+    return basis, coords
+
+
+def _identity(expr: sp.Expr) -> str | None:
+    """How ``expr`` was shown to vanish identically: "normal form" (a proof), "randomized" (exact
+    rational arithmetic at random points, see :func:`_vanishes_at_random_points`), or None (it does
+    not, or neither method applies: inconclusive, not a counterexample).
+
+    Both treat opaque atoms (atan(u), sqrt(b), ...) as free symbols, which is sound: an identity in
+    the free symbols is one in the true ones. The sin and cos of every argument are written in a basis
+    of the lattice the arguments span (s_i^2 + c_i^2 = 1 for each basis angle)."""
     expr = sp.sympify(expr)
     combos = _trig_bases(expr)
     if combos is None:
-        return False
-    denom: dict[sp.Expr, int] = {}
-    for comb in combos.values():
-        for base, c in comb.items():
-            denom[base] = math.lcm(denom.get(base, 1), int(c.q))
-    bases = sorted(denom, key=sp.default_sort_key)
-    U = {b: sp.Dummy(f"u{i}") for i, b in enumerate(bases)}
-    S = {b: sp.Dummy(f"s{i}") for i, b in enumerate(bases)}
-    C = {b: sp.Dummy(f"c{i}") for i, b in enumerate(bases)}
-    to_sc = {**{sp.sin(U[b]): S[b] for b in bases}, **{sp.cos(U[b]): C[b] for b in bases}}
+        return None
+    basis, coords = _angle_lattice(combos)
+    U = [sp.Dummy(f"u{i}") for i in range(len(basis))]
+    S = {u: sp.Dummy(f"s{i}") for i, u in enumerate(U)}
+    C = {u: sp.Dummy(f"c{i}") for i, u in enumerate(U)}
+    to_sc = {**{sp.sin(u): S[u] for u in U}, **{sp.cos(u): C[u] for u in U}}
     rep = {}
     for f in expr.atoms(sp.sin, sp.cos):
-        comb = combos[f.args[0]]
-        arg = sp.Add(*[(c * denom[b]) * U[b] for b, c in comb.items()])
+        arg = sp.Add(*[k * u for k, u in zip(coords[f.args[0]], U, strict=True)])
         rep[f] = sp.expand(sp.expand_trig(f.func(arg))).xreplace(to_sc)
     e = expr.xreplace(rep)
     opaque = {a: sp.Dummy(f"o{i}") for i, a in enumerate(sorted(e.atoms(sp.Function), key=sp.default_sort_key))}
@@ -200,6 +253,42 @@ def _is_zero(expr: sp.Expr) -> bool:
     for p in sorted(e.atoms(sp.Pow), key=sp.default_sort_key):
         if not p.exp.is_Integer:
             e = e.xreplace({p: sp.Dummy("p")})
+    circles = [(S[u], C[u]) for u in U]
+    if not _vanishes_at_random_points(e, circles):
+        return None
+    if sp.count_ops(e) <= NORMAL_FORM_OPS and _normal_form_zero(e, U, S, C):
+        return "normal form"
+    return "randomized"
+
+
+def _vanishes_at_random_points(e: sp.Expr, circles: list[tuple[sp.Symbol, sp.Symbol]]) -> bool:
+    """``e`` evaluated in exact rational arithmetic at RANDOM_POINTS seeded random points: each (s, c)
+    on its unit circle (s, c) = (2t, 1 - t^2)/(1 + t^2), every other symbol a random rational. A rational
+    function that is not identically zero on that set vanishes at such a point with probability at
+    most its degree over the range of the draws (Schwartz-Zippel; below 1e-9 a point here), so a
+    false identity passes all points with probability below 1e-27."""
+    rnd = random.Random(SEED)
+    on_circle = {x for pair in circles for x in pair}
+    free = sorted(e.free_symbols - on_circle, key=sp.default_sort_key)
+    for _ in range(RANDOM_POINTS):
+        val: dict = {}
+        for s_, c_ in circles:
+            t = sp.Rational(rnd.randint(-2**40, 2**40), rnd.randint(1, 2**20))
+            val[s_], val[c_] = 2 * t / (1 + t**2), (1 - t**2) / (1 + t**2)
+        for x in free:
+            val[x] = sp.Rational(rnd.randint(-2**40, 2**40), rnd.randint(1, 2**20))
+        try:
+            v = e.xreplace(val)
+        except ZeroDivisionError:
+            return False
+        if not (v.is_Rational and v == 0):
+            return False
+    return True
+
+
+def _normal_form_zero(e: sp.Expr, U: list, S: dict, C: dict) -> bool:
+    """The normal form of ``e`` (trig already written as the s_i, c_i of the basis angles U) modulo
+    s_i^2 + c_i^2 = 1 and b (1/b) = 1 for each symbol b is zero."""
     # 1/D for each denominator D becomes a symbol of its own: a Laurent polynomial then (sound; an
     # identity that needs D * (1/D) = 1 across different terms is reported as not proved)
     # a symbol b's inverse gets the relation b * (1/b) = 1 (leading monomials pairwise coprime with the
@@ -223,8 +312,8 @@ def _is_zero(expr: sp.Expr) -> bool:
     for b, d in inv.items():  # Laurent monomials: b^j (1/b)^k -> b^(j-k)
         if b.is_Symbol:
             terms = _merge_inverse(terms, pos[b], pos[d])
-    for b in bases:  # c^2 -> 1 - s^2
-        terms = _reduce_circle(terms, pos[S[b]], pos[C[b]])
+    for u in U:  # c^2 -> 1 - s^2
+        terms = _reduce_circle(terms, pos[S[u]], pos[C[u]])
     return not any(terms.values())
 
 
@@ -376,7 +465,9 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
         where = sp.And(cond_i, *[sp.Not(c) for c in before])
         before.append(cond_i)
         label = "everywhere" if where in (sp.true, True) else sp.sstr(where)
-        regions.append((cond_i, Region(label, None if expr_i is None else _is_zero(expr_i), sp.latex(where))))
+        how = None if expr_i is None else _identity(expr_i)
+        regions.append((cond_i, Region(label, None if expr_i is None else how is not None, sp.latex(where),
+                                       method=how or "")))
 
     free = Vd.free_symbols | (W.free_symbols if W is not None else set())
     syms = sorted(free.union(*(c.free_symbols for c, _ in regions)), key=sp.default_sort_key)
