@@ -103,7 +103,7 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     allowed = set(r.q.q) | set(K.q_r) | set(K.a_hat) | set(K.u_r) | set(K.gains) | set(r.known)
     _check_symbols("nu_c", K.nu_c, allowed, r)
     _check_symbols("the update law T", K.T, allowed, r)
-    _check_symbols("q_r_dot", K.q_r_dot, set(K.q_r) | set(K.u_r) | set(r.known), r)
+    _check_symbols("q_r_dot", K.q_r_dot, set(K.q_r) | set(K.u_r) | set(K.gains) | set(r.known), r)
     _check_symbols("V1", K.V1, allowed | set(r.parameters), r)
 
     # Assumption III.3
