@@ -179,8 +179,76 @@ curved = KinematicController(
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55",
                "p_hat_dot": "eqs. 16, 53", "a": "eq. 40"},
-    units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
-           "w_r_dot": "rad/s^2"},
+    units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s",
+           "v_r_dot": "m/s^2", "w_r_dot": "rad/s^2"},
 )
 
-controllers = [controller, kanayama, curved]
+
+# ---- a fourth controller, adaptive: the paper's law on straight references, backstepping on curves ----
+# Gain scheduling on the reference's turn rate. A filter state of the reference, sigma in [0, 1),
+# follows w_r^2 / (w_r^2 + omega_0^2) at the rate k_sigma; the virtual heading error of the curved law above is scaled by
+# it, alpha = -2 atan(K4 sigma e2), and the heading term of V1 is the paper's (1 - cos z)/K2 with
+# z = e3 - alpha. Where sigma = 0 (a straight reference, w_r = 0 since the start) every term below is
+# the paper's: v_f, w_f of eq. (35), nu_c of (41), the laws (46)-(47) and V1 of (44). Where sigma > 0
+# the cross term e2 v_r sin e3 is cancelled exactly, as in the curved law (Jiang & Nijmeijer 1997),
+# using sin e3 = sin z cos alpha + sin alpha - sin alpha tan(z/2) sin z (defined while |z| < pi):
+#
+#   w_f = w_r - alpha_e2 v_r sin e3 - alpha_sigma sigma_dot + K2 v_r e2 (cos alpha - sin alpha tan(z/2)) + K3 sin z
+#   A   = v_r cos e3 + (sin z / K2) alpha_e2 w_f,   v_f = A + K1 e1 / (1 + K5 sigma),   nu_c = eq. (41) with v_f, w_f
+#   a1_hat_dot = gamma1 e1 v_f,   a2_hat_dot = gamma2 (1 - alpha_e2 e1) w_f sin z / K2 + f   (f: eq. 47)
+#
+# along the kinematic loop V1_dot = -W, W = K1 e1^2/(1 + K5 sigma) + 2 K4 sigma v_r e2^2/(1 + K4^2 sigma^2 e2^2)
+# + (K3/K2) sin^2 z >= 0 whenever v_r >= 0 (the projection adds eq. 48's non-positive term). So e -> 0 when
+# v_r >= v_min > 0 with bounded derivatives and w_r either tends to zero (then sigma -> 0 and Theorem
+# IV.1's argument applies) or stays away from zero (then W holds e2 as in the curved law). The forward
+# gain is lowered on curves (K5) so that a1_hat learns at the rate the turn needs (README, "Beyond
+# Remark IV.1"). A scenario starts sigma at its rest value for the reference at t = 0,
+# w_r(0)^2 / (w_r(0)^2 + omega_0^2): 0 for the paper's reference.
+K5, k_sigma, omega_0 = sp.symbols("K5 k_sigma omega_0")
+sigma = sp.Symbol("sigma")
+sigma_dot = k_sigma * (w_r**2 / (w_r**2 + omega_0**2) - sigma)
+u_s = K4 * sigma * e2
+alpha_s = -2 * sp.atan(u_s)
+alpha_e2 = -2 * K4 * sigma / (1 + u_s**2)  # d alpha / d e2
+alpha_sigma = -2 * K4 * e2 / (1 + u_s**2)  # d alpha / d sigma
+z_s = e3 - alpha_s
+z_s_half = e3 / 2 + sp.atan(u_s)
+w_fs = (w_r - alpha_e2 * v_r * sp.sin(e3) - alpha_sigma * sigma_dot
+        + K2 * v_r * e2 * (sp.cos(alpha_s) - sp.sin(alpha_s) * sp.sin(z_s_half) / sp.cos(z_s_half)) + K3 * sp.sin(z_s))
+v_fs = v_r * sp.cos(e3) + sp.sin(z_s) / K2 * alpha_e2 * w_fs + K1 * e1 / (1 + K5 * sigma)
+f0_s = gamma2 * (1 - alpha_e2 * e1) * w_fs * sp.sin(z_s) / K2
+f_s = sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0_s**2 + 1), True))  # eq. (47)
+
+scheduled = KinematicController(
+    name="scheduled",
+    description="The paper's law on straight references, heading backstepping on curved ones (scheduled on the "
+                "reference's turn rate): converges on curves with r and b unknown.",
+    pose=(x_r, y_r, phi_r),
+    q_r=(x_r, y_r, phi_r, sigma),
+    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r, sigma_dot]),  # eq. (33) and the filter
+    u_r=(v_r, w_r),
+    a_hat=(a1_hat, a2_hat),
+    a=(a1, a2),
+    nu_c=sp.Matrix([[a1_hat, a2_hat], [a1_hat, -a2_hat]]) * sp.Matrix([v_fs, w_fs]),  # eq. (41)
+    T=sp.Matrix([gamma1 * e1 * v_fs, f0_s + f_s]),  # eqs. (46)-(47) where sigma = 0
+    V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(z_s)) / K2  # eqs. (37), (44) where sigma = 0
+    + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
+    gains={K1: 5.0, K2: 5.0, K3: 5.0, K4: 4.0, K5: 3.0, k_sigma: 1.0, omega_0: 0.05, k_d: 5.0, gamma1: 5.0,
+           gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
+    dissipation=K1 * e1**2 / (1 + K5 * sigma) - v_r * e2 * sp.sin(alpha_s) + K3 * sp.sin(z_s) ** 2 / K2,
+    projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # as for the paper's law, eqs. (47), (51)
+    admissible={sigma: (0.0, 1.0)},  # the filter keeps sigma in [0, 1) from a start there
+    requires={v_r: "nonnegative"},  # forward references: W >= 0 needs v_r >= 0
+    converges_if={v_r: "positive"},  # and w_r tending to zero or staying away from it (see above)
+    domains={K1: "positive", K2: "positive", K3: "positive", K4: "positive", K5: "nonnegative", k_sigma: "positive",
+             omega_0: "positive", gamma1: "positive", gamma2: "positive", delta: "positive"},
+    outputs={"errors": (("e1", "e2", "e3"), e)},
+    equations={"projection_bounds": "eqs. 47, 51", "errors": "eq. 34", "nu_c": "eq. 41",
+               "a_hat_dot": "eqs. 46-47 where sigma = 0", "V1": "eq. 44 where sigma = 0",
+               "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53", "a": "eq. 40"},
+    units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "sigma": "1", "v_r": "m/s",
+           "w_r": "rad/s", "v_r_dot": "m/s^2",
+           "w_r_dot": "rad/s^2", "k_sigma": "1/s", "omega_0": "rad/s"},
+)
+
+controllers = [controller, kanayama, curved, scheduled]

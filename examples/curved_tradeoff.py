@@ -9,6 +9,9 @@ measured tables, on the shipped scenarios with one gain or one initial value cha
    path at once; the paper's turns in proportion to v_r. K4 swept: the first segment against the circle.
 3. Learning b/r. On a curve e -> 0 needs a2_hat -> b/r; the circle from other starts, for longer, and
    with larger adaptation gains (at a 0.1 ms step: the violent start is stiff).
+4. The scheduled design, which is the paper's law until the reference turns: its forward gain on
+   curves, K1/(1 + K5 sigma), swept (the second straight segment against the circle), and the circle
+   started with the turn-rate filter at rest (sigma(0) = w_r^2/(w_r^2 + omega_0^2)) or at 0.
 
     .venv/bin/python examples/curved_tradeoff.py            # a few seconds; prints Markdown tables
 """
@@ -94,9 +97,24 @@ def learning() -> list[str]:
     return lines
 
 
+def scheduled() -> list[str]:
+    paper = rms(run("fukao2000"), 35.0, 60.0)
+    lines = ["| design | K5 | σ(0) on the circle | e1, e2, e3 RMS on [35, 60] s, paper's reference | "
+             "all errors < 1e-3 on the circle from | peak \\|ν_c\\| in the first second on the circle [rad/s] |",
+             "|---|---|---|---|---|---|",
+             "| paper (Section IV-B) |  |  | " + ", ".join(f"{x:.4f}" for x in paper) + " | – | – |"]
+    rest = load_scenario("scheduled_circle").initial["sigma"]
+    for k5, s0 in ((0.0, rest), (2.0, rest), (3.0, rest), (4.0, rest), (3.0, 0.0)):
+        straight = rms(run("scheduled_fukao2000", gains={"K5": k5}), 35.0, 60.0)
+        circle = run("scheduled_circle", gains={"K5": k5}, initial={"sigma": s0})
+        lines.append(f"| scheduled | {k5:g} | {s0:.3f} | " + ", ".join(f"{x:.4f}" for x in straight)
+                     + f" | {below_from(circle)} | {peak_command(circle):.1f} |")
+    return lines
+
+
 def main() -> None:
     for title, table in (("The forward channel", forward_channel), ("The heading channel", heading_channel),
-                         ("Learning b/r on the circle", learning)):
+                         ("Learning b/r on the circle", learning), ("The scheduled design", scheduled)):
         print(f"{title}:\n")
         print("\n".join(table()) + "\n")
 

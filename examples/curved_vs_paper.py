@@ -1,5 +1,5 @@
-"""The paper's adaptive kinematic design and the curved one (derive/diffdrive.py) side by side, on the
-paper's reference and on a circle: RMS and final errors per segment, final estimates against the true
+"""The paper's adaptive kinematic design, the curved one and the scheduled one (derive/diffdrive.py)
+side by side, on the paper's reference and on a circle: RMS and final errors per segment, final estimates against the true
 values, and the figure of e2(t) on the circle (the README's section "Beyond Remark IV.1").
 
     .venv/bin/python examples/curved_vs_paper.py [FOLDER]      # the figure goes to FOLDER (default results/)
@@ -19,7 +19,10 @@ import numpy as np
 
 import nhcodegen
 
-PAIRS = {"the paper's reference": ("fukao2000", "curved_fukao2000"), "the circle": ("fukao2000_circle", "curved_circle")}
+RUNS = {"the paper's reference": {"paper (Section IV-B)": "fukao2000", "curved": "curved_fukao2000",
+                                  "scheduled": "scheduled_fukao2000"},
+        "the circle": {"paper (Section IV-B)": "fukao2000_circle", "curved": "curved_circle",
+                       "scheduled": "scheduled_circle"}}
 SEGMENTS = {"the paper's reference": (0.0, 25.0, 35.0, 60.0), "the circle": (0.0, 30.0, 60.0)}
 
 
@@ -49,14 +52,15 @@ def table(where: str, runs: dict) -> list[str]:
 
 def main(folder: Path) -> None:
     circle = {}
-    for where, (paper, curved) in PAIRS.items():
-        runs = {"paper (Section IV-B)": nhcodegen.simulate(paper, backend="c"), "curved": nhcodegen.simulate(curved, backend="c")}
+    for where, names in RUNS.items():
+        runs = {design: nhcodegen.simulate(name, backend="c") for design, name in names.items()}
         print("\n".join(table(where, runs)))
         if where == "the circle":
             circle = runs
-    res = circle["curved"]
-    above = np.flatnonzero(np.abs(res.e).max(axis=1) > 1e-3)
-    print(f"curved on the circle: every |e_i| <= 1e-3 from t = {res.t[above[-1] + 1]:.2f} s on")
+    for design in ("curved", "scheduled"):
+        res = circle[design]
+        above = np.flatnonzero(np.abs(res.e).max(axis=1) > 1e-3)
+        print(f"{design} on the circle: every |e_i| <= 1e-3 from t = {res.t[above[-1] + 1]:.2f} s on")
     folder.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 3.2))
     for name, r in circle.items():
