@@ -237,11 +237,11 @@ scheduled = KinematicController(
            gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
     dissipation=K1 * e1**2 / (1 + K5 * sigma) - v_r * e2 * sp.sin(alpha_s) + K3 * sp.sin(z_s) ** 2 / K2,
     projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # as for the paper's law, eqs. (47), (51)
-    admissible={sigma: (0.0, 1.0)},  # the filter keeps sigma in [0, 1) from a start there
     requires={v_r: "nonnegative"},  # forward references: W >= 0 needs v_r >= 0
     converges_if={v_r: "positive"},  # and w_r tending to zero or staying away from it (see above)
     domains={K1: "positive", K2: "positive", K3: "positive", K4: "positive", K5: "nonnegative", k_sigma: "positive",
-             omega_0: "positive", gamma1: "positive", gamma2: "positive", delta: "positive"},
+             omega_0: "positive", gamma1: "positive", gamma2: "positive", delta: "positive",
+             sigma: (0.0, 1.0)},  # the filter keeps sigma in [0, 1] from a start there; W >= 0 needs it
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"projection_bounds": "eqs. 47, 51", "errors": "eq. 34", "nu_c": "eq. 41",
                "a_hat_dot": "eqs. 46-47 where sigma = 0", "V1": "eq. 44 where sigma = 0",

@@ -24,6 +24,11 @@ def check_domains(domains, names, model: str, what: str = "domain",
         k = str(k)
         if k not in known:
             raise ModelError(model, f"{what} given for '{k}', which is not among {', '.join(sorted(known))}")
+        if isinstance(rule, str) and rule.startswith("[") and rule.endswith("]"):  # as written here before
+            try:
+                rule = interval(rule)
+            except ValueError:
+                raise ModelError(model, f"{what} of '{k}' must be {allowed}") from None
         if isinstance(rule, str):
             if rule not in words:
                 raise ModelError(model, f"{what} of '{k}' must be {allowed}")

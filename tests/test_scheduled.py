@@ -143,3 +143,19 @@ def test_on_the_papers_reference_no_worse_than_the_paper_on_the_straight_segment
     assert np.all(_rms(new, 35, 60) < _rms(old, 35, 60))
     assert np.all(new.state("sigma")[first] == 0.0) and new.state("sigma").max() > 0.9  # on during the S-curve
     assert np.diff(new.V2).max() <= 1e-10 * new.V2[0]
+
+
+@pytest.mark.parametrize("sigma", [-0.1, 1.5])
+def test_a_filter_start_outside_its_domain_is_refused(sigma, tmp_path):
+    """W >= 0 needs sigma in [0, 1] (declared in the controller's domains): a scenario starting outside
+    is refused with one line naming the key."""
+    import re
+    from pathlib import Path
+
+    from nhcodegen.errors import ScenarioError
+
+    src = Path(nhcodegen.__file__).parent / "scenarios" / "scheduled_circle.toml"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(re.sub(r"(?m)^sigma = .*$", f"sigma = {sigma}", src.read_text()))
+    with pytest.raises(ScenarioError, match=r"key 'initial.sigma' = \S+ must be in \[0.0, 1.0\]"):
+        nhcodegen.simulate(str(bad), backend="c")

@@ -406,6 +406,11 @@ def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, fl
             out[name] = (0.0, 0.0)
         elif rule.startswith("["):
             out[name] = interval(rule)
+    states = {str(v) for v in (*K.q_r, *K.a_hat)} - {str(v) for v in K.projections}
+    for name, dom in K.domains.items():  # a state's declared domain (e.g. a filter in [0, 1]): sample there
+        if name in states:
+            d = str(dom)
+            out[name] = interval(d) if d.startswith("[") else (0.0, out[name][1]) if d != "nonzero" else out[name]
     for s, (lo, hi) in K.admissible.items():
         if str(s) not in out:
             raise ControllerError(D.robot.name, f"controller '{K.name}': admissible names '{s}', which is not an entry "

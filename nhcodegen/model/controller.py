@@ -20,7 +20,9 @@ Declarations the runtime reads (nothing about a controller is written into share
   that pose with ``u_r`` = (forward speed, turn rate), waypoint and planned-path references can drive it.
 - ``domains``: the admissible values of the gains ("positive", "nonnegative", "nonzero" or (low,
   high)), e.g. the signs the controller's Lyapunov argument needs; Theorem III.1's own gains k_d,
-  gamma and lambda_ are always positive.
+  gamma and lambda_ are always positive. Entries of q_r and a_hat may be given too (e.g. a filter
+  state of the reference that stays in [0, 1]): the Lyapunov check samples them there, and a scenario
+  whose initial value lies outside is refused.
 - ``projections``: estimate -> (threshold, bound) for estimates kept up by a projection (e.g. eq. 47):
   the projection acts where the estimate is at or below ``threshold`` and guarantees that it never
   falls below ``bound`` once it starts at or above it (e.g. eq. 51); both expressions of the gains.
@@ -100,7 +102,8 @@ class KinematicController:
         given = {public.get(str(k), str(k)): v for k, v in dict(self.domains).items()}
         theorem = ("k_d", "gamma", "lambda")
         given = {k: v for k, v in given.items() if k not in theorem or k in public.values()}
-        self.domains = check_domains(given, public.values(), f"controller '{self.name}'")
+        states = [str(v) for v in (*self.q_r, *self.a_hat)]  # e.g. a filter state of the reference in [0, 1]
+        self.domains = check_domains(given, [*public.values(), *states], f"controller '{self.name}'")
         from nhcodegen.domains import describe, in_domain
 
         for g in theorem:  # Theorem III.1: K_d, Gamma, Lambda positive-definite

@@ -429,10 +429,10 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
 
 
 def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: str) -> None:
-    """Parameters and gains inside the domains the description declares (DOMAINS), and every estimate
+    """Parameters, gains and initial states inside the domains the description declares (DOMAINS), and every estimate
     kept up by a projection starting at or above the bound the projection guarantees (e.g. eq. 51)."""
     domains = dict(getattr(mod, "DOMAINS", {}))
-    for section, values in (("robot_params", robot_params), ("gains", gains)):
+    for section, values in (("robot_params", robot_params), ("gains", gains), ("initial", initial)):
         for name, v in values.items():
             rule = domains.get(name)
             if rule and not in_domain(v, rule):
