@@ -69,35 +69,44 @@ e = sp.Matrix([[c, s, 0], [-s, c, 0], [0, 0, 1]]) * sp.Matrix([x_r - x, y_r - y,
 e1, e2, e3 = e
 v_f = v_r * sp.cos(e3) + K1 * e1  # eq. (35)
 w_f = w_r + v_r * K2 * e2 + K3 * sp.sin(e3)  # eq. (35), as printed (docs/paper-notes.md)
-f0 = gamma2 * w_f * sp.sin(e3) / K2
-f = sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0**2 + 1), True))  # eq. (47)
 a1, a2 = 1 / r, b / r  # eq. (40)
+q_r_dot = sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r])  # eq. (33): the reference robot
+a2_projection = {a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)}  # f of (47) acts at or below delta; eq. (51)
+REF_UNITS = {"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
+             "w_r_dot": "rad/s^2"}
+ERROR_UNITS = {"e1": "m", "e2": "m", "e3": "rad"}
+
+
+def projection(f0):
+    """f of eq. (47), the term that keeps a2_hat up, for the a2_hat law's own term f0."""
+    return sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0**2 + 1), True))
+
+
+f0 = gamma2 * w_f * sp.sin(e3) / K2
 
 controller = KinematicController(
     name="fukao",
     pose=(x_r, y_r, phi_r),
     q_r=(x_r, y_r, phi_r),
-    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)
+    q_r_dot=q_r_dot,
     u_r=(v_r, w_r),
     a_hat=(a1_hat, a2_hat),
     a=(a1, a2),
     nu_c=sp.Matrix([[a1_hat, a2_hat], [a1_hat, -a2_hat]]) * sp.Matrix([v_f, w_f]),  # eq. (41)
-    T=sp.Matrix([gamma1 * e1 * v_f, gamma2 * w_f * sp.sin(e3) / K2 + f]),  # eq. (46)
+    T=sp.Matrix([gamma1 * e1 * v_f, f0 + projection(f0)]),  # eqs. (46)-(47)
     V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2  # eqs. (37), (44)
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, k_d: 5.0, gamma1: 5.0, gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
     dissipation=K1 * e1**2 + K3 * sp.sin(e3) ** 2 / K2,  # eq. (38); plus the projection term of eq. (48)
     outputs={"errors": (("e1", "e2", "e3"), e)},
-    projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # f of (47) acts at or below delta; eq. (51)
+    projections=a2_projection,
     converges_if={w_r: "zero", v_r: "positive"},  # Theorem IV.1: v_r does not go to zero, w_r does (Remark IV.1)
     domains={K1: "positive", K2: "positive", K3: "positive", gamma1: "positive", gamma2: "positive", delta: "positive"},
     equations={"projection_bounds": "eqs. 47, 51", "errors": "eq. 34",
                "nu_c": "eq. 41", "a_hat_dot": "eqs. 46-47", "V1": "eq. 44",
                "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53",
                "dV1_dq": "after eq. 55", "a": "eq. 40"},
-    units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s",
-           "v_r_dot": "m/s^2",
-           "w_r_dot": "rad/s^2"},
+    units={**ERROR_UNITS, **REF_UNITS},
 )
 
 # ---- a second controller: Kanayama et al. (1990) with known kinematics (Fierro & Lewis 1997) ----
@@ -112,7 +121,7 @@ kanayama = KinematicController(
     description="Kanayama et al. (1990) with the kinematics known to the designer (Fierro & Lewis 1997).",
     pose=(x_r, y_r, phi_r),
     q_r=(x_r, y_r, phi_r),
-    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)
+    q_r_dot=q_r_dot,
     u_r=(v_r, w_r),
     a_hat=(),
     a=(),
@@ -127,8 +136,7 @@ kanayama = KinematicController(
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "nu_c": "eq. 35 (Kanayama), wheel rates", "V1": "eq. 37",
                "tau": "eq. 13", "theta_hat_dot": "eq. 15", "p_hat_dot": "eq. 16"},
-    units={"x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s", "v_r_dot": "m/s^2",
-           "w_r_dot": "rad/s^2", "r_n": "m", "b_n": "m"},
+    units={**REF_UNITS, "r_n": "m", "b_n": "m"},
 )
 
 
@@ -163,7 +171,7 @@ curved = KinematicController(
                 "references with r and b unknown.",
     pose=(x_r, y_r, phi_r),
     q_r=(x_r, y_r, phi_r),
-    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r]),  # eq. (33)
+    q_r_dot=q_r_dot,
     u_r=(v_r, w_r),
     a_hat=(a1_hat, a2_hat),
     a=(a1, a2),
@@ -179,8 +187,7 @@ curved = KinematicController(
     outputs={"errors": (("e1", "e2", "e3"), e)},
     equations={"errors": "eq. 34", "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55",
                "p_hat_dot": "eqs. 16, 53", "a": "eq. 40"},
-    units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "v_r": "m/s", "w_r": "rad/s",
-           "v_r_dot": "m/s^2", "w_r_dot": "rad/s^2"},
+    units={**ERROR_UNITS, **REF_UNITS},
 )
 
 
@@ -217,7 +224,6 @@ w_fs = (w_r - alpha_e2 * v_r * sp.sin(e3) - alpha_sigma * sigma_dot
         + K2 * v_r * e2 * (sp.cos(alpha_s) - sp.sin(alpha_s) * sp.sin(z_s_half) / sp.cos(z_s_half)) + K3 * sp.sin(z_s))
 v_fs = v_r * sp.cos(e3) + sp.sin(z_s) / K2 * alpha_e2 * w_fs + K1 * e1 / (1 + K5 * sigma)
 f0_s = gamma2 * (1 - alpha_e2 * e1) * w_fs * sp.sin(z_s) / K2
-f_s = sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0_s**2 + 1), True))  # eq. (47)
 
 scheduled = KinematicController(
     name="scheduled",
@@ -225,18 +231,18 @@ scheduled = KinematicController(
                 "reference's turn rate): converges on curves with r and b unknown.",
     pose=(x_r, y_r, phi_r),
     q_r=(x_r, y_r, phi_r, sigma),
-    q_r_dot=sp.Matrix([v_r * sp.cos(phi_r), v_r * sp.sin(phi_r), w_r, sigma_dot]),  # eq. (33) and the filter
+    q_r_dot=sp.Matrix.vstack(q_r_dot, sp.Matrix([sigma_dot])),  # eq. (33) and the filter
     u_r=(v_r, w_r),
     a_hat=(a1_hat, a2_hat),
     a=(a1, a2),
     nu_c=sp.Matrix([[a1_hat, a2_hat], [a1_hat, -a2_hat]]) * sp.Matrix([v_fs, w_fs]),  # eq. (41)
-    T=sp.Matrix([gamma1 * e1 * v_fs, f0_s + f_s]),  # eqs. (46)-(47) where sigma = 0
+    T=sp.Matrix([gamma1 * e1 * v_fs, f0_s + projection(f0_s)]),  # eqs. (46)-(47) where sigma = 0
     V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(z_s)) / K2  # eqs. (37), (44) where sigma = 0
     + (a1_hat - a1) ** 2 / (2 * gamma1 * a1) + (a2_hat - a2) ** 2 / (2 * gamma2 * a2),
     gains={K1: 5.0, K2: 5.0, K3: 5.0, K4: 4.0, K5: 3.0, k_sigma: 1.0, omega_0: 0.05, k_d: 5.0, gamma1: 5.0,
            gamma2: 5.0, gamma: 5.0, lambda_: 5.0, delta: 0.5},
     dissipation=K1 * e1**2 / (1 + K5 * sigma) - v_r * e2 * sp.sin(alpha_s) + K3 * sp.sin(z_s) ** 2 / K2,
-    projections={a2_hat: (delta, (2 - sp.sqrt(2)) / 2 * delta)},  # as for the paper's law, eqs. (47), (51)
+    projections=a2_projection,  # as for the paper's law, eqs. (47), (51)
     requires={v_r: "nonnegative"},  # forward references: W >= 0 needs v_r >= 0
     converges_if={v_r: "positive"},  # and w_r tending to zero or staying away from it (see above)
     domains={K1: "positive", K2: "positive", K3: "positive", K4: "positive", K5: "nonnegative", k_sigma: "positive",
@@ -246,9 +252,7 @@ scheduled = KinematicController(
     equations={"projection_bounds": "eqs. 47, 51", "errors": "eq. 34", "nu_c": "eq. 41",
                "a_hat_dot": "eqs. 46-47 where sigma = 0", "V1": "eq. 44 where sigma = 0",
                "tau": "eqs. 13, 52", "theta_hat_dot": "eqs. 15, 54-55", "p_hat_dot": "eqs. 16, 53", "a": "eq. 40"},
-    units={"e1": "m", "e2": "m", "e3": "rad", "x_r": "m", "y_r": "m", "phi_r": "rad", "sigma": "1", "v_r": "m/s",
-           "w_r": "rad/s", "v_r_dot": "m/s^2",
-           "w_r_dot": "rad/s^2", "k_sigma": "1/s", "omega_0": "rad/s"},
+    units={**ERROR_UNITS, **REF_UNITS, "sigma": "1", "k_sigma": "1/s", "omega_0": "rad/s"},
 )
 
 controllers = [controller, kanayama, curved, scheduled]

@@ -4,6 +4,10 @@ generated law; its Lyapunov claim along the kinematic loop checked independently
 the issue asks for: on a circle every error below 1e-3 within 60 s with V2 non-increasing, and on the
 paper's reference no worse than the paper's design on either straight segment."""
 
+import re
+from pathlib import Path
+
+import curved
 import numpy as np
 import paper
 import pytest
@@ -11,6 +15,7 @@ import scheduled
 from conftest import rtol_close
 
 import nhcodegen
+from nhcodegen.errors import ScenarioError
 
 N = 300
 
@@ -90,8 +95,6 @@ def test_where_the_reference_never_turned_it_is_the_papers_law(gen, pts):
 def test_kinematic_V1_dot_is_minus_W_by_central_differences(pts):
     """The design's claim, independently of the toolchain: V1 along the kinematic flow (36) with the
     oracle's nu_c, estimate laws and filter decreases at the rate W >= 0 (v_r >= 0, a2_hat > delta)."""
-    import curved
-
     P = pts
     b, r = P["phys"][:, 0], P["phys"][:, 2]
     e, s, a_hat, u_r, g = P["e"], P["sigma"], P["a_hat"], P["u_r"], P["g"]
@@ -149,11 +152,6 @@ def test_on_the_papers_reference_no_worse_than_the_paper_on_the_straight_segment
 def test_a_filter_start_outside_its_domain_is_refused(sigma, tmp_path):
     """W >= 0 needs sigma in [0, 1] (declared in the controller's domains): a scenario starting outside
     is refused with one line naming the key."""
-    import re
-    from pathlib import Path
-
-    from nhcodegen.errors import ScenarioError
-
     src = Path(nhcodegen.__file__).parent / "scenarios" / "scheduled_circle.toml"
     bad = tmp_path / "bad.toml"
     bad.write_text(re.sub(r"(?m)^sigma = .*$", f"sigma = {sigma}", src.read_text()))

@@ -398,19 +398,12 @@ def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, fl
         if s in K.projections:  # kept above its bound (e.g. eq. 51): sample the whole projection set
             bound = float(sp.sympify(K.projections[s][1]).xreplace(nominal))
             out[str(s)] = (bound, max(4.0 * v, bound + 1.0))
-    for name, given in K.requires.items():  # the claim holds there (e.g. v_r >= 0): sample there
-        rule, hi = str(given), out[name][1]
-        if rule in ("positive", "nonnegative"):
-            out[name] = (0.0, hi)
-        elif rule == "zero":
-            out[name] = (0.0, 0.0)
-        elif rule.startswith("["):
-            out[name] = interval(rule)
+    for name, rule in K.requires.items():  # the claim holds there (e.g. v_r >= 0): sample there
+        out[name] = _within(str(rule), out[name])
     states = {str(v) for v in (*K.q_r, *K.a_hat)} - {str(v) for v in K.projections}
-    for name, dom in K.domains.items():  # a state's declared domain (e.g. a filter in [0, 1]): sample there
+    for name, rule in K.domains.items():  # a state's declared domain (e.g. a filter in [0, 1]): sample there
         if name in states:
-            d = str(dom)
-            out[name] = interval(d) if d.startswith("[") else (0.0, out[name][1]) if d != "nonzero" else out[name]
+            out[name] = _within(str(rule), out[name])
     for s, (lo, hi) in K.admissible.items():
         if str(s) not in out:
             raise ControllerError(D.robot.name, f"controller '{K.name}': admissible names '{s}', which is not an entry "
@@ -419,6 +412,18 @@ def _domains(D: Derivation, K: KinematicController) -> dict[str, tuple[float, fl
             raise ControllerError(D.robot.name, f"controller '{K.name}': admissible range of '{s}' needs low < high")
         out[str(s)] = (lo, hi)
     return out
+
+
+def _within(rule: str, default: tuple[float, float]) -> tuple[float, float]:
+    """The sampling range a rule ("positive", "nonnegative", "nonzero", "zero", "[lo, hi]") leaves of
+    ``default``."""
+    if rule in ("positive", "nonnegative"):
+        return (0.0, default[1])
+    if rule == "zero":
+        return (0.0, 0.0)
+    if rule.startswith("["):
+        return interval(rule)
+    return default
 
 
 def _draw(rng, syms, domains, params, n):
