@@ -122,9 +122,9 @@ def bench_rhs(repeats: int, n: int) -> None:
     import handwritten
 
     import nhcodegen
-    from nhcodegen.codegen.to_casadi import casadi_function
     from nhcodegen.pipeline import load_description, run
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+    from nhcodegen.spec.to_casadi import casadi_function
 
     sc = load_scenario("fukao2000")
     x, p = sc.x0(), sc.params()
@@ -200,7 +200,7 @@ def bench_run(repeats: int) -> None:
     import nhcodegen
     from nhcodegen.runtime.simulation.budget import Budget
     from nhcodegen.runtime.simulation.reference import half_step_samples
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
     from nhcodegen.runtime.simulation.simulate import _rk4_python
 
     sc = load_scenario("fukao2000")
@@ -282,7 +282,7 @@ def bench_end_to_end(repeats: int) -> None:
     written by hand in C (handwritten_run: the paper's reference, the loop, the same metrics)."""
     import nhcodegen
     import nhcodegen.runtime.simulation.simulate as simulate_mod
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
     sc = load_scenario("fukao2000")
     x0, p, dt = sc.x0(), sc.params(), sc.dt
@@ -338,7 +338,7 @@ import json, resource, sys, time
 import numpy as np
 import nhcodegen
 from nhcodegen.runtime.simulation.reference import half_step_samples
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 from nhcodegen.runtime.simulation.sweep import draw_parameters
 n_robots, threads = int(sys.argv[1]), int(sys.argv[2])
 sc = load_scenario("fukao2000")
@@ -379,7 +379,7 @@ def bench_sweep(samples: int, repeats: int) -> None:
     from nhcodegen.cli import main as cli
     from nhcodegen.runtime.cbuild import compiler, native_flags
     from nhcodegen.runtime.simulation.reference import half_step_samples
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
     from nhcodegen.runtime.simulation.sweep import draw_parameters
 
     sc = load_scenario("fukao2000")
@@ -547,7 +547,7 @@ def print_growth_table(table: dict) -> None:
 # --------------------------------------------------------------------------------------------- 6
 def bench_planning(repeats: int) -> None:
     import nhcodegen
-    from nhcodegen.runtime.planning.scenario import load_plan_scenario, run_plans
+    from nhcodegen.runtime.planner.plan_scenario import load_plan_scenario, run_plans
 
     for name in ("gnron_circle", "gnron_wall", "plan_track"):
         sc = load_plan_scenario(name)

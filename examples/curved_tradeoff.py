@@ -23,7 +23,7 @@ import dataclasses
 import numpy as np
 
 import nhcodegen
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 PAPER = {"paper (Section IV-B)": ("fukao2000", "fukao2000_circle"), "curved": ("curved_fukao2000", "curved_circle")}
 TOL = 1e-3

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 import nhcodegen
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 ROBOT = "diffdrive"
 

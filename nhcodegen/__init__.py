@@ -6,7 +6,7 @@ scenario. Neither imports sympy: the symbolic pipeline (nhcodegen.pipeline) runs
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from nhcodegen.version import __version__
 
 __all__ = ["__version__", "load", "simulate"]
 

@@ -42,29 +42,36 @@ def cmd_derive(args: argparse.Namespace) -> int:
 
 def cmd_list(args: argparse.Namespace) -> int:
     """`nhcodegen list`: print the available robots (controllers, parameters) and shipped scenarios. Returns 0."""
-    from nhcodegen.runtime.catalog import listing
+    from nhcodegen.commands.list_command import listing
 
     print(listing())
     return 0
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """`nhcodegen simulate`: see nhcodegen.runtime.commands.simulate. Returns the exit status."""
-    from nhcodegen.runtime.commands.simulate import simulate_command
+    """`nhcodegen simulate`: a plan-then-track scenario goes to nhcodegen.commands.plan_command, any other
+    to nhcodegen.commands.simulate_command. Returns the exit status."""
+    from nhcodegen.runtime.planner.plan_scenario import is_plan_scenario
+
+    if is_plan_scenario(args.scenario):
+        from nhcodegen.commands.plan_command import plan_track_command
+
+        return plan_track_command(args)
+    from nhcodegen.commands.simulate_command import simulate_command
 
     return simulate_command(args)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    """`nhcodegen plan`: see nhcodegen.runtime.commands.plan. Returns the exit status."""
-    from nhcodegen.runtime.commands.plan import plan_command
+    """`nhcodegen plan`: see nhcodegen.commands.plan_command. Returns the exit status."""
+    from nhcodegen.commands.plan_command import plan_command
 
     return plan_command(args)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """`nhcodegen sweep`: see nhcodegen.runtime.commands.sweep. Returns the exit status."""
-    from nhcodegen.runtime.commands.sweep import sweep_command
+    """`nhcodegen sweep`: see nhcodegen.commands.sweep_command. Returns the exit status."""
+    from nhcodegen.commands.sweep_command import sweep_command
 
     return sweep_command(args)
 
@@ -84,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="nhcodegen",
         description="Verified controller and simulator code for nonholonomic robots (Fukao et al. 2000).",
     )
-    from nhcodegen import __version__
+    from nhcodegen.version import __version__
 
     ap.add_argument("--version", action="version", version=f"nhcodegen {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)

@@ -16,17 +16,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nhcodegen.codegen.backends.c import CConfig, render_c
+from nhcodegen.codegen.backends.casadi_json import serialized_files
 from nhcodegen.codegen.backends.python import PythonConfig, render_python
-from nhcodegen.codegen.spec import ModuleSpec, inputs_digest
-from nhcodegen.codegen.to_casadi import casadi_function
 from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
 from nhcodegen.control.lyapunov import check_lyapunov
 from nhcodegen.errors import ModelError
-from nhcodegen.interop.casadi import serialized_files
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.description import import_description, load_controllers, load_description, module_names
 from nhcodegen.model.robot import Robot
+from nhcodegen.spec.digests import inputs_digest
+from nhcodegen.spec.module_spec import ModuleSpec
+from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
 __all__ = ["Result", "derive_all", "derive_file", "is_fresh", "load_controllers", "load_description", "render_all", "run",

@@ -5,13 +5,13 @@ import pytest
 from conftest import MODULES
 
 import nhcodegen
-from nhcodegen.codegen.to_casadi import casadi_function
 from nhcodegen.errors import InputError
+from nhcodegen.spec.to_casadi import casadi_function
 
 
 @pytest.fixture(scope="module")
 def specs(results):
-    from nhcodegen.planning.potentials import potential_module
+    from nhcodegen.potentials.potential_module import potential_module
 
     return {**{k: r.spec for k, r in results.items()}, "potentials": potential_module()}
 

@@ -15,7 +15,7 @@ import pytest
 import nhcodegen
 from nhcodegen.cli import main
 from nhcodegen.errors import NhcodegenError
-from nhcodegen.runtime.simulation.scenario import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = shipped_scenarios()["fukao2000"].read_text()
@@ -303,11 +303,11 @@ def test_tracking_with_a_plant_only_scenario(tmp_path, capsys):
 
 
 def _api_cases():
-    from nhcodegen.runtime.planning.scenario import load_plan_scenario
+    from nhcodegen.runtime.planner.plan_scenario import load_plan_scenario
     from nhcodegen.runtime.simulation.budget import Budget
-    from nhcodegen.runtime.simulation.controller import AdaptiveController
+    from nhcodegen.runtime.simulation.controller_object import AdaptiveController
     from nhcodegen.runtime.simulation.reference import SampledReference
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
     plan = load_plan_scenario("gnron_circle")
     g = nhcodegen.load("diffdrive", "c")

@@ -11,7 +11,7 @@ from conftest import ROOT
 
 import nhcodegen
 from nhcodegen.runtime.simulation.reference import half_step_samples
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 
 def _baseline(name: str):

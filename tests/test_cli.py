@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from nhcodegen.cli import main
-from nhcodegen.runtime.simulation.scenario import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 
 BASE = shipped_scenarios()["fukao2000"].read_text()
 

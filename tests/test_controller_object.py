@@ -5,8 +5,8 @@ import pytest
 
 import nhcodegen
 from nhcodegen.errors import InputError
-from nhcodegen.runtime.simulation.controller import AdaptiveController, Plant
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.controller_object import AdaptiveController, Plant
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 
 def _objects(backend):

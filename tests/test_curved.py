@@ -121,10 +121,10 @@ def _rk4_V2(rhs, V2, x0, params, t_end=3.0, dt=1e-3):
 
 def test_V2_check_fails_for_a_mutated_curved_controller(results):
     """Mutation: flip the sign of the a2_hat law; V2 then rises along the same run."""
-    from nhcodegen.codegen.to_casadi import casadi_function
     from nhcodegen.control.backstepping import backstepping
     from nhcodegen.control.functions import module_spec
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+    from nhcodegen.spec.to_casadi import casadi_function
 
     res = results["diffdrive_curved"]
     D, K = res.derivation, res.design.controller
@@ -144,7 +144,7 @@ def test_V2_check_fails_for_a_mutated_curved_controller(results):
 
 
 def _run(name, **changes):
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
     sc = load_scenario(name)
     sc = dataclasses.replace(sc, gains={**sc.gains, **changes.pop("gains", {})},

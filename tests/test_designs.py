@@ -18,7 +18,7 @@ import sympy as sp
 import two_wheeled
 
 import nhcodegen
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 N = 200
 PAPER_LAW = ("diffdrive_offset", "tractor_trailer")  # the paper's adaptive kinematic controller
@@ -224,8 +224,8 @@ def _rk4_V2(rhs, V2, x0, reference, params, t_end=4.0, dt=2e-3):
 @pytest.mark.parametrize("name", DESIGNS)
 def test_V2_check_fails_when_the_cancellation_is_broken(results, name):
     """The same monotonicity check passes for the design and fails once Y_c p_hat is dropped from tau (13)."""
-    from nhcodegen.codegen.to_casadi import casadi_function
     from nhcodegen.control.functions import module_spec
+    from nhcodegen.spec.to_casadi import casadi_function
 
     res = results[name]
     C = res.design

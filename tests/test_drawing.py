@@ -11,7 +11,7 @@ import pytest
 import nhcodegen
 from nhcodegen.errors import ModelError
 from nhcodegen.model.robot import _check_drawing
-from nhcodegen.runtime.simulation import plots
+from nhcodegen.runtime.simulation import run_figures
 from nhcodegen.runtime.simulation.drawing import shapes, trailer_axles, trailer_shapes
 
 PARAMS = {"h", "L", "b"}
@@ -67,14 +67,14 @@ def test_the_trailer_axle_moves_without_side_slip():
 
 def test_path_figure_draws_the_trailer_axle(tmp_path, monkeypatch):
     labels = {}
-    real = plots.save_figure
+    real = run_figures.save_figure
 
     def keep(fig, path):
         labels[path.name] = [ln.get_label() for ax in fig.axes for ln in ax.get_lines()]
         return real(fig, path)
 
-    monkeypatch.setattr(plots, "save_figure", keep)
-    plots.plot_result(nhcodegen.simulate("tractor_trailer", backend="c", t_end=5.0), tmp_path)
+    monkeypatch.setattr(run_figures, "save_figure", keep)
+    run_figures.plot_result(nhcodegen.simulate("tractor_trailer", backend="c", t_end=5.0), tmp_path)
     assert "trailer 1 axle" in labels["path.png"]
-    plots.plot_result(nhcodegen.simulate("fukao2000", backend="c", t_end=5.0), tmp_path)
+    run_figures.plot_result(nhcodegen.simulate("fukao2000", backend="c", t_end=5.0), tmp_path)
     assert not any(lab.startswith("trailer") for lab in labels["path.png"])

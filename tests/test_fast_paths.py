@@ -1,6 +1,6 @@
 """The fast paths against the scalar ones (1e-12): the vectorized batch loop (<robot>_simulate_lanes, 8
 robots per instruction) against <robot>_simulate_many for every robot with a controller, and the
-reference compiled to C (runtime/simulation/cref.py) against the numpy-sampled reference, alone and
+reference compiled to C (runtime/simulation/c_reference.py) against the numpy-sampled reference, alone and
 inside nhcodegen.simulate."""
 
 from __future__ import annotations
@@ -17,14 +17,15 @@ import nhcodegen
 import nhcodegen.runtime.simulation.simulate as simulate_mod
 from nhcodegen.errors import SimulationError
 from nhcodegen.runtime import cbuild
-from nhcodegen.runtime.simulation import cref
+from nhcodegen.runtime.simulation import c_reference
 from nhcodegen.runtime.simulation.reference import (
     ConstantReference,
     ExpressionReference,
     SampledReference,
     half_step_samples,
 )
-from nhcodegen.runtime.simulation.scenario import load_scenario, shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
 CLOSED_LOOP = [m for m in MODULES if (ROOT / "generated" / m / f"{m}_batch.c").exists()]
@@ -162,11 +163,11 @@ REFERENCES = [
 
 @pytest.mark.parametrize("ref", REFERENCES, ids=["paper", "constant", "mixed"])
 def test_reference_in_c_equals_numpy(ref):
-    cr = cref.compiled(ref)
+    cr = c_reference.compiled(ref)
     assert cr is not None
     dt, n = 0.0005, 10000
     np.testing.assert_allclose(cr.half_steps(0.0, dt, n), half_step_samples(ref, 0.0, dt, n), **TOL)
-    breaks = [b for b in cref.comparisons_with_input(cref.program(cref.reference_function(ref)))]
+    breaks = [b for b in c_reference.comparisons_with_input(c_reference.program(c_reference.reference_function(ref)))]
     t = np.array([*breaks, *(math.nextafter(b, -math.inf) for b in breaks), *(math.nextafter(b, math.inf) for b in breaks),
                   -1.0, 0.0, 100.0])
     for ti, want in zip(t, ref(t), strict=True):  # at, just below and just above every breakpoint
@@ -174,7 +175,7 @@ def test_reference_in_c_equals_numpy(ref):
 
 
 def test_reference_in_c_computes_only_the_active_piece():
-    src = cref.c_source(cref.reference_function(REFERENCES[0]))
+    src = c_reference.c_source(c_reference.reference_function(REFERENCES[0]))
     piece = src.split("if (t < 20.0) {")[1].split("}")[0]  # 5 < t < 20: v_r = 0.5, nothing to compute
     assert "cos" not in piece and "sin" not in piece and "0.5" in piece
 
@@ -182,16 +183,16 @@ def test_reference_in_c_computes_only_the_active_piece():
 def test_other_references_have_no_c_form_and_stay_in_numpy():
     t = np.linspace(0, 10, 11)
     s = SampledReference(t, {"v_r": np.sin(t), "w_r": np.cos(t)})
-    assert cref.compiled(s) is None
-    np.testing.assert_array_equal(cref.half_step_samples_fast(s, 0.0, 0.01, 500), half_step_samples(s, 0.0, 0.01, 500))
+    assert c_reference.compiled(s) is None
+    np.testing.assert_array_equal(c_reference.half_step_samples_fast(s, 0.0, 0.01, 500), half_step_samples(s, 0.0, 0.01, 500))
 
 
 def test_without_a_compiler_the_reference_stays_in_numpy(monkeypatch, tmp_path):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("NHCODEGEN_CACHE", str(tmp_path / "cache"))
     ref = ExpressionReference({"v_r": "0.25 + 0.125 * t", "w_r": "0"})
-    assert cref.compiled(ref) is None
-    np.testing.assert_array_equal(cref.half_step_samples_fast(ref, 0.0, 0.01, 100), half_step_samples(ref, 0.0, 0.01, 100))
+    assert c_reference.compiled(ref) is None
+    np.testing.assert_array_equal(c_reference.half_step_samples_fast(ref, 0.0, 0.01, 100), half_step_samples(ref, 0.0, 0.01, 100))
 
 
 def _flat(d, prefix=""):
@@ -224,7 +225,7 @@ def test_simulate_ref_reports_a_non_finite_state():
     p = sc.params()
     p[3] = -30.0  # a negative body mass: M_bar is not positive-definite, the state becomes NaN
     with pytest.raises(SimulationError, match="non-finite at step"):
-        cref.simulate_c(nhcodegen.load("diffdrive", "c"), sc.reference, sc.x0(), p, 0.001, 20000, 10, None)
+        c_reference.simulate_c(nhcodegen.load("diffdrive", "c"), sc.reference, sc.x0(), p, 0.001, 20000, 10, None)
 
 
 @pytest.mark.parametrize("name", CLOSED_LOOP)

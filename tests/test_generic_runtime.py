@@ -13,8 +13,9 @@ from conftest import MODULES, ROBOTS, ROOT
 
 import nhcodegen
 from nhcodegen.cli import main
-from nhcodegen.runtime.planning.scenario import is_plan_scenario
-from nhcodegen.runtime.simulation.scenario import load_scenario, shipped_scenarios
+from nhcodegen.runtime.planner.plan_scenario import is_plan_scenario
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 # Theorem III.1's gains and V2 (eq. 17), a kinematic model's name, matplotlib's alpha
 GENERIC = {"k_d", "gamma", "lambda", "lambda_", "V2", "unicycle", "alpha"}

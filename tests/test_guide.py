@@ -153,7 +153,7 @@ def test_the_scenario_errors_the_guide_quotes(guide):
     }
     guide_text = GUIDE.read_text()
     code = ["import sys", "from nhcodegen.errors import ScenarioError",
-            "from nhcodegen.runtime.simulation.scenario import load_scenario",
+            "from nhcodegen.runtime.simulation.scenario_schema import load_scenario",
             "for path in sys.argv[1:]:",
             "    try:\n        load_scenario(path)\n    except ScenarioError as exc:\n        print(exc)"]
     paths = []

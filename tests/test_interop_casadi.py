@@ -16,7 +16,7 @@ from conftest import ROBOTS, ROOT
 
 import nhcodegen
 from nhcodegen.errors import NhcodegenError
-from nhcodegen.interop import casadi as nc
+from nhcodegen.runtime import casadi_functions as nc
 
 
 @pytest.mark.parametrize("name", [*ROBOTS, "potentials"])

@@ -4,7 +4,7 @@ import numpy as np
 
 import nhcodegen
 from nhcodegen.runtime.simulation.reference import half_step_samples
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 
 def _run(x0, t_end=12.0, dt=1e-3):
@@ -49,8 +49,8 @@ def test_V2_check_fails_when_the_cancellation_is_broken(diffdrive):
 
     import sympy as sp
 
-    from nhcodegen.codegen.to_casadi import casadi_function
     from nhcodegen.control.functions import module_spec
+    from nhcodegen.spec.to_casadi import casadi_function
 
     C = diffdrive.design
     c = nhcodegen.load("diffdrive")

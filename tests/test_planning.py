@@ -10,10 +10,10 @@ from conftest import ROOT
 
 import nhcodegen
 from nhcodegen.cli import main
-from nhcodegen.runtime.planning.field import Obstacles
-from nhcodegen.runtime.planning.planner import plan
-from nhcodegen.runtime.planning.scenario import load_plan_scenario, run_plans
-from nhcodegen.runtime.simulation.scenario import shipped_scenarios
+from nhcodegen.runtime.planner.field import Obstacles
+from nhcodegen.runtime.planner.plan_scenario import load_plan_scenario, run_plans
+from nhcodegen.runtime.planner.planner import plan
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 
 GNRON = ("gnron_circle", "gnron_wall")
 
@@ -177,7 +177,7 @@ def test_outcomes_oscillating_and_max_iterations():
 
 
 def test_plan_then_track(tmp_path):
-    from nhcodegen.runtime.planning.track import plan_and_track
+    from nhcodegen.runtime.planner.track import plan_and_track
 
     sc = load_plan_scenario("plan_track")
     pt = plan_and_track(sc)

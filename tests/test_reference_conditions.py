@@ -13,8 +13,8 @@ import pytest
 import nhcodegen
 from nhcodegen.cli import main
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.simulation.conditions import satisfied
-from nhcodegen.runtime.simulation.scenario import shipped_scenarios
+from nhcodegen.runtime.simulation.reference_conditions import satisfied
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 from nhcodegen.runtime.simulation.sweep import sweep
 
 CIRCLE = shipped_scenarios()["curved_circle"].read_text()

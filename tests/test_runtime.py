@@ -7,7 +7,7 @@ import pytest
 
 import nhcodegen
 from nhcodegen.runtime.simulation.reference import SampledReference
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from nhcodegen.cli import main
-from nhcodegen.runtime.simulation.scenario import load_scenario, shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 from nhcodegen.runtime.simulation.sweep import draw_parameters, sweep
 
 

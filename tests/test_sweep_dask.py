@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from nhcodegen.runtime.simulation.scenario import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 from nhcodegen.runtime.simulation.sweep import sweep
 
 distributed = pytest.importorskip("distributed")

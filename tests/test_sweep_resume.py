@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 from nhcodegen.cli import main
-from nhcodegen.runtime.simulation.scenario import load_scenario, shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 from nhcodegen.runtime.simulation.sweep import sweep
 from nhcodegen.runtime.simulation.sweep_store import SweepStoreError
 

@@ -13,10 +13,10 @@ import sympy as sp
 from conftest import ROOT
 from kane_trailers import kane_trailers
 
-from nhcodegen.codegen.to_casadi import casadi_function
 from nhcodegen.control.functions import module_spec
 from nhcodegen.errors import ControllerError
 from nhcodegen.pipeline import render_all, run
+from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic import factored
 from nhcodegen.symbolic.derivation import derive
 

@@ -20,8 +20,8 @@ from typing import Any
 import casadi as ca
 import sympy as sp
 
-from nhcodegen.codegen.spec import Binding, FunctionSpec, Solve, TotalDerivative
-from nhcodegen.codegen.to_casadi import Converter, bind, cholesky_factor, cholesky_substitute
+from nhcodegen.spec.module_spec import Binding, FunctionSpec, Solve, TotalDerivative
+from nhcodegen.spec.to_casadi import Converter, bind, cholesky_factor, cholesky_substitute
 
 
 class _Hoister:

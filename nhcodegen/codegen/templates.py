@@ -1,26 +1,12 @@
-"""Locating and loading the jinja2 templates (templates/<language>/), installed or in a checkout."""
+"""Loading the jinja2 templates (templates/<language>/; where they are: nhcodegen.template_files)."""
 
 from __future__ import annotations
 
 from functools import cache
-from importlib import resources
-from pathlib import Path
 
 import jinja2
 
-
-def templates_dir() -> Path:
-    """The folder of the jinja2 templates (the installed nhcodegen.templates, else the source tree's templates/)."""
-    try:
-        p = Path(str(resources.files("nhcodegen.templates")))
-        if (p / "python").is_dir():
-            return p
-    except (ModuleNotFoundError, TypeError):
-        pass
-    p = Path(__file__).resolve().parents[2] / "templates"
-    if (p / "python").is_dir():
-        return p
-    raise FileNotFoundError("nhcodegen's templates/ folder was not found (broken installation?)")
+from nhcodegen.template_files import templates_dir
 
 
 @cache

@@ -7,7 +7,7 @@ import tomllib
 from pathlib import Path
 
 from nhcodegen.runtime.loader import generated_module
-from nhcodegen.runtime.simulation.scenario import read_toml, shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import read_toml, shipped_scenarios
 
 
 def generated_modules() -> list[str]:

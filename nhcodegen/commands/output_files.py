@@ -1,4 +1,5 @@
-"""Output folders of the commands.
+"""Output folders of the commands, and the writers of what goes in them that the results do not write
+themselves (``write_path``: a planned path as CSV).
 
 ``check_output(out)`` runs before any work: the folder must be creatable and writable, must not be
 an existing file, and may already exist only when it is empty or was written by nhcodegen before
@@ -14,6 +15,8 @@ import shutil
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
+
+import numpy as np
 
 from nhcodegen.errors import NhcodegenError
 
@@ -79,3 +82,9 @@ def install(folder, out) -> None:
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def write_path(path_arr, dest: Path) -> Path:
+    """Write an (N, 2) path as a CSV with the header x,y to ``dest``; returns ``dest``."""
+    np.savetxt(dest, path_arr, delimiter=",", header="x,y", comments="", fmt="%.10g")
+    return dest

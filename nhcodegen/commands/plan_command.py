@@ -5,8 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from nhcodegen.runtime.commands.output import check_output, staged_output
-from nhcodegen.runtime.commands.simulate import write_path
+from nhcodegen.commands.output_files import check_output, staged_output, write_path
 
 
 def _label_file(label: str) -> str:
@@ -16,8 +15,8 @@ def _label_file(label: str) -> str:
 def plan_command(args) -> int:
     """`nhcodegen plan`: plan with every potential of the scenario; write the paths, outcome.json and
     field.png, print one line per run. Returns 0."""
-    from nhcodegen.runtime.planning.plots import plot_plans
-    from nhcodegen.runtime.planning.scenario import load_plan_scenario, run_plans
+    from nhcodegen.runtime.planner.plan_figures import plot_plans
+    from nhcodegen.runtime.planner.plan_scenario import load_plan_scenario, run_plans
 
     sc = load_plan_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else Path("results") / sc.name)
@@ -30,7 +29,7 @@ def plan_command(args) -> int:
         if not args.no_figures:
             plot_plans(sc, results, tmp)
         if getattr(args, "animate", False):
-            from nhcodegen.runtime.simulation.animate import animate_plans
+            from nhcodegen.runtime.planner.plan_animation import animate_plans
 
             animate_plans(sc, results, tmp)
     print(f"{sc.name}: {len(results)} run(s), written to {out}/")
@@ -43,9 +42,9 @@ def plan_command(args) -> int:
 def plan_track_command(args) -> int:
     """`nhcodegen simulate` of a plan-then-track scenario: plan, track the planned path with the dynamic
     robot, write the paths, trajectory, metrics and figures. Returns 0."""
-    from nhcodegen.runtime.planning.plots import plot_plan_track, plot_plans
-    from nhcodegen.runtime.planning.scenario import load_plan_scenario
-    from nhcodegen.runtime.planning.track import plan_and_track
+    from nhcodegen.runtime.planner.plan_figures import plot_plan_track, plot_plans
+    from nhcodegen.runtime.planner.plan_scenario import load_plan_scenario
+    from nhcodegen.runtime.planner.track import plan_and_track
 
     sc = load_plan_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else Path("results") / sc.name)

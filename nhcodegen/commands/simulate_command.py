@@ -6,11 +6,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
-from nhcodegen.runtime.commands.output import check_output, staged_output
+from nhcodegen.commands.output_files import check_output, staged_output
 from nhcodegen.runtime.simulation.metrics import segment_table, true_estimates
-from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
+from nhcodegen.runtime.simulation.scenario import Scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 from nhcodegen.runtime.simulation.simulate import SimulationResult, simulate
 
 COMPARE_LABELS = ("(a) exact parameters, adaptation off", "(b) wrong parameters, adaptation off", "(c) adaptive")
@@ -78,11 +77,6 @@ def summary(res: SimulationResult, out: Path) -> str:
 def simulate_command(args) -> int:
     """`nhcodegen simulate`: run the scenario, write trajectory.csv, metrics.json and the figures (and
     comparison.md with --compare) into the output folder, print the summary. Returns 0."""
-    from nhcodegen.runtime.commands.plan import plan_track_command
-    from nhcodegen.runtime.planning.scenario import is_plan_scenario
-
-    if is_plan_scenario(args.scenario):
-        return plan_track_command(args)
     sc = load_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else Path("results") / sc.name)
     kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
@@ -113,9 +107,3 @@ def simulate_command(args) -> int:
     if args.compare:
         print("\nWhat adaptation buys (RMS errors):\n" + table)
     return 0
-
-
-def write_path(path_arr, dest: Path) -> Path:
-    """Write an (N, 2) path as a CSV with the header x,y to ``dest``; returns ``dest``."""
-    np.savetxt(dest, path_arr, delimiter=",", header="x,y", comments="", fmt="%.10g")
-    return dest

@@ -12,7 +12,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from nhcodegen.runtime.commands.output import OutputError, check_output, install
+from nhcodegen.commands.output_files import OutputError, check_output, install
 from nhcodegen.runtime.progress import Progress
 
 PARTIAL_SUFFIX = ".partial"
@@ -26,7 +26,7 @@ def partial_folder(out: Path) -> Path:
 def sweep_command(args) -> int:
     """`nhcodegen sweep`: draw the true parameters, run them, write sweep.csv and summary.json, print the
     summary. Returns 0."""
-    from nhcodegen.runtime.simulation.scenario import load_scenario
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
     from nhcodegen.runtime.simulation.sweep import SweepResult, check_options, prepare, sweep
     from nhcodegen.runtime.simulation.sweep_store import LOCK, MANIFEST, TABLE, mismatch, read_manifest
 

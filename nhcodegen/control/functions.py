@@ -10,7 +10,9 @@ import dataclasses
 
 import sympy as sp
 
-from nhcodegen.codegen.spec import (
+from nhcodegen.control.backstepping import ControlDesign
+from nhcodegen.spec.digests import inputs_digest
+from nhcodegen.spec.module_spec import (
     Binding,
     ClosedLoop,
     FunctionSpec,
@@ -18,10 +20,8 @@ from nhcodegen.codegen.spec import (
     ModuleSpec,
     Solve,
     TotalDerivative,
-    inputs_digest,
     public_name,
 )
-from nhcodegen.control.backstepping import ControlDesign
 from nhcodegen.symbolic.derivation import Derivation
 
 

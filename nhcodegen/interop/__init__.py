@@ -1,3 +1,4 @@
-"""The generated functions in the tools control engineers use: CasADi (``casadi.Function`` of every
-generated function, for Opti and NLP solvers) and python-control (the plant as a
-``control.NonlinearIOSystem`` and its linearization). Neither imports sympy."""
+"""The generated functions in the tools control engineers use: python-control (the plant as a
+``control.NonlinearIOSystem`` and its linearization). Above the runtime (it wraps ``nhcodegen.load``);
+the CasADi ``Function`` of every generated function is ``nhcodegen.load(robot).casadi(name)``
+(nhcodegen.runtime.casadi_functions). Neither imports sympy."""

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from nhcodegen.codegen.spec import FunctionSpec, Group, ModuleSpec, digest
+from nhcodegen.spec.digests import digest
+from nhcodegen.spec.module_spec import FunctionSpec, Group, ModuleSpec
 
 x, y = sp.symbols("x y")
 gx, gy = sp.symbols("x_goal y_goal")
@@ -99,7 +100,7 @@ def potential_module() -> ModuleSpec:
             FunctionSpec(f"F_new_{kind}", (Q, GOAL, group, REP_N), force(Un),
                          f"new repulsive force of one {kind}", "Ge & Cui Sec. III"),
         ]
-    from nhcodegen.planning.condition import kappa_function
+    from nhcodegen.potentials.kappa_condition import kappa_function
 
     fns.append(kappa_function())
     return ModuleSpec(

@@ -324,8 +324,8 @@ class CModel:
 
     def casadi(self, name: str):
         """Generated function ``name`` as a ``casadi.Function``: the graph its code was emitted from,
-        with the same input groups (see nhcodegen.interop.casadi)."""
-        from nhcodegen.interop.casadi import of_module
+        with the same input groups (see nhcodegen.runtime.casadi_functions)."""
+        from nhcodegen.runtime.casadi_functions import of_module
 
         return of_module(self._module, name)
 
@@ -369,8 +369,8 @@ class PythonModel:
 
     def casadi(self, name: str):
         """Generated function ``name`` as a ``casadi.Function``: the graph its code was emitted from,
-        with the same input groups (see nhcodegen.interop.casadi)."""
-        from nhcodegen.interop.casadi import of_module
+        with the same input groups (see nhcodegen.runtime.casadi_functions)."""
+        from nhcodegen.runtime.casadi_functions import of_module
 
         return of_module(self._module, name)
 

@@ -12,7 +12,7 @@ from typing import Any
 import casadi as ca
 import sympy as sp
 
-from nhcodegen.codegen.spec import Binding, FunctionSpec, Solve, TotalDerivative
+from nhcodegen.spec.module_spec import Binding, FunctionSpec, Solve, TotalDerivative
 
 _UNARY = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,

@@ -21,7 +21,7 @@ a few earlier ones. This module keeps that structure, and the generated graph ho
   column minus its combination vanishes at random rational points of the circles
   (sin, cos) = (2t, 1 - t^2) / (1 + t^2), in exact arithmetic with forward-mode derivatives.
 
-Definitions are :class:`~nhcodegen.codegen.spec.Binding` objects, so the code generators bind them
+Definitions are :class:`~nhcodegen.spec.module_spec.Binding` objects, so the code generators bind them
 like any other local value; ``Derivation.explicit`` substitutes them back (for small models).
 """
 
@@ -34,8 +34,8 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from nhcodegen.codegen.spec import Binding, TotalDerivative
 from nhcodegen.errors import ModelError
+from nhcodegen.spec.module_spec import Binding, TotalDerivative
 from nhcodegen.symbolic.linear import param_monomials, ring_terms
 from nhcodegen.symbolic.simplify import trig_normal
 
@@ -445,7 +445,7 @@ def regressor(robot, rec: RecursiveS, M: sp.Matrix, V: sp.Matrix, G: sp.Matrix, 
 def _sample_function(robot, defs: Sequence[Binding], cols: Sequence[sp.Matrix]):
     import casadi as ca
 
-    from nhcodegen.codegen.to_casadi import Converter, bind
+    from nhcodegen.spec.to_casadi import Converter, bind
 
     r = robot
     groups = [r.q.q, r.q.dq, r.nu, r.nu_dot, r.known]

@@ -9,11 +9,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from nhcodegen import __version__
 from nhcodegen.codegen.backends.c_batch import render_batch
 from nhcodegen.codegen.hoist import split
-from nhcodegen.codegen.spec import ModuleSpec
 from nhcodegen.codegen.templates import render
+from nhcodegen.spec.module_spec import ModuleSpec
+from nhcodegen.version import __version__
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,8 @@ import casadi as ca
 
 from nhcodegen.codegen.hoist import hoist_targets, split
 from nhcodegen.codegen.instructions import LINE, body, local_names, operation_count, wrap
-from nhcodegen.codegen.spec import FunctionSpec, ModuleSpec
 from nhcodegen.codegen.templates import render
+from nhcodegen.spec.module_spec import FunctionSpec, ModuleSpec
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nhcodegen.runtime.simulation.plots import pyplot, save_figure
+from nhcodegen.runtime.simulation.run_figures import pyplot, save_figure
 
 
 def plot_extent(sc, paths) -> tuple[float, float, float, float]:

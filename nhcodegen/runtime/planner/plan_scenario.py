@@ -39,10 +39,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.numbers import number, suggest
-from nhcodegen.runtime.planning.field import Obstacles, PotentialField
-from nhcodegen.runtime.planning.planner import PlanResult, plan
-from nhcodegen.runtime.simulation.scenario import read_toml
+from nhcodegen.runtime.planner.field import Obstacles, PotentialField
+from nhcodegen.runtime.planner.planner import PlanResult, plan
+from nhcodegen.runtime.scenario_values import number, suggest
+from nhcodegen.runtime.simulation.scenario_files import read_toml
 
 KEYS = {"name", "description", "kind", "start", "goal", "xi", "eta", "rho0", "m", "n", "potentials", "step", "tolerance",
         "max_iterations", "window", "obstacles", "track"}

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from nhcodegen.runtime.planning.field import PotentialField
+from nhcodegen.runtime.planner.field import PotentialField
 
 
 @dataclass

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.planning.path_reference import PathReference
-from nhcodegen.runtime.planning.planner import PlanResult
-from nhcodegen.runtime.planning.scenario import PlanScenario, run_plans
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.planner.plan_scenario import PlanScenario, run_plans
+from nhcodegen.runtime.planner.planner import PlanResult
+from nhcodegen.runtime.simulation.path_reference import PathReference
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 from nhcodegen.runtime.simulation.simulate import SimulationResult, simulate
 
 SETTLE = 10.0  # s of simulation after the reference has stopped at the goal

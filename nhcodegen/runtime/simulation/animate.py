@@ -1,5 +1,5 @@
-"""Watching the robot move: an animated GIF (and an MP4 where ffmpeg exists) of a run, or of planned
-paths growing over their potential field (matplotlib's animation with the pillow writer).
+"""Watching the robot move: an animated GIF (and an MP4 where ffmpeg exists) of a run (matplotlib's
+animation with the pillow writer; planned paths growing over their field: runtime.planner.plan_animation).
 
 The robot is drawn at its declared pose (POSE_NAMES) with the body and wheels its description
 declares (DRAWING, lengths resolved from the run's true parameters), its heading as an arrow, and a
@@ -18,7 +18,7 @@ import numpy as np
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.progress import Progress
 from nhcodegen.runtime.simulation.drawing import physical_params, shapes, trailer_axles, trailer_shapes
-from nhcodegen.runtime.simulation.plots import pyplot
+from nhcodegen.runtime.simulation.run_figures import pyplot
 
 FPS = 15
 SECONDS = 6.0
@@ -30,7 +30,8 @@ def _place(shape: np.ndarray, x: float, y: float, heading: float) -> np.ndarray:
     return shape @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
-def _save(anim, fig, path: Path, frames: int, label: str) -> list[Path]:
+def save_animation(anim, fig, path: Path, frames: int, label: str) -> list[Path]:
+    """Write ``anim`` to ``path`` (GIF, and an MP4 beside it where ffmpeg exists); returns the files."""
     from matplotlib.animation import FFMpegWriter, PillowWriter
 
     bar = Progress(frames, enabled=True, label=label, delay=0.0)
@@ -121,40 +122,4 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     anim = FuncAnimation(fig, frame, frames=n, interval=1000 / FPS, blit=False)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return _save(anim, fig, folder / "animation.gif", n, "rendering")
-
-
-def animate_plans(sc, results, folder: Path, seconds: float = SECONDS) -> list[Path]:
-    """planning.gif: every run's path growing over the potential field of the first 'new' run."""
-    from matplotlib.animation import FuncAnimation
-
-    from nhcodegen.runtime.planning.plots import draw_obstacles, plot_extent
-
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 5.4))
-    x0, x1, y0, y1 = plot_extent(sc, [r.path for r in results])
-    Xg, Yg = np.meshgrid(np.linspace(x0, x1, 160), np.linspace(y0, y1, 160))
-    base = next((r for r in results if r.info.get("kind") == "new"), results[0])
-    U = sc.field(base.info["kind"], base.info["n"] or 0.0).potential_grid(Xg, Yg)
-    U = np.where(np.isfinite(U) & (U > 0), U, np.nan)
-    ax.contour(Xg, Yg, U, levels=np.geomspace(np.nanpercentile(U, 1), np.nanpercentile(U, 99), 20), cmap="viridis",
-               linewidths=0.6)
-    draw_obstacles(ax, sc)
-    lines = [ax.plot([], [], lw=2, color=f"C{k + 1}", label=r.label)[0] for k, r in enumerate(results)]
-    ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x [m]", ylabel="y [m]", title=f"{sc.name}: planning")
-    ax.set_aspect("equal")
-    ax.legend(loc="upper right", fontsize="small")
-    longest = max(len(r.path) for r in results)
-    n = max(2, int(seconds * FPS))
-
-    def frame(k: int):
-        upto = round((k + 1) / n * longest)
-        for line, r in zip(lines, results, strict=True):
-            P = r.path[: max(1, min(upto, len(r.path)))]
-            line.set_data(P[:, 0], P[:, 1])
-        return lines
-
-    anim = FuncAnimation(fig, frame, frames=n, interval=1000 / FPS, blit=False)
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    return _save(anim, fig, folder / "planning.gif", n, "rendering")
+    return save_animation(anim, fig, folder / "animation.gif", n, "rendering")

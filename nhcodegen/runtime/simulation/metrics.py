@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nhcodegen.runtime.simulation.conditions import reference_conditions
+from nhcodegen.runtime.simulation.reference_conditions import reference_conditions
 
 
 def _segment(t, e, names, lo, hi, closed=False):

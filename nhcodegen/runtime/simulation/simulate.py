@@ -19,10 +19,11 @@ from nhcodegen.errors import InputError, NhcodegenError, ScenarioError, Simulati
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.progress import Progress
 from nhcodegen.runtime.simulation.budget import Budget
-from nhcodegen.runtime.simulation.conditions import check_requires
-from nhcodegen.runtime.simulation.cref import simulate_c
+from nhcodegen.runtime.simulation.c_reference import simulate_c
 from nhcodegen.runtime.simulation.reference import check_names, half_step_samples
-from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
+from nhcodegen.runtime.simulation.reference_conditions import check_requires
+from nhcodegen.runtime.simulation.scenario import Scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 METHODS = ("rk4", "solve_ivp")
 
@@ -82,7 +83,7 @@ class SimulationResult:
 
     def plot(self, folder) -> list[Path]:
         """Write the run's figures into ``folder`` (see plots.py); returns their paths."""
-        from nhcodegen.runtime.simulation.plots import plot_result
+        from nhcodegen.runtime.simulation.run_figures import plot_result
 
         return plot_result(self, Path(folder))
 

@@ -30,10 +30,11 @@ from pathlib import Path
 import numpy as np
 
 from nhcodegen.errors import Interrupted, NhcodegenError
-from nhcodegen.runtime.simulation.conditions import check_requires, reference_conditions
-from nhcodegen.runtime.simulation.cref import half_step_samples_fast
+from nhcodegen.runtime.simulation.c_reference import half_step_samples_fast
 from nhcodegen.runtime.simulation.reference import half_step_samples
-from nhcodegen.runtime.simulation.scenario import Scenario, load_scenario
+from nhcodegen.runtime.simulation.reference_conditions import check_requires, reference_conditions
+from nhcodegen.runtime.simulation.scenario import Scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 from nhcodegen.runtime.simulation.simulate import hold_mask
 from nhcodegen.runtime.simulation.sweep_store import MANIFEST, TABLE, SweepStore, table_text, write_atomic
 

@@ -1,5 +1,5 @@
-"""The one validator of numbers read from scenario and planning files: every bad value ends in one
-line naming the file, the key and the rule."""
+"""The validators of values read from scenario and planning files (numbers, table keys): every bad
+value ends in one line naming the file, the key and the rule."""
 
 from __future__ import annotations
 
@@ -35,3 +35,10 @@ def suggest(key: str, options) -> str:
 
     close = difflib.get_close_matches(key, sorted(options), n=1, cutoff=0.5)
     return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def check_keys(table: dict, allowed, section: str, where: str) -> None:
+    """A ScenarioError "<where>: unknown key '<section>.<k>'" (with a suggestion) for a key not in ``allowed``."""
+    for k in table:
+        if k not in allowed:
+            raise ScenarioError(f"{where}: unknown key '{section}.{k}'{suggest(k, allowed)}")
