@@ -29,7 +29,7 @@ demo: $(STAMP)
 	$(PYTHON) -m nhcodegen.cli simulate plan_track --out results/plan_track
 
 test: $(STAMP)
-	$(PYTHON) -m pytest -q
+	$(PYTHON) -m pytest -q -n auto
 
 bench: $(STAMP)
 	$(PYTHON) benchmarks/run.py

@@ -134,7 +134,8 @@ def condition_files(_spec=None) -> dict[str, str]:
         f"with the maximum at $s^* = {sp.latex(s_star)}$ when $n < 4$ and $s^* \\le \\rho_0$:",
         f"$\\kappa = {sp.latex(inner)}$; otherwise at $s = \\rho_0$: $\\kappa = {sp.latex(edge)}$.",
         "",
-        "The condition is sufficient. `tests/test_planning.py` scans $(g, \\rho_0, n, \\xi/\\eta)$: above $\\kappa$ no",
+        "The condition is sufficient. `tests/runtime/planner/test_planning.py` scans "
+        "$(g, \\rho_0, n, \\xi/\\eta)$: above $\\kappa$ no",
         "sign change of $U'$ is ever found on the line, and below the exact (scanned) threshold a spurious",
         "equilibrium exists, where the planner stalls. The generated function `kappa(line)` evaluates the bound.",
         "",

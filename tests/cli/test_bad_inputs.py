@@ -17,7 +17,7 @@ from nhcodegen.cli import main
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BASE = shipped_scenarios()["fukao2000"].read_text()
 PLAN = shipped_scenarios()["gnron_circle"].read_text()
 UNI = (ROOT / "derive" / "unicycle.py").read_text()

@@ -124,7 +124,7 @@ def test_version_and_list(capsys):
 def test_derive_if_stale_judges_by_digest(tmp_path, capsys):
     d = tmp_path / "derive"
     d.mkdir()
-    text = (Path(__file__).resolve().parents[1] / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
+    text = (Path(__file__).resolve().parents[2] / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
     (d / "uni.py").write_text(text)
     gen = tmp_path / "gen"
     assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q"]) == 0
@@ -145,7 +145,7 @@ def test_committed_generated_is_fresh_by_digest():
     """What a fresh clone's `make demo` relies on: no robot needs deriving."""
     from nhcodegen.pipeline import is_fresh
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     stale = [p.stem for p in sorted((root / "derive").glob("[!_]*.py")) if not is_fresh(p, root / "generated")]
     assert stale == []
 
@@ -165,7 +165,7 @@ def test_animations(tmp_path):
 
 def test_ctrl_c_is_one_line_and_status_130(monkeypatch, capsys):
     """Ctrl-C in any command: `nhcodegen: interrupted` and the conventional exit status 130, no traceback
-    (a sweep says what it kept: tests/test_sweep_resume.py)."""
+    (a sweep says what it kept: tests/runtime/simulation/test_sweep_resume.py)."""
     import nhcodegen.cli as cli
 
     def interrupted(args):

@@ -4,7 +4,7 @@ import dataclasses
 
 import pytest
 import sympy as sp
-from test_bad_models import dd, diffdrive
+from broken_robots import dd, diffdrive
 
 from nhcodegen.errors import ControllerError, ModelError
 from nhcodegen.pipeline import run

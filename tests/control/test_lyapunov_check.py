@@ -16,7 +16,7 @@ from nhcodegen.model.description import load_controllers
 from nhcodegen.pipeline import run
 from nhcodegen.symbolic.derivation import derive
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
