@@ -6,6 +6,7 @@ expression; ``to_json`` and ``to_markdown`` print it deterministically.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 from collections.abc import Sequence
@@ -17,6 +18,7 @@ from nhcodegen.errors import ModelError
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic import checks, factored
 from nhcodegen.symbolic.dynamics import coriolis_christoffel, gravity_vector, mass_matrix
+from nhcodegen.symbolic.base_parameters import rank_along_motions
 from nhcodegen.symbolic.parameterize import KinematicParameters, Regressor, kinematic_parameters, regressor
 from nhcodegen.symbolic.reduction import ReducedDynamics, null_space_S, reduce_dynamics
 from nhcodegen.symbolic.simplify import trig_normal_matrix
@@ -138,8 +140,20 @@ def derive(robot: Robot, factor: bool | None = None) -> Derivation:
     reduced = reduce_dynamics(S, M, V, G, robot.B, q, dq)
     checks.check_input_matrix(robot, reduced.B_bar)
     reg = regressor(robot, reduced.M_bar, reduced.V_bar, reduced.G_bar)
+    reg = _checked_rank(robot, S, reg)
     kin = kinematic_parameters(robot, S)
     return Derivation(robot, M, V, G, S, reduced, reg, kin)
+
+
+def _checked_rank(robot: Robot, S: sp.Matrix, reg: Regressor) -> Regressor:
+    """The regressor with its rank along motions (q_dot = S nu) recorded; a p that motions cannot
+    determine entry by entry is refused, naming the entries (see base_parameters)."""
+    rank, dependent = rank_along_motions(robot, S, reg.Y)
+    if rank != len(reg.p):
+        names = ", ".join(reg.names[k] for k in dependent)
+        raise ModelError(robot.name, f"the regressor has rank {rank} along motions (q_dot = S nu) for {len(reg.p)} "
+                                     f"parameters: {names} cannot be told apart from the others by any motion")
+    return dataclasses.replace(reg, rank=rank)
 
 
 def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
@@ -159,7 +173,8 @@ def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
     checks.check_input_matrix(robot, reduced.B_bar)
     fr = factored.regressor(robot, R, M, V, G, taken)
     p = tuple(sp.factor_terms(sp.together(pj)) for pj in fr.p)
-    reg = Regressor(Y=fr.Y, p=p, names=tuple(f"p{j + 1}" for j in range(len(p))))
+    # the factored path finds its base parameters itself, by sampling with q_dot free (its rank)
+    reg = Regressor(Y=fr.Y, p=p, names=tuple(f"p{j + 1}" for j in range(len(p))), rank=len(p))
     kin = factored.kinematic_parameters(R)
     F = factored.Factored(definitions=(*R.S_defs, *Sd_defs, *fr.definitions), S_sym=S, S_dot_sym=S_dot)
     return Derivation(robot, M, V, G, S, reduced, reg, kin, F)
@@ -228,6 +243,8 @@ def to_dict(d: Derivation) -> dict:
         "B_bar": matrix_strings(d.B_bar),
         "Y": matrix_strings(d.Y),
         "p": {n: expr_string(e) for n, e in d.p.items()},
+        "rank": d.regressor.rank,
+        **({"Y0": matrix_strings(d.regressor.Y0)} if d.regressor.Y0 is not None else {}),
         "theta": {n: expr_string(e) for n, e in d.theta.items()},
         "sigma": {
             f"sigma{i + 1}{j}": [expr_string(x) for x in col]
@@ -303,9 +320,15 @@ def to_markdown(d: Derivation, extra_sections: Sequence[tuple[str, list[tuple[st
     block("Reduced gravity (eq. 5)", "\\bar G", d.G_bar, "G_bar")
     block("Reduced input matrix (eq. 5)", "\\bar B", d.B_bar)
     block("Regressor (Property 2'', eq. 8)", "Y", d.Y, "Y")
+    if d.regressor.Y0 is not None:
+        block("Known dynamics, feedforward (eq. 8: Y p + Y0)", "Y_0", d.regressor.Y0, "Y0")
     lines.extend(["## Parameters p (eq. 8)", ""])
     for n, e in d.p.items():
         lines.extend([f"- ${_tex(sp.Symbol(n))} = {_tex(e)}$"])
+    reg = d.regressor
+    lines.extend(["", f"rank of Y stacked along motions (q_dot = S nu, random points): {reg.rank} = len(p) "
+                      f"= {len(reg.p)}" + (f"; {len(reg.folded)} column(s) folded into others as base parameters"
+                                           if reg.folded else "")])
     lines.extend(["", "## Kinematic parameters θ (Assumption II.1, eq. 7)", ""])
     k = d.kinematic
     for i in range(len(k.sigma0)):

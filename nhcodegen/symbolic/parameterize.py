@@ -7,18 +7,31 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from nhcodegen.errors import ModelError
+from nhcodegen.symbolic.base_parameters import base_parameters
 from nhcodegen.symbolic.linear import linear_form
 from nhcodegen.symbolic.simplify import trig_normal
 
 
 @dataclass(frozen=True)
 class Regressor:
-    """M_bar nu_dot + V_bar nu + G_bar = Y(q, q_dot, nu, nu_dot) p (eq. 8)."""
+    """M_bar nu_dot + V_bar nu + G_bar = Y(q, q_dot, nu, nu_dot) p + Y0(q, q_dot, nu, nu_dot) (eq. 8).
+
+    Y0 is the part free of unknown parameters (known dynamics, zero in the paper's robots); the torque
+    law of Theorem III.1 includes it as feedforward and adapts nothing of it. ``rank`` is the rank of
+    Y stacked along motions (q_dot = S nu), equal to len(p) once ``derive`` has checked it; ``folded``
+    names the columns folded into others as base parameters (see ``base_parameters``)."""
 
     Y: sp.Matrix
     p: tuple[sp.Expr, ...]
     names: tuple[str, ...]
+    Y0: sp.Matrix | None = None
+    rank: int | None = None
+    folded: tuple[str, ...] = ()
+
+    @property
+    def feedforward(self) -> sp.Matrix:
+        """Y0, zeros when the dynamics have no known part."""
+        return self.Y0 if self.Y0 is not None else sp.zeros(self.Y.rows, 1)
 
 
 @dataclass(frozen=True)
@@ -56,28 +69,25 @@ def _dynamic_key(nu_dot: Sequence[sp.Symbol]):
 
 
 def regressor(robot, M_bar, V_bar, G_bar) -> Regressor:
-    """Y and a minimal p with M_bar nu_dot + V_bar nu + G_bar = Y p (Property 2'')."""
+    """Y, the base parameters p and the known part Y0 with M_bar nu_dot + V_bar nu + G_bar = Y p + Y0
+    (Property 2'', eq. 8): p is minimal over the motions, see :mod:`base_parameters`."""
     nu, nu_dot = sp.Matrix(robot.nu), sp.Matrix(robot.nu_dot)
-    if not robot.unknown:  # a fully known robot: a plant, nothing to adapt (Theorem III.1 refuses it)
-        return Regressor(Y=sp.zeros(len(robot.nu), 0), p=(), names=())
     E = M_bar * nu_dot + V_bar * nu + G_bar  # expanded by linear_form (in a polynomial ring when it can)
+    if not robot.unknown:  # a fully known robot: p is empty, all of the dynamics is feedforward
+        Y0 = sp.Matrix([trig_normal(sp.expand(e), robot.q.q) for e in E])
+        return Regressor(Y=sp.zeros(len(robot.nu), 0), p=(), names=(), Y0=Y0)
     signals = set(robot.q.q) | set(robot.q.dq) | set(robot.nu) | set(robot.nu_dot) | set(robot.known)
     form = linear_form(
         E, robot.unknown, signals, model=robot.name, what="M_bar nu_dot + V_bar nu + G_bar",
         key_order=_dynamic_key(robot.nu_dot),
     )
-    rest = [e for e in form.E0 if e != 0]
-    if rest:
-        # Property 2'' has no part free of the unknowns; adapting a known constant would be wrong.
-        raise ModelError(
-            robot.name,
-            f"M_bar nu_dot + V_bar nu + G_bar has a part free of unknown parameters ({sp.sstr(rest[0])}); "
-            "declare a parameter in it unknown",
-        )
+    Y0 = form.E0.applyfunc(lambda e: trig_normal(e, robot.q.q))  # known dynamics: feedforward, not adapted
     p = tuple(sp.factor_terms(sp.together(pj)) for pj in form.p)
-    names = tuple(f"p{j + 1}" for j in range(len(p)))
     Y = form.Y.applyfunc(lambda e: trig_normal(e, robot.q.q))
-    return Regressor(Y=Y, p=p, names=names)
+    Y, p, base = base_parameters(robot, Y, p)
+    names = tuple(f"p{j + 1}" for j in range(len(p)))
+    folded = tuple(f"column {k + 1}" for k in sorted(base.folded))
+    return Regressor(Y=Y, p=p, names=names, Y0=Y0 if any(e != 0 for e in Y0) else None, folded=folded)
 
 
 def kinematic_parameters(robot, S: sp.Matrix) -> KinematicParameters:
