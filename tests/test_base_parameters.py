@@ -11,13 +11,13 @@ import importlib
 import json
 import sys
 
+import fresh_robots
 import numpy as np
 import pytest
 import sympy as sp
+import two_wheeled
 from conftest import ROBOTS, ROOT
 
-import fresh_robots
-import two_wheeled
 from nhcodegen.symbolic import base_parameters as bp
 from nhcodegen.symbolic.derivation import derive, to_dict, to_markdown
 from nhcodegen.symbolic.linear import linear_form

@@ -3,13 +3,15 @@
 For any robot whose derivation satisfies Assumption II.1 and Property 2'' and whose kinematic
 controller satisfies Assumptions III.1-III.3:
 
-    tau           = B_bar^-1 (-K_d nu_tilde + Y_c p_hat - (dV1/dq S_hat)^T)        (13)
+    tau           = B_bar^-1 (-K_d nu_tilde + Y_c p_hat + Y0_c - (dV1/dq S_hat)^T)  (13)
     a_hat_dot     = T(q, q_r, a_hat)                                              (14)
     theta_hat_dot = Lambda_i (dV1/dq sigma_i)^T nu_tilde_i                        (15)
     p_hat_dot     = -Gamma Y_c^T nu_tilde                                         (16)
 
 with nu_tilde = nu - nu_c, Y_c = Y(q, q_dot, nu_c, nu_c_dot), S_hat = S(q, theta_hat), and nu_c_dot
-the exact total derivative of nu_c. V2 of (17) is built too, for checking eq. (18) along runs.
+the exact total derivative of nu_c. Y0_c is the known part of the dynamics (eq. 8 with Y p + Y0) at
+(nu_c, nu_c_dot): feedforward, exact, never adapted; with every parameter known p is empty, (16) has
+nothing to update and (13) is a computed-torque law. V2 of (17) is built too, for checking eq. (18) along runs.
 """
 
 from __future__ import annotations
@@ -75,14 +77,10 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     """Theorem III.1 for the derivation ``D`` and kinematic controller ``K``: dV1/dq, the exact total
     derivative of nu_c, Y_c, tau of (13), the laws (15)-(16) and V2 of (17), as a ControlDesign.
 
-    Raises ControllerError when the robot has no unknown parameter, the gains lack k_d, gamma or
+    Raises ControllerError when the gains lack k_d, gamma or
     lambda_, shapes do not match, or an assumption fails: nu_c, T or q_r_dot uses an unknown parameter
     (Assumption III.1), or dV1/dq does (Assumption III.3)."""
     r = D.robot
-    if not r.unknown:
-        raise ControllerError(r.name, f"controller '{K.name}': the robot has no unknown parameter, so Theorem III.1 "
-                                      "has nothing to adapt; declare the unknown ones, or derive the robot as a plant "
-                                      "(no controller)")
     if D.factored is not None:  # Y, M_bar there are written in definitions that substitution cannot reach
         raise ControllerError(r.name, "the controller design needs the expanded derivation: derive(robot, factor=False)")
     n_nu = len(r.nu)
@@ -128,13 +126,15 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     nu_c_dot_sym = tuple(sp.Symbol(f"{s}_c_dot") for s in r.nu_names)
     sub = {**dict(zip(r.nu, nu_c_sym, strict=True)), **dict(zip(r.nu_dot, nu_c_dot_sym, strict=True))}
     Y_c = D.Y.xreplace(sub)
+    Y0_c = D.regressor.feedforward.xreplace(sub)
 
     kin = D.kinematic
     theta_hat = tuple(tuple(sp.Symbol(f"{nm}_hat") for nm in col) for col in kin.names)
     p_hat = tuple(sp.Symbol(f"{nm}_hat") for nm in D.regressor.names)
     S_hat = kin.S_of(theta_hat)
     nu_tilde = sp.Matrix(r.nu) - sp.Matrix(nu_c_sym)
-    tau_pre = -k_d * nu_tilde + Y_c * sp.Matrix(p_hat) - (dV1_dq * S_hat).T
+    p_col = sp.Matrix(p_hat) if p_hat else sp.zeros(0, 1)
+    tau_pre = -k_d * nu_tilde + Y_c * p_col + Y0_c - (dV1_dq * S_hat).T
 
     th_dot = []
     for i in range(len(kin.sigma)):
@@ -144,7 +144,7 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     p_hat_dot = -gamma * Y_c.T * nu_tilde
 
     # V2 of (17), with the true p and theta as expressions of the physical parameters
-    p_tilde = sp.Matrix(p_hat) - sp.Matrix(D.regressor.p)
+    p_tilde = p_col - (sp.Matrix(D.regressor.p) if p_hat else sp.zeros(0, 1))
     th_tilde = sp.Matrix([th - tv for col_h, col_t in zip(theta_hat, kin.theta, strict=True)
                           for th, tv in zip(col_h, col_t, strict=True)])
     V2 = (

@@ -217,6 +217,10 @@ def _plant_functions(D, group, q, q_dot, nu, nu_dot, tau, physical, design, forw
             "regressor", (q, q_dot, nu, nu_dot, design), D.Y,
             "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p", "eq. 8",
         ),
+        *([FunctionSpec(
+            "feedforward", (q, q_dot, nu, nu_dot, design), D.regressor.feedforward,
+            "the known part Y0 of the dynamics, M_bar nu_dot + V_bar nu + G_bar = Y p + Y0", "eq. 8",
+        )] if D.regressor.Y0 is not None else []),
         FunctionSpec(
             "p_true", (physical,), _col(D.regressor.p), "the parameter vector p of eq. (8) from the physical parameters",
             "eq. 8", output_names=D.regressor.names,
