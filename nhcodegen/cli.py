@@ -62,6 +62,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return simulate_command(args)
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    """`nhcodegen identify`: see nhcodegen.runtime.commands.identify. Returns the exit status."""
+    from nhcodegen.runtime.commands.identify import identify_command
+
+    return identify_command(args)
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """`nhcodegen plan`: see nhcodegen.commands.plan_command. Returns the exit status."""
     from nhcodegen.commands.plan_command import plan_command
@@ -128,6 +135,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--compare", action="store_true",
                    help="also run the controller with exact and with wrong parameters, adaptation off")
     s.set_defaults(func=cmd_simulate)
+
+    i = sub.add_parser("identify", help="identify p (eq. 8) from a logged run by least squares",
+                       description="Least squares on the regressor: ROBOT's p from LOG.csv (columns t, the plant "
+                                   "state q then nu, and the torques held from each sample to the next).")
+    i.add_argument("robot", help="generated robot module")
+    i.add_argument("log", help="CSV log: t, PLANT_STATE_NAMES, TAU_NAMES")
+    i.add_argument("--out", default=None, help="output folder (default: results/<robot>_identified)")
+    i.add_argument("--cutoff", type=float, default=None, metavar="HZ",
+                   help="zero-phase low-pass of q, nu and tau at HZ before differencing (noisy logs; default: none)")
+    i.add_argument("--no-figures", action="store_true", help="skip identified.png")
+    i.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("plan", help="plan paths with the classic and the new potentials (Ge & Cui 2000)",
                        description="Descend the potential field of a planning scenario (gnron_circle, gnron_wall, "

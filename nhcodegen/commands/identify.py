@@ -1,0 +1,195 @@
+"""`nhcodegen identify ROBOT LOG.csv`: the parameters p of eq. (8) from a logged run, by least squares.
+
+The log has a column ``t``, the module's PLANT_STATE_NAMES (q, then nu) and its TAU_NAMES, the torque
+held from its sample to the next (zero-order hold). Between samples k and k+1 the reduced dynamics
+M_bar nu_dot + V_bar nu + G_bar = Y p + Y0 = B_bar tau (eqs. 5, 8) are taken at the midpoint:
+
+    nu_dot ~ (nu[k+1] - nu[k]) / dt,  q_dot ~ (q[k+1] - q[k]) / dt,  (q, nu) ~ their averages,
+    tau = tau[k],
+
+which is exact to O(dt^2) for a noise-free log and needs no filter. Measured logs (encoder angles, rates
+by differences) are noisy, and the differences amplify the noise: ``--cutoff HZ`` first passes q, nu
+and tau through the same zero-phase low-pass (a 4th-order Butterworth run forwards and backwards,
+scipy.signal.filtfilt), so that noise above HZ does not dominate; the torque is filtered like the
+states, so that both sides of the equation see the same filter.
+
+The stacked rows Y p = B_bar tau - Y0 are solved by least squares. Written to DIR/identified.json:
+``{"p": {"p1": {"value", "std"}, ...}, "rank", "condition_number", "samples", "cutoff_hz"}``, std from
+the residual variance times diag((A^T A)^-1). The condition number is that of A with its columns scaled
+to unit norm; above CONDITION_LIMIT (or below full rank) the log does not excite every entry, and a
+one-line warning names the entries that cannot be told apart (the largest components of the weakest
+right singular vector). DIR/identified.png plots measured against predicted B_bar tau.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from nhcodegen.errors import NhcodegenError
+
+#: a condition number (columns scaled to unit norm) above which entries of p are reported as not told apart
+CONDITION_LIMIT = 1e4
+
+
+def read_log(path: Path, names: list[str]) -> dict[str, np.ndarray]:
+    """The columns ``t`` and ``names`` of a CSV log as float arrays; one-line errors for what is missing."""
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise NhcodegenError(f"log {path}: cannot read ({exc.strerror})") from None
+    if len(rows) < 4:
+        raise NhcodegenError(f"log {path}: needs a header and at least 3 samples")
+    head = [h.strip() for h in rows[0]]
+    missing = [n for n in ["t", *names] if n not in head]
+    if missing:
+        raise NhcodegenError(f"log {path}: missing column(s) {', '.join(missing)} (needs t, {', '.join(names)})")
+    out = {}
+    for n in ["t", *names]:
+        j = head.index(n)
+        try:
+            col = np.array([float(r[j]) for r in rows[1:]])
+        except (ValueError, IndexError):
+            raise NhcodegenError(f"log {path}: column '{n}' has an entry that is not a number") from None
+        if not np.all(np.isfinite(col)):
+            raise NhcodegenError(f"log {path}: column '{n}' has a non-finite entry (row {int(np.argmin(np.isfinite(col))) + 2})")
+        out[n] = col
+    dt = np.diff(out["t"])
+    if np.any(dt <= 0):
+        raise NhcodegenError(f"log {path}: t must increase (row {int(np.argmax(dt <= 0)) + 3})")
+    return out
+
+
+def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float) -> np.ndarray:
+    """Zero-phase 4th-order Butterworth low-pass along axis 0 (filtfilt) at ``cutoff`` Hz."""
+    from scipy.signal import butter, filtfilt
+
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if not 0 < cutoff < fs / 2:
+        raise NhcodegenError(f"--cutoff must lie in (0, {fs / 2:g}) Hz, the Nyquist frequency of the log")
+    b, a = butter(4, cutoff / (fs / 2))
+    return filtfilt(b, a, x, axis=0)
+
+
+def regression_rows(model, log: dict, cutoff: float | None = None):
+    """A (rows, len(p)) and b (rows,) with A p = b: Y at the interval midpoints and B_bar tau - Y0."""
+    q_names, nu_names, tau_names = list(model.Q_NAMES), list(model.NU_NAMES), list(model.TAU_NAMES)
+    t = log["t"]
+    q = np.column_stack([log[n] for n in q_names])
+    nu = np.column_stack([log[n] for n in nu_names])
+    tau = np.column_stack([log[n] for n in tau_names])
+    if cutoff:
+        q, nu, tau = (lowpass(x, t, cutoff) for x in (q, nu, tau))
+    dt = np.diff(t)[:, None]
+    q_mid, nu_mid = (q[1:] + q[:-1]) / 2, (nu[1:] + nu[:-1]) / 2
+    q_dot, nu_dot = np.diff(q, axis=0) / dt, np.diff(nu, axis=0) / dt
+    phys_defaults = dict(model.PHYSICAL_DEFAULTS)
+    design_defaults = dict(getattr(model, "DESIGN_DEFAULTS", {}))
+    design = np.array([phys_defaults.get(n, design_defaults.get(n, 0.0)) for n in model.DESIGN_NAMES])
+    physical = np.array([phys_defaults[n] for n in model.PHYSICAL_NAMES])
+    N = len(dt)
+    D = np.broadcast_to(design, (N, len(design)))
+    P = np.broadcast_to(physical, (N, len(physical)))
+    Y = np.asarray(model.regressor(q_mid, q_dot, nu_mid, nu_dot, D)).reshape(N, len(nu_names), -1)
+    B = np.asarray(model.B_bar(q_mid, P)).reshape(N, len(nu_names), len(tau_names))
+    rhs = np.einsum("nij,nj->ni", B, tau[:-1])
+    if hasattr(model, "feedforward"):  # known dynamics Y0 (only modules that have them)
+        rhs = rhs - np.asarray(model.feedforward(q_mid, q_dot, nu_mid, nu_dot, D)).reshape(N, len(nu_names))
+    return Y.reshape(N * len(nu_names), -1), rhs.reshape(-1), N
+
+
+def identify(model, log: dict, cutoff: float | None = None) -> dict:
+    """Least squares for p (module doc); returns the identified.json object plus 'warning' (or None)
+    and the fit (measured, predicted) for the figure."""
+    A, b, N = regression_rows(model, log, cutoff)
+    names = list(model.P_NAMES)
+    if not names:
+        raise NhcodegenError(f"{model.ROBOT_NAME}: p is empty (every parameter is known); nothing to identify")
+    norms = np.linalg.norm(A, axis=0)
+    silent = norms <= 1e-8 * (norms.max() if norms.size else 1.0)  # columns the log does not excite at all
+    scale = np.where(silent, 1.0, norms)
+    As = A / scale
+    U, s, Vt = np.linalg.svd(As, full_matrices=False)
+    tol = s[0] * max(As.shape) * np.finfo(float).eps if s.size and s[0] > 0 else 0.0
+    rank = int(np.sum(s > tol))
+    cond = float(s[0] / s[-1]) if s[-1] > tol else float("inf")
+    x, *_ = np.linalg.lstsq(As, b, rcond=None)
+    p = x / scale
+    resid = b - A @ p
+    dof = max(A.shape[0] - rank, 1)
+    sigma2 = float(resid @ resid) / dof
+    if rank == len(names):
+        cov = sigma2 * np.linalg.inv(As.T @ As) / np.outer(scale, scale)
+        std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    else:
+        std = np.full(len(names), float("inf"))
+    warning = None
+    if rank < len(names) or cond > CONDITION_LIMIT:
+        weak = set(np.flatnonzero(silent))
+        for sk, v in zip(s, Vt, strict=True):  # every direction weaker than the limit allows
+            if sk <= s[0] / CONDITION_LIMIT:
+                a = np.abs(v)
+                weak |= {j for j in range(len(names)) if a[j] > 0.2 * a.max()}
+        what = f"rank {rank} of {len(names)}" if rank < len(names) else f"condition number {cond:.3g} > {CONDITION_LIMIT:g}"
+        warning = (f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
+                   f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
+    out = {
+        "p": {n: {"value": float(v), "std": float(e)} for n, v, e in zip(names, p, std, strict=True)},
+        "rank": rank,
+        "condition_number": cond,
+        "samples": int(N),
+        "cutoff_hz": cutoff,
+        "robot": model.ROBOT_NAME,
+    }
+    return {"result": out, "warning": warning, "measured": b.reshape(N, -1), "predicted": (A @ p).reshape(N, -1),
+            "t": log["t"][:-1] + np.diff(log["t"]) / 2}
+
+
+def _figure(path: Path, fit: dict, names) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    k = fit["measured"].shape[1]
+    fig, axes = plt.subplots(k, 1, figsize=(8, 2.4 * k), sharex=True, squeeze=False)
+    for i in range(k):
+        ax = axes[i, 0]
+        ax.plot(fit["t"], fit["measured"][:, i], lw=0.8, label="measured B_bar tau - Y0")
+        ax.plot(fit["t"], fit["predicted"][:, i], lw=0.8, ls="--", label="predicted Y p")
+        ax.set_ylabel(f"row {i + 1} ({names[i]})")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle("identification: measured against predicted torques (eq. 8)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def identify_command(args: argparse.Namespace) -> int:
+    """The CLI: load the module, read the log, fit, write identified.json and identified.png."""
+    from nhcodegen.runtime.loader import load
+
+    model = load(args.robot, "python")
+    names = [*model.PLANT_STATE_NAMES, *model.TAU_NAMES]
+    log = read_log(Path(args.log), names)
+    fit = identify(model, log, args.cutoff)
+    out = Path(args.out) if args.out else Path("results") / f"{args.robot}_identified"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "identified.json").write_text(json.dumps(fit["result"], indent=2) + "\n")
+    if not args.no_figures:
+        _figure(out / "identified.png", fit, list(model.NU_NAMES))
+    for n, v in fit["result"]["p"].items():
+        print(f"  {n} = {v['value']:.6g} +- {v['std']:.2g}")
+    r = fit["result"]
+    print(f"rank {r['rank']} of {len(r['p'])}, condition number {r['condition_number']:.3g}, {r['samples']} samples "
+          f"-> {out / 'identified.json'}")
+    if fit["warning"]:
+        print(f"warning: {fit['warning']}", file=sys.stderr)
+    return 0

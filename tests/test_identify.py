@@ -1,0 +1,129 @@
+"""`nhcodegen identify` (issue 20): p of eq. (8) from a log, by least squares on the regressor.
+
+The logs are written here by integrating the generated plant (plant_rhs, RK4 with the torque held from
+each sample to the next) under multi-sine torques; the recovered p is compared with p_true of the
+physical parameters (eq. 8), an independent path from the regressor the fit uses."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from nhcodegen.errors import NhcodegenError
+from nhcodegen.runtime.commands.identify import identify, read_log
+from nhcodegen.runtime.loader import load
+
+DT, T_END = 0.004, 40.0
+
+
+def multisine(t, amplitude=0.3):
+    return np.column_stack([
+        amplitude * (np.sin(2 * np.pi * 0.13 * t) + 0.6 * np.sin(2 * np.pi * 0.71 * t + 1) + 0.3 * np.sin(2 * np.pi * 1.9 * t)),
+        amplitude * (np.sin(2 * np.pi * 0.17 * t + 2) + 0.6 * np.sin(2 * np.pi * 0.53 * t) + 0.3 * np.sin(2 * np.pi * 2.3 * t + .5)),
+    ])
+
+
+def plant_log(m, torque):
+    phys = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])
+    n = int(round(T_END / DT))
+    t = np.arange(n + 1) * DT
+    U = torque(t)
+    x = np.zeros(len(m.PLANT_STATE_NAMES))
+    X = [x]
+    h = DT / 2
+
+    def f(x, u):
+        return np.asarray(m.plant_rhs(x, u, phys), float).ravel()
+
+    for k in range(n):
+        for _ in range(2):
+            k1 = f(x, U[k])
+            k2 = f(x + h / 2 * k1, U[k])
+            k3 = f(x + h / 2 * k2, U[k])
+            k4 = f(x + h * k3, U[k])
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        X.append(x)
+    X = np.array(X)
+    log = {"t": t, **{s: X[:, i] for i, s in enumerate(m.PLANT_STATE_NAMES)},
+           **{s: U[:, i] for i, s in enumerate(m.TAU_NAMES)}}
+    return log, np.asarray(m.p_true(phys), float).ravel()
+
+
+@pytest.fixture(scope="module")
+def diffdrive_log():
+    m = load("diffdrive", "python")
+    return m, *plant_log(m, multisine)
+
+
+def _values(fit):
+    return np.array([v["value"] for v in fit["result"]["p"].values()])
+
+
+def test_noise_free_log_recovers_p(diffdrive_log):
+    m, log, p_true = diffdrive_log
+    fit = identify(m, log)
+    assert np.max(np.abs(_values(fit) / p_true - 1)) < 1e-6
+    r = fit["result"]
+    assert r["rank"] == 3 and r["samples"] == len(log["t"]) - 1 and fit["warning"] is None
+
+
+def test_encoder_log_within_five_percent(diffdrive_log):
+    """4096-count wheel encoders, the rates nu from differenced angles, a 5 Hz zero-phase low-pass."""
+    m, log, p_true = diffdrive_log
+    count = 2 * np.pi / 4096
+    enc = dict(log)
+    for th, nu in (("theta_r", "nu1"), ("theta_l", "nu2")):
+        enc[th] = np.round(log[th] / count) * count
+        enc[nu] = np.gradient(enc[th], log["t"])
+    raw = identify(m, enc)  # the same log without the filter: noticeably worse
+    fit = identify(m, enc, cutoff=5.0)
+    err = np.max(np.abs(_values(fit) / p_true - 1))
+    assert err < 0.05
+    assert np.max(np.abs(_values(raw) / p_true - 1)) > err
+
+
+def test_a_log_that_does_not_turn_names_what_cannot_be_told_apart():
+    """Equal torques on both wheels: the robot drives straight, the turning entries are not excited."""
+    m = load("diffdrive", "python")
+    log, _ = plant_log(m, lambda t: np.column_stack([0.3 * np.sin(2 * np.pi * 0.2 * t)] * 2))
+    fit = identify(m, log)
+    assert fit["warning"] is not None and "cannot be told apart" in fit["warning"]
+    assert "p3" in fit["warning"] and "\n" not in fit["warning"]
+
+
+def _write(path, log):
+    keys = list(log)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(keys)
+        for row in zip(*(log[k] for k in keys), strict=True):
+            w.writerow([repr(float(v)) for v in row])
+
+
+def test_cli_writes_identified_json_and_figure(tmp_path, diffdrive_log):
+    m, log, p_true = diffdrive_log
+    _write(tmp_path / "log.csv", log)
+    proc = subprocess.run([sys.executable, "-m", "nhcodegen.cli", "identify", "diffdrive", "log.csv", "--out", "id"],
+                          capture_output=True, text=True, cwd=tmp_path, env=dict(os.environ))
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((tmp_path / "id" / "identified.json").read_text())
+    assert set(d) >= {"p", "rank", "condition_number", "samples"} and set(d["p"]) == {"p1", "p2", "p3"}
+    assert all(set(v) == {"value", "std"} for v in d["p"].values())
+    assert abs(d["p"]["p1"]["value"] / p_true[0] - 1) < 1e-6
+    assert (tmp_path / "id" / "identified.png").stat().st_size > 1000
+
+
+def test_bad_logs_get_one_line_errors(tmp_path):
+    (tmp_path / "a.csv").write_text("t,x\n0,1\n1,2\n2,3\n3,4\n")
+    with pytest.raises(NhcodegenError, match="missing column"):
+        read_log(tmp_path / "a.csv", ["x", "y"])
+    (tmp_path / "b.csv").write_text("t,x\n0,1\n1,nan\n2,3\n3,4\n")
+    with pytest.raises(NhcodegenError, match="non-finite"):
+        read_log(tmp_path / "b.csv", ["x"])
+    proc = subprocess.run([sys.executable, "-m", "nhcodegen.cli", "identify", "diffdrive", "a.csv"],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "missing column" in proc.stderr
