@@ -127,3 +127,22 @@ def test_bad_logs_get_one_line_errors(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "nhcodegen.cli", "identify", "diffdrive", "a.csv"],
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "missing column" in proc.stderr
+
+
+def test_p_from_starts_p_hat_at_the_identified_values(tmp_path):
+    import tomllib
+
+    from nhcodegen.errors import ScenarioError
+    from nhcodegen.runtime.simulation.scenario import from_dict, shipped_scenarios
+
+    ident = {"p": {"p1": {"value": 0.4, "std": 0.0}, "p2": {"value": -0.02, "std": 0.0}, "p3": {"value": 0.13, "std": 0.0}}}
+    (tmp_path / "identified.json").write_text(json.dumps(ident))
+    data = tomllib.loads(shipped_scenarios()["fukao2000"].read_text())
+    data["initial"] = {k: v for k, v in data["initial"].items() if not k.endswith("_hat") or not k.startswith("p")}
+    data["initial"]["p_from"] = "identified.json"
+    sc = from_dict(data, "t", tmp_path)
+    assert [sc.initial[f"p{j}_hat"] for j in (1, 2, 3)] == [0.4, -0.02, 0.13]
+    ident["p"].pop("p3")
+    (tmp_path / "identified.json").write_text(json.dumps(ident))
+    with pytest.raises(ScenarioError, match="the module's p is p1, p2, p3"):
+        from_dict(data, "t", tmp_path)

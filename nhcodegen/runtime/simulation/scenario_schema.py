@@ -9,6 +9,7 @@ raises a ScenarioError naming the key):
     name, robot, t_end, dt             the scenario's name, the robot (derive/<robot>.py), horizon and RK4 step [s]
     [robot_params]                     the true physical parameters (PHYSICAL_NAMES)
     [initial]                          the initial state (STATE_NAMES; PLANT_STATE_NAMES without a controller)
+    [initial] p_from = "identified.json"  p_hat from `nhcodegen identify` (relative to the scenario file)
     controller = "name"                one of the robot's controllers (default: its first)
     [gains]                            the design gains (required with a controller)
     [reference]                        kind = "paper" | "constant" | "expression" | "sampled" | "waypoints"
@@ -125,6 +126,31 @@ def _figures(spec, src: str) -> dict:
     return {"shade": tuple(out)}
 
 
+def _p_from(initial: dict, mod, src: str, base: Path | None) -> dict:
+    """[initial] p_from = "identified.json": p_hat starts at the values `nhcodegen identify` wrote."""
+    import json
+
+    name = initial.pop("p_from")
+    if not isinstance(name, str):
+        raise ScenarioError(f"{where(src)}: key 'initial.p_from' must be a file name (identified.json)")
+    path = Path(name) if base is None or Path(name).is_absolute() else base / name
+    try:
+        found = json.loads(path.read_text())["p"]
+        values = {k: float(v["value"]) for k, v in found.items()}
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ScenarioError(f"{where(src)}: key 'initial.p_from': cannot read p from {path} "
+                            f"({exc.__class__.__name__})") from None
+    names = list(getattr(mod, "P_NAMES", ()))
+    if sorted(values) != sorted(names):
+        raise ScenarioError(f"{where(src)}: key 'initial.p_from': {path} has p = {', '.join(values) or 'none'}, "
+                            f"the module's p is {', '.join(names) or 'empty'}")
+    for n in names:
+        if f"{n}_hat" in initial:
+            raise ScenarioError(f"{where(src)}: key 'initial.{n}_hat' is set by p_from; remove one of them")
+        initial[f"{n}_hat"] = values[n]
+    return initial
+
+
 def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scenario:
     """A Scenario from parsed TOML, every key checked against the generated module's declarations;
     ``src`` names it in errors, ``base`` is the folder relative file names are read from."""
@@ -155,6 +181,8 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
     inputs = None if closed else inputs_from_toml(data.get("inputs"), mod, src, base)
     state_names = tuple(mod.STATE_NAMES) if closed else tuple(mod.PLANT_STATE_NAMES)
     optional = tuple(mod.REF_POSE_NAMES) if getattr(reference, "pose", None) is not None and closed else ()
+    if isinstance(data.get("initial"), dict) and "p_from" in data["initial"]:
+        data = {**data, "initial": _p_from(dict(data["initial"]), mod, src, base)}
     initial = _table(data, "initial", state_names, src, optional=optional)
     if optional:
         given = [n for n in optional if n in initial]
