@@ -168,3 +168,14 @@ def test_the_scenario_errors_the_guide_quotes(guide):
     for (msg, _), line, path in zip(cases.items(), lines, paths, strict=True):
         assert line == f"scenario {Path(path).name}: {msg}"
         assert msg in guide_text
+
+
+def test_identify_recovers_the_carts_p(guide):
+    """Section 5: the log of the cart's own plant gives p = (mass, J) = (12, 0.8) to 1e-6."""
+    import json
+
+    root, _ = guide
+    d = json.loads((root / "results" / "ident" / "identified.json").read_text())
+    assert d["rank"] == 2 and d["samples"] == 4000
+    assert abs(d["p"]["p1"]["value"] / 12.0 - 1) < 1e-6 and abs(d["p"]["p2"]["value"] / 0.8 - 1) < 1e-6
+    assert (root / "results" / "ident" / "identified.png").exists()
