@@ -29,7 +29,7 @@ CUTS = (0.0, 25.0, 35.0, 60.0)
 
 def excitation_log(m) -> dict:
     phys = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])
-    t = np.arange(int(round(T_END / DT)) + 1) * DT
+    t = np.arange(round(T_END / DT) + 1) * DT
     U = 0.3 * np.column_stack([np.sin(2 * np.pi * 0.13 * t) + 0.6 * np.sin(2 * np.pi * 0.71 * t + 1),
                                np.sin(2 * np.pi * 0.17 * t + 2) + 0.6 * np.sin(2 * np.pi * 0.53 * t)])
     x, X, h = np.zeros(len(m.PLANT_STATE_NAMES)), [], DT / 2
@@ -67,7 +67,8 @@ def main(folder: Path) -> list[str]:
     (folder / "identified.json").write_text(json.dumps(fit["result"], indent=2) + "\n")
     data = tomllib.loads(shipped_scenarios()["fukao2000"].read_text())
     paper = from_dict(data, "fukao2000", shipped_scenarios()["fukao2000"].parent)
-    data["initial"] = {k: v for k, v in data["initial"].items() if not (k.startswith("p") and k.endswith("_hat"))} | {"p_from": "identified.json"}
+    kept = {k: v for k, v in data["initial"].items() if not (k.startswith("p") and k.endswith("_hat"))}
+    data["initial"] = kept | {"p_from": "identified.json"}
     ident = from_dict(data, "fukao2000 (identified p)", folder)
     lines = ["RMS errors e1 [m], e2 [m], e3 [rad] per segment, and max |nu_tilde| [rad/s] over the first 5 s:", "",
              "| p_hat(0) | " + " | ".join(f"[{a:g}, {b:g}] s" for a, b in pairwise(CUTS)) + " | max abs nu_tilde, t < 5 s |",

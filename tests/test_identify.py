@@ -23,13 +23,13 @@ DT, T_END = 0.004, 40.0
 def multisine(t, amplitude=0.3):
     return np.column_stack([
         amplitude * (np.sin(2 * np.pi * 0.13 * t) + 0.6 * np.sin(2 * np.pi * 0.71 * t + 1) + 0.3 * np.sin(2 * np.pi * 1.9 * t)),
-        amplitude * (np.sin(2 * np.pi * 0.17 * t + 2) + 0.6 * np.sin(2 * np.pi * 0.53 * t) + 0.3 * np.sin(2 * np.pi * 2.3 * t + .5)),
+        amplitude * (np.sin(2 * np.pi * 0.17 * t + 2) + 0.6 * np.sin(2 * np.pi * 0.53 * t) + 0.3 * np.sin(2 * np.pi * 2.3 * t + .5)),  # noqa: E501
     ])
 
 
 def plant_log(m, torque):
     phys = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])
-    n = int(round(T_END / DT))
+    n = round(T_END / DT)
     t = np.arange(n + 1) * DT
     U = torque(t)
     x = np.zeros(len(m.PLANT_STATE_NAMES))
@@ -105,7 +105,7 @@ def _write(path, log):
 
 
 def test_cli_writes_identified_json_and_figure(tmp_path, diffdrive_log):
-    m, log, p_true = diffdrive_log
+    _m, log, p_true = diffdrive_log
     _write(tmp_path / "log.csv", log)
     proc = subprocess.run([sys.executable, "-m", "nhcodegen.cli", "identify", "diffdrive", "log.csv", "--out", "id"],
                           capture_output=True, text=True, cwd=tmp_path, env=dict(os.environ))

@@ -115,7 +115,7 @@ def identify(model, log: dict, cutoff: float | None = None) -> dict:
     silent = norms <= 1e-8 * (norms.max() if norms.size else 1.0)  # columns the log does not excite at all
     scale = np.where(silent, 1.0, norms)
     As = A / scale
-    U, s, Vt = np.linalg.svd(As, full_matrices=False)
+    _U, s, Vt = np.linalg.svd(As, full_matrices=False)
     tol = s[0] * max(As.shape) * np.finfo(float).eps if s.size and s[0] > 0 else 0.0
     rank = int(np.sum(s > tol))
     cond = float(s[0] / s[-1]) if s[-1] > tol else float("inf")
@@ -131,7 +131,7 @@ def identify(model, log: dict, cutoff: float | None = None) -> dict:
         std = np.full(len(names), float("inf"))
     warning = None
     if rank < len(names) or cond > CONDITION_LIMIT:
-        weak = set(np.flatnonzero(silent))
+        weak: set[int] = {int(j) for j in np.flatnonzero(silent)}
         for sk, v in zip(s, Vt, strict=True):  # every direction weaker than the limit allows
             if sk <= s[0] / CONDITION_LIMIT:
                 a = np.abs(v)

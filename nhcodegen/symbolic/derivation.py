@@ -17,8 +17,8 @@ import sympy as sp
 from nhcodegen.errors import ModelError
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic import checks, factored
-from nhcodegen.symbolic.dynamics import coriolis_christoffel, gravity_vector, mass_matrix
 from nhcodegen.symbolic.base_parameters import rank_along_motions
+from nhcodegen.symbolic.dynamics import coriolis_christoffel, gravity_vector, mass_matrix
 from nhcodegen.symbolic.parameterize import KinematicParameters, Regressor, kinematic_parameters, regressor
 from nhcodegen.symbolic.reduction import ReducedDynamics, null_space_S, reduce_dynamics
 from nhcodegen.symbolic.simplify import trig_normal_matrix

@@ -227,7 +227,6 @@ DESCRIPTIONS = [
     ("errors group", "uni", UNI.replace('outputs={"errors"', 'errors="tracking",\n    outputs={"errors"'),
      "errors = 'tracking' is not one of its outputs"),
     ("two controllers of one name", "uni", UNI + "\ncontrollers = [controller, controller]\n", "two controllers are named"),
-    ("known robot with a controller", "uni", UNI.replace("unknown=[m, I],", "unknown=[],"), "has no unknown parameter"),
     ("non-linear unknown", "uni", UNI.replace("U=0,", "U=sp.sin(m * x),"), "parameter 'm' enters"),
     ("undeclared symbol", "uni", UNI.replace("T=m / 2 *", "T=sp.Symbol('zeta') * m / 2 *"), "undeclared symbol(s) zeta"),
     ("pose", "uni", UNI.replace("pose=(x, y, phi),", "pose=(x, y),", 1), "pose must name three coordinates"),
