@@ -140,11 +140,19 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Least squares on the regressor: ROBOT's p from LOG.csv (columns t, the plant "
                                    "state q then nu, and the torques held from each sample to the next).")
     i.add_argument("robot", help="generated robot module")
-    i.add_argument("log", help="CSV log: t, PLANT_STATE_NAMES, TAU_NAMES")
+    i.add_argument("log", nargs="?", default=None, help="CSV log: t, PLANT_STATE_NAMES, TAU_NAMES")
     i.add_argument("--out", default=None, help="output folder (default: results/<robot>_identified)")
     i.add_argument("--cutoff", type=float, default=None, metavar="HZ",
                    help="zero-phase low-pass of q, nu and tau at HZ before differencing (noisy logs; default: none)")
+    i.add_argument("--torque", choices=("held", "sampled"), default="held",
+                   help="held: each torque acts until the next sample (default); sampled: samples of a continuous "
+                        "torque, e.g. simulate's trajectory.csv (the interval's mean)")
     i.add_argument("--no-figures", action="store_true", help="skip identified.png")
+    i.add_argument("--design-excitation", action="store_true",
+                   help="instead of fitting, propose a multi-sine run minimizing cond(Y) and write DIR/excitation.toml")
+    i.add_argument("--tau-max", type=float, default=None, help="torque limit for --design-excitation")
+    i.add_argument("--t-end", type=float, default=40.0, help="length of the designed run in s (default: 40)")
+    i.add_argument("--candidates", type=int, default=8, help="multi-sines tried by --design-excitation (default: 8)")
     i.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("plan", help="plan paths with the classic and the new potentials (Ge & Cui 2000)",

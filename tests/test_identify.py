@@ -146,3 +146,32 @@ def test_p_from_starts_p_hat_at_the_identified_values(tmp_path):
     (tmp_path / "identified.json").write_text(json.dumps(ident))
     with pytest.raises(ScenarioError, match="the module's p is p1, p2, p3"):
         from_dict(data, "t", tmp_path)
+
+
+def test_design_excitation_writes_a_run_within_the_torque_limit_that_identifies_p(tmp_path):
+    """--design-excitation: the best of the multi-sines tried (lowest cond(Y)) as a scenario; its run,
+    simulated by `nhcodegen simulate`, stays within --tau-max and identifies p (torques sampled)."""
+    import tomllib
+
+    def cli(*a):
+        return subprocess.run([sys.executable, "-m", "nhcodegen.cli", *a], capture_output=True, text=True, cwd=tmp_path)
+
+    proc = cli("identify", "diffdrive", "--design-excitation", "--tau-max", "2", "--t-end", "20", "--candidates", "3",
+               "--out", "exc")
+    assert proc.returncode == 0, proc.stderr
+    conds = [float(c) for c in proc.stdout.splitlines()[0].split("condition numbers ")[1].split(", ")]
+    scenario = tomllib.loads((tmp_path / "exc" / "excitation.toml").read_text())
+    assert f"condition number {min(conds):.3g}" in scenario["description"]
+    assert scenario["reference"]["kind"] == "expression" and "sin(2 * pi" in scenario["reference"]["v_r"]
+    proc = cli("simulate", "exc/excitation.toml", "--sample", "0.002", "--out", "run", "--no-figures")
+    assert proc.returncode == 0, proc.stderr
+    with (tmp_path / "run" / "trajectory.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert max(abs(float(r[k])) for r in rows for k in ("tau_r", "tau_l")) <= 2.0
+    proc = cli("identify", "diffdrive", "run/trajectory.csv", "--torque", "sampled", "--out", "id", "--no-figures")
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((tmp_path / "id" / "identified.json").read_text())
+    m = load("diffdrive", "python")
+    p_true = np.ravel(m.p_true(np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])))
+    got = np.array([d["p"][n]["value"] for n in m.P_NAMES])
+    assert np.max(np.abs(got / p_true - 1)) < 1e-3

@@ -7,7 +7,9 @@ M_bar nu_dot + V_bar nu + G_bar = Y p + Y0 = B_bar tau (eqs. 5, 8) are taken at 
     nu_dot ~ (nu[k+1] - nu[k]) / dt,  q_dot ~ (q[k+1] - q[k]) / dt,  (q, nu) ~ their averages,
     tau = tau[k],
 
-which is exact to O(dt^2) for a noise-free log and needs no filter. Measured logs (encoder angles, rates
+which is exact to O(dt^2) for a noise-free log and needs no filter. A log of a continuous torque
+sampled at t[k] (``--torque sampled``, e.g. the trajectory.csv of ``nhcodegen simulate``) takes the
+interval's mean (tau[k] + tau[k+1]) / 2 instead, again O(dt^2). Measured logs (encoder angles, rates
 by differences) are noisy, and the differences amplify the noise: ``--cutoff HZ`` first passes q, nu
 and tau through the same zero-phase low-pass (a 4th-order Butterworth run forwards and backwards,
 scipy.signal.filtfilt), so that noise above HZ does not dominate; the torque is filtered like the
@@ -77,8 +79,15 @@ def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float) -> np.ndarray:
     return filtfilt(b, a, x, axis=0)
 
 
-def regression_rows(model, log: dict, cutoff: float | None = None):
-    """A (rows, len(p)) and b (rows,) with A p = b: Y at the interval midpoints and B_bar tau - Y0."""
+TORQUE_KINDS = ("held", "sampled")
+
+
+def regression_rows(model, log: dict, cutoff: float | None = None, torque: str = "held"):
+    """A (rows, len(p)) and b (rows,) with A p = b: Y at the interval midpoints and B_bar tau - Y0;
+    ``torque``: "held" (tau[k] acts over the interval) or "sampled" (samples of a continuous torque, such
+    as the trajectory.csv of `nhcodegen simulate`: the interval's mean (tau[k] + tau[k+1]) / 2)."""
+    if torque not in TORQUE_KINDS:
+        raise NhcodegenError(f"--torque must be one of {', '.join(TORQUE_KINDS)}, got {torque!r}")
     q_names, nu_names, tau_names = list(model.Q_NAMES), list(model.NU_NAMES), list(model.TAU_NAMES)
     t = log["t"]
     q = np.column_stack([log[n] for n in q_names])
@@ -98,16 +107,17 @@ def regression_rows(model, log: dict, cutoff: float | None = None):
     P = np.broadcast_to(physical, (N, len(physical)))
     Y = np.asarray(model.regressor(q_mid, q_dot, nu_mid, nu_dot, D)).reshape(N, len(nu_names), -1)
     B = np.asarray(model.B_bar(q_mid, P)).reshape(N, len(nu_names), len(tau_names))
-    rhs = np.einsum("nij,nj->ni", B, tau[:-1])
+    tau_k = tau[:-1] if torque == "held" else (tau[:-1] + tau[1:]) / 2
+    rhs = np.einsum("nij,nj->ni", B, tau_k)
     if hasattr(model, "feedforward"):  # known dynamics Y0 (only modules that have them)
         rhs = rhs - np.asarray(model.feedforward(q_mid, q_dot, nu_mid, nu_dot, D)).reshape(N, len(nu_names))
     return Y.reshape(N * len(nu_names), -1), rhs.reshape(-1), N
 
 
-def identify(model, log: dict, cutoff: float | None = None) -> dict:
+def identify(model, log: dict, cutoff: float | None = None, torque: str = "held") -> dict:
     """Least squares for p (module doc); returns the identified.json object plus 'warning' (or None)
     and the fit (measured, predicted) for the figure."""
-    A, b, N = regression_rows(model, log, cutoff)
+    A, b, N = regression_rows(model, log, cutoff, torque)
     names = list(model.P_NAMES)
     if not names:
         raise NhcodegenError(f"{model.ROBOT_NAME}: p is empty (every parameter is known); nothing to identify")
@@ -145,6 +155,7 @@ def identify(model, log: dict, cutoff: float | None = None) -> dict:
         "condition_number": cond,
         "samples": int(N),
         "cutoff_hz": cutoff,
+        "torque": torque,
         "robot": model.ROBOT_NAME,
     }
     return {"result": out, "warning": warning, "measured": b.reshape(N, -1), "predicted": (A @ p).reshape(N, -1),
@@ -176,10 +187,14 @@ def identify_command(args: argparse.Namespace) -> int:
     """The CLI: load the module, read the log, fit, write identified.json and identified.png."""
     from nhcodegen.runtime.loader import load
 
+    if args.design_excitation:
+        return _excitation_command(args)
+    if args.log is None:
+        raise NhcodegenError("identify needs LOG.csv (or --design-excitation to propose a run)")
     model = load(args.robot, "python")
     names = [*model.PLANT_STATE_NAMES, *model.TAU_NAMES]
     log = read_log(Path(args.log), names)
-    fit = identify(model, log, args.cutoff)
+    fit = identify(model, log, args.cutoff, args.torque)
     out = Path(args.out) if args.out else Path("results") / f"{args.robot}_identified"
     out.mkdir(parents=True, exist_ok=True)
     (out / "identified.json").write_text(json.dumps(fit["result"], indent=2) + "\n")
@@ -192,4 +207,20 @@ def identify_command(args: argparse.Namespace) -> int:
           f"-> {out / 'identified.json'}")
     if fit["warning"]:
         print(f"warning: {fit['warning']}", file=sys.stderr)
+    return 0
+
+
+def _excitation_command(args: argparse.Namespace) -> int:
+    """--design-excitation: write DIR/excitation.toml (see excitation.py)."""
+    from nhcodegen.runtime.commands.excitation import design_excitation, to_toml
+
+    if args.tau_max is None:
+        raise NhcodegenError("--design-excitation needs --tau-max, the torque limit (largest |tau| of the run)")
+    scenario, scored = design_excitation(args.robot, args.tau_max, t_end=args.t_end, candidates=args.candidates)
+    out = Path(args.out) if args.out else Path("results") / f"{args.robot}_excitation"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "excitation.toml").write_text(to_toml(scenario))
+    conds = ", ".join(f"{c.condition_number:.3g}" for c in scored)
+    print(f"{len(scored)} candidates, condition numbers {conds}")
+    print(f"{scenario['description']} -> {out / 'excitation.toml'}")
     return 0
