@@ -182,13 +182,18 @@ def motion_samples(robot, S: sp.Matrix, n_points: int, seed: int) -> list[np.nda
     r = robot
     values = {k: sp.Float(v) for k, v in r.parameters.items()}
     S_f = sp.lambdify([list(r.q.q)], S.xreplace(values), "numpy")
+    return _motions(robot, lambda q: np.asarray(S_f(q), dtype=float), n_points, seed)
+
+
+def _motions(robot, S_of_q, n_points: int, seed: int) -> list[np.ndarray]:
+    r = robot
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n_points):
         q = rng.uniform(-np.pi, np.pi, len(r.q.q))
         nu = rng.uniform(-2, 2, len(r.nu))
         nu_dot = rng.uniform(-2, 2, len(r.nu))
-        q_dot = np.asarray(S_f(q), dtype=float).reshape(len(r.q.q), len(r.nu)) @ nu
+        q_dot = np.asarray(S_of_q(q), dtype=float).reshape(len(r.q.q), len(r.nu)) @ nu
         out.append(np.concatenate([q, q_dot, nu, nu_dot]))
     return out
 
@@ -200,10 +205,18 @@ def rank_along_motions(robot, S: sp.Matrix, Y: sp.Matrix, *, n_points: int = N_P
     if Y.cols == 0:
         return 0, []
     r = robot
-    known = {k: sp.Float(r.parameters[k]) for k in r.known}
-    f = sp.lambdify([[*r.q.q, *r.q.dq, *r.nu, *r.nu_dot]], Y.xreplace(known), "numpy")
-    pts = motion_samples(robot, S, max(n_points, 2 * Y.cols), seed)
-    W = np.vstack([np.broadcast_to(np.asarray(f(x), dtype=float), Y.shape) for x in pts])
+    values = {k: sp.Float(v) for k, v in r.parameters.items()}
+    S_f = sp.lambdify([list(r.q.q)], S.xreplace(values), "numpy")
+    f = sp.lambdify([[*r.q.q, *r.q.dq, *r.nu, *r.nu_dot]], Y.xreplace(values), "numpy")
+    return rank_of_samples(robot, lambda q: np.asarray(S_f(q), dtype=float), f, Y.shape, n_points=n_points,
+                           seed=seed)
+
+
+def rank_of_samples(robot, S_of_q, Y_of_x, shape: tuple[int, int], *, n_points: int = N_POINTS,
+                    seed: int = SEED + 1) -> tuple[int, list[int]]:
+    """rank_along_motions with S(q) and Y(q, q_dot, nu, nu_dot) given as numeric functions."""
+    pts = _motions(robot, S_of_q, max(n_points, 2 * shape[1]), seed)
+    W = np.vstack([np.broadcast_to(np.asarray(Y_of_x(x), dtype=float), shape) for x in pts])
     kept: list[int] = []
     dependent = []
     for k in range(W.shape[1]):

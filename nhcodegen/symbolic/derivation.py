@@ -17,7 +17,7 @@ import sympy as sp
 from nhcodegen.errors import ModelError
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic import checks, factored
-from nhcodegen.symbolic.base_parameters import rank_along_motions
+from nhcodegen.symbolic.base_parameters import rank_along_motions, rank_of_samples
 from nhcodegen.symbolic.dynamics import coriolis_christoffel, gravity_vector, mass_matrix
 from nhcodegen.symbolic.parameterize import KinematicParameters, Regressor, kinematic_parameters, regressor
 from nhcodegen.symbolic.reduction import ReducedDynamics, null_space_S, reduce_dynamics
@@ -135,8 +135,8 @@ def derive(robot: Robot, factor: bool | None = None) -> Derivation:
     if rec is not None:
         try:
             return _derive_factored(robot, rec, M, V, G)
-        except factored.Unsupported:
-            pass
+        except factored.Unsupported:  # derived expanded: S written out
+            S = null_space_S(robot.A, q, [q.index(c) for c in robot.independent_velocities or ()], robot.name)
     reduced = reduce_dynamics(S, M, V, G, robot.B, q, dq)
     checks.check_input_matrix(robot, reduced.B_bar)
     reg = regressor(robot, reduced.M_bar, reduced.V_bar, reduced.G_bar)
@@ -145,14 +145,47 @@ def derive(robot: Robot, factor: bool | None = None) -> Derivation:
     return Derivation(robot, M, V, G, S, reduced, reg, kin)
 
 
-def _checked_rank(robot: Robot, S: sp.Matrix, reg: Regressor) -> Regressor:
+def _checked_rank(robot: Robot, S: sp.Matrix, reg: Regressor, rank_of=None) -> Regressor:
     """The regressor with its rank along motions (q_dot = S nu) recorded; a p that motions cannot
     determine entry by entry is refused, naming the entries (see base_parameters)."""
-    rank, dependent = rank_along_motions(robot, S, reg.Y)
+    rank, dependent = rank_of() if rank_of is not None else rank_along_motions(robot, S, reg.Y)
     if rank != len(reg.p):
         names = ", ".join(reg.names[k] for k in dependent)
         raise ModelError(robot.name, f"the regressor has rank {rank} along motions (q_dot = S nu) for {len(reg.p)} "
                                      f"parameters: {names} cannot be told apart from the others by any motion")
+    return dataclasses.replace(reg, rank=rank)
+
+
+def _checked_rank_factored(robot: Robot, S_sym: sp.Matrix, defs, reg: Regressor) -> Regressor:
+    """_checked_rank for a factored derivation: S and Y evaluated through their definitions (CasADi)."""
+    import casadi as ca
+    import numpy as np
+
+    from nhcodegen.codegen.to_casadi import Converter, bind
+
+    r = robot
+    groups = [r.q.q, r.q.dq, r.nu, r.nu_dot, tuple(r.parameters)]
+    ins = [ca.SX.sym(f"g{i}", len(g)) for i, g in enumerate(groups)]
+    conv = Converter({s: x[k] for g, x in zip(groups, ins, strict=True) for k, s in enumerate(g)})
+    for b in defs:
+        bind(conv, b)
+    f_S = ca.Function("S", ins, [conv.matrix(S_sym)])
+    f_Y = ca.Function("Y", ins, [conv.matrix(reg.Y)])
+    P = np.array([float(v) for v in r.parameters.values()])
+    n, k = len(r.q.q), len(r.nu)
+    zq, zk = np.zeros(n), np.zeros(k)
+
+    def S_of_q(q):
+        return np.array(f_S(q, zq, zk, zk, P))
+
+    def Y_of_x(x):
+        return np.array(f_Y(x[:n], x[n:2 * n], x[2 * n:2 * n + k], x[2 * n + k:], P))
+
+    rank, _ = rank_of_samples(r, S_of_q, Y_of_x, reg.Y.shape)
+    if rank != len(reg.p):
+        # the factored split folds only rational combinations; one with known coefficients (L^2 m_t
+        # against I_t) is left: the expanded path finds it exactly (base_parameters)
+        raise factored.Unsupported(f"p has {len(reg.p)} entries, rank {rank} along motions")
     return dataclasses.replace(reg, rank=rank)
 
 
@@ -173,8 +206,8 @@ def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
     checks.check_input_matrix(robot, reduced.B_bar)
     fr = factored.regressor(robot, R, M, V, G, taken)
     p = tuple(sp.factor_terms(sp.together(pj)) for pj in fr.p)
-    # the factored path finds its base parameters itself, by sampling with q_dot free (its rank)
-    reg = Regressor(Y=fr.Y, p=p, names=tuple(f"p{j + 1}" for j in range(len(p))), rank=len(p))
+    reg = Regressor(Y=fr.Y, p=p, names=tuple(f"p{j + 1}" for j in range(len(p))))
+    reg = _checked_rank_factored(robot, S, (*R.S_defs, *Sd_defs, *fr.definitions), reg)
     kin = factored.kinematic_parameters(R)
     F = factored.Factored(definitions=(*R.S_defs, *Sd_defs, *fr.definitions), S_sym=S, S_dot_sym=S_dot)
     return Derivation(robot, M, V, G, S, reduced, reg, kin, F)

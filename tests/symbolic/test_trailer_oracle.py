@@ -53,10 +53,17 @@ def test_trailers_against_kane(N):
     _check_against_kane(_module(res.files), N)
 
 
-def test_factored_path_forced_on_one_trailer_against_kane():
-    D = derive(trailer_robot(1), factor=True)
+def test_factored_path_forced_on_two_trailers_against_kane():
+    D = derive(trailer_robot(2), factor=True)
     assert D.factored is not None
-    _check_against_kane(_module(render_all(module_spec(D))), 1, seed=11)
+    _check_against_kane(_module(render_all(module_spec(D))), 2, seed=11)
+
+
+def test_factored_path_on_one_trailer_falls_back_to_base_parameters():
+    """One trailer: the factored split leaves L^2 m_t and I_t apart (known coefficients), which no motion
+    separates; derive falls back to the expanded path, whose base parameters fold them (issue 20)."""
+    D = derive(trailer_robot(1), factor=True)
+    assert D.factored is None and len(D.p) == D.regressor.rank == 4
 
 
 def _functions(D):
