@@ -179,3 +179,12 @@ def test_identify_recovers_the_carts_p(guide):
     assert d["rank"] == 2 and d["samples"] == 4000
     assert abs(d["p"]["p1"]["value"] / 12.0 - 1) < 1e-6 and abs(d["p"]["p2"]["value"] / 0.8 - 1) < 1e-6
     assert (root / "results" / "ident" / "identified.png").exists()
+
+
+def test_design_excitation_writes_a_scenario(guide):
+    import tomllib
+
+    root, outputs = guide
+    sc = tomllib.loads((root / "results" / "exc" / "excitation.toml").read_text())
+    assert sc["robot"] == "mycart" and sc["reference"]["kind"] == "expression"
+    assert "condition number" in _output_of(outputs, "--design-excitation")
