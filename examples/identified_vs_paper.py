@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 import nhcodegen
-from nhcodegen.runtime.commands.identify import identify
+from nhcodegen.runtime.identification import identify
 from nhcodegen.runtime.loader import load
-from nhcodegen.runtime.simulation.scenario import from_dict, shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+from nhcodegen.runtime.simulation.scenario_schema import from_dict
 
 DT, T_END = 0.004, 40.0
 CUTS = (0.0, 25.0, 35.0, 60.0)

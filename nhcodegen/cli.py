@@ -63,8 +63,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
-    """`nhcodegen identify`: see nhcodegen.runtime.commands.identify. Returns the exit status."""
-    from nhcodegen.runtime.commands.identify import identify_command
+    """`nhcodegen identify`: see nhcodegen.commands.identify_command. Returns the exit status."""
+    from nhcodegen.commands.identify_command import identify_command
 
     return identify_command(args)
 

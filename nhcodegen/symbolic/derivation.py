@@ -161,7 +161,7 @@ def _checked_rank_factored(robot: Robot, S_sym: sp.Matrix, defs, reg: Regressor)
     import casadi as ca
     import numpy as np
 
-    from nhcodegen.codegen.to_casadi import Converter, bind
+    from nhcodegen.spec.to_casadi import Converter, bind
 
     r = robot
     groups = [r.q.q, r.q.dq, r.nu, r.nu_dot, tuple(r.parameters)]

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from nhcodegen.errors import NhcodegenError
-from nhcodegen.runtime.commands.identify import identify, read_log
+from nhcodegen.runtime.identification import identify, read_log
 from nhcodegen.runtime.loader import load
 
 DT, T_END = 0.004, 40.0
@@ -133,7 +133,8 @@ def test_p_from_starts_p_hat_at_the_identified_values(tmp_path):
     import tomllib
 
     from nhcodegen.errors import ScenarioError
-    from nhcodegen.runtime.simulation.scenario import from_dict, shipped_scenarios
+    from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+    from nhcodegen.runtime.simulation.scenario_schema import from_dict
 
     ident = {"p": {"p1": {"value": 0.4, "std": 0.0}, "p2": {"value": -0.02, "std": 0.0}, "p3": {"value": 0.13, "std": 0.0}}}
     (tmp_path / "identified.json").write_text(json.dumps(ident))

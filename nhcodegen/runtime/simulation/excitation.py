@@ -63,7 +63,7 @@ def _base(m, robot: str, t_end: float) -> dict:
 
 
 def _condition(m, res) -> tuple[float, float]:
-    from nhcodegen.runtime.commands.identify import regression_rows
+    from nhcodegen.runtime.identification import regression_rows
 
     log = {"t": res.t, **{n: res.state(n) for n in m.PLANT_STATE_NAMES}, **{n: res.output(n) for n in m.TAU_NAMES}}
     A, _, _ = regression_rows(m, log)
@@ -79,7 +79,7 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
                       backend: str = "c") -> tuple[dict, list[Candidate]]:
     """The scenario (as a dict) of the best of ``candidates`` multi-sines, and every candidate scored."""
     from nhcodegen.runtime.loader import load
-    from nhcodegen.runtime.simulation.scenario import from_dict
+    from nhcodegen.runtime.simulation.scenario_schema import from_dict
     from nhcodegen.runtime.simulation.simulate import simulate
 
     if not tau_max > 0:

@@ -1,0 +1,76 @@
+"""`nhcodegen identify ROBOT LOG.csv [--out DIR]` and `--design-excitation`: the command around
+nhcodegen.runtime.identification (the fit) and nhcodegen.runtime.simulation.excitation (the design)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from nhcodegen.errors import NhcodegenError
+from nhcodegen.runtime.identification import identify, read_log
+
+
+def _figure(path: Path, fit: dict, names) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    k = fit["measured"].shape[1]
+    fig, axes = plt.subplots(k, 1, figsize=(8, 2.4 * k), sharex=True, squeeze=False)
+    for i in range(k):
+        ax = axes[i, 0]
+        ax.plot(fit["t"], fit["measured"][:, i], lw=0.8, label="measured B_bar tau - Y0")
+        ax.plot(fit["t"], fit["predicted"][:, i], lw=0.8, ls="--", label="predicted Y p")
+        ax.set_ylabel(f"row {i + 1} ({names[i]})")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle("identification: measured against predicted torques (eq. 8)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def identify_command(args: argparse.Namespace) -> int:
+    """The CLI: load the module, read the log, fit, write identified.json and identified.png."""
+    from nhcodegen.runtime.loader import load
+
+    if args.design_excitation:
+        return _excitation_command(args)
+    if args.log is None:
+        raise NhcodegenError("identify needs LOG.csv (or --design-excitation to propose a run)")
+    model = load(args.robot, "python")
+    names = [*model.PLANT_STATE_NAMES, *model.TAU_NAMES]
+    log = read_log(Path(args.log), names)
+    fit = identify(model, log, args.cutoff, args.torque)
+    out = Path(args.out) if args.out else Path("results") / f"{args.robot}_identified"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "identified.json").write_text(json.dumps(fit["result"], indent=2) + "\n")
+    if not args.no_figures:
+        _figure(out / "identified.png", fit, list(model.NU_NAMES))
+    for n, v in fit["result"]["p"].items():
+        print(f"  {n} = {v['value']:.6g} +- {v['std']:.2g}")
+    r = fit["result"]
+    print(f"rank {r['rank']} of {len(r['p'])}, condition number {r['condition_number']:.3g}, {r['samples']} samples "
+          f"-> {out / 'identified.json'}")
+    if fit["warning"]:
+        print(f"warning: {fit['warning']}", file=sys.stderr)
+    return 0
+
+
+def _excitation_command(args: argparse.Namespace) -> int:
+    """--design-excitation: write DIR/excitation.toml (see excitation.py)."""
+    from nhcodegen.runtime.simulation.excitation import design_excitation, to_toml
+
+    if args.tau_max is None:
+        raise NhcodegenError("--design-excitation needs --tau-max, the torque limit (largest |tau| of the run)")
+    scenario, scored = design_excitation(args.robot, args.tau_max, t_end=args.t_end, candidates=args.candidates)
+    out = Path(args.out) if args.out else Path("results") / f"{args.robot}_excitation"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "excitation.toml").write_text(to_toml(scenario))
+    conds = ", ".join(f"{c.condition_number:.3g}" for c in scored)
+    print(f"{len(scored)} candidates, condition numbers {conds}")
+    print(f"{scenario['description']} -> {out / 'excitation.toml'}")
+    return 0
