@@ -51,6 +51,7 @@ robot = Robot(
              I_w: "nonnegative", I_m: "nonnegative"},
     input_names=("tau_r", "tau_l"),
     drawing={"body": (2.0, 1.3), "offset": "d", "wheels": [(0.0, "-b", "r"), (0.0, "b", "r")]},  # Fig. 1; a = 2 m
+    plant_model="diffdrive.xml",  # the same robot in MuJoCo (sphere wheels, a frictionless caster)
     units={"x": "m", "y": "m", "phi": "rad", "theta_r": "rad", "theta_l": "rad", "nu1": "rad/s",
            "nu2": "rad/s", "b": "m", "d": "m", "r": "m", "m_c": "kg", "m_w": "kg", "I_c": "kg m^2",
            "I_w": "kg m^2", "I_m": "kg m^2", "tau_r": "N m", "tau_l": "N m"},

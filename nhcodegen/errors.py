@@ -37,3 +37,14 @@ class SimulationError(NhcodegenError, FloatingPointError):
 
 class Interrupted(NhcodegenError):
     """A long run stopped by Ctrl-C; the message says what was finished and where it is kept."""
+
+
+class PlantDiverged(SimulationError):
+    """A plant that became non-finite or unstable (a physics engine's warning): the run stops at ``t``.
+
+    The message is one line naming the time; a loop records ``t`` and the message in metrics.json."""
+
+    def __init__(self, t: float, message: str) -> None:
+        self.t = float(t)
+        self.reason = message
+        super().__init__(f"the plant diverged at t = {self.t:.6g} s: {message}")

@@ -161,6 +161,11 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
             ("Kinematic Lyapunov check (eq. 12)", check.markdown_lines()),  # type: ignore[union-attr]
         ]
     files["derivation.md"] = to_markdown(D, extra)
+    if robot.plant_model:  # the MuJoCo model the robot ships (PLANT_MODEL), beside the code
+        model = Path(robot.plant_model)
+        if not model.is_file():
+            raise ModelError(robot.name, f"plant_model: no such file {model}")
+        files[model.name] = model.read_text()
     return Result(D, C, spec, files)
 
 

@@ -7,6 +7,7 @@ named input groups, outputs, bindings and docstrings with equation numbers.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import sympy as sp
 
@@ -81,6 +82,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
         "CONTROLLERS": dict(controllers or ({C.controller.name: r.name} if C is not None else {})),
         "POSE_NAMES": tuple(str(p) for p in r.pose) if r.pose else (),
         "DRAWING": dict(r.drawing),
+        "PLANT_MODEL": Path(r.plant_model).name if r.plant_model else "",
         "PLANT_STATE_NAMES": (*q.names, *nu.names),
         "DOMAINS": {**r.domains, **(C.controller.domains if C is not None else {})},
         "Q_NAMES": q.names,

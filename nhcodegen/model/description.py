@@ -95,7 +95,15 @@ def load_controllers(path: Path) -> tuple[Robot, list[KinematicController], str]
     if robot.name != path.stem:
         raise ModelError(path.stem, f"{path} defines the robot '{robot.name}': name the file {robot.name}.py or the "
                                     f"robot '{path.stem}' (generated/{robot.name}/ belongs to {robot.name}.py)")
-    return robot, controllers_of(mod, robot), path.read_text()
+    source = path.read_text()
+    if robot.plant_model is not None:  # relative to the description; its text joins the source (the digest)
+        model = Path(robot.plant_model)
+        model = model if model.is_absolute() else path.parent / model
+        if not model.is_file():
+            raise ModelError(robot.name, f"plant_model: no such file {model}")
+        robot.plant_model = str(model)
+        source += f"\n# plant model {model.name}\n" + model.read_text()
+    return robot, controllers_of(mod, robot), source
 
 
 def load_description(path: Path) -> tuple[Robot, KinematicController | None, str]:

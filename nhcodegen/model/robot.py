@@ -142,6 +142,10 @@ class Robot:
     domains:
         (optional) the admissible values of parameters: "positive", "nonnegative", "nonzero" or an
         interval (low, high); scenarios and sweeps outside them are refused before a run.
+    plant_model:
+        (optional) a MuJoCo model of the robot, an MJCF (``.xml``) or URDF (``.urdf``) file, relative to
+        the description's folder; ``nhcodegen derive`` copies it into the generated folder and declares
+        it as PLANT_MODEL, the model a scenario's ``[plant] kind = "mujoco"`` builds by default.
     """
 
     name: str
@@ -164,6 +168,7 @@ class Robot:
     pose: Sequence[sp.Symbol] | None = None
     domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
     drawing: Mapping[str, object] = field(default_factory=dict)
+    plant_model: str | None = None
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -218,6 +223,11 @@ class Robot:
             self.pose = tuple(sp.Symbol(str(p)) for p in self.pose)
             if len(self.pose) != 3 or any(p not in self.q.q for p in self.pose):
                 raise ModelError(self.name, "pose must name three coordinates (x, y, heading)")
+        if self.plant_model is not None:
+            self.plant_model = str(self.plant_model)
+            if not self.plant_model.endswith((".xml", ".urdf")):
+                raise ModelError(self.name, f"plant_model must be an MJCF (.xml) or URDF (.urdf) file, got "
+                                            f"{self.plant_model!r}")
         self.domains = check_domains(self.domains, self.parameters, self.name)
         self.drawing = _check_drawing(self.drawing, {str(p) for p in self.parameters}, self.name,
                                       {str(c) for c in self.q.q})

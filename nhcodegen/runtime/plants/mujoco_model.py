@@ -1,0 +1,139 @@
+"""A MuJoCo model of a generated robot, and how its joints map to the module's declarations.
+
+The model comes from an MJCF or URDF file: the scenario's ``[plant] model``, else the PLANT_MODEL the
+robot ships in its generated folder. Joints are matched to the module's coordinates by name
+(Q_NAMES); every coordinate must be a 1-dof joint (slide or hinge) of the model, other joints (a
+chassis's height) are free. Inputs map to actuators named after TAU_NAMES or, without those, to the
+joint each input drives, read from the module's own B_bar = S^T B and S (an input that acts on one
+coordinate j has B_bar's column proportional to S's row j). Wheels are the geoms of the bodies that
+carry a driven or rolling joint and touch the ground; every other geom off the ground (a caster) is
+made frictionless. Contact settings of the ``[plant]`` table apply to every geom.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from nhcodegen.errors import ScenarioError
+from nhcodegen.runtime.loader import generated_dir
+
+
+def model_file(m, model: str | None, base_dir: Path, src: str) -> Path:
+    """The MJCF/URDF file of the plant: ``model`` relative to ``base_dir``, else the module's PLANT_MODEL."""
+    where = f"scenario {src}"
+    if model is not None:
+        path = Path(model) if Path(model).is_absolute() else Path(base_dir) / model
+        if not path.is_file():
+            raise ScenarioError(f"{where}: key 'plant.model': no such file {path}")
+        return path
+    shipped = getattr(m, "PLANT_MODEL", "")
+    if not shipped:
+        raise ScenarioError(f"{where}: [plant] kind = \"mujoco\" needs 'plant.model' (an MJCF .xml or URDF .urdf "
+                            f"file): '{m.ROBOT}' ships no model (Robot(plant_model=...))")
+    path = generated_dir(m.ROBOT) / shipped
+    if not path.is_file():
+        raise ScenarioError(f"{where}: '{m.ROBOT}' declares the plant model {shipped}, missing from {path.parent} "
+                            f"(run `nhcodegen derive {m.ROBOT_NAME}`)")
+    return path
+
+
+def load_model(path: Path, src: str):
+    """The compiled MjModel of an MJCF or URDF file (a ground plane added where there is none)."""
+    import mujoco
+
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        if not any(g.type == mujoco.mjtGeom.mjGEOM_PLANE for g in spec.worldbody.geoms):
+            spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1])
+        return spec.compile()
+    except (ValueError, mujoco.FatalError) as exc:  # MuJoCo's parse and compile errors
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ScenarioError(f"scenario {src}: plant model {path.name}: {first}") from None
+
+
+@dataclass
+class Mapping:
+    """Where the module's q, nu and tau live in the MuJoCo model."""
+
+    qpos: np.ndarray  # qpos address of each coordinate (Q_NAMES)
+    qvel: np.ndarray  # qvel address of each coordinate
+    joints: np.ndarray  # joint id of each coordinate
+    actuators: np.ndarray | None  # actuator id of each input (TAU_NAMES), or None: applied joint forces
+    tau_dofs: np.ndarray  # the dof each input drives (used without actuators)
+    tau_gains: np.ndarray  # and its gain
+    wheels: list[tuple[str, int, int]]  # (coordinate, joint id, geom id) of each wheel contact
+    ground: int  # the ground plane's geom id
+
+
+def joint_mapping(mj, m, physical: np.ndarray, src: str) -> Mapping:
+    """The Mapping of the module ``m`` onto the MjModel ``mj``, or a ScenarioError naming what is missing."""
+    import mujoco
+
+    where = f"scenario {src}: plant model"
+    names = [mj.joint(j).name for j in range(mj.njnt)]
+    joints = []
+    for c in m.Q_NAMES:
+        if c not in names:
+            raise ScenarioError(f"{where} has no joint '{c}' (every coordinate of {m.ROBOT}, {', '.join(m.Q_NAMES)}, "
+                                f"must be a joint of that name; it has {', '.join(names) or 'none'})")
+        j = names.index(c)
+        if int(mj.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)):
+            raise ScenarioError(f"{where}: joint '{c}' must be a slide or hinge joint (one coordinate)")
+        joints.append(j)
+    jid = np.array(joints)
+    acts = [mj.actuator(a).name for a in range(mj.nu)]
+    actuators = None
+    if all(t in acts for t in m.TAU_NAMES):
+        actuators = np.array([acts.index(t) for t in m.TAU_NAMES])
+    dofs, gains = _driven(m, physical, src) if actuators is None else ([], np.zeros(0))
+    ground = next((g for g in range(mj.ngeom) if int(mj.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE)), -1)
+    pose = set(getattr(m, "POSE_NAMES", ()))
+    rolling = {c for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == int(mujoco.mjtJoint.mjJNT_HINGE)}
+    wheels = []
+    for k, c in enumerate(m.Q_NAMES):
+        if c not in rolling:
+            continue
+        body = mj.jnt_bodyid[jid[k]]
+        for g in range(mj.ngeom):
+            if mj.geom_bodyid[g] == body and mj.geom_contype[g] | mj.geom_conaffinity[g]:
+                wheels.append((c, int(jid[k]), g))
+    return Mapping(mj.jnt_qposadr[jid].copy(), mj.jnt_dofadr[jid].copy(), jid, actuators,
+                   np.array([mj.jnt_dofadr[jid[k]] for k in dofs], dtype=int), gains, wheels, ground)
+
+
+def _driven(m, physical: np.ndarray, src: str) -> tuple[list[int], np.ndarray]:
+    """For each input, the coordinate it drives and the gain: B_bar's column i = g S[j, :]^T (eq. 5),
+    checked at two states."""
+    rng = np.random.default_rng(0)
+    out, gains = [], []
+    checks = []
+    for _ in range(2):
+        q = rng.uniform(-1, 1, len(m.Q_NAMES))
+        S = np.atleast_2d(m.S(q, physical))
+        checks.append((S, np.atleast_2d(m.B_bar(q, physical))))
+    for i, tau in enumerate(m.TAU_NAMES):
+        found = None
+        for j in range(len(m.Q_NAMES)):
+            gs = []
+            for S, Bb in checks:
+                row, col = S[j, :], Bb[:, i]
+                if np.linalg.norm(row) < 1e-12:
+                    break
+                g = float(row @ col / (row @ row))
+                if np.linalg.norm(col - g * row) > 1e-9 * max(1.0, np.linalg.norm(col)):
+                    break
+                gs.append(g)
+            else:
+                if abs(gs[0] - gs[1]) <= 1e-9 * max(1.0, abs(gs[0])) and abs(gs[0]) > 1e-12:
+                    found = (j, gs[0])
+                    break
+        if found is None:
+            raise ScenarioError(f"scenario {src}: plant model: the input '{tau}' drives no single coordinate "
+                                f"(B_bar's column is no multiple of a row of S); name an actuator '{tau}' in the model")
+        out.append(found[0])
+        gains.append(found[1])
+    return out, np.array(gains)
+

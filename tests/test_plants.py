@@ -1,0 +1,209 @@
+"""The plants behind the control loop (nhcodegen/runtime/plants): the model plant against scipy's
+solve_ivp, the MuJoCo plant against the model plant in open loop (the same torque signal, controller
+off) and against the paper's rolling kinematics (eq. 28), its divergence errors and the [plant] table's
+errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from nhcodegen.errors import PlantDiverged, ScenarioError
+from nhcodegen.runtime.loader import generated_dir, load
+from nhcodegen.runtime.plants import make_plant, plant_spec
+
+HERE = Path(".")
+DT = 1e-3  # the control period: torques held for 1 ms
+
+
+def torque(t: float) -> np.ndarray:
+    """An open-loop signal that drives, turns both ways and speeds up (N m)."""
+    return np.array([0.8 + 0.5 * np.sin(1.3 * t), 0.8 - 0.5 * np.sin(0.7 * t)])
+
+
+def run(table, t_end: float, backend: str = "python"):
+    plant = make_plant("diffdrive", table, backend=backend, base_dir=HERE)
+    plant.reset(np.zeros(5), np.zeros(2))
+    for k in range(round(t_end / DT)):
+        plant.advance(torque(k * DT), DT)
+    return plant
+
+
+@pytest.fixture(scope="module")
+def model_run():
+    return run(None, 3.0)
+
+
+def test_model_plant_matches_solve_ivp(model_run):
+    """RK4 on plant_rhs with the torque held per interval equals an accurate solve_ivp of the same ODE."""
+    m = load("diffdrive", "python")
+    p = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])
+    x = np.zeros(7)
+    for k in range(300):  # 0.3 s of held intervals of 10 ms
+        tau = torque(k * 0.01)
+        x = solve_ivp(lambda t, y, tau=tau: m.plant_rhs(y, tau, p), (0, 0.01), x, rtol=1e-11, atol=1e-12).y[:, -1]
+    plant = make_plant("diffdrive", {"kind": "model", "timestep": 2e-3}, backend="python", base_dir=HERE)
+    plant.reset(np.zeros(5), np.zeros(2))
+    for k in range(300):
+        plant.advance(torque(k * 0.01), 0.01)
+    q, nu = plant.state()
+    assert np.allclose(np.concatenate([q, nu]), x, atol=1e-8)
+    assert plant.t == pytest.approx(3.0)
+    assert plant.diagnostics() == {"plant": "model", "timestep": 2e-3, "integrator": "rk4", "steps": 1500}
+
+
+def test_model_plant_same_on_both_backends(model_run):
+    c = run(None, 3.0, backend="c")
+    for a, b in zip(model_run.state(), c.state(), strict=True):
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def mujoco_runs():
+    """The open-loop run on MuJoCo with contacts from soft (MuJoCo's default time constant) to stiff."""
+    return {tc: run({"kind": "mujoco", "solref": tc}, 3.0) for tc in (0.02, 0.005, 0.0005)}
+
+
+def test_mujoco_open_loop_follows_model_plant_closer_as_contact_stiffens(model_run, mujoco_runs):
+    qm, num = model_run.state()
+    errors = []
+    for tc, plant in mujoco_runs.items():
+        q, nu = plant.state()
+        errors.append(np.hypot(q[0] - qm[0], q[1] - qm[1]))
+        assert abs(q[2] - qm[2]) < 0.02, tc
+        assert np.allclose(nu, num, rtol=0.02), tc  # wheel rates within 2 %
+    assert np.hypot(qm[0], qm[1]) > 1.0  # the robot went somewhere
+    assert errors[0] > errors[1] > errors[2], errors
+    assert errors[0] < 0.02 and errors[2] < 2e-4, errors
+
+
+def test_mujoco_rolls_by_the_papers_kinematics(mujoco_runs):
+    """MuJoCo's chassis velocity is eq. (28) of its wheel rates: v = r (nu1 + nu2)/2, w = r (nu1 - nu2)/(2 b),
+    x_dot = v cos(phi), y_dot = v sin(phi) (the no-slip constraint A S = 0 holds along the run)."""
+    plant = mujoco_runs[0.0005]
+    b, r = 0.75, 0.15
+    q, nu = plant.state()
+    q_dot = plant.d.qvel[plant.map.qvel]
+    v, w = r * (nu[0] + nu[1]) / 2, r * (nu[0] - nu[1]) / (2 * b)
+    assert np.allclose(q_dot[:3], [v * np.cos(q[2]), v * np.sin(q[2]), w], atol=2e-4)
+    assert abs(v) > 0.5
+    diag = plant.diagnostics()
+    assert diag["no_slip_residual_max"] < 2e-4
+    assert mujoco_runs[0.02].diagnostics()["no_slip_residual_max"] > 10 * diag["no_slip_residual_max"]
+
+
+def test_mujoco_slip_diagnostics(mujoco_runs):
+    stiff, soft = mujoco_runs[0.0005].diagnostics(), mujoco_runs[0.02].diagnostics()
+    assert stiff["plant"] == "mujoco" and stiff["model"] == "diffdrive.xml"
+    assert stiff["solref"] == [0.0005, 1.0] and stiff["friction"] == 2.0 and stiff["timestep"] == 2e-4
+    assert stiff["steps"] == 15000 and stiff["slip_samples"] == 300
+    assert set(stiff["slip"]) == {"wheel_r", "wheel_l"}
+    for wheel, s in stiff["slip"].items():
+        assert 0 < s["lateral_rms"] <= s["lateral_max"] < 2e-4, wheel
+        assert 0 < s["longitudinal_rms"] <= s["longitudinal_max"] < 2e-4, wheel
+        assert soft["slip"][wheel]["lateral_rms"] > 10 * s["lateral_rms"]
+
+
+def test_mujoco_without_actuators_drives_the_joints_from_B_bar(tmp_path):
+    """A model without actuators named after TAU_NAMES: each input drives the coordinate that B_bar = S^T B
+    says, here the wheel angles, and the run is the same as with the model's motors."""
+    text = (generated_dir("diffdrive") / "diffdrive.xml").read_text()
+    start = text.index("<actuator>")
+    (tmp_path / "bare.xml").write_text(text[:start] + text[text.index("</actuator>") + len("</actuator>"):])
+    plants = [make_plant("diffdrive", {"kind": "mujoco", **extra}, backend="python", base_dir=tmp_path)
+              for extra in ({}, {"model": "bare.xml"})]
+    for p in plants:
+        p.reset(np.zeros(5), np.array([1.0, 0.5]))
+        for k in range(200):
+            p.advance(torque(k * DT), DT)
+    assert plants[1].map.actuators is None and list(plants[1].map.tau_gains) == [1.0, 1.0]
+    assert np.allclose(plants[0].state()[0], plants[1].state()[0], atol=1e-12)
+
+
+def test_mujoco_reset_starts_from_q0_and_nu0():
+    plant = make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=HERE)
+    q0, nu0 = np.array([1.0, -2.0, 0.5, 0.3, -0.2]), np.array([2.0, 1.0])
+    plant.reset(q0, nu0)
+    q, nu = plant.state()
+    assert np.allclose(q, q0) and np.allclose(nu, nu0) and plant.t == 0.0
+    plant.advance([0.0, 0.0], 0.05)
+    assert plant.t == pytest.approx(0.05)
+    q, nu = plant.state()
+    assert np.hypot(q[0] - 1.0, q[1] + 2.0) > 0.005  # it moves off along its heading
+    with pytest.raises(ValueError, match="q0 and nu0 need 5 and 2 entries"):
+        plant.reset(np.zeros(4), np.zeros(2))
+
+
+@pytest.mark.parametrize("tau, what", [(1e5, "BADQACC"), (1e12, "BADCTRL")])
+def test_mujoco_instability_is_one_line_error_with_the_time(tau, what):
+    """MuJoCo would reset the model to its initial pose and go on; the plant stops with the time instead.
+    1e5 N m spins the wheels until MuJoCo's accelerations blow up; 1e12 N m is a bad control at once."""
+    plant = make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=HERE)
+    plant.reset(np.zeros(5), np.zeros(2))
+    plant.advance([0.5, 0.5], 0.1)
+    with pytest.raises(PlantDiverged) as exc:
+        for _ in range(300):
+            plant.advance([tau, -tau], 0.01)
+    msg = str(exc.value)
+    assert "\n" not in msg and exc.value.t == pytest.approx(plant.t) and exc.value.t >= 0.1
+    assert msg.startswith(f"the plant diverged at t = {exc.value.t:.6g} s: MuJoCo reported an instability ({what})")
+    q, _ = plant.state()
+    assert np.all(np.isfinite(q))
+
+
+def test_model_plant_non_finite_is_one_line_error_with_the_time():
+    plant = make_plant("diffdrive", None, backend="python", base_dir=HERE)
+    plant.reset(np.zeros(5), np.zeros(2))
+    plant.advance([0.5, 0.5], 0.02)
+    with pytest.raises(PlantDiverged, match=r"^the plant diverged at t = 0.02 s: the model plant's state '\w+' "
+                                             r"became non-finite"):
+        plant.advance([np.inf, 0.0], 0.01)
+
+
+def _bare_model(tmp_path: Path, drop: str) -> None:
+    text = (generated_dir("diffdrive") / "diffdrive.xml").read_text()
+    (tmp_path / "m.xml").write_text(text.replace(f'joint name="{drop}"', 'joint name="other"').replace(f'joint="{drop}"', 'joint="other"'))
+
+
+@pytest.mark.parametrize("table, message", [
+    ("x", r"\[plant\] must be a table"),
+    ({"kind": "mujuco"}, r"key 'plant.kind' must be one of model, mujoco, got 'mujuco' \(did you mean 'mujoco'\?\)"),
+    ({"kind": "model", "solref": 0.001}, r"unknown key 'plant.solref' \(only with kind = \"mujoco\"\)"),
+    ({"kind": "mujoco", "timestep": 0}, r"key 'plant.timestep' must be positive, got 0"),
+    ({"kind": "mujoco", "timstep": 1e-4}, r"unknown key 'plant.timstep' \(did you mean 'timestep'\?\)"),
+    ({"kind": "mujoco", "solref": 0.0001}, r"key 'plant.solref': the contact time constant 0.0001 s is below two timesteps"),
+    ({"kind": "mujoco", "solref": [0.001]}, r"key 'plant.solref' must be a time constant \(s\) or \[time constant"),
+    ({"kind": "mujoco", "solref": [0.001, -1]}, r"key 'plant.solref\[1\]' must be positive"),
+    ({"kind": "mujoco", "friction": -2}, r"key 'plant.friction' must be positive, got -2"),
+    ({"kind": "mujoco", "friction": "high"}, r"key 'plant.friction' must be a number, got 'high'"),
+    ({"kind": "mujoco", "model": "robot.stl"}, r"key 'plant.model' must name an MJCF \(.xml\) or URDF \(.urdf\)"),
+])
+def test_bad_plant_tables(table, message):
+    with pytest.raises(ScenarioError, match=r"^scenario s.toml: " + message) as exc:
+        make_plant("diffdrive", table, backend="python", base_dir=HERE, src="s.toml")
+    assert "\n" not in str(exc.value)
+
+
+def test_bad_plant_models(tmp_path):
+    def err(table, module="diffdrive") -> str:
+        with pytest.raises(ScenarioError) as exc:
+            make_plant(module, table, backend="python", base_dir=tmp_path, src="s.toml")
+        assert "\n" not in str(exc.value)
+        return str(exc.value)
+
+    assert "key 'plant.model': no such file" in err({"kind": "mujoco", "model": "none.xml"})
+    (tmp_path / "broken.xml").write_text("<mujoco><worldbody><body></mujoco>")
+    assert err({"kind": "mujoco", "model": "broken.xml"}).startswith("scenario s.toml: plant model broken.xml: ")
+    _bare_model(tmp_path, "theta_l")
+    msg = err({"kind": "mujoco", "model": "m.xml"})
+    assert "plant model has no joint 'theta_l' (every coordinate of diffdrive" in msg
+    assert "'unicycle' ships no model" in err({"kind": "mujoco"}, "unicycle")
+
+
+def test_plant_spec_defaults():
+    assert plant_spec(None).kind == "model" and plant_spec({}).timestep == 1e-3
+    s = plant_spec({"kind": "mujoco", "solref": [0.001, 0.8], "friction": 1})
+    assert (s.timestep, s.solref, s.friction, s.model) == (2e-4, (0.001, 0.8), 1.0, None)
