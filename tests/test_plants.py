@@ -56,7 +56,9 @@ def test_model_plant_matches_solve_ivp(model_run):
 
 
 def test_model_plant_same_on_both_backends(model_run):
+    """The C backend runs each interval in one call of <prefix>_plant_advance: the same numbers."""
     c = run(None, 3.0, backend="c")
+    assert c._in_c and not model_run._in_c
     for a, b in zip(model_run.state(), c.state(), strict=True):
         assert np.allclose(a, b, rtol=1e-12, atol=1e-12)
 
@@ -154,8 +156,9 @@ def test_mujoco_instability_is_one_line_error_with_the_time(tau, what):
     assert np.all(np.isfinite(q))
 
 
-def test_model_plant_non_finite_is_one_line_error_with_the_time():
-    plant = make_plant("diffdrive", None, backend="python", base_dir=HERE)
+@pytest.mark.parametrize("backend", ["python", "c"])
+def test_model_plant_non_finite_is_one_line_error_with_the_time(backend):
+    plant = make_plant("diffdrive", None, backend=backend, base_dir=HERE)
     plant.reset(np.zeros(5), np.zeros(2))
     plant.advance([0.5, 0.5], 0.02)
     with pytest.raises(PlantDiverged, match=r"^the plant diverged at t = 0.02 s: the model plant's state '\w+' "
@@ -165,7 +168,8 @@ def test_model_plant_non_finite_is_one_line_error_with_the_time():
 
 def _bare_model(tmp_path: Path, drop: str) -> None:
     text = (generated_dir("diffdrive") / "diffdrive.xml").read_text()
-    (tmp_path / "m.xml").write_text(text.replace(f'joint name="{drop}"', 'joint name="other"').replace(f'joint="{drop}"', 'joint="other"'))
+    text = text.replace(f'joint name="{drop}"', 'joint name="other"').replace(f'joint="{drop}"', 'joint="other"')
+    (tmp_path / "m.xml").write_text(text)
 
 
 @pytest.mark.parametrize("table, message", [

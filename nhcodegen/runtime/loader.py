@@ -213,6 +213,11 @@ class CModel:
         self.call_interface = "extension" if ext is not None else "ctypes"
         for name, fn in self._ctypes.items():
             setattr(self, name, getattr(ext, name) if ext is not None else fn)
+        if "plant_rhs" in mod.FUNCTIONS and hasattr(self._lib, f"{prefix}_plant_advance"):
+            self._plant = getattr(self._lib, f"{prefix}_plant_advance")
+            self._plant.restype = ctypes.c_long
+            self._plant.argtypes = [_P, _P, _P, ctypes.c_double, ctypes.c_long, _P]
+            self.plant_advance = self._plant_advance  # only where the library has it
         if "closed_loop_rhs" in mod.FUNCTIONS and hasattr(mod, "STATE_NAMES"):
             self._sim = getattr(self._lib, f"{prefix}_simulate")
             self._sim.restype = ctypes.c_long
@@ -334,6 +339,16 @@ class CModel:
         if self._ext is not None:
             return getattr(self._ext, f"{name}_sum")(*args)
         return self._ctypes[name].sum(*args)
+
+    def _plant_advance(self, state, tau, physical, h: float, n_steps: int) -> tuple[np.ndarray, int]:
+        """``n_steps`` RK4 steps of length ``h`` of plant_rhs with ``tau`` held, in C (<prefix>_plant_advance):
+        the state after them and 0, or the non-finite state and k, the step it appeared at."""
+        x = np.array(state, dtype=np.float64)
+        tau = np.ascontiguousarray(tau, dtype=np.float64)
+        physical = np.ascontiguousarray(physical, dtype=np.float64)
+        rc = self._plant(x.ctypes.data_as(_P), tau.ctypes.data_as(_P), physical.ctypes.data_as(_P), float(h),
+                         int(n_steps), x.ctypes.data_as(_P))
+        return x, -int(rc)
 
     def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None) -> np.ndarray:
         """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows).

@@ -112,6 +112,10 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         nref=len(spec.constants.get("REF_NAMES", ())),
         version=__version__,
         description_pc=" ".join(spec.description.split()),
+        # the plant stepper (<prefix>_plant_advance): the sizes of plant_rhs's state, tau and physical
+        plant=({"n": len(spec.constants["PLANT_STATE_NAMES"]), "ntau": len(spec.constants["TAU_NAMES"]),
+                "nphys": len(spec.constants["PHYSICAL_NAMES"])}
+               if any(f.name == "plant_rhs" for f in spec.functions) else None),
     )
     body = cg.dump()
     if config.assume_nonnull:

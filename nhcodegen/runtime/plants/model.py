@@ -1,6 +1,7 @@
 """The model plant: the generated reduced dynamics (q_dot, nu_dot) = plant_rhs((q, nu), tau) of eqs.
 (4)-(5), with the true parameters, integrated by classical RK4 in substeps no longer than the declared
-timestep over each interval of held inputs."""
+timestep over each interval of held inputs: on the C backend the whole interval in one call of the
+library's ``<prefix>_plant_advance``, on the Python backend substep by substep."""
 
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ class ModelPlant:
         self._x = np.zeros(len(m.PLANT_STATE_NAMES))
         self._t = 0.0
         self._steps = 0
+        self._in_c = hasattr(m, "plant_advance")  # the C library's stepper (a library built before it: per step)
 
     def reset(self, q0, nu0) -> None:
         x = np.concatenate([np.asarray(q0, dtype=float).ravel(), np.asarray(nu0, dtype=float).ravel()])
@@ -37,13 +39,17 @@ class ModelPlant:
         tau = np.asarray(tau, dtype=float)
         n = max(1, math.ceil(duration / self.timestep - 1e-9))
         h = duration / n
-        f, p, x = self.m.plant_rhs, self.physical, self._x
-        for _ in range(n):
-            k1 = f(x, tau, p)
-            k2 = f(x + h / 2 * k1, tau, p)
-            k3 = f(x + h / 2 * k2, tau, p)
-            k4 = f(x + h * k3, tau, p)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        p, x = self.physical, self._x
+        if self._in_c:
+            x, _ = self.m.plant_advance(x, tau, p, h, n)
+        else:
+            f = self.m.plant_rhs
+            for _ in range(n):
+                k1 = f(x, tau, p)
+                k2 = f(x + h / 2 * k1, tau, p)
+                k3 = f(x + h / 2 * k2, tau, p)
+                k4 = f(x + h * k3, tau, p)
+                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if not np.all(np.isfinite(x)):
             bad = self.m.PLANT_STATE_NAMES[int(np.flatnonzero(~np.isfinite(x))[0])]
             raise PlantDiverged(self._t, f"the model plant's state '{bad}' became non-finite "

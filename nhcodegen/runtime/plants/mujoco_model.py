@@ -91,7 +91,8 @@ def joint_mapping(mj, m, physical: np.ndarray, src: str) -> Mapping:
     dofs, gains = _driven(m, physical, src) if actuators is None else ([], np.zeros(0))
     ground = next((g for g in range(mj.ngeom) if int(mj.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE)), -1)
     pose = set(getattr(m, "POSE_NAMES", ()))
-    rolling = {c for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == int(mujoco.mjtJoint.mjJNT_HINGE)}
+    hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
+    rolling = {c for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == hinge}
     wheels = []
     for k, c in enumerate(m.Q_NAMES):
         if c not in rolling:
@@ -123,7 +124,7 @@ def _driven(m, physical: np.ndarray, src: str) -> tuple[list[int], np.ndarray]:
                 if np.linalg.norm(row) < 1e-12:
                     break
                 g = float(row @ col / (row @ row))
-                if np.linalg.norm(col - g * row) > 1e-9 * max(1.0, np.linalg.norm(col)):
+                if np.linalg.norm(col - g * row) > 1e-9 * max(1.0, float(np.linalg.norm(col))):
                     break
                 gs.append(g)
             else:
