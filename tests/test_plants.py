@@ -125,6 +125,53 @@ def test_mujoco_without_actuators_drives_the_joints_from_B_bar(tmp_path):
     assert np.allclose(plants[0].state()[0], plants[1].state()[0], atol=1e-12)
 
 
+# Section IV's robot as a URDF: the root link at the axle's midpoint with its centre of mass d = 0.3 m
+# ahead, cylinder wheels (the plant makes them spheres), a caster on a fixed joint, a collision box
+# for the chassis (switched off), no base joint (MuJoCo's import would fuse the root into the world)
+URDF = """\
+<?xml version="1.0"?>
+<robot name="diffdrive">
+  <link name="base_link">
+    <inertial><origin xyz="0.3 0 0"/><mass value="30"/><inertia ixx="8" iyy="8" izz="15.625" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.3 0 0.1"/><geometry><box size="1.0 1.0 0.2"/></geometry></collision>
+  </link>
+  <link name="wheel_r">
+    <inertial><mass value="1"/><inertia ixx="0.0025" iyy="0.005" izz="0.0025" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin rpy="1.5707963267948966 0 0"/><geometry><cylinder radius="0.15" length="0.05"/></geometry></collision>
+  </link>
+  <link name="wheel_l">
+    <inertial><mass value="1"/><inertia ixx="0.0025" iyy="0.005" izz="0.0025" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin rpy="1.5707963267948966 0 0"/><geometry><cylinder radius="0.15" length="0.05"/></geometry></collision>
+  </link>
+  <link name="caster">
+    <collision><geometry><sphere radius="0.05"/></geometry></collision>
+  </link>
+  <joint name="theta_r" type="continuous"><parent link="base_link"/><child link="wheel_r"/><origin xyz="0 -0.75 0"/><axis xyz="0 1 0"/></joint>
+  <joint name="theta_l" type="continuous"><parent link="base_link"/><child link="wheel_l"/><origin xyz="0 0.75 0"/><axis xyz="0 1 0"/></joint>
+  <joint name="caster_mount" type="fixed"><parent link="base_link"/><child link="caster"/><origin xyz="0.6 0 -0.1"/></joint>
+</robot>
+"""
+
+
+def test_mujoco_from_urdf_is_the_shipped_mjcf(tmp_path):
+    """The URDF, given a planar base and sphere wheels by the plant, runs as the shipped MJCF does."""
+    (tmp_path / "dd.urdf").write_text(URDF)
+    plants = [make_plant("diffdrive", {"kind": "mujoco", **extra}, backend="python", base_dir=tmp_path)
+              for extra in ({}, {"model": "dd.urdf"})]
+    mj = plants[1].mj
+    assert [mj.joint(j).name for j in range(mj.njnt)] == ["x", "y", "base_z", "phi", "theta_r", "theta_l"]
+    assert list(mj.body_mass) == [0.0, 30.0, 1.0, 1.0, 0.0]  # the caster link has no <inertial>: massless
+    assert plants[1].diagnostics()["model"] == "dd.urdf"
+    for p in plants:
+        p.reset(np.zeros(5), np.array([1.0, 0.5]))
+        for k in range(1000):
+            p.advance(torque(k * DT), DT)
+    (q0, nu0), (q1, nu1) = plants[0].state(), plants[1].state()
+    assert np.hypot(q0[0], q0[1]) > 0.2
+    assert np.allclose(q0, q1, atol=1e-5) and np.allclose(nu0, nu1, rtol=1e-4)
+    assert set(plants[1].diagnostics()["slip"]) == {"wheel_r", "wheel_l"}
+
+
 def test_mujoco_reset_starts_from_q0_and_nu0():
     plant = make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=HERE)
     q0, nu0 = np.array([1.0, -2.0, 0.5, 0.3, -0.2]), np.array([2.0, 1.0])
@@ -140,9 +187,11 @@ def test_mujoco_reset_starts_from_q0_and_nu0():
 
 
 @pytest.mark.parametrize("tau, what", [(1e5, "BADQACC"), (1e12, "BADCTRL")])
-def test_mujoco_instability_is_one_line_error_with_the_time(tau, what):
+def test_mujoco_instability_is_one_line_error_with_the_time(tau, what, tmp_path, monkeypatch, capfd):
     """MuJoCo would reset the model to its initial pose and go on; the plant stops with the time instead.
-    1e5 N m spins the wheels until MuJoCo's accelerations blow up; 1e12 N m is a bad control at once."""
+    1e5 N m spins the wheels until MuJoCo's accelerations blow up; 1e12 N m is a bad control at once.
+    MuJoCo's own warning neither prints nor writes MUJOCO_LOG.TXT."""
+    monkeypatch.chdir(tmp_path)
     plant = make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=HERE)
     plant.reset(np.zeros(5), np.zeros(2))
     plant.advance([0.5, 0.5], 0.1)
@@ -154,6 +203,7 @@ def test_mujoco_instability_is_one_line_error_with_the_time(tau, what):
     assert msg.startswith(f"the plant diverged at t = {exc.value.t:.6g} s: MuJoCo reported an instability ({what})")
     q, _ = plant.state()
     assert np.all(np.isfinite(q))
+    assert list(tmp_path.iterdir()) == [] and "WARNING" not in capfd.readouterr().err
 
 
 @pytest.mark.parametrize("backend", ["python", "c"])
@@ -205,6 +255,10 @@ def test_bad_plant_models(tmp_path):
     msg = err({"kind": "mujoco", "model": "m.xml"})
     assert "plant model has no joint 'theta_l' (every coordinate of diffdrive" in msg
     assert "'unicycle' ships no model" in err({"kind": "mujoco"}, "unicycle")
+    (tmp_path / "two.urdf").write_text(URDF.replace('<joint name="theta_l" type="continuous"><parent link="base_link"/>',
+                                                    '<joint name="theta_l" type="continuous"><parent link="caster"/>')
+                                       .replace('<link name="caster">', '<link name="free"/><link name="caster">'))
+    assert "a URDF plant needs one root link" in err({"kind": "mujoco", "model": "two.urdf"})
 
 
 def test_plant_spec_defaults():

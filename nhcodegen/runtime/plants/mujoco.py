@@ -34,7 +34,7 @@ class MujocoPlant:
 
     def __init__(self, m, physical: np.ndarray, spec: PlantSpec, path: Path, src: str = "<object>") -> None:
         self.m, self.physical, self.spec, self.path = m, np.asarray(physical, dtype=float), spec, Path(path)
-        self.mj = mj = load_model(self.path, src)
+        self.mj = mj = load_model(self.path, m, src)
         self.map = joint_mapping(mj, m, self.physical, src)
         mj.opt.timestep = spec.timestep
         mj.geom_solref[:] = spec.solref  # one contact stiffness for every pair
@@ -77,6 +77,7 @@ class MujocoPlant:
         mujoco.mj_forward(self.mj, d)
         self._t = 0.0
         self._steps = 0
+        self._messages: list[str] = []
         self._warned = [int(d.warning[w].number) for w in _WARNINGS]
         n = len(self.map.wheels)
         self._slip_max = np.zeros((n, 2))
@@ -96,7 +97,12 @@ class MujocoPlant:
         else:
             d.qfrc_applied[:] = 0.0
             np.add.at(d.qfrc_applied, self.map.tau_dofs, self.map.tau_gains * tau)
-        mujoco.mj_step(mj, d, nstep=n)
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(self._messages.append)  # MuJoCo's own report: no stderr, no MUJOCO_LOG.TXT
+        try:
+            mujoco.mj_step(mj, d, nstep=n)
+        finally:
+            mujoco.set_mju_user_warning(previous)
         self._check(tau, duration)
         self._t += duration
         self._steps += n

@@ -40,18 +40,95 @@ def model_file(m, model: str | None, base_dir: Path, src: str) -> Path:
     return path
 
 
-def load_model(path: Path, src: str):
-    """The compiled MjModel of an MJCF or URDF file (a ground plane added where there is none)."""
+def load_model(path: Path, m, src: str):
+    """The compiled MjModel of an MJCF or URDF file (a ground plane added where there is none; a URDF
+    given the planar base MuJoCo's import lacks, see ``_planar_base``)."""
     import mujoco
 
     try:
         spec = mujoco.MjSpec.from_file(str(path))
+        if path.suffix == ".urdf":
+            _planar_base(spec, m, path, src)
         if not any(g.type == mujoco.mjtGeom.mjGEOM_PLANE for g in spec.worldbody.geoms):
             spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1])
-        return spec.compile()
+        mj = spec.compile()
+        if path.suffix == ".urdf":
+            mj = _on_the_ground(spec, mj, m)
+        return mj
     except (ValueError, mujoco.FatalError) as exc:  # MuJoCo's parse and compile errors
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ScenarioError(f"scenario {src}: plant model {path.name}: {first}") from None
+
+
+def _planar_base(spec, m, path: Path, src: str) -> None:
+    """A URDF's root link on a planar base: MuJoCo's URDF import fuses a root link without a joint into
+    the world, so the root keeps its own body and gets slides along x and y named after the module's
+    pose (POSE_NAMES), a free height (``base_z``) and a hinge about the vertical (the heading). Links
+    without an <inertial> stay massless (not MuJoCo's density-from-geometry), the root link's own
+    collision geometry is switched off (the robot stands on its wheels and casters), and the collision
+    geometry of every wheel (a link on a hinge joint among Q_NAMES) becomes a sphere of its radius."""
+    import mujoco
+
+    spec.compiler.fusestatic = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    roots = list(spec.worldbody.bodies)
+    pose = tuple(getattr(m, "POSE_NAMES", ()))
+    if len(roots) != 1 or len(pose) != 3:
+        why = "one root link" if len(roots) != 1 else f"the module's POSE_NAMES (x, y, heading), which {m.ROBOT} lacks"
+        raise ScenarioError(f"scenario {src}: plant model {path.name}: a URDF plant needs {why}")
+    root = roots[0]
+    if not list(root.joints):
+        slide, hinge = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE
+        for name, kind, axis in ((pose[0], slide, [1, 0, 0]), (pose[1], slide, [0, 1, 0]),
+                                 ("base_z", slide, [0, 0, 1]), (pose[2], hinge, [0, 0, 1])):
+            root.add_joint(name=name, type=kind, axis=axis)
+    for g in root.geoms:
+        g.contype = g.conaffinity = 0
+    for body in [root, *_descendants(root)]:  # names for the geoms (the slip report's keys)
+        for k, g in enumerate(body.geoms):
+            g.name = g.name or (body.name if k == 0 else f"{body.name}_{k}")
+    for body in _descendants(root):
+        if any(j.type == mujoco.mjtJoint.mjJNT_HINGE and j.name in m.Q_NAMES for j in body.joints):
+            for g in body.geoms:
+                if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                    g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+                    g.size = [g.size[0], 0, 0]
+                    g.pos = [0, 0, 0]
+                    g.quat = [1, 0, 0, 0]
+
+
+def _descendants(body) -> list:
+    out = []
+    for b in body.bodies:
+        out += [b, *_descendants(b)]
+    return out
+
+
+def _on_the_ground(spec, mj, m):
+    """The URDF robot raised (or lowered) so that its wheels touch the ground, its casters' spheres moved
+    to touch it too (a caster lower than the wheels would lift them off: the base cannot pitch)."""
+    import mujoco
+
+    d = mujoco.MjData(mj)
+    mujoco.mj_forward(mj, d)
+    sphere = int(mujoco.mjtGeom.mjGEOM_SPHERE)
+    wheel_bodies = {mj.jnt_bodyid[j] for j in range(mj.njnt) if mj.joint(j).name in m.Q_NAMES
+                    and int(mj.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE)}
+    spheres = [g for g in range(mj.ngeom) if int(mj.geom_type[g]) == sphere and mj.geom_contype[g] | mj.geom_conaffinity[g]]
+    wheels = [g for g in spheres if mj.geom_bodyid[g] in wheel_bodies]
+    if not wheels:
+        return mj
+    bottom = min(d.geom_xpos[g][2] - mj.geom_size[g][0] for g in wheels)
+    root = next(iter(spec.worldbody.bodies))
+    root.pos = [root.pos[0], root.pos[1], root.pos[2] - bottom]
+    for g in spheres:
+        if g in wheels:
+            continue
+        gap = d.geom_xpos[g][2] - mj.geom_size[g][0] - bottom  # > 0: above the wheels' contact plane
+        geom = next((x for x in spec.geoms if x.name == mj.geom(g).name), None)
+        if geom is not None and abs(gap) > 1e-9:
+            geom.pos = [geom.pos[0], geom.pos[1], geom.pos[2] - gap]  # body and world z are parallel here
+    return spec.compile()
 
 
 @dataclass
