@@ -146,8 +146,10 @@ URDF = """\
   <link name="caster">
     <collision><geometry><sphere radius="0.05"/></geometry></collision>
   </link>
-  <joint name="theta_r" type="continuous"><parent link="base_link"/><child link="wheel_r"/><origin xyz="0 -0.75 0"/><axis xyz="0 1 0"/></joint>
-  <joint name="theta_l" type="continuous"><parent link="base_link"/><child link="wheel_l"/><origin xyz="0 0.75 0"/><axis xyz="0 1 0"/></joint>
+  <joint name="theta_r" type="continuous"><parent link="base_link"/><child link="wheel_r"/>
+    <origin xyz="0 -0.75 0"/><axis xyz="0 1 0"/></joint>
+  <joint name="theta_l" type="continuous"><parent link="base_link"/><child link="wheel_l"/>
+    <origin xyz="0 0.75 0"/><axis xyz="0 1 0"/></joint>
   <joint name="caster_mount" type="fixed"><parent link="base_link"/><child link="caster"/><origin xyz="0.6 0 -0.1"/></joint>
 </robot>
 """
