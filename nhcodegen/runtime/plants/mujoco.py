@@ -3,10 +3,11 @@
 Each interval of held inputs runs MuJoCo's own stepping loop (``mj_step`` with ``nstep``: no call back
 into Python per physics step). After each interval the plant checks MuJoCo's instability warnings
 (MuJoCo resets a model whose accelerations blow up to its initial pose and goes on; here that is a
-PlantDiverged naming the time) and, every SAMPLE_PERIOD, samples each wheel's slip: the velocity of the wheel's material
-point at the contact, along the wheel's heading (longitudinal) and along its axle (lateral); rolling
-without slip makes both zero. It also samples the residual of q_dot = S(q) nu (eq. 4) with MuJoCo's
-q_dot, the constraint the model plant satisfies exactly.
+PlantDiverged naming the time) and, every SAMPLE_PERIOD, samples each wheel's slip: the velocity of
+the wheel's material point at each of its contacts (MuJoCo's contact points), along the wheel's
+heading (longitudinal) and along its axle (lateral); rolling without slip makes both zero. It also
+samples the residual of q_dot = S(q) nu (eq. 4) with MuJoCo's q_dot, the constraint the model plant
+satisfies exactly.
 """
 
 from __future__ import annotations
@@ -127,11 +128,13 @@ class MujocoPlant:
         """Slip at each wheel contact and the residual of q_dot = S(q) nu, now."""
         mj, d = self.mj, self.d
         res = np.zeros(6)
+        n = d.ncon
+        pairs, points = d.contact.geom[:n], d.contact.pos[:n]
         for k, (_, jnt, g) in enumerate(self.map.wheels):
+            touching = np.flatnonzero((pairs[:, 0] == g) | (pairs[:, 1] == g))
+            if touching.size == 0:  # off the ground: no contact to slip at
+                continue
             mujoco.mj_objectVelocity(mj, d, mujoco.mjtObj.mjOBJ_GEOM, g, res, 0)  # (angular, linear), world frame
-            centre = d.geom_xpos[g]
-            contact = np.array([centre[0], centre[1], 0.0]) if self.map.ground >= 0 else centre
-            v = res[3:] + np.cross(res[:3], contact - centre)
             axle = d.xaxis[jnt].copy()
             axle[2] = 0.0
             na = np.linalg.norm(axle)
@@ -139,9 +142,11 @@ class MujocoPlant:
                 continue
             lateral = axle / na
             heading = np.array([-lateral[1], lateral[0], 0.0])
-            s = np.abs([v @ heading, v @ lateral])
-            self._slip_max[k] = np.maximum(self._slip_max[k], s)
-            self._slip_sq[k] += s * s
+            for c in touching:  # the wheel's material point at each of its contacts
+                v = res[3:] + np.cross(res[:3], points[c] - d.geom_xpos[g])
+                s = np.abs([v @ heading, v @ lateral])
+                self._slip_max[k] = np.maximum(self._slip_max[k], s)
+                self._slip_sq[k] += s * s / touching.size
         self._samples += 1
         q, nu = self.state()
         q_dot = d.qvel[self.map.qvel]
