@@ -267,3 +267,19 @@ def test_plant_spec_defaults():
     assert plant_spec(None).kind == "model" and plant_spec({}).timestep == 1e-3
     s = plant_spec({"kind": "mujoco", "solref": [0.001, 0.8], "friction": 1})
     assert (s.timestep, s.solref, s.friction, s.model) == (2e-4, (0.001, 0.8), 1.0, None)
+
+
+def test_docs_plants_python_runs_as_written(tmp_path):
+    """docs/plants.md's Python example runs, in a fresh folder, and its MuJoCo run is within 1e-3 m."""
+    import re
+    import subprocess
+    import sys
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "plants.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert blocks
+    (tmp_path / "plants_doc.py").write_text("\n".join(blocks))
+    proc = subprocess.run([sys.executable, "plants_doc.py"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    diff = float(re.search(r"MuJoCo - model: (\S+) m", proc.stdout).group(1))
+    assert 0 < diff < 1e-3, proc.stdout
