@@ -283,3 +283,33 @@ def test_docs_plants_python_runs_as_written(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     diff = float(re.search(r"MuJoCo - model: (\S+) m", proc.stdout).group(1))
     assert 0 < diff < 1e-3, proc.stdout
+
+
+def test_derive_ships_the_plant_model(tmp_path):
+    """Robot(plant_model=...) relative to the description: the file is copied into the generated folder,
+    declared as PLANT_MODEL and part of the digest; a wrong suffix or a missing file is one line."""
+    from nhcodegen.errors import ModelError
+    from nhcodegen.pipeline import derive_file
+
+    root = Path(__file__).resolve().parents[1]
+    src = tmp_path / "derive"
+    src.mkdir()
+    text = (root / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
+    with_model = text.replace("robot = Robot(\n", 'robot = Robot(\n    plant_model="uni.xml",\n', 1)
+    assert with_model != text
+    (src / "uni.py").write_text(with_model)
+    (src / "uni.xml").write_text("<mujoco model=\"uni\"/>\n")
+    out = tmp_path / "generated"
+    res = derive_file(src / "uni.py", out)[0]
+    assert (out / "uni" / "uni.xml").read_text() == "<mujoco model=\"uni\"/>\n"
+    assert 'PLANT_MODEL = "uni.xml"' in (out / "uni" / "__init__.py").read_text()
+    digest = res.spec.inputs_digest
+    (src / "uni.xml").write_text("<mujoco model=\"uni2\"/>\n")
+    assert derive_file(src / "uni.py", out)[0].spec.inputs_digest != digest  # the model is part of the source
+    (src / "uni.xml").unlink()
+    with pytest.raises(ModelError, match=r"^uni: plant_model: no such file .*uni.xml$"):
+        derive_file(src / "uni.py", out)
+    (src / "uni.py").write_text(with_model.replace('"uni.xml"', '"uni.stl"'))
+    with pytest.raises(ModelError, match=r"plant_model must be an MJCF \(.xml\) or URDF \(.urdf\) file, got 'uni.stl'"):
+        derive_file(src / "uni.py", out)
+    assert (out / "uni" / "__init__.py").exists()  # the failed derivations left the folder as it was
