@@ -313,3 +313,17 @@ def test_derive_ships_the_plant_model(tmp_path):
     with pytest.raises(ModelError, match=r"plant_model must be an MJCF \(.xml\) or URDF \(.urdf\) file, got 'uni.stl'"):
         derive_file(src / "uni.py", out)
     assert (out / "uni" / "__init__.py").exists()  # the failed derivations left the folder as it was
+
+
+@pytest.mark.parametrize("table", [None, {"kind": "mujoco"}])
+def test_bad_advance_arguments(table):
+    from nhcodegen.errors import InputError
+
+    plant = make_plant("diffdrive", table, backend="python", base_dir=HERE)
+    plant.reset(np.zeros(5), np.zeros(2))
+    for duration in (0.0, -1e-3, float("nan"), "1ms"):
+        with pytest.raises(InputError, match=r"^plant advance: the duration must be a positive number of seconds"):
+            plant.advance([0.1, 0.1], duration)
+    with pytest.raises(InputError, match=r"^plant advance: tau needs 2 entries \(tau_r, tau_l\), got 3$"):
+        plant.advance([0.1, 0.1, 0.1], 1e-3)
+    assert plant.t == 0.0

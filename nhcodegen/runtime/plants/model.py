@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from nhcodegen.errors import PlantDiverged
+from nhcodegen.runtime.plants.base import held_inputs
 
 
 class ModelPlant:
@@ -36,7 +37,7 @@ class ModelPlant:
 
     def advance(self, tau, duration: float) -> None:
         """RK4 steps of equal length h <= timestep covering ``duration`` with tau held (eqs. 4-5)."""
-        tau = np.asarray(tau, dtype=float)
+        tau = held_inputs(self.m, tau, duration)
         n = max(1, math.ceil(duration / self.timestep - 1e-9))
         h = duration / n
         p, x = self.physical, self._x

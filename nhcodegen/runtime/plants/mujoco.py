@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from nhcodegen.errors import PlantDiverged
+from nhcodegen.runtime.plants.base import held_inputs
 from nhcodegen.runtime.plants.mujoco_model import joint_mapping, load_model
 from nhcodegen.runtime.plants.table import PlantSpec
 
@@ -89,7 +90,7 @@ class MujocoPlant:
 
     def advance(self, tau, duration: float) -> None:
         """MuJoCo steps of equal length h <= timestep covering ``duration``, tau held (one mj_step call)."""
-        tau = np.asarray(tau, dtype=float)
+        tau = held_inputs(self.m, tau, duration)
         n = max(1, math.ceil(duration / self.spec.timestep - 1e-9))
         mj, d = self.mj, self.d
         mj.opt.timestep = duration / n
