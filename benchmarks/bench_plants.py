@@ -22,7 +22,7 @@ import numpy as np
 
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.plants import make_plant
-from nhcodegen.runtime.simulation.controller import AdaptiveController
+from nhcodegen.runtime.simulation.controller_object import AdaptiveController
 from nhcodegen.runtime.simulation.scenario import load_scenario
 
 RATE = 1000.0  # Hz

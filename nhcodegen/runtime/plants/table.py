@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.numbers import number, suggest
+from nhcodegen.runtime.scenario_values import number, suggest
 
 PLANT_KINDS = ("model", "mujoco")
 KEYS = {"model": ("kind", "timestep"), "mujoco": ("kind", "model", "timestep", "solref", "friction")}

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from scipy.integrate import solve_ivp
 
 from nhcodegen.errors import PlantDiverged, ScenarioError
@@ -275,7 +276,7 @@ def test_docs_plants_python_runs_as_written(tmp_path):
     import subprocess
     import sys
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "plants.md").read_text()
+    text = (ROOT / "docs" / "plants.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     assert blocks
     (tmp_path / "plants_doc.py").write_text("\n".join(blocks))
@@ -291,7 +292,7 @@ def test_derive_ships_the_plant_model(tmp_path):
     from nhcodegen.errors import ModelError
     from nhcodegen.pipeline import derive_file
 
-    root = Path(__file__).resolve().parents[1]
+    root = ROOT
     src = tmp_path / "derive"
     src.mkdir()
     text = (root / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
