@@ -10,13 +10,12 @@ naming the time, never resets itself.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from nhcodegen.errors import InputError, ScenarioError
+from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.plants.table import plant_spec
 
@@ -68,18 +67,6 @@ def make_plant(module, table: dict | None, *, backend: str, base_dir: Path, phys
     from nhcodegen.runtime.plants.mujoco_model import model_file
 
     return MujocoPlant(m, phys, spec, model_file(m, spec.model, Path(base_dir), src), src)
-
-
-def held_inputs(m, tau, duration: float) -> np.ndarray:
-    """tau as a TAU_NAMES vector for an interval of ``duration`` s, or InputError naming what is wrong."""
-    if isinstance(duration, bool) or not isinstance(duration, int | float) or not math.isfinite(duration) \
-            or duration <= 0:
-        raise InputError(f"plant advance: the duration must be a positive number of seconds, got {duration!r}")
-    out = np.asarray(tau, dtype=float).ravel()
-    if out.shape != (len(m.TAU_NAMES),):
-        raise InputError(f"plant advance: tau needs {len(m.TAU_NAMES)} entries ({', '.join(m.TAU_NAMES)}), "
-                         f"got {out.size}")
-    return out
 
 
 def _physical(m, physical, src: str) -> np.ndarray:

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from nhcodegen.errors import PlantDiverged
-from nhcodegen.runtime.plants.base import held_inputs
+from nhcodegen.runtime.plants.held import held_inputs
 
 
 class ModelPlant:

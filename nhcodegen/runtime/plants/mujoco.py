@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from nhcodegen.errors import PlantDiverged
-from nhcodegen.runtime.plants.base import held_inputs
+from nhcodegen.runtime.plants.held import held_inputs
 from nhcodegen.runtime.plants.mujoco_model import joint_mapping, load_model
 from nhcodegen.runtime.plants.table import PlantSpec
 
