@@ -20,6 +20,7 @@ Imports casadi only (the runtime uses it without sympy).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -27,19 +28,25 @@ import casadi as ca
 
 _OP = {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
 
+# Each operation as CasADi's C code generator writes it; {fn} is the libm function (printed by the
+# target: ``sin`` / ``sinf`` / a vector variant), {one} and {two} the constants 1 and 2 in the target's type.
 _C = {
     "ADD": "({0}+{1})", "SUB": "({0}-{1})", "MUL": "({0}*{1})", "DIV": "({0}/{1})", "NEG": "(-{0})",
-    "SQ": "({0}*{0})", "TWICE": "(2.*{0})", "INV": "(1./{0})", "SIN": "{S}sin({0})", "COS": "{S}cos({0})",
-    "TAN": "tan({0})", "EXP": "{S}exp({0})", "LOG": "{S}log({0})", "SQRT": "sqrt({0})", "ASIN": "asin({0})",
-    "ACOS": "acos({0})", "ATAN": "atan({0})", "SINH": "sinh({0})", "COSH": "cosh({0})", "TANH": "tanh({0})",
-    "ASINH": "asinh({0})", "ACOSH": "acosh({0})", "ATANH": "atanh({0})", "EXPM1": "expm1({0})",
-    "LOG1P": "log1p({0})", "FABS": "fabs({0})", "FLOOR": "floor({0})", "CEIL": "ceil({0})", "ERF": "erf({0})",
-    "SIGN": "({0}<0?-1.:({0}>0?1.:{0}))", "NOT": "(!{0})", "POW": "{S}pow({0},{1})", "CONSTPOW": "{S}pow({0},{1})",
-    "ATAN2": "atan2({0},{1})", "LT": "({0}<{1})", "LE": "({0}<={1})", "EQ": "({0}=={1})", "NE": "({0}!={1})",
-    "AND": "({0}&&{1})", "OR": "({0}||{1})", "FMIN": "fmin({0},{1})", "FMAX": "fmax({0},{1})",
-    "IF_ELSE_ZERO": "({0}?{1}:0)", "FMOD": "fmod({0},{1})", "HYPOT": "hypot({0},{1})",
-    "COPYSIGN": "copysign({0},{1})",
+    "SQ": "({0}*{0})", "TWICE": "({two}*{0})", "INV": "({one}/{0})",
+    "SIGN": "({0}<0?-{one}:({0}>0?{one}:{0}))", "NOT": "(!{0})", "LT": "({0}<{1})", "LE": "({0}<={1})",
+    "EQ": "({0}=={1})", "NE": "({0}!={1})", "AND": "({0}&&{1})", "OR": "({0}||{1})",
+    "IF_ELSE_ZERO": "({0}?{1}:0)",
 }
+# operations that are one libm call: the operation -> the double function's name
+LIBM = {
+    "SIN": "sin", "COS": "cos", "TAN": "tan", "EXP": "exp", "LOG": "log", "SQRT": "sqrt", "ASIN": "asin",
+    "ACOS": "acos", "ATAN": "atan", "SINH": "sinh", "COSH": "cosh", "TANH": "tanh", "ASINH": "asinh",
+    "ACOSH": "acosh", "ATANH": "atanh", "EXPM1": "expm1", "LOG1P": "log1p", "FABS": "fabs", "FLOOR": "floor",
+    "CEIL": "ceil", "ERF": "erf", "POW": "pow", "CONSTPOW": "pow", "ATAN2": "atan2", "FMIN": "fmin",
+    "FMAX": "fmax", "FMOD": "fmod", "HYPOT": "hypot", "COPYSIGN": "copysign",
+}
+for _op, _fn in LIBM.items():
+    _C[_op] = "{fn}({0},{1})" if _fn in ("pow", "atan2", "fmin", "fmax", "fmod", "hypot", "copysign") else "{fn}({0})"
 _PY: dict[str, Callable[..., float]] = {  # folding constants: the same IEEE operations as the C
     "ADD": lambda a, b: a + b, "SUB": lambda a, b: a - b, "MUL": lambda a, b: a * b, "NEG": lambda a: -a,
     "SQ": lambda a: a * a, "TWICE": lambda a: 2.0 * a, "LT": lambda a, b: float(a < b),
@@ -186,6 +193,7 @@ def simplify(p: Program, rule: Callable | None = None) -> Program:
 
 
 def c_constant(v: float) -> str:
+    """A double constant as C reads it back exactly (the shortest repr, always with a '.' or an exponent)."""
     if math.isnan(v):
         return "NAN"
     if math.isinf(v):
@@ -196,23 +204,120 @@ def c_constant(v: float) -> str:
     return f"({r})" if r.startswith("-") else r
 
 
-def emit(p: Program, read: Callable[[int, int], str], write: Callable[[int, str], str], real: str = "double",
-         indent: str = "  ", vector_math: str = "") -> list[str]:
+@dataclass(frozen=True)
+class CStyle:
+    """How one C target prints what the walk produces: the type of the temporaries, the name of each
+    libm function (``fn("sin")``: ``sin``, a macro that is ``sinf`` in float, a vector variant) and
+    each constant (``const(0.5)``: ``0.5``, or a macro that adds the f suffix in float)."""
+
+    real: str = "double"
+    fn: Callable[[str], str] = str
+    const: Callable[[float], str] = c_constant
+
+
+def real_constant(macro: str, real: str) -> Callable[[float], str]:
+    """Constants written through ``macro`` (``NHC_K(0.5)``: 0.5 in double, 0.5f in float); NaN and
+    infinities are C99's float macros cast to ``real``."""
+
+    def const(v: float) -> str:
+        if math.isnan(v) or math.isinf(v):
+            return f"(({real}){c_constant(v)})"
+        r = c_constant(abs(v))
+        return f"(-{macro}({r}))" if math.copysign(1.0, v) < 0 else f"{macro}({r})"
+
+    return const
+
+
+def operation_count(p: Program) -> int:
+    """The arithmetic and libm operations of a program (inputs and constants excluded)."""
+    return sum(1 for n in p.nodes if n.op not in ("INPUT", "CONST"))
+
+
+def emit(p: Program, read: Callable[[int, int], str], write: Callable[[int, str], str],
+         style: CStyle = CStyle(), indent: str = "  ", temp: str = "t") -> list[str]:
     """C statements computing the program: ``read(group, element)`` is the C expression of an input,
     ``write(element, value)`` the statement storing an output (elements no node writes get 0).
-    ``vector_math`` prefixes sin/cos/exp/log/pow (the names declared with vector variants)."""
+    Temporaries are ``const <real> t0, t1, ...`` numbered in the order they are computed."""
     lines: list[str] = []
     name: dict[int, str] = {}
+    one, two = style.const(1.0), style.const(2.0)
     for k, n in enumerate(p.nodes):
         if n.op == "INPUT":
             name[k] = read(*n.args)
             continue
         if n.op == "CONST":
-            name[k] = c_constant(n.value)
+            name[k] = style.const(n.value)
             continue
-        expr = _C[n.op].format(*(name[a] for a in n.args), S=vector_math)
-        lines.append(f"{indent}const {real} v{k} = {expr};")
-        name[k] = f"v{k}"
+        expr = _C[n.op].format(*(name[a] for a in n.args), fn=style.fn(LIBM.get(n.op, "")), one=one, two=two)
+        t = f"{temp}{len(lines)}"
+        lines.append(f"{indent}const {style.real} {t} = {expr};")
+        name[k] = t
     for j in range(p.n_out):
-        lines.append(indent + write(j, name[p.outputs[j]] if j in p.outputs else "0."))
+        lines.append(indent + write(j, name[p.outputs[j]] if j in p.outputs else "0"))
     return lines
+
+
+_C_RESERVED = {
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum", "extern",
+    "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return", "short", "signed",
+    "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void", "volatile", "while", "out",
+    "l", "i", "k", "n", "NAN", "INFINITY", "I", *LIBM.values(),
+}
+
+
+def c_local_names(group_names: list[str], entry_names: list[list[str]]) -> list[list[str]]:
+    """C identifiers for every input entry: its own name where that is an ASCII identifier no argument,
+    keyword, libm function or temporary (``t12``) already uses; else with trailing underscores, or
+    ``<group>_<index>`` when the name is not an identifier."""
+    taken = set(group_names) | _C_RESERVED
+    out = []
+    for g, names in zip(group_names, entry_names, strict=True):
+        row = []
+        for j, n in enumerate(names):
+            n = n if n.isascii() and n.isidentifier() and not n.startswith("_") else f"{g}_{j}"
+            while n in taken or re.fullmatch(r"t\d+", n):
+                n += "_"
+            taken.add(n)
+            row.append(n)
+        out.append(row)
+    return out
+
+
+def _declare(real: str, pairs: list[tuple[str, str]], indent: str, width: int = 100) -> list[str]:
+    """``const real a = x[0], b = x[1], ...;`` wrapped below ``width`` columns."""
+    lines, cur = [], ""
+    for lhs, rhs in pairs:
+        item = f"{lhs} = {rhs}"
+        if cur and len(indent) + len(cur) + len(item) + 2 > width:
+            lines.append(cur + ";")
+            cur = ""
+        cur = f"{cur}, {item}" if cur else f"{indent}const {real} {item}"
+    if cur:
+        lines.append(cur + ";")
+    return lines
+
+
+def _dense(f: ca.Function) -> None:
+    for i in range(f.n_in()):
+        if f.nnz_in(i) != f.numel_in(i):
+            raise ValueError(f"cemit: input {i} of {f.name()} is sparse; the printers need dense inputs")
+    if f.nnz_out(0) != f.numel_out(0):
+        raise ValueError(f"cemit: the output of {f.name()} is sparse; the printers need a dense output")
+
+
+def c_body(f: ca.Function, groups: list[str], entries: list[list[str]], style: CStyle,
+           indent: str = "  ") -> tuple[list[str], int]:
+    """The statements of a scalar C function over ``groups`` (its pointer arguments, in order) writing
+    ``out``: each input entry read once into a local under its name (``entries``, made C identifiers by
+    c_local_names), then CasADi's operations in CasADi's order with numbered temporaries, then the
+    outputs. Returns (lines, operation count). Arguments no operation reads are cast to void."""
+    _dense(f)
+    prog = program(f)
+    names = c_local_names(groups, entries)
+    used = sorted({n.args for n in prog.nodes if n.op == "INPUT"})
+    lines: list[str] = [f"{indent}(void){g};" for i, g in enumerate(groups) if not any(u[0] == i for u in used)]
+    if prog.n_out == 0:
+        lines.append(f"{indent}(void)out;")
+    lines += _declare(style.real, [(names[i][j], f"{groups[i]}[{j}]") for i, j in used], indent)
+    lines += emit(prog, lambda i, j: names[i][j], lambda j, v: f"out[{j}] = {v};", style, indent)
+    return lines, operation_count(prog)

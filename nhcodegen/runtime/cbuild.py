@@ -90,7 +90,7 @@ def build_extension(src_dir: Path, robot: str,
         raise BuildError(f"{robot}: Python's headers are not installed ({inc_py}/Python.h)")
     cc = compiler()
     all_flags = (*flags, f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
-    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
+    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"]
     key = build_key(sources, (*all_flags, numpy.__version__, sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
     lib = cache_root() / f"{robot}-ext-{key}" / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
     return _cached_build(lib, cc, all_flags, main, f"{robot} extension")
@@ -102,7 +102,7 @@ def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FL
     main = src_dir / f"{robot}.c"
     if not main.exists():
         raise BuildError(f"{robot}: no C source {main}; run `make derive`")
-    sources = [main, src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
+    sources = [main, src_dir / f"{robot}.h"]
     cc = compiler()
     all_flags = tuple(flags) + tuple(extra)
     key = build_key(sources, all_flags, cc)
@@ -163,7 +163,7 @@ def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
     if native and os.environ.get("NHCODEGEN_NATIVE", "1") == "0":
         raise BuildError(f"{robot}: no -march=native build (NHCODEGEN_NATIVE=0)")
     flags = (*BATCH_FLAGS, *NATIVE_FLAGS) if native else DEFAULT_FLAGS
-    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", src_dir / f"{robot}_casadi.inc"]
+    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"]
     key = build_key(sources, (*flags, machine_id()) if native else flags, cc)
     lib = cache_root() / f"{robot}-batch-{'native-' if native else ''}{key}" / f"lib{robot}_batch.so"
     if native and not lib.exists() and not native_flags(cc):

@@ -17,7 +17,7 @@ MAIN = ROOT / "tests" / "c" / "closed_loop_main.c"
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_compile(name, real, tmp_path):
     src = ROOT / "generated" / name / f"{name}.c"
-    subprocess.run([CC, *STRICT, f"-D{name}_real={real}", "-O1", "-c", str(src), "-o", str(tmp_path / "x.o")],
+    subprocess.run([CC, *STRICT, f"-DNHCODEGEN_REAL={real}", "-O1", "-c", str(src), "-o", str(tmp_path / "x.o")],
                    check=True, capture_output=True, text=True)
 
 
@@ -25,7 +25,7 @@ def _run(flags, tmp_path, real="double"):
     d = ROOT / "generated" / "diffdrive"
     exe = tmp_path / "main"
     # the test driver uses M_PI: POSIX, not C99
-    proc = subprocess.run([CC, *STRICT, "-D_DEFAULT_SOURCE", f"-Ddiffdrive_real={real}", *flags, f"-I{d}",
+    proc = subprocess.run([CC, *STRICT, "-D_DEFAULT_SOURCE", f"-DNHCODEGEN_REAL={real}", *flags, f"-I{d}",
                            str(MAIN), str(d / "diffdrive.c"), "-lm", "-o", str(exe)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     run = subprocess.run([str(exe)], capture_output=True, text=True, env={"UBSAN_OPTIONS": "halt_on_error=1",

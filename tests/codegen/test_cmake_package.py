@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -112,7 +113,7 @@ def test_installed_layout(installed):
     for name in ("diffdriveConfig.cmake", "diffdriveConfigVersion.cmake", "diffdriveTargets.cmake"):
         assert (lib / "cmake" / "diffdrive" / name).exists(), name
     pc = (lib / "pkgconfig" / "diffdrive.pc").read_text()
-    assert "@" not in pc and f"prefix={installed}" in pc and "-Ddiffdrive_real=double" in pc
+    assert "@" not in pc and "prefix=${pcfiledir}/../.." in pc and "-DNHCODEGEN_REAL=double" in pc
 
 
 def test_find_package_consumer_equals_python(cmake, installed, point, tmp_path):
@@ -127,11 +128,12 @@ def test_find_package_consumer_equals_python(cmake, installed, point, tmp_path):
 def _pc_flags(prefix):
     """cflags and libs of the installed diffdrive.pc: from pkg-config where it exists, else read directly."""
     pcdir = next(prefix.glob("lib*/pkgconfig"))
+    values = {"pcfiledir": str(pcdir)}
     if shutil.which("pkg-config"):
         env = {"PKG_CONFIG_PATH": str(pcdir), "PATH": "/usr/bin:/bin"}
         flags = run(["pkg-config", "--cflags", "--libs", "diffdrive"], env=env).stdout.split()
         return flags
-    values, flags = {}, []
+    flags = []
     for line in (pcdir / "diffdrive.pc").read_text().splitlines():
         if "=" in line and ":" not in line.split("=")[0]:
             k, v = line.split("=", 1)
@@ -153,6 +155,31 @@ def test_pkg_config_consumer(installed, point, tmp_path):
     run([CC, "-std=c99", str(tmp_path / "main.c"), *flags, "-o", str(tmp_path / "app")])
     _, got = _results(tmp_path / "app", point)
     np.testing.assert_allclose(got, point[1], rtol=1e-12, atol=1e-12)
+
+
+def test_pkg_config_after_install_with_prefix(cmake, point, tmp_path):
+    """Configured without CMAKE_INSTALL_PREFIX, installed with --prefix P, then the tree moved: the .pc
+    finds P from its own place (${pcfiledir}) and a program built from it finds the header and library."""
+    run([cmake, "-S", SRC, "-B", tmp_path / "build"])
+    run([cmake, "--build", tmp_path / "build", "-j2"])
+    run([cmake, "--install", tmp_path / "build", "--prefix", tmp_path / "P"])
+    shutil.move(tmp_path / "P", tmp_path / "moved")
+    (tmp_path / "main.c").write_text(CONSUMER_C)
+    flags = _pc_flags(tmp_path / "moved")
+    assert any(f.startswith("-I") and Path(f[2:]).resolve() == (tmp_path / "moved" / "include") for f in flags), flags
+    run([CC, "-std=c99", str(tmp_path / "main.c"), *flags, "-o", str(tmp_path / "app")])
+    _, got = _results(tmp_path / "app", point)
+    np.testing.assert_allclose(got, point[1], rtol=1e-12, atol=1e-12)
+
+
+def test_program_of_the_other_precision_does_not_link(installed, tmp_path):
+    """The header refuses a library of the other precision: a float program against the double library
+    fails to link, naming the symbol of the precision it wants."""
+    (tmp_path / "main.c").write_text(CONSUMER_C)
+    flags = [f.replace("-DNHCODEGEN_REAL=double", "-DNHCODEGEN_REAL=float") for f in _pc_flags(installed)]
+    proc = subprocess.run([CC, "-std=c99", str(tmp_path / "main.c"), *flags, "-o", str(tmp_path / "app")],
+                          capture_output=True, text=True)
+    assert proc.returncode != 0 and "diffdrive_real_is_float" in proc.stderr, proc.stderr
 
 
 def test_shared_float_consumer(cmake, installed_shared_float, point, tmp_path):

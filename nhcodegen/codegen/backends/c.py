@@ -1,15 +1,16 @@
-"""The C backend: CasADi emits the bodies; templates/c/ renders the header, the typed entry points,
-the batches, the RK4 step, the simulation loop, a Makefile, and a CMake package (CMakeLists.txt with a
+"""The C backend: nhcodegen.codegen.cemit prints the bodies from CasADi's instruction lists;
+templates/c/ renders the header, the typed entry points, the batches, the RK4 step, the simulation
+loops, the controller object, a Makefile, and a CMake package (CMakeLists.txt with a
 pkg-config template) so that CMake consumers ``find_package(<robot>)``."""
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 import casadi as ca
 
 from nhcodegen.codegen.backends.c_batch import render_batch
+from nhcodegen.codegen.cemit import LIBM, CStyle, c_body, real_constant
 from nhcodegen.codegen.hoist import split
 from nhcodegen.codegen.templates import render
 from nhcodegen.spec.module_spec import ModuleSpec
@@ -25,7 +26,6 @@ class CConfig:
     real: str = "double"
     prefix: str | None = None
     hoist_parameters: bool = True
-    assume_nonnull: bool = True
 
     def __post_init__(self) -> None:
         if self.real not in ("double", "float"):
@@ -34,50 +34,46 @@ class CConfig:
             raise ValueError(f"prefix must be a C identifier, got {self.prefix!r}")
 
 
-_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
-_RES = re.compile(r"if \(res\[(\d+)\]!=0\) ")
-
-
-def _nonnull(src: str) -> str:
-    """Drop CasADi's per-element NULL checks of arguments and results: the typed entry points of the
-    generated library always pass every pointer (the checks cost about 12 % of the simulation loop)."""
-    out = _RES.sub("", _ARG.sub(r"arg[\1][\2]", src))
-    if "]? arg[" in out or "!=0) res[" in out:
-        raise RuntimeError("CasADi's generated code changed shape: the NULL-check rewrite no longer applies")
-    return out
-
-
 def _doc(f) -> str:
     d = f.doc + (f" ({f.equation})" if f.equation else "")
     return d.replace("*/", "* /")
 
 
+def c_style(prefix: str) -> CStyle:
+    """The printing of the library's bodies: <prefix>_real temporaries, NHC_K constants and the
+    nhc_<f> libm macros that <robot>.c defines for the precision it is built in."""
+    real = f"{prefix}_real"
+    return CStyle(real=real, fn=lambda f: f"nhc_{f}", const=real_constant("NHC_K", real))
+
+
+def _body(f: ca.Function, groups: list[str], entries: list[list[str]], style: CStyle) -> tuple[str, int]:
+    lines, ops = c_body(f, groups, entries, style)
+    return "\n".join(lines), ops
+
+
 def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = CConfig()) -> dict[str, str]:
-    """The C files of one module: ``{file name: text}`` for the library, header, CasADi bodies, Python
-    extension and build glue, from the module specification and its CasADi functions (name -> Function)."""
+    """The C files of one module: ``{file name: text}`` for the library, header, Python extension and
+    build glue, from the module specification and its CasADi functions (name -> Function): every
+    function's instruction list printed by nhcodegen.codegen.cemit."""
     prefix = config.prefix or spec.robot
-    cg = ca.CodeGenerator(
-        f"{spec.robot}_casadi",
-        {"with_header": False, "casadi_real": config.real, "casadi_int": "long", "verbose": False},
-    )
+    style = c_style(prefix)
     ctx = []
     for f in spec.functions:
         cf = funcs[f.name]
         cname = f"{prefix}_cs_{f.name}"
         if cf.name() != cname:
             raise ValueError(f"CasADi function {cf.name()} should be named {cname}")
-        cg.add(cf)
         rows, cols = f.shape
+        body, ops = _body(cf, [g.name for g in f.inputs], [list(g.names) for g in f.inputs], style)
         ctx.append({
             "name": f.name,
-            "casadi_name": cname,
             "inputs": f.inputs,
             "size": rows * cols,
-            "sz_w": max(1, int(cf.sz_w())),
-            "sz_iw": max(1, int(cf.sz_iw())),
             "rows": rows,
             "cols": cols,
             "doc_c": _doc(f),
+            "body": body,
+            "ops": ops,
             "returns": (f"[{', '.join(f.output_names)}]" if f.output_names
                         else (f"{rows} x {cols}, row-major" if cols > 1 else f"{rows} entries")),
         })
@@ -88,13 +84,19 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         cl0 = spec.closed_loop
         assert cl0 is not None
         pre, core, n_pre = split(spec.function(cl0.rhs), cl0.params, prefix)
-        cg.add(pre)
-        cg.add(core)
-        hoist = {"n_pre": max(1, n_pre), "sz_w": max(1, int(pre.sz_w()), int(core.sz_w())),
-                 "sz_iw": max(1, int(pre.sz_iw()), int(core.sz_iw()))}
+        rhs_groups = spec.function(cl0.rhs).inputs
+        pre_names = [f"pre_{k}" for k in range(n_pre)]
+        params_group = next(g for g in rhs_groups if g.name == cl0.params)
+        pre_body, pre_ops = _body(pre, [cl0.params], [list(params_group.names)], style)
+        core_body, core_ops = _body(core, [g.name for g in rhs_groups] + ["pre"],
+                                    [list(g.names) for g in rhs_groups] + [pre_names], style)
+        hoist = {"n_pre": max(1, n_pre), "pre_body": pre_body, "pre_ops": pre_ops,
+                 "core_body": core_body, "core_ops": core_ops}
     common = dict(
         robot=spec.robot,
         prefix=prefix,
+        P=prefix.upper(),
+        libm=sorted(set(LIBM.values())),
         description=spec.description.replace("*/", "* /"),
         digest=spec.inputs_digest,
         functions=ctx,
@@ -113,18 +115,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         version=__version__,
         description_pc=" ".join(spec.description.split()),
     )
-    body = cg.dump()
-    if config.assume_nonnull:
-        body = _nonnull(body)
-    casadi_src = (
-        f"/* {spec.robot}_casadi.inc: generated by CasADi {ca.__version__} through nhcodegen; "  # type: ignore[attr-defined]  # not in casadi's stubs
-        f"included by {spec.robot}.c. Do not edit."
-        + (" Element NULL checks removed: call only through the typed entry points. */\n" if config.assume_nonnull
-           else " */\n")
-        + body
-    )
     files = {
-        f"{spec.robot}_casadi.inc": casadi_src,
         f"{spec.robot}.h": render("c", "header.h.j2", **common),
         f"{spec.robot}.c": render("c", "library.c.j2", **common),
         "Makefile": render("c", "Makefile.j2", **common),
@@ -134,6 +125,8 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
     }
     if spec.closed_loop is not None:  # the vectorized batch loop and the loop with a reference callback (batch.c.j2)
         cl = spec.closed_loop
+        rhs_entries = [list(g.names) for g in spec.function(cl.rhs).inputs] + [[f"pre_{k}" for k in range(core.numel_in(3) if core is not None else 0)]]
+        out_entries = [list(g.names) for g in spec.function(cl.outputs).inputs]
         files[f"{spec.robot}_batch.c"] = render_batch(common, core if core is not None else funcs[cl.rhs], funcs[cl.outputs],
-                                                     hoist["n_pre"] if hoist else 0, config.real)
+                                                     hoist["n_pre"] if hoist else 0, rhs_entries, out_entries)
     return files

@@ -236,6 +236,6 @@ def test_batch_source_compiles_strictly(name, flags, real, tmp_path):
     import subprocess
 
     src = ROOT / "generated" / name / f"{name}_batch.c"
-    proc = subprocess.run([cbuild.compiler(), "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", f"-D{name}_real={real}",
+    proc = subprocess.run([cbuild.compiler(), "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", f"-DNHCODEGEN_REAL={real}",
                            "-O1", *flags, "-c", str(src), "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
