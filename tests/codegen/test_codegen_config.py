@@ -38,7 +38,7 @@ def test_a_c_prefix_of_ones_own_works_end_to_end(tmp_path):
 def test_float_library_from_the_command_line(tmp_path, capsys):
     assert _derive(tmp_path, "unifl", argv=["--config", "c.real=float", "--config", "python.hoist_parameters=false"]) == 0
     folder = tmp_path / "gen" / "unifl"
-    assert "#define unifl_real float" in (folder / "unifl.h").read_text()
+    assert "#define NHCODEGEN_REAL float" in (folder / "unifl.h").read_text()
     cc = shutil.which("cc") or shutil.which("gcc")
     subprocess.run([cc, "-std=c99", "-Wall", "-Werror", "-c", str(folder / "unifl.c"), "-o", str(tmp_path / "f.o")],
                    check=True)
