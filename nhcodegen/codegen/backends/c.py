@@ -51,6 +51,27 @@ def _body(f: ca.Function, groups: list[str], entries: list[list[str]], style: CS
     return "\n".join(lines), ops
 
 
+CONTROLLER_LAWS = (("q_r", "reference_rhs"), ("a_hat", "a_hat_dot"), ("theta_hat", "theta_hat_dot"),
+                   ("p_hat", "p_hat_dot"))
+
+
+def controller_layout(spec: ModuleSpec) -> dict | None:
+    """What the C controller object needs: the sizes of its own states (q_r and the estimates, each
+    advanced by its law), of q, tau and design, and NU_INDEX; None when the module has no controller
+    or its nu are not rates of q (then nu cannot be read from a measured q_dot)."""
+    names = {f.name for f in spec.functions}
+    nu_index = tuple(spec.constants.get("NU_INDEX", ()))
+    if "tau" not in names or not nu_index or not all(law in names for _, law in CONTROLLER_LAWS):
+        return None
+    tau = spec.function("tau")
+    size = {g.name: g.size for g in tau.inputs}
+    states = [{"name": g, "law": law, "size": size[g],
+               "inputs": [i.name for i in spec.function(law).inputs]} for g, law in CONTROLLER_LAWS]
+    return {"states": states, "nq": size["q"], "ntau": tau.shape[0] * tau.shape[1], "ndesign": size["design"],
+            "nu_index": nu_index, "tau_inputs": [g.name for g in tau.inputs],
+            "nstate": sum(s["size"] for s in states), "nest": sum(s["size"] for s in states[1:])}
+
+
 def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = CConfig()) -> dict[str, str]:
     """The C files of one module: ``{file name: text}`` for the library, header, Python extension and
     build glue, from the module specification and its CasADi functions (name -> Function): every
@@ -93,6 +114,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         hoist = {"n_pre": max(1, n_pre), "pre_body": pre_body, "pre_ops": pre_ops,
                  "core_body": core_body, "core_ops": core_ops}
     common = dict(
+        controller=controller_layout(spec),
         robot=spec.robot,
         prefix=prefix,
         P=prefix.upper(),

@@ -1,0 +1,94 @@
+"""The C controller object (<prefix>_controller_init / _step of the generated library) from Python.
+
+``CModel.controller(design, x0)`` returns a :class:`CController`: the same struct, the same step a
+firmware runs -- tau of eq. (13) from one measurement (q, q_dot), then one explicit Euler step of
+q_r (eq. 33) and the estimates (eqs. 14-16) with the measurement held -- so that a sampled-data loop
+in Python runs the code that would run on the robot.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from nhcodegen.errors import InputError
+
+_LAWS = (("q_r", "reference_rhs"), ("a_hat", "a_hat_dot"), ("theta_hat", "theta_hat_dot"), ("p_hat", "p_hat_dot"))
+
+
+def _vector(name: str, v, size: int) -> np.ndarray:
+    a = np.ascontiguousarray(v, dtype=np.float64).reshape(-1)
+    if a.size != size:
+        raise InputError(f"{name} has {a.size} entries, expected {size}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} contains NaN or inf at index {int(np.flatnonzero(~np.isfinite(a))[0])}")
+    return a
+
+
+def layout(module) -> dict[str, int]:
+    """The sizes of the struct's arrays, read from the generated module's FUNCTIONS."""
+    fns = module.FUNCTIONS
+    if "tau" not in fns or not all(law in fns for _, law in _LAWS) or not tuple(module.NU_INDEX):
+        raise InputError(f"'{module.ROBOT_NAME}' has no C controller object (it needs tau, the update laws and "
+                         "NU_INDEX)")
+    groups = dict(fns["tau"][0])
+    return {"design": groups["design"], **{g: groups[g] for g, _ in _LAWS}, "q": groups["q"],
+            "u_r": groups["u_r"], "tau": int(np.prod(fns["tau"][1]))}
+
+
+class CController:
+    """One <prefix>_controller struct of the C library ``lib`` (a ctypes CDLL) and its step."""
+
+    def __init__(self, lib, prefix: str, module, design, x0, tau_limit=None, sigma: float = 0.0,
+                 adaptation: bool = True) -> None:
+        n = self.sizes = layout(module)
+        d = ctypes.c_double
+        n_est = n["a_hat"] + n["theta_hat"] + n["p_hat"]
+        self.n_state = n["q_r"] + n_est
+
+        class Struct(ctypes.Structure):
+            _fields_ = [("design", d * n["design"]), *((g, d * n[g]) for g, _ in _LAWS),
+                        ("estimate0", d * n_est), ("tau_limit", d * n["tau"]), ("sigma", d),
+                        ("adaptation", ctypes.c_int)]
+
+        self._struct = Struct()
+        p = ctypes.POINTER(d)
+        self._init = getattr(lib, f"{prefix}_controller_init")
+        self._init.argtypes = [ctypes.c_void_p, p, p]
+        self._init.restype = ctypes.c_int
+        self._step = getattr(lib, f"{prefix}_controller_step")
+        self._step.argtypes = [ctypes.c_void_p, p, p, p, d, p]
+        self._step.restype = ctypes.c_int
+        design = _vector("design", design, n["design"])
+        x0 = _vector("x0 (q_r, a_hat, theta_hat, p_hat)", x0, self.n_state)
+        self._init(ctypes.byref(self._struct), design.ctypes.data_as(p), x0.ctypes.data_as(p))
+        if tau_limit is not None:
+            lim = _vector("tau_limit", np.broadcast_to(np.asarray(tau_limit, dtype=float), (n["tau"],)), n["tau"])
+            if np.any(lim < 0):
+                raise InputError("tau_limit must be >= 0 (0: no limit)")
+            self._struct.tau_limit[:] = list(lim)
+        if not (np.isfinite(sigma) and sigma >= 0):
+            raise InputError(f"sigma (leakage) must be a finite number >= 0, got {sigma!r}")
+        self._struct.sigma = float(sigma)
+        self._struct.adaptation = 1 if adaptation else 0
+        self._tau = np.zeros(n["tau"])
+        self._p = p
+
+    @property
+    def state(self) -> np.ndarray:
+        """q_r, a_hat, theta_hat, p_hat as one vector (a copy)."""
+        return np.concatenate([np.array(getattr(self._struct, g)[:]) for g, _ in _LAWS])
+
+    def step(self, q, q_dot, u_r, u_r_dot, dt: float) -> np.ndarray:
+        """tau for the measurement (q, q_dot) and the reference inputs at this sample; advances the
+        controller's state by dt (explicit Euler). InputError when tau or the state is not finite."""
+        n, p = self.sizes, self._p
+        meas = np.concatenate([_vector("q", q, n["q"]), _vector("q_dot", q_dot, n["q"])])
+        ur, urd = _vector("u_r", u_r, n["u_r"]), _vector("u_r_dot", u_r_dot, n["u_r"])
+        tau = np.empty(n["tau"])
+        rc = self._step(ctypes.byref(self._struct), meas.ctypes.data_as(p), ur.ctypes.data_as(p),
+                        urd.ctypes.data_as(p), float(dt), tau.ctypes.data_as(p))
+        if rc != 0:
+            raise InputError("the controller's torque or state is not finite")
+        return tau
