@@ -1,9 +1,9 @@
 /* A fixed-rate control loop on the generated diffdrive library (no Python).
  *
- * Every tick (100 Hz) the controller reads the measured q and q_dot, computes the torque of
- * Theorem III.1 (eq. 13, here eq. 52) with diffdrive_tau, and advances what it owns -- the reference
- * robot q_r (eq. 33) and the estimates a_hat, theta_hat, p_hat (eqs. 14-16, here 46-47, 53-55) -- by
- * one explicit Euler step of the generated laws. It never sees the true parameters.
+ * Every tick (100 Hz) the library's controller object (diffdrive_controller_step) reads the measured
+ * q and q_dot, computes the torque of Theorem III.1 (eq. 13, here eq. 52) and advances what it owns
+ * -- the reference robot q_r (eq. 33) and the estimates a_hat, theta_hat, p_hat (eqs. 14-16, here
+ * 46-47, 53-55) -- by one explicit Euler step of the generated laws. It never sees the true parameters.
  *
  * On a robot, read_sensors() and apply_torque() talk to the hardware and wait_for_next_tick() sleeps
  * until the timer fires. Here the "robot" is the generated plant (eqs. 4-5, diffdrive_plant_rhs)
@@ -30,7 +30,7 @@ typedef diffdrive_real real;
 /* the sizes this program is written for: a different diffdrive.h stops the build here */
 typedef char check_sizes[(DIFFDRIVE_N_Q == 5 && DIFFDRIVE_N_NU == 2 && DIFFDRIVE_N_TAU == 2 &&
                           DIFFDRIVE_N_PHYSICAL == 8 && DIFFDRIVE_N_DESIGN == 9 && DIFFDRIVE_N_A == 2 &&
-                          DIFFDRIVE_N_THETA == 4 && DIFFDRIVE_N_P == 3) ? 1 : -1];
+                          DIFFDRIVE_N_THETA == 4 && DIFFDRIVE_N_P == 3 && DIFFDRIVE_N_ESTIMATE == 9) ? 1 : -1];
 
 /* PHYSICAL_NAMES: b, d, r, m_c, m_w, I_c, I_w, I_m -- the real robot's, unknown to the controller */
 static const real physical_true[DIFFDRIVE_N_PHYSICAL] = {0.75, 0.3, 0.15, 30.0, 1.0, 15.625, 0.005, 0.0025};
@@ -101,47 +101,23 @@ static void apply_torque(robot_t* robot, const real tau[DIFFDRIVE_N_TAU]) {
 
 static void wait_for_next_tick(robot_t* robot) { robot_advance(robot, (real)(TICK / PLANT_SUBSTEPS)); }
 
-/* ---- the controller: its own state, updated from measurements only ---- */
-typedef struct {
-  real q_r[3];                       /* the reference robot (x_r, y_r, phi_r) */
-  real a_hat[DIFFDRIVE_N_A];         /* estimates of the kinematic controller */
-  real theta_hat[DIFFDRIVE_N_THETA]; /* estimates of theta */
-  real p_hat[DIFFDRIVE_N_P];         /* estimates of p */
-} controller_t;
-
-static void controller_tick(controller_t* c, double t, const real q[DIFFDRIVE_N_Q], const real q_dot[DIFFDRIVE_N_Q],
-                            real tau[DIFFDRIVE_N_TAU]) {
-  real u_r[2], u_r_dot[2], nu[DIFFDRIVE_N_NU], qr_dot[3], a_dot[DIFFDRIVE_N_A];
-  real theta_dot[DIFFDRIVE_N_THETA], p_dot[DIFFDRIVE_N_P];
-  int i;
-  reference(t, u_r, u_r_dot);
-  nu[0] = q_dot[3]; /* nu = the wheel rates (theta_r_dot, theta_l_dot): NU_INDEX of the generated module */
-  nu[1] = q_dot[4];
-  diffdrive_tau(q, q_dot, nu, c->q_r, c->a_hat, c->theta_hat, c->p_hat, u_r, u_r_dot, design, tau);
-  diffdrive_reference_rhs(c->q_r, u_r, design, qr_dot);
-  diffdrive_a_hat_dot(q, c->q_r, c->a_hat, u_r, design, a_dot);
-  diffdrive_theta_hat_dot(q, nu, c->q_r, c->a_hat, u_r, design, theta_dot);
-  diffdrive_p_hat_dot(q, q_dot, nu, c->q_r, c->a_hat, u_r, u_r_dot, design, p_dot);
-  for (i = 0; i < 3; ++i) c->q_r[i] += (real)TICK * qr_dot[i];
-  for (i = 0; i < DIFFDRIVE_N_A; ++i) c->a_hat[i] += (real)TICK * a_dot[i];
-  for (i = 0; i < DIFFDRIVE_N_THETA; ++i) c->theta_hat[i] += (real)TICK * theta_dot[i];
-  for (i = 0; i < DIFFDRIVE_N_P; ++i) c->p_hat[i] += (real)TICK * p_dot[i];
-}
-
 int main(int argc, char** argv) {
   double t_end = argc > 1 ? atof(argv[1]) : 60.0;
   long n_ticks = (long)(t_end / TICK + 0.5), k;
   /* the robot 0.5 m to the right of the reference, at rest */
   robot_t robot = {{0.0, -0.5, 0.0, 0.0, 0.0, 0.0, 0.0}, {0.0, 0.0}};
-  controller_t ctrl = {{0.0, 0.0, 0.0},
-                       {3.3333333333333335, 2.5},
-                       {0.15, 0.2, 0.15, 0.2},
-                       {0.037955, -0.0582, 0.27}};
-  real q[DIFFDRIVE_N_Q], q_dot[DIFFDRIVE_N_Q], tau[DIFFDRIVE_N_TAU], e[3];
+  /* the controller's initial state: q_r (x_r, y_r, phi_r), a_hat, theta_hat, p_hat */
+  static const real x0[3 + DIFFDRIVE_N_ESTIMATE] = {0.0, 0.0, 0.0, 3.3333333333333335, 2.5,
+                                                    0.15, 0.2, 0.15, 0.2, 0.037955, -0.0582, 0.27};
+  diffdrive_controller ctrl;
+  real measurement[2 * DIFFDRIVE_N_Q], u_r[2], u_r_dot[2], tau[DIFFDRIVE_N_TAU], e[3];
+  real* q = measurement;
+  real* q_dot = measurement + DIFFDRIVE_N_Q;
   if (!(t_end > 0.0)) {
     fprintf(stderr, "control_loop: error: t_end must be a positive number of seconds, got '%s'\n", argv[1]);
     return 2;
   }
+  diffdrive_controller_init(&ctrl, design, x0);
   printf("# t e1 e2 e3 |e|\n");
   for (k = 0; k <= n_ticks; ++k) {
     double t = k * TICK;
@@ -152,7 +128,11 @@ int main(int argc, char** argv) {
              sqrt((double)(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])));
     }
     if (k == n_ticks) break;
-    controller_tick(&ctrl, t, q, q_dot, tau);
+    reference(t, u_r, u_r_dot);
+    if (diffdrive_controller_step(&ctrl, measurement, u_r, u_r_dot, (real)TICK, tau) != 0) {
+      fprintf(stderr, "control_loop: error: the controller's torque or state became non-finite\n");
+      return 1;
+    }
     apply_torque(&robot, tau);
     wait_for_next_tick(&robot);
   }
