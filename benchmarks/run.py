@@ -9,7 +9,8 @@ with, measured in the same run (this machine is shared and noisy). Sections:
 4. batches of robots (1 and 2 threads), robot-seconds per wall second and peak memory;
 5. growth with model size: the two-wheeled robot pulling N on-axle trailers (N = 0..8), beside the
    expanded derivation forced (N = 0..3), with the targets N = 4 in 10 s, N = 6 in 60 s, quadratic ops;
-6. planning: the shipped scenarios end to end, and the force of many obstacles.
+6. planning: the shipped scenarios end to end, and the force of many obstacles;
+7. docs/embedded.md: code size and stack per function of every library on a Cortex-M4F (embedded.py).
 
 Options: --quick (fewer repeats, smaller batches and family; for a smoke test).
 """
@@ -592,7 +593,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a smoke test: fewer repeats, small batches")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench.json"))
-    ap.add_argument("--only", default="1,2,3,4,5,6", help="the sections to run, e.g. --only 2,3")
+    ap.add_argument("--only", default="1,2,3,4,5,6,7", help="the sections to run, e.g. --only 2,3")
     args = ap.parse_args()
     q = args.quick
     only = set(args.only.split(","))
@@ -611,6 +612,8 @@ def main() -> int:
         bench_family((0, 1, 2) if q else tuple(range(9)), (0, 1) if q else (0, 1, 2, 3), 60 if q else 300)
     if "6" in only:
         bench_planning(3 if q else 7)
+    if "7" in only:  # the Cortex-M4F table of docs/embedded.md (code size and stack per function)
+        subprocess.run([sys.executable, str(ROOT / "benchmarks" / "embedded.py")], check=True)
     print_table()
     print_growth_table(GROWTH)
     out = Path(args.out)

@@ -28,14 +28,16 @@ import casadi as ca
 
 _OP = {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
 
-# Each operation as CasADi's C code generator writes it; {fn} is the libm function (printed by the
+# Each operation as CasADi's C code generator writes it, except that truth values are tested with an
+# explicit != 0 (CasADi writes !x, x?a:0, x&&y: the same values, NaN included, but an implicit
+# float-to-bool conversion that clang's -Wfloat-conversion rejects); {fn} is the libm function (printed by the
 # target: ``sin`` / ``sinf`` / a vector variant), {one} and {two} the constants 1 and 2 in the target's type.
 _C = {
     "ADD": "({0}+{1})", "SUB": "({0}-{1})", "MUL": "({0}*{1})", "DIV": "({0}/{1})", "NEG": "(-{0})",
     "SQ": "({0}*{0})", "TWICE": "({two}*{0})", "INV": "({one}/{0})",
-    "SIGN": "({0}<0?-{one}:({0}>0?{one}:{0}))", "NOT": "(!{0})", "LT": "({0}<{1})", "LE": "({0}<={1})",
-    "EQ": "({0}=={1})", "NE": "({0}!={1})", "AND": "({0}&&{1})", "OR": "({0}||{1})",
-    "IF_ELSE_ZERO": "({0}?{1}:0)",
+    "SIGN": "({0}<0?-{one}:({0}>0?{one}:{0}))", "NOT": "({0}==0)", "LT": "({0}<{1})", "LE": "({0}<={1})",
+    "EQ": "({0}=={1})", "NE": "({0}!={1})", "AND": "({0}!=0&&{1}!=0)",
+    "OR": "({0}!=0||{1}!=0)", "IF_ELSE_ZERO": "({0}!=0?{1}:0)",
 }
 # operations that are one libm call: the operation -> the double function's name
 LIBM = {

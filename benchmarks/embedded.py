@@ -1,0 +1,155 @@
+"""Cross-compiling every generated library for a Cortex-M4F with zig cc (``python -m ziglang cc``),
+reading the objects' symbols (a small ELF32 reader: no binutils for ARM needed) and the compiler's
+-fstack-usage files: what the tests check (no double in float, no allocation or I/O) and the table
+of code size and stack per function that ``make bench`` writes to docs/embedded.md.
+
+    python benchmarks/embedded.py [--out docs/embedded.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import struct
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET = ("-target", "thumb-linux-musleabihf", "-mcpu=cortex_m4+vfp4d16sp", "-mfloat-abi=hard")
+# musl's headers give math.h; the object is bare Cortex-M4F code either way (compiled, not linked)
+FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-Wfloat-conversion", "-Os",
+         "-ffunction-sections", "-fno-unwind-tables", "-fno-asynchronous-unwind-tables")
+LIBM = ("sin", "cos", "tan", "exp", "log", "sqrt", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh",
+        "atanh", "expm1", "log1p", "fabs", "floor", "ceil", "erf", "pow", "atan2", "fmin", "fmax", "fmod", "hypot",
+        "copysign", "sincos")
+FORBIDDEN = re.compile(r"^(malloc|calloc|realloc|free|printf|fprintf|sprintf|snprintf|puts|putchar|fputs|fopen|"
+                       r"fclose|fread|fwrite|fflush|fseek|open|read|write|close|exit|abort|__assert.*)$")
+# double arithmetic and conversions of the ARM run-time ABI and of compiler-rt / libgcc
+DOUBLE_HELPER = re.compile(r"^(__aeabi_d\w+|__aeabi_[fil]2d|__aeabi_[ul]?l?2d|__aeabi_d2\w+|__\w+df\d?|__extendsfdf2|"
+                           r"__truncdfsf2)$")
+
+
+def zig_cc() -> list[str]:
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def zig_runs() -> str | None:
+    """None when zig cc runs here, else why not."""
+    try:
+        import ziglang  # noqa: F401
+    except ImportError:
+        return "ziglang is not installed (pip install ziglang)"
+    try:
+        proc = subprocess.run([sys.executable, "-m", "ziglang", "version"], capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"zig cannot run: {exc}"
+    return None if proc.returncode == 0 else f"zig cannot run: {proc.stderr.strip()[:200]}"
+
+
+@dataclass
+class Object:
+    undefined: list[str]
+    sizes: dict[str, int]  # function -> bytes of code
+    stack: dict[str, int]  # function -> bytes of stack (-fstack-usage)
+
+
+def elf_symbols(path: Path) -> tuple[list[str], dict[str, int]]:
+    """(undefined symbols, {defined function: size}) of a 32-bit little-endian ELF object."""
+    data = path.read_bytes()
+    if data[:4] != b"\x7fELF" or data[4] != 1 or data[5] != 1:
+        raise ValueError(f"{path}: not a 32-bit little-endian ELF object")
+    shoff, = struct.unpack_from("<I", data, 0x20)
+    shentsize, shnum = struct.unpack_from("<HH", data, 0x2E)
+    sections = [struct.unpack_from("<IIIIIIIIII", data, shoff + k * shentsize) for k in range(shnum)]
+    undefined, funcs = [], {}
+    for sh in sections:
+        if sh[1] != 2:  # SHT_SYMTAB
+            continue
+        strtab = sections[sh[6]]
+        names = data[strtab[4]:strtab[4] + strtab[5]]
+        for off in range(sh[4], sh[4] + sh[5], 16):
+            st_name, _value, size, info, _other, shndx = struct.unpack_from("<IIIBBH", data, off)
+            name = names[st_name:names.index(b"\0", st_name)].decode()
+            if not name:
+                continue
+            if shndx == 0:
+                undefined.append(name)
+            elif info & 0xF == 2:  # STT_FUNC
+                funcs[name] = size
+    return sorted(undefined), funcs
+
+
+def cross_compile(robot: str, real: str, out: Path, gen: Path = ROOT / "generated") -> Object:
+    """generated/<robot>/<robot>.c for the Cortex-M4F in ``real``; CalledProcessError with the
+    compiler's message when it does not build warning-free."""
+    out.mkdir(parents=True, exist_ok=True)
+    obj = out / f"{robot}_{real}.o"
+    su = obj.with_suffix(".su")
+    # -fstack-usage as clang's front end spells it (zig cc 0.17 does not pass the driver flag on)
+    cmd = [*zig_cc(), *TARGET, *FLAGS, "-Xclang", "-stack-usage-file", "-Xclang", str(su),
+           f"-DNHCODEGEN_REAL={real}", "-c", str(gen / robot / f"{robot}.c"), "-o", str(obj)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out)
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, cmd, proc.stdout, proc.stderr)
+    undefined, sizes = elf_symbols(obj)
+    stack = {}
+    if su.exists():
+        for line in su.read_text().splitlines():
+            where, n, _kind = line.rsplit("\t", 2)
+            stack[where.rsplit(":", 1)[-1]] = int(n)
+    return Object(undefined, sizes, stack)
+
+
+def robots(gen: Path = ROOT / "generated") -> list[str]:
+    return sorted(p.parent.name for p in gen.glob("*/*.c") if p.stem == p.parent.name)
+
+
+def table(out: Path) -> str:
+    """docs/embedded.md: per robot and precision the code size and worst-case stack of the functions
+    a controller firmware calls, and of the whole object."""
+    lines = ["# The generated C on a Cortex-M4F", "",
+             "Written by `make bench` (benchmarks/embedded.py): every generated library compiled by zig cc "
+             f"`{' '.join(TARGET[1:])}` with `{' '.join(FLAGS)}` (and -fstack-usage), in both precisions. Code: bytes of "
+             "Thumb-2 code (the ELF symbol size); stack: the compiler's -fstack-usage figure for the function "
+             "itself (the called library functions' own frames add to the controller step's). In float the "
+             "objects call only float libm functions (sinf, cosf, sqrtf, ...) and no double helper; no "
+             "object calls malloc, printf or file I/O (tests/test_cross_compile.py).", ""]
+    shown = ("tau", "controller_step", "closed_loop_rhs", "rk4_step", "plant_rhs", "M_bar")
+    for robot in robots():
+        objs = {r: cross_compile(robot, r, out) for r in ("float", "double")}
+        lines += [f"## {robot}", "", "| function | code float [B] | stack float [B] | code double [B] | stack double [B] |",
+                  "|---|---:|---:|---:|---:|"]
+        for name in shown:
+            fn = f"{robot}_{name}"
+            if fn not in objs["float"].sizes:
+                continue
+            lines.append(f"| `{fn}` | {objs['float'].sizes[fn]} | {objs['float'].stack.get(fn, '?')} | "
+                         f"{objs['double'].sizes[fn]} | {objs['double'].stack.get(fn, '?')} |")
+        tot = {r: sum(o.sizes.values()) for r, o in objs.items()}
+        worst = {r: max(o.stack.values(), default=0) for r, o in objs.items()}
+        lines += [f"| all {len(objs['float'].sizes)} functions (code) / the largest frame (stack) | {tot['float']} | "
+                  f"{worst['float']} | {tot['double']} | {worst['double']} |", ""]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "docs" / "embedded.md"))
+    args = ap.parse_args()
+    why = zig_runs()
+    if why:
+        print(f"embedded: skipped ({why})")
+        return 0
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        text = table(Path(d))
+    Path(args.out).write_text(text)
+    print(f"embedded: wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,56 @@
+"""Every generated library cross-compiled for a Cortex-M4F (thumb, hard float, cortex_m4+vfp4d16sp)
+by zig cc with -std=c99 -Wall -Wextra -Werror -Wdouble-promotion -Wfloat-conversion, in both
+precisions: in float the object references no double libm function and no double helper; neither
+references malloc, printf or file I/O (see benchmarks/embedded.py). Skips only where zig cannot run."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import pytest
+from conftest import ROOT
+
+_spec = importlib.util.spec_from_file_location("_bench_embedded", ROOT / "benchmarks" / "embedded.py")
+embedded = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = embedded  # its dataclass looks its module up
+_spec.loader.exec_module(embedded)
+
+WHY = embedded.zig_runs()
+pytestmark = pytest.mark.skipif(WHY is not None, reason=WHY or "")
+ROBOTS = embedded.robots()
+
+
+def test_every_library_is_found():
+    assert {"diffdrive", "potentials", "tractor_trailer"} <= set(ROBOTS)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_cortex_m4f_float_and_double(robot, tmp_path):
+    for real in ("float", "double"):
+        obj = embedded.cross_compile(robot, real, tmp_path)
+        assert obj.sizes and all(n > 0 for n in obj.sizes.values()), robot
+        assert f"{robot}_real_is_{real}" not in obj.undefined
+        bad = [s for s in obj.undefined if embedded.FORBIDDEN.match(s)]
+        assert not bad, f"{robot} ({real}) calls {bad}"
+        if real == "float":
+            double = [s for s in obj.undefined if s in embedded.LIBM or embedded.DOUBLE_HELPER.match(s)]
+            assert not double, f"{robot} in float calls double functions {double}"
+            assert all(s.endswith("f") or s.startswith(("mem", "__aeabi_mem")) for s in obj.undefined), obj.undefined
+        else:  # the checks see a double build's double calls (they could not fail otherwise)
+            assert any(s in embedded.LIBM or embedded.DOUBLE_HELPER.match(s) for s in obj.undefined) or \
+                robot == "potentials", obj.undefined
+        if "controller_step" in " ".join(obj.sizes):
+            assert obj.stack.get(f"{robot}_controller_step", 0) > 0
+
+
+def test_elf_reader_reads_what_it_compiled(tmp_path):
+    """The symbol reader against a known object: one defined function, one undefined double call."""
+    src = tmp_path / "k.c"
+    src.write_text("#include <math.h>\nfloat nhc_k(float x) { return (float)sin((double)x) + 1.0f; }\n")
+    import subprocess
+
+    obj = tmp_path / "k.o"
+    subprocess.run([*embedded.zig_cc(), *embedded.TARGET, "-O2", "-c", str(src), "-o", str(obj)], check=True)
+    undefined, funcs = embedded.elf_symbols(obj)
+    assert "sin" in undefined and "nhc_k" in funcs and funcs["nhc_k"] > 0
