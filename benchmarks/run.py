@@ -163,10 +163,24 @@ def bench_rhs(repeats: int, n: int) -> None:
 
 
 # --------------------------------------------------------------------------------------------- 3
-def _compile(src: Path, out: Path, extra=()) -> ctypes.CDLL:
-    from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, compiler
+def hand_flags() -> tuple[str, ...]:
+    """The hand-written baselines' flags: -O3 -march=native (the generated library's own build where
+    the compiler has one: cbuild.scalar_flags), so that a ratio compares code, not flags."""
+    from nhcodegen.runtime.cbuild import SCALAR_NATIVE_FLAGS, compiler, native_flags
 
-    subprocess.run([compiler(), *DEFAULT_FLAGS, *extra, "-o", str(out), str(src), "-lm"], check=True,
+    return SCALAR_NATIVE_FLAGS if native_flags(compiler()) else ("-O3", "-std=c99", "-fPIC", "-shared")
+
+
+def ours_flags() -> str:
+    from nhcodegen.runtime.cbuild import compiler, scalar_flags
+
+    return " ".join(scalar_flags(compiler())[1])
+
+
+def _compile(src: Path, out: Path, extra=()) -> ctypes.CDLL:
+    from nhcodegen.runtime.cbuild import compiler
+
+    subprocess.run([compiler(), *hand_flags(), *extra, "-o", str(out), str(src), "-lm"], check=True,
                    capture_output=True)
     return ctypes.CDLL(str(out))
 
@@ -230,12 +244,12 @@ def bench_run(repeats: int) -> None:
         t = time.perf_counter()
         gen()
         tg.append(time.perf_counter() - t)
-    base = "hand-written C RK4 loop (same flags)"
-    row("3 60 s run", base, th)
-    row("3 60 s run", "generated C simulation loop", tg, base)
+    base = "hand-written C RK4 loop"
+    row("3 60 s run", base, th, note=f"flags: {' '.join(hand_flags())}")
+    row("3 60 s run", "generated C simulation loop", tg, base, target=1.0, note=f"flags: {ours_flags()}")
     ref_out = out.copy()
     gen_out = c.simulate(x0, R, p, dt, n, 10)
-    ROWS[-1]["note"] = f"max |generated - hand-written| state difference {np.abs(gen_out - ref_out).max():.1e}"
+    ROWS[-1]["note"] += f"; max |generated - hand-written| state difference {np.abs(gen_out - ref_out).max():.1e}"
     # CasADi RK4 + mapaccum, generated to C
     cf = globals().get("_cf")
     if cf is not None:
@@ -325,10 +339,11 @@ def bench_end_to_end(repeats: int) -> None:
     seg = res.metrics["segments"]
     mine = [seg[k][w][e] for w in ("rms", "max_abs") for k in seg for e in res.error_names]
     base = "hand-written C: paper reference, RK4 loop, metrics (60 s at 1 ms, stored every 10 ms)"
-    row("3b end to end", base, th, note=f"its state vs ours: max difference {np.abs(out - res.states).max():.1e}; "
+    row("3b end to end", base, th, note=f"flags: {' '.join(hand_flags())}; its state vs ours: max difference "
+                                         f"{np.abs(out - res.states).max():.1e}; "
                                          f"segment RMS/max {np.abs(np.array(mine) - m[:18]).max():.1e}")
-    row("3b end to end", "nhcodegen.simulate('fukao2000', backend='c', method='rk4')", tg, base, target=1.15,
-        note=f"reference in C inside the loop; results vs the numpy-sampled path: max difference "
+    row("3b end to end", "nhcodegen.simulate('fukao2000', backend='c', method='rk4')", tg, base, target=1.0,
+        note=f"flags: {ours_flags()}; reference in C inside the loop; results vs the numpy-sampled path: max difference "
              f"{max(np.abs(res.states - old.states).max(), np.abs(res.outputs - old.outputs).max()):.1e}")
     row("3b end to end", "the same with the reference sampled in numpy (the path before)", tb, base)
 
@@ -378,7 +393,7 @@ def bench_sweep(samples: int, repeats: int) -> None:
     instruction) against N runs of the scalar hand-written loop, and the scalar batch loop."""
     import nhcodegen
     from nhcodegen.cli import main as cli
-    from nhcodegen.runtime.cbuild import compiler, native_flags
+    from nhcodegen.runtime.cbuild import BATCH_FLAGS, NATIVE_FLAGS, compiler, native_flags
     from nhcodegen.runtime.simulation.reference import half_step_samples
     from nhcodegen.runtime.simulation.scenario_schema import load_scenario
     from nhcodegen.runtime.simulation.sweep import draw_parameters
@@ -411,7 +426,8 @@ def bench_sweep(samples: int, repeats: int) -> None:
                 sys.stdout, sys.stderr = old
 
     sweep_cli()  # builds the batch library once (cached)
-    th, ts, tl = [], [], []
+    th, ts, tl, tv = [], [], [], []
+    c.simulate_many(X0[:1], R, params[:1], dt, n, 10)  # builds the lane library (cached)
     for _ in range(repeats):
         t = time.perf_counter()
         hand()
@@ -422,11 +438,15 @@ def bench_sweep(samples: int, repeats: int) -> None:
         t = time.perf_counter()
         scalar = c.simulate_many(X0, R, params, dt, n, 10, lanes=False)
         tl.append(time.perf_counter() - t)
-    lanes = c.simulate_many(X0, R, params, dt, n, 10)
+        t = time.perf_counter()
+        lanes = c.simulate_many(X0, R, params, dt, n, 10)
+        tv.append(time.perf_counter() - t)
     diff = np.abs(lanes["metrics"] - scalar["metrics"]) / np.maximum(1.0, np.abs(scalar["metrics"]))
     isa = " ".join(native_flags(compiler())) or "portable (no -march=native: scalar loop)"
     base = f"{samples} runs of the scalar hand-written C loop (60 s at 1 ms each)"
-    row("4b sweep", base, th)
+    row("4b sweep", base, th, note=f"flags: {' '.join(hand_flags())}")
+    row("4b sweep", f"{samples} robots through the lane loop (simulate_many, per-run compute, no start-up)", tv, base,
+        target=0.20, note=f"flags: {' '.join(BATCH_FLAGS + NATIVE_FLAGS)}")
     row("4b sweep", f"nhcodegen sweep fukao2000 --samples {samples} --workers 1 (8 lanes)", ts, base, target=0.40,
         note=f"batch library built with {isa}; metrics vs the scalar loop: max relative difference {diff.max():.1e}")
     row("4b sweep", f"{samples} robots through the scalar batch loop (simulate_many(lanes=False))", tl, base)

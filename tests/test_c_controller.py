@@ -125,7 +125,7 @@ def test_torque_limit_clamps_and_adaptation_off_holds_the_estimates():
 
 
 def test_bad_arguments_are_one_line_errors():
-    py, phys, design, x0, state = _setup("diffdrive")
+    _py, _phys, design, x0, _state = _setup("diffdrive")
     m = nhcodegen.load("diffdrive", "c")
     with pytest.raises(InputError, match=r"x0 \(q_r, a_hat, theta_hat, p_hat\) has 11 entries, expected 12"):
         m.controller(design, x0[:-1])

@@ -236,26 +236,51 @@ def operation_count(p: Program) -> int:
 
 
 def emit(p: Program, read: Callable[[int, int], str], write: Callable[[int, str], str],
-         style: CStyle = CStyle(), indent: str = "  ", temp: str = "t") -> list[str]:
+         style: CStyle = CStyle(), indent: str = "  ", temp: str = "t",
+         local: Callable[[int, int], str] | None = None) -> list[str]:
     """C statements computing the program: ``read(group, element)`` is the C expression of an input,
     ``write(element, value)`` the statement storing an output (elements no node writes get 0).
-    Temporaries are ``const <real> t0, t1, ...`` numbered in the order they are computed."""
+    Temporaries are ``const <real> t0, t1, ...`` numbered in the order they are computed. With
+    ``local(group, element)`` (a C name) every input is read once into that local, right before the
+    first operation that needs it: short live ranges, as CasADi's own code reads its inputs (reading
+    them all at the top was measured 10-15 % slower in the simulation loop at -O3 -march=native)."""
     lines: list[str] = []
     name: dict[int, str] = {}
+    pending: dict[str, str] = {}  # the locals of inputs not read yet -> their declaration
+    declared: set[str] = set()
     one, two = style.const(1.0), style.const(2.0)
+    stores: dict[int, list[int]] = {}  # node -> the output elements it is
+    for j, k in sorted(p.outputs.items()):
+        stores.setdefault(k, []).append(j)
+    n_temp = 0
     for k, n in enumerate(p.nodes):
         if n.op == "INPUT":
-            name[k] = read(*n.args)
+            if local is None:
+                name[k] = read(*n.args)
+            else:
+                name[k] = local(*n.args)
+                if name[k] not in declared:
+                    declared.add(name[k])
+                    pending[name[k]] = f"{indent}const {style.real} {name[k]} = {read(*n.args)};"
             continue
         if n.op == "CONST":
             name[k] = style.const(n.value)
             continue
+        lines += [pending.pop(name[a]) for a in dict.fromkeys(n.args) if name[a] in pending]
         expr = _C[n.op].format(*(name[a] for a in n.args), fn=style.fn(LIBM.get(n.op, "")), one=one, two=two)
-        t = f"{temp}{len(lines)}"
+        t = f"{temp}{n_temp}"
+        n_temp += 1
         lines.append(f"{indent}const {style.real} {t} = {expr};")
         name[k] = t
-    for j in range(p.n_out):
-        lines.append(indent + write(j, name[p.outputs[j]] if j in p.outputs else "0"))
+        # an output is stored as soon as it is computed (as CasADi does): shorter live ranges
+        lines += [indent + write(j, t) for j in stores.pop(k, [])]
+    done = {j for js in stores.values() for j in js}
+    for j in range(p.n_out):  # the outputs that are inputs, constants or never written
+        if j in done or j not in p.outputs:
+            node = p.outputs.get(j)
+            if node is not None and name[node] in pending:
+                lines.append(pending.pop(name[node]))
+            lines.append(indent + write(j, name[node] if node is not None else "0"))
     return lines
 
 
@@ -285,20 +310,6 @@ def c_local_names(group_names: list[str], entry_names: list[list[str]]) -> list[
     return out
 
 
-def _declare(real: str, pairs: list[tuple[str, str]], indent: str, width: int = 100) -> list[str]:
-    """``const real a = x[0], b = x[1], ...;`` wrapped below ``width`` columns."""
-    lines, cur = [], ""
-    for lhs, rhs in pairs:
-        item = f"{lhs} = {rhs}"
-        if cur and len(indent) + len(cur) + len(item) + 2 > width:
-            lines.append(cur + ";")
-            cur = ""
-        cur = f"{cur}, {item}" if cur else f"{indent}const {real} {item}"
-    if cur:
-        lines.append(cur + ";")
-    return lines
-
-
 def _dense(f: ca.Function) -> None:
     for i in range(f.n_in()):
         if f.nnz_in(i) != f.numel_in(i):
@@ -310,9 +321,10 @@ def _dense(f: ca.Function) -> None:
 def c_body(f: ca.Function, groups: list[str], entries: list[list[str]], style: CStyle,
            indent: str = "  ") -> tuple[list[str], int]:
     """The statements of a scalar C function over ``groups`` (its pointer arguments, in order) writing
-    ``out``: each input entry read once into a local under its name (``entries``, made C identifiers by
-    c_local_names), then CasADi's operations in CasADi's order with numbered temporaries, then the
-    outputs. Returns (lines, operation count). Arguments no operation reads are cast to void."""
+    ``out``: CasADi's operations in CasADi's order with numbered temporaries, each input entry read once
+    into a local under its name (``entries``, made C identifiers by c_local_names) where it is first
+    needed, each output stored as soon as it is computed. Returns (lines, operation count). Arguments
+    no operation reads are cast to void."""
     _dense(f)
     prog = program(f)
     names = c_local_names(groups, entries)
@@ -320,6 +332,6 @@ def c_body(f: ca.Function, groups: list[str], entries: list[list[str]], style: C
     lines: list[str] = [f"{indent}(void){g};" for i, g in enumerate(groups) if not any(u[0] == i for u in used)]
     if prog.n_out == 0:
         lines.append(f"{indent}(void)out;")
-    lines += _declare(style.real, [(names[i][j], f"{groups[i]}[{j}]") for i, j in used], indent)
-    lines += emit(prog, lambda i, j: names[i][j], lambda j, v: f"out[{j}] = {v};", style, indent)
+    lines += emit(prog, lambda i, j: f"{groups[i]}[{j}]", lambda j, v: f"out[{j}] = {v};", style, indent,
+                  local=lambda i, j: names[i][j])
     return lines, operation_count(prog)

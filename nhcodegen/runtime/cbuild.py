@@ -96,17 +96,29 @@ def build_extension(src_dir: Path, robot: str,
     return _cached_build(lib, cc, all_flags, main, f"{robot} extension")
 
 
-def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extra: tuple[str, ...] = ()) -> Path:
-    """Return the path of lib<robot>.so built from src_dir/<robot>.c (cached)."""
+def scalar_flags(cc: str) -> tuple[str, tuple[str, ...]]:
+    """The flags of the scalar library and of the loop with a reference callback: SCALAR_NATIVE_FLAGS
+    where the compiler takes -march=native and $NHCODEGEN_NATIVE is not 0 (then the cache key names
+    this machine: ("native-<machine id>", flags)), else the portable DEFAULT_FLAGS ("", flags)."""
+    if native_flags(cc):
+        return f"native-{machine_id()}", SCALAR_NATIVE_FLAGS
+    return "", DEFAULT_FLAGS
+
+
+def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] | None = None, extra: tuple[str, ...] = ()) -> Path:
+    """Return the path of lib<robot>.so built from src_dir/<robot>.c (cached); ``flags`` None: the
+    machine's -O3 -march=native build where there is one, else the portable one (scalar_flags)."""
     src_dir = Path(src_dir)
     main = src_dir / f"{robot}.c"
     if not main.exists():
         raise BuildError(f"{robot}: no C source {main}; run `make derive`")
     sources = [main, src_dir / f"{robot}.h"]
     cc = compiler()
-    all_flags = tuple(flags) + tuple(extra)
-    key = build_key(sources, all_flags, cc)
-    return _cached_build(cache_root() / f"{robot}-{key}" / f"lib{robot}.so", cc, all_flags, main, f"{robot} C backend")
+    tag, chosen = scalar_flags(cc) if flags is None else ("", tuple(flags))
+    all_flags = tuple(chosen) + tuple(extra)
+    key = build_key(sources, (*all_flags, tag), cc)
+    folder = f"{robot}-{tag + '-' if tag else ''}{key}"
+    return _cached_build(cache_root() / folder / f"lib{robot}.so", cc, all_flags, main, f"{robot} C backend")
 
 
 # The batch translation unit (<robot>_batch.c): -O3 and OpenMP's simd pragmas (no OpenMP runtime) so that
@@ -115,6 +127,9 @@ def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] = DEFAULT_FL
 BATCH_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-fopenmp-simd",
                "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
 NATIVE_FLAGS = ("-march=native", "-mprefer-vector-width=512")
+# the scalar library: -O3 for this machine, without the batch's preference for 512-bit vectors (measured
+# slower around libm's scalar sin/cos); -std=c99 keeps a * b + c unfused, so results equal the portable build's
+SCALAR_NATIVE_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-march=native")
 _NATIVE_OK: dict[str, bool] = {}
 
 
@@ -152,9 +167,9 @@ def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
 
     ``native``: the lane loops vectorized for this machine (BATCH_FLAGS and -march=native, under a key
     that names the machine, so that a shared cache never hands the library to another CPU); raises
-    BuildError where the compiler has no -march=native. Otherwise a portable build with the flags of
-    the library itself (DEFAULT_FLAGS), for the scalar loop with a reference callback: -march=native
-    makes that loop slower (measured: AVX-512 code around libm's scalar sin/cos)."""
+    BuildError where the compiler has no -march=native. Otherwise the flags of the scalar library
+    (scalar_flags: -O3 -march=native under the machine's key, else portable), for the scalar loop with
+    a reference callback."""
     src_dir = Path(src_dir)
     main = src_dir / f"{robot}_batch.c"
     if not main.exists():
@@ -162,10 +177,15 @@ def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
     cc = compiler()
     if native and os.environ.get("NHCODEGEN_NATIVE", "1") == "0":
         raise BuildError(f"{robot}: no -march=native build (NHCODEGEN_NATIVE=0)")
-    flags = (*BATCH_FLAGS, *NATIVE_FLAGS) if native else DEFAULT_FLAGS
-    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"]
-    key = build_key(sources, (*flags, machine_id()) if native else flags, cc)
-    lib = cache_root() / f"{robot}-batch-{'native-' if native else ''}{key}" / f"lib{robot}_batch.so"
+    flags: tuple[str, ...]
+    if native:
+        flags, key = (*BATCH_FLAGS, *NATIVE_FLAGS), build_key([main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"],
+                                                           (*BATCH_FLAGS, *NATIVE_FLAGS, machine_id()), cc)
+        lib = cache_root() / f"{robot}-batch-native-{key}" / f"lib{robot}_batch.so"
+    else:
+        tag, flags = scalar_flags(cc)
+        key = build_key([main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"], (*flags, tag), cc)
+        lib = cache_root() / f"{robot}-batch-{tag + '-' if tag else ''}{key}" / f"lib{robot}_batch.so"
     if native and not lib.exists() and not native_flags(cc):
         raise BuildError(f"{robot}: the compiler '{cc}' has no {' '.join(NATIVE_FLAGS)}")
     return _cached_build(lib, cc, flags, main, f"{robot} batch loops")

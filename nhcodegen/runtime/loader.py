@@ -23,7 +23,7 @@ from types import ModuleType
 import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError, SimulationError
-from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, BuildError, build_batch, build_extension, build_library
+from nhcodegen.runtime.cbuild import BuildError, build_batch, build_extension, build_library
 
 BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
@@ -194,7 +194,7 @@ class CModel:
     PARAM_NAMES: tuple[str, ...]
     OUTPUT_NAMES: tuple[str, ...]
 
-    def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extension: bool = True) -> None:
+    def __init__(self, robot: str, flags: tuple[str, ...] | None = None, extension: bool = True) -> None:
         mod = generated_module(robot)
         self._module = mod
         if getattr(mod, "C_REAL", "double") != "double":

@@ -100,6 +100,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         })
     has_cl = spec.closed_loop is not None
     hoist = None
+    n_pre = 0
     core = None
     if has_cl and config.hoist_parameters:
         cl0 = spec.closed_loop
@@ -147,8 +148,9 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
     }
     if spec.closed_loop is not None:  # the vectorized batch loop and the loop with a reference callback (batch.c.j2)
         cl = spec.closed_loop
-        rhs_entries = [list(g.names) for g in spec.function(cl.rhs).inputs] + [[f"pre_{k}" for k in range(core.numel_in(3) if core is not None else 0)]]
+        n_pre_in = core.numel_in(3) if core is not None else 0
+        rhs_entries = [list(g.names) for g in spec.function(cl.rhs).inputs] + [[f"pre_{k}" for k in range(n_pre_in)]]
         out_entries = [list(g.names) for g in spec.function(cl.outputs).inputs]
         files[f"{spec.robot}_batch.c"] = render_batch(common, core if core is not None else funcs[cl.rhs], funcs[cl.outputs],
-                                                     hoist["n_pre"] if hoist else 0, rhs_entries, out_entries)
+                                                     n_pre if hoist else 0, rhs_entries, out_entries)
     return files

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from nhcodegen.codegen.cemit import CStyle, _declare, c_local_names, emit, operation_count, program, real_constant, simplify
+from nhcodegen.codegen.cemit import CStyle, c_local_names, emit, operation_count, program, real_constant, simplify
 from nhcodegen.codegen.templates import render
 
 LANES = {"double": 8, "float": 16}  # one AVX-512 register of each type; AVX2 runs two vectors per block
@@ -23,19 +23,18 @@ def lane_style(prefix: str) -> CStyle:
 
 def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, ...], entries: list[list[str]],
               prefix: str) -> tuple[str, int]:
-    """The body of ``for (l = 0; l < NHC_W; ++l)``: every input entry read once under its name (at
-    name[j * NHC_W + l] when it is per lane, at name[j] when shared), the operations with numbered
+    """The body of ``for (l = 0; l < NHC_W; ++l)``: every input entry read once under its name where it
+    is first needed (at name[j * NHC_W + l] when it is per lane, at name[j] when shared), the operations with numbered
     temporaries, output j written to out[j * NHC_W + l]. Returns (C text, operation count)."""
     prog = simplify(program(f))
     local = c_local_names(list(names), entries)
-    used = sorted({n.args for n in prog.nodes if n.op == "INPUT"})
     style = lane_style(prefix)
 
     def src(i: int, j: int) -> str:
         return f"{names[i]}[{j} * NHC_W + l]" if lane_inputs[i] else f"{names[i]}[{j}]"
 
-    lines = _declare(style.real, [(local[i][j], src(i, j)) for i, j in used], "    ")
-    lines += emit(prog, lambda i, j: local[i][j], lambda j, v: f"out[{j} * NHC_W + l] = {v};", style, indent="    ")
+    lines = emit(prog, src, lambda j, v: f"out[{j} * NHC_W + l] = {v};", style, indent="    ",
+                 local=lambda i, j: local[i][j])
     return "\n".join(lines), operation_count(prog)
 
 
