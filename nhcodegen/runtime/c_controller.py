@@ -47,9 +47,12 @@ class CController:
         n_est = n["a_hat"] + n["theta_hat"] + n["p_hat"]
         self.n_state = n["q_r"] + n_est
 
+        def arr(k: int):  # the header's arrays have at least one entry (C99 has no empty arrays)
+            return d * max(1, k)
+
         class Struct(ctypes.Structure):
-            _fields_ = [("design", d * n["design"]), *((g, d * n[g]) for g, _ in _LAWS),
-                        ("estimate0", d * n_est), ("tau_limit", d * n["tau"]), ("sigma", d),
+            _fields_ = [("design", arr(n["design"])), *((g, arr(n[g])) for g, _ in _LAWS),
+                        ("estimate0", arr(n_est)), ("tau_limit", arr(n["tau"])), ("sigma", d),
                         ("adaptation", ctypes.c_int)]
 
         self._struct = Struct()
@@ -67,7 +70,7 @@ class CController:
             lim = _vector("tau_limit", np.broadcast_to(np.asarray(tau_limit, dtype=float), (n["tau"],)), n["tau"])
             if np.any(lim < 0):
                 raise InputError("tau_limit must be >= 0 (0: no limit)")
-            self._struct.tau_limit[:] = list(lim)
+            self._struct.tau_limit[:n["tau"]] = list(lim)
         if not (np.isfinite(sigma) and sigma >= 0):
             raise InputError(f"sigma (leakage) must be a finite number >= 0, got {sigma!r}")
         self._struct.sigma = float(sigma)
@@ -78,7 +81,7 @@ class CController:
     @property
     def state(self) -> np.ndarray:
         """q_r, a_hat, theta_hat, p_hat as one vector (a copy)."""
-        return np.concatenate([np.array(getattr(self._struct, g)[:]) for g, _ in _LAWS])
+        return np.concatenate([np.array(getattr(self._struct, g)[:self.sizes[g]]) for g, _ in _LAWS])
 
     def step(self, q, q_dot, u_r, u_r_dot, dt: float) -> np.ndarray:
         """tau for the measurement (q, q_dot) and the reference inputs at this sample; advances the
