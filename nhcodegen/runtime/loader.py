@@ -23,7 +23,7 @@ from types import ModuleType
 import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError, SimulationError
-from nhcodegen.runtime.cbuild import DEFAULT_FLAGS, BuildError, build_batch, build_extension, build_library
+from nhcodegen.runtime.cbuild import BuildError, build_batch, build_extension, build_library
 
 BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
@@ -194,7 +194,7 @@ class CModel:
     PARAM_NAMES: tuple[str, ...]
     OUTPUT_NAMES: tuple[str, ...]
 
-    def __init__(self, robot: str, flags: tuple[str, ...] = DEFAULT_FLAGS, extension: bool = True) -> None:
+    def __init__(self, robot: str, flags: tuple[str, ...] | None = None, extension: bool = True) -> None:
         mod = generated_module(robot)
         self._module = mod
         if getattr(mod, "C_REAL", "double") != "double":
@@ -369,6 +369,17 @@ class CModel:
         if rc < 0:
             raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
         return out
+
+
+    def controller(self, design, x0, tau_limit=None, sigma: float = 0.0, adaptation: bool = True):
+        """The library's controller object (<prefix>_controller_init with ``design`` and ``x0`` = q_r,
+        a_hat, theta_hat, p_hat; then ``tau_limit`` (per input or one number, 0: none), leakage
+        ``sigma``, ``adaptation``); its ``step(q, q_dot, u_r, u_r_dot, dt)`` returns tau and advances
+        it by one explicit Euler step (see nhcodegen.runtime.c_controller)."""
+        from nhcodegen.runtime.c_controller import CController
+
+        return CController(self._lib, getattr(self._module, "C_PREFIX", self._module.ROBOT_NAME), self._module,
+                           design, x0, tau_limit, sigma, adaptation)
 
 
 class PythonModel:
