@@ -150,6 +150,7 @@ def test_committed_generated_is_fresh_by_digest():
     assert stale == []
 
 
+@pytest.mark.slow
 def test_animations(tmp_path):
     from PIL import Image
 

@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 
+import pytest
 import sympy as sp
 from conftest import MODULES, ROOT
 
@@ -17,6 +18,7 @@ def _derive(out, seed):
     return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow
 def test_two_runs_with_different_hash_seeds_are_identical_and_match_committed(tmp_path):
     a = _derive(tmp_path / "a", 0)
     b = _derive(tmp_path / "b", 4242)

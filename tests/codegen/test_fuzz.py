@@ -182,6 +182,7 @@ def _driver(robot: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 @pytest.mark.parametrize("robot", MODULES)
 def test_every_entry_point_runs_clean_under_sanitizers(robot, tmp_path):
