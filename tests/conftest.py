@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import pickle
 import sys
 from pathlib import Path
 
@@ -18,10 +20,7 @@ ROBOTS = [p.stem for p in DESCRIPTIONS if "Robot(" in p.read_text()]  # the othe
 MODULES = sorted(p.parent.name for p in (ROOT / "generated").glob("*/derivation.json"))
 
 
-@pytest.fixture(scope="session")
-def results():
-    """pipeline.Result of every generated module of every robot (one per controller), derived in this
-    process (not read from generated/), keyed by module name."""
+def _derive_every_module() -> dict:
     from nhcodegen.model.description import load_controllers, module_names
     from nhcodegen.pipeline import run
     from nhcodegen.symbolic.derivation import derive
@@ -35,6 +34,32 @@ def results():
         for c, n in zip(controllers or [None], names, strict=True):
             out[n] = run(robot, c, source, module=n, controllers=table, derivation=D)
     return out
+
+
+@pytest.fixture(scope="session")
+def results(tmp_path_factory):
+    """pipeline.Result of every generated module of every robot (one per controller), derived by the
+    test run (not read from generated/), keyed by module name. Under pytest-xdist the first worker
+    that needs it derives and pickles it into the run's shared temporary folder; the others wait on
+    the lock and load it (one derivation per run instead of one per worker)."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    try:
+        import fcntl
+    except ImportError:  # no flock: each worker derives for itself
+        fcntl = None  # type: ignore[assignment]
+    if worker is None or fcntl is None:
+        return _derive_every_module()
+    shared = tmp_path_factory.getbasetemp().parent  # the same folder for every worker of this run
+    path = shared / "derived_results.pickle"
+    with open(shared / "derived_results.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        out = _derive_every_module()
+        tmp = path.with_suffix(".partial")
+        tmp.write_bytes(pickle.dumps(out))
+        tmp.replace(path)
+        return out
 
 
 @pytest.fixture(scope="session")
