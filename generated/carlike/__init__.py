@@ -2,7 +2,7 @@
 
 Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.
 
-Model inputs digest: 009bb5a960d74c9c
+Model inputs digest: dddb6eda7f7336de
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "carlike"
-DIGEST = "009bb5a960d74c9c"
+DIGEST = "dddb6eda7f7336de"
 
 ROBOT_NAME = "carlike"
 
@@ -44,6 +44,8 @@ CONTROLLERS = {}
 POSE_NAMES = ("x", "y", "phi",)
 
 DRAWING = {"body": (3.5, 1.7,), "offset": 1.25, "wheels": ((0.0, -0.75, 0.3,), (0.0, 0.75, 0.3,), ("L", -0.75, 0.3,), ("L", 0.75, 0.3,),)}
+
+PLANT_MODEL = ""
 
 PLANT_STATE_NAMES = ("x", "y", "phi", "psi", "v", "omega_s",)
 

@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) towing one on-axle trailer of unknown mass and inertia.
 
-Model inputs digest: 01b41a2754306097
+Model inputs digest: 0d97f36fd37bba45
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "tractor_trailer"
-DIGEST = "01b41a2754306097"
+DIGEST = "0d97f36fd37bba45"
 
 ROBOT_NAME = "tractor_trailer"
 
@@ -44,6 +44,8 @@ CONTROLLERS = {"fukao": "tractor_trailer"}
 POSE_NAMES = ("x", "y", "phi",)
 
 DRAWING = {"body": (2.0, 1.3,), "offset": "d", "wheels": ((0.0, "-b", "r",), (0.0, "b", "r",),), "trailers": ({"angle": "phi_1", "hitch": "h", "length": "L", "body": (1.0, 1.0,), "wheels": ((0.0, -0.5, 0.2,), (0.0, 0.5, 0.2,),)},)}
+
+PLANT_MODEL = ""
 
 PLANT_STATE_NAMES = ("x", "y", "phi", "theta_r", "theta_l", "phi_1", "nu1", "nu2",)
 
@@ -61,13 +63,13 @@ UNKNOWN_NAMES = ("b", "d", "r", "m_c", "m_w", "I_c", "I_w", "I_m", "m_t", "I_t",
 
 DESIGN_NAMES = ("h", "L", "K1", "K2", "K3", "k_d", "gamma1", "gamma2", "gamma", "lambda", "delta",)
 
-P_NAMES = ("p1", "p2", "p3", "p4", "p5", "p6", "p7", "p8", "p9",)
+P_NAMES = ("p1", "p2", "p3", "p4", "p5", "p6", "p7",)
 
 THETA_NAMES = ("theta11", "theta12", "theta21", "theta22",)
 
 NU_INDEX = (3, 4,)
 
-STATE_NAMES = ("x", "y", "phi", "theta_r", "theta_l", "phi_1", "nu1", "nu2", "x_r", "y_r", "phi_r", "a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat", "p7_hat", "p8_hat", "p9_hat",)
+STATE_NAMES = ("x", "y", "phi", "theta_r", "theta_l", "phi_1", "nu1", "nu2", "x_r", "y_r", "phi_r", "a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat", "p7_hat",)
 
 REF_NAMES = ("v_r", "w_r", "v_r_dot", "w_r_dot",)
 
@@ -75,7 +77,7 @@ PARAM_NAMES = ("b", "d", "r", "m_c", "m_w", "I_c", "I_w", "I_m", "m_t", "I_t", "
 
 A_NAMES = ("a1_hat", "a2_hat",)
 
-ESTIMATE_NAMES = ("a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat", "p7_hat", "p8_hat", "p9_hat",)
+ESTIMATE_NAMES = ("a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat", "p7_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "nu1_c", "nu2_c", "tau_r", "tau_l", "V2",)
 
@@ -83,7 +85,7 @@ OUTPUT_GROUPS = {"errors": ("e1", "e2", "e3",), "nu_c": ("nu1_c", "nu2_c",), "ta
 
 ERROR_NAMES = ("e1", "e2", "e3",)
 
-STATE_GROUPS = {"q": ("x", "y", "phi", "theta_r", "theta_l", "phi_1",), "nu": ("nu1", "nu2",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": ("a1_hat", "a2_hat",), "theta_hat": ("theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat",), "p_hat": ("p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat", "p7_hat", "p8_hat", "p9_hat",)}
+STATE_GROUPS = {"q": ("x", "y", "phi", "theta_r", "theta_l", "phi_1",), "nu": ("nu1", "nu2",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": ("a1_hat", "a2_hat",), "theta_hat": ("theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat",), "p_hat": ("p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat", "p7_hat",)}
 
 REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
 
@@ -173,8 +175,8 @@ FUNCTIONS = {
     "V_bar": (((("q", 6), ("q_dot", 6), ("physical", 12), )), (2, 2), "eq. 5"),
     "G_bar": (((("q", 6), ("physical", 12), )), (2, 1), "eq. 5"),
     "B_bar": (((("q", 6), ("physical", 12), )), (2, 2), "eq. 5"),
-    "regressor": (((("q", 6), ("q_dot", 6), ("nu", 2), ("nu_dot", 2), ("design", 11), )), (2, 9), "eq. 8"),
-    "p_true": (((("physical", 12), )), (9, 1), "eq. 8"),
+    "regressor": (((("q", 6), ("q_dot", 6), ("nu", 2), ("nu_dot", 2), ("design", 11), )), (2, 7), "eq. 8"),
+    "p_true": (((("physical", 12), )), (7, 1), "eq. 8"),
     "theta_true": (((("physical", 12), )), (4, 1), "eq. 7"),
     "plant_rhs": (((("state", 8), ("tau", 2), ("physical", 12), )), (8, 1), "eqs. 4-5"),
     "errors": (((("q", 6), ("q_r", 3), ("design", 11), )), (3, 1), "eq. 34"),
@@ -182,16 +184,16 @@ FUNCTIONS = {
     "nu_c_dot": (((("q", 6), ("q_dot", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "Theorem III.1"),
     "dV1_dq": (((("q", 6), ("q_r", 3), ("design", 11), )), (6, 1), "after eq. 55"),
     "a_hat_dot": (((("q", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (2, 1), "eqs. 46-47"),
-    "tau": (((("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 9), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "eqs. 13, 52"),
+    "tau": (((("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 7), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "eqs. 13, 52"),
     "theta_hat_dot": (((("q", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (4, 1), "eqs. 15, 54-55"),
-    "p_hat_dot": (((("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (9, 1), "eqs. 16, 53"),
+    "p_hat_dot": (((("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (7, 1), "eqs. 16, 53"),
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 11), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 12), )), (2, 1), "eq. 40"),
     "V1": (((("q", 6), ("q_r", 3), ("a_hat", 2), ("physical", 12), ("design", 11), )), (1, 1), "eq. 44"),
     "projection_bounds": (((("design", 11), )), (2, 1), "eqs. 47, 51"),
-    "closed_loop_rhs": (((("x", 26), ("ref", 4), ("params", 21), )), (26, 1), "eqs. 4-5, 13-16"),
-    "closed_loop_outputs": (((("x", 26), ("ref", 4), ("params", 21), )), (8, 1), "eqs. 13, 17"),
-    "V2": (((("x", 26), ("ref", 4), ("params", 21), )), (1, 1), "eq. 17"),
+    "closed_loop_rhs": (((("x", 24), ("ref", 4), ("params", 21), )), (24, 1), "eqs. 4-5, 13-16"),
+    "closed_loop_outputs": (((("x", 24), ("ref", 4), ("params", 21), )), (8, 1), "eqs. 13, 17"),
+    "V2": (((("x", 24), ("ref", 4), ("params", 21), )), (1, 1), "eq. 17"),
 }
 
 OPERATION_COUNTS = {
@@ -200,8 +202,8 @@ OPERATION_COUNTS = {
     "V_bar": 385,
     "G_bar": 0,
     "B_bar": 0,
-    "regressor": 563,
-    "p_true": 46,
+    "regressor": 494,
+    "p_true": 52,
     "theta_true": 3,
     "plant_rhs": 605,
     "errors": 11,
@@ -209,16 +211,16 @@ OPERATION_COUNTS = {
     "nu_c_dot": 87,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 711,
+    "tau": 635,
     "theta_hat_dot": 41,
-    "p_hat_dot": 696,
+    "p_hat_dot": 619,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 1362,
-    "closed_loop_outputs": 1035,
-    "V2": 319,
+    "closed_loop_rhs": 1278,
+    "closed_loop_outputs": 957,
+    "V2": 317,
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
@@ -240,27 +242,27 @@ _pi4 = _struct.Struct("4d").pack_into
 _u6 = _struct.Struct("6d").unpack
 _p6 = _struct.Struct("6d").pack
 _pi6 = _struct.Struct("6d").pack_into
+_u7 = _struct.Struct("7d").unpack
+_p7 = _struct.Struct("7d").pack
+_pi7 = _struct.Struct("7d").pack_into
 _u8 = _struct.Struct("8d").unpack
 _p8 = _struct.Struct("8d").pack
 _pi8 = _struct.Struct("8d").pack_into
-_u9 = _struct.Struct("9d").unpack
-_p9 = _struct.Struct("9d").pack
-_pi9 = _struct.Struct("9d").pack_into
 _u11 = _struct.Struct("11d").unpack
 _p11 = _struct.Struct("11d").pack
 _pi11 = _struct.Struct("11d").pack_into
 _u12 = _struct.Struct("12d").unpack
 _p12 = _struct.Struct("12d").pack
 _pi12 = _struct.Struct("12d").pack_into
-_u18 = _struct.Struct("18d").unpack
-_p18 = _struct.Struct("18d").pack
-_pi18 = _struct.Struct("18d").pack_into
+_u14 = _struct.Struct("14d").unpack
+_p14 = _struct.Struct("14d").pack
+_pi14 = _struct.Struct("14d").pack_into
 _u21 = _struct.Struct("21d").unpack
 _p21 = _struct.Struct("21d").pack
 _pi21 = _struct.Struct("21d").pack_into
-_u26 = _struct.Struct("26d").unpack
-_p26 = _struct.Struct("26d").pack
-_pi26 = _struct.Struct("26d").pack_into
+_u24 = _struct.Struct("24d").unpack
+_p24 = _struct.Struct("24d").pack
+_pi24 = _struct.Struct("24d").pack_into
 
 
 
@@ -1366,231 +1368,179 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     nu1, nu2 = nu
     nu1_dot, nu2_dot = nu_dot
     h, L, _, _, _, _, _, _, _, _, _ = design
-    v3 = _m.cos(phi)
-    v4 = v3 * v3
-    v5 = nu1_dot * v4
-    v7 = _m.cos(phi_1)
-    v8 = v7 * v7
-    v9 = nu1_dot * v8
-    v12 = nu2_dot * v4
-    v14 = nu2_dot * v8
-    v17 = (-2.0) * nu1_dot
-    v19 = (v17 * v4) * v8
-    v21 = (-2.0) * nu2_dot
-    v23 = (v21 * v4) * v8
-    v27 = nu1 * phi_1_dot
-    v29 = _m.sin(phi)
-    v30 = (v27 * v3) * v29
-    v33 = nu1 * phi_dot
-    v35 = _m.sin(phi_1)
-    v36 = (v33 * v7) * v35
-    v39 = nu2 * phi_1_dot
-    v41 = (v39 * v3) * v29
-    v43 = nu2 * phi_dot
-    v45 = (v43 * v7) * v35
-    v48 = (v27 * v7) * v35
-    v51 = (v33 * v3) * v29
-    v54 = (v39 * v7) * v35
-    v57 = (v43 * v3) * v29
-    v59 = (-2.0) * nu1
-    v60 = v59 * phi_1_dot
-    v63 = ((v60 * v8) * v3) * v29
-    v65 = v59 * phi_dot
-    v68 = ((v65 * v4) * v7) * v35
-    v73 = (((v17 * v3) * v7) * v29) * v35
-    v75 = (-2.0) * nu2
-    v76 = v75 * phi_1_dot
-    v79 = ((v76 * v8) * v3) * v29
-    v81 = v75 * phi_dot
-    v84 = ((v81 * v4) * v7) * v35
-    v89 = (((v21 * v3) * v7) * v29) * v35
-    v91 = 2.0 * nu1
-    v92 = v91 * phi_1_dot
-    v95 = ((v92 * v4) * v7) * v35
-    v97 = v91 * phi_dot
-    v100 = ((v97 * v8) * v3) * v29
-    v101 = (
-        ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45) - v48)
-        - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
+    v3 = h * h
+    v4 = nu1_dot * v3
+    v6 = L * L
+    v7 = v4 / v6
+    v9 = nu2_dot * v3
+    v10 = v9 / v6
+    v13 = _m.cos(phi)
+    v14 = v13 * v13
+    v16 = (v9 * v14) / v6
+    v19 = _m.cos(phi_1)
+    v20 = v19 * v19
+    v22 = (v9 * v20) / v6
+    v25 = (v4 * v14) / v6
+    v28 = (v4 * v20) / v6
+    v31 = (-2.0) * nu2_dot
+    v32 = v31 * v3
+    v38 = (2.0 * nu1_dot) * v3
+    v45 = nu1 * phi_1_dot
+    v46 = v45 * v3
+    v48 = _m.sin(phi_1)
+    v50 = ((v46 * v19) * v48) / v6
+    v53 = nu1 * phi_dot
+    v54 = v53 * v3
+    v56 = _m.sin(phi)
+    v58 = ((v54 * v13) * v56) / v6
+    v61 = nu2 * phi_1_dot
+    v62 = v61 * v3
+    v65 = ((v62 * v13) * v56) / v6
+    v67 = nu2 * phi_dot
+    v68 = v67 * v3
+    v71 = ((v68 * v19) * v48) / v6
+    v75 = ((v46 * v13) * v56) / v6
+    v79 = ((v54 * v19) * v48) / v6
+    v83 = ((v62 * v19) * v48) / v6
+    v87 = ((v68 * v13) * v56) / v6
+    v88 = (
+        ((((((((((((((v7 - v10) + v16) + v22) - v25) - v28) + (((v32 * v14) * v20) / v6)) + (((v38 *
+        v14) * v20) / v6)) + v50) + v58) + v65) + v71) - v75) - v79) - v83) - v87
     )
-    v102 = 2.0 * nu2
-    v103 = v102 * phi_1_dot
-    v106 = ((v103 * v4) * v7) * v35
-    v108 = v102 * phi_dot
-    v111 = ((v108 * v8) * v3) * v29
-    v112 = (v101 + v106) + v111
-    v115 = h * h
-    v116 = nu1_dot * v115
-    v118 = L * L
-    v119 = v116 / v118
-    v120 = nu2_dot * v115
-    v121 = v120 / v118
-    v123 = v120 * v4
-    v124 = v123 / v118
-    v126 = v120 * v8
-    v127 = v126 / v118
-    v129 = v116 * v4
-    v130 = v129 / v118
-    v132 = v116 * v8
-    v133 = v132 / v118
-    v135 = v21 * v115
-    v137 = (v135 * v4) * v8
-    v141 = (2.0 * nu1_dot) * v115
-    v143 = (v141 * v4) * v8
-    v146 = v27 * v115
-    v148 = (v146 * v7) * v35
-    v149 = v148 / v118
-    v151 = v33 * v115
-    v153 = (v151 * v3) * v29
-    v154 = v153 / v118
-    v156 = v39 * v115
-    v158 = (v156 * v3) * v29
-    v159 = v158 / v118
-    v161 = v43 * v115
-    v163 = (v161 * v7) * v35
-    v164 = v163 / v118
-    v167 = (v146 * v3) * v29
-    v168 = v167 / v118
-    v171 = (v151 * v7) * v35
-    v172 = v171 / v118
-    v175 = (v156 * v7) * v35
-    v176 = v175 / v118
-    v179 = (v161 * v3) * v29
-    v180 = v179 / v118
-    v182 = v60 * v115
-    v185 = ((v182 * v4) * v7) * v35
-    v187 = (
-        (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143 /
-        v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 / v118)
+    v89 = (-2.0) * nu1
+    v90 = v89 * phi_1_dot
+    v91 = v90 * v3
+    v97 = v89 * phi_dot
+    v98 = v97 * v3
+    v104 = (-2.0) * nu2
+    v105 = v104 * phi_1_dot
+    v106 = v105 * v3
+    v112 = v104 * phi_dot
+    v113 = v112 * v3
+    v124 = (
+        ((((v88 + ((((v91 * v14) * v19) * v48) / v6)) + ((((v98 * v20) * v13) * v56) / v6)) +
+        ((((v106 * v20) * v13) * v56) / v6)) + ((((v113 * v14) * v19) * v48) / v6)) + (((((v32 *
+        v13) * v19) * v56) * v48) / v6)
     )
-    v188 = v65 * v115
-    v191 = ((v188 * v8) * v3) * v29
-    v194 = v76 * v115
-    v197 = ((v194 * v8) * v3) * v29
-    v200 = v81 * v115
-    v203 = ((v200 * v4) * v7) * v35
-    v209 = (((v135 * v3) * v7) * v29) * v35
-    v212 = v92 * v115
-    v215 = ((v212 * v8) * v3) * v29
-    v218 = v97 * v115
-    v221 = ((v218 * v4) * v7) * v35
-    v227 = (((v141 * v3) * v7) * v29) * v35
-    v230 = v103 * v115
-    v233 = ((v230 * v4) * v7) * v35
-    v236 = v108 * v115
-    v239 = ((v236 * v8) * v3) * v29
-    v241 = (
-        ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) + (v215 /
-        v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
+    v125 = 2.0 * nu1
+    v126 = v125 * phi_1_dot
+    v127 = v126 * v3
+    v133 = v125 * phi_dot
+    v134 = v133 * v3
+    v146 = 2.0 * nu2
+    v147 = v146 * phi_1_dot
+    v148 = v147 * v3
+    v153 = (
+        (((v124 + ((((v127 * v20) * v13) * v56) / v6)) + ((((v134 * v14) * v19) * v48) / v6)) +
+        (((((v38 * v13) * v19) * v56) * v48) / v6)) + ((((v148 * v14) * v19) * v48) / v6)
     )
-    v261 = (
-        (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) + (v23 /
-        v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
+    v154 = v146 * phi_dot
+    v155 = v154 * v3
+    o1 = (v153 + ((((v155 * v20) * v13) * v56) / v6))
+    v173 = (-2.0) * nu1_dot
+    v181 = (
+        ((((((nu1_dot * v14) / v6) + ((nu1_dot * v20) / v6)) + ((nu2_dot * v14) / v6)) + ((nu2_dot *
+        v20) / v6)) + (((v173 * v14) * v20) / v6)) + (((v31 * v14) * v20) / v6)
     )
-    v281 = (
-        (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63 /
-        v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 / v118)
+    v205 = (
+        (((((v181 + (((v45 * v13) * v56) / v6)) + (((v53 * v19) * v48) / v6)) + (((v61 * v13) * v56)
+        / v6)) + (((v67 * v19) * v48) / v6)) - (((v45 * v19) * v48) / v6)) - (((v53 * v13) * v56) /
+        v6)
     )
-    v289 = (((v281 + (v95 / v118)) + (v100 / v118)) + (v106 / v118)) + (v111 / v118)
-    v294 = v17 * v115
-    v296 = (v294 * v4) * v8
-    v299 = (2.0 * nu2_dot) * v115
-    v301 = (v299 * v4) * v8
-    v313 = ((v182 * v8) * v3) * v29
-    v317 = ((v188 * v4) * v7) * v35
-    v322 = (((v294 * v3) * v7) * v29) * v35
-    v326 = ((v194 * v4) * v7) * v35
-    v330 = ((v200 * v8) * v3) * v29
-    v331 = (
-        (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) + v175) +
-        v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+    v229 = (
+        ((((v205 - (((v61 * v19) * v48) / v6)) - (((v67 * v13) * v56) / v6)) + ((((v90 * v20) * v13)
+        * v56) / v6)) + ((((v97 * v14) * v19) * v48) / v6)) + (((((v173 * v13) * v19) * v56) * v48)
+        / v6)
     )
-    v334 = ((v212 * v4) * v7) * v35
-    v338 = ((v218 * v8) * v3) * v29
-    v342 = ((v230 * v8) * v3) * v29
-    v346 = ((v236 * v4) * v7) * v35
-    v351 = (((v299 * v3) * v7) * v29) * v35
-    o4 = (((((v331 + v334) + v338) + v342) + v346) + v351)
-    v355 = h * nu1
-    v356 = v355 * phi_1_dot
-    v358 = h * nu2
-    v359 = v358 * phi_dot
-    v362 = v355 * phi_dot
-    v365 = v358 * phi_1_dot
-    v367 = (((0.5 * v356) + (0.5 * v359)) - (0.5 * v362)) - (0.5 * v365)
-    v368 = v362 * v4
-    v370 = v362 * v8
-    v372 = h * nu1_dot
-    v374 = (v372 * v3) * v29
-    v376 = v356 * v4
-    v378 = v356 * v8
-    v381 = (v372 * v7) * v35
-    v383 = (-2.0) * h
-    v385 = (v383 * nu1) * phi_dot
-    v387 = (v385 * v4) * v8
-    v392 = (((v383 * nu1_dot) * v8) * v3) * v29
-    v394 = 2.0 * h
-    v396 = (v394 * nu1) * phi_1_dot
-    v398 = (v396 * v4) * v8
-    v403 = (((v394 * nu1_dot) * v4) * v7) * v35
-    v408 = (((v385 * v3) * v7) * v29) * v35
-    v413 = (((v396 * v3) * v7) * v29) * v35
-    o5 = (
-        (((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) + v398) +
-        v403) + v408) + v413
+    v250 = (
+        (((v229 + ((((v105 * v20) * v13) * v56) / v6)) + ((((v112 * v14) * v19) * v48) / v6)) +
+        (((((v31 * v13) * v19) * v56) * v48) / v6)) + ((((v126 * v14) * v19) * v48) / v6)
     )
-    v416 = 2.0 * v118
-    v417 = v356 / v416
-    v418 = v365 / v416
-    v420 = v362 / v416
-    v422 = v359 / v416
-    v439 = (
-        ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 / v118)) -
-        (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 / v118)
+    v265 = (
+        ((v250 + ((((v133 * v20) * v13) * v56) / v6)) + ((((v147 * v14) * v19) * v48) / v6)) +
+        ((((v154 * v20) * v13) * v56) / v6)
     )
-    o6 = ((((v439 + (v398 / v118)) + (v403 / v118)) + (v408 / v118)) + (v413 / v118))
-    v471 = (
-        (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301 /
-        v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 / v118)
+    v268 = h * nu1
+    v269 = v268 * phi_1_dot
+    v271 = h * nu2
+    v272 = v271 * phi_dot
+    v275 = v268 * phi_dot
+    v278 = v271 * phi_1_dot
+    v280 = (((0.5 * v269) + (0.5 * v272)) - (0.5 * v275)) - (0.5 * v278)
+    v281 = v275 * v14
+    v283 = v275 * v20
+    v285 = h * nu1_dot
+    v287 = (v285 * v13) * v56
+    v289 = v269 * v14
+    v291 = v269 * v20
+    v294 = (v285 * v19) * v48
+    v296 = (-2.0) * h
+    v298 = (v296 * nu1) * phi_dot
+    v300 = (v298 * v14) * v20
+    v305 = (((v296 * nu1_dot) * v20) * v13) * v56
+    v307 = 2.0 * h
+    v309 = (v307 * nu1) * phi_1_dot
+    v311 = (v309 * v14) * v20
+    v316 = (((v307 * nu1_dot) * v14) * v19) * v48
+    v321 = (((v298 * v13) * v19) * v56) * v48
+    v326 = (((v309 * v13) * v19) * v56) * v48
+    o3 = (
+        (((((((((((v280 + v281) + v283) + v287) - v289) - v291) - v294) + v300) + v305) + v311) +
+        v316) + v321) + v326
     )
-    v489 = (
-        ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) + (v334 /
-        v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
+    v329 = 2.0 * v6
+    v330 = v269 / v329
+    v331 = v278 / v329
+    v333 = v275 / v329
+    v335 = v272 / v329
+    v354 = (
+        (((((((((((v330 + v331) - v333) - v335) + (v281 / v6)) + (v283 / v6)) + (v287 / v6)) - (v289
+        / v6)) - (v291 / v6)) - (v294 / v6)) + (v300 / v6)) + (v305 / v6)) + (v311 / v6)
+    )
+    o4 = (((v354 + (v316 / v6)) + (v321 / v6)) + (v326 / v6))
+    v370 = v173 * v3
+    v376 = (2.0 * nu2_dot) * v3
+    v388 = (
+        ((((((((((((((v10 - v7) + v25) + v28) - v16) - v22) + (((v370 * v14) * v20) / v6)) + (((v376
+        * v14) * v20) / v6)) + v75) + v79) + v83) + v87) - v50) - v58) - v65) - v71
+    )
+    v409 = (
+        (((v388 + ((((v91 * v20) * v13) * v56) / v6)) + ((((v98 * v14) * v19) * v48) / v6)) +
+        (((((v370 * v13) * v19) * v56) * v48) / v6)) + ((((v106 * v14) * v19) * v48) / v6)
+    )
+    v429 = (
+        (((v409 + ((((v113 * v20) * v13) * v56) / v6)) + ((((v127 * v14) * v19) * v48) / v6)) +
+        ((((v134 * v20) * v13) * v56) / v6)) + ((((v148 * v20) * v13) * v56) / v6)
+    )
+    o8 = (
+        (v429 + ((((v155 * v14) * v19) * v48) / v6)) + (((((v376 * v13) * v19) * v56) * v48) / v6)
+    )
+    v443 = v278 * v14
+    v445 = v278 * v20
+    v447 = h * nu2_dot
+    v449 = (v447 * v19) * v48
+    v451 = v272 * v14
+    v453 = v272 * v20
+    v456 = (v447 * v13) * v56
+    v459 = (v296 * nu2) * phi_1_dot
+    v461 = (v459 * v14) * v20
+    v466 = (((v296 * nu2_dot) * v14) * v19) * v48
+    v469 = (v307 * nu2) * phi_dot
+    v471 = (v469 * v14) * v20
+    v476 = (((v307 * nu2_dot) * v20) * v13) * v56
+    v481 = (((v459 * v13) * v19) * v56) * v48
+    v486 = (((v469 * v13) * v19) * v56) * v48
+    o10 = (
+        (((((((((((v280 + v443) + v445) + v449) - v451) - v453) - v456) + v461) + v466) + v471) +
+        v476) + v481) + v486
     )
     v509 = (
-        (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) + v158) +
-        v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+        (((((((((((v333 + v335) - v330) - v331) + (v443 / v6)) + (v445 / v6)) + (v449 / v6)) - (v451
+        / v6)) - (v453 / v6)) - (v456 / v6)) + (v461 / v6)) + (v466 / v6)) + (v471 / v6)
     )
-    o13 = (((((v509 + v215) + v221) + v227) + v233) + v239)
-    v516 = v365 * v4
-    v518 = v365 * v8
-    v520 = h * nu2_dot
-    v522 = (v520 * v7) * v35
-    v524 = v359 * v4
-    v526 = v359 * v8
-    v529 = (v520 * v3) * v29
-    v532 = (v383 * nu2) * phi_1_dot
-    v534 = (v532 * v4) * v8
-    v539 = (((v383 * nu2_dot) * v4) * v7) * v35
-    v542 = (v394 * nu2) * phi_dot
-    v544 = (v542 * v4) * v8
-    v549 = (((v394 * nu2_dot) * v8) * v3) * v29
-    v554 = (((v532 * v3) * v7) * v29) * v35
-    v559 = (((v542 * v3) * v7) * v29) * v35
-    o14 = (
-        (((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) + v544) +
-        v549) + v554) + v559
-    )
-    v580 = (
-        ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 / v118)) -
-        (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 / v118)
-    )
-    o15 = ((((v580 + (v544 / v118)) + (v549 / v118)) + (v554 / v118)) + (v559 / v118))
-    o17 = (-v33)
-    return [
-        nu1_dot, v112, v241, v289, o4, o5, o6, nu2_dot, v43, nu2_dot, v112, v489, v289, o13, o14,
-        o15, nu1_dot, o17
-    ]
+    o11 = (((v509 + (v476 / v6)) + (v481 / v6)) + (v486 / v6))
+    o13 = (-v53)
+    return [nu1_dot, o1, v265, o3, o4, nu2_dot, v67, nu2_dot, o8, v265, o10, o11, nu1_dot, o13]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
@@ -1604,230 +1554,181 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     nu2_dot = nu_dot[:, 1]
     h = design[:, 0]
     L = design[:, 1]
-    v3 = _np.cos(phi)
-    v4 = v3 * v3
-    v5 = nu1_dot * v4
-    v7 = _np.cos(phi_1)
-    v8 = v7 * v7
-    v9 = nu1_dot * v8
-    v12 = nu2_dot * v4
-    v14 = nu2_dot * v8
-    v17 = (-2.0) * nu1_dot
-    v19 = (v17 * v4) * v8
-    v21 = (-2.0) * nu2_dot
-    v23 = (v21 * v4) * v8
-    v27 = nu1 * phi_1_dot
-    v29 = _np.sin(phi)
-    v30 = (v27 * v3) * v29
-    v33 = nu1 * phi_dot
-    v35 = _np.sin(phi_1)
-    v36 = (v33 * v7) * v35
-    v39 = nu2 * phi_1_dot
-    v41 = (v39 * v3) * v29
-    v43 = nu2 * phi_dot
-    v45 = (v43 * v7) * v35
-    v48 = (v27 * v7) * v35
-    v51 = (v33 * v3) * v29
-    v54 = (v39 * v7) * v35
-    v57 = (v43 * v3) * v29
-    v59 = (-2.0) * nu1
-    v60 = v59 * phi_1_dot
-    v63 = ((v60 * v8) * v3) * v29
-    v65 = v59 * phi_dot
-    v68 = ((v65 * v4) * v7) * v35
-    v73 = (((v17 * v3) * v7) * v29) * v35
-    v75 = (-2.0) * nu2
-    v76 = v75 * phi_1_dot
-    v79 = ((v76 * v8) * v3) * v29
-    v81 = v75 * phi_dot
-    v84 = ((v81 * v4) * v7) * v35
-    v89 = (((v21 * v3) * v7) * v29) * v35
-    v91 = 2.0 * nu1
-    v92 = v91 * phi_1_dot
-    v95 = ((v92 * v4) * v7) * v35
-    v97 = v91 * phi_dot
-    v100 = ((v97 * v8) * v3) * v29
-    v101 = (
-        ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45) - v48)
-        - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
+    v3 = h * h
+    v4 = nu1_dot * v3
+    v6 = L * L
+    v7 = v4 / v6
+    v9 = nu2_dot * v3
+    v10 = v9 / v6
+    v13 = _np.cos(phi)
+    v14 = v13 * v13
+    v16 = (v9 * v14) / v6
+    v19 = _np.cos(phi_1)
+    v20 = v19 * v19
+    v22 = (v9 * v20) / v6
+    v25 = (v4 * v14) / v6
+    v28 = (v4 * v20) / v6
+    v31 = (-2.0) * nu2_dot
+    v32 = v31 * v3
+    v38 = (2.0 * nu1_dot) * v3
+    v45 = nu1 * phi_1_dot
+    v46 = v45 * v3
+    v48 = _np.sin(phi_1)
+    v50 = ((v46 * v19) * v48) / v6
+    v53 = nu1 * phi_dot
+    v54 = v53 * v3
+    v56 = _np.sin(phi)
+    v58 = ((v54 * v13) * v56) / v6
+    v61 = nu2 * phi_1_dot
+    v62 = v61 * v3
+    v65 = ((v62 * v13) * v56) / v6
+    v67 = nu2 * phi_dot
+    v68 = v67 * v3
+    v71 = ((v68 * v19) * v48) / v6
+    v75 = ((v46 * v13) * v56) / v6
+    v79 = ((v54 * v19) * v48) / v6
+    v83 = ((v62 * v19) * v48) / v6
+    v87 = ((v68 * v13) * v56) / v6
+    v88 = (
+        ((((((((((((((v7 - v10) + v16) + v22) - v25) - v28) + (((v32 * v14) * v20) / v6)) + (((v38 *
+        v14) * v20) / v6)) + v50) + v58) + v65) + v71) - v75) - v79) - v83) - v87
     )
-    v102 = 2.0 * nu2
-    v103 = v102 * phi_1_dot
-    v106 = ((v103 * v4) * v7) * v35
-    v108 = v102 * phi_dot
-    v111 = ((v108 * v8) * v3) * v29
-    v112 = (v101 + v106) + v111
-    v115 = h * h
-    v116 = nu1_dot * v115
-    v118 = L * L
-    v119 = v116 / v118
-    v120 = nu2_dot * v115
-    v121 = v120 / v118
-    v123 = v120 * v4
-    v124 = v123 / v118
-    v126 = v120 * v8
-    v127 = v126 / v118
-    v129 = v116 * v4
-    v130 = v129 / v118
-    v132 = v116 * v8
-    v133 = v132 / v118
-    v135 = v21 * v115
-    v137 = (v135 * v4) * v8
-    v141 = (2.0 * nu1_dot) * v115
-    v143 = (v141 * v4) * v8
-    v146 = v27 * v115
-    v148 = (v146 * v7) * v35
-    v149 = v148 / v118
-    v151 = v33 * v115
-    v153 = (v151 * v3) * v29
-    v154 = v153 / v118
-    v156 = v39 * v115
-    v158 = (v156 * v3) * v29
-    v159 = v158 / v118
-    v161 = v43 * v115
-    v163 = (v161 * v7) * v35
-    v164 = v163 / v118
-    v167 = (v146 * v3) * v29
-    v168 = v167 / v118
-    v171 = (v151 * v7) * v35
-    v172 = v171 / v118
-    v175 = (v156 * v7) * v35
-    v176 = v175 / v118
-    v179 = (v161 * v3) * v29
-    v180 = v179 / v118
-    v182 = v60 * v115
-    v185 = ((v182 * v4) * v7) * v35
-    v187 = (
-        (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143 /
-        v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 / v118)
+    v89 = (-2.0) * nu1
+    v90 = v89 * phi_1_dot
+    v91 = v90 * v3
+    v97 = v89 * phi_dot
+    v98 = v97 * v3
+    v104 = (-2.0) * nu2
+    v105 = v104 * phi_1_dot
+    v106 = v105 * v3
+    v112 = v104 * phi_dot
+    v113 = v112 * v3
+    v124 = (
+        ((((v88 + ((((v91 * v14) * v19) * v48) / v6)) + ((((v98 * v20) * v13) * v56) / v6)) +
+        ((((v106 * v20) * v13) * v56) / v6)) + ((((v113 * v14) * v19) * v48) / v6)) + (((((v32 *
+        v13) * v19) * v56) * v48) / v6)
     )
-    v188 = v65 * v115
-    v191 = ((v188 * v8) * v3) * v29
-    v194 = v76 * v115
-    v197 = ((v194 * v8) * v3) * v29
-    v200 = v81 * v115
-    v203 = ((v200 * v4) * v7) * v35
-    v209 = (((v135 * v3) * v7) * v29) * v35
-    v212 = v92 * v115
-    v215 = ((v212 * v8) * v3) * v29
-    v218 = v97 * v115
-    v221 = ((v218 * v4) * v7) * v35
-    v227 = (((v141 * v3) * v7) * v29) * v35
-    v230 = v103 * v115
-    v233 = ((v230 * v4) * v7) * v35
-    v236 = v108 * v115
-    v239 = ((v236 * v8) * v3) * v29
-    v241 = (
-        ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) + (v215 /
-        v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
+    v125 = 2.0 * nu1
+    v126 = v125 * phi_1_dot
+    v127 = v126 * v3
+    v133 = v125 * phi_dot
+    v134 = v133 * v3
+    v146 = 2.0 * nu2
+    v147 = v146 * phi_1_dot
+    v148 = v147 * v3
+    v153 = (
+        (((v124 + ((((v127 * v20) * v13) * v56) / v6)) + ((((v134 * v14) * v19) * v48) / v6)) +
+        (((((v38 * v13) * v19) * v56) * v48) / v6)) + ((((v148 * v14) * v19) * v48) / v6)
     )
-    v261 = (
-        (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) + (v23 /
-        v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
+    v154 = v146 * phi_dot
+    v155 = v154 * v3
+    o1 = (v153 + ((((v155 * v20) * v13) * v56) / v6))
+    v173 = (-2.0) * nu1_dot
+    v181 = (
+        ((((((nu1_dot * v14) / v6) + ((nu1_dot * v20) / v6)) + ((nu2_dot * v14) / v6)) + ((nu2_dot *
+        v20) / v6)) + (((v173 * v14) * v20) / v6)) + (((v31 * v14) * v20) / v6)
     )
-    v281 = (
-        (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63 /
-        v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 / v118)
+    v205 = (
+        (((((v181 + (((v45 * v13) * v56) / v6)) + (((v53 * v19) * v48) / v6)) + (((v61 * v13) * v56)
+        / v6)) + (((v67 * v19) * v48) / v6)) - (((v45 * v19) * v48) / v6)) - (((v53 * v13) * v56) /
+        v6)
     )
-    v289 = (((v281 + (v95 / v118)) + (v100 / v118)) + (v106 / v118)) + (v111 / v118)
-    v294 = v17 * v115
-    v296 = (v294 * v4) * v8
-    v299 = (2.0 * nu2_dot) * v115
-    v301 = (v299 * v4) * v8
-    v313 = ((v182 * v8) * v3) * v29
-    v317 = ((v188 * v4) * v7) * v35
-    v322 = (((v294 * v3) * v7) * v29) * v35
-    v326 = ((v194 * v4) * v7) * v35
-    v330 = ((v200 * v8) * v3) * v29
-    v331 = (
-        (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) + v175) +
-        v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+    v229 = (
+        ((((v205 - (((v61 * v19) * v48) / v6)) - (((v67 * v13) * v56) / v6)) + ((((v90 * v20) * v13)
+        * v56) / v6)) + ((((v97 * v14) * v19) * v48) / v6)) + (((((v173 * v13) * v19) * v56) * v48)
+        / v6)
     )
-    v334 = ((v212 * v4) * v7) * v35
-    v338 = ((v218 * v8) * v3) * v29
-    v342 = ((v230 * v8) * v3) * v29
-    v346 = ((v236 * v4) * v7) * v35
-    v351 = (((v299 * v3) * v7) * v29) * v35
-    o4 = (((((v331 + v334) + v338) + v342) + v346) + v351)
-    v355 = h * nu1
-    v356 = v355 * phi_1_dot
-    v358 = h * nu2
-    v359 = v358 * phi_dot
-    v362 = v355 * phi_dot
-    v365 = v358 * phi_1_dot
-    v367 = (((0.5 * v356) + (0.5 * v359)) - (0.5 * v362)) - (0.5 * v365)
-    v368 = v362 * v4
-    v370 = v362 * v8
-    v372 = h * nu1_dot
-    v374 = (v372 * v3) * v29
-    v376 = v356 * v4
-    v378 = v356 * v8
-    v381 = (v372 * v7) * v35
-    v383 = (-2.0) * h
-    v385 = (v383 * nu1) * phi_dot
-    v387 = (v385 * v4) * v8
-    v392 = (((v383 * nu1_dot) * v8) * v3) * v29
-    v394 = 2.0 * h
-    v396 = (v394 * nu1) * phi_1_dot
-    v398 = (v396 * v4) * v8
-    v403 = (((v394 * nu1_dot) * v4) * v7) * v35
-    v408 = (((v385 * v3) * v7) * v29) * v35
-    v413 = (((v396 * v3) * v7) * v29) * v35
-    o5 = (
-        (((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) + v398) +
-        v403) + v408) + v413
+    v250 = (
+        (((v229 + ((((v105 * v20) * v13) * v56) / v6)) + ((((v112 * v14) * v19) * v48) / v6)) +
+        (((((v31 * v13) * v19) * v56) * v48) / v6)) + ((((v126 * v14) * v19) * v48) / v6)
     )
-    v416 = 2.0 * v118
-    v417 = v356 / v416
-    v418 = v365 / v416
-    v420 = v362 / v416
-    v422 = v359 / v416
-    v439 = (
-        ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 / v118)) -
-        (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 / v118)
+    v265 = (
+        ((v250 + ((((v133 * v20) * v13) * v56) / v6)) + ((((v147 * v14) * v19) * v48) / v6)) +
+        ((((v154 * v20) * v13) * v56) / v6)
     )
-    o6 = ((((v439 + (v398 / v118)) + (v403 / v118)) + (v408 / v118)) + (v413 / v118))
-    v471 = (
-        (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301 /
-        v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 / v118)
+    v268 = h * nu1
+    v269 = v268 * phi_1_dot
+    v271 = h * nu2
+    v272 = v271 * phi_dot
+    v275 = v268 * phi_dot
+    v278 = v271 * phi_1_dot
+    v280 = (((0.5 * v269) + (0.5 * v272)) - (0.5 * v275)) - (0.5 * v278)
+    v281 = v275 * v14
+    v283 = v275 * v20
+    v285 = h * nu1_dot
+    v287 = (v285 * v13) * v56
+    v289 = v269 * v14
+    v291 = v269 * v20
+    v294 = (v285 * v19) * v48
+    v296 = (-2.0) * h
+    v298 = (v296 * nu1) * phi_dot
+    v300 = (v298 * v14) * v20
+    v305 = (((v296 * nu1_dot) * v20) * v13) * v56
+    v307 = 2.0 * h
+    v309 = (v307 * nu1) * phi_1_dot
+    v311 = (v309 * v14) * v20
+    v316 = (((v307 * nu1_dot) * v14) * v19) * v48
+    v321 = (((v298 * v13) * v19) * v56) * v48
+    v326 = (((v309 * v13) * v19) * v56) * v48
+    o3 = (
+        (((((((((((v280 + v281) + v283) + v287) - v289) - v291) - v294) + v300) + v305) + v311) +
+        v316) + v321) + v326
     )
-    v489 = (
-        ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) + (v334 /
-        v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
+    v329 = 2.0 * v6
+    v330 = v269 / v329
+    v331 = v278 / v329
+    v333 = v275 / v329
+    v335 = v272 / v329
+    v354 = (
+        (((((((((((v330 + v331) - v333) - v335) + (v281 / v6)) + (v283 / v6)) + (v287 / v6)) - (v289
+        / v6)) - (v291 / v6)) - (v294 / v6)) + (v300 / v6)) + (v305 / v6)) + (v311 / v6)
+    )
+    o4 = (((v354 + (v316 / v6)) + (v321 / v6)) + (v326 / v6))
+    v370 = v173 * v3
+    v376 = (2.0 * nu2_dot) * v3
+    v388 = (
+        ((((((((((((((v10 - v7) + v25) + v28) - v16) - v22) + (((v370 * v14) * v20) / v6)) + (((v376
+        * v14) * v20) / v6)) + v75) + v79) + v83) + v87) - v50) - v58) - v65) - v71
+    )
+    v409 = (
+        (((v388 + ((((v91 * v20) * v13) * v56) / v6)) + ((((v98 * v14) * v19) * v48) / v6)) +
+        (((((v370 * v13) * v19) * v56) * v48) / v6)) + ((((v106 * v14) * v19) * v48) / v6)
+    )
+    v429 = (
+        (((v409 + ((((v113 * v20) * v13) * v56) / v6)) + ((((v127 * v14) * v19) * v48) / v6)) +
+        ((((v134 * v20) * v13) * v56) / v6)) + ((((v148 * v20) * v13) * v56) / v6)
+    )
+    o8 = (
+        (v429 + ((((v155 * v14) * v19) * v48) / v6)) + (((((v376 * v13) * v19) * v56) * v48) / v6)
+    )
+    v443 = v278 * v14
+    v445 = v278 * v20
+    v447 = h * nu2_dot
+    v449 = (v447 * v19) * v48
+    v451 = v272 * v14
+    v453 = v272 * v20
+    v456 = (v447 * v13) * v56
+    v459 = (v296 * nu2) * phi_1_dot
+    v461 = (v459 * v14) * v20
+    v466 = (((v296 * nu2_dot) * v14) * v19) * v48
+    v469 = (v307 * nu2) * phi_dot
+    v471 = (v469 * v14) * v20
+    v476 = (((v307 * nu2_dot) * v20) * v13) * v56
+    v481 = (((v459 * v13) * v19) * v56) * v48
+    v486 = (((v469 * v13) * v19) * v56) * v48
+    o10 = (
+        (((((((((((v280 + v443) + v445) + v449) - v451) - v453) - v456) + v461) + v466) + v471) +
+        v476) + v481) + v486
     )
     v509 = (
-        (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) + v158) +
-        v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+        (((((((((((v333 + v335) - v330) - v331) + (v443 / v6)) + (v445 / v6)) + (v449 / v6)) - (v451
+        / v6)) - (v453 / v6)) - (v456 / v6)) + (v461 / v6)) + (v466 / v6)) + (v471 / v6)
     )
-    o13 = (((((v509 + v215) + v221) + v227) + v233) + v239)
-    v516 = v365 * v4
-    v518 = v365 * v8
-    v520 = h * nu2_dot
-    v522 = (v520 * v7) * v35
-    v524 = v359 * v4
-    v526 = v359 * v8
-    v529 = (v520 * v3) * v29
-    v532 = (v383 * nu2) * phi_1_dot
-    v534 = (v532 * v4) * v8
-    v539 = (((v383 * nu2_dot) * v4) * v7) * v35
-    v542 = (v394 * nu2) * phi_dot
-    v544 = (v542 * v4) * v8
-    v549 = (((v394 * nu2_dot) * v8) * v3) * v29
-    v554 = (((v532 * v3) * v7) * v29) * v35
-    v559 = (((v542 * v3) * v7) * v29) * v35
-    o14 = (
-        (((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) + v544) +
-        v549) + v554) + v559
-    )
-    v580 = (
-        ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 / v118)) -
-        (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 / v118)
-    )
-    o15 = ((((v580 + (v544 / v118)) + (v549 / v118)) + (v554 / v118)) + (v559 / v118))
-    o17 = (-v33)
+    o11 = (((v509 + (v476 / v6)) + (v481 / v6)) + (v486 / v6))
+    o13 = (-v53)
     return (
-        _stack([nu1_dot, v112, v241, v289, o4, o5, o6, nu2_dot, v43, nu2_dot, v112, v489, v289, o13,
-        o14, o15, nu1_dot, o17], q.shape[0])
+        _stack([nu1_dot, o1, v265, o3, o4, nu2_dot, v67, nu2_dot, o8, v265, o10, o11, nu1_dot, o13],
+        q.shape[0])
     )
 
 
@@ -1850,7 +1751,7 @@ def regressor(q, q_dot, nu, nu_dot, design):
         design (11): known parameters and design gains (never the unknown ones) [h, L, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
 
 
-    Returns: array of shape (2, 9)
+    Returns: array of shape (2, 7)
     """
     try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
         if (
@@ -1863,243 +1764,194 @@ def regressor(q, q_dot, nu, nu_dot, design):
             nu1, nu2 = _u2(nu)
             nu1_dot, nu2_dot = _u2(nu_dot)
             h, L, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v3 = _m.cos(phi)
-            v4 = v3 * v3
-            v5 = nu1_dot * v4
-            v7 = _m.cos(phi_1)
-            v8 = v7 * v7
-            v9 = nu1_dot * v8
-            v12 = nu2_dot * v4
-            v14 = nu2_dot * v8
-            v17 = (-2.0) * nu1_dot
-            v19 = (v17 * v4) * v8
-            v21 = (-2.0) * nu2_dot
-            v23 = (v21 * v4) * v8
-            v27 = nu1 * phi_1_dot
-            v29 = _m.sin(phi)
-            v30 = (v27 * v3) * v29
-            v33 = nu1 * phi_dot
-            v35 = _m.sin(phi_1)
-            v36 = (v33 * v7) * v35
-            v39 = nu2 * phi_1_dot
-            v41 = (v39 * v3) * v29
-            v43 = nu2 * phi_dot
-            v45 = (v43 * v7) * v35
-            v48 = (v27 * v7) * v35
-            v51 = (v33 * v3) * v29
-            v54 = (v39 * v7) * v35
-            v57 = (v43 * v3) * v29
-            v59 = (-2.0) * nu1
-            v60 = v59 * phi_1_dot
-            v63 = ((v60 * v8) * v3) * v29
-            v65 = v59 * phi_dot
-            v68 = ((v65 * v4) * v7) * v35
-            v73 = (((v17 * v3) * v7) * v29) * v35
-            v75 = (-2.0) * nu2
-            v76 = v75 * phi_1_dot
-            v79 = ((v76 * v8) * v3) * v29
-            v81 = v75 * phi_dot
-            v84 = ((v81 * v4) * v7) * v35
-            v89 = (((v21 * v3) * v7) * v29) * v35
-            v91 = 2.0 * nu1
-            v92 = v91 * phi_1_dot
-            v95 = ((v92 * v4) * v7) * v35
-            v97 = v91 * phi_dot
-            v100 = ((v97 * v8) * v3) * v29
-            v101 = (
-                ((((((((((((((((((((v5 + v9) + v12) + v14) + v19) + v23) + v30) + v36) + v41) + v45)
-                - v48) - v51) - v54) - v57) + v63) + v68) + v73) + v79) + v84) + v89) + v95) + v100
+            v3 = h * h
+            v4 = nu1_dot * v3
+            v6 = L * L
+            v7 = v4 / v6
+            v9 = nu2_dot * v3
+            v10 = v9 / v6
+            v13 = _m.cos(phi)
+            v14 = v13 * v13
+            v16 = (v9 * v14) / v6
+            v19 = _m.cos(phi_1)
+            v20 = v19 * v19
+            v22 = (v9 * v20) / v6
+            v25 = (v4 * v14) / v6
+            v28 = (v4 * v20) / v6
+            v31 = (-2.0) * nu2_dot
+            v32 = v31 * v3
+            v38 = (2.0 * nu1_dot) * v3
+            v45 = nu1 * phi_1_dot
+            v46 = v45 * v3
+            v48 = _m.sin(phi_1)
+            v50 = ((v46 * v19) * v48) / v6
+            v53 = nu1 * phi_dot
+            v54 = v53 * v3
+            v56 = _m.sin(phi)
+            v58 = ((v54 * v13) * v56) / v6
+            v61 = nu2 * phi_1_dot
+            v62 = v61 * v3
+            v65 = ((v62 * v13) * v56) / v6
+            v67 = nu2 * phi_dot
+            v68 = v67 * v3
+            v71 = ((v68 * v19) * v48) / v6
+            v75 = ((v46 * v13) * v56) / v6
+            v79 = ((v54 * v19) * v48) / v6
+            v83 = ((v62 * v19) * v48) / v6
+            v87 = ((v68 * v13) * v56) / v6
+            v88 = (
+                ((((((((((((((v7 - v10) + v16) + v22) - v25) - v28) + (((v32 * v14) * v20) / v6)) +
+                (((v38 * v14) * v20) / v6)) + v50) + v58) + v65) + v71) - v75) - v79) - v83) - v87
             )
-            v102 = 2.0 * nu2
-            v103 = v102 * phi_1_dot
-            v106 = ((v103 * v4) * v7) * v35
-            v108 = v102 * phi_dot
-            v111 = ((v108 * v8) * v3) * v29
-            v112 = (v101 + v106) + v111
-            v115 = h * h
-            v116 = nu1_dot * v115
-            v118 = L * L
-            v119 = v116 / v118
-            v120 = nu2_dot * v115
-            v121 = v120 / v118
-            v123 = v120 * v4
-            v124 = v123 / v118
-            v126 = v120 * v8
-            v127 = v126 / v118
-            v129 = v116 * v4
-            v130 = v129 / v118
-            v132 = v116 * v8
-            v133 = v132 / v118
-            v135 = v21 * v115
-            v137 = (v135 * v4) * v8
-            v141 = (2.0 * nu1_dot) * v115
-            v143 = (v141 * v4) * v8
-            v146 = v27 * v115
-            v148 = (v146 * v7) * v35
-            v149 = v148 / v118
-            v151 = v33 * v115
-            v153 = (v151 * v3) * v29
-            v154 = v153 / v118
-            v156 = v39 * v115
-            v158 = (v156 * v3) * v29
-            v159 = v158 / v118
-            v161 = v43 * v115
-            v163 = (v161 * v7) * v35
-            v164 = v163 / v118
-            v167 = (v146 * v3) * v29
-            v168 = v167 / v118
-            v171 = (v151 * v7) * v35
-            v172 = v171 / v118
-            v175 = (v156 * v7) * v35
-            v176 = v175 / v118
-            v179 = (v161 * v3) * v29
-            v180 = v179 / v118
-            v182 = v60 * v115
-            v185 = ((v182 * v4) * v7) * v35
-            v187 = (
-                (((((((((((((((v119 - v121) + v124) + v127) - v130) - v133) + (v137 / v118)) + (v143
-                / v118)) + v149) + v154) + v159) + v164) - v168) - v172) - v176) - v180) + (v185 /
-                v118)
+            v89 = (-2.0) * nu1
+            v90 = v89 * phi_1_dot
+            v91 = v90 * v3
+            v97 = v89 * phi_dot
+            v98 = v97 * v3
+            v104 = (-2.0) * nu2
+            v105 = v104 * phi_1_dot
+            v106 = v105 * v3
+            v112 = v104 * phi_dot
+            v113 = v112 * v3
+            v124 = (
+                ((((v88 + ((((v91 * v14) * v19) * v48) / v6)) + ((((v98 * v20) * v13) * v56) / v6))
+                + ((((v106 * v20) * v13) * v56) / v6)) + ((((v113 * v14) * v19) * v48) / v6)) +
+                (((((v32 * v13) * v19) * v56) * v48) / v6)
             )
-            v188 = v65 * v115
-            v191 = ((v188 * v8) * v3) * v29
-            v194 = v76 * v115
-            v197 = ((v194 * v8) * v3) * v29
-            v200 = v81 * v115
-            v203 = ((v200 * v4) * v7) * v35
-            v209 = (((v135 * v3) * v7) * v29) * v35
-            v212 = v92 * v115
-            v215 = ((v212 * v8) * v3) * v29
-            v218 = v97 * v115
-            v221 = ((v218 * v4) * v7) * v35
-            v227 = (((v141 * v3) * v7) * v29) * v35
-            v230 = v103 * v115
-            v233 = ((v230 * v4) * v7) * v35
-            v236 = v108 * v115
-            v239 = ((v236 * v8) * v3) * v29
-            v241 = (
-                ((((((((v187 + (v191 / v118)) + (v197 / v118)) + (v203 / v118)) + (v209 / v118)) +
-                (v215 / v118)) + (v221 / v118)) + (v227 / v118)) + (v233 / v118)) + (v239 / v118)
+            v125 = 2.0 * nu1
+            v126 = v125 * phi_1_dot
+            v127 = v126 * v3
+            v133 = v125 * phi_dot
+            v134 = v133 * v3
+            v146 = 2.0 * nu2
+            v147 = v146 * phi_1_dot
+            v148 = v147 * v3
+            v153 = (
+                (((v124 + ((((v127 * v20) * v13) * v56) / v6)) + ((((v134 * v14) * v19) * v48) /
+                v6)) + (((((v38 * v13) * v19) * v56) * v48) / v6)) + ((((v148 * v14) * v19) * v48) /
+                v6)
             )
-            v261 = (
-                (((((((((v5 / v118) + (v9 / v118)) + (v12 / v118)) + (v14 / v118)) + (v19 / v118)) +
-                (v23 / v118)) + (v30 / v118)) + (v36 / v118)) + (v41 / v118)) + (v45 / v118)
+            v154 = v146 * phi_dot
+            v155 = v154 * v3
+            o1 = (v153 + ((((v155 * v20) * v13) * v56) / v6))
+            v173 = (-2.0) * nu1_dot
+            v181 = (
+                ((((((nu1_dot * v14) / v6) + ((nu1_dot * v20) / v6)) + ((nu2_dot * v14) / v6)) +
+                ((nu2_dot * v20) / v6)) + (((v173 * v14) * v20) / v6)) + (((v31 * v14) * v20) / v6)
             )
-            v281 = (
-                (((((((((v261 - (v48 / v118)) - (v51 / v118)) - (v54 / v118)) - (v57 / v118)) + (v63
-                / v118)) + (v68 / v118)) + (v73 / v118)) + (v79 / v118)) + (v84 / v118)) + (v89 /
-                v118)
+            v205 = (
+                (((((v181 + (((v45 * v13) * v56) / v6)) + (((v53 * v19) * v48) / v6)) + (((v61 *
+                v13) * v56) / v6)) + (((v67 * v19) * v48) / v6)) - (((v45 * v19) * v48) / v6)) -
+                (((v53 * v13) * v56) / v6)
             )
-            v289 = (((v281 + (v95 / v118)) + (v100 / v118)) + (v106 / v118)) + (v111 / v118)
-            v294 = v17 * v115
-            v296 = (v294 * v4) * v8
-            v299 = (2.0 * nu2_dot) * v115
-            v301 = (v299 * v4) * v8
-            v313 = ((v182 * v8) * v3) * v29
-            v317 = ((v188 * v4) * v7) * v35
-            v322 = (((v294 * v3) * v7) * v29) * v35
-            v326 = ((v194 * v4) * v7) * v35
-            v330 = ((v200 * v8) * v3) * v29
-            v331 = (
-                (((((((((((((((((v129 + v132) - v123) - v126) + v296) + v301) + v167) + v171) +
-                v175) + v179) - v148) - v153) - v158) - v163) + v313) + v317) + v322) + v326) + v330
+            v229 = (
+                ((((v205 - (((v61 * v19) * v48) / v6)) - (((v67 * v13) * v56) / v6)) + ((((v90 *
+                v20) * v13) * v56) / v6)) + ((((v97 * v14) * v19) * v48) / v6)) + (((((v173 * v13) *
+                v19) * v56) * v48) / v6)
             )
-            v334 = ((v212 * v4) * v7) * v35
-            v338 = ((v218 * v8) * v3) * v29
-            v342 = ((v230 * v8) * v3) * v29
-            v346 = ((v236 * v4) * v7) * v35
-            v351 = (((v299 * v3) * v7) * v29) * v35
-            o4 = (((((v331 + v334) + v338) + v342) + v346) + v351)
-            v355 = h * nu1
-            v356 = v355 * phi_1_dot
-            v358 = h * nu2
-            v359 = v358 * phi_dot
-            v362 = v355 * phi_dot
-            v365 = v358 * phi_1_dot
-            v367 = (((0.5 * v356) + (0.5 * v359)) - (0.5 * v362)) - (0.5 * v365)
-            v368 = v362 * v4
-            v370 = v362 * v8
-            v372 = h * nu1_dot
-            v374 = (v372 * v3) * v29
-            v376 = v356 * v4
-            v378 = v356 * v8
-            v381 = (v372 * v7) * v35
-            v383 = (-2.0) * h
-            v385 = (v383 * nu1) * phi_dot
-            v387 = (v385 * v4) * v8
-            v392 = (((v383 * nu1_dot) * v8) * v3) * v29
-            v394 = 2.0 * h
-            v396 = (v394 * nu1) * phi_1_dot
-            v398 = (v396 * v4) * v8
-            v403 = (((v394 * nu1_dot) * v4) * v7) * v35
-            v408 = (((v385 * v3) * v7) * v29) * v35
-            v413 = (((v396 * v3) * v7) * v29) * v35
-            o5 = (
-                (((((((((((v367 + v368) + v370) + v374) - v376) - v378) - v381) + v387) + v392) +
-                v398) + v403) + v408) + v413
+            v250 = (
+                (((v229 + ((((v105 * v20) * v13) * v56) / v6)) + ((((v112 * v14) * v19) * v48) /
+                v6)) + (((((v31 * v13) * v19) * v56) * v48) / v6)) + ((((v126 * v14) * v19) * v48) /
+                v6)
             )
-            v416 = 2.0 * v118
-            v417 = v356 / v416
-            v418 = v365 / v416
-            v420 = v362 / v416
-            v422 = v359 / v416
-            v439 = (
-                ((((((((((v417 + v418) - v420) - v422) + (v368 / v118)) + (v370 / v118)) + (v374 /
-                v118)) - (v376 / v118)) - (v378 / v118)) - (v381 / v118)) + (v387 / v118)) + (v392 /
-                v118)
+            v265 = (
+                ((v250 + ((((v133 * v20) * v13) * v56) / v6)) + ((((v147 * v14) * v19) * v48) / v6))
+                + ((((v154 * v20) * v13) * v56) / v6)
             )
-            o6 = ((((v439 + (v398 / v118)) + (v403 / v118)) + (v408 / v118)) + (v413 / v118))
-            v471 = (
-                (((((((((((((((v121 - v119) + v130) + v133) - v124) - v127) + (v296 / v118)) + (v301
-                / v118)) + v168) + v172) + v176) + v180) - v149) - v154) - v159) - v164) + (v313 /
-                v118)
+            v268 = h * nu1
+            v269 = v268 * phi_1_dot
+            v271 = h * nu2
+            v272 = v271 * phi_dot
+            v275 = v268 * phi_dot
+            v278 = v271 * phi_1_dot
+            v280 = (((0.5 * v269) + (0.5 * v272)) - (0.5 * v275)) - (0.5 * v278)
+            v281 = v275 * v14
+            v283 = v275 * v20
+            v285 = h * nu1_dot
+            v287 = (v285 * v13) * v56
+            v289 = v269 * v14
+            v291 = v269 * v20
+            v294 = (v285 * v19) * v48
+            v296 = (-2.0) * h
+            v298 = (v296 * nu1) * phi_dot
+            v300 = (v298 * v14) * v20
+            v305 = (((v296 * nu1_dot) * v20) * v13) * v56
+            v307 = 2.0 * h
+            v309 = (v307 * nu1) * phi_1_dot
+            v311 = (v309 * v14) * v20
+            v316 = (((v307 * nu1_dot) * v14) * v19) * v48
+            v321 = (((v298 * v13) * v19) * v56) * v48
+            v326 = (((v309 * v13) * v19) * v56) * v48
+            o3 = (
+                (((((((((((v280 + v281) + v283) + v287) - v289) - v291) - v294) + v300) + v305) +
+                v311) + v316) + v321) + v326
             )
-            v489 = (
-                ((((((((v471 + (v317 / v118)) + (v322 / v118)) + (v326 / v118)) + (v330 / v118)) +
-                (v334 / v118)) + (v338 / v118)) + (v342 / v118)) + (v346 / v118)) + (v351 / v118)
+            v329 = 2.0 * v6
+            v330 = v269 / v329
+            v331 = v278 / v329
+            v333 = v275 / v329
+            v335 = v272 / v329
+            v354 = (
+                (((((((((((v330 + v331) - v333) - v335) + (v281 / v6)) + (v283 / v6)) + (v287 / v6))
+                - (v289 / v6)) - (v291 / v6)) - (v294 / v6)) + (v300 / v6)) + (v305 / v6)) + (v311 /
+                v6)
+            )
+            o4 = (((v354 + (v316 / v6)) + (v321 / v6)) + (v326 / v6))
+            v370 = v173 * v3
+            v376 = (2.0 * nu2_dot) * v3
+            v388 = (
+                ((((((((((((((v10 - v7) + v25) + v28) - v16) - v22) + (((v370 * v14) * v20) / v6)) +
+                (((v376 * v14) * v20) / v6)) + v75) + v79) + v83) + v87) - v50) - v58) - v65) - v71
+            )
+            v409 = (
+                (((v388 + ((((v91 * v20) * v13) * v56) / v6)) + ((((v98 * v14) * v19) * v48) / v6))
+                + (((((v370 * v13) * v19) * v56) * v48) / v6)) + ((((v106 * v14) * v19) * v48) / v6)
+            )
+            v429 = (
+                (((v409 + ((((v113 * v20) * v13) * v56) / v6)) + ((((v127 * v14) * v19) * v48) /
+                v6)) + ((((v134 * v20) * v13) * v56) / v6)) + ((((v148 * v20) * v13) * v56) / v6)
+            )
+            o8 = (
+                (v429 + ((((v155 * v14) * v19) * v48) / v6)) + (((((v376 * v13) * v19) * v56) * v48)
+                / v6)
+            )
+            v443 = v278 * v14
+            v445 = v278 * v20
+            v447 = h * nu2_dot
+            v449 = (v447 * v19) * v48
+            v451 = v272 * v14
+            v453 = v272 * v20
+            v456 = (v447 * v13) * v56
+            v459 = (v296 * nu2) * phi_1_dot
+            v461 = (v459 * v14) * v20
+            v466 = (((v296 * nu2_dot) * v14) * v19) * v48
+            v469 = (v307 * nu2) * phi_dot
+            v471 = (v469 * v14) * v20
+            v476 = (((v307 * nu2_dot) * v20) * v13) * v56
+            v481 = (((v459 * v13) * v19) * v56) * v48
+            v486 = (((v469 * v13) * v19) * v56) * v48
+            o10 = (
+                (((((((((((v280 + v443) + v445) + v449) - v451) - v453) - v456) + v461) + v466) +
+                v471) + v476) + v481) + v486
             )
             v509 = (
-                (((((((((((((((((v123 + v126) - v129) - v132) + v137) + v143) + v148) + v153) +
-                v158) + v163) - v167) - v171) - v175) - v179) + v185) + v191) + v197) + v203) + v209
+                (((((((((((v333 + v335) - v330) - v331) + (v443 / v6)) + (v445 / v6)) + (v449 / v6))
+                - (v451 / v6)) - (v453 / v6)) - (v456 / v6)) + (v461 / v6)) + (v466 / v6)) + (v471 /
+                v6)
             )
-            o13 = (((((v509 + v215) + v221) + v227) + v233) + v239)
-            v516 = v365 * v4
-            v518 = v365 * v8
-            v520 = h * nu2_dot
-            v522 = (v520 * v7) * v35
-            v524 = v359 * v4
-            v526 = v359 * v8
-            v529 = (v520 * v3) * v29
-            v532 = (v383 * nu2) * phi_1_dot
-            v534 = (v532 * v4) * v8
-            v539 = (((v383 * nu2_dot) * v4) * v7) * v35
-            v542 = (v394 * nu2) * phi_dot
-            v544 = (v542 * v4) * v8
-            v549 = (((v394 * nu2_dot) * v8) * v3) * v29
-            v554 = (((v532 * v3) * v7) * v29) * v35
-            v559 = (((v542 * v3) * v7) * v29) * v35
-            o14 = (
-                (((((((((((v367 + v516) + v518) + v522) - v524) - v526) - v529) + v534) + v539) +
-                v544) + v549) + v554) + v559
+            o11 = (((v509 + (v476 / v6)) + (v481 / v6)) + (v486 / v6))
+            o13 = (-v53)
+            _out = _np.empty(14)
+            _pi14(
+                _out, 0, nu1_dot, o1, v265, o3, o4, nu2_dot, v67, nu2_dot, o8, v265, o10, o11,
+                nu1_dot, o13
             )
-            v580 = (
-                ((((((((((v420 + v422) - v417) - v418) + (v516 / v118)) + (v518 / v118)) + (v522 /
-                v118)) - (v524 / v118)) - (v526 / v118)) - (v529 / v118)) + (v534 / v118)) + (v539 /
-                v118)
-            )
-            o15 = ((((v580 + (v544 / v118)) + (v549 / v118)) + (v554 / v118)) + (v559 / v118))
-            o17 = (-v33)
-            _out = _np.empty(18)
-            _pi18(
-                _out, 0, nu1_dot, v112, v241, v289, o4, o5, o6, nu2_dot, v43, nu2_dot, v112, v489,
-                v289, o13, o14, o15, nu1_dot, o17
-            )
-            return _out.reshape(2, 9)
+            return _out.reshape(2, 7)
     except _RETRY:
         pass
     return (
         _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
-        nu_dot, design), (2, 9))
+        nu_dot, design), (2, 7))
     )
 
 
@@ -2119,29 +1971,27 @@ regressor.lists = _regressor_lists
 
 
 def _p_true_scalar(physical):
-    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, _, _ = physical
+    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
     v2 = r * r
     v12 = b * b
     v16 = m_c * v12
     v21 = m_c * (d * d)
     v25 = m_t * v12
-    v33 = 4.0 * v12
+    v30 = m_t * (h * h)
+    v38 = 4.0 * v12
     o0 = (
-        (((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (v25 * v2)) + (((4.0 * m_w) * v12) * v2)) / v33
+        ((((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (v25 * v2)) + (v30 * v2)) + (((4.0 * m_w) * v12) * v2)) / v38
     )
-    v37 = m_t * v2
-    o1 = (-(0.25 * v37))
-    v42 = I_t * v2
-    o2 = (v42 / v33)
-    o3 = (0.25 * v42)
-    o4 = (v37 / v33)
-    v49 = 2.0 * b
-    o5 = (-(v37 / v49))
-    o6 = (v42 / v49)
-    o7 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) + v25) - v21)) / v33)
-    o8 = (((d * m_c) * v2) / v49)
-    return [o0, o1, o2, o3, o4, o5, o6, o7, o8]
+    v46 = v2 * (I_t - (m_t * (L * L)))
+    o1 = (v46 / v38)
+    o2 = (0.25 * v46)
+    v53 = 2.0 * b
+    o3 = (-((m_t * v2) / v53))
+    o4 = ((I_t * v2) / v53)
+    o5 = ((v2 * (((((((-2.0) * I_m) - I_c) + v16) + v25) - v21) - v30)) / v38)
+    o6 = (((d * m_c) * v2) / v53)
+    return [o0, o1, o2, o3, o4, o5, o6]
 
 
 def _p_true_numpy(physical):
@@ -2155,28 +2005,28 @@ def _p_true_numpy(physical):
     I_m = physical[:, 7]
     m_t = physical[:, 8]
     I_t = physical[:, 9]
+    h = physical[:, 10]
+    L = physical[:, 11]
     v2 = r * r
     v12 = b * b
     v16 = m_c * v12
     v21 = m_c * (d * d)
     v25 = m_t * v12
-    v33 = 4.0 * v12
+    v30 = m_t * (h * h)
+    v38 = 4.0 * v12
     o0 = (
-        (((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (v25 * v2)) + (((4.0 * m_w) * v12) * v2)) / v33
+        ((((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
+        (v25 * v2)) + (v30 * v2)) + (((4.0 * m_w) * v12) * v2)) / v38
     )
-    v37 = m_t * v2
-    o1 = (-(0.25 * v37))
-    v42 = I_t * v2
-    o2 = (v42 / v33)
-    o3 = (0.25 * v42)
-    o4 = (v37 / v33)
-    v49 = 2.0 * b
-    o5 = (-(v37 / v49))
-    o6 = (v42 / v49)
-    o7 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) + v25) - v21)) / v33)
-    o8 = (((d * m_c) * v2) / v49)
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8], physical.shape[0])
+    v46 = v2 * (I_t - (m_t * (L * L)))
+    o1 = (v46 / v38)
+    o2 = (0.25 * v46)
+    v53 = 2.0 * b
+    o3 = (-((m_t * v2) / v53))
+    o4 = ((I_t * v2) / v53)
+    o5 = ((v2 * (((((((-2.0) * I_m) - I_c) + v16) + v25) - v21) - v30)) / v38)
+    o6 = (((d * m_c) * v2) / v53)
+    return _stack([o0, o1, o2, o3, o4, o5, o6], physical.shape[0])
 
 
 
@@ -2190,39 +2040,37 @@ def p_true(physical):
         physical (12): true physical parameters [b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L]
 
 
-    Returns: array of shape (9,), [p1, p2, p3, p4, p5, p6, p7, p8, p9]
+    Returns: array of shape (7,), [p1, p2, p3, p4, p5, p6, p7]
     """
     try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, _, _ = _u12(physical)
+            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = _u12(physical)
             v2 = r * r
             v12 = b * b
             v16 = m_c * v12
             v21 = m_c * (d * d)
             v25 = m_t * v12
-            v33 = 4.0 * v12
+            v30 = m_t * (h * h)
+            v38 = 4.0 * v12
             o0 = (
-                (((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
-                v2)) + (v25 * v2)) + (((4.0 * m_w) * v12) * v2)) / v33
+                ((((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21
+                * v2)) + (v25 * v2)) + (v30 * v2)) + (((4.0 * m_w) * v12) * v2)) / v38
             )
-            v37 = m_t * v2
-            o1 = (-(0.25 * v37))
-            v42 = I_t * v2
-            o2 = (v42 / v33)
-            o3 = (0.25 * v42)
-            o4 = (v37 / v33)
-            v49 = 2.0 * b
-            o5 = (-(v37 / v49))
-            o6 = (v42 / v49)
-            o7 = ((v2 * ((((((-2.0) * I_m) - I_c) + v16) + v25) - v21)) / v33)
-            o8 = (((d * m_c) * v2) / v49)
-            _out = _np.empty(9)
-            _pi9(_out, 0, o0, o1, o2, o3, o4, o5, o6, o7, o8)
+            v46 = v2 * (I_t - (m_t * (L * L)))
+            o1 = (v46 / v38)
+            o2 = (0.25 * v46)
+            v53 = 2.0 * b
+            o3 = (-((m_t * v2) / v53))
+            o4 = ((I_t * v2) / v53)
+            o5 = ((v2 * (((((((-2.0) * I_m) - I_c) + v16) + v25) - v21) - v30)) / v38)
+            o6 = (((d * m_c) * v2) / v53)
+            _out = _np.empty(7)
+            _pi7(_out, 0, o0, o1, o2, o3, o4, o5, o6)
             return _out
     except _RETRY:
         pass
-    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (9,))
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (7,))
 
 
 def _p_true_lists(physical):
@@ -3613,7 +3461,7 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     x_r, y_r, phi_r = q_r
     a1_hat, a2_hat = a_hat
     theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat = p_hat
+    p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat = p_hat
     v_r, w_r = u_r
     v_r_dot, w_r_dot = u_r_dot
     h, L, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
@@ -3649,242 +3497,195 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     )
     v107 = v54 + v106
     v110 = v54 - v106
-    v115 = v5 * v5
-    v116 = v107 * v115
-    v118 = _m.cos(phi_1)
-    v119 = v118 * v118
-    v120 = v107 * v119
-    v122 = v110 * v115
-    v124 = v110 * v119
-    v127 = (-2.0) * v107
-    v129 = (v127 * v115) * v119
-    v131 = (-2.0) * v110
-    v133 = (v131 * v115) * v119
-    v135 = a1_hat * v19
-    v136 = a2_hat * v64
-    v137 = v135 + v136
-    v139 = v137 * phi_1_dot
-    v141 = (v139 * v5) * v10
-    v143 = v137 * phi_dot
-    v145 = _m.sin(phi_1)
-    v146 = (v143 * v118) * v145
-    v148 = v135 - v136
-    v149 = v148 * phi_1_dot
-    v151 = (v149 * v5) * v10
-    v153 = v148 * phi_dot
-    v155 = (v153 * v118) * v145
-    v158 = (v139 * v118) * v145
-    v161 = (v143 * v5) * v10
-    v164 = (v149 * v118) * v145
-    v167 = (v153 * v5) * v10
-    v169 = (-2.0) * v137
-    v170 = v169 * phi_1_dot
-    v173 = ((v170 * v119) * v5) * v10
-    v175 = v169 * phi_dot
-    v178 = ((v175 * v115) * v118) * v145
-    v183 = (((v127 * v5) * v118) * v10) * v145
-    v185 = (-2.0) * v148
-    v186 = v185 * phi_1_dot
-    v189 = ((v186 * v119) * v5) * v10
-    v191 = v185 * phi_dot
-    v194 = ((v191 * v115) * v118) * v145
-    v195 = (
-        (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) + v151) +
-        v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+    v116 = h * h
+    v117 = v107 * v116
+    v119 = L * L
+    v120 = v117 / v119
+    v121 = v110 * v116
+    v122 = v121 / v119
+    v124 = v5 * v5
+    v126 = (v121 * v124) / v119
+    v129 = _m.cos(phi_1)
+    v130 = v129 * v129
+    v132 = (v121 * v130) / v119
+    v135 = (v117 * v124) / v119
+    v138 = (v117 * v130) / v119
+    v141 = (-2.0) * v110
+    v142 = v141 * v116
+    v148 = (2.0 * v107) * v116
+    v153 = a1_hat * v19
+    v154 = a2_hat * v64
+    v155 = v153 + v154
+    v157 = v155 * phi_1_dot
+    v158 = v157 * v116
+    v160 = _m.sin(phi_1)
+    v162 = ((v158 * v129) * v160) / v119
+    v164 = v155 * phi_dot
+    v165 = v164 * v116
+    v168 = ((v165 * v5) * v10) / v119
+    v170 = v153 - v154
+    v171 = v170 * phi_1_dot
+    v172 = v171 * v116
+    v175 = ((v172 * v5) * v10) / v119
+    v177 = v170 * phi_dot
+    v178 = v177 * v116
+    v181 = ((v178 * v129) * v160) / v119
+    v185 = ((v158 * v5) * v10) / v119
+    v186 = (
+        (((((((((((v120 - v122) + v126) + v132) - v135) - v138) + (((v142 * v124) * v130) / v119)) +
+        (((v148 * v124) * v130) / v119)) + v162) + v168) + v175) + v181) - v185
     )
-    v199 = (((v131 * v5) * v118) * v10) * v145
-    v201 = 2.0 * v137
-    v202 = v201 * phi_1_dot
-    v205 = ((v202 * v115) * v118) * v145
-    v207 = v201 * phi_dot
-    v210 = ((v207 * v119) * v5) * v10
-    v212 = 2.0 * v148
-    v213 = v212 * phi_1_dot
-    v216 = ((v213 * v115) * v118) * v145
-    v218 = v212 * phi_dot
-    v221 = ((v218 * v119) * v5) * v10
-    v223 = p2_hat * (((((v195 + v199) + v205) + v210) + v216) + v221)
-    v227 = h * h
-    v228 = v107 * v227
-    v230 = L * L
-    v231 = v228 / v230
-    v232 = v110 * v227
-    v233 = v232 / v230
-    v235 = v232 * v115
-    v236 = v235 / v230
-    v238 = v232 * v119
-    v239 = v238 / v230
-    v241 = v228 * v115
-    v242 = v241 / v230
-    v244 = v228 * v119
-    v245 = v244 / v230
-    v247 = v131 * v227
-    v249 = (v247 * v115) * v119
-    v253 = (2.0 * v107) * v227
-    v255 = (v253 * v115) * v119
-    v258 = v139 * v227
-    v260 = (v258 * v118) * v145
-    v261 = v260 / v230
-    v263 = v143 * v227
-    v265 = (v263 * v5) * v10
-    v266 = v265 / v230
-    v268 = v149 * v227
-    v270 = (v268 * v5) * v10
-    v271 = v270 / v230
-    v273 = v153 * v227
-    v275 = (v273 * v118) * v145
-    v276 = v275 / v230
-    v279 = (v258 * v5) * v10
-    v280 = v279 / v230
-    v283 = (v263 * v118) * v145
-    v284 = v283 / v230
-    v287 = (v268 * v118) * v145
-    v288 = v287 / v230
-    v291 = (v273 * v5) * v10
-    v292 = v291 / v230
-    v294 = v170 * v227
-    v297 = ((v294 * v115) * v118) * v145
-    v299 = (
-        (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255 /
-        v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 / v230)
+    v189 = ((v165 * v129) * v160) / v119
+    v193 = ((v172 * v129) * v160) / v119
+    v197 = ((v178 * v5) * v10) / v119
+    v199 = (-2.0) * v155
+    v200 = v199 * phi_1_dot
+    v201 = v200 * v116
+    v207 = v199 * phi_dot
+    v208 = v207 * v116
+    v214 = (-2.0) * v170
+    v215 = v214 * phi_1_dot
+    v216 = v215 * v116
+    v222 = v214 * phi_dot
+    v223 = v222 * v116
+    v228 = (
+        ((((((v186 - v189) - v193) - v197) + ((((v201 * v124) * v129) * v160) / v119)) + ((((v208 *
+        v130) * v5) * v10) / v119)) + ((((v216 * v130) * v5) * v10) / v119)) + ((((v223 * v124) *
+        v129) * v160) / v119)
     )
-    v300 = v175 * v227
-    v303 = ((v300 * v119) * v5) * v10
-    v306 = v186 * v227
-    v309 = ((v306 * v119) * v5) * v10
-    v312 = v191 * v227
-    v315 = ((v312 * v115) * v118) * v145
-    v321 = (((v247 * v5) * v118) * v10) * v145
-    v324 = v202 * v227
-    v327 = ((v324 * v119) * v5) * v10
-    v330 = v207 * v227
-    v333 = ((v330 * v115) * v118) * v145
-    v339 = (((v253 * v5) * v118) * v10) * v145
-    v342 = v213 * v227
-    v345 = ((v342 * v115) * v118) * v145
-    v348 = v218 * v227
-    v351 = ((v348 * v119) * v5) * v10
-    v353 = (
-        ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) + (v327 /
-        v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
+    v235 = 2.0 * v155
+    v236 = v235 * phi_1_dot
+    v237 = v236 * v116
+    v243 = v235 * phi_dot
+    v244 = v243 * v116
+    v255 = (
+        (((v228 + (((((v142 * v5) * v129) * v10) * v160) / v119)) + ((((v237 * v130) * v5) * v10) /
+        v119)) + ((((v244 * v124) * v129) * v160) / v119)) + (((((v148 * v5) * v129) * v10) * v160)
+        / v119)
     )
-    v375 = (
-        (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 / v230)) +
-        (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 / v230)
+    v256 = 2.0 * v170
+    v257 = v256 * phi_1_dot
+    v258 = v257 * v116
+    v264 = v256 * phi_dot
+    v265 = v264 * v116
+    v285 = (-2.0) * v107
+    v293 = (
+        ((((((v107 * v124) / v119) + ((v107 * v130) / v119)) + ((v110 * v124) / v119)) + ((v110 *
+        v130) / v119)) + (((v285 * v124) * v130) / v119)) + (((v141 * v124) * v130) / v119)
     )
-    v393 = (
-        ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) + (v173 /
-        v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
+    v313 = (
+        ((((v293 + (((v157 * v5) * v10) / v119)) + (((v164 * v129) * v160) / v119)) + (((v171 * v5)
+        * v10) / v119)) + (((v177 * v129) * v160) / v119)) - (((v157 * v129) * v160) / v119)
     )
-    v404 = (
-        p4_hat * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 / v230)) +
-        (v221 / v230))
+    v335 = (
+        ((((v313 - (((v164 * v5) * v10) / v119)) - (((v171 * v129) * v160) / v119)) - (((v177 * v5)
+        * v10) / v119)) + ((((v200 * v130) * v5) * v10) / v119)) + ((((v207 * v124) * v129) * v160)
+        / v119)
     )
-    v410 = v127 * v227
-    v412 = (v410 * v115) * v119
-    v415 = (2.0 * v110) * v227
-    v417 = (v415 * v115) * v119
-    v429 = ((v294 * v119) * v5) * v10
-    v433 = ((v300 * v115) * v118) * v145
-    v438 = (((v410 * v5) * v118) * v10) * v145
-    v442 = ((v306 * v115) * v118) * v145
-    v446 = ((v312 * v119) * v5) * v10
-    v447 = (
-        (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) + v287) +
-        v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+    v357 = (
+        (((v335 + (((((v285 * v5) * v129) * v10) * v160) / v119)) + ((((v215 * v130) * v5) * v10) /
+        v119)) + ((((v222 * v124) * v129) * v160) / v119)) + (((((v141 * v5) * v129) * v10) * v160)
+        / v119)
     )
-    v450 = ((v324 * v115) * v118) * v145
-    v454 = ((v330 * v119) * v5) * v10
-    v458 = ((v342 * v119) * v5) * v10
-    v462 = ((v348 * v115) * v118) * v145
-    v467 = (((v415 * v5) * v118) * v10) * v145
-    v473 = h * v137
-    v474 = v473 * phi_1_dot
-    v476 = h * v148
-    v477 = v476 * phi_dot
-    v480 = v473 * phi_dot
-    v483 = v476 * phi_1_dot
-    v485 = (((0.5 * v474) + (0.5 * v477)) - (0.5 * v480)) - (0.5 * v483)
-    v486 = v480 * v115
-    v488 = v480 * v119
-    v490 = h * v107
-    v492 = (v490 * v5) * v10
-    v494 = v474 * v115
-    v496 = v474 * v119
-    v499 = (v490 * v118) * v145
-    v501 = (-2.0) * h
-    v503 = (v501 * v137) * phi_dot
-    v505 = (v503 * v115) * v119
-    v510 = (((v501 * v107) * v119) * v5) * v10
-    v512 = 2.0 * h
-    v514 = (v512 * v137) * phi_1_dot
-    v516 = (v514 * v115) * v119
-    v521 = (((v512 * v107) * v115) * v118) * v145
-    v526 = (((v503 * v5) * v118) * v10) * v145
-    v531 = (((v514 * v5) * v118) * v10) * v145
-    v534 = (
-        ((((((v107 * p1_hat) + (v110 * p8_hat)) + v223) + (p3_hat * v353)) + v404) + (p5_hat *
-        (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p6_hat * ((((((((((((v485 + v486) +
-        v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) + v526) + v531))
+    v377 = (
+        (((v357 + ((((v236 * v124) * v129) * v160) / v119)) + ((((v243 * v130) * v5) * v10) / v119))
+        + ((((v257 * v124) * v129) * v160) / v119)) + ((((v264 * v130) * v5) * v10) / v119)
     )
-    v536 = 2.0 * v230
-    v537 = v474 / v536
-    v538 = v483 / v536
-    v540 = v480 / v536
-    v542 = v477 / v536
-    v559 = (
-        ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 / v230)) -
-        (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 / v230)
+    v378 = p3_hat * v377
+    v382 = h * v155
+    v383 = v382 * phi_1_dot
+    v385 = h * v170
+    v386 = v385 * phi_dot
+    v389 = v382 * phi_dot
+    v392 = v385 * phi_1_dot
+    v394 = (((0.5 * v383) + (0.5 * v386)) - (0.5 * v389)) - (0.5 * v392)
+    v395 = v389 * v124
+    v397 = v389 * v130
+    v399 = h * v107
+    v401 = (v399 * v5) * v10
+    v403 = v383 * v124
+    v405 = v383 * v130
+    v408 = (v399 * v129) * v160
+    v410 = (-2.0) * h
+    v412 = (v410 * v155) * phi_dot
+    v414 = (v412 * v124) * v130
+    v419 = (((v410 * v107) * v130) * v5) * v10
+    v421 = 2.0 * h
+    v423 = (v421 * v155) * phi_1_dot
+    v425 = (v423 * v124) * v130
+    v430 = (((v421 * v107) * v124) * v129) * v160
+    v435 = (((v412 * v5) * v129) * v10) * v160
+    v440 = (((v423 * v5) * v129) * v10) * v160
+    v443 = (
+        ((((v107 * p1_hat) + (v110 * p6_hat)) + (p2_hat * ((v255 + ((((v258 * v124) * v129) * v160)
+        / v119)) + ((((v265 * v130) * v5) * v10) / v119)))) + v378) + (p4_hat * ((((((((((((v394 +
+        v395) + v397) + v401) - v403) - v405) - v408) + v414) + v419) + v425) + v430) + v435) +
+        v440))
     )
-    v580 = x - x_r
-    v583 = (
-        (((v534 + (p7_hat * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) + (v531 /
-        v230)))) - (k_d * (nu1 - v137))) + ((v148 * p9_hat) * phi_dot)) - ((theta11_hat * v580) *
+    v445 = 2.0 * v119
+    v446 = v383 / v445
+    v447 = v392 / v445
+    v449 = v389 / v445
+    v451 = v386 / v445
+    v468 = (
+        ((((((((((v446 + v447) - v449) - v451) + (v395 / v119)) + (v397 / v119)) + (v401 / v119)) -
+        (v403 / v119)) - (v405 / v119)) - (v408 / v119)) + (v414 / v119)) + (v419 / v119)
+    )
+    v489 = x - x_r
+    v492 = (
+        (((v443 + (p5_hat * ((((v468 + (v425 / v119)) + (v430 / v119)) + (v435 / v119)) + (v440 /
+        v119)))) - (k_d * (nu1 - v155))) + ((v170 * p7_hat) * phi_dot)) - ((theta11_hat * v489) *
         v5)
     )
-    v584 = y - y_r
-    o0 = ((v583 - ((theta11_hat * v584) * v10)) - ((theta12_hat * v46) / K2))
-    v615 = (
-        (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417 /
-        v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 / v230)
+    v493 = y - y_r
+    o0 = ((v492 - ((theta11_hat * v493) * v10)) - ((theta12_hat * v46) / K2))
+    v510 = v285 * v116
+    v516 = (2.0 * v110) * v116
+    v525 = (
+        (((((((((((v122 - v120) + v135) + v138) - v126) - v132) + (((v510 * v124) * v130) / v119)) +
+        (((v516 * v124) * v130) / v119)) + v185) + v189) + v193) + v197) - v162
     )
-    v633 = (
-        ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) + (v450 /
-        v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
+    v544 = (
+        (((((v525 - v168) - v175) - v181) + ((((v201 * v130) * v5) * v10) / v119)) + ((((v208 *
+        v124) * v129) * v160) / v119)) + (((((v510 * v5) * v129) * v10) * v160) / v119)
     )
-    v654 = (
-        (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) + v270) +
-        v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+    v564 = (
+        (((v544 + ((((v216 * v124) * v129) * v160) / v119)) + ((((v223 * v130) * v5) * v10) / v119))
+        + ((((v237 * v124) * v129) * v160) / v119)) + ((((v244 * v130) * v5) * v10) / v119)
     )
-    v662 = v483 * v115
-    v664 = v483 * v119
-    v666 = h * v110
-    v668 = (v666 * v118) * v145
-    v670 = v477 * v115
-    v672 = v477 * v119
-    v675 = (v666 * v5) * v10
-    v678 = (v501 * v148) * phi_1_dot
-    v680 = (v678 * v115) * v119
-    v685 = (((v501 * v110) * v115) * v118) * v145
-    v688 = (v512 * v148) * phi_dot
-    v690 = (v688 * v115) * v119
-    v695 = (((v512 * v110) * v119) * v5) * v10
-    v700 = (((v678 * v5) * v118) * v10) * v145
-    v705 = (((v688 * v5) * v118) * v10) * v145
-    v708 = (
-        ((((((v107 * p8_hat) + (v110 * p1_hat)) + v223) + (p3_hat * v633)) + v404) + (p5_hat *
-        (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p6_hat * ((((((((((((v485 + v662) +
-        v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) + v700) + v705))
+    v582 = (
+        ((v107 * p6_hat) + (v110 * p1_hat)) + (p2_hat * (((v564 + ((((v258 * v130) * v5) * v10) /
+        v119)) + ((((v265 * v124) * v129) * v160) / v119)) + (((((v516 * v5) * v129) * v10) * v160)
+        / v119)))
     )
-    v727 = (
-        ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 / v230)) -
-        (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 / v230)
+    v584 = v392 * v124
+    v586 = v392 * v130
+    v588 = h * v110
+    v590 = (v588 * v129) * v160
+    v592 = v386 * v124
+    v594 = v386 * v130
+    v597 = (v588 * v5) * v10
+    v600 = (v410 * v170) * phi_1_dot
+    v602 = (v600 * v124) * v130
+    v607 = (((v410 * v110) * v124) * v129) * v160
+    v610 = (v421 * v170) * phi_dot
+    v612 = (v610 * v124) * v130
+    v617 = (((v421 * v110) * v130) * v5) * v10
+    v622 = (((v600 * v5) * v129) * v10) * v160
+    v627 = (((v610 * v5) * v129) * v10) * v160
+    v649 = (
+        ((((((((((v449 + v451) - v446) - v447) + (v584 / v119)) + (v586 / v119)) + (v590 / v119)) -
+        (v592 / v119)) - (v594 / v119)) - (v597 / v119)) + (v602 / v119)) + (v607 / v119)
     )
-    v748 = (
-        (((v708 + (p7_hat * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) + (v705 /
-        v230)))) - (k_d * (nu2 - v148))) + ((theta22_hat * v46) / K2)) - ((v137 * p9_hat) * phi_dot)
+    v659 = (
+        ((v582 + v378) + (p4_hat * ((((((((((((v394 + v584) + v586) + v590) - v592) - v594) - v597)
+        + v602) + v607) + v612) + v617) + v622) + v627))) + (p5_hat * ((((v649 + (v612 / v119)) +
+        (v617 / v119)) + (v622 / v119)) + (v627 / v119)))
     )
-    o1 = ((v748 - ((theta21_hat * v580) * v5)) - ((theta21_hat * v584) * v10))
+    o1 = (
+        ((((v659 - (k_d * (nu2 - v170))) + ((theta22_hat * v46) / K2)) - ((v155 * p7_hat) *
+        phi_dot)) - ((theta21_hat * v489) * v5)) - ((theta21_hat * v493) * v10)
+    )
     return [o0, o1]
 
 
@@ -3915,8 +3716,6 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     p5_hat = p_hat[:, 4]
     p6_hat = p_hat[:, 5]
     p7_hat = p_hat[:, 6]
-    p8_hat = p_hat[:, 7]
-    p9_hat = p_hat[:, 8]
     v_r = u_r[:, 0]
     w_r = u_r[:, 1]
     v_r_dot = u_r_dot[:, 0]
@@ -3962,247 +3761,200 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     )
     v107 = v54 + v106
     v110 = v54 - v106
-    v115 = v5 * v5
-    v116 = v107 * v115
-    v118 = _np.cos(phi_1)
-    v119 = v118 * v118
-    v120 = v107 * v119
-    v122 = v110 * v115
-    v124 = v110 * v119
-    v127 = (-2.0) * v107
-    v129 = (v127 * v115) * v119
-    v131 = (-2.0) * v110
-    v133 = (v131 * v115) * v119
-    v135 = a1_hat * v19
-    v136 = a2_hat * v64
-    v137 = v135 + v136
-    v139 = v137 * phi_1_dot
-    v141 = (v139 * v5) * v10
-    v143 = v137 * phi_dot
-    v145 = _np.sin(phi_1)
-    v146 = (v143 * v118) * v145
-    v148 = v135 - v136
-    v149 = v148 * phi_1_dot
-    v151 = (v149 * v5) * v10
-    v153 = v148 * phi_dot
-    v155 = (v153 * v118) * v145
-    v158 = (v139 * v118) * v145
-    v161 = (v143 * v5) * v10
-    v164 = (v149 * v118) * v145
-    v167 = (v153 * v5) * v10
-    v169 = (-2.0) * v137
-    v170 = v169 * phi_1_dot
-    v173 = ((v170 * v119) * v5) * v10
-    v175 = v169 * phi_dot
-    v178 = ((v175 * v115) * v118) * v145
-    v183 = (((v127 * v5) * v118) * v10) * v145
-    v185 = (-2.0) * v148
-    v186 = v185 * phi_1_dot
-    v189 = ((v186 * v119) * v5) * v10
-    v191 = v185 * phi_dot
-    v194 = ((v191 * v115) * v118) * v145
-    v195 = (
-        (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) + v151) +
-        v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+    v116 = h * h
+    v117 = v107 * v116
+    v119 = L * L
+    v120 = v117 / v119
+    v121 = v110 * v116
+    v122 = v121 / v119
+    v124 = v5 * v5
+    v126 = (v121 * v124) / v119
+    v129 = _np.cos(phi_1)
+    v130 = v129 * v129
+    v132 = (v121 * v130) / v119
+    v135 = (v117 * v124) / v119
+    v138 = (v117 * v130) / v119
+    v141 = (-2.0) * v110
+    v142 = v141 * v116
+    v148 = (2.0 * v107) * v116
+    v153 = a1_hat * v19
+    v154 = a2_hat * v64
+    v155 = v153 + v154
+    v157 = v155 * phi_1_dot
+    v158 = v157 * v116
+    v160 = _np.sin(phi_1)
+    v162 = ((v158 * v129) * v160) / v119
+    v164 = v155 * phi_dot
+    v165 = v164 * v116
+    v168 = ((v165 * v5) * v10) / v119
+    v170 = v153 - v154
+    v171 = v170 * phi_1_dot
+    v172 = v171 * v116
+    v175 = ((v172 * v5) * v10) / v119
+    v177 = v170 * phi_dot
+    v178 = v177 * v116
+    v181 = ((v178 * v129) * v160) / v119
+    v185 = ((v158 * v5) * v10) / v119
+    v186 = (
+        (((((((((((v120 - v122) + v126) + v132) - v135) - v138) + (((v142 * v124) * v130) / v119)) +
+        (((v148 * v124) * v130) / v119)) + v162) + v168) + v175) + v181) - v185
     )
-    v199 = (((v131 * v5) * v118) * v10) * v145
-    v201 = 2.0 * v137
-    v202 = v201 * phi_1_dot
-    v205 = ((v202 * v115) * v118) * v145
-    v207 = v201 * phi_dot
-    v210 = ((v207 * v119) * v5) * v10
-    v212 = 2.0 * v148
-    v213 = v212 * phi_1_dot
-    v216 = ((v213 * v115) * v118) * v145
-    v218 = v212 * phi_dot
-    v221 = ((v218 * v119) * v5) * v10
-    v223 = p2_hat * (((((v195 + v199) + v205) + v210) + v216) + v221)
-    v227 = h * h
-    v228 = v107 * v227
-    v230 = L * L
-    v231 = v228 / v230
-    v232 = v110 * v227
-    v233 = v232 / v230
-    v235 = v232 * v115
-    v236 = v235 / v230
-    v238 = v232 * v119
-    v239 = v238 / v230
-    v241 = v228 * v115
-    v242 = v241 / v230
-    v244 = v228 * v119
-    v245 = v244 / v230
-    v247 = v131 * v227
-    v249 = (v247 * v115) * v119
-    v253 = (2.0 * v107) * v227
-    v255 = (v253 * v115) * v119
-    v258 = v139 * v227
-    v260 = (v258 * v118) * v145
-    v261 = v260 / v230
-    v263 = v143 * v227
-    v265 = (v263 * v5) * v10
-    v266 = v265 / v230
-    v268 = v149 * v227
-    v270 = (v268 * v5) * v10
-    v271 = v270 / v230
-    v273 = v153 * v227
-    v275 = (v273 * v118) * v145
-    v276 = v275 / v230
-    v279 = (v258 * v5) * v10
-    v280 = v279 / v230
-    v283 = (v263 * v118) * v145
-    v284 = v283 / v230
-    v287 = (v268 * v118) * v145
-    v288 = v287 / v230
-    v291 = (v273 * v5) * v10
-    v292 = v291 / v230
-    v294 = v170 * v227
-    v297 = ((v294 * v115) * v118) * v145
-    v299 = (
-        (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255 /
-        v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 / v230)
+    v189 = ((v165 * v129) * v160) / v119
+    v193 = ((v172 * v129) * v160) / v119
+    v197 = ((v178 * v5) * v10) / v119
+    v199 = (-2.0) * v155
+    v200 = v199 * phi_1_dot
+    v201 = v200 * v116
+    v207 = v199 * phi_dot
+    v208 = v207 * v116
+    v214 = (-2.0) * v170
+    v215 = v214 * phi_1_dot
+    v216 = v215 * v116
+    v222 = v214 * phi_dot
+    v223 = v222 * v116
+    v228 = (
+        ((((((v186 - v189) - v193) - v197) + ((((v201 * v124) * v129) * v160) / v119)) + ((((v208 *
+        v130) * v5) * v10) / v119)) + ((((v216 * v130) * v5) * v10) / v119)) + ((((v223 * v124) *
+        v129) * v160) / v119)
     )
-    v300 = v175 * v227
-    v303 = ((v300 * v119) * v5) * v10
-    v306 = v186 * v227
-    v309 = ((v306 * v119) * v5) * v10
-    v312 = v191 * v227
-    v315 = ((v312 * v115) * v118) * v145
-    v321 = (((v247 * v5) * v118) * v10) * v145
-    v324 = v202 * v227
-    v327 = ((v324 * v119) * v5) * v10
-    v330 = v207 * v227
-    v333 = ((v330 * v115) * v118) * v145
-    v339 = (((v253 * v5) * v118) * v10) * v145
-    v342 = v213 * v227
-    v345 = ((v342 * v115) * v118) * v145
-    v348 = v218 * v227
-    v351 = ((v348 * v119) * v5) * v10
-    v353 = (
-        ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) + (v327 /
-        v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
+    v235 = 2.0 * v155
+    v236 = v235 * phi_1_dot
+    v237 = v236 * v116
+    v243 = v235 * phi_dot
+    v244 = v243 * v116
+    v255 = (
+        (((v228 + (((((v142 * v5) * v129) * v10) * v160) / v119)) + ((((v237 * v130) * v5) * v10) /
+        v119)) + ((((v244 * v124) * v129) * v160) / v119)) + (((((v148 * v5) * v129) * v10) * v160)
+        / v119)
     )
-    v375 = (
-        (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 / v230)) +
-        (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 / v230)
+    v256 = 2.0 * v170
+    v257 = v256 * phi_1_dot
+    v258 = v257 * v116
+    v264 = v256 * phi_dot
+    v265 = v264 * v116
+    v285 = (-2.0) * v107
+    v293 = (
+        ((((((v107 * v124) / v119) + ((v107 * v130) / v119)) + ((v110 * v124) / v119)) + ((v110 *
+        v130) / v119)) + (((v285 * v124) * v130) / v119)) + (((v141 * v124) * v130) / v119)
     )
-    v393 = (
-        ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) + (v173 /
-        v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
+    v313 = (
+        ((((v293 + (((v157 * v5) * v10) / v119)) + (((v164 * v129) * v160) / v119)) + (((v171 * v5)
+        * v10) / v119)) + (((v177 * v129) * v160) / v119)) - (((v157 * v129) * v160) / v119)
     )
-    v404 = (
-        p4_hat * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 / v230)) +
-        (v221 / v230))
+    v335 = (
+        ((((v313 - (((v164 * v5) * v10) / v119)) - (((v171 * v129) * v160) / v119)) - (((v177 * v5)
+        * v10) / v119)) + ((((v200 * v130) * v5) * v10) / v119)) + ((((v207 * v124) * v129) * v160)
+        / v119)
     )
-    v410 = v127 * v227
-    v412 = (v410 * v115) * v119
-    v415 = (2.0 * v110) * v227
-    v417 = (v415 * v115) * v119
-    v429 = ((v294 * v119) * v5) * v10
-    v433 = ((v300 * v115) * v118) * v145
-    v438 = (((v410 * v5) * v118) * v10) * v145
-    v442 = ((v306 * v115) * v118) * v145
-    v446 = ((v312 * v119) * v5) * v10
-    v447 = (
-        (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) + v287) +
-        v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+    v357 = (
+        (((v335 + (((((v285 * v5) * v129) * v10) * v160) / v119)) + ((((v215 * v130) * v5) * v10) /
+        v119)) + ((((v222 * v124) * v129) * v160) / v119)) + (((((v141 * v5) * v129) * v10) * v160)
+        / v119)
     )
-    v450 = ((v324 * v115) * v118) * v145
-    v454 = ((v330 * v119) * v5) * v10
-    v458 = ((v342 * v119) * v5) * v10
-    v462 = ((v348 * v115) * v118) * v145
-    v467 = (((v415 * v5) * v118) * v10) * v145
-    v473 = h * v137
-    v474 = v473 * phi_1_dot
-    v476 = h * v148
-    v477 = v476 * phi_dot
-    v480 = v473 * phi_dot
-    v483 = v476 * phi_1_dot
-    v485 = (((0.5 * v474) + (0.5 * v477)) - (0.5 * v480)) - (0.5 * v483)
-    v486 = v480 * v115
-    v488 = v480 * v119
-    v490 = h * v107
-    v492 = (v490 * v5) * v10
-    v494 = v474 * v115
-    v496 = v474 * v119
-    v499 = (v490 * v118) * v145
-    v501 = (-2.0) * h
-    v503 = (v501 * v137) * phi_dot
-    v505 = (v503 * v115) * v119
-    v510 = (((v501 * v107) * v119) * v5) * v10
-    v512 = 2.0 * h
-    v514 = (v512 * v137) * phi_1_dot
-    v516 = (v514 * v115) * v119
-    v521 = (((v512 * v107) * v115) * v118) * v145
-    v526 = (((v503 * v5) * v118) * v10) * v145
-    v531 = (((v514 * v5) * v118) * v10) * v145
-    v534 = (
-        ((((((v107 * p1_hat) + (v110 * p8_hat)) + v223) + (p3_hat * v353)) + v404) + (p5_hat *
-        (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p6_hat * ((((((((((((v485 + v486) +
-        v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) + v526) + v531))
+    v377 = (
+        (((v357 + ((((v236 * v124) * v129) * v160) / v119)) + ((((v243 * v130) * v5) * v10) / v119))
+        + ((((v257 * v124) * v129) * v160) / v119)) + ((((v264 * v130) * v5) * v10) / v119)
     )
-    v536 = 2.0 * v230
-    v537 = v474 / v536
-    v538 = v483 / v536
-    v540 = v480 / v536
-    v542 = v477 / v536
-    v559 = (
-        ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 / v230)) -
-        (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 / v230)
+    v378 = p3_hat * v377
+    v382 = h * v155
+    v383 = v382 * phi_1_dot
+    v385 = h * v170
+    v386 = v385 * phi_dot
+    v389 = v382 * phi_dot
+    v392 = v385 * phi_1_dot
+    v394 = (((0.5 * v383) + (0.5 * v386)) - (0.5 * v389)) - (0.5 * v392)
+    v395 = v389 * v124
+    v397 = v389 * v130
+    v399 = h * v107
+    v401 = (v399 * v5) * v10
+    v403 = v383 * v124
+    v405 = v383 * v130
+    v408 = (v399 * v129) * v160
+    v410 = (-2.0) * h
+    v412 = (v410 * v155) * phi_dot
+    v414 = (v412 * v124) * v130
+    v419 = (((v410 * v107) * v130) * v5) * v10
+    v421 = 2.0 * h
+    v423 = (v421 * v155) * phi_1_dot
+    v425 = (v423 * v124) * v130
+    v430 = (((v421 * v107) * v124) * v129) * v160
+    v435 = (((v412 * v5) * v129) * v10) * v160
+    v440 = (((v423 * v5) * v129) * v10) * v160
+    v443 = (
+        ((((v107 * p1_hat) + (v110 * p6_hat)) + (p2_hat * ((v255 + ((((v258 * v124) * v129) * v160)
+        / v119)) + ((((v265 * v130) * v5) * v10) / v119)))) + v378) + (p4_hat * ((((((((((((v394 +
+        v395) + v397) + v401) - v403) - v405) - v408) + v414) + v419) + v425) + v430) + v435) +
+        v440))
     )
-    v580 = x - x_r
-    v583 = (
-        (((v534 + (p7_hat * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) + (v531 /
-        v230)))) - (k_d * (nu1 - v137))) + ((v148 * p9_hat) * phi_dot)) - ((theta11_hat * v580) *
+    v445 = 2.0 * v119
+    v446 = v383 / v445
+    v447 = v392 / v445
+    v449 = v389 / v445
+    v451 = v386 / v445
+    v468 = (
+        ((((((((((v446 + v447) - v449) - v451) + (v395 / v119)) + (v397 / v119)) + (v401 / v119)) -
+        (v403 / v119)) - (v405 / v119)) - (v408 / v119)) + (v414 / v119)) + (v419 / v119)
+    )
+    v489 = x - x_r
+    v492 = (
+        (((v443 + (p5_hat * ((((v468 + (v425 / v119)) + (v430 / v119)) + (v435 / v119)) + (v440 /
+        v119)))) - (k_d * (nu1 - v155))) + ((v170 * p7_hat) * phi_dot)) - ((theta11_hat * v489) *
         v5)
     )
-    v584 = y - y_r
-    o0 = ((v583 - ((theta11_hat * v584) * v10)) - ((theta12_hat * v46) / K2))
-    v615 = (
-        (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417 /
-        v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 / v230)
+    v493 = y - y_r
+    o0 = ((v492 - ((theta11_hat * v493) * v10)) - ((theta12_hat * v46) / K2))
+    v510 = v285 * v116
+    v516 = (2.0 * v110) * v116
+    v525 = (
+        (((((((((((v122 - v120) + v135) + v138) - v126) - v132) + (((v510 * v124) * v130) / v119)) +
+        (((v516 * v124) * v130) / v119)) + v185) + v189) + v193) + v197) - v162
     )
-    v633 = (
-        ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) + (v450 /
-        v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
+    v544 = (
+        (((((v525 - v168) - v175) - v181) + ((((v201 * v130) * v5) * v10) / v119)) + ((((v208 *
+        v124) * v129) * v160) / v119)) + (((((v510 * v5) * v129) * v10) * v160) / v119)
     )
-    v654 = (
-        (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) + v270) +
-        v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+    v564 = (
+        (((v544 + ((((v216 * v124) * v129) * v160) / v119)) + ((((v223 * v130) * v5) * v10) / v119))
+        + ((((v237 * v124) * v129) * v160) / v119)) + ((((v244 * v130) * v5) * v10) / v119)
     )
-    v662 = v483 * v115
-    v664 = v483 * v119
-    v666 = h * v110
-    v668 = (v666 * v118) * v145
-    v670 = v477 * v115
-    v672 = v477 * v119
-    v675 = (v666 * v5) * v10
-    v678 = (v501 * v148) * phi_1_dot
-    v680 = (v678 * v115) * v119
-    v685 = (((v501 * v110) * v115) * v118) * v145
-    v688 = (v512 * v148) * phi_dot
-    v690 = (v688 * v115) * v119
-    v695 = (((v512 * v110) * v119) * v5) * v10
-    v700 = (((v678 * v5) * v118) * v10) * v145
-    v705 = (((v688 * v5) * v118) * v10) * v145
-    v708 = (
-        ((((((v107 * p8_hat) + (v110 * p1_hat)) + v223) + (p3_hat * v633)) + v404) + (p5_hat *
-        (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p6_hat * ((((((((((((v485 + v662) +
-        v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) + v700) + v705))
+    v582 = (
+        ((v107 * p6_hat) + (v110 * p1_hat)) + (p2_hat * (((v564 + ((((v258 * v130) * v5) * v10) /
+        v119)) + ((((v265 * v124) * v129) * v160) / v119)) + (((((v516 * v5) * v129) * v10) * v160)
+        / v119)))
     )
-    v727 = (
-        ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 / v230)) -
-        (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 / v230)
+    v584 = v392 * v124
+    v586 = v392 * v130
+    v588 = h * v110
+    v590 = (v588 * v129) * v160
+    v592 = v386 * v124
+    v594 = v386 * v130
+    v597 = (v588 * v5) * v10
+    v600 = (v410 * v170) * phi_1_dot
+    v602 = (v600 * v124) * v130
+    v607 = (((v410 * v110) * v124) * v129) * v160
+    v610 = (v421 * v170) * phi_dot
+    v612 = (v610 * v124) * v130
+    v617 = (((v421 * v110) * v130) * v5) * v10
+    v622 = (((v600 * v5) * v129) * v10) * v160
+    v627 = (((v610 * v5) * v129) * v10) * v160
+    v649 = (
+        ((((((((((v449 + v451) - v446) - v447) + (v584 / v119)) + (v586 / v119)) + (v590 / v119)) -
+        (v592 / v119)) - (v594 / v119)) - (v597 / v119)) + (v602 / v119)) + (v607 / v119)
     )
-    v748 = (
-        (((v708 + (p7_hat * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) + (v705 /
-        v230)))) - (k_d * (nu2 - v148))) + ((theta22_hat * v46) / K2)) - ((v137 * p9_hat) * phi_dot)
+    v659 = (
+        ((v582 + v378) + (p4_hat * ((((((((((((v394 + v584) + v586) + v590) - v592) - v594) - v597)
+        + v602) + v607) + v612) + v617) + v622) + v627))) + (p5_hat * ((((v649 + (v612 / v119)) +
+        (v617 / v119)) + (v622 / v119)) + (v627 / v119)))
     )
-    o1 = ((v748 - ((theta21_hat * v580) * v5)) - ((theta21_hat * v584) * v10))
+    o1 = (
+        ((((v659 - (k_d * (nu2 - v170))) + ((theta22_hat * v46) / K2)) - ((v155 * p7_hat) *
+        phi_dot)) - ((theta21_hat * v489) * v5)) - ((theta21_hat * v493) * v10)
+    )
     return _stack([o0, o1], q.shape[0])
 
 
 
-_tau_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 9), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
+_tau_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 7), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -4221,7 +3973,7 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
         theta_hat (4): estimates of theta (eq. 15) [theta11_hat, theta12_hat, theta21_hat, theta22_hat]
 
-        p_hat (9): estimates of p (eq. 16) [p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat]
+        p_hat (7): estimates of p (eq. 16) [p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat]
 
         u_r (2): reference inputs [v_r, w_r]
 
@@ -4244,7 +3996,7 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             x_r, y_r, phi_r = _u3(q_r)
             a1_hat, a2_hat = _u2(a_hat)
             theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat = _u9(p_hat)
+            p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat = _u7(p_hat)
             v_r, w_r = _u2(u_r)
             v_r_dot, w_r_dot = _u2(u_r_dot)
             h, L, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = _u11(design)
@@ -4280,250 +4032,202 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             )
             v107 = v54 + v106
             v110 = v54 - v106
-            v115 = v5 * v5
-            v116 = v107 * v115
-            v118 = _m.cos(phi_1)
-            v119 = v118 * v118
-            v120 = v107 * v119
-            v122 = v110 * v115
-            v124 = v110 * v119
-            v127 = (-2.0) * v107
-            v129 = (v127 * v115) * v119
-            v131 = (-2.0) * v110
-            v133 = (v131 * v115) * v119
-            v135 = a1_hat * v19
-            v136 = a2_hat * v64
-            v137 = v135 + v136
-            v139 = v137 * phi_1_dot
-            v141 = (v139 * v5) * v10
-            v143 = v137 * phi_dot
-            v145 = _m.sin(phi_1)
-            v146 = (v143 * v118) * v145
-            v148 = v135 - v136
-            v149 = v148 * phi_1_dot
-            v151 = (v149 * v5) * v10
-            v153 = v148 * phi_dot
-            v155 = (v153 * v118) * v145
-            v158 = (v139 * v118) * v145
-            v161 = (v143 * v5) * v10
-            v164 = (v149 * v118) * v145
-            v167 = (v153 * v5) * v10
-            v169 = (-2.0) * v137
-            v170 = v169 * phi_1_dot
-            v173 = ((v170 * v119) * v5) * v10
-            v175 = v169 * phi_dot
-            v178 = ((v175 * v115) * v118) * v145
-            v183 = (((v127 * v5) * v118) * v10) * v145
-            v185 = (-2.0) * v148
-            v186 = v185 * phi_1_dot
-            v189 = ((v186 * v119) * v5) * v10
-            v191 = v185 * phi_dot
-            v194 = ((v191 * v115) * v118) * v145
-            v195 = (
-                (((((((((((((((((v116 + v120) + v122) + v124) + v129) + v133) + v141) + v146) +
-                v151) + v155) - v158) - v161) - v164) - v167) + v173) + v178) + v183) + v189) + v194
+            v116 = h * h
+            v117 = v107 * v116
+            v119 = L * L
+            v120 = v117 / v119
+            v121 = v110 * v116
+            v122 = v121 / v119
+            v124 = v5 * v5
+            v126 = (v121 * v124) / v119
+            v129 = _m.cos(phi_1)
+            v130 = v129 * v129
+            v132 = (v121 * v130) / v119
+            v135 = (v117 * v124) / v119
+            v138 = (v117 * v130) / v119
+            v141 = (-2.0) * v110
+            v142 = v141 * v116
+            v148 = (2.0 * v107) * v116
+            v153 = a1_hat * v19
+            v154 = a2_hat * v64
+            v155 = v153 + v154
+            v157 = v155 * phi_1_dot
+            v158 = v157 * v116
+            v160 = _m.sin(phi_1)
+            v162 = ((v158 * v129) * v160) / v119
+            v164 = v155 * phi_dot
+            v165 = v164 * v116
+            v168 = ((v165 * v5) * v10) / v119
+            v170 = v153 - v154
+            v171 = v170 * phi_1_dot
+            v172 = v171 * v116
+            v175 = ((v172 * v5) * v10) / v119
+            v177 = v170 * phi_dot
+            v178 = v177 * v116
+            v181 = ((v178 * v129) * v160) / v119
+            v185 = ((v158 * v5) * v10) / v119
+            v186 = (
+                (((((((((((v120 - v122) + v126) + v132) - v135) - v138) + (((v142 * v124) * v130) /
+                v119)) + (((v148 * v124) * v130) / v119)) + v162) + v168) + v175) + v181) - v185
             )
-            v199 = (((v131 * v5) * v118) * v10) * v145
-            v201 = 2.0 * v137
-            v202 = v201 * phi_1_dot
-            v205 = ((v202 * v115) * v118) * v145
-            v207 = v201 * phi_dot
-            v210 = ((v207 * v119) * v5) * v10
-            v212 = 2.0 * v148
-            v213 = v212 * phi_1_dot
-            v216 = ((v213 * v115) * v118) * v145
-            v218 = v212 * phi_dot
-            v221 = ((v218 * v119) * v5) * v10
-            v223 = p2_hat * (((((v195 + v199) + v205) + v210) + v216) + v221)
-            v227 = h * h
-            v228 = v107 * v227
-            v230 = L * L
-            v231 = v228 / v230
-            v232 = v110 * v227
-            v233 = v232 / v230
-            v235 = v232 * v115
-            v236 = v235 / v230
-            v238 = v232 * v119
-            v239 = v238 / v230
-            v241 = v228 * v115
-            v242 = v241 / v230
-            v244 = v228 * v119
-            v245 = v244 / v230
-            v247 = v131 * v227
-            v249 = (v247 * v115) * v119
-            v253 = (2.0 * v107) * v227
-            v255 = (v253 * v115) * v119
-            v258 = v139 * v227
-            v260 = (v258 * v118) * v145
-            v261 = v260 / v230
-            v263 = v143 * v227
-            v265 = (v263 * v5) * v10
-            v266 = v265 / v230
-            v268 = v149 * v227
-            v270 = (v268 * v5) * v10
-            v271 = v270 / v230
-            v273 = v153 * v227
-            v275 = (v273 * v118) * v145
-            v276 = v275 / v230
-            v279 = (v258 * v5) * v10
-            v280 = v279 / v230
-            v283 = (v263 * v118) * v145
-            v284 = v283 / v230
-            v287 = (v268 * v118) * v145
-            v288 = v287 / v230
-            v291 = (v273 * v5) * v10
-            v292 = v291 / v230
-            v294 = v170 * v227
-            v297 = ((v294 * v115) * v118) * v145
-            v299 = (
-                (((((((((((((((v231 - v233) + v236) + v239) - v242) - v245) + (v249 / v230)) + (v255
-                / v230)) + v261) + v266) + v271) + v276) - v280) - v284) - v288) - v292) + (v297 /
-                v230)
+            v189 = ((v165 * v129) * v160) / v119
+            v193 = ((v172 * v129) * v160) / v119
+            v197 = ((v178 * v5) * v10) / v119
+            v199 = (-2.0) * v155
+            v200 = v199 * phi_1_dot
+            v201 = v200 * v116
+            v207 = v199 * phi_dot
+            v208 = v207 * v116
+            v214 = (-2.0) * v170
+            v215 = v214 * phi_1_dot
+            v216 = v215 * v116
+            v222 = v214 * phi_dot
+            v223 = v222 * v116
+            v228 = (
+                ((((((v186 - v189) - v193) - v197) + ((((v201 * v124) * v129) * v160) / v119)) +
+                ((((v208 * v130) * v5) * v10) / v119)) + ((((v216 * v130) * v5) * v10) / v119)) +
+                ((((v223 * v124) * v129) * v160) / v119)
             )
-            v300 = v175 * v227
-            v303 = ((v300 * v119) * v5) * v10
-            v306 = v186 * v227
-            v309 = ((v306 * v119) * v5) * v10
-            v312 = v191 * v227
-            v315 = ((v312 * v115) * v118) * v145
-            v321 = (((v247 * v5) * v118) * v10) * v145
-            v324 = v202 * v227
-            v327 = ((v324 * v119) * v5) * v10
-            v330 = v207 * v227
-            v333 = ((v330 * v115) * v118) * v145
-            v339 = (((v253 * v5) * v118) * v10) * v145
-            v342 = v213 * v227
-            v345 = ((v342 * v115) * v118) * v145
-            v348 = v218 * v227
-            v351 = ((v348 * v119) * v5) * v10
-            v353 = (
-                ((((((((v299 + (v303 / v230)) + (v309 / v230)) + (v315 / v230)) + (v321 / v230)) +
-                (v327 / v230)) + (v333 / v230)) + (v339 / v230)) + (v345 / v230)) + (v351 / v230)
+            v235 = 2.0 * v155
+            v236 = v235 * phi_1_dot
+            v237 = v236 * v116
+            v243 = v235 * phi_dot
+            v244 = v243 * v116
+            v255 = (
+                (((v228 + (((((v142 * v5) * v129) * v10) * v160) / v119)) + ((((v237 * v130) * v5) *
+                v10) / v119)) + ((((v244 * v124) * v129) * v160) / v119)) + (((((v148 * v5) * v129)
+                * v10) * v160) / v119)
             )
-            v375 = (
-                (((((((((v116 / v230) + (v120 / v230)) + (v122 / v230)) + (v124 / v230)) + (v129 /
-                v230)) + (v133 / v230)) + (v141 / v230)) + (v146 / v230)) + (v151 / v230)) + (v155 /
-                v230)
+            v256 = 2.0 * v170
+            v257 = v256 * phi_1_dot
+            v258 = v257 * v116
+            v264 = v256 * phi_dot
+            v265 = v264 * v116
+            v285 = (-2.0) * v107
+            v293 = (
+                ((((((v107 * v124) / v119) + ((v107 * v130) / v119)) + ((v110 * v124) / v119)) +
+                ((v110 * v130) / v119)) + (((v285 * v124) * v130) / v119)) + (((v141 * v124) * v130)
+                / v119)
             )
-            v393 = (
-                ((((((((v375 - (v158 / v230)) - (v161 / v230)) - (v164 / v230)) - (v167 / v230)) +
-                (v173 / v230)) + (v178 / v230)) + (v183 / v230)) + (v189 / v230)) + (v194 / v230)
+            v313 = (
+                ((((v293 + (((v157 * v5) * v10) / v119)) + (((v164 * v129) * v160) / v119)) +
+                (((v171 * v5) * v10) / v119)) + (((v177 * v129) * v160) / v119)) - (((v157 * v129) *
+                v160) / v119)
             )
-            v404 = (
-                p4_hat * (((((v393 + (v199 / v230)) + (v205 / v230)) + (v210 / v230)) + (v216 /
-                v230)) + (v221 / v230))
+            v335 = (
+                ((((v313 - (((v164 * v5) * v10) / v119)) - (((v171 * v129) * v160) / v119)) -
+                (((v177 * v5) * v10) / v119)) + ((((v200 * v130) * v5) * v10) / v119)) + ((((v207 *
+                v124) * v129) * v160) / v119)
             )
-            v410 = v127 * v227
-            v412 = (v410 * v115) * v119
-            v415 = (2.0 * v110) * v227
-            v417 = (v415 * v115) * v119
-            v429 = ((v294 * v119) * v5) * v10
-            v433 = ((v300 * v115) * v118) * v145
-            v438 = (((v410 * v5) * v118) * v10) * v145
-            v442 = ((v306 * v115) * v118) * v145
-            v446 = ((v312 * v119) * v5) * v10
-            v447 = (
-                (((((((((((((((((v241 + v244) - v235) - v238) + v412) + v417) + v279) + v283) +
-                v287) + v291) - v260) - v265) - v270) - v275) + v429) + v433) + v438) + v442) + v446
+            v357 = (
+                (((v335 + (((((v285 * v5) * v129) * v10) * v160) / v119)) + ((((v215 * v130) * v5) *
+                v10) / v119)) + ((((v222 * v124) * v129) * v160) / v119)) + (((((v141 * v5) * v129)
+                * v10) * v160) / v119)
             )
-            v450 = ((v324 * v115) * v118) * v145
-            v454 = ((v330 * v119) * v5) * v10
-            v458 = ((v342 * v119) * v5) * v10
-            v462 = ((v348 * v115) * v118) * v145
-            v467 = (((v415 * v5) * v118) * v10) * v145
-            v473 = h * v137
-            v474 = v473 * phi_1_dot
-            v476 = h * v148
-            v477 = v476 * phi_dot
-            v480 = v473 * phi_dot
-            v483 = v476 * phi_1_dot
-            v485 = (((0.5 * v474) + (0.5 * v477)) - (0.5 * v480)) - (0.5 * v483)
-            v486 = v480 * v115
-            v488 = v480 * v119
-            v490 = h * v107
-            v492 = (v490 * v5) * v10
-            v494 = v474 * v115
-            v496 = v474 * v119
-            v499 = (v490 * v118) * v145
-            v501 = (-2.0) * h
-            v503 = (v501 * v137) * phi_dot
-            v505 = (v503 * v115) * v119
-            v510 = (((v501 * v107) * v119) * v5) * v10
-            v512 = 2.0 * h
-            v514 = (v512 * v137) * phi_1_dot
-            v516 = (v514 * v115) * v119
-            v521 = (((v512 * v107) * v115) * v118) * v145
-            v526 = (((v503 * v5) * v118) * v10) * v145
-            v531 = (((v514 * v5) * v118) * v10) * v145
-            v534 = (
-                ((((((v107 * p1_hat) + (v110 * p8_hat)) + v223) + (p3_hat * v353)) + v404) + (p5_hat
-                * (((((v447 + v450) + v454) + v458) + v462) + v467))) + (p6_hat * ((((((((((((v485 +
-                v486) + v488) + v492) - v494) - v496) - v499) + v505) + v510) + v516) + v521) +
-                v526) + v531))
+            v377 = (
+                (((v357 + ((((v236 * v124) * v129) * v160) / v119)) + ((((v243 * v130) * v5) * v10)
+                / v119)) + ((((v257 * v124) * v129) * v160) / v119)) + ((((v264 * v130) * v5) * v10)
+                / v119)
             )
-            v536 = 2.0 * v230
-            v537 = v474 / v536
-            v538 = v483 / v536
-            v540 = v480 / v536
-            v542 = v477 / v536
-            v559 = (
-                ((((((((((v537 + v538) - v540) - v542) + (v486 / v230)) + (v488 / v230)) + (v492 /
-                v230)) - (v494 / v230)) - (v496 / v230)) - (v499 / v230)) + (v505 / v230)) + (v510 /
-                v230)
+            v378 = p3_hat * v377
+            v382 = h * v155
+            v383 = v382 * phi_1_dot
+            v385 = h * v170
+            v386 = v385 * phi_dot
+            v389 = v382 * phi_dot
+            v392 = v385 * phi_1_dot
+            v394 = (((0.5 * v383) + (0.5 * v386)) - (0.5 * v389)) - (0.5 * v392)
+            v395 = v389 * v124
+            v397 = v389 * v130
+            v399 = h * v107
+            v401 = (v399 * v5) * v10
+            v403 = v383 * v124
+            v405 = v383 * v130
+            v408 = (v399 * v129) * v160
+            v410 = (-2.0) * h
+            v412 = (v410 * v155) * phi_dot
+            v414 = (v412 * v124) * v130
+            v419 = (((v410 * v107) * v130) * v5) * v10
+            v421 = 2.0 * h
+            v423 = (v421 * v155) * phi_1_dot
+            v425 = (v423 * v124) * v130
+            v430 = (((v421 * v107) * v124) * v129) * v160
+            v435 = (((v412 * v5) * v129) * v10) * v160
+            v440 = (((v423 * v5) * v129) * v10) * v160
+            v443 = (
+                ((((v107 * p1_hat) + (v110 * p6_hat)) + (p2_hat * ((v255 + ((((v258 * v124) * v129)
+                * v160) / v119)) + ((((v265 * v130) * v5) * v10) / v119)))) + v378) + (p4_hat *
+                ((((((((((((v394 + v395) + v397) + v401) - v403) - v405) - v408) + v414) + v419) +
+                v425) + v430) + v435) + v440))
             )
-            v580 = x - x_r
-            v583 = (
-                (((v534 + (p7_hat * ((((v559 + (v516 / v230)) + (v521 / v230)) + (v526 / v230)) +
-                (v531 / v230)))) - (k_d * (nu1 - v137))) + ((v148 * p9_hat) * phi_dot)) -
-                ((theta11_hat * v580) * v5)
+            v445 = 2.0 * v119
+            v446 = v383 / v445
+            v447 = v392 / v445
+            v449 = v389 / v445
+            v451 = v386 / v445
+            v468 = (
+                ((((((((((v446 + v447) - v449) - v451) + (v395 / v119)) + (v397 / v119)) + (v401 /
+                v119)) - (v403 / v119)) - (v405 / v119)) - (v408 / v119)) + (v414 / v119)) + (v419 /
+                v119)
             )
-            v584 = y - y_r
-            o0 = ((v583 - ((theta11_hat * v584) * v10)) - ((theta12_hat * v46) / K2))
-            v615 = (
-                (((((((((((((((v233 - v231) + v242) + v245) - v236) - v239) + (v412 / v230)) + (v417
-                / v230)) + v280) + v284) + v288) + v292) - v261) - v266) - v271) - v276) + (v429 /
-                v230)
+            v489 = x - x_r
+            v492 = (
+                (((v443 + (p5_hat * ((((v468 + (v425 / v119)) + (v430 / v119)) + (v435 / v119)) +
+                (v440 / v119)))) - (k_d * (nu1 - v155))) + ((v170 * p7_hat) * phi_dot)) -
+                ((theta11_hat * v489) * v5)
             )
-            v633 = (
-                ((((((((v615 + (v433 / v230)) + (v438 / v230)) + (v442 / v230)) + (v446 / v230)) +
-                (v450 / v230)) + (v454 / v230)) + (v458 / v230)) + (v462 / v230)) + (v467 / v230)
+            v493 = y - y_r
+            o0 = ((v492 - ((theta11_hat * v493) * v10)) - ((theta12_hat * v46) / K2))
+            v510 = v285 * v116
+            v516 = (2.0 * v110) * v116
+            v525 = (
+                (((((((((((v122 - v120) + v135) + v138) - v126) - v132) + (((v510 * v124) * v130) /
+                v119)) + (((v516 * v124) * v130) / v119)) + v185) + v189) + v193) + v197) - v162
             )
-            v654 = (
-                (((((((((((((((((v235 + v238) - v241) - v244) + v249) + v255) + v260) + v265) +
-                v270) + v275) - v279) - v283) - v287) - v291) + v297) + v303) + v309) + v315) + v321
+            v544 = (
+                (((((v525 - v168) - v175) - v181) + ((((v201 * v130) * v5) * v10) / v119)) +
+                ((((v208 * v124) * v129) * v160) / v119)) + (((((v510 * v5) * v129) * v10) * v160) /
+                v119)
             )
-            v662 = v483 * v115
-            v664 = v483 * v119
-            v666 = h * v110
-            v668 = (v666 * v118) * v145
-            v670 = v477 * v115
-            v672 = v477 * v119
-            v675 = (v666 * v5) * v10
-            v678 = (v501 * v148) * phi_1_dot
-            v680 = (v678 * v115) * v119
-            v685 = (((v501 * v110) * v115) * v118) * v145
-            v688 = (v512 * v148) * phi_dot
-            v690 = (v688 * v115) * v119
-            v695 = (((v512 * v110) * v119) * v5) * v10
-            v700 = (((v678 * v5) * v118) * v10) * v145
-            v705 = (((v688 * v5) * v118) * v10) * v145
-            v708 = (
-                ((((((v107 * p8_hat) + (v110 * p1_hat)) + v223) + (p3_hat * v633)) + v404) + (p5_hat
-                * (((((v654 + v327) + v333) + v339) + v345) + v351))) + (p6_hat * ((((((((((((v485 +
-                v662) + v664) + v668) - v670) - v672) - v675) + v680) + v685) + v690) + v695) +
-                v700) + v705))
+            v564 = (
+                (((v544 + ((((v216 * v124) * v129) * v160) / v119)) + ((((v223 * v130) * v5) * v10)
+                / v119)) + ((((v237 * v124) * v129) * v160) / v119)) + ((((v244 * v130) * v5) * v10)
+                / v119)
             )
-            v727 = (
-                ((((((((((v540 + v542) - v537) - v538) + (v662 / v230)) + (v664 / v230)) + (v668 /
-                v230)) - (v670 / v230)) - (v672 / v230)) - (v675 / v230)) + (v680 / v230)) + (v685 /
-                v230)
+            v582 = (
+                ((v107 * p6_hat) + (v110 * p1_hat)) + (p2_hat * (((v564 + ((((v258 * v130) * v5) *
+                v10) / v119)) + ((((v265 * v124) * v129) * v160) / v119)) + (((((v516 * v5) * v129)
+                * v10) * v160) / v119)))
             )
-            v748 = (
-                (((v708 + (p7_hat * ((((v727 + (v690 / v230)) + (v695 / v230)) + (v700 / v230)) +
-                (v705 / v230)))) - (k_d * (nu2 - v148))) + ((theta22_hat * v46) / K2)) - ((v137 *
-                p9_hat) * phi_dot)
+            v584 = v392 * v124
+            v586 = v392 * v130
+            v588 = h * v110
+            v590 = (v588 * v129) * v160
+            v592 = v386 * v124
+            v594 = v386 * v130
+            v597 = (v588 * v5) * v10
+            v600 = (v410 * v170) * phi_1_dot
+            v602 = (v600 * v124) * v130
+            v607 = (((v410 * v110) * v124) * v129) * v160
+            v610 = (v421 * v170) * phi_dot
+            v612 = (v610 * v124) * v130
+            v617 = (((v421 * v110) * v130) * v5) * v10
+            v622 = (((v600 * v5) * v129) * v10) * v160
+            v627 = (((v610 * v5) * v129) * v10) * v160
+            v649 = (
+                ((((((((((v449 + v451) - v446) - v447) + (v584 / v119)) + (v586 / v119)) + (v590 /
+                v119)) - (v592 / v119)) - (v594 / v119)) - (v597 / v119)) + (v602 / v119)) + (v607 /
+                v119)
             )
-            o1 = ((v748 - ((theta21_hat * v580) * v5)) - ((theta21_hat * v584) * v10))
+            v659 = (
+                ((v582 + v378) + (p4_hat * ((((((((((((v394 + v584) + v586) + v590) - v592) - v594)
+                - v597) + v602) + v607) + v612) + v617) + v622) + v627))) + (p5_hat * ((((v649 +
+                (v612 / v119)) + (v617 / v119)) + (v622 / v119)) + (v627 / v119)))
+            )
+            o1 = (
+                ((((v659 - (k_d * (nu2 - v170))) + ((theta22_hat * v46) / K2)) - ((v155 * p7_hat) *
+                phi_dot)) - ((theta21_hat * v489) * v5)) - ((theta21_hat * v493) * v10)
+            )
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -4539,7 +4243,7 @@ def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _tau_scalar(_u6(_p6(*q)), _u6(_p6(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u4(_p4(*theta_hat)), _u9(_p9(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u11(_p11(*design)))
+        return _tau_scalar(_u6(_p6(*q)), _u6(_p6(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u4(_p4(*theta_hat)), _u7(_p7(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u11(_p11(*design)))
     except _RETRY:
         return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
 
@@ -4737,236 +4441,184 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v120 = nu2 - v119
     o0 = (-((v109 * v114) + (v117 * v120)))
     v125 = gamma * v114
-    v126 = v6 * v6
-    v127 = v108 * v126
-    v129 = _m.cos(phi_1)
-    v130 = v129 * v129
-    v131 = v108 * v130
-    v133 = v116 * v126
-    v135 = v116 * v130
-    v138 = (-2.0) * v108
-    v140 = (v138 * v126) * v130
-    v142 = (-2.0) * v116
-    v144 = (v142 * v126) * v130
-    v147 = v113 * phi_1_dot
-    v149 = (v147 * v6) * v11
-    v151 = v113 * phi_dot
-    v153 = _m.sin(phi_1)
-    v154 = (v151 * v129) * v153
-    v156 = v119 * phi_1_dot
-    v158 = (v156 * v6) * v11
-    v160 = v119 * phi_dot
-    v162 = (v160 * v129) * v153
-    v165 = (v147 * v129) * v153
-    v168 = (v151 * v6) * v11
-    v171 = (v156 * v129) * v153
-    v174 = (v160 * v6) * v11
-    v176 = (-2.0) * v113
-    v177 = v176 * phi_1_dot
-    v180 = ((v177 * v130) * v6) * v11
-    v182 = v176 * phi_dot
-    v185 = ((v182 * v126) * v129) * v153
-    v190 = (((v138 * v6) * v129) * v11) * v153
-    v192 = (-2.0) * v119
-    v193 = v192 * phi_1_dot
-    v196 = ((v193 * v130) * v6) * v11
-    v198 = v192 * phi_dot
-    v201 = ((v198 * v126) * v129) * v153
-    v202 = (
-        (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) + v158) +
-        v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+    v127 = h * h
+    v128 = v108 * v127
+    v130 = L * L
+    v131 = v128 / v130
+    v132 = v116 * v127
+    v133 = v132 / v130
+    v135 = v6 * v6
+    v137 = (v132 * v135) / v130
+    v140 = _m.cos(phi_1)
+    v141 = v140 * v140
+    v143 = (v132 * v141) / v130
+    v146 = (v128 * v135) / v130
+    v149 = (v128 * v141) / v130
+    v152 = (-2.0) * v116
+    v153 = v152 * v127
+    v159 = (2.0 * v108) * v127
+    v165 = v113 * phi_1_dot
+    v166 = v165 * v127
+    v168 = _m.sin(phi_1)
+    v170 = ((v166 * v140) * v168) / v130
+    v172 = v113 * phi_dot
+    v173 = v172 * v127
+    v176 = ((v173 * v6) * v11) / v130
+    v178 = v119 * phi_1_dot
+    v179 = v178 * v127
+    v182 = ((v179 * v6) * v11) / v130
+    v184 = v119 * phi_dot
+    v185 = v184 * v127
+    v188 = ((v185 * v140) * v168) / v130
+    v192 = ((v166 * v6) * v11) / v130
+    v193 = (
+        (((((((((((v131 - v133) + v137) + v143) - v146) - v149) + (((v153 * v135) * v141) / v130)) +
+        (((v159 * v135) * v141) / v130)) + v170) + v176) + v182) + v188) - v192
     )
-    v206 = (((v142 * v6) * v129) * v11) * v153
-    v208 = 2.0 * v113
-    v209 = v208 * phi_1_dot
-    v212 = ((v209 * v126) * v129) * v153
-    v214 = v208 * phi_dot
-    v217 = ((v214 * v130) * v6) * v11
-    v219 = 2.0 * v119
-    v220 = v219 * phi_1_dot
-    v223 = ((v220 * v126) * v129) * v153
-    v225 = v219 * phi_dot
-    v228 = ((v225 * v130) * v6) * v11
-    v229 = ((((v202 + v206) + v212) + v217) + v223) + v228
-    v231 = gamma * v120
-    o1 = (-((v125 * v229) + (v231 * v229)))
-    v237 = h * h
-    v238 = v108 * v237
-    v240 = L * L
-    v241 = v238 / v240
-    v242 = v116 * v237
-    v243 = v242 / v240
-    v245 = v242 * v126
-    v246 = v245 / v240
-    v248 = v242 * v130
-    v249 = v248 / v240
-    v251 = v238 * v126
-    v252 = v251 / v240
-    v254 = v238 * v130
-    v255 = v254 / v240
-    v257 = v142 * v237
-    v259 = (v257 * v126) * v130
-    v263 = (2.0 * v108) * v237
-    v265 = (v263 * v126) * v130
-    v268 = v147 * v237
-    v270 = (v268 * v129) * v153
-    v271 = v270 / v240
-    v273 = v151 * v237
-    v275 = (v273 * v6) * v11
-    v276 = v275 / v240
-    v278 = v156 * v237
-    v280 = (v278 * v6) * v11
-    v281 = v280 / v240
-    v283 = v160 * v237
-    v285 = (v283 * v129) * v153
-    v286 = v285 / v240
-    v289 = (v268 * v6) * v11
-    v290 = v289 / v240
-    v293 = (v273 * v129) * v153
-    v294 = v293 / v240
-    v297 = (v278 * v129) * v153
-    v298 = v297 / v240
-    v301 = (v283 * v6) * v11
-    v302 = v301 / v240
-    v304 = v177 * v237
-    v307 = ((v304 * v126) * v129) * v153
-    v309 = (
-        (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265 /
-        v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 / v240)
+    v196 = ((v173 * v140) * v168) / v130
+    v200 = ((v179 * v140) * v168) / v130
+    v204 = ((v185 * v6) * v11) / v130
+    v206 = (-2.0) * v113
+    v207 = v206 * phi_1_dot
+    v208 = v207 * v127
+    v214 = v206 * phi_dot
+    v215 = v214 * v127
+    v221 = (-2.0) * v119
+    v222 = v221 * phi_1_dot
+    v223 = v222 * v127
+    v229 = v221 * phi_dot
+    v230 = v229 * v127
+    v235 = (
+        ((((((v193 - v196) - v200) - v204) + ((((v208 * v135) * v140) * v168) / v130)) + ((((v215 *
+        v141) * v6) * v11) / v130)) + ((((v223 * v141) * v6) * v11) / v130)) + ((((v230 * v135) *
+        v140) * v168) / v130)
     )
-    v310 = v182 * v237
-    v313 = ((v310 * v130) * v6) * v11
-    v316 = v193 * v237
-    v319 = ((v316 * v130) * v6) * v11
-    v322 = v198 * v237
-    v325 = ((v322 * v126) * v129) * v153
-    v331 = (((v257 * v6) * v129) * v11) * v153
-    v334 = v209 * v237
-    v337 = ((v334 * v130) * v6) * v11
-    v340 = v214 * v237
-    v343 = ((v340 * v126) * v129) * v153
-    v349 = (((v263 * v6) * v129) * v11) * v153
-    v352 = v220 * v237
-    v355 = ((v352 * v126) * v129) * v153
-    v358 = v225 * v237
-    v361 = ((v358 * v130) * v6) * v11
-    v363 = (
-        ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) + (v337 /
-        v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+    v242 = 2.0 * v113
+    v243 = v242 * phi_1_dot
+    v244 = v243 * v127
+    v250 = v242 * phi_dot
+    v251 = v250 * v127
+    v262 = (
+        (((v235 + (((((v153 * v6) * v140) * v11) * v168) / v130)) + ((((v244 * v141) * v6) * v11) /
+        v130)) + ((((v251 * v135) * v140) * v168) / v130)) + (((((v159 * v6) * v140) * v11) * v168)
+        / v130)
     )
-    v370 = v138 * v237
-    v372 = (v370 * v126) * v130
-    v376 = (2.0 * v116) * v237
-    v378 = (v376 * v126) * v130
-    v391 = ((v304 * v130) * v6) * v11
-    v393 = (
-        (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378 /
-        v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 / v240)
+    v263 = 2.0 * v119
+    v264 = v263 * phi_1_dot
+    v265 = v264 * v127
+    v271 = v263 * phi_dot
+    v272 = v271 * v127
+    v279 = gamma * v120
+    v285 = (-2.0) * v108
+    v286 = v285 * v127
+    v292 = (2.0 * v116) * v127
+    v301 = (
+        (((((((((((v133 - v131) + v146) + v149) - v137) - v143) + (((v286 * v135) * v141) / v130)) +
+        (((v292 * v135) * v141) / v130)) + v192) + v196) + v200) + v204) - v170
     )
-    v396 = ((v310 * v126) * v129) * v153
-    v402 = (((v370 * v6) * v129) * v11) * v153
-    v407 = ((v316 * v126) * v129) * v153
-    v412 = ((v322 * v130) * v6) * v11
-    v417 = ((v334 * v126) * v129) * v153
-    v422 = ((v340 * v130) * v6) * v11
-    v427 = ((v352 * v130) * v6) * v11
-    v432 = ((v358 * v126) * v129) * v153
-    v438 = (((v376 * v6) * v129) * v11) * v153
-    v440 = (
-        ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) + (v417 /
-        v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+    v320 = (
+        (((((v301 - v176) - v182) - v188) + ((((v208 * v141) * v6) * v11) / v130)) + ((((v215 *
+        v135) * v140) * v168) / v130)) + (((((v286 * v6) * v140) * v11) * v168) / v130)
     )
-    o2 = (-((v125 * v363) + (v231 * v440)))
+    v340 = (
+        (((v320 + ((((v223 * v135) * v140) * v168) / v130)) + ((((v230 * v141) * v6) * v11) / v130))
+        + ((((v244 * v135) * v140) * v168) / v130)) + ((((v251 * v141) * v6) * v11) / v130)
+    )
+    v358 = (
+        (v125 * ((v262 + ((((v265 * v135) * v140) * v168) / v130)) + ((((v272 * v141) * v6) * v11) /
+        v130))) + (v279 * (((v340 + ((((v265 * v141) * v6) * v11) / v130)) + ((((v272 * v135) *
+        v140) * v168) / v130)) + (((((v292 * v6) * v140) * v11) * v168) / v130)))
+    )
+    o1 = (-v358)
+    v379 = (
+        ((((((v108 * v135) / v130) + ((v108 * v141) / v130)) + ((v116 * v135) / v130)) + ((v116 *
+        v141) / v130)) + (((v285 * v135) * v141) / v130)) + (((v152 * v135) * v141) / v130)
+    )
+    v399 = (
+        ((((v379 + (((v165 * v6) * v11) / v130)) + (((v172 * v140) * v168) / v130)) + (((v178 * v6)
+        * v11) / v130)) + (((v184 * v140) * v168) / v130)) - (((v165 * v140) * v168) / v130)
+    )
+    v421 = (
+        ((((v399 - (((v172 * v6) * v11) / v130)) - (((v178 * v140) * v168) / v130)) - (((v184 * v6)
+        * v11) / v130)) + ((((v207 * v141) * v6) * v11) / v130)) + ((((v214 * v135) * v140) * v168)
+        / v130)
+    )
+    v443 = (
+        (((v421 + (((((v285 * v6) * v140) * v11) * v168) / v130)) + ((((v222 * v141) * v6) * v11) /
+        v130)) + ((((v229 * v135) * v140) * v168) / v130)) + (((((v152 * v6) * v140) * v11) * v168)
+        / v130)
+    )
     v463 = (
-        (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 / v240)) +
-        (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 / v240)
+        (((v443 + ((((v243 * v135) * v140) * v168) / v130)) + ((((v250 * v141) * v6) * v11) / v130))
+        + ((((v264 * v135) * v140) * v168) / v130)) + ((((v271 * v141) * v6) * v11) / v130)
     )
-    v481 = (
-        ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) + (v180 /
-        v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
+    o2 = (-((v125 * v463) + (v279 * v463)))
+    v470 = h * v113
+    v471 = v470 * phi_1_dot
+    v473 = h * v119
+    v474 = v473 * phi_dot
+    v477 = v470 * phi_dot
+    v480 = v473 * phi_1_dot
+    v482 = (((0.5 * v471) + (0.5 * v474)) - (0.5 * v477)) - (0.5 * v480)
+    v483 = v477 * v135
+    v485 = v477 * v141
+    v487 = h * v108
+    v489 = (v487 * v6) * v11
+    v491 = v471 * v135
+    v493 = v471 * v141
+    v496 = (v487 * v140) * v168
+    v498 = (-2.0) * h
+    v500 = (v498 * v113) * phi_dot
+    v502 = (v500 * v135) * v141
+    v507 = (((v498 * v108) * v141) * v6) * v11
+    v509 = 2.0 * h
+    v511 = (v509 * v113) * phi_1_dot
+    v513 = (v511 * v135) * v141
+    v518 = (((v509 * v108) * v135) * v140) * v168
+    v523 = (((v500 * v6) * v140) * v11) * v168
+    v528 = (((v511 * v6) * v140) * v11) * v168
+    v531 = v480 * v135
+    v533 = v480 * v141
+    v535 = h * v116
+    v537 = (v535 * v140) * v168
+    v539 = v474 * v135
+    v541 = v474 * v141
+    v544 = (v535 * v6) * v11
+    v547 = (v498 * v119) * phi_1_dot
+    v549 = (v547 * v135) * v141
+    v554 = (((v498 * v116) * v135) * v140) * v168
+    v557 = (v509 * v119) * phi_dot
+    v559 = (v557 * v135) * v141
+    v564 = (((v509 * v116) * v141) * v6) * v11
+    v569 = (((v547 * v6) * v140) * v11) * v168
+    v574 = (((v557 * v6) * v140) * v11) * v168
+    v577 = (
+        (v125 * ((((((((((((v482 + v483) + v485) + v489) - v491) - v493) - v496) + v502) + v507) +
+        v513) + v518) + v523) + v528)) + (v279 * ((((((((((((v482 + v531) + v533) + v537) - v539) -
+        v541) - v544) + v549) + v554) + v559) + v564) + v569) + v574))
     )
-    v491 = (
-        ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228 / v240)
+    o3 = (-v577)
+    v580 = 2.0 * v130
+    v581 = v471 / v580
+    v582 = v480 / v580
+    v584 = v477 / v580
+    v586 = v474 / v580
+    v603 = (
+        ((((((((((v581 + v582) - v584) - v586) + (v483 / v130)) + (v485 / v130)) + (v489 / v130)) -
+        (v491 / v130)) - (v493 / v130)) - (v496 / v130)) + (v502 / v130)) + (v507 / v130)
     )
-    o3 = (-((v125 * v491) + (v231 * v491)))
-    v514 = (
-        (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) + v297) +
-        v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
+    v631 = (
+        ((((((((((v584 + v586) - v581) - v582) + (v531 / v130)) + (v533 / v130)) + (v537 / v130)) -
+        (v539 / v130)) - (v541 / v130)) - (v544 / v130)) + (v549 / v130)) + (v554 / v130)
     )
-    v538 = (
-        (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) + v280) +
-        v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
+    v641 = (
+        (v125 * ((((v603 + (v513 / v130)) + (v518 / v130)) + (v523 / v130)) + (v528 / v130))) +
+        (v279 * ((((v631 + (v559 / v130)) + (v564 / v130)) + (v569 / v130)) + (v574 / v130)))
     )
-    o4 = (
-        -((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 + v337) +
-        v343) + v349) + v355) + v361)))
-    )
-    v549 = h * v113
-    v550 = v549 * phi_1_dot
-    v552 = h * v119
-    v553 = v552 * phi_dot
-    v556 = v549 * phi_dot
-    v559 = v552 * phi_1_dot
-    v561 = (((0.5 * v550) + (0.5 * v553)) - (0.5 * v556)) - (0.5 * v559)
-    v562 = v556 * v126
-    v564 = v556 * v130
-    v566 = h * v108
-    v568 = (v566 * v6) * v11
-    v570 = v550 * v126
-    v572 = v550 * v130
-    v575 = (v566 * v129) * v153
-    v577 = (-2.0) * h
-    v579 = (v577 * v113) * phi_dot
-    v581 = (v579 * v126) * v130
-    v586 = (((v577 * v108) * v130) * v6) * v11
-    v588 = 2.0 * h
-    v590 = (v588 * v113) * phi_1_dot
-    v592 = (v590 * v126) * v130
-    v597 = (((v588 * v108) * v126) * v129) * v153
-    v602 = (((v579 * v6) * v129) * v11) * v153
-    v607 = (((v590 * v6) * v129) * v11) * v153
-    v610 = v559 * v126
-    v612 = v559 * v130
-    v614 = h * v116
-    v616 = (v614 * v129) * v153
-    v618 = v553 * v126
-    v620 = v553 * v130
-    v623 = (v614 * v6) * v11
-    v626 = (v577 * v119) * phi_1_dot
-    v628 = (v626 * v126) * v130
-    v633 = (((v577 * v116) * v126) * v129) * v153
-    v636 = (v588 * v119) * phi_dot
-    v638 = (v636 * v126) * v130
-    v643 = (((v588 * v116) * v130) * v6) * v11
-    v648 = (((v626 * v6) * v129) * v11) * v153
-    v653 = (((v636 * v6) * v129) * v11) * v153
-    v656 = (
-        (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) + v586) +
-        v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) + v616) - v618) -
-        v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
-    )
-    o5 = (-v656)
-    v659 = 2.0 * v240
-    v660 = v550 / v659
-    v661 = v559 / v659
-    v663 = v556 / v659
-    v665 = v553 / v659
-    v682 = (
-        ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 / v240)) -
-        (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 / v240)
-    )
-    v710 = (
-        ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 / v240)) -
-        (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 / v240)
-    )
-    v720 = (
-        (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 / v240))) +
-        (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) + (v653 / v240)))
-    )
-    o6 = (-v720)
-    o7 = (-((v109 * v120) + (v117 * v114)))
-    o8 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
-    return [o0, o1, o2, o3, o4, o5, o6, o7, o8]
+    o4 = (-v641)
+    o5 = (-((v109 * v120) + (v117 * v114)))
+    o6 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
+    return [o0, o1, o2, o3, o4, o5, o6]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -5040,236 +4692,184 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v120 = nu2 - v119
     o0 = (-((v109 * v114) + (v117 * v120)))
     v125 = gamma * v114
-    v126 = v6 * v6
-    v127 = v108 * v126
-    v129 = _np.cos(phi_1)
-    v130 = v129 * v129
-    v131 = v108 * v130
-    v133 = v116 * v126
-    v135 = v116 * v130
-    v138 = (-2.0) * v108
-    v140 = (v138 * v126) * v130
-    v142 = (-2.0) * v116
-    v144 = (v142 * v126) * v130
-    v147 = v113 * phi_1_dot
-    v149 = (v147 * v6) * v11
-    v151 = v113 * phi_dot
-    v153 = _np.sin(phi_1)
-    v154 = (v151 * v129) * v153
-    v156 = v119 * phi_1_dot
-    v158 = (v156 * v6) * v11
-    v160 = v119 * phi_dot
-    v162 = (v160 * v129) * v153
-    v165 = (v147 * v129) * v153
-    v168 = (v151 * v6) * v11
-    v171 = (v156 * v129) * v153
-    v174 = (v160 * v6) * v11
-    v176 = (-2.0) * v113
-    v177 = v176 * phi_1_dot
-    v180 = ((v177 * v130) * v6) * v11
-    v182 = v176 * phi_dot
-    v185 = ((v182 * v126) * v129) * v153
-    v190 = (((v138 * v6) * v129) * v11) * v153
-    v192 = (-2.0) * v119
-    v193 = v192 * phi_1_dot
-    v196 = ((v193 * v130) * v6) * v11
-    v198 = v192 * phi_dot
-    v201 = ((v198 * v126) * v129) * v153
-    v202 = (
-        (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) + v158) +
-        v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+    v127 = h * h
+    v128 = v108 * v127
+    v130 = L * L
+    v131 = v128 / v130
+    v132 = v116 * v127
+    v133 = v132 / v130
+    v135 = v6 * v6
+    v137 = (v132 * v135) / v130
+    v140 = _np.cos(phi_1)
+    v141 = v140 * v140
+    v143 = (v132 * v141) / v130
+    v146 = (v128 * v135) / v130
+    v149 = (v128 * v141) / v130
+    v152 = (-2.0) * v116
+    v153 = v152 * v127
+    v159 = (2.0 * v108) * v127
+    v165 = v113 * phi_1_dot
+    v166 = v165 * v127
+    v168 = _np.sin(phi_1)
+    v170 = ((v166 * v140) * v168) / v130
+    v172 = v113 * phi_dot
+    v173 = v172 * v127
+    v176 = ((v173 * v6) * v11) / v130
+    v178 = v119 * phi_1_dot
+    v179 = v178 * v127
+    v182 = ((v179 * v6) * v11) / v130
+    v184 = v119 * phi_dot
+    v185 = v184 * v127
+    v188 = ((v185 * v140) * v168) / v130
+    v192 = ((v166 * v6) * v11) / v130
+    v193 = (
+        (((((((((((v131 - v133) + v137) + v143) - v146) - v149) + (((v153 * v135) * v141) / v130)) +
+        (((v159 * v135) * v141) / v130)) + v170) + v176) + v182) + v188) - v192
     )
-    v206 = (((v142 * v6) * v129) * v11) * v153
-    v208 = 2.0 * v113
-    v209 = v208 * phi_1_dot
-    v212 = ((v209 * v126) * v129) * v153
-    v214 = v208 * phi_dot
-    v217 = ((v214 * v130) * v6) * v11
-    v219 = 2.0 * v119
-    v220 = v219 * phi_1_dot
-    v223 = ((v220 * v126) * v129) * v153
-    v225 = v219 * phi_dot
-    v228 = ((v225 * v130) * v6) * v11
-    v229 = ((((v202 + v206) + v212) + v217) + v223) + v228
-    v231 = gamma * v120
-    o1 = (-((v125 * v229) + (v231 * v229)))
-    v237 = h * h
-    v238 = v108 * v237
-    v240 = L * L
-    v241 = v238 / v240
-    v242 = v116 * v237
-    v243 = v242 / v240
-    v245 = v242 * v126
-    v246 = v245 / v240
-    v248 = v242 * v130
-    v249 = v248 / v240
-    v251 = v238 * v126
-    v252 = v251 / v240
-    v254 = v238 * v130
-    v255 = v254 / v240
-    v257 = v142 * v237
-    v259 = (v257 * v126) * v130
-    v263 = (2.0 * v108) * v237
-    v265 = (v263 * v126) * v130
-    v268 = v147 * v237
-    v270 = (v268 * v129) * v153
-    v271 = v270 / v240
-    v273 = v151 * v237
-    v275 = (v273 * v6) * v11
-    v276 = v275 / v240
-    v278 = v156 * v237
-    v280 = (v278 * v6) * v11
-    v281 = v280 / v240
-    v283 = v160 * v237
-    v285 = (v283 * v129) * v153
-    v286 = v285 / v240
-    v289 = (v268 * v6) * v11
-    v290 = v289 / v240
-    v293 = (v273 * v129) * v153
-    v294 = v293 / v240
-    v297 = (v278 * v129) * v153
-    v298 = v297 / v240
-    v301 = (v283 * v6) * v11
-    v302 = v301 / v240
-    v304 = v177 * v237
-    v307 = ((v304 * v126) * v129) * v153
-    v309 = (
-        (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265 /
-        v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 / v240)
+    v196 = ((v173 * v140) * v168) / v130
+    v200 = ((v179 * v140) * v168) / v130
+    v204 = ((v185 * v6) * v11) / v130
+    v206 = (-2.0) * v113
+    v207 = v206 * phi_1_dot
+    v208 = v207 * v127
+    v214 = v206 * phi_dot
+    v215 = v214 * v127
+    v221 = (-2.0) * v119
+    v222 = v221 * phi_1_dot
+    v223 = v222 * v127
+    v229 = v221 * phi_dot
+    v230 = v229 * v127
+    v235 = (
+        ((((((v193 - v196) - v200) - v204) + ((((v208 * v135) * v140) * v168) / v130)) + ((((v215 *
+        v141) * v6) * v11) / v130)) + ((((v223 * v141) * v6) * v11) / v130)) + ((((v230 * v135) *
+        v140) * v168) / v130)
     )
-    v310 = v182 * v237
-    v313 = ((v310 * v130) * v6) * v11
-    v316 = v193 * v237
-    v319 = ((v316 * v130) * v6) * v11
-    v322 = v198 * v237
-    v325 = ((v322 * v126) * v129) * v153
-    v331 = (((v257 * v6) * v129) * v11) * v153
-    v334 = v209 * v237
-    v337 = ((v334 * v130) * v6) * v11
-    v340 = v214 * v237
-    v343 = ((v340 * v126) * v129) * v153
-    v349 = (((v263 * v6) * v129) * v11) * v153
-    v352 = v220 * v237
-    v355 = ((v352 * v126) * v129) * v153
-    v358 = v225 * v237
-    v361 = ((v358 * v130) * v6) * v11
-    v363 = (
-        ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) + (v337 /
-        v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+    v242 = 2.0 * v113
+    v243 = v242 * phi_1_dot
+    v244 = v243 * v127
+    v250 = v242 * phi_dot
+    v251 = v250 * v127
+    v262 = (
+        (((v235 + (((((v153 * v6) * v140) * v11) * v168) / v130)) + ((((v244 * v141) * v6) * v11) /
+        v130)) + ((((v251 * v135) * v140) * v168) / v130)) + (((((v159 * v6) * v140) * v11) * v168)
+        / v130)
     )
-    v370 = v138 * v237
-    v372 = (v370 * v126) * v130
-    v376 = (2.0 * v116) * v237
-    v378 = (v376 * v126) * v130
-    v391 = ((v304 * v130) * v6) * v11
-    v393 = (
-        (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378 /
-        v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 / v240)
+    v263 = 2.0 * v119
+    v264 = v263 * phi_1_dot
+    v265 = v264 * v127
+    v271 = v263 * phi_dot
+    v272 = v271 * v127
+    v279 = gamma * v120
+    v285 = (-2.0) * v108
+    v286 = v285 * v127
+    v292 = (2.0 * v116) * v127
+    v301 = (
+        (((((((((((v133 - v131) + v146) + v149) - v137) - v143) + (((v286 * v135) * v141) / v130)) +
+        (((v292 * v135) * v141) / v130)) + v192) + v196) + v200) + v204) - v170
     )
-    v396 = ((v310 * v126) * v129) * v153
-    v402 = (((v370 * v6) * v129) * v11) * v153
-    v407 = ((v316 * v126) * v129) * v153
-    v412 = ((v322 * v130) * v6) * v11
-    v417 = ((v334 * v126) * v129) * v153
-    v422 = ((v340 * v130) * v6) * v11
-    v427 = ((v352 * v130) * v6) * v11
-    v432 = ((v358 * v126) * v129) * v153
-    v438 = (((v376 * v6) * v129) * v11) * v153
-    v440 = (
-        ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) + (v417 /
-        v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+    v320 = (
+        (((((v301 - v176) - v182) - v188) + ((((v208 * v141) * v6) * v11) / v130)) + ((((v215 *
+        v135) * v140) * v168) / v130)) + (((((v286 * v6) * v140) * v11) * v168) / v130)
     )
-    o2 = (-((v125 * v363) + (v231 * v440)))
+    v340 = (
+        (((v320 + ((((v223 * v135) * v140) * v168) / v130)) + ((((v230 * v141) * v6) * v11) / v130))
+        + ((((v244 * v135) * v140) * v168) / v130)) + ((((v251 * v141) * v6) * v11) / v130)
+    )
+    v358 = (
+        (v125 * ((v262 + ((((v265 * v135) * v140) * v168) / v130)) + ((((v272 * v141) * v6) * v11) /
+        v130))) + (v279 * (((v340 + ((((v265 * v141) * v6) * v11) / v130)) + ((((v272 * v135) *
+        v140) * v168) / v130)) + (((((v292 * v6) * v140) * v11) * v168) / v130)))
+    )
+    o1 = (-v358)
+    v379 = (
+        ((((((v108 * v135) / v130) + ((v108 * v141) / v130)) + ((v116 * v135) / v130)) + ((v116 *
+        v141) / v130)) + (((v285 * v135) * v141) / v130)) + (((v152 * v135) * v141) / v130)
+    )
+    v399 = (
+        ((((v379 + (((v165 * v6) * v11) / v130)) + (((v172 * v140) * v168) / v130)) + (((v178 * v6)
+        * v11) / v130)) + (((v184 * v140) * v168) / v130)) - (((v165 * v140) * v168) / v130)
+    )
+    v421 = (
+        ((((v399 - (((v172 * v6) * v11) / v130)) - (((v178 * v140) * v168) / v130)) - (((v184 * v6)
+        * v11) / v130)) + ((((v207 * v141) * v6) * v11) / v130)) + ((((v214 * v135) * v140) * v168)
+        / v130)
+    )
+    v443 = (
+        (((v421 + (((((v285 * v6) * v140) * v11) * v168) / v130)) + ((((v222 * v141) * v6) * v11) /
+        v130)) + ((((v229 * v135) * v140) * v168) / v130)) + (((((v152 * v6) * v140) * v11) * v168)
+        / v130)
+    )
     v463 = (
-        (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 / v240)) +
-        (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 / v240)
+        (((v443 + ((((v243 * v135) * v140) * v168) / v130)) + ((((v250 * v141) * v6) * v11) / v130))
+        + ((((v264 * v135) * v140) * v168) / v130)) + ((((v271 * v141) * v6) * v11) / v130)
     )
-    v481 = (
-        ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) + (v180 /
-        v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
+    o2 = (-((v125 * v463) + (v279 * v463)))
+    v470 = h * v113
+    v471 = v470 * phi_1_dot
+    v473 = h * v119
+    v474 = v473 * phi_dot
+    v477 = v470 * phi_dot
+    v480 = v473 * phi_1_dot
+    v482 = (((0.5 * v471) + (0.5 * v474)) - (0.5 * v477)) - (0.5 * v480)
+    v483 = v477 * v135
+    v485 = v477 * v141
+    v487 = h * v108
+    v489 = (v487 * v6) * v11
+    v491 = v471 * v135
+    v493 = v471 * v141
+    v496 = (v487 * v140) * v168
+    v498 = (-2.0) * h
+    v500 = (v498 * v113) * phi_dot
+    v502 = (v500 * v135) * v141
+    v507 = (((v498 * v108) * v141) * v6) * v11
+    v509 = 2.0 * h
+    v511 = (v509 * v113) * phi_1_dot
+    v513 = (v511 * v135) * v141
+    v518 = (((v509 * v108) * v135) * v140) * v168
+    v523 = (((v500 * v6) * v140) * v11) * v168
+    v528 = (((v511 * v6) * v140) * v11) * v168
+    v531 = v480 * v135
+    v533 = v480 * v141
+    v535 = h * v116
+    v537 = (v535 * v140) * v168
+    v539 = v474 * v135
+    v541 = v474 * v141
+    v544 = (v535 * v6) * v11
+    v547 = (v498 * v119) * phi_1_dot
+    v549 = (v547 * v135) * v141
+    v554 = (((v498 * v116) * v135) * v140) * v168
+    v557 = (v509 * v119) * phi_dot
+    v559 = (v557 * v135) * v141
+    v564 = (((v509 * v116) * v141) * v6) * v11
+    v569 = (((v547 * v6) * v140) * v11) * v168
+    v574 = (((v557 * v6) * v140) * v11) * v168
+    v577 = (
+        (v125 * ((((((((((((v482 + v483) + v485) + v489) - v491) - v493) - v496) + v502) + v507) +
+        v513) + v518) + v523) + v528)) + (v279 * ((((((((((((v482 + v531) + v533) + v537) - v539) -
+        v541) - v544) + v549) + v554) + v559) + v564) + v569) + v574))
     )
-    v491 = (
-        ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228 / v240)
+    o3 = (-v577)
+    v580 = 2.0 * v130
+    v581 = v471 / v580
+    v582 = v480 / v580
+    v584 = v477 / v580
+    v586 = v474 / v580
+    v603 = (
+        ((((((((((v581 + v582) - v584) - v586) + (v483 / v130)) + (v485 / v130)) + (v489 / v130)) -
+        (v491 / v130)) - (v493 / v130)) - (v496 / v130)) + (v502 / v130)) + (v507 / v130)
     )
-    o3 = (-((v125 * v491) + (v231 * v491)))
-    v514 = (
-        (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) + v297) +
-        v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
+    v631 = (
+        ((((((((((v584 + v586) - v581) - v582) + (v531 / v130)) + (v533 / v130)) + (v537 / v130)) -
+        (v539 / v130)) - (v541 / v130)) - (v544 / v130)) + (v549 / v130)) + (v554 / v130)
     )
-    v538 = (
-        (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) + v280) +
-        v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
+    v641 = (
+        (v125 * ((((v603 + (v513 / v130)) + (v518 / v130)) + (v523 / v130)) + (v528 / v130))) +
+        (v279 * ((((v631 + (v559 / v130)) + (v564 / v130)) + (v569 / v130)) + (v574 / v130)))
     )
-    o4 = (
-        -((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 + v337) +
-        v343) + v349) + v355) + v361)))
-    )
-    v549 = h * v113
-    v550 = v549 * phi_1_dot
-    v552 = h * v119
-    v553 = v552 * phi_dot
-    v556 = v549 * phi_dot
-    v559 = v552 * phi_1_dot
-    v561 = (((0.5 * v550) + (0.5 * v553)) - (0.5 * v556)) - (0.5 * v559)
-    v562 = v556 * v126
-    v564 = v556 * v130
-    v566 = h * v108
-    v568 = (v566 * v6) * v11
-    v570 = v550 * v126
-    v572 = v550 * v130
-    v575 = (v566 * v129) * v153
-    v577 = (-2.0) * h
-    v579 = (v577 * v113) * phi_dot
-    v581 = (v579 * v126) * v130
-    v586 = (((v577 * v108) * v130) * v6) * v11
-    v588 = 2.0 * h
-    v590 = (v588 * v113) * phi_1_dot
-    v592 = (v590 * v126) * v130
-    v597 = (((v588 * v108) * v126) * v129) * v153
-    v602 = (((v579 * v6) * v129) * v11) * v153
-    v607 = (((v590 * v6) * v129) * v11) * v153
-    v610 = v559 * v126
-    v612 = v559 * v130
-    v614 = h * v116
-    v616 = (v614 * v129) * v153
-    v618 = v553 * v126
-    v620 = v553 * v130
-    v623 = (v614 * v6) * v11
-    v626 = (v577 * v119) * phi_1_dot
-    v628 = (v626 * v126) * v130
-    v633 = (((v577 * v116) * v126) * v129) * v153
-    v636 = (v588 * v119) * phi_dot
-    v638 = (v636 * v126) * v130
-    v643 = (((v588 * v116) * v130) * v6) * v11
-    v648 = (((v626 * v6) * v129) * v11) * v153
-    v653 = (((v636 * v6) * v129) * v11) * v153
-    v656 = (
-        (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) + v586) +
-        v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) + v616) - v618) -
-        v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
-    )
-    o5 = (-v656)
-    v659 = 2.0 * v240
-    v660 = v550 / v659
-    v661 = v559 / v659
-    v663 = v556 / v659
-    v665 = v553 / v659
-    v682 = (
-        ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 / v240)) -
-        (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 / v240)
-    )
-    v710 = (
-        ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 / v240)) -
-        (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 / v240)
-    )
-    v720 = (
-        (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 / v240))) +
-        (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) + (v653 / v240)))
-    )
-    o6 = (-v720)
-    o7 = (-((v109 * v120) + (v117 * v114)))
-    o8 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8], q.shape[0])
+    o4 = (-v641)
+    o5 = (-((v109 * v120) + (v117 * v114)))
+    o6 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
+    return _stack([o0, o1, o2, o3, o4, o5, o6], q.shape[0])
 
 
 
@@ -5297,7 +4897,7 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
         design (11): known parameters and design gains (never the unknown ones) [h, L, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
 
 
-    Returns: array of shape (9,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot, p6_hat_dot, p7_hat_dot, p8_hat_dot, p9_hat_dot]
+    Returns: array of shape (7,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot, p6_hat_dot, p7_hat_dot]
     """
     try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
         if (
@@ -5355,250 +4955,200 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v120 = nu2 - v119
             o0 = (-((v109 * v114) + (v117 * v120)))
             v125 = gamma * v114
-            v126 = v6 * v6
-            v127 = v108 * v126
-            v129 = _m.cos(phi_1)
-            v130 = v129 * v129
-            v131 = v108 * v130
-            v133 = v116 * v126
-            v135 = v116 * v130
-            v138 = (-2.0) * v108
-            v140 = (v138 * v126) * v130
-            v142 = (-2.0) * v116
-            v144 = (v142 * v126) * v130
-            v147 = v113 * phi_1_dot
-            v149 = (v147 * v6) * v11
-            v151 = v113 * phi_dot
-            v153 = _m.sin(phi_1)
-            v154 = (v151 * v129) * v153
-            v156 = v119 * phi_1_dot
-            v158 = (v156 * v6) * v11
-            v160 = v119 * phi_dot
-            v162 = (v160 * v129) * v153
-            v165 = (v147 * v129) * v153
-            v168 = (v151 * v6) * v11
-            v171 = (v156 * v129) * v153
-            v174 = (v160 * v6) * v11
-            v176 = (-2.0) * v113
-            v177 = v176 * phi_1_dot
-            v180 = ((v177 * v130) * v6) * v11
-            v182 = v176 * phi_dot
-            v185 = ((v182 * v126) * v129) * v153
-            v190 = (((v138 * v6) * v129) * v11) * v153
-            v192 = (-2.0) * v119
-            v193 = v192 * phi_1_dot
-            v196 = ((v193 * v130) * v6) * v11
-            v198 = v192 * phi_dot
-            v201 = ((v198 * v126) * v129) * v153
-            v202 = (
-                (((((((((((((((((v127 + v131) + v133) + v135) + v140) + v144) + v149) + v154) +
-                v158) + v162) - v165) - v168) - v171) - v174) + v180) + v185) + v190) + v196) + v201
+            v127 = h * h
+            v128 = v108 * v127
+            v130 = L * L
+            v131 = v128 / v130
+            v132 = v116 * v127
+            v133 = v132 / v130
+            v135 = v6 * v6
+            v137 = (v132 * v135) / v130
+            v140 = _m.cos(phi_1)
+            v141 = v140 * v140
+            v143 = (v132 * v141) / v130
+            v146 = (v128 * v135) / v130
+            v149 = (v128 * v141) / v130
+            v152 = (-2.0) * v116
+            v153 = v152 * v127
+            v159 = (2.0 * v108) * v127
+            v165 = v113 * phi_1_dot
+            v166 = v165 * v127
+            v168 = _m.sin(phi_1)
+            v170 = ((v166 * v140) * v168) / v130
+            v172 = v113 * phi_dot
+            v173 = v172 * v127
+            v176 = ((v173 * v6) * v11) / v130
+            v178 = v119 * phi_1_dot
+            v179 = v178 * v127
+            v182 = ((v179 * v6) * v11) / v130
+            v184 = v119 * phi_dot
+            v185 = v184 * v127
+            v188 = ((v185 * v140) * v168) / v130
+            v192 = ((v166 * v6) * v11) / v130
+            v193 = (
+                (((((((((((v131 - v133) + v137) + v143) - v146) - v149) + (((v153 * v135) * v141) /
+                v130)) + (((v159 * v135) * v141) / v130)) + v170) + v176) + v182) + v188) - v192
             )
-            v206 = (((v142 * v6) * v129) * v11) * v153
-            v208 = 2.0 * v113
-            v209 = v208 * phi_1_dot
-            v212 = ((v209 * v126) * v129) * v153
-            v214 = v208 * phi_dot
-            v217 = ((v214 * v130) * v6) * v11
-            v219 = 2.0 * v119
-            v220 = v219 * phi_1_dot
-            v223 = ((v220 * v126) * v129) * v153
-            v225 = v219 * phi_dot
-            v228 = ((v225 * v130) * v6) * v11
-            v229 = ((((v202 + v206) + v212) + v217) + v223) + v228
-            v231 = gamma * v120
-            o1 = (-((v125 * v229) + (v231 * v229)))
-            v237 = h * h
-            v238 = v108 * v237
-            v240 = L * L
-            v241 = v238 / v240
-            v242 = v116 * v237
-            v243 = v242 / v240
-            v245 = v242 * v126
-            v246 = v245 / v240
-            v248 = v242 * v130
-            v249 = v248 / v240
-            v251 = v238 * v126
-            v252 = v251 / v240
-            v254 = v238 * v130
-            v255 = v254 / v240
-            v257 = v142 * v237
-            v259 = (v257 * v126) * v130
-            v263 = (2.0 * v108) * v237
-            v265 = (v263 * v126) * v130
-            v268 = v147 * v237
-            v270 = (v268 * v129) * v153
-            v271 = v270 / v240
-            v273 = v151 * v237
-            v275 = (v273 * v6) * v11
-            v276 = v275 / v240
-            v278 = v156 * v237
-            v280 = (v278 * v6) * v11
-            v281 = v280 / v240
-            v283 = v160 * v237
-            v285 = (v283 * v129) * v153
-            v286 = v285 / v240
-            v289 = (v268 * v6) * v11
-            v290 = v289 / v240
-            v293 = (v273 * v129) * v153
-            v294 = v293 / v240
-            v297 = (v278 * v129) * v153
-            v298 = v297 / v240
-            v301 = (v283 * v6) * v11
-            v302 = v301 / v240
-            v304 = v177 * v237
-            v307 = ((v304 * v126) * v129) * v153
-            v309 = (
-                (((((((((((((((v241 - v243) + v246) + v249) - v252) - v255) + (v259 / v240)) + (v265
-                / v240)) + v271) + v276) + v281) + v286) - v290) - v294) - v298) - v302) + (v307 /
-                v240)
+            v196 = ((v173 * v140) * v168) / v130
+            v200 = ((v179 * v140) * v168) / v130
+            v204 = ((v185 * v6) * v11) / v130
+            v206 = (-2.0) * v113
+            v207 = v206 * phi_1_dot
+            v208 = v207 * v127
+            v214 = v206 * phi_dot
+            v215 = v214 * v127
+            v221 = (-2.0) * v119
+            v222 = v221 * phi_1_dot
+            v223 = v222 * v127
+            v229 = v221 * phi_dot
+            v230 = v229 * v127
+            v235 = (
+                ((((((v193 - v196) - v200) - v204) + ((((v208 * v135) * v140) * v168) / v130)) +
+                ((((v215 * v141) * v6) * v11) / v130)) + ((((v223 * v141) * v6) * v11) / v130)) +
+                ((((v230 * v135) * v140) * v168) / v130)
             )
-            v310 = v182 * v237
-            v313 = ((v310 * v130) * v6) * v11
-            v316 = v193 * v237
-            v319 = ((v316 * v130) * v6) * v11
-            v322 = v198 * v237
-            v325 = ((v322 * v126) * v129) * v153
-            v331 = (((v257 * v6) * v129) * v11) * v153
-            v334 = v209 * v237
-            v337 = ((v334 * v130) * v6) * v11
-            v340 = v214 * v237
-            v343 = ((v340 * v126) * v129) * v153
-            v349 = (((v263 * v6) * v129) * v11) * v153
-            v352 = v220 * v237
-            v355 = ((v352 * v126) * v129) * v153
-            v358 = v225 * v237
-            v361 = ((v358 * v130) * v6) * v11
-            v363 = (
-                ((((((((v309 + (v313 / v240)) + (v319 / v240)) + (v325 / v240)) + (v331 / v240)) +
-                (v337 / v240)) + (v343 / v240)) + (v349 / v240)) + (v355 / v240)) + (v361 / v240)
+            v242 = 2.0 * v113
+            v243 = v242 * phi_1_dot
+            v244 = v243 * v127
+            v250 = v242 * phi_dot
+            v251 = v250 * v127
+            v262 = (
+                (((v235 + (((((v153 * v6) * v140) * v11) * v168) / v130)) + ((((v244 * v141) * v6) *
+                v11) / v130)) + ((((v251 * v135) * v140) * v168) / v130)) + (((((v159 * v6) * v140)
+                * v11) * v168) / v130)
             )
-            v370 = v138 * v237
-            v372 = (v370 * v126) * v130
-            v376 = (2.0 * v116) * v237
-            v378 = (v376 * v126) * v130
-            v391 = ((v304 * v130) * v6) * v11
-            v393 = (
-                (((((((((((((((v243 - v241) + v252) + v255) - v246) - v249) + (v372 / v240)) + (v378
-                / v240)) + v290) + v294) + v298) + v302) - v271) - v276) - v281) - v286) + (v391 /
-                v240)
+            v263 = 2.0 * v119
+            v264 = v263 * phi_1_dot
+            v265 = v264 * v127
+            v271 = v263 * phi_dot
+            v272 = v271 * v127
+            v279 = gamma * v120
+            v285 = (-2.0) * v108
+            v286 = v285 * v127
+            v292 = (2.0 * v116) * v127
+            v301 = (
+                (((((((((((v133 - v131) + v146) + v149) - v137) - v143) + (((v286 * v135) * v141) /
+                v130)) + (((v292 * v135) * v141) / v130)) + v192) + v196) + v200) + v204) - v170
             )
-            v396 = ((v310 * v126) * v129) * v153
-            v402 = (((v370 * v6) * v129) * v11) * v153
-            v407 = ((v316 * v126) * v129) * v153
-            v412 = ((v322 * v130) * v6) * v11
-            v417 = ((v334 * v126) * v129) * v153
-            v422 = ((v340 * v130) * v6) * v11
-            v427 = ((v352 * v130) * v6) * v11
-            v432 = ((v358 * v126) * v129) * v153
-            v438 = (((v376 * v6) * v129) * v11) * v153
-            v440 = (
-                ((((((((v393 + (v396 / v240)) + (v402 / v240)) + (v407 / v240)) + (v412 / v240)) +
-                (v417 / v240)) + (v422 / v240)) + (v427 / v240)) + (v432 / v240)) + (v438 / v240)
+            v320 = (
+                (((((v301 - v176) - v182) - v188) + ((((v208 * v141) * v6) * v11) / v130)) +
+                ((((v215 * v135) * v140) * v168) / v130)) + (((((v286 * v6) * v140) * v11) * v168) /
+                v130)
             )
-            o2 = (-((v125 * v363) + (v231 * v440)))
+            v340 = (
+                (((v320 + ((((v223 * v135) * v140) * v168) / v130)) + ((((v230 * v141) * v6) * v11)
+                / v130)) + ((((v244 * v135) * v140) * v168) / v130)) + ((((v251 * v141) * v6) * v11)
+                / v130)
+            )
+            v358 = (
+                (v125 * ((v262 + ((((v265 * v135) * v140) * v168) / v130)) + ((((v272 * v141) * v6)
+                * v11) / v130))) + (v279 * (((v340 + ((((v265 * v141) * v6) * v11) / v130)) +
+                ((((v272 * v135) * v140) * v168) / v130)) + (((((v292 * v6) * v140) * v11) * v168) /
+                v130)))
+            )
+            o1 = (-v358)
+            v379 = (
+                ((((((v108 * v135) / v130) + ((v108 * v141) / v130)) + ((v116 * v135) / v130)) +
+                ((v116 * v141) / v130)) + (((v285 * v135) * v141) / v130)) + (((v152 * v135) * v141)
+                / v130)
+            )
+            v399 = (
+                ((((v379 + (((v165 * v6) * v11) / v130)) + (((v172 * v140) * v168) / v130)) +
+                (((v178 * v6) * v11) / v130)) + (((v184 * v140) * v168) / v130)) - (((v165 * v140) *
+                v168) / v130)
+            )
+            v421 = (
+                ((((v399 - (((v172 * v6) * v11) / v130)) - (((v178 * v140) * v168) / v130)) -
+                (((v184 * v6) * v11) / v130)) + ((((v207 * v141) * v6) * v11) / v130)) + ((((v214 *
+                v135) * v140) * v168) / v130)
+            )
+            v443 = (
+                (((v421 + (((((v285 * v6) * v140) * v11) * v168) / v130)) + ((((v222 * v141) * v6) *
+                v11) / v130)) + ((((v229 * v135) * v140) * v168) / v130)) + (((((v152 * v6) * v140)
+                * v11) * v168) / v130)
+            )
             v463 = (
-                (((((((((v127 / v240) + (v131 / v240)) + (v133 / v240)) + (v135 / v240)) + (v140 /
-                v240)) + (v144 / v240)) + (v149 / v240)) + (v154 / v240)) + (v158 / v240)) + (v162 /
-                v240)
+                (((v443 + ((((v243 * v135) * v140) * v168) / v130)) + ((((v250 * v141) * v6) * v11)
+                / v130)) + ((((v264 * v135) * v140) * v168) / v130)) + ((((v271 * v141) * v6) * v11)
+                / v130)
             )
-            v481 = (
-                ((((((((v463 - (v165 / v240)) - (v168 / v240)) - (v171 / v240)) - (v174 / v240)) +
-                (v180 / v240)) + (v185 / v240)) + (v190 / v240)) + (v196 / v240)) + (v201 / v240)
+            o2 = (-((v125 * v463) + (v279 * v463)))
+            v470 = h * v113
+            v471 = v470 * phi_1_dot
+            v473 = h * v119
+            v474 = v473 * phi_dot
+            v477 = v470 * phi_dot
+            v480 = v473 * phi_1_dot
+            v482 = (((0.5 * v471) + (0.5 * v474)) - (0.5 * v477)) - (0.5 * v480)
+            v483 = v477 * v135
+            v485 = v477 * v141
+            v487 = h * v108
+            v489 = (v487 * v6) * v11
+            v491 = v471 * v135
+            v493 = v471 * v141
+            v496 = (v487 * v140) * v168
+            v498 = (-2.0) * h
+            v500 = (v498 * v113) * phi_dot
+            v502 = (v500 * v135) * v141
+            v507 = (((v498 * v108) * v141) * v6) * v11
+            v509 = 2.0 * h
+            v511 = (v509 * v113) * phi_1_dot
+            v513 = (v511 * v135) * v141
+            v518 = (((v509 * v108) * v135) * v140) * v168
+            v523 = (((v500 * v6) * v140) * v11) * v168
+            v528 = (((v511 * v6) * v140) * v11) * v168
+            v531 = v480 * v135
+            v533 = v480 * v141
+            v535 = h * v116
+            v537 = (v535 * v140) * v168
+            v539 = v474 * v135
+            v541 = v474 * v141
+            v544 = (v535 * v6) * v11
+            v547 = (v498 * v119) * phi_1_dot
+            v549 = (v547 * v135) * v141
+            v554 = (((v498 * v116) * v135) * v140) * v168
+            v557 = (v509 * v119) * phi_dot
+            v559 = (v557 * v135) * v141
+            v564 = (((v509 * v116) * v141) * v6) * v11
+            v569 = (((v547 * v6) * v140) * v11) * v168
+            v574 = (((v557 * v6) * v140) * v11) * v168
+            v577 = (
+                (v125 * ((((((((((((v482 + v483) + v485) + v489) - v491) - v493) - v496) + v502) +
+                v507) + v513) + v518) + v523) + v528)) + (v279 * ((((((((((((v482 + v531) + v533) +
+                v537) - v539) - v541) - v544) + v549) + v554) + v559) + v564) + v569) + v574))
             )
-            v491 = (
-                ((((v481 + (v206 / v240)) + (v212 / v240)) + (v217 / v240)) + (v223 / v240)) + (v228
-                / v240)
+            o3 = (-v577)
+            v580 = 2.0 * v130
+            v581 = v471 / v580
+            v582 = v480 / v580
+            v584 = v477 / v580
+            v586 = v474 / v580
+            v603 = (
+                ((((((((((v581 + v582) - v584) - v586) + (v483 / v130)) + (v485 / v130)) + (v489 /
+                v130)) - (v491 / v130)) - (v493 / v130)) - (v496 / v130)) + (v502 / v130)) + (v507 /
+                v130)
             )
-            o3 = (-((v125 * v491) + (v231 * v491)))
-            v514 = (
-                (((((((((((((((((v251 + v254) - v245) - v248) + v372) + v378) + v289) + v293) +
-                v297) + v301) - v270) - v275) - v280) - v285) + v391) + v396) + v402) + v407) + v412
+            v631 = (
+                ((((((((((v584 + v586) - v581) - v582) + (v531 / v130)) + (v533 / v130)) + (v537 /
+                v130)) - (v539 / v130)) - (v541 / v130)) - (v544 / v130)) + (v549 / v130)) + (v554 /
+                v130)
             )
-            v538 = (
-                (((((((((((((((((v245 + v248) - v251) - v254) + v259) + v265) + v270) + v275) +
-                v280) + v285) - v289) - v293) - v297) - v301) + v307) + v313) + v319) + v325) + v331
+            v641 = (
+                (v125 * ((((v603 + (v513 / v130)) + (v518 / v130)) + (v523 / v130)) + (v528 /
+                v130))) + (v279 * ((((v631 + (v559 / v130)) + (v564 / v130)) + (v569 / v130)) +
+                (v574 / v130)))
             )
-            o4 = (
-                -((v125 * (((((v514 + v417) + v422) + v427) + v432) + v438)) + (v231 * (((((v538 +
-                v337) + v343) + v349) + v355) + v361)))
-            )
-            v549 = h * v113
-            v550 = v549 * phi_1_dot
-            v552 = h * v119
-            v553 = v552 * phi_dot
-            v556 = v549 * phi_dot
-            v559 = v552 * phi_1_dot
-            v561 = (((0.5 * v550) + (0.5 * v553)) - (0.5 * v556)) - (0.5 * v559)
-            v562 = v556 * v126
-            v564 = v556 * v130
-            v566 = h * v108
-            v568 = (v566 * v6) * v11
-            v570 = v550 * v126
-            v572 = v550 * v130
-            v575 = (v566 * v129) * v153
-            v577 = (-2.0) * h
-            v579 = (v577 * v113) * phi_dot
-            v581 = (v579 * v126) * v130
-            v586 = (((v577 * v108) * v130) * v6) * v11
-            v588 = 2.0 * h
-            v590 = (v588 * v113) * phi_1_dot
-            v592 = (v590 * v126) * v130
-            v597 = (((v588 * v108) * v126) * v129) * v153
-            v602 = (((v579 * v6) * v129) * v11) * v153
-            v607 = (((v590 * v6) * v129) * v11) * v153
-            v610 = v559 * v126
-            v612 = v559 * v130
-            v614 = h * v116
-            v616 = (v614 * v129) * v153
-            v618 = v553 * v126
-            v620 = v553 * v130
-            v623 = (v614 * v6) * v11
-            v626 = (v577 * v119) * phi_1_dot
-            v628 = (v626 * v126) * v130
-            v633 = (((v577 * v116) * v126) * v129) * v153
-            v636 = (v588 * v119) * phi_dot
-            v638 = (v636 * v126) * v130
-            v643 = (((v588 * v116) * v130) * v6) * v11
-            v648 = (((v626 * v6) * v129) * v11) * v153
-            v653 = (((v636 * v6) * v129) * v11) * v153
-            v656 = (
-                (v125 * ((((((((((((v561 + v562) + v564) + v568) - v570) - v572) - v575) + v581) +
-                v586) + v592) + v597) + v602) + v607)) + (v231 * ((((((((((((v561 + v610) + v612) +
-                v616) - v618) - v620) - v623) + v628) + v633) + v638) + v643) + v648) + v653))
-            )
-            o5 = (-v656)
-            v659 = 2.0 * v240
-            v660 = v550 / v659
-            v661 = v559 / v659
-            v663 = v556 / v659
-            v665 = v553 / v659
-            v682 = (
-                ((((((((((v660 + v661) - v663) - v665) + (v562 / v240)) + (v564 / v240)) + (v568 /
-                v240)) - (v570 / v240)) - (v572 / v240)) - (v575 / v240)) + (v581 / v240)) + (v586 /
-                v240)
-            )
-            v710 = (
-                ((((((((((v663 + v665) - v660) - v661) + (v610 / v240)) + (v612 / v240)) + (v616 /
-                v240)) - (v618 / v240)) - (v620 / v240)) - (v623 / v240)) + (v628 / v240)) + (v633 /
-                v240)
-            )
-            v720 = (
-                (v125 * ((((v682 + (v592 / v240)) + (v597 / v240)) + (v602 / v240)) + (v607 /
-                v240))) + (v231 * ((((v710 + (v638 / v240)) + (v643 / v240)) + (v648 / v240)) +
-                (v653 / v240)))
-            )
-            o6 = (-v720)
-            o7 = (-((v109 * v120) + (v117 * v114)))
-            o8 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
-            _out = _np.empty(9)
-            _pi9(_out, 0, o0, o1, o2, o3, o4, o5, o6, o7, o8)
+            o4 = (-v641)
+            o5 = (-((v109 * v120) + (v117 * v114)))
+            o6 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
+            _out = _np.empty(7)
+            _pi7(_out, 0, o0, o1, o2, o3, o4, o5, o6)
             return _out
     except _RETRY:
         pass
     return (
         _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
-        q_r, a_hat, u_r, u_r_dot, design), (9,))
+        q_r, a_hat, u_r, u_r_dot, design), (7,))
     )
 
 
@@ -5922,7 +5472,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre(params):
-    """The parameter-only part of closed_loop_rhs (72 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (68 values, see nhcodegen/codegen/hoist.py)."""
     (
         b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, _, K2, K3, k_d, _, gamma2, gamma, lambda_,
         delta
@@ -5951,84 +5501,81 @@ def _closed_loop_rhs_pre(params):
     o16 = ((-2.0) / v45)
     o17 = (-v58)
     o18 = (2.0 / v45)
-    o20 = (-v44)
-    o21 = ((-2.0) * v44)
-    o22 = (2.0 * v44)
-    o23 = (0.5 * h)
-    o24 = (-(0.5 * h))
-    o25 = (-h)
-    o26 = ((-2.0) * h)
-    o27 = (2.0 * h)
-    v85 = 2.0 * v45
-    o28 = (h / v85)
-    o29 = (-(h / v85))
-    o30 = (h / v45)
-    o31 = (-(h / v45))
-    o32 = (((-2.0) * h) / v45)
-    o33 = ((2.0 * h) / v45)
-    o34 = (-k_d)
-    v105 = 1.0 / K2
-    o35 = (-v105)
-    v111 = r * r
-    o37 = (-(0.25 * (m_t * v111)))
-    o38 = (0.5 * (m_t * v111))
-    v122 = 4.0 * v45
-    o39 = ((I_t * v111) / v122)
-    o40 = (-((I_t * v111) / v85))
-    v131 = b * b
-    v132 = 4.0 * v131
-    o41 = (((m_t * v44) * v111) / v132)
-    o42 = (((h * m_t) * v111) / v5)
-    o43 = (-(((h * m_t) * v111) / v5))
-    v146 = 2.0 * v131
-    o44 = (-(((m_t * v44) * v111) / v146))
-    v153 = (4.0 * v45) * v131
-    v154 = ((I_t * v44) * v111) / v153
-    o45 = (-v154)
-    o46 = (((h * m_t) * v111) / b)
-    v164 = (2.0 * b) * v45
-    o47 = (((I_t * h) * v111) / v164)
-    v170 = (2.0 * v45) * v131
-    o48 = (((I_t * v44) * v111) / v170)
-    o49 = (-(((h * m_t) * v111) / b))
-    o50 = (-(((I_t * h) * v111) / v164))
-    v185 = b * v45
-    o51 = (((I_t * h) * v111) / v185)
-    o52 = (-(((I_t * h) * v111) / v185))
-    v199 = 0.25 * (m_c * v111)
-    v202 = 0.25 * (m_t * v111)
-    v213 = d * d
-    v220 = ((I_t * v44) * v111) / v153
-    o53 = (
-        ((((((I_w + (m_w * v111)) + v199) + v202) + ((I_m * v111) / v146)) + ((I_c * v111) / v132))
-        + (((m_c * v213) * v111) / v132)) + v220
+    o19 = (0.5 * h)
+    o20 = (-(0.5 * h))
+    o21 = (-h)
+    o22 = ((-2.0) * h)
+    o23 = (2.0 * h)
+    v78 = 2.0 * v45
+    o24 = (h / v78)
+    o25 = (-(h / v78))
+    o26 = (h / v45)
+    o27 = (-(h / v45))
+    o28 = (((-2.0) * h) / v45)
+    o29 = ((2.0 * h) / v45)
+    o30 = (-k_d)
+    v98 = 1.0 / K2
+    o31 = (-v98)
+    v104 = r * r
+    o33 = (-(0.25 * (m_t * v104)))
+    o34 = (0.5 * (m_t * v104))
+    v115 = 4.0 * v45
+    o35 = ((I_t * v104) / v115)
+    o36 = (-((I_t * v104) / v78))
+    v124 = b * b
+    v125 = 4.0 * v124
+    o37 = (((m_t * v44) * v104) / v125)
+    o38 = (((h * m_t) * v104) / v5)
+    o39 = (-(((h * m_t) * v104) / v5))
+    v139 = 2.0 * v124
+    o40 = (-(((m_t * v44) * v104) / v139))
+    v146 = (4.0 * v45) * v124
+    v147 = ((I_t * v44) * v104) / v146
+    o41 = (-v147)
+    o42 = (((h * m_t) * v104) / b)
+    v157 = (2.0 * b) * v45
+    o43 = (((I_t * h) * v104) / v157)
+    v163 = (2.0 * v45) * v124
+    o44 = (((I_t * v44) * v104) / v163)
+    o45 = (-(((h * m_t) * v104) / b))
+    o46 = (-(((I_t * h) * v104) / v157))
+    v178 = b * v45
+    o47 = (((I_t * h) * v104) / v178)
+    o48 = (-(((I_t * h) * v104) / v178))
+    v192 = 0.25 * (m_c * v104)
+    v195 = 0.25 * (m_t * v104)
+    v206 = d * d
+    v213 = ((I_t * v44) * v104) / v146
+    o49 = (
+        ((((((I_w + (m_w * v104)) + v192) + v195) + ((I_m * v104) / v139)) + ((I_c * v104) / v125))
+        + (((m_c * v206) * v104) / v125)) + v213
     )
-    o54 = (-(((m_t * v44) * v111) / v132))
-    o55 = (((m_t * v44) * v111) / v146)
-    o57 = (-(((I_t * v44) * v111) / v170))
-    o58 = (
-        ((((v199 + v202) - ((I_m * v111) / v146)) - ((I_c * v111) / v132)) - (((m_c * v213) * v111)
-        / v132)) - v154
+    o50 = (-(((m_t * v44) * v104) / v125))
+    o51 = (((m_t * v44) * v104) / v139)
+    o53 = (-(((I_t * v44) * v104) / v163))
+    o54 = (
+        ((((v192 + v195) - ((I_m * v104) / v139)) - ((I_c * v104) / v125)) - (((m_c * v206) * v104)
+        / v125)) - v147
     )
-    v253 = 4.0 * b
-    o59 = (-(((h * m_t) * v111) / v253))
-    o60 = (((h * m_t) * v111) / v253)
-    o62 = (-(0.5 * (m_t * v111)))
-    v269 = (4.0 * b) * v45
-    o63 = (-(((I_t * h) * v111) / v269))
-    o64 = (-((I_t * v111) / v122))
-    o65 = (((I_t * h) * v111) / v269)
-    o66 = ((I_t * v111) / v85)
-    o67 = (((d * m_c) * v111) / v5)
-    o68 = (-(((d * m_c) * v111) / v5))
-    o69 = (lambda_ / K2)
-    o70 = (-(lambda_ / K2))
-    o71 = (-gamma)
+    v246 = 4.0 * b
+    o55 = (-(((h * m_t) * v104) / v246))
+    o56 = (((h * m_t) * v104) / v246)
+    o58 = (-(0.5 * (m_t * v104)))
+    v262 = (4.0 * b) * v45
+    o59 = (-(((I_t * h) * v104) / v262))
+    o60 = (-((I_t * v104) / v115))
+    o61 = (((I_t * h) * v104) / v262)
+    o62 = ((I_t * v104) / v78)
+    o63 = (((d * m_c) * v104) / v5)
+    o64 = (-(((d * m_c) * v104) / v5))
+    o65 = (lambda_ / K2)
+    o66 = (-(lambda_ / K2))
+    o67 = (-gamma)
     return (
-        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v58, o16, o17, o18, v44,
-        o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, o32, o33, o34, o35, v105, o37,
-        o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, o52, o53, o54, o55,
-        v220, o57, o58, o59, o60, v202, o62, o63, o64, o65, o66, o67, o68, o69, o70, o71
+        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v58, o16, o17, o18, o19,
+        o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, v98, o33, o34, o35, o36, o37,
+        o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, v213, o53, o54, o55,
+        o56, v195, o58, o59, o60, o61, o62, o63, o64, o65, o66, o67
     )
 
 
@@ -6036,7 +5583,7 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     (
         x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
         theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
-        p7_hat, p8_hat, p9_hat
+        p7_hat
     ) = x
     v_r, w_r, v_r_dot, w_r_dot = ref
     _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
@@ -6044,7 +5591,7 @@ def _closed_loop_rhs_core(x, ref, params, pre):
         h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
         h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35, h36, h37,
         h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52, h53, h54, h55,
-        h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67, h68, h69, h70, h71
+        h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67
     ) = pre
     v2 = h0 * nu1
     v4 = _m.cos(phi)
@@ -6097,478 +5644,380 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     )
     v157 = v117 + v156
     v161 = v117 - v156
-    v166 = v4 * v4
-    v168 = v26 * v26
-    v176 = (-2.0) * v157
-    v180 = (-2.0) * v161
-    v184 = v86 * v50
-    v188 = v86 * v20
-    v191 = (
-        (((((((v157 * v166) + (v157 * v168)) + (v161 * v166)) + (v161 * v168)) + ((v176 * v166) *
-        v168)) + ((v180 * v166) * v168)) + ((v184 * v4) * v11)) + ((v188 * v26) * v31)
+    v167 = h11 * v157
+    v169 = h12 * v161
+    v171 = h11 * v161
+    v172 = v4 * v4
+    v175 = v26 * v26
+    v178 = h12 * v157
+    v184 = h13 * v161
+    v189 = h14 * v157
+    v193 = h11 * v86
+    v194 = v193 * v50
+    v197 = (
+        (((((((v167 + v169) + (v171 * v172)) + (v171 * v175)) + (v178 * v172)) + (v178 * v175)) +
+        ((v184 * v172) * v175)) + ((v189 * v172) * v175)) + ((v194 * v26) * v31)
     )
-    v192 = v71 - v85
-    v193 = v192 * v50
-    v197 = v192 * v20
-    v213 = (-2.0) * v86
-    v218 = (
-        ((((((v191 + ((v193 * v4) * v11)) + ((v197 * v26) * v31)) - ((v184 * v26) * v31)) - ((v188 *
-        v4) * v11)) - ((v193 * v26) * v31)) - ((v197 * v4) * v11)) + ((((v213 * v50) * v168) * v4) *
-        v11)
+    v198 = v193 * v20
+    v202 = v71 - v85
+    v203 = h11 * v202
+    v204 = v203 * v50
+    v208 = v203 * v20
+    v212 = h12 * v86
+    v213 = v212 * v50
+    v217 = v212 * v20
+    v221 = h12 * v202
+    v222 = v221 * v50
+    v226 = v221 * v20
+    v229 = (
+        ((((((v197 + ((v198 * v4) * v11)) + ((v204 * v4) * v11)) + ((v208 * v26) * v31)) + ((v213 *
+        v4) * v11)) + ((v217 * v26) * v31)) + ((v222 * v26) * v31)) + ((v226 * v4) * v11)
     )
-    v229 = (-2.0) * v192
-    v239 = (
-        (((v218 + ((((v213 * v20) * v166) * v26) * v31)) + ((((v176 * v4) * v26) * v11) * v31)) +
-        ((((v229 * v50) * v168) * v4) * v11)) + ((((v229 * v20) * v166) * v26) * v31)
+    v230 = h13 * v86
+    v231 = v230 * v50
+    v236 = v230 * v20
+    v241 = h13 * v202
+    v242 = v241 * v50
+    v247 = v241 * v20
+    v256 = (
+        ((((v229 + (((v231 * v172) * v26) * v31)) + (((v236 * v175) * v4) * v11)) + (((v242 * v175)
+        * v4) * v11)) + (((v247 * v172) * v26) * v31)) + ((((v184 * v4) * v26) * v11) * v31)
     )
-    v245 = 2.0 * v86
-    v256 = 2.0 * v192
-    v261 = (
-        (((v239 + ((((v180 * v4) * v26) * v11) * v31)) + ((((v245 * v50) * v166) * v26) * v31)) +
-        ((((v245 * v20) * v168) * v4) * v11)) + ((((v256 * v50) * v166) * v26) * v31)
+    v257 = h14 * v86
+    v258 = v257 * v50
+    v263 = v257 * v20
+    v273 = h14 * v202
+    v274 = v273 * v50
+    v279 = v273 * v20
+    v283 = (
+        ((((v256 + (((v258 * v175) * v4) * v11)) + (((v263 * v172) * v26) * v31)) + ((((v189 * v4) *
+        v26) * v11) * v31)) + (((v274 * v172) * v26) * v31)) + (((v279 * v175) * v4) * v11)
     )
-    v266 = v261 + ((((v256 * v20) * v168) * v4) * v11)
-    v267 = p2_hat * v266
-    v271 = h11 * v157
-    v273 = h12 * v161
-    v275 = h11 * v161
-    v280 = h12 * v157
-    v286 = h13 * v161
-    v291 = h14 * v157
-    v295 = h11 * v86
-    v296 = v295 * v50
-    v299 = (
-        (((((((v271 + v273) + (v275 * v166)) + (v275 * v168)) + (v280 * v166)) + (v280 * v168)) +
-        ((v286 * v166) * v168)) + ((v291 * v166) * v168)) + ((v296 * v26) * v31)
-    )
-    v300 = v295 * v20
-    v304 = h11 * v192
-    v305 = v304 * v50
-    v309 = v304 * v20
-    v313 = h12 * v86
-    v314 = v313 * v50
-    v318 = v313 * v20
-    v322 = h12 * v192
-    v323 = v322 * v50
-    v327 = v322 * v20
-    v330 = (
-        ((((((v299 + ((v300 * v4) * v11)) + ((v305 * v4) * v11)) + ((v309 * v26) * v31)) + ((v314 *
-        v4) * v11)) + ((v318 * v26) * v31)) + ((v323 * v26) * v31)) + ((v327 * v4) * v11)
-    )
-    v331 = h13 * v86
-    v332 = v331 * v50
-    v337 = v331 * v20
-    v342 = h13 * v192
-    v343 = v342 * v50
-    v348 = v342 * v20
-    v357 = (
-        ((((v330 + (((v332 * v166) * v26) * v31)) + (((v337 * v168) * v4) * v11)) + (((v343 * v168)
-        * v4) * v11)) + (((v348 * v166) * v26) * v31)) + ((((v286 * v4) * v26) * v11) * v31)
-    )
-    v358 = h14 * v86
-    v359 = v358 * v50
-    v364 = v358 * v20
-    v374 = h14 * v192
-    v375 = v374 * v50
-    v380 = v374 * v20
-    v384 = (
-        ((((v357 + (((v359 * v168) * v4) * v11)) + (((v364 * v166) * v26) * v31)) + ((((v291 * v4) *
-        v26) * v11) * v31)) + (((v375 * v166) * v26) * v31)) + (((v380 * v168) * v4) * v11)
-    )
-    v389 = h15 * v157
-    v393 = h15 * v161
-    v399 = h16 * v157
-    v403 = h16 * v161
-    v407 = h15 * v86
-    v415 = (
-        (((((((v389 * v166) + (v389 * v168)) + (v393 * v166)) + (v393 * v168)) + ((v399 * v166) *
-        v168)) + ((v403 * v166) * v168)) + (((v407 * v50) * v4) * v11)) + (((v407 * v20) * v26) *
+    v288 = h15 * v157
+    v292 = h15 * v161
+    v298 = h16 * v157
+    v302 = h16 * v161
+    v306 = h15 * v86
+    v314 = (
+        (((((((v288 * v172) + (v288 * v175)) + (v292 * v172)) + (v292 * v175)) + ((v298 * v172) *
+        v175)) + ((v302 * v172) * v175)) + (((v306 * v50) * v4) * v11)) + (((v306 * v20) * v26) *
         v31)
     )
-    v416 = h15 * v192
-    v426 = h17 * v86
-    v435 = h17 * v192
-    v439 = (
-        ((((v415 + (((v416 * v50) * v4) * v11)) + (((v416 * v20) * v26) * v31)) + (((v426 * v50) *
-        v26) * v31)) + (((v426 * v20) * v4) * v11)) + (((v435 * v50) * v26) * v31)
+    v315 = h15 * v202
+    v325 = h17 * v86
+    v334 = h17 * v202
+    v338 = (
+        ((((v314 + (((v315 * v50) * v4) * v11)) + (((v315 * v20) * v26) * v31)) + (((v325 * v50) *
+        v26) * v31)) + (((v325 * v20) * v4) * v11)) + (((v334 * v50) * v26) * v31)
     )
-    v444 = h16 * v86
-    v460 = h16 * v192
-    v465 = (
-        ((((v439 + (((v435 * v20) * v4) * v11)) + ((((v444 * v50) * v168) * v4) * v11)) + ((((v444 *
-        v20) * v166) * v26) * v31)) + ((((v399 * v4) * v26) * v11) * v31)) + ((((v460 * v50) * v168)
+    v343 = h16 * v86
+    v359 = h16 * v202
+    v364 = (
+        ((((v338 + (((v334 * v20) * v4) * v11)) + ((((v343 * v50) * v175) * v4) * v11)) + ((((v343 *
+        v20) * v172) * v26) * v31)) + ((((v298 * v4) * v26) * v11) * v31)) + ((((v359 * v50) * v175)
         * v4) * v11)
     )
-    v477 = h18 * v86
-    v487 = (
-        (((v465 + ((((v460 * v20) * v166) * v26) * v31)) + ((((v403 * v4) * v26) * v11) * v31)) +
-        ((((v477 * v50) * v166) * v26) * v31)) + ((((v477 * v20) * v168) * v4) * v11)
+    v376 = h18 * v86
+    v386 = (
+        (((v364 + ((((v359 * v20) * v172) * v26) * v31)) + ((((v302 * v4) * v26) * v11) * v31)) +
+        ((((v376 * v50) * v172) * v26) * v31)) + ((((v376 * v20) * v175) * v4) * v11)
     )
-    v488 = h18 * v192
-    v498 = (v487 + ((((v488 * v50) * v166) * v26) * v31)) + ((((v488 * v20) * v168) * v4) * v11)
-    v499 = p4_hat * v498
-    v503 = h19 * v157
-    v508 = h20 * v161
-    v514 = h21 * v157
-    v519 = h22 * v161
-    v523 = h19 * v86
-    v524 = v523 * v50
-    v528 = v523 * v20
-    v531 = (
-        (((((((v503 * v166) + (v503 * v168)) + (v508 * v166)) + (v508 * v168)) + ((v514 * v166) *
-        v168)) + ((v519 * v166) * v168)) + ((v524 * v4) * v11)) + ((v528 * v26) * v31)
+    v387 = h18 * v202
+    v397 = (v386 + ((((v387 * v50) * v172) * v26) * v31)) + ((((v387 * v20) * v175) * v4) * v11)
+    v398 = p3_hat * v397
+    v413 = (
+        ((((h19 * v86) * v50) + ((h19 * v202) * v20)) + ((h20 * v86) * v20)) + ((h20 * v202) * v50)
     )
-    v532 = h19 * v192
-    v533 = v532 * v50
-    v537 = v532 * v20
-    v541 = h20 * v86
-    v542 = v541 * v50
-    v546 = v541 * v20
-    v550 = h20 * v192
-    v551 = v550 * v50
-    v555 = v550 * v20
-    v559 = h21 * v86
-    v560 = v559 * v50
-    v564 = (
-        ((((((v531 + ((v533 * v26) * v31)) + ((v537 * v4) * v11)) + ((v542 * v26) * v31)) + ((v546 *
-        v4) * v11)) + ((v551 * v4) * v11)) + ((v555 * v26) * v31)) + (((v560 * v168) * v4) * v11)
+    v416 = (h21 * v86) * v50
+    v427 = (h * v86) * v20
+    v438 = (h22 * v86) * v20
+    v441 = (
+        ((((((v413 + (v416 * v172)) + (v416 * v175)) + (((h21 * v157) * v26) * v31)) + (v427 *
+        v172)) + (v427 * v175)) + (((h * v157) * v4) * v11)) + ((v438 * v172) * v175)
     )
-    v565 = v559 * v20
-    v575 = h21 * v192
-    v576 = v575 * v50
-    v581 = v575 * v20
-    v586 = h22 * v86
-    v587 = v586 * v50
-    v591 = (
-        ((((v564 + (((v565 * v166) * v26) * v31)) + ((((v514 * v4) * v26) * v11) * v31)) + (((v576 *
-        v166) * v26) * v31)) + (((v581 * v168) * v4) * v11)) + (((v587 * v166) * v26) * v31)
-    )
-    v592 = v586 * v20
-    v597 = h22 * v192
-    v598 = v597 * v50
-    v603 = v597 * v20
-    v612 = (
-        (((v591 + (((v592 * v168) * v4) * v11)) + (((v598 * v168) * v4) * v11)) + (((v603 * v166) *
-        v26) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
-    )
-    v628 = (
-        ((((h23 * v86) * v50) + ((h23 * v192) * v20)) + ((h24 * v86) * v20)) + ((h24 * v192) * v50)
-    )
-    v631 = (h25 * v86) * v50
-    v642 = (h * v86) * v20
-    v653 = (h26 * v86) * v20
-    v656 = (
-        ((((((v628 + (v631 * v166)) + (v631 * v168)) + (((h25 * v157) * v26) * v31)) + (v642 *
-        v166)) + (v642 * v168)) + (((h * v157) * v4) * v11)) + ((v653 * v166) * v168)
-    )
-    v664 = (h27 * v86) * v50
-    v682 = (
-        ((((v656 + ((((h26 * v157) * v168) * v4) * v11)) + ((v664 * v166) * v168)) + ((((h27 * v157)
-        * v166) * v26) * v31)) + ((((v653 * v4) * v26) * v11) * v31)) + ((((v664 * v4) * v26) * v11)
+    v449 = (h23 * v86) * v50
+    v467 = (
+        ((((v441 + ((((h22 * v157) * v175) * v4) * v11)) + ((v449 * v172) * v175)) + ((((h23 * v157)
+        * v172) * v26) * v31)) + ((((v438 * v4) * v26) * v11) * v31)) + ((((v449 * v4) * v26) * v11)
         * v31)
     )
-    v687 = h28 * v86
-    v689 = h28 * v192
-    v693 = h29 * v86
-    v696 = h29 * v192
-    v701 = (h30 * v86) * v20
-    v712 = (h31 * v86) * v50
-    v716 = (
-        ((((((((v687 * v50) + (v689 * v50)) + (v693 * v20)) + (v696 * v20)) + (v701 * v166)) + (v701
-        * v168)) + (((h30 * v157) * v4) * v11)) + (v712 * v166)) + (v712 * v168)
+    v472 = h24 * v86
+    v474 = h24 * v202
+    v478 = h25 * v86
+    v481 = h25 * v202
+    v486 = (h26 * v86) * v20
+    v497 = (h27 * v86) * v50
+    v501 = (
+        ((((((((v472 * v50) + (v474 * v50)) + (v478 * v20)) + (v481 * v20)) + (v486 * v172)) + (v486
+        * v175)) + (((h26 * v157) * v4) * v11)) + (v497 * v172)) + (v497 * v175)
     )
-    v723 = (h32 * v86) * v20
-    v734 = (h33 * v86) * v50
-    v742 = (
-        ((((v716 + (((h31 * v157) * v26) * v31)) + ((v723 * v166) * v168)) + ((((h32 * v157) * v168)
-        * v4) * v11)) + ((v734 * v166) * v168)) + ((((h33 * v157) * v166) * v26) * v31)
+    v508 = (h28 * v86) * v20
+    v519 = (h29 * v86) * v50
+    v527 = (
+        ((((v501 + (((h27 * v157) * v26) * v31)) + ((v508 * v172) * v175)) + ((((h28 * v157) * v175)
+        * v4) * v11)) + ((v519 * v172) * v175)) + ((((h29 * v157) * v172) * v26) * v31)
     )
-    v752 = (v742 + ((((v723 * v4) * v26) * v11) * v31)) + ((((v734 * v4) * v26) * v11) * v31)
-    v759 = (
-        (((((((((h34 * v87) + (v157 * p1_hat)) + (v161 * p8_hat)) + v267) + (p3_hat * v384)) + v499)
-        + (p5_hat * v612)) + (p6_hat * v682)) + (p7_hat * v752)) + ((h35 * theta12_hat) * v75)
+    v537 = (v527 + ((((v508 * v4) * v26) * v11) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
+    v548 = (
+        ((((((((h30 * v87) + (v157 * p1_hat)) + (v161 * p6_hat)) + (p2_hat * v283)) + v398) +
+        (p4_hat * v467)) + (p5_hat * v537)) + ((h31 * theta12_hat) * v75)) + ((v202 * p7_hat) * v20)
     )
-    v765 = x_ - x_r
-    v769 = y - y_r
-    v777 = (h59 * v50) + (h60 * v20)
-    v779 = h63 * v20
-    v782 = h65 * v50
-    v785 = h42 * v50
-    v791 = h43 * v20
-    v797 = h47 * v20
-    v803 = h50 * v50
-    v807 = (
-        (((((((((v777 + v779) + v782) + (v785 * v166)) + (v785 * v168)) + (v791 * v166)) + (v791 *
-        v168)) + (v797 * v166)) + (v797 * v168)) + (v803 * v166)) + (v803 * v168)
+    v550 = x_ - x_r
+    v554 = y - y_r
+    v562 = (h55 * v50) + (h56 * v20)
+    v564 = h59 * v20
+    v567 = h61 * v50
+    v570 = h38 * v50
+    v576 = h39 * v20
+    v582 = h43 * v20
+    v588 = h46 * v50
+    v592 = (
+        (((((((((v562 + v564) + v567) + (v570 * v172)) + (v570 * v175)) + (v576 * v172)) + (v576 *
+        v175)) + (v582 * v172)) + (v582 * v175)) + (v588 * v172)) + (v588 * v175)
     )
-    v811 = ((h37 * v50) * v4) * v11
-    v815 = ((h37 * v20) * v26) * v31
-    v820 = ((h39 * v50) * v4) * v11
-    v824 = ((h39 * v20) * v26) * v31
-    v827 = h41 * v50
-    v829 = (v827 * v4) * v11
-    v831 = h41 * v20
-    v833 = (v831 * v26) * v31
-    v836 = h45 * v50
-    v838 = (v836 * v4) * v11
-    v840 = h45 * v20
-    v842 = (v840 * v26) * v31
-    v845 = h46 * v20
-    v850 = h49 * v50
-    v855 = h51 * v50
-    v860 = h52 * v20
-    v863 = (
-        (((((((((((v807 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v845 *
-        v166) * v168)) + ((v850 * v166) * v168)) + ((v855 * v166) * v168)) + ((v860 * v166) * v168)
+    v596 = ((h33 * v50) * v4) * v11
+    v600 = ((h33 * v20) * v26) * v31
+    v605 = ((h35 * v50) * v4) * v11
+    v609 = ((h35 * v20) * v26) * v31
+    v612 = h37 * v50
+    v614 = (v612 * v4) * v11
+    v616 = h37 * v20
+    v618 = (v616 * v26) * v31
+    v621 = h41 * v50
+    v623 = (v621 * v4) * v11
+    v625 = h41 * v20
+    v627 = (v625 * v26) * v31
+    v630 = h42 * v20
+    v635 = h45 * v50
+    v640 = h47 * v50
+    v645 = h48 * v20
+    v648 = (
+        (((((((((((v592 + v596) + v600) + v605) + v609) + v614) + v618) + v623) + v627) + ((v630 *
+        v172) * v175)) + ((v635 * v172) * v175)) + ((v640 * v172) * v175)) + ((v645 * v172) * v175)
     )
-    v865 = h54 * v50
-    v867 = (v865 * v26) * v31
-    v869 = h54 * v20
-    v871 = (v869 * v4) * v11
-    v874 = h56 * v50
-    v876 = (v874 * v26) * v31
-    v878 = h56 * v20
-    v880 = (v878 * v4) * v11
-    v885 = ((h61 * v50) * v26) * v31
-    v889 = ((h61 * v20) * v4) * v11
-    v894 = ((h64 * v50) * v26) * v31
-    v898 = ((h64 * v20) * v4) * v11
-    v904 = (((h38 * v50) * v168) * v4) * v11
-    v909 = (((h38 * v20) * v166) * v26) * v31
-    v915 = (((h40 * v50) * v168) * v4) * v11
-    v920 = (((h40 * v20) * v166) * v26) * v31
-    v923 = h44 * v50
-    v926 = ((v923 * v168) * v4) * v11
-    v928 = h44 * v20
-    v931 = ((v928 * v166) * v26) * v31
-    v934 = h48 * v50
-    v937 = ((v934 * v168) * v4) * v11
-    v939 = h48 * v20
-    v942 = ((v939 * v166) * v26) * v31
-    v945 = h55 * v50
-    v948 = ((v945 * v166) * v26) * v31
-    v950 = h55 * v20
-    v953 = ((v950 * v168) * v4) * v11
+    v650 = h50 * v50
+    v652 = (v650 * v26) * v31
+    v654 = h50 * v20
+    v656 = (v654 * v4) * v11
+    v659 = h52 * v50
+    v661 = (v659 * v26) * v31
+    v663 = h52 * v20
+    v665 = (v663 * v4) * v11
+    v670 = ((h57 * v50) * v26) * v31
+    v674 = ((h57 * v20) * v4) * v11
+    v679 = ((h60 * v50) * v26) * v31
+    v683 = ((h60 * v20) * v4) * v11
+    v689 = (((h34 * v50) * v175) * v4) * v11
+    v694 = (((h34 * v20) * v172) * v26) * v31
+    v700 = (((h36 * v50) * v175) * v4) * v11
+    v705 = (((h36 * v20) * v172) * v26) * v31
+    v708 = h40 * v50
+    v711 = ((v708 * v175) * v4) * v11
+    v713 = h40 * v20
+    v716 = ((v713 * v172) * v26) * v31
+    v719 = h44 * v50
+    v722 = ((v719 * v175) * v4) * v11
+    v724 = h44 * v20
+    v727 = ((v724 * v172) * v26) * v31
+    v730 = h51 * v50
+    v733 = ((v730 * v172) * v26) * v31
+    v735 = h51 * v20
+    v738 = ((v735 * v175) * v4) * v11
+    v739 = (
+        (((((((((((((((((v648 + v652) + v656) + v661) + v665) + v670) + v674) + v679) + v683) +
+        v689) + v694) + v700) + v705) + v711) + v716) + v722) + v727) + v733) + v738
+    )
+    v741 = h53 * v50
+    v744 = ((v741 * v172) * v26) * v31
+    v746 = h53 * v20
+    v749 = ((v746 * v175) * v4) * v11
+    v755 = (((h58 * v50) * v172) * v26) * v31
+    v760 = (((h58 * v20) * v175) * v4) * v11
+    v766 = (((h62 * v50) * v172) * v26) * v31
+    v771 = (((h62 * v20) * v175) * v4) * v11
+    v787 = (
+        ((((((((v739 + v744) + v749) + v755) + v760) + v766) + v771) + ((((v630 * v4) * v26) * v11)
+        * v31)) + ((((v635 * v4) * v26) * v11) * v31)) + ((((v640 * v4) * v26) * v11) * v31)
+    )
+    v797 = (h55 * v20) + (h56 * v50)
+    v808 = (v612 * v26) * v31
+    v811 = (v616 * v4) * v11
+    v814 = (v621 * v26) * v31
+    v817 = (v625 * v4) * v11
+    v820 = (v650 * v4) * v11
+    v823 = (v654 * v26) * v31
+    v826 = (v659 * v4) * v11
+    v829 = (v663 * v26) * v31
+    v832 = (
+        ((((((((((((((((v797 + v564) + v567) + (h63 * v20)) + v596) + v600) + v605) + v609) + v808)
+        + v811) + v814) + v817) + v820) + v823) + v826) + v829) + v670) + v674
+    )
+    v841 = ((v708 * v172) * v26) * v31
+    v845 = ((v713 * v175) * v4) * v11
+    v849 = ((v719 * v172) * v26) * v31
+    v853 = ((v724 * v175) * v4) * v11
+    v857 = ((v730 * v175) * v4) * v11
+    v861 = ((v735 * v172) * v26) * v31
+    v865 = ((v741 * v175) * v4) * v11
+    v869 = ((v746 * v172) * v26) * v31
+    v874 = (
+        (((((((((((((((((v832 + v679) + v683) + v689) + v694) + v700) + v705) + v841) + v845) +
+        v849) + v853) + v857) + v861) + v865) + v869) + v755) + v760) + v766) + v771
+    )
+    v878 = h33 * v172
+    v880 = h33 * v175
+    v882 = h35 * v172
+    v884 = h35 * v175
+    v895 = (h34 * v172) * v175
+    v898 = (h36 * v172) * v175
+    v899 = (
+        (((((((((h49 + v878) + v880) + v882) + v884) + (h37 * v172)) + (h37 * v175)) + (h41 * v172))
+        + (h41 * v175)) + v895) + v898
+    )
+    v907 = (h40 * v172) * v175
+    v913 = (h44 * v172) * v175
+    v925 = (
+        (((((((v899 + ((h38 * v26) * v31)) + ((h39 * v4) * v11)) + v907) + ((h43 * v4) * v11)) +
+        v913) + ((h46 * v26) * v31)) + (((h42 * v175) * v4) * v11)) + (((h45 * v172) * v26) * v31)
+    )
+    v937 = (((h34 * v4) * v26) * v11) * v31
+    v942 = (((h36 * v4) * v26) * v11) * v31
+    v947 = (((h40 * v4) * v26) * v11) * v31
+    v952 = (((h44 * v4) * v26) * v11) * v31
     v954 = (
-        (((((((((((((((((v863 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
-        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+        _m.sqrt(((((((v925 + (((h47 * v172) * v26) * v31)) + (((h48 * v175) * v4) * v11)) + v937) +
+        v942) + v947) + v952))
     )
-    v956 = h57 * v50
-    v959 = ((v956 * v166) * v26) * v31
-    v961 = h57 * v20
-    v964 = ((v961 * v168) * v4) * v11
-    v970 = (((h62 * v50) * v166) * v26) * v31
-    v975 = (((h62 * v20) * v168) * v4) * v11
-    v981 = (((h66 * v50) * v166) * v26) * v31
-    v986 = (((h66 * v20) * v168) * v4) * v11
-    v1002 = (
-        ((((((((v954 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v845 * v4) * v26) * v11)
-        * v31)) + ((((v850 * v4) * v26) * v11) * v31)) + ((((v855 * v4) * v26) * v11) * v31)
+    v955 = (
+        ((((v548 - ((theta11_hat * v550) * v4)) - ((theta11_hat * v554) * v11)) - (nu1 * (v787 +
+        ((((v645 * v4) * v26) * v11) * v31)))) - (nu2 * v874)) / v954
     )
-    v1012 = (h59 * v20) + (h60 * v50)
-    v1023 = (v827 * v26) * v31
-    v1026 = (v831 * v4) * v11
-    v1029 = (v836 * v26) * v31
-    v1032 = (v840 * v4) * v11
-    v1035 = (v865 * v4) * v11
-    v1038 = (v869 * v26) * v31
-    v1041 = (v874 * v4) * v11
-    v1044 = (v878 * v26) * v31
-    v1046 = (
-        (((((((((((((((v1012 + v779) + v782) + (h67 * v20)) + v811) + v815) + v820) + v824) + v1023)
-        + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    v976 = (
+        (((((((((((h54 + v878) + v880) + v882) + v884) + (h50 * v172)) + (h50 * v175)) + (h52 *
+        v172)) + (h52 * v175)) + v895) + v898) + ((h51 * v172) * v175)) + ((h53 * v172) * v175)
     )
-    v1056 = ((v923 * v166) * v26) * v31
-    v1060 = ((v928 * v168) * v4) * v11
-    v1064 = ((v934 * v166) * v26) * v31
-    v1068 = ((v939 * v168) * v4) * v11
-    v1072 = ((v945 * v168) * v4) * v11
-    v1076 = ((v950 * v166) * v26) * v31
-    v1080 = ((v956 * v168) * v4) * v11
-    v1084 = ((v961 * v166) * v26) * v31
-    v1087 = (
-        ((((((((((((((((v1046 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
-        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    v989 = (
+        ((((v976 + v937) + v942) + ((((h51 * v4) * v26) * v11) * v31)) + ((((h53 * v4) * v26) * v11)
+        * v31)) / v954
     )
-    v1091 = (
-        ((((v759 + ((v192 * p9_hat) * v20)) - ((theta11_hat * v765) * v4)) - ((theta11_hat * v769) *
-        v11)) - (nu1 * (v1002 + ((((v860 * v4) * v26) * v11) * v31)))) - (nu2 * ((v1087 + v981) +
-        v986))
+    v990 = nu2 - v202
+    v1005 = h13 * v157
+    v1009 = h14 * v161
+    v1015 = (
+        (((((((v171 + v178) + (v167 * v172)) + (v167 * v175)) + (v169 * v172)) + (v169 * v175)) +
+        ((v1005 * v172) * v175)) + ((v1009 * v172) * v175)) + ((v194 * v4) * v11)
     )
-    v1093 = h37 * v166
-    v1095 = h37 * v168
-    v1097 = h39 * v166
-    v1099 = h39 * v168
-    v1110 = (h38 * v166) * v168
-    v1113 = (h40 * v166) * v168
-    v1114 = (
-        (((((((((h53 + v1093) + v1095) + v1097) + v1099) + (h41 * v166)) + (h41 * v168)) + (h45 *
-        v166)) + (h45 * v168)) + v1110) + v1113
+    v1036 = (
+        ((((((v1015 + ((v198 * v26) * v31)) + ((v204 * v26) * v31)) + ((v208 * v4) * v11)) + ((v213
+        * v26) * v31)) + ((v217 * v4) * v11)) + ((v222 * v4) * v11)) + ((v226 * v26) * v31)
     )
-    v1122 = (h44 * v166) * v168
-    v1128 = (h48 * v166) * v168
-    v1140 = (
-        (((((((v1114 + ((h42 * v26) * v31)) + ((h43 * v4) * v11)) + v1122) + ((h47 * v4) * v11)) +
-        v1128) + ((h50 * v26) * v31)) + (((h46 * v168) * v4) * v11)) + (((h49 * v166) * v26) * v31)
+    v1057 = (
+        ((((v1036 + (((v231 * v175) * v4) * v11)) + (((v236 * v172) * v26) * v31)) + ((((v1005 * v4)
+        * v26) * v11) * v31)) + (((v242 * v172) * v26) * v31)) + (((v247 * v175) * v4) * v11)
     )
-    v1152 = (((h38 * v4) * v26) * v11) * v31
-    v1157 = (((h40 * v4) * v26) * v11) * v31
-    v1162 = (((h44 * v4) * v26) * v11) * v31
-    v1167 = (((h48 * v4) * v26) * v11) * v31
-    v1169 = (
-        _m.sqrt(((((((v1140 + (((h51 * v166) * v26) * v31)) + (((h52 * v168) * v4) * v11)) + v1152)
-        + v1157) + v1162) + v1167))
+    v1078 = (
+        ((((v1057 + (((v258 * v172) * v26) * v31)) + (((v263 * v175) * v4) * v11)) + (((v274 * v175)
+        * v4) * v11)) + (((v279 * v172) * v26) * v31)) + ((((v1009 * v4) * v26) * v11) * v31)
     )
-    v1170 = v1091 / v1169
-    v1191 = (
-        (((((((((((h58 + v1093) + v1095) + v1097) + v1099) + (h54 * v166)) + (h54 * v168)) + (h56 *
-        v166)) + (h56 * v168)) + v1110) + v1113) + ((h55 * v166) * v168)) + ((h57 * v166) * v168)
+    v1083 = (h21 * v202) * v20
+    v1093 = (h * v202) * v50
+    v1103 = (h22 * v202) * v50
+    v1106 = (
+        ((((((v413 + (v1083 * v172)) + (v1083 * v175)) + (((h21 * v161) * v4) * v11)) + (v1093 *
+        v172)) + (v1093 * v175)) + (((h * v161) * v26) * v31)) + ((v1103 * v172) * v175)
     )
-    v1204 = (
-        ((((v1191 + v1152) + v1157) + ((((h55 * v4) * v26) * v11) * v31)) + ((((h57 * v4) * v26) *
-        v11) * v31)) / v1169
-    )
-    v1205 = nu2 - v192
-    v1221 = h13 * v157
-    v1225 = h14 * v161
-    v1231 = (
-        (((((((v275 + v280) + (v271 * v166)) + (v271 * v168)) + (v273 * v166)) + (v273 * v168)) +
-        ((v1221 * v166) * v168)) + ((v1225 * v166) * v168)) + ((v296 * v4) * v11)
-    )
-    v1252 = (
-        ((((((v1231 + ((v300 * v26) * v31)) + ((v305 * v26) * v31)) + ((v309 * v4) * v11)) + ((v314
-        * v26) * v31)) + ((v318 * v4) * v11)) + ((v323 * v4) * v11)) + ((v327 * v26) * v31)
-    )
-    v1273 = (
-        ((((v1252 + (((v332 * v168) * v4) * v11)) + (((v337 * v166) * v26) * v31)) + ((((v1221 * v4)
-        * v26) * v11) * v31)) + (((v343 * v166) * v26) * v31)) + (((v348 * v168) * v4) * v11)
-    )
-    v1294 = (
-        ((((v1273 + (((v359 * v166) * v26) * v31)) + (((v364 * v168) * v4) * v11)) + (((v375 * v168)
-        * v4) * v11)) + (((v380 * v166) * v26) * v31)) + ((((v1225 * v4) * v26) * v11) * v31)
-    )
-    v1298 = h19 * v161
-    v1302 = h20 * v157
-    v1307 = h21 * v161
-    v1311 = h22 * v157
-    v1320 = (
-        (((((((v1298 * v166) + (v1298 * v168)) + (v1302 * v166)) + (v1302 * v168)) + ((v1307 * v166)
-        * v168)) + ((v1311 * v166) * v168)) + ((v524 * v26) * v31)) + ((v528 * v4) * v11)
-    )
-    v1342 = (
-        ((((((v1320 + ((v533 * v4) * v11)) + ((v537 * v26) * v31)) + ((v542 * v4) * v11)) + ((v546 *
-        v26) * v31)) + ((v551 * v26) * v31)) + ((v555 * v4) * v11)) + (((v560 * v166) * v26) * v31)
-    )
-    v1363 = (
-        ((((v1342 + (((v565 * v168) * v4) * v11)) + (((v576 * v168) * v4) * v11)) + (((v581 * v166)
-        * v26) * v31)) + ((((v1307 * v4) * v26) * v11) * v31)) + (((v587 * v168) * v4) * v11)
-    )
-    v1380 = (
-        (((v1363 + (((v592 * v166) * v26) * v31)) + ((((v1311 * v4) * v26) * v11) * v31)) + (((v598
-        * v166) * v26) * v31)) + (((v603 * v168) * v4) * v11)
-    )
-    v1384 = (h25 * v192) * v20
-    v1394 = (h * v192) * v50
-    v1404 = (h26 * v192) * v50
-    v1407 = (
-        ((((((v628 + (v1384 * v166)) + (v1384 * v168)) + (((h25 * v161) * v4) * v11)) + (v1394 *
-        v166)) + (v1394 * v168)) + (((h * v161) * v26) * v31)) + ((v1404 * v166) * v168)
-    )
-    v1414 = (h27 * v192) * v20
-    v1432 = (
-        ((((v1407 + ((((h26 * v161) * v166) * v26) * v31)) + ((v1414 * v166) * v168)) + ((((h27 *
-        v161) * v168) * v4) * v11)) + ((((v1404 * v4) * v26) * v11) * v31)) + ((((v1414 * v4) * v26)
+    v1113 = (h23 * v202) * v20
+    v1131 = (
+        ((((v1106 + ((((h22 * v161) * v172) * v26) * v31)) + ((v1113 * v172) * v175)) + ((((h23 *
+        v161) * v175) * v4) * v11)) + ((((v1103 * v4) * v26) * v11) * v31)) + ((((v1113 * v4) * v26)
         * v11) * v31)
     )
-    v1443 = (h30 * v192) * v50
-    v1453 = (h31 * v192) * v20
-    v1457 = (
-        ((((((((v687 * v20) + (v689 * v20)) + (v693 * v50)) + (v696 * v50)) + (v1443 * v166)) +
-        (v1443 * v168)) + (((h30 * v161) * v26) * v31)) + (v1453 * v166)) + (v1453 * v168)
+    v1142 = (h26 * v202) * v50
+    v1152 = (h27 * v202) * v20
+    v1156 = (
+        ((((((((v472 * v20) + (v474 * v20)) + (v478 * v50)) + (v481 * v50)) + (v1142 * v172)) +
+        (v1142 * v175)) + (((h26 * v161) * v26) * v31)) + (v1152 * v172)) + (v1152 * v175)
     )
-    v1463 = (h32 * v192) * v50
-    v1473 = (h33 * v192) * v20
-    v1481 = (
-        ((((v1457 + (((h31 * v161) * v4) * v11)) + ((v1463 * v166) * v168)) + ((((h32 * v161) *
-        v166) * v26) * v31)) + ((v1473 * v166) * v168)) + ((((h33 * v161) * v168) * v4) * v11)
+    v1162 = (h28 * v202) * v50
+    v1172 = (h29 * v202) * v20
+    v1180 = (
+        ((((v1156 + (((h27 * v161) * v4) * v11)) + ((v1162 * v172) * v175)) + ((((h28 * v161) *
+        v172) * v26) * v31)) + ((v1172 * v172) * v175)) + ((((h29 * v161) * v175) * v4) * v11)
     )
-    v1491 = (v1481 + ((((v1463 * v4) * v26) * v11) * v31)) + ((((v1473 * v4) * v26) * v11) * v31)
-    v1498 = (
-        (((((((((h34 * v1205) + (v157 * p8_hat)) + (v161 * p1_hat)) + v267) + (p3_hat * v1294)) +
-        v499) + (p5_hat * v1380)) + (p6_hat * v1432)) + (p7_hat * v1491)) + ((h36 * theta22_hat) *
-        v75)
+    v1190 = (v1180 + ((((v1162 * v4) * v26) * v11) * v31)) + ((((v1172 * v4) * v26) * v11) * v31)
+    v1200 = (
+        ((((((((h30 * v990) + (v157 * p6_hat)) + (v161 * p1_hat)) + (p2_hat * v1078)) + v398) +
+        (p4_hat * v1131)) + (p5_hat * v1190)) + ((h32 * theta22_hat) * v75)) - ((v86 * p7_hat) *
+        v20)
     )
-    v1509 = h63 * v50
-    v1511 = h65 * v20
-    v1528 = (
-        (((((((((((((((v777 + v1509) + v1511) + (h68 * v20)) + v811) + v815) + v820) + v824) +
-        v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    v1208 = h59 * v50
+    v1210 = h61 * v20
+    v1228 = (
+        ((((((((((((((((v562 + v1208) + v1210) + (h64 * v20)) + v596) + v600) + v605) + v609) +
+        v808) + v811) + v814) + v817) + v820) + v823) + v826) + v829) + v670) + v674
     )
-    v1545 = (
-        ((((((((((((((((v1528 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
-        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    v1246 = (
+        (((((((((((((((((v1228 + v679) + v683) + v689) + v694) + v700) + v705) + v841) + v845) +
+        v849) + v853) + v857) + v861) + v865) + v869) + v755) + v760) + v766) + v771
     )
-    v1552 = h42 * v20
-    v1557 = h43 * v50
-    v1562 = h47 * v50
-    v1567 = h50 * v20
-    v1571 = (
-        (((((((((v1012 + v1509) + v1511) + (v1552 * v166)) + (v1552 * v168)) + (v1557 * v166)) +
-        (v1557 * v168)) + (v1562 * v166)) + (v1562 * v168)) + (v1567 * v166)) + (v1567 * v168)
+    v1251 = h38 * v20
+    v1256 = h39 * v50
+    v1261 = h43 * v50
+    v1266 = h46 * v20
+    v1270 = (
+        (((((((((v797 + v1208) + v1210) + (v1251 * v172)) + (v1251 * v175)) + (v1256 * v172)) +
+        (v1256 * v175)) + (v1261 * v172)) + (v1261 * v175)) + (v1266 * v172)) + (v1266 * v175)
     )
-    v1580 = h46 * v50
-    v1584 = h49 * v20
-    v1588 = h51 * v20
-    v1592 = h52 * v50
-    v1595 = (
-        (((((((((((v1571 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v1580 *
-        v166) * v168)) + ((v1584 * v166) * v168)) + ((v1588 * v166) * v168)) + ((v1592 * v166) *
-        v168)
+    v1279 = h42 * v50
+    v1283 = h45 * v20
+    v1287 = h47 * v20
+    v1291 = h48 * v50
+    v1294 = (
+        (((((((((((v1270 + v596) + v600) + v605) + v609) + v614) + v618) + v623) + v627) + ((v1279 *
+        v172) * v175)) + ((v1283 * v172) * v175)) + ((v1287 * v172) * v175)) + ((v1291 * v172) *
+        v175)
     )
-    v1613 = (
-        (((((((((((((((((v1595 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
-        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+    v1312 = (
+        (((((((((((((((((v1294 + v652) + v656) + v661) + v665) + v670) + v674) + v679) + v683) +
+        v689) + v694) + v700) + v705) + v711) + v716) + v722) + v727) + v733) + v738
     )
-    v1634 = (
-        ((((((((v1613 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v1580 * v4) * v26) *
-        v11) * v31)) + ((((v1584 * v4) * v26) * v11) * v31)) + ((((v1588 * v4) * v26) * v11) * v31)
+    v1333 = (
+        ((((((((v1312 + v744) + v749) + v755) + v760) + v766) + v771) + ((((v1279 * v4) * v26) *
+        v11) * v31)) + ((((v1283 * v4) * v26) * v11) * v31)) + ((((v1287 * v4) * v26) * v11) * v31)
     )
-    v1641 = (
-        ((((v1498 - ((v86 * p9_hat) * v20)) - ((theta21_hat * v765) * v4)) - ((theta21_hat * v769) *
-        v11)) - (nu1 * ((v1545 + v981) + v986))) - (nu2 * (v1634 + ((((v1592 * v4) * v26) * v11) *
-        v31)))
+    v1342 = (
+        ((((v1200 - ((theta21_hat * v550) * v4)) - ((theta21_hat * v554) * v11)) - (nu1 * v1246)) -
+        (nu2 * (v1333 + ((((v1291 * v4) * v26) * v11) * v31)))) - (v989 * v955)
     )
-    v1665 = (
-        (((((((v1114 + ((h42 * v4) * v11)) + ((h43 * v26) * v31)) + v1122) + ((h47 * v26) * v31)) +
-        v1128) + ((h50 * v4) * v11)) + (((h46 * v166) * v26) * v31)) + (((h49 * v168) * v4) * v11)
+    v1364 = (
+        (((((((v899 + ((h38 * v4) * v11)) + ((h39 * v26) * v31)) + v907) + ((h43 * v26) * v31)) +
+        v913) + ((h46 * v4) * v11)) + (((h42 * v172) * v26) * v31)) + (((h45 * v175) * v4) * v11)
     )
-    v1680 = (
-        _m.sqrt((((((((v1665 + (((h51 * v168) * v4) * v11)) + (((h52 * v166) * v26) * v31)) + v1152)
-        + v1157) + v1162) + v1167) - (v1204 * v1204)))
+    v1379 = (
+        _m.sqrt((((((((v1364 + (((h47 * v175) * v4) * v11)) + (((h48 * v172) * v26) * v31)) + v937)
+        + v942) + v947) + v952) - (v989 * v989)))
     )
-    v1682 = ((v1641 - (v1204 * v1170)) / v1680) / v1680
-    o6 = ((v1170 - (v1204 * v1682)) / v1169)
-    v1697 = (v765 * v4) + (v769 * v11)
-    o13 = ((lambda_ * v87) * v1697)
-    o14 = ((h69 * v87) * v75)
-    o15 = ((lambda_ * v1205) * v1697)
-    o16 = ((h70 * v1205) * v75)
-    v1712 = h71 * v157
-    v1714 = h71 * v161
-    o17 = ((v1712 * v87) + (v1714 * v1205))
-    v1718 = h71 * v87
-    v1720 = h71 * v1205
-    o18 = ((v1718 * v266) + (v1720 * v266))
-    o19 = ((v1718 * v384) + (v1720 * v1294))
-    o20 = ((v1718 * v498) + (v1720 * v498))
-    o21 = ((v1718 * v612) + (v1720 * v1380))
-    o22 = ((v1718 * v682) + (v1720 * v1432))
-    o23 = ((v1718 * v752) + (v1720 * v1491))
-    o24 = ((v1712 * v1205) + (v1714 * v87))
-    o25 = ((((h71 * v192) * v20) * v87) + (((gamma * v86) * v20) * v1205))
+    v1381 = (v1342 / v1379) / v1379
+    o6 = ((v955 - (v989 * v1381)) / v954)
+    v1396 = (v550 * v4) + (v554 * v11)
+    o13 = ((lambda_ * v87) * v1396)
+    o14 = ((h65 * v87) * v75)
+    o15 = ((lambda_ * v990) * v1396)
+    o16 = ((h66 * v990) * v75)
+    v1411 = h67 * v157
+    v1413 = h67 * v161
+    o17 = ((v1411 * v87) + (v1413 * v990))
+    v1417 = h67 * v87
+    v1419 = h67 * v990
+    o18 = ((v1417 * v283) + (v1419 * v1078))
+    o19 = ((v1417 * v397) + (v1419 * v397))
+    o20 = ((v1417 * v467) + (v1419 * v1131))
+    o21 = ((v1417 * v537) + (v1419 * v1190))
+    o22 = ((v1411 * v990) + (v1413 * v87))
+    o23 = ((((h67 * v202) * v20) * v87) + (((gamma * v86) * v20) * v990))
     return [
-        v9, v14, v20, nu1, nu2, v50, o6, v1682, v94, v101, w_r, v91, v137, o13, o14, o15, o16, o17,
-        o18, o19, o20, o21, o22, o23, o24, o25
+        v9, v14, v20, nu1, nu2, v50, o6, v1381, v94, v101, w_r, v91, v137, o13, o14, o15, o16, o17,
+        o18, o19, o20, o21, o22, o23
     ]
 
 
@@ -6620,85 +6069,81 @@ def _closed_loop_rhs_pre_numpy(params):
     o16 = ((-2.0) / v45)
     o17 = (-v58)
     o18 = (2.0 / v45)
-    o20 = (-v44)
-    o21 = ((-2.0) * v44)
-    o22 = (2.0 * v44)
-    o23 = (0.5 * h)
-    o24 = (-(0.5 * h))
-    o25 = (-h)
-    o26 = ((-2.0) * h)
-    o27 = (2.0 * h)
-    v85 = 2.0 * v45
-    o28 = (h / v85)
-    o29 = (-(h / v85))
-    o30 = (h / v45)
-    o31 = (-(h / v45))
-    o32 = (((-2.0) * h) / v45)
-    o33 = ((2.0 * h) / v45)
-    o34 = (-k_d)
-    v105 = 1.0 / K2
-    o35 = (-v105)
-    v111 = r * r
-    o37 = (-(0.25 * (m_t * v111)))
-    o38 = (0.5 * (m_t * v111))
-    v122 = 4.0 * v45
-    o39 = ((I_t * v111) / v122)
-    o40 = (-((I_t * v111) / v85))
-    v131 = b * b
-    v132 = 4.0 * v131
-    o41 = (((m_t * v44) * v111) / v132)
-    o42 = (((h * m_t) * v111) / v5)
-    o43 = (-(((h * m_t) * v111) / v5))
-    v146 = 2.0 * v131
-    o44 = (-(((m_t * v44) * v111) / v146))
-    v153 = (4.0 * v45) * v131
-    v154 = ((I_t * v44) * v111) / v153
-    o45 = (-v154)
-    o46 = (((h * m_t) * v111) / b)
-    v164 = (2.0 * b) * v45
-    o47 = (((I_t * h) * v111) / v164)
-    v170 = (2.0 * v45) * v131
-    o48 = (((I_t * v44) * v111) / v170)
-    o49 = (-(((h * m_t) * v111) / b))
-    o50 = (-(((I_t * h) * v111) / v164))
-    v185 = b * v45
-    o51 = (((I_t * h) * v111) / v185)
-    o52 = (-(((I_t * h) * v111) / v185))
-    v199 = 0.25 * (m_c * v111)
-    v202 = 0.25 * (m_t * v111)
-    v213 = d * d
-    v220 = ((I_t * v44) * v111) / v153
-    o53 = (
-        ((((((I_w + (m_w * v111)) + v199) + v202) + ((I_m * v111) / v146)) + ((I_c * v111) / v132))
-        + (((m_c * v213) * v111) / v132)) + v220
+    o19 = (0.5 * h)
+    o20 = (-(0.5 * h))
+    o21 = (-h)
+    o22 = ((-2.0) * h)
+    o23 = (2.0 * h)
+    v78 = 2.0 * v45
+    o24 = (h / v78)
+    o25 = (-(h / v78))
+    o26 = (h / v45)
+    o27 = (-(h / v45))
+    o28 = (((-2.0) * h) / v45)
+    o29 = ((2.0 * h) / v45)
+    o30 = (-k_d)
+    v98 = 1.0 / K2
+    o31 = (-v98)
+    v104 = r * r
+    o33 = (-(0.25 * (m_t * v104)))
+    o34 = (0.5 * (m_t * v104))
+    v115 = 4.0 * v45
+    o35 = ((I_t * v104) / v115)
+    o36 = (-((I_t * v104) / v78))
+    v124 = b * b
+    v125 = 4.0 * v124
+    o37 = (((m_t * v44) * v104) / v125)
+    o38 = (((h * m_t) * v104) / v5)
+    o39 = (-(((h * m_t) * v104) / v5))
+    v139 = 2.0 * v124
+    o40 = (-(((m_t * v44) * v104) / v139))
+    v146 = (4.0 * v45) * v124
+    v147 = ((I_t * v44) * v104) / v146
+    o41 = (-v147)
+    o42 = (((h * m_t) * v104) / b)
+    v157 = (2.0 * b) * v45
+    o43 = (((I_t * h) * v104) / v157)
+    v163 = (2.0 * v45) * v124
+    o44 = (((I_t * v44) * v104) / v163)
+    o45 = (-(((h * m_t) * v104) / b))
+    o46 = (-(((I_t * h) * v104) / v157))
+    v178 = b * v45
+    o47 = (((I_t * h) * v104) / v178)
+    o48 = (-(((I_t * h) * v104) / v178))
+    v192 = 0.25 * (m_c * v104)
+    v195 = 0.25 * (m_t * v104)
+    v206 = d * d
+    v213 = ((I_t * v44) * v104) / v146
+    o49 = (
+        ((((((I_w + (m_w * v104)) + v192) + v195) + ((I_m * v104) / v139)) + ((I_c * v104) / v125))
+        + (((m_c * v206) * v104) / v125)) + v213
     )
-    o54 = (-(((m_t * v44) * v111) / v132))
-    o55 = (((m_t * v44) * v111) / v146)
-    o57 = (-(((I_t * v44) * v111) / v170))
-    o58 = (
-        ((((v199 + v202) - ((I_m * v111) / v146)) - ((I_c * v111) / v132)) - (((m_c * v213) * v111)
-        / v132)) - v154
+    o50 = (-(((m_t * v44) * v104) / v125))
+    o51 = (((m_t * v44) * v104) / v139)
+    o53 = (-(((I_t * v44) * v104) / v163))
+    o54 = (
+        ((((v192 + v195) - ((I_m * v104) / v139)) - ((I_c * v104) / v125)) - (((m_c * v206) * v104)
+        / v125)) - v147
     )
-    v253 = 4.0 * b
-    o59 = (-(((h * m_t) * v111) / v253))
-    o60 = (((h * m_t) * v111) / v253)
-    o62 = (-(0.5 * (m_t * v111)))
-    v269 = (4.0 * b) * v45
-    o63 = (-(((I_t * h) * v111) / v269))
-    o64 = (-((I_t * v111) / v122))
-    o65 = (((I_t * h) * v111) / v269)
-    o66 = ((I_t * v111) / v85)
-    o67 = (((d * m_c) * v111) / v5)
-    o68 = (-(((d * m_c) * v111) / v5))
-    o69 = (lambda_ / K2)
-    o70 = (-(lambda_ / K2))
-    o71 = (-gamma)
+    v246 = 4.0 * b
+    o55 = (-(((h * m_t) * v104) / v246))
+    o56 = (((h * m_t) * v104) / v246)
+    o58 = (-(0.5 * (m_t * v104)))
+    v262 = (4.0 * b) * v45
+    o59 = (-(((I_t * h) * v104) / v262))
+    o60 = (-((I_t * v104) / v115))
+    o61 = (((I_t * h) * v104) / v262)
+    o62 = ((I_t * v104) / v78)
+    o63 = (((d * m_c) * v104) / v5)
+    o64 = (-(((d * m_c) * v104) / v5))
+    o65 = (lambda_ / K2)
+    o66 = (-(lambda_ / K2))
+    o67 = (-gamma)
     return (
         _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v58, o16, o17, o18,
-        v44, o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, o32, o33, o34, o35, v105,
-        o37, o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, o52, o53, o54,
-        o55, v220, o57, o58, o59, o60, v202, o62, o63, o64, o65, o66, o67, o68, o69, o70, o71],
-        params.shape[0])
+        o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, v98, o33, o34, o35, o36,
+        o37, o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, v213, o53, o54,
+        o55, o56, v195, o58, o59, o60, o61, o62, o63, o64, o65, o66, o67], params.shape[0])
     )
 
 
@@ -6725,8 +6170,6 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     p5_hat = x[:, 21]
     p6_hat = x[:, 22]
     p7_hat = x[:, 23]
-    p8_hat = x[:, 24]
-    p9_hat = x[:, 25]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     v_r_dot = ref[:, 2]
@@ -6806,10 +6249,6 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     h65 = pre[:, 65]
     h66 = pre[:, 66]
     h67 = pre[:, 67]
-    h68 = pre[:, 68]
-    h69 = pre[:, 69]
-    h70 = pre[:, 70]
-    h71 = pre[:, 71]
     v2 = h0 * nu1
     v4 = _np.cos(phi)
     v7 = h0 * nu2
@@ -6861,478 +6300,380 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     )
     v157 = v117 + v156
     v161 = v117 - v156
-    v166 = v4 * v4
-    v168 = v26 * v26
-    v176 = (-2.0) * v157
-    v180 = (-2.0) * v161
-    v184 = v86 * v50
-    v188 = v86 * v20
-    v191 = (
-        (((((((v157 * v166) + (v157 * v168)) + (v161 * v166)) + (v161 * v168)) + ((v176 * v166) *
-        v168)) + ((v180 * v166) * v168)) + ((v184 * v4) * v11)) + ((v188 * v26) * v31)
+    v167 = h11 * v157
+    v169 = h12 * v161
+    v171 = h11 * v161
+    v172 = v4 * v4
+    v175 = v26 * v26
+    v178 = h12 * v157
+    v184 = h13 * v161
+    v189 = h14 * v157
+    v193 = h11 * v86
+    v194 = v193 * v50
+    v197 = (
+        (((((((v167 + v169) + (v171 * v172)) + (v171 * v175)) + (v178 * v172)) + (v178 * v175)) +
+        ((v184 * v172) * v175)) + ((v189 * v172) * v175)) + ((v194 * v26) * v31)
     )
-    v192 = v71 - v85
-    v193 = v192 * v50
-    v197 = v192 * v20
-    v213 = (-2.0) * v86
-    v218 = (
-        ((((((v191 + ((v193 * v4) * v11)) + ((v197 * v26) * v31)) - ((v184 * v26) * v31)) - ((v188 *
-        v4) * v11)) - ((v193 * v26) * v31)) - ((v197 * v4) * v11)) + ((((v213 * v50) * v168) * v4) *
-        v11)
+    v198 = v193 * v20
+    v202 = v71 - v85
+    v203 = h11 * v202
+    v204 = v203 * v50
+    v208 = v203 * v20
+    v212 = h12 * v86
+    v213 = v212 * v50
+    v217 = v212 * v20
+    v221 = h12 * v202
+    v222 = v221 * v50
+    v226 = v221 * v20
+    v229 = (
+        ((((((v197 + ((v198 * v4) * v11)) + ((v204 * v4) * v11)) + ((v208 * v26) * v31)) + ((v213 *
+        v4) * v11)) + ((v217 * v26) * v31)) + ((v222 * v26) * v31)) + ((v226 * v4) * v11)
     )
-    v229 = (-2.0) * v192
-    v239 = (
-        (((v218 + ((((v213 * v20) * v166) * v26) * v31)) + ((((v176 * v4) * v26) * v11) * v31)) +
-        ((((v229 * v50) * v168) * v4) * v11)) + ((((v229 * v20) * v166) * v26) * v31)
+    v230 = h13 * v86
+    v231 = v230 * v50
+    v236 = v230 * v20
+    v241 = h13 * v202
+    v242 = v241 * v50
+    v247 = v241 * v20
+    v256 = (
+        ((((v229 + (((v231 * v172) * v26) * v31)) + (((v236 * v175) * v4) * v11)) + (((v242 * v175)
+        * v4) * v11)) + (((v247 * v172) * v26) * v31)) + ((((v184 * v4) * v26) * v11) * v31)
     )
-    v245 = 2.0 * v86
-    v256 = 2.0 * v192
-    v261 = (
-        (((v239 + ((((v180 * v4) * v26) * v11) * v31)) + ((((v245 * v50) * v166) * v26) * v31)) +
-        ((((v245 * v20) * v168) * v4) * v11)) + ((((v256 * v50) * v166) * v26) * v31)
+    v257 = h14 * v86
+    v258 = v257 * v50
+    v263 = v257 * v20
+    v273 = h14 * v202
+    v274 = v273 * v50
+    v279 = v273 * v20
+    v283 = (
+        ((((v256 + (((v258 * v175) * v4) * v11)) + (((v263 * v172) * v26) * v31)) + ((((v189 * v4) *
+        v26) * v11) * v31)) + (((v274 * v172) * v26) * v31)) + (((v279 * v175) * v4) * v11)
     )
-    v266 = v261 + ((((v256 * v20) * v168) * v4) * v11)
-    v267 = p2_hat * v266
-    v271 = h11 * v157
-    v273 = h12 * v161
-    v275 = h11 * v161
-    v280 = h12 * v157
-    v286 = h13 * v161
-    v291 = h14 * v157
-    v295 = h11 * v86
-    v296 = v295 * v50
-    v299 = (
-        (((((((v271 + v273) + (v275 * v166)) + (v275 * v168)) + (v280 * v166)) + (v280 * v168)) +
-        ((v286 * v166) * v168)) + ((v291 * v166) * v168)) + ((v296 * v26) * v31)
-    )
-    v300 = v295 * v20
-    v304 = h11 * v192
-    v305 = v304 * v50
-    v309 = v304 * v20
-    v313 = h12 * v86
-    v314 = v313 * v50
-    v318 = v313 * v20
-    v322 = h12 * v192
-    v323 = v322 * v50
-    v327 = v322 * v20
-    v330 = (
-        ((((((v299 + ((v300 * v4) * v11)) + ((v305 * v4) * v11)) + ((v309 * v26) * v31)) + ((v314 *
-        v4) * v11)) + ((v318 * v26) * v31)) + ((v323 * v26) * v31)) + ((v327 * v4) * v11)
-    )
-    v331 = h13 * v86
-    v332 = v331 * v50
-    v337 = v331 * v20
-    v342 = h13 * v192
-    v343 = v342 * v50
-    v348 = v342 * v20
-    v357 = (
-        ((((v330 + (((v332 * v166) * v26) * v31)) + (((v337 * v168) * v4) * v11)) + (((v343 * v168)
-        * v4) * v11)) + (((v348 * v166) * v26) * v31)) + ((((v286 * v4) * v26) * v11) * v31)
-    )
-    v358 = h14 * v86
-    v359 = v358 * v50
-    v364 = v358 * v20
-    v374 = h14 * v192
-    v375 = v374 * v50
-    v380 = v374 * v20
-    v384 = (
-        ((((v357 + (((v359 * v168) * v4) * v11)) + (((v364 * v166) * v26) * v31)) + ((((v291 * v4) *
-        v26) * v11) * v31)) + (((v375 * v166) * v26) * v31)) + (((v380 * v168) * v4) * v11)
-    )
-    v389 = h15 * v157
-    v393 = h15 * v161
-    v399 = h16 * v157
-    v403 = h16 * v161
-    v407 = h15 * v86
-    v415 = (
-        (((((((v389 * v166) + (v389 * v168)) + (v393 * v166)) + (v393 * v168)) + ((v399 * v166) *
-        v168)) + ((v403 * v166) * v168)) + (((v407 * v50) * v4) * v11)) + (((v407 * v20) * v26) *
+    v288 = h15 * v157
+    v292 = h15 * v161
+    v298 = h16 * v157
+    v302 = h16 * v161
+    v306 = h15 * v86
+    v314 = (
+        (((((((v288 * v172) + (v288 * v175)) + (v292 * v172)) + (v292 * v175)) + ((v298 * v172) *
+        v175)) + ((v302 * v172) * v175)) + (((v306 * v50) * v4) * v11)) + (((v306 * v20) * v26) *
         v31)
     )
-    v416 = h15 * v192
-    v426 = h17 * v86
-    v435 = h17 * v192
-    v439 = (
-        ((((v415 + (((v416 * v50) * v4) * v11)) + (((v416 * v20) * v26) * v31)) + (((v426 * v50) *
-        v26) * v31)) + (((v426 * v20) * v4) * v11)) + (((v435 * v50) * v26) * v31)
+    v315 = h15 * v202
+    v325 = h17 * v86
+    v334 = h17 * v202
+    v338 = (
+        ((((v314 + (((v315 * v50) * v4) * v11)) + (((v315 * v20) * v26) * v31)) + (((v325 * v50) *
+        v26) * v31)) + (((v325 * v20) * v4) * v11)) + (((v334 * v50) * v26) * v31)
     )
-    v444 = h16 * v86
-    v460 = h16 * v192
-    v465 = (
-        ((((v439 + (((v435 * v20) * v4) * v11)) + ((((v444 * v50) * v168) * v4) * v11)) + ((((v444 *
-        v20) * v166) * v26) * v31)) + ((((v399 * v4) * v26) * v11) * v31)) + ((((v460 * v50) * v168)
+    v343 = h16 * v86
+    v359 = h16 * v202
+    v364 = (
+        ((((v338 + (((v334 * v20) * v4) * v11)) + ((((v343 * v50) * v175) * v4) * v11)) + ((((v343 *
+        v20) * v172) * v26) * v31)) + ((((v298 * v4) * v26) * v11) * v31)) + ((((v359 * v50) * v175)
         * v4) * v11)
     )
-    v477 = h18 * v86
-    v487 = (
-        (((v465 + ((((v460 * v20) * v166) * v26) * v31)) + ((((v403 * v4) * v26) * v11) * v31)) +
-        ((((v477 * v50) * v166) * v26) * v31)) + ((((v477 * v20) * v168) * v4) * v11)
+    v376 = h18 * v86
+    v386 = (
+        (((v364 + ((((v359 * v20) * v172) * v26) * v31)) + ((((v302 * v4) * v26) * v11) * v31)) +
+        ((((v376 * v50) * v172) * v26) * v31)) + ((((v376 * v20) * v175) * v4) * v11)
     )
-    v488 = h18 * v192
-    v498 = (v487 + ((((v488 * v50) * v166) * v26) * v31)) + ((((v488 * v20) * v168) * v4) * v11)
-    v499 = p4_hat * v498
-    v503 = h19 * v157
-    v508 = h20 * v161
-    v514 = h21 * v157
-    v519 = h22 * v161
-    v523 = h19 * v86
-    v524 = v523 * v50
-    v528 = v523 * v20
-    v531 = (
-        (((((((v503 * v166) + (v503 * v168)) + (v508 * v166)) + (v508 * v168)) + ((v514 * v166) *
-        v168)) + ((v519 * v166) * v168)) + ((v524 * v4) * v11)) + ((v528 * v26) * v31)
+    v387 = h18 * v202
+    v397 = (v386 + ((((v387 * v50) * v172) * v26) * v31)) + ((((v387 * v20) * v175) * v4) * v11)
+    v398 = p3_hat * v397
+    v413 = (
+        ((((h19 * v86) * v50) + ((h19 * v202) * v20)) + ((h20 * v86) * v20)) + ((h20 * v202) * v50)
     )
-    v532 = h19 * v192
-    v533 = v532 * v50
-    v537 = v532 * v20
-    v541 = h20 * v86
-    v542 = v541 * v50
-    v546 = v541 * v20
-    v550 = h20 * v192
-    v551 = v550 * v50
-    v555 = v550 * v20
-    v559 = h21 * v86
-    v560 = v559 * v50
-    v564 = (
-        ((((((v531 + ((v533 * v26) * v31)) + ((v537 * v4) * v11)) + ((v542 * v26) * v31)) + ((v546 *
-        v4) * v11)) + ((v551 * v4) * v11)) + ((v555 * v26) * v31)) + (((v560 * v168) * v4) * v11)
+    v416 = (h21 * v86) * v50
+    v427 = (h * v86) * v20
+    v438 = (h22 * v86) * v20
+    v441 = (
+        ((((((v413 + (v416 * v172)) + (v416 * v175)) + (((h21 * v157) * v26) * v31)) + (v427 *
+        v172)) + (v427 * v175)) + (((h * v157) * v4) * v11)) + ((v438 * v172) * v175)
     )
-    v565 = v559 * v20
-    v575 = h21 * v192
-    v576 = v575 * v50
-    v581 = v575 * v20
-    v586 = h22 * v86
-    v587 = v586 * v50
-    v591 = (
-        ((((v564 + (((v565 * v166) * v26) * v31)) + ((((v514 * v4) * v26) * v11) * v31)) + (((v576 *
-        v166) * v26) * v31)) + (((v581 * v168) * v4) * v11)) + (((v587 * v166) * v26) * v31)
-    )
-    v592 = v586 * v20
-    v597 = h22 * v192
-    v598 = v597 * v50
-    v603 = v597 * v20
-    v612 = (
-        (((v591 + (((v592 * v168) * v4) * v11)) + (((v598 * v168) * v4) * v11)) + (((v603 * v166) *
-        v26) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
-    )
-    v628 = (
-        ((((h23 * v86) * v50) + ((h23 * v192) * v20)) + ((h24 * v86) * v20)) + ((h24 * v192) * v50)
-    )
-    v631 = (h25 * v86) * v50
-    v642 = (h * v86) * v20
-    v653 = (h26 * v86) * v20
-    v656 = (
-        ((((((v628 + (v631 * v166)) + (v631 * v168)) + (((h25 * v157) * v26) * v31)) + (v642 *
-        v166)) + (v642 * v168)) + (((h * v157) * v4) * v11)) + ((v653 * v166) * v168)
-    )
-    v664 = (h27 * v86) * v50
-    v682 = (
-        ((((v656 + ((((h26 * v157) * v168) * v4) * v11)) + ((v664 * v166) * v168)) + ((((h27 * v157)
-        * v166) * v26) * v31)) + ((((v653 * v4) * v26) * v11) * v31)) + ((((v664 * v4) * v26) * v11)
+    v449 = (h23 * v86) * v50
+    v467 = (
+        ((((v441 + ((((h22 * v157) * v175) * v4) * v11)) + ((v449 * v172) * v175)) + ((((h23 * v157)
+        * v172) * v26) * v31)) + ((((v438 * v4) * v26) * v11) * v31)) + ((((v449 * v4) * v26) * v11)
         * v31)
     )
-    v687 = h28 * v86
-    v689 = h28 * v192
-    v693 = h29 * v86
-    v696 = h29 * v192
-    v701 = (h30 * v86) * v20
-    v712 = (h31 * v86) * v50
-    v716 = (
-        ((((((((v687 * v50) + (v689 * v50)) + (v693 * v20)) + (v696 * v20)) + (v701 * v166)) + (v701
-        * v168)) + (((h30 * v157) * v4) * v11)) + (v712 * v166)) + (v712 * v168)
+    v472 = h24 * v86
+    v474 = h24 * v202
+    v478 = h25 * v86
+    v481 = h25 * v202
+    v486 = (h26 * v86) * v20
+    v497 = (h27 * v86) * v50
+    v501 = (
+        ((((((((v472 * v50) + (v474 * v50)) + (v478 * v20)) + (v481 * v20)) + (v486 * v172)) + (v486
+        * v175)) + (((h26 * v157) * v4) * v11)) + (v497 * v172)) + (v497 * v175)
     )
-    v723 = (h32 * v86) * v20
-    v734 = (h33 * v86) * v50
-    v742 = (
-        ((((v716 + (((h31 * v157) * v26) * v31)) + ((v723 * v166) * v168)) + ((((h32 * v157) * v168)
-        * v4) * v11)) + ((v734 * v166) * v168)) + ((((h33 * v157) * v166) * v26) * v31)
+    v508 = (h28 * v86) * v20
+    v519 = (h29 * v86) * v50
+    v527 = (
+        ((((v501 + (((h27 * v157) * v26) * v31)) + ((v508 * v172) * v175)) + ((((h28 * v157) * v175)
+        * v4) * v11)) + ((v519 * v172) * v175)) + ((((h29 * v157) * v172) * v26) * v31)
     )
-    v752 = (v742 + ((((v723 * v4) * v26) * v11) * v31)) + ((((v734 * v4) * v26) * v11) * v31)
-    v759 = (
-        (((((((((h34 * v87) + (v157 * p1_hat)) + (v161 * p8_hat)) + v267) + (p3_hat * v384)) + v499)
-        + (p5_hat * v612)) + (p6_hat * v682)) + (p7_hat * v752)) + ((h35 * theta12_hat) * v75)
+    v537 = (v527 + ((((v508 * v4) * v26) * v11) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
+    v548 = (
+        ((((((((h30 * v87) + (v157 * p1_hat)) + (v161 * p6_hat)) + (p2_hat * v283)) + v398) +
+        (p4_hat * v467)) + (p5_hat * v537)) + ((h31 * theta12_hat) * v75)) + ((v202 * p7_hat) * v20)
     )
-    v765 = x_ - x_r
-    v769 = y - y_r
-    v777 = (h59 * v50) + (h60 * v20)
-    v779 = h63 * v20
-    v782 = h65 * v50
-    v785 = h42 * v50
-    v791 = h43 * v20
-    v797 = h47 * v20
-    v803 = h50 * v50
-    v807 = (
-        (((((((((v777 + v779) + v782) + (v785 * v166)) + (v785 * v168)) + (v791 * v166)) + (v791 *
-        v168)) + (v797 * v166)) + (v797 * v168)) + (v803 * v166)) + (v803 * v168)
+    v550 = x_ - x_r
+    v554 = y - y_r
+    v562 = (h55 * v50) + (h56 * v20)
+    v564 = h59 * v20
+    v567 = h61 * v50
+    v570 = h38 * v50
+    v576 = h39 * v20
+    v582 = h43 * v20
+    v588 = h46 * v50
+    v592 = (
+        (((((((((v562 + v564) + v567) + (v570 * v172)) + (v570 * v175)) + (v576 * v172)) + (v576 *
+        v175)) + (v582 * v172)) + (v582 * v175)) + (v588 * v172)) + (v588 * v175)
     )
-    v811 = ((h37 * v50) * v4) * v11
-    v815 = ((h37 * v20) * v26) * v31
-    v820 = ((h39 * v50) * v4) * v11
-    v824 = ((h39 * v20) * v26) * v31
-    v827 = h41 * v50
-    v829 = (v827 * v4) * v11
-    v831 = h41 * v20
-    v833 = (v831 * v26) * v31
-    v836 = h45 * v50
-    v838 = (v836 * v4) * v11
-    v840 = h45 * v20
-    v842 = (v840 * v26) * v31
-    v845 = h46 * v20
-    v850 = h49 * v50
-    v855 = h51 * v50
-    v860 = h52 * v20
-    v863 = (
-        (((((((((((v807 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v845 *
-        v166) * v168)) + ((v850 * v166) * v168)) + ((v855 * v166) * v168)) + ((v860 * v166) * v168)
+    v596 = ((h33 * v50) * v4) * v11
+    v600 = ((h33 * v20) * v26) * v31
+    v605 = ((h35 * v50) * v4) * v11
+    v609 = ((h35 * v20) * v26) * v31
+    v612 = h37 * v50
+    v614 = (v612 * v4) * v11
+    v616 = h37 * v20
+    v618 = (v616 * v26) * v31
+    v621 = h41 * v50
+    v623 = (v621 * v4) * v11
+    v625 = h41 * v20
+    v627 = (v625 * v26) * v31
+    v630 = h42 * v20
+    v635 = h45 * v50
+    v640 = h47 * v50
+    v645 = h48 * v20
+    v648 = (
+        (((((((((((v592 + v596) + v600) + v605) + v609) + v614) + v618) + v623) + v627) + ((v630 *
+        v172) * v175)) + ((v635 * v172) * v175)) + ((v640 * v172) * v175)) + ((v645 * v172) * v175)
     )
-    v865 = h54 * v50
-    v867 = (v865 * v26) * v31
-    v869 = h54 * v20
-    v871 = (v869 * v4) * v11
-    v874 = h56 * v50
-    v876 = (v874 * v26) * v31
-    v878 = h56 * v20
-    v880 = (v878 * v4) * v11
-    v885 = ((h61 * v50) * v26) * v31
-    v889 = ((h61 * v20) * v4) * v11
-    v894 = ((h64 * v50) * v26) * v31
-    v898 = ((h64 * v20) * v4) * v11
-    v904 = (((h38 * v50) * v168) * v4) * v11
-    v909 = (((h38 * v20) * v166) * v26) * v31
-    v915 = (((h40 * v50) * v168) * v4) * v11
-    v920 = (((h40 * v20) * v166) * v26) * v31
-    v923 = h44 * v50
-    v926 = ((v923 * v168) * v4) * v11
-    v928 = h44 * v20
-    v931 = ((v928 * v166) * v26) * v31
-    v934 = h48 * v50
-    v937 = ((v934 * v168) * v4) * v11
-    v939 = h48 * v20
-    v942 = ((v939 * v166) * v26) * v31
-    v945 = h55 * v50
-    v948 = ((v945 * v166) * v26) * v31
-    v950 = h55 * v20
-    v953 = ((v950 * v168) * v4) * v11
+    v650 = h50 * v50
+    v652 = (v650 * v26) * v31
+    v654 = h50 * v20
+    v656 = (v654 * v4) * v11
+    v659 = h52 * v50
+    v661 = (v659 * v26) * v31
+    v663 = h52 * v20
+    v665 = (v663 * v4) * v11
+    v670 = ((h57 * v50) * v26) * v31
+    v674 = ((h57 * v20) * v4) * v11
+    v679 = ((h60 * v50) * v26) * v31
+    v683 = ((h60 * v20) * v4) * v11
+    v689 = (((h34 * v50) * v175) * v4) * v11
+    v694 = (((h34 * v20) * v172) * v26) * v31
+    v700 = (((h36 * v50) * v175) * v4) * v11
+    v705 = (((h36 * v20) * v172) * v26) * v31
+    v708 = h40 * v50
+    v711 = ((v708 * v175) * v4) * v11
+    v713 = h40 * v20
+    v716 = ((v713 * v172) * v26) * v31
+    v719 = h44 * v50
+    v722 = ((v719 * v175) * v4) * v11
+    v724 = h44 * v20
+    v727 = ((v724 * v172) * v26) * v31
+    v730 = h51 * v50
+    v733 = ((v730 * v172) * v26) * v31
+    v735 = h51 * v20
+    v738 = ((v735 * v175) * v4) * v11
+    v739 = (
+        (((((((((((((((((v648 + v652) + v656) + v661) + v665) + v670) + v674) + v679) + v683) +
+        v689) + v694) + v700) + v705) + v711) + v716) + v722) + v727) + v733) + v738
+    )
+    v741 = h53 * v50
+    v744 = ((v741 * v172) * v26) * v31
+    v746 = h53 * v20
+    v749 = ((v746 * v175) * v4) * v11
+    v755 = (((h58 * v50) * v172) * v26) * v31
+    v760 = (((h58 * v20) * v175) * v4) * v11
+    v766 = (((h62 * v50) * v172) * v26) * v31
+    v771 = (((h62 * v20) * v175) * v4) * v11
+    v787 = (
+        ((((((((v739 + v744) + v749) + v755) + v760) + v766) + v771) + ((((v630 * v4) * v26) * v11)
+        * v31)) + ((((v635 * v4) * v26) * v11) * v31)) + ((((v640 * v4) * v26) * v11) * v31)
+    )
+    v797 = (h55 * v20) + (h56 * v50)
+    v808 = (v612 * v26) * v31
+    v811 = (v616 * v4) * v11
+    v814 = (v621 * v26) * v31
+    v817 = (v625 * v4) * v11
+    v820 = (v650 * v4) * v11
+    v823 = (v654 * v26) * v31
+    v826 = (v659 * v4) * v11
+    v829 = (v663 * v26) * v31
+    v832 = (
+        ((((((((((((((((v797 + v564) + v567) + (h63 * v20)) + v596) + v600) + v605) + v609) + v808)
+        + v811) + v814) + v817) + v820) + v823) + v826) + v829) + v670) + v674
+    )
+    v841 = ((v708 * v172) * v26) * v31
+    v845 = ((v713 * v175) * v4) * v11
+    v849 = ((v719 * v172) * v26) * v31
+    v853 = ((v724 * v175) * v4) * v11
+    v857 = ((v730 * v175) * v4) * v11
+    v861 = ((v735 * v172) * v26) * v31
+    v865 = ((v741 * v175) * v4) * v11
+    v869 = ((v746 * v172) * v26) * v31
+    v874 = (
+        (((((((((((((((((v832 + v679) + v683) + v689) + v694) + v700) + v705) + v841) + v845) +
+        v849) + v853) + v857) + v861) + v865) + v869) + v755) + v760) + v766) + v771
+    )
+    v878 = h33 * v172
+    v880 = h33 * v175
+    v882 = h35 * v172
+    v884 = h35 * v175
+    v895 = (h34 * v172) * v175
+    v898 = (h36 * v172) * v175
+    v899 = (
+        (((((((((h49 + v878) + v880) + v882) + v884) + (h37 * v172)) + (h37 * v175)) + (h41 * v172))
+        + (h41 * v175)) + v895) + v898
+    )
+    v907 = (h40 * v172) * v175
+    v913 = (h44 * v172) * v175
+    v925 = (
+        (((((((v899 + ((h38 * v26) * v31)) + ((h39 * v4) * v11)) + v907) + ((h43 * v4) * v11)) +
+        v913) + ((h46 * v26) * v31)) + (((h42 * v175) * v4) * v11)) + (((h45 * v172) * v26) * v31)
+    )
+    v937 = (((h34 * v4) * v26) * v11) * v31
+    v942 = (((h36 * v4) * v26) * v11) * v31
+    v947 = (((h40 * v4) * v26) * v11) * v31
+    v952 = (((h44 * v4) * v26) * v11) * v31
     v954 = (
-        (((((((((((((((((v863 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
-        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+        _np.sqrt(((((((v925 + (((h47 * v172) * v26) * v31)) + (((h48 * v175) * v4) * v11)) + v937) +
+        v942) + v947) + v952))
     )
-    v956 = h57 * v50
-    v959 = ((v956 * v166) * v26) * v31
-    v961 = h57 * v20
-    v964 = ((v961 * v168) * v4) * v11
-    v970 = (((h62 * v50) * v166) * v26) * v31
-    v975 = (((h62 * v20) * v168) * v4) * v11
-    v981 = (((h66 * v50) * v166) * v26) * v31
-    v986 = (((h66 * v20) * v168) * v4) * v11
-    v1002 = (
-        ((((((((v954 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v845 * v4) * v26) * v11)
-        * v31)) + ((((v850 * v4) * v26) * v11) * v31)) + ((((v855 * v4) * v26) * v11) * v31)
+    v955 = (
+        ((((v548 - ((theta11_hat * v550) * v4)) - ((theta11_hat * v554) * v11)) - (nu1 * (v787 +
+        ((((v645 * v4) * v26) * v11) * v31)))) - (nu2 * v874)) / v954
     )
-    v1012 = (h59 * v20) + (h60 * v50)
-    v1023 = (v827 * v26) * v31
-    v1026 = (v831 * v4) * v11
-    v1029 = (v836 * v26) * v31
-    v1032 = (v840 * v4) * v11
-    v1035 = (v865 * v4) * v11
-    v1038 = (v869 * v26) * v31
-    v1041 = (v874 * v4) * v11
-    v1044 = (v878 * v26) * v31
-    v1046 = (
-        (((((((((((((((v1012 + v779) + v782) + (h67 * v20)) + v811) + v815) + v820) + v824) + v1023)
-        + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    v976 = (
+        (((((((((((h54 + v878) + v880) + v882) + v884) + (h50 * v172)) + (h50 * v175)) + (h52 *
+        v172)) + (h52 * v175)) + v895) + v898) + ((h51 * v172) * v175)) + ((h53 * v172) * v175)
     )
-    v1056 = ((v923 * v166) * v26) * v31
-    v1060 = ((v928 * v168) * v4) * v11
-    v1064 = ((v934 * v166) * v26) * v31
-    v1068 = ((v939 * v168) * v4) * v11
-    v1072 = ((v945 * v168) * v4) * v11
-    v1076 = ((v950 * v166) * v26) * v31
-    v1080 = ((v956 * v168) * v4) * v11
-    v1084 = ((v961 * v166) * v26) * v31
-    v1087 = (
-        ((((((((((((((((v1046 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
-        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    v989 = (
+        ((((v976 + v937) + v942) + ((((h51 * v4) * v26) * v11) * v31)) + ((((h53 * v4) * v26) * v11)
+        * v31)) / v954
     )
-    v1091 = (
-        ((((v759 + ((v192 * p9_hat) * v20)) - ((theta11_hat * v765) * v4)) - ((theta11_hat * v769) *
-        v11)) - (nu1 * (v1002 + ((((v860 * v4) * v26) * v11) * v31)))) - (nu2 * ((v1087 + v981) +
-        v986))
+    v990 = nu2 - v202
+    v1005 = h13 * v157
+    v1009 = h14 * v161
+    v1015 = (
+        (((((((v171 + v178) + (v167 * v172)) + (v167 * v175)) + (v169 * v172)) + (v169 * v175)) +
+        ((v1005 * v172) * v175)) + ((v1009 * v172) * v175)) + ((v194 * v4) * v11)
     )
-    v1093 = h37 * v166
-    v1095 = h37 * v168
-    v1097 = h39 * v166
-    v1099 = h39 * v168
-    v1110 = (h38 * v166) * v168
-    v1113 = (h40 * v166) * v168
-    v1114 = (
-        (((((((((h53 + v1093) + v1095) + v1097) + v1099) + (h41 * v166)) + (h41 * v168)) + (h45 *
-        v166)) + (h45 * v168)) + v1110) + v1113
+    v1036 = (
+        ((((((v1015 + ((v198 * v26) * v31)) + ((v204 * v26) * v31)) + ((v208 * v4) * v11)) + ((v213
+        * v26) * v31)) + ((v217 * v4) * v11)) + ((v222 * v4) * v11)) + ((v226 * v26) * v31)
     )
-    v1122 = (h44 * v166) * v168
-    v1128 = (h48 * v166) * v168
-    v1140 = (
-        (((((((v1114 + ((h42 * v26) * v31)) + ((h43 * v4) * v11)) + v1122) + ((h47 * v4) * v11)) +
-        v1128) + ((h50 * v26) * v31)) + (((h46 * v168) * v4) * v11)) + (((h49 * v166) * v26) * v31)
+    v1057 = (
+        ((((v1036 + (((v231 * v175) * v4) * v11)) + (((v236 * v172) * v26) * v31)) + ((((v1005 * v4)
+        * v26) * v11) * v31)) + (((v242 * v172) * v26) * v31)) + (((v247 * v175) * v4) * v11)
     )
-    v1152 = (((h38 * v4) * v26) * v11) * v31
-    v1157 = (((h40 * v4) * v26) * v11) * v31
-    v1162 = (((h44 * v4) * v26) * v11) * v31
-    v1167 = (((h48 * v4) * v26) * v11) * v31
-    v1169 = (
-        _np.sqrt(((((((v1140 + (((h51 * v166) * v26) * v31)) + (((h52 * v168) * v4) * v11)) + v1152)
-        + v1157) + v1162) + v1167))
+    v1078 = (
+        ((((v1057 + (((v258 * v172) * v26) * v31)) + (((v263 * v175) * v4) * v11)) + (((v274 * v175)
+        * v4) * v11)) + (((v279 * v172) * v26) * v31)) + ((((v1009 * v4) * v26) * v11) * v31)
     )
-    v1170 = v1091 / v1169
-    v1191 = (
-        (((((((((((h58 + v1093) + v1095) + v1097) + v1099) + (h54 * v166)) + (h54 * v168)) + (h56 *
-        v166)) + (h56 * v168)) + v1110) + v1113) + ((h55 * v166) * v168)) + ((h57 * v166) * v168)
+    v1083 = (h21 * v202) * v20
+    v1093 = (h * v202) * v50
+    v1103 = (h22 * v202) * v50
+    v1106 = (
+        ((((((v413 + (v1083 * v172)) + (v1083 * v175)) + (((h21 * v161) * v4) * v11)) + (v1093 *
+        v172)) + (v1093 * v175)) + (((h * v161) * v26) * v31)) + ((v1103 * v172) * v175)
     )
-    v1204 = (
-        ((((v1191 + v1152) + v1157) + ((((h55 * v4) * v26) * v11) * v31)) + ((((h57 * v4) * v26) *
-        v11) * v31)) / v1169
-    )
-    v1205 = nu2 - v192
-    v1221 = h13 * v157
-    v1225 = h14 * v161
-    v1231 = (
-        (((((((v275 + v280) + (v271 * v166)) + (v271 * v168)) + (v273 * v166)) + (v273 * v168)) +
-        ((v1221 * v166) * v168)) + ((v1225 * v166) * v168)) + ((v296 * v4) * v11)
-    )
-    v1252 = (
-        ((((((v1231 + ((v300 * v26) * v31)) + ((v305 * v26) * v31)) + ((v309 * v4) * v11)) + ((v314
-        * v26) * v31)) + ((v318 * v4) * v11)) + ((v323 * v4) * v11)) + ((v327 * v26) * v31)
-    )
-    v1273 = (
-        ((((v1252 + (((v332 * v168) * v4) * v11)) + (((v337 * v166) * v26) * v31)) + ((((v1221 * v4)
-        * v26) * v11) * v31)) + (((v343 * v166) * v26) * v31)) + (((v348 * v168) * v4) * v11)
-    )
-    v1294 = (
-        ((((v1273 + (((v359 * v166) * v26) * v31)) + (((v364 * v168) * v4) * v11)) + (((v375 * v168)
-        * v4) * v11)) + (((v380 * v166) * v26) * v31)) + ((((v1225 * v4) * v26) * v11) * v31)
-    )
-    v1298 = h19 * v161
-    v1302 = h20 * v157
-    v1307 = h21 * v161
-    v1311 = h22 * v157
-    v1320 = (
-        (((((((v1298 * v166) + (v1298 * v168)) + (v1302 * v166)) + (v1302 * v168)) + ((v1307 * v166)
-        * v168)) + ((v1311 * v166) * v168)) + ((v524 * v26) * v31)) + ((v528 * v4) * v11)
-    )
-    v1342 = (
-        ((((((v1320 + ((v533 * v4) * v11)) + ((v537 * v26) * v31)) + ((v542 * v4) * v11)) + ((v546 *
-        v26) * v31)) + ((v551 * v26) * v31)) + ((v555 * v4) * v11)) + (((v560 * v166) * v26) * v31)
-    )
-    v1363 = (
-        ((((v1342 + (((v565 * v168) * v4) * v11)) + (((v576 * v168) * v4) * v11)) + (((v581 * v166)
-        * v26) * v31)) + ((((v1307 * v4) * v26) * v11) * v31)) + (((v587 * v168) * v4) * v11)
-    )
-    v1380 = (
-        (((v1363 + (((v592 * v166) * v26) * v31)) + ((((v1311 * v4) * v26) * v11) * v31)) + (((v598
-        * v166) * v26) * v31)) + (((v603 * v168) * v4) * v11)
-    )
-    v1384 = (h25 * v192) * v20
-    v1394 = (h * v192) * v50
-    v1404 = (h26 * v192) * v50
-    v1407 = (
-        ((((((v628 + (v1384 * v166)) + (v1384 * v168)) + (((h25 * v161) * v4) * v11)) + (v1394 *
-        v166)) + (v1394 * v168)) + (((h * v161) * v26) * v31)) + ((v1404 * v166) * v168)
-    )
-    v1414 = (h27 * v192) * v20
-    v1432 = (
-        ((((v1407 + ((((h26 * v161) * v166) * v26) * v31)) + ((v1414 * v166) * v168)) + ((((h27 *
-        v161) * v168) * v4) * v11)) + ((((v1404 * v4) * v26) * v11) * v31)) + ((((v1414 * v4) * v26)
+    v1113 = (h23 * v202) * v20
+    v1131 = (
+        ((((v1106 + ((((h22 * v161) * v172) * v26) * v31)) + ((v1113 * v172) * v175)) + ((((h23 *
+        v161) * v175) * v4) * v11)) + ((((v1103 * v4) * v26) * v11) * v31)) + ((((v1113 * v4) * v26)
         * v11) * v31)
     )
-    v1443 = (h30 * v192) * v50
-    v1453 = (h31 * v192) * v20
-    v1457 = (
-        ((((((((v687 * v20) + (v689 * v20)) + (v693 * v50)) + (v696 * v50)) + (v1443 * v166)) +
-        (v1443 * v168)) + (((h30 * v161) * v26) * v31)) + (v1453 * v166)) + (v1453 * v168)
+    v1142 = (h26 * v202) * v50
+    v1152 = (h27 * v202) * v20
+    v1156 = (
+        ((((((((v472 * v20) + (v474 * v20)) + (v478 * v50)) + (v481 * v50)) + (v1142 * v172)) +
+        (v1142 * v175)) + (((h26 * v161) * v26) * v31)) + (v1152 * v172)) + (v1152 * v175)
     )
-    v1463 = (h32 * v192) * v50
-    v1473 = (h33 * v192) * v20
-    v1481 = (
-        ((((v1457 + (((h31 * v161) * v4) * v11)) + ((v1463 * v166) * v168)) + ((((h32 * v161) *
-        v166) * v26) * v31)) + ((v1473 * v166) * v168)) + ((((h33 * v161) * v168) * v4) * v11)
+    v1162 = (h28 * v202) * v50
+    v1172 = (h29 * v202) * v20
+    v1180 = (
+        ((((v1156 + (((h27 * v161) * v4) * v11)) + ((v1162 * v172) * v175)) + ((((h28 * v161) *
+        v172) * v26) * v31)) + ((v1172 * v172) * v175)) + ((((h29 * v161) * v175) * v4) * v11)
     )
-    v1491 = (v1481 + ((((v1463 * v4) * v26) * v11) * v31)) + ((((v1473 * v4) * v26) * v11) * v31)
-    v1498 = (
-        (((((((((h34 * v1205) + (v157 * p8_hat)) + (v161 * p1_hat)) + v267) + (p3_hat * v1294)) +
-        v499) + (p5_hat * v1380)) + (p6_hat * v1432)) + (p7_hat * v1491)) + ((h36 * theta22_hat) *
-        v75)
+    v1190 = (v1180 + ((((v1162 * v4) * v26) * v11) * v31)) + ((((v1172 * v4) * v26) * v11) * v31)
+    v1200 = (
+        ((((((((h30 * v990) + (v157 * p6_hat)) + (v161 * p1_hat)) + (p2_hat * v1078)) + v398) +
+        (p4_hat * v1131)) + (p5_hat * v1190)) + ((h32 * theta22_hat) * v75)) - ((v86 * p7_hat) *
+        v20)
     )
-    v1509 = h63 * v50
-    v1511 = h65 * v20
-    v1528 = (
-        (((((((((((((((v777 + v1509) + v1511) + (h68 * v20)) + v811) + v815) + v820) + v824) +
-        v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+    v1208 = h59 * v50
+    v1210 = h61 * v20
+    v1228 = (
+        ((((((((((((((((v562 + v1208) + v1210) + (h64 * v20)) + v596) + v600) + v605) + v609) +
+        v808) + v811) + v814) + v817) + v820) + v823) + v826) + v829) + v670) + v674
     )
-    v1545 = (
-        ((((((((((((((((v1528 + v889) + v894) + v898) + v904) + v909) + v915) + v920) + v1056) +
-        v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+    v1246 = (
+        (((((((((((((((((v1228 + v679) + v683) + v689) + v694) + v700) + v705) + v841) + v845) +
+        v849) + v853) + v857) + v861) + v865) + v869) + v755) + v760) + v766) + v771
     )
-    v1552 = h42 * v20
-    v1557 = h43 * v50
-    v1562 = h47 * v50
-    v1567 = h50 * v20
-    v1571 = (
-        (((((((((v1012 + v1509) + v1511) + (v1552 * v166)) + (v1552 * v168)) + (v1557 * v166)) +
-        (v1557 * v168)) + (v1562 * v166)) + (v1562 * v168)) + (v1567 * v166)) + (v1567 * v168)
+    v1251 = h38 * v20
+    v1256 = h39 * v50
+    v1261 = h43 * v50
+    v1266 = h46 * v20
+    v1270 = (
+        (((((((((v797 + v1208) + v1210) + (v1251 * v172)) + (v1251 * v175)) + (v1256 * v172)) +
+        (v1256 * v175)) + (v1261 * v172)) + (v1261 * v175)) + (v1266 * v172)) + (v1266 * v175)
     )
-    v1580 = h46 * v50
-    v1584 = h49 * v20
-    v1588 = h51 * v20
-    v1592 = h52 * v50
-    v1595 = (
-        (((((((((((v1571 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) + ((v1580 *
-        v166) * v168)) + ((v1584 * v166) * v168)) + ((v1588 * v166) * v168)) + ((v1592 * v166) *
-        v168)
+    v1279 = h42 * v50
+    v1283 = h45 * v20
+    v1287 = h47 * v20
+    v1291 = h48 * v50
+    v1294 = (
+        (((((((((((v1270 + v596) + v600) + v605) + v609) + v614) + v618) + v623) + v627) + ((v1279 *
+        v172) * v175)) + ((v1283 * v172) * v175)) + ((v1287 * v172) * v175)) + ((v1291 * v172) *
+        v175)
     )
-    v1613 = (
-        (((((((((((((((((v1595 + v867) + v871) + v876) + v880) + v885) + v889) + v894) + v898) +
-        v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+    v1312 = (
+        (((((((((((((((((v1294 + v652) + v656) + v661) + v665) + v670) + v674) + v679) + v683) +
+        v689) + v694) + v700) + v705) + v711) + v716) + v722) + v727) + v733) + v738
     )
-    v1634 = (
-        ((((((((v1613 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v1580 * v4) * v26) *
-        v11) * v31)) + ((((v1584 * v4) * v26) * v11) * v31)) + ((((v1588 * v4) * v26) * v11) * v31)
+    v1333 = (
+        ((((((((v1312 + v744) + v749) + v755) + v760) + v766) + v771) + ((((v1279 * v4) * v26) *
+        v11) * v31)) + ((((v1283 * v4) * v26) * v11) * v31)) + ((((v1287 * v4) * v26) * v11) * v31)
     )
-    v1641 = (
-        ((((v1498 - ((v86 * p9_hat) * v20)) - ((theta21_hat * v765) * v4)) - ((theta21_hat * v769) *
-        v11)) - (nu1 * ((v1545 + v981) + v986))) - (nu2 * (v1634 + ((((v1592 * v4) * v26) * v11) *
-        v31)))
+    v1342 = (
+        ((((v1200 - ((theta21_hat * v550) * v4)) - ((theta21_hat * v554) * v11)) - (nu1 * v1246)) -
+        (nu2 * (v1333 + ((((v1291 * v4) * v26) * v11) * v31)))) - (v989 * v955)
     )
-    v1665 = (
-        (((((((v1114 + ((h42 * v4) * v11)) + ((h43 * v26) * v31)) + v1122) + ((h47 * v26) * v31)) +
-        v1128) + ((h50 * v4) * v11)) + (((h46 * v166) * v26) * v31)) + (((h49 * v168) * v4) * v11)
+    v1364 = (
+        (((((((v899 + ((h38 * v4) * v11)) + ((h39 * v26) * v31)) + v907) + ((h43 * v26) * v31)) +
+        v913) + ((h46 * v4) * v11)) + (((h42 * v172) * v26) * v31)) + (((h45 * v175) * v4) * v11)
     )
-    v1680 = (
-        _np.sqrt((((((((v1665 + (((h51 * v168) * v4) * v11)) + (((h52 * v166) * v26) * v31)) +
-        v1152) + v1157) + v1162) + v1167) - (v1204 * v1204)))
+    v1379 = (
+        _np.sqrt((((((((v1364 + (((h47 * v175) * v4) * v11)) + (((h48 * v172) * v26) * v31)) + v937)
+        + v942) + v947) + v952) - (v989 * v989)))
     )
-    v1682 = ((v1641 - (v1204 * v1170)) / v1680) / v1680
-    o6 = ((v1170 - (v1204 * v1682)) / v1169)
-    v1697 = (v765 * v4) + (v769 * v11)
-    o13 = ((lambda_ * v87) * v1697)
-    o14 = ((h69 * v87) * v75)
-    o15 = ((lambda_ * v1205) * v1697)
-    o16 = ((h70 * v1205) * v75)
-    v1712 = h71 * v157
-    v1714 = h71 * v161
-    o17 = ((v1712 * v87) + (v1714 * v1205))
-    v1718 = h71 * v87
-    v1720 = h71 * v1205
-    o18 = ((v1718 * v266) + (v1720 * v266))
-    o19 = ((v1718 * v384) + (v1720 * v1294))
-    o20 = ((v1718 * v498) + (v1720 * v498))
-    o21 = ((v1718 * v612) + (v1720 * v1380))
-    o22 = ((v1718 * v682) + (v1720 * v1432))
-    o23 = ((v1718 * v752) + (v1720 * v1491))
-    o24 = ((v1712 * v1205) + (v1714 * v87))
-    o25 = ((((h71 * v192) * v20) * v87) + (((gamma * v86) * v20) * v1205))
+    v1381 = (v1342 / v1379) / v1379
+    o6 = ((v955 - (v989 * v1381)) / v954)
+    v1396 = (v550 * v4) + (v554 * v11)
+    o13 = ((lambda_ * v87) * v1396)
+    o14 = ((h65 * v87) * v75)
+    o15 = ((lambda_ * v990) * v1396)
+    o16 = ((h66 * v990) * v75)
+    v1411 = h67 * v157
+    v1413 = h67 * v161
+    o17 = ((v1411 * v87) + (v1413 * v990))
+    v1417 = h67 * v87
+    v1419 = h67 * v990
+    o18 = ((v1417 * v283) + (v1419 * v1078))
+    o19 = ((v1417 * v397) + (v1419 * v397))
+    o20 = ((v1417 * v467) + (v1419 * v1131))
+    o21 = ((v1417 * v537) + (v1419 * v1190))
+    o22 = ((v1411 * v990) + (v1413 * v87))
+    o23 = ((((h67 * v202) * v20) * v87) + (((gamma * v86) * v20) * v990))
     return (
-        _stack([v9, v14, v20, nu1, nu2, v50, o6, v1682, v94, v101, w_r, v91, v137, o13, o14, o15,
-        o16, o17, o18, o19, o20, o21, o22, o23, o24, o25], x.shape[0])
+        _stack([v9, v14, v20, nu1, nu2, v50, o6, v1381, v94, v101, w_r, v91, v137, o13, o14, o15,
+        o16, o17, o18, o19, o20, o21, o22, o23], x.shape[0])
     )
 
 
@@ -7351,21 +6692,21 @@ def _closed_loop_rhs_remember(key):
     return memo
 
 
-_closed_loop_rhs_groups = (("x", 26), ("ref", 4), ("params", 21), )
+_closed_loop_rhs_groups = (("x", 24), ("ref", 4), ("params", 21), )
 
 
 def closed_loop_rhs(x, ref, params):
     """the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (26): closed-loop state [x, y, phi, theta_r, theta_l, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat]
+        x (24): closed-loop state [x, y, phi, theta_r, theta_l, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
         params (21): true physical parameters, then the design parameters [b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
 
 
-    Returns: array of shape (26,)
+    Returns: array of shape (24,)
     """
     try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
@@ -7377,8 +6718,8 @@ def closed_loop_rhs(x, ref, params):
             (
                 x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
                 theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
-                p6_hat, p7_hat, p8_hat, p9_hat
-            ) = _u26(x)
+                p6_hat, p7_hat
+            ) = _u24(x)
             v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
             (
                 _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta
@@ -7387,8 +6728,7 @@ def closed_loop_rhs(x, ref, params):
                 h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
                 h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35,
                 h36, h37, h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52,
-                h53, h54, h55, h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67, h68, h69,
-                h70, h71
+                h53, h54, h55, h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67
             ) = memo[2]
             v2 = h0 * nu1
             v4 = _m.cos(phi)
@@ -7441,523 +6781,416 @@ def closed_loop_rhs(x, ref, params):
             )
             v157 = v117 + v156
             v161 = v117 - v156
-            v166 = v4 * v4
-            v168 = v26 * v26
-            v176 = (-2.0) * v157
-            v180 = (-2.0) * v161
-            v184 = v86 * v50
-            v188 = v86 * v20
-            v191 = (
-                (((((((v157 * v166) + (v157 * v168)) + (v161 * v166)) + (v161 * v168)) + ((v176 *
-                v166) * v168)) + ((v180 * v166) * v168)) + ((v184 * v4) * v11)) + ((v188 * v26) *
-                v31)
+            v167 = h11 * v157
+            v169 = h12 * v161
+            v171 = h11 * v161
+            v172 = v4 * v4
+            v175 = v26 * v26
+            v178 = h12 * v157
+            v184 = h13 * v161
+            v189 = h14 * v157
+            v193 = h11 * v86
+            v194 = v193 * v50
+            v197 = (
+                (((((((v167 + v169) + (v171 * v172)) + (v171 * v175)) + (v178 * v172)) + (v178 *
+                v175)) + ((v184 * v172) * v175)) + ((v189 * v172) * v175)) + ((v194 * v26) * v31)
             )
-            v192 = v71 - v85
-            v193 = v192 * v50
-            v197 = v192 * v20
-            v213 = (-2.0) * v86
-            v218 = (
-                ((((((v191 + ((v193 * v4) * v11)) + ((v197 * v26) * v31)) - ((v184 * v26) * v31)) -
-                ((v188 * v4) * v11)) - ((v193 * v26) * v31)) - ((v197 * v4) * v11)) + ((((v213 *
-                v50) * v168) * v4) * v11)
-            )
-            v229 = (-2.0) * v192
-            v239 = (
-                (((v218 + ((((v213 * v20) * v166) * v26) * v31)) + ((((v176 * v4) * v26) * v11) *
-                v31)) + ((((v229 * v50) * v168) * v4) * v11)) + ((((v229 * v20) * v166) * v26) *
-                v31)
-            )
-            v245 = 2.0 * v86
-            v256 = 2.0 * v192
-            v261 = (
-                (((v239 + ((((v180 * v4) * v26) * v11) * v31)) + ((((v245 * v50) * v166) * v26) *
-                v31)) + ((((v245 * v20) * v168) * v4) * v11)) + ((((v256 * v50) * v166) * v26) *
-                v31)
-            )
-            v266 = v261 + ((((v256 * v20) * v168) * v4) * v11)
-            v267 = p2_hat * v266
-            v271 = h11 * v157
-            v273 = h12 * v161
-            v275 = h11 * v161
-            v280 = h12 * v157
-            v286 = h13 * v161
-            v291 = h14 * v157
-            v295 = h11 * v86
-            v296 = v295 * v50
-            v299 = (
-                (((((((v271 + v273) + (v275 * v166)) + (v275 * v168)) + (v280 * v166)) + (v280 *
-                v168)) + ((v286 * v166) * v168)) + ((v291 * v166) * v168)) + ((v296 * v26) * v31)
-            )
-            v300 = v295 * v20
-            v304 = h11 * v192
-            v305 = v304 * v50
-            v309 = v304 * v20
-            v313 = h12 * v86
-            v314 = v313 * v50
-            v318 = v313 * v20
-            v322 = h12 * v192
-            v323 = v322 * v50
-            v327 = v322 * v20
-            v330 = (
-                ((((((v299 + ((v300 * v4) * v11)) + ((v305 * v4) * v11)) + ((v309 * v26) * v31)) +
-                ((v314 * v4) * v11)) + ((v318 * v26) * v31)) + ((v323 * v26) * v31)) + ((v327 * v4)
+            v198 = v193 * v20
+            v202 = v71 - v85
+            v203 = h11 * v202
+            v204 = v203 * v50
+            v208 = v203 * v20
+            v212 = h12 * v86
+            v213 = v212 * v50
+            v217 = v212 * v20
+            v221 = h12 * v202
+            v222 = v221 * v50
+            v226 = v221 * v20
+            v229 = (
+                ((((((v197 + ((v198 * v4) * v11)) + ((v204 * v4) * v11)) + ((v208 * v26) * v31)) +
+                ((v213 * v4) * v11)) + ((v217 * v26) * v31)) + ((v222 * v26) * v31)) + ((v226 * v4)
                 * v11)
             )
-            v331 = h13 * v86
-            v332 = v331 * v50
-            v337 = v331 * v20
-            v342 = h13 * v192
-            v343 = v342 * v50
-            v348 = v342 * v20
-            v357 = (
-                ((((v330 + (((v332 * v166) * v26) * v31)) + (((v337 * v168) * v4) * v11)) + (((v343
-                * v168) * v4) * v11)) + (((v348 * v166) * v26) * v31)) + ((((v286 * v4) * v26) *
+            v230 = h13 * v86
+            v231 = v230 * v50
+            v236 = v230 * v20
+            v241 = h13 * v202
+            v242 = v241 * v50
+            v247 = v241 * v20
+            v256 = (
+                ((((v229 + (((v231 * v172) * v26) * v31)) + (((v236 * v175) * v4) * v11)) + (((v242
+                * v175) * v4) * v11)) + (((v247 * v172) * v26) * v31)) + ((((v184 * v4) * v26) *
                 v11) * v31)
             )
-            v358 = h14 * v86
-            v359 = v358 * v50
-            v364 = v358 * v20
-            v374 = h14 * v192
-            v375 = v374 * v50
-            v380 = v374 * v20
-            v384 = (
-                ((((v357 + (((v359 * v168) * v4) * v11)) + (((v364 * v166) * v26) * v31)) + ((((v291
-                * v4) * v26) * v11) * v31)) + (((v375 * v166) * v26) * v31)) + (((v380 * v168) * v4)
+            v257 = h14 * v86
+            v258 = v257 * v50
+            v263 = v257 * v20
+            v273 = h14 * v202
+            v274 = v273 * v50
+            v279 = v273 * v20
+            v283 = (
+                ((((v256 + (((v258 * v175) * v4) * v11)) + (((v263 * v172) * v26) * v31)) + ((((v189
+                * v4) * v26) * v11) * v31)) + (((v274 * v172) * v26) * v31)) + (((v279 * v175) * v4)
                 * v11)
             )
-            v389 = h15 * v157
-            v393 = h15 * v161
-            v399 = h16 * v157
-            v403 = h16 * v161
-            v407 = h15 * v86
-            v415 = (
-                (((((((v389 * v166) + (v389 * v168)) + (v393 * v166)) + (v393 * v168)) + ((v399 *
-                v166) * v168)) + ((v403 * v166) * v168)) + (((v407 * v50) * v4) * v11)) + (((v407 *
+            v288 = h15 * v157
+            v292 = h15 * v161
+            v298 = h16 * v157
+            v302 = h16 * v161
+            v306 = h15 * v86
+            v314 = (
+                (((((((v288 * v172) + (v288 * v175)) + (v292 * v172)) + (v292 * v175)) + ((v298 *
+                v172) * v175)) + ((v302 * v172) * v175)) + (((v306 * v50) * v4) * v11)) + (((v306 *
                 v20) * v26) * v31)
             )
-            v416 = h15 * v192
-            v426 = h17 * v86
-            v435 = h17 * v192
-            v439 = (
-                ((((v415 + (((v416 * v50) * v4) * v11)) + (((v416 * v20) * v26) * v31)) + (((v426 *
-                v50) * v26) * v31)) + (((v426 * v20) * v4) * v11)) + (((v435 * v50) * v26) * v31)
+            v315 = h15 * v202
+            v325 = h17 * v86
+            v334 = h17 * v202
+            v338 = (
+                ((((v314 + (((v315 * v50) * v4) * v11)) + (((v315 * v20) * v26) * v31)) + (((v325 *
+                v50) * v26) * v31)) + (((v325 * v20) * v4) * v11)) + (((v334 * v50) * v26) * v31)
             )
-            v444 = h16 * v86
-            v460 = h16 * v192
-            v465 = (
-                ((((v439 + (((v435 * v20) * v4) * v11)) + ((((v444 * v50) * v168) * v4) * v11)) +
-                ((((v444 * v20) * v166) * v26) * v31)) + ((((v399 * v4) * v26) * v11) * v31)) +
-                ((((v460 * v50) * v168) * v4) * v11)
+            v343 = h16 * v86
+            v359 = h16 * v202
+            v364 = (
+                ((((v338 + (((v334 * v20) * v4) * v11)) + ((((v343 * v50) * v175) * v4) * v11)) +
+                ((((v343 * v20) * v172) * v26) * v31)) + ((((v298 * v4) * v26) * v11) * v31)) +
+                ((((v359 * v50) * v175) * v4) * v11)
             )
-            v477 = h18 * v86
-            v487 = (
-                (((v465 + ((((v460 * v20) * v166) * v26) * v31)) + ((((v403 * v4) * v26) * v11) *
-                v31)) + ((((v477 * v50) * v166) * v26) * v31)) + ((((v477 * v20) * v168) * v4) *
+            v376 = h18 * v86
+            v386 = (
+                (((v364 + ((((v359 * v20) * v172) * v26) * v31)) + ((((v302 * v4) * v26) * v11) *
+                v31)) + ((((v376 * v50) * v172) * v26) * v31)) + ((((v376 * v20) * v175) * v4) *
                 v11)
             )
-            v488 = h18 * v192
-            v498 = (
-                (v487 + ((((v488 * v50) * v166) * v26) * v31)) + ((((v488 * v20) * v168) * v4) *
+            v387 = h18 * v202
+            v397 = (
+                (v386 + ((((v387 * v50) * v172) * v26) * v31)) + ((((v387 * v20) * v175) * v4) *
                 v11)
             )
-            v499 = p4_hat * v498
-            v503 = h19 * v157
-            v508 = h20 * v161
-            v514 = h21 * v157
-            v519 = h22 * v161
-            v523 = h19 * v86
-            v524 = v523 * v50
-            v528 = v523 * v20
-            v531 = (
-                (((((((v503 * v166) + (v503 * v168)) + (v508 * v166)) + (v508 * v168)) + ((v514 *
-                v166) * v168)) + ((v519 * v166) * v168)) + ((v524 * v4) * v11)) + ((v528 * v26) *
-                v31)
-            )
-            v532 = h19 * v192
-            v533 = v532 * v50
-            v537 = v532 * v20
-            v541 = h20 * v86
-            v542 = v541 * v50
-            v546 = v541 * v20
-            v550 = h20 * v192
-            v551 = v550 * v50
-            v555 = v550 * v20
-            v559 = h21 * v86
-            v560 = v559 * v50
-            v564 = (
-                ((((((v531 + ((v533 * v26) * v31)) + ((v537 * v4) * v11)) + ((v542 * v26) * v31)) +
-                ((v546 * v4) * v11)) + ((v551 * v4) * v11)) + ((v555 * v26) * v31)) + (((v560 *
-                v168) * v4) * v11)
-            )
-            v565 = v559 * v20
-            v575 = h21 * v192
-            v576 = v575 * v50
-            v581 = v575 * v20
-            v586 = h22 * v86
-            v587 = v586 * v50
-            v591 = (
-                ((((v564 + (((v565 * v166) * v26) * v31)) + ((((v514 * v4) * v26) * v11) * v31)) +
-                (((v576 * v166) * v26) * v31)) + (((v581 * v168) * v4) * v11)) + (((v587 * v166) *
-                v26) * v31)
-            )
-            v592 = v586 * v20
-            v597 = h22 * v192
-            v598 = v597 * v50
-            v603 = v597 * v20
-            v612 = (
-                (((v591 + (((v592 * v168) * v4) * v11)) + (((v598 * v168) * v4) * v11)) + (((v603 *
-                v166) * v26) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
-            )
-            v628 = (
-                ((((h23 * v86) * v50) + ((h23 * v192) * v20)) + ((h24 * v86) * v20)) + ((h24 * v192)
+            v398 = p3_hat * v397
+            v413 = (
+                ((((h19 * v86) * v50) + ((h19 * v202) * v20)) + ((h20 * v86) * v20)) + ((h20 * v202)
                 * v50)
             )
-            v631 = (h25 * v86) * v50
-            v642 = (h * v86) * v20
-            v653 = (h26 * v86) * v20
-            v656 = (
-                ((((((v628 + (v631 * v166)) + (v631 * v168)) + (((h25 * v157) * v26) * v31)) + (v642
-                * v166)) + (v642 * v168)) + (((h * v157) * v4) * v11)) + ((v653 * v166) * v168)
+            v416 = (h21 * v86) * v50
+            v427 = (h * v86) * v20
+            v438 = (h22 * v86) * v20
+            v441 = (
+                ((((((v413 + (v416 * v172)) + (v416 * v175)) + (((h21 * v157) * v26) * v31)) + (v427
+                * v172)) + (v427 * v175)) + (((h * v157) * v4) * v11)) + ((v438 * v172) * v175)
             )
-            v664 = (h27 * v86) * v50
-            v682 = (
-                ((((v656 + ((((h26 * v157) * v168) * v4) * v11)) + ((v664 * v166) * v168)) + ((((h27
-                * v157) * v166) * v26) * v31)) + ((((v653 * v4) * v26) * v11) * v31)) + ((((v664 *
+            v449 = (h23 * v86) * v50
+            v467 = (
+                ((((v441 + ((((h22 * v157) * v175) * v4) * v11)) + ((v449 * v172) * v175)) + ((((h23
+                * v157) * v172) * v26) * v31)) + ((((v438 * v4) * v26) * v11) * v31)) + ((((v449 *
                 v4) * v26) * v11) * v31)
             )
-            v687 = h28 * v86
-            v689 = h28 * v192
-            v693 = h29 * v86
-            v696 = h29 * v192
-            v701 = (h30 * v86) * v20
-            v712 = (h31 * v86) * v50
-            v716 = (
-                ((((((((v687 * v50) + (v689 * v50)) + (v693 * v20)) + (v696 * v20)) + (v701 * v166))
-                + (v701 * v168)) + (((h30 * v157) * v4) * v11)) + (v712 * v166)) + (v712 * v168)
+            v472 = h24 * v86
+            v474 = h24 * v202
+            v478 = h25 * v86
+            v481 = h25 * v202
+            v486 = (h26 * v86) * v20
+            v497 = (h27 * v86) * v50
+            v501 = (
+                ((((((((v472 * v50) + (v474 * v50)) + (v478 * v20)) + (v481 * v20)) + (v486 * v172))
+                + (v486 * v175)) + (((h26 * v157) * v4) * v11)) + (v497 * v172)) + (v497 * v175)
             )
-            v723 = (h32 * v86) * v20
-            v734 = (h33 * v86) * v50
-            v742 = (
-                ((((v716 + (((h31 * v157) * v26) * v31)) + ((v723 * v166) * v168)) + ((((h32 * v157)
-                * v168) * v4) * v11)) + ((v734 * v166) * v168)) + ((((h33 * v157) * v166) * v26) *
+            v508 = (h28 * v86) * v20
+            v519 = (h29 * v86) * v50
+            v527 = (
+                ((((v501 + (((h27 * v157) * v26) * v31)) + ((v508 * v172) * v175)) + ((((h28 * v157)
+                * v175) * v4) * v11)) + ((v519 * v172) * v175)) + ((((h29 * v157) * v172) * v26) *
                 v31)
             )
-            v752 = (
-                (v742 + ((((v723 * v4) * v26) * v11) * v31)) + ((((v734 * v4) * v26) * v11) * v31)
+            v537 = (
+                (v527 + ((((v508 * v4) * v26) * v11) * v31)) + ((((v519 * v4) * v26) * v11) * v31)
             )
-            v759 = (
-                (((((((((h34 * v87) + (v157 * p1_hat)) + (v161 * p8_hat)) + v267) + (p3_hat * v384))
-                + v499) + (p5_hat * v612)) + (p6_hat * v682)) + (p7_hat * v752)) + ((h35 *
-                theta12_hat) * v75)
+            v548 = (
+                ((((((((h30 * v87) + (v157 * p1_hat)) + (v161 * p6_hat)) + (p2_hat * v283)) + v398)
+                + (p4_hat * v467)) + (p5_hat * v537)) + ((h31 * theta12_hat) * v75)) + ((v202 *
+                p7_hat) * v20)
             )
-            v765 = x_ - x_r
-            v769 = y - y_r
-            v777 = (h59 * v50) + (h60 * v20)
-            v779 = h63 * v20
-            v782 = h65 * v50
-            v785 = h42 * v50
-            v791 = h43 * v20
-            v797 = h47 * v20
-            v803 = h50 * v50
-            v807 = (
-                (((((((((v777 + v779) + v782) + (v785 * v166)) + (v785 * v168)) + (v791 * v166)) +
-                (v791 * v168)) + (v797 * v166)) + (v797 * v168)) + (v803 * v166)) + (v803 * v168)
+            v550 = x_ - x_r
+            v554 = y - y_r
+            v562 = (h55 * v50) + (h56 * v20)
+            v564 = h59 * v20
+            v567 = h61 * v50
+            v570 = h38 * v50
+            v576 = h39 * v20
+            v582 = h43 * v20
+            v588 = h46 * v50
+            v592 = (
+                (((((((((v562 + v564) + v567) + (v570 * v172)) + (v570 * v175)) + (v576 * v172)) +
+                (v576 * v175)) + (v582 * v172)) + (v582 * v175)) + (v588 * v172)) + (v588 * v175)
             )
-            v811 = ((h37 * v50) * v4) * v11
-            v815 = ((h37 * v20) * v26) * v31
-            v820 = ((h39 * v50) * v4) * v11
-            v824 = ((h39 * v20) * v26) * v31
-            v827 = h41 * v50
-            v829 = (v827 * v4) * v11
-            v831 = h41 * v20
-            v833 = (v831 * v26) * v31
-            v836 = h45 * v50
-            v838 = (v836 * v4) * v11
-            v840 = h45 * v20
-            v842 = (v840 * v26) * v31
-            v845 = h46 * v20
-            v850 = h49 * v50
-            v855 = h51 * v50
-            v860 = h52 * v20
-            v863 = (
-                (((((((((((v807 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) +
-                ((v845 * v166) * v168)) + ((v850 * v166) * v168)) + ((v855 * v166) * v168)) + ((v860
-                * v166) * v168)
+            v596 = ((h33 * v50) * v4) * v11
+            v600 = ((h33 * v20) * v26) * v31
+            v605 = ((h35 * v50) * v4) * v11
+            v609 = ((h35 * v20) * v26) * v31
+            v612 = h37 * v50
+            v614 = (v612 * v4) * v11
+            v616 = h37 * v20
+            v618 = (v616 * v26) * v31
+            v621 = h41 * v50
+            v623 = (v621 * v4) * v11
+            v625 = h41 * v20
+            v627 = (v625 * v26) * v31
+            v630 = h42 * v20
+            v635 = h45 * v50
+            v640 = h47 * v50
+            v645 = h48 * v20
+            v648 = (
+                (((((((((((v592 + v596) + v600) + v605) + v609) + v614) + v618) + v623) + v627) +
+                ((v630 * v172) * v175)) + ((v635 * v172) * v175)) + ((v640 * v172) * v175)) + ((v645
+                * v172) * v175)
             )
-            v865 = h54 * v50
-            v867 = (v865 * v26) * v31
-            v869 = h54 * v20
-            v871 = (v869 * v4) * v11
-            v874 = h56 * v50
-            v876 = (v874 * v26) * v31
-            v878 = h56 * v20
-            v880 = (v878 * v4) * v11
-            v885 = ((h61 * v50) * v26) * v31
-            v889 = ((h61 * v20) * v4) * v11
-            v894 = ((h64 * v50) * v26) * v31
-            v898 = ((h64 * v20) * v4) * v11
-            v904 = (((h38 * v50) * v168) * v4) * v11
-            v909 = (((h38 * v20) * v166) * v26) * v31
-            v915 = (((h40 * v50) * v168) * v4) * v11
-            v920 = (((h40 * v20) * v166) * v26) * v31
-            v923 = h44 * v50
-            v926 = ((v923 * v168) * v4) * v11
-            v928 = h44 * v20
-            v931 = ((v928 * v166) * v26) * v31
-            v934 = h48 * v50
-            v937 = ((v934 * v168) * v4) * v11
-            v939 = h48 * v20
-            v942 = ((v939 * v166) * v26) * v31
-            v945 = h55 * v50
-            v948 = ((v945 * v166) * v26) * v31
-            v950 = h55 * v20
-            v953 = ((v950 * v168) * v4) * v11
+            v650 = h50 * v50
+            v652 = (v650 * v26) * v31
+            v654 = h50 * v20
+            v656 = (v654 * v4) * v11
+            v659 = h52 * v50
+            v661 = (v659 * v26) * v31
+            v663 = h52 * v20
+            v665 = (v663 * v4) * v11
+            v670 = ((h57 * v50) * v26) * v31
+            v674 = ((h57 * v20) * v4) * v11
+            v679 = ((h60 * v50) * v26) * v31
+            v683 = ((h60 * v20) * v4) * v11
+            v689 = (((h34 * v50) * v175) * v4) * v11
+            v694 = (((h34 * v20) * v172) * v26) * v31
+            v700 = (((h36 * v50) * v175) * v4) * v11
+            v705 = (((h36 * v20) * v172) * v26) * v31
+            v708 = h40 * v50
+            v711 = ((v708 * v175) * v4) * v11
+            v713 = h40 * v20
+            v716 = ((v713 * v172) * v26) * v31
+            v719 = h44 * v50
+            v722 = ((v719 * v175) * v4) * v11
+            v724 = h44 * v20
+            v727 = ((v724 * v172) * v26) * v31
+            v730 = h51 * v50
+            v733 = ((v730 * v172) * v26) * v31
+            v735 = h51 * v20
+            v738 = ((v735 * v175) * v4) * v11
+            v739 = (
+                (((((((((((((((((v648 + v652) + v656) + v661) + v665) + v670) + v674) + v679) +
+                v683) + v689) + v694) + v700) + v705) + v711) + v716) + v722) + v727) + v733) + v738
+            )
+            v741 = h53 * v50
+            v744 = ((v741 * v172) * v26) * v31
+            v746 = h53 * v20
+            v749 = ((v746 * v175) * v4) * v11
+            v755 = (((h58 * v50) * v172) * v26) * v31
+            v760 = (((h58 * v20) * v175) * v4) * v11
+            v766 = (((h62 * v50) * v172) * v26) * v31
+            v771 = (((h62 * v20) * v175) * v4) * v11
+            v787 = (
+                ((((((((v739 + v744) + v749) + v755) + v760) + v766) + v771) + ((((v630 * v4) * v26)
+                * v11) * v31)) + ((((v635 * v4) * v26) * v11) * v31)) + ((((v640 * v4) * v26) * v11)
+                * v31)
+            )
+            v797 = (h55 * v20) + (h56 * v50)
+            v808 = (v612 * v26) * v31
+            v811 = (v616 * v4) * v11
+            v814 = (v621 * v26) * v31
+            v817 = (v625 * v4) * v11
+            v820 = (v650 * v4) * v11
+            v823 = (v654 * v26) * v31
+            v826 = (v659 * v4) * v11
+            v829 = (v663 * v26) * v31
+            v832 = (
+                ((((((((((((((((v797 + v564) + v567) + (h63 * v20)) + v596) + v600) + v605) + v609)
+                + v808) + v811) + v814) + v817) + v820) + v823) + v826) + v829) + v670) + v674
+            )
+            v841 = ((v708 * v172) * v26) * v31
+            v845 = ((v713 * v175) * v4) * v11
+            v849 = ((v719 * v172) * v26) * v31
+            v853 = ((v724 * v175) * v4) * v11
+            v857 = ((v730 * v175) * v4) * v11
+            v861 = ((v735 * v172) * v26) * v31
+            v865 = ((v741 * v175) * v4) * v11
+            v869 = ((v746 * v172) * v26) * v31
+            v874 = (
+                (((((((((((((((((v832 + v679) + v683) + v689) + v694) + v700) + v705) + v841) +
+                v845) + v849) + v853) + v857) + v861) + v865) + v869) + v755) + v760) + v766) + v771
+            )
+            v878 = h33 * v172
+            v880 = h33 * v175
+            v882 = h35 * v172
+            v884 = h35 * v175
+            v895 = (h34 * v172) * v175
+            v898 = (h36 * v172) * v175
+            v899 = (
+                (((((((((h49 + v878) + v880) + v882) + v884) + (h37 * v172)) + (h37 * v175)) + (h41
+                * v172)) + (h41 * v175)) + v895) + v898
+            )
+            v907 = (h40 * v172) * v175
+            v913 = (h44 * v172) * v175
+            v925 = (
+                (((((((v899 + ((h38 * v26) * v31)) + ((h39 * v4) * v11)) + v907) + ((h43 * v4) *
+                v11)) + v913) + ((h46 * v26) * v31)) + (((h42 * v175) * v4) * v11)) + (((h45 * v172)
+                * v26) * v31)
+            )
+            v937 = (((h34 * v4) * v26) * v11) * v31
+            v942 = (((h36 * v4) * v26) * v11) * v31
+            v947 = (((h40 * v4) * v26) * v11) * v31
+            v952 = (((h44 * v4) * v26) * v11) * v31
             v954 = (
-                (((((((((((((((((v863 + v867) + v871) + v876) + v880) + v885) + v889) + v894) +
-                v898) + v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+                _m.sqrt(((((((v925 + (((h47 * v172) * v26) * v31)) + (((h48 * v175) * v4) * v11)) +
+                v937) + v942) + v947) + v952))
             )
-            v956 = h57 * v50
-            v959 = ((v956 * v166) * v26) * v31
-            v961 = h57 * v20
-            v964 = ((v961 * v168) * v4) * v11
-            v970 = (((h62 * v50) * v166) * v26) * v31
-            v975 = (((h62 * v20) * v168) * v4) * v11
-            v981 = (((h66 * v50) * v166) * v26) * v31
-            v986 = (((h66 * v20) * v168) * v4) * v11
-            v1002 = (
-                ((((((((v954 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v845 * v4) * v26)
-                * v11) * v31)) + ((((v850 * v4) * v26) * v11) * v31)) + ((((v855 * v4) * v26) * v11)
+            v955 = (
+                ((((v548 - ((theta11_hat * v550) * v4)) - ((theta11_hat * v554) * v11)) - (nu1 *
+                (v787 + ((((v645 * v4) * v26) * v11) * v31)))) - (nu2 * v874)) / v954
+            )
+            v976 = (
+                (((((((((((h54 + v878) + v880) + v882) + v884) + (h50 * v172)) + (h50 * v175)) +
+                (h52 * v172)) + (h52 * v175)) + v895) + v898) + ((h51 * v172) * v175)) + ((h53 *
+                v172) * v175)
+            )
+            v989 = (
+                ((((v976 + v937) + v942) + ((((h51 * v4) * v26) * v11) * v31)) + ((((h53 * v4) *
+                v26) * v11) * v31)) / v954
+            )
+            v990 = nu2 - v202
+            v1005 = h13 * v157
+            v1009 = h14 * v161
+            v1015 = (
+                (((((((v171 + v178) + (v167 * v172)) + (v167 * v175)) + (v169 * v172)) + (v169 *
+                v175)) + ((v1005 * v172) * v175)) + ((v1009 * v172) * v175)) + ((v194 * v4) * v11)
+            )
+            v1036 = (
+                ((((((v1015 + ((v198 * v26) * v31)) + ((v204 * v26) * v31)) + ((v208 * v4) * v11)) +
+                ((v213 * v26) * v31)) + ((v217 * v4) * v11)) + ((v222 * v4) * v11)) + ((v226 * v26)
                 * v31)
             )
-            v1012 = (h59 * v20) + (h60 * v50)
-            v1023 = (v827 * v26) * v31
-            v1026 = (v831 * v4) * v11
-            v1029 = (v836 * v26) * v31
-            v1032 = (v840 * v4) * v11
-            v1035 = (v865 * v4) * v11
-            v1038 = (v869 * v26) * v31
-            v1041 = (v874 * v4) * v11
-            v1044 = (v878 * v26) * v31
-            v1046 = (
-                (((((((((((((((v1012 + v779) + v782) + (h67 * v20)) + v811) + v815) + v820) + v824)
-                + v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+            v1057 = (
+                ((((v1036 + (((v231 * v175) * v4) * v11)) + (((v236 * v172) * v26) * v31)) +
+                ((((v1005 * v4) * v26) * v11) * v31)) + (((v242 * v172) * v26) * v31)) + (((v247 *
+                v175) * v4) * v11)
             )
-            v1056 = ((v923 * v166) * v26) * v31
-            v1060 = ((v928 * v168) * v4) * v11
-            v1064 = ((v934 * v166) * v26) * v31
-            v1068 = ((v939 * v168) * v4) * v11
-            v1072 = ((v945 * v168) * v4) * v11
-            v1076 = ((v950 * v166) * v26) * v31
-            v1080 = ((v956 * v168) * v4) * v11
-            v1084 = ((v961 * v166) * v26) * v31
-            v1087 = (
-                ((((((((((((((((v1046 + v889) + v894) + v898) + v904) + v909) + v915) + v920) +
-                v1056) + v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
-            )
-            v1091 = (
-                ((((v759 + ((v192 * p9_hat) * v20)) - ((theta11_hat * v765) * v4)) - ((theta11_hat *
-                v769) * v11)) - (nu1 * (v1002 + ((((v860 * v4) * v26) * v11) * v31)))) - (nu2 *
-                ((v1087 + v981) + v986))
-            )
-            v1093 = h37 * v166
-            v1095 = h37 * v168
-            v1097 = h39 * v166
-            v1099 = h39 * v168
-            v1110 = (h38 * v166) * v168
-            v1113 = (h40 * v166) * v168
-            v1114 = (
-                (((((((((h53 + v1093) + v1095) + v1097) + v1099) + (h41 * v166)) + (h41 * v168)) +
-                (h45 * v166)) + (h45 * v168)) + v1110) + v1113
-            )
-            v1122 = (h44 * v166) * v168
-            v1128 = (h48 * v166) * v168
-            v1140 = (
-                (((((((v1114 + ((h42 * v26) * v31)) + ((h43 * v4) * v11)) + v1122) + ((h47 * v4) *
-                v11)) + v1128) + ((h50 * v26) * v31)) + (((h46 * v168) * v4) * v11)) + (((h49 *
-                v166) * v26) * v31)
-            )
-            v1152 = (((h38 * v4) * v26) * v11) * v31
-            v1157 = (((h40 * v4) * v26) * v11) * v31
-            v1162 = (((h44 * v4) * v26) * v11) * v31
-            v1167 = (((h48 * v4) * v26) * v11) * v31
-            v1169 = (
-                _m.sqrt(((((((v1140 + (((h51 * v166) * v26) * v31)) + (((h52 * v168) * v4) * v11)) +
-                v1152) + v1157) + v1162) + v1167))
-            )
-            v1170 = v1091 / v1169
-            v1191 = (
-                (((((((((((h58 + v1093) + v1095) + v1097) + v1099) + (h54 * v166)) + (h54 * v168)) +
-                (h56 * v166)) + (h56 * v168)) + v1110) + v1113) + ((h55 * v166) * v168)) + ((h57 *
-                v166) * v168)
-            )
-            v1204 = (
-                ((((v1191 + v1152) + v1157) + ((((h55 * v4) * v26) * v11) * v31)) + ((((h57 * v4) *
-                v26) * v11) * v31)) / v1169
-            )
-            v1205 = nu2 - v192
-            v1221 = h13 * v157
-            v1225 = h14 * v161
-            v1231 = (
-                (((((((v275 + v280) + (v271 * v166)) + (v271 * v168)) + (v273 * v166)) + (v273 *
-                v168)) + ((v1221 * v166) * v168)) + ((v1225 * v166) * v168)) + ((v296 * v4) * v11)
-            )
-            v1252 = (
-                ((((((v1231 + ((v300 * v26) * v31)) + ((v305 * v26) * v31)) + ((v309 * v4) * v11)) +
-                ((v314 * v26) * v31)) + ((v318 * v4) * v11)) + ((v323 * v4) * v11)) + ((v327 * v26)
-                * v31)
-            )
-            v1273 = (
-                ((((v1252 + (((v332 * v168) * v4) * v11)) + (((v337 * v166) * v26) * v31)) +
-                ((((v1221 * v4) * v26) * v11) * v31)) + (((v343 * v166) * v26) * v31)) + (((v348 *
-                v168) * v4) * v11)
-            )
-            v1294 = (
-                ((((v1273 + (((v359 * v166) * v26) * v31)) + (((v364 * v168) * v4) * v11)) + (((v375
-                * v168) * v4) * v11)) + (((v380 * v166) * v26) * v31)) + ((((v1225 * v4) * v26) *
+            v1078 = (
+                ((((v1057 + (((v258 * v172) * v26) * v31)) + (((v263 * v175) * v4) * v11)) + (((v274
+                * v175) * v4) * v11)) + (((v279 * v172) * v26) * v31)) + ((((v1009 * v4) * v26) *
                 v11) * v31)
             )
-            v1298 = h19 * v161
-            v1302 = h20 * v157
-            v1307 = h21 * v161
-            v1311 = h22 * v157
-            v1320 = (
-                (((((((v1298 * v166) + (v1298 * v168)) + (v1302 * v166)) + (v1302 * v168)) + ((v1307
-                * v166) * v168)) + ((v1311 * v166) * v168)) + ((v524 * v26) * v31)) + ((v528 * v4) *
-                v11)
+            v1083 = (h21 * v202) * v20
+            v1093 = (h * v202) * v50
+            v1103 = (h22 * v202) * v50
+            v1106 = (
+                ((((((v413 + (v1083 * v172)) + (v1083 * v175)) + (((h21 * v161) * v4) * v11)) +
+                (v1093 * v172)) + (v1093 * v175)) + (((h * v161) * v26) * v31)) + ((v1103 * v172) *
+                v175)
             )
-            v1342 = (
-                ((((((v1320 + ((v533 * v4) * v11)) + ((v537 * v26) * v31)) + ((v542 * v4) * v11)) +
-                ((v546 * v26) * v31)) + ((v551 * v26) * v31)) + ((v555 * v4) * v11)) + (((v560 *
-                v166) * v26) * v31)
+            v1113 = (h23 * v202) * v20
+            v1131 = (
+                ((((v1106 + ((((h22 * v161) * v172) * v26) * v31)) + ((v1113 * v172) * v175)) +
+                ((((h23 * v161) * v175) * v4) * v11)) + ((((v1103 * v4) * v26) * v11) * v31)) +
+                ((((v1113 * v4) * v26) * v11) * v31)
             )
-            v1363 = (
-                ((((v1342 + (((v565 * v168) * v4) * v11)) + (((v576 * v168) * v4) * v11)) + (((v581
-                * v166) * v26) * v31)) + ((((v1307 * v4) * v26) * v11) * v31)) + (((v587 * v168) *
+            v1142 = (h26 * v202) * v50
+            v1152 = (h27 * v202) * v20
+            v1156 = (
+                ((((((((v472 * v20) + (v474 * v20)) + (v478 * v50)) + (v481 * v50)) + (v1142 *
+                v172)) + (v1142 * v175)) + (((h26 * v161) * v26) * v31)) + (v1152 * v172)) + (v1152
+                * v175)
+            )
+            v1162 = (h28 * v202) * v50
+            v1172 = (h29 * v202) * v20
+            v1180 = (
+                ((((v1156 + (((h27 * v161) * v4) * v11)) + ((v1162 * v172) * v175)) + ((((h28 *
+                v161) * v172) * v26) * v31)) + ((v1172 * v172) * v175)) + ((((h29 * v161) * v175) *
                 v4) * v11)
             )
-            v1380 = (
-                (((v1363 + (((v592 * v166) * v26) * v31)) + ((((v1311 * v4) * v26) * v11) * v31)) +
-                (((v598 * v166) * v26) * v31)) + (((v603 * v168) * v4) * v11)
-            )
-            v1384 = (h25 * v192) * v20
-            v1394 = (h * v192) * v50
-            v1404 = (h26 * v192) * v50
-            v1407 = (
-                ((((((v628 + (v1384 * v166)) + (v1384 * v168)) + (((h25 * v161) * v4) * v11)) +
-                (v1394 * v166)) + (v1394 * v168)) + (((h * v161) * v26) * v31)) + ((v1404 * v166) *
-                v168)
-            )
-            v1414 = (h27 * v192) * v20
-            v1432 = (
-                ((((v1407 + ((((h26 * v161) * v166) * v26) * v31)) + ((v1414 * v166) * v168)) +
-                ((((h27 * v161) * v168) * v4) * v11)) + ((((v1404 * v4) * v26) * v11) * v31)) +
-                ((((v1414 * v4) * v26) * v11) * v31)
-            )
-            v1443 = (h30 * v192) * v50
-            v1453 = (h31 * v192) * v20
-            v1457 = (
-                ((((((((v687 * v20) + (v689 * v20)) + (v693 * v50)) + (v696 * v50)) + (v1443 *
-                v166)) + (v1443 * v168)) + (((h30 * v161) * v26) * v31)) + (v1453 * v166)) + (v1453
-                * v168)
-            )
-            v1463 = (h32 * v192) * v50
-            v1473 = (h33 * v192) * v20
-            v1481 = (
-                ((((v1457 + (((h31 * v161) * v4) * v11)) + ((v1463 * v166) * v168)) + ((((h32 *
-                v161) * v166) * v26) * v31)) + ((v1473 * v166) * v168)) + ((((h33 * v161) * v168) *
-                v4) * v11)
-            )
-            v1491 = (
-                (v1481 + ((((v1463 * v4) * v26) * v11) * v31)) + ((((v1473 * v4) * v26) * v11) *
+            v1190 = (
+                (v1180 + ((((v1162 * v4) * v26) * v11) * v31)) + ((((v1172 * v4) * v26) * v11) *
                 v31)
             )
-            v1498 = (
-                (((((((((h34 * v1205) + (v157 * p8_hat)) + (v161 * p1_hat)) + v267) + (p3_hat *
-                v1294)) + v499) + (p5_hat * v1380)) + (p6_hat * v1432)) + (p7_hat * v1491)) + ((h36
-                * theta22_hat) * v75)
+            v1200 = (
+                ((((((((h30 * v990) + (v157 * p6_hat)) + (v161 * p1_hat)) + (p2_hat * v1078)) +
+                v398) + (p4_hat * v1131)) + (p5_hat * v1190)) + ((h32 * theta22_hat) * v75)) - ((v86
+                * p7_hat) * v20)
             )
-            v1509 = h63 * v50
-            v1511 = h65 * v20
-            v1528 = (
-                (((((((((((((((v777 + v1509) + v1511) + (h68 * v20)) + v811) + v815) + v820) + v824)
-                + v1023) + v1026) + v1029) + v1032) + v1035) + v1038) + v1041) + v1044) + v885
+            v1208 = h59 * v50
+            v1210 = h61 * v20
+            v1228 = (
+                ((((((((((((((((v562 + v1208) + v1210) + (h64 * v20)) + v596) + v600) + v605) +
+                v609) + v808) + v811) + v814) + v817) + v820) + v823) + v826) + v829) + v670) + v674
             )
-            v1545 = (
-                ((((((((((((((((v1528 + v889) + v894) + v898) + v904) + v909) + v915) + v920) +
-                v1056) + v1060) + v1064) + v1068) + v1072) + v1076) + v1080) + v1084) + v970) + v975
+            v1246 = (
+                (((((((((((((((((v1228 + v679) + v683) + v689) + v694) + v700) + v705) + v841) +
+                v845) + v849) + v853) + v857) + v861) + v865) + v869) + v755) + v760) + v766) + v771
             )
-            v1552 = h42 * v20
-            v1557 = h43 * v50
-            v1562 = h47 * v50
-            v1567 = h50 * v20
-            v1571 = (
-                (((((((((v1012 + v1509) + v1511) + (v1552 * v166)) + (v1552 * v168)) + (v1557 *
-                v166)) + (v1557 * v168)) + (v1562 * v166)) + (v1562 * v168)) + (v1567 * v166)) +
-                (v1567 * v168)
+            v1251 = h38 * v20
+            v1256 = h39 * v50
+            v1261 = h43 * v50
+            v1266 = h46 * v20
+            v1270 = (
+                (((((((((v797 + v1208) + v1210) + (v1251 * v172)) + (v1251 * v175)) + (v1256 *
+                v172)) + (v1256 * v175)) + (v1261 * v172)) + (v1261 * v175)) + (v1266 * v172)) +
+                (v1266 * v175)
             )
-            v1580 = h46 * v50
-            v1584 = h49 * v20
-            v1588 = h51 * v20
-            v1592 = h52 * v50
-            v1595 = (
-                (((((((((((v1571 + v811) + v815) + v820) + v824) + v829) + v833) + v838) + v842) +
-                ((v1580 * v166) * v168)) + ((v1584 * v166) * v168)) + ((v1588 * v166) * v168)) +
-                ((v1592 * v166) * v168)
+            v1279 = h42 * v50
+            v1283 = h45 * v20
+            v1287 = h47 * v20
+            v1291 = h48 * v50
+            v1294 = (
+                (((((((((((v1270 + v596) + v600) + v605) + v609) + v614) + v618) + v623) + v627) +
+                ((v1279 * v172) * v175)) + ((v1283 * v172) * v175)) + ((v1287 * v172) * v175)) +
+                ((v1291 * v172) * v175)
             )
-            v1613 = (
-                (((((((((((((((((v1595 + v867) + v871) + v876) + v880) + v885) + v889) + v894) +
-                v898) + v904) + v909) + v915) + v920) + v926) + v931) + v937) + v942) + v948) + v953
+            v1312 = (
+                (((((((((((((((((v1294 + v652) + v656) + v661) + v665) + v670) + v674) + v679) +
+                v683) + v689) + v694) + v700) + v705) + v711) + v716) + v722) + v727) + v733) + v738
             )
-            v1634 = (
-                ((((((((v1613 + v959) + v964) + v970) + v975) + v981) + v986) + ((((v1580 * v4) *
-                v26) * v11) * v31)) + ((((v1584 * v4) * v26) * v11) * v31)) + ((((v1588 * v4) * v26)
+            v1333 = (
+                ((((((((v1312 + v744) + v749) + v755) + v760) + v766) + v771) + ((((v1279 * v4) *
+                v26) * v11) * v31)) + ((((v1283 * v4) * v26) * v11) * v31)) + ((((v1287 * v4) * v26)
                 * v11) * v31)
             )
-            v1641 = (
-                ((((v1498 - ((v86 * p9_hat) * v20)) - ((theta21_hat * v765) * v4)) - ((theta21_hat *
-                v769) * v11)) - (nu1 * ((v1545 + v981) + v986))) - (nu2 * (v1634 + ((((v1592 * v4) *
-                v26) * v11) * v31)))
+            v1342 = (
+                ((((v1200 - ((theta21_hat * v550) * v4)) - ((theta21_hat * v554) * v11)) - (nu1 *
+                v1246)) - (nu2 * (v1333 + ((((v1291 * v4) * v26) * v11) * v31)))) - (v989 * v955)
             )
-            v1665 = (
-                (((((((v1114 + ((h42 * v4) * v11)) + ((h43 * v26) * v31)) + v1122) + ((h47 * v26) *
-                v31)) + v1128) + ((h50 * v4) * v11)) + (((h46 * v166) * v26) * v31)) + (((h49 *
-                v168) * v4) * v11)
+            v1364 = (
+                (((((((v899 + ((h38 * v4) * v11)) + ((h39 * v26) * v31)) + v907) + ((h43 * v26) *
+                v31)) + v913) + ((h46 * v4) * v11)) + (((h42 * v172) * v26) * v31)) + (((h45 * v175)
+                * v4) * v11)
             )
-            v1680 = (
-                _m.sqrt((((((((v1665 + (((h51 * v168) * v4) * v11)) + (((h52 * v166) * v26) * v31))
-                + v1152) + v1157) + v1162) + v1167) - (v1204 * v1204)))
+            v1379 = (
+                _m.sqrt((((((((v1364 + (((h47 * v175) * v4) * v11)) + (((h48 * v172) * v26) * v31))
+                + v937) + v942) + v947) + v952) - (v989 * v989)))
             )
-            v1682 = ((v1641 - (v1204 * v1170)) / v1680) / v1680
-            o6 = ((v1170 - (v1204 * v1682)) / v1169)
-            v1697 = (v765 * v4) + (v769 * v11)
-            o13 = ((lambda_ * v87) * v1697)
-            o14 = ((h69 * v87) * v75)
-            o15 = ((lambda_ * v1205) * v1697)
-            o16 = ((h70 * v1205) * v75)
-            v1712 = h71 * v157
-            v1714 = h71 * v161
-            o17 = ((v1712 * v87) + (v1714 * v1205))
-            v1718 = h71 * v87
-            v1720 = h71 * v1205
-            o18 = ((v1718 * v266) + (v1720 * v266))
-            o19 = ((v1718 * v384) + (v1720 * v1294))
-            o20 = ((v1718 * v498) + (v1720 * v498))
-            o21 = ((v1718 * v612) + (v1720 * v1380))
-            o22 = ((v1718 * v682) + (v1720 * v1432))
-            o23 = ((v1718 * v752) + (v1720 * v1491))
-            o24 = ((v1712 * v1205) + (v1714 * v87))
-            o25 = ((((h71 * v192) * v20) * v87) + (((gamma * v86) * v20) * v1205))
-            _out = _np.empty(26)
-            _pi26(
-                _out, 0, v9, v14, v20, nu1, nu2, v50, o6, v1682, v94, v101, w_r, v91, v137, o13,
-                o14, o15, o16, o17, o18, o19, o20, o21, o22, o23, o24, o25
+            v1381 = (v1342 / v1379) / v1379
+            o6 = ((v955 - (v989 * v1381)) / v954)
+            v1396 = (v550 * v4) + (v554 * v11)
+            o13 = ((lambda_ * v87) * v1396)
+            o14 = ((h65 * v87) * v75)
+            o15 = ((lambda_ * v990) * v1396)
+            o16 = ((h66 * v990) * v75)
+            v1411 = h67 * v157
+            v1413 = h67 * v161
+            o17 = ((v1411 * v87) + (v1413 * v990))
+            v1417 = h67 * v87
+            v1419 = h67 * v990
+            o18 = ((v1417 * v283) + (v1419 * v1078))
+            o19 = ((v1417 * v397) + (v1419 * v397))
+            o20 = ((v1417 * v467) + (v1419 * v1131))
+            o21 = ((v1417 * v537) + (v1419 * v1190))
+            o22 = ((v1411 * v990) + (v1413 * v87))
+            o23 = ((((h67 * v202) * v20) * v87) + (((gamma * v86) * v20) * v990))
+            _out = _np.empty(24)
+            _pi24(
+                _out, 0, v9, v14, v20, nu1, nu2, v50, o6, v1381, v94, v101, w_r, v91, v137, o13,
+                o14, o15, o16, o17, o18, o19, o20, o21, o22, o23
             )
             return _out
     except _RETRY:
         pass
     return (
         _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
-        _closed_loop_rhs_numpy, (x, ref, params), (26,))
+        _closed_loop_rhs_numpy, (x, ref, params), (24,))
     )
 
 
@@ -7969,7 +7202,7 @@ def _closed_loop_rhs_lists(x, ref, params):
         memo = _closed_loop_rhs_memo[0]
         if key != memo[0]:
             memo = _closed_loop_rhs_remember(key)
-        return _closed_loop_rhs_core(_u26(_p26(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+        return _closed_loop_rhs_core(_u24(_p24(*x)), _u4(_p4(*ref)), memo[1], memo[2])
     except _RETRY:
         return closed_loop_rhs(x, ref, params).ravel().tolist()
 
@@ -7984,7 +7217,7 @@ def _closed_loop_outputs_scalar(x, ref, params):
     (
         x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
         theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
-        p7_hat, p8_hat, p9_hat
+        p7_hat
     ) = x
     v_r, w_r, v_r_dot, w_r_dot = ref
     (
@@ -8032,352 +7265,302 @@ def _closed_loop_outputs_scalar(x, ref, params):
     )
     v135 = v93 + v134
     v138 = v93 - v134
-    v143 = v4 * v4
-    v144 = v135 * v143
-    v146 = _m.cos(phi_1)
-    v147 = v146 * v146
-    v148 = v135 * v147
-    v150 = v138 * v143
-    v152 = v138 * v147
-    v155 = (-2.0) * v135
-    v157 = (v155 * v143) * v147
-    v159 = (-2.0) * v138
-    v161 = (v159 * v143) * v147
-    v166 = 2.0 * L
-    v169 = _m.sin(phi_1)
-    v172 = (((r * v146) * v9) / v166) - (((r * v4) * v169) / v166)
-    v174 = h * r
-    v177 = v166 * b
-    v178 = ((v174 * v4) * v146) / v177
-    v182 = ((v174 * v9) * v169) / v177
-    v188 = (nu1 * ((v172 - v178) - v182)) + (nu2 * ((v172 + v178) + v182))
-    v189 = v40 * v188
-    v191 = (v189 * v4) * v9
-    v193 = v40 * v67
-    v195 = (v193 * v146) * v169
-    v197 = v42 * v188
-    v199 = (v197 * v4) * v9
-    v201 = v42 * v67
-    v203 = (v201 * v146) * v169
-    v206 = (v189 * v146) * v169
-    v209 = (v193 * v4) * v9
-    v212 = (v197 * v146) * v169
-    v215 = (v201 * v4) * v9
-    v217 = (-2.0) * v40
-    v218 = v217 * v188
-    v221 = ((v218 * v147) * v4) * v9
-    v223 = v217 * v67
-    v226 = ((v223 * v143) * v146) * v169
-    v231 = (((v155 * v4) * v146) * v9) * v169
-    v233 = (-2.0) * v42
-    v234 = v233 * v188
-    v237 = ((v234 * v147) * v4) * v9
-    v239 = v233 * v67
-    v242 = ((v239 * v143) * v146) * v169
-    v243 = (
-        (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) + v199) +
-        v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+    v144 = h * h
+    v145 = v135 * v144
+    v147 = L * L
+    v148 = v145 / v147
+    v149 = v138 * v144
+    v150 = v149 / v147
+    v152 = v4 * v4
+    v154 = (v149 * v152) / v147
+    v157 = _m.cos(phi_1)
+    v158 = v157 * v157
+    v160 = (v149 * v158) / v147
+    v163 = (v145 * v152) / v147
+    v166 = (v145 * v158) / v147
+    v169 = (-2.0) * v138
+    v170 = v169 * v144
+    v176 = (2.0 * v135) * v144
+    v183 = 2.0 * L
+    v186 = _m.sin(phi_1)
+    v189 = (((r * v157) * v9) / v183) - (((r * v4) * v186) / v183)
+    v190 = h * r
+    v193 = v183 * b
+    v194 = ((v190 * v4) * v157) / v193
+    v198 = ((v190 * v9) * v186) / v193
+    v204 = (nu1 * ((v189 - v194) - v198)) + (nu2 * ((v189 + v194) + v198))
+    v205 = v40 * v204
+    v206 = v205 * v144
+    v209 = ((v206 * v157) * v186) / v147
+    v211 = v40 * v67
+    v212 = v211 * v144
+    v215 = ((v212 * v4) * v9) / v147
+    v217 = v42 * v204
+    v218 = v217 * v144
+    v221 = ((v218 * v4) * v9) / v147
+    v223 = v42 * v67
+    v224 = v223 * v144
+    v227 = ((v224 * v157) * v186) / v147
+    v231 = ((v206 * v4) * v9) / v147
+    v232 = (
+        (((((((((((v148 - v150) + v154) + v160) - v163) - v166) + (((v170 * v152) * v158) / v147)) +
+        (((v176 * v152) * v158) / v147)) + v209) + v215) + v221) + v227) - v231
     )
-    v247 = (((v159 * v4) * v146) * v9) * v169
-    v249 = 2.0 * v40
-    v250 = v249 * v188
-    v253 = ((v250 * v143) * v146) * v169
-    v255 = v249 * v67
-    v258 = ((v255 * v147) * v4) * v9
-    v260 = 2.0 * v42
-    v261 = v260 * v188
-    v264 = ((v261 * v143) * v146) * v169
-    v266 = v260 * v67
-    v269 = ((v266 * v147) * v4) * v9
-    v271 = p2_hat * (((((v243 + v247) + v253) + v258) + v264) + v269)
-    v274 = h * h
-    v275 = v135 * v274
-    v276 = L * L
-    v277 = v275 / v276
-    v278 = v138 * v274
-    v279 = v278 / v276
-    v281 = v278 * v143
-    v282 = v281 / v276
-    v284 = v278 * v147
-    v285 = v284 / v276
-    v287 = v275 * v143
-    v288 = v287 / v276
-    v290 = v275 * v147
-    v291 = v290 / v276
-    v293 = v159 * v274
-    v295 = (v293 * v143) * v147
-    v299 = (2.0 * v135) * v274
-    v301 = (v299 * v143) * v147
-    v304 = v189 * v274
-    v306 = (v304 * v146) * v169
-    v307 = v306 / v276
-    v309 = v193 * v274
-    v311 = (v309 * v4) * v9
-    v312 = v311 / v276
-    v314 = v197 * v274
-    v316 = (v314 * v4) * v9
-    v317 = v316 / v276
-    v319 = v201 * v274
-    v321 = (v319 * v146) * v169
-    v322 = v321 / v276
-    v325 = (v304 * v4) * v9
-    v326 = v325 / v276
-    v329 = (v309 * v146) * v169
-    v330 = v329 / v276
-    v333 = (v314 * v146) * v169
-    v334 = v333 / v276
-    v337 = (v319 * v4) * v9
-    v338 = v337 / v276
-    v340 = v218 * v274
-    v343 = ((v340 * v143) * v146) * v169
-    v345 = (
-        (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 /
-        v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
+    v235 = ((v212 * v157) * v186) / v147
+    v239 = ((v218 * v157) * v186) / v147
+    v243 = ((v224 * v4) * v9) / v147
+    v245 = (-2.0) * v40
+    v246 = v245 * v204
+    v247 = v246 * v144
+    v253 = v245 * v67
+    v254 = v253 * v144
+    v260 = (-2.0) * v42
+    v261 = v260 * v204
+    v262 = v261 * v144
+    v268 = v260 * v67
+    v269 = v268 * v144
+    v274 = (
+        ((((((v232 - v235) - v239) - v243) + ((((v247 * v152) * v157) * v186) / v147)) + ((((v254 *
+        v158) * v4) * v9) / v147)) + ((((v262 * v158) * v4) * v9) / v147)) + ((((v269 * v152) *
+        v157) * v186) / v147)
     )
-    v346 = v223 * v274
-    v349 = ((v346 * v147) * v4) * v9
-    v352 = v234 * v274
-    v355 = ((v352 * v147) * v4) * v9
-    v358 = v239 * v274
-    v361 = ((v358 * v143) * v146) * v169
-    v367 = (((v293 * v4) * v146) * v9) * v169
-    v370 = v250 * v274
-    v373 = ((v370 * v147) * v4) * v9
-    v376 = v255 * v274
-    v379 = ((v376 * v143) * v146) * v169
-    v385 = (((v299 * v4) * v146) * v9) * v169
-    v388 = v261 * v274
-    v391 = ((v388 * v143) * v146) * v169
-    v394 = v266 * v274
-    v397 = ((v394 * v147) * v4) * v9
-    v399 = (
-        ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 /
-        v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
+    v281 = 2.0 * v40
+    v282 = v281 * v204
+    v283 = v282 * v144
+    v289 = v281 * v67
+    v290 = v289 * v144
+    v301 = (
+        (((v274 + (((((v170 * v4) * v157) * v9) * v186) / v147)) + ((((v283 * v158) * v4) * v9) /
+        v147)) + ((((v290 * v152) * v157) * v186) / v147)) + (((((v176 * v4) * v157) * v9) * v186) /
+        v147)
     )
-    v421 = (
-        (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 / v276)) +
-        (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 / v276)
+    v302 = 2.0 * v42
+    v303 = v302 * v204
+    v304 = v303 * v144
+    v310 = v302 * v67
+    v311 = v310 * v144
+    v331 = (-2.0) * v135
+    v339 = (
+        ((((((v135 * v152) / v147) + ((v135 * v158) / v147)) + ((v138 * v152) / v147)) + ((v138 *
+        v158) / v147)) + (((v331 * v152) * v158) / v147)) + (((v169 * v152) * v158) / v147)
     )
-    v439 = (
-        ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 /
-        v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
+    v359 = (
+        ((((v339 + (((v205 * v4) * v9) / v147)) + (((v211 * v157) * v186) / v147)) + (((v217 * v4) *
+        v9) / v147)) + (((v223 * v157) * v186) / v147)) - (((v205 * v157) * v186) / v147)
     )
-    v450 = (
-        p4_hat * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) +
-        (v269 / v276))
+    v381 = (
+        ((((v359 - (((v211 * v4) * v9) / v147)) - (((v217 * v157) * v186) / v147)) - (((v223 * v4) *
+        v9) / v147)) + ((((v246 * v158) * v4) * v9) / v147)) + ((((v253 * v152) * v157) * v186) /
+        v147)
     )
-    v456 = v155 * v274
-    v458 = (v456 * v143) * v147
-    v461 = (2.0 * v138) * v274
-    v463 = (v461 * v143) * v147
-    v475 = ((v340 * v147) * v4) * v9
-    v479 = ((v346 * v143) * v146) * v169
-    v484 = (((v456 * v4) * v146) * v9) * v169
-    v488 = ((v352 * v143) * v146) * v169
-    v492 = ((v358 * v147) * v4) * v9
-    v493 = (
-        (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) +
-        v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+    v403 = (
+        (((v381 + (((((v331 * v4) * v157) * v9) * v186) / v147)) + ((((v261 * v158) * v4) * v9) /
+        v147)) + ((((v268 * v152) * v157) * v186) / v147)) + (((((v169 * v4) * v157) * v9) * v186) /
+        v147)
     )
-    v496 = ((v370 * v143) * v146) * v169
-    v500 = ((v376 * v147) * v4) * v9
-    v504 = ((v388 * v147) * v4) * v9
-    v508 = ((v394 * v143) * v146) * v169
-    v513 = (((v461 * v4) * v146) * v9) * v169
-    v518 = h * v40
-    v519 = v518 * v188
-    v521 = h * v42
-    v522 = v521 * v67
-    v525 = v518 * v67
-    v528 = v521 * v188
-    v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
-    v531 = v525 * v143
-    v533 = v525 * v147
-    v535 = h * v135
-    v537 = (v535 * v4) * v9
-    v539 = v519 * v143
-    v541 = v519 * v147
-    v544 = (v535 * v146) * v169
-    v546 = (-2.0) * h
-    v548 = (v546 * v40) * v67
-    v550 = (v548 * v143) * v147
-    v555 = (((v546 * v135) * v147) * v4) * v9
-    v557 = 2.0 * h
-    v559 = (v557 * v40) * v188
-    v561 = (v559 * v143) * v147
-    v566 = (((v557 * v135) * v143) * v146) * v169
-    v571 = (((v548 * v4) * v146) * v9) * v169
-    v576 = (((v559 * v4) * v146) * v9) * v169
-    v579 = (
-        ((((((v135 * p1_hat) + (v138 * p8_hat)) + v271) + (p3_hat * v399)) + v450) + (p5_hat *
-        (((((v493 + v496) + v500) + v504) + v508) + v513))) + (p6_hat * ((((((((((((v530 + v531) +
-        v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576))
+    v423 = (
+        (((v403 + ((((v282 * v152) * v157) * v186) / v147)) + ((((v289 * v158) * v4) * v9) / v147))
+        + ((((v303 * v152) * v157) * v186) / v147)) + ((((v310 * v158) * v4) * v9) / v147)
     )
-    v581 = 2.0 * v276
-    v582 = v519 / v581
-    v583 = v528 / v581
-    v585 = v525 / v581
-    v587 = v522 / v581
-    v604 = (
-        ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) -
-        (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
+    v424 = p3_hat * v423
+    v427 = h * v40
+    v428 = v427 * v204
+    v430 = h * v42
+    v431 = v430 * v67
+    v434 = v427 * v67
+    v437 = v430 * v204
+    v439 = (((0.5 * v428) + (0.5 * v431)) - (0.5 * v434)) - (0.5 * v437)
+    v440 = v434 * v152
+    v442 = v434 * v158
+    v444 = h * v135
+    v446 = (v444 * v4) * v9
+    v448 = v428 * v152
+    v450 = v428 * v158
+    v453 = (v444 * v157) * v186
+    v455 = (-2.0) * h
+    v457 = (v455 * v40) * v67
+    v459 = (v457 * v152) * v158
+    v464 = (((v455 * v135) * v158) * v4) * v9
+    v466 = 2.0 * h
+    v468 = (v466 * v40) * v204
+    v470 = (v468 * v152) * v158
+    v475 = (((v466 * v135) * v152) * v157) * v186
+    v480 = (((v457 * v4) * v157) * v9) * v186
+    v485 = (((v468 * v4) * v157) * v9) * v186
+    v488 = (
+        ((((v135 * p1_hat) + (v138 * p6_hat)) + (p2_hat * ((v301 + ((((v304 * v152) * v157) * v186)
+        / v147)) + ((((v311 * v158) * v4) * v9) / v147)))) + v424) + (p4_hat * ((((((((((((v439 +
+        v440) + v442) + v446) - v448) - v450) - v453) + v459) + v464) + v470) + v475) + v480) +
+        v485))
     )
-    v616 = nu1 - v40
-    v624 = x_ - x_r
-    v627 = (
-        (((v579 + (p7_hat * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 /
-        v276)))) - (k_d * v616)) + ((v42 * p9_hat) * v67)) - ((theta11_hat * v624) * v4)
+    v490 = 2.0 * v147
+    v491 = v428 / v490
+    v492 = v437 / v490
+    v494 = v434 / v490
+    v496 = v431 / v490
+    v513 = (
+        ((((((((((v491 + v492) - v494) - v496) + (v440 / v147)) + (v442 / v147)) + (v446 / v147)) -
+        (v448 / v147)) - (v450 / v147)) - (v453 / v147)) + (v459 / v147)) + (v464 / v147)
     )
-    v628 = y - y_r
-    o5 = ((v627 - ((theta11_hat * v628) * v9)) - ((theta12_hat * v32) / K2))
-    v659 = (
-        (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 /
-        v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
+    v525 = nu1 - v40
+    v533 = x_ - x_r
+    v536 = (
+        (((v488 + (p5_hat * ((((v513 + (v470 / v147)) + (v475 / v147)) + (v480 / v147)) + (v485 /
+        v147)))) - (k_d * v525)) + ((v42 * p7_hat) * v67)) - ((theta11_hat * v533) * v4)
     )
-    v677 = (
-        ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 /
-        v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
+    v537 = y - y_r
+    o5 = ((v536 - ((theta11_hat * v537) * v9)) - ((theta12_hat * v32) / K2))
+    v554 = v331 * v144
+    v560 = (2.0 * v138) * v144
+    v569 = (
+        (((((((((((v150 - v148) + v163) + v166) - v154) - v160) + (((v554 * v152) * v158) / v147)) +
+        (((v560 * v152) * v158) / v147)) + v231) + v235) + v239) + v243) - v209
     )
-    v698 = (
-        (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) +
-        v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+    v588 = (
+        (((((v569 - v215) - v221) - v227) + ((((v247 * v158) * v4) * v9) / v147)) + ((((v254 * v152)
+        * v157) * v186) / v147)) + (((((v554 * v4) * v157) * v9) * v186) / v147)
     )
-    v706 = v528 * v143
-    v708 = v528 * v147
-    v710 = h * v138
-    v712 = (v710 * v146) * v169
-    v714 = v522 * v143
-    v716 = v522 * v147
-    v719 = (v710 * v4) * v9
-    v722 = (v546 * v42) * v188
-    v724 = (v722 * v143) * v147
-    v729 = (((v546 * v138) * v143) * v146) * v169
-    v732 = (v557 * v42) * v67
-    v734 = (v732 * v143) * v147
-    v739 = (((v557 * v138) * v147) * v4) * v9
-    v744 = (((v722 * v4) * v146) * v9) * v169
-    v749 = (((v732 * v4) * v146) * v9) * v169
-    v752 = (
-        ((((((v135 * p8_hat) + (v138 * p1_hat)) + v271) + (p3_hat * v677)) + v450) + (p5_hat *
-        (((((v698 + v373) + v379) + v385) + v391) + v397))) + (p6_hat * ((((((((((((v530 + v706) +
-        v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) + v744) + v749))
+    v608 = (
+        (((v588 + ((((v262 * v152) * v157) * v186) / v147)) + ((((v269 * v158) * v4) * v9) / v147))
+        + ((((v283 * v152) * v157) * v186) / v147)) + ((((v290 * v158) * v4) * v9) / v147)
     )
-    v771 = (
-        ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 / v276)) -
-        (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 / v276)
+    v626 = (
+        ((v135 * p6_hat) + (v138 * p1_hat)) + (p2_hat * (((v608 + ((((v304 * v158) * v4) * v9) /
+        v147)) + ((((v311 * v152) * v157) * v186) / v147)) + (((((v560 * v4) * v157) * v9) * v186) /
+        v147)))
     )
-    v782 = nu2 - v42
-    v791 = (
-        (((v752 + (p7_hat * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) + (v749 /
-        v276)))) - (k_d * v782)) + ((theta22_hat * v32) / K2)) - ((v40 * p9_hat) * v67)
+    v628 = v437 * v152
+    v630 = v437 * v158
+    v632 = h * v138
+    v634 = (v632 * v157) * v186
+    v636 = v431 * v152
+    v638 = v431 * v158
+    v641 = (v632 * v4) * v9
+    v644 = (v455 * v42) * v204
+    v646 = (v644 * v152) * v158
+    v651 = (((v455 * v138) * v152) * v157) * v186
+    v654 = (v466 * v42) * v67
+    v656 = (v654 * v152) * v158
+    v661 = (((v466 * v138) * v158) * v4) * v9
+    v666 = (((v644 * v4) * v157) * v9) * v186
+    v671 = (((v654 * v4) * v157) * v9) * v186
+    v693 = (
+        ((((((((((v494 + v496) - v491) - v492) + (v628 / v147)) + (v630 / v147)) + (v634 / v147)) -
+        (v636 / v147)) - (v638 / v147)) - (v641 / v147)) + (v646 / v147)) + (v651 / v147)
     )
-    o6 = ((v791 - ((theta21_hat * v624) * v4)) - ((theta21_hat * v628) * v9))
-    v809 = r * r
-    v810 = I_c * v809
-    v818 = b * b
-    v822 = m_c * v818
-    v827 = m_c * (d * d)
-    v828 = v827 * v809
-    v831 = m_t * v818
-    v839 = 4.0 * v818
-    v842_ = (
-        p1_hat - (((((((v810 + ((2.0 * I_m) * v809)) + ((4.0 * I_w) * v818)) + (v822 * v809)) +
-        v828) + (v831 * v809)) + (((4.0 * m_w) * v818) * v809)) / v839)
+    v703 = (
+        ((v626 + v424) + (p4_hat * ((((((((((((v439 + v628) + v630) + v634) - v636) - v638) - v641)
+        + v646) + v651) + v656) + v661) + v666) + v671))) + (p5_hat * ((((v693 + (v656 / v147)) +
+        (v661 / v147)) + (v666 / v147)) + (v671 / v147)))
     )
-    v844 = m_t * v809
-    v845 = 0.25 * v844
-    v847_ = (p2_hat + v845)
-    v850 = I_t * v809
-    v853_ = (p3_hat - (v850 / v839))
-    v857_ = (p4_hat - (0.25 * v850))
-    v861_ = (p5_hat - (v844 / v839))
-    v865_ = (p6_hat + (v844 / v64))
-    v869_ = (p7_hat - (v850 / v64))
-    v879_ = (p8_hat - ((v809 * ((((((-2.0) * I_m) - I_c) + v822) + v831) - v827)) / v839))
-    v885_ = (p9_hat - (((d * m_c) * v809) / v64))
-    v886 = (
-        ((((((((v842_ * v842_) + (v847_ * v847_)) + (v853_ * v853_)) + (v857_ * v857_)) + (v861_ *
-        v861_)) + (v865_ * v865_)) + (v869_ * v869_)) + (v879_ * v879_)) + (v885_ * v885_)
+    v704 = nu2 - v42
+    o6 = (
+        ((((v703 - (k_d * v704)) + ((theta22_hat * v32) / K2)) - ((v40 * p7_hat) * v67)) -
+        ((theta21_hat * v533) * v4)) - ((theta21_hat * v537) * v9)
     )
-    v891 = 0.5 * r
-    v893_ = (theta11_hat - v891)
-    v894 = r / v64
-    v896_ = (theta12_hat - v894)
-    v899_ = (theta21_hat - v891)
-    v902_ = (theta22_hat - v894)
-    v907 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (v886 / (2.0 *
-        gamma))) + (((((v893_ * v893_) + (v896_ * v896_)) + (v899_ * v899_)) + (v902_ * v902_)) /
-        (2.0 * lambda_))
+    v731 = r * r
+    v732 = I_c * v731
+    v740 = b * b
+    v744 = m_c * v740
+    v749 = m_c * (d * d)
+    v750 = v749 * v731
+    v753 = m_t * v740
+    v756 = m_t * v144
+    v757 = v756 * v731
+    v764 = 4.0 * v740
+    v767_ = (
+        p1_hat - ((((((((v732 + ((2.0 * I_m) * v731)) + ((4.0 * I_w) * v740)) + (v744 * v731)) +
+        v750) + (v753 * v731)) + v757) + (((4.0 * m_w) * v740) * v731)) / v764)
     )
-    v911 = 0.25 * (m_c * v809)
-    v915 = 2.0 * v818
-    v916 = (I_m * v809) / v915
-    v918 = v844 * v143
-    v919 = 0.25 * v918
-    v922 = 0.25 * (v844 * v147)
-    v924 = v810 / v839
-    v927 = 0.5 * (v918 * v147)
-    v929 = v850 * v143
-    v930 = 4.0 * v276
-    v931 = v929 / v930
-    v934 = (v850 * v147) / v930
-    v936 = v828 / v839
-    v939 = (v929 * v147) / v581
-    v942 = (I_t * v274) * v809
-    v943 = v930 * v818
-    v944 = v942 / v943
-    v947 = (m_t * v274) * v809
-    v948 = v947 * v143
-    v949 = v948 / v839
-    v952 = (v947 * v147) / v839
-    v953 = (
-        ((((((((((((((I_w + (m_w * v809)) + v911) + v845) + v916) - v919) - v922) + v924) + v927) +
-        v931) + v934) + v936) - v939) + v944) + v949) + v952
+    v771 = v731 * (I_t - (m_t * v147))
+    v774_ = (p2_hat - (v771 / v764))
+    v779_ = (p3_hat - (0.25 * v771))
+    v781 = m_t * v731
+    v784_ = (p4_hat + (v781 / v64))
+    v786 = I_t * v731
+    v789_ = (p5_hat - (v786 / v64))
+    v800_ = (p6_hat - ((v731 * (((((((-2.0) * I_m) - I_c) + v744) + v753) - v749) - v756)) / v764))
+    v806_ = (p7_hat - (((d * m_c) * v731) / v64))
+    v811 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + ((((((((v767_ * v767_)
+        + (v774_ * v774_)) + (v779_ * v779_)) + (v784_ * v784_)) + (v789_ * v789_)) + (v800_ *
+        v800_)) + (v806_ * v806_)) / (2.0 * gamma))
     )
-    v955 = (h * m_t) * v809
-    v958 = ((v955 * v146) * v169) / v64
-    v964 = 0.5 * ((((v844 * v4) * v146) * v9) * v169)
-    v968 = ((v955 * v4) * v9) / v64
-    v971 = (v948 * v147) / v915
-    v973 = v942 * v143
-    v974 = v973 / v943
-    v977 = (v942 * v147) / v943
-    v982 = (((v955 * v147) * v4) * v9) / b
-    v985 = (I_t * h) * v809
-    v988 = v64 * v276
-    v989 = ((v985 * v4) * v9) / v988
-    v992 = v581 * v818
-    v993 = (v973 * v147) / v992
-    v998 = (((v955 * v143) * v146) * v169) / b
-    v1002 = ((v985 * v146) * v169) / v988
-    v1008 = ((((v850 * v4) * v146) * v9) * v169) / v581
-    v1013 = b * v276
-    v1014 = (((v985 * v143) * v146) * v169) / v1013
-    v1019 = (((v985 * v147) * v4) * v9) / v1013
-    v1025 = ((((v947 * v4) * v146) * v9) * v169) / v915
-    v1031 = ((((v942 * v4) * v146) * v9) * v169) / v992
-    v1033 = (
-        v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982) + v989)
-        + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
+    v812 = 0.5 * r
+    v814_ = (theta11_hat - v812)
+    v815 = r / v64
+    v817_ = (theta12_hat - v815)
+    v820_ = (theta21_hat - v812)
+    v823_ = (theta22_hat - v815)
+    v832 = 0.25 * (m_c * v731)
+    v834 = 0.25 * v781
+    v837 = 2.0 * v740
+    v838 = (I_m * v731) / v837
+    v840 = v781 * v152
+    v841 = 0.25 * v840
+    v844 = 0.25 * (v781 * v158)
+    v846 = v732 / v764
+    v849 = 0.5 * (v840 * v158)
+    v851 = v786 * v152
+    v852 = 4.0 * v147
+    v853 = v851 / v852
+    v856 = (v786 * v158) / v852
+    v858 = v750 / v764
+    v861 = (v851 * v158) / v490
+    v864 = (I_t * v144) * v731
+    v865 = v852 * v740
+    v866 = v864 / v865
+    v868 = v757 * v152
+    v869 = v868 / v764
+    v872 = (v757 * v158) / v764
+    v873 = (
+        ((((((((((((((I_w + (m_w * v731)) + v832) + v834) + v838) - v841) - v844) + v846) + v849) +
+        v853) + v856) + v858) - v861) + v866) + v869) + v872
     )
-    v1051 = (
-        (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) + v931) +
-        v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+    v875 = (h * m_t) * v731
+    v878 = ((v875 * v157) * v186) / v64
+    v884 = 0.5 * ((((v781 * v4) * v157) * v9) * v186)
+    v888 = ((v875 * v4) * v9) / v64
+    v891 = (v868 * v158) / v837
+    v893 = v864 * v152
+    v894 = v893 / v865
+    v897 = (v864 * v158) / v865
+    v902 = (((v875 * v158) * v4) * v9) / b
+    v905 = (I_t * h) * v731
+    v908 = v64 * v147
+    v909 = ((v905 * v4) * v9) / v908
+    v912 = v490 * v740
+    v913 = (v893 * v158) / v912
+    v918 = (((v875 * v152) * v157) * v186) / b
+    v922 = ((v905 * v157) * v186) / v908
+    v928 = ((((v786 * v4) * v157) * v9) * v186) / v490
+    v933 = b * v147
+    v934 = (((v905 * v152) * v157) * v186) / v933
+    v939 = (((v905 * v158) * v4) * v9) / v933
+    v945 = ((((v757 * v4) * v157) * v9) * v186) / v837
+    v951 = ((((v864 * v4) * v157) * v9) * v186) / v912
+    v971 = (
+        (((((((((((((((((v832 + v834) - v838) - v846) - v841) - v844) + v849) - v858) + v853) +
+        v856) - v861) - v866) - v869) - v872) + v891) + v884) + v894) + v897) - v913
     )
-    v1054 = ((v1051 - v1008) + v1025) - v1031
-    v1077 = (
-        v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998) + v1002)
-        + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
+    v974 = ((v971 - v928) + v945) - v951
+    v976 = (
+        (v525 * ((((((((((((((((v873 + v878) + v884) - v888) - v891) - v894) - v897) + v902) + v909)
+        + v913) - v918) - v922) - v928) + v934) - v939) - v945) + v951)) + (v704 * v974)
     )
-    v1084_ = (a1_hat - (1.0 / r))
-    v1091_ = (a2_hat - (b / r))
-    v1095 = (
-        (((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 * v1054) +
-        v1077)))) + ((r * (v1084_ * v1084_)) / (2.0 * gamma1))) + ((r * (v1091_ * v1091_)) / (v64 *
-        gamma2))
+    v998 = (
+        (v525 * v974) + (v704 * ((((((((((((((((v873 + v888) + v884) - v878) - v891) - v894) - v897)
+        + v918) + v922) + v913) - v902) - v909) - v928) + v939) - v934) - v945) + v951))
     )
-    return [v11, v15, o2, v40, v42, o5, o6, v1095]
+    v1004_ = (a1_hat - (1.0 / r))
+    v1008 = (
+        (((v811 + (((((v814_ * v814_) + (v817_ * v817_)) + (v820_ * v820_)) + (v823_ * v823_)) /
+        (2.0 * lambda_))) + (0.5 * (v525 * v976))) + (0.5 * (v704 * v998))) + ((r * (v1004_ *
+        v1004_)) / (2.0 * gamma1))
+    )
+    v1011_ = (a2_hat - (b / r))
+    o7 = (v1008 + ((r * (v1011_ * v1011_)) / (v64 * gamma2)))
+    return [v11, v15, o2, v40, v42, o5, o6, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -8403,8 +7586,6 @@ def _closed_loop_outputs_numpy(x, ref, params):
     p5_hat = x[:, 21]
     p6_hat = x[:, 22]
     p7_hat = x[:, 23]
-    p8_hat = x[:, 24]
-    p9_hat = x[:, 25]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     v_r_dot = ref[:, 2]
@@ -8471,363 +7652,313 @@ def _closed_loop_outputs_numpy(x, ref, params):
     )
     v135 = v93 + v134
     v138 = v93 - v134
-    v143 = v4 * v4
-    v144 = v135 * v143
-    v146 = _np.cos(phi_1)
-    v147 = v146 * v146
-    v148 = v135 * v147
-    v150 = v138 * v143
-    v152 = v138 * v147
-    v155 = (-2.0) * v135
-    v157 = (v155 * v143) * v147
-    v159 = (-2.0) * v138
-    v161 = (v159 * v143) * v147
-    v166 = 2.0 * L
-    v169 = _np.sin(phi_1)
-    v172 = (((r * v146) * v9) / v166) - (((r * v4) * v169) / v166)
-    v174 = h * r
-    v177 = v166 * b
-    v178 = ((v174 * v4) * v146) / v177
-    v182 = ((v174 * v9) * v169) / v177
-    v188 = (nu1 * ((v172 - v178) - v182)) + (nu2 * ((v172 + v178) + v182))
-    v189 = v40 * v188
-    v191 = (v189 * v4) * v9
-    v193 = v40 * v67
-    v195 = (v193 * v146) * v169
-    v197 = v42 * v188
-    v199 = (v197 * v4) * v9
-    v201 = v42 * v67
-    v203 = (v201 * v146) * v169
-    v206 = (v189 * v146) * v169
-    v209 = (v193 * v4) * v9
-    v212 = (v197 * v146) * v169
-    v215 = (v201 * v4) * v9
-    v217 = (-2.0) * v40
-    v218 = v217 * v188
-    v221 = ((v218 * v147) * v4) * v9
-    v223 = v217 * v67
-    v226 = ((v223 * v143) * v146) * v169
-    v231 = (((v155 * v4) * v146) * v9) * v169
-    v233 = (-2.0) * v42
-    v234 = v233 * v188
-    v237 = ((v234 * v147) * v4) * v9
-    v239 = v233 * v67
-    v242 = ((v239 * v143) * v146) * v169
-    v243 = (
-        (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) + v199) +
-        v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+    v144 = h * h
+    v145 = v135 * v144
+    v147 = L * L
+    v148 = v145 / v147
+    v149 = v138 * v144
+    v150 = v149 / v147
+    v152 = v4 * v4
+    v154 = (v149 * v152) / v147
+    v157 = _np.cos(phi_1)
+    v158 = v157 * v157
+    v160 = (v149 * v158) / v147
+    v163 = (v145 * v152) / v147
+    v166 = (v145 * v158) / v147
+    v169 = (-2.0) * v138
+    v170 = v169 * v144
+    v176 = (2.0 * v135) * v144
+    v183 = 2.0 * L
+    v186 = _np.sin(phi_1)
+    v189 = (((r * v157) * v9) / v183) - (((r * v4) * v186) / v183)
+    v190 = h * r
+    v193 = v183 * b
+    v194 = ((v190 * v4) * v157) / v193
+    v198 = ((v190 * v9) * v186) / v193
+    v204 = (nu1 * ((v189 - v194) - v198)) + (nu2 * ((v189 + v194) + v198))
+    v205 = v40 * v204
+    v206 = v205 * v144
+    v209 = ((v206 * v157) * v186) / v147
+    v211 = v40 * v67
+    v212 = v211 * v144
+    v215 = ((v212 * v4) * v9) / v147
+    v217 = v42 * v204
+    v218 = v217 * v144
+    v221 = ((v218 * v4) * v9) / v147
+    v223 = v42 * v67
+    v224 = v223 * v144
+    v227 = ((v224 * v157) * v186) / v147
+    v231 = ((v206 * v4) * v9) / v147
+    v232 = (
+        (((((((((((v148 - v150) + v154) + v160) - v163) - v166) + (((v170 * v152) * v158) / v147)) +
+        (((v176 * v152) * v158) / v147)) + v209) + v215) + v221) + v227) - v231
     )
-    v247 = (((v159 * v4) * v146) * v9) * v169
-    v249 = 2.0 * v40
-    v250 = v249 * v188
-    v253 = ((v250 * v143) * v146) * v169
-    v255 = v249 * v67
-    v258 = ((v255 * v147) * v4) * v9
-    v260 = 2.0 * v42
-    v261 = v260 * v188
-    v264 = ((v261 * v143) * v146) * v169
-    v266 = v260 * v67
-    v269 = ((v266 * v147) * v4) * v9
-    v271 = p2_hat * (((((v243 + v247) + v253) + v258) + v264) + v269)
-    v274 = h * h
-    v275 = v135 * v274
-    v276 = L * L
-    v277 = v275 / v276
-    v278 = v138 * v274
-    v279 = v278 / v276
-    v281 = v278 * v143
-    v282 = v281 / v276
-    v284 = v278 * v147
-    v285 = v284 / v276
-    v287 = v275 * v143
-    v288 = v287 / v276
-    v290 = v275 * v147
-    v291 = v290 / v276
-    v293 = v159 * v274
-    v295 = (v293 * v143) * v147
-    v299 = (2.0 * v135) * v274
-    v301 = (v299 * v143) * v147
-    v304 = v189 * v274
-    v306 = (v304 * v146) * v169
-    v307 = v306 / v276
-    v309 = v193 * v274
-    v311 = (v309 * v4) * v9
-    v312 = v311 / v276
-    v314 = v197 * v274
-    v316 = (v314 * v4) * v9
-    v317 = v316 / v276
-    v319 = v201 * v274
-    v321 = (v319 * v146) * v169
-    v322 = v321 / v276
-    v325 = (v304 * v4) * v9
-    v326 = v325 / v276
-    v329 = (v309 * v146) * v169
-    v330 = v329 / v276
-    v333 = (v314 * v146) * v169
-    v334 = v333 / v276
-    v337 = (v319 * v4) * v9
-    v338 = v337 / v276
-    v340 = v218 * v274
-    v343 = ((v340 * v143) * v146) * v169
-    v345 = (
-        (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301 /
-        v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 / v276)
+    v235 = ((v212 * v157) * v186) / v147
+    v239 = ((v218 * v157) * v186) / v147
+    v243 = ((v224 * v4) * v9) / v147
+    v245 = (-2.0) * v40
+    v246 = v245 * v204
+    v247 = v246 * v144
+    v253 = v245 * v67
+    v254 = v253 * v144
+    v260 = (-2.0) * v42
+    v261 = v260 * v204
+    v262 = v261 * v144
+    v268 = v260 * v67
+    v269 = v268 * v144
+    v274 = (
+        ((((((v232 - v235) - v239) - v243) + ((((v247 * v152) * v157) * v186) / v147)) + ((((v254 *
+        v158) * v4) * v9) / v147)) + ((((v262 * v158) * v4) * v9) / v147)) + ((((v269 * v152) *
+        v157) * v186) / v147)
     )
-    v346 = v223 * v274
-    v349 = ((v346 * v147) * v4) * v9
-    v352 = v234 * v274
-    v355 = ((v352 * v147) * v4) * v9
-    v358 = v239 * v274
-    v361 = ((v358 * v143) * v146) * v169
-    v367 = (((v293 * v4) * v146) * v9) * v169
-    v370 = v250 * v274
-    v373 = ((v370 * v147) * v4) * v9
-    v376 = v255 * v274
-    v379 = ((v376 * v143) * v146) * v169
-    v385 = (((v299 * v4) * v146) * v9) * v169
-    v388 = v261 * v274
-    v391 = ((v388 * v143) * v146) * v169
-    v394 = v266 * v274
-    v397 = ((v394 * v147) * v4) * v9
-    v399 = (
-        ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) + (v373 /
-        v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
+    v281 = 2.0 * v40
+    v282 = v281 * v204
+    v283 = v282 * v144
+    v289 = v281 * v67
+    v290 = v289 * v144
+    v301 = (
+        (((v274 + (((((v170 * v4) * v157) * v9) * v186) / v147)) + ((((v283 * v158) * v4) * v9) /
+        v147)) + ((((v290 * v152) * v157) * v186) / v147)) + (((((v176 * v4) * v157) * v9) * v186) /
+        v147)
     )
-    v421 = (
-        (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 / v276)) +
-        (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 / v276)
+    v302 = 2.0 * v42
+    v303 = v302 * v204
+    v304 = v303 * v144
+    v310 = v302 * v67
+    v311 = v310 * v144
+    v331 = (-2.0) * v135
+    v339 = (
+        ((((((v135 * v152) / v147) + ((v135 * v158) / v147)) + ((v138 * v152) / v147)) + ((v138 *
+        v158) / v147)) + (((v331 * v152) * v158) / v147)) + (((v169 * v152) * v158) / v147)
     )
-    v439 = (
-        ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) + (v221 /
-        v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
+    v359 = (
+        ((((v339 + (((v205 * v4) * v9) / v147)) + (((v211 * v157) * v186) / v147)) + (((v217 * v4) *
+        v9) / v147)) + (((v223 * v157) * v186) / v147)) - (((v205 * v157) * v186) / v147)
     )
-    v450 = (
-        p4_hat * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 / v276)) +
-        (v269 / v276))
+    v381 = (
+        ((((v359 - (((v211 * v4) * v9) / v147)) - (((v217 * v157) * v186) / v147)) - (((v223 * v4) *
+        v9) / v147)) + ((((v246 * v158) * v4) * v9) / v147)) + ((((v253 * v152) * v157) * v186) /
+        v147)
     )
-    v456 = v155 * v274
-    v458 = (v456 * v143) * v147
-    v461 = (2.0 * v138) * v274
-    v463 = (v461 * v143) * v147
-    v475 = ((v340 * v147) * v4) * v9
-    v479 = ((v346 * v143) * v146) * v169
-    v484 = (((v456 * v4) * v146) * v9) * v169
-    v488 = ((v352 * v143) * v146) * v169
-    v492 = ((v358 * v147) * v4) * v9
-    v493 = (
-        (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) + v333) +
-        v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+    v403 = (
+        (((v381 + (((((v331 * v4) * v157) * v9) * v186) / v147)) + ((((v261 * v158) * v4) * v9) /
+        v147)) + ((((v268 * v152) * v157) * v186) / v147)) + (((((v169 * v4) * v157) * v9) * v186) /
+        v147)
     )
-    v496 = ((v370 * v143) * v146) * v169
-    v500 = ((v376 * v147) * v4) * v9
-    v504 = ((v388 * v147) * v4) * v9
-    v508 = ((v394 * v143) * v146) * v169
-    v513 = (((v461 * v4) * v146) * v9) * v169
-    v518 = h * v40
-    v519 = v518 * v188
-    v521 = h * v42
-    v522 = v521 * v67
-    v525 = v518 * v67
-    v528 = v521 * v188
-    v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
-    v531 = v525 * v143
-    v533 = v525 * v147
-    v535 = h * v135
-    v537 = (v535 * v4) * v9
-    v539 = v519 * v143
-    v541 = v519 * v147
-    v544 = (v535 * v146) * v169
-    v546 = (-2.0) * h
-    v548 = (v546 * v40) * v67
-    v550 = (v548 * v143) * v147
-    v555 = (((v546 * v135) * v147) * v4) * v9
-    v557 = 2.0 * h
-    v559 = (v557 * v40) * v188
-    v561 = (v559 * v143) * v147
-    v566 = (((v557 * v135) * v143) * v146) * v169
-    v571 = (((v548 * v4) * v146) * v9) * v169
-    v576 = (((v559 * v4) * v146) * v9) * v169
-    v579 = (
-        ((((((v135 * p1_hat) + (v138 * p8_hat)) + v271) + (p3_hat * v399)) + v450) + (p5_hat *
-        (((((v493 + v496) + v500) + v504) + v508) + v513))) + (p6_hat * ((((((((((((v530 + v531) +
-        v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) + v571) + v576))
+    v423 = (
+        (((v403 + ((((v282 * v152) * v157) * v186) / v147)) + ((((v289 * v158) * v4) * v9) / v147))
+        + ((((v303 * v152) * v157) * v186) / v147)) + ((((v310 * v158) * v4) * v9) / v147)
     )
-    v581 = 2.0 * v276
-    v582 = v519 / v581
-    v583 = v528 / v581
-    v585 = v525 / v581
-    v587 = v522 / v581
-    v604 = (
-        ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 / v276)) -
-        (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 / v276)
+    v424 = p3_hat * v423
+    v427 = h * v40
+    v428 = v427 * v204
+    v430 = h * v42
+    v431 = v430 * v67
+    v434 = v427 * v67
+    v437 = v430 * v204
+    v439 = (((0.5 * v428) + (0.5 * v431)) - (0.5 * v434)) - (0.5 * v437)
+    v440 = v434 * v152
+    v442 = v434 * v158
+    v444 = h * v135
+    v446 = (v444 * v4) * v9
+    v448 = v428 * v152
+    v450 = v428 * v158
+    v453 = (v444 * v157) * v186
+    v455 = (-2.0) * h
+    v457 = (v455 * v40) * v67
+    v459 = (v457 * v152) * v158
+    v464 = (((v455 * v135) * v158) * v4) * v9
+    v466 = 2.0 * h
+    v468 = (v466 * v40) * v204
+    v470 = (v468 * v152) * v158
+    v475 = (((v466 * v135) * v152) * v157) * v186
+    v480 = (((v457 * v4) * v157) * v9) * v186
+    v485 = (((v468 * v4) * v157) * v9) * v186
+    v488 = (
+        ((((v135 * p1_hat) + (v138 * p6_hat)) + (p2_hat * ((v301 + ((((v304 * v152) * v157) * v186)
+        / v147)) + ((((v311 * v158) * v4) * v9) / v147)))) + v424) + (p4_hat * ((((((((((((v439 +
+        v440) + v442) + v446) - v448) - v450) - v453) + v459) + v464) + v470) + v475) + v480) +
+        v485))
     )
-    v616 = nu1 - v40
-    v624 = x_ - x_r
-    v627 = (
-        (((v579 + (p7_hat * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) + (v576 /
-        v276)))) - (k_d * v616)) + ((v42 * p9_hat) * v67)) - ((theta11_hat * v624) * v4)
+    v490 = 2.0 * v147
+    v491 = v428 / v490
+    v492 = v437 / v490
+    v494 = v434 / v490
+    v496 = v431 / v490
+    v513 = (
+        ((((((((((v491 + v492) - v494) - v496) + (v440 / v147)) + (v442 / v147)) + (v446 / v147)) -
+        (v448 / v147)) - (v450 / v147)) - (v453 / v147)) + (v459 / v147)) + (v464 / v147)
     )
-    v628 = y - y_r
-    o5 = ((v627 - ((theta11_hat * v628) * v9)) - ((theta12_hat * v32) / K2))
-    v659 = (
-        (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463 /
-        v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 / v276)
+    v525 = nu1 - v40
+    v533 = x_ - x_r
+    v536 = (
+        (((v488 + (p5_hat * ((((v513 + (v470 / v147)) + (v475 / v147)) + (v480 / v147)) + (v485 /
+        v147)))) - (k_d * v525)) + ((v42 * p7_hat) * v67)) - ((theta11_hat * v533) * v4)
     )
-    v677 = (
-        ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) + (v496 /
-        v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
+    v537 = y - y_r
+    o5 = ((v536 - ((theta11_hat * v537) * v9)) - ((theta12_hat * v32) / K2))
+    v554 = v331 * v144
+    v560 = (2.0 * v138) * v144
+    v569 = (
+        (((((((((((v150 - v148) + v163) + v166) - v154) - v160) + (((v554 * v152) * v158) / v147)) +
+        (((v560 * v152) * v158) / v147)) + v231) + v235) + v239) + v243) - v209
     )
-    v698 = (
-        (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) + v316) +
-        v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+    v588 = (
+        (((((v569 - v215) - v221) - v227) + ((((v247 * v158) * v4) * v9) / v147)) + ((((v254 * v152)
+        * v157) * v186) / v147)) + (((((v554 * v4) * v157) * v9) * v186) / v147)
     )
-    v706 = v528 * v143
-    v708 = v528 * v147
-    v710 = h * v138
-    v712 = (v710 * v146) * v169
-    v714 = v522 * v143
-    v716 = v522 * v147
-    v719 = (v710 * v4) * v9
-    v722 = (v546 * v42) * v188
-    v724 = (v722 * v143) * v147
-    v729 = (((v546 * v138) * v143) * v146) * v169
-    v732 = (v557 * v42) * v67
-    v734 = (v732 * v143) * v147
-    v739 = (((v557 * v138) * v147) * v4) * v9
-    v744 = (((v722 * v4) * v146) * v9) * v169
-    v749 = (((v732 * v4) * v146) * v9) * v169
-    v752 = (
-        ((((((v135 * p8_hat) + (v138 * p1_hat)) + v271) + (p3_hat * v677)) + v450) + (p5_hat *
-        (((((v698 + v373) + v379) + v385) + v391) + v397))) + (p6_hat * ((((((((((((v530 + v706) +
-        v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) + v744) + v749))
+    v608 = (
+        (((v588 + ((((v262 * v152) * v157) * v186) / v147)) + ((((v269 * v158) * v4) * v9) / v147))
+        + ((((v283 * v152) * v157) * v186) / v147)) + ((((v290 * v158) * v4) * v9) / v147)
     )
-    v771 = (
-        ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 / v276)) -
-        (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 / v276)
+    v626 = (
+        ((v135 * p6_hat) + (v138 * p1_hat)) + (p2_hat * (((v608 + ((((v304 * v158) * v4) * v9) /
+        v147)) + ((((v311 * v152) * v157) * v186) / v147)) + (((((v560 * v4) * v157) * v9) * v186) /
+        v147)))
     )
-    v782 = nu2 - v42
-    v791 = (
-        (((v752 + (p7_hat * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) + (v749 /
-        v276)))) - (k_d * v782)) + ((theta22_hat * v32) / K2)) - ((v40 * p9_hat) * v67)
+    v628 = v437 * v152
+    v630 = v437 * v158
+    v632 = h * v138
+    v634 = (v632 * v157) * v186
+    v636 = v431 * v152
+    v638 = v431 * v158
+    v641 = (v632 * v4) * v9
+    v644 = (v455 * v42) * v204
+    v646 = (v644 * v152) * v158
+    v651 = (((v455 * v138) * v152) * v157) * v186
+    v654 = (v466 * v42) * v67
+    v656 = (v654 * v152) * v158
+    v661 = (((v466 * v138) * v158) * v4) * v9
+    v666 = (((v644 * v4) * v157) * v9) * v186
+    v671 = (((v654 * v4) * v157) * v9) * v186
+    v693 = (
+        ((((((((((v494 + v496) - v491) - v492) + (v628 / v147)) + (v630 / v147)) + (v634 / v147)) -
+        (v636 / v147)) - (v638 / v147)) - (v641 / v147)) + (v646 / v147)) + (v651 / v147)
     )
-    o6 = ((v791 - ((theta21_hat * v624) * v4)) - ((theta21_hat * v628) * v9))
-    v809 = r * r
-    v810 = I_c * v809
-    v818 = b * b
-    v822 = m_c * v818
-    v827 = m_c * (d * d)
-    v828 = v827 * v809
-    v831 = m_t * v818
-    v839 = 4.0 * v818
-    v842_ = (
-        p1_hat - (((((((v810 + ((2.0 * I_m) * v809)) + ((4.0 * I_w) * v818)) + (v822 * v809)) +
-        v828) + (v831 * v809)) + (((4.0 * m_w) * v818) * v809)) / v839)
+    v703 = (
+        ((v626 + v424) + (p4_hat * ((((((((((((v439 + v628) + v630) + v634) - v636) - v638) - v641)
+        + v646) + v651) + v656) + v661) + v666) + v671))) + (p5_hat * ((((v693 + (v656 / v147)) +
+        (v661 / v147)) + (v666 / v147)) + (v671 / v147)))
     )
-    v844 = m_t * v809
-    v845 = 0.25 * v844
-    v847_ = (p2_hat + v845)
-    v850 = I_t * v809
-    v853_ = (p3_hat - (v850 / v839))
-    v857_ = (p4_hat - (0.25 * v850))
-    v861_ = (p5_hat - (v844 / v839))
-    v865_ = (p6_hat + (v844 / v64))
-    v869_ = (p7_hat - (v850 / v64))
-    v879_ = (p8_hat - ((v809 * ((((((-2.0) * I_m) - I_c) + v822) + v831) - v827)) / v839))
-    v885_ = (p9_hat - (((d * m_c) * v809) / v64))
-    v886 = (
-        ((((((((v842_ * v842_) + (v847_ * v847_)) + (v853_ * v853_)) + (v857_ * v857_)) + (v861_ *
-        v861_)) + (v865_ * v865_)) + (v869_ * v869_)) + (v879_ * v879_)) + (v885_ * v885_)
+    v704 = nu2 - v42
+    o6 = (
+        ((((v703 - (k_d * v704)) + ((theta22_hat * v32) / K2)) - ((v40 * p7_hat) * v67)) -
+        ((theta21_hat * v533) * v4)) - ((theta21_hat * v537) * v9)
     )
-    v891 = 0.5 * r
-    v893_ = (theta11_hat - v891)
-    v894 = r / v64
-    v896_ = (theta12_hat - v894)
-    v899_ = (theta21_hat - v891)
-    v902_ = (theta22_hat - v894)
-    v907 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (v886 / (2.0 *
-        gamma))) + (((((v893_ * v893_) + (v896_ * v896_)) + (v899_ * v899_)) + (v902_ * v902_)) /
-        (2.0 * lambda_))
+    v731 = r * r
+    v732 = I_c * v731
+    v740 = b * b
+    v744 = m_c * v740
+    v749 = m_c * (d * d)
+    v750 = v749 * v731
+    v753 = m_t * v740
+    v756 = m_t * v144
+    v757 = v756 * v731
+    v764 = 4.0 * v740
+    v767_ = (
+        p1_hat - ((((((((v732 + ((2.0 * I_m) * v731)) + ((4.0 * I_w) * v740)) + (v744 * v731)) +
+        v750) + (v753 * v731)) + v757) + (((4.0 * m_w) * v740) * v731)) / v764)
     )
-    v911 = 0.25 * (m_c * v809)
-    v915 = 2.0 * v818
-    v916 = (I_m * v809) / v915
-    v918 = v844 * v143
-    v919 = 0.25 * v918
-    v922 = 0.25 * (v844 * v147)
-    v924 = v810 / v839
-    v927 = 0.5 * (v918 * v147)
-    v929 = v850 * v143
-    v930 = 4.0 * v276
-    v931 = v929 / v930
-    v934 = (v850 * v147) / v930
-    v936 = v828 / v839
-    v939 = (v929 * v147) / v581
-    v942 = (I_t * v274) * v809
-    v943 = v930 * v818
-    v944 = v942 / v943
-    v947 = (m_t * v274) * v809
-    v948 = v947 * v143
-    v949 = v948 / v839
-    v952 = (v947 * v147) / v839
-    v953 = (
-        ((((((((((((((I_w + (m_w * v809)) + v911) + v845) + v916) - v919) - v922) + v924) + v927) +
-        v931) + v934) + v936) - v939) + v944) + v949) + v952
+    v771 = v731 * (I_t - (m_t * v147))
+    v774_ = (p2_hat - (v771 / v764))
+    v779_ = (p3_hat - (0.25 * v771))
+    v781 = m_t * v731
+    v784_ = (p4_hat + (v781 / v64))
+    v786 = I_t * v731
+    v789_ = (p5_hat - (v786 / v64))
+    v800_ = (p6_hat - ((v731 * (((((((-2.0) * I_m) - I_c) + v744) + v753) - v749) - v756)) / v764))
+    v806_ = (p7_hat - (((d * m_c) * v731) / v64))
+    v811 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + ((((((((v767_ * v767_)
+        + (v774_ * v774_)) + (v779_ * v779_)) + (v784_ * v784_)) + (v789_ * v789_)) + (v800_ *
+        v800_)) + (v806_ * v806_)) / (2.0 * gamma))
     )
-    v955 = (h * m_t) * v809
-    v958 = ((v955 * v146) * v169) / v64
-    v964 = 0.5 * ((((v844 * v4) * v146) * v9) * v169)
-    v968 = ((v955 * v4) * v9) / v64
-    v971 = (v948 * v147) / v915
-    v973 = v942 * v143
-    v974 = v973 / v943
-    v977 = (v942 * v147) / v943
-    v982 = (((v955 * v147) * v4) * v9) / b
-    v985 = (I_t * h) * v809
-    v988 = v64 * v276
-    v989 = ((v985 * v4) * v9) / v988
-    v992 = v581 * v818
-    v993 = (v973 * v147) / v992
-    v998 = (((v955 * v143) * v146) * v169) / b
-    v1002 = ((v985 * v146) * v169) / v988
-    v1008 = ((((v850 * v4) * v146) * v9) * v169) / v581
-    v1013 = b * v276
-    v1014 = (((v985 * v143) * v146) * v169) / v1013
-    v1019 = (((v985 * v147) * v4) * v9) / v1013
-    v1025 = ((((v947 * v4) * v146) * v9) * v169) / v915
-    v1031 = ((((v942 * v4) * v146) * v9) * v169) / v992
-    v1033 = (
-        v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982) + v989)
-        + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
+    v812 = 0.5 * r
+    v814_ = (theta11_hat - v812)
+    v815 = r / v64
+    v817_ = (theta12_hat - v815)
+    v820_ = (theta21_hat - v812)
+    v823_ = (theta22_hat - v815)
+    v832 = 0.25 * (m_c * v731)
+    v834 = 0.25 * v781
+    v837 = 2.0 * v740
+    v838 = (I_m * v731) / v837
+    v840 = v781 * v152
+    v841 = 0.25 * v840
+    v844 = 0.25 * (v781 * v158)
+    v846 = v732 / v764
+    v849 = 0.5 * (v840 * v158)
+    v851 = v786 * v152
+    v852 = 4.0 * v147
+    v853 = v851 / v852
+    v856 = (v786 * v158) / v852
+    v858 = v750 / v764
+    v861 = (v851 * v158) / v490
+    v864 = (I_t * v144) * v731
+    v865 = v852 * v740
+    v866 = v864 / v865
+    v868 = v757 * v152
+    v869 = v868 / v764
+    v872 = (v757 * v158) / v764
+    v873 = (
+        ((((((((((((((I_w + (m_w * v731)) + v832) + v834) + v838) - v841) - v844) + v846) + v849) +
+        v853) + v856) + v858) - v861) + v866) + v869) + v872
     )
-    v1051 = (
-        (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) + v931) +
-        v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+    v875 = (h * m_t) * v731
+    v878 = ((v875 * v157) * v186) / v64
+    v884 = 0.5 * ((((v781 * v4) * v157) * v9) * v186)
+    v888 = ((v875 * v4) * v9) / v64
+    v891 = (v868 * v158) / v837
+    v893 = v864 * v152
+    v894 = v893 / v865
+    v897 = (v864 * v158) / v865
+    v902 = (((v875 * v158) * v4) * v9) / b
+    v905 = (I_t * h) * v731
+    v908 = v64 * v147
+    v909 = ((v905 * v4) * v9) / v908
+    v912 = v490 * v740
+    v913 = (v893 * v158) / v912
+    v918 = (((v875 * v152) * v157) * v186) / b
+    v922 = ((v905 * v157) * v186) / v908
+    v928 = ((((v786 * v4) * v157) * v9) * v186) / v490
+    v933 = b * v147
+    v934 = (((v905 * v152) * v157) * v186) / v933
+    v939 = (((v905 * v158) * v4) * v9) / v933
+    v945 = ((((v757 * v4) * v157) * v9) * v186) / v837
+    v951 = ((((v864 * v4) * v157) * v9) * v186) / v912
+    v971 = (
+        (((((((((((((((((v832 + v834) - v838) - v846) - v841) - v844) + v849) - v858) + v853) +
+        v856) - v861) - v866) - v869) - v872) + v891) + v884) + v894) + v897) - v913
     )
-    v1054 = ((v1051 - v1008) + v1025) - v1031
-    v1077 = (
-        v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998) + v1002)
-        + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
+    v974 = ((v971 - v928) + v945) - v951
+    v976 = (
+        (v525 * ((((((((((((((((v873 + v878) + v884) - v888) - v891) - v894) - v897) + v902) + v909)
+        + v913) - v918) - v922) - v928) + v934) - v939) - v945) + v951)) + (v704 * v974)
     )
-    v1084_ = (a1_hat - (1.0 / r))
-    v1091_ = (a2_hat - (b / r))
-    v1095 = (
-        (((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 * v1054) +
-        v1077)))) + ((r * (v1084_ * v1084_)) / (2.0 * gamma1))) + ((r * (v1091_ * v1091_)) / (v64 *
-        gamma2))
+    v998 = (
+        (v525 * v974) + (v704 * ((((((((((((((((v873 + v888) + v884) - v878) - v891) - v894) - v897)
+        + v918) + v922) + v913) - v902) - v909) - v928) + v939) - v934) - v945) + v951))
     )
-    return _stack([v11, v15, o2, v40, v42, o5, o6, v1095], x.shape[0])
+    v1004_ = (a1_hat - (1.0 / r))
+    v1008 = (
+        (((v811 + (((((v814_ * v814_) + (v817_ * v817_)) + (v820_ * v820_)) + (v823_ * v823_)) /
+        (2.0 * lambda_))) + (0.5 * (v525 * v976))) + (0.5 * (v704 * v998))) + ((r * (v1004_ *
+        v1004_)) / (2.0 * gamma1))
+    )
+    v1011_ = (a2_hat - (b / r))
+    o7 = (v1008 + ((r * (v1011_ * v1011_)) / (v64 * gamma2)))
+    return _stack([v11, v15, o2, v40, v42, o5, o6, o7], x.shape[0])
 
 
 
-_closed_loop_outputs_groups = (("x", 26), ("ref", 4), ("params", 21), )
+_closed_loop_outputs_groups = (("x", 24), ("ref", 4), ("params", 21), )
 
 
 def closed_loop_outputs(x, ref, params):
     """signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (26): closed-loop state [x, y, phi, theta_r, theta_l, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat]
+        x (24): closed-loop state [x, y, phi, theta_r, theta_l, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
@@ -8842,8 +7973,8 @@ def closed_loop_outputs(x, ref, params):
             (
                 x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
                 theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
-                p6_hat, p7_hat, p8_hat, p9_hat
-            ) = _u26(x)
+                p6_hat, p7_hat
+            ) = _u24(x)
             v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
             (
                 b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, k_d, gamma1, gamma2,
@@ -8890,363 +8021,315 @@ def closed_loop_outputs(x, ref, params):
             )
             v135 = v93 + v134
             v138 = v93 - v134
-            v143 = v4 * v4
-            v144 = v135 * v143
-            v146 = _m.cos(phi_1)
-            v147 = v146 * v146
-            v148 = v135 * v147
-            v150 = v138 * v143
-            v152 = v138 * v147
-            v155 = (-2.0) * v135
-            v157 = (v155 * v143) * v147
-            v159 = (-2.0) * v138
-            v161 = (v159 * v143) * v147
-            v166 = 2.0 * L
-            v169 = _m.sin(phi_1)
-            v172 = (((r * v146) * v9) / v166) - (((r * v4) * v169) / v166)
-            v174 = h * r
-            v177 = v166 * b
-            v178 = ((v174 * v4) * v146) / v177
-            v182 = ((v174 * v9) * v169) / v177
-            v188 = (nu1 * ((v172 - v178) - v182)) + (nu2 * ((v172 + v178) + v182))
-            v189 = v40 * v188
-            v191 = (v189 * v4) * v9
-            v193 = v40 * v67
-            v195 = (v193 * v146) * v169
-            v197 = v42 * v188
-            v199 = (v197 * v4) * v9
-            v201 = v42 * v67
-            v203 = (v201 * v146) * v169
-            v206 = (v189 * v146) * v169
-            v209 = (v193 * v4) * v9
-            v212 = (v197 * v146) * v169
-            v215 = (v201 * v4) * v9
-            v217 = (-2.0) * v40
-            v218 = v217 * v188
-            v221 = ((v218 * v147) * v4) * v9
-            v223 = v217 * v67
-            v226 = ((v223 * v143) * v146) * v169
-            v231 = (((v155 * v4) * v146) * v9) * v169
-            v233 = (-2.0) * v42
-            v234 = v233 * v188
-            v237 = ((v234 * v147) * v4) * v9
-            v239 = v233 * v67
-            v242 = ((v239 * v143) * v146) * v169
-            v243 = (
-                (((((((((((((((((v144 + v148) + v150) + v152) + v157) + v161) + v191) + v195) +
-                v199) + v203) - v206) - v209) - v212) - v215) + v221) + v226) + v231) + v237) + v242
+            v144 = h * h
+            v145 = v135 * v144
+            v147 = L * L
+            v148 = v145 / v147
+            v149 = v138 * v144
+            v150 = v149 / v147
+            v152 = v4 * v4
+            v154 = (v149 * v152) / v147
+            v157 = _m.cos(phi_1)
+            v158 = v157 * v157
+            v160 = (v149 * v158) / v147
+            v163 = (v145 * v152) / v147
+            v166 = (v145 * v158) / v147
+            v169 = (-2.0) * v138
+            v170 = v169 * v144
+            v176 = (2.0 * v135) * v144
+            v183 = 2.0 * L
+            v186 = _m.sin(phi_1)
+            v189 = (((r * v157) * v9) / v183) - (((r * v4) * v186) / v183)
+            v190 = h * r
+            v193 = v183 * b
+            v194 = ((v190 * v4) * v157) / v193
+            v198 = ((v190 * v9) * v186) / v193
+            v204 = (nu1 * ((v189 - v194) - v198)) + (nu2 * ((v189 + v194) + v198))
+            v205 = v40 * v204
+            v206 = v205 * v144
+            v209 = ((v206 * v157) * v186) / v147
+            v211 = v40 * v67
+            v212 = v211 * v144
+            v215 = ((v212 * v4) * v9) / v147
+            v217 = v42 * v204
+            v218 = v217 * v144
+            v221 = ((v218 * v4) * v9) / v147
+            v223 = v42 * v67
+            v224 = v223 * v144
+            v227 = ((v224 * v157) * v186) / v147
+            v231 = ((v206 * v4) * v9) / v147
+            v232 = (
+                (((((((((((v148 - v150) + v154) + v160) - v163) - v166) + (((v170 * v152) * v158) /
+                v147)) + (((v176 * v152) * v158) / v147)) + v209) + v215) + v221) + v227) - v231
             )
-            v247 = (((v159 * v4) * v146) * v9) * v169
-            v249 = 2.0 * v40
-            v250 = v249 * v188
-            v253 = ((v250 * v143) * v146) * v169
-            v255 = v249 * v67
-            v258 = ((v255 * v147) * v4) * v9
-            v260 = 2.0 * v42
-            v261 = v260 * v188
-            v264 = ((v261 * v143) * v146) * v169
-            v266 = v260 * v67
-            v269 = ((v266 * v147) * v4) * v9
-            v271 = p2_hat * (((((v243 + v247) + v253) + v258) + v264) + v269)
-            v274 = h * h
-            v275 = v135 * v274
-            v276 = L * L
-            v277 = v275 / v276
-            v278 = v138 * v274
-            v279 = v278 / v276
-            v281 = v278 * v143
-            v282 = v281 / v276
-            v284 = v278 * v147
-            v285 = v284 / v276
-            v287 = v275 * v143
-            v288 = v287 / v276
-            v290 = v275 * v147
-            v291 = v290 / v276
-            v293 = v159 * v274
-            v295 = (v293 * v143) * v147
-            v299 = (2.0 * v135) * v274
-            v301 = (v299 * v143) * v147
-            v304 = v189 * v274
-            v306 = (v304 * v146) * v169
-            v307 = v306 / v276
-            v309 = v193 * v274
-            v311 = (v309 * v4) * v9
-            v312 = v311 / v276
-            v314 = v197 * v274
-            v316 = (v314 * v4) * v9
-            v317 = v316 / v276
-            v319 = v201 * v274
-            v321 = (v319 * v146) * v169
-            v322 = v321 / v276
-            v325 = (v304 * v4) * v9
-            v326 = v325 / v276
-            v329 = (v309 * v146) * v169
-            v330 = v329 / v276
-            v333 = (v314 * v146) * v169
-            v334 = v333 / v276
-            v337 = (v319 * v4) * v9
-            v338 = v337 / v276
-            v340 = v218 * v274
-            v343 = ((v340 * v143) * v146) * v169
-            v345 = (
-                (((((((((((((((v277 - v279) + v282) + v285) - v288) - v291) + (v295 / v276)) + (v301
-                / v276)) + v307) + v312) + v317) + v322) - v326) - v330) - v334) - v338) + (v343 /
-                v276)
+            v235 = ((v212 * v157) * v186) / v147
+            v239 = ((v218 * v157) * v186) / v147
+            v243 = ((v224 * v4) * v9) / v147
+            v245 = (-2.0) * v40
+            v246 = v245 * v204
+            v247 = v246 * v144
+            v253 = v245 * v67
+            v254 = v253 * v144
+            v260 = (-2.0) * v42
+            v261 = v260 * v204
+            v262 = v261 * v144
+            v268 = v260 * v67
+            v269 = v268 * v144
+            v274 = (
+                ((((((v232 - v235) - v239) - v243) + ((((v247 * v152) * v157) * v186) / v147)) +
+                ((((v254 * v158) * v4) * v9) / v147)) + ((((v262 * v158) * v4) * v9) / v147)) +
+                ((((v269 * v152) * v157) * v186) / v147)
             )
-            v346 = v223 * v274
-            v349 = ((v346 * v147) * v4) * v9
-            v352 = v234 * v274
-            v355 = ((v352 * v147) * v4) * v9
-            v358 = v239 * v274
-            v361 = ((v358 * v143) * v146) * v169
-            v367 = (((v293 * v4) * v146) * v9) * v169
-            v370 = v250 * v274
-            v373 = ((v370 * v147) * v4) * v9
-            v376 = v255 * v274
-            v379 = ((v376 * v143) * v146) * v169
-            v385 = (((v299 * v4) * v146) * v9) * v169
-            v388 = v261 * v274
-            v391 = ((v388 * v143) * v146) * v169
-            v394 = v266 * v274
-            v397 = ((v394 * v147) * v4) * v9
-            v399 = (
-                ((((((((v345 + (v349 / v276)) + (v355 / v276)) + (v361 / v276)) + (v367 / v276)) +
-                (v373 / v276)) + (v379 / v276)) + (v385 / v276)) + (v391 / v276)) + (v397 / v276)
+            v281 = 2.0 * v40
+            v282 = v281 * v204
+            v283 = v282 * v144
+            v289 = v281 * v67
+            v290 = v289 * v144
+            v301 = (
+                (((v274 + (((((v170 * v4) * v157) * v9) * v186) / v147)) + ((((v283 * v158) * v4) *
+                v9) / v147)) + ((((v290 * v152) * v157) * v186) / v147)) + (((((v176 * v4) * v157) *
+                v9) * v186) / v147)
             )
-            v421 = (
-                (((((((((v144 / v276) + (v148 / v276)) + (v150 / v276)) + (v152 / v276)) + (v157 /
-                v276)) + (v161 / v276)) + (v191 / v276)) + (v195 / v276)) + (v199 / v276)) + (v203 /
-                v276)
+            v302 = 2.0 * v42
+            v303 = v302 * v204
+            v304 = v303 * v144
+            v310 = v302 * v67
+            v311 = v310 * v144
+            v331 = (-2.0) * v135
+            v339 = (
+                ((((((v135 * v152) / v147) + ((v135 * v158) / v147)) + ((v138 * v152) / v147)) +
+                ((v138 * v158) / v147)) + (((v331 * v152) * v158) / v147)) + (((v169 * v152) * v158)
+                / v147)
             )
-            v439 = (
-                ((((((((v421 - (v206 / v276)) - (v209 / v276)) - (v212 / v276)) - (v215 / v276)) +
-                (v221 / v276)) + (v226 / v276)) + (v231 / v276)) + (v237 / v276)) + (v242 / v276)
+            v359 = (
+                ((((v339 + (((v205 * v4) * v9) / v147)) + (((v211 * v157) * v186) / v147)) + (((v217
+                * v4) * v9) / v147)) + (((v223 * v157) * v186) / v147)) - (((v205 * v157) * v186) /
+                v147)
             )
-            v450 = (
-                p4_hat * (((((v439 + (v247 / v276)) + (v253 / v276)) + (v258 / v276)) + (v264 /
-                v276)) + (v269 / v276))
+            v381 = (
+                ((((v359 - (((v211 * v4) * v9) / v147)) - (((v217 * v157) * v186) / v147)) - (((v223
+                * v4) * v9) / v147)) + ((((v246 * v158) * v4) * v9) / v147)) + ((((v253 * v152) *
+                v157) * v186) / v147)
             )
-            v456 = v155 * v274
-            v458 = (v456 * v143) * v147
-            v461 = (2.0 * v138) * v274
-            v463 = (v461 * v143) * v147
-            v475 = ((v340 * v147) * v4) * v9
-            v479 = ((v346 * v143) * v146) * v169
-            v484 = (((v456 * v4) * v146) * v9) * v169
-            v488 = ((v352 * v143) * v146) * v169
-            v492 = ((v358 * v147) * v4) * v9
-            v493 = (
-                (((((((((((((((((v287 + v290) - v281) - v284) + v458) + v463) + v325) + v329) +
-                v333) + v337) - v306) - v311) - v316) - v321) + v475) + v479) + v484) + v488) + v492
+            v403 = (
+                (((v381 + (((((v331 * v4) * v157) * v9) * v186) / v147)) + ((((v261 * v158) * v4) *
+                v9) / v147)) + ((((v268 * v152) * v157) * v186) / v147)) + (((((v169 * v4) * v157) *
+                v9) * v186) / v147)
             )
-            v496 = ((v370 * v143) * v146) * v169
-            v500 = ((v376 * v147) * v4) * v9
-            v504 = ((v388 * v147) * v4) * v9
-            v508 = ((v394 * v143) * v146) * v169
-            v513 = (((v461 * v4) * v146) * v9) * v169
-            v518 = h * v40
-            v519 = v518 * v188
-            v521 = h * v42
-            v522 = v521 * v67
-            v525 = v518 * v67
-            v528 = v521 * v188
-            v530 = (((0.5 * v519) + (0.5 * v522)) - (0.5 * v525)) - (0.5 * v528)
-            v531 = v525 * v143
-            v533 = v525 * v147
-            v535 = h * v135
-            v537 = (v535 * v4) * v9
-            v539 = v519 * v143
-            v541 = v519 * v147
-            v544 = (v535 * v146) * v169
-            v546 = (-2.0) * h
-            v548 = (v546 * v40) * v67
-            v550 = (v548 * v143) * v147
-            v555 = (((v546 * v135) * v147) * v4) * v9
-            v557 = 2.0 * h
-            v559 = (v557 * v40) * v188
-            v561 = (v559 * v143) * v147
-            v566 = (((v557 * v135) * v143) * v146) * v169
-            v571 = (((v548 * v4) * v146) * v9) * v169
-            v576 = (((v559 * v4) * v146) * v9) * v169
-            v579 = (
-                ((((((v135 * p1_hat) + (v138 * p8_hat)) + v271) + (p3_hat * v399)) + v450) + (p5_hat
-                * (((((v493 + v496) + v500) + v504) + v508) + v513))) + (p6_hat * ((((((((((((v530 +
-                v531) + v533) + v537) - v539) - v541) - v544) + v550) + v555) + v561) + v566) +
-                v571) + v576))
+            v423 = (
+                (((v403 + ((((v282 * v152) * v157) * v186) / v147)) + ((((v289 * v158) * v4) * v9) /
+                v147)) + ((((v303 * v152) * v157) * v186) / v147)) + ((((v310 * v158) * v4) * v9) /
+                v147)
             )
-            v581 = 2.0 * v276
-            v582 = v519 / v581
-            v583 = v528 / v581
-            v585 = v525 / v581
-            v587 = v522 / v581
-            v604 = (
-                ((((((((((v582 + v583) - v585) - v587) + (v531 / v276)) + (v533 / v276)) + (v537 /
-                v276)) - (v539 / v276)) - (v541 / v276)) - (v544 / v276)) + (v550 / v276)) + (v555 /
-                v276)
+            v424 = p3_hat * v423
+            v427 = h * v40
+            v428 = v427 * v204
+            v430 = h * v42
+            v431 = v430 * v67
+            v434 = v427 * v67
+            v437 = v430 * v204
+            v439 = (((0.5 * v428) + (0.5 * v431)) - (0.5 * v434)) - (0.5 * v437)
+            v440 = v434 * v152
+            v442 = v434 * v158
+            v444 = h * v135
+            v446 = (v444 * v4) * v9
+            v448 = v428 * v152
+            v450 = v428 * v158
+            v453 = (v444 * v157) * v186
+            v455 = (-2.0) * h
+            v457 = (v455 * v40) * v67
+            v459 = (v457 * v152) * v158
+            v464 = (((v455 * v135) * v158) * v4) * v9
+            v466 = 2.0 * h
+            v468 = (v466 * v40) * v204
+            v470 = (v468 * v152) * v158
+            v475 = (((v466 * v135) * v152) * v157) * v186
+            v480 = (((v457 * v4) * v157) * v9) * v186
+            v485 = (((v468 * v4) * v157) * v9) * v186
+            v488 = (
+                ((((v135 * p1_hat) + (v138 * p6_hat)) + (p2_hat * ((v301 + ((((v304 * v152) * v157)
+                * v186) / v147)) + ((((v311 * v158) * v4) * v9) / v147)))) + v424) + (p4_hat *
+                ((((((((((((v439 + v440) + v442) + v446) - v448) - v450) - v453) + v459) + v464) +
+                v470) + v475) + v480) + v485))
             )
-            v616 = nu1 - v40
-            v624 = x_ - x_r
-            v627 = (
-                (((v579 + (p7_hat * ((((v604 + (v561 / v276)) + (v566 / v276)) + (v571 / v276)) +
-                (v576 / v276)))) - (k_d * v616)) + ((v42 * p9_hat) * v67)) - ((theta11_hat * v624) *
+            v490 = 2.0 * v147
+            v491 = v428 / v490
+            v492 = v437 / v490
+            v494 = v434 / v490
+            v496 = v431 / v490
+            v513 = (
+                ((((((((((v491 + v492) - v494) - v496) + (v440 / v147)) + (v442 / v147)) + (v446 /
+                v147)) - (v448 / v147)) - (v450 / v147)) - (v453 / v147)) + (v459 / v147)) + (v464 /
+                v147)
+            )
+            v525 = nu1 - v40
+            v533 = x_ - x_r
+            v536 = (
+                (((v488 + (p5_hat * ((((v513 + (v470 / v147)) + (v475 / v147)) + (v480 / v147)) +
+                (v485 / v147)))) - (k_d * v525)) + ((v42 * p7_hat) * v67)) - ((theta11_hat * v533) *
                 v4)
             )
-            v628 = y - y_r
-            o5 = ((v627 - ((theta11_hat * v628) * v9)) - ((theta12_hat * v32) / K2))
-            v659 = (
-                (((((((((((((((v279 - v277) + v288) + v291) - v282) - v285) + (v458 / v276)) + (v463
-                / v276)) + v326) + v330) + v334) + v338) - v307) - v312) - v317) - v322) + (v475 /
-                v276)
+            v537 = y - y_r
+            o5 = ((v536 - ((theta11_hat * v537) * v9)) - ((theta12_hat * v32) / K2))
+            v554 = v331 * v144
+            v560 = (2.0 * v138) * v144
+            v569 = (
+                (((((((((((v150 - v148) + v163) + v166) - v154) - v160) + (((v554 * v152) * v158) /
+                v147)) + (((v560 * v152) * v158) / v147)) + v231) + v235) + v239) + v243) - v209
             )
-            v677 = (
-                ((((((((v659 + (v479 / v276)) + (v484 / v276)) + (v488 / v276)) + (v492 / v276)) +
-                (v496 / v276)) + (v500 / v276)) + (v504 / v276)) + (v508 / v276)) + (v513 / v276)
+            v588 = (
+                (((((v569 - v215) - v221) - v227) + ((((v247 * v158) * v4) * v9) / v147)) + ((((v254
+                * v152) * v157) * v186) / v147)) + (((((v554 * v4) * v157) * v9) * v186) / v147)
             )
-            v698 = (
-                (((((((((((((((((v281 + v284) - v287) - v290) + v295) + v301) + v306) + v311) +
-                v316) + v321) - v325) - v329) - v333) - v337) + v343) + v349) + v355) + v361) + v367
+            v608 = (
+                (((v588 + ((((v262 * v152) * v157) * v186) / v147)) + ((((v269 * v158) * v4) * v9) /
+                v147)) + ((((v283 * v152) * v157) * v186) / v147)) + ((((v290 * v158) * v4) * v9) /
+                v147)
             )
-            v706 = v528 * v143
-            v708 = v528 * v147
-            v710 = h * v138
-            v712 = (v710 * v146) * v169
-            v714 = v522 * v143
-            v716 = v522 * v147
-            v719 = (v710 * v4) * v9
-            v722 = (v546 * v42) * v188
-            v724 = (v722 * v143) * v147
-            v729 = (((v546 * v138) * v143) * v146) * v169
-            v732 = (v557 * v42) * v67
-            v734 = (v732 * v143) * v147
-            v739 = (((v557 * v138) * v147) * v4) * v9
-            v744 = (((v722 * v4) * v146) * v9) * v169
-            v749 = (((v732 * v4) * v146) * v9) * v169
-            v752 = (
-                ((((((v135 * p8_hat) + (v138 * p1_hat)) + v271) + (p3_hat * v677)) + v450) + (p5_hat
-                * (((((v698 + v373) + v379) + v385) + v391) + v397))) + (p6_hat * ((((((((((((v530 +
-                v706) + v708) + v712) - v714) - v716) - v719) + v724) + v729) + v734) + v739) +
-                v744) + v749))
+            v626 = (
+                ((v135 * p6_hat) + (v138 * p1_hat)) + (p2_hat * (((v608 + ((((v304 * v158) * v4) *
+                v9) / v147)) + ((((v311 * v152) * v157) * v186) / v147)) + (((((v560 * v4) * v157) *
+                v9) * v186) / v147)))
             )
-            v771 = (
-                ((((((((((v585 + v587) - v582) - v583) + (v706 / v276)) + (v708 / v276)) + (v712 /
-                v276)) - (v714 / v276)) - (v716 / v276)) - (v719 / v276)) + (v724 / v276)) + (v729 /
-                v276)
+            v628 = v437 * v152
+            v630 = v437 * v158
+            v632 = h * v138
+            v634 = (v632 * v157) * v186
+            v636 = v431 * v152
+            v638 = v431 * v158
+            v641 = (v632 * v4) * v9
+            v644 = (v455 * v42) * v204
+            v646 = (v644 * v152) * v158
+            v651 = (((v455 * v138) * v152) * v157) * v186
+            v654 = (v466 * v42) * v67
+            v656 = (v654 * v152) * v158
+            v661 = (((v466 * v138) * v158) * v4) * v9
+            v666 = (((v644 * v4) * v157) * v9) * v186
+            v671 = (((v654 * v4) * v157) * v9) * v186
+            v693 = (
+                ((((((((((v494 + v496) - v491) - v492) + (v628 / v147)) + (v630 / v147)) + (v634 /
+                v147)) - (v636 / v147)) - (v638 / v147)) - (v641 / v147)) + (v646 / v147)) + (v651 /
+                v147)
             )
-            v782 = nu2 - v42
-            v791 = (
-                (((v752 + (p7_hat * ((((v771 + (v734 / v276)) + (v739 / v276)) + (v744 / v276)) +
-                (v749 / v276)))) - (k_d * v782)) + ((theta22_hat * v32) / K2)) - ((v40 * p9_hat) *
-                v67)
+            v703 = (
+                ((v626 + v424) + (p4_hat * ((((((((((((v439 + v628) + v630) + v634) - v636) - v638)
+                - v641) + v646) + v651) + v656) + v661) + v666) + v671))) + (p5_hat * ((((v693 +
+                (v656 / v147)) + (v661 / v147)) + (v666 / v147)) + (v671 / v147)))
             )
-            o6 = ((v791 - ((theta21_hat * v624) * v4)) - ((theta21_hat * v628) * v9))
-            v809 = r * r
-            v810 = I_c * v809
-            v818 = b * b
-            v822 = m_c * v818
-            v827 = m_c * (d * d)
-            v828 = v827 * v809
-            v831 = m_t * v818
-            v839 = 4.0 * v818
-            v842_ = (
-                p1_hat - (((((((v810 + ((2.0 * I_m) * v809)) + ((4.0 * I_w) * v818)) + (v822 *
-                v809)) + v828) + (v831 * v809)) + (((4.0 * m_w) * v818) * v809)) / v839)
+            v704 = nu2 - v42
+            o6 = (
+                ((((v703 - (k_d * v704)) + ((theta22_hat * v32) / K2)) - ((v40 * p7_hat) * v67)) -
+                ((theta21_hat * v533) * v4)) - ((theta21_hat * v537) * v9)
             )
-            v844 = m_t * v809
-            v845 = 0.25 * v844
-            v847_ = (p2_hat + v845)
-            v850 = I_t * v809
-            v853_ = (p3_hat - (v850 / v839))
-            v857_ = (p4_hat - (0.25 * v850))
-            v861_ = (p5_hat - (v844 / v839))
-            v865_ = (p6_hat + (v844 / v64))
-            v869_ = (p7_hat - (v850 / v64))
-            v879_ = (p8_hat - ((v809 * ((((((-2.0) * I_m) - I_c) + v822) + v831) - v827)) / v839))
-            v885_ = (p9_hat - (((d * m_c) * v809) / v64))
-            v886 = (
-                ((((((((v842_ * v842_) + (v847_ * v847_)) + (v853_ * v853_)) + (v857_ * v857_)) +
-                (v861_ * v861_)) + (v865_ * v865_)) + (v869_ * v869_)) + (v879_ * v879_)) + (v885_ *
-                v885_)
+            v731 = r * r
+            v732 = I_c * v731
+            v740 = b * b
+            v744 = m_c * v740
+            v749 = m_c * (d * d)
+            v750 = v749 * v731
+            v753 = m_t * v740
+            v756 = m_t * v144
+            v757 = v756 * v731
+            v764 = 4.0 * v740
+            v767_ = (
+                p1_hat - ((((((((v732 + ((2.0 * I_m) * v731)) + ((4.0 * I_w) * v740)) + (v744 *
+                v731)) + v750) + (v753 * v731)) + v757) + (((4.0 * m_w) * v740) * v731)) / v764)
             )
-            v891 = 0.5 * r
-            v893_ = (theta11_hat - v891)
-            v894 = r / v64
-            v896_ = (theta12_hat - v894)
-            v899_ = (theta21_hat - v891)
-            v902_ = (theta22_hat - v894)
-            v907 = (
-                ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (v886 / (2.0 *
-                gamma))) + (((((v893_ * v893_) + (v896_ * v896_)) + (v899_ * v899_)) + (v902_ *
-                v902_)) / (2.0 * lambda_))
+            v771 = v731 * (I_t - (m_t * v147))
+            v774_ = (p2_hat - (v771 / v764))
+            v779_ = (p3_hat - (0.25 * v771))
+            v781 = m_t * v731
+            v784_ = (p4_hat + (v781 / v64))
+            v786 = I_t * v731
+            v789_ = (p5_hat - (v786 / v64))
+            v800_ = (
+                p6_hat - ((v731 * (((((((-2.0) * I_m) - I_c) + v744) + v753) - v749) - v756)) /
+                v764)
             )
-            v911 = 0.25 * (m_c * v809)
-            v915 = 2.0 * v818
-            v916 = (I_m * v809) / v915
-            v918 = v844 * v143
-            v919 = 0.25 * v918
-            v922 = 0.25 * (v844 * v147)
-            v924 = v810 / v839
-            v927 = 0.5 * (v918 * v147)
-            v929 = v850 * v143
-            v930 = 4.0 * v276
-            v931 = v929 / v930
-            v934 = (v850 * v147) / v930
-            v936 = v828 / v839
-            v939 = (v929 * v147) / v581
-            v942 = (I_t * v274) * v809
-            v943 = v930 * v818
-            v944 = v942 / v943
-            v947 = (m_t * v274) * v809
-            v948 = v947 * v143
-            v949 = v948 / v839
-            v952 = (v947 * v147) / v839
-            v953 = (
-                ((((((((((((((I_w + (m_w * v809)) + v911) + v845) + v916) - v919) - v922) + v924) +
-                v927) + v931) + v934) + v936) - v939) + v944) + v949) + v952
+            v806_ = (p7_hat - (((d * m_c) * v731) / v64))
+            v811 = (
+                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + ((((((((v767_ *
+                v767_) + (v774_ * v774_)) + (v779_ * v779_)) + (v784_ * v784_)) + (v789_ * v789_)) +
+                (v800_ * v800_)) + (v806_ * v806_)) / (2.0 * gamma))
             )
-            v955 = (h * m_t) * v809
-            v958 = ((v955 * v146) * v169) / v64
-            v964 = 0.5 * ((((v844 * v4) * v146) * v9) * v169)
-            v968 = ((v955 * v4) * v9) / v64
-            v971 = (v948 * v147) / v915
-            v973 = v942 * v143
-            v974 = v973 / v943
-            v977 = (v942 * v147) / v943
-            v982 = (((v955 * v147) * v4) * v9) / b
-            v985 = (I_t * h) * v809
-            v988 = v64 * v276
-            v989 = ((v985 * v4) * v9) / v988
-            v992 = v581 * v818
-            v993 = (v973 * v147) / v992
-            v998 = (((v955 * v143) * v146) * v169) / b
-            v1002 = ((v985 * v146) * v169) / v988
-            v1008 = ((((v850 * v4) * v146) * v9) * v169) / v581
-            v1013 = b * v276
-            v1014 = (((v985 * v143) * v146) * v169) / v1013
-            v1019 = (((v985 * v147) * v4) * v9) / v1013
-            v1025 = ((((v947 * v4) * v146) * v9) * v169) / v915
-            v1031 = ((((v942 * v4) * v146) * v9) * v169) / v992
-            v1033 = (
-                v616 * ((((((((((((((((v953 + v958) + v964) - v968) - v971) - v974) - v977) + v982)
-                + v989) + v993) - v998) - v1002) - v1008) + v1014) - v1019) - v1025) + v1031)
+            v812 = 0.5 * r
+            v814_ = (theta11_hat - v812)
+            v815 = r / v64
+            v817_ = (theta12_hat - v815)
+            v820_ = (theta21_hat - v812)
+            v823_ = (theta22_hat - v815)
+            v832 = 0.25 * (m_c * v731)
+            v834 = 0.25 * v781
+            v837 = 2.0 * v740
+            v838 = (I_m * v731) / v837
+            v840 = v781 * v152
+            v841 = 0.25 * v840
+            v844 = 0.25 * (v781 * v158)
+            v846 = v732 / v764
+            v849 = 0.5 * (v840 * v158)
+            v851 = v786 * v152
+            v852 = 4.0 * v147
+            v853 = v851 / v852
+            v856 = (v786 * v158) / v852
+            v858 = v750 / v764
+            v861 = (v851 * v158) / v490
+            v864 = (I_t * v144) * v731
+            v865 = v852 * v740
+            v866 = v864 / v865
+            v868 = v757 * v152
+            v869 = v868 / v764
+            v872 = (v757 * v158) / v764
+            v873 = (
+                ((((((((((((((I_w + (m_w * v731)) + v832) + v834) + v838) - v841) - v844) + v846) +
+                v849) + v853) + v856) + v858) - v861) + v866) + v869) + v872
             )
-            v1051 = (
-                (((((((((((((((((v911 + v845) - v916) - v924) - v919) - v922) + v927) - v936) +
-                v931) + v934) - v939) - v944) - v949) - v952) + v971) + v964) + v974) + v977) - v993
+            v875 = (h * m_t) * v731
+            v878 = ((v875 * v157) * v186) / v64
+            v884 = 0.5 * ((((v781 * v4) * v157) * v9) * v186)
+            v888 = ((v875 * v4) * v9) / v64
+            v891 = (v868 * v158) / v837
+            v893 = v864 * v152
+            v894 = v893 / v865
+            v897 = (v864 * v158) / v865
+            v902 = (((v875 * v158) * v4) * v9) / b
+            v905 = (I_t * h) * v731
+            v908 = v64 * v147
+            v909 = ((v905 * v4) * v9) / v908
+            v912 = v490 * v740
+            v913 = (v893 * v158) / v912
+            v918 = (((v875 * v152) * v157) * v186) / b
+            v922 = ((v905 * v157) * v186) / v908
+            v928 = ((((v786 * v4) * v157) * v9) * v186) / v490
+            v933 = b * v147
+            v934 = (((v905 * v152) * v157) * v186) / v933
+            v939 = (((v905 * v158) * v4) * v9) / v933
+            v945 = ((((v757 * v4) * v157) * v9) * v186) / v837
+            v951 = ((((v864 * v4) * v157) * v9) * v186) / v912
+            v971 = (
+                (((((((((((((((((v832 + v834) - v838) - v846) - v841) - v844) + v849) - v858) +
+                v853) + v856) - v861) - v866) - v869) - v872) + v891) + v884) + v894) + v897) - v913
             )
-            v1054 = ((v1051 - v1008) + v1025) - v1031
-            v1077 = (
-                v782 * ((((((((((((((((v953 + v968) + v964) - v958) - v971) - v974) - v977) + v998)
-                + v1002) + v993) - v982) - v989) - v1008) + v1019) - v1014) - v1025) + v1031)
+            v974 = ((v971 - v928) + v945) - v951
+            v976 = (
+                (v525 * ((((((((((((((((v873 + v878) + v884) - v888) - v891) - v894) - v897) + v902)
+                + v909) + v913) - v918) - v922) - v928) + v934) - v939) - v945) + v951)) + (v704 *
+                v974)
             )
-            v1084_ = (a1_hat - (1.0 / r))
-            v1091_ = (a2_hat - (b / r))
-            v1095 = (
-                (((v907 + (0.5 * (v616 * (v1033 + (v782 * v1054))))) + (0.5 * (v782 * ((v616 *
-                v1054) + v1077)))) + ((r * (v1084_ * v1084_)) / (2.0 * gamma1))) + ((r * (v1091_ *
-                v1091_)) / (v64 * gamma2))
+            v998 = (
+                (v525 * v974) + (v704 * ((((((((((((((((v873 + v888) + v884) - v878) - v891) - v894)
+                - v897) + v918) + v922) + v913) - v902) - v909) - v928) + v939) - v934) - v945) +
+                v951))
             )
+            v1004_ = (a1_hat - (1.0 / r))
+            v1008 = (
+                (((v811 + (((((v814_ * v814_) + (v817_ * v817_)) + (v820_ * v820_)) + (v823_ *
+                v823_)) / (2.0 * lambda_))) + (0.5 * (v525 * v976))) + (0.5 * (v704 * v998))) + ((r
+                * (v1004_ * v1004_)) / (2.0 * gamma1))
+            )
+            v1011_ = (a2_hat - (b / r))
+            o7 = (v1008 + ((r * (v1011_ * v1011_)) / (v64 * gamma2)))
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v40, v42, o5, o6, v1095)
+            _pi8(_out, 0, v11, v15, o2, v40, v42, o5, o6, o7)
             return _out
     except _RETRY:
         pass
@@ -9260,7 +8343,7 @@ def _closed_loop_outputs_lists(x, ref, params):
     """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _closed_loop_outputs_scalar(_u26(_p26(*x)), _u4(_p4(*ref)), _u21(_p21(*params)))
+        return _closed_loop_outputs_scalar(_u24(_p24(*x)), _u4(_p4(*ref)), _u21(_p21(*params)))
     except _RETRY:
         return closed_loop_outputs(x, ref, params).ravel().tolist()
 
@@ -9275,7 +8358,7 @@ def _V2_scalar(x, ref, params):
     (
         x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
         theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
-        p7_hat, p8_hat, p9_hat
+        p7_hat
     ) = x
     v_r, w_r, _, _ = ref
     (
@@ -9297,115 +8380,113 @@ def _V2_scalar(x, ref, params):
     v51 = m_c * (d * d)
     v52 = v51 * v32
     v55 = m_t * v42
-    v63 = 4.0 * v42
-    v66_ = (
-        p1_hat - (((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (v55 * v32)) + (((4.0 * m_w) * v42) * v32)) / v63)
+    v59 = h * h
+    v60 = m_t * v59
+    v61 = v60 * v32
+    v68 = 4.0 * v42
+    v71_ = (
+        p1_hat - ((((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
+        (v55 * v32)) + v61) + (((4.0 * m_w) * v42) * v32)) / v68)
     )
-    v69 = m_t * v32
-    v70 = 0.25 * v69
-    v72_ = (p2_hat + v70)
-    v76 = I_t * v32
-    v79_ = (p3_hat - (v76 / v63))
-    v84_ = (p4_hat - (0.25 * v76))
-    v89_ = (p5_hat - (v69 / v63))
-    v92 = 2.0 * b
-    v95_ = (p6_hat + (v69 / v92))
-    v100_ = (p7_hat - (v76 / v92))
-    v112_ = (p8_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) + v55) - v51)) / v63))
-    v119_ = (p9_hat - (((d * m_c) * v32) / v92))
-    v120 = (
-        ((((((((v66_ * v66_) + (v72_ * v72_)) + (v79_ * v79_)) + (v84_ * v84_)) + (v89_ * v89_)) +
-        (v95_ * v95_)) + (v100_ * v100_)) + (v112_ * v112_)) + (v119_ * v119_)
+    v75 = L * L
+    v78 = v32 * (I_t - (m_t * v75))
+    v81_ = (p2_hat - (v78 / v68))
+    v87_ = (p3_hat - (0.25 * v78))
+    v90 = m_t * v32
+    v91 = 2.0 * b
+    v94_ = (p4_hat + (v90 / v91))
+    v97 = I_t * v32
+    v100_ = (p5_hat - (v97 / v91))
+    v113_ = (p6_hat - ((v32 * (((((((-2.0) * I_m) - I_c) + v46) + v55) - v51) - v60)) / v68))
+    v120_ = (p7_hat - (((d * m_c) * v32) / v91))
+    v125 = (
+        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((((v71_ * v71_) +
+        (v81_ * v81_)) + (v87_ * v87_)) + (v94_ * v94_)) + (v100_ * v100_)) + (v113_ * v113_)) +
+        (v120_ * v120_)) / (2.0 * gamma))
     )
-    v126 = 0.5 * r
-    v128_ = (theta11_hat - v126)
-    v130 = r / v92
-    v132_ = (theta12_hat - v130)
-    v136_ = (theta21_hat - v126)
-    v140_ = (theta22_hat - v130)
-    v145 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (v120 / (2.0 *
-        gamma))) + (((((v128_ * v128_) + (v132_ * v132_)) + (v136_ * v136_)) + (v140_ * v140_)) /
-        (2.0 * lambda_))
+    v127 = 0.5 * r
+    v129_ = (theta11_hat - v127)
+    v131 = r / v91
+    v133_ = (theta12_hat - v131)
+    v137_ = (theta21_hat - v127)
+    v141_ = (theta22_hat - v131)
+    v154 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v164 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+    v166 = nu1 - (v154 + v164)
+    v170 = 0.25 * (m_c * v32)
+    v172 = 0.25 * v90
+    v175 = 2.0 * v42
+    v176 = (I_m * v32) / v175
+    v178 = v5 * v5
+    v179 = v90 * v178
+    v180 = 0.25 * v179
+    v183 = _m.cos(phi_1)
+    v184 = v183 * v183
+    v186 = 0.25 * (v90 * v184)
+    v188 = v33 / v68
+    v191 = 0.5 * (v179 * v184)
+    v193 = v97 * v178
+    v194 = 4.0 * v75
+    v195 = v193 / v194
+    v198 = (v97 * v184) / v194
+    v200 = v52 / v68
+    v203 = 2.0 * v75
+    v204 = (v193 * v184) / v203
+    v207 = (I_t * v59) * v32
+    v208 = v194 * v42
+    v209 = v207 / v208
+    v211 = v61 * v178
+    v212 = v211 / v68
+    v215 = (v61 * v184) / v68
+    v216 = (
+        ((((((((((((((I_w + (m_w * v32)) + v170) + v172) + v176) - v180) - v186) + v188) + v191) +
+        v195) + v198) + v200) - v204) + v209) + v212) + v215
     )
-    v153 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v163 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v165 = nu1 - (v153 + v163)
-    v169 = 0.25 * (m_c * v32)
-    v173 = 2.0 * v42
-    v174 = (I_m * v32) / v173
-    v176 = v5 * v5
-    v177 = v69 * v176
-    v178 = 0.25 * v177
-    v181 = _m.cos(phi_1)
-    v182 = v181 * v181
-    v184 = 0.25 * (v69 * v182)
-    v186 = v33 / v63
-    v189 = 0.5 * (v177 * v182)
-    v191 = v76 * v176
-    v193 = L * L
-    v194 = 4.0 * v193
-    v195 = v191 / v194
-    v198 = (v76 * v182) / v194
-    v200 = v52 / v63
-    v203 = 2.0 * v193
-    v204 = (v191 * v182) / v203
-    v207 = h * h
-    v209 = (I_t * v207) * v32
-    v210 = v194 * v42
-    v211 = v209 / v210
-    v214 = (m_t * v207) * v32
-    v215 = v214 * v176
-    v216 = v215 / v63
-    v219 = (v214 * v182) / v63
-    v220 = (
-        ((((((((((((((I_w + (m_w * v32)) + v169) + v70) + v174) - v178) - v184) + v186) + v189) +
-        v195) + v198) + v200) - v204) + v211) + v216) + v219
+    v218 = (h * m_t) * v32
+    v220 = _m.sin(phi_1)
+    v222 = ((v218 * v183) * v220) / v91
+    v228 = 0.5 * ((((v90 * v5) * v183) * v10) * v220)
+    v232 = ((v218 * v5) * v10) / v91
+    v235 = (v211 * v184) / v175
+    v237 = v207 * v178
+    v238 = v237 / v208
+    v241 = (v207 * v184) / v208
+    v246 = (((v218 * v184) * v5) * v10) / b
+    v249 = (I_t * h) * v32
+    v252 = v91 * v75
+    v253 = ((v249 * v5) * v10) / v252
+    v256 = v203 * v42
+    v257 = (v237 * v184) / v256
+    v262 = (((v218 * v178) * v183) * v220) / b
+    v266 = ((v249 * v183) * v220) / v252
+    v272 = ((((v97 * v5) * v183) * v10) * v220) / v203
+    v277 = b * v75
+    v278 = (((v249 * v178) * v183) * v220) / v277
+    v283 = (((v249 * v184) * v5) * v10) / v277
+    v289 = ((((v61 * v5) * v183) * v10) * v220) / v175
+    v295 = ((((v207 * v5) * v183) * v10) * v220) / v256
+    v300 = nu2 - (v154 - v164)
+    v318 = (
+        (((((((((((((((((v170 + v172) - v176) - v188) - v180) - v186) + v191) - v200) + v195) +
+        v198) - v204) - v209) - v212) - v215) + v235) + v228) + v238) + v241) - v257
     )
-    v222 = (h * m_t) * v32
-    v224 = _m.sin(phi_1)
-    v226 = ((v222 * v181) * v224) / v92
-    v232 = 0.5 * ((((v69 * v5) * v181) * v10) * v224)
-    v236 = ((v222 * v5) * v10) / v92
-    v239 = (v215 * v182) / v173
-    v241 = v209 * v176
-    v242 = v241 / v210
-    v245 = (v209 * v182) / v210
-    v250 = (((v222 * v182) * v5) * v10) / b
-    v253 = (I_t * h) * v32
-    v256 = v92 * v193
-    v257 = ((v253 * v5) * v10) / v256
-    v260 = v203 * v42
-    v261 = (v241 * v182) / v260
-    v266 = (((v222 * v176) * v181) * v224) / b
-    v270 = ((v253 * v181) * v224) / v256
-    v276 = ((((v76 * v5) * v181) * v10) * v224) / v203
-    v281 = b * v193
-    v282 = (((v253 * v176) * v181) * v224) / v281
-    v287 = (((v253 * v182) * v5) * v10) / v281
-    v293 = ((((v214 * v5) * v181) * v10) * v224) / v173
-    v299 = ((((v209 * v5) * v181) * v10) * v224) / v260
-    v304 = nu2 - (v153 - v163)
-    v322 = (
-        (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195) + v198)
-        - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+    v321 = ((v318 - v272) + v289) - v295
+    v323 = (
+        (v166 * ((((((((((((((((v216 + v222) + v228) - v232) - v235) - v238) - v241) + v246) + v253)
+        + v257) - v262) - v266) - v272) + v278) - v283) - v289) + v295)) + (v300 * v321)
     )
-    v325 = ((v322 - v276) + v293) - v299
-    v327 = (
-        (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250) + v257)
-        + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 * v325)
+    v345 = (
+        (v166 * v321) + (v300 * ((((((((((((((((v216 + v232) + v228) - v222) - v235) - v238) - v241)
+        + v262) + v266) + v257) - v246) - v253) - v272) + v283) - v278) - v289) + v295))
     )
-    v349 = (
-        (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242) - v245)
-        + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) + v299))
+    v351_ = (a1_hat - (1.0 / r))
+    v356 = (
+        (((v125 + (((((v129_ * v129_) + (v133_ * v133_)) + (v137_ * v137_)) + (v141_ * v141_)) /
+        (2.0 * lambda_))) + (0.5 * (v166 * v323))) + (0.5 * (v300 * v345))) + ((r * (v351_ * v351_))
+        / (2.0 * gamma1))
     )
-    v355_ = (a1_hat - (1.0 / r))
-    v363_ = (a2_hat - (b / r))
-    o0 = (
-        (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((r * (v355_ * v355_)) / (2.0 *
-        gamma1))) + ((r * (v363_ * v363_)) / (v92 * gamma2))
-    )
+    v359_ = (a2_hat - (b / r))
+    o0 = (v356 + ((r * (v359_ * v359_)) / (v91 * gamma2)))
     return [o0]
 
 
@@ -9432,8 +8513,6 @@ def _V2_numpy(x, ref, params):
     p5_hat = x[:, 21]
     p6_hat = x[:, 22]
     p7_hat = x[:, 23]
-    p8_hat = x[:, 24]
-    p9_hat = x[:, 25]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     b = params[:, 0]
@@ -9470,127 +8549,125 @@ def _V2_numpy(x, ref, params):
     v51 = m_c * (d * d)
     v52 = v51 * v32
     v55 = m_t * v42
-    v63 = 4.0 * v42
-    v66_ = (
-        p1_hat - (((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (v55 * v32)) + (((4.0 * m_w) * v42) * v32)) / v63)
+    v59 = h * h
+    v60 = m_t * v59
+    v61 = v60 * v32
+    v68 = 4.0 * v42
+    v71_ = (
+        p1_hat - ((((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
+        (v55 * v32)) + v61) + (((4.0 * m_w) * v42) * v32)) / v68)
     )
-    v69 = m_t * v32
-    v70 = 0.25 * v69
-    v72_ = (p2_hat + v70)
-    v76 = I_t * v32
-    v79_ = (p3_hat - (v76 / v63))
-    v84_ = (p4_hat - (0.25 * v76))
-    v89_ = (p5_hat - (v69 / v63))
-    v92 = 2.0 * b
-    v95_ = (p6_hat + (v69 / v92))
-    v100_ = (p7_hat - (v76 / v92))
-    v112_ = (p8_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) + v55) - v51)) / v63))
-    v119_ = (p9_hat - (((d * m_c) * v32) / v92))
-    v120 = (
-        ((((((((v66_ * v66_) + (v72_ * v72_)) + (v79_ * v79_)) + (v84_ * v84_)) + (v89_ * v89_)) +
-        (v95_ * v95_)) + (v100_ * v100_)) + (v112_ * v112_)) + (v119_ * v119_)
+    v75 = L * L
+    v78 = v32 * (I_t - (m_t * v75))
+    v81_ = (p2_hat - (v78 / v68))
+    v87_ = (p3_hat - (0.25 * v78))
+    v90 = m_t * v32
+    v91 = 2.0 * b
+    v94_ = (p4_hat + (v90 / v91))
+    v97 = I_t * v32
+    v100_ = (p5_hat - (v97 / v91))
+    v113_ = (p6_hat - ((v32 * (((((((-2.0) * I_m) - I_c) + v46) + v55) - v51) - v60)) / v68))
+    v120_ = (p7_hat - (((d * m_c) * v32) / v91))
+    v125 = (
+        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((((v71_ * v71_) +
+        (v81_ * v81_)) + (v87_ * v87_)) + (v94_ * v94_)) + (v100_ * v100_)) + (v113_ * v113_)) +
+        (v120_ * v120_)) / (2.0 * gamma))
     )
-    v126 = 0.5 * r
-    v128_ = (theta11_hat - v126)
-    v130 = r / v92
-    v132_ = (theta12_hat - v130)
-    v136_ = (theta21_hat - v126)
-    v140_ = (theta22_hat - v130)
-    v145 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (v120 / (2.0 *
-        gamma))) + (((((v128_ * v128_) + (v132_ * v132_)) + (v136_ * v136_)) + (v140_ * v140_)) /
-        (2.0 * lambda_))
+    v127 = 0.5 * r
+    v129_ = (theta11_hat - v127)
+    v131 = r / v91
+    v133_ = (theta12_hat - v131)
+    v137_ = (theta21_hat - v127)
+    v141_ = (theta22_hat - v131)
+    v154 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v164 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
+    v166 = nu1 - (v154 + v164)
+    v170 = 0.25 * (m_c * v32)
+    v172 = 0.25 * v90
+    v175 = 2.0 * v42
+    v176 = (I_m * v32) / v175
+    v178 = v5 * v5
+    v179 = v90 * v178
+    v180 = 0.25 * v179
+    v183 = _np.cos(phi_1)
+    v184 = v183 * v183
+    v186 = 0.25 * (v90 * v184)
+    v188 = v33 / v68
+    v191 = 0.5 * (v179 * v184)
+    v193 = v97 * v178
+    v194 = 4.0 * v75
+    v195 = v193 / v194
+    v198 = (v97 * v184) / v194
+    v200 = v52 / v68
+    v203 = 2.0 * v75
+    v204 = (v193 * v184) / v203
+    v207 = (I_t * v59) * v32
+    v208 = v194 * v42
+    v209 = v207 / v208
+    v211 = v61 * v178
+    v212 = v211 / v68
+    v215 = (v61 * v184) / v68
+    v216 = (
+        ((((((((((((((I_w + (m_w * v32)) + v170) + v172) + v176) - v180) - v186) + v188) + v191) +
+        v195) + v198) + v200) - v204) + v209) + v212) + v215
     )
-    v153 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v163 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v165 = nu1 - (v153 + v163)
-    v169 = 0.25 * (m_c * v32)
-    v173 = 2.0 * v42
-    v174 = (I_m * v32) / v173
-    v176 = v5 * v5
-    v177 = v69 * v176
-    v178 = 0.25 * v177
-    v181 = _np.cos(phi_1)
-    v182 = v181 * v181
-    v184 = 0.25 * (v69 * v182)
-    v186 = v33 / v63
-    v189 = 0.5 * (v177 * v182)
-    v191 = v76 * v176
-    v193 = L * L
-    v194 = 4.0 * v193
-    v195 = v191 / v194
-    v198 = (v76 * v182) / v194
-    v200 = v52 / v63
-    v203 = 2.0 * v193
-    v204 = (v191 * v182) / v203
-    v207 = h * h
-    v209 = (I_t * v207) * v32
-    v210 = v194 * v42
-    v211 = v209 / v210
-    v214 = (m_t * v207) * v32
-    v215 = v214 * v176
-    v216 = v215 / v63
-    v219 = (v214 * v182) / v63
-    v220 = (
-        ((((((((((((((I_w + (m_w * v32)) + v169) + v70) + v174) - v178) - v184) + v186) + v189) +
-        v195) + v198) + v200) - v204) + v211) + v216) + v219
+    v218 = (h * m_t) * v32
+    v220 = _np.sin(phi_1)
+    v222 = ((v218 * v183) * v220) / v91
+    v228 = 0.5 * ((((v90 * v5) * v183) * v10) * v220)
+    v232 = ((v218 * v5) * v10) / v91
+    v235 = (v211 * v184) / v175
+    v237 = v207 * v178
+    v238 = v237 / v208
+    v241 = (v207 * v184) / v208
+    v246 = (((v218 * v184) * v5) * v10) / b
+    v249 = (I_t * h) * v32
+    v252 = v91 * v75
+    v253 = ((v249 * v5) * v10) / v252
+    v256 = v203 * v42
+    v257 = (v237 * v184) / v256
+    v262 = (((v218 * v178) * v183) * v220) / b
+    v266 = ((v249 * v183) * v220) / v252
+    v272 = ((((v97 * v5) * v183) * v10) * v220) / v203
+    v277 = b * v75
+    v278 = (((v249 * v178) * v183) * v220) / v277
+    v283 = (((v249 * v184) * v5) * v10) / v277
+    v289 = ((((v61 * v5) * v183) * v10) * v220) / v175
+    v295 = ((((v207 * v5) * v183) * v10) * v220) / v256
+    v300 = nu2 - (v154 - v164)
+    v318 = (
+        (((((((((((((((((v170 + v172) - v176) - v188) - v180) - v186) + v191) - v200) + v195) +
+        v198) - v204) - v209) - v212) - v215) + v235) + v228) + v238) + v241) - v257
     )
-    v222 = (h * m_t) * v32
-    v224 = _np.sin(phi_1)
-    v226 = ((v222 * v181) * v224) / v92
-    v232 = 0.5 * ((((v69 * v5) * v181) * v10) * v224)
-    v236 = ((v222 * v5) * v10) / v92
-    v239 = (v215 * v182) / v173
-    v241 = v209 * v176
-    v242 = v241 / v210
-    v245 = (v209 * v182) / v210
-    v250 = (((v222 * v182) * v5) * v10) / b
-    v253 = (I_t * h) * v32
-    v256 = v92 * v193
-    v257 = ((v253 * v5) * v10) / v256
-    v260 = v203 * v42
-    v261 = (v241 * v182) / v260
-    v266 = (((v222 * v176) * v181) * v224) / b
-    v270 = ((v253 * v181) * v224) / v256
-    v276 = ((((v76 * v5) * v181) * v10) * v224) / v203
-    v281 = b * v193
-    v282 = (((v253 * v176) * v181) * v224) / v281
-    v287 = (((v253 * v182) * v5) * v10) / v281
-    v293 = ((((v214 * v5) * v181) * v10) * v224) / v173
-    v299 = ((((v209 * v5) * v181) * v10) * v224) / v260
-    v304 = nu2 - (v153 - v163)
-    v322 = (
-        (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195) + v198)
-        - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+    v321 = ((v318 - v272) + v289) - v295
+    v323 = (
+        (v166 * ((((((((((((((((v216 + v222) + v228) - v232) - v235) - v238) - v241) + v246) + v253)
+        + v257) - v262) - v266) - v272) + v278) - v283) - v289) + v295)) + (v300 * v321)
     )
-    v325 = ((v322 - v276) + v293) - v299
-    v327 = (
-        (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250) + v257)
-        + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 * v325)
+    v345 = (
+        (v166 * v321) + (v300 * ((((((((((((((((v216 + v232) + v228) - v222) - v235) - v238) - v241)
+        + v262) + v266) + v257) - v246) - v253) - v272) + v283) - v278) - v289) + v295))
     )
-    v349 = (
-        (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242) - v245)
-        + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) + v299))
+    v351_ = (a1_hat - (1.0 / r))
+    v356 = (
+        (((v125 + (((((v129_ * v129_) + (v133_ * v133_)) + (v137_ * v137_)) + (v141_ * v141_)) /
+        (2.0 * lambda_))) + (0.5 * (v166 * v323))) + (0.5 * (v300 * v345))) + ((r * (v351_ * v351_))
+        / (2.0 * gamma1))
     )
-    v355_ = (a1_hat - (1.0 / r))
-    v363_ = (a2_hat - (b / r))
-    o0 = (
-        (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((r * (v355_ * v355_)) / (2.0 *
-        gamma1))) + ((r * (v363_ * v363_)) / (v92 * gamma2))
-    )
+    v359_ = (a2_hat - (b / r))
+    o0 = (v356 + ((r * (v359_ * v359_)) / (v91 * gamma2)))
     return _stack([o0], x.shape[0])
 
 
 
-_V2_groups = (("x", 26), ("ref", 4), ("params", 21), )
+_V2_groups = (("x", 24), ("ref", 4), ("params", 21), )
 
 
 def V2(x, ref, params):
     """Lyapunov function of the closed loop (eq. 17)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (26): closed-loop state [x, y, phi, theta_r, theta_l, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat, p8_hat, p9_hat]
+        x (24): closed-loop state [x, y, phi, theta_r, theta_l, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
@@ -9605,8 +8682,8 @@ def V2(x, ref, params):
             (
                 x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
                 theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
-                p6_hat, p7_hat, p8_hat, p9_hat
-            ) = _u26(x)
+                p6_hat, p7_hat
+            ) = _u24(x)
             v_r, w_r, _, _ = _u4(ref)
             (
                 b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, _, gamma1, gamma2,
@@ -9627,117 +8704,117 @@ def V2(x, ref, params):
             v51 = m_c * (d * d)
             v52 = v51 * v32
             v55 = m_t * v42
-            v63 = 4.0 * v42
-            v66_ = (
-                p1_hat - (((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) +
-                v52) + (v55 * v32)) + (((4.0 * m_w) * v42) * v32)) / v63)
+            v59 = h * h
+            v60 = m_t * v59
+            v61 = v60 * v32
+            v68 = 4.0 * v42
+            v71_ = (
+                p1_hat - ((((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) +
+                v52) + (v55 * v32)) + v61) + (((4.0 * m_w) * v42) * v32)) / v68)
             )
-            v69 = m_t * v32
-            v70 = 0.25 * v69
-            v72_ = (p2_hat + v70)
-            v76 = I_t * v32
-            v79_ = (p3_hat - (v76 / v63))
-            v84_ = (p4_hat - (0.25 * v76))
-            v89_ = (p5_hat - (v69 / v63))
-            v92 = 2.0 * b
-            v95_ = (p6_hat + (v69 / v92))
-            v100_ = (p7_hat - (v76 / v92))
-            v112_ = (p8_hat - ((v32 * ((((((-2.0) * I_m) - I_c) + v46) + v55) - v51)) / v63))
-            v119_ = (p9_hat - (((d * m_c) * v32) / v92))
-            v120 = (
-                ((((((((v66_ * v66_) + (v72_ * v72_)) + (v79_ * v79_)) + (v84_ * v84_)) + (v89_ *
-                v89_)) + (v95_ * v95_)) + (v100_ * v100_)) + (v112_ * v112_)) + (v119_ * v119_)
+            v75 = L * L
+            v78 = v32 * (I_t - (m_t * v75))
+            v81_ = (p2_hat - (v78 / v68))
+            v87_ = (p3_hat - (0.25 * v78))
+            v90 = m_t * v32
+            v91 = 2.0 * b
+            v94_ = (p4_hat + (v90 / v91))
+            v97 = I_t * v32
+            v100_ = (p5_hat - (v97 / v91))
+            v113_ = (
+                p6_hat - ((v32 * (((((((-2.0) * I_m) - I_c) + v46) + v55) - v51) - v60)) / v68)
             )
-            v126 = 0.5 * r
-            v128_ = (theta11_hat - v126)
-            v130 = r / v92
-            v132_ = (theta12_hat - v130)
-            v136_ = (theta21_hat - v126)
-            v140_ = (theta22_hat - v130)
-            v145 = (
-                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (v120 / (2.0 *
-                gamma))) + (((((v128_ * v128_) + (v132_ * v132_)) + (v136_ * v136_)) + (v140_ *
-                v140_)) / (2.0 * lambda_))
+            v120_ = (p7_hat - (((d * m_c) * v32) / v91))
+            v125 = (
+                (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((((v71_ *
+                v71_) + (v81_ * v81_)) + (v87_ * v87_)) + (v94_ * v94_)) + (v100_ * v100_)) + (v113_
+                * v113_)) + (v120_ * v120_)) / (2.0 * gamma))
             )
-            v153 = a1_hat * ((K1 * v12) + (v_r * v24))
-            v163 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v165 = nu1 - (v153 + v163)
-            v169 = 0.25 * (m_c * v32)
-            v173 = 2.0 * v42
-            v174 = (I_m * v32) / v173
-            v176 = v5 * v5
-            v177 = v69 * v176
-            v178 = 0.25 * v177
-            v181 = _m.cos(phi_1)
-            v182 = v181 * v181
-            v184 = 0.25 * (v69 * v182)
-            v186 = v33 / v63
-            v189 = 0.5 * (v177 * v182)
-            v191 = v76 * v176
-            v193 = L * L
-            v194 = 4.0 * v193
-            v195 = v191 / v194
-            v198 = (v76 * v182) / v194
-            v200 = v52 / v63
-            v203 = 2.0 * v193
-            v204 = (v191 * v182) / v203
-            v207 = h * h
-            v209 = (I_t * v207) * v32
-            v210 = v194 * v42
-            v211 = v209 / v210
-            v214 = (m_t * v207) * v32
-            v215 = v214 * v176
-            v216 = v215 / v63
-            v219 = (v214 * v182) / v63
-            v220 = (
-                ((((((((((((((I_w + (m_w * v32)) + v169) + v70) + v174) - v178) - v184) + v186) +
-                v189) + v195) + v198) + v200) - v204) + v211) + v216) + v219
+            v127 = 0.5 * r
+            v129_ = (theta11_hat - v127)
+            v131 = r / v91
+            v133_ = (theta12_hat - v131)
+            v137_ = (theta21_hat - v127)
+            v141_ = (theta22_hat - v131)
+            v154 = a1_hat * ((K1 * v12) + (v_r * v24))
+            v164 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+            v166 = nu1 - (v154 + v164)
+            v170 = 0.25 * (m_c * v32)
+            v172 = 0.25 * v90
+            v175 = 2.0 * v42
+            v176 = (I_m * v32) / v175
+            v178 = v5 * v5
+            v179 = v90 * v178
+            v180 = 0.25 * v179
+            v183 = _m.cos(phi_1)
+            v184 = v183 * v183
+            v186 = 0.25 * (v90 * v184)
+            v188 = v33 / v68
+            v191 = 0.5 * (v179 * v184)
+            v193 = v97 * v178
+            v194 = 4.0 * v75
+            v195 = v193 / v194
+            v198 = (v97 * v184) / v194
+            v200 = v52 / v68
+            v203 = 2.0 * v75
+            v204 = (v193 * v184) / v203
+            v207 = (I_t * v59) * v32
+            v208 = v194 * v42
+            v209 = v207 / v208
+            v211 = v61 * v178
+            v212 = v211 / v68
+            v215 = (v61 * v184) / v68
+            v216 = (
+                ((((((((((((((I_w + (m_w * v32)) + v170) + v172) + v176) - v180) - v186) + v188) +
+                v191) + v195) + v198) + v200) - v204) + v209) + v212) + v215
             )
-            v222 = (h * m_t) * v32
-            v224 = _m.sin(phi_1)
-            v226 = ((v222 * v181) * v224) / v92
-            v232 = 0.5 * ((((v69 * v5) * v181) * v10) * v224)
-            v236 = ((v222 * v5) * v10) / v92
-            v239 = (v215 * v182) / v173
-            v241 = v209 * v176
-            v242 = v241 / v210
-            v245 = (v209 * v182) / v210
-            v250 = (((v222 * v182) * v5) * v10) / b
-            v253 = (I_t * h) * v32
-            v256 = v92 * v193
-            v257 = ((v253 * v5) * v10) / v256
-            v260 = v203 * v42
-            v261 = (v241 * v182) / v260
-            v266 = (((v222 * v176) * v181) * v224) / b
-            v270 = ((v253 * v181) * v224) / v256
-            v276 = ((((v76 * v5) * v181) * v10) * v224) / v203
-            v281 = b * v193
-            v282 = (((v253 * v176) * v181) * v224) / v281
-            v287 = (((v253 * v182) * v5) * v10) / v281
-            v293 = ((((v214 * v5) * v181) * v10) * v224) / v173
-            v299 = ((((v209 * v5) * v181) * v10) * v224) / v260
-            v304 = nu2 - (v153 - v163)
-            v322 = (
-                (((((((((((((((((v169 + v70) - v174) - v186) - v178) - v184) + v189) - v200) + v195)
-                + v198) - v204) - v211) - v216) - v219) + v239) + v232) + v242) + v245) - v261
+            v218 = (h * m_t) * v32
+            v220 = _m.sin(phi_1)
+            v222 = ((v218 * v183) * v220) / v91
+            v228 = 0.5 * ((((v90 * v5) * v183) * v10) * v220)
+            v232 = ((v218 * v5) * v10) / v91
+            v235 = (v211 * v184) / v175
+            v237 = v207 * v178
+            v238 = v237 / v208
+            v241 = (v207 * v184) / v208
+            v246 = (((v218 * v184) * v5) * v10) / b
+            v249 = (I_t * h) * v32
+            v252 = v91 * v75
+            v253 = ((v249 * v5) * v10) / v252
+            v256 = v203 * v42
+            v257 = (v237 * v184) / v256
+            v262 = (((v218 * v178) * v183) * v220) / b
+            v266 = ((v249 * v183) * v220) / v252
+            v272 = ((((v97 * v5) * v183) * v10) * v220) / v203
+            v277 = b * v75
+            v278 = (((v249 * v178) * v183) * v220) / v277
+            v283 = (((v249 * v184) * v5) * v10) / v277
+            v289 = ((((v61 * v5) * v183) * v10) * v220) / v175
+            v295 = ((((v207 * v5) * v183) * v10) * v220) / v256
+            v300 = nu2 - (v154 - v164)
+            v318 = (
+                (((((((((((((((((v170 + v172) - v176) - v188) - v180) - v186) + v191) - v200) +
+                v195) + v198) - v204) - v209) - v212) - v215) + v235) + v228) + v238) + v241) - v257
             )
-            v325 = ((v322 - v276) + v293) - v299
-            v327 = (
-                (v165 * ((((((((((((((((v220 + v226) + v232) - v236) - v239) - v242) - v245) + v250)
-                + v257) + v261) - v266) - v270) - v276) + v282) - v287) - v293) + v299)) + (v304 *
-                v325)
+            v321 = ((v318 - v272) + v289) - v295
+            v323 = (
+                (v166 * ((((((((((((((((v216 + v222) + v228) - v232) - v235) - v238) - v241) + v246)
+                + v253) + v257) - v262) - v266) - v272) + v278) - v283) - v289) + v295)) + (v300 *
+                v321)
             )
-            v349 = (
-                (v165 * v325) + (v304 * ((((((((((((((((v220 + v236) + v232) - v226) - v239) - v242)
-                - v245) + v266) + v270) + v261) - v250) - v257) - v276) + v287) - v282) - v293) +
-                v299))
+            v345 = (
+                (v166 * v321) + (v300 * ((((((((((((((((v216 + v232) + v228) - v222) - v235) - v238)
+                - v241) + v262) + v266) + v257) - v246) - v253) - v272) + v283) - v278) - v289) +
+                v295))
             )
-            v355_ = (a1_hat - (1.0 / r))
-            v363_ = (a2_hat - (b / r))
-            o0 = (
-                (((v145 + (0.5 * (v165 * v327))) + (0.5 * (v304 * v349))) + ((r * (v355_ * v355_)) /
-                (2.0 * gamma1))) + ((r * (v363_ * v363_)) / (v92 * gamma2))
+            v351_ = (a1_hat - (1.0 / r))
+            v356 = (
+                (((v125 + (((((v129_ * v129_) + (v133_ * v133_)) + (v137_ * v137_)) + (v141_ *
+                v141_)) / (2.0 * lambda_))) + (0.5 * (v166 * v323))) + (0.5 * (v300 * v345))) + ((r
+                * (v351_ * v351_)) / (2.0 * gamma1))
             )
+            v359_ = (a2_hat - (b / r))
+            o0 = (v356 + ((r * (v359_ * v359_)) / (v91 * gamma2)))
             _out = _np.empty(1)
             _pi1(_out, 0, o0)
             return _out
@@ -9750,7 +8827,7 @@ def _V2_lists(x, ref, params):
     """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _V2_scalar(_u26(_p26(*x)), _u4(_p4(*ref)), _u21(_p21(*params)))
+        return _V2_scalar(_u24(_p24(*x)), _u4(_p4(*ref)), _u21(_p21(*params)))
     except _RETRY:
         return V2(x, ref, params).ravel().tolist()
 
