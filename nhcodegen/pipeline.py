@@ -29,6 +29,7 @@ from nhcodegen.spec.digests import inputs_digest
 from nhcodegen.spec.module_spec import ModuleSpec
 from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
+from nhcodegen.symbolic.stages import Stages
 
 __all__ = ["Result", "derive_all", "derive_file", "is_fresh", "load_controllers", "load_description", "render_all", "run",
            "write_atomic"]
@@ -138,8 +139,18 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
     D = derivation if derivation is not None else derive(robot, factor=False if controller is not None else None)
     C = backstepping(D, controller) if controller is not None else None
     check = check_lyapunov(D, controller) if controller is not None else None  # eq. 12, before synthesis
-    spec = module_spec(D, C, source, module=module, controllers=controllers)
-    files = render_all(spec, backends)
+    st = Stages(robot.name)
+    with st.stage("functions"):
+        spec = module_spec(D, C, source, module=module, controllers=controllers)
+    with st.stage("code (CasADi graphs, Python, C)"):
+        files = render_all(spec, backends)
+    with st.stage("derivation.json, derivation.md"):
+        _write_derivation(D, C, check, spec, files)
+    return Result(D, C, spec, files)
+
+
+def _write_derivation(D: Derivation, C: ControlDesign | None, check, spec: ModuleSpec, files: dict[str, str]) -> None:
+    """derivation.json and derivation.md of a module into ``files``."""
     data = to_dict(D)
     if C is not None:
         data["controller"] = _controller_dict(C)
@@ -161,7 +172,6 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
             ("Kinematic Lyapunov check (eq. 12)", check.markdown_lines()),  # type: ignore[union-attr]
         ]
     files["derivation.md"] = to_markdown(D, extra)
-    return Result(D, C, spec, files)
 
 
 def write_atomic(folder: Path, files: dict[str, str]) -> None:

@@ -226,6 +226,11 @@ def _plant_functions(D, group, q, q_dot, nu, nu_dot, tau, physical, design, forw
             "eq. 7", output_names=tuple(D.theta),
         ),
     ]
+    if r.holonomic:
+        fns.append(FunctionSpec(
+            "holonomic", (q, physical), _col(r.holonomic),
+            "the holonomic constraints f(q) (zero on a consistent state; their gradients are rows of A)", "eq. 2",
+        ))
     state = group("state", (*r.q.q, *r.nu), "plant state (q, nu)")
     fns.append(FunctionSpec(
         "plant_rhs", (state, tau, physical), sp.Matrix.vstack(dq_v, _col(nu_dot_syms)),

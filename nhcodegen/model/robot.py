@@ -142,6 +142,11 @@ class Robot:
     domains:
         (optional) the admissible values of parameters: "positive", "nonnegative", "nonzero" or an
         interval (low, high); scenarios and sweeps outside them are refused before a run.
+    holonomic:
+        (optional) holonomic constraints f(q) = 0 (expressions of q and the parameters, e.g. a
+        bicycle's front contact on the ground); their gradients df/dq join A as further rows, the
+        generated ``holonomic`` function evaluates f, and the runtime makes initial states consistent
+        and reports the drift of f along a run.
     """
 
     name: str
@@ -164,6 +169,7 @@ class Robot:
     pose: Sequence[sp.Symbol] | None = None
     domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
     drawing: Mapping[str, object] = field(default_factory=dict)
+    holonomic: Sequence[sp.Expr] = ()
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -175,6 +181,7 @@ class Robot:
             raise ModelError(self.name, f"A(q) has {self.A.cols} columns, expected {n} (one per coordinate)")
         if self.B.rows != n:
             raise ModelError(self.name, f"B(q) has {self.B.rows} rows, expected {n}")
+        self.holonomic = self._holonomic_rows()
         self.parameters = {sp.Symbol(str(k)): float(v) for k, v in dict(self.parameters).items()}
         self.unknown = tuple(sp.Symbol(str(u)) for u in self.unknown)
         for u in self.unknown:
@@ -235,6 +242,32 @@ class Robot:
             stray = sorted(str(s) for s in sp.sympify(obj).free_symbols - known_syms)
             if stray:
                 raise ModelError(self.name, f"{label} contains undeclared symbol(s) {', '.join(stray)}")
+
+    def _holonomic_rows(self) -> tuple[sp.Expr, ...]:
+        """The holonomic constraints f(q), each checked; their gradients appended to A."""
+        fs = self.holonomic
+        if isinstance(fs, sp.Expr | int | float):
+            fs = [fs]
+        out = []
+        rates = set(self.q.dq)
+        allowed = set(self.q.q) | {sp.Symbol(str(k)) for k in dict(self.parameters)}
+        for i, f in enumerate(fs, 1):
+            try:
+                f = sp.sympify(f)
+            except (sp.SympifyError, TypeError) as exc:
+                raise ModelError(self.name, f"holonomic constraint {i} is not an expression: {exc}") from None
+            if not isinstance(f, sp.Expr) or f.free_symbols & rates:
+                raise ModelError(self.name, f"holonomic constraint {i} must be an expression of q only (f(q) = 0)")
+            stray = sorted(str(s) for s in f.free_symbols - allowed)
+            if stray:
+                raise ModelError(self.name, f"holonomic constraint {i} contains undeclared symbol(s) {', '.join(stray)}")
+            if not f.free_symbols & set(self.q.q):
+                raise ModelError(self.name, f"holonomic constraint {i} does not depend on q")
+            out.append(f)
+        if out:
+            grad = sp.Matrix([[sp.diff(f, qk) for qk in self.q.q] for f in out])
+            self.A = sp.Matrix.vstack(self.A, grad) if self.A.rows else grad
+        return tuple(out)
 
     @property
     def n(self) -> int:

@@ -20,6 +20,7 @@ from nhcodegen.symbolic.dynamics import coriolis_christoffel, gravity_vector, ma
 from nhcodegen.symbolic.parameterize import KinematicParameters, Regressor, kinematic_parameters, regressor
 from nhcodegen.symbolic.reduction import ReducedDynamics, null_space_S, reduce_dynamics
 from nhcodegen.symbolic.simplify import trig_normal_matrix
+from nhcodegen.symbolic.stages import Stages
 
 
 @dataclass(frozen=True)
@@ -93,52 +94,70 @@ class Derivation:
         }
 
 
-def derive(robot: Robot, factor: bool | None = None) -> Derivation:
+def derive(robot: Robot, factor: bool | None = None, stage_budget: float | None = None) -> Derivation:
     """Run eqs. (1)-(8) for ``robot``; raises :class:`ModelError` naming what is wrong.
 
     ``factor``: True for the factored derivation (:mod:`nhcodegen.symbolic.factored`), False for the
     expanded one, None (default) to choose by the size of S; a model the factored path does not
-    handle is derived expanded.
+    handle is derived expanded. Each step is a stage (:mod:`nhcodegen.symbolic.stages`): timed,
+    printed on a terminal, bounded by ``stage_budget`` seconds (or NHCODEGEN_STAGE_BUDGET).
     """
+    st = Stages(robot.name, stage_budget)
     q, dq = robot.q.q, robot.q.dq
-    checks.check_constraints(robot)
+    with st.stage("constraints"):
+        checks.check_constraints(robot)
     rec = None
-    if robot.S is not None:
-        S = trig_normal_matrix(robot.S, q)
-        checks.check_explicit_S(robot, S)
-    else:
-        idx = [q.index(c) for c in robot.independent_velocities or ()]
-        if factor is not False:
-            taken = {str(s) for s in (*robot.q.q, *robot.q.dq, *robot.nu, *robot.nu_dot, *robot.parameters)}
-            try:
-                rec = (taken, factored.recursive_S(robot.A, q, idx, robot.unknown, robot.name, taken))
-            except factored.Unsupported:
-                rec = None
-            if rec is not None and factor is None and not factored.use_factored(rec[1]):
-                rec = None
-        S = rec[1].S_sym if rec is not None else null_space_S(robot.A, q, idx, robot.name)
+    with st.stage("S") as box:
+        if robot.S is not None:
+            S = trig_normal_matrix(robot.S, q)
+            checks.check_explicit_S(robot, S)
+        else:
+            idx = [q.index(c) for c in robot.independent_velocities or ()]
+            if factor is not False:
+                taken = {str(s) for s in (*robot.q.q, *robot.q.dq, *robot.nu, *robot.nu_dot, *robot.parameters)}
+                try:
+                    rec = (taken, factored.recursive_S(robot.A, q, idx, robot.unknown, robot.name, taken))
+                except factored.Unsupported:
+                    rec = None
+                if rec is not None and factor is None and not factored.use_factored(rec[1]):
+                    rec = None
+            S = rec[1].S_sym if rec is not None else null_space_S(robot.A, q, idx, robot.name)
+        box["out"] = (S, *(b.value for b in rec[1].S_defs)) if rec is not None else S
     if robot.T is not None:
-        M = mass_matrix(robot.T, dq, q)
-        V = coriolis_christoffel(M, q, dq)
-        G = gravity_vector(robot.U, q)
+        with st.stage("M") as box:
+            M = box["out"] = mass_matrix(robot.T, dq, q)
+        with st.stage("V") as box:
+            V = box["out"] = coriolis_christoffel(M, q, dq)
+        with st.stage("G") as box:
+            G = box["out"] = gravity_vector(robot.U, q)
     else:
-        M = trig_normal_matrix(robot.M, q)
-        V = trig_normal_matrix(robot.V, q) if robot.V is not None else coriolis_christoffel(M, q, dq)
-        G = trig_normal_matrix(robot.G, q) if robot.G is not None else sp.zeros(robot.n, 1)
+        with st.stage("M, V, G") as box:
+            M = trig_normal_matrix(robot.M, q)
+            V = trig_normal_matrix(robot.V, q) if robot.V is not None else coriolis_christoffel(M, q, dq)
+            G = trig_normal_matrix(robot.G, q) if robot.G is not None else sp.zeros(robot.n, 1)
+            box["out"] = (M, V, G)
     if G.shape != (robot.n, 1):
         raise ModelError(robot.name, f"G(q) has shape {G.shape}, expected ({robot.n}, 1)")
     if V.shape != (robot.n, robot.n):
         raise ModelError(robot.name, f"V(q, q_dot) has shape {V.shape}, expected ({robot.n}, {robot.n})")
-    checks.check_mass_matrix(robot, M)
+    with st.stage("M check"):
+        checks.check_mass_matrix(robot, M)
     if rec is not None:
         try:
-            return _derive_factored(robot, rec, M, V, G)
+            with st.stage("reduction and regressor (factored)", passthrough=(factored.Unsupported,)) as box:
+                out = _derive_factored(robot, rec, M, V, G)
+                box["out"] = (out.M_bar, out.V_bar, out.Y)
+            return out
         except factored.Unsupported:
             pass
-    reduced = reduce_dynamics(S, M, V, G, robot.B, q, dq)
-    checks.check_input_matrix(robot, reduced.B_bar)
-    reg = regressor(robot, reduced.M_bar, reduced.V_bar, reduced.G_bar)
-    kin = kinematic_parameters(robot, S)
+    with st.stage("reduction") as box:
+        reduced = reduce_dynamics(S, M, V, G, robot.B, q, dq)
+        checks.check_input_matrix(robot, reduced.B_bar)
+        box["out"] = (reduced.M_bar, reduced.V_bar)
+    with st.stage("regressor") as box:
+        reg = regressor(robot, reduced.M_bar, reduced.V_bar, reduced.G_bar)
+        kin = kinematic_parameters(robot, S)
+        box["out"] = reg.Y
     return Derivation(robot, M, V, G, S, reduced, reg, kin)
 
 
@@ -157,7 +176,10 @@ def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
     reduced = ReducedDynamics(M_bar=M_bar, V_bar=V_bar, G_bar=factored._product(S, G),
                               B_bar=trig_normal_matrix(B_bar, q))
     checks.check_input_matrix(robot, reduced.B_bar)
-    fr = factored.regressor(robot, R, M, V, G, taken)
+    if robot.unknown:
+        fr = factored.regressor(robot, R, M, V, G, taken)
+    else:  # a plant with every parameter known: no regressor (Y has no columns, p is empty)
+        fr = factored.FactoredRegressor(Y=sp.zeros(len(robot.nu), 0), p=(), definitions=())
     p = tuple(sp.factor_terms(sp.together(pj)) for pj in fr.p)
     reg = Regressor(Y=fr.Y, p=p, names=tuple(f"p{j + 1}" for j in range(len(p))))
     kin = factored.kinematic_parameters(R)
@@ -183,18 +205,35 @@ def _definition_strings(d: Derivation) -> dict[str, str]:
     return out
 
 
-@functools.lru_cache(maxsize=8192)
-def _sstr(e) -> str:
-    return sp.sstr(e, order="lex")
+#: an expression of more nodes than this is not printed into derivation.json / .md (the bicycle's V
+#: alone would be megabytes): its entry says so, and the generated functions evaluate it
+PRINT_BUDGET = 4000
+
+
+def too_big(e) -> bool:
+    """Whether ``e`` has more than PRINT_BUDGET nodes (counted as a tree, stopping at the budget)."""
+    if not isinstance(e, sp.Basic):
+        return False
+    for k, _ in enumerate(sp.preorder_traversal(e)):
+        if k >= PRINT_BUDGET:
+            return True
+    return False
 
 
 def expr_string(e) -> str:
     """The printed form (sympy's str, terms in lex order); memoized, since a derivation is printed
-    more than once (its digest, derivation.json, derivation.md)."""
+    more than once (its digest, derivation.json, derivation.md). Past PRINT_BUDGET nodes, a note."""
     try:
         return _sstr(e)
     except TypeError:  # unhashable
         return sp.sstr(e, order="lex")
+
+
+@functools.lru_cache(maxsize=8192)
+def _sstr(e) -> str:
+    if too_big(e):
+        return f"<not printed: more than {PRINT_BUDGET} operations; the generated functions evaluate it>"
+    return sp.sstr(e, order="lex")
 
 
 def matrix_strings(m: sp.Matrix) -> list[list[str]]:
@@ -279,6 +318,10 @@ def to_markdown(d: Derivation, extra_sections: Sequence[tuple[str, list[tuple[st
     ]
 
     def block(title: str, sym: str, e, plain: str = "") -> None:
+        if any(too_big(x) for x in e):
+            rows = [f"    [{', '.join(expr_string(x) for x in e.row(i))}]" for i in range(e.rows)]
+            lines.extend([f"## {title}", "", f"{plain or sym}, by rows (past the print budget):", "", *rows, ""])
+            return
         if plain and e.free_symbols & defined:
             # written in the definitions (factored): the printed form of derivation.json, row by row
             rows = [f"    [{', '.join(expr_string(x) for x in e.row(i))}]" for i in range(e.rows)]

@@ -37,10 +37,29 @@ import sympy as sp
 from nhcodegen.errors import ModelError
 from nhcodegen.spec.module_spec import Binding, TotalDerivative
 from nhcodegen.symbolic.linear import param_monomials, ring_terms
-from nhcodegen.symbolic.simplify import trig_normal
+from nhcodegen.symbolic.simplify import is_zero, trig_normal
 
 _SEED = 20000
 _TOL = 1e-9
+
+
+#: past this many operations in a block of A (or an entry of S), the factored path stops simplifying:
+#: the block's determinant becomes a definition and its inverse a product (module doc)
+SIZE_BUDGET = 400
+
+
+def _size(m) -> int:
+    """The operation count of an expression or of a matrix's entries together."""
+    return sum(sp.count_ops(e) for e in (m if isinstance(m, sp.MatrixBase) else [m]))
+
+
+def _sampled_nonzero(e: sp.Expr, seed: int = _SEED) -> bool:
+    """Whether ``e`` is nonzero at a random point of all its symbols (an expression past the size
+    budget is not put in normal form; a nonzero value decides that it is not identically zero)."""
+    syms = sorted(e.free_symbols, key=str)
+    rng = np.random.default_rng(seed)
+    vals = {s: sp.Float(v) for s, v in zip(syms, rng.uniform(0.2, 1.2, len(syms)), strict=True)}
+    return abs(complex(e.xreplace(vals).evalf())) > 1e-12
 
 
 class Unsupported(Exception):
@@ -142,7 +161,7 @@ class _Entries:
     def value(self, k: int, j: int, x: sp.Expr, syms: list, vals: list) -> sp.Expr:
         if x == 0:
             return sp.S.Zero
-        if not x.free_symbols & self.defined:
+        if not x.free_symbols & self.defined and sp.count_ops(x) <= SIZE_BUDGET:
             x = trig_normal(x, self.q)  # from inline entries only: short, put in normal form
             if len(sp.Add.make_args(x)) <= 1:
                 return x
@@ -211,11 +230,23 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
     for rows in _components(edges):
         cols = sorted(match[r] for r in rows)
         Bm = A_d.extract(rows, cols)
-        det = trig_normal(Bm.det(method="berkowitz"), q)
-        if det == 0:
-            raise ModelError(model, "the constraint matrix A(q) is singular in the dependent velocities")
-        inv = (Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)).applyfunc(
-            lambda e, det=det: trig_normal(e / det, q))
+        det = Bm.det(method="berkowitz")
+        big = _size(Bm) > SIZE_BUDGET
+        if big and not _sampled_nonzero(det):
+            raise ModelError(model, "the constraint matrix A(q) is singular in the dependent velocities "
+                                    "(its determinant vanishes at a sampled point)")
+        if big:
+            # past the size budget: det a definition, inv = adj / det kept as a product (no normal form)
+            d_sym = _symbol(f"S_det_{dep[cols[0]] + 1}", taken)
+            defined.add(d_sym)
+            S_defs.append(Binding((d_sym,), sp.Matrix([det])))
+            inv = (Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)) / d_sym
+        else:
+            det = trig_normal(det, q)
+            if is_zero(det, q):
+                raise ModelError(model, "the constraint matrix A(q) is singular in the dependent velocities")
+            inv = (Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)).applyfunc(
+                lambda e, det=det: trig_normal(e / det, q))
         coupling = [(r, c) for r in rows for c in sorted(pattern[r]) if c not in cols]
         syms: list = []
         vals: list = []
@@ -226,6 +257,8 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
                 S_sym[dep[c], j] = S_ent.value(dep[c], j, xv, syms, vals)
         if syms:
             S_defs.append(Binding(tuple(syms), sp.Matrix(vals)))
+        if not unknown_set:
+            continue  # no unknowns: S is its own split (Sigma_1 = S)
         # the split: recursively where it commutes with the block's solve, else from explicit entries
         if (inv.free_symbols | sp.Add(*[A_d[r, c] for r, c in coupling]).free_symbols) & unknown_set:
             emap = explicit_map(S_defs, q)
@@ -256,6 +289,8 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
                 Smu[k, j] = Sig_ent.value(k, j, xv, syms, vals)
             if syms:
                 Sig_defs.append(Binding(tuple(syms), sp.Matrix(vals)))
+    if not unknown_set:
+        Sig = {sp.S.One: S_sym}
     Sig = {mu: M for mu, M in Sig.items() if any(x != 0 for x in M)}
     return RecursiveS(S_sym, tuple(S_defs), Sig, tuple(Sig_defs))
 

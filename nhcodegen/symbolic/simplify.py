@@ -6,6 +6,13 @@ we use a normal form: sin(a), cos(a) of each coordinate a become symbols s_a, c_
 denominator are expanded and reduced modulo s_a**2 + c_a**2 - 1 (s_a**2 -> 1 - c_a**2), and the
 quotient is cancelled. Two expressions equal as functions have the same normal form whenever their
 difference lies in that ideal, which is what Lagrangian mechanics of rigid bodies produces.
+
+Algebraic functions of q (a square root, any non-integer rational power X**(a/b)) are atoms r of the
+normal form with their defining relation r**b = X, reduced like the circle relations (a rolling
+disc's contact direction is normalized by sqrt(1 - (n_z . h_y)**2), which no choice of coordinates
+removes). Whatever the normal form cannot decide (a power with a symbolic exponent, a failure of the
+polynomial code) is left as it is: "not decided", never an error; a zero test then samples
+(:func:`is_zero`).
 """
 
 from __future__ import annotations
@@ -43,9 +50,34 @@ def _reduce_poly(num: sp.Expr, pairs) -> sp.Expr:
     return num
 
 
-def _ring_normal(e: sp.Expr, pairs) -> sp.Expr | None:
+def _root_atoms(e: sp.Expr):
+    """X**(a/b) (b > 1) -> r**a with r a new atom standing for X**(1/b); the relations r**b - X.
+
+    Returns (e with the roots replaced, {r: X**(1/b)}, [r**b - X]); roots of the same X share r."""
+    sub: dict = {}
+    back: dict = {}
+    rels: list = []
+    by_base: dict = {}
+    for p in sorted(e.atoms(sp.Pow), key=sp.default_sort_key):
+        x = p.exp
+        if not x.is_Rational or x.is_Integer:
+            continue
+        b = int(x.q)
+        key = (p.base, b)
+        r = by_base.get(key)
+        if r is None:
+            r = by_base[key] = sp.Dummy(f"root{len(by_base)}")
+            back[r] = p.base ** sp.Rational(1, b)
+            rels.append(r**b - p.base)
+        sub[p] = r ** int(x.p)
+    return (e.xreplace(sub) if sub else e), back, rels
+
+
+def _ring_normal(e: sp.Expr, pairs, rels=(), lead=()) -> sp.Expr | None:
     """The fast path in sympy's sparse polynomial rings: e must be a Laurent polynomial (negative
-    integer powers of symbols only) in the trig symbols and the others; None if it is not."""
+    integer powers of symbols only) in the trig symbols and the others; None if it is not. ``rels``
+    are further relations (r**b - X of a root r, ``lead`` those r: first in the lex order, so that
+    r**b is the leading term)."""
     trig = [v for pair in pairs for v in pair]
     inv: dict[sp.Expr, sp.Expr] = {}
     back: dict[sp.Symbol, sp.Expr] = {}
@@ -61,23 +93,40 @@ def _ring_normal(e: sp.Expr, pairs) -> sp.Expr | None:
             back[back_key] = 1 / p.base
             inv[p] = ib ** (-p.exp)
     e2 = e.xreplace(inv) if inv else e
-    others = sorted(e2.free_symbols - set(trig), key=lambda x: str(x))
+    lead = [r for r in lead if r in e2.free_symbols]
+    others = sorted(e2.free_symbols - set(trig) - set(lead), key=lambda x: str(x))
     try:
-        R, *_ = sp.ring([*trig, *others], sp.QQ)
+        R, *_ = sp.ring([*lead, *trig, *others], sp.QQ)
         poly = R(e2)
     except (sp.polys.polyerrors.CoercionFailed, sp.polys.polyerrors.GeneratorsError, TypeError, ValueError):
         return None
-    if pairs:
-        poly = poly.rem([R(s**2 + c**2 - 1) for s, c in pairs])
+    basis = []
+    for rel in rels:
+        if rel.free_symbols & set(lead):
+            try:  # a root's relation, when X is a polynomial in the ring's symbols
+                basis.append(R(rel.xreplace(inv) if inv else rel))
+            except (sp.polys.polyerrors.CoercionFailed, sp.polys.polyerrors.GeneratorsError, TypeError, ValueError):
+                pass
+    basis += [R(s**2 + c**2 - 1) for s, c in pairs]
+    if basis:
+        poly = poly.rem(basis)
     out = poly.as_expr()
     return out.xreplace(back) if back else out
 
 
 def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
-    """Normal form of ``expr`` modulo sin(a)**2 + cos(a)**2 = 1 for each angle a (see module doc)."""
+    """Normal form of ``expr`` modulo sin(a)**2 + cos(a)**2 = 1 for each angle a and the relations
+    of its roots (see module doc); an expression it cannot decide is returned unchanged."""
     expr = sp.sympify(expr)
     if expr.is_number or not expr.free_symbols:
         return sp.nsimplify(expr) if expr.is_Float else expr
+    try:
+        return _trig_normal(expr, tuple(angles))
+    except (sp.polys.polyerrors.PolynomialError, NotImplementedError):
+        return expr  # not decided (module doc)
+
+
+def _trig_normal(expr: sp.Expr, angles: tuple) -> sp.Expr:
     fwd, pairs = _trig_symbols(expr, angles)
     e = expr.xreplace(fwd) if fwd else expr
     # any other function application (sin of a sum, atan, ...) is an opaque atom of the normal form
@@ -85,8 +134,11 @@ def trig_normal(expr: sp.Expr, angles: Iterable[sp.Symbol]) -> sp.Expr:
     if opaque:
         e = e.xreplace(opaque)
         fwd = {**fwd, **{a.xreplace({v: k for k, v in fwd.items()}): d for a, d in opaque.items()}}
+    e, roots, rels = _root_atoms(e)
+    if roots:
+        fwd = {**fwd, **{v.xreplace({d: k for k, d in fwd.items()}): r for r, v in roots.items()}}
     trig = {v for pair in pairs for v in pair}
-    fast = _ring_normal(e, pairs)
+    fast = _ring_normal(e, pairs, rels, tuple(roots))
     if fast is not None:
         return fast.xreplace({v: k for k, v in fwd.items()}) if fwd else fast
     if not any(p.exp.is_negative and p.base.free_symbols & trig for p in e.atoms(sp.Pow)):
@@ -111,3 +163,25 @@ def trig_normal_matrix(m: sp.Matrix, angles: Iterable[sp.Symbol]) -> sp.Matrix:
     angles = tuple(angles)
     return m.applyfunc(lambda e: trig_normal(e, angles))
 
+
+
+def is_zero(expr: sp.Expr, angles: Iterable[sp.Symbol], samples: int = 6, seed: int = 25) -> bool:
+    """Whether ``expr`` vanishes identically: its normal form is 0, or (where the normal form leaves it
+    undecided, e.g. roots it cannot reduce) it is below 1e-12 of its scale at random points of every
+    symbol in [0.3, 1.1] (inside the domain of the usual roots)."""
+    e = trig_normal(expr, angles)
+    if e == 0:
+        return True
+    syms = sorted(e.free_symbols, key=str)
+    if not syms or not (e.atoms(sp.Pow) and any(not p.exp.is_Integer for p in e.atoms(sp.Pow))):
+        return False  # decided: a nonzero normal form without roots
+    import numpy as np
+
+    f = sp.lambdify(syms, e, modules="numpy")
+    rng = np.random.default_rng(seed)
+    for _ in range(samples):
+        pt = rng.uniform(0.3, 1.1, len(syms))
+        v = complex(f(*pt))
+        if not abs(v) <= 1e-12 * (1 + float(np.max(np.abs(pt)))):
+            return False
+    return True

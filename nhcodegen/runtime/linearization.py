@@ -1,0 +1,164 @@
+"""Linearization of a generated plant about a steady motion, in its minimal coordinates.
+
+A steady motion is a state x0 = (q0, nu0) with nu_dot = 0 under the torque u0 (the bicycle running
+upright and straight at speed v: only x, y, psi and the wheel angles change). The deviations obey
+d(dx)/dt = J dx + B du with J = d plant_rhs / dx at x0, exact from the generated CasADi graph (AD, not
+a finite difference). That J is larger than the motion needs: it carries
+
+- **ignorable coordinates**: coordinates on which neither nu_dot nor the rates of the kept
+  coordinates depend (the bicycle's x, y, psi and wheel angles); found as the fixed point that starts
+  from the coordinates nu_dot depends on and adds those the kept rates depend on, judged at x0 and
+  at random points near it;
+- **holonomic constraints** f(q) = 0 (``Robot(holonomic=...)``): the motion stays on f = 0, so the
+  deviations of the kept coordinates lie in the kernel of df/dq; one kept coordinate per constraint
+  (the one with the largest gradient entry among those that are not independent velocities, e.g. the
+  bicycle's pitch) is written in the others;
+- **conserved velocities**: an entry of nu whose row and column of the reduced J both vanish (the
+  forward speed of a steady run): a zero eigenvalue, dropped and named.
+
+What is left is the linearization in minimal coordinates (the bicycle's lean-steer system: lean,
+steer and their rates, the benchmark's M q_ddot + v C1 q_dot + (g K0 + v^2 K2) q = f).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from nhcodegen.errors import InputError, NhcodegenError
+
+
+@dataclass(frozen=True)
+class SteadyLinearization:
+    """d(dz)/dt = A dz + B du in the minimal coordinates z (names ``states``) of a steady motion."""
+
+    A: np.ndarray
+    B: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    #: what was dropped and why: name -> "ignorable" | "holonomic (written in ...)" | "conserved velocity"
+    dropped: dict[str, str] = field(default_factory=dict)
+    #: plant_rhs at the steady motion (q_dot, nu_dot with nu_dot = 0)
+    rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """The eigenvalues of A, sorted by real part then imaginary part."""
+        ev = np.linalg.eigvals(self.A)
+        return ev[np.lexsort((ev.imag, ev.real))]
+
+
+def _model_functions(robot: str):
+    import casadi as ca
+
+    from nhcodegen.runtime.loader import load
+
+    m = load(robot, "python")
+    if "plant_rhs" not in m.FUNCTIONS:
+        raise NhcodegenError(f"{robot}: no generated plant_rhs to linearize")
+    return ca, m
+
+
+def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e-9,
+                         keep: tuple[str, ...] = ()) -> SteadyLinearization:
+    """The plant of ``robot`` linearized about the steady motion through (x0, u0), in minimal coordinates.
+
+    Args:
+        robot: a generated robot with a plant.
+        x0: (q0, nu0) in Q_NAMES + NU_NAMES order; nu_dot there must vanish (else InputError).
+        u0: the torque (default zero), TAU_NAMES order.
+        physical: the physical parameters, a dict by name over PHYSICAL_DEFAULTS or None.
+        tol: relative threshold below which a derivative counts as zero.
+        keep: names of coordinates or velocities never dropped.
+    """
+    ca, m = _model_functions(robot)
+    qn, nun, taun = tuple(m.Q_NAMES), tuple(m.NU_NAMES), tuple(m.TAU_NAMES)
+    nq, nnu = len(qn), len(nun)
+    values = dict(m.PHYSICAL_DEFAULTS)
+    if physical:
+        bad = [k for k in physical if k not in values]
+        if bad:
+            raise InputError(f"{robot}: no physical parameter '{bad[0]}' (PHYSICAL_NAMES: {', '.join(values)})")
+        values.update({k: float(v) for k, v in physical.items()})
+    p = np.array([values[k] for k in m.PHYSICAL_NAMES], dtype=float)
+    x0 = np.asarray(x0, dtype=float).ravel()
+    u0 = np.zeros(len(taun)) if u0 is None else np.asarray(u0, dtype=float).ravel()
+    if x0.size != nq + nnu or not np.all(np.isfinite(x0)):
+        raise InputError(f"{robot}: x0 must be {nq + nnu} finite numbers ({', '.join((*qn, *nun))})")
+    if u0.size != len(taun) or not np.all(np.isfinite(u0)):
+        raise InputError(f"{robot}: u0 must be {len(taun)} finite numbers ({', '.join(taun)})")
+    f = m.casadi("plant_rhs")
+    x, u = ca.SX.sym("x", nq + nnu), ca.SX.sym("u", len(taun))
+    out = f(x, u, p)
+    jac = ca.Function("lin", [x, u], [out, ca.jacobian(out, x), ca.jacobian(out, u)])
+    rate, J, Bu = (np.array(v, dtype=float) for v in jac(x0, u0))
+    rate = rate.ravel()
+    scale = max(1.0, float(np.abs(J).max()))
+    nu_dot = rate[nq:]
+    if np.abs(nu_dot).max(initial=0.0) > tol * scale:
+        k = int(np.argmax(np.abs(nu_dot)))
+        raise InputError(f"{robot}: x0 is not a steady motion: {nun[k]}_dot = {nu_dot[k]:.3g} (must be 0)")
+    # ignorable coordinates: the dependence pattern at x0 and at points near it
+    rng = np.random.default_rng(25)
+    pattern = np.abs(J) > tol * scale
+    for _ in range(3):
+        xp = x0 + 1e-3 * rng.standard_normal(x0.size)
+        Jp = np.array(jac(xp, u0)[1], dtype=float)
+        pattern |= np.abs(Jp) > tol * max(1.0, float(np.abs(Jp).max()))
+    kept = {k for k in range(nq) if pattern[nq:, k].any()} | {qn.index(n) for n in keep if n in qn}
+    while True:
+        more = {k for k in range(nq) if k not in kept and any(pattern[j, k] for j in kept)}
+        if not more:
+            break
+        kept |= more
+    K = sorted(kept)
+    dropped = {qn[k]: "ignorable" for k in range(nq) if k not in kept}
+    # holonomic constraints: the tangent space of f(q) = 0 in the kept coordinates
+    T = np.eye(len(K))
+    ind = list(range(len(K)))
+    if "holonomic" in m.FUNCTIONS:
+        h = m.casadi("holonomic")
+        qs = ca.SX.sym("q", nq)
+        F = np.array(ca.Function("dh", [qs], [ca.jacobian(h(qs, p), qs)])(x0[:nq]), dtype=float)
+        if np.abs(np.array(h(x0[:nq], p), dtype=float)).max() > 1e-9:
+            raise InputError(f"{robot}: x0 violates the holonomic constraints (f(q0) != 0): make it consistent first")
+        FK = F[:, K]
+        nu_coords = set(getattr(m, "NU_INDEX", ()) or ())
+        dep: list[int] = []
+        work = FK.copy()
+        for r in range(work.shape[0]):
+            cand = [c for c in range(len(K)) if c not in dep and K[c] not in nu_coords and qn[K[c]] not in keep]
+            if not cand:
+                cand = [c for c in range(len(K)) if c not in dep]
+            c = max(cand, key=lambda c: abs(work[r, c]))
+            if abs(work[r, c]) <= tol * max(1.0, float(np.abs(F).max())):
+                continue  # this constraint does not restrict the kept coordinates
+            dep.append(c)
+            work = work - np.outer(work[:, c] / work[r, c], work[r]) * (np.arange(work.shape[0]) != r)[:, None]
+        ind = [c for c in range(len(K)) if c not in dep]
+        if dep:
+            Fd, Fi = FK[:, dep], FK[:, ind]
+            T = np.zeros((len(K), len(ind)))
+            T[ind, range(len(ind))] = 1.0
+            T[dep, :] = -np.linalg.lstsq(Fd, Fi, rcond=None)[0]
+            names = ", ".join(qn[K[c]] for c in ind)
+            for c in dep:
+                dropped[qn[K[c]]] = f"holonomic (written in {names})"
+    Kq = [K[c] for c in ind]
+    nus = list(range(nq, nq + nnu))
+    A = np.block([[J[np.ix_(Kq, K)] @ T, J[np.ix_(Kq, nus)]], [J[np.ix_(nus, K)] @ T, J[np.ix_(nus, nus)]]])
+    Bm = np.vstack([Bu[Kq, :], Bu[nus, :]])
+    names = [qn[k] for k in Kq] + list(nun)
+    # conserved velocities: row and column zero
+    sA = max(1.0, float(np.abs(A).max()))
+    keep_idx = []
+    for i, n in enumerate(names):
+        if i >= len(Kq) and n not in keep and np.abs(A[i]).max() <= tol * sA and np.abs(A[:, i]).max() <= tol * sA:
+            dropped[n] = "conserved velocity"
+            continue
+        keep_idx.append(i)
+    A = A[np.ix_(keep_idx, keep_idx)]
+    Bm = Bm[keep_idx]
+    return SteadyLinearization(A=A, B=Bm, states=tuple(names[i] for i in keep_idx), inputs=taun,
+                               dropped=dropped, rate=rate)
