@@ -9,7 +9,10 @@ with, measured in the same run (this machine is shared and noisy). Sections:
 4. batches of robots (1 and 2 threads), robot-seconds per wall second and peak memory;
 5. growth with model size: the two-wheeled robot pulling N on-axle trailers (N = 0..8), beside the
    expanded derivation forced (N = 0..3), with the targets N = 4 in 10 s, N = 6 in 60 s, quadratic ops;
-6. planning: the shipped scenarios end to end, and the force of many obstacles.
+6. planning: the shipped scenarios end to end, and the force of many obstacles;
+7. the Whipple bicycle: `nhcodegen derive bicycle` (derivation, Python + C, files) beside sympy's own
+   benchmark bicycle, test_kane3's test_bicycle (KanesMethod, kanes_equations and linearize), each in
+   a fresh process of the same run.
 
 Options: --quick (fewer repeats, smaller batches and family; for a smoke test).
 """
@@ -572,6 +575,17 @@ def bench_planning(repeats: int) -> None:
         per_call(lambda: c.sum("F_new_circle", q, goal, circles[:1], rep), (), 20000, repeats), base, "s/call")
 
 
+# --------------------------------------------------------------------------------------------- 7
+def bench_bicycle(repeats: int) -> None:
+    tmp = tempfile.mkdtemp()
+    kane = fresh("from sympy.physics.mechanics.tests.test_kane3 import test_bicycle; test_bicycle()", repeats)
+    base = "sympy test_kane3 test_bicycle: KanesMethod + kanes_equations + linearize (Whipple bicycle)"
+    row("7 bicycle", base, kane)
+    t = fresh(f"from nhcodegen.cli import main; main(['derive', '-q', 'bicycle', '--out', {tmp!r}])", repeats)
+    row("7 bicycle", "nhcodegen derive bicycle (derivation, Python + C, files)", t, base, target=1.0,
+        note="the linearization itself (AD of the generated graph) is separate and takes milliseconds")
+
+
 def print_table() -> None:
     def fmt(v, unit):
         if unit == "s/call":
@@ -592,7 +606,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a smoke test: fewer repeats, small batches")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench.json"))
-    ap.add_argument("--only", default="1,2,3,4,5,6", help="the sections to run, e.g. --only 2,3")
+    ap.add_argument("--only", default="1,2,3,4,5,6,7", help="the sections to run, e.g. --only 2,3")
     args = ap.parse_args()
     q = args.quick
     only = set(args.only.split(","))
@@ -611,6 +625,8 @@ def main() -> int:
         bench_family((0, 1, 2) if q else tuple(range(9)), (0, 1) if q else (0, 1, 2, 3), 60 if q else 300)
     if "6" in only:
         bench_planning(3 if q else 7)
+    if "7" in only:
+        bench_bicycle(1)
     print_table()
     print_growth_table(GROWTH)
     out = Path(args.out)

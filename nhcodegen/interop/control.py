@@ -85,7 +85,7 @@ def plant_system(robot: str, physical=None, backend: str = "python", name: str |
                     params=params, name=name or robot)
 
 
-def linearize(robot: str, x0, u0, physical=None):
+def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=None):
     """The plant linearized about (x0, u0): a ``control.StateSpace`` with A = d plant_rhs / dx,
     B = d plant_rhs / d tau (exact, by CasADi's AD of the generated graph), C = I, D = 0.
 
@@ -94,10 +94,17 @@ def linearize(robot: str, x0, u0, physical=None):
         x0: the state (q, nu) at the point, Q_NAMES + NU_NAMES order.
         u0: the torque at the point, TAU_NAMES order.
         physical: as for :func:`plant_system`.
+        minimal: in the robot's minimal coordinates: coordinates that only integrate what others
+            integrate already are dropped (the paper's robot's wheel angles beside x and phi:
+            :func:`nhcodegen.runtime.linearization.redundant_coordinates`), never the pose or ``keep``.
+        keep: coordinate names never dropped (default: POSE_NAMES).
 
     Returns:
         The StateSpace of the deviations from the trajectory through (x0, u0), with the signal
-        names of :func:`plant_system`; its attribute ``rate`` holds plant_rhs(x0, u0).
+        names of :func:`plant_system` (the kept ones); its attribute ``rate`` holds plant_rhs(x0, u0),
+        ``dropped`` the dropped coordinates. Where the result is not controllable, a warning names the
+        states of the uncontrollable directions (``control.lqr`` would otherwise leave those
+        closed-loop eigenvalues where they are without a word).
     """
     ct = _control()
     m = _plant_model(robot, "python")
@@ -114,8 +121,34 @@ def linearize(robot: str, x0, u0, physical=None):
     out = f(x, u, p)
     jac = ca.Function("plant_linearization", [x, u], [out, ca.jacobian(out, x), ca.jacobian(out, u)])
     rate, A, B = (np.array(v, dtype=float) for v in jac(x0, u0))
+    dropped: list[str] = []
+    if minimal:
+        from nhcodegen.runtime.linearization import redundant_coordinates
+
+        keep = tuple(m.POSE_NAMES) if keep is None else tuple(keep)
+        drop = redundant_coordinates(A, B, states, len(m.Q_NAMES), keep)
+        idx = [k for k in range(len(states)) if k not in drop]
+        dropped = [states[k] for k in drop]
+        A, B, states = A[np.ix_(idx, idx)], B[idx], [states[k] for k in idx]
+    _warn_uncontrollable(robot, A, B, states)
     n = len(states)
     sys = ct.ss(A, B, np.eye(n), np.zeros((n, len(m.TAU_NAMES))), inputs=list(m.TAU_NAMES), states=states,
                 outputs=states, name=f"{robot}_linearized")
     sys.rate = rate.ravel()
+    sys.dropped = tuple(dropped)
     return sys
+
+
+def _warn_uncontrollable(robot: str, A, B, states) -> None:
+    """A warning naming the states of the directions [B, AB, ...] misses, if any."""
+    import warnings
+
+    from nhcodegen.runtime.linearization import uncontrollable_directions
+
+    W = uncontrollable_directions(A, B)
+    if W.shape[0] == 0:
+        return
+    names = sorted({states[int(np.argmax(np.abs(w)))] for w in W} | {states[k] for w in W for k in np.flatnonzero(np.abs(w) > 0.1)})
+    warnings.warn(f"{robot}: the linearization has controllability rank {A.shape[0] - W.shape[0]} of {A.shape[0]}: "
+                  f"{W.shape[0]} uncontrollable mode(s) in {', '.join(names)} (linearize(..., minimal=True) drops "
+                  "coordinates that repeat others)", stacklevel=3)

@@ -162,3 +162,40 @@ def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e
     Bm = Bm[keep_idx]
     return SteadyLinearization(A=A, B=Bm, states=tuple(names[i] for i in keep_idx), inputs=taun,
                                dropped=dropped, rate=rate)
+
+
+def redundant_coordinates(J: np.ndarray, B: np.ndarray, names, nq: int, keep=(), tol: float = 1e-9) -> list[int]:
+    """Coordinates (indices < nq) that are integrals of what other coordinates integrate already: no
+    equation depends on q_k (its column of J is zero) and its row of [J B] is a combination of the other
+    coordinates' rows, so a combination of the q's is constant along every deviation (an uncontrollable
+    mode, e.g. a wheel angle of the paper's robot beside x and phi). Chosen from the last coordinate
+    backwards, never those in ``keep``; returns their indices."""
+    rows = np.hstack([J, B])
+    scale = max(1.0, float(np.abs(rows).max(initial=0.0)))
+    left = list(range(nq))
+    out: list[int] = []
+    for k in reversed(range(nq)):
+        if names[k] in keep or np.abs(J[:, k]).max() > tol * scale:
+            continue
+        others = [j for j in left if j != k]
+        if not others:
+            continue
+        Ro = rows[others].T
+        coef, *_ = np.linalg.lstsq(Ro, rows[k], rcond=None)
+        if np.abs(Ro @ coef - rows[k]).max() <= tol * scale:
+            out.append(k)
+            left.remove(k)
+    return sorted(out)
+
+
+def uncontrollable_directions(A: np.ndarray, B: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """An orthonormal basis (rows) of the directions the controllability matrix [B, AB, ...] misses."""
+    n = A.shape[0]
+    blocks, Mk = [], B
+    for _ in range(n):
+        blocks.append(Mk)
+        Mk = A @ Mk
+    C = np.hstack(blocks) if blocks else np.zeros((n, 0))
+    U, s, _ = np.linalg.svd(C)
+    rank = int((s > tol * max(1.0, float(s.max(initial=0.0)))).sum())
+    return U[:, rank:].T
