@@ -85,3 +85,60 @@ def test_not_a_steady_motion_is_refused():
     x0[3] = 0.2  # leaned while upright speed is zero: it falls
     with pytest.raises(InputError, match="not a steady motion"):
         steady_linearization("bicycle", x0)
+
+
+# ------------------------------------------------------------------ the holonomic front contact at run time
+
+
+def test_a_start_is_made_consistent_by_solving_for_the_pitch():
+    import nhcodegen
+    from nhcodegen.runtime.holonomic import drift, make_consistent, solved_coordinates
+
+    m = nhcodegen.load("bicycle")
+    q0 = np.zeros(8)
+    q0[3], q0[5] = 0.1, 0.4  # leaned and steered: the front wheel would leave the ground at zero pitch
+    assert drift(m, q0)[0] > 1e-4
+    assert solved_coordinates(m, q0) == ("theta",)
+    q = make_consistent(m, q0)
+    assert drift(m, q)[0] < 1e-12
+    changed = np.flatnonzero(q != q0)
+    assert list(changed) == [4] and abs(q[4]) > 1e-4  # only the pitch moved
+
+
+def test_an_impossible_start_is_refused_in_one_line():
+    import nhcodegen
+    from nhcodegen.errors import InputError
+    from nhcodegen.runtime.holonomic import make_consistent
+
+    m = nhcodegen.load("bicycle")
+    q0 = np.zeros(8)
+    q0[5] = 0.4
+    with pytest.raises(InputError, match=r"^bicycle: the initial state violates holonomic constraint\(s\) f\(q0\) = 0 "
+                                         r"and no x near the given one satisfies them"):
+        make_consistent(m, q0, solve_for=["x"])  # f does not depend on x
+
+
+def test_the_drift_of_a_run_is_reported_and_shrinks_with_the_step():
+    import nhcodegen
+    from nhcodegen.runtime.holonomic import drift, make_consistent, project
+
+    m = nhcodegen.load("bicycle")
+    p = np.array(list(m.PHYSICAL_DEFAULTS.values()))
+    q0 = np.zeros(8)
+    q0[3], q0[5] = 0.05, 0.1
+    x0 = np.concatenate([make_consistent(m, q0), [0.3, -0.2, -5.0 / R_R]])
+
+    def run(h, t_end=0.4):
+        x = x0.copy()
+        for _ in range(round(t_end / h)):
+            k1 = m.plant_rhs(x, np.zeros(3), p)
+            k2 = m.plant_rhs(x + h / 2 * k1, np.zeros(3), p)
+            k3 = m.plant_rhs(x + h / 2 * k2, np.zeros(3), p)
+            k4 = m.plant_rhs(x + h * k3, np.zeros(3), p)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return x
+
+    coarse, fine = drift(m, run(0.02)[:8])[0], drift(m, run(0.01)[:8])[0]
+    assert 0 < fine < coarse < 1e-5  # the integrator's error only: gradients keep f constant
+    assert coarse / fine > 8  # RK4: about 2**4
+    assert drift(m, project(m, run(0.02)[:8]))[0] < 1e-12

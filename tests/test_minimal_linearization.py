@@ -36,7 +36,7 @@ def test_minimal_linearization_drops_the_wheel_angles_and_is_controllable():
     np.testing.assert_array_equal(small.A, full.A[np.ix_(idx, idx)])
     np.testing.assert_array_equal(small.B, full.B[idx])
     # lqr on the minimal system: every closed-loop eigenvalue in the open left half-plane
-    K, _, E = control.lqr(small, np.eye(5), np.eye(2))
+    _K, _, E = control.lqr(small, np.eye(5), np.eye(2))
     assert np.all(np.real(E) < 0)
 
 

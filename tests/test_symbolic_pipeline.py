@@ -141,7 +141,7 @@ def _pendulum_on_a_cart(**changes):
 
 def test_a_holonomic_gradient_joins_A():
     R = _pendulum_on_a_cart()
-    x, y, s = R.q.q
+    x, y, _s = R.q.q
     assert R.m == 1
     assert R.A == sp.Matrix([[2 * x, 2 * y, 0]])
     assert R.holonomic == (x**2 + y**2 - sp.Symbol("L") ** 2,)
@@ -168,7 +168,7 @@ def test_holonomic_rows_count_in_nu():
 def test_a_derivation_with_a_holonomic_constraint_keeps_it_invariant():
     R = _pendulum_on_a_cart()
     D = derive(R)
-    x, y, s = R.q.q
+    x, y, _s = R.q.q
     S = D.explicit(D.S)
     # d/dt f = grad f . S nu = 0 for every nu
     grad = sp.Matrix([[2 * x, 2 * y, 0]])

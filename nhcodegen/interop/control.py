@@ -148,7 +148,8 @@ def _warn_uncontrollable(robot: str, A, B, states) -> None:
     W = uncontrollable_directions(A, B)
     if W.shape[0] == 0:
         return
-    names = sorted({states[int(np.argmax(np.abs(w)))] for w in W} | {states[k] for w in W for k in np.flatnonzero(np.abs(w) > 0.1)})
+    names = sorted({states[int(np.argmax(np.abs(w)))] for w in W}
+                   | {states[k] for w in W for k in np.flatnonzero(np.abs(w) > 0.1)})
     warnings.warn(f"{robot}: the linearization has controllability rank {A.shape[0] - W.shape[0]} of {A.shape[0]}: "
                   f"{W.shape[0]} uncontrollable mode(s) in {', '.join(names)} (linearize(..., minimal=True) drops "
                   "coordinates that repeat others)", stacklevel=3)

@@ -142,9 +142,9 @@ def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e
             T = np.zeros((len(K), len(ind)))
             T[ind, range(len(ind))] = 1.0
             T[dep, :] = -np.linalg.lstsq(Fd, Fi, rcond=None)[0]
-            names = ", ".join(qn[K[c]] for c in ind)
+            written_in = ", ".join(qn[K[c]] for c in ind)
             for c in dep:
-                dropped[qn[K[c]]] = f"holonomic (written in {names})"
+                dropped[qn[K[c]]] = f"holonomic (written in {written_in})"
     Kq = [K[c] for c in ind]
     nus = list(range(nq, nq + nnu))
     A = np.block([[J[np.ix_(Kq, K)] @ T, J[np.ix_(Kq, nus)]], [J[np.ix_(nus, K)] @ T, J[np.ix_(nus, nus)]]])

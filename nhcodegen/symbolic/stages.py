@@ -77,9 +77,11 @@ class Stages:
         except _OverBudget:
             raise ModelError(self.model, f"stage '{name}' exceeded its time budget of {self.budget:g} s"
                                          f"{self._where()} (NHCODEGEN_STAGE_BUDGET)") from None
-        except (NhcodegenError, KeyboardInterrupt, *passthrough):
+        except (NhcodegenError, KeyboardInterrupt):
             raise
-        except Exception as exc:  # noqa: BLE001 - any failure of sympy inside the stage, in one line
+        except Exception as exc:  # any failure of sympy inside the stage, in one line
+            if isinstance(exc, passthrough):
+                raise
             first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
             raise ModelError(self.model, f"stage '{name}'{self._where()}: {type(exc).__name__}: {first[:200]}") from None
         finally:
