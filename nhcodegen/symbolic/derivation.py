@@ -198,10 +198,10 @@ def _definition_strings(d: Derivation) -> dict[str, str]:
         v = b.value
         if isinstance(v, factored.TotalDerivative):
             for s, e in zip(b.symbols, v.expr, strict=True):
-                out[str(s)] = f"d/dt({expr_string(e)})"
+                out[str(s)] = f"d/dt({_printed(e)})"
         else:
             for s, e in zip(b.symbols, v, strict=True):
-                out[str(s)] = expr_string(e)
+                out[str(s)] = _printed(e)
     return out
 
 
@@ -222,7 +222,7 @@ def too_big(e) -> bool:
 
 def expr_string(e) -> str:
     """The printed form (sympy's str, terms in lex order); memoized, since a derivation is printed
-    more than once (its digest, derivation.json, derivation.md). Past PRINT_BUDGET nodes, a note."""
+    more than once (its digest, derivation.json, derivation.md)."""
     try:
         return _sstr(e)
     except TypeError:  # unhashable
@@ -231,14 +231,21 @@ def expr_string(e) -> str:
 
 @functools.lru_cache(maxsize=8192)
 def _sstr(e) -> str:
-    if too_big(e):
-        return f"<not printed: more than {PRINT_BUDGET} operations; the generated functions evaluate it>"
     return sp.sstr(e, order="lex")
 
 
-def matrix_strings(m: sp.Matrix) -> list[list[str]]:
-    """A matrix as nested lists of expr_string, row by row."""
-    return [[expr_string(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
+def _printed(e) -> str:
+    """expr_string of a derived expression, or past PRINT_BUDGET nodes a note saying it is not printed."""
+    if too_big(e):
+        return f"<not printed: more than {PRINT_BUDGET} operations; the generated functions evaluate it>"
+    return expr_string(e)
+
+
+def matrix_strings(m: sp.Matrix, budget: bool = False) -> list[list[str]]:
+    """A matrix as nested lists of expr_string, row by row (with ``budget``: entries past
+    PRINT_BUDGET nodes as a note)."""
+    show = _printed if budget else expr_string
+    return [[show(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
 
 
 def to_dict(d: Derivation) -> dict:
@@ -257,15 +264,15 @@ def to_dict(d: Derivation) -> dict:
         "unknown": [str(u) for u in r.unknown],
         "A": matrix_strings(r.A),
         "B": matrix_strings(r.B),
-        "M": matrix_strings(d.M),
-        "V": matrix_strings(d.V),
-        "G": matrix_strings(d.G),
-        "S": matrix_strings(d.S),
-        "M_bar": matrix_strings(d.M_bar),
-        "V_bar": matrix_strings(d.V_bar),
-        "G_bar": matrix_strings(d.G_bar),
-        "B_bar": matrix_strings(d.B_bar),
-        "Y": matrix_strings(d.Y),
+        "M": matrix_strings(d.M, budget=True),
+        "V": matrix_strings(d.V, budget=True),
+        "G": matrix_strings(d.G, budget=True),
+        "S": matrix_strings(d.S, budget=True),
+        "M_bar": matrix_strings(d.M_bar, budget=True),
+        "V_bar": matrix_strings(d.V_bar, budget=True),
+        "G_bar": matrix_strings(d.G_bar, budget=True),
+        "B_bar": matrix_strings(d.B_bar, budget=True),
+        "Y": matrix_strings(d.Y, budget=True),
         "p": {n: expr_string(e) for n, e in d.p.items()},
         "theta": {n: expr_string(e) for n, e in d.theta.items()},
         "sigma": {
@@ -319,7 +326,7 @@ def to_markdown(d: Derivation, extra_sections: Sequence[tuple[str, list[tuple[st
 
     def block(title: str, sym: str, e, plain: str = "") -> None:
         if any(too_big(x) for x in e):
-            rows = [f"    [{', '.join(expr_string(x) for x in e.row(i))}]" for i in range(e.rows)]
+            rows = [f"    [{', '.join(_printed(x) for x in e.row(i))}]" for i in range(e.rows)]
             lines.extend([f"## {title}", "", f"{plain or sym}, by rows (past the print budget):", "", *rows, ""])
             return
         if plain and e.free_symbols & defined:
