@@ -80,7 +80,7 @@ def test_each_stage_prints_its_time_and_size():
     with st.stage("M") as box:
         box["out"] = sp.Matrix([[a + b, 0], [0, a * b]])
     line = out.getvalue().strip()
-    assert line.startswith("uni: M ") and line.endswith(" s, 2 operations"), line
+    assert line.startswith("uni: M ") and line.endswith(" s, 5 nodes"), line
 
 
 def test_a_stage_past_its_time_budget_stops_in_one_line():

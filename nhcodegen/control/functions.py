@@ -157,19 +157,37 @@ def _declarations(D: Derivation, C: ControlDesign) -> dict:
     }
 
 
+def _symbols(m) -> set:
+    """The free symbols of a matrix's entries, each distinct subexpression visited once (sympy's
+    free_symbols walks shared subtrees again and again: slow on a large model's definitions)."""
+    seen: set = set()
+    out: set = set()
+    stack = list(sp.Matrix(m))
+    while stack:
+        x = stack.pop()
+        if x in seen:
+            continue
+        seen.add(x)
+        if x.is_Symbol:
+            out.add(x)
+        else:
+            stack.extend(x.args)
+    return out
+
+
 def _value_symbols(v) -> set:
     if isinstance(v, Solve):
-        return v.A.free_symbols | v.b.free_symbols
+        return _symbols(v.A) | _symbols(v.b)
     if isinstance(v, TotalDerivative):
-        return v.expr.free_symbols | v.rates.free_symbols | set(v.wrt)
-    return sp.Matrix(v).free_symbols
+        return _symbols(v.expr) | _symbols(v.rates) | set(v.wrt)
+    return _symbols(v)
 
 
 def _needed(defs, exprs, already=()) -> list[Binding]:
     """The definitions (in order) that ``exprs`` use, directly or through other definitions, less those
     bound ``already``."""
     have = {s for b in already for s in b.symbols}
-    need = set().union(*(sp.Matrix(e).free_symbols if not isinstance(e, Binding) else _value_symbols(e.value)
+    need = set().union(*(_symbols(e) if not isinstance(e, Binding) else _value_symbols(e.value)
                          for e in exprs)) if exprs else set()
     chosen = []
     for b in reversed(defs):

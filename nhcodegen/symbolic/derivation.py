@@ -207,7 +207,7 @@ def _definition_strings(d: Derivation) -> dict[str, str]:
 
 #: an expression of more nodes than this is not printed into derivation.json / .md (the bicycle's V
 #: alone would be megabytes): its entry says so, and the generated functions evaluate it
-PRINT_BUDGET = 4000
+PRINT_BUDGET = 2000
 
 
 def too_big(e) -> bool:

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from nhcodegen.symbolic.simplify import trig_normal, trig_normal_matrix
+from nhcodegen.symbolic.simplify import ops_exceed, trig_normal, trig_normal_matrix
 
 #: past this many operations in T (or in M for V), M and V are differentiated without expanding and
 #: kept out of the normal form: large intermediates stay products (the factored path multiplies them
@@ -32,7 +32,7 @@ def mass_matrix(T: sp.Expr, dq: Sequence[sp.Symbol], angles: Sequence[sp.Symbol]
     c to M_ij and M_ji, c q_dot_i**2 gives 2c to M_ii), which is the Hessian without differentiating
     every term n**2 times; a T that is not a quadratic form is differentiated."""
     dq = list(dq)
-    if sp.count_ops(T) > SIZE_BUDGET:
+    if ops_exceed(T, SIZE_BUDGET):
         return _hessian_unexpanded(T, dq)
     T = sp.expand(T)
     index = {v: k for k, v in enumerate(dq)}
@@ -62,7 +62,7 @@ def coriolis_christoffel(M: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.S
     """
     n = len(q)
     dM = [M.diff(qi) for qi in q]
-    if sum(sp.count_ops(e) for e in M) > SIZE_BUDGET * n:  # past the budget: sums of derivatives, unexpanded
+    if ops_exceed(M, SIZE_BUDGET * n):  # past the budget: sums of derivatives, unexpanded
         return sp.Matrix(n, n, lambda k, j: sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * dq[i]
                                                       for i in range(n)]) / 2)
     V = sp.zeros(n, n)
@@ -76,7 +76,7 @@ def coriolis_christoffel(M: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.S
 
 def gravity_vector(U: sp.Expr, q: Sequence[sp.Symbol]) -> sp.Matrix:
     """G(q) = dU/dq of eq. (1)."""
-    if sp.count_ops(U) > SIZE_BUDGET:
+    if ops_exceed(U, SIZE_BUDGET):
         return sp.Matrix([sp.diff(U, qi) for qi in q])
     return sp.Matrix([trig_normal(sp.diff(U, qi), q) for qi in q])
 

@@ -33,11 +33,12 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
+from sympy.matrices.utilities import dotprodsimp
 
 from nhcodegen.errors import ModelError
 from nhcodegen.spec.module_spec import Binding, TotalDerivative
 from nhcodegen.symbolic.linear import param_monomials, ring_terms
-from nhcodegen.symbolic.simplify import is_zero, trig_normal
+from nhcodegen.symbolic.simplify import is_zero, ops_exceed, trig_normal
 
 _SEED = 20000
 _TOL = 1e-9
@@ -48,9 +49,6 @@ _TOL = 1e-9
 SIZE_BUDGET = 400
 
 
-def _size(m) -> int:
-    """The operation count of an expression or of a matrix's entries together."""
-    return sum(sp.count_ops(e) for e in (m if isinstance(m, sp.MatrixBase) else [m]))
 
 
 def _sampled_nonzero(e: sp.Expr, seed: int = _SEED) -> bool:
@@ -161,11 +159,11 @@ class _Entries:
     def value(self, k: int, j: int, x: sp.Expr, syms: list, vals: list) -> sp.Expr:
         if x == 0:
             return sp.S.Zero
-        if not x.free_symbols & self.defined and sp.count_ops(x) <= SIZE_BUDGET:
+        if not x.free_symbols & self.defined and not ops_exceed(x, SIZE_BUDGET):
             x = trig_normal(x, self.q)  # from inline entries only: short, put in normal form
             if len(sp.Add.make_args(x)) <= 1:
                 return x
-        elif not x.is_Add and len(x.atoms(sp.Symbol) & self.defined) <= 1 and x.count_ops() <= 4:
+        elif not x.is_Add and len(x.atoms(sp.Symbol) & self.defined) <= 1 and not ops_exceed(x, 4):
             return x
         if x in self.same:
             return self.same[x]
@@ -202,7 +200,7 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
     m = len(dep)
     if A.rows != m:
         raise Unsupported("A is not square in the dependent velocities")
-    A = A.applyfunc(lambda e: trig_normal(e, q))
+    A = A.applyfunc(lambda e: e if ops_exceed(e, SIZE_BUDGET) else trig_normal(e, q))
     A_d = A.extract(list(range(m)), dep)
     A_i = A.extract(list(range(m)), list(independent))
     pattern = [{j for j in range(m) if A_d[i, j] != 0} for i in range(m)]
@@ -230,8 +228,13 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
     for rows in _components(edges):
         cols = sorted(match[r] for r in rows)
         Bm = A_d.extract(rows, cols)
-        det = Bm.det(method="berkowitz")
-        big = _size(Bm) > SIZE_BUDGET
+        big = ops_exceed(Bm, SIZE_BUDGET)
+        if big:
+            with dotprodsimp(False):  # sympy's intermediate simplification is what a big block cannot afford
+                det = Bm.det(method="berkowitz")
+                adj = Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)
+        else:
+            det = Bm.det(method="berkowitz")
         if big and not _sampled_nonzero(det):
             raise ModelError(model, "the constraint matrix A(q) is singular in the dependent velocities "
                                     "(its determinant vanishes at a sampled point)")
@@ -240,7 +243,7 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
             d_sym = _symbol(f"S_det_{dep[cols[0]] + 1}", taken)
             defined.add(d_sym)
             S_defs.append(Binding((d_sym,), sp.Matrix([det])))
-            inv = (Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)) / d_sym
+            inv = adj / d_sym
         else:
             det = trig_normal(det, q)
             if is_zero(det, q):

@@ -185,3 +185,50 @@ def is_zero(expr: sp.Expr, angles: Iterable[sp.Symbol], samples: int = 6, seed: 
         if not abs(v) <= 1e-12 * (1 + float(np.max(np.abs(pt)))):
             return False
     return True
+
+
+def _tree_nodes_exceed(e: sp.Basic, cap: int) -> bool:
+    """Whether ``e`` has more than ``cap`` nodes counted as a tree (stops at the cap: O(cap))."""
+    for k, _ in enumerate(sp.preorder_traversal(e)):
+        if k >= cap:
+            return True
+    return False
+
+
+def ops_exceed(e, budget: int) -> bool:
+    """``sp.count_ops(e) > budget`` without counting a huge expression: an expression of at most
+    ``budget`` nodes has at most that many operations, and one of more than 10 * budget + 1 nodes has
+    more than ``budget`` (an operation brings at most five nodes: -1/x is Mul(-1, Pow(x, -1)), two
+    operations); only in between is count_ops called."""
+    if isinstance(e, sp.MatrixBase):
+        total = 0
+        for x in e:
+            if ops_exceed(x, budget - total):
+                return True
+            total += int(sp.count_ops(x))
+        return total > budget
+    e = sp.sympify(e)
+    if budget < 0:
+        return True
+    if not _tree_nodes_exceed(e, budget):
+        return False
+    if _tree_nodes_exceed(e, 10 * budget + 1):
+        return True
+    return int(sp.count_ops(e)) > budget
+
+
+def dag_nodes(obj) -> int:
+    """The distinct subexpressions of an expression, a matrix or a sequence of them (the size a
+    graph with shared subtrees has; cheap, unlike count_ops of the tree)."""
+    seen: set = set()
+    stack = list(obj) if isinstance(obj, sp.MatrixBase | list | tuple) else [obj]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, sp.MatrixBase | list | tuple):
+            stack.extend(x)
+            continue
+        if not isinstance(x, sp.Basic) or x in seen:
+            continue
+        seen.add(x)
+        stack.extend(x.args)
+    return len(seen)

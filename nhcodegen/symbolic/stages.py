@@ -3,7 +3,7 @@ every failure one line naming the stage (and the entry, where a stage names it).
 
 ``derive`` runs each step (S, M, V, G, the checks, the reduction, the regressor) in
 ``stages.stage(name)``. On a terminal (or with ``NHCODEGEN_PROGRESS=1``) each finished stage prints
-``<robot>: <stage> <seconds> s, <operations> operations`` on stderr, as ``simulate`` prints its
+``<robot>: <stage> <seconds> s, <nodes> nodes`` (distinct subexpressions) on stderr, as ``simulate`` prints its
 progress. ``NHCODEGEN_STAGE_BUDGET=<seconds>`` (or ``derive(..., stage_budget=...)``) stops a stage
 that runs longer with ``<robot>: stage '<stage>' exceeded its time budget of <s> s``. An unexpected
 exception inside a stage (a sympy error, say) becomes ``<robot>: stage '<stage>'[, entry <e>]:
@@ -20,21 +20,17 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-import sympy as sp
-
 from nhcodegen.errors import ModelError, NhcodegenError
+from nhcodegen.symbolic.simplify import dag_nodes
 
 
 def size(obj) -> int:
-    """Operations in an expression or in the entries of a matrix (or of a tuple of them)."""
+    """The distinct subexpressions of an expression or of the entries of a matrix (or of a tuple of
+    them): the size of the graph with shared subtrees (:func:`~nhcodegen.symbolic.simplify.dag_nodes`)."""
     if obj is None:
         return 0
-    if isinstance(obj, tuple | list):
-        return sum(size(o) for o in obj)
-    if isinstance(obj, sp.MatrixBase):
-        return sum(sp.count_ops(e) for e in obj)
     try:
-        return int(sp.count_ops(obj))
+        return dag_nodes(obj)
     except (TypeError, AttributeError):
         return 0
 
@@ -92,7 +88,7 @@ class Stages:
         self.times[name] = dt
         self.sizes[name] = size(box.get("out"))
         if self.verbose:
-            print(f"{self.model}: {name} {dt:.1f} s, {self.sizes[name]} operations", file=self.stream, flush=True)
+            print(f"{self.model}: {name} {dt:.1f} s, {self.sizes[name]} nodes", file=self.stream, flush=True)
 
     def _where(self) -> str:
         return f", entry {self.entry}" if self.entry else ""
