@@ -142,3 +142,44 @@ def test_the_drift_of_a_run_is_reported_and_shrinks_with_the_step():
     assert 0 < fine < coarse < 1e-5  # the integrator's error only: gradients keep f constant
     assert coarse / fine > 8  # RK4: about 2**4
     assert drift(m, project(m, run(0.02)[:8]))[0] < 1e-12
+
+
+# ------------------------------------------------------------------ the holonomic row given as a velocity constraint
+
+
+@pytest.fixture(scope="module")
+def bicycle_rows(tmp_path_factory):
+    """The same bicycle with the front contact's height derivative written as a fifth row of A (no
+    ``holonomic=``), derived into a folder of the test's own."""
+    import importlib.util
+
+    import sympy as sp
+    from conftest import ROOT
+
+    from nhcodegen.model import Robot
+    from nhcodegen.pipeline import run, write_atomic
+    from nhcodegen.runtime.loader import add_generated_path
+
+    spec = importlib.util.spec_from_file_location("_bicycle_desc", ROOT / "derive" / "bicycle.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = mod.robot
+    height_rate = sp.Matrix([[sp.diff(mod.front_on_ground, qk) for qk in r.q.q]])
+    robot = Robot(name="bicycle_rows", q=r.q, A=sp.Matrix.vstack(mod.A, height_rate), T=r.T, U=r.U, B=r.B,
+                  parameters=r.parameters, unknown=(), independent_velocities=r.independent_velocities,
+                  nu_names=r.nu_names, input_names=r.input_names)
+    out = tmp_path_factory.mktemp("generated")
+    res = run(robot)
+    write_atomic(out / "bicycle_rows", res.files)
+    add_generated_path(out)
+    return "bicycle_rows"
+
+
+def test_the_velocity_row_form_gives_the_same_eigenvalues(bicycle_rows):
+    for v in (0.0, 3.0, 5.0, 8.0):
+        x0 = np.zeros(11)
+        x0[10] = -v / R_R
+        lin = steady_linearization(bicycle_rows, x0)
+        assert lin.states == ("phi", "delta", "phi_rate", "delta_rate")
+        assert lin.dropped["theta"].startswith("integral of a velocity constraint")
+        assert np.abs(lin.eigenvalues - paper_eigenvalues(v)).max() < 1e-9

@@ -150,6 +150,7 @@ def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e
     A = np.block([[J[np.ix_(Kq, K)] @ T, J[np.ix_(Kq, nus)]], [J[np.ix_(nus, K)] @ T, J[np.ix_(nus, nus)]]])
     Bm = np.vstack([Bu[Kq, :], Bu[nus, :]])
     names = [qn[k] for k in Kq] + list(nun)
+    A, Bm, names = _integrals(A, Bm, names, len(Kq), set(getattr(m, "NU_INDEX", ()) or ()), qn, keep, dropped, tol)
     # conserved velocities: row and column zero
     sA = max(1.0, float(np.abs(A).max()))
     keep_idx = []
@@ -162,6 +163,44 @@ def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e
     Bm = Bm[keep_idx]
     return SteadyLinearization(A=A, B=Bm, states=tuple(names[i] for i in keep_idx), inputs=taun,
                                dropped=dropped, rate=rate)
+
+
+def _integrals(A, B, names, n_coord: int, nu_coords: set, qn, keep, dropped: dict, tol: float):
+    """Drop a coordinate for each linear integral of the coordinates: w with w^T A = 0 and w zero on
+    the velocities (a velocity constraint that is the derivative of a holonomic one, given as a row of
+    A instead of ``Robot(holonomic=...)``: its level set w^T z = 0 is invariant). The coordinate
+    dropped is the one with the largest |w| among those whose rates are not independent velocities."""
+    names = list(names)
+    while n_coord > 0:
+        U, sv, _ = np.linalg.svd(A.T)  # left null vectors of A: columns of U past the rank
+        scale = max(1.0, float(sv.max(initial=0.0)))
+        W = U[:, int((sv > tol * scale).sum()):].T  # rows w with w A = 0
+        if W.shape[0] == 0:
+            break
+        Wn = W[:, n_coord:]  # their velocity parts must vanish: c^T Wn = 0
+        if Wn.shape[1]:
+            _, s2, Vt = np.linalg.svd(Wn.T)
+            r2 = int((s2 > 1e-9).sum())
+            C = Vt[r2:]
+        else:
+            C = np.eye(W.shape[0])
+        if C.shape[0] == 0:
+            break
+        w = (C[0] @ W)[:n_coord]
+        cand = [i for i in range(n_coord) if names[i] not in keep and list(qn).index(names[i]) not in nu_coords]
+        cand = cand or [i for i in range(n_coord) if names[i] not in keep]
+        if not cand or np.abs(w[cand]).max() <= 1e-9:
+            break
+        d = max(cand, key=lambda i: abs(w[i]))
+        rest = [i for i in range(len(names)) if i != d]
+        T = np.zeros((len(names), len(rest)))
+        T[rest, range(len(rest))] = 1.0
+        T[d, :] = [-w[i] / w[d] if i < n_coord else 0.0 for i in rest]
+        A, B = A[rest] @ T, B[rest]
+        dropped[names[d]] = f"integral of a velocity constraint (written in {', '.join(names[i] for i in rest[:n_coord - 1])})"
+        names = [names[i] for i in rest]
+        n_coord -= 1
+    return A, B, names
 
 
 def redundant_coordinates(J: np.ndarray, B: np.ndarray, names, nq: int, keep=(), tol: float = 1e-9) -> list[int]:
