@@ -3,13 +3,12 @@ print, a time budget per stage, one-line failures naming the stage, and holonomi
 
 from __future__ import annotations
 
-import importlib.util
 import io
 
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import ROOT
+from broken_robots import diffdrive, unicycle
 
 from nhcodegen.errors import ModelError
 from nhcodegen.model import Coordinates, Robot
@@ -21,23 +20,6 @@ from nhcodegen.symbolic.stages import Stages
 a, b, k = sp.symbols("a b k")
 X = 1 - sp.sin(a) ** 2 * sp.cos(b) ** 2
 r = sp.sqrt(X)
-
-
-def _module(name):
-    spec = importlib.util.spec_from_file_location(f"_test_{name}", ROOT / "derive" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-dd = _module("diffdrive")
-
-
-def diffdrive(**changes):
-    kw = dict(name="broken", q=dd.q, A=dd.A, T=dd.T, U=0, B=dd.B, parameters=dd.robot.parameters,
-              unknown=dd.robot.unknown, independent_velocities=[dd.theta_r, dd.theta_l])
-    kw.update(changes)
-    return Robot(**kw)
 
 
 # ------------------------------------------------------------------ roots in the normal form
@@ -97,12 +79,13 @@ def test_derive_stops_a_stage_past_its_budget(monkeypatch):
     def mass_matrix(*args):
         import time
 
-        time.sleep(2)
+        time.sleep(30)
         return slow(*args)
 
     monkeypatch.setattr(derivation, "mass_matrix", mass_matrix)
-    with pytest.raises(ModelError, match=r"^broken: stage 'M' exceeded its time budget of 0.5 s"):
-        derive(diffdrive(), stage_budget=0.5)
+    # the unicycle: an explicit S, so the stages before M take a fraction of the budget
+    with pytest.raises(ModelError, match=r"^broken: stage 'M' exceeded its time budget of 3 s"):
+        derive(unicycle(), stage_budget=3)
 
 
 def test_a_failure_inside_a_stage_is_one_line_naming_it(monkeypatch):
