@@ -583,7 +583,7 @@ def bench_bicycle(repeats: int) -> None:
     row("7 bicycle", base, kane)
     t = fresh(f"from nhcodegen.cli import main; main(['derive', '-q', 'bicycle', '--out', {tmp!r}])", repeats)
     row("7 bicycle", "nhcodegen derive bicycle (derivation, Python + C, files)", t, base, target=1.0,
-        note="the linearization itself (AD of the generated graph) is separate and takes milliseconds")
+        note="then each steady_linearization (AD of the generated graph) takes about 0.06 s")
 
 
 def print_table() -> None:

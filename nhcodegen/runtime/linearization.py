@@ -22,6 +22,7 @@ steer and their rates, the benchmark's M q_ddot + v C1 q_dot + (g K0 + v^2 K2) q
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,6 +61,16 @@ def _model_functions(robot: str):
     return ca, m
 
 
+@functools.lru_cache(maxsize=16)
+def _jacobian(robot: str, p: tuple):
+    """(x, u) -> (plant_rhs, d/dx, d/du) for the physical parameters p, built once per robot and p."""
+    ca, m = _model_functions(robot)
+    f = m.casadi("plant_rhs")
+    x, u = ca.SX.sym("x", len(m.Q_NAMES) + len(m.NU_NAMES)), ca.SX.sym("u", len(m.TAU_NAMES))
+    out = f(x, u, ca.DM(list(p)))
+    return ca.Function("lin", [x, u], [out, ca.jacobian(out, x), ca.jacobian(out, u)])
+
+
 def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e-9,
                          keep: tuple[str, ...] = ()) -> SteadyLinearization:
     """The plant of ``robot`` linearized about the steady motion through (x0, u0), in minimal coordinates.
@@ -88,10 +99,7 @@ def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e
         raise InputError(f"{robot}: x0 must be {nq + nnu} finite numbers ({', '.join((*qn, *nun))})")
     if u0.size != len(taun) or not np.all(np.isfinite(u0)):
         raise InputError(f"{robot}: u0 must be {len(taun)} finite numbers ({', '.join(taun)})")
-    f = m.casadi("plant_rhs")
-    x, u = ca.SX.sym("x", nq + nnu), ca.SX.sym("u", len(taun))
-    out = f(x, u, p)
-    jac = ca.Function("lin", [x, u], [out, ca.jacobian(out, x), ca.jacobian(out, u)])
+    jac = _jacobian(robot, tuple(p.tolist()))
     rate, J, Bu = (np.array(v, dtype=float) for v in jac(x0, u0))
     rate = rate.ravel()
     scale = max(1.0, float(np.abs(J).max()))
@@ -166,27 +174,21 @@ def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e
 
 
 def _integrals(A, B, names, n_coord: int, nu_coords: set, qn, keep, dropped: dict, tol: float):
-    """Drop a coordinate for each linear integral of the coordinates: w with w^T A = 0 and w zero on
-    the velocities (a velocity constraint that is the derivative of a holonomic one, given as a row of
-    A instead of ``Robot(holonomic=...)``: its level set w^T z = 0 is invariant). The coordinate
+    """Drop a coordinate for each linear integral of the coordinates: w with w^T (rows of the
+    coordinates' rates) = 0, so that d/dt (w^T dq) = 0 whatever the deviation (a velocity constraint
+    that is the derivative of a holonomic one, given as a row of A instead of ``Robot(holonomic=...)``:
+    its level set w^T dq = 0 is invariant). Only the kinematic rows are used, so a dynamic eigenvalue
+    passing through zero (the bicycle's capsize speed) is never mistaken for one. The coordinate
     dropped is the one with the largest |w| among those whose rates are not independent velocities."""
     names = list(names)
     while n_coord > 0:
-        U, sv, _ = np.linalg.svd(A.T)  # left null vectors of A: columns of U past the rank
+        rows = np.hstack([A[:n_coord], B[:n_coord]])
+        U, sv, _ = np.linalg.svd(rows)
         scale = max(1.0, float(sv.max(initial=0.0)))
-        W = U[:, int((sv > tol * scale).sum()):].T  # rows w with w A = 0
-        if W.shape[0] == 0:
+        rank = int((sv > tol * scale).sum())
+        if rank >= n_coord:
             break
-        Wn = W[:, n_coord:]  # their velocity parts must vanish: c^T Wn = 0
-        if Wn.shape[1]:
-            _, s2, Vt = np.linalg.svd(Wn.T)
-            r2 = int((s2 > 1e-9).sum())
-            C = Vt[r2:]
-        else:
-            C = np.eye(W.shape[0])
-        if C.shape[0] == 0:
-            break
-        w = (C[0] @ W)[:n_coord]
+        w = U[:, rank]  # w^T rows = 0
         cand = [i for i in range(n_coord) if names[i] not in keep and list(qn).index(names[i]) not in nu_coords]
         cand = cand or [i for i in range(n_coord) if names[i] not in keep]
         if not cand or np.abs(w[cand]).max() <= 1e-9:

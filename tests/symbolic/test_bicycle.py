@@ -68,6 +68,13 @@ def _capsize_real(v, eig):
     return max(real)
 
 
+def test_at_the_critical_speeds_no_mode_is_lost():
+    # at the capsize speed an eigenvalue passes through zero: still the four lean-steer modes
+    for v in (WEAVE, CAPSIZE):
+        got, want = bicycle_eigenvalues(v), paper_eigenvalues(v)
+        assert got.shape == (4,) and np.abs(got - want).max() < 1e-9
+
+
 def test_weave_and_capsize_speeds():
     weave = brentq(_weave_real, 4.0, 4.6, args=(bicycle_eigenvalues,), xtol=1e-13)
     capsize = brentq(_capsize_real, 5.5, 6.5, args=(bicycle_eigenvalues,), xtol=1e-13)
