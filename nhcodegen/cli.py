@@ -19,8 +19,14 @@ def cmd_derive(args: argparse.Namespace) -> int:
     from nhcodegen.pipeline import derive_all
 
     t0 = time.perf_counter()
-    results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None, if_stale=args.if_stale,
-                         config=args.config)
+    if args.urdf is not None:
+        results = _derive_urdf(args)
+    else:
+        for opt in ("name", "unknown", "controllers", "passive", "wheel_radius"):
+            if getattr(args, opt):
+                raise NhcodegenError(f"derive: --{opt.replace('_', '-')} goes with --urdf FILE")
+        results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None, if_stale=args.if_stale,
+                             config=args.config)
     if args.if_stale and not results:
         print(f"generated/ is up to date (the digests in {args.out}/ match derive/ and the toolchain)")
     for res in results:
@@ -38,6 +44,35 @@ def cmd_derive(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"derived {len(results)} robot(s) in {time.perf_counter() - t0:.2f} s")
     return 0
+
+
+def _derive_urdf(args: argparse.Namespace) -> list:
+    """`nhcodegen derive --urdf FILE`: the robot of a URDF file with the library's controllers; prints the
+    front end's notes (merged links, axes taken as horizontal) before the usual lines."""
+    from nhcodegen.pipeline import derive_urdf
+
+    if args.robots:
+        raise NhcodegenError(f"derive: --urdf derives one file; drop the robot name(s) {' '.join(args.robots)}")
+    radii: dict[str, float] = {}
+    for item in args.wheel_radius:
+        joint, eq, value = item.partition("=")
+        try:
+            radii[joint.strip()] = float(value)
+        except ValueError:
+            raise NhcodegenError(f"derive: --wheel-radius takes JOINT=R (R in m), got {item!r}") from None
+        if not eq or not joint.strip():
+            raise NhcodegenError(f"derive: --wheel-radius takes JOINT=R (R in m), got {item!r}")
+
+    def names(text):
+        return [n.strip() for n in text.split(",") if n.strip()] if text else None
+
+    results, notes = derive_urdf(Path(args.urdf), Path(args.out), name=args.name, unknown=names(args.unknown),
+                                 controllers=names(args.controllers), passive=names(args.passive),
+                                 wheel_radius=radii, config=args.config)
+    if not args.quiet:
+        for note in notes:
+            print(f"{Path(args.urdf).name}: {note}")
+    return results
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -118,6 +153,20 @@ def build_parser() -> argparse.ArgumentParser:
                         "(repeatable; after the description's own `codegen` table)")
     d.add_argument("--if-stale", action="store_true",
                    help="skip robots whose generated files carry the digest of their description and this toolchain")
+    d.add_argument("--urdf", default=None, metavar="FILE",
+                   help="derive the wheeled robot of a URDF file instead of derive/*.py (xacro expanded first)")
+    d.add_argument("--name", default=None, help="with --urdf: the robot's name (default: the file's <robot name>)")
+    d.add_argument("--unknown", default=None, metavar="NAME,...",
+                   help="with --urdf: the parameters unknown to the controller (default: every mass, centre of "
+                        "mass and inertia; the geometry known)")
+    d.add_argument("--controllers", default=None, metavar="NAME,...",
+                   help="with --urdf: controllers from the library: paper, kanayama, curved, scheduled, samson "
+                        "(the first is the default module)")
+    d.add_argument("--passive", default=None, metavar="JOINT,...",
+                   help="with --urdf: joints merged at zero angle as passive casters (frictionless supports)")
+    d.add_argument("--wheel-radius", action="append", default=[], metavar="JOINT=R",
+                   help="with --urdf: a wheel's radius in m where its link has no cylinder or sphere collision "
+                        "(repeatable)")
     d.set_defaults(func=cmd_derive)
 
     s = sub.add_parser("simulate", help="run a scenario and write trajectory, metrics and figures",

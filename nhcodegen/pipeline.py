@@ -30,8 +30,8 @@ from nhcodegen.spec.module_spec import ModuleSpec
 from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 
-__all__ = ["Result", "derive_all", "derive_file", "is_fresh", "load_controllers", "load_description", "render_all", "run",
-           "write_atomic"]
+__all__ = ["Result", "derive_all", "derive_file", "derive_urdf", "is_fresh", "load_controllers", "load_description",
+           "render_all", "run", "write_atomic"]
 
 
 @dataclass
@@ -237,6 +237,39 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
     if not init.exists():
         init.write_text('"""Generated robots (make derive). Do not edit."""\n')
     return results
+
+
+def derive_urdf(path: Path, out_root: Path, *, name: str | None = None, unknown: list[str] | None = None,
+                controllers: list[str] | None = None, passive: list[str] | None = None,
+                wheel_radius: dict[str, float] | None = None, config: list[str] | None = None
+                ) -> tuple[list[Result], list[str]]:
+    """`nhcodegen derive --urdf`: the robot of a URDF file (nhcodegen/model/urdf.py) with the library's
+    controllers named in ``controllers`` (nhcodegen/control/library.py), one module per controller
+    as for a description; every module is rendered before any is written. Returns the results and the
+    front end's notes (what was merged, which axes were taken as horizontal)."""
+    from nhcodegen.control.library import by_name
+    from nhcodegen.model.urdf import read_urdf
+
+    found = read_urdf(path, name=name, unknown=unknown, passive=passive or (), wheel_radius=wheel_radius)
+    robot = found.robot
+    assert isinstance(robot, Robot)
+    ctls = by_name(robot, controllers or [])
+    # the digest covers the file and every option that shapes the derivation
+    source = found.text + f"\n<!-- nhcodegen derive --urdf: name={name} unknown={unknown} controllers={controllers} " \
+                          f"passive={passive} wheel_radius={sorted((wheel_radius or {}).items())} -->\n"
+    backends = backends_config(list(config or []), robot.name)
+    names = module_names(robot, ctls)
+    table = {c.name: n for c, n in zip(ctls, names, strict=True)} if ctls else {}
+    D = derive(robot, factor=False if ctls else None)
+    pairs = list(zip(ctls, names, strict=True)) if ctls else [(None, robot.name)]
+    results = [run(robot, c, source, module=n, controllers=table, derivation=D, backends=_prefixed(backends, k, c))
+               for k, (c, n) in enumerate(pairs)]
+    for res in results:
+        write_atomic(Path(out_root) / res.spec.robot, res.files)
+    init = Path(out_root) / "__init__.py"
+    if not init.exists():
+        init.write_text('"""Generated robots (make derive). Do not edit."""\n')
+    return results, found.notes
 
 
 def _prefixed(backends: Backends, k: int, controller) -> Backends:

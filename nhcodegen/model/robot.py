@@ -246,6 +246,17 @@ class Robot:
             if stray:
                 raise ModelError(self.name, f"{label} contains undeclared symbol(s) {', '.join(stray)}")
 
+    @classmethod
+    def from_urdf(cls, path, *, name: str | None = None, unknown: Sequence[str] | None = None,
+                  passive: Sequence[str] = (), wheel_radius: Mapping[str, float] | None = None) -> Robot:
+        """The robot of a URDF file (nhcodegen/model/urdf.py says what is read and how): ``name`` (default
+        the file's robot name), the ``unknown`` parameters (default every mass, centre of mass and
+        inertia; the geometry known), ``passive`` joints merged as casters, ``wheel_radius`` {joint: R} where the file
+        gives none."""
+        from nhcodegen.model.urdf import read_urdf
+
+        return read_urdf(path, name=name, unknown=unknown, passive=passive, wheel_radius=wheel_radius).robot  # type: ignore[return-value]
+
     @property
     def n(self) -> int:
         """n, the number of generalized coordinates."""
