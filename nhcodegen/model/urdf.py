@@ -46,6 +46,7 @@ import sympy as sp
 from nhcodegen.errors import ModelError
 
 AXIS_TOL = 1e-2  # rad: an axis this close to horizontal (vertical) is taken as horizontal (vertical)
+EXACT = 1e-12  # rad: a tilt below this is rounding (rpy = -pi/2 written to 16 digits), not worth a note
 ZERO = 1e-12  # offsets below this (m) are structural zeros, not parameters
 
 
@@ -310,10 +311,10 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                 raise UrdfError(where, f"joint '{j.name}' ({j.type}) moves a link inside {why} '{body.name}'; "
                                        "name it passive or make it fixed")
             if j.type != "fixed":
-                notes.append(f"{j.child}: merged into {body.name} at zero angle (passive joint '{j.name}', a "
+                notes.append(f"{j.child}: merged into the body of {body.links[0]} at zero angle (passive joint '{j.name}', a "
                              "frictionless support)")
             elif why == "body":
-                notes.append(f"{j.child}: fixed, merged into {body.name}")
+                notes.append(f"{j.child}: fixed, merged into the body of {body.links[0]}")
             merge(body, j.child, R @ j.R, p + R @ j.xyz, "passive" if j.name in passive or why == "passive" else why)
 
     def visit(body: _Body, link: str, R: np.ndarray, p: np.ndarray) -> None:
@@ -333,10 +334,10 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                 raise UrdfError(where, f"joint '{j.name}' has the unknown type '{j.type}'")
             if j.type == "fixed" or j.name in passive:
                 if j.type != "fixed":
-                    notes.append(f"{j.child}: merged into {body.name} at zero angle (passive joint '{j.name}', a "
+                    notes.append(f"{j.child}: merged into the body of {body.links[0]} at zero angle (passive joint '{j.name}', a "
                                  "frictionless support)")
                 else:
-                    notes.append(f"{j.child}: fixed, merged into {body.name}")
+                    notes.append(f"{j.child}: fixed, merged into the body of {body.links[0]}")
                 if j.type == "fixed":
                     visit(body, j.child, Rj, pj)
                 else:
@@ -345,7 +346,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
             a = Rj @ j.axis
             tilt = math.asin(min(1.0, abs(a[2])))
             if tilt <= AXIS_TOL:  # a wheel
-                if tilt > 0:
+                if tilt > EXACT:
                     tilted.append((j.name, tilt))
                 a = np.array([a[0], a[1], 0.0]) / math.hypot(a[0], a[1])
                 wheels.append(_wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where))
@@ -353,7 +354,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                 if abs(Rj[2, 2]) < 1 - AXIS_TOL:
                     raise UrdfError(where, f"joint '{j.name}': the child's frame is tilted; an articulated body "
                                            "needs a level frame")
-                if math.pi / 2 - tilt > 0:
+                if math.pi / 2 - tilt > EXACT:
                     tilted.append((j.name, math.pi / 2 - tilt))
                 child = _Body(sanitize(j.child))
                 bodies[child.name] = child
@@ -481,16 +482,19 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown, Robot, Coordinates) -
                 inert = _Inertial(w.mass, np.zeros(3), np.diag([w.Id, w.Id, w.Id]))
                 b.add(inert, np.eye(3), w.p)
         c, Ic = b.com, b.inertia_com
-        m = param(f"m_{bname}", b.mass, "kg", "positive", zero_ok=False)
-        xc = param(f"xc_{bname}", c[0], "m", zero_ok=bname != root_name)
-        yc = param(f"yc_{bname}", c[1], "m")
-        I = param(f"I_{bname}", Ic[2, 2], "kg m^2", "positive", zero_ok=False)
+        # named after its first link with a mass (a root 'base_footprint' without one: after 'base_link')
+        label = sanitize(next((lk for lk in b.links if (rd.links[lk].inertial or _Inertial(0, c, Ic)).mass > 0),
+                              b.links[0]))
+        m = param(f"m_{label}", b.mass, "kg", "positive", zero_ok=False)
+        xc = param(f"xc_{label}", c[0], "m", zero_ok=bname != root_name)
+        yc = param(f"yc_{label}", c[1], "m")
+        I = param(f"I_{label}", Ic[2, 2], "kg m^2", "positive", zero_ok=False)
         default_unknown += [s for s in (m, xc, yc, I) if isinstance(s, sp.Symbol)]
         P, th = pose[bname]
         Pc = P + _rot(th) * sp.Matrix([xc, yc])
         v = Pc.applyfunc(rate)
         T += m / 2 * (v[0] ** 2 + v[1] ** 2) + I / 2 * rate(th) ** 2
-        notes.append(f"body {bname}: links {', '.join(b.links)}; mass {b.mass:.6g} kg, centre of mass "
+        notes.append(f"body {label}: links {', '.join(b.links)}; mass {b.mass:.6g} kg, centre of mass "
                      f"({c[0]:.6g}, {c[1]:.6g}) m, yaw inertia {Ic[2, 2]:.6g} kg m^2")
 
     # driven wheels: a mirror pair shares its parameters
