@@ -394,7 +394,7 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
     driven = body.name == sanitize(rd.root)
     axis_local = j.axis  # in the wheel's (the joint's) frame
     radius = wheel_radius.get(j.name)
-    if radius is None:
+    if radius is None and driven:  # a free wheel's radius does not enter the model
         kinds = []
         for kind, attrs, _, Rc in rd.links[j.child].collisions:
             kinds.append(kind)
@@ -407,9 +407,8 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
         if radius is None:
             what = "only mesh collisions" if kinds and all(k == "mesh" for k in kinds) else (
                 "no cylinder or sphere collision" if kinds else "no collision geometry")
-            if driven or kinds:
-                raise UrdfError(where, f"wheel '{j.name}' has no radius ({what} on '{j.child}'): give "
-                                       f"--wheel-radius {j.name}=R")
+            raise UrdfError(where, f"wheel '{j.name}' has no radius ({what} on '{j.child}'): give "
+                                   f"--wheel-radius {j.name}=R")
     if radius is not None and not radius > 0:
         raise UrdfError(where, f"wheel '{j.name}': radius {radius:g} must be positive")
     if wb.mass <= 0 and driven:

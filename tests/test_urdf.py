@@ -1,0 +1,261 @@
+"""The URDF front end (nhcodegen/model/urdf.py) against independent forms: the hand-written
+descriptions of the same robots (derive/diffdrive.py, derive/tractor_trailer.py), Pinocchio's CRBA and
+Coriolis matrix projected with an S built here from the file's wheel geometry, and its errors."""
+
+from __future__ import annotations
+
+import sys
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+import sympy as sp
+import urdf_files as uf
+from conftest import ROOT
+
+from nhcodegen.cli import main
+from nhcodegen.errors import ModelError
+from nhcodegen.model import Robot
+from nhcodegen.model.description import load_controllers
+from nhcodegen.model.urdf import read_urdf
+from nhcodegen.symbolic.derivation import derive
+
+sys.path.insert(0, str(ROOT / "derive"))
+
+
+def _at(D, robot, qv, nu):
+    """M_bar, V_bar, G_bar and S of a derivation at (q, nu), numbers."""
+    sub = {**robot.parameters, **dict(zip(robot.q.q, qv, strict=True)), **dict(zip(robot.nu, nu, strict=True))}
+    S = np.array(D.S.xreplace(sub).evalf(), dtype=float)
+    sub.update(dict(zip(robot.q.dq, S @ nu, strict=True)))
+
+    def f(m):
+        return np.array(sp.Matrix(m).xreplace(sub).evalf(), dtype=float)
+
+    return f(D.M_bar), f(D.V_bar), f(D.G_bar), S
+
+
+PAPER_NAMES = {"m_chassis": "m_c", "xc_chassis": "d", "I_chassis": "I_c", "r_wheel_joint": "r", "b_wheel_joint": "b",
+               "m_wheel": "m_w", "Ia_wheel": "I_w", "Id_wheel": "I_m"}
+
+
+def test_the_papers_urdf_derives_the_papers_robot(rng):
+    robot, _, _ = load_controllers(ROOT / "derive" / "diffdrive.py")
+    ur = Robot.from_urdf(uf.PAPER, unknown=list(PAPER_NAMES))  # everything unknown, as derive/diffdrive.py
+    assert {str(k): v for k, v in ur.parameters.items()} == {k: robot.parameters[sp.Symbol(v)]
+                                                             for k, v in PAPER_NAMES.items()}
+    Du, Dd = derive(ur, factor=False), derive(robot, factor=False)
+    rename = {sp.Symbol(k): sp.Symbol(v) for k, v in PAPER_NAMES.items()}
+    assert list(Du.p) == list(Dd.p)
+    for k in Dd.p:  # p of eqs. (52)-(53), the same expressions under the renaming
+        assert sp.simplify(sp.sympify(Du.p[k]).xreplace(rename) - Dd.p[k]) == 0, k
+    assert {k: sp.sympify(v).xreplace(rename) for k, v in Du.theta.items()} == Dd.theta
+    for _ in range(5):
+        qv, nu = rng.uniform(-3, 3, 5), rng.uniform(-2, 2, 2)
+        for a, b in zip(_at(Du, ur, qv, nu), _at(Dd, robot, qv, nu), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+
+
+def test_an_on_axle_trailer_derives_as_tractor_trailer(tmp_path, rng):
+    path = tmp_path / "towing.urdf"
+    path.write_text(uf.trailer())
+    found = read_urdf(path)
+    ur = found.robot
+    assert [str(c) for c in ur.q.q] == ["x", "y", "phi", "right_wheel_joint", "left_wheel_joint", "hitch"]
+    assert any("trailer_left_wheel" in n and "free" in n for n in found.notes)
+    tt, _, _ = load_controllers(ROOT / "derive" / "tractor_trailer.py")
+    Du, Dt = derive(ur, factor=False), derive(tt, factor=False)
+    for _ in range(5):
+        qv, nu = rng.uniform(-3, 3, 6), rng.uniform(-2, 2, 2)
+        qv[5] = rng.uniform(-1.2, 1.2)  # the hitch angle, relative; tractor_trailer's phi_1 is absolute
+        qt = qv.copy()
+        qt[5] = qv[2] + qv[5]
+        Mu, Vu, Gu, _ = _at(Du, ur, qv, nu)
+        Mt, Vt, Gt, _ = _at(Dt, tt, qt, nu)
+        np.testing.assert_allclose(Mu, Mt, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(Vu @ nu, Vt @ nu, rtol=1e-10, atol=1e-11)  # the coordinates differ, V_bar nu not
+        np.testing.assert_allclose(Gu, Gt, atol=1e-14)
+
+
+def _exact(path, tmp_path):
+    """The file with rpy="-1.57 0 0" written exactly (-pi/2), for the comparison to 1e-9."""
+    out = tmp_path / f"exact_{path.name}"
+    out.write_text(path.read_text().replace('rpy="-1.57 0 0"', 'rpy="-1.5707963267948966 0 0"'))
+    return out
+
+
+@pytest.mark.parametrize("which", ["paper", "cart", "fresh"])
+def test_M_bar_and_V_bar_agree_with_pinocchio(which, tmp_path, rng):
+    """Pinocchio's CRBA and Coriolis matrix of the unconstrained multibody (a planar root joint, velocities
+    in the root's frame) projected with S from the rolling of each wheel, written here from the file."""
+    pin = pytest.importorskip("pinocchio")
+    if which == "fresh":  # a heavier offset chassis, two casters, a camera beside the centre line
+        path = tmp_path / "fresh.urdf"
+        path.write_text(uf.robot(
+            uf.CHASSIS, uf.wheel("right", -0.25, rpy="-1.5707963267948966 0 0", axis="0 0 1"),
+            uf.wheel("left", 0.25, rpy="-1.5707963267948966 0 0", axis="0 0 1"),
+            uf.link("caster_a", uf.inertial(0.2, 1e-4, 1e-4, 1e-4), '<sphere radius="0.03"/>'),
+            uf.joint("caster_a_joint", "fixed", "chassis", "caster_a", "0.3 0 -0.07"),
+            uf.link("caster_b", uf.inertial(0.2, 1e-4, 1e-4, 1e-4), '<sphere radius="0.03"/>'),
+            uf.joint("caster_b_joint", "fixed", "chassis", "caster_b", "-0.3 0 -0.07"),
+            uf.link("camera", uf.inertial(0.3, 1e-3, 2e-3, 3e-3, xyz="0.02 0.01 0", rpy="0.3 0.2 0.1")),
+            uf.joint("camera_joint", "fixed", "chassis", "camera", "0.2 0.1 0.2", rpy="0 0.4 0.5")))
+    else:
+        path = _exact(uf.PAPER if which == "paper" else uf.CART, tmp_path)
+    ur = read_urdf(path).robot
+    D = derive(ur, factor=False)
+    model = pin.buildModelFromUrdf(str(path), pin.JointModelPlanar())
+    data = model.createData()
+    root = ET.parse(path).getroot()
+    links = {lk.get("name"): lk for lk in root.findall("link")}
+    wheels = [j for j in root.findall("joint") if j.get("type") == "continuous"]
+    names = [w.get("name") for w in wheels]
+    assert [str(c) for c in ur.q.q[3:]] == names
+    rows = []
+    for w in wheels:
+        jid = model.getJointId(w.get("name"))
+        place = model.jointPlacements[jid]  # in the root joint's frame, fixed links composed
+        a = place.rotation @ np.array([float(x) for x in w.find("axis").get("xyz").split()])
+        p = place.translation
+        e = np.cross(a, [0.0, 0.0, 1.0])  # where a positive rate rolls the centre
+        radius = float(links[w.find("child").get("link")].find("collision/geometry/cylinder").get("radius"))
+        roll, side = np.zeros(model.nv), np.zeros(model.nv)
+        for row, d in ((roll, e), (side, a)):  # d . (v + w z x p) with v, w of the planar joint
+            row[:3] = d[0], d[1], -d[0] * p[1] + d[1] * p[0]
+        roll[model.joints[jid].idx_v] = -radius
+        rows += [roll, side]
+    Ac = np.array(rows)
+    wi = [model.joints[model.getJointId(n)].idx_v for n in names]
+    rest = [i for i in range(model.nv) if i not in wi]
+    S = np.zeros((model.nv, len(wi)))
+    S[wi, range(len(wi))] = 1.0
+    S[rest] = np.linalg.lstsq(Ac[:, rest], -Ac[:, wi], rcond=None)[0]
+    assert np.allclose(Ac @ S, 0.0, atol=1e-14)  # S is constant in the root's frame: S_dot = 0
+    for _ in range(5):
+        qv, nu = rng.uniform(-3, 3, ur.n), rng.uniform(-2, 2, 2)
+        qp = pin.neutral(model)
+        qp[:4] = qv[0], qv[1], np.cos(qv[2]), np.sin(qv[2])
+        for k, n in enumerate(names):
+            j = model.joints[model.getJointId(n)]
+            qp[j.idx_q], qp[j.idx_q + 1] = np.cos(qv[3 + k]), np.sin(qv[3 + k])
+        M = pin.crba(model, data, qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        C = pin.computeCoriolisMatrix(model, data, qp, S @ nu)
+        Mb, Vb, _, _ = _at(D, ur, qv, nu)
+        assert np.abs(Mb - S.T @ M @ S).max() <= 1e-9 * np.abs(Mb).max()
+        assert np.abs(Vb - S.T @ C @ S).max() <= 1e-9 * np.abs(Vb).max()
+        assert np.abs(Vb).max() > 0  # the comparison can fail
+
+
+def test_merging_fixed_links_by_the_parallel_axis_theorem():
+    """cart's chassis by hand: base_link's inertial (offset and turned), the lidar, the camera (pitched),
+    two casters; the IMU has none."""
+    found = read_urdf(uf.CART)
+    P = {str(k): v for k, v in found.robot.parameters.items()}
+    parts = [(6.0, [-0.08, 0, 0.04]), (0.4, [-0.02, 0, 0.16]), (0.15, [0.2 + 0.01 * np.cos(0.1), 0.03, 0]),
+             (0.05, [0.2, 0, -0.04]), (0.05, [-0.3, 0, -0.04])]
+    m = sum(p[0] for p in parts)
+    c = sum(p[0] * np.array(p[1]) for p in parts) / m
+    assert P["m_base_link"] == pytest.approx(m, rel=1e-14)
+    assert P["xc_base_link"] == pytest.approx(c[0], rel=1e-12)
+    assert P["yc_base_link"] == pytest.approx(c[1], rel=1e-12)
+    # izz about the centre of mass: each part's own izz (the camera pitched by 0.1: izz' = cos^2 izz + sin^2 ixx)
+    own = [0.12, 0.0003, np.cos(0.1) ** 2 * 0.0001 + np.sin(0.1) ** 2 * 0.0001, 0.000008, 0.000008]
+    izz = sum(o + p[0] * ((p[1][0] - c[0]) ** 2 + (p[1][1] - c[1]) ** 2) for o, p in zip(own, parts, strict=True))
+    assert P["I_base_link"] == pytest.approx(izz, rel=1e-12)
+    assert sum("fixed, merged" in n for n in found.notes) == 6  # base_link, lidar, imu, camera, two casters
+
+
+def test_near_horizontal_axes_are_accepted_with_one_line(tmp_path):
+    notes = read_urdf(uf.CART).notes
+    tilted = [n for n in notes if "taken as horizontal" in n]
+    assert len(tilted) == 1 and "\n" not in tilted[0] and "8.0e-04" in tilted[0]
+    assert not [n for n in read_urdf(_exact(uf.CART, tmp_path)).notes if "taken as horizontal" in n]
+
+
+def test_a_passive_caster_adds_mass_and_no_constraint(tmp_path):
+    caster = [uf.link("swivel", uf.inertial(0.1, 1e-4, 1e-4, 1e-4)),
+              uf.joint("swivel_joint", "continuous", "chassis", "swivel", "0.4 0 0", axis="0 0 1"),
+              uf.link("caster_wheel", uf.inertial(0.1, 1e-4, 2e-4, 1e-4), '<cylinder radius="0.05" length="0.02"/>',
+                      "1.5707963267948966 0 0"),
+              uf.joint("caster_wheel_joint", "continuous", "swivel", "caster_wheel", "-0.03 0 -0.05")]
+    path = tmp_path / "caster.urdf"
+    path.write_text(uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25), *caster))
+    free = read_urdf(path).robot  # the swivel as an articulation: a castor with its own angle
+    assert [str(c) for c in free.q.q][-1] == "swivel_joint" and free.m == 4
+    merged = read_urdf(path, passive=["swivel_joint"])
+    r = merged.robot
+    assert [str(c) for c in r.q.q] == ["x", "y", "phi", "wheel_right_joint", "wheel_left_joint"] and r.m == 3
+    assert r.parameters[sp.Symbol("m_chassis")] == pytest.approx(5.2)
+    assert any("passive joint 'swivel_joint'" in n for n in merged.notes)
+
+
+def test_derive_urdf_on_the_command_line(tmp_path, capsys):
+    out = tmp_path / "gen"
+    assert main(["derive", "--urdf", str(uf.PAPER), "--name", "paper_urdf", "--controllers", "kanayama",
+                 "--unknown", "m_chassis,I_chassis,m_wheel,Ia_wheel,Id_wheel,xc_chassis", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "paper_urdf: 12 files" in text and "(controller kanayama)" in text and "p:" in text
+    assert (out / "paper_urdf" / "paper_urdf.c").is_file()
+
+
+ERRORS = [
+    ("xacro", '<?xml version="1.0"?><robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="x">'
+              '<xacro:property name="r" value="0.1"/><link name="a"/></robot>', [], "run xacro first"),
+    ("dollar", uf.DIFF.replace('radius="0.1"', 'radius="${r}"', 1), [], "run xacro first"),
+    ("malformed", uf.DIFF.replace("</robot>", ""), [], "malformed XML"),
+    ("no_wheel", uf.robot(uf.CHASSIS), [], "no wheel found"),
+    ("no_radius", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, collision=""), uf.wheel("left", 0.25)), [],
+     "give --wheel-radius wheel_right_joint=R"),
+    ("box_wheel", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, collision='<box size="0.1 0.1 0.1"/>'),
+                           uf.wheel("left", 0.25)), [], "no cylinder or sphere collision"),
+    ("mesh", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, collision='<mesh filename="w.stl"/>'),
+                      uf.wheel("left", 0.25)), [], "only mesh collisions"),
+    ("not_parallel", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25, axis="1 0 0")), [],
+     "are not parallel"),
+    ("floating", uf.robot(uf.link("world"), uf.joint("float", "floating", "world", "chassis"), uf.CHASSIS,
+                          uf.wheel("right", -0.25), uf.wheel("left", 0.25)), [], "is floating"),
+    ("planar", uf.robot(uf.link("world"), uf.joint("plane", "planar", "world", "chassis"), uf.CHASSIS,
+                        uf.wheel("right", -0.25), uf.wheel("left", 0.25)), [], "is planar"),
+    ("no_inertial_wheel", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, with_inertial=False), uf.wheel("left", 0.25)),
+     [], "link 'wheel_right' has no <inertial>"),
+    ("no_inertial_body", uf.robot(uf.link("chassis"), uf.wheel("right", -0.25), uf.wheel("left", 0.25)), [],
+     "link 'chassis' has no <inertial>"),
+    ("skid_steer", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25),
+                            uf.wheel("rear_right", -0.25, x=-0.4), uf.wheel("rear_left", 0.25, x=-0.4)), [],
+     "degree(s) of freedom"),
+    ("two_roots", uf.robot(uf.CHASSIS, uf.link("stray"), uf.wheel("right", -0.25), uf.wheel("left", 0.25)), [],
+     "expected one root link"),
+    ("bad_unknown", uf.DIFF, ["--unknown", "m_chasis"], "--unknown names 'm_chasis'"),
+    ("bad_radius_arg", uf.DIFF, ["--wheel-radius", "wheel_right_joint"], "--wheel-radius takes JOINT=R"),
+    ("bad_radius_joint", uf.DIFF, ["--wheel-radius", "nope=0.1"], "no joint 'nope'"),
+    ("bad_controller", uf.DIFF, ["--controllers", "kanayama,pid"], "no controller 'pid' in the library"),
+    ("missing_file", None, [], "cannot read the URDF"),
+]
+
+
+@pytest.mark.parametrize(("case", "text", "extra", "message"), ERRORS, ids=[e[0] for e in ERRORS])
+def test_bad_files_get_one_line_and_nothing_written(case, text, extra, message, tmp_path, capsys):
+    path = tmp_path / f"{case}.urdf"
+    if text is not None:
+        path.write_text(text)
+    out = tmp_path / "gen"
+    assert main(["derive", "--urdf", str(path), "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("nhcodegen: error: ") and message in err, err
+    assert not out.exists()
+
+
+def test_a_radius_on_the_command_line_makes_a_wheel(tmp_path):
+    path = tmp_path / "meshes.urdf"
+    path.write_text(uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, collision='<mesh filename="w.stl"/>'),
+                             uf.wheel("left", 0.25, collision='<mesh filename="w.stl"/>')))
+    r = read_urdf(path, wheel_radius={"wheel_right_joint": 0.1, "wheel_left_joint": 0.1}).robot
+    assert r.parameters[sp.Symbol("r_wheel_joint")] == 0.1
+
+
+def test_robot_from_urdf_errors_are_model_errors(tmp_path):
+    path = tmp_path / "x.urdf"
+    path.write_text(uf.robot(uf.CHASSIS))
+    with pytest.raises(ModelError, match=r"^x.urdf: no wheel found"):
+        Robot.from_urdf(path)
