@@ -259,3 +259,14 @@ def test_robot_from_urdf_errors_are_model_errors(tmp_path):
     path.write_text(uf.robot(uf.CHASSIS))
     with pytest.raises(ModelError, match=r"^x.urdf: no wheel found"):
         Robot.from_urdf(path)
+
+
+def test_a_namespace_and_a_commented_xacro_include_are_not_xacro(tmp_path):
+    """Published expanded URDFs (TurtleBot3's) keep xmlns:xacro and a commented-out xacro:include."""
+    path = tmp_path / "expanded.urdf"
+    path.write_text(uf.DIFF.replace('<robot name="fresh">', '<robot name="fresh" xmlns:xacro="http://ros.org/wiki/xacro">'
+                                    '\n<!-- <xacro:include filename="$(find x)/y.urdf"/> -->'))
+    assert read_urdf(path).robot.n == 5
+    path.write_text(path.read_text().replace("<!-- <xacro:include", '<xacro:arg name="ns" default=""/><!-- '))
+    with pytest.raises(ModelError, match=r"a xacro:arg element\): run xacro first"):
+        read_urdf(path)

@@ -50,6 +50,9 @@ EXACT = 1e-12  # rad: a tilt below this is rounding (rpy = -pi/2 written to 16 d
 ZERO = 1e-12  # offsets below this (m) are structural zeros, not parameters
 
 
+XACRO = "run xacro first (xacro FILE > robot.urdf)"
+
+
 class UrdfError(ModelError):
     """A URDF file the front end cannot read as a wheeled robot on the plane."""
 
@@ -136,13 +139,18 @@ class _Reader:
             text = self.path.read_text()
         except OSError as exc:
             raise UrdfError(self.where, f"cannot read the URDF: {exc.strerror}") from None
-        if "${" in text or re.search(r"<\s*xacro:", text) or "xmlns:xacro" in text:
-            raise UrdfError(self.where, "the file is a xacro macro (${...} or xacro: elements): run xacro first "
-                                        "(xacro FILE > robot.urdf)")
         try:
             root = ET.fromstring(text)
         except ET.ParseError as exc:
+            if "xacro:" in text:  # an undeclared xacro: prefix does not parse
+                raise UrdfError(self.where, f"the file is a xacro macro (xacro: elements): {XACRO}") from None
             raise UrdfError(self.where, f"malformed XML: {exc}") from None
+        for el in root.iter():  # comments are gone here: a published URDF may keep a commented xacro:include
+            if isinstance(el.tag, str) and el.tag.startswith("{") and "xacro" in el.tag:
+                raise UrdfError(self.where, f"the file is a xacro macro (a xacro:{el.tag.split('}')[1]} element): "
+                                            f"{XACRO}")
+            if any("${" in v or "$(" in v for v in el.attrib.values()):
+                raise UrdfError(self.where, f"the file is a xacro macro (${{...}} in <{el.tag}>): {XACRO}")
         if root.tag != "robot":
             raise UrdfError(self.where, f"the root element is <{root.tag}>, expected <robot>")
         self.text = text
