@@ -295,7 +295,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
         if j not in rd.joints:
             raise UrdfError(where, f"no joint '{j}' in the file (joints: {', '.join(rd.joints) or 'none'})")
     notes: list[str] = []
-    tilted: list[tuple[str, float]] = []
+    tilted: list[tuple[str, float, str]] = []
     bodies: dict[str, _Body] = {}
     wheels: list[_Wheel] = []
     arts: list[_Articulation] = []
@@ -355,7 +355,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
             tilt = math.asin(min(1.0, abs(a[2])))
             if tilt <= AXIS_TOL:  # a wheel
                 if tilt > EXACT:
-                    tilted.append((j.name, tilt))
+                    tilted.append((j.name, tilt, "horizontal"))
                 a = np.array([a[0], a[1], 0.0]) / math.hypot(a[0], a[1])
                 wheels.append(_wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where))
             elif math.pi / 2 - tilt <= AXIS_TOL:  # an articulated body about a vertical axis
@@ -363,7 +363,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                     raise UrdfError(where, f"joint '{j.name}': the child's frame is tilted; an articulated body "
                                            "needs a level frame")
                 if math.pi / 2 - tilt > EXACT:
-                    tilted.append((j.name, math.pi / 2 - tilt))
+                    tilted.append((j.name, math.pi / 2 - tilt, "vertical"))
                 child = _Body(sanitize(j.child))
                 bodies[child.name] = child
                 arts.append(_Articulation(j.name, body.name, child.name, pj, math.atan2(Rj[1, 0], Rj[0, 0]),
@@ -376,10 +376,11 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
     root = _Body(sanitize(rd.root))
     bodies[root.name] = root
     visit(root, rd.root, np.eye(3), np.zeros(3))
-    if tilted:
-        worst = max(tilted, key=lambda t: t[1])
-        notes.append(f"axes of {', '.join(t[0] for t in tilted)} taken as horizontal/vertical (within "
-                     f"{worst[1]:.1e} rad, tolerance {AXIS_TOL:g} rad)")
+    for way in ("horizontal", "vertical"):  # one line each: published files write rpy="-1.57 0 0"
+        some = [t for t in tilted if t[2] == way]
+        if some:
+            notes.append(f"axes of {', '.join(t[0] for t in some)} taken as {way} (off by up to "
+                         f"{max(t[1] for t in some):.1e} rad; tolerance {AXIS_TOL:g} rad)")
     for b in bodies.values():
         if b.mass <= 0:
             raise UrdfError(where, f"link '{b.links[0]}' has no <inertial> (nor any link fixed to it): "

@@ -43,7 +43,7 @@ def guide(tmp_path_factory):
     """The temporary folder after every block has run, and the output of each sh block."""
     root = tmp_path_factory.mktemp("guide")
     for lang, title, text in blocks():
-        if title and lang in ("python", "toml"):
+        if title and lang in ("python", "toml", "xml"):
             (root / title).parent.mkdir(parents=True, exist_ok=True)
             (root / title).write_text(text)
     # `nhcodegen` and `python` as a user has them: this interpreter, with the project installed
