@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import re
 import sys
 from pathlib import Path
 
@@ -14,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # tests/paper.py
 
 DESCRIPTIONS = sorted(p for p in (ROOT / "derive").glob("*.py") if not p.name.startswith("_"))
-ROBOTS = [p.stem for p in DESCRIPTIONS if "Robot(" in p.read_text() or "Robot.from_urdf(" in p.read_text()]  # others: plain modules
+ROBOTS = [p.stem for p in DESCRIPTIONS if re.search(r"Robot(\.from_urdf)?\(", p.read_text())]  # others: plain modules
 # every generated module of a robot: one per controller (<robot>, <robot>_<controller>), read from the
 # committed generated/ (test_determinism checks that it is what `make derive` writes)
 MODULES = sorted(p.parent.name for p in (ROOT / "generated").glob("*/derivation.json"))

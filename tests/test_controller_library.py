@@ -101,7 +101,7 @@ def test_library_errors_are_one_line():
     with pytest.raises(ControllerError, match=r"no controller 'pid' in the library \(paper, kanayama"):
         library.by_name(_robot("diffdrive"), "kanayama,pid")
     q = Coordinates("x y phi")
-    x, y, phi = q.q
+    phi = q.q[2]
     bare = Robot(name="bare", q=q, A=sp.Matrix([[sp.sin(phi), -sp.cos(phi), 0]]), T=(q.dq[0] ** 2 + q.dq[1] ** 2) / 2
                  + q.dq[2] ** 2 / 2, B=sp.Matrix([[sp.cos(phi), 0], [sp.sin(phi), 0], [0, 1]]), parameters={},
                  S=sp.Matrix([[sp.cos(phi), 0], [sp.sin(phi), 0], [0, 1]]))

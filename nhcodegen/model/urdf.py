@@ -114,7 +114,7 @@ class _Body:
         return self.inertia_origin - self.mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
 
 
-def _rpy(rpy: Sequence[float]) -> np.ndarray:
+def _rpy(rpy: Sequence[float] | np.ndarray) -> np.ndarray:
     """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
     r, p, y = rpy
     cr, sr, cp, sp_, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
@@ -291,9 +291,9 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
     where = rd.where
     wheel_radius = dict(wheel_radius or {})
     passive = list(passive)
-    for j in [*passive, *wheel_radius]:
-        if j not in rd.joints:
-            raise UrdfError(where, f"no joint '{j}' in the file (joints: {', '.join(rd.joints) or 'none'})")
+    for jn in [*passive, *wheel_radius]:
+        if jn not in rd.joints:
+            raise UrdfError(where, f"no joint '{jn}' in the file (joints: {', '.join(rd.joints) or 'none'})")
     notes: list[str] = []
     tilted: list[tuple[str, float, str]] = []
     bodies: dict[str, _Body] = {}
@@ -571,7 +571,8 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown, Robot, Coordinates) -
             raise UrdfError(where, f"--unknown names '{bad[0]}', not a parameter ({', '.join(names)})")
         unk = [sp.Symbol(u) for u in unknown]
     robot_name = name or sanitize(rd.robot_name)
-    drawing = {"wheels": [(float(w.p[0]), float(w.p[1]), float(w.radius)) for w in driven]}  # type: ignore[arg-type]
+    drawing: dict[str, object] = {"wheels": [(float(w.p[0]), float(w.p[1]), float(w.radius))  # type: ignore[arg-type]
+                                             for w in driven]}
     box = next((attrs for kind, attrs, _, _ in rd.links[rd.root].collisions if kind == "box"), None)
     if box is not None:
         size = [float(x) for x in box.get("size", "0 0 0").split()]
