@@ -382,6 +382,9 @@ def by_name(robot: Robot, names: str | list[str]) -> list[KinematicController]:
     its own name, 'fukao'. One-line error for a name not in the library."""
     if isinstance(names, str):
         names = [n.strip() for n in names.split(",") if n.strip()]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ControllerError(robot.name, f"the controller '{dup[0]}' is named twice")
     out = []
     for n in names:
         law = LAWS.get("paper" if n == "fukao" else n)
