@@ -53,6 +53,8 @@ def _derive_urdf(args: argparse.Namespace) -> list:
 
     if args.robots:
         raise NhcodegenError(f"derive: --urdf derives one file; drop the robot name(s) {' '.join(args.robots)}")
+    if args.if_stale:
+        raise NhcodegenError("derive: --if-stale goes with derive/*.py descriptions, not with --urdf")
     radii: dict[str, float] = {}
     for item in args.wheel_radius:
         joint, eq, value = item.partition("=")

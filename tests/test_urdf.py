@@ -231,6 +231,7 @@ ERRORS = [
     ("bad_radius_joint", uf.DIFF, ["--wheel-radius", "nope=0.1"], "no joint 'nope'"),
     ("bad_controller", uf.DIFF, ["--controllers", "kanayama,pid"], "no controller 'pid' in the library"),
     ("missing_file", None, [], "cannot read the URDF"),
+    ("stale", uf.DIFF, ["--if-stale"], "--if-stale goes with derive/*.py"),
 ]
 
 
@@ -270,3 +271,8 @@ def test_a_namespace_and_a_commented_xacro_include_are_not_xacro(tmp_path):
     path.write_text(path.read_text().replace("<!-- <xacro:include", '<xacro:arg name="ns" default=""/><!-- '))
     with pytest.raises(ModelError, match=r"a xacro:arg element\): run xacro first"):
         read_urdf(path)
+
+
+def test_urdf_options_need_urdf(capsys):
+    assert main(["derive", "--controllers", "kanayama", "--out", "/nonexistent/never"]) == 2
+    assert "--controllers goes with --urdf FILE" in capsys.readouterr().err
