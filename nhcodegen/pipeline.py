@@ -248,15 +248,15 @@ def derive_urdf(path: Path, out_root: Path, *, name: str | None = None, unknown:
     as for a description; every module is rendered before any is written. Returns the results and the
     front end's notes (what was merged, which axes were taken as horizontal)."""
     from nhcodegen.control.library import by_name
-    from nhcodegen.model.urdf import read_urdf
 
-    found = read_urdf(path, name=name, unknown=unknown, passive=passive or (), wheel_radius=wheel_radius)
-    robot = found.robot
-    assert isinstance(robot, Robot)
+    notes: list[str] = []
+    robot = Robot.from_urdf(path, name=name, unknown=unknown, passive=passive or (), wheel_radius=wheel_radius,
+                            notes=notes)
     ctls = by_name(robot, controllers or [])
     # the digest covers the file and every option that shapes the derivation
-    source = found.text + f"\n<!-- nhcodegen derive --urdf: name={name} unknown={unknown} controllers={controllers} " \
-                          f"passive={passive} wheel_radius={sorted((wheel_radius or {}).items())} -->\n"
+    source = Path(path).read_text() + f"\n<!-- nhcodegen derive --urdf: name={name} unknown={unknown} " \
+                                      f"controllers={controllers} passive={passive} " \
+                                      f"wheel_radius={sorted((wheel_radius or {}).items())} -->\n"
     backends = backends_config(list(config or []), robot.name)
     names = module_names(robot, ctls)
     table = {c.name: n for c, n in zip(ctls, names, strict=True)} if ctls else {}
@@ -269,7 +269,7 @@ def derive_urdf(path: Path, out_root: Path, *, name: str | None = None, unknown:
     init = Path(out_root) / "__init__.py"
     if not init.exists():
         init.write_text('"""Generated robots (make derive). Do not edit."""\n')
-    return results, found.notes
+    return results, notes
 
 
 def _prefixed(backends: Backends, k: int, controller) -> Backends:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "derive" / "urdf" / "fukao2000.urdf"
@@ -61,3 +62,11 @@ def trailer() -> str:
         joint("trailer_right_wheel_joint", "continuous", "trailer", "trailer_right_wheel", "-1.0 -0.5 -0.1"),
     ]
     return text.replace('<robot name="fukao2000">', '<robot name="towing">') + "\n".join(parts) + "\n</robot>\n"
+
+
+def read(path, **options) -> SimpleNamespace:
+    """Robot.from_urdf with the reader's notes: ``.robot``, ``.notes``."""
+    from nhcodegen.model import Robot
+
+    notes: list[str] = []
+    return SimpleNamespace(robot=Robot.from_urdf(path, notes=notes, **options), notes=notes)

@@ -248,14 +248,21 @@ class Robot:
 
     @classmethod
     def from_urdf(cls, path, *, name: str | None = None, unknown: Sequence[str] | None = None,
-                  passive: Sequence[str] = (), wheel_radius: Mapping[str, float] | None = None) -> Robot:
+                  passive: Sequence[str] = (), wheel_radius: Mapping[str, float] | None = None,
+                  notes: list[str] | None = None) -> Robot:
         """The robot of a URDF file (nhcodegen/model/urdf.py says what is read and how): ``name`` (default
         the file's robot name), the ``unknown`` parameters (default every mass, centre of mass and
-        inertia; the geometry known), ``passive`` joints merged as casters, ``wheel_radius`` {joint: R} where the file
-        gives none."""
-        from nhcodegen.model.urdf import read_urdf
+        inertia; the geometry known), ``passive`` joints merged as casters, ``wheel_radius`` {joint: R}
+        where the file gives none; ``notes``, a list, receives one line per decision the reader made."""
+        from nhcodegen.model.urdf import UrdfError, read_urdf
 
-        return read_urdf(path, name=name, unknown=unknown, passive=passive, wheel_radius=wheel_radius).robot  # type: ignore[return-value]
+        found = read_urdf(path, name=name, unknown=unknown, passive=passive, wheel_radius=wheel_radius)
+        if notes is not None:
+            notes.extend(found.notes)
+        try:
+            return cls(**{**found.fields, "q": Coordinates(found.fields["q"])})
+        except ModelError as exc:
+            raise UrdfError(found.where, str(exc)) from None
 
     @property
     def n(self) -> int:

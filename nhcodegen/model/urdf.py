@@ -255,15 +255,15 @@ class _Articulation:
 
 
 @dataclass
-class UrdfRobot:
-    """What :func:`read_urdf` found: the Robot and one note per decision (merged links, casters,
-    axes taken as horizontal), for the command line and the closing report."""
+class UrdfDescription:
+    """What :func:`read_urdf` found: the keyword arguments of ``Robot(...)`` (``q`` as the list of
+    coordinate names; ``Robot.from_urdf`` builds the Robot) and one note per decision (merged links,
+    casters, axes taken as horizontal), for the command line and the closing report."""
 
-    robot: object  # nhcodegen.model.robot.Robot
+    fields: dict
     notes: list[str]
     text: str
-    r: object | None = None  # the shared wheel radius and half track of a mirror pair (symbols), if any
-    b: object | None = None
+    where: str
 
 
 def _stem(a: str, b: str) -> str:
@@ -281,12 +281,11 @@ def _stem(a: str, b: str) -> str:
 
 
 def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[str] | None = None,
-              passive: Sequence[str] = (), wheel_radius: Mapping[str, float] | None = None) -> UrdfRobot:
-    """The Robot of a URDF file (see the module docstring); ``unknown`` names the parameters unknown to
-    the controller (default: the masses, centres of mass and inertias), ``passive`` joints are merged as casters, ``wheel_radius``
-    gives radii by joint name."""
-    from nhcodegen.model.robot import Coordinates, Robot
-
+              passive: Sequence[str] = (), wheel_radius: Mapping[str, float] | None = None) -> UrdfDescription:
+    """The robot of a URDF file (see the module docstring), as the arguments of ``Robot(...)``;
+    ``unknown`` names the parameters unknown to the controller (default: the masses, centres of mass
+    and inertias), ``passive`` joints are merged as casters, ``wheel_radius`` gives radii by joint name.
+    ``Robot.from_urdf`` is the usual way in."""
     rd = _Reader(Path(path))
     where = rd.where
     wheel_radius = dict(wheel_radius or {})
@@ -393,7 +392,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
         if np.linalg.norm(np.cross(w.axis, driven[0].axis)) > AXIS_TOL:
             raise UrdfError(where, f"the axes of wheels '{driven[0].joint}' and '{w.joint}' are not parallel: a "
                                    "differential drive needs one axle direction")
-    return _build(rd, bodies, wheels, arts, notes, name, unknown, Robot, Coordinates)
+    return _build(rd, bodies, wheels, arts, notes, name, unknown)
 
 
 def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Wheel:
@@ -438,7 +437,7 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
     return _Wheel(j.name, body.name, p, a, radius, wb.mass, Ia, Id, driven)
 
 
-def _build(rd, bodies, wheels, arts, notes, name, unknown, Robot, Coordinates) -> UrdfRobot:
+def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
     """The symbolic robot: coordinates, A(q) from the wheels, T from the bodies, B on the driven wheels."""
     where = rd.where
     params: dict[sp.Symbol, float] = {}
@@ -464,12 +463,12 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown, Robot, Coordinates) -
     qnames = ["x", "y", "phi", *wnames, *anames]
     if len(set(qnames)) != len(qnames):
         raise UrdfError(where, f"joint names collide as coordinates ({', '.join(qnames)})")
-    q = Coordinates(qnames)
-    qs = dict(zip(qnames, q.q, strict=True))
-    dq = dict(zip(q.q, q.dq, strict=True))
+    q = [sp.Symbol(n) for n in qnames]  # as Coordinates names them: q and <q>_dot
+    qs = dict(zip(qnames, q, strict=True))
+    dq = {v: sp.Symbol(f"{v}_dot") for v in q}
 
     def rate(e):
-        return sum((sp.diff(e, v) * dq[v] for v in q.q), sp.S.Zero)
+        return sum((sp.diff(e, v) * dq[v] for v in q), sp.S.Zero)
 
     # each body's planar pose (position, heading) as expressions of q
     pose = {sanitize(rd.root): (sp.Matrix([qs["x"], qs["y"]]), qs["phi"])}
@@ -553,8 +552,8 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown, Robot, Coordinates) -
         ax = _rot(thb) * sp.Matrix([_num(w.axis[0]), _num(w.axis[1])])
         rows.append(sp.Matrix([[ax.dot(Pw.applyfunc(rate)).expand()]]))
         notes.append(f"wheel {w.joint}: free (on {w.body}), no sliding along its axle; spin inertia left out")
-    A_full = sp.Matrix([[sp.trigsimp(row[0].coeff(v)) for v in q.dq] for row in rows])
-    A = _independent_rows(A_full, q.q, params)
+    A_full = sp.Matrix([[sp.trigsimp(row[0].coeff(dq[v])) for v in q] for row in rows])
+    A = _independent_rows(A_full, q, params)
     n, m = len(qnames), A.rows
     if n - m != len(driven):
         raise UrdfError(where, f"the wheels leave {n - m} degree(s) of freedom for {len(driven)} driven wheel(s) "
@@ -582,15 +581,11 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown, Robot, Coordinates) -
     nu = tuple(f"nu_{j}" for j in wnames)
     units.update({t: "N m" for t in tau})
     units.update({v: "rad/s" for v in nu})
-    try:
-        robot = Robot(name=robot_name, description=f"From {rd.path.name} (URDF robot '{rd.robot_name}').", q=q,
-                      pose=(qs["x"], qs["y"], qs["phi"]), A=A, T=T, U=0, B=B, parameters=params, unknown=unk,
-                      independent_velocities=[qs[j] for j in wnames], domains=domains, input_names=tau,
-                      nu_names=nu, units=units, drawing=drawing)
-    except ModelError as exc:
-        raise UrdfError(where, str(exc)) from None
-    out = UrdfRobot(robot, notes, rd.text)
-    return out
+    fields = dict(name=robot_name, description=f"From {rd.path.name} (URDF robot '{rd.robot_name}').", q=qnames,
+                  pose=(qs["x"], qs["y"], qs["phi"]), A=A, T=T, U=0, B=B, parameters=params, unknown=unk,
+                  independent_velocities=[qs[j] for j in wnames], domains=domains, input_names=tau,
+                  nu_names=nu, units=units, drawing=drawing)
+    return UrdfDescription(fields, notes, rd.text, where)
 
 
 def _num(x: float):

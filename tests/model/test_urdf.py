@@ -12,12 +12,12 @@ import pytest
 import sympy as sp
 import urdf_files as uf
 from conftest import ROOT
+from urdf_files import read as read_urdf
 
 from nhcodegen.cli import main
 from nhcodegen.errors import ModelError
 from nhcodegen.model import Robot
 from nhcodegen.model.description import load_controllers
-from nhcodegen.model.urdf import read_urdf
 from nhcodegen.symbolic.derivation import derive
 
 sys.path.insert(0, str(ROOT / "derive"))
