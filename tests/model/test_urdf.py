@@ -73,7 +73,8 @@ def test_an_on_axle_trailer_derives_as_tractor_trailer(tmp_path, rng):
         Mu, Vu, Gu, _ = _at(Du, ur, qv, nu)
         Mt, Vt, Gt, _ = _at(Dt, tt, qt, nu)
         np.testing.assert_allclose(Mu, Mt, rtol=1e-11, atol=1e-12)
-        np.testing.assert_allclose(Vu @ nu, Vt @ nu, rtol=1e-10, atol=1e-11)  # the coordinates differ, V_bar nu not
+        np.testing.assert_allclose(Vu, Vt, rtol=1e-10, atol=1e-12)  # though the trailer's angle is relative here
+        assert np.abs(Vu).max() > 1e-3  # the comparison can fail
         np.testing.assert_allclose(Gu, Gt, atol=1e-14)
 
 
