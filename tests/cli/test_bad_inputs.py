@@ -223,8 +223,9 @@ DESCRIPTIONS = [
     ("domain of a stranger", "uni", UNI.replace('domains={m: "positive"', 'domains={sp.Symbol("zz"): "positive"'),
      "domain given for 'zz'"),
     ("domain word", "uni", UNI.replace('domains={m: "positive"', 'domains={m: "big"'), "domain of 'm' must be one of"),
-    ("controller name", "uni", UNI.replace('name="kanayama"', 'name="my controller"'), "the name must be a Python identifier"),
-    ("errors group", "uni", UNI.replace('outputs={"errors"', 'errors="tracking",\n    outputs={"errors"'),
+    ("controller name", "uni", sub(UNI, 'description="")', 'description="", name="my controller")'),
+     "the name must be a Python identifier"),
+    ("errors group", "uni", UNI + '\nimport dataclasses\ncontroller = dataclasses.replace(controller, errors="tracking")\n',
      "errors = 'tracking' is not one of its outputs"),
     ("two controllers of one name", "uni", UNI + "\ncontrollers = [controller, controller]\n", "two controllers are named"),
     ("non-linear unknown", "uni", UNI.replace("U=0,", "U=sp.sin(m * x),"), "parameter 'm' enters"),
@@ -246,7 +247,8 @@ def test_bad_description(tmp_path, capsys, case, stem, text, message):
 def test_a_controller_declaration_error_names_the_robot_file_and_line(tmp_path, capsys):
     d = tmp_path / "derive"
     d.mkdir()
-    (d / "uni.py").write_text(UNI.replace('name="unicycle"', 'name="uni"').replace('name="kanayama"', 'name="k k"'))
+    (d / "uni.py").write_text(sub(UNI.replace('name="unicycle"', 'name="uni"'), 'description="")',
+                                  'description="", name="k k")'))
     assert main(["derive", "--derive-dir", str(d), "--out", str(tmp_path / "gen"), "uni"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"nhcodegen: error: uni: {d / 'uni.py'}:") and ": controller 'k k': the name must be" in err, err
