@@ -74,10 +74,10 @@ def unicycle_map(robot: Robot, law: str = "library") -> UnicycleMap:
     J = sp.Matrix.vstack(c * rows[0] + s * rows[1], rows[2]).applyfunc(lambda e: sp.simplify(sp.trigsimp(e)))
     lateral = (-s * rows[0] + c * rows[1]).applyfunc(lambda e: sp.simplify(sp.trigsimp(e)))
     if any(e != 0 for e in lateral):
-        raise _fail(robot, law, f"the pose point ({x}, {y}) has a sideways velocity ({sp.sstr(lateral)}): "
+        raise _fail(robot, law, f"the pose point ({x}, {y}) has a sideways velocity ({sp.sstr(lateral.tolist())}): "
                                 "it does not move as a unicycle")
     if J.free_symbols & set(q) or J.det() == 0:
-        raise _fail(robot, law, f"(v, w) = J nu with J = {sp.sstr(J)} depending on q or singular")
+        raise _fail(robot, law, f"(v, w) = J nu with J = {sp.sstr(J.tolist())} depending on q or singular")
     N = J.inv().applyfunc(sp.simplify)
     a, n = [], []
     for j in range(2):
@@ -120,7 +120,7 @@ def _gains(defaults: dict[str, float], given: Mapping | None, robot: Robot, law:
 def _adaptive_map(robot: Robot, law: str) -> UnicycleMap:
     um = unicycle_map(robot, law)
     if um.a is None:
-        raise _fail(robot, law, f"nu = N (v, w) with N = {sp.sstr(um.N)}: the adaptive laws need each column of N "
+        raise _fail(robot, law, f"nu = N (v, w) with N = {sp.sstr(um.N.tolist())}: the adaptive laws need each column of N "
                                 "to be one parameter expression times a constant vector (a1 n_v, a2 n_w)")
     return um
 

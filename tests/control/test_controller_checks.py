@@ -22,7 +22,8 @@ def expect(controller, *fragments, robot=None):
 
 
 def test_assumption_III3_dV1_dq_with_unknown():
-    bad = dataclasses.replace(K, V1=K.V1 + dd.e1**2 / dd.r)
+    e1 = K.outputs["errors"][1][0]  # the error ahead, eq. (34)
+    bad = dataclasses.replace(K, V1=K.V1 + e1**2 / dd.r)
     err = expect(bad, "dV1/dq contains the unknown parameter(s) r", "Assumption III.3")
     assert isinstance(err, ControllerError)
 
