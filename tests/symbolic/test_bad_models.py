@@ -96,7 +96,7 @@ def test_failed_derivation_leaves_generated_untouched(tmp_path):
     before = {p.name: p.read_bytes() for p in (out / "uni").iterdir()}
     (good / "uni.py").write_text((good / "uni.py").read_text().replace("S=S,", "S=sp.Matrix([[c, c], [s, s], [0, 0]]),"))
     # the library's Kanayama law meets the broken S first: (v, w) = J nu with J singular
-    with pytest.raises(ModelError, match="S\\(q\\) has rank 1|J nu with J = .* singular"):
+    with pytest.raises(ModelError, match=r"S\(q\) has rank 1|J nu with J = .* singular"):
         derive_file(good / "uni.py", out)
     after = {p.name: p.read_bytes() for p in (out / "uni").iterdir()}
     assert before == after
