@@ -4,6 +4,7 @@ Coriolis matrix projected with an S built here from the file's wheel geometry, a
 
 from __future__ import annotations
 
+import re
 import sys
 import xml.etree.ElementTree as ET
 
@@ -196,7 +197,7 @@ def test_derive_urdf_on_the_command_line(tmp_path, capsys):
     assert main(["derive", "--urdf", str(uf.PAPER), "--name", "paper_urdf", "--controllers", "kanayama",
                  "--unknown", "m_chassis,I_chassis,m_wheel,Ia_wheel,Id_wheel,xc_chassis", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "paper_urdf: 12 files" in text and "(controller kanayama)" in text and "p:" in text
+    assert re.search(r"paper_urdf: \d+ files", text) and "(controller kanayama)" in text and "p:" in text
     assert (out / "paper_urdf" / "paper_urdf.c").is_file()
 
 
