@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 584f5757998b7dec
+Model inputs digest: 67f739925e7020c6
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart"
-DIGEST = "584f5757998b7dec"
+DIGEST = "67f739925e7020c6"
 
 ROBOT_NAME = "cart"
 
@@ -44,6 +44,8 @@ CONTROLLERS = {"kanayama": "cart", "fukao": "cart_fukao"}
 POSE_NAMES = ("x", "y", "phi",)
 
 DRAWING = {"wheels": ((0.0, 0.2, 0.06,), (0.0, -0.2, 0.06,),)}
+
+PLANT_MODEL = ""
 
 PLANT_STATE_NAMES = ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint", "nu_wheel_left_joint", "nu_wheel_right_joint",)
 
@@ -61,13 +63,13 @@ UNKNOWN_NAMES = ("m_base_link", "xc_base_link", "yc_base_link", "I_base_link", "
 
 DESIGN_NAMES = ("r_wheel_joint", "b_wheel_joint", "K1", "K2", "K3", "k_d", "gamma", "lambda",)
 
-P_NAMES = ("p1", "p2", "p3", "p4", "p5", "p6",)
+P_NAMES = ("p1", "p2", "p3", "p4",)
 
 THETA_NAMES = ()
 
 NU_INDEX = (3, 4,)
 
-STATE_NAMES = ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint", "nu_wheel_left_joint", "nu_wheel_right_joint", "x_r", "y_r", "phi_r", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat",)
+STATE_NAMES = ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint", "nu_wheel_left_joint", "nu_wheel_right_joint", "x_r", "y_r", "phi_r", "p1_hat", "p2_hat", "p3_hat", "p4_hat",)
 
 REF_NAMES = ("v_r", "w_r", "v_r_dot", "w_r_dot",)
 
@@ -75,7 +77,7 @@ PARAM_NAMES = ("m_base_link", "xc_base_link", "yc_base_link", "I_base_link", "r_
 
 A_NAMES = ()
 
-ESTIMATE_NAMES = ("p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat",)
+ESTIMATE_NAMES = ("p1_hat", "p2_hat", "p3_hat", "p4_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "nu_wheel_left_joint_c", "nu_wheel_right_joint_c", "tau_wheel_left_joint", "tau_wheel_right_joint", "V2",)
 
@@ -83,7 +85,7 @@ OUTPUT_GROUPS = {"errors": ("e1", "e2", "e3",), "nu_c": ("nu_wheel_left_joint_c"
 
 ERROR_NAMES = ("e1", "e2", "e3",)
 
-STATE_GROUPS = {"q": ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint",), "nu": ("nu_wheel_left_joint", "nu_wheel_right_joint",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": (), "theta_hat": (), "p_hat": ("p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat",)}
+STATE_GROUPS = {"q": ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint",), "nu": ("nu_wheel_left_joint", "nu_wheel_right_joint",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": (), "theta_hat": (), "p_hat": ("p1_hat", "p2_hat", "p3_hat", "p4_hat",)}
 
 REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
 
@@ -163,8 +165,8 @@ FUNCTIONS = {
     "V_bar": (((("q", 5), ("q_dot", 5), ("physical", 9), )), (2, 2), "eq. 5"),
     "G_bar": (((("q", 5), ("physical", 9), )), (2, 1), "eq. 5"),
     "B_bar": (((("q", 5), ("physical", 9), )), (2, 2), "eq. 5"),
-    "regressor": (((("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 8), )), (2, 6), "eq. 8"),
-    "p_true": (((("physical", 9), )), (6, 1), "eq. 8"),
+    "regressor": (((("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 8), )), (2, 4), "eq. 8"),
+    "p_true": (((("physical", 9), )), (4, 1), "eq. 8"),
     "theta_true": (((("physical", 9), )), (0, 1), "eq. 7"),
     "plant_rhs": (((("state", 7), ("tau", 2), ("physical", 9), )), (7, 1), "eqs. 4-5"),
     "errors": (((("q", 5), ("q_r", 3), ("design", 8), )), (3, 1), "eq. 34"),
@@ -172,15 +174,15 @@ FUNCTIONS = {
     "nu_c_dot": (((("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )), (2, 1), "Theorem III.1"),
     "dV1_dq": (((("q", 5), ("q_r", 3), ("design", 8), )), (5, 1), "Assumption III.3"),
     "a_hat_dot": (((("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )), (0, 1), "eqs. 11, 14"),
-    "tau": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 6), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )), (2, 1), "eq. 13"),
+    "tau": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )), (2, 1), "eq. 13"),
     "theta_hat_dot": (((("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )), (0, 1), "eq. 15"),
-    "p_hat_dot": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )), (6, 1), "eq. 16"),
+    "p_hat_dot": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )), (4, 1), "eq. 16"),
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 8), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 9), )), (0, 1), "eq. 10"),
     "V1": (((("q", 5), ("q_r", 3), ("a_hat", 0), ("physical", 9), ("design", 8), )), (1, 1), "eq. 37"),
-    "closed_loop_rhs": (((("x", 16), ("ref", 4), ("params", 15), )), (16, 1), "eqs. 4-5, 13-16"),
-    "closed_loop_outputs": (((("x", 16), ("ref", 4), ("params", 15), )), (8, 1), "eqs. 13, 17"),
-    "V2": (((("x", 16), ("ref", 4), ("params", 15), )), (1, 1), "eq. 17"),
+    "closed_loop_rhs": (((("x", 14), ("ref", 4), ("params", 15), )), (14, 1), "eqs. 4-5, 13-16"),
+    "closed_loop_outputs": (((("x", 14), ("ref", 4), ("params", 15), )), (8, 1), "eqs. 13, 17"),
+    "V2": (((("x", 14), ("ref", 4), ("params", 15), )), (1, 1), "eq. 17"),
 }
 
 OPERATION_COUNTS = {
@@ -190,7 +192,7 @@ OPERATION_COUNTS = {
     "G_bar": 0,
     "B_bar": 0,
     "regressor": 18,
-    "p_true": 16,
+    "p_true": 23,
     "theta_true": 0,
     "plant_rhs": 77,
     "errors": 11,
@@ -198,15 +200,15 @@ OPERATION_COUNTS = {
     "nu_c_dot": 54,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 138,
+    "tau": 126,
     "theta_hat_dot": 0,
-    "p_hat_dot": 116,
+    "p_hat_dot": 110,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 247,
-    "closed_loop_outputs": 239,
-    "V2": 116,
+    "closed_loop_rhs": 229,
+    "closed_loop_outputs": 224,
+    "V2": 113,
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
@@ -231,9 +233,6 @@ _pi4 = _struct.Struct("4d").pack_into
 _u5 = _struct.Struct("5d").unpack
 _p5 = _struct.Struct("5d").pack
 _pi5 = _struct.Struct("5d").pack_into
-_u6 = _struct.Struct("6d").unpack
-_p6 = _struct.Struct("6d").pack
-_pi6 = _struct.Struct("6d").pack_into
 _u7 = _struct.Struct("7d").unpack
 _p7 = _struct.Struct("7d").pack
 _pi7 = _struct.Struct("7d").pack_into
@@ -246,15 +245,12 @@ _pi9 = _struct.Struct("9d").pack_into
 _u10 = _struct.Struct("10d").unpack
 _p10 = _struct.Struct("10d").pack
 _pi10 = _struct.Struct("10d").pack_into
-_u12 = _struct.Struct("12d").unpack
-_p12 = _struct.Struct("12d").pack
-_pi12 = _struct.Struct("12d").pack_into
+_u14 = _struct.Struct("14d").unpack
+_p14 = _struct.Struct("14d").pack
+_pi14 = _struct.Struct("14d").pack_into
 _u15 = _struct.Struct("15d").unpack
 _p15 = _struct.Struct("15d").pack
 _pi15 = _struct.Struct("15d").pack_into
-_u16 = _struct.Struct("16d").unpack
-_p16 = _struct.Struct("16d").pack
-_pi16 = _struct.Struct("16d").pack_into
 
 
 
@@ -739,19 +735,17 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = design
     v3 = r_wheel_joint * r_wheel_joint
     v4 = nu_wheel_left_joint_dot * v3
-    v7 = b_wheel_joint * b_wheel_joint
-    v8 = v4 / v7
-    v10 = nu_wheel_right_joint_dot * v3
-    v11 = v10 / v7
-    o2 = (v8 - v11)
-    o3 = (v4 / b_wheel_joint)
-    o5 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o8 = (v11 - v8)
-    o9 = (-(v10 / b_wheel_joint))
-    o11 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-    return [
-        nu_wheel_left_joint_dot, v4, o2, o3, v10, o5, nu_wheel_right_joint_dot, v10, o8, o9, v4, o11
-    ]
+    v6 = b_wheel_joint * b_wheel_joint
+    v7 = v4 / v6
+    v9 = nu_wheel_right_joint_dot * v3
+    v10 = v9 / v6
+    o1 = (v7 - v10)
+    o2 = (v4 / b_wheel_joint)
+    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
+    o5 = (v10 - v7)
+    o6 = (-(v9 / b_wheel_joint))
+    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
+    return [nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
@@ -764,19 +758,19 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     b_wheel_joint = design[:, 1]
     v3 = r_wheel_joint * r_wheel_joint
     v4 = nu_wheel_left_joint_dot * v3
-    v7 = b_wheel_joint * b_wheel_joint
-    v8 = v4 / v7
-    v10 = nu_wheel_right_joint_dot * v3
-    v11 = v10 / v7
-    o2 = (v8 - v11)
-    o3 = (v4 / b_wheel_joint)
-    o5 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o8 = (v11 - v8)
-    o9 = (-(v10 / b_wheel_joint))
-    o11 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
+    v6 = b_wheel_joint * b_wheel_joint
+    v7 = v4 / v6
+    v9 = nu_wheel_right_joint_dot * v3
+    v10 = v9 / v6
+    o1 = (v7 - v10)
+    o2 = (v4 / b_wheel_joint)
+    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
+    o5 = (v10 - v7)
+    o6 = (-(v9 / b_wheel_joint))
+    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
     return (
-        _stack([nu_wheel_left_joint_dot, v4, o2, o3, v10, o5, nu_wheel_right_joint_dot, v10, o8, o9,
-        v4, o11], q.shape[0])
+        _stack([nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7],
+        q.shape[0])
     )
 
 
@@ -799,7 +793,7 @@ def regressor(q, q_dot, nu, nu_dot, design):
         design (8): known parameters and design gains (never the unknown ones) [r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma, lambda]
 
 
-    Returns: array of shape (2, 6)
+    Returns: array of shape (2, 4)
     """
     try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
         if (
@@ -814,27 +808,24 @@ def regressor(q, q_dot, nu, nu_dot, design):
             r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = _u8(design)
             v3 = r_wheel_joint * r_wheel_joint
             v4 = nu_wheel_left_joint_dot * v3
-            v7 = b_wheel_joint * b_wheel_joint
-            v8 = v4 / v7
-            v10 = nu_wheel_right_joint_dot * v3
-            v11 = v10 / v7
-            o2 = (v8 - v11)
-            o3 = (v4 / b_wheel_joint)
-            o5 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-            o8 = (v11 - v8)
-            o9 = (-(v10 / b_wheel_joint))
-            o11 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-            _out = _np.empty(12)
-            _pi12(
-                _out, 0, nu_wheel_left_joint_dot, v4, o2, o3, v10, o5, nu_wheel_right_joint_dot,
-                v10, o8, o9, v4, o11
-            )
-            return _out.reshape(2, 6)
+            v6 = b_wheel_joint * b_wheel_joint
+            v7 = v4 / v6
+            v9 = nu_wheel_right_joint_dot * v3
+            v10 = v9 / v6
+            o1 = (v7 - v10)
+            o2 = (v4 / b_wheel_joint)
+            o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
+            o5 = (v10 - v7)
+            o6 = (-(v9 / b_wheel_joint))
+            o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
+            _out = _np.empty(8)
+            _pi8(_out, 0, nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7)
+            return _out.reshape(2, 4)
     except _RETRY:
         pass
     return (
         _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
-        nu_dot, design), (2, 6))
+        nu_dot, design), (2, 4))
     )
 
 
@@ -855,18 +846,20 @@ regressor.lists = _regressor_lists
 
 def _p_true_scalar(physical):
     (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, _, _, m_wheel_link, Ia_wheel_link,
-        Id_wheel_link
+        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+        m_wheel_link, Ia_wheel_link, Id_wheel_link
     ) = physical
-    v4 = 0.25 * m_base_link
-    o1 = (v4 + m_wheel_link)
-    o2 = (
-        0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-        xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link)))
+    v4 = r_wheel_joint * r_wheel_joint
+    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
+    v28 = (
+        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
+        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+        b_wheel_joint))
     )
-    o3 = (0.5 * (m_base_link * yc_base_link))
-    o5 = (-(0.5 * (m_base_link * xc_base_link)))
-    return [Ia_wheel_link, o1, o2, o3, v4, o5]
+    o1 = (0.25 * v28)
+    o2 = (0.5 * (m_base_link * yc_base_link))
+    o3 = (-(0.5 * (m_base_link * xc_base_link)))
+    return [o0, o1, o2, o3]
 
 
 def _p_true_numpy(physical):
@@ -874,18 +867,22 @@ def _p_true_numpy(physical):
     xc_base_link = physical[:, 1]
     yc_base_link = physical[:, 2]
     I_base_link = physical[:, 3]
+    r_wheel_joint = physical[:, 4]
+    b_wheel_joint = physical[:, 5]
     m_wheel_link = physical[:, 6]
     Ia_wheel_link = physical[:, 7]
     Id_wheel_link = physical[:, 8]
-    v4 = 0.25 * m_base_link
-    o1 = (v4 + m_wheel_link)
-    o2 = (
-        0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-        xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link)))
+    v4 = r_wheel_joint * r_wheel_joint
+    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
+    v28 = (
+        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
+        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+        b_wheel_joint))
     )
-    o3 = (0.5 * (m_base_link * yc_base_link))
-    o5 = (-(0.5 * (m_base_link * xc_base_link)))
-    return _stack([Ia_wheel_link, o1, o2, o3, v4, o5], physical.shape[0])
+    o1 = (0.25 * v28)
+    o2 = (0.5 * (m_base_link * yc_base_link))
+    o3 = (-(0.5 * (m_base_link * xc_base_link)))
+    return _stack([o0, o1, o2, o3], physical.shape[0])
 
 
 
@@ -899,29 +896,31 @@ def p_true(physical):
         physical (9): true physical parameters [m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint, m_wheel_link, Ia_wheel_link, Id_wheel_link]
 
 
-    Returns: array of shape (6,), [p1, p2, p3, p4, p5, p6]
+    Returns: array of shape (4,), [p1, p2, p3, p4]
     """
     try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
         if physical.dtype is _F8 and physical.ndim == 1:
 
             (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, _, _, m_wheel_link,
-                Ia_wheel_link, Id_wheel_link
+                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+                m_wheel_link, Ia_wheel_link, Id_wheel_link
             ) = _u9(physical)
-            v4 = 0.25 * m_base_link
-            o1 = (v4 + m_wheel_link)
-            o2 = (
-                0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-                xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link)))
+            v4 = r_wheel_joint * r_wheel_joint
+            o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
+            v28 = (
+                (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
+                xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link *
+                (b_wheel_joint * b_wheel_joint))
             )
-            o3 = (0.5 * (m_base_link * yc_base_link))
-            o5 = (-(0.5 * (m_base_link * xc_base_link)))
-            _out = _np.empty(6)
-            _pi6(_out, 0, Ia_wheel_link, o1, o2, o3, v4, o5)
+            o1 = (0.25 * v28)
+            o2 = (0.5 * (m_base_link * yc_base_link))
+            o3 = (-(0.5 * (m_base_link * xc_base_link)))
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
             return _out
     except _RETRY:
         pass
-    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (6,))
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (4,))
 
 
 def _p_true_lists(physical):
@@ -1671,7 +1670,7 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     x_dot, y_dot, phi_dot, _, _ = q_dot
     nu_wheel_left_joint, nu_wheel_right_joint = nu
     x_r, y_r, phi_r = q_r
-    p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat = p_hat
+    p1_hat, p2_hat, p3_hat, p4_hat = p_hat
     v_r, w_r = u_r
     v_r_dot, w_r_dot = u_r_dot
     r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = design
@@ -1705,23 +1704,21 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v90 = v_r * v32
     v96 = b_wheel_joint * ((w_r - (K3 * v35)) + (v54 * v50))
     v98 = ((v89 + v90) - v96) / r_wheel_joint
-    v114 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-    v119 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-    v125 = (
-        (((((((v68 * p1_hat) + (p3_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint - v98))) +
-        ((v68 * p2_hat) * v72)) + ((v78 * p5_hat) * v72)) - v114) - v119) + (((v68 * p4_hat) * v72)
-        / b_wheel_joint)
+    v106 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
+    v111 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
+    v121 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
+    v125 = ((v89 + v96) + v90) / r_wheel_joint
+    v131 = (
+        (((((((v68 * p1_hat) + (p2_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint - v98))) -
+        v106) - v111) + (((v68 * p3_hat) * v72) / b_wheel_joint)) + v121) + ((((v125 * p4_hat) *
+        phi_dot) * v72) / b_wheel_joint)
     )
-    v129 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-    v133 = ((v89 + v96) + v90) / r_wheel_joint
-    o0 = ((v125 + v129) + ((((v133 * p6_hat) * phi_dot) * v72) / b_wheel_joint))
-    v160 = (
-        (((((((v78 * p1_hat) + (p3_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint - v133))) +
-        ((v68 * p5_hat) * v72)) + ((v78 * p2_hat) * v72)) - v114) - v119) - (((v78 * p4_hat) * v72)
-        / b_wheel_joint)
+    v152 = (
+        (((((((v78 * p1_hat) + (p2_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint - v125))) -
+        v106) - v111) - (((v78 * p3_hat) * v72) / b_wheel_joint)) - v121) - ((((v98 * p4_hat) *
+        phi_dot) * v72) / b_wheel_joint)
     )
-    o1 = ((v160 - v129) - ((((v98 * p6_hat) * phi_dot) * v72) / b_wheel_joint))
-    return [o0, o1]
+    return [v131, v152]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1740,8 +1737,6 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     p2_hat = p_hat[:, 1]
     p3_hat = p_hat[:, 2]
     p4_hat = p_hat[:, 3]
-    p5_hat = p_hat[:, 4]
-    p6_hat = p_hat[:, 5]
     v_r = u_r[:, 0]
     w_r = u_r[:, 1]
     v_r_dot = u_r_dot[:, 0]
@@ -1782,27 +1777,25 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v90 = v_r * v32
     v96 = b_wheel_joint * ((w_r - (K3 * v35)) + (v54 * v50))
     v98 = ((v89 + v90) - v96) / r_wheel_joint
-    v114 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-    v119 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-    v125 = (
-        (((((((v68 * p1_hat) + (p3_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint - v98))) +
-        ((v68 * p2_hat) * v72)) + ((v78 * p5_hat) * v72)) - v114) - v119) + (((v68 * p4_hat) * v72)
-        / b_wheel_joint)
+    v106 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
+    v111 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
+    v121 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
+    v125 = ((v89 + v96) + v90) / r_wheel_joint
+    v131 = (
+        (((((((v68 * p1_hat) + (p2_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint - v98))) -
+        v106) - v111) + (((v68 * p3_hat) * v72) / b_wheel_joint)) + v121) + ((((v125 * p4_hat) *
+        phi_dot) * v72) / b_wheel_joint)
     )
-    v129 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-    v133 = ((v89 + v96) + v90) / r_wheel_joint
-    o0 = ((v125 + v129) + ((((v133 * p6_hat) * phi_dot) * v72) / b_wheel_joint))
-    v160 = (
-        (((((((v78 * p1_hat) + (p3_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint - v133))) +
-        ((v68 * p5_hat) * v72)) + ((v78 * p2_hat) * v72)) - v114) - v119) - (((v78 * p4_hat) * v72)
-        / b_wheel_joint)
+    v152 = (
+        (((((((v78 * p1_hat) + (p2_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint - v125))) -
+        v106) - v111) - (((v78 * p3_hat) * v72) / b_wheel_joint)) - v121) - ((((v98 * p4_hat) *
+        phi_dot) * v72) / b_wheel_joint)
     )
-    o1 = ((v160 - v129) - ((((v98 * p6_hat) * phi_dot) * v72) / b_wheel_joint))
-    return _stack([o0, o1], q.shape[0])
+    return _stack([v131, v152], q.shape[0])
 
 
 
-_tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 6), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
+_tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1821,7 +1814,7 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
         theta_hat (0): estimates of theta (eq. 15)
 
-        p_hat (6): estimates of p (eq. 16) [p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        p_hat (4): estimates of p (eq. 16) [p1_hat, p2_hat, p3_hat, p4_hat]
 
         u_r (2): reference inputs [v_r, w_r]
 
@@ -1842,7 +1835,7 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
             nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
             x_r, y_r, phi_r = _u3(q_r)
-            p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat = _u6(p_hat)
+            p1_hat, p2_hat, p3_hat, p4_hat = _u4(p_hat)
             v_r, w_r = _u2(u_r)
             v_r_dot, w_r_dot = _u2(u_r_dot)
             r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = _u8(design)
@@ -1876,24 +1869,22 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v90 = v_r * v32
             v96 = b_wheel_joint * ((w_r - (K3 * v35)) + (v54 * v50))
             v98 = ((v89 + v90) - v96) / r_wheel_joint
-            v114 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-            v119 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-            v125 = (
-                (((((((v68 * p1_hat) + (p3_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint -
-                v98))) + ((v68 * p2_hat) * v72)) + ((v78 * p5_hat) * v72)) - v114) - v119) + (((v68
-                * p4_hat) * v72) / b_wheel_joint)
+            v106 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
+            v111 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
+            v121 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
+            v125 = ((v89 + v96) + v90) / r_wheel_joint
+            v131 = (
+                (((((((v68 * p1_hat) + (p2_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint -
+                v98))) - v106) - v111) + (((v68 * p3_hat) * v72) / b_wheel_joint)) + v121) +
+                ((((v125 * p4_hat) * phi_dot) * v72) / b_wheel_joint)
             )
-            v129 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-            v133 = ((v89 + v96) + v90) / r_wheel_joint
-            o0 = ((v125 + v129) + ((((v133 * p6_hat) * phi_dot) * v72) / b_wheel_joint))
-            v160 = (
-                (((((((v78 * p1_hat) + (p3_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint -
-                v133))) + ((v68 * p5_hat) * v72)) + ((v78 * p2_hat) * v72)) - v114) - v119) - (((v78
-                * p4_hat) * v72) / b_wheel_joint)
+            v152 = (
+                (((((((v78 * p1_hat) + (p2_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint -
+                v125))) - v106) - v111) - (((v78 * p3_hat) * v72) / b_wheel_joint)) - v121) -
+                ((((v98 * p4_hat) * phi_dot) * v72) / b_wheel_joint)
             )
-            o1 = ((v160 - v129) - ((((v98 * p6_hat) * phi_dot) * v72) / b_wheel_joint))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, v131, v152)
             return _out
     except _RETRY:
         pass
@@ -1907,7 +1898,7 @@ def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _tau_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u0(_p0(*theta_hat)), _u6(_p6(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u8(_p8(*design)))
+        return _tau_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u0(_p0(*a_hat)), _u0(_p0(*theta_hat)), _u4(_p4(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u8(_p8(*design)))
     except _RETRY:
         return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
 
@@ -2031,23 +2022,17 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v94 = ((v75 + v82) + v76) / r_wheel_joint
     v95 = nu_wheel_right_joint - v94
     o0 = (-((v70 * v85) + (v90 * v95)))
-    v100 = r_wheel_joint * r_wheel_joint
-    v101 = v70 * v100
-    v102 = v101 * v85
-    v103 = v90 * v100
-    v104 = v103 * v95
-    o1 = (-(v102 + v104))
-    v110 = b_wheel_joint * b_wheel_joint
-    v111 = (v69 * v100) / v110
-    v113 = (v89 * v100) / v110
-    o2 = (-(((gamma * v85) * (v111 - v113)) + ((gamma * v95) * (v113 - v111))))
-    o3 = ((v104 / b_wheel_joint) - (v102 / b_wheel_joint))
-    o4 = (-((v101 * v95) + (v103 * v85)))
-    o5 = (
-        (((((gamma * v84) * phi_dot) * v100) * v95) / b_wheel_joint) - (((((gamma * v94) * phi_dot)
-        * v100) * v85) / b_wheel_joint)
+    v101 = r_wheel_joint * r_wheel_joint
+    v103 = b_wheel_joint * b_wheel_joint
+    v104 = (v69 * v101) / v103
+    v106 = (v89 * v101) / v103
+    o1 = (-(((gamma * v85) * (v104 - v106)) + ((gamma * v95) * (v106 - v104))))
+    o2 = ((((v90 * v101) * v95) / b_wheel_joint) - (((v70 * v101) * v85) / b_wheel_joint))
+    o3 = (
+        (((((gamma * v84) * phi_dot) * v101) * v95) / b_wheel_joint) - (((((gamma * v94) * phi_dot)
+        * v101) * v85) / b_wheel_joint)
     )
-    return [o0, o1, o2, o3, o4, o5]
+    return [o0, o1, o2, o3]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -2104,23 +2089,17 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v94 = ((v75 + v82) + v76) / r_wheel_joint
     v95 = nu_wheel_right_joint - v94
     o0 = (-((v70 * v85) + (v90 * v95)))
-    v100 = r_wheel_joint * r_wheel_joint
-    v101 = v70 * v100
-    v102 = v101 * v85
-    v103 = v90 * v100
-    v104 = v103 * v95
-    o1 = (-(v102 + v104))
-    v110 = b_wheel_joint * b_wheel_joint
-    v111 = (v69 * v100) / v110
-    v113 = (v89 * v100) / v110
-    o2 = (-(((gamma * v85) * (v111 - v113)) + ((gamma * v95) * (v113 - v111))))
-    o3 = ((v104 / b_wheel_joint) - (v102 / b_wheel_joint))
-    o4 = (-((v101 * v95) + (v103 * v85)))
-    o5 = (
-        (((((gamma * v84) * phi_dot) * v100) * v95) / b_wheel_joint) - (((((gamma * v94) * phi_dot)
-        * v100) * v85) / b_wheel_joint)
+    v101 = r_wheel_joint * r_wheel_joint
+    v103 = b_wheel_joint * b_wheel_joint
+    v104 = (v69 * v101) / v103
+    v106 = (v89 * v101) / v103
+    o1 = (-(((gamma * v85) * (v104 - v106)) + ((gamma * v95) * (v106 - v104))))
+    o2 = ((((v90 * v101) * v95) / b_wheel_joint) - (((v70 * v101) * v85) / b_wheel_joint))
+    o3 = (
+        (((((gamma * v84) * phi_dot) * v101) * v95) / b_wheel_joint) - (((((gamma * v94) * phi_dot)
+        * v101) * v85) / b_wheel_joint)
     )
-    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 
@@ -2148,7 +2127,7 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
         design (8): known parameters and design gains (never the unknown ones) [r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma, lambda]
 
 
-    Returns: array of shape (6,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot, p6_hat_dot]
+    Returns: array of shape (4,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot]
     """
     try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
         if (
@@ -2195,30 +2174,24 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v94 = ((v75 + v82) + v76) / r_wheel_joint
             v95 = nu_wheel_right_joint - v94
             o0 = (-((v70 * v85) + (v90 * v95)))
-            v100 = r_wheel_joint * r_wheel_joint
-            v101 = v70 * v100
-            v102 = v101 * v85
-            v103 = v90 * v100
-            v104 = v103 * v95
-            o1 = (-(v102 + v104))
-            v110 = b_wheel_joint * b_wheel_joint
-            v111 = (v69 * v100) / v110
-            v113 = (v89 * v100) / v110
-            o2 = (-(((gamma * v85) * (v111 - v113)) + ((gamma * v95) * (v113 - v111))))
-            o3 = ((v104 / b_wheel_joint) - (v102 / b_wheel_joint))
-            o4 = (-((v101 * v95) + (v103 * v85)))
-            o5 = (
-                (((((gamma * v84) * phi_dot) * v100) * v95) / b_wheel_joint) - (((((gamma * v94) *
-                phi_dot) * v100) * v85) / b_wheel_joint)
+            v101 = r_wheel_joint * r_wheel_joint
+            v103 = b_wheel_joint * b_wheel_joint
+            v104 = (v69 * v101) / v103
+            v106 = (v89 * v101) / v103
+            o1 = (-(((gamma * v85) * (v104 - v106)) + ((gamma * v95) * (v106 - v104))))
+            o2 = ((((v90 * v101) * v95) / b_wheel_joint) - (((v70 * v101) * v85) / b_wheel_joint))
+            o3 = (
+                (((((gamma * v84) * phi_dot) * v101) * v95) / b_wheel_joint) - (((((gamma * v94) *
+                phi_dot) * v101) * v85) / b_wheel_joint)
             )
-            _out = _np.empty(6)
-            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
             return _out
     except _RETRY:
         pass
     return (
         _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
-        q_r, a_hat, u_r, u_r_dot, design), (6,))
+        q_r, a_hat, u_r, u_r_dot, design), (4,))
     )
 
 
@@ -2457,7 +2430,7 @@ V1.lists = _V1_lists
 
 
 def _closed_loop_rhs_pre(params):
-    """The parameter-only part of closed_loop_rhs (24 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (22 values, see nhcodegen/codegen/hoist.py)."""
     (
         m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
         m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, gamma, _
@@ -2474,57 +2447,56 @@ def _closed_loop_rhs_pre(params):
     o6 = (v18 / v19)
     o7 = (-(v18 / v19))
     o8 = (-k_d)
-    o10 = (-(0.5 * r_wheel_joint))
-    o11 = (v18 / b_wheel_joint)
-    v36 = (2.0 * K2) * b_wheel_joint
-    o12 = (r_wheel_joint / v36)
-    o13 = (-(v18 / b_wheel_joint))
-    o14 = (-(r_wheel_joint / v36))
-    o15 = (((m_base_link * xc_base_link) * v18) / v5)
-    o16 = (-(((m_base_link * xc_base_link) * v18) / v5))
-    o17 = (-gamma)
-    o18 = (-(gamma * v18))
-    o19 = ((gamma * v18) / b_wheel_joint)
-    o20 = (-((gamma * v18) / b_wheel_joint))
-    v71 = 0.25 * (m_base_link * v18)
-    v74 = 2.0 * v19
-    v80 = 4.0 * v19
-    v84 = xc_base_link * xc_base_link
-    v90 = yc_base_link * yc_base_link
-    v96 = m_wheel_link * v18
-    v100 = (Id_wheel_link * v18) / v74
-    v103 = (I_base_link * v18) / v80
-    v111 = ((m_base_link * v18) * v84) / v80
-    v115 = ((m_base_link * v18) * v90) / v80
-    v117 = (
-        _m.sqrt((((((((Ia_wheel_link + v96) + v71) + v100) + v103) + (((m_base_link * yc_base_link)
-        * v18) / v5)) + v111) + v115))
+    o9 = (-(0.5 * r_wheel_joint))
+    o10 = (v18 / b_wheel_joint)
+    v35 = (2.0 * K2) * b_wheel_joint
+    o11 = (r_wheel_joint / v35)
+    o12 = (-(v18 / b_wheel_joint))
+    o13 = (-(r_wheel_joint / v35))
+    o14 = (((m_base_link * xc_base_link) * v18) / v5)
+    o15 = (-(((m_base_link * xc_base_link) * v18) / v5))
+    o16 = (-gamma)
+    o17 = ((gamma * v18) / b_wheel_joint)
+    o18 = (-((gamma * v18) / b_wheel_joint))
+    v67 = 0.25 * (m_base_link * v18)
+    v70 = 2.0 * v19
+    v76 = 4.0 * v19
+    v80 = xc_base_link * xc_base_link
+    v86 = yc_base_link * yc_base_link
+    v92 = m_wheel_link * v18
+    v96 = (Id_wheel_link * v18) / v70
+    v99 = (I_base_link * v18) / v76
+    v107 = ((m_base_link * v18) * v80) / v76
+    v111 = ((m_base_link * v18) * v86) / v76
+    v113 = (
+        _m.sqrt((((((((Ia_wheel_link + v92) + v67) + v96) + v99) + (((m_base_link * yc_base_link) *
+        v18) / v5)) + v107) + v111))
     )
-    v118 = (
-        ((((v71 - ((Id_wheel_link * v18) / v74)) - ((I_base_link * v18) / v80)) - (((m_base_link *
-        v18) * v84) / v80)) - (((m_base_link * v18) * v90) / v80)) / v117
+    v114 = (
+        ((((v67 - ((Id_wheel_link * v18) / v70)) - ((I_base_link * v18) / v76)) - (((m_base_link *
+        v18) * v80) / v76)) - (((m_base_link * v18) * v86) / v76)) / v113
     )
-    o22 = (1.0 / v117)
-    o23 = (
-        1.0 / (_m.sqrt(((((((((Ia_wheel_link + v96) + v71) + v100) + v103) - (((m_base_link *
-        yc_base_link) * v18) / v5)) + v111) + v115) - (v118 * v118))))
+    o20 = (1.0 / v113)
+    o21 = (
+        1.0 / (_m.sqrt(((((((((Ia_wheel_link + v92) + v67) + v96) + v99) - (((m_base_link *
+        yc_base_link) * v18) / v5)) + v107) + v111) - (v114 * v114))))
     )
     return (
-        o0, o1, o2, o3, o4, o5, o6, o7, o8, v18, o10, o11, o12, o13, o14, o15, o16, o17, o18, o19,
-        o20, v118, o22, o23
+        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18, v114,
+        o20, o21
     )
 
 
 def _closed_loop_rhs_core(x, ref, params, pre):
     (
         x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
-        p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
+        p2_hat, p3_hat, p4_hat
     ) = x
     v_r, w_r, v_r_dot, w_r_dot = ref
     _, _, _, _, _, b_wheel_joint, _, _, _, K1, K2, _, _, _, _ = params
     (
         h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21, h22, h23
+        h20, h21
     ) = pre
     v2 = h0 * nu_wheel_left_joint
     v4 = _m.cos(phi)
@@ -2561,37 +2533,31 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v105 = h5 * ((v79 + (h4 * v97)) + v103)
     v117 = h5 * ((v79 + (b_wheel_joint * v97)) + v103)
     v119 = (h6 * v105) + (h7 * v117)
-    v125 = (h10 * (x_ - x_r)) * v4
-    v129 = (h10 * (y - y_r)) * v11
-    v137 = h9 * v105
-    v141 = h9 * v117
-    v148 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
-    v153 = (
-        (((((((((h12 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p3_hat * v119)) + v125) + v129) +
-        ((h11 * v105) * p4_hat)) + (v137 * p2_hat)) + (v141 * p5_hat)) + (((h11 * v148) * p6_hat) *
+    v130 = (h9 * (x_ - x_r)) * v4
+    v134 = (h9 * (y - y_r)) * v11
+    v139 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
+    v148 = (
+        ((((((((h11 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p2_hat * v119)) + ((h10 * v105) *
+        p3_hat)) + v130) + v134) + (((h10 * v139) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
+        * v20)
+    )
+    v150 = v148 * h20
+    v154 = nu_wheel_right_joint - v139
+    v161 = (h6 * v117) + (h7 * v105)
+    v177 = (
+        ((((((((h13 * v27) + (h8 * v154)) + (v117 * p1_hat)) + (p2_hat * v161)) + ((h12 * v117) *
+        p3_hat)) + v130) + v134) + (((h12 * v60) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
         v20)
     )
-    v159 = (v153 + ((h15 * nu_wheel_right_joint) * v20)) * h22
-    v163 = nu_wheel_right_joint - v148
-    v170 = (h6 * v117) + (h7 * v105)
-    v186 = (
-        (((((((((h14 * v27) + (h8 * v163)) + (v117 * p1_hat)) + (p3_hat * v170)) + v125) + v129) +
-        ((h13 * v117) * p4_hat)) + (v137 * p5_hat)) + (v141 * p2_hat)) + (((h13 * v60) * p6_hat) *
-        v20)
-    )
-    v195 = (((v186 + ((h16 * nu_wheel_left_joint) * v20)) - (h21 * v159)) * h23) * h23
-    o5 = ((v159 - (h21 * v195)) * h22)
-    o10 = (((h17 * v105) * v61) + ((h17 * v117) * v163))
-    v212 = h18 * v105
-    v214 = h18 * v117
-    o11 = ((v212 * v61) + (v214 * v163))
-    o12 = (((h17 * v61) * v119) + ((h17 * v163) * v170))
-    o13 = (((h19 * v117) * v163) + ((h20 * v105) * v61))
-    o14 = ((v212 * v163) + (v214 * v61))
-    o15 = ((((h19 * v60) * v20) * v163) + (((h20 * v148) * v20) * v61))
+    v182 = ((v177 - (h19 * v150)) * h21) * h21
+    o5 = ((v150 - (h19 * v182)) * h20)
+    o10 = (((h16 * v105) * v61) + ((h16 * v117) * v154))
+    o11 = (((h16 * v61) * v119) + ((h16 * v154) * v161))
+    o12 = (((h17 * v117) * v154) + ((h18 * v105) * v61))
+    o13 = ((((h17 * v60) * v20) * v154) + (((h18 * v139) * v20) * v61))
     return [
-        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v195, v65, v72, w_r, o10, o11,
-        o12, o13, o14, o15
+        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v182, v65, v72, w_r, o10, o11,
+        o12, o13
     ]
 
 
@@ -2625,44 +2591,43 @@ def _closed_loop_rhs_pre_numpy(params):
     o6 = (v18 / v19)
     o7 = (-(v18 / v19))
     o8 = (-k_d)
-    o10 = (-(0.5 * r_wheel_joint))
-    o11 = (v18 / b_wheel_joint)
-    v36 = (2.0 * K2) * b_wheel_joint
-    o12 = (r_wheel_joint / v36)
-    o13 = (-(v18 / b_wheel_joint))
-    o14 = (-(r_wheel_joint / v36))
-    o15 = (((m_base_link * xc_base_link) * v18) / v5)
-    o16 = (-(((m_base_link * xc_base_link) * v18) / v5))
-    o17 = (-gamma)
-    o18 = (-(gamma * v18))
-    o19 = ((gamma * v18) / b_wheel_joint)
-    o20 = (-((gamma * v18) / b_wheel_joint))
-    v71 = 0.25 * (m_base_link * v18)
-    v74 = 2.0 * v19
-    v80 = 4.0 * v19
-    v84 = xc_base_link * xc_base_link
-    v90 = yc_base_link * yc_base_link
-    v96 = m_wheel_link * v18
-    v100 = (Id_wheel_link * v18) / v74
-    v103 = (I_base_link * v18) / v80
-    v111 = ((m_base_link * v18) * v84) / v80
-    v115 = ((m_base_link * v18) * v90) / v80
-    v117 = (
-        _np.sqrt((((((((Ia_wheel_link + v96) + v71) + v100) + v103) + (((m_base_link * yc_base_link)
-        * v18) / v5)) + v111) + v115))
+    o9 = (-(0.5 * r_wheel_joint))
+    o10 = (v18 / b_wheel_joint)
+    v35 = (2.0 * K2) * b_wheel_joint
+    o11 = (r_wheel_joint / v35)
+    o12 = (-(v18 / b_wheel_joint))
+    o13 = (-(r_wheel_joint / v35))
+    o14 = (((m_base_link * xc_base_link) * v18) / v5)
+    o15 = (-(((m_base_link * xc_base_link) * v18) / v5))
+    o16 = (-gamma)
+    o17 = ((gamma * v18) / b_wheel_joint)
+    o18 = (-((gamma * v18) / b_wheel_joint))
+    v67 = 0.25 * (m_base_link * v18)
+    v70 = 2.0 * v19
+    v76 = 4.0 * v19
+    v80 = xc_base_link * xc_base_link
+    v86 = yc_base_link * yc_base_link
+    v92 = m_wheel_link * v18
+    v96 = (Id_wheel_link * v18) / v70
+    v99 = (I_base_link * v18) / v76
+    v107 = ((m_base_link * v18) * v80) / v76
+    v111 = ((m_base_link * v18) * v86) / v76
+    v113 = (
+        _np.sqrt((((((((Ia_wheel_link + v92) + v67) + v96) + v99) + (((m_base_link * yc_base_link) *
+        v18) / v5)) + v107) + v111))
     )
-    v118 = (
-        ((((v71 - ((Id_wheel_link * v18) / v74)) - ((I_base_link * v18) / v80)) - (((m_base_link *
-        v18) * v84) / v80)) - (((m_base_link * v18) * v90) / v80)) / v117
+    v114 = (
+        ((((v67 - ((Id_wheel_link * v18) / v70)) - ((I_base_link * v18) / v76)) - (((m_base_link *
+        v18) * v80) / v76)) - (((m_base_link * v18) * v86) / v76)) / v113
     )
-    o22 = (1.0 / v117)
-    o23 = (
-        1.0 / (_np.sqrt(((((((((Ia_wheel_link + v96) + v71) + v100) + v103) - (((m_base_link *
-        yc_base_link) * v18) / v5)) + v111) + v115) - (v118 * v118))))
+    o20 = (1.0 / v113)
+    o21 = (
+        1.0 / (_np.sqrt(((((((((Ia_wheel_link + v92) + v67) + v96) + v99) - (((m_base_link *
+        yc_base_link) * v18) / v5)) + v107) + v111) - (v114 * v114))))
     )
     return (
-        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, v18, o10, o11, o12, o13, o14, o15, o16, o17,
-        o18, o19, o20, v118, o22, o23], params.shape[0])
+        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
+        v114, o20, o21], params.shape[0])
     )
 
 
@@ -2679,8 +2644,6 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     p2_hat = x[:, 11]
     p3_hat = x[:, 12]
     p4_hat = x[:, 13]
-    p5_hat = x[:, 14]
-    p6_hat = x[:, 15]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     v_r_dot = ref[:, 2]
@@ -2710,8 +2673,6 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     h19 = pre[:, 19]
     h20 = pre[:, 20]
     h21 = pre[:, 21]
-    h22 = pre[:, 22]
-    h23 = pre[:, 23]
     v2 = h0 * nu_wheel_left_joint
     v4 = _np.cos(phi)
     v7 = h0 * nu_wheel_right_joint
@@ -2747,37 +2708,31 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v105 = h5 * ((v79 + (h4 * v97)) + v103)
     v117 = h5 * ((v79 + (b_wheel_joint * v97)) + v103)
     v119 = (h6 * v105) + (h7 * v117)
-    v125 = (h10 * (x_ - x_r)) * v4
-    v129 = (h10 * (y - y_r)) * v11
-    v137 = h9 * v105
-    v141 = h9 * v117
-    v148 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
-    v153 = (
-        (((((((((h12 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p3_hat * v119)) + v125) + v129) +
-        ((h11 * v105) * p4_hat)) + (v137 * p2_hat)) + (v141 * p5_hat)) + (((h11 * v148) * p6_hat) *
+    v130 = (h9 * (x_ - x_r)) * v4
+    v134 = (h9 * (y - y_r)) * v11
+    v139 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
+    v148 = (
+        ((((((((h11 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p2_hat * v119)) + ((h10 * v105) *
+        p3_hat)) + v130) + v134) + (((h10 * v139) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
+        * v20)
+    )
+    v150 = v148 * h20
+    v154 = nu_wheel_right_joint - v139
+    v161 = (h6 * v117) + (h7 * v105)
+    v177 = (
+        ((((((((h13 * v27) + (h8 * v154)) + (v117 * p1_hat)) + (p2_hat * v161)) + ((h12 * v117) *
+        p3_hat)) + v130) + v134) + (((h12 * v60) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
         v20)
     )
-    v159 = (v153 + ((h15 * nu_wheel_right_joint) * v20)) * h22
-    v163 = nu_wheel_right_joint - v148
-    v170 = (h6 * v117) + (h7 * v105)
-    v186 = (
-        (((((((((h14 * v27) + (h8 * v163)) + (v117 * p1_hat)) + (p3_hat * v170)) + v125) + v129) +
-        ((h13 * v117) * p4_hat)) + (v137 * p5_hat)) + (v141 * p2_hat)) + (((h13 * v60) * p6_hat) *
-        v20)
-    )
-    v195 = (((v186 + ((h16 * nu_wheel_left_joint) * v20)) - (h21 * v159)) * h23) * h23
-    o5 = ((v159 - (h21 * v195)) * h22)
-    o10 = (((h17 * v105) * v61) + ((h17 * v117) * v163))
-    v212 = h18 * v105
-    v214 = h18 * v117
-    o11 = ((v212 * v61) + (v214 * v163))
-    o12 = (((h17 * v61) * v119) + ((h17 * v163) * v170))
-    o13 = (((h19 * v117) * v163) + ((h20 * v105) * v61))
-    o14 = ((v212 * v163) + (v214 * v61))
-    o15 = ((((h19 * v60) * v20) * v163) + (((h20 * v148) * v20) * v61))
+    v182 = ((v177 - (h19 * v150)) * h21) * h21
+    o5 = ((v150 - (h19 * v182)) * h20)
+    o10 = (((h16 * v105) * v61) + ((h16 * v117) * v154))
+    o11 = (((h16 * v61) * v119) + ((h16 * v154) * v161))
+    o12 = (((h17 * v117) * v154) + ((h18 * v105) * v61))
+    o13 = ((((h17 * v60) * v20) * v154) + (((h18 * v139) * v20) * v61))
     return (
-        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v195, v65, v72, w_r,
-        o10, o11, o12, o13, o14, o15], x.shape[0])
+        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v182, v65, v72, w_r,
+        o10, o11, o12, o13], x.shape[0])
     )
 
 
@@ -2796,21 +2751,21 @@ def _closed_loop_rhs_remember(key):
     return memo
 
 
-_closed_loop_rhs_groups = (("x", 16), ("ref", 4), ("params", 15), )
+_closed_loop_rhs_groups = (("x", 14), ("ref", 4), ("params", 15), )
 
 
 def closed_loop_rhs(x, ref, params):
     """the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (16): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        x (14): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat, p2_hat, p3_hat, p4_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
         params (15): true physical parameters, then the design parameters [m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint, m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma, lambda]
 
 
-    Returns: array of shape (16,)
+    Returns: array of shape (14,)
     """
     try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
@@ -2821,13 +2776,13 @@ def closed_loop_rhs(x, ref, params):
                 memo = _closed_loop_rhs_remember(key)
             (
                 x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
-            ) = _u16(x)
+                p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u14(x)
             v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
             _, _, _, _, _, b_wheel_joint, _, _, _, K1, K2, _, _, _, _ = memo[1]
             (
                 h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21, h22, h23
+                h19, h20, h21
             ) = memo[2]
             v2 = h0 * nu_wheel_left_joint
             v4 = _m.cos(phi)
@@ -2864,45 +2819,39 @@ def closed_loop_rhs(x, ref, params):
             v105 = h5 * ((v79 + (h4 * v97)) + v103)
             v117 = h5 * ((v79 + (b_wheel_joint * v97)) + v103)
             v119 = (h6 * v105) + (h7 * v117)
-            v125 = (h10 * (x_ - x_r)) * v4
-            v129 = (h10 * (y - y_r)) * v11
-            v137 = h9 * v105
-            v141 = h9 * v117
-            v148 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
-            v153 = (
-                (((((((((h12 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p3_hat * v119)) + v125) +
-                v129) + ((h11 * v105) * p4_hat)) + (v137 * p2_hat)) + (v141 * p5_hat)) + (((h11 *
-                v148) * p6_hat) * v20)
+            v130 = (h9 * (x_ - x_r)) * v4
+            v134 = (h9 * (y - y_r)) * v11
+            v139 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
+            v148 = (
+                ((((((((h11 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p2_hat * v119)) + ((h10 *
+                v105) * p3_hat)) + v130) + v134) + (((h10 * v139) * p4_hat) * v20)) + ((h14 *
+                nu_wheel_right_joint) * v20)
             )
-            v159 = (v153 + ((h15 * nu_wheel_right_joint) * v20)) * h22
-            v163 = nu_wheel_right_joint - v148
-            v170 = (h6 * v117) + (h7 * v105)
-            v186 = (
-                (((((((((h14 * v27) + (h8 * v163)) + (v117 * p1_hat)) + (p3_hat * v170)) + v125) +
-                v129) + ((h13 * v117) * p4_hat)) + (v137 * p5_hat)) + (v141 * p2_hat)) + (((h13 *
-                v60) * p6_hat) * v20)
+            v150 = v148 * h20
+            v154 = nu_wheel_right_joint - v139
+            v161 = (h6 * v117) + (h7 * v105)
+            v177 = (
+                ((((((((h13 * v27) + (h8 * v154)) + (v117 * p1_hat)) + (p2_hat * v161)) + ((h12 *
+                v117) * p3_hat)) + v130) + v134) + (((h12 * v60) * p4_hat) * v20)) + ((h15 *
+                nu_wheel_left_joint) * v20)
             )
-            v195 = (((v186 + ((h16 * nu_wheel_left_joint) * v20)) - (h21 * v159)) * h23) * h23
-            o5 = ((v159 - (h21 * v195)) * h22)
-            o10 = (((h17 * v105) * v61) + ((h17 * v117) * v163))
-            v212 = h18 * v105
-            v214 = h18 * v117
-            o11 = ((v212 * v61) + (v214 * v163))
-            o12 = (((h17 * v61) * v119) + ((h17 * v163) * v170))
-            o13 = (((h19 * v117) * v163) + ((h20 * v105) * v61))
-            o14 = ((v212 * v163) + (v214 * v61))
-            o15 = ((((h19 * v60) * v20) * v163) + (((h20 * v148) * v20) * v61))
-            _out = _np.empty(16)
-            _pi16(
-                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v195, v65,
-                v72, w_r, o10, o11, o12, o13, o14, o15
+            v182 = ((v177 - (h19 * v150)) * h21) * h21
+            o5 = ((v150 - (h19 * v182)) * h20)
+            o10 = (((h16 * v105) * v61) + ((h16 * v117) * v154))
+            o11 = (((h16 * v61) * v119) + ((h16 * v154) * v161))
+            o12 = (((h17 * v117) * v154) + ((h18 * v105) * v61))
+            o13 = ((((h17 * v60) * v20) * v154) + (((h18 * v139) * v20) * v61))
+            _out = _np.empty(14)
+            _pi14(
+                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v182, v65,
+                v72, w_r, o10, o11, o12, o13
             )
             return _out
     except _RETRY:
         pass
     return (
         _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
-        _closed_loop_rhs_numpy, (x, ref, params), (16,))
+        _closed_loop_rhs_numpy, (x, ref, params), (14,))
     )
 
 
@@ -2914,7 +2863,7 @@ def _closed_loop_rhs_lists(x, ref, params):
         memo = _closed_loop_rhs_memo[0]
         if key != memo[0]:
             memo = _closed_loop_rhs_remember(key)
-        return _closed_loop_rhs_core(_u16(_p16(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+        return _closed_loop_rhs_core(_u14(_p14(*x)), _u4(_p4(*ref)), memo[1], memo[2])
     except _RETRY:
         return closed_loop_rhs(x, ref, params).ravel().tolist()
 
@@ -2928,7 +2877,7 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 def _closed_loop_outputs_scalar(x, ref, params):
     (
         x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
-        p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
+        p2_hat, p3_hat, p4_hat
     ) = x
     v_r, w_r, v_r_dot, w_r_dot = ref
     (
@@ -2973,55 +2922,50 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v116 = ((v80 + v104) + v86) / r_wheel_joint
     v118 = (v116 * v110) / v112
     v123 = nu_wheel_left_joint - v40
-    v137 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v142 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v148 = (
-        (((((((v106 * p1_hat) + (p3_hat * (v113 - v118))) - (k_d * v123)) + ((v106 * p2_hat) *
-        v110)) + ((v116 * p5_hat) * v110)) - v137) - v142) + (((v106 * p4_hat) * v110) /
+    v129 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v134 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v144 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
+    v151 = (
+        (((((((v106 * p1_hat) + (p2_hat * (v113 - v118))) - (k_d * v123)) - v129) - v134) + (((v106
+        * p3_hat) * v110) / b_wheel_joint)) + v144) + ((((v44 * p4_hat) * v63) * v110) /
         b_wheel_joint)
     )
-    v152 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
-    o5 = ((v148 + v152) + ((((v44 * p6_hat) * v63) * v110) / b_wheel_joint))
-    v165 = nu_wheel_right_joint - v44
-    v179 = (
-        (((((((v116 * p1_hat) + (p3_hat * (v118 - v113))) - (k_d * v165)) + ((v106 * p5_hat) *
-        v110)) + ((v116 * p2_hat) * v110)) - v137) - v142) - (((v116 * p4_hat) * v110) /
+    v157 = nu_wheel_right_joint - v44
+    v171 = (
+        (((((((v116 * p1_hat) + (p2_hat * (v118 - v113))) - (k_d * v157)) - v129) - v134) - (((v116
+        * p3_hat) * v110) / b_wheel_joint)) - v144) - ((((v40 * p4_hat) * v63) * v110) /
         b_wheel_joint)
     )
-    o6 = ((v179 - v152) - ((((v40 * p6_hat) * v63) * v110) / b_wheel_joint))
-    v198_ = (p1_hat - Ia_wheel_link)
-    v206 = xc_base_link * xc_base_link
-    v210 = yc_base_link * yc_base_link
-    v215_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
-        (m_base_link * v210)))
+    v189 = xc_base_link * xc_base_link
+    v193 = yc_base_link * yc_base_link
+    v200_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v189)) +
+        (m_base_link * v193)) - (m_base_link * v112)))
     )
-    v217 = m_base_link * yc_base_link
-    v220_ = (p4_hat - (0.5 * v217))
-    v222 = 0.25 * m_base_link
-    v224_ = (p5_hat - v222)
-    v229_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v234_ = ((p2_hat - m_wheel_link) - v222)
-    v239 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((((v198_ * v198_) +
-        (v215_ * v215_)) + (v220_ * v220_)) + (v224_ * v224_)) + (v229_ * v229_)) + (v234_ * v234_))
-        / (2.0 * gamma))
+    v201 = m_base_link * yc_base_link
+    v204_ = (p3_hat - (0.5 * v201))
+    v209_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v214 = m_wheel_link * v110
+    v216 = m_base_link * v110
+    v219_ = (((p1_hat - Ia_wheel_link) - v214) - (0.5 * v216))
+    v224 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((v200_ * v200_) +
+        (v204_ * v204_)) + (v209_ * v209_)) + (v219_ * v219_)) / (2.0 * gamma))
     )
-    v242 = m_base_link * v110
-    v243 = 0.25 * v242
-    v247 = (Id_wheel_link * v110) / (2.0 * v112)
-    v251 = 4.0 * v112
-    v252 = (I_base_link * v110) / v251
-    v253 = (((Ia_wheel_link + (m_wheel_link * v110)) + v243) + v247) + v252
-    v255 = (v217 * v110) / v60
-    v258 = (v242 * v206) / v251
-    v261 = (v242 * v210) / v251
-    v267 = (((v243 - v247) - v252) - v258) - v261
-    v281 = (
-        (v239 + (0.5 * (v123 * ((v123 * (((v253 + v255) + v258) + v261)) + (v165 * v267))))) + (0.5
-        * (v165 * ((v123 * v267) + (v165 * (((v253 - v255) + v258) + v261)))))
+    v226 = 0.25 * v216
+    v230 = (Id_wheel_link * v110) / (2.0 * v112)
+    v234 = 4.0 * v112
+    v235 = (I_base_link * v110) / v234
+    v236 = (((Ia_wheel_link + v214) + v226) + v230) + v235
+    v238 = (v201 * v110) / v60
+    v241 = (v216 * v189) / v234
+    v244 = (v216 * v193) / v234
+    v250 = (((v226 - v230) - v235) - v241) - v244
+    v264 = (
+        (v224 + (0.5 * (v123 * ((v123 * (((v236 + v238) + v241) + v244)) + (v157 * v250))))) + (0.5
+        * (v157 * ((v123 * v250) + (v157 * (((v236 - v238) + v241) + v244)))))
     )
-    return [v11, v15, o2, v40, v44, o5, o6, v281]
+    return [v11, v15, o2, v40, v44, v151, v171, v264]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -3037,8 +2981,6 @@ def _closed_loop_outputs_numpy(x, ref, params):
     p2_hat = x[:, 11]
     p3_hat = x[:, 12]
     p4_hat = x[:, 13]
-    p5_hat = x[:, 14]
-    p6_hat = x[:, 15]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     v_r_dot = ref[:, 2]
@@ -3095,66 +3037,61 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v116 = ((v80 + v104) + v86) / r_wheel_joint
     v118 = (v116 * v110) / v112
     v123 = nu_wheel_left_joint - v40
-    v137 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v142 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v148 = (
-        (((((((v106 * p1_hat) + (p3_hat * (v113 - v118))) - (k_d * v123)) + ((v106 * p2_hat) *
-        v110)) + ((v116 * p5_hat) * v110)) - v137) - v142) + (((v106 * p4_hat) * v110) /
+    v129 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v134 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v144 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
+    v151 = (
+        (((((((v106 * p1_hat) + (p2_hat * (v113 - v118))) - (k_d * v123)) - v129) - v134) + (((v106
+        * p3_hat) * v110) / b_wheel_joint)) + v144) + ((((v44 * p4_hat) * v63) * v110) /
         b_wheel_joint)
     )
-    v152 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
-    o5 = ((v148 + v152) + ((((v44 * p6_hat) * v63) * v110) / b_wheel_joint))
-    v165 = nu_wheel_right_joint - v44
-    v179 = (
-        (((((((v116 * p1_hat) + (p3_hat * (v118 - v113))) - (k_d * v165)) + ((v106 * p5_hat) *
-        v110)) + ((v116 * p2_hat) * v110)) - v137) - v142) - (((v116 * p4_hat) * v110) /
+    v157 = nu_wheel_right_joint - v44
+    v171 = (
+        (((((((v116 * p1_hat) + (p2_hat * (v118 - v113))) - (k_d * v157)) - v129) - v134) - (((v116
+        * p3_hat) * v110) / b_wheel_joint)) - v144) - ((((v40 * p4_hat) * v63) * v110) /
         b_wheel_joint)
     )
-    o6 = ((v179 - v152) - ((((v40 * p6_hat) * v63) * v110) / b_wheel_joint))
-    v198_ = (p1_hat - Ia_wheel_link)
-    v206 = xc_base_link * xc_base_link
-    v210 = yc_base_link * yc_base_link
-    v215_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
-        (m_base_link * v210)))
+    v189 = xc_base_link * xc_base_link
+    v193 = yc_base_link * yc_base_link
+    v200_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v189)) +
+        (m_base_link * v193)) - (m_base_link * v112)))
     )
-    v217 = m_base_link * yc_base_link
-    v220_ = (p4_hat - (0.5 * v217))
-    v222 = 0.25 * m_base_link
-    v224_ = (p5_hat - v222)
-    v229_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v234_ = ((p2_hat - m_wheel_link) - v222)
-    v239 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((((v198_ * v198_) +
-        (v215_ * v215_)) + (v220_ * v220_)) + (v224_ * v224_)) + (v229_ * v229_)) + (v234_ * v234_))
-        / (2.0 * gamma))
+    v201 = m_base_link * yc_base_link
+    v204_ = (p3_hat - (0.5 * v201))
+    v209_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v214 = m_wheel_link * v110
+    v216 = m_base_link * v110
+    v219_ = (((p1_hat - Ia_wheel_link) - v214) - (0.5 * v216))
+    v224 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((v200_ * v200_) +
+        (v204_ * v204_)) + (v209_ * v209_)) + (v219_ * v219_)) / (2.0 * gamma))
     )
-    v242 = m_base_link * v110
-    v243 = 0.25 * v242
-    v247 = (Id_wheel_link * v110) / (2.0 * v112)
-    v251 = 4.0 * v112
-    v252 = (I_base_link * v110) / v251
-    v253 = (((Ia_wheel_link + (m_wheel_link * v110)) + v243) + v247) + v252
-    v255 = (v217 * v110) / v60
-    v258 = (v242 * v206) / v251
-    v261 = (v242 * v210) / v251
-    v267 = (((v243 - v247) - v252) - v258) - v261
-    v281 = (
-        (v239 + (0.5 * (v123 * ((v123 * (((v253 + v255) + v258) + v261)) + (v165 * v267))))) + (0.5
-        * (v165 * ((v123 * v267) + (v165 * (((v253 - v255) + v258) + v261)))))
+    v226 = 0.25 * v216
+    v230 = (Id_wheel_link * v110) / (2.0 * v112)
+    v234 = 4.0 * v112
+    v235 = (I_base_link * v110) / v234
+    v236 = (((Ia_wheel_link + v214) + v226) + v230) + v235
+    v238 = (v201 * v110) / v60
+    v241 = (v216 * v189) / v234
+    v244 = (v216 * v193) / v234
+    v250 = (((v226 - v230) - v235) - v241) - v244
+    v264 = (
+        (v224 + (0.5 * (v123 * ((v123 * (((v236 + v238) + v241) + v244)) + (v157 * v250))))) + (0.5
+        * (v157 * ((v123 * v250) + (v157 * (((v236 - v238) + v241) + v244)))))
     )
-    return _stack([v11, v15, o2, v40, v44, o5, o6, v281], x.shape[0])
+    return _stack([v11, v15, o2, v40, v44, v151, v171, v264], x.shape[0])
 
 
 
-_closed_loop_outputs_groups = (("x", 16), ("ref", 4), ("params", 15), )
+_closed_loop_outputs_groups = (("x", 14), ("ref", 4), ("params", 15), )
 
 
 def closed_loop_outputs(x, ref, params):
     """signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (16): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        x (14): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat, p2_hat, p3_hat, p4_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
@@ -3168,8 +3105,8 @@ def closed_loop_outputs(x, ref, params):
 
             (
                 x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
-            ) = _u16(x)
+                p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u14(x)
             v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
             (
                 m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
@@ -3213,56 +3150,51 @@ def closed_loop_outputs(x, ref, params):
             v116 = ((v80 + v104) + v86) / r_wheel_joint
             v118 = (v116 * v110) / v112
             v123 = nu_wheel_left_joint - v40
-            v137 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-            v142 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-            v148 = (
-                (((((((v106 * p1_hat) + (p3_hat * (v113 - v118))) - (k_d * v123)) + ((v106 * p2_hat)
-                * v110)) + ((v116 * p5_hat) * v110)) - v137) - v142) + (((v106 * p4_hat) * v110) /
-                b_wheel_joint)
+            v129 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+            v134 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+            v144 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
+            v151 = (
+                (((((((v106 * p1_hat) + (p2_hat * (v113 - v118))) - (k_d * v123)) - v129) - v134) +
+                (((v106 * p3_hat) * v110) / b_wheel_joint)) + v144) + ((((v44 * p4_hat) * v63) *
+                v110) / b_wheel_joint)
             )
-            v152 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
-            o5 = ((v148 + v152) + ((((v44 * p6_hat) * v63) * v110) / b_wheel_joint))
-            v165 = nu_wheel_right_joint - v44
-            v179 = (
-                (((((((v116 * p1_hat) + (p3_hat * (v118 - v113))) - (k_d * v165)) + ((v106 * p5_hat)
-                * v110)) + ((v116 * p2_hat) * v110)) - v137) - v142) - (((v116 * p4_hat) * v110) /
-                b_wheel_joint)
+            v157 = nu_wheel_right_joint - v44
+            v171 = (
+                (((((((v116 * p1_hat) + (p2_hat * (v118 - v113))) - (k_d * v157)) - v129) - v134) -
+                (((v116 * p3_hat) * v110) / b_wheel_joint)) - v144) - ((((v40 * p4_hat) * v63) *
+                v110) / b_wheel_joint)
             )
-            o6 = ((v179 - v152) - ((((v40 * p6_hat) * v63) * v110) / b_wheel_joint))
-            v198_ = (p1_hat - Ia_wheel_link)
-            v206 = xc_base_link * xc_base_link
-            v210 = yc_base_link * yc_base_link
-            v215_ = (
-                p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
-                (m_base_link * v210)))
+            v189 = xc_base_link * xc_base_link
+            v193 = yc_base_link * yc_base_link
+            v200_ = (
+                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v189)) +
+                (m_base_link * v193)) - (m_base_link * v112)))
             )
-            v217 = m_base_link * yc_base_link
-            v220_ = (p4_hat - (0.5 * v217))
-            v222 = 0.25 * m_base_link
-            v224_ = (p5_hat - v222)
-            v229_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-            v234_ = ((p2_hat - m_wheel_link) - v222)
-            v239 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((((v198_ *
-                v198_) + (v215_ * v215_)) + (v220_ * v220_)) + (v224_ * v224_)) + (v229_ * v229_)) +
-                (v234_ * v234_)) / (2.0 * gamma))
+            v201 = m_base_link * yc_base_link
+            v204_ = (p3_hat - (0.5 * v201))
+            v209_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+            v214 = m_wheel_link * v110
+            v216 = m_base_link * v110
+            v219_ = (((p1_hat - Ia_wheel_link) - v214) - (0.5 * v216))
+            v224 = (
+                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((v200_ *
+                v200_) + (v204_ * v204_)) + (v209_ * v209_)) + (v219_ * v219_)) / (2.0 * gamma))
             )
-            v242 = m_base_link * v110
-            v243 = 0.25 * v242
-            v247 = (Id_wheel_link * v110) / (2.0 * v112)
-            v251 = 4.0 * v112
-            v252 = (I_base_link * v110) / v251
-            v253 = (((Ia_wheel_link + (m_wheel_link * v110)) + v243) + v247) + v252
-            v255 = (v217 * v110) / v60
-            v258 = (v242 * v206) / v251
-            v261 = (v242 * v210) / v251
-            v267 = (((v243 - v247) - v252) - v258) - v261
-            v281 = (
-                (v239 + (0.5 * (v123 * ((v123 * (((v253 + v255) + v258) + v261)) + (v165 * v267)))))
-                + (0.5 * (v165 * ((v123 * v267) + (v165 * (((v253 - v255) + v258) + v261)))))
+            v226 = 0.25 * v216
+            v230 = (Id_wheel_link * v110) / (2.0 * v112)
+            v234 = 4.0 * v112
+            v235 = (I_base_link * v110) / v234
+            v236 = (((Ia_wheel_link + v214) + v226) + v230) + v235
+            v238 = (v201 * v110) / v60
+            v241 = (v216 * v189) / v234
+            v244 = (v216 * v193) / v234
+            v250 = (((v226 - v230) - v235) - v241) - v244
+            v264 = (
+                (v224 + (0.5 * (v123 * ((v123 * (((v236 + v238) + v241) + v244)) + (v157 * v250)))))
+                + (0.5 * (v157 * ((v123 * v250) + (v157 * (((v236 - v238) + v241) + v244)))))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v40, v44, o5, o6, v281)
+            _pi8(_out, 0, v11, v15, o2, v40, v44, v151, v171, v264)
             return _out
     except _RETRY:
         pass
@@ -3276,7 +3208,7 @@ def _closed_loop_outputs_lists(x, ref, params):
     """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _closed_loop_outputs_scalar(_u16(_p16(*x)), _u4(_p4(*ref)), _u15(_p15(*params)))
+        return _closed_loop_outputs_scalar(_u14(_p14(*x)), _u4(_p4(*ref)), _u15(_p15(*params)))
     except _RETRY:
         return closed_loop_outputs(x, ref, params).ravel().tolist()
 
@@ -3290,7 +3222,7 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 def _V2_scalar(x, ref, params):
     (
         x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
-        p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
+        p2_hat, p3_hat, p4_hat
     ) = x
     v_r, w_r, _, _ = ref
     (
@@ -3305,45 +3237,40 @@ def _V2_scalar(x, ref, params):
     v17 = (v9 * v5) - (v3 * v10)
     v23 = phi - phi_r
     v24 = _m.cos(v23)
-    v32_ = (p1_hat - Ia_wheel_link)
-    v41 = xc_base_link * xc_base_link
-    v45 = yc_base_link * yc_base_link
+    v37 = xc_base_link * xc_base_link
+    v41 = yc_base_link * yc_base_link
+    v45 = b_wheel_joint * b_wheel_joint
     v50_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v41)) +
-        (m_base_link * v45)))
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
+        (m_base_link * v41)) - (m_base_link * v45)))
     )
-    v53 = m_base_link * yc_base_link
-    v56_ = (p4_hat - (0.5 * v53))
-    v59 = 0.25 * m_base_link
-    v61_ = (p5_hat - v59)
-    v67_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v73_ = ((p2_hat - m_wheel_link) - v59)
-    v78 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((((v32_ * v32_) +
-        (v50_ * v50_)) + (v56_ * v56_)) + (v61_ * v61_)) + (v67_ * v67_)) + (v73_ * v73_)) / (2.0 *
-        gamma))
-    )
-    v81 = K1 * v12
-    v83 = v_r * v24
+    v52 = m_base_link * yc_base_link
+    v55_ = (p3_hat - (0.5 * v52))
+    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v68 = r_wheel_joint * r_wheel_joint
+    v69 = m_wheel_link * v68
+    v71 = m_base_link * v68
+    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
+    v82 = K1 * v12
+    v84 = v_r * v24
     v94 = b_wheel_joint * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v98 = nu_wheel_left_joint - (((v81 + v83) - v94) / r_wheel_joint)
-    v99 = r_wheel_joint * r_wheel_joint
-    v102 = m_base_link * v99
-    v103 = 0.25 * v102
-    v106 = b_wheel_joint * b_wheel_joint
-    v108 = (Id_wheel_link * v99) / (2.0 * v106)
-    v112 = 4.0 * v106
-    v113 = (I_base_link * v99) / v112
-    v114 = (((Ia_wheel_link + (m_wheel_link * v99)) + v103) + v108) + v113
-    v117 = (v53 * v99) / (2.0 * b_wheel_joint)
-    v120 = (v102 * v41) / v112
-    v123 = (v102 * v45) / v112
-    v130 = nu_wheel_right_joint - (((v81 + v94) + v83) / r_wheel_joint)
-    v134 = (((v103 - v108) - v113) - v120) - v123
-    o0 = (
-        (v78 + (0.5 * (v98 * ((v98 * (((v114 + v117) + v120) + v123)) + (v130 * v134))))) + (0.5 *
-        (v130 * ((v98 * v134) + (v130 * (((v114 - v117) + v120) + v123)))))
+    v97 = nu_wheel_left_joint - (((v82 + v84) - v94) / r_wheel_joint)
+    v99 = 0.25 * v71
+    v103 = (Id_wheel_link * v68) / (2.0 * v45)
+    v107 = 4.0 * v45
+    v108 = (I_base_link * v68) / v107
+    v109 = (((Ia_wheel_link + v69) + v99) + v103) + v108
+    v112 = (v52 * v68) / (2.0 * b_wheel_joint)
+    v115 = (v71 * v37) / v107
+    v118 = (v71 * v41) / v107
+    v125 = nu_wheel_right_joint - (((v82 + v94) + v84) / r_wheel_joint)
+    v129 = (((v99 - v103) - v108) - v115) - v118
+    v134 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
+        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v97 * ((v97 *
+        (((v109 + v112) + v115) + v118)) + (v125 * v129))))
     )
+    o0 = (v134 + (0.5 * (v125 * ((v97 * v129) + (v125 * (((v109 - v112) + v115) + v118))))))
     return [o0]
 
 
@@ -3360,8 +3287,6 @@ def _V2_numpy(x, ref, params):
     p2_hat = x[:, 11]
     p3_hat = x[:, 12]
     p4_hat = x[:, 13]
-    p5_hat = x[:, 14]
-    p6_hat = x[:, 15]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     m_base_link = params[:, 0]
@@ -3385,57 +3310,52 @@ def _V2_numpy(x, ref, params):
     v17 = (v9 * v5) - (v3 * v10)
     v23 = phi - phi_r
     v24 = _np.cos(v23)
-    v32_ = (p1_hat - Ia_wheel_link)
-    v41 = xc_base_link * xc_base_link
-    v45 = yc_base_link * yc_base_link
+    v37 = xc_base_link * xc_base_link
+    v41 = yc_base_link * yc_base_link
+    v45 = b_wheel_joint * b_wheel_joint
     v50_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v41)) +
-        (m_base_link * v45)))
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
+        (m_base_link * v41)) - (m_base_link * v45)))
     )
-    v53 = m_base_link * yc_base_link
-    v56_ = (p4_hat - (0.5 * v53))
-    v59 = 0.25 * m_base_link
-    v61_ = (p5_hat - v59)
-    v67_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v73_ = ((p2_hat - m_wheel_link) - v59)
-    v78 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((((v32_ * v32_) +
-        (v50_ * v50_)) + (v56_ * v56_)) + (v61_ * v61_)) + (v67_ * v67_)) + (v73_ * v73_)) / (2.0 *
-        gamma))
-    )
-    v81 = K1 * v12
-    v83 = v_r * v24
+    v52 = m_base_link * yc_base_link
+    v55_ = (p3_hat - (0.5 * v52))
+    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v68 = r_wheel_joint * r_wheel_joint
+    v69 = m_wheel_link * v68
+    v71 = m_base_link * v68
+    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
+    v82 = K1 * v12
+    v84 = v_r * v24
     v94 = b_wheel_joint * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v98 = nu_wheel_left_joint - (((v81 + v83) - v94) / r_wheel_joint)
-    v99 = r_wheel_joint * r_wheel_joint
-    v102 = m_base_link * v99
-    v103 = 0.25 * v102
-    v106 = b_wheel_joint * b_wheel_joint
-    v108 = (Id_wheel_link * v99) / (2.0 * v106)
-    v112 = 4.0 * v106
-    v113 = (I_base_link * v99) / v112
-    v114 = (((Ia_wheel_link + (m_wheel_link * v99)) + v103) + v108) + v113
-    v117 = (v53 * v99) / (2.0 * b_wheel_joint)
-    v120 = (v102 * v41) / v112
-    v123 = (v102 * v45) / v112
-    v130 = nu_wheel_right_joint - (((v81 + v94) + v83) / r_wheel_joint)
-    v134 = (((v103 - v108) - v113) - v120) - v123
-    o0 = (
-        (v78 + (0.5 * (v98 * ((v98 * (((v114 + v117) + v120) + v123)) + (v130 * v134))))) + (0.5 *
-        (v130 * ((v98 * v134) + (v130 * (((v114 - v117) + v120) + v123)))))
+    v97 = nu_wheel_left_joint - (((v82 + v84) - v94) / r_wheel_joint)
+    v99 = 0.25 * v71
+    v103 = (Id_wheel_link * v68) / (2.0 * v45)
+    v107 = 4.0 * v45
+    v108 = (I_base_link * v68) / v107
+    v109 = (((Ia_wheel_link + v69) + v99) + v103) + v108
+    v112 = (v52 * v68) / (2.0 * b_wheel_joint)
+    v115 = (v71 * v37) / v107
+    v118 = (v71 * v41) / v107
+    v125 = nu_wheel_right_joint - (((v82 + v94) + v84) / r_wheel_joint)
+    v129 = (((v99 - v103) - v108) - v115) - v118
+    v134 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
+        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v97 * ((v97 *
+        (((v109 + v112) + v115) + v118)) + (v125 * v129))))
     )
+    o0 = (v134 + (0.5 * (v125 * ((v97 * v129) + (v125 * (((v109 - v112) + v115) + v118))))))
     return _stack([o0], x.shape[0])
 
 
 
-_V2_groups = (("x", 16), ("ref", 4), ("params", 15), )
+_V2_groups = (("x", 14), ("ref", 4), ("params", 15), )
 
 
 def V2(x, ref, params):
     """Lyapunov function of the closed loop (eq. 17)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (16): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        x (14): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat, p2_hat, p3_hat, p4_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
@@ -3449,8 +3369,8 @@ def V2(x, ref, params):
 
             (
                 x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
-            ) = _u16(x)
+                p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u14(x)
             v_r, w_r, _, _ = _u4(ref)
             (
                 m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
@@ -3464,45 +3384,40 @@ def V2(x, ref, params):
             v17 = (v9 * v5) - (v3 * v10)
             v23 = phi - phi_r
             v24 = _m.cos(v23)
-            v32_ = (p1_hat - Ia_wheel_link)
-            v41 = xc_base_link * xc_base_link
-            v45 = yc_base_link * yc_base_link
+            v37 = xc_base_link * xc_base_link
+            v41 = yc_base_link * yc_base_link
+            v45 = b_wheel_joint * b_wheel_joint
             v50_ = (
-                p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v41)) +
-                (m_base_link * v45)))
+                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
+                (m_base_link * v41)) - (m_base_link * v45)))
             )
-            v53 = m_base_link * yc_base_link
-            v56_ = (p4_hat - (0.5 * v53))
-            v59 = 0.25 * m_base_link
-            v61_ = (p5_hat - v59)
-            v67_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-            v73_ = ((p2_hat - m_wheel_link) - v59)
-            v78 = (
-                (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((((v32_ *
-                v32_) + (v50_ * v50_)) + (v56_ * v56_)) + (v61_ * v61_)) + (v67_ * v67_)) + (v73_ *
-                v73_)) / (2.0 * gamma))
-            )
-            v81 = K1 * v12
-            v83 = v_r * v24
+            v52 = m_base_link * yc_base_link
+            v55_ = (p3_hat - (0.5 * v52))
+            v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+            v68 = r_wheel_joint * r_wheel_joint
+            v69 = m_wheel_link * v68
+            v71 = m_base_link * v68
+            v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
+            v82 = K1 * v12
+            v84 = v_r * v24
             v94 = b_wheel_joint * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v98 = nu_wheel_left_joint - (((v81 + v83) - v94) / r_wheel_joint)
-            v99 = r_wheel_joint * r_wheel_joint
-            v102 = m_base_link * v99
-            v103 = 0.25 * v102
-            v106 = b_wheel_joint * b_wheel_joint
-            v108 = (Id_wheel_link * v99) / (2.0 * v106)
-            v112 = 4.0 * v106
-            v113 = (I_base_link * v99) / v112
-            v114 = (((Ia_wheel_link + (m_wheel_link * v99)) + v103) + v108) + v113
-            v117 = (v53 * v99) / (2.0 * b_wheel_joint)
-            v120 = (v102 * v41) / v112
-            v123 = (v102 * v45) / v112
-            v130 = nu_wheel_right_joint - (((v81 + v94) + v83) / r_wheel_joint)
-            v134 = (((v103 - v108) - v113) - v120) - v123
-            o0 = (
-                (v78 + (0.5 * (v98 * ((v98 * (((v114 + v117) + v120) + v123)) + (v130 * v134))))) +
-                (0.5 * (v130 * ((v98 * v134) + (v130 * (((v114 - v117) + v120) + v123)))))
+            v97 = nu_wheel_left_joint - (((v82 + v84) - v94) / r_wheel_joint)
+            v99 = 0.25 * v71
+            v103 = (Id_wheel_link * v68) / (2.0 * v45)
+            v107 = 4.0 * v45
+            v108 = (I_base_link * v68) / v107
+            v109 = (((Ia_wheel_link + v69) + v99) + v103) + v108
+            v112 = (v52 * v68) / (2.0 * b_wheel_joint)
+            v115 = (v71 * v37) / v107
+            v118 = (v71 * v41) / v107
+            v125 = nu_wheel_right_joint - (((v82 + v94) + v84) / r_wheel_joint)
+            v129 = (((v99 - v103) - v108) - v115) - v118
+            v134 = (
+                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ *
+                v50_) + (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 *
+                (v97 * ((v97 * (((v109 + v112) + v115) + v118)) + (v125 * v129))))
             )
+            o0 = (v134 + (0.5 * (v125 * ((v97 * v129) + (v125 * (((v109 - v112) + v115) + v118))))))
             _out = _np.empty(1)
             _pi1(_out, 0, o0)
             return _out
@@ -3515,7 +3430,7 @@ def _V2_lists(x, ref, params):
     """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _V2_scalar(_u16(_p16(*x)), _u4(_p4(*ref)), _u15(_p15(*params)))
+        return _V2_scalar(_u14(_p14(*x)), _u4(_p4(*ref)), _u15(_p15(*params)))
     except _RETRY:
         return V2(x, ref, params).ravel().tolist()
 

@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 584f5757998b7dec
+Model inputs digest: 67f739925e7020c6
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "584f5757998b7dec"
+DIGEST = "67f739925e7020c6"
 
 ROBOT_NAME = "cart"
 
@@ -44,6 +44,8 @@ CONTROLLERS = {"kanayama": "cart", "fukao": "cart_fukao"}
 POSE_NAMES = ("x", "y", "phi",)
 
 DRAWING = {"wheels": ((0.0, 0.2, 0.06,), (0.0, -0.2, 0.06,),)}
+
+PLANT_MODEL = ""
 
 PLANT_STATE_NAMES = ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint", "nu_wheel_left_joint", "nu_wheel_right_joint",)
 
@@ -61,13 +63,13 @@ UNKNOWN_NAMES = ("m_base_link", "xc_base_link", "yc_base_link", "I_base_link", "
 
 DESIGN_NAMES = ("r_wheel_joint", "b_wheel_joint", "K1", "K2", "K3", "k_d", "gamma1", "gamma2", "gamma", "lambda", "delta",)
 
-P_NAMES = ("p1", "p2", "p3", "p4", "p5", "p6",)
+P_NAMES = ("p1", "p2", "p3", "p4",)
 
 THETA_NAMES = ()
 
 NU_INDEX = (3, 4,)
 
-STATE_NAMES = ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint", "nu_wheel_left_joint", "nu_wheel_right_joint", "x_r", "y_r", "phi_r", "a1_hat", "a2_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat",)
+STATE_NAMES = ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint", "nu_wheel_left_joint", "nu_wheel_right_joint", "x_r", "y_r", "phi_r", "a1_hat", "a2_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat",)
 
 REF_NAMES = ("v_r", "w_r", "v_r_dot", "w_r_dot",)
 
@@ -75,7 +77,7 @@ PARAM_NAMES = ("m_base_link", "xc_base_link", "yc_base_link", "I_base_link", "r_
 
 A_NAMES = ("a1_hat", "a2_hat",)
 
-ESTIMATE_NAMES = ("a1_hat", "a2_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat",)
+ESTIMATE_NAMES = ("a1_hat", "a2_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "nu_wheel_left_joint_c", "nu_wheel_right_joint_c", "tau_wheel_left_joint", "tau_wheel_right_joint", "V2",)
 
@@ -83,7 +85,7 @@ OUTPUT_GROUPS = {"errors": ("e1", "e2", "e3",), "nu_c": ("nu_wheel_left_joint_c"
 
 ERROR_NAMES = ("e1", "e2", "e3",)
 
-STATE_GROUPS = {"q": ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint",), "nu": ("nu_wheel_left_joint", "nu_wheel_right_joint",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": ("a1_hat", "a2_hat",), "theta_hat": (), "p_hat": ("p1_hat", "p2_hat", "p3_hat", "p4_hat", "p5_hat", "p6_hat",)}
+STATE_GROUPS = {"q": ("x", "y", "phi", "wheel_left_joint", "wheel_right_joint",), "nu": ("nu_wheel_left_joint", "nu_wheel_right_joint",), "q_r": ("x_r", "y_r", "phi_r",), "a_hat": ("a1_hat", "a2_hat",), "theta_hat": (), "p_hat": ("p1_hat", "p2_hat", "p3_hat", "p4_hat",)}
 
 REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
 
@@ -166,8 +168,8 @@ FUNCTIONS = {
     "V_bar": (((("q", 5), ("q_dot", 5), ("physical", 9), )), (2, 2), "eq. 5"),
     "G_bar": (((("q", 5), ("physical", 9), )), (2, 1), "eq. 5"),
     "B_bar": (((("q", 5), ("physical", 9), )), (2, 2), "eq. 5"),
-    "regressor": (((("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 11), )), (2, 6), "eq. 8"),
-    "p_true": (((("physical", 9), )), (6, 1), "eq. 8"),
+    "regressor": (((("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 11), )), (2, 4), "eq. 8"),
+    "p_true": (((("physical", 9), )), (4, 1), "eq. 8"),
     "theta_true": (((("physical", 9), )), (0, 1), "eq. 7"),
     "plant_rhs": (((("state", 7), ("tau", 2), ("physical", 9), )), (7, 1), "eqs. 4-5"),
     "errors": (((("q", 5), ("q_r", 3), ("design", 11), )), (3, 1), "eq. 34"),
@@ -175,16 +177,16 @@ FUNCTIONS = {
     "nu_c_dot": (((("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "Theorem III.1"),
     "dV1_dq": (((("q", 5), ("q_r", 3), ("design", 11), )), (5, 1), "after eq. 55"),
     "a_hat_dot": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (2, 1), "eqs. 46-47"),
-    "tau": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 0), ("p_hat", 6), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "eqs. 13, 52"),
+    "tau": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 0), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "eqs. 13, 52"),
     "theta_hat_dot": (((("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (0, 1), "eqs. 15, 54-55"),
-    "p_hat_dot": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (6, 1), "eqs. 16, 53"),
+    "p_hat_dot": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (4, 1), "eqs. 16, 53"),
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 11), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 9), )), (2, 1), "eq. 40"),
     "V1": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 9), ("design", 11), )), (1, 1), "eq. 44"),
     "projection_bounds": (((("design", 11), )), (2, 1), "eqs. 47, 51"),
-    "closed_loop_rhs": (((("x", 18), ("ref", 4), ("params", 18), )), (18, 1), "eqs. 4-5, 13-16"),
-    "closed_loop_outputs": (((("x", 18), ("ref", 4), ("params", 18), )), (8, 1), "eqs. 13, 17"),
-    "V2": (((("x", 18), ("ref", 4), ("params", 18), )), (1, 1), "eq. 17"),
+    "closed_loop_rhs": (((("x", 16), ("ref", 4), ("params", 18), )), (16, 1), "eqs. 4-5, 13-16"),
+    "closed_loop_outputs": (((("x", 16), ("ref", 4), ("params", 18), )), (8, 1), "eqs. 13, 17"),
+    "V2": (((("x", 16), ("ref", 4), ("params", 18), )), (1, 1), "eq. 17"),
 }
 
 OPERATION_COUNTS = {
@@ -194,7 +196,7 @@ OPERATION_COUNTS = {
     "G_bar": 0,
     "B_bar": 0,
     "regressor": 18,
-    "p_true": 16,
+    "p_true": 23,
     "theta_true": 0,
     "plant_rhs": 77,
     "errors": 11,
@@ -202,16 +204,16 @@ OPERATION_COUNTS = {
     "nu_c_dot": 87,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 159,
+    "tau": 147,
     "theta_hat_dot": 0,
-    "p_hat_dot": 137,
+    "p_hat_dot": 131,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 268,
-    "closed_loop_outputs": 274,
-    "V2": 128,
+    "closed_loop_rhs": 250,
+    "closed_loop_outputs": 259,
+    "V2": 125,
 }
 
 _erf = _np.vectorize(_m.erf, otypes=[float])
@@ -236,9 +238,6 @@ _pi4 = _struct.Struct("4d").pack_into
 _u5 = _struct.Struct("5d").unpack
 _p5 = _struct.Struct("5d").pack
 _pi5 = _struct.Struct("5d").pack_into
-_u6 = _struct.Struct("6d").unpack
-_p6 = _struct.Struct("6d").pack
-_pi6 = _struct.Struct("6d").pack_into
 _u7 = _struct.Struct("7d").unpack
 _p7 = _struct.Struct("7d").pack
 _pi7 = _struct.Struct("7d").pack_into
@@ -254,9 +253,9 @@ _pi10 = _struct.Struct("10d").pack_into
 _u11 = _struct.Struct("11d").unpack
 _p11 = _struct.Struct("11d").pack
 _pi11 = _struct.Struct("11d").pack_into
-_u12 = _struct.Struct("12d").unpack
-_p12 = _struct.Struct("12d").pack
-_pi12 = _struct.Struct("12d").pack_into
+_u16 = _struct.Struct("16d").unpack
+_p16 = _struct.Struct("16d").pack
+_pi16 = _struct.Struct("16d").pack_into
 _u18 = _struct.Struct("18d").unpack
 _p18 = _struct.Struct("18d").pack
 _pi18 = _struct.Struct("18d").pack_into
@@ -744,19 +743,17 @@ def _regressor_scalar(q, q_dot, nu, nu_dot, design):
     r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = design
     v3 = r_wheel_joint * r_wheel_joint
     v4 = nu_wheel_left_joint_dot * v3
-    v7 = b_wheel_joint * b_wheel_joint
-    v8 = v4 / v7
-    v10 = nu_wheel_right_joint_dot * v3
-    v11 = v10 / v7
-    o2 = (v8 - v11)
-    o3 = (v4 / b_wheel_joint)
-    o5 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o8 = (v11 - v8)
-    o9 = (-(v10 / b_wheel_joint))
-    o11 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-    return [
-        nu_wheel_left_joint_dot, v4, o2, o3, v10, o5, nu_wheel_right_joint_dot, v10, o8, o9, v4, o11
-    ]
+    v6 = b_wheel_joint * b_wheel_joint
+    v7 = v4 / v6
+    v9 = nu_wheel_right_joint_dot * v3
+    v10 = v9 / v6
+    o1 = (v7 - v10)
+    o2 = (v4 / b_wheel_joint)
+    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
+    o5 = (v10 - v7)
+    o6 = (-(v9 / b_wheel_joint))
+    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
+    return [nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7]
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
@@ -769,19 +766,19 @@ def _regressor_numpy(q, q_dot, nu, nu_dot, design):
     b_wheel_joint = design[:, 1]
     v3 = r_wheel_joint * r_wheel_joint
     v4 = nu_wheel_left_joint_dot * v3
-    v7 = b_wheel_joint * b_wheel_joint
-    v8 = v4 / v7
-    v10 = nu_wheel_right_joint_dot * v3
-    v11 = v10 / v7
-    o2 = (v8 - v11)
-    o3 = (v4 / b_wheel_joint)
-    o5 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o8 = (v11 - v8)
-    o9 = (-(v10 / b_wheel_joint))
-    o11 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
+    v6 = b_wheel_joint * b_wheel_joint
+    v7 = v4 / v6
+    v9 = nu_wheel_right_joint_dot * v3
+    v10 = v9 / v6
+    o1 = (v7 - v10)
+    o2 = (v4 / b_wheel_joint)
+    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
+    o5 = (v10 - v7)
+    o6 = (-(v9 / b_wheel_joint))
+    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
     return (
-        _stack([nu_wheel_left_joint_dot, v4, o2, o3, v10, o5, nu_wheel_right_joint_dot, v10, o8, o9,
-        v4, o11], q.shape[0])
+        _stack([nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7],
+        q.shape[0])
     )
 
 
@@ -804,7 +801,7 @@ def regressor(q, q_dot, nu, nu_dot, design):
         design (11): known parameters and design gains (never the unknown ones) [r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
 
 
-    Returns: array of shape (2, 6)
+    Returns: array of shape (2, 4)
     """
     try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
         if (
@@ -819,27 +816,24 @@ def regressor(q, q_dot, nu, nu_dot, design):
             r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = _u11(design)
             v3 = r_wheel_joint * r_wheel_joint
             v4 = nu_wheel_left_joint_dot * v3
-            v7 = b_wheel_joint * b_wheel_joint
-            v8 = v4 / v7
-            v10 = nu_wheel_right_joint_dot * v3
-            v11 = v10 / v7
-            o2 = (v8 - v11)
-            o3 = (v4 / b_wheel_joint)
-            o5 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-            o8 = (v11 - v8)
-            o9 = (-(v10 / b_wheel_joint))
-            o11 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-            _out = _np.empty(12)
-            _pi12(
-                _out, 0, nu_wheel_left_joint_dot, v4, o2, o3, v10, o5, nu_wheel_right_joint_dot,
-                v10, o8, o9, v4, o11
-            )
-            return _out.reshape(2, 6)
+            v6 = b_wheel_joint * b_wheel_joint
+            v7 = v4 / v6
+            v9 = nu_wheel_right_joint_dot * v3
+            v10 = v9 / v6
+            o1 = (v7 - v10)
+            o2 = (v4 / b_wheel_joint)
+            o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
+            o5 = (v10 - v7)
+            o6 = (-(v9 / b_wheel_joint))
+            o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
+            _out = _np.empty(8)
+            _pi8(_out, 0, nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7)
+            return _out.reshape(2, 4)
     except _RETRY:
         pass
     return (
         _call("regressor", _regressor_groups, _regressor_scalar, _regressor_numpy, (q, q_dot, nu,
-        nu_dot, design), (2, 6))
+        nu_dot, design), (2, 4))
     )
 
 
@@ -860,18 +854,20 @@ regressor.lists = _regressor_lists
 
 def _p_true_scalar(physical):
     (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, _, _, m_wheel_link, Ia_wheel_link,
-        Id_wheel_link
+        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+        m_wheel_link, Ia_wheel_link, Id_wheel_link
     ) = physical
-    v4 = 0.25 * m_base_link
-    o1 = (v4 + m_wheel_link)
-    o2 = (
-        0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-        xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link)))
+    v4 = r_wheel_joint * r_wheel_joint
+    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
+    v28 = (
+        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
+        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+        b_wheel_joint))
     )
-    o3 = (0.5 * (m_base_link * yc_base_link))
-    o5 = (-(0.5 * (m_base_link * xc_base_link)))
-    return [Ia_wheel_link, o1, o2, o3, v4, o5]
+    o1 = (0.25 * v28)
+    o2 = (0.5 * (m_base_link * yc_base_link))
+    o3 = (-(0.5 * (m_base_link * xc_base_link)))
+    return [o0, o1, o2, o3]
 
 
 def _p_true_numpy(physical):
@@ -879,18 +875,22 @@ def _p_true_numpy(physical):
     xc_base_link = physical[:, 1]
     yc_base_link = physical[:, 2]
     I_base_link = physical[:, 3]
+    r_wheel_joint = physical[:, 4]
+    b_wheel_joint = physical[:, 5]
     m_wheel_link = physical[:, 6]
     Ia_wheel_link = physical[:, 7]
     Id_wheel_link = physical[:, 8]
-    v4 = 0.25 * m_base_link
-    o1 = (v4 + m_wheel_link)
-    o2 = (
-        0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-        xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link)))
+    v4 = r_wheel_joint * r_wheel_joint
+    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
+    v28 = (
+        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
+        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+        b_wheel_joint))
     )
-    o3 = (0.5 * (m_base_link * yc_base_link))
-    o5 = (-(0.5 * (m_base_link * xc_base_link)))
-    return _stack([Ia_wheel_link, o1, o2, o3, v4, o5], physical.shape[0])
+    o1 = (0.25 * v28)
+    o2 = (0.5 * (m_base_link * yc_base_link))
+    o3 = (-(0.5 * (m_base_link * xc_base_link)))
+    return _stack([o0, o1, o2, o3], physical.shape[0])
 
 
 
@@ -904,29 +904,31 @@ def p_true(physical):
         physical (9): true physical parameters [m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint, m_wheel_link, Ia_wheel_link, Id_wheel_link]
 
 
-    Returns: array of shape (6,), [p1, p2, p3, p4, p5, p6]
+    Returns: array of shape (4,), [p1, p2, p3, p4]
     """
     try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
         if physical.dtype is _F8 and physical.ndim == 1:
 
             (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, _, _, m_wheel_link,
-                Ia_wheel_link, Id_wheel_link
+                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+                m_wheel_link, Ia_wheel_link, Id_wheel_link
             ) = _u9(physical)
-            v4 = 0.25 * m_base_link
-            o1 = (v4 + m_wheel_link)
-            o2 = (
-                0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-                xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link)))
+            v4 = r_wheel_joint * r_wheel_joint
+            o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
+            v28 = (
+                (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
+                xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link *
+                (b_wheel_joint * b_wheel_joint))
             )
-            o3 = (0.5 * (m_base_link * yc_base_link))
-            o5 = (-(0.5 * (m_base_link * xc_base_link)))
-            _out = _np.empty(6)
-            _pi6(_out, 0, Ia_wheel_link, o1, o2, o3, v4, o5)
+            o1 = (0.25 * v28)
+            o2 = (0.5 * (m_base_link * yc_base_link))
+            o3 = (-(0.5 * (m_base_link * xc_base_link)))
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
             return _out
     except _RETRY:
         pass
-    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (6,))
+    return _call("p_true", _p_true_groups, _p_true_scalar, _p_true_numpy, (physical,), (4,))
 
 
 def _p_true_lists(physical):
@@ -1775,7 +1777,7 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     nu_wheel_left_joint, nu_wheel_right_joint = nu
     x_r, y_r, phi_r = q_r
     a1_hat, a2_hat = a_hat
-    p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat = p_hat
+    p1_hat, p2_hat, p3_hat, p4_hat = p_hat
     v_r, w_r = u_r
     v_r_dot, w_r_dot = u_r_dot
     r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
@@ -1818,23 +1820,21 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v125 = a1_hat * v19
     v126 = a2_hat * v64
     v127 = v125 - v126
-    v143 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-    v148 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-    v154 = (
-        (((((((v107 * p1_hat) + (p3_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint - v127))) +
-        ((v107 * p2_hat) * v112)) + ((v117 * p5_hat) * v112)) - v143) - v148) + (((v107 * p4_hat) *
-        v112) / b_wheel_joint)
+    v135 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
+    v140 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
+    v150 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
+    v152 = v125 + v126
+    v158 = (
+        (((((((v107 * p1_hat) + (p2_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint - v127))) -
+        v135) - v140) + (((v107 * p3_hat) * v112) / b_wheel_joint)) + v150) + ((((v152 * p4_hat) *
+        phi_dot) * v112) / b_wheel_joint)
     )
-    v158 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
-    v160 = v125 + v126
-    o0 = ((v154 + v158) + ((((v160 * p6_hat) * phi_dot) * v112) / b_wheel_joint))
-    v187 = (
-        (((((((v117 * p1_hat) + (p3_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint - v160))) +
-        ((v107 * p5_hat) * v112)) + ((v117 * p2_hat) * v112)) - v143) - v148) - (((v117 * p4_hat) *
-        v112) / b_wheel_joint)
+    v179 = (
+        (((((((v117 * p1_hat) + (p2_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint - v152))) -
+        v135) - v140) - (((v117 * p3_hat) * v112) / b_wheel_joint)) - v150) - ((((v127 * p4_hat) *
+        phi_dot) * v112) / b_wheel_joint)
     )
-    o1 = ((v187 - v158) - ((((v127 * p6_hat) * phi_dot) * v112) / b_wheel_joint))
-    return [o0, o1]
+    return [v158, v179]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1855,8 +1855,6 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     p2_hat = p_hat[:, 1]
     p3_hat = p_hat[:, 2]
     p4_hat = p_hat[:, 3]
-    p5_hat = p_hat[:, 4]
-    p6_hat = p_hat[:, 5]
     v_r = u_r[:, 0]
     w_r = u_r[:, 1]
     v_r_dot = u_r_dot[:, 0]
@@ -1909,27 +1907,25 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v125 = a1_hat * v19
     v126 = a2_hat * v64
     v127 = v125 - v126
-    v143 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-    v148 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-    v154 = (
-        (((((((v107 * p1_hat) + (p3_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint - v127))) +
-        ((v107 * p2_hat) * v112)) + ((v117 * p5_hat) * v112)) - v143) - v148) + (((v107 * p4_hat) *
-        v112) / b_wheel_joint)
+    v135 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
+    v140 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
+    v150 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
+    v152 = v125 + v126
+    v158 = (
+        (((((((v107 * p1_hat) + (p2_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint - v127))) -
+        v135) - v140) + (((v107 * p3_hat) * v112) / b_wheel_joint)) + v150) + ((((v152 * p4_hat) *
+        phi_dot) * v112) / b_wheel_joint)
     )
-    v158 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
-    v160 = v125 + v126
-    o0 = ((v154 + v158) + ((((v160 * p6_hat) * phi_dot) * v112) / b_wheel_joint))
-    v187 = (
-        (((((((v117 * p1_hat) + (p3_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint - v160))) +
-        ((v107 * p5_hat) * v112)) + ((v117 * p2_hat) * v112)) - v143) - v148) - (((v117 * p4_hat) *
-        v112) / b_wheel_joint)
+    v179 = (
+        (((((((v117 * p1_hat) + (p2_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint - v152))) -
+        v135) - v140) - (((v117 * p3_hat) * v112) / b_wheel_joint)) - v150) - ((((v127 * p4_hat) *
+        phi_dot) * v112) / b_wheel_joint)
     )
-    o1 = ((v187 - v158) - ((((v127 * p6_hat) * phi_dot) * v112) / b_wheel_joint))
-    return _stack([o0, o1], q.shape[0])
+    return _stack([v158, v179], q.shape[0])
 
 
 
-_tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 0), ("p_hat", 6), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
+_tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 0), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
 
 
 def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1948,7 +1944,7 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
         theta_hat (0): estimates of theta (eq. 15)
 
-        p_hat (6): estimates of p (eq. 16) [p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        p_hat (4): estimates of p (eq. 16) [p1_hat, p2_hat, p3_hat, p4_hat]
 
         u_r (2): reference inputs [v_r, w_r]
 
@@ -1970,7 +1966,7 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
             x_r, y_r, phi_r = _u3(q_r)
             a1_hat, a2_hat = _u2(a_hat)
-            p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat = _u6(p_hat)
+            p1_hat, p2_hat, p3_hat, p4_hat = _u4(p_hat)
             v_r, w_r = _u2(u_r)
             v_r_dot, w_r_dot = _u2(u_r_dot)
             (
@@ -2015,24 +2011,22 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v125 = a1_hat * v19
             v126 = a2_hat * v64
             v127 = v125 - v126
-            v143 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-            v148 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-            v154 = (
-                (((((((v107 * p1_hat) + (p3_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint -
-                v127))) + ((v107 * p2_hat) * v112)) + ((v117 * p5_hat) * v112)) - v143) - v148) +
-                (((v107 * p4_hat) * v112) / b_wheel_joint)
+            v135 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
+            v140 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
+            v150 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
+            v152 = v125 + v126
+            v158 = (
+                (((((((v107 * p1_hat) + (p2_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint -
+                v127))) - v135) - v140) + (((v107 * p3_hat) * v112) / b_wheel_joint)) + v150) +
+                ((((v152 * p4_hat) * phi_dot) * v112) / b_wheel_joint)
             )
-            v158 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
-            v160 = v125 + v126
-            o0 = ((v154 + v158) + ((((v160 * p6_hat) * phi_dot) * v112) / b_wheel_joint))
-            v187 = (
-                (((((((v117 * p1_hat) + (p3_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint -
-                v160))) + ((v107 * p5_hat) * v112)) + ((v117 * p2_hat) * v112)) - v143) - v148) -
-                (((v117 * p4_hat) * v112) / b_wheel_joint)
+            v179 = (
+                (((((((v117 * p1_hat) + (p2_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint -
+                v152))) - v135) - v140) - (((v117 * p3_hat) * v112) / b_wheel_joint)) - v150) -
+                ((((v127 * p4_hat) * phi_dot) * v112) / b_wheel_joint)
             )
-            o1 = ((v187 - v158) - ((((v127 * p6_hat) * phi_dot) * v112) / b_wheel_joint))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, v158, v179)
             return _out
     except _RETRY:
         pass
@@ -2046,7 +2040,7 @@ def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     """tau with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _tau_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u0(_p0(*theta_hat)), _u6(_p6(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u11(_p11(*design)))
+        return _tau_scalar(_u5(_p5(*q)), _u5(_p5(*q_dot)), _u2(_p2(*nu)), _u3(_p3(*q_r)), _u2(_p2(*a_hat)), _u0(_p0(*theta_hat)), _u4(_p4(*p_hat)), _u2(_p2(*u_r)), _u2(_p2(*u_r_dot)), _u11(_p11(*design)))
     except _RETRY:
         return tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design).ravel().tolist()
 
@@ -2182,23 +2176,17 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v119 = v111 + v112
     v120 = nu_wheel_right_joint - v119
     o0 = (-((v109 * v114) + (v117 * v120)))
-    v126 = r_wheel_joint * r_wheel_joint
-    v127 = v109 * v126
-    v128 = v127 * v114
-    v129 = v117 * v126
-    v130 = v129 * v120
-    o1 = (-(v128 + v130))
-    v137 = b_wheel_joint * b_wheel_joint
-    v138 = (v108 * v126) / v137
-    v140 = (v116 * v126) / v137
-    o2 = (-(((gamma * v114) * (v138 - v140)) + ((gamma * v120) * (v140 - v138))))
-    o3 = ((v130 / b_wheel_joint) - (v128 / b_wheel_joint))
-    o4 = (-((v127 * v120) + (v129 * v114)))
-    o5 = (
-        (((((gamma * v113) * phi_dot) * v126) * v120) / b_wheel_joint) - (((((gamma * v119) *
-        phi_dot) * v126) * v114) / b_wheel_joint)
+    v127 = r_wheel_joint * r_wheel_joint
+    v130 = b_wheel_joint * b_wheel_joint
+    v131 = (v108 * v127) / v130
+    v133 = (v116 * v127) / v130
+    o1 = (-(((gamma * v114) * (v131 - v133)) + ((gamma * v120) * (v133 - v131))))
+    o2 = ((((v117 * v127) * v120) / b_wheel_joint) - (((v109 * v127) * v114) / b_wheel_joint))
+    o3 = (
+        (((((gamma * v113) * phi_dot) * v127) * v120) / b_wheel_joint) - (((((gamma * v119) *
+        phi_dot) * v127) * v114) / b_wheel_joint)
     )
-    return [o0, o1, o2, o3, o4, o5]
+    return [o0, o1, o2, o3]
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
@@ -2269,23 +2257,17 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v119 = v111 + v112
     v120 = nu_wheel_right_joint - v119
     o0 = (-((v109 * v114) + (v117 * v120)))
-    v126 = r_wheel_joint * r_wheel_joint
-    v127 = v109 * v126
-    v128 = v127 * v114
-    v129 = v117 * v126
-    v130 = v129 * v120
-    o1 = (-(v128 + v130))
-    v137 = b_wheel_joint * b_wheel_joint
-    v138 = (v108 * v126) / v137
-    v140 = (v116 * v126) / v137
-    o2 = (-(((gamma * v114) * (v138 - v140)) + ((gamma * v120) * (v140 - v138))))
-    o3 = ((v130 / b_wheel_joint) - (v128 / b_wheel_joint))
-    o4 = (-((v127 * v120) + (v129 * v114)))
-    o5 = (
-        (((((gamma * v113) * phi_dot) * v126) * v120) / b_wheel_joint) - (((((gamma * v119) *
-        phi_dot) * v126) * v114) / b_wheel_joint)
+    v127 = r_wheel_joint * r_wheel_joint
+    v130 = b_wheel_joint * b_wheel_joint
+    v131 = (v108 * v127) / v130
+    v133 = (v116 * v127) / v130
+    o1 = (-(((gamma * v114) * (v131 - v133)) + ((gamma * v120) * (v133 - v131))))
+    o2 = ((((v117 * v127) * v120) / b_wheel_joint) - (((v109 * v127) * v114) / b_wheel_joint))
+    o3 = (
+        (((((gamma * v113) * phi_dot) * v127) * v120) / b_wheel_joint) - (((((gamma * v119) *
+        phi_dot) * v127) * v114) / b_wheel_joint)
     )
-    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
+    return _stack([o0, o1, o2, o3], q.shape[0])
 
 
 
@@ -2313,7 +2295,7 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
         design (11): known parameters and design gains (never the unknown ones) [r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
 
 
-    Returns: array of shape (6,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot, p6_hat_dot]
+    Returns: array of shape (4,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot]
     """
     try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
         if (
@@ -2372,30 +2354,26 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v119 = v111 + v112
             v120 = nu_wheel_right_joint - v119
             o0 = (-((v109 * v114) + (v117 * v120)))
-            v126 = r_wheel_joint * r_wheel_joint
-            v127 = v109 * v126
-            v128 = v127 * v114
-            v129 = v117 * v126
-            v130 = v129 * v120
-            o1 = (-(v128 + v130))
-            v137 = b_wheel_joint * b_wheel_joint
-            v138 = (v108 * v126) / v137
-            v140 = (v116 * v126) / v137
-            o2 = (-(((gamma * v114) * (v138 - v140)) + ((gamma * v120) * (v140 - v138))))
-            o3 = ((v130 / b_wheel_joint) - (v128 / b_wheel_joint))
-            o4 = (-((v127 * v120) + (v129 * v114)))
-            o5 = (
-                (((((gamma * v113) * phi_dot) * v126) * v120) / b_wheel_joint) - (((((gamma * v119)
-                * phi_dot) * v126) * v114) / b_wheel_joint)
+            v127 = r_wheel_joint * r_wheel_joint
+            v130 = b_wheel_joint * b_wheel_joint
+            v131 = (v108 * v127) / v130
+            v133 = (v116 * v127) / v130
+            o1 = (-(((gamma * v114) * (v131 - v133)) + ((gamma * v120) * (v133 - v131))))
+            o2 = (
+                (((v117 * v127) * v120) / b_wheel_joint) - (((v109 * v127) * v114) / b_wheel_joint)
             )
-            _out = _np.empty(6)
-            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            o3 = (
+                (((((gamma * v113) * phi_dot) * v127) * v120) / b_wheel_joint) - (((((gamma * v119)
+                * phi_dot) * v127) * v114) / b_wheel_joint)
+            )
+            _out = _np.empty(4)
+            _pi4(_out, 0, o0, o1, o2, o3)
             return _out
     except _RETRY:
         pass
     return (
         _call("p_hat_dot", _p_hat_dot_groups, _p_hat_dot_scalar, _p_hat_dot_numpy, (q, q_dot, nu,
-        q_r, a_hat, u_r, u_r_dot, design), (6,))
+        q_r, a_hat, u_r, u_r_dot, design), (4,))
     )
 
 
@@ -2721,7 +2699,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre(params):
-    """The parameter-only part of closed_loop_rhs (25 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (23 values, see nhcodegen/codegen/hoist.py)."""
     (
         m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
         m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, _, gamma2, gamma, _, delta
@@ -2739,57 +2717,56 @@ def _closed_loop_rhs_pre(params):
     o7 = (v27 / v28)
     o8 = (-(v27 / v28))
     o9 = (-k_d)
-    o11 = (-(0.5 * r_wheel_joint))
-    o12 = (v27 / b_wheel_joint)
-    v44 = (2.0 * K2) * b_wheel_joint
-    o13 = (r_wheel_joint / v44)
-    o14 = (-(v27 / b_wheel_joint))
-    o15 = (-(r_wheel_joint / v44))
-    o16 = (((m_base_link * xc_base_link) * v27) / v5)
-    o17 = (-(((m_base_link * xc_base_link) * v27) / v5))
-    o18 = (-gamma)
-    o19 = (-(gamma * v27))
-    o20 = ((gamma * v27) / b_wheel_joint)
-    o21 = (-((gamma * v27) / b_wheel_joint))
-    v79 = 0.25 * (m_base_link * v27)
-    v82 = 2.0 * v28
-    v88 = 4.0 * v28
-    v92 = xc_base_link * xc_base_link
-    v98 = yc_base_link * yc_base_link
-    v104 = m_wheel_link * v27
-    v108 = (Id_wheel_link * v27) / v82
-    v111 = (I_base_link * v27) / v88
-    v119 = ((m_base_link * v27) * v92) / v88
-    v123 = ((m_base_link * v27) * v98) / v88
-    v125 = (
-        _m.sqrt((((((((Ia_wheel_link + v104) + v79) + v108) + v111) + (((m_base_link * yc_base_link)
-        * v27) / v5)) + v119) + v123))
+    o10 = (-(0.5 * r_wheel_joint))
+    o11 = (v27 / b_wheel_joint)
+    v43 = (2.0 * K2) * b_wheel_joint
+    o12 = (r_wheel_joint / v43)
+    o13 = (-(v27 / b_wheel_joint))
+    o14 = (-(r_wheel_joint / v43))
+    o15 = (((m_base_link * xc_base_link) * v27) / v5)
+    o16 = (-(((m_base_link * xc_base_link) * v27) / v5))
+    o17 = (-gamma)
+    o18 = ((gamma * v27) / b_wheel_joint)
+    o19 = (-((gamma * v27) / b_wheel_joint))
+    v75 = 0.25 * (m_base_link * v27)
+    v78 = 2.0 * v28
+    v84 = 4.0 * v28
+    v88 = xc_base_link * xc_base_link
+    v94 = yc_base_link * yc_base_link
+    v100 = m_wheel_link * v27
+    v104 = (Id_wheel_link * v27) / v78
+    v107 = (I_base_link * v27) / v84
+    v115 = ((m_base_link * v27) * v88) / v84
+    v119 = ((m_base_link * v27) * v94) / v84
+    v121 = (
+        _m.sqrt((((((((Ia_wheel_link + v100) + v75) + v104) + v107) + (((m_base_link * yc_base_link)
+        * v27) / v5)) + v115) + v119))
     )
-    v126 = (
-        ((((v79 - ((Id_wheel_link * v27) / v82)) - ((I_base_link * v27) / v88)) - (((m_base_link *
-        v27) * v92) / v88)) - (((m_base_link * v27) * v98) / v88)) / v125
+    v122 = (
+        ((((v75 - ((Id_wheel_link * v27) / v78)) - ((I_base_link * v27) / v84)) - (((m_base_link *
+        v27) * v88) / v84)) - (((m_base_link * v27) * v94) / v84)) / v121
     )
-    o23 = (1.0 / v125)
-    o24 = (
-        1.0 / (_m.sqrt(((((((((Ia_wheel_link + v104) + v79) + v108) + v111) - (((m_base_link *
-        yc_base_link) * v27) / v5)) + v119) + v123) - (v126 * v126))))
+    o21 = (1.0 / v121)
+    o22 = (
+        1.0 / (_m.sqrt(((((((((Ia_wheel_link + v100) + v75) + v104) + v107) - (((m_base_link *
+        yc_base_link) * v27) / v5)) + v115) + v119) - (v122 * v122))))
     )
     return (
-        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, v27, o11, o12, o13, o14, o15, o16, o17, o18, o19,
-        o20, o21, v126, o23, o24
+        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18, o19,
+        v122, o21, o22
     )
 
 
 def _closed_loop_rhs_core(x, ref, params, pre):
     (
         x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
-        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
+        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
     ) = x
     v_r, w_r, v_r_dot, w_r_dot = ref
     _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, _, _, delta = params
     (
         h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21, h22, h23, h24
+        h20, h21, h22
     ) = pre
     v2 = h0 * nu_wheel_left_joint
     v4 = _m.cos(phi)
@@ -2836,37 +2813,31 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v132 = v92 - v131
     v140 = v92 + v131
     v142 = (h7 * v132) + (h8 * v140)
-    v146 = h10 * v132
-    v150 = h10 * v140
-    v157 = (h11 * (x_ - x_r)) * v4
-    v161 = (h11 * (y - y_r)) * v11
-    v168 = v46 + v59
-    v173 = (
-        (((((((((h13 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p3_hat * v142)) + (v146 * p2_hat)) +
-        (v150 * p5_hat)) + v157) + v161) + ((h12 * v132) * p4_hat)) + (((h12 * v168) * p6_hat) *
+    v148 = (h10 * (x_ - x_r)) * v4
+    v152 = (h10 * (y - y_r)) * v11
+    v159 = v46 + v59
+    v168 = (
+        ((((((((h12 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p2_hat * v142)) + v148) + v152) +
+        ((h11 * v132) * p3_hat)) + (((h11 * v159) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
+        * v20)
+    )
+    v170 = v168 * h21
+    v174 = nu_wheel_right_joint - v159
+    v181 = (h7 * v140) + (h8 * v132)
+    v197 = (
+        ((((((((h14 * v27) + (h9 * v174)) + (v140 * p1_hat)) + (p2_hat * v181)) + v148) + v152) +
+        ((h13 * v140) * p3_hat)) + (((h13 * v60) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
         v20)
     )
-    v179 = (v173 + ((h16 * nu_wheel_right_joint) * v20)) * h23
-    v183 = nu_wheel_right_joint - v168
-    v190 = (h7 * v140) + (h8 * v132)
-    v206 = (
-        (((((((((h15 * v27) + (h9 * v183)) + (v140 * p1_hat)) + (p3_hat * v190)) + (v146 * p5_hat))
-        + (v150 * p2_hat)) + v157) + v161) + ((h14 * v140) * p4_hat)) + (((h14 * v60) * p6_hat) *
-        v20)
-    )
-    v215 = (((v206 + ((h17 * nu_wheel_left_joint) * v20)) - (h22 * v179)) * h24) * h24
-    o5 = ((v179 - (h22 * v215)) * h23)
-    o12 = (((h18 * v132) * v61) + ((h18 * v140) * v183))
-    v234 = h19 * v132
-    v236 = h19 * v140
-    o13 = ((v234 * v61) + (v236 * v183))
-    o14 = (((h18 * v61) * v142) + ((h18 * v183) * v190))
-    o15 = (((h20 * v140) * v183) + ((h21 * v132) * v61))
-    o16 = ((v234 * v183) + (v236 * v61))
-    o17 = ((((h20 * v60) * v20) * v183) + (((h21 * v168) * v20) * v61))
+    v202 = ((v197 - (h20 * v170)) * h22) * h22
+    o5 = ((v170 - (h20 * v202)) * h21)
+    o12 = (((h17 * v132) * v61) + ((h17 * v140) * v174))
+    o13 = (((h17 * v61) * v142) + ((h17 * v174) * v181))
+    o14 = (((h18 * v140) * v174) + ((h19 * v132) * v61))
+    o15 = ((((h18 * v60) * v20) * v174) + (((h19 * v159) * v20) * v61))
     return [
-        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v215, v69, v76, w_r, v66, v112,
-        o12, o13, o14, o15, o16, o17
+        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v202, v69, v76, w_r, v66, v112,
+        o12, o13, o14, o15
     ]
 
 
@@ -2903,44 +2874,43 @@ def _closed_loop_rhs_pre_numpy(params):
     o7 = (v27 / v28)
     o8 = (-(v27 / v28))
     o9 = (-k_d)
-    o11 = (-(0.5 * r_wheel_joint))
-    o12 = (v27 / b_wheel_joint)
-    v44 = (2.0 * K2) * b_wheel_joint
-    o13 = (r_wheel_joint / v44)
-    o14 = (-(v27 / b_wheel_joint))
-    o15 = (-(r_wheel_joint / v44))
-    o16 = (((m_base_link * xc_base_link) * v27) / v5)
-    o17 = (-(((m_base_link * xc_base_link) * v27) / v5))
-    o18 = (-gamma)
-    o19 = (-(gamma * v27))
-    o20 = ((gamma * v27) / b_wheel_joint)
-    o21 = (-((gamma * v27) / b_wheel_joint))
-    v79 = 0.25 * (m_base_link * v27)
-    v82 = 2.0 * v28
-    v88 = 4.0 * v28
-    v92 = xc_base_link * xc_base_link
-    v98 = yc_base_link * yc_base_link
-    v104 = m_wheel_link * v27
-    v108 = (Id_wheel_link * v27) / v82
-    v111 = (I_base_link * v27) / v88
-    v119 = ((m_base_link * v27) * v92) / v88
-    v123 = ((m_base_link * v27) * v98) / v88
-    v125 = (
-        _np.sqrt((((((((Ia_wheel_link + v104) + v79) + v108) + v111) + (((m_base_link *
-        yc_base_link) * v27) / v5)) + v119) + v123))
+    o10 = (-(0.5 * r_wheel_joint))
+    o11 = (v27 / b_wheel_joint)
+    v43 = (2.0 * K2) * b_wheel_joint
+    o12 = (r_wheel_joint / v43)
+    o13 = (-(v27 / b_wheel_joint))
+    o14 = (-(r_wheel_joint / v43))
+    o15 = (((m_base_link * xc_base_link) * v27) / v5)
+    o16 = (-(((m_base_link * xc_base_link) * v27) / v5))
+    o17 = (-gamma)
+    o18 = ((gamma * v27) / b_wheel_joint)
+    o19 = (-((gamma * v27) / b_wheel_joint))
+    v75 = 0.25 * (m_base_link * v27)
+    v78 = 2.0 * v28
+    v84 = 4.0 * v28
+    v88 = xc_base_link * xc_base_link
+    v94 = yc_base_link * yc_base_link
+    v100 = m_wheel_link * v27
+    v104 = (Id_wheel_link * v27) / v78
+    v107 = (I_base_link * v27) / v84
+    v115 = ((m_base_link * v27) * v88) / v84
+    v119 = ((m_base_link * v27) * v94) / v84
+    v121 = (
+        _np.sqrt((((((((Ia_wheel_link + v100) + v75) + v104) + v107) + (((m_base_link *
+        yc_base_link) * v27) / v5)) + v115) + v119))
     )
-    v126 = (
-        ((((v79 - ((Id_wheel_link * v27) / v82)) - ((I_base_link * v27) / v88)) - (((m_base_link *
-        v27) * v92) / v88)) - (((m_base_link * v27) * v98) / v88)) / v125
+    v122 = (
+        ((((v75 - ((Id_wheel_link * v27) / v78)) - ((I_base_link * v27) / v84)) - (((m_base_link *
+        v27) * v88) / v84)) - (((m_base_link * v27) * v94) / v84)) / v121
     )
-    o23 = (1.0 / v125)
-    o24 = (
-        1.0 / (_np.sqrt(((((((((Ia_wheel_link + v104) + v79) + v108) + v111) - (((m_base_link *
-        yc_base_link) * v27) / v5)) + v119) + v123) - (v126 * v126))))
+    o21 = (1.0 / v121)
+    o22 = (
+        1.0 / (_np.sqrt(((((((((Ia_wheel_link + v100) + v75) + v104) + v107) - (((m_base_link *
+        yc_base_link) * v27) / v5)) + v115) + v119) - (v122 * v122))))
     )
     return (
-        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, v27, o11, o12, o13, o14, o15, o16, o17, o18,
-        o19, o20, o21, v126, o23, o24], params.shape[0])
+        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
+        o19, v122, o21, o22], params.shape[0])
     )
 
 
@@ -2959,8 +2929,6 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     p2_hat = x[:, 13]
     p3_hat = x[:, 14]
     p4_hat = x[:, 15]
-    p5_hat = x[:, 16]
-    p6_hat = x[:, 17]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     v_r_dot = ref[:, 2]
@@ -2992,8 +2960,6 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     h20 = pre[:, 20]
     h21 = pre[:, 21]
     h22 = pre[:, 22]
-    h23 = pre[:, 23]
-    h24 = pre[:, 24]
     v2 = h0 * nu_wheel_left_joint
     v4 = _np.cos(phi)
     v7 = h0 * nu_wheel_right_joint
@@ -3039,37 +3005,31 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v132 = v92 - v131
     v140 = v92 + v131
     v142 = (h7 * v132) + (h8 * v140)
-    v146 = h10 * v132
-    v150 = h10 * v140
-    v157 = (h11 * (x_ - x_r)) * v4
-    v161 = (h11 * (y - y_r)) * v11
-    v168 = v46 + v59
-    v173 = (
-        (((((((((h13 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p3_hat * v142)) + (v146 * p2_hat)) +
-        (v150 * p5_hat)) + v157) + v161) + ((h12 * v132) * p4_hat)) + (((h12 * v168) * p6_hat) *
+    v148 = (h10 * (x_ - x_r)) * v4
+    v152 = (h10 * (y - y_r)) * v11
+    v159 = v46 + v59
+    v168 = (
+        ((((((((h12 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p2_hat * v142)) + v148) + v152) +
+        ((h11 * v132) * p3_hat)) + (((h11 * v159) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
+        * v20)
+    )
+    v170 = v168 * h21
+    v174 = nu_wheel_right_joint - v159
+    v181 = (h7 * v140) + (h8 * v132)
+    v197 = (
+        ((((((((h14 * v27) + (h9 * v174)) + (v140 * p1_hat)) + (p2_hat * v181)) + v148) + v152) +
+        ((h13 * v140) * p3_hat)) + (((h13 * v60) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
         v20)
     )
-    v179 = (v173 + ((h16 * nu_wheel_right_joint) * v20)) * h23
-    v183 = nu_wheel_right_joint - v168
-    v190 = (h7 * v140) + (h8 * v132)
-    v206 = (
-        (((((((((h15 * v27) + (h9 * v183)) + (v140 * p1_hat)) + (p3_hat * v190)) + (v146 * p5_hat))
-        + (v150 * p2_hat)) + v157) + v161) + ((h14 * v140) * p4_hat)) + (((h14 * v60) * p6_hat) *
-        v20)
-    )
-    v215 = (((v206 + ((h17 * nu_wheel_left_joint) * v20)) - (h22 * v179)) * h24) * h24
-    o5 = ((v179 - (h22 * v215)) * h23)
-    o12 = (((h18 * v132) * v61) + ((h18 * v140) * v183))
-    v234 = h19 * v132
-    v236 = h19 * v140
-    o13 = ((v234 * v61) + (v236 * v183))
-    o14 = (((h18 * v61) * v142) + ((h18 * v183) * v190))
-    o15 = (((h20 * v140) * v183) + ((h21 * v132) * v61))
-    o16 = ((v234 * v183) + (v236 * v61))
-    o17 = ((((h20 * v60) * v20) * v183) + (((h21 * v168) * v20) * v61))
+    v202 = ((v197 - (h20 * v170)) * h22) * h22
+    o5 = ((v170 - (h20 * v202)) * h21)
+    o12 = (((h17 * v132) * v61) + ((h17 * v140) * v174))
+    o13 = (((h17 * v61) * v142) + ((h17 * v174) * v181))
+    o14 = (((h18 * v140) * v174) + ((h19 * v132) * v61))
+    o15 = ((((h18 * v60) * v20) * v174) + (((h19 * v159) * v20) * v61))
     return (
-        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v215, v69, v76, w_r,
-        v66, v112, o12, o13, o14, o15, o16, o17], x.shape[0])
+        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v202, v69, v76, w_r,
+        v66, v112, o12, o13, o14, o15], x.shape[0])
     )
 
 
@@ -3088,21 +3048,21 @@ def _closed_loop_rhs_remember(key):
     return memo
 
 
-_closed_loop_rhs_groups = (("x", 18), ("ref", 4), ("params", 18), )
+_closed_loop_rhs_groups = (("x", 16), ("ref", 4), ("params", 18), )
 
 
 def closed_loop_rhs(x, ref, params):
     """the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (18): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        x (16): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
         params (18): true physical parameters, then the design parameters [m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint, m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
 
 
-    Returns: array of shape (18,)
+    Returns: array of shape (16,)
     """
     try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
@@ -3113,13 +3073,13 @@ def closed_loop_rhs(x, ref, params):
                 memo = _closed_loop_rhs_remember(key)
             (
                 x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
-            ) = _u18(x)
+                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u16(x)
             v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
             _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, _, _, delta = memo[1]
             (
                 h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21, h22, h23, h24
+                h19, h20, h21, h22
             ) = memo[2]
             v2 = h0 * nu_wheel_left_joint
             v4 = _m.cos(phi)
@@ -3166,45 +3126,39 @@ def closed_loop_rhs(x, ref, params):
             v132 = v92 - v131
             v140 = v92 + v131
             v142 = (h7 * v132) + (h8 * v140)
-            v146 = h10 * v132
-            v150 = h10 * v140
-            v157 = (h11 * (x_ - x_r)) * v4
-            v161 = (h11 * (y - y_r)) * v11
-            v168 = v46 + v59
-            v173 = (
-                (((((((((h13 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p3_hat * v142)) + (v146 *
-                p2_hat)) + (v150 * p5_hat)) + v157) + v161) + ((h12 * v132) * p4_hat)) + (((h12 *
-                v168) * p6_hat) * v20)
+            v148 = (h10 * (x_ - x_r)) * v4
+            v152 = (h10 * (y - y_r)) * v11
+            v159 = v46 + v59
+            v168 = (
+                ((((((((h12 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p2_hat * v142)) + v148) +
+                v152) + ((h11 * v132) * p3_hat)) + (((h11 * v159) * p4_hat) * v20)) + ((h15 *
+                nu_wheel_right_joint) * v20)
             )
-            v179 = (v173 + ((h16 * nu_wheel_right_joint) * v20)) * h23
-            v183 = nu_wheel_right_joint - v168
-            v190 = (h7 * v140) + (h8 * v132)
-            v206 = (
-                (((((((((h15 * v27) + (h9 * v183)) + (v140 * p1_hat)) + (p3_hat * v190)) + (v146 *
-                p5_hat)) + (v150 * p2_hat)) + v157) + v161) + ((h14 * v140) * p4_hat)) + (((h14 *
-                v60) * p6_hat) * v20)
+            v170 = v168 * h21
+            v174 = nu_wheel_right_joint - v159
+            v181 = (h7 * v140) + (h8 * v132)
+            v197 = (
+                ((((((((h14 * v27) + (h9 * v174)) + (v140 * p1_hat)) + (p2_hat * v181)) + v148) +
+                v152) + ((h13 * v140) * p3_hat)) + (((h13 * v60) * p4_hat) * v20)) + ((h16 *
+                nu_wheel_left_joint) * v20)
             )
-            v215 = (((v206 + ((h17 * nu_wheel_left_joint) * v20)) - (h22 * v179)) * h24) * h24
-            o5 = ((v179 - (h22 * v215)) * h23)
-            o12 = (((h18 * v132) * v61) + ((h18 * v140) * v183))
-            v234 = h19 * v132
-            v236 = h19 * v140
-            o13 = ((v234 * v61) + (v236 * v183))
-            o14 = (((h18 * v61) * v142) + ((h18 * v183) * v190))
-            o15 = (((h20 * v140) * v183) + ((h21 * v132) * v61))
-            o16 = ((v234 * v183) + (v236 * v61))
-            o17 = ((((h20 * v60) * v20) * v183) + (((h21 * v168) * v20) * v61))
-            _out = _np.empty(18)
-            _pi18(
-                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v215, v69,
-                v76, w_r, v66, v112, o12, o13, o14, o15, o16, o17
+            v202 = ((v197 - (h20 * v170)) * h22) * h22
+            o5 = ((v170 - (h20 * v202)) * h21)
+            o12 = (((h17 * v132) * v61) + ((h17 * v140) * v174))
+            o13 = (((h17 * v61) * v142) + ((h17 * v174) * v181))
+            o14 = (((h18 * v140) * v174) + ((h19 * v132) * v61))
+            o15 = ((((h18 * v60) * v20) * v174) + (((h19 * v159) * v20) * v61))
+            _out = _np.empty(16)
+            _pi16(
+                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v202, v69,
+                v76, w_r, v66, v112, o12, o13, o14, o15
             )
             return _out
     except _RETRY:
         pass
     return (
         _call("closed_loop_rhs", _closed_loop_rhs_groups, _closed_loop_rhs_scalar,
-        _closed_loop_rhs_numpy, (x, ref, params), (18,))
+        _closed_loop_rhs_numpy, (x, ref, params), (16,))
     )
 
 
@@ -3216,7 +3170,7 @@ def _closed_loop_rhs_lists(x, ref, params):
         memo = _closed_loop_rhs_memo[0]
         if key != memo[0]:
             memo = _closed_loop_rhs_remember(key)
-        return _closed_loop_rhs_core(_u18(_p18(*x)), _u4(_p4(*ref)), memo[1], memo[2])
+        return _closed_loop_rhs_core(_u16(_p16(*x)), _u4(_p4(*ref)), memo[1], memo[2])
     except _RETRY:
         return closed_loop_rhs(x, ref, params).ravel().tolist()
 
@@ -3230,7 +3184,7 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 def _closed_loop_outputs_scalar(x, ref, params):
     (
         x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
-        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
+        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
     ) = x
     v_r, w_r, v_r_dot, w_r_dot = ref
     (
@@ -3283,61 +3237,56 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v143 = v93 + v134
     v145 = (v143 * v139) / v141
     v150 = nu_wheel_left_joint - v40
-    v164 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v169 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v175 = (
-        (((((((v135 * p1_hat) + (p3_hat * (v142 - v145))) - (k_d * v150)) + ((v135 * p2_hat) *
-        v139)) + ((v143 * p5_hat) * v139)) - v164) - v169) + (((v135 * p4_hat) * v139) /
+    v156 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v161 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v171 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
+    v178 = (
+        (((((((v135 * p1_hat) + (p2_hat * (v142 - v145))) - (k_d * v150)) - v156) - v161) + (((v135
+        * p3_hat) * v139) / b_wheel_joint)) + v171) + ((((v42 * p4_hat) * v67) * v139) /
         b_wheel_joint)
     )
-    v179 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
-    o5 = ((v175 + v179) + ((((v42 * p6_hat) * v67) * v139) / b_wheel_joint))
-    v192 = nu_wheel_right_joint - v42
-    v206 = (
-        (((((((v143 * p1_hat) + (p3_hat * (v145 - v142))) - (k_d * v192)) + ((v135 * p5_hat) *
-        v139)) + ((v143 * p2_hat) * v139)) - v164) - v169) - (((v143 * p4_hat) * v139) /
+    v184 = nu_wheel_right_joint - v42
+    v198 = (
+        (((((((v143 * p1_hat) + (p2_hat * (v145 - v142))) - (k_d * v184)) - v156) - v161) - (((v143
+        * p3_hat) * v139) / b_wheel_joint)) - v171) - ((((v40 * p4_hat) * v67) * v139) /
         b_wheel_joint)
     )
-    o6 = ((v206 - v179) - ((((v40 * p6_hat) * v67) * v139) / b_wheel_joint))
-    v224_ = (p1_hat - Ia_wheel_link)
-    v232 = xc_base_link * xc_base_link
-    v236 = yc_base_link * yc_base_link
-    v241_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
-        (m_base_link * v236)))
+    v215 = xc_base_link * xc_base_link
+    v219 = yc_base_link * yc_base_link
+    v226_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v215)) +
+        (m_base_link * v219)) - (m_base_link * v141)))
     )
-    v243 = m_base_link * yc_base_link
-    v246_ = (p4_hat - (0.5 * v243))
-    v248 = 0.25 * m_base_link
-    v250_ = (p5_hat - v248)
-    v255_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v260_ = ((p2_hat - m_wheel_link) - v248)
-    v265 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((((v224_ * v224_) +
-        (v241_ * v241_)) + (v246_ * v246_)) + (v250_ * v250_)) + (v255_ * v255_)) + (v260_ * v260_))
-        / (2.0 * gamma))
+    v227 = m_base_link * yc_base_link
+    v230_ = (p3_hat - (0.5 * v227))
+    v235_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v240 = m_wheel_link * v139
+    v242 = m_base_link * v139
+    v245_ = (((p1_hat - Ia_wheel_link) - v240) - (0.5 * v242))
+    v250 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v226_ * v226_) +
+        (v230_ * v230_)) + (v235_ * v235_)) + (v245_ * v245_)) / (2.0 * gamma))
     )
-    v268 = m_base_link * v139
-    v269 = 0.25 * v268
-    v273 = (Id_wheel_link * v139) / (2.0 * v141)
-    v277 = 4.0 * v141
-    v278 = (I_base_link * v139) / v277
-    v279 = (((Ia_wheel_link + (m_wheel_link * v139)) + v269) + v273) + v278
-    v281 = (v243 * v139) / v64
-    v284 = (v268 * v232) / v277
-    v287 = (v268 * v236) / v277
-    v293 = (((v269 - v273) - v278) - v284) - v287
-    v307 = (
-        (v265 + (0.5 * (v150 * ((v150 * (((v279 + v281) + v284) + v287)) + (v192 * v293))))) + (0.5
-        * (v192 * ((v150 * v293) + (v192 * (((v279 - v281) + v284) + v287)))))
+    v252 = 0.25 * v242
+    v256 = (Id_wheel_link * v139) / (2.0 * v141)
+    v260 = 4.0 * v141
+    v261 = (I_base_link * v139) / v260
+    v262 = (((Ia_wheel_link + v240) + v252) + v256) + v261
+    v264 = (v227 * v139) / v64
+    v267 = (v242 * v215) / v260
+    v270 = (v242 * v219) / v260
+    v276 = (((v252 - v256) - v261) - v267) - v270
+    v290 = (
+        (v250 + (0.5 * (v150 * ((v150 * (((v262 + v264) + v267) + v270)) + (v184 * v276))))) + (0.5
+        * (v184 * ((v150 * v276) + (v184 * (((v262 - v264) + v267) + v270)))))
     )
-    v310_ = (a1_hat - (1.0 / r_wheel_joint))
-    v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+    v293_ = (a1_hat - (1.0 / r_wheel_joint))
+    v300_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
     o7 = (
-        (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v317_ *
-        v317_)) / (v64 * gamma2))
+        (v290 + ((r_wheel_joint * (v293_ * v293_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v300_ *
+        v300_)) / (v64 * gamma2))
     )
-    return [v11, v15, o2, v40, v42, o5, o6, o7]
+    return [v11, v15, o2, v40, v42, v178, v198, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -3355,8 +3304,6 @@ def _closed_loop_outputs_numpy(x, ref, params):
     p2_hat = x[:, 13]
     p3_hat = x[:, 14]
     p4_hat = x[:, 15]
-    p5_hat = x[:, 16]
-    p6_hat = x[:, 17]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     v_r_dot = ref[:, 2]
@@ -3424,72 +3371,67 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v143 = v93 + v134
     v145 = (v143 * v139) / v141
     v150 = nu_wheel_left_joint - v40
-    v164 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v169 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v175 = (
-        (((((((v135 * p1_hat) + (p3_hat * (v142 - v145))) - (k_d * v150)) + ((v135 * p2_hat) *
-        v139)) + ((v143 * p5_hat) * v139)) - v164) - v169) + (((v135 * p4_hat) * v139) /
+    v156 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v161 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v171 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
+    v178 = (
+        (((((((v135 * p1_hat) + (p2_hat * (v142 - v145))) - (k_d * v150)) - v156) - v161) + (((v135
+        * p3_hat) * v139) / b_wheel_joint)) + v171) + ((((v42 * p4_hat) * v67) * v139) /
         b_wheel_joint)
     )
-    v179 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
-    o5 = ((v175 + v179) + ((((v42 * p6_hat) * v67) * v139) / b_wheel_joint))
-    v192 = nu_wheel_right_joint - v42
-    v206 = (
-        (((((((v143 * p1_hat) + (p3_hat * (v145 - v142))) - (k_d * v192)) + ((v135 * p5_hat) *
-        v139)) + ((v143 * p2_hat) * v139)) - v164) - v169) - (((v143 * p4_hat) * v139) /
+    v184 = nu_wheel_right_joint - v42
+    v198 = (
+        (((((((v143 * p1_hat) + (p2_hat * (v145 - v142))) - (k_d * v184)) - v156) - v161) - (((v143
+        * p3_hat) * v139) / b_wheel_joint)) - v171) - ((((v40 * p4_hat) * v67) * v139) /
         b_wheel_joint)
     )
-    o6 = ((v206 - v179) - ((((v40 * p6_hat) * v67) * v139) / b_wheel_joint))
-    v224_ = (p1_hat - Ia_wheel_link)
-    v232 = xc_base_link * xc_base_link
-    v236 = yc_base_link * yc_base_link
-    v241_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
-        (m_base_link * v236)))
+    v215 = xc_base_link * xc_base_link
+    v219 = yc_base_link * yc_base_link
+    v226_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v215)) +
+        (m_base_link * v219)) - (m_base_link * v141)))
     )
-    v243 = m_base_link * yc_base_link
-    v246_ = (p4_hat - (0.5 * v243))
-    v248 = 0.25 * m_base_link
-    v250_ = (p5_hat - v248)
-    v255_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v260_ = ((p2_hat - m_wheel_link) - v248)
-    v265 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((((v224_ * v224_) +
-        (v241_ * v241_)) + (v246_ * v246_)) + (v250_ * v250_)) + (v255_ * v255_)) + (v260_ * v260_))
-        / (2.0 * gamma))
+    v227 = m_base_link * yc_base_link
+    v230_ = (p3_hat - (0.5 * v227))
+    v235_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v240 = m_wheel_link * v139
+    v242 = m_base_link * v139
+    v245_ = (((p1_hat - Ia_wheel_link) - v240) - (0.5 * v242))
+    v250 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v226_ * v226_) +
+        (v230_ * v230_)) + (v235_ * v235_)) + (v245_ * v245_)) / (2.0 * gamma))
     )
-    v268 = m_base_link * v139
-    v269 = 0.25 * v268
-    v273 = (Id_wheel_link * v139) / (2.0 * v141)
-    v277 = 4.0 * v141
-    v278 = (I_base_link * v139) / v277
-    v279 = (((Ia_wheel_link + (m_wheel_link * v139)) + v269) + v273) + v278
-    v281 = (v243 * v139) / v64
-    v284 = (v268 * v232) / v277
-    v287 = (v268 * v236) / v277
-    v293 = (((v269 - v273) - v278) - v284) - v287
-    v307 = (
-        (v265 + (0.5 * (v150 * ((v150 * (((v279 + v281) + v284) + v287)) + (v192 * v293))))) + (0.5
-        * (v192 * ((v150 * v293) + (v192 * (((v279 - v281) + v284) + v287)))))
+    v252 = 0.25 * v242
+    v256 = (Id_wheel_link * v139) / (2.0 * v141)
+    v260 = 4.0 * v141
+    v261 = (I_base_link * v139) / v260
+    v262 = (((Ia_wheel_link + v240) + v252) + v256) + v261
+    v264 = (v227 * v139) / v64
+    v267 = (v242 * v215) / v260
+    v270 = (v242 * v219) / v260
+    v276 = (((v252 - v256) - v261) - v267) - v270
+    v290 = (
+        (v250 + (0.5 * (v150 * ((v150 * (((v262 + v264) + v267) + v270)) + (v184 * v276))))) + (0.5
+        * (v184 * ((v150 * v276) + (v184 * (((v262 - v264) + v267) + v270)))))
     )
-    v310_ = (a1_hat - (1.0 / r_wheel_joint))
-    v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+    v293_ = (a1_hat - (1.0 / r_wheel_joint))
+    v300_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
     o7 = (
-        (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v317_ *
-        v317_)) / (v64 * gamma2))
+        (v290 + ((r_wheel_joint * (v293_ * v293_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v300_ *
+        v300_)) / (v64 * gamma2))
     )
-    return _stack([v11, v15, o2, v40, v42, o5, o6, o7], x.shape[0])
+    return _stack([v11, v15, o2, v40, v42, v178, v198, o7], x.shape[0])
 
 
 
-_closed_loop_outputs_groups = (("x", 18), ("ref", 4), ("params", 18), )
+_closed_loop_outputs_groups = (("x", 16), ("ref", 4), ("params", 18), )
 
 
 def closed_loop_outputs(x, ref, params):
     """signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (18): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        x (16): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
@@ -3503,8 +3445,8 @@ def closed_loop_outputs(x, ref, params):
 
             (
                 x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
-            ) = _u18(x)
+                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u16(x)
             v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
             (
                 m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
@@ -3557,62 +3499,57 @@ def closed_loop_outputs(x, ref, params):
             v143 = v93 + v134
             v145 = (v143 * v139) / v141
             v150 = nu_wheel_left_joint - v40
-            v164 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-            v169 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-            v175 = (
-                (((((((v135 * p1_hat) + (p3_hat * (v142 - v145))) - (k_d * v150)) + ((v135 * p2_hat)
-                * v139)) + ((v143 * p5_hat) * v139)) - v164) - v169) + (((v135 * p4_hat) * v139) /
-                b_wheel_joint)
+            v156 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+            v161 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+            v171 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
+            v178 = (
+                (((((((v135 * p1_hat) + (p2_hat * (v142 - v145))) - (k_d * v150)) - v156) - v161) +
+                (((v135 * p3_hat) * v139) / b_wheel_joint)) + v171) + ((((v42 * p4_hat) * v67) *
+                v139) / b_wheel_joint)
             )
-            v179 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
-            o5 = ((v175 + v179) + ((((v42 * p6_hat) * v67) * v139) / b_wheel_joint))
-            v192 = nu_wheel_right_joint - v42
-            v206 = (
-                (((((((v143 * p1_hat) + (p3_hat * (v145 - v142))) - (k_d * v192)) + ((v135 * p5_hat)
-                * v139)) + ((v143 * p2_hat) * v139)) - v164) - v169) - (((v143 * p4_hat) * v139) /
-                b_wheel_joint)
+            v184 = nu_wheel_right_joint - v42
+            v198 = (
+                (((((((v143 * p1_hat) + (p2_hat * (v145 - v142))) - (k_d * v184)) - v156) - v161) -
+                (((v143 * p3_hat) * v139) / b_wheel_joint)) - v171) - ((((v40 * p4_hat) * v67) *
+                v139) / b_wheel_joint)
             )
-            o6 = ((v206 - v179) - ((((v40 * p6_hat) * v67) * v139) / b_wheel_joint))
-            v224_ = (p1_hat - Ia_wheel_link)
-            v232 = xc_base_link * xc_base_link
-            v236 = yc_base_link * yc_base_link
-            v241_ = (
-                p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
-                (m_base_link * v236)))
+            v215 = xc_base_link * xc_base_link
+            v219 = yc_base_link * yc_base_link
+            v226_ = (
+                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v215)) +
+                (m_base_link * v219)) - (m_base_link * v141)))
             )
-            v243 = m_base_link * yc_base_link
-            v246_ = (p4_hat - (0.5 * v243))
-            v248 = 0.25 * m_base_link
-            v250_ = (p5_hat - v248)
-            v255_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-            v260_ = ((p2_hat - m_wheel_link) - v248)
-            v265 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((((v224_ *
-                v224_) + (v241_ * v241_)) + (v246_ * v246_)) + (v250_ * v250_)) + (v255_ * v255_)) +
-                (v260_ * v260_)) / (2.0 * gamma))
+            v227 = m_base_link * yc_base_link
+            v230_ = (p3_hat - (0.5 * v227))
+            v235_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+            v240 = m_wheel_link * v139
+            v242 = m_base_link * v139
+            v245_ = (((p1_hat - Ia_wheel_link) - v240) - (0.5 * v242))
+            v250 = (
+                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v226_ *
+                v226_) + (v230_ * v230_)) + (v235_ * v235_)) + (v245_ * v245_)) / (2.0 * gamma))
             )
-            v268 = m_base_link * v139
-            v269 = 0.25 * v268
-            v273 = (Id_wheel_link * v139) / (2.0 * v141)
-            v277 = 4.0 * v141
-            v278 = (I_base_link * v139) / v277
-            v279 = (((Ia_wheel_link + (m_wheel_link * v139)) + v269) + v273) + v278
-            v281 = (v243 * v139) / v64
-            v284 = (v268 * v232) / v277
-            v287 = (v268 * v236) / v277
-            v293 = (((v269 - v273) - v278) - v284) - v287
-            v307 = (
-                (v265 + (0.5 * (v150 * ((v150 * (((v279 + v281) + v284) + v287)) + (v192 * v293)))))
-                + (0.5 * (v192 * ((v150 * v293) + (v192 * (((v279 - v281) + v284) + v287)))))
+            v252 = 0.25 * v242
+            v256 = (Id_wheel_link * v139) / (2.0 * v141)
+            v260 = 4.0 * v141
+            v261 = (I_base_link * v139) / v260
+            v262 = (((Ia_wheel_link + v240) + v252) + v256) + v261
+            v264 = (v227 * v139) / v64
+            v267 = (v242 * v215) / v260
+            v270 = (v242 * v219) / v260
+            v276 = (((v252 - v256) - v261) - v267) - v270
+            v290 = (
+                (v250 + (0.5 * (v150 * ((v150 * (((v262 + v264) + v267) + v270)) + (v184 * v276)))))
+                + (0.5 * (v184 * ((v150 * v276) + (v184 * (((v262 - v264) + v267) + v270)))))
             )
-            v310_ = (a1_hat - (1.0 / r_wheel_joint))
-            v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+            v293_ = (a1_hat - (1.0 / r_wheel_joint))
+            v300_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
             o7 = (
-                (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint *
-                (v317_ * v317_)) / (v64 * gamma2))
+                (v290 + ((r_wheel_joint * (v293_ * v293_)) / (2.0 * gamma1))) + ((r_wheel_joint *
+                (v300_ * v300_)) / (v64 * gamma2))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v40, v42, o5, o6, o7)
+            _pi8(_out, 0, v11, v15, o2, v40, v42, v178, v198, o7)
             return _out
     except _RETRY:
         pass
@@ -3626,7 +3563,7 @@ def _closed_loop_outputs_lists(x, ref, params):
     """closed_loop_outputs with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _closed_loop_outputs_scalar(_u18(_p18(*x)), _u4(_p4(*ref)), _u18(_p18(*params)))
+        return _closed_loop_outputs_scalar(_u16(_p16(*x)), _u4(_p4(*ref)), _u18(_p18(*params)))
     except _RETRY:
         return closed_loop_outputs(x, ref, params).ravel().tolist()
 
@@ -3640,7 +3577,7 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 def _V2_scalar(x, ref, params):
     (
         x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
-        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
+        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
     ) = x
     v_r, w_r, _, _ = ref
     (
@@ -3655,50 +3592,47 @@ def _V2_scalar(x, ref, params):
     v17 = (v9 * v5) - (v3 * v10)
     v23 = phi - phi_r
     v24 = _m.cos(v23)
-    v32_ = (p1_hat - Ia_wheel_link)
-    v41 = xc_base_link * xc_base_link
-    v45 = yc_base_link * yc_base_link
+    v37 = xc_base_link * xc_base_link
+    v41 = yc_base_link * yc_base_link
+    v45 = b_wheel_joint * b_wheel_joint
     v50_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v41)) +
-        (m_base_link * v45)))
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
+        (m_base_link * v41)) - (m_base_link * v45)))
     )
-    v53 = m_base_link * yc_base_link
-    v56_ = (p4_hat - (0.5 * v53))
-    v59 = 0.25 * m_base_link
-    v61_ = (p5_hat - v59)
-    v67_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v73_ = ((p2_hat - m_wheel_link) - v59)
-    v78 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((((v32_ * v32_) +
-        (v50_ * v50_)) + (v56_ * v56_)) + (v61_ * v61_)) + (v67_ * v67_)) + (v73_ * v73_)) / (2.0 *
-        gamma))
+    v52 = m_base_link * yc_base_link
+    v55_ = (p3_hat - (0.5 * v52))
+    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v68 = r_wheel_joint * r_wheel_joint
+    v69 = m_wheel_link * v68
+    v71 = m_base_link * v68
+    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
+    v87 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v97 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+    v99 = nu_wheel_left_joint - (v87 - v97)
+    v101 = 0.25 * v71
+    v105 = (Id_wheel_link * v68) / (2.0 * v45)
+    v109 = 4.0 * v45
+    v110 = (I_base_link * v68) / v109
+    v111 = (((Ia_wheel_link + v69) + v101) + v105) + v110
+    v113 = 2.0 * b_wheel_joint
+    v114 = (v52 * v68) / v113
+    v117 = (v71 * v37) / v109
+    v120 = (v71 * v41) / v109
+    v125 = nu_wheel_right_joint - (v87 + v97)
+    v129 = (((v101 - v105) - v110) - v117) - v120
+    v134 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
+        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v99 * ((v99 *
+        (((v111 + v114) + v117) + v120)) + (v125 * v129))))
     )
-    v86 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v96 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v98 = nu_wheel_left_joint - (v86 - v96)
-    v100 = r_wheel_joint * r_wheel_joint
-    v103 = m_base_link * v100
-    v104 = 0.25 * v103
-    v108 = b_wheel_joint * b_wheel_joint
-    v110 = (Id_wheel_link * v100) / (2.0 * v108)
-    v114 = 4.0 * v108
-    v115 = (I_base_link * v100) / v114
-    v116 = (((Ia_wheel_link + (m_wheel_link * v100)) + v104) + v110) + v115
-    v118 = 2.0 * b_wheel_joint
-    v119 = (v53 * v100) / v118
-    v122 = (v103 * v41) / v114
-    v125 = (v103 * v45) / v114
-    v130 = nu_wheel_right_joint - (v86 + v96)
-    v134 = (((v104 - v110) - v115) - v122) - v125
-    v151_ = (a1_hat - (1.0 / r_wheel_joint))
-    v156 = (
-        ((v78 + (0.5 * (v98 * ((v98 * (((v116 + v119) + v122) + v125)) + (v130 * v134))))) + (0.5 *
-        (v130 * ((v98 * v134) + (v130 * (((v116 - v119) + v122) + v125)))))) + ((r_wheel_joint *
-        (v151_ * v151_)) / (2.0 * gamma1))
+    v146_ = (a1_hat - (1.0 / r_wheel_joint))
+    v154_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+    v159 = (
+        ((v134 + (0.5 * (v125 * ((v99 * v129) + (v125 * (((v111 - v114) + v117) + v120)))))) +
+        ((r_wheel_joint * (v146_ * v146_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v154_ * v154_)) /
+        (v113 * gamma2))
     )
-    v159_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    o0 = (v156 + ((r_wheel_joint * (v159_ * v159_)) / (v118 * gamma2)))
-    return [o0]
+    return [v159]
 
 
 def _V2_numpy(x, ref, params):
@@ -3716,8 +3650,6 @@ def _V2_numpy(x, ref, params):
     p2_hat = x[:, 13]
     p3_hat = x[:, 14]
     p4_hat = x[:, 15]
-    p5_hat = x[:, 16]
-    p6_hat = x[:, 17]
     v_r = ref[:, 0]
     w_r = ref[:, 1]
     m_base_link = params[:, 0]
@@ -3743,61 +3675,58 @@ def _V2_numpy(x, ref, params):
     v17 = (v9 * v5) - (v3 * v10)
     v23 = phi - phi_r
     v24 = _np.cos(v23)
-    v32_ = (p1_hat - Ia_wheel_link)
-    v41 = xc_base_link * xc_base_link
-    v45 = yc_base_link * yc_base_link
+    v37 = xc_base_link * xc_base_link
+    v41 = yc_base_link * yc_base_link
+    v45 = b_wheel_joint * b_wheel_joint
     v50_ = (
-        p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v41)) +
-        (m_base_link * v45)))
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
+        (m_base_link * v41)) - (m_base_link * v45)))
     )
-    v53 = m_base_link * yc_base_link
-    v56_ = (p4_hat - (0.5 * v53))
-    v59 = 0.25 * m_base_link
-    v61_ = (p5_hat - v59)
-    v67_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-    v73_ = ((p2_hat - m_wheel_link) - v59)
-    v78 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((((v32_ * v32_) +
-        (v50_ * v50_)) + (v56_ * v56_)) + (v61_ * v61_)) + (v67_ * v67_)) + (v73_ * v73_)) / (2.0 *
-        gamma))
+    v52 = m_base_link * yc_base_link
+    v55_ = (p3_hat - (0.5 * v52))
+    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v68 = r_wheel_joint * r_wheel_joint
+    v69 = m_wheel_link * v68
+    v71 = m_base_link * v68
+    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
+    v87 = a1_hat * ((K1 * v12) + (v_r * v24))
+    v97 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
+    v99 = nu_wheel_left_joint - (v87 - v97)
+    v101 = 0.25 * v71
+    v105 = (Id_wheel_link * v68) / (2.0 * v45)
+    v109 = 4.0 * v45
+    v110 = (I_base_link * v68) / v109
+    v111 = (((Ia_wheel_link + v69) + v101) + v105) + v110
+    v113 = 2.0 * b_wheel_joint
+    v114 = (v52 * v68) / v113
+    v117 = (v71 * v37) / v109
+    v120 = (v71 * v41) / v109
+    v125 = nu_wheel_right_joint - (v87 + v97)
+    v129 = (((v101 - v105) - v110) - v117) - v120
+    v134 = (
+        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
+        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v99 * ((v99 *
+        (((v111 + v114) + v117) + v120)) + (v125 * v129))))
     )
-    v86 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v96 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v98 = nu_wheel_left_joint - (v86 - v96)
-    v100 = r_wheel_joint * r_wheel_joint
-    v103 = m_base_link * v100
-    v104 = 0.25 * v103
-    v108 = b_wheel_joint * b_wheel_joint
-    v110 = (Id_wheel_link * v100) / (2.0 * v108)
-    v114 = 4.0 * v108
-    v115 = (I_base_link * v100) / v114
-    v116 = (((Ia_wheel_link + (m_wheel_link * v100)) + v104) + v110) + v115
-    v118 = 2.0 * b_wheel_joint
-    v119 = (v53 * v100) / v118
-    v122 = (v103 * v41) / v114
-    v125 = (v103 * v45) / v114
-    v130 = nu_wheel_right_joint - (v86 + v96)
-    v134 = (((v104 - v110) - v115) - v122) - v125
-    v151_ = (a1_hat - (1.0 / r_wheel_joint))
-    v156 = (
-        ((v78 + (0.5 * (v98 * ((v98 * (((v116 + v119) + v122) + v125)) + (v130 * v134))))) + (0.5 *
-        (v130 * ((v98 * v134) + (v130 * (((v116 - v119) + v122) + v125)))))) + ((r_wheel_joint *
-        (v151_ * v151_)) / (2.0 * gamma1))
+    v146_ = (a1_hat - (1.0 / r_wheel_joint))
+    v154_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+    v159 = (
+        ((v134 + (0.5 * (v125 * ((v99 * v129) + (v125 * (((v111 - v114) + v117) + v120)))))) +
+        ((r_wheel_joint * (v146_ * v146_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v154_ * v154_)) /
+        (v113 * gamma2))
     )
-    v159_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    o0 = (v156 + ((r_wheel_joint * (v159_ * v159_)) / (v118 * gamma2)))
-    return _stack([o0], x.shape[0])
+    return _stack([v159], x.shape[0])
 
 
 
-_V2_groups = (("x", 18), ("ref", 4), ("params", 18), )
+_V2_groups = (("x", 16), ("ref", 4), ("params", 18), )
 
 
 def V2(x, ref, params):
     """Lyapunov function of the closed loop (eq. 17)
 
     Arguments (flat float64 vectors, or (N, n) batches):
-        x (18): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat]
+        x (16): closed-loop state [x, y, phi, wheel_left_joint, wheel_right_joint, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat]
 
         ref (4): reference inputs and their time derivatives [v_r, w_r, v_r_dot, w_r_dot]
 
@@ -3811,8 +3740,8 @@ def V2(x, ref, params):
 
             (
                 x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat
-            ) = _u18(x)
+                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
+            ) = _u16(x)
             v_r, w_r, _, _ = _u4(ref)
             (
                 m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
@@ -3827,51 +3756,48 @@ def V2(x, ref, params):
             v17 = (v9 * v5) - (v3 * v10)
             v23 = phi - phi_r
             v24 = _m.cos(v23)
-            v32_ = (p1_hat - Ia_wheel_link)
-            v41 = xc_base_link * xc_base_link
-            v45 = yc_base_link * yc_base_link
+            v37 = xc_base_link * xc_base_link
+            v41 = yc_base_link * yc_base_link
+            v45 = b_wheel_joint * b_wheel_joint
             v50_ = (
-                p3_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v41)) +
-                (m_base_link * v45)))
+                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
+                (m_base_link * v41)) - (m_base_link * v45)))
             )
-            v53 = m_base_link * yc_base_link
-            v56_ = (p4_hat - (0.5 * v53))
-            v59 = 0.25 * m_base_link
-            v61_ = (p5_hat - v59)
-            v67_ = (p6_hat + (0.5 * (m_base_link * xc_base_link)))
-            v73_ = ((p2_hat - m_wheel_link) - v59)
-            v78 = (
-                (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((((v32_ *
-                v32_) + (v50_ * v50_)) + (v56_ * v56_)) + (v61_ * v61_)) + (v67_ * v67_)) + (v73_ *
-                v73_)) / (2.0 * gamma))
+            v52 = m_base_link * yc_base_link
+            v55_ = (p3_hat - (0.5 * v52))
+            v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+            v68 = r_wheel_joint * r_wheel_joint
+            v69 = m_wheel_link * v68
+            v71 = m_base_link * v68
+            v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
+            v87 = a1_hat * ((K1 * v12) + (v_r * v24))
+            v97 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
+            v99 = nu_wheel_left_joint - (v87 - v97)
+            v101 = 0.25 * v71
+            v105 = (Id_wheel_link * v68) / (2.0 * v45)
+            v109 = 4.0 * v45
+            v110 = (I_base_link * v68) / v109
+            v111 = (((Ia_wheel_link + v69) + v101) + v105) + v110
+            v113 = 2.0 * b_wheel_joint
+            v114 = (v52 * v68) / v113
+            v117 = (v71 * v37) / v109
+            v120 = (v71 * v41) / v109
+            v125 = nu_wheel_right_joint - (v87 + v97)
+            v129 = (((v101 - v105) - v110) - v117) - v120
+            v134 = (
+                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ *
+                v50_) + (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 *
+                (v99 * ((v99 * (((v111 + v114) + v117) + v120)) + (v125 * v129))))
             )
-            v86 = a1_hat * ((K1 * v12) + (v_r * v24))
-            v96 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v98 = nu_wheel_left_joint - (v86 - v96)
-            v100 = r_wheel_joint * r_wheel_joint
-            v103 = m_base_link * v100
-            v104 = 0.25 * v103
-            v108 = b_wheel_joint * b_wheel_joint
-            v110 = (Id_wheel_link * v100) / (2.0 * v108)
-            v114 = 4.0 * v108
-            v115 = (I_base_link * v100) / v114
-            v116 = (((Ia_wheel_link + (m_wheel_link * v100)) + v104) + v110) + v115
-            v118 = 2.0 * b_wheel_joint
-            v119 = (v53 * v100) / v118
-            v122 = (v103 * v41) / v114
-            v125 = (v103 * v45) / v114
-            v130 = nu_wheel_right_joint - (v86 + v96)
-            v134 = (((v104 - v110) - v115) - v122) - v125
-            v151_ = (a1_hat - (1.0 / r_wheel_joint))
-            v156 = (
-                ((v78 + (0.5 * (v98 * ((v98 * (((v116 + v119) + v122) + v125)) + (v130 * v134))))) +
-                (0.5 * (v130 * ((v98 * v134) + (v130 * (((v116 - v119) + v122) + v125)))))) +
-                ((r_wheel_joint * (v151_ * v151_)) / (2.0 * gamma1))
+            v146_ = (a1_hat - (1.0 / r_wheel_joint))
+            v154_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+            v159 = (
+                ((v134 + (0.5 * (v125 * ((v99 * v129) + (v125 * (((v111 - v114) + v117) + v120))))))
+                + ((r_wheel_joint * (v146_ * v146_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v154_ *
+                v154_)) / (v113 * gamma2))
             )
-            v159_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-            o0 = (v156 + ((r_wheel_joint * (v159_ * v159_)) / (v118 * gamma2)))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, v159)
             return _out
     except _RETRY:
         pass
@@ -3882,7 +3808,7 @@ def _V2_lists(x, ref, params):
     """V2 with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
     Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
     try:
-        return _V2_scalar(_u18(_p18(*x)), _u4(_p4(*ref)), _u18(_p18(*params)))
+        return _V2_scalar(_u16(_p16(*x)), _u4(_p4(*ref)), _u18(_p18(*params)))
     except _RETRY:
         return V2(x, ref, params).ravel().tolist()
 

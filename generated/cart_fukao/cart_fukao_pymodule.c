@@ -749,12 +749,12 @@ static PyObject* call_regressor(PyObject* const* args) {
     }
   }
   if (n < 0) {
-    npy_intp dims[2] = { 2, 6 };
+    npy_intp dims[2] = { 2, 4 };
     out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
     if (out != NULL)
       cart_fukao_regressor((const cart_fukao_real*)PyArray_DATA(a[0]), (const cart_fukao_real*)PyArray_DATA(a[1]), (const cart_fukao_real*)PyArray_DATA(a[2]), (const cart_fukao_real*)PyArray_DATA(a[3]), (const cart_fukao_real*)PyArray_DATA(a[4]), (cart_fukao_real*)PyArray_DATA(out));
   } else {
-    npy_intp dims[3] = {n, 2, 6 };
+    npy_intp dims[3] = {n, 2, 4 };
     out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
     if (out != NULL) {
       Py_BEGIN_ALLOW_THREADS
@@ -781,7 +781,7 @@ static PyObject* py_regressor_lists(PyObject* self, PyObject* const* args, Py_ss
   double in2[2];
   double in3[2];
   double in4[11];
-  double out[12];
+  double out[8];
   PyObject *res, *flat, *lst;
   (void)self;
   if (nargs != 5) {
@@ -790,7 +790,7 @@ static PyObject* py_regressor_lists(PyObject* self, PyObject* const* args, Py_ss
   }
   if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 2, in3) == 0 && nhc_list(args[4], 11, in4) == 0 && 1) {
     cart_fukao_regressor(in0, in1, in2, in3, in4, out);
-    return nhc_to_list(out, 12);
+    return nhc_to_list(out, 8);
   }
   res = call_regressor(args);
   if (res == NULL) return NULL;
@@ -806,7 +806,7 @@ static PyObject* py_regressor_sum(PyObject* self, PyObject* const* args, Py_ssiz
   PyArrayObject* a[5];
   npy_intp rows[5];
   npy_intp n = 1;
-  npy_intp dims[2] = { 2, 6 };
+  npy_intp dims[2] = { 2, 4 };
   PyArrayObject* out;
   Py_ssize_t i;
   (void)self;
@@ -858,12 +858,12 @@ static PyObject* call_p_true(PyObject* const* args) {
     }
   }
   if (n < 0) {
-    npy_intp dims[2] = { 6, 1 };
+    npy_intp dims[2] = { 4, 1 };
     out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
     if (out != NULL)
       cart_fukao_p_true((const cart_fukao_real*)PyArray_DATA(a[0]), (cart_fukao_real*)PyArray_DATA(out));
   } else {
-    npy_intp dims[3] = {n, 6, 1 };
+    npy_intp dims[3] = {n, 4, 1 };
     out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
     if (out != NULL) {
       Py_BEGIN_ALLOW_THREADS
@@ -886,7 +886,7 @@ static PyObject* vc_p_true(PyObject* self, PyObject* const* args, size_t nargsf,
 /* p_true.lists: lists of floats in, a flat list out; anything else goes through the array path */
 static PyObject* py_p_true_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   double in0[9];
-  double out[6];
+  double out[4];
   PyObject *res, *flat, *lst;
   (void)self;
   if (nargs != 1) {
@@ -895,7 +895,7 @@ static PyObject* py_p_true_lists(PyObject* self, PyObject* const* args, Py_ssize
   }
   if (nhc_list(args[0], 9, in0) == 0 && 1) {
     cart_fukao_p_true(in0, out);
-    return nhc_to_list(out, 6);
+    return nhc_to_list(out, 4);
   }
   res = call_p_true(args);
   if (res == NULL) return NULL;
@@ -911,7 +911,7 @@ static PyObject* py_p_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t
   PyArrayObject* a[1];
   npy_intp rows[1];
   npy_intp n = 1;
-  npy_intp dims[2] = { 6, 1 };
+  npy_intp dims[2] = { 4, 1 };
   PyArrayObject* out;
   Py_ssize_t i;
   (void)self;
@@ -1693,7 +1693,7 @@ static PyObject* py_a_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssiz
 
 
 static const char* names_tau[] = { "q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", NULL };
-static const npy_intp sizes_tau[] = { 5, 5, 2, 3, 2, 0, 6, 2, 2, 11, 0 };
+static const npy_intp sizes_tau[] = { 5, 5, 2, 3, 2, 0, 4, 2, 2, 11, 0 };
 
 /* tau on arrays: one call, or a batch of n rows */
 static PyObject* call_tau(PyObject* const* args) {
@@ -1727,7 +1727,7 @@ static PyObject* call_tau(PyObject* const* args) {
     out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
     if (out != NULL) {
       Py_BEGIN_ALLOW_THREADS
-      cart_fukao_tau_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const cart_fukao_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 0 : 0, (const cart_fukao_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 6 : 0, (const cart_fukao_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 11 : 0, (cart_fukao_real*)PyArray_DATA(out));
+      cart_fukao_tau_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const cart_fukao_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 0 : 0, (const cart_fukao_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 11 : 0, (cart_fukao_real*)PyArray_DATA(out));
       Py_END_ALLOW_THREADS
     }
   }
@@ -1751,7 +1751,7 @@ static PyObject* py_tau_lists(PyObject* self, PyObject* const* args, Py_ssize_t 
   double in3[3];
   double in4[2];
   double in5[1];
-  double in6[6];
+  double in6[4];
   double in7[2];
   double in8[2];
   double in9[11];
@@ -1762,7 +1762,7 @@ static PyObject* py_tau_lists(PyObject* self, PyObject* const* args, Py_ssize_t 
     PyErr_Format(PyExc_TypeError, "tau.lists() takes 10 arguments (%zd given)", nargs);
     return NULL;
   }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && nhc_list(args[4], 2, in4) == 0 && nhc_list(args[5], 0, in5) == 0 && nhc_list(args[6], 6, in6) == 0 && nhc_list(args[7], 2, in7) == 0 && nhc_list(args[8], 2, in8) == 0 && nhc_list(args[9], 11, in9) == 0 && 1) {
+  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && nhc_list(args[4], 2, in4) == 0 && nhc_list(args[5], 0, in5) == 0 && nhc_list(args[6], 4, in6) == 0 && nhc_list(args[7], 2, in7) == 0 && nhc_list(args[8], 2, in8) == 0 && nhc_list(args[9], 11, in9) == 0 && 1) {
     cart_fukao_tau(in0, in1, in2, in3, in4, in5, in6, in7, in8, in9, out);
     return nhc_to_list(out, 2);
   }
@@ -1797,7 +1797,7 @@ static PyObject* py_tau_sum(PyObject* self, PyObject* const* args, Py_ssize_t na
   }
   out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
   if (out != NULL) {
-    cart_fukao_tau_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const cart_fukao_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 0 : 0, (const cart_fukao_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 6 : 0, (const cart_fukao_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 11 : 0, (cart_fukao_real*)PyArray_DATA(out));
+    cart_fukao_tau_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const cart_fukao_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 0 : 0, (const cart_fukao_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const cart_fukao_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 11 : 0, (cart_fukao_real*)PyArray_DATA(out));
   }
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return (PyObject*)out;
@@ -1942,12 +1942,12 @@ static PyObject* call_p_hat_dot(PyObject* const* args) {
     }
   }
   if (n < 0) {
-    npy_intp dims[2] = { 6, 1 };
+    npy_intp dims[2] = { 4, 1 };
     out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
     if (out != NULL)
       cart_fukao_p_hat_dot((const cart_fukao_real*)PyArray_DATA(a[0]), (const cart_fukao_real*)PyArray_DATA(a[1]), (const cart_fukao_real*)PyArray_DATA(a[2]), (const cart_fukao_real*)PyArray_DATA(a[3]), (const cart_fukao_real*)PyArray_DATA(a[4]), (const cart_fukao_real*)PyArray_DATA(a[5]), (const cart_fukao_real*)PyArray_DATA(a[6]), (const cart_fukao_real*)PyArray_DATA(a[7]), (cart_fukao_real*)PyArray_DATA(out));
   } else {
-    npy_intp dims[3] = {n, 6, 1 };
+    npy_intp dims[3] = {n, 4, 1 };
     out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
     if (out != NULL) {
       Py_BEGIN_ALLOW_THREADS
@@ -1977,7 +1977,7 @@ static PyObject* py_p_hat_dot_lists(PyObject* self, PyObject* const* args, Py_ss
   double in5[2];
   double in6[2];
   double in7[11];
-  double out[6];
+  double out[4];
   PyObject *res, *flat, *lst;
   (void)self;
   if (nargs != 8) {
@@ -1986,7 +1986,7 @@ static PyObject* py_p_hat_dot_lists(PyObject* self, PyObject* const* args, Py_ss
   }
   if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && nhc_list(args[4], 2, in4) == 0 && nhc_list(args[5], 2, in5) == 0 && nhc_list(args[6], 2, in6) == 0 && nhc_list(args[7], 11, in7) == 0 && 1) {
     cart_fukao_p_hat_dot(in0, in1, in2, in3, in4, in5, in6, in7, out);
-    return nhc_to_list(out, 6);
+    return nhc_to_list(out, 4);
   }
   res = call_p_hat_dot(args);
   if (res == NULL) return NULL;
@@ -2002,7 +2002,7 @@ static PyObject* py_p_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssiz
   PyArrayObject* a[8];
   npy_intp rows[8];
   npy_intp n = 1;
-  npy_intp dims[2] = { 6, 1 };
+  npy_intp dims[2] = { 4, 1 };
   PyArrayObject* out;
   Py_ssize_t i;
   (void)self;
@@ -2455,7 +2455,7 @@ static PyObject* py_projection_bounds_sum(PyObject* self, PyObject* const* args,
 
 
 static const char* names_closed_loop_rhs[] = { "x", "ref", "params", NULL };
-static const npy_intp sizes_closed_loop_rhs[] = { 18, 4, 18, 0 };
+static const npy_intp sizes_closed_loop_rhs[] = { 16, 4, 18, 0 };
 
 /* closed_loop_rhs on arrays: one call, or a batch of n rows */
 static PyObject* call_closed_loop_rhs(PyObject* const* args) {
@@ -2480,16 +2480,16 @@ static PyObject* call_closed_loop_rhs(PyObject* const* args) {
     }
   }
   if (n < 0) {
-    npy_intp dims[2] = { 18, 1 };
+    npy_intp dims[2] = { 16, 1 };
     out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
     if (out != NULL)
       cart_fukao_closed_loop_rhs((const cart_fukao_real*)PyArray_DATA(a[0]), (const cart_fukao_real*)PyArray_DATA(a[1]), (const cart_fukao_real*)PyArray_DATA(a[2]), (cart_fukao_real*)PyArray_DATA(out));
   } else {
-    npy_intp dims[3] = {n, 18, 1 };
+    npy_intp dims[3] = {n, 16, 1 };
     out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
     if (out != NULL) {
       Py_BEGIN_ALLOW_THREADS
-      cart_fukao_closed_loop_rhs_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 18 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
+      cart_fukao_closed_loop_rhs_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 16 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
       Py_END_ALLOW_THREADS
     }
   }
@@ -2507,19 +2507,19 @@ static PyObject* vc_closed_loop_rhs(PyObject* self, PyObject* const* args, size_
 
 /* closed_loop_rhs.lists: lists of floats in, a flat list out; anything else goes through the array path */
 static PyObject* py_closed_loop_rhs_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[18];
+  double in0[16];
   double in1[4];
   double in2[18];
-  double out[18];
+  double out[16];
   PyObject *res, *flat, *lst;
   (void)self;
   if (nargs != 3) {
     PyErr_Format(PyExc_TypeError, "closed_loop_rhs.lists() takes 3 arguments (%zd given)", nargs);
     return NULL;
   }
-  if (nhc_list(args[0], 18, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 18, in2) == 0 && 1) {
+  if (nhc_list(args[0], 16, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 18, in2) == 0 && 1) {
     cart_fukao_closed_loop_rhs(in0, in1, in2, out);
-    return nhc_to_list(out, 18);
+    return nhc_to_list(out, 16);
   }
   res = call_closed_loop_rhs(args);
   if (res == NULL) return NULL;
@@ -2535,7 +2535,7 @@ static PyObject* py_closed_loop_rhs_sum(PyObject* self, PyObject* const* args, P
   PyArrayObject* a[3];
   npy_intp rows[3];
   npy_intp n = 1;
-  npy_intp dims[2] = { 18, 1 };
+  npy_intp dims[2] = { 16, 1 };
   PyArrayObject* out;
   Py_ssize_t i;
   (void)self;
@@ -2552,7 +2552,7 @@ static PyObject* py_closed_loop_rhs_sum(PyObject* self, PyObject* const* args, P
   }
   out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
   if (out != NULL) {
-    cart_fukao_closed_loop_rhs_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 18 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
+    cart_fukao_closed_loop_rhs_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 16 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
   }
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return (PyObject*)out;
@@ -2562,7 +2562,7 @@ static PyObject* py_closed_loop_rhs_sum(PyObject* self, PyObject* const* args, P
 
 
 static const char* names_closed_loop_outputs[] = { "x", "ref", "params", NULL };
-static const npy_intp sizes_closed_loop_outputs[] = { 18, 4, 18, 0 };
+static const npy_intp sizes_closed_loop_outputs[] = { 16, 4, 18, 0 };
 
 /* closed_loop_outputs on arrays: one call, or a batch of n rows */
 static PyObject* call_closed_loop_outputs(PyObject* const* args) {
@@ -2596,7 +2596,7 @@ static PyObject* call_closed_loop_outputs(PyObject* const* args) {
     out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
     if (out != NULL) {
       Py_BEGIN_ALLOW_THREADS
-      cart_fukao_closed_loop_outputs_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 18 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
+      cart_fukao_closed_loop_outputs_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 16 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
       Py_END_ALLOW_THREADS
     }
   }
@@ -2614,7 +2614,7 @@ static PyObject* vc_closed_loop_outputs(PyObject* self, PyObject* const* args, s
 
 /* closed_loop_outputs.lists: lists of floats in, a flat list out; anything else goes through the array path */
 static PyObject* py_closed_loop_outputs_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[18];
+  double in0[16];
   double in1[4];
   double in2[18];
   double out[8];
@@ -2624,7 +2624,7 @@ static PyObject* py_closed_loop_outputs_lists(PyObject* self, PyObject* const* a
     PyErr_Format(PyExc_TypeError, "closed_loop_outputs.lists() takes 3 arguments (%zd given)", nargs);
     return NULL;
   }
-  if (nhc_list(args[0], 18, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 18, in2) == 0 && 1) {
+  if (nhc_list(args[0], 16, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 18, in2) == 0 && 1) {
     cart_fukao_closed_loop_outputs(in0, in1, in2, out);
     return nhc_to_list(out, 8);
   }
@@ -2659,7 +2659,7 @@ static PyObject* py_closed_loop_outputs_sum(PyObject* self, PyObject* const* arg
   }
   out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
   if (out != NULL) {
-    cart_fukao_closed_loop_outputs_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 18 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
+    cart_fukao_closed_loop_outputs_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 16 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
   }
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return (PyObject*)out;
@@ -2669,7 +2669,7 @@ static PyObject* py_closed_loop_outputs_sum(PyObject* self, PyObject* const* arg
 
 
 static const char* names_V2[] = { "x", "ref", "params", NULL };
-static const npy_intp sizes_V2[] = { 18, 4, 18, 0 };
+static const npy_intp sizes_V2[] = { 16, 4, 18, 0 };
 
 /* V2 on arrays: one call, or a batch of n rows */
 static PyObject* call_V2(PyObject* const* args) {
@@ -2703,7 +2703,7 @@ static PyObject* call_V2(PyObject* const* args) {
     out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
     if (out != NULL) {
       Py_BEGIN_ALLOW_THREADS
-      cart_fukao_V2_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 18 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
+      cart_fukao_V2_batch(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 16 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
       Py_END_ALLOW_THREADS
     }
   }
@@ -2721,7 +2721,7 @@ static PyObject* vc_V2(PyObject* self, PyObject* const* args, size_t nargsf, PyO
 
 /* V2.lists: lists of floats in, a flat list out; anything else goes through the array path */
 static PyObject* py_V2_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[18];
+  double in0[16];
   double in1[4];
   double in2[18];
   double out[1];
@@ -2731,7 +2731,7 @@ static PyObject* py_V2_lists(PyObject* self, PyObject* const* args, Py_ssize_t n
     PyErr_Format(PyExc_TypeError, "V2.lists() takes 3 arguments (%zd given)", nargs);
     return NULL;
   }
-  if (nhc_list(args[0], 18, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 18, in2) == 0 && 1) {
+  if (nhc_list(args[0], 16, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 18, in2) == 0 && 1) {
     cart_fukao_V2(in0, in1, in2, out);
     return nhc_to_list(out, 1);
   }
@@ -2766,7 +2766,7 @@ static PyObject* py_V2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nar
   }
   out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
   if (out != NULL) {
-    cart_fukao_V2_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 18 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
+    cart_fukao_V2_sum(n, (const cart_fukao_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 16 : 0, (const cart_fukao_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const cart_fukao_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 18 : 0, (cart_fukao_real*)PyArray_DATA(out));
   }
   for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
   return (PyObject*)out;
