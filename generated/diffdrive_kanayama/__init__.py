@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 38a1bab7db58d138
+Model inputs digest: 3b7f041ae3b60a1f
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,7 +33,7 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "38a1bab7db58d138"
+DIGEST = "3b7f041ae3b60a1f"
 
 ROBOT_NAME = "diffdrive"
 
@@ -91,7 +91,7 @@ REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
 
 REF_UNICYCLE = True
 
-EQUATIONS = {"V1": "eq. 37", "errors": "eq. 34", "nu_c": "eq. 35 (Kanayama), wheel rates", "p_hat_dot": "eq. 16", "tau": "eq. 13", "theta_hat_dot": "eq. 15"}
+EQUATIONS = {"V1": "eq. 37", "errors": "eq. 34", "nu_c": "eq. 35 (Kanayama), nu = N (v, w)", "p_hat_dot": "eq. 16", "tau": "eq. 13", "theta_hat_dot": "eq. 15"}
 
 CONTROLLER_DESCRIPTION = "Kanayama et al. (1990) with the kinematics known to the designer (Fierro & Lewis 1997)."
 
@@ -135,6 +135,9 @@ UNITS = {
     "b": "m",
     "b_n": "m",
     "d": "m",
+    "e1": "m",
+    "e2": "m",
+    "e3": "rad",
     "m_c": "kg",
     "m_w": "kg",
     "nu1": "rad/s",
@@ -169,7 +172,7 @@ FUNCTIONS = {
     "theta_true": (((("physical", 8), )), (4, 1), "eq. 7"),
     "plant_rhs": (((("state", 7), ("tau", 2), ("physical", 8), )), (7, 1), "eqs. 4-5"),
     "errors": (((("q", 5), ("q_r", 3), ("design", 8), )), (3, 1), "eq. 34"),
-    "nu_c": (((("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )), (2, 1), "eq. 35 (Kanayama), wheel rates"),
+    "nu_c": (((("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )), (2, 1), "eq. 35 (Kanayama), nu = N (v, w)"),
     "nu_c_dot": (((("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )), (2, 1), "Theorem III.1"),
     "dV1_dq": (((("q", 5), ("q_r", 3), ("design", 8), )), (5, 1), "Assumption III.3"),
     "a_hat_dot": (((("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )), (0, 1), "eqs. 11, 14"),
@@ -1206,7 +1209,7 @@ _nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
-    """the kinematic control nu_c (eq. 35 (Kanayama), wheel rates)
+    """the kinematic control nu_c (eq. 35 (Kanayama), nu = N (v, w))
 
     Arguments (flat float64 vectors, or (N, n) batches):
         q (5): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l]

@@ -2767,7 +2767,7 @@ PyMODINIT_FUNC PyInit__diffdrive_kanayama_ext(void) {
   if (nhc_add(m, "theta_true", vc_theta_true, "the kinematic parameters theta of eq. (7) (eq. 7)") < 0) goto fail;
   if (nhc_add(m, "plant_rhs", vc_plant_rhs, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)") < 0) goto fail;
   if (nhc_add(m, "errors", vc_errors, "errors of the kinematic controller (eq. 34)") < 0) goto fail;
-  if (nhc_add(m, "nu_c", vc_nu_c, "the kinematic control nu_c (eq. 35 (Kanayama), wheel rates)") < 0) goto fail;
+  if (nhc_add(m, "nu_c", vc_nu_c, "the kinematic control nu_c (eq. 35 (Kanayama), nu = N (v, w))") < 0) goto fail;
   if (nhc_add(m, "nu_c_dot", vc_nu_c_dot, "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)") < 0) goto fail;
   if (nhc_add(m, "dV1_dq", vc_dV1_dq, "gradient of V1 in q (Assumption III.3) (Assumption III.3)") < 0) goto fail;
   if (nhc_add(m, "a_hat_dot", vc_a_hat_dot, "update laws of a_hat (eqs. 11, 14)") < 0) goto fail;

@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: a8d5998ab55a0da7
+Model inputs digest: efb7b9b02a42d40c
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,7 +33,7 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "a8d5998ab55a0da7"
+DIGEST = "efb7b9b02a42d40c"
 
 ROBOT_NAME = "unicycle"
 
@@ -91,7 +91,7 @@ REF_POSE_NAMES = ("x_r", "y_r", "phi_r",)
 
 REF_UNICYCLE = True
 
-EQUATIONS = {"errors": "eq. 34", "nu_c": "eq. 35"}
+EQUATIONS = {"V1": "eq. 37", "errors": "eq. 34", "nu_c": "eq. 35 (Kanayama), nu = N (v, w)", "p_hat_dot": "eq. 16", "tau": "eq. 13", "theta_hat_dot": "eq. 15"}
 
 CONTROLLER_DESCRIPTION = ""
 
@@ -132,8 +132,10 @@ UNITS = {
     "phi_r": "rad",
     "v": "m/s",
     "v_r": "m/s",
+    "v_r_dot": "m/s^2",
     "w": "rad/s",
     "w_r": "rad/s",
+    "w_r_dot": "rad/s^2",
     "x": "m",
     "x_r": "m",
     "y": "m",
@@ -152,7 +154,7 @@ FUNCTIONS = {
     "theta_true": (((("physical", 2), )), (0, 1), "eq. 7"),
     "plant_rhs": (((("state", 5), ("tau", 2), ("physical", 2), )), (5, 1), "eqs. 4-5"),
     "errors": (((("q", 3), ("q_r", 3), ("design", 6), )), (3, 1), "eq. 34"),
-    "nu_c": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )), (2, 1), "eq. 35"),
+    "nu_c": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )), (2, 1), "eq. 35 (Kanayama), nu = N (v, w)"),
     "nu_c_dot": (((("q", 3), ("q_dot", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "Theorem III.1"),
     "dV1_dq": (((("q", 3), ("q_r", 3), ("design", 6), )), (3, 1), "Assumption III.3"),
     "a_hat_dot": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )), (0, 1), "eqs. 11, 14"),
@@ -161,7 +163,7 @@ FUNCTIONS = {
     "p_hat_dot": (((("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "eq. 16"),
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 6), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 2), )), (0, 1), "eq. 10"),
-    "V1": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6), )), (1, 1), "eq. 12"),
+    "V1": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6), )), (1, 1), "eq. 37"),
     "closed_loop_rhs": (((("x", 10), ("ref", 4), ("params", 8), )), (10, 1), "eqs. 4-5, 13-16"),
     "closed_loop_outputs": (((("x", 10), ("ref", 4), ("params", 8), )), (8, 1), "eqs. 13, 17"),
     "V2": (((("x", 10), ("ref", 4), ("params", 8), )), (1, 1), "eq. 17"),
@@ -1025,7 +1027,7 @@ _nu_c_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )
 
 
 def nu_c(q, q_r, a_hat, u_r, design):
-    """the kinematic control nu_c (eq. 35)
+    """the kinematic control nu_c (eq. 35 (Kanayama), nu = N (v, w))
 
     Arguments (flat float64 vectors, or (N, n) batches):
         q (3): generalized coordinates (eq. 20) [x, y, phi]
@@ -1967,7 +1969,7 @@ _V1_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6)
 
 
 def V1(q, q_r, a_hat, physical, design):
-    """Lyapunov function of the kinematic controller (needs the true parameters) (eq. 12)
+    """Lyapunov function of the kinematic controller (needs the true parameters) (eq. 37)
 
     Arguments (flat float64 vectors, or (N, n) batches):
         q (3): generalized coordinates (eq. 20) [x, y, phi]

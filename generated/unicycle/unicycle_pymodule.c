@@ -2767,7 +2767,7 @@ PyMODINIT_FUNC PyInit__unicycle_ext(void) {
   if (nhc_add(m, "theta_true", vc_theta_true, "the kinematic parameters theta of eq. (7) (eq. 7)") < 0) goto fail;
   if (nhc_add(m, "plant_rhs", vc_plant_rhs, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)") < 0) goto fail;
   if (nhc_add(m, "errors", vc_errors, "errors of the kinematic controller (eq. 34)") < 0) goto fail;
-  if (nhc_add(m, "nu_c", vc_nu_c, "the kinematic control nu_c (eq. 35)") < 0) goto fail;
+  if (nhc_add(m, "nu_c", vc_nu_c, "the kinematic control nu_c (eq. 35 (Kanayama), nu = N (v, w))") < 0) goto fail;
   if (nhc_add(m, "nu_c_dot", vc_nu_c_dot, "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)") < 0) goto fail;
   if (nhc_add(m, "dV1_dq", vc_dV1_dq, "gradient of V1 in q (Assumption III.3) (Assumption III.3)") < 0) goto fail;
   if (nhc_add(m, "a_hat_dot", vc_a_hat_dot, "update laws of a_hat (eqs. 11, 14)") < 0) goto fail;
@@ -2776,7 +2776,7 @@ PyMODINIT_FUNC PyInit__unicycle_ext(void) {
   if (nhc_add(m, "p_hat_dot", vc_p_hat_dot, "update law of p_hat (eq. 16)") < 0) goto fail;
   if (nhc_add(m, "reference_rhs", vc_reference_rhs, "kinematics of the reference robot (eq. 33)") < 0) goto fail;
   if (nhc_add(m, "a_true", vc_a_true, "the true values a that a_hat estimates (eq. 10)") < 0) goto fail;
-  if (nhc_add(m, "V1", vc_V1, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 12)") < 0) goto fail;
+  if (nhc_add(m, "V1", vc_V1, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 37)") < 0) goto fail;
   if (nhc_add(m, "closed_loop_rhs", vc_closed_loop_rhs, "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)") < 0) goto fail;
   if (nhc_add(m, "closed_loop_outputs", vc_closed_loop_outputs, "signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)") < 0) goto fail;
   if (nhc_add(m, "V2", vc_V2, "Lyapunov function of the closed loop (eq. 17)") < 0) goto fail;
