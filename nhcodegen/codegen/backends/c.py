@@ -72,10 +72,26 @@ def controller_layout(spec: ModuleSpec) -> dict | None:
             "nstate": sum(s["size"] for s in states), "nest": sum(s["size"] for s in states[1:])}
 
 
+def _check_closed_loop(spec: ModuleSpec) -> None:
+    """The C loops (templates/c/library.c.j2, batch.c.j2) call the closed loop as the contract writes
+    it: rhs and outputs of (x, ref, params), x of STATE_NAMES' size (ValueError naming what differs)."""
+    cl = spec.closed_loop
+    if cl is None:
+        return
+    nx = len(spec.constants.get("STATE_NAMES", ()))
+    for role, name in (("rhs", cl.rhs), ("outputs", cl.outputs)):
+        groups = spec.function(name).inputs
+        if cl.params != "params" or [g.name for g in groups] != ["x", "ref", "params"] or groups[0].size != nx:
+            shape = ", ".join(f"{g.name}[{g.size}]" for g in groups)
+            raise ValueError(f"{spec.robot}: the closed loop's {role} {name}({shape}) must take (x[{nx}], ref, params) "
+                             "for the C loops")
+
+
 def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = CConfig()) -> dict[str, str]:
     """The C files of one module: ``{file name: text}`` for the library, header, Python extension and
     build glue, from the module specification and its CasADi functions (name -> Function): every
     function's instruction list printed by nhcodegen.codegen.cemit."""
+    _check_closed_loop(spec)
     prefix = config.prefix or spec.robot
     style = c_style(prefix)
     ctx = []

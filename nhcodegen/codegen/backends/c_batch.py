@@ -22,10 +22,11 @@ def lane_style(prefix: str) -> CStyle:
 
 
 def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, ...], entries: list[list[str]],
-              prefix: str) -> tuple[str, int]:
+              prefix: str) -> tuple[str, int, list[str]]:
     """The body of ``for (l = 0; l < NHC_W; ++l)``: every input entry read once under its name where it
     is first needed (at name[j * NHC_W + l] when it is per lane, at name[j] when shared), the operations with numbered
-    temporaries, output j written to out[j * NHC_W + l]. Returns (C text, operation count)."""
+    temporaries, output j written to out[j * NHC_W + l]. Returns (C text, operation count, the names of
+    the inputs no operation reads: the template casts them to void, as c_body does)."""
     prog = simplify(program(f))
     local = c_local_names(list(names), entries)
     style = lane_style(prefix)
@@ -35,7 +36,8 @@ def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, .
 
     lines = emit(prog, src, lambda j, v: f"out[{j} * NHC_W + l] = {v};", style, indent="    ",
                  local=lambda i, j: local[i][j])
-    return "\n".join(lines), operation_count(prog)
+    used = {n.args[0] for n in prog.nodes if n.op == "INPUT"}
+    return "\n".join(lines), operation_count(prog), [g for i, g in enumerate(names) if i not in used]
 
 
 def render_batch(common: dict, rhs: ca.Function, outputs: ca.Function, n_pre: int,
@@ -47,10 +49,10 @@ def render_batch(common: dict, rhs: ca.Function, outputs: ca.Function, n_pre: in
     n_in = rhs.n_in()
     rhs_names = ("x", "ref", "params", "pre")[:n_in]
     rhs_lanes = (True, False, True, True)[:n_in]
-    rhs_body, rhs_ops = lane_body(rhs, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix)
-    out_body, out_ops = lane_body(outputs, (True, False, True), ("x", "ref", "params"), out_entries, prefix)
+    rhs_body, rhs_ops, rhs_unused = lane_body(rhs, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix)
+    out_body, out_ops, out_unused = lane_body(outputs, (True, False, True), ("x", "ref", "params"), out_entries, prefix)
     return render(
         "c", "batch.c.j2", **common, lanes=LANES, n_pre=max(1, n_pre), vector_math=VECTOR_MATH,
-        rhs={"name": rhs.name(), "body": rhs_body, "ops": rhs_ops},
-        outputs={"body": out_body, "ops": out_ops},
+        rhs={"name": rhs.name(), "body": rhs_body, "ops": rhs_ops, "unused": [g for g in rhs_unused if g != "pre"]},
+        outputs={"body": out_body, "ops": out_ops, "unused": out_unused},
     )
