@@ -164,6 +164,47 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
     return Result(D, C, spec, files)
 
 
+def _written_by_us(path: Path) -> bool:
+    """A file whose first lines say nhcodegen generated it (one an older toolchain wrote, say)."""
+    try:
+        with open(path, "rb") as fh:
+            return path.is_file() and not path.is_symlink() and b"nhcodegen" in fh.read(400)
+    except OSError:
+        return False
+
+
+def _known_names(module: str) -> set[str]:
+    """Files derive writes into generated/<module>/ that carry no 'nhcodegen' line of their own."""
+    return {"CMakeLists.txt", "derivation.json", "derivation.md", "condition.json", f"{module}_casadi.json"}
+
+
+def check_replaceable(folder: Path, files: dict[str, str] | None = None) -> None:
+    """Before ``derive`` replaces ``folder`` (``--out DIR``'s ``DIR/<robot>/``): it may be missing, or a
+    folder nhcodegen derived (its __init__.py carries the DIGEST line) holding only files it writes (and
+    __pycache__); anything else (a symbolic link, a file, a file of one's own beside the generated ones)
+    is a ModelError naming it, and nothing is written or deleted."""
+    folder = Path(folder)
+    if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+        raise ModelError(folder.name, f"--out: {folder} is {'a symbolic link' if folder.is_symlink() else 'a file'}, "
+                                      "not a folder nhcodegen derived; move it away or choose another --out")
+    if not folder.exists():
+        return
+    init = folder / "__init__.py"
+    try:
+        derived = init.is_file() and _DIGEST.search(init.read_text(errors="replace")) is not None
+    except OSError:
+        derived = False
+    if not derived:
+        raise ModelError(folder.name, f"--out: {folder} exists and is not a folder nhcodegen derived (no __init__.py "
+                                      "with its DIGEST); move it away or choose another --out")
+    known = set(files) if files is not None else _known_names(folder.name)
+    foreign = sorted(p.name for p in folder.iterdir()
+                     if p.name not in known and p.name != "__pycache__" and not _written_by_us(p))
+    if foreign:
+        raise ModelError(folder.name, f"--out: {folder} holds {foreign[0]!r}, which nhcodegen did not write "
+                                      f"({len(foreign)} such file(s)); move them away, derive replaces the folder whole")
+
+
 def write_atomic(folder: Path, files: dict[str, str]) -> None:
     """Replace ``folder`` by exactly ``files``, all or nothing."""
     folder = Path(folder)
@@ -203,7 +244,10 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
         def over(base, new):
             changed = {f.name: getattr(new, f.name) for f in dataclasses.fields(new)
                        if getattr(new, f.name) != getattr(type(new)(), f.name)}
-            return dataclasses.replace(base, **changed)
+            try:
+                return dataclasses.replace(base, **changed)
+            except (TypeError, ValueError) as exc:
+                raise ModelError(Path(path).stem, f"--config: {exc}") from None
 
         backends = Backends(python=over(backends.python, given.python), c=over(backends.c, given.c))
     if isinstance(getattr(mod, "module", None), ModuleSpec):
@@ -221,11 +265,15 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
         if taken:
             raise ModelError(robot.name, f"the module of a controller, '{taken[0]}', is also the name of a description "
                                          f"({Path(path).parent / (taken[0] + '.py')}); rename the controller")
+        for n in names:  # before the derivation: a folder derive may not replace costs no work
+            check_replaceable(Path(out_root) / n)
         table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
         D = derive(robot, factor=False if controllers else None)
         pairs = list(zip(controllers, names, strict=True)) if controllers else [(None, robot.name)]
         results = [run(robot, c, source, module=n, controllers=table, derivation=D,
                        backends=_prefixed(backends, k, c)) for k, (c, n) in enumerate(pairs)]
+    for res in results:
+        check_replaceable(Path(out_root) / res.spec.robot, res.files)
     for res in results:
         write_atomic(Path(out_root) / res.spec.robot, res.files)
     init = Path(out_root) / "__init__.py"

@@ -11,6 +11,7 @@ failed run leaves the previous results untouched and a reused folder never mixes
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import tempfile
 from contextlib import contextmanager
@@ -27,11 +28,30 @@ class OutputError(NhcodegenError):
     """An --out folder that cannot be written, or that holds files nhcodegen did not write."""
 
 
+def default_output(name, suffix: str = "") -> Path:
+    """``results/<name><suffix>``, the default --out of a scenario: its ``name`` must be one plain folder
+    name (letters, digits, '.', '-', '_'; not '.' or '..'), so a shared scenario cannot direct the
+    output elsewhere; OutputError otherwise (--out chooses any folder)."""
+    text = str(name)
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]{1,100}", text) or set(text) == {"."}:
+        raise OutputError(f"key 'name' = {text!r} cannot name the default output folder results/<name>{suffix}: use "
+                          "letters, digits, '.', '-' and '_' (at most 100), or pass --out")
+    return Path("results") / f"{text}{suffix}"
+
+
 def check_output(out) -> Path:
     """The absolute output folder, or an OutputError naming what is wrong with it."""
     if out is None or str(out).strip() == "":
         raise OutputError("--out is empty: name a folder for the results")
-    out = Path(out).expanduser().absolute()
+    try:
+        out = Path(out).expanduser().absolute()
+    except RuntimeError as exc:  # ~nosuchuser
+        raise OutputError(f"--out {out}: {exc}") from None
+    too_long = [p for p in out.parts if len(os.fsencode(p)) > 255]
+    if too_long:
+        raise OutputError(f"--out: the name {too_long[0][:40]!r}... is longer than 255 bytes")
+    if out.is_symlink():
+        raise OutputError(f"--out {out} is a symbolic link; name the folder itself (nhcodegen replaces --out whole)")
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out} is an existing file, not a folder")
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():

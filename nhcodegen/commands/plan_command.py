@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
-from nhcodegen.commands.output_files import check_output, staged_output, write_path
+from nhcodegen.commands.output_files import check_output, default_output, staged_output, write_path
 
 
 def _label_file(label: str) -> str:
@@ -19,7 +18,7 @@ def plan_command(args) -> int:
     from nhcodegen.runtime.planner.plan_scenario import load_plan_scenario, run_plans
 
     sc = load_plan_scenario(args.scenario)
-    out = check_output(args.out if args.out is not None else Path("results") / sc.name)
+    out = check_output(args.out if args.out is not None else default_output(sc.name))
     results = run_plans(sc, args.backend)
     with staged_output(out) as tmp:
         for r in results:
@@ -47,7 +46,7 @@ def plan_track_command(args) -> int:
     from nhcodegen.runtime.planner.track import plan_and_track
 
     sc = load_plan_scenario(args.scenario)
-    out = check_output(args.out if args.out is not None else Path("results") / sc.name)
+    out = check_output(args.out if args.out is not None else default_output(sc.name))
     pt = plan_and_track(sc, backend=args.backend, sample=args.sample)
     with staged_output(out) as tmp:
         write_path(pt.tracked_plan.path, tmp / "planned_path.csv")

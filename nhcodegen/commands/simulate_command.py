@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from nhcodegen.commands.output_files import check_output, staged_output
+from nhcodegen.commands.output_files import check_output, default_output, staged_output
 from nhcodegen.runtime.simulation.metrics import segment_table, true_estimates
 from nhcodegen.runtime.simulation.scenario import Scenario
 from nhcodegen.runtime.simulation.scenario_schema import load_scenario
@@ -78,7 +78,7 @@ def simulate_command(args) -> int:
     """`nhcodegen simulate`: run the scenario, write trajectory.csv, metrics.json and the figures (and
     comparison.md with --compare) into the output folder, print the summary. Returns 0."""
     sc = load_scenario(args.scenario)
-    out = check_output(args.out if args.out is not None else Path("results") / sc.name)
+    out = check_output(args.out if args.out is not None else default_output(sc.name))
     kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
               progress=True)
     res = simulate(sc, **kw)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from nhcodegen.commands.output_files import OutputError, check_output, install
+from nhcodegen.commands.output_files import OutputError, check_output, default_output, install
 from nhcodegen.runtime.progress import Progress
 
 PARTIAL_SUFFIX = ".partial"
@@ -34,8 +34,10 @@ def sweep_command(args) -> int:
                   chunk=args.chunk, connect_timeout=args.connect_timeout)
     sc = load_scenario(args.scenario)
     _, _, _, identity = prepare(sc, args.samples, args.seed, args.chunk)  # a plant, bad draws: one line now
-    out = check_output(args.out if args.out is not None else Path("results") / f"{sc.name}_sweep")
+    out = check_output(args.out if args.out is not None else default_output(sc.name, "_sweep"))
     partial = partial_folder(out)
+    if partial.is_symlink():
+        raise OutputError(f"{partial} is a symbolic link; a sweep's progress folder is never followed: remove the link")
     if partial.exists():
         if not partial.is_dir() or (any(f.name != LOCK for f in partial.iterdir()) and not (partial / MANIFEST).exists()):
             raise OutputError(f"{partial} exists and is not a sweep's progress folder; move it away")

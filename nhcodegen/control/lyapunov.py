@@ -124,6 +124,9 @@ class LyapunovReport:
                       "for the normal form; a false identity passes with probability below 1e-27)")
             elif r.exact:
                 ex = "V̇1 = −W identically (proved)"
+            elif r.method == "undecided":
+                ex = (f"V̇1 = −W could not be decided symbolically; |V̇1 + W| ≤ {RESIDUAL_TOL:g} (relative) at every "
+                      "sampled point, V̇1 ≤ 0 is sampled only")
             else:
                 ex = "V̇1 + W does not vanish identically (e.g. a projection term acts); V̇1 ≤ 0 there is sampled only"
             out.append(f"- {where}: {ex}; {r.points} points, max V̇1 = {_fmt(r.max_V1_dot)}")
@@ -445,6 +448,29 @@ def _point_text(syms, cols, i) -> str:
     return ", ".join(f"{s}={cols[s][i]:.4g}" for s in syms)
 
 
+RESIDUAL_TOL = 1e-7  # |V1_dot + W| above this (relative) at a sampled point disproves V1_dot = -W
+
+
+def _refuse_disproved(robot: str, controller: str, regions, vals, wv, reg, syms, cols) -> None:
+    """Where no projection acts (no Piecewise: the one region "everywhere"), a declared W claims V1_dot = -W:
+    a sampled point with |V1_dot + W| above RESIDUAL_TOL disproves it (ControllerError naming the point);
+    where neither identity method decided and every point agrees, the region is marked "undecided"
+    (derive passes with that note). In the regions of a Piecewise (a projection) V1_dot + W may differ
+    from zero: there V1_dot <= 0 is sampled and the report says so."""
+    res = vals + wv
+    scale = RESIDUAL_TOL * (1.0 + np.maximum(np.abs(vals), np.abs(wv)))
+    for k, (_, region) in enumerate(regions):
+        if region.condition != "everywhere" or region.exact is not False:
+            continue
+        bad = np.flatnonzero((reg == k) & ~(np.abs(res) <= scale))
+        if bad.size:
+            i = int(bad[np.argmax(np.abs(res[bad]))])
+            raise ControllerError(robot, f"controller '{controller}': the declared dissipation W is disproved: "
+                                         f"V1_dot + W = {res[i]:.3g} != 0 at {_point_text(syms, cols, i)} (the claim "
+                                         "V1_dot = -W; fix W or leave it out)")
+        region.method = "undecided"
+
+
 def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, seed: int = SEED,
                    min_per_region: int = MIN_PER_REGION) -> LyapunovReport:
     """Check V1_dot <= 0 along the kinematic closed loop (see the module docstring); raise
@@ -536,6 +562,7 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
         region.max_V1_dot = float(vals[sel].max()) if sel.any() else -math.inf
         report.regions.append(region)
     if W is not None:
+        _refuse_disproved(r.name, K.name, regions, vals, wv, reg, syms, cols)
         if np.min(wv) < -tol:
             i = int(np.argmin(wv))
             raise ControllerError(r.name, f"controller '{K.name}': the declared dissipation W = {wv[i]:.3g} < 0 at "

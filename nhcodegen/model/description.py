@@ -10,7 +10,10 @@ the default is ``controller`` when given, else the first). The default's generat
 from __future__ import annotations
 
 import importlib.util
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 from nhcodegen.errors import ModelError
@@ -18,6 +21,33 @@ from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.robot import Robot
 
 __all__ = ["load_controllers", "load_description", "module_names"]
+
+IMPORT_TIME_LIMIT_S = 120.0  # the most a description's own code may run (an endless loop is refused)
+
+
+class _TimeLimit(BaseException):
+    """Raised inside a description's code when it runs past IMPORT_TIME_LIMIT_S."""
+
+
+@contextmanager
+def _time_limit(seconds: float):
+    """SIGALRM after ``seconds`` raises _TimeLimit in the running code (main thread on POSIX only;
+    elsewhere no limit)."""
+    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    if not usable or seconds <= 0:
+        yield
+        return
+
+    def _fire(signum, frame):
+        raise _TimeLimit()
+
+    old = signal.signal(signal.SIGALRM, _fire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
 
 
 def import_description(path: Path):
@@ -27,10 +57,23 @@ def import_description(path: Path):
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise ModelError(path.stem, f"cannot import {path}")
+    try:
+        path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ModelError(path.stem, f"cannot read {path} ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ModelError(path.stem, f"{path} is not UTF-8 text (byte {exc.start}): save it as UTF-8") from None
     mod = importlib.util.module_from_spec(spec)
     sys.path.insert(0, str(path.parent))
     try:
-        spec.loader.exec_module(mod)
+        with _time_limit(IMPORT_TIME_LIMIT_S):
+            spec.loader.exec_module(mod)
+    except _TimeLimit:
+        raise ModelError(path.stem, f"{path}: its code ran for more than {IMPORT_TIME_LIMIT_S:g} s (the time limit "
+                                    "of a description; an endless loop?)") from None
+    except SystemExit as exc:
+        raise ModelError(path.stem, f"{path}:{_line(exc, path)}: the description called sys.exit({exc.code!r}); "
+                                    "a description defines `robot`, it does not exit") from None
     except SyntaxError as exc:
         raise ModelError(path.stem, f"{path}:{exc.lineno}: syntax error: {exc.msg}") from None
     except ModelError as exc:

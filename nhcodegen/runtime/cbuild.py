@@ -31,6 +31,8 @@ def cache_root() -> Path:
     """Where compiled libraries are cached: $NHCODEGEN_CACHE, else $XDG_CACHE_HOME/nhcodegen, else ~/.cache/nhcodegen."""
     env = os.environ.get("NHCODEGEN_CACHE")
     if env:
+        if Path(env).exists() and not Path(env).is_dir():
+            raise BuildError(f"NHCODEGEN_CACHE={env} is a file, not a folder for the compiled libraries")
         return Path(env)
     xdg = os.environ.get("XDG_CACHE_HOME")
     return (Path(xdg) if xdg else Path.home() / ".cache") / "nhcodegen"
@@ -61,8 +63,11 @@ def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: 
         return lib
     if sys.stderr.isatty():  # the first C run of a robot compiles it: say so, once
         sys.stderr.write(f"  compiling the {what} (once; cached in {cache_root()})\n")
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    except OSError as exc:
+        raise BuildError(f"{what}: cannot write in the build cache {lib.parent} ({exc.strerror or exc})") from None
     os.close(fd)
     cmd = [cc, *flags, "-o", tmp, str(main), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)

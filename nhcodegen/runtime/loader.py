@@ -33,8 +33,14 @@ def generated_package() -> ModuleType:
     """The package ``generated``, its search path extended by the folders in NHCODEGEN_GENERATED."""
     pkg = importlib.import_module("generated")
     for d in os.environ.get("NHCODEGEN_GENERATED", "").split(os.pathsep):
-        if d and str(Path(d).absolute()) not in pkg.__path__:
-            pkg.__path__.insert(0, str(Path(d).absolute()))
+        if not d.strip():
+            continue
+        folder = Path(d).expanduser().absolute()
+        if not folder.is_dir():
+            raise NhcodegenError(f"NHCODEGEN_GENERATED names {d!r}, which is not a folder of generated robots "
+                                 "(make it with `nhcodegen derive --out FOLDER`, or unset the variable)")
+        if str(folder) not in pkg.__path__:
+            pkg.__path__.insert(0, str(folder))
     return pkg
 
 
@@ -54,15 +60,58 @@ def generated_module(robot: str) -> ModuleType:
     NhcodegenError naming where it looked when there is none."""
     if not isinstance(robot, str) or not robot.isidentifier():
         raise NhcodegenError(f"robot name {robot!r} is not a Python identifier")
+    if robot.startswith("_"):
+        raise NhcodegenError(f"robot name {robot!r} starts with '_': no generated robot is named so")
     pkg = generated_package()
     try:
-        return importlib.import_module(f"generated.{robot}")
+        mod = importlib.import_module(f"generated.{robot}")
     except ModuleNotFoundError as exc:
         if exc.name in (f"generated.{robot}", "generated"):
             where = ", ".join(str(p) for p in pkg.__path__)
             raise NhcodegenError(f"no generated robot '{robot}' in {where} (run `make derive`; is derive/{robot}.py "
                                  "there? folders of your own go in NHCODEGEN_GENERATED)") from None
         raise
+    _report_shadowing(robot, mod)
+    if not isinstance(getattr(mod, "DIGEST", None), str) or not hasattr(mod, "FUNCTIONS"):
+        raise NhcodegenError(f"generated.{robot} ({getattr(mod, '__file__', '?')}) is not a module that nhcodegen "
+                             "derived (no DIGEST and FUNCTIONS): remove it from the generated folders")
+    return mod
+
+
+def open_library(path: Path, build) -> ctypes.CDLL:
+    """``ctypes.CDLL(path)``; a cached library that does not load (truncated, or not a library) is
+    removed and built once more by ``build()`` (which returns the new path)."""
+    try:
+        return ctypes.CDLL(str(path))
+    except OSError:
+        Path(path).unlink(missing_ok=True)
+        try:
+            return ctypes.CDLL(str(build()))
+        except OSError as exc:
+            raise BuildError(f"the compiled library {path} does not load, even rebuilt: {exc}") from None
+
+
+_REPORTED: set[str] = set()
+
+
+def shipped_generated() -> Path:
+    """The folder of the shipped generated robots: the package ``generated`` installed beside nhcodegen."""
+    return Path(__file__).resolve().parents[2] / "generated"
+
+
+def _report_shadowing(robot: str, mod: ModuleType) -> None:
+    """A one-line warning (once per robot) when ``generated.<robot>`` is not the shipped module although
+    a shipped one of that name exists (a folder on NHCODEGEN_GENERATED, or a generated/ package in the
+    current folder that Python found first): it is imported and run in its place."""
+    import warnings
+
+    where = Path(getattr(mod, "__file__", "") or "").resolve().parent
+    shipped = shipped_generated() / robot
+    if robot in _REPORTED or where == shipped.resolve() or not (shipped / "__init__.py").is_file():
+        return
+    _REPORTED.add(robot)
+    warnings.warn(f"nhcodegen: generated.{robot} is imported from {where}, not the shipped {shipped}",
+                  stacklevel=3)
 
 
 def generated_dir(robot: str) -> Path:
@@ -71,6 +120,29 @@ def generated_dir(robot: str) -> Path:
 
 
 _P = ctypes.POINTER(ctypes.c_double)
+MAX_STEPS = 10**9  # the most RK4 steps one call of the C loops takes (simulate's own budget is lower)
+
+
+def _count(value, name: str, fname: str, low: int = 0, high: int = MAX_STEPS) -> int:
+    """``value`` as an int in [low, high], or InputError naming the argument of ``fname`` (a count that
+    reaches C is checked here and again in C, where a bad one returns an error code)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InputError(f"{fname}: argument '{name}' must be an integer, got {value!r}")
+    if not low <= int(value) <= high:
+        raise InputError(f"{fname}: argument '{name}' = {int(value)} must be in [{low}, {high}]")
+    return int(value)
+
+
+def _rows(a, rows: int, cols: int, fname: str, name: str) -> np.ndarray:
+    """``a`` as a C-contiguous float64 array of exactly rows x cols entries (shape (rows, cols)), or
+    InputError naming the argument: no reshape of a wrong size reaches a C loop."""
+    try:
+        arr = np.ascontiguousarray(a, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{fname}: argument '{name}' must be real numbers") from None
+    if arr.size != rows * cols:
+        raise InputError(f"{fname}: argument '{name}' has {arr.size} entries, expected {rows} x {cols} = {rows * cols}")
+    return arr.reshape(rows, cols)
 
 
 def _checked_arg(a, size: int, fname: str, gname: str) -> np.ndarray:
@@ -201,7 +273,7 @@ class CModel:
             raise NhcodegenError(f"the C library of '{robot}' computes in {mod.C_REAL}; loading it from Python needs "
                                  "double (derive with --config c.real=double; the float library is for C callers)")
         self.library_path = build_library(generated_dir(robot), robot, flags)
-        self._lib = ctypes.CDLL(str(self.library_path))
+        self._lib = open_library(self.library_path, lambda: build_library(generated_dir(robot), robot, flags))
         for name in dir(mod):
             if name.isupper():
                 setattr(self, name, getattr(mod, name))
@@ -233,13 +305,16 @@ class CModel:
         the batch library, W = 8 robots per block) where it is built, else one at a time
         (<robot>_simulate_many); a robot's results are the same either way to about 1e-13."""
         nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
+        n_steps = _count(n_steps, "n_steps", "simulate_many")
+        stride = _count(stride, "stride", "simulate_many", low=1)
+        threads = _count(threads, "threads", "simulate_many", low=1, high=1024)
         x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
         n = x0.shape[0]
         params = np.ascontiguousarray(np.broadcast_to(np.asarray(params, dtype=np.float64), (n, npar)))
         if x0.shape[1] != nx:
             raise InputError(f"simulate_many: x0 has {x0.shape[1]} columns, expected {nx}")
-        ref = np.ascontiguousarray(ref_samples, dtype=np.float64).reshape(2 * n_steps + 1, nr)
-        hold_a = None if hold is None else np.ascontiguousarray(hold, dtype=np.float64).reshape(nx)
+        ref = _rows(ref_samples, 2 * n_steps + 1, nr, "simulate_many", "ref_samples")
+        hold_a = None if hold is None else _rows(hold, 1, nx, "simulate_many", "hold").reshape(nx)
         final = np.empty((n, nx))
         metrics = np.empty((n, nout, 3))
         status = np.zeros(n, dtype=np.int64)
@@ -283,7 +358,9 @@ class CModel:
             robot = self._module.__name__.rsplit(".", 1)[-1]
             if hasattr(self, "_sim") and (generated_dir(robot) / f"{robot}_batch.c").exists():
                 try:
-                    lib = ctypes.CDLL(str(build_batch(generated_dir(robot), robot, native=name == "lanes")))
+                    def build():
+                        return build_batch(generated_dir(robot), robot, native=name == "lanes")
+                    lib = open_library(build(), build)
                 except (BuildError, OSError):
                     lib = None
                 prefix = getattr(self._module, "C_PREFIX", robot)
@@ -309,15 +386,18 @@ class CModel:
         if fn is None:
             return None
         nx, nr, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.OUTPUT_NAMES)
-        x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(nx)
-        params = np.ascontiguousarray(params, dtype=np.float64).reshape(len(self.PARAM_NAMES))
-        stride = max(1, int(stride))
+        n_steps = _count(n_steps, "n_steps", "simulate_ref")
+        stride = _count(stride, "stride", "simulate_ref", low=1)
+        x0 = _rows(x0, 1, nx, "simulate_ref", "x0").reshape(nx)
+        params = _rows(params, 1, len(self.PARAM_NAMES), "simulate_ref", "params").reshape(-1)
         rows = n_steps // stride + 1
         out, ref_out, y_out = np.empty((rows, nx)), np.empty((rows, nr)), np.empty((rows, nout))
-        hold_a = None if hold is None else np.ascontiguousarray(hold, dtype=np.float64).reshape(nx)
+        hold_a = None if hold is None else _rows(hold, 1, nx, "simulate_ref", "hold").reshape(nx)
         rc = fn(x0.ctypes.data_as(_P), ref_fn, ctx, float(t0), params.ctypes.data_as(_P), float(dt), int(n_steps),
                 stride, None if hold_a is None else hold_a.ctypes.data_as(_P), out.ctypes.data_as(_P),
                 ref_out.ctypes.data_as(_P), y_out.ctypes.data_as(_P))
+        if rc > 0:
+            raise InputError("simulate_ref: the C loop refused its arguments (a bad count or buffer)")
         if rc < 0:
             raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
         return out, ref_out, y_out
@@ -340,17 +420,20 @@ class CModel:
 
         ``hold``: optional boolean mask of state entries kept at their initial value."""
         nx, nr = len(self.STATE_NAMES), len(self.REF_NAMES)
-        x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(nx)
-        ref = np.ascontiguousarray(ref_samples, dtype=np.float64).reshape(2 * n_steps + 1, nr)
-        params = np.ascontiguousarray(params, dtype=np.float64).reshape(len(self.PARAM_NAMES))
-        stride = max(1, int(stride))
+        n_steps = _count(n_steps, "n_steps", "simulate")
+        stride = _count(stride, "stride", "simulate", low=1)
+        x0 = _rows(x0, 1, nx, "simulate", "x0").reshape(nx)
+        ref = _rows(ref_samples, 2 * n_steps + 1, nr, "simulate", "ref_samples")
+        params = _rows(params, 1, len(self.PARAM_NAMES), "simulate", "params").reshape(-1)
         out = np.empty((n_steps // stride + 1, nx))
         hold_p = None
         if hold is not None:
-            hold_a = np.ascontiguousarray(hold, dtype=np.float64).reshape(nx)
+            hold_a = _rows(hold, 1, nx, "simulate", "hold").reshape(nx)
             hold_p = hold_a.ctypes.data_as(_P)
         rc = self._sim(x0.ctypes.data_as(_P), ref.ctypes.data_as(_P), params.ctypes.data_as(_P), float(dt),
                        int(n_steps), stride, hold_p, out.ctypes.data_as(_P))
+        if rc > 0:
+            raise InputError("simulate: the C loop refused its arguments (a bad count or buffer)")
         if rc < 0:
             raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
         return out
@@ -377,7 +460,9 @@ class PythonModel:
 
 def load(robot: str, backend: str = "python"):
     """The generated functions of ``robot`` for ``backend`` ("python" or "c")."""
-    if backend not in BACKENDS:
+    if not isinstance(robot, str):
+        raise NhcodegenError(f"load: the robot must be a name (a string), got {type(robot).__name__} {robot!r}")
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise NhcodegenError(f"unknown backend '{backend}', expected one of {', '.join(BACKENDS)}")
     key = (robot, backend)
     if key not in _CACHE:

@@ -15,7 +15,10 @@ def number(value, key: str, where: str, *, positive: bool = False, nonnegative: 
         raise ScenarioError(f"{where}: key '{key}' must be a number, got {value!r}")
     if integer and (not float(value).is_integer() or (isinstance(value, float) and not math.isfinite(value))):
         raise ScenarioError(f"{where}: key '{key}' must be an integer, got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{where}: key '{key}' is too large ({len(str(abs(value)))} digits)") from None
     if not math.isfinite(v):
         raise ScenarioError(f"{where}: key '{key}' is not a finite number ({v})")
     if positive and v <= 0:

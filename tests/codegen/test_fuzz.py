@@ -177,6 +177,17 @@ def _driver(robot: str) -> str:
                   f"        {robot}_simulate_many(2, x2, r, p, 1e-3, {steps}, 2, NULL, 1e6, fin, met, st);",
                   f"        eat(fin, {2 * nx}); eat(met, {2 * 3 * nout}); }}",
                   f"      {robot}_simulate_many(0, x, r, p, 1e-3, {steps}, 2, NULL, 1e6, fin, met, st);",
+                  # bad counts (issue 22): an error code, nothing written into a one-entry heap buffer
+                  "      { double* one = malloc(sizeof(double)); long* one_st = malloc(sizeof(long));",
+                  f"        if ({robot}_simulate(x, r, p, 1e-3, -1, 1, NULL, one) != 1) return 3;",
+                  f"        if ({robot}_simulate(x, r, p, 1e-3, {steps}, 1, NULL, NULL) != 1) return 3;",
+                  f"        if ({robot}_simulate_many(-1, x, r, p, 1e-3, {steps}, 2, NULL, 1e6, one, one, one_st) != -1)"
+                  " return 4;",
+                  f"        if ({robot}_simulate_many(2, x, r, p, 1e-3, -1, 2, NULL, 1e6, one, one, one_st) != -1)"
+                  " return 4;",
+                  f"        if ({robot}_simulate_many(2, x, r, p, 1e-3, {steps}, 0, NULL, 1e6, one, one, one_st) != -1)"
+                  " return 4;",
+                  "        free(one); free(one_st); }",
                   "    }"]
     lines += ["  }", '  printf("ok %.0f\\n", sum);', "  return 0;", "}"]
     return "\n".join(lines) + "\n"

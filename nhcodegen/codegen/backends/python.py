@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -22,6 +23,18 @@ class PythonConfig:
     template: str = "module.py.j2"
     filename: str = "__init__.py"
     hoist_parameters: bool = True
+
+    def __post_init__(self) -> None:
+        """One-line ValueErrors: the file is a plain module name inside the robot's folder (no path), the
+        template one of templates/python/ (no path: a description or --config cannot point outside)."""
+        from nhcodegen.template_files import templates_dir
+
+        if not isinstance(self.filename, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*\.py", self.filename):
+            raise ValueError(f"filename must be a plain module file name such as __init__.py (no folder), "
+                             f"got {self.filename!r}")
+        shipped = sorted(p.name for p in (templates_dir() / "python").glob("*.j2"))
+        if self.template not in shipped:
+            raise ValueError(f"template must be one of templates/python/ ({', '.join(shipped)}), got {self.template!r}")
 
 
 def _returns(f: FunctionSpec) -> str:

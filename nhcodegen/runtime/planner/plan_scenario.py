@@ -18,7 +18,7 @@ Keys (all required unless marked):
     window = 200                        # (optional) steps without progress before stalled/oscillating
 
     [[obstacles]]                       # any number of them
-    kind = "circle"                     # centre = [x, y], radius = R (>= 0)
+    kind = "circle"                     # centre = [x, y], radius = R (> 0; a point is kind = "point")
     kind = "point"                      # at = [x, y]
     kind = "wall"                       # from = [x, y], to = [x, y] (distinct)
 
@@ -117,7 +117,7 @@ def _obstacles(items, src) -> Obstacles:
                 raise _err(src, f"missing key '{where}.{k}'")
         if kind == "circle":
             c = _point(ob["centre"], f"{where}.centre", src)
-            circles.append([*c, number(ob["radius"], f"{where}.radius", f"scenario {src}", nonnegative=True)])
+            circles.append([*c, number(ob["radius"], f"{where}.radius", f"scenario {src}", positive=True)])
         elif kind == "point":
             circles.append([*_point(ob["at"], f"{where}.at", src), 0.0])
         else:
@@ -128,14 +128,28 @@ def _obstacles(items, src) -> Obstacles:
     return Obstacles(np.array(circles).reshape(-1, 3), np.array(walls).reshape(-1, 4))
 
 
+MAX_ITERATIONS = 1_000_000  # descent steps of one planning run
+MAX_OBSTACLES = 1_000
+MAX_WORK = 500_000_000  # iterations x (obstacles + 1) x runs: distance evaluations of a whole planning scenario
+
+
 def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
-    """A PlanScenario from parsed TOML; ScenarioError naming the key that is missing, unknown or invalid."""
+    """A PlanScenario from parsed TOML; ScenarioError naming the key that is missing, unknown or invalid,
+    or the key whose amount of work is over its budget (MAX_ITERATIONS, MAX_OBSTACLES, MAX_WORK)."""
     for k in data:
         if k not in KEYS:
             raise _err(src, f"unknown key '{k}'{suggest(k, KEYS)}")
+    if data.get("kind", "plan") != "plan":
+        raise _err(src, f"key 'kind' must be \"plan\" in a planning scenario, got {data.get('kind')!r}")
     for k in REQUIRED:
         if k not in data:
             raise _err(src, f"missing key '{k}'")
+    iters = data["max_iterations"]
+    if isinstance(iters, int) and not isinstance(iters, bool) and iters > MAX_ITERATIONS:
+        raise _err(src, f"key 'max_iterations' = {iters} is more than the budget of {MAX_ITERATIONS}")
+    obs = data.get("obstacles")
+    if isinstance(obs, list) and len(obs) > MAX_OBSTACLES:
+        raise _err(src, f"key 'obstacles' has {len(obs)} entries, more than the budget of {MAX_OBSTACLES}")
     m = data["m"]
     if m not in (1, 2) or isinstance(m, bool):
         raise _err(src, f"key 'm' must be 1 or 2, got {m!r}")
@@ -161,6 +175,12 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
         tolerance=number(data["tolerance"], "tolerance", f"scenario {src}", positive=True), max_iterations=iters, window=window,
         source=src,
     )
+    work = iters * (len(obs) + 1 if isinstance(obs, list) else 1) * len(sc.runs())
+    if work > MAX_WORK:
+        raise _err(src, f"key 'max_iterations' = {iters} with {len(obs or [])} obstacles and {len(sc.runs())} runs is "
+                        f"{work:.3g} distance evaluations, more than the budget of {MAX_WORK:.3g}")
+    if np.array_equal(sc.start, sc.goal):
+        raise _err(src, f"key 'goal' {sc.goal.tolist()} is the start: there is nothing to plan")
     for label, p in (("start", sc.start), ("goal", sc.goal)):
         c = sc.obstacles.clearance(p)
         if c <= 0:

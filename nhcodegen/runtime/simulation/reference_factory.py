@@ -24,8 +24,26 @@ def _sampled(spec: dict, names, section: str, src: str, base: Path | None):
         path = base / path
     if not spec.get("file") or not path.is_file():
         raise ScenarioError(f"{where(src)}: key '{section}.file': no such file {path}")
+    label = f"{where(src)}: {section} file {path.name}"
     try:
-        arr = np.genfromtxt(path, delimiter=",", names=True, invalid_raise=True)
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{label}: cannot read it ({exc.__class__.__name__})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if not lines:
+        raise ScenarioError(f"{label} is empty: it needs a header (t, {', '.join(names)}) and at least 2 rows")
+    header = [c.strip() for c in lines[0].split(",")]
+    dup = sorted({c for c in header if header.count(c) > 1})
+    if dup:
+        raise ScenarioError(f"{label}: the column '{dup[0]}' appears {header.count(dup[0])} times in the header")
+    if len(lines) < 3:
+        raise ScenarioError(f"{label} has {len(lines) - 1} row(s) of data; a sampled reference needs at least 2")
+    try:
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            arr = np.genfromtxt(path, delimiter=",", names=True, invalid_raise=True)
     except ValueError as exc:
         first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "unreadable"
         raise ScenarioError(f"{where(src)}: {section} file {path.name}: not a rectangular CSV ({first.strip()})") from None

@@ -49,3 +49,8 @@ def read_toml(scenario) -> tuple[dict, Path]:
         raise ScenarioError(f"{where(path.name)}: not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{where(path.name)}: cannot read the file ({exc.__class__.__name__}: {exc})") from None
+    except RecursionError:
+        raise ScenarioError(f"{where(path.name)}: not valid TOML: nested too deeply (arrays or tables within "
+                            "hundreds of others)") from None
+    except ValueError as exc:  # e.g. an integer literal of more digits than Python converts
+        raise ScenarioError(f"{where(path.name)}: not valid TOML: {exc}") from None

@@ -39,6 +39,7 @@ from nhcodegen.runtime.simulation.scenario_files import read_toml
 TOP_KEYS = {"name", "robot", "controller", "description", "t_end", "dt", "robot_params", "gains", "initial",
             "reference", "inputs", "adaptation", "sweep", "metrics", "figures"}
 REQUIRED_TOP = ("name", "robot", "t_end", "dt", "robot_params", "initial")
+MAX_STEPS = 1e12  # t_end / dt of a scenario (simulate's Budget refuses far fewer before a run)
 
 
 def _table(data: dict, section: str, names, src: str, optional=()) -> dict[str, float]:
@@ -142,6 +143,9 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
     dt = number(data["dt"], "dt", where(src), positive=True)
     if dt > t_end:
         raise ScenarioError(f"{where(src)}: key 'dt' ({dt:g}) is larger than t_end ({t_end:g})")
+    if t_end / dt > MAX_STEPS:
+        raise ScenarioError(f"{where(src)}: key 't_end' ({t_end:g} s) is {t_end / dt:.3g} steps of dt ({dt:g} s), more "
+                            f"than the budget of {MAX_STEPS:.3g}")
     adaptation = data.get("adaptation", {"enabled": True})
     if not isinstance(adaptation, dict) or set(adaptation) - {"enabled"} or not isinstance(adaptation.get("enabled", True), bool):
         raise ScenarioError(f"{where(src)}: [adaptation] takes one key, enabled = true | false")

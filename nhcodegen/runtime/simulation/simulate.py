@@ -164,8 +164,16 @@ def _solve_ivp(model, reference, x0, params, t_end, t_samples, hold, rtol, atol,
     return out
 
 
+MAX_STEPS_RATIO = 1e15  # t_end / dt and sample / dt beyond this cannot be counted in steps
+
+
 def _check_positive(value, name) -> float:
-    v = float(value)
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ScenarioError(f"{name} must be a positive finite number, got {type(value).__name__} {value!r}")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{name} must be a positive finite number, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(v) or v <= 0:
         raise ScenarioError(f"{name} must be a positive finite number, got {value}")
     return v
@@ -196,6 +204,10 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
                             "take a smaller dt or a larger sample")
     if dt > t_end:
         raise ScenarioError(f"dt ({dt:g}) is larger than t_end ({t_end:g})")
+    for label, span in (("t_end", t_end), ("sample", sample)):
+        if span / dt > MAX_STEPS_RATIO:
+            raise ScenarioError(f"{label} ({span:g} s) is {span / dt:.3g} steps of dt ({dt:g} s), more than the budget "
+                                f"of {MAX_STEPS_RATIO:.3g}")
     stride = round(sample / dt)
     if stride < 1 or abs(stride * dt - sample) > 1e-9 * sample:
         raise ScenarioError(f"sample ({sample:g} s) must be a multiple of dt ({dt:g} s)")
@@ -250,20 +262,24 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         return res
     hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation)
     Y = None
-    fast = simulate_c(model, sc.reference, x0, params, dt, n_steps, stride, hold) if (
-        method == "rk4" and backend == "c") else None
-    if fast is not None:  # the reference computed in C inside the loop (cref.py)
-        X, R, Y = fast
-    elif method == "rk4":
-        ref_half = half_steps(sc.reference)
-        if backend == "c":
-            X = model.simulate(x0, ref_half, params, dt, n_steps, stride, hold)
+    try:
+        fast = simulate_c(model, sc.reference, x0, params, dt, n_steps, stride, hold) if (
+            method == "rk4" and backend == "c") else None
+        if fast is not None:  # the reference computed in C inside the loop (cref.py)
+            X, R, Y = fast
+        elif method == "rk4":
+            ref_half = half_steps(sc.reference)
+            if backend == "c":
+                X = model.simulate(x0, ref_half, params, dt, n_steps, stride, hold)
+            else:
+                X = _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, bar, budget)
+            R = ref_half[:: 2 * stride]
         else:
-            X = _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, bar, budget)
-        R = ref_half[:: 2 * stride]
-    else:
-        X = _solve_ivp(model, sc.reference, x0, params, t_samples[-1], t_samples, hold, rtol, atol, budget)
-        R = np.asarray(sc.reference(t_samples)).reshape(t_samples.size, -1)
+            X = _solve_ivp(model, sc.reference, x0, params, t_samples[-1], t_samples, hold, rtol, atol, budget)
+            R = np.asarray(sc.reference(t_samples)).reshape(t_samples.size, -1)
+    except SimulationError:
+        blame_reference(sc.reference, tuple(model.REF_NAMES), dt, n_steps, f"scenario {sc.source}")
+        raise
     bar.close()
     if Y is None:
         with np.errstate(all="ignore"):
@@ -276,6 +292,26 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     )
     res.metrics = compute_metrics(res, model)
     return res
+
+
+def blame_reference(reference, names: tuple, dt: float, n_steps: int, where: str) -> None:
+    """After a run became non-finite: the first half step t = k dt / 2 where the reference itself is
+    NaN or inf (e.g. 1/(t - 1), sqrt(t - 1), log(t)) raises a SimulationError naming the reference
+    input and the time; returns when the reference is finite throughout (the closed loop diverged)."""
+    block = 1 << 16
+    for lo in range(0, 2 * n_steps + 1, block):
+        t = 0.5 * dt * np.arange(lo, min(2 * n_steps + 1, lo + block))
+        try:
+            with np.errstate(all="ignore"):
+                vals = np.asarray(reference(t), dtype=float).reshape(t.size, -1)
+        except (ArithmeticError, ValueError):
+            continue
+        bad = ~np.isfinite(vals)
+        if bad.any():
+            i, j = (int(a[0]) for a in np.nonzero(bad))
+            name = names[j] if j < len(names) else f"entry {j}"
+            raise SimulationError(f"{where}: the reference input '{name}' is {vals[i, j]} at t = {t[i]:g} s (the "
+                                  "reference is undefined or overflows there; the state became non-finite after it)")
 
 
 def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget, half_steps):

@@ -39,7 +39,8 @@ from nhcodegen.runtime.simulation.simulate import hold_mask
 from nhcodegen.runtime.simulation.sweep_store import MANIFEST, TABLE, SweepStore, table_text, write_atomic
 
 DIVERGENCE_BOUND = 1e6
-SCHEDULER_ADDRESS = re.compile(r"^(?:(tcp|tls|ws|wss|ucx|inproc)://)?(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})/?$")
+# only plain TCP: tls:// needs a security context, inproc:// and ucx:// a scheduler in this process or UCX
+SCHEDULER_ADDRESS = re.compile(r"^(?:(tcp)://)?(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
 
 
 class SweepError(NhcodegenError):
@@ -179,6 +180,10 @@ def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names, first: int 
     return rows
 
 
+MAX_SAMPLES = 10_000_000  # runs of one sweep (its draws and table are held in memory)
+MAX_WORKERS = 1024
+
+
 def _whole(name: str, value, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise SweepError(f"{name} must be a whole number >= {low}, got {value!r}")
@@ -191,9 +196,13 @@ def check_options(samples=1, seed=None, workers=1, scheduler=None, chunk=1, conn
     """One-line SweepErrors for options out of range, before any work (the CLI and ``sweep`` call it)."""
     if samples is not None:
         _whole("--samples", samples, 1)
+        if samples > MAX_SAMPLES:
+            raise SweepError(f"--samples {samples} is more than the budget of {MAX_SAMPLES} runs of one sweep")
     if seed is not None:
         _whole("--seed", seed, 0)
     _whole("--workers", workers, 1)
+    if workers > MAX_WORKERS:
+        raise SweepError(f"--workers {workers} is more than the budget of {MAX_WORKERS} processes")
     _whole("--chunk", chunk, 1)
     if isinstance(connect_timeout, bool) or not isinstance(connect_timeout, numbers.Real) \
             or not math.isfinite(connect_timeout) or connect_timeout <= 0:
@@ -202,7 +211,7 @@ def check_options(samples=1, seed=None, workers=1, scheduler=None, chunk=1, conn
         m = SCHEDULER_ADDRESS.match(str(scheduler)) if isinstance(scheduler, str) else None
         if m is None or not 1 <= int(m.group(3)) <= 65535:
             raise SweepError(f"--scheduler {scheduler!r} is not a scheduler address; expected tcp://HOST:PORT "
-                             "(e.g. tcp://127.0.0.1:8786)")
+                             "(e.g. tcp://127.0.0.1:8786; tls://, ucx://, inproc:// and a trailing '/' are not taken)")
 
 
 def scenario_digest(sc: Scenario) -> str:
@@ -315,18 +324,21 @@ def sweep(scenario, samples: int | None, *, seed: int | None = None, workers: in
 
 
 class _CtrlC:
-    """Ctrl-C during a sweep, in the main thread: the first stops it at the next chunk boundary (so what
+    """Ctrl-C (or SIGTERM) during a sweep, in the main thread: the first stops it at the next chunk boundary (so what
     finished is on disk and counted, and no lock of the pool is left half-taken), a second at once (the
     finished chunks are on disk; a torn last write is repaired by --resume)."""
 
     def __init__(self) -> None:
         self.requested = False
         self._old: object = None
+        self._old_term: object = None
         self._installed = False
 
     def __enter__(self) -> _CtrlC:
         if threading.current_thread() is threading.main_thread():
             self._old = signal.signal(signal.SIGINT, self._handle)
+            # SIGTERM as Ctrl-C: the pool is shut down (its workers end) and what finished is kept
+            self._old_term = signal.signal(signal.SIGTERM, self._handle)
             self._installed = True
         return self
 
@@ -344,6 +356,7 @@ class _CtrlC:
     def __exit__(self, *exc) -> None:
         if self._installed:
             signal.signal(signal.SIGINT, self._old)  # type: ignore[arg-type]
+            signal.signal(signal.SIGTERM, self._old_term)  # type: ignore[arg-type]
 
 
 def _run_pool(sc: Scenario, params: np.ndarray, todo, workers: int, finished, stop: _CtrlC) -> None:
@@ -371,6 +384,7 @@ def _exit_with_parent() -> None:
     """In a pool worker: leave Ctrl-C to the process that started it (which stops the sweep), and end
     when that process is gone (the sweep killed), instead of lingering as an orphan."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler, inherited through fork
     parent = os.getppid()
 
     def watch() -> None:

@@ -6,13 +6,15 @@ content, the number of samples, the seed, the chunk size and a digest of the dra
 chunk finishes, in the order the chunks finish; floats are written with ``repr`` so a row read back
 is the row that was computed, bit for bit). A sweep killed at any moment loses at most the chunks in
 flight: a torn last line, or a chunk of which only some rows reached the disk, is dropped and
-recomputed when the sweep is resumed. A resume whose identity differs from the manifest's stops with
-one line naming the first difference.
+recomputed when the sweep is resumed. ``sweep.csv.sha256`` holds a checksum of every row (keyed by the
+sweep's identity): a row edited by hand is not trusted, and its chunk is recomputed. A resume whose
+identity differs from the manifest's stops with one line naming the first difference.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -24,6 +26,7 @@ from nhcodegen.errors import NhcodegenError
 
 MANIFEST = "manifest.json"
 TABLE = "sweep.csv"
+SUMS = "sweep.csv.sha256"  # one "run digest" line per row of TABLE: a row without its digest is recomputed
 LOCK = ".lock"
 FORMAT = 1
 TEXT_COLUMNS = ("status", "reason")
@@ -76,6 +79,13 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
+def row_digest(identity: dict, cells: list[str]) -> str:
+    """The checksum of one row's cells, keyed by the sweep's identity (a row edited by hand, or copied
+    from another sweep, does not match and is recomputed on --resume)."""
+    h = hashlib.sha256(json.dumps([identity.get("scenario_digest"), identity.get("draws_digest"), cells]).encode())
+    return h.hexdigest()[:32]
+
+
 def _parse_row(columns: list[str], cells: list[str]) -> dict | None:
     if len(cells) != len(columns):
         return None
@@ -123,7 +133,9 @@ class SweepStore:
         self.identity = {"format": FORMAT, **identity}
         self.columns = list(columns)
         self.table = self.folder / TABLE
+        self.sums = self.folder / SUMS
         self._fh: Any = None
+        self._sums: Any = None
         self._lock: Any = None
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
@@ -163,8 +175,27 @@ class SweepStore:
         write_atomic(self.folder / MANIFEST, json.dumps({**self.identity, "complete": False}, indent=2) + "\n")
         ordered = sorted(rows.values(), key=lambda r: r["run"])
         write_atomic(self.table, table_text(self.columns, ordered, header=True))
+        write_atomic(self.sums, self._sums_text(ordered))
         self._fh = self.table.open("a", newline="")
+        self._sums = self.sums.open("a")
         return rows
+
+    def _sums_text(self, rows: list[dict]) -> str:
+        out = []
+        for r in rows:
+            cells = next(csv.reader(io.StringIO(table_text(self.columns, [r], header=False))))
+            out.append(f"{r['run']} {row_digest(self.identity, cells)}\n")
+        return "".join(out)
+
+    def _read_sums(self) -> dict[int, str]:
+        sums: dict[int, str] = {}
+        if not self.sums.is_file() or self.sums.is_symlink():
+            return sums
+        for line in self.sums.read_text(errors="replace").splitlines():
+            run, _, digest = line.partition(" ")
+            if run.isdigit():
+                sums[int(run)] = digest.strip()
+        return sums
 
     def _read_rows(self) -> dict[int, dict]:
         if not self.table.exists():
@@ -180,9 +211,10 @@ class SweepStore:
                                   f"remove {self.folder} to start again")
         rows = {}
         n = self.identity["samples"]
+        sums = self._read_sums()
         for cells in lines[1:]:
             row = _parse_row(self.columns, cells)
-            if row is not None and 0 <= row["run"] < n:
+            if row is not None and 0 <= row["run"] < n and sums.get(row["run"]) == row_digest(self.identity, cells):
                 rows[row["run"]] = row
         return rows
 
@@ -200,6 +232,9 @@ class SweepStore:
             self._fh.write(table_text(self.columns, rows, header=False))
             self._fh.flush()
             os.fsync(self._fh.fileno())
+            self._sums.write(self._sums_text(rows))  # after the rows: a row is trusted only once its sum is there
+            self._sums.flush()
+            os.fsync(self._sums.fileno())
         except OSError as exc:
             raise SweepStoreError(f"cannot append to {self.table}: {exc.strerror or exc}") from None
         for r in rows:
@@ -209,6 +244,9 @@ class SweepStore:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
+        if self._sums is not None:
+            self._sums.close()
+            self._sums = None
         if self._lock is not None:
             (self.folder / LOCK).unlink(missing_ok=True)
             self._lock.close()
