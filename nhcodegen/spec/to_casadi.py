@@ -12,6 +12,7 @@ from typing import Any
 import casadi as ca
 import sympy as sp
 
+from nhcodegen.errors import NhcodegenError
 from nhcodegen.spec.module_spec import Binding, FunctionSpec, Solve, TotalDerivative
 
 _UNARY = {
@@ -20,6 +21,11 @@ _UNARY = {
     sp.tanh: ca.tanh, sp.Abs: ca.fabs, sp.sign: ca.sign, sp.floor: ca.floor, sp.ceiling: ca.ceil,
     sp.erf: ca.erf,
 }
+
+
+def supported_functions() -> list[str]:
+    """The sympy functions the converter translates (beyond +, *, powers, Piecewise and the like)."""
+    return sorted({f.__name__ for f in _UNARY} | {"sinc", "Min", "Max", "atan2", "Piecewise"})
 
 
 class Converter:
@@ -57,7 +63,12 @@ class Converter:
         f = _UNARY.get(e.func)
         if f is not None:
             return f(self(e.args[0]))
-        raise NotImplementedError(f"no CasADi translation for {e.func.__name__} in {sp.sstr(e)[:80]}")
+        if e.func is sp.sinc:  # sin(x) / x, 1 at x = 0 (no 0 / 0 in the branch not taken)
+            x = self(e.args[0])
+            zero = x == 0
+            return ca.if_else(zero, 1.0, ca.sin(x) / ca.if_else(zero, 1.0, x))
+        raise NhcodegenError(f"no CasADi translation for {e.func.__name__} in {sp.sstr(e)[:80]} (supported: "
+                             f"{', '.join(supported_functions())})")
 
     def _add(self, e: sp.Add) -> ca.SX:
         args = [self(a) for a in e.args]

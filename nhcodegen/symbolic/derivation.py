@@ -119,6 +119,10 @@ def derive(robot: Robot, factor: bool | None = None) -> Derivation:
         S = rec[1].S_sym if rec is not None else null_space_S(robot.A, q, idx, robot.name)
     if robot.T is not None:
         M = mass_matrix(robot.T, dq, q)
+        rates = sorted({str(s) for s in M.free_symbols & set(dq)})
+        if rates:  # M(q) = d^2 T / d q_dot^2 must not depend on the rates (eq. 3)
+            raise ModelError(robot.name, f"T is not quadratic in the rates: its mass matrix depends on {', '.join(rates)} "
+                                         "(T = q_dot^T M(q) q_dot / 2)")
         V = coriolis_christoffel(M, q, dq)
         G = gravity_vector(robot.U, q)
     else:

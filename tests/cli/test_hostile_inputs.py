@@ -529,6 +529,10 @@ DESCRIPTIONS = [
      "RecursionError"),
     ("null byte", UNI.replace("import sympy as sp\n", "import sympy as sp\nx = '\0'\n", 1), "uni"),
     ("memory error", UNI.replace("import sympy as sp\n", "import sympy as sp\nraise MemoryError('big')\n", 1), "MemoryError"),
+    ("T not quadratic", UNI.replace("I / 2 * phi_dot**2", "I / 2 * phi_dot**4"),
+     "T is not quadratic in the rates: its mass matrix depends on phi_dot"),
+    ("unsupported function", UNI.replace("K3 * sp.sin(e3)]", "K3 * sp.gamma(e3)]"),
+     "no CasADi translation for gamma in"),
     ("disproved W", UNI.replace("dissipation=K1 * e1**2 +", "dissipation=K1 * e1**2 / 2 +"),
      "the declared dissipation W is disproved: V1_dot + W = "),
     ("negative W", UNI.replace("dissipation=K1 * e1**2 +", "dissipation=-K1 * e1**2 +"),
@@ -547,6 +551,35 @@ def test_bad_description(tmp_path, capsys, case, text, message):
     out = tmp_path / "gen"
     one_line(capsys, run_cli(["derive", "--derive-dir", str(d), "--out", str(out), "uni"]), message)
     assert not out.exists()
+
+
+def test_sinc_is_translated():
+    """sp.sinc in a law: CasADi's graph agrees with numpy's sinc, 1 at 0 (no 0 / 0)."""
+    import casadi as ca
+    import sympy as sp
+
+    from nhcodegen.spec.to_casadi import Converter, supported_functions
+
+    x = sp.Symbol("x")
+    X = ca.SX.sym("x")
+    f = ca.Function("f", [X], [Converter({x: X})(sp.sinc(x) + sp.sinc(2 * x))])
+    pts = np.array([0.0, 1e-9, -0.3, 1.0, np.pi, 7.5])
+    got = np.array([float(f(p).full().item()) for p in pts])
+    assert np.allclose(got, np.sinc(pts / np.pi) + np.sinc(2 * pts / np.pi), rtol=1e-14, atol=1e-15)
+    assert "sinc" in supported_functions() and "atan2" in supported_functions()
+
+
+def test_the_message_of_an_unsupported_function_lists_the_supported_ones():
+    import casadi as ca
+    import sympy as sp
+
+    from nhcodegen.spec.to_casadi import Converter
+
+    x = sp.Symbol("x")
+    with pytest.raises(NhcodegenError) as info:
+        Converter({x: ca.SX.sym("x")})(sp.gamma(x))
+    msg = str(info.value)
+    assert "no CasADi translation for gamma" in msg and "supported: " in msg and "sin" in msg and "\n" not in msg
 
 
 def test_a_disproved_w_names_a_point_where_it_fails():
@@ -653,6 +686,24 @@ def test_a_truncated_cached_library_is_rebuilt(tmp_path):
 # 7. Silent and wrong
 # ---------------------------------------------------------------------------------------------------
 
+SILENT = [
+    ("parameters 1e300", sub(BASE, "b = 0.75 ", "b = 1e300 "), "the true p1 is nan with these [robot_params]"),
+    ("segments past the horizon", sub(BASE, "segments = [25.0, 35.0]", "segments = [25.0, 65.0]"),
+     "key 'metrics.segments' has 65 s, at or past t_end (60 s)"),
+    ("segment at the horizon", sub(BASE, "segments = [25.0, 35.0]", "segments = [25.0, 60.0]"),
+     "key 'metrics.segments' has 60 s, at or past t_end"),
+]
+
+
+@pytest.mark.parametrize("case, text, message", SILENT, ids=[c[0] for c in SILENT])
+def test_silent_scenario_cases(tmp_path, capsys, case, text, message):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    out = tmp_path / "out"
+    one_line(capsys, run_cli(["simulate", str(p), "--no-figures", "--out", str(out)]), message)
+    assert not out.exists()
+
+
 PLAN_SILENT = [
     ("start is the goal", sub(PLAN, "goal = [5.0, 6.5]", "goal = [5.3, 12.0]"), "is the start: there is nothing to plan"),
     ("radius zero", sub(PLAN, "radius = 1.0", "radius = 0.0"), "key 'obstacles[0].radius' must be positive"),
@@ -710,5 +761,5 @@ def test_the_catalogue_is_past_300():
     and bad values): past 300."""
     here = (len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
             + len(BIG_PLANS) + 1 + 4 + len(TRACE_CLI) + len(SAMPLED) + len(DESCRIPTIONS) + 1 + len(CONFIG_TRACE)
-            + len(API_IDS) + 2 + len(PLAN_SILENT) + 1 + 2 * len(VAGUE))
+            + len(API_IDS) + 2 + len(PLAN_SILENT) + 1 + 2 * len(VAGUE) + 2 + len(SILENT))
     assert here + 246 > 300, here

@@ -90,7 +90,7 @@ def _sweep(spec, names, src: str) -> dict:
     return out
 
 
-def _metrics(spec, src: str) -> dict:
+def _metrics(spec, src: str, t_end: float = float("inf")) -> dict:
     if spec is None:
         return {"segments": (), "labels": ()}
     if not isinstance(spec, dict):
@@ -102,6 +102,9 @@ def _metrics(spec, src: str) -> dict:
     b = [number(v, f"metrics.segments[{i}]", where(src), positive=True) for i, v in enumerate(seg)]
     if any(y <= x for x, y in itertools.pairwise(b)):
         raise ScenarioError(f"{where(src)}: key 'metrics.segments' must increase strictly, got {b}")
+    past = [x for x in b if x >= t_end]
+    if past:  # a boundary past the scenario's own horizon labels segments that never happen
+        raise ScenarioError(f"{where(src)}: key 'metrics.segments' has {past[0]:g} s, at or past t_end ({t_end:g} s)")
     labels = spec.get("labels", [])
     if not isinstance(labels, list) or not all(isinstance(x, str) for x in labels) or (labels and len(labels) != len(b) + 1):
         raise ScenarioError(f"{where(src)}: key 'metrics.labels' must be {len(b) + 1} strings, one per segment")
@@ -188,11 +191,27 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         reference=reference,
         inputs=inputs,
         adaptation=adaptation.get("enabled", True),
-        metrics=_metrics(data.get("metrics"), src),
+        metrics=_metrics(data.get("metrics"), src, t_end),
         figures=_figures(data.get("figures"), src),
         description=description,
         source=src,
     )
+
+
+def _check_true_parameters(mod, robot_params: dict, src: str) -> None:
+    """a, theta and p of the true robot (what the estimates converge to) finite: a 1e300 parameter whose
+    square overflows is refused naming the key, not reported as NaN."""
+    if not all(hasattr(mod, f) for f in ("a_true", "theta_true", "p_true")):
+        return
+    phys = np.array([robot_params[n] for n in mod.PHYSICAL_NAMES])
+    for fn, names in (("a_true", mod.A_NAMES), ("theta_true", mod.THETA_NAMES), ("p_true", mod.P_NAMES)):
+        with np.errstate(all="ignore"):
+            vals = np.asarray(getattr(mod, fn)(phys), dtype=float).ravel()
+        bad = np.flatnonzero(~np.isfinite(vals))
+        if bad.size:
+            big = max(robot_params, key=lambda k: abs(robot_params[k]))
+            raise ScenarioError(f"{where(src)}: the true {names[bad[0]]} is {vals[bad[0]]} with these [robot_params] "
+                                f"(the largest, '{big}' = {robot_params[big]:g}, overflows in its products)")
 
 
 def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: str) -> None:
@@ -205,6 +224,7 @@ def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: s
             if rule and not in_domain(v, rule):
                 raise ScenarioError(f"{where(src)}: key '{section}.{name}' = {v:g} must be {describe(rule)} "
                                     f"(the domain {mod.ROBOT_NAME} declares)")
+    _check_true_parameters(mod, robot_params, src)
     names = getattr(mod, "PROJECTION_NAMES", ())
     if names:
         both = {**robot_params, **gains}
