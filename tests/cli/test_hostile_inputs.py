@@ -688,10 +688,6 @@ def test_a_truncated_cached_library_is_rebuilt(tmp_path):
 
 SILENT = [
     ("parameters 1e300", sub(BASE, "b = 0.75 ", "b = 1e300 "), "the true p1 is nan with these [robot_params]"),
-    ("segments past the horizon", sub(BASE, "segments = [25.0, 35.0]", "segments = [25.0, 65.0]"),
-     "key 'metrics.segments' has 65 s, at or past t_end (60 s)"),
-    ("segment at the horizon", sub(BASE, "segments = [25.0, 35.0]", "segments = [25.0, 60.0]"),
-     "key 'metrics.segments' has 60 s, at or past t_end"),
 ]
 
 
@@ -702,6 +698,13 @@ def test_silent_scenario_cases(tmp_path, capsys, case, text, message):
     out = tmp_path / "out"
     one_line(capsys, run_cli(["simulate", str(p), "--no-figures", "--out", str(out)]), message)
     assert not out.exists()
+
+
+def test_segments_past_the_horizon_are_not_reported(tmp_path):
+    """Allowed, not refused: a horizon shortened below a segment boundary (--t-end, or t_end edited)
+    reports only the segments that happen, each with its own label and its true span."""
+    res = nhcodegen.simulate("fukao2000", backend="c", t_end=30.0)
+    assert list(res.metrics["segments"]) == ["straight [0, 25)", "S-curve [25, 30]"]
 
 
 PLAN_SILENT = [

@@ -105,11 +105,14 @@ def test_reference_conditions_are_written_into_derivation_md():
     assert "eventually, w_r is zero and v_r is positive" in (ROOT / "generated" / "diffdrive" / "derivation.md").read_text()
 
 
-def test_a_wrong_declared_W_is_not_proved_but_sampled(diffdrive_parts):
+def test_a_wrong_declared_W_is_disproved_at_a_point(diffdrive_parts):
+    """Issue 22: a W that the check disproves (V1_dot + W != 0 at a sampled point, no projection) is an
+    error naming the point, no longer a pass with "not proved"."""
     _, D, ks, _ = diffdrive_parts
     K = ks["curved"]
-    rep = check_lyapunov(D, _broken(K, dissipation=2 * K.dissipation))
-    assert not rep.exact and rep.regions[0].exact is False and rep.max_V1_dot <= 0
+    with pytest.raises(ControllerError, match=r"controller 'curved': the declared dissipation W is disproved: "
+                                              r"V1_dot \+ W = \S+ != 0 at K1="):
+        check_lyapunov(D, _broken(K, dissipation=2 * K.dissipation))
 
 
 def test_unicycle_with_a_flipped_heading_gain_is_caught():

@@ -90,7 +90,7 @@ def _sweep(spec, names, src: str) -> dict:
     return out
 
 
-def _metrics(spec, src: str, t_end: float = float("inf")) -> dict:
+def _metrics(spec, src: str) -> dict:
     if spec is None:
         return {"segments": (), "labels": ()}
     if not isinstance(spec, dict):
@@ -102,9 +102,6 @@ def _metrics(spec, src: str, t_end: float = float("inf")) -> dict:
     b = [number(v, f"metrics.segments[{i}]", where(src), positive=True) for i, v in enumerate(seg)]
     if any(y <= x for x, y in itertools.pairwise(b)):
         raise ScenarioError(f"{where(src)}: key 'metrics.segments' must increase strictly, got {b}")
-    past = [x for x in b if x >= t_end]
-    if past:  # a boundary past the scenario's own horizon labels segments that never happen
-        raise ScenarioError(f"{where(src)}: key 'metrics.segments' has {past[0]:g} s, at or past t_end ({t_end:g} s)")
     labels = spec.get("labels", [])
     if not isinstance(labels, list) or not all(isinstance(x, str) for x in labels) or (labels and len(labels) != len(b) + 1):
         raise ScenarioError(f"{where(src)}: key 'metrics.labels' must be {len(b) + 1} strings, one per segment")
@@ -191,7 +188,7 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         reference=reference,
         inputs=inputs,
         adaptation=adaptation.get("enabled", True),
-        metrics=_metrics(data.get("metrics"), src, t_end),
+        metrics=_metrics(data.get("metrics"), src),
         figures=_figures(data.get("figures"), src),
         description=description,
         source=src,
