@@ -516,7 +516,12 @@ def check_lyapunov(D: Derivation, K: KinematicController, n: int = N_POINTS, see
     def evaluate(cols):
         args = [cols[s] for s in syms]
         n_pts = len(args[0])
-        out = [np.broadcast_to(np.asarray(v, dtype=float), (n_pts,)) for v in fn(*args)]
+        try:
+            out = [np.broadcast_to(np.asarray(v, dtype=float), (n_pts,)) for v in fn(*args)]
+        except (TypeError, NameError, ValueError, AttributeError) as exc:  # a function numpy cannot evaluate
+            raise ControllerError(r.name, f"controller '{K.name}': V1_dot cannot be evaluated at sampled points "
+                                          f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
+                                          "use functions numpy and CasADi know") from None
         idx = np.full(n_pts, -1)
         hits = dict(zip(conds_i, out[2:], strict=True))
         for k in range(len(regions)):

@@ -531,8 +531,10 @@ DESCRIPTIONS = [
     ("memory error", UNI.replace("import sympy as sp\n", "import sympy as sp\nraise MemoryError('big')\n", 1), "MemoryError"),
     ("T not quadratic", UNI.replace("I / 2 * phi_dot**2", "I / 2 * phi_dot**4"),
      "T is not quadratic in the rates: its mass matrix depends on phi_dot"),
-    ("unsupported function", UNI.replace("K3 * sp.sin(e3)]", "K3 * sp.gamma(e3)]"),
-     "no CasADi translation for gamma in"),
+    ("a function numpy lacks", UNI.replace("K3 * sp.sin(e3)]", "K3 * sp.gamma(e3)]"),
+     "controller 'kanayama': V1_dot cannot be evaluated at sampled points (TypeError"),
+    ("unsupported function", UNI.replace("K3 * sp.sin(e3)]", "K3 * sp.atanh(sp.sin(e3) / 2)]").replace(
+        "K3 * sp.sin(e3) ** 2 / K2", "K3 * sp.sin(e3) * sp.atanh(sp.sin(e3) / 2) / K2"), "no CasADi translation for atanh in"),
     ("disproved W", UNI.replace("dissipation=K1 * e1**2 +", "dissipation=K1 * e1**2 / 2 +"),
      "the declared dissipation W is disproved: V1_dot + W = "),
     ("negative W", UNI.replace("dissipation=K1 * e1**2 +", "dissipation=-K1 * e1**2 +"),
