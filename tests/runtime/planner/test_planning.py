@@ -230,7 +230,7 @@ BAD = [
     (BASE.replace("start = [5.3, 12.0]", "start = [nan, 12.0]"), "key 'start[0]' is not a finite number"),
     (BASE.replace("centre = [5.0, 5.0]", "centre = [5.0, inf]"), "key 'obstacles[0].centre[1]' is not a finite"),
     (BASE.replace("m = 2 ", "m = 3 "), "key 'm' must be 1 or 2"),
-    (BASE.replace("radius = 1.0", "radius = -1.0"), "key 'obstacles[0].radius' must not be negative"),
+    (BASE.replace("radius = 1.0", "radius = -1.0"), "key 'obstacles[0].radius' must be positive"),
     (BASE.replace("step = 0.05", "stp = 0.05"), "unknown key 'stp' (did you mean 'step'?)"),
 ]
 
