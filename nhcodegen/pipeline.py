@@ -193,6 +193,12 @@ def _known_names(module: str) -> set[str]:
     return {"CMakeLists.txt", "derivation.json", "derivation.md", "condition.json", f"{module}_casadi.json"}
 
 
+def _declared_plant_model(init: Path) -> set[str]:
+    """The MuJoCo model file a derived folder declares (PLANT_MODEL = "<file>"), which derive copied there."""
+    m = re.search(r'^PLANT_MODEL = "([^"/\\]+)"$', init.read_text(errors="replace"), re.M)
+    return {m.group(1)} if m else set()
+
+
 def check_replaceable(folder: Path, files: dict[str, str] | None = None) -> None:
     """Before ``derive`` replaces ``folder`` (``--out DIR``'s ``DIR/<robot>/``): it may be missing, or a
     folder nhcodegen derived (its __init__.py carries the DIGEST line) holding only files it writes (and
@@ -212,7 +218,7 @@ def check_replaceable(folder: Path, files: dict[str, str] | None = None) -> None
     if not derived:
         raise ModelError(folder.name, f"--out: {folder} exists and is not a folder nhcodegen derived (no __init__.py "
                                       "with its DIGEST); move it away or choose another --out")
-    known = set(files) if files is not None else _known_names(folder.name)
+    known = set(files) if files is not None else _known_names(folder.name) | _declared_plant_model(init)
     foreign = sorted(p.name for p in folder.iterdir()
                      if p.name not in known and p.name != "__pycache__" and not _written_by_us(p))
     if foreign:
