@@ -476,7 +476,7 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
         P, th = pose[a.parent]
         ox = param(f"x_{sanitize(a.joint)}", a.p[0], "m")
         oy = param(f"y_{sanitize(a.joint)}", a.p[1], "m")
-        pose[a.body] = (P + _rot(th) * sp.Matrix([ox, oy]), th + a.yaw0 + a.sign * qs[sanitize(a.joint)])
+        pose[a.body] = (P + _rot(th) * sp.Matrix([ox, oy]), th + _num(a.yaw0) + _num(a.sign) * qs[sanitize(a.joint)])
         units[sanitize(a.joint)] = "rad"
 
     T = sp.S.Zero

@@ -10,7 +10,7 @@ parameters of manipulators, the columns of Y are grouped by linear dependence as
 1. the columns are sampled at random points (q_dot free, the known parameters at their values) and
    taken greedily in order: a column in the span of the ones kept before it is a candidate;
 2. each candidate is confirmed exactly: its entries and the kept ones are written as polynomials in
-   the signals (sin, cos of the coordinates in their normal form, see ``simplify``) with coefficients
+   the signals (sin, cos of the coordinates, those of sums of angles expanded; see ``simplify``) with coefficients
    in the known parameters, and Y_k = sum_j c_j Y_j is solved for constants c_j over the rational
    functions of the known parameters; a column for which no exact solution exists is kept;
 3. every confirmed column k is dropped and its parameter folded into the kept ones:
@@ -31,6 +31,7 @@ import numpy as np
 import sympy as sp
 
 from nhcodegen.symbolic.linear import ring_terms
+from nhcodegen.symbolic.simplify import trig_normal
 
 SEED = 8
 N_POINTS = 48
@@ -76,7 +77,13 @@ def _in_span(W: np.ndarray, kept: Sequence[int], k: int) -> bool:
 
 def _polynomial(e: sp.Expr, known: set) -> dict | None:
     """e as {monomial of the signals: coefficient in the known parameters}; None where e is not a
-    Laurent polynomial in its symbols with sin/cos atoms (the caller keeps the column then)."""
+    Laurent polynomial in its symbols with sin/cos atoms (the caller keeps the column then). Sines and
+    cosines of sums of angles (a trailer's heading phi + hitch, kept as opaque atoms by the trig normal
+    form) are expanded and brought to the normal form first, else no dependence through them confirms."""
+    trig = e.atoms(sp.sin, sp.cos)
+    if any(f.args[0].is_Add for f in trig):
+        angles = sorted(set().union(*(f.args[0].free_symbols for f in trig)), key=sp.default_sort_key)
+        e = trig_normal(sp.expand_trig(e), angles)
     e = sp.expand(e)
     if e == 0:
         return {}

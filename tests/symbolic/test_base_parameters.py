@@ -127,3 +127,16 @@ def test_derivation_states_the_rank(shipped):
     assert to_dict(D)["rank"] == 7
     assert "rank of Y stacked along motions (q_dot = S nu, random points): 7 = len(p) = 7" in to_markdown(D)
     assert json.loads(json.dumps(to_dict(D)))["p"].keys() == D.p.keys()
+
+
+def test_a_dependence_through_the_sine_of_a_sum_of_angles_is_confirmed():
+    """A trailer's heading phi + beta: sin(phi + beta) is an opaque atom of the trig normal form, so a
+    column written with it and one written with sin(phi) cos(beta) + cos(phi) sin(beta) only agree once
+    it is expanded (the URDF trailer of tests/model/test_urdf.py was refused before)."""
+    phi, beta, xd, h = sp.symbols("phi beta x_dot h")
+    robot = type("R", (), {"known": (h,), "parameters": {h: 0.5}})()
+    Y = sp.Matrix([[xd * (sp.sin(phi) * sp.cos(beta) + sp.cos(phi) * sp.sin(beta)) + xd * sp.cos(phi) ** 2,
+                    h * xd * sp.sin(phi + beta) + h * xd * (1 - sp.sin(phi) ** 2),
+                    xd * sp.sin(phi + beta) + h * xd]])
+    assert bp._exact_combination(robot, Y, [0], 1) == {0: h}
+    assert bp._exact_combination(robot, Y, [0], 2) is None  # sin(phi + beta) + h is no multiple of column 1
