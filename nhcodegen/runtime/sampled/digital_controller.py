@@ -7,8 +7,10 @@ advances its own state x_c = (q_r, a_hat, theta_hat, p_hat) by one period T. One
 
 1. q_dot from the measurements only, never from the true parameters: ``differences`` (the default),
    (q_m(t) - q_m(t - T)) / T with the entries NU_INDEX names read from nu_m (S(q_m, theta_hat) nu_m at the
-   first sample), with ``q_dot_filter`` = tau_f > 0 low-passed (y_k = y_{k-1} + T / (tau_f + T) (raw_k -
-   y_{k-1}); the entries read from nu_m are not filtered);
+   first sample); with ``q_dot_filter`` = tau_f > 0 either low-passed (``q_dot_blend = "lowpass"``:
+   y_k = y_{k-1} + T / (tau_f + T) (raw_k - y_{k-1}); the entries read from nu_m are not filtered) or
+   through a complementary filter (``"complementary"``: S_hat nu_m carries the fast part and the
+   differences' departure from it, low-passed the same way, its bias);
    or ``estimated``, S(q_m, theta_hat) nu_m (eq. 7, ``S_hat``, the estimated kinematics);
 2. with ``compensate`` and a delay D: (q, nu) predicted to t + D by the controller's nominal model (q_dot =
    S_hat nu plus the difference between the measured q_dot and S_hat nu_m at t, held; nu_dot of eq. (5)
@@ -23,7 +25,8 @@ advances its own state x_c = (q_r, a_hat, theta_hat, p_hat) by one period T. One
    - anti-windup: every estimate's rate is zero at a sample where some |tau_cmd_i| > limit_i
      (conditional integration: the laws never integrate what saturation caused);
    - the dead zone: every estimate's rate is zero while |e| < e0 (e: the declared ERROR_NAMES);
-   - leakage (sigma-modification): rate_i - sigma_i (hat_i - hat_i(0));
+   - leakage (sigma-modification): rate_i - sigma_i (hat_i - prior_i), the prior the initial estimate
+     unless ``leakage_to`` names one;
    then each estimate clipped into its declared bounds (projection).
 
 The update laws (14)-(16) take no torque argument: they see neither the commanded nor the saturated
@@ -61,7 +64,10 @@ class DigitalController:
         na, nt = len(groups["a_hat"]), len(groups["theta_hat"])
         self._slices = (slice(0, self.n_qr), slice(self.n_qr, self.n_qr + na),
                         slice(self.n_qr + na, self.n_qr + na + nt), slice(self.n_qr + na + nt, None))
-        self.est0 = self.x_c[self.n_qr:].copy()
+        self.est0 = self.x_c[self.n_qr:].copy()  # the leakage's prior: the initial estimates, or leakage_to
+        for i, n in enumerate(mod.ESTIMATE_NAMES):
+            if n in self.robust.leakage_to:
+                self.est0[i] = self.robust.leakage_to[n]
         self.adaptation = adaptation
         self.limit = None if control.torque_limit is None else np.asarray(control.torque_limit, dtype=float)
         self._leak = None if self.robust.leakage is None else np.asarray(self.robust.leakage, dtype=float)
@@ -103,15 +109,21 @@ class DigitalController:
         if idx:
             raw[idx] = nu
         tf = self.control.q_dot_filter
-        if tf <= 0 or self._q_dot_lp is None:
-            self._q_dot_lp = raw
-        else:  # first-order low-pass, y_k = y_{k-1} + T / (tau_f + T) (raw_k - y_{k-1}), on the differences only
-            T = self.control.period
-            lp = self._q_dot_lp + T / (tf + T) * (raw - self._q_dot_lp)
-            if idx:
-                lp[idx] = nu
-            self._q_dot_lp = lp
-        return self._q_dot_lp.copy()
+        if tf <= 0:
+            return raw
+        if self.control.q_dot_blend == "complementary":
+            # S_hat nu carries the fast part, the low-passed departure of the differences from it its bias
+            corr = raw - est
+            b = self._q_dot_lp
+            self._q_dot_lp = corr if b is None else b + self.control.period / (tf + self.control.period) * (corr - b)
+            return est + self._q_dot_lp
+        # first-order low-pass, y_k = y_{k-1} + T / (tau_f + T) (raw_k - y_{k-1}), on the differences only
+        lp = raw if self._q_dot_lp is None else self._q_dot_lp + self.control.period / (tf + self.control.period) * (
+            raw - self._q_dot_lp)
+        if idx:
+            lp[idx] = nu
+        self._q_dot_lp = lp
+        return lp.copy()
 
     def _ref(self, reference: Callable, t: float) -> tuple[np.ndarray, np.ndarray]:
         r = np.asarray(reference(t), dtype=float).ravel()

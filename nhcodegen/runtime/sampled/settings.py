@@ -2,11 +2,13 @@
 
     [control]     rate = <Hz> (required), delay = <s>, torque_limit = <N m> | [per input],
                   anti_windup = false, compensate = false, integrator = "euler" | "rk4",
-                  q_dot = "differences" | "estimated", q_dot_filter = <time constant, s>
+                  q_dot = "differences" | "estimated", q_dot_filter = <time constant, s>,
+                  q_dot_blend = "lowpass" | "complementary"
     [sensors]     encoder_counts = <per revolution>, encoders = [coordinates] (default: the coordinates
                   whose rates are nu, NU_INDEX), rate_filter = <time constant, s>,
                   noise = { <coordinate or nu> = <std> }, seed = <int>
-    [adaptation]  enabled = true, leakage = <sigma> | { <estimate> = <sigma> }, dead_zone = <e0>,
+    [adaptation]  enabled = true, leakage = <sigma> | { <estimate> = <sigma> },
+                  leakage_to = { <estimate> = <prior> } (default: the initial estimate), dead_zone = <e0>,
                   bounds = { <estimate> = [lo, hi] }
 
 Every bad value is a one-line ScenarioError naming the key.
@@ -22,10 +24,11 @@ from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.numbers import number, suggest
 
 CONTROL_KEYS = ("rate", "delay", "torque_limit", "anti_windup", "compensate", "integrator", "q_dot",
-                "q_dot_filter")
+                "q_dot_filter", "q_dot_blend")
+Q_DOT_BLENDS = ("lowpass", "complementary")
 Q_DOT_SOURCES = ("differences", "estimated")
 SENSOR_KEYS = ("encoder_counts", "encoders", "rate_filter", "noise", "seed")
-ADAPTATION_KEYS = ("enabled", "leakage", "dead_zone", "bounds")
+ADAPTATION_KEYS = ("enabled", "leakage", "leakage_to", "dead_zone", "bounds")
 INTEGRATORS = ("euler", "rk4")
 
 
@@ -44,6 +47,7 @@ class ControlSettings:
     integrator: str = "euler"
     q_dot: str = "differences"
     q_dot_filter: float = 0.0
+    q_dot_blend: str = "lowpass"
 
     @property
     def period(self) -> float:
@@ -65,11 +69,13 @@ class SensorSettings:
 @dataclass(frozen=True)
 class RobustSettings:
     """[adaptation]'s robust modifications (all off by default: the paper's laws): sigma per estimate
-    (ESTIMATE_NAMES order), the dead zone's radius on the tracking errors, projection bounds per estimate."""
+    (ESTIMATE_NAMES order), the dead zone's radius on the tracking errors, projection bounds per estimate,
+    the prior each leakage pulls its estimate to (default: the estimate's initial value)."""
 
     leakage: tuple[float, ...] | None = None
     dead_zone: float = 0.0
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    leakage_to: dict[str, float] = field(default_factory=dict)
 
     @property
     def active(self) -> bool:
@@ -120,13 +126,18 @@ def control_settings(spec, mod, where: str) -> ControlSettings | None:
     if q_dot not in Q_DOT_SOURCES:
         raise ScenarioError(f"{where}: key 'control.q_dot' must be one of {', '.join(Q_DOT_SOURCES)}, got {q_dot!r}")
     q_dot_filter = number(spec.get("q_dot_filter", 0.0), "control.q_dot_filter", where, nonnegative=True)
+    blend = spec.get("q_dot_blend", "lowpass")
+    if blend not in Q_DOT_BLENDS:
+        raise ScenarioError(f"{where}: key 'control.q_dot_blend' must be one of {', '.join(Q_DOT_BLENDS)}, got {blend!r}")
+    if "q_dot_blend" in spec and q_dot_filter <= 0:
+        raise ScenarioError(f"{where}: key 'control.q_dot_blend' needs a filter (control.q_dot_filter > 0)")
     compensate = _flag(spec, "compensate", "control", where)
     if compensate and delay == 0:
         raise ScenarioError(f"{where}: key 'control.compensate' needs a delay (control.delay > 0)")
     anti_windup = _flag(spec, "anti_windup", "control", where)
     if anti_windup and limit is None:
         raise ScenarioError(f"{where}: key 'control.anti_windup' needs a torque limit (control.torque_limit)")
-    return ControlSettings(rate, delay, limit, anti_windup, compensate, integrator, q_dot, q_dot_filter)
+    return ControlSettings(rate, delay, limit, anti_windup, compensate, integrator, q_dot, q_dot_filter, blend)
 
 
 def sensor_settings(spec, mod, where: str) -> SensorSettings:
@@ -191,7 +202,17 @@ def robust_settings(spec: dict, mod, where: str) -> RobustSettings:
         if not lo < hi:
             raise ScenarioError(f"{where}: key 'adaptation.bounds.{k}' needs lo < hi")
         bounds[k] = (lo, hi)
-    return RobustSettings(leakage, dead_zone, bounds)
+    prior_spec = spec.get("leakage_to", {})
+    if not isinstance(prior_spec, dict):
+        raise ScenarioError(f"{where}: key 'adaptation.leakage_to' must be a table of estimate = prior")
+    prior = {}
+    for k, v in prior_spec.items():
+        if k not in est:
+            raise ScenarioError(f"{where}: unknown key 'adaptation.leakage_to.{k}' (an estimate){suggest(k, est)}")
+        prior[k] = number(v, f"adaptation.leakage_to.{k}", where)
+    if prior and leakage is None:
+        raise ScenarioError(f"{where}: key 'adaptation.leakage_to' needs a leakage (adaptation.leakage)")
+    return RobustSettings(leakage, dead_zone, bounds, prior)
 
 
 def bounds_arrays(robust: RobustSettings, mod) -> tuple[np.ndarray, np.ndarray] | None:
