@@ -35,5 +35,13 @@ class SimulationError(NhcodegenError, FloatingPointError):
     """A run whose state became non-finite (the message names the time and the state entry)."""
 
 
+class PlantDiverged(SimulationError):
+    """A plant whose state became non-finite (or whose engine reported an instability) at time ``t``."""
+
+    def __init__(self, t: float, what: str) -> None:
+        self.t = float(t)
+        super().__init__(f"the plant diverged at t = {t:g} s ({what})")
+
+
 class Interrupted(NhcodegenError):
     """A long run stopped by Ctrl-C; the message says what was finished and where it is kept."""

@@ -1,4 +1,5 @@
-"""What the sampled-data loop needs of a plant (the interface every plant implements).
+"""What the sampled-data loop needs of a plant (the interface every plant implements), and the factory of
+a scenario's [plant] table. A plant that diverges raises nhcodegen.errors.PlantDiverged naming the time.
 
 A plant holds the true state of the robot; the loop reads it only through sensors. τ (TAU_NAMES) is
 held constant over each call of ``advance``; q and ν are in the module's Q_NAMES and NU_NAMES order.
@@ -11,15 +12,8 @@ from typing import Protocol
 
 import numpy as np
 
-from nhcodegen.errors import ScenarioError, SimulationError
-
-
-class PlantDiverged(SimulationError):
-    """The plant's state became non-finite (or its engine reported an instability) at time ``t``."""
-
-    def __init__(self, t: float, what: str) -> None:
-        self.t = float(t)
-        super().__init__(f"the plant diverged at t = {t:g} s ({what})")
+from nhcodegen.errors import ScenarioError
+from nhcodegen.runtime.scenario_values import number, suggest
 
 
 class Plant(Protocol):
@@ -40,14 +34,30 @@ class Plant(Protocol):
 PLANT_KINDS = ("model", "mujoco")
 
 
+def check_plant_table(table, where: str) -> None:
+    """The one-line error of a bad ``[plant]`` table (its kind, and the keys that kind takes)."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}: [plant] must be a table")
+    kind = table.get("kind", "model")
+    if kind not in PLANT_KINDS:
+        raise ScenarioError(f"{where}: key 'plant.kind' must be one of {', '.join(PLANT_KINDS)}, got {kind!r}")
+    if kind == "model":
+        from nhcodegen.runtime.plants.model import MODEL_KEYS
+
+        for k in table:
+            if k != "kind" and k not in MODEL_KEYS:
+                raise ScenarioError(f"{where}: unknown key 'plant.{k}' for kind = \"model\"{suggest(k, MODEL_KEYS)}")
+        if "timestep" in table:
+            number(table["timestep"], "plant.timestep", where, positive=True)
+
+
 def make_plant(module, table: dict | None, *, backend: str, base_dir: Path | None = None,
                physical: dict | None = None, where: str = "scenario") -> Plant:
     """The plant a scenario's ``[plant]`` table asks for (``kind = "model"`` by default). ``module``: the
     generated module's name; ``physical``: the true parameters (PHYSICAL_NAMES) the model plant integrates."""
     table = dict(table or {})
+    check_plant_table(table, where)
     kind = table.pop("kind", "model")
-    if kind not in PLANT_KINDS:
-        raise ScenarioError(f"{where}: key 'plant.kind' must be one of {', '.join(PLANT_KINDS)}, got {kind!r}")
     if kind == "model":
         from nhcodegen.runtime.plants.model import ModelPlant
 

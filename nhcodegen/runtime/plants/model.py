@@ -7,10 +7,9 @@ import math
 
 import numpy as np
 
-from nhcodegen.errors import ScenarioError
+from nhcodegen.errors import PlantDiverged, ScenarioError
 from nhcodegen.runtime.loader import load
-from nhcodegen.runtime.numbers import number, suggest
-from nhcodegen.runtime.plants.base import PlantDiverged
+from nhcodegen.runtime.scenario_values import number, suggest
 
 MODEL_KEYS = ("timestep",)
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.numbers import number, suggest
+from nhcodegen.runtime.scenario_values import number, suggest
 
 CONTROL_KEYS = ("rate", "delay", "torque_limit", "anti_windup", "compensate", "integrator", "q_dot",
                 "q_dot_filter", "q_dot_blend")

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from nhcodegen.errors import ScenarioError
+from nhcodegen.errors import PlantDiverged, ScenarioError
 from nhcodegen.runtime.loader import load
-from nhcodegen.runtime.plants.base import PlantDiverged, make_plant
+from nhcodegen.runtime.plants.base import make_plant
 from nhcodegen.runtime.plants.model import ModelPlant
 from nhcodegen.runtime.sampled.digital_controller import DigitalController
 from nhcodegen.runtime.sampled.sensors import Sensors
@@ -25,8 +25,8 @@ from nhcodegen.runtime.sampled.settings import (
     robust_settings,
     sensor_settings,
 )
-from nhcodegen.runtime.simulation.controller import AdaptiveController
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.controller_object import AdaptiveController
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 BACKENDS = ("python", "c")
 
