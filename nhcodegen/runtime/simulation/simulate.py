@@ -1,7 +1,11 @@
-"""Simulating a scenario: fixed-step RK4 in Python or through the generated C loop, or scipy's
-``solve_ivp`` as the accurate cross-check. The controller only ever sees the state (q, q_dot from
-the plant, its own estimates) and the design gains, through the generated closed loop. A robot
-without a controller runs open loop: its plant (eqs. 4-5) driven by the scenario's inputs.
+"""Simulating a scenario, as a short pipeline: check the time grid and build the run's context
+(``RunContext``: the scenario, the module, the grid, the budget), run one of the integrators of
+``INTEGRATORS`` — fixed-step RK4 in Python or through the generated C loop, or scipy's ``solve_ivp`` as
+the accurate cross-check — or, with a ``[control]`` table, the sampled-data loop (runtime/sampled/), and
+wrap the samples in a SimulationResult with the metrics. In the fused continuous loop the controller
+only sees the state (q, q_dot from the plant, its own estimates) and the design gains; in the sampled
+loop it sees measurements only. A robot without a controller runs open loop: its plant (eqs. 4-5)
+driven by the scenario's inputs.
 """
 
 from __future__ import annotations
@@ -10,8 +14,10 @@ import csv
 import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +36,10 @@ METHODS = ("rk4", "solve_ivp")
 
 @dataclass
 class SimulationResult:
+    """A run: the samples of the state, the outputs and the reference, and what the figures and metrics
+    need without reloading the module (``model``: the loaded generated module; ``signals``: the sampled
+    loop's measured and commanded signals by name, empty for a continuous run)."""
+
     scenario: Scenario
     backend: str
     method: str
@@ -53,6 +63,8 @@ class SimulationResult:
         return self.outputs[:, self.output_names.index(name)]
 
     error_names: tuple[str, ...] = ()
+    model: Any = None
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def e(self) -> np.ndarray:
@@ -69,23 +81,60 @@ class SimulationResult:
         """Whether the run had a controller (it then has V2)."""
         return "V2" in self.output_names
 
+    @property
+    def sampled(self) -> bool:
+        """Whether the run was the sampled-data loop (a [control] table)."""
+        return bool(self.signals)
+
     def to_csv(self, path) -> Path:
         """Header row, then per sample t, the state (STATE_NAMES) and the outputs (OUTPUT_NAMES; the inputs
-        of an open-loop run)."""
+        of an open-loop run), then a sampled run's measured and commanded signals."""
         path = Path(path)
-        data = np.column_stack([self.t, self.states, self.outputs])
+        names = list(self.signals)
+        data = np.column_stack([self.t, self.states, self.outputs, *(self.signals[n] for n in names)])
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["t", *self.state_names, *self.output_names])
+            w.writerow(["t", *self.state_names, *self.output_names, *names])
             for row in data:
                 w.writerow([f"{v:.10g}" for v in row])
         return path
 
     def plot(self, folder) -> list[Path]:
-        """Write the run's figures into ``folder`` (see plots.py); returns their paths."""
+        """Write the run's figures into ``folder`` (see run_figures.py); returns their paths."""
         from nhcodegen.runtime.simulation.run_figures import plot_result
 
         return plot_result(self, Path(folder))
+
+
+@dataclass
+class RunContext:
+    """What every integrator needs of a run: the scenario and its module, the checked time grid (n_steps
+    steps of dt, a sample every ``stride`` steps at ``t_samples``), the initial state and parameters, the
+    estimates to hold, the tolerances of solve_ivp, the budget and the progress bar."""
+
+    sc: Scenario
+    model: Any
+    backend: str
+    method: str
+    dt: float
+    n_steps: int
+    stride: int
+    t_samples: np.ndarray
+    x0: np.ndarray
+    params: np.ndarray
+    hold: np.ndarray | None
+    rtol: float
+    atol: float
+    budget: Budget
+    bar: Progress
+    what: str
+    n_ref: int
+
+    def half_steps(self, signal) -> np.ndarray:
+        """``signal`` at every RK4 half step (2 n_steps + 1 rows), within the budget."""
+        self.budget.check_plan(0, 8 * (2 * self.n_steps + 1) * self.n_ref,
+                               self.what + ", the reference at every half step")
+        return half_step_samples(signal, 0.0, self.dt, self.n_steps)
 
 
 def hold_mask(model, adaptation: bool) -> np.ndarray | None:
@@ -94,6 +143,10 @@ def hold_mask(model, adaptation: bool) -> np.ndarray | None:
         return None
     est = set(getattr(model, "ESTIMATE_NAMES", ()))
     return np.array([1.0 if n in est else 0.0 for n in model.STATE_NAMES])
+
+
+def _keep(hold) -> np.ndarray | None:
+    return None if hold is None else (hold == 0).astype(float)
 
 
 def _rk4(rhs, x0, signal_half, dt, n_steps, stride, names, progress, budget: Budget, keep=None) -> np.ndarray:
@@ -127,41 +180,66 @@ def _rk4(rhs, x0, signal_half, dt, n_steps, stride, names, progress, budget: Bud
     return out
 
 
-def _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, progress, budget: Budget) -> np.ndarray:
-    """The closed loop by RK4 in Python (either backend's closed_loop_rhs); ``hold`` as in hold_mask."""
-    rhs = model.closed_loop_rhs
-    keep = None if hold is None else (hold == 0).astype(float)
-    return _rk4(lambda x, r: rhs(x, r, params), x0, ref_half, dt, n_steps, stride, model.STATE_NAMES, progress,
-                budget, keep)
+# --- the integrators of the closed loop: each returns the states and the reference at the samples, and
+# the outputs when it computed them (else None: closed_loop_outputs computes them afterwards)
+Samples = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]
 
 
-def _solve_ivp(model, reference, x0, params, t_end, t_samples, hold, rtol, atol, budget: Budget) -> np.ndarray:
+def _rk4_c(ctx: RunContext) -> Samples:
+    """The generated C loop; the reference computed in C inside it where it can be (c_reference.py)."""
+    fast = simulate_c(ctx.model, ctx.sc.reference, ctx.x0, ctx.params, ctx.dt, ctx.n_steps, ctx.stride, ctx.hold)
+    if fast is not None:
+        return fast
+    ref_half = ctx.half_steps(ctx.sc.reference)
+    X = ctx.model.simulate(ctx.x0, ref_half, ctx.params, ctx.dt, ctx.n_steps, ctx.stride, ctx.hold)
+    return X, ref_half[:: 2 * ctx.stride], None
+
+
+def _rk4_python(ctx: RunContext) -> Samples:
+    """RK4 in Python of either backend's closed_loop_rhs."""
+    ref_half = ctx.half_steps(ctx.sc.reference)
+    rhs, params = ctx.model.closed_loop_rhs, ctx.params
+    X = _rk4(lambda x, r: rhs(x, r, params), ctx.x0, ref_half, ctx.dt, ctx.n_steps, ctx.stride, ctx.model.STATE_NAMES,
+             ctx.bar, ctx.budget, _keep(ctx.hold))
+    return X, ref_half[:: 2 * ctx.stride], None
+
+
+def _solve_ivp(ctx: RunContext) -> Samples:
+    """scipy's DOP853 at rtol/atol, between the reference's breakpoints (it never steps over a kink)."""
     from scipy.integrate import solve_ivp
 
-    keep = None if hold is None else (hold == 0).astype(float)
-    rhs_f = model.closed_loop_rhs
+    keep, rhs_f, reference, params, budget = _keep(ctx.hold), ctx.model.closed_loop_rhs, ctx.sc.reference, ctx.params, ctx.budget
+    t_samples = ctx.t_samples
+    t_end = float(t_samples[-1])
 
     def rhs(t, x):
         budget.tick(t, 1)
         f = rhs_f(x, reference(t), params)
         return f if keep is None else f * keep
 
-    # integrate between the reference's breakpoints so the solver never steps over a kink
     breaks = [b for b in getattr(reference, "breakpoints", ()) if 0 < b < t_end]
     edges = [0.0, *breaks, t_end]
-    out = np.empty((t_samples.size, len(x0)))
-    x = np.array(x0, dtype=float)
+    out = np.empty((t_samples.size, len(ctx.x0)))
+    x = np.array(ctx.x0, dtype=float)
     for a, b in itertools.pairwise(edges):
         last = b == t_end
         sel = (t_samples >= a) & ((t_samples <= b) if last else (t_samples < b))
         te = t_samples[sel]
         te_full = te if te.size and te[-1] == b else np.append(te, b)
-        sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=rtol, atol=atol, t_eval=te_full)
+        sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=ctx.rtol, atol=ctx.atol, t_eval=te_full)
         if sol.status != 0:
             raise SimulationError(f"solve_ivp failed on [{a:g}, {b:g}]: {sol.message}")
         out[sel] = sol.y[:, : te.size].T
         x = sol.y[:, -1]
-    return out
+    return out, np.asarray(reference(t_samples)).reshape(t_samples.size, -1), None
+
+
+INTEGRATORS: dict[tuple[str, str], Callable[[RunContext], Samples]] = {
+    ("rk4", "c"): _rk4_c,
+    ("rk4", "python"): _rk4_python,
+    ("solve_ivp", "c"): _solve_ivp,
+    ("solve_ivp", "python"): _solve_ivp,
+}
 
 
 def _check_positive(value, name) -> float:
@@ -171,23 +249,8 @@ def _check_positive(value, name) -> float:
     return v
 
 
-def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: float | None = None,
-             dt: float | None = None, sample: float = 0.01, progress: bool = False, rtol: float = 1e-10,
-             atol: float = 1e-10, adaptation: bool | None = None, budget: Budget | None = None) -> SimulationResult:
-    """Run ``scenario`` and return a SimulationResult with the trajectory, the signals and the metrics.
-
-    ``scenario``: a shipped name ("fukao2000"), a TOML path or a Scenario. ``backend``: "python" or
-    "c"; ``method``: "rk4" (fixed step dt) or "solve_ivp" (DOP853 at rtol/atol). Samples every
-    ``sample`` seconds (a multiple of dt for RK4). ``budget`` bounds the steps, the memory stored, the
-    wall time and the evaluations of solve_ivp (see budget.py); a run over it is refused or stopped.
-    """
-    from nhcodegen.runtime.simulation.metrics import compute_metrics
-
-    sc = load_scenario(scenario)
-    if backend not in ("python", "c"):
-        raise NhcodegenError(f"unknown backend '{backend}', expected python or c")
-    if method not in METHODS:
-        raise NhcodegenError(f"unknown method '{method}', expected one of {', '.join(METHODS)}")
+def _grid(sc: Scenario, method: str, t_end, dt, sample) -> tuple[float, float, float, int, int]:
+    """The checked time grid: t_end, dt, the output interval, the stride of the samples and the number of steps."""
     t_end = _check_positive(sc.t_end if t_end is None else t_end, "t_end (--t-end)")
     dt = _check_positive(sc.dt if dt is None else dt, "dt (--dt)")
     sample = _check_positive(sample, "sample (--sample)")
@@ -205,6 +268,14 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     n_steps -= n_steps % stride
     if n_steps < 1:
         raise ScenarioError(f"t_end ({t_end:g} s) is shorter than one output interval ({sample:g} s)")
+    return t_end, dt, sample, stride, n_steps
+
+
+def _context(sc: Scenario, backend: str, method: str, t_end, dt, sample, progress: bool, rtol: float, atol: float,
+             adaptation: bool | None, budget: Budget | None) -> RunContext:
+    """Every check of the run before it starts (grid, budget, names, finite values, the reference's
+    horizon and the controller's conditions on it), and the context the integrators read."""
+    t_end, dt, sample, stride, n_steps = _grid(sc, method, t_end, dt, sample)
     model = load(sc.module_name, backend)
     budget = (budget or Budget()).start()
     width = len(sc.state_names) + len(getattr(model, "OUTPUT_NAMES", model.TAU_NAMES)) + 1
@@ -212,11 +283,6 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     what = f"scenario {sc.source} ({t_end:g} s at dt = {dt:g} s, samples every {sample:g} s)"
     # what every path stores; the paths that sample the reference at each half step check that too
     budget.check_plan(n_steps if method == "rk4" else 0, 8 * (n_steps // stride + 1) * (width + n_ref), what)
-
-    def half_steps(signal):
-        budget.check_plan(0, 8 * (2 * n_steps + 1) * n_ref, what + ", the reference at every half step")
-        return half_step_samples(signal, 0.0, dt, n_steps)
-
     x0, params = sc.x0(), sc.params()
     signal = sc.reference if sc.closed_loop else sc.inputs
     check_names(signal, model.REF_NAMES[: len(model.REF_NAMES) // 2] if sc.closed_loop else model.TAU_NAMES,
@@ -226,76 +292,111 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
             signal.check_horizon(n_steps * dt)
         except InputError as exc:
             raise ScenarioError(str(exc)) from None
-    names_x = sc.state_names
     names_p = model.PARAM_NAMES if sc.closed_loop else model.PHYSICAL_NAMES
-    for label, arr, names in (("initial state", x0, names_x), ("parameters", params, names_p)):
+    for label, arr, names in (("initial state", x0, sc.state_names), ("parameters", params, names_p)):
         if not np.all(np.isfinite(arr)):
             k = int(np.flatnonzero(~np.isfinite(arr))[0])
             raise InputError(f"{label} contains NaN or inf at index {k} ({names[k]})")
-    t_samples = dt * stride * np.arange(n_steps // stride + 1)
     if sc.closed_loop:  # at every RK4 half step, not only at the samples
         check_requires(model, sc.reference, 0.5 * dt, 2 * n_steps + 1, f"scenario {sc.source}")
-    bar = Progress(n_steps, progress)
+    hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation) if sc.closed_loop else None
+    return RunContext(sc, model, backend, method, dt, n_steps, stride, dt * stride * np.arange(n_steps // stride + 1),
+                      x0, params, hold, rtol, atol, budget, Progress(n_steps, progress), what, n_ref)
+
+
+def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: float | None = None,
+             dt: float | None = None, sample: float = 0.01, progress: bool = False, rtol: float = 1e-10,
+             atol: float = 1e-10, adaptation: bool | None = None, budget: Budget | None = None) -> SimulationResult:
+    """Run ``scenario`` and return a SimulationResult with the trajectory, the signals and the metrics.
+
+    ``scenario``: a shipped name ("fukao2000"), a TOML path or a Scenario. ``backend``: "python" or
+    "c"; ``method``: "rk4" (fixed step dt) or "solve_ivp" (DOP853 at rtol/atol). Samples every
+    ``sample`` seconds (a multiple of dt for RK4). ``budget`` bounds the steps, the memory stored, the
+    wall time and the evaluations of solve_ivp (see budget.py); a run over it is refused or stopped.
+    A scenario with a ``[control]`` table runs the sampled-data loop instead (``method`` must be rk4;
+    one sample per control period; see runtime/sampled/).
+    """
+    sc = load_scenario(scenario)
+    if backend not in ("python", "c"):
+        raise NhcodegenError(f"unknown backend '{backend}', expected python or c")
+    if method not in METHODS:
+        raise NhcodegenError(f"unknown method '{method}', expected one of {', '.join(METHODS)}")
+    ctx = _context(sc, backend, method, t_end, dt, sample, progress, rtol, atol, adaptation, budget)
+    if sc.control is not None:
+        return _sampled(ctx, adaptation)
     t0 = time.perf_counter()
     if not sc.closed_loop:
-        X, U = _open_loop(model, sc.inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget,
-                          half_steps)
-        bar.close()
-        res = SimulationResult(
-            scenario=sc, backend=backend, method=method, t=t_samples, states=X, state_names=names_x, outputs=U,
-            output_names=tuple(model.TAU_NAMES), reference=np.zeros((t_samples.size, 0)), reference_names=(),
-            params=params, wall_time=time.perf_counter() - t0,
-        )
-        res.metrics = compute_metrics(res, model)
-        return res
-    hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation)
-    Y = None
-    fast = simulate_c(model, sc.reference, x0, params, dt, n_steps, stride, hold) if (
-        method == "rk4" and backend == "c") else None
-    if fast is not None:  # the reference computed in C inside the loop (cref.py)
-        X, R, Y = fast
-    elif method == "rk4":
-        ref_half = half_steps(sc.reference)
-        if backend == "c":
-            X = model.simulate(x0, ref_half, params, dt, n_steps, stride, hold)
-        else:
-            X = _rk4_python(model, x0, ref_half, params, dt, n_steps, stride, hold, bar, budget)
-        R = ref_half[:: 2 * stride]
-    else:
-        X = _solve_ivp(model, sc.reference, x0, params, t_samples[-1], t_samples, hold, rtol, atol, budget)
-        R = np.asarray(sc.reference(t_samples)).reshape(t_samples.size, -1)
-    bar.close()
+        X, U = _open_loop(ctx)
+        ctx.bar.close()
+        return _result(ctx, X, tuple(ctx.model.TAU_NAMES), U, np.zeros((ctx.t_samples.size, 0)), (), t0)
+    X, R, Y = INTEGRATORS[ctx.method, ctx.backend](ctx)
+    ctx.bar.close()
     if Y is None:
         with np.errstate(all="ignore"):
-            Y = np.asarray(model.closed_loop_outputs(X, R, params))
-    wall = time.perf_counter() - t0
+            Y = np.asarray(ctx.model.closed_loop_outputs(X, R, ctx.params))
+    return _result(ctx, X, tuple(ctx.model.OUTPUT_NAMES), Y, R, tuple(ctx.model.REF_NAMES), t0)
+
+
+def _result(ctx: RunContext, X, output_names, Y, R, reference_names, t0: float, t=None,
+            signals: dict | None = None, extra: dict | None = None) -> SimulationResult:
+    from nhcodegen.runtime.simulation.metrics import compute_metrics
+
+    m = ctx.model
     res = SimulationResult(
-        scenario=sc, backend=backend, method=method, t=t_samples, states=X, state_names=tuple(model.STATE_NAMES),
-        outputs=Y, output_names=tuple(model.OUTPUT_NAMES), reference=R, reference_names=tuple(model.REF_NAMES),
-        params=params, wall_time=wall, error_names=tuple(getattr(model, "ERROR_NAMES", ())),
+        scenario=ctx.sc, backend=ctx.backend, method=ctx.method, t=ctx.t_samples if t is None else t, states=X,
+        state_names=tuple(ctx.sc.state_names), outputs=Y, output_names=output_names, reference=R,
+        reference_names=reference_names, params=ctx.params, wall_time=time.perf_counter() - t0,
+        error_names=tuple(getattr(m, "ERROR_NAMES", ())) if ctx.sc.closed_loop else (), model=m,
+        signals=signals or {},
     )
-    res.metrics = compute_metrics(res, model)
+    res.metrics = compute_metrics(res, m)
+    if extra:
+        res.metrics.update(extra)
     return res
 
 
-def _open_loop(model, inputs, x0, params, dt, n_steps, stride, method, t_samples, rtol, atol, bar, budget, half_steps):
+def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
+    """The [control] table's sampled-data loop (runtime/sampled/scenario_run.py)."""
+    from nhcodegen.runtime.sampled.scenario_run import run_scenario_sampled
+
+    sc = ctx.sc
+    assert sc.control is not None
+    if not sc.closed_loop:
+        raise ScenarioError(f"scenario {sc.source}: key 'control': '{sc.module_name}' has no controller; remove [control]")
+    if ctx.method != "rk4":
+        raise ScenarioError(f"scenario {sc.source}: a [control] table runs the sampled-data loop; method "
+                            f"'{ctx.method}' is for the continuous one")
+    t0 = time.perf_counter()
+    run = run_scenario_sampled(sc, ctx.model, ctx.backend, float(ctx.n_steps * ctx.dt), ctx.params,
+                               control=sc.control, sensors=sc.sensors, robust=sc.robust, plant_table=sc.plant,
+                               adaptation=sc.adaptation if adaptation is None else adaptation)
+    ctx.bar.close()
+    return _result(ctx, run.states, tuple(ctx.model.OUTPUT_NAMES), run.outputs, run.reference,
+                   tuple(ctx.model.REF_NAMES), t0, t=run.t, signals=run.signals, extra=run.metrics)
+
+
+def _open_loop(ctx: RunContext):
     """The plant alone, (q_dot, nu_dot) = plant_rhs((q, nu), tau(t), physical) (eqs. 4-5): RK4 at dt (the
     inputs sampled at the half steps), or solve_ivp; returns the states and the inputs at the samples."""
+    model, inputs, params = ctx.model, ctx.sc.inputs, ctx.params
     n_tau = len(model.TAU_NAMES)
     rhs = model.plant_rhs
-    if method == "rk4":
-        U = half_steps(inputs)[:, :n_tau]
+    if ctx.method == "rk4":
+        U = ctx.half_steps(inputs)[:, :n_tau]
         with np.errstate(all="ignore"):
-            out = _rk4(lambda x, u: rhs(x, u, params), x0, U, dt, n_steps, stride, model.PLANT_STATE_NAMES, bar, budget)
-        return out, U[:: 2 * stride]
+            out = _rk4(lambda x, u: rhs(x, u, params), ctx.x0, U, ctx.dt, ctx.n_steps, ctx.stride,
+                       model.PLANT_STATE_NAMES, ctx.bar, ctx.budget)
+        return out, U[:: 2 * ctx.stride]
     from scipy.integrate import solve_ivp
+
+    budget, t_samples = ctx.budget, ctx.t_samples
 
     def f(t, x):
         budget.tick(t, 1)
         return rhs(x, inputs(t)[:n_tau], params)
 
-    sol = solve_ivp(f, (0.0, float(t_samples[-1])), np.asarray(x0, dtype=float), method="DOP853", rtol=rtol,
-                    atol=atol, t_eval=t_samples)
+    sol = solve_ivp(f, (0.0, float(t_samples[-1])), np.asarray(ctx.x0, dtype=float), method="DOP853", rtol=ctx.rtol,
+                    atol=ctx.atol, t_eval=t_samples)
     if sol.status != 0 or sol.y.shape[1] != t_samples.size:
         raise SimulationError(f"solve_ivp failed: {sol.message}")
     return sol.y.T, np.asarray(inputs(t_samples))[:, :n_tau]
