@@ -55,15 +55,22 @@ def summary(res: SimulationResult, out: Path) -> str:
         lines.append(f"  final state       {_fmt(m['final_state'], units)}")
         lines.append(f"  written to {out}/")
         return "\n".join(lines)
+    if "plant" in m:  # a sampled-data run
+        c = m["control"]
+        lines.append(f"  sampled           {c['rate']:g} Hz, delay {c['delay']:g} s on the {m['plant']} plant; saturated "
+                     + ", ".join(f"{k} {100 * v:.1f} %" for k, v in m["saturation"].items()) + " of the samples")
+        if m["diverged"]:
+            lines.append(f"  DIVERGED          {m['diverged']} (the run stops there)")
     if m["final"]:
         lines.append(f"  final errors      {_fmt(m['final'], units)}")
     for seg, v in m["segments"].items():
         lines.append(f"  RMS on {seg:<9}  " + ", ".join(f"{k} = {x:.4f}" for k, x in v["rms"].items()))
     lines.append(f"  V2                {m['V2']['initial']:.4g} -> {m['V2']['final']:.4g}, "
                  f"largest increase between samples {m['V2']['max_increase_between_samples']:.2e}"
-                 + (f" at t = {m['V2']['max_increase_at_t']:g} s (V2 should not increase: is the reference or "
-                    "its derivative discontinuous there?)" if m["V2"]["max_increase_between_samples"]
-                    > 1e-9 * max(1.0, abs(m["V2"]["initial"])) else ""))
+                 + (f" at t = {m['V2']['max_increase_at_t']:g} s" + (
+                     " (sampled, measured, late: Theorem III.1's V2 <= 0 is not claimed)" if "plant" in m else
+                     " (V2 should not increase: is the reference or its derivative discontinuous there?)")
+                    if m["V2"]["max_increase_between_samples"] > 1e-9 * max(1.0, abs(m["V2"]["initial"])) else ""))
     for name, p in m.get("projections", {}).items():
         verdict = "holds" if p["holds"] else "VIOLATED"
         lines.append(f"  min {name:<13} {p['min']:.4f} (guaranteed bound {p['bound']:.4f}: {verdict})")

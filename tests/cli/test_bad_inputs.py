@@ -96,7 +96,7 @@ SCENARIOS = [
      "key 'metrics.labels' must be 3 strings"),
     ("metrics key", sub(BASE, "segments = [25.0, 35.0]", "segments = [25.0, 35.0]\nbins = 3"), "unknown key 'metrics.bins'"),
     ("figures shade", sub(BASE, "shade = [[25.0, 35.0]]", "shade = [25.0]"), "key 'figures.shade' must be a list"),
-    ("adaptation", BASE + '\n[adaptation]\nenabled = "yes"\n', "[adaptation] takes one key"),
+    ("adaptation", BASE + '\n[adaptation]\nenabled = "yes"\n', "[adaptation] takes enabled = true | false"),
     ("sweep relative", BASE + "\n[sweep]\nrelative = 2.0\n", "key 'sweep.relative' must be in [0, 1)"),
     ("sweep seed", BASE + "\n[sweep]\nseed = -1\n", "key 'sweep.seed' must be a non-negative integer"),
     ("sweep range name", BASE + "\n[sweep]\nranges = {bogus = [1.0, 2.0]}\n", "unknown key 'sweep.ranges.bogus'"),

@@ -3,6 +3,7 @@ shipped robots appears in the code of nhcodegen/runtime or templates/ (docstring
 give examples); everything specific reaches the runtime through the generated module's declarations
 and the scenario files. And every shipped scenario runs, with figures, on both backends."""
 
+import importlib.util
 import io
 import json
 import tokenize
@@ -13,6 +14,7 @@ from conftest import MODULES, ROBOTS, ROOT
 
 import nhcodegen
 from nhcodegen.cli import main
+from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.planner.plan_scenario import is_plan_scenario
 from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 from nhcodegen.runtime.simulation.scenario_schema import load_scenario
@@ -85,6 +87,11 @@ def test_shipped_scenarios_cover_the_designs():
 def test_every_shipped_scenario_runs_with_figures_on_both_backends(name, tmp_path):
     sc = load_scenario(name)
     t_end = min(sc.t_end, 4.0)  # the Python backend on a shorter horizon; the C one on the whole run below
+    if (sc.plant or {}).get("kind") == "mujoco" and importlib.util.find_spec("nhcodegen.runtime.plants.mujoco") is None:
+        # until the MuJoCo plant (issue 19, branch i19a) is merged its scenario is refused in one line
+        with pytest.raises(ScenarioError, match="the MuJoCo plant is not part of this build"):
+            nhcodegen.simulate(name, backend="c", t_end=t_end)
+        return
     out = {}
     for backend in ("python", "c"):
         folder = tmp_path / backend
@@ -93,7 +100,9 @@ def test_every_shipped_scenario_runs_with_figures_on_both_backends(name, tmp_pat
         assert len(figs) >= 4, figs
         m = json.loads((folder / "metrics.json").read_text())
         out[backend] = np.genfromtxt(folder / "trajectory.csv", delimiter=",", skip_header=1)
-        if sc.closed_loop:
+        if sc.control is not None:  # sampled, measured, late: V2 <= 0 is not claimed; the run completes
+            assert m["plant"] and m["completed"] and m["diverged"] is None
+        elif sc.closed_loop:
             assert m["V2"]["max_increase_between_samples"] <= 1e-8 * max(1.0, m["V2"]["initial"])
     np.testing.assert_allclose(out["python"], out["c"], rtol=1e-9, atol=1e-9)
     full = nhcodegen.simulate(name, backend="c")

@@ -90,7 +90,7 @@ def plot_result(res, folder: Path) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     sc = res.scenario
-    m = load(sc.module_name, "python")
+    m = res.model if res.model is not None else load(sc.module_name, "python")
     units = dict(m.UNITS)
     eqs = dict(getattr(m, "EQUATIONS", {}))
     shade = sc.figures["shade"]
@@ -149,4 +149,8 @@ def plot_result(res, folder: Path) -> list[Path]:
                                truths=[(truth[n], f"{n} true = {truth[n]:.4g}") for n in names]))
     out.append(_series(folder / "V2.png", t, [(np.maximum(res.V2, 1e-300), "V2")], "V2", f"V2 along the run (eq. 17) — {title}",
                        shade, log=True))
+    if res.signals:  # a sampled-data run: measured against true, commanded against sent torque
+        from nhcodegen.runtime.simulation.sampled_figures import plot_sampled
+
+        out += plot_sampled(res, folder, title, pyplot(), save_figure, shade)
     return out

@@ -12,6 +12,7 @@ import numpy as np
 
 from nhcodegen.errors import NhcodegenError, ScenarioError
 from nhcodegen.runtime.loader import generated_module
+from nhcodegen.runtime.sampled.settings import ControlSettings, RobustSettings, SensorSettings
 from nhcodegen.runtime.scenario_values import suggest
 
 
@@ -39,6 +40,11 @@ class Scenario:
     metrics: dict = field(default_factory=lambda: {"segments": (), "labels": ()})
     figures: dict = field(default_factory=lambda: {"shade": ()})
     description: str = ""
+    # sampled-data control (runtime/sampled/): None runs the continuous fused loop
+    control: ControlSettings | None = None
+    sensors: SensorSettings = field(default_factory=SensorSettings)
+    robust: RobustSettings = field(default_factory=RobustSettings)
+    plant: dict | None = None
 
     def __post_init__(self) -> None:
         if not self.module_name:

@@ -13,7 +13,10 @@ raises a ScenarioError naming the key):
     [gains]                            the design gains (required with a controller)
     [reference]                        kind = "paper" | "constant" | "expression" | "sampled" | "waypoints"
     [inputs]                           a robot without a controller: kind = "constant" | "expression" | "sampled"
-    [adaptation] enabled = true        false holds the estimates at their initial values
+    [adaptation] enabled = true        false holds the estimates at their initial values; leakage, leakage_to,
+                                       dead_zone, bounds: robust update laws (sampled-data runs)
+    [control] rate = <Hz>              sampled-data control (delay, torque_limit, anti_windup, compensate, ...;
+    [sensors], [plant]                 runtime/sampled/settings.py); without [control] the continuous loop
     [metrics] segments = [t1, t2]      interior boundaries of the segments metrics are reported on
               labels = ["a", "b", "c"] (default: the whole run, one segment)
     [figures] shade = [[t1, t2]]       time intervals shaded in the time-series figures
@@ -31,13 +34,22 @@ import numpy as np
 from nhcodegen.domains import describe, in_domain
 from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.loader import generated_module
+from nhcodegen.runtime.plants.base import check_plant_table
+from nhcodegen.runtime.sampled.settings import (
+    ADAPTATION_KEYS,
+    RobustSettings,
+    SensorSettings,
+    control_settings,
+    robust_settings,
+    sensor_settings,
+)
 from nhcodegen.runtime.scenario_values import check_keys, number, suggest
 from nhcodegen.runtime.simulation.reference_factory import inputs_from_toml, reference_from_toml
 from nhcodegen.runtime.simulation.scenario import Scenario, resolve_module, where
 from nhcodegen.runtime.simulation.scenario_files import read_toml
 
 TOP_KEYS = {"name", "robot", "controller", "description", "t_end", "dt", "robot_params", "gains", "initial",
-            "reference", "inputs", "adaptation", "sweep", "metrics", "figures"}
+            "reference", "inputs", "adaptation", "sweep", "metrics", "figures", "control", "sensors", "plant"}
 REQUIRED_TOP = ("name", "robot", "t_end", "dt", "robot_params", "initial")
 
 
@@ -143,8 +155,14 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
     if dt > t_end:
         raise ScenarioError(f"{where(src)}: key 'dt' ({dt:g}) is larger than t_end ({t_end:g})")
     adaptation = data.get("adaptation", {"enabled": True})
-    if not isinstance(adaptation, dict) or set(adaptation) - {"enabled"} or not isinstance(adaptation.get("enabled", True), bool):
-        raise ScenarioError(f"{where(src)}: [adaptation] takes one key, enabled = true | false")
+    robust_keys = set(ADAPTATION_KEYS) - {"enabled"}
+    if not isinstance(adaptation, dict) or not isinstance(adaptation.get("enabled", True), bool):
+        raise ScenarioError(f"{where(src)}: [adaptation] takes enabled = true | false (and, with [control], the robust keys)")
+    check_keys(adaptation, set(ADAPTATION_KEYS), "adaptation", where(src))
+    sampled = sampled_tables(data, mod, closed, src)
+    if set(adaptation) & robust_keys and sampled["control"] is None:
+        key = sorted(set(adaptation) & robust_keys)[0]
+        raise ScenarioError(f"{where(src)}: key 'adaptation.{key}' is for sampled-data runs: give a [control] table")
     for key, need in (("gains", closed), ("reference", closed), ("inputs", not closed)):
         if key in data and not need:
             what = "has no controller" if closed is False else "has a controller"
@@ -188,7 +206,28 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         figures=_figures(data.get("figures"), src),
         description=description,
         source=src,
+        **sampled,
     )
+
+
+def sampled_tables(data: dict, mod, closed: bool, src: str) -> dict:
+    """[control], [sensors], [plant] and the robust keys of [adaptation] (runtime/sampled/settings.py); a
+    [sensors] or [plant] table, or a robust key, needs a [control] table."""
+    w = where(src)
+    for key in ("control", "sensors", "plant"):
+        if key in data and not closed:
+            raise ScenarioError(f"{w}: key '{key}': '{mod.ROBOT}' has no controller; remove [{key}]")
+    control = control_settings(data.get("control"), mod, w)
+    if control is None:
+        for key in ("sensors", "plant"):
+            if key in data:
+                raise ScenarioError(f"{w}: [{key}] is for sampled-data runs: give a [control] table (rate = <Hz>)")
+    plant = data.get("plant")
+    if plant is not None:
+        check_plant_table(plant, w)
+    return {"control": control, "sensors": sensor_settings(data.get("sensors"), mod, w) if closed else SensorSettings(),
+            "robust": robust_settings(data.get("adaptation", {}), mod, w) if closed else RobustSettings(),
+            "plant": dict(plant) if plant is not None else None}
 
 
 def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: str) -> None:

@@ -1,0 +1,137 @@
+"""Sampled-data runs of the paper's scenario through the public path (scenario tables -> simulate), on
+both backends, against what issues 19 and 24 measured and ask: the continuous run as the rate grows,
+a 1 N m limit bounded with anti-windup and winding up without, 20 ms at 100 Hz holding with the delay
+predictor and diverging without (on a robot whose true parameters are not the description's nominal
+ones, which the predictor uses), the q_dot of differences differing from the true-parameter q_dot and
+tracking, 4096-count encoders with a 3 N m limit, and noise with delay held by the robust settings."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import nhcodegen
+from nhcodegen.cli import main
+from nhcodegen.runtime.sampled.digital_controller import DigitalController
+from nhcodegen.runtime.simulation.scenario_files import read_toml
+from nhcodegen.runtime.simulation.scenario_schema import from_dict
+
+BACKENDS = ("python", "c")
+PERTURBED = {"m_c": 36.0, "I_c": 18.75, "d": 0.24}  # true robot != the description's nominal values
+
+
+def paper(t_end: float | None = None, robot_params: dict | None = None, **tables):
+    data, path = read_toml("fukao2000")
+    data = dict(data)
+    if t_end is not None:
+        data["t_end"] = t_end
+    if robot_params:
+        data["robot_params"] = {**data["robot_params"], **robot_params}
+    for key, table in tables.items():
+        data[key] = {**data.get(key, {}), **table}
+    return from_dict(data, src=path.name, base=path.parent)
+
+
+def final(res) -> np.ndarray:
+    return np.array(list(res.metrics["final"].values()))
+
+
+def test_without_a_control_table_nothing_changes():
+    res = nhcodegen.simulate(paper(t_end=2.0), backend="c")
+    assert "plant" not in res.metrics and res.signals == {}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_converges_to_the_continuous_run_as_the_rate_grows(backend):
+    """|x_sampled - x_continuous| at t = 8 s shrinks like the period (Euler and a held torque: first order)."""
+    cont = nhcodegen.simulate(paper(t_end=8.0), backend="c", sample=0.01)
+    gaps = []
+    for rate in (50.0, 100.0, 200.0):
+        res = nhcodegen.simulate(paper(t_end=8.0, control={"rate": rate}), backend=backend)
+        assert res.metrics["plant"] == "model" and res.metrics["completed"]
+        gaps.append(np.abs(res.states[-1] - cont.states[-1]).max())
+    assert gaps[0] > 1.6 * gaps[1] > 2.56 * gaps[2], gaps
+    assert gaps[2] < 0.02
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_one_newton_metre_winds_up_without_anti_windup_and_holds_with_it(backend):
+    """Issue 24: a 1 N m limit binds from the S-curve; the laws wind up (|p_hat| to 1e5) without the gate;
+    with it the estimates stay bounded and the robot is back on the path at the end."""
+    off = nhcodegen.simulate(paper(control={"rate": 100.0, "torque_limit": 1.0}), backend=backend)
+    on = nhcodegen.simulate(paper(control={"rate": 100.0, "torque_limit": 1.0, "anti_windup": True}), backend=backend)
+    assert max(off.metrics["estimates_max_abs"].values()) > 1e3
+    assert np.abs(final(off)).max() > 0.3
+    assert max(on.metrics["estimates_max_abs"].values()) < 20
+    assert np.abs(final(on)).max() < 0.02
+    for res in (off, on):
+        assert all(0.1 < f < 0.9 for f in res.metrics["saturation"].values()), res.metrics["saturation"]
+        assert np.abs(res.outputs[:, res.output_names.index("tau_r")]).max() <= 1.0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_20_ms_at_100_hz_holds_with_the_predictor_and_diverges_without(backend):
+    base = {"rate": 100.0, "delay": 0.02}
+    without = nhcodegen.simulate(paper(robot_params=PERTURBED, control=base), backend=backend)
+    assert without.metrics["diverged"] and "at t = 2" in without.metrics["diverged"]
+    assert not without.metrics["completed"] and without.t[-1] < 35
+    held = nhcodegen.simulate(paper(robot_params=PERTURBED, control={**base, "compensate": True}), backend=backend)
+    assert held.metrics["completed"] and held.metrics["diverged"] is None
+    assert np.abs(final(held)).max() < 0.01
+
+
+def test_differences_differ_from_the_true_kinematics_and_track(monkeypatch):
+    """q_dot by differences of the measurement against q_dot = S(q, true physical) nu (what the fused loop
+    uses): different runs, both tracking."""
+    sc = paper(control={"rate": 100.0})
+    measured = nhcodegen.simulate(sc, backend="c")
+    m = nhcodegen.load("diffdrive", "c")
+    phys = np.array([sc.robot_params[n] for n in m.PHYSICAL_NAMES])
+
+    def true_q_dot(self, q, nu, theta_hat):
+        return np.asarray(m.S(q, phys)).reshape(len(q), -1) @ nu
+
+    monkeypatch.setattr(DigitalController, "measured_q_dot", true_q_dot)
+    oracle = nhcodegen.simulate(sc, backend="c")
+    assert np.abs(measured.states - oracle.states).max() > 1e-6
+    for res in (measured, oracle):
+        assert np.abs(final(res)).max() < 5e-3
+
+
+def test_encoders_and_a_3_newton_metre_limit_track_like_the_continuous_run():
+    """Issue 19's MuJoCo criterion on the model plant: 100 Hz, 3 N m, 4096 counts; final errors within an
+    order of magnitude of the continuous run's."""
+    cont = nhcodegen.simulate(paper(), backend="c")
+    res = nhcodegen.simulate(paper(control={"rate": 100.0, "torque_limit": 3.0}, sensors={"encoder_counts": 4096}),
+                             backend="c")
+    for k, v in cont.metrics["final"].items():
+        assert abs(res.metrics["final"][k]) < 10 * abs(v) + 1e-6, (k, res.metrics["final"][k], v)
+
+
+def test_noise_and_delay_for_120_s_stay_below_5_cm_with_robust_settings(tmp_path):
+    """50 Hz, 20 ms, 1 mm / 1 mrad pose noise, 120 s (the shipped fukao2000_noisy)."""
+    res = nhcodegen.simulate("fukao2000_noisy", backend="c")
+    assert res.metrics["completed"]
+    assert np.abs(final(res)).max() < 0.05
+    assert max(res.metrics["estimates_max_abs"].values()) < 20
+
+
+def test_the_cli_writes_the_new_signals_and_figures(tmp_path):
+    sc_path = tmp_path / "s.toml"
+    text = (_toml_of("fukao2000") + '\n[control]\nrate = 100.0\ntorque_limit = 1.0\nanti_windup = true\n'
+            '\n[sensors]\nencoder_counts = 1024\nnoise = { x = 1e-4 }\n')
+    sc_path.write_text(text.replace("t_end = 60.0", "t_end = 30.0"))
+    assert main(["simulate", str(sc_path), "--backend", "c", "--out", str(tmp_path / "out")]) == 0
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert m["plant"] == "model" and set(m["saturation"]) == {"tau_r", "tau_l"}
+    assert m["saturation"]["tau_r"] > 0.05 and m["sensors"]["encoder_counts"] == 1024
+    figs = {p.name for p in (tmp_path / "out").glob("*.png")}
+    assert {"saturation.png", "measured_x.png", "measured_theta_r.png"} <= figs, figs
+
+
+def _toml_of(name: str) -> str:
+    from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+
+    return shipped_scenarios()[name].read_text()
