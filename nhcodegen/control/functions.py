@@ -287,7 +287,7 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
             "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(b_nu_c, b_nu_c_dot),
             output_names=tuple(f"{s}_dot" for s in C.p_hat),
         ),
-        FunctionSpec("S_hat", (q, theta_hat), C.S_hat, "S(q, theta_hat): the kinematics with the estimated theta "
+        FunctionSpec("S_hat", (q, theta_hat, design), C.S_hat, "S(q, theta_hat): the kinematics with the estimated theta "
                      "(what a controller may compute q_dot = S_hat nu from)", "eq. 7"),
         FunctionSpec("reference_rhs", (q_r, u_r, design), K.q_r_dot, "kinematics of the reference robot",
                      eq.get("reference_rhs", "eq. 33")),

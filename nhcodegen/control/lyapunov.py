@@ -49,6 +49,21 @@ SEED = 0
 PARAM_SPREAD = 0.3
 
 
+# what each robust or sampled-data setting keeps of Theorem III.1 (docs/guide.md, section 5)
+ROBUST_CLAIMS: tuple[tuple[str, str], ...] = (
+    ("the paper's laws", "V̇2 ≤ −W ≤ 0 and the errors' convergence (Theorem III.1) hold in continuous time with the "
+     "exact q, q̇ and the unsaturated τ; a sampled, measured, delayed or saturated run is outside the theorem: measured only"),
+    ("leakage σ (σ-modification towards a prior θ0)", "V̇2 ≤ −W − (σ/2)|θ̃|²_Γ⁻¹ + (σ/2)|θ − θ0|²_Γ⁻¹: V2 decreases "
+     "while the estimates' error exceeds the prior's distance from the truth, so the estimates are ultimately "
+     "bounded (Ioannou & Kokotović); convergence of the errors is no longer claimed (an offset remains)"),
+    ("dead zone e0", "for |e| ≥ e0 the laws are the paper's (V̇2 ≤ −W); inside, the estimates are held: they stay "
+     "bounded; the errors' ultimate bound is not proved here"),
+    ("bounds (projection onto a box)", "with diagonal gains, clipping each estimate into a box that contains its true "
+     "value never increases |θ̃|_Γ⁻¹, so V̇2 ≤ −W is kept and the estimates stay in the box"),
+    ("anti-windup, delay compensation, the sampled loop itself", "no proof: measured (the README's robustness table)"),
+)
+
+
 @dataclass
 class Region:
     condition: str  # "everywhere" or the condition of the region (a Piecewise's branch)
@@ -100,6 +115,7 @@ class LyapunovReport:
             "domains": {k: list(v) for k, v in self.domains.items()},
             "requires": dict(self.requires),
             "converges_if": dict(self.converges_if),
+            "robust_adaptation": dict(ROBUST_CLAIMS),
         }
 
     def markdown_lines(self) -> list[str]:
@@ -138,6 +154,9 @@ class LyapunovReport:
                        "each run checks it near its end (a zero rule at the last sample, the others over the last quarter) "
                        "and notes where it does not hold.")
         out.append(f"- outcome: {self.summary()}.")
+        out += ["", "What is proved with each setting of a sampled-data run (scenario [control], [adaptation]; "
+                "θ̃ = θ̂ − θ over every estimate, Γ its gains, V2 of eq. 17):", ""]
+        out += [f"- {setting}: {claim}" for setting, claim in ROBUST_CLAIMS]
         return out
 
 

@@ -95,7 +95,7 @@ class DigitalController:
 
     def q_dot_hat(self, q, nu, theta_hat) -> np.ndarray:
         """q_dot = S(q, theta_hat) nu (eq. 7) with the estimated kinematics."""
-        return np.asarray(self.m.S_hat(q, theta_hat)).reshape(len(q), -1) @ nu
+        return np.asarray(self.m.S_hat(q, theta_hat, self.design)).reshape(len(q), -1) @ nu
 
     def measured_q_dot(self, q, nu, theta_hat) -> np.ndarray:
         """q_dot as step 1 of the module doc says (``control.q_dot``, ``control.q_dot_filter``)."""

@@ -48,11 +48,13 @@ def _S_by_hand(q, theta):
 def test_S_hat_is_eq_30_with_the_estimated_theta(backend, paper, rng):
     m = load("diffdrive", backend)
     phys = np.array([paper.robot_params[n] for n in m.PHYSICAL_NAMES])
+    design = np.array([paper.design()[n] for n in m.DESIGN_NAMES])
     for _ in range(5):
         q, theta = rng.normal(size=5), rng.normal(size=4)
-        np.testing.assert_allclose(np.asarray(m.S_hat(q, theta)).reshape(5, 2), _S_by_hand(q, theta), rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(np.asarray(m.S_hat(q, theta, design)).reshape(5, 2), _S_by_hand(q, theta), rtol=1e-13,
+                                   atol=1e-15)
         # with the true theta it is the true S (eq. 7 reproduces eq. 4)
-        np.testing.assert_allclose(np.asarray(m.S_hat(q, m.theta_true(phys))).reshape(5, 2),
+        np.testing.assert_allclose(np.asarray(m.S_hat(q, m.theta_true(phys), design)).reshape(5, 2),
                                    np.asarray(m.S(q, phys)).reshape(5, 2), rtol=1e-13, atol=1e-15)
 
 
