@@ -93,7 +93,9 @@ def test_every_shipped_scenario_runs_with_figures_on_both_backends(name, tmp_pat
         assert len(figs) >= 4, figs
         m = json.loads((folder / "metrics.json").read_text())
         out[backend] = np.genfromtxt(folder / "trajectory.csv", delimiter=",", skip_header=1)
-        if sc.closed_loop:
+        if sc.control is not None:  # sampled, measured, late: V2 <= 0 is not claimed; the run completes
+            assert m["plant"] and m["completed"] and m["diverged"] is None
+        elif sc.closed_loop:
             assert m["V2"]["max_increase_between_samples"] <= 1e-8 * max(1.0, m["V2"]["initial"])
     np.testing.assert_allclose(out["python"], out["c"], rtol=1e-9, atol=1e-9)
     full = nhcodegen.simulate(name, backend="c")
