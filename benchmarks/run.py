@@ -12,7 +12,10 @@ with, measured in the same run (this machine is shared and noisy). Sections:
 6. planning: the shipped scenarios end to end, and the force of many obstacles;
 7. plants: the paper's run under a 1 kHz sampled-data controller on the model plant and on MuJoCo
    (bench_plants.py; target: MuJoCo at most 3x), and the plants alone;
-8. docs/embedded.md: code size and stack per function of every library on a Cortex-M4F (embedded.py).
+8. docs/embedded.md: code size and stack per function of every library on a Cortex-M4F (embedded.py);
+9. the Whipple bicycle: `nhcodegen derive bicycle` (derivation, Python + C, files) beside sympy's own
+   benchmark bicycle, test_kane3's test_bicycle (KanesMethod, kanes_equations and linearize), each in
+   a fresh process of the same run.
 
 Options: --quick (fewer repeats, smaller batches and family; for a smoke test).
 """
@@ -595,6 +598,17 @@ def bench_planning(repeats: int) -> None:
         per_call(lambda: c.sum("F_new_circle", q, goal, circles[:1], rep), (), 20000, repeats), base, "s/call")
 
 
+# --------------------------------------------------------------------------------------------- 7
+def bench_bicycle(repeats: int) -> None:
+    tmp = tempfile.mkdtemp()
+    kane = fresh("from sympy.physics.mechanics.tests.test_kane3 import test_bicycle; test_bicycle()", repeats)
+    base = "sympy test_kane3 test_bicycle: KanesMethod + kanes_equations + linearize (Whipple bicycle)"
+    row("7 bicycle", base, kane)
+    t = fresh(f"from nhcodegen.cli import main; main(['derive', '-q', 'bicycle', '--out', {tmp!r}])", repeats)
+    row("7 bicycle", "nhcodegen derive bicycle (derivation, Python + C, files)", t, base, target=1.0,
+        note="then each steady_linearization (AD of the generated graph) takes about 0.06 s")
+
+
 def print_table() -> None:
     def fmt(v, unit):
         if unit == "s/call":
@@ -615,7 +629,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a smoke test: fewer repeats, small batches")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench.json"))
-    ap.add_argument("--only", default="1,2,3,4,5,6,7,8", help="the sections to run, e.g. --only 2,3")
+    ap.add_argument("--only", default="1,2,3,4,5,6,7,8,9", help="the sections to run, e.g. --only 2,3")
     args = ap.parse_args()
     q = args.quick
     only = set(args.only.split(","))
@@ -640,6 +654,8 @@ def main() -> int:
         bench_plants(row, 1 if q else 3)
     if "8" in only:  # the Cortex-M4F table of docs/embedded.md (code size and stack per function)
         subprocess.run([sys.executable, str(ROOT / "benchmarks" / "embedded.py")], check=True)
+    if "9" in only:
+        bench_bicycle(1)
     print_table()
     print_growth_table(GROWTH)
     out = Path(args.out)

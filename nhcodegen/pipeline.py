@@ -29,9 +29,10 @@ from nhcodegen.spec.digests import inputs_digest
 from nhcodegen.spec.module_spec import ModuleSpec
 from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
+from nhcodegen.symbolic.stages import Stages
 
-__all__ = ["Result", "derive_all", "derive_file", "is_fresh", "load_controllers", "load_description", "render_all", "run",
-           "write_atomic"]
+__all__ = ["Result", "derive_all", "derive_file", "derive_urdf", "is_fresh", "load_controllers", "load_description",
+           "render_all", "run", "write_atomic"]
 
 
 @dataclass
@@ -138,8 +139,23 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
     D = derivation if derivation is not None else derive(robot, factor=False if controller is not None else None)
     C = backstepping(D, controller) if controller is not None else None
     check = check_lyapunov(D, controller) if controller is not None else None  # eq. 12, before synthesis
-    spec = module_spec(D, C, source, module=module, controllers=controllers)
-    files = render_all(spec, backends)
+    st = Stages(robot.name)
+    with st.stage("functions"):
+        spec = module_spec(D, C, source, module=module, controllers=controllers)
+    with st.stage("code (CasADi graphs, Python, C)"):
+        files = render_all(spec, backends)
+    with st.stage("derivation.json, derivation.md"):
+        _write_derivation(D, C, check, spec, files)
+    if robot.plant_model:  # the MuJoCo model the robot ships (PLANT_MODEL), beside the code
+        model = Path(robot.plant_model)
+        if not model.is_file():
+            raise ModelError(robot.name, f"plant_model: no such file {model}")
+        files[model.name] = model.read_text()
+    return Result(D, C, spec, files)
+
+
+def _write_derivation(D: Derivation, C: ControlDesign | None, check, spec: ModuleSpec, files: dict[str, str]) -> None:
+    """derivation.json and derivation.md of a module into ``files``."""
     data = to_dict(D)
     if C is not None:
         data["controller"] = _controller_dict(C)
@@ -161,12 +177,6 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
             ("Kinematic Lyapunov check (eq. 12)", check.markdown_lines()),  # type: ignore[union-attr]
         ]
     files["derivation.md"] = to_markdown(D, extra)
-    if robot.plant_model:  # the MuJoCo model the robot ships (PLANT_MODEL), beside the code
-        model = Path(robot.plant_model)
-        if not model.is_file():
-            raise ModelError(robot.name, f"plant_model: no such file {model}")
-        files[model.name] = model.read_text()
-    return Result(D, C, spec, files)
 
 
 def write_atomic(folder: Path, files: dict[str, str]) -> None:
@@ -237,6 +247,39 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
     if not init.exists():
         init.write_text('"""Generated robots (make derive). Do not edit."""\n')
     return results
+
+
+def derive_urdf(path: Path, out_root: Path, *, name: str | None = None, unknown: list[str] | None = None,
+                controllers: list[str] | None = None, passive: list[str] | None = None,
+                wheel_radius: dict[str, float] | None = None, config: list[str] | None = None
+                ) -> tuple[list[Result], list[str]]:
+    """`nhcodegen derive --urdf`: the robot of a URDF file (nhcodegen/model/urdf.py) with the library's
+    controllers named in ``controllers`` (nhcodegen/control/library.py), one module per controller
+    as for a description; every module is rendered before any is written. Returns the results and the
+    front end's notes (what was merged, which axes were taken as horizontal)."""
+    from nhcodegen.control.library import by_name
+
+    notes: list[str] = []
+    robot = Robot.from_urdf(path, name=name, unknown=unknown, passive=passive or (), wheel_radius=wheel_radius,
+                            notes=notes)
+    ctls = by_name(robot, controllers or [])
+    # the digest covers the file and every option that shapes the derivation
+    source = Path(path).read_text() + f"\n<!-- nhcodegen derive --urdf: name={name} unknown={unknown} " \
+                                      f"controllers={controllers} passive={passive} " \
+                                      f"wheel_radius={sorted((wheel_radius or {}).items())} -->\n"
+    backends = backends_config(list(config or []), robot.name)
+    names = module_names(robot, ctls)
+    table = {c.name: n for c, n in zip(ctls, names, strict=True)} if ctls else {}
+    D = derive(robot, factor=False if ctls else None)
+    pairs = list(zip(ctls, names, strict=True)) if ctls else [(None, robot.name)]
+    results = [run(robot, c, source, module=n, controllers=table, derivation=D, backends=_prefixed(backends, k, c))
+               for k, (c, n) in enumerate(pairs)]
+    for res in results:
+        write_atomic(Path(out_root) / res.spec.robot, res.files)
+    init = Path(out_root) / "__init__.py"
+    if not init.exists():
+        init.write_text('"""Generated robots (make derive). Do not edit."""\n')
+    return results, notes
 
 
 def _prefixed(backends: Backends, k: int, controller) -> Backends:

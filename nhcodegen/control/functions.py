@@ -159,19 +159,37 @@ def _declarations(D: Derivation, C: ControlDesign) -> dict:
     }
 
 
+def _symbols(m) -> set:
+    """The free symbols of a matrix's entries, each distinct subexpression visited once (sympy's
+    free_symbols walks shared subtrees again and again: slow on a large model's definitions)."""
+    seen: set = set()
+    out: set = set()
+    stack = list(sp.Matrix(m))
+    while stack:
+        x = stack.pop()
+        if x in seen:
+            continue
+        seen.add(x)
+        if x.is_Symbol:
+            out.add(x)
+        else:
+            stack.extend(x.args)
+    return out
+
+
 def _value_symbols(v) -> set:
     if isinstance(v, Solve):
-        return v.A.free_symbols | v.b.free_symbols
+        return _symbols(v.A) | _symbols(v.b)
     if isinstance(v, TotalDerivative):
-        return v.expr.free_symbols | v.rates.free_symbols | set(v.wrt)
-    return sp.Matrix(v).free_symbols
+        return _symbols(v.expr) | _symbols(v.rates) | set(v.wrt)
+    return _symbols(v)
 
 
 def _needed(defs, exprs, already=()) -> list[Binding]:
     """The definitions (in order) that ``exprs`` use, directly or through other definitions, less those
     bound ``already``."""
     have = {s for b in already for s in b.symbols}
-    need = set().union(*(sp.Matrix(e).free_symbols if not isinstance(e, Binding) else _value_symbols(e.value)
+    need = set().union(*(_symbols(e) if not isinstance(e, Binding) else _value_symbols(e.value)
                          for e in exprs)) if exprs else set()
     chosen = []
     for b in reversed(defs):
@@ -232,6 +250,11 @@ def _plant_functions(D, group, q, q_dot, nu, nu_dot, tau, physical, design, forw
             "eq. 7", output_names=tuple(D.theta),
         ),
     ]
+    if r.holonomic:
+        fns.append(FunctionSpec(
+            "holonomic", (q, physical), _col(r.holonomic),
+            "the holonomic constraints f(q) (zero on a consistent state; their gradients are rows of A)", "eq. 2",
+        ))
     state = group("state", (*r.q.q, *r.nu), "plant state (q, nu)")
     fns.append(FunctionSpec(
         "plant_rhs", (state, tau, physical), sp.Matrix.vstack(dq_v, _col(nu_dot_syms)),

@@ -49,7 +49,7 @@ SEED = 0
 PARAM_SPREAD = 0.3
 
 
-# what each robust or sampled-data setting keeps of Theorem III.1 (docs/guide.md, section 6)
+# what each robust or sampled-data setting keeps of Theorem III.1 (docs/guide.md, section 7)
 ROBUST_CLAIMS: tuple[tuple[str, str], ...] = (
     ("the paper's laws", "V̇2 ≤ −W ≤ 0 and the errors' convergence (Theorem III.1) hold in continuous time with the "
      "exact q, q̇ and the unsaturated τ; a sampled, measured, delayed or saturated run is outside the theorem: measured only"),

@@ -146,6 +146,11 @@ class Robot:
         (optional) a MuJoCo model of the robot, an MJCF (``.xml``) or URDF (``.urdf``) file, relative to
         the description's folder; ``nhcodegen derive`` copies it into the generated folder and declares
         it as PLANT_MODEL, the model a scenario's ``[plant] kind = "mujoco"`` builds by default.
+    holonomic:
+        (optional) holonomic constraints f(q) = 0 (expressions of q and the parameters, e.g. a
+        bicycle's front contact on the ground); their gradients df/dq join A as further rows, the
+        generated ``holonomic`` function evaluates f, and the runtime makes initial states consistent
+        and reports the drift of f along a run.
     """
 
     name: str
@@ -169,6 +174,7 @@ class Robot:
     domains: Mapping[sp.Symbol, object] = field(default_factory=dict)
     drawing: Mapping[str, object] = field(default_factory=dict)
     plant_model: str | None = None
+    holonomic: Sequence[sp.Expr] = ()
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -180,6 +186,7 @@ class Robot:
             raise ModelError(self.name, f"A(q) has {self.A.cols} columns, expected {n} (one per coordinate)")
         if self.B.rows != n:
             raise ModelError(self.name, f"B(q) has {self.B.rows} rows, expected {n}")
+        self.holonomic = self._holonomic_rows()
         self.parameters = {sp.Symbol(str(k)): float(v) for k, v in dict(self.parameters).items()}
         self.unknown = tuple(sp.Symbol(str(u)) for u in self.unknown)
         for u in self.unknown:
@@ -245,6 +252,50 @@ class Robot:
             stray = sorted(str(s) for s in sp.sympify(obj).free_symbols - known_syms)
             if stray:
                 raise ModelError(self.name, f"{label} contains undeclared symbol(s) {', '.join(stray)}")
+
+    def _holonomic_rows(self) -> tuple[sp.Expr, ...]:
+        """The holonomic constraints f(q), each checked; their gradients appended to A."""
+        fs = self.holonomic
+        if isinstance(fs, sp.Expr | int | float):
+            fs = [fs]
+        out = []
+        rates = set(self.q.dq)
+        allowed = set(self.q.q) | {sp.Symbol(str(k)) for k in dict(self.parameters)}
+        for i, f in enumerate(fs, 1):
+            try:
+                f = sp.sympify(f)
+            except (sp.SympifyError, TypeError) as exc:
+                raise ModelError(self.name, f"holonomic constraint {i} is not an expression: {exc}") from None
+            if not isinstance(f, sp.Expr) or f.free_symbols & rates:
+                raise ModelError(self.name, f"holonomic constraint {i} must be an expression of q only (f(q) = 0)")
+            stray = sorted(str(s) for s in f.free_symbols - allowed)
+            if stray:
+                raise ModelError(self.name, f"holonomic constraint {i} contains undeclared symbol(s) {', '.join(stray)}")
+            if not f.free_symbols & set(self.q.q):
+                raise ModelError(self.name, f"holonomic constraint {i} does not depend on q")
+            out.append(f)
+        if out:
+            grad = sp.Matrix([[sp.diff(f, qk) for qk in self.q.q] for f in out])
+            self.A = sp.Matrix.vstack(self.A, grad) if self.A.rows else grad
+        return tuple(out)
+
+    @classmethod
+    def from_urdf(cls, path, *, name: str | None = None, unknown: Sequence[str] | None = None,
+                  passive: Sequence[str] = (), wheel_radius: Mapping[str, float] | None = None,
+                  notes: list[str] | None = None) -> Robot:
+        """The robot of a URDF file (nhcodegen/model/urdf.py says what is read and how): ``name`` (default
+        the file's robot name), the ``unknown`` parameters (default every mass, centre of mass and
+        inertia; the geometry known), ``passive`` joints merged as casters, ``wheel_radius`` {joint: R}
+        where the file gives none; ``notes``, a list, receives one line per decision the reader made."""
+        from nhcodegen.model.urdf import UrdfError, read_urdf
+
+        found = read_urdf(path, name=name, unknown=unknown, passive=passive, wheel_radius=wheel_radius)
+        if notes is not None:
+            notes.extend(found.notes)
+        try:
+            return cls(**{**found.fields, "q": Coordinates(found.fields["q"])})
+        except ModelError as exc:
+            raise UrdfError(found.where, str(exc)) from None
 
     @property
     def n(self) -> int:
