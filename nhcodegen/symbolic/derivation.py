@@ -128,6 +128,10 @@ def derive(robot: Robot, factor: bool | None = None, stage_budget: float | None 
     if robot.T is not None:
         with st.stage("M") as box:
             M = box["out"] = mass_matrix(robot.T, dq, q)
+            rates = sorted({str(s) for s in M.free_symbols & set(dq)})
+            if rates:  # M(q) = d^2 T / d q_dot^2 must not depend on the rates (eq. 3)
+                raise ModelError(robot.name, f"T is not quadratic in the rates: its mass matrix depends on {', '.join(rates)} "
+                                             "(T = q_dot^T M(q) q_dot / 2)")
         with st.stage("V") as box:
             V = box["out"] = coriolis_christoffel(M, q, dq)
         with st.stage("G") as box:

@@ -52,6 +52,7 @@ from nhcodegen.runtime.simulation.scenario_files import read_toml
 TOP_KEYS = {"name", "robot", "controller", "description", "t_end", "dt", "robot_params", "gains", "initial",
             "reference", "inputs", "adaptation", "sweep", "metrics", "figures", "control", "sensors", "plant"}
 REQUIRED_TOP = ("name", "robot", "t_end", "dt", "robot_params", "initial")
+MAX_STEPS = 1e12  # t_end / dt of a scenario (simulate's Budget refuses far fewer before a run)
 
 
 def _table(data: dict, section: str, names, src: str, optional=()) -> dict[str, float]:
@@ -180,6 +181,9 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
     dt = number(data["dt"], "dt", where(src), positive=True)
     if dt > t_end:
         raise ScenarioError(f"{where(src)}: key 'dt' ({dt:g}) is larger than t_end ({t_end:g})")
+    if t_end / dt > MAX_STEPS:
+        raise ScenarioError(f"{where(src)}: key 't_end' ({t_end:g} s) is {t_end / dt:.3g} steps of dt ({dt:g} s), more "
+                            f"than the budget of {MAX_STEPS:.3g}")
     adaptation = data.get("adaptation", {"enabled": True})
     robust_keys = set(ADAPTATION_KEYS) - {"enabled"}
     if not isinstance(adaptation, dict) or not isinstance(adaptation.get("enabled", True), bool):
@@ -262,6 +266,22 @@ def sampled_tables(data: dict, mod, closed: bool, src: str, base: Path | None = 
             "plant": dict(plant) if plant is not None else None}
 
 
+def _check_true_parameters(mod, robot_params: dict, src: str) -> None:
+    """a, theta and p of the true robot (what the estimates converge to) finite: a 1e300 parameter whose
+    square overflows is refused naming the key, not reported as NaN."""
+    if not all(hasattr(mod, f) for f in ("a_true", "theta_true", "p_true")):
+        return
+    phys = np.array([robot_params[n] for n in mod.PHYSICAL_NAMES])
+    for fn, names in (("a_true", mod.A_NAMES), ("theta_true", mod.THETA_NAMES), ("p_true", mod.P_NAMES)):
+        with np.errstate(all="ignore"):
+            vals = np.asarray(getattr(mod, fn)(phys), dtype=float).ravel()
+        bad = np.flatnonzero(~np.isfinite(vals))
+        if bad.size:
+            big = max(robot_params, key=lambda k: abs(robot_params[k]))
+            raise ScenarioError(f"{where(src)}: the true {names[bad[0]]} is {vals[bad[0]]} with these [robot_params] "
+                                f"(the largest, '{big}' = {robot_params[big]:g}, overflows in its products)")
+
+
 def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: str) -> None:
     """Parameters, gains and initial states inside the domains the description declares (DOMAINS), and every estimate
     kept up by a projection starting at or above the bound the projection guarantees (e.g. eq. 51)."""
@@ -272,6 +292,7 @@ def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: s
             if rule and not in_domain(v, rule):
                 raise ScenarioError(f"{where(src)}: key '{section}.{name}' = {v:g} must be {describe(rule)} "
                                     f"(the domain {mod.ROBOT_NAME} declares)")
+    _check_true_parameters(mod, robot_params, src)
     names = getattr(mod, "PROJECTION_NAMES", ())
     if names:
         both = {**robot_params, **gains}

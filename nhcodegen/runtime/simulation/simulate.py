@@ -242,8 +242,16 @@ INTEGRATORS: dict[tuple[str, str], Callable[[RunContext], Samples]] = {
 }
 
 
+MAX_STEPS_RATIO = 1e15  # t_end / dt and sample / dt beyond this cannot be counted in steps
+
+
 def _check_positive(value, name) -> float:
-    v = float(value)
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ScenarioError(f"{name} must be a positive finite number, got {type(value).__name__} {value!r}")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{name} must be a positive finite number, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(v) or v <= 0:
         raise ScenarioError(f"{name} must be a positive finite number, got {value}")
     return v
@@ -259,6 +267,10 @@ def _grid(sc: Scenario, method: str, t_end, dt, sample) -> tuple[float, float, f
                             "take a smaller dt or a larger sample")
     if dt > t_end:
         raise ScenarioError(f"dt ({dt:g}) is larger than t_end ({t_end:g})")
+    for label, span in (("t_end", t_end), ("sample", sample)):
+        if span / dt > MAX_STEPS_RATIO:
+            raise ScenarioError(f"{label} ({span:g} s) is {span / dt:.3g} steps of dt ({dt:g} s), more than the budget "
+                                f"of {MAX_STEPS_RATIO:.3g}")
     stride = round(sample / dt)
     if stride < 1 or abs(stride * dt - sample) > 1e-9 * sample:
         raise ScenarioError(f"sample ({sample:g} s) must be a multiple of dt ({dt:g} s)")
@@ -329,7 +341,11 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         X, U = _open_loop(ctx)
         ctx.bar.close()
         return _result(ctx, X, tuple(ctx.model.TAU_NAMES), U, np.zeros((ctx.t_samples.size, 0)), (), t0)
-    X, R, Y = INTEGRATORS[ctx.method, ctx.backend](ctx)
+    try:
+        X, R, Y = INTEGRATORS[ctx.method, ctx.backend](ctx)
+    except SimulationError:
+        blame_reference(sc.reference, tuple(ctx.model.REF_NAMES), ctx.dt, ctx.n_steps, f"scenario {sc.source}")
+        raise
     ctx.bar.close()
     if Y is None:
         with np.errstate(all="ignore"):
@@ -373,6 +389,26 @@ def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
     ctx.bar.close()
     return _result(ctx, run.states, tuple(ctx.model.OUTPUT_NAMES), run.outputs, run.reference,
                    tuple(ctx.model.REF_NAMES), t0, t=run.t, signals=run.signals, extra=run.metrics)
+
+
+def blame_reference(reference, names: tuple, dt: float, n_steps: int, where: str) -> None:
+    """After a run became non-finite: the first half step t = k dt / 2 where the reference itself is
+    NaN or inf (e.g. 1/(t - 1), sqrt(t - 1), log(t)) raises a SimulationError naming the reference
+    input and the time; returns when the reference is finite throughout (the closed loop diverged)."""
+    block = 1 << 16
+    for lo in range(0, 2 * n_steps + 1, block):
+        t = 0.5 * dt * np.arange(lo, min(2 * n_steps + 1, lo + block))
+        try:
+            with np.errstate(all="ignore"):
+                vals = np.asarray(reference(t), dtype=float).reshape(t.size, -1)
+        except (ArithmeticError, ValueError):
+            continue
+        bad = ~np.isfinite(vals)
+        if bad.any():
+            i, j = (int(a[0]) for a in np.nonzero(bad))
+            name = names[j] if j < len(names) else f"entry {j}"
+            raise SimulationError(f"{where}: the reference input '{name}' is {vals[i, j]} at t = {t[i]:g} s (the "
+                                  "reference is undefined or overflows there; the state became non-finite after it)")
 
 
 def _open_loop(ctx: RunContext):
