@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: a5fd3ae1c5c8a878
+Model inputs digest: 3e43f2802c7de5a9
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "a5fd3ae1c5c8a878"
+DIGEST = "3e43f2802c7de5a9"
 
 ROBOT_NAME = "cart"
 
@@ -180,6 +180,7 @@ FUNCTIONS = {
     "tau": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 0), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "eqs. 13, 52"),
     "theta_hat_dot": (((("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (0, 1), "eqs. 15, 54-55"),
     "p_hat_dot": (((("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (4, 1), "eqs. 16, 53"),
+    "S_hat": (((("q", 5), ("theta_hat", 0), ("design", 11), )), (5, 2), "eq. 7"),
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 11), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 9), )), (2, 1), "eq. 40"),
     "V1": (((("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 9), ("design", 11), )), (1, 1), "eq. 44"),
@@ -207,6 +208,7 @@ OPERATION_COUNTS = {
     "tau": 147,
     "theta_hat_dot": 0,
     "p_hat_dot": 131,
+    "S_hat": 9,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
@@ -2387,6 +2389,93 @@ def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
 
 p_hat_dot.lists = _p_hat_dot_lists
+
+
+
+
+
+def _S_hat_scalar(q, theta_hat, design):
+    _, _, phi, _, _ = q
+    r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = design
+    v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
+    v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
+    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
+    o4 = (-v15)
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    return [v5, v5, v10, v10, o4, v15, o6, o7, o8, o9]
+
+
+def _S_hat_numpy(q, theta_hat, design):
+    phi = q[:, 2]
+    r_wheel_joint = design[:, 0]
+    b_wheel_joint = design[:, 1]
+    v5 = 0.5 * (r_wheel_joint * (_np.cos(phi)))
+    v10 = 0.5 * (r_wheel_joint * (_np.sin(phi)))
+    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
+    o4 = (-v15)
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    return _stack([v5, v5, v10, v10, o4, v15, o6, o7, o8, o9], q.shape[0])
+
+
+
+_S_hat_groups = (("q", 5), ("theta_hat", 0), ("design", 11), )
+
+
+def S_hat(q, theta_hat, design):
+    """S(q, theta_hat): the kinematics with the estimated theta (what a controller may compute q_dot = S_hat nu from) (eq. 7)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (5): generalized coordinates (eq. 20) [x, y, phi, wheel_left_joint, wheel_right_joint]
+
+        theta_hat (0): estimates of theta (eq. 15)
+
+        design (11): known parameters and design gains (never the unknown ones) [r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (5, 2)
+    """
+    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+        if (
+            q.dtype is theta_hat.dtype is design.dtype is _F8
+            and q.ndim == theta_hat.ndim == design.ndim == 1
+        ):
+
+            _, _, phi, _, _ = _u5(q)
+            r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = _u11(design)
+            v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
+            v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
+            v15 = r_wheel_joint / (2.0 * b_wheel_joint)
+            o4 = (-v15)
+            o6 = 1.0
+            o7 = 0.0
+            o8 = 0.0
+            o9 = 1.0
+            _out = _np.empty(10)
+            _pi10(_out, 0, v5, v5, v10, v10, o4, v15, o6, o7, o8, o9)
+            return _out.reshape(5, 2)
+    except _RETRY:
+        pass
+    return (
+        _call("S_hat", _S_hat_groups, _S_hat_scalar, _S_hat_numpy, (q, theta_hat, design), (5, 2))
+    )
+
+
+def _S_hat_lists(q, theta_hat, design):
+    """S_hat with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_hat_scalar(_u5(_p5(*q)), _u0(_p0(*theta_hat)), _u11(_p11(*design)))
+    except _RETRY:
+        return S_hat(q, theta_hat, design).ravel().tolist()
+
+
+S_hat.lists = _S_hat_lists
 
 
 

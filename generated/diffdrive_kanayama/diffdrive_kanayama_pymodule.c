@@ -2028,6 +2028,113 @@ static PyObject* py_p_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssiz
 
 
 
+static const char* names_S_hat[] = { "q", "theta_hat", "design", NULL };
+static const npy_intp sizes_S_hat[] = { 5, 4, 8, 0 };
+
+/* S_hat on arrays: one call, or a batch of n rows */
+static PyObject* call_S_hat(PyObject* const* args) {
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  for (i = 0; i < 3; ++i) {
+    if (nhc_arg(args[i], "S_hat", names_S_hat[i], sizes_S_hat[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(nhc_input_error, "S_hat: argument '%s' has %zd rows, expected %zd like the other batch arguments",
+                     names_S_hat[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+  }
+  if (n < 0) {
+    npy_intp dims[2] = { 5, 2 };
+    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+    if (out != NULL)
+      diffdrive_kanayama_S_hat((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, 5, 2 };
+    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
+    if (out != NULL) {
+      Py_BEGIN_ALLOW_THREADS
+      diffdrive_kanayama_S_hat_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
+      Py_END_ALLOW_THREADS
+    }
+  }
+  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+static PyObject* vc_S_hat(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
+  PyObject* argv[3];
+  (void)self;
+  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_S_hat(args);
+  if (nhc_args("S_hat", names_S_hat, 3, args, nargsf, kwnames, argv) < 0) return NULL;
+  return call_S_hat(argv);
+}
+
+/* S_hat.lists: lists of floats in, a flat list out; anything else goes through the array path */
+static PyObject* py_S_hat_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  double in0[5];
+  double in1[4];
+  double in2[8];
+  double out[10];
+  PyObject *res, *flat, *lst;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "S_hat.lists() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 8, in2) == 0 && 1) {
+    diffdrive_kanayama_S_hat(in0, in1, in2, out);
+    return nhc_to_list(out, 10);
+  }
+  res = call_S_hat(args);
+  if (res == NULL) return NULL;
+  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
+  Py_DECREF(res);
+  if (flat == NULL) return NULL;
+  lst = PyArray_ToList((PyArrayObject*)flat);
+  Py_DECREF(flat);
+  return lst;
+}
+
+static PyObject* py_S_hat_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  PyArrayObject* a[3];
+  npy_intp rows[3];
+  npy_intp n = 1;
+  npy_intp dims[2] = { 5, 2 };
+  PyArrayObject* out;
+  Py_ssize_t i;
+  (void)self;
+  if (nargs != 3) {
+    PyErr_Format(PyExc_TypeError, "S_hat_sum() takes 3 arguments (%zd given)", nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], "S_hat_sum", names_S_hat[i], sizes_S_hat[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+  }
+  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
+  if (out != NULL) {
+    diffdrive_kanayama_S_hat_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
+  }
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+
+
+
 static const char* names_reference_rhs[] = { "q_r", "u_r", "design", NULL };
 static const npy_intp sizes_reference_rhs[] = { 3, 2, 8, 0 };
 
@@ -2703,6 +2810,8 @@ static PyMethodDef methods[] = {
   {"theta_hat_dot_sum", (PyCFunction)(void (*)(void))py_theta_hat_dot_sum, METH_FASTCALL, "the sum of theta_hat_dot over the rows of its (N, n) arguments"},
   {"p_hat_dot_lists", (PyCFunction)(void (*)(void))py_p_hat_dot_lists, METH_FASTCALL, "p_hat_dot with lists of floats in and a flat list out"},
   {"p_hat_dot_sum", (PyCFunction)(void (*)(void))py_p_hat_dot_sum, METH_FASTCALL, "the sum of p_hat_dot over the rows of its (N, n) arguments"},
+  {"S_hat_lists", (PyCFunction)(void (*)(void))py_S_hat_lists, METH_FASTCALL, "S_hat with lists of floats in and a flat list out"},
+  {"S_hat_sum", (PyCFunction)(void (*)(void))py_S_hat_sum, METH_FASTCALL, "the sum of S_hat over the rows of its (N, n) arguments"},
   {"reference_rhs_lists", (PyCFunction)(void (*)(void))py_reference_rhs_lists, METH_FASTCALL, "reference_rhs with lists of floats in and a flat list out"},
   {"reference_rhs_sum", (PyCFunction)(void (*)(void))py_reference_rhs_sum, METH_FASTCALL, "the sum of reference_rhs over the rows of its (N, n) arguments"},
   {"a_true_lists", (PyCFunction)(void (*)(void))py_a_true_lists, METH_FASTCALL, "a_true with lists of floats in and a flat list out"},
@@ -2774,6 +2883,7 @@ PyMODINIT_FUNC PyInit__diffdrive_kanayama_ext(void) {
   if (nhc_add(m, "tau", vc_tau, "the adaptive torque controller (eq. 13)") < 0) goto fail;
   if (nhc_add(m, "theta_hat_dot", vc_theta_hat_dot, "update laws of theta_hat (eq. 15)") < 0) goto fail;
   if (nhc_add(m, "p_hat_dot", vc_p_hat_dot, "update law of p_hat (eq. 16)") < 0) goto fail;
+  if (nhc_add(m, "S_hat", vc_S_hat, "S(q, theta_hat): the kinematics with the estimated theta (what a controller may compute q_dot = S_hat nu from) (eq. 7)") < 0) goto fail;
   if (nhc_add(m, "reference_rhs", vc_reference_rhs, "kinematics of the reference robot (eq. 33)") < 0) goto fail;
   if (nhc_add(m, "a_true", vc_a_true, "the true values a that a_hat estimates (eq. 10)") < 0) goto fail;
   if (nhc_add(m, "V1", vc_V1, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 37)") < 0) goto fail;

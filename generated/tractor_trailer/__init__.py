@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) towing one on-axle trailer of unknown mass and inertia.
 
-Model inputs digest: 6a8200dec4e05f1c
+Model inputs digest: 4329bf9615df7cfb
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "tractor_trailer"
-DIGEST = "6a8200dec4e05f1c"
+DIGEST = "4329bf9615df7cfb"
 
 ROBOT_NAME = "tractor_trailer"
 
@@ -187,6 +187,7 @@ FUNCTIONS = {
     "tau": (((("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 7), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (2, 1), "eqs. 13, 52"),
     "theta_hat_dot": (((("q", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )), (4, 1), "eqs. 15, 54-55"),
     "p_hat_dot": (((("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )), (7, 1), "eqs. 16, 53"),
+    "S_hat": (((("q", 6), ("theta_hat", 4), ("design", 11), )), (6, 2), "eq. 7"),
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 11), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 12), )), (2, 1), "eq. 40"),
     "V1": (((("q", 6), ("q_r", 3), ("a_hat", 2), ("physical", 12), ("design", 11), )), (1, 1), "eq. 44"),
@@ -214,6 +215,7 @@ OPERATION_COUNTS = {
     "tau": 635,
     "theta_hat_dot": 41,
     "p_hat_dot": 619,
+    "S_hat": 27,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
@@ -5162,6 +5164,127 @@ def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
 
 p_hat_dot.lists = _p_hat_dot_lists
+
+
+
+
+
+def _S_hat_scalar(q, theta_hat, design):
+    _, _, phi, _, _, phi_1 = q
+    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+    h, L, _, _, _, _, _, _, _, _, _ = design
+    v2 = _m.cos(phi)
+    o0 = (theta11_hat * v2)
+    o1 = (theta21_hat * v2)
+    v8 = _m.sin(phi)
+    o2 = (theta11_hat * v8)
+    o3 = (theta21_hat * v8)
+    o5 = (-theta22_hat)
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    v25 = _m.cos(phi_1)
+    v29 = _m.sin(phi_1)
+    v32 = ((v25 * v8) / L) - ((v2 * v29) / L)
+    v41 = (((h * v2) * v25) / L) + (((h * v8) * v29) / L)
+    o10 = ((theta11_hat * v32) - (theta12_hat * v41))
+    o11 = ((theta21_hat * v32) + (theta22_hat * v41))
+    return [o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9, o10, o11]
+
+
+def _S_hat_numpy(q, theta_hat, design):
+    phi = q[:, 2]
+    phi_1 = q[:, 5]
+    theta11_hat = theta_hat[:, 0]
+    theta12_hat = theta_hat[:, 1]
+    theta21_hat = theta_hat[:, 2]
+    theta22_hat = theta_hat[:, 3]
+    h = design[:, 0]
+    L = design[:, 1]
+    v2 = _np.cos(phi)
+    o0 = (theta11_hat * v2)
+    o1 = (theta21_hat * v2)
+    v8 = _np.sin(phi)
+    o2 = (theta11_hat * v8)
+    o3 = (theta21_hat * v8)
+    o5 = (-theta22_hat)
+    o6 = 1.0
+    o7 = 0.0
+    o8 = 0.0
+    o9 = 1.0
+    v25 = _np.cos(phi_1)
+    v29 = _np.sin(phi_1)
+    v32 = ((v25 * v8) / L) - ((v2 * v29) / L)
+    v41 = (((h * v2) * v25) / L) + (((h * v8) * v29) / L)
+    o10 = ((theta11_hat * v32) - (theta12_hat * v41))
+    o11 = ((theta21_hat * v32) + (theta22_hat * v41))
+    return _stack([o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9, o10, o11], q.shape[0])
+
+
+
+_S_hat_groups = (("q", 6), ("theta_hat", 4), ("design", 11), )
+
+
+def S_hat(q, theta_hat, design):
+    """S(q, theta_hat): the kinematics with the estimated theta (what a controller may compute q_dot = S_hat nu from) (eq. 7)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (6): generalized coordinates (eq. 20) [x, y, phi, theta_r, theta_l, phi_1]
+
+        theta_hat (4): estimates of theta (eq. 15) [theta11_hat, theta12_hat, theta21_hat, theta22_hat]
+
+        design (11): known parameters and design gains (never the unknown ones) [h, L, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda, delta]
+
+
+    Returns: array of shape (6, 2)
+    """
+    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+        if (
+            q.dtype is theta_hat.dtype is design.dtype is _F8
+            and q.ndim == theta_hat.ndim == design.ndim == 1
+        ):
+
+            _, _, phi, _, _, phi_1 = _u6(q)
+            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
+            h, L, _, _, _, _, _, _, _, _, _ = _u11(design)
+            v2 = _m.cos(phi)
+            o0 = (theta11_hat * v2)
+            o1 = (theta21_hat * v2)
+            v8 = _m.sin(phi)
+            o2 = (theta11_hat * v8)
+            o3 = (theta21_hat * v8)
+            o5 = (-theta22_hat)
+            o6 = 1.0
+            o7 = 0.0
+            o8 = 0.0
+            o9 = 1.0
+            v25 = _m.cos(phi_1)
+            v29 = _m.sin(phi_1)
+            v32 = ((v25 * v8) / L) - ((v2 * v29) / L)
+            v41 = (((h * v2) * v25) / L) + (((h * v8) * v29) / L)
+            o10 = ((theta11_hat * v32) - (theta12_hat * v41))
+            o11 = ((theta21_hat * v32) + (theta22_hat * v41))
+            _out = _np.empty(12)
+            _pi12(_out, 0, o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9, o10, o11)
+            return _out.reshape(6, 2)
+    except _RETRY:
+        pass
+    return (
+        _call("S_hat", _S_hat_groups, _S_hat_scalar, _S_hat_numpy, (q, theta_hat, design), (6, 2))
+    )
+
+
+def _S_hat_lists(q, theta_hat, design):
+    """S_hat with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_hat_scalar(_u6(_p6(*q)), _u4(_p4(*theta_hat)), _u11(_p11(*design)))
+    except _RETRY:
+        return S_hat(q, theta_hat, design).ravel().tolist()
+
+
+S_hat.lists = _S_hat_lists
 
 
 

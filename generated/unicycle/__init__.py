@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 7919881a1ab7af14
+Model inputs digest: 565f6bd99d801968
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,10 +30,10 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "7919881a1ab7af14"
+DIGEST = "565f6bd99d801968"
 
 ROBOT_NAME = "unicycle"
 
@@ -161,6 +161,7 @@ FUNCTIONS = {
     "tau": (((("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "eq. 13"),
     "theta_hat_dot": (((("q", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )), (0, 1), "eq. 15"),
     "p_hat_dot": (((("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )), (2, 1), "eq. 16"),
+    "S_hat": (((("q", 3), ("theta_hat", 0), ("design", 6), )), (3, 2), "eq. 7"),
     "reference_rhs": (((("q_r", 3), ("u_r", 2), ("design", 6), )), (3, 1), "eq. 33"),
     "a_true": (((("physical", 2), )), (0, 1), "eq. 10"),
     "V1": (((("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6), )), (1, 1), "eq. 37"),
@@ -187,6 +188,7 @@ OPERATION_COUNTS = {
     "tau": 74,
     "theta_hat_dot": 0,
     "p_hat_dot": 66,
+    "S_hat": 2,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
@@ -1805,6 +1807,85 @@ def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
 
 p_hat_dot.lists = _p_hat_dot_lists
+
+
+
+
+
+def _S_hat_scalar(q, theta_hat, design):
+    _, _, phi = q
+    _, _, _, _, _, _ = design
+    o0 = (_m.cos(phi))
+    o1 = 0.0
+    o2 = (_m.sin(phi))
+    o3 = 0.0
+    o4 = 0.0
+    o5 = 1.0
+    return [o0, o1, o2, o3, o4, o5]
+
+
+def _S_hat_numpy(q, theta_hat, design):
+    phi = q[:, 2]
+    o0 = (_np.cos(phi))
+    o1 = 0.0
+    o2 = (_np.sin(phi))
+    o3 = 0.0
+    o4 = 0.0
+    o5 = 1.0
+    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
+
+
+
+_S_hat_groups = (("q", 3), ("theta_hat", 0), ("design", 6), )
+
+
+def S_hat(q, theta_hat, design):
+    """S(q, theta_hat): the kinematics with the estimated theta (what a controller may compute q_dot = S_hat nu from) (eq. 7)
+
+    Arguments (flat float64 vectors, or (N, n) batches):
+        q (3): generalized coordinates (eq. 20) [x, y, phi]
+
+        theta_hat (0): estimates of theta (eq. 15)
+
+        design (6): known parameters and design gains (never the unknown ones) [K1, K2, K3, k_d, gamma, lambda]
+
+
+    Returns: array of shape (3, 2)
+    """
+    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+        if (
+            q.dtype is theta_hat.dtype is design.dtype is _F8
+            and q.ndim == theta_hat.ndim == design.ndim == 1
+        ):
+
+            _, _, phi = _u3(q)
+            _, _, _, _, _, _ = _u6(design)
+            o0 = (_m.cos(phi))
+            o1 = 0.0
+            o2 = (_m.sin(phi))
+            o3 = 0.0
+            o4 = 0.0
+            o5 = 1.0
+            _out = _np.empty(6)
+            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            return _out.reshape(3, 2)
+    except _RETRY:
+        pass
+    return (
+        _call("S_hat", _S_hat_groups, _S_hat_scalar, _S_hat_numpy, (q, theta_hat, design), (3, 2))
+    )
+
+
+def _S_hat_lists(q, theta_hat, design):
+    """S_hat with lists of numbers in and a flat list out (row-major): for tight pure-Python loops.
+    Each list is read through struct (floats, ints and bools pass; anything else goes to the checks)."""
+    try:
+        return _S_hat_scalar(_u3(_p3(*q)), _u0(_p0(*theta_hat)), _u6(_p6(*design)))
+    except _RETRY:
+        return S_hat(q, theta_hat, design).ravel().tolist()
+
+
+S_hat.lists = _S_hat_lists
 
 
 
