@@ -40,7 +40,7 @@ def layout(module) -> dict[str, int]:
 class CController:
     """One <prefix>_controller struct of the C library ``lib`` (a ctypes CDLL) and its step."""
 
-    def __init__(self, lib, prefix: str, module, design, x0, tau_limit=None, sigma: float = 0.0,
+    def __init__(self, lib, prefix: str, module, design, x0, tau_limit=None, leakage: float = 0.0,
                  adaptation: bool = True) -> None:
         n = self.sizes = layout(module)
         d = ctypes.c_double
@@ -52,7 +52,7 @@ class CController:
 
         class Struct(ctypes.Structure):
             _fields_ = [("design", arr(n["design"])), *((g, arr(n[g])) for g, _ in _LAWS),
-                        ("estimate0", arr(n_est)), ("tau_limit", arr(n["tau"])), ("sigma", d),
+                        ("estimate0", arr(n_est)), ("tau_limit", arr(n["tau"])), ("leakage", d),
                         ("adaptation", ctypes.c_int)]
 
         self._struct = Struct()
@@ -71,9 +71,9 @@ class CController:
             if np.any(lim < 0):
                 raise InputError("tau_limit must be >= 0 (0: no limit)")
             self._struct.tau_limit[:n["tau"]] = list(lim)
-        if not (np.isfinite(sigma) and sigma >= 0):
-            raise InputError(f"sigma (leakage) must be a finite number >= 0, got {sigma!r}")
-        self._struct.sigma = float(sigma)
+        if not (np.isfinite(leakage) and leakage >= 0):
+            raise InputError(f"leakage (σ-modification) must be a finite number >= 0, got {leakage!r}")
+        self._struct.leakage = float(leakage)
         self._struct.adaptation = 1 if adaptation else 0
         self._tau = np.zeros(n["tau"])
         self._p = p

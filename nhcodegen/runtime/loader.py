@@ -454,15 +454,15 @@ class CModel:
         return out
 
 
-    def controller(self, design, x0, tau_limit=None, sigma: float = 0.0, adaptation: bool = True):
+    def controller(self, design, x0, tau_limit=None, leakage: float = 0.0, adaptation: bool = True):
         """The library's controller object (<prefix>_controller_init with ``design`` and ``x0`` = q_r,
         a_hat, theta_hat, p_hat; then ``tau_limit`` (per input or one number, 0: none), leakage
-        ``sigma``, ``adaptation``); its ``step(q, q_dot, u_r, u_r_dot, dt)`` returns tau and advances
+        ``leakage``, ``adaptation``); its ``step(q, q_dot, u_r, u_r_dot, dt)`` returns tau and advances
         it by one explicit Euler step (see nhcodegen.runtime.c_controller)."""
         from nhcodegen.runtime.c_controller import CController
 
         return CController(self._lib, getattr(self._module, "C_PREFIX", self._module.ROBOT_NAME), self._module,
-                           design, x0, tau_limit, sigma, adaptation)
+                           design, x0, tau_limit, leakage, adaptation)
 
 
 class PythonModel:

@@ -72,7 +72,7 @@ def _reference_step(py, design, ctl, est0, q, q_dot, u_r, u_r_dot, dt, sigma=0.0
 @pytest.mark.parametrize("sigma", [0.0, 0.3])
 def test_c_controller_equals_numpy_euler_loop(robot, sigma):
     py, phys, design, x0, state = _setup(robot)
-    c = nhcodegen.load(robot, "c").controller(design, x0, sigma=sigma)
+    c = nhcodegen.load(robot, "c").controller(design, x0, leakage=sigma)
     n_qr = dict(py.FUNCTIONS["reference_rhs"][0])["q_r"]
     ref_state = x0.copy()
     worst = 0.0
@@ -94,7 +94,7 @@ def test_leakage_pulls_the_estimates_towards_their_initial_values():
     m = nhcodegen.load("diffdrive", "c")
     drift = {}
     for sigma in (0.0, 5.0):
-        c = m.controller(design, x0, sigma=sigma)
+        c = m.controller(design, x0, leakage=sigma)
         s = state.copy()
         for k in range(300):
             u_r, u_r_dot = _reference(k * DT)
@@ -131,8 +131,8 @@ def test_bad_arguments_are_one_line_errors():
         m.controller(design, x0[:-1])
     with pytest.raises(InputError, match="design contains NaN or inf at index 2"):
         m.controller(np.where(np.arange(design.size) == 2, np.nan, design), x0)
-    with pytest.raises(InputError, match="sigma"):
-        m.controller(design, x0, sigma=-1.0)
+    with pytest.raises(InputError, match="leakage"):
+        m.controller(design, x0, leakage=-1.0)
     c = m.controller(design, x0)
     with pytest.raises(InputError, match="q_dot has 4 entries, expected 5"):
         c.step(np.zeros(5), np.zeros(4), [0.1, 0.0], [0.0, 0.0], DT)
