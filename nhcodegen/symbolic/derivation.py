@@ -111,7 +111,7 @@ def derive(robot: Robot, factor: bool | None = None, stage_budget: float | None 
     rec = None
     with st.stage("S") as box:
         if robot.S is not None:
-            S = trig_normal_matrix(robot.S, q)
+            S = trig_normal_matrix(robot.S, q, "S")
             checks.check_explicit_S(robot, S)
         else:
             idx = [q.index(c) for c in robot.independent_velocities or ()]
@@ -138,9 +138,9 @@ def derive(robot: Robot, factor: bool | None = None, stage_budget: float | None 
             G = box["out"] = gravity_vector(robot.U, q)
     else:
         with st.stage("M, V, G") as box:
-            M = trig_normal_matrix(robot.M, q)
-            V = trig_normal_matrix(robot.V, q) if robot.V is not None else coriolis_christoffel(M, q, dq)
-            G = trig_normal_matrix(robot.G, q) if robot.G is not None else sp.zeros(robot.n, 1)
+            M = trig_normal_matrix(robot.M, q, "M")
+            V = trig_normal_matrix(robot.V, q, "V") if robot.V is not None else coriolis_christoffel(M, q, dq)
+            G = trig_normal_matrix(robot.G, q, "G") if robot.G is not None else sp.zeros(robot.n, 1)
             box["out"] = (M, V, G)
     if G.shape != (robot.n, 1):
         raise ModelError(robot.name, f"G(q) has shape {G.shape}, expected ({robot.n}, 1)")
@@ -225,7 +225,7 @@ def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
     if B_bar.free_symbols & {s for b in R.S_defs for s in b.symbols}:
         B_bar = B_bar.xreplace(factored.explicit_map(R.S_defs, q))
     reduced = ReducedDynamics(M_bar=M_bar, V_bar=V_bar, G_bar=factored._product(S, G),
-                              B_bar=trig_normal_matrix(B_bar, q))
+                              B_bar=trig_normal_matrix(B_bar, q, "B_bar"))
     checks.check_input_matrix(robot, reduced.B_bar)
     if robot.unknown:
         fr = factored.regressor(robot, R, M, V, G, taken)

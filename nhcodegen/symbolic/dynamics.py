@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from nhcodegen.symbolic.simplify import ops_exceed, trig_normal, trig_normal_matrix
+from nhcodegen.symbolic.simplify import ops_exceed, trig_normal_matrix
 
 #: past this many operations in T (or in M for V), M and V are differentiated without expanding and
 #: kept out of the normal form: large intermediates stay products (the factored path multiplies them
@@ -41,7 +41,7 @@ def mass_matrix(T: sp.Expr, dq: Sequence[sp.Symbol], angles: Sequence[sp.Symbol]
         rates = [(index[v], e) for v, e in term.as_powers_dict().items() if v in index]
         rest = term / sp.Mul(*[dq[k] ** e for k, e in rates])
         if (sorted(e for _, e in rates) not in ([2], [1, 1])) or rest.free_symbols & set(dq):
-            return trig_normal_matrix(sp.hessian(T, dq), angles)
+            return trig_normal_matrix(sp.hessian(T, dq), angles, "M")
         if len(rates) == 1:
             k = rates[0][0]
             acc.setdefault((k, k), []).append(2 * rest)
@@ -52,7 +52,7 @@ def mass_matrix(T: sp.Expr, dq: Sequence[sp.Symbol], angles: Sequence[sp.Symbol]
     M = sp.zeros(n, n)
     for (i, j), ts in acc.items():
         M[i, j] = M[j, i] = sp.Add(*ts)
-    return trig_normal_matrix(M, angles)
+    return trig_normal_matrix(M, angles, "M")
 
 
 def coriolis_christoffel(M: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]) -> sp.Matrix:
@@ -71,14 +71,14 @@ def coriolis_christoffel(M: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.S
             V[k, j] = sp.expand(
                 sum((dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * dq[i] for i in range(n)) / 2
             )
-    return trig_normal_matrix(V, q)
+    return trig_normal_matrix(V, q, "V")
 
 
 def gravity_vector(U: sp.Expr, q: Sequence[sp.Symbol]) -> sp.Matrix:
     """G(q) = dU/dq of eq. (1)."""
     if ops_exceed(U, SIZE_BUDGET):
         return sp.Matrix([sp.diff(U, qi) for qi in q])
-    return sp.Matrix([trig_normal(sp.diff(U, qi), q) for qi in q])
+    return trig_normal_matrix(sp.Matrix([sp.diff(U, qi) for qi in q]), q, "G")
 
 
 def time_derivative(expr, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]):

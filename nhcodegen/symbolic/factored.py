@@ -38,7 +38,7 @@ from sympy.matrices.utilities import dotprodsimp
 from nhcodegen.errors import ModelError
 from nhcodegen.spec.module_spec import Binding, TotalDerivative
 from nhcodegen.symbolic.linear import param_monomials, ring_terms
-from nhcodegen.symbolic.simplify import is_zero, ops_exceed, trig_normal
+from nhcodegen.symbolic.simplify import entry_label, is_zero, ops_exceed, trig_normal_entry
 
 _SEED = 20000
 _TOL = 1e-9
@@ -160,7 +160,8 @@ class _Entries:
         if x == 0:
             return sp.S.Zero
         if not x.free_symbols & self.defined and not ops_exceed(x, SIZE_BUDGET):
-            x = trig_normal(x, self.q)  # from inline entries only: short, put in normal form
+            # from inline entries only: short, put in normal form
+            x = trig_normal_entry(x, self.q, entry_label(self.prefix or "S", k, j))
             if len(sp.Add.make_args(x)) <= 1:
                 return x
         elif not x.is_Add and len(x.atoms(sp.Symbol) & self.defined) <= 1 and not ops_exceed(x, 4):
@@ -200,7 +201,8 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
     m = len(dep)
     if A.rows != m:
         raise Unsupported("A is not square in the dependent velocities")
-    A = A.applyfunc(lambda e: e if ops_exceed(e, SIZE_BUDGET) else trig_normal(e, q))
+    A = sp.Matrix(A.rows, A.cols, lambda i, j: A[i, j] if ops_exceed(A[i, j], SIZE_BUDGET)
+                  else trig_normal_entry(A[i, j], q, entry_label("A", i, j)))
     A_d = A.extract(list(range(m)), dep)
     A_i = A.extract(list(range(m)), list(independent))
     pattern = [{j for j in range(m) if A_d[i, j] != 0} for i in range(m)]
@@ -245,11 +247,13 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
             S_defs.append(Binding((d_sym,), sp.Matrix([det])))
             inv = adj / d_sym
         else:
-            det = trig_normal(det, q)
+            det = trig_normal_entry(det, q, f"det of the block of A in {', '.join(str(q[dep[c]]) for c in cols)}")
             if is_zero(det, q):
                 raise ModelError(model, "the constraint matrix A(q) is singular in the dependent velocities")
-            inv = (Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)).applyfunc(
-                lambda e, det=det: trig_normal(e / det, q))
+            adj = Bm.adjugate(method="berkowitz") if len(rows) > 1 else sp.eye(1)
+            inv = sp.Matrix(adj.rows, adj.cols, lambda i, j, adj=adj, det=det, cols=cols: trig_normal_entry(
+                adj[i, j] / det, q, f"inverse of the block of A in {', '.join(str(q[dep[c]]) for c in cols)}"
+                                    f"{entry_label('', i, j)}"))
         coupling = [(r, c) for r in rows for c in sorted(pattern[r]) if c not in cols]
         syms: list = []
         vals: list = []
@@ -268,7 +272,7 @@ def recursive_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int]
             parts: dict = {}
             for j in range(n_nu):
                 for c in cols:
-                    ex = trig_normal(S_sym[dep[c], j].xreplace(emap), q)
+                    ex = trig_normal_entry(S_sym[dep[c], j].xreplace(emap), q, entry_label("S", dep[c], j))
                     for mu, val in split(sp.Matrix([ex]), unknowns).items():
                         parts.setdefault(mu, []).append((dep[c], j, val[0]))
         else:
@@ -305,7 +309,7 @@ def explicit_map(defs: Sequence[Binding], q) -> dict:
         if isinstance(b.value, TotalDerivative):
             raise Unsupported("explicit form of a derivative definition")
         for s, x in zip(b.symbols, b.value, strict=True):  # type: ignore[arg-type]  # a matrix here
-            out[s] = trig_normal(x.xreplace(out), q)
+            out[s] = trig_normal_entry(x.xreplace(out), q, str(s))
     return out
 
 

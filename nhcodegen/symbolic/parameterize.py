@@ -9,7 +9,7 @@ import sympy as sp
 
 from nhcodegen.symbolic.base_parameters import base_parameters
 from nhcodegen.symbolic.linear import linear_form
-from nhcodegen.symbolic.simplify import trig_normal
+from nhcodegen.symbolic.simplify import trig_normal, trig_normal_matrix
 
 
 @dataclass(frozen=True)
@@ -74,16 +74,16 @@ def regressor(robot, M_bar, V_bar, G_bar) -> Regressor:
     nu, nu_dot = sp.Matrix(robot.nu), sp.Matrix(robot.nu_dot)
     E = M_bar * nu_dot + V_bar * nu + G_bar  # expanded by linear_form (in a polynomial ring when it can)
     if not robot.unknown:  # a fully known robot: p is empty, all of the dynamics is feedforward
-        Y0 = sp.Matrix([trig_normal(sp.expand(e), robot.q.q) for e in E])
+        Y0 = trig_normal_matrix(E.applyfunc(sp.expand), robot.q.q, "Y0")
         return Regressor(Y=sp.zeros(len(robot.nu), 0), p=(), names=(), Y0=Y0)
     signals = set(robot.q.q) | set(robot.q.dq) | set(robot.nu) | set(robot.nu_dot) | set(robot.known)
     form = linear_form(
         E, robot.unknown, signals, model=robot.name, what="M_bar nu_dot + V_bar nu + G_bar",
         key_order=_dynamic_key(robot.nu_dot),
     )
-    Y0 = form.E0.applyfunc(lambda e: trig_normal(e, robot.q.q))  # known dynamics: feedforward, not adapted
+    Y0 = trig_normal_matrix(form.E0, robot.q.q, "Y0")  # known dynamics: feedforward, not adapted
     p = tuple(sp.factor_terms(sp.together(pj)) for pj in form.p)
-    Y = form.Y.applyfunc(lambda e: trig_normal(e, robot.q.q))
+    Y = trig_normal_matrix(form.Y, robot.q.q, "Y")
     Y, p, base = base_parameters(robot, Y, p)
     names = tuple(f"p{j + 1}" for j in range(len(p)))
     folded = tuple(f"column {k + 1}" for k in sorted(base.folded))

@@ -9,7 +9,7 @@ import sympy as sp
 
 from nhcodegen.errors import ModelError
 from nhcodegen.symbolic.dynamics import time_derivative
-from nhcodegen.symbolic.simplify import trig_normal, trig_normal_matrix
+from nhcodegen.symbolic.simplify import entry_label, trig_normal_entry, trig_normal_matrix
 
 
 def null_space_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int], model: str) -> sp.Matrix:
@@ -22,7 +22,7 @@ def null_space_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int
     dep = [k for k in range(n) if k not in independent]
     A_d = A.extract(list(range(A.rows)), dep)
     A_i = A.extract(list(range(A.rows)), list(independent))
-    det = trig_normal(A_d.det(method="berkowitz"), q)
+    det = trig_normal_entry(A_d.det(method="berkowitz"), q, "det(A_d)")
     if det == 0:
         names = ", ".join(str(q[k]) for k in independent)
         raise ModelError(
@@ -34,7 +34,7 @@ def null_space_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int
     S = sp.zeros(n, len(independent))
     for r, k in enumerate(dep):
         for c in range(len(independent)):
-            S[k, c] = trig_normal(sol[r, c] / det, q)
+            S[k, c] = trig_normal_entry(sol[r, c] / det, q, entry_label("S", k, c))
     for c, k in enumerate(independent):
         S[k, c] = sp.S.One
     return S
@@ -59,8 +59,8 @@ def reduce_dynamics(S, M, V, G, B, q, dq) -> ReducedDynamics:
     """M_bar, V_bar, G_bar, B_bar of eq. (5) from S, M, V, G, B of eqs. (1), (4), in trig normal form."""
     St = S.T
     return ReducedDynamics(
-        M_bar=trig_normal_matrix(St * M * S, q),
-        V_bar=trig_normal_matrix(St * (M * S_dot(S, q, dq) + V * S), q),
-        G_bar=trig_normal_matrix(St * G, q),
-        B_bar=trig_normal_matrix(St * B, q),
+        M_bar=trig_normal_matrix(St * M * S, q, "M_bar"),
+        V_bar=trig_normal_matrix(St * (M * S_dot(S, q, dq) + V * S), q, "V_bar"),
+        G_bar=trig_normal_matrix(St * G, q, "G_bar"),
+        B_bar=trig_normal_matrix(St * B, q, "B_bar"),
     )

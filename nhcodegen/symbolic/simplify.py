@@ -158,10 +158,49 @@ def _trig_normal(expr: sp.Expr, angles: tuple) -> sp.Expr:
     return out
 
 
-def trig_normal_matrix(m: sp.Matrix, angles: Iterable[sp.Symbol]) -> sp.Matrix:
-    """trig_normal of every entry of ``m``."""
+#: the attribute a failure carries to name the entry it came from (read by :mod:`~nhcodegen.symbolic.stages`)
+ENTRY_ATTR = "nhcodegen_entry"
+
+
+def entry_label(name: str, i: int, j: int | None = None) -> str:
+    """``name[i, j]`` (or ``name[i]`` for a vector), indices from 0 as in ``sympy.Matrix``."""
+    return f"{name}[{i}]" if j is None else f"{name}[{i}, {j}]"
+
+
+def name_entry(exc: BaseException, label: str) -> None:
+    """Record on ``exc`` the entry it came from; the innermost label (set first) is kept."""
+    if not getattr(exc, ENTRY_ATTR, ""):
+        try:
+            setattr(exc, ENTRY_ATTR, label)
+        except (AttributeError, TypeError):  # an exception type without attributes: left unnamed
+            pass
+
+
+def trig_normal_entry(expr: sp.Expr, angles: Iterable[sp.Symbol], label: str) -> sp.Expr:
+    """trig_normal of one entry; a failure names the entry ``label`` (:func:`name_entry`)."""
+    try:
+        return trig_normal(expr, angles)
+    except BaseException as exc:  # a stage's time budget too: it names the entry it stopped in
+        name_entry(exc, label)
+        raise
+
+
+def trig_normal_matrix(m: sp.Matrix, angles: Iterable[sp.Symbol], name: str | None = None) -> sp.Matrix:
+    """trig_normal of every entry of ``m``; with ``name``, a failure names its entry (``name[i, j]``,
+    or ``name[i]`` for a column vector) for the stage's one-line error."""
     angles = tuple(angles)
-    return m.applyfunc(lambda e: trig_normal(e, angles))
+    if name is None:
+        return m.applyfunc(lambda e: trig_normal(e, angles))
+    out = sp.zeros(m.rows, m.cols)
+    vector = m.cols == 1
+    for i in range(m.rows):
+        for j in range(m.cols):
+            try:
+                out[i, j] = trig_normal(m[i, j], angles)
+            except BaseException as exc:
+                name_entry(exc, entry_label(name, i, None if vector else j))
+                raise
+    return out
 
 
 

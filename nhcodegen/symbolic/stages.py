@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 from nhcodegen.errors import ModelError, NhcodegenError
-from nhcodegen.symbolic.simplify import dag_nodes
+from nhcodegen.symbolic.simplify import ENTRY_ATTR, dag_nodes
 
 
 def size(obj) -> int:
@@ -52,7 +52,7 @@ class Stages:
         self.verbose = verbose
         self.times: dict[str, float] = {}
         self.sizes: dict[str, int] = {}
-        self.entry: str = ""  # set by a stage to name the entry it works on
+        self.entry: str = ""  # names the entry a failure came from (else read from the failure, simplify.name_entry)
 
     @contextmanager
     def stage(self, name: str, passthrough: tuple[type[BaseException], ...] = ()) -> Iterator[dict]:
@@ -70,7 +70,8 @@ class Stages:
             signal.setitimer(signal.ITIMER_REAL, float(self.budget))  # type: ignore[arg-type]  # set when timer
         try:
             yield box
-        except _OverBudget:
+        except _OverBudget as exc:
+            self.entry = self.entry or getattr(exc, ENTRY_ATTR, "")
             raise ModelError(self.model, f"stage '{name}' exceeded its time budget of {self.budget:g} s"
                                          f"{self._where()} (NHCODEGEN_STAGE_BUDGET)") from None
         except (NhcodegenError, KeyboardInterrupt):
@@ -78,6 +79,7 @@ class Stages:
         except Exception as exc:  # any failure of sympy inside the stage, in one line
             if isinstance(exc, passthrough):
                 raise
+            self.entry = self.entry or getattr(exc, ENTRY_ATTR, "")
             first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
             raise ModelError(self.model, f"stage '{name}'{self._where()}: {type(exc).__name__}: {first[:200]}") from None
         finally:

@@ -4,6 +4,7 @@ print, a time budget per stage, one-line failures naming the stage, and holonomi
 from __future__ import annotations
 
 import io
+import time
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from broken_robots import diffdrive, unicycle
 
 from nhcodegen.errors import ModelError
 from nhcodegen.model import Coordinates, Robot
-from nhcodegen.symbolic import derivation, dynamics
+from nhcodegen.symbolic import derivation, dynamics, simplify
 from nhcodegen.symbolic.derivation import derive
 from nhcodegen.symbolic.simplify import is_zero, trig_normal
 from nhcodegen.symbolic.stages import Stages
@@ -105,6 +106,60 @@ def test_a_stage_names_its_entry():
         with st.stage("S"):
             st.entry = "(2, 1)"
             raise ZeroDivisionError("boom")
+
+
+def _raise_where(monkeypatch, marker):
+    """trig_normal raising for every expression that contains ``marker``, as a sympy failure would."""
+    real = simplify.trig_normal
+
+    def picky(expr, angles):
+        if isinstance(expr, sp.Basic) and expr.has(marker):
+            raise sp.PolynomialError("boom")
+        return real(expr, angles)
+
+    monkeypatch.setattr(simplify, "trig_normal", picky)
+
+
+def test_a_failure_in_one_entry_of_V_names_the_entry(monkeypatch):
+    phi_dot = diffdrive().q.dq[2]
+    V = derive(diffdrive()).V  # unpatched: the first entry of V in phi_dot, row by row, is where it fails
+    i, j = next((i, j) for i in range(V.rows) for j in range(V.cols) if V[i, j].has(phi_dot))
+    _raise_where(monkeypatch, phi_dot)  # S and M have no rates: the first entry with phi_dot is V's
+    with pytest.raises(ModelError) as info:
+        derive(diffdrive())
+    assert str(info.value) == f"broken: stage 'V', entry V[{i}, {j}]: PolynomialError: boom"
+
+
+@pytest.mark.parametrize("M, G, entry", [
+    (sp.Matrix([[1, 0], [0, k]]), sp.zeros(2, 1), "M_bar[1, 1]"),
+    (sp.eye(2), sp.Matrix([0, k]), "G_bar[1]"),
+])
+def test_a_failure_in_one_entry_of_the_reduction_names_it(monkeypatch, M, G, entry):
+    from nhcodegen.symbolic.reduction import reduce_dynamics
+
+    q, dq = [a, b], sp.symbols("a_dot b_dot")
+    _raise_where(monkeypatch, k)
+    st = Stages("r", verbose=False)
+    with pytest.raises(ModelError) as info:
+        with st.stage("reduction"):
+            reduce_dynamics(sp.eye(2), M, sp.zeros(2, 2), G, sp.eye(2), q, dq)
+    assert str(info.value) == f"r: stage 'reduction', entry {entry}: PolynomialError: boom"
+
+
+def test_a_stage_past_its_budget_names_the_entry_it_stopped_in(monkeypatch):
+    st = Stages("r", budget=0.2, verbose=False)
+    real = simplify.trig_normal
+
+    def slow(expr, angles):
+        if isinstance(expr, sp.Basic) and expr.has(k):
+            time.sleep(5)
+        return real(expr, angles)
+
+    monkeypatch.setattr(simplify, "trig_normal", slow)
+    with pytest.raises(ModelError) as info:
+        with st.stage("M"):
+            simplify.trig_normal_matrix(sp.Matrix([[1, 0], [k, 1]]), [a], "M")
+    assert str(info.value).startswith("r: stage 'M' exceeded its time budget of 0.2 s, entry M[1, 0]")
 
 
 # ------------------------------------------------------------------ holonomic constraints

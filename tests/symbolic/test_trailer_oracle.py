@@ -19,6 +19,7 @@ from nhcodegen.pipeline import render_all, run
 from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic import factored
 from nhcodegen.symbolic.derivation import derive
+from nhcodegen.symbolic.simplify import trig_normal
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from trailers import trailer_robot
@@ -100,10 +101,10 @@ def test_factored_symbolic_forms_on_diffdrive(results):
     Df = derive(Dx.robot, factor=True)
     q = Dx.robot.q.q
     for a, b in [(Df.S, Dx.S), (Df.M_bar, Dx.M_bar), (Df.V_bar, Dx.V_bar), (Df.B_bar, Dx.B_bar)]:
-        assert (Df.explicit(a) - b).applyfunc(lambda e: factored.trig_normal(e, q)) == sp.zeros(*b.shape)
+        assert (Df.explicit(a) - b).applyfunc(lambda e: trig_normal(e, q)) == sp.zeros(*b.shape)
     lhs = Df.explicit(Df.Y * sp.Matrix(list(Df.p.values())))
     rhs = Dx.M_bar * sp.Matrix(Dx.robot.nu_dot) + Dx.V_bar * sp.Matrix(Dx.robot.nu) + Dx.G_bar
-    assert (lhs - rhs).applyfunc(lambda e: factored.trig_normal(sp.together(e), q)) == sp.zeros(2, 1)
+    assert (lhs - rhs).applyfunc(lambda e: trig_normal(sp.together(e), q)) == sp.zeros(2, 1)
     assert not Df.Y.free_symbols & set(Dx.robot.unknown)
 
 
