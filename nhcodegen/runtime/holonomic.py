@@ -82,13 +82,24 @@ def make_consistent(model, q0, physical=None, solve_for=None, tol: float = 1e-12
 
 
 def drift(model, q, physical=None) -> np.ndarray:
-    """|f(q)| for each row of ``q`` (a trajectory, shape (N, len(Q_NAMES))), its largest entry per row."""
-    fj = _funcs(model)
+    """|f(q)| for each row of ``q`` (a trajectory, shape (N, len(Q_NAMES))), its largest entry per row,
+    from the module's own generated ``holonomic`` function (the C library's on the C backend)."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    if fj is None:
+    if "holonomic" not in model.FUNCTIONS:
         return np.zeros(q.shape[0])
     p = _physical(model, physical)
-    return np.array([np.abs(np.array(fj(row, p)[0], dtype=float)).max() for row in q])
+    return np.array([np.abs(np.asarray(model.holonomic(row, p), dtype=float)).max() for row in q])
+
+
+def drift_metrics(model, t, states, state_names, physical) -> dict:
+    """A run's drift of the holonomic constraints for metrics.json: the largest |f(q)| over the
+    samples, when it occurs, and its final value; {} for a module without holonomic constraints."""
+    if "holonomic" not in model.FUNCTIONS:
+        return {}
+    idx = [list(state_names).index(n) for n in model.Q_NAMES]
+    d = drift(model, np.asarray(states)[:, idx], np.asarray(physical, dtype=float)[: len(model.PHYSICAL_NAMES)])
+    k = int(np.argmax(d))
+    return {"max": float(d[k]), "max_at_t": float(t[k]), "final": float(d[-1])}
 
 
 def project(model, q, physical=None) -> np.ndarray:

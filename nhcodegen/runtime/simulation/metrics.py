@@ -3,12 +3,15 @@ tracking errors (ERROR_NAMES) finally and as RMS and max |.| over the scenario's
 estimates beside their true values (a, theta and p of the true robot), the largest increase of V2
 between samples (eq. 18), each declared projection's guaranteed bound (e.g. eq. 51), and whether the
 reference meets what the controller's convergence result asks of it eventually (conditions.py). An
-open-loop run reports the final state and the inputs' ranges."""
+open-loop run reports the final state and the inputs' ranges. A module with holonomic constraints
+(``Robot(holonomic=...)``) reports, open or closed loop, their drift along the run: ``holonomic_drift``,
+the largest |f(q)| over the samples (``max``, at ``max_at_t``) and its ``final`` value."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from nhcodegen.runtime.holonomic import drift_metrics
 from nhcodegen.runtime.simulation.reference_conditions import reference_conditions
 
 
@@ -69,6 +72,14 @@ def _open_loop_metrics(res) -> dict:
     return m
 
 
+def _with_drift(m: dict, res, model) -> dict:
+    """``m`` with the run's holonomic drift (holonomic.drift_metrics), where the module declares constraints."""
+    drift = drift_metrics(model, res.t, res.states, res.state_names, res.params)
+    if drift:
+        m["holonomic_drift"] = drift
+    return m
+
+
 def projection_checks(model, res) -> dict:
     """Each declared projection: the estimate's minimum against its guaranteed bound, the samples
     where the projection acts, and V2's largest increase where it does not act."""
@@ -96,7 +107,7 @@ def compute_metrics(res, model) -> dict:
     """The metrics of a run (see the module docstring) as a JSON-ready dict; ``model`` is the generated
     module (for the true values of the estimates and the projections' bounds)."""
     if not res.closed_loop:
-        return _open_loop_metrics(res)
+        return _with_drift(_open_loop_metrics(res), res, model)
     e, names = res.e, res.error_names
     truth = true_estimates(model, res.params)
     final = res.states[-1]
@@ -124,4 +135,4 @@ def compute_metrics(res, model) -> dict:
     if proj:
         m["V2"]["max_increase_projection_inactive"] = proj.pop("V2_max_increase_projection_inactive")
         m["projections"] = proj
-    return m
+    return _with_drift(m, res, model)
