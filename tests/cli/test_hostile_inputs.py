@@ -28,7 +28,7 @@ from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 ROOT = Path(__file__).resolve().parents[2]
 BASE = shipped_scenarios()["fukao2000"].read_text()
 PLAN = shipped_scenarios()["gnron_circle"].read_text()
-UNI = (ROOT / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
+UNI = (Path(__file__).parent / "data" / "unicycle_by_hand.py").read_text().replace('name="unicycle"', 'name="uni"')
 
 
 def sub(text: str, old: str, new: str) -> str:
