@@ -357,8 +357,14 @@ def is_fresh(path: Path, out_root: Path) -> bool:
     init = Path(out_root) / path.stem / "__init__.py"
     if not init.is_file():
         return False
-    want = inputs_digest(path.read_text())
     text = init.read_text()
+    source = path.read_text()
+    for name in _declared_plant_model(init):  # its text joined the source (load_controllers)
+        model = path.parent / name
+        if not model.is_file():
+            return False  # the model lies elsewhere: only deriving can tell
+        source += f"\n# plant model {model.name}\n" + model.read_text()
+    want = inputs_digest(source)
     m = _DIGEST.search(text)
     if not m or m.group(1) != want:
         return False
