@@ -219,7 +219,7 @@ def _derive_factored(robot: Robot, rec, M, V, G) -> Derivation:
     taken, R = rec
     q, dq = robot.q.q, robot.q.dq
     S = R.S_sym
-    Sd_defs, S_dot = factored.S_dot_definitions(S, q, dq, taken)
+    Sd_defs, S_dot = factored.S_dot_definitions(S, q, dq, taken, (s for b in R.S_defs for s in b.symbols))
     M_bar, V_bar = factored.reduced_matrices(S, S_dot, M, V)
     B_bar = S.T * robot.B
     if B_bar.free_symbols & {s for b in R.S_defs for s in b.symbols}:

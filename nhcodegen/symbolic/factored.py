@@ -27,7 +27,7 @@ like any other local value; ``Derivation.explicit`` substitutes them back (for s
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -313,15 +313,21 @@ def explicit_map(defs: Sequence[Binding], q) -> dict:
     return out
 
 
-def S_dot_definitions(S_sym: sp.Matrix, q, dq, taken: set[str]) -> tuple[list[Binding], sp.Matrix]:
-    """S_dot = d/dt S along q_dot (q_dot measured), by forward-mode AD through the definitions."""
+def S_dot_definitions(S_sym: sp.Matrix, q, dq, taken: set[str],
+                      defined: Iterable[sp.Symbol] = ()) -> tuple[list[Binding], sp.Matrix]:
+    """S_dot = d/dt S along q_dot (q_dot measured), by forward-mode AD through the definitions.
+
+    ``defined``: the symbols of S's definitions (functions of q). An entry that contains one, alone
+    or in a product such as -S_5_1 r_R cos(psi), is differentiated through its definition; only an
+    entry of q and parameters alone is differentiated here, term by term."""
+    defined = set(defined)
     Sd = sp.zeros(*S_sym.shape)
     syms: list = []
     exprs: list = []
     for k in range(S_sym.rows):
         for j in range(S_sym.cols):
             e = S_sym[k, j]
-            if e.is_Symbol and e.name.startswith("S_"):
+            if e.free_symbols & defined:
                 if e in exprs:  # an entry equal to an earlier one (S_sym reuses its symbol)
                     Sd[k, j] = syms[exprs.index(e)]
                     continue
@@ -330,7 +336,7 @@ def S_dot_definitions(S_sym: sp.Matrix, q, dq, taken: set[str]) -> tuple[list[Bi
                 exprs.append(e)
                 Sd[k, j] = s
             elif e.free_symbols & set(q):
-                # a monomial kept explicit: its derivative is short
+                # a monomial of q kept explicit: its derivative is short
                 Sd[k, j] = sp.Add(*[sp.diff(e, qk) * dqk for qk, dqk in zip(q, dq, strict=True)])
     if not syms:
         return [], Sd

@@ -9,6 +9,7 @@ import sys
 import pytest
 import sympy as sp
 from conftest import MODULES, ROOT
+from nhcodegen.symbolic.derivation import too_big
 
 
 def _derive(out, seed):
@@ -50,8 +51,15 @@ def test_derivation_json_round_trips(results):
 
         for key, obj in [("S", D.S), ("M", D.M), ("V", D.V), ("M_bar", D.M_bar), ("V_bar", D.V_bar),
                          ("G_bar", D.G_bar), ("B_bar", D.B_bar), ("Y", D.Y)]:
-            m = sp.Matrix([[back(s) for s in row] for row in data[key]]) if data[key] else sp.zeros(*obj.shape)
-            assert (m - obj).applyfunc(sp.expand) == sp.zeros(*obj.shape), (name, key)
+            if not data[key]:
+                assert obj == sp.zeros(*obj.shape), (name, key)
+                continue
+            for i, row in enumerate(data[key]):
+                for j, s in enumerate(row):
+                    if s.startswith("<not printed"):  # PRINT_BUDGET: only what is too big to print
+                        assert too_big(obj[i, j]), (name, key, i, j)
+                    else:
+                        assert sp.expand(back(s) - obj[i, j]) == 0, (name, key, i, j)
         for n, e in D.p.items():
             assert sp.simplify(back(data["p"][n]) - e) == 0
         for n, e in D.theta.items():

@@ -164,10 +164,24 @@ def test_mass_matrix_reads_the_quadratic_form_as_the_hessian(results):
     from nhcodegen.symbolic.dynamics import mass_matrix
     from nhcodegen.symbolic.simplify import trig_normal_matrix
 
-    robots = [res.derivation.robot for res in results.values() if res.derivation.robot.T is not None]
-    for r in [*robots, trailer_robot(2)]:
-        want = trig_normal_matrix(sp.hessian(sp.expand(r.T), list(r.q.dq)), r.q.q)
-        assert mass_matrix(r.T, r.q.dq, r.q.q) == want, r.name
+    robots = {res.derivation.robot.name: res.derivation.robot for res in results.values()
+              if res.derivation.robot.T is not None}
+    rng = np.random.default_rng(8)
+    for r in [*robots.values(), trailer_robot(2)]:
+        got = mass_matrix(r.T, r.q.dq, r.q.q)
+        # exactly in the normal form, unless T has sines of what is not a coordinate (the bicycle's
+        # steer-axis angle lam, a parameter): those are opaque atoms of the normal form, where
+        # sin(lam)**2 + cos(lam)**2 is not 1, so two forms of one expression need not normalize alike
+        opaque = any(f.args[0] not in r.q.q for f in r.T.atoms(sp.sin, sp.cos))
+        if not opaque:
+            assert got == trig_normal_matrix(sp.hessian(sp.expand(r.T), list(r.q.dq)), r.q.q), r.name
+        values = {k: sp.Float(v) for k, v in r.parameters.items()}
+        f_got, f_want = (sp.lambdify([list(r.q.q)], m.xreplace(values), "numpy")
+                         for m in (got, sp.hessian(r.T, list(r.q.dq))))
+        for _ in range(5):
+            qv = rng.uniform(-0.5, 0.5, len(r.q.q))
+            np.testing.assert_allclose(np.asarray(f_got(qv), float), np.asarray(f_want(qv), float), rtol=1e-10,
+                                       atol=1e-10, err_msg=r.name)
     x, y = sp.symbols("x y")
     xd, yd = sp.symbols("x_dot y_dot")
     T = xd**2 * yd**2 + sp.cos(x) * xd * yd  # not a quadratic form: differentiated
