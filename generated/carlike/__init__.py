@@ -2,7 +2,7 @@
 
 Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.
 
-Model inputs digest: 3f1b759610c77410
+Model inputs digest: f3f67d2828331f5b
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,7 +33,7 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "carlike"
-DIGEST = "3f1b759610c77410"
+DIGEST = "f3f67d2828331f5b"
 
 ROBOT_NAME = "carlike"
 
