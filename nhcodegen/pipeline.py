@@ -23,9 +23,9 @@ from nhcodegen.control.functions import module_spec
 from nhcodegen.control.lyapunov import check_lyapunov
 from nhcodegen.errors import ModelError
 from nhcodegen.model.controller import KinematicController
-from nhcodegen.model.description import import_description, load_controllers, load_description, module_names
+from nhcodegen.model.description import import_description, load_controllers, load_description, module_names, with_plant_model
 from nhcodegen.model.robot import Robot
-from nhcodegen.spec.digests import inputs_digest
+from nhcodegen.spec.digests import digest, inputs_digest
 from nhcodegen.spec.module_spec import ModuleSpec
 from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
@@ -151,7 +151,51 @@ def run(robot: Robot, controller: KinematicController | None = None, source: str
         if not model.is_file():
             raise ModelError(robot.name, f"plant_model: no such file {model}")
         files[model.name] = model.read_text()
-    return Result(D, C, spec, files)
+    return Result(D, C, spec, sealed(files))
+
+
+_FILES = re.compile(r"^FILES = \(.*\)$", re.M)
+_CONTENTS = re.compile(r'^CONTENTS = "([0-9a-f]*)"$', re.M)
+
+
+def contents_digest(files: dict[str, str]) -> str:
+    """sha256 (16 hex digits) of a module's files, names and texts, its __init__.py with CONTENTS empty."""
+    parts = []
+    for name in sorted(files):
+        text = files[name]
+        parts += [name, _CONTENTS.sub('CONTENTS = ""', text, count=1) if name == "__init__.py" else text]
+    return digest(*parts)
+
+
+def sealed(files: dict[str, str]) -> dict[str, str]:
+    """``files`` with FILES (their names) and CONTENTS (:func:`contents_digest`) filled in __init__.py."""
+    init = files.get("__init__.py")
+    if init is None or not _CONTENTS.search(init):
+        return files
+    listed = "(" + ", ".join(f'"{n}"' for n in sorted(files)) + ("," if len(files) == 1 else "") + ")"
+    files = {**files, "__init__.py": _FILES.sub(lambda _: f"FILES = {listed}", init, count=1)}
+    digest = contents_digest(files)
+    files["__init__.py"] = _CONTENTS.sub(f'CONTENTS = "{digest}"', files["__init__.py"], count=1)
+    return files
+
+
+def _contents_intact(folder: Path, init_text: str) -> bool:
+    """Whether the files __init__.py lists are all there with the text derive wrote (CONTENTS)."""
+    m, f = _CONTENTS.search(init_text), _FILES.search(init_text)
+    if not m or not f:
+        return False
+    names = re.findall(r'"([^"/\\]+)"', f.group(0))
+    files = {"__init__.py": init_text}
+    for name in names:
+        if name != "__init__.py":
+            path = folder / name
+            if not path.is_file() or path.is_symlink():
+                return False
+            try:
+                files[name] = path.read_text()
+            except (OSError, UnicodeDecodeError):
+                return False
+    return contents_digest(files) == m.group(1)
 
 
 def _write_derivation(D: Derivation, C: ControlDesign | None, check, spec: ModuleSpec, files: dict[str, str]) -> None:
@@ -193,9 +237,10 @@ def _known_names(module: str) -> set[str]:
     return {"CMakeLists.txt", "derivation.json", "derivation.md", "condition.json", f"{module}_casadi.json"}
 
 
-def _declared_plant_model(init: Path) -> set[str]:
-    """The MuJoCo model file a derived folder declares (PLANT_MODEL = "<file>"), which derive copied there."""
-    m = re.search(r'^PLANT_MODEL = "([^"/\\]+)"$', init.read_text(errors="replace"), re.M)
+def _declared_plant_model(init_text: str) -> set[str]:
+    """The MuJoCo model file a derived folder declares (PLANT_MODEL = "<file>" in the text of its
+    __init__.py), which derive copied there."""
+    m = re.search(r'^PLANT_MODEL = "([^"/\\]+)"$', init_text, re.M)
     return {m.group(1)} if m else set()
 
 
@@ -218,7 +263,8 @@ def check_replaceable(folder: Path, files: dict[str, str] | None = None) -> None
     if not derived:
         raise ModelError(folder.name, f"--out: {folder} exists and is not a folder nhcodegen derived (no __init__.py "
                                       "with its DIGEST); move it away or choose another --out")
-    known = set(files) if files is not None else _known_names(folder.name) | _declared_plant_model(init)
+    known = set(files) if files is not None else (_known_names(folder.name)
+                                                  | _declared_plant_model(init.read_text(errors="replace")))
     foreign = sorted(p.name for p in folder.iterdir()
                      if p.name not in known and p.name != "__pycache__" and not _written_by_us(p))
     if foreign:
@@ -278,7 +324,7 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
         extra = getattr(mod, "extra_files", None)
         if extra is not None:
             files.update(extra(spec))
-        results = [Result(None, None, spec, files)]
+        results = [Result(None, None, spec, sealed(files))]
     else:
         robot, controllers, source = load_controllers(path)
         names = module_names(robot, controllers)
@@ -359,20 +405,21 @@ def is_fresh(path: Path, out_root: Path) -> bool:
         return False
     text = init.read_text()
     source = path.read_text()
-    for name in _declared_plant_model(init):  # its text joined the source (load_controllers)
+    for name in _declared_plant_model(text):  # its text joined the source (load_controllers)
         model = path.parent / name
         if not model.is_file():
             return False  # the model lies elsewhere: only deriving can tell
-        source += f"\n# plant model {model.name}\n" + model.read_text()
+        source = with_plant_model(source, model)
     want = inputs_digest(source)
     m = _DIGEST.search(text)
-    if not m or m.group(1) != want:
+    if not m or m.group(1) != want or not _contents_intact(init.parent, text):
         return False
     c = _CONTROLLERS.search(text)
     for module in re.findall(r'"[^"]+": "([^"]+)"', c.group(1)) if c else ():
         other = Path(out_root) / module / "__init__.py"
-        om = _DIGEST.search(other.read_text()) if other.is_file() else None
-        if not om or om.group(1) != want:
+        other_text = other.read_text() if other.is_file() else ""
+        om = _DIGEST.search(other_text)
+        if not om or om.group(1) != want or not _contents_intact(other.parent, other_text):
             return False
     return True
 

@@ -145,8 +145,14 @@ def load_controllers(path: Path) -> tuple[Robot, list[KinematicController], str]
         if not model.is_file():
             raise ModelError(robot.name, f"plant_model: no such file {model}")
         robot.plant_model = str(model)
-        source += f"\n# plant model {model.name}\n" + model.read_text()
+        source = with_plant_model(source, model)
     return robot, controllers_of(mod, robot), source
+
+
+def with_plant_model(source: str, model: Path) -> str:
+    """The text a description's digest is taken of: its source, then its plant model's text (one rule
+    for derive and for the freshness check of ``derive --if-stale``)."""
+    return source + f"\n# plant model {model.name}\n" + model.read_text()
 
 
 def load_description(path: Path) -> tuple[Robot, KinematicController | None, str]:

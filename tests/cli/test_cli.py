@@ -141,6 +141,36 @@ def test_derive_if_stale_judges_by_digest(tmp_path, capsys):
     assert (gen / "uni" / "__init__.py").read_text() != first
 
 
+@pytest.mark.parametrize("damage", ["edit C", "edit __init__", "delete header"])
+def test_derive_if_stale_derives_again_a_folder_edited_by_hand(tmp_path, capsys, damage):
+    """The digest of the description says nothing of the files' state: CONTENTS (a sha256 of the files
+    derive wrote) does, so a hand-edited or incomplete folder is derived again and the edit is gone."""
+    d = tmp_path / "derive"
+    d.mkdir()
+    text = (Path(__file__).resolve().parents[2] / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
+    (d / "uni.py").write_text(text)
+    gen = tmp_path / "gen"
+    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q"]) == 0
+    modules = sorted(p.parent.name for p in gen.glob("*/derivation.json"))
+    before = {m: {p.name: p.read_text() for p in (gen / m).iterdir() if p.is_file()} for m in modules}
+    capsys.readouterr()
+    target = gen / "uni"
+    if damage == "edit C":
+        c = next(target.glob("*.c"))
+        c.write_text(c.read_text().replace("return 0;", "return 1;", 1))
+    elif damage == "edit __init__":
+        init = target / "__init__.py"
+        init.write_text(init.read_text() + "\nHACK = 1\n")
+    else:
+        (target / f"{target.name}.h").unlink()
+    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q", "--if-stale"]) == 0
+    assert "up to date" not in capsys.readouterr().out
+    after = {m: {p.name: p.read_text() for p in (gen / m).iterdir() if p.is_file()} for m in modules}
+    assert after == before
+    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q", "--if-stale"]) == 0
+    assert "up to date" in capsys.readouterr().out
+
+
 def test_committed_generated_is_fresh_by_digest():
     """What a fresh clone's `make demo` relies on: no robot needs deriving."""
     from nhcodegen.pipeline import is_fresh

@@ -9,24 +9,43 @@ import sys
 import pytest
 import sympy as sp
 from conftest import MODULES, ROOT
+
 from nhcodegen.symbolic.derivation import too_big
 
 
-def _derive(out, seed):
+def _derive(out, seed, names=()):
     env = {**os.environ, "PYTHONHASHSEED": str(seed)}
-    subprocess.run([sys.executable, "-m", "nhcodegen.cli", "derive", "-q", "--out", str(out)], cwd=ROOT, env=env,
-                   check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "nhcodegen.cli", "derive", *names, "-q", "--out", str(out)], cwd=ROOT,
+                   env=env, check=True, capture_output=True)
     return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def _committed(names=None):
+    return {str(p.relative_to(ROOT / "generated")): p.read_bytes()
+            for p in sorted((ROOT / "generated").rglob("*")) if p.is_file() and "__pycache__" not in p.parts
+            and (names is None or p.relative_to(ROOT / "generated").parts[0] in names)}
+
+
+def test_this_run_derives_the_committed_files(results):
+    """Every module of every robot, as this test run derived it in-process (conftest.results, under
+    this process's hash seed), is byte for byte what generated/ holds: generated/ is not stale."""
+    committed = _committed(set(results))
+    derived = {f"{m}/{name}": text.encode() for m, res in results.items() for name, text in res.files.items()}
+    stale = sorted(set(derived) ^ set(committed)) + [k for k in derived if k in committed and derived[k] != committed[k]]
+    assert stale == [], f"generated/ is stale, run `make derive`: {stale}"
 
 
 @pytest.mark.slow
 def test_two_runs_with_different_hash_seeds_are_identical_and_match_committed(tmp_path):
-    a = _derive(tmp_path / "a", 0)
-    b = _derive(tmp_path / "b", 4242)
+    """`nhcodegen derive` under two hash seeds gives the same bytes as generated/: a robot with URDF
+    and two controllers (cart), a trailer and the plain potentials module (the other robots are compared
+    with generated/ by test_this_run_derives_the_committed_files)."""
+    names = ("cart", "tractor_trailer", "potentials")
+    a = _derive(tmp_path / "a", 0, names)
+    b = _derive(tmp_path / "b", 4242, names)
     assert a.keys() == b.keys()
     assert [k for k in a if a[k] != b[k]] == []
-    committed = {str(p.relative_to(ROOT / "generated")): p.read_bytes()
-                 for p in sorted((ROOT / "generated").rglob("*")) if p.is_file() and "__pycache__" not in p.parts}
+    committed = _committed({k.split("/")[0] for k in a})
     stale = sorted(set(a) ^ set(committed)) + [k for k in a if k in committed and a[k] != committed[k]]
     assert stale == [], f"generated/ is stale, run `make derive`: {stale}"
 

@@ -7,7 +7,6 @@ so folding columns together lost nothing."""
 
 from __future__ import annotations
 
-import importlib
 import json
 import sys
 
@@ -42,8 +41,12 @@ def _points(D, n=12, seed=3):
 
 
 @pytest.fixture(scope="module")
-def shipped():
-    return {name: derive(importlib.import_module(name).robot, factor=False) for name in ROBOTS}
+def shipped(results):
+    """The derivation of every shipped robot (the session's, conftest.results): expanded, except the
+    bicycle's, which is factored and has no unknown parameter (p and Y empty)."""
+    out = {name: results[name].derivation for name in ROBOTS}
+    assert all(D.factored is None or not D.p for D in out.values())
+    return out
 
 
 @pytest.mark.parametrize("name", ROBOTS)
