@@ -45,6 +45,17 @@ def rows_on_disk(table: Path) -> int:
         return 0
 
 
+def trusted_rows(partial: Path, chunk: int) -> int:
+    """Rows a resume reads back: a row counts once its digest line is in the sums file (written after the
+    rows, so a kill between the two writes leaves a chunk that is computed again), whole chunks only."""
+    sums = partial.with_name(partial.name + ".sha256")
+    try:
+        digests = sums.read_text().count("\n")
+    except OSError:
+        digests = 0
+    return min(rows_on_disk(partial), digests) // chunk * chunk
+
+
 def live_in_group(pgid: int) -> list[int]:
     """Processes of the process group ``pgid`` that still run (zombies left out); [] without /proc."""
     pids = []
@@ -69,7 +80,7 @@ def test_killed_sweep_resumes_to_the_uninterrupted_table(tmp_path, scenario5):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 60
-        while rows_on_disk(partial) < 15 and proc.poll() is None and time.monotonic() < deadline:
+        while trusted_rows(partial, 5) < 15 and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.002)
         assert proc.poll() is None, "the sweep ended before it could be killed"
         os.kill(proc.pid, signal.SIGKILL)  # the main process only, as a kill -9 would
@@ -83,13 +94,14 @@ def test_killed_sweep_resumes_to_the_uninterrupted_table(tmp_path, scenario5):
             os.killpg(proc.pid, signal.SIGKILL)  # and its pool workers
         except ProcessLookupError:
             pass
-    kept = rows_on_disk(partial)
-    assert 15 <= kept < 600 and kept % 5 == 0  # whole chunks only: each chunk is one write
+    assert rows_on_disk(partial) % 5 == 0  # whole chunks only: each chunk is one write
+    kept = trusted_rows(partial, 5)
+    assert 15 <= kept < 600
     assert not (tmp_path / "killed").exists()  # a killed sweep installs nothing
 
     again = cli(*opts, "--out", "killed", cwd=tmp_path)  # without --resume: refused, nothing lost
     assert again.returncode == 2 and "add --resume" in again.stderr and "Traceback" not in again.stderr
-    assert rows_on_disk(partial) == kept
+    assert trusted_rows(partial, 5) == kept
 
     resumed = cli(*opts, "--out", "killed", "--resume", cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
