@@ -332,6 +332,10 @@ BIG = [
     ("deep nesting", BASE + "\nx = " + "[" * 10000 + "]" * 10000 + "\n", "nested too deeply"),
     ("deep tables", BASE + "\nx = " + "{a = " * 3000 + "1" + "}" * 3000 + "\n", "nested too deeply"),
     ("inf t_end", sub(BASE, "t_end = 60.0", "t_end = inf"), "key 't_end' is not a finite number"),
+    ("waypoints far apart", ref('[reference]\nkind = "waypoints"\npoints = [[0.0, 0.0], [1e9, 0.0]]'),
+     "key 'reference.points': the polyline is 1e+09 m long, 2e+10 points at 0.05 m, more than the budget of 200000"),
+    ("waypoints overflowing", ref('[reference]\nkind = "waypoints"\npoints = [[0.0, 0.0], [1e308, 1e308]]'),
+     "key 'reference.points': the polyline is inf m long"),
 ]
 
 
@@ -360,6 +364,34 @@ def test_command_line_work_is_budgeted(tmp_path, capsys, case, argv, message):
     out = tmp_path / "out"
     one_line(capsys, run_cli([*argv, "--out", str(out)]), message)
     assert not out.exists()
+
+
+def _piecewise(n: int) -> str:
+    """fukao2000 with a v_r of n breakpoints (0.3 s apart) and t_end = 3 s."""
+    args = ", ".join(f"t < {0.3 * k:.1f}, {0.1 * (k % 3) + 0.1}" for k in range(1, n + 1))
+    text = ref(f'[reference]\nkind = "expression"\nv_r = "piecewise({args}, 0.2)"\nw_r = "0.0"')
+    return sub(text, "t_end = 60.0", "t_end = 3.0")
+
+
+def test_a_piecewise_reference_with_180_breakpoints_is_linear_in_its_breakpoints(tmp_path):
+    """The reference's C grew with the breakpoints times the expression (180 of them: megabytes that the
+    compiler did not finish in minutes). Now the specialised intervals call one branchless body at the
+    breakpoints and past MAX_SPECIALISED_INTERVALS the branchless body serves alone: the C stays linear,
+    and the run equals the numpy backend's."""
+    from nhcodegen.runtime.simulation.c_reference import MAX_SPECIALISED_INTERVALS, c_source, reference_function
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    sizes = {}
+    for n in (10, 60, 180):
+        p = tmp_path / f"pw{n}.toml"
+        p.write_text(_piecewise(n))
+        sizes[n] = len(c_source(reference_function(load_scenario(p).reference)))
+    assert 60 <= MAX_SPECIALISED_INTERVALS < 180
+    assert sizes[60] < 8 * sizes[10] and sizes[180] < 3 * sizes[60], sizes
+    p = tmp_path / "pw180.toml"
+    runs = {b: nhcodegen.simulate(str(p), backend=b) for b in ("c", "python")}
+    assert np.isfinite(runs["c"].states).all() and runs["c"].t[-1] == 3.0
+    assert np.allclose(runs["c"].states, runs["python"].states, rtol=1e-12, atol=1e-12)
 
 
 def _obstacles(n: int) -> str:
@@ -784,7 +816,7 @@ def test_a_bad_reference_is_named_with_its_time(tmp_path, capsys, backend, case,
 def test_the_catalogue_is_past_300():
     """This file's cases with the catalogue of issue 11 (tests/cli/test_bad_inputs.py, the bad models
     and bad values): past 300."""
-    here = (len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
+    here = (1 + len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
             + len(BIG_PLANS) + 1 + 4 + len(TRACE_CLI) + len(SAMPLED) + len(DESCRIPTIONS) + 1 + len(CONFIG_TRACE)
             + len(API_IDS) + 2 + len(PLAN_SILENT) + 1 + 2 * len(VAGUE) + 2 + len(SILENT))
     assert here + 246 > 300, here

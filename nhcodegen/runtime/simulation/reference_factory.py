@@ -15,6 +15,8 @@ from nhcodegen.runtime.simulation.scenario import where
 from nhcodegen.runtime.simulation.scenario_files import loads, shipped_reference
 
 REFERENCE_KINDS = ("paper", "constant", "expression", "sampled", "waypoints")
+PATH_SPACING = 0.05  # m between the points a waypoint polyline is resampled at
+MAX_PATH_POINTS = 200_000  # the budget of those points (10 km of path), checked before any is computed
 INPUT_KINDS = ("constant", "expression", "sampled")
 
 
@@ -125,6 +127,13 @@ def _waypoints(spec: dict, mod, src: str):
     P = np.array([[number(c, f"reference.points[{i}]", where(src)) for c in p] for i, p in enumerate(pts)])
     lim = {k: number(spec.get(k, d), f"reference.{k}", where(src), positive=True)
            for k, d in (("v_max", 0.4), ("a_max", 0.2), ("a_lat_max", 0.3), ("smoothing", 0.03))}
+    if not np.isfinite(P).all():
+        raise ScenarioError(f"{where(src)}: key 'reference.points': every coordinate must be a finite number")
+    length = float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum())
+    needed = length / PATH_SPACING + 2 * len(P)
+    if not needed <= MAX_PATH_POINTS:
+        raise ScenarioError(f"{where(src)}: key 'reference.points': the polyline is {length:.6g} m long, "
+                            f"{needed:.3g} points at {PATH_SPACING} m, more than the budget of {MAX_PATH_POINTS}")
     dense = _densify(P)
     try:
         ref = PathReference(dense, lim["v_max"], lim["a_max"], lim["a_lat_max"], smoothing=lim["smoothing"])
@@ -134,7 +143,7 @@ def _waypoints(spec: dict, mod, src: str):
     return ref
 
 
-def _densify(P: np.ndarray, spacing: float = 0.05) -> np.ndarray:
+def _densify(P: np.ndarray, spacing: float = PATH_SPACING) -> np.ndarray:
     """The polyline through the waypoints, resampled every ``spacing`` m (the smoother needs >= 6 points)."""
     out = [P[0]]
     for a, b in itertools.pairwise(P):
