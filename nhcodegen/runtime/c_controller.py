@@ -83,15 +83,17 @@ class CController:
         """q_r, a_hat, theta_hat, p_hat as one vector (a copy)."""
         return np.concatenate([np.array(getattr(self._struct, g)[:self.sizes[g]]) for g, _ in _LAWS])
 
-    def step(self, q, q_dot, u_r, u_r_dot, dt: float) -> np.ndarray:
+    def step(self, q, q_dot, u_r, u_r_dot, dt: float, *, strict: bool = True) -> np.ndarray:
         """tau for the measurement (q, q_dot) and the reference inputs at this sample; advances the
-        controller's state by dt (explicit Euler). InputError when tau or the state is not finite."""
+        controller's state by dt (explicit Euler). InputError when tau or the state is not finite, unless
+        ``strict`` is False: then tau is returned as the C step wrote it (a sampled-data loop reports the
+        divergence with its time)."""
         n, p = self.sizes, self._p
         meas = np.concatenate([_vector("q", q, n["q"]), _vector("q_dot", q_dot, n["q"])])
         ur, urd = _vector("u_r", u_r, n["u_r"]), _vector("u_r_dot", u_r_dot, n["u_r"])
         tau = np.empty(n["tau"])
         rc = self._step(ctypes.byref(self._struct), meas.ctypes.data_as(p), ur.ctypes.data_as(p),
                         urd.ctypes.data_as(p), float(dt), tau.ctypes.data_as(p))
-        if rc != 0:
+        if rc != 0 and strict:
             raise InputError("the controller's torque or state is not finite")
         return tau

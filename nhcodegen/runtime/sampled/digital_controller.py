@@ -29,6 +29,12 @@ advances its own state x_c = (q_r, a_hat, theta_hat, p_hat) by one period T. One
      unless ``leakage_to`` names one;
    then each estimate clipped into its declared bounds (projection).
 
+On the C backend, where the settings are within what the library's controller object does (Euler, no
+predictor, anti-windup, dead zone or bounds, one leakage gain for every estimate pulling towards the
+initial estimates), steps 3-4 are one call of ``<prefix>_controller_step`` (nhcodegen.runtime.c_controller),
+the code a firmware runs; the torque limit is applied here, to the torque it returns (``runs_on`` says
+which path a controller takes). Otherwise the same steps run through the module's generated functions.
+
 The update laws (14)-(16) take no torque argument: they see neither the commanded nor the saturated
 torque; saturation reaches them only through the anti-windup gate. Without a limit, delay, robust
 setting or noise, ``euler`` is the same step as AdaptiveController.step.
@@ -83,6 +89,23 @@ class DigitalController:
         self._ahead = False
         self._q_r0 = self.q_r.copy()
         self._q_r_now: tuple[np.ndarray, float] | None = None
+        self._c = self._c_object()
+        self.runs_on = "c_controller_object" if self._c is not None else "generated_functions"
+
+    def _c_object(self):
+        """The library's controller object when the backend is C and these settings are what it does."""
+        c, r = self.control, self.robust
+        leak = None if r.leakage is None else np.asarray(r.leakage, dtype=float)
+        if (getattr(self.m, "backend", None) != "c" or not hasattr(self.m, "controller") or c.integrator != "euler"
+                or (c.compensate and c.delay > 0) or c.anti_windup or r.dead_zone > 0 or r.bounds or r.leakage_to
+                or (leak is not None and leak.size and not np.all(leak == leak.flat[0]))):
+            return None
+        try:
+            return self.m.controller(self.design, self.x_c, tau_limit=None,
+                                     leakage=float(leak.flat[0]) if leak is not None and leak.size else 0.0,
+                                     adaptation=self.adaptation)
+        except (InputError, AttributeError):  # a library without the controller object (derived before it)
+            return None
 
     # --- the parts of x_c
     @property
@@ -149,14 +172,20 @@ class DigitalController:
         else:
             t_c = t
         u_r, u_r_dot = self._ref(reference, t_c)
-        tau = self.m.tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, self.design)
+        if self._c is not None:  # tau and the Euler step of x_c in one call of the C library
+            tau = self._c.step(q, q_dot, u_r, u_r_dot, c.period, strict=False)
+        else:
+            tau = self.m.tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, self.design)
         tau = np.asarray(tau, dtype=float).ravel()
         self.tau_cmd = tau
         if self.limit is not None:
             self.saturated = np.abs(tau) > self.limit
             tau = np.clip(tau, -self.limit, self.limit)
         self.frozen = bool(c.anti_windup and self.saturated.any())
-        self._advance(t_c, q, q_dot, nu, reference)
+        if self._c is not None:
+            self.x_c = self._c.state
+        else:
+            self._advance(t_c, q, q_dot, nu, reference)
         # keep the torque in effect now and those still to act
         now = [i for i, (ta, _) in enumerate(self._sent) if ta <= t + 1e-12]
         if now:

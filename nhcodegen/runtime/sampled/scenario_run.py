@@ -81,7 +81,7 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
         "control": {"rate": control.rate, "delay": control.delay,
                     "torque_limit": list(control.torque_limit) if control.torque_limit else None,
                     "anti_windup": control.anti_windup, "compensate": control.compensate,
-                    "integrator": control.integrator, "q_dot": control.q_dot},
+                    "integrator": control.integrator, "q_dot": control.q_dot, "runs_on": ctl.runs_on},
         "sensors": {"encoder_counts": sensors.encoder_counts, "encoders": list(sensors.encoders),
                     "rate_filter": sensors.rate_filter, "noise": dict(sensors.noise), "seed": sensors.seed},
         "robust_adaptation": {"leakage": list(robust.leakage) if robust.leakage else None,
