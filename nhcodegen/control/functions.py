@@ -12,6 +12,7 @@ from pathlib import Path
 import sympy as sp
 
 from nhcodegen.control.backstepping import ControlDesign
+from nhcodegen.domains import interval
 from nhcodegen.spec.digests import inputs_digest
 from nhcodegen.spec.module_spec import (
     Binding,
@@ -108,6 +109,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
             "A_NAMES": tuple(str(s) for s in K.a_hat),
             "ESTIMATE_NAMES": tuple(str(s) for s in (*K.a_hat, *C.theta_hat_flat, *C.p_hat)),
             "OUTPUT_NAMES": _output_names(D, C),
+            "ESTIMATE_SIGNS": _estimate_signs(D, C),
             **_declarations(D, C),
         })
         values["DESIGN_DEFAULTS"] = {public_name(k): v for k, v in K.gains.items()}
@@ -123,6 +125,48 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
         units=units,
         inputs_digest=inputs_digest(source),
     )
+
+
+_SIGN_ASSUMPTIONS = {"positive": {"positive": True}, "nonnegative": {"nonnegative": True},
+                     "nonzero": {"nonzero": True}}
+
+
+def _estimate_signs(D: Derivation, C: ControlDesign) -> dict[str, str]:
+    """The sign of each estimate's true value (a of eq. 10, theta of eq. 7, p of eq. 8) that the declared
+    domains of the physical parameters imply: estimate name -> "positive" | "nonnegative" | "negative" |
+    "nonpositive", for the estimates whose sign sympy decides from those assumptions alone (a sum of
+    positive terms, 1/r, ...). The projection of ``[adaptation] domain_bounds`` keeps each estimate there."""
+    r, K = D.robot, C.controller
+    subs = {}
+    for k, rule in r.domains.items():
+        sym = next((s for s in r.parameters if str(s) == k), None)
+        if sym is None:
+            continue
+        if rule in _SIGN_ASSUMPTIONS:
+            subs[sym] = sp.Symbol(k, real=True, **_SIGN_ASSUMPTIONS[rule])
+        elif isinstance(rule, str) and rule.startswith("["):
+            lo, hi = interval(rule)
+            if lo > 0:
+                subs[sym] = sp.Symbol(k, positive=True)
+            elif lo >= 0:
+                subs[sym] = sp.Symbol(k, nonnegative=True)
+            elif hi < 0:
+                subs[sym] = sp.Symbol(k, negative=True)
+            elif hi <= 0:
+                subs[sym] = sp.Symbol(k, nonpositive=True)
+    real = {s: sp.Symbol(str(s), real=True) for s in r.parameters if s not in subs}
+    truths = [*zip(K.a_hat, K.a, strict=True), *zip(C.theta_hat_flat, D.theta.values(), strict=True),
+              *zip(C.p_hat, D.regressor.p, strict=True)]
+    out = {}
+    for name, value in truths:
+        e = sp.sympify(value).xreplace({**subs, **real})
+        if e.free_symbols - set(subs.values()):
+            continue  # a parameter without a declared sign decides nothing
+        for word in ("positive", "negative", "nonnegative", "nonpositive"):
+            if getattr(e, f"is_{word}"):
+                out[str(name)] = word
+                break
+    return out
 
 
 def _declarations(D: Derivation, C: ControlDesign) -> dict:

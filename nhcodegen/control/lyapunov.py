@@ -59,7 +59,8 @@ ROBUST_CLAIMS: tuple[tuple[str, str], ...] = (
     ("dead zone e0", "for |e| ≥ e0 the laws are the paper's (V̇2 ≤ −W); inside, the estimates are held: they stay "
      "bounded; the errors' ultimate bound is not proved here"),
     ("bounds (projection onto a box)", "with diagonal gains, clipping each estimate into a box that contains its true "
-     "value never increases |θ̃|_Γ⁻¹, so V̇2 ≤ −W is kept and the estimates stay in the box"),
+     "value never increases |θ̃|_Γ⁻¹, so V̇2 ≤ −W is kept and the estimates stay in the box (domain_bounds: "
+     "the side of 0 that the declared domains imply for each true value, ESTIMATE_SIGNS, which contains it)"),
     ("anti-windup, delay compensation, the sampled loop itself", "no proof: measured (the README's robustness table)"),
 )
 

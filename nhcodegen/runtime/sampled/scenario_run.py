@@ -85,7 +85,8 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
         "sensors": {"encoder_counts": sensors.encoder_counts, "encoders": list(sensors.encoders),
                     "rate_filter": sensors.rate_filter, "noise": dict(sensors.noise), "seed": sensors.seed},
         "robust_adaptation": {"leakage": list(robust.leakage) if robust.leakage else None,
-                              "dead_zone": robust.dead_zone, "bounds": {k: list(v) for k, v in robust.bounds.items()}},
+                              "dead_zone": robust.dead_zone, "bounds": {k: [x if math.isfinite(x) else None for x in v]
+                                                                     for k, v in robust.bounds.items()}},
         "saturation": {n: float(run.saturated[:-1, i].mean()) if run.t.size > 1 else 0.0
                        for i, n in enumerate(model.TAU_NAMES)},
         "tau_cmd_max_abs": {n: float(np.max(np.abs(run.tau_cmd[:, i]))) for i, n in enumerate(model.TAU_NAMES)},

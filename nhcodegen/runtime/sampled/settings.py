@@ -9,7 +9,8 @@
                   noise = { <coordinate or nu> = <std> }, seed = <int>
     [adaptation]  enabled = true, leakage = <sigma> | { <estimate> = <sigma> },
                   leakage_to = { <estimate> = <prior> } (default: the initial estimate), dead_zone = <e0>,
-                  bounds = { <estimate> = [lo, hi] }
+                  bounds = { <estimate> = [lo, hi] }, domain_bounds = false (true: every estimate whose
+                  true value's sign the declared domains imply is kept on that side of 0, ESTIMATE_SIGNS)
 
 Every bad value is a one-line ScenarioError naming the key.
 """
@@ -28,7 +29,11 @@ CONTROL_KEYS = ("rate", "delay", "torque_limit", "anti_windup", "compensate", "i
 Q_DOT_BLENDS = ("lowpass", "complementary")
 Q_DOT_SOURCES = ("differences", "estimated")
 SENSOR_KEYS = ("encoder_counts", "encoders", "rate_filter", "noise", "seed")
-ADAPTATION_KEYS = ("enabled", "leakage", "leakage_to", "dead_zone", "bounds")
+ADAPTATION_KEYS = ("enabled", "leakage", "leakage_to", "dead_zone", "bounds", "domain_bounds")
+# the box an estimate is projected onto when [adaptation] domain_bounds = true: the half-line that its true
+# value's sign (ESTIMATE_SIGNS, implied by the declared domains) gives
+SIGN_BOUNDS = {"positive": (0.0, np.inf), "nonnegative": (0.0, np.inf), "negative": (-np.inf, 0.0),
+               "nonpositive": (-np.inf, 0.0)}
 INTEGRATORS = ("euler", "rk4")
 
 
@@ -202,6 +207,20 @@ def robust_settings(spec: dict, mod, where: str) -> RobustSettings:
         if not lo < hi:
             raise ScenarioError(f"{where}: key 'adaptation.bounds.{k}' needs lo < hi")
         bounds[k] = (lo, hi)
+    domain_bounds = spec.get("domain_bounds", False)
+    if not isinstance(domain_bounds, bool):
+        raise ScenarioError(f"{where}: key 'adaptation.domain_bounds' must be true or false")
+    if domain_bounds:
+        signs = getattr(mod, "ESTIMATE_SIGNS", None)
+        if signs is None:
+            raise ScenarioError(f"{where}: key 'adaptation.domain_bounds': module '{mod.ROBOT}' declares no "
+                                f"ESTIMATE_SIGNS; derive it again (nhcodegen derive {mod.ROBOT_NAME})")
+        if not signs:
+            raise ScenarioError(f"{where}: key 'adaptation.domain_bounds': the declared domains of '{mod.ROBOT}' "
+                                "imply the sign of no estimate (declare domains=, or give adaptation.bounds)")
+        for n in est:
+            if n in signs and n not in bounds:
+                bounds[n] = SIGN_BOUNDS[signs[n]]
     prior_spec = spec.get("leakage_to", {})
     if not isinstance(prior_spec, dict):
         raise ScenarioError(f"{where}: key 'adaptation.leakage_to' must be a table of estimate = prior")

@@ -230,3 +230,66 @@ def test_bad_plant_tables(paper):
         make_plant("diffdrive", {"kind": "gazebo"}, backend="python", base_dir=Path("."), physical=paper.robot_params)
     with pytest.raises(ScenarioError, match=r"unknown key 'plant.timstep' \(did you mean 'timestep'"):
         make_plant("diffdrive", {"timstep": 1e-3}, backend="python", base_dir=Path("."), physical=paper.robot_params)
+
+
+def _domain_sample(mod, rng) -> np.ndarray:
+    """Physical parameters drawn inside the declared domains (0.01 .. 10 for a sign, uniform in an interval)."""
+    out = []
+    for n in mod.PHYSICAL_NAMES:
+        rule = mod.DOMAINS.get(n)
+        if rule in ("positive", "nonnegative"):
+            out.append(10 ** rng.uniform(-2, 1))
+        elif isinstance(rule, str) and rule.startswith("["):
+            lo, hi = (float(x) for x in rule.strip("[]").split(","))
+            out.append(rng.uniform(lo, hi))
+        else:
+            out.append(rng.uniform(-10, 10))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("module", [m for m in ("diffdrive", "diffdrive_kanayama", "diffdrive_offset", "tractor_trailer",
+                                                "cart_fukao", "unicycle")])
+def test_estimate_signs_hold_at_parameters_drawn_in_the_domains(module, rng):
+    """ESTIMATE_SIGNS (derived from the domains by sympy's assumptions) against a, theta, p evaluated at
+    500 parameter vectors drawn inside the declared domains; a sign that is declared must always hold."""
+    mod = load(module, "python")
+    assert mod.ESTIMATE_SIGNS, module
+    names = list(mod.ESTIMATE_NAMES)
+    for _ in range(500):
+        phys = _domain_sample(mod, rng)
+        truth = np.concatenate([np.asarray(mod.a_true(phys)).ravel() if mod.A_NAMES else np.zeros(0),
+                                np.asarray(mod.theta_true(phys)).ravel(), np.asarray(mod.p_true(phys)).ravel()])
+        for name, sign in mod.ESTIMATE_SIGNS.items():
+            v = truth[names.index(name)]
+            assert {"positive": v > 0, "nonnegative": v >= 0, "negative": v < 0, "nonpositive": v <= 0}[sign], \
+                (name, sign, v)
+
+
+def test_domain_bounds_project_an_estimate_onto_the_side_its_domains_imply(paper):
+    """fukao2000 with p3_hat started at -0.05 (p3 = m_c d / 2 >= 0 for the declared domains): with
+    domain_bounds the first sample puts it at 0 and it never goes below; without, it stays negative."""
+    import nhcodegen
+    from nhcodegen.runtime.simulation.scenario_files import read_toml
+    from nhcodegen.runtime.simulation.scenario_schema import from_dict
+
+    data, path = read_toml("fukao2000")
+    runs = {}
+    for on in (False, True):
+        d = {**data, "t_end": 1.0, "initial": {**data["initial"], "p3_hat": -0.05},
+             "control": {"rate": 100.0}, "adaptation": {"domain_bounds": on}}
+        runs[on] = nhcodegen.simulate(from_dict(d, src=path.name, base=path.parent), backend="c")
+    assert runs[True].metrics["robust_adaptation"]["bounds"]["p3_hat"] == [0.0, None]
+    assert runs[True].metrics["robust_adaptation"]["bounds"]["p1_hat"] == [0.0, None]
+    assert "p2_hat" not in runs[True].metrics["robust_adaptation"]["bounds"]  # p2's sign is not implied
+    p3_on, p3_off = runs[True].state("p3_hat"), runs[False].state("p3_hat")
+    assert p3_on[0] == -0.05 and np.all(p3_on[1:] >= 0.0)
+    assert np.all(p3_off[: len(p3_off) // 2] < 0)
+
+
+@pytest.mark.parametrize("value, message", [
+    ("yes", "key 'adaptation.domain_bounds' must be true or false"),
+])
+def test_bad_domain_bounds(paper, value, message):
+    mod = load("diffdrive", "python")
+    with pytest.raises(ScenarioError, match=message):
+        robust_settings({"domain_bounds": value}, mod, "scenario x")
