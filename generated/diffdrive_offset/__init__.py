@@ -2,7 +2,7 @@
 
 Two-wheeled robot whose centre of mass is offset ahead of and beside the axle midpoint.
 
-Model inputs digest: d05b9fa562f7f8ab
+Model inputs digest: 02630ef3db1591b5
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,14 +30,14 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_offset"
-DIGEST = "d05b9fa562f7f8ab"
+DIGEST = "02630ef3db1591b5"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive_offset.c", "diffdrive_offset.h", "diffdrive_offset.pc.in", "diffdrive_offset_batch.c", "diffdrive_offset_casadi.json", "diffdrive_offset_pymodule.c")
-CONTENTS = "3114924522468c6a"
+CONTENTS = "412705711c8a8cff"
 
 ROBOT_NAME = "diffdrive_offset"
 
@@ -84,6 +84,8 @@ A_NAMES = ("a1_hat", "a2_hat",)
 ESTIMATE_NAMES = ("a1_hat", "a2_hat", "theta11_hat", "theta12_hat", "theta21_hat", "theta22_hat", "p1_hat", "p2_hat", "p3_hat", "p4_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "nu1_c", "nu2_c", "tau_r", "tau_l", "V2",)
+
+ESTIMATE_SIGNS = {"a1_hat": "positive", "a2_hat": "positive", "theta11_hat": "positive", "theta12_hat": "positive", "theta21_hat": "positive", "theta22_hat": "positive"}
 
 OUTPUT_GROUPS = {"errors": ("e1", "e2", "e3",), "nu_c": ("nu1_c", "nu2_c",), "tau": ("tau_r", "tau_l",), "V2": ("V2",)}
 

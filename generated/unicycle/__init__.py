@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 5169a1f2c8a77e4c
+Model inputs digest: e13dbaf616292b44
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -30,14 +30,14 @@ except ImportError:  # the module used on its own, without nhcodegen
     class InputError(ValueError):
         """An argument of the wrong type or shape."""
 
-__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
+__all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "5169a1f2c8a77e4c"
+DIGEST = "e13dbaf616292b44"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "c68a7f762e7b12f9"
+CONTENTS = "f23b20a9e97d3a63"
 
 ROBOT_NAME = "unicycle"
 
@@ -84,6 +84,8 @@ A_NAMES = ()
 ESTIMATE_NAMES = ("p1_hat", "p2_hat",)
 
 OUTPUT_NAMES = ("e1", "e2", "e3", "v_c", "w_c", "F", "M_z", "V2",)
+
+ESTIMATE_SIGNS = {"p1_hat": "positive", "p2_hat": "positive"}
 
 OUTPUT_GROUPS = {"errors": ("e1", "e2", "e3",), "nu_c": ("v_c", "w_c",), "tau": ("F", "M_z",), "V2": ("V2",)}
 
