@@ -23,7 +23,7 @@ import numpy as np
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.plants import make_plant
 from nhcodegen.runtime.simulation.controller_object import AdaptiveController
-from nhcodegen.runtime.simulation.scenario import load_scenario
+from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
 RATE = 1000.0  # Hz
 

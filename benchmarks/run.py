@@ -221,7 +221,7 @@ def bench_run(repeats: int) -> None:
     from nhcodegen.runtime.simulation.budget import Budget
     from nhcodegen.runtime.simulation.reference import half_step_samples
     from nhcodegen.runtime.simulation.scenario_schema import load_scenario
-    from nhcodegen.runtime.simulation.simulate import _rk4_python
+    from nhcodegen.runtime.simulation.simulate import _rk4
 
     sc = load_scenario("fukao2000")
     x0, p, dt = sc.x0(), sc.params(), sc.dt
@@ -291,7 +291,7 @@ def bench_run(repeats: int) -> None:
     def noop(k):
         return None
 
-    _rk4_python(py, x0, R, p, dt, n, 10, None, noop, Budget().start())
+    _rk4(lambda x, r: py.closed_loop_rhs(x, r, p), x0, R, dt, n, 10, py.STATE_NAMES, noop, Budget().start())
     row("3 60 s run", "Python RK4 with the generated Python rhs", [time.perf_counter() - t],
         "generated C simulation loop")
 

@@ -58,3 +58,26 @@ def test_handwritten_c_loop_matches_generated_loop(tmp_path):
     hw.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), 1e-3, n, 10, out.ctypes.data_as(P))
     gen = nhcodegen.load("diffdrive", "c").simulate(x0, R, p, 1e-3, n, 10)
     np.testing.assert_allclose(out, gen, atol=1e-10)
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "benchmarks").glob("*.py")))
+def test_every_name_a_benchmark_imports_from_nhcodegen_exists(script):
+    """`make bench` is not run by the tests (it takes many minutes); its imports of nhcodegen, lazy ones
+    included, are: a name moved or renamed by a refactoring fails here instead of in `make bench`
+    (section 3 imported a simulate helper whose signature had changed)."""
+    import ast
+    import importlib
+    import inspect
+
+    tree = ast.parse((ROOT / "benchmarks" / script).read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("nhcodegen"):
+            mod = importlib.import_module(node.module)
+            for alias in node.names:
+                assert hasattr(mod, alias.name), f"{script}: {node.module} has no {alias.name}"
+    # the private simulate helpers it calls directly take the arguments it passes
+    if script == "run.py":
+        from nhcodegen.runtime.simulation import simulate
+
+        assert list(inspect.signature(simulate._rk4).parameters)[:9] == [
+            "rhs", "x0", "signal_half", "dt", "n_steps", "stride", "names", "progress", "budget"]
