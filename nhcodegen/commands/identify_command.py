@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -47,17 +48,23 @@ def identify_command(args: argparse.Namespace) -> int:
     fit = identify(model, log, args.cutoff, args.torque)
     out = Path(args.out) if args.out else Path("results") / f"{args.robot}_identified"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "identified.json").write_text(json.dumps(fit["result"], indent=2) + "\n")
+    (out / "identified.json").write_text(json.dumps(fit["result"], indent=2, allow_nan=False) + "\n")
     if not args.no_figures:
         _figure(out / "identified.png", fit, list(model.NU_NAMES))
     for n, v in fit["result"]["p"].items():
-        print(f"  {n} = {v['value']:.6g} +- {v['std']:.2g}")
+        std = "(not identifiable)" if v["std"] is None else f"+- {v['std']:.2g}"
+        print(f"  {n} = {v['value']:.6g} {std}")
     r = fit["result"]
-    print(f"rank {r['rank']} of {len(r['p'])}, condition number {r['condition_number']:.3g}, {r['samples']} samples "
+    cond = "inf" if r["condition_number"] is None else f"{r['condition_number']:.3g}"
+    print(f"rank {r['rank']} of {len(r['p'])}, condition number {cond}, {r['samples']} samples "
           f"-> {out / 'identified.json'}")
     if fit["warning"]:
         print(f"warning: {fit['warning']}", file=sys.stderr)
     return 0
+
+
+MAX_CANDIDATES = 200  # multi-sines --design-excitation may try (each is simulated and scored)
+MAX_EXCITATION_S = 600.0  # the longest designed run, s
 
 
 def _excitation_command(args: argparse.Namespace) -> int:
@@ -66,6 +73,11 @@ def _excitation_command(args: argparse.Namespace) -> int:
 
     if args.tau_max is None:
         raise NhcodegenError("--design-excitation needs --tau-max, the torque limit (largest |tau| of the run)")
+    if not 1 <= args.candidates <= MAX_CANDIDATES:
+        raise NhcodegenError(f"--candidates {args.candidates}: give 1 to {MAX_CANDIDATES} multi-sines to try")
+    if not (math.isfinite(args.t_end) and 0 < args.t_end <= MAX_EXCITATION_S):
+        raise NhcodegenError(f"--t-end {args.t_end:g}: the designed run must last more than 0 and at most "
+                             f"{MAX_EXCITATION_S:g} s")
     scenario, scored = design_excitation(args.robot, args.tau_max, t_end=args.t_end, candidates=args.candidates)
     out = Path(args.out) if args.out else Path("results") / f"{args.robot}_excitation"
     out.mkdir(parents=True, exist_ok=True)

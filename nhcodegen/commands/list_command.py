@@ -12,12 +12,10 @@ from nhcodegen.runtime.simulation.scenario_files import read_toml, shipped_scena
 
 def generated_modules() -> list[str]:
     """The names of every generated module (robots and their controllers, and plain modules)."""
-    import generated
     from nhcodegen.runtime.loader import generated_package
 
-    generated_package()
     names = set()
-    for folder in generated.__path__:
+    for folder in generated_package().__path__:
         names |= {p.parent.name for p in Path(folder).glob("*/__init__.py")}
     return sorted(names)
 

@@ -39,6 +39,23 @@ def default_output(name, suffix: str = "") -> Path:
     return Path("results") / f"{text}{suffix}"
 
 
+NAME_MAX = 255  # bytes in one file name (POSIX file systems)
+# the last name of --out leaves room for what nhcodegen writes beside it: ".<name>.nhcodegen-old-<pid>",
+# ".<name>.nhcodegen-XXXXXXXX" (staging), "<name>.partial" (a sweep's progress)
+OUT_NAME_MAX = NAME_MAX - 40
+
+
+def check_name_lengths(out: Path, what: str = "--out") -> None:
+    """An OutputError when a name of ``out`` is longer than the file system allows, or its last name leaves
+    no room for the folders nhcodegen writes beside it (OUT_NAME_MAX)."""
+    too_long = [p for p in out.parts if len(os.fsencode(p)) > NAME_MAX]
+    if too_long:
+        raise OutputError(f"{what}: the name {too_long[0][:40]!r}... is longer than {NAME_MAX} bytes")
+    if len(os.fsencode(out.name)) > OUT_NAME_MAX:
+        raise OutputError(f"{what}: the name {out.name[:40]!r}... is longer than {OUT_NAME_MAX} bytes (nhcodegen "
+                          f"writes its staging and progress folders beside it under longer names)")
+
+
 def check_output(out) -> Path:
     """The absolute output folder, or an OutputError naming what is wrong with it."""
     if out is None or str(out).strip() == "":
@@ -47,9 +64,7 @@ def check_output(out) -> Path:
         out = Path(out).expanduser().absolute()
     except RuntimeError as exc:  # ~nosuchuser
         raise OutputError(f"--out {out}: {exc}") from None
-    too_long = [p for p in out.parts if len(os.fsencode(p)) > 255]
-    if too_long:
-        raise OutputError(f"--out: the name {too_long[0][:40]!r}... is longer than 255 bytes")
+    check_name_lengths(out)
     if out.is_symlink():
         raise OutputError(f"--out {out} is a symbolic link; name the folder itself (nhcodegen replaces --out whole)")
     if out.exists() and not out.is_dir():

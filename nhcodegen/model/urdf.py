@@ -158,14 +158,32 @@ class _Reader:
         self.links: dict[str, _Link] = {}
         for el in root.findall("link"):
             name = self._need(el, "name", "link")
+            if name in self.links:
+                raise UrdfError(self.where, f"two <link>s are named '{name}'")
             self.links[name] = _Link(name, self._inertial(el, name), self._collisions(el, name))
         self.joints: dict[str, _Joint] = {}
         for el in root.findall("joint"):
-            self.joints[self._need(el, "name", "joint")] = self._joint(el)
-        children = {j.child for j in self.joints.values()}
+            jname = self._need(el, "name", "joint")
+            if jname in self.joints:
+                raise UrdfError(self.where, f"two <joint>s are named '{jname}'")
+            self.joints[jname] = self._joint(el)
+        parent_of: dict[str, str] = {}
+        for j in self.joints.values():
+            for role, link in (("parent", j.parent), ("child", j.child)):
+                if link not in self.links:
+                    raise UrdfError(self.where, f"joint '{j.name}' names {role} link '{link}', which the file does "
+                                                "not define")
+            if j.child in parent_of:
+                raise UrdfError(self.where, f"link '{j.child}' is the child of two joints, '{parent_of[j.child]}' and "
+                                            f"'{j.name}' (a URDF is a tree)")
+            parent_of[j.child] = j.name
+        children = set(parent_of)
         roots = [n for n in self.links if n not in children]
+        if not roots and self.links:
+            raise UrdfError(self.where, "no root link: every link is a joint's child, so the joints form a loop")
         if len(roots) != 1:
-            raise UrdfError(self.where, f"expected one root link, found {len(roots)} ({', '.join(roots) or 'none'})")
+            raise UrdfError(self.where, f"expected one root link, found {len(roots)} ({', '.join(roots) or 'none'}): "
+                                        "every link but the root must be a joint's child")
         self.root = roots[0]
 
     def _need(self, el, attr: str, what: str) -> str:
@@ -569,7 +587,11 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
         if bad:
             raise UrdfError(where, f"--unknown names '{bad[0]}', not a parameter ({', '.join(names)})")
         unk = [sp.Symbol(u) for u in unknown]
-    robot_name = name or sanitize(rd.robot_name)
+    if name is not None and not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name):
+        raise UrdfError(where, f"--name {name!r}: a robot's name is a letter, then letters, digits and '_'")
+    robot_name = name or (sanitize(rd.robot_name).lstrip("_") or sanitize(rd.path.stem).lstrip("_") or "robot")
+    if not robot_name[0].isalpha():
+        robot_name = f"r_{robot_name}"
     drawing: dict[str, object] = {"wheels": [(float(w.p[0]), float(w.p[1]), float(w.radius))  # type: ignore[arg-type]
                                              for w in driven]}
     box = next((attrs for kind, attrs, _, _ in rd.links[rd.root].collisions if kind == "box"), None)

@@ -16,7 +16,8 @@ scipy.signal.filtfilt), so that noise above HZ does not dominate; the torque is 
 states, so that both sides of the equation see the same filter.
 
 The stacked rows Y p = B_bar tau - Y0 are solved by least squares. Written to DIR/identified.json:
-``{"p": {"p1": {"value", "std"}, ...}, "rank", "condition_number", "samples", "cutoff_hz"}``, std from
+``{"p": {"p1": {"value", "std"}, ...}, "rank", "condition_number", "samples", "cutoff_hz"}`` (std and the
+condition number null where they are not finite: strict JSON), std from
 the residual variance times diag((A^T A)^-1). The condition number is that of A with its columns scaled
 to unit norm; above CONDITION_LIMIT (or below full rank) the log does not excite every entry, and a
 one-line warning names the entries that cannot be told apart (the largest components of the weakest
@@ -147,9 +148,11 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
         warning = (f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
                    f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
     out = {
-        "p": {n: {"value": float(v), "std": float(e)} for n, v, e in zip(names, p, std, strict=True)},
+        # strict JSON: a std or condition number that is not finite (an entry the log does not excite) is null
+        "p": {n: {"value": float(v), "std": float(e) if np.isfinite(e) else None}
+              for n, v, e in zip(names, p, std, strict=True)},
         "rank": rank,
-        "condition_number": cond,
+        "condition_number": cond if np.isfinite(cond) else None,
         "samples": int(N),
         "cutoff_hz": cutoff,
         "torque": torque,

@@ -16,6 +16,7 @@ import ctypes
 import importlib
 import itertools
 import os
+import sys
 from importlib import resources
 from pathlib import Path
 from types import ModuleType
@@ -29,8 +30,43 @@ BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
 
 
+_SHIPPED_INIT = '"""Generated robots (make derive). Do not edit."""'
+
+
+def _check_package_origin() -> None:
+    """Before ``generated`` is first imported: where Python would import it from. The shipped package, or
+    one whose __init__.py is empty or the shipped docstring (a folder ``nhcodegen derive`` wrote), with a
+    one-line warning (its robots take the place of the shipped ones); any other __init__.py is code that
+    nhcodegen did not write, and it is refused without being run."""
+    import importlib.util
+    import warnings
+
+    if "generated" in sys.modules:
+        return
+    spec = importlib.util.find_spec("generated")
+    if spec is None or not spec.origin:
+        return
+    origin = Path(spec.origin).resolve()
+    shipped = (shipped_generated() / "__init__.py").resolve()
+    if origin == shipped:
+        return
+    try:
+        text = origin.read_text(errors="replace").strip()
+    except OSError:
+        text = None
+    if text not in ("", _SHIPPED_INIT):
+        raise NhcodegenError(f"the package 'generated' that Python finds first is {origin.parent}, whose __init__.py "
+                             f"nhcodegen did not write: it is not run (a generated/ folder in the current folder "
+                             "comes before the shipped robots under `python -m`; run from another folder, use the "
+                             "`nhcodegen` command, or put your folders on NHCODEGEN_GENERATED)")
+    warnings.warn(f"nhcodegen: the package 'generated' is imported from {origin.parent}, not the shipped "
+                  f"{shipped.parent}: the shipped robots are hidden (folders of your own go on NHCODEGEN_GENERATED)",
+                  stacklevel=3)
+
+
 def generated_package() -> ModuleType:
     """The package ``generated``, its search path extended by the folders in NHCODEGEN_GENERATED."""
+    _check_package_origin()
     pkg = importlib.import_module("generated")
     for d in os.environ.get("NHCODEGEN_GENERATED", "").split(os.pathsep):
         if not d.strip():

@@ -244,6 +244,32 @@ def test_a_generated_package_in_the_current_folder_is_reported(tmp_path):
     assert "generated.diffdrive is imported from" in proc.stderr, proc.stderr
 
 
+def _cli_in(folder: Path, *argv: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "NHCODEGEN_GENERATED"}
+    return subprocess.run([sys.executable, "-m", "nhcodegen.cli", *argv], capture_output=True, text=True, cwd=folder,
+                          env=env, timeout=120)
+
+
+def test_a_generated_package_with_code_in_the_current_folder_is_not_run(tmp_path):
+    """Its __init__.py ran (and `list` then showed no robot, without a word): now refused, unrun."""
+    (tmp_path / "generated").mkdir()
+    (tmp_path / "generated" / "__init__.py").write_text('print("PWNED")\n')
+    for argv in (["list"], ["simulate", "fukao2000", "--t-end", "0.1", "--no-figures", "--out", str(tmp_path / "o")]):
+        proc = _cli_in(tmp_path, *argv)
+        assert proc.returncode == 2, proc.stdout + proc.stderr
+        assert "PWNED" not in proc.stdout + proc.stderr
+        assert proc.stderr.count("\n") == 1 and "whose __init__.py nhcodegen did not write: it is not run" in proc.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_list_says_when_a_generated_folder_hides_the_shipped_robots(tmp_path):
+    (tmp_path / "generated").mkdir()
+    (tmp_path / "generated" / "__init__.py").write_text("")
+    proc = _cli_in(tmp_path, "list")
+    assert proc.returncode == 0, proc.stderr
+    assert "the package 'generated' is imported from" in proc.stderr and "the shipped robots are hidden" in proc.stderr
+
+
 # ---------------------------------------------------------------------------------------------------
 # 3. Memory safety: every size and count that reaches C is checked in Python (and in C: test_fuzz)
 # ---------------------------------------------------------------------------------------------------
@@ -394,6 +420,18 @@ def test_a_piecewise_reference_with_180_breakpoints_is_linear_in_its_breakpoints
     assert np.allclose(runs["c"].states, runs["python"].states, rtol=1e-12, atol=1e-12)
 
 
+def test_solve_ivp_with_more_breakpoints_than_its_budget_is_refused(tmp_path, capsys):
+    """solve_ivp calls the rhs tens of thousands of times and each call walks every branch of the reference:
+    180 breakpoints ran for more than 400 s; refused in one line that names rk4 (test above)."""
+    p = tmp_path / "pw180.toml"
+    p.write_text(_piecewise(180))
+    out = tmp_path / "out"
+    one_line(capsys, run_cli(["simulate", str(p), "--method", "solve_ivp", "--no-figures", "--out", str(out)]),
+             "method 'solve_ivp' evaluates the whole reference at each of its steps: 180 breakpoints, more than the "
+             "budget of 64")
+    assert not out.exists()
+
+
 def _obstacles(n: int) -> str:
     return "".join(f'\n[[obstacles]]\nkind = "point"\nat = [{100 + i}.0, 100.0]\n' for i in range(n))
 
@@ -538,6 +576,23 @@ TRACE_CLI = [
      "is not a scheduler address"),
     ("scheduler no port", lambda t: ["sweep", "fukao2000", "--samples", "2", "--scheduler", "tcp://127.0.0.1"],
      "is not a scheduler address"),
+    # a last name under 255 bytes that the staging (".<name>.nhcodegen-XXXXXXXX") or progress ("<name>.partial")
+    # folder beside it takes past the limit
+    ("simulate out 250", lambda t: ["simulate", "fukao2000", "--t-end", "1", "--no-figures", "--out", str(t / ("c" * 250))],
+     "is longer than 215 bytes (nhcodegen writes its staging and progress folders beside it"),
+    ("sweep out 250", lambda t: ["sweep", "fukao2000", "--samples", "8", "--out", str(t / ("b" * 250))],
+     "is longer than 215 bytes"),
+    ("plan out 250", lambda t: ["plan", "gnron_circle", "--no-figures", "--out", str(t / ("p" * 250))],
+     "is longer than 215 bytes"),
+    ("derive out 300", lambda t: ["derive", "-q", "unicycle", "--out", str(t / ("a" * 300))],
+     "derive --out: the name 'aaaa"),
+    ("derive out 250", lambda t: ["derive", "-q", "unicycle", "--out", str(t / ("d" * 250))], "is longer than 215 bytes"),
+    ("excitation candidates", lambda t: ["identify", "diffdrive", "--design-excitation", "--tau-max", "100", "--candidates",
+                                         "100000000", "--out", str(t / "x")], "--candidates 100000000: give 1 to 200"),
+    ("excitation candidates 0", lambda t: ["identify", "diffdrive", "--design-excitation", "--tau-max", "100",
+                                           "--candidates", "0", "--out", str(t / "x")], "--candidates 0: give 1 to 200"),
+    ("excitation t-end", lambda t: ["identify", "diffdrive", "--design-excitation", "--tau-max", "100", "--t-end", "-5",
+                                    "--out", str(t / "x")], "--t-end -5: the designed run must last more than 0"),
 ]
 
 
@@ -741,7 +796,11 @@ def test_a_truncated_cached_library_is_rebuilt(tmp_path):
 # ---------------------------------------------------------------------------------------------------
 
 SILENT = [
-    ("parameters 1e300", sub(BASE, "b = 0.75 ", "b = 1e300 "), "the true p1 is nan with these [robot_params]"),
+    ("parameters 1e300", sub(BASE, "b = 0.75 ", "b = 1e300 "),
+     "the true a2_hat = 6.67e+300, whose square (in V2, eq. 17) is inf"),
+    # p1 = 6.5e297 is finite, its square in V2 is not (metrics.json held Infinity and NaN, with a numpy warning)
+    ("a mass of 1e300", sub(BASE, "m_c = 30.0 ", "m_c = 1e300 "),
+     "the true p1 = 6.53e+297, whose square (in V2, eq. 17) is inf with these [robot_params] (the largest, 'm_c'"),
 ]
 
 
@@ -816,7 +875,7 @@ def test_a_bad_reference_is_named_with_its_time(tmp_path, capsys, backend, case,
 def test_the_catalogue_is_past_300():
     """This file's cases with the catalogue of issue 11 (tests/cli/test_bad_inputs.py, the bad models
     and bad values): past 300."""
-    here = (1 + len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
+    here = (4 + len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
             + len(BIG_PLANS) + 1 + 4 + len(TRACE_CLI) + len(SAMPLED) + len(DESCRIPTIONS) + 1 + len(CONFIG_TRACE)
             + len(API_IDS) + 2 + len(PLAN_SILENT) + 1 + 2 * len(VAGUE) + 2 + len(SILENT))
     assert here + 246 > 300, here

@@ -234,6 +234,20 @@ ERRORS = [
     ("bad_controller", uf.DIFF, ["--controllers", "kanayama,pid"], "no controller 'pid' in the library"),
     ("missing_file", None, [], "cannot read the URDF"),
     ("stale", uf.DIFF, ["--if-stale"], "--if-stale goes with derive/*.py"),
+    # issue 22, found by a hostile tester: the tree itself
+    ("duplicate_link", uf.robot(uf.CHASSIS, uf.link("chassis", uf.inertial(1.0, 0.1, 0.1, 0.1)), uf.wheel("right", -0.25),
+                                uf.wheel("left", 0.25)), [], "two <link>s are named 'chassis'"),
+    ("duplicate_joint", uf.DIFF.replace('"wheel_left_joint"', '"wheel_right_joint"'), [],
+     "two <joint>s are named 'wheel_right_joint'"),
+    ("missing_child", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25),
+                               uf.joint("ghost_joint", "fixed", "chassis", "nosuch_link")), [],
+     "joint 'ghost_joint' names child link 'nosuch_link', which the file does not define"),
+    ("two_parents", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25),
+                             uf.joint("again_joint", "fixed", "chassis", "wheel_right")), [],
+     "link 'wheel_right' is the child of two joints"),
+    ("loop", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25),
+                      uf.joint("back_joint", "fixed", "wheel_right", "chassis")), [], "the joints form a loop"),
+    ("bad_name", uf.DIFF, ["--name", "_x"], "--name '_x': a robot's name is a letter"),
 ]
 
 
@@ -247,6 +261,14 @@ def test_bad_files_get_one_line_and_nothing_written(case, text, extra, message, 
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("nhcodegen: error: ") and message in err, err
     assert not out.exists()
+
+
+def test_a_robot_name_that_is_not_an_identifier_is_made_one(tmp_path, capsys):
+    """<robot name="../../evil">: the module name keeps the letters (a leading '_' reached CasADi)."""
+    path = tmp_path / "x.urdf"
+    path.write_text(uf.DIFF.replace('name="fresh"', 'name="../../evil"', 1))
+    assert main(["derive", "-q", "--urdf", str(path), "--out", str(tmp_path / "gen")]) == 0
+    assert (tmp_path / "gen" / "evil" / "__init__.py").is_file()
 
 
 def test_a_radius_on_the_command_line_makes_a_wheel(tmp_path):

@@ -13,6 +13,7 @@ import sys
 import numpy as np
 import pytest
 
+from nhcodegen.cli import main
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.identification import identify, read_log
 from nhcodegen.runtime.loader import load
@@ -93,6 +94,24 @@ def test_a_log_that_does_not_turn_names_what_cannot_be_told_apart():
     fit = identify(m, log)
     assert fit["warning"] is not None and "cannot be told apart" in fit["warning"]
     assert "p3" in fit["warning"] and "\n" not in fit["warning"]
+
+
+def test_a_log_that_excites_nothing_writes_strict_json(tmp_path, capsys):
+    """No torque, no motion: rank 0; identified.json has null (not Infinity) for the stds and the
+    condition number, and the command still ends with its one warning."""
+    m = load("diffdrive", "python")
+    log, _ = plant_log(m, lambda t: np.zeros((len(t), 2)))
+    _write(tmp_path / "zero.csv", log)
+    assert main(["identify", "diffdrive", str(tmp_path / "zero.csv"), "--out", str(tmp_path / "id"),
+                 "--no-figures"]) == 0
+    assert "cannot be told apart" in capsys.readouterr().err
+
+    def no_constants(name):
+        raise AssertionError(f"{name} in identified.json")
+
+    d = json.loads((tmp_path / "id" / "identified.json").read_text(), parse_constant=no_constants)
+    assert d["rank"] == 0 and d["condition_number"] is None
+    assert all(v["std"] is None for v in d["p"].values())
 
 
 def _write(path, log):

@@ -275,11 +275,15 @@ def _check_true_parameters(mod, robot_params: dict, src: str) -> None:
     for fn, names in (("a_true", mod.A_NAMES), ("theta_true", mod.THETA_NAMES), ("p_true", mod.P_NAMES)):
         with np.errstate(all="ignore"):
             vals = np.asarray(getattr(mod, fn)(phys), dtype=float).ravel()
-        bad = np.flatnonzero(~np.isfinite(vals))
+        with np.errstate(all="ignore"):
+            squares = vals * vals  # V2 (eq. 17) sums the estimates' squared errors
+        bad = np.flatnonzero(~np.isfinite(vals) | ~np.isfinite(squares))
         if bad.size:
             big = max(robot_params, key=lambda k: abs(robot_params[k]))
-            raise ScenarioError(f"{where(src)}: the true {names[bad[0]]} is {vals[bad[0]]} with these [robot_params] "
-                                f"(the largest, '{big}' = {robot_params[big]:g}, overflows in its products)")
+            v = vals[bad[0]]
+            what = f"is {v}" if not np.isfinite(v) else f"= {v:.3g}, whose square (in V2, eq. 17) is {squares[bad[0]]}"
+            raise ScenarioError(f"{where(src)}: the true {names[bad[0]]} {what} with these [robot_params] (the "
+                                f"largest, '{big}' = {robot_params[big]:g}, overflows in its products)")
 
 
 def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: str) -> None:

@@ -204,6 +204,9 @@ def _rk4_python(ctx: RunContext) -> Samples:
     return X, ref_half[:: 2 * ctx.stride], None
 
 
+MAX_SOLVE_IVP_BREAKPOINTS = 64
+
+
 def _solve_ivp(ctx: RunContext) -> Samples:
     """scipy's DOP853 at rtol/atol, between the reference's breakpoints (it never steps over a kink)."""
     from scipy.integrate import solve_ivp
@@ -217,7 +220,12 @@ def _solve_ivp(ctx: RunContext) -> Samples:
         f = rhs_f(x, reference(t), params)
         return f if keep is None else f * keep
 
-    breaks = [b for b in getattr(reference, "breakpoints", ()) if 0 < b < t_end]
+    every = list(getattr(reference, "breakpoints", ()))
+    if len(every) > MAX_SOLVE_IVP_BREAKPOINTS:  # each rhs call walks every branch; each breakpoint restarts it
+        raise SimulationError(f"method 'solve_ivp' evaluates the whole reference at each of its steps: "
+                              f"{len(every)} breakpoints, more than the budget of {MAX_SOLVE_IVP_BREAKPOINTS}; use "
+                              "method 'rk4' (its reference is compiled or sampled once)")
+    breaks = [b for b in every if 0 < b < t_end]
     edges = [0.0, *breaks, t_end]
     out = np.empty((t_samples.size, len(ctx.x0)))
     x = np.array(ctx.x0, dtype=float)
