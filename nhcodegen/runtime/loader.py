@@ -15,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import importlib
 import itertools
+import math
 import os
 import sys
 from importlib import resources
@@ -157,6 +158,16 @@ def generated_dir(robot: str) -> Path:
 
 _P = ctypes.POINTER(ctypes.c_double)
 MAX_STEPS = 10**9  # the most RK4 steps one call of the C loops takes (simulate's own budget is lower)
+
+
+def _step(value, fname: str) -> float:
+    """``dt`` as a positive finite float, or InputError naming the argument of ``fname``."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InputError(f"{fname}: argument 'dt' must be a number, got {value!r}")
+    dt = float(value)
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"{fname}: argument 'dt' = {dt!r} must be a positive finite number (s)")
+    return dt
 
 
 def _count(value, name: str, fname: str, low: int = 0, high: int = MAX_STEPS) -> int:
@@ -347,6 +358,7 @@ class CModel:
         (<robot>_simulate_many); a robot's results are the same either way to about 1e-13."""
         nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
         n_steps = _count(n_steps, "n_steps", "simulate_many")
+        dt = _step(dt, "simulate_many")
         stride = _count(stride, "stride", "simulate_many", low=1)
         threads = _count(threads, "threads", "simulate_many", low=1, high=1024)
         x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
@@ -428,6 +440,7 @@ class CModel:
             return None
         nx, nr, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.OUTPUT_NAMES)
         n_steps = _count(n_steps, "n_steps", "simulate_ref")
+        dt = _step(dt, "simulate_ref")
         stride = _count(stride, "stride", "simulate_ref", low=1)
         x0 = _rows(x0, 1, nx, "simulate_ref", "x0").reshape(nx)
         params = _rows(params, 1, len(self.PARAM_NAMES), "simulate_ref", "params").reshape(-1)
@@ -472,6 +485,7 @@ class CModel:
         ``hold``: optional boolean mask of state entries kept at their initial value."""
         nx, nr = len(self.STATE_NAMES), len(self.REF_NAMES)
         n_steps = _count(n_steps, "n_steps", "simulate")
+        dt = _step(dt, "simulate")
         stride = _count(stride, "stride", "simulate", low=1)
         x0 = _rows(x0, 1, nx, "simulate", "x0").reshape(nx)
         ref = _rows(ref_samples, 2 * n_steps + 1, nr, "simulate", "ref_samples")
