@@ -6,6 +6,7 @@ import os
 import pickle
 import re
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -21,46 +22,100 @@ ROBOTS = [p.stem for p in DESCRIPTIONS if re.search(r"Robot(\.from_urdf)?\(", p.
 MODULES = sorted(p.parent.name for p in (ROOT / "generated").glob("*/derivation.json"))
 
 
-def _derive_every_module() -> dict:
+def _derive_robot(name: str) -> dict:
+    """pipeline.Result of every generated module of the robot derive/<name>.py (one per controller),
+    keyed by module name; one symbolic derivation shared by its controllers."""
     from nhcodegen.model.description import load_controllers, module_names
     from nhcodegen.pipeline import run
     from nhcodegen.symbolic.derivation import derive
 
-    out = {}
-    for name in ROBOTS:
-        robot, controllers, source = load_controllers(ROOT / "derive" / f"{name}.py")
-        D = derive(robot)
-        names = module_names(robot, controllers)
-        table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
-        for c, n in zip(controllers or [None], names, strict=True):
-            out[n] = run(robot, c, source, module=n, controllers=table, derivation=D)
-    return out
+    robot, controllers, source = load_controllers(ROOT / "derive" / f"{name}.py")
+    D = derive(robot)
+    names = module_names(robot, controllers)
+    table = {c.name: n for c, n in zip(controllers, names, strict=True)} if controllers else {}
+    return {n: run(robot, c, source, module=n, controllers=table, derivation=D)
+            for c, n in zip(controllers or [None], names, strict=True)}
+
+
+def _owners(module: str) -> list[str]:
+    """The robots that can own a generated module: its name is <robot> or <robot>_<controller>
+    (module_names), longest robot name first (diffdrive_offset is a robot, not diffdrive's controller)."""
+    return sorted((r for r in ROBOTS if module == r or module.startswith(r + "_")), key=len, reverse=True)
+
+
+class _Derived(Mapping):
+    """Module name -> pipeline.Result, derived by the test run robot by robot when first asked for.
+    ``results[m]`` derives only the robot that owns m; iterating it (or len) derives every robot, so
+    its keys are those the derivations give. Under pytest-xdist each robot is derived once per run:
+    the worker that takes the robot's lock derives it and pickles it into the run's shared folder,
+    the others load it. Asked for every robot, a worker first takes the robots whose lock is free and
+    waits on the others last, so two workers derive different robots side by side."""
+
+    def __init__(self, shared: Path | None):
+        self._shared = shared  # None: no xdist (or no flock): derive in this process only
+        self._robots: dict[str, dict] = {}
+
+    def _robot(self, name: str, block: bool = True) -> dict | None:
+        if name in self._robots:
+            return self._robots[name]
+        if self._shared is None:
+            self._robots[name] = _derive_robot(name)
+            return self._robots[name]
+        import fcntl
+
+        path = self._shared / f"derived_{name}.pickle"
+        with open(self._shared / f"derived_{name}.lock", "w") as lock:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | (0 if block else fcntl.LOCK_NB))
+            except BlockingIOError:  # another worker is deriving it
+                return None
+            if path.exists():
+                out = pickle.loads(path.read_bytes())
+            else:
+                out = _derive_robot(name)
+                tmp = path.with_suffix(".partial")
+                tmp.write_bytes(pickle.dumps(out))
+                tmp.replace(path)
+        self._robots[name] = out
+        return out
+
+    def _every_robot(self) -> dict:
+        if len(self._robots) < len(ROBOTS):
+            for name in ROBOTS:  # the free ones first, then wait for those another worker derives
+                self._robot(name, block=False)
+            for name in ROBOTS:
+                self._robot(name)
+        out: dict = {}
+        for name in ROBOTS:
+            out.update(self._robots[name])
+        return out
+
+    def __getitem__(self, module: str):
+        for name in _owners(module):
+            found = self._robot(name)
+            if module in found:
+                return found[module]
+        raise KeyError(module)
+
+    def __iter__(self):
+        return iter(self._every_robot())
+
+    def __len__(self) -> int:
+        return len(self._every_robot())
 
 
 @pytest.fixture(scope="session")
 def results(tmp_path_factory):
     """pipeline.Result of every generated module of every robot (one per controller), derived by the
-    test run (not read from generated/), keyed by module name. Under pytest-xdist the first worker
-    that needs it derives and pickles it into the run's shared temporary folder; the others wait on
-    the lock and load it (one derivation per run instead of one per worker)."""
-    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    test run (not read from generated/), keyed by module name, each robot when a test first needs one
+    of its modules (_Derived: one derivation per robot per run, shared by the xdist workers)."""
     try:
-        import fcntl
+        import fcntl  # noqa: F401
     except ImportError:  # no flock: each worker derives for itself
-        fcntl = None  # type: ignore[assignment]
-    if worker is None or fcntl is None:
-        return _derive_every_module()
-    shared = tmp_path_factory.getbasetemp().parent  # the same folder for every worker of this run
-    path = shared / "derived_results.pickle"
-    with open(shared / "derived_results.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if path.exists():
-            return pickle.loads(path.read_bytes())
-        out = _derive_every_module()
-        tmp = path.with_suffix(".partial")
-        tmp.write_bytes(pickle.dumps(out))
-        tmp.replace(path)
-        return out
+        return _Derived(None)
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        return _Derived(None)
+    return _Derived(tmp_path_factory.getbasetemp().parent)  # the same folder for every worker of this run
 
 
 @pytest.fixture(scope="session")
