@@ -209,15 +209,17 @@ SCENARIO = {"unicycle": "unicycle_circle", "diffdrive_kanayama": "kanayama_fukao
 
 def _rk4_V2(rhs, V2, x0, reference, params, t_end=4.0, dt=2e-3):
     x, t, out = np.array(x0, float), 0.0, []
+    r0 = reference(t)  # the reference at each step's start is the one at the end of the step before
     for _ in range(round(t_end / dt)):
-        r0, r1, r2 = reference(t), reference(t + dt / 2), reference(t + dt)
+        r1, r2 = reference(t + dt / 2), reference(t + dt)
         k1 = np.array(rhs(x, r0, params)).ravel()
         k2 = np.array(rhs(x + dt / 2 * k1, r1, params)).ravel()
         k3 = np.array(rhs(x + dt / 2 * k2, r1, params)).ravel()
         k4 = np.array(rhs(x + dt * k3, r2, params)).ravel()
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t += dt
-        out.append(float(V2(x, reference(t), params)))
+        t += dt  # the same float as t + dt above: r2 is the reference at the new t
+        out.append(float(V2(x, r2, params)))
+        r0 = r2
     return np.array(out)
 
 

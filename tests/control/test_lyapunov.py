@@ -31,15 +31,17 @@ def test_V2_non_increasing_while_projection_inactive():
 def _rk4_V2(rhs, V2, x0, params, t_end=4.0, dt=2e-3):
     ref = load_scenario("fukao2000").reference
     x, t, out = np.array(x0, float), 0.0, []
+    r0 = ref(t)  # the reference at each step's start is the one at the end of the step before
     for _ in range(int(t_end / dt)):
-        r0, r1, r2 = ref(t), ref(t + dt / 2), ref(t + dt)
+        r1, r2 = ref(t + dt / 2), ref(t + dt)
         k1 = np.array(rhs(x, r0, params)).ravel()
         k2 = np.array(rhs(x + dt / 2 * k1, r1, params)).ravel()
         k3 = np.array(rhs(x + dt / 2 * k2, r1, params)).ravel()
         k4 = np.array(rhs(x + dt * k3, r2, params)).ravel()
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t += dt
-        out.append(float(V2(x, ref(t), params)))
+        t += dt  # the same float as t + dt above: r2 is the reference at the new t
+        out.append(float(V2(x, r2, params)))
+        r0 = r2
     return np.array(out)
 
 
