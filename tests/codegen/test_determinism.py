@@ -13,10 +13,17 @@ from conftest import MODULES, ROOT
 from nhcodegen.symbolic.derivation import too_big
 
 
-def _derive(out, seed, names=()):
+def _start_derive(out, seed, names=()):
+    """`nhcodegen derive` under PYTHONHASHSEED=seed into ``out``, started (``_files`` waits for it)."""
     env = {**os.environ, "PYTHONHASHSEED": str(seed)}
-    subprocess.run([sys.executable, "-m", "nhcodegen.cli", "derive", *names, "-q", "--out", str(out)], cwd=ROOT,
-                   env=env, check=True, capture_output=True)
+    return subprocess.Popen([sys.executable, "-m", "nhcodegen.cli", "derive", *names, "-q", "--out", str(out)], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _files(proc, out):
+    stdout, stderr = proc.communicate()
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, proc.args, stdout, stderr)
     return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
 
 
@@ -41,8 +48,14 @@ def test_two_runs_with_different_hash_seeds_are_identical_and_match_committed(tm
     and two controllers (cart), a trailer and the plain potentials module (the other robots are compared
     with generated/ by test_this_run_derives_the_committed_files)."""
     names = ("cart", "tractor_trailer", "potentials")
-    a = _derive(tmp_path / "a", 0, names)
-    b = _derive(tmp_path / "b", 4242, names)
+    runs = [(_start_derive(tmp_path / d, seed, names), tmp_path / d) for d, seed in (("a", 0), ("b", 4242))]
+    try:  # the two runs side by side
+        a, b = (_files(*run) for run in runs)
+    finally:
+        for proc, _ in runs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     assert a.keys() == b.keys()
     assert [k for k in a if a[k] != b[k]] == []
     committed = _committed({k.split("/")[0] for k in a})
