@@ -71,6 +71,11 @@ def check_output(out) -> Path:
         raise OutputError(f"--out {out} is an existing file, not a folder")
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():
         raise OutputError(f"--out {out} is not empty and was not written by nhcodegen; choose a new or empty folder")
+    if out.is_dir() and (out / MARKER).is_file():
+        foreign = _foreign_files(out)
+        if foreign:
+            raise OutputError(f"--out {out} holds {foreign[0]!r}, which nhcodegen did not write ({len(foreign)} such "
+                              "file(s)); move them away: the next run replaces the folder whole")
     parent = out.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -84,6 +89,19 @@ def check_output(out) -> Path:
     except OSError as exc:
         raise OutputError(f"--out {out}: cannot write in {parent} ({exc.strerror or exc})") from None
     return out
+
+
+def _foreign_files(out: Path) -> list[str]:
+    """Files under ``out`` that its marker does not list (a marker written before the list: none)."""
+    try:
+        lines = (out / MARKER).read_text(errors="replace").splitlines()
+    except OSError:
+        return []
+    listed = {ln[len("file: "):] for ln in lines if ln.startswith("file: ")}
+    if not listed:
+        return []
+    here = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() or p.is_symlink())
+    return [h for h in here if h not in listed and h != MARKER and "__pycache__" not in h]
 
 
 @contextmanager
@@ -103,7 +121,9 @@ def install(folder, out) -> None:
     """Mark ``folder`` (beside ``out``, on the same file system) as nhcodegen's and put it in the place of
     ``out`` by renames; the previous ``out``, if any, is removed only once the new one is in place."""
     folder, out = Path(folder), Path(out)
-    (folder / MARKER).write_text("written by nhcodegen; the whole folder is replaced by the next run\n")
+    written = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() or p.is_symlink())
+    (folder / MARKER).write_text("written by nhcodegen; the whole folder is replaced by the next run\n"
+                                 + "".join(f"file: {w}\n" for w in written))
     folder.chmod(0o755)
     old = None
     if out.exists():

@@ -150,6 +150,21 @@ OUT_FOLDERS = [
 ]
 
 
+def test_simulate_does_not_delete_a_file_put_into_its_earlier_output(tmp_path, capsys):
+    """The output marker lists the files a run wrote; a file of one's own put there since is not deleted by
+    the next run into the same --out (derive's rule): refused in one line, everything kept."""
+    out = tmp_path / "o"
+    assert run_cli(["simulate", "fukao2000", "--t-end", "1", "--no-figures", "--out", str(out)]) == 0
+    capsys.readouterr()
+    (out / "notes.txt").write_text("mine")
+    before = snapshot(tmp_path)
+    one_line(capsys, run_cli(["simulate", "fukao2000", "--t-end", "1", "--no-figures", "--out", str(out)]),
+             "holds 'notes.txt', which nhcodegen did not write")
+    assert snapshot(tmp_path) == before
+    (out / "notes.txt").unlink()
+    assert run_cli(["simulate", "fukao2000", "--t-end", "1", "--no-figures", "--out", str(out)]) == 0
+
+
 @pytest.mark.parametrize("case, make, message", OUT_FOLDERS, ids=[c[0] for c in OUT_FOLDERS])
 def test_derive_does_not_delete_what_it_did_not_write(tmp_path, capsys, case, make, message):
     d, out = _derived_folder(tmp_path)
@@ -879,7 +894,7 @@ def test_a_bad_reference_is_named_with_its_time(tmp_path, capsys, backend, case,
 def test_the_catalogue_is_past_300():
     """This file's cases with the catalogue of issue 11 (tests/cli/test_bad_inputs.py, the bad models
     and bad values): past 300."""
-    here = (4 + len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
+    here = (5 + len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
             + len(BIG_PLANS) + 1 + 4 + len(TRACE_CLI) + len(SAMPLED) + len(DESCRIPTIONS) + 1 + len(CONFIG_TRACE)
             + len(API_IDS) + 2 + len(PLAN_SILENT) + 1 + 2 * len(VAGUE) + 2 + len(SILENT))
     assert here + 246 > 300, here
