@@ -55,3 +55,20 @@ def test_standalone_makefile(tmp_path):
     shutil.copytree(ROOT / "generated" / "diffdrive", d, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
     subprocess.run(["make", "-s"], cwd=d, check=True, capture_output=True)
     assert (d / "libdiffdrive.so").exists() and (d / "libdiffdrive.a").exists()
+
+
+@pytest.mark.parametrize("real, lanes", [("double", 8), ("float", 16)])
+def test_the_batch_library_has_16_float_lanes_and_builds_strict(real, lanes, tmp_path):
+    """<robot>_batch.c in either precision under the strict flags (float: no double promotion or
+    conversion), with 8 double lanes or 16 float lanes per instruction block (one AVX-512 register):
+    a program built from it reports its lane count (<robot>_batch_lanes)."""
+    d = ROOT / "generated" / "diffdrive"
+    probe = tmp_path / "lanes.c"
+    probe.write_text('#include <stdio.h>\n#include "diffdrive_batch.c"\n'
+                     'int main(void) { printf("%d\\n", diffdrive_batch_lanes()); return 0; }\n')
+    flags = ["-std=c99", "-D_DEFAULT_SOURCE", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-Wfloat-conversion"]
+    exe = tmp_path / "lanes"
+    proc = subprocess.run([CC, *flags, f"-DNHCODEGEN_REAL={real}", "-DNHC_SIMD_PRAGMAS", "-fopenmp-simd", "-O1",
+                           f"-I{d}", str(probe), "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.strip() == str(lanes)
