@@ -891,10 +891,23 @@ def test_a_bad_reference_is_named_with_its_time(tmp_path, capsys, backend, case,
     assert not out.exists()
 
 
+@pytest.mark.parametrize("backend", ["c", "python"])
+def test_a_step_too_long_for_the_gains_says_so(tmp_path, capsys, backend):
+    """k_d = 1e5 makes the closed loop too stiff for RK4 at 1 ms: the message says that the reference is
+    finite and names dt (a robot of 0.9 kg with the paper's gains did this, with only 'non-finite at t')."""
+    p = tmp_path / "stiff.toml"
+    p.write_text(sub(BASE, "k_d = 5.0 ", "k_d = 1e5 "))
+    out = tmp_path / "out"
+    one_line(capsys, run_cli(["simulate", str(p), "--backend", backend, "--t-end", "1", "--no-figures", "--out",
+                              str(out)]), "the reference is finite there: the closed loop diverged, or RK4's step dt = "
+                                          "0.001 s is too long for these gains and this robot's inertia")
+    assert not out.exists()
+
+
 def test_the_catalogue_is_past_300():
     """This file's cases with the catalogue of issue 11 (tests/cli/test_bad_inputs.py, the bad models
     and bad values): past 300."""
-    here = (5 + len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
+    here = (7 + len(CONFIG_PATHS) + 3 * len(BAD_NAMES) + len(OUT_FOLDERS) + 2 + 4 + len(C_IDS) + 2 + len(BIG) + len(BIG_CLI)
             + len(BIG_PLANS) + 1 + 4 + len(TRACE_CLI) + len(SAMPLED) + len(DESCRIPTIONS) + 1 + len(CONFIG_TRACE)
             + len(API_IDS) + 2 + len(PLAN_SILENT) + 1 + 2 * len(VAGUE) + 2 + len(SILENT))
     assert here + 246 > 300, here

@@ -351,9 +351,14 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         return _result(ctx, X, tuple(ctx.model.TAU_NAMES), U, np.zeros((ctx.t_samples.size, 0)), (), t0)
     try:
         X, R, Y = INTEGRATORS[ctx.method, ctx.backend](ctx)
-    except SimulationError:
+    except SimulationError as exc:
         blame_reference(sc.reference, tuple(ctx.model.REF_NAMES), ctx.dt, ctx.n_steps, f"scenario {sc.source}")
-        raise
+        if ctx.method != "rk4" or "non-finite" not in str(exc):
+            raise
+        # the reference is finite: the closed loop itself diverged, or RK4's step is too long for it
+        raise SimulationError(f"{exc}; the reference is finite there: the closed loop diverged, or RK4's step dt = "
+                              f"{ctx.dt:g} s is too long for these gains and this robot's inertia (try a smaller dt "
+                              "or smaller gains)") from None
     ctx.bar.close()
     if Y is None:
         with np.errstate(all="ignore"):
