@@ -129,6 +129,7 @@ def open_library(path: Path, build) -> ctypes.CDLL:
 
 
 _REPORTED: set[str] = set()
+_CHECKED: set[tuple] = set()
 
 
 def shipped_generated() -> Path:
@@ -142,6 +143,10 @@ def _report_shadowing(robot: str, mod: ModuleType) -> None:
     current folder that Python found first): it is imported and run in its place."""
     import warnings
 
+    key = (robot, getattr(mod, "__file__", None))
+    if key in _CHECKED:  # once per module file: simulate() asks for its module many times
+        return
+    _CHECKED.add(key)
     where = Path(getattr(mod, "__file__", "") or "").resolve().parent
     shipped = shipped_generated() / robot
     if robot in _REPORTED or where == shipped.resolve() or not (shipped / "__init__.py").is_file():

@@ -13,10 +13,16 @@ from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.simulation.scenario import where
 
 
-def shipped_scenarios() -> dict[str, Path]:
-    """The shipped scenario files, name -> path."""
+@lru_cache(maxsize=1)
+def _shipped() -> tuple[tuple[str, Path], ...]:
     folder = resources.files("nhcodegen") / "scenarios"
-    return {Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")}
+    return tuple(sorted((Path(str(p)).stem, Path(str(p))) for p in folder.iterdir() if str(p).endswith(".toml")))
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """The shipped scenario files, name -> path (the package's folder, listed once per process: every
+    simulate() call of a shipped name looks it up)."""
+    return dict(_shipped())
 
 
 def shipped_reference(name: str) -> Path:
