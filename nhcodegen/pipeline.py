@@ -30,6 +30,7 @@ from nhcodegen.spec.module_spec import ModuleSpec
 from nhcodegen.spec.to_casadi import casadi_function
 from nhcodegen.symbolic.derivation import Derivation, derive, expr_string, matrix_strings, to_dict, to_markdown
 from nhcodegen.symbolic.stages import Stages
+from nhcodegen.template_files import GENERATED_INIT
 
 __all__ = ["Result", "derive_all", "derive_file", "derive_urdf", "is_fresh", "load_controllers", "load_description",
            "render_all", "run", "write_atomic"]
@@ -174,8 +175,8 @@ def sealed(files: dict[str, str]) -> dict[str, str]:
         return files
     listed = "(" + ", ".join(f'"{n}"' for n in sorted(files)) + ("," if len(files) == 1 else "") + ")"
     files = {**files, "__init__.py": _FILES.sub(lambda _: f"FILES = {listed}", init, count=1)}
-    digest = contents_digest(files)
-    files["__init__.py"] = _CONTENTS.sub(f'CONTENTS = "{digest}"', files["__init__.py"], count=1)
+    value = contents_digest(files)
+    files["__init__.py"] = _CONTENTS.sub(f'CONTENTS = "{value}"', files["__init__.py"], count=1)
     return files
 
 
@@ -339,13 +340,7 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
         pairs = list(zip(controllers, names, strict=True)) if controllers else [(None, robot.name)]
         results = [run(robot, c, source, module=n, controllers=table, derivation=D,
                        backends=_prefixed(backends, k, c)) for k, (c, n) in enumerate(pairs)]
-    for res in results:
-        check_replaceable(Path(out_root) / res.spec.robot, res.files)
-    for res in results:
-        write_atomic(Path(out_root) / res.spec.robot, res.files)
-    init = Path(out_root) / "__init__.py"
-    if not init.exists():
-        init.write_text('"""Generated robots (make derive). Do not edit."""\n')
+    install_results(out_root, results)
     return results
 
 
@@ -374,12 +369,20 @@ def derive_urdf(path: Path, out_root: Path, *, name: str | None = None, unknown:
     pairs = list(zip(ctls, names, strict=True)) if ctls else [(None, robot.name)]
     results = [run(robot, c, source, module=n, controllers=table, derivation=D, backends=_prefixed(backends, k, c))
                for k, (c, n) in enumerate(pairs)]
+    install_results(out_root, results)
+    return results, notes
+
+
+def install_results(out_root: Path, results: list[Result]) -> None:
+    """Every module's folder checked as replaceable before any is written (check_replaceable: nothing of the
+    user's is deleted), then each written whole, and the package's __init__.py where there is none."""
+    for res in results:
+        check_replaceable(Path(out_root) / res.spec.robot, res.files)
     for res in results:
         write_atomic(Path(out_root) / res.spec.robot, res.files)
     init = Path(out_root) / "__init__.py"
     if not init.exists():
-        init.write_text('"""Generated robots (make derive). Do not edit."""\n')
-    return results, notes
+        init.write_text(GENERATED_INIT)
 
 
 def _prefixed(backends: Backends, k: int, controller) -> Backends:
@@ -411,17 +414,20 @@ def is_fresh(path: Path, out_root: Path) -> bool:
             return False  # the model lies elsewhere: only deriving can tell
         source = with_plant_model(source, model)
     want = inputs_digest(source)
-    m = _DIGEST.search(text)
-    if not m or m.group(1) != want or not _contents_intact(init.parent, text):
+    if not _module_fresh(init.parent, text, want):
         return False
     c = _CONTROLLERS.search(text)
     for module in re.findall(r'"[^"]+": "([^"]+)"', c.group(1)) if c else ():
         other = Path(out_root) / module / "__init__.py"
-        other_text = other.read_text() if other.is_file() else ""
-        om = _DIGEST.search(other_text)
-        if not om or om.group(1) != want or not _contents_intact(other.parent, other_text):
+        if not _module_fresh(other.parent, other.read_text() if other.is_file() else "", want):
             return False
     return True
+
+
+def _module_fresh(folder: Path, init_text: str, want: str) -> bool:
+    """A module folder carries the inputs digest ``want`` and every file derive wrote there, unedited."""
+    m = _DIGEST.search(init_text)
+    return m is not None and m.group(1) == want and _contents_intact(folder, init_text)
 
 
 def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None, if_stale: bool = False,

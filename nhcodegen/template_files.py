@@ -1,10 +1,14 @@
 """Where the jinja2 templates are (templates/<language>/), installed or in a checkout: read by the code
-generators (nhcodegen.codegen.templates) and hashed into the toolchain digest (nhcodegen.spec.digests)."""
+generators (nhcodegen.codegen.templates) and hashed into the toolchain digest (nhcodegen.spec.digests);
+and the one file derive writes outside a robot's folder, the package's __init__.py (GENERATED_INIT), which
+the loader recognises."""
 
 from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
+
+GENERATED_INIT = '"""Generated robots (make derive). Do not edit."""\n'
 
 
 def templates_dir() -> Path:

@@ -100,8 +100,12 @@ def _foreign_files(out: Path) -> list[str]:
     listed = {ln[len("file: "):] for ln in lines if ln.startswith("file: ")}
     if not listed:
         return []
-    here = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() or p.is_symlink())
-    return [h for h in here if h not in listed and h != MARKER and "__pycache__" not in h]
+    return [h for h in _files_under(out) if h not in listed and h != MARKER]
+
+
+def _files_under(folder: Path) -> list[str]:
+    """Every file (or link) under ``folder``, as sorted paths relative to it."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() or p.is_symlink())
 
 
 @contextmanager
@@ -121,9 +125,8 @@ def install(folder, out) -> None:
     """Mark ``folder`` (beside ``out``, on the same file system) as nhcodegen's and put it in the place of
     ``out`` by renames; the previous ``out``, if any, is removed only once the new one is in place."""
     folder, out = Path(folder), Path(out)
-    written = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() or p.is_symlink())
     (folder / MARKER).write_text("written by nhcodegen; the whole folder is replaced by the next run\n"
-                                 + "".join(f"file: {w}\n" for w in written))
+                                 + "".join(f"file: {w}\n" for w in _files_under(folder)))
     folder.chmod(0o755)
     old = None
     if out.exists():

@@ -127,8 +127,15 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
     )
 
 
-_SIGN_ASSUMPTIONS = {"positive": {"positive": True}, "nonnegative": {"nonnegative": True},
-                     "nonzero": {"nonzero": True}}
+def _sign_assumption(rule: str) -> dict[str, bool]:
+    """The sympy assumption a declared domain gives (none for an interval that straddles 0)."""
+    if rule in ("positive", "nonnegative", "nonzero"):
+        return {rule: True}
+    lo, hi = interval(rule)
+    for holds, word in ((lo > 0, "positive"), (lo >= 0, "nonnegative"), (hi < 0, "negative"), (hi <= 0, "nonpositive")):
+        if holds:
+            return {word: True}
+    return {}
 
 
 def _estimate_signs(D: Derivation, C: ControlDesign) -> dict[str, str]:
@@ -138,30 +145,18 @@ def _estimate_signs(D: Derivation, C: ControlDesign) -> dict[str, str]:
     positive terms, 1/r, ...). The projection of ``[adaptation] domain_bounds`` keeps each estimate there."""
     r, K = D.robot, C.controller
     subs = {}
-    for k, rule in r.domains.items():
-        sym = next((s for s in r.parameters if str(s) == k), None)
-        if sym is None:
-            continue
-        if rule in _SIGN_ASSUMPTIONS:
-            subs[sym] = sp.Symbol(k, real=True, **_SIGN_ASSUMPTIONS[rule])
-        elif isinstance(rule, str) and rule.startswith("["):
-            lo, hi = interval(rule)
-            if lo > 0:
-                subs[sym] = sp.Symbol(k, positive=True)
-            elif lo >= 0:
-                subs[sym] = sp.Symbol(k, nonnegative=True)
-            elif hi < 0:
-                subs[sym] = sp.Symbol(k, negative=True)
-            elif hi <= 0:
-                subs[sym] = sp.Symbol(k, nonpositive=True)
-    real = {s: sp.Symbol(str(s), real=True) for s in r.parameters if s not in subs}
+    for s in r.parameters:
+        assumption = _sign_assumption(str(r.domains[str(s)])) if str(s) in r.domains else {}
+        if assumption:
+            subs[s] = sp.Symbol(str(s), real=True, **assumption)
     truths = [*zip(K.a_hat, K.a, strict=True), *zip(C.theta_hat_flat, D.theta.values(), strict=True),
               *zip(C.p_hat, D.regressor.p, strict=True)]
     out = {}
     for name, value in truths:
-        e = sp.sympify(value).xreplace({**subs, **real})
-        if e.free_symbols - set(subs.values()):
+        value = sp.sympify(value)
+        if value.free_symbols - set(subs):
             continue  # a parameter without a declared sign decides nothing
+        e = value.xreplace(subs)
         for word in ("positive", "negative", "nonnegative", "nonpositive"):
             if getattr(e, f"is_{word}"):
                 out[str(name)] = word

@@ -26,12 +26,10 @@ import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError, SimulationError
 from nhcodegen.runtime.cbuild import BuildError, build_batch, build_extension, build_library
+from nhcodegen.template_files import GENERATED_INIT
 
 BACKENDS = ("python", "c")
 _CACHE: dict[tuple, object] = {}
-
-
-_SHIPPED_INIT = '"""Generated robots (make derive). Do not edit."""'
 
 
 def _check_package_origin() -> None:
@@ -55,7 +53,7 @@ def _check_package_origin() -> None:
         text = origin.read_text(errors="replace").strip()
     except OSError:
         text = None
-    if text not in ("", _SHIPPED_INIT):
+    if text not in ("", GENERATED_INIT.strip()):
         raise NhcodegenError(f"the package 'generated' that Python finds first is {origin.parent}, whose __init__.py "
                              f"nhcodegen did not write: it is not run (a generated/ folder in the current folder "
                              "comes before the shipped robots under `python -m`; run from another folder, use the "

@@ -121,13 +121,19 @@ def test_version_and_list(capsys):
     assert "fukao2000 " in out and "the paper's experiment" in out
 
 
-def test_derive_if_stale_judges_by_digest(tmp_path, capsys):
+def _derive_uni(tmp_path) -> tuple[Path, Path, str]:
+    """derive/unicycle.py renamed 'uni', in its own derive folder, derived once into tmp_path/gen."""
     d = tmp_path / "derive"
     d.mkdir()
     text = (Path(__file__).resolve().parents[2] / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
     (d / "uni.py").write_text(text)
     gen = tmp_path / "gen"
     assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q"]) == 0
+    return d, gen, text
+
+
+def test_derive_if_stale_judges_by_digest(tmp_path, capsys):
+    d, gen, text = _derive_uni(tmp_path)
     first = (gen / "uni" / "__init__.py").read_text()
     capsys.readouterr()
     assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q", "--if-stale"]) == 0
@@ -145,12 +151,7 @@ def test_derive_if_stale_judges_by_digest(tmp_path, capsys):
 def test_derive_if_stale_derives_again_a_folder_edited_by_hand(tmp_path, capsys, damage):
     """The digest of the description says nothing of the files' state: CONTENTS (a sha256 of the files
     derive wrote) does, so a hand-edited or incomplete folder is derived again and the edit is gone."""
-    d = tmp_path / "derive"
-    d.mkdir()
-    text = (Path(__file__).resolve().parents[2] / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
-    (d / "uni.py").write_text(text)
-    gen = tmp_path / "gen"
-    assert main(["derive", "--derive-dir", str(d), "--out", str(gen), "-q"]) == 0
+    d, gen, _ = _derive_uni(tmp_path)
     modules = sorted(p.parent.name for p in gen.glob("*/derivation.json"))
     before = {m: {p.name: p.read_text() for p in (gen / m).iterdir() if p.is_file()} for m in modules}
     capsys.readouterr()

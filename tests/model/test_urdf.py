@@ -271,6 +271,21 @@ def test_a_robot_name_that_is_not_an_identifier_is_made_one(tmp_path, capsys):
     assert (tmp_path / "gen" / "evil" / "__init__.py").is_file()
 
 
+def test_derive_urdf_does_not_delete_what_it_did_not_write(tmp_path, capsys):
+    """derive --urdf into a folder of its own earlier output holding a file of the user's: refused in one
+    line, everything kept (it replaced the folder whole, while derive of a description refused)."""
+    path = tmp_path / "fresh.urdf"
+    path.write_text(uf.DIFF)
+    out = tmp_path / "gen"
+    assert main(["derive", "-q", "--urdf", str(path), "--out", str(out)]) == 0
+    (out / "fresh" / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main(["derive", "-q", "--urdf", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds 'notes.txt', which nhcodegen did not write" in err, err
+    assert (out / "fresh" / "notes.txt").read_text() == "mine"
+
+
 def test_a_radius_on_the_command_line_makes_a_wheel(tmp_path):
     path = tmp_path / "meshes.urdf"
     path.write_text(uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, collision='<mesh filename="w.stl"/>'),

@@ -127,8 +127,6 @@ def _waypoints(spec: dict, mod, src: str):
     P = np.array([[number(c, f"reference.points[{i}]", where(src)) for c in p] for i, p in enumerate(pts)])
     lim = {k: number(spec.get(k, d), f"reference.{k}", where(src), positive=True)
            for k, d in (("v_max", 0.4), ("a_max", 0.2), ("a_lat_max", 0.3), ("smoothing", 0.03))}
-    if not np.isfinite(P).all():
-        raise ScenarioError(f"{where(src)}: key 'reference.points': every coordinate must be a finite number")
     length = float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum())
     needed = length / PATH_SPACING + 2 * len(P)
     if not needed <= MAX_PATH_POINTS:

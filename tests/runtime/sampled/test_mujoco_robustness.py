@@ -36,8 +36,9 @@ def test_one_newton_metre_on_mujoco_winds_up_without_anti_windup_and_holds_with_
         assert res.metrics["plant"] == "mujoco"
         assert all(0.1 < f < 0.9 for f in res.metrics["saturation"].values()), res.metrics["saturation"]
         assert np.abs(res.outputs[:, res.output_names.index("tau_r")]).max() <= 1.0
-    assert off.metrics["diverged"] is not None or max(off.metrics["estimates_max_abs"].values()) > 1e3
-    assert off.metrics["diverged"] is not None or np.abs(final(off)).max() > 0.3
+    assert off.metrics["diverged"] is None  # it winds up without blowing up (measured: estimates to 2e5)
+    assert max(off.metrics["estimates_max_abs"].values()) > 1e3
+    assert np.abs(final(off)).max() > 0.3
     assert on.metrics["completed"] and on.metrics["diverged"] is None
     assert max(on.metrics["estimates_max_abs"].values()) < 20
     assert np.abs(final(on)).max() < 0.02
