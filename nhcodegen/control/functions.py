@@ -13,6 +13,7 @@ import sympy as sp
 
 from nhcodegen.control.backstepping import ControlDesign
 from nhcodegen.domains import interval
+from nhcodegen.spec.angle_sums import share_angle_sums
 from nhcodegen.spec.digests import inputs_digest
 from nhcodegen.spec.module_spec import (
     Binding,
@@ -115,6 +116,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
         values["DESIGN_DEFAULTS"] = {public_name(k): v for k, v in K.gains.items()}
     if D.definitions:
         fns = [_with_definitions(D, f) for f in fns]
+    fns = [share_angle_sums(f) for f in fns]
     return ModuleSpec(
         closed_loop=ClosedLoop("closed_loop_rhs", "closed_loop_outputs", "params") if C is not None else None,
         robot=module or r.name,

@@ -1,0 +1,85 @@
+"""sin(a ± b) and cos(a ± b) from the sines and cosines of a and b that a function computes anyway.
+
+A tracking law evaluates cos(phi), sin(phi) (the kinematics), cos(phi_r), sin(phi_r) (the reference's
+kinematics) and cos(phi_r - phi), sin(phi_r - phi) (the heading error): three sine-cosine pairs.
+With the angle-sum identities
+
+    sin(a ± b) = sin(a) cos(b) ± cos(a) sin(b),    cos(a ± b) = cos(a) cos(b) ∓ sin(a) sin(b)
+
+the third pair costs four multiplications and two additions: about an eighth of the closed loop's
+time in the C loop (benchmarks/run.py, section 3). The rewrite is made only where the function
+already has both sin and cos of both angles, so it never adds a transcendental call on any backend.
+The identity is exact; in floating point its absolute error is a few units in the last place of 1
+whatever the angles' size, where sin(a - b) carries the rounding of a - b (larger for large angles).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import sympy as sp
+
+from nhcodegen.spec.module_spec import Binding, FunctionSpec, Solve, TotalDerivative
+
+
+def _expressions(f: FunctionSpec) -> list[sp.Basic]:
+    out: list[sp.Basic] = [f.output]
+    for b in f.bindings:
+        v = b.value
+        if isinstance(v, Solve):
+            out += [v.A, v.b]
+        elif isinstance(v, TotalDerivative):
+            out += [v.expr, v.rates]
+        else:
+            out.append(sp.Matrix(v))
+    return out
+
+
+def _signed(term: sp.Expr) -> tuple[int, sp.Expr]:
+    """term as (sign, angle): -x gives (-1, x), anything else (1, term)."""
+    if term.is_Mul and len(term.args) == 2 and term.args[0] == -1:
+        return -1, term.args[1]
+    return 1, term
+
+
+def angle_sum_rule(exprs: list[sp.Basic]) -> dict[sp.Expr, sp.Expr]:
+    """The replacements sin(±a ± b) -> products, for every two-term argument whose angles a and b both
+    have their sin and cos among the atoms of ``exprs``."""
+    atoms: set[sp.Expr] = set()
+    for e in exprs:
+        atoms |= e.atoms(sp.sin, sp.cos)
+    sines = {a.args[0] for a in atoms if a.func is sp.sin}
+    cosines = {a.args[0] for a in atoms if a.func is sp.cos}
+    full = sines & cosines  # the angles whose sine and cosine are both computed anyway
+    rule: dict[sp.Expr, sp.Expr] = {}
+    for atom in atoms:
+        arg = atom.args[0]
+        if not arg.is_Add or len(arg.args) != 2:
+            continue
+        (su, u), (sv, v) = (_signed(t) for t in arg.args)
+        if u not in full or v not in full or u == v:
+            continue
+        sin_u, cos_u, sin_v, cos_v = su * sp.sin(u), sp.cos(u), sv * sp.sin(v), sp.cos(v)
+        if atom.func is sp.sin:
+            rule[atom] = sin_u * cos_v + cos_u * sin_v
+        else:
+            rule[atom] = cos_u * cos_v - sin_u * sin_v
+    return rule
+
+
+def _replace(v, rule):
+    if isinstance(v, Solve):
+        return dataclasses.replace(v, A=v.A.xreplace(rule), b=v.b.xreplace(rule))
+    if isinstance(v, TotalDerivative):
+        return dataclasses.replace(v, expr=v.expr.xreplace(rule), rates=v.rates.xreplace(rule))
+    return v.xreplace(rule)
+
+
+def share_angle_sums(f: FunctionSpec) -> FunctionSpec:
+    """``f`` with sin/cos of a sum or difference of two angles written through the angles' own sin and
+    cos, where the function computes those anyway (angle_sum_rule); ``f`` itself when there is none."""
+    rule = angle_sum_rule(_expressions(f))
+    if not rule:
+        return f
+    bindings = tuple(Binding(b.symbols, _replace(b.value, rule)) for b in f.bindings)
+    return dataclasses.replace(f, output=f.output.xreplace(rule), bindings=bindings)
