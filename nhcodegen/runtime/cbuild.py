@@ -196,12 +196,15 @@ def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
     return _cached_build(lib, cc, flags, main, f"{robot} batch loops")
 
 
-def build_source(source: str, name: str, flags: tuple[str, ...] = ("-O2", "-std=c99", "-fPIC", "-shared")) -> Path:
-    """A shared library from C text (e.g. a reference compiled at run time), cached by a hash of the text."""
+def build_source(source: str, name: str, flags: tuple[str, ...] = ("-O2", "-std=c99", "-fPIC", "-shared"),
+                 tag: str = "") -> Path:
+    """A shared library from C text (e.g. a reference compiled at run time), cached by a hash of the text,
+    the flags, the compiler and ``tag`` (the machine, for a -march=native build: scalar_flags)."""
     cc = compiler()
     h = hashlib.sha256(source.encode())
     h.update(" ".join(flags).encode())
     h.update(cc.encode())
+    h.update(tag.encode())
     folder = cache_root() / f"{name}-{h.hexdigest()[:20]}"
     lib = folder / f"lib{name}.so"
     if lib.exists():

@@ -5,8 +5,8 @@ A reference given as expressions of t (ExpressionReference, the paper's among th
 (nhcodegen.codegen.cemit), specialised on every interval between the breakpoints of its piecewise
 parts: there each comparison of t with a constant is decided, so only the active branch is
 computed, exactly as the branchless expression would give it (exactly at a breakpoint the whole
-expression is evaluated). The library is compiled and cached by cbuild under a hash of its text
-and exports
+expression is evaluated). The library is built with the scalar library's flags (-O3 -march=native
+where the compiler takes it), cached by cbuild under a hash of its text and flags, and exports
 
     int nhc_ref(double t, double* out, void* ctx)          the callback of <robot>_simulate_ref
     void nhc_ref_half_steps(double t0, double dt, long n, double* out)   rows at t0 + (dt / 2) j, j = 0 .. 2 n
@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from nhcodegen.codegen.cemit import comparisons_with_input, decide_on_interval, emit, program, simplify
-from nhcodegen.runtime.cbuild import BuildError, build_source
+from nhcodegen.runtime.cbuild import BuildError, build_source, compiler, scalar_flags
 from nhcodegen.runtime.simulation.reference import ConstantReference, ExpressionReference
 
 _P = ctypes.POINTER(ctypes.c_double)
@@ -90,7 +90,8 @@ class CReference:
     def __init__(self, source: str, n_out: int) -> None:
         self.source = source
         self.n_out = n_out
-        self.path = build_source(source, "nhc_reference")
+        tag, flags = scalar_flags(compiler())  # the scalar library's flags: -O3 -march=native where it can
+        self.path = build_source(source, "nhc_reference", flags, tag)
         self._lib = ctypes.CDLL(str(self.path))
         self._eval = self._lib.nhc_ref
         self._eval.restype = ctypes.c_int

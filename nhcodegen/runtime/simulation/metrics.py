@@ -21,9 +21,10 @@ def _segment(t, e, names, lo, hi, closed=False):
     if i1 <= i0:
         return None
     seg = e[i0:i1]
+    rms, max_abs = np.sqrt(np.mean(seg * seg, axis=0)), np.max(np.abs(seg), axis=0)
     return {
-        "rms": {n: float(np.sqrt(np.mean(seg[:, i] ** 2))) for i, n in enumerate(names)},
-        "max_abs": {n: float(np.max(np.abs(seg[:, i]))) for i, n in enumerate(names)},
+        "rms": {n: float(rms[i]) for i, n in enumerate(names)},
+        "max_abs": {n: float(max_abs[i]) for i, n in enumerate(names)},
     }
 
 

@@ -5,6 +5,7 @@ how to report the run. Read from TOML by nhcodegen.runtime.simulation.scenario_s
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -45,6 +46,8 @@ class Scenario:
     sensors: SensorSettings = field(default_factory=SensorSettings)
     robust: RobustSettings = field(default_factory=RobustSettings)
     plant: dict | None = None
+    # the generated module, found once per Scenario (a run asks for it some twenty times)
+    _module: Any = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.module_name:
@@ -52,7 +55,9 @@ class Scenario:
 
     def module(self):
         """The generated module this scenario runs."""
-        return generated_module(self.module_name)
+        if self._module is None or sys.modules.get(f"generated.{self.module_name}") is not self._module:
+            self._module = generated_module(self.module_name)
+        return self._module
 
     @property
     def closed_loop(self) -> bool:
