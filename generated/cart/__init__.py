@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 3e0ba7b98653c248
+Model inputs digest: 96d3f91b97eeff1a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart"
-DIGEST = "3e0ba7b98653c248"
+DIGEST = "96d3f91b97eeff1a"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart.c", "cart.h", "cart.pc.in", "cart_batch.c", "cart_casadi.json", "cart_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "60c790b86ff670e6"
+CONTENTS = "af7f746f5d28fdae"
 
 ROBOT_NAME = "cart"
 
@@ -204,18 +204,18 @@ OPERATION_COUNTS = {
     "plant_rhs": 77,
     "errors": 11,
     "nu_c": 27,
-    "nu_c_dot": 54,
+    "nu_c_dot": 67,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 126,
+    "tau": 142,
     "theta_hat_dot": 0,
-    "p_hat_dot": 110,
+    "p_hat_dot": 126,
     "S_hat": 9,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 229,
-    "closed_loop_outputs": 224,
+    "closed_loop_rhs": 245,
+    "closed_loop_outputs": 241,
     "V2": 113,
 }
 
@@ -1380,24 +1380,30 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v_r_dot, w_r_dot = u_r_dot
     r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = design
     v2 = _m.cos(phi)
-    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v5 = _m.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _m.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v18 = _m.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v31 = phi - phi_r
-    v32 = _m.cos(v31)
-    v37 = phi_dot - w_r
-    v40 = (v32 * v_r_dot) - (v_r * ((_m.sin(v31)) * v37))
-    v65 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 *
-        v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v38 = v5 * w_r
+    v42 = v18 * w_r
+    v47 = (
+        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) +
+        (v2 * v42))))
     )
-    o0 = (((v30 + v40) - v65) / r_wheel_joint)
-    o1 = (((v30 + v65) + v40) / r_wheel_joint)
+    v77 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
+        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
+        (v12 * v26)))))
+    )
+    v78 = b_wheel_joint * v77
+    o0 = (((v30 + v47) - v78) / r_wheel_joint)
+    o1 = (((v30 + v78) + v47) / r_wheel_joint)
     return [o0, o1]
 
 
@@ -1421,24 +1427,30 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     K2 = design[:, 3]
     K3 = design[:, 4]
     v2 = _np.cos(phi)
-    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v5 = _np.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _np.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v18 = _np.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v31 = phi - phi_r
-    v32 = _np.cos(v31)
-    v37 = phi_dot - w_r
-    v40 = (v32 * v_r_dot) - (v_r * ((_np.sin(v31)) * v37))
-    v65 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 *
-        v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v38 = v5 * w_r
+    v42 = v18 * w_r
+    v47 = (
+        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) +
+        (v2 * v42))))
     )
-    o0 = (((v30 + v40) - v65) / r_wheel_joint)
-    o1 = (((v30 + v65) + v40) / r_wheel_joint)
+    v77 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
+        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
+        (v12 * v26)))))
+    )
+    v78 = b_wheel_joint * v77
+    o0 = (((v30 + v47) - v78) / r_wheel_joint)
+    o1 = (((v30 + v78) + v47) / r_wheel_joint)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1480,25 +1492,30 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = _u8(design)
             v2 = _m.cos(phi)
-            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v5 = _m.cos(phi_r)
+            v8 = (v_r * v5) - x_dot
             v12 = x_r - x
             v13 = _m.sin(phi)
             v15 = v13 * phi_dot
-            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v18 = _m.sin(phi_r)
+            v21 = (v_r * v18) - y_dot
             v25 = y_r - y
             v26 = v2 * phi_dot
             v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v31 = phi - phi_r
-            v32 = _m.cos(v31)
-            v37 = phi_dot - w_r
-            v40 = (v32 * v_r_dot) - (v_r * ((_m.sin(v31)) * v37))
-            v65 = (
-                b_wheel_joint * ((w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2
-                * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 *
-                v26))))))
+            v38 = v5 * w_r
+            v42 = v18 * w_r
+            v47 = (
+                (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 *
+                v15) + (v2 * v42))))
             )
-            o0 = (((v30 + v40) - v65) / r_wheel_joint)
-            o1 = (((v30 + v65) + v40) / r_wheel_joint)
+            v77 = (
+                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) +
+                ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 *
+                v15)) - ((v13 * v8) + (v12 * v26)))))
+            )
+            v78 = b_wheel_joint * v77
+            o0 = (((v30 + v47) - v78) / r_wheel_joint)
+            o1 = (((v30 + v78) + v47) / r_wheel_joint)
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -1683,50 +1700,53 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v_r_dot, w_r_dot = u_r_dot
     r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = design
     v2 = _m.cos(phi)
-    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v5 = _m.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _m.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v18 = _m.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v31 = phi - phi_r
-    v32 = _m.cos(v31)
-    v35 = _m.sin(v31)
-    v37 = phi_dot - w_r
-    v40 = (v32 * v_r_dot) - (v_r * (v35 * v37))
-    v50 = (v25 * v2) - (v12 * v13)
-    v54 = K2 * v_r
-    v65 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v32 * v37))) + ((v50 * (K2 * v_r_dot)) + (v54 * (((v2 *
-        v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v33 = (v2 * v5) + (v13 * v18)
+    v38 = v5 * w_r
+    v42 = v18 * w_r
+    v47 = (v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42))))
+    v63 = (v25 * v2) - (v12 * v13)
+    v67 = K2 * v_r
+    v77 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((v63 * (K2 *
+        v_r_dot)) + (v67 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
     )
-    v68 = ((v30 + v40) - v65) / r_wheel_joint
-    v72 = r_wheel_joint * r_wheel_joint
-    v74 = b_wheel_joint * b_wheel_joint
-    v75 = (v68 * v72) / v74
-    v78 = ((v30 + v65) + v40) / r_wheel_joint
-    v80 = (v78 * v72) / v74
-    v89 = K1 * ((v12 * v2) + (v25 * v13))
-    v90 = v_r * v32
-    v96 = b_wheel_joint * ((w_r - (K3 * v35)) + (v54 * v50))
-    v98 = ((v89 + v90) - v96) / r_wheel_joint
-    v106 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-    v111 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-    v121 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-    v125 = ((v89 + v96) + v90) / r_wheel_joint
-    v131 = (
-        (((((((v68 * p1_hat) + (p2_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint - v98))) -
-        v106) - v111) + (((v68 * p3_hat) * v72) / b_wheel_joint)) + v121) + ((((v125 * p4_hat) *
-        phi_dot) * v72) / b_wheel_joint)
+    v78 = b_wheel_joint * v77
+    v81 = ((v30 + v47) - v78) / r_wheel_joint
+    v85 = r_wheel_joint * r_wheel_joint
+    v87 = b_wheel_joint * b_wheel_joint
+    v88 = (v81 * v85) / v87
+    v91 = ((v30 + v78) + v47) / r_wheel_joint
+    v93 = (v91 * v85) / v87
+    v102 = K1 * ((v12 * v2) + (v25 * v13))
+    v103 = v_r * v33
+    v107 = (v5 * v13) - (v2 * v18)
+    v112 = b_wheel_joint * ((w_r - (K3 * v107)) + (v67 * v63))
+    v114 = ((v102 + v103) - v112) / r_wheel_joint
+    v122 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
+    v127 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
+    v137 = (r_wheel_joint * v107) / ((2.0 * K2) * b_wheel_joint)
+    v141 = ((v102 + v112) + v103) / r_wheel_joint
+    v147 = (
+        (((((((v81 * p1_hat) + (p2_hat * (v88 - v93))) - (k_d * (nu_wheel_left_joint - v114))) -
+        v122) - v127) + (((v81 * p3_hat) * v85) / b_wheel_joint)) + v137) + ((((v141 * p4_hat) *
+        phi_dot) * v85) / b_wheel_joint)
     )
-    v152 = (
-        (((((((v78 * p1_hat) + (p2_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint - v125))) -
-        v106) - v111) - (((v78 * p3_hat) * v72) / b_wheel_joint)) - v121) - ((((v98 * p4_hat) *
-        phi_dot) * v72) / b_wheel_joint)
+    v168 = (
+        (((((((v91 * p1_hat) + (p2_hat * (v93 - v88))) - (k_d * (nu_wheel_right_joint - v141))) -
+        v122) - v127) - (((v91 * p3_hat) * v85) / b_wheel_joint)) - v137) - ((((v114 * p4_hat) *
+        phi_dot) * v85) / b_wheel_joint)
     )
-    return [v131, v152]
+    return [v147, v168]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1756,50 +1776,53 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     K3 = design[:, 4]
     k_d = design[:, 5]
     v2 = _np.cos(phi)
-    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v5 = _np.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _np.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v18 = _np.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v31 = phi - phi_r
-    v32 = _np.cos(v31)
-    v35 = _np.sin(v31)
-    v37 = phi_dot - w_r
-    v40 = (v32 * v_r_dot) - (v_r * (v35 * v37))
-    v50 = (v25 * v2) - (v12 * v13)
-    v54 = K2 * v_r
-    v65 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v32 * v37))) + ((v50 * (K2 * v_r_dot)) + (v54 * (((v2 *
-        v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v33 = (v2 * v5) + (v13 * v18)
+    v38 = v5 * w_r
+    v42 = v18 * w_r
+    v47 = (v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42))))
+    v63 = (v25 * v2) - (v12 * v13)
+    v67 = K2 * v_r
+    v77 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((v63 * (K2 *
+        v_r_dot)) + (v67 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
     )
-    v68 = ((v30 + v40) - v65) / r_wheel_joint
-    v72 = r_wheel_joint * r_wheel_joint
-    v74 = b_wheel_joint * b_wheel_joint
-    v75 = (v68 * v72) / v74
-    v78 = ((v30 + v65) + v40) / r_wheel_joint
-    v80 = (v78 * v72) / v74
-    v89 = K1 * ((v12 * v2) + (v25 * v13))
-    v90 = v_r * v32
-    v96 = b_wheel_joint * ((w_r - (K3 * v35)) + (v54 * v50))
-    v98 = ((v89 + v90) - v96) / r_wheel_joint
-    v106 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-    v111 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-    v121 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-    v125 = ((v89 + v96) + v90) / r_wheel_joint
-    v131 = (
-        (((((((v68 * p1_hat) + (p2_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint - v98))) -
-        v106) - v111) + (((v68 * p3_hat) * v72) / b_wheel_joint)) + v121) + ((((v125 * p4_hat) *
-        phi_dot) * v72) / b_wheel_joint)
+    v78 = b_wheel_joint * v77
+    v81 = ((v30 + v47) - v78) / r_wheel_joint
+    v85 = r_wheel_joint * r_wheel_joint
+    v87 = b_wheel_joint * b_wheel_joint
+    v88 = (v81 * v85) / v87
+    v91 = ((v30 + v78) + v47) / r_wheel_joint
+    v93 = (v91 * v85) / v87
+    v102 = K1 * ((v12 * v2) + (v25 * v13))
+    v103 = v_r * v33
+    v107 = (v5 * v13) - (v2 * v18)
+    v112 = b_wheel_joint * ((w_r - (K3 * v107)) + (v67 * v63))
+    v114 = ((v102 + v103) - v112) / r_wheel_joint
+    v122 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
+    v127 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
+    v137 = (r_wheel_joint * v107) / ((2.0 * K2) * b_wheel_joint)
+    v141 = ((v102 + v112) + v103) / r_wheel_joint
+    v147 = (
+        (((((((v81 * p1_hat) + (p2_hat * (v88 - v93))) - (k_d * (nu_wheel_left_joint - v114))) -
+        v122) - v127) + (((v81 * p3_hat) * v85) / b_wheel_joint)) + v137) + ((((v141 * p4_hat) *
+        phi_dot) * v85) / b_wheel_joint)
     )
-    v152 = (
-        (((((((v78 * p1_hat) + (p2_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint - v125))) -
-        v106) - v111) - (((v78 * p3_hat) * v72) / b_wheel_joint)) - v121) - ((((v98 * p4_hat) *
-        phi_dot) * v72) / b_wheel_joint)
+    v168 = (
+        (((((((v91 * p1_hat) + (p2_hat * (v93 - v88))) - (k_d * (nu_wheel_right_joint - v141))) -
+        v122) - v127) - (((v91 * p3_hat) * v85) / b_wheel_joint)) - v137) - ((((v114 * p4_hat) *
+        phi_dot) * v85) / b_wheel_joint)
     )
-    return _stack([v131, v152], q.shape[0])
+    return _stack([v147, v168], q.shape[0])
 
 
 
@@ -1848,51 +1871,57 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = _u8(design)
             v2 = _m.cos(phi)
-            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v5 = _m.cos(phi_r)
+            v8 = (v_r * v5) - x_dot
             v12 = x_r - x
             v13 = _m.sin(phi)
             v15 = v13 * phi_dot
-            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v18 = _m.sin(phi_r)
+            v21 = (v_r * v18) - y_dot
             v25 = y_r - y
             v26 = v2 * phi_dot
             v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v31 = phi - phi_r
-            v32 = _m.cos(v31)
-            v35 = _m.sin(v31)
-            v37 = phi_dot - w_r
-            v40 = (v32 * v_r_dot) - (v_r * (v35 * v37))
-            v50 = (v25 * v2) - (v12 * v13)
-            v54 = K2 * v_r
-            v65 = (
-                b_wheel_joint * ((w_r_dot - (K3 * (v32 * v37))) + ((v50 * (K2 * v_r_dot)) + (v54 *
-                (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+            v33 = (v2 * v5) + (v13 * v18)
+            v38 = v5 * w_r
+            v42 = v18 * w_r
+            v47 = (
+                (v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42))))
             )
-            v68 = ((v30 + v40) - v65) / r_wheel_joint
-            v72 = r_wheel_joint * r_wheel_joint
-            v74 = b_wheel_joint * b_wheel_joint
-            v75 = (v68 * v72) / v74
-            v78 = ((v30 + v65) + v40) / r_wheel_joint
-            v80 = (v78 * v72) / v74
-            v89 = K1 * ((v12 * v2) + (v25 * v13))
-            v90 = v_r * v32
-            v96 = b_wheel_joint * ((w_r - (K3 * v35)) + (v54 * v50))
-            v98 = ((v89 + v90) - v96) / r_wheel_joint
-            v106 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-            v111 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-            v121 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-            v125 = ((v89 + v96) + v90) / r_wheel_joint
-            v131 = (
-                (((((((v68 * p1_hat) + (p2_hat * (v75 - v80))) - (k_d * (nu_wheel_left_joint -
-                v98))) - v106) - v111) + (((v68 * p3_hat) * v72) / b_wheel_joint)) + v121) +
-                ((((v125 * p4_hat) * phi_dot) * v72) / b_wheel_joint)
+            v63 = (v25 * v2) - (v12 * v13)
+            v67 = K2 * v_r
+            v77 = (
+                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((v63
+                * (K2 * v_r_dot)) + (v67 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 *
+                v26)))))
             )
-            v152 = (
-                (((((((v78 * p1_hat) + (p2_hat * (v80 - v75))) - (k_d * (nu_wheel_right_joint -
-                v125))) - v106) - v111) - (((v78 * p3_hat) * v72) / b_wheel_joint)) - v121) -
-                ((((v98 * p4_hat) * phi_dot) * v72) / b_wheel_joint)
+            v78 = b_wheel_joint * v77
+            v81 = ((v30 + v47) - v78) / r_wheel_joint
+            v85 = r_wheel_joint * r_wheel_joint
+            v87 = b_wheel_joint * b_wheel_joint
+            v88 = (v81 * v85) / v87
+            v91 = ((v30 + v78) + v47) / r_wheel_joint
+            v93 = (v91 * v85) / v87
+            v102 = K1 * ((v12 * v2) + (v25 * v13))
+            v103 = v_r * v33
+            v107 = (v5 * v13) - (v2 * v18)
+            v112 = b_wheel_joint * ((w_r - (K3 * v107)) + (v67 * v63))
+            v114 = ((v102 + v103) - v112) / r_wheel_joint
+            v122 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
+            v127 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
+            v137 = (r_wheel_joint * v107) / ((2.0 * K2) * b_wheel_joint)
+            v141 = ((v102 + v112) + v103) / r_wheel_joint
+            v147 = (
+                (((((((v81 * p1_hat) + (p2_hat * (v88 - v93))) - (k_d * (nu_wheel_left_joint -
+                v114))) - v122) - v127) + (((v81 * p3_hat) * v85) / b_wheel_joint)) + v137) +
+                ((((v141 * p4_hat) * phi_dot) * v85) / b_wheel_joint)
+            )
+            v168 = (
+                (((((((v91 * p1_hat) + (p2_hat * (v93 - v88))) - (k_d * (nu_wheel_right_joint -
+                v141))) - v122) - v127) - (((v91 * p3_hat) * v85) / b_wheel_joint)) - v137) -
+                ((((v114 * p4_hat) * phi_dot) * v85) / b_wheel_joint)
             )
             _out = _np.empty(2)
-            _pi2(_out, 0, v131, v152)
+            _pi2(_out, 0, v147, v168)
             return _out
     except _RETRY:
         pass
@@ -1999,46 +2028,48 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v_r_dot, w_r_dot = u_r_dot
     r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma, _ = design
     v3 = _m.cos(phi)
-    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v6 = _m.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _m.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v19 = _m.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
     v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v32 = phi - phi_r
-    v33 = _m.cos(v32)
-    v36 = _m.sin(v32)
-    v38 = phi_dot - w_r
-    v41 = (v33 * v_r_dot) - (v_r * (v36 * v38))
-    v51 = (v26 * v3) - (v13 * v14)
-    v55 = K2 * v_r
-    v66 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v33 * v38))) + ((v51 * (K2 * v_r_dot)) + (v55 * (((v3 *
-        v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))
+    v34 = (v3 * v6) + (v14 * v19)
+    v39 = v6 * w_r
+    v43 = v19 * w_r
+    v48 = (v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))
+    v64 = (v26 * v3) - (v13 * v14)
+    v68 = K2 * v_r
+    v78 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v64 * (K2 *
+        v_r_dot)) + (v68 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
     )
-    v69 = ((v31 + v41) - v66) / r_wheel_joint
-    v70 = gamma * v69
-    v75 = K1 * ((v13 * v3) + (v26 * v14))
-    v76 = v_r * v33
-    v82 = b_wheel_joint * ((w_r - (K3 * v36)) + (v55 * v51))
-    v84 = ((v75 + v76) - v82) / r_wheel_joint
-    v85 = nu_wheel_left_joint - v84
-    v89 = ((v31 + v66) + v41) / r_wheel_joint
-    v90 = gamma * v89
-    v94 = ((v75 + v82) + v76) / r_wheel_joint
-    v95 = nu_wheel_right_joint - v94
-    o0 = (-((v70 * v85) + (v90 * v95)))
-    v101 = r_wheel_joint * r_wheel_joint
-    v103 = b_wheel_joint * b_wheel_joint
-    v104 = (v69 * v101) / v103
-    v106 = (v89 * v101) / v103
-    o1 = (-(((gamma * v85) * (v104 - v106)) + ((gamma * v95) * (v106 - v104))))
-    o2 = ((((v90 * v101) * v95) / b_wheel_joint) - (((v70 * v101) * v85) / b_wheel_joint))
+    v79 = b_wheel_joint * v78
+    v82 = ((v31 + v48) - v79) / r_wheel_joint
+    v83 = gamma * v82
+    v88 = K1 * ((v13 * v3) + (v26 * v14))
+    v89 = v_r * v34
+    v98 = b_wheel_joint * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v68 * v64))
+    v100 = ((v88 + v89) - v98) / r_wheel_joint
+    v101 = nu_wheel_left_joint - v100
+    v105 = ((v31 + v79) + v48) / r_wheel_joint
+    v106 = gamma * v105
+    v110 = ((v88 + v98) + v89) / r_wheel_joint
+    v111 = nu_wheel_right_joint - v110
+    o0 = (-((v83 * v101) + (v106 * v111)))
+    v117 = r_wheel_joint * r_wheel_joint
+    v119 = b_wheel_joint * b_wheel_joint
+    v120 = (v82 * v117) / v119
+    v122 = (v105 * v117) / v119
+    o1 = (-(((gamma * v101) * (v120 - v122)) + ((gamma * v111) * (v122 - v120))))
+    o2 = ((((v106 * v117) * v111) / b_wheel_joint) - (((v83 * v117) * v101) / b_wheel_joint))
     o3 = (
-        (((((gamma * v84) * phi_dot) * v101) * v95) / b_wheel_joint) - (((((gamma * v94) * phi_dot)
-        * v101) * v85) / b_wheel_joint)
+        (((((gamma * v100) * phi_dot) * v117) * v111) / b_wheel_joint) - (((((gamma * v110) *
+        phi_dot) * v117) * v101) / b_wheel_joint)
     )
     return [o0, o1, o2, o3]
 
@@ -2066,46 +2097,48 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     K3 = design[:, 4]
     gamma = design[:, 6]
     v3 = _np.cos(phi)
-    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v6 = _np.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _np.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v19 = _np.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
     v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v32 = phi - phi_r
-    v33 = _np.cos(v32)
-    v36 = _np.sin(v32)
-    v38 = phi_dot - w_r
-    v41 = (v33 * v_r_dot) - (v_r * (v36 * v38))
-    v51 = (v26 * v3) - (v13 * v14)
-    v55 = K2 * v_r
-    v66 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v33 * v38))) + ((v51 * (K2 * v_r_dot)) + (v55 * (((v3 *
-        v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))
+    v34 = (v3 * v6) + (v14 * v19)
+    v39 = v6 * w_r
+    v43 = v19 * w_r
+    v48 = (v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))
+    v64 = (v26 * v3) - (v13 * v14)
+    v68 = K2 * v_r
+    v78 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v64 * (K2 *
+        v_r_dot)) + (v68 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
     )
-    v69 = ((v31 + v41) - v66) / r_wheel_joint
-    v70 = gamma * v69
-    v75 = K1 * ((v13 * v3) + (v26 * v14))
-    v76 = v_r * v33
-    v82 = b_wheel_joint * ((w_r - (K3 * v36)) + (v55 * v51))
-    v84 = ((v75 + v76) - v82) / r_wheel_joint
-    v85 = nu_wheel_left_joint - v84
-    v89 = ((v31 + v66) + v41) / r_wheel_joint
-    v90 = gamma * v89
-    v94 = ((v75 + v82) + v76) / r_wheel_joint
-    v95 = nu_wheel_right_joint - v94
-    o0 = (-((v70 * v85) + (v90 * v95)))
-    v101 = r_wheel_joint * r_wheel_joint
-    v103 = b_wheel_joint * b_wheel_joint
-    v104 = (v69 * v101) / v103
-    v106 = (v89 * v101) / v103
-    o1 = (-(((gamma * v85) * (v104 - v106)) + ((gamma * v95) * (v106 - v104))))
-    o2 = ((((v90 * v101) * v95) / b_wheel_joint) - (((v70 * v101) * v85) / b_wheel_joint))
+    v79 = b_wheel_joint * v78
+    v82 = ((v31 + v48) - v79) / r_wheel_joint
+    v83 = gamma * v82
+    v88 = K1 * ((v13 * v3) + (v26 * v14))
+    v89 = v_r * v34
+    v98 = b_wheel_joint * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v68 * v64))
+    v100 = ((v88 + v89) - v98) / r_wheel_joint
+    v101 = nu_wheel_left_joint - v100
+    v105 = ((v31 + v79) + v48) / r_wheel_joint
+    v106 = gamma * v105
+    v110 = ((v88 + v98) + v89) / r_wheel_joint
+    v111 = nu_wheel_right_joint - v110
+    o0 = (-((v83 * v101) + (v106 * v111)))
+    v117 = r_wheel_joint * r_wheel_joint
+    v119 = b_wheel_joint * b_wheel_joint
+    v120 = (v82 * v117) / v119
+    v122 = (v105 * v117) / v119
+    o1 = (-(((gamma * v101) * (v120 - v122)) + ((gamma * v111) * (v122 - v120))))
+    o2 = ((((v106 * v117) * v111) / b_wheel_joint) - (((v83 * v117) * v101) / b_wheel_joint))
     o3 = (
-        (((((gamma * v84) * phi_dot) * v101) * v95) / b_wheel_joint) - (((((gamma * v94) * phi_dot)
-        * v101) * v85) / b_wheel_joint)
+        (((((gamma * v100) * phi_dot) * v117) * v111) / b_wheel_joint) - (((((gamma * v110) *
+        phi_dot) * v117) * v101) / b_wheel_joint)
     )
     return _stack([o0, o1, o2, o3], q.shape[0])
 
@@ -2151,46 +2184,53 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma, _ = _u8(design)
             v3 = _m.cos(phi)
-            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v6 = _m.cos(phi_r)
+            v9 = (v_r * v6) - x_dot
             v13 = x_r - x
             v14 = _m.sin(phi)
             v16 = v14 * phi_dot
-            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v19 = _m.sin(phi_r)
+            v22 = (v_r * v19) - y_dot
             v26 = y_r - y
             v27 = v3 * phi_dot
             v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-            v32 = phi - phi_r
-            v33 = _m.cos(v32)
-            v36 = _m.sin(v32)
-            v38 = phi_dot - w_r
-            v41 = (v33 * v_r_dot) - (v_r * (v36 * v38))
-            v51 = (v26 * v3) - (v13 * v14)
-            v55 = K2 * v_r
-            v66 = (
-                b_wheel_joint * ((w_r_dot - (K3 * (v33 * v38))) + ((v51 * (K2 * v_r_dot)) + (v55 *
-                (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))
+            v34 = (v3 * v6) + (v14 * v19)
+            v39 = v6 * w_r
+            v43 = v19 * w_r
+            v48 = (
+                (v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))
             )
-            v69 = ((v31 + v41) - v66) / r_wheel_joint
-            v70 = gamma * v69
-            v75 = K1 * ((v13 * v3) + (v26 * v14))
-            v76 = v_r * v33
-            v82 = b_wheel_joint * ((w_r - (K3 * v36)) + (v55 * v51))
-            v84 = ((v75 + v76) - v82) / r_wheel_joint
-            v85 = nu_wheel_left_joint - v84
-            v89 = ((v31 + v66) + v41) / r_wheel_joint
-            v90 = gamma * v89
-            v94 = ((v75 + v82) + v76) / r_wheel_joint
-            v95 = nu_wheel_right_joint - v94
-            o0 = (-((v70 * v85) + (v90 * v95)))
-            v101 = r_wheel_joint * r_wheel_joint
-            v103 = b_wheel_joint * b_wheel_joint
-            v104 = (v69 * v101) / v103
-            v106 = (v89 * v101) / v103
-            o1 = (-(((gamma * v85) * (v104 - v106)) + ((gamma * v95) * (v106 - v104))))
-            o2 = ((((v90 * v101) * v95) / b_wheel_joint) - (((v70 * v101) * v85) / b_wheel_joint))
+            v64 = (v26 * v3) - (v13 * v14)
+            v68 = K2 * v_r
+            v78 = (
+                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v64
+                * (K2 * v_r_dot)) + (v68 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
+                v27)))))
+            )
+            v79 = b_wheel_joint * v78
+            v82 = ((v31 + v48) - v79) / r_wheel_joint
+            v83 = gamma * v82
+            v88 = K1 * ((v13 * v3) + (v26 * v14))
+            v89 = v_r * v34
+            v98 = b_wheel_joint * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v68 * v64))
+            v100 = ((v88 + v89) - v98) / r_wheel_joint
+            v101 = nu_wheel_left_joint - v100
+            v105 = ((v31 + v79) + v48) / r_wheel_joint
+            v106 = gamma * v105
+            v110 = ((v88 + v98) + v89) / r_wheel_joint
+            v111 = nu_wheel_right_joint - v110
+            o0 = (-((v83 * v101) + (v106 * v111)))
+            v117 = r_wheel_joint * r_wheel_joint
+            v119 = b_wheel_joint * b_wheel_joint
+            v120 = (v82 * v117) / v119
+            v122 = (v105 * v117) / v119
+            o1 = (-(((gamma * v101) * (v120 - v122)) + ((gamma * v111) * (v122 - v120))))
+            o2 = (
+                (((v106 * v117) * v111) / b_wheel_joint) - (((v83 * v117) * v101) / b_wheel_joint)
+            )
             o3 = (
-                (((((gamma * v84) * phi_dot) * v101) * v95) / b_wheel_joint) - (((((gamma * v94) *
-                phi_dot) * v101) * v85) / b_wheel_joint)
+                (((((gamma * v100) * phi_dot) * v117) * v111) / b_wheel_joint) - (((((gamma * v110)
+                * phi_dot) * v117) * v101) / b_wheel_joint)
             )
             _out = _np.empty(4)
             _pi4(_out, 0, o0, o1, o2, o3)
@@ -2600,58 +2640,60 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v11 = _m.sin(phi)
     v14 = (v2 * v11) + (v7 * v11)
     v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = phi - phi_r
-    v27 = _m.sin(v26)
-    v34 = x_r - x_
-    v38 = y_r - y
-    v41 = K1 * ((v34 * v4) + (v38 * v11))
-    v49 = K2 * v_r
-    v52 = (v38 * v4) - (v34 * v11)
-    v54 = (w_r + (h3 * v27)) + (v49 * v52)
-    v57 = _m.cos(v26)
-    v58 = v_r * v57
-    v60 = h5 * ((v41 + (h4 * v54)) + v58)
-    v61 = nu_wheel_left_joint - v60
-    v65 = v_r * (_m.cos(phi_r))
-    v66 = v65 - v9
-    v68 = v11 * v20
-    v72 = v_r * (_m.sin(phi_r))
-    v73 = v72 - v14
-    v75 = v4 * v20
-    v79 = K1 * (((v4 * v66) - (v34 * v68)) + ((v11 * v73) + (v38 * v75)))
-    v81 = v20 - w_r
-    v97 = (
-        (w_r_dot + (h3 * (v57 * v81))) + ((v52 * (K2 * v_r_dot)) + (v49 * (((v4 * v73) - (v38 *
-        v68)) - ((v11 * v66) + (v34 * v75)))))
+    v26 = _m.cos(phi_r)
+    v28 = _m.sin(phi_r)
+    v30 = (v26 * v11) - (v4 * v28)
+    v37 = x_r - x_
+    v41 = y_r - y
+    v44 = K1 * ((v37 * v4) + (v41 * v11))
+    v52 = K2 * v_r
+    v55 = (v41 * v4) - (v37 * v11)
+    v57 = (w_r + (h3 * v30)) + (v52 * v55)
+    v62 = (v4 * v26) + (v11 * v28)
+    v63 = v_r * v62
+    v65 = h5 * ((v44 + (h4 * v57)) + v63)
+    v66 = nu_wheel_left_joint - v65
+    v69 = v_r * v26
+    v70 = v69 - v9
+    v72 = v11 * v20
+    v75 = v_r * v28
+    v76 = v75 - v14
+    v78 = v4 * v20
+    v82 = K1 * (((v4 * v70) - (v37 * v72)) + ((v11 * v76) + (v41 * v78)))
+    v85 = v28 * w_r
+    v88 = v26 * w_r
+    v107 = (
+        (w_r_dot + (h3 * (((v26 * v78) - (v11 * v85)) - ((v4 * v88) - (v28 * v72))))) + ((v55 * (K2
+        * v_r_dot)) + (v52 * (((v4 * v76) - (v41 * v72)) - ((v11 * v70) + (v37 * v78)))))
     )
-    v103 = (v57 * v_r_dot) - (v_r * (v27 * v81))
-    v105 = h5 * ((v79 + (h4 * v97)) + v103)
-    v117 = h5 * ((v79 + (b_wheel_joint * v97)) + v103)
-    v119 = (h6 * v105) + (h7 * v117)
-    v130 = (h9 * (x_ - x_r)) * v4
-    v134 = (h9 * (y - y_r)) * v11
-    v139 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
-    v148 = (
-        ((((((((h11 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p2_hat * v119)) + ((h10 * v105) *
-        p3_hat)) + v130) + v134) + (((h10 * v139) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
+    v119 = (v62 * v_r_dot) + (v_r * (((v28 * v78) + (v11 * v88)) - ((v26 * v72) + (v4 * v85))))
+    v121 = h5 * ((v82 + (h4 * v107)) + v119)
+    v133 = h5 * ((v82 + (b_wheel_joint * v107)) + v119)
+    v135 = (h6 * v121) + (h7 * v133)
+    v146 = (h9 * (x_ - x_r)) * v4
+    v150 = (h9 * (y - y_r)) * v11
+    v155 = h5 * ((v44 + (b_wheel_joint * v57)) + v63)
+    v164 = (
+        ((((((((h11 * v30) + (h8 * v66)) + (v121 * p1_hat)) + (p2_hat * v135)) + ((h10 * v121) *
+        p3_hat)) + v146) + v150) + (((h10 * v155) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
         * v20)
     )
-    v150 = v148 * h20
-    v154 = nu_wheel_right_joint - v139
-    v161 = (h6 * v117) + (h7 * v105)
-    v177 = (
-        ((((((((h13 * v27) + (h8 * v154)) + (v117 * p1_hat)) + (p2_hat * v161)) + ((h12 * v117) *
-        p3_hat)) + v130) + v134) + (((h12 * v60) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
+    v166 = v164 * h20
+    v170 = nu_wheel_right_joint - v155
+    v177 = (h6 * v133) + (h7 * v121)
+    v193 = (
+        ((((((((h13 * v30) + (h8 * v170)) + (v133 * p1_hat)) + (p2_hat * v177)) + ((h12 * v133) *
+        p3_hat)) + v146) + v150) + (((h12 * v65) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
         v20)
     )
-    v182 = ((v177 - (h19 * v150)) * h21) * h21
-    o5 = ((v150 - (h19 * v182)) * h20)
-    o10 = (((h16 * v105) * v61) + ((h16 * v117) * v154))
-    o11 = (((h16 * v61) * v119) + ((h16 * v154) * v161))
-    o12 = (((h17 * v117) * v154) + ((h18 * v105) * v61))
-    o13 = ((((h17 * v60) * v20) * v154) + (((h18 * v139) * v20) * v61))
+    v198 = ((v193 - (h19 * v166)) * h21) * h21
+    o5 = ((v166 - (h19 * v198)) * h20)
+    o10 = (((h16 * v121) * v66) + ((h16 * v133) * v170))
+    o11 = (((h16 * v66) * v135) + ((h16 * v170) * v177))
+    o12 = (((h17 * v133) * v170) + ((h18 * v121) * v66))
+    o13 = ((((h17 * v65) * v20) * v170) + (((h18 * v155) * v20) * v66))
     return [
-        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v182, v65, v72, w_r, o10, o11,
+        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v198, v69, v75, w_r, o10, o11,
         o12, o13
     ]
 
@@ -2775,58 +2817,60 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v11 = _np.sin(phi)
     v14 = (v2 * v11) + (v7 * v11)
     v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = phi - phi_r
-    v27 = _np.sin(v26)
-    v34 = x_r - x_
-    v38 = y_r - y
-    v41 = K1 * ((v34 * v4) + (v38 * v11))
-    v49 = K2 * v_r
-    v52 = (v38 * v4) - (v34 * v11)
-    v54 = (w_r + (h3 * v27)) + (v49 * v52)
-    v57 = _np.cos(v26)
-    v58 = v_r * v57
-    v60 = h5 * ((v41 + (h4 * v54)) + v58)
-    v61 = nu_wheel_left_joint - v60
-    v65 = v_r * (_np.cos(phi_r))
-    v66 = v65 - v9
-    v68 = v11 * v20
-    v72 = v_r * (_np.sin(phi_r))
-    v73 = v72 - v14
-    v75 = v4 * v20
-    v79 = K1 * (((v4 * v66) - (v34 * v68)) + ((v11 * v73) + (v38 * v75)))
-    v81 = v20 - w_r
-    v97 = (
-        (w_r_dot + (h3 * (v57 * v81))) + ((v52 * (K2 * v_r_dot)) + (v49 * (((v4 * v73) - (v38 *
-        v68)) - ((v11 * v66) + (v34 * v75)))))
+    v26 = _np.cos(phi_r)
+    v28 = _np.sin(phi_r)
+    v30 = (v26 * v11) - (v4 * v28)
+    v37 = x_r - x_
+    v41 = y_r - y
+    v44 = K1 * ((v37 * v4) + (v41 * v11))
+    v52 = K2 * v_r
+    v55 = (v41 * v4) - (v37 * v11)
+    v57 = (w_r + (h3 * v30)) + (v52 * v55)
+    v62 = (v4 * v26) + (v11 * v28)
+    v63 = v_r * v62
+    v65 = h5 * ((v44 + (h4 * v57)) + v63)
+    v66 = nu_wheel_left_joint - v65
+    v69 = v_r * v26
+    v70 = v69 - v9
+    v72 = v11 * v20
+    v75 = v_r * v28
+    v76 = v75 - v14
+    v78 = v4 * v20
+    v82 = K1 * (((v4 * v70) - (v37 * v72)) + ((v11 * v76) + (v41 * v78)))
+    v85 = v28 * w_r
+    v88 = v26 * w_r
+    v107 = (
+        (w_r_dot + (h3 * (((v26 * v78) - (v11 * v85)) - ((v4 * v88) - (v28 * v72))))) + ((v55 * (K2
+        * v_r_dot)) + (v52 * (((v4 * v76) - (v41 * v72)) - ((v11 * v70) + (v37 * v78)))))
     )
-    v103 = (v57 * v_r_dot) - (v_r * (v27 * v81))
-    v105 = h5 * ((v79 + (h4 * v97)) + v103)
-    v117 = h5 * ((v79 + (b_wheel_joint * v97)) + v103)
-    v119 = (h6 * v105) + (h7 * v117)
-    v130 = (h9 * (x_ - x_r)) * v4
-    v134 = (h9 * (y - y_r)) * v11
-    v139 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
-    v148 = (
-        ((((((((h11 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p2_hat * v119)) + ((h10 * v105) *
-        p3_hat)) + v130) + v134) + (((h10 * v139) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
+    v119 = (v62 * v_r_dot) + (v_r * (((v28 * v78) + (v11 * v88)) - ((v26 * v72) + (v4 * v85))))
+    v121 = h5 * ((v82 + (h4 * v107)) + v119)
+    v133 = h5 * ((v82 + (b_wheel_joint * v107)) + v119)
+    v135 = (h6 * v121) + (h7 * v133)
+    v146 = (h9 * (x_ - x_r)) * v4
+    v150 = (h9 * (y - y_r)) * v11
+    v155 = h5 * ((v44 + (b_wheel_joint * v57)) + v63)
+    v164 = (
+        ((((((((h11 * v30) + (h8 * v66)) + (v121 * p1_hat)) + (p2_hat * v135)) + ((h10 * v121) *
+        p3_hat)) + v146) + v150) + (((h10 * v155) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
         * v20)
     )
-    v150 = v148 * h20
-    v154 = nu_wheel_right_joint - v139
-    v161 = (h6 * v117) + (h7 * v105)
-    v177 = (
-        ((((((((h13 * v27) + (h8 * v154)) + (v117 * p1_hat)) + (p2_hat * v161)) + ((h12 * v117) *
-        p3_hat)) + v130) + v134) + (((h12 * v60) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
+    v166 = v164 * h20
+    v170 = nu_wheel_right_joint - v155
+    v177 = (h6 * v133) + (h7 * v121)
+    v193 = (
+        ((((((((h13 * v30) + (h8 * v170)) + (v133 * p1_hat)) + (p2_hat * v177)) + ((h12 * v133) *
+        p3_hat)) + v146) + v150) + (((h12 * v65) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
         v20)
     )
-    v182 = ((v177 - (h19 * v150)) * h21) * h21
-    o5 = ((v150 - (h19 * v182)) * h20)
-    o10 = (((h16 * v105) * v61) + ((h16 * v117) * v154))
-    o11 = (((h16 * v61) * v119) + ((h16 * v154) * v161))
-    o12 = (((h17 * v117) * v154) + ((h18 * v105) * v61))
-    o13 = ((((h17 * v60) * v20) * v154) + (((h18 * v139) * v20) * v61))
+    v198 = ((v193 - (h19 * v166)) * h21) * h21
+    o5 = ((v166 - (h19 * v198)) * h20)
+    o10 = (((h16 * v121) * v66) + ((h16 * v133) * v170))
+    o11 = (((h16 * v66) * v135) + ((h16 * v170) * v177))
+    o12 = (((h17 * v133) * v170) + ((h18 * v121) * v66))
+    o13 = ((((h17 * v65) * v20) * v170) + (((h18 * v155) * v20) * v66))
     return (
-        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v182, v65, v72, w_r,
+        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v198, v69, v75, w_r,
         o10, o11, o12, o13], x.shape[0])
     )
 
@@ -2886,60 +2930,65 @@ def closed_loop_rhs(x, ref, params):
             v11 = _m.sin(phi)
             v14 = (v2 * v11) + (v7 * v11)
             v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-            v26 = phi - phi_r
-            v27 = _m.sin(v26)
-            v34 = x_r - x_
-            v38 = y_r - y
-            v41 = K1 * ((v34 * v4) + (v38 * v11))
-            v49 = K2 * v_r
-            v52 = (v38 * v4) - (v34 * v11)
-            v54 = (w_r + (h3 * v27)) + (v49 * v52)
-            v57 = _m.cos(v26)
-            v58 = v_r * v57
-            v60 = h5 * ((v41 + (h4 * v54)) + v58)
-            v61 = nu_wheel_left_joint - v60
-            v65 = v_r * (_m.cos(phi_r))
-            v66 = v65 - v9
-            v68 = v11 * v20
-            v72 = v_r * (_m.sin(phi_r))
-            v73 = v72 - v14
-            v75 = v4 * v20
-            v79 = K1 * (((v4 * v66) - (v34 * v68)) + ((v11 * v73) + (v38 * v75)))
-            v81 = v20 - w_r
-            v97 = (
-                (w_r_dot + (h3 * (v57 * v81))) + ((v52 * (K2 * v_r_dot)) + (v49 * (((v4 * v73) -
-                (v38 * v68)) - ((v11 * v66) + (v34 * v75)))))
+            v26 = _m.cos(phi_r)
+            v28 = _m.sin(phi_r)
+            v30 = (v26 * v11) - (v4 * v28)
+            v37 = x_r - x_
+            v41 = y_r - y
+            v44 = K1 * ((v37 * v4) + (v41 * v11))
+            v52 = K2 * v_r
+            v55 = (v41 * v4) - (v37 * v11)
+            v57 = (w_r + (h3 * v30)) + (v52 * v55)
+            v62 = (v4 * v26) + (v11 * v28)
+            v63 = v_r * v62
+            v65 = h5 * ((v44 + (h4 * v57)) + v63)
+            v66 = nu_wheel_left_joint - v65
+            v69 = v_r * v26
+            v70 = v69 - v9
+            v72 = v11 * v20
+            v75 = v_r * v28
+            v76 = v75 - v14
+            v78 = v4 * v20
+            v82 = K1 * (((v4 * v70) - (v37 * v72)) + ((v11 * v76) + (v41 * v78)))
+            v85 = v28 * w_r
+            v88 = v26 * w_r
+            v107 = (
+                (w_r_dot + (h3 * (((v26 * v78) - (v11 * v85)) - ((v4 * v88) - (v28 * v72))))) +
+                ((v55 * (K2 * v_r_dot)) + (v52 * (((v4 * v76) - (v41 * v72)) - ((v11 * v70) + (v37 *
+                v78)))))
             )
-            v103 = (v57 * v_r_dot) - (v_r * (v27 * v81))
-            v105 = h5 * ((v79 + (h4 * v97)) + v103)
-            v117 = h5 * ((v79 + (b_wheel_joint * v97)) + v103)
-            v119 = (h6 * v105) + (h7 * v117)
-            v130 = (h9 * (x_ - x_r)) * v4
-            v134 = (h9 * (y - y_r)) * v11
-            v139 = h5 * ((v41 + (b_wheel_joint * v54)) + v58)
-            v148 = (
-                ((((((((h11 * v27) + (h8 * v61)) + (v105 * p1_hat)) + (p2_hat * v119)) + ((h10 *
-                v105) * p3_hat)) + v130) + v134) + (((h10 * v139) * p4_hat) * v20)) + ((h14 *
+            v119 = (
+                (v62 * v_r_dot) + (v_r * (((v28 * v78) + (v11 * v88)) - ((v26 * v72) + (v4 * v85))))
+            )
+            v121 = h5 * ((v82 + (h4 * v107)) + v119)
+            v133 = h5 * ((v82 + (b_wheel_joint * v107)) + v119)
+            v135 = (h6 * v121) + (h7 * v133)
+            v146 = (h9 * (x_ - x_r)) * v4
+            v150 = (h9 * (y - y_r)) * v11
+            v155 = h5 * ((v44 + (b_wheel_joint * v57)) + v63)
+            v164 = (
+                ((((((((h11 * v30) + (h8 * v66)) + (v121 * p1_hat)) + (p2_hat * v135)) + ((h10 *
+                v121) * p3_hat)) + v146) + v150) + (((h10 * v155) * p4_hat) * v20)) + ((h14 *
                 nu_wheel_right_joint) * v20)
             )
-            v150 = v148 * h20
-            v154 = nu_wheel_right_joint - v139
-            v161 = (h6 * v117) + (h7 * v105)
-            v177 = (
-                ((((((((h13 * v27) + (h8 * v154)) + (v117 * p1_hat)) + (p2_hat * v161)) + ((h12 *
-                v117) * p3_hat)) + v130) + v134) + (((h12 * v60) * p4_hat) * v20)) + ((h15 *
+            v166 = v164 * h20
+            v170 = nu_wheel_right_joint - v155
+            v177 = (h6 * v133) + (h7 * v121)
+            v193 = (
+                ((((((((h13 * v30) + (h8 * v170)) + (v133 * p1_hat)) + (p2_hat * v177)) + ((h12 *
+                v133) * p3_hat)) + v146) + v150) + (((h12 * v65) * p4_hat) * v20)) + ((h15 *
                 nu_wheel_left_joint) * v20)
             )
-            v182 = ((v177 - (h19 * v150)) * h21) * h21
-            o5 = ((v150 - (h19 * v182)) * h20)
-            o10 = (((h16 * v105) * v61) + ((h16 * v117) * v154))
-            o11 = (((h16 * v61) * v119) + ((h16 * v154) * v161))
-            o12 = (((h17 * v117) * v154) + ((h18 * v105) * v61))
-            o13 = ((((h17 * v60) * v20) * v154) + (((h18 * v139) * v20) * v61))
+            v198 = ((v193 - (h19 * v166)) * h21) * h21
+            o5 = ((v166 - (h19 * v198)) * h20)
+            o10 = (((h16 * v121) * v66) + ((h16 * v133) * v170))
+            o11 = (((h16 * v66) * v135) + ((h16 * v170) * v177))
+            o12 = (((h17 * v133) * v170) + ((h18 * v121) * v66))
+            o13 = ((((h17 * v65) * v20) * v170) + (((h18 * v155) * v20) * v66))
             _out = _np.empty(14)
             _pi14(
-                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v182, v65,
-                v72, w_r, o10, o11, o12, o13
+                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v198, v69,
+                v75, w_r, o10, o11, o12, o13
             )
             return _out
     except _RETRY:
@@ -2987,80 +3036,85 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
     v21 = K1 * v11
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v25 = v_r * v24
-    v30 = _m.sin(v23)
-    v34 = K2 * v_r
-    v37 = b_wheel_joint * ((w_r - (K3 * v30)) + (v34 * v15))
-    v40 = ((v21 + v25) - v37) / r_wheel_joint
-    v44 = ((v21 + v37) + v25) / r_wheel_joint
-    v50 = nu_wheel_left_joint * r_wheel_joint
-    v54 = nu_wheel_right_joint * r_wheel_joint
-    v58 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v50 * v4)) + (0.5 * (v54 * v4)))
-    v60 = 2.0 * b_wheel_joint
-    v63 = (v54 / v60) - (v50 / v60)
-    v64 = v9 * v63
-    v74 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v50 * v9)) + (0.5 * (v54 * v9)))
-    v76 = v4 * v63
-    v80 = K1 * (((v4 * v58) - (v2 * v64)) + ((v9 * v74) + (v8 * v76)))
-    v83 = v63 - w_r
-    v86 = (v24 * v_r_dot) - (v_r * (v30 * v83))
-    v104 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v24 * v83))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4 *
-        v74) - (v8 * v64)) - ((v9 * v58) + (v2 * v76))))))
+    v23 = _m.cos(phi_r)
+    v24 = v4 * v23
+    v25 = _m.sin(phi_r)
+    v26 = v9 * v25
+    v27 = v24 + v26
+    v28 = v_r * v27
+    v35 = (v23 * v9) - (v4 * v25)
+    v39 = K2 * v_r
+    v42 = b_wheel_joint * ((w_r - (K3 * v35)) + (v39 * v15))
+    v45 = ((v21 + v28) - v42) / r_wheel_joint
+    v49 = ((v21 + v42) + v28) / r_wheel_joint
+    v54 = nu_wheel_left_joint * r_wheel_joint
+    v58 = nu_wheel_right_joint * r_wheel_joint
+    v62 = (v_r * v23) - ((0.5 * (v54 * v4)) + (0.5 * (v58 * v4)))
+    v64 = 2.0 * b_wheel_joint
+    v67 = (v58 / v64) - (v54 / v64)
+    v68 = v9 * v67
+    v77 = (v_r * v25) - ((0.5 * (v54 * v9)) + (0.5 * (v58 * v9)))
+    v79 = v4 * v67
+    v83 = K1 * (((v4 * v62) - (v2 * v68)) + ((v9 * v77) + (v8 * v79)))
+    v87 = v23 * w_r
+    v91 = v25 * w_r
+    v96 = (v27 * v_r_dot) + (v_r * (((v25 * v79) + (v9 * v87)) - ((v23 * v68) + (v4 * v91))))
+    v119 = (
+        (w_r_dot - (K3 * (((v23 * v79) - (v9 * v91)) - ((v4 * v87) - (v25 * v68))))) + ((v15 * (K2 *
+        v_r_dot)) + (v39 * (((v4 * v77) - (v8 * v68)) - ((v9 * v62) + (v2 * v79)))))
     )
-    v106 = ((v80 + v86) - v104) / r_wheel_joint
-    v110 = r_wheel_joint * r_wheel_joint
-    v112 = b_wheel_joint * b_wheel_joint
-    v113 = (v106 * v110) / v112
-    v116 = ((v80 + v104) + v86) / r_wheel_joint
-    v118 = (v116 * v110) / v112
-    v123 = nu_wheel_left_joint - v40
-    v129 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v134 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v144 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
-    v151 = (
-        (((((((v106 * p1_hat) + (p2_hat * (v113 - v118))) - (k_d * v123)) - v129) - v134) + (((v106
-        * p3_hat) * v110) / b_wheel_joint)) + v144) + ((((v44 * p4_hat) * v63) * v110) /
+    v120 = b_wheel_joint * v119
+    v122 = ((v83 + v96) - v120) / r_wheel_joint
+    v126 = r_wheel_joint * r_wheel_joint
+    v128 = b_wheel_joint * b_wheel_joint
+    v129 = (v122 * v126) / v128
+    v132 = ((v83 + v120) + v96) / r_wheel_joint
+    v134 = (v132 * v126) / v128
+    v139 = nu_wheel_left_joint - v45
+    v145 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v150 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v160 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
+    v167 = (
+        (((((((v122 * p1_hat) + (p2_hat * (v129 - v134))) - (k_d * v139)) - v145) - v150) + (((v122
+        * p3_hat) * v126) / b_wheel_joint)) + v160) + ((((v49 * p4_hat) * v67) * v126) /
         b_wheel_joint)
     )
-    v157 = nu_wheel_right_joint - v44
-    v171 = (
-        (((((((v116 * p1_hat) + (p2_hat * (v118 - v113))) - (k_d * v157)) - v129) - v134) - (((v116
-        * p3_hat) * v110) / b_wheel_joint)) - v144) - ((((v40 * p4_hat) * v63) * v110) /
+    v173 = nu_wheel_right_joint - v49
+    v187 = (
+        (((((((v132 * p1_hat) + (p2_hat * (v134 - v129))) - (k_d * v173)) - v145) - v150) - (((v132
+        * p3_hat) * v126) / b_wheel_joint)) - v160) - ((((v45 * p4_hat) * v67) * v126) /
         b_wheel_joint)
     )
-    v189 = xc_base_link * xc_base_link
-    v193 = yc_base_link * yc_base_link
-    v200_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v189)) +
-        (m_base_link * v193)) - (m_base_link * v112)))
+    v206 = xc_base_link * xc_base_link
+    v210 = yc_base_link * yc_base_link
+    v217_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
+        (m_base_link * v210)) - (m_base_link * v128)))
     )
-    v201 = m_base_link * yc_base_link
-    v204_ = (p3_hat - (0.5 * v201))
-    v209_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v214 = m_wheel_link * v110
-    v216 = m_base_link * v110
-    v219_ = (((p1_hat - Ia_wheel_link) - v214) - (0.5 * v216))
-    v224 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((v200_ * v200_) +
-        (v204_ * v204_)) + (v209_ * v209_)) + (v219_ * v219_)) / (2.0 * gamma))
+    v218 = m_base_link * yc_base_link
+    v221_ = (p3_hat - (0.5 * v218))
+    v226_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v231 = m_wheel_link * v126
+    v233 = m_base_link * v126
+    v236_ = (((p1_hat - Ia_wheel_link) - v231) - (0.5 * v233))
+    v241 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (((((v217_ *
+        v217_) + (v221_ * v221_)) + (v226_ * v226_)) + (v236_ * v236_)) / (2.0 * gamma))
     )
-    v226 = 0.25 * v216
-    v230 = (Id_wheel_link * v110) / (2.0 * v112)
-    v234 = 4.0 * v112
-    v235 = (I_base_link * v110) / v234
-    v236 = (((Ia_wheel_link + v214) + v226) + v230) + v235
-    v238 = (v201 * v110) / v60
-    v241 = (v216 * v189) / v234
-    v244 = (v216 * v193) / v234
-    v250 = (((v226 - v230) - v235) - v241) - v244
-    v264 = (
-        (v224 + (0.5 * (v123 * ((v123 * (((v236 + v238) + v241) + v244)) + (v157 * v250))))) + (0.5
-        * (v157 * ((v123 * v250) + (v157 * (((v236 - v238) + v241) + v244)))))
+    v243 = 0.25 * v233
+    v247 = (Id_wheel_link * v126) / (2.0 * v128)
+    v251 = 4.0 * v128
+    v252 = (I_base_link * v126) / v251
+    v253 = (((Ia_wheel_link + v231) + v243) + v247) + v252
+    v255 = (v218 * v126) / v64
+    v258 = (v233 * v206) / v251
+    v261 = (v233 * v210) / v251
+    v267 = (((v243 - v247) - v252) - v258) - v261
+    v281 = (
+        (v241 + (0.5 * (v139 * ((v139 * (((v253 + v255) + v258) + v261)) + (v173 * v267))))) + (0.5
+        * (v173 * ((v139 * v267) + (v173 * (((v253 - v255) + v258) + v261)))))
     )
-    return [v11, v15, o2, v40, v44, v151, v171, v264]
+    return [v11, v15, o2, v45, v49, v167, v187, v281]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -3102,80 +3156,85 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
     v21 = K1 * v11
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v25 = v_r * v24
-    v30 = _np.sin(v23)
-    v34 = K2 * v_r
-    v37 = b_wheel_joint * ((w_r - (K3 * v30)) + (v34 * v15))
-    v40 = ((v21 + v25) - v37) / r_wheel_joint
-    v44 = ((v21 + v37) + v25) / r_wheel_joint
-    v50 = nu_wheel_left_joint * r_wheel_joint
-    v54 = nu_wheel_right_joint * r_wheel_joint
-    v58 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v50 * v4)) + (0.5 * (v54 * v4)))
-    v60 = 2.0 * b_wheel_joint
-    v63 = (v54 / v60) - (v50 / v60)
-    v64 = v9 * v63
-    v74 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v50 * v9)) + (0.5 * (v54 * v9)))
-    v76 = v4 * v63
-    v80 = K1 * (((v4 * v58) - (v2 * v64)) + ((v9 * v74) + (v8 * v76)))
-    v83 = v63 - w_r
-    v86 = (v24 * v_r_dot) - (v_r * (v30 * v83))
-    v104 = (
-        b_wheel_joint * ((w_r_dot - (K3 * (v24 * v83))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4 *
-        v74) - (v8 * v64)) - ((v9 * v58) + (v2 * v76))))))
+    v23 = _np.cos(phi_r)
+    v24 = v4 * v23
+    v25 = _np.sin(phi_r)
+    v26 = v9 * v25
+    v27 = v24 + v26
+    v28 = v_r * v27
+    v35 = (v23 * v9) - (v4 * v25)
+    v39 = K2 * v_r
+    v42 = b_wheel_joint * ((w_r - (K3 * v35)) + (v39 * v15))
+    v45 = ((v21 + v28) - v42) / r_wheel_joint
+    v49 = ((v21 + v42) + v28) / r_wheel_joint
+    v54 = nu_wheel_left_joint * r_wheel_joint
+    v58 = nu_wheel_right_joint * r_wheel_joint
+    v62 = (v_r * v23) - ((0.5 * (v54 * v4)) + (0.5 * (v58 * v4)))
+    v64 = 2.0 * b_wheel_joint
+    v67 = (v58 / v64) - (v54 / v64)
+    v68 = v9 * v67
+    v77 = (v_r * v25) - ((0.5 * (v54 * v9)) + (0.5 * (v58 * v9)))
+    v79 = v4 * v67
+    v83 = K1 * (((v4 * v62) - (v2 * v68)) + ((v9 * v77) + (v8 * v79)))
+    v87 = v23 * w_r
+    v91 = v25 * w_r
+    v96 = (v27 * v_r_dot) + (v_r * (((v25 * v79) + (v9 * v87)) - ((v23 * v68) + (v4 * v91))))
+    v119 = (
+        (w_r_dot - (K3 * (((v23 * v79) - (v9 * v91)) - ((v4 * v87) - (v25 * v68))))) + ((v15 * (K2 *
+        v_r_dot)) + (v39 * (((v4 * v77) - (v8 * v68)) - ((v9 * v62) + (v2 * v79)))))
     )
-    v106 = ((v80 + v86) - v104) / r_wheel_joint
-    v110 = r_wheel_joint * r_wheel_joint
-    v112 = b_wheel_joint * b_wheel_joint
-    v113 = (v106 * v110) / v112
-    v116 = ((v80 + v104) + v86) / r_wheel_joint
-    v118 = (v116 * v110) / v112
-    v123 = nu_wheel_left_joint - v40
-    v129 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v134 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v144 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
-    v151 = (
-        (((((((v106 * p1_hat) + (p2_hat * (v113 - v118))) - (k_d * v123)) - v129) - v134) + (((v106
-        * p3_hat) * v110) / b_wheel_joint)) + v144) + ((((v44 * p4_hat) * v63) * v110) /
+    v120 = b_wheel_joint * v119
+    v122 = ((v83 + v96) - v120) / r_wheel_joint
+    v126 = r_wheel_joint * r_wheel_joint
+    v128 = b_wheel_joint * b_wheel_joint
+    v129 = (v122 * v126) / v128
+    v132 = ((v83 + v120) + v96) / r_wheel_joint
+    v134 = (v132 * v126) / v128
+    v139 = nu_wheel_left_joint - v45
+    v145 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v150 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v160 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
+    v167 = (
+        (((((((v122 * p1_hat) + (p2_hat * (v129 - v134))) - (k_d * v139)) - v145) - v150) + (((v122
+        * p3_hat) * v126) / b_wheel_joint)) + v160) + ((((v49 * p4_hat) * v67) * v126) /
         b_wheel_joint)
     )
-    v157 = nu_wheel_right_joint - v44
-    v171 = (
-        (((((((v116 * p1_hat) + (p2_hat * (v118 - v113))) - (k_d * v157)) - v129) - v134) - (((v116
-        * p3_hat) * v110) / b_wheel_joint)) - v144) - ((((v40 * p4_hat) * v63) * v110) /
+    v173 = nu_wheel_right_joint - v49
+    v187 = (
+        (((((((v132 * p1_hat) + (p2_hat * (v134 - v129))) - (k_d * v173)) - v145) - v150) - (((v132
+        * p3_hat) * v126) / b_wheel_joint)) - v160) - ((((v45 * p4_hat) * v67) * v126) /
         b_wheel_joint)
     )
-    v189 = xc_base_link * xc_base_link
-    v193 = yc_base_link * yc_base_link
-    v200_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v189)) +
-        (m_base_link * v193)) - (m_base_link * v112)))
+    v206 = xc_base_link * xc_base_link
+    v210 = yc_base_link * yc_base_link
+    v217_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
+        (m_base_link * v210)) - (m_base_link * v128)))
     )
-    v201 = m_base_link * yc_base_link
-    v204_ = (p3_hat - (0.5 * v201))
-    v209_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v214 = m_wheel_link * v110
-    v216 = m_base_link * v110
-    v219_ = (((p1_hat - Ia_wheel_link) - v214) - (0.5 * v216))
-    v224 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((v200_ * v200_) +
-        (v204_ * v204_)) + (v209_ * v209_)) + (v219_ * v219_)) / (2.0 * gamma))
+    v218 = m_base_link * yc_base_link
+    v221_ = (p3_hat - (0.5 * v218))
+    v226_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v231 = m_wheel_link * v126
+    v233 = m_base_link * v126
+    v236_ = (((p1_hat - Ia_wheel_link) - v231) - (0.5 * v233))
+    v241 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (((((v217_ *
+        v217_) + (v221_ * v221_)) + (v226_ * v226_)) + (v236_ * v236_)) / (2.0 * gamma))
     )
-    v226 = 0.25 * v216
-    v230 = (Id_wheel_link * v110) / (2.0 * v112)
-    v234 = 4.0 * v112
-    v235 = (I_base_link * v110) / v234
-    v236 = (((Ia_wheel_link + v214) + v226) + v230) + v235
-    v238 = (v201 * v110) / v60
-    v241 = (v216 * v189) / v234
-    v244 = (v216 * v193) / v234
-    v250 = (((v226 - v230) - v235) - v241) - v244
-    v264 = (
-        (v224 + (0.5 * (v123 * ((v123 * (((v236 + v238) + v241) + v244)) + (v157 * v250))))) + (0.5
-        * (v157 * ((v123 * v250) + (v157 * (((v236 - v238) + v241) + v244)))))
+    v243 = 0.25 * v233
+    v247 = (Id_wheel_link * v126) / (2.0 * v128)
+    v251 = 4.0 * v128
+    v252 = (I_base_link * v126) / v251
+    v253 = (((Ia_wheel_link + v231) + v243) + v247) + v252
+    v255 = (v218 * v126) / v64
+    v258 = (v233 * v206) / v251
+    v261 = (v233 * v210) / v251
+    v267 = (((v243 - v247) - v252) - v258) - v261
+    v281 = (
+        (v241 + (0.5 * (v139 * ((v139 * (((v253 + v255) + v258) + v261)) + (v173 * v267))))) + (0.5
+        * (v173 * ((v139 * v267) + (v173 * (((v253 - v255) + v258) + v261)))))
     )
-    return _stack([v11, v15, o2, v40, v44, v151, v171, v264], x.shape[0])
+    return _stack([v11, v15, o2, v45, v49, v167, v187, v281], x.shape[0])
 
 
 
@@ -3215,81 +3274,89 @@ def closed_loop_outputs(x, ref, params):
             v15 = (v8 * v4) - (v2 * v9)
             o2 = (phi_r - phi)
             v21 = K1 * v11
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v25 = v_r * v24
-            v30 = _m.sin(v23)
-            v34 = K2 * v_r
-            v37 = b_wheel_joint * ((w_r - (K3 * v30)) + (v34 * v15))
-            v40 = ((v21 + v25) - v37) / r_wheel_joint
-            v44 = ((v21 + v37) + v25) / r_wheel_joint
-            v50 = nu_wheel_left_joint * r_wheel_joint
-            v54 = nu_wheel_right_joint * r_wheel_joint
-            v58 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v50 * v4)) + (0.5 * (v54 * v4)))
-            v60 = 2.0 * b_wheel_joint
-            v63 = (v54 / v60) - (v50 / v60)
-            v64 = v9 * v63
-            v74 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v50 * v9)) + (0.5 * (v54 * v9)))
-            v76 = v4 * v63
-            v80 = K1 * (((v4 * v58) - (v2 * v64)) + ((v9 * v74) + (v8 * v76)))
-            v83 = v63 - w_r
-            v86 = (v24 * v_r_dot) - (v_r * (v30 * v83))
-            v104 = (
-                b_wheel_joint * ((w_r_dot - (K3 * (v24 * v83))) + ((v15 * (K2 * v_r_dot)) + (v34 *
-                (((v4 * v74) - (v8 * v64)) - ((v9 * v58) + (v2 * v76))))))
+            v23 = _m.cos(phi_r)
+            v24 = v4 * v23
+            v25 = _m.sin(phi_r)
+            v26 = v9 * v25
+            v27 = v24 + v26
+            v28 = v_r * v27
+            v35 = (v23 * v9) - (v4 * v25)
+            v39 = K2 * v_r
+            v42 = b_wheel_joint * ((w_r - (K3 * v35)) + (v39 * v15))
+            v45 = ((v21 + v28) - v42) / r_wheel_joint
+            v49 = ((v21 + v42) + v28) / r_wheel_joint
+            v54 = nu_wheel_left_joint * r_wheel_joint
+            v58 = nu_wheel_right_joint * r_wheel_joint
+            v62 = (v_r * v23) - ((0.5 * (v54 * v4)) + (0.5 * (v58 * v4)))
+            v64 = 2.0 * b_wheel_joint
+            v67 = (v58 / v64) - (v54 / v64)
+            v68 = v9 * v67
+            v77 = (v_r * v25) - ((0.5 * (v54 * v9)) + (0.5 * (v58 * v9)))
+            v79 = v4 * v67
+            v83 = K1 * (((v4 * v62) - (v2 * v68)) + ((v9 * v77) + (v8 * v79)))
+            v87 = v23 * w_r
+            v91 = v25 * w_r
+            v96 = (
+                (v27 * v_r_dot) + (v_r * (((v25 * v79) + (v9 * v87)) - ((v23 * v68) + (v4 * v91))))
             )
-            v106 = ((v80 + v86) - v104) / r_wheel_joint
-            v110 = r_wheel_joint * r_wheel_joint
-            v112 = b_wheel_joint * b_wheel_joint
-            v113 = (v106 * v110) / v112
-            v116 = ((v80 + v104) + v86) / r_wheel_joint
-            v118 = (v116 * v110) / v112
-            v123 = nu_wheel_left_joint - v40
-            v129 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-            v134 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-            v144 = (r_wheel_joint * v30) / ((2.0 * K2) * b_wheel_joint)
-            v151 = (
-                (((((((v106 * p1_hat) + (p2_hat * (v113 - v118))) - (k_d * v123)) - v129) - v134) +
-                (((v106 * p3_hat) * v110) / b_wheel_joint)) + v144) + ((((v44 * p4_hat) * v63) *
-                v110) / b_wheel_joint)
+            v119 = (
+                (w_r_dot - (K3 * (((v23 * v79) - (v9 * v91)) - ((v4 * v87) - (v25 * v68))))) + ((v15
+                * (K2 * v_r_dot)) + (v39 * (((v4 * v77) - (v8 * v68)) - ((v9 * v62) + (v2 * v79)))))
             )
-            v157 = nu_wheel_right_joint - v44
-            v171 = (
-                (((((((v116 * p1_hat) + (p2_hat * (v118 - v113))) - (k_d * v157)) - v129) - v134) -
-                (((v116 * p3_hat) * v110) / b_wheel_joint)) - v144) - ((((v40 * p4_hat) * v63) *
-                v110) / b_wheel_joint)
+            v120 = b_wheel_joint * v119
+            v122 = ((v83 + v96) - v120) / r_wheel_joint
+            v126 = r_wheel_joint * r_wheel_joint
+            v128 = b_wheel_joint * b_wheel_joint
+            v129 = (v122 * v126) / v128
+            v132 = ((v83 + v120) + v96) / r_wheel_joint
+            v134 = (v132 * v126) / v128
+            v139 = nu_wheel_left_joint - v45
+            v145 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+            v150 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+            v160 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
+            v167 = (
+                (((((((v122 * p1_hat) + (p2_hat * (v129 - v134))) - (k_d * v139)) - v145) - v150) +
+                (((v122 * p3_hat) * v126) / b_wheel_joint)) + v160) + ((((v49 * p4_hat) * v67) *
+                v126) / b_wheel_joint)
             )
-            v189 = xc_base_link * xc_base_link
-            v193 = yc_base_link * yc_base_link
-            v200_ = (
-                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v189)) +
-                (m_base_link * v193)) - (m_base_link * v112)))
+            v173 = nu_wheel_right_joint - v49
+            v187 = (
+                (((((((v132 * p1_hat) + (p2_hat * (v134 - v129))) - (k_d * v173)) - v145) - v150) -
+                (((v132 * p3_hat) * v126) / b_wheel_joint)) - v160) - ((((v45 * p4_hat) * v67) *
+                v126) / b_wheel_joint)
             )
-            v201 = m_base_link * yc_base_link
-            v204_ = (p3_hat - (0.5 * v201))
-            v209_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-            v214 = m_wheel_link * v110
-            v216 = m_base_link * v110
-            v219_ = (((p1_hat - Ia_wheel_link) - v214) - (0.5 * v216))
-            v224 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (((((v200_ *
-                v200_) + (v204_ * v204_)) + (v209_ * v209_)) + (v219_ * v219_)) / (2.0 * gamma))
+            v206 = xc_base_link * xc_base_link
+            v210 = yc_base_link * yc_base_link
+            v217_ = (
+                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
+                (m_base_link * v210)) - (m_base_link * v128)))
             )
-            v226 = 0.25 * v216
-            v230 = (Id_wheel_link * v110) / (2.0 * v112)
-            v234 = 4.0 * v112
-            v235 = (I_base_link * v110) / v234
-            v236 = (((Ia_wheel_link + v214) + v226) + v230) + v235
-            v238 = (v201 * v110) / v60
-            v241 = (v216 * v189) / v234
-            v244 = (v216 * v193) / v234
-            v250 = (((v226 - v230) - v235) - v241) - v244
-            v264 = (
-                (v224 + (0.5 * (v123 * ((v123 * (((v236 + v238) + v241) + v244)) + (v157 * v250)))))
-                + (0.5 * (v157 * ((v123 * v250) + (v157 * (((v236 - v238) + v241) + v244)))))
+            v218 = m_base_link * yc_base_link
+            v221_ = (p3_hat - (0.5 * v218))
+            v226_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+            v231 = m_wheel_link * v126
+            v233 = m_base_link * v126
+            v236_ = (((p1_hat - Ia_wheel_link) - v231) - (0.5 * v233))
+            v241 = (
+                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) +
+                (((((v217_ * v217_) + (v221_ * v221_)) + (v226_ * v226_)) + (v236_ * v236_)) / (2.0
+                * gamma))
+            )
+            v243 = 0.25 * v233
+            v247 = (Id_wheel_link * v126) / (2.0 * v128)
+            v251 = 4.0 * v128
+            v252 = (I_base_link * v126) / v251
+            v253 = (((Ia_wheel_link + v231) + v243) + v247) + v252
+            v255 = (v218 * v126) / v64
+            v258 = (v233 * v206) / v251
+            v261 = (v233 * v210) / v251
+            v267 = (((v243 - v247) - v252) - v258) - v261
+            v281 = (
+                (v241 + (0.5 * (v139 * ((v139 * (((v253 + v255) + v258) + v261)) + (v173 * v267)))))
+                + (0.5 * (v173 * ((v139 * v267) + (v173 * (((v253 - v255) + v258) + v261)))))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v40, v44, v151, v171, v264)
+            _pi8(_out, 0, v11, v15, o2, v45, v49, v167, v187, v281)
             return _out
     except _RETRY:
         pass

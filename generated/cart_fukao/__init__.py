@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 3e0ba7b98653c248
+Model inputs digest: 96d3f91b97eeff1a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "3e0ba7b98653c248"
+DIGEST = "96d3f91b97eeff1a"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart_fukao.c", "cart_fukao.h", "cart_fukao.pc.in", "cart_fukao_batch.c", "cart_fukao_casadi.json", "cart_fukao_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "1d316ab926d1eb2d"
+CONTENTS = "48cf01a045b1dad5"
 
 ROBOT_NAME = "cart"
 
@@ -208,19 +208,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 77,
     "errors": 11,
     "nu_c": 25,
-    "nu_c_dot": 87,
+    "nu_c_dot": 103,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 147,
+    "tau": 163,
     "theta_hat_dot": 0,
-    "p_hat_dot": 131,
+    "p_hat_dot": 147,
     "S_hat": 9,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 250,
-    "closed_loop_outputs": 259,
+    "closed_loop_rhs": 266,
+    "closed_loop_outputs": 276,
     "V2": 125,
 }
 
@@ -1389,33 +1389,37 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v9 = y_r - y
     v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _m.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_m.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_m.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _m.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _m.cos(phi_r)
+    v18 = _m.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v88 = (
-        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v98 = (
+        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
     )
-    v106 = (
-        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
-        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    o0 = (v54 - v106)
-    o1 = (v54 + v106)
+    v122 = v98 + (a2_hat * v120)
+    o0 = (v61 - v122)
+    o1 = (v61 + v122)
     return [o0, o1]
 
 
@@ -1446,33 +1450,37 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v9 = y_r - y
     v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _np.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_np.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_np.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _np.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _np.cos(phi_r)
+    v18 = _np.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v87 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
-        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v97 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
+        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
     )
-    v106 = (
-        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    o0 = (v54 - v106)
-    o1 = (v54 + v106)
+    v122 = (v74 * v97) + (a2_hat * v120)
+    o0 = (v61 - v122)
+    o1 = (v61 + v122)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1519,33 +1527,38 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             v9 = y_r - y
             v10 = _m.sin(phi)
             v12 = (v3 * v5) + (v9 * v10)
-            v16 = phi - phi_r
-            v17 = _m.cos(v16)
-            v19 = (K1 * v12) + (v_r * v17)
-            v28 = (v_r * (_m.cos(phi_r))) - x_dot
-            v31 = v10 * phi_dot
-            v37 = (v_r * (_m.sin(phi_r))) - y_dot
-            v39 = v5 * phi_dot
-            v46 = _m.sin(v16)
-            v48 = phi_dot - w_r
-            v54 = (
-                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
-                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            v16 = _m.cos(phi_r)
+            v18 = _m.sin(phi_r)
+            v20 = (v5 * v16) + (v10 * v18)
+            v22 = (K1 * v12) + (v_r * v20)
+            v30 = (v_r * v16) - x_dot
+            v33 = v10 * phi_dot
+            v38 = (v_r * v18) - y_dot
+            v40 = v5 * phi_dot
+            v49 = v16 * w_r
+            v53 = v18 * w_r
+            v60 = (
+                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
+                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
             )
-            v59 = K2 * v_r
-            v62 = (v9 * v5) - (v3 * v10)
-            v64 = (w_r - (K3 * v46)) + (v59 * v62)
-            v72_ = (1.0 - (a2_hat / delta))
-            v88 = (
-                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+            v65 = (v16 * v10) - (v5 * v18)
+            v69 = K2 * v_r
+            v72 = (v9 * v5) - (v3 * v10)
+            v74 = (w_r - (K3 * v65)) + (v69 * v72)
+            v82_ = (1.0 - (a2_hat / delta))
+            v98 = (
+                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
             )
-            v106 = (
-                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            v120 = (
+                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
+                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
+                v40)))))
             )
-            o0 = (v54 - v106)
-            o1 = (v54 + v106)
+            v122 = v98 + (a2_hat * v120)
+            o0 = (v61 - v122)
+            o1 = (v61 + v122)
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -1794,55 +1807,59 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v9 = y_r - y
     v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _m.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_m.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_m.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _m.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _m.cos(phi_r)
+    v18 = _m.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v88 = (
-        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v98 = (
+        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
     )
-    v106 = (
-        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
-        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    v107 = v54 - v106
-    v112 = r_wheel_joint * r_wheel_joint
-    v115 = b_wheel_joint * b_wheel_joint
-    v116 = (v107 * v112) / v115
-    v117 = v54 + v106
-    v119 = (v117 * v112) / v115
-    v125 = a1_hat * v19
-    v126 = a2_hat * v64
-    v127 = v125 - v126
-    v135 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-    v140 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-    v150 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
-    v152 = v125 + v126
-    v158 = (
-        (((((((v107 * p1_hat) + (p2_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint - v127))) -
-        v135) - v140) + (((v107 * p3_hat) * v112) / b_wheel_joint)) + v150) + ((((v152 * p4_hat) *
-        phi_dot) * v112) / b_wheel_joint)
+    v122 = v98 + (a2_hat * v120)
+    v123 = v61 - v122
+    v128 = r_wheel_joint * r_wheel_joint
+    v131 = b_wheel_joint * b_wheel_joint
+    v132 = (v123 * v128) / v131
+    v133 = v61 + v122
+    v135 = (v133 * v128) / v131
+    v141 = a1_hat * v22
+    v142 = a2_hat * v74
+    v143 = v141 - v142
+    v151 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
+    v156 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
+    v166 = (r_wheel_joint * v65) / ((2.0 * K2) * b_wheel_joint)
+    v168 = v141 + v142
+    v174 = (
+        (((((((v123 * p1_hat) + (p2_hat * (v132 - v135))) - (k_d * (nu_wheel_left_joint - v143))) -
+        v151) - v156) + (((v123 * p3_hat) * v128) / b_wheel_joint)) + v166) + ((((v168 * p4_hat) *
+        phi_dot) * v128) / b_wheel_joint)
     )
-    v179 = (
-        (((((((v117 * p1_hat) + (p2_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint - v152))) -
-        v135) - v140) - (((v117 * p3_hat) * v112) / b_wheel_joint)) - v150) - ((((v127 * p4_hat) *
-        phi_dot) * v112) / b_wheel_joint)
+    v195 = (
+        (((((((v133 * p1_hat) + (p2_hat * (v135 - v132))) - (k_d * (nu_wheel_right_joint - v168))) -
+        v151) - v156) - (((v133 * p3_hat) * v128) / b_wheel_joint)) - v166) - ((((v143 * p4_hat) *
+        phi_dot) * v128) / b_wheel_joint)
     )
-    return [v158, v179]
+    return [v174, v195]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1881,55 +1898,59 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v9 = y_r - y
     v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _np.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_np.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_np.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _np.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _np.cos(phi_r)
+    v18 = _np.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v87 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
-        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v97 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
+        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
     )
-    v106 = (
-        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    v107 = v54 - v106
-    v112 = r_wheel_joint * r_wheel_joint
-    v115 = b_wheel_joint * b_wheel_joint
-    v116 = (v107 * v112) / v115
-    v117 = v54 + v106
-    v119 = (v117 * v112) / v115
-    v125 = a1_hat * v19
-    v126 = a2_hat * v64
-    v127 = v125 - v126
-    v135 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-    v140 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-    v150 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
-    v152 = v125 + v126
-    v158 = (
-        (((((((v107 * p1_hat) + (p2_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint - v127))) -
-        v135) - v140) + (((v107 * p3_hat) * v112) / b_wheel_joint)) + v150) + ((((v152 * p4_hat) *
-        phi_dot) * v112) / b_wheel_joint)
+    v122 = (v74 * v97) + (a2_hat * v120)
+    v123 = v61 - v122
+    v128 = r_wheel_joint * r_wheel_joint
+    v131 = b_wheel_joint * b_wheel_joint
+    v132 = (v123 * v128) / v131
+    v133 = v61 + v122
+    v135 = (v133 * v128) / v131
+    v141 = a1_hat * v22
+    v142 = a2_hat * v74
+    v143 = v141 - v142
+    v151 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
+    v156 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
+    v166 = (r_wheel_joint * v65) / ((2.0 * K2) * b_wheel_joint)
+    v168 = v141 + v142
+    v174 = (
+        (((((((v123 * p1_hat) + (p2_hat * (v132 - v135))) - (k_d * (nu_wheel_left_joint - v143))) -
+        v151) - v156) + (((v123 * p3_hat) * v128) / b_wheel_joint)) + v166) + ((((v168 * p4_hat) *
+        phi_dot) * v128) / b_wheel_joint)
     )
-    v179 = (
-        (((((((v117 * p1_hat) + (p2_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint - v152))) -
-        v135) - v140) - (((v117 * p3_hat) * v112) / b_wheel_joint)) - v150) - ((((v127 * p4_hat) *
-        phi_dot) * v112) / b_wheel_joint)
+    v195 = (
+        (((((((v133 * p1_hat) + (p2_hat * (v135 - v132))) - (k_d * (nu_wheel_right_joint - v168))) -
+        v151) - v156) - (((v133 * p3_hat) * v128) / b_wheel_joint)) - v166) - ((((v143 * p4_hat) *
+        phi_dot) * v128) / b_wheel_joint)
     )
-    return _stack([v158, v179], q.shape[0])
+    return _stack([v174, v195], q.shape[0])
 
 
 
@@ -1985,56 +2006,61 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v9 = y_r - y
             v10 = _m.sin(phi)
             v12 = (v3 * v5) + (v9 * v10)
-            v16 = phi - phi_r
-            v17 = _m.cos(v16)
-            v19 = (K1 * v12) + (v_r * v17)
-            v28 = (v_r * (_m.cos(phi_r))) - x_dot
-            v31 = v10 * phi_dot
-            v37 = (v_r * (_m.sin(phi_r))) - y_dot
-            v39 = v5 * phi_dot
-            v46 = _m.sin(v16)
-            v48 = phi_dot - w_r
-            v54 = (
-                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
-                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            v16 = _m.cos(phi_r)
+            v18 = _m.sin(phi_r)
+            v20 = (v5 * v16) + (v10 * v18)
+            v22 = (K1 * v12) + (v_r * v20)
+            v30 = (v_r * v16) - x_dot
+            v33 = v10 * phi_dot
+            v38 = (v_r * v18) - y_dot
+            v40 = v5 * phi_dot
+            v49 = v16 * w_r
+            v53 = v18 * w_r
+            v60 = (
+                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
+                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
             )
-            v59 = K2 * v_r
-            v62 = (v9 * v5) - (v3 * v10)
-            v64 = (w_r - (K3 * v46)) + (v59 * v62)
-            v72_ = (1.0 - (a2_hat / delta))
-            v88 = (
-                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+            v65 = (v16 * v10) - (v5 * v18)
+            v69 = K2 * v_r
+            v72 = (v9 * v5) - (v3 * v10)
+            v74 = (w_r - (K3 * v65)) + (v69 * v72)
+            v82_ = (1.0 - (a2_hat / delta))
+            v98 = (
+                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
             )
-            v106 = (
-                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            v120 = (
+                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
+                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
+                v40)))))
             )
-            v107 = v54 - v106
-            v112 = r_wheel_joint * r_wheel_joint
-            v115 = b_wheel_joint * b_wheel_joint
-            v116 = (v107 * v112) / v115
-            v117 = v54 + v106
-            v119 = (v117 * v112) / v115
-            v125 = a1_hat * v19
-            v126 = a2_hat * v64
-            v127 = v125 - v126
-            v135 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-            v140 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-            v150 = (r_wheel_joint * v46) / ((2.0 * K2) * b_wheel_joint)
-            v152 = v125 + v126
-            v158 = (
-                (((((((v107 * p1_hat) + (p2_hat * (v116 - v119))) - (k_d * (nu_wheel_left_joint -
-                v127))) - v135) - v140) + (((v107 * p3_hat) * v112) / b_wheel_joint)) + v150) +
-                ((((v152 * p4_hat) * phi_dot) * v112) / b_wheel_joint)
+            v122 = v98 + (a2_hat * v120)
+            v123 = v61 - v122
+            v128 = r_wheel_joint * r_wheel_joint
+            v131 = b_wheel_joint * b_wheel_joint
+            v132 = (v123 * v128) / v131
+            v133 = v61 + v122
+            v135 = (v133 * v128) / v131
+            v141 = a1_hat * v22
+            v142 = a2_hat * v74
+            v143 = v141 - v142
+            v151 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
+            v156 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
+            v166 = (r_wheel_joint * v65) / ((2.0 * K2) * b_wheel_joint)
+            v168 = v141 + v142
+            v174 = (
+                (((((((v123 * p1_hat) + (p2_hat * (v132 - v135))) - (k_d * (nu_wheel_left_joint -
+                v143))) - v151) - v156) + (((v123 * p3_hat) * v128) / b_wheel_joint)) + v166) +
+                ((((v168 * p4_hat) * phi_dot) * v128) / b_wheel_joint)
             )
-            v179 = (
-                (((((((v117 * p1_hat) + (p2_hat * (v119 - v116))) - (k_d * (nu_wheel_right_joint -
-                v152))) - v135) - v140) - (((v117 * p3_hat) * v112) / b_wheel_joint)) - v150) -
-                ((((v127 * p4_hat) * phi_dot) * v112) / b_wheel_joint)
+            v195 = (
+                (((((((v133 * p1_hat) + (p2_hat * (v135 - v132))) - (k_d * (nu_wheel_right_joint -
+                v168))) - v151) - v156) - (((v133 * p3_hat) * v128) / b_wheel_joint)) - v166) -
+                ((((v143 * p4_hat) * phi_dot) * v128) / b_wheel_joint)
             )
             _out = _np.empty(2)
-            _pi2(_out, 0, v158, v179)
+            _pi2(_out, 0, v174, v195)
             return _out
     except _RETRY:
         pass
@@ -2148,51 +2174,55 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v10 = y_r - y
     v11 = _m.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    v18 = _m.cos(v17)
-    v20 = (K1 * v13) + (v_r * v18)
-    v29 = (v_r * (_m.cos(phi_r))) - x_dot
-    v32 = v11 * phi_dot
-    v38 = (v_r * (_m.sin(phi_r))) - y_dot
-    v40 = v6 * phi_dot
-    v47 = _m.sin(v17)
-    v49 = phi_dot - w_r
-    v55 = (
-        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
-        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    v17 = _m.cos(phi_r)
+    v19 = _m.sin(phi_r)
+    v21 = (v6 * v17) + (v11 * v19)
+    v23 = (K1 * v13) + (v_r * v21)
+    v31 = (v_r * v17) - x_dot
+    v34 = v11 * phi_dot
+    v39 = (v_r * v19) - y_dot
+    v41 = v6 * phi_dot
+    v50 = v17 * w_r
+    v54 = v19 * w_r
+    v61 = (
+        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
+        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
     )
-    v60 = K2 * v_r
-    v63 = (v10 * v6) - (v4 * v11)
-    v65 = (w_r - (K3 * v47)) + (v60 * v63)
-    v73_ = (1.0 - (a2_hat / delta))
-    v89 = (
-        v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
+    v66 = (v17 * v11) - (v6 * v19)
+    v70 = K2 * v_r
+    v73 = (v10 * v6) - (v4 * v11)
+    v75 = (w_r - (K3 * v66)) + (v70 * v73)
+    v83_ = (1.0 - (a2_hat / delta))
+    v99 = (
+        v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
     )
-    v107 = (
-        v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 * (((v6 *
-        v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v121 = (
+        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
+        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
     )
-    v108 = v55 - v107
-    v109 = gamma * v108
-    v111 = a1_hat * v20
-    v112 = a2_hat * v65
-    v113 = v111 - v112
-    v114 = nu_wheel_left_joint - v113
-    v116 = v55 + v107
-    v117 = gamma * v116
-    v119 = v111 + v112
-    v120 = nu_wheel_right_joint - v119
-    o0 = (-((v109 * v114) + (v117 * v120)))
-    v127 = r_wheel_joint * r_wheel_joint
-    v130 = b_wheel_joint * b_wheel_joint
-    v131 = (v108 * v127) / v130
-    v133 = (v116 * v127) / v130
-    o1 = (-(((gamma * v114) * (v131 - v133)) + ((gamma * v120) * (v133 - v131))))
-    o2 = ((((v117 * v127) * v120) / b_wheel_joint) - (((v109 * v127) * v114) / b_wheel_joint))
+    v123 = v99 + (a2_hat * v121)
+    v124 = v62 - v123
+    v125 = gamma * v124
+    v127 = a1_hat * v23
+    v128 = a2_hat * v75
+    v129 = v127 - v128
+    v130 = nu_wheel_left_joint - v129
+    v132 = v62 + v123
+    v133 = gamma * v132
+    v135 = v127 + v128
+    v136 = nu_wheel_right_joint - v135
+    o0 = (-((v125 * v130) + (v133 * v136)))
+    v143 = r_wheel_joint * r_wheel_joint
+    v146 = b_wheel_joint * b_wheel_joint
+    v147 = (v124 * v143) / v146
+    v149 = (v132 * v143) / v146
+    o1 = (-(((gamma * v130) * (v147 - v149)) + ((gamma * v136) * (v149 - v147))))
+    o2 = ((((v133 * v143) * v136) / b_wheel_joint) - (((v125 * v143) * v130) / b_wheel_joint))
     o3 = (
-        (((((gamma * v113) * phi_dot) * v127) * v120) / b_wheel_joint) - (((((gamma * v119) *
-        phi_dot) * v127) * v114) / b_wheel_joint)
+        (((((gamma * v129) * phi_dot) * v143) * v136) / b_wheel_joint) - (((((gamma * v135) *
+        phi_dot) * v143) * v130) / b_wheel_joint)
     )
     return [o0, o1, o2, o3]
 
@@ -2229,51 +2259,55 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v10 = y_r - y
     v11 = _np.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    v18 = _np.cos(v17)
-    v20 = (K1 * v13) + (v_r * v18)
-    v29 = (v_r * (_np.cos(phi_r))) - x_dot
-    v32 = v11 * phi_dot
-    v38 = (v_r * (_np.sin(phi_r))) - y_dot
-    v40 = v6 * phi_dot
-    v47 = _np.sin(v17)
-    v49 = phi_dot - w_r
-    v55 = (
-        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
-        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    v17 = _np.cos(phi_r)
+    v19 = _np.sin(phi_r)
+    v21 = (v6 * v17) + (v11 * v19)
+    v23 = (K1 * v13) + (v_r * v21)
+    v31 = (v_r * v17) - x_dot
+    v34 = v11 * phi_dot
+    v39 = (v_r * v19) - y_dot
+    v41 = v6 * phi_dot
+    v50 = v17 * w_r
+    v54 = v19 * w_r
+    v61 = (
+        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
+        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
     )
-    v60 = K2 * v_r
-    v63 = (v10 * v6) - (v4 * v11)
-    v65 = (w_r - (K3 * v47)) + (v60 * v63)
-    v73_ = (1.0 - (a2_hat / delta))
-    v88 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v47 * v47)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v47) / K2)
+    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
+    v66 = (v17 * v11) - (v6 * v19)
+    v70 = K2 * v_r
+    v73 = (v10 * v6) - (v4 * v11)
+    v75 = (w_r - (K3 * v66)) + (v70 * v73)
+    v83_ = (1.0 - (a2_hat / delta))
+    v98 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66
+        * v66)) * (v75 * v75)) / (K2 * K2)))), 0.0)) - (((gamma2 * v66) * v75) / K2)
     )
-    v107 = (
-        (v65 * v88) + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
-        (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v121 = (
+        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
+        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
     )
-    v108 = v55 - v107
-    v109 = gamma * v108
-    v111 = a1_hat * v20
-    v112 = a2_hat * v65
-    v113 = v111 - v112
-    v114 = nu_wheel_left_joint - v113
-    v116 = v55 + v107
-    v117 = gamma * v116
-    v119 = v111 + v112
-    v120 = nu_wheel_right_joint - v119
-    o0 = (-((v109 * v114) + (v117 * v120)))
-    v127 = r_wheel_joint * r_wheel_joint
-    v130 = b_wheel_joint * b_wheel_joint
-    v131 = (v108 * v127) / v130
-    v133 = (v116 * v127) / v130
-    o1 = (-(((gamma * v114) * (v131 - v133)) + ((gamma * v120) * (v133 - v131))))
-    o2 = ((((v117 * v127) * v120) / b_wheel_joint) - (((v109 * v127) * v114) / b_wheel_joint))
+    v123 = (v75 * v98) + (a2_hat * v121)
+    v124 = v62 - v123
+    v125 = gamma * v124
+    v127 = a1_hat * v23
+    v128 = a2_hat * v75
+    v129 = v127 - v128
+    v130 = nu_wheel_left_joint - v129
+    v132 = v62 + v123
+    v133 = gamma * v132
+    v135 = v127 + v128
+    v136 = nu_wheel_right_joint - v135
+    o0 = (-((v125 * v130) + (v133 * v136)))
+    v143 = r_wheel_joint * r_wheel_joint
+    v146 = b_wheel_joint * b_wheel_joint
+    v147 = (v124 * v143) / v146
+    v149 = (v132 * v143) / v146
+    o1 = (-(((gamma * v130) * (v147 - v149)) + ((gamma * v136) * (v149 - v147))))
+    o2 = ((((v133 * v143) * v136) / b_wheel_joint) - (((v125 * v143) * v130) / b_wheel_joint))
     o3 = (
-        (((((gamma * v113) * phi_dot) * v127) * v120) / b_wheel_joint) - (((((gamma * v119) *
-        phi_dot) * v127) * v114) / b_wheel_joint)
+        (((((gamma * v129) * phi_dot) * v143) * v136) / b_wheel_joint) - (((((gamma * v135) *
+        phi_dot) * v143) * v130) / b_wheel_joint)
     )
     return _stack([o0, o1, o2, o3], q.shape[0])
 
@@ -2326,53 +2360,58 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v10 = y_r - y
             v11 = _m.sin(phi)
             v13 = (v4 * v6) + (v10 * v11)
-            v17 = phi - phi_r
-            v18 = _m.cos(v17)
-            v20 = (K1 * v13) + (v_r * v18)
-            v29 = (v_r * (_m.cos(phi_r))) - x_dot
-            v32 = v11 * phi_dot
-            v38 = (v_r * (_m.sin(phi_r))) - y_dot
-            v40 = v6 * phi_dot
-            v47 = _m.sin(v17)
-            v49 = phi_dot - w_r
-            v55 = (
-                (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11
-                * v38) + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+            v17 = _m.cos(phi_r)
+            v19 = _m.sin(phi_r)
+            v21 = (v6 * v17) + (v11 * v19)
+            v23 = (K1 * v13) + (v_r * v21)
+            v31 = (v_r * v17) - x_dot
+            v34 = v11 * phi_dot
+            v39 = (v_r * v19) - y_dot
+            v41 = v6 * phi_dot
+            v50 = v17 * w_r
+            v54 = v19 * w_r
+            v61 = (
+                a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
+                v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
             )
-            v60 = K2 * v_r
-            v63 = (v10 * v6) - (v4 * v11)
-            v65 = (w_r - (K3 * v47)) + (v60 * v63)
-            v73_ = (1.0 - (a2_hat / delta))
-            v89 = (
-                v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+            v62 = (v23 * ((gamma1 * v23) * v13)) + v61
+            v66 = (v17 * v11) - (v6 * v19)
+            v70 = K2 * v_r
+            v73 = (v10 * v6) - (v4 * v11)
+            v75 = (w_r - (K3 * v66)) + (v70 * v73)
+            v83_ = (1.0 - (a2_hat / delta))
+            v99 = (
+                v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
             )
-            v107 = (
-                v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
-                (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+            v121 = (
+                (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) +
+                ((v73 * (K2 * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 *
+                v41)))))
             )
-            v108 = v55 - v107
-            v109 = gamma * v108
-            v111 = a1_hat * v20
-            v112 = a2_hat * v65
-            v113 = v111 - v112
-            v114 = nu_wheel_left_joint - v113
-            v116 = v55 + v107
-            v117 = gamma * v116
-            v119 = v111 + v112
-            v120 = nu_wheel_right_joint - v119
-            o0 = (-((v109 * v114) + (v117 * v120)))
-            v127 = r_wheel_joint * r_wheel_joint
-            v130 = b_wheel_joint * b_wheel_joint
-            v131 = (v108 * v127) / v130
-            v133 = (v116 * v127) / v130
-            o1 = (-(((gamma * v114) * (v131 - v133)) + ((gamma * v120) * (v133 - v131))))
+            v123 = v99 + (a2_hat * v121)
+            v124 = v62 - v123
+            v125 = gamma * v124
+            v127 = a1_hat * v23
+            v128 = a2_hat * v75
+            v129 = v127 - v128
+            v130 = nu_wheel_left_joint - v129
+            v132 = v62 + v123
+            v133 = gamma * v132
+            v135 = v127 + v128
+            v136 = nu_wheel_right_joint - v135
+            o0 = (-((v125 * v130) + (v133 * v136)))
+            v143 = r_wheel_joint * r_wheel_joint
+            v146 = b_wheel_joint * b_wheel_joint
+            v147 = (v124 * v143) / v146
+            v149 = (v132 * v143) / v146
+            o1 = (-(((gamma * v130) * (v147 - v149)) + ((gamma * v136) * (v149 - v147))))
             o2 = (
-                (((v117 * v127) * v120) / b_wheel_joint) - (((v109 * v127) * v114) / b_wheel_joint)
+                (((v133 * v143) * v136) / b_wheel_joint) - (((v125 * v143) * v130) / b_wheel_joint)
             )
             o3 = (
-                (((((gamma * v113) * phi_dot) * v127) * v120) / b_wheel_joint) - (((((gamma * v119)
-                * phi_dot) * v127) * v114) / b_wheel_joint)
+                (((((gamma * v129) * phi_dot) * v143) * v136) / b_wheel_joint) - (((((gamma * v135)
+                * phi_dot) * v143) * v130) / b_wheel_joint)
             )
             _out = _np.empty(4)
             _pi4(_out, 0, o0, o1, o2, o3)
@@ -2870,68 +2909,72 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v11 = _m.sin(phi)
     v14 = (v2 * v11) + (v7 * v11)
     v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = phi - phi_r
-    v27 = _m.sin(v26)
-    v34 = x_r - x_
-    v38 = y_r - y
-    v40 = (v34 * v4) + (v38 * v11)
-    v43 = _m.cos(v26)
-    v45 = (K1 * v40) + (v_r * v43)
-    v46 = a1_hat * v45
-    v53 = K2 * v_r
-    v56 = (v38 * v4) - (v34 * v11)
-    v58 = (w_r + (h3 * v27)) + (v53 * v56)
-    v59 = a2_hat * v58
-    v60 = v46 - v59
-    v61 = nu_wheel_left_joint - v60
-    v66 = (gamma1 * v45) * v40
-    v69 = v_r * (_m.cos(phi_r))
-    v70 = v69 - v9
-    v72 = v11 * v20
-    v76 = v_r * (_m.sin(phi_r))
-    v77 = v76 - v14
-    v79 = v4 * v20
-    v86 = v20 - w_r
-    v92 = (
-        (v45 * v66) + (a1_hat * ((K1 * (((v4 * v70) - (v34 * v72)) + ((v11 * v77) + (v38 * v79)))) +
-        ((v43 * v_r_dot) - (v_r * (v27 * v86)))))
+    v26 = _m.cos(phi_r)
+    v28 = _m.sin(phi_r)
+    v30 = (v26 * v11) - (v4 * v28)
+    v37 = x_r - x_
+    v41 = y_r - y
+    v43 = (v37 * v4) + (v41 * v11)
+    v48 = (v4 * v26) + (v11 * v28)
+    v50 = (K1 * v43) + (v_r * v48)
+    v51 = a1_hat * v50
+    v58 = K2 * v_r
+    v61 = (v41 * v4) - (v37 * v11)
+    v63 = (w_r + (h3 * v30)) + (v58 * v61)
+    v64 = a2_hat * v63
+    v65 = v51 - v64
+    v66 = nu_wheel_left_joint - v65
+    v71 = (gamma1 * v50) * v43
+    v73 = v_r * v26
+    v74 = v73 - v9
+    v76 = v11 * v20
+    v79 = v_r * v28
+    v80 = v79 - v14
+    v82 = v4 * v20
+    v90 = v26 * w_r
+    v94 = v28 * w_r
+    v101 = (
+        a1_hat * ((K1 * (((v4 * v74) - (v37 * v76)) + ((v11 * v80) + (v41 * v82)))) + ((v48 *
+        v_r_dot) + (v_r * (((v28 * v82) + (v11 * v90)) - ((v26 * v76) + (v4 * v94))))))
     )
-    v103_ = (1.0 + (h5 * a2_hat))
-    v112 = (
-        ((h4 * v58) * v27) + (((v103_ * v103_) * (1.0 + ((h6 * (v58 * v58)) * (v27 * v27)))) if (not
+    v102 = (v50 * v71) + v101
+    v113_ = (1.0 + (h5 * a2_hat))
+    v122 = (
+        ((h4 * v30) * v63) + (((v113_ * v113_) * (1.0 + ((h6 * (v30 * v30)) * (v63 * v63)))) if (not
         (delta < a2_hat)) else 0.0)
     )
-    v131 = (
-        (v58 * v112) + (a2_hat * ((w_r_dot + (h3 * (v43 * v86))) + ((v56 * (K2 * v_r_dot)) + (v53 *
-        (((v4 * v77) - (v38 * v72)) - ((v11 * v70) + (v34 * v79)))))))
+    v145 = (
+        (w_r_dot + (h3 * (((v26 * v82) - (v11 * v94)) - ((v4 * v90) - (v28 * v76))))) + ((v61 * (K2
+        * v_r_dot)) + (v58 * (((v4 * v80) - (v41 * v76)) - ((v11 * v74) + (v37 * v82)))))
     )
-    v132 = v92 - v131
-    v140 = v92 + v131
-    v142 = (h7 * v132) + (h8 * v140)
-    v148 = (h10 * (x_ - x_r)) * v4
-    v152 = (h10 * (y - y_r)) * v11
-    v159 = v46 + v59
-    v168 = (
-        ((((((((h12 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p2_hat * v142)) + v148) + v152) +
-        ((h11 * v132) * p3_hat)) + (((h11 * v159) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
+    v147 = (v63 * v122) + (a2_hat * v145)
+    v148 = v102 - v147
+    v156 = v102 + v147
+    v158 = (h7 * v148) + (h8 * v156)
+    v164 = (h10 * (x_ - x_r)) * v4
+    v168 = (h10 * (y - y_r)) * v11
+    v175 = v51 + v64
+    v184 = (
+        ((((((((h12 * v30) + (h9 * v66)) + (v148 * p1_hat)) + (p2_hat * v158)) + v164) + v168) +
+        ((h11 * v148) * p3_hat)) + (((h11 * v175) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
         * v20)
     )
-    v170 = v168 * h21
-    v174 = nu_wheel_right_joint - v159
-    v181 = (h7 * v140) + (h8 * v132)
-    v197 = (
-        ((((((((h14 * v27) + (h9 * v174)) + (v140 * p1_hat)) + (p2_hat * v181)) + v148) + v152) +
-        ((h13 * v140) * p3_hat)) + (((h13 * v60) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
+    v186 = v184 * h21
+    v190 = nu_wheel_right_joint - v175
+    v197 = (h7 * v156) + (h8 * v148)
+    v213 = (
+        ((((((((h14 * v30) + (h9 * v190)) + (v156 * p1_hat)) + (p2_hat * v197)) + v164) + v168) +
+        ((h13 * v156) * p3_hat)) + (((h13 * v65) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
         v20)
     )
-    v202 = ((v197 - (h20 * v170)) * h22) * h22
-    o5 = ((v170 - (h20 * v202)) * h21)
-    o12 = (((h17 * v132) * v61) + ((h17 * v140) * v174))
-    o13 = (((h17 * v61) * v142) + ((h17 * v174) * v181))
-    o14 = (((h18 * v140) * v174) + ((h19 * v132) * v61))
-    o15 = ((((h18 * v60) * v20) * v174) + (((h19 * v159) * v20) * v61))
+    v218 = ((v213 - (h20 * v186)) * h22) * h22
+    o5 = ((v186 - (h20 * v218)) * h21)
+    o12 = (((h17 * v148) * v66) + ((h17 * v156) * v190))
+    o13 = (((h17 * v66) * v158) + ((h17 * v190) * v197))
+    o14 = (((h18 * v156) * v190) + ((h19 * v148) * v66))
+    o15 = ((((h18 * v65) * v20) * v190) + (((h19 * v175) * v20) * v66))
     return [
-        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v202, v69, v76, w_r, v66, v112,
+        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v218, v73, v79, w_r, v71, v122,
         o12, o13, o14, o15
     ]
 
@@ -3062,69 +3105,73 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v11 = _np.sin(phi)
     v14 = (v2 * v11) + (v7 * v11)
     v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = phi - phi_r
-    v27 = _np.sin(v26)
-    v34 = x_r - x_
-    v38 = y_r - y
-    v40 = (v34 * v4) + (v38 * v11)
-    v43 = _np.cos(v26)
-    v45 = (K1 * v40) + (v_r * v43)
-    v46 = a1_hat * v45
-    v53 = K2 * v_r
-    v56 = (v38 * v4) - (v34 * v11)
-    v58 = (w_r + (h3 * v27)) + (v53 * v56)
-    v59 = a2_hat * v58
-    v60 = v46 - v59
-    v61 = nu_wheel_left_joint - v60
-    v66 = (gamma1 * v45) * v40
-    v69 = v_r * (_np.cos(phi_r))
-    v70 = v69 - v9
-    v72 = v11 * v20
-    v76 = v_r * (_np.sin(phi_r))
-    v77 = v76 - v14
-    v79 = v4 * v20
-    v86 = v20 - w_r
-    v92 = (
-        (v45 * v66) + (a1_hat * ((K1 * (((v4 * v70) - (v34 * v72)) + ((v11 * v77) + (v38 * v79)))) +
-        ((v43 * v_r_dot) - (v_r * (v27 * v86)))))
+    v26 = _np.cos(phi_r)
+    v28 = _np.sin(phi_r)
+    v30 = (v26 * v11) - (v4 * v28)
+    v37 = x_r - x_
+    v41 = y_r - y
+    v43 = (v37 * v4) + (v41 * v11)
+    v48 = (v4 * v26) + (v11 * v28)
+    v50 = (K1 * v43) + (v_r * v48)
+    v51 = a1_hat * v50
+    v58 = K2 * v_r
+    v61 = (v41 * v4) - (v37 * v11)
+    v63 = (w_r + (h3 * v30)) + (v58 * v61)
+    v64 = a2_hat * v63
+    v65 = v51 - v64
+    v66 = nu_wheel_left_joint - v65
+    v71 = (gamma1 * v50) * v43
+    v73 = v_r * v26
+    v74 = v73 - v9
+    v76 = v11 * v20
+    v79 = v_r * v28
+    v80 = v79 - v14
+    v82 = v4 * v20
+    v90 = v26 * w_r
+    v94 = v28 * w_r
+    v101 = (
+        a1_hat * ((K1 * (((v4 * v74) - (v37 * v76)) + ((v11 * v80) + (v41 * v82)))) + ((v48 *
+        v_r_dot) + (v_r * (((v28 * v82) + (v11 * v90)) - ((v26 * v76) + (v4 * v94))))))
     )
-    v103_ = (1.0 + (h5 * a2_hat))
-    v112 = (
-        ((h4 * v58) * v27) + (_np.where((~(_np.less(delta, a2_hat))), ((v103_ * v103_) * (1.0 + ((h6
-        * (v58 * v58)) * (v27 * v27)))), 0.0))
+    v102 = (v50 * v71) + v101
+    v113_ = (1.0 + (h5 * a2_hat))
+    v122 = (
+        ((h4 * v30) * v63) + (_np.where((~(_np.less(delta, a2_hat))), ((v113_ * v113_) * (1.0 + ((h6
+        * (v30 * v30)) * (v63 * v63)))), 0.0))
     )
-    v131 = (
-        (v58 * v112) + (a2_hat * ((w_r_dot + (h3 * (v43 * v86))) + ((v56 * (K2 * v_r_dot)) + (v53 *
-        (((v4 * v77) - (v38 * v72)) - ((v11 * v70) + (v34 * v79)))))))
+    v145 = (
+        (w_r_dot + (h3 * (((v26 * v82) - (v11 * v94)) - ((v4 * v90) - (v28 * v76))))) + ((v61 * (K2
+        * v_r_dot)) + (v58 * (((v4 * v80) - (v41 * v76)) - ((v11 * v74) + (v37 * v82)))))
     )
-    v132 = v92 - v131
-    v140 = v92 + v131
-    v142 = (h7 * v132) + (h8 * v140)
-    v148 = (h10 * (x_ - x_r)) * v4
-    v152 = (h10 * (y - y_r)) * v11
-    v159 = v46 + v59
-    v168 = (
-        ((((((((h12 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p2_hat * v142)) + v148) + v152) +
-        ((h11 * v132) * p3_hat)) + (((h11 * v159) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
+    v147 = (v63 * v122) + (a2_hat * v145)
+    v148 = v102 - v147
+    v156 = v102 + v147
+    v158 = (h7 * v148) + (h8 * v156)
+    v164 = (h10 * (x_ - x_r)) * v4
+    v168 = (h10 * (y - y_r)) * v11
+    v175 = v51 + v64
+    v184 = (
+        ((((((((h12 * v30) + (h9 * v66)) + (v148 * p1_hat)) + (p2_hat * v158)) + v164) + v168) +
+        ((h11 * v148) * p3_hat)) + (((h11 * v175) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
         * v20)
     )
-    v170 = v168 * h21
-    v174 = nu_wheel_right_joint - v159
-    v181 = (h7 * v140) + (h8 * v132)
-    v197 = (
-        ((((((((h14 * v27) + (h9 * v174)) + (v140 * p1_hat)) + (p2_hat * v181)) + v148) + v152) +
-        ((h13 * v140) * p3_hat)) + (((h13 * v60) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
+    v186 = v184 * h21
+    v190 = nu_wheel_right_joint - v175
+    v197 = (h7 * v156) + (h8 * v148)
+    v213 = (
+        ((((((((h14 * v30) + (h9 * v190)) + (v156 * p1_hat)) + (p2_hat * v197)) + v164) + v168) +
+        ((h13 * v156) * p3_hat)) + (((h13 * v65) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
         v20)
     )
-    v202 = ((v197 - (h20 * v170)) * h22) * h22
-    o5 = ((v170 - (h20 * v202)) * h21)
-    o12 = (((h17 * v132) * v61) + ((h17 * v140) * v174))
-    o13 = (((h17 * v61) * v142) + ((h17 * v174) * v181))
-    o14 = (((h18 * v140) * v174) + ((h19 * v132) * v61))
-    o15 = ((((h18 * v60) * v20) * v174) + (((h19 * v159) * v20) * v61))
+    v218 = ((v213 - (h20 * v186)) * h22) * h22
+    o5 = ((v186 - (h20 * v218)) * h21)
+    o12 = (((h17 * v148) * v66) + ((h17 * v156) * v190))
+    o13 = (((h17 * v66) * v158) + ((h17 * v190) * v197))
+    o14 = (((h18 * v156) * v190) + ((h19 * v148) * v66))
+    o15 = ((((h18 * v65) * v20) * v190) + (((h19 * v175) * v20) * v66))
     return (
-        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v202, v69, v76, w_r,
-        v66, v112, o12, o13, o14, o15], x.shape[0])
+        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v218, v73, v79, w_r,
+        v71, v122, o12, o13, o14, o15], x.shape[0])
     )
 
 
@@ -3183,70 +3230,75 @@ def closed_loop_rhs(x, ref, params):
             v11 = _m.sin(phi)
             v14 = (v2 * v11) + (v7 * v11)
             v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-            v26 = phi - phi_r
-            v27 = _m.sin(v26)
-            v34 = x_r - x_
-            v38 = y_r - y
-            v40 = (v34 * v4) + (v38 * v11)
-            v43 = _m.cos(v26)
-            v45 = (K1 * v40) + (v_r * v43)
-            v46 = a1_hat * v45
-            v53 = K2 * v_r
-            v56 = (v38 * v4) - (v34 * v11)
-            v58 = (w_r + (h3 * v27)) + (v53 * v56)
-            v59 = a2_hat * v58
-            v60 = v46 - v59
-            v61 = nu_wheel_left_joint - v60
-            v66 = (gamma1 * v45) * v40
-            v69 = v_r * (_m.cos(phi_r))
-            v70 = v69 - v9
-            v72 = v11 * v20
-            v76 = v_r * (_m.sin(phi_r))
-            v77 = v76 - v14
-            v79 = v4 * v20
-            v86 = v20 - w_r
-            v92 = (
-                (v45 * v66) + (a1_hat * ((K1 * (((v4 * v70) - (v34 * v72)) + ((v11 * v77) + (v38 *
-                v79)))) + ((v43 * v_r_dot) - (v_r * (v27 * v86)))))
+            v26 = _m.cos(phi_r)
+            v28 = _m.sin(phi_r)
+            v30 = (v26 * v11) - (v4 * v28)
+            v37 = x_r - x_
+            v41 = y_r - y
+            v43 = (v37 * v4) + (v41 * v11)
+            v48 = (v4 * v26) + (v11 * v28)
+            v50 = (K1 * v43) + (v_r * v48)
+            v51 = a1_hat * v50
+            v58 = K2 * v_r
+            v61 = (v41 * v4) - (v37 * v11)
+            v63 = (w_r + (h3 * v30)) + (v58 * v61)
+            v64 = a2_hat * v63
+            v65 = v51 - v64
+            v66 = nu_wheel_left_joint - v65
+            v71 = (gamma1 * v50) * v43
+            v73 = v_r * v26
+            v74 = v73 - v9
+            v76 = v11 * v20
+            v79 = v_r * v28
+            v80 = v79 - v14
+            v82 = v4 * v20
+            v90 = v26 * w_r
+            v94 = v28 * w_r
+            v101 = (
+                a1_hat * ((K1 * (((v4 * v74) - (v37 * v76)) + ((v11 * v80) + (v41 * v82)))) + ((v48
+                * v_r_dot) + (v_r * (((v28 * v82) + (v11 * v90)) - ((v26 * v76) + (v4 * v94))))))
             )
-            v103_ = (1.0 + (h5 * a2_hat))
-            v112 = (
-                ((h4 * v58) * v27) + (((v103_ * v103_) * (1.0 + ((h6 * (v58 * v58)) * (v27 * v27))))
+            v102 = (v50 * v71) + v101
+            v113_ = (1.0 + (h5 * a2_hat))
+            v122 = (
+                ((h4 * v30) * v63) + (((v113_ * v113_) * (1.0 + ((h6 * (v30 * v30)) * (v63 * v63))))
                 if (not (delta < a2_hat)) else 0.0)
             )
-            v131 = (
-                (v58 * v112) + (a2_hat * ((w_r_dot + (h3 * (v43 * v86))) + ((v56 * (K2 * v_r_dot)) +
-                (v53 * (((v4 * v77) - (v38 * v72)) - ((v11 * v70) + (v34 * v79)))))))
+            v145 = (
+                (w_r_dot + (h3 * (((v26 * v82) - (v11 * v94)) - ((v4 * v90) - (v28 * v76))))) +
+                ((v61 * (K2 * v_r_dot)) + (v58 * (((v4 * v80) - (v41 * v76)) - ((v11 * v74) + (v37 *
+                v82)))))
             )
-            v132 = v92 - v131
-            v140 = v92 + v131
-            v142 = (h7 * v132) + (h8 * v140)
-            v148 = (h10 * (x_ - x_r)) * v4
-            v152 = (h10 * (y - y_r)) * v11
-            v159 = v46 + v59
-            v168 = (
-                ((((((((h12 * v27) + (h9 * v61)) + (v132 * p1_hat)) + (p2_hat * v142)) + v148) +
-                v152) + ((h11 * v132) * p3_hat)) + (((h11 * v159) * p4_hat) * v20)) + ((h15 *
+            v147 = (v63 * v122) + (a2_hat * v145)
+            v148 = v102 - v147
+            v156 = v102 + v147
+            v158 = (h7 * v148) + (h8 * v156)
+            v164 = (h10 * (x_ - x_r)) * v4
+            v168 = (h10 * (y - y_r)) * v11
+            v175 = v51 + v64
+            v184 = (
+                ((((((((h12 * v30) + (h9 * v66)) + (v148 * p1_hat)) + (p2_hat * v158)) + v164) +
+                v168) + ((h11 * v148) * p3_hat)) + (((h11 * v175) * p4_hat) * v20)) + ((h15 *
                 nu_wheel_right_joint) * v20)
             )
-            v170 = v168 * h21
-            v174 = nu_wheel_right_joint - v159
-            v181 = (h7 * v140) + (h8 * v132)
-            v197 = (
-                ((((((((h14 * v27) + (h9 * v174)) + (v140 * p1_hat)) + (p2_hat * v181)) + v148) +
-                v152) + ((h13 * v140) * p3_hat)) + (((h13 * v60) * p4_hat) * v20)) + ((h16 *
+            v186 = v184 * h21
+            v190 = nu_wheel_right_joint - v175
+            v197 = (h7 * v156) + (h8 * v148)
+            v213 = (
+                ((((((((h14 * v30) + (h9 * v190)) + (v156 * p1_hat)) + (p2_hat * v197)) + v164) +
+                v168) + ((h13 * v156) * p3_hat)) + (((h13 * v65) * p4_hat) * v20)) + ((h16 *
                 nu_wheel_left_joint) * v20)
             )
-            v202 = ((v197 - (h20 * v170)) * h22) * h22
-            o5 = ((v170 - (h20 * v202)) * h21)
-            o12 = (((h17 * v132) * v61) + ((h17 * v140) * v174))
-            o13 = (((h17 * v61) * v142) + ((h17 * v174) * v181))
-            o14 = (((h18 * v140) * v174) + ((h19 * v132) * v61))
-            o15 = ((((h18 * v60) * v20) * v174) + (((h19 * v159) * v20) * v61))
+            v218 = ((v213 - (h20 * v186)) * h22) * h22
+            o5 = ((v186 - (h20 * v218)) * h21)
+            o12 = (((h17 * v148) * v66) + ((h17 * v156) * v190))
+            o13 = (((h17 * v66) * v158) + ((h17 * v190) * v197))
+            o14 = (((h18 * v156) * v190) + ((h19 * v148) * v66))
+            o15 = ((((h18 * v65) * v20) * v190) + (((h19 * v175) * v20) * v66))
             _out = _np.empty(16)
             _pi16(
-                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v202, v69,
-                v76, w_r, v66, v112, o12, o13, o14, o15
+                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v218, v73,
+                v79, w_r, v71, v122, o12, o13, o14, o15
             )
             return _out
     except _RETRY:
@@ -3293,95 +3345,101 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
-    v24 = phi - phi_r
-    v25 = _m.cos(v24)
-    v27 = (K1 * v11) + (v_r * v25)
-    v28 = a1_hat * v27
-    v32 = _m.sin(v24)
-    v36 = K2 * v_r
-    v38 = (w_r - (K3 * v32)) + (v36 * v15)
-    v39 = a2_hat * v38
-    v40 = v28 - v39
-    v42 = v28 + v39
-    v53 = nu_wheel_left_joint * r_wheel_joint
-    v57 = nu_wheel_right_joint * r_wheel_joint
-    v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * b_wheel_joint
-    v67 = (v57 / v64) - (v53 / v64)
-    v68 = v9 * v67
-    v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
-    v80 = v4 * v67
-    v87 = v67 - w_r
-    v93 = (
-        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
-        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    v24 = _m.cos(phi_r)
+    v25 = v4 * v24
+    v26 = _m.sin(phi_r)
+    v27 = v9 * v26
+    v28 = v25 + v27
+    v30 = (K1 * v11) + (v_r * v28)
+    v31 = a1_hat * v30
+    v37 = (v24 * v9) - (v4 * v26)
+    v41 = K2 * v_r
+    v43 = (w_r - (K3 * v37)) + (v41 * v15)
+    v44 = a2_hat * v43
+    v45 = v31 - v44
+    v47 = v31 + v44
+    v57 = nu_wheel_left_joint * r_wheel_joint
+    v61 = nu_wheel_right_joint * r_wheel_joint
+    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
+    v68 = 2.0 * b_wheel_joint
+    v71 = (v61 / v68) - (v57 / v68)
+    v72 = v9 * v71
+    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
+    v83 = v4 * v71
+    v91 = v24 * w_r
+    v95 = v26 * w_r
+    v102 = (
+        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
+        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
     )
-    v100_ = (1.0 - (a2_hat / delta))
-    v116 = (
-        v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
+    v110_ = (1.0 - (a2_hat / delta))
+    v126 = (
+        v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
     )
-    v134 = (
-        v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 * (((v4 *
-        v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v148 = (
+        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
+        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
     )
-    v135 = v93 - v134
-    v139 = r_wheel_joint * r_wheel_joint
-    v141 = b_wheel_joint * b_wheel_joint
-    v142 = (v135 * v139) / v141
-    v143 = v93 + v134
-    v145 = (v143 * v139) / v141
-    v150 = nu_wheel_left_joint - v40
-    v156 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v161 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v171 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
-    v178 = (
-        (((((((v135 * p1_hat) + (p2_hat * (v142 - v145))) - (k_d * v150)) - v156) - v161) + (((v135
-        * p3_hat) * v139) / b_wheel_joint)) + v171) + ((((v42 * p4_hat) * v67) * v139) /
+    v150 = v126 + (a2_hat * v148)
+    v151 = v103 - v150
+    v155 = r_wheel_joint * r_wheel_joint
+    v157 = b_wheel_joint * b_wheel_joint
+    v158 = (v151 * v155) / v157
+    v159 = v103 + v150
+    v161 = (v159 * v155) / v157
+    v166 = nu_wheel_left_joint - v45
+    v172 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v177 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v187 = (r_wheel_joint * v37) / ((2.0 * K2) * b_wheel_joint)
+    v194 = (
+        (((((((v151 * p1_hat) + (p2_hat * (v158 - v161))) - (k_d * v166)) - v172) - v177) + (((v151
+        * p3_hat) * v155) / b_wheel_joint)) + v187) + ((((v47 * p4_hat) * v71) * v155) /
         b_wheel_joint)
     )
-    v184 = nu_wheel_right_joint - v42
-    v198 = (
-        (((((((v143 * p1_hat) + (p2_hat * (v145 - v142))) - (k_d * v184)) - v156) - v161) - (((v143
-        * p3_hat) * v139) / b_wheel_joint)) - v171) - ((((v40 * p4_hat) * v67) * v139) /
+    v200 = nu_wheel_right_joint - v47
+    v214 = (
+        (((((((v159 * p1_hat) + (p2_hat * (v161 - v158))) - (k_d * v200)) - v172) - v177) - (((v159
+        * p3_hat) * v155) / b_wheel_joint)) - v187) - ((((v45 * p4_hat) * v71) * v155) /
         b_wheel_joint)
     )
-    v215 = xc_base_link * xc_base_link
-    v219 = yc_base_link * yc_base_link
-    v226_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v215)) +
-        (m_base_link * v219)) - (m_base_link * v141)))
+    v232 = xc_base_link * xc_base_link
+    v236 = yc_base_link * yc_base_link
+    v243_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
+        (m_base_link * v236)) - (m_base_link * v157)))
     )
-    v227 = m_base_link * yc_base_link
-    v230_ = (p3_hat - (0.5 * v227))
-    v235_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v240 = m_wheel_link * v139
-    v242 = m_base_link * v139
-    v245_ = (((p1_hat - Ia_wheel_link) - v240) - (0.5 * v242))
-    v250 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v226_ * v226_) +
-        (v230_ * v230_)) + (v235_ * v235_)) + (v245_ * v245_)) / (2.0 * gamma))
+    v244 = m_base_link * yc_base_link
+    v247_ = (p3_hat - (0.5 * v244))
+    v252_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v257 = m_wheel_link * v155
+    v259 = m_base_link * v155
+    v262_ = (((p1_hat - Ia_wheel_link) - v257) - (0.5 * v259))
+    v267 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + (((((v243_ *
+        v243_) + (v247_ * v247_)) + (v252_ * v252_)) + (v262_ * v262_)) / (2.0 * gamma))
     )
-    v252 = 0.25 * v242
-    v256 = (Id_wheel_link * v139) / (2.0 * v141)
-    v260 = 4.0 * v141
-    v261 = (I_base_link * v139) / v260
-    v262 = (((Ia_wheel_link + v240) + v252) + v256) + v261
-    v264 = (v227 * v139) / v64
-    v267 = (v242 * v215) / v260
-    v270 = (v242 * v219) / v260
-    v276 = (((v252 - v256) - v261) - v267) - v270
-    v290 = (
-        (v250 + (0.5 * (v150 * ((v150 * (((v262 + v264) + v267) + v270)) + (v184 * v276))))) + (0.5
-        * (v184 * ((v150 * v276) + (v184 * (((v262 - v264) + v267) + v270)))))
+    v269 = 0.25 * v259
+    v273 = (Id_wheel_link * v155) / (2.0 * v157)
+    v277 = 4.0 * v157
+    v278 = (I_base_link * v155) / v277
+    v279 = (((Ia_wheel_link + v257) + v269) + v273) + v278
+    v281 = (v244 * v155) / v68
+    v284 = (v259 * v232) / v277
+    v287 = (v259 * v236) / v277
+    v293 = (((v269 - v273) - v278) - v284) - v287
+    v307 = (
+        (v267 + (0.5 * (v166 * ((v166 * (((v279 + v281) + v284) + v287)) + (v200 * v293))))) + (0.5
+        * (v200 * ((v166 * v293) + (v200 * (((v279 - v281) + v284) + v287)))))
     )
-    v293_ = (a1_hat - (1.0 / r_wheel_joint))
-    v300_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+    v310_ = (a1_hat - (1.0 / r_wheel_joint))
+    v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
     o7 = (
-        (v290 + ((r_wheel_joint * (v293_ * v293_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v300_ *
-        v300_)) / (v64 * gamma2))
+        (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v317_ *
+        v317_)) / (v68 * gamma2))
     )
-    return [v11, v15, o2, v40, v42, v178, v198, o7]
+    return [v11, v15, o2, v45, v47, v194, v214, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -3427,95 +3485,101 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
-    v24 = phi - phi_r
-    v25 = _np.cos(v24)
-    v27 = (K1 * v11) + (v_r * v25)
-    v28 = a1_hat * v27
-    v32 = _np.sin(v24)
-    v36 = K2 * v_r
-    v38 = (w_r - (K3 * v32)) + (v36 * v15)
-    v39 = a2_hat * v38
-    v40 = v28 - v39
-    v42 = v28 + v39
-    v53 = nu_wheel_left_joint * r_wheel_joint
-    v57 = nu_wheel_right_joint * r_wheel_joint
-    v61 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * b_wheel_joint
-    v67 = (v57 / v64) - (v53 / v64)
-    v68 = v9 * v67
-    v78 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
-    v80 = v4 * v67
-    v87 = v67 - w_r
-    v93 = (
-        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
-        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    v24 = _np.cos(phi_r)
+    v25 = v4 * v24
+    v26 = _np.sin(phi_r)
+    v27 = v9 * v26
+    v28 = v25 + v27
+    v30 = (K1 * v11) + (v_r * v28)
+    v31 = a1_hat * v30
+    v37 = (v24 * v9) - (v4 * v26)
+    v41 = K2 * v_r
+    v43 = (w_r - (K3 * v37)) + (v41 * v15)
+    v44 = a2_hat * v43
+    v45 = v31 - v44
+    v47 = v31 + v44
+    v57 = nu_wheel_left_joint * r_wheel_joint
+    v61 = nu_wheel_right_joint * r_wheel_joint
+    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
+    v68 = 2.0 * b_wheel_joint
+    v71 = (v61 / v68) - (v57 / v68)
+    v72 = v9 * v71
+    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
+    v83 = v4 * v71
+    v91 = v24 * w_r
+    v95 = v26 * w_r
+    v102 = (
+        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
+        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
     )
-    v100_ = (1.0 - (a2_hat / delta))
-    v115 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) *
-        (v38 * v38)) * (v32 * v32)) / (K2 * K2)))), 0.0)) - (((gamma2 * v38) * v32) / K2)
+    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
+    v110_ = (1.0 - (a2_hat / delta))
+    v125 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) *
+        (v37 * v37)) * (v43 * v43)) / (K2 * K2)))), 0.0)) - (((gamma2 * v37) * v43) / K2)
     )
-    v134 = (
-        (v38 * v115) + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
-        (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v148 = (
+        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
+        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
     )
-    v135 = v93 - v134
-    v139 = r_wheel_joint * r_wheel_joint
-    v141 = b_wheel_joint * b_wheel_joint
-    v142 = (v135 * v139) / v141
-    v143 = v93 + v134
-    v145 = (v143 * v139) / v141
-    v150 = nu_wheel_left_joint - v40
-    v156 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v161 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v171 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
-    v178 = (
-        (((((((v135 * p1_hat) + (p2_hat * (v142 - v145))) - (k_d * v150)) - v156) - v161) + (((v135
-        * p3_hat) * v139) / b_wheel_joint)) + v171) + ((((v42 * p4_hat) * v67) * v139) /
+    v150 = (v43 * v125) + (a2_hat * v148)
+    v151 = v103 - v150
+    v155 = r_wheel_joint * r_wheel_joint
+    v157 = b_wheel_joint * b_wheel_joint
+    v158 = (v151 * v155) / v157
+    v159 = v103 + v150
+    v161 = (v159 * v155) / v157
+    v166 = nu_wheel_left_joint - v45
+    v172 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+    v177 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+    v187 = (r_wheel_joint * v37) / ((2.0 * K2) * b_wheel_joint)
+    v194 = (
+        (((((((v151 * p1_hat) + (p2_hat * (v158 - v161))) - (k_d * v166)) - v172) - v177) + (((v151
+        * p3_hat) * v155) / b_wheel_joint)) + v187) + ((((v47 * p4_hat) * v71) * v155) /
         b_wheel_joint)
     )
-    v184 = nu_wheel_right_joint - v42
-    v198 = (
-        (((((((v143 * p1_hat) + (p2_hat * (v145 - v142))) - (k_d * v184)) - v156) - v161) - (((v143
-        * p3_hat) * v139) / b_wheel_joint)) - v171) - ((((v40 * p4_hat) * v67) * v139) /
+    v200 = nu_wheel_right_joint - v47
+    v214 = (
+        (((((((v159 * p1_hat) + (p2_hat * (v161 - v158))) - (k_d * v200)) - v172) - v177) - (((v159
+        * p3_hat) * v155) / b_wheel_joint)) - v187) - ((((v45 * p4_hat) * v71) * v155) /
         b_wheel_joint)
     )
-    v215 = xc_base_link * xc_base_link
-    v219 = yc_base_link * yc_base_link
-    v226_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v215)) +
-        (m_base_link * v219)) - (m_base_link * v141)))
+    v232 = xc_base_link * xc_base_link
+    v236 = yc_base_link * yc_base_link
+    v243_ = (
+        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
+        (m_base_link * v236)) - (m_base_link * v157)))
     )
-    v227 = m_base_link * yc_base_link
-    v230_ = (p3_hat - (0.5 * v227))
-    v235_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v240 = m_wheel_link * v139
-    v242 = m_base_link * v139
-    v245_ = (((p1_hat - Ia_wheel_link) - v240) - (0.5 * v242))
-    v250 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v226_ * v226_) +
-        (v230_ * v230_)) + (v235_ * v235_)) + (v245_ * v245_)) / (2.0 * gamma))
+    v244 = m_base_link * yc_base_link
+    v247_ = (p3_hat - (0.5 * v244))
+    v252_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+    v257 = m_wheel_link * v155
+    v259 = m_base_link * v155
+    v262_ = (((p1_hat - Ia_wheel_link) - v257) - (0.5 * v259))
+    v267 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + (((((v243_ *
+        v243_) + (v247_ * v247_)) + (v252_ * v252_)) + (v262_ * v262_)) / (2.0 * gamma))
     )
-    v252 = 0.25 * v242
-    v256 = (Id_wheel_link * v139) / (2.0 * v141)
-    v260 = 4.0 * v141
-    v261 = (I_base_link * v139) / v260
-    v262 = (((Ia_wheel_link + v240) + v252) + v256) + v261
-    v264 = (v227 * v139) / v64
-    v267 = (v242 * v215) / v260
-    v270 = (v242 * v219) / v260
-    v276 = (((v252 - v256) - v261) - v267) - v270
-    v290 = (
-        (v250 + (0.5 * (v150 * ((v150 * (((v262 + v264) + v267) + v270)) + (v184 * v276))))) + (0.5
-        * (v184 * ((v150 * v276) + (v184 * (((v262 - v264) + v267) + v270)))))
+    v269 = 0.25 * v259
+    v273 = (Id_wheel_link * v155) / (2.0 * v157)
+    v277 = 4.0 * v157
+    v278 = (I_base_link * v155) / v277
+    v279 = (((Ia_wheel_link + v257) + v269) + v273) + v278
+    v281 = (v244 * v155) / v68
+    v284 = (v259 * v232) / v277
+    v287 = (v259 * v236) / v277
+    v293 = (((v269 - v273) - v278) - v284) - v287
+    v307 = (
+        (v267 + (0.5 * (v166 * ((v166 * (((v279 + v281) + v284) + v287)) + (v200 * v293))))) + (0.5
+        * (v200 * ((v166 * v293) + (v200 * (((v279 - v281) + v284) + v287)))))
     )
-    v293_ = (a1_hat - (1.0 / r_wheel_joint))
-    v300_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+    v310_ = (a1_hat - (1.0 / r_wheel_joint))
+    v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
     o7 = (
-        (v290 + ((r_wheel_joint * (v293_ * v293_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v300_ *
-        v300_)) / (v64 * gamma2))
+        (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v317_ *
+        v317_)) / (v68 * gamma2))
     )
-    return _stack([v11, v15, o2, v40, v42, v178, v198, o7], x.shape[0])
+    return _stack([v11, v15, o2, v45, v47, v194, v214, o7], x.shape[0])
 
 
 
@@ -3555,96 +3619,103 @@ def closed_loop_outputs(x, ref, params):
             v11 = (v2 * v4) + (v8 * v9)
             v15 = (v8 * v4) - (v2 * v9)
             o2 = (phi_r - phi)
-            v24 = phi - phi_r
-            v25 = _m.cos(v24)
-            v27 = (K1 * v11) + (v_r * v25)
-            v28 = a1_hat * v27
-            v32 = _m.sin(v24)
-            v36 = K2 * v_r
-            v38 = (w_r - (K3 * v32)) + (v36 * v15)
-            v39 = a2_hat * v38
-            v40 = v28 - v39
-            v42 = v28 + v39
-            v53 = nu_wheel_left_joint * r_wheel_joint
-            v57 = nu_wheel_right_joint * r_wheel_joint
-            v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-            v64 = 2.0 * b_wheel_joint
-            v67 = (v57 / v64) - (v53 / v64)
-            v68 = v9 * v67
-            v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
-            v80 = v4 * v67
-            v87 = v67 - w_r
-            v93 = (
-                (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9
-                * v78) + (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+            v24 = _m.cos(phi_r)
+            v25 = v4 * v24
+            v26 = _m.sin(phi_r)
+            v27 = v9 * v26
+            v28 = v25 + v27
+            v30 = (K1 * v11) + (v_r * v28)
+            v31 = a1_hat * v30
+            v37 = (v24 * v9) - (v4 * v26)
+            v41 = K2 * v_r
+            v43 = (w_r - (K3 * v37)) + (v41 * v15)
+            v44 = a2_hat * v43
+            v45 = v31 - v44
+            v47 = v31 + v44
+            v57 = nu_wheel_left_joint * r_wheel_joint
+            v61 = nu_wheel_right_joint * r_wheel_joint
+            v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
+            v68 = 2.0 * b_wheel_joint
+            v71 = (v61 / v68) - (v57 / v68)
+            v72 = v9 * v71
+            v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
+            v83 = v4 * v71
+            v91 = v24 * w_r
+            v95 = v26 * w_r
+            v102 = (
+                a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 *
+                v_r_dot) + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
             )
-            v100_ = (1.0 - (a2_hat / delta))
-            v116 = (
-                v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32))
-                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+            v103 = (v30 * ((gamma1 * v30) * v11)) + v102
+            v110_ = (1.0 - (a2_hat / delta))
+            v126 = (
+                v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43))
+                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
             )
-            v134 = (
-                v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
-                (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+            v148 = (
+                (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15
+                * (K2 * v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
             )
-            v135 = v93 - v134
-            v139 = r_wheel_joint * r_wheel_joint
-            v141 = b_wheel_joint * b_wheel_joint
-            v142 = (v135 * v139) / v141
-            v143 = v93 + v134
-            v145 = (v143 * v139) / v141
-            v150 = nu_wheel_left_joint - v40
-            v156 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-            v161 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-            v171 = (r_wheel_joint * v32) / ((2.0 * K2) * b_wheel_joint)
-            v178 = (
-                (((((((v135 * p1_hat) + (p2_hat * (v142 - v145))) - (k_d * v150)) - v156) - v161) +
-                (((v135 * p3_hat) * v139) / b_wheel_joint)) + v171) + ((((v42 * p4_hat) * v67) *
-                v139) / b_wheel_joint)
+            v150 = v126 + (a2_hat * v148)
+            v151 = v103 - v150
+            v155 = r_wheel_joint * r_wheel_joint
+            v157 = b_wheel_joint * b_wheel_joint
+            v158 = (v151 * v155) / v157
+            v159 = v103 + v150
+            v161 = (v159 * v155) / v157
+            v166 = nu_wheel_left_joint - v45
+            v172 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
+            v177 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
+            v187 = (r_wheel_joint * v37) / ((2.0 * K2) * b_wheel_joint)
+            v194 = (
+                (((((((v151 * p1_hat) + (p2_hat * (v158 - v161))) - (k_d * v166)) - v172) - v177) +
+                (((v151 * p3_hat) * v155) / b_wheel_joint)) + v187) + ((((v47 * p4_hat) * v71) *
+                v155) / b_wheel_joint)
             )
-            v184 = nu_wheel_right_joint - v42
-            v198 = (
-                (((((((v143 * p1_hat) + (p2_hat * (v145 - v142))) - (k_d * v184)) - v156) - v161) -
-                (((v143 * p3_hat) * v139) / b_wheel_joint)) - v171) - ((((v40 * p4_hat) * v67) *
-                v139) / b_wheel_joint)
+            v200 = nu_wheel_right_joint - v47
+            v214 = (
+                (((((((v159 * p1_hat) + (p2_hat * (v161 - v158))) - (k_d * v200)) - v172) - v177) -
+                (((v159 * p3_hat) * v155) / b_wheel_joint)) - v187) - ((((v45 * p4_hat) * v71) *
+                v155) / b_wheel_joint)
             )
-            v215 = xc_base_link * xc_base_link
-            v219 = yc_base_link * yc_base_link
-            v226_ = (
-                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v215)) +
-                (m_base_link * v219)) - (m_base_link * v141)))
+            v232 = xc_base_link * xc_base_link
+            v236 = yc_base_link * yc_base_link
+            v243_ = (
+                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
+                (m_base_link * v236)) - (m_base_link * v157)))
             )
-            v227 = m_base_link * yc_base_link
-            v230_ = (p3_hat - (0.5 * v227))
-            v235_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-            v240 = m_wheel_link * v139
-            v242 = m_base_link * v139
-            v245_ = (((p1_hat - Ia_wheel_link) - v240) - (0.5 * v242))
-            v250 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + (((((v226_ *
-                v226_) + (v230_ * v230_)) + (v235_ * v235_)) + (v245_ * v245_)) / (2.0 * gamma))
+            v244 = m_base_link * yc_base_link
+            v247_ = (p3_hat - (0.5 * v244))
+            v252_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+            v257 = m_wheel_link * v155
+            v259 = m_base_link * v155
+            v262_ = (((p1_hat - Ia_wheel_link) - v257) - (0.5 * v259))
+            v267 = (
+                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) +
+                (((((v243_ * v243_) + (v247_ * v247_)) + (v252_ * v252_)) + (v262_ * v262_)) / (2.0
+                * gamma))
             )
-            v252 = 0.25 * v242
-            v256 = (Id_wheel_link * v139) / (2.0 * v141)
-            v260 = 4.0 * v141
-            v261 = (I_base_link * v139) / v260
-            v262 = (((Ia_wheel_link + v240) + v252) + v256) + v261
-            v264 = (v227 * v139) / v64
-            v267 = (v242 * v215) / v260
-            v270 = (v242 * v219) / v260
-            v276 = (((v252 - v256) - v261) - v267) - v270
-            v290 = (
-                (v250 + (0.5 * (v150 * ((v150 * (((v262 + v264) + v267) + v270)) + (v184 * v276)))))
-                + (0.5 * (v184 * ((v150 * v276) + (v184 * (((v262 - v264) + v267) + v270)))))
+            v269 = 0.25 * v259
+            v273 = (Id_wheel_link * v155) / (2.0 * v157)
+            v277 = 4.0 * v157
+            v278 = (I_base_link * v155) / v277
+            v279 = (((Ia_wheel_link + v257) + v269) + v273) + v278
+            v281 = (v244 * v155) / v68
+            v284 = (v259 * v232) / v277
+            v287 = (v259 * v236) / v277
+            v293 = (((v269 - v273) - v278) - v284) - v287
+            v307 = (
+                (v267 + (0.5 * (v166 * ((v166 * (((v279 + v281) + v284) + v287)) + (v200 * v293)))))
+                + (0.5 * (v200 * ((v166 * v293) + (v200 * (((v279 - v281) + v284) + v287)))))
             )
-            v293_ = (a1_hat - (1.0 / r_wheel_joint))
-            v300_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
+            v310_ = (a1_hat - (1.0 / r_wheel_joint))
+            v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
             o7 = (
-                (v290 + ((r_wheel_joint * (v293_ * v293_)) / (2.0 * gamma1))) + ((r_wheel_joint *
-                (v300_ * v300_)) / (v64 * gamma2))
+                (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint *
+                (v317_ * v317_)) / (v68 * gamma2))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v40, v42, v178, v198, o7)
+            _pi8(_out, 0, v11, v15, o2, v45, v47, v194, v214, o7)
             return _out
     except _RETRY:
         pass

@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.
 
-Model inputs digest: c52e111de812cd7a
+Model inputs digest: fc61fcee9bc653db
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
-DIGEST = "c52e111de812cd7a"
+DIGEST = "fc61fcee9bc653db"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive_incline.c", "diffdrive_incline.h", "diffdrive_incline.pc.in", "diffdrive_incline_batch.c", "diffdrive_incline_casadi.json", "diffdrive_incline_pymodule.c")
-CONTENTS = "3718b1f4cc5b3161"
+CONTENTS = "8ac59076afead404"
 
 ROBOT_NAME = "diffdrive_incline"
 
@@ -210,19 +210,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 87,
     "errors": 11,
     "nu_c": 25,
-    "nu_c_dot": 87,
+    "nu_c_dot": 103,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 140,
+    "tau": 156,
     "theta_hat_dot": 41,
-    "p_hat_dot": 125,
+    "p_hat_dot": 141,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 267,
-    "closed_loop_outputs": 277,
+    "closed_loop_rhs": 283,
+    "closed_loop_outputs": 294,
     "V2": 148,
 }
 
@@ -1362,33 +1362,37 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v9 = y_r - y
     v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _m.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_m.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_m.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _m.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _m.cos(phi_r)
+    v18 = _m.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v88 = (
-        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v98 = (
+        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
     )
-    v106 = (
-        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
-        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    o0 = (v54 + v106)
-    o1 = (v54 - v106)
+    v122 = v98 + (a2_hat * v120)
+    o0 = (v61 + v122)
+    o1 = (v61 - v122)
     return [o0, o1]
 
 
@@ -1419,33 +1423,37 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v9 = y_r - y
     v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _np.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_np.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_np.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _np.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _np.cos(phi_r)
+    v18 = _np.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v87 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
-        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v97 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
+        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
     )
-    v106 = (
-        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    o0 = (v54 + v106)
-    o1 = (v54 - v106)
+    v122 = (v74 * v97) + (a2_hat * v120)
+    o0 = (v61 + v122)
+    o1 = (v61 - v122)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1492,33 +1500,38 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             v9 = y_r - y
             v10 = _m.sin(phi)
             v12 = (v3 * v5) + (v9 * v10)
-            v16 = phi - phi_r
-            v17 = _m.cos(v16)
-            v19 = (K1 * v12) + (v_r * v17)
-            v28 = (v_r * (_m.cos(phi_r))) - x_dot
-            v31 = v10 * phi_dot
-            v37 = (v_r * (_m.sin(phi_r))) - y_dot
-            v39 = v5 * phi_dot
-            v46 = _m.sin(v16)
-            v48 = phi_dot - w_r
-            v54 = (
-                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
-                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            v16 = _m.cos(phi_r)
+            v18 = _m.sin(phi_r)
+            v20 = (v5 * v16) + (v10 * v18)
+            v22 = (K1 * v12) + (v_r * v20)
+            v30 = (v_r * v16) - x_dot
+            v33 = v10 * phi_dot
+            v38 = (v_r * v18) - y_dot
+            v40 = v5 * phi_dot
+            v49 = v16 * w_r
+            v53 = v18 * w_r
+            v60 = (
+                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
+                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
             )
-            v59 = K2 * v_r
-            v62 = (v9 * v5) - (v3 * v10)
-            v64 = (w_r - (K3 * v46)) + (v59 * v62)
-            v72_ = (1.0 - (a2_hat / delta))
-            v88 = (
-                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+            v65 = (v16 * v10) - (v5 * v18)
+            v69 = K2 * v_r
+            v72 = (v9 * v5) - (v3 * v10)
+            v74 = (w_r - (K3 * v65)) + (v69 * v72)
+            v82_ = (1.0 - (a2_hat / delta))
+            v98 = (
+                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
             )
-            v106 = (
-                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            v120 = (
+                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
+                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
+                v40)))))
             )
-            o0 = (v54 + v106)
-            o1 = (v54 - v106)
+            v122 = v98 + (a2_hat * v120)
+            o0 = (v61 + v122)
+            o1 = (v61 - v122)
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -1768,54 +1781,58 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v9 = y_r - y
     v10 = _m.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _m.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_m.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_m.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _m.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _m.cos(phi_r)
+    v18 = _m.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v88 = (
-        v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v98 = (
+        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
     )
-    v106 = (
-        v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 * (((v5 *
-        v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    v107 = v54 + v106
-    v110 = v54 - v106
-    v116 = a1_hat * v19
-    v117 = a2_hat * v64
-    v118 = v116 + v117
-    v122 = v116 - v117
-    v128 = x - x_r
-    v132 = y - y_r
-    v139 = (
-        ((((((v107 * p1_hat) + (v110 * p2_hat)) - (k_d * (nu1 - v118))) + ((v122 * p3_hat) *
-        phi_dot)) - ((theta11_hat * v128) * v5)) - ((theta11_hat * v132) * v10)) - ((theta12_hat *
-        v46) / K2)
+    v122 = v98 + (a2_hat * v120)
+    v123 = v61 + v122
+    v126 = v61 - v122
+    v132 = a1_hat * v22
+    v133 = a2_hat * v74
+    v134 = v132 + v133
+    v138 = v132 - v133
+    v144 = x - x_r
+    v148 = y - y_r
+    v155 = (
+        ((((((v123 * p1_hat) + (v126 * p2_hat)) - (k_d * (nu1 - v134))) + ((v138 * p3_hat) *
+        phi_dot)) - ((theta11_hat * v144) * v5)) - ((theta11_hat * v148) * v10)) - ((theta12_hat *
+        v65) / K2)
     )
-    v144 = _m.sin(alpha)
-    v146 = ((g * p4_hat) * v144) * v10
-    v151 = ((g * p5_hat) * v5) * v144
-    o0 = ((v139 + v146) + v151)
-    v174 = (
-        ((((((v107 * p2_hat) + (v110 * p1_hat)) - (k_d * (nu2 - v122))) + ((theta22_hat * v46) /
-        K2)) - ((v118 * p3_hat) * phi_dot)) - ((theta21_hat * v128) * v5)) - ((theta21_hat * v132) *
+    v160 = _m.sin(alpha)
+    v162 = ((g * p4_hat) * v160) * v10
+    v167 = ((g * p5_hat) * v5) * v160
+    o0 = ((v155 + v162) + v167)
+    v190 = (
+        ((((((v123 * p2_hat) + (v126 * p1_hat)) - (k_d * (nu2 - v138))) + ((theta22_hat * v65) /
+        K2)) - ((v134 * p3_hat) * phi_dot)) - ((theta21_hat * v144) * v5)) - ((theta21_hat * v148) *
         v10)
     )
-    o1 = ((v174 + v151) - v146)
+    o1 = ((v190 + v167) - v162)
     return [o0, o1]
 
 
@@ -1860,54 +1877,58 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     v9 = y_r - y
     v10 = _np.sin(phi)
     v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v17 = _np.cos(v16)
-    v19 = (K1 * v12) + (v_r * v17)
-    v28 = (v_r * (_np.cos(phi_r))) - x_dot
-    v31 = v10 * phi_dot
-    v37 = (v_r * (_np.sin(phi_r))) - y_dot
-    v39 = v5 * phi_dot
-    v46 = _np.sin(v16)
-    v48 = phi_dot - w_r
-    v54 = (
-        (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10 * v37)
-        + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+    v16 = _np.cos(phi_r)
+    v18 = _np.sin(phi_r)
+    v20 = (v5 * v16) + (v10 * v18)
+    v22 = (K1 * v12) + (v_r * v20)
+    v30 = (v_r * v16) - x_dot
+    v33 = v10 * phi_dot
+    v38 = (v_r * v18) - y_dot
+    v40 = v5 * phi_dot
+    v49 = v16 * w_r
+    v53 = v18 * w_r
+    v60 = (
+        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
+        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
     )
-    v59 = K2 * v_r
-    v62 = (v9 * v5) - (v3 * v10)
-    v64 = (w_r - (K3 * v46)) + (v59 * v62)
-    v72_ = (1.0 - (a2_hat / delta))
-    v87 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64
-        * v64)) * (v46 * v46)) / (K2 * K2)))), 0.0)) - (((gamma2 * v64) * v46) / K2)
+    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+    v65 = (v16 * v10) - (v5 * v18)
+    v69 = K2 * v_r
+    v72 = (v9 * v5) - (v3 * v10)
+    v74 = (w_r - (K3 * v65)) + (v69 * v72)
+    v82_ = (1.0 - (a2_hat / delta))
+    v97 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
+        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
     )
-    v106 = (
-        (v64 * v87) + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-        (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+    v120 = (
+        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
+        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
     )
-    v107 = v54 + v106
-    v110 = v54 - v106
-    v116 = a1_hat * v19
-    v117 = a2_hat * v64
-    v118 = v116 + v117
-    v122 = v116 - v117
-    v128 = x - x_r
-    v132 = y - y_r
-    v139 = (
-        ((((((v107 * p1_hat) + (v110 * p2_hat)) - (k_d * (nu1 - v118))) + ((v122 * p3_hat) *
-        phi_dot)) - ((theta11_hat * v128) * v5)) - ((theta11_hat * v132) * v10)) - ((theta12_hat *
-        v46) / K2)
+    v122 = (v74 * v97) + (a2_hat * v120)
+    v123 = v61 + v122
+    v126 = v61 - v122
+    v132 = a1_hat * v22
+    v133 = a2_hat * v74
+    v134 = v132 + v133
+    v138 = v132 - v133
+    v144 = x - x_r
+    v148 = y - y_r
+    v155 = (
+        ((((((v123 * p1_hat) + (v126 * p2_hat)) - (k_d * (nu1 - v134))) + ((v138 * p3_hat) *
+        phi_dot)) - ((theta11_hat * v144) * v5)) - ((theta11_hat * v148) * v10)) - ((theta12_hat *
+        v65) / K2)
     )
-    v144 = _np.sin(alpha)
-    v146 = ((g * p4_hat) * v144) * v10
-    v151 = ((g * p5_hat) * v5) * v144
-    o0 = ((v139 + v146) + v151)
-    v174 = (
-        ((((((v107 * p2_hat) + (v110 * p1_hat)) - (k_d * (nu2 - v122))) + ((theta22_hat * v46) /
-        K2)) - ((v118 * p3_hat) * phi_dot)) - ((theta21_hat * v128) * v5)) - ((theta21_hat * v132) *
+    v160 = _np.sin(alpha)
+    v162 = ((g * p4_hat) * v160) * v10
+    v167 = ((g * p5_hat) * v5) * v160
+    o0 = ((v155 + v162) + v167)
+    v190 = (
+        ((((((v123 * p2_hat) + (v126 * p1_hat)) - (k_d * (nu2 - v138))) + ((theta22_hat * v65) /
+        K2)) - ((v134 * p3_hat) * phi_dot)) - ((theta21_hat * v144) * v5)) - ((theta21_hat * v148) *
         v10)
     )
-    o1 = ((v174 + v151) - v146)
+    o1 = ((v190 + v167) - v162)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1963,54 +1984,59 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v9 = y_r - y
             v10 = _m.sin(phi)
             v12 = (v3 * v5) + (v9 * v10)
-            v16 = phi - phi_r
-            v17 = _m.cos(v16)
-            v19 = (K1 * v12) + (v_r * v17)
-            v28 = (v_r * (_m.cos(phi_r))) - x_dot
-            v31 = v10 * phi_dot
-            v37 = (v_r * (_m.sin(phi_r))) - y_dot
-            v39 = v5 * phi_dot
-            v46 = _m.sin(v16)
-            v48 = phi_dot - w_r
-            v54 = (
-                (v19 * ((gamma1 * v19) * v12)) + (a1_hat * ((K1 * (((v5 * v28) - (v3 * v31)) + ((v10
-                * v37) + (v9 * v39)))) + ((v17 * v_r_dot) - (v_r * (v46 * v48)))))
+            v16 = _m.cos(phi_r)
+            v18 = _m.sin(phi_r)
+            v20 = (v5 * v16) + (v10 * v18)
+            v22 = (K1 * v12) + (v_r * v20)
+            v30 = (v_r * v16) - x_dot
+            v33 = v10 * phi_dot
+            v38 = (v_r * v18) - y_dot
+            v40 = v5 * phi_dot
+            v49 = v16 * w_r
+            v53 = v18 * w_r
+            v60 = (
+                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
+                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
             )
-            v59 = K2 * v_r
-            v62 = (v9 * v5) - (v3 * v10)
-            v64 = (w_r - (K3 * v46)) + (v59 * v62)
-            v72_ = (1.0 - (a2_hat / delta))
-            v88 = (
-                v64 * ((((v72_ * v72_) * (1.0 + ((((gamma2 * gamma2) * (v64 * v64)) * (v46 * v46)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v64) * v46) / K2))
+            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
+            v65 = (v16 * v10) - (v5 * v18)
+            v69 = K2 * v_r
+            v72 = (v9 * v5) - (v3 * v10)
+            v74 = (w_r - (K3 * v65)) + (v69 * v72)
+            v82_ = (1.0 - (a2_hat / delta))
+            v98 = (
+                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
             )
-            v106 = (
-                v88 + (a2_hat * ((w_r_dot - (K3 * (v17 * v48))) + ((v62 * (K2 * v_r_dot)) + (v59 *
-                (((v5 * v37) - (v9 * v31)) - ((v10 * v28) + (v3 * v39)))))))
+            v120 = (
+                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
+                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
+                v40)))))
             )
-            v107 = v54 + v106
-            v110 = v54 - v106
-            v116 = a1_hat * v19
-            v117 = a2_hat * v64
-            v118 = v116 + v117
-            v122 = v116 - v117
-            v128 = x - x_r
-            v132 = y - y_r
-            v139 = (
-                ((((((v107 * p1_hat) + (v110 * p2_hat)) - (k_d * (nu1 - v118))) + ((v122 * p3_hat) *
-                phi_dot)) - ((theta11_hat * v128) * v5)) - ((theta11_hat * v132) * v10)) -
-                ((theta12_hat * v46) / K2)
+            v122 = v98 + (a2_hat * v120)
+            v123 = v61 + v122
+            v126 = v61 - v122
+            v132 = a1_hat * v22
+            v133 = a2_hat * v74
+            v134 = v132 + v133
+            v138 = v132 - v133
+            v144 = x - x_r
+            v148 = y - y_r
+            v155 = (
+                ((((((v123 * p1_hat) + (v126 * p2_hat)) - (k_d * (nu1 - v134))) + ((v138 * p3_hat) *
+                phi_dot)) - ((theta11_hat * v144) * v5)) - ((theta11_hat * v148) * v10)) -
+                ((theta12_hat * v65) / K2)
             )
-            v144 = _m.sin(alpha)
-            v146 = ((g * p4_hat) * v144) * v10
-            v151 = ((g * p5_hat) * v5) * v144
-            o0 = ((v139 + v146) + v151)
-            v174 = (
-                ((((((v107 * p2_hat) + (v110 * p1_hat)) - (k_d * (nu2 - v122))) + ((theta22_hat *
-                v46) / K2)) - ((v118 * p3_hat) * phi_dot)) - ((theta21_hat * v128) * v5)) -
-                ((theta21_hat * v132) * v10)
+            v160 = _m.sin(alpha)
+            v162 = ((g * p4_hat) * v160) * v10
+            v167 = ((g * p5_hat) * v5) * v160
+            o0 = ((v155 + v162) + v167)
+            v190 = (
+                ((((((v123 * p2_hat) + (v126 * p1_hat)) - (k_d * (nu2 - v138))) + ((theta22_hat *
+                v65) / K2)) - ((v134 * p3_hat) * phi_dot)) - ((theta21_hat * v144) * v5)) -
+                ((theta21_hat * v148) * v10)
             )
-            o1 = ((v174 + v151) - v146)
+            o1 = ((v190 + v167) - v162)
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -2187,48 +2213,52 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v10 = y_r - y
     v11 = _m.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    v18 = _m.cos(v17)
-    v20 = (K1 * v13) + (v_r * v18)
-    v29 = (v_r * (_m.cos(phi_r))) - x_dot
-    v32 = v11 * phi_dot
-    v38 = (v_r * (_m.sin(phi_r))) - y_dot
-    v40 = v6 * phi_dot
-    v47 = _m.sin(v17)
-    v49 = phi_dot - w_r
-    v55 = (
-        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
-        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    v17 = _m.cos(phi_r)
+    v19 = _m.sin(phi_r)
+    v21 = (v6 * v17) + (v11 * v19)
+    v23 = (K1 * v13) + (v_r * v21)
+    v31 = (v_r * v17) - x_dot
+    v34 = v11 * phi_dot
+    v39 = (v_r * v19) - y_dot
+    v41 = v6 * phi_dot
+    v50 = v17 * w_r
+    v54 = v19 * w_r
+    v61 = (
+        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
+        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
     )
-    v60 = K2 * v_r
-    v63 = (v10 * v6) - (v4 * v11)
-    v65 = (w_r - (K3 * v47)) + (v60 * v63)
-    v73_ = (1.0 - (a2_hat / delta))
-    v89 = (
-        v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
+    v66 = (v17 * v11) - (v6 * v19)
+    v70 = K2 * v_r
+    v73 = (v10 * v6) - (v4 * v11)
+    v75 = (w_r - (K3 * v66)) + (v70 * v73)
+    v83_ = (1.0 - (a2_hat / delta))
+    v99 = (
+        v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
     )
-    v107 = (
-        v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 * (((v6 *
-        v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v121 = (
+        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
+        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
     )
-    v109 = gamma * (v55 + v107)
-    v111 = a1_hat * v20
-    v112 = a2_hat * v65
-    v113 = v111 + v112
-    v114 = nu1 - v113
-    v117 = gamma * (v55 - v107)
-    v119 = v111 - v112
-    v120 = nu2 - v119
-    o0 = (-((v109 * v114) + (v117 * v120)))
-    o1 = (-((v109 * v120) + (v117 * v114)))
-    o2 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
-    v139 = g * gamma
-    v140 = v139 * v120
-    v142 = _m.sin(alpha)
-    v145 = v139 * v114
-    o3 = (((v140 * v142) * v11) - ((v145 * v142) * v11))
-    o4 = (-(((v145 * v6) * v142) + ((v140 * v6) * v142)))
+    v123 = v99 + (a2_hat * v121)
+    v125 = gamma * (v62 + v123)
+    v127 = a1_hat * v23
+    v128 = a2_hat * v75
+    v129 = v127 + v128
+    v130 = nu1 - v129
+    v133 = gamma * (v62 - v123)
+    v135 = v127 - v128
+    v136 = nu2 - v135
+    o0 = (-((v125 * v130) + (v133 * v136)))
+    o1 = (-((v125 * v136) + (v133 * v130)))
+    o2 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
+    v155 = g * gamma
+    v156 = v155 * v136
+    v158 = _m.sin(alpha)
+    v161 = v155 * v130
+    o3 = (((v156 * v158) * v11) - ((v161 * v158) * v11))
+    o4 = (-(((v161 * v6) * v158) + ((v156 * v6) * v158)))
     return [o0, o1, o2, o3, o4]
 
 
@@ -2264,48 +2294,52 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v10 = y_r - y
     v11 = _np.sin(phi)
     v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    v18 = _np.cos(v17)
-    v20 = (K1 * v13) + (v_r * v18)
-    v29 = (v_r * (_np.cos(phi_r))) - x_dot
-    v32 = v11 * phi_dot
-    v38 = (v_r * (_np.sin(phi_r))) - y_dot
-    v40 = v6 * phi_dot
-    v47 = _np.sin(v17)
-    v49 = phi_dot - w_r
-    v55 = (
-        (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11 * v38)
-        + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+    v17 = _np.cos(phi_r)
+    v19 = _np.sin(phi_r)
+    v21 = (v6 * v17) + (v11 * v19)
+    v23 = (K1 * v13) + (v_r * v21)
+    v31 = (v_r * v17) - x_dot
+    v34 = v11 * phi_dot
+    v39 = (v_r * v19) - y_dot
+    v41 = v6 * phi_dot
+    v50 = v17 * w_r
+    v54 = v19 * w_r
+    v61 = (
+        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
+        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
     )
-    v60 = K2 * v_r
-    v63 = (v10 * v6) - (v4 * v11)
-    v65 = (w_r - (K3 * v47)) + (v60 * v63)
-    v73_ = (1.0 - (a2_hat / delta))
-    v88 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v47 * v47)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v47) / K2)
+    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
+    v66 = (v17 * v11) - (v6 * v19)
+    v70 = K2 * v_r
+    v73 = (v10 * v6) - (v4 * v11)
+    v75 = (w_r - (K3 * v66)) + (v70 * v73)
+    v83_ = (1.0 - (a2_hat / delta))
+    v98 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66
+        * v66)) * (v75 * v75)) / (K2 * K2)))), 0.0)) - (((gamma2 * v66) * v75) / K2)
     )
-    v107 = (
-        (v65 * v88) + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
-        (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+    v121 = (
+        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
+        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
     )
-    v109 = gamma * (v55 + v107)
-    v111 = a1_hat * v20
-    v112 = a2_hat * v65
-    v113 = v111 + v112
-    v114 = nu1 - v113
-    v117 = gamma * (v55 - v107)
-    v119 = v111 - v112
-    v120 = nu2 - v119
-    o0 = (-((v109 * v114) + (v117 * v120)))
-    o1 = (-((v109 * v120) + (v117 * v114)))
-    o2 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
-    v139 = g * gamma
-    v140 = v139 * v120
-    v142 = _np.sin(alpha)
-    v145 = v139 * v114
-    o3 = (((v140 * v142) * v11) - ((v145 * v142) * v11))
-    o4 = (-(((v145 * v6) * v142) + ((v140 * v6) * v142)))
+    v123 = (v75 * v98) + (a2_hat * v121)
+    v125 = gamma * (v62 + v123)
+    v127 = a1_hat * v23
+    v128 = a2_hat * v75
+    v129 = v127 + v128
+    v130 = nu1 - v129
+    v133 = gamma * (v62 - v123)
+    v135 = v127 - v128
+    v136 = nu2 - v135
+    o0 = (-((v125 * v130) + (v133 * v136)))
+    o1 = (-((v125 * v136) + (v133 * v130)))
+    o2 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
+    v155 = g * gamma
+    v156 = v155 * v136
+    v158 = _np.sin(alpha)
+    v161 = v155 * v130
+    o3 = (((v156 * v158) * v11) - ((v161 * v158) * v11))
+    o4 = (-(((v161 * v6) * v158) + ((v156 * v6) * v158)))
     return _stack([o0, o1, o2, o3, o4], q.shape[0])
 
 
@@ -2355,48 +2389,53 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v10 = y_r - y
             v11 = _m.sin(phi)
             v13 = (v4 * v6) + (v10 * v11)
-            v17 = phi - phi_r
-            v18 = _m.cos(v17)
-            v20 = (K1 * v13) + (v_r * v18)
-            v29 = (v_r * (_m.cos(phi_r))) - x_dot
-            v32 = v11 * phi_dot
-            v38 = (v_r * (_m.sin(phi_r))) - y_dot
-            v40 = v6 * phi_dot
-            v47 = _m.sin(v17)
-            v49 = phi_dot - w_r
-            v55 = (
-                (v20 * ((gamma1 * v20) * v13)) + (a1_hat * ((K1 * (((v6 * v29) - (v4 * v32)) + ((v11
-                * v38) + (v10 * v40)))) + ((v18 * v_r_dot) - (v_r * (v47 * v49)))))
+            v17 = _m.cos(phi_r)
+            v19 = _m.sin(phi_r)
+            v21 = (v6 * v17) + (v11 * v19)
+            v23 = (K1 * v13) + (v_r * v21)
+            v31 = (v_r * v17) - x_dot
+            v34 = v11 * phi_dot
+            v39 = (v_r * v19) - y_dot
+            v41 = v6 * phi_dot
+            v50 = v17 * w_r
+            v54 = v19 * w_r
+            v61 = (
+                a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
+                v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
             )
-            v60 = K2 * v_r
-            v63 = (v10 * v6) - (v4 * v11)
-            v65 = (w_r - (K3 * v47)) + (v60 * v63)
-            v73_ = (1.0 - (a2_hat / delta))
-            v89 = (
-                v65 * ((((v73_ * v73_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v47 * v47)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v47) / K2))
+            v62 = (v23 * ((gamma1 * v23) * v13)) + v61
+            v66 = (v17 * v11) - (v6 * v19)
+            v70 = K2 * v_r
+            v73 = (v10 * v6) - (v4 * v11)
+            v75 = (w_r - (K3 * v66)) + (v70 * v73)
+            v83_ = (1.0 - (a2_hat / delta))
+            v99 = (
+                v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) /
+                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
             )
-            v107 = (
-                v89 + (a2_hat * ((w_r_dot - (K3 * (v18 * v49))) + ((v63 * (K2 * v_r_dot)) + (v60 *
-                (((v6 * v38) - (v10 * v32)) - ((v11 * v29) + (v4 * v40)))))))
+            v121 = (
+                (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) +
+                ((v73 * (K2 * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 *
+                v41)))))
             )
-            v109 = gamma * (v55 + v107)
-            v111 = a1_hat * v20
-            v112 = a2_hat * v65
-            v113 = v111 + v112
-            v114 = nu1 - v113
-            v117 = gamma * (v55 - v107)
-            v119 = v111 - v112
-            v120 = nu2 - v119
-            o0 = (-((v109 * v114) + (v117 * v120)))
-            o1 = (-((v109 * v120) + (v117 * v114)))
-            o2 = ((((gamma * v113) * phi_dot) * v120) - (((gamma * v119) * phi_dot) * v114))
-            v139 = g * gamma
-            v140 = v139 * v120
-            v142 = _m.sin(alpha)
-            v145 = v139 * v114
-            o3 = (((v140 * v142) * v11) - ((v145 * v142) * v11))
-            o4 = (-(((v145 * v6) * v142) + ((v140 * v6) * v142)))
+            v123 = v99 + (a2_hat * v121)
+            v125 = gamma * (v62 + v123)
+            v127 = a1_hat * v23
+            v128 = a2_hat * v75
+            v129 = v127 + v128
+            v130 = nu1 - v129
+            v133 = gamma * (v62 - v123)
+            v135 = v127 - v128
+            v136 = nu2 - v135
+            o0 = (-((v125 * v130) + (v133 * v136)))
+            o1 = (-((v125 * v136) + (v133 * v130)))
+            o2 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
+            v155 = g * gamma
+            v156 = v155 * v136
+            v158 = _m.sin(alpha)
+            v161 = v155 * v130
+            o3 = (((v156 * v158) * v11) - ((v161 * v158) * v11))
+            o4 = (-(((v161 * v6) * v158) + ((v156 * v6) * v158)))
             _out = _np.empty(5)
             _pi5(_out, 0, o0, o1, o2, o3, o4)
             return _out
@@ -2901,79 +2940,83 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v29 = x_r - x_
     v33 = y_r - y
     v35 = (v29 * v4) + (v33 * v11)
-    v39 = phi - phi_r
-    v40 = _m.cos(v39)
-    v42 = (K1 * v35) + (v_r * v40)
-    v43 = a1_hat * v42
-    v47 = _m.sin(v39)
-    v51 = K2 * v_r
-    v54 = (v33 * v4) - (v29 * v11)
-    v56 = (w_r + (h3 * v47)) + (v51 * v54)
-    v57 = a2_hat * v56
-    v58 = v43 + v57
-    v59 = nu1 - v58
-    v63 = (gamma1 * v42) * v35
-    v66 = v_r * (_m.cos(phi_r))
-    v67 = v66 - v9
-    v69 = v11 * v20
-    v73 = v_r * (_m.sin(phi_r))
-    v74 = v73 - v14
-    v76 = v4 * v20
-    v83 = v20 - w_r
-    v89 = (
-        (v42 * v63) + (a1_hat * ((K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v74) + (v33 * v76)))) +
-        ((v40 * v_r_dot) - (v_r * (v47 * v83)))))
+    v39 = _m.cos(phi_r)
+    v41 = _m.sin(phi_r)
+    v43 = (v4 * v39) + (v11 * v41)
+    v45 = (K1 * v35) + (v_r * v43)
+    v46 = a1_hat * v45
+    v52 = (v39 * v11) - (v4 * v41)
+    v56 = K2 * v_r
+    v59 = (v33 * v4) - (v29 * v11)
+    v61 = (w_r + (h3 * v52)) + (v56 * v59)
+    v62 = a2_hat * v61
+    v63 = v46 + v62
+    v64 = nu1 - v63
+    v68 = (gamma1 * v45) * v35
+    v70 = v_r * v39
+    v71 = v70 - v9
+    v73 = v11 * v20
+    v76 = v_r * v41
+    v77 = v76 - v14
+    v79 = v4 * v20
+    v87 = v39 * w_r
+    v91 = v41 * w_r
+    v98 = (
+        a1_hat * ((K1 * (((v4 * v71) - (v29 * v73)) + ((v11 * v77) + (v33 * v79)))) + ((v43 *
+        v_r_dot) + (v_r * (((v41 * v79) + (v11 * v87)) - ((v39 * v73) + (v4 * v91))))))
     )
-    v100_ = (1.0 + (h5 * a2_hat))
-    v109 = (
-        ((h4 * v56) * v47) + (((v100_ * v100_) * (1.0 + ((h6 * (v56 * v56)) * (v47 * v47)))) if (not
+    v99 = (v45 * v68) + v98
+    v110_ = (1.0 + (h5 * a2_hat))
+    v119 = (
+        ((h4 * v52) * v61) + (((v110_ * v110_) * (1.0 + ((h6 * (v52 * v52)) * (v61 * v61)))) if (not
         (delta < a2_hat)) else 0.0)
     )
-    v128 = (
-        (v56 * v109) + (a2_hat * ((w_r_dot + (h3 * (v40 * v83))) + ((v54 * (K2 * v_r_dot)) + (v51 *
-        (((v4 * v74) - (v33 * v69)) - ((v11 * v67) + (v29 * v76)))))))
+    v142 = (
+        (w_r_dot + (h3 * (((v39 * v79) - (v11 * v91)) - ((v4 * v87) - (v41 * v73))))) + ((v59 * (K2
+        * v_r_dot)) + (v56 * (((v4 * v77) - (v33 * v73)) - ((v11 * v71) + (v29 * v79)))))
     )
-    v129 = v89 + v128
-    v133 = v89 - v128
-    v149 = (h9 * p5_hat) * v4
-    v151 = v43 - v57
-    v157 = x_ - x_r
-    v160 = (
-        (((((((h7 * v59) + (v129 * p1_hat)) + (v133 * p2_hat)) + ((h8 * theta12_hat) * v47)) + ((h9
-        * p4_hat) * v11)) + v149) + ((v151 * p3_hat) * v20)) - ((theta11_hat * v157) * v4)
+    v144 = (v61 * v119) + (a2_hat * v142)
+    v145 = v99 + v144
+    v149 = v99 - v144
+    v165 = (h9 * p5_hat) * v4
+    v167 = v46 - v62
+    v173 = x_ - x_r
+    v176 = (
+        (((((((h7 * v64) + (v145 * p1_hat)) + (v149 * p2_hat)) + ((h8 * theta12_hat) * v52)) + ((h9
+        * p4_hat) * v11)) + v165) + ((v167 * p3_hat) * v20)) - ((theta11_hat * v173) * v4)
     )
-    v161 = y - y_r
-    v166 = h12 * v4
-    v169 = h13 * v4
-    v179 = (
-        (((((v160 - ((theta11_hat * v161) * v11)) + v166) + v169) + (h15 * v11)) + ((h14 * nu2) *
+    v177 = y - y_r
+    v182 = h12 * v4
+    v185 = h13 * v4
+    v195 = (
+        (((((v176 - ((theta11_hat * v177) * v11)) + v182) + v185) + (h15 * v11)) + ((h14 * nu2) *
         v20)) * h24
     )
-    v181 = nu2 - v151
-    v203 = (
-        (((((((h7 * v181) + (v129 * p2_hat)) + (v133 * p1_hat)) + ((h10 * theta22_hat) * v47)) +
-        ((h11 * p4_hat) * v11)) + v149) - ((v58 * p3_hat) * v20)) - ((theta21_hat * v157) * v4)
+    v197 = nu2 - v167
+    v219 = (
+        (((((((h7 * v197) + (v145 * p2_hat)) + (v149 * p1_hat)) + ((h10 * theta22_hat) * v52)) +
+        ((h11 * p4_hat) * v11)) + v165) - ((v63 * p3_hat) * v20)) - ((theta21_hat * v173) * v4)
     )
-    v220 = (
-        (((((((v203 - ((theta21_hat * v161) * v11)) + v166) + v169) + (h17 * v11)) + ((h16 * nu1) *
-        v20)) - (h23 * v179)) * h25) * h25
+    v236 = (
+        (((((((v219 - ((theta21_hat * v177) * v11)) + v182) + v185) + (h17 * v11)) + ((h16 * nu1) *
+        v20)) - (h23 * v195)) * h25) * h25
     )
-    o5 = ((v179 - (h23 * v220)) * h24)
-    v235 = (v157 * v4) + (v161 * v11)
-    o12 = ((lambda_ * v59) * v235)
-    o13 = ((h18 * v59) * v47)
-    o14 = ((lambda_ * v181) * v235)
-    o15 = ((h19 * v181) * v47)
-    v250 = h20 * v129
-    v252 = h20 * v133
-    o16 = ((v250 * v59) + (v252 * v181))
-    o17 = ((v250 * v181) + (v252 * v59))
-    o18 = ((((h20 * v151) * v20) * v59) + (((gamma * v58) * v20) * v181))
-    v273 = h22 * v59
-    o19 = (((h21 * v181) * v11) + (v273 * v11))
-    o20 = ((v273 * v4) + ((h22 * v181) * v4))
+    o5 = ((v195 - (h23 * v236)) * h24)
+    v251 = (v173 * v4) + (v177 * v11)
+    o12 = ((lambda_ * v64) * v251)
+    o13 = ((h18 * v64) * v52)
+    o14 = ((lambda_ * v197) * v251)
+    o15 = ((h19 * v197) * v52)
+    v266 = h20 * v145
+    v268 = h20 * v149
+    o16 = ((v266 * v64) + (v268 * v197))
+    o17 = ((v266 * v197) + (v268 * v64))
+    o18 = ((((h20 * v167) * v20) * v64) + (((gamma * v63) * v20) * v197))
+    v289 = h22 * v64
+    o19 = (((h21 * v197) * v11) + (v289 * v11))
+    o20 = ((v289 * v4) + ((h22 * v197) * v4))
     return [
-        v9, v14, v20, nu1, nu2, o5, v220, v66, v73, w_r, v63, v109, o12, o13, o14, o15, o16, o17,
+        v9, v14, v20, nu1, nu2, o5, v236, v70, v76, w_r, v68, v119, o12, o13, o14, o15, o16, o17,
         o18, o19, o20
     ]
 
@@ -3114,79 +3157,83 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v29 = x_r - x_
     v33 = y_r - y
     v35 = (v29 * v4) + (v33 * v11)
-    v39 = phi - phi_r
-    v40 = _np.cos(v39)
-    v42 = (K1 * v35) + (v_r * v40)
-    v43 = a1_hat * v42
-    v47 = _np.sin(v39)
-    v51 = K2 * v_r
-    v54 = (v33 * v4) - (v29 * v11)
-    v56 = (w_r + (h3 * v47)) + (v51 * v54)
-    v57 = a2_hat * v56
-    v58 = v43 + v57
-    v59 = nu1 - v58
-    v63 = (gamma1 * v42) * v35
-    v66 = v_r * (_np.cos(phi_r))
-    v67 = v66 - v9
-    v69 = v11 * v20
-    v73 = v_r * (_np.sin(phi_r))
-    v74 = v73 - v14
-    v76 = v4 * v20
-    v83 = v20 - w_r
-    v89 = (
-        (v42 * v63) + (a1_hat * ((K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v74) + (v33 * v76)))) +
-        ((v40 * v_r_dot) - (v_r * (v47 * v83)))))
+    v39 = _np.cos(phi_r)
+    v41 = _np.sin(phi_r)
+    v43 = (v4 * v39) + (v11 * v41)
+    v45 = (K1 * v35) + (v_r * v43)
+    v46 = a1_hat * v45
+    v52 = (v39 * v11) - (v4 * v41)
+    v56 = K2 * v_r
+    v59 = (v33 * v4) - (v29 * v11)
+    v61 = (w_r + (h3 * v52)) + (v56 * v59)
+    v62 = a2_hat * v61
+    v63 = v46 + v62
+    v64 = nu1 - v63
+    v68 = (gamma1 * v45) * v35
+    v70 = v_r * v39
+    v71 = v70 - v9
+    v73 = v11 * v20
+    v76 = v_r * v41
+    v77 = v76 - v14
+    v79 = v4 * v20
+    v87 = v39 * w_r
+    v91 = v41 * w_r
+    v98 = (
+        a1_hat * ((K1 * (((v4 * v71) - (v29 * v73)) + ((v11 * v77) + (v33 * v79)))) + ((v43 *
+        v_r_dot) + (v_r * (((v41 * v79) + (v11 * v87)) - ((v39 * v73) + (v4 * v91))))))
     )
-    v100_ = (1.0 + (h5 * a2_hat))
-    v109 = (
-        ((h4 * v56) * v47) + (_np.where((~(_np.less(delta, a2_hat))), ((v100_ * v100_) * (1.0 + ((h6
-        * (v56 * v56)) * (v47 * v47)))), 0.0))
+    v99 = (v45 * v68) + v98
+    v110_ = (1.0 + (h5 * a2_hat))
+    v119 = (
+        ((h4 * v52) * v61) + (_np.where((~(_np.less(delta, a2_hat))), ((v110_ * v110_) * (1.0 + ((h6
+        * (v52 * v52)) * (v61 * v61)))), 0.0))
     )
-    v128 = (
-        (v56 * v109) + (a2_hat * ((w_r_dot + (h3 * (v40 * v83))) + ((v54 * (K2 * v_r_dot)) + (v51 *
-        (((v4 * v74) - (v33 * v69)) - ((v11 * v67) + (v29 * v76)))))))
+    v142 = (
+        (w_r_dot + (h3 * (((v39 * v79) - (v11 * v91)) - ((v4 * v87) - (v41 * v73))))) + ((v59 * (K2
+        * v_r_dot)) + (v56 * (((v4 * v77) - (v33 * v73)) - ((v11 * v71) + (v29 * v79)))))
     )
-    v129 = v89 + v128
-    v133 = v89 - v128
-    v149 = (h9 * p5_hat) * v4
-    v151 = v43 - v57
-    v157 = x_ - x_r
-    v160 = (
-        (((((((h7 * v59) + (v129 * p1_hat)) + (v133 * p2_hat)) + ((h8 * theta12_hat) * v47)) + ((h9
-        * p4_hat) * v11)) + v149) + ((v151 * p3_hat) * v20)) - ((theta11_hat * v157) * v4)
+    v144 = (v61 * v119) + (a2_hat * v142)
+    v145 = v99 + v144
+    v149 = v99 - v144
+    v165 = (h9 * p5_hat) * v4
+    v167 = v46 - v62
+    v173 = x_ - x_r
+    v176 = (
+        (((((((h7 * v64) + (v145 * p1_hat)) + (v149 * p2_hat)) + ((h8 * theta12_hat) * v52)) + ((h9
+        * p4_hat) * v11)) + v165) + ((v167 * p3_hat) * v20)) - ((theta11_hat * v173) * v4)
     )
-    v161 = y - y_r
-    v166 = h12 * v4
-    v169 = h13 * v4
-    v179 = (
-        (((((v160 - ((theta11_hat * v161) * v11)) + v166) + v169) + (h15 * v11)) + ((h14 * nu2) *
+    v177 = y - y_r
+    v182 = h12 * v4
+    v185 = h13 * v4
+    v195 = (
+        (((((v176 - ((theta11_hat * v177) * v11)) + v182) + v185) + (h15 * v11)) + ((h14 * nu2) *
         v20)) * h24
     )
-    v181 = nu2 - v151
-    v203 = (
-        (((((((h7 * v181) + (v129 * p2_hat)) + (v133 * p1_hat)) + ((h10 * theta22_hat) * v47)) +
-        ((h11 * p4_hat) * v11)) + v149) - ((v58 * p3_hat) * v20)) - ((theta21_hat * v157) * v4)
+    v197 = nu2 - v167
+    v219 = (
+        (((((((h7 * v197) + (v145 * p2_hat)) + (v149 * p1_hat)) + ((h10 * theta22_hat) * v52)) +
+        ((h11 * p4_hat) * v11)) + v165) - ((v63 * p3_hat) * v20)) - ((theta21_hat * v173) * v4)
     )
-    v220 = (
-        (((((((v203 - ((theta21_hat * v161) * v11)) + v166) + v169) + (h17 * v11)) + ((h16 * nu1) *
-        v20)) - (h23 * v179)) * h25) * h25
+    v236 = (
+        (((((((v219 - ((theta21_hat * v177) * v11)) + v182) + v185) + (h17 * v11)) + ((h16 * nu1) *
+        v20)) - (h23 * v195)) * h25) * h25
     )
-    o5 = ((v179 - (h23 * v220)) * h24)
-    v235 = (v157 * v4) + (v161 * v11)
-    o12 = ((lambda_ * v59) * v235)
-    o13 = ((h18 * v59) * v47)
-    o14 = ((lambda_ * v181) * v235)
-    o15 = ((h19 * v181) * v47)
-    v250 = h20 * v129
-    v252 = h20 * v133
-    o16 = ((v250 * v59) + (v252 * v181))
-    o17 = ((v250 * v181) + (v252 * v59))
-    o18 = ((((h20 * v151) * v20) * v59) + (((gamma * v58) * v20) * v181))
-    v273 = h22 * v59
-    o19 = (((h21 * v181) * v11) + (v273 * v11))
-    o20 = ((v273 * v4) + ((h22 * v181) * v4))
+    o5 = ((v195 - (h23 * v236)) * h24)
+    v251 = (v173 * v4) + (v177 * v11)
+    o12 = ((lambda_ * v64) * v251)
+    o13 = ((h18 * v64) * v52)
+    o14 = ((lambda_ * v197) * v251)
+    o15 = ((h19 * v197) * v52)
+    v266 = h20 * v145
+    v268 = h20 * v149
+    o16 = ((v266 * v64) + (v268 * v197))
+    o17 = ((v266 * v197) + (v268 * v64))
+    o18 = ((((h20 * v167) * v20) * v64) + (((gamma * v63) * v20) * v197))
+    v289 = h22 * v64
+    o19 = (((h21 * v197) * v11) + (v289 * v11))
+    o20 = ((v289 * v4) + ((h22 * v197) * v4))
     return (
-        _stack([v9, v14, v20, nu1, nu2, o5, v220, v66, v73, w_r, v63, v109, o12, o13, o14, o15, o16,
+        _stack([v9, v14, v20, nu1, nu2, o5, v236, v70, v76, w_r, v68, v119, o12, o13, o14, o15, o16,
         o17, o18, o19, o20], x.shape[0])
     )
 
@@ -3249,82 +3296,87 @@ def closed_loop_rhs(x, ref, params):
             v29 = x_r - x_
             v33 = y_r - y
             v35 = (v29 * v4) + (v33 * v11)
-            v39 = phi - phi_r
-            v40 = _m.cos(v39)
-            v42 = (K1 * v35) + (v_r * v40)
-            v43 = a1_hat * v42
-            v47 = _m.sin(v39)
-            v51 = K2 * v_r
-            v54 = (v33 * v4) - (v29 * v11)
-            v56 = (w_r + (h3 * v47)) + (v51 * v54)
-            v57 = a2_hat * v56
-            v58 = v43 + v57
-            v59 = nu1 - v58
-            v63 = (gamma1 * v42) * v35
-            v66 = v_r * (_m.cos(phi_r))
-            v67 = v66 - v9
-            v69 = v11 * v20
-            v73 = v_r * (_m.sin(phi_r))
-            v74 = v73 - v14
-            v76 = v4 * v20
-            v83 = v20 - w_r
-            v89 = (
-                (v42 * v63) + (a1_hat * ((K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v74) + (v33 *
-                v76)))) + ((v40 * v_r_dot) - (v_r * (v47 * v83)))))
+            v39 = _m.cos(phi_r)
+            v41 = _m.sin(phi_r)
+            v43 = (v4 * v39) + (v11 * v41)
+            v45 = (K1 * v35) + (v_r * v43)
+            v46 = a1_hat * v45
+            v52 = (v39 * v11) - (v4 * v41)
+            v56 = K2 * v_r
+            v59 = (v33 * v4) - (v29 * v11)
+            v61 = (w_r + (h3 * v52)) + (v56 * v59)
+            v62 = a2_hat * v61
+            v63 = v46 + v62
+            v64 = nu1 - v63
+            v68 = (gamma1 * v45) * v35
+            v70 = v_r * v39
+            v71 = v70 - v9
+            v73 = v11 * v20
+            v76 = v_r * v41
+            v77 = v76 - v14
+            v79 = v4 * v20
+            v87 = v39 * w_r
+            v91 = v41 * w_r
+            v98 = (
+                a1_hat * ((K1 * (((v4 * v71) - (v29 * v73)) + ((v11 * v77) + (v33 * v79)))) + ((v43
+                * v_r_dot) + (v_r * (((v41 * v79) + (v11 * v87)) - ((v39 * v73) + (v4 * v91))))))
             )
-            v100_ = (1.0 + (h5 * a2_hat))
-            v109 = (
-                ((h4 * v56) * v47) + (((v100_ * v100_) * (1.0 + ((h6 * (v56 * v56)) * (v47 * v47))))
+            v99 = (v45 * v68) + v98
+            v110_ = (1.0 + (h5 * a2_hat))
+            v119 = (
+                ((h4 * v52) * v61) + (((v110_ * v110_) * (1.0 + ((h6 * (v52 * v52)) * (v61 * v61))))
                 if (not (delta < a2_hat)) else 0.0)
             )
-            v128 = (
-                (v56 * v109) + (a2_hat * ((w_r_dot + (h3 * (v40 * v83))) + ((v54 * (K2 * v_r_dot)) +
-                (v51 * (((v4 * v74) - (v33 * v69)) - ((v11 * v67) + (v29 * v76)))))))
+            v142 = (
+                (w_r_dot + (h3 * (((v39 * v79) - (v11 * v91)) - ((v4 * v87) - (v41 * v73))))) +
+                ((v59 * (K2 * v_r_dot)) + (v56 * (((v4 * v77) - (v33 * v73)) - ((v11 * v71) + (v29 *
+                v79)))))
             )
-            v129 = v89 + v128
-            v133 = v89 - v128
-            v149 = (h9 * p5_hat) * v4
-            v151 = v43 - v57
-            v157 = x_ - x_r
-            v160 = (
-                (((((((h7 * v59) + (v129 * p1_hat)) + (v133 * p2_hat)) + ((h8 * theta12_hat) * v47))
-                + ((h9 * p4_hat) * v11)) + v149) + ((v151 * p3_hat) * v20)) - ((theta11_hat * v157)
+            v144 = (v61 * v119) + (a2_hat * v142)
+            v145 = v99 + v144
+            v149 = v99 - v144
+            v165 = (h9 * p5_hat) * v4
+            v167 = v46 - v62
+            v173 = x_ - x_r
+            v176 = (
+                (((((((h7 * v64) + (v145 * p1_hat)) + (v149 * p2_hat)) + ((h8 * theta12_hat) * v52))
+                + ((h9 * p4_hat) * v11)) + v165) + ((v167 * p3_hat) * v20)) - ((theta11_hat * v173)
                 * v4)
             )
-            v161 = y - y_r
-            v166 = h12 * v4
-            v169 = h13 * v4
-            v179 = (
-                (((((v160 - ((theta11_hat * v161) * v11)) + v166) + v169) + (h15 * v11)) + ((h14 *
+            v177 = y - y_r
+            v182 = h12 * v4
+            v185 = h13 * v4
+            v195 = (
+                (((((v176 - ((theta11_hat * v177) * v11)) + v182) + v185) + (h15 * v11)) + ((h14 *
                 nu2) * v20)) * h24
             )
-            v181 = nu2 - v151
-            v203 = (
-                (((((((h7 * v181) + (v129 * p2_hat)) + (v133 * p1_hat)) + ((h10 * theta22_hat) *
-                v47)) + ((h11 * p4_hat) * v11)) + v149) - ((v58 * p3_hat) * v20)) - ((theta21_hat *
-                v157) * v4)
+            v197 = nu2 - v167
+            v219 = (
+                (((((((h7 * v197) + (v145 * p2_hat)) + (v149 * p1_hat)) + ((h10 * theta22_hat) *
+                v52)) + ((h11 * p4_hat) * v11)) + v165) - ((v63 * p3_hat) * v20)) - ((theta21_hat *
+                v173) * v4)
             )
-            v220 = (
-                (((((((v203 - ((theta21_hat * v161) * v11)) + v166) + v169) + (h17 * v11)) + ((h16 *
-                nu1) * v20)) - (h23 * v179)) * h25) * h25
+            v236 = (
+                (((((((v219 - ((theta21_hat * v177) * v11)) + v182) + v185) + (h17 * v11)) + ((h16 *
+                nu1) * v20)) - (h23 * v195)) * h25) * h25
             )
-            o5 = ((v179 - (h23 * v220)) * h24)
-            v235 = (v157 * v4) + (v161 * v11)
-            o12 = ((lambda_ * v59) * v235)
-            o13 = ((h18 * v59) * v47)
-            o14 = ((lambda_ * v181) * v235)
-            o15 = ((h19 * v181) * v47)
-            v250 = h20 * v129
-            v252 = h20 * v133
-            o16 = ((v250 * v59) + (v252 * v181))
-            o17 = ((v250 * v181) + (v252 * v59))
-            o18 = ((((h20 * v151) * v20) * v59) + (((gamma * v58) * v20) * v181))
-            v273 = h22 * v59
-            o19 = (((h21 * v181) * v11) + (v273 * v11))
-            o20 = ((v273 * v4) + ((h22 * v181) * v4))
+            o5 = ((v195 - (h23 * v236)) * h24)
+            v251 = (v173 * v4) + (v177 * v11)
+            o12 = ((lambda_ * v64) * v251)
+            o13 = ((h18 * v64) * v52)
+            o14 = ((lambda_ * v197) * v251)
+            o15 = ((h19 * v197) * v52)
+            v266 = h20 * v145
+            v268 = h20 * v149
+            o16 = ((v266 * v64) + (v268 * v197))
+            o17 = ((v266 * v197) + (v268 * v64))
+            o18 = ((((h20 * v167) * v20) * v64) + (((gamma * v63) * v20) * v197))
+            v289 = h22 * v64
+            o19 = (((h21 * v197) * v11) + (v289 * v11))
+            o20 = ((v289 * v4) + ((h22 * v197) * v4))
             _out = _np.empty(21)
             _pi21(
-                _out, 0, v9, v14, v20, nu1, nu2, o5, v220, v66, v73, w_r, v63, v109, o12, o13, o14,
+                _out, 0, v9, v14, v20, nu1, nu2, o5, v236, v70, v76, w_r, v68, v119, o12, o13, o14,
                 o15, o16, o17, o18, o19, o20
             )
             return _out
@@ -3372,100 +3424,107 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
-    v24 = phi - phi_r
-    v25 = _m.cos(v24)
-    v27 = (K1 * v11) + (v_r * v25)
-    v28 = a1_hat * v27
-    v32 = _m.sin(v24)
-    v36 = K2 * v_r
-    v38 = (w_r - (K3 * v32)) + (v36 * v15)
-    v39 = a2_hat * v38
-    v40 = v28 + v39
-    v42 = v28 - v39
-    v53 = nu1 * r
-    v57 = nu2 * r
-    v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * b
-    v67 = (v53 / v64) - (v57 / v64)
-    v68 = v9 * v67
-    v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
-    v80 = v4 * v67
-    v87 = v67 - w_r
-    v93 = (
-        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
-        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    v24 = _m.cos(phi_r)
+    v25 = v4 * v24
+    v26 = _m.sin(phi_r)
+    v27 = v9 * v26
+    v28 = v25 + v27
+    v30 = (K1 * v11) + (v_r * v28)
+    v31 = a1_hat * v30
+    v37 = (v24 * v9) - (v4 * v26)
+    v41 = K2 * v_r
+    v43 = (w_r - (K3 * v37)) + (v41 * v15)
+    v44 = a2_hat * v43
+    v45 = v31 + v44
+    v47 = v31 - v44
+    v57 = nu1 * r
+    v61 = nu2 * r
+    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
+    v68 = 2.0 * b
+    v71 = (v57 / v68) - (v61 / v68)
+    v72 = v9 * v71
+    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
+    v83 = v4 * v71
+    v91 = v24 * w_r
+    v95 = v26 * w_r
+    v102 = (
+        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
+        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
     )
-    v100_ = (1.0 - (a2_hat / delta))
-    v116 = (
-        v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
+    v110_ = (1.0 - (a2_hat / delta))
+    v126 = (
+        v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43)) / (K2 *
+        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
     )
-    v134 = (
-        v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 * (((v4 *
-        v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v148 = (
+        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
+        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
     )
-    v135 = v93 + v134
-    v138 = v93 - v134
-    v143 = nu1 - v40
-    v151 = x_ - x_r
-    v155 = y - y_r
-    v162 = (
-        ((((((v135 * p1_hat) + (v138 * p2_hat)) - (k_d * v143)) + ((v42 * p3_hat) * v67)) -
-        ((theta11_hat * v151) * v4)) - ((theta11_hat * v155) * v9)) - ((theta12_hat * v32) / K2)
+    v150 = v126 + (a2_hat * v148)
+    v151 = v103 + v150
+    v154 = v103 - v150
+    v159 = nu1 - v45
+    v167 = x_ - x_r
+    v171 = y - y_r
+    v178 = (
+        ((((((v151 * p1_hat) + (v154 * p2_hat)) - (k_d * v159)) + ((v47 * p3_hat) * v71)) -
+        ((theta11_hat * v167) * v4)) - ((theta11_hat * v171) * v9)) - ((theta12_hat * v37) / K2)
     )
-    v167 = _m.sin(alpha)
-    v169 = ((g * p4_hat) * v167) * v9
-    v174 = ((g * p5_hat) * v4) * v167
-    o5 = ((v162 + v169) + v174)
-    v180 = nu2 - v42
-    v196 = (
-        ((((((v135 * p2_hat) + (v138 * p1_hat)) - (k_d * v180)) + ((theta22_hat * v32) / K2)) -
-        ((v40 * p3_hat) * v67)) - ((theta21_hat * v151) * v4)) - ((theta21_hat * v155) * v9)
+    v183 = _m.sin(alpha)
+    v185 = ((g * p4_hat) * v183) * v9
+    v190 = ((g * p5_hat) * v4) * v183
+    o5 = ((v178 + v185) + v190)
+    v196 = nu2 - v47
+    v212 = (
+        ((((((v151 * p2_hat) + (v154 * p1_hat)) - (k_d * v196)) + ((theta22_hat * v37) / K2)) -
+        ((v45 * p3_hat) * v71)) - ((theta21_hat * v167) * v4)) - ((theta21_hat * v171) * v9)
     )
-    o6 = ((v196 + v174) - v169)
-    v209 = r * r
-    v210 = I_c * v209
-    v218 = b * b
-    v222 = m_c * v218
-    v227 = m_c * (d * d)
-    v228 = v227 * v209
-    v235 = 4.0 * v218
-    v238_ = (
-        p1_hat - ((((((v210 + ((2.0 * I_m) * v209)) + ((4.0 * I_w) * v218)) + (v222 * v209)) + v228)
-        + (((4.0 * m_w) * v218) * v209)) / v235)
+    o6 = ((v212 + v190) - v185)
+    v226 = r * r
+    v227 = I_c * v226
+    v235 = b * b
+    v239 = m_c * v235
+    v244 = m_c * (d * d)
+    v245 = v244 * v226
+    v252 = 4.0 * v235
+    v255_ = (
+        p1_hat - ((((((v227 + ((2.0 * I_m) * v226)) + ((4.0 * I_w) * v235)) + (v239 * v226)) + v245)
+        + (((4.0 * m_w) * v235) * v226)) / v252)
     )
-    v247_ = (p2_hat - ((v209 * (((((-2.0) * I_m) - I_c) + v222) - v227)) / v235))
-    v249 = d * m_c
-    v253_ = (p3_hat - ((v249 * v209) / v64))
-    v258_ = (p4_hat + ((v249 * r) / v64))
-    v265_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-    v270 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + ((((((v238_ * v238_) +
-        (v247_ * v247_)) + (v253_ * v253_)) + (v258_ * v258_)) + (v265_ * v265_)) / (2.0 * gamma))
+    v264_ = (p2_hat - ((v226 * (((((-2.0) * I_m) - I_c) + v239) - v244)) / v252))
+    v266 = d * m_c
+    v270_ = (p3_hat - ((v266 * v226) / v68))
+    v275_ = (p4_hat + ((v266 * r) / v68))
+    v282_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+    v287 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + ((((((v255_ *
+        v255_) + (v264_ * v264_)) + (v270_ * v270_)) + (v275_ * v275_)) + (v282_ * v282_)) / (2.0 *
+        gamma))
     )
-    v271 = 0.5 * r
-    v273_ = (theta11_hat - v271)
-    v274 = r / v64
-    v276_ = (theta12_hat - v274)
-    v279_ = (theta21_hat - v271)
-    v282_ = (theta22_hat - v274)
-    v292 = 0.25 * (m_c * v209)
-    v296 = (I_m * v209) / (2.0 * v218)
-    v298 = v210 / v235
-    v300 = v228 / v235
-    v301 = ((((I_w + (m_w * v209)) + v292) + v296) + v298) + v300
-    v305 = ((v292 - v296) - v298) - v300
-    v316 = (
-        ((v270 + (((((v273_ * v273_) + (v276_ * v276_)) + (v279_ * v279_)) + (v282_ * v282_)) / (2.0
-        * lambda_))) + (0.5 * (v143 * ((v143 * v301) + (v180 * v305))))) + (0.5 * (v180 * ((v143 *
-        v305) + (v180 * v301))))
+    v288 = 0.5 * r
+    v290_ = (theta11_hat - v288)
+    v291 = r / v68
+    v293_ = (theta12_hat - v291)
+    v296_ = (theta21_hat - v288)
+    v299_ = (theta22_hat - v291)
+    v309 = 0.25 * (m_c * v226)
+    v313 = (I_m * v226) / (2.0 * v235)
+    v315 = v227 / v252
+    v317 = v245 / v252
+    v318 = ((((I_w + (m_w * v226)) + v309) + v313) + v315) + v317
+    v322 = ((v309 - v313) - v315) - v317
+    v333 = (
+        ((v287 + (((((v290_ * v290_) + (v293_ * v293_)) + (v296_ * v296_)) + (v299_ * v299_)) / (2.0
+        * lambda_))) + (0.5 * (v159 * ((v159 * v318) + (v196 * v322))))) + (0.5 * (v196 * ((v159 *
+        v322) + (v196 * v318))))
     )
-    v319_ = (a1_hat - (1.0 / r))
-    v326_ = (a2_hat - (b / r))
+    v336_ = (a1_hat - (1.0 / r))
+    v343_ = (a2_hat - (b / r))
     o7 = (
-        (v316 + ((r * (v319_ * v319_)) / (2.0 * gamma1))) + ((r * (v326_ * v326_)) / (v64 * gamma2))
+        (v333 + ((r * (v336_ * v336_)) / (2.0 * gamma1))) + ((r * (v343_ * v343_)) / (v68 * gamma2))
     )
-    return [v11, v15, o2, v40, v42, o5, o6, o7]
+    return [v11, v15, o2, v45, v47, o5, o6, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -3518,100 +3577,107 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
-    v24 = phi - phi_r
-    v25 = _np.cos(v24)
-    v27 = (K1 * v11) + (v_r * v25)
-    v28 = a1_hat * v27
-    v32 = _np.sin(v24)
-    v36 = K2 * v_r
-    v38 = (w_r - (K3 * v32)) + (v36 * v15)
-    v39 = a2_hat * v38
-    v40 = v28 + v39
-    v42 = v28 - v39
-    v53 = nu1 * r
-    v57 = nu2 * r
-    v61 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-    v64 = 2.0 * b
-    v67 = (v53 / v64) - (v57 / v64)
-    v68 = v9 * v67
-    v78 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
-    v80 = v4 * v67
-    v87 = v67 - w_r
-    v93 = (
-        (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9 * v78) +
-        (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+    v24 = _np.cos(phi_r)
+    v25 = v4 * v24
+    v26 = _np.sin(phi_r)
+    v27 = v9 * v26
+    v28 = v25 + v27
+    v30 = (K1 * v11) + (v_r * v28)
+    v31 = a1_hat * v30
+    v37 = (v24 * v9) - (v4 * v26)
+    v41 = K2 * v_r
+    v43 = (w_r - (K3 * v37)) + (v41 * v15)
+    v44 = a2_hat * v43
+    v45 = v31 + v44
+    v47 = v31 - v44
+    v57 = nu1 * r
+    v61 = nu2 * r
+    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
+    v68 = 2.0 * b
+    v71 = (v57 / v68) - (v61 / v68)
+    v72 = v9 * v71
+    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
+    v83 = v4 * v71
+    v91 = v24 * w_r
+    v95 = v26 * w_r
+    v102 = (
+        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
+        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
     )
-    v100_ = (1.0 - (a2_hat / delta))
-    v115 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) *
-        (v38 * v38)) * (v32 * v32)) / (K2 * K2)))), 0.0)) - (((gamma2 * v38) * v32) / K2)
+    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
+    v110_ = (1.0 - (a2_hat / delta))
+    v125 = (
+        (_np.where((~(_np.less(delta, a2_hat))), ((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) *
+        (v37 * v37)) * (v43 * v43)) / (K2 * K2)))), 0.0)) - (((gamma2 * v37) * v43) / K2)
     )
-    v134 = (
-        (v38 * v115) + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
-        (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+    v148 = (
+        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
+        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
     )
-    v135 = v93 + v134
-    v138 = v93 - v134
-    v143 = nu1 - v40
-    v151 = x_ - x_r
-    v155 = y - y_r
-    v162 = (
-        ((((((v135 * p1_hat) + (v138 * p2_hat)) - (k_d * v143)) + ((v42 * p3_hat) * v67)) -
-        ((theta11_hat * v151) * v4)) - ((theta11_hat * v155) * v9)) - ((theta12_hat * v32) / K2)
+    v150 = (v43 * v125) + (a2_hat * v148)
+    v151 = v103 + v150
+    v154 = v103 - v150
+    v159 = nu1 - v45
+    v167 = x_ - x_r
+    v171 = y - y_r
+    v178 = (
+        ((((((v151 * p1_hat) + (v154 * p2_hat)) - (k_d * v159)) + ((v47 * p3_hat) * v71)) -
+        ((theta11_hat * v167) * v4)) - ((theta11_hat * v171) * v9)) - ((theta12_hat * v37) / K2)
     )
-    v167 = _np.sin(alpha)
-    v169 = ((g * p4_hat) * v167) * v9
-    v174 = ((g * p5_hat) * v4) * v167
-    o5 = ((v162 + v169) + v174)
-    v180 = nu2 - v42
-    v196 = (
-        ((((((v135 * p2_hat) + (v138 * p1_hat)) - (k_d * v180)) + ((theta22_hat * v32) / K2)) -
-        ((v40 * p3_hat) * v67)) - ((theta21_hat * v151) * v4)) - ((theta21_hat * v155) * v9)
+    v183 = _np.sin(alpha)
+    v185 = ((g * p4_hat) * v183) * v9
+    v190 = ((g * p5_hat) * v4) * v183
+    o5 = ((v178 + v185) + v190)
+    v196 = nu2 - v47
+    v212 = (
+        ((((((v151 * p2_hat) + (v154 * p1_hat)) - (k_d * v196)) + ((theta22_hat * v37) / K2)) -
+        ((v45 * p3_hat) * v71)) - ((theta21_hat * v167) * v4)) - ((theta21_hat * v171) * v9)
     )
-    o6 = ((v196 + v174) - v169)
-    v209 = r * r
-    v210 = I_c * v209
-    v218 = b * b
-    v222 = m_c * v218
-    v227 = m_c * (d * d)
-    v228 = v227 * v209
-    v235 = 4.0 * v218
-    v238_ = (
-        p1_hat - ((((((v210 + ((2.0 * I_m) * v209)) + ((4.0 * I_w) * v218)) + (v222 * v209)) + v228)
-        + (((4.0 * m_w) * v218) * v209)) / v235)
+    o6 = ((v212 + v190) - v185)
+    v226 = r * r
+    v227 = I_c * v226
+    v235 = b * b
+    v239 = m_c * v235
+    v244 = m_c * (d * d)
+    v245 = v244 * v226
+    v252 = 4.0 * v235
+    v255_ = (
+        p1_hat - ((((((v227 + ((2.0 * I_m) * v226)) + ((4.0 * I_w) * v235)) + (v239 * v226)) + v245)
+        + (((4.0 * m_w) * v235) * v226)) / v252)
     )
-    v247_ = (p2_hat - ((v209 * (((((-2.0) * I_m) - I_c) + v222) - v227)) / v235))
-    v249 = d * m_c
-    v253_ = (p3_hat - ((v249 * v209) / v64))
-    v258_ = (p4_hat + ((v249 * r) / v64))
-    v265_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-    v270 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + ((((((v238_ * v238_) +
-        (v247_ * v247_)) + (v253_ * v253_)) + (v258_ * v258_)) + (v265_ * v265_)) / (2.0 * gamma))
+    v264_ = (p2_hat - ((v226 * (((((-2.0) * I_m) - I_c) + v239) - v244)) / v252))
+    v266 = d * m_c
+    v270_ = (p3_hat - ((v266 * v226) / v68))
+    v275_ = (p4_hat + ((v266 * r) / v68))
+    v282_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+    v287 = (
+        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + ((((((v255_ *
+        v255_) + (v264_ * v264_)) + (v270_ * v270_)) + (v275_ * v275_)) + (v282_ * v282_)) / (2.0 *
+        gamma))
     )
-    v271 = 0.5 * r
-    v273_ = (theta11_hat - v271)
-    v274 = r / v64
-    v276_ = (theta12_hat - v274)
-    v279_ = (theta21_hat - v271)
-    v282_ = (theta22_hat - v274)
-    v292 = 0.25 * (m_c * v209)
-    v296 = (I_m * v209) / (2.0 * v218)
-    v298 = v210 / v235
-    v300 = v228 / v235
-    v301 = ((((I_w + (m_w * v209)) + v292) + v296) + v298) + v300
-    v305 = ((v292 - v296) - v298) - v300
-    v316 = (
-        ((v270 + (((((v273_ * v273_) + (v276_ * v276_)) + (v279_ * v279_)) + (v282_ * v282_)) / (2.0
-        * lambda_))) + (0.5 * (v143 * ((v143 * v301) + (v180 * v305))))) + (0.5 * (v180 * ((v143 *
-        v305) + (v180 * v301))))
+    v288 = 0.5 * r
+    v290_ = (theta11_hat - v288)
+    v291 = r / v68
+    v293_ = (theta12_hat - v291)
+    v296_ = (theta21_hat - v288)
+    v299_ = (theta22_hat - v291)
+    v309 = 0.25 * (m_c * v226)
+    v313 = (I_m * v226) / (2.0 * v235)
+    v315 = v227 / v252
+    v317 = v245 / v252
+    v318 = ((((I_w + (m_w * v226)) + v309) + v313) + v315) + v317
+    v322 = ((v309 - v313) - v315) - v317
+    v333 = (
+        ((v287 + (((((v290_ * v290_) + (v293_ * v293_)) + (v296_ * v296_)) + (v299_ * v299_)) / (2.0
+        * lambda_))) + (0.5 * (v159 * ((v159 * v318) + (v196 * v322))))) + (0.5 * (v196 * ((v159 *
+        v322) + (v196 * v318))))
     )
-    v319_ = (a1_hat - (1.0 / r))
-    v326_ = (a2_hat - (b / r))
+    v336_ = (a1_hat - (1.0 / r))
+    v343_ = (a2_hat - (b / r))
     o7 = (
-        (v316 + ((r * (v319_ * v319_)) / (2.0 * gamma1))) + ((r * (v326_ * v326_)) / (v64 * gamma2))
+        (v333 + ((r * (v336_ * v336_)) / (2.0 * gamma1))) + ((r * (v343_ * v343_)) / (v68 * gamma2))
     )
-    return _stack([v11, v15, o2, v40, v42, o5, o6, o7], x.shape[0])
+    return _stack([v11, v15, o2, v45, v47, o5, o6, o7], x.shape[0])
 
 
 
@@ -3650,105 +3716,111 @@ def closed_loop_outputs(x, ref, params):
             v11 = (v2 * v4) + (v8 * v9)
             v15 = (v8 * v4) - (v2 * v9)
             o2 = (phi_r - phi)
-            v24 = phi - phi_r
-            v25 = _m.cos(v24)
-            v27 = (K1 * v11) + (v_r * v25)
-            v28 = a1_hat * v27
-            v32 = _m.sin(v24)
-            v36 = K2 * v_r
-            v38 = (w_r - (K3 * v32)) + (v36 * v15)
-            v39 = a2_hat * v38
-            v40 = v28 + v39
-            v42 = v28 - v39
-            v53 = nu1 * r
-            v57 = nu2 * r
-            v61 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v53 * v4)) + (0.5 * (v57 * v4)))
-            v64 = 2.0 * b
-            v67 = (v53 / v64) - (v57 / v64)
-            v68 = v9 * v67
-            v78 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v53 * v9)) + (0.5 * (v57 * v9)))
-            v80 = v4 * v67
-            v87 = v67 - w_r
-            v93 = (
-                (v27 * ((gamma1 * v27) * v11)) + (a1_hat * ((K1 * (((v4 * v61) - (v2 * v68)) + ((v9
-                * v78) + (v8 * v80)))) + ((v25 * v_r_dot) - (v_r * (v32 * v87)))))
+            v24 = _m.cos(phi_r)
+            v25 = v4 * v24
+            v26 = _m.sin(phi_r)
+            v27 = v9 * v26
+            v28 = v25 + v27
+            v30 = (K1 * v11) + (v_r * v28)
+            v31 = a1_hat * v30
+            v37 = (v24 * v9) - (v4 * v26)
+            v41 = K2 * v_r
+            v43 = (w_r - (K3 * v37)) + (v41 * v15)
+            v44 = a2_hat * v43
+            v45 = v31 + v44
+            v47 = v31 - v44
+            v57 = nu1 * r
+            v61 = nu2 * r
+            v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
+            v68 = 2.0 * b
+            v71 = (v57 / v68) - (v61 / v68)
+            v72 = v9 * v71
+            v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
+            v83 = v4 * v71
+            v91 = v24 * w_r
+            v95 = v26 * w_r
+            v102 = (
+                a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 *
+                v_r_dot) + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
             )
-            v100_ = (1.0 - (a2_hat / delta))
-            v116 = (
-                v38 * ((((v100_ * v100_) * (1.0 + ((((gamma2 * gamma2) * (v38 * v38)) * (v32 * v32))
-                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v38) * v32) / K2))
+            v103 = (v30 * ((gamma1 * v30) * v11)) + v102
+            v110_ = (1.0 - (a2_hat / delta))
+            v126 = (
+                v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43))
+                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
             )
-            v134 = (
-                v116 + (a2_hat * ((w_r_dot - (K3 * (v25 * v87))) + ((v15 * (K2 * v_r_dot)) + (v36 *
-                (((v4 * v78) - (v8 * v68)) - ((v9 * v61) + (v2 * v80)))))))
+            v148 = (
+                (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15
+                * (K2 * v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
             )
-            v135 = v93 + v134
-            v138 = v93 - v134
-            v143 = nu1 - v40
-            v151 = x_ - x_r
-            v155 = y - y_r
-            v162 = (
-                ((((((v135 * p1_hat) + (v138 * p2_hat)) - (k_d * v143)) + ((v42 * p3_hat) * v67)) -
-                ((theta11_hat * v151) * v4)) - ((theta11_hat * v155) * v9)) - ((theta12_hat * v32) /
+            v150 = v126 + (a2_hat * v148)
+            v151 = v103 + v150
+            v154 = v103 - v150
+            v159 = nu1 - v45
+            v167 = x_ - x_r
+            v171 = y - y_r
+            v178 = (
+                ((((((v151 * p1_hat) + (v154 * p2_hat)) - (k_d * v159)) + ((v47 * p3_hat) * v71)) -
+                ((theta11_hat * v167) * v4)) - ((theta11_hat * v171) * v9)) - ((theta12_hat * v37) /
                 K2)
             )
-            v167 = _m.sin(alpha)
-            v169 = ((g * p4_hat) * v167) * v9
-            v174 = ((g * p5_hat) * v4) * v167
-            o5 = ((v162 + v169) + v174)
-            v180 = nu2 - v42
-            v196 = (
-                ((((((v135 * p2_hat) + (v138 * p1_hat)) - (k_d * v180)) + ((theta22_hat * v32) /
-                K2)) - ((v40 * p3_hat) * v67)) - ((theta21_hat * v151) * v4)) - ((theta21_hat *
-                v155) * v9)
+            v183 = _m.sin(alpha)
+            v185 = ((g * p4_hat) * v183) * v9
+            v190 = ((g * p5_hat) * v4) * v183
+            o5 = ((v178 + v185) + v190)
+            v196 = nu2 - v47
+            v212 = (
+                ((((((v151 * p2_hat) + (v154 * p1_hat)) - (k_d * v196)) + ((theta22_hat * v37) /
+                K2)) - ((v45 * p3_hat) * v71)) - ((theta21_hat * v167) * v4)) - ((theta21_hat *
+                v171) * v9)
             )
-            o6 = ((v196 + v174) - v169)
-            v209 = r * r
-            v210 = I_c * v209
-            v218 = b * b
-            v222 = m_c * v218
-            v227 = m_c * (d * d)
-            v228 = v227 * v209
-            v235 = 4.0 * v218
-            v238_ = (
-                p1_hat - ((((((v210 + ((2.0 * I_m) * v209)) + ((4.0 * I_w) * v218)) + (v222 * v209))
-                + v228) + (((4.0 * m_w) * v218) * v209)) / v235)
+            o6 = ((v212 + v190) - v185)
+            v226 = r * r
+            v227 = I_c * v226
+            v235 = b * b
+            v239 = m_c * v235
+            v244 = m_c * (d * d)
+            v245 = v244 * v226
+            v252 = 4.0 * v235
+            v255_ = (
+                p1_hat - ((((((v227 + ((2.0 * I_m) * v226)) + ((4.0 * I_w) * v235)) + (v239 * v226))
+                + v245) + (((4.0 * m_w) * v235) * v226)) / v252)
             )
-            v247_ = (p2_hat - ((v209 * (((((-2.0) * I_m) - I_c) + v222) - v227)) / v235))
-            v249 = d * m_c
-            v253_ = (p3_hat - ((v249 * v209) / v64))
-            v258_ = (p4_hat + ((v249 * r) / v64))
-            v265_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-            v270 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v25) / K2)) + ((((((v238_ *
-                v238_) + (v247_ * v247_)) + (v253_ * v253_)) + (v258_ * v258_)) + (v265_ * v265_)) /
-                (2.0 * gamma))
+            v264_ = (p2_hat - ((v226 * (((((-2.0) * I_m) - I_c) + v239) - v244)) / v252))
+            v266 = d * m_c
+            v270_ = (p3_hat - ((v266 * v226) / v68))
+            v275_ = (p4_hat + ((v266 * r) / v68))
+            v282_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+            v287 = (
+                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) +
+                ((((((v255_ * v255_) + (v264_ * v264_)) + (v270_ * v270_)) + (v275_ * v275_)) +
+                (v282_ * v282_)) / (2.0 * gamma))
             )
-            v271 = 0.5 * r
-            v273_ = (theta11_hat - v271)
-            v274 = r / v64
-            v276_ = (theta12_hat - v274)
-            v279_ = (theta21_hat - v271)
-            v282_ = (theta22_hat - v274)
-            v292 = 0.25 * (m_c * v209)
-            v296 = (I_m * v209) / (2.0 * v218)
-            v298 = v210 / v235
-            v300 = v228 / v235
-            v301 = ((((I_w + (m_w * v209)) + v292) + v296) + v298) + v300
-            v305 = ((v292 - v296) - v298) - v300
-            v316 = (
-                ((v270 + (((((v273_ * v273_) + (v276_ * v276_)) + (v279_ * v279_)) + (v282_ *
-                v282_)) / (2.0 * lambda_))) + (0.5 * (v143 * ((v143 * v301) + (v180 * v305))))) +
-                (0.5 * (v180 * ((v143 * v305) + (v180 * v301))))
+            v288 = 0.5 * r
+            v290_ = (theta11_hat - v288)
+            v291 = r / v68
+            v293_ = (theta12_hat - v291)
+            v296_ = (theta21_hat - v288)
+            v299_ = (theta22_hat - v291)
+            v309 = 0.25 * (m_c * v226)
+            v313 = (I_m * v226) / (2.0 * v235)
+            v315 = v227 / v252
+            v317 = v245 / v252
+            v318 = ((((I_w + (m_w * v226)) + v309) + v313) + v315) + v317
+            v322 = ((v309 - v313) - v315) - v317
+            v333 = (
+                ((v287 + (((((v290_ * v290_) + (v293_ * v293_)) + (v296_ * v296_)) + (v299_ *
+                v299_)) / (2.0 * lambda_))) + (0.5 * (v159 * ((v159 * v318) + (v196 * v322))))) +
+                (0.5 * (v196 * ((v159 * v322) + (v196 * v318))))
             )
-            v319_ = (a1_hat - (1.0 / r))
-            v326_ = (a2_hat - (b / r))
+            v336_ = (a1_hat - (1.0 / r))
+            v343_ = (a2_hat - (b / r))
             o7 = (
-                (v316 + ((r * (v319_ * v319_)) / (2.0 * gamma1))) + ((r * (v326_ * v326_)) / (v64 *
+                (v333 + ((r * (v336_ * v336_)) / (2.0 * gamma1))) + ((r * (v343_ * v343_)) / (v68 *
                 gamma2))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v40, v42, o5, o6, o7)
+            _pi8(_out, 0, v11, v15, o2, v45, v47, o5, o6, o7)
             return _out
     except _RETRY:
         pass

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 7c3274053fd5801c
+Model inputs digest: 36e8e6bbd7665323
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "7c3274053fd5801c"
+DIGEST = "36e8e6bbd7665323"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_kanayama.c", "diffdrive_kanayama.h", "diffdrive_kanayama.pc.in", "diffdrive_kanayama_batch.c", "diffdrive_kanayama_casadi.json", "diffdrive_kanayama_pymodule.c")
-CONTENTS = "3fbaa479b4720b16"
+CONTENTS = "f784892d4615663d"
 
 ROBOT_NAME = "diffdrive"
 
@@ -206,18 +206,18 @@ OPERATION_COUNTS = {
     "plant_rhs": 65,
     "errors": 11,
     "nu_c": 27,
-    "nu_c_dot": 54,
+    "nu_c_dot": 67,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 108,
+    "tau": 124,
     "theta_hat_dot": 43,
-    "p_hat_dot": 89,
+    "p_hat_dot": 105,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 200,
-    "closed_loop_outputs": 219,
+    "closed_loop_rhs": 216,
+    "closed_loop_outputs": 236,
     "V2": 124,
 }
 
@@ -1286,24 +1286,30 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, _, _, _, r_n, b_n = design
     v2 = _m.cos(phi)
-    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v5 = _m.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _m.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v18 = _m.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = phi - phi_r
-    v35 = _m.cos(v34)
-    v37 = phi_dot - w_r
-    v59 = (
-        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) +
-        ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v36 = v18 * w_r
+    v39 = v5 * w_r
+    v63 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((((v25 * v2)
+        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
+        (v12 * v26)))))
     )
-    v65 = (v35 * v_r_dot) - (v_r * ((_m.sin(v34)) * v37))
-    o0 = (((v30 + v59) + v65) / r_n)
-    o1 = (((v30 + v65) - v59) / r_n)
+    v64 = b_n * v63
+    v78 = (
+        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) +
+        (v2 * v36))))
+    )
+    o0 = (((v30 + v64) + v78) / r_n)
+    o1 = (((v30 + v78) - v64) / r_n)
     return [o0, o1]
 
 
@@ -1327,24 +1333,30 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     r_n = design[:, 6]
     b_n = design[:, 7]
     v2 = _np.cos(phi)
-    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v5 = _np.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _np.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v18 = _np.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = phi - phi_r
-    v35 = _np.cos(v34)
-    v37 = phi_dot - w_r
-    v59 = (
-        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) +
-        ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v36 = v18 * w_r
+    v39 = v5 * w_r
+    v63 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((((v25 * v2)
+        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
+        (v12 * v26)))))
     )
-    v65 = (v35 * v_r_dot) - (v_r * ((_np.sin(v34)) * v37))
-    o0 = (((v30 + v59) + v65) / r_n)
-    o1 = (((v30 + v65) - v59) / r_n)
+    v64 = b_n * v63
+    v78 = (
+        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) +
+        (v2 * v36))))
+    )
+    o0 = (((v30 + v64) + v78) / r_n)
+    o1 = (((v30 + v78) - v64) / r_n)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1386,25 +1398,30 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, _, _, _, r_n, b_n = _u8(design)
             v2 = _m.cos(phi)
-            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v5 = _m.cos(phi_r)
+            v8 = (v_r * v5) - x_dot
             v12 = x_r - x
             v13 = _m.sin(phi)
             v15 = v13 * phi_dot
-            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v18 = _m.sin(phi_r)
+            v21 = (v_r * v18) - y_dot
             v25 = y_r - y
             v26 = v2 * phi_dot
             v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v34 = phi - phi_r
-            v35 = _m.cos(v34)
-            v37 = phi_dot - w_r
-            v59 = (
-                b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 *
-                v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 *
-                v26))))))
+            v36 = v18 * w_r
+            v39 = v5 * w_r
+            v63 = (
+                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) +
+                ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 *
+                v15)) - ((v13 * v8) + (v12 * v26)))))
             )
-            v65 = (v35 * v_r_dot) - (v_r * ((_m.sin(v34)) * v37))
-            o0 = (((v30 + v59) + v65) / r_n)
-            o1 = (((v30 + v65) - v59) / r_n)
+            v64 = b_n * v63
+            v78 = (
+                (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 *
+                v15) + (v2 * v36))))
+            )
+            o0 = (((v30 + v64) + v78) / r_n)
+            o1 = (((v30 + v78) - v64) / r_n)
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -1590,43 +1607,46 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, k_d, _, _, r_n, b_n = design
     v2 = _m.cos(phi)
-    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v5 = _m.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _m.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v18 = _m.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = phi - phi_r
-    v35 = _m.cos(v34)
-    v37 = phi_dot - w_r
-    v43 = (v25 * v2) - (v12 * v13)
-    v48 = K2 * v_r
-    v59 = (
-        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((v43 * (K2 * v_r_dot)) + (v48 * (((v2 * v21) - (v25
-        * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v36 = v18 * w_r
+    v39 = v5 * w_r
+    v48 = (v25 * v2) - (v12 * v13)
+    v53 = K2 * v_r
+    v63 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((v48 * (K2 *
+        v_r_dot)) + (v53 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
     )
-    v62 = _m.sin(v34)
-    v65 = (v35 * v_r_dot) - (v_r * (v62 * v37))
-    v68 = ((v30 + v59) + v65) / r_n
-    v73 = ((v30 + v65) - v59) / r_n
-    v82 = K1 * ((v12 * v2) + (v25 * v13))
-    v87 = b_n * ((w_r - (K3 * v62)) + (v48 * v43))
-    v89 = v_r * v35
-    v91 = ((v82 + v87) + v89) / r_n
-    v97 = ((v82 + v89) - v87) / r_n
-    v103 = x - x_r
-    v107 = y - y_r
-    v114 = (
-        ((((((v68 * p1_hat) + (v73 * p2_hat)) - (k_d * (nu1 - v91))) + ((v97 * p3_hat) * phi_dot)) -
-        ((theta11_hat * v103) * v2)) - ((theta11_hat * v107) * v13)) - ((theta12_hat * v62) / K2)
+    v64 = b_n * v63
+    v68 = (v2 * v5) + (v13 * v18)
+    v78 = (v68 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) + (v2 * v36))))
+    v81 = ((v30 + v64) + v78) / r_n
+    v86 = ((v30 + v78) - v64) / r_n
+    v95 = K1 * ((v12 * v2) + (v25 * v13))
+    v98 = (v5 * v13) - (v2 * v18)
+    v103 = b_n * ((w_r - (K3 * v98)) + (v53 * v48))
+    v105 = v_r * v68
+    v107 = ((v95 + v103) + v105) / r_n
+    v113 = ((v95 + v105) - v103) / r_n
+    v119 = x - x_r
+    v123 = y - y_r
+    v130 = (
+        ((((((v81 * p1_hat) + (v86 * p2_hat)) - (k_d * (nu1 - v107))) + ((v113 * p3_hat) * phi_dot))
+        - ((theta11_hat * v119) * v2)) - ((theta11_hat * v123) * v13)) - ((theta12_hat * v98) / K2)
     )
-    v136 = (
-        ((((((v68 * p2_hat) + (v73 * p1_hat)) - (k_d * (nu2 - v97))) + ((theta22_hat * v62) / K2)) -
-        ((v91 * p3_hat) * phi_dot)) - ((theta21_hat * v103) * v2)) - ((theta21_hat * v107) * v13)
+    v152 = (
+        ((((((v81 * p2_hat) + (v86 * p1_hat)) - (k_d * (nu2 - v113))) + ((theta22_hat * v98) / K2))
+        - ((v107 * p3_hat) * phi_dot)) - ((theta21_hat * v119) * v2)) - ((theta21_hat * v123) * v13)
     )
-    return [v114, v136]
+    return [v130, v152]
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
@@ -1659,43 +1679,46 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     r_n = design[:, 6]
     b_n = design[:, 7]
     v2 = _np.cos(phi)
-    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v5 = _np.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _np.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v18 = _np.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
     v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v34 = phi - phi_r
-    v35 = _np.cos(v34)
-    v37 = phi_dot - w_r
-    v43 = (v25 * v2) - (v12 * v13)
-    v48 = K2 * v_r
-    v59 = (
-        b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((v43 * (K2 * v_r_dot)) + (v48 * (((v2 * v21) - (v25
-        * v15)) - ((v13 * v8) + (v12 * v26))))))
+    v36 = v18 * w_r
+    v39 = v5 * w_r
+    v48 = (v25 * v2) - (v12 * v13)
+    v53 = K2 * v_r
+    v63 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((v48 * (K2 *
+        v_r_dot)) + (v53 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
     )
-    v62 = _np.sin(v34)
-    v65 = (v35 * v_r_dot) - (v_r * (v62 * v37))
-    v68 = ((v30 + v59) + v65) / r_n
-    v73 = ((v30 + v65) - v59) / r_n
-    v82 = K1 * ((v12 * v2) + (v25 * v13))
-    v87 = b_n * ((w_r - (K3 * v62)) + (v48 * v43))
-    v89 = v_r * v35
-    v91 = ((v82 + v87) + v89) / r_n
-    v97 = ((v82 + v89) - v87) / r_n
-    v103 = x - x_r
-    v107 = y - y_r
-    v114 = (
-        ((((((v68 * p1_hat) + (v73 * p2_hat)) - (k_d * (nu1 - v91))) + ((v97 * p3_hat) * phi_dot)) -
-        ((theta11_hat * v103) * v2)) - ((theta11_hat * v107) * v13)) - ((theta12_hat * v62) / K2)
+    v64 = b_n * v63
+    v68 = (v2 * v5) + (v13 * v18)
+    v78 = (v68 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) + (v2 * v36))))
+    v81 = ((v30 + v64) + v78) / r_n
+    v86 = ((v30 + v78) - v64) / r_n
+    v95 = K1 * ((v12 * v2) + (v25 * v13))
+    v98 = (v5 * v13) - (v2 * v18)
+    v103 = b_n * ((w_r - (K3 * v98)) + (v53 * v48))
+    v105 = v_r * v68
+    v107 = ((v95 + v103) + v105) / r_n
+    v113 = ((v95 + v105) - v103) / r_n
+    v119 = x - x_r
+    v123 = y - y_r
+    v130 = (
+        ((((((v81 * p1_hat) + (v86 * p2_hat)) - (k_d * (nu1 - v107))) + ((v113 * p3_hat) * phi_dot))
+        - ((theta11_hat * v119) * v2)) - ((theta11_hat * v123) * v13)) - ((theta12_hat * v98) / K2)
     )
-    v136 = (
-        ((((((v68 * p2_hat) + (v73 * p1_hat)) - (k_d * (nu2 - v97))) + ((theta22_hat * v62) / K2)) -
-        ((v91 * p3_hat) * phi_dot)) - ((theta21_hat * v103) * v2)) - ((theta21_hat * v107) * v13)
+    v152 = (
+        ((((((v81 * p2_hat) + (v86 * p1_hat)) - (k_d * (nu2 - v113))) + ((theta22_hat * v98) / K2))
+        - ((v107 * p3_hat) * phi_dot)) - ((theta21_hat * v119) * v2)) - ((theta21_hat * v123) * v13)
     )
-    return _stack([v114, v136], q.shape[0])
+    return _stack([v130, v152], q.shape[0])
 
 
 
@@ -1745,46 +1768,52 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, k_d, _, _, r_n, b_n = _u8(design)
             v2 = _m.cos(phi)
-            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v5 = _m.cos(phi_r)
+            v8 = (v_r * v5) - x_dot
             v12 = x_r - x
             v13 = _m.sin(phi)
             v15 = v13 * phi_dot
-            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v18 = _m.sin(phi_r)
+            v21 = (v_r * v18) - y_dot
             v25 = y_r - y
             v26 = v2 * phi_dot
             v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v34 = phi - phi_r
-            v35 = _m.cos(v34)
-            v37 = phi_dot - w_r
-            v43 = (v25 * v2) - (v12 * v13)
-            v48 = K2 * v_r
-            v59 = (
-                b_n * ((w_r_dot - (K3 * (v35 * v37))) + ((v43 * (K2 * v_r_dot)) + (v48 * (((v2 *
-                v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))))))
+            v36 = v18 * w_r
+            v39 = v5 * w_r
+            v48 = (v25 * v2) - (v12 * v13)
+            v53 = K2 * v_r
+            v63 = (
+                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((v48
+                * (K2 * v_r_dot)) + (v53 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 *
+                v26)))))
             )
-            v62 = _m.sin(v34)
-            v65 = (v35 * v_r_dot) - (v_r * (v62 * v37))
-            v68 = ((v30 + v59) + v65) / r_n
-            v73 = ((v30 + v65) - v59) / r_n
-            v82 = K1 * ((v12 * v2) + (v25 * v13))
-            v87 = b_n * ((w_r - (K3 * v62)) + (v48 * v43))
-            v89 = v_r * v35
-            v91 = ((v82 + v87) + v89) / r_n
-            v97 = ((v82 + v89) - v87) / r_n
-            v103 = x - x_r
-            v107 = y - y_r
-            v114 = (
-                ((((((v68 * p1_hat) + (v73 * p2_hat)) - (k_d * (nu1 - v91))) + ((v97 * p3_hat) *
-                phi_dot)) - ((theta11_hat * v103) * v2)) - ((theta11_hat * v107) * v13)) -
-                ((theta12_hat * v62) / K2)
+            v64 = b_n * v63
+            v68 = (v2 * v5) + (v13 * v18)
+            v78 = (
+                (v68 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) + (v2 * v36))))
             )
-            v136 = (
-                ((((((v68 * p2_hat) + (v73 * p1_hat)) - (k_d * (nu2 - v97))) + ((theta22_hat * v62)
-                / K2)) - ((v91 * p3_hat) * phi_dot)) - ((theta21_hat * v103) * v2)) - ((theta21_hat
-                * v107) * v13)
+            v81 = ((v30 + v64) + v78) / r_n
+            v86 = ((v30 + v78) - v64) / r_n
+            v95 = K1 * ((v12 * v2) + (v25 * v13))
+            v98 = (v5 * v13) - (v2 * v18)
+            v103 = b_n * ((w_r - (K3 * v98)) + (v53 * v48))
+            v105 = v_r * v68
+            v107 = ((v95 + v103) + v105) / r_n
+            v113 = ((v95 + v105) - v103) / r_n
+            v119 = x - x_r
+            v123 = y - y_r
+            v130 = (
+                ((((((v81 * p1_hat) + (v86 * p2_hat)) - (k_d * (nu1 - v107))) + ((v113 * p3_hat) *
+                phi_dot)) - ((theta11_hat * v119) * v2)) - ((theta11_hat * v123) * v13)) -
+                ((theta12_hat * v98) / K2)
+            )
+            v152 = (
+                ((((((v81 * p2_hat) + (v86 * p1_hat)) - (k_d * (nu2 - v113))) + ((theta22_hat * v98)
+                / K2)) - ((v107 * p3_hat) * phi_dot)) - ((theta21_hat * v119) * v2)) - ((theta21_hat
+                * v123) * v13)
             )
             _out = _np.empty(2)
-            _pi2(_out, 0, v114, v136)
+            _pi2(_out, 0, v130, v152)
             return _out
     except _RETRY:
         pass
@@ -1955,37 +1984,39 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, _, gamma, _, r_n, b_n = design
     v3 = _m.cos(phi)
-    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v6 = _m.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _m.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v19 = _m.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
     v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v35 = phi - phi_r
-    v36 = _m.cos(v35)
-    v38 = phi_dot - w_r
-    v44 = (v26 * v3) - (v13 * v14)
-    v49 = K2 * v_r
-    v60 = (
-        b_n * ((w_r_dot - (K3 * (v36 * v38))) + ((v44 * (K2 * v_r_dot)) + (v49 * (((v3 * v22) - (v26
-        * v16)) - ((v14 * v9) + (v13 * v27))))))
+    v37 = v19 * w_r
+    v40 = v6 * w_r
+    v49 = (v26 * v3) - (v13 * v14)
+    v54 = K2 * v_r
+    v64 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v37)) - ((v3 * v40) - (v19 * v16))))) + ((v49 * (K2 *
+        v_r_dot)) + (v54 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
     )
-    v63 = _m.sin(v35)
-    v66 = (v36 * v_r_dot) - (v_r * (v63 * v38))
-    v70 = gamma * (((v31 + v60) + v66) / r_n)
-    v75 = K1 * ((v13 * v3) + (v26 * v14))
-    v80 = b_n * ((w_r - (K3 * v63)) + (v49 * v44))
-    v82 = v_r * v36
-    v84 = ((v75 + v80) + v82) / r_n
-    v85 = nu1 - v84
-    v90 = gamma * (((v31 + v66) - v60) / r_n)
-    v94 = ((v75 + v82) - v80) / r_n
-    v95 = nu2 - v94
-    o0 = (-((v70 * v85) + (v90 * v95)))
-    o1 = (-((v70 * v95) + (v90 * v85)))
-    o2 = ((((gamma * v84) * phi_dot) * v95) - (((gamma * v94) * phi_dot) * v85))
+    v65 = b_n * v64
+    v69 = (v3 * v6) + (v14 * v19)
+    v79 = (v69 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v40)) - ((v6 * v16) + (v3 * v37))))
+    v83 = gamma * (((v31 + v65) + v79) / r_n)
+    v88 = K1 * ((v13 * v3) + (v26 * v14))
+    v96 = b_n * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v54 * v49))
+    v98 = v_r * v69
+    v100 = ((v88 + v96) + v98) / r_n
+    v101 = nu1 - v100
+    v106 = gamma * (((v31 + v79) - v65) / r_n)
+    v110 = ((v88 + v98) - v96) / r_n
+    v111 = nu2 - v110
+    o0 = (-((v83 * v101) + (v106 * v111)))
+    o1 = (-((v83 * v111) + (v106 * v101)))
+    o2 = ((((gamma * v100) * phi_dot) * v111) - (((gamma * v110) * phi_dot) * v101))
     return [o0, o1, o2]
 
 
@@ -2012,37 +2043,39 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     r_n = design[:, 6]
     b_n = design[:, 7]
     v3 = _np.cos(phi)
-    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v6 = _np.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _np.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v19 = _np.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
     v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v35 = phi - phi_r
-    v36 = _np.cos(v35)
-    v38 = phi_dot - w_r
-    v44 = (v26 * v3) - (v13 * v14)
-    v49 = K2 * v_r
-    v60 = (
-        b_n * ((w_r_dot - (K3 * (v36 * v38))) + ((v44 * (K2 * v_r_dot)) + (v49 * (((v3 * v22) - (v26
-        * v16)) - ((v14 * v9) + (v13 * v27))))))
+    v37 = v19 * w_r
+    v40 = v6 * w_r
+    v49 = (v26 * v3) - (v13 * v14)
+    v54 = K2 * v_r
+    v64 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v37)) - ((v3 * v40) - (v19 * v16))))) + ((v49 * (K2 *
+        v_r_dot)) + (v54 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
     )
-    v63 = _np.sin(v35)
-    v66 = (v36 * v_r_dot) - (v_r * (v63 * v38))
-    v70 = gamma * (((v31 + v60) + v66) / r_n)
-    v75 = K1 * ((v13 * v3) + (v26 * v14))
-    v80 = b_n * ((w_r - (K3 * v63)) + (v49 * v44))
-    v82 = v_r * v36
-    v84 = ((v75 + v80) + v82) / r_n
-    v85 = nu1 - v84
-    v90 = gamma * (((v31 + v66) - v60) / r_n)
-    v94 = ((v75 + v82) - v80) / r_n
-    v95 = nu2 - v94
-    o0 = (-((v70 * v85) + (v90 * v95)))
-    o1 = (-((v70 * v95) + (v90 * v85)))
-    o2 = ((((gamma * v84) * phi_dot) * v95) - (((gamma * v94) * phi_dot) * v85))
+    v65 = b_n * v64
+    v69 = (v3 * v6) + (v14 * v19)
+    v79 = (v69 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v40)) - ((v6 * v16) + (v3 * v37))))
+    v83 = gamma * (((v31 + v65) + v79) / r_n)
+    v88 = K1 * ((v13 * v3) + (v26 * v14))
+    v96 = b_n * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v54 * v49))
+    v98 = v_r * v69
+    v100 = ((v88 + v96) + v98) / r_n
+    v101 = nu1 - v100
+    v106 = gamma * (((v31 + v79) - v65) / r_n)
+    v110 = ((v88 + v98) - v96) / r_n
+    v111 = nu2 - v110
+    o0 = (-((v83 * v101) + (v106 * v111)))
+    o1 = (-((v83 * v111) + (v106 * v101)))
+    o2 = ((((gamma * v100) * phi_dot) * v111) - (((gamma * v110) * phi_dot) * v101))
     return _stack([o0, o1, o2], q.shape[0])
 
 
@@ -2087,37 +2120,42 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, _, gamma, _, r_n, b_n = _u8(design)
             v3 = _m.cos(phi)
-            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v6 = _m.cos(phi_r)
+            v9 = (v_r * v6) - x_dot
             v13 = x_r - x
             v14 = _m.sin(phi)
             v16 = v14 * phi_dot
-            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v19 = _m.sin(phi_r)
+            v22 = (v_r * v19) - y_dot
             v26 = y_r - y
             v27 = v3 * phi_dot
             v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-            v35 = phi - phi_r
-            v36 = _m.cos(v35)
-            v38 = phi_dot - w_r
-            v44 = (v26 * v3) - (v13 * v14)
-            v49 = K2 * v_r
-            v60 = (
-                b_n * ((w_r_dot - (K3 * (v36 * v38))) + ((v44 * (K2 * v_r_dot)) + (v49 * (((v3 *
-                v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))
+            v37 = v19 * w_r
+            v40 = v6 * w_r
+            v49 = (v26 * v3) - (v13 * v14)
+            v54 = K2 * v_r
+            v64 = (
+                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v37)) - ((v3 * v40) - (v19 * v16))))) + ((v49
+                * (K2 * v_r_dot)) + (v54 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
+                v27)))))
             )
-            v63 = _m.sin(v35)
-            v66 = (v36 * v_r_dot) - (v_r * (v63 * v38))
-            v70 = gamma * (((v31 + v60) + v66) / r_n)
-            v75 = K1 * ((v13 * v3) + (v26 * v14))
-            v80 = b_n * ((w_r - (K3 * v63)) + (v49 * v44))
-            v82 = v_r * v36
-            v84 = ((v75 + v80) + v82) / r_n
-            v85 = nu1 - v84
-            v90 = gamma * (((v31 + v66) - v60) / r_n)
-            v94 = ((v75 + v82) - v80) / r_n
-            v95 = nu2 - v94
-            o0 = (-((v70 * v85) + (v90 * v95)))
-            o1 = (-((v70 * v95) + (v90 * v85)))
-            o2 = ((((gamma * v84) * phi_dot) * v95) - (((gamma * v94) * phi_dot) * v85))
+            v65 = b_n * v64
+            v69 = (v3 * v6) + (v14 * v19)
+            v79 = (
+                (v69 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v40)) - ((v6 * v16) + (v3 * v37))))
+            )
+            v83 = gamma * (((v31 + v65) + v79) / r_n)
+            v88 = K1 * ((v13 * v3) + (v26 * v14))
+            v96 = b_n * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v54 * v49))
+            v98 = v_r * v69
+            v100 = ((v88 + v96) + v98) / r_n
+            v101 = nu1 - v100
+            v106 = gamma * (((v31 + v79) - v65) / r_n)
+            v110 = ((v88 + v98) - v96) / r_n
+            v111 = nu2 - v110
+            o0 = (-((v83 * v101) + (v106 * v111)))
+            o1 = (-((v83 * v111) + (v106 * v101)))
+            o2 = ((((gamma * v100) * phi_dot) * v111) - (((gamma * v110) * phi_dot) * v101))
             _out = _np.empty(3)
             _pi3(_out, 0, o0, o1, o2)
             return _out
@@ -2516,56 +2554,58 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v29 = x_r - x_
     v33 = y_r - y
     v36 = K1 * ((v29 * v4) + (v33 * v11))
-    v41 = phi - phi_r
-    v42 = _m.sin(v41)
-    v47 = K2 * v_r
-    v50 = (v33 * v4) - (v29 * v11)
-    v52 = (w_r + (h3 * v42)) + (v47 * v50)
-    v55 = _m.cos(v41)
-    v56 = v_r * v55
-    v58 = h4 * ((v36 + (b_n * v52)) + v56)
-    v59 = nu1 - v58
-    v62 = v_r * (_m.cos(phi_r))
-    v63 = v62 - v9
-    v65 = v11 * v20
-    v69 = v_r * (_m.sin(phi_r))
-    v70 = v69 - v14
-    v72 = v4 * v20
-    v76 = K1 * (((v4 * v63) - (v29 * v65)) + ((v11 * v70) + (v33 * v72)))
-    v78 = v20 - w_r
-    v94 = (
-        (w_r_dot + (h3 * (v55 * v78))) + ((v50 * (K2 * v_r_dot)) + (v47 * (((v4 * v70) - (v33 *
-        v65)) - ((v11 * v63) + (v29 * v72)))))
+    v41 = _m.cos(phi_r)
+    v43 = _m.sin(phi_r)
+    v45 = (v41 * v11) - (v4 * v43)
+    v50 = K2 * v_r
+    v53 = (v33 * v4) - (v29 * v11)
+    v55 = (w_r + (h3 * v45)) + (v50 * v53)
+    v60 = (v4 * v41) + (v11 * v43)
+    v61 = v_r * v60
+    v63 = h4 * ((v36 + (b_n * v55)) + v61)
+    v64 = nu1 - v63
+    v66 = v_r * v41
+    v67 = v66 - v9
+    v69 = v11 * v20
+    v72 = v_r * v43
+    v73 = v72 - v14
+    v75 = v4 * v20
+    v79 = K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v73) + (v33 * v75)))
+    v82 = v43 * w_r
+    v85 = v41 * w_r
+    v104 = (
+        (w_r_dot + (h3 * (((v41 * v75) - (v11 * v82)) - ((v4 * v85) - (v43 * v69))))) + ((v53 * (K2
+        * v_r_dot)) + (v50 * (((v4 * v73) - (v33 * v69)) - ((v11 * v67) + (v29 * v75)))))
     )
-    v100 = (v55 * v_r_dot) - (v_r * (v42 * v78))
-    v102 = h4 * ((v76 + (b_n * v94)) + v100)
-    v110 = h4 * ((v76 + (h5 * v94)) + v100)
-    v122 = h4 * ((v36 + (h5 * v52)) + v56)
-    v128 = x_ - x_r
-    v132 = y - y_r
-    v135 = (
-        ((((((h6 * v59) + (v102 * p1_hat)) + (v110 * p2_hat)) + ((h7 * theta12_hat) * v42)) + ((v122
-        * p3_hat) * v20)) - ((theta11_hat * v128) * v4)) - ((theta11_hat * v132) * v11)
+    v116 = (v60 * v_r_dot) + (v_r * (((v43 * v75) + (v11 * v85)) - ((v41 * v69) + (v4 * v82))))
+    v118 = h4 * ((v79 + (b_n * v104)) + v116)
+    v126 = h4 * ((v79 + (h5 * v104)) + v116)
+    v138 = h4 * ((v36 + (h5 * v55)) + v61)
+    v144 = x_ - x_r
+    v148 = y - y_r
+    v151 = (
+        ((((((h6 * v64) + (v118 * p1_hat)) + (v126 * p2_hat)) + ((h7 * theta12_hat) * v45)) + ((v138
+        * p3_hat) * v20)) - ((theta11_hat * v144) * v4)) - ((theta11_hat * v148) * v11)
     )
-    v141 = (v135 + ((h9 * nu2) * v20)) * h15
-    v143 = nu2 - v122
-    v163 = (
-        ((((((h6 * v143) + (v102 * p2_hat)) + (v110 * p1_hat)) + ((h8 * theta22_hat) * v42)) - ((v58
-        * p3_hat) * v20)) - ((theta21_hat * v128) * v4)) - ((theta21_hat * v132) * v11)
+    v157 = (v151 + ((h9 * nu2) * v20)) * h15
+    v159 = nu2 - v138
+    v179 = (
+        ((((((h6 * v159) + (v118 * p2_hat)) + (v126 * p1_hat)) + ((h8 * theta22_hat) * v45)) - ((v63
+        * p3_hat) * v20)) - ((theta21_hat * v144) * v4)) - ((theta21_hat * v148) * v11)
     )
-    v172 = (((v163 + ((h10 * nu1) * v20)) - (h14 * v141)) * h16) * h16
-    o5 = ((v141 - (h14 * v172)) * h15)
-    v185 = (v128 * v4) + (v132 * v11)
-    o10 = ((lambda_ * v59) * v185)
-    o11 = ((h11 * v59) * v42)
-    o12 = ((lambda_ * v143) * v185)
-    o13 = ((h12 * v143) * v42)
-    v200 = h13 * v102
-    v202 = h13 * v110
-    o14 = ((v200 * v59) + (v202 * v143))
-    o15 = ((v200 * v143) + (v202 * v59))
-    o16 = ((((h13 * v122) * v20) * v59) + (((gamma * v58) * v20) * v143))
-    return [v9, v14, v20, nu1, nu2, o5, v172, v62, v69, w_r, o10, o11, o12, o13, o14, o15, o16]
+    v188 = (((v179 + ((h10 * nu1) * v20)) - (h14 * v157)) * h16) * h16
+    o5 = ((v157 - (h14 * v188)) * h15)
+    v201 = (v144 * v4) + (v148 * v11)
+    o10 = ((lambda_ * v64) * v201)
+    o11 = ((h11 * v64) * v45)
+    o12 = ((lambda_ * v159) * v201)
+    o13 = ((h12 * v159) * v45)
+    v216 = h13 * v118
+    v218 = h13 * v126
+    o14 = ((v216 * v64) + (v218 * v159))
+    o15 = ((v216 * v159) + (v218 * v64))
+    o16 = ((((h13 * v138) * v20) * v64) + (((gamma * v63) * v20) * v159))
+    return [v9, v14, v20, nu1, nu2, o5, v188, v66, v72, w_r, o10, o11, o12, o13, o14, o15, o16]
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
@@ -2675,57 +2715,59 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v29 = x_r - x_
     v33 = y_r - y
     v36 = K1 * ((v29 * v4) + (v33 * v11))
-    v41 = phi - phi_r
-    v42 = _np.sin(v41)
-    v47 = K2 * v_r
-    v50 = (v33 * v4) - (v29 * v11)
-    v52 = (w_r + (h3 * v42)) + (v47 * v50)
-    v55 = _np.cos(v41)
-    v56 = v_r * v55
-    v58 = h4 * ((v36 + (b_n * v52)) + v56)
-    v59 = nu1 - v58
-    v62 = v_r * (_np.cos(phi_r))
-    v63 = v62 - v9
-    v65 = v11 * v20
-    v69 = v_r * (_np.sin(phi_r))
-    v70 = v69 - v14
-    v72 = v4 * v20
-    v76 = K1 * (((v4 * v63) - (v29 * v65)) + ((v11 * v70) + (v33 * v72)))
-    v78 = v20 - w_r
-    v94 = (
-        (w_r_dot + (h3 * (v55 * v78))) + ((v50 * (K2 * v_r_dot)) + (v47 * (((v4 * v70) - (v33 *
-        v65)) - ((v11 * v63) + (v29 * v72)))))
+    v41 = _np.cos(phi_r)
+    v43 = _np.sin(phi_r)
+    v45 = (v41 * v11) - (v4 * v43)
+    v50 = K2 * v_r
+    v53 = (v33 * v4) - (v29 * v11)
+    v55 = (w_r + (h3 * v45)) + (v50 * v53)
+    v60 = (v4 * v41) + (v11 * v43)
+    v61 = v_r * v60
+    v63 = h4 * ((v36 + (b_n * v55)) + v61)
+    v64 = nu1 - v63
+    v66 = v_r * v41
+    v67 = v66 - v9
+    v69 = v11 * v20
+    v72 = v_r * v43
+    v73 = v72 - v14
+    v75 = v4 * v20
+    v79 = K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v73) + (v33 * v75)))
+    v82 = v43 * w_r
+    v85 = v41 * w_r
+    v104 = (
+        (w_r_dot + (h3 * (((v41 * v75) - (v11 * v82)) - ((v4 * v85) - (v43 * v69))))) + ((v53 * (K2
+        * v_r_dot)) + (v50 * (((v4 * v73) - (v33 * v69)) - ((v11 * v67) + (v29 * v75)))))
     )
-    v100 = (v55 * v_r_dot) - (v_r * (v42 * v78))
-    v102 = h4 * ((v76 + (b_n * v94)) + v100)
-    v110 = h4 * ((v76 + (h5 * v94)) + v100)
-    v122 = h4 * ((v36 + (h5 * v52)) + v56)
-    v128 = x_ - x_r
-    v132 = y - y_r
-    v135 = (
-        ((((((h6 * v59) + (v102 * p1_hat)) + (v110 * p2_hat)) + ((h7 * theta12_hat) * v42)) + ((v122
-        * p3_hat) * v20)) - ((theta11_hat * v128) * v4)) - ((theta11_hat * v132) * v11)
+    v116 = (v60 * v_r_dot) + (v_r * (((v43 * v75) + (v11 * v85)) - ((v41 * v69) + (v4 * v82))))
+    v118 = h4 * ((v79 + (b_n * v104)) + v116)
+    v126 = h4 * ((v79 + (h5 * v104)) + v116)
+    v138 = h4 * ((v36 + (h5 * v55)) + v61)
+    v144 = x_ - x_r
+    v148 = y - y_r
+    v151 = (
+        ((((((h6 * v64) + (v118 * p1_hat)) + (v126 * p2_hat)) + ((h7 * theta12_hat) * v45)) + ((v138
+        * p3_hat) * v20)) - ((theta11_hat * v144) * v4)) - ((theta11_hat * v148) * v11)
     )
-    v141 = (v135 + ((h9 * nu2) * v20)) * h15
-    v143 = nu2 - v122
-    v163 = (
-        ((((((h6 * v143) + (v102 * p2_hat)) + (v110 * p1_hat)) + ((h8 * theta22_hat) * v42)) - ((v58
-        * p3_hat) * v20)) - ((theta21_hat * v128) * v4)) - ((theta21_hat * v132) * v11)
+    v157 = (v151 + ((h9 * nu2) * v20)) * h15
+    v159 = nu2 - v138
+    v179 = (
+        ((((((h6 * v159) + (v118 * p2_hat)) + (v126 * p1_hat)) + ((h8 * theta22_hat) * v45)) - ((v63
+        * p3_hat) * v20)) - ((theta21_hat * v144) * v4)) - ((theta21_hat * v148) * v11)
     )
-    v172 = (((v163 + ((h10 * nu1) * v20)) - (h14 * v141)) * h16) * h16
-    o5 = ((v141 - (h14 * v172)) * h15)
-    v185 = (v128 * v4) + (v132 * v11)
-    o10 = ((lambda_ * v59) * v185)
-    o11 = ((h11 * v59) * v42)
-    o12 = ((lambda_ * v143) * v185)
-    o13 = ((h12 * v143) * v42)
-    v200 = h13 * v102
-    v202 = h13 * v110
-    o14 = ((v200 * v59) + (v202 * v143))
-    o15 = ((v200 * v143) + (v202 * v59))
-    o16 = ((((h13 * v122) * v20) * v59) + (((gamma * v58) * v20) * v143))
+    v188 = (((v179 + ((h10 * nu1) * v20)) - (h14 * v157)) * h16) * h16
+    o5 = ((v157 - (h14 * v188)) * h15)
+    v201 = (v144 * v4) + (v148 * v11)
+    o10 = ((lambda_ * v64) * v201)
+    o11 = ((h11 * v64) * v45)
+    o12 = ((lambda_ * v159) * v201)
+    o13 = ((h12 * v159) * v45)
+    v216 = h13 * v118
+    v218 = h13 * v126
+    o14 = ((v216 * v64) + (v218 * v159))
+    o15 = ((v216 * v159) + (v218 * v64))
+    o16 = ((((h13 * v138) * v20) * v64) + (((gamma * v63) * v20) * v159))
     return (
-        _stack([v9, v14, v20, nu1, nu2, o5, v172, v62, v69, w_r, o10, o11, o12, o13, o14, o15, o16],
+        _stack([v9, v14, v20, nu1, nu2, o5, v188, v66, v72, w_r, o10, o11, o12, o13, o14, o15, o16],
         x.shape[0])
     )
 
@@ -2785,60 +2827,65 @@ def closed_loop_rhs(x, ref, params):
             v29 = x_r - x_
             v33 = y_r - y
             v36 = K1 * ((v29 * v4) + (v33 * v11))
-            v41 = phi - phi_r
-            v42 = _m.sin(v41)
-            v47 = K2 * v_r
-            v50 = (v33 * v4) - (v29 * v11)
-            v52 = (w_r + (h3 * v42)) + (v47 * v50)
-            v55 = _m.cos(v41)
-            v56 = v_r * v55
-            v58 = h4 * ((v36 + (b_n * v52)) + v56)
-            v59 = nu1 - v58
-            v62 = v_r * (_m.cos(phi_r))
-            v63 = v62 - v9
-            v65 = v11 * v20
-            v69 = v_r * (_m.sin(phi_r))
-            v70 = v69 - v14
-            v72 = v4 * v20
-            v76 = K1 * (((v4 * v63) - (v29 * v65)) + ((v11 * v70) + (v33 * v72)))
-            v78 = v20 - w_r
-            v94 = (
-                (w_r_dot + (h3 * (v55 * v78))) + ((v50 * (K2 * v_r_dot)) + (v47 * (((v4 * v70) -
-                (v33 * v65)) - ((v11 * v63) + (v29 * v72)))))
+            v41 = _m.cos(phi_r)
+            v43 = _m.sin(phi_r)
+            v45 = (v41 * v11) - (v4 * v43)
+            v50 = K2 * v_r
+            v53 = (v33 * v4) - (v29 * v11)
+            v55 = (w_r + (h3 * v45)) + (v50 * v53)
+            v60 = (v4 * v41) + (v11 * v43)
+            v61 = v_r * v60
+            v63 = h4 * ((v36 + (b_n * v55)) + v61)
+            v64 = nu1 - v63
+            v66 = v_r * v41
+            v67 = v66 - v9
+            v69 = v11 * v20
+            v72 = v_r * v43
+            v73 = v72 - v14
+            v75 = v4 * v20
+            v79 = K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v73) + (v33 * v75)))
+            v82 = v43 * w_r
+            v85 = v41 * w_r
+            v104 = (
+                (w_r_dot + (h3 * (((v41 * v75) - (v11 * v82)) - ((v4 * v85) - (v43 * v69))))) +
+                ((v53 * (K2 * v_r_dot)) + (v50 * (((v4 * v73) - (v33 * v69)) - ((v11 * v67) + (v29 *
+                v75)))))
             )
-            v100 = (v55 * v_r_dot) - (v_r * (v42 * v78))
-            v102 = h4 * ((v76 + (b_n * v94)) + v100)
-            v110 = h4 * ((v76 + (h5 * v94)) + v100)
-            v122 = h4 * ((v36 + (h5 * v52)) + v56)
-            v128 = x_ - x_r
-            v132 = y - y_r
-            v135 = (
-                ((((((h6 * v59) + (v102 * p1_hat)) + (v110 * p2_hat)) + ((h7 * theta12_hat) * v42))
-                + ((v122 * p3_hat) * v20)) - ((theta11_hat * v128) * v4)) - ((theta11_hat * v132) *
+            v116 = (
+                (v60 * v_r_dot) + (v_r * (((v43 * v75) + (v11 * v85)) - ((v41 * v69) + (v4 * v82))))
+            )
+            v118 = h4 * ((v79 + (b_n * v104)) + v116)
+            v126 = h4 * ((v79 + (h5 * v104)) + v116)
+            v138 = h4 * ((v36 + (h5 * v55)) + v61)
+            v144 = x_ - x_r
+            v148 = y - y_r
+            v151 = (
+                ((((((h6 * v64) + (v118 * p1_hat)) + (v126 * p2_hat)) + ((h7 * theta12_hat) * v45))
+                + ((v138 * p3_hat) * v20)) - ((theta11_hat * v144) * v4)) - ((theta11_hat * v148) *
                 v11)
             )
-            v141 = (v135 + ((h9 * nu2) * v20)) * h15
-            v143 = nu2 - v122
-            v163 = (
-                ((((((h6 * v143) + (v102 * p2_hat)) + (v110 * p1_hat)) + ((h8 * theta22_hat) * v42))
-                - ((v58 * p3_hat) * v20)) - ((theta21_hat * v128) * v4)) - ((theta21_hat * v132) *
+            v157 = (v151 + ((h9 * nu2) * v20)) * h15
+            v159 = nu2 - v138
+            v179 = (
+                ((((((h6 * v159) + (v118 * p2_hat)) + (v126 * p1_hat)) + ((h8 * theta22_hat) * v45))
+                - ((v63 * p3_hat) * v20)) - ((theta21_hat * v144) * v4)) - ((theta21_hat * v148) *
                 v11)
             )
-            v172 = (((v163 + ((h10 * nu1) * v20)) - (h14 * v141)) * h16) * h16
-            o5 = ((v141 - (h14 * v172)) * h15)
-            v185 = (v128 * v4) + (v132 * v11)
-            o10 = ((lambda_ * v59) * v185)
-            o11 = ((h11 * v59) * v42)
-            o12 = ((lambda_ * v143) * v185)
-            o13 = ((h12 * v143) * v42)
-            v200 = h13 * v102
-            v202 = h13 * v110
-            o14 = ((v200 * v59) + (v202 * v143))
-            o15 = ((v200 * v143) + (v202 * v59))
-            o16 = ((((h13 * v122) * v20) * v59) + (((gamma * v58) * v20) * v143))
+            v188 = (((v179 + ((h10 * nu1) * v20)) - (h14 * v157)) * h16) * h16
+            o5 = ((v157 - (h14 * v188)) * h15)
+            v201 = (v144 * v4) + (v148 * v11)
+            o10 = ((lambda_ * v64) * v201)
+            o11 = ((h11 * v64) * v45)
+            o12 = ((lambda_ * v159) * v201)
+            o13 = ((h12 * v159) * v45)
+            v216 = h13 * v118
+            v218 = h13 * v126
+            o14 = ((v216 * v64) + (v218 * v159))
+            o15 = ((v216 * v159) + (v218 * v64))
+            o16 = ((((h13 * v138) * v20) * v64) + (((gamma * v63) * v20) * v159))
             _out = _np.empty(17)
             _pi17(
-                _out, 0, v9, v14, v20, nu1, nu2, o5, v172, v62, v69, w_r, o10, o11, o12, o13, o14,
+                _out, 0, v9, v14, v20, nu1, nu2, o5, v188, v66, v72, w_r, o10, o11, o12, o13, o14,
                 o15, o16
             )
             return _out
@@ -2884,78 +2931,83 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
     v21 = K1 * v11
-    v25 = phi - phi_r
-    v26 = _m.sin(v25)
-    v31 = K2 * v_r
-    v34 = b_n * ((w_r - (K3 * v26)) + (v31 * v15))
-    v36 = _m.cos(v25)
-    v37 = v_r * v36
-    v40 = ((v21 + v34) + v37) / r_n
-    v44 = ((v21 + v37) - v34) / r_n
-    v51 = nu1 * r
-    v55 = nu2 * r
-    v59 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
-    v62 = 2.0 * b
-    v65 = (v51 / v62) - (v55 / v62)
-    v66 = v9 * v65
-    v76 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
-    v78 = v4 * v65
-    v82 = K1 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
-    v84 = v65 - w_r
-    v101 = (
-        b_n * ((w_r_dot - (K3 * (v36 * v84))) + ((v15 * (K2 * v_r_dot)) + (v31 * (((v4 * v76) - (v8
-        * v66)) - ((v9 * v59) + (v2 * v78))))))
+    v25 = _m.cos(phi_r)
+    v27 = _m.sin(phi_r)
+    v29 = (v25 * v9) - (v4 * v27)
+    v34 = K2 * v_r
+    v37 = b_n * ((w_r - (K3 * v29)) + (v34 * v15))
+    v39 = v4 * v25
+    v40 = v9 * v27
+    v41 = v39 + v40
+    v42 = v_r * v41
+    v45 = ((v21 + v37) + v42) / r_n
+    v49 = ((v21 + v42) - v37) / r_n
+    v55 = nu1 * r
+    v59 = nu2 * r
+    v63 = (v_r * v25) - ((0.5 * (v55 * v4)) + (0.5 * (v59 * v4)))
+    v66 = 2.0 * b
+    v69 = (v55 / v66) - (v59 / v66)
+    v70 = v9 * v69
+    v79 = (v_r * v27) - ((0.5 * (v55 * v9)) + (0.5 * (v59 * v9)))
+    v81 = v4 * v69
+    v85 = K1 * (((v4 * v63) - (v2 * v70)) + ((v9 * v79) + (v8 * v81)))
+    v88 = v27 * w_r
+    v91 = v25 * w_r
+    v110 = (
+        (w_r_dot - (K3 * (((v25 * v81) - (v9 * v88)) - ((v4 * v91) - (v27 * v70))))) + ((v15 * (K2 *
+        v_r_dot)) + (v34 * (((v4 * v79) - (v8 * v70)) - ((v9 * v63) + (v2 * v81)))))
     )
-    v106 = (v36 * v_r_dot) - (v_r * (v26 * v84))
-    v108 = ((v82 + v101) + v106) / r_n
-    v113 = ((v82 + v106) - v101) / r_n
-    v118 = nu1 - v40
-    v126 = x_ - x_r
-    v130 = y - y_r
-    v137 = (
-        ((((((v108 * p1_hat) + (v113 * p2_hat)) - (k_d * v118)) + ((v44 * p3_hat) * v65)) -
-        ((theta11_hat * v126) * v4)) - ((theta11_hat * v130) * v9)) - ((theta12_hat * v26) / K2)
+    v111 = b_n * v110
+    v122 = (v41 * v_r_dot) + (v_r * (((v27 * v81) + (v9 * v91)) - ((v25 * v70) + (v4 * v88))))
+    v124 = ((v85 + v111) + v122) / r_n
+    v129 = ((v85 + v122) - v111) / r_n
+    v134 = nu1 - v45
+    v142 = x_ - x_r
+    v146 = y - y_r
+    v153 = (
+        ((((((v124 * p1_hat) + (v129 * p2_hat)) - (k_d * v134)) + ((v49 * p3_hat) * v69)) -
+        ((theta11_hat * v142) * v4)) - ((theta11_hat * v146) * v9)) - ((theta12_hat * v29) / K2)
     )
-    v142 = nu2 - v44
-    v158 = (
-        ((((((v108 * p2_hat) + (v113 * p1_hat)) - (k_d * v142)) + ((theta22_hat * v26) / K2)) -
-        ((v40 * p3_hat) * v65)) - ((theta21_hat * v126) * v4)) - ((theta21_hat * v130) * v9)
+    v158 = nu2 - v49
+    v174 = (
+        ((((((v124 * p2_hat) + (v129 * p1_hat)) - (k_d * v158)) + ((theta22_hat * v29) / K2)) -
+        ((v45 * p3_hat) * v69)) - ((theta21_hat * v142) * v4)) - ((theta21_hat * v146) * v9)
     )
-    v170 = r * r
-    v171 = I_c * v170
-    v179 = b * b
-    v183 = m_c * v179
-    v188 = m_c * (d * d)
-    v189 = v188 * v170
-    v196 = 4.0 * v179
-    v199_ = (
-        p1_hat - ((((((v171 + ((2.0 * I_m) * v170)) + ((4.0 * I_w) * v179)) + (v183 * v170)) + v189)
-        + (((4.0 * m_w) * v179) * v170)) / v196)
+    v187 = r * r
+    v188 = I_c * v187
+    v196 = b * b
+    v200 = m_c * v196
+    v205 = m_c * (d * d)
+    v206 = v205 * v187
+    v213 = 4.0 * v196
+    v216_ = (
+        p1_hat - ((((((v188 + ((2.0 * I_m) * v187)) + ((4.0 * I_w) * v196)) + (v200 * v187)) + v206)
+        + (((4.0 * m_w) * v196) * v187)) / v213)
     )
-    v208_ = (p2_hat - ((v170 * (((((-2.0) * I_m) - I_c) + v183) - v188)) / v196))
-    v214_ = (p3_hat - (((d * m_c) * v170) / v62))
-    v220 = 0.5 * r
-    v222_ = (theta11_hat - v220)
-    v223 = r / v62
-    v225_ = (theta12_hat - v223)
-    v228_ = (theta21_hat - v220)
-    v231_ = (theta22_hat - v223)
-    v236 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / K2)) + ((((v199_ * v199_) +
-        (v208_ * v208_)) + (v214_ * v214_)) / (2.0 * gamma))) + (((((v222_ * v222_) + (v225_ *
-        v225_)) + (v228_ * v228_)) + (v231_ * v231_)) / (2.0 * lambda_))
+    v225_ = (p2_hat - ((v187 * (((((-2.0) * I_m) - I_c) + v200) - v205)) / v213))
+    v231_ = (p3_hat - (((d * m_c) * v187) / v66))
+    v237 = 0.5 * r
+    v239_ = (theta11_hat - v237)
+    v240 = r / v66
+    v242_ = (theta12_hat - v240)
+    v245_ = (theta21_hat - v237)
+    v248_ = (theta22_hat - v240)
+    v253 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v39) - v40) / K2)) + ((((v216_ *
+        v216_) + (v225_ * v225_)) + (v231_ * v231_)) / (2.0 * gamma))) + (((((v239_ * v239_) +
+        (v242_ * v242_)) + (v245_ * v245_)) + (v248_ * v248_)) / (2.0 * lambda_))
     )
-    v241 = 0.25 * (m_c * v170)
-    v245 = (I_m * v170) / (2.0 * v179)
-    v247 = v171 / v196
-    v249 = v189 / v196
-    v250 = ((((I_w + (m_w * v170)) + v241) + v245) + v247) + v249
-    v254 = ((v241 - v245) - v247) - v249
+    v258 = 0.25 * (m_c * v187)
+    v262 = (I_m * v187) / (2.0 * v196)
+    v264 = v188 / v213
+    v266 = v206 / v213
+    v267 = ((((I_w + (m_w * v187)) + v258) + v262) + v264) + v266
+    v271 = ((v258 - v262) - v264) - v266
     o7 = (
-        (v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 * v254) +
-        (v142 * v250))))
+        (v253 + (0.5 * (v134 * ((v134 * v267) + (v158 * v271))))) + (0.5 * (v158 * ((v134 * v271) +
+        (v158 * v267))))
     )
-    return [v11, v15, o2, v40, v44, v137, v158, o7]
+    return [v11, v15, o2, v45, v49, v153, v174, o7]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -3002,78 +3054,83 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
     v21 = K1 * v11
-    v25 = phi - phi_r
-    v26 = _np.sin(v25)
-    v31 = K2 * v_r
-    v34 = b_n * ((w_r - (K3 * v26)) + (v31 * v15))
-    v36 = _np.cos(v25)
-    v37 = v_r * v36
-    v40 = ((v21 + v34) + v37) / r_n
-    v44 = ((v21 + v37) - v34) / r_n
-    v51 = nu1 * r
-    v55 = nu2 * r
-    v59 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
-    v62 = 2.0 * b
-    v65 = (v51 / v62) - (v55 / v62)
-    v66 = v9 * v65
-    v76 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
-    v78 = v4 * v65
-    v82 = K1 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
-    v84 = v65 - w_r
-    v101 = (
-        b_n * ((w_r_dot - (K3 * (v36 * v84))) + ((v15 * (K2 * v_r_dot)) + (v31 * (((v4 * v76) - (v8
-        * v66)) - ((v9 * v59) + (v2 * v78))))))
+    v25 = _np.cos(phi_r)
+    v27 = _np.sin(phi_r)
+    v29 = (v25 * v9) - (v4 * v27)
+    v34 = K2 * v_r
+    v37 = b_n * ((w_r - (K3 * v29)) + (v34 * v15))
+    v39 = v4 * v25
+    v40 = v9 * v27
+    v41 = v39 + v40
+    v42 = v_r * v41
+    v45 = ((v21 + v37) + v42) / r_n
+    v49 = ((v21 + v42) - v37) / r_n
+    v55 = nu1 * r
+    v59 = nu2 * r
+    v63 = (v_r * v25) - ((0.5 * (v55 * v4)) + (0.5 * (v59 * v4)))
+    v66 = 2.0 * b
+    v69 = (v55 / v66) - (v59 / v66)
+    v70 = v9 * v69
+    v79 = (v_r * v27) - ((0.5 * (v55 * v9)) + (0.5 * (v59 * v9)))
+    v81 = v4 * v69
+    v85 = K1 * (((v4 * v63) - (v2 * v70)) + ((v9 * v79) + (v8 * v81)))
+    v88 = v27 * w_r
+    v91 = v25 * w_r
+    v110 = (
+        (w_r_dot - (K3 * (((v25 * v81) - (v9 * v88)) - ((v4 * v91) - (v27 * v70))))) + ((v15 * (K2 *
+        v_r_dot)) + (v34 * (((v4 * v79) - (v8 * v70)) - ((v9 * v63) + (v2 * v81)))))
     )
-    v106 = (v36 * v_r_dot) - (v_r * (v26 * v84))
-    v108 = ((v82 + v101) + v106) / r_n
-    v113 = ((v82 + v106) - v101) / r_n
-    v118 = nu1 - v40
-    v126 = x_ - x_r
-    v130 = y - y_r
-    v137 = (
-        ((((((v108 * p1_hat) + (v113 * p2_hat)) - (k_d * v118)) + ((v44 * p3_hat) * v65)) -
-        ((theta11_hat * v126) * v4)) - ((theta11_hat * v130) * v9)) - ((theta12_hat * v26) / K2)
+    v111 = b_n * v110
+    v122 = (v41 * v_r_dot) + (v_r * (((v27 * v81) + (v9 * v91)) - ((v25 * v70) + (v4 * v88))))
+    v124 = ((v85 + v111) + v122) / r_n
+    v129 = ((v85 + v122) - v111) / r_n
+    v134 = nu1 - v45
+    v142 = x_ - x_r
+    v146 = y - y_r
+    v153 = (
+        ((((((v124 * p1_hat) + (v129 * p2_hat)) - (k_d * v134)) + ((v49 * p3_hat) * v69)) -
+        ((theta11_hat * v142) * v4)) - ((theta11_hat * v146) * v9)) - ((theta12_hat * v29) / K2)
     )
-    v142 = nu2 - v44
-    v158 = (
-        ((((((v108 * p2_hat) + (v113 * p1_hat)) - (k_d * v142)) + ((theta22_hat * v26) / K2)) -
-        ((v40 * p3_hat) * v65)) - ((theta21_hat * v126) * v4)) - ((theta21_hat * v130) * v9)
+    v158 = nu2 - v49
+    v174 = (
+        ((((((v124 * p2_hat) + (v129 * p1_hat)) - (k_d * v158)) + ((theta22_hat * v29) / K2)) -
+        ((v45 * p3_hat) * v69)) - ((theta21_hat * v142) * v4)) - ((theta21_hat * v146) * v9)
     )
-    v170 = r * r
-    v171 = I_c * v170
-    v179 = b * b
-    v183 = m_c * v179
-    v188 = m_c * (d * d)
-    v189 = v188 * v170
-    v196 = 4.0 * v179
-    v199_ = (
-        p1_hat - ((((((v171 + ((2.0 * I_m) * v170)) + ((4.0 * I_w) * v179)) + (v183 * v170)) + v189)
-        + (((4.0 * m_w) * v179) * v170)) / v196)
+    v187 = r * r
+    v188 = I_c * v187
+    v196 = b * b
+    v200 = m_c * v196
+    v205 = m_c * (d * d)
+    v206 = v205 * v187
+    v213 = 4.0 * v196
+    v216_ = (
+        p1_hat - ((((((v188 + ((2.0 * I_m) * v187)) + ((4.0 * I_w) * v196)) + (v200 * v187)) + v206)
+        + (((4.0 * m_w) * v196) * v187)) / v213)
     )
-    v208_ = (p2_hat - ((v170 * (((((-2.0) * I_m) - I_c) + v183) - v188)) / v196))
-    v214_ = (p3_hat - (((d * m_c) * v170) / v62))
-    v220 = 0.5 * r
-    v222_ = (theta11_hat - v220)
-    v223 = r / v62
-    v225_ = (theta12_hat - v223)
-    v228_ = (theta21_hat - v220)
-    v231_ = (theta22_hat - v223)
-    v236 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / K2)) + ((((v199_ * v199_) +
-        (v208_ * v208_)) + (v214_ * v214_)) / (2.0 * gamma))) + (((((v222_ * v222_) + (v225_ *
-        v225_)) + (v228_ * v228_)) + (v231_ * v231_)) / (2.0 * lambda_))
+    v225_ = (p2_hat - ((v187 * (((((-2.0) * I_m) - I_c) + v200) - v205)) / v213))
+    v231_ = (p3_hat - (((d * m_c) * v187) / v66))
+    v237 = 0.5 * r
+    v239_ = (theta11_hat - v237)
+    v240 = r / v66
+    v242_ = (theta12_hat - v240)
+    v245_ = (theta21_hat - v237)
+    v248_ = (theta22_hat - v240)
+    v253 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v39) - v40) / K2)) + ((((v216_ *
+        v216_) + (v225_ * v225_)) + (v231_ * v231_)) / (2.0 * gamma))) + (((((v239_ * v239_) +
+        (v242_ * v242_)) + (v245_ * v245_)) + (v248_ * v248_)) / (2.0 * lambda_))
     )
-    v241 = 0.25 * (m_c * v170)
-    v245 = (I_m * v170) / (2.0 * v179)
-    v247 = v171 / v196
-    v249 = v189 / v196
-    v250 = ((((I_w + (m_w * v170)) + v241) + v245) + v247) + v249
-    v254 = ((v241 - v245) - v247) - v249
+    v258 = 0.25 * (m_c * v187)
+    v262 = (I_m * v187) / (2.0 * v196)
+    v264 = v188 / v213
+    v266 = v206 / v213
+    v267 = ((((I_w + (m_w * v187)) + v258) + v262) + v264) + v266
+    v271 = ((v258 - v262) - v264) - v266
     o7 = (
-        (v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 * v254) +
-        (v142 * v250))))
+        (v253 + (0.5 * (v134 * ((v134 * v267) + (v158 * v271))))) + (0.5 * (v158 * ((v134 * v271) +
+        (v158 * v267))))
     )
-    return _stack([v11, v15, o2, v40, v44, v137, v158, o7], x.shape[0])
+    return _stack([v11, v15, o2, v45, v49, v153, v174, o7], x.shape[0])
 
 
 
@@ -3112,81 +3169,89 @@ def closed_loop_outputs(x, ref, params):
             v15 = (v8 * v4) - (v2 * v9)
             o2 = (phi_r - phi)
             v21 = K1 * v11
-            v25 = phi - phi_r
-            v26 = _m.sin(v25)
-            v31 = K2 * v_r
-            v34 = b_n * ((w_r - (K3 * v26)) + (v31 * v15))
-            v36 = _m.cos(v25)
-            v37 = v_r * v36
-            v40 = ((v21 + v34) + v37) / r_n
-            v44 = ((v21 + v37) - v34) / r_n
-            v51 = nu1 * r
-            v55 = nu2 * r
-            v59 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v51 * v4)) + (0.5 * (v55 * v4)))
-            v62 = 2.0 * b
-            v65 = (v51 / v62) - (v55 / v62)
-            v66 = v9 * v65
-            v76 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v51 * v9)) + (0.5 * (v55 * v9)))
-            v78 = v4 * v65
-            v82 = K1 * (((v4 * v59) - (v2 * v66)) + ((v9 * v76) + (v8 * v78)))
-            v84 = v65 - w_r
-            v101 = (
-                b_n * ((w_r_dot - (K3 * (v36 * v84))) + ((v15 * (K2 * v_r_dot)) + (v31 * (((v4 *
-                v76) - (v8 * v66)) - ((v9 * v59) + (v2 * v78))))))
+            v25 = _m.cos(phi_r)
+            v27 = _m.sin(phi_r)
+            v29 = (v25 * v9) - (v4 * v27)
+            v34 = K2 * v_r
+            v37 = b_n * ((w_r - (K3 * v29)) + (v34 * v15))
+            v39 = v4 * v25
+            v40 = v9 * v27
+            v41 = v39 + v40
+            v42 = v_r * v41
+            v45 = ((v21 + v37) + v42) / r_n
+            v49 = ((v21 + v42) - v37) / r_n
+            v55 = nu1 * r
+            v59 = nu2 * r
+            v63 = (v_r * v25) - ((0.5 * (v55 * v4)) + (0.5 * (v59 * v4)))
+            v66 = 2.0 * b
+            v69 = (v55 / v66) - (v59 / v66)
+            v70 = v9 * v69
+            v79 = (v_r * v27) - ((0.5 * (v55 * v9)) + (0.5 * (v59 * v9)))
+            v81 = v4 * v69
+            v85 = K1 * (((v4 * v63) - (v2 * v70)) + ((v9 * v79) + (v8 * v81)))
+            v88 = v27 * w_r
+            v91 = v25 * w_r
+            v110 = (
+                (w_r_dot - (K3 * (((v25 * v81) - (v9 * v88)) - ((v4 * v91) - (v27 * v70))))) + ((v15
+                * (K2 * v_r_dot)) + (v34 * (((v4 * v79) - (v8 * v70)) - ((v9 * v63) + (v2 * v81)))))
             )
-            v106 = (v36 * v_r_dot) - (v_r * (v26 * v84))
-            v108 = ((v82 + v101) + v106) / r_n
-            v113 = ((v82 + v106) - v101) / r_n
-            v118 = nu1 - v40
-            v126 = x_ - x_r
-            v130 = y - y_r
-            v137 = (
-                ((((((v108 * p1_hat) + (v113 * p2_hat)) - (k_d * v118)) + ((v44 * p3_hat) * v65)) -
-                ((theta11_hat * v126) * v4)) - ((theta11_hat * v130) * v9)) - ((theta12_hat * v26) /
+            v111 = b_n * v110
+            v122 = (
+                (v41 * v_r_dot) + (v_r * (((v27 * v81) + (v9 * v91)) - ((v25 * v70) + (v4 * v88))))
+            )
+            v124 = ((v85 + v111) + v122) / r_n
+            v129 = ((v85 + v122) - v111) / r_n
+            v134 = nu1 - v45
+            v142 = x_ - x_r
+            v146 = y - y_r
+            v153 = (
+                ((((((v124 * p1_hat) + (v129 * p2_hat)) - (k_d * v134)) + ((v49 * p3_hat) * v69)) -
+                ((theta11_hat * v142) * v4)) - ((theta11_hat * v146) * v9)) - ((theta12_hat * v29) /
                 K2)
             )
-            v142 = nu2 - v44
-            v158 = (
-                ((((((v108 * p2_hat) + (v113 * p1_hat)) - (k_d * v142)) + ((theta22_hat * v26) /
-                K2)) - ((v40 * p3_hat) * v65)) - ((theta21_hat * v126) * v4)) - ((theta21_hat *
-                v130) * v9)
+            v158 = nu2 - v49
+            v174 = (
+                ((((((v124 * p2_hat) + (v129 * p1_hat)) - (k_d * v158)) + ((theta22_hat * v29) /
+                K2)) - ((v45 * p3_hat) * v69)) - ((theta21_hat * v142) * v4)) - ((theta21_hat *
+                v146) * v9)
             )
-            v170 = r * r
-            v171 = I_c * v170
-            v179 = b * b
-            v183 = m_c * v179
-            v188 = m_c * (d * d)
-            v189 = v188 * v170
-            v196 = 4.0 * v179
-            v199_ = (
-                p1_hat - ((((((v171 + ((2.0 * I_m) * v170)) + ((4.0 * I_w) * v179)) + (v183 * v170))
-                + v189) + (((4.0 * m_w) * v179) * v170)) / v196)
+            v187 = r * r
+            v188 = I_c * v187
+            v196 = b * b
+            v200 = m_c * v196
+            v205 = m_c * (d * d)
+            v206 = v205 * v187
+            v213 = 4.0 * v196
+            v216_ = (
+                p1_hat - ((((((v188 + ((2.0 * I_m) * v187)) + ((4.0 * I_w) * v196)) + (v200 * v187))
+                + v206) + (((4.0 * m_w) * v196) * v187)) / v213)
             )
-            v208_ = (p2_hat - ((v170 * (((((-2.0) * I_m) - I_c) + v183) - v188)) / v196))
-            v214_ = (p3_hat - (((d * m_c) * v170) / v62))
-            v220 = 0.5 * r
-            v222_ = (theta11_hat - v220)
-            v223 = r / v62
-            v225_ = (theta12_hat - v223)
-            v228_ = (theta21_hat - v220)
-            v231_ = (theta22_hat - v223)
-            v236 = (
-                ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v36) / K2)) + ((((v199_ *
-                v199_) + (v208_ * v208_)) + (v214_ * v214_)) / (2.0 * gamma))) + (((((v222_ * v222_)
-                + (v225_ * v225_)) + (v228_ * v228_)) + (v231_ * v231_)) / (2.0 * lambda_))
+            v225_ = (p2_hat - ((v187 * (((((-2.0) * I_m) - I_c) + v200) - v205)) / v213))
+            v231_ = (p3_hat - (((d * m_c) * v187) / v66))
+            v237 = 0.5 * r
+            v239_ = (theta11_hat - v237)
+            v240 = r / v66
+            v242_ = (theta12_hat - v240)
+            v245_ = (theta21_hat - v237)
+            v248_ = (theta22_hat - v240)
+            v253 = (
+                ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v39) - v40) / K2)) +
+                ((((v216_ * v216_) + (v225_ * v225_)) + (v231_ * v231_)) / (2.0 * gamma))) +
+                (((((v239_ * v239_) + (v242_ * v242_)) + (v245_ * v245_)) + (v248_ * v248_)) / (2.0
+                * lambda_))
             )
-            v241 = 0.25 * (m_c * v170)
-            v245 = (I_m * v170) / (2.0 * v179)
-            v247 = v171 / v196
-            v249 = v189 / v196
-            v250 = ((((I_w + (m_w * v170)) + v241) + v245) + v247) + v249
-            v254 = ((v241 - v245) - v247) - v249
+            v258 = 0.25 * (m_c * v187)
+            v262 = (I_m * v187) / (2.0 * v196)
+            v264 = v188 / v213
+            v266 = v206 / v213
+            v267 = ((((I_w + (m_w * v187)) + v258) + v262) + v264) + v266
+            v271 = ((v258 - v262) - v264) - v266
             o7 = (
-                (v236 + (0.5 * (v118 * ((v118 * v250) + (v142 * v254))))) + (0.5 * (v142 * ((v118 *
-                v254) + (v142 * v250))))
+                (v253 + (0.5 * (v134 * ((v134 * v267) + (v158 * v271))))) + (0.5 * (v158 * ((v134 *
+                v271) + (v158 * v267))))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v40, v44, v137, v158, o7)
+            _pi8(_out, 0, v11, v15, o2, v45, v49, v153, v174, o7)
             return _out
     except _RETRY:
         pass

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 7c3274053fd5801c
+Model inputs digest: 36e8e6bbd7665323
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_scheduled"
-DIGEST = "7c3274053fd5801c"
+DIGEST = "36e8e6bbd7665323"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_scheduled.c", "diffdrive_scheduled.h", "diffdrive_scheduled.pc.in", "diffdrive_scheduled_batch.c", "diffdrive_scheduled_casadi.json", "diffdrive_scheduled_pymodule.c")
-CONTENTS = "05a9a7371266fe75"
+CONTENTS = "0c4bd08a8d9e31c8"
 
 ROBOT_NAME = "diffdrive"
 
@@ -213,19 +213,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 65,
     "errors": 11,
     "nu_c": 75,
-    "nu_c_dot": 229,
+    "nu_c_dot": 245,
     "dV1_dq": 380,
     "a_hat_dot": 99,
-    "tau": 629,
+    "tau": 645,
     "theta_hat_dot": 448,
-    "p_hat_dot": 252,
+    "p_hat_dot": 268,
     "S_hat": 7,
     "reference_rhs": 10,
     "a_true": 2,
     "V1": 40,
     "projection_bounds": 1,
-    "closed_loop_rhs": 723,
-    "closed_loop_outputs": 752,
+    "closed_loop_rhs": 739,
+    "closed_loop_outputs": 768,
     "V2": 186,
 }
 
@@ -1346,92 +1346,100 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v_r, w_r = u_r
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = design
-    v3 = phi - phi_r
-    v4 = _m.cos(v3)
-    v9 = x_r - x
-    v10 = _m.cos(phi)
-    v14 = y_r - y
-    v15 = _m.sin(phi)
-    v17 = (v9 * v10) + (v14 * v15)
-    v23 = 1.0 + (K5 * sigma)
-    v24 = (K1 * v17) / v23
-    v28 = (-2.0) * K4
-    v29 = v28 * sigma
-    v33 = K4 * sigma
-    v36 = (v14 * v10) - (v9 * v15)
-    v37 = v33 * v36
-    v38 = _m.atan(v37)
-    v39 = 2.0 * v38
-    v40 = (phi_r - phi) + v39
-    v41 = _m.sin(v40)
-    v45 = K2 * v_r
-    v46 = v45 * v36
-    v47 = _m.sin(v39)
-    v52 = ((0.5 * phi_r) - (0.5 * phi)) + v38
-    v53 = _m.sin(v52)
-    v55 = _m.cos(v52)
-    v56 = (v47 * v53) / v55
-    v57 = _m.cos(v39)
-    v58 = v56 + v57
-    v61 = v29 * v_r
-    v62 = _m.sin(v3)
-    v64 = K4 * K4
-    v66 = v64 * (sigma * sigma)
-    v67 = v36 * v36
-    v69 = 1.0 + (v66 * v67)
-    v70 = (v61 * v62) / v69
-    v72 = 2.0 * K4
-    v74 = v72 * k_sigma
-    v75 = w_r * w_r
-    v78 = (omega_0 * omega_0) + v75
-    v79 = v75 / v78
-    v80 = v79 - sigma
-    v81 = v74 * v80
-    v83 = (v81 * v36) / v69
-    v84 = (((w_r + (K3 * v41)) + (v46 * v58)) + v70) + v83
-    v85 = v29 * v84
-    v87 = K2 * v69
-    v88 = (v85 * v41) / v87
-    v89 = ((v_r * v4) + v24) + v88
-    v98 = phi_dot - w_r
-    v105 = (v_r * (_m.cos(phi_r))) - x_dot
-    v107 = v15 * phi_dot
-    v113 = (v_r * (_m.sin(phi_r))) - y_dot
-    v115 = v10 * phi_dot
-    v122 = k_sigma * v80
-    v127 = v28 * v122
-    v140 = ((v10 * v113) - (v14 * v107)) - ((v15 * v105) + (v9 * v115))
-    v145 = ((v36 * (K4 * v122)) + (v33 * v140)) / (1.0 + (v37 * v37))
-    v146 = 2.0 * v145
-    v148 = (_m.cos(v40)) * ((w_r - phi_dot) + v146)
-    v161 = ((0.5 * w_r) - (0.5 * phi_dot)) + v145
-    v173 = (
-        (v58 * ((v36 * (K2 * v_r_dot)) + (v45 * v140))) + (v46 * (((((v53 * (v57 * v146)) + (v47 *
-        (v55 * v161))) / v55) + ((v56 / v55) * (v53 * v161))) - (v47 * v146)))
+    v2 = _m.cos(phi)
+    v4 = _m.cos(phi_r)
+    v6 = _m.sin(phi)
+    v7 = _m.sin(phi_r)
+    v9 = (v2 * v4) + (v6 * v7)
+    v14 = x_r - x
+    v18 = y_r - y
+    v20 = (v14 * v2) + (v18 * v6)
+    v26 = 1.0 + (K5 * sigma)
+    v27 = (K1 * v20) / v26
+    v31 = (-2.0) * K4
+    v32 = v31 * sigma
+    v36 = K4 * sigma
+    v39 = (v18 * v2) - (v14 * v6)
+    v40 = v36 * v39
+    v41 = _m.atan(v40)
+    v42 = 2.0 * v41
+    v43 = (phi_r - phi) + v42
+    v44 = _m.sin(v43)
+    v48 = K2 * v_r
+    v49 = v48 * v39
+    v50 = _m.sin(v42)
+    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
+    v56 = _m.sin(v55)
+    v58 = _m.cos(v55)
+    v59 = (v50 * v56) / v58
+    v60 = _m.cos(v42)
+    v61 = v59 + v60
+    v64 = v32 * v_r
+    v67 = (v4 * v6) - (v2 * v7)
+    v69 = K4 * K4
+    v71 = v69 * (sigma * sigma)
+    v72 = v39 * v39
+    v74 = 1.0 + (v71 * v72)
+    v75 = (v64 * v67) / v74
+    v77 = 2.0 * K4
+    v79 = v77 * k_sigma
+    v80 = w_r * w_r
+    v83 = (omega_0 * omega_0) + v80
+    v84 = v80 / v83
+    v85 = v84 - sigma
+    v86 = v79 * v85
+    v88 = (v86 * v39) / v74
+    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
+    v90 = v32 * v89
+    v92 = K2 * v74
+    v93 = (v90 * v44) / v92
+    v94 = ((v_r * v9) + v27) + v93
+    v103 = v2 * phi_dot
+    v105 = v4 * w_r
+    v108 = v6 * phi_dot
+    v110 = v7 * w_r
+    v118 = (v_r * v4) - x_dot
+    v124 = (v_r * v7) - y_dot
+    v132 = k_sigma * v85
+    v136 = (
+        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
+        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
+        * (K5 * v132)))
     )
-    v191 = (v67 * (v64 * ((2.0 * sigma) * v122))) + (v66 * ((2.0 * v36) * v140))
-    v196 = (2.0 * w_r) * w_r_dot
+    v137 = v31 * v132
+    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
+    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
+    v156 = 2.0 * v155
+    v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
+    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
+    v183 = (
+        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
+        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
+    )
+    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
     v210 = (
-        (((w_r_dot + (K3 * v148)) + v173) + ((((v62 * ((v_r * v127) + (v29 * v_r_dot))) + (v61 * (v4
-        * v98))) / v69) - ((v70 / v69) * v191))) + ((((v36 * (v74 * (((v196 / v78) - ((v79 / v78) *
-        v196)) - v122))) + (v81 * v140)) / v69) - ((v83 / v69) * v191))
+        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
+        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
     )
-    v221 = (
-        (((v4 * v_r_dot) - (v_r * (v62 * v98))) + (((K1 * (((v10 * v105) - (v9 * v107)) + ((v15 *
-        v113) + (v14 * v115)))) / v23) - ((v24 / v23) * (K5 * v122)))) + ((((v41 * ((v84 * v127) +
-        (v29 * v210))) + (v85 * v148)) / v87) - ((v88 / v87) * (K2 * v191)))
+    v212 = (2.0 * w_r) * w_r_dot
+    v226 = (
+        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
+        v74) - ((v88 / v74) * v207))
     )
-    v223 = (v89 * ((gamma1 * v17) * v89)) + (a1_hat * v221)
-    v228 = 1.0 + (((v72 * sigma) * v17) / v69)
-    v239_ = (1.0 - (a2_hat / delta))
-    v252 = (
-        ((((gamma2 * v228) * v84) * v41) / K2) + (((v239_ * v239_) * (1.0 + (((((gamma2 * gamma2) *
-        (v228 * v228)) * (v84 * v84)) * (v41 * v41)) / (K2 * K2)))) if (not (delta < a2_hat)) else
+    v239 = (
+        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
+        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
+    )
+    v244 = 1.0 + (((v77 * sigma) * v20) / v74)
+    v255_ = (1.0 - (a2_hat / delta))
+    v268 = (
+        ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 * gamma2) *
+        (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta < a2_hat)) else
         0.0)
     )
-    v255 = (v84 * v252) + (a2_hat * v210)
-    o0 = (v223 + v255)
-    o1 = (v223 - v255)
+    v271 = (v89 * v268) + (a2_hat * v226)
+    o0 = (v239 + v271)
+    o1 = (v239 - v271)
     return [o0, o1]
 
 
@@ -1462,92 +1470,100 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     gamma1 = design[:, 8]
     gamma2 = design[:, 9]
     delta = design[:, 12]
-    v3 = phi - phi_r
-    v4 = _np.cos(v3)
-    v9 = x_r - x
-    v10 = _np.cos(phi)
-    v14 = y_r - y
-    v15 = _np.sin(phi)
-    v17 = (v9 * v10) + (v14 * v15)
-    v23 = 1.0 + (K5 * sigma)
-    v24 = (K1 * v17) / v23
-    v28 = (-2.0) * K4
-    v29 = v28 * sigma
-    v33 = K4 * sigma
-    v36 = (v14 * v10) - (v9 * v15)
-    v37 = v33 * v36
-    v38 = _np.arctan(v37)
-    v39 = 2.0 * v38
-    v40 = (phi_r - phi) + v39
-    v41 = _np.sin(v40)
-    v45 = K2 * v_r
-    v46 = v45 * v36
-    v47 = _np.sin(v39)
-    v52 = ((0.5 * phi_r) - (0.5 * phi)) + v38
-    v53 = _np.sin(v52)
-    v55 = _np.cos(v52)
-    v56 = (v47 * v53) / v55
-    v57 = _np.cos(v39)
-    v58 = v56 + v57
-    v61 = v29 * v_r
-    v62 = _np.sin(v3)
-    v64 = K4 * K4
-    v66 = v64 * (sigma * sigma)
-    v67 = v36 * v36
-    v69 = 1.0 + (v66 * v67)
-    v70 = (v61 * v62) / v69
-    v72 = 2.0 * K4
-    v74 = v72 * k_sigma
-    v75 = w_r * w_r
-    v78 = (omega_0 * omega_0) + v75
-    v79 = v75 / v78
-    v80 = v79 - sigma
-    v81 = v74 * v80
-    v83 = (v81 * v36) / v69
-    v84 = (((w_r + (K3 * v41)) + (v46 * v58)) + v70) + v83
-    v85 = v29 * v84
-    v87 = K2 * v69
-    v88 = (v85 * v41) / v87
-    v89 = ((v_r * v4) + v24) + v88
-    v98 = phi_dot - w_r
-    v105 = (v_r * (_np.cos(phi_r))) - x_dot
-    v107 = v15 * phi_dot
-    v113 = (v_r * (_np.sin(phi_r))) - y_dot
-    v115 = v10 * phi_dot
-    v122 = k_sigma * v80
-    v127 = v28 * v122
-    v140 = ((v10 * v113) - (v14 * v107)) - ((v15 * v105) + (v9 * v115))
-    v145 = ((v36 * (K4 * v122)) + (v33 * v140)) / (1.0 + (v37 * v37))
-    v146 = 2.0 * v145
-    v148 = (_np.cos(v40)) * ((w_r - phi_dot) + v146)
-    v161 = ((0.5 * w_r) - (0.5 * phi_dot)) + v145
-    v173 = (
-        (v58 * ((v36 * (K2 * v_r_dot)) + (v45 * v140))) + (v46 * (((((v53 * (v57 * v146)) + (v47 *
-        (v55 * v161))) / v55) + ((v56 / v55) * (v53 * v161))) - (v47 * v146)))
+    v2 = _np.cos(phi)
+    v4 = _np.cos(phi_r)
+    v6 = _np.sin(phi)
+    v7 = _np.sin(phi_r)
+    v9 = (v2 * v4) + (v6 * v7)
+    v14 = x_r - x
+    v18 = y_r - y
+    v20 = (v14 * v2) + (v18 * v6)
+    v26 = 1.0 + (K5 * sigma)
+    v27 = (K1 * v20) / v26
+    v31 = (-2.0) * K4
+    v32 = v31 * sigma
+    v36 = K4 * sigma
+    v39 = (v18 * v2) - (v14 * v6)
+    v40 = v36 * v39
+    v41 = _np.arctan(v40)
+    v42 = 2.0 * v41
+    v43 = (phi_r - phi) + v42
+    v44 = _np.sin(v43)
+    v48 = K2 * v_r
+    v49 = v48 * v39
+    v50 = _np.sin(v42)
+    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
+    v56 = _np.sin(v55)
+    v58 = _np.cos(v55)
+    v59 = (v50 * v56) / v58
+    v60 = _np.cos(v42)
+    v61 = v59 + v60
+    v64 = v32 * v_r
+    v67 = (v4 * v6) - (v2 * v7)
+    v69 = K4 * K4
+    v71 = v69 * (sigma * sigma)
+    v72 = v39 * v39
+    v74 = 1.0 + (v71 * v72)
+    v75 = (v64 * v67) / v74
+    v77 = 2.0 * K4
+    v79 = v77 * k_sigma
+    v80 = w_r * w_r
+    v83 = (omega_0 * omega_0) + v80
+    v84 = v80 / v83
+    v85 = v84 - sigma
+    v86 = v79 * v85
+    v88 = (v86 * v39) / v74
+    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
+    v90 = v32 * v89
+    v92 = K2 * v74
+    v93 = (v90 * v44) / v92
+    v94 = ((v_r * v9) + v27) + v93
+    v103 = v2 * phi_dot
+    v105 = v4 * w_r
+    v108 = v6 * phi_dot
+    v110 = v7 * w_r
+    v118 = (v_r * v4) - x_dot
+    v124 = (v_r * v7) - y_dot
+    v132 = k_sigma * v85
+    v136 = (
+        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
+        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
+        * (K5 * v132)))
     )
-    v191 = (v67 * (v64 * ((2.0 * sigma) * v122))) + (v66 * ((2.0 * v36) * v140))
-    v196 = (2.0 * w_r) * w_r_dot
+    v137 = v31 * v132
+    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
+    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
+    v156 = 2.0 * v155
+    v158 = (_np.cos(v43)) * ((w_r - phi_dot) + v156)
+    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
+    v183 = (
+        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
+        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
+    )
+    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
     v210 = (
-        (((w_r_dot + (K3 * v148)) + v173) + ((((v62 * ((v_r * v127) + (v29 * v_r_dot))) + (v61 * (v4
-        * v98))) / v69) - ((v70 / v69) * v191))) + ((((v36 * (v74 * (((v196 / v78) - ((v79 / v78) *
-        v196)) - v122))) + (v81 * v140)) / v69) - ((v83 / v69) * v191))
+        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
+        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
     )
-    v221 = (
-        (((v4 * v_r_dot) - (v_r * (v62 * v98))) + (((K1 * (((v10 * v105) - (v9 * v107)) + ((v15 *
-        v113) + (v14 * v115)))) / v23) - ((v24 / v23) * (K5 * v122)))) + ((((v41 * ((v84 * v127) +
-        (v29 * v210))) + (v85 * v148)) / v87) - ((v88 / v87) * (K2 * v191)))
+    v212 = (2.0 * w_r) * w_r_dot
+    v226 = (
+        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
+        v74) - ((v88 / v74) * v207))
     )
-    v223 = (v89 * ((gamma1 * v17) * v89)) + (a1_hat * v221)
-    v228 = 1.0 + (((v72 * sigma) * v17) / v69)
-    v239_ = (1.0 - (a2_hat / delta))
-    v252 = (
-        ((((gamma2 * v228) * v84) * v41) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v239_ *
-        v239_) * (1.0 + (((((gamma2 * gamma2) * (v228 * v228)) * (v84 * v84)) * (v41 * v41)) / (K2 *
+    v239 = (
+        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
+        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
+    )
+    v244 = 1.0 + (((v77 * sigma) * v20) / v74)
+    v255_ = (1.0 - (a2_hat / delta))
+    v268 = (
+        ((((gamma2 * v244) * v89) * v44) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v255_ *
+        v255_) * (1.0 + (((((gamma2 * gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 *
         K2)))), 0.0))
     )
-    v255 = (v84 * v252) + (a2_hat * v210)
-    o0 = (v223 + v255)
-    o1 = (v223 - v255)
+    v271 = (v89 * v268) + (a2_hat * v226)
+    o0 = (v239 + v271)
+    o1 = (v239 - v271)
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1589,93 +1605,101 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             v_r, w_r = _u2(u_r)
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = _u13(design)
-            v3 = phi - phi_r
-            v4 = _m.cos(v3)
-            v9 = x_r - x
-            v10 = _m.cos(phi)
-            v14 = y_r - y
-            v15 = _m.sin(phi)
-            v17 = (v9 * v10) + (v14 * v15)
-            v23 = 1.0 + (K5 * sigma)
-            v24 = (K1 * v17) / v23
-            v28 = (-2.0) * K4
-            v29 = v28 * sigma
-            v33 = K4 * sigma
-            v36 = (v14 * v10) - (v9 * v15)
-            v37 = v33 * v36
-            v38 = _m.atan(v37)
-            v39 = 2.0 * v38
-            v40 = (phi_r - phi) + v39
-            v41 = _m.sin(v40)
-            v45 = K2 * v_r
-            v46 = v45 * v36
-            v47 = _m.sin(v39)
-            v52 = ((0.5 * phi_r) - (0.5 * phi)) + v38
-            v53 = _m.sin(v52)
-            v55 = _m.cos(v52)
-            v56 = (v47 * v53) / v55
-            v57 = _m.cos(v39)
-            v58 = v56 + v57
-            v61 = v29 * v_r
-            v62 = _m.sin(v3)
-            v64 = K4 * K4
-            v66 = v64 * (sigma * sigma)
-            v67 = v36 * v36
-            v69 = 1.0 + (v66 * v67)
-            v70 = (v61 * v62) / v69
-            v72 = 2.0 * K4
-            v74 = v72 * k_sigma
-            v75 = w_r * w_r
-            v78 = (omega_0 * omega_0) + v75
-            v79 = v75 / v78
-            v80 = v79 - sigma
-            v81 = v74 * v80
-            v83 = (v81 * v36) / v69
-            v84 = (((w_r + (K3 * v41)) + (v46 * v58)) + v70) + v83
-            v85 = v29 * v84
-            v87 = K2 * v69
-            v88 = (v85 * v41) / v87
-            v89 = ((v_r * v4) + v24) + v88
-            v98 = phi_dot - w_r
-            v105 = (v_r * (_m.cos(phi_r))) - x_dot
-            v107 = v15 * phi_dot
-            v113 = (v_r * (_m.sin(phi_r))) - y_dot
-            v115 = v10 * phi_dot
-            v122 = k_sigma * v80
-            v127 = v28 * v122
-            v140 = ((v10 * v113) - (v14 * v107)) - ((v15 * v105) + (v9 * v115))
-            v145 = ((v36 * (K4 * v122)) + (v33 * v140)) / (1.0 + (v37 * v37))
-            v146 = 2.0 * v145
-            v148 = (_m.cos(v40)) * ((w_r - phi_dot) + v146)
-            v161 = ((0.5 * w_r) - (0.5 * phi_dot)) + v145
-            v173 = (
-                (v58 * ((v36 * (K2 * v_r_dot)) + (v45 * v140))) + (v46 * (((((v53 * (v57 * v146)) +
-                (v47 * (v55 * v161))) / v55) + ((v56 / v55) * (v53 * v161))) - (v47 * v146)))
+            v2 = _m.cos(phi)
+            v4 = _m.cos(phi_r)
+            v6 = _m.sin(phi)
+            v7 = _m.sin(phi_r)
+            v9 = (v2 * v4) + (v6 * v7)
+            v14 = x_r - x
+            v18 = y_r - y
+            v20 = (v14 * v2) + (v18 * v6)
+            v26 = 1.0 + (K5 * sigma)
+            v27 = (K1 * v20) / v26
+            v31 = (-2.0) * K4
+            v32 = v31 * sigma
+            v36 = K4 * sigma
+            v39 = (v18 * v2) - (v14 * v6)
+            v40 = v36 * v39
+            v41 = _m.atan(v40)
+            v42 = 2.0 * v41
+            v43 = (phi_r - phi) + v42
+            v44 = _m.sin(v43)
+            v48 = K2 * v_r
+            v49 = v48 * v39
+            v50 = _m.sin(v42)
+            v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
+            v56 = _m.sin(v55)
+            v58 = _m.cos(v55)
+            v59 = (v50 * v56) / v58
+            v60 = _m.cos(v42)
+            v61 = v59 + v60
+            v64 = v32 * v_r
+            v67 = (v4 * v6) - (v2 * v7)
+            v69 = K4 * K4
+            v71 = v69 * (sigma * sigma)
+            v72 = v39 * v39
+            v74 = 1.0 + (v71 * v72)
+            v75 = (v64 * v67) / v74
+            v77 = 2.0 * K4
+            v79 = v77 * k_sigma
+            v80 = w_r * w_r
+            v83 = (omega_0 * omega_0) + v80
+            v84 = v80 / v83
+            v85 = v84 - sigma
+            v86 = v79 * v85
+            v88 = (v86 * v39) / v74
+            v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
+            v90 = v32 * v89
+            v92 = K2 * v74
+            v93 = (v90 * v44) / v92
+            v94 = ((v_r * v9) + v27) + v93
+            v103 = v2 * phi_dot
+            v105 = v4 * w_r
+            v108 = v6 * phi_dot
+            v110 = v7 * w_r
+            v118 = (v_r * v4) - x_dot
+            v124 = (v_r * v7) - y_dot
+            v132 = k_sigma * v85
+            v136 = (
+                ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 *
+                v110))))) + (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) /
+                v26) - ((v27 / v26) * (K5 * v132)))
             )
-            v191 = (v67 * (v64 * ((2.0 * sigma) * v122))) + (v66 * ((2.0 * v36) * v140))
-            v196 = (2.0 * w_r) * w_r_dot
+            v137 = v31 * v132
+            v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
+            v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
+            v156 = 2.0 * v155
+            v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
+            v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
+            v183 = (
+                (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) +
+                (v50 * (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
+            )
+            v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
             v210 = (
-                (((w_r_dot + (K3 * v148)) + v173) + ((((v62 * ((v_r * v127) + (v29 * v_r_dot))) +
-                (v61 * (v4 * v98))) / v69) - ((v70 / v69) * v191))) + ((((v36 * (v74 * (((v196 /
-                v78) - ((v79 / v78) * v196)) - v122))) + (v81 * v140)) / v69) - ((v83 / v69) *
-                v191))
+                ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) +
+                (v64 * (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75
+                / v74) * v207))
             )
-            v221 = (
-                (((v4 * v_r_dot) - (v_r * (v62 * v98))) + (((K1 * (((v10 * v105) - (v9 * v107)) +
-                ((v15 * v113) + (v14 * v115)))) / v23) - ((v24 / v23) * (K5 * v122)))) + ((((v41 *
-                ((v84 * v127) + (v29 * v210))) + (v85 * v148)) / v87) - ((v88 / v87) * (K2 * v191)))
+            v212 = (2.0 * w_r) * w_r_dot
+            v226 = (
+                v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 *
+                v150)) / v74) - ((v88 / v74) * v207))
             )
-            v223 = (v89 * ((gamma1 * v17) * v89)) + (a1_hat * v221)
-            v228 = 1.0 + (((v72 * sigma) * v17) / v69)
-            v239_ = (1.0 - (a2_hat / delta))
-            v252 = (
-                ((((gamma2 * v228) * v84) * v41) / K2) + (((v239_ * v239_) * (1.0 + (((((gamma2 *
-                gamma2) * (v228 * v228)) * (v84 * v84)) * (v41 * v41)) / (K2 * K2)))) if (not (delta
+            v239 = (
+                (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 *
+                v226))) + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
+            )
+            v244 = 1.0 + (((v77 * sigma) * v20) / v74)
+            v255_ = (1.0 - (a2_hat / delta))
+            v268 = (
+                ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 *
+                gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta
                 < a2_hat)) else 0.0)
             )
-            v255 = (v84 * v252) + (a2_hat * v210)
-            o0 = (v223 + v255)
-            o1 = (v223 - v255)
+            v271 = (v89 * v268) + (a2_hat * v226)
+            o0 = (v239 + v271)
+            o1 = (v239 - v271)
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -2320,213 +2344,220 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v_r, w_r = u_r
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2, _, _, delta = design
-    v3 = phi - phi_r
-    v4 = _m.cos(v3)
-    v9 = x_r - x
-    v10 = _m.cos(phi)
-    v14 = y_r - y
-    v15 = _m.sin(phi)
-    v17 = (v9 * v10) + (v14 * v15)
-    v23 = 1.0 + (K5 * sigma)
-    v24 = (K1 * v17) / v23
-    v28 = (-2.0) * K4
-    v29 = v28 * sigma
-    v33 = K4 * sigma
-    v36 = (v14 * v10) - (v9 * v15)
-    v37 = v33 * v36
-    v38 = _m.atan(v37)
-    v39 = 2.0 * v38
-    v40 = (phi_r - phi) + v39
-    v41 = _m.sin(v40)
-    v45 = K2 * v_r
-    v46 = v45 * v36
-    v47 = _m.sin(v39)
-    v52 = ((0.5 * phi_r) - (0.5 * phi)) + v38
-    v53 = _m.sin(v52)
-    v55 = _m.cos(v52)
-    v56 = (v47 * v53) / v55
-    v57 = _m.cos(v39)
-    v58 = v56 + v57
-    v61 = v29 * v_r
-    v62 = _m.sin(v3)
-    v64 = K4 * K4
-    v65 = sigma * sigma
-    v66 = v64 * v65
-    v67 = v36 * v36
-    v69 = 1.0 + (v66 * v67)
-    v70 = (v61 * v62) / v69
-    v72 = 2.0 * K4
-    v74 = v72 * k_sigma
-    v75 = w_r * w_r
-    v78 = (omega_0 * omega_0) + v75
-    v79 = v75 / v78
-    v80 = v79 - sigma
-    v81 = v74 * v80
-    v83 = (v81 * v36) / v69
-    v84 = (((w_r + (K3 * v41)) + (v46 * v58)) + v70) + v83
-    v85 = v29 * v84
-    v87 = K2 * v69
-    v88 = (v85 * v41) / v87
-    v89 = ((v_r * v4) + v24) + v88
-    v98 = phi_dot - w_r
-    v105 = (v_r * (_m.cos(phi_r))) - x_dot
-    v107 = v15 * phi_dot
-    v113 = (v_r * (_m.sin(phi_r))) - y_dot
-    v115 = v10 * phi_dot
-    v122 = k_sigma * v80
-    v127 = v28 * v122
-    v140 = ((v10 * v113) - (v14 * v107)) - ((v15 * v105) + (v9 * v115))
-    v145 = ((v36 * (K4 * v122)) + (v33 * v140)) / (1.0 + (v37 * v37))
-    v146 = 2.0 * v145
-    v148 = (_m.cos(v40)) * ((w_r - phi_dot) + v146)
-    v161 = ((0.5 * w_r) - (0.5 * phi_dot)) + v145
-    v173 = (
-        (v58 * ((v36 * (K2 * v_r_dot)) + (v45 * v140))) + (v46 * (((((v53 * (v57 * v146)) + (v47 *
-        (v55 * v161))) / v55) + ((v56 / v55) * (v53 * v161))) - (v47 * v146)))
+    v2 = _m.cos(phi)
+    v4 = _m.cos(phi_r)
+    v6 = _m.sin(phi)
+    v7 = _m.sin(phi_r)
+    v9 = (v2 * v4) + (v6 * v7)
+    v14 = x_r - x
+    v18 = y_r - y
+    v20 = (v14 * v2) + (v18 * v6)
+    v26 = 1.0 + (K5 * sigma)
+    v27 = (K1 * v20) / v26
+    v31 = (-2.0) * K4
+    v32 = v31 * sigma
+    v36 = K4 * sigma
+    v39 = (v18 * v2) - (v14 * v6)
+    v40 = v36 * v39
+    v41 = _m.atan(v40)
+    v42 = 2.0 * v41
+    v43 = (phi_r - phi) + v42
+    v44 = _m.sin(v43)
+    v48 = K2 * v_r
+    v49 = v48 * v39
+    v50 = _m.sin(v42)
+    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
+    v56 = _m.sin(v55)
+    v58 = _m.cos(v55)
+    v59 = (v50 * v56) / v58
+    v60 = _m.cos(v42)
+    v61 = v59 + v60
+    v64 = v32 * v_r
+    v67 = (v4 * v6) - (v2 * v7)
+    v69 = K4 * K4
+    v70 = sigma * sigma
+    v71 = v69 * v70
+    v72 = v39 * v39
+    v74 = 1.0 + (v71 * v72)
+    v75 = (v64 * v67) / v74
+    v77 = 2.0 * K4
+    v79 = v77 * k_sigma
+    v80 = w_r * w_r
+    v83 = (omega_0 * omega_0) + v80
+    v84 = v80 / v83
+    v85 = v84 - sigma
+    v86 = v79 * v85
+    v88 = (v86 * v39) / v74
+    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
+    v90 = v32 * v89
+    v92 = K2 * v74
+    v93 = (v90 * v44) / v92
+    v94 = ((v_r * v9) + v27) + v93
+    v103 = v2 * phi_dot
+    v105 = v4 * w_r
+    v108 = v6 * phi_dot
+    v110 = v7 * w_r
+    v118 = (v_r * v4) - x_dot
+    v124 = (v_r * v7) - y_dot
+    v132 = k_sigma * v85
+    v136 = (
+        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
+        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
+        * (K5 * v132)))
     )
-    v191 = (v67 * (v64 * ((2.0 * sigma) * v122))) + (v66 * ((2.0 * v36) * v140))
-    v196 = (2.0 * w_r) * w_r_dot
+    v137 = v31 * v132
+    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
+    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
+    v156 = 2.0 * v155
+    v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
+    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
+    v183 = (
+        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
+        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
+    )
+    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
     v210 = (
-        (((w_r_dot + (K3 * v148)) + v173) + ((((v62 * ((v_r * v127) + (v29 * v_r_dot))) + (v61 * (v4
-        * v98))) / v69) - ((v70 / v69) * v191))) + ((((v36 * (v74 * (((v196 / v78) - ((v79 / v78) *
-        v196)) - v122))) + (v81 * v140)) / v69) - ((v83 / v69) * v191))
+        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
+        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
     )
-    v221 = (
-        (((v4 * v_r_dot) - (v_r * (v62 * v98))) + (((K1 * (((v10 * v105) - (v9 * v107)) + ((v15 *
-        v113) + (v14 * v115)))) / v23) - ((v24 / v23) * (K5 * v122)))) + ((((v41 * ((v84 * v127) +
-        (v29 * v210))) + (v85 * v148)) / v87) - ((v88 / v87) * (K2 * v191)))
+    v212 = (2.0 * w_r) * w_r_dot
+    v226 = (
+        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
+        v74) - ((v88 / v74) * v207))
     )
-    v223 = (v89 * ((gamma1 * v17) * v89)) + (a1_hat * v221)
-    v225 = v72 * sigma
-    v228 = 1.0 + ((v225 * v17) / v69)
-    v239_ = (1.0 - (a2_hat / delta))
-    v252 = (
-        ((((gamma2 * v228) * v84) * v41) / K2) + (((v239_ * v239_) * (1.0 + (((((gamma2 * gamma2) *
-        (v228 * v228)) * (v84 * v84)) * (v41 * v41)) / (K2 * K2)))) if (not (delta < a2_hat)) else
+    v239 = (
+        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
+        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
+    )
+    v241 = v77 * sigma
+    v244 = 1.0 + ((v241 * v20) / v74)
+    v255_ = (1.0 - (a2_hat / delta))
+    v268 = (
+        ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 * gamma2) *
+        (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta < a2_hat)) else
         0.0)
     )
-    v255 = (v84 * v252) + (a2_hat * v210)
-    v256 = v223 + v255
-    v259 = v223 - v255
-    v265 = a1_hat * v89
-    v266 = a2_hat * v84
-    v267 = v265 + v266
-    v271 = v265 - v266
-    v277 = x * x
-    v278 = v66 * v277
-    v280 = x_r * x_r
-    v281 = v66 * v280
-    v284 = y * y
-    v286 = v10 * v10
-    v290 = y_r * y_r
-    v304 = (
-        ((((((v278 * v41) + (v281 * v41)) + (((v66 * v284) * v286) * v41)) + (((v66 * v290) * v286)
-        * v41)) - ((v278 * v286) * v41)) - ((v281 * v286) * v41)) + (((v29 * x) * v10) * v41)
+    v271 = (v89 * v268) + (a2_hat * v226)
+    v272 = v239 + v271
+    v275 = v239 - v271
+    v281 = a1_hat * v94
+    v282 = a2_hat * v89
+    v283 = v281 + v282
+    v287 = v281 - v282
+    v293 = x * x
+    v294 = v71 * v293
+    v296 = x_r * x_r
+    v297 = v71 * v296
+    v300 = y * y
+    v302 = v2 * v2
+    v306 = y_r * y_r
+    v320 = (
+        ((((((v294 * v44) + (v297 * v44)) + (((v71 * v300) * v302) * v44)) + (((v71 * v306) * v302)
+        * v44)) - ((v294 * v302) * v44)) - ((v297 * v302) * v44)) + (((v32 * x) * v2) * v44)
     )
-    v309 = (-2.0) * x
-    v329 = (
-        ((((v304 + (((v29 * y) * v15) * v41)) + ((((v309 * x_r) * v64) * v65) * v41)) + (((v225 *
-        x_r) * v10) * v41)) + (((v225 * y_r) * v15) * v41)) + (((((((-2.0) * y) * y_r) * v64) * v65)
-        * v286) * v41)
+    v325 = (-2.0) * x
+    v345 = (
+        ((((v320 + (((v32 * y) * v6) * v44)) + ((((v325 * x_r) * v69) * v70) * v44)) + (((v241 *
+        x_r) * v2) * v44)) + (((v241 * y_r) * v6) * v44)) + (((((((-2.0) * y) * y_r) * v69) * v70) *
+        v302) * v44)
     )
-    v330 = 2.0 * x
-    v351 = (
-        ((v329 + (((((v330 * x_r) * v64) * v65) * v286) * v41)) + ((((((v309 * y) * v64) * v65) *
-        v10) * v15) * v41)) + ((((((((-2.0) * x_r) * y_r) * v64) * v65) * v10) * v15) * v41)
-    )
+    v346 = 2.0 * x
     v367 = (
-        ((v351 + ((((((v330 * y_r) * v64) * v65) * v10) * v15) * v41)) + (((((((2.0 * x_r) * y) *
-        v64) * v65) * v10) * v15) * v41)) + v41
+        ((v345 + (((((v346 * x_r) * v69) * v70) * v302) * v44)) + ((((((v325 * y) * v69) * v70) *
+        v2) * v6) * v44)) + ((((((((-2.0) * x_r) * y_r) * v69) * v70) * v2) * v6) * v44)
     )
-    v370 = (K2 * v64) * v65
-    v371 = v370 * v277
-    v374 = v370 * v280
-    v385 = 2.0 * K2
-    v386 = v385 * x
-    v387 = v386 * x_r
-    v391 = (-2.0) * K2
-    v392 = v391 * x
-    v393 = v392 * x_r
-    v397 = (
-        ((((((v371 * v286) - ((K2 + v371) + v374)) + (v374 * v286)) - ((v370 * v284) * v286)) -
-        ((v370 * v290) * v286)) + ((v387 * v64) * v65)) + (((v393 * v64) * v65) * v286)
+    v383 = (
+        ((v367 + ((((((v346 * y_r) * v69) * v70) * v2) * v6) * v44)) + (((((((2.0 * x_r) * y) * v69)
+        * v70) * v2) * v6) * v44)) + v44
     )
-    v398 = v385 * y
-    v410 = v391 * x_r
-    v411 = v410 * y
-    v417 = v386 * y
-    v422 = (
-        (((v397 + ((((v398 * y_r) * v64) * v65) * v286)) + (((((v392 * y_r) * v64) * v65) * v10) *
-        v15)) + ((((v411 * v64) * v65) * v10) * v15)) + ((((v417 * v64) * v65) * v10) * v15)
+    v386 = (K2 * v69) * v70
+    v387 = v386 * v293
+    v390 = v386 * v296
+    v401 = 2.0 * K2
+    v402 = v401 * x
+    v403 = v402 * x_r
+    v407 = (-2.0) * K2
+    v408 = v407 * x
+    v409 = v408 * x_r
+    v413 = (
+        ((((((v387 * v302) - ((K2 + v387) + v390)) + (v390 * v302)) - ((v386 * v300) * v302)) -
+        ((v386 * v306) * v302)) + ((v403 * v69) * v70)) + (((v409 * v69) * v70) * v302)
     )
-    v429 = v422 + ((((((v385 * x_r) * y_r) * v64) * v65) * v10) * v15)
-    v433 = K2 * x_r
-    v434 = K2 * x
-    v437 = v370 * (x_r * v280)
-    v440 = v370 * (x * v277)
-    v450 = (-3.0) * K2
-    v457 = 3.0 * K2
-    v462 = (
-        (((((((v433 - v434) + v437) - v440) + ((v29 * v15) * v41)) + (v440 * v286)) - (v437 * v286))
-        + ((((v450 * x) * v64) * v65) * v280)) + ((((v457 * x_r) * v64) * v65) * v277)
+    v414 = v401 * y
+    v426 = v407 * x_r
+    v427 = v426 * y
+    v433 = v402 * y
+    v438 = (
+        (((v413 + ((((v414 * y_r) * v69) * v70) * v302)) + (((((v408 * y_r) * v69) * v70) * v2) *
+        v6)) + ((((v427 * v69) * v70) * v2) * v6)) + ((((v433 * v69) * v70) * v2) * v6)
     )
-    v464 = (v433 * v64) * v65
-    v472 = (v434 * v64) * v65
-    v484 = (
-        ((((v462 + ((v464 * v284) * v286)) + ((v464 * v290) * v286)) - ((v472 * v284) * v286)) -
-        ((v472 * v290) * v286)) + (((((v450 * x_r) * v64) * v65) * v277) * v286)
+    v445 = v438 + ((((((v401 * x_r) * y_r) * v69) * v70) * v2) * v6)
+    v449 = K2 * x_r
+    v450 = K2 * x
+    v453 = v386 * (x_r * v296)
+    v456 = v386 * (x * v293)
+    v466 = (-3.0) * K2
+    v473 = 3.0 * K2
+    v478 = (
+        (((((((v449 - v450) + v453) - v456) + ((v32 * v6) * v44)) + (v456 * v302)) - (v453 * v302))
+        + ((((v466 * x) * v69) * v70) * v296)) + ((((v473 * x_r) * v69) * v70) * v293)
     )
-    v498 = ((v391 * y_r) * v64) * v65
-    v506 = (
-        (((v484 + (((((v457 * x) * v64) * v65) * v280) * v286)) + ((((v411 * y_r) * v64) * v65) *
-        v286)) + (((v498 * v277) * v10) * v15)) + (((v498 * v280) * v10) * v15)
+    v480 = (v449 * v69) * v70
+    v488 = (v450 * v69) * v70
+    v500 = (
+        ((((v478 + ((v480 * v300) * v302)) + ((v480 * v306) * v302)) - ((v488 * v300) * v302)) -
+        ((v488 * v306) * v302)) + (((((v466 * x_r) * v69) * v70) * v293) * v302)
     )
-    v513 = (v398 * v64) * v65
-    v524 = ((-4.0) * K2) * x
-    v531 = (
-        (((v506 + ((((v417 * y_r) * v64) * v65) * v286)) + (((v513 * v277) * v10) * v15)) + (((v513
-        * v280) * v10) * v15)) + ((((((v524 * x_r) * y) * v64) * v65) * v10) * v15)
+    v514 = ((v407 * y_r) * v69) * v70
+    v527 = (
+        ((((v500 + (((((v473 * x) * v69) * v70) * v296) * v302)) + ((((v427 * y_r) * v69) * v70) *
+        v302)) + (((v514 * v293) * v2) * v6)) + (((v514 * v296) * v2) * v6)) + ((((v433 * y_r) *
+        v69) * v70) * v302)
     )
-    v533 = 4.0 * K2
-    v541 = v531 + (((((((v533 * x) * x_r) * y_r) * v64) * v65) * v10) * v15)
-    v545 = (
-        (((((v256 * p1_hat) + (v259 * p2_hat)) - (k_d * (nu1 - v267))) + ((v271 * p3_hat) *
-        phi_dot)) - ((theta12_hat * v367) / v429)) - (((theta11_hat * v541) * v10) / v429)
+    v529 = (v414 * v69) * v70
+    v540 = ((-4.0) * K2) * x
+    v549 = 4.0 * K2
+    v557 = (
+        (((v527 + (((v529 * v293) * v2) * v6)) + (((v529 * v296) * v2) * v6)) + ((((((v540 * x_r) *
+        y) * v69) * v70) * v2) * v6)) + (((((((v549 * x) * x_r) * y_r) * v69) * v70) * v2) * v6)
     )
-    v546 = K2 * y_r
-    v547 = K2 * y
-    v553 = (v546 * v64) * v65
-    v554 = v553 * v277
-    v556 = v553 * v280
-    v563 = (v547 * v64) * v65
-    v564 = v563 * v277
-    v566 = v563 * v280
-    v575 = (
-        (((((((((v546 - v547) + ((v225 * v10) * v41)) + v554) + v556) + ((v370 * (y_r * v290)) *
-        v286)) - v564) - v566) - ((v370 * (y * v284)) * v286)) + (v564 * v286)) + (v566 * v286)
+    v561 = (
+        (((((v272 * p1_hat) + (v275 * p2_hat)) - (k_d * (nu1 - v283))) + ((v287 * p3_hat) *
+        phi_dot)) - ((theta12_hat * v383) / v445)) - (((theta11_hat * v557) * v2) / v445)
     )
-    v599 = (
-        (((((v575 - (v554 * v286)) - (v556 * v286)) + (((((v450 * y) * v64) * v65) * v290) * v286))
-        + (((v393 * y_r) * v64) * v65)) + (((v387 * y) * v64) * v65)) + (((((v457 * y_r) * v64) *
-        v65) * v284) * v286)
+    v562 = K2 * y_r
+    v563 = K2 * y
+    v569 = (v562 * v69) * v70
+    v570 = v569 * v293
+    v572 = v569 * v296
+    v579 = (v563 * v69) * v70
+    v580 = v579 * v293
+    v582 = v579 * v296
+    v591 = (
+        (((((((((v562 - v563) + ((v241 * v2) * v44)) + v570) + v572) + ((v386 * (y_r * v306)) *
+        v302)) - v580) - v582) - ((v386 * (y * v300)) * v302)) + (v580 * v302)) + (v582 * v302)
     )
-    v606 = (v410 * v64) * v65
-    v621 = (v386 * v64) * v65
-    v625 = (
-        ((((v599 + ((((v393 * y) * v64) * v65) * v286)) + (((v606 * v284) * v10) * v15)) + (((v606 *
-        v290) * v10) * v15)) + ((((v387 * y_r) * v64) * v65) * v286)) + (((v621 * v284) * v10) *
-        v15)
+    v615 = (
+        (((((v591 - (v570 * v302)) - (v572 * v302)) + (((((v466 * y) * v69) * v70) * v306) * v302))
+        + (((v409 * y_r) * v69) * v70)) + (((v403 * y) * v69) * v70)) + (((((v473 * y_r) * v69) *
+        v70) * v300) * v302)
     )
-    v644 = (
-        ((v625 + (((v621 * v290) * v10) * v15)) + ((((((v524 * y) * y_r) * v64) * v65) * v10) *
-        v15)) + (((((((v533 * x_r) * y) * y_r) * v64) * v65) * v10) * v15)
+    v622 = (v426 * v69) * v70
+    v637 = (v402 * v69) * v70
+    v641 = (
+        ((((v615 + ((((v409 * y) * v69) * v70) * v302)) + (((v622 * v300) * v2) * v6)) + (((v622 *
+        v306) * v2) * v6)) + ((((v403 * y_r) * v69) * v70) * v302)) + (((v637 * v300) * v2) * v6)
     )
-    o0 = (v545 - (((theta11_hat * v644) * v15) / v429))
-    v668 = (
-        (((((v256 * p2_hat) + (v259 * p1_hat)) - (k_d * (nu2 - v271))) + ((theta22_hat * v367) /
-        v429)) - ((v267 * p3_hat) * phi_dot)) - (((theta21_hat * v541) * v10) / v429)
+    v660 = (
+        ((v641 + (((v637 * v306) * v2) * v6)) + ((((((v540 * y) * y_r) * v69) * v70) * v2) * v6)) +
+        (((((((v549 * x_r) * y) * y_r) * v69) * v70) * v2) * v6)
     )
-    o1 = (v668 - (((theta21_hat * v644) * v15) / v429))
+    o0 = (v561 - (((theta11_hat * v660) * v6) / v445))
+    v684 = (
+        (((((v272 * p2_hat) + (v275 * p1_hat)) - (k_d * (nu2 - v287))) + ((theta22_hat * v383) /
+        v445)) - ((v283 * p3_hat) * phi_dot)) - (((theta21_hat * v557) * v2) / v445)
+    )
+    o1 = (v684 - (((theta21_hat * v660) * v6) / v445))
     return [o0, o1]
 
 
@@ -2567,213 +2598,220 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     gamma1 = design[:, 8]
     gamma2 = design[:, 9]
     delta = design[:, 12]
-    v3 = phi - phi_r
-    v4 = _np.cos(v3)
-    v9 = x_r - x
-    v10 = _np.cos(phi)
-    v14 = y_r - y
-    v15 = _np.sin(phi)
-    v17 = (v9 * v10) + (v14 * v15)
-    v23 = 1.0 + (K5 * sigma)
-    v24 = (K1 * v17) / v23
-    v28 = (-2.0) * K4
-    v29 = v28 * sigma
-    v33 = K4 * sigma
-    v36 = (v14 * v10) - (v9 * v15)
-    v37 = v33 * v36
-    v38 = _np.arctan(v37)
-    v39 = 2.0 * v38
-    v40 = (phi_r - phi) + v39
-    v41 = _np.sin(v40)
-    v45 = K2 * v_r
-    v46 = v45 * v36
-    v47 = _np.sin(v39)
-    v52 = ((0.5 * phi_r) - (0.5 * phi)) + v38
-    v53 = _np.sin(v52)
-    v55 = _np.cos(v52)
-    v56 = (v47 * v53) / v55
-    v57 = _np.cos(v39)
-    v58 = v56 + v57
-    v61 = v29 * v_r
-    v62 = _np.sin(v3)
-    v64 = K4 * K4
-    v65 = sigma * sigma
-    v66 = v64 * v65
-    v67 = v36 * v36
-    v69 = 1.0 + (v66 * v67)
-    v70 = (v61 * v62) / v69
-    v72 = 2.0 * K4
-    v74 = v72 * k_sigma
-    v75 = w_r * w_r
-    v78 = (omega_0 * omega_0) + v75
-    v79 = v75 / v78
-    v80 = v79 - sigma
-    v81 = v74 * v80
-    v83 = (v81 * v36) / v69
-    v84 = (((w_r + (K3 * v41)) + (v46 * v58)) + v70) + v83
-    v85 = v29 * v84
-    v87 = K2 * v69
-    v88 = (v85 * v41) / v87
-    v89 = ((v_r * v4) + v24) + v88
-    v98 = phi_dot - w_r
-    v105 = (v_r * (_np.cos(phi_r))) - x_dot
-    v107 = v15 * phi_dot
-    v113 = (v_r * (_np.sin(phi_r))) - y_dot
-    v115 = v10 * phi_dot
-    v122 = k_sigma * v80
-    v127 = v28 * v122
-    v140 = ((v10 * v113) - (v14 * v107)) - ((v15 * v105) + (v9 * v115))
-    v145 = ((v36 * (K4 * v122)) + (v33 * v140)) / (1.0 + (v37 * v37))
-    v146 = 2.0 * v145
-    v148 = (_np.cos(v40)) * ((w_r - phi_dot) + v146)
-    v161 = ((0.5 * w_r) - (0.5 * phi_dot)) + v145
-    v173 = (
-        (v58 * ((v36 * (K2 * v_r_dot)) + (v45 * v140))) + (v46 * (((((v53 * (v57 * v146)) + (v47 *
-        (v55 * v161))) / v55) + ((v56 / v55) * (v53 * v161))) - (v47 * v146)))
+    v2 = _np.cos(phi)
+    v4 = _np.cos(phi_r)
+    v6 = _np.sin(phi)
+    v7 = _np.sin(phi_r)
+    v9 = (v2 * v4) + (v6 * v7)
+    v14 = x_r - x
+    v18 = y_r - y
+    v20 = (v14 * v2) + (v18 * v6)
+    v26 = 1.0 + (K5 * sigma)
+    v27 = (K1 * v20) / v26
+    v31 = (-2.0) * K4
+    v32 = v31 * sigma
+    v36 = K4 * sigma
+    v39 = (v18 * v2) - (v14 * v6)
+    v40 = v36 * v39
+    v41 = _np.arctan(v40)
+    v42 = 2.0 * v41
+    v43 = (phi_r - phi) + v42
+    v44 = _np.sin(v43)
+    v48 = K2 * v_r
+    v49 = v48 * v39
+    v50 = _np.sin(v42)
+    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
+    v56 = _np.sin(v55)
+    v58 = _np.cos(v55)
+    v59 = (v50 * v56) / v58
+    v60 = _np.cos(v42)
+    v61 = v59 + v60
+    v64 = v32 * v_r
+    v67 = (v4 * v6) - (v2 * v7)
+    v69 = K4 * K4
+    v70 = sigma * sigma
+    v71 = v69 * v70
+    v72 = v39 * v39
+    v74 = 1.0 + (v71 * v72)
+    v75 = (v64 * v67) / v74
+    v77 = 2.0 * K4
+    v79 = v77 * k_sigma
+    v80 = w_r * w_r
+    v83 = (omega_0 * omega_0) + v80
+    v84 = v80 / v83
+    v85 = v84 - sigma
+    v86 = v79 * v85
+    v88 = (v86 * v39) / v74
+    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
+    v90 = v32 * v89
+    v92 = K2 * v74
+    v93 = (v90 * v44) / v92
+    v94 = ((v_r * v9) + v27) + v93
+    v103 = v2 * phi_dot
+    v105 = v4 * w_r
+    v108 = v6 * phi_dot
+    v110 = v7 * w_r
+    v118 = (v_r * v4) - x_dot
+    v124 = (v_r * v7) - y_dot
+    v132 = k_sigma * v85
+    v136 = (
+        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
+        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
+        * (K5 * v132)))
     )
-    v191 = (v67 * (v64 * ((2.0 * sigma) * v122))) + (v66 * ((2.0 * v36) * v140))
-    v196 = (2.0 * w_r) * w_r_dot
+    v137 = v31 * v132
+    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
+    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
+    v156 = 2.0 * v155
+    v158 = (_np.cos(v43)) * ((w_r - phi_dot) + v156)
+    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
+    v183 = (
+        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
+        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
+    )
+    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
     v210 = (
-        (((w_r_dot + (K3 * v148)) + v173) + ((((v62 * ((v_r * v127) + (v29 * v_r_dot))) + (v61 * (v4
-        * v98))) / v69) - ((v70 / v69) * v191))) + ((((v36 * (v74 * (((v196 / v78) - ((v79 / v78) *
-        v196)) - v122))) + (v81 * v140)) / v69) - ((v83 / v69) * v191))
+        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
+        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
     )
-    v221 = (
-        (((v4 * v_r_dot) - (v_r * (v62 * v98))) + (((K1 * (((v10 * v105) - (v9 * v107)) + ((v15 *
-        v113) + (v14 * v115)))) / v23) - ((v24 / v23) * (K5 * v122)))) + ((((v41 * ((v84 * v127) +
-        (v29 * v210))) + (v85 * v148)) / v87) - ((v88 / v87) * (K2 * v191)))
+    v212 = (2.0 * w_r) * w_r_dot
+    v226 = (
+        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
+        v74) - ((v88 / v74) * v207))
     )
-    v223 = (v89 * ((gamma1 * v17) * v89)) + (a1_hat * v221)
-    v225 = v72 * sigma
-    v228 = 1.0 + ((v225 * v17) / v69)
-    v239_ = (1.0 - (a2_hat / delta))
-    v252 = (
-        ((((gamma2 * v228) * v84) * v41) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v239_ *
-        v239_) * (1.0 + (((((gamma2 * gamma2) * (v228 * v228)) * (v84 * v84)) * (v41 * v41)) / (K2 *
+    v239 = (
+        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
+        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
+    )
+    v241 = v77 * sigma
+    v244 = 1.0 + ((v241 * v20) / v74)
+    v255_ = (1.0 - (a2_hat / delta))
+    v268 = (
+        ((((gamma2 * v244) * v89) * v44) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v255_ *
+        v255_) * (1.0 + (((((gamma2 * gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 *
         K2)))), 0.0))
     )
-    v255 = (v84 * v252) + (a2_hat * v210)
-    v256 = v223 + v255
-    v259 = v223 - v255
-    v265 = a1_hat * v89
-    v266 = a2_hat * v84
-    v267 = v265 + v266
-    v271 = v265 - v266
-    v277 = x * x
-    v278 = v66 * v277
-    v280 = x_r * x_r
-    v281 = v66 * v280
-    v284 = y * y
-    v286 = v10 * v10
-    v290 = y_r * y_r
-    v304 = (
-        ((((((v278 * v41) + (v281 * v41)) + (((v66 * v284) * v286) * v41)) + (((v66 * v290) * v286)
-        * v41)) - ((v278 * v286) * v41)) - ((v281 * v286) * v41)) + (((v29 * x) * v10) * v41)
+    v271 = (v89 * v268) + (a2_hat * v226)
+    v272 = v239 + v271
+    v275 = v239 - v271
+    v281 = a1_hat * v94
+    v282 = a2_hat * v89
+    v283 = v281 + v282
+    v287 = v281 - v282
+    v293 = x * x
+    v294 = v71 * v293
+    v296 = x_r * x_r
+    v297 = v71 * v296
+    v300 = y * y
+    v302 = v2 * v2
+    v306 = y_r * y_r
+    v320 = (
+        ((((((v294 * v44) + (v297 * v44)) + (((v71 * v300) * v302) * v44)) + (((v71 * v306) * v302)
+        * v44)) - ((v294 * v302) * v44)) - ((v297 * v302) * v44)) + (((v32 * x) * v2) * v44)
     )
-    v309 = (-2.0) * x
-    v329 = (
-        ((((v304 + (((v29 * y) * v15) * v41)) + ((((v309 * x_r) * v64) * v65) * v41)) + (((v225 *
-        x_r) * v10) * v41)) + (((v225 * y_r) * v15) * v41)) + (((((((-2.0) * y) * y_r) * v64) * v65)
-        * v286) * v41)
+    v325 = (-2.0) * x
+    v345 = (
+        ((((v320 + (((v32 * y) * v6) * v44)) + ((((v325 * x_r) * v69) * v70) * v44)) + (((v241 *
+        x_r) * v2) * v44)) + (((v241 * y_r) * v6) * v44)) + (((((((-2.0) * y) * y_r) * v69) * v70) *
+        v302) * v44)
     )
-    v330 = 2.0 * x
-    v351 = (
-        ((v329 + (((((v330 * x_r) * v64) * v65) * v286) * v41)) + ((((((v309 * y) * v64) * v65) *
-        v10) * v15) * v41)) + ((((((((-2.0) * x_r) * y_r) * v64) * v65) * v10) * v15) * v41)
-    )
+    v346 = 2.0 * x
     v367 = (
-        ((v351 + ((((((v330 * y_r) * v64) * v65) * v10) * v15) * v41)) + (((((((2.0 * x_r) * y) *
-        v64) * v65) * v10) * v15) * v41)) + v41
+        ((v345 + (((((v346 * x_r) * v69) * v70) * v302) * v44)) + ((((((v325 * y) * v69) * v70) *
+        v2) * v6) * v44)) + ((((((((-2.0) * x_r) * y_r) * v69) * v70) * v2) * v6) * v44)
     )
-    v370 = (K2 * v64) * v65
-    v371 = v370 * v277
-    v374 = v370 * v280
-    v385 = 2.0 * K2
-    v386 = v385 * x
-    v387 = v386 * x_r
-    v391 = (-2.0) * K2
-    v392 = v391 * x
-    v393 = v392 * x_r
-    v397 = (
-        ((((((v371 * v286) - ((K2 + v371) + v374)) + (v374 * v286)) - ((v370 * v284) * v286)) -
-        ((v370 * v290) * v286)) + ((v387 * v64) * v65)) + (((v393 * v64) * v65) * v286)
+    v383 = (
+        ((v367 + ((((((v346 * y_r) * v69) * v70) * v2) * v6) * v44)) + (((((((2.0 * x_r) * y) * v69)
+        * v70) * v2) * v6) * v44)) + v44
     )
-    v398 = v385 * y
-    v410 = v391 * x_r
-    v411 = v410 * y
-    v417 = v386 * y
-    v422 = (
-        (((v397 + ((((v398 * y_r) * v64) * v65) * v286)) + (((((v392 * y_r) * v64) * v65) * v10) *
-        v15)) + ((((v411 * v64) * v65) * v10) * v15)) + ((((v417 * v64) * v65) * v10) * v15)
+    v386 = (K2 * v69) * v70
+    v387 = v386 * v293
+    v390 = v386 * v296
+    v401 = 2.0 * K2
+    v402 = v401 * x
+    v403 = v402 * x_r
+    v407 = (-2.0) * K2
+    v408 = v407 * x
+    v409 = v408 * x_r
+    v413 = (
+        ((((((v387 * v302) - ((K2 + v387) + v390)) + (v390 * v302)) - ((v386 * v300) * v302)) -
+        ((v386 * v306) * v302)) + ((v403 * v69) * v70)) + (((v409 * v69) * v70) * v302)
     )
-    v429 = v422 + ((((((v385 * x_r) * y_r) * v64) * v65) * v10) * v15)
-    v433 = K2 * x_r
-    v434 = K2 * x
-    v437 = v370 * (x_r * v280)
-    v440 = v370 * (x * v277)
-    v450 = (-3.0) * K2
-    v457 = 3.0 * K2
-    v462 = (
-        (((((((v433 - v434) + v437) - v440) + ((v29 * v15) * v41)) + (v440 * v286)) - (v437 * v286))
-        + ((((v450 * x) * v64) * v65) * v280)) + ((((v457 * x_r) * v64) * v65) * v277)
+    v414 = v401 * y
+    v426 = v407 * x_r
+    v427 = v426 * y
+    v433 = v402 * y
+    v438 = (
+        (((v413 + ((((v414 * y_r) * v69) * v70) * v302)) + (((((v408 * y_r) * v69) * v70) * v2) *
+        v6)) + ((((v427 * v69) * v70) * v2) * v6)) + ((((v433 * v69) * v70) * v2) * v6)
     )
-    v464 = (v433 * v64) * v65
-    v472 = (v434 * v64) * v65
-    v484 = (
-        ((((v462 + ((v464 * v284) * v286)) + ((v464 * v290) * v286)) - ((v472 * v284) * v286)) -
-        ((v472 * v290) * v286)) + (((((v450 * x_r) * v64) * v65) * v277) * v286)
+    v445 = v438 + ((((((v401 * x_r) * y_r) * v69) * v70) * v2) * v6)
+    v449 = K2 * x_r
+    v450 = K2 * x
+    v453 = v386 * (x_r * v296)
+    v456 = v386 * (x * v293)
+    v466 = (-3.0) * K2
+    v473 = 3.0 * K2
+    v478 = (
+        (((((((v449 - v450) + v453) - v456) + ((v32 * v6) * v44)) + (v456 * v302)) - (v453 * v302))
+        + ((((v466 * x) * v69) * v70) * v296)) + ((((v473 * x_r) * v69) * v70) * v293)
     )
-    v498 = ((v391 * y_r) * v64) * v65
-    v506 = (
-        (((v484 + (((((v457 * x) * v64) * v65) * v280) * v286)) + ((((v411 * y_r) * v64) * v65) *
-        v286)) + (((v498 * v277) * v10) * v15)) + (((v498 * v280) * v10) * v15)
+    v480 = (v449 * v69) * v70
+    v488 = (v450 * v69) * v70
+    v500 = (
+        ((((v478 + ((v480 * v300) * v302)) + ((v480 * v306) * v302)) - ((v488 * v300) * v302)) -
+        ((v488 * v306) * v302)) + (((((v466 * x_r) * v69) * v70) * v293) * v302)
     )
-    v513 = (v398 * v64) * v65
-    v524 = ((-4.0) * K2) * x
-    v531 = (
-        (((v506 + ((((v417 * y_r) * v64) * v65) * v286)) + (((v513 * v277) * v10) * v15)) + (((v513
-        * v280) * v10) * v15)) + ((((((v524 * x_r) * y) * v64) * v65) * v10) * v15)
+    v514 = ((v407 * y_r) * v69) * v70
+    v527 = (
+        ((((v500 + (((((v473 * x) * v69) * v70) * v296) * v302)) + ((((v427 * y_r) * v69) * v70) *
+        v302)) + (((v514 * v293) * v2) * v6)) + (((v514 * v296) * v2) * v6)) + ((((v433 * y_r) *
+        v69) * v70) * v302)
     )
-    v533 = 4.0 * K2
-    v541 = v531 + (((((((v533 * x) * x_r) * y_r) * v64) * v65) * v10) * v15)
-    v545 = (
-        (((((v256 * p1_hat) + (v259 * p2_hat)) - (k_d * (nu1 - v267))) + ((v271 * p3_hat) *
-        phi_dot)) - ((theta12_hat * v367) / v429)) - (((theta11_hat * v541) * v10) / v429)
+    v529 = (v414 * v69) * v70
+    v540 = ((-4.0) * K2) * x
+    v549 = 4.0 * K2
+    v557 = (
+        (((v527 + (((v529 * v293) * v2) * v6)) + (((v529 * v296) * v2) * v6)) + ((((((v540 * x_r) *
+        y) * v69) * v70) * v2) * v6)) + (((((((v549 * x) * x_r) * y_r) * v69) * v70) * v2) * v6)
     )
-    v546 = K2 * y_r
-    v547 = K2 * y
-    v553 = (v546 * v64) * v65
-    v554 = v553 * v277
-    v556 = v553 * v280
-    v563 = (v547 * v64) * v65
-    v564 = v563 * v277
-    v566 = v563 * v280
-    v575 = (
-        (((((((((v546 - v547) + ((v225 * v10) * v41)) + v554) + v556) + ((v370 * (y_r * v290)) *
-        v286)) - v564) - v566) - ((v370 * (y * v284)) * v286)) + (v564 * v286)) + (v566 * v286)
+    v561 = (
+        (((((v272 * p1_hat) + (v275 * p2_hat)) - (k_d * (nu1 - v283))) + ((v287 * p3_hat) *
+        phi_dot)) - ((theta12_hat * v383) / v445)) - (((theta11_hat * v557) * v2) / v445)
     )
-    v599 = (
-        (((((v575 - (v554 * v286)) - (v556 * v286)) + (((((v450 * y) * v64) * v65) * v290) * v286))
-        + (((v393 * y_r) * v64) * v65)) + (((v387 * y) * v64) * v65)) + (((((v457 * y_r) * v64) *
-        v65) * v284) * v286)
+    v562 = K2 * y_r
+    v563 = K2 * y
+    v569 = (v562 * v69) * v70
+    v570 = v569 * v293
+    v572 = v569 * v296
+    v579 = (v563 * v69) * v70
+    v580 = v579 * v293
+    v582 = v579 * v296
+    v591 = (
+        (((((((((v562 - v563) + ((v241 * v2) * v44)) + v570) + v572) + ((v386 * (y_r * v306)) *
+        v302)) - v580) - v582) - ((v386 * (y * v300)) * v302)) + (v580 * v302)) + (v582 * v302)
     )
-    v606 = (v410 * v64) * v65
-    v621 = (v386 * v64) * v65
-    v625 = (
-        ((((v599 + ((((v393 * y) * v64) * v65) * v286)) + (((v606 * v284) * v10) * v15)) + (((v606 *
-        v290) * v10) * v15)) + ((((v387 * y_r) * v64) * v65) * v286)) + (((v621 * v284) * v10) *
-        v15)
+    v615 = (
+        (((((v591 - (v570 * v302)) - (v572 * v302)) + (((((v466 * y) * v69) * v70) * v306) * v302))
+        + (((v409 * y_r) * v69) * v70)) + (((v403 * y) * v69) * v70)) + (((((v473 * y_r) * v69) *
+        v70) * v300) * v302)
     )
-    v644 = (
-        ((v625 + (((v621 * v290) * v10) * v15)) + ((((((v524 * y) * y_r) * v64) * v65) * v10) *
-        v15)) + (((((((v533 * x_r) * y) * y_r) * v64) * v65) * v10) * v15)
+    v622 = (v426 * v69) * v70
+    v637 = (v402 * v69) * v70
+    v641 = (
+        ((((v615 + ((((v409 * y) * v69) * v70) * v302)) + (((v622 * v300) * v2) * v6)) + (((v622 *
+        v306) * v2) * v6)) + ((((v403 * y_r) * v69) * v70) * v302)) + (((v637 * v300) * v2) * v6)
     )
-    o0 = (v545 - (((theta11_hat * v644) * v15) / v429))
-    v668 = (
-        (((((v256 * p2_hat) + (v259 * p1_hat)) - (k_d * (nu2 - v271))) + ((theta22_hat * v367) /
-        v429)) - ((v267 * p3_hat) * phi_dot)) - (((theta21_hat * v541) * v10) / v429)
+    v660 = (
+        ((v641 + (((v637 * v306) * v2) * v6)) + ((((((v540 * y) * y_r) * v69) * v70) * v2) * v6)) +
+        (((((((v549 * x_r) * y) * y_r) * v69) * v70) * v2) * v6)
     )
-    o1 = (v668 - (((theta21_hat * v644) * v15) / v429))
+    o0 = (v561 - (((theta11_hat * v660) * v6) / v445))
+    v684 = (
+        (((((v272 * p2_hat) + (v275 * p1_hat)) - (k_d * (nu2 - v287))) + ((theta22_hat * v383) /
+        v445)) - ((v283 * p3_hat) * phi_dot)) - (((theta21_hat * v557) * v2) / v445)
+    )
+    o1 = (v684 - (((theta21_hat * v660) * v6) / v445))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -2824,221 +2862,229 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v_r, w_r = _u2(u_r)
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2, _, _, delta = _u13(design)
-            v3 = phi - phi_r
-            v4 = _m.cos(v3)
-            v9 = x_r - x
-            v10 = _m.cos(phi)
-            v14 = y_r - y
-            v15 = _m.sin(phi)
-            v17 = (v9 * v10) + (v14 * v15)
-            v23 = 1.0 + (K5 * sigma)
-            v24 = (K1 * v17) / v23
-            v28 = (-2.0) * K4
-            v29 = v28 * sigma
-            v33 = K4 * sigma
-            v36 = (v14 * v10) - (v9 * v15)
-            v37 = v33 * v36
-            v38 = _m.atan(v37)
-            v39 = 2.0 * v38
-            v40 = (phi_r - phi) + v39
-            v41 = _m.sin(v40)
-            v45 = K2 * v_r
-            v46 = v45 * v36
-            v47 = _m.sin(v39)
-            v52 = ((0.5 * phi_r) - (0.5 * phi)) + v38
-            v53 = _m.sin(v52)
-            v55 = _m.cos(v52)
-            v56 = (v47 * v53) / v55
-            v57 = _m.cos(v39)
-            v58 = v56 + v57
-            v61 = v29 * v_r
-            v62 = _m.sin(v3)
-            v64 = K4 * K4
-            v65 = sigma * sigma
-            v66 = v64 * v65
-            v67 = v36 * v36
-            v69 = 1.0 + (v66 * v67)
-            v70 = (v61 * v62) / v69
-            v72 = 2.0 * K4
-            v74 = v72 * k_sigma
-            v75 = w_r * w_r
-            v78 = (omega_0 * omega_0) + v75
-            v79 = v75 / v78
-            v80 = v79 - sigma
-            v81 = v74 * v80
-            v83 = (v81 * v36) / v69
-            v84 = (((w_r + (K3 * v41)) + (v46 * v58)) + v70) + v83
-            v85 = v29 * v84
-            v87 = K2 * v69
-            v88 = (v85 * v41) / v87
-            v89 = ((v_r * v4) + v24) + v88
-            v98 = phi_dot - w_r
-            v105 = (v_r * (_m.cos(phi_r))) - x_dot
-            v107 = v15 * phi_dot
-            v113 = (v_r * (_m.sin(phi_r))) - y_dot
-            v115 = v10 * phi_dot
-            v122 = k_sigma * v80
-            v127 = v28 * v122
-            v140 = ((v10 * v113) - (v14 * v107)) - ((v15 * v105) + (v9 * v115))
-            v145 = ((v36 * (K4 * v122)) + (v33 * v140)) / (1.0 + (v37 * v37))
-            v146 = 2.0 * v145
-            v148 = (_m.cos(v40)) * ((w_r - phi_dot) + v146)
-            v161 = ((0.5 * w_r) - (0.5 * phi_dot)) + v145
-            v173 = (
-                (v58 * ((v36 * (K2 * v_r_dot)) + (v45 * v140))) + (v46 * (((((v53 * (v57 * v146)) +
-                (v47 * (v55 * v161))) / v55) + ((v56 / v55) * (v53 * v161))) - (v47 * v146)))
+            v2 = _m.cos(phi)
+            v4 = _m.cos(phi_r)
+            v6 = _m.sin(phi)
+            v7 = _m.sin(phi_r)
+            v9 = (v2 * v4) + (v6 * v7)
+            v14 = x_r - x
+            v18 = y_r - y
+            v20 = (v14 * v2) + (v18 * v6)
+            v26 = 1.0 + (K5 * sigma)
+            v27 = (K1 * v20) / v26
+            v31 = (-2.0) * K4
+            v32 = v31 * sigma
+            v36 = K4 * sigma
+            v39 = (v18 * v2) - (v14 * v6)
+            v40 = v36 * v39
+            v41 = _m.atan(v40)
+            v42 = 2.0 * v41
+            v43 = (phi_r - phi) + v42
+            v44 = _m.sin(v43)
+            v48 = K2 * v_r
+            v49 = v48 * v39
+            v50 = _m.sin(v42)
+            v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
+            v56 = _m.sin(v55)
+            v58 = _m.cos(v55)
+            v59 = (v50 * v56) / v58
+            v60 = _m.cos(v42)
+            v61 = v59 + v60
+            v64 = v32 * v_r
+            v67 = (v4 * v6) - (v2 * v7)
+            v69 = K4 * K4
+            v70 = sigma * sigma
+            v71 = v69 * v70
+            v72 = v39 * v39
+            v74 = 1.0 + (v71 * v72)
+            v75 = (v64 * v67) / v74
+            v77 = 2.0 * K4
+            v79 = v77 * k_sigma
+            v80 = w_r * w_r
+            v83 = (omega_0 * omega_0) + v80
+            v84 = v80 / v83
+            v85 = v84 - sigma
+            v86 = v79 * v85
+            v88 = (v86 * v39) / v74
+            v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
+            v90 = v32 * v89
+            v92 = K2 * v74
+            v93 = (v90 * v44) / v92
+            v94 = ((v_r * v9) + v27) + v93
+            v103 = v2 * phi_dot
+            v105 = v4 * w_r
+            v108 = v6 * phi_dot
+            v110 = v7 * w_r
+            v118 = (v_r * v4) - x_dot
+            v124 = (v_r * v7) - y_dot
+            v132 = k_sigma * v85
+            v136 = (
+                ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 *
+                v110))))) + (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) /
+                v26) - ((v27 / v26) * (K5 * v132)))
             )
-            v191 = (v67 * (v64 * ((2.0 * sigma) * v122))) + (v66 * ((2.0 * v36) * v140))
-            v196 = (2.0 * w_r) * w_r_dot
+            v137 = v31 * v132
+            v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
+            v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
+            v156 = 2.0 * v155
+            v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
+            v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
+            v183 = (
+                (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) +
+                (v50 * (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
+            )
+            v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
             v210 = (
-                (((w_r_dot + (K3 * v148)) + v173) + ((((v62 * ((v_r * v127) + (v29 * v_r_dot))) +
-                (v61 * (v4 * v98))) / v69) - ((v70 / v69) * v191))) + ((((v36 * (v74 * (((v196 /
-                v78) - ((v79 / v78) * v196)) - v122))) + (v81 * v140)) / v69) - ((v83 / v69) *
-                v191))
+                ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) +
+                (v64 * (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75
+                / v74) * v207))
             )
-            v221 = (
-                (((v4 * v_r_dot) - (v_r * (v62 * v98))) + (((K1 * (((v10 * v105) - (v9 * v107)) +
-                ((v15 * v113) + (v14 * v115)))) / v23) - ((v24 / v23) * (K5 * v122)))) + ((((v41 *
-                ((v84 * v127) + (v29 * v210))) + (v85 * v148)) / v87) - ((v88 / v87) * (K2 * v191)))
+            v212 = (2.0 * w_r) * w_r_dot
+            v226 = (
+                v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 *
+                v150)) / v74) - ((v88 / v74) * v207))
             )
-            v223 = (v89 * ((gamma1 * v17) * v89)) + (a1_hat * v221)
-            v225 = v72 * sigma
-            v228 = 1.0 + ((v225 * v17) / v69)
-            v239_ = (1.0 - (a2_hat / delta))
-            v252 = (
-                ((((gamma2 * v228) * v84) * v41) / K2) + (((v239_ * v239_) * (1.0 + (((((gamma2 *
-                gamma2) * (v228 * v228)) * (v84 * v84)) * (v41 * v41)) / (K2 * K2)))) if (not (delta
+            v239 = (
+                (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 *
+                v226))) + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
+            )
+            v241 = v77 * sigma
+            v244 = 1.0 + ((v241 * v20) / v74)
+            v255_ = (1.0 - (a2_hat / delta))
+            v268 = (
+                ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 *
+                gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta
                 < a2_hat)) else 0.0)
             )
-            v255 = (v84 * v252) + (a2_hat * v210)
-            v256 = v223 + v255
-            v259 = v223 - v255
-            v265 = a1_hat * v89
-            v266 = a2_hat * v84
-            v267 = v265 + v266
-            v271 = v265 - v266
-            v277 = x * x
-            v278 = v66 * v277
-            v280 = x_r * x_r
-            v281 = v66 * v280
-            v284 = y * y
-            v286 = v10 * v10
-            v290 = y_r * y_r
-            v304 = (
-                ((((((v278 * v41) + (v281 * v41)) + (((v66 * v284) * v286) * v41)) + (((v66 * v290)
-                * v286) * v41)) - ((v278 * v286) * v41)) - ((v281 * v286) * v41)) + (((v29 * x) *
-                v10) * v41)
+            v271 = (v89 * v268) + (a2_hat * v226)
+            v272 = v239 + v271
+            v275 = v239 - v271
+            v281 = a1_hat * v94
+            v282 = a2_hat * v89
+            v283 = v281 + v282
+            v287 = v281 - v282
+            v293 = x * x
+            v294 = v71 * v293
+            v296 = x_r * x_r
+            v297 = v71 * v296
+            v300 = y * y
+            v302 = v2 * v2
+            v306 = y_r * y_r
+            v320 = (
+                ((((((v294 * v44) + (v297 * v44)) + (((v71 * v300) * v302) * v44)) + (((v71 * v306)
+                * v302) * v44)) - ((v294 * v302) * v44)) - ((v297 * v302) * v44)) + (((v32 * x) *
+                v2) * v44)
             )
-            v309 = (-2.0) * x
-            v329 = (
-                ((((v304 + (((v29 * y) * v15) * v41)) + ((((v309 * x_r) * v64) * v65) * v41)) +
-                (((v225 * x_r) * v10) * v41)) + (((v225 * y_r) * v15) * v41)) + (((((((-2.0) * y) *
-                y_r) * v64) * v65) * v286) * v41)
+            v325 = (-2.0) * x
+            v345 = (
+                ((((v320 + (((v32 * y) * v6) * v44)) + ((((v325 * x_r) * v69) * v70) * v44)) +
+                (((v241 * x_r) * v2) * v44)) + (((v241 * y_r) * v6) * v44)) + (((((((-2.0) * y) *
+                y_r) * v69) * v70) * v302) * v44)
             )
-            v330 = 2.0 * x
-            v351 = (
-                ((v329 + (((((v330 * x_r) * v64) * v65) * v286) * v41)) + ((((((v309 * y) * v64) *
-                v65) * v10) * v15) * v41)) + ((((((((-2.0) * x_r) * y_r) * v64) * v65) * v10) * v15)
-                * v41)
-            )
+            v346 = 2.0 * x
             v367 = (
-                ((v351 + ((((((v330 * y_r) * v64) * v65) * v10) * v15) * v41)) + (((((((2.0 * x_r) *
-                y) * v64) * v65) * v10) * v15) * v41)) + v41
+                ((v345 + (((((v346 * x_r) * v69) * v70) * v302) * v44)) + ((((((v325 * y) * v69) *
+                v70) * v2) * v6) * v44)) + ((((((((-2.0) * x_r) * y_r) * v69) * v70) * v2) * v6) *
+                v44)
             )
-            v370 = (K2 * v64) * v65
-            v371 = v370 * v277
-            v374 = v370 * v280
-            v385 = 2.0 * K2
-            v386 = v385 * x
-            v387 = v386 * x_r
-            v391 = (-2.0) * K2
-            v392 = v391 * x
-            v393 = v392 * x_r
-            v397 = (
-                ((((((v371 * v286) - ((K2 + v371) + v374)) + (v374 * v286)) - ((v370 * v284) *
-                v286)) - ((v370 * v290) * v286)) + ((v387 * v64) * v65)) + (((v393 * v64) * v65) *
-                v286)
+            v383 = (
+                ((v367 + ((((((v346 * y_r) * v69) * v70) * v2) * v6) * v44)) + (((((((2.0 * x_r) *
+                y) * v69) * v70) * v2) * v6) * v44)) + v44
             )
-            v398 = v385 * y
-            v410 = v391 * x_r
-            v411 = v410 * y
-            v417 = v386 * y
-            v422 = (
-                (((v397 + ((((v398 * y_r) * v64) * v65) * v286)) + (((((v392 * y_r) * v64) * v65) *
-                v10) * v15)) + ((((v411 * v64) * v65) * v10) * v15)) + ((((v417 * v64) * v65) * v10)
-                * v15)
+            v386 = (K2 * v69) * v70
+            v387 = v386 * v293
+            v390 = v386 * v296
+            v401 = 2.0 * K2
+            v402 = v401 * x
+            v403 = v402 * x_r
+            v407 = (-2.0) * K2
+            v408 = v407 * x
+            v409 = v408 * x_r
+            v413 = (
+                ((((((v387 * v302) - ((K2 + v387) + v390)) + (v390 * v302)) - ((v386 * v300) *
+                v302)) - ((v386 * v306) * v302)) + ((v403 * v69) * v70)) + (((v409 * v69) * v70) *
+                v302)
             )
-            v429 = v422 + ((((((v385 * x_r) * y_r) * v64) * v65) * v10) * v15)
-            v433 = K2 * x_r
-            v434 = K2 * x
-            v437 = v370 * (x_r * v280)
-            v440 = v370 * (x * v277)
-            v450 = (-3.0) * K2
-            v457 = 3.0 * K2
-            v462 = (
-                (((((((v433 - v434) + v437) - v440) + ((v29 * v15) * v41)) + (v440 * v286)) - (v437
-                * v286)) + ((((v450 * x) * v64) * v65) * v280)) + ((((v457 * x_r) * v64) * v65) *
-                v277)
+            v414 = v401 * y
+            v426 = v407 * x_r
+            v427 = v426 * y
+            v433 = v402 * y
+            v438 = (
+                (((v413 + ((((v414 * y_r) * v69) * v70) * v302)) + (((((v408 * y_r) * v69) * v70) *
+                v2) * v6)) + ((((v427 * v69) * v70) * v2) * v6)) + ((((v433 * v69) * v70) * v2) *
+                v6)
             )
-            v464 = (v433 * v64) * v65
-            v472 = (v434 * v64) * v65
-            v484 = (
-                ((((v462 + ((v464 * v284) * v286)) + ((v464 * v290) * v286)) - ((v472 * v284) *
-                v286)) - ((v472 * v290) * v286)) + (((((v450 * x_r) * v64) * v65) * v277) * v286)
+            v445 = v438 + ((((((v401 * x_r) * y_r) * v69) * v70) * v2) * v6)
+            v449 = K2 * x_r
+            v450 = K2 * x
+            v453 = v386 * (x_r * v296)
+            v456 = v386 * (x * v293)
+            v466 = (-3.0) * K2
+            v473 = 3.0 * K2
+            v478 = (
+                (((((((v449 - v450) + v453) - v456) + ((v32 * v6) * v44)) + (v456 * v302)) - (v453 *
+                v302)) + ((((v466 * x) * v69) * v70) * v296)) + ((((v473 * x_r) * v69) * v70) *
+                v293)
             )
-            v498 = ((v391 * y_r) * v64) * v65
-            v506 = (
-                (((v484 + (((((v457 * x) * v64) * v65) * v280) * v286)) + ((((v411 * y_r) * v64) *
-                v65) * v286)) + (((v498 * v277) * v10) * v15)) + (((v498 * v280) * v10) * v15)
+            v480 = (v449 * v69) * v70
+            v488 = (v450 * v69) * v70
+            v500 = (
+                ((((v478 + ((v480 * v300) * v302)) + ((v480 * v306) * v302)) - ((v488 * v300) *
+                v302)) - ((v488 * v306) * v302)) + (((((v466 * x_r) * v69) * v70) * v293) * v302)
             )
-            v513 = (v398 * v64) * v65
-            v524 = ((-4.0) * K2) * x
-            v531 = (
-                (((v506 + ((((v417 * y_r) * v64) * v65) * v286)) + (((v513 * v277) * v10) * v15)) +
-                (((v513 * v280) * v10) * v15)) + ((((((v524 * x_r) * y) * v64) * v65) * v10) * v15)
+            v514 = ((v407 * y_r) * v69) * v70
+            v527 = (
+                ((((v500 + (((((v473 * x) * v69) * v70) * v296) * v302)) + ((((v427 * y_r) * v69) *
+                v70) * v302)) + (((v514 * v293) * v2) * v6)) + (((v514 * v296) * v2) * v6)) +
+                ((((v433 * y_r) * v69) * v70) * v302)
             )
-            v533 = 4.0 * K2
-            v541 = v531 + (((((((v533 * x) * x_r) * y_r) * v64) * v65) * v10) * v15)
-            v545 = (
-                (((((v256 * p1_hat) + (v259 * p2_hat)) - (k_d * (nu1 - v267))) + ((v271 * p3_hat) *
-                phi_dot)) - ((theta12_hat * v367) / v429)) - (((theta11_hat * v541) * v10) / v429)
+            v529 = (v414 * v69) * v70
+            v540 = ((-4.0) * K2) * x
+            v549 = 4.0 * K2
+            v557 = (
+                (((v527 + (((v529 * v293) * v2) * v6)) + (((v529 * v296) * v2) * v6)) + ((((((v540 *
+                x_r) * y) * v69) * v70) * v2) * v6)) + (((((((v549 * x) * x_r) * y_r) * v69) * v70)
+                * v2) * v6)
             )
-            v546 = K2 * y_r
-            v547 = K2 * y
-            v553 = (v546 * v64) * v65
-            v554 = v553 * v277
-            v556 = v553 * v280
-            v563 = (v547 * v64) * v65
-            v564 = v563 * v277
-            v566 = v563 * v280
-            v575 = (
-                (((((((((v546 - v547) + ((v225 * v10) * v41)) + v554) + v556) + ((v370 * (y_r *
-                v290)) * v286)) - v564) - v566) - ((v370 * (y * v284)) * v286)) + (v564 * v286)) +
-                (v566 * v286)
+            v561 = (
+                (((((v272 * p1_hat) + (v275 * p2_hat)) - (k_d * (nu1 - v283))) + ((v287 * p3_hat) *
+                phi_dot)) - ((theta12_hat * v383) / v445)) - (((theta11_hat * v557) * v2) / v445)
             )
-            v599 = (
-                (((((v575 - (v554 * v286)) - (v556 * v286)) + (((((v450 * y) * v64) * v65) * v290) *
-                v286)) + (((v393 * y_r) * v64) * v65)) + (((v387 * y) * v64) * v65)) + (((((v457 *
-                y_r) * v64) * v65) * v284) * v286)
+            v562 = K2 * y_r
+            v563 = K2 * y
+            v569 = (v562 * v69) * v70
+            v570 = v569 * v293
+            v572 = v569 * v296
+            v579 = (v563 * v69) * v70
+            v580 = v579 * v293
+            v582 = v579 * v296
+            v591 = (
+                (((((((((v562 - v563) + ((v241 * v2) * v44)) + v570) + v572) + ((v386 * (y_r *
+                v306)) * v302)) - v580) - v582) - ((v386 * (y * v300)) * v302)) + (v580 * v302)) +
+                (v582 * v302)
             )
-            v606 = (v410 * v64) * v65
-            v621 = (v386 * v64) * v65
-            v625 = (
-                ((((v599 + ((((v393 * y) * v64) * v65) * v286)) + (((v606 * v284) * v10) * v15)) +
-                (((v606 * v290) * v10) * v15)) + ((((v387 * y_r) * v64) * v65) * v286)) + (((v621 *
-                v284) * v10) * v15)
+            v615 = (
+                (((((v591 - (v570 * v302)) - (v572 * v302)) + (((((v466 * y) * v69) * v70) * v306) *
+                v302)) + (((v409 * y_r) * v69) * v70)) + (((v403 * y) * v69) * v70)) + (((((v473 *
+                y_r) * v69) * v70) * v300) * v302)
             )
-            v644 = (
-                ((v625 + (((v621 * v290) * v10) * v15)) + ((((((v524 * y) * y_r) * v64) * v65) *
-                v10) * v15)) + (((((((v533 * x_r) * y) * y_r) * v64) * v65) * v10) * v15)
+            v622 = (v426 * v69) * v70
+            v637 = (v402 * v69) * v70
+            v641 = (
+                ((((v615 + ((((v409 * y) * v69) * v70) * v302)) + (((v622 * v300) * v2) * v6)) +
+                (((v622 * v306) * v2) * v6)) + ((((v403 * y_r) * v69) * v70) * v302)) + (((v637 *
+                v300) * v2) * v6)
             )
-            o0 = (v545 - (((theta11_hat * v644) * v15) / v429))
-            v668 = (
-                (((((v256 * p2_hat) + (v259 * p1_hat)) - (k_d * (nu2 - v271))) + ((theta22_hat *
-                v367) / v429)) - ((v267 * p3_hat) * phi_dot)) - (((theta21_hat * v541) * v10) /
-                v429)
+            v660 = (
+                ((v641 + (((v637 * v306) * v2) * v6)) + ((((((v540 * y) * y_r) * v69) * v70) * v2) *
+                v6)) + (((((((v549 * x_r) * y) * y_r) * v69) * v70) * v2) * v6)
             )
-            o1 = (v668 - (((theta21_hat * v644) * v15) / v429))
+            o0 = (v561 - (((theta11_hat * v660) * v6) / v445))
+            v684 = (
+                (((((v272 * p2_hat) + (v275 * p1_hat)) - (k_d * (nu2 - v287))) + ((theta22_hat *
+                v383) / v445)) - ((v283 * p3_hat) * phi_dot)) - (((theta21_hat * v557) * v2) / v445)
+            )
+            o1 = (v684 - (((theta21_hat * v660) * v6) / v445))
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -3602,101 +3648,109 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v_r, w_r = u_r
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, gamma, _, delta = design
-    v4 = phi - phi_r
-    v5 = _m.cos(v4)
-    v10 = x_r - x
-    v11 = _m.cos(phi)
-    v15 = y_r - y
-    v16 = _m.sin(phi)
-    v18 = (v10 * v11) + (v15 * v16)
-    v24 = 1.0 + (K5 * sigma)
-    v25 = (K1 * v18) / v24
-    v29 = (-2.0) * K4
-    v30 = v29 * sigma
-    v34 = K4 * sigma
-    v37 = (v15 * v11) - (v10 * v16)
-    v38 = v34 * v37
-    v39 = _m.atan(v38)
-    v40 = 2.0 * v39
-    v41 = (phi_r - phi) + v40
-    v42 = _m.sin(v41)
-    v46 = K2 * v_r
-    v47 = v46 * v37
-    v48 = _m.sin(v40)
-    v53 = ((0.5 * phi_r) - (0.5 * phi)) + v39
-    v54 = _m.sin(v53)
-    v56 = _m.cos(v53)
-    v57 = (v48 * v54) / v56
-    v58 = _m.cos(v40)
-    v59 = v57 + v58
-    v62 = v30 * v_r
-    v63 = _m.sin(v4)
-    v65 = K4 * K4
-    v67 = v65 * (sigma * sigma)
-    v68 = v37 * v37
-    v70 = 1.0 + (v67 * v68)
-    v71 = (v62 * v63) / v70
-    v73 = 2.0 * K4
-    v75 = v73 * k_sigma
-    v76 = w_r * w_r
-    v79 = (omega_0 * omega_0) + v76
-    v80 = v76 / v79
-    v81 = v80 - sigma
-    v82 = v75 * v81
-    v84 = (v82 * v37) / v70
-    v85 = (((w_r + (K3 * v42)) + (v47 * v59)) + v71) + v84
-    v86 = v30 * v85
-    v88 = K2 * v70
-    v89 = (v86 * v42) / v88
-    v90 = ((v_r * v5) + v25) + v89
-    v99 = phi_dot - w_r
-    v106 = (v_r * (_m.cos(phi_r))) - x_dot
-    v108 = v16 * phi_dot
-    v114 = (v_r * (_m.sin(phi_r))) - y_dot
-    v116 = v11 * phi_dot
-    v123 = k_sigma * v81
-    v128 = v29 * v123
-    v141 = ((v11 * v114) - (v15 * v108)) - ((v16 * v106) + (v10 * v116))
-    v146 = ((v37 * (K4 * v123)) + (v34 * v141)) / (1.0 + (v38 * v38))
-    v147 = 2.0 * v146
-    v149 = (_m.cos(v41)) * ((w_r - phi_dot) + v147)
-    v162 = ((0.5 * w_r) - (0.5 * phi_dot)) + v146
-    v174 = (
-        (v59 * ((v37 * (K2 * v_r_dot)) + (v46 * v141))) + (v47 * (((((v54 * (v58 * v147)) + (v48 *
-        (v56 * v162))) / v56) + ((v57 / v56) * (v54 * v162))) - (v48 * v147)))
+    v3 = _m.cos(phi)
+    v5 = _m.cos(phi_r)
+    v7 = _m.sin(phi)
+    v8 = _m.sin(phi_r)
+    v10 = (v3 * v5) + (v7 * v8)
+    v15 = x_r - x
+    v19 = y_r - y
+    v21 = (v15 * v3) + (v19 * v7)
+    v27 = 1.0 + (K5 * sigma)
+    v28 = (K1 * v21) / v27
+    v32 = (-2.0) * K4
+    v33 = v32 * sigma
+    v37 = K4 * sigma
+    v40 = (v19 * v3) - (v15 * v7)
+    v41 = v37 * v40
+    v42 = _m.atan(v41)
+    v43 = 2.0 * v42
+    v44 = (phi_r - phi) + v43
+    v45 = _m.sin(v44)
+    v49 = K2 * v_r
+    v50 = v49 * v40
+    v51 = _m.sin(v43)
+    v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
+    v57 = _m.sin(v56)
+    v59 = _m.cos(v56)
+    v60 = (v51 * v57) / v59
+    v61 = _m.cos(v43)
+    v62 = v60 + v61
+    v65 = v33 * v_r
+    v68 = (v5 * v7) - (v3 * v8)
+    v70 = K4 * K4
+    v72 = v70 * (sigma * sigma)
+    v73 = v40 * v40
+    v75 = 1.0 + (v72 * v73)
+    v76 = (v65 * v68) / v75
+    v78 = 2.0 * K4
+    v80 = v78 * k_sigma
+    v81 = w_r * w_r
+    v84 = (omega_0 * omega_0) + v81
+    v85 = v81 / v84
+    v86 = v85 - sigma
+    v87 = v80 * v86
+    v89 = (v87 * v40) / v75
+    v90 = (((w_r + (K3 * v45)) + (v50 * v62)) + v76) + v89
+    v91 = v33 * v90
+    v93 = K2 * v75
+    v94 = (v91 * v45) / v93
+    v95 = ((v_r * v10) + v28) + v94
+    v104 = v3 * phi_dot
+    v106 = v5 * w_r
+    v109 = v7 * phi_dot
+    v111 = v8 * w_r
+    v119 = (v_r * v5) - x_dot
+    v125 = (v_r * v8) - y_dot
+    v133 = k_sigma * v86
+    v137 = (
+        ((v10 * v_r_dot) + (v_r * (((v8 * v104) + (v7 * v106)) - ((v5 * v109) + (v3 * v111))))) +
+        (((K1 * (((v3 * v119) - (v15 * v109)) + ((v7 * v125) + (v19 * v104)))) / v27) - ((v28 / v27)
+        * (K5 * v133)))
     )
-    v192 = (v68 * (v65 * ((2.0 * sigma) * v123))) + (v67 * ((2.0 * v37) * v141))
-    v197 = (2.0 * w_r) * w_r_dot
+    v138 = v32 * v133
+    v151 = ((v3 * v125) - (v19 * v109)) - ((v7 * v119) + (v15 * v104))
+    v156 = ((v40 * (K4 * v133)) + (v37 * v151)) / (1.0 + (v41 * v41))
+    v157 = 2.0 * v156
+    v159 = (_m.cos(v44)) * ((w_r - phi_dot) + v157)
+    v172 = ((0.5 * w_r) - (0.5 * phi_dot)) + v156
+    v184 = (
+        (v62 * ((v40 * (K2 * v_r_dot)) + (v49 * v151))) + (v50 * (((((v57 * (v61 * v157)) + (v51 *
+        (v59 * v172))) / v59) + ((v60 / v59) * (v57 * v172))) - (v51 * v157)))
+    )
+    v208 = (v73 * (v70 * ((2.0 * sigma) * v133))) + (v72 * ((2.0 * v40) * v151))
     v211 = (
-        (((w_r_dot + (K3 * v149)) + v174) + ((((v63 * ((v_r * v128) + (v30 * v_r_dot))) + (v62 * (v5
-        * v99))) / v70) - ((v71 / v70) * v192))) + ((((v37 * (v75 * (((v197 / v79) - ((v80 / v79) *
-        v197)) - v123))) + (v82 * v141)) / v70) - ((v84 / v70) * v192))
+        ((w_r_dot + (K3 * v159)) + v184) + ((((v68 * ((v_r * v138) + (v33 * v_r_dot))) + (v65 *
+        (((v5 * v104) - (v7 * v111)) - ((v3 * v106) - (v8 * v109))))) / v75) - ((v76 / v75) * v208))
     )
-    v222 = (
-        (((v5 * v_r_dot) - (v_r * (v63 * v99))) + (((K1 * (((v11 * v106) - (v10 * v108)) + ((v16 *
-        v114) + (v15 * v116)))) / v24) - ((v25 / v24) * (K5 * v123)))) + ((((v42 * ((v85 * v128) +
-        (v30 * v211))) + (v86 * v149)) / v88) - ((v89 / v88) * (K2 * v192)))
+    v213 = (2.0 * w_r) * w_r_dot
+    v227 = (
+        v211 + ((((v40 * (v80 * (((v213 / v84) - ((v85 / v84) * v213)) - v133))) + (v87 * v151)) /
+        v75) - ((v89 / v75) * v208))
     )
-    v224 = (v90 * ((gamma1 * v18) * v90)) + (a1_hat * v222)
-    v229 = 1.0 + (((v73 * sigma) * v18) / v70)
-    v240_ = (1.0 - (a2_hat / delta))
-    v253 = (
-        ((((gamma2 * v229) * v85) * v42) / K2) + (((v240_ * v240_) * (1.0 + (((((gamma2 * gamma2) *
-        (v229 * v229)) * (v85 * v85)) * (v42 * v42)) / (K2 * K2)))) if (not (delta < a2_hat)) else
+    v240 = (
+        (v95 * ((gamma1 * v21) * v95)) + (a1_hat * (v137 + ((((v45 * ((v90 * v138) + (v33 * v227)))
+        + (v91 * v159)) / v93) - ((v94 / v93) * (K2 * v208)))))
+    )
+    v245 = 1.0 + (((v78 * sigma) * v21) / v75)
+    v256_ = (1.0 - (a2_hat / delta))
+    v269 = (
+        ((((gamma2 * v245) * v90) * v45) / K2) + (((v256_ * v256_) * (1.0 + (((((gamma2 * gamma2) *
+        (v245 * v245)) * (v90 * v90)) * (v45 * v45)) / (K2 * K2)))) if (not (delta < a2_hat)) else
         0.0)
     )
-    v256 = (v85 * v253) + (a2_hat * v211)
-    v258 = gamma * (v224 + v256)
-    v260 = a1_hat * v90
-    v261 = a2_hat * v85
-    v262 = v260 + v261
-    v263 = nu1 - v262
-    v266 = gamma * (v224 - v256)
-    v268 = v260 - v261
-    v269 = nu2 - v268
-    o0 = (-((v258 * v263) + (v266 * v269)))
-    o1 = (-((v258 * v269) + (v266 * v263)))
-    o2 = ((((gamma * v262) * phi_dot) * v269) - (((gamma * v268) * phi_dot) * v263))
+    v272 = (v90 * v269) + (a2_hat * v227)
+    v274 = gamma * (v240 + v272)
+    v276 = a1_hat * v95
+    v277 = a2_hat * v90
+    v278 = v276 + v277
+    v279 = nu1 - v278
+    v282 = gamma * (v240 - v272)
+    v284 = v276 - v277
+    v285 = nu2 - v284
+    o0 = (-((v274 * v279) + (v282 * v285)))
+    o1 = (-((v274 * v285) + (v282 * v279)))
+    o2 = ((((gamma * v278) * phi_dot) * v285) - (((gamma * v284) * phi_dot) * v279))
     return [o0, o1, o2]
 
 
@@ -3730,101 +3784,109 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     gamma2 = design[:, 9]
     gamma = design[:, 10]
     delta = design[:, 12]
-    v4 = phi - phi_r
-    v5 = _np.cos(v4)
-    v10 = x_r - x
-    v11 = _np.cos(phi)
-    v15 = y_r - y
-    v16 = _np.sin(phi)
-    v18 = (v10 * v11) + (v15 * v16)
-    v24 = 1.0 + (K5 * sigma)
-    v25 = (K1 * v18) / v24
-    v29 = (-2.0) * K4
-    v30 = v29 * sigma
-    v34 = K4 * sigma
-    v37 = (v15 * v11) - (v10 * v16)
-    v38 = v34 * v37
-    v39 = _np.arctan(v38)
-    v40 = 2.0 * v39
-    v41 = (phi_r - phi) + v40
-    v42 = _np.sin(v41)
-    v46 = K2 * v_r
-    v47 = v46 * v37
-    v48 = _np.sin(v40)
-    v53 = ((0.5 * phi_r) - (0.5 * phi)) + v39
-    v54 = _np.sin(v53)
-    v56 = _np.cos(v53)
-    v57 = (v48 * v54) / v56
-    v58 = _np.cos(v40)
-    v59 = v57 + v58
-    v62 = v30 * v_r
-    v63 = _np.sin(v4)
-    v65 = K4 * K4
-    v67 = v65 * (sigma * sigma)
-    v68 = v37 * v37
-    v70 = 1.0 + (v67 * v68)
-    v71 = (v62 * v63) / v70
-    v73 = 2.0 * K4
-    v75 = v73 * k_sigma
-    v76 = w_r * w_r
-    v79 = (omega_0 * omega_0) + v76
-    v80 = v76 / v79
-    v81 = v80 - sigma
-    v82 = v75 * v81
-    v84 = (v82 * v37) / v70
-    v85 = (((w_r + (K3 * v42)) + (v47 * v59)) + v71) + v84
-    v86 = v30 * v85
-    v88 = K2 * v70
-    v89 = (v86 * v42) / v88
-    v90 = ((v_r * v5) + v25) + v89
-    v99 = phi_dot - w_r
-    v106 = (v_r * (_np.cos(phi_r))) - x_dot
-    v108 = v16 * phi_dot
-    v114 = (v_r * (_np.sin(phi_r))) - y_dot
-    v116 = v11 * phi_dot
-    v123 = k_sigma * v81
-    v128 = v29 * v123
-    v141 = ((v11 * v114) - (v15 * v108)) - ((v16 * v106) + (v10 * v116))
-    v146 = ((v37 * (K4 * v123)) + (v34 * v141)) / (1.0 + (v38 * v38))
-    v147 = 2.0 * v146
-    v149 = (_np.cos(v41)) * ((w_r - phi_dot) + v147)
-    v162 = ((0.5 * w_r) - (0.5 * phi_dot)) + v146
-    v174 = (
-        (v59 * ((v37 * (K2 * v_r_dot)) + (v46 * v141))) + (v47 * (((((v54 * (v58 * v147)) + (v48 *
-        (v56 * v162))) / v56) + ((v57 / v56) * (v54 * v162))) - (v48 * v147)))
+    v3 = _np.cos(phi)
+    v5 = _np.cos(phi_r)
+    v7 = _np.sin(phi)
+    v8 = _np.sin(phi_r)
+    v10 = (v3 * v5) + (v7 * v8)
+    v15 = x_r - x
+    v19 = y_r - y
+    v21 = (v15 * v3) + (v19 * v7)
+    v27 = 1.0 + (K5 * sigma)
+    v28 = (K1 * v21) / v27
+    v32 = (-2.0) * K4
+    v33 = v32 * sigma
+    v37 = K4 * sigma
+    v40 = (v19 * v3) - (v15 * v7)
+    v41 = v37 * v40
+    v42 = _np.arctan(v41)
+    v43 = 2.0 * v42
+    v44 = (phi_r - phi) + v43
+    v45 = _np.sin(v44)
+    v49 = K2 * v_r
+    v50 = v49 * v40
+    v51 = _np.sin(v43)
+    v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
+    v57 = _np.sin(v56)
+    v59 = _np.cos(v56)
+    v60 = (v51 * v57) / v59
+    v61 = _np.cos(v43)
+    v62 = v60 + v61
+    v65 = v33 * v_r
+    v68 = (v5 * v7) - (v3 * v8)
+    v70 = K4 * K4
+    v72 = v70 * (sigma * sigma)
+    v73 = v40 * v40
+    v75 = 1.0 + (v72 * v73)
+    v76 = (v65 * v68) / v75
+    v78 = 2.0 * K4
+    v80 = v78 * k_sigma
+    v81 = w_r * w_r
+    v84 = (omega_0 * omega_0) + v81
+    v85 = v81 / v84
+    v86 = v85 - sigma
+    v87 = v80 * v86
+    v89 = (v87 * v40) / v75
+    v90 = (((w_r + (K3 * v45)) + (v50 * v62)) + v76) + v89
+    v91 = v33 * v90
+    v93 = K2 * v75
+    v94 = (v91 * v45) / v93
+    v95 = ((v_r * v10) + v28) + v94
+    v104 = v3 * phi_dot
+    v106 = v5 * w_r
+    v109 = v7 * phi_dot
+    v111 = v8 * w_r
+    v119 = (v_r * v5) - x_dot
+    v125 = (v_r * v8) - y_dot
+    v133 = k_sigma * v86
+    v137 = (
+        ((v10 * v_r_dot) + (v_r * (((v8 * v104) + (v7 * v106)) - ((v5 * v109) + (v3 * v111))))) +
+        (((K1 * (((v3 * v119) - (v15 * v109)) + ((v7 * v125) + (v19 * v104)))) / v27) - ((v28 / v27)
+        * (K5 * v133)))
     )
-    v192 = (v68 * (v65 * ((2.0 * sigma) * v123))) + (v67 * ((2.0 * v37) * v141))
-    v197 = (2.0 * w_r) * w_r_dot
+    v138 = v32 * v133
+    v151 = ((v3 * v125) - (v19 * v109)) - ((v7 * v119) + (v15 * v104))
+    v156 = ((v40 * (K4 * v133)) + (v37 * v151)) / (1.0 + (v41 * v41))
+    v157 = 2.0 * v156
+    v159 = (_np.cos(v44)) * ((w_r - phi_dot) + v157)
+    v172 = ((0.5 * w_r) - (0.5 * phi_dot)) + v156
+    v184 = (
+        (v62 * ((v40 * (K2 * v_r_dot)) + (v49 * v151))) + (v50 * (((((v57 * (v61 * v157)) + (v51 *
+        (v59 * v172))) / v59) + ((v60 / v59) * (v57 * v172))) - (v51 * v157)))
+    )
+    v208 = (v73 * (v70 * ((2.0 * sigma) * v133))) + (v72 * ((2.0 * v40) * v151))
     v211 = (
-        (((w_r_dot + (K3 * v149)) + v174) + ((((v63 * ((v_r * v128) + (v30 * v_r_dot))) + (v62 * (v5
-        * v99))) / v70) - ((v71 / v70) * v192))) + ((((v37 * (v75 * (((v197 / v79) - ((v80 / v79) *
-        v197)) - v123))) + (v82 * v141)) / v70) - ((v84 / v70) * v192))
+        ((w_r_dot + (K3 * v159)) + v184) + ((((v68 * ((v_r * v138) + (v33 * v_r_dot))) + (v65 *
+        (((v5 * v104) - (v7 * v111)) - ((v3 * v106) - (v8 * v109))))) / v75) - ((v76 / v75) * v208))
     )
-    v222 = (
-        (((v5 * v_r_dot) - (v_r * (v63 * v99))) + (((K1 * (((v11 * v106) - (v10 * v108)) + ((v16 *
-        v114) + (v15 * v116)))) / v24) - ((v25 / v24) * (K5 * v123)))) + ((((v42 * ((v85 * v128) +
-        (v30 * v211))) + (v86 * v149)) / v88) - ((v89 / v88) * (K2 * v192)))
+    v213 = (2.0 * w_r) * w_r_dot
+    v227 = (
+        v211 + ((((v40 * (v80 * (((v213 / v84) - ((v85 / v84) * v213)) - v133))) + (v87 * v151)) /
+        v75) - ((v89 / v75) * v208))
     )
-    v224 = (v90 * ((gamma1 * v18) * v90)) + (a1_hat * v222)
-    v229 = 1.0 + (((v73 * sigma) * v18) / v70)
-    v240_ = (1.0 - (a2_hat / delta))
-    v253 = (
-        ((((gamma2 * v229) * v85) * v42) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v240_ *
-        v240_) * (1.0 + (((((gamma2 * gamma2) * (v229 * v229)) * (v85 * v85)) * (v42 * v42)) / (K2 *
+    v240 = (
+        (v95 * ((gamma1 * v21) * v95)) + (a1_hat * (v137 + ((((v45 * ((v90 * v138) + (v33 * v227)))
+        + (v91 * v159)) / v93) - ((v94 / v93) * (K2 * v208)))))
+    )
+    v245 = 1.0 + (((v78 * sigma) * v21) / v75)
+    v256_ = (1.0 - (a2_hat / delta))
+    v269 = (
+        ((((gamma2 * v245) * v90) * v45) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v256_ *
+        v256_) * (1.0 + (((((gamma2 * gamma2) * (v245 * v245)) * (v90 * v90)) * (v45 * v45)) / (K2 *
         K2)))), 0.0))
     )
-    v256 = (v85 * v253) + (a2_hat * v211)
-    v258 = gamma * (v224 + v256)
-    v260 = a1_hat * v90
-    v261 = a2_hat * v85
-    v262 = v260 + v261
-    v263 = nu1 - v262
-    v266 = gamma * (v224 - v256)
-    v268 = v260 - v261
-    v269 = nu2 - v268
-    o0 = (-((v258 * v263) + (v266 * v269)))
-    o1 = (-((v258 * v269) + (v266 * v263)))
-    o2 = ((((gamma * v262) * phi_dot) * v269) - (((gamma * v268) * phi_dot) * v263))
+    v272 = (v90 * v269) + (a2_hat * v227)
+    v274 = gamma * (v240 + v272)
+    v276 = a1_hat * v95
+    v277 = a2_hat * v90
+    v278 = v276 + v277
+    v279 = nu1 - v278
+    v282 = gamma * (v240 - v272)
+    v284 = v276 - v277
+    v285 = nu2 - v284
+    o0 = (-((v274 * v279) + (v282 * v285)))
+    o1 = (-((v274 * v285) + (v282 * v279)))
+    o2 = ((((gamma * v278) * phi_dot) * v285) - (((gamma * v284) * phi_dot) * v279))
     return _stack([o0, o1, o2], q.shape[0])
 
 
@@ -3869,102 +3931,110 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v_r, w_r = _u2(u_r)
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, gamma, _, delta = _u13(design)
-            v4 = phi - phi_r
-            v5 = _m.cos(v4)
-            v10 = x_r - x
-            v11 = _m.cos(phi)
-            v15 = y_r - y
-            v16 = _m.sin(phi)
-            v18 = (v10 * v11) + (v15 * v16)
-            v24 = 1.0 + (K5 * sigma)
-            v25 = (K1 * v18) / v24
-            v29 = (-2.0) * K4
-            v30 = v29 * sigma
-            v34 = K4 * sigma
-            v37 = (v15 * v11) - (v10 * v16)
-            v38 = v34 * v37
-            v39 = _m.atan(v38)
-            v40 = 2.0 * v39
-            v41 = (phi_r - phi) + v40
-            v42 = _m.sin(v41)
-            v46 = K2 * v_r
-            v47 = v46 * v37
-            v48 = _m.sin(v40)
-            v53 = ((0.5 * phi_r) - (0.5 * phi)) + v39
-            v54 = _m.sin(v53)
-            v56 = _m.cos(v53)
-            v57 = (v48 * v54) / v56
-            v58 = _m.cos(v40)
-            v59 = v57 + v58
-            v62 = v30 * v_r
-            v63 = _m.sin(v4)
-            v65 = K4 * K4
-            v67 = v65 * (sigma * sigma)
-            v68 = v37 * v37
-            v70 = 1.0 + (v67 * v68)
-            v71 = (v62 * v63) / v70
-            v73 = 2.0 * K4
-            v75 = v73 * k_sigma
-            v76 = w_r * w_r
-            v79 = (omega_0 * omega_0) + v76
-            v80 = v76 / v79
-            v81 = v80 - sigma
-            v82 = v75 * v81
-            v84 = (v82 * v37) / v70
-            v85 = (((w_r + (K3 * v42)) + (v47 * v59)) + v71) + v84
-            v86 = v30 * v85
-            v88 = K2 * v70
-            v89 = (v86 * v42) / v88
-            v90 = ((v_r * v5) + v25) + v89
-            v99 = phi_dot - w_r
-            v106 = (v_r * (_m.cos(phi_r))) - x_dot
-            v108 = v16 * phi_dot
-            v114 = (v_r * (_m.sin(phi_r))) - y_dot
-            v116 = v11 * phi_dot
-            v123 = k_sigma * v81
-            v128 = v29 * v123
-            v141 = ((v11 * v114) - (v15 * v108)) - ((v16 * v106) + (v10 * v116))
-            v146 = ((v37 * (K4 * v123)) + (v34 * v141)) / (1.0 + (v38 * v38))
-            v147 = 2.0 * v146
-            v149 = (_m.cos(v41)) * ((w_r - phi_dot) + v147)
-            v162 = ((0.5 * w_r) - (0.5 * phi_dot)) + v146
-            v174 = (
-                (v59 * ((v37 * (K2 * v_r_dot)) + (v46 * v141))) + (v47 * (((((v54 * (v58 * v147)) +
-                (v48 * (v56 * v162))) / v56) + ((v57 / v56) * (v54 * v162))) - (v48 * v147)))
+            v3 = _m.cos(phi)
+            v5 = _m.cos(phi_r)
+            v7 = _m.sin(phi)
+            v8 = _m.sin(phi_r)
+            v10 = (v3 * v5) + (v7 * v8)
+            v15 = x_r - x
+            v19 = y_r - y
+            v21 = (v15 * v3) + (v19 * v7)
+            v27 = 1.0 + (K5 * sigma)
+            v28 = (K1 * v21) / v27
+            v32 = (-2.0) * K4
+            v33 = v32 * sigma
+            v37 = K4 * sigma
+            v40 = (v19 * v3) - (v15 * v7)
+            v41 = v37 * v40
+            v42 = _m.atan(v41)
+            v43 = 2.0 * v42
+            v44 = (phi_r - phi) + v43
+            v45 = _m.sin(v44)
+            v49 = K2 * v_r
+            v50 = v49 * v40
+            v51 = _m.sin(v43)
+            v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
+            v57 = _m.sin(v56)
+            v59 = _m.cos(v56)
+            v60 = (v51 * v57) / v59
+            v61 = _m.cos(v43)
+            v62 = v60 + v61
+            v65 = v33 * v_r
+            v68 = (v5 * v7) - (v3 * v8)
+            v70 = K4 * K4
+            v72 = v70 * (sigma * sigma)
+            v73 = v40 * v40
+            v75 = 1.0 + (v72 * v73)
+            v76 = (v65 * v68) / v75
+            v78 = 2.0 * K4
+            v80 = v78 * k_sigma
+            v81 = w_r * w_r
+            v84 = (omega_0 * omega_0) + v81
+            v85 = v81 / v84
+            v86 = v85 - sigma
+            v87 = v80 * v86
+            v89 = (v87 * v40) / v75
+            v90 = (((w_r + (K3 * v45)) + (v50 * v62)) + v76) + v89
+            v91 = v33 * v90
+            v93 = K2 * v75
+            v94 = (v91 * v45) / v93
+            v95 = ((v_r * v10) + v28) + v94
+            v104 = v3 * phi_dot
+            v106 = v5 * w_r
+            v109 = v7 * phi_dot
+            v111 = v8 * w_r
+            v119 = (v_r * v5) - x_dot
+            v125 = (v_r * v8) - y_dot
+            v133 = k_sigma * v86
+            v137 = (
+                ((v10 * v_r_dot) + (v_r * (((v8 * v104) + (v7 * v106)) - ((v5 * v109) + (v3 *
+                v111))))) + (((K1 * (((v3 * v119) - (v15 * v109)) + ((v7 * v125) + (v19 * v104)))) /
+                v27) - ((v28 / v27) * (K5 * v133)))
             )
-            v192 = (v68 * (v65 * ((2.0 * sigma) * v123))) + (v67 * ((2.0 * v37) * v141))
-            v197 = (2.0 * w_r) * w_r_dot
+            v138 = v32 * v133
+            v151 = ((v3 * v125) - (v19 * v109)) - ((v7 * v119) + (v15 * v104))
+            v156 = ((v40 * (K4 * v133)) + (v37 * v151)) / (1.0 + (v41 * v41))
+            v157 = 2.0 * v156
+            v159 = (_m.cos(v44)) * ((w_r - phi_dot) + v157)
+            v172 = ((0.5 * w_r) - (0.5 * phi_dot)) + v156
+            v184 = (
+                (v62 * ((v40 * (K2 * v_r_dot)) + (v49 * v151))) + (v50 * (((((v57 * (v61 * v157)) +
+                (v51 * (v59 * v172))) / v59) + ((v60 / v59) * (v57 * v172))) - (v51 * v157)))
+            )
+            v208 = (v73 * (v70 * ((2.0 * sigma) * v133))) + (v72 * ((2.0 * v40) * v151))
             v211 = (
-                (((w_r_dot + (K3 * v149)) + v174) + ((((v63 * ((v_r * v128) + (v30 * v_r_dot))) +
-                (v62 * (v5 * v99))) / v70) - ((v71 / v70) * v192))) + ((((v37 * (v75 * (((v197 /
-                v79) - ((v80 / v79) * v197)) - v123))) + (v82 * v141)) / v70) - ((v84 / v70) *
-                v192))
+                ((w_r_dot + (K3 * v159)) + v184) + ((((v68 * ((v_r * v138) + (v33 * v_r_dot))) +
+                (v65 * (((v5 * v104) - (v7 * v111)) - ((v3 * v106) - (v8 * v109))))) / v75) - ((v76
+                / v75) * v208))
             )
-            v222 = (
-                (((v5 * v_r_dot) - (v_r * (v63 * v99))) + (((K1 * (((v11 * v106) - (v10 * v108)) +
-                ((v16 * v114) + (v15 * v116)))) / v24) - ((v25 / v24) * (K5 * v123)))) + ((((v42 *
-                ((v85 * v128) + (v30 * v211))) + (v86 * v149)) / v88) - ((v89 / v88) * (K2 * v192)))
+            v213 = (2.0 * w_r) * w_r_dot
+            v227 = (
+                v211 + ((((v40 * (v80 * (((v213 / v84) - ((v85 / v84) * v213)) - v133))) + (v87 *
+                v151)) / v75) - ((v89 / v75) * v208))
             )
-            v224 = (v90 * ((gamma1 * v18) * v90)) + (a1_hat * v222)
-            v229 = 1.0 + (((v73 * sigma) * v18) / v70)
-            v240_ = (1.0 - (a2_hat / delta))
-            v253 = (
-                ((((gamma2 * v229) * v85) * v42) / K2) + (((v240_ * v240_) * (1.0 + (((((gamma2 *
-                gamma2) * (v229 * v229)) * (v85 * v85)) * (v42 * v42)) / (K2 * K2)))) if (not (delta
+            v240 = (
+                (v95 * ((gamma1 * v21) * v95)) + (a1_hat * (v137 + ((((v45 * ((v90 * v138) + (v33 *
+                v227))) + (v91 * v159)) / v93) - ((v94 / v93) * (K2 * v208)))))
+            )
+            v245 = 1.0 + (((v78 * sigma) * v21) / v75)
+            v256_ = (1.0 - (a2_hat / delta))
+            v269 = (
+                ((((gamma2 * v245) * v90) * v45) / K2) + (((v256_ * v256_) * (1.0 + (((((gamma2 *
+                gamma2) * (v245 * v245)) * (v90 * v90)) * (v45 * v45)) / (K2 * K2)))) if (not (delta
                 < a2_hat)) else 0.0)
             )
-            v256 = (v85 * v253) + (a2_hat * v211)
-            v258 = gamma * (v224 + v256)
-            v260 = a1_hat * v90
-            v261 = a2_hat * v85
-            v262 = v260 + v261
-            v263 = nu1 - v262
-            v266 = gamma * (v224 - v256)
-            v268 = v260 - v261
-            v269 = nu2 - v268
-            o0 = (-((v258 * v263) + (v266 * v269)))
-            o1 = (-((v258 * v269) + (v266 * v263)))
-            o2 = ((((gamma * v262) * phi_dot) * v269) - (((gamma * v268) * phi_dot) * v263))
+            v272 = (v90 * v269) + (a2_hat * v227)
+            v274 = gamma * (v240 + v272)
+            v276 = a1_hat * v95
+            v277 = a2_hat * v90
+            v278 = v276 + v277
+            v279 = nu1 - v278
+            v282 = gamma * (v240 - v272)
+            v284 = v276 - v277
+            v285 = nu2 - v284
+            o0 = (-((v274 * v279) + (v282 * v285)))
+            o1 = (-((v274 * v285) + (v282 * v279)))
+            o2 = ((((gamma * v278) * phi_dot) * v285) - (((gamma * v284) * phi_dot) * v279))
             _out = _np.empty(3)
             _pi3(_out, 0, o0, o1, o2)
             return _out
@@ -4488,213 +4558,219 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v11 = _m.sin(phi)
     v14 = (v2 * v11) + (v7 * v11)
     v20 = (h1 * nu1) + (h2 * nu2)
-    v28 = phi - phi_r
-    v29 = _m.cos(v28)
-    v34 = x_r - x_
-    v38 = y_r - y
-    v40 = (v34 * v4) + (v38 * v11)
-    v46 = 1.0 + (K5 * sigma)
-    v47 = (K1 * v40) / v46
-    v50 = h7 * sigma
-    v55 = K4 * sigma
-    v58 = (v38 * v4) - (v34 * v11)
-    v59 = v55 * v58
-    v60 = _m.atan(v59)
-    v61 = 2.0 * v60
-    v62 = (phi_r - phi) + v61
-    v63 = _m.sin(v62)
-    v67 = K2 * v_r
-    v68 = v67 * v58
-    v69 = _m.sin(v61)
-    v74 = ((0.5 * phi_r) - (0.5 * phi)) + v60
-    v75 = _m.sin(v74)
-    v77 = _m.cos(v74)
-    v78 = (v69 * v75) / v77
-    v79 = _m.cos(v61)
-    v80 = v78 + v79
-    v84 = w_r * w_r
-    v86 = h5 + v84
-    v87 = v84 / v86
-    v88 = v87 - sigma
-    v89 = h6 * v88
-    v92 = sigma * sigma
-    v93 = h3 * v92
-    v94 = v58 * v58
-    v96 = 1.0 + (v93 * v94)
-    v97 = (v89 * v58) / v96
-    v100 = h4 * sigma
-    v101 = v100 * v_r
-    v102 = _m.sin(v28)
-    v104 = (v101 * v102) / v96
-    v105 = (((w_r + (K3 * v63)) + (v68 * v80)) + v97) + v104
-    v106 = v50 * v105
-    v108 = (v106 * v63) / v96
-    v109 = ((v_r * v29) + v47) + v108
-    v110 = a1_hat * v109
-    v112 = a2_hat * v105
-    v113 = v110 + v112
-    v114 = nu1 - v113
-    v118 = (gamma1 * v40) * v109
-    v122 = v20 - w_r
-    v127 = v_r * (_m.cos(phi_r))
-    v128 = v127 - v9
-    v130 = v11 * v20
-    v134 = v_r * (_m.sin(phi_r))
-    v135 = v134 - v14
-    v137 = v4 * v20
-    v145 = k_sigma * v88
-    v163 = ((v4 * v135) - (v38 * v130)) - ((v11 * v128) + (v34 * v137))
-    v168 = ((v58 * (K4 * v145)) + (v55 * v163)) / (1.0 + (v59 * v59))
-    v169 = 2.0 * v168
-    v171 = (_m.cos(v62)) * ((w_r - v20) + v169)
-    v184 = ((0.5 * w_r) - (0.5 * v20)) + v168
-    v196 = (
-        (v80 * ((v58 * (K2 * v_r_dot)) + (v67 * v163))) + (v68 * (((((v75 * (v79 * v169)) + (v69 *
-        (v77 * v184))) / v77) + ((v78 / v77) * (v75 * v184))) - (v69 * v169)))
+    v28 = _m.cos(phi_r)
+    v30 = _m.sin(phi_r)
+    v32 = (v4 * v28) + (v11 * v30)
+    v37 = x_r - x_
+    v41 = y_r - y
+    v43 = (v37 * v4) + (v41 * v11)
+    v49 = 1.0 + (K5 * sigma)
+    v50 = (K1 * v43) / v49
+    v53 = h7 * sigma
+    v58 = K4 * sigma
+    v61 = (v41 * v4) - (v37 * v11)
+    v62 = v58 * v61
+    v63 = _m.atan(v62)
+    v64 = 2.0 * v63
+    v65 = (phi_r - phi) + v64
+    v66 = _m.sin(v65)
+    v70 = K2 * v_r
+    v71 = v70 * v61
+    v72 = _m.sin(v64)
+    v77 = ((0.5 * phi_r) - (0.5 * phi)) + v63
+    v78 = _m.sin(v77)
+    v80 = _m.cos(v77)
+    v81 = (v72 * v78) / v80
+    v82 = _m.cos(v64)
+    v83 = v81 + v82
+    v87 = w_r * w_r
+    v89 = h5 + v87
+    v90 = v87 / v89
+    v91 = v90 - sigma
+    v92 = h6 * v91
+    v95 = sigma * sigma
+    v96 = h3 * v95
+    v97 = v61 * v61
+    v99 = 1.0 + (v96 * v97)
+    v100 = (v92 * v61) / v99
+    v103 = h4 * sigma
+    v104 = v103 * v_r
+    v107 = (v28 * v11) - (v4 * v30)
+    v109 = (v104 * v107) / v99
+    v110 = (((w_r + (K3 * v66)) + (v71 * v83)) + v100) + v109
+    v111 = v53 * v110
+    v113 = (v111 * v66) / v99
+    v114 = ((v_r * v32) + v50) + v113
+    v115 = a1_hat * v114
+    v117 = a2_hat * v110
+    v118 = v115 + v117
+    v119 = nu1 - v118
+    v123 = (gamma1 * v43) * v114
+    v127 = v4 * v20
+    v129 = v28 * w_r
+    v132 = v11 * v20
+    v134 = v30 * w_r
+    v140 = v_r * v28
+    v141 = v140 - v9
+    v145 = v_r * v30
+    v146 = v145 - v14
+    v155 = k_sigma * v91
+    v159 = (
+        ((v32 * v_r_dot) + (v_r * (((v30 * v127) + (v11 * v129)) - ((v28 * v132) + (v4 * v134))))) +
+        (((K1 * (((v4 * v141) - (v37 * v132)) + ((v11 * v146) + (v41 * v127)))) / v49) - ((v50 /
+        v49) * (K5 * v155)))
     )
-    v199 = (2.0 * w_r) * w_r_dot
-    v218 = (v94 * (h3 * ((2.0 * sigma) * v145))) + (v93 * ((2.0 * v58) * v163))
-    v234 = (
-        (((w_r_dot + (K3 * v171)) + v196) + ((((v58 * (h6 * (((v199 / v86) - ((v87 / v86) * v199)) -
-        v145))) + (v89 * v163)) / v96) - ((v97 / v96) * v218))) + ((((v102 * ((v_r * (h4 * v145)) +
-        (v100 * v_r_dot))) + (v101 * (v29 * v122))) / v96) - ((v104 / v96) * v218))
+    v173 = ((v4 * v146) - (v41 * v132)) - ((v11 * v141) + (v37 * v127))
+    v178 = ((v61 * (K4 * v155)) + (v58 * v173)) / (1.0 + (v62 * v62))
+    v179 = 2.0 * v178
+    v181 = (_m.cos(v65)) * ((w_r - v20) + v179)
+    v194 = ((0.5 * w_r) - (0.5 * v20)) + v178
+    v206 = (
+        (v83 * ((v61 * (K2 * v_r_dot)) + (v70 * v173))) + (v71 * (((((v78 * (v82 * v179)) + (v72 *
+        (v80 * v194))) / v80) + ((v81 / v80) * (v78 * v194))) - (v72 * v179)))
     )
-    v244 = (
-        (((v29 * v_r_dot) - (v_r * (v102 * v122))) + (((K1 * (((v4 * v128) - (v34 * v130)) + ((v11 *
-        v135) + (v38 * v137)))) / v46) - ((v47 / v46) * (K5 * v145)))) + ((((v63 * ((v105 * (h7 *
-        v145)) + (v50 * v234))) + (v106 * v171)) / v96) - ((v108 / v96) * v218))
+    v209 = (2.0 * w_r) * w_r_dot
+    v228 = (v97 * (h3 * ((2.0 * sigma) * v155))) + (v96 * ((2.0 * v61) * v173))
+    v250 = (
+        (((w_r_dot + (K3 * v181)) + v206) + ((((v61 * (h6 * (((v209 / v89) - ((v90 / v89) * v209)) -
+        v155))) + (v92 * v173)) / v99) - ((v100 / v99) * v228))) + ((((v107 * ((v_r * (h4 * v155)) +
+        (v103 * v_r_dot))) + (v104 * (((v28 * v127) - (v11 * v134)) - ((v4 * v129) - (v30 *
+        v132))))) / v99) - ((v109 / v99) * v228))
     )
-    v246 = (v109 * v118) + (a1_hat * v244)
-    v249 = h8 * sigma
-    v252 = 1.0 + ((v249 * v40) / v96)
-    v262_ = (1.0 + (h10 * a2_hat))
-    v273 = (
-        (((h9 * v252) * v105) * v63) + (((v262_ * v262_) * (1.0 + (((h11 * (v252 * v252)) * (v105 *
-        v105)) * (v63 * v63)))) if (not (delta < a2_hat)) else 0.0)
+    v262 = (
+        (v114 * v123) + (a1_hat * (v159 + ((((v66 * ((v110 * (h7 * v155)) + (v53 * v250))) + (v111 *
+        v181)) / v99) - ((v113 / v99) * v228))))
     )
-    v276 = (v105 * v273) + (a2_hat * v234)
-    v277 = v246 + v276
-    v281 = v246 - v276
-    v285 = v110 - v112
-    v291 = x_ * x_
-    v294 = x_r * x_r
-    v299 = h18 * v92
-    v301 = v4 * v4
-    v310 = h19 * x_
-    v315 = y * y
-    v319 = (
-        ((((((v93 * v291) * v63) + ((v93 * v294) * v63)) + (((v299 * v291) * v301) * v63)) + (((v299
-        * v294) * v301) * v63)) + (((v310 * x_r) * v92) * v63)) + (((v93 * v315) * v301) * v63)
+    v265 = h8 * sigma
+    v268 = 1.0 + ((v265 * v43) / v99)
+    v278_ = (1.0 + (h10 * a2_hat))
+    v289 = (
+        (((h9 * v268) * v110) * v66) + (((v278_ * v278_) * (1.0 + (((h11 * (v268 * v268)) * (v110 *
+        v110)) * (v66 * v66)))) if (not (delta < a2_hat)) else 0.0)
     )
-    v320 = y_r * y_r
-    v340 = (
-        ((((v319 + (((v93 * v320) * v301) * v63)) + (((v100 * x_) * v4) * v63)) + (((v100 * y) *
-        v11) * v63)) + (((v249 * x_r) * v4) * v63)) + (((v249 * y_r) * v11) * v63)
+    v292 = (v110 * v289) + (a2_hat * v250)
+    v293 = v262 + v292
+    v297 = v262 - v292
+    v301 = v115 - v117
+    v307 = x_ * x_
+    v310 = x_r * x_r
+    v315 = h18 * v95
+    v317 = v4 * v4
+    v326 = h19 * x_
+    v331 = y * y
+    v335 = (
+        ((((((v96 * v307) * v66) + ((v96 * v310) * v66)) + (((v315 * v307) * v317) * v66)) + (((v315
+        * v310) * v317) * v66)) + (((v326 * x_r) * v95) * v66)) + (((v96 * v331) * v317) * v66)
     )
-    v348 = h20 * x_
-    v366 = (
-        (((v340 + (((((h19 * y) * y_r) * v92) * v301) * v63)) + ((((v348 * x_r) * v92) * v301) *
-        v63)) + (((((v310 * y) * v92) * v4) * v11) * v63)) + ((((((h19 * x_r) * y_r) * v92) * v4) *
-        v11) * v63)
+    v336 = y_r * y_r
+    v356 = (
+        ((((v335 + (((v96 * v336) * v317) * v66)) + (((v103 * x_) * v4) * v66)) + (((v103 * y) *
+        v11) * v66)) + (((v265 * x_r) * v4) * v66)) + (((v265 * y_r) * v11) * v66)
     )
-    v380 = (
-        ((v366 + (((((v348 * y_r) * v92) * v4) * v11) * v63)) + ((((((h20 * x_r) * y) * v92) * v4) *
-        v11) * v63)) + v63
+    v364 = h20 * x_
+    v382 = (
+        (((v356 + (((((h19 * y) * y_r) * v95) * v317) * v66)) + ((((v364 * x_r) * v95) * v317) *
+        v66)) + (((((v326 * y) * v95) * v4) * v11) * v66)) + ((((((h19 * x_r) * y_r) * v95) * v4) *
+        v11) * v66)
     )
-    v384 = h13 * v92
-    v396 = h14 * v92
-    v404 = h15 * x_
-    v405 = v404 * x_r
-    v407 = (
-        ((((((h17 + (v384 * v291)) + (v384 * v294)) + ((v384 * v315) * v301)) + ((v384 * v320) *
-        v301)) + ((v396 * v291) * v301)) + ((v396 * v294) * v301)) + (v405 * v92)
+    v396 = (
+        ((v382 + (((((v364 * y_r) * v95) * v4) * v11) * v66)) + ((((((h20 * x_r) * y) * v95) * v4) *
+        v11) * v66)) + v66
     )
-    v408 = h15 * y
-    v414 = h16 * x_
-    v415 = v414 * x_r
-    v419 = v404 * y
-    v434 = (
-        ((((v407 + (((v408 * y_r) * v92) * v301)) + ((v415 * v92) * v301)) + (((v419 * v92) * v4) *
-        v11)) + (((((h15 * x_r) * y_r) * v92) * v4) * v11)) + ((((v414 * y_r) * v92) * v4) * v11)
+    v400 = h13 * v95
+    v412 = h14 * v95
+    v420 = h15 * x_
+    v421 = v420 * x_r
+    v423 = (
+        ((((((h17 + (v400 * v307)) + (v400 * v310)) + ((v400 * v331) * v317)) + ((v400 * v336) *
+        v317)) + ((v412 * v307) * v317)) + ((v412 * v310) * v317)) + (v421 * v95)
     )
-    v435 = h16 * x_r
-    v436 = v435 * y
-    v440 = v434 + (((v436 * v92) * v4) * v11)
-    v447 = x_ * v291
-    v450 = x_r * v294
-    v468 = (
-        (((((((K2 * x_r) + (h17 * x_)) + (v384 * v447)) + (v396 * v450)) + ((v384 * v450) * v301)) +
-        ((v396 * v447) * v301)) + (((h21 * x_) * v92) * v294)) + (((h22 * x_r) * v92) * v291)
+    v424 = h15 * y
+    v430 = h16 * x_
+    v431 = v430 * x_r
+    v435 = v420 * y
+    v450 = (
+        ((((v423 + (((v424 * y_r) * v95) * v317)) + ((v431 * v95) * v317)) + (((v435 * v95) * v4) *
+        v11)) + (((((h15 * x_r) * y_r) * v95) * v4) * v11)) + ((((v430 * y_r) * v95) * v4) * v11)
     )
-    v473 = (h13 * x_) * v92
-    v481 = (h14 * x_r) * v92
-    v492 = (
-        (((((v468 + ((v100 * v11) * v63)) + ((v473 * v315) * v301)) + ((v473 * v320) * v301)) +
-        ((v481 * v315) * v301)) + ((v481 * v320) * v301)) + ((((h21 * x_r) * v92) * v291) * v301)
+    v451 = h16 * x_r
+    v452 = v451 * y
+    v456 = v450 + (((v452 * v95) * v4) * v11)
+    v463 = x_ * v307
+    v466 = x_r * v310
+    v484 = (
+        (((((((K2 * x_r) + (h17 * x_)) + (v400 * v463)) + (v412 * v466)) + ((v400 * v466) * v317)) +
+        ((v412 * v463) * v317)) + (((h21 * x_) * v95) * v310)) + (((h22 * x_r) * v95) * v307)
     )
-    v502 = v408 * v92
-    v514 = (
-        ((((v492 + ((((h22 * x_) * v92) * v294) * v301)) + (((v419 * y_r) * v92) * v301)) + (((v502
-        * v291) * v4) * v11)) + (((v502 * v294) * v4) * v11)) + (((v436 * y_r) * v92) * v301)
+    v489 = (h13 * x_) * v95
+    v497 = (h14 * x_r) * v95
+    v508 = (
+        (((((v484 + ((v103 * v11) * v66)) + ((v489 * v331) * v317)) + ((v489 * v336) * v317)) +
+        ((v497 * v331) * v317)) + ((v497 * v336) * v317)) + ((((h21 * x_r) * v95) * v307) * v317)
     )
-    v516 = (h16 * y_r) * v92
-    v526 = h23 * x_
-    v540 = (
-        (((v514 + (((v516 * v291) * v4) * v11)) + (((v516 * v294) * v4) * v11)) + (((((v526 * x_r) *
-        y) * v92) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v92) * v4) * v11)
+    v518 = v424 * v95
+    v530 = (
+        ((((v508 + ((((h22 * x_) * v95) * v310) * v317)) + (((v435 * y_r) * v95) * v317)) + (((v518
+        * v307) * v4) * v11)) + (((v518 * v310) * v4) * v11)) + (((v452 * y_r) * v95) * v317)
     )
-    v549 = (h13 * y) * v92
-    v559 = (h14 * y_r) * v92
-    v567 = (
-        (((((((K2 * y_r) + (h17 * y)) + (v549 * v291)) + (v549 * v294)) + ((v384 * (y * v315)) *
-        v301)) + (v559 * v291)) + (v559 * v294)) + ((v396 * (y_r * v320)) * v301)
+    v532 = (h16 * y_r) * v95
+    v542 = h23 * x_
+    v556 = (
+        (((v530 + (((v532 * v307) * v4) * v11)) + (((v532 * v310) * v4) * v11)) + (((((v542 * x_r) *
+        y) * v95) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v95) * v4) * v11)
     )
-    v572 = (h13 * y_r) * v92
-    v580 = (h14 * y) * v92
-    v592 = (
-        ((((((v567 + ((v249 * v4) * v63)) + ((v572 * v291) * v301)) + ((v572 * v294) * v301)) +
-        ((v580 * v291) * v301)) + ((v580 * v294) * v301)) + ((v405 * y) * v92)) + ((v415 * y_r) *
-        v92)
+    v565 = (h13 * y) * v95
+    v575 = (h14 * y_r) * v95
+    v583 = (
+        (((((((K2 * y_r) + (h17 * y)) + (v565 * v307)) + (v565 * v310)) + ((v400 * (y * v331)) *
+        v317)) + (v575 * v307)) + (v575 * v310)) + ((v412 * (y_r * v336)) * v317)
     )
-    v607 = v404 * v92
-    v615 = (
-        ((((v592 + ((((h21 * y) * v92) * v320) * v301)) + ((((h22 * y_r) * v92) * v315) * v301)) +
-        (((v405 * y_r) * v92) * v301)) + (((v607 * v315) * v4) * v11)) + (((v607 * v320) * v4) *
+    v588 = (h13 * y_r) * v95
+    v596 = (h14 * y) * v95
+    v608 = (
+        ((((((v583 + ((v265 * v4) * v66)) + ((v588 * v307) * v317)) + ((v588 * v310) * v317)) +
+        ((v596 * v307) * v317)) + ((v596 * v310) * v317)) + ((v421 * y) * v95)) + ((v431 * y_r) *
+        v95)
+    )
+    v623 = v420 * v95
+    v631 = (
+        ((((v608 + ((((h21 * y) * v95) * v336) * v317)) + ((((h22 * y_r) * v95) * v331) * v317)) +
+        (((v421 * y_r) * v95) * v317)) + (((v623 * v331) * v4) * v11)) + (((v623 * v336) * v4) *
         v11)
     )
-    v620 = v435 * v92
-    v641 = (
-        ((((v615 + (((v415 * y) * v92) * v301)) + (((v620 * v315) * v4) * v11)) + (((v620 * v320) *
-        v4) * v11)) + (((((v526 * y) * y_r) * v92) * v4) * v11)) + ((((((h24 * x_r) * y) * y_r) *
-        v92) * v4) * v11)
+    v636 = v451 * v95
+    v657 = (
+        ((((v631 + (((v431 * y) * v95) * v317)) + (((v636 * v331) * v4) * v11)) + (((v636 * v336) *
+        v4) * v11)) + (((((v542 * y) * y_r) * v95) * v4) * v11)) + ((((((h24 * x_r) * y) * y_r) *
+        v95) * v4) * v11)
     )
-    v645 = (
-        ((((((h12 * v114) + (v277 * p1_hat)) + (v281 * p2_hat)) + ((v285 * p3_hat) * v20)) -
-        ((theta12_hat * v380) / v440)) - (((theta11_hat * v540) * v4) / v440)) - (((theta11_hat *
-        v641) * v11) / v440)
+    v661 = (
+        ((((((h12 * v119) + (v293 * p1_hat)) + (v297 * p2_hat)) + ((v301 * p3_hat) * v20)) -
+        ((theta12_hat * v396) / v456)) - (((theta11_hat * v556) * v4) / v456)) - (((theta11_hat *
+        v657) * v11) / v456)
     )
-    v651 = (v645 + ((h25 * nu2) * v20)) * h30
-    v653 = nu2 - v285
-    v674 = (
-        ((((((h12 * v653) + (v277 * p2_hat)) + (v281 * p1_hat)) + ((theta22_hat * v380) / v440)) -
-        ((v113 * p3_hat) * v20)) - (((theta21_hat * v540) * v4) / v440)) - (((theta21_hat * v641) *
-        v11) / v440)
+    v667 = (v661 + ((h25 * nu2) * v20)) * h30
+    v669 = nu2 - v301
+    v690 = (
+        ((((((h12 * v669) + (v293 * p2_hat)) + (v297 * p1_hat)) + ((theta22_hat * v396) / v456)) -
+        ((v118 * p3_hat) * v20)) - (((theta21_hat * v556) * v4) / v456)) - (((theta21_hat * v657) *
+        v11) / v456)
     )
-    v683 = (((v674 + ((h26 * nu1) * v20)) - (h29 * v651)) * h31) * h31
-    o5 = ((v651 - (h29 * v683)) * h30)
-    v696 = lambda_ * v114
-    v701 = ((v540 * v4) / v440) + ((v641 * v11) / v440)
-    o13 = (v696 * v701)
-    o14 = ((v696 * v380) / v440)
-    o15 = ((lambda_ * v653) * v701)
-    o16 = (((h27 * v653) * v380) / v440)
-    v716 = h28 * v277
-    v718 = h28 * v281
-    o17 = ((v716 * v114) + (v718 * v653))
-    o18 = ((v716 * v653) + (v718 * v114))
-    o19 = ((((h28 * v285) * v20) * v114) + (((gamma * v113) * v20) * v653))
+    v699 = (((v690 + ((h26 * nu1) * v20)) - (h29 * v667)) * h31) * h31
+    o5 = ((v667 - (h29 * v699)) * h30)
+    v712 = lambda_ * v119
+    v717 = ((v556 * v4) / v456) + ((v657 * v11) / v456)
+    o13 = (v712 * v717)
+    o14 = ((v712 * v396) / v456)
+    o15 = ((lambda_ * v669) * v717)
+    o16 = (((h27 * v669) * v396) / v456)
+    v732 = h28 * v293
+    v734 = h28 * v297
+    o17 = ((v732 * v119) + (v734 * v669))
+    o18 = ((v732 * v669) + (v734 * v119))
+    o19 = ((((h28 * v301) * v20) * v119) + (((gamma * v118) * v20) * v669))
     return [
-        v9, v14, v20, nu1, nu2, o5, v683, v127, v134, w_r, v145, v118, v273, o13, o14, o15, o16,
+        v9, v14, v20, nu1, nu2, o5, v699, v140, v145, w_r, v155, v123, v289, o13, o14, o15, o16,
         o17, o18, o19
     ]
 
@@ -4846,213 +4922,219 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v11 = _np.sin(phi)
     v14 = (v2 * v11) + (v7 * v11)
     v20 = (h1 * nu1) + (h2 * nu2)
-    v28 = phi - phi_r
-    v29 = _np.cos(v28)
-    v34 = x_r - x_
-    v38 = y_r - y
-    v40 = (v34 * v4) + (v38 * v11)
-    v46 = 1.0 + (K5 * sigma)
-    v47 = (K1 * v40) / v46
-    v50 = h7 * sigma
-    v55 = K4 * sigma
-    v58 = (v38 * v4) - (v34 * v11)
-    v59 = v55 * v58
-    v60 = _np.arctan(v59)
-    v61 = 2.0 * v60
-    v62 = (phi_r - phi) + v61
-    v63 = _np.sin(v62)
-    v67 = K2 * v_r
-    v68 = v67 * v58
-    v69 = _np.sin(v61)
-    v74 = ((0.5 * phi_r) - (0.5 * phi)) + v60
-    v75 = _np.sin(v74)
-    v77 = _np.cos(v74)
-    v78 = (v69 * v75) / v77
-    v79 = _np.cos(v61)
-    v80 = v78 + v79
-    v84 = w_r * w_r
-    v86 = h5 + v84
-    v87 = v84 / v86
-    v88 = v87 - sigma
-    v89 = h6 * v88
-    v92 = sigma * sigma
-    v93 = h3 * v92
-    v94 = v58 * v58
-    v96 = 1.0 + (v93 * v94)
-    v97 = (v89 * v58) / v96
-    v100 = h4 * sigma
-    v101 = v100 * v_r
-    v102 = _np.sin(v28)
-    v104 = (v101 * v102) / v96
-    v105 = (((w_r + (K3 * v63)) + (v68 * v80)) + v97) + v104
-    v106 = v50 * v105
-    v108 = (v106 * v63) / v96
-    v109 = ((v_r * v29) + v47) + v108
-    v110 = a1_hat * v109
-    v112 = a2_hat * v105
-    v113 = v110 + v112
-    v114 = nu1 - v113
-    v118 = (gamma1 * v40) * v109
-    v122 = v20 - w_r
-    v127 = v_r * (_np.cos(phi_r))
-    v128 = v127 - v9
-    v130 = v11 * v20
-    v134 = v_r * (_np.sin(phi_r))
-    v135 = v134 - v14
-    v137 = v4 * v20
-    v145 = k_sigma * v88
-    v163 = ((v4 * v135) - (v38 * v130)) - ((v11 * v128) + (v34 * v137))
-    v168 = ((v58 * (K4 * v145)) + (v55 * v163)) / (1.0 + (v59 * v59))
-    v169 = 2.0 * v168
-    v171 = (_np.cos(v62)) * ((w_r - v20) + v169)
-    v184 = ((0.5 * w_r) - (0.5 * v20)) + v168
-    v196 = (
-        (v80 * ((v58 * (K2 * v_r_dot)) + (v67 * v163))) + (v68 * (((((v75 * (v79 * v169)) + (v69 *
-        (v77 * v184))) / v77) + ((v78 / v77) * (v75 * v184))) - (v69 * v169)))
+    v28 = _np.cos(phi_r)
+    v30 = _np.sin(phi_r)
+    v32 = (v4 * v28) + (v11 * v30)
+    v37 = x_r - x_
+    v41 = y_r - y
+    v43 = (v37 * v4) + (v41 * v11)
+    v49 = 1.0 + (K5 * sigma)
+    v50 = (K1 * v43) / v49
+    v53 = h7 * sigma
+    v58 = K4 * sigma
+    v61 = (v41 * v4) - (v37 * v11)
+    v62 = v58 * v61
+    v63 = _np.arctan(v62)
+    v64 = 2.0 * v63
+    v65 = (phi_r - phi) + v64
+    v66 = _np.sin(v65)
+    v70 = K2 * v_r
+    v71 = v70 * v61
+    v72 = _np.sin(v64)
+    v77 = ((0.5 * phi_r) - (0.5 * phi)) + v63
+    v78 = _np.sin(v77)
+    v80 = _np.cos(v77)
+    v81 = (v72 * v78) / v80
+    v82 = _np.cos(v64)
+    v83 = v81 + v82
+    v87 = w_r * w_r
+    v89 = h5 + v87
+    v90 = v87 / v89
+    v91 = v90 - sigma
+    v92 = h6 * v91
+    v95 = sigma * sigma
+    v96 = h3 * v95
+    v97 = v61 * v61
+    v99 = 1.0 + (v96 * v97)
+    v100 = (v92 * v61) / v99
+    v103 = h4 * sigma
+    v104 = v103 * v_r
+    v107 = (v28 * v11) - (v4 * v30)
+    v109 = (v104 * v107) / v99
+    v110 = (((w_r + (K3 * v66)) + (v71 * v83)) + v100) + v109
+    v111 = v53 * v110
+    v113 = (v111 * v66) / v99
+    v114 = ((v_r * v32) + v50) + v113
+    v115 = a1_hat * v114
+    v117 = a2_hat * v110
+    v118 = v115 + v117
+    v119 = nu1 - v118
+    v123 = (gamma1 * v43) * v114
+    v127 = v4 * v20
+    v129 = v28 * w_r
+    v132 = v11 * v20
+    v134 = v30 * w_r
+    v140 = v_r * v28
+    v141 = v140 - v9
+    v145 = v_r * v30
+    v146 = v145 - v14
+    v155 = k_sigma * v91
+    v159 = (
+        ((v32 * v_r_dot) + (v_r * (((v30 * v127) + (v11 * v129)) - ((v28 * v132) + (v4 * v134))))) +
+        (((K1 * (((v4 * v141) - (v37 * v132)) + ((v11 * v146) + (v41 * v127)))) / v49) - ((v50 /
+        v49) * (K5 * v155)))
     )
-    v199 = (2.0 * w_r) * w_r_dot
-    v218 = (v94 * (h3 * ((2.0 * sigma) * v145))) + (v93 * ((2.0 * v58) * v163))
-    v234 = (
-        (((w_r_dot + (K3 * v171)) + v196) + ((((v58 * (h6 * (((v199 / v86) - ((v87 / v86) * v199)) -
-        v145))) + (v89 * v163)) / v96) - ((v97 / v96) * v218))) + ((((v102 * ((v_r * (h4 * v145)) +
-        (v100 * v_r_dot))) + (v101 * (v29 * v122))) / v96) - ((v104 / v96) * v218))
+    v173 = ((v4 * v146) - (v41 * v132)) - ((v11 * v141) + (v37 * v127))
+    v178 = ((v61 * (K4 * v155)) + (v58 * v173)) / (1.0 + (v62 * v62))
+    v179 = 2.0 * v178
+    v181 = (_np.cos(v65)) * ((w_r - v20) + v179)
+    v194 = ((0.5 * w_r) - (0.5 * v20)) + v178
+    v206 = (
+        (v83 * ((v61 * (K2 * v_r_dot)) + (v70 * v173))) + (v71 * (((((v78 * (v82 * v179)) + (v72 *
+        (v80 * v194))) / v80) + ((v81 / v80) * (v78 * v194))) - (v72 * v179)))
     )
-    v244 = (
-        (((v29 * v_r_dot) - (v_r * (v102 * v122))) + (((K1 * (((v4 * v128) - (v34 * v130)) + ((v11 *
-        v135) + (v38 * v137)))) / v46) - ((v47 / v46) * (K5 * v145)))) + ((((v63 * ((v105 * (h7 *
-        v145)) + (v50 * v234))) + (v106 * v171)) / v96) - ((v108 / v96) * v218))
+    v209 = (2.0 * w_r) * w_r_dot
+    v228 = (v97 * (h3 * ((2.0 * sigma) * v155))) + (v96 * ((2.0 * v61) * v173))
+    v250 = (
+        (((w_r_dot + (K3 * v181)) + v206) + ((((v61 * (h6 * (((v209 / v89) - ((v90 / v89) * v209)) -
+        v155))) + (v92 * v173)) / v99) - ((v100 / v99) * v228))) + ((((v107 * ((v_r * (h4 * v155)) +
+        (v103 * v_r_dot))) + (v104 * (((v28 * v127) - (v11 * v134)) - ((v4 * v129) - (v30 *
+        v132))))) / v99) - ((v109 / v99) * v228))
     )
-    v246 = (v109 * v118) + (a1_hat * v244)
-    v249 = h8 * sigma
-    v252 = 1.0 + ((v249 * v40) / v96)
-    v262_ = (1.0 + (h10 * a2_hat))
-    v273 = (
-        (((h9 * v252) * v105) * v63) + (_np.where((~(_np.less(delta, a2_hat))), ((v262_ * v262_) *
-        (1.0 + (((h11 * (v252 * v252)) * (v105 * v105)) * (v63 * v63)))), 0.0))
+    v262 = (
+        (v114 * v123) + (a1_hat * (v159 + ((((v66 * ((v110 * (h7 * v155)) + (v53 * v250))) + (v111 *
+        v181)) / v99) - ((v113 / v99) * v228))))
     )
-    v276 = (v105 * v273) + (a2_hat * v234)
-    v277 = v246 + v276
-    v281 = v246 - v276
-    v285 = v110 - v112
-    v291 = x_ * x_
-    v294 = x_r * x_r
-    v299 = h18 * v92
-    v301 = v4 * v4
-    v310 = h19 * x_
-    v315 = y * y
-    v319 = (
-        ((((((v93 * v291) * v63) + ((v93 * v294) * v63)) + (((v299 * v291) * v301) * v63)) + (((v299
-        * v294) * v301) * v63)) + (((v310 * x_r) * v92) * v63)) + (((v93 * v315) * v301) * v63)
+    v265 = h8 * sigma
+    v268 = 1.0 + ((v265 * v43) / v99)
+    v278_ = (1.0 + (h10 * a2_hat))
+    v289 = (
+        (((h9 * v268) * v110) * v66) + (_np.where((~(_np.less(delta, a2_hat))), ((v278_ * v278_) *
+        (1.0 + (((h11 * (v268 * v268)) * (v110 * v110)) * (v66 * v66)))), 0.0))
     )
-    v320 = y_r * y_r
-    v340 = (
-        ((((v319 + (((v93 * v320) * v301) * v63)) + (((v100 * x_) * v4) * v63)) + (((v100 * y) *
-        v11) * v63)) + (((v249 * x_r) * v4) * v63)) + (((v249 * y_r) * v11) * v63)
+    v292 = (v110 * v289) + (a2_hat * v250)
+    v293 = v262 + v292
+    v297 = v262 - v292
+    v301 = v115 - v117
+    v307 = x_ * x_
+    v310 = x_r * x_r
+    v315 = h18 * v95
+    v317 = v4 * v4
+    v326 = h19 * x_
+    v331 = y * y
+    v335 = (
+        ((((((v96 * v307) * v66) + ((v96 * v310) * v66)) + (((v315 * v307) * v317) * v66)) + (((v315
+        * v310) * v317) * v66)) + (((v326 * x_r) * v95) * v66)) + (((v96 * v331) * v317) * v66)
     )
-    v348 = h20 * x_
-    v366 = (
-        (((v340 + (((((h19 * y) * y_r) * v92) * v301) * v63)) + ((((v348 * x_r) * v92) * v301) *
-        v63)) + (((((v310 * y) * v92) * v4) * v11) * v63)) + ((((((h19 * x_r) * y_r) * v92) * v4) *
-        v11) * v63)
+    v336 = y_r * y_r
+    v356 = (
+        ((((v335 + (((v96 * v336) * v317) * v66)) + (((v103 * x_) * v4) * v66)) + (((v103 * y) *
+        v11) * v66)) + (((v265 * x_r) * v4) * v66)) + (((v265 * y_r) * v11) * v66)
     )
-    v380 = (
-        ((v366 + (((((v348 * y_r) * v92) * v4) * v11) * v63)) + ((((((h20 * x_r) * y) * v92) * v4) *
-        v11) * v63)) + v63
+    v364 = h20 * x_
+    v382 = (
+        (((v356 + (((((h19 * y) * y_r) * v95) * v317) * v66)) + ((((v364 * x_r) * v95) * v317) *
+        v66)) + (((((v326 * y) * v95) * v4) * v11) * v66)) + ((((((h19 * x_r) * y_r) * v95) * v4) *
+        v11) * v66)
     )
-    v384 = h13 * v92
-    v396 = h14 * v92
-    v404 = h15 * x_
-    v405 = v404 * x_r
-    v407 = (
-        ((((((h17 + (v384 * v291)) + (v384 * v294)) + ((v384 * v315) * v301)) + ((v384 * v320) *
-        v301)) + ((v396 * v291) * v301)) + ((v396 * v294) * v301)) + (v405 * v92)
+    v396 = (
+        ((v382 + (((((v364 * y_r) * v95) * v4) * v11) * v66)) + ((((((h20 * x_r) * y) * v95) * v4) *
+        v11) * v66)) + v66
     )
-    v408 = h15 * y
-    v414 = h16 * x_
-    v415 = v414 * x_r
-    v419 = v404 * y
-    v434 = (
-        ((((v407 + (((v408 * y_r) * v92) * v301)) + ((v415 * v92) * v301)) + (((v419 * v92) * v4) *
-        v11)) + (((((h15 * x_r) * y_r) * v92) * v4) * v11)) + ((((v414 * y_r) * v92) * v4) * v11)
+    v400 = h13 * v95
+    v412 = h14 * v95
+    v420 = h15 * x_
+    v421 = v420 * x_r
+    v423 = (
+        ((((((h17 + (v400 * v307)) + (v400 * v310)) + ((v400 * v331) * v317)) + ((v400 * v336) *
+        v317)) + ((v412 * v307) * v317)) + ((v412 * v310) * v317)) + (v421 * v95)
     )
-    v435 = h16 * x_r
-    v436 = v435 * y
-    v440 = v434 + (((v436 * v92) * v4) * v11)
-    v447 = x_ * v291
-    v450 = x_r * v294
-    v468 = (
-        (((((((K2 * x_r) + (h17 * x_)) + (v384 * v447)) + (v396 * v450)) + ((v384 * v450) * v301)) +
-        ((v396 * v447) * v301)) + (((h21 * x_) * v92) * v294)) + (((h22 * x_r) * v92) * v291)
+    v424 = h15 * y
+    v430 = h16 * x_
+    v431 = v430 * x_r
+    v435 = v420 * y
+    v450 = (
+        ((((v423 + (((v424 * y_r) * v95) * v317)) + ((v431 * v95) * v317)) + (((v435 * v95) * v4) *
+        v11)) + (((((h15 * x_r) * y_r) * v95) * v4) * v11)) + ((((v430 * y_r) * v95) * v4) * v11)
     )
-    v473 = (h13 * x_) * v92
-    v481 = (h14 * x_r) * v92
-    v492 = (
-        (((((v468 + ((v100 * v11) * v63)) + ((v473 * v315) * v301)) + ((v473 * v320) * v301)) +
-        ((v481 * v315) * v301)) + ((v481 * v320) * v301)) + ((((h21 * x_r) * v92) * v291) * v301)
+    v451 = h16 * x_r
+    v452 = v451 * y
+    v456 = v450 + (((v452 * v95) * v4) * v11)
+    v463 = x_ * v307
+    v466 = x_r * v310
+    v484 = (
+        (((((((K2 * x_r) + (h17 * x_)) + (v400 * v463)) + (v412 * v466)) + ((v400 * v466) * v317)) +
+        ((v412 * v463) * v317)) + (((h21 * x_) * v95) * v310)) + (((h22 * x_r) * v95) * v307)
     )
-    v502 = v408 * v92
-    v514 = (
-        ((((v492 + ((((h22 * x_) * v92) * v294) * v301)) + (((v419 * y_r) * v92) * v301)) + (((v502
-        * v291) * v4) * v11)) + (((v502 * v294) * v4) * v11)) + (((v436 * y_r) * v92) * v301)
+    v489 = (h13 * x_) * v95
+    v497 = (h14 * x_r) * v95
+    v508 = (
+        (((((v484 + ((v103 * v11) * v66)) + ((v489 * v331) * v317)) + ((v489 * v336) * v317)) +
+        ((v497 * v331) * v317)) + ((v497 * v336) * v317)) + ((((h21 * x_r) * v95) * v307) * v317)
     )
-    v516 = (h16 * y_r) * v92
-    v526 = h23 * x_
-    v540 = (
-        (((v514 + (((v516 * v291) * v4) * v11)) + (((v516 * v294) * v4) * v11)) + (((((v526 * x_r) *
-        y) * v92) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v92) * v4) * v11)
+    v518 = v424 * v95
+    v530 = (
+        ((((v508 + ((((h22 * x_) * v95) * v310) * v317)) + (((v435 * y_r) * v95) * v317)) + (((v518
+        * v307) * v4) * v11)) + (((v518 * v310) * v4) * v11)) + (((v452 * y_r) * v95) * v317)
     )
-    v549 = (h13 * y) * v92
-    v559 = (h14 * y_r) * v92
-    v567 = (
-        (((((((K2 * y_r) + (h17 * y)) + (v549 * v291)) + (v549 * v294)) + ((v384 * (y * v315)) *
-        v301)) + (v559 * v291)) + (v559 * v294)) + ((v396 * (y_r * v320)) * v301)
+    v532 = (h16 * y_r) * v95
+    v542 = h23 * x_
+    v556 = (
+        (((v530 + (((v532 * v307) * v4) * v11)) + (((v532 * v310) * v4) * v11)) + (((((v542 * x_r) *
+        y) * v95) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v95) * v4) * v11)
     )
-    v572 = (h13 * y_r) * v92
-    v580 = (h14 * y) * v92
-    v592 = (
-        ((((((v567 + ((v249 * v4) * v63)) + ((v572 * v291) * v301)) + ((v572 * v294) * v301)) +
-        ((v580 * v291) * v301)) + ((v580 * v294) * v301)) + ((v405 * y) * v92)) + ((v415 * y_r) *
-        v92)
+    v565 = (h13 * y) * v95
+    v575 = (h14 * y_r) * v95
+    v583 = (
+        (((((((K2 * y_r) + (h17 * y)) + (v565 * v307)) + (v565 * v310)) + ((v400 * (y * v331)) *
+        v317)) + (v575 * v307)) + (v575 * v310)) + ((v412 * (y_r * v336)) * v317)
     )
-    v607 = v404 * v92
-    v615 = (
-        ((((v592 + ((((h21 * y) * v92) * v320) * v301)) + ((((h22 * y_r) * v92) * v315) * v301)) +
-        (((v405 * y_r) * v92) * v301)) + (((v607 * v315) * v4) * v11)) + (((v607 * v320) * v4) *
+    v588 = (h13 * y_r) * v95
+    v596 = (h14 * y) * v95
+    v608 = (
+        ((((((v583 + ((v265 * v4) * v66)) + ((v588 * v307) * v317)) + ((v588 * v310) * v317)) +
+        ((v596 * v307) * v317)) + ((v596 * v310) * v317)) + ((v421 * y) * v95)) + ((v431 * y_r) *
+        v95)
+    )
+    v623 = v420 * v95
+    v631 = (
+        ((((v608 + ((((h21 * y) * v95) * v336) * v317)) + ((((h22 * y_r) * v95) * v331) * v317)) +
+        (((v421 * y_r) * v95) * v317)) + (((v623 * v331) * v4) * v11)) + (((v623 * v336) * v4) *
         v11)
     )
-    v620 = v435 * v92
-    v641 = (
-        ((((v615 + (((v415 * y) * v92) * v301)) + (((v620 * v315) * v4) * v11)) + (((v620 * v320) *
-        v4) * v11)) + (((((v526 * y) * y_r) * v92) * v4) * v11)) + ((((((h24 * x_r) * y) * y_r) *
-        v92) * v4) * v11)
+    v636 = v451 * v95
+    v657 = (
+        ((((v631 + (((v431 * y) * v95) * v317)) + (((v636 * v331) * v4) * v11)) + (((v636 * v336) *
+        v4) * v11)) + (((((v542 * y) * y_r) * v95) * v4) * v11)) + ((((((h24 * x_r) * y) * y_r) *
+        v95) * v4) * v11)
     )
-    v645 = (
-        ((((((h12 * v114) + (v277 * p1_hat)) + (v281 * p2_hat)) + ((v285 * p3_hat) * v20)) -
-        ((theta12_hat * v380) / v440)) - (((theta11_hat * v540) * v4) / v440)) - (((theta11_hat *
-        v641) * v11) / v440)
+    v661 = (
+        ((((((h12 * v119) + (v293 * p1_hat)) + (v297 * p2_hat)) + ((v301 * p3_hat) * v20)) -
+        ((theta12_hat * v396) / v456)) - (((theta11_hat * v556) * v4) / v456)) - (((theta11_hat *
+        v657) * v11) / v456)
     )
-    v651 = (v645 + ((h25 * nu2) * v20)) * h30
-    v653 = nu2 - v285
-    v674 = (
-        ((((((h12 * v653) + (v277 * p2_hat)) + (v281 * p1_hat)) + ((theta22_hat * v380) / v440)) -
-        ((v113 * p3_hat) * v20)) - (((theta21_hat * v540) * v4) / v440)) - (((theta21_hat * v641) *
-        v11) / v440)
+    v667 = (v661 + ((h25 * nu2) * v20)) * h30
+    v669 = nu2 - v301
+    v690 = (
+        ((((((h12 * v669) + (v293 * p2_hat)) + (v297 * p1_hat)) + ((theta22_hat * v396) / v456)) -
+        ((v118 * p3_hat) * v20)) - (((theta21_hat * v556) * v4) / v456)) - (((theta21_hat * v657) *
+        v11) / v456)
     )
-    v683 = (((v674 + ((h26 * nu1) * v20)) - (h29 * v651)) * h31) * h31
-    o5 = ((v651 - (h29 * v683)) * h30)
-    v696 = lambda_ * v114
-    v701 = ((v540 * v4) / v440) + ((v641 * v11) / v440)
-    o13 = (v696 * v701)
-    o14 = ((v696 * v380) / v440)
-    o15 = ((lambda_ * v653) * v701)
-    o16 = (((h27 * v653) * v380) / v440)
-    v716 = h28 * v277
-    v718 = h28 * v281
-    o17 = ((v716 * v114) + (v718 * v653))
-    o18 = ((v716 * v653) + (v718 * v114))
-    o19 = ((((h28 * v285) * v20) * v114) + (((gamma * v113) * v20) * v653))
+    v699 = (((v690 + ((h26 * nu1) * v20)) - (h29 * v667)) * h31) * h31
+    o5 = ((v667 - (h29 * v699)) * h30)
+    v712 = lambda_ * v119
+    v717 = ((v556 * v4) / v456) + ((v657 * v11) / v456)
+    o13 = (v712 * v717)
+    o14 = ((v712 * v396) / v456)
+    o15 = ((lambda_ * v669) * v717)
+    o16 = (((h27 * v669) * v396) / v456)
+    v732 = h28 * v293
+    v734 = h28 * v297
+    o17 = ((v732 * v119) + (v734 * v669))
+    o18 = ((v732 * v669) + (v734 * v119))
+    o19 = ((((h28 * v301) * v20) * v119) + (((gamma * v118) * v20) * v669))
     return (
-        _stack([v9, v14, v20, nu1, nu2, o5, v683, v127, v134, w_r, v145, v118, v273, o13, o14, o15,
+        _stack([v9, v14, v20, nu1, nu2, o5, v699, v140, v145, w_r, v155, v123, v289, o13, o14, o15,
         o16, o17, o18, o19], x.shape[0])
     )
 
@@ -5115,221 +5197,225 @@ def closed_loop_rhs(x, ref, params):
             v11 = _m.sin(phi)
             v14 = (v2 * v11) + (v7 * v11)
             v20 = (h1 * nu1) + (h2 * nu2)
-            v28 = phi - phi_r
-            v29 = _m.cos(v28)
-            v34 = x_r - x_
-            v38 = y_r - y
-            v40 = (v34 * v4) + (v38 * v11)
-            v46 = 1.0 + (K5 * sigma)
-            v47 = (K1 * v40) / v46
-            v50 = h7 * sigma
-            v55 = K4 * sigma
-            v58 = (v38 * v4) - (v34 * v11)
-            v59 = v55 * v58
-            v60 = _m.atan(v59)
-            v61 = 2.0 * v60
-            v62 = (phi_r - phi) + v61
-            v63 = _m.sin(v62)
-            v67 = K2 * v_r
-            v68 = v67 * v58
-            v69 = _m.sin(v61)
-            v74 = ((0.5 * phi_r) - (0.5 * phi)) + v60
-            v75 = _m.sin(v74)
-            v77 = _m.cos(v74)
-            v78 = (v69 * v75) / v77
-            v79 = _m.cos(v61)
-            v80 = v78 + v79
-            v84 = w_r * w_r
-            v86 = h5 + v84
-            v87 = v84 / v86
-            v88 = v87 - sigma
-            v89 = h6 * v88
-            v92 = sigma * sigma
-            v93 = h3 * v92
-            v94 = v58 * v58
-            v96 = 1.0 + (v93 * v94)
-            v97 = (v89 * v58) / v96
-            v100 = h4 * sigma
-            v101 = v100 * v_r
-            v102 = _m.sin(v28)
-            v104 = (v101 * v102) / v96
-            v105 = (((w_r + (K3 * v63)) + (v68 * v80)) + v97) + v104
-            v106 = v50 * v105
-            v108 = (v106 * v63) / v96
-            v109 = ((v_r * v29) + v47) + v108
-            v110 = a1_hat * v109
-            v112 = a2_hat * v105
-            v113 = v110 + v112
-            v114 = nu1 - v113
-            v118 = (gamma1 * v40) * v109
-            v122 = v20 - w_r
-            v127 = v_r * (_m.cos(phi_r))
-            v128 = v127 - v9
-            v130 = v11 * v20
-            v134 = v_r * (_m.sin(phi_r))
-            v135 = v134 - v14
-            v137 = v4 * v20
-            v145 = k_sigma * v88
-            v163 = ((v4 * v135) - (v38 * v130)) - ((v11 * v128) + (v34 * v137))
-            v168 = ((v58 * (K4 * v145)) + (v55 * v163)) / (1.0 + (v59 * v59))
-            v169 = 2.0 * v168
-            v171 = (_m.cos(v62)) * ((w_r - v20) + v169)
-            v184 = ((0.5 * w_r) - (0.5 * v20)) + v168
-            v196 = (
-                (v80 * ((v58 * (K2 * v_r_dot)) + (v67 * v163))) + (v68 * (((((v75 * (v79 * v169)) +
-                (v69 * (v77 * v184))) / v77) + ((v78 / v77) * (v75 * v184))) - (v69 * v169)))
+            v28 = _m.cos(phi_r)
+            v30 = _m.sin(phi_r)
+            v32 = (v4 * v28) + (v11 * v30)
+            v37 = x_r - x_
+            v41 = y_r - y
+            v43 = (v37 * v4) + (v41 * v11)
+            v49 = 1.0 + (K5 * sigma)
+            v50 = (K1 * v43) / v49
+            v53 = h7 * sigma
+            v58 = K4 * sigma
+            v61 = (v41 * v4) - (v37 * v11)
+            v62 = v58 * v61
+            v63 = _m.atan(v62)
+            v64 = 2.0 * v63
+            v65 = (phi_r - phi) + v64
+            v66 = _m.sin(v65)
+            v70 = K2 * v_r
+            v71 = v70 * v61
+            v72 = _m.sin(v64)
+            v77 = ((0.5 * phi_r) - (0.5 * phi)) + v63
+            v78 = _m.sin(v77)
+            v80 = _m.cos(v77)
+            v81 = (v72 * v78) / v80
+            v82 = _m.cos(v64)
+            v83 = v81 + v82
+            v87 = w_r * w_r
+            v89 = h5 + v87
+            v90 = v87 / v89
+            v91 = v90 - sigma
+            v92 = h6 * v91
+            v95 = sigma * sigma
+            v96 = h3 * v95
+            v97 = v61 * v61
+            v99 = 1.0 + (v96 * v97)
+            v100 = (v92 * v61) / v99
+            v103 = h4 * sigma
+            v104 = v103 * v_r
+            v107 = (v28 * v11) - (v4 * v30)
+            v109 = (v104 * v107) / v99
+            v110 = (((w_r + (K3 * v66)) + (v71 * v83)) + v100) + v109
+            v111 = v53 * v110
+            v113 = (v111 * v66) / v99
+            v114 = ((v_r * v32) + v50) + v113
+            v115 = a1_hat * v114
+            v117 = a2_hat * v110
+            v118 = v115 + v117
+            v119 = nu1 - v118
+            v123 = (gamma1 * v43) * v114
+            v127 = v4 * v20
+            v129 = v28 * w_r
+            v132 = v11 * v20
+            v134 = v30 * w_r
+            v140 = v_r * v28
+            v141 = v140 - v9
+            v145 = v_r * v30
+            v146 = v145 - v14
+            v155 = k_sigma * v91
+            v159 = (
+                ((v32 * v_r_dot) + (v_r * (((v30 * v127) + (v11 * v129)) - ((v28 * v132) + (v4 *
+                v134))))) + (((K1 * (((v4 * v141) - (v37 * v132)) + ((v11 * v146) + (v41 * v127))))
+                / v49) - ((v50 / v49) * (K5 * v155)))
             )
-            v199 = (2.0 * w_r) * w_r_dot
-            v218 = (v94 * (h3 * ((2.0 * sigma) * v145))) + (v93 * ((2.0 * v58) * v163))
-            v234 = (
-                (((w_r_dot + (K3 * v171)) + v196) + ((((v58 * (h6 * (((v199 / v86) - ((v87 / v86) *
-                v199)) - v145))) + (v89 * v163)) / v96) - ((v97 / v96) * v218))) + ((((v102 * ((v_r
-                * (h4 * v145)) + (v100 * v_r_dot))) + (v101 * (v29 * v122))) / v96) - ((v104 / v96)
-                * v218))
+            v173 = ((v4 * v146) - (v41 * v132)) - ((v11 * v141) + (v37 * v127))
+            v178 = ((v61 * (K4 * v155)) + (v58 * v173)) / (1.0 + (v62 * v62))
+            v179 = 2.0 * v178
+            v181 = (_m.cos(v65)) * ((w_r - v20) + v179)
+            v194 = ((0.5 * w_r) - (0.5 * v20)) + v178
+            v206 = (
+                (v83 * ((v61 * (K2 * v_r_dot)) + (v70 * v173))) + (v71 * (((((v78 * (v82 * v179)) +
+                (v72 * (v80 * v194))) / v80) + ((v81 / v80) * (v78 * v194))) - (v72 * v179)))
             )
-            v244 = (
-                (((v29 * v_r_dot) - (v_r * (v102 * v122))) + (((K1 * (((v4 * v128) - (v34 * v130)) +
-                ((v11 * v135) + (v38 * v137)))) / v46) - ((v47 / v46) * (K5 * v145)))) + ((((v63 *
-                ((v105 * (h7 * v145)) + (v50 * v234))) + (v106 * v171)) / v96) - ((v108 / v96) *
-                v218))
+            v209 = (2.0 * w_r) * w_r_dot
+            v228 = (v97 * (h3 * ((2.0 * sigma) * v155))) + (v96 * ((2.0 * v61) * v173))
+            v250 = (
+                (((w_r_dot + (K3 * v181)) + v206) + ((((v61 * (h6 * (((v209 / v89) - ((v90 / v89) *
+                v209)) - v155))) + (v92 * v173)) / v99) - ((v100 / v99) * v228))) + ((((v107 * ((v_r
+                * (h4 * v155)) + (v103 * v_r_dot))) + (v104 * (((v28 * v127) - (v11 * v134)) - ((v4
+                * v129) - (v30 * v132))))) / v99) - ((v109 / v99) * v228))
             )
-            v246 = (v109 * v118) + (a1_hat * v244)
-            v249 = h8 * sigma
-            v252 = 1.0 + ((v249 * v40) / v96)
-            v262_ = (1.0 + (h10 * a2_hat))
-            v273 = (
-                (((h9 * v252) * v105) * v63) + (((v262_ * v262_) * (1.0 + (((h11 * (v252 * v252)) *
-                (v105 * v105)) * (v63 * v63)))) if (not (delta < a2_hat)) else 0.0)
+            v262 = (
+                (v114 * v123) + (a1_hat * (v159 + ((((v66 * ((v110 * (h7 * v155)) + (v53 * v250))) +
+                (v111 * v181)) / v99) - ((v113 / v99) * v228))))
             )
-            v276 = (v105 * v273) + (a2_hat * v234)
-            v277 = v246 + v276
-            v281 = v246 - v276
-            v285 = v110 - v112
-            v291 = x_ * x_
-            v294 = x_r * x_r
-            v299 = h18 * v92
-            v301 = v4 * v4
-            v310 = h19 * x_
-            v315 = y * y
-            v319 = (
-                ((((((v93 * v291) * v63) + ((v93 * v294) * v63)) + (((v299 * v291) * v301) * v63)) +
-                (((v299 * v294) * v301) * v63)) + (((v310 * x_r) * v92) * v63)) + (((v93 * v315) *
-                v301) * v63)
+            v265 = h8 * sigma
+            v268 = 1.0 + ((v265 * v43) / v99)
+            v278_ = (1.0 + (h10 * a2_hat))
+            v289 = (
+                (((h9 * v268) * v110) * v66) + (((v278_ * v278_) * (1.0 + (((h11 * (v268 * v268)) *
+                (v110 * v110)) * (v66 * v66)))) if (not (delta < a2_hat)) else 0.0)
             )
-            v320 = y_r * y_r
-            v340 = (
-                ((((v319 + (((v93 * v320) * v301) * v63)) + (((v100 * x_) * v4) * v63)) + (((v100 *
-                y) * v11) * v63)) + (((v249 * x_r) * v4) * v63)) + (((v249 * y_r) * v11) * v63)
+            v292 = (v110 * v289) + (a2_hat * v250)
+            v293 = v262 + v292
+            v297 = v262 - v292
+            v301 = v115 - v117
+            v307 = x_ * x_
+            v310 = x_r * x_r
+            v315 = h18 * v95
+            v317 = v4 * v4
+            v326 = h19 * x_
+            v331 = y * y
+            v335 = (
+                ((((((v96 * v307) * v66) + ((v96 * v310) * v66)) + (((v315 * v307) * v317) * v66)) +
+                (((v315 * v310) * v317) * v66)) + (((v326 * x_r) * v95) * v66)) + (((v96 * v331) *
+                v317) * v66)
             )
-            v348 = h20 * x_
-            v366 = (
-                (((v340 + (((((h19 * y) * y_r) * v92) * v301) * v63)) + ((((v348 * x_r) * v92) *
-                v301) * v63)) + (((((v310 * y) * v92) * v4) * v11) * v63)) + ((((((h19 * x_r) * y_r)
-                * v92) * v4) * v11) * v63)
+            v336 = y_r * y_r
+            v356 = (
+                ((((v335 + (((v96 * v336) * v317) * v66)) + (((v103 * x_) * v4) * v66)) + (((v103 *
+                y) * v11) * v66)) + (((v265 * x_r) * v4) * v66)) + (((v265 * y_r) * v11) * v66)
             )
-            v380 = (
-                ((v366 + (((((v348 * y_r) * v92) * v4) * v11) * v63)) + ((((((h20 * x_r) * y) * v92)
-                * v4) * v11) * v63)) + v63
+            v364 = h20 * x_
+            v382 = (
+                (((v356 + (((((h19 * y) * y_r) * v95) * v317) * v66)) + ((((v364 * x_r) * v95) *
+                v317) * v66)) + (((((v326 * y) * v95) * v4) * v11) * v66)) + ((((((h19 * x_r) * y_r)
+                * v95) * v4) * v11) * v66)
             )
-            v384 = h13 * v92
-            v396 = h14 * v92
-            v404 = h15 * x_
-            v405 = v404 * x_r
-            v407 = (
-                ((((((h17 + (v384 * v291)) + (v384 * v294)) + ((v384 * v315) * v301)) + ((v384 *
-                v320) * v301)) + ((v396 * v291) * v301)) + ((v396 * v294) * v301)) + (v405 * v92)
+            v396 = (
+                ((v382 + (((((v364 * y_r) * v95) * v4) * v11) * v66)) + ((((((h20 * x_r) * y) * v95)
+                * v4) * v11) * v66)) + v66
             )
-            v408 = h15 * y
-            v414 = h16 * x_
-            v415 = v414 * x_r
-            v419 = v404 * y
-            v434 = (
-                ((((v407 + (((v408 * y_r) * v92) * v301)) + ((v415 * v92) * v301)) + (((v419 * v92)
-                * v4) * v11)) + (((((h15 * x_r) * y_r) * v92) * v4) * v11)) + ((((v414 * y_r) * v92)
+            v400 = h13 * v95
+            v412 = h14 * v95
+            v420 = h15 * x_
+            v421 = v420 * x_r
+            v423 = (
+                ((((((h17 + (v400 * v307)) + (v400 * v310)) + ((v400 * v331) * v317)) + ((v400 *
+                v336) * v317)) + ((v412 * v307) * v317)) + ((v412 * v310) * v317)) + (v421 * v95)
+            )
+            v424 = h15 * y
+            v430 = h16 * x_
+            v431 = v430 * x_r
+            v435 = v420 * y
+            v450 = (
+                ((((v423 + (((v424 * y_r) * v95) * v317)) + ((v431 * v95) * v317)) + (((v435 * v95)
+                * v4) * v11)) + (((((h15 * x_r) * y_r) * v95) * v4) * v11)) + ((((v430 * y_r) * v95)
                 * v4) * v11)
             )
-            v435 = h16 * x_r
-            v436 = v435 * y
-            v440 = v434 + (((v436 * v92) * v4) * v11)
-            v447 = x_ * v291
-            v450 = x_r * v294
-            v468 = (
-                (((((((K2 * x_r) + (h17 * x_)) + (v384 * v447)) + (v396 * v450)) + ((v384 * v450) *
-                v301)) + ((v396 * v447) * v301)) + (((h21 * x_) * v92) * v294)) + (((h22 * x_r) *
-                v92) * v291)
+            v451 = h16 * x_r
+            v452 = v451 * y
+            v456 = v450 + (((v452 * v95) * v4) * v11)
+            v463 = x_ * v307
+            v466 = x_r * v310
+            v484 = (
+                (((((((K2 * x_r) + (h17 * x_)) + (v400 * v463)) + (v412 * v466)) + ((v400 * v466) *
+                v317)) + ((v412 * v463) * v317)) + (((h21 * x_) * v95) * v310)) + (((h22 * x_r) *
+                v95) * v307)
             )
-            v473 = (h13 * x_) * v92
-            v481 = (h14 * x_r) * v92
-            v492 = (
-                (((((v468 + ((v100 * v11) * v63)) + ((v473 * v315) * v301)) + ((v473 * v320) *
-                v301)) + ((v481 * v315) * v301)) + ((v481 * v320) * v301)) + ((((h21 * x_r) * v92) *
-                v291) * v301)
+            v489 = (h13 * x_) * v95
+            v497 = (h14 * x_r) * v95
+            v508 = (
+                (((((v484 + ((v103 * v11) * v66)) + ((v489 * v331) * v317)) + ((v489 * v336) *
+                v317)) + ((v497 * v331) * v317)) + ((v497 * v336) * v317)) + ((((h21 * x_r) * v95) *
+                v307) * v317)
             )
-            v502 = v408 * v92
-            v514 = (
-                ((((v492 + ((((h22 * x_) * v92) * v294) * v301)) + (((v419 * y_r) * v92) * v301)) +
-                (((v502 * v291) * v4) * v11)) + (((v502 * v294) * v4) * v11)) + (((v436 * y_r) *
-                v92) * v301)
+            v518 = v424 * v95
+            v530 = (
+                ((((v508 + ((((h22 * x_) * v95) * v310) * v317)) + (((v435 * y_r) * v95) * v317)) +
+                (((v518 * v307) * v4) * v11)) + (((v518 * v310) * v4) * v11)) + (((v452 * y_r) *
+                v95) * v317)
             )
-            v516 = (h16 * y_r) * v92
-            v526 = h23 * x_
-            v540 = (
-                (((v514 + (((v516 * v291) * v4) * v11)) + (((v516 * v294) * v4) * v11)) + (((((v526
-                * x_r) * y) * v92) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v92) * v4) * v11)
+            v532 = (h16 * y_r) * v95
+            v542 = h23 * x_
+            v556 = (
+                (((v530 + (((v532 * v307) * v4) * v11)) + (((v532 * v310) * v4) * v11)) + (((((v542
+                * x_r) * y) * v95) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v95) * v4) * v11)
             )
-            v549 = (h13 * y) * v92
-            v559 = (h14 * y_r) * v92
-            v567 = (
-                (((((((K2 * y_r) + (h17 * y)) + (v549 * v291)) + (v549 * v294)) + ((v384 * (y *
-                v315)) * v301)) + (v559 * v291)) + (v559 * v294)) + ((v396 * (y_r * v320)) * v301)
+            v565 = (h13 * y) * v95
+            v575 = (h14 * y_r) * v95
+            v583 = (
+                (((((((K2 * y_r) + (h17 * y)) + (v565 * v307)) + (v565 * v310)) + ((v400 * (y *
+                v331)) * v317)) + (v575 * v307)) + (v575 * v310)) + ((v412 * (y_r * v336)) * v317)
             )
-            v572 = (h13 * y_r) * v92
-            v580 = (h14 * y) * v92
-            v592 = (
-                ((((((v567 + ((v249 * v4) * v63)) + ((v572 * v291) * v301)) + ((v572 * v294) *
-                v301)) + ((v580 * v291) * v301)) + ((v580 * v294) * v301)) + ((v405 * y) * v92)) +
-                ((v415 * y_r) * v92)
+            v588 = (h13 * y_r) * v95
+            v596 = (h14 * y) * v95
+            v608 = (
+                ((((((v583 + ((v265 * v4) * v66)) + ((v588 * v307) * v317)) + ((v588 * v310) *
+                v317)) + ((v596 * v307) * v317)) + ((v596 * v310) * v317)) + ((v421 * y) * v95)) +
+                ((v431 * y_r) * v95)
             )
-            v607 = v404 * v92
-            v615 = (
-                ((((v592 + ((((h21 * y) * v92) * v320) * v301)) + ((((h22 * y_r) * v92) * v315) *
-                v301)) + (((v405 * y_r) * v92) * v301)) + (((v607 * v315) * v4) * v11)) + (((v607 *
-                v320) * v4) * v11)
+            v623 = v420 * v95
+            v631 = (
+                ((((v608 + ((((h21 * y) * v95) * v336) * v317)) + ((((h22 * y_r) * v95) * v331) *
+                v317)) + (((v421 * y_r) * v95) * v317)) + (((v623 * v331) * v4) * v11)) + (((v623 *
+                v336) * v4) * v11)
             )
-            v620 = v435 * v92
-            v641 = (
-                ((((v615 + (((v415 * y) * v92) * v301)) + (((v620 * v315) * v4) * v11)) + (((v620 *
-                v320) * v4) * v11)) + (((((v526 * y) * y_r) * v92) * v4) * v11)) + ((((((h24 * x_r)
-                * y) * y_r) * v92) * v4) * v11)
+            v636 = v451 * v95
+            v657 = (
+                ((((v631 + (((v431 * y) * v95) * v317)) + (((v636 * v331) * v4) * v11)) + (((v636 *
+                v336) * v4) * v11)) + (((((v542 * y) * y_r) * v95) * v4) * v11)) + ((((((h24 * x_r)
+                * y) * y_r) * v95) * v4) * v11)
             )
-            v645 = (
-                ((((((h12 * v114) + (v277 * p1_hat)) + (v281 * p2_hat)) + ((v285 * p3_hat) * v20)) -
-                ((theta12_hat * v380) / v440)) - (((theta11_hat * v540) * v4) / v440)) -
-                (((theta11_hat * v641) * v11) / v440)
+            v661 = (
+                ((((((h12 * v119) + (v293 * p1_hat)) + (v297 * p2_hat)) + ((v301 * p3_hat) * v20)) -
+                ((theta12_hat * v396) / v456)) - (((theta11_hat * v556) * v4) / v456)) -
+                (((theta11_hat * v657) * v11) / v456)
             )
-            v651 = (v645 + ((h25 * nu2) * v20)) * h30
-            v653 = nu2 - v285
-            v674 = (
-                ((((((h12 * v653) + (v277 * p2_hat)) + (v281 * p1_hat)) + ((theta22_hat * v380) /
-                v440)) - ((v113 * p3_hat) * v20)) - (((theta21_hat * v540) * v4) / v440)) -
-                (((theta21_hat * v641) * v11) / v440)
+            v667 = (v661 + ((h25 * nu2) * v20)) * h30
+            v669 = nu2 - v301
+            v690 = (
+                ((((((h12 * v669) + (v293 * p2_hat)) + (v297 * p1_hat)) + ((theta22_hat * v396) /
+                v456)) - ((v118 * p3_hat) * v20)) - (((theta21_hat * v556) * v4) / v456)) -
+                (((theta21_hat * v657) * v11) / v456)
             )
-            v683 = (((v674 + ((h26 * nu1) * v20)) - (h29 * v651)) * h31) * h31
-            o5 = ((v651 - (h29 * v683)) * h30)
-            v696 = lambda_ * v114
-            v701 = ((v540 * v4) / v440) + ((v641 * v11) / v440)
-            o13 = (v696 * v701)
-            o14 = ((v696 * v380) / v440)
-            o15 = ((lambda_ * v653) * v701)
-            o16 = (((h27 * v653) * v380) / v440)
-            v716 = h28 * v277
-            v718 = h28 * v281
-            o17 = ((v716 * v114) + (v718 * v653))
-            o18 = ((v716 * v653) + (v718 * v114))
-            o19 = ((((h28 * v285) * v20) * v114) + (((gamma * v113) * v20) * v653))
+            v699 = (((v690 + ((h26 * nu1) * v20)) - (h29 * v667)) * h31) * h31
+            o5 = ((v667 - (h29 * v699)) * h30)
+            v712 = lambda_ * v119
+            v717 = ((v556 * v4) / v456) + ((v657 * v11) / v456)
+            o13 = (v712 * v717)
+            o14 = ((v712 * v396) / v456)
+            o15 = ((lambda_ * v669) * v717)
+            o16 = (((h27 * v669) * v396) / v456)
+            v732 = h28 * v293
+            v734 = h28 * v297
+            o17 = ((v732 * v119) + (v734 * v669))
+            o18 = ((v732 * v669) + (v734 * v119))
+            o19 = ((((h28 * v301) * v20) * v119) + (((gamma * v118) * v20) * v669))
             _out = _np.empty(20)
             _pi20(
-                _out, 0, v9, v14, v20, nu1, nu2, o5, v683, v127, v134, w_r, v145, v118, v273, o13,
+                _out, 0, v9, v14, v20, nu1, nu2, o5, v699, v140, v145, w_r, v155, v123, v289, o13,
                 o14, o15, o16, o17, o18, o19
             )
             return _out
@@ -5377,251 +5463,260 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     v18 = phi_r - phi
-    v22 = phi - phi_r
-    v23 = _m.cos(v22)
-    v31 = 1.0 + (K5 * sigma)
-    v32 = (K1 * v11) / v31
-    v36 = (-2.0) * K4
-    v37 = v36 * sigma
-    v40 = K4 * sigma
-    v41 = v40 * v15
-    v42 = _m.atan(v41)
-    v43 = 2.0 * v42
-    v44 = v18 + v43
-    v45 = _m.sin(v44)
-    v49 = K2 * v_r
-    v50 = v49 * v15
-    v51 = _m.sin(v43)
-    v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
-    v57 = _m.sin(v56)
-    v59 = _m.cos(v56)
-    v60 = (v51 * v57) / v59
-    v61 = _m.cos(v43)
-    v62 = v60 + v61
-    v65 = v37 * v_r
-    v66 = _m.sin(v22)
-    v68 = K4 * K4
-    v69 = sigma * sigma
-    v70 = v68 * v69
-    v71 = v15 * v15
-    v73 = 1.0 + (v70 * v71)
-    v74 = (v65 * v66) / v73
-    v76 = 2.0 * K4
-    v78 = v76 * k_sigma
-    v79 = w_r * w_r
-    v82 = (omega_0 * omega_0) + v79
-    v83 = v79 / v82
-    v84 = v83 - sigma
-    v85 = v78 * v84
-    v87 = (v85 * v15) / v73
-    v88 = (((w_r + (K3 * v45)) + (v50 * v62)) + v74) + v87
-    v89 = v37 * v88
-    v91 = K2 * v73
-    v92 = (v89 * v45) / v91
-    v93 = ((v_r * v23) + v32) + v92
-    v94 = a1_hat * v93
-    v96 = a2_hat * v88
-    v97 = v94 + v96
-    v99 = v94 - v96
-    v109 = nu1 * r
-    v111 = 2.0 * b
-    v114 = nu2 * r
-    v116 = (v109 / v111) - (v114 / v111)
-    v117 = v116 - w_r
-    v128 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v109 * v4)) + (0.5 * (v114 * v4)))
-    v130 = v9 * v116
-    v140 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v109 * v9)) + (0.5 * (v114 * v9)))
-    v142 = v4 * v116
-    v149 = k_sigma * v84
-    v154 = v36 * v149
-    v157 = _m.cos(v44)
-    v167 = ((v4 * v140) - (v8 * v130)) - ((v9 * v128) + (v2 * v142))
-    v172 = ((v15 * (K4 * v149)) + (v40 * v167)) / (1.0 + (v41 * v41))
-    v173 = 2.0 * v172
-    v175 = v157 * ((w_r - v116) + v173)
-    v188 = ((0.5 * w_r) - (0.5 * v116)) + v172
-    v200 = (
-        (v62 * ((v15 * (K2 * v_r_dot)) + (v49 * v167))) + (v50 * (((((v57 * (v61 * v173)) + (v51 *
-        (v59 * v188))) / v59) + ((v60 / v59) * (v57 * v188))) - (v51 * v173)))
+    v22 = _m.cos(phi_r)
+    v24 = _m.sin(phi_r)
+    v26 = (v4 * v22) + (v9 * v24)
+    v34 = 1.0 + (K5 * sigma)
+    v35 = (K1 * v11) / v34
+    v39 = (-2.0) * K4
+    v40 = v39 * sigma
+    v43 = K4 * sigma
+    v44 = v43 * v15
+    v45 = _m.atan(v44)
+    v46 = 2.0 * v45
+    v47 = v18 + v46
+    v48 = _m.sin(v47)
+    v52 = K2 * v_r
+    v53 = v52 * v15
+    v54 = _m.sin(v46)
+    v59 = ((0.5 * phi_r) - (0.5 * phi)) + v45
+    v60 = _m.sin(v59)
+    v62 = _m.cos(v59)
+    v63 = (v54 * v60) / v62
+    v64 = _m.cos(v46)
+    v65 = v63 + v64
+    v68 = v40 * v_r
+    v71 = (v22 * v9) - (v4 * v24)
+    v73 = K4 * K4
+    v74 = sigma * sigma
+    v75 = v73 * v74
+    v76 = v15 * v15
+    v78 = 1.0 + (v75 * v76)
+    v79 = (v68 * v71) / v78
+    v81 = 2.0 * K4
+    v83 = v81 * k_sigma
+    v84 = w_r * w_r
+    v87 = (omega_0 * omega_0) + v84
+    v88 = v84 / v87
+    v89 = v88 - sigma
+    v90 = v83 * v89
+    v92 = (v90 * v15) / v78
+    v93 = (((w_r + (K3 * v48)) + (v53 * v65)) + v79) + v92
+    v94 = v40 * v93
+    v96 = K2 * v78
+    v97 = (v94 * v48) / v96
+    v98 = ((v_r * v26) + v35) + v97
+    v99 = a1_hat * v98
+    v101 = a2_hat * v93
+    v102 = v99 + v101
+    v104 = v99 - v101
+    v114 = nu1 * r
+    v116 = 2.0 * b
+    v119 = nu2 * r
+    v121 = (v114 / v116) - (v119 / v116)
+    v122 = v4 * v121
+    v124 = v22 * w_r
+    v127 = v9 * v121
+    v129 = v24 * w_r
+    v141 = (v_r * v22) - ((0.5 * (v114 * v4)) + (0.5 * (v119 * v4)))
+    v151 = (v_r * v24) - ((0.5 * (v114 * v9)) + (0.5 * (v119 * v9)))
+    v159 = k_sigma * v89
+    v163 = (
+        ((v26 * v_r_dot) + (v_r * (((v24 * v122) + (v9 * v124)) - ((v22 * v127) + (v4 * v129))))) +
+        (((K1 * (((v4 * v141) - (v2 * v127)) + ((v9 * v151) + (v8 * v122)))) / v34) - ((v35 / v34) *
+        (K5 * v159)))
     )
-    v218 = (v71 * (v68 * ((2.0 * sigma) * v149))) + (v70 * ((2.0 * v15) * v167))
-    v223 = (2.0 * w_r) * w_r_dot
+    v164 = v39 * v159
+    v167 = _m.cos(v47)
+    v177 = ((v4 * v151) - (v8 * v127)) - ((v9 * v141) + (v2 * v122))
+    v182 = ((v15 * (K4 * v159)) + (v43 * v177)) / (1.0 + (v44 * v44))
+    v183 = 2.0 * v182
+    v185 = v167 * ((w_r - v121) + v183)
+    v198 = ((0.5 * w_r) - (0.5 * v121)) + v182
+    v210 = (
+        (v65 * ((v15 * (K2 * v_r_dot)) + (v52 * v177))) + (v53 * (((((v60 * (v64 * v183)) + (v54 *
+        (v62 * v198))) / v62) + ((v63 / v62) * (v60 * v198))) - (v54 * v183)))
+    )
+    v234 = (v76 * (v73 * ((2.0 * sigma) * v159))) + (v75 * ((2.0 * v15) * v177))
     v237 = (
-        (((w_r_dot + (K3 * v175)) + v200) + ((((v66 * ((v_r * v154) + (v37 * v_r_dot))) + (v65 *
-        (v23 * v117))) / v73) - ((v74 / v73) * v218))) + ((((v15 * (v78 * (((v223 / v82) - ((v83 /
-        v82) * v223)) - v149))) + (v85 * v167)) / v73) - ((v87 / v73) * v218))
+        ((w_r_dot + (K3 * v185)) + v210) + ((((v71 * ((v_r * v164) + (v40 * v_r_dot))) + (v68 *
+        (((v22 * v122) - (v9 * v129)) - ((v4 * v124) - (v24 * v127))))) / v78) - ((v79 / v78) *
+        v234))
     )
-    v248 = (
-        (((v23 * v_r_dot) - (v_r * (v66 * v117))) + (((K1 * (((v4 * v128) - (v2 * v130)) + ((v9 *
-        v140) + (v8 * v142)))) / v31) - ((v32 / v31) * (K5 * v149)))) + ((((v45 * ((v88 * v154) +
-        (v37 * v237))) + (v89 * v175)) / v91) - ((v92 / v91) * (K2 * v218)))
+    v239 = (2.0 * w_r) * w_r_dot
+    v253 = (
+        v237 + ((((v15 * (v83 * (((v239 / v87) - ((v88 / v87) * v239)) - v159))) + (v90 * v177)) /
+        v78) - ((v92 / v78) * v234))
     )
-    v250 = (v93 * ((gamma1 * v11) * v93)) + (a1_hat * v248)
-    v252 = v76 * sigma
-    v255 = 1.0 + ((v252 * v11) / v73)
-    v265_ = (1.0 - (a2_hat / delta))
-    v278 = (
-        ((((gamma2 * v255) * v88) * v45) / K2) + (((v265_ * v265_) * (1.0 + (((((gamma2 * gamma2) *
-        (v255 * v255)) * (v88 * v88)) * (v45 * v45)) / (K2 * K2)))) if (not (delta < a2_hat)) else
+    v266 = (
+        (v98 * ((gamma1 * v11) * v98)) + (a1_hat * (v163 + ((((v48 * ((v93 * v164) + (v40 * v253)))
+        + (v94 * v185)) / v96) - ((v97 / v96) * (K2 * v234)))))
+    )
+    v268 = v81 * sigma
+    v271 = 1.0 + ((v268 * v11) / v78)
+    v281_ = (1.0 - (a2_hat / delta))
+    v294 = (
+        ((((gamma2 * v271) * v93) * v48) / K2) + (((v281_ * v281_) * (1.0 + (((((gamma2 * gamma2) *
+        (v271 * v271)) * (v93 * v93)) * (v48 * v48)) / (K2 * K2)))) if (not (delta < a2_hat)) else
         0.0)
     )
-    v281 = (v88 * v278) + (a2_hat * v237)
-    v282 = v250 + v281
-    v285 = v250 - v281
-    v290 = nu1 - v97
-    v298 = x_ * x_
-    v299 = v70 * v298
-    v301 = x_r * x_r
-    v302 = v70 * v301
-    v305 = y * y
-    v307 = v4 * v4
-    v311 = y_r * y_r
-    v325 = (
-        ((((((v299 * v45) + (v302 * v45)) + (((v70 * v305) * v307) * v45)) + (((v70 * v311) * v307)
-        * v45)) - ((v299 * v307) * v45)) - ((v302 * v307) * v45)) + (((v37 * x_) * v4) * v45)
+    v297 = (v93 * v294) + (a2_hat * v253)
+    v298 = v266 + v297
+    v301 = v266 - v297
+    v306 = nu1 - v102
+    v314 = x_ * x_
+    v315 = v75 * v314
+    v317 = x_r * x_r
+    v318 = v75 * v317
+    v321 = y * y
+    v323 = v4 * v4
+    v327 = y_r * y_r
+    v341 = (
+        ((((((v315 * v48) + (v318 * v48)) + (((v75 * v321) * v323) * v48)) + (((v75 * v327) * v323)
+        * v48)) - ((v315 * v323) * v48)) - ((v318 * v323) * v48)) + (((v40 * x_) * v4) * v48)
     )
-    v330 = (-2.0) * x_
-    v350 = (
-        ((((v325 + (((v37 * y) * v9) * v45)) + ((((v330 * x_r) * v68) * v69) * v45)) + (((v252 *
-        x_r) * v4) * v45)) + (((v252 * y_r) * v9) * v45)) + (((((((-2.0) * y) * y_r) * v68) * v69) *
-        v307) * v45)
+    v346 = (-2.0) * x_
+    v366 = (
+        ((((v341 + (((v40 * y) * v9) * v48)) + ((((v346 * x_r) * v73) * v74) * v48)) + (((v268 *
+        x_r) * v4) * v48)) + (((v268 * y_r) * v9) * v48)) + (((((((-2.0) * y) * y_r) * v73) * v74) *
+        v323) * v48)
     )
-    v351 = 2.0 * x_
-    v372 = (
-        ((v350 + (((((v351 * x_r) * v68) * v69) * v307) * v45)) + ((((((v330 * y) * v68) * v69) *
-        v4) * v9) * v45)) + ((((((((-2.0) * x_r) * y_r) * v68) * v69) * v4) * v9) * v45)
-    )
+    v367 = 2.0 * x_
     v388 = (
-        ((v372 + ((((((v351 * y_r) * v68) * v69) * v4) * v9) * v45)) + (((((((2.0 * x_r) * y) * v68)
-        * v69) * v4) * v9) * v45)) + v45
+        ((v366 + (((((v367 * x_r) * v73) * v74) * v323) * v48)) + ((((((v346 * y) * v73) * v74) *
+        v4) * v9) * v48)) + ((((((((-2.0) * x_r) * y_r) * v73) * v74) * v4) * v9) * v48)
     )
-    v391 = (K2 * v68) * v69
-    v392 = v391 * v298
-    v395 = v391 * v301
-    v406 = 2.0 * K2
-    v407 = v406 * x_
-    v408 = v407 * x_r
-    v412 = (-2.0) * K2
-    v413 = v412 * x_
-    v414 = v413 * x_r
-    v418 = (
-        ((((((v392 * v307) - ((K2 + v392) + v395)) + (v395 * v307)) - ((v391 * v305) * v307)) -
-        ((v391 * v311) * v307)) + ((v408 * v68) * v69)) + (((v414 * v68) * v69) * v307)
+    v404 = (
+        ((v388 + ((((((v367 * y_r) * v73) * v74) * v4) * v9) * v48)) + (((((((2.0 * x_r) * y) * v73)
+        * v74) * v4) * v9) * v48)) + v48
     )
-    v419 = v406 * y
-    v431 = v412 * x_r
-    v432 = v431 * y
-    v438 = v407 * y
-    v443 = (
-        (((v418 + ((((v419 * y_r) * v68) * v69) * v307)) + (((((v413 * y_r) * v68) * v69) * v4) *
-        v9)) + ((((v432 * v68) * v69) * v4) * v9)) + ((((v438 * v68) * v69) * v4) * v9)
+    v407 = (K2 * v73) * v74
+    v408 = v407 * v314
+    v411 = v407 * v317
+    v422 = 2.0 * K2
+    v423 = v422 * x_
+    v424 = v423 * x_r
+    v428 = (-2.0) * K2
+    v429 = v428 * x_
+    v430 = v429 * x_r
+    v434 = (
+        ((((((v408 * v323) - ((K2 + v408) + v411)) + (v411 * v323)) - ((v407 * v321) * v323)) -
+        ((v407 * v327) * v323)) + ((v424 * v73) * v74)) + (((v430 * v73) * v74) * v323)
     )
-    v450 = v443 + ((((((v406 * x_r) * y_r) * v68) * v69) * v4) * v9)
-    v454 = K2 * x_r
-    v455 = K2 * x_
-    v458 = v391 * (x_r * v301)
-    v461 = v391 * (x_ * v298)
-    v471 = (-3.0) * K2
-    v478 = 3.0 * K2
-    v483 = (
-        (((((((v454 - v455) + v458) - v461) + ((v37 * v9) * v45)) + (v461 * v307)) - (v458 * v307))
-        + ((((v471 * x_) * v68) * v69) * v301)) + ((((v478 * x_r) * v68) * v69) * v298)
+    v435 = v422 * y
+    v447 = v428 * x_r
+    v448 = v447 * y
+    v454 = v423 * y
+    v459 = (
+        (((v434 + ((((v435 * y_r) * v73) * v74) * v323)) + (((((v429 * y_r) * v73) * v74) * v4) *
+        v9)) + ((((v448 * v73) * v74) * v4) * v9)) + ((((v454 * v73) * v74) * v4) * v9)
     )
-    v485 = (v454 * v68) * v69
-    v493 = (v455 * v68) * v69
-    v505 = (
-        ((((v483 + ((v485 * v305) * v307)) + ((v485 * v311) * v307)) - ((v493 * v305) * v307)) -
-        ((v493 * v311) * v307)) + (((((v471 * x_r) * v68) * v69) * v298) * v307)
+    v466 = v459 + ((((((v422 * x_r) * y_r) * v73) * v74) * v4) * v9)
+    v470 = K2 * x_r
+    v471 = K2 * x_
+    v474 = v407 * (x_r * v317)
+    v477 = v407 * (x_ * v314)
+    v487 = (-3.0) * K2
+    v494 = 3.0 * K2
+    v499 = (
+        (((((((v470 - v471) + v474) - v477) + ((v40 * v9) * v48)) + (v477 * v323)) - (v474 * v323))
+        + ((((v487 * x_) * v73) * v74) * v317)) + ((((v494 * x_r) * v73) * v74) * v314)
     )
-    v519 = ((v412 * y_r) * v68) * v69
-    v532 = (
-        ((((v505 + (((((v478 * x_) * v68) * v69) * v301) * v307)) + ((((v432 * y_r) * v68) * v69) *
-        v307)) + (((v519 * v298) * v4) * v9)) + (((v519 * v301) * v4) * v9)) + ((((v438 * y_r) *
-        v68) * v69) * v307)
+    v501 = (v470 * v73) * v74
+    v509 = (v471 * v73) * v74
+    v521 = (
+        ((((v499 + ((v501 * v321) * v323)) + ((v501 * v327) * v323)) - ((v509 * v321) * v323)) -
+        ((v509 * v327) * v323)) + (((((v487 * x_r) * v73) * v74) * v314) * v323)
     )
-    v534 = (v419 * v68) * v69
-    v545 = ((-4.0) * K2) * x_
-    v554 = 4.0 * K2
-    v562 = (
-        (((v532 + (((v534 * v298) * v4) * v9)) + (((v534 * v301) * v4) * v9)) + ((((((v545 * x_r) *
-        y) * v68) * v69) * v4) * v9)) + (((((((v554 * x_) * x_r) * y_r) * v68) * v69) * v4) * v9)
+    v535 = ((v428 * y_r) * v73) * v74
+    v548 = (
+        ((((v521 + (((((v494 * x_) * v73) * v74) * v317) * v323)) + ((((v448 * y_r) * v73) * v74) *
+        v323)) + (((v535 * v314) * v4) * v9)) + (((v535 * v317) * v4) * v9)) + ((((v454 * y_r) *
+        v73) * v74) * v323)
     )
-    v567 = K2 * y_r
-    v568 = K2 * y
-    v574 = (v567 * v68) * v69
-    v575 = v574 * v298
-    v577 = v574 * v301
-    v584 = (v568 * v68) * v69
-    v585 = v584 * v298
-    v587 = v584 * v301
-    v596 = (
-        (((((((((v567 - v568) + ((v252 * v4) * v45)) + v575) + v577) + ((v391 * (y_r * v311)) *
-        v307)) - v585) - v587) - ((v391 * (y * v305)) * v307)) + (v585 * v307)) + (v587 * v307)
+    v550 = (v435 * v73) * v74
+    v561 = ((-4.0) * K2) * x_
+    v570 = 4.0 * K2
+    v578 = (
+        (((v548 + (((v550 * v314) * v4) * v9)) + (((v550 * v317) * v4) * v9)) + ((((((v561 * x_r) *
+        y) * v73) * v74) * v4) * v9)) + (((((((v570 * x_) * x_r) * y_r) * v73) * v74) * v4) * v9)
     )
-    v620 = (
-        (((((v596 - (v575 * v307)) - (v577 * v307)) + (((((v471 * y) * v68) * v69) * v311) * v307))
-        + (((v414 * y_r) * v68) * v69)) + (((v408 * y) * v68) * v69)) + (((((v478 * y_r) * v68) *
-        v69) * v305) * v307)
+    v583 = K2 * y_r
+    v584 = K2 * y
+    v590 = (v583 * v73) * v74
+    v591 = v590 * v314
+    v593 = v590 * v317
+    v600 = (v584 * v73) * v74
+    v601 = v600 * v314
+    v603 = v600 * v317
+    v612 = (
+        (((((((((v583 - v584) + ((v268 * v4) * v48)) + v591) + v593) + ((v407 * (y_r * v327)) *
+        v323)) - v601) - v603) - ((v407 * (y * v321)) * v323)) + (v601 * v323)) + (v603 * v323)
     )
-    v627 = (v431 * v68) * v69
-    v642 = (v407 * v68) * v69
-    v646 = (
-        ((((v620 + ((((v414 * y) * v68) * v69) * v307)) + (((v627 * v305) * v4) * v9)) + (((v627 *
-        v311) * v4) * v9)) + ((((v408 * y_r) * v68) * v69) * v307)) + (((v642 * v305) * v4) * v9)
+    v636 = (
+        (((((v612 - (v591 * v323)) - (v593 * v323)) + (((((v487 * y) * v73) * v74) * v327) * v323))
+        + (((v430 * y_r) * v73) * v74)) + (((v424 * y) * v73) * v74)) + (((((v494 * y_r) * v73) *
+        v74) * v321) * v323)
     )
-    v665 = (
-        ((v646 + (((v642 * v311) * v4) * v9)) + ((((((v545 * y) * y_r) * v68) * v69) * v4) * v9)) +
-        (((((((v554 * x_r) * y) * y_r) * v68) * v69) * v4) * v9)
+    v643 = (v447 * v73) * v74
+    v658 = (v423 * v73) * v74
+    v662 = (
+        ((((v636 + ((((v430 * y) * v73) * v74) * v323)) + (((v643 * v321) * v4) * v9)) + (((v643 *
+        v327) * v4) * v9)) + ((((v424 * y_r) * v73) * v74) * v323)) + (((v658 * v321) * v4) * v9)
     )
-    v669 = (
-        ((((((v282 * p1_hat) + (v285 * p2_hat)) - (k_d * v290)) + ((v99 * p3_hat) * v116)) -
-        ((theta12_hat * v388) / v450)) - (((theta11_hat * v562) * v4) / v450)) - (((theta11_hat *
-        v665) * v9) / v450)
+    v681 = (
+        ((v662 + (((v658 * v327) * v4) * v9)) + ((((((v561 * y) * y_r) * v73) * v74) * v4) * v9)) +
+        (((((((v570 * x_r) * y) * y_r) * v73) * v74) * v4) * v9)
     )
-    v674 = nu2 - v99
-    v692 = (
-        ((((((v282 * p2_hat) + (v285 * p1_hat)) - (k_d * v674)) + ((theta22_hat * v388) / v450)) -
-        ((v97 * p3_hat) * v116)) - (((theta21_hat * v562) * v4) / v450)) - (((theta21_hat * v665) *
-        v9) / v450)
+    v685 = (
+        ((((((v298 * p1_hat) + (v301 * p2_hat)) - (k_d * v306)) + ((v104 * p3_hat) * v121)) -
+        ((theta12_hat * v404) / v466)) - (((theta11_hat * v578) * v4) / v466)) - (((theta11_hat *
+        v681) * v9) / v466)
     )
-    v702 = r * r
-    v703 = I_c * v702
-    v710 = b * b
-    v714 = m_c * v710
-    v719 = m_c * (d * d)
-    v720 = v719 * v702
-    v727 = 4.0 * v710
-    v730_ = (
-        p1_hat - ((((((v703 + ((2.0 * I_m) * v702)) + ((4.0 * I_w) * v710)) + (v714 * v702)) + v720)
-        + (((4.0 * m_w) * v710) * v702)) / v727)
+    v690 = nu2 - v104
+    v708 = (
+        ((((((v298 * p2_hat) + (v301 * p1_hat)) - (k_d * v690)) + ((theta22_hat * v404) / v466)) -
+        ((v102 * p3_hat) * v121)) - (((theta21_hat * v578) * v4) / v466)) - (((theta21_hat * v681) *
+        v9) / v466)
     )
-    v738_ = (p2_hat - ((v702 * (((((-2.0) * I_m) - I_c) + v714) - v719)) / v727))
-    v744_ = (p3_hat - (((d * m_c) * v702) / v111))
-    v750 = 0.5 * r
-    v752_ = (theta11_hat - v750)
-    v753 = r / v111
-    v755_ = (theta12_hat - v753)
-    v758_ = (theta21_hat - v750)
-    v761_ = (theta22_hat - v753)
-    v766 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * v71)) + ((1.0 - v157) / K2)) + ((((v730_ * v730_) + (v738_ *
-        v738_)) + (v744_ * v744_)) / (2.0 * gamma))) + (((((v752_ * v752_) + (v755_ * v755_)) +
-        (v758_ * v758_)) + (v761_ * v761_)) / (2.0 * lambda_))
+    v718 = r * r
+    v719 = I_c * v718
+    v726 = b * b
+    v730 = m_c * v726
+    v735 = m_c * (d * d)
+    v736 = v735 * v718
+    v743 = 4.0 * v726
+    v746_ = (
+        p1_hat - ((((((v719 + ((2.0 * I_m) * v718)) + ((4.0 * I_w) * v726)) + (v730 * v718)) + v736)
+        + (((4.0 * m_w) * v726) * v718)) / v743)
     )
-    v771 = 0.25 * (m_c * v702)
-    v775 = (I_m * v702) / (2.0 * v710)
-    v777 = v703 / v727
-    v779 = v720 / v727
-    v780 = ((((I_w + (m_w * v702)) + v771) + v775) + v777) + v779
-    v784 = ((v771 - v775) - v777) - v779
-    v798_ = (a1_hat - (1.0 / r))
-    v805_ = (a2_hat - (b / r))
-    v809 = (
-        (((v766 + (0.5 * (v290 * ((v290 * v780) + (v674 * v784))))) + (0.5 * (v674 * ((v290 * v784)
-        + (v674 * v780))))) + ((r * (v798_ * v798_)) / (2.0 * gamma1))) + ((r * (v805_ * v805_)) /
-        (v111 * gamma2))
+    v754_ = (p2_hat - ((v718 * (((((-2.0) * I_m) - I_c) + v730) - v735)) / v743))
+    v760_ = (p3_hat - (((d * m_c) * v718) / v116))
+    v766 = 0.5 * r
+    v768_ = (theta11_hat - v766)
+    v769 = r / v116
+    v771_ = (theta12_hat - v769)
+    v774_ = (theta21_hat - v766)
+    v777_ = (theta22_hat - v769)
+    v782 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * v76)) + ((1.0 - v167) / K2)) + ((((v746_ * v746_) + (v754_ *
+        v754_)) + (v760_ * v760_)) / (2.0 * gamma))) + (((((v768_ * v768_) + (v771_ * v771_)) +
+        (v774_ * v774_)) + (v777_ * v777_)) / (2.0 * lambda_))
     )
-    return [v11, v15, v18, v97, v99, v669, v692, v809]
+    v787 = 0.25 * (m_c * v718)
+    v791 = (I_m * v718) / (2.0 * v726)
+    v793 = v719 / v743
+    v795 = v736 / v743
+    v796 = ((((I_w + (m_w * v718)) + v787) + v791) + v793) + v795
+    v800 = ((v787 - v791) - v793) - v795
+    v814_ = (a1_hat - (1.0 / r))
+    v821_ = (a2_hat - (b / r))
+    v825 = (
+        (((v782 + (0.5 * (v306 * ((v306 * v796) + (v690 * v800))))) + (0.5 * (v690 * ((v306 * v800)
+        + (v690 * v796))))) + ((r * (v814_ * v814_)) / (2.0 * gamma1))) + ((r * (v821_ * v821_)) /
+        (v116 * gamma2))
+    )
+    return [v11, v15, v18, v102, v104, v685, v708, v825]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -5675,251 +5770,260 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     v18 = phi_r - phi
-    v22 = phi - phi_r
-    v23 = _np.cos(v22)
-    v31 = 1.0 + (K5 * sigma)
-    v32 = (K1 * v11) / v31
-    v36 = (-2.0) * K4
-    v37 = v36 * sigma
-    v40 = K4 * sigma
-    v41 = v40 * v15
-    v42 = _np.arctan(v41)
-    v43 = 2.0 * v42
-    v44 = v18 + v43
-    v45 = _np.sin(v44)
-    v49 = K2 * v_r
-    v50 = v49 * v15
-    v51 = _np.sin(v43)
-    v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
-    v57 = _np.sin(v56)
-    v59 = _np.cos(v56)
-    v60 = (v51 * v57) / v59
-    v61 = _np.cos(v43)
-    v62 = v60 + v61
-    v65 = v37 * v_r
-    v66 = _np.sin(v22)
-    v68 = K4 * K4
-    v69 = sigma * sigma
-    v70 = v68 * v69
-    v71 = v15 * v15
-    v73 = 1.0 + (v70 * v71)
-    v74 = (v65 * v66) / v73
-    v76 = 2.0 * K4
-    v78 = v76 * k_sigma
-    v79 = w_r * w_r
-    v82 = (omega_0 * omega_0) + v79
-    v83 = v79 / v82
-    v84 = v83 - sigma
-    v85 = v78 * v84
-    v87 = (v85 * v15) / v73
-    v88 = (((w_r + (K3 * v45)) + (v50 * v62)) + v74) + v87
-    v89 = v37 * v88
-    v91 = K2 * v73
-    v92 = (v89 * v45) / v91
-    v93 = ((v_r * v23) + v32) + v92
-    v94 = a1_hat * v93
-    v96 = a2_hat * v88
-    v97 = v94 + v96
-    v99 = v94 - v96
-    v109 = nu1 * r
-    v111 = 2.0 * b
-    v114 = nu2 * r
-    v116 = (v109 / v111) - (v114 / v111)
-    v117 = v116 - w_r
-    v128 = (v_r * (_np.cos(phi_r))) - ((0.5 * (v109 * v4)) + (0.5 * (v114 * v4)))
-    v130 = v9 * v116
-    v140 = (v_r * (_np.sin(phi_r))) - ((0.5 * (v109 * v9)) + (0.5 * (v114 * v9)))
-    v142 = v4 * v116
-    v149 = k_sigma * v84
-    v154 = v36 * v149
-    v157 = _np.cos(v44)
-    v167 = ((v4 * v140) - (v8 * v130)) - ((v9 * v128) + (v2 * v142))
-    v172 = ((v15 * (K4 * v149)) + (v40 * v167)) / (1.0 + (v41 * v41))
-    v173 = 2.0 * v172
-    v175 = v157 * ((w_r - v116) + v173)
-    v188 = ((0.5 * w_r) - (0.5 * v116)) + v172
-    v200 = (
-        (v62 * ((v15 * (K2 * v_r_dot)) + (v49 * v167))) + (v50 * (((((v57 * (v61 * v173)) + (v51 *
-        (v59 * v188))) / v59) + ((v60 / v59) * (v57 * v188))) - (v51 * v173)))
+    v22 = _np.cos(phi_r)
+    v24 = _np.sin(phi_r)
+    v26 = (v4 * v22) + (v9 * v24)
+    v34 = 1.0 + (K5 * sigma)
+    v35 = (K1 * v11) / v34
+    v39 = (-2.0) * K4
+    v40 = v39 * sigma
+    v43 = K4 * sigma
+    v44 = v43 * v15
+    v45 = _np.arctan(v44)
+    v46 = 2.0 * v45
+    v47 = v18 + v46
+    v48 = _np.sin(v47)
+    v52 = K2 * v_r
+    v53 = v52 * v15
+    v54 = _np.sin(v46)
+    v59 = ((0.5 * phi_r) - (0.5 * phi)) + v45
+    v60 = _np.sin(v59)
+    v62 = _np.cos(v59)
+    v63 = (v54 * v60) / v62
+    v64 = _np.cos(v46)
+    v65 = v63 + v64
+    v68 = v40 * v_r
+    v71 = (v22 * v9) - (v4 * v24)
+    v73 = K4 * K4
+    v74 = sigma * sigma
+    v75 = v73 * v74
+    v76 = v15 * v15
+    v78 = 1.0 + (v75 * v76)
+    v79 = (v68 * v71) / v78
+    v81 = 2.0 * K4
+    v83 = v81 * k_sigma
+    v84 = w_r * w_r
+    v87 = (omega_0 * omega_0) + v84
+    v88 = v84 / v87
+    v89 = v88 - sigma
+    v90 = v83 * v89
+    v92 = (v90 * v15) / v78
+    v93 = (((w_r + (K3 * v48)) + (v53 * v65)) + v79) + v92
+    v94 = v40 * v93
+    v96 = K2 * v78
+    v97 = (v94 * v48) / v96
+    v98 = ((v_r * v26) + v35) + v97
+    v99 = a1_hat * v98
+    v101 = a2_hat * v93
+    v102 = v99 + v101
+    v104 = v99 - v101
+    v114 = nu1 * r
+    v116 = 2.0 * b
+    v119 = nu2 * r
+    v121 = (v114 / v116) - (v119 / v116)
+    v122 = v4 * v121
+    v124 = v22 * w_r
+    v127 = v9 * v121
+    v129 = v24 * w_r
+    v141 = (v_r * v22) - ((0.5 * (v114 * v4)) + (0.5 * (v119 * v4)))
+    v151 = (v_r * v24) - ((0.5 * (v114 * v9)) + (0.5 * (v119 * v9)))
+    v159 = k_sigma * v89
+    v163 = (
+        ((v26 * v_r_dot) + (v_r * (((v24 * v122) + (v9 * v124)) - ((v22 * v127) + (v4 * v129))))) +
+        (((K1 * (((v4 * v141) - (v2 * v127)) + ((v9 * v151) + (v8 * v122)))) / v34) - ((v35 / v34) *
+        (K5 * v159)))
     )
-    v218 = (v71 * (v68 * ((2.0 * sigma) * v149))) + (v70 * ((2.0 * v15) * v167))
-    v223 = (2.0 * w_r) * w_r_dot
+    v164 = v39 * v159
+    v167 = _np.cos(v47)
+    v177 = ((v4 * v151) - (v8 * v127)) - ((v9 * v141) + (v2 * v122))
+    v182 = ((v15 * (K4 * v159)) + (v43 * v177)) / (1.0 + (v44 * v44))
+    v183 = 2.0 * v182
+    v185 = v167 * ((w_r - v121) + v183)
+    v198 = ((0.5 * w_r) - (0.5 * v121)) + v182
+    v210 = (
+        (v65 * ((v15 * (K2 * v_r_dot)) + (v52 * v177))) + (v53 * (((((v60 * (v64 * v183)) + (v54 *
+        (v62 * v198))) / v62) + ((v63 / v62) * (v60 * v198))) - (v54 * v183)))
+    )
+    v234 = (v76 * (v73 * ((2.0 * sigma) * v159))) + (v75 * ((2.0 * v15) * v177))
     v237 = (
-        (((w_r_dot + (K3 * v175)) + v200) + ((((v66 * ((v_r * v154) + (v37 * v_r_dot))) + (v65 *
-        (v23 * v117))) / v73) - ((v74 / v73) * v218))) + ((((v15 * (v78 * (((v223 / v82) - ((v83 /
-        v82) * v223)) - v149))) + (v85 * v167)) / v73) - ((v87 / v73) * v218))
+        ((w_r_dot + (K3 * v185)) + v210) + ((((v71 * ((v_r * v164) + (v40 * v_r_dot))) + (v68 *
+        (((v22 * v122) - (v9 * v129)) - ((v4 * v124) - (v24 * v127))))) / v78) - ((v79 / v78) *
+        v234))
     )
-    v248 = (
-        (((v23 * v_r_dot) - (v_r * (v66 * v117))) + (((K1 * (((v4 * v128) - (v2 * v130)) + ((v9 *
-        v140) + (v8 * v142)))) / v31) - ((v32 / v31) * (K5 * v149)))) + ((((v45 * ((v88 * v154) +
-        (v37 * v237))) + (v89 * v175)) / v91) - ((v92 / v91) * (K2 * v218)))
+    v239 = (2.0 * w_r) * w_r_dot
+    v253 = (
+        v237 + ((((v15 * (v83 * (((v239 / v87) - ((v88 / v87) * v239)) - v159))) + (v90 * v177)) /
+        v78) - ((v92 / v78) * v234))
     )
-    v250 = (v93 * ((gamma1 * v11) * v93)) + (a1_hat * v248)
-    v252 = v76 * sigma
-    v255 = 1.0 + ((v252 * v11) / v73)
-    v265_ = (1.0 - (a2_hat / delta))
-    v278 = (
-        ((((gamma2 * v255) * v88) * v45) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v265_ *
-        v265_) * (1.0 + (((((gamma2 * gamma2) * (v255 * v255)) * (v88 * v88)) * (v45 * v45)) / (K2 *
+    v266 = (
+        (v98 * ((gamma1 * v11) * v98)) + (a1_hat * (v163 + ((((v48 * ((v93 * v164) + (v40 * v253)))
+        + (v94 * v185)) / v96) - ((v97 / v96) * (K2 * v234)))))
+    )
+    v268 = v81 * sigma
+    v271 = 1.0 + ((v268 * v11) / v78)
+    v281_ = (1.0 - (a2_hat / delta))
+    v294 = (
+        ((((gamma2 * v271) * v93) * v48) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v281_ *
+        v281_) * (1.0 + (((((gamma2 * gamma2) * (v271 * v271)) * (v93 * v93)) * (v48 * v48)) / (K2 *
         K2)))), 0.0))
     )
-    v281 = (v88 * v278) + (a2_hat * v237)
-    v282 = v250 + v281
-    v285 = v250 - v281
-    v290 = nu1 - v97
-    v298 = x_ * x_
-    v299 = v70 * v298
-    v301 = x_r * x_r
-    v302 = v70 * v301
-    v305 = y * y
-    v307 = v4 * v4
-    v311 = y_r * y_r
-    v325 = (
-        ((((((v299 * v45) + (v302 * v45)) + (((v70 * v305) * v307) * v45)) + (((v70 * v311) * v307)
-        * v45)) - ((v299 * v307) * v45)) - ((v302 * v307) * v45)) + (((v37 * x_) * v4) * v45)
+    v297 = (v93 * v294) + (a2_hat * v253)
+    v298 = v266 + v297
+    v301 = v266 - v297
+    v306 = nu1 - v102
+    v314 = x_ * x_
+    v315 = v75 * v314
+    v317 = x_r * x_r
+    v318 = v75 * v317
+    v321 = y * y
+    v323 = v4 * v4
+    v327 = y_r * y_r
+    v341 = (
+        ((((((v315 * v48) + (v318 * v48)) + (((v75 * v321) * v323) * v48)) + (((v75 * v327) * v323)
+        * v48)) - ((v315 * v323) * v48)) - ((v318 * v323) * v48)) + (((v40 * x_) * v4) * v48)
     )
-    v330 = (-2.0) * x_
-    v350 = (
-        ((((v325 + (((v37 * y) * v9) * v45)) + ((((v330 * x_r) * v68) * v69) * v45)) + (((v252 *
-        x_r) * v4) * v45)) + (((v252 * y_r) * v9) * v45)) + (((((((-2.0) * y) * y_r) * v68) * v69) *
-        v307) * v45)
+    v346 = (-2.0) * x_
+    v366 = (
+        ((((v341 + (((v40 * y) * v9) * v48)) + ((((v346 * x_r) * v73) * v74) * v48)) + (((v268 *
+        x_r) * v4) * v48)) + (((v268 * y_r) * v9) * v48)) + (((((((-2.0) * y) * y_r) * v73) * v74) *
+        v323) * v48)
     )
-    v351 = 2.0 * x_
-    v372 = (
-        ((v350 + (((((v351 * x_r) * v68) * v69) * v307) * v45)) + ((((((v330 * y) * v68) * v69) *
-        v4) * v9) * v45)) + ((((((((-2.0) * x_r) * y_r) * v68) * v69) * v4) * v9) * v45)
-    )
+    v367 = 2.0 * x_
     v388 = (
-        ((v372 + ((((((v351 * y_r) * v68) * v69) * v4) * v9) * v45)) + (((((((2.0 * x_r) * y) * v68)
-        * v69) * v4) * v9) * v45)) + v45
+        ((v366 + (((((v367 * x_r) * v73) * v74) * v323) * v48)) + ((((((v346 * y) * v73) * v74) *
+        v4) * v9) * v48)) + ((((((((-2.0) * x_r) * y_r) * v73) * v74) * v4) * v9) * v48)
     )
-    v391 = (K2 * v68) * v69
-    v392 = v391 * v298
-    v395 = v391 * v301
-    v406 = 2.0 * K2
-    v407 = v406 * x_
-    v408 = v407 * x_r
-    v412 = (-2.0) * K2
-    v413 = v412 * x_
-    v414 = v413 * x_r
-    v418 = (
-        ((((((v392 * v307) - ((K2 + v392) + v395)) + (v395 * v307)) - ((v391 * v305) * v307)) -
-        ((v391 * v311) * v307)) + ((v408 * v68) * v69)) + (((v414 * v68) * v69) * v307)
+    v404 = (
+        ((v388 + ((((((v367 * y_r) * v73) * v74) * v4) * v9) * v48)) + (((((((2.0 * x_r) * y) * v73)
+        * v74) * v4) * v9) * v48)) + v48
     )
-    v419 = v406 * y
-    v431 = v412 * x_r
-    v432 = v431 * y
-    v438 = v407 * y
-    v443 = (
-        (((v418 + ((((v419 * y_r) * v68) * v69) * v307)) + (((((v413 * y_r) * v68) * v69) * v4) *
-        v9)) + ((((v432 * v68) * v69) * v4) * v9)) + ((((v438 * v68) * v69) * v4) * v9)
+    v407 = (K2 * v73) * v74
+    v408 = v407 * v314
+    v411 = v407 * v317
+    v422 = 2.0 * K2
+    v423 = v422 * x_
+    v424 = v423 * x_r
+    v428 = (-2.0) * K2
+    v429 = v428 * x_
+    v430 = v429 * x_r
+    v434 = (
+        ((((((v408 * v323) - ((K2 + v408) + v411)) + (v411 * v323)) - ((v407 * v321) * v323)) -
+        ((v407 * v327) * v323)) + ((v424 * v73) * v74)) + (((v430 * v73) * v74) * v323)
     )
-    v450 = v443 + ((((((v406 * x_r) * y_r) * v68) * v69) * v4) * v9)
-    v454 = K2 * x_r
-    v455 = K2 * x_
-    v458 = v391 * (x_r * v301)
-    v461 = v391 * (x_ * v298)
-    v471 = (-3.0) * K2
-    v478 = 3.0 * K2
-    v483 = (
-        (((((((v454 - v455) + v458) - v461) + ((v37 * v9) * v45)) + (v461 * v307)) - (v458 * v307))
-        + ((((v471 * x_) * v68) * v69) * v301)) + ((((v478 * x_r) * v68) * v69) * v298)
+    v435 = v422 * y
+    v447 = v428 * x_r
+    v448 = v447 * y
+    v454 = v423 * y
+    v459 = (
+        (((v434 + ((((v435 * y_r) * v73) * v74) * v323)) + (((((v429 * y_r) * v73) * v74) * v4) *
+        v9)) + ((((v448 * v73) * v74) * v4) * v9)) + ((((v454 * v73) * v74) * v4) * v9)
     )
-    v485 = (v454 * v68) * v69
-    v493 = (v455 * v68) * v69
-    v505 = (
-        ((((v483 + ((v485 * v305) * v307)) + ((v485 * v311) * v307)) - ((v493 * v305) * v307)) -
-        ((v493 * v311) * v307)) + (((((v471 * x_r) * v68) * v69) * v298) * v307)
+    v466 = v459 + ((((((v422 * x_r) * y_r) * v73) * v74) * v4) * v9)
+    v470 = K2 * x_r
+    v471 = K2 * x_
+    v474 = v407 * (x_r * v317)
+    v477 = v407 * (x_ * v314)
+    v487 = (-3.0) * K2
+    v494 = 3.0 * K2
+    v499 = (
+        (((((((v470 - v471) + v474) - v477) + ((v40 * v9) * v48)) + (v477 * v323)) - (v474 * v323))
+        + ((((v487 * x_) * v73) * v74) * v317)) + ((((v494 * x_r) * v73) * v74) * v314)
     )
-    v519 = ((v412 * y_r) * v68) * v69
-    v532 = (
-        ((((v505 + (((((v478 * x_) * v68) * v69) * v301) * v307)) + ((((v432 * y_r) * v68) * v69) *
-        v307)) + (((v519 * v298) * v4) * v9)) + (((v519 * v301) * v4) * v9)) + ((((v438 * y_r) *
-        v68) * v69) * v307)
+    v501 = (v470 * v73) * v74
+    v509 = (v471 * v73) * v74
+    v521 = (
+        ((((v499 + ((v501 * v321) * v323)) + ((v501 * v327) * v323)) - ((v509 * v321) * v323)) -
+        ((v509 * v327) * v323)) + (((((v487 * x_r) * v73) * v74) * v314) * v323)
     )
-    v534 = (v419 * v68) * v69
-    v545 = ((-4.0) * K2) * x_
-    v554 = 4.0 * K2
-    v562 = (
-        (((v532 + (((v534 * v298) * v4) * v9)) + (((v534 * v301) * v4) * v9)) + ((((((v545 * x_r) *
-        y) * v68) * v69) * v4) * v9)) + (((((((v554 * x_) * x_r) * y_r) * v68) * v69) * v4) * v9)
+    v535 = ((v428 * y_r) * v73) * v74
+    v548 = (
+        ((((v521 + (((((v494 * x_) * v73) * v74) * v317) * v323)) + ((((v448 * y_r) * v73) * v74) *
+        v323)) + (((v535 * v314) * v4) * v9)) + (((v535 * v317) * v4) * v9)) + ((((v454 * y_r) *
+        v73) * v74) * v323)
     )
-    v567 = K2 * y_r
-    v568 = K2 * y
-    v574 = (v567 * v68) * v69
-    v575 = v574 * v298
-    v577 = v574 * v301
-    v584 = (v568 * v68) * v69
-    v585 = v584 * v298
-    v587 = v584 * v301
-    v596 = (
-        (((((((((v567 - v568) + ((v252 * v4) * v45)) + v575) + v577) + ((v391 * (y_r * v311)) *
-        v307)) - v585) - v587) - ((v391 * (y * v305)) * v307)) + (v585 * v307)) + (v587 * v307)
+    v550 = (v435 * v73) * v74
+    v561 = ((-4.0) * K2) * x_
+    v570 = 4.0 * K2
+    v578 = (
+        (((v548 + (((v550 * v314) * v4) * v9)) + (((v550 * v317) * v4) * v9)) + ((((((v561 * x_r) *
+        y) * v73) * v74) * v4) * v9)) + (((((((v570 * x_) * x_r) * y_r) * v73) * v74) * v4) * v9)
     )
-    v620 = (
-        (((((v596 - (v575 * v307)) - (v577 * v307)) + (((((v471 * y) * v68) * v69) * v311) * v307))
-        + (((v414 * y_r) * v68) * v69)) + (((v408 * y) * v68) * v69)) + (((((v478 * y_r) * v68) *
-        v69) * v305) * v307)
+    v583 = K2 * y_r
+    v584 = K2 * y
+    v590 = (v583 * v73) * v74
+    v591 = v590 * v314
+    v593 = v590 * v317
+    v600 = (v584 * v73) * v74
+    v601 = v600 * v314
+    v603 = v600 * v317
+    v612 = (
+        (((((((((v583 - v584) + ((v268 * v4) * v48)) + v591) + v593) + ((v407 * (y_r * v327)) *
+        v323)) - v601) - v603) - ((v407 * (y * v321)) * v323)) + (v601 * v323)) + (v603 * v323)
     )
-    v627 = (v431 * v68) * v69
-    v642 = (v407 * v68) * v69
-    v646 = (
-        ((((v620 + ((((v414 * y) * v68) * v69) * v307)) + (((v627 * v305) * v4) * v9)) + (((v627 *
-        v311) * v4) * v9)) + ((((v408 * y_r) * v68) * v69) * v307)) + (((v642 * v305) * v4) * v9)
+    v636 = (
+        (((((v612 - (v591 * v323)) - (v593 * v323)) + (((((v487 * y) * v73) * v74) * v327) * v323))
+        + (((v430 * y_r) * v73) * v74)) + (((v424 * y) * v73) * v74)) + (((((v494 * y_r) * v73) *
+        v74) * v321) * v323)
     )
-    v665 = (
-        ((v646 + (((v642 * v311) * v4) * v9)) + ((((((v545 * y) * y_r) * v68) * v69) * v4) * v9)) +
-        (((((((v554 * x_r) * y) * y_r) * v68) * v69) * v4) * v9)
+    v643 = (v447 * v73) * v74
+    v658 = (v423 * v73) * v74
+    v662 = (
+        ((((v636 + ((((v430 * y) * v73) * v74) * v323)) + (((v643 * v321) * v4) * v9)) + (((v643 *
+        v327) * v4) * v9)) + ((((v424 * y_r) * v73) * v74) * v323)) + (((v658 * v321) * v4) * v9)
     )
-    v669 = (
-        ((((((v282 * p1_hat) + (v285 * p2_hat)) - (k_d * v290)) + ((v99 * p3_hat) * v116)) -
-        ((theta12_hat * v388) / v450)) - (((theta11_hat * v562) * v4) / v450)) - (((theta11_hat *
-        v665) * v9) / v450)
+    v681 = (
+        ((v662 + (((v658 * v327) * v4) * v9)) + ((((((v561 * y) * y_r) * v73) * v74) * v4) * v9)) +
+        (((((((v570 * x_r) * y) * y_r) * v73) * v74) * v4) * v9)
     )
-    v674 = nu2 - v99
-    v692 = (
-        ((((((v282 * p2_hat) + (v285 * p1_hat)) - (k_d * v674)) + ((theta22_hat * v388) / v450)) -
-        ((v97 * p3_hat) * v116)) - (((theta21_hat * v562) * v4) / v450)) - (((theta21_hat * v665) *
-        v9) / v450)
+    v685 = (
+        ((((((v298 * p1_hat) + (v301 * p2_hat)) - (k_d * v306)) + ((v104 * p3_hat) * v121)) -
+        ((theta12_hat * v404) / v466)) - (((theta11_hat * v578) * v4) / v466)) - (((theta11_hat *
+        v681) * v9) / v466)
     )
-    v702 = r * r
-    v703 = I_c * v702
-    v710 = b * b
-    v714 = m_c * v710
-    v719 = m_c * (d * d)
-    v720 = v719 * v702
-    v727 = 4.0 * v710
-    v730_ = (
-        p1_hat - ((((((v703 + ((2.0 * I_m) * v702)) + ((4.0 * I_w) * v710)) + (v714 * v702)) + v720)
-        + (((4.0 * m_w) * v710) * v702)) / v727)
+    v690 = nu2 - v104
+    v708 = (
+        ((((((v298 * p2_hat) + (v301 * p1_hat)) - (k_d * v690)) + ((theta22_hat * v404) / v466)) -
+        ((v102 * p3_hat) * v121)) - (((theta21_hat * v578) * v4) / v466)) - (((theta21_hat * v681) *
+        v9) / v466)
     )
-    v738_ = (p2_hat - ((v702 * (((((-2.0) * I_m) - I_c) + v714) - v719)) / v727))
-    v744_ = (p3_hat - (((d * m_c) * v702) / v111))
-    v750 = 0.5 * r
-    v752_ = (theta11_hat - v750)
-    v753 = r / v111
-    v755_ = (theta12_hat - v753)
-    v758_ = (theta21_hat - v750)
-    v761_ = (theta22_hat - v753)
-    v766 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * v71)) + ((1.0 - v157) / K2)) + ((((v730_ * v730_) + (v738_ *
-        v738_)) + (v744_ * v744_)) / (2.0 * gamma))) + (((((v752_ * v752_) + (v755_ * v755_)) +
-        (v758_ * v758_)) + (v761_ * v761_)) / (2.0 * lambda_))
+    v718 = r * r
+    v719 = I_c * v718
+    v726 = b * b
+    v730 = m_c * v726
+    v735 = m_c * (d * d)
+    v736 = v735 * v718
+    v743 = 4.0 * v726
+    v746_ = (
+        p1_hat - ((((((v719 + ((2.0 * I_m) * v718)) + ((4.0 * I_w) * v726)) + (v730 * v718)) + v736)
+        + (((4.0 * m_w) * v726) * v718)) / v743)
     )
-    v771 = 0.25 * (m_c * v702)
-    v775 = (I_m * v702) / (2.0 * v710)
-    v777 = v703 / v727
-    v779 = v720 / v727
-    v780 = ((((I_w + (m_w * v702)) + v771) + v775) + v777) + v779
-    v784 = ((v771 - v775) - v777) - v779
-    v798_ = (a1_hat - (1.0 / r))
-    v805_ = (a2_hat - (b / r))
-    v809 = (
-        (((v766 + (0.5 * (v290 * ((v290 * v780) + (v674 * v784))))) + (0.5 * (v674 * ((v290 * v784)
-        + (v674 * v780))))) + ((r * (v798_ * v798_)) / (2.0 * gamma1))) + ((r * (v805_ * v805_)) /
-        (v111 * gamma2))
+    v754_ = (p2_hat - ((v718 * (((((-2.0) * I_m) - I_c) + v730) - v735)) / v743))
+    v760_ = (p3_hat - (((d * m_c) * v718) / v116))
+    v766 = 0.5 * r
+    v768_ = (theta11_hat - v766)
+    v769 = r / v116
+    v771_ = (theta12_hat - v769)
+    v774_ = (theta21_hat - v766)
+    v777_ = (theta22_hat - v769)
+    v782 = (
+        ((((0.5 * (v11 * v11)) + (0.5 * v76)) + ((1.0 - v167) / K2)) + ((((v746_ * v746_) + (v754_ *
+        v754_)) + (v760_ * v760_)) / (2.0 * gamma))) + (((((v768_ * v768_) + (v771_ * v771_)) +
+        (v774_ * v774_)) + (v777_ * v777_)) / (2.0 * lambda_))
     )
-    return _stack([v11, v15, v18, v97, v99, v669, v692, v809], x.shape[0])
+    v787 = 0.25 * (m_c * v718)
+    v791 = (I_m * v718) / (2.0 * v726)
+    v793 = v719 / v743
+    v795 = v736 / v743
+    v796 = ((((I_w + (m_w * v718)) + v787) + v791) + v793) + v795
+    v800 = ((v787 - v791) - v793) - v795
+    v814_ = (a1_hat - (1.0 / r))
+    v821_ = (a2_hat - (b / r))
+    v825 = (
+        (((v782 + (0.5 * (v306 * ((v306 * v796) + (v690 * v800))))) + (0.5 * (v690 * ((v306 * v800)
+        + (v690 * v796))))) + ((r * (v814_ * v814_)) / (2.0 * gamma1))) + ((r * (v821_ * v821_)) /
+        (v116 * gamma2))
+    )
+    return _stack([v11, v15, v18, v102, v104, v685, v708, v825], x.shape[0])
 
 
 
@@ -5958,261 +6062,269 @@ def closed_loop_outputs(x, ref, params):
             v11 = (v2 * v4) + (v8 * v9)
             v15 = (v8 * v4) - (v2 * v9)
             v18 = phi_r - phi
-            v22 = phi - phi_r
-            v23 = _m.cos(v22)
-            v31 = 1.0 + (K5 * sigma)
-            v32 = (K1 * v11) / v31
-            v36 = (-2.0) * K4
-            v37 = v36 * sigma
-            v40 = K4 * sigma
-            v41 = v40 * v15
-            v42 = _m.atan(v41)
-            v43 = 2.0 * v42
-            v44 = v18 + v43
-            v45 = _m.sin(v44)
-            v49 = K2 * v_r
-            v50 = v49 * v15
-            v51 = _m.sin(v43)
-            v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
-            v57 = _m.sin(v56)
-            v59 = _m.cos(v56)
-            v60 = (v51 * v57) / v59
-            v61 = _m.cos(v43)
-            v62 = v60 + v61
-            v65 = v37 * v_r
-            v66 = _m.sin(v22)
-            v68 = K4 * K4
-            v69 = sigma * sigma
-            v70 = v68 * v69
-            v71 = v15 * v15
-            v73 = 1.0 + (v70 * v71)
-            v74 = (v65 * v66) / v73
-            v76 = 2.0 * K4
-            v78 = v76 * k_sigma
-            v79 = w_r * w_r
-            v82 = (omega_0 * omega_0) + v79
-            v83 = v79 / v82
-            v84 = v83 - sigma
-            v85 = v78 * v84
-            v87 = (v85 * v15) / v73
-            v88 = (((w_r + (K3 * v45)) + (v50 * v62)) + v74) + v87
-            v89 = v37 * v88
-            v91 = K2 * v73
-            v92 = (v89 * v45) / v91
-            v93 = ((v_r * v23) + v32) + v92
-            v94 = a1_hat * v93
-            v96 = a2_hat * v88
-            v97 = v94 + v96
-            v99 = v94 - v96
-            v109 = nu1 * r
-            v111 = 2.0 * b
-            v114 = nu2 * r
-            v116 = (v109 / v111) - (v114 / v111)
-            v117 = v116 - w_r
-            v128 = (v_r * (_m.cos(phi_r))) - ((0.5 * (v109 * v4)) + (0.5 * (v114 * v4)))
-            v130 = v9 * v116
-            v140 = (v_r * (_m.sin(phi_r))) - ((0.5 * (v109 * v9)) + (0.5 * (v114 * v9)))
-            v142 = v4 * v116
-            v149 = k_sigma * v84
-            v154 = v36 * v149
-            v157 = _m.cos(v44)
-            v167 = ((v4 * v140) - (v8 * v130)) - ((v9 * v128) + (v2 * v142))
-            v172 = ((v15 * (K4 * v149)) + (v40 * v167)) / (1.0 + (v41 * v41))
-            v173 = 2.0 * v172
-            v175 = v157 * ((w_r - v116) + v173)
-            v188 = ((0.5 * w_r) - (0.5 * v116)) + v172
-            v200 = (
-                (v62 * ((v15 * (K2 * v_r_dot)) + (v49 * v167))) + (v50 * (((((v57 * (v61 * v173)) +
-                (v51 * (v59 * v188))) / v59) + ((v60 / v59) * (v57 * v188))) - (v51 * v173)))
+            v22 = _m.cos(phi_r)
+            v24 = _m.sin(phi_r)
+            v26 = (v4 * v22) + (v9 * v24)
+            v34 = 1.0 + (K5 * sigma)
+            v35 = (K1 * v11) / v34
+            v39 = (-2.0) * K4
+            v40 = v39 * sigma
+            v43 = K4 * sigma
+            v44 = v43 * v15
+            v45 = _m.atan(v44)
+            v46 = 2.0 * v45
+            v47 = v18 + v46
+            v48 = _m.sin(v47)
+            v52 = K2 * v_r
+            v53 = v52 * v15
+            v54 = _m.sin(v46)
+            v59 = ((0.5 * phi_r) - (0.5 * phi)) + v45
+            v60 = _m.sin(v59)
+            v62 = _m.cos(v59)
+            v63 = (v54 * v60) / v62
+            v64 = _m.cos(v46)
+            v65 = v63 + v64
+            v68 = v40 * v_r
+            v71 = (v22 * v9) - (v4 * v24)
+            v73 = K4 * K4
+            v74 = sigma * sigma
+            v75 = v73 * v74
+            v76 = v15 * v15
+            v78 = 1.0 + (v75 * v76)
+            v79 = (v68 * v71) / v78
+            v81 = 2.0 * K4
+            v83 = v81 * k_sigma
+            v84 = w_r * w_r
+            v87 = (omega_0 * omega_0) + v84
+            v88 = v84 / v87
+            v89 = v88 - sigma
+            v90 = v83 * v89
+            v92 = (v90 * v15) / v78
+            v93 = (((w_r + (K3 * v48)) + (v53 * v65)) + v79) + v92
+            v94 = v40 * v93
+            v96 = K2 * v78
+            v97 = (v94 * v48) / v96
+            v98 = ((v_r * v26) + v35) + v97
+            v99 = a1_hat * v98
+            v101 = a2_hat * v93
+            v102 = v99 + v101
+            v104 = v99 - v101
+            v114 = nu1 * r
+            v116 = 2.0 * b
+            v119 = nu2 * r
+            v121 = (v114 / v116) - (v119 / v116)
+            v122 = v4 * v121
+            v124 = v22 * w_r
+            v127 = v9 * v121
+            v129 = v24 * w_r
+            v141 = (v_r * v22) - ((0.5 * (v114 * v4)) + (0.5 * (v119 * v4)))
+            v151 = (v_r * v24) - ((0.5 * (v114 * v9)) + (0.5 * (v119 * v9)))
+            v159 = k_sigma * v89
+            v163 = (
+                ((v26 * v_r_dot) + (v_r * (((v24 * v122) + (v9 * v124)) - ((v22 * v127) + (v4 *
+                v129))))) + (((K1 * (((v4 * v141) - (v2 * v127)) + ((v9 * v151) + (v8 * v122)))) /
+                v34) - ((v35 / v34) * (K5 * v159)))
             )
-            v218 = (v71 * (v68 * ((2.0 * sigma) * v149))) + (v70 * ((2.0 * v15) * v167))
-            v223 = (2.0 * w_r) * w_r_dot
+            v164 = v39 * v159
+            v167 = _m.cos(v47)
+            v177 = ((v4 * v151) - (v8 * v127)) - ((v9 * v141) + (v2 * v122))
+            v182 = ((v15 * (K4 * v159)) + (v43 * v177)) / (1.0 + (v44 * v44))
+            v183 = 2.0 * v182
+            v185 = v167 * ((w_r - v121) + v183)
+            v198 = ((0.5 * w_r) - (0.5 * v121)) + v182
+            v210 = (
+                (v65 * ((v15 * (K2 * v_r_dot)) + (v52 * v177))) + (v53 * (((((v60 * (v64 * v183)) +
+                (v54 * (v62 * v198))) / v62) + ((v63 / v62) * (v60 * v198))) - (v54 * v183)))
+            )
+            v234 = (v76 * (v73 * ((2.0 * sigma) * v159))) + (v75 * ((2.0 * v15) * v177))
             v237 = (
-                (((w_r_dot + (K3 * v175)) + v200) + ((((v66 * ((v_r * v154) + (v37 * v_r_dot))) +
-                (v65 * (v23 * v117))) / v73) - ((v74 / v73) * v218))) + ((((v15 * (v78 * (((v223 /
-                v82) - ((v83 / v82) * v223)) - v149))) + (v85 * v167)) / v73) - ((v87 / v73) *
-                v218))
+                ((w_r_dot + (K3 * v185)) + v210) + ((((v71 * ((v_r * v164) + (v40 * v_r_dot))) +
+                (v68 * (((v22 * v122) - (v9 * v129)) - ((v4 * v124) - (v24 * v127))))) / v78) -
+                ((v79 / v78) * v234))
             )
-            v248 = (
-                (((v23 * v_r_dot) - (v_r * (v66 * v117))) + (((K1 * (((v4 * v128) - (v2 * v130)) +
-                ((v9 * v140) + (v8 * v142)))) / v31) - ((v32 / v31) * (K5 * v149)))) + ((((v45 *
-                ((v88 * v154) + (v37 * v237))) + (v89 * v175)) / v91) - ((v92 / v91) * (K2 * v218)))
+            v239 = (2.0 * w_r) * w_r_dot
+            v253 = (
+                v237 + ((((v15 * (v83 * (((v239 / v87) - ((v88 / v87) * v239)) - v159))) + (v90 *
+                v177)) / v78) - ((v92 / v78) * v234))
             )
-            v250 = (v93 * ((gamma1 * v11) * v93)) + (a1_hat * v248)
-            v252 = v76 * sigma
-            v255 = 1.0 + ((v252 * v11) / v73)
-            v265_ = (1.0 - (a2_hat / delta))
-            v278 = (
-                ((((gamma2 * v255) * v88) * v45) / K2) + (((v265_ * v265_) * (1.0 + (((((gamma2 *
-                gamma2) * (v255 * v255)) * (v88 * v88)) * (v45 * v45)) / (K2 * K2)))) if (not (delta
+            v266 = (
+                (v98 * ((gamma1 * v11) * v98)) + (a1_hat * (v163 + ((((v48 * ((v93 * v164) + (v40 *
+                v253))) + (v94 * v185)) / v96) - ((v97 / v96) * (K2 * v234)))))
+            )
+            v268 = v81 * sigma
+            v271 = 1.0 + ((v268 * v11) / v78)
+            v281_ = (1.0 - (a2_hat / delta))
+            v294 = (
+                ((((gamma2 * v271) * v93) * v48) / K2) + (((v281_ * v281_) * (1.0 + (((((gamma2 *
+                gamma2) * (v271 * v271)) * (v93 * v93)) * (v48 * v48)) / (K2 * K2)))) if (not (delta
                 < a2_hat)) else 0.0)
             )
-            v281 = (v88 * v278) + (a2_hat * v237)
-            v282 = v250 + v281
-            v285 = v250 - v281
-            v290 = nu1 - v97
-            v298 = x_ * x_
-            v299 = v70 * v298
-            v301 = x_r * x_r
-            v302 = v70 * v301
-            v305 = y * y
-            v307 = v4 * v4
-            v311 = y_r * y_r
-            v325 = (
-                ((((((v299 * v45) + (v302 * v45)) + (((v70 * v305) * v307) * v45)) + (((v70 * v311)
-                * v307) * v45)) - ((v299 * v307) * v45)) - ((v302 * v307) * v45)) + (((v37 * x_) *
-                v4) * v45)
+            v297 = (v93 * v294) + (a2_hat * v253)
+            v298 = v266 + v297
+            v301 = v266 - v297
+            v306 = nu1 - v102
+            v314 = x_ * x_
+            v315 = v75 * v314
+            v317 = x_r * x_r
+            v318 = v75 * v317
+            v321 = y * y
+            v323 = v4 * v4
+            v327 = y_r * y_r
+            v341 = (
+                ((((((v315 * v48) + (v318 * v48)) + (((v75 * v321) * v323) * v48)) + (((v75 * v327)
+                * v323) * v48)) - ((v315 * v323) * v48)) - ((v318 * v323) * v48)) + (((v40 * x_) *
+                v4) * v48)
             )
-            v330 = (-2.0) * x_
-            v350 = (
-                ((((v325 + (((v37 * y) * v9) * v45)) + ((((v330 * x_r) * v68) * v69) * v45)) +
-                (((v252 * x_r) * v4) * v45)) + (((v252 * y_r) * v9) * v45)) + (((((((-2.0) * y) *
-                y_r) * v68) * v69) * v307) * v45)
+            v346 = (-2.0) * x_
+            v366 = (
+                ((((v341 + (((v40 * y) * v9) * v48)) + ((((v346 * x_r) * v73) * v74) * v48)) +
+                (((v268 * x_r) * v4) * v48)) + (((v268 * y_r) * v9) * v48)) + (((((((-2.0) * y) *
+                y_r) * v73) * v74) * v323) * v48)
             )
-            v351 = 2.0 * x_
-            v372 = (
-                ((v350 + (((((v351 * x_r) * v68) * v69) * v307) * v45)) + ((((((v330 * y) * v68) *
-                v69) * v4) * v9) * v45)) + ((((((((-2.0) * x_r) * y_r) * v68) * v69) * v4) * v9) *
-                v45)
-            )
+            v367 = 2.0 * x_
             v388 = (
-                ((v372 + ((((((v351 * y_r) * v68) * v69) * v4) * v9) * v45)) + (((((((2.0 * x_r) *
-                y) * v68) * v69) * v4) * v9) * v45)) + v45
+                ((v366 + (((((v367 * x_r) * v73) * v74) * v323) * v48)) + ((((((v346 * y) * v73) *
+                v74) * v4) * v9) * v48)) + ((((((((-2.0) * x_r) * y_r) * v73) * v74) * v4) * v9) *
+                v48)
             )
-            v391 = (K2 * v68) * v69
-            v392 = v391 * v298
-            v395 = v391 * v301
-            v406 = 2.0 * K2
-            v407 = v406 * x_
-            v408 = v407 * x_r
-            v412 = (-2.0) * K2
-            v413 = v412 * x_
-            v414 = v413 * x_r
-            v418 = (
-                ((((((v392 * v307) - ((K2 + v392) + v395)) + (v395 * v307)) - ((v391 * v305) *
-                v307)) - ((v391 * v311) * v307)) + ((v408 * v68) * v69)) + (((v414 * v68) * v69) *
-                v307)
+            v404 = (
+                ((v388 + ((((((v367 * y_r) * v73) * v74) * v4) * v9) * v48)) + (((((((2.0 * x_r) *
+                y) * v73) * v74) * v4) * v9) * v48)) + v48
             )
-            v419 = v406 * y
-            v431 = v412 * x_r
-            v432 = v431 * y
-            v438 = v407 * y
-            v443 = (
-                (((v418 + ((((v419 * y_r) * v68) * v69) * v307)) + (((((v413 * y_r) * v68) * v69) *
-                v4) * v9)) + ((((v432 * v68) * v69) * v4) * v9)) + ((((v438 * v68) * v69) * v4) *
+            v407 = (K2 * v73) * v74
+            v408 = v407 * v314
+            v411 = v407 * v317
+            v422 = 2.0 * K2
+            v423 = v422 * x_
+            v424 = v423 * x_r
+            v428 = (-2.0) * K2
+            v429 = v428 * x_
+            v430 = v429 * x_r
+            v434 = (
+                ((((((v408 * v323) - ((K2 + v408) + v411)) + (v411 * v323)) - ((v407 * v321) *
+                v323)) - ((v407 * v327) * v323)) + ((v424 * v73) * v74)) + (((v430 * v73) * v74) *
+                v323)
+            )
+            v435 = v422 * y
+            v447 = v428 * x_r
+            v448 = v447 * y
+            v454 = v423 * y
+            v459 = (
+                (((v434 + ((((v435 * y_r) * v73) * v74) * v323)) + (((((v429 * y_r) * v73) * v74) *
+                v4) * v9)) + ((((v448 * v73) * v74) * v4) * v9)) + ((((v454 * v73) * v74) * v4) *
                 v9)
             )
-            v450 = v443 + ((((((v406 * x_r) * y_r) * v68) * v69) * v4) * v9)
-            v454 = K2 * x_r
-            v455 = K2 * x_
-            v458 = v391 * (x_r * v301)
-            v461 = v391 * (x_ * v298)
-            v471 = (-3.0) * K2
-            v478 = 3.0 * K2
-            v483 = (
-                (((((((v454 - v455) + v458) - v461) + ((v37 * v9) * v45)) + (v461 * v307)) - (v458 *
-                v307)) + ((((v471 * x_) * v68) * v69) * v301)) + ((((v478 * x_r) * v68) * v69) *
-                v298)
+            v466 = v459 + ((((((v422 * x_r) * y_r) * v73) * v74) * v4) * v9)
+            v470 = K2 * x_r
+            v471 = K2 * x_
+            v474 = v407 * (x_r * v317)
+            v477 = v407 * (x_ * v314)
+            v487 = (-3.0) * K2
+            v494 = 3.0 * K2
+            v499 = (
+                (((((((v470 - v471) + v474) - v477) + ((v40 * v9) * v48)) + (v477 * v323)) - (v474 *
+                v323)) + ((((v487 * x_) * v73) * v74) * v317)) + ((((v494 * x_r) * v73) * v74) *
+                v314)
             )
-            v485 = (v454 * v68) * v69
-            v493 = (v455 * v68) * v69
-            v505 = (
-                ((((v483 + ((v485 * v305) * v307)) + ((v485 * v311) * v307)) - ((v493 * v305) *
-                v307)) - ((v493 * v311) * v307)) + (((((v471 * x_r) * v68) * v69) * v298) * v307)
+            v501 = (v470 * v73) * v74
+            v509 = (v471 * v73) * v74
+            v521 = (
+                ((((v499 + ((v501 * v321) * v323)) + ((v501 * v327) * v323)) - ((v509 * v321) *
+                v323)) - ((v509 * v327) * v323)) + (((((v487 * x_r) * v73) * v74) * v314) * v323)
             )
-            v519 = ((v412 * y_r) * v68) * v69
-            v532 = (
-                ((((v505 + (((((v478 * x_) * v68) * v69) * v301) * v307)) + ((((v432 * y_r) * v68) *
-                v69) * v307)) + (((v519 * v298) * v4) * v9)) + (((v519 * v301) * v4) * v9)) +
-                ((((v438 * y_r) * v68) * v69) * v307)
+            v535 = ((v428 * y_r) * v73) * v74
+            v548 = (
+                ((((v521 + (((((v494 * x_) * v73) * v74) * v317) * v323)) + ((((v448 * y_r) * v73) *
+                v74) * v323)) + (((v535 * v314) * v4) * v9)) + (((v535 * v317) * v4) * v9)) +
+                ((((v454 * y_r) * v73) * v74) * v323)
             )
-            v534 = (v419 * v68) * v69
-            v545 = ((-4.0) * K2) * x_
-            v554 = 4.0 * K2
-            v562 = (
-                (((v532 + (((v534 * v298) * v4) * v9)) + (((v534 * v301) * v4) * v9)) + ((((((v545 *
-                x_r) * y) * v68) * v69) * v4) * v9)) + (((((((v554 * x_) * x_r) * y_r) * v68) * v69)
+            v550 = (v435 * v73) * v74
+            v561 = ((-4.0) * K2) * x_
+            v570 = 4.0 * K2
+            v578 = (
+                (((v548 + (((v550 * v314) * v4) * v9)) + (((v550 * v317) * v4) * v9)) + ((((((v561 *
+                x_r) * y) * v73) * v74) * v4) * v9)) + (((((((v570 * x_) * x_r) * y_r) * v73) * v74)
                 * v4) * v9)
             )
-            v567 = K2 * y_r
-            v568 = K2 * y
-            v574 = (v567 * v68) * v69
-            v575 = v574 * v298
-            v577 = v574 * v301
-            v584 = (v568 * v68) * v69
-            v585 = v584 * v298
-            v587 = v584 * v301
-            v596 = (
-                (((((((((v567 - v568) + ((v252 * v4) * v45)) + v575) + v577) + ((v391 * (y_r *
-                v311)) * v307)) - v585) - v587) - ((v391 * (y * v305)) * v307)) + (v585 * v307)) +
-                (v587 * v307)
+            v583 = K2 * y_r
+            v584 = K2 * y
+            v590 = (v583 * v73) * v74
+            v591 = v590 * v314
+            v593 = v590 * v317
+            v600 = (v584 * v73) * v74
+            v601 = v600 * v314
+            v603 = v600 * v317
+            v612 = (
+                (((((((((v583 - v584) + ((v268 * v4) * v48)) + v591) + v593) + ((v407 * (y_r *
+                v327)) * v323)) - v601) - v603) - ((v407 * (y * v321)) * v323)) + (v601 * v323)) +
+                (v603 * v323)
             )
-            v620 = (
-                (((((v596 - (v575 * v307)) - (v577 * v307)) + (((((v471 * y) * v68) * v69) * v311) *
-                v307)) + (((v414 * y_r) * v68) * v69)) + (((v408 * y) * v68) * v69)) + (((((v478 *
-                y_r) * v68) * v69) * v305) * v307)
+            v636 = (
+                (((((v612 - (v591 * v323)) - (v593 * v323)) + (((((v487 * y) * v73) * v74) * v327) *
+                v323)) + (((v430 * y_r) * v73) * v74)) + (((v424 * y) * v73) * v74)) + (((((v494 *
+                y_r) * v73) * v74) * v321) * v323)
             )
-            v627 = (v431 * v68) * v69
-            v642 = (v407 * v68) * v69
-            v646 = (
-                ((((v620 + ((((v414 * y) * v68) * v69) * v307)) + (((v627 * v305) * v4) * v9)) +
-                (((v627 * v311) * v4) * v9)) + ((((v408 * y_r) * v68) * v69) * v307)) + (((v642 *
-                v305) * v4) * v9)
+            v643 = (v447 * v73) * v74
+            v658 = (v423 * v73) * v74
+            v662 = (
+                ((((v636 + ((((v430 * y) * v73) * v74) * v323)) + (((v643 * v321) * v4) * v9)) +
+                (((v643 * v327) * v4) * v9)) + ((((v424 * y_r) * v73) * v74) * v323)) + (((v658 *
+                v321) * v4) * v9)
             )
-            v665 = (
-                ((v646 + (((v642 * v311) * v4) * v9)) + ((((((v545 * y) * y_r) * v68) * v69) * v4) *
-                v9)) + (((((((v554 * x_r) * y) * y_r) * v68) * v69) * v4) * v9)
+            v681 = (
+                ((v662 + (((v658 * v327) * v4) * v9)) + ((((((v561 * y) * y_r) * v73) * v74) * v4) *
+                v9)) + (((((((v570 * x_r) * y) * y_r) * v73) * v74) * v4) * v9)
             )
-            v669 = (
-                ((((((v282 * p1_hat) + (v285 * p2_hat)) - (k_d * v290)) + ((v99 * p3_hat) * v116)) -
-                ((theta12_hat * v388) / v450)) - (((theta11_hat * v562) * v4) / v450)) -
-                (((theta11_hat * v665) * v9) / v450)
+            v685 = (
+                ((((((v298 * p1_hat) + (v301 * p2_hat)) - (k_d * v306)) + ((v104 * p3_hat) * v121))
+                - ((theta12_hat * v404) / v466)) - (((theta11_hat * v578) * v4) / v466)) -
+                (((theta11_hat * v681) * v9) / v466)
             )
-            v674 = nu2 - v99
-            v692 = (
-                ((((((v282 * p2_hat) + (v285 * p1_hat)) - (k_d * v674)) + ((theta22_hat * v388) /
-                v450)) - ((v97 * p3_hat) * v116)) - (((theta21_hat * v562) * v4) / v450)) -
-                (((theta21_hat * v665) * v9) / v450)
+            v690 = nu2 - v104
+            v708 = (
+                ((((((v298 * p2_hat) + (v301 * p1_hat)) - (k_d * v690)) + ((theta22_hat * v404) /
+                v466)) - ((v102 * p3_hat) * v121)) - (((theta21_hat * v578) * v4) / v466)) -
+                (((theta21_hat * v681) * v9) / v466)
             )
-            v702 = r * r
-            v703 = I_c * v702
-            v710 = b * b
-            v714 = m_c * v710
-            v719 = m_c * (d * d)
-            v720 = v719 * v702
-            v727 = 4.0 * v710
-            v730_ = (
-                p1_hat - ((((((v703 + ((2.0 * I_m) * v702)) + ((4.0 * I_w) * v710)) + (v714 * v702))
-                + v720) + (((4.0 * m_w) * v710) * v702)) / v727)
+            v718 = r * r
+            v719 = I_c * v718
+            v726 = b * b
+            v730 = m_c * v726
+            v735 = m_c * (d * d)
+            v736 = v735 * v718
+            v743 = 4.0 * v726
+            v746_ = (
+                p1_hat - ((((((v719 + ((2.0 * I_m) * v718)) + ((4.0 * I_w) * v726)) + (v730 * v718))
+                + v736) + (((4.0 * m_w) * v726) * v718)) / v743)
             )
-            v738_ = (p2_hat - ((v702 * (((((-2.0) * I_m) - I_c) + v714) - v719)) / v727))
-            v744_ = (p3_hat - (((d * m_c) * v702) / v111))
-            v750 = 0.5 * r
-            v752_ = (theta11_hat - v750)
-            v753 = r / v111
-            v755_ = (theta12_hat - v753)
-            v758_ = (theta21_hat - v750)
-            v761_ = (theta22_hat - v753)
-            v766 = (
-                ((((0.5 * (v11 * v11)) + (0.5 * v71)) + ((1.0 - v157) / K2)) + ((((v730_ * v730_) +
-                (v738_ * v738_)) + (v744_ * v744_)) / (2.0 * gamma))) + (((((v752_ * v752_) + (v755_
-                * v755_)) + (v758_ * v758_)) + (v761_ * v761_)) / (2.0 * lambda_))
+            v754_ = (p2_hat - ((v718 * (((((-2.0) * I_m) - I_c) + v730) - v735)) / v743))
+            v760_ = (p3_hat - (((d * m_c) * v718) / v116))
+            v766 = 0.5 * r
+            v768_ = (theta11_hat - v766)
+            v769 = r / v116
+            v771_ = (theta12_hat - v769)
+            v774_ = (theta21_hat - v766)
+            v777_ = (theta22_hat - v769)
+            v782 = (
+                ((((0.5 * (v11 * v11)) + (0.5 * v76)) + ((1.0 - v167) / K2)) + ((((v746_ * v746_) +
+                (v754_ * v754_)) + (v760_ * v760_)) / (2.0 * gamma))) + (((((v768_ * v768_) + (v771_
+                * v771_)) + (v774_ * v774_)) + (v777_ * v777_)) / (2.0 * lambda_))
             )
-            v771 = 0.25 * (m_c * v702)
-            v775 = (I_m * v702) / (2.0 * v710)
-            v777 = v703 / v727
-            v779 = v720 / v727
-            v780 = ((((I_w + (m_w * v702)) + v771) + v775) + v777) + v779
-            v784 = ((v771 - v775) - v777) - v779
-            v798_ = (a1_hat - (1.0 / r))
-            v805_ = (a2_hat - (b / r))
-            v809 = (
-                (((v766 + (0.5 * (v290 * ((v290 * v780) + (v674 * v784))))) + (0.5 * (v674 * ((v290
-                * v784) + (v674 * v780))))) + ((r * (v798_ * v798_)) / (2.0 * gamma1))) + ((r *
-                (v805_ * v805_)) / (v111 * gamma2))
+            v787 = 0.25 * (m_c * v718)
+            v791 = (I_m * v718) / (2.0 * v726)
+            v793 = v719 / v743
+            v795 = v736 / v743
+            v796 = ((((I_w + (m_w * v718)) + v787) + v791) + v793) + v795
+            v800 = ((v787 - v791) - v793) - v795
+            v814_ = (a1_hat - (1.0 / r))
+            v821_ = (a2_hat - (b / r))
+            v825 = (
+                (((v782 + (0.5 * (v306 * ((v306 * v796) + (v690 * v800))))) + (0.5 * (v690 * ((v306
+                * v800) + (v690 * v796))))) + ((r * (v814_ * v814_)) / (2.0 * gamma1))) + ((r *
+                (v821_ * v821_)) / (v116 * gamma2))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, v18, v97, v99, v669, v692, v809)
+            _pi8(_out, 0, v11, v15, v18, v102, v104, v685, v708, v825)
             return _out
     except _RETRY:
         pass

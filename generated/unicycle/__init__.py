@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: a1261872b8c0c7df
+Model inputs digest: 0c93d6288ff09653
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "a1261872b8c0c7df"
+DIGEST = "0c93d6288ff09653"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "e5aa5ee8daf7d378"
+CONTENTS = "f0911b0596d65121"
 
 ROBOT_NAME = "unicycle"
 
@@ -188,18 +188,18 @@ OPERATION_COUNTS = {
     "plant_rhs": 10,
     "errors": 11,
     "nu_c": 21,
-    "nu_c_dot": 48,
+    "nu_c_dot": 61,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 74,
+    "tau": 90,
     "theta_hat_dot": 0,
-    "p_hat_dot": 66,
+    "p_hat_dot": 82,
     "S_hat": 2,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 88,
-    "closed_loop_outputs": 101,
+    "closed_loop_rhs": 104,
+    "closed_loop_outputs": 118,
     "V2": 47,
 }
 
@@ -1101,25 +1101,27 @@ def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, _, _, _ = design
     v2 = _m.cos(phi)
-    v8 = (v_r * (_m.cos(phi_r))) - x_dot
+    v5 = _m.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _m.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_m.sin(phi_r))) - y_dot
+    v18 = _m.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
-    v31 = phi - phi_r
-    v32 = _m.cos(v31)
-    v37 = phi_dot - w_r
-    o0 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * v_r_dot) - (v_r *
-        ((_m.sin(v31)) * v37)))
+    v38 = v5 * w_r
+    v42 = v18 * w_r
+    v48 = (
+        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((((v2 * v5) + (v13 *
+        v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42)))))
     )
-    o1 = (
-        (w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 *
-        v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+    v77 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
+        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
+        (v12 * v26)))))
     )
-    return [o0, o1]
+    return [v48, v77]
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
@@ -1140,25 +1142,27 @@ def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
     K2 = design[:, 1]
     K3 = design[:, 2]
     v2 = _np.cos(phi)
-    v8 = (v_r * (_np.cos(phi_r))) - x_dot
+    v5 = _np.cos(phi_r)
+    v8 = (v_r * v5) - x_dot
     v12 = x_r - x
     v13 = _np.sin(phi)
     v15 = v13 * phi_dot
-    v21 = (v_r * (_np.sin(phi_r))) - y_dot
+    v18 = _np.sin(phi_r)
+    v21 = (v_r * v18) - y_dot
     v25 = y_r - y
     v26 = v2 * phi_dot
-    v31 = phi - phi_r
-    v32 = _np.cos(v31)
-    v37 = phi_dot - w_r
-    o0 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * v_r_dot) - (v_r *
-        ((_np.sin(v31)) * v37)))
+    v38 = v5 * w_r
+    v42 = v18 * w_r
+    v48 = (
+        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((((v2 * v5) + (v13 *
+        v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42)))))
     )
-    o1 = (
-        (w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 *
-        v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+    v77 = (
+        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
+        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
+        (v12 * v26)))))
     )
-    return _stack([o0, o1], q.shape[0])
+    return _stack([v48, v77], q.shape[0])
 
 
 
@@ -1199,26 +1203,29 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, _, _, _ = _u6(design)
             v2 = _m.cos(phi)
-            v8 = (v_r * (_m.cos(phi_r))) - x_dot
+            v5 = _m.cos(phi_r)
+            v8 = (v_r * v5) - x_dot
             v12 = x_r - x
             v13 = _m.sin(phi)
             v15 = v13 * phi_dot
-            v21 = (v_r * (_m.sin(phi_r))) - y_dot
+            v18 = _m.sin(phi_r)
+            v21 = (v_r * v18) - y_dot
             v25 = y_r - y
             v26 = v2 * phi_dot
-            v31 = phi - phi_r
-            v32 = _m.cos(v31)
-            v37 = phi_dot - w_r
-            o0 = (
-                (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v32 * v_r_dot)
-                - (v_r * ((_m.sin(v31)) * v37)))
+            v38 = v5 * w_r
+            v42 = v18 * w_r
+            v48 = (
+                (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((((v2 * v5) +
+                (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 *
+                v42)))))
             )
-            o1 = (
-                (w_r_dot - (K3 * (v32 * v37))) + ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) +
-                ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
+            v77 = (
+                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) +
+                ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 *
+                v15)) - ((v13 * v8) + (v12 * v26)))))
             )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, v48, v77)
             return _out
     except _RETRY:
         pass
@@ -1395,31 +1402,34 @@ def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, k_d, _, _ = design
     v3 = _m.cos(phi)
-    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v6 = _m.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _m.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v19 = _m.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
-    v32 = phi - phi_r
-    v33 = _m.cos(v32)
-    v36 = _m.sin(v32)
-    v38 = phi_dot - w_r
-    v54 = (
-        (p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
-        v_r_dot) - (v_r * (v36 * v38))))) - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r *
-        v33))))
+    v34 = (v3 * v6) + (v14 * v19)
+    v39 = v6 * w_r
+    v43 = v19 * w_r
+    v50 = (
+        p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
+        v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
     )
-    o0 = ((v54 - ((x - x_r) * v3)) - ((y - y_r) * v14))
-    v70 = (v26 * v3) - (v13 * v14)
-    v74 = K2 * v_r
-    v93 = (
-        (p2_hat * ((w_r_dot - (K3 * (v33 * v38))) + ((v70 * (K2 * v_r_dot)) + (v74 * (((v3 * v22) -
-        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (k_d * (w - ((w_r - (K3 * v36)) + (v74 *
-        v70))))
+    o0 = (
+        ((v50 - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34))))) - ((x - x_r) * v3))
+        - ((y - y_r) * v14)
     )
-    o1 = (v93 - (v36 / K2))
+    v83 = (v26 * v3) - (v13 * v14)
+    v87 = K2 * v_r
+    v97 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v83 * (K2 *
+        v_r_dot)) + (v87 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
+    )
+    v102 = (v6 * v14) - (v3 * v19)
+    o1 = (((p2_hat * v97) - (k_d * (w - ((w_r - (K3 * v102)) + (v87 * v83))))) - (v102 / K2))
     return [o0, o1]
 
 
@@ -1446,31 +1456,34 @@ def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
     K3 = design[:, 2]
     k_d = design[:, 3]
     v3 = _np.cos(phi)
-    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v6 = _np.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _np.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v19 = _np.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
-    v32 = phi - phi_r
-    v33 = _np.cos(v32)
-    v36 = _np.sin(v32)
-    v38 = phi_dot - w_r
-    v54 = (
-        (p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
-        v_r_dot) - (v_r * (v36 * v38))))) - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r *
-        v33))))
+    v34 = (v3 * v6) + (v14 * v19)
+    v39 = v6 * w_r
+    v43 = v19 * w_r
+    v50 = (
+        p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
+        v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
     )
-    o0 = ((v54 - ((x - x_r) * v3)) - ((y - y_r) * v14))
-    v70 = (v26 * v3) - (v13 * v14)
-    v74 = K2 * v_r
-    v93 = (
-        (p2_hat * ((w_r_dot - (K3 * (v33 * v38))) + ((v70 * (K2 * v_r_dot)) + (v74 * (((v3 * v22) -
-        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (k_d * (w - ((w_r - (K3 * v36)) + (v74 *
-        v70))))
+    o0 = (
+        ((v50 - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34))))) - ((x - x_r) * v3))
+        - ((y - y_r) * v14)
     )
-    o1 = (v93 - (v36 / K2))
+    v83 = (v26 * v3) - (v13 * v14)
+    v87 = K2 * v_r
+    v97 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v83 * (K2 *
+        v_r_dot)) + (v87 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
+    )
+    v102 = (v6 * v14) - (v3 * v19)
+    o1 = (((p2_hat * v97) - (k_d * (w - ((w_r - (K3 * v102)) + (v87 * v83))))) - (v102 / K2))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1520,31 +1533,37 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, k_d, _, _ = _u6(design)
             v3 = _m.cos(phi)
-            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v6 = _m.cos(phi_r)
+            v9 = (v_r * v6) - x_dot
             v13 = x_r - x
             v14 = _m.sin(phi)
             v16 = v14 * phi_dot
-            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v19 = _m.sin(phi_r)
+            v22 = (v_r * v19) - y_dot
             v26 = y_r - y
             v27 = v3 * phi_dot
-            v32 = phi - phi_r
-            v33 = _m.cos(v32)
-            v36 = _m.sin(v32)
-            v38 = phi_dot - w_r
-            v54 = (
-                (p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33
-                * v_r_dot) - (v_r * (v36 * v38))))) - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14)))
-                + (v_r * v33))))
+            v34 = (v3 * v6) + (v14 * v19)
+            v39 = v6 * w_r
+            v43 = v19 * w_r
+            v50 = (
+                p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
+                v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
             )
-            o0 = ((v54 - ((x - x_r) * v3)) - ((y - y_r) * v14))
-            v70 = (v26 * v3) - (v13 * v14)
-            v74 = K2 * v_r
-            v93 = (
-                (p2_hat * ((w_r_dot - (K3 * (v33 * v38))) + ((v70 * (K2 * v_r_dot)) + (v74 * (((v3 *
-                v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) - (k_d * (w - ((w_r - (K3 *
-                v36)) + (v74 * v70))))
+            o0 = (
+                ((v50 - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34))))) - ((x -
+                x_r) * v3)) - ((y - y_r) * v14)
             )
-            o1 = (v93 - (v36 / K2))
+            v83 = (v26 * v3) - (v13 * v14)
+            v87 = K2 * v_r
+            v97 = (
+                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v83
+                * (K2 * v_r_dot)) + (v87 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
+                v27)))))
+            )
+            v102 = (v6 * v14) - (v3 * v19)
+            o1 = (
+                ((p2_hat * v97) - (k_d * (w - ((w_r - (K3 * v102)) + (v87 * v83))))) - (v102 / K2)
+            )
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -1653,29 +1672,30 @@ def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     v_r_dot, w_r_dot = u_r_dot
     K1, K2, K3, _, gamma, _ = design
     v3 = _m.cos(phi)
-    v9 = (v_r * (_m.cos(phi_r))) - x_dot
+    v6 = _m.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _m.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_m.sin(phi_r))) - y_dot
+    v19 = _m.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
-    v32 = phi - phi_r
-    v33 = _m.cos(v32)
-    v36 = _m.sin(v32)
-    v38 = phi_dot - w_r
-    v52 = (
-        (gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
-        v_r_dot) - (v_r * (v36 * v38))))) * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v33)))
+    v34 = (v3 * v6) + (v14 * v19)
+    v39 = v6 * w_r
+    v43 = v19 * w_r
+    v50 = (
+        gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 * v_r_dot)
+        + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
     )
-    o0 = (-v52)
-    v62 = (v26 * v3) - (v13 * v14)
-    v66 = K2 * v_r
-    v84 = (
-        (gamma * ((w_r_dot - (K3 * (v33 * v38))) + ((v62 * (K2 * v_r_dot)) + (v66 * (((v3 * v22) -
-        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (w - ((w_r - (K3 * v36)) + (v66 * v62)))
+    o0 = (-(v50 * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34)))))
+    v75 = (v26 * v3) - (v13 * v14)
+    v79 = K2 * v_r
+    v89 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v75 * (K2 *
+        v_r_dot)) + (v79 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
     )
-    o1 = (-v84)
+    o1 = (-((gamma * v89) * (w - ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v79 * v75)))))
     return [o0, o1]
 
 
@@ -1700,29 +1720,30 @@ def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
     K3 = design[:, 2]
     gamma = design[:, 4]
     v3 = _np.cos(phi)
-    v9 = (v_r * (_np.cos(phi_r))) - x_dot
+    v6 = _np.cos(phi_r)
+    v9 = (v_r * v6) - x_dot
     v13 = x_r - x
     v14 = _np.sin(phi)
     v16 = v14 * phi_dot
-    v22 = (v_r * (_np.sin(phi_r))) - y_dot
+    v19 = _np.sin(phi_r)
+    v22 = (v_r * v19) - y_dot
     v26 = y_r - y
     v27 = v3 * phi_dot
-    v32 = phi - phi_r
-    v33 = _np.cos(v32)
-    v36 = _np.sin(v32)
-    v38 = phi_dot - w_r
-    v52 = (
-        (gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
-        v_r_dot) - (v_r * (v36 * v38))))) * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v33)))
+    v34 = (v3 * v6) + (v14 * v19)
+    v39 = v6 * w_r
+    v43 = v19 * w_r
+    v50 = (
+        gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 * v_r_dot)
+        + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
     )
-    o0 = (-v52)
-    v62 = (v26 * v3) - (v13 * v14)
-    v66 = K2 * v_r
-    v84 = (
-        (gamma * ((w_r_dot - (K3 * (v33 * v38))) + ((v62 * (K2 * v_r_dot)) + (v66 * (((v3 * v22) -
-        (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (w - ((w_r - (K3 * v36)) + (v66 * v62)))
+    o0 = (-(v50 * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34)))))
+    v75 = (v26 * v3) - (v13 * v14)
+    v79 = K2 * v_r
+    v89 = (
+        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v75 * (K2 *
+        v_r_dot)) + (v79 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
     )
-    o1 = (-v84)
+    o1 = (-((gamma * v89) * (w - ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v79 * v75)))))
     return _stack([o0, o1], q.shape[0])
 
 
@@ -1767,31 +1788,31 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             v_r_dot, w_r_dot = _u2(u_r_dot)
             K1, K2, K3, _, gamma, _ = _u6(design)
             v3 = _m.cos(phi)
-            v9 = (v_r * (_m.cos(phi_r))) - x_dot
+            v6 = _m.cos(phi_r)
+            v9 = (v_r * v6) - x_dot
             v13 = x_r - x
             v14 = _m.sin(phi)
             v16 = v14 * phi_dot
-            v22 = (v_r * (_m.sin(phi_r))) - y_dot
+            v19 = _m.sin(phi_r)
+            v22 = (v_r * v19) - y_dot
             v26 = y_r - y
             v27 = v3 * phi_dot
-            v32 = phi - phi_r
-            v33 = _m.cos(v32)
-            v36 = _m.sin(v32)
-            v38 = phi_dot - w_r
-            v52 = (
-                (gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v33 *
-                v_r_dot) - (v_r * (v36 * v38))))) * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r *
-                v33)))
+            v34 = (v3 * v6) + (v14 * v19)
+            v39 = v6 * w_r
+            v43 = v19 * w_r
+            v50 = (
+                gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
+                v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
             )
-            o0 = (-v52)
-            v62 = (v26 * v3) - (v13 * v14)
-            v66 = K2 * v_r
-            v84 = (
-                (gamma * ((w_r_dot - (K3 * (v33 * v38))) + ((v62 * (K2 * v_r_dot)) + (v66 * (((v3 *
-                v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))))))) * (w - ((w_r - (K3 * v36)) +
-                (v66 * v62)))
+            o0 = (-(v50 * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34)))))
+            v75 = (v26 * v3) - (v13 * v14)
+            v79 = K2 * v_r
+            v89 = (
+                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v75
+                * (K2 * v_r_dot)) + (v79 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
+                v27)))))
             )
-            o1 = (-v84)
+            o1 = (-((gamma * v89) * (w - ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v79 * v75)))))
             _out = _np.empty(2)
             _pi2(_out, 0, o0, o1)
             return _out
@@ -2140,34 +2161,36 @@ def _closed_loop_rhs_core(x, ref, params, pre):
     v6 = v * v5
     v14 = x_r - x_
     v18 = y_r - y
-    v24 = phi - phi_r
-    v25 = _m.cos(v24)
-    v28 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v25))
-    v32 = v_r * (_m.cos(phi_r))
-    v33 = v32 - v3
-    v35 = v5 * w
-    v39 = v_r * (_m.sin(phi_r))
-    v40 = v39 - v6
-    v42 = v2 * w
-    v49 = _m.sin(v24)
-    v51 = w - w_r
-    v55 = (
-        (K1 * (((v2 * v33) - (v14 * v35)) + ((v5 * v40) + (v18 * v42)))) + ((v25 * v_r_dot) - (v_r *
-        (v49 * v51)))
+    v24 = _m.cos(phi_r)
+    v26 = _m.sin(phi_r)
+    v28 = (v2 * v24) + (v5 * v26)
+    v31 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v28))
+    v34 = v_r * v24
+    v35 = v34 - v3
+    v37 = v5 * w
+    v40 = v_r * v26
+    v41 = v40 - v6
+    v43 = v2 * w
+    v52 = v24 * w_r
+    v56 = v26 * w_r
+    v62 = (
+        (K1 * (((v2 * v35) - (v14 * v37)) + ((v5 * v41) + (v18 * v43)))) + ((v28 * v_r_dot) + (v_r *
+        (((v26 * v43) + (v5 * v52)) - ((v24 * v37) + (v2 * v56)))))
     )
-    v65 = ((((h1 * v28) + (p1_hat * v55)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
-    v71 = K2 * v_r
-    v74 = (v18 * v2) - (v14 * v5)
-    v77 = w - ((w_r + (h0 * v49)) + (v71 * v74))
-    v98 = (
-        (w_r_dot + (h0 * (v25 * v51))) + ((v74 * (K2 * v_r_dot)) + (v71 * (((v2 * v40) - (v18 *
-        v35)) - ((v5 * v33) + (v14 * v42)))))
+    v72 = ((((h1 * v31) + (p1_hat * v62)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
+    v77 = (v24 * v5) - (v2 * v26)
+    v81 = K2 * v_r
+    v84 = (v18 * v2) - (v14 * v5)
+    v87 = w - ((w_r + (h0 * v77)) + (v81 * v84))
+    v114 = (
+        (w_r_dot + (h0 * (((v24 * v43) - (v5 * v56)) - ((v2 * v52) - (v26 * v37))))) + ((v84 * (K2 *
+        v_r_dot)) + (v81 * (((v2 * v41) - (v18 * v37)) - ((v5 * v35) + (v14 * v43)))))
     )
-    v105 = (((((h1 * v77) + (h2 * v49)) + (p2_hat * v98)) - (h4 * v65)) * h6) * h6
-    o3 = ((v65 - (h4 * v105)) * h5)
-    o8 = ((h3 * v55) * v28)
-    o9 = ((h3 * v98) * v77)
-    return [v3, v6, w, o3, v105, v32, v39, w_r, o8, o9]
+    v121 = (((((h1 * v87) + (h2 * v77)) + (p2_hat * v114)) - (h4 * v72)) * h6) * h6
+    o3 = ((v72 - (h4 * v121)) * h5)
+    o8 = ((h3 * v62) * v31)
+    o9 = ((h3 * v114) * v87)
+    return [v3, v6, w, o3, v121, v34, v40, w_r, o8, o9]
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
@@ -2221,34 +2244,36 @@ def _closed_loop_rhs_core_numpy(x, ref, params, pre):
     v6 = v * v5
     v14 = x_r - x_
     v18 = y_r - y
-    v24 = phi - phi_r
-    v25 = _np.cos(v24)
-    v28 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v25))
-    v32 = v_r * (_np.cos(phi_r))
-    v33 = v32 - v3
-    v35 = v5 * w
-    v39 = v_r * (_np.sin(phi_r))
-    v40 = v39 - v6
-    v42 = v2 * w
-    v49 = _np.sin(v24)
-    v51 = w - w_r
-    v55 = (
-        (K1 * (((v2 * v33) - (v14 * v35)) + ((v5 * v40) + (v18 * v42)))) + ((v25 * v_r_dot) - (v_r *
-        (v49 * v51)))
+    v24 = _np.cos(phi_r)
+    v26 = _np.sin(phi_r)
+    v28 = (v2 * v24) + (v5 * v26)
+    v31 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v28))
+    v34 = v_r * v24
+    v35 = v34 - v3
+    v37 = v5 * w
+    v40 = v_r * v26
+    v41 = v40 - v6
+    v43 = v2 * w
+    v52 = v24 * w_r
+    v56 = v26 * w_r
+    v62 = (
+        (K1 * (((v2 * v35) - (v14 * v37)) + ((v5 * v41) + (v18 * v43)))) + ((v28 * v_r_dot) + (v_r *
+        (((v26 * v43) + (v5 * v52)) - ((v24 * v37) + (v2 * v56)))))
     )
-    v65 = ((((h1 * v28) + (p1_hat * v55)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
-    v71 = K2 * v_r
-    v74 = (v18 * v2) - (v14 * v5)
-    v77 = w - ((w_r + (h0 * v49)) + (v71 * v74))
-    v98 = (
-        (w_r_dot + (h0 * (v25 * v51))) + ((v74 * (K2 * v_r_dot)) + (v71 * (((v2 * v40) - (v18 *
-        v35)) - ((v5 * v33) + (v14 * v42)))))
+    v72 = ((((h1 * v31) + (p1_hat * v62)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
+    v77 = (v24 * v5) - (v2 * v26)
+    v81 = K2 * v_r
+    v84 = (v18 * v2) - (v14 * v5)
+    v87 = w - ((w_r + (h0 * v77)) + (v81 * v84))
+    v114 = (
+        (w_r_dot + (h0 * (((v24 * v43) - (v5 * v56)) - ((v2 * v52) - (v26 * v37))))) + ((v84 * (K2 *
+        v_r_dot)) + (v81 * (((v2 * v41) - (v18 * v37)) - ((v5 * v35) + (v14 * v43)))))
     )
-    v105 = (((((h1 * v77) + (h2 * v49)) + (p2_hat * v98)) - (h4 * v65)) * h6) * h6
-    o3 = ((v65 - (h4 * v105)) * h5)
-    o8 = ((h3 * v55) * v28)
-    o9 = ((h3 * v98) * v77)
-    return _stack([v3, v6, w, o3, v105, v32, v39, w_r, o8, o9], x.shape[0])
+    v121 = (((((h1 * v87) + (h2 * v77)) + (p2_hat * v114)) - (h4 * v72)) * h6) * h6
+    o3 = ((v72 - (h4 * v121)) * h5)
+    o8 = ((h3 * v62) * v31)
+    o9 = ((h3 * v114) * v87)
+    return _stack([v3, v6, w, o3, v121, v34, v40, w_r, o8, o9], x.shape[0])
 
 
 def _closed_loop_rhs_numpy(x, ref, params):
@@ -2299,35 +2324,38 @@ def closed_loop_rhs(x, ref, params):
             v6 = v * v5
             v14 = x_r - x_
             v18 = y_r - y
-            v24 = phi - phi_r
-            v25 = _m.cos(v24)
-            v28 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v25))
-            v32 = v_r * (_m.cos(phi_r))
-            v33 = v32 - v3
-            v35 = v5 * w
-            v39 = v_r * (_m.sin(phi_r))
-            v40 = v39 - v6
-            v42 = v2 * w
-            v49 = _m.sin(v24)
-            v51 = w - w_r
-            v55 = (
-                (K1 * (((v2 * v33) - (v14 * v35)) + ((v5 * v40) + (v18 * v42)))) + ((v25 * v_r_dot)
-                - (v_r * (v49 * v51)))
+            v24 = _m.cos(phi_r)
+            v26 = _m.sin(phi_r)
+            v28 = (v2 * v24) + (v5 * v26)
+            v31 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v28))
+            v34 = v_r * v24
+            v35 = v34 - v3
+            v37 = v5 * w
+            v40 = v_r * v26
+            v41 = v40 - v6
+            v43 = v2 * w
+            v52 = v24 * w_r
+            v56 = v26 * w_r
+            v62 = (
+                (K1 * (((v2 * v35) - (v14 * v37)) + ((v5 * v41) + (v18 * v43)))) + ((v28 * v_r_dot)
+                + (v_r * (((v26 * v43) + (v5 * v52)) - ((v24 * v37) + (v2 * v56)))))
             )
-            v65 = ((((h1 * v28) + (p1_hat * v55)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
-            v71 = K2 * v_r
-            v74 = (v18 * v2) - (v14 * v5)
-            v77 = w - ((w_r + (h0 * v49)) + (v71 * v74))
-            v98 = (
-                (w_r_dot + (h0 * (v25 * v51))) + ((v74 * (K2 * v_r_dot)) + (v71 * (((v2 * v40) -
-                (v18 * v35)) - ((v5 * v33) + (v14 * v42)))))
+            v72 = ((((h1 * v31) + (p1_hat * v62)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
+            v77 = (v24 * v5) - (v2 * v26)
+            v81 = K2 * v_r
+            v84 = (v18 * v2) - (v14 * v5)
+            v87 = w - ((w_r + (h0 * v77)) + (v81 * v84))
+            v114 = (
+                (w_r_dot + (h0 * (((v24 * v43) - (v5 * v56)) - ((v2 * v52) - (v26 * v37))))) + ((v84
+                * (K2 * v_r_dot)) + (v81 * (((v2 * v41) - (v18 * v37)) - ((v5 * v35) + (v14 *
+                v43)))))
             )
-            v105 = (((((h1 * v77) + (h2 * v49)) + (p2_hat * v98)) - (h4 * v65)) * h6) * h6
-            o3 = ((v65 - (h4 * v105)) * h5)
-            o8 = ((h3 * v55) * v28)
-            o9 = ((h3 * v98) * v77)
+            v121 = (((((h1 * v87) + (h2 * v77)) + (p2_hat * v114)) - (h4 * v72)) * h6) * h6
+            o3 = ((v72 - (h4 * v121)) * h5)
+            o8 = ((h3 * v62) * v31)
+            o9 = ((h3 * v114) * v87)
             _out = _np.empty(10)
-            _pi10(_out, 0, v3, v6, w, o3, v105, v32, v39, w_r, o8, o9)
+            _pi10(_out, 0, v3, v6, w, o3, v121, v34, v40, w_r, o8, o9)
             return _out
     except _RETRY:
         pass
@@ -2367,34 +2395,41 @@ def _closed_loop_outputs_scalar(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v26 = (K1 * v11) + (v_r * v24)
-    v30 = _m.sin(v23)
-    v34 = K2 * v_r
-    v36 = (w_r - (K3 * v30)) + (v34 * v15)
-    v43 = (v_r * (_m.cos(phi_r))) - (v * v4)
-    v46 = v9 * w
-    v52 = (v_r * (_m.sin(phi_r))) - (v * v9)
-    v54 = v4 * w
-    v61 = w - w_r
-    v68 = v - v26
+    v23 = _m.cos(phi_r)
+    v24 = v4 * v23
+    v25 = _m.sin(phi_r)
+    v26 = v9 * v25
+    v27 = v24 + v26
+    v29 = (K1 * v11) + (v_r * v27)
+    v35 = (v23 * v9) - (v4 * v25)
+    v39 = K2 * v_r
+    v41 = (w_r - (K3 * v35)) + (v39 * v15)
+    v47 = (v_r * v23) - (v * v4)
+    v50 = v9 * w
+    v55 = (v_r * v25) - (v * v9)
+    v57 = v4 * w
+    v65 = v23 * w_r
+    v69 = v25 * w_r
     v76 = (
-        (((p1_hat * ((K1 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 *
-        v_r_dot) - (v_r * (v30 * v61))))) - (k_d * v68)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9)
+        p1_hat * ((K1 * (((v4 * v47) - (v2 * v50)) + ((v9 * v55) + (v8 * v57)))) + ((v27 * v_r_dot)
+        + (v_r * (((v25 * v57) + (v9 * v65)) - ((v23 * v50) + (v4 * v69))))))
     )
-    v96 = w - v36
-    v100 = (
-        ((p2_hat * ((w_r_dot - (K3 * (v24 * v61))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4 * v52) -
-        (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (k_d * v96)) - (v30 / K2)
+    v78 = v - v29
+    o5 = (((v76 - (k_d * v78)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9))
+    v110 = (
+        (w_r_dot - (K3 * (((v23 * v57) - (v9 * v69)) - ((v4 * v65) - (v25 * v50))))) + ((v15 * (K2 *
+        v_r_dot)) + (v39 * (((v4 * v55) - (v8 * v50)) - ((v9 * v47) + (v2 * v57)))))
     )
-    v123_ = (p1_hat - m)
-    v125_ = (p2_hat - I)
-    v130 = (
-        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v96 *
-        v96)))) + (0.5 * (m * (v68 * v68)))) + (((v123_ * v123_) + (v125_ * v125_)) / (2.0 * gamma))
+    v112 = w - v41
+    o6 = (((p2_hat * v110) - (k_d * v112)) - (v35 / K2))
+    v140_ = (p1_hat - m)
+    v142_ = (p2_hat - I)
+    v147 = (
+        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (0.5 * (I *
+        (v112 * v112)))) + (0.5 * (m * (v78 * v78)))) + (((v140_ * v140_) + (v142_ * v142_)) / (2.0
+        * gamma))
     )
-    return [v11, v15, o2, v26, v36, v76, v100, v130]
+    return [v11, v15, o2, v29, v41, o5, o6, v147]
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
@@ -2426,34 +2461,41 @@ def _closed_loop_outputs_numpy(x, ref, params):
     v11 = (v2 * v4) + (v8 * v9)
     v15 = (v8 * v4) - (v2 * v9)
     o2 = (phi_r - phi)
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v26 = (K1 * v11) + (v_r * v24)
-    v30 = _np.sin(v23)
-    v34 = K2 * v_r
-    v36 = (w_r - (K3 * v30)) + (v34 * v15)
-    v43 = (v_r * (_np.cos(phi_r))) - (v * v4)
-    v46 = v9 * w
-    v52 = (v_r * (_np.sin(phi_r))) - (v * v9)
-    v54 = v4 * w
-    v61 = w - w_r
-    v68 = v - v26
+    v23 = _np.cos(phi_r)
+    v24 = v4 * v23
+    v25 = _np.sin(phi_r)
+    v26 = v9 * v25
+    v27 = v24 + v26
+    v29 = (K1 * v11) + (v_r * v27)
+    v35 = (v23 * v9) - (v4 * v25)
+    v39 = K2 * v_r
+    v41 = (w_r - (K3 * v35)) + (v39 * v15)
+    v47 = (v_r * v23) - (v * v4)
+    v50 = v9 * w
+    v55 = (v_r * v25) - (v * v9)
+    v57 = v4 * w
+    v65 = v23 * w_r
+    v69 = v25 * w_r
     v76 = (
-        (((p1_hat * ((K1 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24 *
-        v_r_dot) - (v_r * (v30 * v61))))) - (k_d * v68)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9)
+        p1_hat * ((K1 * (((v4 * v47) - (v2 * v50)) + ((v9 * v55) + (v8 * v57)))) + ((v27 * v_r_dot)
+        + (v_r * (((v25 * v57) + (v9 * v65)) - ((v23 * v50) + (v4 * v69))))))
     )
-    v96 = w - v36
-    v100 = (
-        ((p2_hat * ((w_r_dot - (K3 * (v24 * v61))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4 * v52) -
-        (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (k_d * v96)) - (v30 / K2)
+    v78 = v - v29
+    o5 = (((v76 - (k_d * v78)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9))
+    v110 = (
+        (w_r_dot - (K3 * (((v23 * v57) - (v9 * v69)) - ((v4 * v65) - (v25 * v50))))) + ((v15 * (K2 *
+        v_r_dot)) + (v39 * (((v4 * v55) - (v8 * v50)) - ((v9 * v47) + (v2 * v57)))))
     )
-    v123_ = (p1_hat - m)
-    v125_ = (p2_hat - I)
-    v130 = (
-        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v96 *
-        v96)))) + (0.5 * (m * (v68 * v68)))) + (((v123_ * v123_) + (v125_ * v125_)) / (2.0 * gamma))
+    v112 = w - v41
+    o6 = (((p2_hat * v110) - (k_d * v112)) - (v35 / K2))
+    v140_ = (p1_hat - m)
+    v142_ = (p2_hat - I)
+    v147 = (
+        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (0.5 * (I *
+        (v112 * v112)))) + (0.5 * (m * (v78 * v78)))) + (((v140_ * v140_) + (v142_ * v142_)) / (2.0
+        * gamma))
     )
-    return _stack([v11, v15, o2, v26, v36, v76, v100, v130], x.shape[0])
+    return _stack([v11, v15, o2, v29, v41, o5, o6, v147], x.shape[0])
 
 
 
@@ -2486,37 +2528,42 @@ def closed_loop_outputs(x, ref, params):
             v11 = (v2 * v4) + (v8 * v9)
             v15 = (v8 * v4) - (v2 * v9)
             o2 = (phi_r - phi)
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v26 = (K1 * v11) + (v_r * v24)
-            v30 = _m.sin(v23)
-            v34 = K2 * v_r
-            v36 = (w_r - (K3 * v30)) + (v34 * v15)
-            v43 = (v_r * (_m.cos(phi_r))) - (v * v4)
-            v46 = v9 * w
-            v52 = (v_r * (_m.sin(phi_r))) - (v * v9)
-            v54 = v4 * w
-            v61 = w - w_r
-            v68 = v - v26
+            v23 = _m.cos(phi_r)
+            v24 = v4 * v23
+            v25 = _m.sin(phi_r)
+            v26 = v9 * v25
+            v27 = v24 + v26
+            v29 = (K1 * v11) + (v_r * v27)
+            v35 = (v23 * v9) - (v4 * v25)
+            v39 = K2 * v_r
+            v41 = (w_r - (K3 * v35)) + (v39 * v15)
+            v47 = (v_r * v23) - (v * v4)
+            v50 = v9 * w
+            v55 = (v_r * v25) - (v * v9)
+            v57 = v4 * w
+            v65 = v23 * w_r
+            v69 = v25 * w_r
             v76 = (
-                (((p1_hat * ((K1 * (((v4 * v43) - (v2 * v46)) + ((v9 * v52) + (v8 * v54)))) + ((v24
-                * v_r_dot) - (v_r * (v30 * v61))))) - (k_d * v68)) - ((x_ - x_r) * v4)) - ((y - y_r)
-                * v9)
+                p1_hat * ((K1 * (((v4 * v47) - (v2 * v50)) + ((v9 * v55) + (v8 * v57)))) + ((v27 *
+                v_r_dot) + (v_r * (((v25 * v57) + (v9 * v65)) - ((v23 * v50) + (v4 * v69))))))
             )
-            v96 = w - v36
-            v100 = (
-                ((p2_hat * ((w_r_dot - (K3 * (v24 * v61))) + ((v15 * (K2 * v_r_dot)) + (v34 * (((v4
-                * v52) - (v8 * v46)) - ((v9 * v43) + (v2 * v54))))))) - (k_d * v96)) - (v30 / K2)
+            v78 = v - v29
+            o5 = (((v76 - (k_d * v78)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9))
+            v110 = (
+                (w_r_dot - (K3 * (((v23 * v57) - (v9 * v69)) - ((v4 * v65) - (v25 * v50))))) + ((v15
+                * (K2 * v_r_dot)) + (v39 * (((v4 * v55) - (v8 * v50)) - ((v9 * v47) + (v2 * v57)))))
             )
-            v123_ = (p1_hat - m)
-            v125_ = (p2_hat - I)
-            v130 = (
-                (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + ((1.0 - v24) / K2)) + (0.5 * (I *
-                (v96 * v96)))) + (0.5 * (m * (v68 * v68)))) + (((v123_ * v123_) + (v125_ * v125_)) /
-                (2.0 * gamma))
+            v112 = w - v41
+            o6 = (((p2_hat * v110) - (k_d * v112)) - (v35 / K2))
+            v140_ = (p1_hat - m)
+            v142_ = (p2_hat - I)
+            v147 = (
+                (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (0.5
+                * (I * (v112 * v112)))) + (0.5 * (m * (v78 * v78)))) + (((v140_ * v140_) + (v142_ *
+                v142_)) / (2.0 * gamma))
             )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v26, v36, v76, v100, v130)
+            _pi8(_out, 0, v11, v15, o2, v29, v41, o5, o6, v147)
             return _out
     except _RETRY:
         pass
