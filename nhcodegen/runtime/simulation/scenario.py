@@ -53,6 +53,10 @@ class Scenario:
         if not self.module_name:
             self.module_name = resolve_module(self.robot, self.controller, self.source)
 
+    def __getstate__(self) -> dict:
+        """What pickling keeps (a sweep sends its scenario to its workers): every field but the module."""
+        return {**self.__dict__, "_module": None}
+
     def module(self):
         """The generated module this scenario runs."""
         if self._module is None or sys.modules.get(f"generated.{self.module_name}") is not self._module:
