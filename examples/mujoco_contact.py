@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nhcodegen.runtime.loader import generated_dir
+from nhcodegen.runtime.generated_modules import generated_dir
 from nhcodegen.runtime.plants import make_plant
 
 T, DT = 10.0, 1e-3

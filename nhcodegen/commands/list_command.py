@@ -6,13 +6,13 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from nhcodegen.runtime.loader import generated_module
+from nhcodegen.runtime.generated_modules import generated_module
 from nhcodegen.runtime.simulation.scenario_files import read_toml, shipped_scenarios
 
 
 def generated_modules() -> list[str]:
     """The names of every generated module (robots and their controllers, and plain modules)."""
-    from nhcodegen.runtime.loader import generated_package
+    from nhcodegen.runtime.generated_modules import generated_package
 
     names = set()
     for folder in generated_package().__path__:

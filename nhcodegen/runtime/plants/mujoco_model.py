@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.loader import generated_dir
+from nhcodegen.runtime.generated_modules import generated_dir
 
 
 def model_file(m, model: str | None, base_dir: Path, src: str) -> Path:

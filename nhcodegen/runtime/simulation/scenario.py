@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from nhcodegen.errors import NhcodegenError, ScenarioError
-from nhcodegen.runtime.loader import generated_module
+from nhcodegen.runtime.generated_modules import generated_module
 from nhcodegen.runtime.sampled.settings import ControlSettings, RobustSettings, SensorSettings
 from nhcodegen.runtime.scenario_values import suggest
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from nhcodegen.domains import describe, in_domain
 from nhcodegen.errors import ScenarioError
-from nhcodegen.runtime.loader import generated_module
+from nhcodegen.runtime.generated_modules import generated_module
 from nhcodegen.runtime.plants import plant_spec
 from nhcodegen.runtime.sampled.settings import (
     ADAPTATION_KEYS,

@@ -1,0 +1,266 @@
+"""The C backend of one robot (CModel): the generated library compiled on first use (cached, see
+cbuild), its functions through the compiled extension or ctypes, the fixed-step RK4 loops
+(``simulate``, ``simulate_many``, ``simulate_ref``), the plant's own loop and the controller object.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import itertools
+from pathlib import Path
+
+import numpy as np
+
+from nhcodegen.errors import InputError, NhcodegenError, SimulationError
+from nhcodegen.runtime.c_function import DOUBLE_P, CFunction, check_count, check_rows, check_step
+from nhcodegen.runtime.cbuild import BuildError, build_batch, build_extension, build_library
+from nhcodegen.runtime.generated_modules import generated_dir, generated_module
+
+
+def open_library(path: Path, build) -> ctypes.CDLL:
+    """``ctypes.CDLL(path)``; a cached library that does not load (truncated, or not a library) is
+    removed and built once more by ``build()`` (which returns the new path)."""
+    try:
+        return ctypes.CDLL(str(path))
+    except OSError:
+        Path(path).unlink(missing_ok=True)
+        try:
+            return ctypes.CDLL(str(build()))
+        except OSError as exc:
+            raise BuildError(f"the compiled library {path} does not load, even rebuilt: {exc}") from None
+
+
+def _load_extension(robot: str):
+    """The compiled CPython extension of a robot (about 1 us per call), or None if it cannot be built."""
+    import importlib.machinery
+    import importlib.util
+
+    try:
+        path = build_extension(generated_dir(robot), robot)
+    except (BuildError, ImportError):
+        return None
+    name = f"_{robot}_ext"
+    loader = importlib.machinery.ExtensionFileLoader(name, str(path))
+    spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
+    if spec is None:
+        return None
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    return mod
+
+
+class CModel:
+    """The C backend of one robot, with the Python module's names.
+
+    Functions are called through a small compiled extension when Python's headers are available
+    (``call_interface == "extension"``), else through ctypes (``"ctypes"``); both accept the same
+    arguments. ``sum(name, *args)`` adds a function's rows in C (e.g. the force of many obstacles)."""
+
+    backend = "c"
+    # set from the generated module in __init__ (with every other constant of the contract)
+    STATE_NAMES: tuple[str, ...]
+    REF_NAMES: tuple[str, ...]
+    PARAM_NAMES: tuple[str, ...]
+    OUTPUT_NAMES: tuple[str, ...]
+
+    def __init__(self, robot: str, flags: tuple[str, ...] | None = None, extension: bool = True) -> None:
+        mod = generated_module(robot)
+        self._module = mod
+        if getattr(mod, "C_REAL", "double") != "double":
+            raise NhcodegenError(f"the C library of '{robot}' computes in {mod.C_REAL}; loading it from Python needs "
+                                 "double (derive with --config c.real=double; the float library is for C callers)")
+        self.library_path = build_library(generated_dir(robot), robot, flags)
+        self._lib = open_library(self.library_path, lambda: build_library(generated_dir(robot), robot, flags))
+        for name in dir(mod):
+            if name.isupper():
+                setattr(self, name, getattr(mod, name))
+        prefix = getattr(mod, "C_PREFIX", robot)  # the library's symbols (codegen.c.prefix, default the module)
+        self._ctypes = {name: CFunction(self._lib, prefix, name, groups, shape)
+                        for name, (groups, shape, _eq) in mod.FUNCTIONS.items()}
+        ext = _load_extension(robot) if extension else None
+        self._ext = ext
+        self.call_interface = "extension" if ext is not None else "ctypes"
+        for name, fn in self._ctypes.items():
+            setattr(self, name, getattr(ext, name) if ext is not None else fn)
+        if "plant_rhs" in mod.FUNCTIONS and hasattr(self._lib, f"{prefix}_plant_advance"):
+            self._plant = getattr(self._lib, f"{prefix}_plant_advance")
+            self._plant.restype = ctypes.c_long
+            self._plant.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_long, DOUBLE_P]
+            self.plant_advance = self._plant_advance  # only where the library has it
+        if "closed_loop_rhs" in mod.FUNCTIONS and hasattr(mod, "STATE_NAMES"):
+            self._sim = getattr(self._lib, f"{prefix}_simulate")
+            self._sim.restype = ctypes.c_long
+            self._sim.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_long, ctypes.c_long, DOUBLE_P, DOUBLE_P]
+            self._many = getattr(self._lib, f"{prefix}_simulate_many")
+            self._many.restype = ctypes.c_long
+            self._many.argtypes = [ctypes.c_long, DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_long, ctypes.c_long,
+                                   DOUBLE_P, ctypes.c_double, DOUBLE_P, DOUBLE_P, ctypes.POINTER(ctypes.c_long)]
+
+    def simulate_many(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 10, hold=None,
+                      bound: float = 1e6, threads: int = 1, lanes: bool = True) -> dict:
+        """n robots (rows of x0 and params) over one reference, metrics computed as the run goes.
+
+        Returns ``final`` (n, nx), ``metrics`` (n, n_outputs, 3: RMS, max |.|, last value of each of
+        OUTPUT_NAMES, sampled every ``stride`` steps) and ``status`` (n: 0, k > 0 non-finite at step k,
+        -k some |x| above ``bound`` at step k). ``threads`` > 1 splits the robots over threads (the C
+        loop runs without the GIL). ``lanes``: several robots per instruction (<robot>_simulate_lanes of
+        the batch library, W = 8 robots per block) where it is built, else one at a time
+        (<robot>_simulate_many); a robot's results are the same either way to about 1e-13."""
+        nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
+        n_steps = check_count(n_steps, "n_steps", "simulate_many")
+        dt = check_step(dt, "simulate_many")
+        stride = check_count(stride, "stride", "simulate_many", low=1)
+        threads = check_count(threads, "threads", "simulate_many", low=1, high=1024)
+        x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
+        n = x0.shape[0]
+        params = np.ascontiguousarray(np.broadcast_to(np.asarray(params, dtype=np.float64), (n, npar)))
+        if x0.shape[1] != nx:
+            raise InputError(f"simulate_many: x0 has {x0.shape[1]} columns, expected {nx}")
+        ref = check_rows(ref_samples, 2 * n_steps + 1, nr, "simulate_many", "ref_samples")
+        hold_a = None if hold is None else check_rows(hold, 1, nx, "simulate_many", "hold").reshape(nx)
+        final = np.empty((n, nx))
+        metrics = np.empty((n, nout, 3))
+        status = np.zeros(n, dtype=np.int64)
+        vec = self.batch_function("lanes") if lanes else None
+        W = vec.lanes if vec is not None else 1
+
+        def run(lo: int, hi: int) -> None:
+            # whole blocks of W robots in lanes; a last partial block too unless it holds fewer than W / 3
+            # robots (a block costs about W / 3 scalar runs), those through the scalar loop
+            rem = (hi - lo) % W
+            cut = hi - rem if rem * 3 < W else hi
+            if vec is not None and cut > lo:
+                one(vec, lo, cut)
+            one(self._many, cut if vec is not None else lo, hi)
+
+        def one(fn, lo: int, hi: int) -> None:
+            if hi <= lo:
+                return
+            fn(hi - lo, x0[lo:hi].ctypes.data_as(DOUBLE_P), ref.ctypes.data_as(DOUBLE_P),
+               params[lo:hi].ctypes.data_as(DOUBLE_P), float(dt), int(n_steps), max(1, int(stride)),
+               None if hold_a is None else hold_a.ctypes.data_as(DOUBLE_P), float(bound),
+               final[lo:hi].ctypes.data_as(DOUBLE_P), metrics[lo:hi].ctypes.data_as(DOUBLE_P),
+               status[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+
+        if threads <= 1 or n < 2:
+            run(0, n)
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            edges = np.linspace(0, n, threads + 1).astype(int)
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(lambda ab: run(*ab), itertools.pairwise(edges)))
+        return {"final": final, "metrics": metrics, "status": status}
+
+    def batch_function(self, name: str):
+        """An entry point of lib<robot>_batch.so (generated/<robot>/<robot>_batch.c, see cbuild.build_batch):
+        "lanes" (<robot>_simulate_lanes, built for this machine) or "ref" (<robot>_simulate_ref, portable);
+        None where the robot has no batch source or it cannot be built. Built on first use, cached."""
+        cache = self.__dict__.setdefault("_batch_fns", {})
+        if name not in cache:
+            fn = None
+            robot = self._module.__name__.rsplit(".", 1)[-1]
+            if hasattr(self, "_sim") and (generated_dir(robot) / f"{robot}_batch.c").exists():
+                try:
+                    def build():
+                        return build_batch(generated_dir(robot), robot, native=name == "lanes")
+                    lib = open_library(build(), build)
+                except (BuildError, OSError):
+                    lib = None
+                prefix = getattr(self._module, "C_PREFIX", robot)
+                if lib is not None and name == "lanes":
+                    fn = lib[f"{prefix}_simulate_lanes"]
+                    fn.restype, fn.argtypes = self._many.restype, self._many.argtypes
+                    fn.lanes = int(lib[f"{prefix}_batch_lanes"]())  # type: ignore[attr-defined]
+                elif lib is not None:
+                    fn = lib[f"{prefix}_simulate_ref"]
+                    fn.restype = ctypes.c_long
+                    fn.argtypes = [DOUBLE_P, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, DOUBLE_P, ctypes.c_double,
+                                   ctypes.c_long, ctypes.c_long, DOUBLE_P, DOUBLE_P, DOUBLE_P, DOUBLE_P]
+            cache[name] = fn
+        return cache[name]
+
+    def simulate_ref(self, x0, ref_fn: int, ctx: int | None, params, dt: float, n_steps: int, stride: int = 1,
+                     hold=None, t0: float = 0.0):
+        """The RK4 loop of ``simulate`` with the reference computed in C by the function at address
+        ``ref_fn`` (``int f(double t, double* out, void* ctx)``, REF_NAMES order) at every half step.
+        Returns (states, reference, closed_loop_outputs) at every ``stride``-th step, or None where the
+        batch library is not available."""
+        fn = self.batch_function("ref")
+        if fn is None:
+            return None
+        nx, nr, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.OUTPUT_NAMES)
+        n_steps = check_count(n_steps, "n_steps", "simulate_ref")
+        dt = check_step(dt, "simulate_ref")
+        stride = check_count(stride, "stride", "simulate_ref", low=1)
+        x0 = check_rows(x0, 1, nx, "simulate_ref", "x0").reshape(nx)
+        params = check_rows(params, 1, len(self.PARAM_NAMES), "simulate_ref", "params").reshape(-1)
+        rows = n_steps // stride + 1
+        out, ref_out, y_out = np.empty((rows, nx)), np.empty((rows, nr)), np.empty((rows, nout))
+        hold_a = None if hold is None else check_rows(hold, 1, nx, "simulate_ref", "hold").reshape(nx)
+        rc = fn(x0.ctypes.data_as(DOUBLE_P), ref_fn, ctx, float(t0), params.ctypes.data_as(DOUBLE_P), float(dt), int(n_steps),
+                stride, None if hold_a is None else hold_a.ctypes.data_as(DOUBLE_P), out.ctypes.data_as(DOUBLE_P),
+                ref_out.ctypes.data_as(DOUBLE_P), y_out.ctypes.data_as(DOUBLE_P))
+        if rc > 0:
+            raise InputError("simulate_ref: the C loop refused its arguments (a bad count or buffer)")
+        if rc < 0:
+            raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
+        return out, ref_out, y_out
+
+    def casadi(self, name: str):
+        """Generated function ``name`` as a ``casadi.Function``: the graph its code was emitted from,
+        with the same input groups (see nhcodegen.runtime.casadi_functions)."""
+        from nhcodegen.runtime.casadi_functions import of_module
+
+        return of_module(self._module, name)
+
+    def sum(self, name: str, *args) -> np.ndarray:
+        """The sum over the rows of the (N, n) arguments of function ``name``, computed in C."""
+        if self._ext is not None:
+            return getattr(self._ext, f"{name}_sum")(*args)
+        return self._ctypes[name].sum(*args)
+
+    def _plant_advance(self, state, tau, physical, h: float, n_steps: int) -> tuple[np.ndarray, int]:
+        """``n_steps`` RK4 steps of length ``h`` of plant_rhs with ``tau`` held, in C (<prefix>_plant_advance):
+        the state after them and 0, or the non-finite state and k, the step it appeared at."""
+        x = np.array(state, dtype=np.float64)
+        tau = np.ascontiguousarray(tau, dtype=np.float64)
+        physical = np.ascontiguousarray(physical, dtype=np.float64)
+        rc = self._plant(x.ctypes.data_as(DOUBLE_P), tau.ctypes.data_as(DOUBLE_P), physical.ctypes.data_as(DOUBLE_P), float(h),
+                         int(n_steps), x.ctypes.data_as(DOUBLE_P))
+        return x, -int(rc)
+
+    def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None) -> np.ndarray:
+        """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows).
+
+        ``hold``: optional boolean mask of state entries kept at their initial value."""
+        nx, nr = len(self.STATE_NAMES), len(self.REF_NAMES)
+        n_steps = check_count(n_steps, "n_steps", "simulate")
+        dt = check_step(dt, "simulate")
+        stride = check_count(stride, "stride", "simulate", low=1)
+        x0 = check_rows(x0, 1, nx, "simulate", "x0").reshape(nx)
+        ref = check_rows(ref_samples, 2 * n_steps + 1, nr, "simulate", "ref_samples")
+        params = check_rows(params, 1, len(self.PARAM_NAMES), "simulate", "params").reshape(-1)
+        out = np.empty((n_steps // stride + 1, nx))
+        hold_p = None
+        if hold is not None:
+            hold_a = check_rows(hold, 1, nx, "simulate", "hold").reshape(nx)
+            hold_p = hold_a.ctypes.data_as(DOUBLE_P)
+        rc = self._sim(x0.ctypes.data_as(DOUBLE_P), ref.ctypes.data_as(DOUBLE_P), params.ctypes.data_as(DOUBLE_P), float(dt),
+                       int(n_steps), stride, hold_p, out.ctypes.data_as(DOUBLE_P))
+        if rc > 0:
+            raise InputError("simulate: the C loop refused its arguments (a bad count or buffer)")
+        if rc < 0:
+            raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
+        return out
+
+
+    def controller(self, design, x0, tau_limit=None, leakage: float = 0.0, adaptation: bool = True):
+        """The library's controller object (<prefix>_controller_init with ``design`` and ``x0`` = q_r,
+        a_hat, theta_hat, p_hat; then ``tau_limit`` (per input or one number, 0: none), leakage
+        ``leakage``, ``adaptation``); its ``step(q, q_dot, u_r, u_r_dot, dt)`` returns tau and advances
+        it by one explicit Euler step (see nhcodegen.runtime.c_controller)."""
+        from nhcodegen.runtime.c_controller import CController
+
+        return CController(self._lib, getattr(self._module, "C_PREFIX", self._module.ROBOT_NAME), self._module,
+                           design, x0, tau_limit, leakage, adaptation)
