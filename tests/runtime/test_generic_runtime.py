@@ -82,15 +82,16 @@ def test_shipped_scenarios_cover_the_designs():
 
 
 @pytest.mark.parametrize("name", SIM)
-def test_every_shipped_scenario_runs_with_figures_on_both_backends(name, tmp_path):
+def test_every_shipped_scenario_runs_on_both_backends_with_figures(name, tmp_path):
     sc = load_scenario(name)
     t_end = min(sc.t_end, 4.0)  # the Python backend on a shorter horizon; the C one on the whole run below
     out = {}
-    for backend in ("python", "c"):
+    for backend in ("python", "c"):  # figures draw the result, whichever backend computed it
         folder = tmp_path / backend
-        assert main(["simulate", name, "--backend", backend, "--t-end", str(t_end), "--out", str(folder)]) == 0
+        figures = [] if backend == "c" else ["--no-figures"]
+        assert main(["simulate", name, "--backend", backend, "--t-end", str(t_end), "--out", str(folder), *figures]) == 0
         figs = {p.name for p in folder.glob("*.png")}
-        assert len(figs) >= 4, figs
+        assert len(figs) >= 4 if backend == "c" else not figs, figs
         m = json.loads((folder / "metrics.json").read_text())
         out[backend] = np.genfromtxt(folder / "trajectory.csv", delimiter=",", skip_header=1)
         if sc.control is not None:  # sampled, measured, late: V2 <= 0 is not claimed; the run completes

@@ -228,9 +228,13 @@ def test_simulate_ref_reports_a_non_finite_state():
         c_reference.simulate_c(nhcodegen.load("diffdrive", "c"), sc.reference, sc.x0(), p, 0.001, 20000, 10, None)
 
 
-@pytest.mark.parametrize("name", CLOSED_LOOP)
-@pytest.mark.parametrize("flags", [(), ("-O3", "-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno",
-                                        "-fno-trapping-math")], ids=["plain", "simd"])
+SIMD = ("-O3", "-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
+
+
+# every robot with the vector build's flags; the plain C99 build differs from it only in the template's
+# macros (no pragmas, libm for the vector functions), the same text for every robot: one robot suffices
+@pytest.mark.parametrize(("name", "flags"), [*((n, SIMD) for n in CLOSED_LOOP), ("diffdrive", ())],
+                         ids=[*(f"simd-{n}" for n in CLOSED_LOOP), "plain-diffdrive"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_batch_source_compiles_strictly(name, flags, real, tmp_path):
     import subprocess
