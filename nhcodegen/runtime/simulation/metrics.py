@@ -15,13 +15,14 @@ from nhcodegen.runtime.holonomic import drift_metrics
 from nhcodegen.runtime.simulation.reference_conditions import reference_conditions
 
 
-def _segment(t, e, names, lo, hi, closed=False):
-    # t is sorted (the sample times): the segment is a slice, found by bisection (no mask, no copy)
+def _segment(t, rows, names, lo, hi, closed=False):
+    # t is sorted (the sample times): the segment is a slice, found by bisection (no mask, no copy); rows
+    # holds one signal per row, so that each reduction runs along contiguous memory
     i0, i1 = int(np.searchsorted(t, lo, "left")), int(np.searchsorted(t, hi, "right" if closed else "left"))
     if i1 <= i0:
         return None
-    seg = e[i0:i1]
-    rms, max_abs = np.sqrt(np.mean(seg * seg, axis=0)), np.max(np.abs(seg), axis=0)
+    seg = rows[:, i0:i1]
+    rms, max_abs = np.sqrt(np.mean(seg * seg, axis=1)), np.max(np.abs(seg), axis=1)
     return {
         "rms": {n: float(rms[i]) for i, n in enumerate(names)},
         "max_abs": {n: float(max_abs[i]) for i, n in enumerate(names)},
@@ -33,8 +34,9 @@ def segment_table(res, signals: np.ndarray, names) -> dict[str, dict]:
     t_end = float(res.t[-1])
     out = {}
     segs = res.scenario.segments(t_end)
+    rows = np.ascontiguousarray(np.asarray(signals, dtype=float).T)
     for k, (lo, hi, label) in enumerate(segs):
-        seg = _segment(res.t, signals, names, lo, hi, closed=k == len(segs) - 1)
+        seg = _segment(res.t, rows, names, lo, hi, closed=k == len(segs) - 1)
         if seg is not None:
             out[label] = seg
     return out
