@@ -26,7 +26,11 @@ raises a ScenarioError naming the key):
 
 from __future__ import annotations
 
+import copy
 import itertools
+import os
+import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +51,7 @@ from nhcodegen.runtime.sampled.settings import (
 from nhcodegen.runtime.scenario_values import check_keys, number, suggest
 from nhcodegen.runtime.simulation.reference_factory import inputs_from_toml, reference_from_toml
 from nhcodegen.runtime.simulation.scenario import Scenario, resolve_module, where
-from nhcodegen.runtime.simulation.scenario_files import read_toml
+from nhcodegen.runtime.simulation.scenario_files import read_toml, shipped_scenarios
 
 TOP_KEYS = {"name", "robot", "controller", "description", "t_end", "dt", "robot_params", "gains", "initial",
             "reference", "inputs", "adaptation", "sweep", "metrics", "figures", "control", "sensors", "plant"}
@@ -317,11 +321,32 @@ def _check_keys_top(data: dict, src: str) -> None:
             raise ScenarioError(f"{where(src)}: missing key '{k}'")
 
 
+_SHIPPED_LOADED: dict[tuple[str, str], tuple[Scenario, object]] = {}
+
+
+def _fresh_copy(sc: Scenario) -> Scenario:
+    """A Scenario equal to ``sc`` that shares none of its mutable tables (the settings, the reference and
+    the inputs are immutable and shared)."""
+    return replace(sc, robot_params=dict(sc.robot_params), gains=dict(sc.gains), initial=dict(sc.initial),
+                   sweep=copy.deepcopy(sc.sweep), metrics=copy.deepcopy(sc.metrics), figures=copy.deepcopy(sc.figures),
+                   plant=copy.deepcopy(sc.plant))
+
+
 def load_scenario(scenario) -> Scenario:
-    """A Scenario from a shipped name, a path to a TOML file, or a Scenario (returned as is)."""
+    """A Scenario from a shipped name, a path to a TOML file, or a Scenario (returned as is).
+
+    A shipped name is read and checked once per process and generated module (a fresh copy each
+    call: simulate() loads its scenario on every call); files are read and checked on every call."""
     if isinstance(scenario, Scenario):
         return scenario
     if isinstance(scenario, dict):
         return from_dict(scenario)
+    key = (str(scenario), os.environ.get("NHCODEGEN_GENERATED", ""))
+    hit = _SHIPPED_LOADED.get(key)
+    if hit is not None and sys.modules.get(f"generated.{hit[0].module_name}") is hit[1]:
+        return _fresh_copy(hit[0])
     data, path = read_toml(scenario)
-    return from_dict(data, src=path.name, base=path.parent)
+    sc = from_dict(data, src=path.name, base=path.parent)
+    if str(scenario) in shipped_scenarios():
+        _SHIPPED_LOADED[key] = (_fresh_copy(sc), sys.modules.get(f"generated.{sc.module_name}"))
+    return sc
