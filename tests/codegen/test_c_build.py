@@ -38,7 +38,7 @@ def _run(flags, tmp_path, real="double"):
 
 @pytest.mark.slow
 def test_closed_loop_runs_under_sanitizers(tmp_path):
-    out = _run(["-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer"], tmp_path)
+    out = _run(["-O0", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer"], tmp_path)
     plain = _run(["-O2"], tmp_path)
     assert out == plain
 

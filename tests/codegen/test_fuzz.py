@@ -201,7 +201,7 @@ def test_every_entry_point_runs_clean_under_sanitizers(robot, tmp_path):
     main = tmp_path / "fuzz_main.c"
     main.write_text(_driver(robot))
     exe = tmp_path / "fuzz"
-    flags = ["-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+    flags = ["-std=c99", "-O0", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
              "-fno-omit-frame-pointer"]
     proc = subprocess.run([CC, *flags, f"-I{d}", str(main), str(d / f"{robot}.c"), "-lm", "-o", str(exe)],
                           capture_output=True, text=True)
