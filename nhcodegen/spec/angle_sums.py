@@ -42,12 +42,30 @@ def _signed(term: sp.Expr) -> tuple[int, sp.Expr]:
     return 1, term
 
 
+def _trig_atoms(exprs: list[sp.Basic]) -> set[sp.Expr]:
+    """The sin and cos nodes of ``exprs``, each shared subexpression visited once (``atoms`` walks the
+    tree, which for the bicycle's factored forms visits the same subtrees many times over)."""
+    seen: set[sp.Basic] = set()
+    out: set[sp.Expr] = set()
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        if isinstance(e, sp.MatrixBase):
+            stack.extend(e)
+            continue
+        if e in seen:
+            continue
+        seen.add(e)
+        if e.func is sp.sin or e.func is sp.cos:
+            out.add(e)
+        stack.extend(e.args)
+    return out
+
+
 def angle_sum_rule(exprs: list[sp.Basic]) -> dict[sp.Expr, sp.Expr]:
     """The replacements sin(±a ± b) -> products, for every two-term argument whose angles a and b both
     have their sin and cos among the atoms of ``exprs``."""
-    atoms: set[sp.Expr] = set()
-    for e in exprs:
-        atoms |= e.atoms(sp.sin, sp.cos)
+    atoms = _trig_atoms(exprs)
     sines = {a.args[0] for a in atoms if a.func is sp.sin}
     cosines = {a.args[0] for a in atoms if a.func is sp.cos}
     full = sines & cosines  # the angles whose sine and cosine are both computed anyway
