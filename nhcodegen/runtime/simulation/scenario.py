@@ -46,22 +46,22 @@ class Scenario:
     sensors: SensorSettings = field(default_factory=SensorSettings)
     robust: RobustSettings = field(default_factory=RobustSettings)
     plant: dict | None = None
-    # the generated module, found once per Scenario (a run asks for it some twenty times)
-    _module: Any = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.module_name:
             self.module_name = resolve_module(self.robot, self.controller, self.source)
 
     def __getstate__(self) -> dict:
-        """What pickling keeps (a sweep sends its scenario to its workers): every field but the module."""
-        return {**self.__dict__, "_module": None}
+        """What pickling keeps (a sweep sends its scenario to its workers): the fields, not the module."""
+        return {k: v for k, v in self.__dict__.items() if k != "_module"}
 
     def module(self):
-        """The generated module this scenario runs."""
-        if self._module is None or sys.modules.get(f"generated.{self.module_name}") is not self._module:
-            self._module = generated_module(self.module_name)
-        return self._module
+        """The generated module this scenario runs, found once per Scenario (a run asks for it some twenty
+        times) and kept as a plain attribute, not a field (dataclasses.asdict and replace never see it)."""
+        mod = self.__dict__.get("_module")
+        if mod is None or sys.modules.get(f"generated.{self.module_name}") is not mod:
+            mod = self.__dict__["_module"] = generated_module(self.module_name)
+        return mod
 
     @property
     def closed_loop(self) -> bool:

@@ -321,15 +321,23 @@ def _check_keys_top(data: dict, src: str) -> None:
             raise ScenarioError(f"{where(src)}: missing key '{k}'")
 
 
-_SHIPPED_LOADED: dict[tuple[str, str], tuple[Scenario, object]] = {}
+_SHIPPED_LOADED: dict[tuple[str, str], tuple[Scenario, object, object]] = {}
 
 
 def _fresh_copy(sc: Scenario) -> Scenario:
-    """A Scenario equal to ``sc`` that shares none of its mutable tables (the settings, the reference and
-    the inputs are immutable and shared)."""
+    """A Scenario equal to ``sc`` that shares nothing mutable with it: the tables, and the reference and
+    the inputs (their expressions and constants; rebuilt from their text, whose compilation is cached
+    per process). Only the frozen settings ([control], [sensors], [robust]) are shared."""
     return replace(sc, robot_params=dict(sc.robot_params), gains=dict(sc.gains), initial=dict(sc.initial),
                    sweep=copy.deepcopy(sc.sweep), metrics=copy.deepcopy(sc.metrics), figures=copy.deepcopy(sc.figures),
-                   plant=copy.deepcopy(sc.plant))
+                   plant=copy.deepcopy(sc.plant), reference=copy.deepcopy(sc.reference), inputs=copy.deepcopy(sc.inputs))
+
+
+def _module_of(sc: Scenario) -> tuple[object, object]:
+    """What a checked scenario was checked against: its generated module object and that module's digest
+    (a module imported anew, or reloaded after a re-derive, differs in one of them)."""
+    mod = sys.modules.get(f"generated.{sc.module_name}")
+    return mod, getattr(mod, "DIGEST", None)
 
 
 def load_scenario(scenario) -> Scenario:
@@ -343,10 +351,12 @@ def load_scenario(scenario) -> Scenario:
         return from_dict(scenario)
     key = (str(scenario), os.environ.get("NHCODEGEN_GENERATED", ""))
     hit = _SHIPPED_LOADED.get(key)
-    if hit is not None and sys.modules.get(f"generated.{hit[0].module_name}") is hit[1]:
-        return _fresh_copy(hit[0])
+    if hit is not None:
+        mod, digest = _module_of(hit[0])
+        if mod is hit[1] and digest == hit[2]:
+            return _fresh_copy(hit[0])
     data, path = read_toml(scenario)
     sc = from_dict(data, src=path.name, base=path.parent)
     if str(scenario) in shipped_scenarios():
-        _SHIPPED_LOADED[key] = (_fresh_copy(sc), sys.modules.get(f"generated.{sc.module_name}"))
+        _SHIPPED_LOADED[key] = (_fresh_copy(sc), *_module_of(sc))
     return sc
