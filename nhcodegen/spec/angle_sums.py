@@ -7,8 +7,10 @@ With the angle-sum identities
     sin(a ± b) = sin(a) cos(b) ± cos(a) sin(b),    cos(a ± b) = cos(a) cos(b) ∓ sin(a) sin(b)
 
 the third pair costs four multiplications and two additions: about an eighth of the closed loop's
-time in the C loop (benchmarks/run.py, section 3). The rewrite is made only where the function
-already has both sin and cos of both angles, so it never adds a transcendental call on any backend.
+time in the C loop (benchmarks/run.py, section 3). The rewrite is tried only where the function's
+expressions hold both sin and cos of both angles, and kept only where the function's CasADi graph
+(what every backend computes, after CSE) then has fewer sin and cos operations than before: an angle
+whose sine appears only inside a total derivative, or in a binding nothing reads, does not count.
 The identity is exact; in floating point its absolute error is a few units in the last place of 1
 whatever the angles' size, where sin(a - b) carries the rounding of a - b (larger for large angles).
 """
@@ -17,9 +19,11 @@ from __future__ import annotations
 
 import dataclasses
 
+import casadi as ca
 import sympy as sp
 
 from nhcodegen.spec.module_spec import Binding, FunctionSpec, Solve, TotalDerivative
+from nhcodegen.spec.to_casadi import casadi_function
 
 
 def _expressions(f: FunctionSpec) -> list[sp.Basic]:
@@ -93,11 +97,19 @@ def _replace(v, rule):
     return v.xreplace(rule)
 
 
+def trig_operations(f: FunctionSpec) -> int:
+    """The sin and cos operations of ``f``'s CasADi graph (after CSE: what the generated code computes)."""
+    g = casadi_function(f)
+    return sum(1 for k in range(g.n_instructions()) if g.instruction_id(k) in (ca.OP_SIN, ca.OP_COS))
+
+
 def share_angle_sums(f: FunctionSpec) -> FunctionSpec:
     """``f`` with sin/cos of a sum or difference of two angles written through the angles' own sin and
-    cos, where the function computes those anyway (angle_sum_rule); ``f`` itself when there is none."""
+    cos (angle_sum_rule), where that leaves fewer sin and cos operations to compute; ``f`` itself
+    otherwise."""
     rule = angle_sum_rule(_expressions(f))
     if not rule:
         return f
     bindings = tuple(Binding(b.symbols, _replace(b.value, rule)) for b in f.bindings)
-    return dataclasses.replace(f, output=f.output.xreplace(rule), bindings=bindings)
+    shared = dataclasses.replace(f, output=f.output.xreplace(rule), bindings=bindings)
+    return shared if trig_operations(shared) < trig_operations(f) else f

@@ -83,3 +83,22 @@ def test_the_shipped_closed_loop_computes_two_sine_cosine_pairs(diffdrive):
         val = bnd.value
         atoms |= (sp.Matrix(val) if isinstance(val, sp.MatrixBase) else sp.Matrix([0])).atoms(sp.sin, sp.cos)
     assert {str(t.args[0]) for t in atoms} == {"phi", "phi_r"}
+
+
+def test_a_rewrite_that_would_add_operations_is_not_kept():
+    """Sines that the expressions hold but the graph does not compute do not count: inside a total
+    derivative only the derivative is evaluated (cos a + cos b gives sin a, sin b), and a binding that
+    nothing reads is dropped. Rewriting sin(a - b) would then add cos a and cos b: it is not kept."""
+    from nhcodegen.spec.angle_sums import trig_operations
+
+    w, unused = sp.symbols("w unused")
+    total = _spec([w, sp.sin(a), sp.sin(b), sp.sin(a - b)],
+                  bindings=(Binding((w,), TotalDerivative(sp.Matrix([sp.cos(a) + sp.cos(b)]), (a, b),
+                                                          sp.Matrix([v, v]))),))
+    dead = _spec([sp.sin(a), sp.sin(b), sp.sin(a - b)],
+                 bindings=(Binding((unused,), sp.Matrix([sp.cos(a) * sp.cos(b)])),))
+    for spec in (total, dead):
+        assert angle_sum_rule([spec.output, *(x for bb in spec.bindings for x in (
+            [bb.value.expr] if isinstance(bb.value, TotalDerivative) else [sp.Matrix(bb.value)]))])  # it is tried
+        assert share_angle_sums(spec) is spec
+        assert trig_operations(spec) == 3
