@@ -20,7 +20,11 @@ from nhcodegen.errors import NhcodegenError
 
 # -fno-semantic-interposition lets the compiler inline the library's own exported functions into its
 # loops (about 4 % of the simulation loop); the benchmarks build the hand-written baseline with the same flags.
-DEFAULT_FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition")
+# -ffp-contract=off everywhere: a * b + c is never fused into one rounding, whatever the compiler (clang
+# contracts by default, GCC outside ISO C) and the machine (FMA under -march=native or on ARM), so the
+# library, the extension, the batch loops and a compiled reference compute the same numbers as the Python
+# backend and as each other
+DEFAULT_FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-ffp-contract=off")
 
 
 class BuildError(NhcodegenError):
@@ -79,7 +83,8 @@ def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: 
 
 
 def build_extension(src_dir: Path, robot: str,
-                    flags: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-fno-semantic-interposition")) -> Path:
+                    flags: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-fno-semantic-interposition",
+                                              "-ffp-contract=off")) -> Path:
     """Build (cached) the CPython extension _<robot>_ext from <robot>_pymodule.c; needs Python's
     headers and numpy's. Raises BuildError when they or the compiler are missing."""
     import sysconfig
@@ -128,13 +133,14 @@ def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] | None = Non
 
 # The batch translation unit (<robot>_batch.c): -O3 and OpenMP's simd pragmas (no OpenMP runtime) so that
 # the lane loops vectorize; -fno-math-errno and -fno-trapping-math change no result, they let the compiler
-# if-convert selections and call libmvec's vector sin/cos (NHC_LIBMVEC). -std=c99 keeps a * b + c unfused.
-BATCH_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-fopenmp-simd",
-               "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
+# if-convert selections and call libmvec's vector sin/cos (NHC_LIBMVEC); -ffp-contract=off keeps a * b + c unfused.
+BATCH_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-ffp-contract=off",
+               "-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
 NATIVE_FLAGS = ("-march=native", "-mprefer-vector-width=512")
 # the scalar library: -O3 for this machine, without the batch's preference for 512-bit vectors (measured
-# slower around libm's scalar sin/cos); -std=c99 keeps a * b + c unfused, so results equal the portable build's
-SCALAR_NATIVE_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-march=native")
+# slower around libm's scalar sin/cos); unfused (-ffp-contract=off), so results equal the portable build's
+SCALAR_NATIVE_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-ffp-contract=off",
+                       "-march=native")
 _NATIVE_OK: dict[str, bool] = {}
 
 
@@ -196,7 +202,7 @@ def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
     return _cached_build(lib, cc, flags, main, f"{robot} batch loops")
 
 
-def build_source(source: str, name: str, flags: tuple[str, ...] = ("-O2", "-std=c99", "-fPIC", "-shared"),
+def build_source(source: str, name: str, flags: tuple[str, ...] = DEFAULT_FLAGS,
                  tag: str = "") -> Path:
     """A shared library from C text (e.g. a reference compiled at run time), cached by a hash of the text,
     the flags, the compiler and ``tag`` (the machine, for a -march=native build: scalar_flags)."""

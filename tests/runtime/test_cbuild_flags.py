@@ -1,0 +1,52 @@
+"""Every build of generated C keeps a * b + c unfused (-ffp-contract=off), so the library, the extension,
+the batch loops and a compiled reference compute the numbers of the Python backend on any compiler:
+checked with clang (zig cc), which fuses by default wherever the machine has FMA."""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import subprocess
+import sys
+
+import pytest
+from conftest import ROOT
+
+from nhcodegen.runtime import cbuild
+
+_spec = importlib.util.spec_from_file_location("_bench_embedded_flags", ROOT / "benchmarks" / "embedded.py")
+embedded = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = embedded  # its dataclass looks its module up
+_spec.loader.exec_module(embedded)
+WHY = embedded.zig_runs()
+
+PROBE = "double nhc_fma_probe(double a, double b, double c) { return a * b + c; }\n"
+A, B, C = 1 + 2.0**-30, 1 - 2.0**-30, -1.0  # a * b = 1 - 2^-60 rounds to 1: unfused 0, fused -2^-60
+
+
+def _probe(tmp_path, flags, name):
+    src = tmp_path / "probe.c"
+    src.write_text(PROBE)
+    lib = tmp_path / f"{name}.so"
+    subprocess.run([*embedded.zig_cc(), *flags, "-o", str(lib), str(src)], check=True, capture_output=True)
+    f = ctypes.CDLL(str(lib)).nhc_fma_probe
+    f.restype, f.argtypes = ctypes.c_double, [ctypes.c_double] * 3
+    return f(A, B, C)
+
+
+@pytest.mark.skipif(WHY is not None, reason=WHY or "")
+def test_no_build_fuses_a_multiply_and_an_add(tmp_path):
+    native = _probe(tmp_path, ("-O3", "-std=c99", "-fPIC", "-shared", "-march=native"), "fused")
+    if native == 0.0:
+        pytest.skip("this machine has no fused multiply-add for clang to use")
+    assert native == -(2.0**-60)  # clang fuses under -std=c99 -march=native: the check below can fail
+    flag_sets = {"portable": cbuild.DEFAULT_FLAGS, "native": cbuild.SCALAR_NATIVE_FLAGS,
+                 "batch": (*cbuild.BATCH_FLAGS, *cbuild.NATIVE_FLAGS)}
+    import inspect
+
+    flag_sets["extension"] = inspect.signature(cbuild.build_extension).parameters["flags"].default
+    for name, flags in flag_sets.items():  # -march=native on every one: an FMA target, as on ARM
+        kept = tuple(f for f in flags if f != "-mprefer-vector-width=512")
+        assert _probe(tmp_path, (*kept, "-march=native"), name) == 0.0, name
+        without = tuple(f for f in kept if f != "-ffp-contract=off")
+        assert _probe(tmp_path, (*without, "-march=native"), f"{name}_fused") != 0.0, name  # the flag is what does it
