@@ -16,15 +16,11 @@ from nhcodegen.errors import Interrupted, NhcodegenError
 
 def cmd_derive(args: argparse.Namespace) -> int:
     """`nhcodegen derive`: derive the robots of ``args.derive_dir`` into ``args.out``; prints p and theta per robot. Returns 0."""
-    from nhcodegen.commands.output_files import check_name_lengths
+    from nhcodegen.commands.output_files import absolute_output
     from nhcodegen.pipeline import derive_all
 
     t0 = time.perf_counter()
-    try:
-        out = Path(args.out).expanduser().absolute()
-    except RuntimeError as exc:  # ~nosuchuser
-        raise NhcodegenError(f"derive --out {args.out}: {exc}") from None
-    check_name_lengths(out, "derive --out")
+    absolute_output(args.out, "derive --out")
     if args.urdf is not None:
         results = _derive_urdf(args)
     else:

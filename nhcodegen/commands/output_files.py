@@ -56,15 +56,21 @@ def check_name_lengths(out: Path, what: str = "--out") -> None:
                           f"writes its staging and progress folders beside it under longer names)")
 
 
+def absolute_output(out, what: str = "--out") -> Path:
+    """``out`` expanded (~) and made absolute, its names checked (check_name_lengths); OutputError else."""
+    try:
+        path = Path(out).expanduser().absolute()
+    except RuntimeError as exc:  # ~nosuchuser
+        raise OutputError(f"{what} {out}: {exc}") from None
+    check_name_lengths(path, what)
+    return path
+
+
 def check_output(out) -> Path:
     """The absolute output folder, or an OutputError naming what is wrong with it."""
     if out is None or str(out).strip() == "":
         raise OutputError("--out is empty: name a folder for the results")
-    try:
-        out = Path(out).expanduser().absolute()
-    except RuntimeError as exc:  # ~nosuchuser
-        raise OutputError(f"--out {out}: {exc}") from None
-    check_name_lengths(out)
+    out = absolute_output(out)
     if out.is_symlink():
         raise OutputError(f"--out {out} is a symbolic link; name the folder itself (nhcodegen replaces --out whole)")
     if out.exists() and not out.is_dir():

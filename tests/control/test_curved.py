@@ -11,6 +11,7 @@ import paper
 import pytest
 import sympy as sp
 from conftest import rtol_close
+from v2_series import rk4_V2
 
 import nhcodegen
 
@@ -106,17 +107,7 @@ def test_curved_on_the_paper_reference_converges_after_the_curve():
     assert np.diff(res.V2).max() <= 1e-10 * res.V2[0]
 
 
-def _rk4_V2(rhs, V2, x0, params, t_end=3.0, dt=1e-3):
-    ref = np.array([0.4, 0.2, 0.0, 0.0])
-    x, out = np.array(x0, float), []
-    for _ in range(int(t_end / dt)):
-        k1 = np.array(rhs(x, ref, params)).ravel()
-        k2 = np.array(rhs(x + dt / 2 * k1, ref, params)).ravel()
-        k3 = np.array(rhs(x + dt / 2 * k2, ref, params)).ravel()
-        k4 = np.array(rhs(x + dt * k3, ref, params)).ravel()
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        out.append(float(V2(x, ref, params)))
-    return np.array(out)
+CIRCLE = np.array([0.4, 0.2, 0.0, 0.0])  # u_r, u_r_dot of curved_circle: v_r = 0.4 m/s, w_r = 0.2 rad/s
 
 
 def test_V2_check_fails_for_a_mutated_curved_controller(results):
@@ -135,7 +126,7 @@ def test_V2_check_fails_for_a_mutated_curved_controller(results):
         spec = module_spec(D, backstepping(D, k))
         rhs = casadi_function(spec.function("closed_loop_rhs"))
         V2 = casadi_function(spec.function("V2"))
-        v = _rk4_V2(rhs, V2, x0, params, t_end=1.0)
+        v = rk4_V2(rhs, V2, x0, lambda t: CIRCLE, params, t_end=1.0, dt=1e-3)
         rises.append(np.nanmax(np.diff(v)))
         if k is K:
             assert np.all(np.isfinite(v))

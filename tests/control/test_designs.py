@@ -16,6 +16,7 @@ import paper
 import pytest
 import sympy as sp
 import two_wheeled
+from v2_series import rk4_V2
 
 import nhcodegen
 from nhcodegen.runtime.simulation.scenario_schema import load_scenario
@@ -207,22 +208,6 @@ SCENARIO = {"unicycle": "unicycle_circle", "diffdrive_kanayama": "kanayama_fukao
             "diffdrive_offset": "diffdrive_offset", "tractor_trailer": "tractor_trailer"}
 
 
-def _rk4_V2(rhs, V2, x0, reference, params, t_end=4.0, dt=2e-3):
-    x, t, out = np.array(x0, float), 0.0, []
-    r0 = reference(t)  # the reference at each step's start is the one at the end of the step before
-    for _ in range(round(t_end / dt)):
-        r1, r2 = reference(t + dt / 2), reference(t + dt)
-        k1 = np.array(rhs(x, r0, params)).ravel()
-        k2 = np.array(rhs(x + dt / 2 * k1, r1, params)).ravel()
-        k3 = np.array(rhs(x + dt / 2 * k2, r1, params)).ravel()
-        k4 = np.array(rhs(x + dt * k3, r2, params)).ravel()
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t += dt  # the same float as t + dt above: r2 is the reference at the new t
-        out.append(float(V2(x, r2, params)))
-        r0 = r2
-    return np.array(out)
-
-
 @pytest.mark.parametrize("name", DESIGNS)
 def test_V2_check_fails_when_the_cancellation_is_broken(results, name):
     """The same monotonicity check passes for the design and fails once Y_c p_hat is dropped from tau (13)."""
@@ -237,7 +222,7 @@ def test_V2_check_fails_when_the_cancellation_is_broken(results, name):
         spec = module_spec(res.derivation, design, module=name)
         rhs = casadi_function(spec.function("closed_loop_rhs"))
         V2 = casadi_function(spec.function("V2"))
-        rises.append(np.diff(_rk4_V2(rhs, V2, sc.x0(), sc.reference, sc.params())).max())
+        rises.append(np.diff(rk4_V2(rhs, V2, sc.x0(), sc.reference, sc.params(), t_end=4.0, dt=2e-3)).max())
     assert rises[0] <= 1e-10
     assert rises[1] > 1e-5
 

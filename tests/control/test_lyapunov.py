@@ -1,6 +1,7 @@
 """Eq. (18): along a closed-loop run V2 of (17) never increases while the projection (47) is inactive."""
 
 import numpy as np
+from v2_series import rk4_V2
 
 import nhcodegen
 from nhcodegen.runtime.simulation.reference import half_step_samples
@@ -28,23 +29,6 @@ def test_V2_non_increasing_while_projection_inactive():
     assert dV.max() <= 1e-10 * V2[0], dV.max()
 
 
-def _rk4_V2(rhs, V2, x0, params, t_end=4.0, dt=2e-3):
-    ref = load_scenario("fukao2000").reference
-    x, t, out = np.array(x0, float), 0.0, []
-    r0 = ref(t)  # the reference at each step's start is the one at the end of the step before
-    for _ in range(int(t_end / dt)):
-        r1, r2 = ref(t + dt / 2), ref(t + dt)
-        k1 = np.array(rhs(x, r0, params)).ravel()
-        k2 = np.array(rhs(x + dt / 2 * k1, r1, params)).ravel()
-        k3 = np.array(rhs(x + dt / 2 * k2, r1, params)).ravel()
-        k4 = np.array(rhs(x + dt * k3, r2, params)).ravel()
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t += dt  # the same float as t + dt above: r2 is the reference at the new t
-        out.append(float(V2(x, r2, params)))
-        r0 = r2
-    return np.array(out)
-
-
 def test_V2_check_fails_when_the_cancellation_is_broken(diffdrive):
     """Mutation: drop Y_c p_hat from tau (13); the same monotonicity check must then fail."""
     import dataclasses
@@ -65,6 +49,7 @@ def test_V2_check_fails_when_the_cancellation_is_broken(diffdrive):
         spec = module_spec(diffdrive.derivation, design)
         rhs = casadi_function(spec.function("closed_loop_rhs"))
         V2 = casadi_function(spec.function("V2"))
-        rises.append(np.diff(_rk4_V2(rhs, V2, x0, params)).max())
+        rises.append(np.diff(rk4_V2(rhs, V2, x0, load_scenario("fukao2000").reference, params, t_end=4.0,
+                                   dt=2e-3)).max())
     assert rises[0] <= 1e-10
     assert rises[1] > 1e-5

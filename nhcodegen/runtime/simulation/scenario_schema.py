@@ -279,7 +279,6 @@ def _check_true_parameters(mod, robot_params: dict, src: str) -> None:
     for fn, names in (("a_true", mod.A_NAMES), ("theta_true", mod.THETA_NAMES), ("p_true", mod.P_NAMES)):
         with np.errstate(all="ignore"):
             vals = np.asarray(getattr(mod, fn)(phys), dtype=float).ravel()
-        with np.errstate(all="ignore"):
             squares = vals * vals  # V2 (eq. 17) sums the estimates' squared errors
         bad = np.flatnonzero(~np.isfinite(vals) | ~np.isfinite(squares))
         if bad.size:

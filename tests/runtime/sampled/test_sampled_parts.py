@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from nhcodegen.domains import interval
 from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.plants import make_plant
@@ -240,15 +241,14 @@ def _domain_sample(mod, rng) -> np.ndarray:
         if rule in ("positive", "nonnegative"):
             out.append(10 ** rng.uniform(-2, 1))
         elif isinstance(rule, str) and rule.startswith("["):
-            lo, hi = (float(x) for x in rule.strip("[]").split(","))
-            out.append(rng.uniform(lo, hi))
+            out.append(rng.uniform(*interval(rule)))
         else:
             out.append(rng.uniform(-10, 10))
     return np.array(out)
 
 
-@pytest.mark.parametrize("module", [m for m in ("diffdrive", "diffdrive_kanayama", "diffdrive_offset", "tractor_trailer",
-                                                "cart_fukao", "unicycle")])
+@pytest.mark.parametrize("module", ["diffdrive", "diffdrive_kanayama", "diffdrive_offset", "tractor_trailer", "cart_fukao",
+                                    "unicycle"])
 def test_estimate_signs_hold_at_parameters_drawn_in_the_domains(module, rng):
     """ESTIMATE_SIGNS (derived from the domains by sympy's assumptions) against a, theta, p evaluated at
     500 parameter vectors drawn inside the declared domains; a sign that is declared must always hold."""
@@ -289,7 +289,7 @@ def test_domain_bounds_project_an_estimate_onto_the_side_its_domains_imply(paper
 @pytest.mark.parametrize("value, message", [
     ("yes", "key 'adaptation.domain_bounds' must be true or false"),
 ])
-def test_bad_domain_bounds(paper, value, message):
+def test_bad_domain_bounds(value, message):
     mod = load("diffdrive", "python")
     with pytest.raises(ScenarioError, match=message):
         robust_settings({"domain_bounds": value}, mod, "scenario x")
