@@ -37,7 +37,8 @@ BASE_MODULES = {"nhcodegen.errors", "nhcodegen.domains", "nhcodegen.version", "n
 # the layers that run without sympy (a user's `nhcodegen.load` / `simulate` never derives)
 NO_SYMPY = {"runtime", "runtime.simulation", "runtime.planner", "interop", "commands", "facade"}
 # the code generators' modules the runtime may use (the backends take a ModuleSpec, and so sympy)
-SYMPY_FREE_CODEGEN = {"nhcodegen.codegen.cemit", "nhcodegen.codegen.instructions", "nhcodegen.codegen.templates",
+SYMPY_FREE_CODEGEN = {"nhcodegen.codegen.program", "nhcodegen.codegen.c_printer", "nhcodegen.codegen.python_printer",
+                      "nhcodegen.codegen.templates",
                       "nhcodegen.codegen.backends.casadi_json"}
 
 

@@ -180,10 +180,10 @@ def test_division_by_zero_is_ieee(rng):
 
 
 def _branches(mod, fname) -> bool:
-    """Whether the generated function compares values (a piecewise definition)."""
+    """Whether the generated function selects between values (a piecewise definition: C's c ? a : 0)."""
     src = inspect.getsource(mod._module)
     body = src[src.index(f"def _{fname}_"):src.index(f"def {fname}(")]
-    return re.search(r"\bif\b", body) is not None
+    return re.search(r"\b_where\(", body) is not None
 
 
 @pytest.mark.parametrize("robot", MODULES)

@@ -1,7 +1,8 @@
 """Golden files of every printer, on a small hand-made module (two functions, a parameter-only
-binding, an SPD solve, a comparison): the Python bodies (instructions, scalar and numpy), the C
-statements (cemit, as written and specialised on an interval), the hoisted split (hoist) and what
-the backends write (Python module, C library and header, the serialized CasADi functions).
+binding, an SPD solve, a comparison): the program all printers read (program), the Python bodies
+(python_printer), the C statements (c_printer, as written and specialised on an interval), the
+hoisted split (hoist) and what the backends write (Python module, C library and header, the batch
+loop's lanes, the serialized CasADi functions).
 
 A printer change shows here as a readable diff of a few lines rather than as a changed digest in
 generated/. When the change is meant, rewrite the files and review them with ``git diff``:
@@ -24,7 +25,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from nhcodegen.codegen import cemit, instructions
+from nhcodegen.codegen import c_printer, program, python_printer
 from nhcodegen.codegen.backends.c import CConfig, render_c
 from nhcodegen.codegen.backends.casadi_json import serialized_files
 from nhcodegen.codegen.backends.python import PythonConfig, render_python
@@ -83,34 +84,47 @@ def check(name: str, text: str) -> None:
                     pytrace=False)
 
 
-@pytest.mark.parametrize("mode", ["scalar", "numpy"])
-def test_instructions_python_bodies(mode):
-    text = "\n".join(line for f in SPEC.functions
-                     for line in [f"# {f.name}", *instructions.body(FUNCS[f.name], ["x", "ref", "params"],
-                                                                      mode)])
-    check(f"instructions_{mode}.py.txt", text + "\n")
+def test_program_nodes():
+    """The one walk of the instruction lists every printer reads: a node per line."""
+    lines = []
+    for f in SPEC.functions:
+        p = program.program(FUNCS[f.name])
+        lines.append(f"# {f.name}: inputs {p.n_in}, {p.n_out} outputs {p.outputs}, {program.operation_count(p)} operations")
+        for k, n in enumerate(p.nodes):
+            what = f"{n.value!r}" if n.op == "CONST" else ", ".join(map(str, n.args))
+            lines.append(f"{k}: {n.op} {what}")
+    check("program.txt", "\n".join(lines) + "\n")
 
 
-def test_cemit_c_statements():
+def test_python_printer_bodies():
+    text = []
+    for f in SPEC.functions:
+        lines, kernels = python_printer.body(program.program(FUNCS[f.name]), ["x", "ref", "params"])
+        text += [f"# {f.name}, kernels {kernels}", *lines]
+    check("python_printer.py.txt", "\n".join(text) + "\n")
+
+
+def test_c_printer_statements():
     def read(g: int, e: int) -> str:
         return f"arg{g}[{e}]"
 
     def write(j: int, v: str) -> str:
         return f"res[{j}] = {v};"
 
-    sat = cemit.program(FUNCS["sat"])
-    parts = ["/* rhs */", *cemit.emit(cemit.simplify(cemit.program(FUNCS["rhs"])), read, write),
-             "/* sat */", *cemit.emit(cemit.simplify(sat), read, write),
-             f"/* sat, breakpoints {cemit.comparisons_with_input(sat)}, specialised on [-1, 0.5] */",
-             *cemit.emit(cemit.simplify(sat, cemit.decide_on_interval(-1.0, 0.5)), read, write,
-                        cemit.CStyle(real="float"))]
-    check("cemit.c.txt", "\n".join(parts) + "\n")
+    sat = program.program(FUNCS["sat"])
+    parts = ["/* rhs */", *c_printer.emit(program.simplify(program.program(FUNCS["rhs"])), read, write),
+             "/* sat */", *c_printer.emit(program.simplify(sat), read, write),
+             f"/* sat, breakpoints {program.comparisons_with_input(sat)}, specialised on [-1, 0.5] */",
+             *c_printer.emit(program.simplify(sat, program.decide_on_interval(-1.0, 0.5)), read, write,
+                             c_printer.CStyle(real="float"))]
+    check("c_printer.c.txt", "\n".join(parts) + "\n")
 
 
 def test_hoist_split():
     pre, core, n_pre = split(SPEC.function("rhs"), "params", "toy")
-    text = [f"# n_pre = {n_pre}", "# pre(params)", *instructions.body(pre, ["params"], "scalar"),
-            "# core(x, ref, params, h)", *instructions.body(core, ["x", "ref", "params", "h"], "scalar")]
+    text = [f"# n_pre = {n_pre}", "# pre(params)", *python_printer.body(program.program(pre), ["params"])[0],
+            "# core(x, ref, params, h)",
+            *python_printer.body(program.program(core), ["x", "ref", "params", "h"])[0]]
     check("hoist.py.txt", "\n".join(text) + "\n")
 
 

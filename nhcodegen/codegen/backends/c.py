@@ -1,4 +1,4 @@
-"""The C backend: nhcodegen.codegen.cemit prints the bodies from CasADi's instruction lists;
+"""The C backend: nhcodegen.codegen.c_printer prints the bodies from CasADi's instruction lists;
 templates/c/ renders the header, the typed entry points, the batches, the RK4 step, the simulation
 loops, the controller object, a Makefile, and a CMake package (CMakeLists.txt with a
 pkg-config template) so that CMake consumers ``find_package(<robot>)``."""
@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import casadi as ca
 
 from nhcodegen.codegen.backends.c_batch import render_batch
-from nhcodegen.codegen.cemit import LIBM, CStyle, c_body, real_constant
+from nhcodegen.codegen.c_printer import CStyle, c_body, real_constant
 from nhcodegen.codegen.hoist import split
+from nhcodegen.codegen.program import LIBM
 from nhcodegen.codegen.templates import render
 from nhcodegen.spec.module_spec import ModuleSpec
 from nhcodegen.version import __version__
@@ -90,7 +91,7 @@ def _check_closed_loop(spec: ModuleSpec) -> None:
 def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = CConfig()) -> dict[str, str]:
     """The C files of one module: ``{file name: text}`` for the library, header, Python extension and
     build glue, from the module specification and its CasADi functions (name -> Function): every
-    function's instruction list printed by nhcodegen.codegen.cemit."""
+    function's instruction list printed by nhcodegen.codegen.c_printer."""
     _check_closed_loop(spec)
     prefix = config.prefix or spec.robot
     style = c_style(prefix)

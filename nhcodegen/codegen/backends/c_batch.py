@@ -1,13 +1,14 @@
 """The batch translation unit <robot>_batch.c (templates/c/batch.c.j2): the closed loop and its outputs
 written lane by lane (NHC_W robots per instruction, structure of arrays: 8 in double, 16 in float),
 the vectorized batch loop and the loop that takes its reference from a callback. See
-nhcodegen/codegen/cemit.py."""
+nhcodegen/codegen/c_printer.py."""
 
 from __future__ import annotations
 
 import casadi as ca
 
-from nhcodegen.codegen.cemit import CStyle, c_local_names, emit, operation_count, program, real_constant, simplify
+from nhcodegen.codegen.c_printer import CStyle, c_local_names, emit, real_constant
+from nhcodegen.codegen.program import operation_count, program, simplify
 from nhcodegen.codegen.templates import render
 
 LANES = {"double": 8, "float": 16}  # one AVX-512 register of each type; AVX2 runs two vectors per block

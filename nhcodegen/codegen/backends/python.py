@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import casadi as ca
 
 from nhcodegen.codegen.hoist import hoist_targets, split
-from nhcodegen.codegen.instructions import LINE, body, local_names, operation_count, wrap
+from nhcodegen.codegen.program import operation_count, program
+from nhcodegen.codegen.python_printer import LINE, body, local_names, wrap
 from nhcodegen.codegen.templates import render
 from nhcodegen.spec.module_spec import FunctionSpec, ModuleSpec
 
@@ -50,12 +51,23 @@ def _entry_names(f: FunctionSpec) -> list[list[str]]:
     return [[str(s) for s in g.symbols] for g in f.inputs]
 
 
+def statements(cf: ca.Function, argnames: list[str], names: list[list[str]]) -> dict:
+    """What the template needs of one body: its lines (inside ``def statements``) and the line binding
+    the kernels it calls (``_cos, _sin = _k["cos"], _k["sin"]``), or None when it calls none."""
+    lines, kernels = body(program(cf), argnames, names)
+    bind = None
+    if kernels:
+        bind = wrap(f"{', '.join('_' + k for k in kernels)} = {', '.join(f'_k[{k!r}]' for k in kernels)}", " " * 4)
+    return {"lines": lines, "bind": bind}
+
+
 def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = None) -> dict:
     """What templates/python/module.py.j2 needs of one function; ``hoist`` is (group, pre, core,
     n_pre) of codegen/hoist.py's split, or None."""
     rows, cols = f.shape
     argnames = [g.name for g in f.inputs]
     names = local_names(argnames, _entry_names(f))
+    size = rows * cols
     ctx = {
         "name": f.name,
         "inputs": f.inputs,
@@ -63,13 +75,15 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
         "argnames": argnames,
         "rows": rows,
         "cols": cols,
-        "size": rows * cols,
+        "size": size,
         "shape": f"({rows},)" if cols == 1 else f"({rows}, {cols})",
         "equation": f.equation,
         "doc": f.doc + (f" ({f.equation})" if f.equation else ""),
         "returns": _returns(f),
-        "ops": operation_count(cf),
+        "ops": operation_count(program(cf)),
         "reshape": "" if cols == 1 else f".reshape({rows}, {cols})",
+        "rows_of": f"{argnames[0]}.shape[0]" if argnames else "1",
+        "transposed": ", ".join(f"{a}.T" for a in argnames),
         "hoist": None,
     }
     dtypes = " is ".join(f"{a}.dtype" for a in argnames) + " is _F8"
@@ -79,29 +93,26 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
     tup = ", ".join(argnames) + ("," if len(argnames) == 1 else "")
     ctx["call"] = wrap(f'return _call("{f.name}", _{f.name}_groups, _{f.name}_scalar, _{f.name}_numpy, ({tup}), '
                        f'{ctx["shape"]})', "    ")
-    array = "array" + str(ctx["reshape"])
+    unpacked = [f"_u{g.size}({g.name})" for g in f.inputs]
     if hoist is None:
-        ctx["scalar"] = body(cf, argnames, "scalar", names=names)
-        ctx["numpy"] = body(cf, argnames, "numpy", names=names)
-        # the fast path of the public function: the same statements, unpacking float64 buffers
-        ctx["fast"] = body(cf, argnames, "scalar", names=names, ret=array, indent=12,
-                           sources=[f"_u{g.size}({g.name})" for g in f.inputs])
-        return ctx
-    group, pre, core, n_pre = hoist
-    gi = argnames.index(group)
-    pre_names = [[f"h{k}" for k in range(n_pre)]]
-    ctx["hoist"] = {
-        "group": group,
-        "size": f.inputs[gi].size,
-        "n_pre": n_pre,
-        "pre_scalar": body(pre, [group], "scalar", names=[names[gi]], ret="tuple"),
-        "pre_numpy": body(pre, [group], "numpy", names=[names[gi]]),
-        "core_scalar": body(core, [*argnames, "pre"], "scalar", names=[*names, *pre_names]),
-        "core_numpy": body(core, [*argnames, "pre"], "numpy", names=[*names, *pre_names]),
-    }
-    ctx["fast"] = body(core, [*argnames, "pre"], "scalar", names=[*names, *pre_names], ret=array, indent=12,
-                       sources=[*("memo[1]" if g.name == group else f"_u{g.size}({g.name})" for g in f.inputs),
-                                "memo[2]"])
+        ctx["body"] = statements(cf, argnames, names)
+        target = f"_{f.name}_scalar"
+    else:
+        group, pre, core, n_pre = hoist
+        gi = argnames.index(group)
+        ctx["hoist"] = {
+            "group": group,
+            "size": f.inputs[gi].size,
+            "n_pre": n_pre,
+            "pre": statements(pre, [group], [names[gi]]),
+            "core": statements(core, [*argnames, "pre"], [*names, [f"h{k}" for k in range(n_pre)]]),
+        }
+        unpacked = [*("memo[1]" if g.name == group else u for g, u in zip(f.inputs, unpacked, strict=True)), "memo[2]"]
+        target = f"_{f.name}_core"
+    # the fast path of the public function: float64 vectors unpacked straight into the body on floats
+    ctx["fast"] = [f"_out = _np.empty({size})",
+                   *wrap(f"_pi{size}(_out, 0, *{target}({', '.join(unpacked)}))", " " * 12),
+                   f"return _out{ctx['reshape']}"]
     return ctx
 
 

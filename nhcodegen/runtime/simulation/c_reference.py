@@ -1,9 +1,9 @@
 """Known references in C: u_r(t) and u_r_dot(t) compiled once, then called from inside the C loop.
 
 A reference given as expressions of t (ExpressionReference, the paper's among them) or as constants
-(ConstantReference) is a CasADi function t -> (u_r, u_r_dot). Here its instruction list becomes C
-(nhcodegen.codegen.cemit), specialised on every interval between the breakpoints of its piecewise
-parts: there each comparison of t with a constant is decided, so only the active branch is
+(ConstantReference) is a CasADi function t -> (u_r, u_r_dot). Here its program (nhcodegen.codegen.program)
+becomes C (nhcodegen.codegen.c_printer), specialised on every interval between the breakpoints of its
+piecewise parts: there each comparison of t with a constant is decided, so only the active branch is
 computed, exactly as the branchless expression would give it (exactly at a breakpoint the whole
 expression is evaluated). The library is built with the scalar library's flags (-O3 -march=native
 where the compiler takes it), cached by cbuild under a hash of its text and flags, and exports
@@ -24,7 +24,8 @@ import math
 import casadi as ca
 import numpy as np
 
-from nhcodegen.codegen.cemit import comparisons_with_input, decide_on_interval, emit, program, simplify
+from nhcodegen.codegen.c_printer import emit
+from nhcodegen.codegen.program import comparisons_with_input, decide_on_interval, program, simplify
 from nhcodegen.runtime.cbuild import BuildError, build_source, compiler, scalar_flags
 from nhcodegen.runtime.simulation.reference import ConstantReference, ExpressionReference
 

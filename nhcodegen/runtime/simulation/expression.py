@@ -7,7 +7,8 @@ whitelist (numbers, ``t``, ``pi``, ``e``, the scenario's named constants, signal
 tree becomes a CasADi expression in t, so that the time derivatives are exact (CasADi's
 differentiation; a piecewise signal differentiates branch by branch), and the breakpoints of the
 piecewise parts (the constants c of ``t < c``) are collected for integrators that must not step over
-a kink. Evaluation over an array of times runs CasADi's instruction list as numpy operations.
+a kink. Evaluation over an array of times runs the function's program (nhcodegen.codegen.program) as
+numpy operations.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Any, NoReturn
 import casadi as ca
 import numpy as np
 
+from nhcodegen.codegen.program import program
 from nhcodegen.errors import ScenarioError
 
 MAX_LENGTH = 4000
@@ -152,13 +154,11 @@ def parse_signals(exprs: Mapping[str, str], where: str, constants: Mapping[str, 
     return t, out, tuple(sorted(breaks))
 
 
-_NP_UNARY = {
+_NP = {
     "NEG": np.negative, "SQ": np.square, "TWICE": lambda a: 2.0 * a, "INV": lambda a: 1.0 / a, "SIN": np.sin,
     "COS": np.cos, "TAN": np.tan, "EXP": np.exp, "LOG": np.log, "SQRT": np.sqrt, "ASIN": np.arcsin,
     "ACOS": np.arccos, "ATAN": np.arctan, "SINH": np.sinh, "COSH": np.cosh, "TANH": np.tanh, "FABS": np.abs,
     "FLOOR": np.floor, "CEIL": np.ceil, "SIGN": np.sign, "NOT": lambda a: np.logical_not(a).astype(float),
-}
-_NP_BINARY = {
     "ADD": np.add, "SUB": np.subtract, "MUL": np.multiply, "DIV": np.divide, "POW": np.power,
     "CONSTPOW": np.power, "ATAN2": np.arctan2, "FMIN": np.minimum, "FMAX": np.maximum, "FMOD": np.fmod,
     "LT": lambda a, b: np.less(a, b).astype(float), "LE": lambda a, b: np.less_equal(a, b).astype(float),
@@ -166,54 +166,47 @@ _NP_BINARY = {
     "AND": lambda a, b: np.logical_and(a, b).astype(float), "OR": lambda a, b: np.logical_or(a, b).astype(float),
     "IF_ELSE_ZERO": lambda c, a: np.where(c != 0, a, 0.0), "HYPOT": np.hypot, "COPYSIGN": np.copysign,
 }
-_OPS = {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
 
 
 class Vectorized:
-    """A CasADi function of one scalar input (t) evaluated over a numpy array of times: its
-    instruction list run as numpy operations on whole arrays (exact, no interpolation)."""
+    """A CasADi function of one scalar input (t) evaluated over a numpy array of times: its program
+    (nhcodegen.codegen.program, the walk every printer reads) run as numpy operations on whole arrays
+    (exact, no interpolation)."""
 
     def __init__(self, f: ca.Function) -> None:
         if f.n_in() != 1 or f.nnz_in(0) != 1:
             raise ValueError("Vectorized needs a function of one scalar input")
         self.f = f
-        self.n_out = f.nnz_out(0)
-        prog: list[tuple] = []
-        for k in range(f.n_instructions()):
-            op = _OPS[f.instruction_id(k)]
-            ins, outs = list(f.instruction_input(k)), list(f.instruction_output(k))
-            if op == "CONST":
-                prog.append(("CONST", outs[0], float(f.instruction_constant(k))))
-            elif op in ("INPUT", "OUTPUT", "ASSIGN"):
-                prog.append((op, outs, ins))
-            elif op in _NP_UNARY:
-                prog.append(("U", outs[0], _NP_UNARY[op], ins[0]))
-            elif op in _NP_BINARY:
-                prog.append(("B", outs[0], _NP_BINARY[op], ins[0], ins[1]))
+        p = program(f)
+        self.n_out = p.n_out
+        steps: list[tuple] = []  # (node, kind, payload, operands)
+        for k, n in enumerate(p.nodes):
+            if n.op == "CONST":
+                steps.append((k, "CONST", n.value, ()))
+            elif n.op == "INPUT":
+                steps.append((k, "INPUT", None, ()))
+            elif n.op in _NP:
+                steps.append((k, "OP", _NP[n.op], n.args))
             else:
-                raise ValueError(f"CasADi operation {op} has no numpy translation")
-        self.prog = prog
+                raise ValueError(f"CasADi operation {n.op} has no numpy translation")
+        self.steps = steps
+        self.outputs = sorted(p.outputs.items())
 
     def __call__(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         flat = t.reshape(-1)
         out = np.zeros((flat.size, self.n_out))
-        w: dict[int, Any] = {}
+        w: list[Any] = [None] * len(self.steps)
         with np.errstate(all="ignore"):
-            for ins in self.prog:
-                kind = ins[0]
-                if kind == "B":
-                    w[ins[1]] = ins[2](w[ins[3]], w[ins[4]])
-                elif kind == "U":
-                    w[ins[1]] = ins[2](w[ins[3]])
+            for k, kind, payload, args in self.steps:
+                if kind == "OP":
+                    w[k] = payload(*(w[a] for a in args))
                 elif kind == "CONST":
-                    w[ins[1]] = ins[2]
-                elif kind == "INPUT":
-                    w[ins[1][0]] = flat
-                elif kind == "ASSIGN":
-                    w[ins[1][0]] = w[ins[2][0]]
-                else:  # OUTPUT: (output index, element) <- register
-                    out[:, ins[1][1]] = w[ins[2][0]]
+                    w[k] = payload
+                else:
+                    w[k] = flat
+            for j, k in self.outputs:
+                out[:, j] = w[k]
         return out.reshape((*t.shape, self.n_out))
 
 

@@ -127,7 +127,7 @@ def test_lanes_record_failures_like_the_scalar_loop():
 
 def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
     """Built without libmvec the lane loop computes exactly the scalar loop's numbers: every operation
-    of the lane bodies is printed as CasADi prints it (codegen/cemit.py)."""
+    of the lane bodies is printed as CasADi prints it (codegen/c_printer.py)."""
     d = ROOT / "generated" / "diffdrive"
     flags = tuple(f for f in cbuild.BATCH_FLAGS if f != "-DNHC_LIBMVEC")
     lib = ctypes.CDLL(str(cbuild._cached_build(tmp_path / "libexact.so", cbuild.compiler(), flags, d / "diffdrive_batch.c",
