@@ -2,7 +2,7 @@
 
 Car-like robot: rear-wheel drive, front steering, unknown wheelbase L.
 
-Model inputs digest: c3e32648047b4b59
+Model inputs digest: ab9a5593f4c6aeb6
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", ]
 
 ROBOT = "carlike"
-DIGEST = "c3e32648047b4b59"
+DIGEST = "ab9a5593f4c6aeb6"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "carlike.c", "carlike.h", "carlike.pc.in", "carlike_casadi.json", "carlike_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "64a96ac8dcbb6794"
+CONTENTS = "8b81b67a97d4a675"
 
 ROBOT_NAME = "carlike"
 
@@ -125,7 +125,6 @@ OPERATION_COUNTS = {
     "plant_rhs": 27,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -153,19 +152,69 @@ _pi8 = _struct.Struct("8d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -226,34 +275,27 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, psi = q
-    _, _, _, L = physical
-    o0 = (_m.cos(phi))
-    o1 = 0.0
-    o2 = (_m.sin(phi))
-    o3 = 0.0
-    o4 = ((_m.tan(psi)) / L)
-    o5 = 0.0
-    o6 = 0.0
-    o7 = 1.0
-    return [o0, o1, o2, o3, o4, o5, o6, o7]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _tan = _k['cos'], _k['sin'], _k['tan']
+
+    def statements(q, physical):
+        _, _, phi, psi = q
+        _, _, _, L = physical
+        o0 = (_cos(phi))
+        o2 = (_sin(phi))
+        o4 = ((_tan(psi)) / L)
+        return [o0, 0.0, o2, 0.0, o4, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    psi = q[:, 3]
-    L = physical[:, 3]
-    o0 = (_np.cos(phi))
-    o1 = 0.0
-    o2 = (_np.sin(phi))
-    o3 = 0.0
-    o4 = ((_np.tan(psi)) / L)
-    o5 = 0.0
-    o6 = 0.0
-    o7 = 1.0
-    return _stack([o0, o1, o2, o3, o4, o5, o6, o7], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 4), ("physical", 4), )
@@ -270,21 +312,11 @@ def S(q, physical):
 
     Returns: array of shape (4, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, psi = _u4(q)
-            _, _, _, L = _u4(physical)
-            o0 = (_m.cos(phi))
-            o1 = 0.0
-            o2 = (_m.sin(phi))
-            o3 = 0.0
-            o4 = ((_m.tan(psi)) / L)
-            o5 = 0.0
-            o6 = 0.0
-            o7 = 1.0
             _out = _np.empty(8)
-            _pi8(_out, 0, o0, o1, o2, o3, o4, o5, o6, o7)
+            _pi8(_out, 0, *_S_scalar(_u4(q), _u4(physical)))
             return _out.reshape(4, 2)
     except _RETRY:
         pass
@@ -306,28 +338,26 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _, psi = q
-    m, I, I_s, L = physical
-    v4_ = (_m.tan(psi))
-    o0 = (m + ((I * (v4_ * v4_)) / (L * L)))
-    o1 = 0.0
-    o2 = 0.0
-    return [o0, o1, o2, I_s]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _tan = _k['tan']
+
+    def statements(q, physical):
+        _, _, _, psi = q
+        m, I, I_s, L = physical
+        v0 = (_tan(psi))
+        o0 = (m + ((I * (v0 * v0)) / (L * L)))
+        return [o0, 0.0, 0.0, I_s]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    psi = q[:, 3]
-    m = physical[:, 0]
-    I = physical[:, 1]
-    I_s = physical[:, 2]
-    L = physical[:, 3]
-    v4_ = (_np.tan(psi))
-    o0 = (m + ((I * (v4_ * v4_)) / (L * L)))
-    o1 = 0.0
-    o2 = 0.0
-    return _stack([o0, o1, o2, I_s], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 4), ("physical", 4), )
@@ -344,17 +374,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, psi = _u4(q)
-            m, I, I_s, L = _u4(physical)
-            v4_ = (_m.tan(psi))
-            o0 = (m + ((I * (v4_ * v4_)) / (L * L)))
-            o1 = 0.0
-            o2 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, I_s)
+            _pi4(_out, 0, *_M_bar_scalar(_u4(q), _u4(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -376,34 +400,29 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, psi = q
-    _, _, _, psi_dot = q_dot
-    _, I, _, L = physical
-    v2 = I * psi_dot
-    v4 = _m.tan(psi)
-    v9 = L * L
-    o0 = (((v2 * (v4 * (v4 * v4))) / v9) + ((v2 * v4) / v9))
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 0.0
-    return [o0, o1, o2, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _tan = _k['tan']
+
+    def statements(q, q_dot, physical):
+        _, _, _, psi = q
+        _, _, _, psi_dot = q_dot
+        _, I, _, L = physical
+        v0 = I * psi_dot
+        v1 = _tan(psi)
+        v2 = L * L
+        o0 = (((v0 * (v1 * (v1 * v1))) / v2) + ((v0 * v1) / v2))
+        return [o0, 0.0, 0.0, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    psi = q[:, 3]
-    psi_dot = q_dot[:, 3]
-    I = physical[:, 1]
-    L = physical[:, 3]
-    v2 = I * psi_dot
-    v4 = _np.tan(psi)
-    v9 = L * L
-    o0 = (((v2 * (v4 * (v4 * v4))) / v9) + ((v2 * v4) / v9))
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 0.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 4), ("q_dot", 4), ("physical", 4), )
@@ -422,24 +441,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _, psi = _u4(q)
-            _, _, _, psi_dot = _u4(q_dot)
-            _, I, _, L = _u4(physical)
-            v2 = I * psi_dot
-            v4 = _m.tan(psi)
-            v9 = L * L
-            o0 = (((v2 * (v4 * (v4 * v4))) / v9) + ((v2 * v4) / v9))
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u4(q), _u4(q_dot), _u4(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -461,19 +470,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _, _ = q
-    _, _, _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 4), ("physical", 4), )
@@ -490,15 +501,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _ = _u4(q)
-            _, _, _, _ = _u4(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u4(q), _u4(physical)))
             return _out
     except _RETRY:
         pass
@@ -520,23 +527,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _ = q
-    _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 4), ("physical", 4), )
@@ -553,17 +558,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _ = _u4(q)
-            _, _, _, _ = _u4(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u4(q), _u4(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -585,36 +584,30 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _, psi = q
-    _, _, _, psi_dot = q_dot
-    v, _ = nu
-    v_dot, omega_s_dot = nu_dot
-    v3 = _m.tan(psi)
-    v4 = v3 * v3
-    v8 = psi_dot * v
-    o1 = (((v_dot * v4) + (v8 * (v3 * v4))) + (v8 * v3))
-    o2 = 0.0
-    o3 = 0.0
-    o4 = 0.0
-    return [v_dot, o1, o2, o3, o4, omega_s_dot]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _tan = _k['tan']
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, _, psi = q
+        _, _, _, psi_dot = q_dot
+        v, _ = nu
+        v_dot, omega_s_dot = nu_dot
+        v0 = _tan(psi)
+        v1 = v0 * v0
+        v2 = psi_dot * v
+        o1 = (((v_dot * v1) + (v2 * (v0 * v1))) + (v2 * v0))
+        return [v_dot, o1, 0.0, 0.0, 0.0, omega_s_dot]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    psi = q[:, 3]
-    psi_dot = q_dot[:, 3]
-    v = nu[:, 0]
-    v_dot = nu_dot[:, 0]
-    omega_s_dot = nu_dot[:, 1]
-    v3 = _np.tan(psi)
-    v4 = v3 * v3
-    v8 = psi_dot * v
-    o1 = (((v_dot * v4) + (v8 * (v3 * v4))) + (v8 * v3))
-    o2 = 0.0
-    o3 = 0.0
-    o4 = 0.0
-    return _stack([v_dot, o1, o2, o3, o4, omega_s_dot], q.shape[0])
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 4), ("q_dot", 4), ("nu", 2), ("nu_dot", 2), ("design", 0), )
@@ -637,25 +630,14 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, _, psi = _u4(q)
-            _, _, _, psi_dot = _u4(q_dot)
-            v, _ = _u2(nu)
-            v_dot, omega_s_dot = _u2(nu_dot)
-            v3 = _m.tan(psi)
-            v4 = v3 * v3
-            v8 = psi_dot * v
-            o1 = (((v_dot * v4) + (v8 * (v3 * v4))) + (v8 * v3))
-            o2 = 0.0
-            o3 = 0.0
-            o4 = 0.0
             _out = _np.empty(6)
-            _pi6(_out, 0, v_dot, o1, o2, o3, o4, omega_s_dot)
+            _pi6(_out, 0, *_regressor_scalar(_u4(q), _u4(q_dot), _u2(nu), _u2(nu_dot), _u0(design)))
             return _out.reshape(2, 3)
     except _RETRY:
         pass
@@ -680,20 +662,23 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    m, I, I_s, L = physical
-    o1 = (I / (L * L))
-    return [m, o1, I_s]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        m, I, I_s, L = physical
+        o1 = (I / (L * L))
+        return [m, o1, I_s]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    m = physical[:, 0]
-    I = physical[:, 1]
-    I_s = physical[:, 2]
-    L = physical[:, 3]
-    o1 = (I / (L * L))
-    return _stack([m, o1, I_s], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 4), )
@@ -708,13 +693,11 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            m, I, I_s, L = _u4(physical)
-            o1 = (I / (L * L))
             _out = _np.empty(3)
-            _pi3(_out, 0, m, o1, I_s)
+            _pi3(_out, 0, *_p_true_scalar(_u4(physical)))
             return _out
     except _RETRY:
         pass
@@ -736,17 +719,23 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    _, _, _, L = physical
-    o0 = (1.0 / L)
-    return [o0]
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        _, _, _, L = physical
+        o0 = (1.0 / L)
+        return [o0]
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    L = physical[:, 3]
-    o0 = (1.0 / L)
-    return _stack([o0], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 4), )
@@ -761,13 +750,11 @@ def theta_true(physical):
 
     Returns: array of shape (1,), [theta11]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _, _, L = _u4(physical)
-            o0 = (1.0 / L)
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_theta_true_scalar(_u4(physical)))
             return _out
     except _RETRY:
         pass
@@ -792,48 +779,36 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, psi, v, omega_s = state
-    F, T_s = tau
-    m, I, I_s, L = physical
-    o0 = (v * (_m.cos(phi)))
-    o1 = (v * (_m.sin(phi)))
-    v9 = _m.tan(psi)
-    o2 = ((v * v9) / L)
-    v18 = I * omega_s
-    v19 = v9 * v9
-    v22 = L * L
-    v33 = _m.sqrt((m + ((I * v19) / v22)))
-    o4 = (((F - (v * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
-    v39 = _m.sqrt(I_s)
-    o5 = ((T_s / v39) / v39)
-    return [o0, o1, o2, omega_s, o4, o5]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt, _tan = _k['cos'], _k['sin'], _k['sqrt'], _k['tan']
+
+    def statements(state, tau, physical):
+        _, _, phi, psi, v, omega_s = state
+        F, T_s = tau
+        m, I, I_s, L = physical
+        v0 = _tan(psi)
+        v1 = I * omega_s
+        v2 = v0 * v0
+        v3 = L * L
+        v4 = _sqrt((m + ((I * v2) / v3)))
+        v5 = _sqrt(I_s)
+        o0 = (v * (_cos(phi)))
+        o1 = (v * (_sin(phi)))
+        o2 = ((v * v0) / L)
+        o4 = (((F - (v * (((v1 * (v0 * v2)) / v3) + ((v1 * v0) / v3)))) / v4) / v4)
+        o5 = ((T_s / v5) / v5)
+        return [o0, o1, o2, omega_s, o4, o5]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    psi = state[:, 3]
-    v = state[:, 4]
-    omega_s = state[:, 5]
-    F = tau[:, 0]
-    T_s = tau[:, 1]
-    m = physical[:, 0]
-    I = physical[:, 1]
-    I_s = physical[:, 2]
-    L = physical[:, 3]
-    o0 = (v * (_np.cos(phi)))
-    o1 = (v * (_np.sin(phi)))
-    v9 = _np.tan(psi)
-    o2 = ((v * v9) / L)
-    v18 = I * omega_s
-    v19 = v9 * v9
-    v22 = L * L
-    v33 = _np.sqrt((m + ((I * v19) / v22)))
-    o4 = (((F - (v * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
-    v39 = _np.sqrt(I_s)
-    o5 = ((T_s / v39) / v39)
-    return _stack([o0, o1, o2, omega_s, o4, o5], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 6), ("tau", 2), ("physical", 4), )
@@ -852,28 +827,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (6,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, psi, v, omega_s = _u6(state)
-            F, T_s = _u2(tau)
-            m, I, I_s, L = _u4(physical)
-            o0 = (v * (_m.cos(phi)))
-            o1 = (v * (_m.sin(phi)))
-            v9 = _m.tan(psi)
-            o2 = ((v * v9) / L)
-            v18 = I * omega_s
-            v19 = v9 * v9
-            v22 = L * L
-            v33 = _m.sqrt((m + ((I * v19) / v22)))
-            o4 = (((F - (v * (((v18 * (v9 * v19)) / v22) + ((v18 * v9) / v22)))) / v33) / v33)
-            v39 = _m.sqrt(I_s)
-            o5 = ((T_s / v39) / v39)
             _out = _np.empty(6)
-            _pi6(_out, 0, o0, o1, o2, omega_s, o4, o5)
+            _pi6(_out, 0, *_plant_rhs_scalar(_u6(state), _u2(tau), _u4(physical)))
             return _out
     except _RETRY:
         pass

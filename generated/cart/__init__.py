@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 2b51384157bc94ab
+Model inputs digest: 8fefe3f1624de242
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart"
-DIGEST = "2b51384157bc94ab"
+DIGEST = "8fefe3f1624de242"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart.c", "cart.h", "cart.pc.in", "cart_batch.c", "cart_casadi.json", "cart_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "942094693e202c21"
+CONTENTS = "ea342461d2ea673e"
 
 ROBOT_NAME = "cart"
 
@@ -219,7 +219,6 @@ OPERATION_COUNTS = {
     "V2": 113,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -262,19 +261,69 @@ _pi15 = _struct.Struct("15d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -335,34 +384,28 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, _, _ = q
-    _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
-    v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, o4, v15, o6, o7, o8, o9]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _ = q
+        _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
+        v0 = 0.5 * (r_wheel_joint * (_cos(phi)))
+        v1 = 0.5 * (r_wheel_joint * (_sin(phi)))
+        v2 = r_wheel_joint / (2.0 * b_wheel_joint)
+        o4 = (-v2)
+        return [v0, v0, v1, v1, o4, v2, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    v5 = 0.5 * (r_wheel_joint * (_np.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_np.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, o4, v15, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 5), ("physical", 9), )
@@ -379,21 +422,11 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _ = _u5(q)
-            _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = _u9(physical)
-            v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-            v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-            v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-            o4 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, o4, v15, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_scalar(_u5(q), _u9(physical)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -415,55 +448,39 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link
-    ) = physical
-    v3 = r_wheel_joint * r_wheel_joint
-    v8 = m_base_link * v3
-    v9 = 0.25 * v8
-    v14 = b_wheel_joint * b_wheel_joint
-    v16 = (Id_wheel_link * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_base_link * v3) / v21
-    v23 = (((Ia_wheel_link + (m_wheel_link * v3)) + v9) + v16) + v22
-    v28 = ((m_base_link * yc_base_link) * v3) / (2.0 * b_wheel_joint)
-    v33 = (v8 * (xc_base_link * xc_base_link)) / v21
-    v37 = (v8 * (yc_base_link * yc_base_link)) / v21
-    o0 = (((v23 + v28) + v33) + v37)
-    v43 = (((v9 - v16) - v22) - v33) - v37
-    o3 = (((v23 - v28) + v33) + v37)
-    return [o0, v43, v43, o3]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link
+        ) = physical
+        v0 = r_wheel_joint * r_wheel_joint
+        v1 = m_base_link * v0
+        v2 = 0.25 * v1
+        v3 = b_wheel_joint * b_wheel_joint
+        v4 = (Id_wheel_link * v0) / (2.0 * v3)
+        v5 = 4.0 * v3
+        v6 = (I_base_link * v0) / v5
+        v7 = (((Ia_wheel_link + (m_wheel_link * v0)) + v2) + v4) + v6
+        v8 = ((m_base_link * yc_base_link) * v0) / (2.0 * b_wheel_joint)
+        v9 = (v1 * (xc_base_link * xc_base_link)) / v5
+        v10 = (v1 * (yc_base_link * yc_base_link)) / v5
+        v11 = (((v2 - v4) - v6) - v9) - v10
+        o0 = (((v7 + v8) + v9) + v10)
+        o3 = (((v7 - v8) + v9) + v10)
+        return [o0, v11, v11, o3]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    yc_base_link = physical[:, 2]
-    I_base_link = physical[:, 3]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    m_wheel_link = physical[:, 6]
-    Ia_wheel_link = physical[:, 7]
-    Id_wheel_link = physical[:, 8]
-    v3 = r_wheel_joint * r_wheel_joint
-    v8 = m_base_link * v3
-    v9 = 0.25 * v8
-    v14 = b_wheel_joint * b_wheel_joint
-    v16 = (Id_wheel_link * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_base_link * v3) / v21
-    v23 = (((Ia_wheel_link + (m_wheel_link * v3)) + v9) + v16) + v22
-    v28 = ((m_base_link * yc_base_link) * v3) / (2.0 * b_wheel_joint)
-    v33 = (v8 * (xc_base_link * xc_base_link)) / v21
-    v37 = (v8 * (yc_base_link * yc_base_link)) / v21
-    o0 = (((v23 + v28) + v33) + v37)
-    v43 = (((v9 - v16) - v22) - v33) - v37
-    o3 = (((v23 - v28) + v33) + v37)
-    return _stack([o0, v43, v43, o3], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 5), ("physical", 9), )
@@ -480,30 +497,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link
-            ) = _u9(physical)
-            v3 = r_wheel_joint * r_wheel_joint
-            v8 = m_base_link * v3
-            v9 = 0.25 * v8
-            v14 = b_wheel_joint * b_wheel_joint
-            v16 = (Id_wheel_link * v3) / (2.0 * v14)
-            v21 = 4.0 * v14
-            v22 = (I_base_link * v3) / v21
-            v23 = (((Ia_wheel_link + (m_wheel_link * v3)) + v9) + v16) + v22
-            v28 = ((m_base_link * yc_base_link) * v3) / (2.0 * b_wheel_joint)
-            v33 = (v8 * (xc_base_link * xc_base_link)) / v21
-            v37 = (v8 * (yc_base_link * yc_base_link)) / v21
-            o0 = (((v23 + v28) + v33) + v37)
-            v43 = (((v9 - v16) - v22) - v33) - v37
-            o3 = (((v23 - v28) + v33) + v37)
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, v43, v43, o3)
+            _pi4(_out, 0, *_M_bar_scalar(_u5(q), _u9(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -525,35 +523,28 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    m_base_link, xc_base_link, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
-    o0 = 0.0
-    v12 = (
-        (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0 *
-        b_wheel_joint)
-    )
-    o1 = (-v12)
-    o3 = 0.0
-    return [o0, o1, v12, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, physical):
+        _, _, phi_dot, _, _ = q_dot
+        m_base_link, xc_base_link, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
+        v0 = (
+            (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0 *
+            b_wheel_joint)
+        )
+        o1 = (-v0)
+        return [0.0, o1, v0, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    phi_dot = q_dot[:, 2]
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    o0 = 0.0
-    v12 = (
-        (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0 *
-        b_wheel_joint)
-    )
-    o1 = (-v12)
-    o3 = 0.0
-    return _stack([o0, o1, v12, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 9), )
@@ -572,24 +563,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            m_base_link, xc_base_link, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = _u9(physical)
-            o0 = 0.0
-            v12 = (
-                (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0
-                * b_wheel_joint)
-            )
-            o1 = (-v12)
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, v12, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u5(q), _u5(q_dot), _u9(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -611,19 +592,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 5), ("physical", 9), )
@@ -640,15 +623,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u5(q), _u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -670,23 +649,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 5), ("physical", 9), )
@@ -703,17 +680,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u5(q), _u9(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -735,52 +706,37 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    nu_wheel_left_joint, nu_wheel_right_joint = nu
-    nu_wheel_left_joint_dot, nu_wheel_right_joint_dot = nu_dot
-    r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = design
-    v3 = r_wheel_joint * r_wheel_joint
-    v4 = nu_wheel_left_joint_dot * v3
-    v6 = b_wheel_joint * b_wheel_joint
-    v7 = v4 / v6
-    v9 = nu_wheel_right_joint_dot * v3
-    v10 = v9 / v6
-    o1 = (v7 - v10)
-    o2 = (v4 / b_wheel_joint)
-    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o5 = (v10 - v7)
-    o6 = (-(v9 / b_wheel_joint))
-    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-    return [nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, phi_dot, _, _ = q_dot
+        nu_wheel_left_joint, nu_wheel_right_joint = nu
+        nu_wheel_left_joint_dot, nu_wheel_right_joint_dot = nu_dot
+        r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = design
+        v0 = r_wheel_joint * r_wheel_joint
+        v1 = nu_wheel_left_joint_dot * v0
+        v2 = b_wheel_joint * b_wheel_joint
+        v3 = v1 / v2
+        v4 = nu_wheel_right_joint_dot * v0
+        v5 = v4 / v2
+        o1 = (v3 - v5)
+        o2 = (v1 / b_wheel_joint)
+        o3 = (((nu_wheel_right_joint * phi_dot) * v0) / b_wheel_joint)
+        o5 = (v5 - v3)
+        o6 = (-(v4 / b_wheel_joint))
+        o7 = (-(((nu_wheel_left_joint * phi_dot) * v0) / b_wheel_joint))
+        return [nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    phi_dot = q_dot[:, 2]
-    nu_wheel_left_joint = nu[:, 0]
-    nu_wheel_right_joint = nu[:, 1]
-    nu_wheel_left_joint_dot = nu_dot[:, 0]
-    nu_wheel_right_joint_dot = nu_dot[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    v3 = r_wheel_joint * r_wheel_joint
-    v4 = nu_wheel_left_joint_dot * v3
-    v6 = b_wheel_joint * b_wheel_joint
-    v7 = v4 / v6
-    v9 = nu_wheel_right_joint_dot * v3
-    v10 = v9 / v6
-    o1 = (v7 - v10)
-    o2 = (v4 / b_wheel_joint)
-    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o5 = (v10 - v7)
-    o6 = (-(v9 / b_wheel_joint))
-    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-    return (
-        _stack([nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7],
-        q.shape[0])
-    )
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 8), )
@@ -803,31 +759,14 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 4)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
-            nu_wheel_left_joint_dot, nu_wheel_right_joint_dot = _u2(nu_dot)
-            r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = _u8(design)
-            v3 = r_wheel_joint * r_wheel_joint
-            v4 = nu_wheel_left_joint_dot * v3
-            v6 = b_wheel_joint * b_wheel_joint
-            v7 = v4 / v6
-            v9 = nu_wheel_right_joint_dot * v3
-            v10 = v9 / v6
-            o1 = (v7 - v10)
-            o2 = (v4 / b_wheel_joint)
-            o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-            o5 = (v10 - v7)
-            o6 = (-(v9 / b_wheel_joint))
-            o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
             _out = _np.empty(8)
-            _pi8(_out, 0, nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7)
+            _pi8(_out, 0, *_regressor_scalar(_u5(q), _u5(q_dot), _u2(nu), _u2(nu_dot), _u8(design)))
             return _out.reshape(2, 4)
     except _RETRY:
         pass
@@ -852,46 +791,35 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link
-    ) = physical
-    v4 = r_wheel_joint * r_wheel_joint
-    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
-    v28 = (
-        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
-        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
-        b_wheel_joint))
-    )
-    o1 = (0.25 * v28)
-    o2 = (0.5 * (m_base_link * yc_base_link))
-    o3 = (-(0.5 * (m_base_link * xc_base_link)))
-    return [o0, o1, o2, o3]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link
+        ) = physical
+        v0 = r_wheel_joint * r_wheel_joint
+        v1 = (
+            (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link)))
+            + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+            b_wheel_joint))
+        )
+        o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v0))) + (m_wheel_link * v0))
+        o1 = (0.25 * v1)
+        o2 = (0.5 * (m_base_link * yc_base_link))
+        o3 = (-(0.5 * (m_base_link * xc_base_link)))
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    yc_base_link = physical[:, 2]
-    I_base_link = physical[:, 3]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    m_wheel_link = physical[:, 6]
-    Ia_wheel_link = physical[:, 7]
-    Id_wheel_link = physical[:, 8]
-    v4 = r_wheel_joint * r_wheel_joint
-    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
-    v28 = (
-        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
-        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
-        b_wheel_joint))
-    )
-    o1 = (0.25 * v28)
-    o2 = (0.5 * (m_base_link * yc_base_link))
-    o3 = (-(0.5 * (m_base_link * xc_base_link)))
-    return _stack([o0, o1, o2, o3], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 9), )
@@ -906,25 +834,11 @@ def p_true(physical):
 
     Returns: array of shape (4,), [p1, p2, p3, p4]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link
-            ) = _u9(physical)
-            v4 = r_wheel_joint * r_wheel_joint
-            o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
-            v28 = (
-                (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-                xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link *
-                (b_wheel_joint * b_wheel_joint))
-            )
-            o1 = (0.25 * v28)
-            o2 = (0.5 * (m_base_link * yc_base_link))
-            o3 = (-(0.5 * (m_base_link * xc_base_link)))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_p_true_scalar(_u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -946,14 +860,21 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    _, _, _, _, _, _, _, _, _ = physical
-    return []
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        return []
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    return _stack([], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 9), )
@@ -968,12 +889,11 @@ def theta_true(physical):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_theta_true_scalar(_u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -998,95 +918,59 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint = state
-    tau_wheel_left_joint, tau_wheel_right_joint = tau
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link
-    ) = physical
-    v3 = nu_wheel_left_joint * r_wheel_joint
-    v5 = _m.cos(phi)
-    v9 = nu_wheel_right_joint * r_wheel_joint
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b_wheel_joint
-    v25 = (v9 / v22) - (v3 / v22)
-    v35 = r_wheel_joint * r_wheel_joint
-    v44 = m_base_link * v35
-    v45 = 0.25 * v44
-    v49 = b_wheel_joint * b_wheel_joint
-    v51 = (Id_wheel_link * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_base_link * v35) / v56
-    v58 = (((Ia_wheel_link + (m_wheel_link * v35)) + v45) + v51) + v57
-    v62 = ((m_base_link * yc_base_link) * v35) / v22
-    v66 = (v44 * (xc_base_link * xc_base_link)) / v56
-    v70 = (v44 * (yc_base_link * yc_base_link)) / v56
-    v72 = _m.sqrt((((v58 + v62) + v66) + v70))
-    v73 = (
-        (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v25) * xc_base_link) *
-        v35) / v22)) / v72
-    )
-    v78 = ((((v45 - v51) - v57) - v66) - v70) / v72
-    v93 = _m.sqrt(((((v58 - v62) + v66) + v70) - (v78 * v78)))
-    v95 = (
-        (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v25) * xc_base_link) *
-        v35) / v22)) - (v78 * v73)) / v93) / v93
-    )
-    o5 = ((v73 - (v78 * v95)) / v72)
-    return [o0, o1, v25, nu_wheel_left_joint, nu_wheel_right_joint, o5, v95]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint = state
+        tau_wheel_left_joint, tau_wheel_right_joint = tau
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link
+        ) = physical
+        v0 = nu_wheel_left_joint * r_wheel_joint
+        v1 = _cos(phi)
+        v2 = nu_wheel_right_joint * r_wheel_joint
+        v3 = _sin(phi)
+        v4 = 2.0 * b_wheel_joint
+        v5 = (v2 / v4) - (v0 / v4)
+        v6 = r_wheel_joint * r_wheel_joint
+        v7 = m_base_link * v6
+        v8 = 0.25 * v7
+        v9 = b_wheel_joint * b_wheel_joint
+        v10 = (Id_wheel_link * v6) / (2.0 * v9)
+        v11 = 4.0 * v9
+        v12 = (I_base_link * v6) / v11
+        v13 = (((Ia_wheel_link + (m_wheel_link * v6)) + v8) + v10) + v12
+        v14 = ((m_base_link * yc_base_link) * v6) / v4
+        v15 = (v7 * (xc_base_link * xc_base_link)) / v11
+        v16 = (v7 * (yc_base_link * yc_base_link)) / v11
+        v17 = _sqrt((((v13 + v14) + v15) + v16))
+        v18 = (
+            (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v5) * xc_base_link) *
+            v6) / v4)) / v17
+        )
+        v19 = ((((v8 - v10) - v12) - v15) - v16) / v17
+        v20 = _sqrt(((((v13 - v14) + v15) + v16) - (v19 * v19)))
+        v21 = (
+            (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v5) * xc_base_link)
+            * v6) / v4)) - (v19 * v18)) / v20) / v20
+        )
+        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
+        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
+        o5 = ((v18 - (v19 * v21)) / v17)
+        return [o0, o1, v5, nu_wheel_left_joint, nu_wheel_right_joint, o5, v21]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    nu_wheel_left_joint = state[:, 5]
-    nu_wheel_right_joint = state[:, 6]
-    tau_wheel_left_joint = tau[:, 0]
-    tau_wheel_right_joint = tau[:, 1]
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    yc_base_link = physical[:, 2]
-    I_base_link = physical[:, 3]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    m_wheel_link = physical[:, 6]
-    Ia_wheel_link = physical[:, 7]
-    Id_wheel_link = physical[:, 8]
-    v3 = nu_wheel_left_joint * r_wheel_joint
-    v5 = _np.cos(phi)
-    v9 = nu_wheel_right_joint * r_wheel_joint
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b_wheel_joint
-    v25 = (v9 / v22) - (v3 / v22)
-    v35 = r_wheel_joint * r_wheel_joint
-    v44 = m_base_link * v35
-    v45 = 0.25 * v44
-    v49 = b_wheel_joint * b_wheel_joint
-    v51 = (Id_wheel_link * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_base_link * v35) / v56
-    v58 = (((Ia_wheel_link + (m_wheel_link * v35)) + v45) + v51) + v57
-    v62 = ((m_base_link * yc_base_link) * v35) / v22
-    v66 = (v44 * (xc_base_link * xc_base_link)) / v56
-    v70 = (v44 * (yc_base_link * yc_base_link)) / v56
-    v72 = _np.sqrt((((v58 + v62) + v66) + v70))
-    v73 = (
-        (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v25) * xc_base_link) *
-        v35) / v22)) / v72
-    )
-    v78 = ((((v45 - v51) - v57) - v66) - v70) / v72
-    v93 = _np.sqrt(((((v58 - v62) + v66) + v70) - (v78 * v78)))
-    v95 = (
-        (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v25) * xc_base_link) *
-        v35) / v22)) - (v78 * v73)) / v93) / v93
-    )
-    o5 = ((v73 - (v78 * v95)) / v72)
-    return _stack([o0, o1, v25, nu_wheel_left_joint, nu_wheel_right_joint, o5, v95], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 9), )
@@ -1105,51 +989,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint = _u7(state)
-            tau_wheel_left_joint, tau_wheel_right_joint = _u2(tau)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link
-            ) = _u9(physical)
-            v3 = nu_wheel_left_joint * r_wheel_joint
-            v5 = _m.cos(phi)
-            v9 = nu_wheel_right_joint * r_wheel_joint
-            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-            v14 = _m.sin(phi)
-            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-            v22 = 2.0 * b_wheel_joint
-            v25 = (v9 / v22) - (v3 / v22)
-            v35 = r_wheel_joint * r_wheel_joint
-            v44 = m_base_link * v35
-            v45 = 0.25 * v44
-            v49 = b_wheel_joint * b_wheel_joint
-            v51 = (Id_wheel_link * v35) / (2.0 * v49)
-            v56 = 4.0 * v49
-            v57 = (I_base_link * v35) / v56
-            v58 = (((Ia_wheel_link + (m_wheel_link * v35)) + v45) + v51) + v57
-            v62 = ((m_base_link * yc_base_link) * v35) / v22
-            v66 = (v44 * (xc_base_link * xc_base_link)) / v56
-            v70 = (v44 * (yc_base_link * yc_base_link)) / v56
-            v72 = _m.sqrt((((v58 + v62) + v66) + v70))
-            v73 = (
-                (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v25) *
-                xc_base_link) * v35) / v22)) / v72
-            )
-            v78 = ((((v45 - v51) - v57) - v66) - v70) / v72
-            v93 = _m.sqrt(((((v58 - v62) + v66) + v70) - (v78 * v78)))
-            v95 = (
-                (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v25) *
-                xc_base_link) * v35) / v22)) - (v78 * v73)) / v93) / v93
-            )
-            o5 = ((v73 - (v78 * v95)) / v72)
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, v25, nu_wheel_left_joint, nu_wheel_right_joint, o5, v95)
+            _pi7(_out, 0, *_plant_rhs_scalar(_u7(state), _u2(tau), _u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -1174,36 +1021,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 5), ("q_r", 3), ("design", 8), )
@@ -1222,21 +1064,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _ = _u8(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u5(q), _u3(q_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1258,50 +1090,36 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13 = K1 * ((v3 * v5) + (v9 * v10))
-    v16 = phi - phi_r
-    v18 = v_r * (_m.cos(v16))
-    v33 = b_wheel_joint * ((w_r - (K3 * (_m.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
-    o0 = (((v13 + v18) - v33) / r_wheel_joint)
-    o1 = (((v13 + v33) + v18) / r_wheel_joint)
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = K1 * ((v0 * v1) + (v2 * v3))
+        v5 = phi - phi_r
+        v6 = v_r * (_cos(v5))
+        v7 = b_wheel_joint * ((w_r - (K3 * (_sin(v5)))) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        o0 = (((v4 + v6) - v7) / r_wheel_joint)
+        o1 = (((v4 + v7) + v6) / r_wheel_joint)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13 = K1 * ((v3 * v5) + (v9 * v10))
-    v16 = phi - phi_r
-    v18 = v_r * (_np.cos(v16))
-    v33 = b_wheel_joint * ((w_r - (K3 * (_np.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
-    o0 = (((v13 + v18) - v33) / r_wheel_joint)
-    o1 = (((v13 + v33) + v18) / r_wheel_joint)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
@@ -1324,31 +1142,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu_wheel_left_joint_c, nu_wheel_right_joint_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = _u8(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13 = K1 * ((v3 * v5) + (v9 * v10))
-            v16 = phi - phi_r
-            v18 = v_r * (_m.cos(v16))
-            v33 = (
-                b_wheel_joint * ((w_r - (K3 * (_m.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 *
-                v10))))
-            )
-            o0 = (((v13 + v18) - v33) / r_wheel_joint)
-            o1 = (((v13 + v33) + v18) / r_wheel_joint)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u5(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1372,87 +1173,53 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = design
-    v2 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _m.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _m.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v38 = v5 * w_r
-    v42 = v18 * w_r
-    v47 = (
-        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) +
-        (v2 * v42))))
-    )
-    v77 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
-        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
-        (v12 * v26)))))
-    )
-    v78 = b_wheel_joint * v77
-    o0 = (((v30 + v47) - v78) / r_wheel_joint)
-    o1 = (((v30 + v78) + v47) / r_wheel_joint)
-    return [o0, o1]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
+        v11 = v1 * w_r
+        v12 = v6 * w_r
+        v13 = (
+            (((v0 * v1) + (v4 * v6)) * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v11)) - ((v1 * v5) +
+            (v0 * v12))))
+        )
+        v14 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v12)) - ((v0 * v11) - (v6 * v5))))) + ((((v8 * v0)
+            - (v3 * v4)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) +
+            (v3 * v9)))))
+        )
+        v15 = b_wheel_joint * v14
+        o0 = (((v10 + v13) - v15) / r_wheel_joint)
+        o1 = (((v10 + v15) + v13) / r_wheel_joint)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    v2 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _np.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _np.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v38 = v5 * w_r
-    v42 = v18 * w_r
-    v47 = (
-        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) +
-        (v2 * v42))))
-    )
-    v77 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
-        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
-        (v12 * v26)))))
-    )
-    v78 = b_wheel_joint * v77
-    o0 = (((v30 + v47) - v78) / r_wheel_joint)
-    o1 = (((v30 + v78) + v47) / r_wheel_joint)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
@@ -1479,45 +1246,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = _u8(design)
-            v2 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v8 = (v_r * v5) - x_dot
-            v12 = x_r - x
-            v13 = _m.sin(phi)
-            v15 = v13 * phi_dot
-            v18 = _m.sin(phi_r)
-            v21 = (v_r * v18) - y_dot
-            v25 = y_r - y
-            v26 = v2 * phi_dot
-            v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v38 = v5 * w_r
-            v42 = v18 * w_r
-            v47 = (
-                (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 *
-                v15) + (v2 * v42))))
-            )
-            v77 = (
-                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) +
-                ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 *
-                v15)) - ((v13 * v8) + (v12 * v26)))))
-            )
-            v78 = b_wheel_joint * v77
-            o0 = (((v30 + v47) - v78) / r_wheel_joint)
-            o1 = (((v30 + v78) + v47) / r_wheel_joint)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u5(q), _u5(q_dot), _u3(q_r), _u0(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1542,33 +1281,28 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, K2, _, _, _, _ = design
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_m.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return [o0, o1, o2, o3, o4]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sin = _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, _, _, K2, _, _, _, _ = design
+        o0 = (x - x_r)
+        o1 = (y - y_r)
+        o2 = ((_sin((phi - phi_r))) / K2)
+        return [o0, o1, o2, 0.0, 0.0]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 3]
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_np.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return _stack([o0, o1, o2, o3, o4], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 8), )
@@ -1587,19 +1321,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, K2, _, _, _, _ = _u8(design)
-            o0 = (x - x_r)
-            o1 = (y - y_r)
-            o2 = ((_m.sin((phi - phi_r))) / K2)
-            o3 = 0.0
-            o4 = 0.0
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(_out, 0, *_dV1_dq_scalar(_u5(q), _u3(q_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1621,17 +1347,21 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    _, _, _, _, _ = q
-    _, _, _ = q_r
-    _, _ = u_r
-    _, _, _, _, _, _, _, _ = design
-    return []
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_r, a_hat, u_r, design):
+        return []
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    return _stack([], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
@@ -1654,18 +1384,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _ = _u3(q_r)
-            _, _ = _u2(u_r)
-            _, _, _, _, _, _, _, _ = _u8(design)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_a_hat_dot_scalar(_u5(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1690,140 +1416,77 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu_wheel_left_joint, nu_wheel_right_joint = nu
-    x_r, y_r, phi_r = q_r
-    p1_hat, p2_hat, p3_hat, p4_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = design
-    v2 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _m.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _m.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v33 = (v2 * v5) + (v13 * v18)
-    v38 = v5 * w_r
-    v42 = v18 * w_r
-    v47 = (v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42))))
-    v63 = (v25 * v2) - (v12 * v13)
-    v67 = K2 * v_r
-    v77 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((v63 * (K2 *
-        v_r_dot)) + (v67 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    )
-    v78 = b_wheel_joint * v77
-    v81 = ((v30 + v47) - v78) / r_wheel_joint
-    v85 = r_wheel_joint * r_wheel_joint
-    v87 = b_wheel_joint * b_wheel_joint
-    v88 = (v81 * v85) / v87
-    v91 = ((v30 + v78) + v47) / r_wheel_joint
-    v93 = (v91 * v85) / v87
-    v102 = K1 * ((v12 * v2) + (v25 * v13))
-    v103 = v_r * v33
-    v107 = (v5 * v13) - (v2 * v18)
-    v112 = b_wheel_joint * ((w_r - (K3 * v107)) + (v67 * v63))
-    v114 = ((v102 + v103) - v112) / r_wheel_joint
-    v122 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-    v127 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-    v137 = (r_wheel_joint * v107) / ((2.0 * K2) * b_wheel_joint)
-    v141 = ((v102 + v112) + v103) / r_wheel_joint
-    v147 = (
-        (((((((v81 * p1_hat) + (p2_hat * (v88 - v93))) - (k_d * (nu_wheel_left_joint - v114))) -
-        v122) - v127) + (((v81 * p3_hat) * v85) / b_wheel_joint)) + v137) + ((((v141 * p4_hat) *
-        phi_dot) * v85) / b_wheel_joint)
-    )
-    v168 = (
-        (((((((v91 * p1_hat) + (p2_hat * (v93 - v88))) - (k_d * (nu_wheel_right_joint - v141))) -
-        v122) - v127) - (((v91 * p3_hat) * v85) / b_wheel_joint)) - v137) - ((((v114 * p4_hat) *
-        phi_dot) * v85) / b_wheel_joint)
-    )
-    return [v147, v168]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu_wheel_left_joint, nu_wheel_right_joint = nu
+        x_r, y_r, phi_r = q_r
+        p1_hat, p2_hat, p3_hat, p4_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
+        v11 = (v0 * v1) + (v4 * v6)
+        v12 = v1 * w_r
+        v13 = v6 * w_r
+        v14 = (v11 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v13))))
+        v15 = (v8 * v0) - (v3 * v4)
+        v16 = K2 * v_r
+        v17 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v13)) - ((v0 * v12) - (v6 * v5))))) + ((v15 * (K2 *
+            v_r_dot)) + (v16 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        )
+        v18 = b_wheel_joint * v17
+        v19 = ((v10 + v14) - v18) / r_wheel_joint
+        v20 = r_wheel_joint * r_wheel_joint
+        v21 = b_wheel_joint * b_wheel_joint
+        v22 = (v19 * v20) / v21
+        v23 = ((v10 + v18) + v14) / r_wheel_joint
+        v24 = (v23 * v20) / v21
+        v25 = K1 * ((v3 * v0) + (v8 * v4))
+        v26 = v_r * v11
+        v27 = (v1 * v4) - (v0 * v6)
+        v28 = b_wheel_joint * ((w_r - (K3 * v27)) + (v16 * v15))
+        v29 = ((v25 + v26) - v28) / r_wheel_joint
+        v30 = 0.5 * ((r_wheel_joint * (x - x_r)) * v0)
+        v31 = 0.5 * ((r_wheel_joint * (y - y_r)) * v4)
+        v32 = (r_wheel_joint * v27) / ((2.0 * K2) * b_wheel_joint)
+        v33 = ((v25 + v28) + v26) / r_wheel_joint
+        v34 = (
+            (((((((v19 * p1_hat) + (p2_hat * (v22 - v24))) - (k_d * (nu_wheel_left_joint - v29))) -
+            v30) - v31) + (((v19 * p3_hat) * v20) / b_wheel_joint)) + v32) + ((((v33 * p4_hat) *
+            phi_dot) * v20) / b_wheel_joint)
+        )
+        v35 = (
+            (((((((v23 * p1_hat) + (p2_hat * (v24 - v22))) - (k_d * (nu_wheel_right_joint - v33))) -
+            v30) - v31) - (((v23 * p3_hat) * v20) / b_wheel_joint)) - v32) - ((((v29 * p4_hat) *
+            phi_dot) * v20) / b_wheel_joint)
+        )
+        return [v34, v35]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu_wheel_left_joint = nu[:, 0]
-    nu_wheel_right_joint = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    p3_hat = p_hat[:, 2]
-    p4_hat = p_hat[:, 3]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    k_d = design[:, 5]
-    v2 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _np.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _np.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v33 = (v2 * v5) + (v13 * v18)
-    v38 = v5 * w_r
-    v42 = v18 * w_r
-    v47 = (v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42))))
-    v63 = (v25 * v2) - (v12 * v13)
-    v67 = K2 * v_r
-    v77 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((v63 * (K2 *
-        v_r_dot)) + (v67 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    )
-    v78 = b_wheel_joint * v77
-    v81 = ((v30 + v47) - v78) / r_wheel_joint
-    v85 = r_wheel_joint * r_wheel_joint
-    v87 = b_wheel_joint * b_wheel_joint
-    v88 = (v81 * v85) / v87
-    v91 = ((v30 + v78) + v47) / r_wheel_joint
-    v93 = (v91 * v85) / v87
-    v102 = K1 * ((v12 * v2) + (v25 * v13))
-    v103 = v_r * v33
-    v107 = (v5 * v13) - (v2 * v18)
-    v112 = b_wheel_joint * ((w_r - (K3 * v107)) + (v67 * v63))
-    v114 = ((v102 + v103) - v112) / r_wheel_joint
-    v122 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-    v127 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-    v137 = (r_wheel_joint * v107) / ((2.0 * K2) * b_wheel_joint)
-    v141 = ((v102 + v112) + v103) / r_wheel_joint
-    v147 = (
-        (((((((v81 * p1_hat) + (p2_hat * (v88 - v93))) - (k_d * (nu_wheel_left_joint - v114))) -
-        v122) - v127) + (((v81 * p3_hat) * v85) / b_wheel_joint)) + v137) + ((((v141 * p4_hat) *
-        phi_dot) * v85) / b_wheel_joint)
-    )
-    v168 = (
-        (((((((v91 * p1_hat) + (p2_hat * (v93 - v88))) - (k_d * (nu_wheel_right_joint - v141))) -
-        v122) - v127) - (((v91 * p3_hat) * v85) / b_wheel_joint)) - v137) - ((((v114 * p4_hat) *
-        phi_dot) * v85) / b_wheel_joint)
-    )
-    return _stack([v147, v168], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
@@ -1856,72 +1519,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_wheel_left_joint, tau_wheel_right_joint]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            p1_hat, p2_hat, p3_hat, p4_hat = _u4(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = _u8(design)
-            v2 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v8 = (v_r * v5) - x_dot
-            v12 = x_r - x
-            v13 = _m.sin(phi)
-            v15 = v13 * phi_dot
-            v18 = _m.sin(phi_r)
-            v21 = (v_r * v18) - y_dot
-            v25 = y_r - y
-            v26 = v2 * phi_dot
-            v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v33 = (v2 * v5) + (v13 * v18)
-            v38 = v5 * w_r
-            v42 = v18 * w_r
-            v47 = (
-                (v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42))))
-            )
-            v63 = (v25 * v2) - (v12 * v13)
-            v67 = K2 * v_r
-            v77 = (
-                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((v63
-                * (K2 * v_r_dot)) + (v67 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 *
-                v26)))))
-            )
-            v78 = b_wheel_joint * v77
-            v81 = ((v30 + v47) - v78) / r_wheel_joint
-            v85 = r_wheel_joint * r_wheel_joint
-            v87 = b_wheel_joint * b_wheel_joint
-            v88 = (v81 * v85) / v87
-            v91 = ((v30 + v78) + v47) / r_wheel_joint
-            v93 = (v91 * v85) / v87
-            v102 = K1 * ((v12 * v2) + (v25 * v13))
-            v103 = v_r * v33
-            v107 = (v5 * v13) - (v2 * v18)
-            v112 = b_wheel_joint * ((w_r - (K3 * v107)) + (v67 * v63))
-            v114 = ((v102 + v103) - v112) / r_wheel_joint
-            v122 = 0.5 * ((r_wheel_joint * (x - x_r)) * v2)
-            v127 = 0.5 * ((r_wheel_joint * (y - y_r)) * v13)
-            v137 = (r_wheel_joint * v107) / ((2.0 * K2) * b_wheel_joint)
-            v141 = ((v102 + v112) + v103) / r_wheel_joint
-            v147 = (
-                (((((((v81 * p1_hat) + (p2_hat * (v88 - v93))) - (k_d * (nu_wheel_left_joint -
-                v114))) - v122) - v127) + (((v81 * p3_hat) * v85) / b_wheel_joint)) + v137) +
-                ((((v141 * p4_hat) * phi_dot) * v85) / b_wheel_joint)
-            )
-            v168 = (
-                (((((((v91 * p1_hat) + (p2_hat * (v93 - v88))) - (k_d * (nu_wheel_right_joint -
-                v141))) - v122) - v127) - (((v91 * p3_hat) * v85) / b_wheel_joint)) - v137) -
-                ((((v114 * p4_hat) * phi_dot) * v85) / b_wheel_joint)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, v147, v168)
+            _pi2(
+                _out, 0, *_tau_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
+                _u0(theta_hat), _u4(p_hat), _u2(u_r), _u2(u_r_dot), _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1946,18 +1554,21 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    _, _, _, _, _ = q
-    _, _ = nu
-    _, _, _ = q_r
-    _, _ = u_r
-    _, _, _, _, _, _, _, _ = design
-    return []
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        return []
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    return _stack([], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
@@ -1982,19 +1593,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _ = _u2(nu)
-            _, _, _ = _u3(q_r)
-            _, _ = _u2(u_r)
-            _, _, _, _, _, _, _, _ = _u8(design)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(
+                _out, 0, *_theta_hat_dot_scalar(_u5(q), _u2(nu), _u3(q_r), _u0(a_hat), _u2(u_r),
+                _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2019,129 +1628,73 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu_wheel_left_joint, nu_wheel_right_joint = nu
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma, _ = design
-    v3 = _m.cos(phi)
-    v6 = _m.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _m.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _m.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v34 = (v3 * v6) + (v14 * v19)
-    v39 = v6 * w_r
-    v43 = v19 * w_r
-    v48 = (v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))
-    v64 = (v26 * v3) - (v13 * v14)
-    v68 = K2 * v_r
-    v78 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v64 * (K2 *
-        v_r_dot)) + (v68 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    v79 = b_wheel_joint * v78
-    v82 = ((v31 + v48) - v79) / r_wheel_joint
-    v83 = gamma * v82
-    v88 = K1 * ((v13 * v3) + (v26 * v14))
-    v89 = v_r * v34
-    v98 = b_wheel_joint * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v68 * v64))
-    v100 = ((v88 + v89) - v98) / r_wheel_joint
-    v101 = nu_wheel_left_joint - v100
-    v105 = ((v31 + v79) + v48) / r_wheel_joint
-    v106 = gamma * v105
-    v110 = ((v88 + v98) + v89) / r_wheel_joint
-    v111 = nu_wheel_right_joint - v110
-    o0 = (-((v83 * v101) + (v106 * v111)))
-    v117 = r_wheel_joint * r_wheel_joint
-    v119 = b_wheel_joint * b_wheel_joint
-    v120 = (v82 * v117) / v119
-    v122 = (v105 * v117) / v119
-    o1 = (-(((gamma * v101) * (v120 - v122)) + ((gamma * v111) * (v122 - v120))))
-    o2 = ((((v106 * v117) * v111) / b_wheel_joint) - (((v83 * v117) * v101) / b_wheel_joint))
-    o3 = (
-        (((((gamma * v100) * phi_dot) * v117) * v111) / b_wheel_joint) - (((((gamma * v110) *
-        phi_dot) * v117) * v101) / b_wheel_joint)
-    )
-    return [o0, o1, o2, o3]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu_wheel_left_joint, nu_wheel_right_joint = nu
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
+        v11 = (v0 * v1) + (v4 * v6)
+        v12 = v1 * w_r
+        v13 = v6 * w_r
+        v14 = (v11 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v13))))
+        v15 = (v8 * v0) - (v3 * v4)
+        v16 = K2 * v_r
+        v17 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v13)) - ((v0 * v12) - (v6 * v5))))) + ((v15 * (K2 *
+            v_r_dot)) + (v16 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        )
+        v18 = b_wheel_joint * v17
+        v19 = ((v10 + v14) - v18) / r_wheel_joint
+        v20 = gamma * v19
+        v21 = K1 * ((v3 * v0) + (v8 * v4))
+        v22 = v_r * v11
+        v23 = b_wheel_joint * ((w_r - (K3 * ((v1 * v4) - (v0 * v6)))) + (v16 * v15))
+        v24 = ((v21 + v22) - v23) / r_wheel_joint
+        v25 = nu_wheel_left_joint - v24
+        v26 = ((v10 + v18) + v14) / r_wheel_joint
+        v27 = gamma * v26
+        v28 = ((v21 + v23) + v22) / r_wheel_joint
+        v29 = nu_wheel_right_joint - v28
+        v30 = r_wheel_joint * r_wheel_joint
+        v31 = b_wheel_joint * b_wheel_joint
+        v32 = (v19 * v30) / v31
+        v33 = (v26 * v30) / v31
+        o0 = (-((v20 * v25) + (v27 * v29)))
+        o1 = (-(((gamma * v25) * (v32 - v33)) + ((gamma * v29) * (v33 - v32))))
+        o2 = ((((v27 * v30) * v29) / b_wheel_joint) - (((v20 * v30) * v25) / b_wheel_joint))
+        o3 = (
+            (((((gamma * v24) * phi_dot) * v30) * v29) / b_wheel_joint) - (((((gamma * v28) *
+            phi_dot) * v30) * v25) / b_wheel_joint)
+        )
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu_wheel_left_joint = nu[:, 0]
-    nu_wheel_right_joint = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma = design[:, 6]
-    v3 = _np.cos(phi)
-    v6 = _np.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _np.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _np.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v34 = (v3 * v6) + (v14 * v19)
-    v39 = v6 * w_r
-    v43 = v19 * w_r
-    v48 = (v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))
-    v64 = (v26 * v3) - (v13 * v14)
-    v68 = K2 * v_r
-    v78 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v64 * (K2 *
-        v_r_dot)) + (v68 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    v79 = b_wheel_joint * v78
-    v82 = ((v31 + v48) - v79) / r_wheel_joint
-    v83 = gamma * v82
-    v88 = K1 * ((v13 * v3) + (v26 * v14))
-    v89 = v_r * v34
-    v98 = b_wheel_joint * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v68 * v64))
-    v100 = ((v88 + v89) - v98) / r_wheel_joint
-    v101 = nu_wheel_left_joint - v100
-    v105 = ((v31 + v79) + v48) / r_wheel_joint
-    v106 = gamma * v105
-    v110 = ((v88 + v98) + v89) / r_wheel_joint
-    v111 = nu_wheel_right_joint - v110
-    o0 = (-((v83 * v101) + (v106 * v111)))
-    v117 = r_wheel_joint * r_wheel_joint
-    v119 = b_wheel_joint * b_wheel_joint
-    v120 = (v82 * v117) / v119
-    v122 = (v105 * v117) / v119
-    o1 = (-(((gamma * v101) * (v120 - v122)) + ((gamma * v111) * (v122 - v120))))
-    o2 = ((((v106 * v117) * v111) / b_wheel_joint) - (((v83 * v117) * v101) / b_wheel_joint))
-    o3 = (
-        (((((gamma * v100) * phi_dot) * v117) * v111) / b_wheel_joint) - (((((gamma * v110) *
-        phi_dot) * v117) * v101) / b_wheel_joint)
-    )
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
@@ -2170,70 +1723,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (4,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma, _ = _u8(design)
-            v3 = _m.cos(phi)
-            v6 = _m.cos(phi_r)
-            v9 = (v_r * v6) - x_dot
-            v13 = x_r - x
-            v14 = _m.sin(phi)
-            v16 = v14 * phi_dot
-            v19 = _m.sin(phi_r)
-            v22 = (v_r * v19) - y_dot
-            v26 = y_r - y
-            v27 = v3 * phi_dot
-            v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-            v34 = (v3 * v6) + (v14 * v19)
-            v39 = v6 * w_r
-            v43 = v19 * w_r
-            v48 = (
-                (v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))
-            )
-            v64 = (v26 * v3) - (v13 * v14)
-            v68 = K2 * v_r
-            v78 = (
-                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v64
-                * (K2 * v_r_dot)) + (v68 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
-                v27)))))
-            )
-            v79 = b_wheel_joint * v78
-            v82 = ((v31 + v48) - v79) / r_wheel_joint
-            v83 = gamma * v82
-            v88 = K1 * ((v13 * v3) + (v26 * v14))
-            v89 = v_r * v34
-            v98 = b_wheel_joint * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v68 * v64))
-            v100 = ((v88 + v89) - v98) / r_wheel_joint
-            v101 = nu_wheel_left_joint - v100
-            v105 = ((v31 + v79) + v48) / r_wheel_joint
-            v106 = gamma * v105
-            v110 = ((v88 + v98) + v89) / r_wheel_joint
-            v111 = nu_wheel_right_joint - v110
-            o0 = (-((v83 * v101) + (v106 * v111)))
-            v117 = r_wheel_joint * r_wheel_joint
-            v119 = b_wheel_joint * b_wheel_joint
-            v120 = (v82 * v117) / v119
-            v122 = (v105 * v117) / v119
-            o1 = (-(((gamma * v101) * (v120 - v122)) + ((gamma * v111) * (v122 - v120))))
-            o2 = (
-                (((v106 * v117) * v111) / b_wheel_joint) - (((v83 * v117) * v101) / b_wheel_joint)
-            )
-            o3 = (
-                (((((gamma * v100) * phi_dot) * v117) * v111) / b_wheel_joint) - (((((gamma * v110)
-                * phi_dot) * v117) * v101) / b_wheel_joint)
-            )
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(
+                _out, 0, *_p_hat_dot_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2258,34 +1758,28 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi, _, _ = q
-    r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = design
-    v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, o4, v15, o6, o7, o8, o9]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi, _, _ = q
+        r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = design
+        v0 = 0.5 * (r_wheel_joint * (_cos(phi)))
+        v1 = 0.5 * (r_wheel_joint * (_sin(phi)))
+        v2 = r_wheel_joint / (2.0 * b_wheel_joint)
+        o4 = (-v2)
+        return [v0, v0, v1, v1, o4, v2, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    v5 = 0.5 * (r_wheel_joint * (_np.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_np.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, o4, v15, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 5), ("theta_hat", 0), ("design", 8), )
@@ -2304,24 +1798,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _ = _u5(q)
-            r_wheel_joint, b_wheel_joint, _, _, _, _, _, _ = _u8(design)
-            v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-            v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-            v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-            o4 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, o4, v15, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_hat_scalar(_u5(q), _u0(theta_hat), _u8(design)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -2345,23 +1829,26 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    return [o0, o1, w_r]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r = q_r
+        v_r, w_r = u_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        return [o0, o1, w_r]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    return _stack([o0, o1, w_r], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 8), )
@@ -2380,19 +1867,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, _, _, _ = _u8(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, w_r)
+            _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -2417,14 +1899,21 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    _, _, _, _, _, _, _, _, _ = physical
-    return []
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        return []
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    return _stack([], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 9), )
@@ -2439,12 +1928,11 @@ def a_true(physical):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_a_true_scalar(_u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -2466,38 +1954,32 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _, _ = physical
-    _, _, _, K2, _, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
-    return [o0]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, _, _, K2, _, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = ((v2 * v1) - (v0 * v3))
+        o0 = (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2))
+        return [o0]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 3]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("physical", 9), ("design", 8), )
@@ -2520,28 +2002,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
-            _, _, _, K2, _, _, _, _ = _u8(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v18_ = ((v9 * v5) - (v3 * v10))
-            o0 = (
-                ((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) /
-                K2)
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V1_scalar(_u5(q), _u3(q_r), _u0(a_hat), _u9(physical), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -2564,319 +2032,164 @@ V1.lists = _V1_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (22 values, see nhcodegen/codegen/hoist.py)."""
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, gamma, _
-    ) = params
-    o0 = (0.5 * r_wheel_joint)
-    v5 = 2.0 * b_wheel_joint
-    o1 = (r_wheel_joint / v5)
-    o2 = (-(r_wheel_joint / v5))
-    o3 = (-K3)
-    o4 = (-b_wheel_joint)
-    o5 = (1.0 / r_wheel_joint)
-    v18 = r_wheel_joint * r_wheel_joint
-    v19 = b_wheel_joint * b_wheel_joint
-    o6 = (v18 / v19)
-    o7 = (-(v18 / v19))
-    o8 = (-k_d)
-    o9 = (-(0.5 * r_wheel_joint))
-    o10 = (v18 / b_wheel_joint)
-    v35 = (2.0 * K2) * b_wheel_joint
-    o11 = (r_wheel_joint / v35)
-    o12 = (-(v18 / b_wheel_joint))
-    o13 = (-(r_wheel_joint / v35))
-    o14 = (((m_base_link * xc_base_link) * v18) / v5)
-    o15 = (-(((m_base_link * xc_base_link) * v18) / v5))
-    o16 = (-gamma)
-    o17 = ((gamma * v18) / b_wheel_joint)
-    o18 = (-((gamma * v18) / b_wheel_joint))
-    v67 = 0.25 * (m_base_link * v18)
-    v70 = 2.0 * v19
-    v76 = 4.0 * v19
-    v80 = xc_base_link * xc_base_link
-    v86 = yc_base_link * yc_base_link
-    v92 = m_wheel_link * v18
-    v96 = (Id_wheel_link * v18) / v70
-    v99 = (I_base_link * v18) / v76
-    v107 = ((m_base_link * v18) * v80) / v76
-    v111 = ((m_base_link * v18) * v86) / v76
-    v113 = (
-        _m.sqrt((((((((Ia_wheel_link + v92) + v67) + v96) + v99) + (((m_base_link * yc_base_link) *
-        v18) / v5)) + v107) + v111))
-    )
-    v114 = (
-        ((((v67 - ((Id_wheel_link * v18) / v70)) - ((I_base_link * v18) / v76)) - (((m_base_link *
-        v18) * v80) / v76)) - (((m_base_link * v18) * v86) / v76)) / v113
-    )
-    o20 = (1.0 / v113)
-    o21 = (
-        1.0 / (_m.sqrt(((((((((Ia_wheel_link + v92) + v67) + v96) + v99) - (((m_base_link *
-        yc_base_link) * v18) / v5)) + v107) + v111) - (v114 * v114))))
-    )
-    return (
-        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18, v114,
-        o20, o21
-    )
+    _sqrt = _k['sqrt']
+
+    def statements(params):
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, gamma, _
+        ) = params
+        v0 = 2.0 * b_wheel_joint
+        v1 = r_wheel_joint * r_wheel_joint
+        v2 = b_wheel_joint * b_wheel_joint
+        v3 = (2.0 * K2) * b_wheel_joint
+        v4 = 0.25 * (m_base_link * v1)
+        v5 = 2.0 * v2
+        v6 = 4.0 * v2
+        v7 = xc_base_link * xc_base_link
+        v8 = yc_base_link * yc_base_link
+        v9 = m_wheel_link * v1
+        v10 = (Id_wheel_link * v1) / v5
+        v11 = (I_base_link * v1) / v6
+        v12 = ((m_base_link * v1) * v7) / v6
+        v13 = ((m_base_link * v1) * v8) / v6
+        v14 = (
+            _sqrt((((((((Ia_wheel_link + v9) + v4) + v10) + v11) + (((m_base_link * yc_base_link) *
+            v1) / v0)) + v12) + v13))
+        )
+        v15 = (
+            ((((v4 - ((Id_wheel_link * v1) / v5)) - ((I_base_link * v1) / v6)) - (((m_base_link *
+            v1) * v7) / v6)) - (((m_base_link * v1) * v8) / v6)) / v14
+        )
+        o0 = (0.5 * r_wheel_joint)
+        o1 = (r_wheel_joint / v0)
+        o2 = (-(r_wheel_joint / v0))
+        o3 = (-K3)
+        o4 = (-b_wheel_joint)
+        o5 = (1.0 / r_wheel_joint)
+        o6 = (v1 / v2)
+        o7 = (-(v1 / v2))
+        o8 = (-k_d)
+        o9 = (-(0.5 * r_wheel_joint))
+        o10 = (v1 / b_wheel_joint)
+        o11 = (r_wheel_joint / v3)
+        o12 = (-(v1 / b_wheel_joint))
+        o13 = (-(r_wheel_joint / v3))
+        o14 = (((m_base_link * xc_base_link) * v1) / v0)
+        o15 = (-(((m_base_link * xc_base_link) * v1) / v0))
+        o16 = (-gamma)
+        o17 = ((gamma * v1) / b_wheel_joint)
+        o18 = (-((gamma * v1) / b_wheel_joint))
+        o20 = (1.0 / v14)
+        o21 = (
+            1.0 / (_sqrt(((((((((Ia_wheel_link + v9) + v4) + v10) + v11) - (((m_base_link *
+            yc_base_link) * v1) / v0)) + v12) + v13) - (v15 * v15))))
+        )
+        return [
+            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
+            v15, o20, o21
+        ]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    (
-        x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
-        p2_hat, p3_hat, p4_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    _, _, _, _, _, b_wheel_joint, _, _, _, K1, K2, _, _, _, _ = params
-    (
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21
-    ) = pre
-    v2 = h0 * nu_wheel_left_joint
-    v4 = _m.cos(phi)
-    v7 = h0 * nu_wheel_right_joint
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _m.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = _m.cos(phi_r)
-    v28 = _m.sin(phi_r)
-    v30 = (v26 * v11) - (v4 * v28)
-    v37 = x_r - x_
-    v41 = y_r - y
-    v44 = K1 * ((v37 * v4) + (v41 * v11))
-    v52 = K2 * v_r
-    v55 = (v41 * v4) - (v37 * v11)
-    v57 = (w_r + (h3 * v30)) + (v52 * v55)
-    v62 = (v4 * v26) + (v11 * v28)
-    v63 = v_r * v62
-    v65 = h5 * ((v44 + (h4 * v57)) + v63)
-    v66 = nu_wheel_left_joint - v65
-    v69 = v_r * v26
-    v70 = v69 - v9
-    v72 = v11 * v20
-    v75 = v_r * v28
-    v76 = v75 - v14
-    v78 = v4 * v20
-    v82 = K1 * (((v4 * v70) - (v37 * v72)) + ((v11 * v76) + (v41 * v78)))
-    v85 = v28 * w_r
-    v88 = v26 * w_r
-    v107 = (
-        (w_r_dot + (h3 * (((v26 * v78) - (v11 * v85)) - ((v4 * v88) - (v28 * v72))))) + ((v55 * (K2
-        * v_r_dot)) + (v52 * (((v4 * v76) - (v41 * v72)) - ((v11 * v70) + (v37 * v78)))))
-    )
-    v119 = (v62 * v_r_dot) + (v_r * (((v28 * v78) + (v11 * v88)) - ((v26 * v72) + (v4 * v85))))
-    v121 = h5 * ((v82 + (h4 * v107)) + v119)
-    v133 = h5 * ((v82 + (b_wheel_joint * v107)) + v119)
-    v135 = (h6 * v121) + (h7 * v133)
-    v146 = (h9 * (x_ - x_r)) * v4
-    v150 = (h9 * (y - y_r)) * v11
-    v155 = h5 * ((v44 + (b_wheel_joint * v57)) + v63)
-    v164 = (
-        ((((((((h11 * v30) + (h8 * v66)) + (v121 * p1_hat)) + (p2_hat * v135)) + ((h10 * v121) *
-        p3_hat)) + v146) + v150) + (((h10 * v155) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
-        * v20)
-    )
-    v166 = v164 * h20
-    v170 = nu_wheel_right_joint - v155
-    v177 = (h6 * v133) + (h7 * v121)
-    v193 = (
-        ((((((((h13 * v30) + (h8 * v170)) + (v133 * p1_hat)) + (p2_hat * v177)) + ((h12 * v133) *
-        p3_hat)) + v146) + v150) + (((h12 * v65) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
-        v20)
-    )
-    v198 = ((v193 - (h19 * v166)) * h21) * h21
-    o5 = ((v166 - (h19 * v198)) * h20)
-    o10 = (((h16 * v121) * v66) + ((h16 * v133) * v170))
-    o11 = (((h16 * v66) * v135) + ((h16 * v170) * v177))
-    o12 = (((h17 * v133) * v170) + ((h18 * v121) * v66))
-    o13 = ((((h17 * v65) * v20) * v170) + (((h18 * v155) * v20) * v66))
-    return [
-        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v198, v69, v75, w_r, o10, o11,
-        o12, o13
-    ]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params, pre):
+        (
+            x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
+            p2_hat, p3_hat, p4_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        _, _, _, _, _, b_wheel_joint, _, _, _, K1, K2, _, _, _, _ = params
+        (
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+            h19, h20, h21
+        ) = pre
+        v0 = h0 * nu_wheel_left_joint
+        v1 = _cos(phi)
+        v2 = h0 * nu_wheel_right_joint
+        v3 = (v0 * v1) + (v2 * v1)
+        v4 = _sin(phi)
+        v5 = (v0 * v4) + (v2 * v4)
+        v6 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v7 * v4) - (v1 * v8)
+        v10 = x_r - x_
+        v11 = y_r - y
+        v12 = K1 * ((v10 * v1) + (v11 * v4))
+        v13 = K2 * v_r
+        v14 = (v11 * v1) - (v10 * v4)
+        v15 = (w_r + (h3 * v9)) + (v13 * v14)
+        v16 = (v1 * v7) + (v4 * v8)
+        v17 = v_r * v16
+        v18 = h5 * ((v12 + (h4 * v15)) + v17)
+        v19 = nu_wheel_left_joint - v18
+        v20 = v_r * v7
+        v21 = v20 - v3
+        v22 = v4 * v6
+        v23 = v_r * v8
+        v24 = v23 - v5
+        v25 = v1 * v6
+        v26 = K1 * (((v1 * v21) - (v10 * v22)) + ((v4 * v24) + (v11 * v25)))
+        v27 = v8 * w_r
+        v28 = v7 * w_r
+        v29 = (
+            (w_r_dot + (h3 * (((v7 * v25) - (v4 * v27)) - ((v1 * v28) - (v8 * v22))))) + ((v14 * (K2
+            * v_r_dot)) + (v13 * (((v1 * v24) - (v11 * v22)) - ((v4 * v21) + (v10 * v25)))))
+        )
+        v30 = (v16 * v_r_dot) + (v_r * (((v8 * v25) + (v4 * v28)) - ((v7 * v22) + (v1 * v27))))
+        v31 = h5 * ((v26 + (h4 * v29)) + v30)
+        v32 = h5 * ((v26 + (b_wheel_joint * v29)) + v30)
+        v33 = (h6 * v31) + (h7 * v32)
+        v34 = (h9 * (x_ - x_r)) * v1
+        v35 = (h9 * (y - y_r)) * v4
+        v36 = h5 * ((v12 + (b_wheel_joint * v15)) + v17)
+        v37 = (
+            ((((((((h11 * v9) + (h8 * v19)) + (v31 * p1_hat)) + (p2_hat * v33)) + ((h10 * v31) *
+            p3_hat)) + v34) + v35) + (((h10 * v36) * p4_hat) * v6)) + ((h14 * nu_wheel_right_joint)
+            * v6)
+        )
+        v38 = v37 * h20
+        v39 = nu_wheel_right_joint - v36
+        v40 = (h6 * v32) + (h7 * v31)
+        v41 = (
+            ((((((((h13 * v9) + (h8 * v39)) + (v32 * p1_hat)) + (p2_hat * v40)) + ((h12 * v32) *
+            p3_hat)) + v34) + v35) + (((h12 * v18) * p4_hat) * v6)) + ((h15 * nu_wheel_left_joint) *
+            v6)
+        )
+        v42 = ((v41 - (h19 * v38)) * h21) * h21
+        o5 = ((v38 - (h19 * v42)) * h20)
+        o10 = (((h16 * v31) * v19) + ((h16 * v32) * v39))
+        o11 = (((h16 * v19) * v33) + ((h16 * v39) * v40))
+        o12 = (((h17 * v32) * v39) + ((h18 * v31) * v19))
+        o13 = ((((h17 * v18) * v6) * v39) + (((h18 * v36) * v6) * v19))
+        return [
+            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v42, v20, v23, w_r, o10, o11,
+            o12, o13
+        ]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    m_base_link = params[:, 0]
-    xc_base_link = params[:, 1]
-    yc_base_link = params[:, 2]
-    I_base_link = params[:, 3]
-    r_wheel_joint = params[:, 4]
-    b_wheel_joint = params[:, 5]
-    m_wheel_link = params[:, 6]
-    Ia_wheel_link = params[:, 7]
-    Id_wheel_link = params[:, 8]
-    K2 = params[:, 10]
-    K3 = params[:, 11]
-    k_d = params[:, 12]
-    gamma = params[:, 13]
-    o0 = (0.5 * r_wheel_joint)
-    v5 = 2.0 * b_wheel_joint
-    o1 = (r_wheel_joint / v5)
-    o2 = (-(r_wheel_joint / v5))
-    o3 = (-K3)
-    o4 = (-b_wheel_joint)
-    o5 = (1.0 / r_wheel_joint)
-    v18 = r_wheel_joint * r_wheel_joint
-    v19 = b_wheel_joint * b_wheel_joint
-    o6 = (v18 / v19)
-    o7 = (-(v18 / v19))
-    o8 = (-k_d)
-    o9 = (-(0.5 * r_wheel_joint))
-    o10 = (v18 / b_wheel_joint)
-    v35 = (2.0 * K2) * b_wheel_joint
-    o11 = (r_wheel_joint / v35)
-    o12 = (-(v18 / b_wheel_joint))
-    o13 = (-(r_wheel_joint / v35))
-    o14 = (((m_base_link * xc_base_link) * v18) / v5)
-    o15 = (-(((m_base_link * xc_base_link) * v18) / v5))
-    o16 = (-gamma)
-    o17 = ((gamma * v18) / b_wheel_joint)
-    o18 = (-((gamma * v18) / b_wheel_joint))
-    v67 = 0.25 * (m_base_link * v18)
-    v70 = 2.0 * v19
-    v76 = 4.0 * v19
-    v80 = xc_base_link * xc_base_link
-    v86 = yc_base_link * yc_base_link
-    v92 = m_wheel_link * v18
-    v96 = (Id_wheel_link * v18) / v70
-    v99 = (I_base_link * v18) / v76
-    v107 = ((m_base_link * v18) * v80) / v76
-    v111 = ((m_base_link * v18) * v86) / v76
-    v113 = (
-        _np.sqrt((((((((Ia_wheel_link + v92) + v67) + v96) + v99) + (((m_base_link * yc_base_link) *
-        v18) / v5)) + v107) + v111))
-    )
-    v114 = (
-        ((((v67 - ((Id_wheel_link * v18) / v70)) - ((I_base_link * v18) / v76)) - (((m_base_link *
-        v18) * v80) / v76)) - (((m_base_link * v18) * v86) / v76)) / v113
-    )
-    o20 = (1.0 / v113)
-    o21 = (
-        1.0 / (_np.sqrt(((((((((Ia_wheel_link + v92) + v67) + v96) + v99) - (((m_base_link *
-        yc_base_link) * v18) / v5)) + v107) + v111) - (v114 * v114))))
-    )
-    return (
-        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
-        v114, o20, o21], params.shape[0])
-    )
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu_wheel_left_joint = x[:, 5]
-    nu_wheel_right_joint = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    p1_hat = x[:, 10]
-    p2_hat = x[:, 11]
-    p3_hat = x[:, 12]
-    p4_hat = x[:, 13]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    b_wheel_joint = params[:, 5]
-    K1 = params[:, 9]
-    K2 = params[:, 10]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    h7 = pre[:, 7]
-    h8 = pre[:, 8]
-    h9 = pre[:, 9]
-    h10 = pre[:, 10]
-    h11 = pre[:, 11]
-    h12 = pre[:, 12]
-    h13 = pre[:, 13]
-    h14 = pre[:, 14]
-    h15 = pre[:, 15]
-    h16 = pre[:, 16]
-    h17 = pre[:, 17]
-    h18 = pre[:, 18]
-    h19 = pre[:, 19]
-    h20 = pre[:, 20]
-    h21 = pre[:, 21]
-    v2 = h0 * nu_wheel_left_joint
-    v4 = _np.cos(phi)
-    v7 = h0 * nu_wheel_right_joint
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _np.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = _np.cos(phi_r)
-    v28 = _np.sin(phi_r)
-    v30 = (v26 * v11) - (v4 * v28)
-    v37 = x_r - x_
-    v41 = y_r - y
-    v44 = K1 * ((v37 * v4) + (v41 * v11))
-    v52 = K2 * v_r
-    v55 = (v41 * v4) - (v37 * v11)
-    v57 = (w_r + (h3 * v30)) + (v52 * v55)
-    v62 = (v4 * v26) + (v11 * v28)
-    v63 = v_r * v62
-    v65 = h5 * ((v44 + (h4 * v57)) + v63)
-    v66 = nu_wheel_left_joint - v65
-    v69 = v_r * v26
-    v70 = v69 - v9
-    v72 = v11 * v20
-    v75 = v_r * v28
-    v76 = v75 - v14
-    v78 = v4 * v20
-    v82 = K1 * (((v4 * v70) - (v37 * v72)) + ((v11 * v76) + (v41 * v78)))
-    v85 = v28 * w_r
-    v88 = v26 * w_r
-    v107 = (
-        (w_r_dot + (h3 * (((v26 * v78) - (v11 * v85)) - ((v4 * v88) - (v28 * v72))))) + ((v55 * (K2
-        * v_r_dot)) + (v52 * (((v4 * v76) - (v41 * v72)) - ((v11 * v70) + (v37 * v78)))))
-    )
-    v119 = (v62 * v_r_dot) + (v_r * (((v28 * v78) + (v11 * v88)) - ((v26 * v72) + (v4 * v85))))
-    v121 = h5 * ((v82 + (h4 * v107)) + v119)
-    v133 = h5 * ((v82 + (b_wheel_joint * v107)) + v119)
-    v135 = (h6 * v121) + (h7 * v133)
-    v146 = (h9 * (x_ - x_r)) * v4
-    v150 = (h9 * (y - y_r)) * v11
-    v155 = h5 * ((v44 + (b_wheel_joint * v57)) + v63)
-    v164 = (
-        ((((((((h11 * v30) + (h8 * v66)) + (v121 * p1_hat)) + (p2_hat * v135)) + ((h10 * v121) *
-        p3_hat)) + v146) + v150) + (((h10 * v155) * p4_hat) * v20)) + ((h14 * nu_wheel_right_joint)
-        * v20)
-    )
-    v166 = v164 * h20
-    v170 = nu_wheel_right_joint - v155
-    v177 = (h6 * v133) + (h7 * v121)
-    v193 = (
-        ((((((((h13 * v30) + (h8 * v170)) + (v133 * p1_hat)) + (p2_hat * v177)) + ((h12 * v133) *
-        p3_hat)) + v146) + v150) + (((h12 * v65) * p4_hat) * v20)) + ((h15 * nu_wheel_left_joint) *
-        v20)
-    )
-    v198 = ((v193 - (h19 * v166)) * h21) * h21
-    o5 = ((v166 - (h19 * v198)) * h20)
-    o10 = (((h16 * v121) * v66) + ((h16 * v133) * v170))
-    o11 = (((h16 * v66) * v135) + ((h16 * v170) * v177))
-    o12 = (((h17 * v133) * v170) + ((h18 * v121) * v66))
-    o13 = ((((h17 * v65) * v20) * v170) + (((h18 * v155) * v20) * v66))
-    return (
-        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v198, v69, v75, w_r,
-        o10, o11, o12, o13], x.shape[0])
-    )
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -2906,90 +2219,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (14,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            (
-                x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                p1_hat, p2_hat, p3_hat, p4_hat
-            ) = _u14(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            _, _, _, _, _, b_wheel_joint, _, _, _, K1, K2, _, _, _, _ = memo[1]
-            (
-                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21
-            ) = memo[2]
-            v2 = h0 * nu_wheel_left_joint
-            v4 = _m.cos(phi)
-            v7 = h0 * nu_wheel_right_joint
-            v9 = (v2 * v4) + (v7 * v4)
-            v11 = _m.sin(phi)
-            v14 = (v2 * v11) + (v7 * v11)
-            v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-            v26 = _m.cos(phi_r)
-            v28 = _m.sin(phi_r)
-            v30 = (v26 * v11) - (v4 * v28)
-            v37 = x_r - x_
-            v41 = y_r - y
-            v44 = K1 * ((v37 * v4) + (v41 * v11))
-            v52 = K2 * v_r
-            v55 = (v41 * v4) - (v37 * v11)
-            v57 = (w_r + (h3 * v30)) + (v52 * v55)
-            v62 = (v4 * v26) + (v11 * v28)
-            v63 = v_r * v62
-            v65 = h5 * ((v44 + (h4 * v57)) + v63)
-            v66 = nu_wheel_left_joint - v65
-            v69 = v_r * v26
-            v70 = v69 - v9
-            v72 = v11 * v20
-            v75 = v_r * v28
-            v76 = v75 - v14
-            v78 = v4 * v20
-            v82 = K1 * (((v4 * v70) - (v37 * v72)) + ((v11 * v76) + (v41 * v78)))
-            v85 = v28 * w_r
-            v88 = v26 * w_r
-            v107 = (
-                (w_r_dot + (h3 * (((v26 * v78) - (v11 * v85)) - ((v4 * v88) - (v28 * v72))))) +
-                ((v55 * (K2 * v_r_dot)) + (v52 * (((v4 * v76) - (v41 * v72)) - ((v11 * v70) + (v37 *
-                v78)))))
-            )
-            v119 = (
-                (v62 * v_r_dot) + (v_r * (((v28 * v78) + (v11 * v88)) - ((v26 * v72) + (v4 * v85))))
-            )
-            v121 = h5 * ((v82 + (h4 * v107)) + v119)
-            v133 = h5 * ((v82 + (b_wheel_joint * v107)) + v119)
-            v135 = (h6 * v121) + (h7 * v133)
-            v146 = (h9 * (x_ - x_r)) * v4
-            v150 = (h9 * (y - y_r)) * v11
-            v155 = h5 * ((v44 + (b_wheel_joint * v57)) + v63)
-            v164 = (
-                ((((((((h11 * v30) + (h8 * v66)) + (v121 * p1_hat)) + (p2_hat * v135)) + ((h10 *
-                v121) * p3_hat)) + v146) + v150) + (((h10 * v155) * p4_hat) * v20)) + ((h14 *
-                nu_wheel_right_joint) * v20)
-            )
-            v166 = v164 * h20
-            v170 = nu_wheel_right_joint - v155
-            v177 = (h6 * v133) + (h7 * v121)
-            v193 = (
-                ((((((((h13 * v30) + (h8 * v170)) + (v133 * p1_hat)) + (p2_hat * v177)) + ((h12 *
-                v133) * p3_hat)) + v146) + v150) + (((h12 * v65) * p4_hat) * v20)) + ((h15 *
-                nu_wheel_left_joint) * v20)
-            )
-            v198 = ((v193 - (h19 * v166)) * h21) * h21
-            o5 = ((v166 - (h19 * v198)) * h20)
-            o10 = (((h16 * v121) * v66) + ((h16 * v133) * v170))
-            o11 = (((h16 * v66) * v135) + ((h16 * v170) * v177))
-            o12 = (((h17 * v133) * v170) + ((h18 * v121) * v66))
-            o13 = ((((h17 * v65) * v20) * v170) + (((h18 * v155) * v20) * v66))
             _out = _np.empty(14)
-            _pi14(
-                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v198, v69,
-                v75, w_r, o10, o11, o12, o13
-            )
+            _pi14(_out, 0, *_closed_loop_rhs_core(_u14(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -3018,224 +2256,115 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
-        p2_hat, p3_hat, p4_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma, _
-    ) = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v21 = K1 * v11
-    v23 = _m.cos(phi_r)
-    v24 = v4 * v23
-    v25 = _m.sin(phi_r)
-    v26 = v9 * v25
-    v27 = v24 + v26
-    v28 = v_r * v27
-    v35 = (v23 * v9) - (v4 * v25)
-    v39 = K2 * v_r
-    v42 = b_wheel_joint * ((w_r - (K3 * v35)) + (v39 * v15))
-    v45 = ((v21 + v28) - v42) / r_wheel_joint
-    v49 = ((v21 + v42) + v28) / r_wheel_joint
-    v54 = nu_wheel_left_joint * r_wheel_joint
-    v58 = nu_wheel_right_joint * r_wheel_joint
-    v62 = (v_r * v23) - ((0.5 * (v54 * v4)) + (0.5 * (v58 * v4)))
-    v64 = 2.0 * b_wheel_joint
-    v67 = (v58 / v64) - (v54 / v64)
-    v68 = v9 * v67
-    v77 = (v_r * v25) - ((0.5 * (v54 * v9)) + (0.5 * (v58 * v9)))
-    v79 = v4 * v67
-    v83 = K1 * (((v4 * v62) - (v2 * v68)) + ((v9 * v77) + (v8 * v79)))
-    v87 = v23 * w_r
-    v91 = v25 * w_r
-    v96 = (v27 * v_r_dot) + (v_r * (((v25 * v79) + (v9 * v87)) - ((v23 * v68) + (v4 * v91))))
-    v119 = (
-        (w_r_dot - (K3 * (((v23 * v79) - (v9 * v91)) - ((v4 * v87) - (v25 * v68))))) + ((v15 * (K2 *
-        v_r_dot)) + (v39 * (((v4 * v77) - (v8 * v68)) - ((v9 * v62) + (v2 * v79)))))
-    )
-    v120 = b_wheel_joint * v119
-    v122 = ((v83 + v96) - v120) / r_wheel_joint
-    v126 = r_wheel_joint * r_wheel_joint
-    v128 = b_wheel_joint * b_wheel_joint
-    v129 = (v122 * v126) / v128
-    v132 = ((v83 + v120) + v96) / r_wheel_joint
-    v134 = (v132 * v126) / v128
-    v139 = nu_wheel_left_joint - v45
-    v145 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v150 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v160 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-    v167 = (
-        (((((((v122 * p1_hat) + (p2_hat * (v129 - v134))) - (k_d * v139)) - v145) - v150) + (((v122
-        * p3_hat) * v126) / b_wheel_joint)) + v160) + ((((v49 * p4_hat) * v67) * v126) /
-        b_wheel_joint)
-    )
-    v173 = nu_wheel_right_joint - v49
-    v187 = (
-        (((((((v132 * p1_hat) + (p2_hat * (v134 - v129))) - (k_d * v173)) - v145) - v150) - (((v132
-        * p3_hat) * v126) / b_wheel_joint)) - v160) - ((((v45 * p4_hat) * v67) * v126) /
-        b_wheel_joint)
-    )
-    v206 = xc_base_link * xc_base_link
-    v210 = yc_base_link * yc_base_link
-    v217_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
-        (m_base_link * v210)) - (m_base_link * v128)))
-    )
-    v218 = m_base_link * yc_base_link
-    v221_ = (p3_hat - (0.5 * v218))
-    v226_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v231 = m_wheel_link * v126
-    v233 = m_base_link * v126
-    v236_ = (((p1_hat - Ia_wheel_link) - v231) - (0.5 * v233))
-    v241 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (((((v217_ *
-        v217_) + (v221_ * v221_)) + (v226_ * v226_)) + (v236_ * v236_)) / (2.0 * gamma))
-    )
-    v243 = 0.25 * v233
-    v247 = (Id_wheel_link * v126) / (2.0 * v128)
-    v251 = 4.0 * v128
-    v252 = (I_base_link * v126) / v251
-    v253 = (((Ia_wheel_link + v231) + v243) + v247) + v252
-    v255 = (v218 * v126) / v64
-    v258 = (v233 * v206) / v251
-    v261 = (v233 * v210) / v251
-    v267 = (((v243 - v247) - v252) - v258) - v261
-    v281 = (
-        (v241 + (0.5 * (v139 * ((v139 * (((v253 + v255) + v258) + v261)) + (v173 * v267))))) + (0.5
-        * (v173 * ((v139 * v267) + (v173 * (((v253 - v255) + v258) + v261)))))
-    )
-    return [v11, v15, o2, v45, v49, v167, v187, v281]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
+            p2_hat, p3_hat, p4_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma, _
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = K1 * v4
+        v7 = _cos(phi_r)
+        v8 = v1 * v7
+        v9 = _sin(phi_r)
+        v10 = v3 * v9
+        v11 = v8 + v10
+        v12 = v_r * v11
+        v13 = (v7 * v3) - (v1 * v9)
+        v14 = K2 * v_r
+        v15 = b_wheel_joint * ((w_r - (K3 * v13)) + (v14 * v5))
+        v16 = ((v6 + v12) - v15) / r_wheel_joint
+        v17 = ((v6 + v15) + v12) / r_wheel_joint
+        v18 = nu_wheel_left_joint * r_wheel_joint
+        v19 = nu_wheel_right_joint * r_wheel_joint
+        v20 = (v_r * v7) - ((0.5 * (v18 * v1)) + (0.5 * (v19 * v1)))
+        v21 = 2.0 * b_wheel_joint
+        v22 = (v19 / v21) - (v18 / v21)
+        v23 = v3 * v22
+        v24 = (v_r * v9) - ((0.5 * (v18 * v3)) + (0.5 * (v19 * v3)))
+        v25 = v1 * v22
+        v26 = K1 * (((v1 * v20) - (v0 * v23)) + ((v3 * v24) + (v2 * v25)))
+        v27 = v7 * w_r
+        v28 = v9 * w_r
+        v29 = (v11 * v_r_dot) + (v_r * (((v9 * v25) + (v3 * v27)) - ((v7 * v23) + (v1 * v28))))
+        v30 = (
+            (w_r_dot - (K3 * (((v7 * v25) - (v3 * v28)) - ((v1 * v27) - (v9 * v23))))) + ((v5 * (K2
+            * v_r_dot)) + (v14 * (((v1 * v24) - (v2 * v23)) - ((v3 * v20) + (v0 * v25)))))
+        )
+        v31 = b_wheel_joint * v30
+        v32 = ((v26 + v29) - v31) / r_wheel_joint
+        v33 = r_wheel_joint * r_wheel_joint
+        v34 = b_wheel_joint * b_wheel_joint
+        v35 = (v32 * v33) / v34
+        v36 = ((v26 + v31) + v29) / r_wheel_joint
+        v37 = (v36 * v33) / v34
+        v38 = nu_wheel_left_joint - v16
+        v39 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
+        v40 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
+        v41 = (r_wheel_joint * v13) / ((2.0 * K2) * b_wheel_joint)
+        v42 = (
+            (((((((v32 * p1_hat) + (p2_hat * (v35 - v37))) - (k_d * v38)) - v39) - v40) + (((v32 *
+            p3_hat) * v33) / b_wheel_joint)) + v41) + ((((v17 * p4_hat) * v22) * v33) /
+            b_wheel_joint)
+        )
+        v43 = nu_wheel_right_joint - v17
+        v44 = (
+            (((((((v36 * p1_hat) + (p2_hat * (v37 - v35))) - (k_d * v43)) - v39) - v40) - (((v36 *
+            p3_hat) * v33) / b_wheel_joint)) - v41) - ((((v16 * p4_hat) * v22) * v33) /
+            b_wheel_joint)
+        )
+        v45 = xc_base_link * xc_base_link
+        v46 = yc_base_link * yc_base_link
+        v47 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v45)) +
+            (m_base_link * v46)) - (m_base_link * v34)))
+        )
+        v48 = m_base_link * yc_base_link
+        v49 = (p3_hat - (0.5 * v48))
+        v50 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v51 = m_wheel_link * v33
+        v52 = m_base_link * v33
+        v53 = (((p1_hat - Ia_wheel_link) - v51) - (0.5 * v52))
+        v54 = 0.25 * v52
+        v55 = (Id_wheel_link * v33) / (2.0 * v34)
+        v56 = 4.0 * v34
+        v57 = (I_base_link * v33) / v56
+        v58 = (((Ia_wheel_link + v51) + v54) + v55) + v57
+        v59 = (v48 * v33) / v21
+        v60 = (v52 * v45) / v56
+        v61 = (v52 * v46) / v56
+        v62 = (((v54 - v55) - v57) - v60) - v61
+        v63 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v8) - v10) / K2)) + (((((v47 * v47)
+            + (v49 * v49)) + (v50 * v50)) + (v53 * v53)) / (2.0 * gamma))) + (0.5 * (v38 * ((v38 *
+            (((v58 + v59) + v60) + v61)) + (v43 * v62))))
+        )
+        o2 = (phi_r - phi)
+        o7 = (v63 + (0.5 * (v43 * ((v38 * v62) + (v43 * (((v58 - v59) + v60) + v61))))))
+        return [v4, v5, o2, v16, v17, v42, v44, o7]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu_wheel_left_joint = x[:, 5]
-    nu_wheel_right_joint = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    p1_hat = x[:, 10]
-    p2_hat = x[:, 11]
-    p3_hat = x[:, 12]
-    p4_hat = x[:, 13]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    m_base_link = params[:, 0]
-    xc_base_link = params[:, 1]
-    yc_base_link = params[:, 2]
-    I_base_link = params[:, 3]
-    r_wheel_joint = params[:, 4]
-    b_wheel_joint = params[:, 5]
-    m_wheel_link = params[:, 6]
-    Ia_wheel_link = params[:, 7]
-    Id_wheel_link = params[:, 8]
-    K1 = params[:, 9]
-    K2 = params[:, 10]
-    K3 = params[:, 11]
-    k_d = params[:, 12]
-    gamma = params[:, 13]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v21 = K1 * v11
-    v23 = _np.cos(phi_r)
-    v24 = v4 * v23
-    v25 = _np.sin(phi_r)
-    v26 = v9 * v25
-    v27 = v24 + v26
-    v28 = v_r * v27
-    v35 = (v23 * v9) - (v4 * v25)
-    v39 = K2 * v_r
-    v42 = b_wheel_joint * ((w_r - (K3 * v35)) + (v39 * v15))
-    v45 = ((v21 + v28) - v42) / r_wheel_joint
-    v49 = ((v21 + v42) + v28) / r_wheel_joint
-    v54 = nu_wheel_left_joint * r_wheel_joint
-    v58 = nu_wheel_right_joint * r_wheel_joint
-    v62 = (v_r * v23) - ((0.5 * (v54 * v4)) + (0.5 * (v58 * v4)))
-    v64 = 2.0 * b_wheel_joint
-    v67 = (v58 / v64) - (v54 / v64)
-    v68 = v9 * v67
-    v77 = (v_r * v25) - ((0.5 * (v54 * v9)) + (0.5 * (v58 * v9)))
-    v79 = v4 * v67
-    v83 = K1 * (((v4 * v62) - (v2 * v68)) + ((v9 * v77) + (v8 * v79)))
-    v87 = v23 * w_r
-    v91 = v25 * w_r
-    v96 = (v27 * v_r_dot) + (v_r * (((v25 * v79) + (v9 * v87)) - ((v23 * v68) + (v4 * v91))))
-    v119 = (
-        (w_r_dot - (K3 * (((v23 * v79) - (v9 * v91)) - ((v4 * v87) - (v25 * v68))))) + ((v15 * (K2 *
-        v_r_dot)) + (v39 * (((v4 * v77) - (v8 * v68)) - ((v9 * v62) + (v2 * v79)))))
-    )
-    v120 = b_wheel_joint * v119
-    v122 = ((v83 + v96) - v120) / r_wheel_joint
-    v126 = r_wheel_joint * r_wheel_joint
-    v128 = b_wheel_joint * b_wheel_joint
-    v129 = (v122 * v126) / v128
-    v132 = ((v83 + v120) + v96) / r_wheel_joint
-    v134 = (v132 * v126) / v128
-    v139 = nu_wheel_left_joint - v45
-    v145 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v150 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v160 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-    v167 = (
-        (((((((v122 * p1_hat) + (p2_hat * (v129 - v134))) - (k_d * v139)) - v145) - v150) + (((v122
-        * p3_hat) * v126) / b_wheel_joint)) + v160) + ((((v49 * p4_hat) * v67) * v126) /
-        b_wheel_joint)
-    )
-    v173 = nu_wheel_right_joint - v49
-    v187 = (
-        (((((((v132 * p1_hat) + (p2_hat * (v134 - v129))) - (k_d * v173)) - v145) - v150) - (((v132
-        * p3_hat) * v126) / b_wheel_joint)) - v160) - ((((v45 * p4_hat) * v67) * v126) /
-        b_wheel_joint)
-    )
-    v206 = xc_base_link * xc_base_link
-    v210 = yc_base_link * yc_base_link
-    v217_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
-        (m_base_link * v210)) - (m_base_link * v128)))
-    )
-    v218 = m_base_link * yc_base_link
-    v221_ = (p3_hat - (0.5 * v218))
-    v226_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v231 = m_wheel_link * v126
-    v233 = m_base_link * v126
-    v236_ = (((p1_hat - Ia_wheel_link) - v231) - (0.5 * v233))
-    v241 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (((((v217_ *
-        v217_) + (v221_ * v221_)) + (v226_ * v226_)) + (v236_ * v236_)) / (2.0 * gamma))
-    )
-    v243 = 0.25 * v233
-    v247 = (Id_wheel_link * v126) / (2.0 * v128)
-    v251 = 4.0 * v128
-    v252 = (I_base_link * v126) / v251
-    v253 = (((Ia_wheel_link + v231) + v243) + v247) + v252
-    v255 = (v218 * v126) / v64
-    v258 = (v233 * v206) / v251
-    v261 = (v233 * v210) / v251
-    v267 = (((v243 - v247) - v252) - v258) - v261
-    v281 = (
-        (v241 + (0.5 * (v139 * ((v139 * (((v253 + v255) + v258) + v261)) + (v173 * v267))))) + (0.5
-        * (v173 * ((v139 * v267) + (v173 * (((v253 - v255) + v258) + v261)))))
-    )
-    return _stack([v11, v15, o2, v45, v49, v167, v187, v281], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 14), ("ref", 4), ("params", 15), )
@@ -3254,109 +2383,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu_wheel_left_joint_c, nu_wheel_right_joint_c, tau_wheel_left_joint, tau_wheel_right_joint, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                p1_hat, p2_hat, p3_hat, p4_hat
-            ) = _u14(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma, _
-            ) = _u15(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            o2 = (phi_r - phi)
-            v21 = K1 * v11
-            v23 = _m.cos(phi_r)
-            v24 = v4 * v23
-            v25 = _m.sin(phi_r)
-            v26 = v9 * v25
-            v27 = v24 + v26
-            v28 = v_r * v27
-            v35 = (v23 * v9) - (v4 * v25)
-            v39 = K2 * v_r
-            v42 = b_wheel_joint * ((w_r - (K3 * v35)) + (v39 * v15))
-            v45 = ((v21 + v28) - v42) / r_wheel_joint
-            v49 = ((v21 + v42) + v28) / r_wheel_joint
-            v54 = nu_wheel_left_joint * r_wheel_joint
-            v58 = nu_wheel_right_joint * r_wheel_joint
-            v62 = (v_r * v23) - ((0.5 * (v54 * v4)) + (0.5 * (v58 * v4)))
-            v64 = 2.0 * b_wheel_joint
-            v67 = (v58 / v64) - (v54 / v64)
-            v68 = v9 * v67
-            v77 = (v_r * v25) - ((0.5 * (v54 * v9)) + (0.5 * (v58 * v9)))
-            v79 = v4 * v67
-            v83 = K1 * (((v4 * v62) - (v2 * v68)) + ((v9 * v77) + (v8 * v79)))
-            v87 = v23 * w_r
-            v91 = v25 * w_r
-            v96 = (
-                (v27 * v_r_dot) + (v_r * (((v25 * v79) + (v9 * v87)) - ((v23 * v68) + (v4 * v91))))
-            )
-            v119 = (
-                (w_r_dot - (K3 * (((v23 * v79) - (v9 * v91)) - ((v4 * v87) - (v25 * v68))))) + ((v15
-                * (K2 * v_r_dot)) + (v39 * (((v4 * v77) - (v8 * v68)) - ((v9 * v62) + (v2 * v79)))))
-            )
-            v120 = b_wheel_joint * v119
-            v122 = ((v83 + v96) - v120) / r_wheel_joint
-            v126 = r_wheel_joint * r_wheel_joint
-            v128 = b_wheel_joint * b_wheel_joint
-            v129 = (v122 * v126) / v128
-            v132 = ((v83 + v120) + v96) / r_wheel_joint
-            v134 = (v132 * v126) / v128
-            v139 = nu_wheel_left_joint - v45
-            v145 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-            v150 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-            v160 = (r_wheel_joint * v35) / ((2.0 * K2) * b_wheel_joint)
-            v167 = (
-                (((((((v122 * p1_hat) + (p2_hat * (v129 - v134))) - (k_d * v139)) - v145) - v150) +
-                (((v122 * p3_hat) * v126) / b_wheel_joint)) + v160) + ((((v49 * p4_hat) * v67) *
-                v126) / b_wheel_joint)
-            )
-            v173 = nu_wheel_right_joint - v49
-            v187 = (
-                (((((((v132 * p1_hat) + (p2_hat * (v134 - v129))) - (k_d * v173)) - v145) - v150) -
-                (((v132 * p3_hat) * v126) / b_wheel_joint)) - v160) - ((((v45 * p4_hat) * v67) *
-                v126) / b_wheel_joint)
-            )
-            v206 = xc_base_link * xc_base_link
-            v210 = yc_base_link * yc_base_link
-            v217_ = (
-                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v206)) +
-                (m_base_link * v210)) - (m_base_link * v128)))
-            )
-            v218 = m_base_link * yc_base_link
-            v221_ = (p3_hat - (0.5 * v218))
-            v226_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-            v231 = m_wheel_link * v126
-            v233 = m_base_link * v126
-            v236_ = (((p1_hat - Ia_wheel_link) - v231) - (0.5 * v233))
-            v241 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) +
-                (((((v217_ * v217_) + (v221_ * v221_)) + (v226_ * v226_)) + (v236_ * v236_)) / (2.0
-                * gamma))
-            )
-            v243 = 0.25 * v233
-            v247 = (Id_wheel_link * v126) / (2.0 * v128)
-            v251 = 4.0 * v128
-            v252 = (I_base_link * v126) / v251
-            v253 = (((Ia_wheel_link + v231) + v243) + v247) + v252
-            v255 = (v218 * v126) / v64
-            v258 = (v233 * v206) / v251
-            v261 = (v233 * v210) / v251
-            v267 = (((v243 - v247) - v252) - v258) - v261
-            v281 = (
-                (v241 + (0.5 * (v139 * ((v139 * (((v253 + v255) + v258) + v261)) + (v173 * v267)))))
-                + (0.5 * (v173 * ((v139 * v267) + (v173 * (((v253 - v255) + v258) + v261)))))
-            )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v45, v49, v167, v187, v281)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u14(x), _u4(ref), _u15(params)))
             return _out
     except _RETRY:
         pass
@@ -3381,133 +2412,73 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
-        p2_hat, p3_hat, p4_hat
-    ) = x
-    v_r, w_r, _, _ = ref
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, _, gamma, _
-    ) = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v37 = xc_base_link * xc_base_link
-    v41 = yc_base_link * yc_base_link
-    v45 = b_wheel_joint * b_wheel_joint
-    v50_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
-        (m_base_link * v41)) - (m_base_link * v45)))
-    )
-    v52 = m_base_link * yc_base_link
-    v55_ = (p3_hat - (0.5 * v52))
-    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v68 = r_wheel_joint * r_wheel_joint
-    v69 = m_wheel_link * v68
-    v71 = m_base_link * v68
-    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
-    v82 = K1 * v12
-    v84 = v_r * v24
-    v94 = b_wheel_joint * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v97 = nu_wheel_left_joint - (((v82 + v84) - v94) / r_wheel_joint)
-    v99 = 0.25 * v71
-    v103 = (Id_wheel_link * v68) / (2.0 * v45)
-    v107 = 4.0 * v45
-    v108 = (I_base_link * v68) / v107
-    v109 = (((Ia_wheel_link + v69) + v99) + v103) + v108
-    v112 = (v52 * v68) / (2.0 * b_wheel_joint)
-    v115 = (v71 * v37) / v107
-    v118 = (v71 * v41) / v107
-    v125 = nu_wheel_right_joint - (((v82 + v94) + v84) / r_wheel_joint)
-    v129 = (((v99 - v103) - v108) - v115) - v118
-    v134 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
-        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v97 * ((v97 *
-        (((v109 + v112) + v115) + v118)) + (v125 * v129))))
-    )
-    o0 = (v134 + (0.5 * (v125 * ((v97 * v129) + (v125 * (((v109 - v112) + v115) + v118))))))
-    return [o0]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, p1_hat,
+            p2_hat, p3_hat, p4_hat
+        ) = x
+        v_r, w_r, _, _ = ref
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, _, gamma, _
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = xc_base_link * xc_base_link
+        v9 = yc_base_link * yc_base_link
+        v10 = b_wheel_joint * b_wheel_joint
+        v11 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v8)) +
+            (m_base_link * v9)) - (m_base_link * v10)))
+        )
+        v12 = m_base_link * yc_base_link
+        v13 = (p3_hat - (0.5 * v12))
+        v14 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v15 = r_wheel_joint * r_wheel_joint
+        v16 = m_wheel_link * v15
+        v17 = m_base_link * v15
+        v18 = (((p1_hat - Ia_wheel_link) - v16) - (0.5 * v17))
+        v19 = K1 * v4
+        v20 = v_r * v7
+        v21 = b_wheel_joint * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v22 = nu_wheel_left_joint - (((v19 + v20) - v21) / r_wheel_joint)
+        v23 = 0.25 * v17
+        v24 = (Id_wheel_link * v15) / (2.0 * v10)
+        v25 = 4.0 * v10
+        v26 = (I_base_link * v15) / v25
+        v27 = (((Ia_wheel_link + v16) + v23) + v24) + v26
+        v28 = (v12 * v15) / (2.0 * b_wheel_joint)
+        v29 = (v17 * v8) / v25
+        v30 = (v17 * v9) / v25
+        v31 = nu_wheel_right_joint - (((v19 + v21) + v20) / r_wheel_joint)
+        v32 = (((v23 - v24) - v26) - v29) - v30
+        v33 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v11 * v11) + (v13
+            * v13)) + (v14 * v14)) + (v18 * v18)) / (2.0 * gamma))) + (0.5 * (v22 * ((v22 * (((v27 +
+            v28) + v29) + v30)) + (v31 * v32))))
+        )
+        o0 = (v33 + (0.5 * (v31 * ((v22 * v32) + (v31 * (((v27 - v28) + v29) + v30))))))
+        return [o0]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu_wheel_left_joint = x[:, 5]
-    nu_wheel_right_joint = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    p1_hat = x[:, 10]
-    p2_hat = x[:, 11]
-    p3_hat = x[:, 12]
-    p4_hat = x[:, 13]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    m_base_link = params[:, 0]
-    xc_base_link = params[:, 1]
-    yc_base_link = params[:, 2]
-    I_base_link = params[:, 3]
-    r_wheel_joint = params[:, 4]
-    b_wheel_joint = params[:, 5]
-    m_wheel_link = params[:, 6]
-    Ia_wheel_link = params[:, 7]
-    Id_wheel_link = params[:, 8]
-    K1 = params[:, 9]
-    K2 = params[:, 10]
-    K3 = params[:, 11]
-    gamma = params[:, 13]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v37 = xc_base_link * xc_base_link
-    v41 = yc_base_link * yc_base_link
-    v45 = b_wheel_joint * b_wheel_joint
-    v50_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
-        (m_base_link * v41)) - (m_base_link * v45)))
-    )
-    v52 = m_base_link * yc_base_link
-    v55_ = (p3_hat - (0.5 * v52))
-    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v68 = r_wheel_joint * r_wheel_joint
-    v69 = m_wheel_link * v68
-    v71 = m_base_link * v68
-    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
-    v82 = K1 * v12
-    v84 = v_r * v24
-    v94 = b_wheel_joint * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v97 = nu_wheel_left_joint - (((v82 + v84) - v94) / r_wheel_joint)
-    v99 = 0.25 * v71
-    v103 = (Id_wheel_link * v68) / (2.0 * v45)
-    v107 = 4.0 * v45
-    v108 = (I_base_link * v68) / v107
-    v109 = (((Ia_wheel_link + v69) + v99) + v103) + v108
-    v112 = (v52 * v68) / (2.0 * b_wheel_joint)
-    v115 = (v71 * v37) / v107
-    v118 = (v71 * v41) / v107
-    v125 = nu_wheel_right_joint - (((v82 + v94) + v84) / r_wheel_joint)
-    v129 = (((v99 - v103) - v108) - v115) - v118
-    v134 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
-        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v97 * ((v97 *
-        (((v109 + v112) + v115) + v118)) + (v125 * v129))))
-    )
-    o0 = (v134 + (0.5 * (v125 * ((v97 * v129) + (v125 * (((v109 - v112) + v115) + v118))))))
-    return _stack([o0], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 14), ("ref", 4), ("params", 15), )
@@ -3526,62 +2497,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                p1_hat, p2_hat, p3_hat, p4_hat
-            ) = _u14(x)
-            v_r, w_r, _, _ = _u4(ref)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, _, gamma, _
-            ) = _u15(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v37 = xc_base_link * xc_base_link
-            v41 = yc_base_link * yc_base_link
-            v45 = b_wheel_joint * b_wheel_joint
-            v50_ = (
-                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
-                (m_base_link * v41)) - (m_base_link * v45)))
-            )
-            v52 = m_base_link * yc_base_link
-            v55_ = (p3_hat - (0.5 * v52))
-            v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-            v68 = r_wheel_joint * r_wheel_joint
-            v69 = m_wheel_link * v68
-            v71 = m_base_link * v68
-            v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
-            v82 = K1 * v12
-            v84 = v_r * v24
-            v94 = b_wheel_joint * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v97 = nu_wheel_left_joint - (((v82 + v84) - v94) / r_wheel_joint)
-            v99 = 0.25 * v71
-            v103 = (Id_wheel_link * v68) / (2.0 * v45)
-            v107 = 4.0 * v45
-            v108 = (I_base_link * v68) / v107
-            v109 = (((Ia_wheel_link + v69) + v99) + v103) + v108
-            v112 = (v52 * v68) / (2.0 * b_wheel_joint)
-            v115 = (v71 * v37) / v107
-            v118 = (v71 * v41) / v107
-            v125 = nu_wheel_right_joint - (((v82 + v94) + v84) / r_wheel_joint)
-            v129 = (((v99 - v103) - v108) - v115) - v118
-            v134 = (
-                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ *
-                v50_) + (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 *
-                (v97 * ((v97 * (((v109 + v112) + v115) + v118)) + (v125 * v129))))
-            )
-            o0 = (v134 + (0.5 * (v125 * ((v97 * v129) + (v125 * (((v109 - v112) + v115) + v118))))))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V2_scalar(_u14(x), _u4(ref), _u15(params)))
             return _out
     except _RETRY:
         pass

@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 2b51384157bc94ab
+Model inputs digest: 8fefe3f1624de242
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "2b51384157bc94ab"
+DIGEST = "8fefe3f1624de242"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart_fukao.c", "cart_fukao.h", "cart_fukao.pc.in", "cart_fukao_batch.c", "cart_fukao_casadi.json", "cart_fukao_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "3099ac0591835092"
+CONTENTS = "0611b51f4aaa2ede"
 
 ROBOT_NAME = "cart"
 
@@ -224,7 +224,6 @@ OPERATION_COUNTS = {
     "V2": 125,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -270,19 +269,69 @@ _pi18 = _struct.Struct("18d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -343,34 +392,28 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, _, _ = q
-    _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
-    v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, o4, v15, o6, o7, o8, o9]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _ = q
+        _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
+        v0 = 0.5 * (r_wheel_joint * (_cos(phi)))
+        v1 = 0.5 * (r_wheel_joint * (_sin(phi)))
+        v2 = r_wheel_joint / (2.0 * b_wheel_joint)
+        o4 = (-v2)
+        return [v0, v0, v1, v1, o4, v2, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    v5 = 0.5 * (r_wheel_joint * (_np.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_np.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, o4, v15, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 5), ("physical", 9), )
@@ -387,21 +430,11 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _ = _u5(q)
-            _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = _u9(physical)
-            v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-            v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-            v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-            o4 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, o4, v15, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_scalar(_u5(q), _u9(physical)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -423,55 +456,39 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link
-    ) = physical
-    v3 = r_wheel_joint * r_wheel_joint
-    v8 = m_base_link * v3
-    v9 = 0.25 * v8
-    v14 = b_wheel_joint * b_wheel_joint
-    v16 = (Id_wheel_link * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_base_link * v3) / v21
-    v23 = (((Ia_wheel_link + (m_wheel_link * v3)) + v9) + v16) + v22
-    v28 = ((m_base_link * yc_base_link) * v3) / (2.0 * b_wheel_joint)
-    v33 = (v8 * (xc_base_link * xc_base_link)) / v21
-    v37 = (v8 * (yc_base_link * yc_base_link)) / v21
-    o0 = (((v23 + v28) + v33) + v37)
-    v43 = (((v9 - v16) - v22) - v33) - v37
-    o3 = (((v23 - v28) + v33) + v37)
-    return [o0, v43, v43, o3]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link
+        ) = physical
+        v0 = r_wheel_joint * r_wheel_joint
+        v1 = m_base_link * v0
+        v2 = 0.25 * v1
+        v3 = b_wheel_joint * b_wheel_joint
+        v4 = (Id_wheel_link * v0) / (2.0 * v3)
+        v5 = 4.0 * v3
+        v6 = (I_base_link * v0) / v5
+        v7 = (((Ia_wheel_link + (m_wheel_link * v0)) + v2) + v4) + v6
+        v8 = ((m_base_link * yc_base_link) * v0) / (2.0 * b_wheel_joint)
+        v9 = (v1 * (xc_base_link * xc_base_link)) / v5
+        v10 = (v1 * (yc_base_link * yc_base_link)) / v5
+        v11 = (((v2 - v4) - v6) - v9) - v10
+        o0 = (((v7 + v8) + v9) + v10)
+        o3 = (((v7 - v8) + v9) + v10)
+        return [o0, v11, v11, o3]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    yc_base_link = physical[:, 2]
-    I_base_link = physical[:, 3]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    m_wheel_link = physical[:, 6]
-    Ia_wheel_link = physical[:, 7]
-    Id_wheel_link = physical[:, 8]
-    v3 = r_wheel_joint * r_wheel_joint
-    v8 = m_base_link * v3
-    v9 = 0.25 * v8
-    v14 = b_wheel_joint * b_wheel_joint
-    v16 = (Id_wheel_link * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_base_link * v3) / v21
-    v23 = (((Ia_wheel_link + (m_wheel_link * v3)) + v9) + v16) + v22
-    v28 = ((m_base_link * yc_base_link) * v3) / (2.0 * b_wheel_joint)
-    v33 = (v8 * (xc_base_link * xc_base_link)) / v21
-    v37 = (v8 * (yc_base_link * yc_base_link)) / v21
-    o0 = (((v23 + v28) + v33) + v37)
-    v43 = (((v9 - v16) - v22) - v33) - v37
-    o3 = (((v23 - v28) + v33) + v37)
-    return _stack([o0, v43, v43, o3], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 5), ("physical", 9), )
@@ -488,30 +505,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link
-            ) = _u9(physical)
-            v3 = r_wheel_joint * r_wheel_joint
-            v8 = m_base_link * v3
-            v9 = 0.25 * v8
-            v14 = b_wheel_joint * b_wheel_joint
-            v16 = (Id_wheel_link * v3) / (2.0 * v14)
-            v21 = 4.0 * v14
-            v22 = (I_base_link * v3) / v21
-            v23 = (((Ia_wheel_link + (m_wheel_link * v3)) + v9) + v16) + v22
-            v28 = ((m_base_link * yc_base_link) * v3) / (2.0 * b_wheel_joint)
-            v33 = (v8 * (xc_base_link * xc_base_link)) / v21
-            v37 = (v8 * (yc_base_link * yc_base_link)) / v21
-            o0 = (((v23 + v28) + v33) + v37)
-            v43 = (((v9 - v16) - v22) - v33) - v37
-            o3 = (((v23 - v28) + v33) + v37)
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, v43, v43, o3)
+            _pi4(_out, 0, *_M_bar_scalar(_u5(q), _u9(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -533,35 +531,28 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    m_base_link, xc_base_link, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
-    o0 = 0.0
-    v12 = (
-        (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0 *
-        b_wheel_joint)
-    )
-    o1 = (-v12)
-    o3 = 0.0
-    return [o0, o1, v12, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, physical):
+        _, _, phi_dot, _, _ = q_dot
+        m_base_link, xc_base_link, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
+        v0 = (
+            (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0 *
+            b_wheel_joint)
+        )
+        o1 = (-v0)
+        return [0.0, o1, v0, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    phi_dot = q_dot[:, 2]
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    o0 = 0.0
-    v12 = (
-        (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0 *
-        b_wheel_joint)
-    )
-    o1 = (-v12)
-    o3 = 0.0
-    return _stack([o0, o1, v12, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 9), )
@@ -580,24 +571,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            m_base_link, xc_base_link, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = _u9(physical)
-            o0 = 0.0
-            v12 = (
-                (((m_base_link * phi_dot) * xc_base_link) * (r_wheel_joint * r_wheel_joint)) / (2.0
-                * b_wheel_joint)
-            )
-            o1 = (-v12)
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, v12, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u5(q), _u5(q_dot), _u9(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -619,19 +600,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 5), ("physical", 9), )
@@ -648,15 +631,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u5(q), _u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -678,23 +657,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 5), ("physical", 9), )
@@ -711,17 +688,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u5(q), _u9(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -743,52 +714,37 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    nu_wheel_left_joint, nu_wheel_right_joint = nu
-    nu_wheel_left_joint_dot, nu_wheel_right_joint_dot = nu_dot
-    r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = design
-    v3 = r_wheel_joint * r_wheel_joint
-    v4 = nu_wheel_left_joint_dot * v3
-    v6 = b_wheel_joint * b_wheel_joint
-    v7 = v4 / v6
-    v9 = nu_wheel_right_joint_dot * v3
-    v10 = v9 / v6
-    o1 = (v7 - v10)
-    o2 = (v4 / b_wheel_joint)
-    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o5 = (v10 - v7)
-    o6 = (-(v9 / b_wheel_joint))
-    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-    return [nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, phi_dot, _, _ = q_dot
+        nu_wheel_left_joint, nu_wheel_right_joint = nu
+        nu_wheel_left_joint_dot, nu_wheel_right_joint_dot = nu_dot
+        r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = design
+        v0 = r_wheel_joint * r_wheel_joint
+        v1 = nu_wheel_left_joint_dot * v0
+        v2 = b_wheel_joint * b_wheel_joint
+        v3 = v1 / v2
+        v4 = nu_wheel_right_joint_dot * v0
+        v5 = v4 / v2
+        o1 = (v3 - v5)
+        o2 = (v1 / b_wheel_joint)
+        o3 = (((nu_wheel_right_joint * phi_dot) * v0) / b_wheel_joint)
+        o5 = (v5 - v3)
+        o6 = (-(v4 / b_wheel_joint))
+        o7 = (-(((nu_wheel_left_joint * phi_dot) * v0) / b_wheel_joint))
+        return [nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    phi_dot = q_dot[:, 2]
-    nu_wheel_left_joint = nu[:, 0]
-    nu_wheel_right_joint = nu[:, 1]
-    nu_wheel_left_joint_dot = nu_dot[:, 0]
-    nu_wheel_right_joint_dot = nu_dot[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    v3 = r_wheel_joint * r_wheel_joint
-    v4 = nu_wheel_left_joint_dot * v3
-    v6 = b_wheel_joint * b_wheel_joint
-    v7 = v4 / v6
-    v9 = nu_wheel_right_joint_dot * v3
-    v10 = v9 / v6
-    o1 = (v7 - v10)
-    o2 = (v4 / b_wheel_joint)
-    o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-    o5 = (v10 - v7)
-    o6 = (-(v9 / b_wheel_joint))
-    o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
-    return (
-        _stack([nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7],
-        q.shape[0])
-    )
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 11), )
@@ -811,31 +767,16 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 4)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
-            nu_wheel_left_joint_dot, nu_wheel_right_joint_dot = _u2(nu_dot)
-            r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v3 = r_wheel_joint * r_wheel_joint
-            v4 = nu_wheel_left_joint_dot * v3
-            v6 = b_wheel_joint * b_wheel_joint
-            v7 = v4 / v6
-            v9 = nu_wheel_right_joint_dot * v3
-            v10 = v9 / v6
-            o1 = (v7 - v10)
-            o2 = (v4 / b_wheel_joint)
-            o3 = (((nu_wheel_right_joint * phi_dot) * v3) / b_wheel_joint)
-            o5 = (v10 - v7)
-            o6 = (-(v9 / b_wheel_joint))
-            o7 = (-(((nu_wheel_left_joint * phi_dot) * v3) / b_wheel_joint))
             _out = _np.empty(8)
-            _pi8(_out, 0, nu_wheel_left_joint_dot, o1, o2, o3, nu_wheel_right_joint_dot, o5, o6, o7)
+            _pi8(
+                _out, 0, *_regressor_scalar(_u5(q), _u5(q_dot), _u2(nu), _u2(nu_dot), _u11(design))
+            )
             return _out.reshape(2, 4)
     except _RETRY:
         pass
@@ -860,46 +801,35 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link
-    ) = physical
-    v4 = r_wheel_joint * r_wheel_joint
-    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
-    v28 = (
-        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
-        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
-        b_wheel_joint))
-    )
-    o1 = (0.25 * v28)
-    o2 = (0.5 * (m_base_link * yc_base_link))
-    o3 = (-(0.5 * (m_base_link * xc_base_link)))
-    return [o0, o1, o2, o3]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link
+        ) = physical
+        v0 = r_wheel_joint * r_wheel_joint
+        v1 = (
+            (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link)))
+            + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+            b_wheel_joint))
+        )
+        o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v0))) + (m_wheel_link * v0))
+        o1 = (0.25 * v1)
+        o2 = (0.5 * (m_base_link * yc_base_link))
+        o3 = (-(0.5 * (m_base_link * xc_base_link)))
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    yc_base_link = physical[:, 2]
-    I_base_link = physical[:, 3]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    m_wheel_link = physical[:, 6]
-    Ia_wheel_link = physical[:, 7]
-    Id_wheel_link = physical[:, 8]
-    v4 = r_wheel_joint * r_wheel_joint
-    o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
-    v28 = (
-        (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link))) +
-        (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
-        b_wheel_joint))
-    )
-    o1 = (0.25 * v28)
-    o2 = (0.5 * (m_base_link * yc_base_link))
-    o3 = (-(0.5 * (m_base_link * xc_base_link)))
-    return _stack([o0, o1, o2, o3], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 9), )
@@ -914,25 +844,11 @@ def p_true(physical):
 
     Returns: array of shape (4,), [p1, p2, p3, p4]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link
-            ) = _u9(physical)
-            v4 = r_wheel_joint * r_wheel_joint
-            o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v4))) + (m_wheel_link * v4))
-            v28 = (
-                (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link *
-                xc_base_link))) + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link *
-                (b_wheel_joint * b_wheel_joint))
-            )
-            o1 = (0.25 * v28)
-            o2 = (0.5 * (m_base_link * yc_base_link))
-            o3 = (-(0.5 * (m_base_link * xc_base_link)))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_p_true_scalar(_u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -954,14 +870,21 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    _, _, _, _, _, _, _, _, _ = physical
-    return []
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        return []
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    return _stack([], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 9), )
@@ -976,12 +899,11 @@ def theta_true(physical):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _, _, _, _, _, _, _, _ = _u9(physical)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_theta_true_scalar(_u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -1006,95 +928,59 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint = state
-    tau_wheel_left_joint, tau_wheel_right_joint = tau
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link
-    ) = physical
-    v3 = nu_wheel_left_joint * r_wheel_joint
-    v5 = _m.cos(phi)
-    v9 = nu_wheel_right_joint * r_wheel_joint
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b_wheel_joint
-    v25 = (v9 / v22) - (v3 / v22)
-    v35 = r_wheel_joint * r_wheel_joint
-    v44 = m_base_link * v35
-    v45 = 0.25 * v44
-    v49 = b_wheel_joint * b_wheel_joint
-    v51 = (Id_wheel_link * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_base_link * v35) / v56
-    v58 = (((Ia_wheel_link + (m_wheel_link * v35)) + v45) + v51) + v57
-    v62 = ((m_base_link * yc_base_link) * v35) / v22
-    v66 = (v44 * (xc_base_link * xc_base_link)) / v56
-    v70 = (v44 * (yc_base_link * yc_base_link)) / v56
-    v72 = _m.sqrt((((v58 + v62) + v66) + v70))
-    v73 = (
-        (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v25) * xc_base_link) *
-        v35) / v22)) / v72
-    )
-    v78 = ((((v45 - v51) - v57) - v66) - v70) / v72
-    v93 = _m.sqrt(((((v58 - v62) + v66) + v70) - (v78 * v78)))
-    v95 = (
-        (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v25) * xc_base_link) *
-        v35) / v22)) - (v78 * v73)) / v93) / v93
-    )
-    o5 = ((v73 - (v78 * v95)) / v72)
-    return [o0, o1, v25, nu_wheel_left_joint, nu_wheel_right_joint, o5, v95]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint = state
+        tau_wheel_left_joint, tau_wheel_right_joint = tau
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link
+        ) = physical
+        v0 = nu_wheel_left_joint * r_wheel_joint
+        v1 = _cos(phi)
+        v2 = nu_wheel_right_joint * r_wheel_joint
+        v3 = _sin(phi)
+        v4 = 2.0 * b_wheel_joint
+        v5 = (v2 / v4) - (v0 / v4)
+        v6 = r_wheel_joint * r_wheel_joint
+        v7 = m_base_link * v6
+        v8 = 0.25 * v7
+        v9 = b_wheel_joint * b_wheel_joint
+        v10 = (Id_wheel_link * v6) / (2.0 * v9)
+        v11 = 4.0 * v9
+        v12 = (I_base_link * v6) / v11
+        v13 = (((Ia_wheel_link + (m_wheel_link * v6)) + v8) + v10) + v12
+        v14 = ((m_base_link * yc_base_link) * v6) / v4
+        v15 = (v7 * (xc_base_link * xc_base_link)) / v11
+        v16 = (v7 * (yc_base_link * yc_base_link)) / v11
+        v17 = _sqrt((((v13 + v14) + v15) + v16))
+        v18 = (
+            (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v5) * xc_base_link) *
+            v6) / v4)) / v17
+        )
+        v19 = ((((v8 - v10) - v12) - v15) - v16) / v17
+        v20 = _sqrt(((((v13 - v14) + v15) + v16) - (v19 * v19)))
+        v21 = (
+            (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v5) * xc_base_link)
+            * v6) / v4)) - (v19 * v18)) / v20) / v20
+        )
+        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
+        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
+        o5 = ((v18 - (v19 * v21)) / v17)
+        return [o0, o1, v5, nu_wheel_left_joint, nu_wheel_right_joint, o5, v21]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    nu_wheel_left_joint = state[:, 5]
-    nu_wheel_right_joint = state[:, 6]
-    tau_wheel_left_joint = tau[:, 0]
-    tau_wheel_right_joint = tau[:, 1]
-    m_base_link = physical[:, 0]
-    xc_base_link = physical[:, 1]
-    yc_base_link = physical[:, 2]
-    I_base_link = physical[:, 3]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    m_wheel_link = physical[:, 6]
-    Ia_wheel_link = physical[:, 7]
-    Id_wheel_link = physical[:, 8]
-    v3 = nu_wheel_left_joint * r_wheel_joint
-    v5 = _np.cos(phi)
-    v9 = nu_wheel_right_joint * r_wheel_joint
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b_wheel_joint
-    v25 = (v9 / v22) - (v3 / v22)
-    v35 = r_wheel_joint * r_wheel_joint
-    v44 = m_base_link * v35
-    v45 = 0.25 * v44
-    v49 = b_wheel_joint * b_wheel_joint
-    v51 = (Id_wheel_link * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_base_link * v35) / v56
-    v58 = (((Ia_wheel_link + (m_wheel_link * v35)) + v45) + v51) + v57
-    v62 = ((m_base_link * yc_base_link) * v35) / v22
-    v66 = (v44 * (xc_base_link * xc_base_link)) / v56
-    v70 = (v44 * (yc_base_link * yc_base_link)) / v56
-    v72 = _np.sqrt((((v58 + v62) + v66) + v70))
-    v73 = (
-        (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v25) * xc_base_link) *
-        v35) / v22)) / v72
-    )
-    v78 = ((((v45 - v51) - v57) - v66) - v70) / v72
-    v93 = _np.sqrt(((((v58 - v62) + v66) + v70) - (v78 * v78)))
-    v95 = (
-        (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v25) * xc_base_link) *
-        v35) / v22)) - (v78 * v73)) / v93) / v93
-    )
-    o5 = ((v73 - (v78 * v95)) / v72)
-    return _stack([o0, o1, v25, nu_wheel_left_joint, nu_wheel_right_joint, o5, v95], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 9), )
@@ -1113,51 +999,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint = _u7(state)
-            tau_wheel_left_joint, tau_wheel_right_joint = _u2(tau)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link
-            ) = _u9(physical)
-            v3 = nu_wheel_left_joint * r_wheel_joint
-            v5 = _m.cos(phi)
-            v9 = nu_wheel_right_joint * r_wheel_joint
-            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-            v14 = _m.sin(phi)
-            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-            v22 = 2.0 * b_wheel_joint
-            v25 = (v9 / v22) - (v3 / v22)
-            v35 = r_wheel_joint * r_wheel_joint
-            v44 = m_base_link * v35
-            v45 = 0.25 * v44
-            v49 = b_wheel_joint * b_wheel_joint
-            v51 = (Id_wheel_link * v35) / (2.0 * v49)
-            v56 = 4.0 * v49
-            v57 = (I_base_link * v35) / v56
-            v58 = (((Ia_wheel_link + (m_wheel_link * v35)) + v45) + v51) + v57
-            v62 = ((m_base_link * yc_base_link) * v35) / v22
-            v66 = (v44 * (xc_base_link * xc_base_link)) / v56
-            v70 = (v44 * (yc_base_link * yc_base_link)) / v56
-            v72 = _m.sqrt((((v58 + v62) + v66) + v70))
-            v73 = (
-                (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v25) *
-                xc_base_link) * v35) / v22)) / v72
-            )
-            v78 = ((((v45 - v51) - v57) - v66) - v70) / v72
-            v93 = _m.sqrt(((((v58 - v62) + v66) + v70) - (v78 * v78)))
-            v95 = (
-                (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v25) *
-                xc_base_link) * v35) / v22)) - (v78 * v73)) / v93) / v93
-            )
-            o5 = ((v73 - (v78 * v95)) / v72)
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, v25, nu_wheel_left_joint, nu_wheel_right_joint, o5, v95)
+            _pi7(_out, 0, *_plant_rhs_scalar(_u7(state), _u2(tau), _u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -1182,36 +1031,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 5), ("q_r", 3), ("design", 11), )
@@ -1230,21 +1074,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u5(q), _u3(q_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1266,49 +1100,36 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, _, _, _, _, _ = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v17 = phi - phi_r
-    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
-    v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-    o0 = (v21 - v35)
-    o1 = (v21 + v35)
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, _, _, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        v6 = a2_hat * ((w_r - (K3 * (_sin(v4)))) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        o0 = (v5 - v6)
+        o1 = (v5 + v6)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v17 = phi - phi_r
-    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_np.cos(v17))))
-    v35 = a2_hat * ((w_r - (K3 * (_np.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-    o0 = (v21 - v35)
-    o1 = (v21 + v35)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -1331,28 +1152,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu_wheel_left_joint_c, nu_wheel_right_joint_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, _, _, _, _, _ = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v17 = phi - phi_r
-            v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
-            v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-            o0 = (v21 - v35)
-            o1 = (v21 + v35)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1376,113 +1183,65 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _m.cos(phi_r)
-    v18 = _m.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = v98 + (a2_hat * v120)
-    o0 = (v61 - v122)
-    o1 = (v61 + v122)
-    return [o0, o1]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        o0 = (v15 - v22)
+        o1 = (v15 + v22)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _np.cos(phi_r)
-    v18 = _np.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v97 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = (v74 * v97) + (a2_hat * v120)
-    o0 = (v61 - v122)
-    o1 = (v61 + v122)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -1509,58 +1268,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v16 = _m.cos(phi_r)
-            v18 = _m.sin(phi_r)
-            v20 = (v5 * v16) + (v10 * v18)
-            v22 = (K1 * v12) + (v_r * v20)
-            v30 = (v_r * v16) - x_dot
-            v33 = v10 * phi_dot
-            v38 = (v_r * v18) - y_dot
-            v40 = v5 * phi_dot
-            v49 = v16 * w_r
-            v53 = v18 * w_r
-            v60 = (
-                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
-                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-            )
-            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-            v65 = (v16 * v10) - (v5 * v18)
-            v69 = K2 * v_r
-            v72 = (v9 * v5) - (v3 * v10)
-            v74 = (w_r - (K3 * v65)) + (v69 * v72)
-            v82_ = (1.0 - (a2_hat / delta))
-            v98 = (
-                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-            )
-            v120 = (
-                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
-                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
-                v40)))))
-            )
-            v122 = v98 + (a2_hat * v120)
-            o0 = (v61 - v122)
-            o1 = (v61 + v122)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u5(q), _u5(q_dot), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1585,33 +1303,28 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, K2, _, _, _, _, _, _, _ = design
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_m.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return [o0, o1, o2, o3, o4]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sin = _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, _, _, K2, _, _, _, _, _, _, _ = design
+        o0 = (x - x_r)
+        o1 = (y - y_r)
+        o2 = ((_sin((phi - phi_r))) / K2)
+        return [o0, o1, o2, 0.0, 0.0]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 3]
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_np.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return _stack([o0, o1, o2, o3, o4], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 11), )
@@ -1630,19 +1343,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, K2, _, _, _, _, _, _, _ = _u11(design)
-            o0 = (x - x_r)
-            o1 = (y - y_r)
-            o2 = ((_m.sin((phi - phi_r))) / K2)
-            o3 = 0.0
-            o4 = 0.0
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(_out, 0, *_dV1_dq_scalar(_u5(q), _u3(q_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1664,61 +1369,41 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
-    v31_ = (1.0 - (a2_hat / delta))
-    v36 = _m.sin(v17)
-    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-    o1 = (
-        (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 * K2))))
-        if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
-    )
-    return [o0, o1]
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = (1.0 - (a2_hat / delta))
+        v7 = _sin(v5)
+        v8 = (w_r - (K3 * v7)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3)))
+        o0 = ((gamma1 * ((K1 * v4) + (v_r * (_cos(v5))))) * v4)
+        o1 = (
+            (_where((delta < a2_hat), 0.0, ((v6 * v6) * (1.0 + ((((gamma2 * gamma2) * (v8 * v8)) *
+            (v7 * v7)) / (K2 * K2)))))) - (((gamma2 * v8) * v7) / K2)
+        )
+        return [o0, o1]
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_np.cos(v17))))) * v13)
-    v31_ = (1.0 - (a2_hat / delta))
-    v36 = _np.sin(v17)
-    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-    v58 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45
-        * v45)) * (v36 * v36)) / (K2 * K2)))), 0.0)) - (((gamma2 * v45) * v36) / K2)
-    )
-    return _stack([o0, v58], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -1741,33 +1426,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v13 = (v4 * v6) + (v10 * v11)
-            v17 = phi - phi_r
-            o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
-            v31_ = (1.0 - (a2_hat / delta))
-            v36 = _m.sin(v17)
-            v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-            o1 = (
-                (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 *
-                K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_hat_dot_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1792,166 +1458,88 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu_wheel_left_joint, nu_wheel_right_joint = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    p1_hat, p2_hat, p3_hat, p4_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _m.cos(phi_r)
-    v18 = _m.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = v98 + (a2_hat * v120)
-    v123 = v61 - v122
-    v128 = r_wheel_joint * r_wheel_joint
-    v131 = b_wheel_joint * b_wheel_joint
-    v132 = (v123 * v128) / v131
-    v133 = v61 + v122
-    v135 = (v133 * v128) / v131
-    v141 = a1_hat * v22
-    v142 = a2_hat * v74
-    v143 = v141 - v142
-    v151 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-    v156 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-    v166 = (r_wheel_joint * v65) / ((2.0 * K2) * b_wheel_joint)
-    v168 = v141 + v142
-    v174 = (
-        (((((((v123 * p1_hat) + (p2_hat * (v132 - v135))) - (k_d * (nu_wheel_left_joint - v143))) -
-        v151) - v156) + (((v123 * p3_hat) * v128) / b_wheel_joint)) + v166) + ((((v168 * p4_hat) *
-        phi_dot) * v128) / b_wheel_joint)
-    )
-    v195 = (
-        (((((((v133 * p1_hat) + (p2_hat * (v135 - v132))) - (k_d * (nu_wheel_right_joint - v168))) -
-        v151) - v156) - (((v133 * p3_hat) * v128) / b_wheel_joint)) - v166) - ((((v143 * p4_hat) *
-        phi_dot) * v128) / b_wheel_joint)
-    )
-    return [v174, v195]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu_wheel_left_joint, nu_wheel_right_joint = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        p1_hat, p2_hat, p3_hat, p4_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        v23 = v15 - v22
+        v24 = r_wheel_joint * r_wheel_joint
+        v25 = b_wheel_joint * b_wheel_joint
+        v26 = (v23 * v24) / v25
+        v27 = v15 + v22
+        v28 = (v27 * v24) / v25
+        v29 = a1_hat * v8
+        v30 = a2_hat * v19
+        v31 = v29 - v30
+        v32 = 0.5 * ((r_wheel_joint * (x - x_r)) * v1)
+        v33 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
+        v34 = (r_wheel_joint * v16) / ((2.0 * K2) * b_wheel_joint)
+        v35 = v29 + v30
+        v36 = (
+            (((((((v23 * p1_hat) + (p2_hat * (v26 - v28))) - (k_d * (nu_wheel_left_joint - v31))) -
+            v32) - v33) + (((v23 * p3_hat) * v24) / b_wheel_joint)) + v34) + ((((v35 * p4_hat) *
+            phi_dot) * v24) / b_wheel_joint)
+        )
+        v37 = (
+            (((((((v27 * p1_hat) + (p2_hat * (v28 - v26))) - (k_d * (nu_wheel_right_joint - v35))) -
+            v32) - v33) - (((v27 * p3_hat) * v24) / b_wheel_joint)) - v34) - ((((v31 * p4_hat) *
+            phi_dot) * v24) / b_wheel_joint)
+        )
+        return [v36, v37]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu_wheel_left_joint = nu[:, 0]
-    nu_wheel_right_joint = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    p3_hat = p_hat[:, 2]
-    p4_hat = p_hat[:, 3]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    k_d = design[:, 5]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _np.cos(phi_r)
-    v18 = _np.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v97 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = (v74 * v97) + (a2_hat * v120)
-    v123 = v61 - v122
-    v128 = r_wheel_joint * r_wheel_joint
-    v131 = b_wheel_joint * b_wheel_joint
-    v132 = (v123 * v128) / v131
-    v133 = v61 + v122
-    v135 = (v133 * v128) / v131
-    v141 = a1_hat * v22
-    v142 = a2_hat * v74
-    v143 = v141 - v142
-    v151 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-    v156 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-    v166 = (r_wheel_joint * v65) / ((2.0 * K2) * b_wheel_joint)
-    v168 = v141 + v142
-    v174 = (
-        (((((((v123 * p1_hat) + (p2_hat * (v132 - v135))) - (k_d * (nu_wheel_left_joint - v143))) -
-        v151) - v156) + (((v123 * p3_hat) * v128) / b_wheel_joint)) + v166) + ((((v168 * p4_hat) *
-        phi_dot) * v128) / b_wheel_joint)
-    )
-    v195 = (
-        (((((((v133 * p1_hat) + (p2_hat * (v135 - v132))) - (k_d * (nu_wheel_right_joint - v168))) -
-        v151) - v156) - (((v133 * p3_hat) * v128) / b_wheel_joint)) - v166) - ((((v143 * p4_hat) *
-        phi_dot) * v128) / b_wheel_joint)
-    )
-    return _stack([v174, v195], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 0), ("p_hat", 4), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -1984,83 +1572,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_wheel_left_joint, tau_wheel_right_joint]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            p1_hat, p2_hat, p3_hat, p4_hat = _u4(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            (
-                r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta
-            ) = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v16 = _m.cos(phi_r)
-            v18 = _m.sin(phi_r)
-            v20 = (v5 * v16) + (v10 * v18)
-            v22 = (K1 * v12) + (v_r * v20)
-            v30 = (v_r * v16) - x_dot
-            v33 = v10 * phi_dot
-            v38 = (v_r * v18) - y_dot
-            v40 = v5 * phi_dot
-            v49 = v16 * w_r
-            v53 = v18 * w_r
-            v60 = (
-                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
-                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-            )
-            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-            v65 = (v16 * v10) - (v5 * v18)
-            v69 = K2 * v_r
-            v72 = (v9 * v5) - (v3 * v10)
-            v74 = (w_r - (K3 * v65)) + (v69 * v72)
-            v82_ = (1.0 - (a2_hat / delta))
-            v98 = (
-                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-            )
-            v120 = (
-                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
-                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
-                v40)))))
-            )
-            v122 = v98 + (a2_hat * v120)
-            v123 = v61 - v122
-            v128 = r_wheel_joint * r_wheel_joint
-            v131 = b_wheel_joint * b_wheel_joint
-            v132 = (v123 * v128) / v131
-            v133 = v61 + v122
-            v135 = (v133 * v128) / v131
-            v141 = a1_hat * v22
-            v142 = a2_hat * v74
-            v143 = v141 - v142
-            v151 = 0.5 * ((r_wheel_joint * (x - x_r)) * v5)
-            v156 = 0.5 * ((r_wheel_joint * (y - y_r)) * v10)
-            v166 = (r_wheel_joint * v65) / ((2.0 * K2) * b_wheel_joint)
-            v168 = v141 + v142
-            v174 = (
-                (((((((v123 * p1_hat) + (p2_hat * (v132 - v135))) - (k_d * (nu_wheel_left_joint -
-                v143))) - v151) - v156) + (((v123 * p3_hat) * v128) / b_wheel_joint)) + v166) +
-                ((((v168 * p4_hat) * phi_dot) * v128) / b_wheel_joint)
-            )
-            v195 = (
-                (((((((v133 * p1_hat) + (p2_hat * (v135 - v132))) - (k_d * (nu_wheel_right_joint -
-                v168))) - v151) - v156) - (((v133 * p3_hat) * v128) / b_wheel_joint)) - v166) -
-                ((((v143 * p4_hat) * phi_dot) * v128) / b_wheel_joint)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, v174, v195)
+            _pi2(
+                _out, 0, *_tau_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u0(theta_hat), _u4(p_hat), _u2(u_r), _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2085,19 +1607,21 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    _, _, _, _, _ = q
-    _, _ = nu
-    _, _, _ = q_r
-    _, _ = a_hat
-    _, _ = u_r
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    return []
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        return []
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    return _stack([], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -2122,20 +1646,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _ = _u2(nu)
-            _, _, _ = _u3(q_r)
-            _, _ = _u2(a_hat)
-            _, _ = _u2(u_r)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(
+                _out, 0, *_theta_hat_dot_scalar(_u5(q), _u2(nu), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2160,157 +1681,85 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu_wheel_left_joint, nu_wheel_right_joint = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = _m.cos(phi_r)
-    v19 = _m.sin(phi_r)
-    v21 = (v6 * v17) + (v11 * v19)
-    v23 = (K1 * v13) + (v_r * v21)
-    v31 = (v_r * v17) - x_dot
-    v34 = v11 * phi_dot
-    v39 = (v_r * v19) - y_dot
-    v41 = v6 * phi_dot
-    v50 = v17 * w_r
-    v54 = v19 * w_r
-    v61 = (
-        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-    )
-    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-    v66 = (v17 * v11) - (v6 * v19)
-    v70 = K2 * v_r
-    v73 = (v10 * v6) - (v4 * v11)
-    v75 = (w_r - (K3 * v66)) + (v70 * v73)
-    v83_ = (1.0 - (a2_hat / delta))
-    v99 = (
-        v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
-    )
-    v121 = (
-        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
-        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
-    )
-    v123 = v99 + (a2_hat * v121)
-    v124 = v62 - v123
-    v125 = gamma * v124
-    v127 = a1_hat * v23
-    v128 = a2_hat * v75
-    v129 = v127 - v128
-    v130 = nu_wheel_left_joint - v129
-    v132 = v62 + v123
-    v133 = gamma * v132
-    v135 = v127 + v128
-    v136 = nu_wheel_right_joint - v135
-    o0 = (-((v125 * v130) + (v133 * v136)))
-    v143 = r_wheel_joint * r_wheel_joint
-    v146 = b_wheel_joint * b_wheel_joint
-    v147 = (v124 * v143) / v146
-    v149 = (v132 * v143) / v146
-    o1 = (-(((gamma * v130) * (v147 - v149)) + ((gamma * v136) * (v149 - v147))))
-    o2 = ((((v133 * v143) * v136) / b_wheel_joint) - (((v125 * v143) * v130) / b_wheel_joint))
-    o3 = (
-        (((((gamma * v129) * phi_dot) * v143) * v136) / b_wheel_joint) - (((((gamma * v135) *
-        phi_dot) * v143) * v130) / b_wheel_joint)
-    )
-    return [o0, o1, o2, o3]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu_wheel_left_joint, nu_wheel_right_joint = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        v23 = v15 - v22
+        v24 = gamma * v23
+        v25 = a1_hat * v8
+        v26 = a2_hat * v19
+        v27 = v25 - v26
+        v28 = nu_wheel_left_joint - v27
+        v29 = v15 + v22
+        v30 = gamma * v29
+        v31 = v25 + v26
+        v32 = nu_wheel_right_joint - v31
+        v33 = r_wheel_joint * r_wheel_joint
+        v34 = b_wheel_joint * b_wheel_joint
+        v35 = (v23 * v33) / v34
+        v36 = (v29 * v33) / v34
+        o0 = (-((v24 * v28) + (v30 * v32)))
+        o1 = (-(((gamma * v28) * (v35 - v36)) + ((gamma * v32) * (v36 - v35))))
+        o2 = ((((v30 * v33) * v32) / b_wheel_joint) - (((v24 * v33) * v28) / b_wheel_joint))
+        o3 = (
+            (((((gamma * v27) * phi_dot) * v33) * v32) / b_wheel_joint) - (((((gamma * v31) *
+            phi_dot) * v33) * v28) / b_wheel_joint)
+        )
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu_wheel_left_joint = nu[:, 0]
-    nu_wheel_right_joint = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    gamma = design[:, 8]
-    delta = design[:, 10]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = _np.cos(phi_r)
-    v19 = _np.sin(phi_r)
-    v21 = (v6 * v17) + (v11 * v19)
-    v23 = (K1 * v13) + (v_r * v21)
-    v31 = (v_r * v17) - x_dot
-    v34 = v11 * phi_dot
-    v39 = (v_r * v19) - y_dot
-    v41 = v6 * phi_dot
-    v50 = v17 * w_r
-    v54 = v19 * w_r
-    v61 = (
-        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-    )
-    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-    v66 = (v17 * v11) - (v6 * v19)
-    v70 = K2 * v_r
-    v73 = (v10 * v6) - (v4 * v11)
-    v75 = (w_r - (K3 * v66)) + (v70 * v73)
-    v83_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66
-        * v66)) * (v75 * v75)) / (K2 * K2)))), 0.0)) - (((gamma2 * v66) * v75) / K2)
-    )
-    v121 = (
-        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
-        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
-    )
-    v123 = (v75 * v98) + (a2_hat * v121)
-    v124 = v62 - v123
-    v125 = gamma * v124
-    v127 = a1_hat * v23
-    v128 = a2_hat * v75
-    v129 = v127 - v128
-    v130 = nu_wheel_left_joint - v129
-    v132 = v62 + v123
-    v133 = gamma * v132
-    v135 = v127 + v128
-    v136 = nu_wheel_right_joint - v135
-    o0 = (-((v125 * v130) + (v133 * v136)))
-    v143 = r_wheel_joint * r_wheel_joint
-    v146 = b_wheel_joint * b_wheel_joint
-    v147 = (v124 * v143) / v146
-    v149 = (v132 * v143) / v146
-    o1 = (-(((gamma * v130) * (v147 - v149)) + ((gamma * v136) * (v149 - v147))))
-    o2 = ((((v133 * v143) * v136) / b_wheel_joint) - (((v125 * v143) * v130) / b_wheel_joint))
-    o3 = (
-        (((((gamma * v129) * phi_dot) * v143) * v136) / b_wheel_joint) - (((((gamma * v135) *
-        phi_dot) * v143) * v130) / b_wheel_joint)
-    )
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -2339,82 +1788,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (4,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu_wheel_left_joint, nu_wheel_right_joint = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            (
-                r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta
-            ) = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v13 = (v4 * v6) + (v10 * v11)
-            v17 = _m.cos(phi_r)
-            v19 = _m.sin(phi_r)
-            v21 = (v6 * v17) + (v11 * v19)
-            v23 = (K1 * v13) + (v_r * v21)
-            v31 = (v_r * v17) - x_dot
-            v34 = v11 * phi_dot
-            v39 = (v_r * v19) - y_dot
-            v41 = v6 * phi_dot
-            v50 = v17 * w_r
-            v54 = v19 * w_r
-            v61 = (
-                a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-                v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-            )
-            v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-            v66 = (v17 * v11) - (v6 * v19)
-            v70 = K2 * v_r
-            v73 = (v10 * v6) - (v4 * v11)
-            v75 = (w_r - (K3 * v66)) + (v70 * v73)
-            v83_ = (1.0 - (a2_hat / delta))
-            v99 = (
-                v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
-            )
-            v121 = (
-                (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) +
-                ((v73 * (K2 * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 *
-                v41)))))
-            )
-            v123 = v99 + (a2_hat * v121)
-            v124 = v62 - v123
-            v125 = gamma * v124
-            v127 = a1_hat * v23
-            v128 = a2_hat * v75
-            v129 = v127 - v128
-            v130 = nu_wheel_left_joint - v129
-            v132 = v62 + v123
-            v133 = gamma * v132
-            v135 = v127 + v128
-            v136 = nu_wheel_right_joint - v135
-            o0 = (-((v125 * v130) + (v133 * v136)))
-            v143 = r_wheel_joint * r_wheel_joint
-            v146 = b_wheel_joint * b_wheel_joint
-            v147 = (v124 * v143) / v146
-            v149 = (v132 * v143) / v146
-            o1 = (-(((gamma * v130) * (v147 - v149)) + ((gamma * v136) * (v149 - v147))))
-            o2 = (
-                (((v133 * v143) * v136) / b_wheel_joint) - (((v125 * v143) * v130) / b_wheel_joint)
-            )
-            o3 = (
-                (((((gamma * v129) * phi_dot) * v143) * v136) / b_wheel_joint) - (((((gamma * v135)
-                * phi_dot) * v143) * v130) / b_wheel_joint)
-            )
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(
+                _out, 0, *_p_hat_dot_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2439,34 +1823,28 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi, _, _ = q
-    r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = design
-    v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, o4, v15, o6, o7, o8, o9]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi, _, _ = q
+        r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = design
+        v0 = 0.5 * (r_wheel_joint * (_cos(phi)))
+        v1 = 0.5 * (r_wheel_joint * (_sin(phi)))
+        v2 = r_wheel_joint / (2.0 * b_wheel_joint)
+        o4 = (-v2)
+        return [v0, v0, v1, v1, o4, v2, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    r_wheel_joint = design[:, 0]
-    b_wheel_joint = design[:, 1]
-    v5 = 0.5 * (r_wheel_joint * (_np.cos(phi)))
-    v10 = 0.5 * (r_wheel_joint * (_np.sin(phi)))
-    v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-    o4 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, o4, v15, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 5), ("theta_hat", 0), ("design", 11), )
@@ -2485,24 +1863,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _ = _u5(q)
-            r_wheel_joint, b_wheel_joint, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v5 = 0.5 * (r_wheel_joint * (_m.cos(phi)))
-            v10 = 0.5 * (r_wheel_joint * (_m.sin(phi)))
-            v15 = r_wheel_joint / (2.0 * b_wheel_joint)
-            o4 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, o4, v15, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_hat_scalar(_u5(q), _u0(theta_hat), _u11(design)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -2526,23 +1894,26 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    return [o0, o1, w_r]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r = q_r
+        v_r, w_r = u_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        return [o0, o1, w_r]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    return _stack([o0, o1, w_r], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 11), )
@@ -2561,19 +1932,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, w_r)
+            _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -2598,20 +1964,24 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
-    o0 = (1.0 / r_wheel_joint)
-    o1 = (b_wheel_joint / r_wheel_joint)
-    return [o0, o1]
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
+        o0 = (1.0 / r_wheel_joint)
+        o1 = (b_wheel_joint / r_wheel_joint)
+        return [o0, o1]
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    o0 = (1.0 / r_wheel_joint)
-    o1 = (b_wheel_joint / r_wheel_joint)
-    return _stack([o0, o1], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 9), )
@@ -2626,14 +1996,11 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = _u9(physical)
-            o0 = (1.0 / r_wheel_joint)
-            o1 = (b_wheel_joint / r_wheel_joint)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_true_scalar(_u9(physical)))
             return _out
     except _RETRY:
         pass
@@ -2655,57 +2022,40 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
-    _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    v33_ = (a1_hat - (1.0 / r_wheel_joint))
-    v43_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    v49 = (
-        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
-        + ((r_wheel_joint * (v33_ * v33_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v43_ * v43_)) /
-        ((2.0 * b_wheel_joint) * gamma2))
-    )
-    return [v49]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = physical
+        _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = ((v2 * v1) - (v0 * v3))
+        v6 = (a1_hat - (1.0 / r_wheel_joint))
+        v7 = (a2_hat - (b_wheel_joint / r_wheel_joint))
+        v8 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2)) +
+            ((r_wheel_joint * (v6 * v6)) / (2.0 * gamma1))) + ((r_wheel_joint * (v7 * v7)) / ((2.0 *
+            b_wheel_joint) * gamma2))
+        )
+        return [v8]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    r_wheel_joint = physical[:, 4]
-    b_wheel_joint = physical[:, 5]
-    K2 = design[:, 3]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    v33_ = (a1_hat - (1.0 / r_wheel_joint))
-    v43_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    v49 = (
-        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
-        + ((r_wheel_joint * (v33_ * v33_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v43_ * v43_)) /
-        ((2.0 * b_wheel_joint) * gamma2))
-    )
-    return _stack([v49], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 9), ("design", 11), )
@@ -2728,32 +2078,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            _, _, _, _, r_wheel_joint, b_wheel_joint, _, _, _ = _u9(physical)
-            _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v18_ = ((v9 * v5) - (v3 * v10))
-            v33_ = (a1_hat - (1.0 / r_wheel_joint))
-            v43_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-            v49 = (
-                ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r))))
-                / K2)) + ((r_wheel_joint * (v33_ * v33_)) / (2.0 * gamma1))) + ((r_wheel_joint *
-                (v43_ * v43_)) / ((2.0 * b_wheel_joint) * gamma2))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v49)
+            _pi1(_out, 0, *_V1_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u9(physical), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -2775,17 +2107,23 @@ V1.lists = _V1_lists
 
 
 
-def _projection_bounds_scalar(design):
-    _, _, _, _, _, _, _, _, _, _, delta = design
-    o1 = (0.2928932188134524 * delta)
-    return [delta, o1]
+def _projection_bounds_statements(_k):
+    """The statements of projection_bounds: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(design):
+        _, _, _, _, _, _, _, _, _, _, delta = design
+        o1 = (0.2928932188134524 * delta)
+        return [delta, o1]
+
+    return statements
+
+
+_projection_bounds_scalar = _projection_bounds_statements(_MATH)
+_projection_bounds_columns = _projection_bounds_statements(_NUMPY)
 
 
 def _projection_bounds_numpy(design):
-    delta = design[:, 10]
-    o1 = (0.2928932188134524 * delta)
-    return _stack([delta, o1], design.shape[0])
-
+    return _stack(_projection_bounds_columns(design.T), design.shape[0])
 
 
 _projection_bounds_groups = (("design", 11), )
@@ -2800,13 +2138,11 @@ def projection_bounds(design):
 
     Returns: array of shape (2,), [a2_hat_threshold, a2_hat_bound]
     """
-    try:  # the fast path: float64 vectors (the statements of _projection_bounds_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if design.dtype is _F8 and design.ndim == 1:
 
-            _, _, _, _, _, _, _, _, _, _, delta = _u11(design)
-            o1 = (0.2928932188134524 * delta)
             _out = _np.empty(2)
-            _pi2(_out, 0, delta, o1)
+            _pi2(_out, 0, *_projection_bounds_scalar(_u11(design)))
             return _out
     except _RETRY:
         pass
@@ -2832,351 +2168,177 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (23 values, see nhcodegen/codegen/hoist.py)."""
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, _, gamma2, gamma, _, delta
-    ) = params
-    o0 = (0.5 * r_wheel_joint)
-    v5 = 2.0 * b_wheel_joint
-    o1 = (r_wheel_joint / v5)
-    o2 = (-(r_wheel_joint / v5))
-    o3 = (-K3)
-    o4 = (-(gamma2 / K2))
-    o5 = (-(1.0 / delta))
-    o6 = ((gamma2 * gamma2) / (K2 * K2))
-    v27 = r_wheel_joint * r_wheel_joint
-    v28 = b_wheel_joint * b_wheel_joint
-    o7 = (v27 / v28)
-    o8 = (-(v27 / v28))
-    o9 = (-k_d)
-    o10 = (-(0.5 * r_wheel_joint))
-    o11 = (v27 / b_wheel_joint)
-    v43 = (2.0 * K2) * b_wheel_joint
-    o12 = (r_wheel_joint / v43)
-    o13 = (-(v27 / b_wheel_joint))
-    o14 = (-(r_wheel_joint / v43))
-    o15 = (((m_base_link * xc_base_link) * v27) / v5)
-    o16 = (-(((m_base_link * xc_base_link) * v27) / v5))
-    o17 = (-gamma)
-    o18 = ((gamma * v27) / b_wheel_joint)
-    o19 = (-((gamma * v27) / b_wheel_joint))
-    v75 = 0.25 * (m_base_link * v27)
-    v78 = 2.0 * v28
-    v84 = 4.0 * v28
-    v88 = xc_base_link * xc_base_link
-    v94 = yc_base_link * yc_base_link
-    v100 = m_wheel_link * v27
-    v104 = (Id_wheel_link * v27) / v78
-    v107 = (I_base_link * v27) / v84
-    v115 = ((m_base_link * v27) * v88) / v84
-    v119 = ((m_base_link * v27) * v94) / v84
-    v121 = (
-        _m.sqrt((((((((Ia_wheel_link + v100) + v75) + v104) + v107) + (((m_base_link * yc_base_link)
-        * v27) / v5)) + v115) + v119))
-    )
-    v122 = (
-        ((((v75 - ((Id_wheel_link * v27) / v78)) - ((I_base_link * v27) / v84)) - (((m_base_link *
-        v27) * v88) / v84)) - (((m_base_link * v27) * v94) / v84)) / v121
-    )
-    o21 = (1.0 / v121)
-    o22 = (
-        1.0 / (_m.sqrt(((((((((Ia_wheel_link + v100) + v75) + v104) + v107) - (((m_base_link *
-        yc_base_link) * v27) / v5)) + v115) + v119) - (v122 * v122))))
-    )
-    return (
-        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18, o19,
-        v122, o21, o22
-    )
+    _sqrt = _k['sqrt']
+
+    def statements(params):
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, _, gamma2, gamma, _, delta
+        ) = params
+        v0 = 2.0 * b_wheel_joint
+        v1 = r_wheel_joint * r_wheel_joint
+        v2 = b_wheel_joint * b_wheel_joint
+        v3 = (2.0 * K2) * b_wheel_joint
+        v4 = 0.25 * (m_base_link * v1)
+        v5 = 2.0 * v2
+        v6 = 4.0 * v2
+        v7 = xc_base_link * xc_base_link
+        v8 = yc_base_link * yc_base_link
+        v9 = m_wheel_link * v1
+        v10 = (Id_wheel_link * v1) / v5
+        v11 = (I_base_link * v1) / v6
+        v12 = ((m_base_link * v1) * v7) / v6
+        v13 = ((m_base_link * v1) * v8) / v6
+        v14 = (
+            _sqrt((((((((Ia_wheel_link + v9) + v4) + v10) + v11) + (((m_base_link * yc_base_link) *
+            v1) / v0)) + v12) + v13))
+        )
+        v15 = (
+            ((((v4 - ((Id_wheel_link * v1) / v5)) - ((I_base_link * v1) / v6)) - (((m_base_link *
+            v1) * v7) / v6)) - (((m_base_link * v1) * v8) / v6)) / v14
+        )
+        o0 = (0.5 * r_wheel_joint)
+        o1 = (r_wheel_joint / v0)
+        o2 = (-(r_wheel_joint / v0))
+        o3 = (-K3)
+        o4 = (-(gamma2 / K2))
+        o5 = (-(1.0 / delta))
+        o6 = ((gamma2 * gamma2) / (K2 * K2))
+        o7 = (v1 / v2)
+        o8 = (-(v1 / v2))
+        o9 = (-k_d)
+        o10 = (-(0.5 * r_wheel_joint))
+        o11 = (v1 / b_wheel_joint)
+        o12 = (r_wheel_joint / v3)
+        o13 = (-(v1 / b_wheel_joint))
+        o14 = (-(r_wheel_joint / v3))
+        o15 = (((m_base_link * xc_base_link) * v1) / v0)
+        o16 = (-(((m_base_link * xc_base_link) * v1) / v0))
+        o17 = (-gamma)
+        o18 = ((gamma * v1) / b_wheel_joint)
+        o19 = (-((gamma * v1) / b_wheel_joint))
+        o21 = (1.0 / v14)
+        o22 = (
+            1.0 / (_sqrt(((((((((Ia_wheel_link + v9) + v4) + v10) + v11) - (((m_base_link *
+            yc_base_link) * v1) / v0)) + v12) + v13) - (v15 * v15))))
+        )
+        return [
+            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
+            o19, v15, o21, o22
+        ]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    (
-        x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
-        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, _, _, delta = params
-    (
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21, h22
-    ) = pre
-    v2 = h0 * nu_wheel_left_joint
-    v4 = _m.cos(phi)
-    v7 = h0 * nu_wheel_right_joint
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _m.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = _m.cos(phi_r)
-    v28 = _m.sin(phi_r)
-    v30 = (v26 * v11) - (v4 * v28)
-    v37 = x_r - x_
-    v41 = y_r - y
-    v43 = (v37 * v4) + (v41 * v11)
-    v48 = (v4 * v26) + (v11 * v28)
-    v50 = (K1 * v43) + (v_r * v48)
-    v51 = a1_hat * v50
-    v58 = K2 * v_r
-    v61 = (v41 * v4) - (v37 * v11)
-    v63 = (w_r + (h3 * v30)) + (v58 * v61)
-    v64 = a2_hat * v63
-    v65 = v51 - v64
-    v66 = nu_wheel_left_joint - v65
-    v71 = (gamma1 * v50) * v43
-    v73 = v_r * v26
-    v74 = v73 - v9
-    v76 = v11 * v20
-    v79 = v_r * v28
-    v80 = v79 - v14
-    v82 = v4 * v20
-    v90 = v26 * w_r
-    v94 = v28 * w_r
-    v101 = (
-        a1_hat * ((K1 * (((v4 * v74) - (v37 * v76)) + ((v11 * v80) + (v41 * v82)))) + ((v48 *
-        v_r_dot) + (v_r * (((v28 * v82) + (v11 * v90)) - ((v26 * v76) + (v4 * v94))))))
-    )
-    v102 = (v50 * v71) + v101
-    v113_ = (1.0 + (h5 * a2_hat))
-    v122 = (
-        ((h4 * v30) * v63) + (((v113_ * v113_) * (1.0 + ((h6 * (v30 * v30)) * (v63 * v63)))) if (not
-        (delta < a2_hat)) else 0.0)
-    )
-    v145 = (
-        (w_r_dot + (h3 * (((v26 * v82) - (v11 * v94)) - ((v4 * v90) - (v28 * v76))))) + ((v61 * (K2
-        * v_r_dot)) + (v58 * (((v4 * v80) - (v41 * v76)) - ((v11 * v74) + (v37 * v82)))))
-    )
-    v147 = (v63 * v122) + (a2_hat * v145)
-    v148 = v102 - v147
-    v156 = v102 + v147
-    v158 = (h7 * v148) + (h8 * v156)
-    v164 = (h10 * (x_ - x_r)) * v4
-    v168 = (h10 * (y - y_r)) * v11
-    v175 = v51 + v64
-    v184 = (
-        ((((((((h12 * v30) + (h9 * v66)) + (v148 * p1_hat)) + (p2_hat * v158)) + v164) + v168) +
-        ((h11 * v148) * p3_hat)) + (((h11 * v175) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
-        * v20)
-    )
-    v186 = v184 * h21
-    v190 = nu_wheel_right_joint - v175
-    v197 = (h7 * v156) + (h8 * v148)
-    v213 = (
-        ((((((((h14 * v30) + (h9 * v190)) + (v156 * p1_hat)) + (p2_hat * v197)) + v164) + v168) +
-        ((h13 * v156) * p3_hat)) + (((h13 * v65) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
-        v20)
-    )
-    v218 = ((v213 - (h20 * v186)) * h22) * h22
-    o5 = ((v186 - (h20 * v218)) * h21)
-    o12 = (((h17 * v148) * v66) + ((h17 * v156) * v190))
-    o13 = (((h17 * v66) * v158) + ((h17 * v190) * v197))
-    o14 = (((h18 * v156) * v190) + ((h19 * v148) * v66))
-    o15 = ((((h18 * v65) * v20) * v190) + (((h19 * v175) * v20) * v66))
-    return [
-        v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v218, v73, v79, w_r, v71, v122,
-        o12, o13, o14, o15
-    ]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(x, ref, params, pre):
+        (
+            x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
+            a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, _, _, delta = params
+        (
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+            h19, h20, h21, h22
+        ) = pre
+        v0 = h0 * nu_wheel_left_joint
+        v1 = _cos(phi)
+        v2 = h0 * nu_wheel_right_joint
+        v3 = (v0 * v1) + (v2 * v1)
+        v4 = _sin(phi)
+        v5 = (v0 * v4) + (v2 * v4)
+        v6 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v7 * v4) - (v1 * v8)
+        v10 = x_r - x_
+        v11 = y_r - y
+        v12 = (v10 * v1) + (v11 * v4)
+        v13 = (v1 * v7) + (v4 * v8)
+        v14 = (K1 * v12) + (v_r * v13)
+        v15 = a1_hat * v14
+        v16 = K2 * v_r
+        v17 = (v11 * v1) - (v10 * v4)
+        v18 = (w_r + (h3 * v9)) + (v16 * v17)
+        v19 = a2_hat * v18
+        v20 = v15 - v19
+        v21 = nu_wheel_left_joint - v20
+        v22 = (gamma1 * v14) * v12
+        v23 = v_r * v7
+        v24 = v23 - v3
+        v25 = v4 * v6
+        v26 = v_r * v8
+        v27 = v26 - v5
+        v28 = v1 * v6
+        v29 = v7 * w_r
+        v30 = v8 * w_r
+        v31 = (
+            a1_hat * ((K1 * (((v1 * v24) - (v10 * v25)) + ((v4 * v27) + (v11 * v28)))) + ((v13 *
+            v_r_dot) + (v_r * (((v8 * v28) + (v4 * v29)) - ((v7 * v25) + (v1 * v30))))))
+        )
+        v32 = (v14 * v22) + v31
+        v33 = (1.0 + (h5 * a2_hat))
+        v34 = (
+            ((h4 * v9) * v18) + (_where((delta < a2_hat), 0.0, ((v33 * v33) * (1.0 + ((h6 * (v9 *
+            v9)) * (v18 * v18))))))
+        )
+        v35 = (
+            (w_r_dot + (h3 * (((v7 * v28) - (v4 * v30)) - ((v1 * v29) - (v8 * v25))))) + ((v17 * (K2
+            * v_r_dot)) + (v16 * (((v1 * v27) - (v11 * v25)) - ((v4 * v24) + (v10 * v28)))))
+        )
+        v36 = (v18 * v34) + (a2_hat * v35)
+        v37 = v32 - v36
+        v38 = v32 + v36
+        v39 = (h7 * v37) + (h8 * v38)
+        v40 = (h10 * (x_ - x_r)) * v1
+        v41 = (h10 * (y - y_r)) * v4
+        v42 = v15 + v19
+        v43 = (
+            ((((((((h12 * v9) + (h9 * v21)) + (v37 * p1_hat)) + (p2_hat * v39)) + v40) + v41) +
+            ((h11 * v37) * p3_hat)) + (((h11 * v42) * p4_hat) * v6)) + ((h15 * nu_wheel_right_joint)
+            * v6)
+        )
+        v44 = v43 * h21
+        v45 = nu_wheel_right_joint - v42
+        v46 = (h7 * v38) + (h8 * v37)
+        v47 = (
+            ((((((((h14 * v9) + (h9 * v45)) + (v38 * p1_hat)) + (p2_hat * v46)) + v40) + v41) +
+            ((h13 * v38) * p3_hat)) + (((h13 * v20) * p4_hat) * v6)) + ((h16 * nu_wheel_left_joint)
+            * v6)
+        )
+        v48 = ((v47 - (h20 * v44)) * h22) * h22
+        o5 = ((v44 - (h20 * v48)) * h21)
+        o12 = (((h17 * v37) * v21) + ((h17 * v38) * v45))
+        o13 = (((h17 * v21) * v39) + ((h17 * v45) * v46))
+        o14 = (((h18 * v38) * v45) + ((h19 * v37) * v21))
+        o15 = ((((h18 * v20) * v6) * v45) + (((h19 * v42) * v6) * v21))
+        return [
+            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v48, v23, v26, w_r, v22, v34,
+            o12, o13, o14, o15
+        ]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    m_base_link = params[:, 0]
-    xc_base_link = params[:, 1]
-    yc_base_link = params[:, 2]
-    I_base_link = params[:, 3]
-    r_wheel_joint = params[:, 4]
-    b_wheel_joint = params[:, 5]
-    m_wheel_link = params[:, 6]
-    Ia_wheel_link = params[:, 7]
-    Id_wheel_link = params[:, 8]
-    K2 = params[:, 10]
-    K3 = params[:, 11]
-    k_d = params[:, 12]
-    gamma2 = params[:, 14]
-    gamma = params[:, 15]
-    delta = params[:, 17]
-    o0 = (0.5 * r_wheel_joint)
-    v5 = 2.0 * b_wheel_joint
-    o1 = (r_wheel_joint / v5)
-    o2 = (-(r_wheel_joint / v5))
-    o3 = (-K3)
-    o4 = (-(gamma2 / K2))
-    o5 = (-(1.0 / delta))
-    o6 = ((gamma2 * gamma2) / (K2 * K2))
-    v27 = r_wheel_joint * r_wheel_joint
-    v28 = b_wheel_joint * b_wheel_joint
-    o7 = (v27 / v28)
-    o8 = (-(v27 / v28))
-    o9 = (-k_d)
-    o10 = (-(0.5 * r_wheel_joint))
-    o11 = (v27 / b_wheel_joint)
-    v43 = (2.0 * K2) * b_wheel_joint
-    o12 = (r_wheel_joint / v43)
-    o13 = (-(v27 / b_wheel_joint))
-    o14 = (-(r_wheel_joint / v43))
-    o15 = (((m_base_link * xc_base_link) * v27) / v5)
-    o16 = (-(((m_base_link * xc_base_link) * v27) / v5))
-    o17 = (-gamma)
-    o18 = ((gamma * v27) / b_wheel_joint)
-    o19 = (-((gamma * v27) / b_wheel_joint))
-    v75 = 0.25 * (m_base_link * v27)
-    v78 = 2.0 * v28
-    v84 = 4.0 * v28
-    v88 = xc_base_link * xc_base_link
-    v94 = yc_base_link * yc_base_link
-    v100 = m_wheel_link * v27
-    v104 = (Id_wheel_link * v27) / v78
-    v107 = (I_base_link * v27) / v84
-    v115 = ((m_base_link * v27) * v88) / v84
-    v119 = ((m_base_link * v27) * v94) / v84
-    v121 = (
-        _np.sqrt((((((((Ia_wheel_link + v100) + v75) + v104) + v107) + (((m_base_link *
-        yc_base_link) * v27) / v5)) + v115) + v119))
-    )
-    v122 = (
-        ((((v75 - ((Id_wheel_link * v27) / v78)) - ((I_base_link * v27) / v84)) - (((m_base_link *
-        v27) * v88) / v84)) - (((m_base_link * v27) * v94) / v84)) / v121
-    )
-    o21 = (1.0 / v121)
-    o22 = (
-        1.0 / (_np.sqrt(((((((((Ia_wheel_link + v100) + v75) + v104) + v107) - (((m_base_link *
-        yc_base_link) * v27) / v5)) + v115) + v119) - (v122 * v122))))
-    )
-    return (
-        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
-        o19, v122, o21, o22], params.shape[0])
-    )
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu_wheel_left_joint = x[:, 5]
-    nu_wheel_right_joint = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    p1_hat = x[:, 12]
-    p2_hat = x[:, 13]
-    p3_hat = x[:, 14]
-    p4_hat = x[:, 15]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    K1 = params[:, 9]
-    K2 = params[:, 10]
-    gamma1 = params[:, 13]
-    delta = params[:, 17]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    h7 = pre[:, 7]
-    h8 = pre[:, 8]
-    h9 = pre[:, 9]
-    h10 = pre[:, 10]
-    h11 = pre[:, 11]
-    h12 = pre[:, 12]
-    h13 = pre[:, 13]
-    h14 = pre[:, 14]
-    h15 = pre[:, 15]
-    h16 = pre[:, 16]
-    h17 = pre[:, 17]
-    h18 = pre[:, 18]
-    h19 = pre[:, 19]
-    h20 = pre[:, 20]
-    h21 = pre[:, 21]
-    h22 = pre[:, 22]
-    v2 = h0 * nu_wheel_left_joint
-    v4 = _np.cos(phi)
-    v7 = h0 * nu_wheel_right_joint
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _np.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-    v26 = _np.cos(phi_r)
-    v28 = _np.sin(phi_r)
-    v30 = (v26 * v11) - (v4 * v28)
-    v37 = x_r - x_
-    v41 = y_r - y
-    v43 = (v37 * v4) + (v41 * v11)
-    v48 = (v4 * v26) + (v11 * v28)
-    v50 = (K1 * v43) + (v_r * v48)
-    v51 = a1_hat * v50
-    v58 = K2 * v_r
-    v61 = (v41 * v4) - (v37 * v11)
-    v63 = (w_r + (h3 * v30)) + (v58 * v61)
-    v64 = a2_hat * v63
-    v65 = v51 - v64
-    v66 = nu_wheel_left_joint - v65
-    v71 = (gamma1 * v50) * v43
-    v73 = v_r * v26
-    v74 = v73 - v9
-    v76 = v11 * v20
-    v79 = v_r * v28
-    v80 = v79 - v14
-    v82 = v4 * v20
-    v90 = v26 * w_r
-    v94 = v28 * w_r
-    v101 = (
-        a1_hat * ((K1 * (((v4 * v74) - (v37 * v76)) + ((v11 * v80) + (v41 * v82)))) + ((v48 *
-        v_r_dot) + (v_r * (((v28 * v82) + (v11 * v90)) - ((v26 * v76) + (v4 * v94))))))
-    )
-    v102 = (v50 * v71) + v101
-    v113_ = (1.0 + (h5 * a2_hat))
-    v122 = (
-        ((h4 * v30) * v63) + (_np.where((~(_np.less(delta, a2_hat))), ((v113_ * v113_) * (1.0 + ((h6
-        * (v30 * v30)) * (v63 * v63)))), 0.0))
-    )
-    v145 = (
-        (w_r_dot + (h3 * (((v26 * v82) - (v11 * v94)) - ((v4 * v90) - (v28 * v76))))) + ((v61 * (K2
-        * v_r_dot)) + (v58 * (((v4 * v80) - (v41 * v76)) - ((v11 * v74) + (v37 * v82)))))
-    )
-    v147 = (v63 * v122) + (a2_hat * v145)
-    v148 = v102 - v147
-    v156 = v102 + v147
-    v158 = (h7 * v148) + (h8 * v156)
-    v164 = (h10 * (x_ - x_r)) * v4
-    v168 = (h10 * (y - y_r)) * v11
-    v175 = v51 + v64
-    v184 = (
-        ((((((((h12 * v30) + (h9 * v66)) + (v148 * p1_hat)) + (p2_hat * v158)) + v164) + v168) +
-        ((h11 * v148) * p3_hat)) + (((h11 * v175) * p4_hat) * v20)) + ((h15 * nu_wheel_right_joint)
-        * v20)
-    )
-    v186 = v184 * h21
-    v190 = nu_wheel_right_joint - v175
-    v197 = (h7 * v156) + (h8 * v148)
-    v213 = (
-        ((((((((h14 * v30) + (h9 * v190)) + (v156 * p1_hat)) + (p2_hat * v197)) + v164) + v168) +
-        ((h13 * v156) * p3_hat)) + (((h13 * v65) * p4_hat) * v20)) + ((h16 * nu_wheel_left_joint) *
-        v20)
-    )
-    v218 = ((v213 - (h20 * v186)) * h22) * h22
-    o5 = ((v186 - (h20 * v218)) * h21)
-    o12 = (((h17 * v148) * v66) + ((h17 * v156) * v190))
-    o13 = (((h17 * v66) * v158) + ((h17 * v190) * v197))
-    o14 = (((h18 * v156) * v190) + ((h19 * v148) * v66))
-    o15 = ((((h18 * v65) * v20) * v190) + (((h19 * v175) * v20) * v66))
-    return (
-        _stack([v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v218, v73, v79, w_r,
-        v71, v122, o12, o13, o14, o15], x.shape[0])
-    )
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -3206,100 +2368,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (16,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            (
-                x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
-            ) = _u16(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, _, _, delta = memo[1]
-            (
-                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21, h22
-            ) = memo[2]
-            v2 = h0 * nu_wheel_left_joint
-            v4 = _m.cos(phi)
-            v7 = h0 * nu_wheel_right_joint
-            v9 = (v2 * v4) + (v7 * v4)
-            v11 = _m.sin(phi)
-            v14 = (v2 * v11) + (v7 * v11)
-            v20 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
-            v26 = _m.cos(phi_r)
-            v28 = _m.sin(phi_r)
-            v30 = (v26 * v11) - (v4 * v28)
-            v37 = x_r - x_
-            v41 = y_r - y
-            v43 = (v37 * v4) + (v41 * v11)
-            v48 = (v4 * v26) + (v11 * v28)
-            v50 = (K1 * v43) + (v_r * v48)
-            v51 = a1_hat * v50
-            v58 = K2 * v_r
-            v61 = (v41 * v4) - (v37 * v11)
-            v63 = (w_r + (h3 * v30)) + (v58 * v61)
-            v64 = a2_hat * v63
-            v65 = v51 - v64
-            v66 = nu_wheel_left_joint - v65
-            v71 = (gamma1 * v50) * v43
-            v73 = v_r * v26
-            v74 = v73 - v9
-            v76 = v11 * v20
-            v79 = v_r * v28
-            v80 = v79 - v14
-            v82 = v4 * v20
-            v90 = v26 * w_r
-            v94 = v28 * w_r
-            v101 = (
-                a1_hat * ((K1 * (((v4 * v74) - (v37 * v76)) + ((v11 * v80) + (v41 * v82)))) + ((v48
-                * v_r_dot) + (v_r * (((v28 * v82) + (v11 * v90)) - ((v26 * v76) + (v4 * v94))))))
-            )
-            v102 = (v50 * v71) + v101
-            v113_ = (1.0 + (h5 * a2_hat))
-            v122 = (
-                ((h4 * v30) * v63) + (((v113_ * v113_) * (1.0 + ((h6 * (v30 * v30)) * (v63 * v63))))
-                if (not (delta < a2_hat)) else 0.0)
-            )
-            v145 = (
-                (w_r_dot + (h3 * (((v26 * v82) - (v11 * v94)) - ((v4 * v90) - (v28 * v76))))) +
-                ((v61 * (K2 * v_r_dot)) + (v58 * (((v4 * v80) - (v41 * v76)) - ((v11 * v74) + (v37 *
-                v82)))))
-            )
-            v147 = (v63 * v122) + (a2_hat * v145)
-            v148 = v102 - v147
-            v156 = v102 + v147
-            v158 = (h7 * v148) + (h8 * v156)
-            v164 = (h10 * (x_ - x_r)) * v4
-            v168 = (h10 * (y - y_r)) * v11
-            v175 = v51 + v64
-            v184 = (
-                ((((((((h12 * v30) + (h9 * v66)) + (v148 * p1_hat)) + (p2_hat * v158)) + v164) +
-                v168) + ((h11 * v148) * p3_hat)) + (((h11 * v175) * p4_hat) * v20)) + ((h15 *
-                nu_wheel_right_joint) * v20)
-            )
-            v186 = v184 * h21
-            v190 = nu_wheel_right_joint - v175
-            v197 = (h7 * v156) + (h8 * v148)
-            v213 = (
-                ((((((((h14 * v30) + (h9 * v190)) + (v156 * p1_hat)) + (p2_hat * v197)) + v164) +
-                v168) + ((h13 * v156) * p3_hat)) + (((h13 * v65) * p4_hat) * v20)) + ((h16 *
-                nu_wheel_left_joint) * v20)
-            )
-            v218 = ((v213 - (h20 * v186)) * h22) * h22
-            o5 = ((v186 - (h20 * v218)) * h21)
-            o12 = (((h17 * v148) * v66) + ((h17 * v156) * v190))
-            o13 = (((h17 * v66) * v158) + ((h17 * v190) * v197))
-            o14 = (((h18 * v156) * v190) + ((h19 * v148) * v66))
-            o15 = ((((h18 * v65) * v20) * v190) + (((h19 * v175) * v20) * v66))
             _out = _np.empty(16)
-            _pi16(
-                _out, 0, v9, v14, v20, nu_wheel_left_joint, nu_wheel_right_joint, o5, v218, v73,
-                v79, w_r, v71, v122, o12, o13, o14, o15
-            )
+            _pi16(_out, 0, *_closed_loop_rhs_core(_u16(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -3328,259 +2405,131 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
-        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma1, gamma2, gamma, _, delta
-    ) = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _m.cos(phi_r)
-    v25 = v4 * v24
-    v26 = _m.sin(phi_r)
-    v27 = v9 * v26
-    v28 = v25 + v27
-    v30 = (K1 * v11) + (v_r * v28)
-    v31 = a1_hat * v30
-    v37 = (v24 * v9) - (v4 * v26)
-    v41 = K2 * v_r
-    v43 = (w_r - (K3 * v37)) + (v41 * v15)
-    v44 = a2_hat * v43
-    v45 = v31 - v44
-    v47 = v31 + v44
-    v57 = nu_wheel_left_joint * r_wheel_joint
-    v61 = nu_wheel_right_joint * r_wheel_joint
-    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-    v68 = 2.0 * b_wheel_joint
-    v71 = (v61 / v68) - (v57 / v68)
-    v72 = v9 * v71
-    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-    v83 = v4 * v71
-    v91 = v24 * w_r
-    v95 = v26 * w_r
-    v102 = (
-        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
-        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-    )
-    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-    v110_ = (1.0 - (a2_hat / delta))
-    v126 = (
-        v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
-    )
-    v148 = (
-        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
-        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-    )
-    v150 = v126 + (a2_hat * v148)
-    v151 = v103 - v150
-    v155 = r_wheel_joint * r_wheel_joint
-    v157 = b_wheel_joint * b_wheel_joint
-    v158 = (v151 * v155) / v157
-    v159 = v103 + v150
-    v161 = (v159 * v155) / v157
-    v166 = nu_wheel_left_joint - v45
-    v172 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v177 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v187 = (r_wheel_joint * v37) / ((2.0 * K2) * b_wheel_joint)
-    v194 = (
-        (((((((v151 * p1_hat) + (p2_hat * (v158 - v161))) - (k_d * v166)) - v172) - v177) + (((v151
-        * p3_hat) * v155) / b_wheel_joint)) + v187) + ((((v47 * p4_hat) * v71) * v155) /
-        b_wheel_joint)
-    )
-    v200 = nu_wheel_right_joint - v47
-    v214 = (
-        (((((((v159 * p1_hat) + (p2_hat * (v161 - v158))) - (k_d * v200)) - v172) - v177) - (((v159
-        * p3_hat) * v155) / b_wheel_joint)) - v187) - ((((v45 * p4_hat) * v71) * v155) /
-        b_wheel_joint)
-    )
-    v232 = xc_base_link * xc_base_link
-    v236 = yc_base_link * yc_base_link
-    v243_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
-        (m_base_link * v236)) - (m_base_link * v157)))
-    )
-    v244 = m_base_link * yc_base_link
-    v247_ = (p3_hat - (0.5 * v244))
-    v252_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v257 = m_wheel_link * v155
-    v259 = m_base_link * v155
-    v262_ = (((p1_hat - Ia_wheel_link) - v257) - (0.5 * v259))
-    v267 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + (((((v243_ *
-        v243_) + (v247_ * v247_)) + (v252_ * v252_)) + (v262_ * v262_)) / (2.0 * gamma))
-    )
-    v269 = 0.25 * v259
-    v273 = (Id_wheel_link * v155) / (2.0 * v157)
-    v277 = 4.0 * v157
-    v278 = (I_base_link * v155) / v277
-    v279 = (((Ia_wheel_link + v257) + v269) + v273) + v278
-    v281 = (v244 * v155) / v68
-    v284 = (v259 * v232) / v277
-    v287 = (v259 * v236) / v277
-    v293 = (((v269 - v273) - v278) - v284) - v287
-    v307 = (
-        (v267 + (0.5 * (v166 * ((v166 * (((v279 + v281) + v284) + v287)) + (v200 * v293))))) + (0.5
-        * (v200 * ((v166 * v293) + (v200 * (((v279 - v281) + v284) + v287)))))
-    )
-    v310_ = (a1_hat - (1.0 / r_wheel_joint))
-    v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    o7 = (
-        (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v317_ *
-        v317_)) / (v68 * gamma2))
-    )
-    return [v11, v15, o2, v45, v47, v194, v214, o7]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
+            a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma1, gamma2, gamma, _,
+            delta
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = _cos(phi_r)
+        v7 = v1 * v6
+        v8 = _sin(phi_r)
+        v9 = v3 * v8
+        v10 = v7 + v9
+        v11 = (K1 * v4) + (v_r * v10)
+        v12 = a1_hat * v11
+        v13 = (v6 * v3) - (v1 * v8)
+        v14 = K2 * v_r
+        v15 = (w_r - (K3 * v13)) + (v14 * v5)
+        v16 = a2_hat * v15
+        v17 = v12 - v16
+        v18 = v12 + v16
+        v19 = nu_wheel_left_joint * r_wheel_joint
+        v20 = nu_wheel_right_joint * r_wheel_joint
+        v21 = (v_r * v6) - ((0.5 * (v19 * v1)) + (0.5 * (v20 * v1)))
+        v22 = 2.0 * b_wheel_joint
+        v23 = (v20 / v22) - (v19 / v22)
+        v24 = v3 * v23
+        v25 = (v_r * v8) - ((0.5 * (v19 * v3)) + (0.5 * (v20 * v3)))
+        v26 = v1 * v23
+        v27 = v6 * w_r
+        v28 = v8 * w_r
+        v29 = (
+            (v11 * ((gamma1 * v11) * v4)) + (a1_hat * ((K1 * (((v1 * v21) - (v0 * v24)) + ((v3 *
+            v25) + (v2 * v26)))) + ((v10 * v_r_dot) + (v_r * (((v8 * v26) + (v3 * v27)) - ((v6 *
+            v24) + (v1 * v28)))))))
+        )
+        v30 = (1.0 - (a2_hat / delta))
+        v31 = (
+            (w_r_dot - (K3 * (((v6 * v26) - (v3 * v28)) - ((v1 * v27) - (v8 * v24))))) + ((v5 * (K2
+            * v_r_dot)) + (v14 * (((v1 * v25) - (v2 * v24)) - ((v3 * v21) + (v0 * v26)))))
+        )
+        v32 = (
+            (v15 * ((_where((delta < a2_hat), 0.0, ((v30 * v30) * (1.0 + ((((gamma2 * gamma2) * (v13
+            * v13)) * (v15 * v15)) / (K2 * K2)))))) - (((gamma2 * v13) * v15) / K2))) + (a2_hat *
+            v31)
+        )
+        v33 = v29 - v32
+        v34 = r_wheel_joint * r_wheel_joint
+        v35 = b_wheel_joint * b_wheel_joint
+        v36 = (v33 * v34) / v35
+        v37 = v29 + v32
+        v38 = (v37 * v34) / v35
+        v39 = nu_wheel_left_joint - v17
+        v40 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
+        v41 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
+        v42 = (r_wheel_joint * v13) / ((2.0 * K2) * b_wheel_joint)
+        v43 = (
+            (((((((v33 * p1_hat) + (p2_hat * (v36 - v38))) - (k_d * v39)) - v40) - v41) + (((v33 *
+            p3_hat) * v34) / b_wheel_joint)) + v42) + ((((v18 * p4_hat) * v23) * v34) /
+            b_wheel_joint)
+        )
+        v44 = nu_wheel_right_joint - v18
+        v45 = (
+            (((((((v37 * p1_hat) + (p2_hat * (v38 - v36))) - (k_d * v44)) - v40) - v41) - (((v37 *
+            p3_hat) * v34) / b_wheel_joint)) - v42) - ((((v17 * p4_hat) * v23) * v34) /
+            b_wheel_joint)
+        )
+        v46 = xc_base_link * xc_base_link
+        v47 = yc_base_link * yc_base_link
+        v48 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v46)) +
+            (m_base_link * v47)) - (m_base_link * v35)))
+        )
+        v49 = m_base_link * yc_base_link
+        v50 = (p3_hat - (0.5 * v49))
+        v51 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v52 = m_wheel_link * v34
+        v53 = m_base_link * v34
+        v54 = (((p1_hat - Ia_wheel_link) - v52) - (0.5 * v53))
+        v55 = 0.25 * v53
+        v56 = (Id_wheel_link * v34) / (2.0 * v35)
+        v57 = 4.0 * v35
+        v58 = (I_base_link * v34) / v57
+        v59 = (((Ia_wheel_link + v52) + v55) + v56) + v58
+        v60 = (v49 * v34) / v22
+        v61 = (v53 * v46) / v57
+        v62 = (v53 * v47) / v57
+        v63 = (((v55 - v56) - v58) - v61) - v62
+        v64 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + (((((v48 * v48)
+            + (v50 * v50)) + (v51 * v51)) + (v54 * v54)) / (2.0 * gamma))) + (0.5 * (v39 * ((v39 *
+            (((v59 + v60) + v61) + v62)) + (v44 * v63))))
+        )
+        v65 = (a1_hat - (1.0 / r_wheel_joint))
+        v66 = (a2_hat - (b_wheel_joint / r_wheel_joint))
+        v67 = (
+            ((v64 + (0.5 * (v44 * ((v39 * v63) + (v44 * (((v59 - v60) + v61) + v62)))))) +
+            ((r_wheel_joint * (v65 * v65)) / (2.0 * gamma1))) + ((r_wheel_joint * (v66 * v66)) /
+            (v22 * gamma2))
+        )
+        o2 = (phi_r - phi)
+        return [v4, v5, o2, v17, v18, v43, v45, v67]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu_wheel_left_joint = x[:, 5]
-    nu_wheel_right_joint = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    p1_hat = x[:, 12]
-    p2_hat = x[:, 13]
-    p3_hat = x[:, 14]
-    p4_hat = x[:, 15]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    m_base_link = params[:, 0]
-    xc_base_link = params[:, 1]
-    yc_base_link = params[:, 2]
-    I_base_link = params[:, 3]
-    r_wheel_joint = params[:, 4]
-    b_wheel_joint = params[:, 5]
-    m_wheel_link = params[:, 6]
-    Ia_wheel_link = params[:, 7]
-    Id_wheel_link = params[:, 8]
-    K1 = params[:, 9]
-    K2 = params[:, 10]
-    K3 = params[:, 11]
-    k_d = params[:, 12]
-    gamma1 = params[:, 13]
-    gamma2 = params[:, 14]
-    gamma = params[:, 15]
-    delta = params[:, 17]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _np.cos(phi_r)
-    v25 = v4 * v24
-    v26 = _np.sin(phi_r)
-    v27 = v9 * v26
-    v28 = v25 + v27
-    v30 = (K1 * v11) + (v_r * v28)
-    v31 = a1_hat * v30
-    v37 = (v24 * v9) - (v4 * v26)
-    v41 = K2 * v_r
-    v43 = (w_r - (K3 * v37)) + (v41 * v15)
-    v44 = a2_hat * v43
-    v45 = v31 - v44
-    v47 = v31 + v44
-    v57 = nu_wheel_left_joint * r_wheel_joint
-    v61 = nu_wheel_right_joint * r_wheel_joint
-    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-    v68 = 2.0 * b_wheel_joint
-    v71 = (v61 / v68) - (v57 / v68)
-    v72 = v9 * v71
-    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-    v83 = v4 * v71
-    v91 = v24 * w_r
-    v95 = v26 * w_r
-    v102 = (
-        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
-        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-    )
-    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-    v110_ = (1.0 - (a2_hat / delta))
-    v125 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) *
-        (v37 * v37)) * (v43 * v43)) / (K2 * K2)))), 0.0)) - (((gamma2 * v37) * v43) / K2)
-    )
-    v148 = (
-        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
-        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-    )
-    v150 = (v43 * v125) + (a2_hat * v148)
-    v151 = v103 - v150
-    v155 = r_wheel_joint * r_wheel_joint
-    v157 = b_wheel_joint * b_wheel_joint
-    v158 = (v151 * v155) / v157
-    v159 = v103 + v150
-    v161 = (v159 * v155) / v157
-    v166 = nu_wheel_left_joint - v45
-    v172 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-    v177 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-    v187 = (r_wheel_joint * v37) / ((2.0 * K2) * b_wheel_joint)
-    v194 = (
-        (((((((v151 * p1_hat) + (p2_hat * (v158 - v161))) - (k_d * v166)) - v172) - v177) + (((v151
-        * p3_hat) * v155) / b_wheel_joint)) + v187) + ((((v47 * p4_hat) * v71) * v155) /
-        b_wheel_joint)
-    )
-    v200 = nu_wheel_right_joint - v47
-    v214 = (
-        (((((((v159 * p1_hat) + (p2_hat * (v161 - v158))) - (k_d * v200)) - v172) - v177) - (((v159
-        * p3_hat) * v155) / b_wheel_joint)) - v187) - ((((v45 * p4_hat) * v71) * v155) /
-        b_wheel_joint)
-    )
-    v232 = xc_base_link * xc_base_link
-    v236 = yc_base_link * yc_base_link
-    v243_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
-        (m_base_link * v236)) - (m_base_link * v157)))
-    )
-    v244 = m_base_link * yc_base_link
-    v247_ = (p3_hat - (0.5 * v244))
-    v252_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v257 = m_wheel_link * v155
-    v259 = m_base_link * v155
-    v262_ = (((p1_hat - Ia_wheel_link) - v257) - (0.5 * v259))
-    v267 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + (((((v243_ *
-        v243_) + (v247_ * v247_)) + (v252_ * v252_)) + (v262_ * v262_)) / (2.0 * gamma))
-    )
-    v269 = 0.25 * v259
-    v273 = (Id_wheel_link * v155) / (2.0 * v157)
-    v277 = 4.0 * v157
-    v278 = (I_base_link * v155) / v277
-    v279 = (((Ia_wheel_link + v257) + v269) + v273) + v278
-    v281 = (v244 * v155) / v68
-    v284 = (v259 * v232) / v277
-    v287 = (v259 * v236) / v277
-    v293 = (((v269 - v273) - v278) - v284) - v287
-    v307 = (
-        (v267 + (0.5 * (v166 * ((v166 * (((v279 + v281) + v284) + v287)) + (v200 * v293))))) + (0.5
-        * (v200 * ((v166 * v293) + (v200 * (((v279 - v281) + v284) + v287)))))
-    )
-    v310_ = (a1_hat - (1.0 / r_wheel_joint))
-    v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    o7 = (
-        (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v317_ *
-        v317_)) / (v68 * gamma2))
-    )
-    return _stack([v11, v15, o2, v45, v47, v194, v214, o7], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 16), ("ref", 4), ("params", 18), )
@@ -3599,123 +2548,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu_wheel_left_joint_c, nu_wheel_right_joint_c, tau_wheel_left_joint, tau_wheel_right_joint, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
-            ) = _u16(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, k_d, gamma1, gamma2, gamma,
-                _, delta
-            ) = _u18(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            o2 = (phi_r - phi)
-            v24 = _m.cos(phi_r)
-            v25 = v4 * v24
-            v26 = _m.sin(phi_r)
-            v27 = v9 * v26
-            v28 = v25 + v27
-            v30 = (K1 * v11) + (v_r * v28)
-            v31 = a1_hat * v30
-            v37 = (v24 * v9) - (v4 * v26)
-            v41 = K2 * v_r
-            v43 = (w_r - (K3 * v37)) + (v41 * v15)
-            v44 = a2_hat * v43
-            v45 = v31 - v44
-            v47 = v31 + v44
-            v57 = nu_wheel_left_joint * r_wheel_joint
-            v61 = nu_wheel_right_joint * r_wheel_joint
-            v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-            v68 = 2.0 * b_wheel_joint
-            v71 = (v61 / v68) - (v57 / v68)
-            v72 = v9 * v71
-            v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-            v83 = v4 * v71
-            v91 = v24 * w_r
-            v95 = v26 * w_r
-            v102 = (
-                a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 *
-                v_r_dot) + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-            )
-            v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-            v110_ = (1.0 - (a2_hat / delta))
-            v126 = (
-                v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43))
-                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
-            )
-            v148 = (
-                (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15
-                * (K2 * v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-            )
-            v150 = v126 + (a2_hat * v148)
-            v151 = v103 - v150
-            v155 = r_wheel_joint * r_wheel_joint
-            v157 = b_wheel_joint * b_wheel_joint
-            v158 = (v151 * v155) / v157
-            v159 = v103 + v150
-            v161 = (v159 * v155) / v157
-            v166 = nu_wheel_left_joint - v45
-            v172 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v4)
-            v177 = 0.5 * ((r_wheel_joint * (y - y_r)) * v9)
-            v187 = (r_wheel_joint * v37) / ((2.0 * K2) * b_wheel_joint)
-            v194 = (
-                (((((((v151 * p1_hat) + (p2_hat * (v158 - v161))) - (k_d * v166)) - v172) - v177) +
-                (((v151 * p3_hat) * v155) / b_wheel_joint)) + v187) + ((((v47 * p4_hat) * v71) *
-                v155) / b_wheel_joint)
-            )
-            v200 = nu_wheel_right_joint - v47
-            v214 = (
-                (((((((v159 * p1_hat) + (p2_hat * (v161 - v158))) - (k_d * v200)) - v172) - v177) -
-                (((v159 * p3_hat) * v155) / b_wheel_joint)) - v187) - ((((v45 * p4_hat) * v71) *
-                v155) / b_wheel_joint)
-            )
-            v232 = xc_base_link * xc_base_link
-            v236 = yc_base_link * yc_base_link
-            v243_ = (
-                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v232)) +
-                (m_base_link * v236)) - (m_base_link * v157)))
-            )
-            v244 = m_base_link * yc_base_link
-            v247_ = (p3_hat - (0.5 * v244))
-            v252_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-            v257 = m_wheel_link * v155
-            v259 = m_base_link * v155
-            v262_ = (((p1_hat - Ia_wheel_link) - v257) - (0.5 * v259))
-            v267 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) +
-                (((((v243_ * v243_) + (v247_ * v247_)) + (v252_ * v252_)) + (v262_ * v262_)) / (2.0
-                * gamma))
-            )
-            v269 = 0.25 * v259
-            v273 = (Id_wheel_link * v155) / (2.0 * v157)
-            v277 = 4.0 * v157
-            v278 = (I_base_link * v155) / v277
-            v279 = (((Ia_wheel_link + v257) + v269) + v273) + v278
-            v281 = (v244 * v155) / v68
-            v284 = (v259 * v232) / v277
-            v287 = (v259 * v236) / v277
-            v293 = (((v269 - v273) - v278) - v284) - v287
-            v307 = (
-                (v267 + (0.5 * (v166 * ((v166 * (((v279 + v281) + v284) + v287)) + (v200 * v293)))))
-                + (0.5 * (v200 * ((v166 * v293) + (v200 * (((v279 - v281) + v284) + v287)))))
-            )
-            v310_ = (a1_hat - (1.0 / r_wheel_joint))
-            v317_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-            o7 = (
-                (v307 + ((r_wheel_joint * (v310_ * v310_)) / (2.0 * gamma1))) + ((r_wheel_joint *
-                (v317_ * v317_)) / (v68 * gamma2))
-            )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v45, v47, v194, v214, o7)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u16(x), _u4(ref), _u18(params)))
             return _out
     except _RETRY:
         pass
@@ -3740,149 +2577,79 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
-        a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
-    ) = x
-    v_r, w_r, _, _ = ref
-    (
-        m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-        m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, _, gamma1, gamma2, gamma, _, _
-    ) = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v37 = xc_base_link * xc_base_link
-    v41 = yc_base_link * yc_base_link
-    v45 = b_wheel_joint * b_wheel_joint
-    v50_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
-        (m_base_link * v41)) - (m_base_link * v45)))
-    )
-    v52 = m_base_link * yc_base_link
-    v55_ = (p3_hat - (0.5 * v52))
-    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v68 = r_wheel_joint * r_wheel_joint
-    v69 = m_wheel_link * v68
-    v71 = m_base_link * v68
-    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
-    v87 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v97 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v99 = nu_wheel_left_joint - (v87 - v97)
-    v101 = 0.25 * v71
-    v105 = (Id_wheel_link * v68) / (2.0 * v45)
-    v109 = 4.0 * v45
-    v110 = (I_base_link * v68) / v109
-    v111 = (((Ia_wheel_link + v69) + v101) + v105) + v110
-    v113 = 2.0 * b_wheel_joint
-    v114 = (v52 * v68) / v113
-    v117 = (v71 * v37) / v109
-    v120 = (v71 * v41) / v109
-    v125 = nu_wheel_right_joint - (v87 + v97)
-    v129 = (((v101 - v105) - v110) - v117) - v120
-    v134 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
-        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v99 * ((v99 *
-        (((v111 + v114) + v117) + v120)) + (v125 * v129))))
-    )
-    v146_ = (a1_hat - (1.0 / r_wheel_joint))
-    v154_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    v159 = (
-        ((v134 + (0.5 * (v125 * ((v99 * v129) + (v125 * (((v111 - v114) + v117) + v120)))))) +
-        ((r_wheel_joint * (v146_ * v146_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v154_ * v154_)) /
-        (v113 * gamma2))
-    )
-    return [v159]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r, a1_hat,
+            a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
+        ) = x
+        v_r, w_r, _, _ = ref
+        (
+            m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
+            m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, _, gamma1, gamma2, gamma, _, _
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = xc_base_link * xc_base_link
+        v9 = yc_base_link * yc_base_link
+        v10 = b_wheel_joint * b_wheel_joint
+        v11 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v8)) +
+            (m_base_link * v9)) - (m_base_link * v10)))
+        )
+        v12 = m_base_link * yc_base_link
+        v13 = (p3_hat - (0.5 * v12))
+        v14 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v15 = r_wheel_joint * r_wheel_joint
+        v16 = m_wheel_link * v15
+        v17 = m_base_link * v15
+        v18 = (((p1_hat - Ia_wheel_link) - v16) - (0.5 * v17))
+        v19 = a1_hat * ((K1 * v4) + (v_r * v7))
+        v20 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v21 = nu_wheel_left_joint - (v19 - v20)
+        v22 = 0.25 * v17
+        v23 = (Id_wheel_link * v15) / (2.0 * v10)
+        v24 = 4.0 * v10
+        v25 = (I_base_link * v15) / v24
+        v26 = (((Ia_wheel_link + v16) + v22) + v23) + v25
+        v27 = 2.0 * b_wheel_joint
+        v28 = (v12 * v15) / v27
+        v29 = (v17 * v8) / v24
+        v30 = (v17 * v9) / v24
+        v31 = nu_wheel_right_joint - (v19 + v20)
+        v32 = (((v22 - v23) - v25) - v29) - v30
+        v33 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v11 * v11) + (v13
+            * v13)) + (v14 * v14)) + (v18 * v18)) / (2.0 * gamma))) + (0.5 * (v21 * ((v21 * (((v26 +
+            v28) + v29) + v30)) + (v31 * v32))))
+        )
+        v34 = (a1_hat - (1.0 / r_wheel_joint))
+        v35 = (a2_hat - (b_wheel_joint / r_wheel_joint))
+        v36 = (
+            ((v33 + (0.5 * (v31 * ((v21 * v32) + (v31 * (((v26 - v28) + v29) + v30)))))) +
+            ((r_wheel_joint * (v34 * v34)) / (2.0 * gamma1))) + ((r_wheel_joint * (v35 * v35)) /
+            (v27 * gamma2))
+        )
+        return [v36]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu_wheel_left_joint = x[:, 5]
-    nu_wheel_right_joint = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    p1_hat = x[:, 12]
-    p2_hat = x[:, 13]
-    p3_hat = x[:, 14]
-    p4_hat = x[:, 15]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    m_base_link = params[:, 0]
-    xc_base_link = params[:, 1]
-    yc_base_link = params[:, 2]
-    I_base_link = params[:, 3]
-    r_wheel_joint = params[:, 4]
-    b_wheel_joint = params[:, 5]
-    m_wheel_link = params[:, 6]
-    Ia_wheel_link = params[:, 7]
-    Id_wheel_link = params[:, 8]
-    K1 = params[:, 9]
-    K2 = params[:, 10]
-    K3 = params[:, 11]
-    gamma1 = params[:, 13]
-    gamma2 = params[:, 14]
-    gamma = params[:, 15]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v37 = xc_base_link * xc_base_link
-    v41 = yc_base_link * yc_base_link
-    v45 = b_wheel_joint * b_wheel_joint
-    v50_ = (
-        p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
-        (m_base_link * v41)) - (m_base_link * v45)))
-    )
-    v52 = m_base_link * yc_base_link
-    v55_ = (p3_hat - (0.5 * v52))
-    v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-    v68 = r_wheel_joint * r_wheel_joint
-    v69 = m_wheel_link * v68
-    v71 = m_base_link * v68
-    v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
-    v87 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v97 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v99 = nu_wheel_left_joint - (v87 - v97)
-    v101 = 0.25 * v71
-    v105 = (Id_wheel_link * v68) / (2.0 * v45)
-    v109 = 4.0 * v45
-    v110 = (I_base_link * v68) / v109
-    v111 = (((Ia_wheel_link + v69) + v101) + v105) + v110
-    v113 = 2.0 * b_wheel_joint
-    v114 = (v52 * v68) / v113
-    v117 = (v71 * v37) / v109
-    v120 = (v71 * v41) / v109
-    v125 = nu_wheel_right_joint - (v87 + v97)
-    v129 = (((v101 - v105) - v110) - v117) - v120
-    v134 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ * v50_) +
-        (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 * (v99 * ((v99 *
-        (((v111 + v114) + v117) + v120)) + (v125 * v129))))
-    )
-    v146_ = (a1_hat - (1.0 / r_wheel_joint))
-    v154_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-    v159 = (
-        ((v134 + (0.5 * (v125 * ((v99 * v129) + (v125 * (((v111 - v114) + v117) + v120)))))) +
-        ((r_wheel_joint * (v146_ * v146_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v154_ * v154_)) /
-        (v113 * gamma2))
-    )
-    return _stack([v159], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 16), ("ref", 4), ("params", 18), )
@@ -3901,69 +2668,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu_wheel_left_joint, nu_wheel_right_joint, x_r, y_r, phi_r,
-                a1_hat, a2_hat, p1_hat, p2_hat, p3_hat, p4_hat
-            ) = _u16(x)
-            v_r, w_r, _, _ = _u4(ref)
-            (
-                m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
-                m_wheel_link, Ia_wheel_link, Id_wheel_link, K1, K2, K3, _, gamma1, gamma2, gamma, _,
-                _
-            ) = _u18(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v37 = xc_base_link * xc_base_link
-            v41 = yc_base_link * yc_base_link
-            v45 = b_wheel_joint * b_wheel_joint
-            v50_ = (
-                p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
-                (m_base_link * v41)) - (m_base_link * v45)))
-            )
-            v52 = m_base_link * yc_base_link
-            v55_ = (p3_hat - (0.5 * v52))
-            v61_ = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-            v68 = r_wheel_joint * r_wheel_joint
-            v69 = m_wheel_link * v68
-            v71 = m_base_link * v68
-            v74_ = (((p1_hat - Ia_wheel_link) - v69) - (0.5 * v71))
-            v87 = a1_hat * ((K1 * v12) + (v_r * v24))
-            v97 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v99 = nu_wheel_left_joint - (v87 - v97)
-            v101 = 0.25 * v71
-            v105 = (Id_wheel_link * v68) / (2.0 * v45)
-            v109 = 4.0 * v45
-            v110 = (I_base_link * v68) / v109
-            v111 = (((Ia_wheel_link + v69) + v101) + v105) + v110
-            v113 = 2.0 * b_wheel_joint
-            v114 = (v52 * v68) / v113
-            v117 = (v71 * v37) / v109
-            v120 = (v71 * v41) / v109
-            v125 = nu_wheel_right_joint - (v87 + v97)
-            v129 = (((v101 - v105) - v110) - v117) - v120
-            v134 = (
-                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (((((v50_ *
-                v50_) + (v55_ * v55_)) + (v61_ * v61_)) + (v74_ * v74_)) / (2.0 * gamma))) + (0.5 *
-                (v99 * ((v99 * (((v111 + v114) + v117) + v120)) + (v125 * v129))))
-            )
-            v146_ = (a1_hat - (1.0 / r_wheel_joint))
-            v154_ = (a2_hat - (b_wheel_joint / r_wheel_joint))
-            v159 = (
-                ((v134 + (0.5 * (v125 * ((v99 * v129) + (v125 * (((v111 - v114) + v117) + v120))))))
-                + ((r_wheel_joint * (v146_ * v146_)) / (2.0 * gamma1))) + ((r_wheel_joint * (v154_ *
-                v154_)) / (v113 * gamma2))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v159)
+            _pi1(_out, 0, *_V2_scalar(_u16(x), _u4(ref), _u18(params)))
             return _out
     except _RETRY:
         pass

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: d6cca217e836b848
+Model inputs digest: 43e60828ab761830
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_curved"
-DIGEST = "d6cca217e836b848"
+DIGEST = "43e60828ab761830"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_curved.c", "diffdrive_curved.h", "diffdrive_curved.pc.in", "diffdrive_curved_batch.c", "diffdrive_curved_casadi.json", "diffdrive_curved_pymodule.c")
-CONTENTS = "a02be9cb0c1089d0"
+CONTENTS = "9deed7dc8499e757"
 
 ROBOT_NAME = "diffdrive"
 
@@ -220,7 +220,6 @@ OPERATION_COUNTS = {
     "V2": 164,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -263,19 +262,69 @@ _pi19 = _struct.Struct("19d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -336,34 +385,28 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, _, _ = q
-    b, _, r, _, _, _, _, _ = physical
-    v5 = 0.5 * (r * (_m.cos(phi)))
-    v10 = 0.5 * (r * (_m.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, v15, o5, o6, o7, o8, o9]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _ = q
+        b, _, r, _, _, _, _, _ = physical
+        v0 = 0.5 * (r * (_cos(phi)))
+        v1 = 0.5 * (r * (_sin(phi)))
+        v2 = r / (2.0 * b)
+        o5 = (-v2)
+        return [v0, v0, v1, v1, v2, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v5 = 0.5 * (r * (_np.cos(phi)))
-    v10 = 0.5 * (r * (_np.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 5), ("physical", 8), )
@@ -380,21 +423,11 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _ = _u5(q)
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            v5 = 0.5 * (r * (_m.cos(phi)))
-            v10 = 0.5 * (r * (_m.sin(phi)))
-            v15 = r / (2.0 * b)
-            o5 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_scalar(_u5(q), _u8(physical)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -416,41 +449,31 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return [v29, v33, v33, v29]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = r * r
+        v1 = 0.25 * (m_c * v0)
+        v2 = b * b
+        v3 = (I_m * v0) / (2.0 * v2)
+        v4 = 4.0 * v2
+        v5 = (I_c * v0) / v4
+        v6 = ((m_c * (d * d)) * v0) / v4
+        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
+        v8 = ((v1 - v3) - v5) - v6
+        return [v7, v8, v8, v7]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return _stack([v29, v33, v33, v29], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 5), ("physical", 8), )
@@ -467,22 +490,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v3 = r * r
-            v9 = 0.25 * (m_c * v3)
-            v14 = b * b
-            v16 = (I_m * v3) / (2.0 * v14)
-            v21 = 4.0 * v14
-            v22 = (I_c * v3) / v21
-            v28 = ((m_c * (d * d)) * v3) / v21
-            v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-            v33 = ((v9 - v16) - v22) - v28
             _out = _np.empty(4)
-            _pi4(_out, 0, v29, v33, v33, v29)
+            _pi4(_out, 0, *_M_bar_scalar(_u5(q), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -504,29 +516,25 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    b, d, r, m_c, _, _, _, _ = physical
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return [o0, v12, o2, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, physical):
+        _, _, phi_dot, _, _ = q_dot
+        b, d, r, m_c, _, _, _, _ = physical
+        v0 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
+        o2 = (-v0)
+        return [0.0, v0, o2, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    phi_dot = q_dot[:, 2]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return _stack([o0, v12, o2, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 8), )
@@ -545,21 +553,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            b, d, r, m_c, _, _, _, _ = _u8(physical)
-            o0 = 0.0
-            v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-            o2 = (-v12)
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, v12, o2, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u5(q), _u5(q_dot), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -581,19 +582,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 5), ("physical", 8), )
@@ -610,15 +613,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _ = _u8(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u5(q), _u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -640,23 +639,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 5), ("physical", 8), )
@@ -673,17 +670,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _ = _u8(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u5(q), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -705,27 +696,26 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    nu1_dot, nu2_dot = nu_dot
-    _, _, _, _, _, _, _, _, _ = design
-    o2 = (nu2 * phi_dot)
-    o5 = (-(nu1 * phi_dot))
-    return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        nu1_dot, nu2_dot = nu_dot
+        o2 = (nu2 * phi_dot)
+        o5 = (-(nu1 * phi_dot))
+        return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    nu1_dot = nu_dot[:, 0]
-    nu2_dot = nu_dot[:, 1]
-    o2 = (nu2 * phi_dot)
-    o5 = (-(nu1 * phi_dot))
-    return _stack([nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5], q.shape[0])
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 9), )
@@ -748,21 +738,14 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            nu1_dot, nu2_dot = _u2(nu_dot)
-            _, _, _, _, _, _, _, _, _ = _u9(design)
-            o2 = (nu2 * phi_dot)
-            o5 = (-(nu1 * phi_dot))
             _out = _np.empty(6)
-            _pi6(_out, 0, nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5)
+            _pi6(_out, 0, *_regressor_scalar(_u5(q), _u5(q_dot), _u2(nu), _u2(nu_dot), _u9(design)))
             return _out.reshape(2, 3)
     except _RETRY:
         pass
@@ -787,44 +770,33 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    o2 = (((d * m_c) * v2) / (2.0 * b))
-    return [o0, o1, o2]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = r * r
+        v1 = b * b
+        v2 = m_c * v1
+        v3 = m_c * (d * d)
+        v4 = 4.0 * v1
+        o0 = (
+            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
+            (((4.0 * m_w) * v1) * v0)) / v4
+        )
+        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o2 = (((d * m_c) * v0) / (2.0 * b))
+        return [o0, o1, o2]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    o2 = (((d * m_c) * v2) / (2.0 * b))
-    return _stack([o0, o1, o2], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 8), )
@@ -839,23 +811,11 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v2 = r * r
-            v12 = b * b
-            v16 = m_c * v12
-            v21 = m_c * (d * d)
-            v29 = 4.0 * v12
-            o0 = (
-                ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
-                v2)) + (((4.0 * m_w) * v12) * v2)) / v29
-            )
-            o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-            o2 = (((d * m_c) * v2) / (2.0 * b))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_p_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -877,20 +837,24 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    b, _, r, _, _, _, _, _ = physical
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return [v2, v6, v2, v6]
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _ = physical
+        v0 = 0.5 * r
+        v1 = r / (2.0 * b)
+        return [v0, v1, v0, v1]
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return _stack([v2, v6, v2, v6], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 8), )
@@ -905,14 +869,11 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            v2 = 0.5 * r
-            v6 = r / (2.0 * b)
             _out = _np.empty(4)
-            _pi4(_out, 0, v2, v6, v2, v6)
+            _pi4(_out, 0, *_theta_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -937,75 +898,48 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, _, _, nu1, nu2 = state
-    tau_r, tau_l = tau
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v3 = nu1 * r
-    v5 = _m.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = d * m_c
-    v35 = r * r
-    v45 = 0.25 * (m_c * v35)
-    v49 = b * b
-    v51 = (I_m * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_c * v35) / v56
-    v62 = ((m_c * (d * d)) * v35) / v56
-    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-    v64 = _m.sqrt(v63)
-    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-    v69 = (((v45 - v51) - v57) - v62) / v64
-    v80 = _m.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-    o5 = ((v65 - (v69 * v82)) / v64)
-    return [o0, o1, v25, nu1, nu2, o5, v82]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, _, _, nu1, nu2 = state
+        tau_r, tau_l = tau
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = nu1 * r
+        v1 = _cos(phi)
+        v2 = nu2 * r
+        v3 = _sin(phi)
+        v4 = 2.0 * b
+        v5 = (v0 / v4) - (v2 / v4)
+        v6 = d * m_c
+        v7 = r * r
+        v8 = 0.25 * (m_c * v7)
+        v9 = b * b
+        v10 = (I_m * v7) / (2.0 * v9)
+        v11 = 4.0 * v9
+        v12 = (I_c * v7) / v11
+        v13 = ((m_c * (d * d)) * v7) / v11
+        v14 = ((((I_w + (m_w * v7)) + v8) + v10) + v12) + v13
+        v15 = _sqrt(v14)
+        v16 = (tau_r - ((((v6 * nu2) * v5) * v7) / v4)) / v15
+        v17 = (((v8 - v10) - v12) - v13) / v15
+        v18 = _sqrt((v14 - (v17 * v17)))
+        v19 = (((tau_l + ((((v6 * nu1) * v5) * v7) / v4)) - (v17 * v16)) / v18) / v18
+        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
+        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
+        o5 = ((v16 - (v17 * v19)) / v15)
+        return [o0, o1, v5, nu1, nu2, o5, v19]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    nu1 = state[:, 5]
-    nu2 = state[:, 6]
-    tau_r = tau[:, 0]
-    tau_l = tau[:, 1]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v3 = nu1 * r
-    v5 = _np.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = d * m_c
-    v35 = r * r
-    v45 = 0.25 * (m_c * v35)
-    v49 = b * b
-    v51 = (I_m * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_c * v35) / v56
-    v62 = ((m_c * (d * d)) * v35) / v56
-    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-    v64 = _np.sqrt(v63)
-    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-    v69 = (((v45 - v51) - v57) - v62) / v64
-    v80 = _np.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-    o5 = ((v65 - (v69 * v82)) / v64)
-    return _stack([o0, o1, v25, nu1, nu2, o5, v82], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 8), )
@@ -1024,40 +958,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, nu1, nu2 = _u7(state)
-            tau_r, tau_l = _u2(tau)
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v3 = nu1 * r
-            v5 = _m.cos(phi)
-            v9 = nu2 * r
-            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-            v14 = _m.sin(phi)
-            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-            v22 = 2.0 * b
-            v25 = (v3 / v22) - (v9 / v22)
-            v32 = d * m_c
-            v35 = r * r
-            v45 = 0.25 * (m_c * v35)
-            v49 = b * b
-            v51 = (I_m * v35) / (2.0 * v49)
-            v56 = 4.0 * v49
-            v57 = (I_c * v35) / v56
-            v62 = ((m_c * (d * d)) * v35) / v56
-            v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-            v64 = _m.sqrt(v63)
-            v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-            v69 = (((v45 - v51) - v57) - v62) / v64
-            v80 = _m.sqrt((v63 - (v69 * v69)))
-            v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-            o5 = ((v65 - (v69 * v82)) / v64)
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, v25, nu1, nu2, o5, v82)
+            _pi7(_out, 0, *_plant_rhs_scalar(_u7(state), _u2(tau), _u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -1082,36 +990,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 5), ("q_r", 3), ("design", 9), )
@@ -1130,21 +1033,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _, _ = _u9(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u5(q), _u3(q_r), _u9(design)))
             return _out
     except _RETRY:
         pass
@@ -1166,76 +1059,49 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    K1, K2, K3, K4, _, _, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v17 = phi - phi_r
-    v27 = 0.5 * phi_r
-    v28 = 0.5 * phi
-    v32 = (v9 * v5) - (v3 * v10)
-    v34 = _m.atan((K4 * v32))
-    v36 = _m.sin(((v27 - v28) + v34))
-    v56 = 1.0 + ((K4 * K4) * (v32 * v32))
-    v58 = (
-        ((w_r + ((2.0 * K3) * v36)) + (((K2 * v_r) * v32) * (_m.cos(((v28 - v27) + v34))))) +
-        (((((-2.0) * K4) * v_r) * (_m.sin(v17))) / v56)
-    )
-    v65 = (
-        (K1 * ((v3 * v5) + (v9 * v10))) + (a1_hat * ((v_r * (_m.cos(v17))) + (((((-4.0) * K4) * v58)
-        * v36) / (K2 * v56))))
-    )
-    v67 = a2_hat * v58
-    o0 = (v65 + v67)
-    o1 = (v65 - v67)
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        K1, K2, K3, K4, _, _, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        v5 = 0.5 * phi_r
+        v6 = 0.5 * phi
+        v7 = (v2 * v1) - (v0 * v3)
+        v8 = _atan((K4 * v7))
+        v9 = _sin(((v5 - v6) + v8))
+        v10 = 1.0 + ((K4 * K4) * (v7 * v7))
+        v11 = (
+            ((w_r + ((2.0 * K3) * v9)) + (((K2 * v_r) * v7) * (_cos(((v6 - v5) + v8))))) +
+            (((((-2.0) * K4) * v_r) * (_sin(v4))) / v10)
+        )
+        v12 = (
+            (K1 * ((v0 * v1) + (v2 * v3))) + (a1_hat * ((v_r * (_cos(v4))) + (((((-4.0) * K4) * v11)
+            * v9) / (K2 * v10))))
+        )
+        v13 = a2_hat * v11
+        o0 = (v12 + v13)
+        o1 = (v12 - v13)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v17 = phi - phi_r
-    v27 = 0.5 * phi_r
-    v28 = 0.5 * phi
-    v32 = (v9 * v5) - (v3 * v10)
-    v34 = _np.arctan((K4 * v32))
-    v36 = _np.sin(((v27 - v28) + v34))
-    v56 = 1.0 + ((K4 * K4) * (v32 * v32))
-    v58 = (
-        ((w_r + ((2.0 * K3) * v36)) + (((K2 * v_r) * v32) * (_np.cos(((v28 - v27) + v34))))) +
-        (((((-2.0) * K4) * v_r) * (_np.sin(v17))) / v56)
-    )
-    v65 = (
-        (K1 * ((v3 * v5) + (v9 * v10))) + (a1_hat * ((v_r * (_np.cos(v17))) + (((((-4.0) * K4) *
-        v58) * v36) / (K2 * v56))))
-    )
-    v67 = a2_hat * v58
-    o0 = (v65 + v67)
-    o1 = (v65 - v67)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
@@ -1258,41 +1124,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, K4, _, _, _, _, _ = _u9(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v17 = phi - phi_r
-            v27 = 0.5 * phi_r
-            v28 = 0.5 * phi
-            v32 = (v9 * v5) - (v3 * v10)
-            v34 = _m.atan((K4 * v32))
-            v36 = _m.sin(((v27 - v28) + v34))
-            v56 = 1.0 + ((K4 * K4) * (v32 * v32))
-            v58 = (
-                ((w_r + ((2.0 * K3) * v36)) + (((K2 * v_r) * v32) * (_m.cos(((v28 - v27) + v34)))))
-                + (((((-2.0) * K4) * v_r) * (_m.sin(v17))) / v56)
-            )
-            v65 = (
-                (K1 * ((v3 * v5) + (v9 * v10))) + (a1_hat * ((v_r * (_m.cos(v17))) + (((((-4.0) *
-                K4) * v58) * v36) / (K2 * v56))))
-            )
-            v67 = a2_hat * v58
-            o0 = (v65 + v67)
-            o1 = (v65 - v67)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u9(design)))
             return _out
     except _RETRY:
         pass
@@ -1316,167 +1155,92 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, K4, _, gamma1, gamma2, _, _ = design
-    v2 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _m.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _m.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v33 = (v2 * v5) + (v13 * v18)
-    v37 = (-4.0) * K4
-    v40 = 2.0 * K3
-    v42 = 0.5 * phi_r
-    v43 = 0.5 * phi
-    v47 = (v25 * v2) - (v12 * v13)
-    v48 = K4 * v47
-    v49 = _m.atan(v48)
-    v50 = (v42 - v43) + v49
-    v51 = _m.sin(v50)
-    v55 = K2 * v_r
-    v56 = v55 * v47
-    v58 = (v43 - v42) + v49
-    v59 = _m.cos(v58)
-    v63 = (-2.0) * K4
-    v64 = v63 * v_r
-    v67 = (v5 * v13) - (v2 * v18)
-    v70 = K4 * K4
-    v73 = 1.0 + (v70 * (v47 * v47))
-    v74 = (v64 * v67) / v73
-    v75 = ((w_r + (v40 * v51)) + (v56 * v59)) + v74
-    v76 = v37 * v75
-    v78 = K2 * v73
-    v79 = (v76 * v51) / v78
-    v80 = (v_r * v33) + v79
-    v85 = (v12 * v2) + (v25 * v13)
-    v92 = v5 * w_r
-    v96 = v18 * w_r
-    v104 = 0.5 * w_r
-    v105 = 0.5 * phi_dot
-    v113 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v117 = (K4 * v113) / (1.0 + (v48 * v48))
-    v119 = (_m.cos(v50)) * ((v104 - v105) + v117)
-    v149 = v70 * ((2.0 * v47) * v113)
-    v152 = (
-        ((w_r_dot + (v40 * v119)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v113))) - (v56 *
-        ((_m.sin(v58)) * ((v105 - v104) + v117))))) + ((((v67 * (v63 * v_r_dot)) + (v64 * (((v5 *
-        v26) - (v13 * v96)) - ((v2 * v92) - (v18 * v15))))) / v73) - ((v74 / v73) * v149))
-    )
-    v162 = (
-        ((v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v92)) - ((v5 * v15) + (v2 * v96))))) +
-        ((((v51 * (v37 * v152)) + (v76 * v119)) / v78) - ((v79 / v78) * (K2 * v149)))
-    )
-    v165 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v80 * ((gamma1 * v80) *
-        v85)) + (a1_hat * v162))
-    )
-    v179 = (
-        (v75 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v85) / v73))) * v75) * v51) / K2)) +
-        (a2_hat * v152)
-    )
-    o0 = (v165 + v179)
-    o1 = (v165 - v179)
-    return [o0, o1]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, K4, _, gamma1, gamma2, _, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = (v0 * v1) + (v4 * v6)
+        v11 = (-4.0) * K4
+        v12 = 2.0 * K3
+        v13 = 0.5 * phi_r
+        v14 = 0.5 * phi
+        v15 = (v8 * v0) - (v3 * v4)
+        v16 = K4 * v15
+        v17 = _atan(v16)
+        v18 = (v13 - v14) + v17
+        v19 = _sin(v18)
+        v20 = K2 * v_r
+        v21 = v20 * v15
+        v22 = (v14 - v13) + v17
+        v23 = _cos(v22)
+        v24 = (-2.0) * K4
+        v25 = v24 * v_r
+        v26 = (v1 * v4) - (v0 * v6)
+        v27 = K4 * K4
+        v28 = 1.0 + (v27 * (v15 * v15))
+        v29 = (v25 * v26) / v28
+        v30 = ((w_r + (v12 * v19)) + (v21 * v23)) + v29
+        v31 = v11 * v30
+        v32 = K2 * v28
+        v33 = (v31 * v19) / v32
+        v34 = (v_r * v10) + v33
+        v35 = (v3 * v0) + (v8 * v4)
+        v36 = v1 * w_r
+        v37 = v6 * w_r
+        v38 = 0.5 * w_r
+        v39 = 0.5 * phi_dot
+        v40 = ((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9))
+        v41 = (K4 * v40) / (1.0 + (v16 * v16))
+        v42 = (_cos(v18)) * ((v38 - v39) + v41)
+        v43 = v27 * ((2.0 * v15) * v40)
+        v44 = (
+            ((w_r_dot + (v12 * v42)) + ((v23 * ((v15 * (K2 * v_r_dot)) + (v20 * v40))) - (v21 *
+            ((_sin(v22)) * ((v39 - v38) + v41))))) + ((((v26 * (v24 * v_r_dot)) + (v25 * (((v1 * v9)
+            - (v4 * v37)) - ((v0 * v36) - (v6 * v5))))) / v28) - ((v29 / v28) * v43))
+        )
+        v45 = (
+            a1_hat * (((v10 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v36)) - ((v1 * v5) + (v0 *
+            v37))))) + ((((v19 * (v11 * v44)) + (v31 * v42)) / v32) - ((v33 / v32) * (K2 * v43))))
+        )
+        v46 = (
+            (K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((v34 * ((gamma1 * v34) *
+            v35)) + v45)
+        )
+        v47 = (
+            (v30 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v35) / v28))) * v30) * v19) / K2)) +
+            (a2_hat * v44)
+        )
+        o0 = (v46 + v47)
+        o1 = (v46 - v47)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    gamma1 = design[:, 5]
-    gamma2 = design[:, 6]
-    v2 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _np.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _np.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v33 = (v2 * v5) + (v13 * v18)
-    v37 = (-4.0) * K4
-    v40 = 2.0 * K3
-    v42 = 0.5 * phi_r
-    v43 = 0.5 * phi
-    v47 = (v25 * v2) - (v12 * v13)
-    v48 = K4 * v47
-    v49 = _np.arctan(v48)
-    v50 = (v42 - v43) + v49
-    v51 = _np.sin(v50)
-    v55 = K2 * v_r
-    v56 = v55 * v47
-    v58 = (v43 - v42) + v49
-    v59 = _np.cos(v58)
-    v63 = (-2.0) * K4
-    v64 = v63 * v_r
-    v67 = (v5 * v13) - (v2 * v18)
-    v70 = K4 * K4
-    v73 = 1.0 + (v70 * (v47 * v47))
-    v74 = (v64 * v67) / v73
-    v75 = ((w_r + (v40 * v51)) + (v56 * v59)) + v74
-    v76 = v37 * v75
-    v78 = K2 * v73
-    v79 = (v76 * v51) / v78
-    v80 = (v_r * v33) + v79
-    v85 = (v12 * v2) + (v25 * v13)
-    v92 = v5 * w_r
-    v96 = v18 * w_r
-    v104 = 0.5 * w_r
-    v105 = 0.5 * phi_dot
-    v113 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v117 = (K4 * v113) / (1.0 + (v48 * v48))
-    v119 = (_np.cos(v50)) * ((v104 - v105) + v117)
-    v149 = v70 * ((2.0 * v47) * v113)
-    v152 = (
-        ((w_r_dot + (v40 * v119)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v113))) - (v56 *
-        ((_np.sin(v58)) * ((v105 - v104) + v117))))) + ((((v67 * (v63 * v_r_dot)) + (v64 * (((v5 *
-        v26) - (v13 * v96)) - ((v2 * v92) - (v18 * v15))))) / v73) - ((v74 / v73) * v149))
-    )
-    v162 = (
-        ((v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v92)) - ((v5 * v15) + (v2 * v96))))) +
-        ((((v51 * (v37 * v152)) + (v76 * v119)) / v78) - ((v79 / v78) * (K2 * v149)))
-    )
-    v165 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v80 * ((gamma1 * v80) *
-        v85)) + (a1_hat * v162))
-    )
-    v179 = (
-        (v75 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v85) / v73))) * v75) * v51) / K2)) +
-        (a2_hat * v152)
-    )
-    o0 = (v165 + v179)
-    o1 = (v165 - v179)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
@@ -1503,86 +1267,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, K4, _, gamma1, gamma2, _, _ = _u9(design)
-            v2 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v8 = (v_r * v5) - x_dot
-            v12 = x_r - x
-            v13 = _m.sin(phi)
-            v15 = v13 * phi_dot
-            v18 = _m.sin(phi_r)
-            v21 = (v_r * v18) - y_dot
-            v25 = y_r - y
-            v26 = v2 * phi_dot
-            v33 = (v2 * v5) + (v13 * v18)
-            v37 = (-4.0) * K4
-            v40 = 2.0 * K3
-            v42 = 0.5 * phi_r
-            v43 = 0.5 * phi
-            v47 = (v25 * v2) - (v12 * v13)
-            v48 = K4 * v47
-            v49 = _m.atan(v48)
-            v50 = (v42 - v43) + v49
-            v51 = _m.sin(v50)
-            v55 = K2 * v_r
-            v56 = v55 * v47
-            v58 = (v43 - v42) + v49
-            v59 = _m.cos(v58)
-            v63 = (-2.0) * K4
-            v64 = v63 * v_r
-            v67 = (v5 * v13) - (v2 * v18)
-            v70 = K4 * K4
-            v73 = 1.0 + (v70 * (v47 * v47))
-            v74 = (v64 * v67) / v73
-            v75 = ((w_r + (v40 * v51)) + (v56 * v59)) + v74
-            v76 = v37 * v75
-            v78 = K2 * v73
-            v79 = (v76 * v51) / v78
-            v80 = (v_r * v33) + v79
-            v85 = (v12 * v2) + (v25 * v13)
-            v92 = v5 * w_r
-            v96 = v18 * w_r
-            v104 = 0.5 * w_r
-            v105 = 0.5 * phi_dot
-            v113 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-            v117 = (K4 * v113) / (1.0 + (v48 * v48))
-            v119 = (_m.cos(v50)) * ((v104 - v105) + v117)
-            v149 = v70 * ((2.0 * v47) * v113)
-            v152 = (
-                ((w_r_dot + (v40 * v119)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v113))) - (v56
-                * ((_m.sin(v58)) * ((v105 - v104) + v117))))) + ((((v67 * (v63 * v_r_dot)) + (v64 *
-                (((v5 * v26) - (v13 * v96)) - ((v2 * v92) - (v18 * v15))))) / v73) - ((v74 / v73) *
-                v149))
-            )
-            v162 = (
-                ((v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v92)) - ((v5 * v15) + (v2 *
-                v96))))) + ((((v51 * (v37 * v152)) + (v76 * v119)) / v78) - ((v79 / v78) * (K2 *
-                v149)))
-            )
-            v165 = (
-                (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v80 * ((gamma1
-                * v80) * v85)) + (a1_hat * v162))
-            )
-            v179 = (
-                (v75 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v85) / v73))) * v75) * v51) / K2))
-                + (a2_hat * v152)
-            )
-            o0 = (v165 + v179)
-            o1 = (v165 - v179)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u5(q), _u5(q_dot), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u9(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1607,250 +1302,130 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, K2, _, K4, _, _, _, _, _ = design
-    v2 = K2 * x_r
-    v4 = K2 * x
-    v7 = K4 * K4
-    v8 = K2 * v7
-    v9 = x_r * x_r
-    v11 = v8 * (x_r * v9)
-    v13 = x * x
-    v15 = v8 * (x * v13)
-    v18 = (-4.0) * K4
-    v20 = _m.sin(phi)
-    v30 = _m.cos(phi)
-    v38 = (
-        _m.sin((((0.5 * phi_r) - (0.5 * phi)) + (_m.atan((K4 * (((y_r - y) * v30) - ((x_r - x) *
-        v20)))))))
-    )
-    v41 = v30 * v30
-    v47 = (-3.0) * K2
-    v53 = 3.0 * K2
-    v58 = v2 * v7
-    v59 = y * y
-    v62 = (
-        ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41)) + (((v47
-        * x) * v7) * v9)) + (((v53 * x_r) * v7) * v13)) + ((v58 * v59) * v41)
-    )
-    v63 = y_r * y_r
-    v67 = v4 * v7
-    v85 = (-2.0) * K2
-    v86 = v85 * x_r
-    v87 = v86 * y
-    v91 = (
-        (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) + ((((v47 *
-        x_r) * v7) * v13) * v41)) + ((((v53 * x) * v7) * v9) * v41)) + (((v87 * y_r) * v7) * v41)
-    )
-    v93 = (v85 * y_r) * v7
-    v102 = 2.0 * K2
-    v103 = v102 * x
-    v104 = v103 * y
-    v109 = v102 * y
-    v110 = v109 * v7
-    v118 = (
-        ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 * y_r) * v7)
-        * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
-    )
-    v120 = ((-4.0) * K2) * x
-    v128 = 4.0 * K2
-    v136 = v8 * v13
-    v139 = v8 * v9
-    v150 = v103 * x_r
-    v153 = v85 * x
-    v154 = v153 * x_r
-    v161 = (
-        (((((((v136 * v41) - ((K2 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) - ((v8 *
-        v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * y_r) * v7) * v41)
-    )
-    v180 = (
-        (((v161 + ((((v153 * y_r) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) + (((v104 * v7)
-        * v30) * v20)) + (((((v102 * x_r) * y_r) * v7) * v30) * v20)
-    )
-    o0 = (
-        ((v118 + (((((v120 * x_r) * y) * v7) * v30) * v20)) + ((((((v128 * x) * x_r) * y_r) * v7) *
-        v30) * v20)) / v180
-    )
-    v183 = K2 * y_r
-    v184 = K2 * y
-    v186 = 4.0 * K4
-    v190 = v183 * v7
-    v191 = v190 * v13
-    v193 = v190 * v9
-    v199 = v184 * v7
-    v200 = v199 * v13
-    v202 = v199 * v9
-    v211 = (
-        (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (y_r * v63)) * v41))
-        - v200) - v202) - ((v8 * (y * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
-    )
-    v235 = (
-        ((((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * y) * v7) * v63) * v41)) + ((v154 *
-        y_r) * v7)) + ((v150 * y) * v7)) + ((((v53 * y_r) * v7) * v59) * v41)) + (((v154 * y) * v7)
-        * v41)
-    )
-    v236 = v86 * v7
-    v249 = v103 * v7
-    v257 = (
-        ((((v235 + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 * y_r) *
-        v7) * v41)) + (((v249 * v59) * v30) * v20)) + (((v249 * v63) * v30) * v20)
-    )
-    o1 = (
-        ((v257 + (((((v120 * y) * y_r) * v7) * v30) * v20)) + ((((((v128 * x_r) * y) * y_r) * v7) *
-        v30) * v20)) / v180
-    )
-    v274 = 2.0 * v7
-    v289 = (-4.0) * x
-    v294 = (-2.0) * v7
-    v298 = (
-        ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * x) * v30) * v38))
-        + (((v18 * y) * v20) * v38)) + (((v289 * x_r) * v7) * v38)) + (((v294 * v13) * v41) * v38)
-    )
-    v318 = (
-        ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 * v63) *
-        v41) * v38)) + (((v186 * x_r) * v30) * v38)) + (((v186 * y_r) * v20) * v38)
-    )
-    v325 = 4.0 * x
-    v343 = (
-        (((v318 + ((((((-4.0) * y) * y_r) * v7) * v41) * v38)) + ((((v325 * x_r) * v7) * v41) *
-        v38)) + (((((v289 * y) * v7) * v30) * v20) * v38)) + (((((((-4.0) * x_r) * y_r) * v7) * v30)
-        * v20) * v38)
-    )
-    o2 = (
-        ((v343 + (((((v325 * y_r) * v7) * v30) * v20) * v38)) + ((((((4.0 * x_r) * y) * v7) * v30) *
-        v20) * v38)) / v180
-    )
-    o3 = 0.0
-    o4 = 0.0
-    return [o0, o1, o2, o3, o4]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, K2, _, K4, _, _, _, _, _ = design
+        v0 = K2 * x_r
+        v1 = K2 * x
+        v2 = K4 * K4
+        v3 = K2 * v2
+        v4 = x_r * x_r
+        v5 = v3 * (x_r * v4)
+        v6 = x * x
+        v7 = v3 * (x * v6)
+        v8 = (-4.0) * K4
+        v9 = _sin(phi)
+        v10 = _cos(phi)
+        v11 = (
+            _sin((((0.5 * phi_r) - (0.5 * phi)) + (_atan((K4 * (((y_r - y) * v10) - ((x_r - x) *
+            v9)))))))
+        )
+        v12 = v10 * v10
+        v13 = (-3.0) * K2
+        v14 = 3.0 * K2
+        v15 = v0 * v2
+        v16 = y * y
+        v17 = y_r * y_r
+        v18 = (
+            (((((((((v0 - v1) + v5) - v7) + ((v8 * v9) * v11)) + (v7 * v12)) - (v5 * v12)) + (((v13
+            * x) * v2) * v4)) + (((v14 * x_r) * v2) * v6)) + ((v15 * v16) * v12)) + ((v15 * v17) *
+            v12)
+        )
+        v19 = v1 * v2
+        v20 = (-2.0) * K2
+        v21 = v20 * x_r
+        v22 = v21 * y
+        v23 = (v20 * y_r) * v2
+        v24 = (
+            (((((v18 - ((v19 * v16) * v12)) - ((v19 * v17) * v12)) + ((((v13 * x_r) * v2) * v6) *
+            v12)) + ((((v14 * x) * v2) * v4) * v12)) + (((v22 * y_r) * v2) * v12)) + (((v23 * v6) *
+            v10) * v9)
+        )
+        v25 = 2.0 * K2
+        v26 = v25 * x
+        v27 = v26 * y
+        v28 = v25 * y
+        v29 = v28 * v2
+        v30 = ((-4.0) * K2) * x
+        v31 = (
+            ((((v24 + (((v23 * v4) * v10) * v9)) + (((v27 * y_r) * v2) * v12)) + (((v29 * v6) * v10)
+            * v9)) + (((v29 * v4) * v10) * v9)) + (((((v30 * x_r) * y) * v2) * v10) * v9)
+        )
+        v32 = 4.0 * K2
+        v33 = v3 * v6
+        v34 = v3 * v4
+        v35 = v26 * x_r
+        v36 = v20 * x
+        v37 = v36 * x_r
+        v38 = (
+            (((((((v33 * v12) - ((K2 + v33) + v34)) + (v34 * v12)) - ((v3 * v16) * v12)) - ((v3 *
+            v17) * v12)) + (v35 * v2)) + ((v37 * v2) * v12)) + (((v28 * y_r) * v2) * v12)
+        )
+        v39 = (
+            (((v38 + ((((v36 * y_r) * v2) * v10) * v9)) + (((v22 * v2) * v10) * v9)) + (((v27 * v2)
+            * v10) * v9)) + (((((v25 * x_r) * y_r) * v2) * v10) * v9)
+        )
+        v40 = K2 * y_r
+        v41 = K2 * y
+        v42 = 4.0 * K4
+        v43 = v40 * v2
+        v44 = v43 * v6
+        v45 = v43 * v4
+        v46 = v41 * v2
+        v47 = v46 * v6
+        v48 = v46 * v4
+        v49 = (
+            ((((((((((v40 - v41) + ((v42 * v10) * v11)) + v44) + v45) + ((v3 * (y_r * v17)) * v12))
+            - v47) - v48) - ((v3 * (y * v16)) * v12)) + (v47 * v12)) + (v48 * v12)) - (v44 * v12)
+        )
+        v50 = (
+            (((((v49 - (v45 * v12)) + ((((v13 * y) * v2) * v17) * v12)) + ((v37 * y_r) * v2)) +
+            ((v35 * y) * v2)) + ((((v14 * y_r) * v2) * v16) * v12)) + (((v37 * y) * v2) * v12)
+        )
+        v51 = v21 * v2
+        v52 = v26 * v2
+        v53 = (
+            (((((v50 + (((v51 * v16) * v10) * v9)) + (((v51 * v17) * v10) * v9)) + (((v35 * y_r) *
+            v2) * v12)) + (((v52 * v16) * v10) * v9)) + (((v52 * v17) * v10) * v9)) + (((((v30 * y)
+            * y_r) * v2) * v10) * v9)
+        )
+        v54 = 2.0 * v2
+        v55 = (-4.0) * x
+        v56 = (-2.0) * v2
+        v57 = (
+            ((((((2.0 * v11) + ((v54 * v6) * v11)) + ((v54 * v4) * v11)) + (((v8 * x) * v10) * v11))
+            + (((v8 * y) * v9) * v11)) + (((v55 * x_r) * v2) * v11)) + (((v56 * v6) * v12) * v11)
+        )
+        v58 = (
+            (((((v57 + (((v56 * v4) * v12) * v11)) + (((v54 * v16) * v12) * v11)) + (((v54 * v17) *
+            v12) * v11)) + (((v42 * x_r) * v10) * v11)) + (((v42 * y_r) * v9) * v11)) + ((((((-4.0)
+            * y) * y_r) * v2) * v12) * v11)
+        )
+        v59 = 4.0 * x
+        v60 = (
+            (((v58 + ((((v59 * x_r) * v2) * v12) * v11)) + (((((v55 * y) * v2) * v10) * v9) * v11))
+            + (((((((-4.0) * x_r) * y_r) * v2) * v10) * v9) * v11)) + (((((v59 * y_r) * v2) * v10) *
+            v9) * v11)
+        )
+        o0 = ((v31 + ((((((v32 * x) * x_r) * y_r) * v2) * v10) * v9)) / v39)
+        o1 = ((v53 + ((((((v32 * x_r) * y) * y_r) * v2) * v10) * v9)) / v39)
+        o2 = ((v60 + ((((((4.0 * x_r) * y) * v2) * v10) * v9) * v11)) / v39)
+        return [o0, o1, o2, 0.0, 0.0]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 1]
-    K4 = design[:, 3]
-    v2 = K2 * x_r
-    v4 = K2 * x
-    v7 = K4 * K4
-    v8 = K2 * v7
-    v9 = x_r * x_r
-    v11 = v8 * (x_r * v9)
-    v13 = x * x
-    v15 = v8 * (x * v13)
-    v18 = (-4.0) * K4
-    v20 = _np.sin(phi)
-    v30 = _np.cos(phi)
-    v38 = (
-        _np.sin((((0.5 * phi_r) - (0.5 * phi)) + (_np.arctan((K4 * (((y_r - y) * v30) - ((x_r - x) *
-        v20)))))))
-    )
-    v41 = v30 * v30
-    v47 = (-3.0) * K2
-    v53 = 3.0 * K2
-    v58 = v2 * v7
-    v59 = y * y
-    v62 = (
-        ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41)) + (((v47
-        * x) * v7) * v9)) + (((v53 * x_r) * v7) * v13)) + ((v58 * v59) * v41)
-    )
-    v63 = y_r * y_r
-    v67 = v4 * v7
-    v85 = (-2.0) * K2
-    v86 = v85 * x_r
-    v87 = v86 * y
-    v91 = (
-        (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) + ((((v47 *
-        x_r) * v7) * v13) * v41)) + ((((v53 * x) * v7) * v9) * v41)) + (((v87 * y_r) * v7) * v41)
-    )
-    v93 = (v85 * y_r) * v7
-    v102 = 2.0 * K2
-    v103 = v102 * x
-    v104 = v103 * y
-    v109 = v102 * y
-    v110 = v109 * v7
-    v118 = (
-        ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 * y_r) * v7)
-        * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
-    )
-    v120 = ((-4.0) * K2) * x
-    v128 = 4.0 * K2
-    v136 = v8 * v13
-    v139 = v8 * v9
-    v150 = v103 * x_r
-    v153 = v85 * x
-    v154 = v153 * x_r
-    v161 = (
-        (((((((v136 * v41) - ((K2 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) - ((v8 *
-        v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * y_r) * v7) * v41)
-    )
-    v180 = (
-        (((v161 + ((((v153 * y_r) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) + (((v104 * v7)
-        * v30) * v20)) + (((((v102 * x_r) * y_r) * v7) * v30) * v20)
-    )
-    o0 = (
-        ((v118 + (((((v120 * x_r) * y) * v7) * v30) * v20)) + ((((((v128 * x) * x_r) * y_r) * v7) *
-        v30) * v20)) / v180
-    )
-    v183 = K2 * y_r
-    v184 = K2 * y
-    v186 = 4.0 * K4
-    v190 = v183 * v7
-    v191 = v190 * v13
-    v193 = v190 * v9
-    v199 = v184 * v7
-    v200 = v199 * v13
-    v202 = v199 * v9
-    v211 = (
-        (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (y_r * v63)) * v41))
-        - v200) - v202) - ((v8 * (y * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
-    )
-    v235 = (
-        ((((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * y) * v7) * v63) * v41)) + ((v154 *
-        y_r) * v7)) + ((v150 * y) * v7)) + ((((v53 * y_r) * v7) * v59) * v41)) + (((v154 * y) * v7)
-        * v41)
-    )
-    v236 = v86 * v7
-    v249 = v103 * v7
-    v257 = (
-        ((((v235 + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 * y_r) *
-        v7) * v41)) + (((v249 * v59) * v30) * v20)) + (((v249 * v63) * v30) * v20)
-    )
-    o1 = (
-        ((v257 + (((((v120 * y) * y_r) * v7) * v30) * v20)) + ((((((v128 * x_r) * y) * y_r) * v7) *
-        v30) * v20)) / v180
-    )
-    v274 = 2.0 * v7
-    v289 = (-4.0) * x
-    v294 = (-2.0) * v7
-    v298 = (
-        ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * x) * v30) * v38))
-        + (((v18 * y) * v20) * v38)) + (((v289 * x_r) * v7) * v38)) + (((v294 * v13) * v41) * v38)
-    )
-    v318 = (
-        ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 * v63) *
-        v41) * v38)) + (((v186 * x_r) * v30) * v38)) + (((v186 * y_r) * v20) * v38)
-    )
-    v325 = 4.0 * x
-    v343 = (
-        (((v318 + ((((((-4.0) * y) * y_r) * v7) * v41) * v38)) + ((((v325 * x_r) * v7) * v41) *
-        v38)) + (((((v289 * y) * v7) * v30) * v20) * v38)) + (((((((-4.0) * x_r) * y_r) * v7) * v30)
-        * v20) * v38)
-    )
-    o2 = (
-        ((v343 + (((((v325 * y_r) * v7) * v30) * v20) * v38)) + ((((((4.0 * x_r) * y) * v7) * v30) *
-        v20) * v38)) / v180
-    )
-    o3 = 0.0
-    o4 = 0.0
-    return _stack([o0, o1, o2, o3, o4], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 9), )
@@ -1869,130 +1444,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, K2, _, K4, _, _, _, _, _ = _u9(design)
-            v2 = K2 * x_r
-            v4 = K2 * x
-            v7 = K4 * K4
-            v8 = K2 * v7
-            v9 = x_r * x_r
-            v11 = v8 * (x_r * v9)
-            v13 = x * x
-            v15 = v8 * (x * v13)
-            v18 = (-4.0) * K4
-            v20 = _m.sin(phi)
-            v30 = _m.cos(phi)
-            v38 = (
-                _m.sin((((0.5 * phi_r) - (0.5 * phi)) + (_m.atan((K4 * (((y_r - y) * v30) - ((x_r -
-                x) * v20)))))))
-            )
-            v41 = v30 * v30
-            v47 = (-3.0) * K2
-            v53 = 3.0 * K2
-            v58 = v2 * v7
-            v59 = y * y
-            v62 = (
-                ((((((((v2 - v4) + v11) - v15) + ((v18 * v20) * v38)) + (v15 * v41)) - (v11 * v41))
-                + (((v47 * x) * v7) * v9)) + (((v53 * x_r) * v7) * v13)) + ((v58 * v59) * v41)
-            )
-            v63 = y_r * y_r
-            v67 = v4 * v7
-            v85 = (-2.0) * K2
-            v86 = v85 * x_r
-            v87 = v86 * y
-            v91 = (
-                (((((v62 + ((v58 * v63) * v41)) - ((v67 * v59) * v41)) - ((v67 * v63) * v41)) +
-                ((((v47 * x_r) * v7) * v13) * v41)) + ((((v53 * x) * v7) * v9) * v41)) + (((v87 *
-                y_r) * v7) * v41)
-            )
-            v93 = (v85 * y_r) * v7
-            v102 = 2.0 * K2
-            v103 = v102 * x
-            v104 = v103 * y
-            v109 = v102 * y
-            v110 = v109 * v7
-            v118 = (
-                ((((v91 + (((v93 * v13) * v30) * v20)) + (((v93 * v9) * v30) * v20)) + (((v104 *
-                y_r) * v7) * v41)) + (((v110 * v13) * v30) * v20)) + (((v110 * v9) * v30) * v20)
-            )
-            v120 = ((-4.0) * K2) * x
-            v128 = 4.0 * K2
-            v136 = v8 * v13
-            v139 = v8 * v9
-            v150 = v103 * x_r
-            v153 = v85 * x
-            v154 = v153 * x_r
-            v161 = (
-                (((((((v136 * v41) - ((K2 + v136) + v139)) + (v139 * v41)) - ((v8 * v59) * v41)) -
-                ((v8 * v63) * v41)) + (v150 * v7)) + ((v154 * v7) * v41)) + (((v109 * y_r) * v7) *
-                v41)
-            )
-            v180 = (
-                (((v161 + ((((v153 * y_r) * v7) * v30) * v20)) + (((v87 * v7) * v30) * v20)) +
-                (((v104 * v7) * v30) * v20)) + (((((v102 * x_r) * y_r) * v7) * v30) * v20)
-            )
-            o0 = (
-                ((v118 + (((((v120 * x_r) * y) * v7) * v30) * v20)) + ((((((v128 * x) * x_r) * y_r)
-                * v7) * v30) * v20)) / v180
-            )
-            v183 = K2 * y_r
-            v184 = K2 * y
-            v186 = 4.0 * K4
-            v190 = v183 * v7
-            v191 = v190 * v13
-            v193 = v190 * v9
-            v199 = v184 * v7
-            v200 = v199 * v13
-            v202 = v199 * v9
-            v211 = (
-                (((((((((v183 - v184) + ((v186 * v30) * v38)) + v191) + v193) + ((v8 * (y_r * v63))
-                * v41)) - v200) - v202) - ((v8 * (y * v59)) * v41)) + (v200 * v41)) + (v202 * v41)
-            )
-            v235 = (
-                ((((((v211 - (v191 * v41)) - (v193 * v41)) + ((((v47 * y) * v7) * v63) * v41)) +
-                ((v154 * y_r) * v7)) + ((v150 * y) * v7)) + ((((v53 * y_r) * v7) * v59) * v41)) +
-                (((v154 * y) * v7) * v41)
-            )
-            v236 = v86 * v7
-            v249 = v103 * v7
-            v257 = (
-                ((((v235 + (((v236 * v59) * v30) * v20)) + (((v236 * v63) * v30) * v20)) + (((v150 *
-                y_r) * v7) * v41)) + (((v249 * v59) * v30) * v20)) + (((v249 * v63) * v30) * v20)
-            )
-            o1 = (
-                ((v257 + (((((v120 * y) * y_r) * v7) * v30) * v20)) + ((((((v128 * x_r) * y) * y_r)
-                * v7) * v30) * v20)) / v180
-            )
-            v274 = 2.0 * v7
-            v289 = (-4.0) * x
-            v294 = (-2.0) * v7
-            v298 = (
-                ((((((2.0 * v38) + ((v274 * v13) * v38)) + ((v274 * v9) * v38)) + (((v18 * x) * v30)
-                * v38)) + (((v18 * y) * v20) * v38)) + (((v289 * x_r) * v7) * v38)) + (((v294 * v13)
-                * v41) * v38)
-            )
-            v318 = (
-                ((((v298 + (((v294 * v9) * v41) * v38)) + (((v274 * v59) * v41) * v38)) + (((v274 *
-                v63) * v41) * v38)) + (((v186 * x_r) * v30) * v38)) + (((v186 * y_r) * v20) * v38)
-            )
-            v325 = 4.0 * x
-            v343 = (
-                (((v318 + ((((((-4.0) * y) * y_r) * v7) * v41) * v38)) + ((((v325 * x_r) * v7) *
-                v41) * v38)) + (((((v289 * y) * v7) * v30) * v20) * v38)) + (((((((-4.0) * x_r) *
-                y_r) * v7) * v30) * v20) * v38)
-            )
-            o2 = (
-                ((v343 + (((((v325 * y_r) * v7) * v30) * v20) * v38)) + ((((((4.0 * x_r) * y) * v7)
-                * v30) * v20) * v38)) / v180
-            )
-            o3 = 0.0
-            o4 = 0.0
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(_out, 0, *_dV1_dq_scalar(_u5(q), _u3(q_r), _u9(design)))
             return _out
     except _RETRY:
         pass
@@ -2014,67 +1470,44 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _ = a_hat
-    v_r, w_r = u_r
-    _, K2, K3, K4, _, gamma1, gamma2, _, _ = design
-    v4 = phi - phi_r
-    v14 = 0.5 * phi_r
-    v15 = 0.5 * phi
-    v19 = y_r - y
-    v20 = _m.cos(phi)
-    v24 = x_r - x
-    v25 = _m.sin(phi)
-    v27 = (v19 * v20) - (v24 * v25)
-    v29 = _m.atan((K4 * v27))
-    v31 = _m.sin(((v14 - v15) + v29))
-    v51 = 1.0 + ((K4 * K4) * (v27 * v27))
-    v53 = (
-        ((w_r + ((2.0 * K3) * v31)) + (((K2 * v_r) * v27) * (_m.cos(((v15 - v14) + v29))))) +
-        (((((-2.0) * K4) * v_r) * (_m.sin(v4))) / v51)
-    )
-    v62 = (v24 * v20) + (v19 * v25)
-    o0 = ((gamma1 * ((v_r * (_m.cos(v4))) + (((((-4.0) * K4) * v53) * v31) / (K2 * v51)))) * v62)
-    o1 = (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v62) / v51))) * v53) * v31) / K2)
-    return [o0, o1]
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        _, K2, K3, K4, _, gamma1, gamma2, _, _ = design
+        v0 = phi - phi_r
+        v1 = 0.5 * phi_r
+        v2 = 0.5 * phi
+        v3 = y_r - y
+        v4 = _cos(phi)
+        v5 = x_r - x
+        v6 = _sin(phi)
+        v7 = (v3 * v4) - (v5 * v6)
+        v8 = _atan((K4 * v7))
+        v9 = _sin(((v1 - v2) + v8))
+        v10 = 1.0 + ((K4 * K4) * (v7 * v7))
+        v11 = (
+            ((w_r + ((2.0 * K3) * v9)) + (((K2 * v_r) * v7) * (_cos(((v2 - v1) + v8))))) +
+            (((((-2.0) * K4) * v_r) * (_sin(v0))) / v10)
+        )
+        v12 = (v5 * v4) + (v3 * v6)
+        o0 = ((gamma1 * ((v_r * (_cos(v0))) + (((((-4.0) * K4) * v11) * v9) / (K2 * v10)))) * v12)
+        o1 = (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v12) / v10))) * v11) * v9) / K2)
+        return [o0, o1]
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    gamma1 = design[:, 5]
-    gamma2 = design[:, 6]
-    v4 = phi - phi_r
-    v14 = 0.5 * phi_r
-    v15 = 0.5 * phi
-    v19 = y_r - y
-    v20 = _np.cos(phi)
-    v24 = x_r - x
-    v25 = _np.sin(phi)
-    v27 = (v19 * v20) - (v24 * v25)
-    v29 = _np.arctan((K4 * v27))
-    v31 = _np.sin(((v14 - v15) + v29))
-    v51 = 1.0 + ((K4 * K4) * (v27 * v27))
-    v53 = (
-        ((w_r + ((2.0 * K3) * v31)) + (((K2 * v_r) * v27) * (_np.cos(((v15 - v14) + v29))))) +
-        (((((-2.0) * K4) * v_r) * (_np.sin(v4))) / v51)
-    )
-    v62 = (v24 * v20) + (v19 * v25)
-    o0 = ((gamma1 * ((v_r * (_np.cos(v4))) + (((((-4.0) * K4) * v53) * v31) / (K2 * v51)))) * v62)
-    o1 = (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v62) / v51))) * v53) * v31) / K2)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
@@ -2097,40 +1530,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _ = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, K2, K3, K4, _, gamma1, gamma2, _, _ = _u9(design)
-            v4 = phi - phi_r
-            v14 = 0.5 * phi_r
-            v15 = 0.5 * phi
-            v19 = y_r - y
-            v20 = _m.cos(phi)
-            v24 = x_r - x
-            v25 = _m.sin(phi)
-            v27 = (v19 * v20) - (v24 * v25)
-            v29 = _m.atan((K4 * v27))
-            v31 = _m.sin(((v14 - v15) + v29))
-            v51 = 1.0 + ((K4 * K4) * (v27 * v27))
-            v53 = (
-                ((w_r + ((2.0 * K3) * v31)) + (((K2 * v_r) * v27) * (_m.cos(((v15 - v14) + v29)))))
-                + (((((-2.0) * K4) * v_r) * (_m.sin(v4))) / v51)
-            )
-            v62 = (v24 * v20) + (v19 * v25)
-            o0 = (
-                (gamma1 * ((v_r * (_m.cos(v4))) + (((((-4.0) * K4) * v53) * v31) / (K2 * v51)))) *
-                v62
-            )
-            o1 = (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v62) / v51))) * v53) * v31) / K2)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_hat_dot_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u9(design)))
             return _out
     except _RETRY:
         pass
@@ -2155,418 +1562,208 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    p1_hat, p2_hat, p3_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, K4, k_d, gamma1, gamma2, _, _ = design
-    v2 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _m.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _m.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v33 = (v2 * v5) + (v13 * v18)
-    v37 = (-4.0) * K4
-    v40 = 2.0 * K3
-    v42 = 0.5 * phi_r
-    v43 = 0.5 * phi
-    v47 = (v25 * v2) - (v12 * v13)
-    v48 = K4 * v47
-    v49 = _m.atan(v48)
-    v50 = (v42 - v43) + v49
-    v51 = _m.sin(v50)
-    v55 = K2 * v_r
-    v56 = v55 * v47
-    v58 = (v43 - v42) + v49
-    v59 = _m.cos(v58)
-    v63 = (-2.0) * K4
-    v64 = v63 * v_r
-    v67 = (v5 * v13) - (v2 * v18)
-    v70 = K4 * K4
-    v73 = 1.0 + (v70 * (v47 * v47))
-    v74 = (v64 * v67) / v73
-    v75 = ((w_r + (v40 * v51)) + (v56 * v59)) + v74
-    v76 = v37 * v75
-    v78 = K2 * v73
-    v79 = (v76 * v51) / v78
-    v80 = (v_r * v33) + v79
-    v85 = (v12 * v2) + (v25 * v13)
-    v92 = v5 * w_r
-    v96 = v18 * w_r
-    v104 = 0.5 * w_r
-    v105 = 0.5 * phi_dot
-    v113 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v117 = (K4 * v113) / (1.0 + (v48 * v48))
-    v119 = (_m.cos(v50)) * ((v104 - v105) + v117)
-    v149 = v70 * ((2.0 * v47) * v113)
-    v152 = (
-        ((w_r_dot + (v40 * v119)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v113))) - (v56 *
-        ((_m.sin(v58)) * ((v105 - v104) + v117))))) + ((((v67 * (v63 * v_r_dot)) + (v64 * (((v5 *
-        v26) - (v13 * v96)) - ((v2 * v92) - (v18 * v15))))) / v73) - ((v74 / v73) * v149))
-    )
-    v162 = (
-        ((v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v92)) - ((v5 * v15) + (v2 * v96))))) +
-        ((((v51 * (v37 * v152)) + (v76 * v119)) / v78) - ((v79 / v78) * (K2 * v149)))
-    )
-    v165 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v80 * ((gamma1 * v80) *
-        v85)) + (a1_hat * v162))
-    )
-    v179 = (
-        (v75 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v85) / v73))) * v75) * v51) / K2)) +
-        (a2_hat * v152)
-    )
-    v180 = v165 + v179
-    v183 = v165 - v179
-    v191 = (K1 * v85) + (a1_hat * v80)
-    v192 = a2_hat * v75
-    v193 = v191 + v192
-    v197 = v191 - v192
-    v204 = 2.0 * v70
-    v205 = x * x
-    v209 = x_r * x_r
-    v221 = (-4.0) * x
-    v226 = (-2.0) * v70
-    v228 = v2 * v2
-    v231 = (
-        ((((((2.0 * v51) + ((v204 * v205) * v51)) + ((v204 * v209) * v51)) + (((v37 * x) * v2) *
-        v51)) + (((v37 * y) * v13) * v51)) + (((v221 * x_r) * v70) * v51)) + (((v226 * v205) * v228)
-        * v51)
-    )
-    v236 = y * y
-    v241 = y_r * y_r
-    v247 = 4.0 * K4
-    v255 = (
-        ((((v231 + (((v226 * v209) * v228) * v51)) + (((v204 * v236) * v228) * v51)) + (((v204 *
-        v241) * v228) * v51)) + (((v247 * x_r) * v2) * v51)) + (((v247 * y_r) * v13) * v51)
-    )
-    v262 = 4.0 * x
-    v280 = (
-        (((v255 + ((((((-4.0) * y) * y_r) * v70) * v228) * v51)) + ((((v262 * x_r) * v70) * v228) *
-        v51)) + (((((v221 * y) * v70) * v2) * v13) * v51)) + (((((((-4.0) * x_r) * y_r) * v70) * v2)
-        * v13) * v51)
-    )
-    v293 = (
-        (v280 + (((((v262 * y_r) * v70) * v2) * v13) * v51)) + ((((((4.0 * x_r) * y) * v70) * v2) *
-        v13) * v51)
-    )
-    v295 = K2 * v70
-    v296 = v295 * v205
-    v299 = v295 * v209
-    v310 = 2.0 * K2
-    v311 = v310 * x
-    v312 = v311 * x_r
-    v315 = (-2.0) * K2
-    v316 = v315 * x
-    v317 = v316 * x_r
-    v321 = v310 * y
-    v325 = (
-        (((((((v296 * v228) - ((K2 + v296) + v299)) + (v299 * v228)) - ((v295 * v236) * v228)) -
-        ((v295 * v241) * v228)) + (v312 * v70)) + ((v317 * v70) * v228)) + (((v321 * y_r) * v70) *
-        v228)
-    )
-    v331 = v315 * x_r
-    v332 = v331 * y
-    v337 = v311 * y
-    v347 = (
-        (((v325 + ((((v316 * y_r) * v70) * v2) * v13)) + (((v332 * v70) * v2) * v13)) + (((v337 *
-        v70) * v2) * v13)) + (((((v310 * x_r) * y_r) * v70) * v2) * v13)
-    )
-    v351 = K2 * x_r
-    v352 = K2 * x
-    v355 = v295 * (x_r * v209)
-    v358 = v295 * (x * v205)
-    v368 = (-3.0) * K2
-    v374 = 3.0 * K2
-    v379 = v351 * v70
-    v382 = (
-        ((((((((v351 - v352) + v355) - v358) + ((v37 * v13) * v51)) + (v358 * v228)) - (v355 *
-        v228)) + (((v368 * x) * v70) * v209)) + (((v374 * x_r) * v70) * v205)) + ((v379 * v236) *
-        v228)
-    )
-    v386 = v352 * v70
-    v402 = (
-        ((((v382 + ((v379 * v241) * v228)) - ((v386 * v236) * v228)) - ((v386 * v241) * v228)) +
-        ((((v368 * x_r) * v70) * v205) * v228)) + ((((v374 * x) * v70) * v209) * v228)
-    )
-    v408 = (v315 * y_r) * v70
-    v421 = v321 * v70
-    v425 = (
-        ((((v402 + (((v332 * y_r) * v70) * v228)) + (((v408 * v205) * v2) * v13)) + (((v408 * v209)
-        * v2) * v13)) + (((v337 * y_r) * v70) * v228)) + (((v421 * v205) * v2) * v13)
-    )
-    v431 = ((-4.0) * K2) * x
-    v438 = 4.0 * K2
-    v445 = (
-        ((v425 + (((v421 * v209) * v2) * v13)) + (((((v431 * x_r) * y) * v70) * v2) * v13)) +
-        ((((((v438 * x) * x_r) * y_r) * v70) * v2) * v13)
-    )
-    v449 = (
-        (((((v180 * p1_hat) + (v183 * p2_hat)) - (k_d * (nu1 - v193))) + ((v197 * p3_hat) *
-        phi_dot)) - ((theta12_hat * v293) / v347)) - (((theta11_hat * v445) * v2) / v347)
-    )
-    v450 = K2 * y_r
-    v451 = K2 * y
-    v456 = v450 * v70
-    v457 = v456 * v205
-    v459 = v456 * v209
-    v465 = v451 * v70
-    v466 = v465 * v205
-    v468 = v465 * v209
-    v477 = (
-        (((((((((v450 - v451) + ((v247 * v2) * v51)) + v457) + v459) + ((v295 * (y_r * v241)) *
-        v228)) - v466) - v468) - ((v295 * (y * v236)) * v228)) + (v466 * v228)) + (v468 * v228)
-    )
-    v497 = (
-        (((((v477 - (v457 * v228)) - (v459 * v228)) + ((((v368 * y) * v70) * v241) * v228)) + ((v317
-        * y_r) * v70)) + ((v312 * y) * v70)) + ((((v374 * y_r) * v70) * v236) * v228)
-    )
-    v502 = v331 * v70
-    v515 = v311 * v70
-    v519 = (
-        ((((v497 + (((v317 * y) * v70) * v228)) + (((v502 * v236) * v2) * v13)) + (((v502 * v241) *
-        v2) * v13)) + (((v312 * y_r) * v70) * v228)) + (((v515 * v236) * v2) * v13)
-    )
-    v536 = (
-        ((v519 + (((v515 * v241) * v2) * v13)) + (((((v431 * y) * y_r) * v70) * v2) * v13)) +
-        ((((((v438 * x_r) * y) * y_r) * v70) * v2) * v13)
-    )
-    o0 = (v449 - (((theta11_hat * v536) * v13) / v347))
-    v560 = (
-        (((((v180 * p2_hat) + (v183 * p1_hat)) - (k_d * (nu2 - v197))) + ((theta22_hat * v293) /
-        v347)) - ((v193 * p3_hat) * phi_dot)) - (((theta21_hat * v445) * v2) / v347)
-    )
-    o1 = (v560 - (((theta21_hat * v536) * v13) / v347))
-    return [o0, o1]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        p1_hat, p2_hat, p3_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, K4, k_d, gamma1, gamma2, _, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = (v0 * v1) + (v4 * v6)
+        v11 = (-4.0) * K4
+        v12 = 2.0 * K3
+        v13 = 0.5 * phi_r
+        v14 = 0.5 * phi
+        v15 = (v8 * v0) - (v3 * v4)
+        v16 = K4 * v15
+        v17 = _atan(v16)
+        v18 = (v13 - v14) + v17
+        v19 = _sin(v18)
+        v20 = K2 * v_r
+        v21 = v20 * v15
+        v22 = (v14 - v13) + v17
+        v23 = _cos(v22)
+        v24 = (-2.0) * K4
+        v25 = v24 * v_r
+        v26 = (v1 * v4) - (v0 * v6)
+        v27 = K4 * K4
+        v28 = 1.0 + (v27 * (v15 * v15))
+        v29 = (v25 * v26) / v28
+        v30 = ((w_r + (v12 * v19)) + (v21 * v23)) + v29
+        v31 = v11 * v30
+        v32 = K2 * v28
+        v33 = (v31 * v19) / v32
+        v34 = (v_r * v10) + v33
+        v35 = (v3 * v0) + (v8 * v4)
+        v36 = v1 * w_r
+        v37 = v6 * w_r
+        v38 = 0.5 * w_r
+        v39 = 0.5 * phi_dot
+        v40 = ((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9))
+        v41 = (K4 * v40) / (1.0 + (v16 * v16))
+        v42 = (_cos(v18)) * ((v38 - v39) + v41)
+        v43 = v27 * ((2.0 * v15) * v40)
+        v44 = (
+            ((w_r_dot + (v12 * v42)) + ((v23 * ((v15 * (K2 * v_r_dot)) + (v20 * v40))) - (v21 *
+            ((_sin(v22)) * ((v39 - v38) + v41))))) + ((((v26 * (v24 * v_r_dot)) + (v25 * (((v1 * v9)
+            - (v4 * v37)) - ((v0 * v36) - (v6 * v5))))) / v28) - ((v29 / v28) * v43))
+        )
+        v45 = (
+            a1_hat * (((v10 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v36)) - ((v1 * v5) + (v0 *
+            v37))))) + ((((v19 * (v11 * v44)) + (v31 * v42)) / v32) - ((v33 / v32) * (K2 * v43))))
+        )
+        v46 = (
+            (K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((v34 * ((gamma1 * v34) *
+            v35)) + v45)
+        )
+        v47 = (
+            (v30 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v35) / v28))) * v30) * v19) / K2)) +
+            (a2_hat * v44)
+        )
+        v48 = v46 + v47
+        v49 = v46 - v47
+        v50 = (K1 * v35) + (a1_hat * v34)
+        v51 = a2_hat * v30
+        v52 = v50 + v51
+        v53 = v50 - v51
+        v54 = 2.0 * v27
+        v55 = x * x
+        v56 = x_r * x_r
+        v57 = (-4.0) * x
+        v58 = (-2.0) * v27
+        v59 = v0 * v0
+        v60 = (
+            ((((((2.0 * v19) + ((v54 * v55) * v19)) + ((v54 * v56) * v19)) + (((v11 * x) * v0) *
+            v19)) + (((v11 * y) * v4) * v19)) + (((v57 * x_r) * v27) * v19)) + (((v58 * v55) * v59)
+            * v19)
+        )
+        v61 = y * y
+        v62 = y_r * y_r
+        v63 = 4.0 * K4
+        v64 = (
+            (((((v60 + (((v58 * v56) * v59) * v19)) + (((v54 * v61) * v59) * v19)) + (((v54 * v62) *
+            v59) * v19)) + (((v63 * x_r) * v0) * v19)) + (((v63 * y_r) * v4) * v19)) + ((((((-4.0) *
+            y) * y_r) * v27) * v59) * v19)
+        )
+        v65 = 4.0 * x
+        v66 = (
+            (((v64 + ((((v65 * x_r) * v27) * v59) * v19)) + (((((v57 * y) * v27) * v0) * v4) * v19))
+            + (((((((-4.0) * x_r) * y_r) * v27) * v0) * v4) * v19)) + (((((v65 * y_r) * v27) * v0) *
+            v4) * v19)
+        )
+        v67 = v66 + ((((((4.0 * x_r) * y) * v27) * v0) * v4) * v19)
+        v68 = K2 * v27
+        v69 = v68 * v55
+        v70 = v68 * v56
+        v71 = 2.0 * K2
+        v72 = v71 * x
+        v73 = v72 * x_r
+        v74 = (-2.0) * K2
+        v75 = v74 * x
+        v76 = v75 * x_r
+        v77 = v71 * y
+        v78 = (
+            (((((((v69 * v59) - ((K2 + v69) + v70)) + (v70 * v59)) - ((v68 * v61) * v59)) - ((v68 *
+            v62) * v59)) + (v73 * v27)) + ((v76 * v27) * v59)) + (((v77 * y_r) * v27) * v59)
+        )
+        v79 = v74 * x_r
+        v80 = v79 * y
+        v81 = v72 * y
+        v82 = (
+            (((v78 + ((((v75 * y_r) * v27) * v0) * v4)) + (((v80 * v27) * v0) * v4)) + (((v81 * v27)
+            * v0) * v4)) + (((((v71 * x_r) * y_r) * v27) * v0) * v4)
+        )
+        v83 = K2 * x_r
+        v84 = K2 * x
+        v85 = v68 * (x_r * v56)
+        v86 = v68 * (x * v55)
+        v87 = (-3.0) * K2
+        v88 = 3.0 * K2
+        v89 = v83 * v27
+        v90 = (
+            ((((((((v83 - v84) + v85) - v86) + ((v11 * v4) * v19)) + (v86 * v59)) - (v85 * v59)) +
+            (((v87 * x) * v27) * v56)) + (((v88 * x_r) * v27) * v55)) + ((v89 * v61) * v59)
+        )
+        v91 = v84 * v27
+        v92 = (
+            (((((v90 + ((v89 * v62) * v59)) - ((v91 * v61) * v59)) - ((v91 * v62) * v59)) + ((((v87
+            * x_r) * v27) * v55) * v59)) + ((((v88 * x) * v27) * v56) * v59)) + (((v80 * y_r) * v27)
+            * v59)
+        )
+        v93 = (v74 * y_r) * v27
+        v94 = v77 * v27
+        v95 = ((-4.0) * K2) * x
+        v96 = (
+            (((((v92 + (((v93 * v55) * v0) * v4)) + (((v93 * v56) * v0) * v4)) + (((v81 * y_r) *
+            v27) * v59)) + (((v94 * v55) * v0) * v4)) + (((v94 * v56) * v0) * v4)) + (((((v95 * x_r)
+            * y) * v27) * v0) * v4)
+        )
+        v97 = 4.0 * K2
+        v98 = v96 + ((((((v97 * x) * x_r) * y_r) * v27) * v0) * v4)
+        v99 = K2 * y_r
+        v100 = K2 * y
+        v101 = v99 * v27
+        v102 = v101 * v55
+        v103 = v101 * v56
+        v104 = v100 * v27
+        v105 = v104 * v55
+        v106 = v104 * v56
+        v107 = (
+            (((((((((v99 - v100) + ((v63 * v0) * v19)) + v102) + v103) + ((v68 * (y_r * v62)) *
+            v59)) - v105) - v106) - ((v68 * (y * v61)) * v59)) + (v105 * v59)) + (v106 * v59)
+        )
+        v108 = (
+            ((((((v107 - (v102 * v59)) - (v103 * v59)) + ((((v87 * y) * v27) * v62) * v59)) + ((v76
+            * y_r) * v27)) + ((v73 * y) * v27)) + ((((v88 * y_r) * v27) * v61) * v59)) + (((v76 * y)
+            * v27) * v59)
+        )
+        v109 = v79 * v27
+        v110 = v72 * v27
+        v111 = (
+            (((((v108 + (((v109 * v61) * v0) * v4)) + (((v109 * v62) * v0) * v4)) + (((v73 * y_r) *
+            v27) * v59)) + (((v110 * v61) * v0) * v4)) + (((v110 * v62) * v0) * v4)) + (((((v95 * y)
+            * y_r) * v27) * v0) * v4)
+        )
+        v112 = v111 + ((((((v97 * x_r) * y) * y_r) * v27) * v0) * v4)
+        v113 = (
+            ((((((v48 * p1_hat) + (v49 * p2_hat)) - (k_d * (nu1 - v52))) + ((v53 * p3_hat) *
+            phi_dot)) - ((theta12_hat * v67) / v82)) - (((theta11_hat * v98) * v0) / v82)) -
+            (((theta11_hat * v112) * v4) / v82)
+        )
+        v114 = (
+            ((((((v48 * p2_hat) + (v49 * p1_hat)) - (k_d * (nu2 - v53))) + ((theta22_hat * v67) /
+            v82)) - ((v52 * p3_hat) * phi_dot)) - (((theta21_hat * v98) * v0) / v82)) -
+            (((theta21_hat * v112) * v4) / v82)
+        )
+        return [v113, v114]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    p3_hat = p_hat[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    k_d = design[:, 4]
-    gamma1 = design[:, 5]
-    gamma2 = design[:, 6]
-    v2 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _np.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _np.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v33 = (v2 * v5) + (v13 * v18)
-    v37 = (-4.0) * K4
-    v40 = 2.0 * K3
-    v42 = 0.5 * phi_r
-    v43 = 0.5 * phi
-    v47 = (v25 * v2) - (v12 * v13)
-    v48 = K4 * v47
-    v49 = _np.arctan(v48)
-    v50 = (v42 - v43) + v49
-    v51 = _np.sin(v50)
-    v55 = K2 * v_r
-    v56 = v55 * v47
-    v58 = (v43 - v42) + v49
-    v59 = _np.cos(v58)
-    v63 = (-2.0) * K4
-    v64 = v63 * v_r
-    v67 = (v5 * v13) - (v2 * v18)
-    v70 = K4 * K4
-    v73 = 1.0 + (v70 * (v47 * v47))
-    v74 = (v64 * v67) / v73
-    v75 = ((w_r + (v40 * v51)) + (v56 * v59)) + v74
-    v76 = v37 * v75
-    v78 = K2 * v73
-    v79 = (v76 * v51) / v78
-    v80 = (v_r * v33) + v79
-    v85 = (v12 * v2) + (v25 * v13)
-    v92 = v5 * w_r
-    v96 = v18 * w_r
-    v104 = 0.5 * w_r
-    v105 = 0.5 * phi_dot
-    v113 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-    v117 = (K4 * v113) / (1.0 + (v48 * v48))
-    v119 = (_np.cos(v50)) * ((v104 - v105) + v117)
-    v149 = v70 * ((2.0 * v47) * v113)
-    v152 = (
-        ((w_r_dot + (v40 * v119)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v113))) - (v56 *
-        ((_np.sin(v58)) * ((v105 - v104) + v117))))) + ((((v67 * (v63 * v_r_dot)) + (v64 * (((v5 *
-        v26) - (v13 * v96)) - ((v2 * v92) - (v18 * v15))))) / v73) - ((v74 / v73) * v149))
-    )
-    v162 = (
-        ((v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v92)) - ((v5 * v15) + (v2 * v96))))) +
-        ((((v51 * (v37 * v152)) + (v76 * v119)) / v78) - ((v79 / v78) * (K2 * v149)))
-    )
-    v165 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v80 * ((gamma1 * v80) *
-        v85)) + (a1_hat * v162))
-    )
-    v179 = (
-        (v75 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v85) / v73))) * v75) * v51) / K2)) +
-        (a2_hat * v152)
-    )
-    v180 = v165 + v179
-    v183 = v165 - v179
-    v191 = (K1 * v85) + (a1_hat * v80)
-    v192 = a2_hat * v75
-    v193 = v191 + v192
-    v197 = v191 - v192
-    v204 = 2.0 * v70
-    v205 = x * x
-    v209 = x_r * x_r
-    v221 = (-4.0) * x
-    v226 = (-2.0) * v70
-    v228 = v2 * v2
-    v231 = (
-        ((((((2.0 * v51) + ((v204 * v205) * v51)) + ((v204 * v209) * v51)) + (((v37 * x) * v2) *
-        v51)) + (((v37 * y) * v13) * v51)) + (((v221 * x_r) * v70) * v51)) + (((v226 * v205) * v228)
-        * v51)
-    )
-    v236 = y * y
-    v241 = y_r * y_r
-    v247 = 4.0 * K4
-    v255 = (
-        ((((v231 + (((v226 * v209) * v228) * v51)) + (((v204 * v236) * v228) * v51)) + (((v204 *
-        v241) * v228) * v51)) + (((v247 * x_r) * v2) * v51)) + (((v247 * y_r) * v13) * v51)
-    )
-    v262 = 4.0 * x
-    v280 = (
-        (((v255 + ((((((-4.0) * y) * y_r) * v70) * v228) * v51)) + ((((v262 * x_r) * v70) * v228) *
-        v51)) + (((((v221 * y) * v70) * v2) * v13) * v51)) + (((((((-4.0) * x_r) * y_r) * v70) * v2)
-        * v13) * v51)
-    )
-    v293 = (
-        (v280 + (((((v262 * y_r) * v70) * v2) * v13) * v51)) + ((((((4.0 * x_r) * y) * v70) * v2) *
-        v13) * v51)
-    )
-    v295 = K2 * v70
-    v296 = v295 * v205
-    v299 = v295 * v209
-    v310 = 2.0 * K2
-    v311 = v310 * x
-    v312 = v311 * x_r
-    v315 = (-2.0) * K2
-    v316 = v315 * x
-    v317 = v316 * x_r
-    v321 = v310 * y
-    v325 = (
-        (((((((v296 * v228) - ((K2 + v296) + v299)) + (v299 * v228)) - ((v295 * v236) * v228)) -
-        ((v295 * v241) * v228)) + (v312 * v70)) + ((v317 * v70) * v228)) + (((v321 * y_r) * v70) *
-        v228)
-    )
-    v331 = v315 * x_r
-    v332 = v331 * y
-    v337 = v311 * y
-    v347 = (
-        (((v325 + ((((v316 * y_r) * v70) * v2) * v13)) + (((v332 * v70) * v2) * v13)) + (((v337 *
-        v70) * v2) * v13)) + (((((v310 * x_r) * y_r) * v70) * v2) * v13)
-    )
-    v351 = K2 * x_r
-    v352 = K2 * x
-    v355 = v295 * (x_r * v209)
-    v358 = v295 * (x * v205)
-    v368 = (-3.0) * K2
-    v374 = 3.0 * K2
-    v379 = v351 * v70
-    v382 = (
-        ((((((((v351 - v352) + v355) - v358) + ((v37 * v13) * v51)) + (v358 * v228)) - (v355 *
-        v228)) + (((v368 * x) * v70) * v209)) + (((v374 * x_r) * v70) * v205)) + ((v379 * v236) *
-        v228)
-    )
-    v386 = v352 * v70
-    v402 = (
-        ((((v382 + ((v379 * v241) * v228)) - ((v386 * v236) * v228)) - ((v386 * v241) * v228)) +
-        ((((v368 * x_r) * v70) * v205) * v228)) + ((((v374 * x) * v70) * v209) * v228)
-    )
-    v408 = (v315 * y_r) * v70
-    v421 = v321 * v70
-    v425 = (
-        ((((v402 + (((v332 * y_r) * v70) * v228)) + (((v408 * v205) * v2) * v13)) + (((v408 * v209)
-        * v2) * v13)) + (((v337 * y_r) * v70) * v228)) + (((v421 * v205) * v2) * v13)
-    )
-    v431 = ((-4.0) * K2) * x
-    v438 = 4.0 * K2
-    v445 = (
-        ((v425 + (((v421 * v209) * v2) * v13)) + (((((v431 * x_r) * y) * v70) * v2) * v13)) +
-        ((((((v438 * x) * x_r) * y_r) * v70) * v2) * v13)
-    )
-    v449 = (
-        (((((v180 * p1_hat) + (v183 * p2_hat)) - (k_d * (nu1 - v193))) + ((v197 * p3_hat) *
-        phi_dot)) - ((theta12_hat * v293) / v347)) - (((theta11_hat * v445) * v2) / v347)
-    )
-    v450 = K2 * y_r
-    v451 = K2 * y
-    v456 = v450 * v70
-    v457 = v456 * v205
-    v459 = v456 * v209
-    v465 = v451 * v70
-    v466 = v465 * v205
-    v468 = v465 * v209
-    v477 = (
-        (((((((((v450 - v451) + ((v247 * v2) * v51)) + v457) + v459) + ((v295 * (y_r * v241)) *
-        v228)) - v466) - v468) - ((v295 * (y * v236)) * v228)) + (v466 * v228)) + (v468 * v228)
-    )
-    v497 = (
-        (((((v477 - (v457 * v228)) - (v459 * v228)) + ((((v368 * y) * v70) * v241) * v228)) + ((v317
-        * y_r) * v70)) + ((v312 * y) * v70)) + ((((v374 * y_r) * v70) * v236) * v228)
-    )
-    v502 = v331 * v70
-    v515 = v311 * v70
-    v519 = (
-        ((((v497 + (((v317 * y) * v70) * v228)) + (((v502 * v236) * v2) * v13)) + (((v502 * v241) *
-        v2) * v13)) + (((v312 * y_r) * v70) * v228)) + (((v515 * v236) * v2) * v13)
-    )
-    v536 = (
-        ((v519 + (((v515 * v241) * v2) * v13)) + (((((v431 * y) * y_r) * v70) * v2) * v13)) +
-        ((((((v438 * x_r) * y) * y_r) * v70) * v2) * v13)
-    )
-    o0 = (v449 - (((theta11_hat * v536) * v13) / v347))
-    v560 = (
-        (((((v180 * p2_hat) + (v183 * p1_hat)) - (k_d * (nu2 - v197))) + ((theta22_hat * v293) /
-        v347)) - ((v193 * p3_hat) * phi_dot)) - (((theta21_hat * v445) * v2) / v347)
-    )
-    o1 = (v560 - (((theta21_hat * v536) * v13) / v347))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 3), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
@@ -2599,213 +1796,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            p1_hat, p2_hat, p3_hat = _u3(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, K4, k_d, gamma1, gamma2, _, _ = _u9(design)
-            v2 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v8 = (v_r * v5) - x_dot
-            v12 = x_r - x
-            v13 = _m.sin(phi)
-            v15 = v13 * phi_dot
-            v18 = _m.sin(phi_r)
-            v21 = (v_r * v18) - y_dot
-            v25 = y_r - y
-            v26 = v2 * phi_dot
-            v33 = (v2 * v5) + (v13 * v18)
-            v37 = (-4.0) * K4
-            v40 = 2.0 * K3
-            v42 = 0.5 * phi_r
-            v43 = 0.5 * phi
-            v47 = (v25 * v2) - (v12 * v13)
-            v48 = K4 * v47
-            v49 = _m.atan(v48)
-            v50 = (v42 - v43) + v49
-            v51 = _m.sin(v50)
-            v55 = K2 * v_r
-            v56 = v55 * v47
-            v58 = (v43 - v42) + v49
-            v59 = _m.cos(v58)
-            v63 = (-2.0) * K4
-            v64 = v63 * v_r
-            v67 = (v5 * v13) - (v2 * v18)
-            v70 = K4 * K4
-            v73 = 1.0 + (v70 * (v47 * v47))
-            v74 = (v64 * v67) / v73
-            v75 = ((w_r + (v40 * v51)) + (v56 * v59)) + v74
-            v76 = v37 * v75
-            v78 = K2 * v73
-            v79 = (v76 * v51) / v78
-            v80 = (v_r * v33) + v79
-            v85 = (v12 * v2) + (v25 * v13)
-            v92 = v5 * w_r
-            v96 = v18 * w_r
-            v104 = 0.5 * w_r
-            v105 = 0.5 * phi_dot
-            v113 = ((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26))
-            v117 = (K4 * v113) / (1.0 + (v48 * v48))
-            v119 = (_m.cos(v50)) * ((v104 - v105) + v117)
-            v149 = v70 * ((2.0 * v47) * v113)
-            v152 = (
-                ((w_r_dot + (v40 * v119)) + ((v59 * ((v47 * (K2 * v_r_dot)) + (v55 * v113))) - (v56
-                * ((_m.sin(v58)) * ((v105 - v104) + v117))))) + ((((v67 * (v63 * v_r_dot)) + (v64 *
-                (((v5 * v26) - (v13 * v96)) - ((v2 * v92) - (v18 * v15))))) / v73) - ((v74 / v73) *
-                v149))
-            )
-            v162 = (
-                ((v33 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v92)) - ((v5 * v15) + (v2 *
-                v96))))) + ((((v51 * (v37 * v152)) + (v76 * v119)) / v78) - ((v79 / v78) * (K2 *
-                v149)))
-            )
-            v165 = (
-                (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((v80 * ((gamma1
-                * v80) * v85)) + (a1_hat * v162))
-            )
-            v179 = (
-                (v75 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v85) / v73))) * v75) * v51) / K2))
-                + (a2_hat * v152)
-            )
-            v180 = v165 + v179
-            v183 = v165 - v179
-            v191 = (K1 * v85) + (a1_hat * v80)
-            v192 = a2_hat * v75
-            v193 = v191 + v192
-            v197 = v191 - v192
-            v204 = 2.0 * v70
-            v205 = x * x
-            v209 = x_r * x_r
-            v221 = (-4.0) * x
-            v226 = (-2.0) * v70
-            v228 = v2 * v2
-            v231 = (
-                ((((((2.0 * v51) + ((v204 * v205) * v51)) + ((v204 * v209) * v51)) + (((v37 * x) *
-                v2) * v51)) + (((v37 * y) * v13) * v51)) + (((v221 * x_r) * v70) * v51)) + (((v226 *
-                v205) * v228) * v51)
-            )
-            v236 = y * y
-            v241 = y_r * y_r
-            v247 = 4.0 * K4
-            v255 = (
-                ((((v231 + (((v226 * v209) * v228) * v51)) + (((v204 * v236) * v228) * v51)) +
-                (((v204 * v241) * v228) * v51)) + (((v247 * x_r) * v2) * v51)) + (((v247 * y_r) *
-                v13) * v51)
-            )
-            v262 = 4.0 * x
-            v280 = (
-                (((v255 + ((((((-4.0) * y) * y_r) * v70) * v228) * v51)) + ((((v262 * x_r) * v70) *
-                v228) * v51)) + (((((v221 * y) * v70) * v2) * v13) * v51)) + (((((((-4.0) * x_r) *
-                y_r) * v70) * v2) * v13) * v51)
-            )
-            v293 = (
-                (v280 + (((((v262 * y_r) * v70) * v2) * v13) * v51)) + ((((((4.0 * x_r) * y) * v70)
-                * v2) * v13) * v51)
-            )
-            v295 = K2 * v70
-            v296 = v295 * v205
-            v299 = v295 * v209
-            v310 = 2.0 * K2
-            v311 = v310 * x
-            v312 = v311 * x_r
-            v315 = (-2.0) * K2
-            v316 = v315 * x
-            v317 = v316 * x_r
-            v321 = v310 * y
-            v325 = (
-                (((((((v296 * v228) - ((K2 + v296) + v299)) + (v299 * v228)) - ((v295 * v236) *
-                v228)) - ((v295 * v241) * v228)) + (v312 * v70)) + ((v317 * v70) * v228)) + (((v321
-                * y_r) * v70) * v228)
-            )
-            v331 = v315 * x_r
-            v332 = v331 * y
-            v337 = v311 * y
-            v347 = (
-                (((v325 + ((((v316 * y_r) * v70) * v2) * v13)) + (((v332 * v70) * v2) * v13)) +
-                (((v337 * v70) * v2) * v13)) + (((((v310 * x_r) * y_r) * v70) * v2) * v13)
-            )
-            v351 = K2 * x_r
-            v352 = K2 * x
-            v355 = v295 * (x_r * v209)
-            v358 = v295 * (x * v205)
-            v368 = (-3.0) * K2
-            v374 = 3.0 * K2
-            v379 = v351 * v70
-            v382 = (
-                ((((((((v351 - v352) + v355) - v358) + ((v37 * v13) * v51)) + (v358 * v228)) - (v355
-                * v228)) + (((v368 * x) * v70) * v209)) + (((v374 * x_r) * v70) * v205)) + ((v379 *
-                v236) * v228)
-            )
-            v386 = v352 * v70
-            v402 = (
-                ((((v382 + ((v379 * v241) * v228)) - ((v386 * v236) * v228)) - ((v386 * v241) *
-                v228)) + ((((v368 * x_r) * v70) * v205) * v228)) + ((((v374 * x) * v70) * v209) *
-                v228)
-            )
-            v408 = (v315 * y_r) * v70
-            v421 = v321 * v70
-            v425 = (
-                ((((v402 + (((v332 * y_r) * v70) * v228)) + (((v408 * v205) * v2) * v13)) + (((v408
-                * v209) * v2) * v13)) + (((v337 * y_r) * v70) * v228)) + (((v421 * v205) * v2) *
-                v13)
-            )
-            v431 = ((-4.0) * K2) * x
-            v438 = 4.0 * K2
-            v445 = (
-                ((v425 + (((v421 * v209) * v2) * v13)) + (((((v431 * x_r) * y) * v70) * v2) * v13))
-                + ((((((v438 * x) * x_r) * y_r) * v70) * v2) * v13)
-            )
-            v449 = (
-                (((((v180 * p1_hat) + (v183 * p2_hat)) - (k_d * (nu1 - v193))) + ((v197 * p3_hat) *
-                phi_dot)) - ((theta12_hat * v293) / v347)) - (((theta11_hat * v445) * v2) / v347)
-            )
-            v450 = K2 * y_r
-            v451 = K2 * y
-            v456 = v450 * v70
-            v457 = v456 * v205
-            v459 = v456 * v209
-            v465 = v451 * v70
-            v466 = v465 * v205
-            v468 = v465 * v209
-            v477 = (
-                (((((((((v450 - v451) + ((v247 * v2) * v51)) + v457) + v459) + ((v295 * (y_r *
-                v241)) * v228)) - v466) - v468) - ((v295 * (y * v236)) * v228)) + (v466 * v228)) +
-                (v468 * v228)
-            )
-            v497 = (
-                (((((v477 - (v457 * v228)) - (v459 * v228)) + ((((v368 * y) * v70) * v241) * v228))
-                + ((v317 * y_r) * v70)) + ((v312 * y) * v70)) + ((((v374 * y_r) * v70) * v236) *
-                v228)
-            )
-            v502 = v331 * v70
-            v515 = v311 * v70
-            v519 = (
-                ((((v497 + (((v317 * y) * v70) * v228)) + (((v502 * v236) * v2) * v13)) + (((v502 *
-                v241) * v2) * v13)) + (((v312 * y_r) * v70) * v228)) + (((v515 * v236) * v2) * v13)
-            )
-            v536 = (
-                ((v519 + (((v515 * v241) * v2) * v13)) + (((((v431 * y) * y_r) * v70) * v2) * v13))
-                + ((((((v438 * x_r) * y) * y_r) * v70) * v2) * v13)
-            )
-            o0 = (v449 - (((theta11_hat * v536) * v13) / v347))
-            v560 = (
-                (((((v180 * p2_hat) + (v183 * p1_hat)) - (k_d * (nu2 - v197))) + ((theta22_hat *
-                v293) / v347)) - ((v193 * p3_hat) * phi_dot)) - (((theta21_hat * v445) * v2) / v347)
-            )
-            o1 = (v560 - (((theta21_hat * v536) * v13) / v347))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_tau_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u4(theta_hat), _u3(p_hat), _u2(u_r), _u2(u_r_dot), _u9(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2830,294 +1831,156 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    K1, K2, K3, K4, _, _, _, _, lambda_ = design
-    v5 = x_r - x
-    v7 = _m.cos(phi)
-    v11 = y_r - y
-    v12 = _m.sin(phi)
-    v19 = phi - phi_r
-    v24 = (-4.0) * K4
-    v29 = 0.5 * phi_r
-    v30 = 0.5 * phi
-    v34 = (v11 * v7) - (v5 * v12)
-    v36 = _m.atan((K4 * v34))
-    v38 = _m.sin(((v29 - v30) + v36))
-    v55 = K4 * K4
-    v58 = 1.0 + (v55 * (v34 * v34))
-    v60 = (
-        ((w_r + ((2.0 * K3) * v38)) + (((K2 * v_r) * v34) * (_m.cos(((v30 - v29) + v36))))) +
-        (((((-2.0) * K4) * v_r) * (_m.sin(v19))) / v58)
-    )
-    v67 = (
-        (K1 * ((v5 * v7) + (v11 * v12))) + (a1_hat * ((v_r * (_m.cos(v19))) + (((v24 * v60) * v38) /
-        (K2 * v58))))
-    )
-    v69 = a2_hat * v60
-    v72 = lambda_ * (nu1 - (v67 + v69))
-    v73 = K2 * x_r
-    v74 = K2 * x
-    v76 = K2 * v55
-    v77 = x_r * x_r
-    v79 = v76 * (x_r * v77)
-    v81 = x * x
-    v83 = v76 * (x * v81)
-    v88 = v7 * v7
-    v94 = (-3.0) * K2
-    v100 = 3.0 * K2
-    v105 = v73 * v55
-    v106 = y * y
-    v109 = (
-        ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 * v88)) +
-        (((v94 * x) * v55) * v77)) + (((v100 * x_r) * v55) * v81)) + ((v105 * v106) * v88)
-    )
-    v110 = y_r * y_r
-    v114 = v74 * v55
-    v131 = (-2.0) * K2
-    v132 = v131 * x_r
-    v133 = v132 * y
-    v137 = (
-        (((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88)) +
-        ((((v94 * x_r) * v55) * v81) * v88)) + ((((v100 * x) * v55) * v77) * v88)) + (((v133 * y_r)
-        * v55) * v88)
-    )
-    v139 = (v131 * y_r) * v55
-    v148 = 2.0 * K2
-    v149 = v148 * x
-    v150 = v149 * y
-    v155 = v148 * y
-    v156 = v155 * v55
-    v164 = (
-        ((((v137 + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 * y_r) *
-        v55) * v88)) + (((v156 * v81) * v7) * v12)) + (((v156 * v77) * v7) * v12)
-    )
-    v166 = ((-4.0) * K2) * x
-    v174 = 4.0 * K2
-    v183 = v76 * v81
-    v186 = v76 * v77
-    v197 = v149 * x_r
-    v200 = v131 * x
-    v201 = v200 * x_r
-    v208 = (
-        (((((((v183 * v88) - ((K2 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) - ((v76 *
-        v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * y_r) * v55) * v88)
-    )
-    v227 = (
-        (((v208 + ((((v200 * y_r) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) + (((v150 *
-        v55) * v7) * v12)) + (((((v148 * x_r) * y_r) * v55) * v7) * v12)
-    )
-    v229 = K2 * y_r
-    v230 = K2 * y
-    v232 = 4.0 * K4
-    v236 = v229 * v55
-    v237 = v236 * v81
-    v239 = v236 * v77
-    v245 = v230 * v55
-    v246 = v245 * v81
-    v248 = v245 * v77
-    v257 = (
-        (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (y_r * v110)) * v88))
-        - v246) - v248) - ((v76 * (y * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
-    )
-    v277 = (
-        (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * y) * v55) * v110) * v88)) + ((v201 *
-        y_r) * v55)) + ((v197 * y) * v55)) + ((((v100 * y_r) * v55) * v106) * v88)
-    )
-    v282 = v132 * v55
-    v295 = v149 * v55
-    v299 = (
-        ((((v277 + (((v201 * y) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 * v110) *
-        v7) * v12)) + (((v197 * y_r) * v55) * v88)) + (((v295 * v106) * v7) * v12)
-    )
-    v319 = (
-        ((((v164 + (((((v166 * x_r) * y) * v55) * v7) * v12)) + ((((((v174 * x) * x_r) * y_r) * v55)
-        * v7) * v12)) * v7) / v227) + (((((v299 + (((v295 * v110) * v7) * v12)) + (((((v166 * y) *
-        y_r) * v55) * v7) * v12)) + ((((((v174 * x_r) * y) * y_r) * v55) * v7) * v12)) * v12) /
-        v227)
-    )
-    o0 = (v72 * v319)
-    v323 = 2.0 * v55
-    v338 = (-4.0) * x
-    v343 = (-2.0) * v55
-    v347 = (
-        ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * x) * v7) * v38))
-        + (((v24 * y) * v12) * v38)) + (((v338 * x_r) * v55) * v38)) + (((v343 * v81) * v88) * v38)
-    )
-    v367 = (
-        ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323 * v110)
-        * v88) * v38)) + (((v232 * x_r) * v7) * v38)) + (((v232 * y_r) * v12) * v38)
-    )
-    v374 = 4.0 * x
-    v392 = (
-        (((v367 + ((((((-4.0) * y) * y_r) * v55) * v88) * v38)) + ((((v374 * x_r) * v55) * v88) *
-        v38)) + (((((v338 * y) * v55) * v7) * v12) * v38)) + (((((((-4.0) * x_r) * y_r) * v55) * v7)
-        * v12) * v38)
-    )
-    v405 = (
-        (v392 + (((((v374 * y_r) * v55) * v7) * v12) * v38)) + ((((((4.0 * x_r) * y) * v55) * v7) *
-        v12) * v38)
-    )
-    o1 = ((v72 * v405) / v227)
-    v412 = lambda_ * (nu2 - (v67 - v69))
-    o2 = (v412 * v319)
-    o3 = (-((v412 * v405) / v227))
-    return [o0, o1, o2, o3]
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        K1, K2, K3, K4, _, _, _, _, lambda_ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        v5 = (-4.0) * K4
+        v6 = 0.5 * phi_r
+        v7 = 0.5 * phi
+        v8 = (v2 * v1) - (v0 * v3)
+        v9 = _atan((K4 * v8))
+        v10 = _sin(((v6 - v7) + v9))
+        v11 = K4 * K4
+        v12 = 1.0 + (v11 * (v8 * v8))
+        v13 = (
+            ((w_r + ((2.0 * K3) * v10)) + (((K2 * v_r) * v8) * (_cos(((v7 - v6) + v9))))) +
+            (((((-2.0) * K4) * v_r) * (_sin(v4))) / v12)
+        )
+        v14 = (
+            (K1 * ((v0 * v1) + (v2 * v3))) + (a1_hat * ((v_r * (_cos(v4))) + (((v5 * v13) * v10) /
+            (K2 * v12))))
+        )
+        v15 = a2_hat * v13
+        v16 = lambda_ * (nu1 - (v14 + v15))
+        v17 = K2 * x_r
+        v18 = K2 * x
+        v19 = K2 * v11
+        v20 = x_r * x_r
+        v21 = v19 * (x_r * v20)
+        v22 = x * x
+        v23 = v19 * (x * v22)
+        v24 = v1 * v1
+        v25 = (-3.0) * K2
+        v26 = 3.0 * K2
+        v27 = v17 * v11
+        v28 = y * y
+        v29 = (
+            ((((((((v17 - v18) + v21) - v23) + ((v5 * v3) * v10)) + (v23 * v24)) - (v21 * v24)) +
+            (((v25 * x) * v11) * v20)) + (((v26 * x_r) * v11) * v22)) + ((v27 * v28) * v24)
+        )
+        v30 = y_r * y_r
+        v31 = v18 * v11
+        v32 = (-2.0) * K2
+        v33 = v32 * x_r
+        v34 = v33 * y
+        v35 = (
+            (((((v29 + ((v27 * v30) * v24)) - ((v31 * v28) * v24)) - ((v31 * v30) * v24)) + ((((v25
+            * x_r) * v11) * v22) * v24)) + ((((v26 * x) * v11) * v20) * v24)) + (((v34 * y_r) * v11)
+            * v24)
+        )
+        v36 = (v32 * y_r) * v11
+        v37 = 2.0 * K2
+        v38 = v37 * x
+        v39 = v38 * y
+        v40 = v37 * y
+        v41 = v40 * v11
+        v42 = ((-4.0) * K2) * x
+        v43 = (
+            (((((v35 + (((v36 * v22) * v1) * v3)) + (((v36 * v20) * v1) * v3)) + (((v39 * y_r) *
+            v11) * v24)) + (((v41 * v22) * v1) * v3)) + (((v41 * v20) * v1) * v3)) + (((((v42 * x_r)
+            * y) * v11) * v1) * v3)
+        )
+        v44 = 4.0 * K2
+        v45 = v19 * v22
+        v46 = v19 * v20
+        v47 = v38 * x_r
+        v48 = v32 * x
+        v49 = v48 * x_r
+        v50 = (
+            (((((((v45 * v24) - ((K2 + v45) + v46)) + (v46 * v24)) - ((v19 * v28) * v24)) - ((v19 *
+            v30) * v24)) + (v47 * v11)) + ((v49 * v11) * v24)) + (((v40 * y_r) * v11) * v24)
+        )
+        v51 = (
+            (((v50 + ((((v48 * y_r) * v11) * v1) * v3)) + (((v34 * v11) * v1) * v3)) + (((v39 * v11)
+            * v1) * v3)) + (((((v37 * x_r) * y_r) * v11) * v1) * v3)
+        )
+        v52 = K2 * y_r
+        v53 = K2 * y
+        v54 = 4.0 * K4
+        v55 = v52 * v11
+        v56 = v55 * v22
+        v57 = v55 * v20
+        v58 = v53 * v11
+        v59 = v58 * v22
+        v60 = v58 * v20
+        v61 = (
+            ((((((((((v52 - v53) + ((v54 * v1) * v10)) + v56) + v57) + ((v19 * (y_r * v30)) * v24))
+            - v59) - v60) - ((v19 * (y * v28)) * v24)) + (v59 * v24)) + (v60 * v24)) - (v56 * v24)
+        )
+        v62 = (
+            (((((v61 - (v57 * v24)) + ((((v25 * y) * v11) * v30) * v24)) + ((v49 * y_r) * v11)) +
+            ((v47 * y) * v11)) + ((((v26 * y_r) * v11) * v28) * v24)) + (((v49 * y) * v11) * v24)
+        )
+        v63 = v33 * v11
+        v64 = v38 * v11
+        v65 = (
+            (((((v62 + (((v63 * v28) * v1) * v3)) + (((v63 * v30) * v1) * v3)) + (((v47 * y_r) *
+            v11) * v24)) + (((v64 * v28) * v1) * v3)) + (((v64 * v30) * v1) * v3)) + (((((v42 * y) *
+            y_r) * v11) * v1) * v3)
+        )
+        v66 = (
+            (((v43 + ((((((v44 * x) * x_r) * y_r) * v11) * v1) * v3)) * v1) / v51) + (((v65 +
+            ((((((v44 * x_r) * y) * y_r) * v11) * v1) * v3)) * v3) / v51)
+        )
+        v67 = 2.0 * v11
+        v68 = (-4.0) * x
+        v69 = (-2.0) * v11
+        v70 = (
+            ((((((2.0 * v10) + ((v67 * v22) * v10)) + ((v67 * v20) * v10)) + (((v5 * x) * v1) *
+            v10)) + (((v5 * y) * v3) * v10)) + (((v68 * x_r) * v11) * v10)) + (((v69 * v22) * v24) *
+            v10)
+        )
+        v71 = (
+            (((((v70 + (((v69 * v20) * v24) * v10)) + (((v67 * v28) * v24) * v10)) + (((v67 * v30) *
+            v24) * v10)) + (((v54 * x_r) * v1) * v10)) + (((v54 * y_r) * v3) * v10)) + ((((((-4.0) *
+            y) * y_r) * v11) * v24) * v10)
+        )
+        v72 = 4.0 * x
+        v73 = (
+            (((v71 + ((((v72 * x_r) * v11) * v24) * v10)) + (((((v68 * y) * v11) * v1) * v3) * v10))
+            + (((((((-4.0) * x_r) * y_r) * v11) * v1) * v3) * v10)) + (((((v72 * y_r) * v11) * v1) *
+            v3) * v10)
+        )
+        v74 = v73 + ((((((4.0 * x_r) * y) * v11) * v1) * v3) * v10)
+        v75 = lambda_ * (nu2 - (v14 - v15))
+        o0 = (v16 * v66)
+        o1 = ((v16 * v74) / v51)
+        o2 = (v75 * v66)
+        o3 = (-((v75 * v74) / v51))
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    lambda_ = design[:, 8]
-    v5 = x_r - x
-    v7 = _np.cos(phi)
-    v11 = y_r - y
-    v12 = _np.sin(phi)
-    v19 = phi - phi_r
-    v24 = (-4.0) * K4
-    v29 = 0.5 * phi_r
-    v30 = 0.5 * phi
-    v34 = (v11 * v7) - (v5 * v12)
-    v36 = _np.arctan((K4 * v34))
-    v38 = _np.sin(((v29 - v30) + v36))
-    v55 = K4 * K4
-    v58 = 1.0 + (v55 * (v34 * v34))
-    v60 = (
-        ((w_r + ((2.0 * K3) * v38)) + (((K2 * v_r) * v34) * (_np.cos(((v30 - v29) + v36))))) +
-        (((((-2.0) * K4) * v_r) * (_np.sin(v19))) / v58)
-    )
-    v67 = (
-        (K1 * ((v5 * v7) + (v11 * v12))) + (a1_hat * ((v_r * (_np.cos(v19))) + (((v24 * v60) * v38)
-        / (K2 * v58))))
-    )
-    v69 = a2_hat * v60
-    v72 = lambda_ * (nu1 - (v67 + v69))
-    v73 = K2 * x_r
-    v74 = K2 * x
-    v76 = K2 * v55
-    v77 = x_r * x_r
-    v79 = v76 * (x_r * v77)
-    v81 = x * x
-    v83 = v76 * (x * v81)
-    v88 = v7 * v7
-    v94 = (-3.0) * K2
-    v100 = 3.0 * K2
-    v105 = v73 * v55
-    v106 = y * y
-    v109 = (
-        ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 * v88)) +
-        (((v94 * x) * v55) * v77)) + (((v100 * x_r) * v55) * v81)) + ((v105 * v106) * v88)
-    )
-    v110 = y_r * y_r
-    v114 = v74 * v55
-    v131 = (-2.0) * K2
-    v132 = v131 * x_r
-    v133 = v132 * y
-    v137 = (
-        (((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88)) +
-        ((((v94 * x_r) * v55) * v81) * v88)) + ((((v100 * x) * v55) * v77) * v88)) + (((v133 * y_r)
-        * v55) * v88)
-    )
-    v139 = (v131 * y_r) * v55
-    v148 = 2.0 * K2
-    v149 = v148 * x
-    v150 = v149 * y
-    v155 = v148 * y
-    v156 = v155 * v55
-    v164 = (
-        ((((v137 + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 * y_r) *
-        v55) * v88)) + (((v156 * v81) * v7) * v12)) + (((v156 * v77) * v7) * v12)
-    )
-    v166 = ((-4.0) * K2) * x
-    v174 = 4.0 * K2
-    v183 = v76 * v81
-    v186 = v76 * v77
-    v197 = v149 * x_r
-    v200 = v131 * x
-    v201 = v200 * x_r
-    v208 = (
-        (((((((v183 * v88) - ((K2 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) - ((v76 *
-        v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * y_r) * v55) * v88)
-    )
-    v227 = (
-        (((v208 + ((((v200 * y_r) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) + (((v150 *
-        v55) * v7) * v12)) + (((((v148 * x_r) * y_r) * v55) * v7) * v12)
-    )
-    v229 = K2 * y_r
-    v230 = K2 * y
-    v232 = 4.0 * K4
-    v236 = v229 * v55
-    v237 = v236 * v81
-    v239 = v236 * v77
-    v245 = v230 * v55
-    v246 = v245 * v81
-    v248 = v245 * v77
-    v257 = (
-        (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (y_r * v110)) * v88))
-        - v246) - v248) - ((v76 * (y * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
-    )
-    v277 = (
-        (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * y) * v55) * v110) * v88)) + ((v201 *
-        y_r) * v55)) + ((v197 * y) * v55)) + ((((v100 * y_r) * v55) * v106) * v88)
-    )
-    v282 = v132 * v55
-    v295 = v149 * v55
-    v299 = (
-        ((((v277 + (((v201 * y) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 * v110) *
-        v7) * v12)) + (((v197 * y_r) * v55) * v88)) + (((v295 * v106) * v7) * v12)
-    )
-    v319 = (
-        ((((v164 + (((((v166 * x_r) * y) * v55) * v7) * v12)) + ((((((v174 * x) * x_r) * y_r) * v55)
-        * v7) * v12)) * v7) / v227) + (((((v299 + (((v295 * v110) * v7) * v12)) + (((((v166 * y) *
-        y_r) * v55) * v7) * v12)) + ((((((v174 * x_r) * y) * y_r) * v55) * v7) * v12)) * v12) /
-        v227)
-    )
-    o0 = (v72 * v319)
-    v323 = 2.0 * v55
-    v338 = (-4.0) * x
-    v343 = (-2.0) * v55
-    v347 = (
-        ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * x) * v7) * v38))
-        + (((v24 * y) * v12) * v38)) + (((v338 * x_r) * v55) * v38)) + (((v343 * v81) * v88) * v38)
-    )
-    v367 = (
-        ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323 * v110)
-        * v88) * v38)) + (((v232 * x_r) * v7) * v38)) + (((v232 * y_r) * v12) * v38)
-    )
-    v374 = 4.0 * x
-    v392 = (
-        (((v367 + ((((((-4.0) * y) * y_r) * v55) * v88) * v38)) + ((((v374 * x_r) * v55) * v88) *
-        v38)) + (((((v338 * y) * v55) * v7) * v12) * v38)) + (((((((-4.0) * x_r) * y_r) * v55) * v7)
-        * v12) * v38)
-    )
-    v405 = (
-        (v392 + (((((v374 * y_r) * v55) * v7) * v12) * v38)) + ((((((4.0 * x_r) * y) * v55) * v7) *
-        v12) * v38)
-    )
-    o1 = ((v72 * v405) / v227)
-    v412 = lambda_ * (nu2 - (v67 - v69))
-    o2 = (v412 * v319)
-    o3 = (-((v412 * v405) / v227))
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 9), )
@@ -3142,152 +2005,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, K4, _, _, _, _, lambda_ = _u9(design)
-            v5 = x_r - x
-            v7 = _m.cos(phi)
-            v11 = y_r - y
-            v12 = _m.sin(phi)
-            v19 = phi - phi_r
-            v24 = (-4.0) * K4
-            v29 = 0.5 * phi_r
-            v30 = 0.5 * phi
-            v34 = (v11 * v7) - (v5 * v12)
-            v36 = _m.atan((K4 * v34))
-            v38 = _m.sin(((v29 - v30) + v36))
-            v55 = K4 * K4
-            v58 = 1.0 + (v55 * (v34 * v34))
-            v60 = (
-                ((w_r + ((2.0 * K3) * v38)) + (((K2 * v_r) * v34) * (_m.cos(((v30 - v29) + v36)))))
-                + (((((-2.0) * K4) * v_r) * (_m.sin(v19))) / v58)
-            )
-            v67 = (
-                (K1 * ((v5 * v7) + (v11 * v12))) + (a1_hat * ((v_r * (_m.cos(v19))) + (((v24 * v60)
-                * v38) / (K2 * v58))))
-            )
-            v69 = a2_hat * v60
-            v72 = lambda_ * (nu1 - (v67 + v69))
-            v73 = K2 * x_r
-            v74 = K2 * x
-            v76 = K2 * v55
-            v77 = x_r * x_r
-            v79 = v76 * (x_r * v77)
-            v81 = x * x
-            v83 = v76 * (x * v81)
-            v88 = v7 * v7
-            v94 = (-3.0) * K2
-            v100 = 3.0 * K2
-            v105 = v73 * v55
-            v106 = y * y
-            v109 = (
-                ((((((((v73 - v74) + v79) - v83) + ((v24 * v12) * v38)) + (v83 * v88)) - (v79 *
-                v88)) + (((v94 * x) * v55) * v77)) + (((v100 * x_r) * v55) * v81)) + ((v105 * v106)
-                * v88)
-            )
-            v110 = y_r * y_r
-            v114 = v74 * v55
-            v131 = (-2.0) * K2
-            v132 = v131 * x_r
-            v133 = v132 * y
-            v137 = (
-                (((((v109 + ((v105 * v110) * v88)) - ((v114 * v106) * v88)) - ((v114 * v110) * v88))
-                + ((((v94 * x_r) * v55) * v81) * v88)) + ((((v100 * x) * v55) * v77) * v88)) +
-                (((v133 * y_r) * v55) * v88)
-            )
-            v139 = (v131 * y_r) * v55
-            v148 = 2.0 * K2
-            v149 = v148 * x
-            v150 = v149 * y
-            v155 = v148 * y
-            v156 = v155 * v55
-            v164 = (
-                ((((v137 + (((v139 * v81) * v7) * v12)) + (((v139 * v77) * v7) * v12)) + (((v150 *
-                y_r) * v55) * v88)) + (((v156 * v81) * v7) * v12)) + (((v156 * v77) * v7) * v12)
-            )
-            v166 = ((-4.0) * K2) * x
-            v174 = 4.0 * K2
-            v183 = v76 * v81
-            v186 = v76 * v77
-            v197 = v149 * x_r
-            v200 = v131 * x
-            v201 = v200 * x_r
-            v208 = (
-                (((((((v183 * v88) - ((K2 + v183) + v186)) + (v186 * v88)) - ((v76 * v106) * v88)) -
-                ((v76 * v110) * v88)) + (v197 * v55)) + ((v201 * v55) * v88)) + (((v155 * y_r) *
-                v55) * v88)
-            )
-            v227 = (
-                (((v208 + ((((v200 * y_r) * v55) * v7) * v12)) + (((v133 * v55) * v7) * v12)) +
-                (((v150 * v55) * v7) * v12)) + (((((v148 * x_r) * y_r) * v55) * v7) * v12)
-            )
-            v229 = K2 * y_r
-            v230 = K2 * y
-            v232 = 4.0 * K4
-            v236 = v229 * v55
-            v237 = v236 * v81
-            v239 = v236 * v77
-            v245 = v230 * v55
-            v246 = v245 * v81
-            v248 = v245 * v77
-            v257 = (
-                (((((((((v229 - v230) + ((v232 * v7) * v38)) + v237) + v239) + ((v76 * (y_r * v110))
-                * v88)) - v246) - v248) - ((v76 * (y * v106)) * v88)) + (v246 * v88)) + (v248 * v88)
-            )
-            v277 = (
-                (((((v257 - (v237 * v88)) - (v239 * v88)) + ((((v94 * y) * v55) * v110) * v88)) +
-                ((v201 * y_r) * v55)) + ((v197 * y) * v55)) + ((((v100 * y_r) * v55) * v106) * v88)
-            )
-            v282 = v132 * v55
-            v295 = v149 * v55
-            v299 = (
-                ((((v277 + (((v201 * y) * v55) * v88)) + (((v282 * v106) * v7) * v12)) + (((v282 *
-                v110) * v7) * v12)) + (((v197 * y_r) * v55) * v88)) + (((v295 * v106) * v7) * v12)
-            )
-            v319 = (
-                ((((v164 + (((((v166 * x_r) * y) * v55) * v7) * v12)) + ((((((v174 * x) * x_r) *
-                y_r) * v55) * v7) * v12)) * v7) / v227) + (((((v299 + (((v295 * v110) * v7) * v12))
-                + (((((v166 * y) * y_r) * v55) * v7) * v12)) + ((((((v174 * x_r) * y) * y_r) * v55)
-                * v7) * v12)) * v12) / v227)
-            )
-            o0 = (v72 * v319)
-            v323 = 2.0 * v55
-            v338 = (-4.0) * x
-            v343 = (-2.0) * v55
-            v347 = (
-                ((((((2.0 * v38) + ((v323 * v81) * v38)) + ((v323 * v77) * v38)) + (((v24 * x) * v7)
-                * v38)) + (((v24 * y) * v12) * v38)) + (((v338 * x_r) * v55) * v38)) + (((v343 *
-                v81) * v88) * v38)
-            )
-            v367 = (
-                ((((v347 + (((v343 * v77) * v88) * v38)) + (((v323 * v106) * v88) * v38)) + (((v323
-                * v110) * v88) * v38)) + (((v232 * x_r) * v7) * v38)) + (((v232 * y_r) * v12) * v38)
-            )
-            v374 = 4.0 * x
-            v392 = (
-                (((v367 + ((((((-4.0) * y) * y_r) * v55) * v88) * v38)) + ((((v374 * x_r) * v55) *
-                v88) * v38)) + (((((v338 * y) * v55) * v7) * v12) * v38)) + (((((((-4.0) * x_r) *
-                y_r) * v55) * v7) * v12) * v38)
-            )
-            v405 = (
-                (v392 + (((((v374 * y_r) * v55) * v7) * v12) * v38)) + ((((((4.0 * x_r) * y) * v55)
-                * v7) * v12) * v38)
-            )
-            o1 = ((v72 * v405) / v227)
-            v412 = lambda_ * (nu2 - (v67 - v69))
-            o2 = (v412 * v319)
-            o3 = (-((v412 * v405) / v227))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(
+                _out, 0, *_theta_hat_dot_scalar(_u5(q), _u2(nu), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u9(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -3312,189 +2040,102 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, K4, _, gamma1, gamma2, gamma, _ = design
-    v3 = _m.cos(phi)
-    v6 = _m.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _m.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _m.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v34 = (v3 * v6) + (v14 * v19)
-    v38 = (-4.0) * K4
-    v41 = 2.0 * K3
-    v43 = 0.5 * phi_r
-    v44 = 0.5 * phi
-    v48 = (v26 * v3) - (v13 * v14)
-    v49 = K4 * v48
-    v50 = _m.atan(v49)
-    v51 = (v43 - v44) + v50
-    v52 = _m.sin(v51)
-    v56 = K2 * v_r
-    v57 = v56 * v48
-    v59 = (v44 - v43) + v50
-    v60 = _m.cos(v59)
-    v64 = (-2.0) * K4
-    v65 = v64 * v_r
-    v68 = (v6 * v14) - (v3 * v19)
-    v71 = K4 * K4
-    v74 = 1.0 + (v71 * (v48 * v48))
-    v75 = (v65 * v68) / v74
-    v76 = ((w_r + (v41 * v52)) + (v57 * v60)) + v75
-    v77 = v38 * v76
-    v79 = K2 * v74
-    v80 = (v77 * v52) / v79
-    v81 = (v_r * v34) + v80
-    v86 = (v13 * v3) + (v26 * v14)
-    v93 = v6 * w_r
-    v97 = v19 * w_r
-    v105 = 0.5 * w_r
-    v106 = 0.5 * phi_dot
-    v114 = ((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))
-    v118 = (K4 * v114) / (1.0 + (v49 * v49))
-    v120 = (_m.cos(v51)) * ((v105 - v106) + v118)
-    v150 = v71 * ((2.0 * v48) * v114)
-    v153 = (
-        ((w_r_dot + (v41 * v120)) + ((v60 * ((v48 * (K2 * v_r_dot)) + (v56 * v114))) - (v57 *
-        ((_m.sin(v59)) * ((v106 - v105) + v118))))) + ((((v68 * (v64 * v_r_dot)) + (v65 * (((v6 *
-        v27) - (v14 * v97)) - ((v3 * v93) - (v19 * v16))))) / v74) - ((v75 / v74) * v150))
-    )
-    v163 = (
-        ((v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v93)) - ((v6 * v16) + (v3 * v97))))) +
-        ((((v52 * (v38 * v153)) + (v77 * v120)) / v79) - ((v80 / v79) * (K2 * v150)))
-    )
-    v166 = (
-        (K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v81 * ((gamma1 * v81) *
-        v86)) + (a1_hat * v163))
-    )
-    v180 = (
-        (v76 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v86) / v74))) * v76) * v52) / K2)) +
-        (a2_hat * v153)
-    )
-    v182 = gamma * (v166 + v180)
-    v186 = (K1 * v86) + (a1_hat * v81)
-    v187 = a2_hat * v76
-    v188 = v186 + v187
-    v189 = nu1 - v188
-    v192 = gamma * (v166 - v180)
-    v194 = v186 - v187
-    v195 = nu2 - v194
-    o0 = (-((v182 * v189) + (v192 * v195)))
-    o1 = (-((v182 * v195) + (v192 * v189)))
-    o2 = ((((gamma * v188) * phi_dot) * v195) - (((gamma * v194) * phi_dot) * v189))
-    return [o0, o1, o2]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, K4, _, gamma1, gamma2, gamma, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = (v0 * v1) + (v4 * v6)
+        v11 = (-4.0) * K4
+        v12 = 2.0 * K3
+        v13 = 0.5 * phi_r
+        v14 = 0.5 * phi
+        v15 = (v8 * v0) - (v3 * v4)
+        v16 = K4 * v15
+        v17 = _atan(v16)
+        v18 = (v13 - v14) + v17
+        v19 = _sin(v18)
+        v20 = K2 * v_r
+        v21 = v20 * v15
+        v22 = (v14 - v13) + v17
+        v23 = _cos(v22)
+        v24 = (-2.0) * K4
+        v25 = v24 * v_r
+        v26 = (v1 * v4) - (v0 * v6)
+        v27 = K4 * K4
+        v28 = 1.0 + (v27 * (v15 * v15))
+        v29 = (v25 * v26) / v28
+        v30 = ((w_r + (v12 * v19)) + (v21 * v23)) + v29
+        v31 = v11 * v30
+        v32 = K2 * v28
+        v33 = (v31 * v19) / v32
+        v34 = (v_r * v10) + v33
+        v35 = (v3 * v0) + (v8 * v4)
+        v36 = v1 * w_r
+        v37 = v6 * w_r
+        v38 = 0.5 * w_r
+        v39 = 0.5 * phi_dot
+        v40 = ((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9))
+        v41 = (K4 * v40) / (1.0 + (v16 * v16))
+        v42 = (_cos(v18)) * ((v38 - v39) + v41)
+        v43 = v27 * ((2.0 * v15) * v40)
+        v44 = (
+            ((w_r_dot + (v12 * v42)) + ((v23 * ((v15 * (K2 * v_r_dot)) + (v20 * v40))) - (v21 *
+            ((_sin(v22)) * ((v39 - v38) + v41))))) + ((((v26 * (v24 * v_r_dot)) + (v25 * (((v1 * v9)
+            - (v4 * v37)) - ((v0 * v36) - (v6 * v5))))) / v28) - ((v29 / v28) * v43))
+        )
+        v45 = (
+            a1_hat * (((v10 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v36)) - ((v1 * v5) + (v0 *
+            v37))))) + ((((v19 * (v11 * v44)) + (v31 * v42)) / v32) - ((v33 / v32) * (K2 * v43))))
+        )
+        v46 = (
+            (K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((v34 * ((gamma1 * v34) *
+            v35)) + v45)
+        )
+        v47 = (
+            (v30 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v35) / v28))) * v30) * v19) / K2)) +
+            (a2_hat * v44)
+        )
+        v48 = gamma * (v46 + v47)
+        v49 = (K1 * v35) + (a1_hat * v34)
+        v50 = a2_hat * v30
+        v51 = v49 + v50
+        v52 = nu1 - v51
+        v53 = gamma * (v46 - v47)
+        v54 = v49 - v50
+        v55 = nu2 - v54
+        o0 = (-((v48 * v52) + (v53 * v55)))
+        o1 = (-((v48 * v55) + (v53 * v52)))
+        o2 = ((((gamma * v51) * phi_dot) * v55) - (((gamma * v54) * phi_dot) * v52))
+        return [o0, o1, o2]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    gamma1 = design[:, 5]
-    gamma2 = design[:, 6]
-    gamma = design[:, 7]
-    v3 = _np.cos(phi)
-    v6 = _np.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _np.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _np.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v34 = (v3 * v6) + (v14 * v19)
-    v38 = (-4.0) * K4
-    v41 = 2.0 * K3
-    v43 = 0.5 * phi_r
-    v44 = 0.5 * phi
-    v48 = (v26 * v3) - (v13 * v14)
-    v49 = K4 * v48
-    v50 = _np.arctan(v49)
-    v51 = (v43 - v44) + v50
-    v52 = _np.sin(v51)
-    v56 = K2 * v_r
-    v57 = v56 * v48
-    v59 = (v44 - v43) + v50
-    v60 = _np.cos(v59)
-    v64 = (-2.0) * K4
-    v65 = v64 * v_r
-    v68 = (v6 * v14) - (v3 * v19)
-    v71 = K4 * K4
-    v74 = 1.0 + (v71 * (v48 * v48))
-    v75 = (v65 * v68) / v74
-    v76 = ((w_r + (v41 * v52)) + (v57 * v60)) + v75
-    v77 = v38 * v76
-    v79 = K2 * v74
-    v80 = (v77 * v52) / v79
-    v81 = (v_r * v34) + v80
-    v86 = (v13 * v3) + (v26 * v14)
-    v93 = v6 * w_r
-    v97 = v19 * w_r
-    v105 = 0.5 * w_r
-    v106 = 0.5 * phi_dot
-    v114 = ((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))
-    v118 = (K4 * v114) / (1.0 + (v49 * v49))
-    v120 = (_np.cos(v51)) * ((v105 - v106) + v118)
-    v150 = v71 * ((2.0 * v48) * v114)
-    v153 = (
-        ((w_r_dot + (v41 * v120)) + ((v60 * ((v48 * (K2 * v_r_dot)) + (v56 * v114))) - (v57 *
-        ((_np.sin(v59)) * ((v106 - v105) + v118))))) + ((((v68 * (v64 * v_r_dot)) + (v65 * (((v6 *
-        v27) - (v14 * v97)) - ((v3 * v93) - (v19 * v16))))) / v74) - ((v75 / v74) * v150))
-    )
-    v163 = (
-        ((v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v93)) - ((v6 * v16) + (v3 * v97))))) +
-        ((((v52 * (v38 * v153)) + (v77 * v120)) / v79) - ((v80 / v79) * (K2 * v150)))
-    )
-    v166 = (
-        (K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v81 * ((gamma1 * v81) *
-        v86)) + (a1_hat * v163))
-    )
-    v180 = (
-        (v76 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v86) / v74))) * v76) * v52) / K2)) +
-        (a2_hat * v153)
-    )
-    v182 = gamma * (v166 + v180)
-    v186 = (K1 * v86) + (a1_hat * v81)
-    v187 = a2_hat * v76
-    v188 = v186 + v187
-    v189 = nu1 - v188
-    v192 = gamma * (v166 - v180)
-    v194 = v186 - v187
-    v195 = nu2 - v194
-    o0 = (-((v182 * v189) + (v192 * v195)))
-    o1 = (-((v182 * v195) + (v192 * v189)))
-    o2 = ((((gamma * v188) * phi_dot) * v195) - (((gamma * v194) * phi_dot) * v189))
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 9), )
@@ -3523,96 +2164,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (3,), [p1_hat_dot, p2_hat_dot, p3_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, K4, _, gamma1, gamma2, gamma, _ = _u9(design)
-            v3 = _m.cos(phi)
-            v6 = _m.cos(phi_r)
-            v9 = (v_r * v6) - x_dot
-            v13 = x_r - x
-            v14 = _m.sin(phi)
-            v16 = v14 * phi_dot
-            v19 = _m.sin(phi_r)
-            v22 = (v_r * v19) - y_dot
-            v26 = y_r - y
-            v27 = v3 * phi_dot
-            v34 = (v3 * v6) + (v14 * v19)
-            v38 = (-4.0) * K4
-            v41 = 2.0 * K3
-            v43 = 0.5 * phi_r
-            v44 = 0.5 * phi
-            v48 = (v26 * v3) - (v13 * v14)
-            v49 = K4 * v48
-            v50 = _m.atan(v49)
-            v51 = (v43 - v44) + v50
-            v52 = _m.sin(v51)
-            v56 = K2 * v_r
-            v57 = v56 * v48
-            v59 = (v44 - v43) + v50
-            v60 = _m.cos(v59)
-            v64 = (-2.0) * K4
-            v65 = v64 * v_r
-            v68 = (v6 * v14) - (v3 * v19)
-            v71 = K4 * K4
-            v74 = 1.0 + (v71 * (v48 * v48))
-            v75 = (v65 * v68) / v74
-            v76 = ((w_r + (v41 * v52)) + (v57 * v60)) + v75
-            v77 = v38 * v76
-            v79 = K2 * v74
-            v80 = (v77 * v52) / v79
-            v81 = (v_r * v34) + v80
-            v86 = (v13 * v3) + (v26 * v14)
-            v93 = v6 * w_r
-            v97 = v19 * w_r
-            v105 = 0.5 * w_r
-            v106 = 0.5 * phi_dot
-            v114 = ((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27))
-            v118 = (K4 * v114) / (1.0 + (v49 * v49))
-            v120 = (_m.cos(v51)) * ((v105 - v106) + v118)
-            v150 = v71 * ((2.0 * v48) * v114)
-            v153 = (
-                ((w_r_dot + (v41 * v120)) + ((v60 * ((v48 * (K2 * v_r_dot)) + (v56 * v114))) - (v57
-                * ((_m.sin(v59)) * ((v106 - v105) + v118))))) + ((((v68 * (v64 * v_r_dot)) + (v65 *
-                (((v6 * v27) - (v14 * v97)) - ((v3 * v93) - (v19 * v16))))) / v74) - ((v75 / v74) *
-                v150))
-            )
-            v163 = (
-                ((v34 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v93)) - ((v6 * v16) + (v3 *
-                v97))))) + ((((v52 * (v38 * v153)) + (v77 * v120)) / v79) - ((v80 / v79) * (K2 *
-                v150)))
-            )
-            v166 = (
-                (K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v81 * ((gamma1
-                * v81) * v86)) + (a1_hat * v163))
-            )
-            v180 = (
-                (v76 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v86) / v74))) * v76) * v52) / K2))
-                + (a2_hat * v153)
-            )
-            v182 = gamma * (v166 + v180)
-            v186 = (K1 * v86) + (a1_hat * v81)
-            v187 = a2_hat * v76
-            v188 = v186 + v187
-            v189 = nu1 - v188
-            v192 = gamma * (v166 - v180)
-            v194 = v186 - v187
-            v195 = nu2 - v194
-            o0 = (-((v182 * v189) + (v192 * v195)))
-            o1 = (-((v182 * v195) + (v192 * v189)))
-            o2 = ((((gamma * v188) * phi_dot) * v195) - (((gamma * v194) * phi_dot) * v189))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(
+                _out, 0, *_p_hat_dot_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u9(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -3637,43 +2199,31 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi, _, _ = q
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    _, _, _, _, _, _, _, _, _ = design
-    v2 = _m.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _m.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi, _, _ = q
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        v0 = _cos(phi)
+        v1 = _sin(phi)
+        o0 = (theta11_hat * v0)
+        o1 = (theta21_hat * v0)
+        o2 = (theta11_hat * v1)
+        o3 = (theta21_hat * v1)
+        o5 = (-theta22_hat)
+        return [o0, o1, o2, o3, theta12_hat, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    v2 = _np.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _np.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 5), ("theta_hat", 4), ("design", 9), )
@@ -3692,28 +2242,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _ = _u5(q)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            _, _, _, _, _, _, _, _, _ = _u9(design)
-            v2 = _m.cos(phi)
-            o0 = (theta11_hat * v2)
-            o1 = (theta21_hat * v2)
-            v8 = _m.sin(phi)
-            o2 = (theta11_hat * v8)
-            o3 = (theta21_hat * v8)
-            o5 = (-theta22_hat)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_hat_scalar(_u5(q), _u4(theta_hat), _u9(design)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -3737,23 +2273,26 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    return [o0, o1, w_r]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r = q_r
+        v_r, w_r = u_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        return [o0, o1, w_r]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    return _stack([o0, o1, w_r], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 9), )
@@ -3772,19 +2311,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, _, _, _, _ = _u9(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, w_r)
+            _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u9(design)))
             return _out
     except _RETRY:
         pass
@@ -3809,20 +2343,24 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    b, _, r, _, _, _, _, _ = physical
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return [o0, o1]
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _ = physical
+        o0 = (1.0 / r)
+        o1 = (b / r)
+        return [o0, o1]
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return _stack([o0, o1], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 8), )
@@ -3837,14 +2375,11 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            o0 = (1.0 / r)
-            o1 = (b / r)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -3866,59 +2401,40 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    b, _, r, _, _, _, _, _ = physical
-    _, K2, _, K4, _, gamma1, gamma2, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v17 = (v9 * v5) - (v3 * v10)
-    v41_ = (a1_hat - (1.0 / r))
-    v46 = (
-        (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_m.cos((((0.5 * phi_r) -
-        (0.5 * phi)) + (_m.atan((K4 * v17)))))))) / K2)) + ((r * (v41_ * v41_)) / (2.0 * gamma1))
-    )
-    v51_ = (a2_hat - (b / r))
-    o0 = (v46 + ((r * (v51_ * v51_)) / ((2.0 * b) * gamma2)))
-    return [o0]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        b, _, r, _, _, _, _, _ = physical
+        _, K2, _, K4, _, gamma1, gamma2, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = (a1_hat - (1.0 / r))
+        v7 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) -
+            (0.5 * phi)) + (_atan((K4 * v5)))))))) / K2)) + ((r * (v6 * v6)) / (2.0 * gamma1))
+        )
+        v8 = (a2_hat - (b / r))
+        o0 = (v7 + ((r * (v8 * v8)) / ((2.0 * b) * gamma2)))
+        return [o0]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    K2 = design[:, 1]
-    K4 = design[:, 3]
-    gamma1 = design[:, 5]
-    gamma2 = design[:, 6]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v17 = (v9 * v5) - (v3 * v10)
-    v41_ = (a1_hat - (1.0 / r))
-    v46 = (
-        (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_np.cos((((0.5 * phi_r)
-        - (0.5 * phi)) + (_np.arctan((K4 * v17)))))))) / K2)) + ((r * (v41_ * v41_)) / (2.0 *
-        gamma1))
-    )
-    v51_ = (a2_hat - (b / r))
-    o0 = (v46 + ((r * (v51_ * v51_)) / ((2.0 * b) * gamma2)))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 8), ("design", 9), )
@@ -3941,33 +2457,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            _, K2, _, K4, _, gamma1, gamma2, _, _ = _u9(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v17 = (v9 * v5) - (v3 * v10)
-            v41_ = (a1_hat - (1.0 / r))
-            v46 = (
-                (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((4.0 + ((-4.0) * (_m.cos((((0.5 *
-                phi_r) - (0.5 * phi)) + (_m.atan((K4 * v17)))))))) / K2)) + ((r * (v41_ * v41_)) /
-                (2.0 * gamma1))
-            )
-            v51_ = (a2_hat - (b / r))
-            o0 = (v46 + ((r * (v51_ * v51_)) / ((2.0 * b) * gamma2)))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V1_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u8(physical), _u9(design)))
             return _out
     except _RETRY:
         pass
@@ -3990,568 +2487,268 @@ V1.lists = _V1_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (32 values, see nhcodegen/codegen/hoist.py)."""
-    b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, K4, k_d, _, gamma2, gamma, lambda_ = params
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    v12 = K4 * K4
-    o4 = (2.0 * K3)
-    o5 = ((-2.0) * K4)
-    o6 = (((-4.0) * K4) / K2)
-    o7 = (2.0 * K4)
-    o8 = ((2.0 * gamma2) / K2)
-    o9 = (-k_d)
-    o10 = (-(K2 * v12))
-    o11 = (K2 * v12)
-    o12 = ((2.0 * K2) * v12)
-    o13 = (((-2.0) * K2) * v12)
-    o14 = (-K2)
-    o15 = (2.0 * v12)
-    o16 = ((-4.0) * K4)
-    o17 = ((-4.0) * v12)
-    o18 = ((-2.0) * v12)
-    o19 = (4.0 * K4)
-    o20 = (4.0 * v12)
-    o21 = (((-3.0) * K2) * v12)
-    o22 = ((3.0 * K2) * v12)
-    o23 = (((-4.0) * K2) * v12)
-    o24 = ((4.0 * K2) * v12)
-    v77 = r * r
-    o25 = (-(((d * m_c) * v77) / v5))
-    o26 = (((d * m_c) * v77) / v5)
-    o27 = (-lambda_)
-    o28 = (-gamma)
-    v94 = 0.25 * (m_c * v77)
-    v97 = b * b
-    v98 = 2.0 * v97
-    v103 = 4.0 * v97
-    v106 = d * d
-    v125 = (
-        ((((I_w + (m_w * v77)) + v94) + ((I_m * v77) / v98)) + ((I_c * v77) / v103)) + (((m_c *
-        v106) * v77) / v103)
-    )
-    v126 = _m.sqrt(v125)
-    v127 = (
-        (((v94 - ((I_m * v77) / v98)) - ((I_c * v77) / v103)) - (((m_c * v106) * v77) / v103)) /
-        v126
-    )
-    o30 = (1.0 / v126)
-    o31 = (1.0 / (_m.sqrt((v125 - (v127 * v127)))))
-    return (
-        o0, o1, o2, v12, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18, o19,
-        o20, o21, o22, o23, o24, o25, o26, o27, o28, v127, o30, o31
-    )
+    _sqrt = _k['sqrt']
+
+    def statements(params):
+        b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, K4, k_d, _, gamma2, gamma, lambda_ = params
+        v0 = 2.0 * b
+        v1 = K4 * K4
+        v2 = r * r
+        v3 = 0.25 * (m_c * v2)
+        v4 = b * b
+        v5 = 2.0 * v4
+        v6 = 4.0 * v4
+        v7 = d * d
+        v8 = (
+            ((((I_w + (m_w * v2)) + v3) + ((I_m * v2) / v5)) + ((I_c * v2) / v6)) + (((m_c * v7) *
+            v2) / v6)
+        )
+        v9 = _sqrt(v8)
+        v10 = (((v3 - ((I_m * v2) / v5)) - ((I_c * v2) / v6)) - (((m_c * v7) * v2) / v6)) / v9
+        o0 = (0.5 * r)
+        o1 = (r / v0)
+        o2 = (-(r / v0))
+        o4 = (2.0 * K3)
+        o5 = ((-2.0) * K4)
+        o6 = (((-4.0) * K4) / K2)
+        o7 = (2.0 * K4)
+        o8 = ((2.0 * gamma2) / K2)
+        o9 = (-k_d)
+        o10 = (-(K2 * v1))
+        o11 = (K2 * v1)
+        o12 = ((2.0 * K2) * v1)
+        o13 = (((-2.0) * K2) * v1)
+        o14 = (-K2)
+        o15 = (2.0 * v1)
+        o16 = ((-4.0) * K4)
+        o17 = ((-4.0) * v1)
+        o18 = ((-2.0) * v1)
+        o19 = (4.0 * K4)
+        o20 = (4.0 * v1)
+        o21 = (((-3.0) * K2) * v1)
+        o22 = ((3.0 * K2) * v1)
+        o23 = (((-4.0) * K2) * v1)
+        o24 = ((4.0 * K2) * v1)
+        o25 = (-(((d * m_c) * v2) / v0))
+        o26 = (((d * m_c) * v2) / v0)
+        o27 = (-lambda_)
+        o28 = (-gamma)
+        o30 = (1.0 / v9)
+        o31 = (1.0 / (_sqrt((v8 - (v10 * v10)))))
+        return [
+            o0, o1, o2, v1, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
+            o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, v10, o30, o31
+        ]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
-        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, lambda_ = params
-    (
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
-    ) = pre
-    v2 = h0 * nu1
-    v4 = _m.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _m.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v28 = x_r - x_
-    v32 = y_r - y
-    v34 = (v28 * v4) + (v32 * v11)
-    v39 = _m.cos(phi_r)
-    v41 = _m.sin(phi_r)
-    v43 = (v4 * v39) + (v11 * v41)
-    v49 = 0.5 * phi_r
-    v50 = 0.5 * phi
-    v55 = (v32 * v4) - (v28 * v11)
-    v56 = K4 * v55
-    v57 = _m.atan(v56)
-    v58 = (v49 - v50) + v57
-    v59 = _m.sin(v58)
-    v63 = K2 * v_r
-    v64 = v63 * v55
-    v66 = (v50 - v49) + v57
-    v67 = _m.cos(v66)
-    v71 = h5 * v_r
-    v74 = (v39 * v11) - (v4 * v41)
-    v80 = 1.0 + (h3 * (v55 * v55))
-    v81 = (v71 * v74) / v80
-    v82 = ((w_r + (h4 * v59)) + (v64 * v67)) + v81
-    v83 = h6 * v82
-    v85 = (v83 * v59) / v80
-    v86 = (v_r * v43) + v85
-    v88 = (K1 * v34) + (a1_hat * v86)
-    v90 = a2_hat * v82
-    v91 = v88 + v90
-    v92 = nu1 - v91
-    v94 = v_r * v39
-    v95 = v94 - v9
-    v97 = v11 * v20
-    v100 = v_r * v41
-    v101 = v100 - v14
-    v103 = v4 * v20
-    v110 = (gamma1 * v86) * v34
-    v115 = v39 * w_r
-    v119 = v41 * w_r
-    v127 = 0.5 * w_r
-    v128 = 0.5 * v20
-    v136 = ((v4 * v101) - (v32 * v97)) - ((v11 * v95) + (v28 * v103))
-    v140 = (K4 * v136) / (1.0 + (v56 * v56))
-    v142 = (_m.cos(v58)) * ((v127 - v128) + v140)
-    v172 = h3 * ((2.0 * v55) * v136)
-    v175 = (
-        ((w_r_dot + (h4 * v142)) + ((v67 * ((v55 * (K2 * v_r_dot)) + (v63 * v136))) - (v64 *
-        ((_m.sin(v66)) * ((v128 - v127) + v140))))) + ((((v74 * (h5 * v_r_dot)) + (v71 * (((v39 *
-        v103) - (v11 * v119)) - ((v4 * v115) - (v41 * v97))))) / v80) - ((v81 / v80) * v172))
-    )
-    v184 = (
-        ((v43 * v_r_dot) + (v_r * (((v41 * v103) + (v11 * v115)) - ((v39 * v97) + (v4 * v119))))) +
-        ((((v59 * (h6 * v175)) + (v83 * v142)) / v80) - ((v85 / v80) * v172))
-    )
-    v187 = (
-        (K1 * (((v4 * v95) - (v28 * v97)) + ((v11 * v101) + (v32 * v103)))) + ((v86 * v110) +
-        (a1_hat * v184))
-    )
-    v195 = ((h8 * (1.0 + ((h7 * v34) / v80))) * v82) * v59
-    v198 = (v82 * v195) + (a2_hat * v175)
-    v199 = v187 + v198
-    v203 = v187 - v198
-    v207 = v88 - v90
-    v215 = x_ * x_
-    v219 = x_r * x_r
-    v223 = y * y
-    v225 = v4 * v4
-    v229 = y_r * y_r
-    v242 = (
-        ((((((2.0 * v59) + ((h15 * v215) * v59)) + ((h15 * v219) * v59)) + (((h15 * v223) * v225) *
-        v59)) + (((h15 * v229) * v225) * v59)) + (((h16 * x_) * v4) * v59)) + (((h16 * y) * v11) *
-        v59)
-    )
-    v244 = h17 * x_
-    v270 = (
-        (((((v242 + ((v244 * x_r) * v59)) + (((h18 * v215) * v225) * v59)) + (((h18 * v219) * v225)
-        * v59)) + (((h19 * x_r) * v4) * v59)) + (((h19 * y_r) * v11) * v59)) + ((((h17 * y) * y_r) *
-        v225) * v59)
-    )
-    v272 = h20 * x_
-    v292 = (
-        (((v270 + (((v272 * x_r) * v225) * v59)) + ((((v244 * y) * v4) * v11) * v59)) + (((((h17 *
-        x_r) * y_r) * v4) * v11) * v59)) + ((((v272 * y_r) * v4) * v11) * v59)
-    )
-    v298 = v292 + (((((h20 * x_r) * y) * v4) * v11) * v59)
-    v320 = h12 * x_
-    v321 = v320 * x_r
-    v323 = h12 * y
-    v326 = (
-        (((((((h14 + (h10 * v215)) + (h10 * v219)) + ((h10 * v223) * v225)) + ((h10 * v229) * v225))
-        + ((h11 * v215) * v225)) + ((h11 * v219) * v225)) + v321) + ((v323 * y_r) * v225)
-    )
-    v328 = h13 * x_
-    v329 = v328 * x_r
-    v332 = v320 * y
-    v345 = h13 * x_r
-    v346 = v345 * y
-    v349 = (
-        ((((v326 + (v329 * v225)) + ((v332 * v4) * v11)) + ((((h12 * x_r) * y_r) * v4) * v11)) +
-        (((v328 * y_r) * v4) * v11)) + ((v346 * v4) * v11)
-    )
-    v354 = x_ * v215
-    v357 = x_r * v219
-    v378 = (
-        ((((((((K2 * x_r) + (h10 * v354)) + (h11 * v357)) + (h14 * x_)) + ((h10 * v357) * v225)) +
-        ((h11 * v354) * v225)) + ((h16 * v11) * v59)) + ((h21 * x_) * v219)) + ((h22 * x_r) * v215)
-    )
-    v379 = h10 * x_
-    v386 = h11 * x_r
-    v400 = (
-        (((((v378 + ((v379 * v223) * v225)) + ((v379 * v229) * v225)) + ((v386 * v223) * v225)) +
-        ((v386 * v229) * v225)) + (((h21 * x_r) * v215) * v225)) + (((h22 * x_) * v219) * v225)
-    )
-    v415 = h13 * y_r
-    v423 = (
-        (((((v400 + ((v332 * y_r) * v225)) + (((v323 * v215) * v4) * v11)) + (((v323 * v219) * v4) *
-        v11)) + ((v346 * y_r) * v225)) + (((v415 * v215) * v4) * v11)) + (((v415 * v219) * v4) *
-        v11)
-    )
-    v425 = h23 * x_
-    v437 = (v423 + ((((v425 * x_r) * y) * v4) * v11)) + (((((h24 * x_) * x_r) * y_r) * v4) * v11)
-    v445 = h10 * y
-    v454 = h11 * y_r
-    v465 = (
-        ((((((((K2 * y_r) + (h14 * y)) + (v445 * v215)) + (v445 * v219)) + ((h10 * (y * v223)) *
-        v225)) + (v454 * v215)) + (v454 * v219)) + ((h11 * (y_r * v229)) * v225)) + ((h19 * v4) *
-        v59)
-    )
-    v466 = h10 * y_r
-    v473 = h11 * y
-    v487 = (
-        ((((((v465 + ((v466 * v215) * v225)) + ((v466 * v219) * v225)) + ((v473 * v215) * v225)) +
-        ((v473 * v219) * v225)) + (v321 * y)) + (v329 * y_r)) + (((h21 * y) * v229) * v225)
-    )
-    v509 = (
-        (((((v487 + (((h22 * y_r) * v223) * v225)) + ((v321 * y_r) * v225)) + (((v320 * v223) * v4)
-        * v11)) + (((v320 * v229) * v4) * v11)) + ((v329 * y) * v225)) + (((v345 * v223) * v4) *
-        v11)
-    )
-    v524 = (
-        ((v509 + (((v345 * v229) * v4) * v11)) + ((((v425 * y) * y_r) * v4) * v11)) + (((((h24 *
-        x_r) * y) * y_r) * v4) * v11)
-    )
-    v528 = (
-        ((((((h9 * v92) + (v199 * p1_hat)) + (v203 * p2_hat)) + ((v207 * p3_hat) * v20)) -
-        ((theta12_hat * v298) / v349)) - (((theta11_hat * v437) * v4) / v349)) - (((theta11_hat *
-        v524) * v11) / v349)
-    )
-    v534 = (v528 + ((h25 * nu2) * v20)) * h30
-    v536 = nu2 - v207
-    v557 = (
-        ((((((h9 * v536) + (v199 * p2_hat)) + (v203 * p1_hat)) + ((theta22_hat * v298) / v349)) -
-        ((v91 * p3_hat) * v20)) - (((theta21_hat * v437) * v4) / v349)) - (((theta21_hat * v524) *
-        v11) / v349)
-    )
-    v566 = (((v557 + ((h26 * nu1) * v20)) - (h29 * v534)) * h31) * h31
-    o5 = ((v534 - (h29 * v566)) * h30)
-    v578 = lambda_ * v92
-    v583 = ((v437 * v4) / v349) + ((v524 * v11) / v349)
-    o12 = (v578 * v583)
-    o13 = ((v578 * v298) / v349)
-    o14 = ((lambda_ * v536) * v583)
-    o15 = (((h27 * v536) * v298) / v349)
-    v598 = h28 * v199
-    v600 = h28 * v203
-    o16 = ((v598 * v92) + (v600 * v536))
-    o17 = ((v598 * v536) + (v600 * v92))
-    o18 = ((((h28 * v207) * v20) * v92) + (((gamma * v91) * v20) * v536))
-    return [
-        v9, v14, v20, nu1, nu2, o5, v566, v94, v100, w_r, v110, v195, o12, o13, o14, o15, o16, o17,
-        o18
-    ]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(x, ref, params, pre):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+            theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, lambda_ = params
+        (
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+            h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
+        ) = pre
+        v0 = h0 * nu1
+        v1 = _cos(phi)
+        v2 = h0 * nu2
+        v3 = (v0 * v1) + (v2 * v1)
+        v4 = _sin(phi)
+        v5 = (v0 * v4) + (v2 * v4)
+        v6 = (h1 * nu1) + (h2 * nu2)
+        v7 = x_r - x_
+        v8 = y_r - y
+        v9 = (v7 * v1) + (v8 * v4)
+        v10 = _cos(phi_r)
+        v11 = _sin(phi_r)
+        v12 = (v1 * v10) + (v4 * v11)
+        v13 = 0.5 * phi_r
+        v14 = 0.5 * phi
+        v15 = (v8 * v1) - (v7 * v4)
+        v16 = K4 * v15
+        v17 = _atan(v16)
+        v18 = (v13 - v14) + v17
+        v19 = _sin(v18)
+        v20 = K2 * v_r
+        v21 = v20 * v15
+        v22 = (v14 - v13) + v17
+        v23 = _cos(v22)
+        v24 = h5 * v_r
+        v25 = (v10 * v4) - (v1 * v11)
+        v26 = 1.0 + (h3 * (v15 * v15))
+        v27 = (v24 * v25) / v26
+        v28 = ((w_r + (h4 * v19)) + (v21 * v23)) + v27
+        v29 = h6 * v28
+        v30 = (v29 * v19) / v26
+        v31 = (v_r * v12) + v30
+        v32 = (K1 * v9) + (a1_hat * v31)
+        v33 = a2_hat * v28
+        v34 = v32 + v33
+        v35 = nu1 - v34
+        v36 = v_r * v10
+        v37 = v36 - v3
+        v38 = v4 * v6
+        v39 = v_r * v11
+        v40 = v39 - v5
+        v41 = v1 * v6
+        v42 = (gamma1 * v31) * v9
+        v43 = v10 * w_r
+        v44 = v11 * w_r
+        v45 = 0.5 * w_r
+        v46 = 0.5 * v6
+        v47 = ((v1 * v40) - (v8 * v38)) - ((v4 * v37) + (v7 * v41))
+        v48 = (K4 * v47) / (1.0 + (v16 * v16))
+        v49 = (_cos(v18)) * ((v45 - v46) + v48)
+        v50 = h3 * ((2.0 * v15) * v47)
+        v51 = (
+            ((w_r_dot + (h4 * v49)) + ((v23 * ((v15 * (K2 * v_r_dot)) + (v20 * v47))) - (v21 *
+            ((_sin(v22)) * ((v46 - v45) + v48))))) + ((((v25 * (h5 * v_r_dot)) + (v24 * (((v10 *
+            v41) - (v4 * v44)) - ((v1 * v43) - (v11 * v38))))) / v26) - ((v27 / v26) * v50))
+        )
+        v52 = (
+            a1_hat * (((v12 * v_r_dot) + (v_r * (((v11 * v41) + (v4 * v43)) - ((v10 * v38) + (v1 *
+            v44))))) + ((((v19 * (h6 * v51)) + (v29 * v49)) / v26) - ((v30 / v26) * v50)))
+        )
+        v53 = (K1 * (((v1 * v37) - (v7 * v38)) + ((v4 * v40) + (v8 * v41)))) + ((v31 * v42) + v52)
+        v54 = ((h8 * (1.0 + ((h7 * v9) / v26))) * v28) * v19
+        v55 = (v28 * v54) + (a2_hat * v51)
+        v56 = v53 + v55
+        v57 = v53 - v55
+        v58 = v32 - v33
+        v59 = x_ * x_
+        v60 = x_r * x_r
+        v61 = y * y
+        v62 = v1 * v1
+        v63 = y_r * y_r
+        v64 = (
+            ((((((2.0 * v19) + ((h15 * v59) * v19)) + ((h15 * v60) * v19)) + (((h15 * v61) * v62) *
+            v19)) + (((h15 * v63) * v62) * v19)) + (((h16 * x_) * v1) * v19)) + (((h16 * y) * v4) *
+            v19)
+        )
+        v65 = h17 * x_
+        v66 = (
+            (((((v64 + ((v65 * x_r) * v19)) + (((h18 * v59) * v62) * v19)) + (((h18 * v60) * v62) *
+            v19)) + (((h19 * x_r) * v1) * v19)) + (((h19 * y_r) * v4) * v19)) + ((((h17 * y) * y_r)
+            * v62) * v19)
+        )
+        v67 = h20 * x_
+        v68 = (
+            ((((v66 + (((v67 * x_r) * v62) * v19)) + ((((v65 * y) * v1) * v4) * v19)) + (((((h17 *
+            x_r) * y_r) * v1) * v4) * v19)) + ((((v67 * y_r) * v1) * v4) * v19)) + (((((h20 * x_r) *
+            y) * v1) * v4) * v19)
+        )
+        v69 = h12 * x_
+        v70 = v69 * x_r
+        v71 = h12 * y
+        v72 = (
+            (((((((h14 + (h10 * v59)) + (h10 * v60)) + ((h10 * v61) * v62)) + ((h10 * v63) * v62)) +
+            ((h11 * v59) * v62)) + ((h11 * v60) * v62)) + v70) + ((v71 * y_r) * v62)
+        )
+        v73 = h13 * x_
+        v74 = v73 * x_r
+        v75 = v69 * y
+        v76 = h13 * x_r
+        v77 = v76 * y
+        v78 = (
+            ((((v72 + (v74 * v62)) + ((v75 * v1) * v4)) + ((((h12 * x_r) * y_r) * v1) * v4)) +
+            (((v73 * y_r) * v1) * v4)) + ((v77 * v1) * v4)
+        )
+        v79 = x_ * v59
+        v80 = x_r * v60
+        v81 = (
+            ((((((((K2 * x_r) + (h10 * v79)) + (h11 * v80)) + (h14 * x_)) + ((h10 * v80) * v62)) +
+            ((h11 * v79) * v62)) + ((h16 * v4) * v19)) + ((h21 * x_) * v60)) + ((h22 * x_r) * v59)
+        )
+        v82 = h10 * x_
+        v83 = h11 * x_r
+        v84 = (
+            ((((((v81 + ((v82 * v61) * v62)) + ((v82 * v63) * v62)) + ((v83 * v61) * v62)) + ((v83 *
+            v63) * v62)) + (((h21 * x_r) * v59) * v62)) + (((h22 * x_) * v60) * v62)) + ((v75 * y_r)
+            * v62)
+        )
+        v85 = h13 * y_r
+        v86 = h23 * x_
+        v87 = (
+            (((((v84 + (((v71 * v59) * v1) * v4)) + (((v71 * v60) * v1) * v4)) + ((v77 * y_r) *
+            v62)) + (((v85 * v59) * v1) * v4)) + (((v85 * v60) * v1) * v4)) + ((((v86 * x_r) * y) *
+            v1) * v4)
+        )
+        v88 = v87 + (((((h24 * x_) * x_r) * y_r) * v1) * v4)
+        v89 = h10 * y
+        v90 = h11 * y_r
+        v91 = (
+            ((((((((K2 * y_r) + (h14 * y)) + (v89 * v59)) + (v89 * v60)) + ((h10 * (y * v61)) *
+            v62)) + (v90 * v59)) + (v90 * v60)) + ((h11 * (y_r * v63)) * v62)) + ((h19 * v1) * v19)
+        )
+        v92 = h10 * y_r
+        v93 = h11 * y
+        v94 = (
+            (((((((v91 + ((v92 * v59) * v62)) + ((v92 * v60) * v62)) + ((v93 * v59) * v62)) + ((v93
+            * v60) * v62)) + (v70 * y)) + (v74 * y_r)) + (((h21 * y) * v63) * v62)) + (((h22 * y_r)
+            * v61) * v62)
+        )
+        v95 = (
+            (((((v94 + ((v70 * y_r) * v62)) + (((v69 * v61) * v1) * v4)) + (((v69 * v63) * v1) *
+            v4)) + ((v74 * y) * v62)) + (((v76 * v61) * v1) * v4)) + (((v76 * v63) * v1) * v4)
+        )
+        v96 = (v95 + ((((v86 * y) * y_r) * v1) * v4)) + (((((h24 * x_r) * y) * y_r) * v1) * v4)
+        v97 = (
+            ((((((h9 * v35) + (v56 * p1_hat)) + (v57 * p2_hat)) + ((v58 * p3_hat) * v6)) -
+            ((theta12_hat * v68) / v78)) - (((theta11_hat * v88) * v1) / v78)) - (((theta11_hat *
+            v96) * v4) / v78)
+        )
+        v98 = (v97 + ((h25 * nu2) * v6)) * h30
+        v99 = nu2 - v58
+        v100 = (
+            ((((((h9 * v99) + (v56 * p2_hat)) + (v57 * p1_hat)) + ((theta22_hat * v68) / v78)) -
+            ((v34 * p3_hat) * v6)) - (((theta21_hat * v88) * v1) / v78)) - (((theta21_hat * v96) *
+            v4) / v78)
+        )
+        v101 = (((v100 + ((h26 * nu1) * v6)) - (h29 * v98)) * h31) * h31
+        v102 = lambda_ * v35
+        v103 = ((v88 * v1) / v78) + ((v96 * v4) / v78)
+        v104 = h28 * v56
+        v105 = h28 * v57
+        o5 = ((v98 - (h29 * v101)) * h30)
+        o12 = (v102 * v103)
+        o13 = ((v102 * v68) / v78)
+        o14 = ((lambda_ * v99) * v103)
+        o15 = (((h27 * v99) * v68) / v78)
+        o16 = ((v104 * v35) + (v105 * v99))
+        o17 = ((v104 * v99) + (v105 * v35))
+        o18 = ((((h28 * v58) * v6) * v35) + (((gamma * v34) * v6) * v99))
+        return [
+            v3, v5, v6, nu1, nu2, o5, v101, v36, v39, w_r, v42, v54, o12, o13, o14, o15, o16, o17,
+            o18
+        ]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    K4 = params[:, 11]
-    k_d = params[:, 12]
-    gamma2 = params[:, 14]
-    gamma = params[:, 15]
-    lambda_ = params[:, 16]
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    v12 = K4 * K4
-    o4 = (2.0 * K3)
-    o5 = ((-2.0) * K4)
-    o6 = (((-4.0) * K4) / K2)
-    o7 = (2.0 * K4)
-    o8 = ((2.0 * gamma2) / K2)
-    o9 = (-k_d)
-    o10 = (-(K2 * v12))
-    o11 = (K2 * v12)
-    o12 = ((2.0 * K2) * v12)
-    o13 = (((-2.0) * K2) * v12)
-    o14 = (-K2)
-    o15 = (2.0 * v12)
-    o16 = ((-4.0) * K4)
-    o17 = ((-4.0) * v12)
-    o18 = ((-2.0) * v12)
-    o19 = (4.0 * K4)
-    o20 = (4.0 * v12)
-    o21 = (((-3.0) * K2) * v12)
-    o22 = ((3.0 * K2) * v12)
-    o23 = (((-4.0) * K2) * v12)
-    o24 = ((4.0 * K2) * v12)
-    v77 = r * r
-    o25 = (-(((d * m_c) * v77) / v5))
-    o26 = (((d * m_c) * v77) / v5)
-    o27 = (-lambda_)
-    o28 = (-gamma)
-    v94 = 0.25 * (m_c * v77)
-    v97 = b * b
-    v98 = 2.0 * v97
-    v103 = 4.0 * v97
-    v106 = d * d
-    v125 = (
-        ((((I_w + (m_w * v77)) + v94) + ((I_m * v77) / v98)) + ((I_c * v77) / v103)) + (((m_c *
-        v106) * v77) / v103)
-    )
-    v126 = _np.sqrt(v125)
-    v127 = (
-        (((v94 - ((I_m * v77) / v98)) - ((I_c * v77) / v103)) - (((m_c * v106) * v77) / v103)) /
-        v126
-    )
-    o30 = (1.0 / v126)
-    o31 = (1.0 / (_np.sqrt((v125 - (v127 * v127)))))
-    return (
-        _stack([o0, o1, o2, v12, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17,
-        o18, o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, v127, o30, o31], params.shape[0])
-    )
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    theta11_hat = x[:, 12]
-    theta12_hat = x[:, 13]
-    theta21_hat = x[:, 14]
-    theta22_hat = x[:, 15]
-    p1_hat = x[:, 16]
-    p2_hat = x[:, 17]
-    p3_hat = x[:, 18]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K4 = params[:, 11]
-    gamma1 = params[:, 13]
-    gamma = params[:, 15]
-    lambda_ = params[:, 16]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    h7 = pre[:, 7]
-    h8 = pre[:, 8]
-    h9 = pre[:, 9]
-    h10 = pre[:, 10]
-    h11 = pre[:, 11]
-    h12 = pre[:, 12]
-    h13 = pre[:, 13]
-    h14 = pre[:, 14]
-    h15 = pre[:, 15]
-    h16 = pre[:, 16]
-    h17 = pre[:, 17]
-    h18 = pre[:, 18]
-    h19 = pre[:, 19]
-    h20 = pre[:, 20]
-    h21 = pre[:, 21]
-    h22 = pre[:, 22]
-    h23 = pre[:, 23]
-    h24 = pre[:, 24]
-    h25 = pre[:, 25]
-    h26 = pre[:, 26]
-    h27 = pre[:, 27]
-    h28 = pre[:, 28]
-    h29 = pre[:, 29]
-    h30 = pre[:, 30]
-    h31 = pre[:, 31]
-    v2 = h0 * nu1
-    v4 = _np.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _np.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v28 = x_r - x_
-    v32 = y_r - y
-    v34 = (v28 * v4) + (v32 * v11)
-    v39 = _np.cos(phi_r)
-    v41 = _np.sin(phi_r)
-    v43 = (v4 * v39) + (v11 * v41)
-    v49 = 0.5 * phi_r
-    v50 = 0.5 * phi
-    v55 = (v32 * v4) - (v28 * v11)
-    v56 = K4 * v55
-    v57 = _np.arctan(v56)
-    v58 = (v49 - v50) + v57
-    v59 = _np.sin(v58)
-    v63 = K2 * v_r
-    v64 = v63 * v55
-    v66 = (v50 - v49) + v57
-    v67 = _np.cos(v66)
-    v71 = h5 * v_r
-    v74 = (v39 * v11) - (v4 * v41)
-    v80 = 1.0 + (h3 * (v55 * v55))
-    v81 = (v71 * v74) / v80
-    v82 = ((w_r + (h4 * v59)) + (v64 * v67)) + v81
-    v83 = h6 * v82
-    v85 = (v83 * v59) / v80
-    v86 = (v_r * v43) + v85
-    v88 = (K1 * v34) + (a1_hat * v86)
-    v90 = a2_hat * v82
-    v91 = v88 + v90
-    v92 = nu1 - v91
-    v94 = v_r * v39
-    v95 = v94 - v9
-    v97 = v11 * v20
-    v100 = v_r * v41
-    v101 = v100 - v14
-    v103 = v4 * v20
-    v110 = (gamma1 * v86) * v34
-    v115 = v39 * w_r
-    v119 = v41 * w_r
-    v127 = 0.5 * w_r
-    v128 = 0.5 * v20
-    v136 = ((v4 * v101) - (v32 * v97)) - ((v11 * v95) + (v28 * v103))
-    v140 = (K4 * v136) / (1.0 + (v56 * v56))
-    v142 = (_np.cos(v58)) * ((v127 - v128) + v140)
-    v172 = h3 * ((2.0 * v55) * v136)
-    v175 = (
-        ((w_r_dot + (h4 * v142)) + ((v67 * ((v55 * (K2 * v_r_dot)) + (v63 * v136))) - (v64 *
-        ((_np.sin(v66)) * ((v128 - v127) + v140))))) + ((((v74 * (h5 * v_r_dot)) + (v71 * (((v39 *
-        v103) - (v11 * v119)) - ((v4 * v115) - (v41 * v97))))) / v80) - ((v81 / v80) * v172))
-    )
-    v184 = (
-        ((v43 * v_r_dot) + (v_r * (((v41 * v103) + (v11 * v115)) - ((v39 * v97) + (v4 * v119))))) +
-        ((((v59 * (h6 * v175)) + (v83 * v142)) / v80) - ((v85 / v80) * v172))
-    )
-    v187 = (
-        (K1 * (((v4 * v95) - (v28 * v97)) + ((v11 * v101) + (v32 * v103)))) + ((v86 * v110) +
-        (a1_hat * v184))
-    )
-    v195 = ((h8 * (1.0 + ((h7 * v34) / v80))) * v82) * v59
-    v198 = (v82 * v195) + (a2_hat * v175)
-    v199 = v187 + v198
-    v203 = v187 - v198
-    v207 = v88 - v90
-    v215 = x_ * x_
-    v219 = x_r * x_r
-    v223 = y * y
-    v225 = v4 * v4
-    v229 = y_r * y_r
-    v242 = (
-        ((((((2.0 * v59) + ((h15 * v215) * v59)) + ((h15 * v219) * v59)) + (((h15 * v223) * v225) *
-        v59)) + (((h15 * v229) * v225) * v59)) + (((h16 * x_) * v4) * v59)) + (((h16 * y) * v11) *
-        v59)
-    )
-    v244 = h17 * x_
-    v270 = (
-        (((((v242 + ((v244 * x_r) * v59)) + (((h18 * v215) * v225) * v59)) + (((h18 * v219) * v225)
-        * v59)) + (((h19 * x_r) * v4) * v59)) + (((h19 * y_r) * v11) * v59)) + ((((h17 * y) * y_r) *
-        v225) * v59)
-    )
-    v272 = h20 * x_
-    v292 = (
-        (((v270 + (((v272 * x_r) * v225) * v59)) + ((((v244 * y) * v4) * v11) * v59)) + (((((h17 *
-        x_r) * y_r) * v4) * v11) * v59)) + ((((v272 * y_r) * v4) * v11) * v59)
-    )
-    v298 = v292 + (((((h20 * x_r) * y) * v4) * v11) * v59)
-    v320 = h12 * x_
-    v321 = v320 * x_r
-    v323 = h12 * y
-    v326 = (
-        (((((((h14 + (h10 * v215)) + (h10 * v219)) + ((h10 * v223) * v225)) + ((h10 * v229) * v225))
-        + ((h11 * v215) * v225)) + ((h11 * v219) * v225)) + v321) + ((v323 * y_r) * v225)
-    )
-    v328 = h13 * x_
-    v329 = v328 * x_r
-    v332 = v320 * y
-    v345 = h13 * x_r
-    v346 = v345 * y
-    v349 = (
-        ((((v326 + (v329 * v225)) + ((v332 * v4) * v11)) + ((((h12 * x_r) * y_r) * v4) * v11)) +
-        (((v328 * y_r) * v4) * v11)) + ((v346 * v4) * v11)
-    )
-    v354 = x_ * v215
-    v357 = x_r * v219
-    v378 = (
-        ((((((((K2 * x_r) + (h10 * v354)) + (h11 * v357)) + (h14 * x_)) + ((h10 * v357) * v225)) +
-        ((h11 * v354) * v225)) + ((h16 * v11) * v59)) + ((h21 * x_) * v219)) + ((h22 * x_r) * v215)
-    )
-    v379 = h10 * x_
-    v386 = h11 * x_r
-    v400 = (
-        (((((v378 + ((v379 * v223) * v225)) + ((v379 * v229) * v225)) + ((v386 * v223) * v225)) +
-        ((v386 * v229) * v225)) + (((h21 * x_r) * v215) * v225)) + (((h22 * x_) * v219) * v225)
-    )
-    v415 = h13 * y_r
-    v423 = (
-        (((((v400 + ((v332 * y_r) * v225)) + (((v323 * v215) * v4) * v11)) + (((v323 * v219) * v4) *
-        v11)) + ((v346 * y_r) * v225)) + (((v415 * v215) * v4) * v11)) + (((v415 * v219) * v4) *
-        v11)
-    )
-    v425 = h23 * x_
-    v437 = (v423 + ((((v425 * x_r) * y) * v4) * v11)) + (((((h24 * x_) * x_r) * y_r) * v4) * v11)
-    v445 = h10 * y
-    v454 = h11 * y_r
-    v465 = (
-        ((((((((K2 * y_r) + (h14 * y)) + (v445 * v215)) + (v445 * v219)) + ((h10 * (y * v223)) *
-        v225)) + (v454 * v215)) + (v454 * v219)) + ((h11 * (y_r * v229)) * v225)) + ((h19 * v4) *
-        v59)
-    )
-    v466 = h10 * y_r
-    v473 = h11 * y
-    v487 = (
-        ((((((v465 + ((v466 * v215) * v225)) + ((v466 * v219) * v225)) + ((v473 * v215) * v225)) +
-        ((v473 * v219) * v225)) + (v321 * y)) + (v329 * y_r)) + (((h21 * y) * v229) * v225)
-    )
-    v509 = (
-        (((((v487 + (((h22 * y_r) * v223) * v225)) + ((v321 * y_r) * v225)) + (((v320 * v223) * v4)
-        * v11)) + (((v320 * v229) * v4) * v11)) + ((v329 * y) * v225)) + (((v345 * v223) * v4) *
-        v11)
-    )
-    v524 = (
-        ((v509 + (((v345 * v229) * v4) * v11)) + ((((v425 * y) * y_r) * v4) * v11)) + (((((h24 *
-        x_r) * y) * y_r) * v4) * v11)
-    )
-    v528 = (
-        ((((((h9 * v92) + (v199 * p1_hat)) + (v203 * p2_hat)) + ((v207 * p3_hat) * v20)) -
-        ((theta12_hat * v298) / v349)) - (((theta11_hat * v437) * v4) / v349)) - (((theta11_hat *
-        v524) * v11) / v349)
-    )
-    v534 = (v528 + ((h25 * nu2) * v20)) * h30
-    v536 = nu2 - v207
-    v557 = (
-        ((((((h9 * v536) + (v199 * p2_hat)) + (v203 * p1_hat)) + ((theta22_hat * v298) / v349)) -
-        ((v91 * p3_hat) * v20)) - (((theta21_hat * v437) * v4) / v349)) - (((theta21_hat * v524) *
-        v11) / v349)
-    )
-    v566 = (((v557 + ((h26 * nu1) * v20)) - (h29 * v534)) * h31) * h31
-    o5 = ((v534 - (h29 * v566)) * h30)
-    v578 = lambda_ * v92
-    v583 = ((v437 * v4) / v349) + ((v524 * v11) / v349)
-    o12 = (v578 * v583)
-    o13 = ((v578 * v298) / v349)
-    o14 = ((lambda_ * v536) * v583)
-    o15 = (((h27 * v536) * v298) / v349)
-    v598 = h28 * v199
-    v600 = h28 * v203
-    o16 = ((v598 * v92) + (v600 * v536))
-    o17 = ((v598 * v536) + (v600 * v92))
-    o18 = ((((h28 * v207) * v20) * v92) + (((gamma * v91) * v20) * v536))
-    return (
-        _stack([v9, v14, v20, nu1, nu2, o5, v566, v94, v100, w_r, v110, v195, o12, o13, o14, o15,
-        o16, o17, o18], x.shape[0])
-    )
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -4581,210 +2778,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (19,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u19(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, lambda_ = memo[1]
-            (
-                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
-            ) = memo[2]
-            v2 = h0 * nu1
-            v4 = _m.cos(phi)
-            v7 = h0 * nu2
-            v9 = (v2 * v4) + (v7 * v4)
-            v11 = _m.sin(phi)
-            v14 = (v2 * v11) + (v7 * v11)
-            v20 = (h1 * nu1) + (h2 * nu2)
-            v28 = x_r - x_
-            v32 = y_r - y
-            v34 = (v28 * v4) + (v32 * v11)
-            v39 = _m.cos(phi_r)
-            v41 = _m.sin(phi_r)
-            v43 = (v4 * v39) + (v11 * v41)
-            v49 = 0.5 * phi_r
-            v50 = 0.5 * phi
-            v55 = (v32 * v4) - (v28 * v11)
-            v56 = K4 * v55
-            v57 = _m.atan(v56)
-            v58 = (v49 - v50) + v57
-            v59 = _m.sin(v58)
-            v63 = K2 * v_r
-            v64 = v63 * v55
-            v66 = (v50 - v49) + v57
-            v67 = _m.cos(v66)
-            v71 = h5 * v_r
-            v74 = (v39 * v11) - (v4 * v41)
-            v80 = 1.0 + (h3 * (v55 * v55))
-            v81 = (v71 * v74) / v80
-            v82 = ((w_r + (h4 * v59)) + (v64 * v67)) + v81
-            v83 = h6 * v82
-            v85 = (v83 * v59) / v80
-            v86 = (v_r * v43) + v85
-            v88 = (K1 * v34) + (a1_hat * v86)
-            v90 = a2_hat * v82
-            v91 = v88 + v90
-            v92 = nu1 - v91
-            v94 = v_r * v39
-            v95 = v94 - v9
-            v97 = v11 * v20
-            v100 = v_r * v41
-            v101 = v100 - v14
-            v103 = v4 * v20
-            v110 = (gamma1 * v86) * v34
-            v115 = v39 * w_r
-            v119 = v41 * w_r
-            v127 = 0.5 * w_r
-            v128 = 0.5 * v20
-            v136 = ((v4 * v101) - (v32 * v97)) - ((v11 * v95) + (v28 * v103))
-            v140 = (K4 * v136) / (1.0 + (v56 * v56))
-            v142 = (_m.cos(v58)) * ((v127 - v128) + v140)
-            v172 = h3 * ((2.0 * v55) * v136)
-            v175 = (
-                ((w_r_dot + (h4 * v142)) + ((v67 * ((v55 * (K2 * v_r_dot)) + (v63 * v136))) - (v64 *
-                ((_m.sin(v66)) * ((v128 - v127) + v140))))) + ((((v74 * (h5 * v_r_dot)) + (v71 *
-                (((v39 * v103) - (v11 * v119)) - ((v4 * v115) - (v41 * v97))))) / v80) - ((v81 /
-                v80) * v172))
-            )
-            v184 = (
-                ((v43 * v_r_dot) + (v_r * (((v41 * v103) + (v11 * v115)) - ((v39 * v97) + (v4 *
-                v119))))) + ((((v59 * (h6 * v175)) + (v83 * v142)) / v80) - ((v85 / v80) * v172))
-            )
-            v187 = (
-                (K1 * (((v4 * v95) - (v28 * v97)) + ((v11 * v101) + (v32 * v103)))) + ((v86 * v110)
-                + (a1_hat * v184))
-            )
-            v195 = ((h8 * (1.0 + ((h7 * v34) / v80))) * v82) * v59
-            v198 = (v82 * v195) + (a2_hat * v175)
-            v199 = v187 + v198
-            v203 = v187 - v198
-            v207 = v88 - v90
-            v215 = x_ * x_
-            v219 = x_r * x_r
-            v223 = y * y
-            v225 = v4 * v4
-            v229 = y_r * y_r
-            v242 = (
-                ((((((2.0 * v59) + ((h15 * v215) * v59)) + ((h15 * v219) * v59)) + (((h15 * v223) *
-                v225) * v59)) + (((h15 * v229) * v225) * v59)) + (((h16 * x_) * v4) * v59)) + (((h16
-                * y) * v11) * v59)
-            )
-            v244 = h17 * x_
-            v270 = (
-                (((((v242 + ((v244 * x_r) * v59)) + (((h18 * v215) * v225) * v59)) + (((h18 * v219)
-                * v225) * v59)) + (((h19 * x_r) * v4) * v59)) + (((h19 * y_r) * v11) * v59)) +
-                ((((h17 * y) * y_r) * v225) * v59)
-            )
-            v272 = h20 * x_
-            v292 = (
-                (((v270 + (((v272 * x_r) * v225) * v59)) + ((((v244 * y) * v4) * v11) * v59)) +
-                (((((h17 * x_r) * y_r) * v4) * v11) * v59)) + ((((v272 * y_r) * v4) * v11) * v59)
-            )
-            v298 = v292 + (((((h20 * x_r) * y) * v4) * v11) * v59)
-            v320 = h12 * x_
-            v321 = v320 * x_r
-            v323 = h12 * y
-            v326 = (
-                (((((((h14 + (h10 * v215)) + (h10 * v219)) + ((h10 * v223) * v225)) + ((h10 * v229)
-                * v225)) + ((h11 * v215) * v225)) + ((h11 * v219) * v225)) + v321) + ((v323 * y_r) *
-                v225)
-            )
-            v328 = h13 * x_
-            v329 = v328 * x_r
-            v332 = v320 * y
-            v345 = h13 * x_r
-            v346 = v345 * y
-            v349 = (
-                ((((v326 + (v329 * v225)) + ((v332 * v4) * v11)) + ((((h12 * x_r) * y_r) * v4) *
-                v11)) + (((v328 * y_r) * v4) * v11)) + ((v346 * v4) * v11)
-            )
-            v354 = x_ * v215
-            v357 = x_r * v219
-            v378 = (
-                ((((((((K2 * x_r) + (h10 * v354)) + (h11 * v357)) + (h14 * x_)) + ((h10 * v357) *
-                v225)) + ((h11 * v354) * v225)) + ((h16 * v11) * v59)) + ((h21 * x_) * v219)) +
-                ((h22 * x_r) * v215)
-            )
-            v379 = h10 * x_
-            v386 = h11 * x_r
-            v400 = (
-                (((((v378 + ((v379 * v223) * v225)) + ((v379 * v229) * v225)) + ((v386 * v223) *
-                v225)) + ((v386 * v229) * v225)) + (((h21 * x_r) * v215) * v225)) + (((h22 * x_) *
-                v219) * v225)
-            )
-            v415 = h13 * y_r
-            v423 = (
-                (((((v400 + ((v332 * y_r) * v225)) + (((v323 * v215) * v4) * v11)) + (((v323 * v219)
-                * v4) * v11)) + ((v346 * y_r) * v225)) + (((v415 * v215) * v4) * v11)) + (((v415 *
-                v219) * v4) * v11)
-            )
-            v425 = h23 * x_
-            v437 = (
-                (v423 + ((((v425 * x_r) * y) * v4) * v11)) + (((((h24 * x_) * x_r) * y_r) * v4) *
-                v11)
-            )
-            v445 = h10 * y
-            v454 = h11 * y_r
-            v465 = (
-                ((((((((K2 * y_r) + (h14 * y)) + (v445 * v215)) + (v445 * v219)) + ((h10 * (y *
-                v223)) * v225)) + (v454 * v215)) + (v454 * v219)) + ((h11 * (y_r * v229)) * v225)) +
-                ((h19 * v4) * v59)
-            )
-            v466 = h10 * y_r
-            v473 = h11 * y
-            v487 = (
-                ((((((v465 + ((v466 * v215) * v225)) + ((v466 * v219) * v225)) + ((v473 * v215) *
-                v225)) + ((v473 * v219) * v225)) + (v321 * y)) + (v329 * y_r)) + (((h21 * y) * v229)
-                * v225)
-            )
-            v509 = (
-                (((((v487 + (((h22 * y_r) * v223) * v225)) + ((v321 * y_r) * v225)) + (((v320 *
-                v223) * v4) * v11)) + (((v320 * v229) * v4) * v11)) + ((v329 * y) * v225)) + (((v345
-                * v223) * v4) * v11)
-            )
-            v524 = (
-                ((v509 + (((v345 * v229) * v4) * v11)) + ((((v425 * y) * y_r) * v4) * v11)) +
-                (((((h24 * x_r) * y) * y_r) * v4) * v11)
-            )
-            v528 = (
-                ((((((h9 * v92) + (v199 * p1_hat)) + (v203 * p2_hat)) + ((v207 * p3_hat) * v20)) -
-                ((theta12_hat * v298) / v349)) - (((theta11_hat * v437) * v4) / v349)) -
-                (((theta11_hat * v524) * v11) / v349)
-            )
-            v534 = (v528 + ((h25 * nu2) * v20)) * h30
-            v536 = nu2 - v207
-            v557 = (
-                ((((((h9 * v536) + (v199 * p2_hat)) + (v203 * p1_hat)) + ((theta22_hat * v298) /
-                v349)) - ((v91 * p3_hat) * v20)) - (((theta21_hat * v437) * v4) / v349)) -
-                (((theta21_hat * v524) * v11) / v349)
-            )
-            v566 = (((v557 + ((h26 * nu1) * v20)) - (h29 * v534)) * h31) * h31
-            o5 = ((v534 - (h29 * v566)) * h30)
-            v578 = lambda_ * v92
-            v583 = ((v437 * v4) / v349) + ((v524 * v11) / v349)
-            o12 = (v578 * v583)
-            o13 = ((v578 * v298) / v349)
-            o14 = ((lambda_ * v536) * v583)
-            o15 = (((h27 * v536) * v298) / v349)
-            v598 = h28 * v199
-            v600 = h28 * v203
-            o16 = ((v598 * v92) + (v600 * v536))
-            o17 = ((v598 * v536) + (v600 * v92))
-            o18 = ((((h28 * v207) * v20) * v92) + (((gamma * v91) * v20) * v536))
             _out = _np.empty(19)
-            _pi19(
-                _out, 0, v9, v14, v20, nu1, nu2, o5, v566, v94, v100, w_r, v110, v195, o12, o13,
-                o14, o15, o16, o17, o18
-            )
+            _pi19(_out, 0, *_closed_loop_rhs_core(_u19(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -4813,511 +2815,252 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
-        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, k_d, gamma1, gamma2, gamma, lambda_ = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _m.cos(phi_r)
-    v26 = _m.sin(phi_r)
-    v28 = (v4 * v24) + (v9 * v26)
-    v32 = (-4.0) * K4
-    v35 = 2.0 * K3
-    v37 = 0.5 * phi_r
-    v38 = 0.5 * phi
-    v40 = K4 * v15
-    v41 = _m.atan(v40)
-    v42 = (v37 - v38) + v41
-    v43 = _m.sin(v42)
-    v47 = K2 * v_r
-    v48 = v47 * v15
-    v50 = (v38 - v37) + v41
-    v51 = _m.cos(v50)
-    v55 = (-2.0) * K4
-    v56 = v55 * v_r
-    v59 = (v24 * v9) - (v4 * v26)
-    v62 = K4 * K4
-    v63 = v15 * v15
-    v65 = 1.0 + (v62 * v63)
-    v66 = (v56 * v59) / v65
-    v67 = ((w_r + (v35 * v43)) + (v48 * v51)) + v66
-    v68 = v32 * v67
-    v70 = K2 * v65
-    v71 = (v68 * v43) / v70
-    v72 = (v_r * v28) + v71
-    v74 = (K1 * v11) + (a1_hat * v72)
-    v76 = a2_hat * v67
-    v77 = v74 + v76
-    v79 = v74 - v76
-    v84 = nu1 * r
-    v88 = nu2 * r
-    v92 = (v_r * v24) - ((0.5 * (v84 * v4)) + (0.5 * (v88 * v4)))
-    v95 = 2.0 * b
-    v98 = (v84 / v95) - (v88 / v95)
-    v99 = v9 * v98
-    v108 = (v_r * v26) - ((0.5 * (v84 * v9)) + (0.5 * (v88 * v9)))
-    v110 = v4 * v98
-    v122 = v24 * w_r
-    v126 = v26 * w_r
-    v133 = _m.cos(v42)
-    v134 = 0.5 * w_r
-    v135 = 0.5 * v98
-    v143 = ((v4 * v108) - (v8 * v99)) - ((v9 * v92) + (v2 * v110))
-    v147 = (K4 * v143) / (1.0 + (v40 * v40))
-    v149 = v133 * ((v134 - v135) + v147)
-    v179 = v62 * ((2.0 * v15) * v143)
-    v182 = (
-        ((w_r_dot + (v35 * v149)) + ((v51 * ((v15 * (K2 * v_r_dot)) + (v47 * v143))) - (v48 *
-        ((_m.sin(v50)) * ((v135 - v134) + v147))))) + ((((v59 * (v55 * v_r_dot)) + (v56 * (((v24 *
-        v110) - (v9 * v126)) - ((v4 * v122) - (v26 * v99))))) / v65) - ((v66 / v65) * v179))
-    )
-    v192 = (
-        ((v28 * v_r_dot) + (v_r * (((v26 * v110) + (v9 * v122)) - ((v24 * v99) + (v4 * v126))))) +
-        ((((v43 * (v32 * v182)) + (v68 * v149)) / v70) - ((v71 / v70) * (K2 * v179)))
-    )
-    v195 = (
-        (K1 * (((v4 * v92) - (v2 * v99)) + ((v9 * v108) + (v8 * v110)))) + ((v72 * ((gamma1 * v72) *
-        v11)) + (a1_hat * v192))
-    )
-    v208 = (
-        (v67 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v11) / v65))) * v67) * v43) / K2)) +
-        (a2_hat * v182)
-    )
-    v209 = v195 + v208
-    v212 = v195 - v208
-    v217 = nu1 - v77
-    v226 = 2.0 * v62
-    v227 = x_ * x_
-    v231 = x_r * x_r
-    v243 = (-4.0) * x_
-    v248 = (-2.0) * v62
-    v250 = v4 * v4
-    v253 = (
-        ((((((2.0 * v43) + ((v226 * v227) * v43)) + ((v226 * v231) * v43)) + (((v32 * x_) * v4) *
-        v43)) + (((v32 * y) * v9) * v43)) + (((v243 * x_r) * v62) * v43)) + (((v248 * v227) * v250)
-        * v43)
-    )
-    v258 = y * y
-    v263 = y_r * y_r
-    v269 = 4.0 * K4
-    v277 = (
-        ((((v253 + (((v248 * v231) * v250) * v43)) + (((v226 * v258) * v250) * v43)) + (((v226 *
-        v263) * v250) * v43)) + (((v269 * x_r) * v4) * v43)) + (((v269 * y_r) * v9) * v43)
-    )
-    v284 = 4.0 * x_
-    v302 = (
-        (((v277 + ((((((-4.0) * y) * y_r) * v62) * v250) * v43)) + ((((v284 * x_r) * v62) * v250) *
-        v43)) + (((((v243 * y) * v62) * v4) * v9) * v43)) + (((((((-4.0) * x_r) * y_r) * v62) * v4)
-        * v9) * v43)
-    )
-    v315 = (
-        (v302 + (((((v284 * y_r) * v62) * v4) * v9) * v43)) + ((((((4.0 * x_r) * y) * v62) * v4) *
-        v9) * v43)
-    )
-    v317 = K2 * v62
-    v318 = v317 * v227
-    v321 = v317 * v231
-    v332 = 2.0 * K2
-    v333 = v332 * x_
-    v334 = v333 * x_r
-    v337 = (-2.0) * K2
-    v338 = v337 * x_
-    v339 = v338 * x_r
-    v343 = v332 * y
-    v347 = (
-        (((((((v318 * v250) - ((K2 + v318) + v321)) + (v321 * v250)) - ((v317 * v258) * v250)) -
-        ((v317 * v263) * v250)) + (v334 * v62)) + ((v339 * v62) * v250)) + (((v343 * y_r) * v62) *
-        v250)
-    )
-    v353 = v337 * x_r
-    v354 = v353 * y
-    v359 = v333 * y
-    v369 = (
-        (((v347 + ((((v338 * y_r) * v62) * v4) * v9)) + (((v354 * v62) * v4) * v9)) + (((v359 * v62)
-        * v4) * v9)) + (((((v332 * x_r) * y_r) * v62) * v4) * v9)
-    )
-    v373 = K2 * x_r
-    v374 = K2 * x_
-    v377 = v317 * (x_r * v231)
-    v380 = v317 * (x_ * v227)
-    v390 = (-3.0) * K2
-    v396 = 3.0 * K2
-    v401 = v373 * v62
-    v404 = (
-        ((((((((v373 - v374) + v377) - v380) + ((v32 * v9) * v43)) + (v380 * v250)) - (v377 * v250))
-        + (((v390 * x_) * v62) * v231)) + (((v396 * x_r) * v62) * v227)) + ((v401 * v258) * v250)
-    )
-    v408 = v374 * v62
-    v424 = (
-        ((((v404 + ((v401 * v263) * v250)) - ((v408 * v258) * v250)) - ((v408 * v263) * v250)) +
-        ((((v390 * x_r) * v62) * v227) * v250)) + ((((v396 * x_) * v62) * v231) * v250)
-    )
-    v430 = (v337 * y_r) * v62
-    v443 = v343 * v62
-    v447 = (
-        ((((v424 + (((v354 * y_r) * v62) * v250)) + (((v430 * v227) * v4) * v9)) + (((v430 * v231) *
-        v4) * v9)) + (((v359 * y_r) * v62) * v250)) + (((v443 * v227) * v4) * v9)
-    )
-    v453 = ((-4.0) * K2) * x_
-    v460 = 4.0 * K2
-    v467 = (
-        ((v447 + (((v443 * v231) * v4) * v9)) + (((((v453 * x_r) * y) * v62) * v4) * v9)) +
-        ((((((v460 * x_) * x_r) * y_r) * v62) * v4) * v9)
-    )
-    v472 = K2 * y_r
-    v473 = K2 * y
-    v478 = v472 * v62
-    v479 = v478 * v227
-    v481 = v478 * v231
-    v487 = v473 * v62
-    v488 = v487 * v227
-    v490 = v487 * v231
-    v499 = (
-        (((((((((v472 - v473) + ((v269 * v4) * v43)) + v479) + v481) + ((v317 * (y_r * v263)) *
-        v250)) - v488) - v490) - ((v317 * (y * v258)) * v250)) + (v488 * v250)) + (v490 * v250)
-    )
-    v519 = (
-        (((((v499 - (v479 * v250)) - (v481 * v250)) + ((((v390 * y) * v62) * v263) * v250)) + ((v339
-        * y_r) * v62)) + ((v334 * y) * v62)) + ((((v396 * y_r) * v62) * v258) * v250)
-    )
-    v524 = v353 * v62
-    v537 = v333 * v62
-    v541 = (
-        ((((v519 + (((v339 * y) * v62) * v250)) + (((v524 * v258) * v4) * v9)) + (((v524 * v263) *
-        v4) * v9)) + (((v334 * y_r) * v62) * v250)) + (((v537 * v258) * v4) * v9)
-    )
-    v558 = (
-        ((v541 + (((v537 * v263) * v4) * v9)) + (((((v453 * y) * y_r) * v62) * v4) * v9)) +
-        ((((((v460 * x_r) * y) * y_r) * v62) * v4) * v9)
-    )
-    v562 = (
-        ((((((v209 * p1_hat) + (v212 * p2_hat)) - (k_d * v217)) + ((v79 * p3_hat) * v98)) -
-        ((theta12_hat * v315) / v369)) - (((theta11_hat * v467) * v4) / v369)) - (((theta11_hat *
-        v558) * v9) / v369)
-    )
-    v567 = nu2 - v79
-    v585 = (
-        ((((((v209 * p2_hat) + (v212 * p1_hat)) - (k_d * v567)) + ((theta22_hat * v315) / v369)) -
-        ((v77 * p3_hat) * v98)) - (((theta21_hat * v467) * v4) / v369)) - (((theta21_hat * v558) *
-        v9) / v369)
-    )
-    v596 = r * r
-    v597 = I_c * v596
-    v604 = b * b
-    v608 = m_c * v604
-    v613 = m_c * (d * d)
-    v614 = v613 * v596
-    v621 = 4.0 * v604
-    v624_ = (
-        p1_hat - ((((((v597 + ((2.0 * I_m) * v596)) + ((4.0 * I_w) * v604)) + (v608 * v596)) + v614)
-        + (((4.0 * m_w) * v604) * v596)) / v621)
-    )
-    v632_ = (p2_hat - ((v596 * (((((-2.0) * I_m) - I_c) + v608) - v613)) / v621))
-    v638_ = (p3_hat - (((d * m_c) * v596) / v95))
-    v644 = 0.5 * r
-    v646_ = (theta11_hat - v644)
-    v647 = r / v95
-    v649_ = (theta12_hat - v647)
-    v652_ = (theta21_hat - v644)
-    v655_ = (theta22_hat - v647)
-    v660 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * v63)) + ((4.0 + ((-4.0) * v133)) / K2)) + ((((v624_ * v624_)
-        + (v632_ * v632_)) + (v638_ * v638_)) / (2.0 * gamma))) + (((((v646_ * v646_) + (v649_ *
-        v649_)) + (v652_ * v652_)) + (v655_ * v655_)) / (2.0 * lambda_))
-    )
-    v665 = 0.25 * (m_c * v596)
-    v669 = (I_m * v596) / (2.0 * v604)
-    v671 = v597 / v621
-    v673 = v614 / v621
-    v674 = ((((I_w + (m_w * v596)) + v665) + v669) + v671) + v673
-    v678 = ((v665 - v669) - v671) - v673
-    v692_ = (a1_hat - (1.0 / r))
-    v699_ = (a2_hat - (b / r))
-    v703 = (
-        (((v660 + (0.5 * (v217 * ((v217 * v674) + (v567 * v678))))) + (0.5 * (v567 * ((v217 * v678)
-        + (v567 * v674))))) + ((r * (v692_ * v692_)) / (2.0 * gamma1))) + ((r * (v699_ * v699_)) /
-        (v95 * gamma2))
-    )
-    return [v11, v15, o2, v77, v79, v562, v585, v703]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+            theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, k_d, gamma1, gamma2, gamma, lambda_
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = _cos(phi_r)
+        v7 = _sin(phi_r)
+        v8 = (v1 * v6) + (v3 * v7)
+        v9 = (-4.0) * K4
+        v10 = 2.0 * K3
+        v11 = 0.5 * phi_r
+        v12 = 0.5 * phi
+        v13 = K4 * v5
+        v14 = _atan(v13)
+        v15 = (v11 - v12) + v14
+        v16 = _sin(v15)
+        v17 = K2 * v_r
+        v18 = v17 * v5
+        v19 = (v12 - v11) + v14
+        v20 = _cos(v19)
+        v21 = (-2.0) * K4
+        v22 = v21 * v_r
+        v23 = (v6 * v3) - (v1 * v7)
+        v24 = K4 * K4
+        v25 = v5 * v5
+        v26 = 1.0 + (v24 * v25)
+        v27 = (v22 * v23) / v26
+        v28 = ((w_r + (v10 * v16)) + (v18 * v20)) + v27
+        v29 = v9 * v28
+        v30 = K2 * v26
+        v31 = (v29 * v16) / v30
+        v32 = (v_r * v8) + v31
+        v33 = (K1 * v4) + (a1_hat * v32)
+        v34 = a2_hat * v28
+        v35 = v33 + v34
+        v36 = v33 - v34
+        v37 = nu1 * r
+        v38 = nu2 * r
+        v39 = (v_r * v6) - ((0.5 * (v37 * v1)) + (0.5 * (v38 * v1)))
+        v40 = 2.0 * b
+        v41 = (v37 / v40) - (v38 / v40)
+        v42 = v3 * v41
+        v43 = (v_r * v7) - ((0.5 * (v37 * v3)) + (0.5 * (v38 * v3)))
+        v44 = v1 * v41
+        v45 = v6 * w_r
+        v46 = v7 * w_r
+        v47 = _cos(v15)
+        v48 = 0.5 * w_r
+        v49 = 0.5 * v41
+        v50 = ((v1 * v43) - (v2 * v42)) - ((v3 * v39) + (v0 * v44))
+        v51 = (K4 * v50) / (1.0 + (v13 * v13))
+        v52 = v47 * ((v48 - v49) + v51)
+        v53 = v24 * ((2.0 * v5) * v50)
+        v54 = (
+            ((w_r_dot + (v10 * v52)) + ((v20 * ((v5 * (K2 * v_r_dot)) + (v17 * v50))) - (v18 *
+            ((_sin(v19)) * ((v49 - v48) + v51))))) + ((((v23 * (v21 * v_r_dot)) + (v22 * (((v6 *
+            v44) - (v3 * v46)) - ((v1 * v45) - (v7 * v42))))) / v26) - ((v27 / v26) * v53))
+        )
+        v55 = (
+            a1_hat * (((v8 * v_r_dot) + (v_r * (((v7 * v44) + (v3 * v45)) - ((v6 * v42) + (v1 *
+            v46))))) + ((((v16 * (v9 * v54)) + (v29 * v52)) / v30) - ((v31 / v30) * (K2 * v53))))
+        )
+        v56 = (
+            (K1 * (((v1 * v39) - (v0 * v42)) + ((v3 * v43) + (v2 * v44)))) + ((v32 * ((gamma1 * v32)
+            * v4)) + v55)
+        )
+        v57 = (
+            (v28 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v4) / v26))) * v28) * v16) / K2)) +
+            (a2_hat * v54)
+        )
+        v58 = v56 + v57
+        v59 = v56 - v57
+        v60 = nu1 - v35
+        v61 = 2.0 * v24
+        v62 = x_ * x_
+        v63 = x_r * x_r
+        v64 = (-4.0) * x_
+        v65 = (-2.0) * v24
+        v66 = v1 * v1
+        v67 = (
+            ((((((2.0 * v16) + ((v61 * v62) * v16)) + ((v61 * v63) * v16)) + (((v9 * x_) * v1) *
+            v16)) + (((v9 * y) * v3) * v16)) + (((v64 * x_r) * v24) * v16)) + (((v65 * v62) * v66) *
+            v16)
+        )
+        v68 = y * y
+        v69 = y_r * y_r
+        v70 = 4.0 * K4
+        v71 = (
+            (((((v67 + (((v65 * v63) * v66) * v16)) + (((v61 * v68) * v66) * v16)) + (((v61 * v69) *
+            v66) * v16)) + (((v70 * x_r) * v1) * v16)) + (((v70 * y_r) * v3) * v16)) + ((((((-4.0) *
+            y) * y_r) * v24) * v66) * v16)
+        )
+        v72 = 4.0 * x_
+        v73 = (
+            (((v71 + ((((v72 * x_r) * v24) * v66) * v16)) + (((((v64 * y) * v24) * v1) * v3) * v16))
+            + (((((((-4.0) * x_r) * y_r) * v24) * v1) * v3) * v16)) + (((((v72 * y_r) * v24) * v1) *
+            v3) * v16)
+        )
+        v74 = v73 + ((((((4.0 * x_r) * y) * v24) * v1) * v3) * v16)
+        v75 = K2 * v24
+        v76 = v75 * v62
+        v77 = v75 * v63
+        v78 = 2.0 * K2
+        v79 = v78 * x_
+        v80 = v79 * x_r
+        v81 = (-2.0) * K2
+        v82 = v81 * x_
+        v83 = v82 * x_r
+        v84 = v78 * y
+        v85 = (
+            (((((((v76 * v66) - ((K2 + v76) + v77)) + (v77 * v66)) - ((v75 * v68) * v66)) - ((v75 *
+            v69) * v66)) + (v80 * v24)) + ((v83 * v24) * v66)) + (((v84 * y_r) * v24) * v66)
+        )
+        v86 = v81 * x_r
+        v87 = v86 * y
+        v88 = v79 * y
+        v89 = (
+            (((v85 + ((((v82 * y_r) * v24) * v1) * v3)) + (((v87 * v24) * v1) * v3)) + (((v88 * v24)
+            * v1) * v3)) + (((((v78 * x_r) * y_r) * v24) * v1) * v3)
+        )
+        v90 = K2 * x_r
+        v91 = K2 * x_
+        v92 = v75 * (x_r * v63)
+        v93 = v75 * (x_ * v62)
+        v94 = (-3.0) * K2
+        v95 = 3.0 * K2
+        v96 = v90 * v24
+        v97 = (
+            ((((((((v90 - v91) + v92) - v93) + ((v9 * v3) * v16)) + (v93 * v66)) - (v92 * v66)) +
+            (((v94 * x_) * v24) * v63)) + (((v95 * x_r) * v24) * v62)) + ((v96 * v68) * v66)
+        )
+        v98 = v91 * v24
+        v99 = (
+            (((((v97 + ((v96 * v69) * v66)) - ((v98 * v68) * v66)) - ((v98 * v69) * v66)) + ((((v94
+            * x_r) * v24) * v62) * v66)) + ((((v95 * x_) * v24) * v63) * v66)) + (((v87 * y_r) *
+            v24) * v66)
+        )
+        v100 = (v81 * y_r) * v24
+        v101 = v84 * v24
+        v102 = ((-4.0) * K2) * x_
+        v103 = (
+            (((((v99 + (((v100 * v62) * v1) * v3)) + (((v100 * v63) * v1) * v3)) + (((v88 * y_r) *
+            v24) * v66)) + (((v101 * v62) * v1) * v3)) + (((v101 * v63) * v1) * v3)) + (((((v102 *
+            x_r) * y) * v24) * v1) * v3)
+        )
+        v104 = 4.0 * K2
+        v105 = v103 + ((((((v104 * x_) * x_r) * y_r) * v24) * v1) * v3)
+        v106 = K2 * y_r
+        v107 = K2 * y
+        v108 = v106 * v24
+        v109 = v108 * v62
+        v110 = v108 * v63
+        v111 = v107 * v24
+        v112 = v111 * v62
+        v113 = v111 * v63
+        v114 = (
+            (((((((((v106 - v107) + ((v70 * v1) * v16)) + v109) + v110) + ((v75 * (y_r * v69)) *
+            v66)) - v112) - v113) - ((v75 * (y * v68)) * v66)) + (v112 * v66)) + (v113 * v66)
+        )
+        v115 = (
+            ((((((v114 - (v109 * v66)) - (v110 * v66)) + ((((v94 * y) * v24) * v69) * v66)) + ((v83
+            * y_r) * v24)) + ((v80 * y) * v24)) + ((((v95 * y_r) * v24) * v68) * v66)) + (((v83 * y)
+            * v24) * v66)
+        )
+        v116 = v86 * v24
+        v117 = v79 * v24
+        v118 = (
+            (((((v115 + (((v116 * v68) * v1) * v3)) + (((v116 * v69) * v1) * v3)) + (((v80 * y_r) *
+            v24) * v66)) + (((v117 * v68) * v1) * v3)) + (((v117 * v69) * v1) * v3)) + (((((v102 *
+            y) * y_r) * v24) * v1) * v3)
+        )
+        v119 = v118 + ((((((v104 * x_r) * y) * y_r) * v24) * v1) * v3)
+        v120 = (
+            ((((((v58 * p1_hat) + (v59 * p2_hat)) - (k_d * v60)) + ((v36 * p3_hat) * v41)) -
+            ((theta12_hat * v74) / v89)) - (((theta11_hat * v105) * v1) / v89)) - (((theta11_hat *
+            v119) * v3) / v89)
+        )
+        v121 = nu2 - v36
+        v122 = (
+            ((((((v58 * p2_hat) + (v59 * p1_hat)) - (k_d * v121)) + ((theta22_hat * v74) / v89)) -
+            ((v35 * p3_hat) * v41)) - (((theta21_hat * v105) * v1) / v89)) - (((theta21_hat * v119)
+            * v3) / v89)
+        )
+        v123 = r * r
+        v124 = I_c * v123
+        v125 = b * b
+        v126 = m_c * v125
+        v127 = m_c * (d * d)
+        v128 = v127 * v123
+        v129 = 4.0 * v125
+        v130 = (
+            p1_hat - ((((((v124 + ((2.0 * I_m) * v123)) + ((4.0 * I_w) * v125)) + (v126 * v123)) +
+            v128) + (((4.0 * m_w) * v125) * v123)) / v129)
+        )
+        v131 = (p2_hat - ((v123 * (((((-2.0) * I_m) - I_c) + v126) - v127)) / v129))
+        v132 = (p3_hat - (((d * m_c) * v123) / v40))
+        v133 = 0.5 * r
+        v134 = (theta11_hat - v133)
+        v135 = r / v40
+        v136 = (theta12_hat - v135)
+        v137 = (theta21_hat - v133)
+        v138 = (theta22_hat - v135)
+        v139 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * v25)) + ((4.0 + ((-4.0) * v47)) / K2)) + ((((v130 * v130)
+            + (v131 * v131)) + (v132 * v132)) / (2.0 * gamma))) + (((((v134 * v134) + (v136 * v136))
+            + (v137 * v137)) + (v138 * v138)) / (2.0 * lambda_))
+        )
+        v140 = 0.25 * (m_c * v123)
+        v141 = (I_m * v123) / (2.0 * v125)
+        v142 = v124 / v129
+        v143 = v128 / v129
+        v144 = ((((I_w + (m_w * v123)) + v140) + v141) + v142) + v143
+        v145 = ((v140 - v141) - v142) - v143
+        v146 = (a1_hat - (1.0 / r))
+        v147 = (a2_hat - (b / r))
+        v148 = (
+            (((v139 + (0.5 * (v60 * ((v60 * v144) + (v121 * v145))))) + (0.5 * (v121 * ((v60 * v145)
+            + (v121 * v144))))) + ((r * (v146 * v146)) / (2.0 * gamma1))) + ((r * (v147 * v147)) /
+            (v40 * gamma2))
+        )
+        o2 = (phi_r - phi)
+        return [v4, v5, o2, v35, v36, v120, v122, v148]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    theta11_hat = x[:, 12]
-    theta12_hat = x[:, 13]
-    theta21_hat = x[:, 14]
-    theta22_hat = x[:, 15]
-    p1_hat = x[:, 16]
-    p2_hat = x[:, 17]
-    p3_hat = x[:, 18]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    K4 = params[:, 11]
-    k_d = params[:, 12]
-    gamma1 = params[:, 13]
-    gamma2 = params[:, 14]
-    gamma = params[:, 15]
-    lambda_ = params[:, 16]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _np.cos(phi_r)
-    v26 = _np.sin(phi_r)
-    v28 = (v4 * v24) + (v9 * v26)
-    v32 = (-4.0) * K4
-    v35 = 2.0 * K3
-    v37 = 0.5 * phi_r
-    v38 = 0.5 * phi
-    v40 = K4 * v15
-    v41 = _np.arctan(v40)
-    v42 = (v37 - v38) + v41
-    v43 = _np.sin(v42)
-    v47 = K2 * v_r
-    v48 = v47 * v15
-    v50 = (v38 - v37) + v41
-    v51 = _np.cos(v50)
-    v55 = (-2.0) * K4
-    v56 = v55 * v_r
-    v59 = (v24 * v9) - (v4 * v26)
-    v62 = K4 * K4
-    v63 = v15 * v15
-    v65 = 1.0 + (v62 * v63)
-    v66 = (v56 * v59) / v65
-    v67 = ((w_r + (v35 * v43)) + (v48 * v51)) + v66
-    v68 = v32 * v67
-    v70 = K2 * v65
-    v71 = (v68 * v43) / v70
-    v72 = (v_r * v28) + v71
-    v74 = (K1 * v11) + (a1_hat * v72)
-    v76 = a2_hat * v67
-    v77 = v74 + v76
-    v79 = v74 - v76
-    v84 = nu1 * r
-    v88 = nu2 * r
-    v92 = (v_r * v24) - ((0.5 * (v84 * v4)) + (0.5 * (v88 * v4)))
-    v95 = 2.0 * b
-    v98 = (v84 / v95) - (v88 / v95)
-    v99 = v9 * v98
-    v108 = (v_r * v26) - ((0.5 * (v84 * v9)) + (0.5 * (v88 * v9)))
-    v110 = v4 * v98
-    v122 = v24 * w_r
-    v126 = v26 * w_r
-    v133 = _np.cos(v42)
-    v134 = 0.5 * w_r
-    v135 = 0.5 * v98
-    v143 = ((v4 * v108) - (v8 * v99)) - ((v9 * v92) + (v2 * v110))
-    v147 = (K4 * v143) / (1.0 + (v40 * v40))
-    v149 = v133 * ((v134 - v135) + v147)
-    v179 = v62 * ((2.0 * v15) * v143)
-    v182 = (
-        ((w_r_dot + (v35 * v149)) + ((v51 * ((v15 * (K2 * v_r_dot)) + (v47 * v143))) - (v48 *
-        ((_np.sin(v50)) * ((v135 - v134) + v147))))) + ((((v59 * (v55 * v_r_dot)) + (v56 * (((v24 *
-        v110) - (v9 * v126)) - ((v4 * v122) - (v26 * v99))))) / v65) - ((v66 / v65) * v179))
-    )
-    v192 = (
-        ((v28 * v_r_dot) + (v_r * (((v26 * v110) + (v9 * v122)) - ((v24 * v99) + (v4 * v126))))) +
-        ((((v43 * (v32 * v182)) + (v68 * v149)) / v70) - ((v71 / v70) * (K2 * v179)))
-    )
-    v195 = (
-        (K1 * (((v4 * v92) - (v2 * v99)) + ((v9 * v108) + (v8 * v110)))) + ((v72 * ((gamma1 * v72) *
-        v11)) + (a1_hat * v192))
-    )
-    v208 = (
-        (v67 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v11) / v65))) * v67) * v43) / K2)) +
-        (a2_hat * v182)
-    )
-    v209 = v195 + v208
-    v212 = v195 - v208
-    v217 = nu1 - v77
-    v226 = 2.0 * v62
-    v227 = x_ * x_
-    v231 = x_r * x_r
-    v243 = (-4.0) * x_
-    v248 = (-2.0) * v62
-    v250 = v4 * v4
-    v253 = (
-        ((((((2.0 * v43) + ((v226 * v227) * v43)) + ((v226 * v231) * v43)) + (((v32 * x_) * v4) *
-        v43)) + (((v32 * y) * v9) * v43)) + (((v243 * x_r) * v62) * v43)) + (((v248 * v227) * v250)
-        * v43)
-    )
-    v258 = y * y
-    v263 = y_r * y_r
-    v269 = 4.0 * K4
-    v277 = (
-        ((((v253 + (((v248 * v231) * v250) * v43)) + (((v226 * v258) * v250) * v43)) + (((v226 *
-        v263) * v250) * v43)) + (((v269 * x_r) * v4) * v43)) + (((v269 * y_r) * v9) * v43)
-    )
-    v284 = 4.0 * x_
-    v302 = (
-        (((v277 + ((((((-4.0) * y) * y_r) * v62) * v250) * v43)) + ((((v284 * x_r) * v62) * v250) *
-        v43)) + (((((v243 * y) * v62) * v4) * v9) * v43)) + (((((((-4.0) * x_r) * y_r) * v62) * v4)
-        * v9) * v43)
-    )
-    v315 = (
-        (v302 + (((((v284 * y_r) * v62) * v4) * v9) * v43)) + ((((((4.0 * x_r) * y) * v62) * v4) *
-        v9) * v43)
-    )
-    v317 = K2 * v62
-    v318 = v317 * v227
-    v321 = v317 * v231
-    v332 = 2.0 * K2
-    v333 = v332 * x_
-    v334 = v333 * x_r
-    v337 = (-2.0) * K2
-    v338 = v337 * x_
-    v339 = v338 * x_r
-    v343 = v332 * y
-    v347 = (
-        (((((((v318 * v250) - ((K2 + v318) + v321)) + (v321 * v250)) - ((v317 * v258) * v250)) -
-        ((v317 * v263) * v250)) + (v334 * v62)) + ((v339 * v62) * v250)) + (((v343 * y_r) * v62) *
-        v250)
-    )
-    v353 = v337 * x_r
-    v354 = v353 * y
-    v359 = v333 * y
-    v369 = (
-        (((v347 + ((((v338 * y_r) * v62) * v4) * v9)) + (((v354 * v62) * v4) * v9)) + (((v359 * v62)
-        * v4) * v9)) + (((((v332 * x_r) * y_r) * v62) * v4) * v9)
-    )
-    v373 = K2 * x_r
-    v374 = K2 * x_
-    v377 = v317 * (x_r * v231)
-    v380 = v317 * (x_ * v227)
-    v390 = (-3.0) * K2
-    v396 = 3.0 * K2
-    v401 = v373 * v62
-    v404 = (
-        ((((((((v373 - v374) + v377) - v380) + ((v32 * v9) * v43)) + (v380 * v250)) - (v377 * v250))
-        + (((v390 * x_) * v62) * v231)) + (((v396 * x_r) * v62) * v227)) + ((v401 * v258) * v250)
-    )
-    v408 = v374 * v62
-    v424 = (
-        ((((v404 + ((v401 * v263) * v250)) - ((v408 * v258) * v250)) - ((v408 * v263) * v250)) +
-        ((((v390 * x_r) * v62) * v227) * v250)) + ((((v396 * x_) * v62) * v231) * v250)
-    )
-    v430 = (v337 * y_r) * v62
-    v443 = v343 * v62
-    v447 = (
-        ((((v424 + (((v354 * y_r) * v62) * v250)) + (((v430 * v227) * v4) * v9)) + (((v430 * v231) *
-        v4) * v9)) + (((v359 * y_r) * v62) * v250)) + (((v443 * v227) * v4) * v9)
-    )
-    v453 = ((-4.0) * K2) * x_
-    v460 = 4.0 * K2
-    v467 = (
-        ((v447 + (((v443 * v231) * v4) * v9)) + (((((v453 * x_r) * y) * v62) * v4) * v9)) +
-        ((((((v460 * x_) * x_r) * y_r) * v62) * v4) * v9)
-    )
-    v472 = K2 * y_r
-    v473 = K2 * y
-    v478 = v472 * v62
-    v479 = v478 * v227
-    v481 = v478 * v231
-    v487 = v473 * v62
-    v488 = v487 * v227
-    v490 = v487 * v231
-    v499 = (
-        (((((((((v472 - v473) + ((v269 * v4) * v43)) + v479) + v481) + ((v317 * (y_r * v263)) *
-        v250)) - v488) - v490) - ((v317 * (y * v258)) * v250)) + (v488 * v250)) + (v490 * v250)
-    )
-    v519 = (
-        (((((v499 - (v479 * v250)) - (v481 * v250)) + ((((v390 * y) * v62) * v263) * v250)) + ((v339
-        * y_r) * v62)) + ((v334 * y) * v62)) + ((((v396 * y_r) * v62) * v258) * v250)
-    )
-    v524 = v353 * v62
-    v537 = v333 * v62
-    v541 = (
-        ((((v519 + (((v339 * y) * v62) * v250)) + (((v524 * v258) * v4) * v9)) + (((v524 * v263) *
-        v4) * v9)) + (((v334 * y_r) * v62) * v250)) + (((v537 * v258) * v4) * v9)
-    )
-    v558 = (
-        ((v541 + (((v537 * v263) * v4) * v9)) + (((((v453 * y) * y_r) * v62) * v4) * v9)) +
-        ((((((v460 * x_r) * y) * y_r) * v62) * v4) * v9)
-    )
-    v562 = (
-        ((((((v209 * p1_hat) + (v212 * p2_hat)) - (k_d * v217)) + ((v79 * p3_hat) * v98)) -
-        ((theta12_hat * v315) / v369)) - (((theta11_hat * v467) * v4) / v369)) - (((theta11_hat *
-        v558) * v9) / v369)
-    )
-    v567 = nu2 - v79
-    v585 = (
-        ((((((v209 * p2_hat) + (v212 * p1_hat)) - (k_d * v567)) + ((theta22_hat * v315) / v369)) -
-        ((v77 * p3_hat) * v98)) - (((theta21_hat * v467) * v4) / v369)) - (((theta21_hat * v558) *
-        v9) / v369)
-    )
-    v596 = r * r
-    v597 = I_c * v596
-    v604 = b * b
-    v608 = m_c * v604
-    v613 = m_c * (d * d)
-    v614 = v613 * v596
-    v621 = 4.0 * v604
-    v624_ = (
-        p1_hat - ((((((v597 + ((2.0 * I_m) * v596)) + ((4.0 * I_w) * v604)) + (v608 * v596)) + v614)
-        + (((4.0 * m_w) * v604) * v596)) / v621)
-    )
-    v632_ = (p2_hat - ((v596 * (((((-2.0) * I_m) - I_c) + v608) - v613)) / v621))
-    v638_ = (p3_hat - (((d * m_c) * v596) / v95))
-    v644 = 0.5 * r
-    v646_ = (theta11_hat - v644)
-    v647 = r / v95
-    v649_ = (theta12_hat - v647)
-    v652_ = (theta21_hat - v644)
-    v655_ = (theta22_hat - v647)
-    v660 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * v63)) + ((4.0 + ((-4.0) * v133)) / K2)) + ((((v624_ * v624_)
-        + (v632_ * v632_)) + (v638_ * v638_)) / (2.0 * gamma))) + (((((v646_ * v646_) + (v649_ *
-        v649_)) + (v652_ * v652_)) + (v655_ * v655_)) / (2.0 * lambda_))
-    )
-    v665 = 0.25 * (m_c * v596)
-    v669 = (I_m * v596) / (2.0 * v604)
-    v671 = v597 / v621
-    v673 = v614 / v621
-    v674 = ((((I_w + (m_w * v596)) + v665) + v669) + v671) + v673
-    v678 = ((v665 - v669) - v671) - v673
-    v692_ = (a1_hat - (1.0 / r))
-    v699_ = (a2_hat - (b / r))
-    v703 = (
-        (((v660 + (0.5 * (v217 * ((v217 * v674) + (v567 * v678))))) + (0.5 * (v567 * ((v217 * v678)
-        + (v567 * v674))))) + ((r * (v692_ * v692_)) / (2.0 * gamma1))) + ((r * (v699_ * v699_)) /
-        (v95 * gamma2))
-    )
-    return _stack([v11, v15, o2, v77, v79, v562, v585, v703], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 19), ("ref", 4), ("params", 17), )
@@ -5336,254 +3079,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u19(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, k_d, gamma1, gamma2, gamma,
-                lambda_
-            ) = _u17(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            o2 = (phi_r - phi)
-            v24 = _m.cos(phi_r)
-            v26 = _m.sin(phi_r)
-            v28 = (v4 * v24) + (v9 * v26)
-            v32 = (-4.0) * K4
-            v35 = 2.0 * K3
-            v37 = 0.5 * phi_r
-            v38 = 0.5 * phi
-            v40 = K4 * v15
-            v41 = _m.atan(v40)
-            v42 = (v37 - v38) + v41
-            v43 = _m.sin(v42)
-            v47 = K2 * v_r
-            v48 = v47 * v15
-            v50 = (v38 - v37) + v41
-            v51 = _m.cos(v50)
-            v55 = (-2.0) * K4
-            v56 = v55 * v_r
-            v59 = (v24 * v9) - (v4 * v26)
-            v62 = K4 * K4
-            v63 = v15 * v15
-            v65 = 1.0 + (v62 * v63)
-            v66 = (v56 * v59) / v65
-            v67 = ((w_r + (v35 * v43)) + (v48 * v51)) + v66
-            v68 = v32 * v67
-            v70 = K2 * v65
-            v71 = (v68 * v43) / v70
-            v72 = (v_r * v28) + v71
-            v74 = (K1 * v11) + (a1_hat * v72)
-            v76 = a2_hat * v67
-            v77 = v74 + v76
-            v79 = v74 - v76
-            v84 = nu1 * r
-            v88 = nu2 * r
-            v92 = (v_r * v24) - ((0.5 * (v84 * v4)) + (0.5 * (v88 * v4)))
-            v95 = 2.0 * b
-            v98 = (v84 / v95) - (v88 / v95)
-            v99 = v9 * v98
-            v108 = (v_r * v26) - ((0.5 * (v84 * v9)) + (0.5 * (v88 * v9)))
-            v110 = v4 * v98
-            v122 = v24 * w_r
-            v126 = v26 * w_r
-            v133 = _m.cos(v42)
-            v134 = 0.5 * w_r
-            v135 = 0.5 * v98
-            v143 = ((v4 * v108) - (v8 * v99)) - ((v9 * v92) + (v2 * v110))
-            v147 = (K4 * v143) / (1.0 + (v40 * v40))
-            v149 = v133 * ((v134 - v135) + v147)
-            v179 = v62 * ((2.0 * v15) * v143)
-            v182 = (
-                ((w_r_dot + (v35 * v149)) + ((v51 * ((v15 * (K2 * v_r_dot)) + (v47 * v143))) - (v48
-                * ((_m.sin(v50)) * ((v135 - v134) + v147))))) + ((((v59 * (v55 * v_r_dot)) + (v56 *
-                (((v24 * v110) - (v9 * v126)) - ((v4 * v122) - (v26 * v99))))) / v65) - ((v66 / v65)
-                * v179))
-            )
-            v192 = (
-                ((v28 * v_r_dot) + (v_r * (((v26 * v110) + (v9 * v122)) - ((v24 * v99) + (v4 *
-                v126))))) + ((((v43 * (v32 * v182)) + (v68 * v149)) / v70) - ((v71 / v70) * (K2 *
-                v179)))
-            )
-            v195 = (
-                (K1 * (((v4 * v92) - (v2 * v99)) + ((v9 * v108) + (v8 * v110)))) + ((v72 * ((gamma1
-                * v72) * v11)) + (a1_hat * v192))
-            )
-            v208 = (
-                (v67 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v11) / v65))) * v67) * v43) / K2))
-                + (a2_hat * v182)
-            )
-            v209 = v195 + v208
-            v212 = v195 - v208
-            v217 = nu1 - v77
-            v226 = 2.0 * v62
-            v227 = x_ * x_
-            v231 = x_r * x_r
-            v243 = (-4.0) * x_
-            v248 = (-2.0) * v62
-            v250 = v4 * v4
-            v253 = (
-                ((((((2.0 * v43) + ((v226 * v227) * v43)) + ((v226 * v231) * v43)) + (((v32 * x_) *
-                v4) * v43)) + (((v32 * y) * v9) * v43)) + (((v243 * x_r) * v62) * v43)) + (((v248 *
-                v227) * v250) * v43)
-            )
-            v258 = y * y
-            v263 = y_r * y_r
-            v269 = 4.0 * K4
-            v277 = (
-                ((((v253 + (((v248 * v231) * v250) * v43)) + (((v226 * v258) * v250) * v43)) +
-                (((v226 * v263) * v250) * v43)) + (((v269 * x_r) * v4) * v43)) + (((v269 * y_r) *
-                v9) * v43)
-            )
-            v284 = 4.0 * x_
-            v302 = (
-                (((v277 + ((((((-4.0) * y) * y_r) * v62) * v250) * v43)) + ((((v284 * x_r) * v62) *
-                v250) * v43)) + (((((v243 * y) * v62) * v4) * v9) * v43)) + (((((((-4.0) * x_r) *
-                y_r) * v62) * v4) * v9) * v43)
-            )
-            v315 = (
-                (v302 + (((((v284 * y_r) * v62) * v4) * v9) * v43)) + ((((((4.0 * x_r) * y) * v62) *
-                v4) * v9) * v43)
-            )
-            v317 = K2 * v62
-            v318 = v317 * v227
-            v321 = v317 * v231
-            v332 = 2.0 * K2
-            v333 = v332 * x_
-            v334 = v333 * x_r
-            v337 = (-2.0) * K2
-            v338 = v337 * x_
-            v339 = v338 * x_r
-            v343 = v332 * y
-            v347 = (
-                (((((((v318 * v250) - ((K2 + v318) + v321)) + (v321 * v250)) - ((v317 * v258) *
-                v250)) - ((v317 * v263) * v250)) + (v334 * v62)) + ((v339 * v62) * v250)) + (((v343
-                * y_r) * v62) * v250)
-            )
-            v353 = v337 * x_r
-            v354 = v353 * y
-            v359 = v333 * y
-            v369 = (
-                (((v347 + ((((v338 * y_r) * v62) * v4) * v9)) + (((v354 * v62) * v4) * v9)) +
-                (((v359 * v62) * v4) * v9)) + (((((v332 * x_r) * y_r) * v62) * v4) * v9)
-            )
-            v373 = K2 * x_r
-            v374 = K2 * x_
-            v377 = v317 * (x_r * v231)
-            v380 = v317 * (x_ * v227)
-            v390 = (-3.0) * K2
-            v396 = 3.0 * K2
-            v401 = v373 * v62
-            v404 = (
-                ((((((((v373 - v374) + v377) - v380) + ((v32 * v9) * v43)) + (v380 * v250)) - (v377
-                * v250)) + (((v390 * x_) * v62) * v231)) + (((v396 * x_r) * v62) * v227)) + ((v401 *
-                v258) * v250)
-            )
-            v408 = v374 * v62
-            v424 = (
-                ((((v404 + ((v401 * v263) * v250)) - ((v408 * v258) * v250)) - ((v408 * v263) *
-                v250)) + ((((v390 * x_r) * v62) * v227) * v250)) + ((((v396 * x_) * v62) * v231) *
-                v250)
-            )
-            v430 = (v337 * y_r) * v62
-            v443 = v343 * v62
-            v447 = (
-                ((((v424 + (((v354 * y_r) * v62) * v250)) + (((v430 * v227) * v4) * v9)) + (((v430 *
-                v231) * v4) * v9)) + (((v359 * y_r) * v62) * v250)) + (((v443 * v227) * v4) * v9)
-            )
-            v453 = ((-4.0) * K2) * x_
-            v460 = 4.0 * K2
-            v467 = (
-                ((v447 + (((v443 * v231) * v4) * v9)) + (((((v453 * x_r) * y) * v62) * v4) * v9)) +
-                ((((((v460 * x_) * x_r) * y_r) * v62) * v4) * v9)
-            )
-            v472 = K2 * y_r
-            v473 = K2 * y
-            v478 = v472 * v62
-            v479 = v478 * v227
-            v481 = v478 * v231
-            v487 = v473 * v62
-            v488 = v487 * v227
-            v490 = v487 * v231
-            v499 = (
-                (((((((((v472 - v473) + ((v269 * v4) * v43)) + v479) + v481) + ((v317 * (y_r *
-                v263)) * v250)) - v488) - v490) - ((v317 * (y * v258)) * v250)) + (v488 * v250)) +
-                (v490 * v250)
-            )
-            v519 = (
-                (((((v499 - (v479 * v250)) - (v481 * v250)) + ((((v390 * y) * v62) * v263) * v250))
-                + ((v339 * y_r) * v62)) + ((v334 * y) * v62)) + ((((v396 * y_r) * v62) * v258) *
-                v250)
-            )
-            v524 = v353 * v62
-            v537 = v333 * v62
-            v541 = (
-                ((((v519 + (((v339 * y) * v62) * v250)) + (((v524 * v258) * v4) * v9)) + (((v524 *
-                v263) * v4) * v9)) + (((v334 * y_r) * v62) * v250)) + (((v537 * v258) * v4) * v9)
-            )
-            v558 = (
-                ((v541 + (((v537 * v263) * v4) * v9)) + (((((v453 * y) * y_r) * v62) * v4) * v9)) +
-                ((((((v460 * x_r) * y) * y_r) * v62) * v4) * v9)
-            )
-            v562 = (
-                ((((((v209 * p1_hat) + (v212 * p2_hat)) - (k_d * v217)) + ((v79 * p3_hat) * v98)) -
-                ((theta12_hat * v315) / v369)) - (((theta11_hat * v467) * v4) / v369)) -
-                (((theta11_hat * v558) * v9) / v369)
-            )
-            v567 = nu2 - v79
-            v585 = (
-                ((((((v209 * p2_hat) + (v212 * p1_hat)) - (k_d * v567)) + ((theta22_hat * v315) /
-                v369)) - ((v77 * p3_hat) * v98)) - (((theta21_hat * v467) * v4) / v369)) -
-                (((theta21_hat * v558) * v9) / v369)
-            )
-            v596 = r * r
-            v597 = I_c * v596
-            v604 = b * b
-            v608 = m_c * v604
-            v613 = m_c * (d * d)
-            v614 = v613 * v596
-            v621 = 4.0 * v604
-            v624_ = (
-                p1_hat - ((((((v597 + ((2.0 * I_m) * v596)) + ((4.0 * I_w) * v604)) + (v608 * v596))
-                + v614) + (((4.0 * m_w) * v604) * v596)) / v621)
-            )
-            v632_ = (p2_hat - ((v596 * (((((-2.0) * I_m) - I_c) + v608) - v613)) / v621))
-            v638_ = (p3_hat - (((d * m_c) * v596) / v95))
-            v644 = 0.5 * r
-            v646_ = (theta11_hat - v644)
-            v647 = r / v95
-            v649_ = (theta12_hat - v647)
-            v652_ = (theta21_hat - v644)
-            v655_ = (theta22_hat - v647)
-            v660 = (
-                ((((0.5 * (v11 * v11)) + (0.5 * v63)) + ((4.0 + ((-4.0) * v133)) / K2)) + ((((v624_
-                * v624_) + (v632_ * v632_)) + (v638_ * v638_)) / (2.0 * gamma))) + (((((v646_ *
-                v646_) + (v649_ * v649_)) + (v652_ * v652_)) + (v655_ * v655_)) / (2.0 * lambda_))
-            )
-            v665 = 0.25 * (m_c * v596)
-            v669 = (I_m * v596) / (2.0 * v604)
-            v671 = v597 / v621
-            v673 = v614 / v621
-            v674 = ((((I_w + (m_w * v596)) + v665) + v669) + v671) + v673
-            v678 = ((v665 - v669) - v671) - v673
-            v692_ = (a1_hat - (1.0 / r))
-            v699_ = (a2_hat - (b / r))
-            v703 = (
-                (((v660 + (0.5 * (v217 * ((v217 * v674) + (v567 * v678))))) + (0.5 * (v567 * ((v217
-                * v678) + (v567 * v674))))) + ((r * (v692_ * v692_)) / (2.0 * gamma1))) + ((r *
-                (v699_ * v699_)) / (v95 * gamma2))
-            )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v77, v79, v562, v585, v703)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u19(x), _u4(ref), _u17(params)))
             return _out
     except _RETRY:
         pass
@@ -5608,180 +3108,91 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
-        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, _, _ = ref
-    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, _, gamma1, gamma2, gamma, lambda_ = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v18 = v17 * v17
-    v24 = 0.5 * phi_r
-    v25 = 0.5 * phi
-    v29 = _m.atan((K4 * v17))
-    v30 = (v24 - v25) + v29
-    v40 = r * r
-    v41 = I_c * v40
-    v49 = b * b
-    v53 = m_c * v49
-    v58 = m_c * (d * d)
-    v59 = v58 * v40
-    v66 = 4.0 * v49
-    v69_ = (
-        p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v49)) + (v53 * v40)) + v59) +
-        (((4.0 * m_w) * v49) * v40)) / v66)
-    )
-    v79_ = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
-    v84 = 2.0 * b
-    v87_ = (p3_hat - (((d * m_c) * v40) / v84))
-    v94 = 0.5 * r
-    v96_ = (theta11_hat - v94)
-    v98 = r / v84
-    v100_ = (theta12_hat - v98)
-    v104_ = (theta21_hat - v94)
-    v108_ = (theta22_hat - v98)
-    v113 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_m.cos(v30)))) / K2)) + ((((v69_
-        * v69_) + (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ * v96_) + (v100_ *
-        v100_)) + (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
-    )
-    v119 = phi - phi_r
-    v126 = _m.sin(v30)
-    v143 = 1.0 + ((K4 * K4) * v18)
-    v145 = (
-        ((w_r + ((2.0 * K3) * v126)) + (((K2 * v_r) * v17) * (_m.cos(((v25 - v24) + v29))))) +
-        (((((-2.0) * K4) * v_r) * (_m.sin(v119))) / v143)
-    )
-    v152 = (
-        (K1 * v12) + (a1_hat * ((v_r * (_m.cos(v119))) + (((((-4.0) * K4) * v145) * v126) / (K2 *
-        v143))))
-    )
-    v154 = a2_hat * v145
-    v156 = nu1 - (v152 + v154)
-    v161 = 0.25 * (m_c * v40)
-    v165 = (I_m * v40) / (2.0 * v49)
-    v167 = v41 / v66
-    v169 = v59 / v66
-    v170 = ((((I_w + (m_w * v40)) + v161) + v165) + v167) + v169
-    v174 = nu2 - (v152 - v154)
-    v177 = ((v161 - v165) - v167) - v169
-    v191_ = (a1_hat - (1.0 / r))
-    v199_ = (a2_hat - (b / r))
-    v204 = (
-        (((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156 * v177)
-        + (v174 * v170))))) + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r * (v199_ * v199_)) /
-        (v84 * gamma2))
-    )
-    return [v204]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+            theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, _, _ = ref
+        b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, _, gamma1, gamma2, gamma, lambda_ = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = v5 * v5
+        v7 = 0.5 * phi_r
+        v8 = 0.5 * phi
+        v9 = _atan((K4 * v5))
+        v10 = (v7 - v8) + v9
+        v11 = r * r
+        v12 = I_c * v11
+        v13 = b * b
+        v14 = m_c * v13
+        v15 = m_c * (d * d)
+        v16 = v15 * v11
+        v17 = 4.0 * v13
+        v18 = (
+            p1_hat - ((((((v12 + ((2.0 * I_m) * v11)) + ((4.0 * I_w) * v13)) + (v14 * v11)) + v16) +
+            (((4.0 * m_w) * v13) * v11)) / v17)
+        )
+        v19 = (p2_hat - ((v11 * (((((-2.0) * I_m) - I_c) + v14) - v15)) / v17))
+        v20 = 2.0 * b
+        v21 = (p3_hat - (((d * m_c) * v11) / v20))
+        v22 = 0.5 * r
+        v23 = (theta11_hat - v22)
+        v24 = r / v20
+        v25 = (theta12_hat - v24)
+        v26 = (theta21_hat - v22)
+        v27 = (theta22_hat - v24)
+        v28 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * v6)) + ((4.0 + ((-4.0) * (_cos(v10)))) / K2)) + ((((v18 *
+            v18) + (v19 * v19)) + (v21 * v21)) / (2.0 * gamma))) + (((((v23 * v23) + (v25 * v25)) +
+            (v26 * v26)) + (v27 * v27)) / (2.0 * lambda_))
+        )
+        v29 = phi - phi_r
+        v30 = _sin(v10)
+        v31 = 1.0 + ((K4 * K4) * v6)
+        v32 = (
+            ((w_r + ((2.0 * K3) * v30)) + (((K2 * v_r) * v5) * (_cos(((v8 - v7) + v9))))) +
+            (((((-2.0) * K4) * v_r) * (_sin(v29))) / v31)
+        )
+        v33 = (
+            (K1 * v4) + (a1_hat * ((v_r * (_cos(v29))) + (((((-4.0) * K4) * v32) * v30) / (K2 *
+            v31))))
+        )
+        v34 = a2_hat * v32
+        v35 = nu1 - (v33 + v34)
+        v36 = 0.25 * (m_c * v11)
+        v37 = (I_m * v11) / (2.0 * v13)
+        v38 = v12 / v17
+        v39 = v16 / v17
+        v40 = ((((I_w + (m_w * v11)) + v36) + v37) + v38) + v39
+        v41 = nu2 - (v33 - v34)
+        v42 = ((v36 - v37) - v38) - v39
+        v43 = (a1_hat - (1.0 / r))
+        v44 = (a2_hat - (b / r))
+        v45 = (
+            (((v28 + (0.5 * (v35 * ((v35 * v40) + (v41 * v42))))) + (0.5 * (v41 * ((v35 * v42) +
+            (v41 * v40))))) + ((r * (v43 * v43)) / (2.0 * gamma1))) + ((r * (v44 * v44)) / (v20 *
+            gamma2))
+        )
+        return [v45]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    theta11_hat = x[:, 12]
-    theta12_hat = x[:, 13]
-    theta21_hat = x[:, 14]
-    theta22_hat = x[:, 15]
-    p1_hat = x[:, 16]
-    p2_hat = x[:, 17]
-    p3_hat = x[:, 18]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    K4 = params[:, 11]
-    gamma1 = params[:, 13]
-    gamma2 = params[:, 14]
-    gamma = params[:, 15]
-    lambda_ = params[:, 16]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v18 = v17 * v17
-    v24 = 0.5 * phi_r
-    v25 = 0.5 * phi
-    v29 = _np.arctan((K4 * v17))
-    v30 = (v24 - v25) + v29
-    v40 = r * r
-    v41 = I_c * v40
-    v49 = b * b
-    v53 = m_c * v49
-    v58 = m_c * (d * d)
-    v59 = v58 * v40
-    v66 = 4.0 * v49
-    v69_ = (
-        p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v49)) + (v53 * v40)) + v59) +
-        (((4.0 * m_w) * v49) * v40)) / v66)
-    )
-    v79_ = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
-    v84 = 2.0 * b
-    v87_ = (p3_hat - (((d * m_c) * v40) / v84))
-    v94 = 0.5 * r
-    v96_ = (theta11_hat - v94)
-    v98 = r / v84
-    v100_ = (theta12_hat - v98)
-    v104_ = (theta21_hat - v94)
-    v108_ = (theta22_hat - v98)
-    v113 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_np.cos(v30)))) / K2)) + ((((v69_
-        * v69_) + (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ * v96_) + (v100_ *
-        v100_)) + (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
-    )
-    v119 = phi - phi_r
-    v126 = _np.sin(v30)
-    v143 = 1.0 + ((K4 * K4) * v18)
-    v145 = (
-        ((w_r + ((2.0 * K3) * v126)) + (((K2 * v_r) * v17) * (_np.cos(((v25 - v24) + v29))))) +
-        (((((-2.0) * K4) * v_r) * (_np.sin(v119))) / v143)
-    )
-    v152 = (
-        (K1 * v12) + (a1_hat * ((v_r * (_np.cos(v119))) + (((((-4.0) * K4) * v145) * v126) / (K2 *
-        v143))))
-    )
-    v154 = a2_hat * v145
-    v156 = nu1 - (v152 + v154)
-    v161 = 0.25 * (m_c * v40)
-    v165 = (I_m * v40) / (2.0 * v49)
-    v167 = v41 / v66
-    v169 = v59 / v66
-    v170 = ((((I_w + (m_w * v40)) + v161) + v165) + v167) + v169
-    v174 = nu2 - (v152 - v154)
-    v177 = ((v161 - v165) - v167) - v169
-    v191_ = (a1_hat - (1.0 / r))
-    v199_ = (a2_hat - (b / r))
-    v204 = (
-        (((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156 * v177)
-        + (v174 * v170))))) + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r * (v199_ * v199_)) /
-        (v84 * gamma2))
-    )
-    return _stack([v204], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 19), ("ref", 4), ("params", 17), )
@@ -5800,82 +3211,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u19(x)
-            v_r, w_r, _, _ = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, _, gamma1, gamma2, gamma, lambda_
-            ) = _u17(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v18 = v17 * v17
-            v24 = 0.5 * phi_r
-            v25 = 0.5 * phi
-            v29 = _m.atan((K4 * v17))
-            v30 = (v24 - v25) + v29
-            v40 = r * r
-            v41 = I_c * v40
-            v49 = b * b
-            v53 = m_c * v49
-            v58 = m_c * (d * d)
-            v59 = v58 * v40
-            v66 = 4.0 * v49
-            v69_ = (
-                p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v49)) + (v53 * v40)) +
-                v59) + (((4.0 * m_w) * v49) * v40)) / v66)
-            )
-            v79_ = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
-            v84 = 2.0 * b
-            v87_ = (p3_hat - (((d * m_c) * v40) / v84))
-            v94 = 0.5 * r
-            v96_ = (theta11_hat - v94)
-            v98 = r / v84
-            v100_ = (theta12_hat - v98)
-            v104_ = (theta21_hat - v94)
-            v108_ = (theta22_hat - v98)
-            v113 = (
-                ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((4.0 + ((-4.0) * (_m.cos(v30)))) / K2)) +
-                ((((v69_ * v69_) + (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ *
-                v96_) + (v100_ * v100_)) + (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
-            )
-            v119 = phi - phi_r
-            v126 = _m.sin(v30)
-            v143 = 1.0 + ((K4 * K4) * v18)
-            v145 = (
-                ((w_r + ((2.0 * K3) * v126)) + (((K2 * v_r) * v17) * (_m.cos(((v25 - v24) + v29)))))
-                + (((((-2.0) * K4) * v_r) * (_m.sin(v119))) / v143)
-            )
-            v152 = (
-                (K1 * v12) + (a1_hat * ((v_r * (_m.cos(v119))) + (((((-4.0) * K4) * v145) * v126) /
-                (K2 * v143))))
-            )
-            v154 = a2_hat * v145
-            v156 = nu1 - (v152 + v154)
-            v161 = 0.25 * (m_c * v40)
-            v165 = (I_m * v40) / (2.0 * v49)
-            v167 = v41 / v66
-            v169 = v59 / v66
-            v170 = ((((I_w + (m_w * v40)) + v161) + v165) + v167) + v169
-            v174 = nu2 - (v152 - v154)
-            v177 = ((v161 - v165) - v167) - v169
-            v191_ = (a1_hat - (1.0 / r))
-            v199_ = (a2_hat - (b / r))
-            v204 = (
-                (((v113 + (0.5 * (v156 * ((v156 * v170) + (v174 * v177))))) + (0.5 * (v174 * ((v156
-                * v177) + (v174 * v170))))) + ((r * (v191_ * v191_)) / (2.0 * gamma1))) + ((r *
-                (v199_ * v199_)) / (v84 * gamma2))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v204)
+            _pi1(_out, 0, *_V2_scalar(_u19(x), _u4(ref), _u17(params)))
             return _out
     except _RETRY:
         pass

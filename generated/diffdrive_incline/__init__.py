@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.
 
-Model inputs digest: c4d8b2af9701d6f9
+Model inputs digest: 436e8876ef42b2cb
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
-DIGEST = "c4d8b2af9701d6f9"
+DIGEST = "436e8876ef42b2cb"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive_incline.c", "diffdrive_incline.h", "diffdrive_incline.pc.in", "diffdrive_incline_batch.c", "diffdrive_incline_casadi.json", "diffdrive_incline_pymodule.c")
-CONTENTS = "8cf3182ea39de673"
+CONTENTS = "1505a762439182e8"
 
 ROBOT_NAME = "diffdrive_incline"
 
@@ -226,7 +226,6 @@ OPERATION_COUNTS = {
     "V2": 148,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -266,19 +265,69 @@ _pi21 = _struct.Struct("21d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -339,34 +388,28 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, _, _ = q
-    b, _, r, _, _, _, _, _, _, _ = physical
-    v5 = 0.5 * (r * (_m.cos(phi)))
-    v10 = 0.5 * (r * (_m.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, v15, o5, o6, o7, o8, o9]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _ = q
+        b, _, r, _, _, _, _, _, _, _ = physical
+        v0 = 0.5 * (r * (_cos(phi)))
+        v1 = 0.5 * (r * (_sin(phi)))
+        v2 = r / (2.0 * b)
+        o5 = (-v2)
+        return [v0, v0, v1, v1, v2, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v5 = 0.5 * (r * (_np.cos(phi)))
-    v10 = 0.5 * (r * (_np.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 5), ("physical", 10), )
@@ -383,21 +426,11 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _ = _u5(q)
-            b, _, r, _, _, _, _, _, _, _ = _u10(physical)
-            v5 = 0.5 * (r * (_m.cos(phi)))
-            v10 = 0.5 * (r * (_m.sin(phi)))
-            v15 = r / (2.0 * b)
-            o5 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_scalar(_u5(q), _u10(physical)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -419,41 +452,31 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    b, d, r, m_c, m_w, I_c, I_w, I_m, _, _ = physical
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return [v29, v33, v33, v29]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m, _, _ = physical
+        v0 = r * r
+        v1 = 0.25 * (m_c * v0)
+        v2 = b * b
+        v3 = (I_m * v0) / (2.0 * v2)
+        v4 = 4.0 * v2
+        v5 = (I_c * v0) / v4
+        v6 = ((m_c * (d * d)) * v0) / v4
+        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
+        v8 = ((v1 - v3) - v5) - v6
+        return [v7, v8, v8, v7]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return _stack([v29, v33, v33, v29], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 5), ("physical", 10), )
@@ -470,22 +493,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            b, d, r, m_c, m_w, I_c, I_w, I_m, _, _ = _u10(physical)
-            v3 = r * r
-            v9 = 0.25 * (m_c * v3)
-            v14 = b * b
-            v16 = (I_m * v3) / (2.0 * v14)
-            v21 = 4.0 * v14
-            v22 = (I_c * v3) / v21
-            v28 = ((m_c * (d * d)) * v3) / v21
-            v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-            v33 = ((v9 - v16) - v22) - v28
             _out = _np.empty(4)
-            _pi4(_out, 0, v29, v33, v33, v29)
+            _pi4(_out, 0, *_M_bar_scalar(_u5(q), _u10(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -507,29 +519,25 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    b, d, r, m_c, _, _, _, _, _, _ = physical
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return [o0, v12, o2, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, physical):
+        _, _, phi_dot, _, _ = q_dot
+        b, d, r, m_c, _, _, _, _, _, _ = physical
+        v0 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
+        o2 = (-v0)
+        return [0.0, v0, o2, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    phi_dot = q_dot[:, 2]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return _stack([o0, v12, o2, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 10), )
@@ -548,21 +556,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            b, d, r, m_c, _, _, _, _, _, _ = _u10(physical)
-            o0 = 0.0
-            v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-            o2 = (-v12)
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, v12, o2, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u5(q), _u5(q_dot), _u10(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -584,35 +585,30 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, phi, _, _ = q
-    b, d, r, m_c, m_w, _, _, _, g, alpha = physical
-    v6 = _m.cos(phi)
-    v9 = _m.sin(alpha)
-    v18 = ((((g * m_w) * r) * v6) * v9) + (0.5 * ((((g * m_c) * r) * v6) * v9))
-    v28 = (((((d * g) * m_c) * r) * v9) * (_m.sin(phi))) / (2.0 * b)
-    o0 = (v18 - v28)
-    o1 = (v18 + v28)
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _ = q
+        b, d, r, m_c, m_w, _, _, _, g, alpha = physical
+        v0 = _cos(phi)
+        v1 = _sin(alpha)
+        v2 = ((((g * m_w) * r) * v0) * v1) + (0.5 * ((((g * m_c) * r) * v0) * v1))
+        v3 = (((((d * g) * m_c) * r) * v1) * (_sin(phi))) / (2.0 * b)
+        o0 = (v2 - v3)
+        o1 = (v2 + v3)
+        return [o0, o1]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    phi = q[:, 2]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    g = physical[:, 8]
-    alpha = physical[:, 9]
-    v6 = _np.cos(phi)
-    v9 = _np.sin(alpha)
-    v18 = ((((g * m_w) * r) * v6) * v9) + (0.5 * ((((g * m_c) * r) * v6) * v9))
-    v28 = (((((d * g) * m_c) * r) * v9) * (_np.sin(phi))) / (2.0 * b)
-    o0 = (v18 - v28)
-    o1 = (v18 + v28)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 5), ("physical", 10), )
@@ -629,19 +625,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _ = _u5(q)
-            b, d, r, m_c, m_w, _, _, _, g, alpha = _u10(physical)
-            v6 = _m.cos(phi)
-            v9 = _m.sin(alpha)
-            v18 = ((((g * m_w) * r) * v6) * v9) + (0.5 * ((((g * m_c) * r) * v6) * v9))
-            v28 = (((((d * g) * m_c) * r) * v9) * (_m.sin(phi))) / (2.0 * b)
-            o0 = (v18 - v28)
-            o1 = (v18 + v28)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u5(q), _u10(physical)))
             return _out
     except _RETRY:
         pass
@@ -663,23 +651,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 5), ("physical", 10), )
@@ -696,17 +682,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _, _, _ = _u10(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u5(q), _u10(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -728,38 +708,33 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, phi, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    nu1_dot, nu2_dot = nu_dot
-    g, alpha, _, _, _, _, _, _, _, _, _ = design
-    o2 = (nu2 * phi_dot)
-    v10 = _m.sin(alpha)
-    v14 = (g * v10) * (_m.sin(phi))
-    v18 = (g * (_m.cos(phi))) * v10
-    o7 = (-(nu1 * phi_dot))
-    o8 = (-v14)
-    return [nu1_dot, nu2_dot, o2, v14, v18, nu2_dot, nu1_dot, o7, o8, v18]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, phi, _, _ = q
+        _, _, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        nu1_dot, nu2_dot = nu_dot
+        g, alpha, _, _, _, _, _, _, _, _, _ = design
+        v0 = _sin(alpha)
+        v1 = (g * v0) * (_sin(phi))
+        v2 = (g * (_cos(phi))) * v0
+        o2 = (nu2 * phi_dot)
+        o7 = (-(nu1 * phi_dot))
+        o8 = (-v1)
+        return [nu1_dot, nu2_dot, o2, v1, v2, nu2_dot, nu1_dot, o7, o8, v2]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    phi = q[:, 2]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    nu1_dot = nu_dot[:, 0]
-    nu2_dot = nu_dot[:, 1]
-    g = design[:, 0]
-    alpha = design[:, 1]
-    o2 = (nu2 * phi_dot)
-    v10 = _np.sin(alpha)
-    v14 = (g * v10) * (_np.sin(phi))
-    v18 = (g * (_np.cos(phi))) * v10
-    o7 = (-(nu1 * phi_dot))
-    o8 = (-v14)
-    return _stack([nu1_dot, nu2_dot, o2, v14, v18, nu2_dot, nu1_dot, o7, o8, v18], q.shape[0])
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 11), )
@@ -782,25 +757,16 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 5)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            nu1_dot, nu2_dot = _u2(nu_dot)
-            g, alpha, _, _, _, _, _, _, _, _, _ = _u11(design)
-            o2 = (nu2 * phi_dot)
-            v10 = _m.sin(alpha)
-            v14 = (g * v10) * (_m.sin(phi))
-            v18 = (g * (_m.cos(phi))) * v10
-            o7 = (-(nu1 * phi_dot))
-            o8 = (-v14)
             _out = _np.empty(10)
-            _pi10(_out, 0, nu1_dot, nu2_dot, o2, v14, v18, nu2_dot, nu1_dot, o7, o8, v18)
+            _pi10(
+                _out, 0, *_regressor_scalar(_u5(q), _u5(q_dot), _u2(nu), _u2(nu_dot), _u11(design))
+            )
             return _out.reshape(2, 5)
     except _RETRY:
         pass
@@ -825,52 +791,37 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    b, d, r, m_c, m_w, I_c, I_w, I_m, _, _ = physical
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    v40 = d * m_c
-    v42 = 2.0 * b
-    o2 = ((v40 * v2) / v42)
-    o3 = (-((v40 * r) / v42))
-    o4 = (0.5 * (r * (m_c + (2.0 * m_w))))
-    return [o0, o1, o2, o3, o4]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m, _, _ = physical
+        v0 = r * r
+        v1 = b * b
+        v2 = m_c * v1
+        v3 = m_c * (d * d)
+        v4 = 4.0 * v1
+        v5 = d * m_c
+        v6 = 2.0 * b
+        o0 = (
+            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
+            (((4.0 * m_w) * v1) * v0)) / v4
+        )
+        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o2 = ((v5 * v0) / v6)
+        o3 = (-((v5 * r) / v6))
+        o4 = (0.5 * (r * (m_c + (2.0 * m_w))))
+        return [o0, o1, o2, o3, o4]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    v40 = d * m_c
-    v42 = 2.0 * b
-    o2 = ((v40 * v2) / v42)
-    o3 = (-((v40 * r) / v42))
-    o4 = (0.5 * (r * (m_c + (2.0 * m_w))))
-    return _stack([o0, o1, o2, o3, o4], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 10), )
@@ -885,27 +836,11 @@ def p_true(physical):
 
     Returns: array of shape (5,), [p1, p2, p3, p4, p5]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, d, r, m_c, m_w, I_c, I_w, I_m, _, _ = _u10(physical)
-            v2 = r * r
-            v12 = b * b
-            v16 = m_c * v12
-            v21 = m_c * (d * d)
-            v29 = 4.0 * v12
-            o0 = (
-                ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
-                v2)) + (((4.0 * m_w) * v12) * v2)) / v29
-            )
-            o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-            v40 = d * m_c
-            v42 = 2.0 * b
-            o2 = ((v40 * v2) / v42)
-            o3 = (-((v40 * r) / v42))
-            o4 = (0.5 * (r * (m_c + (2.0 * m_w))))
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(_out, 0, *_p_true_scalar(_u10(physical)))
             return _out
     except _RETRY:
         pass
@@ -927,20 +862,24 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    b, _, r, _, _, _, _, _, _, _ = physical
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return [v2, v6, v2, v6]
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _, _, _ = physical
+        v0 = 0.5 * r
+        v1 = r / (2.0 * b)
+        return [v0, v1, v0, v1]
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return _stack([v2, v6, v2, v6], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 10), )
@@ -955,14 +894,11 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _, _, _ = _u10(physical)
-            v2 = 0.5 * r
-            v6 = r / (2.0 * b)
             _out = _np.empty(4)
-            _pi4(_out, 0, v2, v6, v2, v6)
+            _pi4(_out, 0, *_theta_true_scalar(_u10(physical)))
             return _out
     except _RETRY:
         pass
@@ -987,91 +923,55 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, _, _, nu1, nu2 = state
-    tau_r, tau_l = tau
-    b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha = physical
-    v3 = nu1 * r
-    v5 = _m.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v36 = _m.sin(alpha)
-    v37 = (((g * m_w) * r) * v5) * v36
-    v44 = 0.5 * ((((g * m_c) * r) * v5) * v36)
-    v47 = d * m_c
-    v50 = r * r
-    v59 = (((((d * g) * m_c) * r) * v36) * v14) / v22
-    v66 = 0.25 * (m_c * v50)
-    v70 = b * b
-    v72 = (I_m * v50) / (2.0 * v70)
-    v77 = 4.0 * v70
-    v78 = (I_c * v50) / v77
-    v83 = ((m_c * (d * d)) * v50) / v77
-    v84 = ((((I_w + (m_w * v50)) + v66) + v72) + v78) + v83
-    v85 = _m.sqrt(v84)
-    v86 = ((((tau_r - v37) - v44) - ((((v47 * nu2) * v25) * v50) / v22)) + v59) / v85
-    v90 = (((v66 - v72) - v78) - v83) / v85
-    v104 = _m.sqrt((v84 - (v90 * v90)))
-    v106 = (
-        ((((((tau_l - v37) - v44) + ((((v47 * nu1) * v25) * v50) / v22)) - v59) - (v90 * v86)) /
-        v104) / v104
-    )
-    o5 = ((v86 - (v90 * v106)) / v85)
-    return [o0, o1, v25, nu1, nu2, o5, v106]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, _, _, nu1, nu2 = state
+        tau_r, tau_l = tau
+        b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha = physical
+        v0 = nu1 * r
+        v1 = _cos(phi)
+        v2 = nu2 * r
+        v3 = _sin(phi)
+        v4 = 2.0 * b
+        v5 = (v0 / v4) - (v2 / v4)
+        v6 = _sin(alpha)
+        v7 = (((g * m_w) * r) * v1) * v6
+        v8 = 0.5 * ((((g * m_c) * r) * v1) * v6)
+        v9 = d * m_c
+        v10 = r * r
+        v11 = (((((d * g) * m_c) * r) * v6) * v3) / v4
+        v12 = 0.25 * (m_c * v10)
+        v13 = b * b
+        v14 = (I_m * v10) / (2.0 * v13)
+        v15 = 4.0 * v13
+        v16 = (I_c * v10) / v15
+        v17 = ((m_c * (d * d)) * v10) / v15
+        v18 = ((((I_w + (m_w * v10)) + v12) + v14) + v16) + v17
+        v19 = _sqrt(v18)
+        v20 = ((((tau_r - v7) - v8) - ((((v9 * nu2) * v5) * v10) / v4)) + v11) / v19
+        v21 = (((v12 - v14) - v16) - v17) / v19
+        v22 = _sqrt((v18 - (v21 * v21)))
+        v23 = (
+            ((((((tau_l - v7) - v8) + ((((v9 * nu1) * v5) * v10) / v4)) - v11) - (v21 * v20)) / v22)
+            / v22
+        )
+        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
+        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
+        o5 = ((v20 - (v21 * v23)) / v19)
+        return [o0, o1, v5, nu1, nu2, o5, v23]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    nu1 = state[:, 5]
-    nu2 = state[:, 6]
-    tau_r = tau[:, 0]
-    tau_l = tau[:, 1]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    g = physical[:, 8]
-    alpha = physical[:, 9]
-    v3 = nu1 * r
-    v5 = _np.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v36 = _np.sin(alpha)
-    v37 = (((g * m_w) * r) * v5) * v36
-    v44 = 0.5 * ((((g * m_c) * r) * v5) * v36)
-    v47 = d * m_c
-    v50 = r * r
-    v59 = (((((d * g) * m_c) * r) * v36) * v14) / v22
-    v66 = 0.25 * (m_c * v50)
-    v70 = b * b
-    v72 = (I_m * v50) / (2.0 * v70)
-    v77 = 4.0 * v70
-    v78 = (I_c * v50) / v77
-    v83 = ((m_c * (d * d)) * v50) / v77
-    v84 = ((((I_w + (m_w * v50)) + v66) + v72) + v78) + v83
-    v85 = _np.sqrt(v84)
-    v86 = ((((tau_r - v37) - v44) - ((((v47 * nu2) * v25) * v50) / v22)) + v59) / v85
-    v90 = (((v66 - v72) - v78) - v83) / v85
-    v104 = _np.sqrt((v84 - (v90 * v90)))
-    v106 = (
-        ((((((tau_l - v37) - v44) + ((((v47 * nu1) * v25) * v50) / v22)) - v59) - (v90 * v86)) /
-        v104) / v104
-    )
-    o5 = ((v86 - (v90 * v106)) / v85)
-    return _stack([o0, o1, v25, nu1, nu2, o5, v106], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 10), )
@@ -1090,47 +990,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, nu1, nu2 = _u7(state)
-            tau_r, tau_l = _u2(tau)
-            b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha = _u10(physical)
-            v3 = nu1 * r
-            v5 = _m.cos(phi)
-            v9 = nu2 * r
-            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-            v14 = _m.sin(phi)
-            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-            v22 = 2.0 * b
-            v25 = (v3 / v22) - (v9 / v22)
-            v36 = _m.sin(alpha)
-            v37 = (((g * m_w) * r) * v5) * v36
-            v44 = 0.5 * ((((g * m_c) * r) * v5) * v36)
-            v47 = d * m_c
-            v50 = r * r
-            v59 = (((((d * g) * m_c) * r) * v36) * v14) / v22
-            v66 = 0.25 * (m_c * v50)
-            v70 = b * b
-            v72 = (I_m * v50) / (2.0 * v70)
-            v77 = 4.0 * v70
-            v78 = (I_c * v50) / v77
-            v83 = ((m_c * (d * d)) * v50) / v77
-            v84 = ((((I_w + (m_w * v50)) + v66) + v72) + v78) + v83
-            v85 = _m.sqrt(v84)
-            v86 = ((((tau_r - v37) - v44) - ((((v47 * nu2) * v25) * v50) / v22)) + v59) / v85
-            v90 = (((v66 - v72) - v78) - v83) / v85
-            v104 = _m.sqrt((v84 - (v90 * v90)))
-            v106 = (
-                ((((((tau_l - v37) - v44) + ((((v47 * nu1) * v25) * v50) / v22)) - v59) - (v90 *
-                v86)) / v104) / v104
-            )
-            o5 = ((v86 - (v90 * v106)) / v85)
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, v25, nu1, nu2, o5, v106)
+            _pi7(_out, 0, *_plant_rhs_scalar(_u7(state), _u2(tau), _u10(physical)))
             return _out
     except _RETRY:
         pass
@@ -1155,36 +1022,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 5), ("q_r", 3), ("design", 11), )
@@ -1203,21 +1065,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u5(q), _u3(q_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1239,49 +1091,36 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, _, _, _, _, _ = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v17 = phi - phi_r
-    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
-    v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-    o0 = (v21 + v35)
-    o1 = (v21 - v35)
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, _, _, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        v6 = a2_hat * ((w_r - (K3 * (_sin(v4)))) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        o0 = (v5 + v6)
+        o1 = (v5 - v6)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v17 = phi - phi_r
-    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_np.cos(v17))))
-    v35 = a2_hat * ((w_r - (K3 * (_np.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-    o0 = (v21 + v35)
-    o1 = (v21 - v35)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -1304,28 +1143,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, _, _, _, _, _ = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v17 = phi - phi_r
-            v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
-            v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-            o0 = (v21 + v35)
-            o1 = (v21 - v35)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1349,113 +1174,65 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _m.cos(phi_r)
-    v18 = _m.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = v98 + (a2_hat * v120)
-    o0 = (v61 + v122)
-    o1 = (v61 - v122)
-    return [o0, o1]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        o0 = (v15 + v22)
+        o1 = (v15 - v22)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _np.cos(phi_r)
-    v18 = _np.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v97 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = (v74 * v97) + (a2_hat * v120)
-    o0 = (v61 + v122)
-    o1 = (v61 - v122)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -1482,58 +1259,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v16 = _m.cos(phi_r)
-            v18 = _m.sin(phi_r)
-            v20 = (v5 * v16) + (v10 * v18)
-            v22 = (K1 * v12) + (v_r * v20)
-            v30 = (v_r * v16) - x_dot
-            v33 = v10 * phi_dot
-            v38 = (v_r * v18) - y_dot
-            v40 = v5 * phi_dot
-            v49 = v16 * w_r
-            v53 = v18 * w_r
-            v60 = (
-                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
-                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-            )
-            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-            v65 = (v16 * v10) - (v5 * v18)
-            v69 = K2 * v_r
-            v72 = (v9 * v5) - (v3 * v10)
-            v74 = (w_r - (K3 * v65)) + (v69 * v72)
-            v82_ = (1.0 - (a2_hat / delta))
-            v98 = (
-                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-            )
-            v120 = (
-                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
-                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
-                v40)))))
-            )
-            v122 = v98 + (a2_hat * v120)
-            o0 = (v61 + v122)
-            o1 = (v61 - v122)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u5(q), _u5(q_dot), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1558,33 +1294,28 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, K2, _, _, _, _, _, _, _ = design
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_m.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return [o0, o1, o2, o3, o4]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sin = _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, _, _, K2, _, _, _, _, _, _, _ = design
+        o0 = (x - x_r)
+        o1 = (y - y_r)
+        o2 = ((_sin((phi - phi_r))) / K2)
+        return [o0, o1, o2, 0.0, 0.0]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 3]
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_np.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return _stack([o0, o1, o2, o3, o4], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 11), )
@@ -1603,19 +1334,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, K2, _, _, _, _, _, _, _ = _u11(design)
-            o0 = (x - x_r)
-            o1 = (y - y_r)
-            o2 = ((_m.sin((phi - phi_r))) / K2)
-            o3 = 0.0
-            o4 = 0.0
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(_out, 0, *_dV1_dq_scalar(_u5(q), _u3(q_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1637,61 +1360,41 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
-    v31_ = (1.0 - (a2_hat / delta))
-    v36 = _m.sin(v17)
-    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-    o1 = (
-        (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 * K2))))
-        if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
-    )
-    return [o0, o1]
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = (1.0 - (a2_hat / delta))
+        v7 = _sin(v5)
+        v8 = (w_r - (K3 * v7)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3)))
+        o0 = ((gamma1 * ((K1 * v4) + (v_r * (_cos(v5))))) * v4)
+        o1 = (
+            (_where((delta < a2_hat), 0.0, ((v6 * v6) * (1.0 + ((((gamma2 * gamma2) * (v8 * v8)) *
+            (v7 * v7)) / (K2 * K2)))))) - (((gamma2 * v8) * v7) / K2)
+        )
+        return [o0, o1]
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_np.cos(v17))))) * v13)
-    v31_ = (1.0 - (a2_hat / delta))
-    v36 = _np.sin(v17)
-    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-    v58 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45
-        * v45)) * (v36 * v36)) / (K2 * K2)))), 0.0)) - (((gamma2 * v45) * v36) / K2)
-    )
-    return _stack([o0, v58], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -1714,33 +1417,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v13 = (v4 * v6) + (v10 * v11)
-            v17 = phi - phi_r
-            o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
-            v31_ = (1.0 - (a2_hat / delta))
-            v36 = _m.sin(v17)
-            v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-            o1 = (
-                (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 *
-                K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_hat_dot_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -1765,172 +1449,89 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    p1_hat, p2_hat, p3_hat, p4_hat, p5_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    g, alpha, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _m.cos(phi_r)
-    v18 = _m.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = v98 + (a2_hat * v120)
-    v123 = v61 + v122
-    v126 = v61 - v122
-    v132 = a1_hat * v22
-    v133 = a2_hat * v74
-    v134 = v132 + v133
-    v138 = v132 - v133
-    v144 = x - x_r
-    v148 = y - y_r
-    v155 = (
-        ((((((v123 * p1_hat) + (v126 * p2_hat)) - (k_d * (nu1 - v134))) + ((v138 * p3_hat) *
-        phi_dot)) - ((theta11_hat * v144) * v5)) - ((theta11_hat * v148) * v10)) - ((theta12_hat *
-        v65) / K2)
-    )
-    v160 = _m.sin(alpha)
-    v162 = ((g * p4_hat) * v160) * v10
-    v167 = ((g * p5_hat) * v5) * v160
-    o0 = ((v155 + v162) + v167)
-    v190 = (
-        ((((((v123 * p2_hat) + (v126 * p1_hat)) - (k_d * (nu2 - v138))) + ((theta22_hat * v65) /
-        K2)) - ((v134 * p3_hat) * phi_dot)) - ((theta21_hat * v144) * v5)) - ((theta21_hat * v148) *
-        v10)
-    )
-    o1 = ((v190 + v167) - v162)
-    return [o0, o1]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        p1_hat, p2_hat, p3_hat, p4_hat, p5_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        g, alpha, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        v23 = v15 + v22
+        v24 = v15 - v22
+        v25 = a1_hat * v8
+        v26 = a2_hat * v19
+        v27 = v25 + v26
+        v28 = v25 - v26
+        v29 = x - x_r
+        v30 = y - y_r
+        v31 = (
+            ((((((v23 * p1_hat) + (v24 * p2_hat)) - (k_d * (nu1 - v27))) + ((v28 * p3_hat) *
+            phi_dot)) - ((theta11_hat * v29) * v1)) - ((theta11_hat * v30) * v3)) - ((theta12_hat *
+            v16) / K2)
+        )
+        v32 = _sin(alpha)
+        v33 = ((g * p4_hat) * v32) * v3
+        v34 = ((g * p5_hat) * v1) * v32
+        v35 = (
+            ((((((v23 * p2_hat) + (v24 * p1_hat)) - (k_d * (nu2 - v28))) + ((theta22_hat * v16) /
+            K2)) - ((v27 * p3_hat) * phi_dot)) - ((theta21_hat * v29) * v1)) - ((theta21_hat * v30)
+            * v3)
+        )
+        o0 = ((v31 + v33) + v34)
+        o1 = ((v35 + v34) - v33)
+        return [o0, o1]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    p3_hat = p_hat[:, 2]
-    p4_hat = p_hat[:, 3]
-    p5_hat = p_hat[:, 4]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    g = design[:, 0]
-    alpha = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    k_d = design[:, 5]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _np.cos(phi_r)
-    v18 = _np.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v97 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = (v74 * v97) + (a2_hat * v120)
-    v123 = v61 + v122
-    v126 = v61 - v122
-    v132 = a1_hat * v22
-    v133 = a2_hat * v74
-    v134 = v132 + v133
-    v138 = v132 - v133
-    v144 = x - x_r
-    v148 = y - y_r
-    v155 = (
-        ((((((v123 * p1_hat) + (v126 * p2_hat)) - (k_d * (nu1 - v134))) + ((v138 * p3_hat) *
-        phi_dot)) - ((theta11_hat * v144) * v5)) - ((theta11_hat * v148) * v10)) - ((theta12_hat *
-        v65) / K2)
-    )
-    v160 = _np.sin(alpha)
-    v162 = ((g * p4_hat) * v160) * v10
-    v167 = ((g * p5_hat) * v5) * v160
-    o0 = ((v155 + v162) + v167)
-    v190 = (
-        ((((((v123 * p2_hat) + (v126 * p1_hat)) - (k_d * (nu2 - v138))) + ((theta22_hat * v65) /
-        K2)) - ((v134 * p3_hat) * phi_dot)) - ((theta21_hat * v144) * v5)) - ((theta21_hat * v148) *
-        v10)
-    )
-    o1 = ((v190 + v167) - v162)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 5), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -1963,82 +1564,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            p1_hat, p2_hat, p3_hat, p4_hat, p5_hat = _u5(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            g, alpha, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v16 = _m.cos(phi_r)
-            v18 = _m.sin(phi_r)
-            v20 = (v5 * v16) + (v10 * v18)
-            v22 = (K1 * v12) + (v_r * v20)
-            v30 = (v_r * v16) - x_dot
-            v33 = v10 * phi_dot
-            v38 = (v_r * v18) - y_dot
-            v40 = v5 * phi_dot
-            v49 = v16 * w_r
-            v53 = v18 * w_r
-            v60 = (
-                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
-                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-            )
-            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-            v65 = (v16 * v10) - (v5 * v18)
-            v69 = K2 * v_r
-            v72 = (v9 * v5) - (v3 * v10)
-            v74 = (w_r - (K3 * v65)) + (v69 * v72)
-            v82_ = (1.0 - (a2_hat / delta))
-            v98 = (
-                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-            )
-            v120 = (
-                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
-                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
-                v40)))))
-            )
-            v122 = v98 + (a2_hat * v120)
-            v123 = v61 + v122
-            v126 = v61 - v122
-            v132 = a1_hat * v22
-            v133 = a2_hat * v74
-            v134 = v132 + v133
-            v138 = v132 - v133
-            v144 = x - x_r
-            v148 = y - y_r
-            v155 = (
-                ((((((v123 * p1_hat) + (v126 * p2_hat)) - (k_d * (nu1 - v134))) + ((v138 * p3_hat) *
-                phi_dot)) - ((theta11_hat * v144) * v5)) - ((theta11_hat * v148) * v10)) -
-                ((theta12_hat * v65) / K2)
-            )
-            v160 = _m.sin(alpha)
-            v162 = ((g * p4_hat) * v160) * v10
-            v167 = ((g * p5_hat) * v5) * v160
-            o0 = ((v155 + v162) + v167)
-            v190 = (
-                ((((((v123 * p2_hat) + (v126 * p1_hat)) - (k_d * (nu2 - v138))) + ((theta22_hat *
-                v65) / K2)) - ((v134 * p3_hat) * phi_dot)) - ((theta21_hat * v144) * v5)) -
-                ((theta21_hat * v148) * v10)
-            )
-            o1 = ((v190 + v167) - v162)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_tau_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u4(theta_hat), _u5(p_hat), _u2(u_r), _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2063,65 +1599,43 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, _, _, _, lambda_, _ = design
-    v6 = x_r - x
-    v8 = _m.cos(phi)
-    v12 = y_r - y
-    v13 = _m.sin(phi)
-    v19 = phi - phi_r
-    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
-    v27 = _m.sin(v19)
-    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
-    v40 = lambda_ * (nu1 - (v23 + v37))
-    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
-    o0 = (v40 * v45)
-    o1 = ((v40 * v27) / K2)
-    v54 = lambda_ * (nu2 - (v23 - v37))
-    o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / K2))
-    return [o0, o1, o2, o3]
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, _, _, _, lambda_, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        v6 = _sin(v4)
+        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        v8 = lambda_ * (nu1 - (v5 + v7))
+        v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
+        v10 = lambda_ * (nu2 - (v5 - v7))
+        o0 = (v8 * v9)
+        o1 = ((v8 * v6) / K2)
+        o2 = (v10 * v9)
+        o3 = (-((v10 * v6) / K2))
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    lambda_ = design[:, 9]
-    v6 = x_r - x
-    v8 = _np.cos(phi)
-    v12 = y_r - y
-    v13 = _np.sin(phi)
-    v19 = phi - phi_r
-    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_np.cos(v19))))
-    v27 = _np.sin(v19)
-    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
-    v40 = lambda_ * (nu1 - (v23 + v37))
-    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
-    o0 = (v40 * v45)
-    o1 = ((v40 * v27) / K2)
-    v54 = lambda_ * (nu2 - (v23 - v37))
-    o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / K2))
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -2146,35 +1660,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, _, _, _, lambda_, _ = _u11(design)
-            v6 = x_r - x
-            v8 = _m.cos(phi)
-            v12 = y_r - y
-            v13 = _m.sin(phi)
-            v19 = phi - phi_r
-            v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
-            v27 = _m.sin(v19)
-            v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
-            v40 = lambda_ * (nu1 - (v23 + v37))
-            v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
-            o0 = (v40 * v45)
-            o1 = ((v40 * v27) / K2)
-            v54 = lambda_ * (nu2 - (v23 - v37))
-            o2 = (v54 * v45)
-            o3 = (-((v54 * v27) / K2))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(
+                _out, 0, *_theta_hat_dot_scalar(_u5(q), _u2(nu), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2199,149 +1695,81 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    g, alpha, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = _m.cos(phi_r)
-    v19 = _m.sin(phi_r)
-    v21 = (v6 * v17) + (v11 * v19)
-    v23 = (K1 * v13) + (v_r * v21)
-    v31 = (v_r * v17) - x_dot
-    v34 = v11 * phi_dot
-    v39 = (v_r * v19) - y_dot
-    v41 = v6 * phi_dot
-    v50 = v17 * w_r
-    v54 = v19 * w_r
-    v61 = (
-        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-    )
-    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-    v66 = (v17 * v11) - (v6 * v19)
-    v70 = K2 * v_r
-    v73 = (v10 * v6) - (v4 * v11)
-    v75 = (w_r - (K3 * v66)) + (v70 * v73)
-    v83_ = (1.0 - (a2_hat / delta))
-    v99 = (
-        v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
-    )
-    v121 = (
-        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
-        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
-    )
-    v123 = v99 + (a2_hat * v121)
-    v125 = gamma * (v62 + v123)
-    v127 = a1_hat * v23
-    v128 = a2_hat * v75
-    v129 = v127 + v128
-    v130 = nu1 - v129
-    v133 = gamma * (v62 - v123)
-    v135 = v127 - v128
-    v136 = nu2 - v135
-    o0 = (-((v125 * v130) + (v133 * v136)))
-    o1 = (-((v125 * v136) + (v133 * v130)))
-    o2 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
-    v155 = g * gamma
-    v156 = v155 * v136
-    v158 = _m.sin(alpha)
-    v161 = v155 * v130
-    o3 = (((v156 * v158) * v11) - ((v161 * v158) * v11))
-    o4 = (-(((v161 * v6) * v158) + ((v156 * v6) * v158)))
-    return [o0, o1, o2, o3, o4]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        g, alpha, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        v23 = gamma * (v15 + v22)
+        v24 = a1_hat * v8
+        v25 = a2_hat * v19
+        v26 = v24 + v25
+        v27 = nu1 - v26
+        v28 = gamma * (v15 - v22)
+        v29 = v24 - v25
+        v30 = nu2 - v29
+        v31 = g * gamma
+        v32 = v31 * v30
+        v33 = _sin(alpha)
+        v34 = v31 * v27
+        o0 = (-((v23 * v27) + (v28 * v30)))
+        o1 = (-((v23 * v30) + (v28 * v27)))
+        o2 = ((((gamma * v26) * phi_dot) * v30) - (((gamma * v29) * phi_dot) * v27))
+        o3 = (((v32 * v33) * v3) - ((v34 * v33) * v3))
+        o4 = (-(((v34 * v1) * v33) + ((v32 * v1) * v33)))
+        return [o0, o1, o2, o3, o4]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    g = design[:, 0]
-    alpha = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    gamma = design[:, 8]
-    delta = design[:, 10]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = _np.cos(phi_r)
-    v19 = _np.sin(phi_r)
-    v21 = (v6 * v17) + (v11 * v19)
-    v23 = (K1 * v13) + (v_r * v21)
-    v31 = (v_r * v17) - x_dot
-    v34 = v11 * phi_dot
-    v39 = (v_r * v19) - y_dot
-    v41 = v6 * phi_dot
-    v50 = v17 * w_r
-    v54 = v19 * w_r
-    v61 = (
-        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-    )
-    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-    v66 = (v17 * v11) - (v6 * v19)
-    v70 = K2 * v_r
-    v73 = (v10 * v6) - (v4 * v11)
-    v75 = (w_r - (K3 * v66)) + (v70 * v73)
-    v83_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66
-        * v66)) * (v75 * v75)) / (K2 * K2)))), 0.0)) - (((gamma2 * v66) * v75) / K2)
-    )
-    v121 = (
-        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
-        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
-    )
-    v123 = (v75 * v98) + (a2_hat * v121)
-    v125 = gamma * (v62 + v123)
-    v127 = a1_hat * v23
-    v128 = a2_hat * v75
-    v129 = v127 + v128
-    v130 = nu1 - v129
-    v133 = gamma * (v62 - v123)
-    v135 = v127 - v128
-    v136 = nu2 - v135
-    o0 = (-((v125 * v130) + (v133 * v136)))
-    o1 = (-((v125 * v136) + (v133 * v130)))
-    o2 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
-    v155 = g * gamma
-    v156 = v155 * v136
-    v158 = _np.sin(alpha)
-    v161 = v155 * v130
-    o3 = (((v156 * v158) * v11) - ((v161 * v158) * v11))
-    o4 = (-(((v161 * v6) * v158) + ((v156 * v6) * v158)))
-    return _stack([o0, o1, o2, o3, o4], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -2370,74 +1798,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (5,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            g, alpha, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v13 = (v4 * v6) + (v10 * v11)
-            v17 = _m.cos(phi_r)
-            v19 = _m.sin(phi_r)
-            v21 = (v6 * v17) + (v11 * v19)
-            v23 = (K1 * v13) + (v_r * v21)
-            v31 = (v_r * v17) - x_dot
-            v34 = v11 * phi_dot
-            v39 = (v_r * v19) - y_dot
-            v41 = v6 * phi_dot
-            v50 = v17 * w_r
-            v54 = v19 * w_r
-            v61 = (
-                a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-                v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-            )
-            v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-            v66 = (v17 * v11) - (v6 * v19)
-            v70 = K2 * v_r
-            v73 = (v10 * v6) - (v4 * v11)
-            v75 = (w_r - (K3 * v66)) + (v70 * v73)
-            v83_ = (1.0 - (a2_hat / delta))
-            v99 = (
-                v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
-            )
-            v121 = (
-                (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) +
-                ((v73 * (K2 * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 *
-                v41)))))
-            )
-            v123 = v99 + (a2_hat * v121)
-            v125 = gamma * (v62 + v123)
-            v127 = a1_hat * v23
-            v128 = a2_hat * v75
-            v129 = v127 + v128
-            v130 = nu1 - v129
-            v133 = gamma * (v62 - v123)
-            v135 = v127 - v128
-            v136 = nu2 - v135
-            o0 = (-((v125 * v130) + (v133 * v136)))
-            o1 = (-((v125 * v136) + (v133 * v130)))
-            o2 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
-            v155 = g * gamma
-            v156 = v155 * v136
-            v158 = _m.sin(alpha)
-            v161 = v155 * v130
-            o3 = (((v156 * v158) * v11) - ((v161 * v158) * v11))
-            o4 = (-(((v161 * v6) * v158) + ((v156 * v6) * v158)))
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(
+                _out, 0, *_p_hat_dot_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2462,43 +1833,31 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi, _, _ = q
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    v2 = _m.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _m.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi, _, _ = q
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        v0 = _cos(phi)
+        v1 = _sin(phi)
+        o0 = (theta11_hat * v0)
+        o1 = (theta21_hat * v0)
+        o2 = (theta11_hat * v1)
+        o3 = (theta21_hat * v1)
+        o5 = (-theta22_hat)
+        return [o0, o1, o2, o3, theta12_hat, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    v2 = _np.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _np.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 5), ("theta_hat", 4), ("design", 11), )
@@ -2517,28 +1876,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _ = _u5(q)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v2 = _m.cos(phi)
-            o0 = (theta11_hat * v2)
-            o1 = (theta21_hat * v2)
-            v8 = _m.sin(phi)
-            o2 = (theta11_hat * v8)
-            o3 = (theta21_hat * v8)
-            o5 = (-theta22_hat)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_hat_scalar(_u5(q), _u4(theta_hat), _u11(design)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -2562,23 +1907,26 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    return [o0, o1, w_r]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r = q_r
+        v_r, w_r = u_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        return [o0, o1, w_r]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    return _stack([o0, o1, w_r], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 11), )
@@ -2597,19 +1945,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, w_r)
+            _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -2634,20 +1977,24 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    b, _, r, _, _, _, _, _, _, _ = physical
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return [o0, o1]
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _, _, _ = physical
+        o0 = (1.0 / r)
+        o1 = (b / r)
+        return [o0, o1]
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return _stack([o0, o1], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 10), )
@@ -2662,14 +2009,11 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _, _, _ = _u10(physical)
-            o0 = (1.0 / r)
-            o1 = (b / r)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_true_scalar(_u10(physical)))
             return _out
     except _RETRY:
         pass
@@ -2691,55 +2035,39 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    b, _, r, _, _, _, _, _, _, _ = physical
-    _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    v33_ = (a1_hat - (1.0 / r))
-    v43_ = (a2_hat - (b / r))
-    v49 = (
-        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
-        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
-    )
-    return [v49]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        b, _, r, _, _, _, _, _, _, _ = physical
+        _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = ((v2 * v1) - (v0 * v3))
+        v6 = (a1_hat - (1.0 / r))
+        v7 = (a2_hat - (b / r))
+        v8 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2)) + ((r
+            * (v6 * v6)) / (2.0 * gamma1))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
+        )
+        return [v8]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    K2 = design[:, 3]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    v33_ = (a1_hat - (1.0 / r))
-    v43_ = (a2_hat - (b / r))
-    v49 = (
-        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
-        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
-    )
-    return _stack([v49], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 2), ("physical", 10), ("design", 11), )
@@ -2762,32 +2090,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            b, _, r, _, _, _, _, _, _, _ = _u10(physical)
-            _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v18_ = ((v9 * v5) - (v3 * v10))
-            v33_ = (a1_hat - (1.0 / r))
-            v43_ = (a2_hat - (b / r))
-            v49 = (
-                ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r))))
-                / K2)) + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b)
-                * gamma2))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v49)
+            _pi1(_out, 0, *_V1_scalar(_u5(q), _u3(q_r), _u2(a_hat), _u10(physical), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -2809,17 +2119,23 @@ V1.lists = _V1_lists
 
 
 
-def _projection_bounds_scalar(design):
-    _, _, _, _, _, _, _, _, _, _, delta = design
-    o1 = (0.2928932188134524 * delta)
-    return [delta, o1]
+def _projection_bounds_statements(_k):
+    """The statements of projection_bounds: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(design):
+        _, _, _, _, _, _, _, _, _, _, delta = design
+        o1 = (0.2928932188134524 * delta)
+        return [delta, o1]
+
+    return statements
+
+
+_projection_bounds_scalar = _projection_bounds_statements(_MATH)
+_projection_bounds_columns = _projection_bounds_statements(_NUMPY)
 
 
 def _projection_bounds_numpy(design):
-    delta = design[:, 10]
-    o1 = (0.2928932188134524 * delta)
-    return _stack([delta, o1], design.shape[0])
-
+    return _stack(_projection_bounds_columns(design.T), design.shape[0])
 
 
 _projection_bounds_groups = (("design", 11), )
@@ -2834,13 +2150,11 @@ def projection_bounds(design):
 
     Returns: array of shape (2,), [a2_hat_threshold, a2_hat_bound]
     """
-    try:  # the fast path: float64 vectors (the statements of _projection_bounds_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if design.dtype is _F8 and design.ndim == 1:
 
-            _, _, _, _, _, _, _, _, _, _, delta = _u11(design)
-            o1 = (0.2928932188134524 * delta)
             _out = _np.empty(2)
-            _pi2(_out, 0, delta, o1)
+            _pi2(_out, 0, *_projection_bounds_scalar(_u11(design)))
             return _out
     except _RETRY:
         pass
@@ -2866,380 +2180,183 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (26 values, see nhcodegen/codegen/hoist.py)."""
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, _, K2, K3, k_d, _, gamma2, gamma, lambda_, delta
-    ) = params
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    o3 = (-K3)
-    o4 = (-(gamma2 / K2))
-    o5 = (-(1.0 / delta))
-    o6 = ((gamma2 * gamma2) / (K2 * K2))
-    o7 = (-k_d)
-    v30 = 1.0 / K2
-    o8 = (-v30)
-    v35 = _m.sin(alpha)
-    o9 = (g * v35)
-    o11 = (-(g * v35))
-    o12 = (-(((g * m_w) * r) * v35))
-    o13 = (-(0.5 * (((g * m_c) * r) * v35)))
-    v57 = r * r
-    o14 = (-(((d * m_c) * v57) / v5))
-    o15 = (((((d * g) * m_c) * r) * v35) / v5)
-    o16 = (((d * m_c) * v57) / v5)
-    o17 = (-(((((d * g) * m_c) * r) * v35) / v5))
-    o18 = (lambda_ / K2)
-    o19 = (-(lambda_ / K2))
-    o20 = (-gamma)
-    o21 = ((g * gamma) * v35)
-    o22 = (-((g * gamma) * v35))
-    v97 = 0.25 * (m_c * v57)
-    v100 = b * b
-    v101 = 2.0 * v100
-    v107 = 4.0 * v100
-    v110 = d * d
-    v128 = (
-        ((((I_w + (m_w * v57)) + v97) + ((I_m * v57) / v101)) + ((I_c * v57) / v107)) + (((m_c *
-        v110) * v57) / v107)
-    )
-    v129 = _m.sqrt(v128)
-    v130 = (
-        (((v97 - ((I_m * v57) / v101)) - ((I_c * v57) / v107)) - (((m_c * v110) * v57) / v107)) /
-        v129
-    )
-    o24 = (1.0 / v129)
-    o25 = (1.0 / (_m.sqrt((v128 - (v130 * v130)))))
-    return (
-        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, v30, o11, o12, o13, o14, o15, o16, o17, o18, o19,
-        o20, o21, o22, v130, o24, o25
-    )
+    _sin, _sqrt = _k['sin'], _k['sqrt']
+
+    def statements(params):
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, _, K2, K3, k_d, _, gamma2, gamma, lambda_,
+            delta
+        ) = params
+        v0 = 2.0 * b
+        v1 = 1.0 / K2
+        v2 = _sin(alpha)
+        v3 = r * r
+        v4 = 0.25 * (m_c * v3)
+        v5 = b * b
+        v6 = 2.0 * v5
+        v7 = 4.0 * v5
+        v8 = d * d
+        v9 = (
+            ((((I_w + (m_w * v3)) + v4) + ((I_m * v3) / v6)) + ((I_c * v3) / v7)) + (((m_c * v8) *
+            v3) / v7)
+        )
+        v10 = _sqrt(v9)
+        v11 = (((v4 - ((I_m * v3) / v6)) - ((I_c * v3) / v7)) - (((m_c * v8) * v3) / v7)) / v10
+        o0 = (0.5 * r)
+        o1 = (r / v0)
+        o2 = (-(r / v0))
+        o3 = (-K3)
+        o4 = (-(gamma2 / K2))
+        o5 = (-(1.0 / delta))
+        o6 = ((gamma2 * gamma2) / (K2 * K2))
+        o7 = (-k_d)
+        o8 = (-v1)
+        o9 = (g * v2)
+        o11 = (-(g * v2))
+        o12 = (-(((g * m_w) * r) * v2))
+        o13 = (-(0.5 * (((g * m_c) * r) * v2)))
+        o14 = (-(((d * m_c) * v3) / v0))
+        o15 = (((((d * g) * m_c) * r) * v2) / v0)
+        o16 = (((d * m_c) * v3) / v0)
+        o17 = (-(((((d * g) * m_c) * r) * v2) / v0))
+        o18 = (lambda_ / K2)
+        o19 = (-(lambda_ / K2))
+        o20 = (-gamma)
+        o21 = ((g * gamma) * v2)
+        o22 = (-((g * gamma) * v2))
+        o24 = (1.0 / v10)
+        o25 = (1.0 / (_sqrt((v9 - (v11 * v11)))))
+        return [
+            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, v1, o11, o12, o13, o14, o15, o16, o17, o18, o19,
+            o20, o21, o22, v11, o24, o25
+        ]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
-        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    _, _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
-    (
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21, h22, h23, h24, h25
-    ) = pre
-    v2 = h0 * nu1
-    v4 = _m.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _m.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v29 = x_r - x_
-    v33 = y_r - y
-    v35 = (v29 * v4) + (v33 * v11)
-    v39 = _m.cos(phi_r)
-    v41 = _m.sin(phi_r)
-    v43 = (v4 * v39) + (v11 * v41)
-    v45 = (K1 * v35) + (v_r * v43)
-    v46 = a1_hat * v45
-    v52 = (v39 * v11) - (v4 * v41)
-    v56 = K2 * v_r
-    v59 = (v33 * v4) - (v29 * v11)
-    v61 = (w_r + (h3 * v52)) + (v56 * v59)
-    v62 = a2_hat * v61
-    v63 = v46 + v62
-    v64 = nu1 - v63
-    v68 = (gamma1 * v45) * v35
-    v70 = v_r * v39
-    v71 = v70 - v9
-    v73 = v11 * v20
-    v76 = v_r * v41
-    v77 = v76 - v14
-    v79 = v4 * v20
-    v87 = v39 * w_r
-    v91 = v41 * w_r
-    v98 = (
-        a1_hat * ((K1 * (((v4 * v71) - (v29 * v73)) + ((v11 * v77) + (v33 * v79)))) + ((v43 *
-        v_r_dot) + (v_r * (((v41 * v79) + (v11 * v87)) - ((v39 * v73) + (v4 * v91))))))
-    )
-    v99 = (v45 * v68) + v98
-    v110_ = (1.0 + (h5 * a2_hat))
-    v119 = (
-        ((h4 * v52) * v61) + (((v110_ * v110_) * (1.0 + ((h6 * (v52 * v52)) * (v61 * v61)))) if (not
-        (delta < a2_hat)) else 0.0)
-    )
-    v142 = (
-        (w_r_dot + (h3 * (((v39 * v79) - (v11 * v91)) - ((v4 * v87) - (v41 * v73))))) + ((v59 * (K2
-        * v_r_dot)) + (v56 * (((v4 * v77) - (v33 * v73)) - ((v11 * v71) + (v29 * v79)))))
-    )
-    v144 = (v61 * v119) + (a2_hat * v142)
-    v145 = v99 + v144
-    v149 = v99 - v144
-    v165 = (h9 * p5_hat) * v4
-    v167 = v46 - v62
-    v173 = x_ - x_r
-    v176 = (
-        (((((((h7 * v64) + (v145 * p1_hat)) + (v149 * p2_hat)) + ((h8 * theta12_hat) * v52)) + ((h9
-        * p4_hat) * v11)) + v165) + ((v167 * p3_hat) * v20)) - ((theta11_hat * v173) * v4)
-    )
-    v177 = y - y_r
-    v182 = h12 * v4
-    v185 = h13 * v4
-    v195 = (
-        (((((v176 - ((theta11_hat * v177) * v11)) + v182) + v185) + (h15 * v11)) + ((h14 * nu2) *
-        v20)) * h24
-    )
-    v197 = nu2 - v167
-    v219 = (
-        (((((((h7 * v197) + (v145 * p2_hat)) + (v149 * p1_hat)) + ((h10 * theta22_hat) * v52)) +
-        ((h11 * p4_hat) * v11)) + v165) - ((v63 * p3_hat) * v20)) - ((theta21_hat * v173) * v4)
-    )
-    v236 = (
-        (((((((v219 - ((theta21_hat * v177) * v11)) + v182) + v185) + (h17 * v11)) + ((h16 * nu1) *
-        v20)) - (h23 * v195)) * h25) * h25
-    )
-    o5 = ((v195 - (h23 * v236)) * h24)
-    v251 = (v173 * v4) + (v177 * v11)
-    o12 = ((lambda_ * v64) * v251)
-    o13 = ((h18 * v64) * v52)
-    o14 = ((lambda_ * v197) * v251)
-    o15 = ((h19 * v197) * v52)
-    v266 = h20 * v145
-    v268 = h20 * v149
-    o16 = ((v266 * v64) + (v268 * v197))
-    o17 = ((v266 * v197) + (v268 * v64))
-    o18 = ((((h20 * v167) * v20) * v64) + (((gamma * v63) * v20) * v197))
-    v289 = h22 * v64
-    o19 = (((h21 * v197) * v11) + (v289 * v11))
-    o20 = ((v289 * v4) + ((h22 * v197) * v4))
-    return [
-        v9, v14, v20, nu1, nu2, o5, v236, v70, v76, w_r, v68, v119, o12, o13, o14, o15, o16, o17,
-        o18, o19, o20
-    ]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(x, ref, params, pre):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+            theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        _, _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
+        (
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+            h19, h20, h21, h22, h23, h24, h25
+        ) = pre
+        v0 = h0 * nu1
+        v1 = _cos(phi)
+        v2 = h0 * nu2
+        v3 = (v0 * v1) + (v2 * v1)
+        v4 = _sin(phi)
+        v5 = (v0 * v4) + (v2 * v4)
+        v6 = (h1 * nu1) + (h2 * nu2)
+        v7 = x_r - x_
+        v8 = y_r - y
+        v9 = (v7 * v1) + (v8 * v4)
+        v10 = _cos(phi_r)
+        v11 = _sin(phi_r)
+        v12 = (v1 * v10) + (v4 * v11)
+        v13 = (K1 * v9) + (v_r * v12)
+        v14 = a1_hat * v13
+        v15 = (v10 * v4) - (v1 * v11)
+        v16 = K2 * v_r
+        v17 = (v8 * v1) - (v7 * v4)
+        v18 = (w_r + (h3 * v15)) + (v16 * v17)
+        v19 = a2_hat * v18
+        v20 = v14 + v19
+        v21 = nu1 - v20
+        v22 = (gamma1 * v13) * v9
+        v23 = v_r * v10
+        v24 = v23 - v3
+        v25 = v4 * v6
+        v26 = v_r * v11
+        v27 = v26 - v5
+        v28 = v1 * v6
+        v29 = v10 * w_r
+        v30 = v11 * w_r
+        v31 = (
+            a1_hat * ((K1 * (((v1 * v24) - (v7 * v25)) + ((v4 * v27) + (v8 * v28)))) + ((v12 *
+            v_r_dot) + (v_r * (((v11 * v28) + (v4 * v29)) - ((v10 * v25) + (v1 * v30))))))
+        )
+        v32 = (v13 * v22) + v31
+        v33 = (1.0 + (h5 * a2_hat))
+        v34 = (
+            ((h4 * v15) * v18) + (_where((delta < a2_hat), 0.0, ((v33 * v33) * (1.0 + ((h6 * (v15 *
+            v15)) * (v18 * v18))))))
+        )
+        v35 = (
+            (w_r_dot + (h3 * (((v10 * v28) - (v4 * v30)) - ((v1 * v29) - (v11 * v25))))) + ((v17 *
+            (K2 * v_r_dot)) + (v16 * (((v1 * v27) - (v8 * v25)) - ((v4 * v24) + (v7 * v28)))))
+        )
+        v36 = (v18 * v34) + (a2_hat * v35)
+        v37 = v32 + v36
+        v38 = v32 - v36
+        v39 = (h9 * p5_hat) * v1
+        v40 = v14 - v19
+        v41 = x_ - x_r
+        v42 = (
+            (((((((h7 * v21) + (v37 * p1_hat)) + (v38 * p2_hat)) + ((h8 * theta12_hat) * v15)) +
+            ((h9 * p4_hat) * v4)) + v39) + ((v40 * p3_hat) * v6)) - ((theta11_hat * v41) * v1)
+        )
+        v43 = y - y_r
+        v44 = h12 * v1
+        v45 = h13 * v1
+        v46 = (
+            (((((v42 - ((theta11_hat * v43) * v4)) + v44) + v45) + (h15 * v4)) + ((h14 * nu2) * v6))
+            * h24
+        )
+        v47 = nu2 - v40
+        v48 = (
+            (((((((h7 * v47) + (v37 * p2_hat)) + (v38 * p1_hat)) + ((h10 * theta22_hat) * v15)) +
+            ((h11 * p4_hat) * v4)) + v39) - ((v20 * p3_hat) * v6)) - ((theta21_hat * v41) * v1)
+        )
+        v49 = (
+            (((((((v48 - ((theta21_hat * v43) * v4)) + v44) + v45) + (h17 * v4)) + ((h16 * nu1) *
+            v6)) - (h23 * v46)) * h25) * h25
+        )
+        v50 = (v41 * v1) + (v43 * v4)
+        v51 = h20 * v37
+        v52 = h20 * v38
+        v53 = h22 * v21
+        o5 = ((v46 - (h23 * v49)) * h24)
+        o12 = ((lambda_ * v21) * v50)
+        o13 = ((h18 * v21) * v15)
+        o14 = ((lambda_ * v47) * v50)
+        o15 = ((h19 * v47) * v15)
+        o16 = ((v51 * v21) + (v52 * v47))
+        o17 = ((v51 * v47) + (v52 * v21))
+        o18 = ((((h20 * v40) * v6) * v21) + (((gamma * v20) * v6) * v47))
+        o19 = (((h21 * v47) * v4) + (v53 * v4))
+        o20 = ((v53 * v1) + ((h22 * v47) * v1))
+        return [
+            v3, v5, v6, nu1, nu2, o5, v49, v23, v26, w_r, v22, v34, o12, o13, o14, o15, o16, o17,
+            o18, o19, o20
+        ]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    g = params[:, 8]
-    alpha = params[:, 9]
-    K2 = params[:, 11]
-    K3 = params[:, 12]
-    k_d = params[:, 13]
-    gamma2 = params[:, 15]
-    gamma = params[:, 16]
-    lambda_ = params[:, 17]
-    delta = params[:, 18]
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    o3 = (-K3)
-    o4 = (-(gamma2 / K2))
-    o5 = (-(1.0 / delta))
-    o6 = ((gamma2 * gamma2) / (K2 * K2))
-    o7 = (-k_d)
-    v30 = 1.0 / K2
-    o8 = (-v30)
-    v35 = _np.sin(alpha)
-    o9 = (g * v35)
-    o11 = (-(g * v35))
-    o12 = (-(((g * m_w) * r) * v35))
-    o13 = (-(0.5 * (((g * m_c) * r) * v35)))
-    v57 = r * r
-    o14 = (-(((d * m_c) * v57) / v5))
-    o15 = (((((d * g) * m_c) * r) * v35) / v5)
-    o16 = (((d * m_c) * v57) / v5)
-    o17 = (-(((((d * g) * m_c) * r) * v35) / v5))
-    o18 = (lambda_ / K2)
-    o19 = (-(lambda_ / K2))
-    o20 = (-gamma)
-    o21 = ((g * gamma) * v35)
-    o22 = (-((g * gamma) * v35))
-    v97 = 0.25 * (m_c * v57)
-    v100 = b * b
-    v101 = 2.0 * v100
-    v107 = 4.0 * v100
-    v110 = d * d
-    v128 = (
-        ((((I_w + (m_w * v57)) + v97) + ((I_m * v57) / v101)) + ((I_c * v57) / v107)) + (((m_c *
-        v110) * v57) / v107)
-    )
-    v129 = _np.sqrt(v128)
-    v130 = (
-        (((v97 - ((I_m * v57) / v101)) - ((I_c * v57) / v107)) - (((m_c * v110) * v57) / v107)) /
-        v129
-    )
-    o24 = (1.0 / v129)
-    o25 = (1.0 / (_np.sqrt((v128 - (v130 * v130)))))
-    return (
-        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, v30, o11, o12, o13, o14, o15, o16, o17, o18,
-        o19, o20, o21, o22, v130, o24, o25], params.shape[0])
-    )
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    theta11_hat = x[:, 12]
-    theta12_hat = x[:, 13]
-    theta21_hat = x[:, 14]
-    theta22_hat = x[:, 15]
-    p1_hat = x[:, 16]
-    p2_hat = x[:, 17]
-    p3_hat = x[:, 18]
-    p4_hat = x[:, 19]
-    p5_hat = x[:, 20]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    K1 = params[:, 10]
-    K2 = params[:, 11]
-    gamma1 = params[:, 14]
-    gamma = params[:, 16]
-    lambda_ = params[:, 17]
-    delta = params[:, 18]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    h7 = pre[:, 7]
-    h8 = pre[:, 8]
-    h9 = pre[:, 9]
-    h10 = pre[:, 10]
-    h11 = pre[:, 11]
-    h12 = pre[:, 12]
-    h13 = pre[:, 13]
-    h14 = pre[:, 14]
-    h15 = pre[:, 15]
-    h16 = pre[:, 16]
-    h17 = pre[:, 17]
-    h18 = pre[:, 18]
-    h19 = pre[:, 19]
-    h20 = pre[:, 20]
-    h21 = pre[:, 21]
-    h22 = pre[:, 22]
-    h23 = pre[:, 23]
-    h24 = pre[:, 24]
-    h25 = pre[:, 25]
-    v2 = h0 * nu1
-    v4 = _np.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _np.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v29 = x_r - x_
-    v33 = y_r - y
-    v35 = (v29 * v4) + (v33 * v11)
-    v39 = _np.cos(phi_r)
-    v41 = _np.sin(phi_r)
-    v43 = (v4 * v39) + (v11 * v41)
-    v45 = (K1 * v35) + (v_r * v43)
-    v46 = a1_hat * v45
-    v52 = (v39 * v11) - (v4 * v41)
-    v56 = K2 * v_r
-    v59 = (v33 * v4) - (v29 * v11)
-    v61 = (w_r + (h3 * v52)) + (v56 * v59)
-    v62 = a2_hat * v61
-    v63 = v46 + v62
-    v64 = nu1 - v63
-    v68 = (gamma1 * v45) * v35
-    v70 = v_r * v39
-    v71 = v70 - v9
-    v73 = v11 * v20
-    v76 = v_r * v41
-    v77 = v76 - v14
-    v79 = v4 * v20
-    v87 = v39 * w_r
-    v91 = v41 * w_r
-    v98 = (
-        a1_hat * ((K1 * (((v4 * v71) - (v29 * v73)) + ((v11 * v77) + (v33 * v79)))) + ((v43 *
-        v_r_dot) + (v_r * (((v41 * v79) + (v11 * v87)) - ((v39 * v73) + (v4 * v91))))))
-    )
-    v99 = (v45 * v68) + v98
-    v110_ = (1.0 + (h5 * a2_hat))
-    v119 = (
-        ((h4 * v52) * v61) + (_np.where((~(_np.less(delta, a2_hat))), ((v110_ * v110_) * (1.0 + ((h6
-        * (v52 * v52)) * (v61 * v61)))), 0.0))
-    )
-    v142 = (
-        (w_r_dot + (h3 * (((v39 * v79) - (v11 * v91)) - ((v4 * v87) - (v41 * v73))))) + ((v59 * (K2
-        * v_r_dot)) + (v56 * (((v4 * v77) - (v33 * v73)) - ((v11 * v71) + (v29 * v79)))))
-    )
-    v144 = (v61 * v119) + (a2_hat * v142)
-    v145 = v99 + v144
-    v149 = v99 - v144
-    v165 = (h9 * p5_hat) * v4
-    v167 = v46 - v62
-    v173 = x_ - x_r
-    v176 = (
-        (((((((h7 * v64) + (v145 * p1_hat)) + (v149 * p2_hat)) + ((h8 * theta12_hat) * v52)) + ((h9
-        * p4_hat) * v11)) + v165) + ((v167 * p3_hat) * v20)) - ((theta11_hat * v173) * v4)
-    )
-    v177 = y - y_r
-    v182 = h12 * v4
-    v185 = h13 * v4
-    v195 = (
-        (((((v176 - ((theta11_hat * v177) * v11)) + v182) + v185) + (h15 * v11)) + ((h14 * nu2) *
-        v20)) * h24
-    )
-    v197 = nu2 - v167
-    v219 = (
-        (((((((h7 * v197) + (v145 * p2_hat)) + (v149 * p1_hat)) + ((h10 * theta22_hat) * v52)) +
-        ((h11 * p4_hat) * v11)) + v165) - ((v63 * p3_hat) * v20)) - ((theta21_hat * v173) * v4)
-    )
-    v236 = (
-        (((((((v219 - ((theta21_hat * v177) * v11)) + v182) + v185) + (h17 * v11)) + ((h16 * nu1) *
-        v20)) - (h23 * v195)) * h25) * h25
-    )
-    o5 = ((v195 - (h23 * v236)) * h24)
-    v251 = (v173 * v4) + (v177 * v11)
-    o12 = ((lambda_ * v64) * v251)
-    o13 = ((h18 * v64) * v52)
-    o14 = ((lambda_ * v197) * v251)
-    o15 = ((h19 * v197) * v52)
-    v266 = h20 * v145
-    v268 = h20 * v149
-    o16 = ((v266 * v64) + (v268 * v197))
-    o17 = ((v266 * v197) + (v268 * v64))
-    o18 = ((((h20 * v167) * v20) * v64) + (((gamma * v63) * v20) * v197))
-    v289 = h22 * v64
-    o19 = (((h21 * v197) * v11) + (v289 * v11))
-    o20 = ((v289 * v4) + ((h22 * v197) * v4))
-    return (
-        _stack([v9, v14, v20, nu1, nu2, o5, v236, v70, v76, w_r, v68, v119, o12, o13, o14, o15, o16,
-        o17, o18, o19, o20], x.shape[0])
-    )
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -3269,116 +2386,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (21,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
-            ) = _u21(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            _, _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = memo[1]
-            (
-                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21, h22, h23, h24, h25
-            ) = memo[2]
-            v2 = h0 * nu1
-            v4 = _m.cos(phi)
-            v7 = h0 * nu2
-            v9 = (v2 * v4) + (v7 * v4)
-            v11 = _m.sin(phi)
-            v14 = (v2 * v11) + (v7 * v11)
-            v20 = (h1 * nu1) + (h2 * nu2)
-            v29 = x_r - x_
-            v33 = y_r - y
-            v35 = (v29 * v4) + (v33 * v11)
-            v39 = _m.cos(phi_r)
-            v41 = _m.sin(phi_r)
-            v43 = (v4 * v39) + (v11 * v41)
-            v45 = (K1 * v35) + (v_r * v43)
-            v46 = a1_hat * v45
-            v52 = (v39 * v11) - (v4 * v41)
-            v56 = K2 * v_r
-            v59 = (v33 * v4) - (v29 * v11)
-            v61 = (w_r + (h3 * v52)) + (v56 * v59)
-            v62 = a2_hat * v61
-            v63 = v46 + v62
-            v64 = nu1 - v63
-            v68 = (gamma1 * v45) * v35
-            v70 = v_r * v39
-            v71 = v70 - v9
-            v73 = v11 * v20
-            v76 = v_r * v41
-            v77 = v76 - v14
-            v79 = v4 * v20
-            v87 = v39 * w_r
-            v91 = v41 * w_r
-            v98 = (
-                a1_hat * ((K1 * (((v4 * v71) - (v29 * v73)) + ((v11 * v77) + (v33 * v79)))) + ((v43
-                * v_r_dot) + (v_r * (((v41 * v79) + (v11 * v87)) - ((v39 * v73) + (v4 * v91))))))
-            )
-            v99 = (v45 * v68) + v98
-            v110_ = (1.0 + (h5 * a2_hat))
-            v119 = (
-                ((h4 * v52) * v61) + (((v110_ * v110_) * (1.0 + ((h6 * (v52 * v52)) * (v61 * v61))))
-                if (not (delta < a2_hat)) else 0.0)
-            )
-            v142 = (
-                (w_r_dot + (h3 * (((v39 * v79) - (v11 * v91)) - ((v4 * v87) - (v41 * v73))))) +
-                ((v59 * (K2 * v_r_dot)) + (v56 * (((v4 * v77) - (v33 * v73)) - ((v11 * v71) + (v29 *
-                v79)))))
-            )
-            v144 = (v61 * v119) + (a2_hat * v142)
-            v145 = v99 + v144
-            v149 = v99 - v144
-            v165 = (h9 * p5_hat) * v4
-            v167 = v46 - v62
-            v173 = x_ - x_r
-            v176 = (
-                (((((((h7 * v64) + (v145 * p1_hat)) + (v149 * p2_hat)) + ((h8 * theta12_hat) * v52))
-                + ((h9 * p4_hat) * v11)) + v165) + ((v167 * p3_hat) * v20)) - ((theta11_hat * v173)
-                * v4)
-            )
-            v177 = y - y_r
-            v182 = h12 * v4
-            v185 = h13 * v4
-            v195 = (
-                (((((v176 - ((theta11_hat * v177) * v11)) + v182) + v185) + (h15 * v11)) + ((h14 *
-                nu2) * v20)) * h24
-            )
-            v197 = nu2 - v167
-            v219 = (
-                (((((((h7 * v197) + (v145 * p2_hat)) + (v149 * p1_hat)) + ((h10 * theta22_hat) *
-                v52)) + ((h11 * p4_hat) * v11)) + v165) - ((v63 * p3_hat) * v20)) - ((theta21_hat *
-                v173) * v4)
-            )
-            v236 = (
-                (((((((v219 - ((theta21_hat * v177) * v11)) + v182) + v185) + (h17 * v11)) + ((h16 *
-                nu1) * v20)) - (h23 * v195)) * h25) * h25
-            )
-            o5 = ((v195 - (h23 * v236)) * h24)
-            v251 = (v173 * v4) + (v177 * v11)
-            o12 = ((lambda_ * v64) * v251)
-            o13 = ((h18 * v64) * v52)
-            o14 = ((lambda_ * v197) * v251)
-            o15 = ((h19 * v197) * v52)
-            v266 = h20 * v145
-            v268 = h20 * v149
-            o16 = ((v266 * v64) + (v268 * v197))
-            o17 = ((v266 * v197) + (v268 * v64))
-            o18 = ((((h20 * v167) * v20) * v64) + (((gamma * v63) * v20) * v197))
-            v289 = h22 * v64
-            o19 = (((h21 * v197) * v11) + (v289 * v11))
-            o20 = ((v289 * v4) + ((h22 * v197) * v4))
             _out = _np.empty(21)
-            _pi21(
-                _out, 0, v9, v14, v20, nu1, nu2, o5, v236, v70, v76, w_r, v68, v119, o12, o13, o14,
-                o15, o16, o17, o18, o19, o20
-            )
+            _pi21(_out, 0, *_closed_loop_rhs_core(_u21(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -3407,278 +2423,135 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
-        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma, lambda_,
-        delta
-    ) = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _m.cos(phi_r)
-    v25 = v4 * v24
-    v26 = _m.sin(phi_r)
-    v27 = v9 * v26
-    v28 = v25 + v27
-    v30 = (K1 * v11) + (v_r * v28)
-    v31 = a1_hat * v30
-    v37 = (v24 * v9) - (v4 * v26)
-    v41 = K2 * v_r
-    v43 = (w_r - (K3 * v37)) + (v41 * v15)
-    v44 = a2_hat * v43
-    v45 = v31 + v44
-    v47 = v31 - v44
-    v57 = nu1 * r
-    v61 = nu2 * r
-    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-    v68 = 2.0 * b
-    v71 = (v57 / v68) - (v61 / v68)
-    v72 = v9 * v71
-    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-    v83 = v4 * v71
-    v91 = v24 * w_r
-    v95 = v26 * w_r
-    v102 = (
-        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
-        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-    )
-    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-    v110_ = (1.0 - (a2_hat / delta))
-    v126 = (
-        v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
-    )
-    v148 = (
-        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
-        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-    )
-    v150 = v126 + (a2_hat * v148)
-    v151 = v103 + v150
-    v154 = v103 - v150
-    v159 = nu1 - v45
-    v167 = x_ - x_r
-    v171 = y - y_r
-    v178 = (
-        ((((((v151 * p1_hat) + (v154 * p2_hat)) - (k_d * v159)) + ((v47 * p3_hat) * v71)) -
-        ((theta11_hat * v167) * v4)) - ((theta11_hat * v171) * v9)) - ((theta12_hat * v37) / K2)
-    )
-    v183 = _m.sin(alpha)
-    v185 = ((g * p4_hat) * v183) * v9
-    v190 = ((g * p5_hat) * v4) * v183
-    o5 = ((v178 + v185) + v190)
-    v196 = nu2 - v47
-    v212 = (
-        ((((((v151 * p2_hat) + (v154 * p1_hat)) - (k_d * v196)) + ((theta22_hat * v37) / K2)) -
-        ((v45 * p3_hat) * v71)) - ((theta21_hat * v167) * v4)) - ((theta21_hat * v171) * v9)
-    )
-    o6 = ((v212 + v190) - v185)
-    v226 = r * r
-    v227 = I_c * v226
-    v235 = b * b
-    v239 = m_c * v235
-    v244 = m_c * (d * d)
-    v245 = v244 * v226
-    v252 = 4.0 * v235
-    v255_ = (
-        p1_hat - ((((((v227 + ((2.0 * I_m) * v226)) + ((4.0 * I_w) * v235)) + (v239 * v226)) + v245)
-        + (((4.0 * m_w) * v235) * v226)) / v252)
-    )
-    v264_ = (p2_hat - ((v226 * (((((-2.0) * I_m) - I_c) + v239) - v244)) / v252))
-    v266 = d * m_c
-    v270_ = (p3_hat - ((v266 * v226) / v68))
-    v275_ = (p4_hat + ((v266 * r) / v68))
-    v282_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-    v287 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + ((((((v255_ *
-        v255_) + (v264_ * v264_)) + (v270_ * v270_)) + (v275_ * v275_)) + (v282_ * v282_)) / (2.0 *
-        gamma))
-    )
-    v288 = 0.5 * r
-    v290_ = (theta11_hat - v288)
-    v291 = r / v68
-    v293_ = (theta12_hat - v291)
-    v296_ = (theta21_hat - v288)
-    v299_ = (theta22_hat - v291)
-    v309 = 0.25 * (m_c * v226)
-    v313 = (I_m * v226) / (2.0 * v235)
-    v315 = v227 / v252
-    v317 = v245 / v252
-    v318 = ((((I_w + (m_w * v226)) + v309) + v313) + v315) + v317
-    v322 = ((v309 - v313) - v315) - v317
-    v333 = (
-        ((v287 + (((((v290_ * v290_) + (v293_ * v293_)) + (v296_ * v296_)) + (v299_ * v299_)) / (2.0
-        * lambda_))) + (0.5 * (v159 * ((v159 * v318) + (v196 * v322))))) + (0.5 * (v196 * ((v159 *
-        v322) + (v196 * v318))))
-    )
-    v336_ = (a1_hat - (1.0 / r))
-    v343_ = (a2_hat - (b / r))
-    o7 = (
-        (v333 + ((r * (v336_ * v336_)) / (2.0 * gamma1))) + ((r * (v343_ * v343_)) / (v68 * gamma2))
-    )
-    return [v11, v15, o2, v45, v47, o5, o6, o7]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+            theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma,
+            lambda_, delta
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = _cos(phi_r)
+        v7 = v1 * v6
+        v8 = _sin(phi_r)
+        v9 = v3 * v8
+        v10 = v7 + v9
+        v11 = (K1 * v4) + (v_r * v10)
+        v12 = a1_hat * v11
+        v13 = (v6 * v3) - (v1 * v8)
+        v14 = K2 * v_r
+        v15 = (w_r - (K3 * v13)) + (v14 * v5)
+        v16 = a2_hat * v15
+        v17 = v12 + v16
+        v18 = v12 - v16
+        v19 = nu1 * r
+        v20 = nu2 * r
+        v21 = (v_r * v6) - ((0.5 * (v19 * v1)) + (0.5 * (v20 * v1)))
+        v22 = 2.0 * b
+        v23 = (v19 / v22) - (v20 / v22)
+        v24 = v3 * v23
+        v25 = (v_r * v8) - ((0.5 * (v19 * v3)) + (0.5 * (v20 * v3)))
+        v26 = v1 * v23
+        v27 = v6 * w_r
+        v28 = v8 * w_r
+        v29 = (
+            (v11 * ((gamma1 * v11) * v4)) + (a1_hat * ((K1 * (((v1 * v21) - (v0 * v24)) + ((v3 *
+            v25) + (v2 * v26)))) + ((v10 * v_r_dot) + (v_r * (((v8 * v26) + (v3 * v27)) - ((v6 *
+            v24) + (v1 * v28)))))))
+        )
+        v30 = (1.0 - (a2_hat / delta))
+        v31 = (
+            (w_r_dot - (K3 * (((v6 * v26) - (v3 * v28)) - ((v1 * v27) - (v8 * v24))))) + ((v5 * (K2
+            * v_r_dot)) + (v14 * (((v1 * v25) - (v2 * v24)) - ((v3 * v21) + (v0 * v26)))))
+        )
+        v32 = (
+            (v15 * ((_where((delta < a2_hat), 0.0, ((v30 * v30) * (1.0 + ((((gamma2 * gamma2) * (v13
+            * v13)) * (v15 * v15)) / (K2 * K2)))))) - (((gamma2 * v13) * v15) / K2))) + (a2_hat *
+            v31)
+        )
+        v33 = v29 + v32
+        v34 = v29 - v32
+        v35 = nu1 - v17
+        v36 = x_ - x_r
+        v37 = y - y_r
+        v38 = (
+            ((((((v33 * p1_hat) + (v34 * p2_hat)) - (k_d * v35)) + ((v18 * p3_hat) * v23)) -
+            ((theta11_hat * v36) * v1)) - ((theta11_hat * v37) * v3)) - ((theta12_hat * v13) / K2)
+        )
+        v39 = _sin(alpha)
+        v40 = ((g * p4_hat) * v39) * v3
+        v41 = ((g * p5_hat) * v1) * v39
+        v42 = nu2 - v18
+        v43 = (
+            ((((((v33 * p2_hat) + (v34 * p1_hat)) - (k_d * v42)) + ((theta22_hat * v13) / K2)) -
+            ((v17 * p3_hat) * v23)) - ((theta21_hat * v36) * v1)) - ((theta21_hat * v37) * v3)
+        )
+        v44 = r * r
+        v45 = I_c * v44
+        v46 = b * b
+        v47 = m_c * v46
+        v48 = m_c * (d * d)
+        v49 = v48 * v44
+        v50 = 4.0 * v46
+        v51 = (
+            p1_hat - ((((((v45 + ((2.0 * I_m) * v44)) + ((4.0 * I_w) * v46)) + (v47 * v44)) + v49) +
+            (((4.0 * m_w) * v46) * v44)) / v50)
+        )
+        v52 = (p2_hat - ((v44 * (((((-2.0) * I_m) - I_c) + v47) - v48)) / v50))
+        v53 = d * m_c
+        v54 = (p3_hat - ((v53 * v44) / v22))
+        v55 = (p4_hat + ((v53 * r) / v22))
+        v56 = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+        v57 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + ((((((v51 * v51)
+            + (v52 * v52)) + (v54 * v54)) + (v55 * v55)) + (v56 * v56)) / (2.0 * gamma))
+        )
+        v58 = 0.5 * r
+        v59 = (theta11_hat - v58)
+        v60 = r / v22
+        v61 = (theta12_hat - v60)
+        v62 = (theta21_hat - v58)
+        v63 = (theta22_hat - v60)
+        v64 = 0.25 * (m_c * v44)
+        v65 = (I_m * v44) / (2.0 * v46)
+        v66 = v45 / v50
+        v67 = v49 / v50
+        v68 = ((((I_w + (m_w * v44)) + v64) + v65) + v66) + v67
+        v69 = ((v64 - v65) - v66) - v67
+        v70 = (
+            ((v57 + (((((v59 * v59) + (v61 * v61)) + (v62 * v62)) + (v63 * v63)) / (2.0 * lambda_)))
+            + (0.5 * (v35 * ((v35 * v68) + (v42 * v69))))) + (0.5 * (v42 * ((v35 * v69) + (v42 *
+            v68))))
+        )
+        v71 = (a1_hat - (1.0 / r))
+        v72 = (a2_hat - (b / r))
+        o2 = (phi_r - phi)
+        o5 = ((v38 + v40) + v41)
+        o6 = ((v43 + v41) - v40)
+        o7 = ((v70 + ((r * (v71 * v71)) / (2.0 * gamma1))) + ((r * (v72 * v72)) / (v22 * gamma2)))
+        return [v4, v5, o2, v17, v18, o5, o6, o7]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    theta11_hat = x[:, 12]
-    theta12_hat = x[:, 13]
-    theta21_hat = x[:, 14]
-    theta22_hat = x[:, 15]
-    p1_hat = x[:, 16]
-    p2_hat = x[:, 17]
-    p3_hat = x[:, 18]
-    p4_hat = x[:, 19]
-    p5_hat = x[:, 20]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    g = params[:, 8]
-    alpha = params[:, 9]
-    K1 = params[:, 10]
-    K2 = params[:, 11]
-    K3 = params[:, 12]
-    k_d = params[:, 13]
-    gamma1 = params[:, 14]
-    gamma2 = params[:, 15]
-    gamma = params[:, 16]
-    lambda_ = params[:, 17]
-    delta = params[:, 18]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _np.cos(phi_r)
-    v25 = v4 * v24
-    v26 = _np.sin(phi_r)
-    v27 = v9 * v26
-    v28 = v25 + v27
-    v30 = (K1 * v11) + (v_r * v28)
-    v31 = a1_hat * v30
-    v37 = (v24 * v9) - (v4 * v26)
-    v41 = K2 * v_r
-    v43 = (w_r - (K3 * v37)) + (v41 * v15)
-    v44 = a2_hat * v43
-    v45 = v31 + v44
-    v47 = v31 - v44
-    v57 = nu1 * r
-    v61 = nu2 * r
-    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-    v68 = 2.0 * b
-    v71 = (v57 / v68) - (v61 / v68)
-    v72 = v9 * v71
-    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-    v83 = v4 * v71
-    v91 = v24 * w_r
-    v95 = v26 * w_r
-    v102 = (
-        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
-        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-    )
-    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-    v110_ = (1.0 - (a2_hat / delta))
-    v125 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) *
-        (v37 * v37)) * (v43 * v43)) / (K2 * K2)))), 0.0)) - (((gamma2 * v37) * v43) / K2)
-    )
-    v148 = (
-        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
-        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-    )
-    v150 = (v43 * v125) + (a2_hat * v148)
-    v151 = v103 + v150
-    v154 = v103 - v150
-    v159 = nu1 - v45
-    v167 = x_ - x_r
-    v171 = y - y_r
-    v178 = (
-        ((((((v151 * p1_hat) + (v154 * p2_hat)) - (k_d * v159)) + ((v47 * p3_hat) * v71)) -
-        ((theta11_hat * v167) * v4)) - ((theta11_hat * v171) * v9)) - ((theta12_hat * v37) / K2)
-    )
-    v183 = _np.sin(alpha)
-    v185 = ((g * p4_hat) * v183) * v9
-    v190 = ((g * p5_hat) * v4) * v183
-    o5 = ((v178 + v185) + v190)
-    v196 = nu2 - v47
-    v212 = (
-        ((((((v151 * p2_hat) + (v154 * p1_hat)) - (k_d * v196)) + ((theta22_hat * v37) / K2)) -
-        ((v45 * p3_hat) * v71)) - ((theta21_hat * v167) * v4)) - ((theta21_hat * v171) * v9)
-    )
-    o6 = ((v212 + v190) - v185)
-    v226 = r * r
-    v227 = I_c * v226
-    v235 = b * b
-    v239 = m_c * v235
-    v244 = m_c * (d * d)
-    v245 = v244 * v226
-    v252 = 4.0 * v235
-    v255_ = (
-        p1_hat - ((((((v227 + ((2.0 * I_m) * v226)) + ((4.0 * I_w) * v235)) + (v239 * v226)) + v245)
-        + (((4.0 * m_w) * v235) * v226)) / v252)
-    )
-    v264_ = (p2_hat - ((v226 * (((((-2.0) * I_m) - I_c) + v239) - v244)) / v252))
-    v266 = d * m_c
-    v270_ = (p3_hat - ((v266 * v226) / v68))
-    v275_ = (p4_hat + ((v266 * r) / v68))
-    v282_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-    v287 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + ((((((v255_ *
-        v255_) + (v264_ * v264_)) + (v270_ * v270_)) + (v275_ * v275_)) + (v282_ * v282_)) / (2.0 *
-        gamma))
-    )
-    v288 = 0.5 * r
-    v290_ = (theta11_hat - v288)
-    v291 = r / v68
-    v293_ = (theta12_hat - v291)
-    v296_ = (theta21_hat - v288)
-    v299_ = (theta22_hat - v291)
-    v309 = 0.25 * (m_c * v226)
-    v313 = (I_m * v226) / (2.0 * v235)
-    v315 = v227 / v252
-    v317 = v245 / v252
-    v318 = ((((I_w + (m_w * v226)) + v309) + v313) + v315) + v317
-    v322 = ((v309 - v313) - v315) - v317
-    v333 = (
-        ((v287 + (((((v290_ * v290_) + (v293_ * v293_)) + (v296_ * v296_)) + (v299_ * v299_)) / (2.0
-        * lambda_))) + (0.5 * (v159 * ((v159 * v318) + (v196 * v322))))) + (0.5 * (v196 * ((v159 *
-        v322) + (v196 * v318))))
-    )
-    v336_ = (a1_hat - (1.0 / r))
-    v343_ = (a2_hat - (b / r))
-    o7 = (
-        (v333 + ((r * (v336_ * v336_)) / (2.0 * gamma1))) + ((r * (v343_ * v343_)) / (v68 * gamma2))
-    )
-    return _stack([v11, v15, o2, v45, v47, o5, o6, o7], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 21), ("ref", 4), ("params", 19), )
@@ -3697,130 +2570,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
-            ) = _u21(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha, K1, K2, K3, k_d, gamma1, gamma2, gamma,
-                lambda_, delta
-            ) = _u19(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            o2 = (phi_r - phi)
-            v24 = _m.cos(phi_r)
-            v25 = v4 * v24
-            v26 = _m.sin(phi_r)
-            v27 = v9 * v26
-            v28 = v25 + v27
-            v30 = (K1 * v11) + (v_r * v28)
-            v31 = a1_hat * v30
-            v37 = (v24 * v9) - (v4 * v26)
-            v41 = K2 * v_r
-            v43 = (w_r - (K3 * v37)) + (v41 * v15)
-            v44 = a2_hat * v43
-            v45 = v31 + v44
-            v47 = v31 - v44
-            v57 = nu1 * r
-            v61 = nu2 * r
-            v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-            v68 = 2.0 * b
-            v71 = (v57 / v68) - (v61 / v68)
-            v72 = v9 * v71
-            v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-            v83 = v4 * v71
-            v91 = v24 * w_r
-            v95 = v26 * w_r
-            v102 = (
-                a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 *
-                v_r_dot) + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-            )
-            v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-            v110_ = (1.0 - (a2_hat / delta))
-            v126 = (
-                v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43))
-                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
-            )
-            v148 = (
-                (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15
-                * (K2 * v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-            )
-            v150 = v126 + (a2_hat * v148)
-            v151 = v103 + v150
-            v154 = v103 - v150
-            v159 = nu1 - v45
-            v167 = x_ - x_r
-            v171 = y - y_r
-            v178 = (
-                ((((((v151 * p1_hat) + (v154 * p2_hat)) - (k_d * v159)) + ((v47 * p3_hat) * v71)) -
-                ((theta11_hat * v167) * v4)) - ((theta11_hat * v171) * v9)) - ((theta12_hat * v37) /
-                K2)
-            )
-            v183 = _m.sin(alpha)
-            v185 = ((g * p4_hat) * v183) * v9
-            v190 = ((g * p5_hat) * v4) * v183
-            o5 = ((v178 + v185) + v190)
-            v196 = nu2 - v47
-            v212 = (
-                ((((((v151 * p2_hat) + (v154 * p1_hat)) - (k_d * v196)) + ((theta22_hat * v37) /
-                K2)) - ((v45 * p3_hat) * v71)) - ((theta21_hat * v167) * v4)) - ((theta21_hat *
-                v171) * v9)
-            )
-            o6 = ((v212 + v190) - v185)
-            v226 = r * r
-            v227 = I_c * v226
-            v235 = b * b
-            v239 = m_c * v235
-            v244 = m_c * (d * d)
-            v245 = v244 * v226
-            v252 = 4.0 * v235
-            v255_ = (
-                p1_hat - ((((((v227 + ((2.0 * I_m) * v226)) + ((4.0 * I_w) * v235)) + (v239 * v226))
-                + v245) + (((4.0 * m_w) * v235) * v226)) / v252)
-            )
-            v264_ = (p2_hat - ((v226 * (((((-2.0) * I_m) - I_c) + v239) - v244)) / v252))
-            v266 = d * m_c
-            v270_ = (p3_hat - ((v266 * v226) / v68))
-            v275_ = (p4_hat + ((v266 * r) / v68))
-            v282_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-            v287 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) +
-                ((((((v255_ * v255_) + (v264_ * v264_)) + (v270_ * v270_)) + (v275_ * v275_)) +
-                (v282_ * v282_)) / (2.0 * gamma))
-            )
-            v288 = 0.5 * r
-            v290_ = (theta11_hat - v288)
-            v291 = r / v68
-            v293_ = (theta12_hat - v291)
-            v296_ = (theta21_hat - v288)
-            v299_ = (theta22_hat - v291)
-            v309 = 0.25 * (m_c * v226)
-            v313 = (I_m * v226) / (2.0 * v235)
-            v315 = v227 / v252
-            v317 = v245 / v252
-            v318 = ((((I_w + (m_w * v226)) + v309) + v313) + v315) + v317
-            v322 = ((v309 - v313) - v315) - v317
-            v333 = (
-                ((v287 + (((((v290_ * v290_) + (v293_ * v293_)) + (v296_ * v296_)) + (v299_ *
-                v299_)) / (2.0 * lambda_))) + (0.5 * (v159 * ((v159 * v318) + (v196 * v322))))) +
-                (0.5 * (v196 * ((v159 * v322) + (v196 * v318))))
-            )
-            v336_ = (a1_hat - (1.0 / r))
-            v343_ = (a2_hat - (b / r))
-            o7 = (
-                (v333 + ((r * (v336_ * v336_)) / (2.0 * gamma1))) + ((r * (v343_ * v343_)) / (v68 *
-                gamma2))
-            )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v45, v47, o5, o6, o7)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u21(x), _u4(ref), _u19(params)))
             return _out
     except _RETRY:
         pass
@@ -3845,167 +2599,83 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
-        theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
-    ) = x
-    v_r, w_r, _, _ = ref
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, _, _, K1, K2, K3, _, gamma1, gamma2, gamma, lambda_, _
-    ) = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v32 = r * r
-    v33 = I_c * v32
-    v42 = b * b
-    v46 = m_c * v42
-    v51 = m_c * (d * d)
-    v52 = v51 * v32
-    v59 = 4.0 * v42
-    v62_ = (
-        p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (((4.0 * m_w) * v42) * v32)) / v59)
-    )
-    v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
-    v75 = d * m_c
-    v77 = 2.0 * b
-    v80_ = (p3_hat - ((v75 * v32) / v77))
-    v86_ = (p4_hat + ((v75 * r) / v77))
-    v94_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-    v99 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((v62_ * v62_) +
-        (v72_ * v72_)) + (v80_ * v80_)) + (v86_ * v86_)) + (v94_ * v94_)) / (2.0 * gamma))
-    )
-    v101 = 0.5 * r
-    v103_ = (theta11_hat - v101)
-    v105 = r / v77
-    v107_ = (theta12_hat - v105)
-    v111_ = (theta21_hat - v101)
-    v115_ = (theta22_hat - v105)
-    v128 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v138 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v140 = nu1 - (v128 + v138)
-    v145 = 0.25 * (m_c * v32)
-    v149 = (I_m * v32) / (2.0 * v42)
-    v151 = v33 / v59
-    v153 = v52 / v59
-    v154 = ((((I_w + (m_w * v32)) + v145) + v149) + v151) + v153
-    v158 = nu2 - (v128 - v138)
-    v161 = ((v145 - v149) - v151) - v153
-    v172 = (
-        ((v99 + (((((v103_ * v103_) + (v107_ * v107_)) + (v111_ * v111_)) + (v115_ * v115_)) / (2.0
-        * lambda_))) + (0.5 * (v140 * ((v140 * v154) + (v158 * v161))))) + (0.5 * (v158 * ((v140 *
-        v161) + (v158 * v154))))
-    )
-    v175_ = (a1_hat - (1.0 / r))
-    v183_ = (a2_hat - (b / r))
-    o0 = (
-        (v172 + ((r * (v175_ * v175_)) / (2.0 * gamma1))) + ((r * (v183_ * v183_)) / (v77 * gamma2))
-    )
-    return [o0]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat, theta12_hat,
+            theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
+        ) = x
+        v_r, w_r, _, _ = ref
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, _, _, K1, K2, K3, _, gamma1, gamma2, gamma, lambda_, _
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = r * r
+        v9 = I_c * v8
+        v10 = b * b
+        v11 = m_c * v10
+        v12 = m_c * (d * d)
+        v13 = v12 * v8
+        v14 = 4.0 * v10
+        v15 = (
+            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
+            (((4.0 * m_w) * v10) * v8)) / v14)
+        )
+        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v17 = d * m_c
+        v18 = 2.0 * b
+        v19 = (p3_hat - ((v17 * v8) / v18))
+        v20 = (p4_hat + ((v17 * r) / v18))
+        v21 = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+        v22 = 0.5 * r
+        v23 = (theta11_hat - v22)
+        v24 = r / v18
+        v25 = (theta12_hat - v24)
+        v26 = (theta21_hat - v22)
+        v27 = (theta22_hat - v24)
+        v28 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((v15 * v15) + (v16
+            * v16)) + (v19 * v19)) + (v20 * v20)) + (v21 * v21)) / (2.0 * gamma))) + (((((v23 * v23)
+            + (v25 * v25)) + (v26 * v26)) + (v27 * v27)) / (2.0 * lambda_))
+        )
+        v29 = a1_hat * ((K1 * v4) + (v_r * v7))
+        v30 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v31 = nu1 - (v29 + v30)
+        v32 = 0.25 * (m_c * v8)
+        v33 = (I_m * v8) / (2.0 * v10)
+        v34 = v9 / v14
+        v35 = v13 / v14
+        v36 = ((((I_w + (m_w * v8)) + v32) + v33) + v34) + v35
+        v37 = nu2 - (v29 - v30)
+        v38 = ((v32 - v33) - v34) - v35
+        v39 = (a1_hat - (1.0 / r))
+        v40 = (a2_hat - (b / r))
+        v41 = (
+            (((v28 + (0.5 * (v31 * ((v31 * v36) + (v37 * v38))))) + (0.5 * (v37 * ((v31 * v38) +
+            (v37 * v36))))) + ((r * (v39 * v39)) / (2.0 * gamma1))) + ((r * (v40 * v40)) / (v18 *
+            gamma2))
+        )
+        return [v41]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    a1_hat = x[:, 10]
-    a2_hat = x[:, 11]
-    theta11_hat = x[:, 12]
-    theta12_hat = x[:, 13]
-    theta21_hat = x[:, 14]
-    theta22_hat = x[:, 15]
-    p1_hat = x[:, 16]
-    p2_hat = x[:, 17]
-    p3_hat = x[:, 18]
-    p4_hat = x[:, 19]
-    p5_hat = x[:, 20]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K1 = params[:, 10]
-    K2 = params[:, 11]
-    K3 = params[:, 12]
-    gamma1 = params[:, 14]
-    gamma2 = params[:, 15]
-    gamma = params[:, 16]
-    lambda_ = params[:, 17]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v32 = r * r
-    v33 = I_c * v32
-    v42 = b * b
-    v46 = m_c * v42
-    v51 = m_c * (d * d)
-    v52 = v51 * v32
-    v59 = 4.0 * v42
-    v62_ = (
-        p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (((4.0 * m_w) * v42) * v32)) / v59)
-    )
-    v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
-    v75 = d * m_c
-    v77 = 2.0 * b
-    v80_ = (p3_hat - ((v75 * v32) / v77))
-    v86_ = (p4_hat + ((v75 * r) / v77))
-    v94_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-    v99 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((v62_ * v62_) +
-        (v72_ * v72_)) + (v80_ * v80_)) + (v86_ * v86_)) + (v94_ * v94_)) / (2.0 * gamma))
-    )
-    v101 = 0.5 * r
-    v103_ = (theta11_hat - v101)
-    v105 = r / v77
-    v107_ = (theta12_hat - v105)
-    v111_ = (theta21_hat - v101)
-    v115_ = (theta22_hat - v105)
-    v128 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v138 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v140 = nu1 - (v128 + v138)
-    v145 = 0.25 * (m_c * v32)
-    v149 = (I_m * v32) / (2.0 * v42)
-    v151 = v33 / v59
-    v153 = v52 / v59
-    v154 = ((((I_w + (m_w * v32)) + v145) + v149) + v151) + v153
-    v158 = nu2 - (v128 - v138)
-    v161 = ((v145 - v149) - v151) - v153
-    v172 = (
-        ((v99 + (((((v103_ * v103_) + (v107_ * v107_)) + (v111_ * v111_)) + (v115_ * v115_)) / (2.0
-        * lambda_))) + (0.5 * (v140 * ((v140 * v154) + (v158 * v161))))) + (0.5 * (v158 * ((v140 *
-        v161) + (v158 * v154))))
-    )
-    v175_ = (a1_hat - (1.0 / r))
-    v183_ = (a2_hat - (b / r))
-    o0 = (
-        (v172 + ((r * (v175_ * v175_)) / (2.0 * gamma1))) + ((r * (v183_ * v183_)) / (v77 * gamma2))
-    )
-    return _stack([o0], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 21), ("ref", 4), ("params", 19), )
@@ -4024,77 +2694,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
-            ) = _u21(x)
-            v_r, w_r, _, _ = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, _, _, K1, K2, K3, _, gamma1, gamma2, gamma,
-                lambda_, _
-            ) = _u19(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v32 = r * r
-            v33 = I_c * v32
-            v42 = b * b
-            v46 = m_c * v42
-            v51 = m_c * (d * d)
-            v52 = v51 * v32
-            v59 = 4.0 * v42
-            v62_ = (
-                p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) +
-                v52) + (((4.0 * m_w) * v42) * v32)) / v59)
-            )
-            v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
-            v75 = d * m_c
-            v77 = 2.0 * b
-            v80_ = (p3_hat - ((v75 * v32) / v77))
-            v86_ = (p4_hat + ((v75 * r) / v77))
-            v94_ = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-            v99 = (
-                (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((v62_ *
-                v62_) + (v72_ * v72_)) + (v80_ * v80_)) + (v86_ * v86_)) + (v94_ * v94_)) / (2.0 *
-                gamma))
-            )
-            v101 = 0.5 * r
-            v103_ = (theta11_hat - v101)
-            v105 = r / v77
-            v107_ = (theta12_hat - v105)
-            v111_ = (theta21_hat - v101)
-            v115_ = (theta22_hat - v105)
-            v128 = a1_hat * ((K1 * v12) + (v_r * v24))
-            v138 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v140 = nu1 - (v128 + v138)
-            v145 = 0.25 * (m_c * v32)
-            v149 = (I_m * v32) / (2.0 * v42)
-            v151 = v33 / v59
-            v153 = v52 / v59
-            v154 = ((((I_w + (m_w * v32)) + v145) + v149) + v151) + v153
-            v158 = nu2 - (v128 - v138)
-            v161 = ((v145 - v149) - v151) - v153
-            v172 = (
-                ((v99 + (((((v103_ * v103_) + (v107_ * v107_)) + (v111_ * v111_)) + (v115_ * v115_))
-                / (2.0 * lambda_))) + (0.5 * (v140 * ((v140 * v154) + (v158 * v161))))) + (0.5 *
-                (v158 * ((v140 * v161) + (v158 * v154))))
-            )
-            v175_ = (a1_hat - (1.0 / r))
-            v183_ = (a2_hat - (b / r))
-            o0 = (
-                (v172 + ((r * (v175_ * v175_)) / (2.0 * gamma1))) + ((r * (v183_ * v183_)) / (v77 *
-                gamma2))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V2_scalar(_u21(x), _u4(ref), _u19(params)))
             return _out
     except _RETRY:
         pass

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: d6cca217e836b848
+Model inputs digest: 43e60828ab761830
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "d6cca217e836b848"
+DIGEST = "43e60828ab761830"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_kanayama.c", "diffdrive_kanayama.h", "diffdrive_kanayama.pc.in", "diffdrive_kanayama_batch.c", "diffdrive_kanayama_casadi.json", "diffdrive_kanayama_pymodule.c")
-CONTENTS = "fbf5f61ccb5f5da8"
+CONTENTS = "5a6c22f27c6f8af4"
 
 ROBOT_NAME = "diffdrive"
 
@@ -221,7 +221,6 @@ OPERATION_COUNTS = {
     "V2": 124,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -264,19 +263,69 @@ _pi17 = _struct.Struct("17d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -337,34 +386,28 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, _, _ = q
-    b, _, r, _, _, _, _, _ = physical
-    v5 = 0.5 * (r * (_m.cos(phi)))
-    v10 = 0.5 * (r * (_m.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, v15, o5, o6, o7, o8, o9]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _ = q
+        b, _, r, _, _, _, _, _ = physical
+        v0 = 0.5 * (r * (_cos(phi)))
+        v1 = 0.5 * (r * (_sin(phi)))
+        v2 = r / (2.0 * b)
+        o5 = (-v2)
+        return [v0, v0, v1, v1, v2, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v5 = 0.5 * (r * (_np.cos(phi)))
-    v10 = 0.5 * (r * (_np.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 5), ("physical", 8), )
@@ -381,21 +424,11 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _ = _u5(q)
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            v5 = 0.5 * (r * (_m.cos(phi)))
-            v10 = 0.5 * (r * (_m.sin(phi)))
-            v15 = r / (2.0 * b)
-            o5 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_scalar(_u5(q), _u8(physical)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -417,41 +450,31 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return [v29, v33, v33, v29]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = r * r
+        v1 = 0.25 * (m_c * v0)
+        v2 = b * b
+        v3 = (I_m * v0) / (2.0 * v2)
+        v4 = 4.0 * v2
+        v5 = (I_c * v0) / v4
+        v6 = ((m_c * (d * d)) * v0) / v4
+        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
+        v8 = ((v1 - v3) - v5) - v6
+        return [v7, v8, v8, v7]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return _stack([v29, v33, v33, v29], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 5), ("physical", 8), )
@@ -468,22 +491,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v3 = r * r
-            v9 = 0.25 * (m_c * v3)
-            v14 = b * b
-            v16 = (I_m * v3) / (2.0 * v14)
-            v21 = 4.0 * v14
-            v22 = (I_c * v3) / v21
-            v28 = ((m_c * (d * d)) * v3) / v21
-            v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-            v33 = ((v9 - v16) - v22) - v28
             _out = _np.empty(4)
-            _pi4(_out, 0, v29, v33, v33, v29)
+            _pi4(_out, 0, *_M_bar_scalar(_u5(q), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -505,29 +517,25 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    b, d, r, m_c, _, _, _, _ = physical
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return [o0, v12, o2, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, physical):
+        _, _, phi_dot, _, _ = q_dot
+        b, d, r, m_c, _, _, _, _ = physical
+        v0 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
+        o2 = (-v0)
+        return [0.0, v0, o2, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    phi_dot = q_dot[:, 2]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return _stack([o0, v12, o2, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 8), )
@@ -546,21 +554,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            b, d, r, m_c, _, _, _, _ = _u8(physical)
-            o0 = 0.0
-            v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-            o2 = (-v12)
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, v12, o2, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u5(q), _u5(q_dot), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -582,19 +583,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 5), ("physical", 8), )
@@ -611,15 +614,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _ = _u8(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u5(q), _u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -641,23 +640,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 5), ("physical", 8), )
@@ -674,17 +671,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _ = _u8(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u5(q), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -706,27 +697,26 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    nu1_dot, nu2_dot = nu_dot
-    _, _, _, _, _, _, _, _ = design
-    o2 = (nu2 * phi_dot)
-    o5 = (-(nu1 * phi_dot))
-    return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        nu1_dot, nu2_dot = nu_dot
+        o2 = (nu2 * phi_dot)
+        o5 = (-(nu1 * phi_dot))
+        return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    nu1_dot = nu_dot[:, 0]
-    nu2_dot = nu_dot[:, 1]
-    o2 = (nu2 * phi_dot)
-    o5 = (-(nu1 * phi_dot))
-    return _stack([nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5], q.shape[0])
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 8), )
@@ -749,21 +739,14 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            nu1_dot, nu2_dot = _u2(nu_dot)
-            _, _, _, _, _, _, _, _ = _u8(design)
-            o2 = (nu2 * phi_dot)
-            o5 = (-(nu1 * phi_dot))
             _out = _np.empty(6)
-            _pi6(_out, 0, nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5)
+            _pi6(_out, 0, *_regressor_scalar(_u5(q), _u5(q_dot), _u2(nu), _u2(nu_dot), _u8(design)))
             return _out.reshape(2, 3)
     except _RETRY:
         pass
@@ -788,44 +771,33 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    o2 = (((d * m_c) * v2) / (2.0 * b))
-    return [o0, o1, o2]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = r * r
+        v1 = b * b
+        v2 = m_c * v1
+        v3 = m_c * (d * d)
+        v4 = 4.0 * v1
+        o0 = (
+            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
+            (((4.0 * m_w) * v1) * v0)) / v4
+        )
+        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o2 = (((d * m_c) * v0) / (2.0 * b))
+        return [o0, o1, o2]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    o2 = (((d * m_c) * v2) / (2.0 * b))
-    return _stack([o0, o1, o2], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 8), )
@@ -840,23 +812,11 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v2 = r * r
-            v12 = b * b
-            v16 = m_c * v12
-            v21 = m_c * (d * d)
-            v29 = 4.0 * v12
-            o0 = (
-                ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
-                v2)) + (((4.0 * m_w) * v12) * v2)) / v29
-            )
-            o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-            o2 = (((d * m_c) * v2) / (2.0 * b))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_p_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -878,20 +838,24 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    b, _, r, _, _, _, _, _ = physical
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return [v2, v6, v2, v6]
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _ = physical
+        v0 = 0.5 * r
+        v1 = r / (2.0 * b)
+        return [v0, v1, v0, v1]
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return _stack([v2, v6, v2, v6], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 8), )
@@ -906,14 +870,11 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            v2 = 0.5 * r
-            v6 = r / (2.0 * b)
             _out = _np.empty(4)
-            _pi4(_out, 0, v2, v6, v2, v6)
+            _pi4(_out, 0, *_theta_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -938,75 +899,48 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, _, _, nu1, nu2 = state
-    tau_r, tau_l = tau
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v3 = nu1 * r
-    v5 = _m.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = d * m_c
-    v35 = r * r
-    v45 = 0.25 * (m_c * v35)
-    v49 = b * b
-    v51 = (I_m * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_c * v35) / v56
-    v62 = ((m_c * (d * d)) * v35) / v56
-    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-    v64 = _m.sqrt(v63)
-    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-    v69 = (((v45 - v51) - v57) - v62) / v64
-    v80 = _m.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-    o5 = ((v65 - (v69 * v82)) / v64)
-    return [o0, o1, v25, nu1, nu2, o5, v82]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, _, _, nu1, nu2 = state
+        tau_r, tau_l = tau
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = nu1 * r
+        v1 = _cos(phi)
+        v2 = nu2 * r
+        v3 = _sin(phi)
+        v4 = 2.0 * b
+        v5 = (v0 / v4) - (v2 / v4)
+        v6 = d * m_c
+        v7 = r * r
+        v8 = 0.25 * (m_c * v7)
+        v9 = b * b
+        v10 = (I_m * v7) / (2.0 * v9)
+        v11 = 4.0 * v9
+        v12 = (I_c * v7) / v11
+        v13 = ((m_c * (d * d)) * v7) / v11
+        v14 = ((((I_w + (m_w * v7)) + v8) + v10) + v12) + v13
+        v15 = _sqrt(v14)
+        v16 = (tau_r - ((((v6 * nu2) * v5) * v7) / v4)) / v15
+        v17 = (((v8 - v10) - v12) - v13) / v15
+        v18 = _sqrt((v14 - (v17 * v17)))
+        v19 = (((tau_l + ((((v6 * nu1) * v5) * v7) / v4)) - (v17 * v16)) / v18) / v18
+        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
+        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
+        o5 = ((v16 - (v17 * v19)) / v15)
+        return [o0, o1, v5, nu1, nu2, o5, v19]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    nu1 = state[:, 5]
-    nu2 = state[:, 6]
-    tau_r = tau[:, 0]
-    tau_l = tau[:, 1]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v3 = nu1 * r
-    v5 = _np.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = d * m_c
-    v35 = r * r
-    v45 = 0.25 * (m_c * v35)
-    v49 = b * b
-    v51 = (I_m * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_c * v35) / v56
-    v62 = ((m_c * (d * d)) * v35) / v56
-    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-    v64 = _np.sqrt(v63)
-    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-    v69 = (((v45 - v51) - v57) - v62) / v64
-    v80 = _np.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-    o5 = ((v65 - (v69 * v82)) / v64)
-    return _stack([o0, o1, v25, nu1, nu2, o5, v82], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 8), )
@@ -1025,40 +959,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, nu1, nu2 = _u7(state)
-            tau_r, tau_l = _u2(tau)
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v3 = nu1 * r
-            v5 = _m.cos(phi)
-            v9 = nu2 * r
-            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-            v14 = _m.sin(phi)
-            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-            v22 = 2.0 * b
-            v25 = (v3 / v22) - (v9 / v22)
-            v32 = d * m_c
-            v35 = r * r
-            v45 = 0.25 * (m_c * v35)
-            v49 = b * b
-            v51 = (I_m * v35) / (2.0 * v49)
-            v56 = 4.0 * v49
-            v57 = (I_c * v35) / v56
-            v62 = ((m_c * (d * d)) * v35) / v56
-            v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-            v64 = _m.sqrt(v63)
-            v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-            v69 = (((v45 - v51) - v57) - v62) / v64
-            v80 = _m.sqrt((v63 - (v69 * v69)))
-            v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-            o5 = ((v65 - (v69 * v82)) / v64)
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, v25, nu1, nu2, o5, v82)
+            _pi7(_out, 0, *_plant_rhs_scalar(_u7(state), _u2(tau), _u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -1083,36 +991,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 5), ("q_r", 3), ("design", 8), )
@@ -1131,21 +1034,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _ = _u8(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u5(q), _u3(q_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1167,50 +1060,36 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    K1, K2, K3, _, _, _, r_n, b_n = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13 = K1 * ((v3 * v5) + (v9 * v10))
-    v18 = phi - phi_r
-    v30 = b_n * ((w_r - (K3 * (_m.sin(v18)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
-    v33 = v_r * (_m.cos(v18))
-    o0 = (((v13 + v30) + v33) / r_n)
-    o1 = (((v13 + v33) - v30) / r_n)
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        K1, K2, K3, _, _, _, r_n, b_n = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = K1 * ((v0 * v1) + (v2 * v3))
+        v5 = phi - phi_r
+        v6 = b_n * ((w_r - (K3 * (_sin(v5)))) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        v7 = v_r * (_cos(v5))
+        o0 = (((v4 + v6) + v7) / r_n)
+        o1 = (((v4 + v7) - v6) / r_n)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    r_n = design[:, 6]
-    b_n = design[:, 7]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13 = K1 * ((v3 * v5) + (v9 * v10))
-    v18 = phi - phi_r
-    v30 = b_n * ((w_r - (K3 * (_np.sin(v18)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
-    v33 = v_r * (_np.cos(v18))
-    o0 = (((v13 + v30) + v33) / r_n)
-    o1 = (((v13 + v33) - v30) / r_n)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
@@ -1233,28 +1112,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, _, _, _, r_n, b_n = _u8(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13 = K1 * ((v3 * v5) + (v9 * v10))
-            v18 = phi - phi_r
-            v30 = b_n * ((w_r - (K3 * (_m.sin(v18)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
-            v33 = v_r * (_m.cos(v18))
-            o0 = (((v13 + v30) + v33) / r_n)
-            o1 = (((v13 + v33) - v30) / r_n)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u5(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1278,87 +1143,53 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, _, _, _, r_n, b_n = design
-    v2 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _m.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _m.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v36 = v18 * w_r
-    v39 = v5 * w_r
-    v63 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((((v25 * v2)
-        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
-        (v12 * v26)))))
-    )
-    v64 = b_n * v63
-    v78 = (
-        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) +
-        (v2 * v36))))
-    )
-    o0 = (((v30 + v64) + v78) / r_n)
-    o1 = (((v30 + v78) - v64) / r_n)
-    return [o0, o1]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, _, _, _, r_n, b_n = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
+        v11 = v6 * w_r
+        v12 = v1 * w_r
+        v13 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v12) - (v6 * v5))))) + ((((v8 * v0)
+            - (v3 * v4)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) +
+            (v3 * v9)))))
+        )
+        v14 = b_n * v13
+        v15 = (
+            (((v0 * v1) + (v4 * v6)) * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) +
+            (v0 * v11))))
+        )
+        o0 = (((v10 + v14) + v15) / r_n)
+        o1 = (((v10 + v15) - v14) / r_n)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    r_n = design[:, 6]
-    b_n = design[:, 7]
-    v2 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _np.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _np.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v36 = v18 * w_r
-    v39 = v5 * w_r
-    v63 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((((v25 * v2)
-        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
-        (v12 * v26)))))
-    )
-    v64 = b_n * v63
-    v78 = (
-        (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) +
-        (v2 * v36))))
-    )
-    o0 = (((v30 + v64) + v78) / r_n)
-    o1 = (((v30 + v78) - v64) / r_n)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
@@ -1385,45 +1216,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, _, _, _, r_n, b_n = _u8(design)
-            v2 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v8 = (v_r * v5) - x_dot
-            v12 = x_r - x
-            v13 = _m.sin(phi)
-            v15 = v13 * phi_dot
-            v18 = _m.sin(phi_r)
-            v21 = (v_r * v18) - y_dot
-            v25 = y_r - y
-            v26 = v2 * phi_dot
-            v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v36 = v18 * w_r
-            v39 = v5 * w_r
-            v63 = (
-                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) +
-                ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 *
-                v15)) - ((v13 * v8) + (v12 * v26)))))
-            )
-            v64 = b_n * v63
-            v78 = (
-                (((v2 * v5) + (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 *
-                v15) + (v2 * v36))))
-            )
-            o0 = (((v30 + v64) + v78) / r_n)
-            o1 = (((v30 + v78) - v64) / r_n)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u5(q), _u5(q_dot), _u3(q_r), _u0(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1448,33 +1251,28 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, K2, _, _, _, _, _, _ = design
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_m.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return [o0, o1, o2, o3, o4]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sin = _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, K2, _, _, _, _, _, _ = design
+        o0 = (x - x_r)
+        o1 = (y - y_r)
+        o2 = ((_sin((phi - phi_r))) / K2)
+        return [o0, o1, o2, 0.0, 0.0]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 1]
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_np.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    return _stack([o0, o1, o2, o3, o4], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 5), ("q_r", 3), ("design", 8), )
@@ -1493,19 +1291,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, K2, _, _, _, _, _, _ = _u8(design)
-            o0 = (x - x_r)
-            o1 = (y - y_r)
-            o2 = ((_m.sin((phi - phi_r))) / K2)
-            o3 = 0.0
-            o4 = 0.0
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(_out, 0, *_dV1_dq_scalar(_u5(q), _u3(q_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1527,17 +1317,21 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    _, _, _, _, _ = q
-    _, _, _ = q_r
-    _, _ = u_r
-    _, _, _, _, _, _, _, _ = design
-    return []
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_r, a_hat, u_r, design):
+        return []
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    return _stack([], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
@@ -1560,18 +1354,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _ = _u3(q_r)
-            _, _ = _u2(u_r)
-            _, _, _, _, _, _, _, _ = _u8(design)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_a_hat_dot_scalar(_u5(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -1596,130 +1386,73 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    p1_hat, p2_hat, p3_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, k_d, _, _, r_n, b_n = design
-    v2 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _m.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _m.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v36 = v18 * w_r
-    v39 = v5 * w_r
-    v48 = (v25 * v2) - (v12 * v13)
-    v53 = K2 * v_r
-    v63 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((v48 * (K2 *
-        v_r_dot)) + (v53 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    )
-    v64 = b_n * v63
-    v68 = (v2 * v5) + (v13 * v18)
-    v78 = (v68 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) + (v2 * v36))))
-    v81 = ((v30 + v64) + v78) / r_n
-    v86 = ((v30 + v78) - v64) / r_n
-    v95 = K1 * ((v12 * v2) + (v25 * v13))
-    v98 = (v5 * v13) - (v2 * v18)
-    v103 = b_n * ((w_r - (K3 * v98)) + (v53 * v48))
-    v105 = v_r * v68
-    v107 = ((v95 + v103) + v105) / r_n
-    v113 = ((v95 + v105) - v103) / r_n
-    v119 = x - x_r
-    v123 = y - y_r
-    v130 = (
-        ((((((v81 * p1_hat) + (v86 * p2_hat)) - (k_d * (nu1 - v107))) + ((v113 * p3_hat) * phi_dot))
-        - ((theta11_hat * v119) * v2)) - ((theta11_hat * v123) * v13)) - ((theta12_hat * v98) / K2)
-    )
-    v152 = (
-        ((((((v81 * p2_hat) + (v86 * p1_hat)) - (k_d * (nu2 - v113))) + ((theta22_hat * v98) / K2))
-        - ((v107 * p3_hat) * phi_dot)) - ((theta21_hat * v119) * v2)) - ((theta21_hat * v123) * v13)
-    )
-    return [v130, v152]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        p1_hat, p2_hat, p3_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, k_d, _, _, r_n, b_n = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
+        v11 = v6 * w_r
+        v12 = v1 * w_r
+        v13 = (v8 * v0) - (v3 * v4)
+        v14 = K2 * v_r
+        v15 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v12) - (v6 * v5))))) + ((v13 * (K2 *
+            v_r_dot)) + (v14 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        )
+        v16 = b_n * v15
+        v17 = (v0 * v1) + (v4 * v6)
+        v18 = (v17 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v11))))
+        v19 = ((v10 + v16) + v18) / r_n
+        v20 = ((v10 + v18) - v16) / r_n
+        v21 = K1 * ((v3 * v0) + (v8 * v4))
+        v22 = (v1 * v4) - (v0 * v6)
+        v23 = b_n * ((w_r - (K3 * v22)) + (v14 * v13))
+        v24 = v_r * v17
+        v25 = ((v21 + v23) + v24) / r_n
+        v26 = ((v21 + v24) - v23) / r_n
+        v27 = x - x_r
+        v28 = y - y_r
+        v29 = (
+            ((((((v19 * p1_hat) + (v20 * p2_hat)) - (k_d * (nu1 - v25))) + ((v26 * p3_hat) *
+            phi_dot)) - ((theta11_hat * v27) * v0)) - ((theta11_hat * v28) * v4)) - ((theta12_hat *
+            v22) / K2)
+        )
+        v30 = (
+            ((((((v19 * p2_hat) + (v20 * p1_hat)) - (k_d * (nu2 - v26))) + ((theta22_hat * v22) /
+            K2)) - ((v25 * p3_hat) * phi_dot)) - ((theta21_hat * v27) * v0)) - ((theta21_hat * v28)
+            * v4)
+        )
+        return [v29, v30]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    p3_hat = p_hat[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    k_d = design[:, 3]
-    r_n = design[:, 6]
-    b_n = design[:, 7]
-    v2 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _np.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _np.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-    v36 = v18 * w_r
-    v39 = v5 * w_r
-    v48 = (v25 * v2) - (v12 * v13)
-    v53 = K2 * v_r
-    v63 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((v48 * (K2 *
-        v_r_dot)) + (v53 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 * v26)))))
-    )
-    v64 = b_n * v63
-    v68 = (v2 * v5) + (v13 * v18)
-    v78 = (v68 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) + (v2 * v36))))
-    v81 = ((v30 + v64) + v78) / r_n
-    v86 = ((v30 + v78) - v64) / r_n
-    v95 = K1 * ((v12 * v2) + (v25 * v13))
-    v98 = (v5 * v13) - (v2 * v18)
-    v103 = b_n * ((w_r - (K3 * v98)) + (v53 * v48))
-    v105 = v_r * v68
-    v107 = ((v95 + v103) + v105) / r_n
-    v113 = ((v95 + v105) - v103) / r_n
-    v119 = x - x_r
-    v123 = y - y_r
-    v130 = (
-        ((((((v81 * p1_hat) + (v86 * p2_hat)) - (k_d * (nu1 - v107))) + ((v113 * p3_hat) * phi_dot))
-        - ((theta11_hat * v119) * v2)) - ((theta11_hat * v123) * v13)) - ((theta12_hat * v98) / K2)
-    )
-    v152 = (
-        ((((((v81 * p2_hat) + (v86 * p1_hat)) - (k_d * (nu2 - v113))) + ((theta22_hat * v98) / K2))
-        - ((v107 * p3_hat) * phi_dot)) - ((theta21_hat * v119) * v2)) - ((theta21_hat * v123) * v13)
-    )
-    return _stack([v130, v152], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 4), ("p_hat", 3), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
@@ -1752,68 +1485,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            p1_hat, p2_hat, p3_hat = _u3(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, k_d, _, _, r_n, b_n = _u8(design)
-            v2 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v8 = (v_r * v5) - x_dot
-            v12 = x_r - x
-            v13 = _m.sin(phi)
-            v15 = v13 * phi_dot
-            v18 = _m.sin(phi_r)
-            v21 = (v_r * v18) - y_dot
-            v25 = y_r - y
-            v26 = v2 * phi_dot
-            v30 = K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))
-            v36 = v18 * w_r
-            v39 = v5 * w_r
-            v48 = (v25 * v2) - (v12 * v13)
-            v53 = K2 * v_r
-            v63 = (
-                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v36)) - ((v2 * v39) - (v18 * v15))))) + ((v48
-                * (K2 * v_r_dot)) + (v53 * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) + (v12 *
-                v26)))))
-            )
-            v64 = b_n * v63
-            v68 = (v2 * v5) + (v13 * v18)
-            v78 = (
-                (v68 * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v39)) - ((v5 * v15) + (v2 * v36))))
-            )
-            v81 = ((v30 + v64) + v78) / r_n
-            v86 = ((v30 + v78) - v64) / r_n
-            v95 = K1 * ((v12 * v2) + (v25 * v13))
-            v98 = (v5 * v13) - (v2 * v18)
-            v103 = b_n * ((w_r - (K3 * v98)) + (v53 * v48))
-            v105 = v_r * v68
-            v107 = ((v95 + v103) + v105) / r_n
-            v113 = ((v95 + v105) - v103) / r_n
-            v119 = x - x_r
-            v123 = y - y_r
-            v130 = (
-                ((((((v81 * p1_hat) + (v86 * p2_hat)) - (k_d * (nu1 - v107))) + ((v113 * p3_hat) *
-                phi_dot)) - ((theta11_hat * v119) * v2)) - ((theta11_hat * v123) * v13)) -
-                ((theta12_hat * v98) / K2)
-            )
-            v152 = (
-                ((((((v81 * p2_hat) + (v86 * p1_hat)) - (k_d * (nu2 - v113))) + ((theta22_hat * v98)
-                / K2)) - ((v107 * p3_hat) * phi_dot)) - ((theta21_hat * v119) * v2)) - ((theta21_hat
-                * v123) * v13)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, v130, v152)
+            _pi2(
+                _out, 0, *_tau_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
+                _u4(theta_hat), _u3(p_hat), _u2(u_r), _u2(u_r_dot), _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1838,66 +1520,43 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    K1, K2, K3, _, _, lambda_, r_n, b_n = design
-    v5 = x_r - x
-    v7 = _m.cos(phi)
-    v11 = y_r - y
-    v12 = _m.sin(phi)
-    v15 = K1 * ((v5 * v7) + (v11 * v12))
-    v20 = phi - phi_r
-    v21 = _m.sin(v20)
-    v32 = b_n * ((w_r - (K3 * v21)) + ((K2 * v_r) * ((v11 * v7) - (v5 * v12))))
-    v35 = v_r * (_m.cos(v20))
-    v40 = lambda_ * (nu1 - (((v15 + v32) + v35) / r_n))
-    v45 = ((x - x_r) * v7) + ((y - y_r) * v12)
-    o0 = (v40 * v45)
-    o1 = ((v40 * v21) / K2)
-    v56 = lambda_ * (nu2 - (((v15 + v35) - v32) / r_n))
-    o2 = (v56 * v45)
-    o3 = (-((v56 * v21) / K2))
-    return [o0, o1, o2, o3]
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        K1, K2, K3, _, _, lambda_, r_n, b_n = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = K1 * ((v0 * v1) + (v2 * v3))
+        v5 = phi - phi_r
+        v6 = _sin(v5)
+        v7 = b_n * ((w_r - (K3 * v6)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        v8 = v_r * (_cos(v5))
+        v9 = lambda_ * (nu1 - (((v4 + v7) + v8) / r_n))
+        v10 = ((x - x_r) * v1) + ((y - y_r) * v3)
+        v11 = lambda_ * (nu2 - (((v4 + v8) - v7) / r_n))
+        o0 = (v9 * v10)
+        o1 = ((v9 * v6) / K2)
+        o2 = (v11 * v10)
+        o3 = (-((v11 * v6) / K2))
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    lambda_ = design[:, 5]
-    r_n = design[:, 6]
-    b_n = design[:, 7]
-    v5 = x_r - x
-    v7 = _np.cos(phi)
-    v11 = y_r - y
-    v12 = _np.sin(phi)
-    v15 = K1 * ((v5 * v7) + (v11 * v12))
-    v20 = phi - phi_r
-    v21 = _np.sin(v20)
-    v32 = b_n * ((w_r - (K3 * v21)) + ((K2 * v_r) * ((v11 * v7) - (v5 * v12))))
-    v35 = v_r * (_np.cos(v20))
-    v40 = lambda_ * (nu1 - (((v15 + v32) + v35) / r_n))
-    v45 = ((x - x_r) * v7) + ((y - y_r) * v12)
-    o0 = (v40 * v45)
-    o1 = ((v40 * v21) / K2)
-    v56 = lambda_ * (nu2 - (((v15 + v35) - v32) / r_n))
-    o2 = (v56 * v45)
-    o3 = (-((v56 * v21) / K2))
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 8), )
@@ -1922,35 +1581,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, _, _, lambda_, r_n, b_n = _u8(design)
-            v5 = x_r - x
-            v7 = _m.cos(phi)
-            v11 = y_r - y
-            v12 = _m.sin(phi)
-            v15 = K1 * ((v5 * v7) + (v11 * v12))
-            v20 = phi - phi_r
-            v21 = _m.sin(v20)
-            v32 = b_n * ((w_r - (K3 * v21)) + ((K2 * v_r) * ((v11 * v7) - (v5 * v12))))
-            v35 = v_r * (_m.cos(v20))
-            v40 = lambda_ * (nu1 - (((v15 + v32) + v35) / r_n))
-            v45 = ((x - x_r) * v7) + ((y - y_r) * v12)
-            o0 = (v40 * v45)
-            o1 = ((v40 * v21) / K2)
-            v56 = lambda_ * (nu2 - (((v15 + v35) - v32) / r_n))
-            o2 = (v56 * v45)
-            o3 = (-((v56 * v21) / K2))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(
+                _out, 0, *_theta_hat_dot_scalar(_u5(q), _u2(nu), _u3(q_r), _u0(a_hat), _u2(u_r),
+                _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1975,109 +1616,63 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, _, gamma, _, r_n, b_n = design
-    v3 = _m.cos(phi)
-    v6 = _m.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _m.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _m.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v37 = v19 * w_r
-    v40 = v6 * w_r
-    v49 = (v26 * v3) - (v13 * v14)
-    v54 = K2 * v_r
-    v64 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v37)) - ((v3 * v40) - (v19 * v16))))) + ((v49 * (K2 *
-        v_r_dot)) + (v54 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    v65 = b_n * v64
-    v69 = (v3 * v6) + (v14 * v19)
-    v79 = (v69 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v40)) - ((v6 * v16) + (v3 * v37))))
-    v83 = gamma * (((v31 + v65) + v79) / r_n)
-    v88 = K1 * ((v13 * v3) + (v26 * v14))
-    v96 = b_n * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v54 * v49))
-    v98 = v_r * v69
-    v100 = ((v88 + v96) + v98) / r_n
-    v101 = nu1 - v100
-    v106 = gamma * (((v31 + v79) - v65) / r_n)
-    v110 = ((v88 + v98) - v96) / r_n
-    v111 = nu2 - v110
-    o0 = (-((v83 * v101) + (v106 * v111)))
-    o1 = (-((v83 * v111) + (v106 * v101)))
-    o2 = ((((gamma * v100) * phi_dot) * v111) - (((gamma * v110) * phi_dot) * v101))
-    return [o0, o1, o2]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, _, gamma, _, r_n, b_n = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
+        v11 = v6 * w_r
+        v12 = v1 * w_r
+        v13 = (v8 * v0) - (v3 * v4)
+        v14 = K2 * v_r
+        v15 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v12) - (v6 * v5))))) + ((v13 * (K2 *
+            v_r_dot)) + (v14 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        )
+        v16 = b_n * v15
+        v17 = (v0 * v1) + (v4 * v6)
+        v18 = (v17 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v11))))
+        v19 = gamma * (((v10 + v16) + v18) / r_n)
+        v20 = K1 * ((v3 * v0) + (v8 * v4))
+        v21 = b_n * ((w_r - (K3 * ((v1 * v4) - (v0 * v6)))) + (v14 * v13))
+        v22 = v_r * v17
+        v23 = ((v20 + v21) + v22) / r_n
+        v24 = nu1 - v23
+        v25 = gamma * (((v10 + v18) - v16) / r_n)
+        v26 = ((v20 + v22) - v21) / r_n
+        v27 = nu2 - v26
+        o0 = (-((v19 * v24) + (v25 * v27)))
+        o1 = (-((v19 * v27) + (v25 * v24)))
+        o2 = ((((gamma * v23) * phi_dot) * v27) - (((gamma * v26) * phi_dot) * v24))
+        return [o0, o1, o2]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    gamma = design[:, 4]
-    r_n = design[:, 6]
-    b_n = design[:, 7]
-    v3 = _np.cos(phi)
-    v6 = _np.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _np.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _np.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-    v37 = v19 * w_r
-    v40 = v6 * w_r
-    v49 = (v26 * v3) - (v13 * v14)
-    v54 = K2 * v_r
-    v64 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v37)) - ((v3 * v40) - (v19 * v16))))) + ((v49 * (K2 *
-        v_r_dot)) + (v54 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    v65 = b_n * v64
-    v69 = (v3 * v6) + (v14 * v19)
-    v79 = (v69 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v40)) - ((v6 * v16) + (v3 * v37))))
-    v83 = gamma * (((v31 + v65) + v79) / r_n)
-    v88 = K1 * ((v13 * v3) + (v26 * v14))
-    v96 = b_n * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v54 * v49))
-    v98 = v_r * v69
-    v100 = ((v88 + v96) + v98) / r_n
-    v101 = nu1 - v100
-    v106 = gamma * (((v31 + v79) - v65) / r_n)
-    v110 = ((v88 + v98) - v96) / r_n
-    v111 = nu2 - v110
-    o0 = (-((v83 * v101) + (v106 * v111)))
-    o1 = (-((v83 * v111) + (v106 * v101)))
-    o2 = ((((gamma * v100) * phi_dot) * v111) - (((gamma * v110) * phi_dot) * v101))
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 8), )
@@ -2106,58 +1701,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (3,), [p1_hat_dot, p2_hat_dot, p3_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, _, gamma, _, r_n, b_n = _u8(design)
-            v3 = _m.cos(phi)
-            v6 = _m.cos(phi_r)
-            v9 = (v_r * v6) - x_dot
-            v13 = x_r - x
-            v14 = _m.sin(phi)
-            v16 = v14 * phi_dot
-            v19 = _m.sin(phi_r)
-            v22 = (v_r * v19) - y_dot
-            v26 = y_r - y
-            v27 = v3 * phi_dot
-            v31 = K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))
-            v37 = v19 * w_r
-            v40 = v6 * w_r
-            v49 = (v26 * v3) - (v13 * v14)
-            v54 = K2 * v_r
-            v64 = (
-                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v37)) - ((v3 * v40) - (v19 * v16))))) + ((v49
-                * (K2 * v_r_dot)) + (v54 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
-                v27)))))
-            )
-            v65 = b_n * v64
-            v69 = (v3 * v6) + (v14 * v19)
-            v79 = (
-                (v69 * v_r_dot) + (v_r * (((v19 * v27) + (v14 * v40)) - ((v6 * v16) + (v3 * v37))))
-            )
-            v83 = gamma * (((v31 + v65) + v79) / r_n)
-            v88 = K1 * ((v13 * v3) + (v26 * v14))
-            v96 = b_n * ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v54 * v49))
-            v98 = v_r * v69
-            v100 = ((v88 + v96) + v98) / r_n
-            v101 = nu1 - v100
-            v106 = gamma * (((v31 + v79) - v65) / r_n)
-            v110 = ((v88 + v98) - v96) / r_n
-            v111 = nu2 - v110
-            o0 = (-((v83 * v101) + (v106 * v111)))
-            o1 = (-((v83 * v111) + (v106 * v101)))
-            o2 = ((((gamma * v100) * phi_dot) * v111) - (((gamma * v110) * phi_dot) * v101))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(
+                _out, 0, *_p_hat_dot_scalar(_u5(q), _u5(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u8(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -2182,43 +1736,31 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi, _, _ = q
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    _, _, _, _, _, _, _, _ = design
-    v2 = _m.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _m.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi, _, _ = q
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        v0 = _cos(phi)
+        v1 = _sin(phi)
+        o0 = (theta11_hat * v0)
+        o1 = (theta21_hat * v0)
+        o2 = (theta11_hat * v1)
+        o3 = (theta21_hat * v1)
+        o5 = (-theta22_hat)
+        return [o0, o1, o2, o3, theta12_hat, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    v2 = _np.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _np.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 5), ("theta_hat", 4), ("design", 8), )
@@ -2237,28 +1779,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _ = _u5(q)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            _, _, _, _, _, _, _, _ = _u8(design)
-            v2 = _m.cos(phi)
-            o0 = (theta11_hat * v2)
-            o1 = (theta21_hat * v2)
-            v8 = _m.sin(phi)
-            o2 = (theta11_hat * v8)
-            o3 = (theta21_hat * v8)
-            o5 = (-theta22_hat)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_hat_scalar(_u5(q), _u4(theta_hat), _u8(design)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -2282,23 +1810,26 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    return [o0, o1, w_r]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r = q_r
+        v_r, w_r = u_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        return [o0, o1, w_r]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    return _stack([o0, o1, w_r], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 8), )
@@ -2317,19 +1848,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, _, _, _ = _u8(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, w_r)
+            _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -2354,14 +1880,21 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    _, _, _, _, _, _, _, _ = physical
-    return []
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        return []
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    return _stack([], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 8), )
@@ -2376,12 +1909,11 @@ def a_true(physical):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _, _, _, _, _, _, _ = _u8(physical)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_a_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -2403,38 +1935,32 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _ = physical
-    _, K2, _, _, _, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
-    return [o0]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, K2, _, _, _, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = ((v2 * v1) - (v0 * v3))
+        o0 = (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2))
+        return [o0]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 1]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 5), ("q_r", 3), ("a_hat", 0), ("physical", 8), ("design", 8), )
@@ -2457,28 +1983,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _ = _u8(physical)
-            _, K2, _, _, _, _, _, _ = _u8(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v18_ = ((v9 * v5) - (v3 * v10))
-            o0 = (
-                ((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) /
-                K2)
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V1_scalar(_u5(q), _u3(q_r), _u0(a_hat), _u8(physical), _u8(design)))
             return _out
     except _RETRY:
         pass
@@ -2501,279 +2013,137 @@ V1.lists = _V1_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (17 values, see nhcodegen/codegen/hoist.py)."""
-    b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    o3 = (-K3)
-    o4 = (1.0 / r_n)
-    o5 = (-b_n)
-    o6 = (-k_d)
-    v24 = 1.0 / K2
-    o7 = (-v24)
-    v31 = r * r
-    o9 = (-(((d * m_c) * v31) / v5))
-    o10 = (((d * m_c) * v31) / v5)
-    o11 = (lambda_ / K2)
-    o12 = (-(lambda_ / K2))
-    o13 = (-gamma)
-    v51 = 0.25 * (m_c * v31)
-    v54 = b * b
-    v55 = 2.0 * v54
-    v61 = 4.0 * v54
-    v64 = d * d
-    v83 = (
-        ((((I_w + (m_w * v31)) + v51) + ((I_m * v31) / v55)) + ((I_c * v31) / v61)) + (((m_c * v64)
-        * v31) / v61)
-    )
-    v84 = _m.sqrt(v83)
-    v85 = (((v51 - ((I_m * v31) / v55)) - ((I_c * v31) / v61)) - (((m_c * v64) * v31) / v61)) / v84
-    o15 = (1.0 / v84)
-    o16 = (1.0 / (_m.sqrt((v83 - (v85 * v85)))))
-    return (o0, o1, o2, o3, o4, o5, o6, o7, v24, o9, o10, o11, o12, o13, v85, o15, o16)
+    _sqrt = _k['sqrt']
+
+    def statements(params):
+        b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
+        v0 = 2.0 * b
+        v1 = 1.0 / K2
+        v2 = r * r
+        v3 = 0.25 * (m_c * v2)
+        v4 = b * b
+        v5 = 2.0 * v4
+        v6 = 4.0 * v4
+        v7 = d * d
+        v8 = (
+            ((((I_w + (m_w * v2)) + v3) + ((I_m * v2) / v5)) + ((I_c * v2) / v6)) + (((m_c * v7) *
+            v2) / v6)
+        )
+        v9 = _sqrt(v8)
+        v10 = (((v3 - ((I_m * v2) / v5)) - ((I_c * v2) / v6)) - (((m_c * v7) * v2) / v6)) / v9
+        o0 = (0.5 * r)
+        o1 = (r / v0)
+        o2 = (-(r / v0))
+        o3 = (-K3)
+        o4 = (1.0 / r_n)
+        o5 = (-b_n)
+        o6 = (-k_d)
+        o7 = (-v1)
+        o9 = (-(((d * m_c) * v2) / v0))
+        o10 = (((d * m_c) * v2) / v0)
+        o11 = (lambda_ / K2)
+        o12 = (-(lambda_ / K2))
+        o13 = (-gamma)
+        o15 = (1.0 / v9)
+        o16 = (1.0 / (_sqrt((v8 - (v10 * v10)))))
+        return [o0, o1, o2, o3, o4, o5, o6, o7, v1, o9, o10, o11, o12, o13, v10, o15, o16]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
-        theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, lambda_, _, b_n = params
-    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16 = pre
-    v2 = h0 * nu1
-    v4 = _m.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _m.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v29 = x_r - x_
-    v33 = y_r - y
-    v36 = K1 * ((v29 * v4) + (v33 * v11))
-    v41 = _m.cos(phi_r)
-    v43 = _m.sin(phi_r)
-    v45 = (v41 * v11) - (v4 * v43)
-    v50 = K2 * v_r
-    v53 = (v33 * v4) - (v29 * v11)
-    v55 = (w_r + (h3 * v45)) + (v50 * v53)
-    v60 = (v4 * v41) + (v11 * v43)
-    v61 = v_r * v60
-    v63 = h4 * ((v36 + (b_n * v55)) + v61)
-    v64 = nu1 - v63
-    v66 = v_r * v41
-    v67 = v66 - v9
-    v69 = v11 * v20
-    v72 = v_r * v43
-    v73 = v72 - v14
-    v75 = v4 * v20
-    v79 = K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v73) + (v33 * v75)))
-    v82 = v43 * w_r
-    v85 = v41 * w_r
-    v104 = (
-        (w_r_dot + (h3 * (((v41 * v75) - (v11 * v82)) - ((v4 * v85) - (v43 * v69))))) + ((v53 * (K2
-        * v_r_dot)) + (v50 * (((v4 * v73) - (v33 * v69)) - ((v11 * v67) + (v29 * v75)))))
-    )
-    v116 = (v60 * v_r_dot) + (v_r * (((v43 * v75) + (v11 * v85)) - ((v41 * v69) + (v4 * v82))))
-    v118 = h4 * ((v79 + (b_n * v104)) + v116)
-    v126 = h4 * ((v79 + (h5 * v104)) + v116)
-    v138 = h4 * ((v36 + (h5 * v55)) + v61)
-    v144 = x_ - x_r
-    v148 = y - y_r
-    v151 = (
-        ((((((h6 * v64) + (v118 * p1_hat)) + (v126 * p2_hat)) + ((h7 * theta12_hat) * v45)) + ((v138
-        * p3_hat) * v20)) - ((theta11_hat * v144) * v4)) - ((theta11_hat * v148) * v11)
-    )
-    v157 = (v151 + ((h9 * nu2) * v20)) * h15
-    v159 = nu2 - v138
-    v179 = (
-        ((((((h6 * v159) + (v118 * p2_hat)) + (v126 * p1_hat)) + ((h8 * theta22_hat) * v45)) - ((v63
-        * p3_hat) * v20)) - ((theta21_hat * v144) * v4)) - ((theta21_hat * v148) * v11)
-    )
-    v188 = (((v179 + ((h10 * nu1) * v20)) - (h14 * v157)) * h16) * h16
-    o5 = ((v157 - (h14 * v188)) * h15)
-    v201 = (v144 * v4) + (v148 * v11)
-    o10 = ((lambda_ * v64) * v201)
-    o11 = ((h11 * v64) * v45)
-    o12 = ((lambda_ * v159) * v201)
-    o13 = ((h12 * v159) * v45)
-    v216 = h13 * v118
-    v218 = h13 * v126
-    o14 = ((v216 * v64) + (v218 * v159))
-    o15 = ((v216 * v159) + (v218 * v64))
-    o16 = ((((h13 * v138) * v20) * v64) + (((gamma * v63) * v20) * v159))
-    return [v9, v14, v20, nu1, nu2, o5, v188, v66, v72, w_r, o10, o11, o12, o13, o14, o15, o16]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params, pre):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+            theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, lambda_, _, b_n = params
+        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16 = pre
+        v0 = h0 * nu1
+        v1 = _cos(phi)
+        v2 = h0 * nu2
+        v3 = (v0 * v1) + (v2 * v1)
+        v4 = _sin(phi)
+        v5 = (v0 * v4) + (v2 * v4)
+        v6 = (h1 * nu1) + (h2 * nu2)
+        v7 = x_r - x_
+        v8 = y_r - y
+        v9 = K1 * ((v7 * v1) + (v8 * v4))
+        v10 = _cos(phi_r)
+        v11 = _sin(phi_r)
+        v12 = (v10 * v4) - (v1 * v11)
+        v13 = K2 * v_r
+        v14 = (v8 * v1) - (v7 * v4)
+        v15 = (w_r + (h3 * v12)) + (v13 * v14)
+        v16 = (v1 * v10) + (v4 * v11)
+        v17 = v_r * v16
+        v18 = h4 * ((v9 + (b_n * v15)) + v17)
+        v19 = nu1 - v18
+        v20 = v_r * v10
+        v21 = v20 - v3
+        v22 = v4 * v6
+        v23 = v_r * v11
+        v24 = v23 - v5
+        v25 = v1 * v6
+        v26 = K1 * (((v1 * v21) - (v7 * v22)) + ((v4 * v24) + (v8 * v25)))
+        v27 = v11 * w_r
+        v28 = v10 * w_r
+        v29 = (
+            (w_r_dot + (h3 * (((v10 * v25) - (v4 * v27)) - ((v1 * v28) - (v11 * v22))))) + ((v14 *
+            (K2 * v_r_dot)) + (v13 * (((v1 * v24) - (v8 * v22)) - ((v4 * v21) + (v7 * v25)))))
+        )
+        v30 = (v16 * v_r_dot) + (v_r * (((v11 * v25) + (v4 * v28)) - ((v10 * v22) + (v1 * v27))))
+        v31 = h4 * ((v26 + (b_n * v29)) + v30)
+        v32 = h4 * ((v26 + (h5 * v29)) + v30)
+        v33 = h4 * ((v9 + (h5 * v15)) + v17)
+        v34 = x_ - x_r
+        v35 = y - y_r
+        v36 = (
+            ((((((h6 * v19) + (v31 * p1_hat)) + (v32 * p2_hat)) + ((h7 * theta12_hat) * v12)) +
+            ((v33 * p3_hat) * v6)) - ((theta11_hat * v34) * v1)) - ((theta11_hat * v35) * v4)
+        )
+        v37 = (v36 + ((h9 * nu2) * v6)) * h15
+        v38 = nu2 - v33
+        v39 = (
+            ((((((h6 * v38) + (v31 * p2_hat)) + (v32 * p1_hat)) + ((h8 * theta22_hat) * v12)) -
+            ((v18 * p3_hat) * v6)) - ((theta21_hat * v34) * v1)) - ((theta21_hat * v35) * v4)
+        )
+        v40 = (((v39 + ((h10 * nu1) * v6)) - (h14 * v37)) * h16) * h16
+        v41 = (v34 * v1) + (v35 * v4)
+        v42 = h13 * v31
+        v43 = h13 * v32
+        o5 = ((v37 - (h14 * v40)) * h15)
+        o10 = ((lambda_ * v19) * v41)
+        o11 = ((h11 * v19) * v12)
+        o12 = ((lambda_ * v38) * v41)
+        o13 = ((h12 * v38) * v12)
+        o14 = ((v42 * v19) + (v43 * v38))
+        o15 = ((v42 * v38) + (v43 * v19))
+        o16 = ((((h13 * v33) * v6) * v19) + (((gamma * v18) * v6) * v38))
+        return [v3, v5, v6, nu1, nu2, o5, v40, v20, v23, w_r, o10, o11, o12, o13, o14, o15, o16]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    k_d = params[:, 11]
-    gamma = params[:, 12]
-    lambda_ = params[:, 13]
-    r_n = params[:, 14]
-    b_n = params[:, 15]
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    o3 = (-K3)
-    o4 = (1.0 / r_n)
-    o5 = (-b_n)
-    o6 = (-k_d)
-    v24 = 1.0 / K2
-    o7 = (-v24)
-    v31 = r * r
-    o9 = (-(((d * m_c) * v31) / v5))
-    o10 = (((d * m_c) * v31) / v5)
-    o11 = (lambda_ / K2)
-    o12 = (-(lambda_ / K2))
-    o13 = (-gamma)
-    v51 = 0.25 * (m_c * v31)
-    v54 = b * b
-    v55 = 2.0 * v54
-    v61 = 4.0 * v54
-    v64 = d * d
-    v83 = (
-        ((((I_w + (m_w * v31)) + v51) + ((I_m * v31) / v55)) + ((I_c * v31) / v61)) + (((m_c * v64)
-        * v31) / v61)
-    )
-    v84 = _np.sqrt(v83)
-    v85 = (((v51 - ((I_m * v31) / v55)) - ((I_c * v31) / v61)) - (((m_c * v64) * v31) / v61)) / v84
-    o15 = (1.0 / v84)
-    o16 = (1.0 / (_np.sqrt((v83 - (v85 * v85)))))
-    return (
-        _stack([o0, o1, o2, o3, o4, o5, o6, o7, v24, o9, o10, o11, o12, o13, v85, o15, o16],
-        params.shape[0])
-    )
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    theta11_hat = x[:, 10]
-    theta12_hat = x[:, 11]
-    theta21_hat = x[:, 12]
-    theta22_hat = x[:, 13]
-    p1_hat = x[:, 14]
-    p2_hat = x[:, 15]
-    p3_hat = x[:, 16]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    gamma = params[:, 12]
-    lambda_ = params[:, 13]
-    b_n = params[:, 15]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    h7 = pre[:, 7]
-    h8 = pre[:, 8]
-    h9 = pre[:, 9]
-    h10 = pre[:, 10]
-    h11 = pre[:, 11]
-    h12 = pre[:, 12]
-    h13 = pre[:, 13]
-    h14 = pre[:, 14]
-    h15 = pre[:, 15]
-    h16 = pre[:, 16]
-    v2 = h0 * nu1
-    v4 = _np.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _np.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v29 = x_r - x_
-    v33 = y_r - y
-    v36 = K1 * ((v29 * v4) + (v33 * v11))
-    v41 = _np.cos(phi_r)
-    v43 = _np.sin(phi_r)
-    v45 = (v41 * v11) - (v4 * v43)
-    v50 = K2 * v_r
-    v53 = (v33 * v4) - (v29 * v11)
-    v55 = (w_r + (h3 * v45)) + (v50 * v53)
-    v60 = (v4 * v41) + (v11 * v43)
-    v61 = v_r * v60
-    v63 = h4 * ((v36 + (b_n * v55)) + v61)
-    v64 = nu1 - v63
-    v66 = v_r * v41
-    v67 = v66 - v9
-    v69 = v11 * v20
-    v72 = v_r * v43
-    v73 = v72 - v14
-    v75 = v4 * v20
-    v79 = K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v73) + (v33 * v75)))
-    v82 = v43 * w_r
-    v85 = v41 * w_r
-    v104 = (
-        (w_r_dot + (h3 * (((v41 * v75) - (v11 * v82)) - ((v4 * v85) - (v43 * v69))))) + ((v53 * (K2
-        * v_r_dot)) + (v50 * (((v4 * v73) - (v33 * v69)) - ((v11 * v67) + (v29 * v75)))))
-    )
-    v116 = (v60 * v_r_dot) + (v_r * (((v43 * v75) + (v11 * v85)) - ((v41 * v69) + (v4 * v82))))
-    v118 = h4 * ((v79 + (b_n * v104)) + v116)
-    v126 = h4 * ((v79 + (h5 * v104)) + v116)
-    v138 = h4 * ((v36 + (h5 * v55)) + v61)
-    v144 = x_ - x_r
-    v148 = y - y_r
-    v151 = (
-        ((((((h6 * v64) + (v118 * p1_hat)) + (v126 * p2_hat)) + ((h7 * theta12_hat) * v45)) + ((v138
-        * p3_hat) * v20)) - ((theta11_hat * v144) * v4)) - ((theta11_hat * v148) * v11)
-    )
-    v157 = (v151 + ((h9 * nu2) * v20)) * h15
-    v159 = nu2 - v138
-    v179 = (
-        ((((((h6 * v159) + (v118 * p2_hat)) + (v126 * p1_hat)) + ((h8 * theta22_hat) * v45)) - ((v63
-        * p3_hat) * v20)) - ((theta21_hat * v144) * v4)) - ((theta21_hat * v148) * v11)
-    )
-    v188 = (((v179 + ((h10 * nu1) * v20)) - (h14 * v157)) * h16) * h16
-    o5 = ((v157 - (h14 * v188)) * h15)
-    v201 = (v144 * v4) + (v148 * v11)
-    o10 = ((lambda_ * v64) * v201)
-    o11 = ((h11 * v64) * v45)
-    o12 = ((lambda_ * v159) * v201)
-    o13 = ((h12 * v159) * v45)
-    v216 = h13 * v118
-    v218 = h13 * v126
-    o14 = ((v216 * v64) + (v218 * v159))
-    o15 = ((v216 * v159) + (v218 * v64))
-    o16 = ((((h13 * v138) * v20) * v64) + (((gamma * v63) * v20) * v159))
-    return (
-        _stack([v9, v14, v20, nu1, nu2, o5, v188, v66, v72, w_r, o10, o11, o12, o13, o14, o15, o16],
-        x.shape[0])
-    )
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -2803,91 +2173,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (17,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
-                theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u17(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, lambda_, _, b_n = memo[1]
-            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16 = memo[2]
-            v2 = h0 * nu1
-            v4 = _m.cos(phi)
-            v7 = h0 * nu2
-            v9 = (v2 * v4) + (v7 * v4)
-            v11 = _m.sin(phi)
-            v14 = (v2 * v11) + (v7 * v11)
-            v20 = (h1 * nu1) + (h2 * nu2)
-            v29 = x_r - x_
-            v33 = y_r - y
-            v36 = K1 * ((v29 * v4) + (v33 * v11))
-            v41 = _m.cos(phi_r)
-            v43 = _m.sin(phi_r)
-            v45 = (v41 * v11) - (v4 * v43)
-            v50 = K2 * v_r
-            v53 = (v33 * v4) - (v29 * v11)
-            v55 = (w_r + (h3 * v45)) + (v50 * v53)
-            v60 = (v4 * v41) + (v11 * v43)
-            v61 = v_r * v60
-            v63 = h4 * ((v36 + (b_n * v55)) + v61)
-            v64 = nu1 - v63
-            v66 = v_r * v41
-            v67 = v66 - v9
-            v69 = v11 * v20
-            v72 = v_r * v43
-            v73 = v72 - v14
-            v75 = v4 * v20
-            v79 = K1 * (((v4 * v67) - (v29 * v69)) + ((v11 * v73) + (v33 * v75)))
-            v82 = v43 * w_r
-            v85 = v41 * w_r
-            v104 = (
-                (w_r_dot + (h3 * (((v41 * v75) - (v11 * v82)) - ((v4 * v85) - (v43 * v69))))) +
-                ((v53 * (K2 * v_r_dot)) + (v50 * (((v4 * v73) - (v33 * v69)) - ((v11 * v67) + (v29 *
-                v75)))))
-            )
-            v116 = (
-                (v60 * v_r_dot) + (v_r * (((v43 * v75) + (v11 * v85)) - ((v41 * v69) + (v4 * v82))))
-            )
-            v118 = h4 * ((v79 + (b_n * v104)) + v116)
-            v126 = h4 * ((v79 + (h5 * v104)) + v116)
-            v138 = h4 * ((v36 + (h5 * v55)) + v61)
-            v144 = x_ - x_r
-            v148 = y - y_r
-            v151 = (
-                ((((((h6 * v64) + (v118 * p1_hat)) + (v126 * p2_hat)) + ((h7 * theta12_hat) * v45))
-                + ((v138 * p3_hat) * v20)) - ((theta11_hat * v144) * v4)) - ((theta11_hat * v148) *
-                v11)
-            )
-            v157 = (v151 + ((h9 * nu2) * v20)) * h15
-            v159 = nu2 - v138
-            v179 = (
-                ((((((h6 * v159) + (v118 * p2_hat)) + (v126 * p1_hat)) + ((h8 * theta22_hat) * v45))
-                - ((v63 * p3_hat) * v20)) - ((theta21_hat * v144) * v4)) - ((theta21_hat * v148) *
-                v11)
-            )
-            v188 = (((v179 + ((h10 * nu1) * v20)) - (h14 * v157)) * h16) * h16
-            o5 = ((v157 - (h14 * v188)) * h15)
-            v201 = (v144 * v4) + (v148 * v11)
-            o10 = ((lambda_ * v64) * v201)
-            o11 = ((h11 * v64) * v45)
-            o12 = ((lambda_ * v159) * v201)
-            o13 = ((h12 * v159) * v45)
-            v216 = h13 * v118
-            v218 = h13 * v126
-            o14 = ((v216 * v64) + (v218 * v159))
-            o15 = ((v216 * v159) + (v218 * v64))
-            o16 = ((((h13 * v138) * v20) * v64) + (((gamma * v63) * v20) * v159))
             _out = _np.empty(17)
-            _pi17(
-                _out, 0, v9, v14, v20, nu1, nu2, o5, v188, v66, v72, w_r, o10, o11, o12, o13, o14,
-                o15, o16
-            )
+            _pi17(_out, 0, *_closed_loop_rhs_core(_u17(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -2916,222 +2210,112 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
-        theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v21 = K1 * v11
-    v25 = _m.cos(phi_r)
-    v27 = _m.sin(phi_r)
-    v29 = (v25 * v9) - (v4 * v27)
-    v34 = K2 * v_r
-    v37 = b_n * ((w_r - (K3 * v29)) + (v34 * v15))
-    v39 = v4 * v25
-    v40 = v9 * v27
-    v41 = v39 + v40
-    v42 = v_r * v41
-    v45 = ((v21 + v37) + v42) / r_n
-    v49 = ((v21 + v42) - v37) / r_n
-    v55 = nu1 * r
-    v59 = nu2 * r
-    v63 = (v_r * v25) - ((0.5 * (v55 * v4)) + (0.5 * (v59 * v4)))
-    v66 = 2.0 * b
-    v69 = (v55 / v66) - (v59 / v66)
-    v70 = v9 * v69
-    v79 = (v_r * v27) - ((0.5 * (v55 * v9)) + (0.5 * (v59 * v9)))
-    v81 = v4 * v69
-    v85 = K1 * (((v4 * v63) - (v2 * v70)) + ((v9 * v79) + (v8 * v81)))
-    v88 = v27 * w_r
-    v91 = v25 * w_r
-    v110 = (
-        (w_r_dot - (K3 * (((v25 * v81) - (v9 * v88)) - ((v4 * v91) - (v27 * v70))))) + ((v15 * (K2 *
-        v_r_dot)) + (v34 * (((v4 * v79) - (v8 * v70)) - ((v9 * v63) + (v2 * v81)))))
-    )
-    v111 = b_n * v110
-    v122 = (v41 * v_r_dot) + (v_r * (((v27 * v81) + (v9 * v91)) - ((v25 * v70) + (v4 * v88))))
-    v124 = ((v85 + v111) + v122) / r_n
-    v129 = ((v85 + v122) - v111) / r_n
-    v134 = nu1 - v45
-    v142 = x_ - x_r
-    v146 = y - y_r
-    v153 = (
-        ((((((v124 * p1_hat) + (v129 * p2_hat)) - (k_d * v134)) + ((v49 * p3_hat) * v69)) -
-        ((theta11_hat * v142) * v4)) - ((theta11_hat * v146) * v9)) - ((theta12_hat * v29) / K2)
-    )
-    v158 = nu2 - v49
-    v174 = (
-        ((((((v124 * p2_hat) + (v129 * p1_hat)) - (k_d * v158)) + ((theta22_hat * v29) / K2)) -
-        ((v45 * p3_hat) * v69)) - ((theta21_hat * v142) * v4)) - ((theta21_hat * v146) * v9)
-    )
-    v187 = r * r
-    v188 = I_c * v187
-    v196 = b * b
-    v200 = m_c * v196
-    v205 = m_c * (d * d)
-    v206 = v205 * v187
-    v213 = 4.0 * v196
-    v216_ = (
-        p1_hat - ((((((v188 + ((2.0 * I_m) * v187)) + ((4.0 * I_w) * v196)) + (v200 * v187)) + v206)
-        + (((4.0 * m_w) * v196) * v187)) / v213)
-    )
-    v225_ = (p2_hat - ((v187 * (((((-2.0) * I_m) - I_c) + v200) - v205)) / v213))
-    v231_ = (p3_hat - (((d * m_c) * v187) / v66))
-    v237 = 0.5 * r
-    v239_ = (theta11_hat - v237)
-    v240 = r / v66
-    v242_ = (theta12_hat - v240)
-    v245_ = (theta21_hat - v237)
-    v248_ = (theta22_hat - v240)
-    v253 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v39) - v40) / K2)) + ((((v216_ *
-        v216_) + (v225_ * v225_)) + (v231_ * v231_)) / (2.0 * gamma))) + (((((v239_ * v239_) +
-        (v242_ * v242_)) + (v245_ * v245_)) + (v248_ * v248_)) / (2.0 * lambda_))
-    )
-    v258 = 0.25 * (m_c * v187)
-    v262 = (I_m * v187) / (2.0 * v196)
-    v264 = v188 / v213
-    v266 = v206 / v213
-    v267 = ((((I_w + (m_w * v187)) + v258) + v262) + v264) + v266
-    v271 = ((v258 - v262) - v264) - v266
-    o7 = (
-        (v253 + (0.5 * (v134 * ((v134 * v267) + (v158 * v271))))) + (0.5 * (v158 * ((v134 * v271) +
-        (v158 * v267))))
-    )
-    return [v11, v15, o2, v45, v49, v153, v174, o7]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+            theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = K1 * v4
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v7 * v3) - (v1 * v8)
+        v10 = K2 * v_r
+        v11 = b_n * ((w_r - (K3 * v9)) + (v10 * v5))
+        v12 = v1 * v7
+        v13 = v3 * v8
+        v14 = v12 + v13
+        v15 = v_r * v14
+        v16 = ((v6 + v11) + v15) / r_n
+        v17 = ((v6 + v15) - v11) / r_n
+        v18 = nu1 * r
+        v19 = nu2 * r
+        v20 = (v_r * v7) - ((0.5 * (v18 * v1)) + (0.5 * (v19 * v1)))
+        v21 = 2.0 * b
+        v22 = (v18 / v21) - (v19 / v21)
+        v23 = v3 * v22
+        v24 = (v_r * v8) - ((0.5 * (v18 * v3)) + (0.5 * (v19 * v3)))
+        v25 = v1 * v22
+        v26 = K1 * (((v1 * v20) - (v0 * v23)) + ((v3 * v24) + (v2 * v25)))
+        v27 = v8 * w_r
+        v28 = v7 * w_r
+        v29 = (
+            (w_r_dot - (K3 * (((v7 * v25) - (v3 * v27)) - ((v1 * v28) - (v8 * v23))))) + ((v5 * (K2
+            * v_r_dot)) + (v10 * (((v1 * v24) - (v2 * v23)) - ((v3 * v20) + (v0 * v25)))))
+        )
+        v30 = b_n * v29
+        v31 = (v14 * v_r_dot) + (v_r * (((v8 * v25) + (v3 * v28)) - ((v7 * v23) + (v1 * v27))))
+        v32 = ((v26 + v30) + v31) / r_n
+        v33 = ((v26 + v31) - v30) / r_n
+        v34 = nu1 - v16
+        v35 = x_ - x_r
+        v36 = y - y_r
+        v37 = (
+            ((((((v32 * p1_hat) + (v33 * p2_hat)) - (k_d * v34)) + ((v17 * p3_hat) * v22)) -
+            ((theta11_hat * v35) * v1)) - ((theta11_hat * v36) * v3)) - ((theta12_hat * v9) / K2)
+        )
+        v38 = nu2 - v17
+        v39 = (
+            ((((((v32 * p2_hat) + (v33 * p1_hat)) - (k_d * v38)) + ((theta22_hat * v9) / K2)) -
+            ((v16 * p3_hat) * v22)) - ((theta21_hat * v35) * v1)) - ((theta21_hat * v36) * v3)
+        )
+        v40 = r * r
+        v41 = I_c * v40
+        v42 = b * b
+        v43 = m_c * v42
+        v44 = m_c * (d * d)
+        v45 = v44 * v40
+        v46 = 4.0 * v42
+        v47 = (
+            p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v42)) + (v43 * v40)) + v45) +
+            (((4.0 * m_w) * v42) * v40)) / v46)
+        )
+        v48 = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v43) - v44)) / v46))
+        v49 = (p3_hat - (((d * m_c) * v40) / v21))
+        v50 = 0.5 * r
+        v51 = (theta11_hat - v50)
+        v52 = r / v21
+        v53 = (theta12_hat - v52)
+        v54 = (theta21_hat - v50)
+        v55 = (theta22_hat - v52)
+        v56 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v12) - v13) / K2)) + ((((v47 * v47)
+            + (v48 * v48)) + (v49 * v49)) / (2.0 * gamma))) + (((((v51 * v51) + (v53 * v53)) + (v54
+            * v54)) + (v55 * v55)) / (2.0 * lambda_))
+        )
+        v57 = 0.25 * (m_c * v40)
+        v58 = (I_m * v40) / (2.0 * v42)
+        v59 = v41 / v46
+        v60 = v45 / v46
+        v61 = ((((I_w + (m_w * v40)) + v57) + v58) + v59) + v60
+        v62 = ((v57 - v58) - v59) - v60
+        o2 = (phi_r - phi)
+        o7 = (
+            (v56 + (0.5 * (v34 * ((v34 * v61) + (v38 * v62))))) + (0.5 * (v38 * ((v34 * v62) + (v38
+            * v61))))
+        )
+        return [v4, v5, o2, v16, v17, v37, v39, o7]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    theta11_hat = x[:, 10]
-    theta12_hat = x[:, 11]
-    theta21_hat = x[:, 12]
-    theta22_hat = x[:, 13]
-    p1_hat = x[:, 14]
-    p2_hat = x[:, 15]
-    p3_hat = x[:, 16]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    k_d = params[:, 11]
-    gamma = params[:, 12]
-    lambda_ = params[:, 13]
-    r_n = params[:, 14]
-    b_n = params[:, 15]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v21 = K1 * v11
-    v25 = _np.cos(phi_r)
-    v27 = _np.sin(phi_r)
-    v29 = (v25 * v9) - (v4 * v27)
-    v34 = K2 * v_r
-    v37 = b_n * ((w_r - (K3 * v29)) + (v34 * v15))
-    v39 = v4 * v25
-    v40 = v9 * v27
-    v41 = v39 + v40
-    v42 = v_r * v41
-    v45 = ((v21 + v37) + v42) / r_n
-    v49 = ((v21 + v42) - v37) / r_n
-    v55 = nu1 * r
-    v59 = nu2 * r
-    v63 = (v_r * v25) - ((0.5 * (v55 * v4)) + (0.5 * (v59 * v4)))
-    v66 = 2.0 * b
-    v69 = (v55 / v66) - (v59 / v66)
-    v70 = v9 * v69
-    v79 = (v_r * v27) - ((0.5 * (v55 * v9)) + (0.5 * (v59 * v9)))
-    v81 = v4 * v69
-    v85 = K1 * (((v4 * v63) - (v2 * v70)) + ((v9 * v79) + (v8 * v81)))
-    v88 = v27 * w_r
-    v91 = v25 * w_r
-    v110 = (
-        (w_r_dot - (K3 * (((v25 * v81) - (v9 * v88)) - ((v4 * v91) - (v27 * v70))))) + ((v15 * (K2 *
-        v_r_dot)) + (v34 * (((v4 * v79) - (v8 * v70)) - ((v9 * v63) + (v2 * v81)))))
-    )
-    v111 = b_n * v110
-    v122 = (v41 * v_r_dot) + (v_r * (((v27 * v81) + (v9 * v91)) - ((v25 * v70) + (v4 * v88))))
-    v124 = ((v85 + v111) + v122) / r_n
-    v129 = ((v85 + v122) - v111) / r_n
-    v134 = nu1 - v45
-    v142 = x_ - x_r
-    v146 = y - y_r
-    v153 = (
-        ((((((v124 * p1_hat) + (v129 * p2_hat)) - (k_d * v134)) + ((v49 * p3_hat) * v69)) -
-        ((theta11_hat * v142) * v4)) - ((theta11_hat * v146) * v9)) - ((theta12_hat * v29) / K2)
-    )
-    v158 = nu2 - v49
-    v174 = (
-        ((((((v124 * p2_hat) + (v129 * p1_hat)) - (k_d * v158)) + ((theta22_hat * v29) / K2)) -
-        ((v45 * p3_hat) * v69)) - ((theta21_hat * v142) * v4)) - ((theta21_hat * v146) * v9)
-    )
-    v187 = r * r
-    v188 = I_c * v187
-    v196 = b * b
-    v200 = m_c * v196
-    v205 = m_c * (d * d)
-    v206 = v205 * v187
-    v213 = 4.0 * v196
-    v216_ = (
-        p1_hat - ((((((v188 + ((2.0 * I_m) * v187)) + ((4.0 * I_w) * v196)) + (v200 * v187)) + v206)
-        + (((4.0 * m_w) * v196) * v187)) / v213)
-    )
-    v225_ = (p2_hat - ((v187 * (((((-2.0) * I_m) - I_c) + v200) - v205)) / v213))
-    v231_ = (p3_hat - (((d * m_c) * v187) / v66))
-    v237 = 0.5 * r
-    v239_ = (theta11_hat - v237)
-    v240 = r / v66
-    v242_ = (theta12_hat - v240)
-    v245_ = (theta21_hat - v237)
-    v248_ = (theta22_hat - v240)
-    v253 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v39) - v40) / K2)) + ((((v216_ *
-        v216_) + (v225_ * v225_)) + (v231_ * v231_)) / (2.0 * gamma))) + (((((v239_ * v239_) +
-        (v242_ * v242_)) + (v245_ * v245_)) + (v248_ * v248_)) / (2.0 * lambda_))
-    )
-    v258 = 0.25 * (m_c * v187)
-    v262 = (I_m * v187) / (2.0 * v196)
-    v264 = v188 / v213
-    v266 = v206 / v213
-    v267 = ((((I_w + (m_w * v187)) + v258) + v262) + v264) + v266
-    v271 = ((v258 - v262) - v264) - v266
-    o7 = (
-        (v253 + (0.5 * (v134 * ((v134 * v267) + (v158 * v271))))) + (0.5 * (v158 * ((v134 * v271) +
-        (v158 * v267))))
-    )
-    return _stack([v11, v15, o2, v45, v49, v153, v174, o7], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 17), ("ref", 4), ("params", 16), )
@@ -3150,108 +2334,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
-                theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u17(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, k_d, gamma, lambda_, r_n, b_n
-            ) = _u16(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            o2 = (phi_r - phi)
-            v21 = K1 * v11
-            v25 = _m.cos(phi_r)
-            v27 = _m.sin(phi_r)
-            v29 = (v25 * v9) - (v4 * v27)
-            v34 = K2 * v_r
-            v37 = b_n * ((w_r - (K3 * v29)) + (v34 * v15))
-            v39 = v4 * v25
-            v40 = v9 * v27
-            v41 = v39 + v40
-            v42 = v_r * v41
-            v45 = ((v21 + v37) + v42) / r_n
-            v49 = ((v21 + v42) - v37) / r_n
-            v55 = nu1 * r
-            v59 = nu2 * r
-            v63 = (v_r * v25) - ((0.5 * (v55 * v4)) + (0.5 * (v59 * v4)))
-            v66 = 2.0 * b
-            v69 = (v55 / v66) - (v59 / v66)
-            v70 = v9 * v69
-            v79 = (v_r * v27) - ((0.5 * (v55 * v9)) + (0.5 * (v59 * v9)))
-            v81 = v4 * v69
-            v85 = K1 * (((v4 * v63) - (v2 * v70)) + ((v9 * v79) + (v8 * v81)))
-            v88 = v27 * w_r
-            v91 = v25 * w_r
-            v110 = (
-                (w_r_dot - (K3 * (((v25 * v81) - (v9 * v88)) - ((v4 * v91) - (v27 * v70))))) + ((v15
-                * (K2 * v_r_dot)) + (v34 * (((v4 * v79) - (v8 * v70)) - ((v9 * v63) + (v2 * v81)))))
-            )
-            v111 = b_n * v110
-            v122 = (
-                (v41 * v_r_dot) + (v_r * (((v27 * v81) + (v9 * v91)) - ((v25 * v70) + (v4 * v88))))
-            )
-            v124 = ((v85 + v111) + v122) / r_n
-            v129 = ((v85 + v122) - v111) / r_n
-            v134 = nu1 - v45
-            v142 = x_ - x_r
-            v146 = y - y_r
-            v153 = (
-                ((((((v124 * p1_hat) + (v129 * p2_hat)) - (k_d * v134)) + ((v49 * p3_hat) * v69)) -
-                ((theta11_hat * v142) * v4)) - ((theta11_hat * v146) * v9)) - ((theta12_hat * v29) /
-                K2)
-            )
-            v158 = nu2 - v49
-            v174 = (
-                ((((((v124 * p2_hat) + (v129 * p1_hat)) - (k_d * v158)) + ((theta22_hat * v29) /
-                K2)) - ((v45 * p3_hat) * v69)) - ((theta21_hat * v142) * v4)) - ((theta21_hat *
-                v146) * v9)
-            )
-            v187 = r * r
-            v188 = I_c * v187
-            v196 = b * b
-            v200 = m_c * v196
-            v205 = m_c * (d * d)
-            v206 = v205 * v187
-            v213 = 4.0 * v196
-            v216_ = (
-                p1_hat - ((((((v188 + ((2.0 * I_m) * v187)) + ((4.0 * I_w) * v196)) + (v200 * v187))
-                + v206) + (((4.0 * m_w) * v196) * v187)) / v213)
-            )
-            v225_ = (p2_hat - ((v187 * (((((-2.0) * I_m) - I_c) + v200) - v205)) / v213))
-            v231_ = (p3_hat - (((d * m_c) * v187) / v66))
-            v237 = 0.5 * r
-            v239_ = (theta11_hat - v237)
-            v240 = r / v66
-            v242_ = (theta12_hat - v240)
-            v245_ = (theta21_hat - v237)
-            v248_ = (theta22_hat - v240)
-            v253 = (
-                ((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v39) - v40) / K2)) +
-                ((((v216_ * v216_) + (v225_ * v225_)) + (v231_ * v231_)) / (2.0 * gamma))) +
-                (((((v239_ * v239_) + (v242_ * v242_)) + (v245_ * v245_)) + (v248_ * v248_)) / (2.0
-                * lambda_))
-            )
-            v258 = 0.25 * (m_c * v187)
-            v262 = (I_m * v187) / (2.0 * v196)
-            v264 = v188 / v213
-            v266 = v206 / v213
-            v267 = ((((I_w + (m_w * v187)) + v258) + v262) + v264) + v266
-            v271 = ((v258 - v262) - v264) - v266
-            o7 = (
-                (v253 + (0.5 * (v134 * ((v134 * v267) + (v158 * v271))))) + (0.5 * (v158 * ((v134 *
-                v271) + (v158 * v267))))
-            )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v45, v49, v153, v174, o7)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u17(x), _u4(ref), _u16(params)))
             return _out
     except _RETRY:
         pass
@@ -3276,147 +2363,76 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
-        theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, _, _ = ref
-    b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, _, gamma, lambda_, r_n, b_n = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v32 = r * r
-    v33 = I_c * v32
-    v42 = b * b
-    v46 = m_c * v42
-    v51 = m_c * (d * d)
-    v52 = v51 * v32
-    v59 = 4.0 * v42
-    v62_ = (
-        p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (((4.0 * m_w) * v42) * v32)) / v59)
-    )
-    v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
-    v77 = 2.0 * b
-    v80_ = (p3_hat - (((d * m_c) * v32) / v77))
-    v87 = 0.5 * r
-    v89_ = (theta11_hat - v87)
-    v91 = r / v77
-    v93_ = (theta12_hat - v91)
-    v97_ = (theta21_hat - v87)
-    v101_ = (theta22_hat - v91)
-    v106 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((v62_ * v62_) +
-        (v72_ * v72_)) + (v80_ * v80_)) / (2.0 * gamma))) + (((((v89_ * v89_) + (v93_ * v93_)) +
-        (v97_ * v97_)) + (v101_ * v101_)) / (2.0 * lambda_))
-    )
-    v109 = K1 * v12
-    v120 = b_n * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v122 = v_r * v24
-    v126 = nu1 - (((v109 + v120) + v122) / r_n)
-    v131 = 0.25 * (m_c * v32)
-    v135 = (I_m * v32) / (2.0 * v42)
-    v137 = v33 / v59
-    v139 = v52 / v59
-    v140 = ((((I_w + (m_w * v32)) + v131) + v135) + v137) + v139
-    v146 = nu2 - (((v109 + v122) - v120) / r_n)
-    v149 = ((v131 - v135) - v137) - v139
-    o0 = (
-        (v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 * v149) +
-        (v146 * v140))))
-    )
-    return [o0]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
+            theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, _, _ = ref
+        b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, _, gamma, lambda_, r_n, b_n = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = r * r
+        v9 = I_c * v8
+        v10 = b * b
+        v11 = m_c * v10
+        v12 = m_c * (d * d)
+        v13 = v12 * v8
+        v14 = 4.0 * v10
+        v15 = (
+            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
+            (((4.0 * m_w) * v10) * v8)) / v14)
+        )
+        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v17 = 2.0 * b
+        v18 = (p3_hat - (((d * m_c) * v8) / v17))
+        v19 = 0.5 * r
+        v20 = (theta11_hat - v19)
+        v21 = r / v17
+        v22 = (theta12_hat - v21)
+        v23 = (theta21_hat - v19)
+        v24 = (theta22_hat - v21)
+        v25 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v15 * v15) + (v16 *
+            v16)) + (v18 * v18)) / (2.0 * gamma))) + (((((v20 * v20) + (v22 * v22)) + (v23 * v23)) +
+            (v24 * v24)) / (2.0 * lambda_))
+        )
+        v26 = K1 * v4
+        v27 = b_n * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v28 = v_r * v7
+        v29 = nu1 - (((v26 + v27) + v28) / r_n)
+        v30 = 0.25 * (m_c * v8)
+        v31 = (I_m * v8) / (2.0 * v10)
+        v32 = v9 / v14
+        v33 = v13 / v14
+        v34 = ((((I_w + (m_w * v8)) + v30) + v31) + v32) + v33
+        v35 = nu2 - (((v26 + v28) - v27) / r_n)
+        v36 = ((v30 - v31) - v32) - v33
+        o0 = (
+            (v25 + (0.5 * (v29 * ((v29 * v34) + (v35 * v36))))) + (0.5 * (v35 * ((v29 * v36) + (v35
+            * v34))))
+        )
+        return [o0]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    theta11_hat = x[:, 10]
-    theta12_hat = x[:, 11]
-    theta21_hat = x[:, 12]
-    theta22_hat = x[:, 13]
-    p1_hat = x[:, 14]
-    p2_hat = x[:, 15]
-    p3_hat = x[:, 16]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    gamma = params[:, 12]
-    lambda_ = params[:, 13]
-    r_n = params[:, 14]
-    b_n = params[:, 15]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v32 = r * r
-    v33 = I_c * v32
-    v42 = b * b
-    v46 = m_c * v42
-    v51 = m_c * (d * d)
-    v52 = v51 * v32
-    v59 = 4.0 * v42
-    v62_ = (
-        p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (((4.0 * m_w) * v42) * v32)) / v59)
-    )
-    v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
-    v77 = 2.0 * b
-    v80_ = (p3_hat - (((d * m_c) * v32) / v77))
-    v87 = 0.5 * r
-    v89_ = (theta11_hat - v87)
-    v91 = r / v77
-    v93_ = (theta12_hat - v91)
-    v97_ = (theta21_hat - v87)
-    v101_ = (theta22_hat - v91)
-    v106 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((v62_ * v62_) +
-        (v72_ * v72_)) + (v80_ * v80_)) / (2.0 * gamma))) + (((((v89_ * v89_) + (v93_ * v93_)) +
-        (v97_ * v97_)) + (v101_ * v101_)) / (2.0 * lambda_))
-    )
-    v109 = K1 * v12
-    v120 = b_n * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v122 = v_r * v24
-    v126 = nu1 - (((v109 + v120) + v122) / r_n)
-    v131 = 0.25 * (m_c * v32)
-    v135 = (I_m * v32) / (2.0 * v42)
-    v137 = v33 / v59
-    v139 = v52 / v59
-    v140 = ((((I_w + (m_w * v32)) + v131) + v135) + v137) + v139
-    v146 = nu2 - (((v109 + v122) - v120) / r_n)
-    v149 = ((v131 - v135) - v137) - v139
-    o0 = (
-        (v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 * v149) +
-        (v146 * v140))))
-    )
-    return _stack([o0], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 17), ("ref", 4), ("params", 16), )
@@ -3435,65 +2451,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, theta11_hat, theta12_hat, theta21_hat,
-                theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u17(x)
-            v_r, w_r, _, _ = _u4(ref)
-            b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, _, gamma, lambda_, r_n, b_n = _u16(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v32 = r * r
-            v33 = I_c * v32
-            v42 = b * b
-            v46 = m_c * v42
-            v51 = m_c * (d * d)
-            v52 = v51 * v32
-            v59 = 4.0 * v42
-            v62_ = (
-                p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) +
-                v52) + (((4.0 * m_w) * v42) * v32)) / v59)
-            )
-            v72_ = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v46) - v51)) / v59))
-            v77 = 2.0 * b
-            v80_ = (p3_hat - (((d * m_c) * v32) / v77))
-            v87 = 0.5 * r
-            v89_ = (theta11_hat - v87)
-            v91 = r / v77
-            v93_ = (theta12_hat - v91)
-            v97_ = (theta21_hat - v87)
-            v101_ = (theta22_hat - v91)
-            v106 = (
-                ((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((v62_ *
-                v62_) + (v72_ * v72_)) + (v80_ * v80_)) / (2.0 * gamma))) + (((((v89_ * v89_) +
-                (v93_ * v93_)) + (v97_ * v97_)) + (v101_ * v101_)) / (2.0 * lambda_))
-            )
-            v109 = K1 * v12
-            v120 = b_n * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v122 = v_r * v24
-            v126 = nu1 - (((v109 + v120) + v122) / r_n)
-            v131 = 0.25 * (m_c * v32)
-            v135 = (I_m * v32) / (2.0 * v42)
-            v137 = v33 / v59
-            v139 = v52 / v59
-            v140 = ((((I_w + (m_w * v32)) + v131) + v135) + v137) + v139
-            v146 = nu2 - (((v109 + v122) - v120) / r_n)
-            v149 = ((v131 - v135) - v137) - v139
-            o0 = (
-                (v106 + (0.5 * (v126 * ((v126 * v140) + (v146 * v149))))) + (0.5 * (v146 * ((v126 *
-                v149) + (v146 * v140))))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V2_scalar(_u17(x), _u4(ref), _u16(params)))
             return _out
     except _RETRY:
         pass

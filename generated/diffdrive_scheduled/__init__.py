@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: d6cca217e836b848
+Model inputs digest: 43e60828ab761830
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_scheduled"
-DIGEST = "d6cca217e836b848"
+DIGEST = "43e60828ab761830"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_scheduled.c", "diffdrive_scheduled.h", "diffdrive_scheduled.pc.in", "diffdrive_scheduled_batch.c", "diffdrive_scheduled_casadi.json", "diffdrive_scheduled_pymodule.c")
-CONTENTS = "11523a67dd1f4c60"
+CONTENTS = "6f5e2e3d7483e94b"
 
 ROBOT_NAME = "diffdrive"
 
@@ -229,7 +229,6 @@ OPERATION_COUNTS = {
     "V2": 186,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -272,19 +271,69 @@ _pi21 = _struct.Struct("21d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -345,34 +394,28 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, _, _ = q
-    b, _, r, _, _, _, _, _ = physical
-    v5 = 0.5 * (r * (_m.cos(phi)))
-    v10 = 0.5 * (r * (_m.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [v5, v5, v10, v10, v15, o5, o6, o7, o8, o9]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _ = q
+        b, _, r, _, _, _, _, _ = physical
+        v0 = 0.5 * (r * (_cos(phi)))
+        v1 = 0.5 * (r * (_sin(phi)))
+        v2 = r / (2.0 * b)
+        o5 = (-v2)
+        return [v0, v0, v1, v1, v2, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v5 = 0.5 * (r * (_np.cos(phi)))
-    v10 = 0.5 * (r * (_np.sin(phi)))
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 5), ("physical", 8), )
@@ -389,21 +432,11 @@ def S(q, physical):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _ = _u5(q)
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            v5 = 0.5 * (r * (_m.cos(phi)))
-            v10 = 0.5 * (r * (_m.sin(phi)))
-            v15 = r / (2.0 * b)
-            o5 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_scalar(_u5(q), _u8(physical)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -425,41 +458,31 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return [v29, v33, v33, v29]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = r * r
+        v1 = 0.25 * (m_c * v0)
+        v2 = b * b
+        v3 = (I_m * v0) / (2.0 * v2)
+        v4 = 4.0 * v2
+        v5 = (I_c * v0) / v4
+        v6 = ((m_c * (d * d)) * v0) / v4
+        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
+        v8 = ((v1 - v3) - v5) - v6
+        return [v7, v8, v8, v7]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v14 = b * b
-    v16 = (I_m * v3) / (2.0 * v14)
-    v21 = 4.0 * v14
-    v22 = (I_c * v3) / v21
-    v28 = ((m_c * (d * d)) * v3) / v21
-    v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-    v33 = ((v9 - v16) - v22) - v28
-    return _stack([v29, v33, v33, v29], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 5), ("physical", 8), )
@@ -476,22 +499,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v3 = r * r
-            v9 = 0.25 * (m_c * v3)
-            v14 = b * b
-            v16 = (I_m * v3) / (2.0 * v14)
-            v21 = 4.0 * v14
-            v22 = (I_c * v3) / v21
-            v28 = ((m_c * (d * d)) * v3) / v21
-            v29 = ((((I_w + (m_w * v3)) + v9) + v16) + v22) + v28
-            v33 = ((v9 - v16) - v22) - v28
             _out = _np.empty(4)
-            _pi4(_out, 0, v29, v33, v33, v29)
+            _pi4(_out, 0, *_M_bar_scalar(_u5(q), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -513,29 +525,25 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    b, d, r, m_c, _, _, _, _ = physical
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return [o0, v12, o2, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, physical):
+        _, _, phi_dot, _, _ = q_dot
+        b, d, r, m_c, _, _, _, _ = physical
+        v0 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
+        o2 = (-v0)
+        return [0.0, v0, o2, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    phi_dot = q_dot[:, 2]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    o0 = 0.0
-    v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-    o2 = (-v12)
-    o3 = 0.0
-    return _stack([o0, v12, o2, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 5), ("q_dot", 5), ("physical", 8), )
@@ -554,21 +562,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            b, d, r, m_c, _, _, _, _ = _u8(physical)
-            o0 = 0.0
-            v12 = (((d * m_c) * phi_dot) * (r * r)) / (2.0 * b)
-            o2 = (-v12)
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, v12, o2, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u5(q), _u5(q_dot), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -590,19 +591,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 5), ("physical", 8), )
@@ -619,15 +622,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _ = _u8(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u5(q), _u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -649,23 +648,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 5), ("physical", 8), )
@@ -682,17 +679,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _ = _u5(q)
-            _, _, _, _, _, _, _, _ = _u8(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u5(q), _u8(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -714,27 +705,26 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _, _, _ = q
-    _, _, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    nu1_dot, nu2_dot = nu_dot
-    _, _, _, _, _, _, _, _, _, _, _, _, _ = design
-    o2 = (nu2 * phi_dot)
-    o5 = (-(nu1 * phi_dot))
-    return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        nu1_dot, nu2_dot = nu_dot
+        o2 = (nu2 * phi_dot)
+        o5 = (-(nu1 * phi_dot))
+        return [nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    nu1_dot = nu_dot[:, 0]
-    nu2_dot = nu_dot[:, 1]
-    o2 = (nu2 * phi_dot)
-    o5 = (-(nu1 * phi_dot))
-    return _stack([nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5], q.shape[0])
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("nu_dot", 2), ("design", 13), )
@@ -757,21 +747,16 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 3)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, _, _, _ = _u5(q)
-            _, _, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            nu1_dot, nu2_dot = _u2(nu_dot)
-            _, _, _, _, _, _, _, _, _, _, _, _, _ = _u13(design)
-            o2 = (nu2 * phi_dot)
-            o5 = (-(nu1 * phi_dot))
             _out = _np.empty(6)
-            _pi6(_out, 0, nu1_dot, nu2_dot, o2, nu2_dot, nu1_dot, o5)
+            _pi6(
+                _out, 0, *_regressor_scalar(_u5(q), _u5(q_dot), _u2(nu), _u2(nu_dot), _u13(design))
+            )
             return _out.reshape(2, 3)
     except _RETRY:
         pass
@@ -796,44 +781,33 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    o2 = (((d * m_c) * v2) / (2.0 * b))
-    return [o0, o1, o2]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = r * r
+        v1 = b * b
+        v2 = m_c * v1
+        v3 = m_c * (d * d)
+        v4 = 4.0 * v1
+        o0 = (
+            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
+            (((4.0 * m_w) * v1) * v0)) / v4
+        )
+        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o2 = (((d * m_c) * v0) / (2.0 * b))
+        return [o0, o1, o2]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v29 = 4.0 * v12
-    o0 = (
-        ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (((4.0 * m_w) * v12) * v2)) / v29
-    )
-    o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-    o2 = (((d * m_c) * v2) / (2.0 * b))
-    return _stack([o0, o1, o2], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 8), )
@@ -848,23 +822,11 @@ def p_true(physical):
 
     Returns: array of shape (3,), [p1, p2, p3]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v2 = r * r
-            v12 = b * b
-            v16 = m_c * v12
-            v21 = m_c * (d * d)
-            v29 = 4.0 * v12
-            o0 = (
-                ((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 *
-                v2)) + (((4.0 * m_w) * v12) * v2)) / v29
-            )
-            o1 = ((v2 * (((((-2.0) * I_m) - I_c) + v16) - v21)) / v29)
-            o2 = (((d * m_c) * v2) / (2.0 * b))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_p_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -886,20 +848,24 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    b, _, r, _, _, _, _, _ = physical
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return [v2, v6, v2, v6]
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _ = physical
+        v0 = 0.5 * r
+        v1 = r / (2.0 * b)
+        return [v0, v1, v0, v1]
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return _stack([v2, v6, v2, v6], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 8), )
@@ -914,14 +880,11 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            v2 = 0.5 * r
-            v6 = r / (2.0 * b)
             _out = _np.empty(4)
-            _pi4(_out, 0, v2, v6, v2, v6)
+            _pi4(_out, 0, *_theta_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -946,75 +909,48 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, _, _, nu1, nu2 = state
-    tau_r, tau_l = tau
-    b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-    v3 = nu1 * r
-    v5 = _m.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = d * m_c
-    v35 = r * r
-    v45 = 0.25 * (m_c * v35)
-    v49 = b * b
-    v51 = (I_m * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_c * v35) / v56
-    v62 = ((m_c * (d * d)) * v35) / v56
-    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-    v64 = _m.sqrt(v63)
-    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-    v69 = (((v45 - v51) - v57) - v62) / v64
-    v80 = _m.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-    o5 = ((v65 - (v69 * v82)) / v64)
-    return [o0, o1, v25, nu1, nu2, o5, v82]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, _, _, nu1, nu2 = state
+        tau_r, tau_l = tau
+        b, d, r, m_c, m_w, I_c, I_w, I_m = physical
+        v0 = nu1 * r
+        v1 = _cos(phi)
+        v2 = nu2 * r
+        v3 = _sin(phi)
+        v4 = 2.0 * b
+        v5 = (v0 / v4) - (v2 / v4)
+        v6 = d * m_c
+        v7 = r * r
+        v8 = 0.25 * (m_c * v7)
+        v9 = b * b
+        v10 = (I_m * v7) / (2.0 * v9)
+        v11 = 4.0 * v9
+        v12 = (I_c * v7) / v11
+        v13 = ((m_c * (d * d)) * v7) / v11
+        v14 = ((((I_w + (m_w * v7)) + v8) + v10) + v12) + v13
+        v15 = _sqrt(v14)
+        v16 = (tau_r - ((((v6 * nu2) * v5) * v7) / v4)) / v15
+        v17 = (((v8 - v10) - v12) - v13) / v15
+        v18 = _sqrt((v14 - (v17 * v17)))
+        v19 = (((tau_l + ((((v6 * nu1) * v5) * v7) / v4)) - (v17 * v16)) / v18) / v18
+        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
+        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
+        o5 = ((v16 - (v17 * v19)) / v15)
+        return [o0, o1, v5, nu1, nu2, o5, v19]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    nu1 = state[:, 5]
-    nu2 = state[:, 6]
-    tau_r = tau[:, 0]
-    tau_l = tau[:, 1]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    v3 = nu1 * r
-    v5 = _np.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v32 = d * m_c
-    v35 = r * r
-    v45 = 0.25 * (m_c * v35)
-    v49 = b * b
-    v51 = (I_m * v35) / (2.0 * v49)
-    v56 = 4.0 * v49
-    v57 = (I_c * v35) / v56
-    v62 = ((m_c * (d * d)) * v35) / v56
-    v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-    v64 = _np.sqrt(v63)
-    v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-    v69 = (((v45 - v51) - v57) - v62) / v64
-    v80 = _np.sqrt((v63 - (v69 * v69)))
-    v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-    o5 = ((v65 - (v69 * v82)) / v64)
-    return _stack([o0, o1, v25, nu1, nu2, o5, v82], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 7), ("tau", 2), ("physical", 8), )
@@ -1033,40 +969,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (7,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, nu1, nu2 = _u7(state)
-            tau_r, tau_l = _u2(tau)
-            b, d, r, m_c, m_w, I_c, I_w, I_m = _u8(physical)
-            v3 = nu1 * r
-            v5 = _m.cos(phi)
-            v9 = nu2 * r
-            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-            v14 = _m.sin(phi)
-            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-            v22 = 2.0 * b
-            v25 = (v3 / v22) - (v9 / v22)
-            v32 = d * m_c
-            v35 = r * r
-            v45 = 0.25 * (m_c * v35)
-            v49 = b * b
-            v51 = (I_m * v35) / (2.0 * v49)
-            v56 = 4.0 * v49
-            v57 = (I_c * v35) / v56
-            v62 = ((m_c * (d * d)) * v35) / v56
-            v63 = ((((I_w + (m_w * v35)) + v45) + v51) + v57) + v62
-            v64 = _m.sqrt(v63)
-            v65 = (tau_r - ((((v32 * nu2) * v25) * v35) / v22)) / v64
-            v69 = (((v45 - v51) - v57) - v62) / v64
-            v80 = _m.sqrt((v63 - (v69 * v69)))
-            v82 = (((tau_l + ((((v32 * nu1) * v25) * v35) / v22)) - (v69 * v65)) / v80) / v80
-            o5 = ((v65 - (v69 * v82)) / v64)
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, v25, nu1, nu2, o5, v82)
+            _pi7(_out, 0, *_plant_rhs_scalar(_u7(state), _u2(tau), _u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -1091,36 +1001,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r, _ = q_r
-    _, _, _, _, _, _, _, _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r, _ = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 5), ("q_r", 4), ("design", 13), )
@@ -1139,21 +1044,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r, _ = _u4(q_r)
-            _, _, _, _, _, _, _, _, _, _, _, _, _ = _u13(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u5(q), _u4(q_r), _u13(design)))
             return _out
     except _RETRY:
         pass
@@ -1175,86 +1070,52 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r, sigma = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    K1, K2, K3, K4, K5, k_sigma, omega_0, _, _, _, _, _, _ = design
-    v4 = phi - phi_r
-    v10 = x_r - x
-    v11 = _m.cos(phi)
-    v15 = y_r - y
-    v16 = _m.sin(phi)
-    v30 = ((-2.0) * K4) * sigma
-    v37 = (v15 * v11) - (v10 * v16)
-    v39 = _m.atan(((K4 * sigma) * v37))
-    v40 = 2.0 * v39
-    v42 = _m.sin(((phi_r - phi) + v40))
-    v53 = ((0.5 * phi_r) - (0.5 * phi)) + v39
-    v70 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v37 * v37))
-    v76 = w_r * w_r
-    v85 = (
-        (((w_r + (K3 * v42)) + (((K2 * v_r) * v37) * ((((_m.sin(v40)) * (_m.sin(v53))) /
-        (_m.cos(v53))) + (_m.cos(v40))))) + (((v30 * v_r) * (_m.sin(v4))) / v70)) + (((((2.0 * K4) *
-        k_sigma) * ((v76 / ((omega_0 * omega_0) + v76)) - sigma)) * v37) / v70)
-    )
-    v91 = (
-        a1_hat * (((v_r * (_m.cos(v4))) + ((K1 * ((v10 * v11) + (v15 * v16))) / (1.0 + (K5 *
-        sigma)))) + (((v30 * v85) * v42) / (K2 * v70)))
-    )
-    v93 = a2_hat * v85
-    o0 = (v91 + v93)
-    o1 = (v91 - v93)
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r, sigma = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        K1, K2, K3, K4, K5, k_sigma, omega_0, _, _, _, _, _, _ = design
+        v0 = phi - phi_r
+        v1 = x_r - x
+        v2 = _cos(phi)
+        v3 = y_r - y
+        v4 = _sin(phi)
+        v5 = ((-2.0) * K4) * sigma
+        v6 = (v3 * v2) - (v1 * v4)
+        v7 = _atan(((K4 * sigma) * v6))
+        v8 = 2.0 * v7
+        v9 = _sin(((phi_r - phi) + v8))
+        v10 = ((0.5 * phi_r) - (0.5 * phi)) + v7
+        v11 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v6 * v6))
+        v12 = w_r * w_r
+        v13 = (
+            (((w_r + (K3 * v9)) + (((K2 * v_r) * v6) * ((((_sin(v8)) * (_sin(v10))) / (_cos(v10))) +
+            (_cos(v8))))) + (((v5 * v_r) * (_sin(v0))) / v11)) + (((((2.0 * K4) * k_sigma) * ((v12 /
+            ((omega_0 * omega_0) + v12)) - sigma)) * v6) / v11)
+        )
+        v14 = (
+            a1_hat * (((v_r * (_cos(v0))) + ((K1 * ((v1 * v2) + (v3 * v4))) / (1.0 + (K5 * sigma))))
+            + (((v5 * v13) * v9) / (K2 * v11)))
+        )
+        v15 = a2_hat * v13
+        o0 = (v14 + v15)
+        o1 = (v14 - v15)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    K5 = design[:, 4]
-    k_sigma = design[:, 5]
-    omega_0 = design[:, 6]
-    v4 = phi - phi_r
-    v10 = x_r - x
-    v11 = _np.cos(phi)
-    v15 = y_r - y
-    v16 = _np.sin(phi)
-    v30 = ((-2.0) * K4) * sigma
-    v37 = (v15 * v11) - (v10 * v16)
-    v39 = _np.arctan(((K4 * sigma) * v37))
-    v40 = 2.0 * v39
-    v42 = _np.sin(((phi_r - phi) + v40))
-    v53 = ((0.5 * phi_r) - (0.5 * phi)) + v39
-    v70 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v37 * v37))
-    v76 = w_r * w_r
-    v85 = (
-        (((w_r + (K3 * v42)) + (((K2 * v_r) * v37) * ((((_np.sin(v40)) * (_np.sin(v53))) /
-        (_np.cos(v53))) + (_np.cos(v40))))) + (((v30 * v_r) * (_np.sin(v4))) / v70)) + (((((2.0 *
-        K4) * k_sigma) * ((v76 / ((omega_0 * omega_0) + v76)) - sigma)) * v37) / v70)
-    )
-    v91 = (
-        a1_hat * (((v_r * (_np.cos(v4))) + ((K1 * ((v10 * v11) + (v15 * v16))) / (1.0 + (K5 *
-        sigma)))) + (((v30 * v85) * v42) / (K2 * v70)))
-    )
-    v93 = a2_hat * v85
-    o0 = (v91 + v93)
-    o1 = (v91 - v93)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 5), ("q_r", 4), ("a_hat", 2), ("u_r", 2), ("design", 13), )
@@ -1277,44 +1138,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, K4, K5, k_sigma, omega_0, _, _, _, _, _, _ = _u13(design)
-            v4 = phi - phi_r
-            v10 = x_r - x
-            v11 = _m.cos(phi)
-            v15 = y_r - y
-            v16 = _m.sin(phi)
-            v30 = ((-2.0) * K4) * sigma
-            v37 = (v15 * v11) - (v10 * v16)
-            v39 = _m.atan(((K4 * sigma) * v37))
-            v40 = 2.0 * v39
-            v42 = _m.sin(((phi_r - phi) + v40))
-            v53 = ((0.5 * phi_r) - (0.5 * phi)) + v39
-            v70 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v37 * v37))
-            v76 = w_r * w_r
-            v85 = (
-                (((w_r + (K3 * v42)) + (((K2 * v_r) * v37) * ((((_m.sin(v40)) * (_m.sin(v53))) /
-                (_m.cos(v53))) + (_m.cos(v40))))) + (((v30 * v_r) * (_m.sin(v4))) / v70)) + (((((2.0
-                * K4) * k_sigma) * ((v76 / ((omega_0 * omega_0) + v76)) - sigma)) * v37) / v70)
-            )
-            v91 = (
-                a1_hat * (((v_r * (_m.cos(v4))) + ((K1 * ((v10 * v11) + (v15 * v16))) / (1.0 + (K5 *
-                sigma)))) + (((v30 * v85) * v42) / (K2 * v70)))
-            )
-            v93 = a2_hat * v85
-            o0 = (v91 + v93)
-            o1 = (v91 - v93)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u5(q), _u4(q_r), _u2(a_hat), _u2(u_r), _u13(design)))
             return _out
     except _RETRY:
         pass
@@ -1338,234 +1169,121 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    x_r, y_r, phi_r, sigma = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = design
-    v2 = _m.cos(phi)
-    v4 = _m.cos(phi_r)
-    v6 = _m.sin(phi)
-    v7 = _m.sin(phi_r)
-    v9 = (v2 * v4) + (v6 * v7)
-    v14 = x_r - x
-    v18 = y_r - y
-    v20 = (v14 * v2) + (v18 * v6)
-    v26 = 1.0 + (K5 * sigma)
-    v27 = (K1 * v20) / v26
-    v31 = (-2.0) * K4
-    v32 = v31 * sigma
-    v36 = K4 * sigma
-    v39 = (v18 * v2) - (v14 * v6)
-    v40 = v36 * v39
-    v41 = _m.atan(v40)
-    v42 = 2.0 * v41
-    v43 = (phi_r - phi) + v42
-    v44 = _m.sin(v43)
-    v48 = K2 * v_r
-    v49 = v48 * v39
-    v50 = _m.sin(v42)
-    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-    v56 = _m.sin(v55)
-    v58 = _m.cos(v55)
-    v59 = (v50 * v56) / v58
-    v60 = _m.cos(v42)
-    v61 = v59 + v60
-    v64 = v32 * v_r
-    v67 = (v4 * v6) - (v2 * v7)
-    v69 = K4 * K4
-    v71 = v69 * (sigma * sigma)
-    v72 = v39 * v39
-    v74 = 1.0 + (v71 * v72)
-    v75 = (v64 * v67) / v74
-    v77 = 2.0 * K4
-    v79 = v77 * k_sigma
-    v80 = w_r * w_r
-    v83 = (omega_0 * omega_0) + v80
-    v84 = v80 / v83
-    v85 = v84 - sigma
-    v86 = v79 * v85
-    v88 = (v86 * v39) / v74
-    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
-    v90 = v32 * v89
-    v92 = K2 * v74
-    v93 = (v90 * v44) / v92
-    v94 = ((v_r * v9) + v27) + v93
-    v103 = v2 * phi_dot
-    v105 = v4 * w_r
-    v108 = v6 * phi_dot
-    v110 = v7 * w_r
-    v118 = (v_r * v4) - x_dot
-    v124 = (v_r * v7) - y_dot
-    v132 = k_sigma * v85
-    v136 = (
-        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
-        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
-        * (K5 * v132)))
-    )
-    v137 = v31 * v132
-    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
-    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
-    v156 = 2.0 * v155
-    v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
-    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
-    v183 = (
-        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
-        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
-    )
-    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
-    v210 = (
-        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
-        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
-    )
-    v212 = (2.0 * w_r) * w_r_dot
-    v226 = (
-        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
-        v74) - ((v88 / v74) * v207))
-    )
-    v239 = (
-        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
-        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
-    )
-    v244 = 1.0 + (((v77 * sigma) * v20) / v74)
-    v255_ = (1.0 - (a2_hat / delta))
-    v268 = (
-        ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 * gamma2) *
-        (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta < a2_hat)) else
-        0.0)
-    )
-    v271 = (v89 * v268) + (a2_hat * v226)
-    o0 = (v239 + v271)
-    o1 = (v239 - v271)
-    return [o0, o1]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin, _where = _k['atan'], _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        x_r, y_r, phi_r, sigma = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = _sin(phi)
+        v3 = _sin(phi_r)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = x_r - x
+        v6 = y_r - y
+        v7 = (v5 * v0) + (v6 * v2)
+        v8 = 1.0 + (K5 * sigma)
+        v9 = (K1 * v7) / v8
+        v10 = (-2.0) * K4
+        v11 = v10 * sigma
+        v12 = K4 * sigma
+        v13 = (v6 * v0) - (v5 * v2)
+        v14 = v12 * v13
+        v15 = _atan(v14)
+        v16 = 2.0 * v15
+        v17 = (phi_r - phi) + v16
+        v18 = _sin(v17)
+        v19 = K2 * v_r
+        v20 = v19 * v13
+        v21 = _sin(v16)
+        v22 = ((0.5 * phi_r) - (0.5 * phi)) + v15
+        v23 = _sin(v22)
+        v24 = _cos(v22)
+        v25 = (v21 * v23) / v24
+        v26 = _cos(v16)
+        v27 = v25 + v26
+        v28 = v11 * v_r
+        v29 = (v1 * v2) - (v0 * v3)
+        v30 = K4 * K4
+        v31 = v30 * (sigma * sigma)
+        v32 = v13 * v13
+        v33 = 1.0 + (v31 * v32)
+        v34 = (v28 * v29) / v33
+        v35 = 2.0 * K4
+        v36 = v35 * k_sigma
+        v37 = w_r * w_r
+        v38 = (omega_0 * omega_0) + v37
+        v39 = v37 / v38
+        v40 = v39 - sigma
+        v41 = v36 * v40
+        v42 = (v41 * v13) / v33
+        v43 = (((w_r + (K3 * v18)) + (v20 * v27)) + v34) + v42
+        v44 = v11 * v43
+        v45 = K2 * v33
+        v46 = (v44 * v18) / v45
+        v47 = ((v_r * v4) + v9) + v46
+        v48 = v0 * phi_dot
+        v49 = v1 * w_r
+        v50 = v2 * phi_dot
+        v51 = v3 * w_r
+        v52 = (v_r * v1) - x_dot
+        v53 = (v_r * v3) - y_dot
+        v54 = k_sigma * v40
+        v55 = (
+            ((v4 * v_r_dot) + (v_r * (((v3 * v48) + (v2 * v49)) - ((v1 * v50) + (v0 * v51))))) +
+            (((K1 * (((v0 * v52) - (v5 * v50)) + ((v2 * v53) + (v6 * v48)))) / v8) - ((v9 / v8) *
+            (K5 * v54)))
+        )
+        v56 = v10 * v54
+        v57 = ((v0 * v53) - (v6 * v50)) - ((v2 * v52) + (v5 * v48))
+        v58 = ((v13 * (K4 * v54)) + (v12 * v57)) / (1.0 + (v14 * v14))
+        v59 = 2.0 * v58
+        v60 = (_cos(v17)) * ((w_r - phi_dot) + v59)
+        v61 = ((0.5 * w_r) - (0.5 * phi_dot)) + v58
+        v62 = (
+            (w_r_dot + (K3 * v60)) + ((v27 * ((v13 * (K2 * v_r_dot)) + (v19 * v57))) + (v20 *
+            (((((v23 * (v26 * v59)) + (v21 * (v24 * v61))) / v24) + ((v25 / v24) * (v23 * v61))) -
+            (v21 * v59))))
+        )
+        v63 = (v32 * (v30 * ((2.0 * sigma) * v54))) + (v31 * ((2.0 * v13) * v57))
+        v64 = (2.0 * w_r) * w_r_dot
+        v65 = (
+            (v62 + ((((v29 * ((v_r * v56) + (v11 * v_r_dot))) + (v28 * (((v1 * v48) - (v2 * v51)) -
+            ((v0 * v49) - (v3 * v50))))) / v33) - ((v34 / v33) * v63))) + ((((v13 * (v36 * (((v64 /
+            v38) - ((v39 / v38) * v64)) - v54))) + (v41 * v57)) / v33) - ((v42 / v33) * v63))
+        )
+        v66 = (
+            (v47 * ((gamma1 * v7) * v47)) + (a1_hat * (v55 + ((((v18 * ((v43 * v56) + (v11 * v65)))
+            + (v44 * v60)) / v45) - ((v46 / v45) * (K2 * v63)))))
+        )
+        v67 = 1.0 + (((v35 * sigma) * v7) / v33)
+        v68 = (1.0 - (a2_hat / delta))
+        v69 = (
+            ((((gamma2 * v67) * v43) * v18) / K2) + (_where((delta < a2_hat), 0.0, ((v68 * v68) *
+            (1.0 + (((((gamma2 * gamma2) * (v67 * v67)) * (v43 * v43)) * (v18 * v18)) / (K2 *
+            K2))))))
+        )
+        v70 = (v43 * v69) + (a2_hat * v65)
+        o0 = (v66 + v70)
+        o1 = (v66 - v70)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    K5 = design[:, 4]
-    k_sigma = design[:, 5]
-    omega_0 = design[:, 6]
-    gamma1 = design[:, 8]
-    gamma2 = design[:, 9]
-    delta = design[:, 12]
-    v2 = _np.cos(phi)
-    v4 = _np.cos(phi_r)
-    v6 = _np.sin(phi)
-    v7 = _np.sin(phi_r)
-    v9 = (v2 * v4) + (v6 * v7)
-    v14 = x_r - x
-    v18 = y_r - y
-    v20 = (v14 * v2) + (v18 * v6)
-    v26 = 1.0 + (K5 * sigma)
-    v27 = (K1 * v20) / v26
-    v31 = (-2.0) * K4
-    v32 = v31 * sigma
-    v36 = K4 * sigma
-    v39 = (v18 * v2) - (v14 * v6)
-    v40 = v36 * v39
-    v41 = _np.arctan(v40)
-    v42 = 2.0 * v41
-    v43 = (phi_r - phi) + v42
-    v44 = _np.sin(v43)
-    v48 = K2 * v_r
-    v49 = v48 * v39
-    v50 = _np.sin(v42)
-    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-    v56 = _np.sin(v55)
-    v58 = _np.cos(v55)
-    v59 = (v50 * v56) / v58
-    v60 = _np.cos(v42)
-    v61 = v59 + v60
-    v64 = v32 * v_r
-    v67 = (v4 * v6) - (v2 * v7)
-    v69 = K4 * K4
-    v71 = v69 * (sigma * sigma)
-    v72 = v39 * v39
-    v74 = 1.0 + (v71 * v72)
-    v75 = (v64 * v67) / v74
-    v77 = 2.0 * K4
-    v79 = v77 * k_sigma
-    v80 = w_r * w_r
-    v83 = (omega_0 * omega_0) + v80
-    v84 = v80 / v83
-    v85 = v84 - sigma
-    v86 = v79 * v85
-    v88 = (v86 * v39) / v74
-    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
-    v90 = v32 * v89
-    v92 = K2 * v74
-    v93 = (v90 * v44) / v92
-    v94 = ((v_r * v9) + v27) + v93
-    v103 = v2 * phi_dot
-    v105 = v4 * w_r
-    v108 = v6 * phi_dot
-    v110 = v7 * w_r
-    v118 = (v_r * v4) - x_dot
-    v124 = (v_r * v7) - y_dot
-    v132 = k_sigma * v85
-    v136 = (
-        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
-        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
-        * (K5 * v132)))
-    )
-    v137 = v31 * v132
-    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
-    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
-    v156 = 2.0 * v155
-    v158 = (_np.cos(v43)) * ((w_r - phi_dot) + v156)
-    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
-    v183 = (
-        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
-        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
-    )
-    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
-    v210 = (
-        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
-        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
-    )
-    v212 = (2.0 * w_r) * w_r_dot
-    v226 = (
-        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
-        v74) - ((v88 / v74) * v207))
-    )
-    v239 = (
-        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
-        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
-    )
-    v244 = 1.0 + (((v77 * sigma) * v20) / v74)
-    v255_ = (1.0 - (a2_hat / delta))
-    v268 = (
-        ((((gamma2 * v244) * v89) * v44) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v255_ *
-        v255_) * (1.0 + (((((gamma2 * gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 *
-        K2)))), 0.0))
-    )
-    v271 = (v89 * v268) + (a2_hat * v226)
-    o0 = (v239 + v271)
-    o1 = (v239 - v271)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 5), ("q_dot", 5), ("q_r", 4), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 13), )
@@ -1592,116 +1310,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = _u13(design)
-            v2 = _m.cos(phi)
-            v4 = _m.cos(phi_r)
-            v6 = _m.sin(phi)
-            v7 = _m.sin(phi_r)
-            v9 = (v2 * v4) + (v6 * v7)
-            v14 = x_r - x
-            v18 = y_r - y
-            v20 = (v14 * v2) + (v18 * v6)
-            v26 = 1.0 + (K5 * sigma)
-            v27 = (K1 * v20) / v26
-            v31 = (-2.0) * K4
-            v32 = v31 * sigma
-            v36 = K4 * sigma
-            v39 = (v18 * v2) - (v14 * v6)
-            v40 = v36 * v39
-            v41 = _m.atan(v40)
-            v42 = 2.0 * v41
-            v43 = (phi_r - phi) + v42
-            v44 = _m.sin(v43)
-            v48 = K2 * v_r
-            v49 = v48 * v39
-            v50 = _m.sin(v42)
-            v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-            v56 = _m.sin(v55)
-            v58 = _m.cos(v55)
-            v59 = (v50 * v56) / v58
-            v60 = _m.cos(v42)
-            v61 = v59 + v60
-            v64 = v32 * v_r
-            v67 = (v4 * v6) - (v2 * v7)
-            v69 = K4 * K4
-            v71 = v69 * (sigma * sigma)
-            v72 = v39 * v39
-            v74 = 1.0 + (v71 * v72)
-            v75 = (v64 * v67) / v74
-            v77 = 2.0 * K4
-            v79 = v77 * k_sigma
-            v80 = w_r * w_r
-            v83 = (omega_0 * omega_0) + v80
-            v84 = v80 / v83
-            v85 = v84 - sigma
-            v86 = v79 * v85
-            v88 = (v86 * v39) / v74
-            v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
-            v90 = v32 * v89
-            v92 = K2 * v74
-            v93 = (v90 * v44) / v92
-            v94 = ((v_r * v9) + v27) + v93
-            v103 = v2 * phi_dot
-            v105 = v4 * w_r
-            v108 = v6 * phi_dot
-            v110 = v7 * w_r
-            v118 = (v_r * v4) - x_dot
-            v124 = (v_r * v7) - y_dot
-            v132 = k_sigma * v85
-            v136 = (
-                ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 *
-                v110))))) + (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) /
-                v26) - ((v27 / v26) * (K5 * v132)))
-            )
-            v137 = v31 * v132
-            v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
-            v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
-            v156 = 2.0 * v155
-            v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
-            v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
-            v183 = (
-                (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) +
-                (v50 * (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
-            )
-            v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
-            v210 = (
-                ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) +
-                (v64 * (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75
-                / v74) * v207))
-            )
-            v212 = (2.0 * w_r) * w_r_dot
-            v226 = (
-                v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 *
-                v150)) / v74) - ((v88 / v74) * v207))
-            )
-            v239 = (
-                (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 *
-                v226))) + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
-            )
-            v244 = 1.0 + (((v77 * sigma) * v20) / v74)
-            v255_ = (1.0 - (a2_hat / delta))
-            v268 = (
-                ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 *
-                gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta
-                < a2_hat)) else 0.0)
-            )
-            v271 = (v89 * v268) + (a2_hat * v226)
-            o0 = (v239 + v271)
-            o1 = (v239 - v271)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u5(q), _u5(q_dot), _u4(q_r), _u2(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u13(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1726,259 +1345,138 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r, sigma = q_r
-    _, K2, _, K4, _, _, _, _, _, _, _, _, _ = design
-    v2 = K2 * x_r
-    v4 = K2 * x
-    v7 = K4 * K4
-    v10 = sigma * sigma
-    v11 = (K2 * v7) * v10
-    v12 = x_r * x_r
-    v14 = v11 * (x_r * v12)
-    v16 = x * x
-    v18 = v11 * (x * v16)
-    v22 = ((-2.0) * K4) * sigma
-    v24 = _m.sin(phi)
-    v32 = _m.cos(phi)
-    v41 = (
-        _m.sin(((phi_r - phi) + (2.0 * (_m.atan(((K4 * sigma) * (((y_r - y) * v32) - ((x_r - x) *
-        v24))))))))
-    )
-    v44 = v32 * v32
-    v50 = (-3.0) * K2
-    v57 = 3.0 * K2
-    v64 = (v2 * v7) * v10
-    v65 = y * y
-    v68 = (
-        ((((((((v2 - v4) + v14) - v18) + ((v22 * v24) * v41)) + (v18 * v44)) - (v14 * v44)) +
-        ((((v50 * x) * v7) * v10) * v12)) + ((((v57 * x_r) * v7) * v10) * v16)) + ((v64 * v65) *
-        v44)
-    )
-    v69 = y_r * y_r
-    v74 = (v4 * v7) * v10
-    v92 = (
-        ((((v68 + ((v64 * v69) * v44)) - ((v74 * v65) * v44)) - ((v74 * v69) * v44)) + (((((v50 *
-        x_r) * v7) * v10) * v16) * v44)) + (((((v57 * x) * v7) * v10) * v12) * v44)
-    )
-    v93 = (-2.0) * K2
-    v94 = v93 * x_r
-    v95 = v94 * y
-    v103 = ((v93 * y_r) * v7) * v10
-    v112 = 2.0 * K2
-    v113 = v112 * x
-    v114 = v113 * y
-    v120 = v112 * y
-    v122 = (v120 * v7) * v10
-    v126 = (
-        ((((v92 + ((((v95 * y_r) * v7) * v10) * v44)) + (((v103 * v16) * v32) * v24)) + (((v103 *
-        v12) * v32) * v24)) + ((((v114 * y_r) * v7) * v10) * v44)) + (((v122 * v16) * v32) * v24)
-    )
-    v133 = ((-4.0) * K2) * x
-    v142 = 4.0 * K2
-    v151 = v11 * v16
-    v154 = v11 * v12
-    v165 = v113 * x_r
-    v169 = v93 * x
-    v170 = v169 * x_r
-    v179 = (
-        (((((((v151 * v44) - ((K2 + v151) + v154)) + (v154 * v44)) - ((v11 * v65) * v44)) - ((v11 *
-        v69) * v44)) + ((v165 * v7) * v10)) + (((v170 * v7) * v10) * v44)) + ((((v120 * y_r) * v7) *
-        v10) * v44)
-    )
-    v202 = (
-        (((v179 + (((((v169 * y_r) * v7) * v10) * v32) * v24)) + ((((v95 * v7) * v10) * v32) * v24))
-        + ((((v114 * v7) * v10) * v32) * v24)) + ((((((v112 * x_r) * y_r) * v7) * v10) * v32) * v24)
-    )
-    o0 = (
-        (((v126 + (((v122 * v12) * v32) * v24)) + ((((((v133 * x_r) * y) * v7) * v10) * v32) * v24))
-        + (((((((v142 * x) * x_r) * y_r) * v7) * v10) * v32) * v24)) / v202
-    )
-    v205 = K2 * y_r
-    v206 = K2 * y
-    v209 = (2.0 * K4) * sigma
-    v214 = (v205 * v7) * v10
-    v215 = v214 * v16
-    v217 = v214 * v12
-    v224 = (v206 * v7) * v10
-    v225 = v224 * v16
-    v227 = v224 * v12
-    v236 = (
-        (((((((((v205 - v206) + ((v209 * v32) * v41)) + v215) + v217) + ((v11 * (y_r * v69)) * v44))
-        - v225) - v227) - ((v11 * (y * v65)) * v44)) + (v225 * v44)) + (v227 * v44)
-    )
-    v260 = (
-        (((((v236 - (v215 * v44)) - (v217 * v44)) + (((((v50 * y) * v7) * v10) * v69) * v44)) +
-        (((v170 * y_r) * v7) * v10)) + (((v165 * y) * v7) * v10)) + (((((v57 * y_r) * v7) * v10) *
-        v65) * v44)
-    )
-    v267 = (v94 * v7) * v10
-    v282 = (v113 * v7) * v10
-    v286 = (
-        ((((v260 + ((((v170 * y) * v7) * v10) * v44)) + (((v267 * v65) * v32) * v24)) + (((v267 *
-        v69) * v32) * v24)) + ((((v165 * y_r) * v7) * v10) * v44)) + (((v282 * v65) * v32) * v24)
-    )
-    o1 = (
-        (((v286 + (((v282 * v69) * v32) * v24)) + ((((((v133 * y) * y_r) * v7) * v10) * v32) * v24))
-        + (((((((v142 * x_r) * y) * y_r) * v7) * v10) * v32) * v24)) / v202
-    )
-    v308 = v7 * v10
-    v309 = v308 * v16
-    v311 = v308 * v12
-    v331 = (
-        ((((((v309 * v41) + (v311 * v41)) + (((v308 * v65) * v44) * v41)) + (((v308 * v69) * v44) *
-        v41)) - ((v309 * v44) * v41)) - ((v311 * v44) * v41)) + (((v22 * x) * v32) * v41)
-    )
-    v336 = (-2.0) * x
-    v356 = (
-        ((((v331 + (((v22 * y) * v24) * v41)) + ((((v336 * x_r) * v7) * v10) * v41)) + (((v209 *
-        x_r) * v32) * v41)) + (((v209 * y_r) * v24) * v41)) + (((((((-2.0) * y) * y_r) * v7) * v10)
-        * v44) * v41)
-    )
-    v357 = 2.0 * x
-    v378 = (
-        ((v356 + (((((v357 * x_r) * v7) * v10) * v44) * v41)) + ((((((v336 * y) * v7) * v10) * v32)
-        * v24) * v41)) + ((((((((-2.0) * x_r) * y_r) * v7) * v10) * v32) * v24) * v41)
-    )
-    o2 = (
-        (((v378 + ((((((v357 * y_r) * v7) * v10) * v32) * v24) * v41)) + (((((((2.0 * x_r) * y) *
-        v7) * v10) * v32) * v24) * v41)) + v41) / v202
-    )
-    o3 = 0.0
-    o4 = 0.0
-    return [o0, o1, o2, o3, o4]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r, sigma = q_r
+        _, K2, _, K4, _, _, _, _, _, _, _, _, _ = design
+        v0 = K2 * x_r
+        v1 = K2 * x
+        v2 = K4 * K4
+        v3 = sigma * sigma
+        v4 = (K2 * v2) * v3
+        v5 = x_r * x_r
+        v6 = v4 * (x_r * v5)
+        v7 = x * x
+        v8 = v4 * (x * v7)
+        v9 = ((-2.0) * K4) * sigma
+        v10 = _sin(phi)
+        v11 = _cos(phi)
+        v12 = (
+            _sin(((phi_r - phi) + (2.0 * (_atan(((K4 * sigma) * (((y_r - y) * v11) - ((x_r - x) *
+            v10))))))))
+        )
+        v13 = v11 * v11
+        v14 = (-3.0) * K2
+        v15 = 3.0 * K2
+        v16 = (v0 * v2) * v3
+        v17 = y * y
+        v18 = (
+            ((((((((v0 - v1) + v6) - v8) + ((v9 * v10) * v12)) + (v8 * v13)) - (v6 * v13)) + ((((v14
+            * x) * v2) * v3) * v5)) + ((((v15 * x_r) * v2) * v3) * v7)) + ((v16 * v17) * v13)
+        )
+        v19 = y_r * y_r
+        v20 = (v1 * v2) * v3
+        v21 = (
+            ((((v18 + ((v16 * v19) * v13)) - ((v20 * v17) * v13)) - ((v20 * v19) * v13)) + (((((v14
+            * x_r) * v2) * v3) * v7) * v13)) + (((((v15 * x) * v2) * v3) * v5) * v13)
+        )
+        v22 = (-2.0) * K2
+        v23 = v22 * x_r
+        v24 = v23 * y
+        v25 = ((v22 * y_r) * v2) * v3
+        v26 = 2.0 * K2
+        v27 = v26 * x
+        v28 = v27 * y
+        v29 = v26 * y
+        v30 = (v29 * v2) * v3
+        v31 = (
+            ((((v21 + ((((v24 * y_r) * v2) * v3) * v13)) + (((v25 * v7) * v11) * v10)) + (((v25 *
+            v5) * v11) * v10)) + ((((v28 * y_r) * v2) * v3) * v13)) + (((v30 * v7) * v11) * v10)
+        )
+        v32 = ((-4.0) * K2) * x
+        v33 = 4.0 * K2
+        v34 = v4 * v7
+        v35 = v4 * v5
+        v36 = v27 * x_r
+        v37 = v22 * x
+        v38 = v37 * x_r
+        v39 = (
+            (((((((v34 * v13) - ((K2 + v34) + v35)) + (v35 * v13)) - ((v4 * v17) * v13)) - ((v4 *
+            v19) * v13)) + ((v36 * v2) * v3)) + (((v38 * v2) * v3) * v13)) + ((((v29 * y_r) * v2) *
+            v3) * v13)
+        )
+        v40 = (
+            (((v39 + (((((v37 * y_r) * v2) * v3) * v11) * v10)) + ((((v24 * v2) * v3) * v11) * v10))
+            + ((((v28 * v2) * v3) * v11) * v10)) + ((((((v26 * x_r) * y_r) * v2) * v3) * v11) * v10)
+        )
+        v41 = K2 * y_r
+        v42 = K2 * y
+        v43 = (2.0 * K4) * sigma
+        v44 = (v41 * v2) * v3
+        v45 = v44 * v7
+        v46 = v44 * v5
+        v47 = (v42 * v2) * v3
+        v48 = v47 * v7
+        v49 = v47 * v5
+        v50 = (
+            ((((((((((v41 - v42) + ((v43 * v11) * v12)) + v45) + v46) + ((v4 * (y_r * v19)) * v13))
+            - v48) - v49) - ((v4 * (y * v17)) * v13)) + (v48 * v13)) + (v49 * v13)) - (v45 * v13)
+        )
+        v51 = (
+            ((((v50 - (v46 * v13)) + (((((v14 * y) * v2) * v3) * v19) * v13)) + (((v38 * y_r) * v2)
+            * v3)) + (((v36 * y) * v2) * v3)) + (((((v15 * y_r) * v2) * v3) * v17) * v13)
+        )
+        v52 = (v23 * v2) * v3
+        v53 = (v27 * v2) * v3
+        v54 = (
+            ((((v51 + ((((v38 * y) * v2) * v3) * v13)) + (((v52 * v17) * v11) * v10)) + (((v52 *
+            v19) * v11) * v10)) + ((((v36 * y_r) * v2) * v3) * v13)) + (((v53 * v17) * v11) * v10)
+        )
+        v55 = v2 * v3
+        v56 = v55 * v7
+        v57 = v55 * v5
+        v58 = (
+            ((((((v56 * v12) + (v57 * v12)) + (((v55 * v17) * v13) * v12)) + (((v55 * v19) * v13) *
+            v12)) - ((v56 * v13) * v12)) - ((v57 * v13) * v12)) + (((v9 * x) * v11) * v12)
+        )
+        v59 = (-2.0) * x
+        v60 = (
+            ((((v58 + (((v9 * y) * v10) * v12)) + ((((v59 * x_r) * v2) * v3) * v12)) + (((v43 * x_r)
+            * v11) * v12)) + (((v43 * y_r) * v10) * v12)) + (((((((-2.0) * y) * y_r) * v2) * v3) *
+            v13) * v12)
+        )
+        v61 = 2.0 * x
+        v62 = (
+            ((v60 + (((((v61 * x_r) * v2) * v3) * v13) * v12)) + ((((((v59 * y) * v2) * v3) * v11) *
+            v10) * v12)) + ((((((((-2.0) * x_r) * y_r) * v2) * v3) * v11) * v10) * v12)
+        )
+        o0 = (
+            (((v31 + (((v30 * v5) * v11) * v10)) + ((((((v32 * x_r) * y) * v2) * v3) * v11) * v10))
+            + (((((((v33 * x) * x_r) * y_r) * v2) * v3) * v11) * v10)) / v40
+        )
+        o1 = (
+            (((v54 + (((v53 * v19) * v11) * v10)) + ((((((v32 * y) * y_r) * v2) * v3) * v11) * v10))
+            + (((((((v33 * x_r) * y) * y_r) * v2) * v3) * v11) * v10)) / v40
+        )
+        o2 = (
+            (((v62 + ((((((v61 * y_r) * v2) * v3) * v11) * v10) * v12)) + (((((((2.0 * x_r) * y) *
+            v2) * v3) * v11) * v10) * v12)) + v12) / v40
+        )
+        return [o0, o1, o2, 0.0, 0.0]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    K2 = design[:, 1]
-    K4 = design[:, 3]
-    v2 = K2 * x_r
-    v4 = K2 * x
-    v7 = K4 * K4
-    v10 = sigma * sigma
-    v11 = (K2 * v7) * v10
-    v12 = x_r * x_r
-    v14 = v11 * (x_r * v12)
-    v16 = x * x
-    v18 = v11 * (x * v16)
-    v22 = ((-2.0) * K4) * sigma
-    v24 = _np.sin(phi)
-    v32 = _np.cos(phi)
-    v41 = (
-        _np.sin(((phi_r - phi) + (2.0 * (_np.arctan(((K4 * sigma) * (((y_r - y) * v32) - ((x_r - x)
-        * v24))))))))
-    )
-    v44 = v32 * v32
-    v50 = (-3.0) * K2
-    v57 = 3.0 * K2
-    v64 = (v2 * v7) * v10
-    v65 = y * y
-    v68 = (
-        ((((((((v2 - v4) + v14) - v18) + ((v22 * v24) * v41)) + (v18 * v44)) - (v14 * v44)) +
-        ((((v50 * x) * v7) * v10) * v12)) + ((((v57 * x_r) * v7) * v10) * v16)) + ((v64 * v65) *
-        v44)
-    )
-    v69 = y_r * y_r
-    v74 = (v4 * v7) * v10
-    v92 = (
-        ((((v68 + ((v64 * v69) * v44)) - ((v74 * v65) * v44)) - ((v74 * v69) * v44)) + (((((v50 *
-        x_r) * v7) * v10) * v16) * v44)) + (((((v57 * x) * v7) * v10) * v12) * v44)
-    )
-    v93 = (-2.0) * K2
-    v94 = v93 * x_r
-    v95 = v94 * y
-    v103 = ((v93 * y_r) * v7) * v10
-    v112 = 2.0 * K2
-    v113 = v112 * x
-    v114 = v113 * y
-    v120 = v112 * y
-    v122 = (v120 * v7) * v10
-    v126 = (
-        ((((v92 + ((((v95 * y_r) * v7) * v10) * v44)) + (((v103 * v16) * v32) * v24)) + (((v103 *
-        v12) * v32) * v24)) + ((((v114 * y_r) * v7) * v10) * v44)) + (((v122 * v16) * v32) * v24)
-    )
-    v133 = ((-4.0) * K2) * x
-    v142 = 4.0 * K2
-    v151 = v11 * v16
-    v154 = v11 * v12
-    v165 = v113 * x_r
-    v169 = v93 * x
-    v170 = v169 * x_r
-    v179 = (
-        (((((((v151 * v44) - ((K2 + v151) + v154)) + (v154 * v44)) - ((v11 * v65) * v44)) - ((v11 *
-        v69) * v44)) + ((v165 * v7) * v10)) + (((v170 * v7) * v10) * v44)) + ((((v120 * y_r) * v7) *
-        v10) * v44)
-    )
-    v202 = (
-        (((v179 + (((((v169 * y_r) * v7) * v10) * v32) * v24)) + ((((v95 * v7) * v10) * v32) * v24))
-        + ((((v114 * v7) * v10) * v32) * v24)) + ((((((v112 * x_r) * y_r) * v7) * v10) * v32) * v24)
-    )
-    o0 = (
-        (((v126 + (((v122 * v12) * v32) * v24)) + ((((((v133 * x_r) * y) * v7) * v10) * v32) * v24))
-        + (((((((v142 * x) * x_r) * y_r) * v7) * v10) * v32) * v24)) / v202
-    )
-    v205 = K2 * y_r
-    v206 = K2 * y
-    v209 = (2.0 * K4) * sigma
-    v214 = (v205 * v7) * v10
-    v215 = v214 * v16
-    v217 = v214 * v12
-    v224 = (v206 * v7) * v10
-    v225 = v224 * v16
-    v227 = v224 * v12
-    v236 = (
-        (((((((((v205 - v206) + ((v209 * v32) * v41)) + v215) + v217) + ((v11 * (y_r * v69)) * v44))
-        - v225) - v227) - ((v11 * (y * v65)) * v44)) + (v225 * v44)) + (v227 * v44)
-    )
-    v260 = (
-        (((((v236 - (v215 * v44)) - (v217 * v44)) + (((((v50 * y) * v7) * v10) * v69) * v44)) +
-        (((v170 * y_r) * v7) * v10)) + (((v165 * y) * v7) * v10)) + (((((v57 * y_r) * v7) * v10) *
-        v65) * v44)
-    )
-    v267 = (v94 * v7) * v10
-    v282 = (v113 * v7) * v10
-    v286 = (
-        ((((v260 + ((((v170 * y) * v7) * v10) * v44)) + (((v267 * v65) * v32) * v24)) + (((v267 *
-        v69) * v32) * v24)) + ((((v165 * y_r) * v7) * v10) * v44)) + (((v282 * v65) * v32) * v24)
-    )
-    o1 = (
-        (((v286 + (((v282 * v69) * v32) * v24)) + ((((((v133 * y) * y_r) * v7) * v10) * v32) * v24))
-        + (((((((v142 * x_r) * y) * y_r) * v7) * v10) * v32) * v24)) / v202
-    )
-    v308 = v7 * v10
-    v309 = v308 * v16
-    v311 = v308 * v12
-    v331 = (
-        ((((((v309 * v41) + (v311 * v41)) + (((v308 * v65) * v44) * v41)) + (((v308 * v69) * v44) *
-        v41)) - ((v309 * v44) * v41)) - ((v311 * v44) * v41)) + (((v22 * x) * v32) * v41)
-    )
-    v336 = (-2.0) * x
-    v356 = (
-        ((((v331 + (((v22 * y) * v24) * v41)) + ((((v336 * x_r) * v7) * v10) * v41)) + (((v209 *
-        x_r) * v32) * v41)) + (((v209 * y_r) * v24) * v41)) + (((((((-2.0) * y) * y_r) * v7) * v10)
-        * v44) * v41)
-    )
-    v357 = 2.0 * x
-    v378 = (
-        ((v356 + (((((v357 * x_r) * v7) * v10) * v44) * v41)) + ((((((v336 * y) * v7) * v10) * v32)
-        * v24) * v41)) + ((((((((-2.0) * x_r) * y_r) * v7) * v10) * v32) * v24) * v41)
-    )
-    o2 = (
-        (((v378 + ((((((v357 * y_r) * v7) * v10) * v32) * v24) * v41)) + (((((((2.0 * x_r) * y) *
-        v7) * v10) * v32) * v24) * v41)) + v41) / v202
-    )
-    o3 = 0.0
-    o4 = 0.0
-    return _stack([o0, o1, o2, o3, o4], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 5), ("q_r", 4), ("design", 13), )
@@ -1997,137 +1495,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (5,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            _, K2, _, K4, _, _, _, _, _, _, _, _, _ = _u13(design)
-            v2 = K2 * x_r
-            v4 = K2 * x
-            v7 = K4 * K4
-            v10 = sigma * sigma
-            v11 = (K2 * v7) * v10
-            v12 = x_r * x_r
-            v14 = v11 * (x_r * v12)
-            v16 = x * x
-            v18 = v11 * (x * v16)
-            v22 = ((-2.0) * K4) * sigma
-            v24 = _m.sin(phi)
-            v32 = _m.cos(phi)
-            v41 = (
-                _m.sin(((phi_r - phi) + (2.0 * (_m.atan(((K4 * sigma) * (((y_r - y) * v32) - ((x_r -
-                x) * v24))))))))
-            )
-            v44 = v32 * v32
-            v50 = (-3.0) * K2
-            v57 = 3.0 * K2
-            v64 = (v2 * v7) * v10
-            v65 = y * y
-            v68 = (
-                ((((((((v2 - v4) + v14) - v18) + ((v22 * v24) * v41)) + (v18 * v44)) - (v14 * v44))
-                + ((((v50 * x) * v7) * v10) * v12)) + ((((v57 * x_r) * v7) * v10) * v16)) + ((v64 *
-                v65) * v44)
-            )
-            v69 = y_r * y_r
-            v74 = (v4 * v7) * v10
-            v92 = (
-                ((((v68 + ((v64 * v69) * v44)) - ((v74 * v65) * v44)) - ((v74 * v69) * v44)) +
-                (((((v50 * x_r) * v7) * v10) * v16) * v44)) + (((((v57 * x) * v7) * v10) * v12) *
-                v44)
-            )
-            v93 = (-2.0) * K2
-            v94 = v93 * x_r
-            v95 = v94 * y
-            v103 = ((v93 * y_r) * v7) * v10
-            v112 = 2.0 * K2
-            v113 = v112 * x
-            v114 = v113 * y
-            v120 = v112 * y
-            v122 = (v120 * v7) * v10
-            v126 = (
-                ((((v92 + ((((v95 * y_r) * v7) * v10) * v44)) + (((v103 * v16) * v32) * v24)) +
-                (((v103 * v12) * v32) * v24)) + ((((v114 * y_r) * v7) * v10) * v44)) + (((v122 *
-                v16) * v32) * v24)
-            )
-            v133 = ((-4.0) * K2) * x
-            v142 = 4.0 * K2
-            v151 = v11 * v16
-            v154 = v11 * v12
-            v165 = v113 * x_r
-            v169 = v93 * x
-            v170 = v169 * x_r
-            v179 = (
-                (((((((v151 * v44) - ((K2 + v151) + v154)) + (v154 * v44)) - ((v11 * v65) * v44)) -
-                ((v11 * v69) * v44)) + ((v165 * v7) * v10)) + (((v170 * v7) * v10) * v44)) +
-                ((((v120 * y_r) * v7) * v10) * v44)
-            )
-            v202 = (
-                (((v179 + (((((v169 * y_r) * v7) * v10) * v32) * v24)) + ((((v95 * v7) * v10) * v32)
-                * v24)) + ((((v114 * v7) * v10) * v32) * v24)) + ((((((v112 * x_r) * y_r) * v7) *
-                v10) * v32) * v24)
-            )
-            o0 = (
-                (((v126 + (((v122 * v12) * v32) * v24)) + ((((((v133 * x_r) * y) * v7) * v10) * v32)
-                * v24)) + (((((((v142 * x) * x_r) * y_r) * v7) * v10) * v32) * v24)) / v202
-            )
-            v205 = K2 * y_r
-            v206 = K2 * y
-            v209 = (2.0 * K4) * sigma
-            v214 = (v205 * v7) * v10
-            v215 = v214 * v16
-            v217 = v214 * v12
-            v224 = (v206 * v7) * v10
-            v225 = v224 * v16
-            v227 = v224 * v12
-            v236 = (
-                (((((((((v205 - v206) + ((v209 * v32) * v41)) + v215) + v217) + ((v11 * (y_r * v69))
-                * v44)) - v225) - v227) - ((v11 * (y * v65)) * v44)) + (v225 * v44)) + (v227 * v44)
-            )
-            v260 = (
-                (((((v236 - (v215 * v44)) - (v217 * v44)) + (((((v50 * y) * v7) * v10) * v69) *
-                v44)) + (((v170 * y_r) * v7) * v10)) + (((v165 * y) * v7) * v10)) + (((((v57 * y_r)
-                * v7) * v10) * v65) * v44)
-            )
-            v267 = (v94 * v7) * v10
-            v282 = (v113 * v7) * v10
-            v286 = (
-                ((((v260 + ((((v170 * y) * v7) * v10) * v44)) + (((v267 * v65) * v32) * v24)) +
-                (((v267 * v69) * v32) * v24)) + ((((v165 * y_r) * v7) * v10) * v44)) + (((v282 *
-                v65) * v32) * v24)
-            )
-            o1 = (
-                (((v286 + (((v282 * v69) * v32) * v24)) + ((((((v133 * y) * y_r) * v7) * v10) * v32)
-                * v24)) + (((((((v142 * x_r) * y) * y_r) * v7) * v10) * v32) * v24)) / v202
-            )
-            v308 = v7 * v10
-            v309 = v308 * v16
-            v311 = v308 * v12
-            v331 = (
-                ((((((v309 * v41) + (v311 * v41)) + (((v308 * v65) * v44) * v41)) + (((v308 * v69) *
-                v44) * v41)) - ((v309 * v44) * v41)) - ((v311 * v44) * v41)) + (((v22 * x) * v32) *
-                v41)
-            )
-            v336 = (-2.0) * x
-            v356 = (
-                ((((v331 + (((v22 * y) * v24) * v41)) + ((((v336 * x_r) * v7) * v10) * v41)) +
-                (((v209 * x_r) * v32) * v41)) + (((v209 * y_r) * v24) * v41)) + (((((((-2.0) * y) *
-                y_r) * v7) * v10) * v44) * v41)
-            )
-            v357 = 2.0 * x
-            v378 = (
-                ((v356 + (((((v357 * x_r) * v7) * v10) * v44) * v41)) + ((((((v336 * y) * v7) * v10)
-                * v32) * v24) * v41)) + ((((((((-2.0) * x_r) * y_r) * v7) * v10) * v32) * v24) *
-                v41)
-            )
-            o2 = (
-                (((v378 + ((((((v357 * y_r) * v7) * v10) * v32) * v24) * v41)) + (((((((2.0 * x_r) *
-                y) * v7) * v10) * v32) * v24) * v41)) + v41) / v202
-            )
-            o3 = 0.0
-            o4 = 0.0
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, o2, o3, o4)
+            _pi5(_out, 0, *_dV1_dq_scalar(_u5(q), _u4(q_r), _u13(design)))
             return _out
     except _RETRY:
         pass
@@ -2149,100 +1521,58 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r, sigma = q_r
-    _, a2_hat = a_hat
-    v_r, w_r = u_r
-    K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v31 = ((-2.0) * K4) * sigma
-    v38 = (v9 * v5) - (v3 * v10)
-    v40 = _m.atan(((K4 * sigma) * v38))
-    v41 = 2.0 * v40
-    v43 = _m.sin(((phi_r - phi) + v41))
-    v54 = ((0.5 * phi_r) - (0.5 * phi)) + v40
-    v71 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v38 * v38))
-    v74 = 2.0 * K4
-    v77 = w_r * w_r
-    v86 = (
-        (((w_r + (K3 * v43)) + (((K2 * v_r) * v38) * ((((_m.sin(v41)) * (_m.sin(v54))) /
-        (_m.cos(v54))) + (_m.cos(v41))))) + (((v31 * v_r) * (_m.sin(v16))) / v71)) + ((((v74 *
-        k_sigma) * ((v77 / ((omega_0 * omega_0) + v77)) - sigma)) * v38) / v71)
-    )
-    o0 = (
-        (gamma1 * v12) * (((v_r * (_m.cos(v16))) + ((K1 * v12) / (1.0 + (K5 * sigma)))) + (((v31 *
-        v86) * v43) / (K2 * v71)))
-    )
-    v98 = 1.0 + (((v74 * sigma) * v12) / v71)
-    v109_ = (1.0 - (a2_hat / delta))
-    v122 = (
-        ((((gamma2 * v98) * v86) * v43) / K2) + (((v109_ * v109_) * (1.0 + (((((gamma2 * gamma2) *
-        (v98 * v98)) * (v86 * v86)) * (v43 * v43)) / (K2 * K2)))) if (not (delta < a2_hat)) else
-        0.0)
-    )
-    return [o0, v122]
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin, _where = _k['atan'], _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r, sigma = q_r
+        _, a2_hat = a_hat
+        v_r, w_r = u_r
+        K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = ((-2.0) * K4) * sigma
+        v7 = (v2 * v1) - (v0 * v3)
+        v8 = _atan(((K4 * sigma) * v7))
+        v9 = 2.0 * v8
+        v10 = _sin(((phi_r - phi) + v9))
+        v11 = ((0.5 * phi_r) - (0.5 * phi)) + v8
+        v12 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v7 * v7))
+        v13 = 2.0 * K4
+        v14 = w_r * w_r
+        v15 = (
+            (((w_r + (K3 * v10)) + (((K2 * v_r) * v7) * ((((_sin(v9)) * (_sin(v11))) / (_cos(v11)))
+            + (_cos(v9))))) + (((v6 * v_r) * (_sin(v5))) / v12)) + ((((v13 * k_sigma) * ((v14 /
+            ((omega_0 * omega_0) + v14)) - sigma)) * v7) / v12)
+        )
+        v16 = 1.0 + (((v13 * sigma) * v4) / v12)
+        v17 = (1.0 - (a2_hat / delta))
+        v18 = (
+            ((((gamma2 * v16) * v15) * v10) / K2) + (_where((delta < a2_hat), 0.0, ((v17 * v17) *
+            (1.0 + (((((gamma2 * gamma2) * (v16 * v16)) * (v15 * v15)) * (v10 * v10)) / (K2 *
+            K2))))))
+        )
+        o0 = (
+            (gamma1 * v4) * (((v_r * (_cos(v5))) + ((K1 * v4) / (1.0 + (K5 * sigma)))) + (((v6 *
+            v15) * v10) / (K2 * v12)))
+        )
+        return [o0, v18]
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    K5 = design[:, 4]
-    k_sigma = design[:, 5]
-    omega_0 = design[:, 6]
-    gamma1 = design[:, 8]
-    gamma2 = design[:, 9]
-    delta = design[:, 12]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = phi - phi_r
-    v31 = ((-2.0) * K4) * sigma
-    v38 = (v9 * v5) - (v3 * v10)
-    v40 = _np.arctan(((K4 * sigma) * v38))
-    v41 = 2.0 * v40
-    v43 = _np.sin(((phi_r - phi) + v41))
-    v54 = ((0.5 * phi_r) - (0.5 * phi)) + v40
-    v71 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v38 * v38))
-    v74 = 2.0 * K4
-    v77 = w_r * w_r
-    v86 = (
-        (((w_r + (K3 * v43)) + (((K2 * v_r) * v38) * ((((_np.sin(v41)) * (_np.sin(v54))) /
-        (_np.cos(v54))) + (_np.cos(v41))))) + (((v31 * v_r) * (_np.sin(v16))) / v71)) + ((((v74 *
-        k_sigma) * ((v77 / ((omega_0 * omega_0) + v77)) - sigma)) * v38) / v71)
-    )
-    o0 = (
-        (gamma1 * v12) * (((v_r * (_np.cos(v16))) + ((K1 * v12) / (1.0 + (K5 * sigma)))) + (((v31 *
-        v86) * v43) / (K2 * v71)))
-    )
-    v98 = 1.0 + (((v74 * sigma) * v12) / v71)
-    v109_ = (1.0 - (a2_hat / delta))
-    v122 = (
-        ((((gamma2 * v98) * v86) * v43) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v109_ *
-        v109_) * (1.0 + (((((gamma2 * gamma2) * (v98 * v98)) * (v86 * v86)) * (v43 * v43)) / (K2 *
-        K2)))), 0.0))
-    )
-    return _stack([o0, v122], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 5), ("q_r", 4), ("a_hat", 2), ("u_r", 2), ("design", 13), )
@@ -2265,50 +1595,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            _, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = _u13(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v16 = phi - phi_r
-            v31 = ((-2.0) * K4) * sigma
-            v38 = (v9 * v5) - (v3 * v10)
-            v40 = _m.atan(((K4 * sigma) * v38))
-            v41 = 2.0 * v40
-            v43 = _m.sin(((phi_r - phi) + v41))
-            v54 = ((0.5 * phi_r) - (0.5 * phi)) + v40
-            v71 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v38 * v38))
-            v74 = 2.0 * K4
-            v77 = w_r * w_r
-            v86 = (
-                (((w_r + (K3 * v43)) + (((K2 * v_r) * v38) * ((((_m.sin(v41)) * (_m.sin(v54))) /
-                (_m.cos(v54))) + (_m.cos(v41))))) + (((v31 * v_r) * (_m.sin(v16))) / v71)) + ((((v74
-                * k_sigma) * ((v77 / ((omega_0 * omega_0) + v77)) - sigma)) * v38) / v71)
-            )
-            o0 = (
-                (gamma1 * v12) * (((v_r * (_m.cos(v16))) + ((K1 * v12) / (1.0 + (K5 * sigma)))) +
-                (((v31 * v86) * v43) / (K2 * v71)))
-            )
-            v98 = 1.0 + (((v74 * sigma) * v12) / v71)
-            v109_ = (1.0 - (a2_hat / delta))
-            v122 = (
-                ((((gamma2 * v98) * v86) * v43) / K2) + (((v109_ * v109_) * (1.0 + (((((gamma2 *
-                gamma2) * (v98 * v98)) * (v86 * v86)) * (v43 * v43)) / (K2 * K2)))) if (not (delta <
-                a2_hat)) else 0.0)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, v122)
+            _pi2(_out, 0, *_a_hat_dot_scalar(_u5(q), _u4(q_r), _u2(a_hat), _u2(u_r), _u13(design)))
             return _out
     except _RETRY:
         pass
@@ -2333,487 +1627,245 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r, sigma = q_r
-    a1_hat, a2_hat = a_hat
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    p1_hat, p2_hat, p3_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2, _, _, delta = design
-    v2 = _m.cos(phi)
-    v4 = _m.cos(phi_r)
-    v6 = _m.sin(phi)
-    v7 = _m.sin(phi_r)
-    v9 = (v2 * v4) + (v6 * v7)
-    v14 = x_r - x
-    v18 = y_r - y
-    v20 = (v14 * v2) + (v18 * v6)
-    v26 = 1.0 + (K5 * sigma)
-    v27 = (K1 * v20) / v26
-    v31 = (-2.0) * K4
-    v32 = v31 * sigma
-    v36 = K4 * sigma
-    v39 = (v18 * v2) - (v14 * v6)
-    v40 = v36 * v39
-    v41 = _m.atan(v40)
-    v42 = 2.0 * v41
-    v43 = (phi_r - phi) + v42
-    v44 = _m.sin(v43)
-    v48 = K2 * v_r
-    v49 = v48 * v39
-    v50 = _m.sin(v42)
-    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-    v56 = _m.sin(v55)
-    v58 = _m.cos(v55)
-    v59 = (v50 * v56) / v58
-    v60 = _m.cos(v42)
-    v61 = v59 + v60
-    v64 = v32 * v_r
-    v67 = (v4 * v6) - (v2 * v7)
-    v69 = K4 * K4
-    v70 = sigma * sigma
-    v71 = v69 * v70
-    v72 = v39 * v39
-    v74 = 1.0 + (v71 * v72)
-    v75 = (v64 * v67) / v74
-    v77 = 2.0 * K4
-    v79 = v77 * k_sigma
-    v80 = w_r * w_r
-    v83 = (omega_0 * omega_0) + v80
-    v84 = v80 / v83
-    v85 = v84 - sigma
-    v86 = v79 * v85
-    v88 = (v86 * v39) / v74
-    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
-    v90 = v32 * v89
-    v92 = K2 * v74
-    v93 = (v90 * v44) / v92
-    v94 = ((v_r * v9) + v27) + v93
-    v103 = v2 * phi_dot
-    v105 = v4 * w_r
-    v108 = v6 * phi_dot
-    v110 = v7 * w_r
-    v118 = (v_r * v4) - x_dot
-    v124 = (v_r * v7) - y_dot
-    v132 = k_sigma * v85
-    v136 = (
-        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
-        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
-        * (K5 * v132)))
-    )
-    v137 = v31 * v132
-    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
-    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
-    v156 = 2.0 * v155
-    v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
-    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
-    v183 = (
-        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
-        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
-    )
-    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
-    v210 = (
-        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
-        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
-    )
-    v212 = (2.0 * w_r) * w_r_dot
-    v226 = (
-        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
-        v74) - ((v88 / v74) * v207))
-    )
-    v239 = (
-        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
-        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
-    )
-    v241 = v77 * sigma
-    v244 = 1.0 + ((v241 * v20) / v74)
-    v255_ = (1.0 - (a2_hat / delta))
-    v268 = (
-        ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 * gamma2) *
-        (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta < a2_hat)) else
-        0.0)
-    )
-    v271 = (v89 * v268) + (a2_hat * v226)
-    v272 = v239 + v271
-    v275 = v239 - v271
-    v281 = a1_hat * v94
-    v282 = a2_hat * v89
-    v283 = v281 + v282
-    v287 = v281 - v282
-    v293 = x * x
-    v294 = v71 * v293
-    v296 = x_r * x_r
-    v297 = v71 * v296
-    v300 = y * y
-    v302 = v2 * v2
-    v306 = y_r * y_r
-    v320 = (
-        ((((((v294 * v44) + (v297 * v44)) + (((v71 * v300) * v302) * v44)) + (((v71 * v306) * v302)
-        * v44)) - ((v294 * v302) * v44)) - ((v297 * v302) * v44)) + (((v32 * x) * v2) * v44)
-    )
-    v325 = (-2.0) * x
-    v345 = (
-        ((((v320 + (((v32 * y) * v6) * v44)) + ((((v325 * x_r) * v69) * v70) * v44)) + (((v241 *
-        x_r) * v2) * v44)) + (((v241 * y_r) * v6) * v44)) + (((((((-2.0) * y) * y_r) * v69) * v70) *
-        v302) * v44)
-    )
-    v346 = 2.0 * x
-    v367 = (
-        ((v345 + (((((v346 * x_r) * v69) * v70) * v302) * v44)) + ((((((v325 * y) * v69) * v70) *
-        v2) * v6) * v44)) + ((((((((-2.0) * x_r) * y_r) * v69) * v70) * v2) * v6) * v44)
-    )
-    v383 = (
-        ((v367 + ((((((v346 * y_r) * v69) * v70) * v2) * v6) * v44)) + (((((((2.0 * x_r) * y) * v69)
-        * v70) * v2) * v6) * v44)) + v44
-    )
-    v386 = (K2 * v69) * v70
-    v387 = v386 * v293
-    v390 = v386 * v296
-    v401 = 2.0 * K2
-    v402 = v401 * x
-    v403 = v402 * x_r
-    v407 = (-2.0) * K2
-    v408 = v407 * x
-    v409 = v408 * x_r
-    v413 = (
-        ((((((v387 * v302) - ((K2 + v387) + v390)) + (v390 * v302)) - ((v386 * v300) * v302)) -
-        ((v386 * v306) * v302)) + ((v403 * v69) * v70)) + (((v409 * v69) * v70) * v302)
-    )
-    v414 = v401 * y
-    v426 = v407 * x_r
-    v427 = v426 * y
-    v433 = v402 * y
-    v438 = (
-        (((v413 + ((((v414 * y_r) * v69) * v70) * v302)) + (((((v408 * y_r) * v69) * v70) * v2) *
-        v6)) + ((((v427 * v69) * v70) * v2) * v6)) + ((((v433 * v69) * v70) * v2) * v6)
-    )
-    v445 = v438 + ((((((v401 * x_r) * y_r) * v69) * v70) * v2) * v6)
-    v449 = K2 * x_r
-    v450 = K2 * x
-    v453 = v386 * (x_r * v296)
-    v456 = v386 * (x * v293)
-    v466 = (-3.0) * K2
-    v473 = 3.0 * K2
-    v478 = (
-        (((((((v449 - v450) + v453) - v456) + ((v32 * v6) * v44)) + (v456 * v302)) - (v453 * v302))
-        + ((((v466 * x) * v69) * v70) * v296)) + ((((v473 * x_r) * v69) * v70) * v293)
-    )
-    v480 = (v449 * v69) * v70
-    v488 = (v450 * v69) * v70
-    v500 = (
-        ((((v478 + ((v480 * v300) * v302)) + ((v480 * v306) * v302)) - ((v488 * v300) * v302)) -
-        ((v488 * v306) * v302)) + (((((v466 * x_r) * v69) * v70) * v293) * v302)
-    )
-    v514 = ((v407 * y_r) * v69) * v70
-    v527 = (
-        ((((v500 + (((((v473 * x) * v69) * v70) * v296) * v302)) + ((((v427 * y_r) * v69) * v70) *
-        v302)) + (((v514 * v293) * v2) * v6)) + (((v514 * v296) * v2) * v6)) + ((((v433 * y_r) *
-        v69) * v70) * v302)
-    )
-    v529 = (v414 * v69) * v70
-    v540 = ((-4.0) * K2) * x
-    v549 = 4.0 * K2
-    v557 = (
-        (((v527 + (((v529 * v293) * v2) * v6)) + (((v529 * v296) * v2) * v6)) + ((((((v540 * x_r) *
-        y) * v69) * v70) * v2) * v6)) + (((((((v549 * x) * x_r) * y_r) * v69) * v70) * v2) * v6)
-    )
-    v561 = (
-        (((((v272 * p1_hat) + (v275 * p2_hat)) - (k_d * (nu1 - v283))) + ((v287 * p3_hat) *
-        phi_dot)) - ((theta12_hat * v383) / v445)) - (((theta11_hat * v557) * v2) / v445)
-    )
-    v562 = K2 * y_r
-    v563 = K2 * y
-    v569 = (v562 * v69) * v70
-    v570 = v569 * v293
-    v572 = v569 * v296
-    v579 = (v563 * v69) * v70
-    v580 = v579 * v293
-    v582 = v579 * v296
-    v591 = (
-        (((((((((v562 - v563) + ((v241 * v2) * v44)) + v570) + v572) + ((v386 * (y_r * v306)) *
-        v302)) - v580) - v582) - ((v386 * (y * v300)) * v302)) + (v580 * v302)) + (v582 * v302)
-    )
-    v615 = (
-        (((((v591 - (v570 * v302)) - (v572 * v302)) + (((((v466 * y) * v69) * v70) * v306) * v302))
-        + (((v409 * y_r) * v69) * v70)) + (((v403 * y) * v69) * v70)) + (((((v473 * y_r) * v69) *
-        v70) * v300) * v302)
-    )
-    v622 = (v426 * v69) * v70
-    v637 = (v402 * v69) * v70
-    v641 = (
-        ((((v615 + ((((v409 * y) * v69) * v70) * v302)) + (((v622 * v300) * v2) * v6)) + (((v622 *
-        v306) * v2) * v6)) + ((((v403 * y_r) * v69) * v70) * v302)) + (((v637 * v300) * v2) * v6)
-    )
-    v660 = (
-        ((v641 + (((v637 * v306) * v2) * v6)) + ((((((v540 * y) * y_r) * v69) * v70) * v2) * v6)) +
-        (((((((v549 * x_r) * y) * y_r) * v69) * v70) * v2) * v6)
-    )
-    o0 = (v561 - (((theta11_hat * v660) * v6) / v445))
-    v684 = (
-        (((((v272 * p2_hat) + (v275 * p1_hat)) - (k_d * (nu2 - v287))) + ((theta22_hat * v383) /
-        v445)) - ((v283 * p3_hat) * phi_dot)) - (((theta21_hat * v557) * v2) / v445)
-    )
-    o1 = (v684 - (((theta21_hat * v660) * v6) / v445))
-    return [o0, o1]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin, _where = _k['atan'], _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r, sigma = q_r
+        a1_hat, a2_hat = a_hat
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        p1_hat, p2_hat, p3_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2, _, _, delta = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = _sin(phi)
+        v3 = _sin(phi_r)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = x_r - x
+        v6 = y_r - y
+        v7 = (v5 * v0) + (v6 * v2)
+        v8 = 1.0 + (K5 * sigma)
+        v9 = (K1 * v7) / v8
+        v10 = (-2.0) * K4
+        v11 = v10 * sigma
+        v12 = K4 * sigma
+        v13 = (v6 * v0) - (v5 * v2)
+        v14 = v12 * v13
+        v15 = _atan(v14)
+        v16 = 2.0 * v15
+        v17 = (phi_r - phi) + v16
+        v18 = _sin(v17)
+        v19 = K2 * v_r
+        v20 = v19 * v13
+        v21 = _sin(v16)
+        v22 = ((0.5 * phi_r) - (0.5 * phi)) + v15
+        v23 = _sin(v22)
+        v24 = _cos(v22)
+        v25 = (v21 * v23) / v24
+        v26 = _cos(v16)
+        v27 = v25 + v26
+        v28 = v11 * v_r
+        v29 = (v1 * v2) - (v0 * v3)
+        v30 = K4 * K4
+        v31 = sigma * sigma
+        v32 = v30 * v31
+        v33 = v13 * v13
+        v34 = 1.0 + (v32 * v33)
+        v35 = (v28 * v29) / v34
+        v36 = 2.0 * K4
+        v37 = v36 * k_sigma
+        v38 = w_r * w_r
+        v39 = (omega_0 * omega_0) + v38
+        v40 = v38 / v39
+        v41 = v40 - sigma
+        v42 = v37 * v41
+        v43 = (v42 * v13) / v34
+        v44 = (((w_r + (K3 * v18)) + (v20 * v27)) + v35) + v43
+        v45 = v11 * v44
+        v46 = K2 * v34
+        v47 = (v45 * v18) / v46
+        v48 = ((v_r * v4) + v9) + v47
+        v49 = v0 * phi_dot
+        v50 = v1 * w_r
+        v51 = v2 * phi_dot
+        v52 = v3 * w_r
+        v53 = (v_r * v1) - x_dot
+        v54 = (v_r * v3) - y_dot
+        v55 = k_sigma * v41
+        v56 = (
+            ((v4 * v_r_dot) + (v_r * (((v3 * v49) + (v2 * v50)) - ((v1 * v51) + (v0 * v52))))) +
+            (((K1 * (((v0 * v53) - (v5 * v51)) + ((v2 * v54) + (v6 * v49)))) / v8) - ((v9 / v8) *
+            (K5 * v55)))
+        )
+        v57 = v10 * v55
+        v58 = ((v0 * v54) - (v6 * v51)) - ((v2 * v53) + (v5 * v49))
+        v59 = ((v13 * (K4 * v55)) + (v12 * v58)) / (1.0 + (v14 * v14))
+        v60 = 2.0 * v59
+        v61 = (_cos(v17)) * ((w_r - phi_dot) + v60)
+        v62 = ((0.5 * w_r) - (0.5 * phi_dot)) + v59
+        v63 = (
+            (w_r_dot + (K3 * v61)) + ((v27 * ((v13 * (K2 * v_r_dot)) + (v19 * v58))) + (v20 *
+            (((((v23 * (v26 * v60)) + (v21 * (v24 * v62))) / v24) + ((v25 / v24) * (v23 * v62))) -
+            (v21 * v60))))
+        )
+        v64 = (v33 * (v30 * ((2.0 * sigma) * v55))) + (v32 * ((2.0 * v13) * v58))
+        v65 = (2.0 * w_r) * w_r_dot
+        v66 = (
+            (v63 + ((((v29 * ((v_r * v57) + (v11 * v_r_dot))) + (v28 * (((v1 * v49) - (v2 * v52)) -
+            ((v0 * v50) - (v3 * v51))))) / v34) - ((v35 / v34) * v64))) + ((((v13 * (v37 * (((v65 /
+            v39) - ((v40 / v39) * v65)) - v55))) + (v42 * v58)) / v34) - ((v43 / v34) * v64))
+        )
+        v67 = (
+            (v48 * ((gamma1 * v7) * v48)) + (a1_hat * (v56 + ((((v18 * ((v44 * v57) + (v11 * v66)))
+            + (v45 * v61)) / v46) - ((v47 / v46) * (K2 * v64)))))
+        )
+        v68 = v36 * sigma
+        v69 = 1.0 + ((v68 * v7) / v34)
+        v70 = (1.0 - (a2_hat / delta))
+        v71 = (
+            ((((gamma2 * v69) * v44) * v18) / K2) + (_where((delta < a2_hat), 0.0, ((v70 * v70) *
+            (1.0 + (((((gamma2 * gamma2) * (v69 * v69)) * (v44 * v44)) * (v18 * v18)) / (K2 *
+            K2))))))
+        )
+        v72 = (v44 * v71) + (a2_hat * v66)
+        v73 = v67 + v72
+        v74 = v67 - v72
+        v75 = a1_hat * v48
+        v76 = a2_hat * v44
+        v77 = v75 + v76
+        v78 = v75 - v76
+        v79 = x * x
+        v80 = v32 * v79
+        v81 = x_r * x_r
+        v82 = v32 * v81
+        v83 = y * y
+        v84 = v0 * v0
+        v85 = y_r * y_r
+        v86 = (
+            ((((((v80 * v18) + (v82 * v18)) + (((v32 * v83) * v84) * v18)) + (((v32 * v85) * v84) *
+            v18)) - ((v80 * v84) * v18)) - ((v82 * v84) * v18)) + (((v11 * x) * v0) * v18)
+        )
+        v87 = (-2.0) * x
+        v88 = (
+            ((((v86 + (((v11 * y) * v2) * v18)) + ((((v87 * x_r) * v30) * v31) * v18)) + (((v68 *
+            x_r) * v0) * v18)) + (((v68 * y_r) * v2) * v18)) + (((((((-2.0) * y) * y_r) * v30) *
+            v31) * v84) * v18)
+        )
+        v89 = 2.0 * x
+        v90 = (
+            ((v88 + (((((v89 * x_r) * v30) * v31) * v84) * v18)) + ((((((v87 * y) * v30) * v31) *
+            v0) * v2) * v18)) + ((((((((-2.0) * x_r) * y_r) * v30) * v31) * v0) * v2) * v18)
+        )
+        v91 = (
+            ((v90 + ((((((v89 * y_r) * v30) * v31) * v0) * v2) * v18)) + (((((((2.0 * x_r) * y) *
+            v30) * v31) * v0) * v2) * v18)) + v18
+        )
+        v92 = (K2 * v30) * v31
+        v93 = v92 * v79
+        v94 = v92 * v81
+        v95 = 2.0 * K2
+        v96 = v95 * x
+        v97 = v96 * x_r
+        v98 = (-2.0) * K2
+        v99 = v98 * x
+        v100 = v99 * x_r
+        v101 = v95 * y
+        v102 = (
+            (((((((v93 * v84) - ((K2 + v93) + v94)) + (v94 * v84)) - ((v92 * v83) * v84)) - ((v92 *
+            v85) * v84)) + ((v97 * v30) * v31)) + (((v100 * v30) * v31) * v84)) + ((((v101 * y_r) *
+            v30) * v31) * v84)
+        )
+        v103 = v98 * x_r
+        v104 = v103 * y
+        v105 = v96 * y
+        v106 = (
+            (((v102 + (((((v99 * y_r) * v30) * v31) * v0) * v2)) + ((((v104 * v30) * v31) * v0) *
+            v2)) + ((((v105 * v30) * v31) * v0) * v2)) + ((((((v95 * x_r) * y_r) * v30) * v31) * v0)
+            * v2)
+        )
+        v107 = K2 * x_r
+        v108 = K2 * x
+        v109 = v92 * (x_r * v81)
+        v110 = v92 * (x * v79)
+        v111 = (-3.0) * K2
+        v112 = 3.0 * K2
+        v113 = (
+            (((((((v107 - v108) + v109) - v110) + ((v11 * v2) * v18)) + (v110 * v84)) - (v109 *
+            v84)) + ((((v111 * x) * v30) * v31) * v81)) + ((((v112 * x_r) * v30) * v31) * v79)
+        )
+        v114 = (v107 * v30) * v31
+        v115 = (v108 * v30) * v31
+        v116 = (
+            (((((v113 + ((v114 * v83) * v84)) + ((v114 * v85) * v84)) - ((v115 * v83) * v84)) -
+            ((v115 * v85) * v84)) + (((((v111 * x_r) * v30) * v31) * v79) * v84)) + (((((v112 * x) *
+            v30) * v31) * v81) * v84)
+        )
+        v117 = ((v98 * y_r) * v30) * v31
+        v118 = (v101 * v30) * v31
+        v119 = (
+            ((((v116 + ((((v104 * y_r) * v30) * v31) * v84)) + (((v117 * v79) * v0) * v2)) + (((v117
+            * v81) * v0) * v2)) + ((((v105 * y_r) * v30) * v31) * v84)) + (((v118 * v79) * v0) * v2)
+        )
+        v120 = ((-4.0) * K2) * x
+        v121 = 4.0 * K2
+        v122 = (
+            ((v119 + (((v118 * v81) * v0) * v2)) + ((((((v120 * x_r) * y) * v30) * v31) * v0) * v2))
+            + (((((((v121 * x) * x_r) * y_r) * v30) * v31) * v0) * v2)
+        )
+        v123 = K2 * y_r
+        v124 = K2 * y
+        v125 = (v123 * v30) * v31
+        v126 = v125 * v79
+        v127 = v125 * v81
+        v128 = (v124 * v30) * v31
+        v129 = v128 * v79
+        v130 = v128 * v81
+        v131 = (
+            (((((((((v123 - v124) + ((v68 * v0) * v18)) + v126) + v127) + ((v92 * (y_r * v85)) *
+            v84)) - v129) - v130) - ((v92 * (y * v83)) * v84)) + (v129 * v84)) + (v130 * v84)
+        )
+        v132 = (
+            (((((v131 - (v126 * v84)) - (v127 * v84)) + (((((v111 * y) * v30) * v31) * v85) * v84))
+            + (((v100 * y_r) * v30) * v31)) + (((v97 * y) * v30) * v31)) + (((((v112 * y_r) * v30) *
+            v31) * v83) * v84)
+        )
+        v133 = (v103 * v30) * v31
+        v134 = (v96 * v30) * v31
+        v135 = (
+            ((((v132 + ((((v100 * y) * v30) * v31) * v84)) + (((v133 * v83) * v0) * v2)) + (((v133 *
+            v85) * v0) * v2)) + ((((v97 * y_r) * v30) * v31) * v84)) + (((v134 * v83) * v0) * v2)
+        )
+        v136 = (
+            ((v135 + (((v134 * v85) * v0) * v2)) + ((((((v120 * y) * y_r) * v30) * v31) * v0) * v2))
+            + (((((((v121 * x_r) * y) * y_r) * v30) * v31) * v0) * v2)
+        )
+        v137 = (
+            ((((((v73 * p1_hat) + (v74 * p2_hat)) - (k_d * (nu1 - v77))) + ((v78 * p3_hat) *
+            phi_dot)) - ((theta12_hat * v91) / v106)) - (((theta11_hat * v122) * v0) / v106)) -
+            (((theta11_hat * v136) * v2) / v106)
+        )
+        v138 = (
+            ((((((v73 * p2_hat) + (v74 * p1_hat)) - (k_d * (nu2 - v78))) + ((theta22_hat * v91) /
+            v106)) - ((v77 * p3_hat) * phi_dot)) - (((theta21_hat * v122) * v0) / v106)) -
+            (((theta21_hat * v136) * v2) / v106)
+        )
+        return [v137, v138]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    p3_hat = p_hat[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    K5 = design[:, 4]
-    k_sigma = design[:, 5]
-    omega_0 = design[:, 6]
-    k_d = design[:, 7]
-    gamma1 = design[:, 8]
-    gamma2 = design[:, 9]
-    delta = design[:, 12]
-    v2 = _np.cos(phi)
-    v4 = _np.cos(phi_r)
-    v6 = _np.sin(phi)
-    v7 = _np.sin(phi_r)
-    v9 = (v2 * v4) + (v6 * v7)
-    v14 = x_r - x
-    v18 = y_r - y
-    v20 = (v14 * v2) + (v18 * v6)
-    v26 = 1.0 + (K5 * sigma)
-    v27 = (K1 * v20) / v26
-    v31 = (-2.0) * K4
-    v32 = v31 * sigma
-    v36 = K4 * sigma
-    v39 = (v18 * v2) - (v14 * v6)
-    v40 = v36 * v39
-    v41 = _np.arctan(v40)
-    v42 = 2.0 * v41
-    v43 = (phi_r - phi) + v42
-    v44 = _np.sin(v43)
-    v48 = K2 * v_r
-    v49 = v48 * v39
-    v50 = _np.sin(v42)
-    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-    v56 = _np.sin(v55)
-    v58 = _np.cos(v55)
-    v59 = (v50 * v56) / v58
-    v60 = _np.cos(v42)
-    v61 = v59 + v60
-    v64 = v32 * v_r
-    v67 = (v4 * v6) - (v2 * v7)
-    v69 = K4 * K4
-    v70 = sigma * sigma
-    v71 = v69 * v70
-    v72 = v39 * v39
-    v74 = 1.0 + (v71 * v72)
-    v75 = (v64 * v67) / v74
-    v77 = 2.0 * K4
-    v79 = v77 * k_sigma
-    v80 = w_r * w_r
-    v83 = (omega_0 * omega_0) + v80
-    v84 = v80 / v83
-    v85 = v84 - sigma
-    v86 = v79 * v85
-    v88 = (v86 * v39) / v74
-    v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
-    v90 = v32 * v89
-    v92 = K2 * v74
-    v93 = (v90 * v44) / v92
-    v94 = ((v_r * v9) + v27) + v93
-    v103 = v2 * phi_dot
-    v105 = v4 * w_r
-    v108 = v6 * phi_dot
-    v110 = v7 * w_r
-    v118 = (v_r * v4) - x_dot
-    v124 = (v_r * v7) - y_dot
-    v132 = k_sigma * v85
-    v136 = (
-        ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 * v110))))) +
-        (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) / v26) - ((v27 / v26)
-        * (K5 * v132)))
-    )
-    v137 = v31 * v132
-    v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
-    v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
-    v156 = 2.0 * v155
-    v158 = (_np.cos(v43)) * ((w_r - phi_dot) + v156)
-    v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
-    v183 = (
-        (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) + (v50 *
-        (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
-    )
-    v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
-    v210 = (
-        ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) + (v64 *
-        (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75 / v74) * v207))
-    )
-    v212 = (2.0 * w_r) * w_r_dot
-    v226 = (
-        v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 * v150)) /
-        v74) - ((v88 / v74) * v207))
-    )
-    v239 = (
-        (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 * v226)))
-        + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
-    )
-    v241 = v77 * sigma
-    v244 = 1.0 + ((v241 * v20) / v74)
-    v255_ = (1.0 - (a2_hat / delta))
-    v268 = (
-        ((((gamma2 * v244) * v89) * v44) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v255_ *
-        v255_) * (1.0 + (((((gamma2 * gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 *
-        K2)))), 0.0))
-    )
-    v271 = (v89 * v268) + (a2_hat * v226)
-    v272 = v239 + v271
-    v275 = v239 - v271
-    v281 = a1_hat * v94
-    v282 = a2_hat * v89
-    v283 = v281 + v282
-    v287 = v281 - v282
-    v293 = x * x
-    v294 = v71 * v293
-    v296 = x_r * x_r
-    v297 = v71 * v296
-    v300 = y * y
-    v302 = v2 * v2
-    v306 = y_r * y_r
-    v320 = (
-        ((((((v294 * v44) + (v297 * v44)) + (((v71 * v300) * v302) * v44)) + (((v71 * v306) * v302)
-        * v44)) - ((v294 * v302) * v44)) - ((v297 * v302) * v44)) + (((v32 * x) * v2) * v44)
-    )
-    v325 = (-2.0) * x
-    v345 = (
-        ((((v320 + (((v32 * y) * v6) * v44)) + ((((v325 * x_r) * v69) * v70) * v44)) + (((v241 *
-        x_r) * v2) * v44)) + (((v241 * y_r) * v6) * v44)) + (((((((-2.0) * y) * y_r) * v69) * v70) *
-        v302) * v44)
-    )
-    v346 = 2.0 * x
-    v367 = (
-        ((v345 + (((((v346 * x_r) * v69) * v70) * v302) * v44)) + ((((((v325 * y) * v69) * v70) *
-        v2) * v6) * v44)) + ((((((((-2.0) * x_r) * y_r) * v69) * v70) * v2) * v6) * v44)
-    )
-    v383 = (
-        ((v367 + ((((((v346 * y_r) * v69) * v70) * v2) * v6) * v44)) + (((((((2.0 * x_r) * y) * v69)
-        * v70) * v2) * v6) * v44)) + v44
-    )
-    v386 = (K2 * v69) * v70
-    v387 = v386 * v293
-    v390 = v386 * v296
-    v401 = 2.0 * K2
-    v402 = v401 * x
-    v403 = v402 * x_r
-    v407 = (-2.0) * K2
-    v408 = v407 * x
-    v409 = v408 * x_r
-    v413 = (
-        ((((((v387 * v302) - ((K2 + v387) + v390)) + (v390 * v302)) - ((v386 * v300) * v302)) -
-        ((v386 * v306) * v302)) + ((v403 * v69) * v70)) + (((v409 * v69) * v70) * v302)
-    )
-    v414 = v401 * y
-    v426 = v407 * x_r
-    v427 = v426 * y
-    v433 = v402 * y
-    v438 = (
-        (((v413 + ((((v414 * y_r) * v69) * v70) * v302)) + (((((v408 * y_r) * v69) * v70) * v2) *
-        v6)) + ((((v427 * v69) * v70) * v2) * v6)) + ((((v433 * v69) * v70) * v2) * v6)
-    )
-    v445 = v438 + ((((((v401 * x_r) * y_r) * v69) * v70) * v2) * v6)
-    v449 = K2 * x_r
-    v450 = K2 * x
-    v453 = v386 * (x_r * v296)
-    v456 = v386 * (x * v293)
-    v466 = (-3.0) * K2
-    v473 = 3.0 * K2
-    v478 = (
-        (((((((v449 - v450) + v453) - v456) + ((v32 * v6) * v44)) + (v456 * v302)) - (v453 * v302))
-        + ((((v466 * x) * v69) * v70) * v296)) + ((((v473 * x_r) * v69) * v70) * v293)
-    )
-    v480 = (v449 * v69) * v70
-    v488 = (v450 * v69) * v70
-    v500 = (
-        ((((v478 + ((v480 * v300) * v302)) + ((v480 * v306) * v302)) - ((v488 * v300) * v302)) -
-        ((v488 * v306) * v302)) + (((((v466 * x_r) * v69) * v70) * v293) * v302)
-    )
-    v514 = ((v407 * y_r) * v69) * v70
-    v527 = (
-        ((((v500 + (((((v473 * x) * v69) * v70) * v296) * v302)) + ((((v427 * y_r) * v69) * v70) *
-        v302)) + (((v514 * v293) * v2) * v6)) + (((v514 * v296) * v2) * v6)) + ((((v433 * y_r) *
-        v69) * v70) * v302)
-    )
-    v529 = (v414 * v69) * v70
-    v540 = ((-4.0) * K2) * x
-    v549 = 4.0 * K2
-    v557 = (
-        (((v527 + (((v529 * v293) * v2) * v6)) + (((v529 * v296) * v2) * v6)) + ((((((v540 * x_r) *
-        y) * v69) * v70) * v2) * v6)) + (((((((v549 * x) * x_r) * y_r) * v69) * v70) * v2) * v6)
-    )
-    v561 = (
-        (((((v272 * p1_hat) + (v275 * p2_hat)) - (k_d * (nu1 - v283))) + ((v287 * p3_hat) *
-        phi_dot)) - ((theta12_hat * v383) / v445)) - (((theta11_hat * v557) * v2) / v445)
-    )
-    v562 = K2 * y_r
-    v563 = K2 * y
-    v569 = (v562 * v69) * v70
-    v570 = v569 * v293
-    v572 = v569 * v296
-    v579 = (v563 * v69) * v70
-    v580 = v579 * v293
-    v582 = v579 * v296
-    v591 = (
-        (((((((((v562 - v563) + ((v241 * v2) * v44)) + v570) + v572) + ((v386 * (y_r * v306)) *
-        v302)) - v580) - v582) - ((v386 * (y * v300)) * v302)) + (v580 * v302)) + (v582 * v302)
-    )
-    v615 = (
-        (((((v591 - (v570 * v302)) - (v572 * v302)) + (((((v466 * y) * v69) * v70) * v306) * v302))
-        + (((v409 * y_r) * v69) * v70)) + (((v403 * y) * v69) * v70)) + (((((v473 * y_r) * v69) *
-        v70) * v300) * v302)
-    )
-    v622 = (v426 * v69) * v70
-    v637 = (v402 * v69) * v70
-    v641 = (
-        ((((v615 + ((((v409 * y) * v69) * v70) * v302)) + (((v622 * v300) * v2) * v6)) + (((v622 *
-        v306) * v2) * v6)) + ((((v403 * y_r) * v69) * v70) * v302)) + (((v637 * v300) * v2) * v6)
-    )
-    v660 = (
-        ((v641 + (((v637 * v306) * v2) * v6)) + ((((((v540 * y) * y_r) * v69) * v70) * v2) * v6)) +
-        (((((((v549 * x_r) * y) * y_r) * v69) * v70) * v2) * v6)
-    )
-    o0 = (v561 - (((theta11_hat * v660) * v6) / v445))
-    v684 = (
-        (((((v272 * p2_hat) + (v275 * p1_hat)) - (k_d * (nu2 - v287))) + ((theta22_hat * v383) /
-        v445)) - ((v283 * p3_hat) * phi_dot)) - (((theta21_hat * v557) * v2) / v445)
-    )
-    o1 = (v684 - (((theta21_hat * v660) * v6) / v445))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 4), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 3), ("u_r", 2), ("u_r_dot", 2), ("design", 13), )
@@ -2846,247 +1898,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            p1_hat, p2_hat, p3_hat = _u3(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2, _, _, delta = _u13(design)
-            v2 = _m.cos(phi)
-            v4 = _m.cos(phi_r)
-            v6 = _m.sin(phi)
-            v7 = _m.sin(phi_r)
-            v9 = (v2 * v4) + (v6 * v7)
-            v14 = x_r - x
-            v18 = y_r - y
-            v20 = (v14 * v2) + (v18 * v6)
-            v26 = 1.0 + (K5 * sigma)
-            v27 = (K1 * v20) / v26
-            v31 = (-2.0) * K4
-            v32 = v31 * sigma
-            v36 = K4 * sigma
-            v39 = (v18 * v2) - (v14 * v6)
-            v40 = v36 * v39
-            v41 = _m.atan(v40)
-            v42 = 2.0 * v41
-            v43 = (phi_r - phi) + v42
-            v44 = _m.sin(v43)
-            v48 = K2 * v_r
-            v49 = v48 * v39
-            v50 = _m.sin(v42)
-            v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-            v56 = _m.sin(v55)
-            v58 = _m.cos(v55)
-            v59 = (v50 * v56) / v58
-            v60 = _m.cos(v42)
-            v61 = v59 + v60
-            v64 = v32 * v_r
-            v67 = (v4 * v6) - (v2 * v7)
-            v69 = K4 * K4
-            v70 = sigma * sigma
-            v71 = v69 * v70
-            v72 = v39 * v39
-            v74 = 1.0 + (v71 * v72)
-            v75 = (v64 * v67) / v74
-            v77 = 2.0 * K4
-            v79 = v77 * k_sigma
-            v80 = w_r * w_r
-            v83 = (omega_0 * omega_0) + v80
-            v84 = v80 / v83
-            v85 = v84 - sigma
-            v86 = v79 * v85
-            v88 = (v86 * v39) / v74
-            v89 = (((w_r + (K3 * v44)) + (v49 * v61)) + v75) + v88
-            v90 = v32 * v89
-            v92 = K2 * v74
-            v93 = (v90 * v44) / v92
-            v94 = ((v_r * v9) + v27) + v93
-            v103 = v2 * phi_dot
-            v105 = v4 * w_r
-            v108 = v6 * phi_dot
-            v110 = v7 * w_r
-            v118 = (v_r * v4) - x_dot
-            v124 = (v_r * v7) - y_dot
-            v132 = k_sigma * v85
-            v136 = (
-                ((v9 * v_r_dot) + (v_r * (((v7 * v103) + (v6 * v105)) - ((v4 * v108) + (v2 *
-                v110))))) + (((K1 * (((v2 * v118) - (v14 * v108)) + ((v6 * v124) + (v18 * v103)))) /
-                v26) - ((v27 / v26) * (K5 * v132)))
-            )
-            v137 = v31 * v132
-            v150 = ((v2 * v124) - (v18 * v108)) - ((v6 * v118) + (v14 * v103))
-            v155 = ((v39 * (K4 * v132)) + (v36 * v150)) / (1.0 + (v40 * v40))
-            v156 = 2.0 * v155
-            v158 = (_m.cos(v43)) * ((w_r - phi_dot) + v156)
-            v171 = ((0.5 * w_r) - (0.5 * phi_dot)) + v155
-            v183 = (
-                (v61 * ((v39 * (K2 * v_r_dot)) + (v48 * v150))) + (v49 * (((((v56 * (v60 * v156)) +
-                (v50 * (v58 * v171))) / v58) + ((v59 / v58) * (v56 * v171))) - (v50 * v156)))
-            )
-            v207 = (v72 * (v69 * ((2.0 * sigma) * v132))) + (v71 * ((2.0 * v39) * v150))
-            v210 = (
-                ((w_r_dot + (K3 * v158)) + v183) + ((((v67 * ((v_r * v137) + (v32 * v_r_dot))) +
-                (v64 * (((v4 * v103) - (v6 * v110)) - ((v2 * v105) - (v7 * v108))))) / v74) - ((v75
-                / v74) * v207))
-            )
-            v212 = (2.0 * w_r) * w_r_dot
-            v226 = (
-                v210 + ((((v39 * (v79 * (((v212 / v83) - ((v84 / v83) * v212)) - v132))) + (v86 *
-                v150)) / v74) - ((v88 / v74) * v207))
-            )
-            v239 = (
-                (v94 * ((gamma1 * v20) * v94)) + (a1_hat * (v136 + ((((v44 * ((v89 * v137) + (v32 *
-                v226))) + (v90 * v158)) / v92) - ((v93 / v92) * (K2 * v207)))))
-            )
-            v241 = v77 * sigma
-            v244 = 1.0 + ((v241 * v20) / v74)
-            v255_ = (1.0 - (a2_hat / delta))
-            v268 = (
-                ((((gamma2 * v244) * v89) * v44) / K2) + (((v255_ * v255_) * (1.0 + (((((gamma2 *
-                gamma2) * (v244 * v244)) * (v89 * v89)) * (v44 * v44)) / (K2 * K2)))) if (not (delta
-                < a2_hat)) else 0.0)
-            )
-            v271 = (v89 * v268) + (a2_hat * v226)
-            v272 = v239 + v271
-            v275 = v239 - v271
-            v281 = a1_hat * v94
-            v282 = a2_hat * v89
-            v283 = v281 + v282
-            v287 = v281 - v282
-            v293 = x * x
-            v294 = v71 * v293
-            v296 = x_r * x_r
-            v297 = v71 * v296
-            v300 = y * y
-            v302 = v2 * v2
-            v306 = y_r * y_r
-            v320 = (
-                ((((((v294 * v44) + (v297 * v44)) + (((v71 * v300) * v302) * v44)) + (((v71 * v306)
-                * v302) * v44)) - ((v294 * v302) * v44)) - ((v297 * v302) * v44)) + (((v32 * x) *
-                v2) * v44)
-            )
-            v325 = (-2.0) * x
-            v345 = (
-                ((((v320 + (((v32 * y) * v6) * v44)) + ((((v325 * x_r) * v69) * v70) * v44)) +
-                (((v241 * x_r) * v2) * v44)) + (((v241 * y_r) * v6) * v44)) + (((((((-2.0) * y) *
-                y_r) * v69) * v70) * v302) * v44)
-            )
-            v346 = 2.0 * x
-            v367 = (
-                ((v345 + (((((v346 * x_r) * v69) * v70) * v302) * v44)) + ((((((v325 * y) * v69) *
-                v70) * v2) * v6) * v44)) + ((((((((-2.0) * x_r) * y_r) * v69) * v70) * v2) * v6) *
-                v44)
-            )
-            v383 = (
-                ((v367 + ((((((v346 * y_r) * v69) * v70) * v2) * v6) * v44)) + (((((((2.0 * x_r) *
-                y) * v69) * v70) * v2) * v6) * v44)) + v44
-            )
-            v386 = (K2 * v69) * v70
-            v387 = v386 * v293
-            v390 = v386 * v296
-            v401 = 2.0 * K2
-            v402 = v401 * x
-            v403 = v402 * x_r
-            v407 = (-2.0) * K2
-            v408 = v407 * x
-            v409 = v408 * x_r
-            v413 = (
-                ((((((v387 * v302) - ((K2 + v387) + v390)) + (v390 * v302)) - ((v386 * v300) *
-                v302)) - ((v386 * v306) * v302)) + ((v403 * v69) * v70)) + (((v409 * v69) * v70) *
-                v302)
-            )
-            v414 = v401 * y
-            v426 = v407 * x_r
-            v427 = v426 * y
-            v433 = v402 * y
-            v438 = (
-                (((v413 + ((((v414 * y_r) * v69) * v70) * v302)) + (((((v408 * y_r) * v69) * v70) *
-                v2) * v6)) + ((((v427 * v69) * v70) * v2) * v6)) + ((((v433 * v69) * v70) * v2) *
-                v6)
-            )
-            v445 = v438 + ((((((v401 * x_r) * y_r) * v69) * v70) * v2) * v6)
-            v449 = K2 * x_r
-            v450 = K2 * x
-            v453 = v386 * (x_r * v296)
-            v456 = v386 * (x * v293)
-            v466 = (-3.0) * K2
-            v473 = 3.0 * K2
-            v478 = (
-                (((((((v449 - v450) + v453) - v456) + ((v32 * v6) * v44)) + (v456 * v302)) - (v453 *
-                v302)) + ((((v466 * x) * v69) * v70) * v296)) + ((((v473 * x_r) * v69) * v70) *
-                v293)
-            )
-            v480 = (v449 * v69) * v70
-            v488 = (v450 * v69) * v70
-            v500 = (
-                ((((v478 + ((v480 * v300) * v302)) + ((v480 * v306) * v302)) - ((v488 * v300) *
-                v302)) - ((v488 * v306) * v302)) + (((((v466 * x_r) * v69) * v70) * v293) * v302)
-            )
-            v514 = ((v407 * y_r) * v69) * v70
-            v527 = (
-                ((((v500 + (((((v473 * x) * v69) * v70) * v296) * v302)) + ((((v427 * y_r) * v69) *
-                v70) * v302)) + (((v514 * v293) * v2) * v6)) + (((v514 * v296) * v2) * v6)) +
-                ((((v433 * y_r) * v69) * v70) * v302)
-            )
-            v529 = (v414 * v69) * v70
-            v540 = ((-4.0) * K2) * x
-            v549 = 4.0 * K2
-            v557 = (
-                (((v527 + (((v529 * v293) * v2) * v6)) + (((v529 * v296) * v2) * v6)) + ((((((v540 *
-                x_r) * y) * v69) * v70) * v2) * v6)) + (((((((v549 * x) * x_r) * y_r) * v69) * v70)
-                * v2) * v6)
-            )
-            v561 = (
-                (((((v272 * p1_hat) + (v275 * p2_hat)) - (k_d * (nu1 - v283))) + ((v287 * p3_hat) *
-                phi_dot)) - ((theta12_hat * v383) / v445)) - (((theta11_hat * v557) * v2) / v445)
-            )
-            v562 = K2 * y_r
-            v563 = K2 * y
-            v569 = (v562 * v69) * v70
-            v570 = v569 * v293
-            v572 = v569 * v296
-            v579 = (v563 * v69) * v70
-            v580 = v579 * v293
-            v582 = v579 * v296
-            v591 = (
-                (((((((((v562 - v563) + ((v241 * v2) * v44)) + v570) + v572) + ((v386 * (y_r *
-                v306)) * v302)) - v580) - v582) - ((v386 * (y * v300)) * v302)) + (v580 * v302)) +
-                (v582 * v302)
-            )
-            v615 = (
-                (((((v591 - (v570 * v302)) - (v572 * v302)) + (((((v466 * y) * v69) * v70) * v306) *
-                v302)) + (((v409 * y_r) * v69) * v70)) + (((v403 * y) * v69) * v70)) + (((((v473 *
-                y_r) * v69) * v70) * v300) * v302)
-            )
-            v622 = (v426 * v69) * v70
-            v637 = (v402 * v69) * v70
-            v641 = (
-                ((((v615 + ((((v409 * y) * v69) * v70) * v302)) + (((v622 * v300) * v2) * v6)) +
-                (((v622 * v306) * v2) * v6)) + ((((v403 * y_r) * v69) * v70) * v302)) + (((v637 *
-                v300) * v2) * v6)
-            )
-            v660 = (
-                ((v641 + (((v637 * v306) * v2) * v6)) + ((((((v540 * y) * y_r) * v69) * v70) * v2) *
-                v6)) + (((((((v549 * x_r) * y) * y_r) * v69) * v70) * v2) * v6)
-            )
-            o0 = (v561 - (((theta11_hat * v660) * v6) / v445))
-            v684 = (
-                (((((v272 * p2_hat) + (v275 * p1_hat)) - (k_d * (nu2 - v287))) + ((theta22_hat *
-                v383) / v445)) - ((v283 * p3_hat) * phi_dot)) - (((theta21_hat * v557) * v2) / v445)
-            )
-            o1 = (v684 - (((theta21_hat * v660) * v6) / v445))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_tau_scalar(_u5(q), _u5(q_dot), _u2(nu), _u4(q_r), _u2(a_hat),
+                _u4(theta_hat), _u3(p_hat), _u2(u_r), _u2(u_r_dot), _u13(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -3111,324 +1933,161 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    x, y, phi, _, _ = q
-    nu1, nu2 = nu
-    x_r, y_r, phi_r, sigma = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    K1, K2, K3, K4, K5, k_sigma, omega_0, _, _, _, _, lambda_, _ = design
-    v6 = phi - phi_r
-    v12 = x_r - x
-    v13 = _m.cos(phi)
-    v17 = y_r - y
-    v18 = _m.sin(phi)
-    v32 = ((-2.0) * K4) * sigma
-    v39 = (v17 * v13) - (v12 * v18)
-    v41 = _m.atan(((K4 * sigma) * v39))
-    v42 = 2.0 * v41
-    v44 = _m.sin(((phi_r - phi) + v42))
-    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-    v67 = K4 * K4
-    v68 = sigma * sigma
-    v69 = v67 * v68
-    v72 = 1.0 + (v69 * (v39 * v39))
-    v75 = 2.0 * K4
-    v78 = w_r * w_r
-    v87 = (
-        (((w_r + (K3 * v44)) + (((K2 * v_r) * v39) * ((((_m.sin(v42)) * (_m.sin(v55))) /
-        (_m.cos(v55))) + (_m.cos(v42))))) + (((v32 * v_r) * (_m.sin(v6))) / v72)) + ((((v75 *
-        k_sigma) * ((v78 / ((omega_0 * omega_0) + v78)) - sigma)) * v39) / v72)
-    )
-    v93 = (
-        a1_hat * (((v_r * (_m.cos(v6))) + ((K1 * ((v12 * v13) + (v17 * v18))) / (1.0 + (K5 *
-        sigma)))) + (((v32 * v87) * v44) / (K2 * v72)))
-    )
-    v95 = a2_hat * v87
-    v98 = lambda_ * (nu1 - (v93 + v95))
-    v99 = K2 * x_r
-    v100 = K2 * x
-    v103 = (K2 * v67) * v68
-    v104 = x_r * x_r
-    v106 = v103 * (x_r * v104)
-    v108 = x * x
-    v110 = v103 * (x * v108)
-    v115 = v13 * v13
-    v121 = (-3.0) * K2
-    v128 = 3.0 * K2
-    v133 = (
-        (((((((v99 - v100) + v106) - v110) + ((v32 * v18) * v44)) + (v110 * v115)) - (v106 * v115))
-        + ((((v121 * x) * v67) * v68) * v104)) + ((((v128 * x_r) * v67) * v68) * v108)
-    )
-    v135 = (v99 * v67) * v68
-    v136 = y * y
-    v140 = y_r * y_r
-    v145 = (v100 * v67) * v68
-    v157 = (
-        ((((v133 + ((v135 * v136) * v115)) + ((v135 * v140) * v115)) - ((v145 * v136) * v115)) -
-        ((v145 * v140) * v115)) + (((((v121 * x_r) * v67) * v68) * v108) * v115)
-    )
-    v164 = (-2.0) * K2
-    v165 = v164 * x_r
-    v166 = v165 * y
-    v174 = ((v164 * y_r) * v67) * v68
-    v182 = (
-        (((v157 + (((((v128 * x) * v67) * v68) * v104) * v115)) + ((((v166 * y_r) * v67) * v68) *
-        v115)) + (((v174 * v108) * v13) * v18)) + (((v174 * v104) * v13) * v18)
-    )
-    v183 = 2.0 * K2
-    v184 = v183 * x
-    v185 = v184 * y
-    v191 = v183 * y
-    v193 = (v191 * v67) * v68
-    v204 = ((-4.0) * K2) * x
-    v211 = (
-        (((v182 + ((((v185 * y_r) * v67) * v68) * v115)) + (((v193 * v108) * v13) * v18)) + (((v193
-        * v104) * v13) * v18)) + ((((((v204 * x_r) * y) * v67) * v68) * v13) * v18)
-    )
-    v213 = 4.0 * K2
-    v223 = v103 * v108
-    v226 = v103 * v104
-    v237 = v184 * x_r
-    v241 = v164 * x
-    v242 = v241 * x_r
-    v246 = (
-        ((((((v223 * v115) - ((K2 + v223) + v226)) + (v226 * v115)) - ((v103 * v136) * v115)) -
-        ((v103 * v140) * v115)) + ((v237 * v67) * v68)) + (((v242 * v67) * v68) * v115)
-    )
-    v267 = (
-        (((v246 + ((((v191 * y_r) * v67) * v68) * v115)) + (((((v241 * y_r) * v67) * v68) * v13) *
-        v18)) + ((((v166 * v67) * v68) * v13) * v18)) + ((((v185 * v67) * v68) * v13) * v18)
-    )
-    v274 = v267 + ((((((v183 * x_r) * y_r) * v67) * v68) * v13) * v18)
-    v276 = K2 * y_r
-    v277 = K2 * y
-    v279 = v75 * sigma
-    v284 = (v276 * v67) * v68
-    v285 = v284 * v108
-    v287 = v284 * v104
-    v294 = (v277 * v67) * v68
-    v295 = v294 * v108
-    v297 = v294 * v104
-    v306 = (
-        (((((((((v276 - v277) + ((v279 * v13) * v44)) + v285) + v287) + ((v103 * (y_r * v140)) *
-        v115)) - v295) - v297) - ((v103 * (y * v136)) * v115)) + (v295 * v115)) + (v297 * v115)
-    )
-    v330 = (
-        (((((v306 - (v285 * v115)) - (v287 * v115)) + (((((v121 * y) * v67) * v68) * v140) * v115))
-        + (((v242 * y_r) * v67) * v68)) + (((v237 * y) * v67) * v68)) + (((((v128 * y_r) * v67) *
-        v68) * v136) * v115)
-    )
-    v337 = (v165 * v67) * v68
-    v352 = (v184 * v67) * v68
-    v356 = (
-        ((((v330 + ((((v242 * y) * v67) * v68) * v115)) + (((v337 * v136) * v13) * v18)) + (((v337 *
-        v140) * v13) * v18)) + ((((v237 * y_r) * v67) * v68) * v115)) + (((v352 * v136) * v13) *
-        v18)
-    )
-    v376 = (
-        (((v356 + (((v352 * v140) * v13) * v18)) + ((((((v204 * y) * y_r) * v67) * v68) * v13) *
-        v18)) + (((((((v213 * x_r) * y) * y_r) * v67) * v68) * v13) * v18)) * v18
-    )
-    v378 = (
-        (((v211 + (((((((v213 * x) * x_r) * y_r) * v67) * v68) * v13) * v18)) * v13) / v274) + (v376
-        / v274)
-    )
-    o0 = (v98 * v378)
-    v381 = v69 * v108
-    v383 = v69 * v104
-    v403 = (
-        ((((((v381 * v44) + (v383 * v44)) + (((v69 * v136) * v115) * v44)) + (((v69 * v140) * v115)
-        * v44)) - ((v381 * v115) * v44)) - ((v383 * v115) * v44)) + (((v32 * x) * v13) * v44)
-    )
-    v408 = (-2.0) * x
-    v428 = (
-        ((((v403 + (((v32 * y) * v18) * v44)) + ((((v408 * x_r) * v67) * v68) * v44)) + (((v279 *
-        x_r) * v13) * v44)) + (((v279 * y_r) * v18) * v44)) + (((((((-2.0) * y) * y_r) * v67) * v68)
-        * v115) * v44)
-    )
-    v429 = 2.0 * x
-    v450 = (
-        ((v428 + (((((v429 * x_r) * v67) * v68) * v115) * v44)) + ((((((v408 * y) * v67) * v68) *
-        v13) * v18) * v44)) + ((((((((-2.0) * x_r) * y_r) * v67) * v68) * v13) * v18) * v44)
-    )
-    v466 = (
-        ((v450 + ((((((v429 * y_r) * v67) * v68) * v13) * v18) * v44)) + (((((((2.0 * x_r) * y) *
-        v67) * v68) * v13) * v18) * v44)) + v44
-    )
-    o1 = ((v98 * v466) / v274)
-    v473 = lambda_ * (nu2 - (v93 - v95))
-    o2 = (v473 * v378)
-    o3 = (-((v473 * v466) / v274))
-    return [o0, o1, o2, o3]
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        x, y, phi, _, _ = q
+        nu1, nu2 = nu
+        x_r, y_r, phi_r, sigma = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        K1, K2, K3, K4, K5, k_sigma, omega_0, _, _, _, _, lambda_, _ = design
+        v0 = phi - phi_r
+        v1 = x_r - x
+        v2 = _cos(phi)
+        v3 = y_r - y
+        v4 = _sin(phi)
+        v5 = ((-2.0) * K4) * sigma
+        v6 = (v3 * v2) - (v1 * v4)
+        v7 = _atan(((K4 * sigma) * v6))
+        v8 = 2.0 * v7
+        v9 = _sin(((phi_r - phi) + v8))
+        v10 = ((0.5 * phi_r) - (0.5 * phi)) + v7
+        v11 = K4 * K4
+        v12 = sigma * sigma
+        v13 = v11 * v12
+        v14 = 1.0 + (v13 * (v6 * v6))
+        v15 = 2.0 * K4
+        v16 = w_r * w_r
+        v17 = (
+            (((w_r + (K3 * v9)) + (((K2 * v_r) * v6) * ((((_sin(v8)) * (_sin(v10))) / (_cos(v10))) +
+            (_cos(v8))))) + (((v5 * v_r) * (_sin(v0))) / v14)) + ((((v15 * k_sigma) * ((v16 /
+            ((omega_0 * omega_0) + v16)) - sigma)) * v6) / v14)
+        )
+        v18 = (
+            a1_hat * (((v_r * (_cos(v0))) + ((K1 * ((v1 * v2) + (v3 * v4))) / (1.0 + (K5 * sigma))))
+            + (((v5 * v17) * v9) / (K2 * v14)))
+        )
+        v19 = a2_hat * v17
+        v20 = lambda_ * (nu1 - (v18 + v19))
+        v21 = K2 * x_r
+        v22 = K2 * x
+        v23 = (K2 * v11) * v12
+        v24 = x_r * x_r
+        v25 = v23 * (x_r * v24)
+        v26 = x * x
+        v27 = v23 * (x * v26)
+        v28 = v2 * v2
+        v29 = (-3.0) * K2
+        v30 = 3.0 * K2
+        v31 = (v21 * v11) * v12
+        v32 = y * y
+        v33 = (
+            ((((((((v21 - v22) + v25) - v27) + ((v5 * v4) * v9)) + (v27 * v28)) - (v25 * v28)) +
+            ((((v29 * x) * v11) * v12) * v24)) + ((((v30 * x_r) * v11) * v12) * v26)) + ((v31 * v32)
+            * v28)
+        )
+        v34 = y_r * y_r
+        v35 = (v22 * v11) * v12
+        v36 = (
+            ((((v33 + ((v31 * v34) * v28)) - ((v35 * v32) * v28)) - ((v35 * v34) * v28)) + (((((v29
+            * x_r) * v11) * v12) * v26) * v28)) + (((((v30 * x) * v11) * v12) * v24) * v28)
+        )
+        v37 = (-2.0) * K2
+        v38 = v37 * x_r
+        v39 = v38 * y
+        v40 = ((v37 * y_r) * v11) * v12
+        v41 = 2.0 * K2
+        v42 = v41 * x
+        v43 = v42 * y
+        v44 = v41 * y
+        v45 = (v44 * v11) * v12
+        v46 = (
+            ((((v36 + ((((v39 * y_r) * v11) * v12) * v28)) + (((v40 * v26) * v2) * v4)) + (((v40 *
+            v24) * v2) * v4)) + ((((v43 * y_r) * v11) * v12) * v28)) + (((v45 * v26) * v2) * v4)
+        )
+        v47 = ((-4.0) * K2) * x
+        v48 = 4.0 * K2
+        v49 = v23 * v26
+        v50 = v23 * v24
+        v51 = v42 * x_r
+        v52 = v37 * x
+        v53 = v52 * x_r
+        v54 = (
+            (((((((v49 * v28) - ((K2 + v49) + v50)) + (v50 * v28)) - ((v23 * v32) * v28)) - ((v23 *
+            v34) * v28)) + ((v51 * v11) * v12)) + (((v53 * v11) * v12) * v28)) + ((((v44 * y_r) *
+            v11) * v12) * v28)
+        )
+        v55 = (
+            (((v54 + (((((v52 * y_r) * v11) * v12) * v2) * v4)) + ((((v39 * v11) * v12) * v2) * v4))
+            + ((((v43 * v11) * v12) * v2) * v4)) + ((((((v41 * x_r) * y_r) * v11) * v12) * v2) * v4)
+        )
+        v56 = K2 * y_r
+        v57 = K2 * y
+        v58 = v15 * sigma
+        v59 = (v56 * v11) * v12
+        v60 = v59 * v26
+        v61 = v59 * v24
+        v62 = (v57 * v11) * v12
+        v63 = v62 * v26
+        v64 = v62 * v24
+        v65 = (
+            ((((((((((v56 - v57) + ((v58 * v2) * v9)) + v60) + v61) + ((v23 * (y_r * v34)) * v28)) -
+            v63) - v64) - ((v23 * (y * v32)) * v28)) + (v63 * v28)) + (v64 * v28)) - (v60 * v28)
+        )
+        v66 = (
+            ((((v65 - (v61 * v28)) + (((((v29 * y) * v11) * v12) * v34) * v28)) + (((v53 * y_r) *
+            v11) * v12)) + (((v51 * y) * v11) * v12)) + (((((v30 * y_r) * v11) * v12) * v32) * v28)
+        )
+        v67 = (v38 * v11) * v12
+        v68 = (v42 * v11) * v12
+        v69 = (
+            ((((v66 + ((((v53 * y) * v11) * v12) * v28)) + (((v67 * v32) * v2) * v4)) + (((v67 *
+            v34) * v2) * v4)) + ((((v51 * y_r) * v11) * v12) * v28)) + (((v68 * v32) * v2) * v4)
+        )
+        v70 = (
+            (((((v46 + (((v45 * v24) * v2) * v4)) + ((((((v47 * x_r) * y) * v11) * v12) * v2) * v4))
+            + (((((((v48 * x) * x_r) * y_r) * v11) * v12) * v2) * v4)) * v2) / v55) + (((((v69 +
+            (((v68 * v34) * v2) * v4)) + ((((((v47 * y) * y_r) * v11) * v12) * v2) * v4)) +
+            (((((((v48 * x_r) * y) * y_r) * v11) * v12) * v2) * v4)) * v4) / v55)
+        )
+        v71 = v13 * v26
+        v72 = v13 * v24
+        v73 = (
+            (((((((v71 * v9) + (v72 * v9)) + (((v13 * v32) * v28) * v9)) + (((v13 * v34) * v28) *
+            v9)) - ((v71 * v28) * v9)) - ((v72 * v28) * v9)) + (((v5 * x) * v2) * v9)) + (((v5 * y)
+            * v4) * v9)
+        )
+        v74 = (-2.0) * x
+        v75 = 2.0 * x
+        v76 = (
+            ((((v73 + ((((v74 * x_r) * v11) * v12) * v9)) + (((v58 * x_r) * v2) * v9)) + (((v58 *
+            y_r) * v4) * v9)) + (((((((-2.0) * y) * y_r) * v11) * v12) * v28) * v9)) + (((((v75 *
+            x_r) * v11) * v12) * v28) * v9)
+        )
+        v77 = (
+            ((v76 + ((((((v74 * y) * v11) * v12) * v2) * v4) * v9)) + ((((((((-2.0) * x_r) * y_r) *
+            v11) * v12) * v2) * v4) * v9)) + ((((((v75 * y_r) * v11) * v12) * v2) * v4) * v9)
+        )
+        v78 = (v77 + (((((((2.0 * x_r) * y) * v11) * v12) * v2) * v4) * v9)) + v9
+        v79 = lambda_ * (nu2 - (v18 - v19))
+        o0 = (v20 * v70)
+        o1 = ((v20 * v78) / v55)
+        o2 = (v79 * v70)
+        o3 = (-((v79 * v78) / v55))
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    K5 = design[:, 4]
-    k_sigma = design[:, 5]
-    omega_0 = design[:, 6]
-    lambda_ = design[:, 11]
-    v6 = phi - phi_r
-    v12 = x_r - x
-    v13 = _np.cos(phi)
-    v17 = y_r - y
-    v18 = _np.sin(phi)
-    v32 = ((-2.0) * K4) * sigma
-    v39 = (v17 * v13) - (v12 * v18)
-    v41 = _np.arctan(((K4 * sigma) * v39))
-    v42 = 2.0 * v41
-    v44 = _np.sin(((phi_r - phi) + v42))
-    v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-    v67 = K4 * K4
-    v68 = sigma * sigma
-    v69 = v67 * v68
-    v72 = 1.0 + (v69 * (v39 * v39))
-    v75 = 2.0 * K4
-    v78 = w_r * w_r
-    v87 = (
-        (((w_r + (K3 * v44)) + (((K2 * v_r) * v39) * ((((_np.sin(v42)) * (_np.sin(v55))) /
-        (_np.cos(v55))) + (_np.cos(v42))))) + (((v32 * v_r) * (_np.sin(v6))) / v72)) + ((((v75 *
-        k_sigma) * ((v78 / ((omega_0 * omega_0) + v78)) - sigma)) * v39) / v72)
-    )
-    v93 = (
-        a1_hat * (((v_r * (_np.cos(v6))) + ((K1 * ((v12 * v13) + (v17 * v18))) / (1.0 + (K5 *
-        sigma)))) + (((v32 * v87) * v44) / (K2 * v72)))
-    )
-    v95 = a2_hat * v87
-    v98 = lambda_ * (nu1 - (v93 + v95))
-    v99 = K2 * x_r
-    v100 = K2 * x
-    v103 = (K2 * v67) * v68
-    v104 = x_r * x_r
-    v106 = v103 * (x_r * v104)
-    v108 = x * x
-    v110 = v103 * (x * v108)
-    v115 = v13 * v13
-    v121 = (-3.0) * K2
-    v128 = 3.0 * K2
-    v133 = (
-        (((((((v99 - v100) + v106) - v110) + ((v32 * v18) * v44)) + (v110 * v115)) - (v106 * v115))
-        + ((((v121 * x) * v67) * v68) * v104)) + ((((v128 * x_r) * v67) * v68) * v108)
-    )
-    v135 = (v99 * v67) * v68
-    v136 = y * y
-    v140 = y_r * y_r
-    v145 = (v100 * v67) * v68
-    v157 = (
-        ((((v133 + ((v135 * v136) * v115)) + ((v135 * v140) * v115)) - ((v145 * v136) * v115)) -
-        ((v145 * v140) * v115)) + (((((v121 * x_r) * v67) * v68) * v108) * v115)
-    )
-    v164 = (-2.0) * K2
-    v165 = v164 * x_r
-    v166 = v165 * y
-    v174 = ((v164 * y_r) * v67) * v68
-    v182 = (
-        (((v157 + (((((v128 * x) * v67) * v68) * v104) * v115)) + ((((v166 * y_r) * v67) * v68) *
-        v115)) + (((v174 * v108) * v13) * v18)) + (((v174 * v104) * v13) * v18)
-    )
-    v183 = 2.0 * K2
-    v184 = v183 * x
-    v185 = v184 * y
-    v191 = v183 * y
-    v193 = (v191 * v67) * v68
-    v204 = ((-4.0) * K2) * x
-    v211 = (
-        (((v182 + ((((v185 * y_r) * v67) * v68) * v115)) + (((v193 * v108) * v13) * v18)) + (((v193
-        * v104) * v13) * v18)) + ((((((v204 * x_r) * y) * v67) * v68) * v13) * v18)
-    )
-    v213 = 4.0 * K2
-    v223 = v103 * v108
-    v226 = v103 * v104
-    v237 = v184 * x_r
-    v241 = v164 * x
-    v242 = v241 * x_r
-    v246 = (
-        ((((((v223 * v115) - ((K2 + v223) + v226)) + (v226 * v115)) - ((v103 * v136) * v115)) -
-        ((v103 * v140) * v115)) + ((v237 * v67) * v68)) + (((v242 * v67) * v68) * v115)
-    )
-    v267 = (
-        (((v246 + ((((v191 * y_r) * v67) * v68) * v115)) + (((((v241 * y_r) * v67) * v68) * v13) *
-        v18)) + ((((v166 * v67) * v68) * v13) * v18)) + ((((v185 * v67) * v68) * v13) * v18)
-    )
-    v274 = v267 + ((((((v183 * x_r) * y_r) * v67) * v68) * v13) * v18)
-    v276 = K2 * y_r
-    v277 = K2 * y
-    v279 = v75 * sigma
-    v284 = (v276 * v67) * v68
-    v285 = v284 * v108
-    v287 = v284 * v104
-    v294 = (v277 * v67) * v68
-    v295 = v294 * v108
-    v297 = v294 * v104
-    v306 = (
-        (((((((((v276 - v277) + ((v279 * v13) * v44)) + v285) + v287) + ((v103 * (y_r * v140)) *
-        v115)) - v295) - v297) - ((v103 * (y * v136)) * v115)) + (v295 * v115)) + (v297 * v115)
-    )
-    v330 = (
-        (((((v306 - (v285 * v115)) - (v287 * v115)) + (((((v121 * y) * v67) * v68) * v140) * v115))
-        + (((v242 * y_r) * v67) * v68)) + (((v237 * y) * v67) * v68)) + (((((v128 * y_r) * v67) *
-        v68) * v136) * v115)
-    )
-    v337 = (v165 * v67) * v68
-    v352 = (v184 * v67) * v68
-    v356 = (
-        ((((v330 + ((((v242 * y) * v67) * v68) * v115)) + (((v337 * v136) * v13) * v18)) + (((v337 *
-        v140) * v13) * v18)) + ((((v237 * y_r) * v67) * v68) * v115)) + (((v352 * v136) * v13) *
-        v18)
-    )
-    v376 = (
-        (((v356 + (((v352 * v140) * v13) * v18)) + ((((((v204 * y) * y_r) * v67) * v68) * v13) *
-        v18)) + (((((((v213 * x_r) * y) * y_r) * v67) * v68) * v13) * v18)) * v18
-    )
-    v378 = (
-        (((v211 + (((((((v213 * x) * x_r) * y_r) * v67) * v68) * v13) * v18)) * v13) / v274) + (v376
-        / v274)
-    )
-    o0 = (v98 * v378)
-    v381 = v69 * v108
-    v383 = v69 * v104
-    v403 = (
-        ((((((v381 * v44) + (v383 * v44)) + (((v69 * v136) * v115) * v44)) + (((v69 * v140) * v115)
-        * v44)) - ((v381 * v115) * v44)) - ((v383 * v115) * v44)) + (((v32 * x) * v13) * v44)
-    )
-    v408 = (-2.0) * x
-    v428 = (
-        ((((v403 + (((v32 * y) * v18) * v44)) + ((((v408 * x_r) * v67) * v68) * v44)) + (((v279 *
-        x_r) * v13) * v44)) + (((v279 * y_r) * v18) * v44)) + (((((((-2.0) * y) * y_r) * v67) * v68)
-        * v115) * v44)
-    )
-    v429 = 2.0 * x
-    v450 = (
-        ((v428 + (((((v429 * x_r) * v67) * v68) * v115) * v44)) + ((((((v408 * y) * v67) * v68) *
-        v13) * v18) * v44)) + ((((((((-2.0) * x_r) * y_r) * v67) * v68) * v13) * v18) * v44)
-    )
-    v466 = (
-        ((v450 + ((((((v429 * y_r) * v67) * v68) * v13) * v18) * v44)) + (((((((2.0 * x_r) * y) *
-        v67) * v68) * v13) * v18) * v44)) + v44
-    )
-    o1 = ((v98 * v466) / v274)
-    v473 = lambda_ * (nu2 - (v93 - v95))
-    o2 = (v473 * v378)
-    o3 = (-((v473 * v466) / v274))
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 5), ("nu", 2), ("q_r", 4), ("a_hat", 2), ("u_r", 2), ("design", 13), )
@@ -3453,168 +2112,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, K4, K5, k_sigma, omega_0, _, _, _, _, lambda_, _ = _u13(design)
-            v6 = phi - phi_r
-            v12 = x_r - x
-            v13 = _m.cos(phi)
-            v17 = y_r - y
-            v18 = _m.sin(phi)
-            v32 = ((-2.0) * K4) * sigma
-            v39 = (v17 * v13) - (v12 * v18)
-            v41 = _m.atan(((K4 * sigma) * v39))
-            v42 = 2.0 * v41
-            v44 = _m.sin(((phi_r - phi) + v42))
-            v55 = ((0.5 * phi_r) - (0.5 * phi)) + v41
-            v67 = K4 * K4
-            v68 = sigma * sigma
-            v69 = v67 * v68
-            v72 = 1.0 + (v69 * (v39 * v39))
-            v75 = 2.0 * K4
-            v78 = w_r * w_r
-            v87 = (
-                (((w_r + (K3 * v44)) + (((K2 * v_r) * v39) * ((((_m.sin(v42)) * (_m.sin(v55))) /
-                (_m.cos(v55))) + (_m.cos(v42))))) + (((v32 * v_r) * (_m.sin(v6))) / v72)) + ((((v75
-                * k_sigma) * ((v78 / ((omega_0 * omega_0) + v78)) - sigma)) * v39) / v72)
-            )
-            v93 = (
-                a1_hat * (((v_r * (_m.cos(v6))) + ((K1 * ((v12 * v13) + (v17 * v18))) / (1.0 + (K5 *
-                sigma)))) + (((v32 * v87) * v44) / (K2 * v72)))
-            )
-            v95 = a2_hat * v87
-            v98 = lambda_ * (nu1 - (v93 + v95))
-            v99 = K2 * x_r
-            v100 = K2 * x
-            v103 = (K2 * v67) * v68
-            v104 = x_r * x_r
-            v106 = v103 * (x_r * v104)
-            v108 = x * x
-            v110 = v103 * (x * v108)
-            v115 = v13 * v13
-            v121 = (-3.0) * K2
-            v128 = 3.0 * K2
-            v133 = (
-                (((((((v99 - v100) + v106) - v110) + ((v32 * v18) * v44)) + (v110 * v115)) - (v106 *
-                v115)) + ((((v121 * x) * v67) * v68) * v104)) + ((((v128 * x_r) * v67) * v68) *
-                v108)
-            )
-            v135 = (v99 * v67) * v68
-            v136 = y * y
-            v140 = y_r * y_r
-            v145 = (v100 * v67) * v68
-            v157 = (
-                ((((v133 + ((v135 * v136) * v115)) + ((v135 * v140) * v115)) - ((v145 * v136) *
-                v115)) - ((v145 * v140) * v115)) + (((((v121 * x_r) * v67) * v68) * v108) * v115)
-            )
-            v164 = (-2.0) * K2
-            v165 = v164 * x_r
-            v166 = v165 * y
-            v174 = ((v164 * y_r) * v67) * v68
-            v182 = (
-                (((v157 + (((((v128 * x) * v67) * v68) * v104) * v115)) + ((((v166 * y_r) * v67) *
-                v68) * v115)) + (((v174 * v108) * v13) * v18)) + (((v174 * v104) * v13) * v18)
-            )
-            v183 = 2.0 * K2
-            v184 = v183 * x
-            v185 = v184 * y
-            v191 = v183 * y
-            v193 = (v191 * v67) * v68
-            v204 = ((-4.0) * K2) * x
-            v211 = (
-                (((v182 + ((((v185 * y_r) * v67) * v68) * v115)) + (((v193 * v108) * v13) * v18)) +
-                (((v193 * v104) * v13) * v18)) + ((((((v204 * x_r) * y) * v67) * v68) * v13) * v18)
-            )
-            v213 = 4.0 * K2
-            v223 = v103 * v108
-            v226 = v103 * v104
-            v237 = v184 * x_r
-            v241 = v164 * x
-            v242 = v241 * x_r
-            v246 = (
-                ((((((v223 * v115) - ((K2 + v223) + v226)) + (v226 * v115)) - ((v103 * v136) *
-                v115)) - ((v103 * v140) * v115)) + ((v237 * v67) * v68)) + (((v242 * v67) * v68) *
-                v115)
-            )
-            v267 = (
-                (((v246 + ((((v191 * y_r) * v67) * v68) * v115)) + (((((v241 * y_r) * v67) * v68) *
-                v13) * v18)) + ((((v166 * v67) * v68) * v13) * v18)) + ((((v185 * v67) * v68) * v13)
-                * v18)
-            )
-            v274 = v267 + ((((((v183 * x_r) * y_r) * v67) * v68) * v13) * v18)
-            v276 = K2 * y_r
-            v277 = K2 * y
-            v279 = v75 * sigma
-            v284 = (v276 * v67) * v68
-            v285 = v284 * v108
-            v287 = v284 * v104
-            v294 = (v277 * v67) * v68
-            v295 = v294 * v108
-            v297 = v294 * v104
-            v306 = (
-                (((((((((v276 - v277) + ((v279 * v13) * v44)) + v285) + v287) + ((v103 * (y_r *
-                v140)) * v115)) - v295) - v297) - ((v103 * (y * v136)) * v115)) + (v295 * v115)) +
-                (v297 * v115)
-            )
-            v330 = (
-                (((((v306 - (v285 * v115)) - (v287 * v115)) + (((((v121 * y) * v67) * v68) * v140) *
-                v115)) + (((v242 * y_r) * v67) * v68)) + (((v237 * y) * v67) * v68)) + (((((v128 *
-                y_r) * v67) * v68) * v136) * v115)
-            )
-            v337 = (v165 * v67) * v68
-            v352 = (v184 * v67) * v68
-            v356 = (
-                ((((v330 + ((((v242 * y) * v67) * v68) * v115)) + (((v337 * v136) * v13) * v18)) +
-                (((v337 * v140) * v13) * v18)) + ((((v237 * y_r) * v67) * v68) * v115)) + (((v352 *
-                v136) * v13) * v18)
-            )
-            v376 = (
-                (((v356 + (((v352 * v140) * v13) * v18)) + ((((((v204 * y) * y_r) * v67) * v68) *
-                v13) * v18)) + (((((((v213 * x_r) * y) * y_r) * v67) * v68) * v13) * v18)) * v18
-            )
-            v378 = (
-                (((v211 + (((((((v213 * x) * x_r) * y_r) * v67) * v68) * v13) * v18)) * v13) / v274)
-                + (v376 / v274)
-            )
-            o0 = (v98 * v378)
-            v381 = v69 * v108
-            v383 = v69 * v104
-            v403 = (
-                ((((((v381 * v44) + (v383 * v44)) + (((v69 * v136) * v115) * v44)) + (((v69 * v140)
-                * v115) * v44)) - ((v381 * v115) * v44)) - ((v383 * v115) * v44)) + (((v32 * x) *
-                v13) * v44)
-            )
-            v408 = (-2.0) * x
-            v428 = (
-                ((((v403 + (((v32 * y) * v18) * v44)) + ((((v408 * x_r) * v67) * v68) * v44)) +
-                (((v279 * x_r) * v13) * v44)) + (((v279 * y_r) * v18) * v44)) + (((((((-2.0) * y) *
-                y_r) * v67) * v68) * v115) * v44)
-            )
-            v429 = 2.0 * x
-            v450 = (
-                ((v428 + (((((v429 * x_r) * v67) * v68) * v115) * v44)) + ((((((v408 * y) * v67) *
-                v68) * v13) * v18) * v44)) + ((((((((-2.0) * x_r) * y_r) * v67) * v68) * v13) * v18)
-                * v44)
-            )
-            v466 = (
-                ((v450 + ((((((v429 * y_r) * v67) * v68) * v13) * v18) * v44)) + (((((((2.0 * x_r) *
-                y) * v67) * v68) * v13) * v18) * v44)) + v44
-            )
-            o1 = ((v98 * v466) / v274)
-            v473 = lambda_ * (nu2 - (v93 - v95))
-            o2 = (v473 * v378)
-            o3 = (-((v473 * v466) / v274))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(
+                _out, 0, *_theta_hat_dot_scalar(_u5(q), _u2(nu), _u4(q_r), _u2(a_hat), _u2(u_r),
+                _u13(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -3639,256 +2147,131 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _ = q
-    x_dot, y_dot, phi_dot, _, _ = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r, sigma = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, gamma, _, delta = design
-    v3 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v7 = _m.sin(phi)
-    v8 = _m.sin(phi_r)
-    v10 = (v3 * v5) + (v7 * v8)
-    v15 = x_r - x
-    v19 = y_r - y
-    v21 = (v15 * v3) + (v19 * v7)
-    v27 = 1.0 + (K5 * sigma)
-    v28 = (K1 * v21) / v27
-    v32 = (-2.0) * K4
-    v33 = v32 * sigma
-    v37 = K4 * sigma
-    v40 = (v19 * v3) - (v15 * v7)
-    v41 = v37 * v40
-    v42 = _m.atan(v41)
-    v43 = 2.0 * v42
-    v44 = (phi_r - phi) + v43
-    v45 = _m.sin(v44)
-    v49 = K2 * v_r
-    v50 = v49 * v40
-    v51 = _m.sin(v43)
-    v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
-    v57 = _m.sin(v56)
-    v59 = _m.cos(v56)
-    v60 = (v51 * v57) / v59
-    v61 = _m.cos(v43)
-    v62 = v60 + v61
-    v65 = v33 * v_r
-    v68 = (v5 * v7) - (v3 * v8)
-    v70 = K4 * K4
-    v72 = v70 * (sigma * sigma)
-    v73 = v40 * v40
-    v75 = 1.0 + (v72 * v73)
-    v76 = (v65 * v68) / v75
-    v78 = 2.0 * K4
-    v80 = v78 * k_sigma
-    v81 = w_r * w_r
-    v84 = (omega_0 * omega_0) + v81
-    v85 = v81 / v84
-    v86 = v85 - sigma
-    v87 = v80 * v86
-    v89 = (v87 * v40) / v75
-    v90 = (((w_r + (K3 * v45)) + (v50 * v62)) + v76) + v89
-    v91 = v33 * v90
-    v93 = K2 * v75
-    v94 = (v91 * v45) / v93
-    v95 = ((v_r * v10) + v28) + v94
-    v104 = v3 * phi_dot
-    v106 = v5 * w_r
-    v109 = v7 * phi_dot
-    v111 = v8 * w_r
-    v119 = (v_r * v5) - x_dot
-    v125 = (v_r * v8) - y_dot
-    v133 = k_sigma * v86
-    v137 = (
-        ((v10 * v_r_dot) + (v_r * (((v8 * v104) + (v7 * v106)) - ((v5 * v109) + (v3 * v111))))) +
-        (((K1 * (((v3 * v119) - (v15 * v109)) + ((v7 * v125) + (v19 * v104)))) / v27) - ((v28 / v27)
-        * (K5 * v133)))
-    )
-    v138 = v32 * v133
-    v151 = ((v3 * v125) - (v19 * v109)) - ((v7 * v119) + (v15 * v104))
-    v156 = ((v40 * (K4 * v133)) + (v37 * v151)) / (1.0 + (v41 * v41))
-    v157 = 2.0 * v156
-    v159 = (_m.cos(v44)) * ((w_r - phi_dot) + v157)
-    v172 = ((0.5 * w_r) - (0.5 * phi_dot)) + v156
-    v184 = (
-        (v62 * ((v40 * (K2 * v_r_dot)) + (v49 * v151))) + (v50 * (((((v57 * (v61 * v157)) + (v51 *
-        (v59 * v172))) / v59) + ((v60 / v59) * (v57 * v172))) - (v51 * v157)))
-    )
-    v208 = (v73 * (v70 * ((2.0 * sigma) * v133))) + (v72 * ((2.0 * v40) * v151))
-    v211 = (
-        ((w_r_dot + (K3 * v159)) + v184) + ((((v68 * ((v_r * v138) + (v33 * v_r_dot))) + (v65 *
-        (((v5 * v104) - (v7 * v111)) - ((v3 * v106) - (v8 * v109))))) / v75) - ((v76 / v75) * v208))
-    )
-    v213 = (2.0 * w_r) * w_r_dot
-    v227 = (
-        v211 + ((((v40 * (v80 * (((v213 / v84) - ((v85 / v84) * v213)) - v133))) + (v87 * v151)) /
-        v75) - ((v89 / v75) * v208))
-    )
-    v240 = (
-        (v95 * ((gamma1 * v21) * v95)) + (a1_hat * (v137 + ((((v45 * ((v90 * v138) + (v33 * v227)))
-        + (v91 * v159)) / v93) - ((v94 / v93) * (K2 * v208)))))
-    )
-    v245 = 1.0 + (((v78 * sigma) * v21) / v75)
-    v256_ = (1.0 - (a2_hat / delta))
-    v269 = (
-        ((((gamma2 * v245) * v90) * v45) / K2) + (((v256_ * v256_) * (1.0 + (((((gamma2 * gamma2) *
-        (v245 * v245)) * (v90 * v90)) * (v45 * v45)) / (K2 * K2)))) if (not (delta < a2_hat)) else
-        0.0)
-    )
-    v272 = (v90 * v269) + (a2_hat * v227)
-    v274 = gamma * (v240 + v272)
-    v276 = a1_hat * v95
-    v277 = a2_hat * v90
-    v278 = v276 + v277
-    v279 = nu1 - v278
-    v282 = gamma * (v240 - v272)
-    v284 = v276 - v277
-    v285 = nu2 - v284
-    o0 = (-((v274 * v279) + (v282 * v285)))
-    o1 = (-((v274 * v285) + (v282 * v279)))
-    o2 = ((((gamma * v278) * phi_dot) * v285) - (((gamma * v284) * phi_dot) * v279))
-    return [o0, o1, o2]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin, _where = _k['atan'], _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _ = q
+        x_dot, y_dot, phi_dot, _, _ = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r, sigma = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, gamma, _, delta = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = _sin(phi)
+        v3 = _sin(phi_r)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = x_r - x
+        v6 = y_r - y
+        v7 = (v5 * v0) + (v6 * v2)
+        v8 = 1.0 + (K5 * sigma)
+        v9 = (K1 * v7) / v8
+        v10 = (-2.0) * K4
+        v11 = v10 * sigma
+        v12 = K4 * sigma
+        v13 = (v6 * v0) - (v5 * v2)
+        v14 = v12 * v13
+        v15 = _atan(v14)
+        v16 = 2.0 * v15
+        v17 = (phi_r - phi) + v16
+        v18 = _sin(v17)
+        v19 = K2 * v_r
+        v20 = v19 * v13
+        v21 = _sin(v16)
+        v22 = ((0.5 * phi_r) - (0.5 * phi)) + v15
+        v23 = _sin(v22)
+        v24 = _cos(v22)
+        v25 = (v21 * v23) / v24
+        v26 = _cos(v16)
+        v27 = v25 + v26
+        v28 = v11 * v_r
+        v29 = (v1 * v2) - (v0 * v3)
+        v30 = K4 * K4
+        v31 = v30 * (sigma * sigma)
+        v32 = v13 * v13
+        v33 = 1.0 + (v31 * v32)
+        v34 = (v28 * v29) / v33
+        v35 = 2.0 * K4
+        v36 = v35 * k_sigma
+        v37 = w_r * w_r
+        v38 = (omega_0 * omega_0) + v37
+        v39 = v37 / v38
+        v40 = v39 - sigma
+        v41 = v36 * v40
+        v42 = (v41 * v13) / v33
+        v43 = (((w_r + (K3 * v18)) + (v20 * v27)) + v34) + v42
+        v44 = v11 * v43
+        v45 = K2 * v33
+        v46 = (v44 * v18) / v45
+        v47 = ((v_r * v4) + v9) + v46
+        v48 = v0 * phi_dot
+        v49 = v1 * w_r
+        v50 = v2 * phi_dot
+        v51 = v3 * w_r
+        v52 = (v_r * v1) - x_dot
+        v53 = (v_r * v3) - y_dot
+        v54 = k_sigma * v40
+        v55 = (
+            ((v4 * v_r_dot) + (v_r * (((v3 * v48) + (v2 * v49)) - ((v1 * v50) + (v0 * v51))))) +
+            (((K1 * (((v0 * v52) - (v5 * v50)) + ((v2 * v53) + (v6 * v48)))) / v8) - ((v9 / v8) *
+            (K5 * v54)))
+        )
+        v56 = v10 * v54
+        v57 = ((v0 * v53) - (v6 * v50)) - ((v2 * v52) + (v5 * v48))
+        v58 = ((v13 * (K4 * v54)) + (v12 * v57)) / (1.0 + (v14 * v14))
+        v59 = 2.0 * v58
+        v60 = (_cos(v17)) * ((w_r - phi_dot) + v59)
+        v61 = ((0.5 * w_r) - (0.5 * phi_dot)) + v58
+        v62 = (
+            (w_r_dot + (K3 * v60)) + ((v27 * ((v13 * (K2 * v_r_dot)) + (v19 * v57))) + (v20 *
+            (((((v23 * (v26 * v59)) + (v21 * (v24 * v61))) / v24) + ((v25 / v24) * (v23 * v61))) -
+            (v21 * v59))))
+        )
+        v63 = (v32 * (v30 * ((2.0 * sigma) * v54))) + (v31 * ((2.0 * v13) * v57))
+        v64 = (2.0 * w_r) * w_r_dot
+        v65 = (
+            (v62 + ((((v29 * ((v_r * v56) + (v11 * v_r_dot))) + (v28 * (((v1 * v48) - (v2 * v51)) -
+            ((v0 * v49) - (v3 * v50))))) / v33) - ((v34 / v33) * v63))) + ((((v13 * (v36 * (((v64 /
+            v38) - ((v39 / v38) * v64)) - v54))) + (v41 * v57)) / v33) - ((v42 / v33) * v63))
+        )
+        v66 = (
+            (v47 * ((gamma1 * v7) * v47)) + (a1_hat * (v55 + ((((v18 * ((v43 * v56) + (v11 * v65)))
+            + (v44 * v60)) / v45) - ((v46 / v45) * (K2 * v63)))))
+        )
+        v67 = 1.0 + (((v35 * sigma) * v7) / v33)
+        v68 = (1.0 - (a2_hat / delta))
+        v69 = (
+            ((((gamma2 * v67) * v43) * v18) / K2) + (_where((delta < a2_hat), 0.0, ((v68 * v68) *
+            (1.0 + (((((gamma2 * gamma2) * (v67 * v67)) * (v43 * v43)) * (v18 * v18)) / (K2 *
+            K2))))))
+        )
+        v70 = (v43 * v69) + (a2_hat * v65)
+        v71 = gamma * (v66 + v70)
+        v72 = a1_hat * v47
+        v73 = a2_hat * v43
+        v74 = v72 + v73
+        v75 = nu1 - v74
+        v76 = gamma * (v66 - v70)
+        v77 = v72 - v73
+        v78 = nu2 - v77
+        o0 = (-((v71 * v75) + (v76 * v78)))
+        o1 = (-((v71 * v78) + (v76 * v75)))
+        o2 = ((((gamma * v74) * phi_dot) * v78) - (((gamma * v77) * phi_dot) * v75))
+        return [o0, o1, o2]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    K4 = design[:, 3]
-    K5 = design[:, 4]
-    k_sigma = design[:, 5]
-    omega_0 = design[:, 6]
-    gamma1 = design[:, 8]
-    gamma2 = design[:, 9]
-    gamma = design[:, 10]
-    delta = design[:, 12]
-    v3 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v7 = _np.sin(phi)
-    v8 = _np.sin(phi_r)
-    v10 = (v3 * v5) + (v7 * v8)
-    v15 = x_r - x
-    v19 = y_r - y
-    v21 = (v15 * v3) + (v19 * v7)
-    v27 = 1.0 + (K5 * sigma)
-    v28 = (K1 * v21) / v27
-    v32 = (-2.0) * K4
-    v33 = v32 * sigma
-    v37 = K4 * sigma
-    v40 = (v19 * v3) - (v15 * v7)
-    v41 = v37 * v40
-    v42 = _np.arctan(v41)
-    v43 = 2.0 * v42
-    v44 = (phi_r - phi) + v43
-    v45 = _np.sin(v44)
-    v49 = K2 * v_r
-    v50 = v49 * v40
-    v51 = _np.sin(v43)
-    v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
-    v57 = _np.sin(v56)
-    v59 = _np.cos(v56)
-    v60 = (v51 * v57) / v59
-    v61 = _np.cos(v43)
-    v62 = v60 + v61
-    v65 = v33 * v_r
-    v68 = (v5 * v7) - (v3 * v8)
-    v70 = K4 * K4
-    v72 = v70 * (sigma * sigma)
-    v73 = v40 * v40
-    v75 = 1.0 + (v72 * v73)
-    v76 = (v65 * v68) / v75
-    v78 = 2.0 * K4
-    v80 = v78 * k_sigma
-    v81 = w_r * w_r
-    v84 = (omega_0 * omega_0) + v81
-    v85 = v81 / v84
-    v86 = v85 - sigma
-    v87 = v80 * v86
-    v89 = (v87 * v40) / v75
-    v90 = (((w_r + (K3 * v45)) + (v50 * v62)) + v76) + v89
-    v91 = v33 * v90
-    v93 = K2 * v75
-    v94 = (v91 * v45) / v93
-    v95 = ((v_r * v10) + v28) + v94
-    v104 = v3 * phi_dot
-    v106 = v5 * w_r
-    v109 = v7 * phi_dot
-    v111 = v8 * w_r
-    v119 = (v_r * v5) - x_dot
-    v125 = (v_r * v8) - y_dot
-    v133 = k_sigma * v86
-    v137 = (
-        ((v10 * v_r_dot) + (v_r * (((v8 * v104) + (v7 * v106)) - ((v5 * v109) + (v3 * v111))))) +
-        (((K1 * (((v3 * v119) - (v15 * v109)) + ((v7 * v125) + (v19 * v104)))) / v27) - ((v28 / v27)
-        * (K5 * v133)))
-    )
-    v138 = v32 * v133
-    v151 = ((v3 * v125) - (v19 * v109)) - ((v7 * v119) + (v15 * v104))
-    v156 = ((v40 * (K4 * v133)) + (v37 * v151)) / (1.0 + (v41 * v41))
-    v157 = 2.0 * v156
-    v159 = (_np.cos(v44)) * ((w_r - phi_dot) + v157)
-    v172 = ((0.5 * w_r) - (0.5 * phi_dot)) + v156
-    v184 = (
-        (v62 * ((v40 * (K2 * v_r_dot)) + (v49 * v151))) + (v50 * (((((v57 * (v61 * v157)) + (v51 *
-        (v59 * v172))) / v59) + ((v60 / v59) * (v57 * v172))) - (v51 * v157)))
-    )
-    v208 = (v73 * (v70 * ((2.0 * sigma) * v133))) + (v72 * ((2.0 * v40) * v151))
-    v211 = (
-        ((w_r_dot + (K3 * v159)) + v184) + ((((v68 * ((v_r * v138) + (v33 * v_r_dot))) + (v65 *
-        (((v5 * v104) - (v7 * v111)) - ((v3 * v106) - (v8 * v109))))) / v75) - ((v76 / v75) * v208))
-    )
-    v213 = (2.0 * w_r) * w_r_dot
-    v227 = (
-        v211 + ((((v40 * (v80 * (((v213 / v84) - ((v85 / v84) * v213)) - v133))) + (v87 * v151)) /
-        v75) - ((v89 / v75) * v208))
-    )
-    v240 = (
-        (v95 * ((gamma1 * v21) * v95)) + (a1_hat * (v137 + ((((v45 * ((v90 * v138) + (v33 * v227)))
-        + (v91 * v159)) / v93) - ((v94 / v93) * (K2 * v208)))))
-    )
-    v245 = 1.0 + (((v78 * sigma) * v21) / v75)
-    v256_ = (1.0 - (a2_hat / delta))
-    v269 = (
-        ((((gamma2 * v245) * v90) * v45) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v256_ *
-        v256_) * (1.0 + (((((gamma2 * gamma2) * (v245 * v245)) * (v90 * v90)) * (v45 * v45)) / (K2 *
-        K2)))), 0.0))
-    )
-    v272 = (v90 * v269) + (a2_hat * v227)
-    v274 = gamma * (v240 + v272)
-    v276 = a1_hat * v95
-    v277 = a2_hat * v90
-    v278 = v276 + v277
-    v279 = nu1 - v278
-    v282 = gamma * (v240 - v272)
-    v284 = v276 - v277
-    v285 = nu2 - v284
-    o0 = (-((v274 * v279) + (v282 * v285)))
-    o1 = (-((v274 * v285) + (v282 * v279)))
-    o2 = ((((gamma * v278) * phi_dot) * v285) - (((gamma * v284) * phi_dot) * v279))
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 5), ("q_dot", 5), ("nu", 2), ("q_r", 4), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 13), )
@@ -3917,126 +2300,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (3,), [p1_hat_dot, p2_hat_dot, p3_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_dot, y_dot, phi_dot, _, _ = _u5(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, gamma, _, delta = _u13(design)
-            v3 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v7 = _m.sin(phi)
-            v8 = _m.sin(phi_r)
-            v10 = (v3 * v5) + (v7 * v8)
-            v15 = x_r - x
-            v19 = y_r - y
-            v21 = (v15 * v3) + (v19 * v7)
-            v27 = 1.0 + (K5 * sigma)
-            v28 = (K1 * v21) / v27
-            v32 = (-2.0) * K4
-            v33 = v32 * sigma
-            v37 = K4 * sigma
-            v40 = (v19 * v3) - (v15 * v7)
-            v41 = v37 * v40
-            v42 = _m.atan(v41)
-            v43 = 2.0 * v42
-            v44 = (phi_r - phi) + v43
-            v45 = _m.sin(v44)
-            v49 = K2 * v_r
-            v50 = v49 * v40
-            v51 = _m.sin(v43)
-            v56 = ((0.5 * phi_r) - (0.5 * phi)) + v42
-            v57 = _m.sin(v56)
-            v59 = _m.cos(v56)
-            v60 = (v51 * v57) / v59
-            v61 = _m.cos(v43)
-            v62 = v60 + v61
-            v65 = v33 * v_r
-            v68 = (v5 * v7) - (v3 * v8)
-            v70 = K4 * K4
-            v72 = v70 * (sigma * sigma)
-            v73 = v40 * v40
-            v75 = 1.0 + (v72 * v73)
-            v76 = (v65 * v68) / v75
-            v78 = 2.0 * K4
-            v80 = v78 * k_sigma
-            v81 = w_r * w_r
-            v84 = (omega_0 * omega_0) + v81
-            v85 = v81 / v84
-            v86 = v85 - sigma
-            v87 = v80 * v86
-            v89 = (v87 * v40) / v75
-            v90 = (((w_r + (K3 * v45)) + (v50 * v62)) + v76) + v89
-            v91 = v33 * v90
-            v93 = K2 * v75
-            v94 = (v91 * v45) / v93
-            v95 = ((v_r * v10) + v28) + v94
-            v104 = v3 * phi_dot
-            v106 = v5 * w_r
-            v109 = v7 * phi_dot
-            v111 = v8 * w_r
-            v119 = (v_r * v5) - x_dot
-            v125 = (v_r * v8) - y_dot
-            v133 = k_sigma * v86
-            v137 = (
-                ((v10 * v_r_dot) + (v_r * (((v8 * v104) + (v7 * v106)) - ((v5 * v109) + (v3 *
-                v111))))) + (((K1 * (((v3 * v119) - (v15 * v109)) + ((v7 * v125) + (v19 * v104)))) /
-                v27) - ((v28 / v27) * (K5 * v133)))
-            )
-            v138 = v32 * v133
-            v151 = ((v3 * v125) - (v19 * v109)) - ((v7 * v119) + (v15 * v104))
-            v156 = ((v40 * (K4 * v133)) + (v37 * v151)) / (1.0 + (v41 * v41))
-            v157 = 2.0 * v156
-            v159 = (_m.cos(v44)) * ((w_r - phi_dot) + v157)
-            v172 = ((0.5 * w_r) - (0.5 * phi_dot)) + v156
-            v184 = (
-                (v62 * ((v40 * (K2 * v_r_dot)) + (v49 * v151))) + (v50 * (((((v57 * (v61 * v157)) +
-                (v51 * (v59 * v172))) / v59) + ((v60 / v59) * (v57 * v172))) - (v51 * v157)))
-            )
-            v208 = (v73 * (v70 * ((2.0 * sigma) * v133))) + (v72 * ((2.0 * v40) * v151))
-            v211 = (
-                ((w_r_dot + (K3 * v159)) + v184) + ((((v68 * ((v_r * v138) + (v33 * v_r_dot))) +
-                (v65 * (((v5 * v104) - (v7 * v111)) - ((v3 * v106) - (v8 * v109))))) / v75) - ((v76
-                / v75) * v208))
-            )
-            v213 = (2.0 * w_r) * w_r_dot
-            v227 = (
-                v211 + ((((v40 * (v80 * (((v213 / v84) - ((v85 / v84) * v213)) - v133))) + (v87 *
-                v151)) / v75) - ((v89 / v75) * v208))
-            )
-            v240 = (
-                (v95 * ((gamma1 * v21) * v95)) + (a1_hat * (v137 + ((((v45 * ((v90 * v138) + (v33 *
-                v227))) + (v91 * v159)) / v93) - ((v94 / v93) * (K2 * v208)))))
-            )
-            v245 = 1.0 + (((v78 * sigma) * v21) / v75)
-            v256_ = (1.0 - (a2_hat / delta))
-            v269 = (
-                ((((gamma2 * v245) * v90) * v45) / K2) + (((v256_ * v256_) * (1.0 + (((((gamma2 *
-                gamma2) * (v245 * v245)) * (v90 * v90)) * (v45 * v45)) / (K2 * K2)))) if (not (delta
-                < a2_hat)) else 0.0)
-            )
-            v272 = (v90 * v269) + (a2_hat * v227)
-            v274 = gamma * (v240 + v272)
-            v276 = a1_hat * v95
-            v277 = a2_hat * v90
-            v278 = v276 + v277
-            v279 = nu1 - v278
-            v282 = gamma * (v240 - v272)
-            v284 = v276 - v277
-            v285 = nu2 - v284
-            o0 = (-((v274 * v279) + (v282 * v285)))
-            o1 = (-((v274 * v285) + (v282 * v279)))
-            o2 = ((((gamma * v278) * phi_dot) * v285) - (((gamma * v284) * phi_dot) * v279))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(
+                _out, 0, *_p_hat_dot_scalar(_u5(q), _u5(q_dot), _u2(nu), _u4(q_r), _u2(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u13(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -4061,43 +2335,31 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi, _, _ = q
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    _, _, _, _, _, _, _, _, _, _, _, _, _ = design
-    v2 = _m.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _m.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return [o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi, _, _ = q
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        v0 = _cos(phi)
+        v1 = _sin(phi)
+        o0 = (theta11_hat * v0)
+        o1 = (theta21_hat * v0)
+        o2 = (theta11_hat * v1)
+        o3 = (theta21_hat * v1)
+        o5 = (-theta22_hat)
+        return [o0, o1, o2, o3, theta12_hat, o5, 1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    v2 = _np.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _np.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    return _stack([o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 5), ("theta_hat", 4), ("design", 13), )
@@ -4116,28 +2378,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (5, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _ = _u5(q)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            _, _, _, _, _, _, _, _, _, _, _, _, _ = _u13(design)
-            v2 = _m.cos(phi)
-            o0 = (theta11_hat * v2)
-            o1 = (theta21_hat * v2)
-            v8 = _m.sin(phi)
-            o2 = (theta11_hat * v8)
-            o3 = (theta21_hat * v8)
-            o5 = (-theta22_hat)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
             _out = _np.empty(10)
-            _pi10(_out, 0, o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9)
+            _pi10(_out, 0, *_S_hat_scalar(_u5(q), _u4(theta_hat), _u13(design)))
             return _out.reshape(5, 2)
     except _RETRY:
         pass
@@ -4161,30 +2409,29 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r, sigma = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, k_sigma, omega_0, _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    v11 = w_r * w_r
-    o3 = (k_sigma * ((v11 / ((omega_0 * omega_0) + v11)) - sigma))
-    return [o0, o1, w_r, o3]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r, sigma = q_r
+        v_r, w_r = u_r
+        _, _, _, _, _, k_sigma, omega_0, _, _, _, _, _, _ = design
+        v0 = w_r * w_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        o3 = (k_sigma * ((v0 / ((omega_0 * omega_0) + v0)) - sigma))
+        return [o0, o1, w_r, o3]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    k_sigma = design[:, 5]
-    omega_0 = design[:, 6]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    v11 = w_r * w_r
-    o3 = (k_sigma * ((v11 / ((omega_0 * omega_0) + v11)) - sigma))
-    return _stack([o0, o1, w_r, o3], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 4), ("u_r", 2), ("design", 13), )
@@ -4203,21 +2450,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (4,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r, sigma = _u4(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, k_sigma, omega_0, _, _, _, _, _, _ = _u13(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
-            v11 = w_r * w_r
-            o3 = (k_sigma * ((v11 / ((omega_0 * omega_0) + v11)) - sigma))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, w_r, o3)
+            _pi4(_out, 0, *_reference_rhs_scalar(_u4(q_r), _u2(u_r), _u13(design)))
             return _out
     except _RETRY:
         pass
@@ -4242,20 +2482,24 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    b, _, r, _, _, _, _, _ = physical
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return [o0, o1]
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _ = physical
+        o0 = (1.0 / r)
+        o1 = (b / r)
+        return [o0, o1]
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return _stack([o0, o1], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 8), )
@@ -4270,14 +2514,11 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            o0 = (1.0 / r)
-            o1 = (b / r)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_true_scalar(_u8(physical)))
             return _out
     except _RETRY:
         pass
@@ -4299,59 +2540,40 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi, _, _ = q
-    x_r, y_r, phi_r, sigma = q_r
-    a1_hat, a2_hat = a_hat
-    b, _, r, _, _, _, _, _ = physical
-    _, K2, _, K4, _, _, _, _, gamma1, gamma2, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v17 = (v9 * v5) - (v3 * v10)
-    v40_ = (a1_hat - (1.0 / r))
-    v45 = (
-        (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((1.0 - (_m.cos(((phi_r - phi) + (2.0 *
-        (_m.atan(((K4 * sigma) * v17)))))))) / K2)) + ((r * (v40_ * v40_)) / (2.0 * gamma1))
-    )
-    v50_ = (a2_hat - (b / r))
-    o0 = (v45 + ((r * (v50_ * v50_)) / ((2.0 * b) * gamma2)))
-    return [o0]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi, _, _ = q
+        x_r, y_r, phi_r, sigma = q_r
+        a1_hat, a2_hat = a_hat
+        b, _, r, _, _, _, _, _ = physical
+        _, K2, _, K4, _, _, _, _, gamma1, gamma2, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = (a1_hat - (1.0 / r))
+        v7 = (a2_hat - (b / r))
+        v8 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos(((phi_r - phi) + (2.0 *
+            (_atan(((K4 * sigma) * v5)))))))) / K2)) + ((r * (v6 * v6)) / (2.0 * gamma1))) + ((r *
+            (v7 * v7)) / ((2.0 * b) * gamma2))
+        )
+        return [v8]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    sigma = q_r[:, 3]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    K2 = design[:, 1]
-    K4 = design[:, 3]
-    gamma1 = design[:, 8]
-    gamma2 = design[:, 9]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v17 = (v9 * v5) - (v3 * v10)
-    v40_ = (a1_hat - (1.0 / r))
-    v45 = (
-        (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((1.0 - (_np.cos(((phi_r - phi) + (2.0 *
-        (_np.arctan(((K4 * sigma) * v17)))))))) / K2)) + ((r * (v40_ * v40_)) / (2.0 * gamma1))
-    )
-    v50_ = (a2_hat - (b / r))
-    o0 = (v45 + ((r * (v50_ * v50_)) / ((2.0 * b) * gamma2)))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 5), ("q_r", 4), ("a_hat", 2), ("physical", 8), ("design", 13), )
@@ -4374,33 +2596,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _ = _u5(q)
-            x_r, y_r, phi_r, sigma = _u4(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            b, _, r, _, _, _, _, _ = _u8(physical)
-            _, K2, _, K4, _, _, _, _, gamma1, gamma2, _, _, _ = _u13(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v17 = (v9 * v5) - (v3 * v10)
-            v40_ = (a1_hat - (1.0 / r))
-            v45 = (
-                (((0.5 * (v13_ * v13_)) + (0.5 * (v17 * v17))) + ((1.0 - (_m.cos(((phi_r - phi) +
-                (2.0 * (_m.atan(((K4 * sigma) * v17)))))))) / K2)) + ((r * (v40_ * v40_)) / (2.0 *
-                gamma1))
-            )
-            v50_ = (a2_hat - (b / r))
-            o0 = (v45 + ((r * (v50_ * v50_)) / ((2.0 * b) * gamma2)))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V1_scalar(_u5(q), _u4(q_r), _u2(a_hat), _u8(physical), _u13(design)))
             return _out
     except _RETRY:
         pass
@@ -4422,17 +2625,23 @@ V1.lists = _V1_lists
 
 
 
-def _projection_bounds_scalar(design):
-    _, _, _, _, _, _, _, _, _, _, _, _, delta = design
-    o1 = (0.2928932188134524 * delta)
-    return [delta, o1]
+def _projection_bounds_statements(_k):
+    """The statements of projection_bounds: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(design):
+        _, _, _, _, _, _, _, _, _, _, _, _, delta = design
+        o1 = (0.2928932188134524 * delta)
+        return [delta, o1]
+
+    return statements
+
+
+_projection_bounds_scalar = _projection_bounds_statements(_MATH)
+_projection_bounds_columns = _projection_bounds_statements(_NUMPY)
 
 
 def _projection_bounds_numpy(design):
-    delta = design[:, 12]
-    o1 = (0.2928932188134524 * delta)
-    return _stack([delta, o1], design.shape[0])
-
+    return _stack(_projection_bounds_columns(design.T), design.shape[0])
 
 
 _projection_bounds_groups = (("design", 13), )
@@ -4447,13 +2656,11 @@ def projection_bounds(design):
 
     Returns: array of shape (2,), [a2_hat_threshold, a2_hat_bound]
     """
-    try:  # the fast path: float64 vectors (the statements of _projection_bounds_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if design.dtype is _F8 and design.ndim == 1:
 
-            _, _, _, _, _, _, _, _, _, _, _, _, delta = _u13(design)
-            o1 = (0.2928932188134524 * delta)
             _out = _np.empty(2)
-            _pi2(_out, 0, delta, o1)
+            _pi2(_out, 0, *_projection_bounds_scalar(_u13(design)))
             return _out
     except _RETRY:
         pass
@@ -4479,668 +2686,321 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (32 values, see nhcodegen/codegen/hoist.py)."""
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, _, K4, _, k_sigma, omega_0, k_d, _, gamma2, gamma,
-        lambda_, delta
-    ) = params
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    v12 = K4 * K4
-    o4 = ((-2.0) * K4)
-    o5 = (omega_0 * omega_0)
-    o6 = ((2.0 * K4) * k_sigma)
-    o7 = (((-2.0) * K4) / K2)
-    o8 = (2.0 * K4)
-    o9 = (gamma2 / K2)
-    o10 = (-(1.0 / delta))
-    o11 = ((gamma2 * gamma2) / (K2 * K2))
-    o12 = (-k_d)
-    o13 = (-(K2 * v12))
-    o14 = (K2 * v12)
-    o15 = ((2.0 * K2) * v12)
-    o16 = (((-2.0) * K2) * v12)
-    o17 = (-K2)
-    o18 = (-v12)
-    o19 = ((-2.0) * v12)
-    o20 = (2.0 * v12)
-    o21 = (((-3.0) * K2) * v12)
-    o22 = ((3.0 * K2) * v12)
-    o23 = (((-4.0) * K2) * v12)
-    o24 = ((4.0 * K2) * v12)
-    v82 = r * r
-    o25 = (-(((d * m_c) * v82) / v5))
-    o26 = (((d * m_c) * v82) / v5)
-    o27 = (-lambda_)
-    o28 = (-gamma)
-    v99 = 0.25 * (m_c * v82)
-    v102 = b * b
-    v103 = 2.0 * v102
-    v108 = 4.0 * v102
-    v111 = d * d
-    v130 = (
-        ((((I_w + (m_w * v82)) + v99) + ((I_m * v82) / v103)) + ((I_c * v82) / v108)) + (((m_c *
-        v111) * v82) / v108)
-    )
-    v131 = _m.sqrt(v130)
-    v132 = (
-        (((v99 - ((I_m * v82) / v103)) - ((I_c * v82) / v108)) - (((m_c * v111) * v82) / v108)) /
-        v131
-    )
-    o30 = (1.0 / v131)
-    o31 = (1.0 / (_m.sqrt((v130 - (v132 * v132)))))
-    return (
-        o0, o1, o2, v12, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18, o19,
-        o20, o21, o22, o23, o24, o25, o26, o27, o28, v132, o30, o31
-    )
+    _sqrt = _k['sqrt']
+
+    def statements(params):
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, _, K4, _, k_sigma, omega_0, k_d, _, gamma2,
+            gamma, lambda_, delta
+        ) = params
+        v0 = 2.0 * b
+        v1 = K4 * K4
+        v2 = r * r
+        v3 = 0.25 * (m_c * v2)
+        v4 = b * b
+        v5 = 2.0 * v4
+        v6 = 4.0 * v4
+        v7 = d * d
+        v8 = (
+            ((((I_w + (m_w * v2)) + v3) + ((I_m * v2) / v5)) + ((I_c * v2) / v6)) + (((m_c * v7) *
+            v2) / v6)
+        )
+        v9 = _sqrt(v8)
+        v10 = (((v3 - ((I_m * v2) / v5)) - ((I_c * v2) / v6)) - (((m_c * v7) * v2) / v6)) / v9
+        o0 = (0.5 * r)
+        o1 = (r / v0)
+        o2 = (-(r / v0))
+        o4 = ((-2.0) * K4)
+        o5 = (omega_0 * omega_0)
+        o6 = ((2.0 * K4) * k_sigma)
+        o7 = (((-2.0) * K4) / K2)
+        o8 = (2.0 * K4)
+        o9 = (gamma2 / K2)
+        o10 = (-(1.0 / delta))
+        o11 = ((gamma2 * gamma2) / (K2 * K2))
+        o12 = (-k_d)
+        o13 = (-(K2 * v1))
+        o14 = (K2 * v1)
+        o15 = ((2.0 * K2) * v1)
+        o16 = (((-2.0) * K2) * v1)
+        o17 = (-K2)
+        o18 = (-v1)
+        o19 = ((-2.0) * v1)
+        o20 = (2.0 * v1)
+        o21 = (((-3.0) * K2) * v1)
+        o22 = ((3.0 * K2) * v1)
+        o23 = (((-4.0) * K2) * v1)
+        o24 = ((4.0 * K2) * v1)
+        o25 = (-(((d * m_c) * v2) / v0))
+        o26 = (((d * m_c) * v2) / v0)
+        o27 = (-lambda_)
+        o28 = (-gamma)
+        o30 = (1.0 / v9)
+        o31 = (1.0 / (_sqrt((v8 - (v10 * v10)))))
+        return [
+            o0, o1, o2, v1, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
+            o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, v10, o30, o31
+        ]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
-        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    (
-        _, _, _, _, _, _, _, _, K1, K2, K3, K4, K5, k_sigma, _, _, gamma1, _, gamma, lambda_, delta
-    ) = params
-    (
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
-    ) = pre
-    v2 = h0 * nu1
-    v4 = _m.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _m.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v28 = _m.cos(phi_r)
-    v30 = _m.sin(phi_r)
-    v32 = (v4 * v28) + (v11 * v30)
-    v37 = x_r - x_
-    v41 = y_r - y
-    v43 = (v37 * v4) + (v41 * v11)
-    v49 = 1.0 + (K5 * sigma)
-    v50 = (K1 * v43) / v49
-    v53 = h7 * sigma
-    v58 = K4 * sigma
-    v61 = (v41 * v4) - (v37 * v11)
-    v62 = v58 * v61
-    v63 = _m.atan(v62)
-    v64 = 2.0 * v63
-    v65 = (phi_r - phi) + v64
-    v66 = _m.sin(v65)
-    v70 = K2 * v_r
-    v71 = v70 * v61
-    v72 = _m.sin(v64)
-    v77 = ((0.5 * phi_r) - (0.5 * phi)) + v63
-    v78 = _m.sin(v77)
-    v80 = _m.cos(v77)
-    v81 = (v72 * v78) / v80
-    v82 = _m.cos(v64)
-    v83 = v81 + v82
-    v87 = w_r * w_r
-    v89 = h5 + v87
-    v90 = v87 / v89
-    v91 = v90 - sigma
-    v92 = h6 * v91
-    v95 = sigma * sigma
-    v96 = h3 * v95
-    v97 = v61 * v61
-    v99 = 1.0 + (v96 * v97)
-    v100 = (v92 * v61) / v99
-    v103 = h4 * sigma
-    v104 = v103 * v_r
-    v107 = (v28 * v11) - (v4 * v30)
-    v109 = (v104 * v107) / v99
-    v110 = (((w_r + (K3 * v66)) + (v71 * v83)) + v100) + v109
-    v111 = v53 * v110
-    v113 = (v111 * v66) / v99
-    v114 = ((v_r * v32) + v50) + v113
-    v115 = a1_hat * v114
-    v117 = a2_hat * v110
-    v118 = v115 + v117
-    v119 = nu1 - v118
-    v123 = (gamma1 * v43) * v114
-    v127 = v4 * v20
-    v129 = v28 * w_r
-    v132 = v11 * v20
-    v134 = v30 * w_r
-    v140 = v_r * v28
-    v141 = v140 - v9
-    v145 = v_r * v30
-    v146 = v145 - v14
-    v155 = k_sigma * v91
-    v159 = (
-        ((v32 * v_r_dot) + (v_r * (((v30 * v127) + (v11 * v129)) - ((v28 * v132) + (v4 * v134))))) +
-        (((K1 * (((v4 * v141) - (v37 * v132)) + ((v11 * v146) + (v41 * v127)))) / v49) - ((v50 /
-        v49) * (K5 * v155)))
-    )
-    v173 = ((v4 * v146) - (v41 * v132)) - ((v11 * v141) + (v37 * v127))
-    v178 = ((v61 * (K4 * v155)) + (v58 * v173)) / (1.0 + (v62 * v62))
-    v179 = 2.0 * v178
-    v181 = (_m.cos(v65)) * ((w_r - v20) + v179)
-    v194 = ((0.5 * w_r) - (0.5 * v20)) + v178
-    v206 = (
-        (v83 * ((v61 * (K2 * v_r_dot)) + (v70 * v173))) + (v71 * (((((v78 * (v82 * v179)) + (v72 *
-        (v80 * v194))) / v80) + ((v81 / v80) * (v78 * v194))) - (v72 * v179)))
-    )
-    v209 = (2.0 * w_r) * w_r_dot
-    v228 = (v97 * (h3 * ((2.0 * sigma) * v155))) + (v96 * ((2.0 * v61) * v173))
-    v250 = (
-        (((w_r_dot + (K3 * v181)) + v206) + ((((v61 * (h6 * (((v209 / v89) - ((v90 / v89) * v209)) -
-        v155))) + (v92 * v173)) / v99) - ((v100 / v99) * v228))) + ((((v107 * ((v_r * (h4 * v155)) +
-        (v103 * v_r_dot))) + (v104 * (((v28 * v127) - (v11 * v134)) - ((v4 * v129) - (v30 *
-        v132))))) / v99) - ((v109 / v99) * v228))
-    )
-    v262 = (
-        (v114 * v123) + (a1_hat * (v159 + ((((v66 * ((v110 * (h7 * v155)) + (v53 * v250))) + (v111 *
-        v181)) / v99) - ((v113 / v99) * v228))))
-    )
-    v265 = h8 * sigma
-    v268 = 1.0 + ((v265 * v43) / v99)
-    v278_ = (1.0 + (h10 * a2_hat))
-    v289 = (
-        (((h9 * v268) * v110) * v66) + (((v278_ * v278_) * (1.0 + (((h11 * (v268 * v268)) * (v110 *
-        v110)) * (v66 * v66)))) if (not (delta < a2_hat)) else 0.0)
-    )
-    v292 = (v110 * v289) + (a2_hat * v250)
-    v293 = v262 + v292
-    v297 = v262 - v292
-    v301 = v115 - v117
-    v307 = x_ * x_
-    v310 = x_r * x_r
-    v315 = h18 * v95
-    v317 = v4 * v4
-    v326 = h19 * x_
-    v331 = y * y
-    v335 = (
-        ((((((v96 * v307) * v66) + ((v96 * v310) * v66)) + (((v315 * v307) * v317) * v66)) + (((v315
-        * v310) * v317) * v66)) + (((v326 * x_r) * v95) * v66)) + (((v96 * v331) * v317) * v66)
-    )
-    v336 = y_r * y_r
-    v356 = (
-        ((((v335 + (((v96 * v336) * v317) * v66)) + (((v103 * x_) * v4) * v66)) + (((v103 * y) *
-        v11) * v66)) + (((v265 * x_r) * v4) * v66)) + (((v265 * y_r) * v11) * v66)
-    )
-    v364 = h20 * x_
-    v382 = (
-        (((v356 + (((((h19 * y) * y_r) * v95) * v317) * v66)) + ((((v364 * x_r) * v95) * v317) *
-        v66)) + (((((v326 * y) * v95) * v4) * v11) * v66)) + ((((((h19 * x_r) * y_r) * v95) * v4) *
-        v11) * v66)
-    )
-    v396 = (
-        ((v382 + (((((v364 * y_r) * v95) * v4) * v11) * v66)) + ((((((h20 * x_r) * y) * v95) * v4) *
-        v11) * v66)) + v66
-    )
-    v400 = h13 * v95
-    v412 = h14 * v95
-    v420 = h15 * x_
-    v421 = v420 * x_r
-    v423 = (
-        ((((((h17 + (v400 * v307)) + (v400 * v310)) + ((v400 * v331) * v317)) + ((v400 * v336) *
-        v317)) + ((v412 * v307) * v317)) + ((v412 * v310) * v317)) + (v421 * v95)
-    )
-    v424 = h15 * y
-    v430 = h16 * x_
-    v431 = v430 * x_r
-    v435 = v420 * y
-    v450 = (
-        ((((v423 + (((v424 * y_r) * v95) * v317)) + ((v431 * v95) * v317)) + (((v435 * v95) * v4) *
-        v11)) + (((((h15 * x_r) * y_r) * v95) * v4) * v11)) + ((((v430 * y_r) * v95) * v4) * v11)
-    )
-    v451 = h16 * x_r
-    v452 = v451 * y
-    v456 = v450 + (((v452 * v95) * v4) * v11)
-    v463 = x_ * v307
-    v466 = x_r * v310
-    v484 = (
-        (((((((K2 * x_r) + (h17 * x_)) + (v400 * v463)) + (v412 * v466)) + ((v400 * v466) * v317)) +
-        ((v412 * v463) * v317)) + (((h21 * x_) * v95) * v310)) + (((h22 * x_r) * v95) * v307)
-    )
-    v489 = (h13 * x_) * v95
-    v497 = (h14 * x_r) * v95
-    v508 = (
-        (((((v484 + ((v103 * v11) * v66)) + ((v489 * v331) * v317)) + ((v489 * v336) * v317)) +
-        ((v497 * v331) * v317)) + ((v497 * v336) * v317)) + ((((h21 * x_r) * v95) * v307) * v317)
-    )
-    v518 = v424 * v95
-    v530 = (
-        ((((v508 + ((((h22 * x_) * v95) * v310) * v317)) + (((v435 * y_r) * v95) * v317)) + (((v518
-        * v307) * v4) * v11)) + (((v518 * v310) * v4) * v11)) + (((v452 * y_r) * v95) * v317)
-    )
-    v532 = (h16 * y_r) * v95
-    v542 = h23 * x_
-    v556 = (
-        (((v530 + (((v532 * v307) * v4) * v11)) + (((v532 * v310) * v4) * v11)) + (((((v542 * x_r) *
-        y) * v95) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v95) * v4) * v11)
-    )
-    v565 = (h13 * y) * v95
-    v575 = (h14 * y_r) * v95
-    v583 = (
-        (((((((K2 * y_r) + (h17 * y)) + (v565 * v307)) + (v565 * v310)) + ((v400 * (y * v331)) *
-        v317)) + (v575 * v307)) + (v575 * v310)) + ((v412 * (y_r * v336)) * v317)
-    )
-    v588 = (h13 * y_r) * v95
-    v596 = (h14 * y) * v95
-    v608 = (
-        ((((((v583 + ((v265 * v4) * v66)) + ((v588 * v307) * v317)) + ((v588 * v310) * v317)) +
-        ((v596 * v307) * v317)) + ((v596 * v310) * v317)) + ((v421 * y) * v95)) + ((v431 * y_r) *
-        v95)
-    )
-    v623 = v420 * v95
-    v631 = (
-        ((((v608 + ((((h21 * y) * v95) * v336) * v317)) + ((((h22 * y_r) * v95) * v331) * v317)) +
-        (((v421 * y_r) * v95) * v317)) + (((v623 * v331) * v4) * v11)) + (((v623 * v336) * v4) *
-        v11)
-    )
-    v636 = v451 * v95
-    v657 = (
-        ((((v631 + (((v431 * y) * v95) * v317)) + (((v636 * v331) * v4) * v11)) + (((v636 * v336) *
-        v4) * v11)) + (((((v542 * y) * y_r) * v95) * v4) * v11)) + ((((((h24 * x_r) * y) * y_r) *
-        v95) * v4) * v11)
-    )
-    v661 = (
-        ((((((h12 * v119) + (v293 * p1_hat)) + (v297 * p2_hat)) + ((v301 * p3_hat) * v20)) -
-        ((theta12_hat * v396) / v456)) - (((theta11_hat * v556) * v4) / v456)) - (((theta11_hat *
-        v657) * v11) / v456)
-    )
-    v667 = (v661 + ((h25 * nu2) * v20)) * h30
-    v669 = nu2 - v301
-    v690 = (
-        ((((((h12 * v669) + (v293 * p2_hat)) + (v297 * p1_hat)) + ((theta22_hat * v396) / v456)) -
-        ((v118 * p3_hat) * v20)) - (((theta21_hat * v556) * v4) / v456)) - (((theta21_hat * v657) *
-        v11) / v456)
-    )
-    v699 = (((v690 + ((h26 * nu1) * v20)) - (h29 * v667)) * h31) * h31
-    o5 = ((v667 - (h29 * v699)) * h30)
-    v712 = lambda_ * v119
-    v717 = ((v556 * v4) / v456) + ((v657 * v11) / v456)
-    o13 = (v712 * v717)
-    o14 = ((v712 * v396) / v456)
-    o15 = ((lambda_ * v669) * v717)
-    o16 = (((h27 * v669) * v396) / v456)
-    v732 = h28 * v293
-    v734 = h28 * v297
-    o17 = ((v732 * v119) + (v734 * v669))
-    o18 = ((v732 * v669) + (v734 * v119))
-    o19 = ((((h28 * v301) * v20) * v119) + (((gamma * v118) * v20) * v669))
-    return [
-        v9, v14, v20, nu1, nu2, o5, v699, v140, v145, w_r, v155, v123, v289, o13, o14, o15, o16,
-        o17, o18, o19
-    ]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _atan, _cos, _sin, _where = _k['atan'], _k['cos'], _k['sin'], _k['where']
+
+    def statements(x, ref, params, pre):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
+            theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        (
+            _, _, _, _, _, _, _, _, K1, K2, K3, K4, K5, k_sigma, _, _, gamma1, _, gamma, lambda_,
+            delta
+        ) = params
+        (
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+            h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
+        ) = pre
+        v0 = h0 * nu1
+        v1 = _cos(phi)
+        v2 = h0 * nu2
+        v3 = (v0 * v1) + (v2 * v1)
+        v4 = _sin(phi)
+        v5 = (v0 * v4) + (v2 * v4)
+        v6 = (h1 * nu1) + (h2 * nu2)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v1 * v7) + (v4 * v8)
+        v10 = x_r - x_
+        v11 = y_r - y
+        v12 = (v10 * v1) + (v11 * v4)
+        v13 = 1.0 + (K5 * sigma)
+        v14 = (K1 * v12) / v13
+        v15 = h7 * sigma
+        v16 = K4 * sigma
+        v17 = (v11 * v1) - (v10 * v4)
+        v18 = v16 * v17
+        v19 = _atan(v18)
+        v20 = 2.0 * v19
+        v21 = (phi_r - phi) + v20
+        v22 = _sin(v21)
+        v23 = K2 * v_r
+        v24 = v23 * v17
+        v25 = _sin(v20)
+        v26 = ((0.5 * phi_r) - (0.5 * phi)) + v19
+        v27 = _sin(v26)
+        v28 = _cos(v26)
+        v29 = (v25 * v27) / v28
+        v30 = _cos(v20)
+        v31 = v29 + v30
+        v32 = w_r * w_r
+        v33 = h5 + v32
+        v34 = v32 / v33
+        v35 = v34 - sigma
+        v36 = h6 * v35
+        v37 = sigma * sigma
+        v38 = h3 * v37
+        v39 = v17 * v17
+        v40 = 1.0 + (v38 * v39)
+        v41 = (v36 * v17) / v40
+        v42 = h4 * sigma
+        v43 = v42 * v_r
+        v44 = (v7 * v4) - (v1 * v8)
+        v45 = (v43 * v44) / v40
+        v46 = (((w_r + (K3 * v22)) + (v24 * v31)) + v41) + v45
+        v47 = v15 * v46
+        v48 = (v47 * v22) / v40
+        v49 = ((v_r * v9) + v14) + v48
+        v50 = a1_hat * v49
+        v51 = a2_hat * v46
+        v52 = v50 + v51
+        v53 = nu1 - v52
+        v54 = (gamma1 * v12) * v49
+        v55 = v1 * v6
+        v56 = v7 * w_r
+        v57 = v4 * v6
+        v58 = v8 * w_r
+        v59 = v_r * v7
+        v60 = v59 - v3
+        v61 = v_r * v8
+        v62 = v61 - v5
+        v63 = k_sigma * v35
+        v64 = (
+            ((v9 * v_r_dot) + (v_r * (((v8 * v55) + (v4 * v56)) - ((v7 * v57) + (v1 * v58))))) +
+            (((K1 * (((v1 * v60) - (v10 * v57)) + ((v4 * v62) + (v11 * v55)))) / v13) - ((v14 / v13)
+            * (K5 * v63)))
+        )
+        v65 = ((v1 * v62) - (v11 * v57)) - ((v4 * v60) + (v10 * v55))
+        v66 = ((v17 * (K4 * v63)) + (v16 * v65)) / (1.0 + (v18 * v18))
+        v67 = 2.0 * v66
+        v68 = (_cos(v21)) * ((w_r - v6) + v67)
+        v69 = ((0.5 * w_r) - (0.5 * v6)) + v66
+        v70 = (
+            (w_r_dot + (K3 * v68)) + ((v31 * ((v17 * (K2 * v_r_dot)) + (v23 * v65))) + (v24 *
+            (((((v27 * (v30 * v67)) + (v25 * (v28 * v69))) / v28) + ((v29 / v28) * (v27 * v69))) -
+            (v25 * v67))))
+        )
+        v71 = (2.0 * w_r) * w_r_dot
+        v72 = (v39 * (h3 * ((2.0 * sigma) * v63))) + (v38 * ((2.0 * v17) * v65))
+        v73 = (
+            (v70 + ((((v17 * (h6 * (((v71 / v33) - ((v34 / v33) * v71)) - v63))) + (v36 * v65)) /
+            v40) - ((v41 / v40) * v72))) + ((((v44 * ((v_r * (h4 * v63)) + (v42 * v_r_dot))) + (v43
+            * (((v7 * v55) - (v4 * v58)) - ((v1 * v56) - (v8 * v57))))) / v40) - ((v45 / v40) *
+            v72))
+        )
+        v74 = (
+            (v49 * v54) + (a1_hat * (v64 + ((((v22 * ((v46 * (h7 * v63)) + (v15 * v73))) + (v47 *
+            v68)) / v40) - ((v48 / v40) * v72))))
+        )
+        v75 = h8 * sigma
+        v76 = 1.0 + ((v75 * v12) / v40)
+        v77 = (1.0 + (h10 * a2_hat))
+        v78 = (
+            (((h9 * v76) * v46) * v22) + (_where((delta < a2_hat), 0.0, ((v77 * v77) * (1.0 + (((h11
+            * (v76 * v76)) * (v46 * v46)) * (v22 * v22))))))
+        )
+        v79 = (v46 * v78) + (a2_hat * v73)
+        v80 = v74 + v79
+        v81 = v74 - v79
+        v82 = v50 - v51
+        v83 = x_ * x_
+        v84 = x_r * x_r
+        v85 = h18 * v37
+        v86 = v1 * v1
+        v87 = h19 * x_
+        v88 = y * y
+        v89 = (
+            ((((((v38 * v83) * v22) + ((v38 * v84) * v22)) + (((v85 * v83) * v86) * v22)) + (((v85 *
+            v84) * v86) * v22)) + (((v87 * x_r) * v37) * v22)) + (((v38 * v88) * v86) * v22)
+        )
+        v90 = y_r * y_r
+        v91 = (
+            (((((v89 + (((v38 * v90) * v86) * v22)) + (((v42 * x_) * v1) * v22)) + (((v42 * y) * v4)
+            * v22)) + (((v75 * x_r) * v1) * v22)) + (((v75 * y_r) * v4) * v22)) + (((((h19 * y) *
+            y_r) * v37) * v86) * v22)
+        )
+        v92 = h20 * x_
+        v93 = (
+            (((v91 + ((((v92 * x_r) * v37) * v86) * v22)) + (((((v87 * y) * v37) * v1) * v4) * v22))
+            + ((((((h19 * x_r) * y_r) * v37) * v1) * v4) * v22)) + (((((v92 * y_r) * v37) * v1) *
+            v4) * v22)
+        )
+        v94 = (v93 + ((((((h20 * x_r) * y) * v37) * v1) * v4) * v22)) + v22
+        v95 = h13 * v37
+        v96 = h14 * v37
+        v97 = h15 * x_
+        v98 = v97 * x_r
+        v99 = h15 * y
+        v100 = (
+            (((((((h17 + (v95 * v83)) + (v95 * v84)) + ((v95 * v88) * v86)) + ((v95 * v90) * v86)) +
+            ((v96 * v83) * v86)) + ((v96 * v84) * v86)) + (v98 * v37)) + (((v99 * y_r) * v37) * v86)
+        )
+        v101 = h16 * x_
+        v102 = v101 * x_r
+        v103 = v97 * y
+        v104 = h16 * x_r
+        v105 = v104 * y
+        v106 = (
+            ((((v100 + ((v102 * v37) * v86)) + (((v103 * v37) * v1) * v4)) + (((((h15 * x_r) * y_r)
+            * v37) * v1) * v4)) + ((((v101 * y_r) * v37) * v1) * v4)) + (((v105 * v37) * v1) * v4)
+        )
+        v107 = x_ * v83
+        v108 = x_r * v84
+        v109 = (
+            (((((((K2 * x_r) + (h17 * x_)) + (v95 * v107)) + (v96 * v108)) + ((v95 * v108) * v86)) +
+            ((v96 * v107) * v86)) + (((h21 * x_) * v37) * v84)) + (((h22 * x_r) * v37) * v83)
+        )
+        v110 = (h13 * x_) * v37
+        v111 = (h14 * x_r) * v37
+        v112 = (
+            (((((v109 + ((v42 * v4) * v22)) + ((v110 * v88) * v86)) + ((v110 * v90) * v86)) + ((v111
+            * v88) * v86)) + ((v111 * v90) * v86)) + ((((h21 * x_r) * v37) * v83) * v86)
+        )
+        v113 = v99 * v37
+        v114 = (
+            ((((v112 + ((((h22 * x_) * v37) * v84) * v86)) + (((v103 * y_r) * v37) * v86)) + (((v113
+            * v83) * v1) * v4)) + (((v113 * v84) * v1) * v4)) + (((v105 * y_r) * v37) * v86)
+        )
+        v115 = (h16 * y_r) * v37
+        v116 = h23 * x_
+        v117 = (
+            (((v114 + (((v115 * v83) * v1) * v4)) + (((v115 * v84) * v1) * v4)) + (((((v116 * x_r) *
+            y) * v37) * v1) * v4)) + ((((((h24 * x_) * x_r) * y_r) * v37) * v1) * v4)
+        )
+        v118 = (h13 * y) * v37
+        v119 = (h14 * y_r) * v37
+        v120 = (
+            ((((((((K2 * y_r) + (h17 * y)) + (v118 * v83)) + (v118 * v84)) + ((v95 * (y * v88)) *
+            v86)) + (v119 * v83)) + (v119 * v84)) + ((v96 * (y_r * v90)) * v86)) + ((v75 * v1) *
+            v22)
+        )
+        v121 = (h13 * y_r) * v37
+        v122 = (h14 * y) * v37
+        v123 = (
+            ((((((v120 + ((v121 * v83) * v86)) + ((v121 * v84) * v86)) + ((v122 * v83) * v86)) +
+            ((v122 * v84) * v86)) + ((v98 * y) * v37)) + ((v102 * y_r) * v37)) + ((((h21 * y) * v37)
+            * v90) * v86)
+        )
+        v124 = v97 * v37
+        v125 = (
+            ((((v123 + ((((h22 * y_r) * v37) * v88) * v86)) + (((v98 * y_r) * v37) * v86)) + (((v124
+            * v88) * v1) * v4)) + (((v124 * v90) * v1) * v4)) + (((v102 * y) * v37) * v86)
+        )
+        v126 = v104 * v37
+        v127 = (
+            (((v125 + (((v126 * v88) * v1) * v4)) + (((v126 * v90) * v1) * v4)) + (((((v116 * y) *
+            y_r) * v37) * v1) * v4)) + ((((((h24 * x_r) * y) * y_r) * v37) * v1) * v4)
+        )
+        v128 = (
+            ((((((h12 * v53) + (v80 * p1_hat)) + (v81 * p2_hat)) + ((v82 * p3_hat) * v6)) -
+            ((theta12_hat * v94) / v106)) - (((theta11_hat * v117) * v1) / v106)) - (((theta11_hat *
+            v127) * v4) / v106)
+        )
+        v129 = (v128 + ((h25 * nu2) * v6)) * h30
+        v130 = nu2 - v82
+        v131 = (
+            ((((((h12 * v130) + (v80 * p2_hat)) + (v81 * p1_hat)) + ((theta22_hat * v94) / v106)) -
+            ((v52 * p3_hat) * v6)) - (((theta21_hat * v117) * v1) / v106)) - (((theta21_hat * v127)
+            * v4) / v106)
+        )
+        v132 = (((v131 + ((h26 * nu1) * v6)) - (h29 * v129)) * h31) * h31
+        v133 = lambda_ * v53
+        v134 = ((v117 * v1) / v106) + ((v127 * v4) / v106)
+        v135 = h28 * v80
+        v136 = h28 * v81
+        o5 = ((v129 - (h29 * v132)) * h30)
+        o13 = (v133 * v134)
+        o14 = ((v133 * v94) / v106)
+        o15 = ((lambda_ * v130) * v134)
+        o16 = (((h27 * v130) * v94) / v106)
+        o17 = ((v135 * v53) + (v136 * v130))
+        o18 = ((v135 * v130) + (v136 * v53))
+        o19 = ((((h28 * v82) * v6) * v53) + (((gamma * v52) * v6) * v130))
+        return [
+            v3, v5, v6, nu1, nu2, o5, v132, v59, v61, w_r, v63, v54, v78, o13, o14, o15, o16, o17,
+            o18, o19
+        ]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K2 = params[:, 9]
-    K4 = params[:, 11]
-    k_sigma = params[:, 13]
-    omega_0 = params[:, 14]
-    k_d = params[:, 15]
-    gamma2 = params[:, 17]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    delta = params[:, 20]
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    v12 = K4 * K4
-    o4 = ((-2.0) * K4)
-    o5 = (omega_0 * omega_0)
-    o6 = ((2.0 * K4) * k_sigma)
-    o7 = (((-2.0) * K4) / K2)
-    o8 = (2.0 * K4)
-    o9 = (gamma2 / K2)
-    o10 = (-(1.0 / delta))
-    o11 = ((gamma2 * gamma2) / (K2 * K2))
-    o12 = (-k_d)
-    o13 = (-(K2 * v12))
-    o14 = (K2 * v12)
-    o15 = ((2.0 * K2) * v12)
-    o16 = (((-2.0) * K2) * v12)
-    o17 = (-K2)
-    o18 = (-v12)
-    o19 = ((-2.0) * v12)
-    o20 = (2.0 * v12)
-    o21 = (((-3.0) * K2) * v12)
-    o22 = ((3.0 * K2) * v12)
-    o23 = (((-4.0) * K2) * v12)
-    o24 = ((4.0 * K2) * v12)
-    v82 = r * r
-    o25 = (-(((d * m_c) * v82) / v5))
-    o26 = (((d * m_c) * v82) / v5)
-    o27 = (-lambda_)
-    o28 = (-gamma)
-    v99 = 0.25 * (m_c * v82)
-    v102 = b * b
-    v103 = 2.0 * v102
-    v108 = 4.0 * v102
-    v111 = d * d
-    v130 = (
-        ((((I_w + (m_w * v82)) + v99) + ((I_m * v82) / v103)) + ((I_c * v82) / v108)) + (((m_c *
-        v111) * v82) / v108)
-    )
-    v131 = _np.sqrt(v130)
-    v132 = (
-        (((v99 - ((I_m * v82) / v103)) - ((I_c * v82) / v108)) - (((m_c * v111) * v82) / v108)) /
-        v131
-    )
-    o30 = (1.0 / v131)
-    o31 = (1.0 / (_np.sqrt((v130 - (v132 * v132)))))
-    return (
-        _stack([o0, o1, o2, v12, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17,
-        o18, o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, v132, o30, o31], params.shape[0])
-    )
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    sigma = x[:, 10]
-    a1_hat = x[:, 11]
-    a2_hat = x[:, 12]
-    theta11_hat = x[:, 13]
-    theta12_hat = x[:, 14]
-    theta21_hat = x[:, 15]
-    theta22_hat = x[:, 16]
-    p1_hat = x[:, 17]
-    p2_hat = x[:, 18]
-    p3_hat = x[:, 19]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    K4 = params[:, 11]
-    K5 = params[:, 12]
-    k_sigma = params[:, 13]
-    gamma1 = params[:, 16]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    delta = params[:, 20]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    h7 = pre[:, 7]
-    h8 = pre[:, 8]
-    h9 = pre[:, 9]
-    h10 = pre[:, 10]
-    h11 = pre[:, 11]
-    h12 = pre[:, 12]
-    h13 = pre[:, 13]
-    h14 = pre[:, 14]
-    h15 = pre[:, 15]
-    h16 = pre[:, 16]
-    h17 = pre[:, 17]
-    h18 = pre[:, 18]
-    h19 = pre[:, 19]
-    h20 = pre[:, 20]
-    h21 = pre[:, 21]
-    h22 = pre[:, 22]
-    h23 = pre[:, 23]
-    h24 = pre[:, 24]
-    h25 = pre[:, 25]
-    h26 = pre[:, 26]
-    h27 = pre[:, 27]
-    h28 = pre[:, 28]
-    h29 = pre[:, 29]
-    h30 = pre[:, 30]
-    h31 = pre[:, 31]
-    v2 = h0 * nu1
-    v4 = _np.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _np.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v28 = _np.cos(phi_r)
-    v30 = _np.sin(phi_r)
-    v32 = (v4 * v28) + (v11 * v30)
-    v37 = x_r - x_
-    v41 = y_r - y
-    v43 = (v37 * v4) + (v41 * v11)
-    v49 = 1.0 + (K5 * sigma)
-    v50 = (K1 * v43) / v49
-    v53 = h7 * sigma
-    v58 = K4 * sigma
-    v61 = (v41 * v4) - (v37 * v11)
-    v62 = v58 * v61
-    v63 = _np.arctan(v62)
-    v64 = 2.0 * v63
-    v65 = (phi_r - phi) + v64
-    v66 = _np.sin(v65)
-    v70 = K2 * v_r
-    v71 = v70 * v61
-    v72 = _np.sin(v64)
-    v77 = ((0.5 * phi_r) - (0.5 * phi)) + v63
-    v78 = _np.sin(v77)
-    v80 = _np.cos(v77)
-    v81 = (v72 * v78) / v80
-    v82 = _np.cos(v64)
-    v83 = v81 + v82
-    v87 = w_r * w_r
-    v89 = h5 + v87
-    v90 = v87 / v89
-    v91 = v90 - sigma
-    v92 = h6 * v91
-    v95 = sigma * sigma
-    v96 = h3 * v95
-    v97 = v61 * v61
-    v99 = 1.0 + (v96 * v97)
-    v100 = (v92 * v61) / v99
-    v103 = h4 * sigma
-    v104 = v103 * v_r
-    v107 = (v28 * v11) - (v4 * v30)
-    v109 = (v104 * v107) / v99
-    v110 = (((w_r + (K3 * v66)) + (v71 * v83)) + v100) + v109
-    v111 = v53 * v110
-    v113 = (v111 * v66) / v99
-    v114 = ((v_r * v32) + v50) + v113
-    v115 = a1_hat * v114
-    v117 = a2_hat * v110
-    v118 = v115 + v117
-    v119 = nu1 - v118
-    v123 = (gamma1 * v43) * v114
-    v127 = v4 * v20
-    v129 = v28 * w_r
-    v132 = v11 * v20
-    v134 = v30 * w_r
-    v140 = v_r * v28
-    v141 = v140 - v9
-    v145 = v_r * v30
-    v146 = v145 - v14
-    v155 = k_sigma * v91
-    v159 = (
-        ((v32 * v_r_dot) + (v_r * (((v30 * v127) + (v11 * v129)) - ((v28 * v132) + (v4 * v134))))) +
-        (((K1 * (((v4 * v141) - (v37 * v132)) + ((v11 * v146) + (v41 * v127)))) / v49) - ((v50 /
-        v49) * (K5 * v155)))
-    )
-    v173 = ((v4 * v146) - (v41 * v132)) - ((v11 * v141) + (v37 * v127))
-    v178 = ((v61 * (K4 * v155)) + (v58 * v173)) / (1.0 + (v62 * v62))
-    v179 = 2.0 * v178
-    v181 = (_np.cos(v65)) * ((w_r - v20) + v179)
-    v194 = ((0.5 * w_r) - (0.5 * v20)) + v178
-    v206 = (
-        (v83 * ((v61 * (K2 * v_r_dot)) + (v70 * v173))) + (v71 * (((((v78 * (v82 * v179)) + (v72 *
-        (v80 * v194))) / v80) + ((v81 / v80) * (v78 * v194))) - (v72 * v179)))
-    )
-    v209 = (2.0 * w_r) * w_r_dot
-    v228 = (v97 * (h3 * ((2.0 * sigma) * v155))) + (v96 * ((2.0 * v61) * v173))
-    v250 = (
-        (((w_r_dot + (K3 * v181)) + v206) + ((((v61 * (h6 * (((v209 / v89) - ((v90 / v89) * v209)) -
-        v155))) + (v92 * v173)) / v99) - ((v100 / v99) * v228))) + ((((v107 * ((v_r * (h4 * v155)) +
-        (v103 * v_r_dot))) + (v104 * (((v28 * v127) - (v11 * v134)) - ((v4 * v129) - (v30 *
-        v132))))) / v99) - ((v109 / v99) * v228))
-    )
-    v262 = (
-        (v114 * v123) + (a1_hat * (v159 + ((((v66 * ((v110 * (h7 * v155)) + (v53 * v250))) + (v111 *
-        v181)) / v99) - ((v113 / v99) * v228))))
-    )
-    v265 = h8 * sigma
-    v268 = 1.0 + ((v265 * v43) / v99)
-    v278_ = (1.0 + (h10 * a2_hat))
-    v289 = (
-        (((h9 * v268) * v110) * v66) + (_np.where((~(_np.less(delta, a2_hat))), ((v278_ * v278_) *
-        (1.0 + (((h11 * (v268 * v268)) * (v110 * v110)) * (v66 * v66)))), 0.0))
-    )
-    v292 = (v110 * v289) + (a2_hat * v250)
-    v293 = v262 + v292
-    v297 = v262 - v292
-    v301 = v115 - v117
-    v307 = x_ * x_
-    v310 = x_r * x_r
-    v315 = h18 * v95
-    v317 = v4 * v4
-    v326 = h19 * x_
-    v331 = y * y
-    v335 = (
-        ((((((v96 * v307) * v66) + ((v96 * v310) * v66)) + (((v315 * v307) * v317) * v66)) + (((v315
-        * v310) * v317) * v66)) + (((v326 * x_r) * v95) * v66)) + (((v96 * v331) * v317) * v66)
-    )
-    v336 = y_r * y_r
-    v356 = (
-        ((((v335 + (((v96 * v336) * v317) * v66)) + (((v103 * x_) * v4) * v66)) + (((v103 * y) *
-        v11) * v66)) + (((v265 * x_r) * v4) * v66)) + (((v265 * y_r) * v11) * v66)
-    )
-    v364 = h20 * x_
-    v382 = (
-        (((v356 + (((((h19 * y) * y_r) * v95) * v317) * v66)) + ((((v364 * x_r) * v95) * v317) *
-        v66)) + (((((v326 * y) * v95) * v4) * v11) * v66)) + ((((((h19 * x_r) * y_r) * v95) * v4) *
-        v11) * v66)
-    )
-    v396 = (
-        ((v382 + (((((v364 * y_r) * v95) * v4) * v11) * v66)) + ((((((h20 * x_r) * y) * v95) * v4) *
-        v11) * v66)) + v66
-    )
-    v400 = h13 * v95
-    v412 = h14 * v95
-    v420 = h15 * x_
-    v421 = v420 * x_r
-    v423 = (
-        ((((((h17 + (v400 * v307)) + (v400 * v310)) + ((v400 * v331) * v317)) + ((v400 * v336) *
-        v317)) + ((v412 * v307) * v317)) + ((v412 * v310) * v317)) + (v421 * v95)
-    )
-    v424 = h15 * y
-    v430 = h16 * x_
-    v431 = v430 * x_r
-    v435 = v420 * y
-    v450 = (
-        ((((v423 + (((v424 * y_r) * v95) * v317)) + ((v431 * v95) * v317)) + (((v435 * v95) * v4) *
-        v11)) + (((((h15 * x_r) * y_r) * v95) * v4) * v11)) + ((((v430 * y_r) * v95) * v4) * v11)
-    )
-    v451 = h16 * x_r
-    v452 = v451 * y
-    v456 = v450 + (((v452 * v95) * v4) * v11)
-    v463 = x_ * v307
-    v466 = x_r * v310
-    v484 = (
-        (((((((K2 * x_r) + (h17 * x_)) + (v400 * v463)) + (v412 * v466)) + ((v400 * v466) * v317)) +
-        ((v412 * v463) * v317)) + (((h21 * x_) * v95) * v310)) + (((h22 * x_r) * v95) * v307)
-    )
-    v489 = (h13 * x_) * v95
-    v497 = (h14 * x_r) * v95
-    v508 = (
-        (((((v484 + ((v103 * v11) * v66)) + ((v489 * v331) * v317)) + ((v489 * v336) * v317)) +
-        ((v497 * v331) * v317)) + ((v497 * v336) * v317)) + ((((h21 * x_r) * v95) * v307) * v317)
-    )
-    v518 = v424 * v95
-    v530 = (
-        ((((v508 + ((((h22 * x_) * v95) * v310) * v317)) + (((v435 * y_r) * v95) * v317)) + (((v518
-        * v307) * v4) * v11)) + (((v518 * v310) * v4) * v11)) + (((v452 * y_r) * v95) * v317)
-    )
-    v532 = (h16 * y_r) * v95
-    v542 = h23 * x_
-    v556 = (
-        (((v530 + (((v532 * v307) * v4) * v11)) + (((v532 * v310) * v4) * v11)) + (((((v542 * x_r) *
-        y) * v95) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v95) * v4) * v11)
-    )
-    v565 = (h13 * y) * v95
-    v575 = (h14 * y_r) * v95
-    v583 = (
-        (((((((K2 * y_r) + (h17 * y)) + (v565 * v307)) + (v565 * v310)) + ((v400 * (y * v331)) *
-        v317)) + (v575 * v307)) + (v575 * v310)) + ((v412 * (y_r * v336)) * v317)
-    )
-    v588 = (h13 * y_r) * v95
-    v596 = (h14 * y) * v95
-    v608 = (
-        ((((((v583 + ((v265 * v4) * v66)) + ((v588 * v307) * v317)) + ((v588 * v310) * v317)) +
-        ((v596 * v307) * v317)) + ((v596 * v310) * v317)) + ((v421 * y) * v95)) + ((v431 * y_r) *
-        v95)
-    )
-    v623 = v420 * v95
-    v631 = (
-        ((((v608 + ((((h21 * y) * v95) * v336) * v317)) + ((((h22 * y_r) * v95) * v331) * v317)) +
-        (((v421 * y_r) * v95) * v317)) + (((v623 * v331) * v4) * v11)) + (((v623 * v336) * v4) *
-        v11)
-    )
-    v636 = v451 * v95
-    v657 = (
-        ((((v631 + (((v431 * y) * v95) * v317)) + (((v636 * v331) * v4) * v11)) + (((v636 * v336) *
-        v4) * v11)) + (((((v542 * y) * y_r) * v95) * v4) * v11)) + ((((((h24 * x_r) * y) * y_r) *
-        v95) * v4) * v11)
-    )
-    v661 = (
-        ((((((h12 * v119) + (v293 * p1_hat)) + (v297 * p2_hat)) + ((v301 * p3_hat) * v20)) -
-        ((theta12_hat * v396) / v456)) - (((theta11_hat * v556) * v4) / v456)) - (((theta11_hat *
-        v657) * v11) / v456)
-    )
-    v667 = (v661 + ((h25 * nu2) * v20)) * h30
-    v669 = nu2 - v301
-    v690 = (
-        ((((((h12 * v669) + (v293 * p2_hat)) + (v297 * p1_hat)) + ((theta22_hat * v396) / v456)) -
-        ((v118 * p3_hat) * v20)) - (((theta21_hat * v556) * v4) / v456)) - (((theta21_hat * v657) *
-        v11) / v456)
-    )
-    v699 = (((v690 + ((h26 * nu1) * v20)) - (h29 * v667)) * h31) * h31
-    o5 = ((v667 - (h29 * v699)) * h30)
-    v712 = lambda_ * v119
-    v717 = ((v556 * v4) / v456) + ((v657 * v11) / v456)
-    o13 = (v712 * v717)
-    o14 = ((v712 * v396) / v456)
-    o15 = ((lambda_ * v669) * v717)
-    o16 = (((h27 * v669) * v396) / v456)
-    v732 = h28 * v293
-    v734 = h28 * v297
-    o17 = ((v732 * v119) + (v734 * v669))
-    o18 = ((v732 * v669) + (v734 * v119))
-    o19 = ((((h28 * v301) * v20) * v119) + (((gamma * v118) * v20) * v669))
-    return (
-        _stack([v9, v14, v20, nu1, nu2, o5, v699, v140, v145, w_r, v155, v123, v289, o13, o14, o15,
-        o16, o17, o18, o19], x.shape[0])
-    )
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -5170,254 +3030,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (20,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u20(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                _, _, _, _, _, _, _, _, K1, K2, K3, K4, K5, k_sigma, _, _, gamma1, _, gamma,
-                lambda_, delta
-            ) = memo[1]
-            (
-                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
-            ) = memo[2]
-            v2 = h0 * nu1
-            v4 = _m.cos(phi)
-            v7 = h0 * nu2
-            v9 = (v2 * v4) + (v7 * v4)
-            v11 = _m.sin(phi)
-            v14 = (v2 * v11) + (v7 * v11)
-            v20 = (h1 * nu1) + (h2 * nu2)
-            v28 = _m.cos(phi_r)
-            v30 = _m.sin(phi_r)
-            v32 = (v4 * v28) + (v11 * v30)
-            v37 = x_r - x_
-            v41 = y_r - y
-            v43 = (v37 * v4) + (v41 * v11)
-            v49 = 1.0 + (K5 * sigma)
-            v50 = (K1 * v43) / v49
-            v53 = h7 * sigma
-            v58 = K4 * sigma
-            v61 = (v41 * v4) - (v37 * v11)
-            v62 = v58 * v61
-            v63 = _m.atan(v62)
-            v64 = 2.0 * v63
-            v65 = (phi_r - phi) + v64
-            v66 = _m.sin(v65)
-            v70 = K2 * v_r
-            v71 = v70 * v61
-            v72 = _m.sin(v64)
-            v77 = ((0.5 * phi_r) - (0.5 * phi)) + v63
-            v78 = _m.sin(v77)
-            v80 = _m.cos(v77)
-            v81 = (v72 * v78) / v80
-            v82 = _m.cos(v64)
-            v83 = v81 + v82
-            v87 = w_r * w_r
-            v89 = h5 + v87
-            v90 = v87 / v89
-            v91 = v90 - sigma
-            v92 = h6 * v91
-            v95 = sigma * sigma
-            v96 = h3 * v95
-            v97 = v61 * v61
-            v99 = 1.0 + (v96 * v97)
-            v100 = (v92 * v61) / v99
-            v103 = h4 * sigma
-            v104 = v103 * v_r
-            v107 = (v28 * v11) - (v4 * v30)
-            v109 = (v104 * v107) / v99
-            v110 = (((w_r + (K3 * v66)) + (v71 * v83)) + v100) + v109
-            v111 = v53 * v110
-            v113 = (v111 * v66) / v99
-            v114 = ((v_r * v32) + v50) + v113
-            v115 = a1_hat * v114
-            v117 = a2_hat * v110
-            v118 = v115 + v117
-            v119 = nu1 - v118
-            v123 = (gamma1 * v43) * v114
-            v127 = v4 * v20
-            v129 = v28 * w_r
-            v132 = v11 * v20
-            v134 = v30 * w_r
-            v140 = v_r * v28
-            v141 = v140 - v9
-            v145 = v_r * v30
-            v146 = v145 - v14
-            v155 = k_sigma * v91
-            v159 = (
-                ((v32 * v_r_dot) + (v_r * (((v30 * v127) + (v11 * v129)) - ((v28 * v132) + (v4 *
-                v134))))) + (((K1 * (((v4 * v141) - (v37 * v132)) + ((v11 * v146) + (v41 * v127))))
-                / v49) - ((v50 / v49) * (K5 * v155)))
-            )
-            v173 = ((v4 * v146) - (v41 * v132)) - ((v11 * v141) + (v37 * v127))
-            v178 = ((v61 * (K4 * v155)) + (v58 * v173)) / (1.0 + (v62 * v62))
-            v179 = 2.0 * v178
-            v181 = (_m.cos(v65)) * ((w_r - v20) + v179)
-            v194 = ((0.5 * w_r) - (0.5 * v20)) + v178
-            v206 = (
-                (v83 * ((v61 * (K2 * v_r_dot)) + (v70 * v173))) + (v71 * (((((v78 * (v82 * v179)) +
-                (v72 * (v80 * v194))) / v80) + ((v81 / v80) * (v78 * v194))) - (v72 * v179)))
-            )
-            v209 = (2.0 * w_r) * w_r_dot
-            v228 = (v97 * (h3 * ((2.0 * sigma) * v155))) + (v96 * ((2.0 * v61) * v173))
-            v250 = (
-                (((w_r_dot + (K3 * v181)) + v206) + ((((v61 * (h6 * (((v209 / v89) - ((v90 / v89) *
-                v209)) - v155))) + (v92 * v173)) / v99) - ((v100 / v99) * v228))) + ((((v107 * ((v_r
-                * (h4 * v155)) + (v103 * v_r_dot))) + (v104 * (((v28 * v127) - (v11 * v134)) - ((v4
-                * v129) - (v30 * v132))))) / v99) - ((v109 / v99) * v228))
-            )
-            v262 = (
-                (v114 * v123) + (a1_hat * (v159 + ((((v66 * ((v110 * (h7 * v155)) + (v53 * v250))) +
-                (v111 * v181)) / v99) - ((v113 / v99) * v228))))
-            )
-            v265 = h8 * sigma
-            v268 = 1.0 + ((v265 * v43) / v99)
-            v278_ = (1.0 + (h10 * a2_hat))
-            v289 = (
-                (((h9 * v268) * v110) * v66) + (((v278_ * v278_) * (1.0 + (((h11 * (v268 * v268)) *
-                (v110 * v110)) * (v66 * v66)))) if (not (delta < a2_hat)) else 0.0)
-            )
-            v292 = (v110 * v289) + (a2_hat * v250)
-            v293 = v262 + v292
-            v297 = v262 - v292
-            v301 = v115 - v117
-            v307 = x_ * x_
-            v310 = x_r * x_r
-            v315 = h18 * v95
-            v317 = v4 * v4
-            v326 = h19 * x_
-            v331 = y * y
-            v335 = (
-                ((((((v96 * v307) * v66) + ((v96 * v310) * v66)) + (((v315 * v307) * v317) * v66)) +
-                (((v315 * v310) * v317) * v66)) + (((v326 * x_r) * v95) * v66)) + (((v96 * v331) *
-                v317) * v66)
-            )
-            v336 = y_r * y_r
-            v356 = (
-                ((((v335 + (((v96 * v336) * v317) * v66)) + (((v103 * x_) * v4) * v66)) + (((v103 *
-                y) * v11) * v66)) + (((v265 * x_r) * v4) * v66)) + (((v265 * y_r) * v11) * v66)
-            )
-            v364 = h20 * x_
-            v382 = (
-                (((v356 + (((((h19 * y) * y_r) * v95) * v317) * v66)) + ((((v364 * x_r) * v95) *
-                v317) * v66)) + (((((v326 * y) * v95) * v4) * v11) * v66)) + ((((((h19 * x_r) * y_r)
-                * v95) * v4) * v11) * v66)
-            )
-            v396 = (
-                ((v382 + (((((v364 * y_r) * v95) * v4) * v11) * v66)) + ((((((h20 * x_r) * y) * v95)
-                * v4) * v11) * v66)) + v66
-            )
-            v400 = h13 * v95
-            v412 = h14 * v95
-            v420 = h15 * x_
-            v421 = v420 * x_r
-            v423 = (
-                ((((((h17 + (v400 * v307)) + (v400 * v310)) + ((v400 * v331) * v317)) + ((v400 *
-                v336) * v317)) + ((v412 * v307) * v317)) + ((v412 * v310) * v317)) + (v421 * v95)
-            )
-            v424 = h15 * y
-            v430 = h16 * x_
-            v431 = v430 * x_r
-            v435 = v420 * y
-            v450 = (
-                ((((v423 + (((v424 * y_r) * v95) * v317)) + ((v431 * v95) * v317)) + (((v435 * v95)
-                * v4) * v11)) + (((((h15 * x_r) * y_r) * v95) * v4) * v11)) + ((((v430 * y_r) * v95)
-                * v4) * v11)
-            )
-            v451 = h16 * x_r
-            v452 = v451 * y
-            v456 = v450 + (((v452 * v95) * v4) * v11)
-            v463 = x_ * v307
-            v466 = x_r * v310
-            v484 = (
-                (((((((K2 * x_r) + (h17 * x_)) + (v400 * v463)) + (v412 * v466)) + ((v400 * v466) *
-                v317)) + ((v412 * v463) * v317)) + (((h21 * x_) * v95) * v310)) + (((h22 * x_r) *
-                v95) * v307)
-            )
-            v489 = (h13 * x_) * v95
-            v497 = (h14 * x_r) * v95
-            v508 = (
-                (((((v484 + ((v103 * v11) * v66)) + ((v489 * v331) * v317)) + ((v489 * v336) *
-                v317)) + ((v497 * v331) * v317)) + ((v497 * v336) * v317)) + ((((h21 * x_r) * v95) *
-                v307) * v317)
-            )
-            v518 = v424 * v95
-            v530 = (
-                ((((v508 + ((((h22 * x_) * v95) * v310) * v317)) + (((v435 * y_r) * v95) * v317)) +
-                (((v518 * v307) * v4) * v11)) + (((v518 * v310) * v4) * v11)) + (((v452 * y_r) *
-                v95) * v317)
-            )
-            v532 = (h16 * y_r) * v95
-            v542 = h23 * x_
-            v556 = (
-                (((v530 + (((v532 * v307) * v4) * v11)) + (((v532 * v310) * v4) * v11)) + (((((v542
-                * x_r) * y) * v95) * v4) * v11)) + ((((((h24 * x_) * x_r) * y_r) * v95) * v4) * v11)
-            )
-            v565 = (h13 * y) * v95
-            v575 = (h14 * y_r) * v95
-            v583 = (
-                (((((((K2 * y_r) + (h17 * y)) + (v565 * v307)) + (v565 * v310)) + ((v400 * (y *
-                v331)) * v317)) + (v575 * v307)) + (v575 * v310)) + ((v412 * (y_r * v336)) * v317)
-            )
-            v588 = (h13 * y_r) * v95
-            v596 = (h14 * y) * v95
-            v608 = (
-                ((((((v583 + ((v265 * v4) * v66)) + ((v588 * v307) * v317)) + ((v588 * v310) *
-                v317)) + ((v596 * v307) * v317)) + ((v596 * v310) * v317)) + ((v421 * y) * v95)) +
-                ((v431 * y_r) * v95)
-            )
-            v623 = v420 * v95
-            v631 = (
-                ((((v608 + ((((h21 * y) * v95) * v336) * v317)) + ((((h22 * y_r) * v95) * v331) *
-                v317)) + (((v421 * y_r) * v95) * v317)) + (((v623 * v331) * v4) * v11)) + (((v623 *
-                v336) * v4) * v11)
-            )
-            v636 = v451 * v95
-            v657 = (
-                ((((v631 + (((v431 * y) * v95) * v317)) + (((v636 * v331) * v4) * v11)) + (((v636 *
-                v336) * v4) * v11)) + (((((v542 * y) * y_r) * v95) * v4) * v11)) + ((((((h24 * x_r)
-                * y) * y_r) * v95) * v4) * v11)
-            )
-            v661 = (
-                ((((((h12 * v119) + (v293 * p1_hat)) + (v297 * p2_hat)) + ((v301 * p3_hat) * v20)) -
-                ((theta12_hat * v396) / v456)) - (((theta11_hat * v556) * v4) / v456)) -
-                (((theta11_hat * v657) * v11) / v456)
-            )
-            v667 = (v661 + ((h25 * nu2) * v20)) * h30
-            v669 = nu2 - v301
-            v690 = (
-                ((((((h12 * v669) + (v293 * p2_hat)) + (v297 * p1_hat)) + ((theta22_hat * v396) /
-                v456)) - ((v118 * p3_hat) * v20)) - (((theta21_hat * v556) * v4) / v456)) -
-                (((theta21_hat * v657) * v11) / v456)
-            )
-            v699 = (((v690 + ((h26 * nu1) * v20)) - (h29 * v667)) * h31) * h31
-            o5 = ((v667 - (h29 * v699)) * h30)
-            v712 = lambda_ * v119
-            v717 = ((v556 * v4) / v456) + ((v657 * v11) / v456)
-            o13 = (v712 * v717)
-            o14 = ((v712 * v396) / v456)
-            o15 = ((lambda_ * v669) * v717)
-            o16 = (((h27 * v669) * v396) / v456)
-            v732 = h28 * v293
-            v734 = h28 * v297
-            o17 = ((v732 * v119) + (v734 * v669))
-            o18 = ((v732 * v669) + (v734 * v119))
-            o19 = ((((h28 * v301) * v20) * v119) + (((gamma * v118) * v20) * v669))
             _out = _np.empty(20)
-            _pi20(
-                _out, 0, v9, v14, v20, nu1, nu2, o5, v699, v140, v145, w_r, v155, v123, v289, o13,
-                o14, o15, o16, o17, o18, o19
-            )
+            _pi20(_out, 0, *_closed_loop_rhs_core(_u20(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -5446,585 +3067,289 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
-        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2,
-        gamma, lambda_, delta
-    ) = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    v18 = phi_r - phi
-    v22 = _m.cos(phi_r)
-    v24 = _m.sin(phi_r)
-    v26 = (v4 * v22) + (v9 * v24)
-    v34 = 1.0 + (K5 * sigma)
-    v35 = (K1 * v11) / v34
-    v39 = (-2.0) * K4
-    v40 = v39 * sigma
-    v43 = K4 * sigma
-    v44 = v43 * v15
-    v45 = _m.atan(v44)
-    v46 = 2.0 * v45
-    v47 = v18 + v46
-    v48 = _m.sin(v47)
-    v52 = K2 * v_r
-    v53 = v52 * v15
-    v54 = _m.sin(v46)
-    v59 = ((0.5 * phi_r) - (0.5 * phi)) + v45
-    v60 = _m.sin(v59)
-    v62 = _m.cos(v59)
-    v63 = (v54 * v60) / v62
-    v64 = _m.cos(v46)
-    v65 = v63 + v64
-    v68 = v40 * v_r
-    v71 = (v22 * v9) - (v4 * v24)
-    v73 = K4 * K4
-    v74 = sigma * sigma
-    v75 = v73 * v74
-    v76 = v15 * v15
-    v78 = 1.0 + (v75 * v76)
-    v79 = (v68 * v71) / v78
-    v81 = 2.0 * K4
-    v83 = v81 * k_sigma
-    v84 = w_r * w_r
-    v87 = (omega_0 * omega_0) + v84
-    v88 = v84 / v87
-    v89 = v88 - sigma
-    v90 = v83 * v89
-    v92 = (v90 * v15) / v78
-    v93 = (((w_r + (K3 * v48)) + (v53 * v65)) + v79) + v92
-    v94 = v40 * v93
-    v96 = K2 * v78
-    v97 = (v94 * v48) / v96
-    v98 = ((v_r * v26) + v35) + v97
-    v99 = a1_hat * v98
-    v101 = a2_hat * v93
-    v102 = v99 + v101
-    v104 = v99 - v101
-    v114 = nu1 * r
-    v116 = 2.0 * b
-    v119 = nu2 * r
-    v121 = (v114 / v116) - (v119 / v116)
-    v122 = v4 * v121
-    v124 = v22 * w_r
-    v127 = v9 * v121
-    v129 = v24 * w_r
-    v141 = (v_r * v22) - ((0.5 * (v114 * v4)) + (0.5 * (v119 * v4)))
-    v151 = (v_r * v24) - ((0.5 * (v114 * v9)) + (0.5 * (v119 * v9)))
-    v159 = k_sigma * v89
-    v163 = (
-        ((v26 * v_r_dot) + (v_r * (((v24 * v122) + (v9 * v124)) - ((v22 * v127) + (v4 * v129))))) +
-        (((K1 * (((v4 * v141) - (v2 * v127)) + ((v9 * v151) + (v8 * v122)))) / v34) - ((v35 / v34) *
-        (K5 * v159)))
-    )
-    v164 = v39 * v159
-    v167 = _m.cos(v47)
-    v177 = ((v4 * v151) - (v8 * v127)) - ((v9 * v141) + (v2 * v122))
-    v182 = ((v15 * (K4 * v159)) + (v43 * v177)) / (1.0 + (v44 * v44))
-    v183 = 2.0 * v182
-    v185 = v167 * ((w_r - v121) + v183)
-    v198 = ((0.5 * w_r) - (0.5 * v121)) + v182
-    v210 = (
-        (v65 * ((v15 * (K2 * v_r_dot)) + (v52 * v177))) + (v53 * (((((v60 * (v64 * v183)) + (v54 *
-        (v62 * v198))) / v62) + ((v63 / v62) * (v60 * v198))) - (v54 * v183)))
-    )
-    v234 = (v76 * (v73 * ((2.0 * sigma) * v159))) + (v75 * ((2.0 * v15) * v177))
-    v237 = (
-        ((w_r_dot + (K3 * v185)) + v210) + ((((v71 * ((v_r * v164) + (v40 * v_r_dot))) + (v68 *
-        (((v22 * v122) - (v9 * v129)) - ((v4 * v124) - (v24 * v127))))) / v78) - ((v79 / v78) *
-        v234))
-    )
-    v239 = (2.0 * w_r) * w_r_dot
-    v253 = (
-        v237 + ((((v15 * (v83 * (((v239 / v87) - ((v88 / v87) * v239)) - v159))) + (v90 * v177)) /
-        v78) - ((v92 / v78) * v234))
-    )
-    v266 = (
-        (v98 * ((gamma1 * v11) * v98)) + (a1_hat * (v163 + ((((v48 * ((v93 * v164) + (v40 * v253)))
-        + (v94 * v185)) / v96) - ((v97 / v96) * (K2 * v234)))))
-    )
-    v268 = v81 * sigma
-    v271 = 1.0 + ((v268 * v11) / v78)
-    v281_ = (1.0 - (a2_hat / delta))
-    v294 = (
-        ((((gamma2 * v271) * v93) * v48) / K2) + (((v281_ * v281_) * (1.0 + (((((gamma2 * gamma2) *
-        (v271 * v271)) * (v93 * v93)) * (v48 * v48)) / (K2 * K2)))) if (not (delta < a2_hat)) else
-        0.0)
-    )
-    v297 = (v93 * v294) + (a2_hat * v253)
-    v298 = v266 + v297
-    v301 = v266 - v297
-    v306 = nu1 - v102
-    v314 = x_ * x_
-    v315 = v75 * v314
-    v317 = x_r * x_r
-    v318 = v75 * v317
-    v321 = y * y
-    v323 = v4 * v4
-    v327 = y_r * y_r
-    v341 = (
-        ((((((v315 * v48) + (v318 * v48)) + (((v75 * v321) * v323) * v48)) + (((v75 * v327) * v323)
-        * v48)) - ((v315 * v323) * v48)) - ((v318 * v323) * v48)) + (((v40 * x_) * v4) * v48)
-    )
-    v346 = (-2.0) * x_
-    v366 = (
-        ((((v341 + (((v40 * y) * v9) * v48)) + ((((v346 * x_r) * v73) * v74) * v48)) + (((v268 *
-        x_r) * v4) * v48)) + (((v268 * y_r) * v9) * v48)) + (((((((-2.0) * y) * y_r) * v73) * v74) *
-        v323) * v48)
-    )
-    v367 = 2.0 * x_
-    v388 = (
-        ((v366 + (((((v367 * x_r) * v73) * v74) * v323) * v48)) + ((((((v346 * y) * v73) * v74) *
-        v4) * v9) * v48)) + ((((((((-2.0) * x_r) * y_r) * v73) * v74) * v4) * v9) * v48)
-    )
-    v404 = (
-        ((v388 + ((((((v367 * y_r) * v73) * v74) * v4) * v9) * v48)) + (((((((2.0 * x_r) * y) * v73)
-        * v74) * v4) * v9) * v48)) + v48
-    )
-    v407 = (K2 * v73) * v74
-    v408 = v407 * v314
-    v411 = v407 * v317
-    v422 = 2.0 * K2
-    v423 = v422 * x_
-    v424 = v423 * x_r
-    v428 = (-2.0) * K2
-    v429 = v428 * x_
-    v430 = v429 * x_r
-    v434 = (
-        ((((((v408 * v323) - ((K2 + v408) + v411)) + (v411 * v323)) - ((v407 * v321) * v323)) -
-        ((v407 * v327) * v323)) + ((v424 * v73) * v74)) + (((v430 * v73) * v74) * v323)
-    )
-    v435 = v422 * y
-    v447 = v428 * x_r
-    v448 = v447 * y
-    v454 = v423 * y
-    v459 = (
-        (((v434 + ((((v435 * y_r) * v73) * v74) * v323)) + (((((v429 * y_r) * v73) * v74) * v4) *
-        v9)) + ((((v448 * v73) * v74) * v4) * v9)) + ((((v454 * v73) * v74) * v4) * v9)
-    )
-    v466 = v459 + ((((((v422 * x_r) * y_r) * v73) * v74) * v4) * v9)
-    v470 = K2 * x_r
-    v471 = K2 * x_
-    v474 = v407 * (x_r * v317)
-    v477 = v407 * (x_ * v314)
-    v487 = (-3.0) * K2
-    v494 = 3.0 * K2
-    v499 = (
-        (((((((v470 - v471) + v474) - v477) + ((v40 * v9) * v48)) + (v477 * v323)) - (v474 * v323))
-        + ((((v487 * x_) * v73) * v74) * v317)) + ((((v494 * x_r) * v73) * v74) * v314)
-    )
-    v501 = (v470 * v73) * v74
-    v509 = (v471 * v73) * v74
-    v521 = (
-        ((((v499 + ((v501 * v321) * v323)) + ((v501 * v327) * v323)) - ((v509 * v321) * v323)) -
-        ((v509 * v327) * v323)) + (((((v487 * x_r) * v73) * v74) * v314) * v323)
-    )
-    v535 = ((v428 * y_r) * v73) * v74
-    v548 = (
-        ((((v521 + (((((v494 * x_) * v73) * v74) * v317) * v323)) + ((((v448 * y_r) * v73) * v74) *
-        v323)) + (((v535 * v314) * v4) * v9)) + (((v535 * v317) * v4) * v9)) + ((((v454 * y_r) *
-        v73) * v74) * v323)
-    )
-    v550 = (v435 * v73) * v74
-    v561 = ((-4.0) * K2) * x_
-    v570 = 4.0 * K2
-    v578 = (
-        (((v548 + (((v550 * v314) * v4) * v9)) + (((v550 * v317) * v4) * v9)) + ((((((v561 * x_r) *
-        y) * v73) * v74) * v4) * v9)) + (((((((v570 * x_) * x_r) * y_r) * v73) * v74) * v4) * v9)
-    )
-    v583 = K2 * y_r
-    v584 = K2 * y
-    v590 = (v583 * v73) * v74
-    v591 = v590 * v314
-    v593 = v590 * v317
-    v600 = (v584 * v73) * v74
-    v601 = v600 * v314
-    v603 = v600 * v317
-    v612 = (
-        (((((((((v583 - v584) + ((v268 * v4) * v48)) + v591) + v593) + ((v407 * (y_r * v327)) *
-        v323)) - v601) - v603) - ((v407 * (y * v321)) * v323)) + (v601 * v323)) + (v603 * v323)
-    )
-    v636 = (
-        (((((v612 - (v591 * v323)) - (v593 * v323)) + (((((v487 * y) * v73) * v74) * v327) * v323))
-        + (((v430 * y_r) * v73) * v74)) + (((v424 * y) * v73) * v74)) + (((((v494 * y_r) * v73) *
-        v74) * v321) * v323)
-    )
-    v643 = (v447 * v73) * v74
-    v658 = (v423 * v73) * v74
-    v662 = (
-        ((((v636 + ((((v430 * y) * v73) * v74) * v323)) + (((v643 * v321) * v4) * v9)) + (((v643 *
-        v327) * v4) * v9)) + ((((v424 * y_r) * v73) * v74) * v323)) + (((v658 * v321) * v4) * v9)
-    )
-    v681 = (
-        ((v662 + (((v658 * v327) * v4) * v9)) + ((((((v561 * y) * y_r) * v73) * v74) * v4) * v9)) +
-        (((((((v570 * x_r) * y) * y_r) * v73) * v74) * v4) * v9)
-    )
-    v685 = (
-        ((((((v298 * p1_hat) + (v301 * p2_hat)) - (k_d * v306)) + ((v104 * p3_hat) * v121)) -
-        ((theta12_hat * v404) / v466)) - (((theta11_hat * v578) * v4) / v466)) - (((theta11_hat *
-        v681) * v9) / v466)
-    )
-    v690 = nu2 - v104
-    v708 = (
-        ((((((v298 * p2_hat) + (v301 * p1_hat)) - (k_d * v690)) + ((theta22_hat * v404) / v466)) -
-        ((v102 * p3_hat) * v121)) - (((theta21_hat * v578) * v4) / v466)) - (((theta21_hat * v681) *
-        v9) / v466)
-    )
-    v718 = r * r
-    v719 = I_c * v718
-    v726 = b * b
-    v730 = m_c * v726
-    v735 = m_c * (d * d)
-    v736 = v735 * v718
-    v743 = 4.0 * v726
-    v746_ = (
-        p1_hat - ((((((v719 + ((2.0 * I_m) * v718)) + ((4.0 * I_w) * v726)) + (v730 * v718)) + v736)
-        + (((4.0 * m_w) * v726) * v718)) / v743)
-    )
-    v754_ = (p2_hat - ((v718 * (((((-2.0) * I_m) - I_c) + v730) - v735)) / v743))
-    v760_ = (p3_hat - (((d * m_c) * v718) / v116))
-    v766 = 0.5 * r
-    v768_ = (theta11_hat - v766)
-    v769 = r / v116
-    v771_ = (theta12_hat - v769)
-    v774_ = (theta21_hat - v766)
-    v777_ = (theta22_hat - v769)
-    v782 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * v76)) + ((1.0 - v167) / K2)) + ((((v746_ * v746_) + (v754_ *
-        v754_)) + (v760_ * v760_)) / (2.0 * gamma))) + (((((v768_ * v768_) + (v771_ * v771_)) +
-        (v774_ * v774_)) + (v777_ * v777_)) / (2.0 * lambda_))
-    )
-    v787 = 0.25 * (m_c * v718)
-    v791 = (I_m * v718) / (2.0 * v726)
-    v793 = v719 / v743
-    v795 = v736 / v743
-    v796 = ((((I_w + (m_w * v718)) + v787) + v791) + v793) + v795
-    v800 = ((v787 - v791) - v793) - v795
-    v814_ = (a1_hat - (1.0 / r))
-    v821_ = (a2_hat - (b / r))
-    v825 = (
-        (((v782 + (0.5 * (v306 * ((v306 * v796) + (v690 * v800))))) + (0.5 * (v690 * ((v306 * v800)
-        + (v690 * v796))))) + ((r * (v814_ * v814_)) / (2.0 * gamma1))) + ((r * (v821_ * v821_)) /
-        (v116 * gamma2))
-    )
-    return [v11, v15, v18, v102, v104, v685, v708, v825]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin, _where = _k['atan'], _k['cos'], _k['sin'], _k['where']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
+            theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1,
+            gamma2, gamma, lambda_, delta
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = phi_r - phi
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v1 * v7) + (v3 * v8)
+        v10 = 1.0 + (K5 * sigma)
+        v11 = (K1 * v4) / v10
+        v12 = (-2.0) * K4
+        v13 = v12 * sigma
+        v14 = K4 * sigma
+        v15 = v14 * v5
+        v16 = _atan(v15)
+        v17 = 2.0 * v16
+        v18 = v6 + v17
+        v19 = _sin(v18)
+        v20 = K2 * v_r
+        v21 = v20 * v5
+        v22 = _sin(v17)
+        v23 = ((0.5 * phi_r) - (0.5 * phi)) + v16
+        v24 = _sin(v23)
+        v25 = _cos(v23)
+        v26 = (v22 * v24) / v25
+        v27 = _cos(v17)
+        v28 = v26 + v27
+        v29 = v13 * v_r
+        v30 = (v7 * v3) - (v1 * v8)
+        v31 = K4 * K4
+        v32 = sigma * sigma
+        v33 = v31 * v32
+        v34 = v5 * v5
+        v35 = 1.0 + (v33 * v34)
+        v36 = (v29 * v30) / v35
+        v37 = 2.0 * K4
+        v38 = v37 * k_sigma
+        v39 = w_r * w_r
+        v40 = (omega_0 * omega_0) + v39
+        v41 = v39 / v40
+        v42 = v41 - sigma
+        v43 = v38 * v42
+        v44 = (v43 * v5) / v35
+        v45 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v44
+        v46 = v13 * v45
+        v47 = K2 * v35
+        v48 = (v46 * v19) / v47
+        v49 = ((v_r * v9) + v11) + v48
+        v50 = a1_hat * v49
+        v51 = a2_hat * v45
+        v52 = v50 + v51
+        v53 = v50 - v51
+        v54 = nu1 * r
+        v55 = 2.0 * b
+        v56 = nu2 * r
+        v57 = (v54 / v55) - (v56 / v55)
+        v58 = v1 * v57
+        v59 = v7 * w_r
+        v60 = v3 * v57
+        v61 = v8 * w_r
+        v62 = (v_r * v7) - ((0.5 * (v54 * v1)) + (0.5 * (v56 * v1)))
+        v63 = (v_r * v8) - ((0.5 * (v54 * v3)) + (0.5 * (v56 * v3)))
+        v64 = k_sigma * v42
+        v65 = (
+            ((v9 * v_r_dot) + (v_r * (((v8 * v58) + (v3 * v59)) - ((v7 * v60) + (v1 * v61))))) +
+            (((K1 * (((v1 * v62) - (v0 * v60)) + ((v3 * v63) + (v2 * v58)))) / v10) - ((v11 / v10) *
+            (K5 * v64)))
+        )
+        v66 = v12 * v64
+        v67 = _cos(v18)
+        v68 = ((v1 * v63) - (v2 * v60)) - ((v3 * v62) + (v0 * v58))
+        v69 = ((v5 * (K4 * v64)) + (v14 * v68)) / (1.0 + (v15 * v15))
+        v70 = 2.0 * v69
+        v71 = v67 * ((w_r - v57) + v70)
+        v72 = ((0.5 * w_r) - (0.5 * v57)) + v69
+        v73 = (
+            (w_r_dot + (K3 * v71)) + ((v28 * ((v5 * (K2 * v_r_dot)) + (v20 * v68))) + (v21 *
+            (((((v24 * (v27 * v70)) + (v22 * (v25 * v72))) / v25) + ((v26 / v25) * (v24 * v72))) -
+            (v22 * v70))))
+        )
+        v74 = (v34 * (v31 * ((2.0 * sigma) * v64))) + (v33 * ((2.0 * v5) * v68))
+        v75 = (2.0 * w_r) * w_r_dot
+        v76 = (
+            (v73 + ((((v30 * ((v_r * v66) + (v13 * v_r_dot))) + (v29 * (((v7 * v58) - (v3 * v61)) -
+            ((v1 * v59) - (v8 * v60))))) / v35) - ((v36 / v35) * v74))) + ((((v5 * (v38 * (((v75 /
+            v40) - ((v41 / v40) * v75)) - v64))) + (v43 * v68)) / v35) - ((v44 / v35) * v74))
+        )
+        v77 = (
+            (v49 * ((gamma1 * v4) * v49)) + (a1_hat * (v65 + ((((v19 * ((v45 * v66) + (v13 * v76)))
+            + (v46 * v71)) / v47) - ((v48 / v47) * (K2 * v74)))))
+        )
+        v78 = v37 * sigma
+        v79 = 1.0 + ((v78 * v4) / v35)
+        v80 = (1.0 - (a2_hat / delta))
+        v81 = (
+            ((((gamma2 * v79) * v45) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v80 * v80) *
+            (1.0 + (((((gamma2 * gamma2) * (v79 * v79)) * (v45 * v45)) * (v19 * v19)) / (K2 *
+            K2))))))
+        )
+        v82 = (v45 * v81) + (a2_hat * v76)
+        v83 = v77 + v82
+        v84 = v77 - v82
+        v85 = nu1 - v52
+        v86 = x_ * x_
+        v87 = v33 * v86
+        v88 = x_r * x_r
+        v89 = v33 * v88
+        v90 = y * y
+        v91 = v1 * v1
+        v92 = y_r * y_r
+        v93 = (
+            ((((((v87 * v19) + (v89 * v19)) + (((v33 * v90) * v91) * v19)) + (((v33 * v92) * v91) *
+            v19)) - ((v87 * v91) * v19)) - ((v89 * v91) * v19)) + (((v13 * x_) * v1) * v19)
+        )
+        v94 = (-2.0) * x_
+        v95 = (
+            ((((v93 + (((v13 * y) * v3) * v19)) + ((((v94 * x_r) * v31) * v32) * v19)) + (((v78 *
+            x_r) * v1) * v19)) + (((v78 * y_r) * v3) * v19)) + (((((((-2.0) * y) * y_r) * v31) *
+            v32) * v91) * v19)
+        )
+        v96 = 2.0 * x_
+        v97 = (
+            ((v95 + (((((v96 * x_r) * v31) * v32) * v91) * v19)) + ((((((v94 * y) * v31) * v32) *
+            v1) * v3) * v19)) + ((((((((-2.0) * x_r) * y_r) * v31) * v32) * v1) * v3) * v19)
+        )
+        v98 = (
+            ((v97 + ((((((v96 * y_r) * v31) * v32) * v1) * v3) * v19)) + (((((((2.0 * x_r) * y) *
+            v31) * v32) * v1) * v3) * v19)) + v19
+        )
+        v99 = (K2 * v31) * v32
+        v100 = v99 * v86
+        v101 = v99 * v88
+        v102 = 2.0 * K2
+        v103 = v102 * x_
+        v104 = v103 * x_r
+        v105 = (-2.0) * K2
+        v106 = v105 * x_
+        v107 = v106 * x_r
+        v108 = v102 * y
+        v109 = (
+            (((((((v100 * v91) - ((K2 + v100) + v101)) + (v101 * v91)) - ((v99 * v90) * v91)) -
+            ((v99 * v92) * v91)) + ((v104 * v31) * v32)) + (((v107 * v31) * v32) * v91)) + ((((v108
+            * y_r) * v31) * v32) * v91)
+        )
+        v110 = v105 * x_r
+        v111 = v110 * y
+        v112 = v103 * y
+        v113 = (
+            (((v109 + (((((v106 * y_r) * v31) * v32) * v1) * v3)) + ((((v111 * v31) * v32) * v1) *
+            v3)) + ((((v112 * v31) * v32) * v1) * v3)) + ((((((v102 * x_r) * y_r) * v31) * v32) *
+            v1) * v3)
+        )
+        v114 = K2 * x_r
+        v115 = K2 * x_
+        v116 = v99 * (x_r * v88)
+        v117 = v99 * (x_ * v86)
+        v118 = (-3.0) * K2
+        v119 = 3.0 * K2
+        v120 = (
+            (((((((v114 - v115) + v116) - v117) + ((v13 * v3) * v19)) + (v117 * v91)) - (v116 *
+            v91)) + ((((v118 * x_) * v31) * v32) * v88)) + ((((v119 * x_r) * v31) * v32) * v86)
+        )
+        v121 = (v114 * v31) * v32
+        v122 = (v115 * v31) * v32
+        v123 = (
+            (((((v120 + ((v121 * v90) * v91)) + ((v121 * v92) * v91)) - ((v122 * v90) * v91)) -
+            ((v122 * v92) * v91)) + (((((v118 * x_r) * v31) * v32) * v86) * v91)) + (((((v119 * x_)
+            * v31) * v32) * v88) * v91)
+        )
+        v124 = ((v105 * y_r) * v31) * v32
+        v125 = (v108 * v31) * v32
+        v126 = (
+            ((((v123 + ((((v111 * y_r) * v31) * v32) * v91)) + (((v124 * v86) * v1) * v3)) + (((v124
+            * v88) * v1) * v3)) + ((((v112 * y_r) * v31) * v32) * v91)) + (((v125 * v86) * v1) * v3)
+        )
+        v127 = ((-4.0) * K2) * x_
+        v128 = 4.0 * K2
+        v129 = (
+            ((v126 + (((v125 * v88) * v1) * v3)) + ((((((v127 * x_r) * y) * v31) * v32) * v1) * v3))
+            + (((((((v128 * x_) * x_r) * y_r) * v31) * v32) * v1) * v3)
+        )
+        v130 = K2 * y_r
+        v131 = K2 * y
+        v132 = (v130 * v31) * v32
+        v133 = v132 * v86
+        v134 = v132 * v88
+        v135 = (v131 * v31) * v32
+        v136 = v135 * v86
+        v137 = v135 * v88
+        v138 = (
+            (((((((((v130 - v131) + ((v78 * v1) * v19)) + v133) + v134) + ((v99 * (y_r * v92)) *
+            v91)) - v136) - v137) - ((v99 * (y * v90)) * v91)) + (v136 * v91)) + (v137 * v91)
+        )
+        v139 = (
+            (((((v138 - (v133 * v91)) - (v134 * v91)) + (((((v118 * y) * v31) * v32) * v92) * v91))
+            + (((v107 * y_r) * v31) * v32)) + (((v104 * y) * v31) * v32)) + (((((v119 * y_r) * v31)
+            * v32) * v90) * v91)
+        )
+        v140 = (v110 * v31) * v32
+        v141 = (v103 * v31) * v32
+        v142 = (
+            ((((v139 + ((((v107 * y) * v31) * v32) * v91)) + (((v140 * v90) * v1) * v3)) + (((v140 *
+            v92) * v1) * v3)) + ((((v104 * y_r) * v31) * v32) * v91)) + (((v141 * v90) * v1) * v3)
+        )
+        v143 = (
+            ((v142 + (((v141 * v92) * v1) * v3)) + ((((((v127 * y) * y_r) * v31) * v32) * v1) * v3))
+            + (((((((v128 * x_r) * y) * y_r) * v31) * v32) * v1) * v3)
+        )
+        v144 = (
+            ((((((v83 * p1_hat) + (v84 * p2_hat)) - (k_d * v85)) + ((v53 * p3_hat) * v57)) -
+            ((theta12_hat * v98) / v113)) - (((theta11_hat * v129) * v1) / v113)) - (((theta11_hat *
+            v143) * v3) / v113)
+        )
+        v145 = nu2 - v53
+        v146 = (
+            ((((((v83 * p2_hat) + (v84 * p1_hat)) - (k_d * v145)) + ((theta22_hat * v98) / v113)) -
+            ((v52 * p3_hat) * v57)) - (((theta21_hat * v129) * v1) / v113)) - (((theta21_hat * v143)
+            * v3) / v113)
+        )
+        v147 = r * r
+        v148 = I_c * v147
+        v149 = b * b
+        v150 = m_c * v149
+        v151 = m_c * (d * d)
+        v152 = v151 * v147
+        v153 = 4.0 * v149
+        v154 = (
+            p1_hat - ((((((v148 + ((2.0 * I_m) * v147)) + ((4.0 * I_w) * v149)) + (v150 * v147)) +
+            v152) + (((4.0 * m_w) * v149) * v147)) / v153)
+        )
+        v155 = (p2_hat - ((v147 * (((((-2.0) * I_m) - I_c) + v150) - v151)) / v153))
+        v156 = (p3_hat - (((d * m_c) * v147) / v55))
+        v157 = 0.5 * r
+        v158 = (theta11_hat - v157)
+        v159 = r / v55
+        v160 = (theta12_hat - v159)
+        v161 = (theta21_hat - v157)
+        v162 = (theta22_hat - v159)
+        v163 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * v34)) + ((1.0 - v67) / K2)) + ((((v154 * v154) + (v155 *
+            v155)) + (v156 * v156)) / (2.0 * gamma))) + (((((v158 * v158) + (v160 * v160)) + (v161 *
+            v161)) + (v162 * v162)) / (2.0 * lambda_))
+        )
+        v164 = 0.25 * (m_c * v147)
+        v165 = (I_m * v147) / (2.0 * v149)
+        v166 = v148 / v153
+        v167 = v152 / v153
+        v168 = ((((I_w + (m_w * v147)) + v164) + v165) + v166) + v167
+        v169 = ((v164 - v165) - v166) - v167
+        v170 = (a1_hat - (1.0 / r))
+        v171 = (a2_hat - (b / r))
+        v172 = (
+            (((v163 + (0.5 * (v85 * ((v85 * v168) + (v145 * v169))))) + (0.5 * (v145 * ((v85 * v169)
+            + (v145 * v168))))) + ((r * (v170 * v170)) / (2.0 * gamma1))) + ((r * (v171 * v171)) /
+            (v55 * gamma2))
+        )
+        return [v4, v5, v6, v52, v53, v144, v146, v172]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    sigma = x[:, 10]
-    a1_hat = x[:, 11]
-    a2_hat = x[:, 12]
-    theta11_hat = x[:, 13]
-    theta12_hat = x[:, 14]
-    theta21_hat = x[:, 15]
-    theta22_hat = x[:, 16]
-    p1_hat = x[:, 17]
-    p2_hat = x[:, 18]
-    p3_hat = x[:, 19]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    K4 = params[:, 11]
-    K5 = params[:, 12]
-    k_sigma = params[:, 13]
-    omega_0 = params[:, 14]
-    k_d = params[:, 15]
-    gamma1 = params[:, 16]
-    gamma2 = params[:, 17]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    delta = params[:, 20]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    v18 = phi_r - phi
-    v22 = _np.cos(phi_r)
-    v24 = _np.sin(phi_r)
-    v26 = (v4 * v22) + (v9 * v24)
-    v34 = 1.0 + (K5 * sigma)
-    v35 = (K1 * v11) / v34
-    v39 = (-2.0) * K4
-    v40 = v39 * sigma
-    v43 = K4 * sigma
-    v44 = v43 * v15
-    v45 = _np.arctan(v44)
-    v46 = 2.0 * v45
-    v47 = v18 + v46
-    v48 = _np.sin(v47)
-    v52 = K2 * v_r
-    v53 = v52 * v15
-    v54 = _np.sin(v46)
-    v59 = ((0.5 * phi_r) - (0.5 * phi)) + v45
-    v60 = _np.sin(v59)
-    v62 = _np.cos(v59)
-    v63 = (v54 * v60) / v62
-    v64 = _np.cos(v46)
-    v65 = v63 + v64
-    v68 = v40 * v_r
-    v71 = (v22 * v9) - (v4 * v24)
-    v73 = K4 * K4
-    v74 = sigma * sigma
-    v75 = v73 * v74
-    v76 = v15 * v15
-    v78 = 1.0 + (v75 * v76)
-    v79 = (v68 * v71) / v78
-    v81 = 2.0 * K4
-    v83 = v81 * k_sigma
-    v84 = w_r * w_r
-    v87 = (omega_0 * omega_0) + v84
-    v88 = v84 / v87
-    v89 = v88 - sigma
-    v90 = v83 * v89
-    v92 = (v90 * v15) / v78
-    v93 = (((w_r + (K3 * v48)) + (v53 * v65)) + v79) + v92
-    v94 = v40 * v93
-    v96 = K2 * v78
-    v97 = (v94 * v48) / v96
-    v98 = ((v_r * v26) + v35) + v97
-    v99 = a1_hat * v98
-    v101 = a2_hat * v93
-    v102 = v99 + v101
-    v104 = v99 - v101
-    v114 = nu1 * r
-    v116 = 2.0 * b
-    v119 = nu2 * r
-    v121 = (v114 / v116) - (v119 / v116)
-    v122 = v4 * v121
-    v124 = v22 * w_r
-    v127 = v9 * v121
-    v129 = v24 * w_r
-    v141 = (v_r * v22) - ((0.5 * (v114 * v4)) + (0.5 * (v119 * v4)))
-    v151 = (v_r * v24) - ((0.5 * (v114 * v9)) + (0.5 * (v119 * v9)))
-    v159 = k_sigma * v89
-    v163 = (
-        ((v26 * v_r_dot) + (v_r * (((v24 * v122) + (v9 * v124)) - ((v22 * v127) + (v4 * v129))))) +
-        (((K1 * (((v4 * v141) - (v2 * v127)) + ((v9 * v151) + (v8 * v122)))) / v34) - ((v35 / v34) *
-        (K5 * v159)))
-    )
-    v164 = v39 * v159
-    v167 = _np.cos(v47)
-    v177 = ((v4 * v151) - (v8 * v127)) - ((v9 * v141) + (v2 * v122))
-    v182 = ((v15 * (K4 * v159)) + (v43 * v177)) / (1.0 + (v44 * v44))
-    v183 = 2.0 * v182
-    v185 = v167 * ((w_r - v121) + v183)
-    v198 = ((0.5 * w_r) - (0.5 * v121)) + v182
-    v210 = (
-        (v65 * ((v15 * (K2 * v_r_dot)) + (v52 * v177))) + (v53 * (((((v60 * (v64 * v183)) + (v54 *
-        (v62 * v198))) / v62) + ((v63 / v62) * (v60 * v198))) - (v54 * v183)))
-    )
-    v234 = (v76 * (v73 * ((2.0 * sigma) * v159))) + (v75 * ((2.0 * v15) * v177))
-    v237 = (
-        ((w_r_dot + (K3 * v185)) + v210) + ((((v71 * ((v_r * v164) + (v40 * v_r_dot))) + (v68 *
-        (((v22 * v122) - (v9 * v129)) - ((v4 * v124) - (v24 * v127))))) / v78) - ((v79 / v78) *
-        v234))
-    )
-    v239 = (2.0 * w_r) * w_r_dot
-    v253 = (
-        v237 + ((((v15 * (v83 * (((v239 / v87) - ((v88 / v87) * v239)) - v159))) + (v90 * v177)) /
-        v78) - ((v92 / v78) * v234))
-    )
-    v266 = (
-        (v98 * ((gamma1 * v11) * v98)) + (a1_hat * (v163 + ((((v48 * ((v93 * v164) + (v40 * v253)))
-        + (v94 * v185)) / v96) - ((v97 / v96) * (K2 * v234)))))
-    )
-    v268 = v81 * sigma
-    v271 = 1.0 + ((v268 * v11) / v78)
-    v281_ = (1.0 - (a2_hat / delta))
-    v294 = (
-        ((((gamma2 * v271) * v93) * v48) / K2) + (_np.where((~(_np.less(delta, a2_hat))), ((v281_ *
-        v281_) * (1.0 + (((((gamma2 * gamma2) * (v271 * v271)) * (v93 * v93)) * (v48 * v48)) / (K2 *
-        K2)))), 0.0))
-    )
-    v297 = (v93 * v294) + (a2_hat * v253)
-    v298 = v266 + v297
-    v301 = v266 - v297
-    v306 = nu1 - v102
-    v314 = x_ * x_
-    v315 = v75 * v314
-    v317 = x_r * x_r
-    v318 = v75 * v317
-    v321 = y * y
-    v323 = v4 * v4
-    v327 = y_r * y_r
-    v341 = (
-        ((((((v315 * v48) + (v318 * v48)) + (((v75 * v321) * v323) * v48)) + (((v75 * v327) * v323)
-        * v48)) - ((v315 * v323) * v48)) - ((v318 * v323) * v48)) + (((v40 * x_) * v4) * v48)
-    )
-    v346 = (-2.0) * x_
-    v366 = (
-        ((((v341 + (((v40 * y) * v9) * v48)) + ((((v346 * x_r) * v73) * v74) * v48)) + (((v268 *
-        x_r) * v4) * v48)) + (((v268 * y_r) * v9) * v48)) + (((((((-2.0) * y) * y_r) * v73) * v74) *
-        v323) * v48)
-    )
-    v367 = 2.0 * x_
-    v388 = (
-        ((v366 + (((((v367 * x_r) * v73) * v74) * v323) * v48)) + ((((((v346 * y) * v73) * v74) *
-        v4) * v9) * v48)) + ((((((((-2.0) * x_r) * y_r) * v73) * v74) * v4) * v9) * v48)
-    )
-    v404 = (
-        ((v388 + ((((((v367 * y_r) * v73) * v74) * v4) * v9) * v48)) + (((((((2.0 * x_r) * y) * v73)
-        * v74) * v4) * v9) * v48)) + v48
-    )
-    v407 = (K2 * v73) * v74
-    v408 = v407 * v314
-    v411 = v407 * v317
-    v422 = 2.0 * K2
-    v423 = v422 * x_
-    v424 = v423 * x_r
-    v428 = (-2.0) * K2
-    v429 = v428 * x_
-    v430 = v429 * x_r
-    v434 = (
-        ((((((v408 * v323) - ((K2 + v408) + v411)) + (v411 * v323)) - ((v407 * v321) * v323)) -
-        ((v407 * v327) * v323)) + ((v424 * v73) * v74)) + (((v430 * v73) * v74) * v323)
-    )
-    v435 = v422 * y
-    v447 = v428 * x_r
-    v448 = v447 * y
-    v454 = v423 * y
-    v459 = (
-        (((v434 + ((((v435 * y_r) * v73) * v74) * v323)) + (((((v429 * y_r) * v73) * v74) * v4) *
-        v9)) + ((((v448 * v73) * v74) * v4) * v9)) + ((((v454 * v73) * v74) * v4) * v9)
-    )
-    v466 = v459 + ((((((v422 * x_r) * y_r) * v73) * v74) * v4) * v9)
-    v470 = K2 * x_r
-    v471 = K2 * x_
-    v474 = v407 * (x_r * v317)
-    v477 = v407 * (x_ * v314)
-    v487 = (-3.0) * K2
-    v494 = 3.0 * K2
-    v499 = (
-        (((((((v470 - v471) + v474) - v477) + ((v40 * v9) * v48)) + (v477 * v323)) - (v474 * v323))
-        + ((((v487 * x_) * v73) * v74) * v317)) + ((((v494 * x_r) * v73) * v74) * v314)
-    )
-    v501 = (v470 * v73) * v74
-    v509 = (v471 * v73) * v74
-    v521 = (
-        ((((v499 + ((v501 * v321) * v323)) + ((v501 * v327) * v323)) - ((v509 * v321) * v323)) -
-        ((v509 * v327) * v323)) + (((((v487 * x_r) * v73) * v74) * v314) * v323)
-    )
-    v535 = ((v428 * y_r) * v73) * v74
-    v548 = (
-        ((((v521 + (((((v494 * x_) * v73) * v74) * v317) * v323)) + ((((v448 * y_r) * v73) * v74) *
-        v323)) + (((v535 * v314) * v4) * v9)) + (((v535 * v317) * v4) * v9)) + ((((v454 * y_r) *
-        v73) * v74) * v323)
-    )
-    v550 = (v435 * v73) * v74
-    v561 = ((-4.0) * K2) * x_
-    v570 = 4.0 * K2
-    v578 = (
-        (((v548 + (((v550 * v314) * v4) * v9)) + (((v550 * v317) * v4) * v9)) + ((((((v561 * x_r) *
-        y) * v73) * v74) * v4) * v9)) + (((((((v570 * x_) * x_r) * y_r) * v73) * v74) * v4) * v9)
-    )
-    v583 = K2 * y_r
-    v584 = K2 * y
-    v590 = (v583 * v73) * v74
-    v591 = v590 * v314
-    v593 = v590 * v317
-    v600 = (v584 * v73) * v74
-    v601 = v600 * v314
-    v603 = v600 * v317
-    v612 = (
-        (((((((((v583 - v584) + ((v268 * v4) * v48)) + v591) + v593) + ((v407 * (y_r * v327)) *
-        v323)) - v601) - v603) - ((v407 * (y * v321)) * v323)) + (v601 * v323)) + (v603 * v323)
-    )
-    v636 = (
-        (((((v612 - (v591 * v323)) - (v593 * v323)) + (((((v487 * y) * v73) * v74) * v327) * v323))
-        + (((v430 * y_r) * v73) * v74)) + (((v424 * y) * v73) * v74)) + (((((v494 * y_r) * v73) *
-        v74) * v321) * v323)
-    )
-    v643 = (v447 * v73) * v74
-    v658 = (v423 * v73) * v74
-    v662 = (
-        ((((v636 + ((((v430 * y) * v73) * v74) * v323)) + (((v643 * v321) * v4) * v9)) + (((v643 *
-        v327) * v4) * v9)) + ((((v424 * y_r) * v73) * v74) * v323)) + (((v658 * v321) * v4) * v9)
-    )
-    v681 = (
-        ((v662 + (((v658 * v327) * v4) * v9)) + ((((((v561 * y) * y_r) * v73) * v74) * v4) * v9)) +
-        (((((((v570 * x_r) * y) * y_r) * v73) * v74) * v4) * v9)
-    )
-    v685 = (
-        ((((((v298 * p1_hat) + (v301 * p2_hat)) - (k_d * v306)) + ((v104 * p3_hat) * v121)) -
-        ((theta12_hat * v404) / v466)) - (((theta11_hat * v578) * v4) / v466)) - (((theta11_hat *
-        v681) * v9) / v466)
-    )
-    v690 = nu2 - v104
-    v708 = (
-        ((((((v298 * p2_hat) + (v301 * p1_hat)) - (k_d * v690)) + ((theta22_hat * v404) / v466)) -
-        ((v102 * p3_hat) * v121)) - (((theta21_hat * v578) * v4) / v466)) - (((theta21_hat * v681) *
-        v9) / v466)
-    )
-    v718 = r * r
-    v719 = I_c * v718
-    v726 = b * b
-    v730 = m_c * v726
-    v735 = m_c * (d * d)
-    v736 = v735 * v718
-    v743 = 4.0 * v726
-    v746_ = (
-        p1_hat - ((((((v719 + ((2.0 * I_m) * v718)) + ((4.0 * I_w) * v726)) + (v730 * v718)) + v736)
-        + (((4.0 * m_w) * v726) * v718)) / v743)
-    )
-    v754_ = (p2_hat - ((v718 * (((((-2.0) * I_m) - I_c) + v730) - v735)) / v743))
-    v760_ = (p3_hat - (((d * m_c) * v718) / v116))
-    v766 = 0.5 * r
-    v768_ = (theta11_hat - v766)
-    v769 = r / v116
-    v771_ = (theta12_hat - v769)
-    v774_ = (theta21_hat - v766)
-    v777_ = (theta22_hat - v769)
-    v782 = (
-        ((((0.5 * (v11 * v11)) + (0.5 * v76)) + ((1.0 - v167) / K2)) + ((((v746_ * v746_) + (v754_ *
-        v754_)) + (v760_ * v760_)) / (2.0 * gamma))) + (((((v768_ * v768_) + (v771_ * v771_)) +
-        (v774_ * v774_)) + (v777_ * v777_)) / (2.0 * lambda_))
-    )
-    v787 = 0.25 * (m_c * v718)
-    v791 = (I_m * v718) / (2.0 * v726)
-    v793 = v719 / v743
-    v795 = v736 / v743
-    v796 = ((((I_w + (m_w * v718)) + v787) + v791) + v793) + v795
-    v800 = ((v787 - v791) - v793) - v795
-    v814_ = (a1_hat - (1.0 / r))
-    v821_ = (a2_hat - (b / r))
-    v825 = (
-        (((v782 + (0.5 * (v306 * ((v306 * v796) + (v690 * v800))))) + (0.5 * (v690 * ((v306 * v800)
-        + (v690 * v796))))) + ((r * (v814_ * v814_)) / (2.0 * gamma1))) + ((r * (v821_ * v821_)) /
-        (v116 * gamma2))
-    )
-    return _stack([v11, v15, v18, v102, v104, v685, v708, v825], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 20), ("ref", 4), ("params", 21), )
@@ -6043,288 +3368,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u20(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1,
-                gamma2, gamma, lambda_, delta
-            ) = _u21(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            v18 = phi_r - phi
-            v22 = _m.cos(phi_r)
-            v24 = _m.sin(phi_r)
-            v26 = (v4 * v22) + (v9 * v24)
-            v34 = 1.0 + (K5 * sigma)
-            v35 = (K1 * v11) / v34
-            v39 = (-2.0) * K4
-            v40 = v39 * sigma
-            v43 = K4 * sigma
-            v44 = v43 * v15
-            v45 = _m.atan(v44)
-            v46 = 2.0 * v45
-            v47 = v18 + v46
-            v48 = _m.sin(v47)
-            v52 = K2 * v_r
-            v53 = v52 * v15
-            v54 = _m.sin(v46)
-            v59 = ((0.5 * phi_r) - (0.5 * phi)) + v45
-            v60 = _m.sin(v59)
-            v62 = _m.cos(v59)
-            v63 = (v54 * v60) / v62
-            v64 = _m.cos(v46)
-            v65 = v63 + v64
-            v68 = v40 * v_r
-            v71 = (v22 * v9) - (v4 * v24)
-            v73 = K4 * K4
-            v74 = sigma * sigma
-            v75 = v73 * v74
-            v76 = v15 * v15
-            v78 = 1.0 + (v75 * v76)
-            v79 = (v68 * v71) / v78
-            v81 = 2.0 * K4
-            v83 = v81 * k_sigma
-            v84 = w_r * w_r
-            v87 = (omega_0 * omega_0) + v84
-            v88 = v84 / v87
-            v89 = v88 - sigma
-            v90 = v83 * v89
-            v92 = (v90 * v15) / v78
-            v93 = (((w_r + (K3 * v48)) + (v53 * v65)) + v79) + v92
-            v94 = v40 * v93
-            v96 = K2 * v78
-            v97 = (v94 * v48) / v96
-            v98 = ((v_r * v26) + v35) + v97
-            v99 = a1_hat * v98
-            v101 = a2_hat * v93
-            v102 = v99 + v101
-            v104 = v99 - v101
-            v114 = nu1 * r
-            v116 = 2.0 * b
-            v119 = nu2 * r
-            v121 = (v114 / v116) - (v119 / v116)
-            v122 = v4 * v121
-            v124 = v22 * w_r
-            v127 = v9 * v121
-            v129 = v24 * w_r
-            v141 = (v_r * v22) - ((0.5 * (v114 * v4)) + (0.5 * (v119 * v4)))
-            v151 = (v_r * v24) - ((0.5 * (v114 * v9)) + (0.5 * (v119 * v9)))
-            v159 = k_sigma * v89
-            v163 = (
-                ((v26 * v_r_dot) + (v_r * (((v24 * v122) + (v9 * v124)) - ((v22 * v127) + (v4 *
-                v129))))) + (((K1 * (((v4 * v141) - (v2 * v127)) + ((v9 * v151) + (v8 * v122)))) /
-                v34) - ((v35 / v34) * (K5 * v159)))
-            )
-            v164 = v39 * v159
-            v167 = _m.cos(v47)
-            v177 = ((v4 * v151) - (v8 * v127)) - ((v9 * v141) + (v2 * v122))
-            v182 = ((v15 * (K4 * v159)) + (v43 * v177)) / (1.0 + (v44 * v44))
-            v183 = 2.0 * v182
-            v185 = v167 * ((w_r - v121) + v183)
-            v198 = ((0.5 * w_r) - (0.5 * v121)) + v182
-            v210 = (
-                (v65 * ((v15 * (K2 * v_r_dot)) + (v52 * v177))) + (v53 * (((((v60 * (v64 * v183)) +
-                (v54 * (v62 * v198))) / v62) + ((v63 / v62) * (v60 * v198))) - (v54 * v183)))
-            )
-            v234 = (v76 * (v73 * ((2.0 * sigma) * v159))) + (v75 * ((2.0 * v15) * v177))
-            v237 = (
-                ((w_r_dot + (K3 * v185)) + v210) + ((((v71 * ((v_r * v164) + (v40 * v_r_dot))) +
-                (v68 * (((v22 * v122) - (v9 * v129)) - ((v4 * v124) - (v24 * v127))))) / v78) -
-                ((v79 / v78) * v234))
-            )
-            v239 = (2.0 * w_r) * w_r_dot
-            v253 = (
-                v237 + ((((v15 * (v83 * (((v239 / v87) - ((v88 / v87) * v239)) - v159))) + (v90 *
-                v177)) / v78) - ((v92 / v78) * v234))
-            )
-            v266 = (
-                (v98 * ((gamma1 * v11) * v98)) + (a1_hat * (v163 + ((((v48 * ((v93 * v164) + (v40 *
-                v253))) + (v94 * v185)) / v96) - ((v97 / v96) * (K2 * v234)))))
-            )
-            v268 = v81 * sigma
-            v271 = 1.0 + ((v268 * v11) / v78)
-            v281_ = (1.0 - (a2_hat / delta))
-            v294 = (
-                ((((gamma2 * v271) * v93) * v48) / K2) + (((v281_ * v281_) * (1.0 + (((((gamma2 *
-                gamma2) * (v271 * v271)) * (v93 * v93)) * (v48 * v48)) / (K2 * K2)))) if (not (delta
-                < a2_hat)) else 0.0)
-            )
-            v297 = (v93 * v294) + (a2_hat * v253)
-            v298 = v266 + v297
-            v301 = v266 - v297
-            v306 = nu1 - v102
-            v314 = x_ * x_
-            v315 = v75 * v314
-            v317 = x_r * x_r
-            v318 = v75 * v317
-            v321 = y * y
-            v323 = v4 * v4
-            v327 = y_r * y_r
-            v341 = (
-                ((((((v315 * v48) + (v318 * v48)) + (((v75 * v321) * v323) * v48)) + (((v75 * v327)
-                * v323) * v48)) - ((v315 * v323) * v48)) - ((v318 * v323) * v48)) + (((v40 * x_) *
-                v4) * v48)
-            )
-            v346 = (-2.0) * x_
-            v366 = (
-                ((((v341 + (((v40 * y) * v9) * v48)) + ((((v346 * x_r) * v73) * v74) * v48)) +
-                (((v268 * x_r) * v4) * v48)) + (((v268 * y_r) * v9) * v48)) + (((((((-2.0) * y) *
-                y_r) * v73) * v74) * v323) * v48)
-            )
-            v367 = 2.0 * x_
-            v388 = (
-                ((v366 + (((((v367 * x_r) * v73) * v74) * v323) * v48)) + ((((((v346 * y) * v73) *
-                v74) * v4) * v9) * v48)) + ((((((((-2.0) * x_r) * y_r) * v73) * v74) * v4) * v9) *
-                v48)
-            )
-            v404 = (
-                ((v388 + ((((((v367 * y_r) * v73) * v74) * v4) * v9) * v48)) + (((((((2.0 * x_r) *
-                y) * v73) * v74) * v4) * v9) * v48)) + v48
-            )
-            v407 = (K2 * v73) * v74
-            v408 = v407 * v314
-            v411 = v407 * v317
-            v422 = 2.0 * K2
-            v423 = v422 * x_
-            v424 = v423 * x_r
-            v428 = (-2.0) * K2
-            v429 = v428 * x_
-            v430 = v429 * x_r
-            v434 = (
-                ((((((v408 * v323) - ((K2 + v408) + v411)) + (v411 * v323)) - ((v407 * v321) *
-                v323)) - ((v407 * v327) * v323)) + ((v424 * v73) * v74)) + (((v430 * v73) * v74) *
-                v323)
-            )
-            v435 = v422 * y
-            v447 = v428 * x_r
-            v448 = v447 * y
-            v454 = v423 * y
-            v459 = (
-                (((v434 + ((((v435 * y_r) * v73) * v74) * v323)) + (((((v429 * y_r) * v73) * v74) *
-                v4) * v9)) + ((((v448 * v73) * v74) * v4) * v9)) + ((((v454 * v73) * v74) * v4) *
-                v9)
-            )
-            v466 = v459 + ((((((v422 * x_r) * y_r) * v73) * v74) * v4) * v9)
-            v470 = K2 * x_r
-            v471 = K2 * x_
-            v474 = v407 * (x_r * v317)
-            v477 = v407 * (x_ * v314)
-            v487 = (-3.0) * K2
-            v494 = 3.0 * K2
-            v499 = (
-                (((((((v470 - v471) + v474) - v477) + ((v40 * v9) * v48)) + (v477 * v323)) - (v474 *
-                v323)) + ((((v487 * x_) * v73) * v74) * v317)) + ((((v494 * x_r) * v73) * v74) *
-                v314)
-            )
-            v501 = (v470 * v73) * v74
-            v509 = (v471 * v73) * v74
-            v521 = (
-                ((((v499 + ((v501 * v321) * v323)) + ((v501 * v327) * v323)) - ((v509 * v321) *
-                v323)) - ((v509 * v327) * v323)) + (((((v487 * x_r) * v73) * v74) * v314) * v323)
-            )
-            v535 = ((v428 * y_r) * v73) * v74
-            v548 = (
-                ((((v521 + (((((v494 * x_) * v73) * v74) * v317) * v323)) + ((((v448 * y_r) * v73) *
-                v74) * v323)) + (((v535 * v314) * v4) * v9)) + (((v535 * v317) * v4) * v9)) +
-                ((((v454 * y_r) * v73) * v74) * v323)
-            )
-            v550 = (v435 * v73) * v74
-            v561 = ((-4.0) * K2) * x_
-            v570 = 4.0 * K2
-            v578 = (
-                (((v548 + (((v550 * v314) * v4) * v9)) + (((v550 * v317) * v4) * v9)) + ((((((v561 *
-                x_r) * y) * v73) * v74) * v4) * v9)) + (((((((v570 * x_) * x_r) * y_r) * v73) * v74)
-                * v4) * v9)
-            )
-            v583 = K2 * y_r
-            v584 = K2 * y
-            v590 = (v583 * v73) * v74
-            v591 = v590 * v314
-            v593 = v590 * v317
-            v600 = (v584 * v73) * v74
-            v601 = v600 * v314
-            v603 = v600 * v317
-            v612 = (
-                (((((((((v583 - v584) + ((v268 * v4) * v48)) + v591) + v593) + ((v407 * (y_r *
-                v327)) * v323)) - v601) - v603) - ((v407 * (y * v321)) * v323)) + (v601 * v323)) +
-                (v603 * v323)
-            )
-            v636 = (
-                (((((v612 - (v591 * v323)) - (v593 * v323)) + (((((v487 * y) * v73) * v74) * v327) *
-                v323)) + (((v430 * y_r) * v73) * v74)) + (((v424 * y) * v73) * v74)) + (((((v494 *
-                y_r) * v73) * v74) * v321) * v323)
-            )
-            v643 = (v447 * v73) * v74
-            v658 = (v423 * v73) * v74
-            v662 = (
-                ((((v636 + ((((v430 * y) * v73) * v74) * v323)) + (((v643 * v321) * v4) * v9)) +
-                (((v643 * v327) * v4) * v9)) + ((((v424 * y_r) * v73) * v74) * v323)) + (((v658 *
-                v321) * v4) * v9)
-            )
-            v681 = (
-                ((v662 + (((v658 * v327) * v4) * v9)) + ((((((v561 * y) * y_r) * v73) * v74) * v4) *
-                v9)) + (((((((v570 * x_r) * y) * y_r) * v73) * v74) * v4) * v9)
-            )
-            v685 = (
-                ((((((v298 * p1_hat) + (v301 * p2_hat)) - (k_d * v306)) + ((v104 * p3_hat) * v121))
-                - ((theta12_hat * v404) / v466)) - (((theta11_hat * v578) * v4) / v466)) -
-                (((theta11_hat * v681) * v9) / v466)
-            )
-            v690 = nu2 - v104
-            v708 = (
-                ((((((v298 * p2_hat) + (v301 * p1_hat)) - (k_d * v690)) + ((theta22_hat * v404) /
-                v466)) - ((v102 * p3_hat) * v121)) - (((theta21_hat * v578) * v4) / v466)) -
-                (((theta21_hat * v681) * v9) / v466)
-            )
-            v718 = r * r
-            v719 = I_c * v718
-            v726 = b * b
-            v730 = m_c * v726
-            v735 = m_c * (d * d)
-            v736 = v735 * v718
-            v743 = 4.0 * v726
-            v746_ = (
-                p1_hat - ((((((v719 + ((2.0 * I_m) * v718)) + ((4.0 * I_w) * v726)) + (v730 * v718))
-                + v736) + (((4.0 * m_w) * v726) * v718)) / v743)
-            )
-            v754_ = (p2_hat - ((v718 * (((((-2.0) * I_m) - I_c) + v730) - v735)) / v743))
-            v760_ = (p3_hat - (((d * m_c) * v718) / v116))
-            v766 = 0.5 * r
-            v768_ = (theta11_hat - v766)
-            v769 = r / v116
-            v771_ = (theta12_hat - v769)
-            v774_ = (theta21_hat - v766)
-            v777_ = (theta22_hat - v769)
-            v782 = (
-                ((((0.5 * (v11 * v11)) + (0.5 * v76)) + ((1.0 - v167) / K2)) + ((((v746_ * v746_) +
-                (v754_ * v754_)) + (v760_ * v760_)) / (2.0 * gamma))) + (((((v768_ * v768_) + (v771_
-                * v771_)) + (v774_ * v774_)) + (v777_ * v777_)) / (2.0 * lambda_))
-            )
-            v787 = 0.25 * (m_c * v718)
-            v791 = (I_m * v718) / (2.0 * v726)
-            v793 = v719 / v743
-            v795 = v736 / v743
-            v796 = ((((I_w + (m_w * v718)) + v787) + v791) + v793) + v795
-            v800 = ((v787 - v791) - v793) - v795
-            v814_ = (a1_hat - (1.0 / r))
-            v821_ = (a2_hat - (b / r))
-            v825 = (
-                (((v782 + (0.5 * (v306 * ((v306 * v796) + (v690 * v800))))) + (0.5 * (v690 * ((v306
-                * v800) + (v690 * v796))))) + ((r * (v814_ * v814_)) / (2.0 * gamma1))) + ((r *
-                (v821_ * v821_)) / (v116 * gamma2))
-            )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, v18, v102, v104, v685, v708, v825)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u20(x), _u4(ref), _u21(params)))
             return _out
     except _RETRY:
         pass
@@ -6349,196 +3397,97 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
-        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-    ) = x
-    v_r, w_r, _, _ = ref
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2,
-        gamma, lambda_, _
-    ) = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v18 = v17 * v17
-    v28 = _m.atan(((K4 * sigma) * v17))
-    v29 = 2.0 * v28
-    v30 = (phi_r - phi) + v29
-    v39 = r * r
-    v40 = I_c * v39
-    v49 = b * b
-    v53 = m_c * v49
-    v58 = m_c * (d * d)
-    v59 = v58 * v39
-    v66 = 4.0 * v49
-    v69_ = (
-        p1_hat - ((((((v40 + ((2.0 * I_m) * v39)) + ((4.0 * I_w) * v49)) + (v53 * v39)) + v59) +
-        (((4.0 * m_w) * v49) * v39)) / v66)
-    )
-    v79_ = (p2_hat - ((v39 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
-    v84 = 2.0 * b
-    v87_ = (p3_hat - (((d * m_c) * v39) / v84))
-    v94 = 0.5 * r
-    v96_ = (theta11_hat - v94)
-    v98 = r / v84
-    v100_ = (theta12_hat - v98)
-    v104_ = (theta21_hat - v94)
-    v108_ = (theta22_hat - v98)
-    v113 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((1.0 - (_m.cos(v30))) / K2)) + ((((v69_ * v69_) +
-        (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ * v96_) + (v100_ * v100_)) +
-        (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
-    )
-    v117 = phi - phi_r
-    v128 = ((-2.0) * K4) * sigma
-    v131 = _m.sin(v30)
-    v140 = ((0.5 * phi_r) - (0.5 * phi)) + v28
-    v156 = 1.0 + (((K4 * K4) * (sigma * sigma)) * v18)
-    v162 = w_r * w_r
-    v171 = (
-        (((w_r + (K3 * v131)) + (((K2 * v_r) * v17) * ((((_m.sin(v29)) * (_m.sin(v140))) /
-        (_m.cos(v140))) + (_m.cos(v29))))) + (((v128 * v_r) * (_m.sin(v117))) / v156)) + (((((2.0 *
-        K4) * k_sigma) * ((v162 / ((omega_0 * omega_0) + v162)) - sigma)) * v17) / v156)
-    )
-    v177 = (
-        a1_hat * (((v_r * (_m.cos(v117))) + ((K1 * v12) / (1.0 + (K5 * sigma)))) + (((v128 * v171) *
-        v131) / (K2 * v156)))
-    )
-    v179 = a2_hat * v171
-    v181 = nu1 - (v177 + v179)
-    v186 = 0.25 * (m_c * v39)
-    v190 = (I_m * v39) / (2.0 * v49)
-    v192 = v40 / v66
-    v194 = v59 / v66
-    v195 = ((((I_w + (m_w * v39)) + v186) + v190) + v192) + v194
-    v199 = nu2 - (v177 - v179)
-    v202 = ((v186 - v190) - v192) - v194
-    v216_ = (a1_hat - (1.0 / r))
-    v224_ = (a2_hat - (b / r))
-    v229 = (
-        (((v113 + (0.5 * (v181 * ((v181 * v195) + (v199 * v202))))) + (0.5 * (v199 * ((v181 * v202)
-        + (v199 * v195))))) + ((r * (v216_ * v216_)) / (2.0 * gamma1))) + ((r * (v224_ * v224_)) /
-        (v84 * gamma2))
-    )
-    return [v229]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _atan, _cos, _sin = _k['atan'], _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
+            theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
+        ) = x
+        v_r, w_r, _, _ = ref
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1,
+            gamma2, gamma, lambda_, _
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = v5 * v5
+        v7 = _atan(((K4 * sigma) * v5))
+        v8 = 2.0 * v7
+        v9 = (phi_r - phi) + v8
+        v10 = r * r
+        v11 = I_c * v10
+        v12 = b * b
+        v13 = m_c * v12
+        v14 = m_c * (d * d)
+        v15 = v14 * v10
+        v16 = 4.0 * v12
+        v17 = (
+            p1_hat - ((((((v11 + ((2.0 * I_m) * v10)) + ((4.0 * I_w) * v12)) + (v13 * v10)) + v15) +
+            (((4.0 * m_w) * v12) * v10)) / v16)
+        )
+        v18 = (p2_hat - ((v10 * (((((-2.0) * I_m) - I_c) + v13) - v14)) / v16))
+        v19 = 2.0 * b
+        v20 = (p3_hat - (((d * m_c) * v10) / v19))
+        v21 = 0.5 * r
+        v22 = (theta11_hat - v21)
+        v23 = r / v19
+        v24 = (theta12_hat - v23)
+        v25 = (theta21_hat - v21)
+        v26 = (theta22_hat - v23)
+        v27 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * v6)) + ((1.0 - (_cos(v9))) / K2)) + ((((v17 * v17) + (v18
+            * v18)) + (v20 * v20)) / (2.0 * gamma))) + (((((v22 * v22) + (v24 * v24)) + (v25 * v25))
+            + (v26 * v26)) / (2.0 * lambda_))
+        )
+        v28 = phi - phi_r
+        v29 = ((-2.0) * K4) * sigma
+        v30 = _sin(v9)
+        v31 = ((0.5 * phi_r) - (0.5 * phi)) + v7
+        v32 = 1.0 + (((K4 * K4) * (sigma * sigma)) * v6)
+        v33 = w_r * w_r
+        v34 = (
+            (((w_r + (K3 * v30)) + (((K2 * v_r) * v5) * ((((_sin(v8)) * (_sin(v31))) / (_cos(v31)))
+            + (_cos(v8))))) + (((v29 * v_r) * (_sin(v28))) / v32)) + (((((2.0 * K4) * k_sigma) *
+            ((v33 / ((omega_0 * omega_0) + v33)) - sigma)) * v5) / v32)
+        )
+        v35 = (
+            a1_hat * (((v_r * (_cos(v28))) + ((K1 * v4) / (1.0 + (K5 * sigma)))) + (((v29 * v34) *
+            v30) / (K2 * v32)))
+        )
+        v36 = a2_hat * v34
+        v37 = nu1 - (v35 + v36)
+        v38 = 0.25 * (m_c * v10)
+        v39 = (I_m * v10) / (2.0 * v12)
+        v40 = v11 / v16
+        v41 = v15 / v16
+        v42 = ((((I_w + (m_w * v10)) + v38) + v39) + v40) + v41
+        v43 = nu2 - (v35 - v36)
+        v44 = ((v38 - v39) - v40) - v41
+        v45 = (a1_hat - (1.0 / r))
+        v46 = (a2_hat - (b / r))
+        v47 = (
+            (((v27 + (0.5 * (v37 * ((v37 * v42) + (v43 * v44))))) + (0.5 * (v43 * ((v37 * v44) +
+            (v43 * v42))))) + ((r * (v45 * v45)) / (2.0 * gamma1))) + ((r * (v46 * v46)) / (v19 *
+            gamma2))
+        )
+        return [v47]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    nu1 = x[:, 5]
-    nu2 = x[:, 6]
-    x_r = x[:, 7]
-    y_r = x[:, 8]
-    phi_r = x[:, 9]
-    sigma = x[:, 10]
-    a1_hat = x[:, 11]
-    a2_hat = x[:, 12]
-    theta11_hat = x[:, 13]
-    theta12_hat = x[:, 14]
-    theta21_hat = x[:, 15]
-    theta22_hat = x[:, 16]
-    p1_hat = x[:, 17]
-    p2_hat = x[:, 18]
-    p3_hat = x[:, 19]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    K1 = params[:, 8]
-    K2 = params[:, 9]
-    K3 = params[:, 10]
-    K4 = params[:, 11]
-    K5 = params[:, 12]
-    k_sigma = params[:, 13]
-    omega_0 = params[:, 14]
-    gamma1 = params[:, 16]
-    gamma2 = params[:, 17]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v18 = v17 * v17
-    v28 = _np.arctan(((K4 * sigma) * v17))
-    v29 = 2.0 * v28
-    v30 = (phi_r - phi) + v29
-    v39 = r * r
-    v40 = I_c * v39
-    v49 = b * b
-    v53 = m_c * v49
-    v58 = m_c * (d * d)
-    v59 = v58 * v39
-    v66 = 4.0 * v49
-    v69_ = (
-        p1_hat - ((((((v40 + ((2.0 * I_m) * v39)) + ((4.0 * I_w) * v49)) + (v53 * v39)) + v59) +
-        (((4.0 * m_w) * v49) * v39)) / v66)
-    )
-    v79_ = (p2_hat - ((v39 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
-    v84 = 2.0 * b
-    v87_ = (p3_hat - (((d * m_c) * v39) / v84))
-    v94 = 0.5 * r
-    v96_ = (theta11_hat - v94)
-    v98 = r / v84
-    v100_ = (theta12_hat - v98)
-    v104_ = (theta21_hat - v94)
-    v108_ = (theta22_hat - v98)
-    v113 = (
-        ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((1.0 - (_np.cos(v30))) / K2)) + ((((v69_ * v69_) +
-        (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ * v96_) + (v100_ * v100_)) +
-        (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
-    )
-    v117 = phi - phi_r
-    v128 = ((-2.0) * K4) * sigma
-    v131 = _np.sin(v30)
-    v140 = ((0.5 * phi_r) - (0.5 * phi)) + v28
-    v156 = 1.0 + (((K4 * K4) * (sigma * sigma)) * v18)
-    v158 = (
-        ((w_r + (K3 * v131)) + (((K2 * v_r) * v17) * ((((_np.sin(v29)) * (_np.sin(v140))) /
-        (_np.cos(v140))) + (_np.cos(v29))))) + (((v128 * v_r) * (_np.sin(v117))) / v156)
-    )
-    v162 = w_r * w_r
-    v171 = (
-        v158 + (((((2.0 * K4) * k_sigma) * ((v162 / ((omega_0 * omega_0) + v162)) - sigma)) * v17) /
-        v156)
-    )
-    v177 = (
-        a1_hat * (((v_r * (_np.cos(v117))) + ((K1 * v12) / (1.0 + (K5 * sigma)))) + (((v128 * v171)
-        * v131) / (K2 * v156)))
-    )
-    v179 = a2_hat * v171
-    v181 = nu1 - (v177 + v179)
-    v186 = 0.25 * (m_c * v39)
-    v190 = (I_m * v39) / (2.0 * v49)
-    v192 = v40 / v66
-    v194 = v59 / v66
-    v195 = ((((I_w + (m_w * v39)) + v186) + v190) + v192) + v194
-    v199 = nu2 - (v177 - v179)
-    v202 = ((v186 - v190) - v192) - v194
-    v216_ = (a1_hat - (1.0 / r))
-    v224_ = (a2_hat - (b / r))
-    v229 = (
-        (((v113 + (0.5 * (v181 * ((v181 * v195) + (v199 * v202))))) + (0.5 * (v199 * ((v181 * v202)
-        + (v199 * v195))))) + ((r * (v216_ * v216_)) / (2.0 * gamma1))) + ((r * (v224_ * v224_)) /
-        (v84 * gamma2))
-    )
-    return _stack([v229], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 20), ("ref", 4), ("params", 21), )
@@ -6557,87 +3506,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, nu1, nu2, x_r, y_r, phi_r, sigma, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
-            ) = _u20(x)
-            v_r, w_r, _, _ = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1,
-                gamma2, gamma, lambda_, _
-            ) = _u21(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v18 = v17 * v17
-            v28 = _m.atan(((K4 * sigma) * v17))
-            v29 = 2.0 * v28
-            v30 = (phi_r - phi) + v29
-            v39 = r * r
-            v40 = I_c * v39
-            v49 = b * b
-            v53 = m_c * v49
-            v58 = m_c * (d * d)
-            v59 = v58 * v39
-            v66 = 4.0 * v49
-            v69_ = (
-                p1_hat - ((((((v40 + ((2.0 * I_m) * v39)) + ((4.0 * I_w) * v49)) + (v53 * v39)) +
-                v59) + (((4.0 * m_w) * v49) * v39)) / v66)
-            )
-            v79_ = (p2_hat - ((v39 * (((((-2.0) * I_m) - I_c) + v53) - v58)) / v66))
-            v84 = 2.0 * b
-            v87_ = (p3_hat - (((d * m_c) * v39) / v84))
-            v94 = 0.5 * r
-            v96_ = (theta11_hat - v94)
-            v98 = r / v84
-            v100_ = (theta12_hat - v98)
-            v104_ = (theta21_hat - v94)
-            v108_ = (theta22_hat - v98)
-            v113 = (
-                ((((0.5 * (v12 * v12)) + (0.5 * v18)) + ((1.0 - (_m.cos(v30))) / K2)) + ((((v69_ *
-                v69_) + (v79_ * v79_)) + (v87_ * v87_)) / (2.0 * gamma))) + (((((v96_ * v96_) +
-                (v100_ * v100_)) + (v104_ * v104_)) + (v108_ * v108_)) / (2.0 * lambda_))
-            )
-            v117 = phi - phi_r
-            v128 = ((-2.0) * K4) * sigma
-            v131 = _m.sin(v30)
-            v140 = ((0.5 * phi_r) - (0.5 * phi)) + v28
-            v156 = 1.0 + (((K4 * K4) * (sigma * sigma)) * v18)
-            v162 = w_r * w_r
-            v171 = (
-                (((w_r + (K3 * v131)) + (((K2 * v_r) * v17) * ((((_m.sin(v29)) * (_m.sin(v140))) /
-                (_m.cos(v140))) + (_m.cos(v29))))) + (((v128 * v_r) * (_m.sin(v117))) / v156)) +
-                (((((2.0 * K4) * k_sigma) * ((v162 / ((omega_0 * omega_0) + v162)) - sigma)) * v17)
-                / v156)
-            )
-            v177 = (
-                a1_hat * (((v_r * (_m.cos(v117))) + ((K1 * v12) / (1.0 + (K5 * sigma)))) + (((v128 *
-                v171) * v131) / (K2 * v156)))
-            )
-            v179 = a2_hat * v171
-            v181 = nu1 - (v177 + v179)
-            v186 = 0.25 * (m_c * v39)
-            v190 = (I_m * v39) / (2.0 * v49)
-            v192 = v40 / v66
-            v194 = v59 / v66
-            v195 = ((((I_w + (m_w * v39)) + v186) + v190) + v192) + v194
-            v199 = nu2 - (v177 - v179)
-            v202 = ((v186 - v190) - v192) - v194
-            v216_ = (a1_hat - (1.0 / r))
-            v224_ = (a2_hat - (b / r))
-            v229 = (
-                (((v113 + (0.5 * (v181 * ((v181 * v195) + (v199 * v202))))) + (0.5 * (v199 * ((v181
-                * v202) + (v199 * v195))))) + ((r * (v216_ * v216_)) / (2.0 * gamma1))) + ((r *
-                (v224_ * v224_)) / (v84 * gamma2))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v229)
+            _pi1(_out, 0, *_V2_scalar(_u20(x), _u4(ref), _u21(params)))
             return _out
     except _RETRY:
         pass

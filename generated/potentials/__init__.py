@@ -2,7 +2,7 @@
 
 Potential fields for path planning (Ge & Cui 2000): attractive, classic and new repulsive.
 
-Model inputs digest: a06550aa58e0ebf6
+Model inputs digest: 677285c6767400aa
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "C_PREFIX", "C_REAL", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
 
 ROBOT = "potentials"
-DIGEST = "a06550aa58e0ebf6"
+DIGEST = "677285c6767400aa"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "condition.json", "condition.md", "potentials.c", "potentials.h", "potentials.pc.in", "potentials_casadi.json", "potentials_pymodule.c")
-CONTENTS = "58d6988909de4d84"
+CONTENTS = "2f0f8fc8435b0db7"
 
 Q_NAMES = ("x", "y",)
 
@@ -100,7 +100,6 @@ OPERATION_COUNTS = {
     "kappa": 29,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -119,19 +118,69 @@ _pi4 = _struct.Struct("4d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -192,26 +241,27 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _rho_circle_scalar(q, circle):
-    x, y = q
-    c_x, c_y, R = circle
-    v3_ = (x - c_x)
-    v7_ = (y - c_y)
-    o0 = ((_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R)
-    return [o0]
+def _rho_circle_statements(_k):
+    """The statements of rho_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sqrt = _k['sqrt']
+
+    def statements(q, circle):
+        x, y = q
+        c_x, c_y, R = circle
+        v0 = (x - c_x)
+        v1 = (y - c_y)
+        o0 = ((_sqrt(((v0 * v0) + (v1 * v1)))) - R)
+        return [o0]
+
+    return statements
+
+
+_rho_circle_scalar = _rho_circle_statements(_MATH)
+_rho_circle_columns = _rho_circle_statements(_NUMPY)
 
 
 def _rho_circle_numpy(q, circle):
-    x = q[:, 0]
-    y = q[:, 1]
-    c_x = circle[:, 0]
-    c_y = circle[:, 1]
-    R = circle[:, 2]
-    v3_ = (x - c_x)
-    v7_ = (y - c_y)
-    o0 = ((_np.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R)
-    return _stack([o0], q.shape[0])
-
+    return _stack(_rho_circle_columns(q.T, circle.T), q.shape[0])
 
 
 _rho_circle_groups = (("q", 2), ("circle", 3), )
@@ -228,16 +278,11 @@ def rho_circle(q, circle):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _rho_circle_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is circle.dtype is _F8 and q.ndim == circle.ndim == 1:
 
-            x, y = _u2(q)
-            c_x, c_y, R = _u3(circle)
-            v3_ = (x - c_x)
-            v7_ = (y - c_y)
-            o0 = ((_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R)
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_rho_circle_scalar(_u2(q), _u3(circle)))
             return _out
     except _RETRY:
         pass
@@ -262,43 +307,35 @@ rho_circle.lists = _rho_circle_lists
 
 
 
-def _rho_wall_scalar(q, wall):
-    x, y = q
-    a_x, a_y, b_x, b_y = wall
-    v2 = x - a_x
-    v4 = b_x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
-    v19 = not (v16 < 0.0)
-    v21 = 1.0 < v16
-    v25 = (1.0 if v21 else 0.0) + (v16 if (not v21) else 0.0)
-    v30_ = (v2 + ((-(v4 * v25)) if v19 else 0.0))
-    v35_ = (v10 + ((-(v8 * v25)) if v19 else 0.0))
-    o0 = (_m.sqrt(((v30_ * v30_) + (v35_ * v35_))))
-    return [o0]
+def _rho_wall_statements(_k):
+    """The statements of rho_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _not, _sqrt, _where = _k['not'], _k['sqrt'], _k['where']
+
+    def statements(q, wall):
+        x, y = q
+        a_x, a_y, b_x, b_y = wall
+        v0 = x - a_x
+        v1 = b_x - a_x
+        v2 = b_y - a_y
+        v3 = y - a_y
+        v4 = ((v1 * v0) + (v2 * v3)) / ((v1 * v1) + (v2 * v2))
+        v5 = _not((v4 < 0.0))
+        v6 = 1.0 < v4
+        v7 = (_where(v6, 1.0, 0.0)) + (_where(v6, 0.0, v4))
+        v8 = (v0 + (_where(v5, (-(v1 * v7)), 0.0)))
+        v9 = (v3 + (_where(v5, (-(v2 * v7)), 0.0)))
+        o0 = (_sqrt(((v8 * v8) + (v9 * v9))))
+        return [o0]
+
+    return statements
+
+
+_rho_wall_scalar = _rho_wall_statements(_MATH)
+_rho_wall_columns = _rho_wall_statements(_NUMPY)
 
 
 def _rho_wall_numpy(q, wall):
-    x = q[:, 0]
-    y = q[:, 1]
-    a_x = wall[:, 0]
-    a_y = wall[:, 1]
-    b_x = wall[:, 2]
-    b_y = wall[:, 3]
-    v2 = x - a_x
-    v4 = b_x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
-    v19 = ~(_np.less(v16, 0.0))
-    v21 = _np.less(1.0, v16)
-    v25 = (_np.where(v21, 1.0, 0.0)) + (_np.where((~v21), v16, 0.0))
-    v30_ = (v2 + (_np.where(v19, (-(v4 * v25)), 0.0)))
-    v35_ = (v10 + (_np.where(v19, (-(v8 * v25)), 0.0)))
-    o0 = (_np.sqrt(((v30_ * v30_) + (v35_ * v35_))))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_rho_wall_columns(q.T, wall.T), q.shape[0])
 
 
 _rho_wall_groups = (("q", 2), ("wall", 4), )
@@ -315,24 +352,11 @@ def rho_wall(q, wall):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _rho_wall_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is wall.dtype is _F8 and q.ndim == wall.ndim == 1:
 
-            x, y = _u2(q)
-            a_x, a_y, b_x, b_y = _u4(wall)
-            v2 = x - a_x
-            v4 = b_x - a_x
-            v8 = b_y - a_y
-            v10 = y - a_y
-            v16 = ((v4 * v2) + (v8 * v10)) / ((v4 * v4) + (v8 * v8))
-            v19 = not (v16 < 0.0)
-            v21 = 1.0 < v16
-            v25 = (1.0 if v21 else 0.0) + (v16 if (not v21) else 0.0)
-            v30_ = (v2 + ((-(v4 * v25)) if v19 else 0.0))
-            v35_ = (v10 + ((-(v8 * v25)) if v19 else 0.0))
-            o0 = (_m.sqrt(((v30_ * v30_) + (v35_ * v35_))))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_rho_wall_scalar(_u2(q), _u4(wall)))
             return _out
     except _RETRY:
         pass
@@ -354,27 +378,28 @@ rho_wall.lists = _rho_wall_lists
 
 
 
-def _U_att1_scalar(q, goal, att):
-    x, y = q
-    x_goal, y_goal = goal
-    xi, = att
-    v5_ = (x - x_goal)
-    v9_ = (y - y_goal)
-    o0 = (0.5 * (xi * (_m.sqrt(((v5_ * v5_) + (v9_ * v9_))))))
-    return [o0]
+def _U_att1_statements(_k):
+    """The statements of U_att1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sqrt = _k['sqrt']
+
+    def statements(q, goal, att):
+        x, y = q
+        x_goal, y_goal = goal
+        xi, = att
+        v0 = (x - x_goal)
+        v1 = (y - y_goal)
+        o0 = (0.5 * (xi * (_sqrt(((v0 * v0) + (v1 * v1))))))
+        return [o0]
+
+    return statements
+
+
+_U_att1_scalar = _U_att1_statements(_MATH)
+_U_att1_columns = _U_att1_statements(_NUMPY)
 
 
 def _U_att1_numpy(q, goal, att):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    xi = att[:, 0]
-    v5_ = (x - x_goal)
-    v9_ = (y - y_goal)
-    o0 = (0.5 * (xi * (_np.sqrt(((v5_ * v5_) + (v9_ * v9_))))))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_U_att1_columns(q.T, goal.T, att.T), q.shape[0])
 
 
 _U_att1_groups = (("q", 2), ("goal", 2), ("att", 1), )
@@ -393,17 +418,11 @@ def U_att1(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _U_att1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            xi, = _u1(att)
-            v5_ = (x - x_goal)
-            v9_ = (y - y_goal)
-            o0 = (0.5 * (xi * (_m.sqrt(((v5_ * v5_) + (v9_ * v9_))))))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_U_att1_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
     except _RETRY:
         pass
@@ -425,31 +444,30 @@ U_att1.lists = _U_att1_lists
 
 
 
-def _F_att1_scalar(q, goal, att):
-    x, y = q
-    x_goal, y_goal = goal
-    xi, = att
-    v3 = x - x_goal
-    v8 = y - y_goal
-    v12 = 2.0 * (_m.sqrt(((v3 * v3) + (v8 * v8))))
-    o0 = (-((xi * v3) / v12))
-    o1 = (-((xi * v8) / v12))
-    return [o0, o1]
+def _F_att1_statements(_k):
+    """The statements of F_att1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sqrt = _k['sqrt']
+
+    def statements(q, goal, att):
+        x, y = q
+        x_goal, y_goal = goal
+        xi, = att
+        v0 = x - x_goal
+        v1 = y - y_goal
+        v2 = 2.0 * (_sqrt(((v0 * v0) + (v1 * v1))))
+        o0 = (-((xi * v0) / v2))
+        o1 = (-((xi * v1) / v2))
+        return [o0, o1]
+
+    return statements
+
+
+_F_att1_scalar = _F_att1_statements(_MATH)
+_F_att1_columns = _F_att1_statements(_NUMPY)
 
 
 def _F_att1_numpy(q, goal, att):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    xi = att[:, 0]
-    v3 = x - x_goal
-    v8 = y - y_goal
-    v12 = 2.0 * (_np.sqrt(((v3 * v3) + (v8 * v8))))
-    o0 = (-((xi * v3) / v12))
-    o1 = (-((xi * v8) / v12))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_F_att1_columns(q.T, goal.T, att.T), q.shape[0])
 
 
 _F_att1_groups = (("q", 2), ("goal", 2), ("att", 1), )
@@ -468,19 +486,11 @@ def F_att1(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _F_att1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            xi, = _u1(att)
-            v3 = x - x_goal
-            v8 = y - y_goal
-            v12 = 2.0 * (_m.sqrt(((v3 * v3) + (v8 * v8))))
-            o0 = (-((xi * v3) / v12))
-            o1 = (-((xi * v8) / v12))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_F_att1_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
     except _RETRY:
         pass
@@ -502,27 +512,27 @@ F_att1.lists = _F_att1_lists
 
 
 
-def _U_att2_scalar(q, goal, att):
-    x, y = q
-    x_goal, y_goal = goal
-    xi, = att
-    v5_ = (x - x_goal)
-    v9_ = (y - y_goal)
-    o0 = (0.5 * (xi * ((v5_ * v5_) + (v9_ * v9_))))
-    return [o0]
+def _U_att2_statements(_k):
+    """The statements of U_att2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, goal, att):
+        x, y = q
+        x_goal, y_goal = goal
+        xi, = att
+        v0 = (x - x_goal)
+        v1 = (y - y_goal)
+        o0 = (0.5 * (xi * ((v0 * v0) + (v1 * v1))))
+        return [o0]
+
+    return statements
+
+
+_U_att2_scalar = _U_att2_statements(_MATH)
+_U_att2_columns = _U_att2_statements(_NUMPY)
 
 
 def _U_att2_numpy(q, goal, att):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    xi = att[:, 0]
-    v5_ = (x - x_goal)
-    v9_ = (y - y_goal)
-    o0 = (0.5 * (xi * ((v5_ * v5_) + (v9_ * v9_))))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_U_att2_columns(q.T, goal.T, att.T), q.shape[0])
 
 
 _U_att2_groups = (("q", 2), ("goal", 2), ("att", 1), )
@@ -541,17 +551,11 @@ def U_att2(q, goal, att):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _U_att2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            xi, = _u1(att)
-            v5_ = (x - x_goal)
-            v9_ = (y - y_goal)
-            o0 = (0.5 * (xi * ((v5_ * v5_) + (v9_ * v9_))))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_U_att2_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
     except _RETRY:
         pass
@@ -573,25 +577,26 @@ U_att2.lists = _U_att2_lists
 
 
 
-def _F_att2_scalar(q, goal, att):
-    x, y = q
-    x_goal, y_goal = goal
-    xi, = att
-    o0 = (-(0.5 * (xi * (((-2.0) * x_goal) + (2.0 * x)))))
-    o1 = (-(0.5 * (xi * (((-2.0) * y_goal) + (2.0 * y)))))
-    return [o0, o1]
+def _F_att2_statements(_k):
+    """The statements of F_att2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, goal, att):
+        x, y = q
+        x_goal, y_goal = goal
+        xi, = att
+        o0 = (-(0.5 * (xi * (((-2.0) * x_goal) + (2.0 * x)))))
+        o1 = (-(0.5 * (xi * (((-2.0) * y_goal) + (2.0 * y)))))
+        return [o0, o1]
+
+    return statements
+
+
+_F_att2_scalar = _F_att2_statements(_MATH)
+_F_att2_columns = _F_att2_statements(_NUMPY)
 
 
 def _F_att2_numpy(q, goal, att):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    xi = att[:, 0]
-    o0 = (-(0.5 * (xi * (((-2.0) * x_goal) + (2.0 * x)))))
-    o1 = (-(0.5 * (xi * (((-2.0) * y_goal) + (2.0 * y)))))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_F_att2_columns(q.T, goal.T, att.T), q.shape[0])
 
 
 _F_att2_groups = (("q", 2), ("goal", 2), ("att", 1), )
@@ -610,16 +615,11 @@ def F_att2(q, goal, att):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _F_att2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            xi, = _u1(att)
-            o0 = (-(0.5 * (xi * (((-2.0) * x_goal) + (2.0 * x)))))
-            o1 = (-(0.5 * (xi * (((-2.0) * y_goal) + (2.0 * y)))))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_F_att2_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
     except _RETRY:
         pass
@@ -641,33 +641,30 @@ F_att2.lists = _F_att2_lists
 
 
 
-def _U_rep_circle_scalar(q, circle, rep):
-    x, y = q
-    c_x, c_y, R = circle
-    eta, rho0 = rep
-    v3_ = (x - c_x)
-    v7_ = (y - c_y)
-    v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
-    v19_ = ((1.0 / v11) - (1.0 / rho0))
-    o0 = ((0.5 * (eta * (v19_ * v19_))) if (v11 <= rho0) else 0.0)
-    return [o0]
+def _U_rep_circle_statements(_k):
+    """The statements of U_rep_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sqrt, _where = _k['sqrt'], _k['where']
+
+    def statements(q, circle, rep):
+        x, y = q
+        c_x, c_y, R = circle
+        eta, rho0 = rep
+        v0 = (x - c_x)
+        v1 = (y - c_y)
+        v2 = (_sqrt(((v0 * v0) + (v1 * v1)))) - R
+        v3 = ((1.0 / v2) - (1.0 / rho0))
+        o0 = (_where((v2 <= rho0), (0.5 * (eta * (v3 * v3))), 0.0))
+        return [o0]
+
+    return statements
+
+
+_U_rep_circle_scalar = _U_rep_circle_statements(_MATH)
+_U_rep_circle_columns = _U_rep_circle_statements(_NUMPY)
 
 
 def _U_rep_circle_numpy(q, circle, rep):
-    x = q[:, 0]
-    y = q[:, 1]
-    c_x = circle[:, 0]
-    c_y = circle[:, 1]
-    R = circle[:, 2]
-    eta = rep[:, 0]
-    rho0 = rep[:, 1]
-    v3_ = (x - c_x)
-    v7_ = (y - c_y)
-    v11 = (_np.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
-    v19_ = ((1.0 / v11) - (1.0 / rho0))
-    o0 = (_np.where((_np.less_equal(v11, rho0)), (0.5 * (eta * (v19_ * v19_))), 0.0))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_U_rep_circle_columns(q.T, circle.T, rep.T), q.shape[0])
 
 
 _U_rep_circle_groups = (("q", 2), ("circle", 3), ("rep", 2), )
@@ -686,19 +683,11 @@ def U_rep_circle(q, circle, rep):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _U_rep_circle_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is circle.dtype is rep.dtype is _F8 and q.ndim == circle.ndim == rep.ndim == 1:
 
-            x, y = _u2(q)
-            c_x, c_y, R = _u3(circle)
-            eta, rho0 = _u2(rep)
-            v3_ = (x - c_x)
-            v7_ = (y - c_y)
-            v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
-            v19_ = ((1.0 / v11) - (1.0 / rho0))
-            o0 = ((0.5 * (eta * (v19_ * v19_))) if (v11 <= rho0) else 0.0)
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_U_rep_circle_scalar(_u2(q), _u3(circle), _u2(rep)))
             return _out
     except _RETRY:
         pass
@@ -723,41 +712,34 @@ U_rep_circle.lists = _U_rep_circle_lists
 
 
 
-def _F_rep_circle_scalar(q, circle, rep):
-    x, y = q
-    c_x, c_y, R = circle
-    eta, rho0 = rep
-    v2 = x - c_x
-    v6 = y - c_y
-    v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - R
-    v13 = v11 <= rho0
-    v18 = (1.0 / v11) - (1.0 / rho0)
-    v21 = v9 * (v11 * v11)
-    o0 = ((((eta * v2) * v18) / v21) if v13 else 0.0)
-    o1 = ((((eta * v6) * v18) / v21) if v13 else 0.0)
-    return [o0, o1]
+def _F_rep_circle_statements(_k):
+    """The statements of F_rep_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sqrt, _where = _k['sqrt'], _k['where']
+
+    def statements(q, circle, rep):
+        x, y = q
+        c_x, c_y, R = circle
+        eta, rho0 = rep
+        v0 = x - c_x
+        v1 = y - c_y
+        v2 = _sqrt(((v0 * v0) + (v1 * v1)))
+        v3 = v2 - R
+        v4 = v3 <= rho0
+        v5 = (1.0 / v3) - (1.0 / rho0)
+        v6 = v2 * (v3 * v3)
+        o0 = (_where(v4, (((eta * v0) * v5) / v6), 0.0))
+        o1 = (_where(v4, (((eta * v1) * v5) / v6), 0.0))
+        return [o0, o1]
+
+    return statements
+
+
+_F_rep_circle_scalar = _F_rep_circle_statements(_MATH)
+_F_rep_circle_columns = _F_rep_circle_statements(_NUMPY)
 
 
 def _F_rep_circle_numpy(q, circle, rep):
-    x = q[:, 0]
-    y = q[:, 1]
-    c_x = circle[:, 0]
-    c_y = circle[:, 1]
-    R = circle[:, 2]
-    eta = rep[:, 0]
-    rho0 = rep[:, 1]
-    v2 = x - c_x
-    v6 = y - c_y
-    v9 = _np.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - R
-    v13 = _np.less_equal(v11, rho0)
-    v18 = (1.0 / v11) - (1.0 / rho0)
-    v21 = v9 * (v11 * v11)
-    o0 = (_np.where(v13, (((eta * v2) * v18) / v21), 0.0))
-    o1 = (_np.where(v13, (((eta * v6) * v18) / v21), 0.0))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_F_rep_circle_columns(q.T, circle.T, rep.T), q.shape[0])
 
 
 _F_rep_circle_groups = (("q", 2), ("circle", 3), ("rep", 2), )
@@ -776,23 +758,11 @@ def F_rep_circle(q, circle, rep):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _F_rep_circle_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is circle.dtype is rep.dtype is _F8 and q.ndim == circle.ndim == rep.ndim == 1:
 
-            x, y = _u2(q)
-            c_x, c_y, R = _u3(circle)
-            eta, rho0 = _u2(rep)
-            v2 = x - c_x
-            v6 = y - c_y
-            v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
-            v11 = v9 - R
-            v13 = v11 <= rho0
-            v18 = (1.0 / v11) - (1.0 / rho0)
-            v21 = v9 * (v11 * v11)
-            o0 = ((((eta * v2) * v18) / v21) if v13 else 0.0)
-            o1 = ((((eta * v6) * v18) / v21) if v13 else 0.0)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_F_rep_circle_scalar(_u2(q), _u3(circle), _u2(rep)))
             return _out
     except _RETRY:
         pass
@@ -817,47 +787,36 @@ F_rep_circle.lists = _F_rep_circle_lists
 
 
 
-def _U_new_circle_scalar(q, goal, circle, rep_n):
-    x, y = q
-    x_goal, y_goal = goal
-    c_x, c_y, R = circle
-    eta, rho0, n = rep_n
-    v3_ = (x - c_x)
-    v7_ = (y - c_y)
-    v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
-    v18_ = (x - x_goal)
-    v21_ = (y - y_goal)
-    v30_ = ((1.0 / v11) - (1.0 / rho0))
-    o0 = (
-        (0.5 * ((eta * (_m.pow(((v18_ * v18_) + (v21_ * v21_)), (0.5 * n)))) * (v30_ * v30_))) if
-        (v11 <= rho0) else 0.0
-    )
-    return [o0]
+def _U_new_circle_statements(_k):
+    """The statements of U_new_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _pow, _sqrt, _where = _k['pow'], _k['sqrt'], _k['where']
+
+    def statements(q, goal, circle, rep_n):
+        x, y = q
+        x_goal, y_goal = goal
+        c_x, c_y, R = circle
+        eta, rho0, n = rep_n
+        v0 = (x - c_x)
+        v1 = (y - c_y)
+        v2 = (_sqrt(((v0 * v0) + (v1 * v1)))) - R
+        v3 = (x - x_goal)
+        v4 = (y - y_goal)
+        v5 = ((1.0 / v2) - (1.0 / rho0))
+        o0 = (
+            _where((v2 <= rho0), (0.5 * ((eta * (_pow(((v3 * v3) + (v4 * v4)), (0.5 * n)))) * (v5 *
+            v5))), 0.0)
+        )
+        return [o0]
+
+    return statements
+
+
+_U_new_circle_scalar = _U_new_circle_statements(_MATH)
+_U_new_circle_columns = _U_new_circle_statements(_NUMPY)
 
 
 def _U_new_circle_numpy(q, goal, circle, rep_n):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    c_x = circle[:, 0]
-    c_y = circle[:, 1]
-    R = circle[:, 2]
-    eta = rep_n[:, 0]
-    rho0 = rep_n[:, 1]
-    n = rep_n[:, 2]
-    v3_ = (x - c_x)
-    v7_ = (y - c_y)
-    v11 = (_np.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
-    v18_ = (x - x_goal)
-    v21_ = (y - y_goal)
-    v30_ = ((1.0 / v11) - (1.0 / rho0))
-    o0 = (
-        _np.where((_np.less_equal(v11, rho0)), (0.5 * ((eta * (_np.power(((v18_ * v18_) + (v21_ *
-        v21_)), (0.5 * n)))) * (v30_ * v30_))), 0.0)
-    )
-    return _stack([o0], q.shape[0])
-
+    return _stack(_U_new_circle_columns(q.T, goal.T, circle.T, rep_n.T), q.shape[0])
 
 
 _U_new_circle_groups = (("q", 2), ("goal", 2), ("circle", 3), ("rep_n", 3), )
@@ -878,28 +837,14 @@ def U_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _U_new_circle_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is goal.dtype is circle.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == circle.ndim == rep_n.ndim == 1
         ):
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            c_x, c_y, R = _u3(circle)
-            eta, rho0, n = _u3(rep_n)
-            v3_ = (x - c_x)
-            v7_ = (y - c_y)
-            v11 = (_m.sqrt(((v3_ * v3_) + (v7_ * v7_)))) - R
-            v18_ = (x - x_goal)
-            v21_ = (y - y_goal)
-            v30_ = ((1.0 / v11) - (1.0 / rho0))
-            o0 = (
-                (0.5 * ((eta * (_m.pow(((v18_ * v18_) + (v21_ * v21_)), (0.5 * n)))) * (v30_ *
-                v30_))) if (v11 <= rho0) else 0.0
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_U_new_circle_scalar(_u2(q), _u2(goal), _u3(circle), _u3(rep_n)))
             return _out
     except _RETRY:
         pass
@@ -924,73 +869,49 @@ U_new_circle.lists = _U_new_circle_lists
 
 
 
-def _F_new_circle_scalar(q, goal, circle, rep_n):
-    x, y = q
-    x_goal, y_goal = goal
-    c_x, c_y, R = circle
-    eta, rho0, n = rep_n
-    v2 = x - c_x
-    v6 = y - c_y
-    v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - R
-    v13 = v11 <= rho0
-    v19_ = (x - x_goal)
-    v19 = v19_ * v19_
-    v22_ = (y - y_goal)
-    v22 = v22_ * v22_
-    v26 = _m.pow((v19 + v22), (0.5 * n))
-    v30 = (1.0 / v11) - (1.0 / rho0)
-    v32 = ((eta * n) * v26) * (v30 * v30)
-    v41 = (4.0 * v19) + (4.0 * v22)
-    v43 = eta * v26
-    v47 = v9 * (v11 * v11)
-    o0 = (
-        (-(((v32 * (((-2.0) * x_goal) + (2.0 * x))) / v41) - (((v43 * v2) * v30) / v47))) if v13
-        else 0.0
-    )
-    o1 = (
-        (-(((v32 * (((-2.0) * y_goal) + (2.0 * y))) / v41) - (((v43 * v6) * v30) / v47))) if v13
-        else 0.0
-    )
-    return [o0, o1]
+def _F_new_circle_statements(_k):
+    """The statements of F_new_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _pow, _sqrt, _where = _k['pow'], _k['sqrt'], _k['where']
+
+    def statements(q, goal, circle, rep_n):
+        x, y = q
+        x_goal, y_goal = goal
+        c_x, c_y, R = circle
+        eta, rho0, n = rep_n
+        v0 = x - c_x
+        v1 = y - c_y
+        v2 = _sqrt(((v0 * v0) + (v1 * v1)))
+        v3 = v2 - R
+        v4 = v3 <= rho0
+        v5 = (x - x_goal)
+        v6 = v5 * v5
+        v7 = (y - y_goal)
+        v8 = v7 * v7
+        v9 = _pow((v6 + v8), (0.5 * n))
+        v10 = (1.0 / v3) - (1.0 / rho0)
+        v11 = ((eta * n) * v9) * (v10 * v10)
+        v12 = (4.0 * v6) + (4.0 * v8)
+        v13 = eta * v9
+        v14 = v2 * (v3 * v3)
+        o0 = (
+            _where(v4, (-(((v11 * (((-2.0) * x_goal) + (2.0 * x))) / v12) - (((v13 * v0) * v10) /
+            v14))), 0.0)
+        )
+        o1 = (
+            _where(v4, (-(((v11 * (((-2.0) * y_goal) + (2.0 * y))) / v12) - (((v13 * v1) * v10) /
+            v14))), 0.0)
+        )
+        return [o0, o1]
+
+    return statements
+
+
+_F_new_circle_scalar = _F_new_circle_statements(_MATH)
+_F_new_circle_columns = _F_new_circle_statements(_NUMPY)
 
 
 def _F_new_circle_numpy(q, goal, circle, rep_n):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    c_x = circle[:, 0]
-    c_y = circle[:, 1]
-    R = circle[:, 2]
-    eta = rep_n[:, 0]
-    rho0 = rep_n[:, 1]
-    n = rep_n[:, 2]
-    v2 = x - c_x
-    v6 = y - c_y
-    v9 = _np.sqrt(((v2 * v2) + (v6 * v6)))
-    v11 = v9 - R
-    v13 = _np.less_equal(v11, rho0)
-    v19_ = (x - x_goal)
-    v19 = v19_ * v19_
-    v22_ = (y - y_goal)
-    v22 = v22_ * v22_
-    v26 = _np.power((v19 + v22), (0.5 * n))
-    v30 = (1.0 / v11) - (1.0 / rho0)
-    v32 = ((eta * n) * v26) * (v30 * v30)
-    v41 = (4.0 * v19) + (4.0 * v22)
-    v43 = eta * v26
-    v47 = v9 * (v11 * v11)
-    o0 = (
-        _np.where(v13, (-(((v32 * (((-2.0) * x_goal) + (2.0 * x))) / v41) - (((v43 * v2) * v30) /
-        v47))), 0.0)
-    )
-    o1 = (
-        _np.where(v13, (-(((v32 * (((-2.0) * y_goal) + (2.0 * y))) / v41) - (((v43 * v6) * v30) /
-        v47))), 0.0)
-    )
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_F_new_circle_columns(q.T, goal.T, circle.T, rep_n.T), q.shape[0])
 
 
 _F_new_circle_groups = (("q", 2), ("goal", 2), ("circle", 3), ("rep_n", 3), )
@@ -1011,41 +932,14 @@ def F_new_circle(q, goal, circle, rep_n):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _F_new_circle_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is goal.dtype is circle.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == circle.ndim == rep_n.ndim == 1
         ):
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            c_x, c_y, R = _u3(circle)
-            eta, rho0, n = _u3(rep_n)
-            v2 = x - c_x
-            v6 = y - c_y
-            v9 = _m.sqrt(((v2 * v2) + (v6 * v6)))
-            v11 = v9 - R
-            v13 = v11 <= rho0
-            v19_ = (x - x_goal)
-            v19 = v19_ * v19_
-            v22_ = (y - y_goal)
-            v22 = v22_ * v22_
-            v26 = _m.pow((v19 + v22), (0.5 * n))
-            v30 = (1.0 / v11) - (1.0 / rho0)
-            v32 = ((eta * n) * v26) * (v30 * v30)
-            v41 = (4.0 * v19) + (4.0 * v22)
-            v43 = eta * v26
-            v47 = v9 * (v11 * v11)
-            o0 = (
-                (-(((v32 * (((-2.0) * x_goal) + (2.0 * x))) / v41) - (((v43 * v2) * v30) / v47))) if
-                v13 else 0.0
-            )
-            o1 = (
-                (-(((v32 * (((-2.0) * y_goal) + (2.0 * y))) / v41) - (((v43 * v6) * v30) / v47))) if
-                v13 else 0.0
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_F_new_circle_scalar(_u2(q), _u2(goal), _u3(circle), _u3(rep_n)))
             return _out
     except _RETRY:
         pass
@@ -1070,81 +964,52 @@ F_new_circle.lists = _F_new_circle_lists
 
 
 
-def _U_rep_wall_scalar(q, wall, rep):
-    x, y = q
-    a_x, a_y, b_x, b_y = wall
-    eta, rho0 = rep
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = v16 < 0.0
-    v26 = not v18
-    v28 = 1.0 < v16
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = not v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v51 = (
-        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
-        0.0
-    )
-    v57 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-    v62_ = (v4 + ((-(v2 * v57)) if v26 else 0.0))
-    v67_ = (v10 + ((-(v8 * v57)) if v26 else 0.0))
-    v73_ = ((_m.pow(((v62_ * v62_) + (v67_ * v67_)), (-0.5))) - (1.0 / rho0))
-    o0 = (
-        (0.5 * (eta * (v73_ * v73_))) if ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if
-        v18 else 0.0) + v51) else 0.0
-    )
-    return [o0]
+def _U_rep_wall_statements(_k):
+    """The statements of U_rep_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _not, _num, _pow, _sqrt, _where = _k['not'], _k['num'], _k['pow'], _k['sqrt'], _k['where']
+
+    def statements(q, wall, rep):
+        x, y = q
+        a_x, a_y, b_x, b_y = wall
+        eta, rho0 = rep
+        v0 = b_x - a_x
+        v1 = x - a_x
+        v2 = b_y - a_y
+        v3 = y - a_y
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v0 * v0) + (v2 * v2)
+        v6 = v4 / v5
+        v7 = v6 < 0.0
+        v8 = _not(v7)
+        v9 = 1.0 < v6
+        v10 = (x - b_x)
+        v11 = (y - b_y)
+        v12 = _not(v9)
+        v13 = (v1 - ((v0 * v4) / v5))
+        v14 = (v3 - ((v2 * v4) / v5))
+        v15 = (
+            _where(v8, ((_where(v9, _num(((_sqrt(((v10 * v10) + (v11 * v11)))) <= rho0)), 0.0)) +
+            (_where(v12, _num(((_sqrt(((v13 * v13) + (v14 * v14)))) <= rho0)), 0.0))), 0.0)
+        )
+        v16 = (_where(v9, 1.0, 0.0)) + (_where(v12, v6, 0.0))
+        v17 = (v1 + (_where(v8, (-(v0 * v16)), 0.0)))
+        v18 = (v3 + (_where(v8, (-(v2 * v16)), 0.0)))
+        v19 = ((_pow(((v17 * v17) + (v18 * v18)), (-0.5))) - (1.0 / rho0))
+        o0 = (
+            _where((((_where(v7, _num(((_sqrt(((v1 * v1) + (v3 * v3)))) <= rho0)), 0.0)) + v15) !=
+            0), (0.5 * (eta * (v19 * v19))), 0.0)
+        )
+        return [o0]
+
+    return statements
+
+
+_U_rep_wall_scalar = _U_rep_wall_statements(_MATH)
+_U_rep_wall_columns = _U_rep_wall_statements(_NUMPY)
 
 
 def _U_rep_wall_numpy(q, wall, rep):
-    x = q[:, 0]
-    y = q[:, 1]
-    a_x = wall[:, 0]
-    a_y = wall[:, 1]
-    b_x = wall[:, 2]
-    b_y = wall[:, 3]
-    eta = rep[:, 0]
-    rho0 = rep[:, 1]
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = _np.less(v16, 0.0)
-    v26 = ~v18
-    v28 = _np.less(1.0, v16)
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = ~v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v50 = (
-        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
-        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
-        (v45_ * v45_)))), rho0)).astype(float), 0.0))
-    )
-    v57 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
-    v62_ = (v4 + (_np.where(v26, (-(v2 * v57)), 0.0)))
-    v67_ = (v10 + (_np.where(v26, (-(v8 * v57)), 0.0)))
-    v73_ = ((_np.power(((v62_ * v62_) + (v67_ * v67_)), (-0.5))) - (1.0 / rho0))
-    v76 = (
-        _np.where((((_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))),
-        rho0)).astype(float), 0.0)) + (_np.where(v26, v50, 0.0))) != 0), (0.5 * (eta * (v73_ *
-        v73_))), 0.0)
-    )
-    return _stack([v76], q.shape[0])
-
+    return _stack(_U_rep_wall_columns(q.T, wall.T, rep.T), q.shape[0])
 
 
 _U_rep_wall_groups = (("q", 2), ("wall", 4), ("rep", 2), )
@@ -1163,42 +1028,11 @@ def U_rep_wall(q, wall, rep):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _U_rep_wall_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is wall.dtype is rep.dtype is _F8 and q.ndim == wall.ndim == rep.ndim == 1:
 
-            x, y = _u2(q)
-            a_x, a_y, b_x, b_y = _u4(wall)
-            eta, rho0 = _u2(rep)
-            v2 = b_x - a_x
-            v4 = x - a_x
-            v8 = b_y - a_y
-            v10 = y - a_y
-            v12 = (v2 * v4) + (v8 * v10)
-            v15 = (v2 * v2) + (v8 * v8)
-            v16 = v12 / v15
-            v18 = v16 < 0.0
-            v26 = not v18
-            v28 = 1.0 < v16
-            v30_ = (x - b_x)
-            v32_ = (y - b_y)
-            v37 = not v28
-            v41_ = (v4 - ((v2 * v12) / v15))
-            v45_ = (v10 - ((v8 * v12) / v15))
-            v51 = (
-                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
-                v26 else 0.0
-            )
-            v57 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-            v62_ = (v4 + ((-(v2 * v57)) if v26 else 0.0))
-            v67_ = (v10 + ((-(v8 * v57)) if v26 else 0.0))
-            v73_ = ((_m.pow(((v62_ * v62_) + (v67_ * v67_)), (-0.5))) - (1.0 / rho0))
-            o0 = (
-                (0.5 * (eta * (v73_ * v73_))) if ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <=
-                rho0)) if v18 else 0.0) + v51) else 0.0
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_U_rep_wall_scalar(_u2(q), _u4(wall), _u2(rep)))
             return _out
     except _RETRY:
         pass
@@ -1223,103 +1057,64 @@ U_rep_wall.lists = _U_rep_wall_lists
 
 
 
-def _F_rep_wall_scalar(q, wall, rep):
-    x, y = q
-    a_x, a_y, b_x, b_y = wall
-    eta, rho0 = rep
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = v16 < 0.0
-    v26 = not v18
-    v28 = 1.0 < v16
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = not v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v51 = (
-        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
-        0.0
-    )
-    v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
-    v56 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-    v60 = v4 + ((-(v2 * v56)) if v26 else 0.0)
-    v65 = v10 + ((-(v8 * v56)) if v26 else 0.0)
-    v67 = (v60 * v60) + (v65 * v65)
-    v72 = eta * ((_m.pow(v67, (-0.5))) - (1.0 / rho0))
-    v74 = not (bool(v28) or bool(v18))
-    v76 = v2 / v15
-    v91 = _m.pow(v67, 1.5)
-    o0 = (
-        (-((v72 * ((((v8 * v65) * v76) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) * v76) if
-        v74 else 0.0)) * v60)))) / v91)) if v52 else 0.0
-    )
-    v97 = v8 / v15
-    o1 = (
-        (-((v72 * ((((v2 * v60) * v97) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) * v97) if
-        v74 else 0.0)) * v65)))) / v91)) if v52 else 0.0
-    )
-    return [o0, o1]
+def _F_rep_wall_statements(_k):
+    """The statements of F_rep_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    (
+        _not, _num, _or, _pow, _sqrt, _where
+    ) = _k['not'], _k['num'], _k['or'], _k['pow'], _k['sqrt'], _k['where']
+
+    def statements(q, wall, rep):
+        x, y = q
+        a_x, a_y, b_x, b_y = wall
+        eta, rho0 = rep
+        v0 = b_x - a_x
+        v1 = x - a_x
+        v2 = b_y - a_y
+        v3 = y - a_y
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v0 * v0) + (v2 * v2)
+        v6 = v4 / v5
+        v7 = v6 < 0.0
+        v8 = _not(v7)
+        v9 = 1.0 < v6
+        v10 = (x - b_x)
+        v11 = (y - b_y)
+        v12 = _not(v9)
+        v13 = (v1 - ((v0 * v4) / v5))
+        v14 = (v3 - ((v2 * v4) / v5))
+        v15 = (
+            _where(v8, ((_where(v9, _num(((_sqrt(((v10 * v10) + (v11 * v11)))) <= rho0)), 0.0)) +
+            (_where(v12, _num(((_sqrt(((v13 * v13) + (v14 * v14)))) <= rho0)), 0.0))), 0.0)
+        )
+        v16 = (_where(v7, _num(((_sqrt(((v1 * v1) + (v3 * v3)))) <= rho0)), 0.0)) + v15
+        v17 = (_where(v9, 1.0, 0.0)) + (_where(v12, v6, 0.0))
+        v18 = v1 + (_where(v8, (-(v0 * v17)), 0.0))
+        v19 = v3 + (_where(v8, (-(v2 * v17)), 0.0))
+        v20 = (v18 * v18) + (v19 * v19)
+        v21 = eta * ((_pow(v20, (-0.5))) - (1.0 / rho0))
+        v22 = _not((_or(v9, v7)))
+        v23 = v0 / v5
+        v24 = _pow(v20, 1.5)
+        v25 = v2 / v5
+        o0 = (
+            _where((v16 != 0), (-((v21 * ((_where(v22, ((v2 * v19) * v23), 0.0)) - (0.5 * ((2.0 +
+            (_where(v22, (((-2.0) * v0) * v23), 0.0))) * v18)))) / v24)), 0.0)
+        )
+        o1 = (
+            _where((v16 != 0), (-((v21 * ((_where(v22, ((v0 * v18) * v25), 0.0)) - (0.5 * ((2.0 +
+            (_where(v22, (((-2.0) * v2) * v25), 0.0))) * v19)))) / v24)), 0.0)
+        )
+        return [o0, o1]
+
+    return statements
+
+
+_F_rep_wall_scalar = _F_rep_wall_statements(_MATH)
+_F_rep_wall_columns = _F_rep_wall_statements(_NUMPY)
 
 
 def _F_rep_wall_numpy(q, wall, rep):
-    x = q[:, 0]
-    y = q[:, 1]
-    a_x = wall[:, 0]
-    a_y = wall[:, 1]
-    b_x = wall[:, 2]
-    b_y = wall[:, 3]
-    eta = rep[:, 0]
-    rho0 = rep[:, 1]
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = _np.less(v16, 0.0)
-    v26 = ~v18
-    v28 = _np.less(1.0, v16)
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = ~v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v50 = (
-        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
-        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
-        (v45_ * v45_)))), rho0)).astype(float), 0.0))
-    )
-    v52 = (
-        (_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rho0)).astype(float),
-        0.0)) + (_np.where(v26, v50, 0.0))
-    )
-    v56 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
-    v60 = v4 + (_np.where(v26, (-(v2 * v56)), 0.0))
-    v65 = v10 + (_np.where(v26, (-(v8 * v56)), 0.0))
-    v67 = (v60 * v60) + (v65 * v65)
-    v72 = eta * ((_np.power(v67, (-0.5))) - (1.0 / rho0))
-    v74 = ~(_np.logical_or(v28, v18))
-    v76 = v2 / v15
-    v91 = _np.power(v67, 1.5)
-    v94 = (
-        _np.where((v52 != 0), (-((v72 * ((_np.where(v74, ((v8 * v65) * v76), 0.0)) - (0.5 * ((2.0 +
-        (_np.where(v74, (((-2.0) * v2) * v76), 0.0))) * v60)))) / v91)), 0.0)
-    )
-    v97 = v8 / v15
-    v110 = (
-        _np.where((v52 != 0), (-((v72 * ((_np.where(v74, ((v2 * v60) * v97), 0.0)) - (0.5 * ((2.0 +
-        (_np.where(v74, (((-2.0) * v8) * v97), 0.0))) * v65)))) / v91)), 0.0)
-    )
-    return _stack([v94, v110], q.shape[0])
-
+    return _stack(_F_rep_wall_columns(q.T, wall.T, rep.T), q.shape[0])
 
 
 _F_rep_wall_groups = (("q", 2), ("wall", 4), ("rep", 2), )
@@ -1338,52 +1133,11 @@ def F_rep_wall(q, wall, rep):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _F_rep_wall_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is wall.dtype is rep.dtype is _F8 and q.ndim == wall.ndim == rep.ndim == 1:
 
-            x, y = _u2(q)
-            a_x, a_y, b_x, b_y = _u4(wall)
-            eta, rho0 = _u2(rep)
-            v2 = b_x - a_x
-            v4 = x - a_x
-            v8 = b_y - a_y
-            v10 = y - a_y
-            v12 = (v2 * v4) + (v8 * v10)
-            v15 = (v2 * v2) + (v8 * v8)
-            v16 = v12 / v15
-            v18 = v16 < 0.0
-            v26 = not v18
-            v28 = 1.0 < v16
-            v30_ = (x - b_x)
-            v32_ = (y - b_y)
-            v37 = not v28
-            v41_ = (v4 - ((v2 * v12) / v15))
-            v45_ = (v10 - ((v8 * v12) / v15))
-            v51 = (
-                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
-                v26 else 0.0
-            )
-            v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
-            v56 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-            v60 = v4 + ((-(v2 * v56)) if v26 else 0.0)
-            v65 = v10 + ((-(v8 * v56)) if v26 else 0.0)
-            v67 = (v60 * v60) + (v65 * v65)
-            v72 = eta * ((_m.pow(v67, (-0.5))) - (1.0 / rho0))
-            v74 = not (bool(v28) or bool(v18))
-            v76 = v2 / v15
-            v91 = _m.pow(v67, 1.5)
-            o0 = (
-                (-((v72 * ((((v8 * v65) * v76) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) *
-                v76) if v74 else 0.0)) * v60)))) / v91)) if v52 else 0.0
-            )
-            v97 = v8 / v15
-            o1 = (
-                (-((v72 * ((((v2 * v60) * v97) if v74 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) *
-                v97) if v74 else 0.0)) * v65)))) / v91)) if v52 else 0.0
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_F_rep_wall_scalar(_u2(q), _u4(wall), _u2(rep)))
             return _out
     except _RETRY:
         pass
@@ -1408,89 +1162,55 @@ F_rep_wall.lists = _F_rep_wall_lists
 
 
 
-def _U_new_wall_scalar(q, goal, wall, rep_n):
-    x, y = q
-    x_goal, y_goal = goal
-    a_x, a_y, b_x, b_y = wall
-    eta, rho0, n = rep_n
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = v16 < 0.0
-    v26 = not v18
-    v28 = 1.0 < v16
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = not v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v51 = (
-        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
-        0.0
-    )
-    v57_ = (x - x_goal)
-    v60_ = (y - y_goal)
-    v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-    v73_ = (v4 + ((-(v2 * v68)) if v26 else 0.0))
-    v78_ = (v10 + ((-(v8 * v68)) if v26 else 0.0))
-    v84_ = ((_m.pow(((v73_ * v73_) + (v78_ * v78_)), (-0.5))) - (1.0 / rho0))
-    v87 = (
-        (0.5 * ((eta * (_m.pow(((v57_ * v57_) + (v60_ * v60_)), (0.5 * n)))) * (v84_ * v84_))) if
-        ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51) else 0.0
-    )
-    return [v87]
+def _U_new_wall_statements(_k):
+    """The statements of U_new_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _not, _num, _pow, _sqrt, _where = _k['not'], _k['num'], _k['pow'], _k['sqrt'], _k['where']
+
+    def statements(q, goal, wall, rep_n):
+        x, y = q
+        x_goal, y_goal = goal
+        a_x, a_y, b_x, b_y = wall
+        eta, rho0, n = rep_n
+        v0 = b_x - a_x
+        v1 = x - a_x
+        v2 = b_y - a_y
+        v3 = y - a_y
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v0 * v0) + (v2 * v2)
+        v6 = v4 / v5
+        v7 = v6 < 0.0
+        v8 = _not(v7)
+        v9 = 1.0 < v6
+        v10 = (x - b_x)
+        v11 = (y - b_y)
+        v12 = _not(v9)
+        v13 = (v1 - ((v0 * v4) / v5))
+        v14 = (v3 - ((v2 * v4) / v5))
+        v15 = (
+            _where(v8, ((_where(v9, _num(((_sqrt(((v10 * v10) + (v11 * v11)))) <= rho0)), 0.0)) +
+            (_where(v12, _num(((_sqrt(((v13 * v13) + (v14 * v14)))) <= rho0)), 0.0))), 0.0)
+        )
+        v16 = (x - x_goal)
+        v17 = (y - y_goal)
+        v18 = (_where(v9, 1.0, 0.0)) + (_where(v12, v6, 0.0))
+        v19 = (v1 + (_where(v8, (-(v0 * v18)), 0.0)))
+        v20 = (v3 + (_where(v8, (-(v2 * v18)), 0.0)))
+        v21 = ((_pow(((v19 * v19) + (v20 * v20)), (-0.5))) - (1.0 / rho0))
+        v22 = (
+            _where((((_where(v7, _num(((_sqrt(((v1 * v1) + (v3 * v3)))) <= rho0)), 0.0)) + v15) !=
+            0), (0.5 * ((eta * (_pow(((v16 * v16) + (v17 * v17)), (0.5 * n)))) * (v21 * v21))), 0.0)
+        )
+        return [v22]
+
+    return statements
+
+
+_U_new_wall_scalar = _U_new_wall_statements(_MATH)
+_U_new_wall_columns = _U_new_wall_statements(_NUMPY)
 
 
 def _U_new_wall_numpy(q, goal, wall, rep_n):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    a_x = wall[:, 0]
-    a_y = wall[:, 1]
-    b_x = wall[:, 2]
-    b_y = wall[:, 3]
-    eta = rep_n[:, 0]
-    rho0 = rep_n[:, 1]
-    n = rep_n[:, 2]
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = _np.less(v16, 0.0)
-    v26 = ~v18
-    v28 = _np.less(1.0, v16)
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = ~v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v50 = (
-        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
-        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
-        (v45_ * v45_)))), rho0)).astype(float), 0.0))
-    )
-    v57_ = (x - x_goal)
-    v60_ = (y - y_goal)
-    v68 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
-    v73_ = (v4 + (_np.where(v26, (-(v2 * v68)), 0.0)))
-    v78_ = (v10 + (_np.where(v26, (-(v8 * v68)), 0.0)))
-    v84_ = ((_np.power(((v73_ * v73_) + (v78_ * v78_)), (-0.5))) - (1.0 / rho0))
-    v87 = (
-        _np.where((((_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))),
-        rho0)).astype(float), 0.0)) + (_np.where(v26, v50, 0.0))) != 0), (0.5 * ((eta *
-        (_np.power(((v57_ * v57_) + (v60_ * v60_)), (0.5 * n)))) * (v84_ * v84_))), 0.0)
-    )
-    return _stack([v87], q.shape[0])
-
+    return _stack(_U_new_wall_columns(q.T, goal.T, wall.T, rep_n.T), q.shape[0])
 
 
 _U_new_wall_groups = (("q", 2), ("goal", 2), ("wall", 4), ("rep_n", 3), )
@@ -1511,49 +1231,14 @@ def U_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _U_new_wall_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is goal.dtype is wall.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == wall.ndim == rep_n.ndim == 1
         ):
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            a_x, a_y, b_x, b_y = _u4(wall)
-            eta, rho0, n = _u3(rep_n)
-            v2 = b_x - a_x
-            v4 = x - a_x
-            v8 = b_y - a_y
-            v10 = y - a_y
-            v12 = (v2 * v4) + (v8 * v10)
-            v15 = (v2 * v2) + (v8 * v8)
-            v16 = v12 / v15
-            v18 = v16 < 0.0
-            v26 = not v18
-            v28 = 1.0 < v16
-            v30_ = (x - b_x)
-            v32_ = (y - b_y)
-            v37 = not v28
-            v41_ = (v4 - ((v2 * v12) / v15))
-            v45_ = (v10 - ((v8 * v12) / v15))
-            v51 = (
-                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
-                v26 else 0.0
-            )
-            v57_ = (x - x_goal)
-            v60_ = (y - y_goal)
-            v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-            v73_ = (v4 + ((-(v2 * v68)) if v26 else 0.0))
-            v78_ = (v10 + ((-(v8 * v68)) if v26 else 0.0))
-            v84_ = ((_m.pow(((v73_ * v73_) + (v78_ * v78_)), (-0.5))) - (1.0 / rho0))
-            v87 = (
-                (0.5 * ((eta * (_m.pow(((v57_ * v57_) + (v60_ * v60_)), (0.5 * n)))) * (v84_ *
-                v84_))) if ((float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0)
-                + v51) else 0.0
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v87)
+            _pi1(_out, 0, *_U_new_wall_scalar(_u2(q), _u2(goal), _u4(wall), _u3(rep_n)))
             return _out
     except _RETRY:
         pass
@@ -1578,128 +1263,75 @@ U_new_wall.lists = _U_new_wall_lists
 
 
 
-def _F_new_wall_scalar(q, goal, wall, rep_n):
-    x, y = q
-    x_goal, y_goal = goal
-    a_x, a_y, b_x, b_y = wall
-    eta, rho0, n = rep_n
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = v16 < 0.0
-    v26 = not v18
-    v28 = 1.0 < v16
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = not v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v51 = (
-        ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-        (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if v26 else
-        0.0
-    )
-    v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
-    v56_ = (x - x_goal)
-    v56 = v56_ * v56_
-    v59_ = (y - y_goal)
-    v59 = v59_ * v59_
-    v64 = _m.pow((v56 + v59), (0.5 * n))
-    v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-    v72 = v4 + ((-(v2 * v68)) if v26 else 0.0)
-    v77 = v10 + ((-(v8 * v68)) if v26 else 0.0)
-    v79 = (v72 * v72) + (v77 * v77)
-    v83 = (_m.pow(v79, (-0.5))) - (1.0 / rho0)
-    v84 = (eta * v64) * v83
-    v86 = not (bool(v28) or bool(v18))
-    v88 = v2 / v15
-    v102 = _m.pow(v79, 1.5)
-    v107 = ((eta * n) * v64) * (v83 * v83)
-    v115 = (4.0 * v56) + (4.0 * v59)
-    v117 = (
-        ((v84 * ((((v8 * v77) * v88) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) * v88) if v86
-        else 0.0)) * v72)))) / v102) + ((v107 * (((-2.0) * x_goal) + (2.0 * x))) / v115)
-    )
-    o0 = ((-v117) if v52 else 0.0)
-    v122 = v8 / v15
-    v139 = (
-        ((v84 * ((((v2 * v72) * v122) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) * v122) if
-        v86 else 0.0)) * v77)))) / v102) + ((v107 * (((-2.0) * y_goal) + (2.0 * y))) / v115)
-    )
-    o1 = ((-v139) if v52 else 0.0)
-    return [o0, o1]
+def _F_new_wall_statements(_k):
+    """The statements of F_new_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    (
+        _not, _num, _or, _pow, _sqrt, _where
+    ) = _k['not'], _k['num'], _k['or'], _k['pow'], _k['sqrt'], _k['where']
+
+    def statements(q, goal, wall, rep_n):
+        x, y = q
+        x_goal, y_goal = goal
+        a_x, a_y, b_x, b_y = wall
+        eta, rho0, n = rep_n
+        v0 = b_x - a_x
+        v1 = x - a_x
+        v2 = b_y - a_y
+        v3 = y - a_y
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v0 * v0) + (v2 * v2)
+        v6 = v4 / v5
+        v7 = v6 < 0.0
+        v8 = _not(v7)
+        v9 = 1.0 < v6
+        v10 = (x - b_x)
+        v11 = (y - b_y)
+        v12 = _not(v9)
+        v13 = (v1 - ((v0 * v4) / v5))
+        v14 = (v3 - ((v2 * v4) / v5))
+        v15 = (
+            _where(v8, ((_where(v9, _num(((_sqrt(((v10 * v10) + (v11 * v11)))) <= rho0)), 0.0)) +
+            (_where(v12, _num(((_sqrt(((v13 * v13) + (v14 * v14)))) <= rho0)), 0.0))), 0.0)
+        )
+        v16 = (_where(v7, _num(((_sqrt(((v1 * v1) + (v3 * v3)))) <= rho0)), 0.0)) + v15
+        v17 = (x - x_goal)
+        v18 = v17 * v17
+        v19 = (y - y_goal)
+        v20 = v19 * v19
+        v21 = _pow((v18 + v20), (0.5 * n))
+        v22 = (_where(v9, 1.0, 0.0)) + (_where(v12, v6, 0.0))
+        v23 = v1 + (_where(v8, (-(v0 * v22)), 0.0))
+        v24 = v3 + (_where(v8, (-(v2 * v22)), 0.0))
+        v25 = (v23 * v23) + (v24 * v24)
+        v26 = (_pow(v25, (-0.5))) - (1.0 / rho0)
+        v27 = (eta * v21) * v26
+        v28 = _not((_or(v9, v7)))
+        v29 = v0 / v5
+        v30 = _pow(v25, 1.5)
+        v31 = ((eta * n) * v21) * (v26 * v26)
+        v32 = (4.0 * v18) + (4.0 * v20)
+        v33 = (
+            ((v27 * ((_where(v28, ((v2 * v24) * v29), 0.0)) - (0.5 * ((2.0 + (_where(v28, (((-2.0) *
+            v0) * v29), 0.0))) * v23)))) / v30) + ((v31 * (((-2.0) * x_goal) + (2.0 * x))) / v32)
+        )
+        v34 = v2 / v5
+        v35 = (
+            ((v27 * ((_where(v28, ((v0 * v23) * v34), 0.0)) - (0.5 * ((2.0 + (_where(v28, (((-2.0) *
+            v2) * v34), 0.0))) * v24)))) / v30) + ((v31 * (((-2.0) * y_goal) + (2.0 * y))) / v32)
+        )
+        o0 = (_where((v16 != 0), (-v33), 0.0))
+        o1 = (_where((v16 != 0), (-v35), 0.0))
+        return [o0, o1]
+
+    return statements
+
+
+_F_new_wall_scalar = _F_new_wall_statements(_MATH)
+_F_new_wall_columns = _F_new_wall_statements(_NUMPY)
 
 
 def _F_new_wall_numpy(q, goal, wall, rep_n):
-    x = q[:, 0]
-    y = q[:, 1]
-    x_goal = goal[:, 0]
-    y_goal = goal[:, 1]
-    a_x = wall[:, 0]
-    a_y = wall[:, 1]
-    b_x = wall[:, 2]
-    b_y = wall[:, 3]
-    eta = rep_n[:, 0]
-    rho0 = rep_n[:, 1]
-    n = rep_n[:, 2]
-    v2 = b_x - a_x
-    v4 = x - a_x
-    v8 = b_y - a_y
-    v10 = y - a_y
-    v12 = (v2 * v4) + (v8 * v10)
-    v15 = (v2 * v2) + (v8 * v8)
-    v16 = v12 / v15
-    v18 = _np.less(v16, 0.0)
-    v26 = ~v18
-    v28 = _np.less(1.0, v16)
-    v30_ = (x - b_x)
-    v32_ = (y - b_y)
-    v37 = ~v28
-    v41_ = (v4 - ((v2 * v12) / v15))
-    v45_ = (v10 - ((v8 * v12) / v15))
-    v50 = (
-        (_np.where(v28, (_np.less_equal((_np.sqrt(((v30_ * v30_) + (v32_ * v32_)))),
-        rho0)).astype(float), 0.0)) + (_np.where(v37, (_np.less_equal((_np.sqrt(((v41_ * v41_) +
-        (v45_ * v45_)))), rho0)).astype(float), 0.0))
-    )
-    v52 = (
-        (_np.where(v18, (_np.less_equal((_np.sqrt(((v4 * v4) + (v10 * v10)))), rho0)).astype(float),
-        0.0)) + (_np.where(v26, v50, 0.0))
-    )
-    v56_ = (x - x_goal)
-    v56 = v56_ * v56_
-    v59_ = (y - y_goal)
-    v59 = v59_ * v59_
-    v64 = _np.power((v56 + v59), (0.5 * n))
-    v68 = (_np.where(v28, 1.0, 0.0)) + (_np.where(v37, v16, 0.0))
-    v72 = v4 + (_np.where(v26, (-(v2 * v68)), 0.0))
-    v77 = v10 + (_np.where(v26, (-(v8 * v68)), 0.0))
-    v79 = (v72 * v72) + (v77 * v77)
-    v83 = (_np.power(v79, (-0.5))) - (1.0 / rho0)
-    v84 = (eta * v64) * v83
-    v86 = ~(_np.logical_or(v28, v18))
-    v88 = v2 / v15
-    v102 = _np.power(v79, 1.5)
-    v107 = ((eta * n) * v64) * (v83 * v83)
-    v115 = (4.0 * v56) + (4.0 * v59)
-    v117 = (
-        ((v84 * ((_np.where(v86, ((v8 * v77) * v88), 0.0)) - (0.5 * ((2.0 + (_np.where(v86, (((-2.0)
-        * v2) * v88), 0.0))) * v72)))) / v102) + ((v107 * (((-2.0) * x_goal) + (2.0 * x))) / v115)
-    )
-    o0 = (_np.where((v52 != 0), (-v117), 0.0))
-    v122 = v8 / v15
-    v139 = (
-        ((v84 * ((_np.where(v86, ((v2 * v72) * v122), 0.0)) - (0.5 * ((2.0 + (_np.where(v86,
-        (((-2.0) * v8) * v122), 0.0))) * v77)))) / v102) + ((v107 * (((-2.0) * y_goal) + (2.0 * y)))
-        / v115)
-    )
-    o1 = (_np.where((v52 != 0), (-v139), 0.0))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_F_new_wall_columns(q.T, goal.T, wall.T, rep_n.T), q.shape[0])
 
 
 _F_new_wall_groups = (("q", 2), ("goal", 2), ("wall", 4), ("rep_n", 3), )
@@ -1720,68 +1352,14 @@ def F_new_wall(q, goal, wall, rep_n):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _F_new_wall_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is goal.dtype is wall.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == wall.ndim == rep_n.ndim == 1
         ):
 
-            x, y = _u2(q)
-            x_goal, y_goal = _u2(goal)
-            a_x, a_y, b_x, b_y = _u4(wall)
-            eta, rho0, n = _u3(rep_n)
-            v2 = b_x - a_x
-            v4 = x - a_x
-            v8 = b_y - a_y
-            v10 = y - a_y
-            v12 = (v2 * v4) + (v8 * v10)
-            v15 = (v2 * v2) + (v8 * v8)
-            v16 = v12 / v15
-            v18 = v16 < 0.0
-            v26 = not v18
-            v28 = 1.0 < v16
-            v30_ = (x - b_x)
-            v32_ = (y - b_y)
-            v37 = not v28
-            v41_ = (v4 - ((v2 * v12) / v15))
-            v45_ = (v10 - ((v8 * v12) / v15))
-            v51 = (
-                ((float(((_m.sqrt(((v30_ * v30_) + (v32_ * v32_)))) <= rho0)) if v28 else 0.0) +
-                (float(((_m.sqrt(((v41_ * v41_) + (v45_ * v45_)))) <= rho0)) if v37 else 0.0)) if
-                v26 else 0.0
-            )
-            v52 = (float(((_m.sqrt(((v4 * v4) + (v10 * v10)))) <= rho0)) if v18 else 0.0) + v51
-            v56_ = (x - x_goal)
-            v56 = v56_ * v56_
-            v59_ = (y - y_goal)
-            v59 = v59_ * v59_
-            v64 = _m.pow((v56 + v59), (0.5 * n))
-            v68 = (1.0 if v28 else 0.0) + (v16 if v37 else 0.0)
-            v72 = v4 + ((-(v2 * v68)) if v26 else 0.0)
-            v77 = v10 + ((-(v8 * v68)) if v26 else 0.0)
-            v79 = (v72 * v72) + (v77 * v77)
-            v83 = (_m.pow(v79, (-0.5))) - (1.0 / rho0)
-            v84 = (eta * v64) * v83
-            v86 = not (bool(v28) or bool(v18))
-            v88 = v2 / v15
-            v102 = _m.pow(v79, 1.5)
-            v107 = ((eta * n) * v64) * (v83 * v83)
-            v115 = (4.0 * v56) + (4.0 * v59)
-            v117 = (
-                ((v84 * ((((v8 * v77) * v88) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v2) *
-                v88) if v86 else 0.0)) * v72)))) / v102) + ((v107 * (((-2.0) * x_goal) + (2.0 * x)))
-                / v115)
-            )
-            o0 = ((-v117) if v52 else 0.0)
-            v122 = v8 / v15
-            v139 = (
-                ((v84 * ((((v2 * v72) * v122) if v86 else 0.0) - (0.5 * ((2.0 + ((((-2.0) * v8) *
-                v122) if v86 else 0.0)) * v77)))) / v102) + ((v107 * (((-2.0) * y_goal) + (2.0 *
-                y))) / v115)
-            )
-            o1 = ((-v139) if v52 else 0.0)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_F_new_wall_scalar(_u2(q), _u2(goal), _u4(wall), _u3(rep_n)))
             return _out
     except _RETRY:
         pass
@@ -1806,36 +1384,32 @@ F_new_wall.lists = _F_new_wall_lists
 
 
 
-def _kappa_scalar(line):
-    g, rho0, n = line
-    v6 = (-4.0) + n
-    v10 = bool((n < 4.0)) and bool(((((-4.0) * g) / v6) <= rho0))
-    v16_ = (v6 * v6)
-    v21_ = (g * g)
-    v30_ = (rho0 * rho0)
-    v34 = (
-        ((((_m.pow((-((g * n) / v6)), n)) * (v16_ * v16_)) / ((512.0 * n) * (v21_ * v21_))) if v10
-        else 0.0) + (((_m.pow((rho0 - g), n)) / ((2.0 * n) * (v30_ * v30_))) if (not v10) else 0.0)
-    )
-    return [v34]
+def _kappa_statements(_k):
+    """The statements of kappa: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _and, _pow, _where = _k['and'], _k['pow'], _k['where']
+
+    def statements(line):
+        g, rho0, n = line
+        v0 = (-4.0) + n
+        v1 = _and((n < 4.0), ((((-4.0) * g) / v0) <= rho0))
+        v2 = (v0 * v0)
+        v3 = (g * g)
+        v4 = (rho0 * rho0)
+        v5 = (
+            (_where(v1, (((_pow((-((g * n) / v0)), n)) * (v2 * v2)) / ((512.0 * n) * (v3 * v3))),
+            0.0)) + (_where(v1, 0.0, ((_pow((rho0 - g), n)) / ((2.0 * n) * (v4 * v4)))))
+        )
+        return [v5]
+
+    return statements
+
+
+_kappa_scalar = _kappa_statements(_MATH)
+_kappa_columns = _kappa_statements(_NUMPY)
 
 
 def _kappa_numpy(line):
-    g = line[:, 0]
-    rho0 = line[:, 1]
-    n = line[:, 2]
-    v6 = (-4.0) + n
-    v10 = _np.logical_and((_np.less(n, 4.0)), (_np.less_equal((((-4.0) * g) / v6), rho0)))
-    v16_ = (v6 * v6)
-    v21_ = (g * g)
-    v30_ = (rho0 * rho0)
-    v34 = (
-        (_np.where(v10, (((_np.power((-((g * n) / v6)), n)) * (v16_ * v16_)) / ((512.0 * n) * (v21_
-        * v21_))), 0.0)) + (_np.where((~v10), ((_np.power((rho0 - g), n)) / ((2.0 * n) * (v30_ *
-        v30_))), 0.0))
-    )
-    return _stack([v34], line.shape[0])
-
+    return _stack(_kappa_columns(line.T), line.shape[0])
 
 
 _kappa_groups = (("line", 3), )
@@ -1850,22 +1424,11 @@ def kappa(line):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _kappa_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if line.dtype is _F8 and line.ndim == 1:
 
-            g, rho0, n = _u3(line)
-            v6 = (-4.0) + n
-            v10 = bool((n < 4.0)) and bool(((((-4.0) * g) / v6) <= rho0))
-            v16_ = (v6 * v6)
-            v21_ = (g * g)
-            v30_ = (rho0 * rho0)
-            v34 = (
-                ((((_m.pow((-((g * n) / v6)), n)) * (v16_ * v16_)) / ((512.0 * n) * (v21_ * v21_)))
-                if v10 else 0.0) + (((_m.pow((rho0 - g), n)) / ((2.0 * n) * (v30_ * v30_))) if (not
-                v10) else 0.0)
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v34)
+            _pi1(_out, 0, *_kappa_scalar(_u3(line)))
             return _out
     except _RETRY:
         pass

@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) towing one on-axle trailer of unknown mass and inertia.
 
-Model inputs digest: 11f67a377bc93117
+Model inputs digest: 0386185b2e585a87
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "tractor_trailer"
-DIGEST = "11f67a377bc93117"
+DIGEST = "0386185b2e585a87"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "tractor_trailer.c", "tractor_trailer.h", "tractor_trailer.pc.in", "tractor_trailer_batch.c", "tractor_trailer_casadi.json", "tractor_trailer_pymodule.c")
-CONTENTS = "04550e91ce3b10c0"
+CONTENTS = "876e6b1fa8d6150d"
 
 ROBOT_NAME = "tractor_trailer"
 
@@ -231,7 +231,6 @@ OPERATION_COUNTS = {
     "V2": 317,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -274,19 +273,69 @@ _pi24 = _struct.Struct("24d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -347,63 +396,41 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi, _, _, phi_1 = q
-    b, _, r, _, _, _, _, _, _, _, h, L = physical
-    v3 = _m.cos(phi)
-    v4 = r * v3
-    v5 = 0.5 * v4
-    v8 = _m.sin(phi)
-    v10 = 0.5 * (r * v8)
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    v26 = _m.cos(phi_1)
-    v30 = 2.0 * L
-    v32 = _m.sin(phi_1)
-    v35 = (((r * v26) * v8) / v30) - ((v4 * v32) / v30)
-    v37 = h * r
-    v40 = v30 * b
-    v41 = ((v37 * v3) * v26) / v40
-    v45 = ((v37 * v8) * v32) / v40
-    o10 = ((v35 - v41) - v45)
-    o11 = ((v35 + v41) + v45)
-    return [v5, v5, v10, v10, v15, o5, o6, o7, o8, o9, o10, o11]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _, phi_1 = q
+        b, _, r, _, _, _, _, _, _, _, h, L = physical
+        v0 = _cos(phi)
+        v1 = r * v0
+        v2 = 0.5 * v1
+        v3 = _sin(phi)
+        v4 = 0.5 * (r * v3)
+        v5 = r / (2.0 * b)
+        v6 = _cos(phi_1)
+        v7 = 2.0 * L
+        v8 = _sin(phi_1)
+        v9 = (((r * v6) * v3) / v7) - ((v1 * v8) / v7)
+        v10 = h * r
+        v11 = v7 * b
+        v12 = ((v10 * v0) * v6) / v11
+        v13 = ((v10 * v3) * v8) / v11
+        o5 = (-v5)
+        o10 = ((v9 - v12) - v13)
+        o11 = ((v9 + v12) + v13)
+        return [v2, v2, v4, v4, v5, o5, 1.0, 0.0, 0.0, 1.0, o10, o11]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    phi_1 = q[:, 5]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    h = physical[:, 10]
-    L = physical[:, 11]
-    v3 = _np.cos(phi)
-    v4 = r * v3
-    v5 = 0.5 * v4
-    v8 = _np.sin(phi)
-    v10 = 0.5 * (r * v8)
-    v15 = r / (2.0 * b)
-    o5 = (-v15)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    v26 = _np.cos(phi_1)
-    v30 = 2.0 * L
-    v32 = _np.sin(phi_1)
-    v35 = (((r * v26) * v8) / v30) - ((v4 * v32) / v30)
-    v37 = h * r
-    v40 = v30 * b
-    v41 = ((v37 * v3) * v26) / v40
-    v45 = ((v37 * v8) * v32) / v40
-    o10 = ((v35 - v41) - v45)
-    o11 = ((v35 + v41) + v45)
-    return _stack([v5, v5, v10, v10, v15, o5, o6, o7, o8, o9, o10, o11], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 6), ("physical", 12), )
@@ -420,34 +447,11 @@ def S(q, physical):
 
     Returns: array of shape (6, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _, phi_1 = _u6(q)
-            b, _, r, _, _, _, _, _, _, _, h, L = _u12(physical)
-            v3 = _m.cos(phi)
-            v4 = r * v3
-            v5 = 0.5 * v4
-            v8 = _m.sin(phi)
-            v10 = 0.5 * (r * v8)
-            v15 = r / (2.0 * b)
-            o5 = (-v15)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
-            v26 = _m.cos(phi_1)
-            v30 = 2.0 * L
-            v32 = _m.sin(phi_1)
-            v35 = (((r * v26) * v8) / v30) - ((v4 * v32) / v30)
-            v37 = h * r
-            v40 = v30 * b
-            v41 = ((v37 * v3) * v26) / v40
-            v45 = ((v37 * v8) * v32) / v40
-            o10 = ((v35 - v41) - v45)
-            o11 = ((v35 + v41) + v45)
             _out = _np.empty(12)
-            _pi12(_out, 0, v5, v5, v10, v10, v15, o5, o6, o7, o8, o9, o10, o11)
+            _pi12(_out, 0, *_S_scalar(_u6(q), _u12(physical)))
             return _out.reshape(6, 2)
     except _RETRY:
         pass
@@ -469,181 +473,99 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, phi, _, _, phi_1 = q
-    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v12 = m_t * v3
-    v13 = 0.25 * v12
-    v18 = b * b
-    v19 = 2.0 * v18
-    v20 = (I_m * v3) / v19
-    v23 = _m.cos(phi)
-    v24 = v23 * v23
-    v25 = v12 * v24
-    v26 = 0.25 * v25
-    v29 = _m.cos(phi_1)
-    v30 = v29 * v29
-    v32 = 0.25 * (v12 * v30)
-    v37 = 4.0 * v18
-    v38 = (I_c * v3) / v37
-    v42 = 0.5 * (v25 * v30)
-    v45 = I_t * v3
-    v46 = v45 * v24
-    v48 = L * L
-    v49 = 4.0 * v48
-    v50 = v46 / v49
-    v53 = (v45 * v30) / v49
-    v59 = ((m_c * (d * d)) * v3) / v37
-    v62 = 2.0 * v48
-    v63 = (v46 * v30) / v62
-    v66 = h * h
-    v68 = (I_t * v66) * v3
-    v69 = v49 * v18
-    v70 = v68 / v69
-    v73 = (m_t * v66) * v3
-    v74 = v73 * v24
-    v75 = v74 / v37
-    v78 = (v73 * v30) / v37
-    v79 = (
-        ((((((((((((((I_w + (m_w * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) + v50) +
-        v53) + v59) - v63) + v70) + v75) + v78
-    )
-    v81 = (h * m_t) * v3
-    v83 = _m.sin(phi_1)
-    v85 = 2.0 * b
-    v86 = ((v81 * v29) * v83) / v85
-    v90 = _m.sin(phi)
-    v93 = 0.5 * ((((v12 * v23) * v29) * v90) * v83)
-    v97 = ((v81 * v23) * v90) / v85
-    v100 = (v74 * v30) / v19
-    v102 = v68 * v24
-    v103 = v102 / v69
-    v106 = (v68 * v30) / v69
-    v111 = (((v81 * v30) * v23) * v90) / b
-    v114 = (I_t * h) * v3
-    v117 = v85 * v48
-    v118 = ((v114 * v23) * v90) / v117
-    v121 = v62 * v18
-    v122 = (v102 * v30) / v121
-    v127 = (((v81 * v24) * v29) * v83) / b
-    v131 = ((v114 * v29) * v83) / v117
-    v137 = ((((v45 * v23) * v29) * v90) * v83) / v62
-    v142 = b * v48
-    v143 = (((v114 * v24) * v29) * v83) / v142
-    v148 = (((v114 * v30) * v23) * v90) / v142
-    v154 = ((((v73 * v23) * v29) * v90) * v83) / v19
-    v160 = ((((v68 * v23) * v29) * v90) * v83) / v121
-    o0 = (
-        (((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) + v122) -
-        v127) - v131) - v137) + v143) - v148) - v154) + v160
-    )
-    v182 = (
-        (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53) - v63)
-        - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
-    )
-    v183 = v182 - v160
-    o3 = (
-        (((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) + v122) -
-        v111) - v118) - v137) + v148) - v143) - v154) + v160
-    )
-    return [o0, v183, v183, o3]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi, _, _, phi_1 = q
+        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
+        v0 = r * r
+        v1 = 0.25 * (m_c * v0)
+        v2 = m_t * v0
+        v3 = 0.25 * v2
+        v4 = b * b
+        v5 = 2.0 * v4
+        v6 = (I_m * v0) / v5
+        v7 = _cos(phi)
+        v8 = v7 * v7
+        v9 = v2 * v8
+        v10 = 0.25 * v9
+        v11 = _cos(phi_1)
+        v12 = v11 * v11
+        v13 = 0.25 * (v2 * v12)
+        v14 = 4.0 * v4
+        v15 = (I_c * v0) / v14
+        v16 = 0.5 * (v9 * v12)
+        v17 = I_t * v0
+        v18 = v17 * v8
+        v19 = L * L
+        v20 = 4.0 * v19
+        v21 = v18 / v20
+        v22 = (v17 * v12) / v20
+        v23 = ((m_c * (d * d)) * v0) / v14
+        v24 = 2.0 * v19
+        v25 = (v18 * v12) / v24
+        v26 = h * h
+        v27 = (I_t * v26) * v0
+        v28 = v20 * v4
+        v29 = v27 / v28
+        v30 = (m_t * v26) * v0
+        v31 = v30 * v8
+        v32 = v31 / v14
+        v33 = (v30 * v12) / v14
+        v34 = (
+            ((((((((((((((I_w + (m_w * v0)) + v1) + v3) + v6) - v10) - v13) + v15) + v16) + v21) +
+            v22) + v23) - v25) + v29) + v32) + v33
+        )
+        v35 = (h * m_t) * v0
+        v36 = _sin(phi_1)
+        v37 = 2.0 * b
+        v38 = ((v35 * v11) * v36) / v37
+        v39 = _sin(phi)
+        v40 = 0.5 * ((((v2 * v7) * v11) * v39) * v36)
+        v41 = ((v35 * v7) * v39) / v37
+        v42 = (v31 * v12) / v5
+        v43 = v27 * v8
+        v44 = v43 / v28
+        v45 = (v27 * v12) / v28
+        v46 = (((v35 * v12) * v7) * v39) / b
+        v47 = (I_t * h) * v0
+        v48 = v37 * v19
+        v49 = ((v47 * v7) * v39) / v48
+        v50 = v24 * v4
+        v51 = (v43 * v12) / v50
+        v52 = (((v35 * v8) * v11) * v36) / b
+        v53 = ((v47 * v11) * v36) / v48
+        v54 = ((((v17 * v7) * v11) * v39) * v36) / v24
+        v55 = b * v19
+        v56 = (((v47 * v8) * v11) * v36) / v55
+        v57 = (((v47 * v12) * v7) * v39) / v55
+        v58 = ((((v30 * v7) * v11) * v39) * v36) / v5
+        v59 = ((((v27 * v7) * v11) * v39) * v36) / v50
+        v60 = (
+            ((((((((((((((((((((v1 + v3) - v6) - v15) - v10) - v13) + v16) - v23) + v21) + v22) -
+            v25) - v29) - v32) - v33) + v42) + v40) + v44) + v45) - v51) - v54) + v58) - v59
+        )
+        o0 = (
+            (((((((((((((((v34 + v38) + v40) - v41) - v42) - v44) - v45) + v46) + v49) + v51) - v52)
+            - v53) - v54) + v56) - v57) - v58) + v59
+        )
+        o3 = (
+            (((((((((((((((v34 + v41) + v40) - v38) - v42) - v44) - v45) + v52) + v53) + v51) - v46)
+            - v49) - v54) + v57) - v56) - v58) + v59
+        )
+        return [o0, v60, v60, o3]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    phi = q[:, 2]
-    phi_1 = q[:, 5]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    m_t = physical[:, 8]
-    I_t = physical[:, 9]
-    h = physical[:, 10]
-    L = physical[:, 11]
-    v3 = r * r
-    v9 = 0.25 * (m_c * v3)
-    v12 = m_t * v3
-    v13 = 0.25 * v12
-    v18 = b * b
-    v19 = 2.0 * v18
-    v20 = (I_m * v3) / v19
-    v23 = _np.cos(phi)
-    v24 = v23 * v23
-    v25 = v12 * v24
-    v26 = 0.25 * v25
-    v29 = _np.cos(phi_1)
-    v30 = v29 * v29
-    v32 = 0.25 * (v12 * v30)
-    v37 = 4.0 * v18
-    v38 = (I_c * v3) / v37
-    v42 = 0.5 * (v25 * v30)
-    v45 = I_t * v3
-    v46 = v45 * v24
-    v48 = L * L
-    v49 = 4.0 * v48
-    v50 = v46 / v49
-    v53 = (v45 * v30) / v49
-    v59 = ((m_c * (d * d)) * v3) / v37
-    v62 = 2.0 * v48
-    v63 = (v46 * v30) / v62
-    v66 = h * h
-    v68 = (I_t * v66) * v3
-    v69 = v49 * v18
-    v70 = v68 / v69
-    v73 = (m_t * v66) * v3
-    v74 = v73 * v24
-    v75 = v74 / v37
-    v78 = (v73 * v30) / v37
-    v79 = (
-        ((((((((((((((I_w + (m_w * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) + v50) +
-        v53) + v59) - v63) + v70) + v75) + v78
-    )
-    v81 = (h * m_t) * v3
-    v83 = _np.sin(phi_1)
-    v85 = 2.0 * b
-    v86 = ((v81 * v29) * v83) / v85
-    v90 = _np.sin(phi)
-    v93 = 0.5 * ((((v12 * v23) * v29) * v90) * v83)
-    v97 = ((v81 * v23) * v90) / v85
-    v100 = (v74 * v30) / v19
-    v102 = v68 * v24
-    v103 = v102 / v69
-    v106 = (v68 * v30) / v69
-    v111 = (((v81 * v30) * v23) * v90) / b
-    v114 = (I_t * h) * v3
-    v117 = v85 * v48
-    v118 = ((v114 * v23) * v90) / v117
-    v121 = v62 * v18
-    v122 = (v102 * v30) / v121
-    v127 = (((v81 * v24) * v29) * v83) / b
-    v131 = ((v114 * v29) * v83) / v117
-    v137 = ((((v45 * v23) * v29) * v90) * v83) / v62
-    v142 = b * v48
-    v143 = (((v114 * v24) * v29) * v83) / v142
-    v148 = (((v114 * v30) * v23) * v90) / v142
-    v154 = ((((v73 * v23) * v29) * v90) * v83) / v19
-    v160 = ((((v68 * v23) * v29) * v90) * v83) / v121
-    o0 = (
-        (((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) + v122) -
-        v127) - v131) - v137) + v143) - v148) - v154) + v160
-    )
-    v182 = (
-        (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53) - v63)
-        - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
-    )
-    v183 = v182 - v160
-    o3 = (
-        (((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) + v122) -
-        v111) - v118) - v137) + v148) - v143) - v154) + v160
-    )
-    return _stack([o0, v183, v183, o3], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 6), ("physical", 12), )
@@ -660,89 +582,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi, _, _, phi_1 = _u6(q)
-            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = _u12(physical)
-            v3 = r * r
-            v9 = 0.25 * (m_c * v3)
-            v12 = m_t * v3
-            v13 = 0.25 * v12
-            v18 = b * b
-            v19 = 2.0 * v18
-            v20 = (I_m * v3) / v19
-            v23 = _m.cos(phi)
-            v24 = v23 * v23
-            v25 = v12 * v24
-            v26 = 0.25 * v25
-            v29 = _m.cos(phi_1)
-            v30 = v29 * v29
-            v32 = 0.25 * (v12 * v30)
-            v37 = 4.0 * v18
-            v38 = (I_c * v3) / v37
-            v42 = 0.5 * (v25 * v30)
-            v45 = I_t * v3
-            v46 = v45 * v24
-            v48 = L * L
-            v49 = 4.0 * v48
-            v50 = v46 / v49
-            v53 = (v45 * v30) / v49
-            v59 = ((m_c * (d * d)) * v3) / v37
-            v62 = 2.0 * v48
-            v63 = (v46 * v30) / v62
-            v66 = h * h
-            v68 = (I_t * v66) * v3
-            v69 = v49 * v18
-            v70 = v68 / v69
-            v73 = (m_t * v66) * v3
-            v74 = v73 * v24
-            v75 = v74 / v37
-            v78 = (v73 * v30) / v37
-            v79 = (
-                ((((((((((((((I_w + (m_w * v3)) + v9) + v13) + v20) - v26) - v32) + v38) + v42) +
-                v50) + v53) + v59) - v63) + v70) + v75) + v78
-            )
-            v81 = (h * m_t) * v3
-            v83 = _m.sin(phi_1)
-            v85 = 2.0 * b
-            v86 = ((v81 * v29) * v83) / v85
-            v90 = _m.sin(phi)
-            v93 = 0.5 * ((((v12 * v23) * v29) * v90) * v83)
-            v97 = ((v81 * v23) * v90) / v85
-            v100 = (v74 * v30) / v19
-            v102 = v68 * v24
-            v103 = v102 / v69
-            v106 = (v68 * v30) / v69
-            v111 = (((v81 * v30) * v23) * v90) / b
-            v114 = (I_t * h) * v3
-            v117 = v85 * v48
-            v118 = ((v114 * v23) * v90) / v117
-            v121 = v62 * v18
-            v122 = (v102 * v30) / v121
-            v127 = (((v81 * v24) * v29) * v83) / b
-            v131 = ((v114 * v29) * v83) / v117
-            v137 = ((((v45 * v23) * v29) * v90) * v83) / v62
-            v142 = b * v48
-            v143 = (((v114 * v24) * v29) * v83) / v142
-            v148 = (((v114 * v30) * v23) * v90) / v142
-            v154 = ((((v73 * v23) * v29) * v90) * v83) / v19
-            v160 = ((((v68 * v23) * v29) * v90) * v83) / v121
-            o0 = (
-                (((((((((((((((v79 + v86) + v93) - v97) - v100) - v103) - v106) + v111) + v118) +
-                v122) - v127) - v131) - v137) + v143) - v148) - v154) + v160
-            )
-            v182 = (
-                (((((((((((((((((((v9 + v13) - v20) - v38) - v26) - v32) + v42) - v59) + v50) + v53)
-                - v63) - v70) - v75) - v78) + v100) + v93) + v103) + v106) - v122) - v137) + v154
-            )
-            v183 = v182 - v160
-            o3 = (
-                (((((((((((((((v79 + v97) + v93) - v86) - v100) - v103) - v106) + v127) + v131) +
-                v122) - v111) - v118) - v137) + v148) - v143) - v154) + v160
-            )
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, v183, v183, o3)
+            _pi4(_out, 0, *_M_bar_scalar(_u6(q), _u12(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -764,300 +608,155 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, phi, _, _, phi_1 = q
-    _, _, phi_dot, _, _, phi_1_dot = q_dot
-    b, d, r, m_c, _, _, _, _, m_t, I_t, h, L = physical
-    v2 = h * m_t
-    v6 = r * r
-    v7 = (v2 * phi_dot) * v6
-    v10 = 4.0 * b
-    v11 = v7 / v10
-    v14 = (v2 * phi_1_dot) * v6
-    v15 = v14 / v10
-    v17 = m_t * phi_1_dot
-    v18 = v17 * v6
-    v20 = _m.cos(phi)
-    v22 = _m.sin(phi)
-    v24 = 0.25 * ((v18 * v20) * v22)
-    v26 = m_t * phi_dot
-    v27 = v26 * v6
-    v29 = _m.cos(phi_1)
-    v31 = _m.sin(phi_1)
-    v33 = 0.25 * ((v27 * v29) * v31)
-    v38 = 0.25 * ((v18 * v29) * v31)
-    v42 = 0.25 * ((v27 * v20) * v22)
-    v44 = v20 * v20
-    v45 = v14 * v44
-    v46 = 2.0 * b
-    v47 = v45 / v46
-    v49 = v29 * v29
-    v51 = (v14 * v49) / v46
-    v57 = 0.5 * (((v18 * v49) * v20) * v22)
-    v62 = 0.5 * (((v27 * v44) * v29) * v31)
-    v64 = v7 * v44
-    v65 = v64 / v46
-    v68 = (v7 * v49) / v46
-    v73 = 0.5 * (((v18 * v44) * v29) * v31)
-    v78 = 0.5 * (((v27 * v49) * v20) * v22)
-    v81 = I_t * h
-    v83 = (v81 * phi_dot) * v6
-    v85 = L * L
-    v86 = v10 * v85
-    v87 = v83 / v86
-    v89 = I_t * phi_1_dot
-    v90 = v89 * v6
-    v93 = 4.0 * v85
-    v94 = ((v90 * v29) * v31) / v93
-    v96 = I_t * phi_dot
-    v97 = v96 * v6
-    v100 = ((v97 * v20) * v22) / v93
-    v103 = (v81 * phi_1_dot) * v6
-    v104 = v103 / v86
-    v108 = ((v90 * v20) * v22) / v93
-    v112 = ((v97 * v29) * v31) / v93
-    v115 = (v64 * v49) / b
-    v116 = (
-        (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) + v62) - v65)
-        - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v115
-    )
-    v117 = v83 * v44
-    v118 = v46 * v85
-    v119 = v117 / v118
-    v122 = (v83 * v49) / v118
-    v127 = 2.0 * v85
-    v128 = (((v90 * v44) * v29) * v31) / v127
-    v133 = (((v97 * v49) * v20) * v22) / v127
-    v136 = (v45 * v49) / b
-    v138 = v103 * v44
-    v139 = v138 / v118
-    v142 = (v103 * v49) / v118
-    v147 = (((v90 * v49) * v20) * v22) / v127
-    v152 = (((v97 * v44) * v29) * v31) / v127
-    v154 = h * h
-    v156 = (v17 * v154) * v6
-    v159 = b * b
-    v160 = 4.0 * v159
-    v161 = ((v156 * v29) * v31) / v160
-    v164 = (v26 * v154) * v6
-    v167 = ((v164 * v20) * v22) / v160
-    v171 = ((v156 * v20) * v22) / v160
-    v175 = ((v164 * v29) * v31) / v160
-    v178 = b * v85
-    v179 = (v138 * v49) / v178
-    v184 = 2.0 * v159
-    v185 = (((v156 * v44) * v29) * v31) / v184
-    v190 = (((v164 * v49) * v20) * v22) / v184
-    v193 = (v117 * v49) / v178
-    v198 = (((v156 * v49) * v20) * v22) / v184
-    v199 = (
-        (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) - v147) -
-        v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
-    )
-    v203 = (((v164 * v44) * v29) * v31) / v184
-    v206 = (v89 * v154) * v6
-    v209 = v93 * v159
-    v210 = ((v206 * v20) * v22) / v209
-    v213 = (v96 * v154) * v6
-    v216 = ((v213 * v29) * v31) / v209
-    v220 = ((v206 * v29) * v31) / v209
-    v224 = ((v213 * v20) * v22) / v209
-    v230 = ((((v7 * v20) * v29) * v22) * v31) / b
-    v235 = v127 * v159
-    v236 = (((v206 * v49) * v20) * v22) / v235
-    v241 = (((v213 * v44) * v29) * v31) / v235
-    v247 = ((((v14 * v20) * v29) * v22) * v31) / b
-    v252 = (((v206 * v44) * v29) * v31) / v235
-    v257 = (((v213 * v49) * v20) * v22) / v235
-    v263 = ((((v103 * v20) * v29) * v22) * v31) / v178
-    v269 = ((((v83 * v20) * v29) * v22) * v31) / v178
-    o0 = (
-        ((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) - v247) -
-        v252) - v257) + v263) - v269
-    )
-    v277 = (((d * m_c) * phi_dot) * v6) / v46
-    v296 = (
-        ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) - v73) - v78)
-        - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
-    )
-    o1 = (
-        ((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
-        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
-    )
-    v333 = (
-        (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) - v73) - v78)
-        - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
-    )
-    o2 = (
-        ((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
-        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
-    )
-    v371 = (
-        (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) + v62) - v47)
-        - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v136
-    )
-    v389 = (
-        (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) - v147) -
-        v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
-    )
-    o3 = (
-        ((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) - v230) -
-        v252) - v257) + v269) - v263
-    )
-    return [o0, o1, o2, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, physical):
+        _, _, phi, _, _, phi_1 = q
+        _, _, phi_dot, _, _, phi_1_dot = q_dot
+        b, d, r, m_c, _, _, _, _, m_t, I_t, h, L = physical
+        v0 = h * m_t
+        v1 = r * r
+        v2 = (v0 * phi_dot) * v1
+        v3 = 4.0 * b
+        v4 = v2 / v3
+        v5 = (v0 * phi_1_dot) * v1
+        v6 = v5 / v3
+        v7 = m_t * phi_1_dot
+        v8 = v7 * v1
+        v9 = _cos(phi)
+        v10 = _sin(phi)
+        v11 = 0.25 * ((v8 * v9) * v10)
+        v12 = m_t * phi_dot
+        v13 = v12 * v1
+        v14 = _cos(phi_1)
+        v15 = _sin(phi_1)
+        v16 = 0.25 * ((v13 * v14) * v15)
+        v17 = 0.25 * ((v8 * v14) * v15)
+        v18 = 0.25 * ((v13 * v9) * v10)
+        v19 = v9 * v9
+        v20 = v5 * v19
+        v21 = 2.0 * b
+        v22 = v20 / v21
+        v23 = v14 * v14
+        v24 = (v5 * v23) / v21
+        v25 = 0.5 * (((v8 * v23) * v9) * v10)
+        v26 = 0.5 * (((v13 * v19) * v14) * v15)
+        v27 = v2 * v19
+        v28 = v27 / v21
+        v29 = (v2 * v23) / v21
+        v30 = 0.5 * (((v8 * v19) * v14) * v15)
+        v31 = 0.5 * (((v13 * v23) * v9) * v10)
+        v32 = I_t * h
+        v33 = (v32 * phi_dot) * v1
+        v34 = L * L
+        v35 = v3 * v34
+        v36 = v33 / v35
+        v37 = I_t * phi_1_dot
+        v38 = v37 * v1
+        v39 = 4.0 * v34
+        v40 = ((v38 * v14) * v15) / v39
+        v41 = I_t * phi_dot
+        v42 = v41 * v1
+        v43 = ((v42 * v9) * v10) / v39
+        v44 = (v32 * phi_1_dot) * v1
+        v45 = v44 / v35
+        v46 = ((v38 * v9) * v10) / v39
+        v47 = ((v42 * v14) * v15) / v39
+        v48 = (v27 * v23) / b
+        v49 = v33 * v19
+        v50 = v21 * v34
+        v51 = v49 / v50
+        v52 = (
+            ((((((((((((((((((v4 - ((v6 + v11) + v16)) + v17) + v18) + v22) + v24) + v25) + v26) -
+            v28) - v29) - v30) - v31) - v36) - v40) - v43) + v45) + v46) + v47) + v48) + v51
+        )
+        v53 = (v33 * v23) / v50
+        v54 = 2.0 * v34
+        v55 = (((v38 * v19) * v14) * v15) / v54
+        v56 = (((v42 * v23) * v9) * v10) / v54
+        v57 = (v20 * v23) / b
+        v58 = v44 * v19
+        v59 = v58 / v50
+        v60 = (v44 * v23) / v50
+        v61 = (((v38 * v23) * v9) * v10) / v54
+        v62 = (((v42 * v19) * v14) * v15) / v54
+        v63 = h * h
+        v64 = (v7 * v63) * v1
+        v65 = b * b
+        v66 = 4.0 * v65
+        v67 = ((v64 * v14) * v15) / v66
+        v68 = (v12 * v63) * v1
+        v69 = ((v68 * v9) * v10) / v66
+        v70 = ((v64 * v9) * v10) / v66
+        v71 = ((v68 * v14) * v15) / v66
+        v72 = b * v34
+        v73 = (v58 * v23) / v72
+        v74 = 2.0 * v65
+        v75 = (((v64 * v19) * v14) * v15) / v74
+        v76 = (((v68 * v23) * v9) * v10) / v74
+        v77 = (v49 * v23) / v72
+        v78 = (((v64 * v23) * v9) * v10) / v74
+        v79 = (((v68 * v19) * v14) * v15) / v74
+        v80 = (v37 * v63) * v1
+        v81 = v39 * v65
+        v82 = ((v80 * v9) * v10) / v81
+        v83 = (v41 * v63) * v1
+        v84 = ((v83 * v14) * v15) / v81
+        v85 = (
+            (((((((((((((((((((v52 + v53) + v55) + v56) - v57) - v59) - v60) - v61) - v62) - v67) -
+            v69) + v70) + v71) + v73) + v75) + v76) - v77) - v78) - v79) - v82) - v84
+        )
+        v86 = ((v80 * v14) * v15) / v81
+        v87 = ((v83 * v9) * v10) / v81
+        v88 = ((((v2 * v9) * v14) * v10) * v15) / b
+        v89 = v54 * v65
+        v90 = (((v80 * v23) * v9) * v10) / v89
+        v91 = (((v83 * v19) * v14) * v15) / v89
+        v92 = ((((v5 * v9) * v14) * v10) * v15) / b
+        v93 = (((v80 * v19) * v14) * v15) / v89
+        v94 = (((v83 * v23) * v9) * v10) / v89
+        v95 = ((((v44 * v9) * v14) * v10) * v15) / v72
+        v96 = ((((v33 * v9) * v14) * v10) * v15) / v72
+        v97 = (((d * m_c) * phi_dot) * v1) / v21
+        v98 = (
+            ((((((((((((((((((((v97 - v4) - v11) - v16) + v6) + v17) + v18) + v25) + v26) - v30) -
+            v31) - v36) - v40) - v43) + v45) + v46) + v47) + v55) + v56) - v61) - v62) - v70
+        )
+        v99 = (
+            (((((((((((((((((v4 - (((v97 + v6) + v11) + v16)) + v17) + v18) + v25) + v26) - v30) -
+            v31) - v45) - v40) - v43) + v36) + v46) + v47) + v55) + v56) - v61) - v62) - v70
+        )
+        v100 = (
+            ((((((((((((((((((v6 - ((v4 + v11) + v16)) + v17) + v18) + v28) + v29) + v25) + v26) -
+            v22) - v24) - v30) - v31) - v45) - v40) - v43) + v36) + v46) + v47) + v57) + v59
+        )
+        v101 = (
+            (((((((((((((((((((v100 + v60) + v55) + v56) - v48) - v51) - v53) - v61) - v62) - v67) -
+            v69) + v70) + v71) + v77) + v75) + v76) - v73) - v78) - v79) - v82) - v84
+        )
+        o0 = ((((((((((v85 + v86) + v87) + v88) + v90) + v91) - v92) - v93) - v94) + v95) - v96)
+        o1 = (
+            ((((((((((((((v98 - v71) + v67) + v69) + v78) + v79) - v75) - v76) - v86) - v87) + v82)
+            + v84) + v93) + v94) - v90) - v91
+        )
+        o2 = (
+            ((((((((((((((v99 - v71) + v67) + v69) + v78) + v79) - v75) - v76) - v86) - v87) + v82)
+            + v84) + v93) + v94) - v90) - v91
+        )
+        o3 = ((((((((((v101 + v86) + v87) + v92) + v90) + v91) - v88) - v93) - v94) + v96) - v95)
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    phi = q[:, 2]
-    phi_1 = q[:, 5]
-    phi_dot = q_dot[:, 2]
-    phi_1_dot = q_dot[:, 5]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_t = physical[:, 8]
-    I_t = physical[:, 9]
-    h = physical[:, 10]
-    L = physical[:, 11]
-    v2 = h * m_t
-    v6 = r * r
-    v7 = (v2 * phi_dot) * v6
-    v10 = 4.0 * b
-    v11 = v7 / v10
-    v14 = (v2 * phi_1_dot) * v6
-    v15 = v14 / v10
-    v17 = m_t * phi_1_dot
-    v18 = v17 * v6
-    v20 = _np.cos(phi)
-    v22 = _np.sin(phi)
-    v24 = 0.25 * ((v18 * v20) * v22)
-    v26 = m_t * phi_dot
-    v27 = v26 * v6
-    v29 = _np.cos(phi_1)
-    v31 = _np.sin(phi_1)
-    v33 = 0.25 * ((v27 * v29) * v31)
-    v38 = 0.25 * ((v18 * v29) * v31)
-    v42 = 0.25 * ((v27 * v20) * v22)
-    v44 = v20 * v20
-    v45 = v14 * v44
-    v46 = 2.0 * b
-    v47 = v45 / v46
-    v49 = v29 * v29
-    v51 = (v14 * v49) / v46
-    v57 = 0.5 * (((v18 * v49) * v20) * v22)
-    v62 = 0.5 * (((v27 * v44) * v29) * v31)
-    v64 = v7 * v44
-    v65 = v64 / v46
-    v68 = (v7 * v49) / v46
-    v73 = 0.5 * (((v18 * v44) * v29) * v31)
-    v78 = 0.5 * (((v27 * v49) * v20) * v22)
-    v81 = I_t * h
-    v83 = (v81 * phi_dot) * v6
-    v85 = L * L
-    v86 = v10 * v85
-    v87 = v83 / v86
-    v89 = I_t * phi_1_dot
-    v90 = v89 * v6
-    v93 = 4.0 * v85
-    v94 = ((v90 * v29) * v31) / v93
-    v96 = I_t * phi_dot
-    v97 = v96 * v6
-    v100 = ((v97 * v20) * v22) / v93
-    v103 = (v81 * phi_1_dot) * v6
-    v104 = v103 / v86
-    v108 = ((v90 * v20) * v22) / v93
-    v112 = ((v97 * v29) * v31) / v93
-    v115 = (v64 * v49) / b
-    v116 = (
-        (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) + v62) - v65)
-        - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v115
-    )
-    v117 = v83 * v44
-    v118 = v46 * v85
-    v119 = v117 / v118
-    v122 = (v83 * v49) / v118
-    v127 = 2.0 * v85
-    v128 = (((v90 * v44) * v29) * v31) / v127
-    v133 = (((v97 * v49) * v20) * v22) / v127
-    v136 = (v45 * v49) / b
-    v138 = v103 * v44
-    v139 = v138 / v118
-    v142 = (v103 * v49) / v118
-    v147 = (((v90 * v49) * v20) * v22) / v127
-    v152 = (((v97 * v44) * v29) * v31) / v127
-    v154 = h * h
-    v156 = (v17 * v154) * v6
-    v159 = b * b
-    v160 = 4.0 * v159
-    v161 = ((v156 * v29) * v31) / v160
-    v164 = (v26 * v154) * v6
-    v167 = ((v164 * v20) * v22) / v160
-    v171 = ((v156 * v20) * v22) / v160
-    v175 = ((v164 * v29) * v31) / v160
-    v178 = b * v85
-    v179 = (v138 * v49) / v178
-    v184 = 2.0 * v159
-    v185 = (((v156 * v44) * v29) * v31) / v184
-    v190 = (((v164 * v49) * v20) * v22) / v184
-    v193 = (v117 * v49) / v178
-    v198 = (((v156 * v49) * v20) * v22) / v184
-    v199 = (
-        (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) - v147) -
-        v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
-    )
-    v203 = (((v164 * v44) * v29) * v31) / v184
-    v206 = (v89 * v154) * v6
-    v209 = v93 * v159
-    v210 = ((v206 * v20) * v22) / v209
-    v213 = (v96 * v154) * v6
-    v216 = ((v213 * v29) * v31) / v209
-    v220 = ((v206 * v29) * v31) / v209
-    v224 = ((v213 * v20) * v22) / v209
-    v230 = ((((v7 * v20) * v29) * v22) * v31) / b
-    v235 = v127 * v159
-    v236 = (((v206 * v49) * v20) * v22) / v235
-    v241 = (((v213 * v44) * v29) * v31) / v235
-    v247 = ((((v14 * v20) * v29) * v22) * v31) / b
-    v252 = (((v206 * v44) * v29) * v31) / v235
-    v257 = (((v213 * v49) * v20) * v22) / v235
-    v263 = ((((v103 * v20) * v29) * v22) * v31) / v178
-    v269 = ((((v83 * v20) * v29) * v22) * v31) / v178
-    o0 = (
-        ((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) - v247) -
-        v252) - v257) + v263) - v269
-    )
-    v277 = (((d * m_c) * phi_dot) * v6) / v46
-    v296 = (
-        ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) - v73) - v78)
-        - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
-    )
-    o1 = (
-        ((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
-        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
-    )
-    v333 = (
-        (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) - v73) - v78)
-        - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
-    )
-    o2 = (
-        ((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185) - v190)
-        - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
-    )
-    v371 = (
-        (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) + v62) - v47)
-        - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v136
-    )
-    v389 = (
-        (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) - v147) -
-        v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
-    )
-    o3 = (
-        ((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) - v230) -
-        v252) - v257) + v269) - v263
-    )
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 6), ("q_dot", 6), ("physical", 12), )
@@ -1076,155 +775,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, phi_1 = _u6(q)
-            _, _, phi_dot, _, _, phi_1_dot = _u6(q_dot)
-            b, d, r, m_c, _, _, _, _, m_t, I_t, h, L = _u12(physical)
-            v2 = h * m_t
-            v6 = r * r
-            v7 = (v2 * phi_dot) * v6
-            v10 = 4.0 * b
-            v11 = v7 / v10
-            v14 = (v2 * phi_1_dot) * v6
-            v15 = v14 / v10
-            v17 = m_t * phi_1_dot
-            v18 = v17 * v6
-            v20 = _m.cos(phi)
-            v22 = _m.sin(phi)
-            v24 = 0.25 * ((v18 * v20) * v22)
-            v26 = m_t * phi_dot
-            v27 = v26 * v6
-            v29 = _m.cos(phi_1)
-            v31 = _m.sin(phi_1)
-            v33 = 0.25 * ((v27 * v29) * v31)
-            v38 = 0.25 * ((v18 * v29) * v31)
-            v42 = 0.25 * ((v27 * v20) * v22)
-            v44 = v20 * v20
-            v45 = v14 * v44
-            v46 = 2.0 * b
-            v47 = v45 / v46
-            v49 = v29 * v29
-            v51 = (v14 * v49) / v46
-            v57 = 0.5 * (((v18 * v49) * v20) * v22)
-            v62 = 0.5 * (((v27 * v44) * v29) * v31)
-            v64 = v7 * v44
-            v65 = v64 / v46
-            v68 = (v7 * v49) / v46
-            v73 = 0.5 * (((v18 * v44) * v29) * v31)
-            v78 = 0.5 * (((v27 * v49) * v20) * v22)
-            v81 = I_t * h
-            v83 = (v81 * phi_dot) * v6
-            v85 = L * L
-            v86 = v10 * v85
-            v87 = v83 / v86
-            v89 = I_t * phi_1_dot
-            v90 = v89 * v6
-            v93 = 4.0 * v85
-            v94 = ((v90 * v29) * v31) / v93
-            v96 = I_t * phi_dot
-            v97 = v96 * v6
-            v100 = ((v97 * v20) * v22) / v93
-            v103 = (v81 * phi_1_dot) * v6
-            v104 = v103 / v86
-            v108 = ((v90 * v20) * v22) / v93
-            v112 = ((v97 * v29) * v31) / v93
-            v115 = (v64 * v49) / b
-            v116 = (
-                (((((((((((((((((v11 - ((v15 + v24) + v33)) + v38) + v42) + v47) + v51) + v57) +
-                v62) - v65) - v68) - v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) +
-                v115
-            )
-            v117 = v83 * v44
-            v118 = v46 * v85
-            v119 = v117 / v118
-            v122 = (v83 * v49) / v118
-            v127 = 2.0 * v85
-            v128 = (((v90 * v44) * v29) * v31) / v127
-            v133 = (((v97 * v49) * v20) * v22) / v127
-            v136 = (v45 * v49) / b
-            v138 = v103 * v44
-            v139 = v138 / v118
-            v142 = (v103 * v49) / v118
-            v147 = (((v90 * v49) * v20) * v22) / v127
-            v152 = (((v97 * v44) * v29) * v31) / v127
-            v154 = h * h
-            v156 = (v17 * v154) * v6
-            v159 = b * b
-            v160 = 4.0 * v159
-            v161 = ((v156 * v29) * v31) / v160
-            v164 = (v26 * v154) * v6
-            v167 = ((v164 * v20) * v22) / v160
-            v171 = ((v156 * v20) * v22) / v160
-            v175 = ((v164 * v29) * v31) / v160
-            v178 = b * v85
-            v179 = (v138 * v49) / v178
-            v184 = 2.0 * v159
-            v185 = (((v156 * v44) * v29) * v31) / v184
-            v190 = (((v164 * v49) * v20) * v22) / v184
-            v193 = (v117 * v49) / v178
-            v198 = (((v156 * v49) * v20) * v22) / v184
-            v199 = (
-                (((((((((((((((((v116 + v119) + v122) + v128) + v133) - v136) - v139) - v142) -
-                v147) - v152) - v161) - v167) + v171) + v175) + v179) + v185) + v190) - v193) - v198
-            )
-            v203 = (((v164 * v44) * v29) * v31) / v184
-            v206 = (v89 * v154) * v6
-            v209 = v93 * v159
-            v210 = ((v206 * v20) * v22) / v209
-            v213 = (v96 * v154) * v6
-            v216 = ((v213 * v29) * v31) / v209
-            v220 = ((v206 * v29) * v31) / v209
-            v224 = ((v213 * v20) * v22) / v209
-            v230 = ((((v7 * v20) * v29) * v22) * v31) / b
-            v235 = v127 * v159
-            v236 = (((v206 * v49) * v20) * v22) / v235
-            v241 = (((v213 * v44) * v29) * v31) / v235
-            v247 = ((((v14 * v20) * v29) * v22) * v31) / b
-            v252 = (((v206 * v44) * v29) * v31) / v235
-            v257 = (((v213 * v49) * v20) * v22) / v235
-            v263 = ((((v103 * v20) * v29) * v22) * v31) / v178
-            v269 = ((((v83 * v20) * v29) * v22) * v31) / v178
-            o0 = (
-                ((((((((((((v199 - v203) - v210) - v216) + v220) + v224) + v230) + v236) + v241) -
-                v247) - v252) - v257) + v263) - v269
-            )
-            v277 = (((d * m_c) * phi_dot) * v6) / v46
-            v296 = (
-                ((((((((((((((((((v277 - v11) - v24) - v33) + v15) + v38) + v42) + v57) + v62) -
-                v73) - v78) - v87) - v94) - v100) + v104) + v108) + v112) + v128) + v133) - v147
-            )
-            o1 = (
-                ((((((((((((((((v296 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185)
-                - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
-            )
-            v333 = (
-                (((((((((((((((v11 - (((v277 + v15) + v24) + v33)) + v38) + v42) + v57) + v62) -
-                v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) + v128) + v133) - v147
-            )
-            o2 = (
-                ((((((((((((((((v333 - v152) - v171) - v175) + v161) + v167) + v198) + v203) - v185)
-                - v190) - v220) - v224) + v210) + v216) + v252) + v257) - v236) - v241
-            )
-            v371 = (
-                (((((((((((((((((v15 - ((v11 + v24) + v33)) + v38) + v42) + v65) + v68) + v57) +
-                v62) - v47) - v51) - v73) - v78) - v104) - v94) - v100) + v87) + v108) + v112) +
-                v136
-            )
-            v389 = (
-                (((((((((((((((((v371 + v139) + v142) + v128) + v133) - v115) - v119) - v122) -
-                v147) - v152) - v161) - v167) + v171) + v175) + v193) + v185) + v190) - v179) - v198
-            )
-            o3 = (
-                ((((((((((((v389 - v203) - v210) - v216) + v220) + v224) + v247) + v236) + v241) -
-                v230) - v252) - v257) + v269) - v263
-            )
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u6(q), _u6(q_dot), _u12(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -1246,19 +804,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _, _, _, _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 6), ("physical", 12), )
@@ -1275,15 +835,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _, _ = _u6(q)
-            _, _, _, _, _, _, _, _, _, _, _, _ = _u12(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u6(q), _u12(physical)))
             return _out
     except _RETRY:
         pass
@@ -1305,23 +861,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _, _, _, _ = q
-    _, _, _, _, _, _, _, _, _, _, _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 6), ("physical", 12), )
@@ -1338,17 +892,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _, _, _, _ = _u6(q)
-            _, _, _, _, _, _, _, _, _, _, _, _ = _u12(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u6(q), _u12(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -1370,375 +918,197 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, phi, _, _, phi_1 = q
-    _, _, phi_dot, _, _, phi_1_dot = q_dot
-    nu1, nu2 = nu
-    nu1_dot, nu2_dot = nu_dot
-    h, L, _, _, _, _, _, _, _, _, _ = design
-    v3 = h * h
-    v4 = nu1_dot * v3
-    v6 = L * L
-    v7 = v4 / v6
-    v9 = nu2_dot * v3
-    v10 = v9 / v6
-    v13 = _m.cos(phi)
-    v14 = v13 * v13
-    v16 = (v9 * v14) / v6
-    v19 = _m.cos(phi_1)
-    v20 = v19 * v19
-    v22 = (v9 * v20) / v6
-    v25 = (v4 * v14) / v6
-    v28 = (v4 * v20) / v6
-    v31 = (-2.0) * nu2_dot
-    v32 = v31 * v3
-    v38 = (2.0 * nu1_dot) * v3
-    v45 = nu1 * phi_1_dot
-    v46 = v45 * v3
-    v48 = _m.sin(phi_1)
-    v50 = ((v46 * v19) * v48) / v6
-    v53 = nu1 * phi_dot
-    v54 = v53 * v3
-    v56 = _m.sin(phi)
-    v58 = ((v54 * v13) * v56) / v6
-    v61 = nu2 * phi_1_dot
-    v62 = v61 * v3
-    v65 = ((v62 * v13) * v56) / v6
-    v67 = nu2 * phi_dot
-    v68 = v67 * v3
-    v71 = ((v68 * v19) * v48) / v6
-    v75 = ((v46 * v13) * v56) / v6
-    v79 = ((v54 * v19) * v48) / v6
-    v83 = ((v62 * v19) * v48) / v6
-    v87 = ((v68 * v13) * v56) / v6
-    v88 = (
-        ((((((((((((((v7 - v10) + v16) + v22) - v25) - v28) + (((v32 * v14) * v20) / v6)) + (((v38 *
-        v14) * v20) / v6)) + v50) + v58) + v65) + v71) - v75) - v79) - v83) - v87
-    )
-    v89 = (-2.0) * nu1
-    v90 = v89 * phi_1_dot
-    v91 = v90 * v3
-    v97 = v89 * phi_dot
-    v98 = v97 * v3
-    v104 = (-2.0) * nu2
-    v105 = v104 * phi_1_dot
-    v106 = v105 * v3
-    v112 = v104 * phi_dot
-    v113 = v112 * v3
-    v124 = (
-        ((((v88 + ((((v91 * v14) * v19) * v48) / v6)) + ((((v98 * v20) * v13) * v56) / v6)) +
-        ((((v106 * v20) * v13) * v56) / v6)) + ((((v113 * v14) * v19) * v48) / v6)) + (((((v32 *
-        v13) * v19) * v56) * v48) / v6)
-    )
-    v125 = 2.0 * nu1
-    v126 = v125 * phi_1_dot
-    v127 = v126 * v3
-    v133 = v125 * phi_dot
-    v134 = v133 * v3
-    v146 = 2.0 * nu2
-    v147 = v146 * phi_1_dot
-    v148 = v147 * v3
-    v153 = (
-        (((v124 + ((((v127 * v20) * v13) * v56) / v6)) + ((((v134 * v14) * v19) * v48) / v6)) +
-        (((((v38 * v13) * v19) * v56) * v48) / v6)) + ((((v148 * v14) * v19) * v48) / v6)
-    )
-    v154 = v146 * phi_dot
-    v155 = v154 * v3
-    o1 = (v153 + ((((v155 * v20) * v13) * v56) / v6))
-    v173 = (-2.0) * nu1_dot
-    v181 = (
-        ((((((nu1_dot * v14) / v6) + ((nu1_dot * v20) / v6)) + ((nu2_dot * v14) / v6)) + ((nu2_dot *
-        v20) / v6)) + (((v173 * v14) * v20) / v6)) + (((v31 * v14) * v20) / v6)
-    )
-    v205 = (
-        (((((v181 + (((v45 * v13) * v56) / v6)) + (((v53 * v19) * v48) / v6)) + (((v61 * v13) * v56)
-        / v6)) + (((v67 * v19) * v48) / v6)) - (((v45 * v19) * v48) / v6)) - (((v53 * v13) * v56) /
-        v6)
-    )
-    v229 = (
-        ((((v205 - (((v61 * v19) * v48) / v6)) - (((v67 * v13) * v56) / v6)) + ((((v90 * v20) * v13)
-        * v56) / v6)) + ((((v97 * v14) * v19) * v48) / v6)) + (((((v173 * v13) * v19) * v56) * v48)
-        / v6)
-    )
-    v250 = (
-        (((v229 + ((((v105 * v20) * v13) * v56) / v6)) + ((((v112 * v14) * v19) * v48) / v6)) +
-        (((((v31 * v13) * v19) * v56) * v48) / v6)) + ((((v126 * v14) * v19) * v48) / v6)
-    )
-    v265 = (
-        ((v250 + ((((v133 * v20) * v13) * v56) / v6)) + ((((v147 * v14) * v19) * v48) / v6)) +
-        ((((v154 * v20) * v13) * v56) / v6)
-    )
-    v268 = h * nu1
-    v269 = v268 * phi_1_dot
-    v271 = h * nu2
-    v272 = v271 * phi_dot
-    v275 = v268 * phi_dot
-    v278 = v271 * phi_1_dot
-    v280 = (((0.5 * v269) + (0.5 * v272)) - (0.5 * v275)) - (0.5 * v278)
-    v281 = v275 * v14
-    v283 = v275 * v20
-    v285 = h * nu1_dot
-    v287 = (v285 * v13) * v56
-    v289 = v269 * v14
-    v291 = v269 * v20
-    v294 = (v285 * v19) * v48
-    v296 = (-2.0) * h
-    v298 = (v296 * nu1) * phi_dot
-    v300 = (v298 * v14) * v20
-    v305 = (((v296 * nu1_dot) * v20) * v13) * v56
-    v307 = 2.0 * h
-    v309 = (v307 * nu1) * phi_1_dot
-    v311 = (v309 * v14) * v20
-    v316 = (((v307 * nu1_dot) * v14) * v19) * v48
-    v321 = (((v298 * v13) * v19) * v56) * v48
-    v326 = (((v309 * v13) * v19) * v56) * v48
-    o3 = (
-        (((((((((((v280 + v281) + v283) + v287) - v289) - v291) - v294) + v300) + v305) + v311) +
-        v316) + v321) + v326
-    )
-    v329 = 2.0 * v6
-    v330 = v269 / v329
-    v331 = v278 / v329
-    v333 = v275 / v329
-    v335 = v272 / v329
-    v354 = (
-        (((((((((((v330 + v331) - v333) - v335) + (v281 / v6)) + (v283 / v6)) + (v287 / v6)) - (v289
-        / v6)) - (v291 / v6)) - (v294 / v6)) + (v300 / v6)) + (v305 / v6)) + (v311 / v6)
-    )
-    o4 = (((v354 + (v316 / v6)) + (v321 / v6)) + (v326 / v6))
-    v370 = v173 * v3
-    v376 = (2.0 * nu2_dot) * v3
-    v388 = (
-        ((((((((((((((v10 - v7) + v25) + v28) - v16) - v22) + (((v370 * v14) * v20) / v6)) + (((v376
-        * v14) * v20) / v6)) + v75) + v79) + v83) + v87) - v50) - v58) - v65) - v71
-    )
-    v409 = (
-        (((v388 + ((((v91 * v20) * v13) * v56) / v6)) + ((((v98 * v14) * v19) * v48) / v6)) +
-        (((((v370 * v13) * v19) * v56) * v48) / v6)) + ((((v106 * v14) * v19) * v48) / v6)
-    )
-    v429 = (
-        (((v409 + ((((v113 * v20) * v13) * v56) / v6)) + ((((v127 * v14) * v19) * v48) / v6)) +
-        ((((v134 * v20) * v13) * v56) / v6)) + ((((v148 * v20) * v13) * v56) / v6)
-    )
-    o8 = (
-        (v429 + ((((v155 * v14) * v19) * v48) / v6)) + (((((v376 * v13) * v19) * v56) * v48) / v6)
-    )
-    v443 = v278 * v14
-    v445 = v278 * v20
-    v447 = h * nu2_dot
-    v449 = (v447 * v19) * v48
-    v451 = v272 * v14
-    v453 = v272 * v20
-    v456 = (v447 * v13) * v56
-    v459 = (v296 * nu2) * phi_1_dot
-    v461 = (v459 * v14) * v20
-    v466 = (((v296 * nu2_dot) * v14) * v19) * v48
-    v469 = (v307 * nu2) * phi_dot
-    v471 = (v469 * v14) * v20
-    v476 = (((v307 * nu2_dot) * v20) * v13) * v56
-    v481 = (((v459 * v13) * v19) * v56) * v48
-    v486 = (((v469 * v13) * v19) * v56) * v48
-    o10 = (
-        (((((((((((v280 + v443) + v445) + v449) - v451) - v453) - v456) + v461) + v466) + v471) +
-        v476) + v481) + v486
-    )
-    v509 = (
-        (((((((((((v333 + v335) - v330) - v331) + (v443 / v6)) + (v445 / v6)) + (v449 / v6)) - (v451
-        / v6)) - (v453 / v6)) - (v456 / v6)) + (v461 / v6)) + (v466 / v6)) + (v471 / v6)
-    )
-    o11 = (((v509 + (v476 / v6)) + (v481 / v6)) + (v486 / v6))
-    o13 = (-v53)
-    return [nu1_dot, o1, v265, o3, o4, nu2_dot, v67, nu2_dot, o8, v265, o10, o11, nu1_dot, o13]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        _, _, phi, _, _, phi_1 = q
+        _, _, phi_dot, _, _, phi_1_dot = q_dot
+        nu1, nu2 = nu
+        nu1_dot, nu2_dot = nu_dot
+        h, L, _, _, _, _, _, _, _, _, _ = design
+        v0 = h * h
+        v1 = nu1_dot * v0
+        v2 = L * L
+        v3 = v1 / v2
+        v4 = nu2_dot * v0
+        v5 = v4 / v2
+        v6 = _cos(phi)
+        v7 = v6 * v6
+        v8 = (v4 * v7) / v2
+        v9 = _cos(phi_1)
+        v10 = v9 * v9
+        v11 = (v4 * v10) / v2
+        v12 = (v1 * v7) / v2
+        v13 = (v1 * v10) / v2
+        v14 = (-2.0) * nu2_dot
+        v15 = v14 * v0
+        v16 = (2.0 * nu1_dot) * v0
+        v17 = nu1 * phi_1_dot
+        v18 = v17 * v0
+        v19 = _sin(phi_1)
+        v20 = ((v18 * v9) * v19) / v2
+        v21 = nu1 * phi_dot
+        v22 = v21 * v0
+        v23 = _sin(phi)
+        v24 = ((v22 * v6) * v23) / v2
+        v25 = nu2 * phi_1_dot
+        v26 = v25 * v0
+        v27 = ((v26 * v6) * v23) / v2
+        v28 = nu2 * phi_dot
+        v29 = v28 * v0
+        v30 = ((v29 * v9) * v19) / v2
+        v31 = ((v18 * v6) * v23) / v2
+        v32 = ((v22 * v9) * v19) / v2
+        v33 = ((v26 * v9) * v19) / v2
+        v34 = ((v29 * v6) * v23) / v2
+        v35 = (
+            ((((((((((((((v3 - v5) + v8) + v11) - v12) - v13) + (((v15 * v7) * v10) / v2)) + (((v16
+            * v7) * v10) / v2)) + v20) + v24) + v27) + v30) - v31) - v32) - v33) - v34
+        )
+        v36 = (-2.0) * nu1
+        v37 = v36 * phi_1_dot
+        v38 = v37 * v0
+        v39 = v36 * phi_dot
+        v40 = v39 * v0
+        v41 = (-2.0) * nu2
+        v42 = v41 * phi_1_dot
+        v43 = v42 * v0
+        v44 = v41 * phi_dot
+        v45 = v44 * v0
+        v46 = (
+            ((((v35 + ((((v38 * v7) * v9) * v19) / v2)) + ((((v40 * v10) * v6) * v23) / v2)) +
+            ((((v43 * v10) * v6) * v23) / v2)) + ((((v45 * v7) * v9) * v19) / v2)) + (((((v15 * v6)
+            * v9) * v23) * v19) / v2)
+        )
+        v47 = 2.0 * nu1
+        v48 = v47 * phi_1_dot
+        v49 = v48 * v0
+        v50 = v47 * phi_dot
+        v51 = v50 * v0
+        v52 = 2.0 * nu2
+        v53 = v52 * phi_1_dot
+        v54 = v53 * v0
+        v55 = v52 * phi_dot
+        v56 = v55 * v0
+        v57 = (
+            ((((v46 + ((((v49 * v10) * v6) * v23) / v2)) + ((((v51 * v7) * v9) * v19) / v2)) +
+            (((((v16 * v6) * v9) * v23) * v19) / v2)) + ((((v54 * v7) * v9) * v19) / v2)) + ((((v56
+            * v10) * v6) * v23) / v2)
+        )
+        v58 = (-2.0) * nu1_dot
+        v59 = (
+            (((((((nu1_dot * v7) / v2) + ((nu1_dot * v10) / v2)) + ((nu2_dot * v7) / v2)) +
+            ((nu2_dot * v10) / v2)) + (((v58 * v7) * v10) / v2)) + (((v14 * v7) * v10) / v2)) +
+            (((v17 * v6) * v23) / v2)
+        )
+        v60 = (
+            (((((v59 + (((v21 * v9) * v19) / v2)) + (((v25 * v6) * v23) / v2)) + (((v28 * v9) * v19)
+            / v2)) - (((v17 * v9) * v19) / v2)) - (((v21 * v6) * v23) / v2)) - (((v25 * v9) * v19) /
+            v2)
+        )
+        v61 = (
+            ((((v60 - (((v28 * v6) * v23) / v2)) + ((((v37 * v10) * v6) * v23) / v2)) + ((((v39 *
+            v7) * v9) * v19) / v2)) + (((((v58 * v6) * v9) * v23) * v19) / v2)) + ((((v42 * v10) *
+            v6) * v23) / v2)
+        )
+        v62 = (
+            ((((v61 + ((((v44 * v7) * v9) * v19) / v2)) + (((((v14 * v6) * v9) * v23) * v19) / v2))
+            + ((((v48 * v7) * v9) * v19) / v2)) + ((((v50 * v10) * v6) * v23) / v2)) + ((((v53 * v7)
+            * v9) * v19) / v2)
+        )
+        v63 = v62 + ((((v55 * v10) * v6) * v23) / v2)
+        v64 = h * nu1
+        v65 = v64 * phi_1_dot
+        v66 = h * nu2
+        v67 = v66 * phi_dot
+        v68 = v64 * phi_dot
+        v69 = v66 * phi_1_dot
+        v70 = (((0.5 * v65) + (0.5 * v67)) - (0.5 * v68)) - (0.5 * v69)
+        v71 = v68 * v7
+        v72 = v68 * v10
+        v73 = h * nu1_dot
+        v74 = (v73 * v6) * v23
+        v75 = v65 * v7
+        v76 = v65 * v10
+        v77 = (v73 * v9) * v19
+        v78 = (-2.0) * h
+        v79 = (v78 * nu1) * phi_dot
+        v80 = (v79 * v7) * v10
+        v81 = (((v78 * nu1_dot) * v10) * v6) * v23
+        v82 = 2.0 * h
+        v83 = (v82 * nu1) * phi_1_dot
+        v84 = (v83 * v7) * v10
+        v85 = (((v82 * nu1_dot) * v7) * v9) * v19
+        v86 = (((v79 * v6) * v9) * v23) * v19
+        v87 = (((v83 * v6) * v9) * v23) * v19
+        v88 = 2.0 * v2
+        v89 = v65 / v88
+        v90 = v69 / v88
+        v91 = v68 / v88
+        v92 = v67 / v88
+        v93 = (
+            ((((((((((((v89 + v90) - v91) - v92) + (v71 / v2)) + (v72 / v2)) + (v74 / v2)) - (v75 /
+            v2)) - (v76 / v2)) - (v77 / v2)) + (v80 / v2)) + (v81 / v2)) + (v84 / v2)) + (v85 / v2)
+        )
+        v94 = v58 * v0
+        v95 = (2.0 * nu2_dot) * v0
+        v96 = (
+            ((((((((((((((v5 - v3) + v12) + v13) - v8) - v11) + (((v94 * v7) * v10) / v2)) + (((v95
+            * v7) * v10) / v2)) + v31) + v32) + v33) + v34) - v20) - v24) - v27) - v30
+        )
+        v97 = (
+            ((((v96 + ((((v38 * v10) * v6) * v23) / v2)) + ((((v40 * v7) * v9) * v19) / v2)) +
+            (((((v94 * v6) * v9) * v23) * v19) / v2)) + ((((v43 * v7) * v9) * v19) / v2)) + ((((v45
+            * v10) * v6) * v23) / v2)
+        )
+        v98 = (
+            ((((v97 + ((((v49 * v7) * v9) * v19) / v2)) + ((((v51 * v10) * v6) * v23) / v2)) +
+            ((((v54 * v10) * v6) * v23) / v2)) + ((((v56 * v7) * v9) * v19) / v2)) + (((((v95 * v6)
+            * v9) * v23) * v19) / v2)
+        )
+        v99 = v69 * v7
+        v100 = v69 * v10
+        v101 = h * nu2_dot
+        v102 = (v101 * v9) * v19
+        v103 = v67 * v7
+        v104 = v67 * v10
+        v105 = (v101 * v6) * v23
+        v106 = (v78 * nu2) * phi_1_dot
+        v107 = (v106 * v7) * v10
+        v108 = (((v78 * nu2_dot) * v7) * v9) * v19
+        v109 = (v82 * nu2) * phi_dot
+        v110 = (v109 * v7) * v10
+        v111 = (((v82 * nu2_dot) * v10) * v6) * v23
+        v112 = (((v106 * v6) * v9) * v23) * v19
+        v113 = (((v109 * v6) * v9) * v23) * v19
+        v114 = (
+            (((((((((((v91 + v92) - v89) - v90) + (v99 / v2)) + (v100 / v2)) + (v102 / v2)) - (v103
+            / v2)) - (v104 / v2)) - (v105 / v2)) + (v107 / v2)) + (v108 / v2)) + (v110 / v2)
+        )
+        o3 = (
+            (((((((((((v70 + v71) + v72) + v74) - v75) - v76) - v77) + v80) + v81) + v84) + v85) +
+            v86) + v87
+        )
+        o4 = ((v93 + (v86 / v2)) + (v87 / v2))
+        o10 = (
+            (((((((((((v70 + v99) + v100) + v102) - v103) - v104) - v105) + v107) + v108) + v110) +
+            v111) + v112) + v113
+        )
+        o11 = (((v114 + (v111 / v2)) + (v112 / v2)) + (v113 / v2))
+        o13 = (-v21)
+        return [nu1_dot, v57, v63, o3, o4, nu2_dot, v28, nu2_dot, v98, v63, o10, o11, nu1_dot, o13]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    phi = q[:, 2]
-    phi_1 = q[:, 5]
-    phi_dot = q_dot[:, 2]
-    phi_1_dot = q_dot[:, 5]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    nu1_dot = nu_dot[:, 0]
-    nu2_dot = nu_dot[:, 1]
-    h = design[:, 0]
-    L = design[:, 1]
-    v3 = h * h
-    v4 = nu1_dot * v3
-    v6 = L * L
-    v7 = v4 / v6
-    v9 = nu2_dot * v3
-    v10 = v9 / v6
-    v13 = _np.cos(phi)
-    v14 = v13 * v13
-    v16 = (v9 * v14) / v6
-    v19 = _np.cos(phi_1)
-    v20 = v19 * v19
-    v22 = (v9 * v20) / v6
-    v25 = (v4 * v14) / v6
-    v28 = (v4 * v20) / v6
-    v31 = (-2.0) * nu2_dot
-    v32 = v31 * v3
-    v38 = (2.0 * nu1_dot) * v3
-    v45 = nu1 * phi_1_dot
-    v46 = v45 * v3
-    v48 = _np.sin(phi_1)
-    v50 = ((v46 * v19) * v48) / v6
-    v53 = nu1 * phi_dot
-    v54 = v53 * v3
-    v56 = _np.sin(phi)
-    v58 = ((v54 * v13) * v56) / v6
-    v61 = nu2 * phi_1_dot
-    v62 = v61 * v3
-    v65 = ((v62 * v13) * v56) / v6
-    v67 = nu2 * phi_dot
-    v68 = v67 * v3
-    v71 = ((v68 * v19) * v48) / v6
-    v75 = ((v46 * v13) * v56) / v6
-    v79 = ((v54 * v19) * v48) / v6
-    v83 = ((v62 * v19) * v48) / v6
-    v87 = ((v68 * v13) * v56) / v6
-    v88 = (
-        ((((((((((((((v7 - v10) + v16) + v22) - v25) - v28) + (((v32 * v14) * v20) / v6)) + (((v38 *
-        v14) * v20) / v6)) + v50) + v58) + v65) + v71) - v75) - v79) - v83) - v87
-    )
-    v89 = (-2.0) * nu1
-    v90 = v89 * phi_1_dot
-    v91 = v90 * v3
-    v97 = v89 * phi_dot
-    v98 = v97 * v3
-    v104 = (-2.0) * nu2
-    v105 = v104 * phi_1_dot
-    v106 = v105 * v3
-    v112 = v104 * phi_dot
-    v113 = v112 * v3
-    v124 = (
-        ((((v88 + ((((v91 * v14) * v19) * v48) / v6)) + ((((v98 * v20) * v13) * v56) / v6)) +
-        ((((v106 * v20) * v13) * v56) / v6)) + ((((v113 * v14) * v19) * v48) / v6)) + (((((v32 *
-        v13) * v19) * v56) * v48) / v6)
-    )
-    v125 = 2.0 * nu1
-    v126 = v125 * phi_1_dot
-    v127 = v126 * v3
-    v133 = v125 * phi_dot
-    v134 = v133 * v3
-    v146 = 2.0 * nu2
-    v147 = v146 * phi_1_dot
-    v148 = v147 * v3
-    v153 = (
-        (((v124 + ((((v127 * v20) * v13) * v56) / v6)) + ((((v134 * v14) * v19) * v48) / v6)) +
-        (((((v38 * v13) * v19) * v56) * v48) / v6)) + ((((v148 * v14) * v19) * v48) / v6)
-    )
-    v154 = v146 * phi_dot
-    v155 = v154 * v3
-    o1 = (v153 + ((((v155 * v20) * v13) * v56) / v6))
-    v173 = (-2.0) * nu1_dot
-    v181 = (
-        ((((((nu1_dot * v14) / v6) + ((nu1_dot * v20) / v6)) + ((nu2_dot * v14) / v6)) + ((nu2_dot *
-        v20) / v6)) + (((v173 * v14) * v20) / v6)) + (((v31 * v14) * v20) / v6)
-    )
-    v205 = (
-        (((((v181 + (((v45 * v13) * v56) / v6)) + (((v53 * v19) * v48) / v6)) + (((v61 * v13) * v56)
-        / v6)) + (((v67 * v19) * v48) / v6)) - (((v45 * v19) * v48) / v6)) - (((v53 * v13) * v56) /
-        v6)
-    )
-    v229 = (
-        ((((v205 - (((v61 * v19) * v48) / v6)) - (((v67 * v13) * v56) / v6)) + ((((v90 * v20) * v13)
-        * v56) / v6)) + ((((v97 * v14) * v19) * v48) / v6)) + (((((v173 * v13) * v19) * v56) * v48)
-        / v6)
-    )
-    v250 = (
-        (((v229 + ((((v105 * v20) * v13) * v56) / v6)) + ((((v112 * v14) * v19) * v48) / v6)) +
-        (((((v31 * v13) * v19) * v56) * v48) / v6)) + ((((v126 * v14) * v19) * v48) / v6)
-    )
-    v265 = (
-        ((v250 + ((((v133 * v20) * v13) * v56) / v6)) + ((((v147 * v14) * v19) * v48) / v6)) +
-        ((((v154 * v20) * v13) * v56) / v6)
-    )
-    v268 = h * nu1
-    v269 = v268 * phi_1_dot
-    v271 = h * nu2
-    v272 = v271 * phi_dot
-    v275 = v268 * phi_dot
-    v278 = v271 * phi_1_dot
-    v280 = (((0.5 * v269) + (0.5 * v272)) - (0.5 * v275)) - (0.5 * v278)
-    v281 = v275 * v14
-    v283 = v275 * v20
-    v285 = h * nu1_dot
-    v287 = (v285 * v13) * v56
-    v289 = v269 * v14
-    v291 = v269 * v20
-    v294 = (v285 * v19) * v48
-    v296 = (-2.0) * h
-    v298 = (v296 * nu1) * phi_dot
-    v300 = (v298 * v14) * v20
-    v305 = (((v296 * nu1_dot) * v20) * v13) * v56
-    v307 = 2.0 * h
-    v309 = (v307 * nu1) * phi_1_dot
-    v311 = (v309 * v14) * v20
-    v316 = (((v307 * nu1_dot) * v14) * v19) * v48
-    v321 = (((v298 * v13) * v19) * v56) * v48
-    v326 = (((v309 * v13) * v19) * v56) * v48
-    o3 = (
-        (((((((((((v280 + v281) + v283) + v287) - v289) - v291) - v294) + v300) + v305) + v311) +
-        v316) + v321) + v326
-    )
-    v329 = 2.0 * v6
-    v330 = v269 / v329
-    v331 = v278 / v329
-    v333 = v275 / v329
-    v335 = v272 / v329
-    v354 = (
-        (((((((((((v330 + v331) - v333) - v335) + (v281 / v6)) + (v283 / v6)) + (v287 / v6)) - (v289
-        / v6)) - (v291 / v6)) - (v294 / v6)) + (v300 / v6)) + (v305 / v6)) + (v311 / v6)
-    )
-    o4 = (((v354 + (v316 / v6)) + (v321 / v6)) + (v326 / v6))
-    v370 = v173 * v3
-    v376 = (2.0 * nu2_dot) * v3
-    v388 = (
-        ((((((((((((((v10 - v7) + v25) + v28) - v16) - v22) + (((v370 * v14) * v20) / v6)) + (((v376
-        * v14) * v20) / v6)) + v75) + v79) + v83) + v87) - v50) - v58) - v65) - v71
-    )
-    v409 = (
-        (((v388 + ((((v91 * v20) * v13) * v56) / v6)) + ((((v98 * v14) * v19) * v48) / v6)) +
-        (((((v370 * v13) * v19) * v56) * v48) / v6)) + ((((v106 * v14) * v19) * v48) / v6)
-    )
-    v429 = (
-        (((v409 + ((((v113 * v20) * v13) * v56) / v6)) + ((((v127 * v14) * v19) * v48) / v6)) +
-        ((((v134 * v20) * v13) * v56) / v6)) + ((((v148 * v20) * v13) * v56) / v6)
-    )
-    o8 = (
-        (v429 + ((((v155 * v14) * v19) * v48) / v6)) + (((((v376 * v13) * v19) * v56) * v48) / v6)
-    )
-    v443 = v278 * v14
-    v445 = v278 * v20
-    v447 = h * nu2_dot
-    v449 = (v447 * v19) * v48
-    v451 = v272 * v14
-    v453 = v272 * v20
-    v456 = (v447 * v13) * v56
-    v459 = (v296 * nu2) * phi_1_dot
-    v461 = (v459 * v14) * v20
-    v466 = (((v296 * nu2_dot) * v14) * v19) * v48
-    v469 = (v307 * nu2) * phi_dot
-    v471 = (v469 * v14) * v20
-    v476 = (((v307 * nu2_dot) * v20) * v13) * v56
-    v481 = (((v459 * v13) * v19) * v56) * v48
-    v486 = (((v469 * v13) * v19) * v56) * v48
-    o10 = (
-        (((((((((((v280 + v443) + v445) + v449) - v451) - v453) - v456) + v461) + v466) + v471) +
-        v476) + v481) + v486
-    )
-    v509 = (
-        (((((((((((v333 + v335) - v330) - v331) + (v443 / v6)) + (v445 / v6)) + (v449 / v6)) - (v451
-        / v6)) - (v453 / v6)) - (v456 / v6)) + (v461 / v6)) + (v466 / v6)) + (v471 / v6)
-    )
-    o11 = (((v509 + (v476 / v6)) + (v481 / v6)) + (v486 / v6))
-    o13 = (-v53)
-    return (
-        _stack([nu1_dot, o1, v265, o3, o4, nu2_dot, v67, nu2_dot, o8, v265, o10, o11, nu1_dot, o13],
-        q.shape[0])
-    )
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("nu_dot", 2), ("design", 11), )
@@ -1761,198 +1131,15 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 7)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _, phi_1 = _u6(q)
-            _, _, phi_dot, _, _, phi_1_dot = _u6(q_dot)
-            nu1, nu2 = _u2(nu)
-            nu1_dot, nu2_dot = _u2(nu_dot)
-            h, L, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v3 = h * h
-            v4 = nu1_dot * v3
-            v6 = L * L
-            v7 = v4 / v6
-            v9 = nu2_dot * v3
-            v10 = v9 / v6
-            v13 = _m.cos(phi)
-            v14 = v13 * v13
-            v16 = (v9 * v14) / v6
-            v19 = _m.cos(phi_1)
-            v20 = v19 * v19
-            v22 = (v9 * v20) / v6
-            v25 = (v4 * v14) / v6
-            v28 = (v4 * v20) / v6
-            v31 = (-2.0) * nu2_dot
-            v32 = v31 * v3
-            v38 = (2.0 * nu1_dot) * v3
-            v45 = nu1 * phi_1_dot
-            v46 = v45 * v3
-            v48 = _m.sin(phi_1)
-            v50 = ((v46 * v19) * v48) / v6
-            v53 = nu1 * phi_dot
-            v54 = v53 * v3
-            v56 = _m.sin(phi)
-            v58 = ((v54 * v13) * v56) / v6
-            v61 = nu2 * phi_1_dot
-            v62 = v61 * v3
-            v65 = ((v62 * v13) * v56) / v6
-            v67 = nu2 * phi_dot
-            v68 = v67 * v3
-            v71 = ((v68 * v19) * v48) / v6
-            v75 = ((v46 * v13) * v56) / v6
-            v79 = ((v54 * v19) * v48) / v6
-            v83 = ((v62 * v19) * v48) / v6
-            v87 = ((v68 * v13) * v56) / v6
-            v88 = (
-                ((((((((((((((v7 - v10) + v16) + v22) - v25) - v28) + (((v32 * v14) * v20) / v6)) +
-                (((v38 * v14) * v20) / v6)) + v50) + v58) + v65) + v71) - v75) - v79) - v83) - v87
-            )
-            v89 = (-2.0) * nu1
-            v90 = v89 * phi_1_dot
-            v91 = v90 * v3
-            v97 = v89 * phi_dot
-            v98 = v97 * v3
-            v104 = (-2.0) * nu2
-            v105 = v104 * phi_1_dot
-            v106 = v105 * v3
-            v112 = v104 * phi_dot
-            v113 = v112 * v3
-            v124 = (
-                ((((v88 + ((((v91 * v14) * v19) * v48) / v6)) + ((((v98 * v20) * v13) * v56) / v6))
-                + ((((v106 * v20) * v13) * v56) / v6)) + ((((v113 * v14) * v19) * v48) / v6)) +
-                (((((v32 * v13) * v19) * v56) * v48) / v6)
-            )
-            v125 = 2.0 * nu1
-            v126 = v125 * phi_1_dot
-            v127 = v126 * v3
-            v133 = v125 * phi_dot
-            v134 = v133 * v3
-            v146 = 2.0 * nu2
-            v147 = v146 * phi_1_dot
-            v148 = v147 * v3
-            v153 = (
-                (((v124 + ((((v127 * v20) * v13) * v56) / v6)) + ((((v134 * v14) * v19) * v48) /
-                v6)) + (((((v38 * v13) * v19) * v56) * v48) / v6)) + ((((v148 * v14) * v19) * v48) /
-                v6)
-            )
-            v154 = v146 * phi_dot
-            v155 = v154 * v3
-            o1 = (v153 + ((((v155 * v20) * v13) * v56) / v6))
-            v173 = (-2.0) * nu1_dot
-            v181 = (
-                ((((((nu1_dot * v14) / v6) + ((nu1_dot * v20) / v6)) + ((nu2_dot * v14) / v6)) +
-                ((nu2_dot * v20) / v6)) + (((v173 * v14) * v20) / v6)) + (((v31 * v14) * v20) / v6)
-            )
-            v205 = (
-                (((((v181 + (((v45 * v13) * v56) / v6)) + (((v53 * v19) * v48) / v6)) + (((v61 *
-                v13) * v56) / v6)) + (((v67 * v19) * v48) / v6)) - (((v45 * v19) * v48) / v6)) -
-                (((v53 * v13) * v56) / v6)
-            )
-            v229 = (
-                ((((v205 - (((v61 * v19) * v48) / v6)) - (((v67 * v13) * v56) / v6)) + ((((v90 *
-                v20) * v13) * v56) / v6)) + ((((v97 * v14) * v19) * v48) / v6)) + (((((v173 * v13) *
-                v19) * v56) * v48) / v6)
-            )
-            v250 = (
-                (((v229 + ((((v105 * v20) * v13) * v56) / v6)) + ((((v112 * v14) * v19) * v48) /
-                v6)) + (((((v31 * v13) * v19) * v56) * v48) / v6)) + ((((v126 * v14) * v19) * v48) /
-                v6)
-            )
-            v265 = (
-                ((v250 + ((((v133 * v20) * v13) * v56) / v6)) + ((((v147 * v14) * v19) * v48) / v6))
-                + ((((v154 * v20) * v13) * v56) / v6)
-            )
-            v268 = h * nu1
-            v269 = v268 * phi_1_dot
-            v271 = h * nu2
-            v272 = v271 * phi_dot
-            v275 = v268 * phi_dot
-            v278 = v271 * phi_1_dot
-            v280 = (((0.5 * v269) + (0.5 * v272)) - (0.5 * v275)) - (0.5 * v278)
-            v281 = v275 * v14
-            v283 = v275 * v20
-            v285 = h * nu1_dot
-            v287 = (v285 * v13) * v56
-            v289 = v269 * v14
-            v291 = v269 * v20
-            v294 = (v285 * v19) * v48
-            v296 = (-2.0) * h
-            v298 = (v296 * nu1) * phi_dot
-            v300 = (v298 * v14) * v20
-            v305 = (((v296 * nu1_dot) * v20) * v13) * v56
-            v307 = 2.0 * h
-            v309 = (v307 * nu1) * phi_1_dot
-            v311 = (v309 * v14) * v20
-            v316 = (((v307 * nu1_dot) * v14) * v19) * v48
-            v321 = (((v298 * v13) * v19) * v56) * v48
-            v326 = (((v309 * v13) * v19) * v56) * v48
-            o3 = (
-                (((((((((((v280 + v281) + v283) + v287) - v289) - v291) - v294) + v300) + v305) +
-                v311) + v316) + v321) + v326
-            )
-            v329 = 2.0 * v6
-            v330 = v269 / v329
-            v331 = v278 / v329
-            v333 = v275 / v329
-            v335 = v272 / v329
-            v354 = (
-                (((((((((((v330 + v331) - v333) - v335) + (v281 / v6)) + (v283 / v6)) + (v287 / v6))
-                - (v289 / v6)) - (v291 / v6)) - (v294 / v6)) + (v300 / v6)) + (v305 / v6)) + (v311 /
-                v6)
-            )
-            o4 = (((v354 + (v316 / v6)) + (v321 / v6)) + (v326 / v6))
-            v370 = v173 * v3
-            v376 = (2.0 * nu2_dot) * v3
-            v388 = (
-                ((((((((((((((v10 - v7) + v25) + v28) - v16) - v22) + (((v370 * v14) * v20) / v6)) +
-                (((v376 * v14) * v20) / v6)) + v75) + v79) + v83) + v87) - v50) - v58) - v65) - v71
-            )
-            v409 = (
-                (((v388 + ((((v91 * v20) * v13) * v56) / v6)) + ((((v98 * v14) * v19) * v48) / v6))
-                + (((((v370 * v13) * v19) * v56) * v48) / v6)) + ((((v106 * v14) * v19) * v48) / v6)
-            )
-            v429 = (
-                (((v409 + ((((v113 * v20) * v13) * v56) / v6)) + ((((v127 * v14) * v19) * v48) /
-                v6)) + ((((v134 * v20) * v13) * v56) / v6)) + ((((v148 * v20) * v13) * v56) / v6)
-            )
-            o8 = (
-                (v429 + ((((v155 * v14) * v19) * v48) / v6)) + (((((v376 * v13) * v19) * v56) * v48)
-                / v6)
-            )
-            v443 = v278 * v14
-            v445 = v278 * v20
-            v447 = h * nu2_dot
-            v449 = (v447 * v19) * v48
-            v451 = v272 * v14
-            v453 = v272 * v20
-            v456 = (v447 * v13) * v56
-            v459 = (v296 * nu2) * phi_1_dot
-            v461 = (v459 * v14) * v20
-            v466 = (((v296 * nu2_dot) * v14) * v19) * v48
-            v469 = (v307 * nu2) * phi_dot
-            v471 = (v469 * v14) * v20
-            v476 = (((v307 * nu2_dot) * v20) * v13) * v56
-            v481 = (((v459 * v13) * v19) * v56) * v48
-            v486 = (((v469 * v13) * v19) * v56) * v48
-            o10 = (
-                (((((((((((v280 + v443) + v445) + v449) - v451) - v453) - v456) + v461) + v466) +
-                v471) + v476) + v481) + v486
-            )
-            v509 = (
-                (((((((((((v333 + v335) - v330) - v331) + (v443 / v6)) + (v445 / v6)) + (v449 / v6))
-                - (v451 / v6)) - (v453 / v6)) - (v456 / v6)) + (v461 / v6)) + (v466 / v6)) + (v471 /
-                v6)
-            )
-            o11 = (((v509 + (v476 / v6)) + (v481 / v6)) + (v486 / v6))
-            o13 = (-v53)
             _out = _np.empty(14)
             _pi14(
-                _out, 0, nu1_dot, o1, v265, o3, o4, nu2_dot, v67, nu2_dot, o8, v265, o10, o11,
-                nu1_dot, o13
+                _out, 0, *_regressor_scalar(_u6(q), _u6(q_dot), _u2(nu), _u2(nu_dot), _u11(design))
             )
             return _out.reshape(2, 7)
     except _RETRY:
@@ -1978,64 +1165,41 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v25 = m_t * v12
-    v30 = m_t * (h * h)
-    v38 = 4.0 * v12
-    o0 = (
-        ((((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (v25 * v2)) + (v30 * v2)) + (((4.0 * m_w) * v12) * v2)) / v38
-    )
-    v46 = v2 * (I_t - (m_t * (L * L)))
-    o1 = (v46 / v38)
-    o2 = (0.25 * v46)
-    v53 = 2.0 * b
-    o3 = (-((m_t * v2) / v53))
-    o4 = ((I_t * v2) / v53)
-    o5 = ((v2 * (((((((-2.0) * I_m) - I_c) + v16) + v25) - v21) - v30)) / v38)
-    o6 = (((d * m_c) * v2) / v53)
-    return [o0, o1, o2, o3, o4, o5, o6]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
+        v0 = r * r
+        v1 = b * b
+        v2 = m_c * v1
+        v3 = m_c * (d * d)
+        v4 = m_t * v1
+        v5 = m_t * (h * h)
+        v6 = 4.0 * v1
+        v7 = v0 * (I_t - (m_t * (L * L)))
+        v8 = 2.0 * b
+        o0 = (
+            ((((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0))
+            + (v4 * v0)) + (v5 * v0)) + (((4.0 * m_w) * v1) * v0)) / v6
+        )
+        o1 = (v7 / v6)
+        o2 = (0.25 * v7)
+        o3 = (-((m_t * v0) / v8))
+        o4 = ((I_t * v0) / v8)
+        o5 = ((v0 * (((((((-2.0) * I_m) - I_c) + v2) + v4) - v3) - v5)) / v6)
+        o6 = (((d * m_c) * v0) / v8)
+        return [o0, o1, o2, o3, o4, o5, o6]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    m_t = physical[:, 8]
-    I_t = physical[:, 9]
-    h = physical[:, 10]
-    L = physical[:, 11]
-    v2 = r * r
-    v12 = b * b
-    v16 = m_c * v12
-    v21 = m_c * (d * d)
-    v25 = m_t * v12
-    v30 = m_t * (h * h)
-    v38 = 4.0 * v12
-    o0 = (
-        ((((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21 * v2)) +
-        (v25 * v2)) + (v30 * v2)) + (((4.0 * m_w) * v12) * v2)) / v38
-    )
-    v46 = v2 * (I_t - (m_t * (L * L)))
-    o1 = (v46 / v38)
-    o2 = (0.25 * v46)
-    v53 = 2.0 * b
-    o3 = (-((m_t * v2) / v53))
-    o4 = ((I_t * v2) / v53)
-    o5 = ((v2 * (((((((-2.0) * I_m) - I_c) + v16) + v25) - v21) - v30)) / v38)
-    o6 = (((d * m_c) * v2) / v53)
-    return _stack([o0, o1, o2, o3, o4, o5, o6], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 12), )
@@ -2050,31 +1214,11 @@ def p_true(physical):
 
     Returns: array of shape (7,), [p1, p2, p3, p4, p5, p6, p7]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = _u12(physical)
-            v2 = r * r
-            v12 = b * b
-            v16 = m_c * v12
-            v21 = m_c * (d * d)
-            v25 = m_t * v12
-            v30 = m_t * (h * h)
-            v38 = 4.0 * v12
-            o0 = (
-                ((((((((I_c * v2) + ((2.0 * I_m) * v2)) + ((4.0 * I_w) * v12)) + (v16 * v2)) + (v21
-                * v2)) + (v25 * v2)) + (v30 * v2)) + (((4.0 * m_w) * v12) * v2)) / v38
-            )
-            v46 = v2 * (I_t - (m_t * (L * L)))
-            o1 = (v46 / v38)
-            o2 = (0.25 * v46)
-            v53 = 2.0 * b
-            o3 = (-((m_t * v2) / v53))
-            o4 = ((I_t * v2) / v53)
-            o5 = ((v2 * (((((((-2.0) * I_m) - I_c) + v16) + v25) - v21) - v30)) / v38)
-            o6 = (((d * m_c) * v2) / v53)
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, o2, o3, o4, o5, o6)
+            _pi7(_out, 0, *_p_true_scalar(_u12(physical)))
             return _out
     except _RETRY:
         pass
@@ -2096,20 +1240,24 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    b, _, r, _, _, _, _, _, _, _, _, _ = physical
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return [v2, v6, v2, v6]
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _, _, _, _, _ = physical
+        v0 = 0.5 * r
+        v1 = r / (2.0 * b)
+        return [v0, v1, v0, v1]
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    v2 = 0.5 * r
-    v6 = r / (2.0 * b)
-    return _stack([v2, v6, v2, v6], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 12), )
@@ -2124,14 +1272,11 @@ def theta_true(physical):
 
     Returns: array of shape (4,), [theta11, theta12, theta21, theta22]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _, _, _, _, _ = _u12(physical)
-            v2 = 0.5 * r
-            v6 = r / (2.0 * b)
             _out = _np.empty(4)
-            _pi4(_out, 0, v2, v6, v2, v6)
+            _pi4(_out, 0, *_theta_true_scalar(_u12(physical)))
             return _out
     except _RETRY:
         pass
@@ -2156,450 +1301,230 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, _, _, phi_1, nu1, nu2 = state
-    tau_r, tau_l = tau
-    b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
-    v3 = nu1 * r
-    v5 = _m.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _m.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v30 = _m.cos(phi_1)
-    v34 = 2.0 * L
-    v37 = _m.sin(phi_1)
-    v40 = (((r * v30) * v14) / v34) - (((r * v5) * v37) / v34)
-    v42 = h * r
-    v45 = v34 * b
-    v46 = ((v42 * v5) * v30) / v45
-    v50 = ((v42 * v14) * v37) / v45
-    v56 = (nu1 * ((v40 - v46) - v50)) + (nu2 * ((v40 + v46) + v50))
-    v60 = h * m_t
-    v62 = r * r
-    v63 = (v60 * v25) * v62
-    v65 = 4.0 * b
-    v66 = v63 / v65
-    v68 = (v60 * v56) * v62
-    v69 = v68 / v65
-    v71 = m_t * v56
-    v72 = v71 * v62
-    v75 = 0.25 * ((v72 * v5) * v14)
-    v77 = m_t * v25
-    v78 = v77 * v62
-    v81 = 0.25 * ((v78 * v30) * v37)
-    v86 = 0.25 * ((v72 * v30) * v37)
-    v90 = 0.25 * ((v78 * v5) * v14)
-    v92 = v5 * v5
-    v93 = v68 * v92
-    v94 = v93 / v22
-    v96 = v30 * v30
-    v98 = (v68 * v96) / v22
-    v103 = 0.5 * (((v72 * v96) * v5) * v14)
-    v108 = 0.5 * (((v78 * v92) * v30) * v37)
-    v110 = v63 * v92
-    v111 = v110 / v22
-    v114 = (v63 * v96) / v22
-    v119 = 0.5 * (((v72 * v92) * v30) * v37)
-    v124 = 0.5 * (((v78 * v96) * v5) * v14)
-    v127 = I_t * h
-    v129 = (v127 * v25) * v62
-    v130 = L * L
-    v131 = v65 * v130
-    v132 = v129 / v131
-    v134 = I_t * v56
-    v135 = v134 * v62
-    v138 = 4.0 * v130
-    v139 = ((v135 * v30) * v37) / v138
-    v141 = I_t * v25
-    v142 = v141 * v62
-    v145 = ((v142 * v5) * v14) / v138
-    v148 = (v127 * v56) * v62
-    v149 = v148 / v131
-    v153 = ((v135 * v5) * v14) / v138
-    v157 = ((v142 * v30) * v37) / v138
-    v158 = (
-        ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) + v108) -
-        v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
-    )
-    v160 = (v110 * v96) / b
-    v162 = v129 * v92
-    v163 = v22 * v130
-    v164 = v162 / v163
-    v167 = (v129 * v96) / v163
-    v172 = 2.0 * v130
-    v173 = (((v135 * v92) * v30) * v37) / v172
-    v178 = (((v142 * v96) * v5) * v14) / v172
-    v181 = (v93 * v96) / b
-    v183 = v148 * v92
-    v184 = v183 / v163
-    v187 = (v148 * v96) / v163
-    v192 = (((v135 * v96) * v5) * v14) / v172
-    v197 = (((v142 * v92) * v30) * v37) / v172
-    v199 = h * h
-    v201 = (v71 * v199) * v62
-    v204 = b * b
-    v205 = 4.0 * v204
-    v206 = ((v201 * v30) * v37) / v205
-    v209 = (v77 * v199) * v62
-    v212 = ((v209 * v5) * v14) / v205
-    v216 = ((v201 * v5) * v14) / v205
-    v220 = ((v209 * v30) * v37) / v205
-    v223 = b * v130
-    v224 = (v183 * v96) / v223
-    v229 = 2.0 * v204
-    v230 = (((v201 * v92) * v30) * v37) / v229
-    v235 = (((v209 * v96) * v5) * v14) / v229
-    v238 = (v162 * v96) / v223
-    v239 = (
-        (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) - v187) -
-        v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
-    )
-    v243 = (((v201 * v96) * v5) * v14) / v229
-    v248 = (((v209 * v92) * v30) * v37) / v229
-    v251 = (v134 * v199) * v62
-    v254 = v138 * v204
-    v255 = ((v251 * v5) * v14) / v254
-    v258 = (v141 * v199) * v62
-    v261 = ((v258 * v30) * v37) / v254
-    v265 = ((v251 * v30) * v37) / v254
-    v269 = ((v258 * v5) * v14) / v254
-    v275 = ((((v63 * v5) * v30) * v14) * v37) / b
-    v280 = v172 * v204
-    v281 = (((v251 * v96) * v5) * v14) / v280
-    v286 = (((v258 * v92) * v30) * v37) / v280
-    v292 = ((((v68 * v5) * v30) * v14) * v37) / b
-    v297 = (((v251 * v92) * v30) * v37) / v280
-    v302 = (((v258 * v96) * v5) * v14) / v280
-    v308 = ((((v148 * v5) * v30) * v14) * v37) / v223
-    v314 = ((((v129 * v5) * v30) * v14) * v37) / v223
-    v323 = (((d * m_c) * v25) * v62) / v22
-    v342 = (
-        ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) - v119) -
-        v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
-    )
-    v360 = (
-        nu2 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
-        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    )
-    v367 = 0.25 * (m_c * v62)
-    v369 = m_t * v62
-    v370 = 0.25 * v369
-    v374 = (I_m * v62) / v229
-    v376 = v369 * v92
-    v377 = 0.25 * v376
-    v380 = 0.25 * (v369 * v96)
-    v384 = (I_c * v62) / v205
-    v387 = 0.5 * (v376 * v96)
-    v389 = I_t * v62
-    v390 = v389 * v92
-    v391 = v390 / v138
-    v394 = (v389 * v96) / v138
-    v399 = ((m_c * (d * d)) * v62) / v205
-    v402 = (v390 * v96) / v172
-    v405 = (I_t * v199) * v62
-    v406 = v405 / v254
-    v409 = (m_t * v199) * v62
-    v410 = v409 * v92
-    v411 = v410 / v205
-    v414 = (v409 * v96) / v205
-    v415 = (
-        ((((((((((((((I_w + (m_w * v62)) + v367) + v370) + v374) - v377) - v380) + v384) + v387) +
-        v391) + v394) + v399) - v402) + v406) + v411) + v414
-    )
-    v416 = v60 * v62
-    v419 = ((v416 * v30) * v37) / v22
-    v425 = 0.5 * ((((v369 * v5) * v30) * v14) * v37)
-    v429 = ((v416 * v5) * v14) / v22
-    v432 = (v410 * v96) / v229
-    v434 = v405 * v92
-    v435 = v434 / v254
-    v438 = (v405 * v96) / v254
-    v443 = (((v416 * v96) * v5) * v14) / b
-    v445 = v127 * v62
-    v448 = ((v445 * v5) * v14) / v163
-    v451 = (v434 * v96) / v280
-    v456 = (((v416 * v92) * v30) * v37) / b
-    v460 = ((v445 * v30) * v37) / v163
-    v466 = ((((v389 * v5) * v30) * v14) * v37) / v172
-    v471 = (((v445 * v92) * v30) * v37) / v223
-    v476 = (((v445 * v96) * v5) * v14) / v223
-    v482 = ((((v409 * v5) * v30) * v14) * v37) / v229
-    v488 = ((((v405 * v5) * v30) * v14) * v37) / v280
-    v490 = (
-        _m.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443) + v448)
-        + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
-    )
-    v491 = (
-        ((tau_r - (nu1 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269) + v275)
-        + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
-    )
-    v509 = (
-        (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) + v391) +
-        v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
-    )
-    v513 = (((v509 - v466) + v482) - v488) / v490
-    v533 = (
-        (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) - v119) -
-        v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
-    )
-    v551 = (
-        nu1 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
-        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    )
-    v571 = (
-        ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) + v108) -
-        v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
-    )
-    v589 = (
-        (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) - v167) -
-        v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
-    )
-    v607 = (
-        ((tau_l - v551) - (nu2 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265) + v269)
-        + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 * v491)
-    )
-    v625 = (
-        ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460) + v451)
-        - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
-    )
-    v626 = _m.sqrt(v625)
-    v628 = (v607 / v626) / v626
-    o6 = ((v491 - (v513 * v628)) / v490)
-    return [o0, o1, v25, nu1, nu2, v56, o6, v628]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, _, _, phi_1, nu1, nu2 = state
+        tau_r, tau_l = tau
+        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
+        v0 = nu1 * r
+        v1 = _cos(phi)
+        v2 = nu2 * r
+        v3 = _sin(phi)
+        v4 = 2.0 * b
+        v5 = (v0 / v4) - (v2 / v4)
+        v6 = _cos(phi_1)
+        v7 = 2.0 * L
+        v8 = _sin(phi_1)
+        v9 = (((r * v6) * v3) / v7) - (((r * v1) * v8) / v7)
+        v10 = h * r
+        v11 = v7 * b
+        v12 = ((v10 * v1) * v6) / v11
+        v13 = ((v10 * v3) * v8) / v11
+        v14 = (nu1 * ((v9 - v12) - v13)) + (nu2 * ((v9 + v12) + v13))
+        v15 = h * m_t
+        v16 = r * r
+        v17 = (v15 * v5) * v16
+        v18 = 4.0 * b
+        v19 = v17 / v18
+        v20 = (v15 * v14) * v16
+        v21 = v20 / v18
+        v22 = m_t * v14
+        v23 = v22 * v16
+        v24 = 0.25 * ((v23 * v1) * v3)
+        v25 = m_t * v5
+        v26 = v25 * v16
+        v27 = 0.25 * ((v26 * v6) * v8)
+        v28 = 0.25 * ((v23 * v6) * v8)
+        v29 = 0.25 * ((v26 * v1) * v3)
+        v30 = v1 * v1
+        v31 = v20 * v30
+        v32 = v31 / v4
+        v33 = v6 * v6
+        v34 = (v20 * v33) / v4
+        v35 = 0.5 * (((v23 * v33) * v1) * v3)
+        v36 = 0.5 * (((v26 * v30) * v6) * v8)
+        v37 = v17 * v30
+        v38 = v37 / v4
+        v39 = (v17 * v33) / v4
+        v40 = 0.5 * (((v23 * v30) * v6) * v8)
+        v41 = 0.5 * (((v26 * v33) * v1) * v3)
+        v42 = I_t * h
+        v43 = (v42 * v5) * v16
+        v44 = L * L
+        v45 = v18 * v44
+        v46 = v43 / v45
+        v47 = I_t * v14
+        v48 = v47 * v16
+        v49 = 4.0 * v44
+        v50 = ((v48 * v6) * v8) / v49
+        v51 = I_t * v5
+        v52 = v51 * v16
+        v53 = ((v52 * v1) * v3) / v49
+        v54 = (v42 * v14) * v16
+        v55 = v54 / v45
+        v56 = ((v48 * v1) * v3) / v49
+        v57 = ((v52 * v6) * v8) / v49
+        v58 = (v37 * v33) / b
+        v59 = (
+            (((((((((((((((((v19 - ((v21 + v24) + v27)) + v28) + v29) + v32) + v34) + v35) + v36) -
+            v38) - v39) - v40) - v41) - v46) - v50) - v53) + v55) + v56) + v57) + v58
+        )
+        v60 = v43 * v30
+        v61 = v4 * v44
+        v62 = v60 / v61
+        v63 = (v43 * v33) / v61
+        v64 = 2.0 * v44
+        v65 = (((v48 * v30) * v6) * v8) / v64
+        v66 = (((v52 * v33) * v1) * v3) / v64
+        v67 = (v31 * v33) / b
+        v68 = v54 * v30
+        v69 = v68 / v61
+        v70 = (v54 * v33) / v61
+        v71 = (((v48 * v33) * v1) * v3) / v64
+        v72 = (((v52 * v30) * v6) * v8) / v64
+        v73 = h * h
+        v74 = (v22 * v73) * v16
+        v75 = b * b
+        v76 = 4.0 * v75
+        v77 = ((v74 * v6) * v8) / v76
+        v78 = (v25 * v73) * v16
+        v79 = ((v78 * v1) * v3) / v76
+        v80 = ((v74 * v1) * v3) / v76
+        v81 = ((v78 * v6) * v8) / v76
+        v82 = b * v44
+        v83 = (v68 * v33) / v82
+        v84 = 2.0 * v75
+        v85 = (((v74 * v30) * v6) * v8) / v84
+        v86 = (((v78 * v33) * v1) * v3) / v84
+        v87 = (v60 * v33) / v82
+        v88 = (((v74 * v33) * v1) * v3) / v84
+        v89 = (((v78 * v30) * v6) * v8) / v84
+        v90 = (v47 * v73) * v16
+        v91 = v49 * v75
+        v92 = ((v90 * v1) * v3) / v91
+        v93 = (
+            (((((((((((((((((((v59 + v62) + v63) + v65) + v66) - v67) - v69) - v70) - v71) - v72) -
+            v77) - v79) + v80) + v81) + v83) + v85) + v86) - v87) - v88) - v89) - v92
+        )
+        v94 = (v51 * v73) * v16
+        v95 = ((v94 * v6) * v8) / v91
+        v96 = ((v90 * v6) * v8) / v91
+        v97 = ((v94 * v1) * v3) / v91
+        v98 = ((((v17 * v1) * v6) * v3) * v8) / b
+        v99 = v64 * v75
+        v100 = (((v90 * v33) * v1) * v3) / v99
+        v101 = (((v94 * v30) * v6) * v8) / v99
+        v102 = ((((v20 * v1) * v6) * v3) * v8) / b
+        v103 = (((v90 * v30) * v6) * v8) / v99
+        v104 = (((v94 * v33) * v1) * v3) / v99
+        v105 = ((((v54 * v1) * v6) * v3) * v8) / v82
+        v106 = ((((v43 * v1) * v6) * v3) * v8) / v82
+        v107 = (((d * m_c) * v5) * v16) / v4
+        v108 = (
+            (((((((((((((((((((v107 - v19) - v24) - v27) + v21) + v28) + v29) + v35) + v36) - v40) -
+            v41) - v46) - v50) - v53) + v55) + v56) + v57) + v65) + v66) - v71) - v72
+        )
+        v109 = (
+            (tau_r - (nu1 * (((((((((((v93 - v95) + v96) + v97) + v98) + v100) + v101) - v102) -
+            v103) - v104) + v105) - v106))) - (nu2 * ((((((((((((((((v108 - v80) - v81) + v77) +
+            v79) + v88) + v89) - v85) - v86) - v96) - v97) + v92) + v95) + v103) + v104) - v100) -
+            v101))
+        )
+        v110 = 0.25 * (m_c * v16)
+        v111 = m_t * v16
+        v112 = 0.25 * v111
+        v113 = (I_m * v16) / v84
+        v114 = v111 * v30
+        v115 = 0.25 * v114
+        v116 = 0.25 * (v111 * v33)
+        v117 = (I_c * v16) / v76
+        v118 = 0.5 * (v114 * v33)
+        v119 = I_t * v16
+        v120 = v119 * v30
+        v121 = v120 / v49
+        v122 = (v119 * v33) / v49
+        v123 = ((m_c * (d * d)) * v16) / v76
+        v124 = (v120 * v33) / v64
+        v125 = (I_t * v73) * v16
+        v126 = v125 / v91
+        v127 = (m_t * v73) * v16
+        v128 = v127 * v30
+        v129 = v128 / v76
+        v130 = (v127 * v33) / v76
+        v131 = (
+            ((((((((((((((I_w + (m_w * v16)) + v110) + v112) + v113) - v115) - v116) + v117) + v118)
+            + v121) + v122) + v123) - v124) + v126) + v129) + v130
+        )
+        v132 = v15 * v16
+        v133 = ((v132 * v6) * v8) / v4
+        v134 = 0.5 * ((((v111 * v1) * v6) * v3) * v8)
+        v135 = ((v132 * v1) * v3) / v4
+        v136 = (v128 * v33) / v84
+        v137 = v125 * v30
+        v138 = v137 / v91
+        v139 = (v125 * v33) / v91
+        v140 = (((v132 * v33) * v1) * v3) / b
+        v141 = v42 * v16
+        v142 = ((v141 * v1) * v3) / v61
+        v143 = (v137 * v33) / v99
+        v144 = (((v132 * v30) * v6) * v8) / b
+        v145 = ((v141 * v6) * v8) / v61
+        v146 = ((((v119 * v1) * v6) * v3) * v8) / v64
+        v147 = (((v141 * v30) * v6) * v8) / v82
+        v148 = (((v141 * v33) * v1) * v3) / v82
+        v149 = ((((v127 * v1) * v6) * v3) * v8) / v84
+        v150 = ((((v125 * v1) * v6) * v3) * v8) / v99
+        v151 = (
+            _sqrt(((((((((((((((((v131 + v133) + v134) - v135) - v136) - v138) - v139) + v140) +
+            v142) + v143) - v144) - v145) - v146) + v147) - v148) - v149) + v150))
+        )
+        v152 = v109 / v151
+        v153 = (
+            (((((((((((((((((v110 + v112) - v113) - v117) - v115) - v116) + v118) - v123) + v121) +
+            v122) - v124) - v126) - v129) - v130) + v136) + v134) + v138) + v139) - v143
+        )
+        v154 = (((v153 - v146) + v149) - v150) / v151
+        v155 = (
+            ((((((((((((((((v19 - (((v107 + v21) + v24) + v27)) + v28) + v29) + v35) + v36) - v40) -
+            v41) - v55) - v50) - v53) + v46) + v56) + v57) + v65) + v66) - v71) - v72
+        )
+        v156 = (
+            (((((((((((((((((v21 - ((v19 + v24) + v27)) + v28) + v29) + v38) + v39) + v35) + v36) -
+            v32) - v34) - v40) - v41) - v55) - v50) - v53) + v46) + v56) + v57) + v67
+        )
+        v157 = (
+            (((((((((((((((((((v156 + v69) + v70) + v65) + v66) - v58) - v62) - v63) - v71) - v72) -
+            v77) - v79) + v80) + v81) + v87) + v85) + v86) - v83) - v88) - v89) - v92
+        )
+        v158 = (
+            (tau_l - (nu1 * ((((((((((((((((v155 - v80) - v81) + v77) + v79) + v88) + v89) - v85) -
+            v86) - v96) - v97) + v92) + v95) + v103) + v104) - v100) - v101))) - (nu2 *
+            (((((((((((v157 - v95) + v96) + v97) + v102) + v100) + v101) - v98) - v103) - v104) +
+            v106) - v105))
+        )
+        v159 = (
+            ((((((((((((((((v131 + v135) + v134) - v133) - v136) - v138) - v139) + v144) + v145) +
+            v143) - v140) - v142) - v146) + v148) - v147) - v149) + v150) - (v154 * v154)
+        )
+        v160 = _sqrt(v159)
+        v161 = ((v158 - (v154 * v152)) / v160) / v160
+        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
+        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
+        o6 = ((v152 - (v154 * v161)) / v151)
+        return [o0, o1, v5, nu1, nu2, v14, o6, v161]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    phi_1 = state[:, 5]
-    nu1 = state[:, 6]
-    nu2 = state[:, 7]
-    tau_r = tau[:, 0]
-    tau_l = tau[:, 1]
-    b = physical[:, 0]
-    d = physical[:, 1]
-    r = physical[:, 2]
-    m_c = physical[:, 3]
-    m_w = physical[:, 4]
-    I_c = physical[:, 5]
-    I_w = physical[:, 6]
-    I_m = physical[:, 7]
-    m_t = physical[:, 8]
-    I_t = physical[:, 9]
-    h = physical[:, 10]
-    L = physical[:, 11]
-    v3 = nu1 * r
-    v5 = _np.cos(phi)
-    v9 = nu2 * r
-    o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-    v14 = _np.sin(phi)
-    o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-    v22 = 2.0 * b
-    v25 = (v3 / v22) - (v9 / v22)
-    v30 = _np.cos(phi_1)
-    v34 = 2.0 * L
-    v37 = _np.sin(phi_1)
-    v40 = (((r * v30) * v14) / v34) - (((r * v5) * v37) / v34)
-    v42 = h * r
-    v45 = v34 * b
-    v46 = ((v42 * v5) * v30) / v45
-    v50 = ((v42 * v14) * v37) / v45
-    v56 = (nu1 * ((v40 - v46) - v50)) + (nu2 * ((v40 + v46) + v50))
-    v60 = h * m_t
-    v62 = r * r
-    v63 = (v60 * v25) * v62
-    v65 = 4.0 * b
-    v66 = v63 / v65
-    v68 = (v60 * v56) * v62
-    v69 = v68 / v65
-    v71 = m_t * v56
-    v72 = v71 * v62
-    v75 = 0.25 * ((v72 * v5) * v14)
-    v77 = m_t * v25
-    v78 = v77 * v62
-    v81 = 0.25 * ((v78 * v30) * v37)
-    v86 = 0.25 * ((v72 * v30) * v37)
-    v90 = 0.25 * ((v78 * v5) * v14)
-    v92 = v5 * v5
-    v93 = v68 * v92
-    v94 = v93 / v22
-    v96 = v30 * v30
-    v98 = (v68 * v96) / v22
-    v103 = 0.5 * (((v72 * v96) * v5) * v14)
-    v108 = 0.5 * (((v78 * v92) * v30) * v37)
-    v110 = v63 * v92
-    v111 = v110 / v22
-    v114 = (v63 * v96) / v22
-    v119 = 0.5 * (((v72 * v92) * v30) * v37)
-    v124 = 0.5 * (((v78 * v96) * v5) * v14)
-    v127 = I_t * h
-    v129 = (v127 * v25) * v62
-    v130 = L * L
-    v131 = v65 * v130
-    v132 = v129 / v131
-    v134 = I_t * v56
-    v135 = v134 * v62
-    v138 = 4.0 * v130
-    v139 = ((v135 * v30) * v37) / v138
-    v141 = I_t * v25
-    v142 = v141 * v62
-    v145 = ((v142 * v5) * v14) / v138
-    v148 = (v127 * v56) * v62
-    v149 = v148 / v131
-    v153 = ((v135 * v5) * v14) / v138
-    v157 = ((v142 * v30) * v37) / v138
-    v158 = (
-        ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) + v108) -
-        v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
-    )
-    v160 = (v110 * v96) / b
-    v162 = v129 * v92
-    v163 = v22 * v130
-    v164 = v162 / v163
-    v167 = (v129 * v96) / v163
-    v172 = 2.0 * v130
-    v173 = (((v135 * v92) * v30) * v37) / v172
-    v178 = (((v142 * v96) * v5) * v14) / v172
-    v181 = (v93 * v96) / b
-    v183 = v148 * v92
-    v184 = v183 / v163
-    v187 = (v148 * v96) / v163
-    v192 = (((v135 * v96) * v5) * v14) / v172
-    v197 = (((v142 * v92) * v30) * v37) / v172
-    v199 = h * h
-    v201 = (v71 * v199) * v62
-    v204 = b * b
-    v205 = 4.0 * v204
-    v206 = ((v201 * v30) * v37) / v205
-    v209 = (v77 * v199) * v62
-    v212 = ((v209 * v5) * v14) / v205
-    v216 = ((v201 * v5) * v14) / v205
-    v220 = ((v209 * v30) * v37) / v205
-    v223 = b * v130
-    v224 = (v183 * v96) / v223
-    v229 = 2.0 * v204
-    v230 = (((v201 * v92) * v30) * v37) / v229
-    v235 = (((v209 * v96) * v5) * v14) / v229
-    v238 = (v162 * v96) / v223
-    v239 = (
-        (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) - v187) -
-        v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
-    )
-    v243 = (((v201 * v96) * v5) * v14) / v229
-    v248 = (((v209 * v92) * v30) * v37) / v229
-    v251 = (v134 * v199) * v62
-    v254 = v138 * v204
-    v255 = ((v251 * v5) * v14) / v254
-    v258 = (v141 * v199) * v62
-    v261 = ((v258 * v30) * v37) / v254
-    v265 = ((v251 * v30) * v37) / v254
-    v269 = ((v258 * v5) * v14) / v254
-    v275 = ((((v63 * v5) * v30) * v14) * v37) / b
-    v280 = v172 * v204
-    v281 = (((v251 * v96) * v5) * v14) / v280
-    v286 = (((v258 * v92) * v30) * v37) / v280
-    v292 = ((((v68 * v5) * v30) * v14) * v37) / b
-    v297 = (((v251 * v92) * v30) * v37) / v280
-    v302 = (((v258 * v96) * v5) * v14) / v280
-    v308 = ((((v148 * v5) * v30) * v14) * v37) / v223
-    v314 = ((((v129 * v5) * v30) * v14) * v37) / v223
-    v323 = (((d * m_c) * v25) * v62) / v22
-    v342 = (
-        ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) - v119) -
-        v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
-    )
-    v360 = (
-        nu2 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
-        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    )
-    v367 = 0.25 * (m_c * v62)
-    v369 = m_t * v62
-    v370 = 0.25 * v369
-    v374 = (I_m * v62) / v229
-    v376 = v369 * v92
-    v377 = 0.25 * v376
-    v380 = 0.25 * (v369 * v96)
-    v384 = (I_c * v62) / v205
-    v387 = 0.5 * (v376 * v96)
-    v389 = I_t * v62
-    v390 = v389 * v92
-    v391 = v390 / v138
-    v394 = (v389 * v96) / v138
-    v399 = ((m_c * (d * d)) * v62) / v205
-    v402 = (v390 * v96) / v172
-    v405 = (I_t * v199) * v62
-    v406 = v405 / v254
-    v409 = (m_t * v199) * v62
-    v410 = v409 * v92
-    v411 = v410 / v205
-    v414 = (v409 * v96) / v205
-    v415 = (
-        ((((((((((((((I_w + (m_w * v62)) + v367) + v370) + v374) - v377) - v380) + v384) + v387) +
-        v391) + v394) + v399) - v402) + v406) + v411) + v414
-    )
-    v416 = v60 * v62
-    v419 = ((v416 * v30) * v37) / v22
-    v425 = 0.5 * ((((v369 * v5) * v30) * v14) * v37)
-    v429 = ((v416 * v5) * v14) / v22
-    v432 = (v410 * v96) / v229
-    v434 = v405 * v92
-    v435 = v434 / v254
-    v438 = (v405 * v96) / v254
-    v443 = (((v416 * v96) * v5) * v14) / b
-    v445 = v127 * v62
-    v448 = ((v445 * v5) * v14) / v163
-    v451 = (v434 * v96) / v280
-    v456 = (((v416 * v92) * v30) * v37) / b
-    v460 = ((v445 * v30) * v37) / v163
-    v466 = ((((v389 * v5) * v30) * v14) * v37) / v172
-    v471 = (((v445 * v92) * v30) * v37) / v223
-    v476 = (((v445 * v96) * v5) * v14) / v223
-    v482 = ((((v409 * v5) * v30) * v14) * v37) / v229
-    v488 = ((((v405 * v5) * v30) * v14) * v37) / v280
-    v490 = (
-        _np.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443) +
-        v448) + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
-    )
-    v491 = (
-        ((tau_r - (nu1 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269) + v275)
-        + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
-    )
-    v509 = (
-        (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) + v391) +
-        v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
-    )
-    v513 = (((v509 - v466) + v482) - v488) / v490
-    v533 = (
-        (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) - v119) -
-        v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
-    )
-    v551 = (
-        nu1 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248) - v230)
-        - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-    )
-    v571 = (
-        ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) + v108) -
-        v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
-    )
-    v589 = (
-        (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) - v167) -
-        v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
-    )
-    v607 = (
-        ((tau_l - v551) - (nu2 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265) + v269)
-        + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 * v491)
-    )
-    v625 = (
-        ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460) + v451)
-        - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
-    )
-    v626 = _np.sqrt(v625)
-    v628 = (v607 / v626) / v626
-    o6 = ((v491 - (v513 * v628)) / v490)
-    return _stack([o0, o1, v25, nu1, nu2, v56, o6, v628], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 8), ("tau", 2), ("physical", 12), )
@@ -2618,226 +1543,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (8,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, _, _, phi_1, nu1, nu2 = _u8(state)
-            tau_r, tau_l = _u2(tau)
-            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = _u12(physical)
-            v3 = nu1 * r
-            v5 = _m.cos(phi)
-            v9 = nu2 * r
-            o0 = ((0.5 * (v3 * v5)) + (0.5 * (v9 * v5)))
-            v14 = _m.sin(phi)
-            o1 = ((0.5 * (v3 * v14)) + (0.5 * (v9 * v14)))
-            v22 = 2.0 * b
-            v25 = (v3 / v22) - (v9 / v22)
-            v30 = _m.cos(phi_1)
-            v34 = 2.0 * L
-            v37 = _m.sin(phi_1)
-            v40 = (((r * v30) * v14) / v34) - (((r * v5) * v37) / v34)
-            v42 = h * r
-            v45 = v34 * b
-            v46 = ((v42 * v5) * v30) / v45
-            v50 = ((v42 * v14) * v37) / v45
-            v56 = (nu1 * ((v40 - v46) - v50)) + (nu2 * ((v40 + v46) + v50))
-            v60 = h * m_t
-            v62 = r * r
-            v63 = (v60 * v25) * v62
-            v65 = 4.0 * b
-            v66 = v63 / v65
-            v68 = (v60 * v56) * v62
-            v69 = v68 / v65
-            v71 = m_t * v56
-            v72 = v71 * v62
-            v75 = 0.25 * ((v72 * v5) * v14)
-            v77 = m_t * v25
-            v78 = v77 * v62
-            v81 = 0.25 * ((v78 * v30) * v37)
-            v86 = 0.25 * ((v72 * v30) * v37)
-            v90 = 0.25 * ((v78 * v5) * v14)
-            v92 = v5 * v5
-            v93 = v68 * v92
-            v94 = v93 / v22
-            v96 = v30 * v30
-            v98 = (v68 * v96) / v22
-            v103 = 0.5 * (((v72 * v96) * v5) * v14)
-            v108 = 0.5 * (((v78 * v92) * v30) * v37)
-            v110 = v63 * v92
-            v111 = v110 / v22
-            v114 = (v63 * v96) / v22
-            v119 = 0.5 * (((v72 * v92) * v30) * v37)
-            v124 = 0.5 * (((v78 * v96) * v5) * v14)
-            v127 = I_t * h
-            v129 = (v127 * v25) * v62
-            v130 = L * L
-            v131 = v65 * v130
-            v132 = v129 / v131
-            v134 = I_t * v56
-            v135 = v134 * v62
-            v138 = 4.0 * v130
-            v139 = ((v135 * v30) * v37) / v138
-            v141 = I_t * v25
-            v142 = v141 * v62
-            v145 = ((v142 * v5) * v14) / v138
-            v148 = (v127 * v56) * v62
-            v149 = v148 / v131
-            v153 = ((v135 * v5) * v14) / v138
-            v157 = ((v142 * v30) * v37) / v138
-            v158 = (
-                ((((((((((((((((v66 - ((v69 + v75) + v81)) + v86) + v90) + v94) + v98) + v103) +
-                v108) - v111) - v114) - v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157
-            )
-            v160 = (v110 * v96) / b
-            v162 = v129 * v92
-            v163 = v22 * v130
-            v164 = v162 / v163
-            v167 = (v129 * v96) / v163
-            v172 = 2.0 * v130
-            v173 = (((v135 * v92) * v30) * v37) / v172
-            v178 = (((v142 * v96) * v5) * v14) / v172
-            v181 = (v93 * v96) / b
-            v183 = v148 * v92
-            v184 = v183 / v163
-            v187 = (v148 * v96) / v163
-            v192 = (((v135 * v96) * v5) * v14) / v172
-            v197 = (((v142 * v92) * v30) * v37) / v172
-            v199 = h * h
-            v201 = (v71 * v199) * v62
-            v204 = b * b
-            v205 = 4.0 * v204
-            v206 = ((v201 * v30) * v37) / v205
-            v209 = (v77 * v199) * v62
-            v212 = ((v209 * v5) * v14) / v205
-            v216 = ((v201 * v5) * v14) / v205
-            v220 = ((v209 * v30) * v37) / v205
-            v223 = b * v130
-            v224 = (v183 * v96) / v223
-            v229 = 2.0 * v204
-            v230 = (((v201 * v92) * v30) * v37) / v229
-            v235 = (((v209 * v96) * v5) * v14) / v229
-            v238 = (v162 * v96) / v223
-            v239 = (
-                (((((((((((((((((v158 + v160) + v164) + v167) + v173) + v178) - v181) - v184) -
-                v187) - v192) - v197) - v206) - v212) + v216) + v220) + v224) + v230) + v235) - v238
-            )
-            v243 = (((v201 * v96) * v5) * v14) / v229
-            v248 = (((v209 * v92) * v30) * v37) / v229
-            v251 = (v134 * v199) * v62
-            v254 = v138 * v204
-            v255 = ((v251 * v5) * v14) / v254
-            v258 = (v141 * v199) * v62
-            v261 = ((v258 * v30) * v37) / v254
-            v265 = ((v251 * v30) * v37) / v254
-            v269 = ((v258 * v5) * v14) / v254
-            v275 = ((((v63 * v5) * v30) * v14) * v37) / b
-            v280 = v172 * v204
-            v281 = (((v251 * v96) * v5) * v14) / v280
-            v286 = (((v258 * v92) * v30) * v37) / v280
-            v292 = ((((v68 * v5) * v30) * v14) * v37) / b
-            v297 = (((v251 * v92) * v30) * v37) / v280
-            v302 = (((v258 * v96) * v5) * v14) / v280
-            v308 = ((((v148 * v5) * v30) * v14) * v37) / v223
-            v314 = ((((v129 * v5) * v30) * v14) * v37) / v223
-            v323 = (((d * m_c) * v25) * v62) / v22
-            v342 = (
-                ((((((((((((((((((v323 - v66) - v75) - v81) + v69) + v86) + v90) + v103) + v108) -
-                v119) - v124) - v132) - v139) - v145) + v149) + v153) + v157) + v173) + v178) - v192
-            )
-            v360 = (
-                nu2 * (((((((((((((((((v342 - v197) - v216) - v220) + v206) + v212) + v243) + v248)
-                - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-            )
-            v367 = 0.25 * (m_c * v62)
-            v369 = m_t * v62
-            v370 = 0.25 * v369
-            v374 = (I_m * v62) / v229
-            v376 = v369 * v92
-            v377 = 0.25 * v376
-            v380 = 0.25 * (v369 * v96)
-            v384 = (I_c * v62) / v205
-            v387 = 0.5 * (v376 * v96)
-            v389 = I_t * v62
-            v390 = v389 * v92
-            v391 = v390 / v138
-            v394 = (v389 * v96) / v138
-            v399 = ((m_c * (d * d)) * v62) / v205
-            v402 = (v390 * v96) / v172
-            v405 = (I_t * v199) * v62
-            v406 = v405 / v254
-            v409 = (m_t * v199) * v62
-            v410 = v409 * v92
-            v411 = v410 / v205
-            v414 = (v409 * v96) / v205
-            v415 = (
-                ((((((((((((((I_w + (m_w * v62)) + v367) + v370) + v374) - v377) - v380) + v384) +
-                v387) + v391) + v394) + v399) - v402) + v406) + v411) + v414
-            )
-            v416 = v60 * v62
-            v419 = ((v416 * v30) * v37) / v22
-            v425 = 0.5 * ((((v369 * v5) * v30) * v14) * v37)
-            v429 = ((v416 * v5) * v14) / v22
-            v432 = (v410 * v96) / v229
-            v434 = v405 * v92
-            v435 = v434 / v254
-            v438 = (v405 * v96) / v254
-            v443 = (((v416 * v96) * v5) * v14) / b
-            v445 = v127 * v62
-            v448 = ((v445 * v5) * v14) / v163
-            v451 = (v434 * v96) / v280
-            v456 = (((v416 * v92) * v30) * v37) / b
-            v460 = ((v445 * v30) * v37) / v163
-            v466 = ((((v389 * v5) * v30) * v14) * v37) / v172
-            v471 = (((v445 * v92) * v30) * v37) / v223
-            v476 = (((v445 * v96) * v5) * v14) / v223
-            v482 = ((((v409 * v5) * v30) * v14) * v37) / v229
-            v488 = ((((v405 * v5) * v30) * v14) * v37) / v280
-            v490 = (
-                _m.sqrt(((((((((((((((((v415 + v419) + v425) - v429) - v432) - v435) - v438) + v443)
-                + v448) + v451) - v456) - v460) - v466) + v471) - v476) - v482) + v488))
-            )
-            v491 = (
-                ((tau_r - (nu1 * ((((((((((((((v239 - v243) - v248) - v255) - v261) + v265) + v269)
-                + v275) + v281) + v286) - v292) - v297) - v302) + v308) - v314))) - v360) / v490
-            )
-            v509 = (
-                (((((((((((((((((v367 + v370) - v374) - v384) - v377) - v380) + v387) - v399) +
-                v391) + v394) - v402) - v406) - v411) - v414) + v432) + v425) + v435) + v438) - v451
-            )
-            v513 = (((v509 - v466) + v482) - v488) / v490
-            v533 = (
-                (((((((((((((((v66 - (((v323 + v69) + v75) + v81)) + v86) + v90) + v103) + v108) -
-                v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157) + v173) + v178) - v192
-            )
-            v551 = (
-                nu1 * (((((((((((((((((v533 - v197) - v216) - v220) + v206) + v212) + v243) + v248)
-                - v230) - v235) - v265) - v269) + v255) + v261) + v297) + v302) - v281) - v286)
-            )
-            v571 = (
-                ((((((((((((((((v69 - ((v66 + v75) + v81)) + v86) + v90) + v111) + v114) + v103) +
-                v108) - v94) - v98) - v119) - v124) - v149) - v139) - v145) + v132) + v153) + v157
-            )
-            v589 = (
-                (((((((((((((((((v571 + v181) + v184) + v187) + v173) + v178) - v160) - v164) -
-                v167) - v192) - v197) - v206) - v212) + v216) + v220) + v238) + v230) + v235) - v224
-            )
-            v607 = (
-                ((tau_l - v551) - (nu2 * ((((((((((((((v589 - v243) - v248) - v255) - v261) + v265)
-                + v269) + v292) + v281) + v286) - v275) - v297) - v302) + v314) - v308))) - (v513 *
-                v491)
-            )
-            v625 = (
-                ((((((((((((((((v415 + v429) + v425) - v419) - v432) - v435) - v438) + v456) + v460)
-                + v451) - v443) - v448) - v466) + v476) - v471) - v482) + v488) - (v513 * v513)
-            )
-            v626 = _m.sqrt(v625)
-            v628 = (v607 / v626) / v626
-            o6 = ((v491 - (v513 * v628)) / v490)
             _out = _np.empty(8)
-            _pi8(_out, 0, o0, o1, v25, nu1, nu2, v56, o6, v628)
+            _pi8(_out, 0, *_plant_rhs_scalar(_u8(state), _u2(tau), _u12(physical)))
             return _out
     except _RETRY:
         pass
@@ -2862,36 +1575,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi, _, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _, _ = q
+        x_r, y_r, phi_r = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 6), ("q_r", 3), ("design", 11), )
@@ -2910,21 +1618,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _, _ = _u6(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u6(q), _u3(q_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -2946,49 +1644,36 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, _, _, _, _, _ = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v17 = phi - phi_r
-    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
-    v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-    o0 = (v21 + v35)
-    o1 = (v21 - v35)
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, _, _, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        v6 = a2_hat * ((w_r - (K3 * (_sin(v4)))) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        o0 = (v5 + v6)
+        o1 = (v5 - v6)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v17 = phi - phi_r
-    v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_np.cos(v17))))
-    v35 = a2_hat * ((w_r - (K3 * (_np.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-    o0 = (v21 + v35)
-    o1 = (v21 - v35)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -3011,28 +1696,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [nu1_c, nu2_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _, _ = _u6(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, _, _, _, _, _ = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v17 = phi - phi_r
-            v21 = a1_hat * ((K1 * ((v4 * v6) + (v10 * v11))) + (v_r * (_m.cos(v17))))
-            v35 = a2_hat * ((w_r - (K3 * (_m.sin(v17)))) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11))))
-            o0 = (v21 + v35)
-            o1 = (v21 - v35)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u6(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -3056,113 +1727,65 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _, _ = q
-    x_dot, y_dot, phi_dot, _, _, _ = q_dot
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _m.cos(phi_r)
-    v18 = _m.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = v98 + (a2_hat * v120)
-    o0 = (v61 + v122)
-    o1 = (v61 - v122)
-    return [o0, o1]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _, _ = q
+        x_dot, y_dot, phi_dot, _, _, _ = q_dot
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        o0 = (v15 + v22)
+        o1 = (v15 - v22)
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _np.cos(phi_r)
-    v18 = _np.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v97 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = (v74 * v97) + (a2_hat * v120)
-    o0 = (v61 + v122)
-    o1 = (v61 - v122)
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 6), ("q_dot", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -3189,58 +1812,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _, _ = _u6(q)
-            x_dot, y_dot, phi_dot, _, _, _ = _u6(q_dot)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v16 = _m.cos(phi_r)
-            v18 = _m.sin(phi_r)
-            v20 = (v5 * v16) + (v10 * v18)
-            v22 = (K1 * v12) + (v_r * v20)
-            v30 = (v_r * v16) - x_dot
-            v33 = v10 * phi_dot
-            v38 = (v_r * v18) - y_dot
-            v40 = v5 * phi_dot
-            v49 = v16 * w_r
-            v53 = v18 * w_r
-            v60 = (
-                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
-                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-            )
-            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-            v65 = (v16 * v10) - (v5 * v18)
-            v69 = K2 * v_r
-            v72 = (v9 * v5) - (v3 * v10)
-            v74 = (w_r - (K3 * v65)) + (v69 * v72)
-            v82_ = (1.0 - (a2_hat / delta))
-            v98 = (
-                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-            )
-            v120 = (
-                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
-                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
-                v40)))))
-            )
-            v122 = v98 + (a2_hat * v120)
-            o0 = (v61 + v122)
-            o1 = (v61 - v122)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u6(q), _u6(q_dot), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -3265,35 +1847,28 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi, _, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, K2, _, _, _, _, _, _, _ = design
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_m.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    o5 = 0.0
-    return [o0, o1, o2, o3, o4, o5]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sin = _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi, _, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, _, _, K2, _, _, _, _, _, _, _ = design
+        o0 = (x - x_r)
+        o1 = (y - y_r)
+        o2 = ((_sin((phi - phi_r))) / K2)
+        return [o0, o1, o2, 0.0, 0.0, 0.0]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 3]
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_np.sin((phi - phi_r))) / K2)
-    o3 = 0.0
-    o4 = 0.0
-    o5 = 0.0
-    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 6), ("q_r", 3), ("design", 11), )
@@ -3312,20 +1887,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (6,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi, _, _, _ = _u6(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, K2, _, _, _, _, _, _, _ = _u11(design)
-            o0 = (x - x_r)
-            o1 = (y - y_r)
-            o2 = ((_m.sin((phi - phi_r))) / K2)
-            o3 = 0.0
-            o4 = 0.0
-            o5 = 0.0
             _out = _np.empty(6)
-            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            _pi6(_out, 0, *_dV1_dq_scalar(_u6(q), _u3(q_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -3347,61 +1913,41 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi, _, _, _ = q
-    x_r, y_r, phi_r = q_r
-    _, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
-    v31_ = (1.0 - (a2_hat / delta))
-    v36 = _m.sin(v17)
-    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-    o1 = (
-        (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 * K2))))
-        if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
-    )
-    return [o0, o1]
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi, _, _, _ = q
+        x_r, y_r, phi_r = q_r
+        _, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = (1.0 - (a2_hat / delta))
+        v7 = _sin(v5)
+        v8 = (w_r - (K3 * v7)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3)))
+        o0 = ((gamma1 * ((K1 * v4) + (v_r * (_cos(v5))))) * v4)
+        o1 = (
+            (_where((delta < a2_hat), 0.0, ((v6 * v6) * (1.0 + ((((gamma2 * gamma2) * (v8 * v8)) *
+            (v7 * v7)) / (K2 * K2)))))) - (((gamma2 * v8) * v7) / K2)
+        )
+        return [o0, o1]
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = phi - phi_r
-    o0 = ((gamma1 * ((K1 * v13) + (v_r * (_np.cos(v17))))) * v13)
-    v31_ = (1.0 - (a2_hat / delta))
-    v36 = _np.sin(v17)
-    v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-    v58 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45
-        * v45)) * (v36 * v36)) / (K2 * K2)))), 0.0)) - (((gamma2 * v45) * v36) / K2)
-    )
-    return _stack([o0, v58], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 6), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -3424,33 +1970,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [a1_hat_dot, a2_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _, _ = _u6(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, gamma1, gamma2, _, _, delta = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v13 = (v4 * v6) + (v10 * v11)
-            v17 = phi - phi_r
-            o0 = ((gamma1 * ((K1 * v13) + (v_r * (_m.cos(v17))))) * v13)
-            v31_ = (1.0 - (a2_hat / delta))
-            v36 = _m.sin(v17)
-            v45 = (w_r - (K3 * v36)) + ((K2 * v_r) * ((v10 * v6) - (v4 * v11)))
-            o1 = (
-                (((v31_ * v31_) * (1.0 + ((((gamma2 * gamma2) * (v45 * v45)) * (v36 * v36)) / (K2 *
-                K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v45) * v36) / K2)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_hat_dot_scalar(_u6(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -3475,512 +2002,253 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _, phi_1 = q
-    x_dot, y_dot, phi_dot, _, _, phi_1_dot = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    h, L, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _m.cos(phi_r)
-    v18 = _m.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = v98 + (a2_hat * v120)
-    v123 = v61 + v122
-    v126 = v61 - v122
-    v132 = h * h
-    v133 = v123 * v132
-    v135 = L * L
-    v136 = v133 / v135
-    v137 = v126 * v132
-    v138 = v137 / v135
-    v140 = v5 * v5
-    v142 = (v137 * v140) / v135
-    v145 = _m.cos(phi_1)
-    v146 = v145 * v145
-    v148 = (v137 * v146) / v135
-    v151 = (v133 * v140) / v135
-    v154 = (v133 * v146) / v135
-    v157 = (-2.0) * v126
-    v158 = v157 * v132
-    v164 = (2.0 * v123) * v132
-    v169 = a1_hat * v22
-    v170 = a2_hat * v74
-    v171 = v169 + v170
-    v173 = v171 * phi_1_dot
-    v174 = v173 * v132
-    v176 = _m.sin(phi_1)
-    v178 = ((v174 * v145) * v176) / v135
-    v180 = v171 * phi_dot
-    v181 = v180 * v132
-    v184 = ((v181 * v5) * v10) / v135
-    v186 = v169 - v170
-    v187 = v186 * phi_1_dot
-    v188 = v187 * v132
-    v191 = ((v188 * v5) * v10) / v135
-    v193 = v186 * phi_dot
-    v194 = v193 * v132
-    v197 = ((v194 * v145) * v176) / v135
-    v201 = ((v174 * v5) * v10) / v135
-    v202 = (
-        (((((((((((v136 - v138) + v142) + v148) - v151) - v154) + (((v158 * v140) * v146) / v135)) +
-        (((v164 * v140) * v146) / v135)) + v178) + v184) + v191) + v197) - v201
-    )
-    v205 = ((v181 * v145) * v176) / v135
-    v209 = ((v188 * v145) * v176) / v135
-    v213 = ((v194 * v5) * v10) / v135
-    v215 = (-2.0) * v171
-    v216 = v215 * phi_1_dot
-    v217 = v216 * v132
-    v223 = v215 * phi_dot
-    v224 = v223 * v132
-    v230 = (-2.0) * v186
-    v231 = v230 * phi_1_dot
-    v232 = v231 * v132
-    v238 = v230 * phi_dot
-    v239 = v238 * v132
-    v244 = (
-        ((((((v202 - v205) - v209) - v213) + ((((v217 * v140) * v145) * v176) / v135)) + ((((v224 *
-        v146) * v5) * v10) / v135)) + ((((v232 * v146) * v5) * v10) / v135)) + ((((v239 * v140) *
-        v145) * v176) / v135)
-    )
-    v251 = 2.0 * v171
-    v252 = v251 * phi_1_dot
-    v253 = v252 * v132
-    v259 = v251 * phi_dot
-    v260 = v259 * v132
-    v271 = (
-        (((v244 + (((((v158 * v5) * v145) * v10) * v176) / v135)) + ((((v253 * v146) * v5) * v10) /
-        v135)) + ((((v260 * v140) * v145) * v176) / v135)) + (((((v164 * v5) * v145) * v10) * v176)
-        / v135)
-    )
-    v272 = 2.0 * v186
-    v273 = v272 * phi_1_dot
-    v274 = v273 * v132
-    v280 = v272 * phi_dot
-    v281 = v280 * v132
-    v301 = (-2.0) * v123
-    v309 = (
-        ((((((v123 * v140) / v135) + ((v123 * v146) / v135)) + ((v126 * v140) / v135)) + ((v126 *
-        v146) / v135)) + (((v301 * v140) * v146) / v135)) + (((v157 * v140) * v146) / v135)
-    )
-    v329 = (
-        ((((v309 + (((v173 * v5) * v10) / v135)) + (((v180 * v145) * v176) / v135)) + (((v187 * v5)
-        * v10) / v135)) + (((v193 * v145) * v176) / v135)) - (((v173 * v145) * v176) / v135)
-    )
-    v351 = (
-        ((((v329 - (((v180 * v5) * v10) / v135)) - (((v187 * v145) * v176) / v135)) - (((v193 * v5)
-        * v10) / v135)) + ((((v216 * v146) * v5) * v10) / v135)) + ((((v223 * v140) * v145) * v176)
-        / v135)
-    )
-    v373 = (
-        (((v351 + (((((v301 * v5) * v145) * v10) * v176) / v135)) + ((((v231 * v146) * v5) * v10) /
-        v135)) + ((((v238 * v140) * v145) * v176) / v135)) + (((((v157 * v5) * v145) * v10) * v176)
-        / v135)
-    )
-    v393 = (
-        (((v373 + ((((v252 * v140) * v145) * v176) / v135)) + ((((v259 * v146) * v5) * v10) / v135))
-        + ((((v273 * v140) * v145) * v176) / v135)) + ((((v280 * v146) * v5) * v10) / v135)
-    )
-    v394 = p3_hat * v393
-    v398 = h * v171
-    v399 = v398 * phi_1_dot
-    v401 = h * v186
-    v402 = v401 * phi_dot
-    v405 = v398 * phi_dot
-    v408 = v401 * phi_1_dot
-    v410 = (((0.5 * v399) + (0.5 * v402)) - (0.5 * v405)) - (0.5 * v408)
-    v411 = v405 * v140
-    v413 = v405 * v146
-    v415 = h * v123
-    v417 = (v415 * v5) * v10
-    v419 = v399 * v140
-    v421 = v399 * v146
-    v424 = (v415 * v145) * v176
-    v426 = (-2.0) * h
-    v428 = (v426 * v171) * phi_dot
-    v430 = (v428 * v140) * v146
-    v435 = (((v426 * v123) * v146) * v5) * v10
-    v437 = 2.0 * h
-    v439 = (v437 * v171) * phi_1_dot
-    v441 = (v439 * v140) * v146
-    v446 = (((v437 * v123) * v140) * v145) * v176
-    v451 = (((v428 * v5) * v145) * v10) * v176
-    v456 = (((v439 * v5) * v145) * v10) * v176
-    v459 = (
-        ((((v123 * p1_hat) + (v126 * p6_hat)) + (p2_hat * ((v271 + ((((v274 * v140) * v145) * v176)
-        / v135)) + ((((v281 * v146) * v5) * v10) / v135)))) + v394) + (p4_hat * ((((((((((((v410 +
-        v411) + v413) + v417) - v419) - v421) - v424) + v430) + v435) + v441) + v446) + v451) +
-        v456))
-    )
-    v461 = 2.0 * v135
-    v462 = v399 / v461
-    v463 = v408 / v461
-    v465 = v405 / v461
-    v467 = v402 / v461
-    v484 = (
-        ((((((((((v462 + v463) - v465) - v467) + (v411 / v135)) + (v413 / v135)) + (v417 / v135)) -
-        (v419 / v135)) - (v421 / v135)) - (v424 / v135)) + (v430 / v135)) + (v435 / v135)
-    )
-    v505 = x - x_r
-    v508 = (
-        (((v459 + (p5_hat * ((((v484 + (v441 / v135)) + (v446 / v135)) + (v451 / v135)) + (v456 /
-        v135)))) - (k_d * (nu1 - v171))) + ((v186 * p7_hat) * phi_dot)) - ((theta11_hat * v505) *
-        v5)
-    )
-    v509 = y - y_r
-    o0 = ((v508 - ((theta11_hat * v509) * v10)) - ((theta12_hat * v65) / K2))
-    v526 = v301 * v132
-    v532 = (2.0 * v126) * v132
-    v541 = (
-        (((((((((((v138 - v136) + v151) + v154) - v142) - v148) + (((v526 * v140) * v146) / v135)) +
-        (((v532 * v140) * v146) / v135)) + v201) + v205) + v209) + v213) - v178
-    )
-    v560 = (
-        (((((v541 - v184) - v191) - v197) + ((((v217 * v146) * v5) * v10) / v135)) + ((((v224 *
-        v140) * v145) * v176) / v135)) + (((((v526 * v5) * v145) * v10) * v176) / v135)
-    )
-    v580 = (
-        (((v560 + ((((v232 * v140) * v145) * v176) / v135)) + ((((v239 * v146) * v5) * v10) / v135))
-        + ((((v253 * v140) * v145) * v176) / v135)) + ((((v260 * v146) * v5) * v10) / v135)
-    )
-    v598 = (
-        ((v123 * p6_hat) + (v126 * p1_hat)) + (p2_hat * (((v580 + ((((v274 * v146) * v5) * v10) /
-        v135)) + ((((v281 * v140) * v145) * v176) / v135)) + (((((v532 * v5) * v145) * v10) * v176)
-        / v135)))
-    )
-    v600 = v408 * v140
-    v602 = v408 * v146
-    v604 = h * v126
-    v606 = (v604 * v145) * v176
-    v608 = v402 * v140
-    v610 = v402 * v146
-    v613 = (v604 * v5) * v10
-    v616 = (v426 * v186) * phi_1_dot
-    v618 = (v616 * v140) * v146
-    v623 = (((v426 * v126) * v140) * v145) * v176
-    v626 = (v437 * v186) * phi_dot
-    v628 = (v626 * v140) * v146
-    v633 = (((v437 * v126) * v146) * v5) * v10
-    v638 = (((v616 * v5) * v145) * v10) * v176
-    v643 = (((v626 * v5) * v145) * v10) * v176
-    v665 = (
-        ((((((((((v465 + v467) - v462) - v463) + (v600 / v135)) + (v602 / v135)) + (v606 / v135)) -
-        (v608 / v135)) - (v610 / v135)) - (v613 / v135)) + (v618 / v135)) + (v623 / v135)
-    )
-    v675 = (
-        ((v598 + v394) + (p4_hat * ((((((((((((v410 + v600) + v602) + v606) - v608) - v610) - v613)
-        + v618) + v623) + v628) + v633) + v638) + v643))) + (p5_hat * ((((v665 + (v628 / v135)) +
-        (v633 / v135)) + (v638 / v135)) + (v643 / v135)))
-    )
-    o1 = (
-        ((((v675 - (k_d * (nu2 - v186))) + ((theta22_hat * v65) / K2)) - ((v171 * p7_hat) *
-        phi_dot)) - ((theta21_hat * v505) * v5)) - ((theta21_hat * v509) * v10)
-    )
-    return [o0, o1]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _, phi_1 = q
+        x_dot, y_dot, phi_dot, _, _, phi_1_dot = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        h, L, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        v23 = v15 + v22
+        v24 = v15 - v22
+        v25 = h * h
+        v26 = v23 * v25
+        v27 = L * L
+        v28 = v26 / v27
+        v29 = v24 * v25
+        v30 = v29 / v27
+        v31 = v1 * v1
+        v32 = (v29 * v31) / v27
+        v33 = _cos(phi_1)
+        v34 = v33 * v33
+        v35 = (v29 * v34) / v27
+        v36 = (v26 * v31) / v27
+        v37 = (v26 * v34) / v27
+        v38 = (-2.0) * v24
+        v39 = v38 * v25
+        v40 = (2.0 * v23) * v25
+        v41 = a1_hat * v8
+        v42 = a2_hat * v19
+        v43 = v41 + v42
+        v44 = v43 * phi_1_dot
+        v45 = v44 * v25
+        v46 = _sin(phi_1)
+        v47 = ((v45 * v33) * v46) / v27
+        v48 = v43 * phi_dot
+        v49 = v48 * v25
+        v50 = ((v49 * v1) * v3) / v27
+        v51 = v41 - v42
+        v52 = v51 * phi_1_dot
+        v53 = v52 * v25
+        v54 = ((v53 * v1) * v3) / v27
+        v55 = v51 * phi_dot
+        v56 = v55 * v25
+        v57 = ((v56 * v33) * v46) / v27
+        v58 = ((v45 * v1) * v3) / v27
+        v59 = ((v49 * v33) * v46) / v27
+        v60 = ((v53 * v33) * v46) / v27
+        v61 = (
+            (((((((((((((v28 - v30) + v32) + v35) - v36) - v37) + (((v39 * v31) * v34) / v27)) +
+            (((v40 * v31) * v34) / v27)) + v47) + v50) + v54) + v57) - v58) - v59) - v60
+        )
+        v62 = ((v56 * v1) * v3) / v27
+        v63 = (-2.0) * v43
+        v64 = v63 * phi_1_dot
+        v65 = v64 * v25
+        v66 = v63 * phi_dot
+        v67 = v66 * v25
+        v68 = (-2.0) * v51
+        v69 = v68 * phi_1_dot
+        v70 = v69 * v25
+        v71 = v68 * phi_dot
+        v72 = v71 * v25
+        v73 = (
+            ((((v61 - v62) + ((((v65 * v31) * v33) * v46) / v27)) + ((((v67 * v34) * v1) * v3) /
+            v27)) + ((((v70 * v34) * v1) * v3) / v27)) + ((((v72 * v31) * v33) * v46) / v27)
+        )
+        v74 = 2.0 * v43
+        v75 = v74 * phi_1_dot
+        v76 = v75 * v25
+        v77 = v74 * phi_dot
+        v78 = v77 * v25
+        v79 = (
+            (((v73 + (((((v39 * v1) * v33) * v3) * v46) / v27)) + ((((v76 * v34) * v1) * v3) / v27))
+            + ((((v78 * v31) * v33) * v46) / v27)) + (((((v40 * v1) * v33) * v3) * v46) / v27)
+        )
+        v80 = 2.0 * v51
+        v81 = v80 * phi_1_dot
+        v82 = v81 * v25
+        v83 = v80 * phi_dot
+        v84 = v83 * v25
+        v85 = (-2.0) * v23
+        v86 = (
+            (((((((v23 * v31) / v27) + ((v23 * v34) / v27)) + ((v24 * v31) / v27)) + ((v24 * v34) /
+            v27)) + (((v85 * v31) * v34) / v27)) + (((v38 * v31) * v34) / v27)) + (((v44 * v1) * v3)
+            / v27)
+        )
+        v87 = (
+            (((((v86 + (((v48 * v33) * v46) / v27)) + (((v52 * v1) * v3) / v27)) + (((v55 * v33) *
+            v46) / v27)) - (((v44 * v33) * v46) / v27)) - (((v48 * v1) * v3) / v27)) - (((v52 * v33)
+            * v46) / v27)
+        )
+        v88 = (
+            ((((v87 - (((v55 * v1) * v3) / v27)) + ((((v64 * v34) * v1) * v3) / v27)) + ((((v66 *
+            v31) * v33) * v46) / v27)) + (((((v85 * v1) * v33) * v3) * v46) / v27)) + ((((v69 * v34)
+            * v1) * v3) / v27)
+        )
+        v89 = (
+            (((v88 + ((((v71 * v31) * v33) * v46) / v27)) + (((((v38 * v1) * v33) * v3) * v46) /
+            v27)) + ((((v75 * v31) * v33) * v46) / v27)) + ((((v77 * v34) * v1) * v3) / v27)
+        )
+        v90 = (
+            p3_hat * ((v89 + ((((v81 * v31) * v33) * v46) / v27)) + ((((v83 * v34) * v1) * v3) /
+            v27))
+        )
+        v91 = h * v43
+        v92 = v91 * phi_1_dot
+        v93 = h * v51
+        v94 = v93 * phi_dot
+        v95 = v91 * phi_dot
+        v96 = v93 * phi_1_dot
+        v97 = (((0.5 * v92) + (0.5 * v94)) - (0.5 * v95)) - (0.5 * v96)
+        v98 = v95 * v31
+        v99 = v95 * v34
+        v100 = h * v23
+        v101 = (v100 * v1) * v3
+        v102 = v92 * v31
+        v103 = v92 * v34
+        v104 = (v100 * v33) * v46
+        v105 = (-2.0) * h
+        v106 = (v105 * v43) * phi_dot
+        v107 = (v106 * v31) * v34
+        v108 = (((v105 * v23) * v34) * v1) * v3
+        v109 = 2.0 * h
+        v110 = (v109 * v43) * phi_1_dot
+        v111 = (v110 * v31) * v34
+        v112 = (((v109 * v23) * v31) * v33) * v46
+        v113 = (((v106 * v1) * v33) * v3) * v46
+        v114 = (((v110 * v1) * v33) * v3) * v46
+        v115 = (
+            ((((v23 * p1_hat) + (v24 * p6_hat)) + (p2_hat * ((v79 + ((((v82 * v31) * v33) * v46) /
+            v27)) + ((((v84 * v34) * v1) * v3) / v27)))) + v90) + (p4_hat * ((((((((((((v97 + v98) +
+            v99) + v101) - v102) - v103) - v104) + v107) + v108) + v111) + v112) + v113) + v114))
+        )
+        v116 = 2.0 * v27
+        v117 = v92 / v116
+        v118 = v96 / v116
+        v119 = v95 / v116
+        v120 = v94 / v116
+        v121 = (
+            ((((((((((v117 + v118) - v119) - v120) + (v98 / v27)) + (v99 / v27)) + (v101 / v27)) -
+            (v102 / v27)) - (v103 / v27)) - (v104 / v27)) + (v107 / v27)) + (v108 / v27)
+        )
+        v122 = x - x_r
+        v123 = (
+            (((v115 + (p5_hat * ((((v121 + (v111 / v27)) + (v112 / v27)) + (v113 / v27)) + (v114 /
+            v27)))) - (k_d * (nu1 - v43))) + ((v51 * p7_hat) * phi_dot)) - ((theta11_hat * v122) *
+            v1)
+        )
+        v124 = y - y_r
+        v125 = v85 * v25
+        v126 = (2.0 * v24) * v25
+        v127 = (
+            (((((((((((((v30 - v28) + v36) + v37) - v32) - v35) + (((v125 * v31) * v34) / v27)) +
+            (((v126 * v31) * v34) / v27)) + v58) + v59) + v60) + v62) - v47) - v50) - v54
+        )
+        v128 = (
+            ((((v127 - v57) + ((((v65 * v34) * v1) * v3) / v27)) + ((((v67 * v31) * v33) * v46) /
+            v27)) + (((((v125 * v1) * v33) * v3) * v46) / v27)) + ((((v70 * v31) * v33) * v46) /
+            v27)
+        )
+        v129 = (
+            ((((v128 + ((((v72 * v34) * v1) * v3) / v27)) + ((((v76 * v31) * v33) * v46) / v27)) +
+            ((((v78 * v34) * v1) * v3) / v27)) + ((((v82 * v34) * v1) * v3) / v27)) + ((((v84 * v31)
+            * v33) * v46) / v27)
+        )
+        v130 = v96 * v31
+        v131 = v96 * v34
+        v132 = h * v24
+        v133 = (v132 * v33) * v46
+        v134 = v94 * v31
+        v135 = v94 * v34
+        v136 = (v132 * v1) * v3
+        v137 = (v105 * v51) * phi_1_dot
+        v138 = (v137 * v31) * v34
+        v139 = (((v105 * v24) * v31) * v33) * v46
+        v140 = (v109 * v51) * phi_dot
+        v141 = (v140 * v31) * v34
+        v142 = (((v109 * v24) * v34) * v1) * v3
+        v143 = (((v137 * v1) * v33) * v3) * v46
+        v144 = (((v140 * v1) * v33) * v3) * v46
+        v145 = (
+            ((((v23 * p6_hat) + (v24 * p1_hat)) + (p2_hat * (v129 + (((((v126 * v1) * v33) * v3) *
+            v46) / v27)))) + v90) + (p4_hat * ((((((((((((v97 + v130) + v131) + v133) - v134) -
+            v135) - v136) + v138) + v139) + v141) + v142) + v143) + v144))
+        )
+        v146 = (
+            ((((((((((v119 + v120) - v117) - v118) + (v130 / v27)) + (v131 / v27)) + (v133 / v27)) -
+            (v134 / v27)) - (v135 / v27)) - (v136 / v27)) + (v138 / v27)) + (v139 / v27)
+        )
+        v147 = (
+            (((v145 + (p5_hat * ((((v146 + (v141 / v27)) + (v142 / v27)) + (v143 / v27)) + (v144 /
+            v27)))) - (k_d * (nu2 - v51))) + ((theta22_hat * v16) / K2)) - ((v43 * p7_hat) *
+            phi_dot)
+        )
+        o0 = ((v123 - ((theta11_hat * v124) * v3)) - ((theta12_hat * v16) / K2))
+        o1 = ((v147 - ((theta21_hat * v122) * v1)) - ((theta21_hat * v124) * v3))
+        return [o0, o1]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    phi_1 = q[:, 5]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    phi_1_dot = q_dot[:, 5]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    p3_hat = p_hat[:, 2]
-    p4_hat = p_hat[:, 3]
-    p5_hat = p_hat[:, 4]
-    p6_hat = p_hat[:, 5]
-    p7_hat = p_hat[:, 6]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    h = design[:, 0]
-    L = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    k_d = design[:, 5]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    delta = design[:, 10]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v16 = _np.cos(phi_r)
-    v18 = _np.sin(phi_r)
-    v20 = (v5 * v16) + (v10 * v18)
-    v22 = (K1 * v12) + (v_r * v20)
-    v30 = (v_r * v16) - x_dot
-    v33 = v10 * phi_dot
-    v38 = (v_r * v18) - y_dot
-    v40 = v5 * phi_dot
-    v49 = v16 * w_r
-    v53 = v18 * w_r
-    v60 = (
-        a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 * v_r_dot)
-        + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-    )
-    v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-    v65 = (v16 * v10) - (v5 * v18)
-    v69 = K2 * v_r
-    v72 = (v9 * v5) - (v3 * v10)
-    v74 = (w_r - (K3 * v65)) + (v69 * v72)
-    v82_ = (1.0 - (a2_hat / delta))
-    v97 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65
-        * v65)) * (v74 * v74)) / (K2 * K2)))), 0.0)) - (((gamma2 * v65) * v74) / K2)
-    )
-    v120 = (
-        (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) + ((v72 * (K2
-        * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 * v40)))))
-    )
-    v122 = (v74 * v97) + (a2_hat * v120)
-    v123 = v61 + v122
-    v126 = v61 - v122
-    v132 = h * h
-    v133 = v123 * v132
-    v135 = L * L
-    v136 = v133 / v135
-    v137 = v126 * v132
-    v138 = v137 / v135
-    v140 = v5 * v5
-    v142 = (v137 * v140) / v135
-    v145 = _np.cos(phi_1)
-    v146 = v145 * v145
-    v148 = (v137 * v146) / v135
-    v151 = (v133 * v140) / v135
-    v154 = (v133 * v146) / v135
-    v157 = (-2.0) * v126
-    v158 = v157 * v132
-    v164 = (2.0 * v123) * v132
-    v169 = a1_hat * v22
-    v170 = a2_hat * v74
-    v171 = v169 + v170
-    v173 = v171 * phi_1_dot
-    v174 = v173 * v132
-    v176 = _np.sin(phi_1)
-    v178 = ((v174 * v145) * v176) / v135
-    v180 = v171 * phi_dot
-    v181 = v180 * v132
-    v184 = ((v181 * v5) * v10) / v135
-    v186 = v169 - v170
-    v187 = v186 * phi_1_dot
-    v188 = v187 * v132
-    v191 = ((v188 * v5) * v10) / v135
-    v193 = v186 * phi_dot
-    v194 = v193 * v132
-    v197 = ((v194 * v145) * v176) / v135
-    v201 = ((v174 * v5) * v10) / v135
-    v202 = (
-        (((((((((((v136 - v138) + v142) + v148) - v151) - v154) + (((v158 * v140) * v146) / v135)) +
-        (((v164 * v140) * v146) / v135)) + v178) + v184) + v191) + v197) - v201
-    )
-    v205 = ((v181 * v145) * v176) / v135
-    v209 = ((v188 * v145) * v176) / v135
-    v213 = ((v194 * v5) * v10) / v135
-    v215 = (-2.0) * v171
-    v216 = v215 * phi_1_dot
-    v217 = v216 * v132
-    v223 = v215 * phi_dot
-    v224 = v223 * v132
-    v230 = (-2.0) * v186
-    v231 = v230 * phi_1_dot
-    v232 = v231 * v132
-    v238 = v230 * phi_dot
-    v239 = v238 * v132
-    v244 = (
-        ((((((v202 - v205) - v209) - v213) + ((((v217 * v140) * v145) * v176) / v135)) + ((((v224 *
-        v146) * v5) * v10) / v135)) + ((((v232 * v146) * v5) * v10) / v135)) + ((((v239 * v140) *
-        v145) * v176) / v135)
-    )
-    v251 = 2.0 * v171
-    v252 = v251 * phi_1_dot
-    v253 = v252 * v132
-    v259 = v251 * phi_dot
-    v260 = v259 * v132
-    v271 = (
-        (((v244 + (((((v158 * v5) * v145) * v10) * v176) / v135)) + ((((v253 * v146) * v5) * v10) /
-        v135)) + ((((v260 * v140) * v145) * v176) / v135)) + (((((v164 * v5) * v145) * v10) * v176)
-        / v135)
-    )
-    v272 = 2.0 * v186
-    v273 = v272 * phi_1_dot
-    v274 = v273 * v132
-    v280 = v272 * phi_dot
-    v281 = v280 * v132
-    v301 = (-2.0) * v123
-    v309 = (
-        ((((((v123 * v140) / v135) + ((v123 * v146) / v135)) + ((v126 * v140) / v135)) + ((v126 *
-        v146) / v135)) + (((v301 * v140) * v146) / v135)) + (((v157 * v140) * v146) / v135)
-    )
-    v329 = (
-        ((((v309 + (((v173 * v5) * v10) / v135)) + (((v180 * v145) * v176) / v135)) + (((v187 * v5)
-        * v10) / v135)) + (((v193 * v145) * v176) / v135)) - (((v173 * v145) * v176) / v135)
-    )
-    v351 = (
-        ((((v329 - (((v180 * v5) * v10) / v135)) - (((v187 * v145) * v176) / v135)) - (((v193 * v5)
-        * v10) / v135)) + ((((v216 * v146) * v5) * v10) / v135)) + ((((v223 * v140) * v145) * v176)
-        / v135)
-    )
-    v373 = (
-        (((v351 + (((((v301 * v5) * v145) * v10) * v176) / v135)) + ((((v231 * v146) * v5) * v10) /
-        v135)) + ((((v238 * v140) * v145) * v176) / v135)) + (((((v157 * v5) * v145) * v10) * v176)
-        / v135)
-    )
-    v393 = (
-        (((v373 + ((((v252 * v140) * v145) * v176) / v135)) + ((((v259 * v146) * v5) * v10) / v135))
-        + ((((v273 * v140) * v145) * v176) / v135)) + ((((v280 * v146) * v5) * v10) / v135)
-    )
-    v394 = p3_hat * v393
-    v398 = h * v171
-    v399 = v398 * phi_1_dot
-    v401 = h * v186
-    v402 = v401 * phi_dot
-    v405 = v398 * phi_dot
-    v408 = v401 * phi_1_dot
-    v410 = (((0.5 * v399) + (0.5 * v402)) - (0.5 * v405)) - (0.5 * v408)
-    v411 = v405 * v140
-    v413 = v405 * v146
-    v415 = h * v123
-    v417 = (v415 * v5) * v10
-    v419 = v399 * v140
-    v421 = v399 * v146
-    v424 = (v415 * v145) * v176
-    v426 = (-2.0) * h
-    v428 = (v426 * v171) * phi_dot
-    v430 = (v428 * v140) * v146
-    v435 = (((v426 * v123) * v146) * v5) * v10
-    v437 = 2.0 * h
-    v439 = (v437 * v171) * phi_1_dot
-    v441 = (v439 * v140) * v146
-    v446 = (((v437 * v123) * v140) * v145) * v176
-    v451 = (((v428 * v5) * v145) * v10) * v176
-    v456 = (((v439 * v5) * v145) * v10) * v176
-    v459 = (
-        ((((v123 * p1_hat) + (v126 * p6_hat)) + (p2_hat * ((v271 + ((((v274 * v140) * v145) * v176)
-        / v135)) + ((((v281 * v146) * v5) * v10) / v135)))) + v394) + (p4_hat * ((((((((((((v410 +
-        v411) + v413) + v417) - v419) - v421) - v424) + v430) + v435) + v441) + v446) + v451) +
-        v456))
-    )
-    v461 = 2.0 * v135
-    v462 = v399 / v461
-    v463 = v408 / v461
-    v465 = v405 / v461
-    v467 = v402 / v461
-    v484 = (
-        ((((((((((v462 + v463) - v465) - v467) + (v411 / v135)) + (v413 / v135)) + (v417 / v135)) -
-        (v419 / v135)) - (v421 / v135)) - (v424 / v135)) + (v430 / v135)) + (v435 / v135)
-    )
-    v505 = x - x_r
-    v508 = (
-        (((v459 + (p5_hat * ((((v484 + (v441 / v135)) + (v446 / v135)) + (v451 / v135)) + (v456 /
-        v135)))) - (k_d * (nu1 - v171))) + ((v186 * p7_hat) * phi_dot)) - ((theta11_hat * v505) *
-        v5)
-    )
-    v509 = y - y_r
-    o0 = ((v508 - ((theta11_hat * v509) * v10)) - ((theta12_hat * v65) / K2))
-    v526 = v301 * v132
-    v532 = (2.0 * v126) * v132
-    v541 = (
-        (((((((((((v138 - v136) + v151) + v154) - v142) - v148) + (((v526 * v140) * v146) / v135)) +
-        (((v532 * v140) * v146) / v135)) + v201) + v205) + v209) + v213) - v178
-    )
-    v560 = (
-        (((((v541 - v184) - v191) - v197) + ((((v217 * v146) * v5) * v10) / v135)) + ((((v224 *
-        v140) * v145) * v176) / v135)) + (((((v526 * v5) * v145) * v10) * v176) / v135)
-    )
-    v580 = (
-        (((v560 + ((((v232 * v140) * v145) * v176) / v135)) + ((((v239 * v146) * v5) * v10) / v135))
-        + ((((v253 * v140) * v145) * v176) / v135)) + ((((v260 * v146) * v5) * v10) / v135)
-    )
-    v598 = (
-        ((v123 * p6_hat) + (v126 * p1_hat)) + (p2_hat * (((v580 + ((((v274 * v146) * v5) * v10) /
-        v135)) + ((((v281 * v140) * v145) * v176) / v135)) + (((((v532 * v5) * v145) * v10) * v176)
-        / v135)))
-    )
-    v600 = v408 * v140
-    v602 = v408 * v146
-    v604 = h * v126
-    v606 = (v604 * v145) * v176
-    v608 = v402 * v140
-    v610 = v402 * v146
-    v613 = (v604 * v5) * v10
-    v616 = (v426 * v186) * phi_1_dot
-    v618 = (v616 * v140) * v146
-    v623 = (((v426 * v126) * v140) * v145) * v176
-    v626 = (v437 * v186) * phi_dot
-    v628 = (v626 * v140) * v146
-    v633 = (((v437 * v126) * v146) * v5) * v10
-    v638 = (((v616 * v5) * v145) * v10) * v176
-    v643 = (((v626 * v5) * v145) * v10) * v176
-    v665 = (
-        ((((((((((v465 + v467) - v462) - v463) + (v600 / v135)) + (v602 / v135)) + (v606 / v135)) -
-        (v608 / v135)) - (v610 / v135)) - (v613 / v135)) + (v618 / v135)) + (v623 / v135)
-    )
-    v675 = (
-        ((v598 + v394) + (p4_hat * ((((((((((((v410 + v600) + v602) + v606) - v608) - v610) - v613)
-        + v618) + v623) + v628) + v633) + v638) + v643))) + (p5_hat * ((((v665 + (v628 / v135)) +
-        (v633 / v135)) + (v638 / v135)) + (v643 / v135)))
-    )
-    o1 = (
-        ((((v675 - (k_d * (nu2 - v186))) + ((theta22_hat * v65) / K2)) - ((v171 * p7_hat) *
-        phi_dot)) - ((theta21_hat * v505) * v5)) - ((theta21_hat * v509) * v10)
-    )
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("theta_hat", 4), ("p_hat", 7), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -4013,257 +2281,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [tau_r, tau_l]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _, phi_1 = _u6(q)
-            x_dot, y_dot, phi_dot, _, _, phi_1_dot = _u6(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat, p7_hat = _u7(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            h, L, K1, K2, K3, k_d, gamma1, gamma2, _, _, delta = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v16 = _m.cos(phi_r)
-            v18 = _m.sin(phi_r)
-            v20 = (v5 * v16) + (v10 * v18)
-            v22 = (K1 * v12) + (v_r * v20)
-            v30 = (v_r * v16) - x_dot
-            v33 = v10 * phi_dot
-            v38 = (v_r * v18) - y_dot
-            v40 = v5 * phi_dot
-            v49 = v16 * w_r
-            v53 = v18 * w_r
-            v60 = (
-                a1_hat * ((K1 * (((v5 * v30) - (v3 * v33)) + ((v10 * v38) + (v9 * v40)))) + ((v20 *
-                v_r_dot) + (v_r * (((v18 * v40) + (v10 * v49)) - ((v16 * v33) + (v5 * v53))))))
-            )
-            v61 = (v22 * ((gamma1 * v22) * v12)) + v60
-            v65 = (v16 * v10) - (v5 * v18)
-            v69 = K2 * v_r
-            v72 = (v9 * v5) - (v3 * v10)
-            v74 = (w_r - (K3 * v65)) + (v69 * v72)
-            v82_ = (1.0 - (a2_hat / delta))
-            v98 = (
-                v74 * ((((v82_ * v82_) * (1.0 + ((((gamma2 * gamma2) * (v65 * v65)) * (v74 * v74)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v65) * v74) / K2))
-            )
-            v120 = (
-                (w_r_dot - (K3 * (((v16 * v40) - (v10 * v53)) - ((v5 * v49) - (v18 * v33))))) +
-                ((v72 * (K2 * v_r_dot)) + (v69 * (((v5 * v38) - (v9 * v33)) - ((v10 * v30) + (v3 *
-                v40)))))
-            )
-            v122 = v98 + (a2_hat * v120)
-            v123 = v61 + v122
-            v126 = v61 - v122
-            v132 = h * h
-            v133 = v123 * v132
-            v135 = L * L
-            v136 = v133 / v135
-            v137 = v126 * v132
-            v138 = v137 / v135
-            v140 = v5 * v5
-            v142 = (v137 * v140) / v135
-            v145 = _m.cos(phi_1)
-            v146 = v145 * v145
-            v148 = (v137 * v146) / v135
-            v151 = (v133 * v140) / v135
-            v154 = (v133 * v146) / v135
-            v157 = (-2.0) * v126
-            v158 = v157 * v132
-            v164 = (2.0 * v123) * v132
-            v169 = a1_hat * v22
-            v170 = a2_hat * v74
-            v171 = v169 + v170
-            v173 = v171 * phi_1_dot
-            v174 = v173 * v132
-            v176 = _m.sin(phi_1)
-            v178 = ((v174 * v145) * v176) / v135
-            v180 = v171 * phi_dot
-            v181 = v180 * v132
-            v184 = ((v181 * v5) * v10) / v135
-            v186 = v169 - v170
-            v187 = v186 * phi_1_dot
-            v188 = v187 * v132
-            v191 = ((v188 * v5) * v10) / v135
-            v193 = v186 * phi_dot
-            v194 = v193 * v132
-            v197 = ((v194 * v145) * v176) / v135
-            v201 = ((v174 * v5) * v10) / v135
-            v202 = (
-                (((((((((((v136 - v138) + v142) + v148) - v151) - v154) + (((v158 * v140) * v146) /
-                v135)) + (((v164 * v140) * v146) / v135)) + v178) + v184) + v191) + v197) - v201
-            )
-            v205 = ((v181 * v145) * v176) / v135
-            v209 = ((v188 * v145) * v176) / v135
-            v213 = ((v194 * v5) * v10) / v135
-            v215 = (-2.0) * v171
-            v216 = v215 * phi_1_dot
-            v217 = v216 * v132
-            v223 = v215 * phi_dot
-            v224 = v223 * v132
-            v230 = (-2.0) * v186
-            v231 = v230 * phi_1_dot
-            v232 = v231 * v132
-            v238 = v230 * phi_dot
-            v239 = v238 * v132
-            v244 = (
-                ((((((v202 - v205) - v209) - v213) + ((((v217 * v140) * v145) * v176) / v135)) +
-                ((((v224 * v146) * v5) * v10) / v135)) + ((((v232 * v146) * v5) * v10) / v135)) +
-                ((((v239 * v140) * v145) * v176) / v135)
-            )
-            v251 = 2.0 * v171
-            v252 = v251 * phi_1_dot
-            v253 = v252 * v132
-            v259 = v251 * phi_dot
-            v260 = v259 * v132
-            v271 = (
-                (((v244 + (((((v158 * v5) * v145) * v10) * v176) / v135)) + ((((v253 * v146) * v5) *
-                v10) / v135)) + ((((v260 * v140) * v145) * v176) / v135)) + (((((v164 * v5) * v145)
-                * v10) * v176) / v135)
-            )
-            v272 = 2.0 * v186
-            v273 = v272 * phi_1_dot
-            v274 = v273 * v132
-            v280 = v272 * phi_dot
-            v281 = v280 * v132
-            v301 = (-2.0) * v123
-            v309 = (
-                ((((((v123 * v140) / v135) + ((v123 * v146) / v135)) + ((v126 * v140) / v135)) +
-                ((v126 * v146) / v135)) + (((v301 * v140) * v146) / v135)) + (((v157 * v140) * v146)
-                / v135)
-            )
-            v329 = (
-                ((((v309 + (((v173 * v5) * v10) / v135)) + (((v180 * v145) * v176) / v135)) +
-                (((v187 * v5) * v10) / v135)) + (((v193 * v145) * v176) / v135)) - (((v173 * v145) *
-                v176) / v135)
-            )
-            v351 = (
-                ((((v329 - (((v180 * v5) * v10) / v135)) - (((v187 * v145) * v176) / v135)) -
-                (((v193 * v5) * v10) / v135)) + ((((v216 * v146) * v5) * v10) / v135)) + ((((v223 *
-                v140) * v145) * v176) / v135)
-            )
-            v373 = (
-                (((v351 + (((((v301 * v5) * v145) * v10) * v176) / v135)) + ((((v231 * v146) * v5) *
-                v10) / v135)) + ((((v238 * v140) * v145) * v176) / v135)) + (((((v157 * v5) * v145)
-                * v10) * v176) / v135)
-            )
-            v393 = (
-                (((v373 + ((((v252 * v140) * v145) * v176) / v135)) + ((((v259 * v146) * v5) * v10)
-                / v135)) + ((((v273 * v140) * v145) * v176) / v135)) + ((((v280 * v146) * v5) * v10)
-                / v135)
-            )
-            v394 = p3_hat * v393
-            v398 = h * v171
-            v399 = v398 * phi_1_dot
-            v401 = h * v186
-            v402 = v401 * phi_dot
-            v405 = v398 * phi_dot
-            v408 = v401 * phi_1_dot
-            v410 = (((0.5 * v399) + (0.5 * v402)) - (0.5 * v405)) - (0.5 * v408)
-            v411 = v405 * v140
-            v413 = v405 * v146
-            v415 = h * v123
-            v417 = (v415 * v5) * v10
-            v419 = v399 * v140
-            v421 = v399 * v146
-            v424 = (v415 * v145) * v176
-            v426 = (-2.0) * h
-            v428 = (v426 * v171) * phi_dot
-            v430 = (v428 * v140) * v146
-            v435 = (((v426 * v123) * v146) * v5) * v10
-            v437 = 2.0 * h
-            v439 = (v437 * v171) * phi_1_dot
-            v441 = (v439 * v140) * v146
-            v446 = (((v437 * v123) * v140) * v145) * v176
-            v451 = (((v428 * v5) * v145) * v10) * v176
-            v456 = (((v439 * v5) * v145) * v10) * v176
-            v459 = (
-                ((((v123 * p1_hat) + (v126 * p6_hat)) + (p2_hat * ((v271 + ((((v274 * v140) * v145)
-                * v176) / v135)) + ((((v281 * v146) * v5) * v10) / v135)))) + v394) + (p4_hat *
-                ((((((((((((v410 + v411) + v413) + v417) - v419) - v421) - v424) + v430) + v435) +
-                v441) + v446) + v451) + v456))
-            )
-            v461 = 2.0 * v135
-            v462 = v399 / v461
-            v463 = v408 / v461
-            v465 = v405 / v461
-            v467 = v402 / v461
-            v484 = (
-                ((((((((((v462 + v463) - v465) - v467) + (v411 / v135)) + (v413 / v135)) + (v417 /
-                v135)) - (v419 / v135)) - (v421 / v135)) - (v424 / v135)) + (v430 / v135)) + (v435 /
-                v135)
-            )
-            v505 = x - x_r
-            v508 = (
-                (((v459 + (p5_hat * ((((v484 + (v441 / v135)) + (v446 / v135)) + (v451 / v135)) +
-                (v456 / v135)))) - (k_d * (nu1 - v171))) + ((v186 * p7_hat) * phi_dot)) -
-                ((theta11_hat * v505) * v5)
-            )
-            v509 = y - y_r
-            o0 = ((v508 - ((theta11_hat * v509) * v10)) - ((theta12_hat * v65) / K2))
-            v526 = v301 * v132
-            v532 = (2.0 * v126) * v132
-            v541 = (
-                (((((((((((v138 - v136) + v151) + v154) - v142) - v148) + (((v526 * v140) * v146) /
-                v135)) + (((v532 * v140) * v146) / v135)) + v201) + v205) + v209) + v213) - v178
-            )
-            v560 = (
-                (((((v541 - v184) - v191) - v197) + ((((v217 * v146) * v5) * v10) / v135)) +
-                ((((v224 * v140) * v145) * v176) / v135)) + (((((v526 * v5) * v145) * v10) * v176) /
-                v135)
-            )
-            v580 = (
-                (((v560 + ((((v232 * v140) * v145) * v176) / v135)) + ((((v239 * v146) * v5) * v10)
-                / v135)) + ((((v253 * v140) * v145) * v176) / v135)) + ((((v260 * v146) * v5) * v10)
-                / v135)
-            )
-            v598 = (
-                ((v123 * p6_hat) + (v126 * p1_hat)) + (p2_hat * (((v580 + ((((v274 * v146) * v5) *
-                v10) / v135)) + ((((v281 * v140) * v145) * v176) / v135)) + (((((v532 * v5) * v145)
-                * v10) * v176) / v135)))
-            )
-            v600 = v408 * v140
-            v602 = v408 * v146
-            v604 = h * v126
-            v606 = (v604 * v145) * v176
-            v608 = v402 * v140
-            v610 = v402 * v146
-            v613 = (v604 * v5) * v10
-            v616 = (v426 * v186) * phi_1_dot
-            v618 = (v616 * v140) * v146
-            v623 = (((v426 * v126) * v140) * v145) * v176
-            v626 = (v437 * v186) * phi_dot
-            v628 = (v626 * v140) * v146
-            v633 = (((v437 * v126) * v146) * v5) * v10
-            v638 = (((v616 * v5) * v145) * v10) * v176
-            v643 = (((v626 * v5) * v145) * v10) * v176
-            v665 = (
-                ((((((((((v465 + v467) - v462) - v463) + (v600 / v135)) + (v602 / v135)) + (v606 /
-                v135)) - (v608 / v135)) - (v610 / v135)) - (v613 / v135)) + (v618 / v135)) + (v623 /
-                v135)
-            )
-            v675 = (
-                ((v598 + v394) + (p4_hat * ((((((((((((v410 + v600) + v602) + v606) - v608) - v610)
-                - v613) + v618) + v623) + v628) + v633) + v638) + v643))) + (p5_hat * ((((v665 +
-                (v628 / v135)) + (v633 / v135)) + (v638 / v135)) + (v643 / v135)))
-            )
-            o1 = (
-                ((((v675 - (k_d * (nu2 - v186))) + ((theta22_hat * v65) / K2)) - ((v171 * p7_hat) *
-                phi_dot)) - ((theta21_hat * v505) * v5)) - ((theta21_hat * v509) * v10)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_tau_scalar(_u6(q), _u6(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u4(theta_hat), _u7(p_hat), _u2(u_r), _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -4288,65 +2316,43 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    x, y, phi, _, _, _ = q
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    _, _, K1, K2, K3, _, _, _, _, lambda_, _ = design
-    v6 = x_r - x
-    v8 = _m.cos(phi)
-    v12 = y_r - y
-    v13 = _m.sin(phi)
-    v19 = phi - phi_r
-    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
-    v27 = _m.sin(v19)
-    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
-    v40 = lambda_ * (nu1 - (v23 + v37))
-    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
-    o0 = (v40 * v45)
-    o1 = ((v40 * v27) / K2)
-    v54 = lambda_ * (nu2 - (v23 - v37))
-    o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / K2))
-    return [o0, o1, o2, o3]
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        x, y, phi, _, _, _ = q
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        _, _, K1, K2, K3, _, _, _, _, lambda_, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        v6 = _sin(v4)
+        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        v8 = lambda_ * (nu1 - (v5 + v7))
+        v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
+        v10 = lambda_ * (nu2 - (v5 - v7))
+        o0 = (v8 * v9)
+        o1 = ((v8 * v6) / K2)
+        o2 = (v10 * v9)
+        o3 = (-((v10 * v6) / K2))
+        return [o0, o1, o2, o3]
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    lambda_ = design[:, 9]
-    v6 = x_r - x
-    v8 = _np.cos(phi)
-    v12 = y_r - y
-    v13 = _np.sin(phi)
-    v19 = phi - phi_r
-    v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_np.cos(v19))))
-    v27 = _np.sin(v19)
-    v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
-    v40 = lambda_ * (nu1 - (v23 + v37))
-    v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
-    o0 = (v40 * v45)
-    o1 = ((v40 * v27) / K2)
-    v54 = lambda_ * (nu2 - (v23 - v37))
-    o2 = (v54 * v45)
-    o3 = (-((v54 * v27) / K2))
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("design", 11), )
@@ -4371,35 +2377,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (4,), [theta11_hat_dot, theta12_hat_dot, theta21_hat_dot, theta22_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _, _ = _u6(q)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            _, _, K1, K2, K3, _, _, _, _, lambda_, _ = _u11(design)
-            v6 = x_r - x
-            v8 = _m.cos(phi)
-            v12 = y_r - y
-            v13 = _m.sin(phi)
-            v19 = phi - phi_r
-            v23 = a1_hat * ((K1 * ((v6 * v8) + (v12 * v13))) + (v_r * (_m.cos(v19))))
-            v27 = _m.sin(v19)
-            v37 = a2_hat * ((w_r - (K3 * v27)) + ((K2 * v_r) * ((v12 * v8) - (v6 * v13))))
-            v40 = lambda_ * (nu1 - (v23 + v37))
-            v45 = ((x - x_r) * v8) + ((y - y_r) * v13)
-            o0 = (v40 * v45)
-            o1 = ((v40 * v27) / K2)
-            v54 = lambda_ * (nu2 - (v23 - v37))
-            o2 = (v54 * v45)
-            o3 = (-((v54 * v27) / K2))
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(
+                _out, 0, *_theta_hat_dot_scalar(_u6(q), _u2(nu), _u3(q_r), _u2(a_hat), _u2(u_r),
+                _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -4424,495 +2412,248 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi, _, _, phi_1 = q
-    x_dot, y_dot, phi_dot, _, _, phi_1_dot = q_dot
-    nu1, nu2 = nu
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    h, L, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
-    v4 = x_r - x
-    v6 = _m.cos(phi)
-    v10 = y_r - y
-    v11 = _m.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = _m.cos(phi_r)
-    v19 = _m.sin(phi_r)
-    v21 = (v6 * v17) + (v11 * v19)
-    v23 = (K1 * v13) + (v_r * v21)
-    v31 = (v_r * v17) - x_dot
-    v34 = v11 * phi_dot
-    v39 = (v_r * v19) - y_dot
-    v41 = v6 * phi_dot
-    v50 = v17 * w_r
-    v54 = v19 * w_r
-    v61 = (
-        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-    )
-    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-    v66 = (v17 * v11) - (v6 * v19)
-    v70 = K2 * v_r
-    v73 = (v10 * v6) - (v4 * v11)
-    v75 = (w_r - (K3 * v66)) + (v70 * v73)
-    v83_ = (1.0 - (a2_hat / delta))
-    v99 = (
-        v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
-    )
-    v121 = (
-        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
-        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
-    )
-    v123 = v99 + (a2_hat * v121)
-    v124 = v62 + v123
-    v125 = gamma * v124
-    v127 = a1_hat * v23
-    v128 = a2_hat * v75
-    v129 = v127 + v128
-    v130 = nu1 - v129
-    v132 = v62 - v123
-    v133 = gamma * v132
-    v135 = v127 - v128
-    v136 = nu2 - v135
-    o0 = (-((v125 * v130) + (v133 * v136)))
-    v141 = gamma * v130
-    v143 = h * h
-    v144 = v124 * v143
-    v146 = L * L
-    v147 = v144 / v146
-    v148 = v132 * v143
-    v149 = v148 / v146
-    v151 = v6 * v6
-    v153 = (v148 * v151) / v146
-    v156 = _m.cos(phi_1)
-    v157 = v156 * v156
-    v159 = (v148 * v157) / v146
-    v162 = (v144 * v151) / v146
-    v165 = (v144 * v157) / v146
-    v168 = (-2.0) * v132
-    v169 = v168 * v143
-    v175 = (2.0 * v124) * v143
-    v181 = v129 * phi_1_dot
-    v182 = v181 * v143
-    v184 = _m.sin(phi_1)
-    v186 = ((v182 * v156) * v184) / v146
-    v188 = v129 * phi_dot
-    v189 = v188 * v143
-    v192 = ((v189 * v6) * v11) / v146
-    v194 = v135 * phi_1_dot
-    v195 = v194 * v143
-    v198 = ((v195 * v6) * v11) / v146
-    v200 = v135 * phi_dot
-    v201 = v200 * v143
-    v204 = ((v201 * v156) * v184) / v146
-    v208 = ((v182 * v6) * v11) / v146
-    v209 = (
-        (((((((((((v147 - v149) + v153) + v159) - v162) - v165) + (((v169 * v151) * v157) / v146)) +
-        (((v175 * v151) * v157) / v146)) + v186) + v192) + v198) + v204) - v208
-    )
-    v212 = ((v189 * v156) * v184) / v146
-    v216 = ((v195 * v156) * v184) / v146
-    v220 = ((v201 * v6) * v11) / v146
-    v222 = (-2.0) * v129
-    v223 = v222 * phi_1_dot
-    v224 = v223 * v143
-    v230 = v222 * phi_dot
-    v231 = v230 * v143
-    v237 = (-2.0) * v135
-    v238 = v237 * phi_1_dot
-    v239 = v238 * v143
-    v245 = v237 * phi_dot
-    v246 = v245 * v143
-    v251 = (
-        ((((((v209 - v212) - v216) - v220) + ((((v224 * v151) * v156) * v184) / v146)) + ((((v231 *
-        v157) * v6) * v11) / v146)) + ((((v239 * v157) * v6) * v11) / v146)) + ((((v246 * v151) *
-        v156) * v184) / v146)
-    )
-    v258 = 2.0 * v129
-    v259 = v258 * phi_1_dot
-    v260 = v259 * v143
-    v266 = v258 * phi_dot
-    v267 = v266 * v143
-    v278 = (
-        (((v251 + (((((v169 * v6) * v156) * v11) * v184) / v146)) + ((((v260 * v157) * v6) * v11) /
-        v146)) + ((((v267 * v151) * v156) * v184) / v146)) + (((((v175 * v6) * v156) * v11) * v184)
-        / v146)
-    )
-    v279 = 2.0 * v135
-    v280 = v279 * phi_1_dot
-    v281 = v280 * v143
-    v287 = v279 * phi_dot
-    v288 = v287 * v143
-    v295 = gamma * v136
-    v301 = (-2.0) * v124
-    v302 = v301 * v143
-    v308 = (2.0 * v132) * v143
-    v317 = (
-        (((((((((((v149 - v147) + v162) + v165) - v153) - v159) + (((v302 * v151) * v157) / v146)) +
-        (((v308 * v151) * v157) / v146)) + v208) + v212) + v216) + v220) - v186
-    )
-    v336 = (
-        (((((v317 - v192) - v198) - v204) + ((((v224 * v157) * v6) * v11) / v146)) + ((((v231 *
-        v151) * v156) * v184) / v146)) + (((((v302 * v6) * v156) * v11) * v184) / v146)
-    )
-    v356 = (
-        (((v336 + ((((v239 * v151) * v156) * v184) / v146)) + ((((v246 * v157) * v6) * v11) / v146))
-        + ((((v260 * v151) * v156) * v184) / v146)) + ((((v267 * v157) * v6) * v11) / v146)
-    )
-    v374 = (
-        (v141 * ((v278 + ((((v281 * v151) * v156) * v184) / v146)) + ((((v288 * v157) * v6) * v11) /
-        v146))) + (v295 * (((v356 + ((((v281 * v157) * v6) * v11) / v146)) + ((((v288 * v151) *
-        v156) * v184) / v146)) + (((((v308 * v6) * v156) * v11) * v184) / v146)))
-    )
-    o1 = (-v374)
-    v395 = (
-        ((((((v124 * v151) / v146) + ((v124 * v157) / v146)) + ((v132 * v151) / v146)) + ((v132 *
-        v157) / v146)) + (((v301 * v151) * v157) / v146)) + (((v168 * v151) * v157) / v146)
-    )
-    v415 = (
-        ((((v395 + (((v181 * v6) * v11) / v146)) + (((v188 * v156) * v184) / v146)) + (((v194 * v6)
-        * v11) / v146)) + (((v200 * v156) * v184) / v146)) - (((v181 * v156) * v184) / v146)
-    )
-    v437 = (
-        ((((v415 - (((v188 * v6) * v11) / v146)) - (((v194 * v156) * v184) / v146)) - (((v200 * v6)
-        * v11) / v146)) + ((((v223 * v157) * v6) * v11) / v146)) + ((((v230 * v151) * v156) * v184)
-        / v146)
-    )
-    v459 = (
-        (((v437 + (((((v301 * v6) * v156) * v11) * v184) / v146)) + ((((v238 * v157) * v6) * v11) /
-        v146)) + ((((v245 * v151) * v156) * v184) / v146)) + (((((v168 * v6) * v156) * v11) * v184)
-        / v146)
-    )
-    v479 = (
-        (((v459 + ((((v259 * v151) * v156) * v184) / v146)) + ((((v266 * v157) * v6) * v11) / v146))
-        + ((((v280 * v151) * v156) * v184) / v146)) + ((((v287 * v157) * v6) * v11) / v146)
-    )
-    o2 = (-((v141 * v479) + (v295 * v479)))
-    v486 = h * v129
-    v487 = v486 * phi_1_dot
-    v489 = h * v135
-    v490 = v489 * phi_dot
-    v493 = v486 * phi_dot
-    v496 = v489 * phi_1_dot
-    v498 = (((0.5 * v487) + (0.5 * v490)) - (0.5 * v493)) - (0.5 * v496)
-    v499 = v493 * v151
-    v501 = v493 * v157
-    v503 = h * v124
-    v505 = (v503 * v6) * v11
-    v507 = v487 * v151
-    v509 = v487 * v157
-    v512 = (v503 * v156) * v184
-    v514 = (-2.0) * h
-    v516 = (v514 * v129) * phi_dot
-    v518 = (v516 * v151) * v157
-    v523 = (((v514 * v124) * v157) * v6) * v11
-    v525 = 2.0 * h
-    v527 = (v525 * v129) * phi_1_dot
-    v529 = (v527 * v151) * v157
-    v534 = (((v525 * v124) * v151) * v156) * v184
-    v539 = (((v516 * v6) * v156) * v11) * v184
-    v544 = (((v527 * v6) * v156) * v11) * v184
-    v547 = v496 * v151
-    v549 = v496 * v157
-    v551 = h * v132
-    v553 = (v551 * v156) * v184
-    v555 = v490 * v151
-    v557 = v490 * v157
-    v560 = (v551 * v6) * v11
-    v563 = (v514 * v135) * phi_1_dot
-    v565 = (v563 * v151) * v157
-    v570 = (((v514 * v132) * v151) * v156) * v184
-    v573 = (v525 * v135) * phi_dot
-    v575 = (v573 * v151) * v157
-    v580 = (((v525 * v132) * v157) * v6) * v11
-    v585 = (((v563 * v6) * v156) * v11) * v184
-    v590 = (((v573 * v6) * v156) * v11) * v184
-    v593 = (
-        (v141 * ((((((((((((v498 + v499) + v501) + v505) - v507) - v509) - v512) + v518) + v523) +
-        v529) + v534) + v539) + v544)) + (v295 * ((((((((((((v498 + v547) + v549) + v553) - v555) -
-        v557) - v560) + v565) + v570) + v575) + v580) + v585) + v590))
-    )
-    o3 = (-v593)
-    v596 = 2.0 * v146
-    v597 = v487 / v596
-    v598 = v496 / v596
-    v600 = v493 / v596
-    v602 = v490 / v596
-    v619 = (
-        ((((((((((v597 + v598) - v600) - v602) + (v499 / v146)) + (v501 / v146)) + (v505 / v146)) -
-        (v507 / v146)) - (v509 / v146)) - (v512 / v146)) + (v518 / v146)) + (v523 / v146)
-    )
-    v647 = (
-        ((((((((((v600 + v602) - v597) - v598) + (v547 / v146)) + (v549 / v146)) + (v553 / v146)) -
-        (v555 / v146)) - (v557 / v146)) - (v560 / v146)) + (v565 / v146)) + (v570 / v146)
-    )
-    v657 = (
-        (v141 * ((((v619 + (v529 / v146)) + (v534 / v146)) + (v539 / v146)) + (v544 / v146))) +
-        (v295 * ((((v647 + (v575 / v146)) + (v580 / v146)) + (v585 / v146)) + (v590 / v146)))
-    )
-    o4 = (-v657)
-    o5 = (-((v125 * v136) + (v133 * v130)))
-    o6 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
-    return [o0, o1, o2, o3, o4, o5, o6]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi, _, _, phi_1 = q
+        x_dot, y_dot, phi_dot, _, _, phi_1_dot = q_dot
+        nu1, nu2 = nu
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        h, L, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v1 * v5) + (v3 * v6)
+        v8 = (K1 * v4) + (v_r * v7)
+        v9 = (v_r * v5) - x_dot
+        v10 = v3 * phi_dot
+        v11 = (v_r * v6) - y_dot
+        v12 = v1 * phi_dot
+        v13 = v5 * w_r
+        v14 = v6 * w_r
+        v15 = (
+            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
+            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
+            * v14)))))))
+        )
+        v16 = (v5 * v3) - (v1 * v6)
+        v17 = K2 * v_r
+        v18 = (v2 * v1) - (v0 * v3)
+        v19 = (w_r - (K3 * v16)) + (v17 * v18)
+        v20 = (1.0 - (a2_hat / delta))
+        v21 = (
+            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
+            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        )
+        v22 = (
+            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
+            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
+            v21)
+        )
+        v23 = v15 + v22
+        v24 = gamma * v23
+        v25 = a1_hat * v8
+        v26 = a2_hat * v19
+        v27 = v25 + v26
+        v28 = nu1 - v27
+        v29 = v15 - v22
+        v30 = gamma * v29
+        v31 = v25 - v26
+        v32 = nu2 - v31
+        v33 = gamma * v28
+        v34 = h * h
+        v35 = v23 * v34
+        v36 = L * L
+        v37 = v35 / v36
+        v38 = v29 * v34
+        v39 = v38 / v36
+        v40 = v1 * v1
+        v41 = (v38 * v40) / v36
+        v42 = _cos(phi_1)
+        v43 = v42 * v42
+        v44 = (v38 * v43) / v36
+        v45 = (v35 * v40) / v36
+        v46 = (v35 * v43) / v36
+        v47 = (-2.0) * v29
+        v48 = v47 * v34
+        v49 = (2.0 * v23) * v34
+        v50 = v27 * phi_1_dot
+        v51 = v50 * v34
+        v52 = _sin(phi_1)
+        v53 = ((v51 * v42) * v52) / v36
+        v54 = v27 * phi_dot
+        v55 = v54 * v34
+        v56 = ((v55 * v1) * v3) / v36
+        v57 = v31 * phi_1_dot
+        v58 = v57 * v34
+        v59 = ((v58 * v1) * v3) / v36
+        v60 = v31 * phi_dot
+        v61 = v60 * v34
+        v62 = ((v61 * v42) * v52) / v36
+        v63 = ((v51 * v1) * v3) / v36
+        v64 = ((v55 * v42) * v52) / v36
+        v65 = ((v58 * v42) * v52) / v36
+        v66 = (
+            (((((((((((((v37 - v39) + v41) + v44) - v45) - v46) + (((v48 * v40) * v43) / v36)) +
+            (((v49 * v40) * v43) / v36)) + v53) + v56) + v59) + v62) - v63) - v64) - v65
+        )
+        v67 = ((v61 * v1) * v3) / v36
+        v68 = (-2.0) * v27
+        v69 = v68 * phi_1_dot
+        v70 = v69 * v34
+        v71 = v68 * phi_dot
+        v72 = v71 * v34
+        v73 = (-2.0) * v31
+        v74 = v73 * phi_1_dot
+        v75 = v74 * v34
+        v76 = v73 * phi_dot
+        v77 = v76 * v34
+        v78 = (
+            ((((v66 - v67) + ((((v70 * v40) * v42) * v52) / v36)) + ((((v72 * v43) * v1) * v3) /
+            v36)) + ((((v75 * v43) * v1) * v3) / v36)) + ((((v77 * v40) * v42) * v52) / v36)
+        )
+        v79 = 2.0 * v27
+        v80 = v79 * phi_1_dot
+        v81 = v80 * v34
+        v82 = v79 * phi_dot
+        v83 = v82 * v34
+        v84 = (
+            (((v78 + (((((v48 * v1) * v42) * v3) * v52) / v36)) + ((((v81 * v43) * v1) * v3) / v36))
+            + ((((v83 * v40) * v42) * v52) / v36)) + (((((v49 * v1) * v42) * v3) * v52) / v36)
+        )
+        v85 = 2.0 * v31
+        v86 = v85 * phi_1_dot
+        v87 = v86 * v34
+        v88 = v85 * phi_dot
+        v89 = v88 * v34
+        v90 = gamma * v32
+        v91 = (-2.0) * v23
+        v92 = v91 * v34
+        v93 = (2.0 * v29) * v34
+        v94 = (
+            (((((((((((((v39 - v37) + v45) + v46) - v41) - v44) + (((v92 * v40) * v43) / v36)) +
+            (((v93 * v40) * v43) / v36)) + v63) + v64) + v65) + v67) - v53) - v56) - v59
+        )
+        v95 = (
+            ((((v94 - v62) + ((((v70 * v43) * v1) * v3) / v36)) + ((((v72 * v40) * v42) * v52) /
+            v36)) + (((((v92 * v1) * v42) * v3) * v52) / v36)) + ((((v75 * v40) * v42) * v52) / v36)
+        )
+        v96 = (
+            ((((v95 + ((((v77 * v43) * v1) * v3) / v36)) + ((((v81 * v40) * v42) * v52) / v36)) +
+            ((((v83 * v43) * v1) * v3) / v36)) + ((((v87 * v43) * v1) * v3) / v36)) + ((((v89 * v40)
+            * v42) * v52) / v36)
+        )
+        v97 = (
+            (((((((v23 * v40) / v36) + ((v23 * v43) / v36)) + ((v29 * v40) / v36)) + ((v29 * v43) /
+            v36)) + (((v91 * v40) * v43) / v36)) + (((v47 * v40) * v43) / v36)) + (((v50 * v1) * v3)
+            / v36)
+        )
+        v98 = (
+            (((((v97 + (((v54 * v42) * v52) / v36)) + (((v57 * v1) * v3) / v36)) + (((v60 * v42) *
+            v52) / v36)) - (((v50 * v42) * v52) / v36)) - (((v54 * v1) * v3) / v36)) - (((v57 * v42)
+            * v52) / v36)
+        )
+        v99 = (
+            ((((v98 - (((v60 * v1) * v3) / v36)) + ((((v69 * v43) * v1) * v3) / v36)) + ((((v71 *
+            v40) * v42) * v52) / v36)) + (((((v91 * v1) * v42) * v3) * v52) / v36)) + ((((v74 * v43)
+            * v1) * v3) / v36)
+        )
+        v100 = (
+            (((v99 + ((((v76 * v40) * v42) * v52) / v36)) + (((((v47 * v1) * v42) * v3) * v52) /
+            v36)) + ((((v80 * v40) * v42) * v52) / v36)) + ((((v82 * v43) * v1) * v3) / v36)
+        )
+        v101 = (v100 + ((((v86 * v40) * v42) * v52) / v36)) + ((((v88 * v43) * v1) * v3) / v36)
+        v102 = h * v27
+        v103 = v102 * phi_1_dot
+        v104 = h * v31
+        v105 = v104 * phi_dot
+        v106 = v102 * phi_dot
+        v107 = v104 * phi_1_dot
+        v108 = (((0.5 * v103) + (0.5 * v105)) - (0.5 * v106)) - (0.5 * v107)
+        v109 = v106 * v40
+        v110 = v106 * v43
+        v111 = h * v23
+        v112 = (v111 * v1) * v3
+        v113 = v103 * v40
+        v114 = v103 * v43
+        v115 = (v111 * v42) * v52
+        v116 = (-2.0) * h
+        v117 = (v116 * v27) * phi_dot
+        v118 = (v117 * v40) * v43
+        v119 = (((v116 * v23) * v43) * v1) * v3
+        v120 = 2.0 * h
+        v121 = (v120 * v27) * phi_1_dot
+        v122 = (v121 * v40) * v43
+        v123 = (((v120 * v23) * v40) * v42) * v52
+        v124 = (((v117 * v1) * v42) * v3) * v52
+        v125 = (((v121 * v1) * v42) * v3) * v52
+        v126 = v107 * v40
+        v127 = v107 * v43
+        v128 = h * v29
+        v129 = (v128 * v42) * v52
+        v130 = v105 * v40
+        v131 = v105 * v43
+        v132 = (v128 * v1) * v3
+        v133 = (v116 * v31) * phi_1_dot
+        v134 = (v133 * v40) * v43
+        v135 = (((v116 * v29) * v40) * v42) * v52
+        v136 = (v120 * v31) * phi_dot
+        v137 = (v136 * v40) * v43
+        v138 = (((v120 * v29) * v43) * v1) * v3
+        v139 = (((v133 * v1) * v42) * v3) * v52
+        v140 = (((v136 * v1) * v42) * v3) * v52
+        v141 = (
+            (v33 * ((((((((((((v108 + v109) + v110) + v112) - v113) - v114) - v115) + v118) + v119)
+            + v122) + v123) + v124) + v125)) + (v90 * ((((((((((((v108 + v126) + v127) + v129) -
+            v130) - v131) - v132) + v134) + v135) + v137) + v138) + v139) + v140))
+        )
+        v142 = 2.0 * v36
+        v143 = v103 / v142
+        v144 = v107 / v142
+        v145 = v106 / v142
+        v146 = v105 / v142
+        v147 = (
+            ((((((((((v143 + v144) - v145) - v146) + (v109 / v36)) + (v110 / v36)) + (v112 / v36)) -
+            (v113 / v36)) - (v114 / v36)) - (v115 / v36)) + (v118 / v36)) + (v119 / v36)
+        )
+        v148 = (
+            ((((((((((v145 + v146) - v143) - v144) + (v126 / v36)) + (v127 / v36)) + (v129 / v36)) -
+            (v130 / v36)) - (v131 / v36)) - (v132 / v36)) + (v134 / v36)) + (v135 / v36)
+        )
+        v149 = (
+            (v33 * ((((v147 + (v122 / v36)) + (v123 / v36)) + (v124 / v36)) + (v125 / v36))) + (v90
+            * ((((v148 + (v137 / v36)) + (v138 / v36)) + (v139 / v36)) + (v140 / v36)))
+        )
+        o0 = (-((v24 * v28) + (v30 * v32)))
+        o1 = (
+            -((v33 * ((v84 + ((((v87 * v40) * v42) * v52) / v36)) + ((((v89 * v43) * v1) * v3) /
+            v36))) + (v90 * (v96 + (((((v93 * v1) * v42) * v3) * v52) / v36))))
+        )
+        o2 = (-((v33 * v101) + (v90 * v101)))
+        o3 = (-v141)
+        o4 = (-v149)
+        o5 = (-((v24 * v32) + (v30 * v28)))
+        o6 = ((((gamma * v27) * phi_dot) * v32) - (((gamma * v31) * phi_dot) * v28))
+        return [o0, o1, o2, o3, o4, o5, o6]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    phi_1 = q[:, 5]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    phi_1_dot = q_dot[:, 5]
-    nu1 = nu[:, 0]
-    nu2 = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    h = design[:, 0]
-    L = design[:, 1]
-    K1 = design[:, 2]
-    K2 = design[:, 3]
-    K3 = design[:, 4]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    gamma = design[:, 8]
-    delta = design[:, 10]
-    v4 = x_r - x
-    v6 = _np.cos(phi)
-    v10 = y_r - y
-    v11 = _np.sin(phi)
-    v13 = (v4 * v6) + (v10 * v11)
-    v17 = _np.cos(phi_r)
-    v19 = _np.sin(phi_r)
-    v21 = (v6 * v17) + (v11 * v19)
-    v23 = (K1 * v13) + (v_r * v21)
-    v31 = (v_r * v17) - x_dot
-    v34 = v11 * phi_dot
-    v39 = (v_r * v19) - y_dot
-    v41 = v6 * phi_dot
-    v50 = v17 * w_r
-    v54 = v19 * w_r
-    v61 = (
-        a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-        v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-    )
-    v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-    v66 = (v17 * v11) - (v6 * v19)
-    v70 = K2 * v_r
-    v73 = (v10 * v6) - (v4 * v11)
-    v75 = (w_r - (K3 * v66)) + (v70 * v73)
-    v83_ = (1.0 - (a2_hat / delta))
-    v98 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66
-        * v66)) * (v75 * v75)) / (K2 * K2)))), 0.0)) - (((gamma2 * v66) * v75) / K2)
-    )
-    v121 = (
-        (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) + ((v73 * (K2
-        * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 * v41)))))
-    )
-    v123 = (v75 * v98) + (a2_hat * v121)
-    v124 = v62 + v123
-    v125 = gamma * v124
-    v127 = a1_hat * v23
-    v128 = a2_hat * v75
-    v129 = v127 + v128
-    v130 = nu1 - v129
-    v132 = v62 - v123
-    v133 = gamma * v132
-    v135 = v127 - v128
-    v136 = nu2 - v135
-    o0 = (-((v125 * v130) + (v133 * v136)))
-    v141 = gamma * v130
-    v143 = h * h
-    v144 = v124 * v143
-    v146 = L * L
-    v147 = v144 / v146
-    v148 = v132 * v143
-    v149 = v148 / v146
-    v151 = v6 * v6
-    v153 = (v148 * v151) / v146
-    v156 = _np.cos(phi_1)
-    v157 = v156 * v156
-    v159 = (v148 * v157) / v146
-    v162 = (v144 * v151) / v146
-    v165 = (v144 * v157) / v146
-    v168 = (-2.0) * v132
-    v169 = v168 * v143
-    v175 = (2.0 * v124) * v143
-    v181 = v129 * phi_1_dot
-    v182 = v181 * v143
-    v184 = _np.sin(phi_1)
-    v186 = ((v182 * v156) * v184) / v146
-    v188 = v129 * phi_dot
-    v189 = v188 * v143
-    v192 = ((v189 * v6) * v11) / v146
-    v194 = v135 * phi_1_dot
-    v195 = v194 * v143
-    v198 = ((v195 * v6) * v11) / v146
-    v200 = v135 * phi_dot
-    v201 = v200 * v143
-    v204 = ((v201 * v156) * v184) / v146
-    v208 = ((v182 * v6) * v11) / v146
-    v209 = (
-        (((((((((((v147 - v149) + v153) + v159) - v162) - v165) + (((v169 * v151) * v157) / v146)) +
-        (((v175 * v151) * v157) / v146)) + v186) + v192) + v198) + v204) - v208
-    )
-    v212 = ((v189 * v156) * v184) / v146
-    v216 = ((v195 * v156) * v184) / v146
-    v220 = ((v201 * v6) * v11) / v146
-    v222 = (-2.0) * v129
-    v223 = v222 * phi_1_dot
-    v224 = v223 * v143
-    v230 = v222 * phi_dot
-    v231 = v230 * v143
-    v237 = (-2.0) * v135
-    v238 = v237 * phi_1_dot
-    v239 = v238 * v143
-    v245 = v237 * phi_dot
-    v246 = v245 * v143
-    v251 = (
-        ((((((v209 - v212) - v216) - v220) + ((((v224 * v151) * v156) * v184) / v146)) + ((((v231 *
-        v157) * v6) * v11) / v146)) + ((((v239 * v157) * v6) * v11) / v146)) + ((((v246 * v151) *
-        v156) * v184) / v146)
-    )
-    v258 = 2.0 * v129
-    v259 = v258 * phi_1_dot
-    v260 = v259 * v143
-    v266 = v258 * phi_dot
-    v267 = v266 * v143
-    v278 = (
-        (((v251 + (((((v169 * v6) * v156) * v11) * v184) / v146)) + ((((v260 * v157) * v6) * v11) /
-        v146)) + ((((v267 * v151) * v156) * v184) / v146)) + (((((v175 * v6) * v156) * v11) * v184)
-        / v146)
-    )
-    v279 = 2.0 * v135
-    v280 = v279 * phi_1_dot
-    v281 = v280 * v143
-    v287 = v279 * phi_dot
-    v288 = v287 * v143
-    v295 = gamma * v136
-    v301 = (-2.0) * v124
-    v302 = v301 * v143
-    v308 = (2.0 * v132) * v143
-    v317 = (
-        (((((((((((v149 - v147) + v162) + v165) - v153) - v159) + (((v302 * v151) * v157) / v146)) +
-        (((v308 * v151) * v157) / v146)) + v208) + v212) + v216) + v220) - v186
-    )
-    v336 = (
-        (((((v317 - v192) - v198) - v204) + ((((v224 * v157) * v6) * v11) / v146)) + ((((v231 *
-        v151) * v156) * v184) / v146)) + (((((v302 * v6) * v156) * v11) * v184) / v146)
-    )
-    v356 = (
-        (((v336 + ((((v239 * v151) * v156) * v184) / v146)) + ((((v246 * v157) * v6) * v11) / v146))
-        + ((((v260 * v151) * v156) * v184) / v146)) + ((((v267 * v157) * v6) * v11) / v146)
-    )
-    v374 = (
-        (v141 * ((v278 + ((((v281 * v151) * v156) * v184) / v146)) + ((((v288 * v157) * v6) * v11) /
-        v146))) + (v295 * (((v356 + ((((v281 * v157) * v6) * v11) / v146)) + ((((v288 * v151) *
-        v156) * v184) / v146)) + (((((v308 * v6) * v156) * v11) * v184) / v146)))
-    )
-    o1 = (-v374)
-    v395 = (
-        ((((((v124 * v151) / v146) + ((v124 * v157) / v146)) + ((v132 * v151) / v146)) + ((v132 *
-        v157) / v146)) + (((v301 * v151) * v157) / v146)) + (((v168 * v151) * v157) / v146)
-    )
-    v415 = (
-        ((((v395 + (((v181 * v6) * v11) / v146)) + (((v188 * v156) * v184) / v146)) + (((v194 * v6)
-        * v11) / v146)) + (((v200 * v156) * v184) / v146)) - (((v181 * v156) * v184) / v146)
-    )
-    v437 = (
-        ((((v415 - (((v188 * v6) * v11) / v146)) - (((v194 * v156) * v184) / v146)) - (((v200 * v6)
-        * v11) / v146)) + ((((v223 * v157) * v6) * v11) / v146)) + ((((v230 * v151) * v156) * v184)
-        / v146)
-    )
-    v459 = (
-        (((v437 + (((((v301 * v6) * v156) * v11) * v184) / v146)) + ((((v238 * v157) * v6) * v11) /
-        v146)) + ((((v245 * v151) * v156) * v184) / v146)) + (((((v168 * v6) * v156) * v11) * v184)
-        / v146)
-    )
-    v479 = (
-        (((v459 + ((((v259 * v151) * v156) * v184) / v146)) + ((((v266 * v157) * v6) * v11) / v146))
-        + ((((v280 * v151) * v156) * v184) / v146)) + ((((v287 * v157) * v6) * v11) / v146)
-    )
-    o2 = (-((v141 * v479) + (v295 * v479)))
-    v486 = h * v129
-    v487 = v486 * phi_1_dot
-    v489 = h * v135
-    v490 = v489 * phi_dot
-    v493 = v486 * phi_dot
-    v496 = v489 * phi_1_dot
-    v498 = (((0.5 * v487) + (0.5 * v490)) - (0.5 * v493)) - (0.5 * v496)
-    v499 = v493 * v151
-    v501 = v493 * v157
-    v503 = h * v124
-    v505 = (v503 * v6) * v11
-    v507 = v487 * v151
-    v509 = v487 * v157
-    v512 = (v503 * v156) * v184
-    v514 = (-2.0) * h
-    v516 = (v514 * v129) * phi_dot
-    v518 = (v516 * v151) * v157
-    v523 = (((v514 * v124) * v157) * v6) * v11
-    v525 = 2.0 * h
-    v527 = (v525 * v129) * phi_1_dot
-    v529 = (v527 * v151) * v157
-    v534 = (((v525 * v124) * v151) * v156) * v184
-    v539 = (((v516 * v6) * v156) * v11) * v184
-    v544 = (((v527 * v6) * v156) * v11) * v184
-    v547 = v496 * v151
-    v549 = v496 * v157
-    v551 = h * v132
-    v553 = (v551 * v156) * v184
-    v555 = v490 * v151
-    v557 = v490 * v157
-    v560 = (v551 * v6) * v11
-    v563 = (v514 * v135) * phi_1_dot
-    v565 = (v563 * v151) * v157
-    v570 = (((v514 * v132) * v151) * v156) * v184
-    v573 = (v525 * v135) * phi_dot
-    v575 = (v573 * v151) * v157
-    v580 = (((v525 * v132) * v157) * v6) * v11
-    v585 = (((v563 * v6) * v156) * v11) * v184
-    v590 = (((v573 * v6) * v156) * v11) * v184
-    v593 = (
-        (v141 * ((((((((((((v498 + v499) + v501) + v505) - v507) - v509) - v512) + v518) + v523) +
-        v529) + v534) + v539) + v544)) + (v295 * ((((((((((((v498 + v547) + v549) + v553) - v555) -
-        v557) - v560) + v565) + v570) + v575) + v580) + v585) + v590))
-    )
-    o3 = (-v593)
-    v596 = 2.0 * v146
-    v597 = v487 / v596
-    v598 = v496 / v596
-    v600 = v493 / v596
-    v602 = v490 / v596
-    v619 = (
-        ((((((((((v597 + v598) - v600) - v602) + (v499 / v146)) + (v501 / v146)) + (v505 / v146)) -
-        (v507 / v146)) - (v509 / v146)) - (v512 / v146)) + (v518 / v146)) + (v523 / v146)
-    )
-    v647 = (
-        ((((((((((v600 + v602) - v597) - v598) + (v547 / v146)) + (v549 / v146)) + (v553 / v146)) -
-        (v555 / v146)) - (v557 / v146)) - (v560 / v146)) + (v565 / v146)) + (v570 / v146)
-    )
-    v657 = (
-        (v141 * ((((v619 + (v529 / v146)) + (v534 / v146)) + (v539 / v146)) + (v544 / v146))) +
-        (v295 * ((((v647 + (v575 / v146)) + (v580 / v146)) + (v585 / v146)) + (v590 / v146)))
-    )
-    o4 = (-v657)
-    o5 = (-((v125 * v136) + (v133 * v130)))
-    o6 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
-    return _stack([o0, o1, o2, o3, o4, o5, o6], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 6), ("q_dot", 6), ("nu", 2), ("q_r", 3), ("a_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 11), )
@@ -4941,255 +2682,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (7,), [p1_hat_dot, p2_hat_dot, p3_hat_dot, p4_hat_dot, p5_hat_dot, p6_hat_dot, p7_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _, phi_1 = _u6(q)
-            x_dot, y_dot, phi_dot, _, _, phi_1_dot = _u6(q_dot)
-            nu1, nu2 = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            h, L, K1, K2, K3, _, gamma1, gamma2, gamma, _, delta = _u11(design)
-            v4 = x_r - x
-            v6 = _m.cos(phi)
-            v10 = y_r - y
-            v11 = _m.sin(phi)
-            v13 = (v4 * v6) + (v10 * v11)
-            v17 = _m.cos(phi_r)
-            v19 = _m.sin(phi_r)
-            v21 = (v6 * v17) + (v11 * v19)
-            v23 = (K1 * v13) + (v_r * v21)
-            v31 = (v_r * v17) - x_dot
-            v34 = v11 * phi_dot
-            v39 = (v_r * v19) - y_dot
-            v41 = v6 * phi_dot
-            v50 = v17 * w_r
-            v54 = v19 * w_r
-            v61 = (
-                a1_hat * ((K1 * (((v6 * v31) - (v4 * v34)) + ((v11 * v39) + (v10 * v41)))) + ((v21 *
-                v_r_dot) + (v_r * (((v19 * v41) + (v11 * v50)) - ((v17 * v34) + (v6 * v54))))))
-            )
-            v62 = (v23 * ((gamma1 * v23) * v13)) + v61
-            v66 = (v17 * v11) - (v6 * v19)
-            v70 = K2 * v_r
-            v73 = (v10 * v6) - (v4 * v11)
-            v75 = (w_r - (K3 * v66)) + (v70 * v73)
-            v83_ = (1.0 - (a2_hat / delta))
-            v99 = (
-                v75 * ((((v83_ * v83_) * (1.0 + ((((gamma2 * gamma2) * (v66 * v66)) * (v75 * v75)) /
-                (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v66) * v75) / K2))
-            )
-            v121 = (
-                (w_r_dot - (K3 * (((v17 * v41) - (v11 * v54)) - ((v6 * v50) - (v19 * v34))))) +
-                ((v73 * (K2 * v_r_dot)) + (v70 * (((v6 * v39) - (v10 * v34)) - ((v11 * v31) + (v4 *
-                v41)))))
-            )
-            v123 = v99 + (a2_hat * v121)
-            v124 = v62 + v123
-            v125 = gamma * v124
-            v127 = a1_hat * v23
-            v128 = a2_hat * v75
-            v129 = v127 + v128
-            v130 = nu1 - v129
-            v132 = v62 - v123
-            v133 = gamma * v132
-            v135 = v127 - v128
-            v136 = nu2 - v135
-            o0 = (-((v125 * v130) + (v133 * v136)))
-            v141 = gamma * v130
-            v143 = h * h
-            v144 = v124 * v143
-            v146 = L * L
-            v147 = v144 / v146
-            v148 = v132 * v143
-            v149 = v148 / v146
-            v151 = v6 * v6
-            v153 = (v148 * v151) / v146
-            v156 = _m.cos(phi_1)
-            v157 = v156 * v156
-            v159 = (v148 * v157) / v146
-            v162 = (v144 * v151) / v146
-            v165 = (v144 * v157) / v146
-            v168 = (-2.0) * v132
-            v169 = v168 * v143
-            v175 = (2.0 * v124) * v143
-            v181 = v129 * phi_1_dot
-            v182 = v181 * v143
-            v184 = _m.sin(phi_1)
-            v186 = ((v182 * v156) * v184) / v146
-            v188 = v129 * phi_dot
-            v189 = v188 * v143
-            v192 = ((v189 * v6) * v11) / v146
-            v194 = v135 * phi_1_dot
-            v195 = v194 * v143
-            v198 = ((v195 * v6) * v11) / v146
-            v200 = v135 * phi_dot
-            v201 = v200 * v143
-            v204 = ((v201 * v156) * v184) / v146
-            v208 = ((v182 * v6) * v11) / v146
-            v209 = (
-                (((((((((((v147 - v149) + v153) + v159) - v162) - v165) + (((v169 * v151) * v157) /
-                v146)) + (((v175 * v151) * v157) / v146)) + v186) + v192) + v198) + v204) - v208
-            )
-            v212 = ((v189 * v156) * v184) / v146
-            v216 = ((v195 * v156) * v184) / v146
-            v220 = ((v201 * v6) * v11) / v146
-            v222 = (-2.0) * v129
-            v223 = v222 * phi_1_dot
-            v224 = v223 * v143
-            v230 = v222 * phi_dot
-            v231 = v230 * v143
-            v237 = (-2.0) * v135
-            v238 = v237 * phi_1_dot
-            v239 = v238 * v143
-            v245 = v237 * phi_dot
-            v246 = v245 * v143
-            v251 = (
-                ((((((v209 - v212) - v216) - v220) + ((((v224 * v151) * v156) * v184) / v146)) +
-                ((((v231 * v157) * v6) * v11) / v146)) + ((((v239 * v157) * v6) * v11) / v146)) +
-                ((((v246 * v151) * v156) * v184) / v146)
-            )
-            v258 = 2.0 * v129
-            v259 = v258 * phi_1_dot
-            v260 = v259 * v143
-            v266 = v258 * phi_dot
-            v267 = v266 * v143
-            v278 = (
-                (((v251 + (((((v169 * v6) * v156) * v11) * v184) / v146)) + ((((v260 * v157) * v6) *
-                v11) / v146)) + ((((v267 * v151) * v156) * v184) / v146)) + (((((v175 * v6) * v156)
-                * v11) * v184) / v146)
-            )
-            v279 = 2.0 * v135
-            v280 = v279 * phi_1_dot
-            v281 = v280 * v143
-            v287 = v279 * phi_dot
-            v288 = v287 * v143
-            v295 = gamma * v136
-            v301 = (-2.0) * v124
-            v302 = v301 * v143
-            v308 = (2.0 * v132) * v143
-            v317 = (
-                (((((((((((v149 - v147) + v162) + v165) - v153) - v159) + (((v302 * v151) * v157) /
-                v146)) + (((v308 * v151) * v157) / v146)) + v208) + v212) + v216) + v220) - v186
-            )
-            v336 = (
-                (((((v317 - v192) - v198) - v204) + ((((v224 * v157) * v6) * v11) / v146)) +
-                ((((v231 * v151) * v156) * v184) / v146)) + (((((v302 * v6) * v156) * v11) * v184) /
-                v146)
-            )
-            v356 = (
-                (((v336 + ((((v239 * v151) * v156) * v184) / v146)) + ((((v246 * v157) * v6) * v11)
-                / v146)) + ((((v260 * v151) * v156) * v184) / v146)) + ((((v267 * v157) * v6) * v11)
-                / v146)
-            )
-            v374 = (
-                (v141 * ((v278 + ((((v281 * v151) * v156) * v184) / v146)) + ((((v288 * v157) * v6)
-                * v11) / v146))) + (v295 * (((v356 + ((((v281 * v157) * v6) * v11) / v146)) +
-                ((((v288 * v151) * v156) * v184) / v146)) + (((((v308 * v6) * v156) * v11) * v184) /
-                v146)))
-            )
-            o1 = (-v374)
-            v395 = (
-                ((((((v124 * v151) / v146) + ((v124 * v157) / v146)) + ((v132 * v151) / v146)) +
-                ((v132 * v157) / v146)) + (((v301 * v151) * v157) / v146)) + (((v168 * v151) * v157)
-                / v146)
-            )
-            v415 = (
-                ((((v395 + (((v181 * v6) * v11) / v146)) + (((v188 * v156) * v184) / v146)) +
-                (((v194 * v6) * v11) / v146)) + (((v200 * v156) * v184) / v146)) - (((v181 * v156) *
-                v184) / v146)
-            )
-            v437 = (
-                ((((v415 - (((v188 * v6) * v11) / v146)) - (((v194 * v156) * v184) / v146)) -
-                (((v200 * v6) * v11) / v146)) + ((((v223 * v157) * v6) * v11) / v146)) + ((((v230 *
-                v151) * v156) * v184) / v146)
-            )
-            v459 = (
-                (((v437 + (((((v301 * v6) * v156) * v11) * v184) / v146)) + ((((v238 * v157) * v6) *
-                v11) / v146)) + ((((v245 * v151) * v156) * v184) / v146)) + (((((v168 * v6) * v156)
-                * v11) * v184) / v146)
-            )
-            v479 = (
-                (((v459 + ((((v259 * v151) * v156) * v184) / v146)) + ((((v266 * v157) * v6) * v11)
-                / v146)) + ((((v280 * v151) * v156) * v184) / v146)) + ((((v287 * v157) * v6) * v11)
-                / v146)
-            )
-            o2 = (-((v141 * v479) + (v295 * v479)))
-            v486 = h * v129
-            v487 = v486 * phi_1_dot
-            v489 = h * v135
-            v490 = v489 * phi_dot
-            v493 = v486 * phi_dot
-            v496 = v489 * phi_1_dot
-            v498 = (((0.5 * v487) + (0.5 * v490)) - (0.5 * v493)) - (0.5 * v496)
-            v499 = v493 * v151
-            v501 = v493 * v157
-            v503 = h * v124
-            v505 = (v503 * v6) * v11
-            v507 = v487 * v151
-            v509 = v487 * v157
-            v512 = (v503 * v156) * v184
-            v514 = (-2.0) * h
-            v516 = (v514 * v129) * phi_dot
-            v518 = (v516 * v151) * v157
-            v523 = (((v514 * v124) * v157) * v6) * v11
-            v525 = 2.0 * h
-            v527 = (v525 * v129) * phi_1_dot
-            v529 = (v527 * v151) * v157
-            v534 = (((v525 * v124) * v151) * v156) * v184
-            v539 = (((v516 * v6) * v156) * v11) * v184
-            v544 = (((v527 * v6) * v156) * v11) * v184
-            v547 = v496 * v151
-            v549 = v496 * v157
-            v551 = h * v132
-            v553 = (v551 * v156) * v184
-            v555 = v490 * v151
-            v557 = v490 * v157
-            v560 = (v551 * v6) * v11
-            v563 = (v514 * v135) * phi_1_dot
-            v565 = (v563 * v151) * v157
-            v570 = (((v514 * v132) * v151) * v156) * v184
-            v573 = (v525 * v135) * phi_dot
-            v575 = (v573 * v151) * v157
-            v580 = (((v525 * v132) * v157) * v6) * v11
-            v585 = (((v563 * v6) * v156) * v11) * v184
-            v590 = (((v573 * v6) * v156) * v11) * v184
-            v593 = (
-                (v141 * ((((((((((((v498 + v499) + v501) + v505) - v507) - v509) - v512) + v518) +
-                v523) + v529) + v534) + v539) + v544)) + (v295 * ((((((((((((v498 + v547) + v549) +
-                v553) - v555) - v557) - v560) + v565) + v570) + v575) + v580) + v585) + v590))
-            )
-            o3 = (-v593)
-            v596 = 2.0 * v146
-            v597 = v487 / v596
-            v598 = v496 / v596
-            v600 = v493 / v596
-            v602 = v490 / v596
-            v619 = (
-                ((((((((((v597 + v598) - v600) - v602) + (v499 / v146)) + (v501 / v146)) + (v505 /
-                v146)) - (v507 / v146)) - (v509 / v146)) - (v512 / v146)) + (v518 / v146)) + (v523 /
-                v146)
-            )
-            v647 = (
-                ((((((((((v600 + v602) - v597) - v598) + (v547 / v146)) + (v549 / v146)) + (v553 /
-                v146)) - (v555 / v146)) - (v557 / v146)) - (v560 / v146)) + (v565 / v146)) + (v570 /
-                v146)
-            )
-            v657 = (
-                (v141 * ((((v619 + (v529 / v146)) + (v534 / v146)) + (v539 / v146)) + (v544 /
-                v146))) + (v295 * ((((v647 + (v575 / v146)) + (v580 / v146)) + (v585 / v146)) +
-                (v590 / v146)))
-            )
-            o4 = (-v657)
-            o5 = (-((v125 * v136) + (v133 * v130)))
-            o6 = ((((gamma * v129) * phi_dot) * v136) - (((gamma * v135) * phi_dot) * v130))
             _out = _np.empty(7)
-            _pi7(_out, 0, o0, o1, o2, o3, o4, o5, o6)
+            _pi7(
+                _out, 0, *_p_hat_dot_scalar(_u6(q), _u6(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u11(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -5214,58 +2717,38 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi, _, _, phi_1 = q
-    theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
-    h, L, _, _, _, _, _, _, _, _, _ = design
-    v2 = _m.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _m.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    v25 = _m.cos(phi_1)
-    v29 = _m.sin(phi_1)
-    v32 = ((v25 * v8) / L) - ((v2 * v29) / L)
-    v41 = (((h * v2) * v25) / L) + (((h * v8) * v29) / L)
-    o10 = ((theta11_hat * v32) - (theta12_hat * v41))
-    o11 = ((theta21_hat * v32) + (theta22_hat * v41))
-    return [o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9, o10, o11]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi, _, _, phi_1 = q
+        theta11_hat, theta12_hat, theta21_hat, theta22_hat = theta_hat
+        h, L, _, _, _, _, _, _, _, _, _ = design
+        v0 = _cos(phi)
+        v1 = _sin(phi)
+        v2 = _cos(phi_1)
+        v3 = _sin(phi_1)
+        v4 = ((v2 * v1) / L) - ((v0 * v3) / L)
+        v5 = (((h * v0) * v2) / L) + (((h * v1) * v3) / L)
+        o0 = (theta11_hat * v0)
+        o1 = (theta21_hat * v0)
+        o2 = (theta11_hat * v1)
+        o3 = (theta21_hat * v1)
+        o5 = (-theta22_hat)
+        o10 = ((theta11_hat * v4) - (theta12_hat * v5))
+        o11 = ((theta21_hat * v4) + (theta22_hat * v5))
+        return [o0, o1, o2, o3, theta12_hat, o5, 1.0, 0.0, 0.0, 1.0, o10, o11]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    phi_1 = q[:, 5]
-    theta11_hat = theta_hat[:, 0]
-    theta12_hat = theta_hat[:, 1]
-    theta21_hat = theta_hat[:, 2]
-    theta22_hat = theta_hat[:, 3]
-    h = design[:, 0]
-    L = design[:, 1]
-    v2 = _np.cos(phi)
-    o0 = (theta11_hat * v2)
-    o1 = (theta21_hat * v2)
-    v8 = _np.sin(phi)
-    o2 = (theta11_hat * v8)
-    o3 = (theta21_hat * v8)
-    o5 = (-theta22_hat)
-    o6 = 1.0
-    o7 = 0.0
-    o8 = 0.0
-    o9 = 1.0
-    v25 = _np.cos(phi_1)
-    v29 = _np.sin(phi_1)
-    v32 = ((v25 * v8) / L) - ((v2 * v29) / L)
-    v41 = (((h * v2) * v25) / L) + (((h * v8) * v29) / L)
-    o10 = ((theta11_hat * v32) - (theta12_hat * v41))
-    o11 = ((theta21_hat * v32) + (theta22_hat * v41))
-    return _stack([o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9, o10, o11], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 6), ("theta_hat", 4), ("design", 11), )
@@ -5284,34 +2767,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (6, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi, _, _, phi_1 = _u6(q)
-            theta11_hat, theta12_hat, theta21_hat, theta22_hat = _u4(theta_hat)
-            h, L, _, _, _, _, _, _, _, _, _ = _u11(design)
-            v2 = _m.cos(phi)
-            o0 = (theta11_hat * v2)
-            o1 = (theta21_hat * v2)
-            v8 = _m.sin(phi)
-            o2 = (theta11_hat * v8)
-            o3 = (theta21_hat * v8)
-            o5 = (-theta22_hat)
-            o6 = 1.0
-            o7 = 0.0
-            o8 = 0.0
-            o9 = 1.0
-            v25 = _m.cos(phi_1)
-            v29 = _m.sin(phi_1)
-            v32 = ((v25 * v8) / L) - ((v2 * v29) / L)
-            v41 = (((h * v2) * v25) / L) + (((h * v8) * v29) / L)
-            o10 = ((theta11_hat * v32) - (theta12_hat * v41))
-            o11 = ((theta21_hat * v32) + (theta22_hat * v41))
             _out = _np.empty(12)
-            _pi12(_out, 0, o0, o1, o2, o3, theta12_hat, o5, o6, o7, o8, o9, o10, o11)
+            _pi12(_out, 0, *_S_hat_scalar(_u6(q), _u4(theta_hat), _u11(design)))
             return _out.reshape(6, 2)
     except _RETRY:
         pass
@@ -5335,23 +2798,26 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    return [o0, o1, w_r]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r = q_r
+        v_r, w_r = u_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        return [o0, o1, w_r]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    return _stack([o0, o1, w_r], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 11), )
@@ -5370,19 +2836,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, _, _, _, _, _, _ = _u11(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, w_r)
+            _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -5407,20 +2868,24 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    b, _, r, _, _, _, _, _, _, _, _, _ = physical
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return [o0, o1]
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        b, _, r, _, _, _, _, _, _, _, _, _ = physical
+        o0 = (1.0 / r)
+        o1 = (b / r)
+        return [o0, o1]
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    b = physical[:, 0]
-    r = physical[:, 2]
-    o0 = (1.0 / r)
-    o1 = (b / r)
-    return _stack([o0, o1], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 12), )
@@ -5435,14 +2900,11 @@ def a_true(physical):
 
     Returns: array of shape (2,), [a1_hat, a2_hat]
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            b, _, r, _, _, _, _, _, _, _, _, _ = _u12(physical)
-            o0 = (1.0 / r)
-            o1 = (b / r)
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_a_true_scalar(_u12(physical)))
             return _out
     except _RETRY:
         pass
@@ -5464,55 +2926,39 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi, _, _, _ = q
-    x_r, y_r, phi_r = q_r
-    a1_hat, a2_hat = a_hat
-    b, _, r, _, _, _, _, _, _, _, _, _ = physical
-    _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    v33_ = (a1_hat - (1.0 / r))
-    v43_ = (a2_hat - (b / r))
-    v49 = (
-        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
-        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
-    )
-    return [v49]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi, _, _, _ = q
+        x_r, y_r, phi_r = q_r
+        a1_hat, a2_hat = a_hat
+        b, _, r, _, _, _, _, _, _, _, _, _ = physical
+        _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = ((v2 * v1) - (v0 * v3))
+        v6 = (a1_hat - (1.0 / r))
+        v7 = (a2_hat - (b / r))
+        v8 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2)) + ((r
+            * (v6 * v6)) / (2.0 * gamma1))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
+        )
+        return [v8]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    a1_hat = a_hat[:, 0]
-    a2_hat = a_hat[:, 1]
-    b = physical[:, 0]
-    r = physical[:, 2]
-    K2 = design[:, 3]
-    gamma1 = design[:, 6]
-    gamma2 = design[:, 7]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    v33_ = (a1_hat - (1.0 / r))
-    v43_ = (a2_hat - (b / r))
-    v49 = (
-        ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
-        + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b) * gamma2))
-    )
-    return _stack([v49], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 6), ("q_r", 3), ("a_hat", 2), ("physical", 12), ("design", 11), )
@@ -5535,32 +2981,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi, _, _, _ = _u6(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            a1_hat, a2_hat = _u2(a_hat)
-            b, _, r, _, _, _, _, _, _, _, _, _ = _u12(physical)
-            _, _, _, K2, _, _, gamma1, gamma2, _, _, _ = _u11(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v18_ = ((v9 * v5) - (v3 * v10))
-            v33_ = (a1_hat - (1.0 / r))
-            v43_ = (a2_hat - (b / r))
-            v49 = (
-                ((((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r))))
-                / K2)) + ((r * (v33_ * v33_)) / (2.0 * gamma1))) + ((r * (v43_ * v43_)) / ((2.0 * b)
-                * gamma2))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v49)
+            _pi1(_out, 0, *_V1_scalar(_u6(q), _u3(q_r), _u2(a_hat), _u12(physical), _u11(design)))
             return _out
     except _RETRY:
         pass
@@ -5582,17 +3010,23 @@ V1.lists = _V1_lists
 
 
 
-def _projection_bounds_scalar(design):
-    _, _, _, _, _, _, _, _, _, _, delta = design
-    o1 = (0.2928932188134524 * delta)
-    return [delta, o1]
+def _projection_bounds_statements(_k):
+    """The statements of projection_bounds: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(design):
+        _, _, _, _, _, _, _, _, _, _, delta = design
+        o1 = (0.2928932188134524 * delta)
+        return [delta, o1]
+
+    return statements
+
+
+_projection_bounds_scalar = _projection_bounds_statements(_MATH)
+_projection_bounds_columns = _projection_bounds_statements(_NUMPY)
 
 
 def _projection_bounds_numpy(design):
-    delta = design[:, 10]
-    o1 = (0.2928932188134524 * delta)
-    return _stack([delta, o1], design.shape[0])
-
+    return _stack(_projection_bounds_columns(design.T), design.shape[0])
 
 
 _projection_bounds_groups = (("design", 11), )
@@ -5607,13 +3041,11 @@ def projection_bounds(design):
 
     Returns: array of shape (2,), [a2_hat_threshold, a2_hat_bound]
     """
-    try:  # the fast path: float64 vectors (the statements of _projection_bounds_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if design.dtype is _F8 and design.ndim == 1:
 
-            _, _, _, _, _, _, _, _, _, _, delta = _u11(design)
-            o1 = (0.2928932188134524 * delta)
             _out = _np.empty(2)
-            _pi2(_out, 0, delta, o1)
+            _pi2(_out, 0, *_projection_bounds_scalar(_u11(design)))
             return _out
     except _RETRY:
         pass
@@ -5639,1222 +3071,587 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (68 values, see nhcodegen/codegen/hoist.py)."""
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, _, K2, K3, k_d, _, gamma2, gamma, lambda_,
-        delta
-    ) = params
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    v12 = 2.0 * L
-    o3 = (r / v12)
-    o4 = (-(r / v12))
-    v21 = (2.0 * L) * b
-    o5 = (-((h * r) / v21))
-    o6 = ((h * r) / v21)
-    o7 = (-K3)
-    o8 = (-(gamma2 / K2))
-    o9 = (-(1.0 / delta))
-    o10 = ((gamma2 * gamma2) / (K2 * K2))
-    v44 = h * h
-    v45 = L * L
-    o11 = (v44 / v45)
-    o12 = (-(v44 / v45))
-    o13 = (((-2.0) * v44) / v45)
-    o14 = ((2.0 * v44) / v45)
-    v58 = 1.0 / v45
-    o16 = ((-2.0) / v45)
-    o17 = (-v58)
-    o18 = (2.0 / v45)
-    o19 = (0.5 * h)
-    o20 = (-(0.5 * h))
-    o21 = (-h)
-    o22 = ((-2.0) * h)
-    o23 = (2.0 * h)
-    v78 = 2.0 * v45
-    o24 = (h / v78)
-    o25 = (-(h / v78))
-    o26 = (h / v45)
-    o27 = (-(h / v45))
-    o28 = (((-2.0) * h) / v45)
-    o29 = ((2.0 * h) / v45)
-    o30 = (-k_d)
-    v98 = 1.0 / K2
-    o31 = (-v98)
-    v104 = r * r
-    o33 = (-(0.25 * (m_t * v104)))
-    o34 = (0.5 * (m_t * v104))
-    v115 = 4.0 * v45
-    o35 = ((I_t * v104) / v115)
-    o36 = (-((I_t * v104) / v78))
-    v124 = b * b
-    v125 = 4.0 * v124
-    o37 = (((m_t * v44) * v104) / v125)
-    o38 = (((h * m_t) * v104) / v5)
-    o39 = (-(((h * m_t) * v104) / v5))
-    v139 = 2.0 * v124
-    o40 = (-(((m_t * v44) * v104) / v139))
-    v146 = (4.0 * v45) * v124
-    v147 = ((I_t * v44) * v104) / v146
-    o41 = (-v147)
-    o42 = (((h * m_t) * v104) / b)
-    v157 = (2.0 * b) * v45
-    o43 = (((I_t * h) * v104) / v157)
-    v163 = (2.0 * v45) * v124
-    o44 = (((I_t * v44) * v104) / v163)
-    o45 = (-(((h * m_t) * v104) / b))
-    o46 = (-(((I_t * h) * v104) / v157))
-    v178 = b * v45
-    o47 = (((I_t * h) * v104) / v178)
-    o48 = (-(((I_t * h) * v104) / v178))
-    v192 = 0.25 * (m_c * v104)
-    v195 = 0.25 * (m_t * v104)
-    v206 = d * d
-    v213 = ((I_t * v44) * v104) / v146
-    o49 = (
-        ((((((I_w + (m_w * v104)) + v192) + v195) + ((I_m * v104) / v139)) + ((I_c * v104) / v125))
-        + (((m_c * v206) * v104) / v125)) + v213
-    )
-    o50 = (-(((m_t * v44) * v104) / v125))
-    o51 = (((m_t * v44) * v104) / v139)
-    o53 = (-(((I_t * v44) * v104) / v163))
-    o54 = (
-        ((((v192 + v195) - ((I_m * v104) / v139)) - ((I_c * v104) / v125)) - (((m_c * v206) * v104)
-        / v125)) - v147
-    )
-    v246 = 4.0 * b
-    o55 = (-(((h * m_t) * v104) / v246))
-    o56 = (((h * m_t) * v104) / v246)
-    o58 = (-(0.5 * (m_t * v104)))
-    v262 = (4.0 * b) * v45
-    o59 = (-(((I_t * h) * v104) / v262))
-    o60 = (-((I_t * v104) / v115))
-    o61 = (((I_t * h) * v104) / v262)
-    o62 = ((I_t * v104) / v78)
-    o63 = (((d * m_c) * v104) / v5)
-    o64 = (-(((d * m_c) * v104) / v5))
-    o65 = (lambda_ / K2)
-    o66 = (-(lambda_ / K2))
-    o67 = (-gamma)
-    return (
-        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v58, o16, o17, o18, o19,
-        o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, v98, o33, o34, o35, o36, o37,
-        o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, v213, o53, o54, o55,
-        o56, v195, o58, o59, o60, o61, o62, o63, o64, o65, o66, o67
-    )
+
+    def statements(params):
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, _, K2, K3, k_d, _, gamma2, gamma,
+            lambda_, delta
+        ) = params
+        v0 = 2.0 * b
+        v1 = 2.0 * L
+        v2 = (2.0 * L) * b
+        v3 = h * h
+        v4 = L * L
+        v5 = 1.0 / v4
+        v6 = 2.0 * v4
+        v7 = 1.0 / K2
+        v8 = r * r
+        v9 = 4.0 * v4
+        v10 = b * b
+        v11 = 4.0 * v10
+        v12 = 2.0 * v10
+        v13 = (4.0 * v4) * v10
+        v14 = ((I_t * v3) * v8) / v13
+        v15 = (2.0 * b) * v4
+        v16 = (2.0 * v4) * v10
+        v17 = b * v4
+        v18 = 0.25 * (m_c * v8)
+        v19 = 0.25 * (m_t * v8)
+        v20 = d * d
+        v21 = ((I_t * v3) * v8) / v13
+        v22 = 4.0 * b
+        v23 = (4.0 * b) * v4
+        o0 = (0.5 * r)
+        o1 = (r / v0)
+        o2 = (-(r / v0))
+        o3 = (r / v1)
+        o4 = (-(r / v1))
+        o5 = (-((h * r) / v2))
+        o6 = ((h * r) / v2)
+        o7 = (-K3)
+        o8 = (-(gamma2 / K2))
+        o9 = (-(1.0 / delta))
+        o10 = ((gamma2 * gamma2) / (K2 * K2))
+        o11 = (v3 / v4)
+        o12 = (-(v3 / v4))
+        o13 = (((-2.0) * v3) / v4)
+        o14 = ((2.0 * v3) / v4)
+        o16 = ((-2.0) / v4)
+        o17 = (-v5)
+        o18 = (2.0 / v4)
+        o19 = (0.5 * h)
+        o20 = (-(0.5 * h))
+        o21 = (-h)
+        o22 = ((-2.0) * h)
+        o23 = (2.0 * h)
+        o24 = (h / v6)
+        o25 = (-(h / v6))
+        o26 = (h / v4)
+        o27 = (-(h / v4))
+        o28 = (((-2.0) * h) / v4)
+        o29 = ((2.0 * h) / v4)
+        o30 = (-k_d)
+        o31 = (-v7)
+        o33 = (-(0.25 * (m_t * v8)))
+        o34 = (0.5 * (m_t * v8))
+        o35 = ((I_t * v8) / v9)
+        o36 = (-((I_t * v8) / v6))
+        o37 = (((m_t * v3) * v8) / v11)
+        o38 = (((h * m_t) * v8) / v0)
+        o39 = (-(((h * m_t) * v8) / v0))
+        o40 = (-(((m_t * v3) * v8) / v12))
+        o41 = (-v14)
+        o42 = (((h * m_t) * v8) / b)
+        o43 = (((I_t * h) * v8) / v15)
+        o44 = (((I_t * v3) * v8) / v16)
+        o45 = (-(((h * m_t) * v8) / b))
+        o46 = (-(((I_t * h) * v8) / v15))
+        o47 = (((I_t * h) * v8) / v17)
+        o48 = (-(((I_t * h) * v8) / v17))
+        o49 = (
+            ((((((I_w + (m_w * v8)) + v18) + v19) + ((I_m * v8) / v12)) + ((I_c * v8) / v11)) +
+            (((m_c * v20) * v8) / v11)) + v21
+        )
+        o50 = (-(((m_t * v3) * v8) / v11))
+        o51 = (((m_t * v3) * v8) / v12)
+        o53 = (-(((I_t * v3) * v8) / v16))
+        o54 = (
+            ((((v18 + v19) - ((I_m * v8) / v12)) - ((I_c * v8) / v11)) - (((m_c * v20) * v8) / v11))
+            - v14
+        )
+        o55 = (-(((h * m_t) * v8) / v22))
+        o56 = (((h * m_t) * v8) / v22)
+        o58 = (-(0.5 * (m_t * v8)))
+        o59 = (-(((I_t * h) * v8) / v23))
+        o60 = (-((I_t * v8) / v9))
+        o61 = (((I_t * h) * v8) / v23)
+        o62 = ((I_t * v8) / v6)
+        o63 = (((d * m_c) * v8) / v0)
+        o64 = (-(((d * m_c) * v8) / v0))
+        o65 = (lambda_ / K2)
+        o66 = (-(lambda_ / K2))
+        o67 = (-gamma)
+        return [
+            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v5, o16, o17, o18, o19,
+            o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, v7, o33, o34, o35, o36, o37,
+            o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, v21, o53, o54,
+            o55, o56, v19, o58, o59, o60, o61, o62, o63, o64, o65, o66, o67
+        ]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    (
-        x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
-        p7_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
-    (
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19,
-        h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35, h36, h37,
-        h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52, h53, h54, h55,
-        h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67
-    ) = pre
-    v2 = h0 * nu1
-    v4 = _m.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _m.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v26 = _m.cos(phi_1)
-    v31 = _m.sin(phi_1)
-    v33 = ((h3 * v26) * v11) + ((h4 * v4) * v31)
-    v50 = (
-        (nu1 * ((v33 + ((h5 * v4) * v26)) + ((h5 * v11) * v31))) + (nu2 * ((v33 + ((h6 * v4) * v26))
-        + ((h6 * v11) * v31)))
-    )
-    v57 = x_r - x_
-    v61 = y_r - y
-    v63 = (v57 * v4) + (v61 * v11)
-    v67 = _m.cos(phi_r)
-    v69 = _m.sin(phi_r)
-    v71 = (v4 * v67) + (v11 * v69)
-    v73 = (K1 * v63) + (v_r * v71)
-    v74 = a1_hat * v73
-    v80 = (v67 * v11) - (v4 * v69)
-    v84 = K2 * v_r
-    v87 = (v61 * v4) - (v57 * v11)
-    v89 = (w_r + (h7 * v80)) + (v84 * v87)
-    v90 = a2_hat * v89
-    v91 = v74 + v90
-    v92 = nu1 - v91
-    v96 = (gamma1 * v73) * v63
-    v98 = v_r * v67
-    v99 = v98 - v9
-    v101 = v11 * v20
-    v104 = v_r * v69
-    v105 = v104 - v14
-    v107 = v4 * v20
-    v115 = v67 * w_r
-    v119 = v69 * w_r
-    v125 = (
-        (K1 * (((v4 * v99) - (v57 * v101)) + ((v11 * v105) + (v61 * v107)))) + ((v71 * v_r_dot) +
-        (v_r * (((v69 * v107) + (v11 * v115)) - ((v67 * v101) + (v4 * v119)))))
-    )
-    v127 = (v73 * v96) + (a1_hat * v125)
-    v138_ = (1.0 + (h9 * a2_hat))
-    v147 = (
-        ((h8 * v80) * v89) + (((v138_ * v138_) * (1.0 + ((h10 * (v80 * v80)) * (v89 * v89)))) if
-        (not (delta < a2_hat)) else 0.0)
-    )
-    v170 = (
-        (w_r_dot + (h7 * (((v67 * v107) - (v11 * v119)) - ((v4 * v115) - (v69 * v101))))) + ((v87 *
-        (K2 * v_r_dot)) + (v84 * (((v4 * v105) - (v61 * v101)) - ((v11 * v99) + (v57 * v107)))))
-    )
-    v172 = (v89 * v147) + (a2_hat * v170)
-    v173 = v127 + v172
-    v177 = v127 - v172
-    v183 = h11 * v173
-    v185 = h12 * v177
-    v187 = h11 * v177
-    v188 = v4 * v4
-    v191 = v26 * v26
-    v194 = h12 * v173
-    v200 = h13 * v177
-    v205 = h14 * v173
-    v209 = h11 * v91
-    v210 = v209 * v50
-    v213 = (
-        (((((((v183 + v185) + (v187 * v188)) + (v187 * v191)) + (v194 * v188)) + (v194 * v191)) +
-        ((v200 * v188) * v191)) + ((v205 * v188) * v191)) + ((v210 * v26) * v31)
-    )
-    v214 = v209 * v20
-    v218 = v74 - v90
-    v219 = h11 * v218
-    v220 = v219 * v50
-    v224 = v219 * v20
-    v228 = h12 * v91
-    v229 = v228 * v50
-    v233 = v228 * v20
-    v237 = h12 * v218
-    v238 = v237 * v50
-    v242 = v237 * v20
-    v245 = (
-        ((((((v213 + ((v214 * v4) * v11)) + ((v220 * v4) * v11)) + ((v224 * v26) * v31)) + ((v229 *
-        v4) * v11)) + ((v233 * v26) * v31)) + ((v238 * v26) * v31)) + ((v242 * v4) * v11)
-    )
-    v246 = h13 * v91
-    v247 = v246 * v50
-    v252 = v246 * v20
-    v257 = h13 * v218
-    v258 = v257 * v50
-    v263 = v257 * v20
-    v272 = (
-        ((((v245 + (((v247 * v188) * v26) * v31)) + (((v252 * v191) * v4) * v11)) + (((v258 * v191)
-        * v4) * v11)) + (((v263 * v188) * v26) * v31)) + ((((v200 * v4) * v26) * v11) * v31)
-    )
-    v273 = h14 * v91
-    v274 = v273 * v50
-    v279 = v273 * v20
-    v289 = h14 * v218
-    v290 = v289 * v50
-    v295 = v289 * v20
-    v299 = (
-        ((((v272 + (((v274 * v191) * v4) * v11)) + (((v279 * v188) * v26) * v31)) + ((((v205 * v4) *
-        v26) * v11) * v31)) + (((v290 * v188) * v26) * v31)) + (((v295 * v191) * v4) * v11)
-    )
-    v304 = h15 * v173
-    v308 = h15 * v177
-    v314 = h16 * v173
-    v318 = h16 * v177
-    v322 = h15 * v91
-    v330 = (
-        (((((((v304 * v188) + (v304 * v191)) + (v308 * v188)) + (v308 * v191)) + ((v314 * v188) *
-        v191)) + ((v318 * v188) * v191)) + (((v322 * v50) * v4) * v11)) + (((v322 * v20) * v26) *
-        v31)
-    )
-    v331 = h15 * v218
-    v341 = h17 * v91
-    v350 = h17 * v218
-    v354 = (
-        ((((v330 + (((v331 * v50) * v4) * v11)) + (((v331 * v20) * v26) * v31)) + (((v341 * v50) *
-        v26) * v31)) + (((v341 * v20) * v4) * v11)) + (((v350 * v50) * v26) * v31)
-    )
-    v359 = h16 * v91
-    v375 = h16 * v218
-    v380 = (
-        ((((v354 + (((v350 * v20) * v4) * v11)) + ((((v359 * v50) * v191) * v4) * v11)) + ((((v359 *
-        v20) * v188) * v26) * v31)) + ((((v314 * v4) * v26) * v11) * v31)) + ((((v375 * v50) * v191)
-        * v4) * v11)
-    )
-    v392 = h18 * v91
-    v402 = (
-        (((v380 + ((((v375 * v20) * v188) * v26) * v31)) + ((((v318 * v4) * v26) * v11) * v31)) +
-        ((((v392 * v50) * v188) * v26) * v31)) + ((((v392 * v20) * v191) * v4) * v11)
-    )
-    v403 = h18 * v218
-    v413 = (v402 + ((((v403 * v50) * v188) * v26) * v31)) + ((((v403 * v20) * v191) * v4) * v11)
-    v414 = p3_hat * v413
-    v429 = (
-        ((((h19 * v91) * v50) + ((h19 * v218) * v20)) + ((h20 * v91) * v20)) + ((h20 * v218) * v50)
-    )
-    v432 = (h21 * v91) * v50
-    v443 = (h * v91) * v20
-    v454 = (h22 * v91) * v20
-    v457 = (
-        ((((((v429 + (v432 * v188)) + (v432 * v191)) + (((h21 * v173) * v26) * v31)) + (v443 *
-        v188)) + (v443 * v191)) + (((h * v173) * v4) * v11)) + ((v454 * v188) * v191)
-    )
-    v465 = (h23 * v91) * v50
-    v483 = (
-        ((((v457 + ((((h22 * v173) * v191) * v4) * v11)) + ((v465 * v188) * v191)) + ((((h23 * v173)
-        * v188) * v26) * v31)) + ((((v454 * v4) * v26) * v11) * v31)) + ((((v465 * v4) * v26) * v11)
-        * v31)
-    )
-    v488 = h24 * v91
-    v490 = h24 * v218
-    v494 = h25 * v91
-    v497 = h25 * v218
-    v502 = (h26 * v91) * v20
-    v513 = (h27 * v91) * v50
-    v517 = (
-        ((((((((v488 * v50) + (v490 * v50)) + (v494 * v20)) + (v497 * v20)) + (v502 * v188)) + (v502
-        * v191)) + (((h26 * v173) * v4) * v11)) + (v513 * v188)) + (v513 * v191)
-    )
-    v524 = (h28 * v91) * v20
-    v535 = (h29 * v91) * v50
-    v543 = (
-        ((((v517 + (((h27 * v173) * v26) * v31)) + ((v524 * v188) * v191)) + ((((h28 * v173) * v191)
-        * v4) * v11)) + ((v535 * v188) * v191)) + ((((h29 * v173) * v188) * v26) * v31)
-    )
-    v553 = (v543 + ((((v524 * v4) * v26) * v11) * v31)) + ((((v535 * v4) * v26) * v11) * v31)
-    v564 = (
-        ((((((((h30 * v92) + (v173 * p1_hat)) + (v177 * p6_hat)) + (p2_hat * v299)) + v414) +
-        (p4_hat * v483)) + (p5_hat * v553)) + ((h31 * theta12_hat) * v80)) + ((v218 * p7_hat) * v20)
-    )
-    v566 = x_ - x_r
-    v570 = y - y_r
-    v578 = (h55 * v50) + (h56 * v20)
-    v580 = h59 * v20
-    v583 = h61 * v50
-    v586 = h38 * v50
-    v592 = h39 * v20
-    v598 = h43 * v20
-    v604 = h46 * v50
-    v608 = (
-        (((((((((v578 + v580) + v583) + (v586 * v188)) + (v586 * v191)) + (v592 * v188)) + (v592 *
-        v191)) + (v598 * v188)) + (v598 * v191)) + (v604 * v188)) + (v604 * v191)
-    )
-    v612 = ((h33 * v50) * v4) * v11
-    v616 = ((h33 * v20) * v26) * v31
-    v621 = ((h35 * v50) * v4) * v11
-    v625 = ((h35 * v20) * v26) * v31
-    v628 = h37 * v50
-    v630 = (v628 * v4) * v11
-    v632 = h37 * v20
-    v634 = (v632 * v26) * v31
-    v637 = h41 * v50
-    v639 = (v637 * v4) * v11
-    v641 = h41 * v20
-    v643 = (v641 * v26) * v31
-    v646 = h42 * v20
-    v651 = h45 * v50
-    v656 = h47 * v50
-    v661 = h48 * v20
-    v664 = (
-        (((((((((((v608 + v612) + v616) + v621) + v625) + v630) + v634) + v639) + v643) + ((v646 *
-        v188) * v191)) + ((v651 * v188) * v191)) + ((v656 * v188) * v191)) + ((v661 * v188) * v191)
-    )
-    v666 = h50 * v50
-    v668 = (v666 * v26) * v31
-    v670 = h50 * v20
-    v672 = (v670 * v4) * v11
-    v675 = h52 * v50
-    v677 = (v675 * v26) * v31
-    v679 = h52 * v20
-    v681 = (v679 * v4) * v11
-    v686 = ((h57 * v50) * v26) * v31
-    v690 = ((h57 * v20) * v4) * v11
-    v695 = ((h60 * v50) * v26) * v31
-    v699 = ((h60 * v20) * v4) * v11
-    v705 = (((h34 * v50) * v191) * v4) * v11
-    v710 = (((h34 * v20) * v188) * v26) * v31
-    v716 = (((h36 * v50) * v191) * v4) * v11
-    v721 = (((h36 * v20) * v188) * v26) * v31
-    v724 = h40 * v50
-    v727 = ((v724 * v191) * v4) * v11
-    v729 = h40 * v20
-    v732 = ((v729 * v188) * v26) * v31
-    v735 = h44 * v50
-    v738 = ((v735 * v191) * v4) * v11
-    v740 = h44 * v20
-    v743 = ((v740 * v188) * v26) * v31
-    v746 = h51 * v50
-    v749 = ((v746 * v188) * v26) * v31
-    v751 = h51 * v20
-    v754 = ((v751 * v191) * v4) * v11
-    v755 = (
-        (((((((((((((((((v664 + v668) + v672) + v677) + v681) + v686) + v690) + v695) + v699) +
-        v705) + v710) + v716) + v721) + v727) + v732) + v738) + v743) + v749) + v754
-    )
-    v757 = h53 * v50
-    v760 = ((v757 * v188) * v26) * v31
-    v762 = h53 * v20
-    v765 = ((v762 * v191) * v4) * v11
-    v771 = (((h58 * v50) * v188) * v26) * v31
-    v776 = (((h58 * v20) * v191) * v4) * v11
-    v782 = (((h62 * v50) * v188) * v26) * v31
-    v787 = (((h62 * v20) * v191) * v4) * v11
-    v803 = (
-        ((((((((v755 + v760) + v765) + v771) + v776) + v782) + v787) + ((((v646 * v4) * v26) * v11)
-        * v31)) + ((((v651 * v4) * v26) * v11) * v31)) + ((((v656 * v4) * v26) * v11) * v31)
-    )
-    v813 = (h55 * v20) + (h56 * v50)
-    v824 = (v628 * v26) * v31
-    v827 = (v632 * v4) * v11
-    v830 = (v637 * v26) * v31
-    v833 = (v641 * v4) * v11
-    v836 = (v666 * v4) * v11
-    v839 = (v670 * v26) * v31
-    v842 = (v675 * v4) * v11
-    v845 = (v679 * v26) * v31
-    v848 = (
-        ((((((((((((((((v813 + v580) + v583) + (h63 * v20)) + v612) + v616) + v621) + v625) + v824)
-        + v827) + v830) + v833) + v836) + v839) + v842) + v845) + v686) + v690
-    )
-    v857 = ((v724 * v188) * v26) * v31
-    v861 = ((v729 * v191) * v4) * v11
-    v865 = ((v735 * v188) * v26) * v31
-    v869 = ((v740 * v191) * v4) * v11
-    v873 = ((v746 * v191) * v4) * v11
-    v877 = ((v751 * v188) * v26) * v31
-    v881 = ((v757 * v191) * v4) * v11
-    v885 = ((v762 * v188) * v26) * v31
-    v890 = (
-        (((((((((((((((((v848 + v695) + v699) + v705) + v710) + v716) + v721) + v857) + v861) +
-        v865) + v869) + v873) + v877) + v881) + v885) + v771) + v776) + v782) + v787
-    )
-    v894 = h33 * v188
-    v896 = h33 * v191
-    v898 = h35 * v188
-    v900 = h35 * v191
-    v911 = (h34 * v188) * v191
-    v914 = (h36 * v188) * v191
-    v915 = (
-        (((((((((h49 + v894) + v896) + v898) + v900) + (h37 * v188)) + (h37 * v191)) + (h41 * v188))
-        + (h41 * v191)) + v911) + v914
-    )
-    v923 = (h40 * v188) * v191
-    v929 = (h44 * v188) * v191
-    v941 = (
-        (((((((v915 + ((h38 * v26) * v31)) + ((h39 * v4) * v11)) + v923) + ((h43 * v4) * v11)) +
-        v929) + ((h46 * v26) * v31)) + (((h42 * v191) * v4) * v11)) + (((h45 * v188) * v26) * v31)
-    )
-    v953 = (((h34 * v4) * v26) * v11) * v31
-    v958 = (((h36 * v4) * v26) * v11) * v31
-    v963 = (((h40 * v4) * v26) * v11) * v31
-    v968 = (((h44 * v4) * v26) * v11) * v31
-    v970 = (
-        _m.sqrt(((((((v941 + (((h47 * v188) * v26) * v31)) + (((h48 * v191) * v4) * v11)) + v953) +
-        v958) + v963) + v968))
-    )
-    v971 = (
-        ((((v564 - ((theta11_hat * v566) * v4)) - ((theta11_hat * v570) * v11)) - (nu1 * (v803 +
-        ((((v661 * v4) * v26) * v11) * v31)))) - (nu2 * v890)) / v970
-    )
-    v992 = (
-        (((((((((((h54 + v894) + v896) + v898) + v900) + (h50 * v188)) + (h50 * v191)) + (h52 *
-        v188)) + (h52 * v191)) + v911) + v914) + ((h51 * v188) * v191)) + ((h53 * v188) * v191)
-    )
-    v1005 = (
-        ((((v992 + v953) + v958) + ((((h51 * v4) * v26) * v11) * v31)) + ((((h53 * v4) * v26) * v11)
-        * v31)) / v970
-    )
-    v1006 = nu2 - v218
-    v1021 = h13 * v173
-    v1025 = h14 * v177
-    v1031 = (
-        (((((((v187 + v194) + (v183 * v188)) + (v183 * v191)) + (v185 * v188)) + (v185 * v191)) +
-        ((v1021 * v188) * v191)) + ((v1025 * v188) * v191)) + ((v210 * v4) * v11)
-    )
-    v1052 = (
-        ((((((v1031 + ((v214 * v26) * v31)) + ((v220 * v26) * v31)) + ((v224 * v4) * v11)) + ((v229
-        * v26) * v31)) + ((v233 * v4) * v11)) + ((v238 * v4) * v11)) + ((v242 * v26) * v31)
-    )
-    v1073 = (
-        ((((v1052 + (((v247 * v191) * v4) * v11)) + (((v252 * v188) * v26) * v31)) + ((((v1021 * v4)
-        * v26) * v11) * v31)) + (((v258 * v188) * v26) * v31)) + (((v263 * v191) * v4) * v11)
-    )
-    v1094 = (
-        ((((v1073 + (((v274 * v188) * v26) * v31)) + (((v279 * v191) * v4) * v11)) + (((v290 * v191)
-        * v4) * v11)) + (((v295 * v188) * v26) * v31)) + ((((v1025 * v4) * v26) * v11) * v31)
-    )
-    v1099 = (h21 * v218) * v20
-    v1109 = (h * v218) * v50
-    v1119 = (h22 * v218) * v50
-    v1122 = (
-        ((((((v429 + (v1099 * v188)) + (v1099 * v191)) + (((h21 * v177) * v4) * v11)) + (v1109 *
-        v188)) + (v1109 * v191)) + (((h * v177) * v26) * v31)) + ((v1119 * v188) * v191)
-    )
-    v1129 = (h23 * v218) * v20
-    v1147 = (
-        ((((v1122 + ((((h22 * v177) * v188) * v26) * v31)) + ((v1129 * v188) * v191)) + ((((h23 *
-        v177) * v191) * v4) * v11)) + ((((v1119 * v4) * v26) * v11) * v31)) + ((((v1129 * v4) * v26)
-        * v11) * v31)
-    )
-    v1158 = (h26 * v218) * v50
-    v1168 = (h27 * v218) * v20
-    v1172 = (
-        ((((((((v488 * v20) + (v490 * v20)) + (v494 * v50)) + (v497 * v50)) + (v1158 * v188)) +
-        (v1158 * v191)) + (((h26 * v177) * v26) * v31)) + (v1168 * v188)) + (v1168 * v191)
-    )
-    v1178 = (h28 * v218) * v50
-    v1188 = (h29 * v218) * v20
-    v1196 = (
-        ((((v1172 + (((h27 * v177) * v4) * v11)) + ((v1178 * v188) * v191)) + ((((h28 * v177) *
-        v188) * v26) * v31)) + ((v1188 * v188) * v191)) + ((((h29 * v177) * v191) * v4) * v11)
-    )
-    v1206 = (v1196 + ((((v1178 * v4) * v26) * v11) * v31)) + ((((v1188 * v4) * v26) * v11) * v31)
-    v1216 = (
-        ((((((((h30 * v1006) + (v173 * p6_hat)) + (v177 * p1_hat)) + (p2_hat * v1094)) + v414) +
-        (p4_hat * v1147)) + (p5_hat * v1206)) + ((h32 * theta22_hat) * v80)) - ((v91 * p7_hat) *
-        v20)
-    )
-    v1224 = h59 * v50
-    v1226 = h61 * v20
-    v1244 = (
-        ((((((((((((((((v578 + v1224) + v1226) + (h64 * v20)) + v612) + v616) + v621) + v625) +
-        v824) + v827) + v830) + v833) + v836) + v839) + v842) + v845) + v686) + v690
-    )
-    v1262 = (
-        (((((((((((((((((v1244 + v695) + v699) + v705) + v710) + v716) + v721) + v857) + v861) +
-        v865) + v869) + v873) + v877) + v881) + v885) + v771) + v776) + v782) + v787
-    )
-    v1267 = h38 * v20
-    v1272 = h39 * v50
-    v1277 = h43 * v50
-    v1282 = h46 * v20
-    v1286 = (
-        (((((((((v813 + v1224) + v1226) + (v1267 * v188)) + (v1267 * v191)) + (v1272 * v188)) +
-        (v1272 * v191)) + (v1277 * v188)) + (v1277 * v191)) + (v1282 * v188)) + (v1282 * v191)
-    )
-    v1295 = h42 * v50
-    v1299 = h45 * v20
-    v1303 = h47 * v20
-    v1307 = h48 * v50
-    v1310 = (
-        (((((((((((v1286 + v612) + v616) + v621) + v625) + v630) + v634) + v639) + v643) + ((v1295 *
-        v188) * v191)) + ((v1299 * v188) * v191)) + ((v1303 * v188) * v191)) + ((v1307 * v188) *
-        v191)
-    )
-    v1328 = (
-        (((((((((((((((((v1310 + v668) + v672) + v677) + v681) + v686) + v690) + v695) + v699) +
-        v705) + v710) + v716) + v721) + v727) + v732) + v738) + v743) + v749) + v754
-    )
-    v1349 = (
-        ((((((((v1328 + v760) + v765) + v771) + v776) + v782) + v787) + ((((v1295 * v4) * v26) *
-        v11) * v31)) + ((((v1299 * v4) * v26) * v11) * v31)) + ((((v1303 * v4) * v26) * v11) * v31)
-    )
-    v1358 = (
-        ((((v1216 - ((theta21_hat * v566) * v4)) - ((theta21_hat * v570) * v11)) - (nu1 * v1262)) -
-        (nu2 * (v1349 + ((((v1307 * v4) * v26) * v11) * v31)))) - (v1005 * v971)
-    )
-    v1380 = (
-        (((((((v915 + ((h38 * v4) * v11)) + ((h39 * v26) * v31)) + v923) + ((h43 * v26) * v31)) +
-        v929) + ((h46 * v4) * v11)) + (((h42 * v188) * v26) * v31)) + (((h45 * v191) * v4) * v11)
-    )
-    v1395 = (
-        _m.sqrt((((((((v1380 + (((h47 * v191) * v4) * v11)) + (((h48 * v188) * v26) * v31)) + v953)
-        + v958) + v963) + v968) - (v1005 * v1005)))
-    )
-    v1397 = (v1358 / v1395) / v1395
-    o6 = ((v971 - (v1005 * v1397)) / v970)
-    v1412 = (v566 * v4) + (v570 * v11)
-    o13 = ((lambda_ * v92) * v1412)
-    o14 = ((h65 * v92) * v80)
-    o15 = ((lambda_ * v1006) * v1412)
-    o16 = ((h66 * v1006) * v80)
-    v1427 = h67 * v173
-    v1429 = h67 * v177
-    o17 = ((v1427 * v92) + (v1429 * v1006))
-    v1433 = h67 * v92
-    v1435 = h67 * v1006
-    o18 = ((v1433 * v299) + (v1435 * v1094))
-    o19 = ((v1433 * v413) + (v1435 * v413))
-    o20 = ((v1433 * v483) + (v1435 * v1147))
-    o21 = ((v1433 * v553) + (v1435 * v1206))
-    o22 = ((v1427 * v1006) + (v1429 * v92))
-    o23 = ((((h67 * v218) * v20) * v92) + (((gamma * v91) * v20) * v1006))
-    return [
-        v9, v14, v20, nu1, nu2, v50, o6, v1397, v98, v104, w_r, v96, v147, o13, o14, o15, o16, o17,
-        o18, o19, o20, o21, o22, o23
-    ]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _cos, _sin, _sqrt, _where = _k['cos'], _k['sin'], _k['sqrt'], _k['where']
+
+    def statements(x, ref, params, pre):
+        (
+            x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+            theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
+            p7_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
+        (
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+            h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35,
+            h36, h37, h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52,
+            h53, h54, h55, h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67
+        ) = pre
+        v0 = h0 * nu1
+        v1 = _cos(phi)
+        v2 = h0 * nu2
+        v3 = (v0 * v1) + (v2 * v1)
+        v4 = _sin(phi)
+        v5 = (v0 * v4) + (v2 * v4)
+        v6 = (h1 * nu1) + (h2 * nu2)
+        v7 = _cos(phi_1)
+        v8 = _sin(phi_1)
+        v9 = ((h3 * v7) * v4) + ((h4 * v1) * v8)
+        v10 = (
+            (nu1 * ((v9 + ((h5 * v1) * v7)) + ((h5 * v4) * v8))) + (nu2 * ((v9 + ((h6 * v1) * v7)) +
+            ((h6 * v4) * v8)))
+        )
+        v11 = x_r - x_
+        v12 = y_r - y
+        v13 = (v11 * v1) + (v12 * v4)
+        v14 = _cos(phi_r)
+        v15 = _sin(phi_r)
+        v16 = (v1 * v14) + (v4 * v15)
+        v17 = (K1 * v13) + (v_r * v16)
+        v18 = a1_hat * v17
+        v19 = (v14 * v4) - (v1 * v15)
+        v20 = K2 * v_r
+        v21 = (v12 * v1) - (v11 * v4)
+        v22 = (w_r + (h7 * v19)) + (v20 * v21)
+        v23 = a2_hat * v22
+        v24 = v18 + v23
+        v25 = nu1 - v24
+        v26 = (gamma1 * v17) * v13
+        v27 = v_r * v14
+        v28 = v27 - v3
+        v29 = v4 * v6
+        v30 = v_r * v15
+        v31 = v30 - v5
+        v32 = v1 * v6
+        v33 = v14 * w_r
+        v34 = v15 * w_r
+        v35 = (
+            a1_hat * ((K1 * (((v1 * v28) - (v11 * v29)) + ((v4 * v31) + (v12 * v32)))) + ((v16 *
+            v_r_dot) + (v_r * (((v15 * v32) + (v4 * v33)) - ((v14 * v29) + (v1 * v34))))))
+        )
+        v36 = (v17 * v26) + v35
+        v37 = (1.0 + (h9 * a2_hat))
+        v38 = (
+            ((h8 * v19) * v22) + (_where((delta < a2_hat), 0.0, ((v37 * v37) * (1.0 + ((h10 * (v19 *
+            v19)) * (v22 * v22))))))
+        )
+        v39 = (
+            (w_r_dot + (h7 * (((v14 * v32) - (v4 * v34)) - ((v1 * v33) - (v15 * v29))))) + ((v21 *
+            (K2 * v_r_dot)) + (v20 * (((v1 * v31) - (v12 * v29)) - ((v4 * v28) + (v11 * v32)))))
+        )
+        v40 = (v22 * v38) + (a2_hat * v39)
+        v41 = v36 + v40
+        v42 = v36 - v40
+        v43 = h11 * v41
+        v44 = h12 * v42
+        v45 = h11 * v42
+        v46 = v1 * v1
+        v47 = v7 * v7
+        v48 = h12 * v41
+        v49 = h13 * v42
+        v50 = h14 * v41
+        v51 = h11 * v24
+        v52 = v51 * v10
+        v53 = v51 * v6
+        v54 = (
+            ((((((((v43 + v44) + (v45 * v46)) + (v45 * v47)) + (v48 * v46)) + (v48 * v47)) + ((v49 *
+            v46) * v47)) + ((v50 * v46) * v47)) + ((v52 * v7) * v8)) + ((v53 * v1) * v4)
+        )
+        v55 = v18 - v23
+        v56 = h11 * v55
+        v57 = v56 * v10
+        v58 = v56 * v6
+        v59 = h12 * v24
+        v60 = v59 * v10
+        v61 = v59 * v6
+        v62 = h12 * v55
+        v63 = v62 * v10
+        v64 = v62 * v6
+        v65 = h13 * v24
+        v66 = v65 * v10
+        v67 = (
+            ((((((v54 + ((v57 * v1) * v4)) + ((v58 * v7) * v8)) + ((v60 * v1) * v4)) + ((v61 * v7) *
+            v8)) + ((v63 * v7) * v8)) + ((v64 * v1) * v4)) + (((v66 * v46) * v7) * v8)
+        )
+        v68 = v65 * v6
+        v69 = h13 * v55
+        v70 = v69 * v10
+        v71 = v69 * v6
+        v72 = h14 * v24
+        v73 = v72 * v10
+        v74 = v72 * v6
+        v75 = (
+            (((((v67 + (((v68 * v47) * v1) * v4)) + (((v70 * v47) * v1) * v4)) + (((v71 * v46) * v7)
+            * v8)) + ((((v49 * v1) * v7) * v4) * v8)) + (((v73 * v47) * v1) * v4)) + (((v74 * v46) *
+            v7) * v8)
+        )
+        v76 = h14 * v55
+        v77 = v76 * v10
+        v78 = v76 * v6
+        v79 = (
+            ((v75 + ((((v50 * v1) * v7) * v4) * v8)) + (((v77 * v46) * v7) * v8)) + (((v78 * v47) *
+            v1) * v4)
+        )
+        v80 = h15 * v41
+        v81 = h15 * v42
+        v82 = h16 * v41
+        v83 = h16 * v42
+        v84 = h15 * v24
+        v85 = (
+            (((((((v80 * v46) + (v80 * v47)) + (v81 * v46)) + (v81 * v47)) + ((v82 * v46) * v47)) +
+            ((v83 * v46) * v47)) + (((v84 * v10) * v1) * v4)) + (((v84 * v6) * v7) * v8)
+        )
+        v86 = h15 * v55
+        v87 = h17 * v24
+        v88 = h17 * v55
+        v89 = (
+            (((((v85 + (((v86 * v10) * v1) * v4)) + (((v86 * v6) * v7) * v8)) + (((v87 * v10) * v7)
+            * v8)) + (((v87 * v6) * v1) * v4)) + (((v88 * v10) * v7) * v8)) + (((v88 * v6) * v1) *
+            v4)
+        )
+        v90 = h16 * v24
+        v91 = h16 * v55
+        v92 = (
+            ((((v89 + ((((v90 * v10) * v47) * v1) * v4)) + ((((v90 * v6) * v46) * v7) * v8)) +
+            ((((v82 * v1) * v7) * v4) * v8)) + ((((v91 * v10) * v47) * v1) * v4)) + ((((v91 * v6) *
+            v46) * v7) * v8)
+        )
+        v93 = h18 * v24
+        v94 = h18 * v55
+        v95 = (
+            ((((v92 + ((((v83 * v1) * v7) * v4) * v8)) + ((((v93 * v10) * v46) * v7) * v8)) +
+            ((((v93 * v6) * v47) * v1) * v4)) + ((((v94 * v10) * v46) * v7) * v8)) + ((((v94 * v6) *
+            v47) * v1) * v4)
+        )
+        v96 = p3_hat * v95
+        v97 = (
+            ((((h19 * v24) * v10) + ((h19 * v55) * v6)) + ((h20 * v24) * v6)) + ((h20 * v55) * v10)
+        )
+        v98 = (h21 * v24) * v10
+        v99 = (h * v24) * v6
+        v100 = (h22 * v24) * v6
+        v101 = (
+            (((((((v97 + (v98 * v46)) + (v98 * v47)) + (((h21 * v41) * v7) * v8)) + (v99 * v46)) +
+            (v99 * v47)) + (((h * v41) * v1) * v4)) + ((v100 * v46) * v47)) + ((((h22 * v41) * v47)
+            * v1) * v4)
+        )
+        v102 = (h23 * v24) * v10
+        v103 = (
+            (((v101 + ((v102 * v46) * v47)) + ((((h23 * v41) * v46) * v7) * v8)) + ((((v100 * v1) *
+            v7) * v4) * v8)) + ((((v102 * v1) * v7) * v4) * v8)
+        )
+        v104 = h24 * v24
+        v105 = h24 * v55
+        v106 = h25 * v24
+        v107 = h25 * v55
+        v108 = (h26 * v24) * v6
+        v109 = (h27 * v24) * v10
+        v110 = (
+            (((((((((v104 * v10) + (v105 * v10)) + (v106 * v6)) + (v107 * v6)) + (v108 * v46)) +
+            (v108 * v47)) + (((h26 * v41) * v1) * v4)) + (v109 * v46)) + (v109 * v47)) + (((h27 *
+            v41) * v7) * v8)
+        )
+        v111 = (h28 * v24) * v6
+        v112 = (h29 * v24) * v10
+        v113 = (
+            ((((v110 + ((v111 * v46) * v47)) + ((((h28 * v41) * v47) * v1) * v4)) + ((v112 * v46) *
+            v47)) + ((((h29 * v41) * v46) * v7) * v8)) + ((((v111 * v1) * v7) * v4) * v8)
+        )
+        v114 = v113 + ((((v112 * v1) * v7) * v4) * v8)
+        v115 = (
+            ((((((((h30 * v25) + (v41 * p1_hat)) + (v42 * p6_hat)) + (p2_hat * v79)) + v96) +
+            (p4_hat * v103)) + (p5_hat * v114)) + ((h31 * theta12_hat) * v19)) + ((v55 * p7_hat) *
+            v6)
+        )
+        v116 = x_ - x_r
+        v117 = y - y_r
+        v118 = (h55 * v10) + (h56 * v6)
+        v119 = h59 * v6
+        v120 = h61 * v10
+        v121 = h38 * v10
+        v122 = h39 * v6
+        v123 = h43 * v6
+        v124 = h46 * v10
+        v125 = ((h33 * v10) * v1) * v4
+        v126 = (
+            ((((((((((v118 + v119) + v120) + (v121 * v46)) + (v121 * v47)) + (v122 * v46)) + (v122 *
+            v47)) + (v123 * v46)) + (v123 * v47)) + (v124 * v46)) + (v124 * v47)) + v125
+        )
+        v127 = ((h33 * v6) * v7) * v8
+        v128 = ((h35 * v10) * v1) * v4
+        v129 = ((h35 * v6) * v7) * v8
+        v130 = h37 * v10
+        v131 = (v130 * v1) * v4
+        v132 = h37 * v6
+        v133 = (v132 * v7) * v8
+        v134 = h41 * v10
+        v135 = (v134 * v1) * v4
+        v136 = h41 * v6
+        v137 = (v136 * v7) * v8
+        v138 = h42 * v6
+        v139 = h45 * v10
+        v140 = h47 * v10
+        v141 = h48 * v6
+        v142 = (
+            ((((((((((v126 + v127) + v128) + v129) + v131) + v133) + v135) + v137) + ((v138 * v46) *
+            v47)) + ((v139 * v46) * v47)) + ((v140 * v46) * v47)) + ((v141 * v46) * v47)
+        )
+        v143 = h50 * v10
+        v144 = (v143 * v7) * v8
+        v145 = h50 * v6
+        v146 = (v145 * v1) * v4
+        v147 = h52 * v10
+        v148 = (v147 * v7) * v8
+        v149 = h52 * v6
+        v150 = (v149 * v1) * v4
+        v151 = ((h57 * v10) * v7) * v8
+        v152 = ((h57 * v6) * v1) * v4
+        v153 = ((h60 * v10) * v7) * v8
+        v154 = ((h60 * v6) * v1) * v4
+        v155 = (((h34 * v10) * v47) * v1) * v4
+        v156 = (((h34 * v6) * v46) * v7) * v8
+        v157 = (((h36 * v10) * v47) * v1) * v4
+        v158 = (((h36 * v6) * v46) * v7) * v8
+        v159 = h40 * v10
+        v160 = ((v159 * v47) * v1) * v4
+        v161 = h40 * v6
+        v162 = ((v161 * v46) * v7) * v8
+        v163 = h44 * v10
+        v164 = ((v163 * v47) * v1) * v4
+        v165 = h44 * v6
+        v166 = ((v165 * v46) * v7) * v8
+        v167 = h51 * v10
+        v168 = ((v167 * v46) * v7) * v8
+        v169 = h51 * v6
+        v170 = ((v169 * v47) * v1) * v4
+        v171 = (
+            (((((((((((((((((v142 + v144) + v146) + v148) + v150) + v151) + v152) + v153) + v154) +
+            v155) + v156) + v157) + v158) + v160) + v162) + v164) + v166) + v168) + v170
+        )
+        v172 = h53 * v10
+        v173 = ((v172 * v46) * v7) * v8
+        v174 = h53 * v6
+        v175 = ((v174 * v47) * v1) * v4
+        v176 = (((h58 * v10) * v46) * v7) * v8
+        v177 = (((h58 * v6) * v47) * v1) * v4
+        v178 = (((h62 * v10) * v46) * v7) * v8
+        v179 = (((h62 * v6) * v47) * v1) * v4
+        v180 = (
+            ((((((((v171 + v173) + v175) + v176) + v177) + v178) + v179) + ((((v138 * v1) * v7) *
+            v4) * v8)) + ((((v139 * v1) * v7) * v4) * v8)) + ((((v140 * v1) * v7) * v4) * v8)
+        )
+        v181 = (h55 * v6) + (h56 * v10)
+        v182 = (v130 * v7) * v8
+        v183 = (v132 * v1) * v4
+        v184 = (v134 * v7) * v8
+        v185 = (v136 * v1) * v4
+        v186 = (v143 * v1) * v4
+        v187 = (v145 * v7) * v8
+        v188 = (v147 * v1) * v4
+        v189 = (v149 * v7) * v8
+        v190 = (
+            ((((((((((((((((v181 + v119) + v120) + (h63 * v6)) + v125) + v127) + v128) + v129) +
+            v182) + v183) + v184) + v185) + v186) + v187) + v188) + v189) + v151) + v152
+        )
+        v191 = ((v159 * v46) * v7) * v8
+        v192 = ((v161 * v47) * v1) * v4
+        v193 = ((v163 * v46) * v7) * v8
+        v194 = ((v165 * v47) * v1) * v4
+        v195 = ((v167 * v47) * v1) * v4
+        v196 = ((v169 * v46) * v7) * v8
+        v197 = ((v172 * v47) * v1) * v4
+        v198 = ((v174 * v46) * v7) * v8
+        v199 = (
+            (((((((((((((((((v190 + v153) + v154) + v155) + v156) + v157) + v158) + v191) + v192) +
+            v193) + v194) + v195) + v196) + v197) + v198) + v176) + v177) + v178) + v179
+        )
+        v200 = h33 * v46
+        v201 = h33 * v47
+        v202 = h35 * v46
+        v203 = h35 * v47
+        v204 = (h34 * v46) * v47
+        v205 = (h36 * v46) * v47
+        v206 = (
+            (((((((((h49 + v200) + v201) + v202) + v203) + (h37 * v46)) + (h37 * v47)) + (h41 *
+            v46)) + (h41 * v47)) + v204) + v205
+        )
+        v207 = (h40 * v46) * v47
+        v208 = (h44 * v46) * v47
+        v209 = (
+            (((((((v206 + ((h38 * v7) * v8)) + ((h39 * v1) * v4)) + v207) + ((h43 * v1) * v4)) +
+            v208) + ((h46 * v7) * v8)) + (((h42 * v47) * v1) * v4)) + (((h45 * v46) * v7) * v8)
+        )
+        v210 = (((h34 * v1) * v7) * v4) * v8
+        v211 = (((h36 * v1) * v7) * v4) * v8
+        v212 = (((h40 * v1) * v7) * v4) * v8
+        v213 = (((h44 * v1) * v7) * v4) * v8
+        v214 = (
+            _sqrt(((((((v209 + (((h47 * v46) * v7) * v8)) + (((h48 * v47) * v1) * v4)) + v210) +
+            v211) + v212) + v213))
+        )
+        v215 = (
+            ((((v115 - ((theta11_hat * v116) * v1)) - ((theta11_hat * v117) * v4)) - (nu1 * (v180 +
+            ((((v141 * v1) * v7) * v4) * v8)))) - (nu2 * v199)) / v214
+        )
+        v216 = (
+            (((((((((((h54 + v200) + v201) + v202) + v203) + (h50 * v46)) + (h50 * v47)) + (h52 *
+            v46)) + (h52 * v47)) + v204) + v205) + ((h51 * v46) * v47)) + ((h53 * v46) * v47)
+        )
+        v217 = (
+            ((((v216 + v210) + v211) + ((((h51 * v1) * v7) * v4) * v8)) + ((((h53 * v1) * v7) * v4)
+            * v8)) / v214
+        )
+        v218 = nu2 - v55
+        v219 = h13 * v41
+        v220 = h14 * v42
+        v221 = (
+            ((((((((v45 + v48) + (v43 * v46)) + (v43 * v47)) + (v44 * v46)) + (v44 * v47)) + ((v219
+            * v46) * v47)) + ((v220 * v46) * v47)) + ((v52 * v1) * v4)) + ((v53 * v7) * v8)
+        )
+        v222 = (
+            ((((((v221 + ((v57 * v7) * v8)) + ((v58 * v1) * v4)) + ((v60 * v7) * v8)) + ((v61 * v1)
+            * v4)) + ((v63 * v1) * v4)) + ((v64 * v7) * v8)) + (((v66 * v47) * v1) * v4)
+        )
+        v223 = (
+            (((((v222 + (((v68 * v46) * v7) * v8)) + ((((v219 * v1) * v7) * v4) * v8)) + (((v70 *
+            v46) * v7) * v8)) + (((v71 * v47) * v1) * v4)) + (((v73 * v46) * v7) * v8)) + (((v74 *
+            v47) * v1) * v4)
+        )
+        v224 = (
+            ((v223 + (((v77 * v47) * v1) * v4)) + (((v78 * v46) * v7) * v8)) + ((((v220 * v1) * v7)
+            * v4) * v8)
+        )
+        v225 = (h21 * v55) * v6
+        v226 = (h * v55) * v10
+        v227 = (h22 * v55) * v10
+        v228 = (
+            (((((((v97 + (v225 * v46)) + (v225 * v47)) + (((h21 * v42) * v1) * v4)) + (v226 * v46))
+            + (v226 * v47)) + (((h * v42) * v7) * v8)) + ((v227 * v46) * v47)) + ((((h22 * v42) *
+            v46) * v7) * v8)
+        )
+        v229 = (h23 * v55) * v6
+        v230 = (
+            (((v228 + ((v229 * v46) * v47)) + ((((h23 * v42) * v47) * v1) * v4)) + ((((v227 * v1) *
+            v7) * v4) * v8)) + ((((v229 * v1) * v7) * v4) * v8)
+        )
+        v231 = (h26 * v55) * v10
+        v232 = (h27 * v55) * v6
+        v233 = (
+            (((((((((v104 * v6) + (v105 * v6)) + (v106 * v10)) + (v107 * v10)) + (v231 * v46)) +
+            (v231 * v47)) + (((h26 * v42) * v7) * v8)) + (v232 * v46)) + (v232 * v47)) + (((h27 *
+            v42) * v1) * v4)
+        )
+        v234 = (h28 * v55) * v10
+        v235 = (h29 * v55) * v6
+        v236 = (
+            ((((v233 + ((v234 * v46) * v47)) + ((((h28 * v42) * v46) * v7) * v8)) + ((v235 * v46) *
+            v47)) + ((((h29 * v42) * v47) * v1) * v4)) + ((((v234 * v1) * v7) * v4) * v8)
+        )
+        v237 = v236 + ((((v235 * v1) * v7) * v4) * v8)
+        v238 = (
+            ((((((((h30 * v218) + (v41 * p6_hat)) + (v42 * p1_hat)) + (p2_hat * v224)) + v96) +
+            (p4_hat * v230)) + (p5_hat * v237)) + ((h32 * theta22_hat) * v19)) - ((v24 * p7_hat) *
+            v6)
+        )
+        v239 = h59 * v10
+        v240 = h61 * v6
+        v241 = (
+            ((((((((((((((((v118 + v239) + v240) + (h64 * v6)) + v125) + v127) + v128) + v129) +
+            v182) + v183) + v184) + v185) + v186) + v187) + v188) + v189) + v151) + v152
+        )
+        v242 = (
+            (((((((((((((((((v241 + v153) + v154) + v155) + v156) + v157) + v158) + v191) + v192) +
+            v193) + v194) + v195) + v196) + v197) + v198) + v176) + v177) + v178) + v179
+        )
+        v243 = h38 * v6
+        v244 = h39 * v10
+        v245 = h43 * v10
+        v246 = h46 * v6
+        v247 = (
+            ((((((((((v181 + v239) + v240) + (v243 * v46)) + (v243 * v47)) + (v244 * v46)) + (v244 *
+            v47)) + (v245 * v46)) + (v245 * v47)) + (v246 * v46)) + (v246 * v47)) + v125
+        )
+        v248 = h42 * v10
+        v249 = h45 * v6
+        v250 = h47 * v6
+        v251 = h48 * v10
+        v252 = (
+            ((((((((((v247 + v127) + v128) + v129) + v131) + v133) + v135) + v137) + ((v248 * v46) *
+            v47)) + ((v249 * v46) * v47)) + ((v250 * v46) * v47)) + ((v251 * v46) * v47)
+        )
+        v253 = (
+            (((((((((((((((((v252 + v144) + v146) + v148) + v150) + v151) + v152) + v153) + v154) +
+            v155) + v156) + v157) + v158) + v160) + v162) + v164) + v166) + v168) + v170
+        )
+        v254 = (
+            ((((((((v253 + v173) + v175) + v176) + v177) + v178) + v179) + ((((v248 * v1) * v7) *
+            v4) * v8)) + ((((v249 * v1) * v7) * v4) * v8)) + ((((v250 * v1) * v7) * v4) * v8)
+        )
+        v255 = (
+            (((((((v206 + ((h38 * v1) * v4)) + ((h39 * v7) * v8)) + v207) + ((h43 * v7) * v8)) +
+            v208) + ((h46 * v1) * v4)) + (((h42 * v46) * v7) * v8)) + (((h45 * v47) * v1) * v4)
+        )
+        v256 = (
+            _sqrt((((((((v255 + (((h47 * v47) * v1) * v4)) + (((h48 * v46) * v7) * v8)) + v210) +
+            v211) + v212) + v213) - (v217 * v217)))
+        )
+        v257 = (
+            (((((v238 - ((theta21_hat * v116) * v1)) - ((theta21_hat * v117) * v4)) - (nu1 * v242))
+            - (nu2 * (v254 + ((((v251 * v1) * v7) * v4) * v8)))) - (v217 * v215)) / v256
+        )
+        v258 = v257 / v256
+        v259 = (v116 * v1) + (v117 * v4)
+        v260 = h67 * v41
+        v261 = h67 * v42
+        v262 = h67 * v25
+        v263 = h67 * v218
+        o6 = ((v215 - (v217 * v258)) / v214)
+        o13 = ((lambda_ * v25) * v259)
+        o14 = ((h65 * v25) * v19)
+        o15 = ((lambda_ * v218) * v259)
+        o16 = ((h66 * v218) * v19)
+        o17 = ((v260 * v25) + (v261 * v218))
+        o18 = ((v262 * v79) + (v263 * v224))
+        o19 = ((v262 * v95) + (v263 * v95))
+        o20 = ((v262 * v103) + (v263 * v230))
+        o21 = ((v262 * v114) + (v263 * v237))
+        o22 = ((v260 * v218) + (v261 * v25))
+        o23 = ((((h67 * v55) * v6) * v25) + (((gamma * v24) * v6) * v218))
+        return [
+            v3, v5, v6, nu1, nu2, v10, o6, v258, v27, v30, w_r, v26, v38, o13, o14, o15, o16, o17,
+            o18, o19, o20, o21, o22, o23
+        ]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    m_t = params[:, 8]
-    I_t = params[:, 9]
-    h = params[:, 10]
-    L = params[:, 11]
-    K2 = params[:, 13]
-    K3 = params[:, 14]
-    k_d = params[:, 15]
-    gamma2 = params[:, 17]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    delta = params[:, 20]
-    o0 = (0.5 * r)
-    v5 = 2.0 * b
-    o1 = (r / v5)
-    o2 = (-(r / v5))
-    v12 = 2.0 * L
-    o3 = (r / v12)
-    o4 = (-(r / v12))
-    v21 = (2.0 * L) * b
-    o5 = (-((h * r) / v21))
-    o6 = ((h * r) / v21)
-    o7 = (-K3)
-    o8 = (-(gamma2 / K2))
-    o9 = (-(1.0 / delta))
-    o10 = ((gamma2 * gamma2) / (K2 * K2))
-    v44 = h * h
-    v45 = L * L
-    o11 = (v44 / v45)
-    o12 = (-(v44 / v45))
-    o13 = (((-2.0) * v44) / v45)
-    o14 = ((2.0 * v44) / v45)
-    v58 = 1.0 / v45
-    o16 = ((-2.0) / v45)
-    o17 = (-v58)
-    o18 = (2.0 / v45)
-    o19 = (0.5 * h)
-    o20 = (-(0.5 * h))
-    o21 = (-h)
-    o22 = ((-2.0) * h)
-    o23 = (2.0 * h)
-    v78 = 2.0 * v45
-    o24 = (h / v78)
-    o25 = (-(h / v78))
-    o26 = (h / v45)
-    o27 = (-(h / v45))
-    o28 = (((-2.0) * h) / v45)
-    o29 = ((2.0 * h) / v45)
-    o30 = (-k_d)
-    v98 = 1.0 / K2
-    o31 = (-v98)
-    v104 = r * r
-    o33 = (-(0.25 * (m_t * v104)))
-    o34 = (0.5 * (m_t * v104))
-    v115 = 4.0 * v45
-    o35 = ((I_t * v104) / v115)
-    o36 = (-((I_t * v104) / v78))
-    v124 = b * b
-    v125 = 4.0 * v124
-    o37 = (((m_t * v44) * v104) / v125)
-    o38 = (((h * m_t) * v104) / v5)
-    o39 = (-(((h * m_t) * v104) / v5))
-    v139 = 2.0 * v124
-    o40 = (-(((m_t * v44) * v104) / v139))
-    v146 = (4.0 * v45) * v124
-    v147 = ((I_t * v44) * v104) / v146
-    o41 = (-v147)
-    o42 = (((h * m_t) * v104) / b)
-    v157 = (2.0 * b) * v45
-    o43 = (((I_t * h) * v104) / v157)
-    v163 = (2.0 * v45) * v124
-    o44 = (((I_t * v44) * v104) / v163)
-    o45 = (-(((h * m_t) * v104) / b))
-    o46 = (-(((I_t * h) * v104) / v157))
-    v178 = b * v45
-    o47 = (((I_t * h) * v104) / v178)
-    o48 = (-(((I_t * h) * v104) / v178))
-    v192 = 0.25 * (m_c * v104)
-    v195 = 0.25 * (m_t * v104)
-    v206 = d * d
-    v213 = ((I_t * v44) * v104) / v146
-    o49 = (
-        ((((((I_w + (m_w * v104)) + v192) + v195) + ((I_m * v104) / v139)) + ((I_c * v104) / v125))
-        + (((m_c * v206) * v104) / v125)) + v213
-    )
-    o50 = (-(((m_t * v44) * v104) / v125))
-    o51 = (((m_t * v44) * v104) / v139)
-    o53 = (-(((I_t * v44) * v104) / v163))
-    o54 = (
-        ((((v192 + v195) - ((I_m * v104) / v139)) - ((I_c * v104) / v125)) - (((m_c * v206) * v104)
-        / v125)) - v147
-    )
-    v246 = 4.0 * b
-    o55 = (-(((h * m_t) * v104) / v246))
-    o56 = (((h * m_t) * v104) / v246)
-    o58 = (-(0.5 * (m_t * v104)))
-    v262 = (4.0 * b) * v45
-    o59 = (-(((I_t * h) * v104) / v262))
-    o60 = (-((I_t * v104) / v115))
-    o61 = (((I_t * h) * v104) / v262)
-    o62 = ((I_t * v104) / v78)
-    o63 = (((d * m_c) * v104) / v5)
-    o64 = (-(((d * m_c) * v104) / v5))
-    o65 = (lambda_ / K2)
-    o66 = (-(lambda_ / K2))
-    o67 = (-gamma)
-    return (
-        _stack([o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, v58, o16, o17, o18,
-        o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, o29, o30, o31, v98, o33, o34, o35, o36,
-        o37, o38, o39, o40, o41, o42, o43, o44, o45, o46, o47, o48, o49, o50, o51, v213, o53, o54,
-        o55, o56, v195, o58, o59, o60, o61, o62, o63, o64, o65, o66, o67], params.shape[0])
-    )
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    phi_1 = x[:, 5]
-    nu1 = x[:, 6]
-    nu2 = x[:, 7]
-    x_r = x[:, 8]
-    y_r = x[:, 9]
-    phi_r = x[:, 10]
-    a1_hat = x[:, 11]
-    a2_hat = x[:, 12]
-    theta11_hat = x[:, 13]
-    theta12_hat = x[:, 14]
-    theta21_hat = x[:, 15]
-    theta22_hat = x[:, 16]
-    p1_hat = x[:, 17]
-    p2_hat = x[:, 18]
-    p3_hat = x[:, 19]
-    p4_hat = x[:, 20]
-    p5_hat = x[:, 21]
-    p6_hat = x[:, 22]
-    p7_hat = x[:, 23]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    h = params[:, 10]
-    K1 = params[:, 12]
-    K2 = params[:, 13]
-    gamma1 = params[:, 16]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    delta = params[:, 20]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    h7 = pre[:, 7]
-    h8 = pre[:, 8]
-    h9 = pre[:, 9]
-    h10 = pre[:, 10]
-    h11 = pre[:, 11]
-    h12 = pre[:, 12]
-    h13 = pre[:, 13]
-    h14 = pre[:, 14]
-    h15 = pre[:, 15]
-    h16 = pre[:, 16]
-    h17 = pre[:, 17]
-    h18 = pre[:, 18]
-    h19 = pre[:, 19]
-    h20 = pre[:, 20]
-    h21 = pre[:, 21]
-    h22 = pre[:, 22]
-    h23 = pre[:, 23]
-    h24 = pre[:, 24]
-    h25 = pre[:, 25]
-    h26 = pre[:, 26]
-    h27 = pre[:, 27]
-    h28 = pre[:, 28]
-    h29 = pre[:, 29]
-    h30 = pre[:, 30]
-    h31 = pre[:, 31]
-    h32 = pre[:, 32]
-    h33 = pre[:, 33]
-    h34 = pre[:, 34]
-    h35 = pre[:, 35]
-    h36 = pre[:, 36]
-    h37 = pre[:, 37]
-    h38 = pre[:, 38]
-    h39 = pre[:, 39]
-    h40 = pre[:, 40]
-    h41 = pre[:, 41]
-    h42 = pre[:, 42]
-    h43 = pre[:, 43]
-    h44 = pre[:, 44]
-    h45 = pre[:, 45]
-    h46 = pre[:, 46]
-    h47 = pre[:, 47]
-    h48 = pre[:, 48]
-    h49 = pre[:, 49]
-    h50 = pre[:, 50]
-    h51 = pre[:, 51]
-    h52 = pre[:, 52]
-    h53 = pre[:, 53]
-    h54 = pre[:, 54]
-    h55 = pre[:, 55]
-    h56 = pre[:, 56]
-    h57 = pre[:, 57]
-    h58 = pre[:, 58]
-    h59 = pre[:, 59]
-    h60 = pre[:, 60]
-    h61 = pre[:, 61]
-    h62 = pre[:, 62]
-    h63 = pre[:, 63]
-    h64 = pre[:, 64]
-    h65 = pre[:, 65]
-    h66 = pre[:, 66]
-    h67 = pre[:, 67]
-    v2 = h0 * nu1
-    v4 = _np.cos(phi)
-    v7 = h0 * nu2
-    v9 = (v2 * v4) + (v7 * v4)
-    v11 = _np.sin(phi)
-    v14 = (v2 * v11) + (v7 * v11)
-    v20 = (h1 * nu1) + (h2 * nu2)
-    v26 = _np.cos(phi_1)
-    v31 = _np.sin(phi_1)
-    v33 = ((h3 * v26) * v11) + ((h4 * v4) * v31)
-    v50 = (
-        (nu1 * ((v33 + ((h5 * v4) * v26)) + ((h5 * v11) * v31))) + (nu2 * ((v33 + ((h6 * v4) * v26))
-        + ((h6 * v11) * v31)))
-    )
-    v57 = x_r - x_
-    v61 = y_r - y
-    v63 = (v57 * v4) + (v61 * v11)
-    v67 = _np.cos(phi_r)
-    v69 = _np.sin(phi_r)
-    v71 = (v4 * v67) + (v11 * v69)
-    v73 = (K1 * v63) + (v_r * v71)
-    v74 = a1_hat * v73
-    v80 = (v67 * v11) - (v4 * v69)
-    v84 = K2 * v_r
-    v87 = (v61 * v4) - (v57 * v11)
-    v89 = (w_r + (h7 * v80)) + (v84 * v87)
-    v90 = a2_hat * v89
-    v91 = v74 + v90
-    v92 = nu1 - v91
-    v96 = (gamma1 * v73) * v63
-    v98 = v_r * v67
-    v99 = v98 - v9
-    v101 = v11 * v20
-    v104 = v_r * v69
-    v105 = v104 - v14
-    v107 = v4 * v20
-    v115 = v67 * w_r
-    v119 = v69 * w_r
-    v125 = (
-        (K1 * (((v4 * v99) - (v57 * v101)) + ((v11 * v105) + (v61 * v107)))) + ((v71 * v_r_dot) +
-        (v_r * (((v69 * v107) + (v11 * v115)) - ((v67 * v101) + (v4 * v119)))))
-    )
-    v127 = (v73 * v96) + (a1_hat * v125)
-    v138_ = (1.0 + (h9 * a2_hat))
-    v147 = (
-        ((h8 * v80) * v89) + (_np.where((~(_np.less(delta, a2_hat))), ((v138_ * v138_) * (1.0 +
-        ((h10 * (v80 * v80)) * (v89 * v89)))), 0.0))
-    )
-    v170 = (
-        (w_r_dot + (h7 * (((v67 * v107) - (v11 * v119)) - ((v4 * v115) - (v69 * v101))))) + ((v87 *
-        (K2 * v_r_dot)) + (v84 * (((v4 * v105) - (v61 * v101)) - ((v11 * v99) + (v57 * v107)))))
-    )
-    v172 = (v89 * v147) + (a2_hat * v170)
-    v173 = v127 + v172
-    v177 = v127 - v172
-    v183 = h11 * v173
-    v185 = h12 * v177
-    v187 = h11 * v177
-    v188 = v4 * v4
-    v191 = v26 * v26
-    v194 = h12 * v173
-    v200 = h13 * v177
-    v205 = h14 * v173
-    v209 = h11 * v91
-    v210 = v209 * v50
-    v213 = (
-        (((((((v183 + v185) + (v187 * v188)) + (v187 * v191)) + (v194 * v188)) + (v194 * v191)) +
-        ((v200 * v188) * v191)) + ((v205 * v188) * v191)) + ((v210 * v26) * v31)
-    )
-    v214 = v209 * v20
-    v218 = v74 - v90
-    v219 = h11 * v218
-    v220 = v219 * v50
-    v224 = v219 * v20
-    v228 = h12 * v91
-    v229 = v228 * v50
-    v233 = v228 * v20
-    v237 = h12 * v218
-    v238 = v237 * v50
-    v242 = v237 * v20
-    v245 = (
-        ((((((v213 + ((v214 * v4) * v11)) + ((v220 * v4) * v11)) + ((v224 * v26) * v31)) + ((v229 *
-        v4) * v11)) + ((v233 * v26) * v31)) + ((v238 * v26) * v31)) + ((v242 * v4) * v11)
-    )
-    v246 = h13 * v91
-    v247 = v246 * v50
-    v252 = v246 * v20
-    v257 = h13 * v218
-    v258 = v257 * v50
-    v263 = v257 * v20
-    v272 = (
-        ((((v245 + (((v247 * v188) * v26) * v31)) + (((v252 * v191) * v4) * v11)) + (((v258 * v191)
-        * v4) * v11)) + (((v263 * v188) * v26) * v31)) + ((((v200 * v4) * v26) * v11) * v31)
-    )
-    v273 = h14 * v91
-    v274 = v273 * v50
-    v279 = v273 * v20
-    v289 = h14 * v218
-    v290 = v289 * v50
-    v295 = v289 * v20
-    v299 = (
-        ((((v272 + (((v274 * v191) * v4) * v11)) + (((v279 * v188) * v26) * v31)) + ((((v205 * v4) *
-        v26) * v11) * v31)) + (((v290 * v188) * v26) * v31)) + (((v295 * v191) * v4) * v11)
-    )
-    v304 = h15 * v173
-    v308 = h15 * v177
-    v314 = h16 * v173
-    v318 = h16 * v177
-    v322 = h15 * v91
-    v330 = (
-        (((((((v304 * v188) + (v304 * v191)) + (v308 * v188)) + (v308 * v191)) + ((v314 * v188) *
-        v191)) + ((v318 * v188) * v191)) + (((v322 * v50) * v4) * v11)) + (((v322 * v20) * v26) *
-        v31)
-    )
-    v331 = h15 * v218
-    v341 = h17 * v91
-    v350 = h17 * v218
-    v354 = (
-        ((((v330 + (((v331 * v50) * v4) * v11)) + (((v331 * v20) * v26) * v31)) + (((v341 * v50) *
-        v26) * v31)) + (((v341 * v20) * v4) * v11)) + (((v350 * v50) * v26) * v31)
-    )
-    v359 = h16 * v91
-    v375 = h16 * v218
-    v380 = (
-        ((((v354 + (((v350 * v20) * v4) * v11)) + ((((v359 * v50) * v191) * v4) * v11)) + ((((v359 *
-        v20) * v188) * v26) * v31)) + ((((v314 * v4) * v26) * v11) * v31)) + ((((v375 * v50) * v191)
-        * v4) * v11)
-    )
-    v392 = h18 * v91
-    v402 = (
-        (((v380 + ((((v375 * v20) * v188) * v26) * v31)) + ((((v318 * v4) * v26) * v11) * v31)) +
-        ((((v392 * v50) * v188) * v26) * v31)) + ((((v392 * v20) * v191) * v4) * v11)
-    )
-    v403 = h18 * v218
-    v413 = (v402 + ((((v403 * v50) * v188) * v26) * v31)) + ((((v403 * v20) * v191) * v4) * v11)
-    v414 = p3_hat * v413
-    v429 = (
-        ((((h19 * v91) * v50) + ((h19 * v218) * v20)) + ((h20 * v91) * v20)) + ((h20 * v218) * v50)
-    )
-    v432 = (h21 * v91) * v50
-    v443 = (h * v91) * v20
-    v454 = (h22 * v91) * v20
-    v457 = (
-        ((((((v429 + (v432 * v188)) + (v432 * v191)) + (((h21 * v173) * v26) * v31)) + (v443 *
-        v188)) + (v443 * v191)) + (((h * v173) * v4) * v11)) + ((v454 * v188) * v191)
-    )
-    v465 = (h23 * v91) * v50
-    v483 = (
-        ((((v457 + ((((h22 * v173) * v191) * v4) * v11)) + ((v465 * v188) * v191)) + ((((h23 * v173)
-        * v188) * v26) * v31)) + ((((v454 * v4) * v26) * v11) * v31)) + ((((v465 * v4) * v26) * v11)
-        * v31)
-    )
-    v488 = h24 * v91
-    v490 = h24 * v218
-    v494 = h25 * v91
-    v497 = h25 * v218
-    v502 = (h26 * v91) * v20
-    v513 = (h27 * v91) * v50
-    v517 = (
-        ((((((((v488 * v50) + (v490 * v50)) + (v494 * v20)) + (v497 * v20)) + (v502 * v188)) + (v502
-        * v191)) + (((h26 * v173) * v4) * v11)) + (v513 * v188)) + (v513 * v191)
-    )
-    v524 = (h28 * v91) * v20
-    v535 = (h29 * v91) * v50
-    v543 = (
-        ((((v517 + (((h27 * v173) * v26) * v31)) + ((v524 * v188) * v191)) + ((((h28 * v173) * v191)
-        * v4) * v11)) + ((v535 * v188) * v191)) + ((((h29 * v173) * v188) * v26) * v31)
-    )
-    v553 = (v543 + ((((v524 * v4) * v26) * v11) * v31)) + ((((v535 * v4) * v26) * v11) * v31)
-    v564 = (
-        ((((((((h30 * v92) + (v173 * p1_hat)) + (v177 * p6_hat)) + (p2_hat * v299)) + v414) +
-        (p4_hat * v483)) + (p5_hat * v553)) + ((h31 * theta12_hat) * v80)) + ((v218 * p7_hat) * v20)
-    )
-    v566 = x_ - x_r
-    v570 = y - y_r
-    v578 = (h55 * v50) + (h56 * v20)
-    v580 = h59 * v20
-    v583 = h61 * v50
-    v586 = h38 * v50
-    v592 = h39 * v20
-    v598 = h43 * v20
-    v604 = h46 * v50
-    v608 = (
-        (((((((((v578 + v580) + v583) + (v586 * v188)) + (v586 * v191)) + (v592 * v188)) + (v592 *
-        v191)) + (v598 * v188)) + (v598 * v191)) + (v604 * v188)) + (v604 * v191)
-    )
-    v612 = ((h33 * v50) * v4) * v11
-    v616 = ((h33 * v20) * v26) * v31
-    v621 = ((h35 * v50) * v4) * v11
-    v625 = ((h35 * v20) * v26) * v31
-    v628 = h37 * v50
-    v630 = (v628 * v4) * v11
-    v632 = h37 * v20
-    v634 = (v632 * v26) * v31
-    v637 = h41 * v50
-    v639 = (v637 * v4) * v11
-    v641 = h41 * v20
-    v643 = (v641 * v26) * v31
-    v646 = h42 * v20
-    v651 = h45 * v50
-    v656 = h47 * v50
-    v661 = h48 * v20
-    v664 = (
-        (((((((((((v608 + v612) + v616) + v621) + v625) + v630) + v634) + v639) + v643) + ((v646 *
-        v188) * v191)) + ((v651 * v188) * v191)) + ((v656 * v188) * v191)) + ((v661 * v188) * v191)
-    )
-    v666 = h50 * v50
-    v668 = (v666 * v26) * v31
-    v670 = h50 * v20
-    v672 = (v670 * v4) * v11
-    v675 = h52 * v50
-    v677 = (v675 * v26) * v31
-    v679 = h52 * v20
-    v681 = (v679 * v4) * v11
-    v686 = ((h57 * v50) * v26) * v31
-    v690 = ((h57 * v20) * v4) * v11
-    v695 = ((h60 * v50) * v26) * v31
-    v699 = ((h60 * v20) * v4) * v11
-    v705 = (((h34 * v50) * v191) * v4) * v11
-    v710 = (((h34 * v20) * v188) * v26) * v31
-    v716 = (((h36 * v50) * v191) * v4) * v11
-    v721 = (((h36 * v20) * v188) * v26) * v31
-    v724 = h40 * v50
-    v727 = ((v724 * v191) * v4) * v11
-    v729 = h40 * v20
-    v732 = ((v729 * v188) * v26) * v31
-    v735 = h44 * v50
-    v738 = ((v735 * v191) * v4) * v11
-    v740 = h44 * v20
-    v743 = ((v740 * v188) * v26) * v31
-    v746 = h51 * v50
-    v749 = ((v746 * v188) * v26) * v31
-    v751 = h51 * v20
-    v754 = ((v751 * v191) * v4) * v11
-    v755 = (
-        (((((((((((((((((v664 + v668) + v672) + v677) + v681) + v686) + v690) + v695) + v699) +
-        v705) + v710) + v716) + v721) + v727) + v732) + v738) + v743) + v749) + v754
-    )
-    v757 = h53 * v50
-    v760 = ((v757 * v188) * v26) * v31
-    v762 = h53 * v20
-    v765 = ((v762 * v191) * v4) * v11
-    v771 = (((h58 * v50) * v188) * v26) * v31
-    v776 = (((h58 * v20) * v191) * v4) * v11
-    v782 = (((h62 * v50) * v188) * v26) * v31
-    v787 = (((h62 * v20) * v191) * v4) * v11
-    v803 = (
-        ((((((((v755 + v760) + v765) + v771) + v776) + v782) + v787) + ((((v646 * v4) * v26) * v11)
-        * v31)) + ((((v651 * v4) * v26) * v11) * v31)) + ((((v656 * v4) * v26) * v11) * v31)
-    )
-    v813 = (h55 * v20) + (h56 * v50)
-    v824 = (v628 * v26) * v31
-    v827 = (v632 * v4) * v11
-    v830 = (v637 * v26) * v31
-    v833 = (v641 * v4) * v11
-    v836 = (v666 * v4) * v11
-    v839 = (v670 * v26) * v31
-    v842 = (v675 * v4) * v11
-    v845 = (v679 * v26) * v31
-    v848 = (
-        ((((((((((((((((v813 + v580) + v583) + (h63 * v20)) + v612) + v616) + v621) + v625) + v824)
-        + v827) + v830) + v833) + v836) + v839) + v842) + v845) + v686) + v690
-    )
-    v857 = ((v724 * v188) * v26) * v31
-    v861 = ((v729 * v191) * v4) * v11
-    v865 = ((v735 * v188) * v26) * v31
-    v869 = ((v740 * v191) * v4) * v11
-    v873 = ((v746 * v191) * v4) * v11
-    v877 = ((v751 * v188) * v26) * v31
-    v881 = ((v757 * v191) * v4) * v11
-    v885 = ((v762 * v188) * v26) * v31
-    v890 = (
-        (((((((((((((((((v848 + v695) + v699) + v705) + v710) + v716) + v721) + v857) + v861) +
-        v865) + v869) + v873) + v877) + v881) + v885) + v771) + v776) + v782) + v787
-    )
-    v894 = h33 * v188
-    v896 = h33 * v191
-    v898 = h35 * v188
-    v900 = h35 * v191
-    v911 = (h34 * v188) * v191
-    v914 = (h36 * v188) * v191
-    v915 = (
-        (((((((((h49 + v894) + v896) + v898) + v900) + (h37 * v188)) + (h37 * v191)) + (h41 * v188))
-        + (h41 * v191)) + v911) + v914
-    )
-    v923 = (h40 * v188) * v191
-    v929 = (h44 * v188) * v191
-    v941 = (
-        (((((((v915 + ((h38 * v26) * v31)) + ((h39 * v4) * v11)) + v923) + ((h43 * v4) * v11)) +
-        v929) + ((h46 * v26) * v31)) + (((h42 * v191) * v4) * v11)) + (((h45 * v188) * v26) * v31)
-    )
-    v953 = (((h34 * v4) * v26) * v11) * v31
-    v958 = (((h36 * v4) * v26) * v11) * v31
-    v963 = (((h40 * v4) * v26) * v11) * v31
-    v968 = (((h44 * v4) * v26) * v11) * v31
-    v970 = (
-        _np.sqrt(((((((v941 + (((h47 * v188) * v26) * v31)) + (((h48 * v191) * v4) * v11)) + v953) +
-        v958) + v963) + v968))
-    )
-    v971 = (
-        ((((v564 - ((theta11_hat * v566) * v4)) - ((theta11_hat * v570) * v11)) - (nu1 * (v803 +
-        ((((v661 * v4) * v26) * v11) * v31)))) - (nu2 * v890)) / v970
-    )
-    v992 = (
-        (((((((((((h54 + v894) + v896) + v898) + v900) + (h50 * v188)) + (h50 * v191)) + (h52 *
-        v188)) + (h52 * v191)) + v911) + v914) + ((h51 * v188) * v191)) + ((h53 * v188) * v191)
-    )
-    v1005 = (
-        ((((v992 + v953) + v958) + ((((h51 * v4) * v26) * v11) * v31)) + ((((h53 * v4) * v26) * v11)
-        * v31)) / v970
-    )
-    v1006 = nu2 - v218
-    v1021 = h13 * v173
-    v1025 = h14 * v177
-    v1031 = (
-        (((((((v187 + v194) + (v183 * v188)) + (v183 * v191)) + (v185 * v188)) + (v185 * v191)) +
-        ((v1021 * v188) * v191)) + ((v1025 * v188) * v191)) + ((v210 * v4) * v11)
-    )
-    v1052 = (
-        ((((((v1031 + ((v214 * v26) * v31)) + ((v220 * v26) * v31)) + ((v224 * v4) * v11)) + ((v229
-        * v26) * v31)) + ((v233 * v4) * v11)) + ((v238 * v4) * v11)) + ((v242 * v26) * v31)
-    )
-    v1073 = (
-        ((((v1052 + (((v247 * v191) * v4) * v11)) + (((v252 * v188) * v26) * v31)) + ((((v1021 * v4)
-        * v26) * v11) * v31)) + (((v258 * v188) * v26) * v31)) + (((v263 * v191) * v4) * v11)
-    )
-    v1094 = (
-        ((((v1073 + (((v274 * v188) * v26) * v31)) + (((v279 * v191) * v4) * v11)) + (((v290 * v191)
-        * v4) * v11)) + (((v295 * v188) * v26) * v31)) + ((((v1025 * v4) * v26) * v11) * v31)
-    )
-    v1099 = (h21 * v218) * v20
-    v1109 = (h * v218) * v50
-    v1119 = (h22 * v218) * v50
-    v1122 = (
-        ((((((v429 + (v1099 * v188)) + (v1099 * v191)) + (((h21 * v177) * v4) * v11)) + (v1109 *
-        v188)) + (v1109 * v191)) + (((h * v177) * v26) * v31)) + ((v1119 * v188) * v191)
-    )
-    v1129 = (h23 * v218) * v20
-    v1147 = (
-        ((((v1122 + ((((h22 * v177) * v188) * v26) * v31)) + ((v1129 * v188) * v191)) + ((((h23 *
-        v177) * v191) * v4) * v11)) + ((((v1119 * v4) * v26) * v11) * v31)) + ((((v1129 * v4) * v26)
-        * v11) * v31)
-    )
-    v1158 = (h26 * v218) * v50
-    v1168 = (h27 * v218) * v20
-    v1172 = (
-        ((((((((v488 * v20) + (v490 * v20)) + (v494 * v50)) + (v497 * v50)) + (v1158 * v188)) +
-        (v1158 * v191)) + (((h26 * v177) * v26) * v31)) + (v1168 * v188)) + (v1168 * v191)
-    )
-    v1178 = (h28 * v218) * v50
-    v1188 = (h29 * v218) * v20
-    v1196 = (
-        ((((v1172 + (((h27 * v177) * v4) * v11)) + ((v1178 * v188) * v191)) + ((((h28 * v177) *
-        v188) * v26) * v31)) + ((v1188 * v188) * v191)) + ((((h29 * v177) * v191) * v4) * v11)
-    )
-    v1206 = (v1196 + ((((v1178 * v4) * v26) * v11) * v31)) + ((((v1188 * v4) * v26) * v11) * v31)
-    v1216 = (
-        ((((((((h30 * v1006) + (v173 * p6_hat)) + (v177 * p1_hat)) + (p2_hat * v1094)) + v414) +
-        (p4_hat * v1147)) + (p5_hat * v1206)) + ((h32 * theta22_hat) * v80)) - ((v91 * p7_hat) *
-        v20)
-    )
-    v1224 = h59 * v50
-    v1226 = h61 * v20
-    v1244 = (
-        ((((((((((((((((v578 + v1224) + v1226) + (h64 * v20)) + v612) + v616) + v621) + v625) +
-        v824) + v827) + v830) + v833) + v836) + v839) + v842) + v845) + v686) + v690
-    )
-    v1262 = (
-        (((((((((((((((((v1244 + v695) + v699) + v705) + v710) + v716) + v721) + v857) + v861) +
-        v865) + v869) + v873) + v877) + v881) + v885) + v771) + v776) + v782) + v787
-    )
-    v1267 = h38 * v20
-    v1272 = h39 * v50
-    v1277 = h43 * v50
-    v1282 = h46 * v20
-    v1286 = (
-        (((((((((v813 + v1224) + v1226) + (v1267 * v188)) + (v1267 * v191)) + (v1272 * v188)) +
-        (v1272 * v191)) + (v1277 * v188)) + (v1277 * v191)) + (v1282 * v188)) + (v1282 * v191)
-    )
-    v1295 = h42 * v50
-    v1299 = h45 * v20
-    v1303 = h47 * v20
-    v1307 = h48 * v50
-    v1310 = (
-        (((((((((((v1286 + v612) + v616) + v621) + v625) + v630) + v634) + v639) + v643) + ((v1295 *
-        v188) * v191)) + ((v1299 * v188) * v191)) + ((v1303 * v188) * v191)) + ((v1307 * v188) *
-        v191)
-    )
-    v1328 = (
-        (((((((((((((((((v1310 + v668) + v672) + v677) + v681) + v686) + v690) + v695) + v699) +
-        v705) + v710) + v716) + v721) + v727) + v732) + v738) + v743) + v749) + v754
-    )
-    v1349 = (
-        ((((((((v1328 + v760) + v765) + v771) + v776) + v782) + v787) + ((((v1295 * v4) * v26) *
-        v11) * v31)) + ((((v1299 * v4) * v26) * v11) * v31)) + ((((v1303 * v4) * v26) * v11) * v31)
-    )
-    v1358 = (
-        ((((v1216 - ((theta21_hat * v566) * v4)) - ((theta21_hat * v570) * v11)) - (nu1 * v1262)) -
-        (nu2 * (v1349 + ((((v1307 * v4) * v26) * v11) * v31)))) - (v1005 * v971)
-    )
-    v1380 = (
-        (((((((v915 + ((h38 * v4) * v11)) + ((h39 * v26) * v31)) + v923) + ((h43 * v26) * v31)) +
-        v929) + ((h46 * v4) * v11)) + (((h42 * v188) * v26) * v31)) + (((h45 * v191) * v4) * v11)
-    )
-    v1395 = (
-        _np.sqrt((((((((v1380 + (((h47 * v191) * v4) * v11)) + (((h48 * v188) * v26) * v31)) + v953)
-        + v958) + v963) + v968) - (v1005 * v1005)))
-    )
-    v1397 = (v1358 / v1395) / v1395
-    o6 = ((v971 - (v1005 * v1397)) / v970)
-    v1412 = (v566 * v4) + (v570 * v11)
-    o13 = ((lambda_ * v92) * v1412)
-    o14 = ((h65 * v92) * v80)
-    o15 = ((lambda_ * v1006) * v1412)
-    o16 = ((h66 * v1006) * v80)
-    v1427 = h67 * v173
-    v1429 = h67 * v177
-    o17 = ((v1427 * v92) + (v1429 * v1006))
-    v1433 = h67 * v92
-    v1435 = h67 * v1006
-    o18 = ((v1433 * v299) + (v1435 * v1094))
-    o19 = ((v1433 * v413) + (v1435 * v413))
-    o20 = ((v1433 * v483) + (v1435 * v1147))
-    o21 = ((v1433 * v553) + (v1435 * v1206))
-    o22 = ((v1427 * v1006) + (v1429 * v92))
-    o23 = ((((h67 * v218) * v20) * v92) + (((gamma * v91) * v20) * v1006))
-    return (
-        _stack([v9, v14, v20, nu1, nu2, v50, o6, v1397, v98, v104, w_r, v96, v147, o13, o14, o15,
-        o16, o17, o18, o19, o20, o21, o22, o23], x.shape[0])
-    )
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -6884,488 +3681,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (24,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            (
-                x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
-                p6_hat, p7_hat
-            ) = _u24(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta
-            ) = memo[1]
-            (
-                h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-                h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35,
-                h36, h37, h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52,
-                h53, h54, h55, h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67
-            ) = memo[2]
-            v2 = h0 * nu1
-            v4 = _m.cos(phi)
-            v7 = h0 * nu2
-            v9 = (v2 * v4) + (v7 * v4)
-            v11 = _m.sin(phi)
-            v14 = (v2 * v11) + (v7 * v11)
-            v20 = (h1 * nu1) + (h2 * nu2)
-            v26 = _m.cos(phi_1)
-            v31 = _m.sin(phi_1)
-            v33 = ((h3 * v26) * v11) + ((h4 * v4) * v31)
-            v50 = (
-                (nu1 * ((v33 + ((h5 * v4) * v26)) + ((h5 * v11) * v31))) + (nu2 * ((v33 + ((h6 * v4)
-                * v26)) + ((h6 * v11) * v31)))
-            )
-            v57 = x_r - x_
-            v61 = y_r - y
-            v63 = (v57 * v4) + (v61 * v11)
-            v67 = _m.cos(phi_r)
-            v69 = _m.sin(phi_r)
-            v71 = (v4 * v67) + (v11 * v69)
-            v73 = (K1 * v63) + (v_r * v71)
-            v74 = a1_hat * v73
-            v80 = (v67 * v11) - (v4 * v69)
-            v84 = K2 * v_r
-            v87 = (v61 * v4) - (v57 * v11)
-            v89 = (w_r + (h7 * v80)) + (v84 * v87)
-            v90 = a2_hat * v89
-            v91 = v74 + v90
-            v92 = nu1 - v91
-            v96 = (gamma1 * v73) * v63
-            v98 = v_r * v67
-            v99 = v98 - v9
-            v101 = v11 * v20
-            v104 = v_r * v69
-            v105 = v104 - v14
-            v107 = v4 * v20
-            v115 = v67 * w_r
-            v119 = v69 * w_r
-            v125 = (
-                (K1 * (((v4 * v99) - (v57 * v101)) + ((v11 * v105) + (v61 * v107)))) + ((v71 *
-                v_r_dot) + (v_r * (((v69 * v107) + (v11 * v115)) - ((v67 * v101) + (v4 * v119)))))
-            )
-            v127 = (v73 * v96) + (a1_hat * v125)
-            v138_ = (1.0 + (h9 * a2_hat))
-            v147 = (
-                ((h8 * v80) * v89) + (((v138_ * v138_) * (1.0 + ((h10 * (v80 * v80)) * (v89 *
-                v89)))) if (not (delta < a2_hat)) else 0.0)
-            )
-            v170 = (
-                (w_r_dot + (h7 * (((v67 * v107) - (v11 * v119)) - ((v4 * v115) - (v69 * v101))))) +
-                ((v87 * (K2 * v_r_dot)) + (v84 * (((v4 * v105) - (v61 * v101)) - ((v11 * v99) + (v57
-                * v107)))))
-            )
-            v172 = (v89 * v147) + (a2_hat * v170)
-            v173 = v127 + v172
-            v177 = v127 - v172
-            v183 = h11 * v173
-            v185 = h12 * v177
-            v187 = h11 * v177
-            v188 = v4 * v4
-            v191 = v26 * v26
-            v194 = h12 * v173
-            v200 = h13 * v177
-            v205 = h14 * v173
-            v209 = h11 * v91
-            v210 = v209 * v50
-            v213 = (
-                (((((((v183 + v185) + (v187 * v188)) + (v187 * v191)) + (v194 * v188)) + (v194 *
-                v191)) + ((v200 * v188) * v191)) + ((v205 * v188) * v191)) + ((v210 * v26) * v31)
-            )
-            v214 = v209 * v20
-            v218 = v74 - v90
-            v219 = h11 * v218
-            v220 = v219 * v50
-            v224 = v219 * v20
-            v228 = h12 * v91
-            v229 = v228 * v50
-            v233 = v228 * v20
-            v237 = h12 * v218
-            v238 = v237 * v50
-            v242 = v237 * v20
-            v245 = (
-                ((((((v213 + ((v214 * v4) * v11)) + ((v220 * v4) * v11)) + ((v224 * v26) * v31)) +
-                ((v229 * v4) * v11)) + ((v233 * v26) * v31)) + ((v238 * v26) * v31)) + ((v242 * v4)
-                * v11)
-            )
-            v246 = h13 * v91
-            v247 = v246 * v50
-            v252 = v246 * v20
-            v257 = h13 * v218
-            v258 = v257 * v50
-            v263 = v257 * v20
-            v272 = (
-                ((((v245 + (((v247 * v188) * v26) * v31)) + (((v252 * v191) * v4) * v11)) + (((v258
-                * v191) * v4) * v11)) + (((v263 * v188) * v26) * v31)) + ((((v200 * v4) * v26) *
-                v11) * v31)
-            )
-            v273 = h14 * v91
-            v274 = v273 * v50
-            v279 = v273 * v20
-            v289 = h14 * v218
-            v290 = v289 * v50
-            v295 = v289 * v20
-            v299 = (
-                ((((v272 + (((v274 * v191) * v4) * v11)) + (((v279 * v188) * v26) * v31)) + ((((v205
-                * v4) * v26) * v11) * v31)) + (((v290 * v188) * v26) * v31)) + (((v295 * v191) * v4)
-                * v11)
-            )
-            v304 = h15 * v173
-            v308 = h15 * v177
-            v314 = h16 * v173
-            v318 = h16 * v177
-            v322 = h15 * v91
-            v330 = (
-                (((((((v304 * v188) + (v304 * v191)) + (v308 * v188)) + (v308 * v191)) + ((v314 *
-                v188) * v191)) + ((v318 * v188) * v191)) + (((v322 * v50) * v4) * v11)) + (((v322 *
-                v20) * v26) * v31)
-            )
-            v331 = h15 * v218
-            v341 = h17 * v91
-            v350 = h17 * v218
-            v354 = (
-                ((((v330 + (((v331 * v50) * v4) * v11)) + (((v331 * v20) * v26) * v31)) + (((v341 *
-                v50) * v26) * v31)) + (((v341 * v20) * v4) * v11)) + (((v350 * v50) * v26) * v31)
-            )
-            v359 = h16 * v91
-            v375 = h16 * v218
-            v380 = (
-                ((((v354 + (((v350 * v20) * v4) * v11)) + ((((v359 * v50) * v191) * v4) * v11)) +
-                ((((v359 * v20) * v188) * v26) * v31)) + ((((v314 * v4) * v26) * v11) * v31)) +
-                ((((v375 * v50) * v191) * v4) * v11)
-            )
-            v392 = h18 * v91
-            v402 = (
-                (((v380 + ((((v375 * v20) * v188) * v26) * v31)) + ((((v318 * v4) * v26) * v11) *
-                v31)) + ((((v392 * v50) * v188) * v26) * v31)) + ((((v392 * v20) * v191) * v4) *
-                v11)
-            )
-            v403 = h18 * v218
-            v413 = (
-                (v402 + ((((v403 * v50) * v188) * v26) * v31)) + ((((v403 * v20) * v191) * v4) *
-                v11)
-            )
-            v414 = p3_hat * v413
-            v429 = (
-                ((((h19 * v91) * v50) + ((h19 * v218) * v20)) + ((h20 * v91) * v20)) + ((h20 * v218)
-                * v50)
-            )
-            v432 = (h21 * v91) * v50
-            v443 = (h * v91) * v20
-            v454 = (h22 * v91) * v20
-            v457 = (
-                ((((((v429 + (v432 * v188)) + (v432 * v191)) + (((h21 * v173) * v26) * v31)) + (v443
-                * v188)) + (v443 * v191)) + (((h * v173) * v4) * v11)) + ((v454 * v188) * v191)
-            )
-            v465 = (h23 * v91) * v50
-            v483 = (
-                ((((v457 + ((((h22 * v173) * v191) * v4) * v11)) + ((v465 * v188) * v191)) + ((((h23
-                * v173) * v188) * v26) * v31)) + ((((v454 * v4) * v26) * v11) * v31)) + ((((v465 *
-                v4) * v26) * v11) * v31)
-            )
-            v488 = h24 * v91
-            v490 = h24 * v218
-            v494 = h25 * v91
-            v497 = h25 * v218
-            v502 = (h26 * v91) * v20
-            v513 = (h27 * v91) * v50
-            v517 = (
-                ((((((((v488 * v50) + (v490 * v50)) + (v494 * v20)) + (v497 * v20)) + (v502 * v188))
-                + (v502 * v191)) + (((h26 * v173) * v4) * v11)) + (v513 * v188)) + (v513 * v191)
-            )
-            v524 = (h28 * v91) * v20
-            v535 = (h29 * v91) * v50
-            v543 = (
-                ((((v517 + (((h27 * v173) * v26) * v31)) + ((v524 * v188) * v191)) + ((((h28 * v173)
-                * v191) * v4) * v11)) + ((v535 * v188) * v191)) + ((((h29 * v173) * v188) * v26) *
-                v31)
-            )
-            v553 = (
-                (v543 + ((((v524 * v4) * v26) * v11) * v31)) + ((((v535 * v4) * v26) * v11) * v31)
-            )
-            v564 = (
-                ((((((((h30 * v92) + (v173 * p1_hat)) + (v177 * p6_hat)) + (p2_hat * v299)) + v414)
-                + (p4_hat * v483)) + (p5_hat * v553)) + ((h31 * theta12_hat) * v80)) + ((v218 *
-                p7_hat) * v20)
-            )
-            v566 = x_ - x_r
-            v570 = y - y_r
-            v578 = (h55 * v50) + (h56 * v20)
-            v580 = h59 * v20
-            v583 = h61 * v50
-            v586 = h38 * v50
-            v592 = h39 * v20
-            v598 = h43 * v20
-            v604 = h46 * v50
-            v608 = (
-                (((((((((v578 + v580) + v583) + (v586 * v188)) + (v586 * v191)) + (v592 * v188)) +
-                (v592 * v191)) + (v598 * v188)) + (v598 * v191)) + (v604 * v188)) + (v604 * v191)
-            )
-            v612 = ((h33 * v50) * v4) * v11
-            v616 = ((h33 * v20) * v26) * v31
-            v621 = ((h35 * v50) * v4) * v11
-            v625 = ((h35 * v20) * v26) * v31
-            v628 = h37 * v50
-            v630 = (v628 * v4) * v11
-            v632 = h37 * v20
-            v634 = (v632 * v26) * v31
-            v637 = h41 * v50
-            v639 = (v637 * v4) * v11
-            v641 = h41 * v20
-            v643 = (v641 * v26) * v31
-            v646 = h42 * v20
-            v651 = h45 * v50
-            v656 = h47 * v50
-            v661 = h48 * v20
-            v664 = (
-                (((((((((((v608 + v612) + v616) + v621) + v625) + v630) + v634) + v639) + v643) +
-                ((v646 * v188) * v191)) + ((v651 * v188) * v191)) + ((v656 * v188) * v191)) + ((v661
-                * v188) * v191)
-            )
-            v666 = h50 * v50
-            v668 = (v666 * v26) * v31
-            v670 = h50 * v20
-            v672 = (v670 * v4) * v11
-            v675 = h52 * v50
-            v677 = (v675 * v26) * v31
-            v679 = h52 * v20
-            v681 = (v679 * v4) * v11
-            v686 = ((h57 * v50) * v26) * v31
-            v690 = ((h57 * v20) * v4) * v11
-            v695 = ((h60 * v50) * v26) * v31
-            v699 = ((h60 * v20) * v4) * v11
-            v705 = (((h34 * v50) * v191) * v4) * v11
-            v710 = (((h34 * v20) * v188) * v26) * v31
-            v716 = (((h36 * v50) * v191) * v4) * v11
-            v721 = (((h36 * v20) * v188) * v26) * v31
-            v724 = h40 * v50
-            v727 = ((v724 * v191) * v4) * v11
-            v729 = h40 * v20
-            v732 = ((v729 * v188) * v26) * v31
-            v735 = h44 * v50
-            v738 = ((v735 * v191) * v4) * v11
-            v740 = h44 * v20
-            v743 = ((v740 * v188) * v26) * v31
-            v746 = h51 * v50
-            v749 = ((v746 * v188) * v26) * v31
-            v751 = h51 * v20
-            v754 = ((v751 * v191) * v4) * v11
-            v755 = (
-                (((((((((((((((((v664 + v668) + v672) + v677) + v681) + v686) + v690) + v695) +
-                v699) + v705) + v710) + v716) + v721) + v727) + v732) + v738) + v743) + v749) + v754
-            )
-            v757 = h53 * v50
-            v760 = ((v757 * v188) * v26) * v31
-            v762 = h53 * v20
-            v765 = ((v762 * v191) * v4) * v11
-            v771 = (((h58 * v50) * v188) * v26) * v31
-            v776 = (((h58 * v20) * v191) * v4) * v11
-            v782 = (((h62 * v50) * v188) * v26) * v31
-            v787 = (((h62 * v20) * v191) * v4) * v11
-            v803 = (
-                ((((((((v755 + v760) + v765) + v771) + v776) + v782) + v787) + ((((v646 * v4) * v26)
-                * v11) * v31)) + ((((v651 * v4) * v26) * v11) * v31)) + ((((v656 * v4) * v26) * v11)
-                * v31)
-            )
-            v813 = (h55 * v20) + (h56 * v50)
-            v824 = (v628 * v26) * v31
-            v827 = (v632 * v4) * v11
-            v830 = (v637 * v26) * v31
-            v833 = (v641 * v4) * v11
-            v836 = (v666 * v4) * v11
-            v839 = (v670 * v26) * v31
-            v842 = (v675 * v4) * v11
-            v845 = (v679 * v26) * v31
-            v848 = (
-                ((((((((((((((((v813 + v580) + v583) + (h63 * v20)) + v612) + v616) + v621) + v625)
-                + v824) + v827) + v830) + v833) + v836) + v839) + v842) + v845) + v686) + v690
-            )
-            v857 = ((v724 * v188) * v26) * v31
-            v861 = ((v729 * v191) * v4) * v11
-            v865 = ((v735 * v188) * v26) * v31
-            v869 = ((v740 * v191) * v4) * v11
-            v873 = ((v746 * v191) * v4) * v11
-            v877 = ((v751 * v188) * v26) * v31
-            v881 = ((v757 * v191) * v4) * v11
-            v885 = ((v762 * v188) * v26) * v31
-            v890 = (
-                (((((((((((((((((v848 + v695) + v699) + v705) + v710) + v716) + v721) + v857) +
-                v861) + v865) + v869) + v873) + v877) + v881) + v885) + v771) + v776) + v782) + v787
-            )
-            v894 = h33 * v188
-            v896 = h33 * v191
-            v898 = h35 * v188
-            v900 = h35 * v191
-            v911 = (h34 * v188) * v191
-            v914 = (h36 * v188) * v191
-            v915 = (
-                (((((((((h49 + v894) + v896) + v898) + v900) + (h37 * v188)) + (h37 * v191)) + (h41
-                * v188)) + (h41 * v191)) + v911) + v914
-            )
-            v923 = (h40 * v188) * v191
-            v929 = (h44 * v188) * v191
-            v941 = (
-                (((((((v915 + ((h38 * v26) * v31)) + ((h39 * v4) * v11)) + v923) + ((h43 * v4) *
-                v11)) + v929) + ((h46 * v26) * v31)) + (((h42 * v191) * v4) * v11)) + (((h45 * v188)
-                * v26) * v31)
-            )
-            v953 = (((h34 * v4) * v26) * v11) * v31
-            v958 = (((h36 * v4) * v26) * v11) * v31
-            v963 = (((h40 * v4) * v26) * v11) * v31
-            v968 = (((h44 * v4) * v26) * v11) * v31
-            v970 = (
-                _m.sqrt(((((((v941 + (((h47 * v188) * v26) * v31)) + (((h48 * v191) * v4) * v11)) +
-                v953) + v958) + v963) + v968))
-            )
-            v971 = (
-                ((((v564 - ((theta11_hat * v566) * v4)) - ((theta11_hat * v570) * v11)) - (nu1 *
-                (v803 + ((((v661 * v4) * v26) * v11) * v31)))) - (nu2 * v890)) / v970
-            )
-            v992 = (
-                (((((((((((h54 + v894) + v896) + v898) + v900) + (h50 * v188)) + (h50 * v191)) +
-                (h52 * v188)) + (h52 * v191)) + v911) + v914) + ((h51 * v188) * v191)) + ((h53 *
-                v188) * v191)
-            )
-            v1005 = (
-                ((((v992 + v953) + v958) + ((((h51 * v4) * v26) * v11) * v31)) + ((((h53 * v4) *
-                v26) * v11) * v31)) / v970
-            )
-            v1006 = nu2 - v218
-            v1021 = h13 * v173
-            v1025 = h14 * v177
-            v1031 = (
-                (((((((v187 + v194) + (v183 * v188)) + (v183 * v191)) + (v185 * v188)) + (v185 *
-                v191)) + ((v1021 * v188) * v191)) + ((v1025 * v188) * v191)) + ((v210 * v4) * v11)
-            )
-            v1052 = (
-                ((((((v1031 + ((v214 * v26) * v31)) + ((v220 * v26) * v31)) + ((v224 * v4) * v11)) +
-                ((v229 * v26) * v31)) + ((v233 * v4) * v11)) + ((v238 * v4) * v11)) + ((v242 * v26)
-                * v31)
-            )
-            v1073 = (
-                ((((v1052 + (((v247 * v191) * v4) * v11)) + (((v252 * v188) * v26) * v31)) +
-                ((((v1021 * v4) * v26) * v11) * v31)) + (((v258 * v188) * v26) * v31)) + (((v263 *
-                v191) * v4) * v11)
-            )
-            v1094 = (
-                ((((v1073 + (((v274 * v188) * v26) * v31)) + (((v279 * v191) * v4) * v11)) + (((v290
-                * v191) * v4) * v11)) + (((v295 * v188) * v26) * v31)) + ((((v1025 * v4) * v26) *
-                v11) * v31)
-            )
-            v1099 = (h21 * v218) * v20
-            v1109 = (h * v218) * v50
-            v1119 = (h22 * v218) * v50
-            v1122 = (
-                ((((((v429 + (v1099 * v188)) + (v1099 * v191)) + (((h21 * v177) * v4) * v11)) +
-                (v1109 * v188)) + (v1109 * v191)) + (((h * v177) * v26) * v31)) + ((v1119 * v188) *
-                v191)
-            )
-            v1129 = (h23 * v218) * v20
-            v1147 = (
-                ((((v1122 + ((((h22 * v177) * v188) * v26) * v31)) + ((v1129 * v188) * v191)) +
-                ((((h23 * v177) * v191) * v4) * v11)) + ((((v1119 * v4) * v26) * v11) * v31)) +
-                ((((v1129 * v4) * v26) * v11) * v31)
-            )
-            v1158 = (h26 * v218) * v50
-            v1168 = (h27 * v218) * v20
-            v1172 = (
-                ((((((((v488 * v20) + (v490 * v20)) + (v494 * v50)) + (v497 * v50)) + (v1158 *
-                v188)) + (v1158 * v191)) + (((h26 * v177) * v26) * v31)) + (v1168 * v188)) + (v1168
-                * v191)
-            )
-            v1178 = (h28 * v218) * v50
-            v1188 = (h29 * v218) * v20
-            v1196 = (
-                ((((v1172 + (((h27 * v177) * v4) * v11)) + ((v1178 * v188) * v191)) + ((((h28 *
-                v177) * v188) * v26) * v31)) + ((v1188 * v188) * v191)) + ((((h29 * v177) * v191) *
-                v4) * v11)
-            )
-            v1206 = (
-                (v1196 + ((((v1178 * v4) * v26) * v11) * v31)) + ((((v1188 * v4) * v26) * v11) *
-                v31)
-            )
-            v1216 = (
-                ((((((((h30 * v1006) + (v173 * p6_hat)) + (v177 * p1_hat)) + (p2_hat * v1094)) +
-                v414) + (p4_hat * v1147)) + (p5_hat * v1206)) + ((h32 * theta22_hat) * v80)) - ((v91
-                * p7_hat) * v20)
-            )
-            v1224 = h59 * v50
-            v1226 = h61 * v20
-            v1244 = (
-                ((((((((((((((((v578 + v1224) + v1226) + (h64 * v20)) + v612) + v616) + v621) +
-                v625) + v824) + v827) + v830) + v833) + v836) + v839) + v842) + v845) + v686) + v690
-            )
-            v1262 = (
-                (((((((((((((((((v1244 + v695) + v699) + v705) + v710) + v716) + v721) + v857) +
-                v861) + v865) + v869) + v873) + v877) + v881) + v885) + v771) + v776) + v782) + v787
-            )
-            v1267 = h38 * v20
-            v1272 = h39 * v50
-            v1277 = h43 * v50
-            v1282 = h46 * v20
-            v1286 = (
-                (((((((((v813 + v1224) + v1226) + (v1267 * v188)) + (v1267 * v191)) + (v1272 *
-                v188)) + (v1272 * v191)) + (v1277 * v188)) + (v1277 * v191)) + (v1282 * v188)) +
-                (v1282 * v191)
-            )
-            v1295 = h42 * v50
-            v1299 = h45 * v20
-            v1303 = h47 * v20
-            v1307 = h48 * v50
-            v1310 = (
-                (((((((((((v1286 + v612) + v616) + v621) + v625) + v630) + v634) + v639) + v643) +
-                ((v1295 * v188) * v191)) + ((v1299 * v188) * v191)) + ((v1303 * v188) * v191)) +
-                ((v1307 * v188) * v191)
-            )
-            v1328 = (
-                (((((((((((((((((v1310 + v668) + v672) + v677) + v681) + v686) + v690) + v695) +
-                v699) + v705) + v710) + v716) + v721) + v727) + v732) + v738) + v743) + v749) + v754
-            )
-            v1349 = (
-                ((((((((v1328 + v760) + v765) + v771) + v776) + v782) + v787) + ((((v1295 * v4) *
-                v26) * v11) * v31)) + ((((v1299 * v4) * v26) * v11) * v31)) + ((((v1303 * v4) * v26)
-                * v11) * v31)
-            )
-            v1358 = (
-                ((((v1216 - ((theta21_hat * v566) * v4)) - ((theta21_hat * v570) * v11)) - (nu1 *
-                v1262)) - (nu2 * (v1349 + ((((v1307 * v4) * v26) * v11) * v31)))) - (v1005 * v971)
-            )
-            v1380 = (
-                (((((((v915 + ((h38 * v4) * v11)) + ((h39 * v26) * v31)) + v923) + ((h43 * v26) *
-                v31)) + v929) + ((h46 * v4) * v11)) + (((h42 * v188) * v26) * v31)) + (((h45 * v191)
-                * v4) * v11)
-            )
-            v1395 = (
-                _m.sqrt((((((((v1380 + (((h47 * v191) * v4) * v11)) + (((h48 * v188) * v26) * v31))
-                + v953) + v958) + v963) + v968) - (v1005 * v1005)))
-            )
-            v1397 = (v1358 / v1395) / v1395
-            o6 = ((v971 - (v1005 * v1397)) / v970)
-            v1412 = (v566 * v4) + (v570 * v11)
-            o13 = ((lambda_ * v92) * v1412)
-            o14 = ((h65 * v92) * v80)
-            o15 = ((lambda_ * v1006) * v1412)
-            o16 = ((h66 * v1006) * v80)
-            v1427 = h67 * v173
-            v1429 = h67 * v177
-            o17 = ((v1427 * v92) + (v1429 * v1006))
-            v1433 = h67 * v92
-            v1435 = h67 * v1006
-            o18 = ((v1433 * v299) + (v1435 * v1094))
-            o19 = ((v1433 * v413) + (v1435 * v413))
-            o20 = ((v1433 * v483) + (v1435 * v1147))
-            o21 = ((v1433 * v553) + (v1435 * v1206))
-            o22 = ((v1427 * v1006) + (v1429 * v92))
-            o23 = ((((h67 * v218) * v20) * v92) + (((gamma * v91) * v20) * v1006))
             _out = _np.empty(24)
-            _pi24(
-                _out, 0, v9, v14, v20, nu1, nu2, v50, o6, v1397, v98, v104, w_r, v96, v147, o13,
-                o14, o15, o16, o17, o18, o19, o20, o21, o22, o23
-            )
+            _pi24(_out, 0, *_closed_loop_rhs_core(_u24(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -7394,754 +3718,372 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
-        p7_hat
-    ) = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, k_d, gamma1, gamma2, gamma,
-        lambda_, delta
-    ) = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _m.cos(phi_r)
-    v25 = v4 * v24
-    v26 = _m.sin(phi_r)
-    v27 = v9 * v26
-    v28 = v25 + v27
-    v30 = (K1 * v11) + (v_r * v28)
-    v31 = a1_hat * v30
-    v37 = (v24 * v9) - (v4 * v26)
-    v41 = K2 * v_r
-    v43 = (w_r - (K3 * v37)) + (v41 * v15)
-    v44 = a2_hat * v43
-    v45 = v31 + v44
-    v47 = v31 - v44
-    v57 = nu1 * r
-    v61 = nu2 * r
-    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-    v68 = 2.0 * b
-    v71 = (v57 / v68) - (v61 / v68)
-    v72 = v9 * v71
-    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-    v83 = v4 * v71
-    v91 = v24 * w_r
-    v95 = v26 * w_r
-    v102 = (
-        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
-        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-    )
-    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-    v110_ = (1.0 - (a2_hat / delta))
-    v126 = (
-        v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43)) / (K2 *
-        K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
-    )
-    v148 = (
-        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
-        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-    )
-    v150 = v126 + (a2_hat * v148)
-    v151 = v103 + v150
-    v154 = v103 - v150
-    v160 = h * h
-    v161 = v151 * v160
-    v163 = L * L
-    v164 = v161 / v163
-    v165 = v154 * v160
-    v166 = v165 / v163
-    v168 = v4 * v4
-    v170 = (v165 * v168) / v163
-    v173 = _m.cos(phi_1)
-    v174 = v173 * v173
-    v176 = (v165 * v174) / v163
-    v179 = (v161 * v168) / v163
-    v182 = (v161 * v174) / v163
-    v185 = (-2.0) * v154
-    v186 = v185 * v160
-    v192 = (2.0 * v151) * v160
-    v199 = 2.0 * L
-    v202 = _m.sin(phi_1)
-    v205 = (((r * v173) * v9) / v199) - (((r * v4) * v202) / v199)
-    v206 = h * r
-    v209 = v199 * b
-    v210 = ((v206 * v4) * v173) / v209
-    v214 = ((v206 * v9) * v202) / v209
-    v220 = (nu1 * ((v205 - v210) - v214)) + (nu2 * ((v205 + v210) + v214))
-    v221 = v45 * v220
-    v222 = v221 * v160
-    v225 = ((v222 * v173) * v202) / v163
-    v227 = v45 * v71
-    v228 = v227 * v160
-    v231 = ((v228 * v4) * v9) / v163
-    v233 = v47 * v220
-    v234 = v233 * v160
-    v237 = ((v234 * v4) * v9) / v163
-    v239 = v47 * v71
-    v240 = v239 * v160
-    v243 = ((v240 * v173) * v202) / v163
-    v247 = ((v222 * v4) * v9) / v163
-    v248 = (
-        (((((((((((v164 - v166) + v170) + v176) - v179) - v182) + (((v186 * v168) * v174) / v163)) +
-        (((v192 * v168) * v174) / v163)) + v225) + v231) + v237) + v243) - v247
-    )
-    v251 = ((v228 * v173) * v202) / v163
-    v255 = ((v234 * v173) * v202) / v163
-    v259 = ((v240 * v4) * v9) / v163
-    v261 = (-2.0) * v45
-    v262 = v261 * v220
-    v263 = v262 * v160
-    v269 = v261 * v71
-    v270 = v269 * v160
-    v276 = (-2.0) * v47
-    v277 = v276 * v220
-    v278 = v277 * v160
-    v284 = v276 * v71
-    v285 = v284 * v160
-    v290 = (
-        ((((((v248 - v251) - v255) - v259) + ((((v263 * v168) * v173) * v202) / v163)) + ((((v270 *
-        v174) * v4) * v9) / v163)) + ((((v278 * v174) * v4) * v9) / v163)) + ((((v285 * v168) *
-        v173) * v202) / v163)
-    )
-    v297 = 2.0 * v45
-    v298 = v297 * v220
-    v299 = v298 * v160
-    v305 = v297 * v71
-    v306 = v305 * v160
-    v317 = (
-        (((v290 + (((((v186 * v4) * v173) * v9) * v202) / v163)) + ((((v299 * v174) * v4) * v9) /
-        v163)) + ((((v306 * v168) * v173) * v202) / v163)) + (((((v192 * v4) * v173) * v9) * v202) /
-        v163)
-    )
-    v318 = 2.0 * v47
-    v319 = v318 * v220
-    v320 = v319 * v160
-    v326 = v318 * v71
-    v327 = v326 * v160
-    v347 = (-2.0) * v151
-    v355 = (
-        ((((((v151 * v168) / v163) + ((v151 * v174) / v163)) + ((v154 * v168) / v163)) + ((v154 *
-        v174) / v163)) + (((v347 * v168) * v174) / v163)) + (((v185 * v168) * v174) / v163)
-    )
-    v375 = (
-        ((((v355 + (((v221 * v4) * v9) / v163)) + (((v227 * v173) * v202) / v163)) + (((v233 * v4) *
-        v9) / v163)) + (((v239 * v173) * v202) / v163)) - (((v221 * v173) * v202) / v163)
-    )
-    v397 = (
-        ((((v375 - (((v227 * v4) * v9) / v163)) - (((v233 * v173) * v202) / v163)) - (((v239 * v4) *
-        v9) / v163)) + ((((v262 * v174) * v4) * v9) / v163)) + ((((v269 * v168) * v173) * v202) /
-        v163)
-    )
-    v419 = (
-        (((v397 + (((((v347 * v4) * v173) * v9) * v202) / v163)) + ((((v277 * v174) * v4) * v9) /
-        v163)) + ((((v284 * v168) * v173) * v202) / v163)) + (((((v185 * v4) * v173) * v9) * v202) /
-        v163)
-    )
-    v439 = (
-        (((v419 + ((((v298 * v168) * v173) * v202) / v163)) + ((((v305 * v174) * v4) * v9) / v163))
-        + ((((v319 * v168) * v173) * v202) / v163)) + ((((v326 * v174) * v4) * v9) / v163)
-    )
-    v440 = p3_hat * v439
-    v443 = h * v45
-    v444 = v443 * v220
-    v446 = h * v47
-    v447 = v446 * v71
-    v450 = v443 * v71
-    v453 = v446 * v220
-    v455 = (((0.5 * v444) + (0.5 * v447)) - (0.5 * v450)) - (0.5 * v453)
-    v456 = v450 * v168
-    v458 = v450 * v174
-    v460 = h * v151
-    v462 = (v460 * v4) * v9
-    v464 = v444 * v168
-    v466 = v444 * v174
-    v469 = (v460 * v173) * v202
-    v471 = (-2.0) * h
-    v473 = (v471 * v45) * v71
-    v475 = (v473 * v168) * v174
-    v480 = (((v471 * v151) * v174) * v4) * v9
-    v482 = 2.0 * h
-    v484 = (v482 * v45) * v220
-    v486 = (v484 * v168) * v174
-    v491 = (((v482 * v151) * v168) * v173) * v202
-    v496 = (((v473 * v4) * v173) * v9) * v202
-    v501 = (((v484 * v4) * v173) * v9) * v202
-    v504 = (
-        ((((v151 * p1_hat) + (v154 * p6_hat)) + (p2_hat * ((v317 + ((((v320 * v168) * v173) * v202)
-        / v163)) + ((((v327 * v174) * v4) * v9) / v163)))) + v440) + (p4_hat * ((((((((((((v455 +
-        v456) + v458) + v462) - v464) - v466) - v469) + v475) + v480) + v486) + v491) + v496) +
-        v501))
-    )
-    v506 = 2.0 * v163
-    v507 = v444 / v506
-    v508 = v453 / v506
-    v510 = v450 / v506
-    v512 = v447 / v506
-    v529 = (
-        ((((((((((v507 + v508) - v510) - v512) + (v456 / v163)) + (v458 / v163)) + (v462 / v163)) -
-        (v464 / v163)) - (v466 / v163)) - (v469 / v163)) + (v475 / v163)) + (v480 / v163)
-    )
-    v541 = nu1 - v45
-    v549 = x_ - x_r
-    v552 = (
-        (((v504 + (p5_hat * ((((v529 + (v486 / v163)) + (v491 / v163)) + (v496 / v163)) + (v501 /
-        v163)))) - (k_d * v541)) + ((v47 * p7_hat) * v71)) - ((theta11_hat * v549) * v4)
-    )
-    v553 = y - y_r
-    o5 = ((v552 - ((theta11_hat * v553) * v9)) - ((theta12_hat * v37) / K2))
-    v570 = v347 * v160
-    v576 = (2.0 * v154) * v160
-    v585 = (
-        (((((((((((v166 - v164) + v179) + v182) - v170) - v176) + (((v570 * v168) * v174) / v163)) +
-        (((v576 * v168) * v174) / v163)) + v247) + v251) + v255) + v259) - v225
-    )
-    v604 = (
-        (((((v585 - v231) - v237) - v243) + ((((v263 * v174) * v4) * v9) / v163)) + ((((v270 * v168)
-        * v173) * v202) / v163)) + (((((v570 * v4) * v173) * v9) * v202) / v163)
-    )
-    v624 = (
-        (((v604 + ((((v278 * v168) * v173) * v202) / v163)) + ((((v285 * v174) * v4) * v9) / v163))
-        + ((((v299 * v168) * v173) * v202) / v163)) + ((((v306 * v174) * v4) * v9) / v163)
-    )
-    v642 = (
-        ((v151 * p6_hat) + (v154 * p1_hat)) + (p2_hat * (((v624 + ((((v320 * v174) * v4) * v9) /
-        v163)) + ((((v327 * v168) * v173) * v202) / v163)) + (((((v576 * v4) * v173) * v9) * v202) /
-        v163)))
-    )
-    v644 = v453 * v168
-    v646 = v453 * v174
-    v648 = h * v154
-    v650 = (v648 * v173) * v202
-    v652 = v447 * v168
-    v654 = v447 * v174
-    v657 = (v648 * v4) * v9
-    v660 = (v471 * v47) * v220
-    v662 = (v660 * v168) * v174
-    v667 = (((v471 * v154) * v168) * v173) * v202
-    v670 = (v482 * v47) * v71
-    v672 = (v670 * v168) * v174
-    v677 = (((v482 * v154) * v174) * v4) * v9
-    v682 = (((v660 * v4) * v173) * v9) * v202
-    v687 = (((v670 * v4) * v173) * v9) * v202
-    v709 = (
-        ((((((((((v510 + v512) - v507) - v508) + (v644 / v163)) + (v646 / v163)) + (v650 / v163)) -
-        (v652 / v163)) - (v654 / v163)) - (v657 / v163)) + (v662 / v163)) + (v667 / v163)
-    )
-    v719 = (
-        ((v642 + v440) + (p4_hat * ((((((((((((v455 + v644) + v646) + v650) - v652) - v654) - v657)
-        + v662) + v667) + v672) + v677) + v682) + v687))) + (p5_hat * ((((v709 + (v672 / v163)) +
-        (v677 / v163)) + (v682 / v163)) + (v687 / v163)))
-    )
-    v720 = nu2 - v47
-    o6 = (
-        ((((v719 - (k_d * v720)) + ((theta22_hat * v37) / K2)) - ((v45 * p7_hat) * v71)) -
-        ((theta21_hat * v549) * v4)) - ((theta21_hat * v553) * v9)
-    )
-    v748 = r * r
-    v749 = I_c * v748
-    v757 = b * b
-    v761 = m_c * v757
-    v766 = m_c * (d * d)
-    v767 = v766 * v748
-    v770 = m_t * v757
-    v773 = m_t * v160
-    v774 = v773 * v748
-    v781 = 4.0 * v757
-    v784_ = (
-        p1_hat - ((((((((v749 + ((2.0 * I_m) * v748)) + ((4.0 * I_w) * v757)) + (v761 * v748)) +
-        v767) + (v770 * v748)) + v774) + (((4.0 * m_w) * v757) * v748)) / v781)
-    )
-    v788 = v748 * (I_t - (m_t * v163))
-    v791_ = (p2_hat - (v788 / v781))
-    v796_ = (p3_hat - (0.25 * v788))
-    v798 = m_t * v748
-    v801_ = (p4_hat + (v798 / v68))
-    v803 = I_t * v748
-    v806_ = (p5_hat - (v803 / v68))
-    v817_ = (p6_hat - ((v748 * (((((((-2.0) * I_m) - I_c) + v761) + v770) - v766) - v773)) / v781))
-    v823_ = (p7_hat - (((d * m_c) * v748) / v68))
-    v828 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + ((((((((v784_ *
-        v784_) + (v791_ * v791_)) + (v796_ * v796_)) + (v801_ * v801_)) + (v806_ * v806_)) + (v817_
-        * v817_)) + (v823_ * v823_)) / (2.0 * gamma))
-    )
-    v829 = 0.5 * r
-    v831_ = (theta11_hat - v829)
-    v832 = r / v68
-    v834_ = (theta12_hat - v832)
-    v837_ = (theta21_hat - v829)
-    v840_ = (theta22_hat - v832)
-    v849 = 0.25 * (m_c * v748)
-    v851 = 0.25 * v798
-    v854 = 2.0 * v757
-    v855 = (I_m * v748) / v854
-    v857 = v798 * v168
-    v858 = 0.25 * v857
-    v861 = 0.25 * (v798 * v174)
-    v863 = v749 / v781
-    v866 = 0.5 * (v857 * v174)
-    v868 = v803 * v168
-    v869 = 4.0 * v163
-    v870 = v868 / v869
-    v873 = (v803 * v174) / v869
-    v875 = v767 / v781
-    v878 = (v868 * v174) / v506
-    v881 = (I_t * v160) * v748
-    v882 = v869 * v757
-    v883 = v881 / v882
-    v885 = v774 * v168
-    v886 = v885 / v781
-    v889 = (v774 * v174) / v781
-    v890 = (
-        ((((((((((((((I_w + (m_w * v748)) + v849) + v851) + v855) - v858) - v861) + v863) + v866) +
-        v870) + v873) + v875) - v878) + v883) + v886) + v889
-    )
-    v892 = (h * m_t) * v748
-    v895 = ((v892 * v173) * v202) / v68
-    v901 = 0.5 * ((((v798 * v4) * v173) * v9) * v202)
-    v905 = ((v892 * v4) * v9) / v68
-    v908 = (v885 * v174) / v854
-    v910 = v881 * v168
-    v911 = v910 / v882
-    v914 = (v881 * v174) / v882
-    v919 = (((v892 * v174) * v4) * v9) / b
-    v922 = (I_t * h) * v748
-    v925 = v68 * v163
-    v926 = ((v922 * v4) * v9) / v925
-    v929 = v506 * v757
-    v930 = (v910 * v174) / v929
-    v935 = (((v892 * v168) * v173) * v202) / b
-    v939 = ((v922 * v173) * v202) / v925
-    v945 = ((((v803 * v4) * v173) * v9) * v202) / v506
-    v950 = b * v163
-    v951 = (((v922 * v168) * v173) * v202) / v950
-    v956 = (((v922 * v174) * v4) * v9) / v950
-    v962 = ((((v774 * v4) * v173) * v9) * v202) / v854
-    v968 = ((((v881 * v4) * v173) * v9) * v202) / v929
-    v988 = (
-        (((((((((((((((((v849 + v851) - v855) - v863) - v858) - v861) + v866) - v875) + v870) +
-        v873) - v878) - v883) - v886) - v889) + v908) + v901) + v911) + v914) - v930
-    )
-    v991 = ((v988 - v945) + v962) - v968
-    v993 = (
-        (v541 * ((((((((((((((((v890 + v895) + v901) - v905) - v908) - v911) - v914) + v919) + v926)
-        + v930) - v935) - v939) - v945) + v951) - v956) - v962) + v968)) + (v720 * v991)
-    )
-    v1015 = (
-        (v541 * v991) + (v720 * ((((((((((((((((v890 + v905) + v901) - v895) - v908) - v911) - v914)
-        + v935) + v939) + v930) - v919) - v926) - v945) + v956) - v951) - v962) + v968))
-    )
-    v1021_ = (a1_hat - (1.0 / r))
-    v1025 = (
-        (((v828 + (((((v831_ * v831_) + (v834_ * v834_)) + (v837_ * v837_)) + (v840_ * v840_)) /
-        (2.0 * lambda_))) + (0.5 * (v541 * v993))) + (0.5 * (v720 * v1015))) + ((r * (v1021_ *
-        v1021_)) / (2.0 * gamma1))
-    )
-    v1028_ = (a2_hat - (b / r))
-    o7 = (v1025 + ((r * (v1028_ * v1028_)) / (v68 * gamma2)))
-    return [v11, v15, o2, v45, v47, o5, o6, o7]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+            theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
+            p7_hat
+        ) = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, k_d, gamma1, gamma2,
+            gamma, lambda_, delta
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = _cos(phi_r)
+        v7 = v1 * v6
+        v8 = _sin(phi_r)
+        v9 = v3 * v8
+        v10 = v7 + v9
+        v11 = (K1 * v4) + (v_r * v10)
+        v12 = a1_hat * v11
+        v13 = (v6 * v3) - (v1 * v8)
+        v14 = K2 * v_r
+        v15 = (w_r - (K3 * v13)) + (v14 * v5)
+        v16 = a2_hat * v15
+        v17 = v12 + v16
+        v18 = v12 - v16
+        v19 = nu1 * r
+        v20 = nu2 * r
+        v21 = (v_r * v6) - ((0.5 * (v19 * v1)) + (0.5 * (v20 * v1)))
+        v22 = 2.0 * b
+        v23 = (v19 / v22) - (v20 / v22)
+        v24 = v3 * v23
+        v25 = (v_r * v8) - ((0.5 * (v19 * v3)) + (0.5 * (v20 * v3)))
+        v26 = v1 * v23
+        v27 = v6 * w_r
+        v28 = v8 * w_r
+        v29 = (
+            (v11 * ((gamma1 * v11) * v4)) + (a1_hat * ((K1 * (((v1 * v21) - (v0 * v24)) + ((v3 *
+            v25) + (v2 * v26)))) + ((v10 * v_r_dot) + (v_r * (((v8 * v26) + (v3 * v27)) - ((v6 *
+            v24) + (v1 * v28)))))))
+        )
+        v30 = (1.0 - (a2_hat / delta))
+        v31 = (
+            (w_r_dot - (K3 * (((v6 * v26) - (v3 * v28)) - ((v1 * v27) - (v8 * v24))))) + ((v5 * (K2
+            * v_r_dot)) + (v14 * (((v1 * v25) - (v2 * v24)) - ((v3 * v21) + (v0 * v26)))))
+        )
+        v32 = (
+            (v15 * ((_where((delta < a2_hat), 0.0, ((v30 * v30) * (1.0 + ((((gamma2 * gamma2) * (v13
+            * v13)) * (v15 * v15)) / (K2 * K2)))))) - (((gamma2 * v13) * v15) / K2))) + (a2_hat *
+            v31)
+        )
+        v33 = v29 + v32
+        v34 = v29 - v32
+        v35 = h * h
+        v36 = v33 * v35
+        v37 = L * L
+        v38 = v36 / v37
+        v39 = v34 * v35
+        v40 = v39 / v37
+        v41 = v1 * v1
+        v42 = (v39 * v41) / v37
+        v43 = _cos(phi_1)
+        v44 = v43 * v43
+        v45 = (v39 * v44) / v37
+        v46 = (v36 * v41) / v37
+        v47 = (v36 * v44) / v37
+        v48 = (-2.0) * v34
+        v49 = v48 * v35
+        v50 = (2.0 * v33) * v35
+        v51 = 2.0 * L
+        v52 = _sin(phi_1)
+        v53 = (((r * v43) * v3) / v51) - (((r * v1) * v52) / v51)
+        v54 = h * r
+        v55 = v51 * b
+        v56 = ((v54 * v1) * v43) / v55
+        v57 = ((v54 * v3) * v52) / v55
+        v58 = (nu1 * ((v53 - v56) - v57)) + (nu2 * ((v53 + v56) + v57))
+        v59 = v17 * v58
+        v60 = v59 * v35
+        v61 = ((v60 * v43) * v52) / v37
+        v62 = v17 * v23
+        v63 = v62 * v35
+        v64 = ((v63 * v1) * v3) / v37
+        v65 = v18 * v58
+        v66 = v65 * v35
+        v67 = ((v66 * v1) * v3) / v37
+        v68 = v18 * v23
+        v69 = v68 * v35
+        v70 = ((v69 * v43) * v52) / v37
+        v71 = ((v60 * v1) * v3) / v37
+        v72 = ((v63 * v43) * v52) / v37
+        v73 = ((v66 * v43) * v52) / v37
+        v74 = (
+            (((((((((((((v38 - v40) + v42) + v45) - v46) - v47) + (((v49 * v41) * v44) / v37)) +
+            (((v50 * v41) * v44) / v37)) + v61) + v64) + v67) + v70) - v71) - v72) - v73
+        )
+        v75 = ((v69 * v1) * v3) / v37
+        v76 = (-2.0) * v17
+        v77 = v76 * v58
+        v78 = v77 * v35
+        v79 = v76 * v23
+        v80 = v79 * v35
+        v81 = (-2.0) * v18
+        v82 = v81 * v58
+        v83 = v82 * v35
+        v84 = v81 * v23
+        v85 = v84 * v35
+        v86 = (
+            ((((v74 - v75) + ((((v78 * v41) * v43) * v52) / v37)) + ((((v80 * v44) * v1) * v3) /
+            v37)) + ((((v83 * v44) * v1) * v3) / v37)) + ((((v85 * v41) * v43) * v52) / v37)
+        )
+        v87 = 2.0 * v17
+        v88 = v87 * v58
+        v89 = v88 * v35
+        v90 = v87 * v23
+        v91 = v90 * v35
+        v92 = (
+            (((v86 + (((((v49 * v1) * v43) * v3) * v52) / v37)) + ((((v89 * v44) * v1) * v3) / v37))
+            + ((((v91 * v41) * v43) * v52) / v37)) + (((((v50 * v1) * v43) * v3) * v52) / v37)
+        )
+        v93 = 2.0 * v18
+        v94 = v93 * v58
+        v95 = v94 * v35
+        v96 = v93 * v23
+        v97 = v96 * v35
+        v98 = (-2.0) * v33
+        v99 = (
+            (((((((v33 * v41) / v37) + ((v33 * v44) / v37)) + ((v34 * v41) / v37)) + ((v34 * v44) /
+            v37)) + (((v98 * v41) * v44) / v37)) + (((v48 * v41) * v44) / v37)) + (((v59 * v1) * v3)
+            / v37)
+        )
+        v100 = (
+            (((((v99 + (((v62 * v43) * v52) / v37)) + (((v65 * v1) * v3) / v37)) + (((v68 * v43) *
+            v52) / v37)) - (((v59 * v43) * v52) / v37)) - (((v62 * v1) * v3) / v37)) - (((v65 * v43)
+            * v52) / v37)
+        )
+        v101 = (
+            ((((v100 - (((v68 * v1) * v3) / v37)) + ((((v77 * v44) * v1) * v3) / v37)) + ((((v79 *
+            v41) * v43) * v52) / v37)) + (((((v98 * v1) * v43) * v3) * v52) / v37)) + ((((v82 * v44)
+            * v1) * v3) / v37)
+        )
+        v102 = (
+            (((v101 + ((((v84 * v41) * v43) * v52) / v37)) + (((((v48 * v1) * v43) * v3) * v52) /
+            v37)) + ((((v88 * v41) * v43) * v52) / v37)) + ((((v90 * v44) * v1) * v3) / v37)
+        )
+        v103 = (
+            p3_hat * ((v102 + ((((v94 * v41) * v43) * v52) / v37)) + ((((v96 * v44) * v1) * v3) /
+            v37))
+        )
+        v104 = h * v17
+        v105 = v104 * v58
+        v106 = h * v18
+        v107 = v106 * v23
+        v108 = v104 * v23
+        v109 = v106 * v58
+        v110 = (((0.5 * v105) + (0.5 * v107)) - (0.5 * v108)) - (0.5 * v109)
+        v111 = v108 * v41
+        v112 = v108 * v44
+        v113 = h * v33
+        v114 = (v113 * v1) * v3
+        v115 = v105 * v41
+        v116 = v105 * v44
+        v117 = (v113 * v43) * v52
+        v118 = (-2.0) * h
+        v119 = (v118 * v17) * v23
+        v120 = (v119 * v41) * v44
+        v121 = (((v118 * v33) * v44) * v1) * v3
+        v122 = 2.0 * h
+        v123 = (v122 * v17) * v58
+        v124 = (v123 * v41) * v44
+        v125 = (((v122 * v33) * v41) * v43) * v52
+        v126 = (((v119 * v1) * v43) * v3) * v52
+        v127 = (((v123 * v1) * v43) * v3) * v52
+        v128 = (
+            ((((v33 * p1_hat) + (v34 * p6_hat)) + (p2_hat * ((v92 + ((((v95 * v41) * v43) * v52) /
+            v37)) + ((((v97 * v44) * v1) * v3) / v37)))) + v103) + (p4_hat * ((((((((((((v110 +
+            v111) + v112) + v114) - v115) - v116) - v117) + v120) + v121) + v124) + v125) + v126) +
+            v127))
+        )
+        v129 = 2.0 * v37
+        v130 = v105 / v129
+        v131 = v109 / v129
+        v132 = v108 / v129
+        v133 = v107 / v129
+        v134 = (
+            ((((((((((v130 + v131) - v132) - v133) + (v111 / v37)) + (v112 / v37)) + (v114 / v37)) -
+            (v115 / v37)) - (v116 / v37)) - (v117 / v37)) + (v120 / v37)) + (v121 / v37)
+        )
+        v135 = nu1 - v17
+        v136 = x_ - x_r
+        v137 = (
+            (((v128 + (p5_hat * ((((v134 + (v124 / v37)) + (v125 / v37)) + (v126 / v37)) + (v127 /
+            v37)))) - (k_d * v135)) + ((v18 * p7_hat) * v23)) - ((theta11_hat * v136) * v1)
+        )
+        v138 = y - y_r
+        v139 = v98 * v35
+        v140 = (2.0 * v34) * v35
+        v141 = (
+            (((((((((((((v40 - v38) + v46) + v47) - v42) - v45) + (((v139 * v41) * v44) / v37)) +
+            (((v140 * v41) * v44) / v37)) + v71) + v72) + v73) + v75) - v61) - v64) - v67
+        )
+        v142 = (
+            ((((v141 - v70) + ((((v78 * v44) * v1) * v3) / v37)) + ((((v80 * v41) * v43) * v52) /
+            v37)) + (((((v139 * v1) * v43) * v3) * v52) / v37)) + ((((v83 * v41) * v43) * v52) /
+            v37)
+        )
+        v143 = (
+            ((((v142 + ((((v85 * v44) * v1) * v3) / v37)) + ((((v89 * v41) * v43) * v52) / v37)) +
+            ((((v91 * v44) * v1) * v3) / v37)) + ((((v95 * v44) * v1) * v3) / v37)) + ((((v97 * v41)
+            * v43) * v52) / v37)
+        )
+        v144 = v109 * v41
+        v145 = v109 * v44
+        v146 = h * v34
+        v147 = (v146 * v43) * v52
+        v148 = v107 * v41
+        v149 = v107 * v44
+        v150 = (v146 * v1) * v3
+        v151 = (v118 * v18) * v58
+        v152 = (v151 * v41) * v44
+        v153 = (((v118 * v34) * v41) * v43) * v52
+        v154 = (v122 * v18) * v23
+        v155 = (v154 * v41) * v44
+        v156 = (((v122 * v34) * v44) * v1) * v3
+        v157 = (((v151 * v1) * v43) * v3) * v52
+        v158 = (((v154 * v1) * v43) * v3) * v52
+        v159 = (
+            ((((v33 * p6_hat) + (v34 * p1_hat)) + (p2_hat * (v143 + (((((v140 * v1) * v43) * v3) *
+            v52) / v37)))) + v103) + (p4_hat * ((((((((((((v110 + v144) + v145) + v147) - v148) -
+            v149) - v150) + v152) + v153) + v155) + v156) + v157) + v158))
+        )
+        v160 = (
+            ((((((((((v132 + v133) - v130) - v131) + (v144 / v37)) + (v145 / v37)) + (v147 / v37)) -
+            (v148 / v37)) - (v149 / v37)) - (v150 / v37)) + (v152 / v37)) + (v153 / v37)
+        )
+        v161 = nu2 - v18
+        v162 = (
+            (((v159 + (p5_hat * ((((v160 + (v155 / v37)) + (v156 / v37)) + (v157 / v37)) + (v158 /
+            v37)))) - (k_d * v161)) + ((theta22_hat * v13) / K2)) - ((v17 * p7_hat) * v23)
+        )
+        v163 = r * r
+        v164 = I_c * v163
+        v165 = b * b
+        v166 = m_c * v165
+        v167 = m_c * (d * d)
+        v168 = v167 * v163
+        v169 = m_t * v165
+        v170 = m_t * v35
+        v171 = v170 * v163
+        v172 = 4.0 * v165
+        v173 = (
+            p1_hat - ((((((((v164 + ((2.0 * I_m) * v163)) + ((4.0 * I_w) * v165)) + (v166 * v163)) +
+            v168) + (v169 * v163)) + v171) + (((4.0 * m_w) * v165) * v163)) / v172)
+        )
+        v174 = v163 * (I_t - (m_t * v37))
+        v175 = (p2_hat - (v174 / v172))
+        v176 = (p3_hat - (0.25 * v174))
+        v177 = m_t * v163
+        v178 = (p4_hat + (v177 / v22))
+        v179 = I_t * v163
+        v180 = (p5_hat - (v179 / v22))
+        v181 = (
+            p6_hat - ((v163 * (((((((-2.0) * I_m) - I_c) + v166) + v169) - v167) - v170)) / v172)
+        )
+        v182 = (p7_hat - (((d * m_c) * v163) / v22))
+        v183 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + ((((((((v173 *
+            v173) + (v175 * v175)) + (v176 * v176)) + (v178 * v178)) + (v180 * v180)) + (v181 *
+            v181)) + (v182 * v182)) / (2.0 * gamma))
+        )
+        v184 = 0.5 * r
+        v185 = (theta11_hat - v184)
+        v186 = r / v22
+        v187 = (theta12_hat - v186)
+        v188 = (theta21_hat - v184)
+        v189 = (theta22_hat - v186)
+        v190 = 0.25 * (m_c * v163)
+        v191 = 0.25 * v177
+        v192 = 2.0 * v165
+        v193 = (I_m * v163) / v192
+        v194 = v177 * v41
+        v195 = 0.25 * v194
+        v196 = 0.25 * (v177 * v44)
+        v197 = v164 / v172
+        v198 = 0.5 * (v194 * v44)
+        v199 = v179 * v41
+        v200 = 4.0 * v37
+        v201 = v199 / v200
+        v202 = (v179 * v44) / v200
+        v203 = v168 / v172
+        v204 = (v199 * v44) / v129
+        v205 = (I_t * v35) * v163
+        v206 = v200 * v165
+        v207 = v205 / v206
+        v208 = v171 * v41
+        v209 = v208 / v172
+        v210 = (v171 * v44) / v172
+        v211 = (
+            ((((((((((((((I_w + (m_w * v163)) + v190) + v191) + v193) - v195) - v196) + v197) +
+            v198) + v201) + v202) + v203) - v204) + v207) + v209) + v210
+        )
+        v212 = (h * m_t) * v163
+        v213 = ((v212 * v43) * v52) / v22
+        v214 = 0.5 * ((((v177 * v1) * v43) * v3) * v52)
+        v215 = ((v212 * v1) * v3) / v22
+        v216 = (v208 * v44) / v192
+        v217 = v205 * v41
+        v218 = v217 / v206
+        v219 = (v205 * v44) / v206
+        v220 = (((v212 * v44) * v1) * v3) / b
+        v221 = (I_t * h) * v163
+        v222 = v22 * v37
+        v223 = ((v221 * v1) * v3) / v222
+        v224 = v129 * v165
+        v225 = (v217 * v44) / v224
+        v226 = (((v212 * v41) * v43) * v52) / b
+        v227 = ((v221 * v43) * v52) / v222
+        v228 = ((((v179 * v1) * v43) * v3) * v52) / v129
+        v229 = b * v37
+        v230 = (((v221 * v41) * v43) * v52) / v229
+        v231 = (((v221 * v44) * v1) * v3) / v229
+        v232 = ((((v171 * v1) * v43) * v3) * v52) / v192
+        v233 = ((((v205 * v1) * v43) * v3) * v52) / v224
+        v234 = (
+            (((((((((((((((((v190 + v191) - v193) - v197) - v195) - v196) + v198) - v203) + v201) +
+            v202) - v204) - v207) - v209) - v210) + v216) + v214) + v218) + v219) - v225
+        )
+        v235 = ((v234 - v228) + v232) - v233
+        v236 = (
+            (v135 * ((((((((((((((((v211 + v213) + v214) - v215) - v216) - v218) - v219) + v220) +
+            v223) + v225) - v226) - v227) - v228) + v230) - v231) - v232) + v233)) + (v161 * v235)
+        )
+        v237 = (
+            (v135 * v235) + (v161 * ((((((((((((((((v211 + v215) + v214) - v213) - v216) - v218) -
+            v219) + v226) + v227) + v225) - v220) - v223) - v228) + v231) - v230) - v232) + v233))
+        )
+        v238 = (a1_hat - (1.0 / r))
+        v239 = (
+            (((v183 + (((((v185 * v185) + (v187 * v187)) + (v188 * v188)) + (v189 * v189)) / (2.0 *
+            lambda_))) + (0.5 * (v135 * v236))) + (0.5 * (v161 * v237))) + ((r * (v238 * v238)) /
+            (2.0 * gamma1))
+        )
+        v240 = (a2_hat - (b / r))
+        o2 = (phi_r - phi)
+        o5 = ((v137 - ((theta11_hat * v138) * v3)) - ((theta12_hat * v13) / K2))
+        o6 = ((v162 - ((theta21_hat * v136) * v1)) - ((theta21_hat * v138) * v3))
+        o7 = (v239 + ((r * (v240 * v240)) / (v22 * gamma2)))
+        return [v4, v5, o2, v17, v18, o5, o6, o7]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    phi_1 = x[:, 5]
-    nu1 = x[:, 6]
-    nu2 = x[:, 7]
-    x_r = x[:, 8]
-    y_r = x[:, 9]
-    phi_r = x[:, 10]
-    a1_hat = x[:, 11]
-    a2_hat = x[:, 12]
-    theta11_hat = x[:, 13]
-    theta12_hat = x[:, 14]
-    theta21_hat = x[:, 15]
-    theta22_hat = x[:, 16]
-    p1_hat = x[:, 17]
-    p2_hat = x[:, 18]
-    p3_hat = x[:, 19]
-    p4_hat = x[:, 20]
-    p5_hat = x[:, 21]
-    p6_hat = x[:, 22]
-    p7_hat = x[:, 23]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    m_t = params[:, 8]
-    I_t = params[:, 9]
-    h = params[:, 10]
-    L = params[:, 11]
-    K1 = params[:, 12]
-    K2 = params[:, 13]
-    K3 = params[:, 14]
-    k_d = params[:, 15]
-    gamma1 = params[:, 16]
-    gamma2 = params[:, 17]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    delta = params[:, 20]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v24 = _np.cos(phi_r)
-    v25 = v4 * v24
-    v26 = _np.sin(phi_r)
-    v27 = v9 * v26
-    v28 = v25 + v27
-    v30 = (K1 * v11) + (v_r * v28)
-    v31 = a1_hat * v30
-    v37 = (v24 * v9) - (v4 * v26)
-    v41 = K2 * v_r
-    v43 = (w_r - (K3 * v37)) + (v41 * v15)
-    v44 = a2_hat * v43
-    v45 = v31 + v44
-    v47 = v31 - v44
-    v57 = nu1 * r
-    v61 = nu2 * r
-    v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-    v68 = 2.0 * b
-    v71 = (v57 / v68) - (v61 / v68)
-    v72 = v9 * v71
-    v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-    v83 = v4 * v71
-    v91 = v24 * w_r
-    v95 = v26 * w_r
-    v102 = (
-        a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 * v_r_dot)
-        + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-    )
-    v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-    v110_ = (1.0 - (a2_hat / delta))
-    v125 = (
-        (_np.where((~(_np.less(delta, a2_hat))), ((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) *
-        (v37 * v37)) * (v43 * v43)) / (K2 * K2)))), 0.0)) - (((gamma2 * v37) * v43) / K2)
-    )
-    v148 = (
-        (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15 * (K2 *
-        v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-    )
-    v150 = (v43 * v125) + (a2_hat * v148)
-    v151 = v103 + v150
-    v154 = v103 - v150
-    v160 = h * h
-    v161 = v151 * v160
-    v163 = L * L
-    v164 = v161 / v163
-    v165 = v154 * v160
-    v166 = v165 / v163
-    v168 = v4 * v4
-    v170 = (v165 * v168) / v163
-    v173 = _np.cos(phi_1)
-    v174 = v173 * v173
-    v176 = (v165 * v174) / v163
-    v179 = (v161 * v168) / v163
-    v182 = (v161 * v174) / v163
-    v185 = (-2.0) * v154
-    v186 = v185 * v160
-    v192 = (2.0 * v151) * v160
-    v199 = 2.0 * L
-    v202 = _np.sin(phi_1)
-    v205 = (((r * v173) * v9) / v199) - (((r * v4) * v202) / v199)
-    v206 = h * r
-    v209 = v199 * b
-    v210 = ((v206 * v4) * v173) / v209
-    v214 = ((v206 * v9) * v202) / v209
-    v220 = (nu1 * ((v205 - v210) - v214)) + (nu2 * ((v205 + v210) + v214))
-    v221 = v45 * v220
-    v222 = v221 * v160
-    v225 = ((v222 * v173) * v202) / v163
-    v227 = v45 * v71
-    v228 = v227 * v160
-    v231 = ((v228 * v4) * v9) / v163
-    v233 = v47 * v220
-    v234 = v233 * v160
-    v237 = ((v234 * v4) * v9) / v163
-    v239 = v47 * v71
-    v240 = v239 * v160
-    v243 = ((v240 * v173) * v202) / v163
-    v247 = ((v222 * v4) * v9) / v163
-    v248 = (
-        (((((((((((v164 - v166) + v170) + v176) - v179) - v182) + (((v186 * v168) * v174) / v163)) +
-        (((v192 * v168) * v174) / v163)) + v225) + v231) + v237) + v243) - v247
-    )
-    v251 = ((v228 * v173) * v202) / v163
-    v255 = ((v234 * v173) * v202) / v163
-    v259 = ((v240 * v4) * v9) / v163
-    v261 = (-2.0) * v45
-    v262 = v261 * v220
-    v263 = v262 * v160
-    v269 = v261 * v71
-    v270 = v269 * v160
-    v276 = (-2.0) * v47
-    v277 = v276 * v220
-    v278 = v277 * v160
-    v284 = v276 * v71
-    v285 = v284 * v160
-    v290 = (
-        ((((((v248 - v251) - v255) - v259) + ((((v263 * v168) * v173) * v202) / v163)) + ((((v270 *
-        v174) * v4) * v9) / v163)) + ((((v278 * v174) * v4) * v9) / v163)) + ((((v285 * v168) *
-        v173) * v202) / v163)
-    )
-    v297 = 2.0 * v45
-    v298 = v297 * v220
-    v299 = v298 * v160
-    v305 = v297 * v71
-    v306 = v305 * v160
-    v317 = (
-        (((v290 + (((((v186 * v4) * v173) * v9) * v202) / v163)) + ((((v299 * v174) * v4) * v9) /
-        v163)) + ((((v306 * v168) * v173) * v202) / v163)) + (((((v192 * v4) * v173) * v9) * v202) /
-        v163)
-    )
-    v318 = 2.0 * v47
-    v319 = v318 * v220
-    v320 = v319 * v160
-    v326 = v318 * v71
-    v327 = v326 * v160
-    v347 = (-2.0) * v151
-    v355 = (
-        ((((((v151 * v168) / v163) + ((v151 * v174) / v163)) + ((v154 * v168) / v163)) + ((v154 *
-        v174) / v163)) + (((v347 * v168) * v174) / v163)) + (((v185 * v168) * v174) / v163)
-    )
-    v375 = (
-        ((((v355 + (((v221 * v4) * v9) / v163)) + (((v227 * v173) * v202) / v163)) + (((v233 * v4) *
-        v9) / v163)) + (((v239 * v173) * v202) / v163)) - (((v221 * v173) * v202) / v163)
-    )
-    v397 = (
-        ((((v375 - (((v227 * v4) * v9) / v163)) - (((v233 * v173) * v202) / v163)) - (((v239 * v4) *
-        v9) / v163)) + ((((v262 * v174) * v4) * v9) / v163)) + ((((v269 * v168) * v173) * v202) /
-        v163)
-    )
-    v419 = (
-        (((v397 + (((((v347 * v4) * v173) * v9) * v202) / v163)) + ((((v277 * v174) * v4) * v9) /
-        v163)) + ((((v284 * v168) * v173) * v202) / v163)) + (((((v185 * v4) * v173) * v9) * v202) /
-        v163)
-    )
-    v439 = (
-        (((v419 + ((((v298 * v168) * v173) * v202) / v163)) + ((((v305 * v174) * v4) * v9) / v163))
-        + ((((v319 * v168) * v173) * v202) / v163)) + ((((v326 * v174) * v4) * v9) / v163)
-    )
-    v440 = p3_hat * v439
-    v443 = h * v45
-    v444 = v443 * v220
-    v446 = h * v47
-    v447 = v446 * v71
-    v450 = v443 * v71
-    v453 = v446 * v220
-    v455 = (((0.5 * v444) + (0.5 * v447)) - (0.5 * v450)) - (0.5 * v453)
-    v456 = v450 * v168
-    v458 = v450 * v174
-    v460 = h * v151
-    v462 = (v460 * v4) * v9
-    v464 = v444 * v168
-    v466 = v444 * v174
-    v469 = (v460 * v173) * v202
-    v471 = (-2.0) * h
-    v473 = (v471 * v45) * v71
-    v475 = (v473 * v168) * v174
-    v480 = (((v471 * v151) * v174) * v4) * v9
-    v482 = 2.0 * h
-    v484 = (v482 * v45) * v220
-    v486 = (v484 * v168) * v174
-    v491 = (((v482 * v151) * v168) * v173) * v202
-    v496 = (((v473 * v4) * v173) * v9) * v202
-    v501 = (((v484 * v4) * v173) * v9) * v202
-    v504 = (
-        ((((v151 * p1_hat) + (v154 * p6_hat)) + (p2_hat * ((v317 + ((((v320 * v168) * v173) * v202)
-        / v163)) + ((((v327 * v174) * v4) * v9) / v163)))) + v440) + (p4_hat * ((((((((((((v455 +
-        v456) + v458) + v462) - v464) - v466) - v469) + v475) + v480) + v486) + v491) + v496) +
-        v501))
-    )
-    v506 = 2.0 * v163
-    v507 = v444 / v506
-    v508 = v453 / v506
-    v510 = v450 / v506
-    v512 = v447 / v506
-    v529 = (
-        ((((((((((v507 + v508) - v510) - v512) + (v456 / v163)) + (v458 / v163)) + (v462 / v163)) -
-        (v464 / v163)) - (v466 / v163)) - (v469 / v163)) + (v475 / v163)) + (v480 / v163)
-    )
-    v541 = nu1 - v45
-    v549 = x_ - x_r
-    v552 = (
-        (((v504 + (p5_hat * ((((v529 + (v486 / v163)) + (v491 / v163)) + (v496 / v163)) + (v501 /
-        v163)))) - (k_d * v541)) + ((v47 * p7_hat) * v71)) - ((theta11_hat * v549) * v4)
-    )
-    v553 = y - y_r
-    o5 = ((v552 - ((theta11_hat * v553) * v9)) - ((theta12_hat * v37) / K2))
-    v570 = v347 * v160
-    v576 = (2.0 * v154) * v160
-    v585 = (
-        (((((((((((v166 - v164) + v179) + v182) - v170) - v176) + (((v570 * v168) * v174) / v163)) +
-        (((v576 * v168) * v174) / v163)) + v247) + v251) + v255) + v259) - v225
-    )
-    v604 = (
-        (((((v585 - v231) - v237) - v243) + ((((v263 * v174) * v4) * v9) / v163)) + ((((v270 * v168)
-        * v173) * v202) / v163)) + (((((v570 * v4) * v173) * v9) * v202) / v163)
-    )
-    v624 = (
-        (((v604 + ((((v278 * v168) * v173) * v202) / v163)) + ((((v285 * v174) * v4) * v9) / v163))
-        + ((((v299 * v168) * v173) * v202) / v163)) + ((((v306 * v174) * v4) * v9) / v163)
-    )
-    v642 = (
-        ((v151 * p6_hat) + (v154 * p1_hat)) + (p2_hat * (((v624 + ((((v320 * v174) * v4) * v9) /
-        v163)) + ((((v327 * v168) * v173) * v202) / v163)) + (((((v576 * v4) * v173) * v9) * v202) /
-        v163)))
-    )
-    v644 = v453 * v168
-    v646 = v453 * v174
-    v648 = h * v154
-    v650 = (v648 * v173) * v202
-    v652 = v447 * v168
-    v654 = v447 * v174
-    v657 = (v648 * v4) * v9
-    v660 = (v471 * v47) * v220
-    v662 = (v660 * v168) * v174
-    v667 = (((v471 * v154) * v168) * v173) * v202
-    v670 = (v482 * v47) * v71
-    v672 = (v670 * v168) * v174
-    v677 = (((v482 * v154) * v174) * v4) * v9
-    v682 = (((v660 * v4) * v173) * v9) * v202
-    v687 = (((v670 * v4) * v173) * v9) * v202
-    v709 = (
-        ((((((((((v510 + v512) - v507) - v508) + (v644 / v163)) + (v646 / v163)) + (v650 / v163)) -
-        (v652 / v163)) - (v654 / v163)) - (v657 / v163)) + (v662 / v163)) + (v667 / v163)
-    )
-    v719 = (
-        ((v642 + v440) + (p4_hat * ((((((((((((v455 + v644) + v646) + v650) - v652) - v654) - v657)
-        + v662) + v667) + v672) + v677) + v682) + v687))) + (p5_hat * ((((v709 + (v672 / v163)) +
-        (v677 / v163)) + (v682 / v163)) + (v687 / v163)))
-    )
-    v720 = nu2 - v47
-    o6 = (
-        ((((v719 - (k_d * v720)) + ((theta22_hat * v37) / K2)) - ((v45 * p7_hat) * v71)) -
-        ((theta21_hat * v549) * v4)) - ((theta21_hat * v553) * v9)
-    )
-    v748 = r * r
-    v749 = I_c * v748
-    v757 = b * b
-    v761 = m_c * v757
-    v766 = m_c * (d * d)
-    v767 = v766 * v748
-    v770 = m_t * v757
-    v773 = m_t * v160
-    v774 = v773 * v748
-    v781 = 4.0 * v757
-    v784_ = (
-        p1_hat - ((((((((v749 + ((2.0 * I_m) * v748)) + ((4.0 * I_w) * v757)) + (v761 * v748)) +
-        v767) + (v770 * v748)) + v774) + (((4.0 * m_w) * v757) * v748)) / v781)
-    )
-    v788 = v748 * (I_t - (m_t * v163))
-    v791_ = (p2_hat - (v788 / v781))
-    v796_ = (p3_hat - (0.25 * v788))
-    v798 = m_t * v748
-    v801_ = (p4_hat + (v798 / v68))
-    v803 = I_t * v748
-    v806_ = (p5_hat - (v803 / v68))
-    v817_ = (p6_hat - ((v748 * (((((((-2.0) * I_m) - I_c) + v761) + v770) - v766) - v773)) / v781))
-    v823_ = (p7_hat - (((d * m_c) * v748) / v68))
-    v828 = (
-        (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) + ((((((((v784_ *
-        v784_) + (v791_ * v791_)) + (v796_ * v796_)) + (v801_ * v801_)) + (v806_ * v806_)) + (v817_
-        * v817_)) + (v823_ * v823_)) / (2.0 * gamma))
-    )
-    v829 = 0.5 * r
-    v831_ = (theta11_hat - v829)
-    v832 = r / v68
-    v834_ = (theta12_hat - v832)
-    v837_ = (theta21_hat - v829)
-    v840_ = (theta22_hat - v832)
-    v849 = 0.25 * (m_c * v748)
-    v851 = 0.25 * v798
-    v854 = 2.0 * v757
-    v855 = (I_m * v748) / v854
-    v857 = v798 * v168
-    v858 = 0.25 * v857
-    v861 = 0.25 * (v798 * v174)
-    v863 = v749 / v781
-    v866 = 0.5 * (v857 * v174)
-    v868 = v803 * v168
-    v869 = 4.0 * v163
-    v870 = v868 / v869
-    v873 = (v803 * v174) / v869
-    v875 = v767 / v781
-    v878 = (v868 * v174) / v506
-    v881 = (I_t * v160) * v748
-    v882 = v869 * v757
-    v883 = v881 / v882
-    v885 = v774 * v168
-    v886 = v885 / v781
-    v889 = (v774 * v174) / v781
-    v890 = (
-        ((((((((((((((I_w + (m_w * v748)) + v849) + v851) + v855) - v858) - v861) + v863) + v866) +
-        v870) + v873) + v875) - v878) + v883) + v886) + v889
-    )
-    v892 = (h * m_t) * v748
-    v895 = ((v892 * v173) * v202) / v68
-    v901 = 0.5 * ((((v798 * v4) * v173) * v9) * v202)
-    v905 = ((v892 * v4) * v9) / v68
-    v908 = (v885 * v174) / v854
-    v910 = v881 * v168
-    v911 = v910 / v882
-    v914 = (v881 * v174) / v882
-    v919 = (((v892 * v174) * v4) * v9) / b
-    v922 = (I_t * h) * v748
-    v925 = v68 * v163
-    v926 = ((v922 * v4) * v9) / v925
-    v929 = v506 * v757
-    v930 = (v910 * v174) / v929
-    v935 = (((v892 * v168) * v173) * v202) / b
-    v939 = ((v922 * v173) * v202) / v925
-    v945 = ((((v803 * v4) * v173) * v9) * v202) / v506
-    v950 = b * v163
-    v951 = (((v922 * v168) * v173) * v202) / v950
-    v956 = (((v922 * v174) * v4) * v9) / v950
-    v962 = ((((v774 * v4) * v173) * v9) * v202) / v854
-    v968 = ((((v881 * v4) * v173) * v9) * v202) / v929
-    v988 = (
-        (((((((((((((((((v849 + v851) - v855) - v863) - v858) - v861) + v866) - v875) + v870) +
-        v873) - v878) - v883) - v886) - v889) + v908) + v901) + v911) + v914) - v930
-    )
-    v991 = ((v988 - v945) + v962) - v968
-    v993 = (
-        (v541 * ((((((((((((((((v890 + v895) + v901) - v905) - v908) - v911) - v914) + v919) + v926)
-        + v930) - v935) - v939) - v945) + v951) - v956) - v962) + v968)) + (v720 * v991)
-    )
-    v1015 = (
-        (v541 * v991) + (v720 * ((((((((((((((((v890 + v905) + v901) - v895) - v908) - v911) - v914)
-        + v935) + v939) + v930) - v919) - v926) - v945) + v956) - v951) - v962) + v968))
-    )
-    v1021_ = (a1_hat - (1.0 / r))
-    v1025 = (
-        (((v828 + (((((v831_ * v831_) + (v834_ * v834_)) + (v837_ * v837_)) + (v840_ * v840_)) /
-        (2.0 * lambda_))) + (0.5 * (v541 * v993))) + (0.5 * (v720 * v1015))) + ((r * (v1021_ *
-        v1021_)) / (2.0 * gamma1))
-    )
-    v1028_ = (a2_hat - (b / r))
-    o7 = (v1025 + ((r * (v1028_ * v1028_)) / (v68 * gamma2)))
-    return _stack([v11, v15, o2, v45, v47, o5, o6, o7], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 24), ("ref", 4), ("params", 21), )
@@ -8160,375 +4102,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, nu1_c, nu2_c, tau_r, tau_l, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
-                p6_hat, p7_hat
-            ) = _u24(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, k_d, gamma1, gamma2,
-                gamma, lambda_, delta
-            ) = _u21(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            o2 = (phi_r - phi)
-            v24 = _m.cos(phi_r)
-            v25 = v4 * v24
-            v26 = _m.sin(phi_r)
-            v27 = v9 * v26
-            v28 = v25 + v27
-            v30 = (K1 * v11) + (v_r * v28)
-            v31 = a1_hat * v30
-            v37 = (v24 * v9) - (v4 * v26)
-            v41 = K2 * v_r
-            v43 = (w_r - (K3 * v37)) + (v41 * v15)
-            v44 = a2_hat * v43
-            v45 = v31 + v44
-            v47 = v31 - v44
-            v57 = nu1 * r
-            v61 = nu2 * r
-            v65 = (v_r * v24) - ((0.5 * (v57 * v4)) + (0.5 * (v61 * v4)))
-            v68 = 2.0 * b
-            v71 = (v57 / v68) - (v61 / v68)
-            v72 = v9 * v71
-            v81 = (v_r * v26) - ((0.5 * (v57 * v9)) + (0.5 * (v61 * v9)))
-            v83 = v4 * v71
-            v91 = v24 * w_r
-            v95 = v26 * w_r
-            v102 = (
-                a1_hat * ((K1 * (((v4 * v65) - (v2 * v72)) + ((v9 * v81) + (v8 * v83)))) + ((v28 *
-                v_r_dot) + (v_r * (((v26 * v83) + (v9 * v91)) - ((v24 * v72) + (v4 * v95))))))
-            )
-            v103 = (v30 * ((gamma1 * v30) * v11)) + v102
-            v110_ = (1.0 - (a2_hat / delta))
-            v126 = (
-                v43 * ((((v110_ * v110_) * (1.0 + ((((gamma2 * gamma2) * (v37 * v37)) * (v43 * v43))
-                / (K2 * K2)))) if (not (delta < a2_hat)) else 0.0) - (((gamma2 * v37) * v43) / K2))
-            )
-            v148 = (
-                (w_r_dot - (K3 * (((v24 * v83) - (v9 * v95)) - ((v4 * v91) - (v26 * v72))))) + ((v15
-                * (K2 * v_r_dot)) + (v41 * (((v4 * v81) - (v8 * v72)) - ((v9 * v65) + (v2 * v83)))))
-            )
-            v150 = v126 + (a2_hat * v148)
-            v151 = v103 + v150
-            v154 = v103 - v150
-            v160 = h * h
-            v161 = v151 * v160
-            v163 = L * L
-            v164 = v161 / v163
-            v165 = v154 * v160
-            v166 = v165 / v163
-            v168 = v4 * v4
-            v170 = (v165 * v168) / v163
-            v173 = _m.cos(phi_1)
-            v174 = v173 * v173
-            v176 = (v165 * v174) / v163
-            v179 = (v161 * v168) / v163
-            v182 = (v161 * v174) / v163
-            v185 = (-2.0) * v154
-            v186 = v185 * v160
-            v192 = (2.0 * v151) * v160
-            v199 = 2.0 * L
-            v202 = _m.sin(phi_1)
-            v205 = (((r * v173) * v9) / v199) - (((r * v4) * v202) / v199)
-            v206 = h * r
-            v209 = v199 * b
-            v210 = ((v206 * v4) * v173) / v209
-            v214 = ((v206 * v9) * v202) / v209
-            v220 = (nu1 * ((v205 - v210) - v214)) + (nu2 * ((v205 + v210) + v214))
-            v221 = v45 * v220
-            v222 = v221 * v160
-            v225 = ((v222 * v173) * v202) / v163
-            v227 = v45 * v71
-            v228 = v227 * v160
-            v231 = ((v228 * v4) * v9) / v163
-            v233 = v47 * v220
-            v234 = v233 * v160
-            v237 = ((v234 * v4) * v9) / v163
-            v239 = v47 * v71
-            v240 = v239 * v160
-            v243 = ((v240 * v173) * v202) / v163
-            v247 = ((v222 * v4) * v9) / v163
-            v248 = (
-                (((((((((((v164 - v166) + v170) + v176) - v179) - v182) + (((v186 * v168) * v174) /
-                v163)) + (((v192 * v168) * v174) / v163)) + v225) + v231) + v237) + v243) - v247
-            )
-            v251 = ((v228 * v173) * v202) / v163
-            v255 = ((v234 * v173) * v202) / v163
-            v259 = ((v240 * v4) * v9) / v163
-            v261 = (-2.0) * v45
-            v262 = v261 * v220
-            v263 = v262 * v160
-            v269 = v261 * v71
-            v270 = v269 * v160
-            v276 = (-2.0) * v47
-            v277 = v276 * v220
-            v278 = v277 * v160
-            v284 = v276 * v71
-            v285 = v284 * v160
-            v290 = (
-                ((((((v248 - v251) - v255) - v259) + ((((v263 * v168) * v173) * v202) / v163)) +
-                ((((v270 * v174) * v4) * v9) / v163)) + ((((v278 * v174) * v4) * v9) / v163)) +
-                ((((v285 * v168) * v173) * v202) / v163)
-            )
-            v297 = 2.0 * v45
-            v298 = v297 * v220
-            v299 = v298 * v160
-            v305 = v297 * v71
-            v306 = v305 * v160
-            v317 = (
-                (((v290 + (((((v186 * v4) * v173) * v9) * v202) / v163)) + ((((v299 * v174) * v4) *
-                v9) / v163)) + ((((v306 * v168) * v173) * v202) / v163)) + (((((v192 * v4) * v173) *
-                v9) * v202) / v163)
-            )
-            v318 = 2.0 * v47
-            v319 = v318 * v220
-            v320 = v319 * v160
-            v326 = v318 * v71
-            v327 = v326 * v160
-            v347 = (-2.0) * v151
-            v355 = (
-                ((((((v151 * v168) / v163) + ((v151 * v174) / v163)) + ((v154 * v168) / v163)) +
-                ((v154 * v174) / v163)) + (((v347 * v168) * v174) / v163)) + (((v185 * v168) * v174)
-                / v163)
-            )
-            v375 = (
-                ((((v355 + (((v221 * v4) * v9) / v163)) + (((v227 * v173) * v202) / v163)) + (((v233
-                * v4) * v9) / v163)) + (((v239 * v173) * v202) / v163)) - (((v221 * v173) * v202) /
-                v163)
-            )
-            v397 = (
-                ((((v375 - (((v227 * v4) * v9) / v163)) - (((v233 * v173) * v202) / v163)) - (((v239
-                * v4) * v9) / v163)) + ((((v262 * v174) * v4) * v9) / v163)) + ((((v269 * v168) *
-                v173) * v202) / v163)
-            )
-            v419 = (
-                (((v397 + (((((v347 * v4) * v173) * v9) * v202) / v163)) + ((((v277 * v174) * v4) *
-                v9) / v163)) + ((((v284 * v168) * v173) * v202) / v163)) + (((((v185 * v4) * v173) *
-                v9) * v202) / v163)
-            )
-            v439 = (
-                (((v419 + ((((v298 * v168) * v173) * v202) / v163)) + ((((v305 * v174) * v4) * v9) /
-                v163)) + ((((v319 * v168) * v173) * v202) / v163)) + ((((v326 * v174) * v4) * v9) /
-                v163)
-            )
-            v440 = p3_hat * v439
-            v443 = h * v45
-            v444 = v443 * v220
-            v446 = h * v47
-            v447 = v446 * v71
-            v450 = v443 * v71
-            v453 = v446 * v220
-            v455 = (((0.5 * v444) + (0.5 * v447)) - (0.5 * v450)) - (0.5 * v453)
-            v456 = v450 * v168
-            v458 = v450 * v174
-            v460 = h * v151
-            v462 = (v460 * v4) * v9
-            v464 = v444 * v168
-            v466 = v444 * v174
-            v469 = (v460 * v173) * v202
-            v471 = (-2.0) * h
-            v473 = (v471 * v45) * v71
-            v475 = (v473 * v168) * v174
-            v480 = (((v471 * v151) * v174) * v4) * v9
-            v482 = 2.0 * h
-            v484 = (v482 * v45) * v220
-            v486 = (v484 * v168) * v174
-            v491 = (((v482 * v151) * v168) * v173) * v202
-            v496 = (((v473 * v4) * v173) * v9) * v202
-            v501 = (((v484 * v4) * v173) * v9) * v202
-            v504 = (
-                ((((v151 * p1_hat) + (v154 * p6_hat)) + (p2_hat * ((v317 + ((((v320 * v168) * v173)
-                * v202) / v163)) + ((((v327 * v174) * v4) * v9) / v163)))) + v440) + (p4_hat *
-                ((((((((((((v455 + v456) + v458) + v462) - v464) - v466) - v469) + v475) + v480) +
-                v486) + v491) + v496) + v501))
-            )
-            v506 = 2.0 * v163
-            v507 = v444 / v506
-            v508 = v453 / v506
-            v510 = v450 / v506
-            v512 = v447 / v506
-            v529 = (
-                ((((((((((v507 + v508) - v510) - v512) + (v456 / v163)) + (v458 / v163)) + (v462 /
-                v163)) - (v464 / v163)) - (v466 / v163)) - (v469 / v163)) + (v475 / v163)) + (v480 /
-                v163)
-            )
-            v541 = nu1 - v45
-            v549 = x_ - x_r
-            v552 = (
-                (((v504 + (p5_hat * ((((v529 + (v486 / v163)) + (v491 / v163)) + (v496 / v163)) +
-                (v501 / v163)))) - (k_d * v541)) + ((v47 * p7_hat) * v71)) - ((theta11_hat * v549) *
-                v4)
-            )
-            v553 = y - y_r
-            o5 = ((v552 - ((theta11_hat * v553) * v9)) - ((theta12_hat * v37) / K2))
-            v570 = v347 * v160
-            v576 = (2.0 * v154) * v160
-            v585 = (
-                (((((((((((v166 - v164) + v179) + v182) - v170) - v176) + (((v570 * v168) * v174) /
-                v163)) + (((v576 * v168) * v174) / v163)) + v247) + v251) + v255) + v259) - v225
-            )
-            v604 = (
-                (((((v585 - v231) - v237) - v243) + ((((v263 * v174) * v4) * v9) / v163)) + ((((v270
-                * v168) * v173) * v202) / v163)) + (((((v570 * v4) * v173) * v9) * v202) / v163)
-            )
-            v624 = (
-                (((v604 + ((((v278 * v168) * v173) * v202) / v163)) + ((((v285 * v174) * v4) * v9) /
-                v163)) + ((((v299 * v168) * v173) * v202) / v163)) + ((((v306 * v174) * v4) * v9) /
-                v163)
-            )
-            v642 = (
-                ((v151 * p6_hat) + (v154 * p1_hat)) + (p2_hat * (((v624 + ((((v320 * v174) * v4) *
-                v9) / v163)) + ((((v327 * v168) * v173) * v202) / v163)) + (((((v576 * v4) * v173) *
-                v9) * v202) / v163)))
-            )
-            v644 = v453 * v168
-            v646 = v453 * v174
-            v648 = h * v154
-            v650 = (v648 * v173) * v202
-            v652 = v447 * v168
-            v654 = v447 * v174
-            v657 = (v648 * v4) * v9
-            v660 = (v471 * v47) * v220
-            v662 = (v660 * v168) * v174
-            v667 = (((v471 * v154) * v168) * v173) * v202
-            v670 = (v482 * v47) * v71
-            v672 = (v670 * v168) * v174
-            v677 = (((v482 * v154) * v174) * v4) * v9
-            v682 = (((v660 * v4) * v173) * v9) * v202
-            v687 = (((v670 * v4) * v173) * v9) * v202
-            v709 = (
-                ((((((((((v510 + v512) - v507) - v508) + (v644 / v163)) + (v646 / v163)) + (v650 /
-                v163)) - (v652 / v163)) - (v654 / v163)) - (v657 / v163)) + (v662 / v163)) + (v667 /
-                v163)
-            )
-            v719 = (
-                ((v642 + v440) + (p4_hat * ((((((((((((v455 + v644) + v646) + v650) - v652) - v654)
-                - v657) + v662) + v667) + v672) + v677) + v682) + v687))) + (p5_hat * ((((v709 +
-                (v672 / v163)) + (v677 / v163)) + (v682 / v163)) + (v687 / v163)))
-            )
-            v720 = nu2 - v47
-            o6 = (
-                ((((v719 - (k_d * v720)) + ((theta22_hat * v37) / K2)) - ((v45 * p7_hat) * v71)) -
-                ((theta21_hat * v549) * v4)) - ((theta21_hat * v553) * v9)
-            )
-            v748 = r * r
-            v749 = I_c * v748
-            v757 = b * b
-            v761 = m_c * v757
-            v766 = m_c * (d * d)
-            v767 = v766 * v748
-            v770 = m_t * v757
-            v773 = m_t * v160
-            v774 = v773 * v748
-            v781 = 4.0 * v757
-            v784_ = (
-                p1_hat - ((((((((v749 + ((2.0 * I_m) * v748)) + ((4.0 * I_w) * v757)) + (v761 *
-                v748)) + v767) + (v770 * v748)) + v774) + (((4.0 * m_w) * v757) * v748)) / v781)
-            )
-            v788 = v748 * (I_t - (m_t * v163))
-            v791_ = (p2_hat - (v788 / v781))
-            v796_ = (p3_hat - (0.25 * v788))
-            v798 = m_t * v748
-            v801_ = (p4_hat + (v798 / v68))
-            v803 = I_t * v748
-            v806_ = (p5_hat - (v803 / v68))
-            v817_ = (
-                p6_hat - ((v748 * (((((((-2.0) * I_m) - I_c) + v761) + v770) - v766) - v773)) /
-                v781)
-            )
-            v823_ = (p7_hat - (((d * m_c) * v748) / v68))
-            v828 = (
-                (((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v25) - v27) / K2)) +
-                ((((((((v784_ * v784_) + (v791_ * v791_)) + (v796_ * v796_)) + (v801_ * v801_)) +
-                (v806_ * v806_)) + (v817_ * v817_)) + (v823_ * v823_)) / (2.0 * gamma))
-            )
-            v829 = 0.5 * r
-            v831_ = (theta11_hat - v829)
-            v832 = r / v68
-            v834_ = (theta12_hat - v832)
-            v837_ = (theta21_hat - v829)
-            v840_ = (theta22_hat - v832)
-            v849 = 0.25 * (m_c * v748)
-            v851 = 0.25 * v798
-            v854 = 2.0 * v757
-            v855 = (I_m * v748) / v854
-            v857 = v798 * v168
-            v858 = 0.25 * v857
-            v861 = 0.25 * (v798 * v174)
-            v863 = v749 / v781
-            v866 = 0.5 * (v857 * v174)
-            v868 = v803 * v168
-            v869 = 4.0 * v163
-            v870 = v868 / v869
-            v873 = (v803 * v174) / v869
-            v875 = v767 / v781
-            v878 = (v868 * v174) / v506
-            v881 = (I_t * v160) * v748
-            v882 = v869 * v757
-            v883 = v881 / v882
-            v885 = v774 * v168
-            v886 = v885 / v781
-            v889 = (v774 * v174) / v781
-            v890 = (
-                ((((((((((((((I_w + (m_w * v748)) + v849) + v851) + v855) - v858) - v861) + v863) +
-                v866) + v870) + v873) + v875) - v878) + v883) + v886) + v889
-            )
-            v892 = (h * m_t) * v748
-            v895 = ((v892 * v173) * v202) / v68
-            v901 = 0.5 * ((((v798 * v4) * v173) * v9) * v202)
-            v905 = ((v892 * v4) * v9) / v68
-            v908 = (v885 * v174) / v854
-            v910 = v881 * v168
-            v911 = v910 / v882
-            v914 = (v881 * v174) / v882
-            v919 = (((v892 * v174) * v4) * v9) / b
-            v922 = (I_t * h) * v748
-            v925 = v68 * v163
-            v926 = ((v922 * v4) * v9) / v925
-            v929 = v506 * v757
-            v930 = (v910 * v174) / v929
-            v935 = (((v892 * v168) * v173) * v202) / b
-            v939 = ((v922 * v173) * v202) / v925
-            v945 = ((((v803 * v4) * v173) * v9) * v202) / v506
-            v950 = b * v163
-            v951 = (((v922 * v168) * v173) * v202) / v950
-            v956 = (((v922 * v174) * v4) * v9) / v950
-            v962 = ((((v774 * v4) * v173) * v9) * v202) / v854
-            v968 = ((((v881 * v4) * v173) * v9) * v202) / v929
-            v988 = (
-                (((((((((((((((((v849 + v851) - v855) - v863) - v858) - v861) + v866) - v875) +
-                v870) + v873) - v878) - v883) - v886) - v889) + v908) + v901) + v911) + v914) - v930
-            )
-            v991 = ((v988 - v945) + v962) - v968
-            v993 = (
-                (v541 * ((((((((((((((((v890 + v895) + v901) - v905) - v908) - v911) - v914) + v919)
-                + v926) + v930) - v935) - v939) - v945) + v951) - v956) - v962) + v968)) + (v720 *
-                v991)
-            )
-            v1015 = (
-                (v541 * v991) + (v720 * ((((((((((((((((v890 + v905) + v901) - v895) - v908) - v911)
-                - v914) + v935) + v939) + v930) - v919) - v926) - v945) + v956) - v951) - v962) +
-                v968))
-            )
-            v1021_ = (a1_hat - (1.0 / r))
-            v1025 = (
-                (((v828 + (((((v831_ * v831_) + (v834_ * v834_)) + (v837_ * v837_)) + (v840_ *
-                v840_)) / (2.0 * lambda_))) + (0.5 * (v541 * v993))) + (0.5 * (v720 * v1015))) + ((r
-                * (v1021_ * v1021_)) / (2.0 * gamma1))
-            )
-            v1028_ = (a2_hat - (b / r))
-            o7 = (v1025 + ((r * (v1028_ * v1028_)) / (v68 * gamma2)))
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v45, v47, o5, o6, o7)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u24(x), _u4(ref), _u21(params)))
             return _out
     except _RETRY:
         pass
@@ -8553,310 +4131,153 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    (
-        x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-        theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
-        p7_hat
-    ) = x
-    v_r, w_r, _, _ = ref
-    (
-        b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, _, gamma1, gamma2, gamma,
-        lambda_, _
-    ) = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v32 = r * r
-    v33 = I_c * v32
-    v42 = b * b
-    v46 = m_c * v42
-    v51 = m_c * (d * d)
-    v52 = v51 * v32
-    v55 = m_t * v42
-    v59 = h * h
-    v60 = m_t * v59
-    v61 = v60 * v32
-    v68 = 4.0 * v42
-    v71_ = (
-        p1_hat - ((((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (v55 * v32)) + v61) + (((4.0 * m_w) * v42) * v32)) / v68)
-    )
-    v75 = L * L
-    v78 = v32 * (I_t - (m_t * v75))
-    v81_ = (p2_hat - (v78 / v68))
-    v87_ = (p3_hat - (0.25 * v78))
-    v90 = m_t * v32
-    v91 = 2.0 * b
-    v94_ = (p4_hat + (v90 / v91))
-    v97 = I_t * v32
-    v100_ = (p5_hat - (v97 / v91))
-    v113_ = (p6_hat - ((v32 * (((((((-2.0) * I_m) - I_c) + v46) + v55) - v51) - v60)) / v68))
-    v120_ = (p7_hat - (((d * m_c) * v32) / v91))
-    v125 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((((v71_ * v71_) +
-        (v81_ * v81_)) + (v87_ * v87_)) + (v94_ * v94_)) + (v100_ * v100_)) + (v113_ * v113_)) +
-        (v120_ * v120_)) / (2.0 * gamma))
-    )
-    v127 = 0.5 * r
-    v129_ = (theta11_hat - v127)
-    v131 = r / v91
-    v133_ = (theta12_hat - v131)
-    v137_ = (theta21_hat - v127)
-    v141_ = (theta22_hat - v131)
-    v154 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v164 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-    v166 = nu1 - (v154 + v164)
-    v170 = 0.25 * (m_c * v32)
-    v172 = 0.25 * v90
-    v175 = 2.0 * v42
-    v176 = (I_m * v32) / v175
-    v178 = v5 * v5
-    v179 = v90 * v178
-    v180 = 0.25 * v179
-    v183 = _m.cos(phi_1)
-    v184 = v183 * v183
-    v186 = 0.25 * (v90 * v184)
-    v188 = v33 / v68
-    v191 = 0.5 * (v179 * v184)
-    v193 = v97 * v178
-    v194 = 4.0 * v75
-    v195 = v193 / v194
-    v198 = (v97 * v184) / v194
-    v200 = v52 / v68
-    v203 = 2.0 * v75
-    v204 = (v193 * v184) / v203
-    v207 = (I_t * v59) * v32
-    v208 = v194 * v42
-    v209 = v207 / v208
-    v211 = v61 * v178
-    v212 = v211 / v68
-    v215 = (v61 * v184) / v68
-    v216 = (
-        ((((((((((((((I_w + (m_w * v32)) + v170) + v172) + v176) - v180) - v186) + v188) + v191) +
-        v195) + v198) + v200) - v204) + v209) + v212) + v215
-    )
-    v218 = (h * m_t) * v32
-    v220 = _m.sin(phi_1)
-    v222 = ((v218 * v183) * v220) / v91
-    v228 = 0.5 * ((((v90 * v5) * v183) * v10) * v220)
-    v232 = ((v218 * v5) * v10) / v91
-    v235 = (v211 * v184) / v175
-    v237 = v207 * v178
-    v238 = v237 / v208
-    v241 = (v207 * v184) / v208
-    v246 = (((v218 * v184) * v5) * v10) / b
-    v249 = (I_t * h) * v32
-    v252 = v91 * v75
-    v253 = ((v249 * v5) * v10) / v252
-    v256 = v203 * v42
-    v257 = (v237 * v184) / v256
-    v262 = (((v218 * v178) * v183) * v220) / b
-    v266 = ((v249 * v183) * v220) / v252
-    v272 = ((((v97 * v5) * v183) * v10) * v220) / v203
-    v277 = b * v75
-    v278 = (((v249 * v178) * v183) * v220) / v277
-    v283 = (((v249 * v184) * v5) * v10) / v277
-    v289 = ((((v61 * v5) * v183) * v10) * v220) / v175
-    v295 = ((((v207 * v5) * v183) * v10) * v220) / v256
-    v300 = nu2 - (v154 - v164)
-    v318 = (
-        (((((((((((((((((v170 + v172) - v176) - v188) - v180) - v186) + v191) - v200) + v195) +
-        v198) - v204) - v209) - v212) - v215) + v235) + v228) + v238) + v241) - v257
-    )
-    v321 = ((v318 - v272) + v289) - v295
-    v323 = (
-        (v166 * ((((((((((((((((v216 + v222) + v228) - v232) - v235) - v238) - v241) + v246) + v253)
-        + v257) - v262) - v266) - v272) + v278) - v283) - v289) + v295)) + (v300 * v321)
-    )
-    v345 = (
-        (v166 * v321) + (v300 * ((((((((((((((((v216 + v232) + v228) - v222) - v235) - v238) - v241)
-        + v262) + v266) + v257) - v246) - v253) - v272) + v283) - v278) - v289) + v295))
-    )
-    v351_ = (a1_hat - (1.0 / r))
-    v356 = (
-        (((v125 + (((((v129_ * v129_) + (v133_ * v133_)) + (v137_ * v137_)) + (v141_ * v141_)) /
-        (2.0 * lambda_))) + (0.5 * (v166 * v323))) + (0.5 * (v300 * v345))) + ((r * (v351_ * v351_))
-        / (2.0 * gamma1))
-    )
-    v359_ = (a2_hat - (b / r))
-    o0 = (v356 + ((r * (v359_ * v359_)) / (v91 * gamma2)))
-    return [o0]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        (
+            x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
+            theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat, p6_hat,
+            p7_hat
+        ) = x
+        v_r, w_r, _, _ = ref
+        (
+            b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, _, gamma1, gamma2, gamma,
+            lambda_, _
+        ) = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = r * r
+        v9 = I_c * v8
+        v10 = b * b
+        v11 = m_c * v10
+        v12 = m_c * (d * d)
+        v13 = v12 * v8
+        v14 = m_t * v10
+        v15 = h * h
+        v16 = m_t * v15
+        v17 = v16 * v8
+        v18 = 4.0 * v10
+        v19 = (
+            p1_hat - ((((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
+            (v14 * v8)) + v17) + (((4.0 * m_w) * v10) * v8)) / v18)
+        )
+        v20 = L * L
+        v21 = v8 * (I_t - (m_t * v20))
+        v22 = (p2_hat - (v21 / v18))
+        v23 = (p3_hat - (0.25 * v21))
+        v24 = m_t * v8
+        v25 = 2.0 * b
+        v26 = (p4_hat + (v24 / v25))
+        v27 = I_t * v8
+        v28 = (p5_hat - (v27 / v25))
+        v29 = (p6_hat - ((v8 * (((((((-2.0) * I_m) - I_c) + v11) + v14) - v12) - v16)) / v18))
+        v30 = (p7_hat - (((d * m_c) * v8) / v25))
+        v31 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((((v19 * v19) +
+            (v22 * v22)) + (v23 * v23)) + (v26 * v26)) + (v28 * v28)) + (v29 * v29)) + (v30 * v30))
+            / (2.0 * gamma))
+        )
+        v32 = 0.5 * r
+        v33 = (theta11_hat - v32)
+        v34 = r / v25
+        v35 = (theta12_hat - v34)
+        v36 = (theta21_hat - v32)
+        v37 = (theta22_hat - v34)
+        v38 = a1_hat * ((K1 * v4) + (v_r * v7))
+        v39 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v40 = nu1 - (v38 + v39)
+        v41 = 0.25 * (m_c * v8)
+        v42 = 0.25 * v24
+        v43 = 2.0 * v10
+        v44 = (I_m * v8) / v43
+        v45 = v1 * v1
+        v46 = v24 * v45
+        v47 = 0.25 * v46
+        v48 = _cos(phi_1)
+        v49 = v48 * v48
+        v50 = 0.25 * (v24 * v49)
+        v51 = v9 / v18
+        v52 = 0.5 * (v46 * v49)
+        v53 = v27 * v45
+        v54 = 4.0 * v20
+        v55 = v53 / v54
+        v56 = (v27 * v49) / v54
+        v57 = v13 / v18
+        v58 = 2.0 * v20
+        v59 = (v53 * v49) / v58
+        v60 = (I_t * v15) * v8
+        v61 = v54 * v10
+        v62 = v60 / v61
+        v63 = v17 * v45
+        v64 = v63 / v18
+        v65 = (v17 * v49) / v18
+        v66 = (
+            ((((((((((((((I_w + (m_w * v8)) + v41) + v42) + v44) - v47) - v50) + v51) + v52) + v55)
+            + v56) + v57) - v59) + v62) + v64) + v65
+        )
+        v67 = (h * m_t) * v8
+        v68 = _sin(phi_1)
+        v69 = ((v67 * v48) * v68) / v25
+        v70 = 0.5 * ((((v24 * v1) * v48) * v3) * v68)
+        v71 = ((v67 * v1) * v3) / v25
+        v72 = (v63 * v49) / v43
+        v73 = v60 * v45
+        v74 = v73 / v61
+        v75 = (v60 * v49) / v61
+        v76 = (((v67 * v49) * v1) * v3) / b
+        v77 = (I_t * h) * v8
+        v78 = v25 * v20
+        v79 = ((v77 * v1) * v3) / v78
+        v80 = v58 * v10
+        v81 = (v73 * v49) / v80
+        v82 = (((v67 * v45) * v48) * v68) / b
+        v83 = ((v77 * v48) * v68) / v78
+        v84 = ((((v27 * v1) * v48) * v3) * v68) / v58
+        v85 = b * v20
+        v86 = (((v77 * v45) * v48) * v68) / v85
+        v87 = (((v77 * v49) * v1) * v3) / v85
+        v88 = ((((v17 * v1) * v48) * v3) * v68) / v43
+        v89 = ((((v60 * v1) * v48) * v3) * v68) / v80
+        v90 = nu2 - (v38 - v39)
+        v91 = (
+            (((((((((((((((((((v41 + v42) - v44) - v51) - v47) - v50) + v52) - v57) + v55) + v56) -
+            v59) - v62) - v64) - v65) + v72) + v70) + v74) + v75) - v81) - v84) + v88
+        )
+        v92 = v91 - v89
+        v93 = (
+            v40 * ((v40 * ((((((((((((((((v66 + v69) + v70) - v71) - v72) - v74) - v75) + v76) +
+            v79) + v81) - v82) - v83) - v84) + v86) - v87) - v88) + v89)) + (v90 * v92))
+        )
+        v94 = (
+            v90 * ((v40 * v92) + (v90 * ((((((((((((((((v66 + v71) + v70) - v69) - v72) - v74) -
+            v75) + v82) + v83) + v81) - v76) - v79) - v84) + v87) - v86) - v88) + v89)))
+        )
+        v95 = (a1_hat - (1.0 / r))
+        v96 = (a2_hat - (b / r))
+        v97 = (
+            ((((v31 + (((((v33 * v33) + (v35 * v35)) + (v36 * v36)) + (v37 * v37)) / (2.0 *
+            lambda_))) + (0.5 * v93)) + (0.5 * v94)) + ((r * (v95 * v95)) / (2.0 * gamma1))) + ((r *
+            (v96 * v96)) / (v25 * gamma2))
+        )
+        return [v97]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    phi_1 = x[:, 5]
-    nu1 = x[:, 6]
-    nu2 = x[:, 7]
-    x_r = x[:, 8]
-    y_r = x[:, 9]
-    phi_r = x[:, 10]
-    a1_hat = x[:, 11]
-    a2_hat = x[:, 12]
-    theta11_hat = x[:, 13]
-    theta12_hat = x[:, 14]
-    theta21_hat = x[:, 15]
-    theta22_hat = x[:, 16]
-    p1_hat = x[:, 17]
-    p2_hat = x[:, 18]
-    p3_hat = x[:, 19]
-    p4_hat = x[:, 20]
-    p5_hat = x[:, 21]
-    p6_hat = x[:, 22]
-    p7_hat = x[:, 23]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    b = params[:, 0]
-    d = params[:, 1]
-    r = params[:, 2]
-    m_c = params[:, 3]
-    m_w = params[:, 4]
-    I_c = params[:, 5]
-    I_w = params[:, 6]
-    I_m = params[:, 7]
-    m_t = params[:, 8]
-    I_t = params[:, 9]
-    h = params[:, 10]
-    L = params[:, 11]
-    K1 = params[:, 12]
-    K2 = params[:, 13]
-    K3 = params[:, 14]
-    gamma1 = params[:, 16]
-    gamma2 = params[:, 17]
-    gamma = params[:, 18]
-    lambda_ = params[:, 19]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v32 = r * r
-    v33 = I_c * v32
-    v42 = b * b
-    v46 = m_c * v42
-    v51 = m_c * (d * d)
-    v52 = v51 * v32
-    v55 = m_t * v42
-    v59 = h * h
-    v60 = m_t * v59
-    v61 = v60 * v32
-    v68 = 4.0 * v42
-    v71_ = (
-        p1_hat - ((((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) + v52) +
-        (v55 * v32)) + v61) + (((4.0 * m_w) * v42) * v32)) / v68)
-    )
-    v75 = L * L
-    v78 = v32 * (I_t - (m_t * v75))
-    v81_ = (p2_hat - (v78 / v68))
-    v87_ = (p3_hat - (0.25 * v78))
-    v90 = m_t * v32
-    v91 = 2.0 * b
-    v94_ = (p4_hat + (v90 / v91))
-    v97 = I_t * v32
-    v100_ = (p5_hat - (v97 / v91))
-    v113_ = (p6_hat - ((v32 * (((((((-2.0) * I_m) - I_c) + v46) + v55) - v51) - v60)) / v68))
-    v120_ = (p7_hat - (((d * m_c) * v32) / v91))
-    v125 = (
-        (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((((v71_ * v71_) +
-        (v81_ * v81_)) + (v87_ * v87_)) + (v94_ * v94_)) + (v100_ * v100_)) + (v113_ * v113_)) +
-        (v120_ * v120_)) / (2.0 * gamma))
-    )
-    v127 = 0.5 * r
-    v129_ = (theta11_hat - v127)
-    v131 = r / v91
-    v133_ = (theta12_hat - v131)
-    v137_ = (theta21_hat - v127)
-    v141_ = (theta22_hat - v131)
-    v154 = a1_hat * ((K1 * v12) + (v_r * v24))
-    v164 = a2_hat * ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17))
-    v166 = nu1 - (v154 + v164)
-    v170 = 0.25 * (m_c * v32)
-    v172 = 0.25 * v90
-    v175 = 2.0 * v42
-    v176 = (I_m * v32) / v175
-    v178 = v5 * v5
-    v179 = v90 * v178
-    v180 = 0.25 * v179
-    v183 = _np.cos(phi_1)
-    v184 = v183 * v183
-    v186 = 0.25 * (v90 * v184)
-    v188 = v33 / v68
-    v191 = 0.5 * (v179 * v184)
-    v193 = v97 * v178
-    v194 = 4.0 * v75
-    v195 = v193 / v194
-    v198 = (v97 * v184) / v194
-    v200 = v52 / v68
-    v203 = 2.0 * v75
-    v204 = (v193 * v184) / v203
-    v207 = (I_t * v59) * v32
-    v208 = v194 * v42
-    v209 = v207 / v208
-    v211 = v61 * v178
-    v212 = v211 / v68
-    v215 = (v61 * v184) / v68
-    v216 = (
-        ((((((((((((((I_w + (m_w * v32)) + v170) + v172) + v176) - v180) - v186) + v188) + v191) +
-        v195) + v198) + v200) - v204) + v209) + v212) + v215
-    )
-    v218 = (h * m_t) * v32
-    v220 = _np.sin(phi_1)
-    v222 = ((v218 * v183) * v220) / v91
-    v228 = 0.5 * ((((v90 * v5) * v183) * v10) * v220)
-    v232 = ((v218 * v5) * v10) / v91
-    v235 = (v211 * v184) / v175
-    v237 = v207 * v178
-    v238 = v237 / v208
-    v241 = (v207 * v184) / v208
-    v246 = (((v218 * v184) * v5) * v10) / b
-    v249 = (I_t * h) * v32
-    v252 = v91 * v75
-    v253 = ((v249 * v5) * v10) / v252
-    v256 = v203 * v42
-    v257 = (v237 * v184) / v256
-    v262 = (((v218 * v178) * v183) * v220) / b
-    v266 = ((v249 * v183) * v220) / v252
-    v272 = ((((v97 * v5) * v183) * v10) * v220) / v203
-    v277 = b * v75
-    v278 = (((v249 * v178) * v183) * v220) / v277
-    v283 = (((v249 * v184) * v5) * v10) / v277
-    v289 = ((((v61 * v5) * v183) * v10) * v220) / v175
-    v295 = ((((v207 * v5) * v183) * v10) * v220) / v256
-    v300 = nu2 - (v154 - v164)
-    v318 = (
-        (((((((((((((((((v170 + v172) - v176) - v188) - v180) - v186) + v191) - v200) + v195) +
-        v198) - v204) - v209) - v212) - v215) + v235) + v228) + v238) + v241) - v257
-    )
-    v321 = ((v318 - v272) + v289) - v295
-    v323 = (
-        (v166 * ((((((((((((((((v216 + v222) + v228) - v232) - v235) - v238) - v241) + v246) + v253)
-        + v257) - v262) - v266) - v272) + v278) - v283) - v289) + v295)) + (v300 * v321)
-    )
-    v345 = (
-        (v166 * v321) + (v300 * ((((((((((((((((v216 + v232) + v228) - v222) - v235) - v238) - v241)
-        + v262) + v266) + v257) - v246) - v253) - v272) + v283) - v278) - v289) + v295))
-    )
-    v351_ = (a1_hat - (1.0 / r))
-    v356 = (
-        (((v125 + (((((v129_ * v129_) + (v133_ * v133_)) + (v137_ * v137_)) + (v141_ * v141_)) /
-        (2.0 * lambda_))) + (0.5 * (v166 * v323))) + (0.5 * (v300 * v345))) + ((r * (v351_ * v351_))
-        / (2.0 * gamma1))
-    )
-    v359_ = (a2_hat - (b / r))
-    o0 = (v356 + ((r * (v359_ * v359_)) / (v91 * gamma2)))
-    return _stack([o0], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 24), ("ref", 4), ("params", 21), )
@@ -8875,147 +4296,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            (
-                x_, y, phi, _, _, phi_1, nu1, nu2, x_r, y_r, phi_r, a1_hat, a2_hat, theta11_hat,
-                theta12_hat, theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat,
-                p6_hat, p7_hat
-            ) = _u24(x)
-            v_r, w_r, _, _ = _u4(ref)
-            (
-                b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L, K1, K2, K3, _, gamma1, gamma2,
-                gamma, lambda_, _
-            ) = _u21(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v32 = r * r
-            v33 = I_c * v32
-            v42 = b * b
-            v46 = m_c * v42
-            v51 = m_c * (d * d)
-            v52 = v51 * v32
-            v55 = m_t * v42
-            v59 = h * h
-            v60 = m_t * v59
-            v61 = v60 * v32
-            v68 = 4.0 * v42
-            v71_ = (
-                p1_hat - ((((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v42)) + (v46 * v32)) +
-                v52) + (v55 * v32)) + v61) + (((4.0 * m_w) * v42) * v32)) / v68)
-            )
-            v75 = L * L
-            v78 = v32 * (I_t - (m_t * v75))
-            v81_ = (p2_hat - (v78 / v68))
-            v87_ = (p3_hat - (0.25 * v78))
-            v90 = m_t * v32
-            v91 = 2.0 * b
-            v94_ = (p4_hat + (v90 / v91))
-            v97 = I_t * v32
-            v100_ = (p5_hat - (v97 / v91))
-            v113_ = (
-                p6_hat - ((v32 * (((((((-2.0) * I_m) - I_c) + v46) + v55) - v51) - v60)) / v68)
-            )
-            v120_ = (p7_hat - (((d * m_c) * v32) / v91))
-            v125 = (
-                (((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + ((((((((v71_ *
-                v71_) + (v81_ * v81_)) + (v87_ * v87_)) + (v94_ * v94_)) + (v100_ * v100_)) + (v113_
-                * v113_)) + (v120_ * v120_)) / (2.0 * gamma))
-            )
-            v127 = 0.5 * r
-            v129_ = (theta11_hat - v127)
-            v131 = r / v91
-            v133_ = (theta12_hat - v131)
-            v137_ = (theta21_hat - v127)
-            v141_ = (theta22_hat - v131)
-            v154 = a1_hat * ((K1 * v12) + (v_r * v24))
-            v164 = a2_hat * ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17))
-            v166 = nu1 - (v154 + v164)
-            v170 = 0.25 * (m_c * v32)
-            v172 = 0.25 * v90
-            v175 = 2.0 * v42
-            v176 = (I_m * v32) / v175
-            v178 = v5 * v5
-            v179 = v90 * v178
-            v180 = 0.25 * v179
-            v183 = _m.cos(phi_1)
-            v184 = v183 * v183
-            v186 = 0.25 * (v90 * v184)
-            v188 = v33 / v68
-            v191 = 0.5 * (v179 * v184)
-            v193 = v97 * v178
-            v194 = 4.0 * v75
-            v195 = v193 / v194
-            v198 = (v97 * v184) / v194
-            v200 = v52 / v68
-            v203 = 2.0 * v75
-            v204 = (v193 * v184) / v203
-            v207 = (I_t * v59) * v32
-            v208 = v194 * v42
-            v209 = v207 / v208
-            v211 = v61 * v178
-            v212 = v211 / v68
-            v215 = (v61 * v184) / v68
-            v216 = (
-                ((((((((((((((I_w + (m_w * v32)) + v170) + v172) + v176) - v180) - v186) + v188) +
-                v191) + v195) + v198) + v200) - v204) + v209) + v212) + v215
-            )
-            v218 = (h * m_t) * v32
-            v220 = _m.sin(phi_1)
-            v222 = ((v218 * v183) * v220) / v91
-            v228 = 0.5 * ((((v90 * v5) * v183) * v10) * v220)
-            v232 = ((v218 * v5) * v10) / v91
-            v235 = (v211 * v184) / v175
-            v237 = v207 * v178
-            v238 = v237 / v208
-            v241 = (v207 * v184) / v208
-            v246 = (((v218 * v184) * v5) * v10) / b
-            v249 = (I_t * h) * v32
-            v252 = v91 * v75
-            v253 = ((v249 * v5) * v10) / v252
-            v256 = v203 * v42
-            v257 = (v237 * v184) / v256
-            v262 = (((v218 * v178) * v183) * v220) / b
-            v266 = ((v249 * v183) * v220) / v252
-            v272 = ((((v97 * v5) * v183) * v10) * v220) / v203
-            v277 = b * v75
-            v278 = (((v249 * v178) * v183) * v220) / v277
-            v283 = (((v249 * v184) * v5) * v10) / v277
-            v289 = ((((v61 * v5) * v183) * v10) * v220) / v175
-            v295 = ((((v207 * v5) * v183) * v10) * v220) / v256
-            v300 = nu2 - (v154 - v164)
-            v318 = (
-                (((((((((((((((((v170 + v172) - v176) - v188) - v180) - v186) + v191) - v200) +
-                v195) + v198) - v204) - v209) - v212) - v215) + v235) + v228) + v238) + v241) - v257
-            )
-            v321 = ((v318 - v272) + v289) - v295
-            v323 = (
-                (v166 * ((((((((((((((((v216 + v222) + v228) - v232) - v235) - v238) - v241) + v246)
-                + v253) + v257) - v262) - v266) - v272) + v278) - v283) - v289) + v295)) + (v300 *
-                v321)
-            )
-            v345 = (
-                (v166 * v321) + (v300 * ((((((((((((((((v216 + v232) + v228) - v222) - v235) - v238)
-                - v241) + v262) + v266) + v257) - v246) - v253) - v272) + v283) - v278) - v289) +
-                v295))
-            )
-            v351_ = (a1_hat - (1.0 / r))
-            v356 = (
-                (((v125 + (((((v129_ * v129_) + (v133_ * v133_)) + (v137_ * v137_)) + (v141_ *
-                v141_)) / (2.0 * lambda_))) + (0.5 * (v166 * v323))) + (0.5 * (v300 * v345))) + ((r
-                * (v351_ * v351_)) / (2.0 * gamma1))
-            )
-            v359_ = (a2_hat - (b / r))
-            o0 = (v356 + ((r * (v359_ * v359_)) / (v91 * gamma2)))
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V2_scalar(_u24(x), _u4(ref), _u21(params)))
             return _out
     except _RETRY:
         pass

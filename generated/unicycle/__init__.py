@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 08b48d3b36b65894
+Model inputs digest: 63913445e5ea3382
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -13,7 +13,7 @@ Bad values, the same on the C backend: an argument that is not a real vector of 
 length, or an (N, n) batch (a scalar, None, a string, complex numbers, a 3-D array, rows that do not
 match) raises InputError naming the function, the argument and the expected shape. Numbers follow
 IEEE arithmetic and never raise: NaN in gives NaN out, x / 0 gives inf or NaN, sqrt(-1) gives NaN.
-(Plain Python floats raise on those; the scalar code then reruns the call through its numpy twin.)
+(Plain Python floats raise on those; the same statements then rerun on arrays.)
 
 State: none, except that a function whose parameter-only part is hoisted (the closed loop) keeps it
 for the last parameter vector, keyed by the vector's bytes and replaced as one tuple (thread-safe).
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "08b48d3b36b65894"
+DIGEST = "63913445e5ea3382"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "837f499cb6689b43"
+CONTENTS = "45e268fdb9f32004"
 
 ROBOT_NAME = "unicycle"
 
@@ -203,7 +203,6 @@ OPERATION_COUNTS = {
     "V2": 47,
 }
 
-_erf = _np.vectorize(_m.erf, otypes=[float])
 _F8 = _np.dtype(_np.float64)
 # what a fast path may raise on an unusual argument or value: the general path then decides
 _RETRY = (ArithmeticError, ValueError, TypeError, AttributeError, BufferError, _struct.error)
@@ -237,19 +236,69 @@ _pi10 = _struct.Struct("10d").pack_into
 
 
 
-def _sign(a):
+def _c_sign(a):
     """C's sign: -1, 0 or 1, NaN for NaN."""
     return a if a != a else float((a > 0) - (a < 0))
 
 
-def _fmin(a, b):
+def _c_fmin(a, b):
     """C's fmin: the other argument where one is NaN."""
     return b if a != a or b < a else a
 
 
-def _fmax(a, b):
+def _c_fmax(a, b):
     """C's fmax: the other argument where one is NaN."""
     return b if a != a or b > a else a
+
+
+def _c_floor(a):
+    return float(_m.floor(a))
+
+
+def _c_ceil(a):
+    return float(_m.ceil(a))
+
+
+def _c_not(a):
+    return not a
+
+
+def _c_and(a, b):
+    return bool(a) and bool(b)
+
+
+def _c_or(a, b):
+    return bool(a) or bool(b)
+
+
+def _c_where(c, a, b):
+    """C's c ? a : b."""
+    return a if c else b
+
+
+def _as_float(a):
+    return _np.asarray(a, dtype=float)
+
+
+# the kernels every function's statements call: math on floats with C's semantics, and numpy on the
+# columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
+_MATH = {
+    "sin": _m.sin, "cos": _m.cos, "tan": _m.tan, "exp": _m.exp, "log": _m.log, "sqrt": _m.sqrt,
+    "asin": _m.asin, "acos": _m.acos, "atan": _m.atan, "sinh": _m.sinh, "cosh": _m.cosh, "tanh": _m.tanh,
+    "asinh": _m.asinh, "acosh": _m.acosh, "atanh": _m.atanh, "expm1": _m.expm1, "log1p": _m.log1p,
+    "floor": _c_floor, "ceil": _c_ceil, "erf": _m.erf, "sign": _c_sign, "pow": _m.pow, "atan2": _m.atan2,
+    "fmin": _c_fmin, "fmax": _c_fmax, "fmod": _m.fmod, "hypot": _m.hypot, "copysign": _m.copysign,
+    "not": _c_not, "and": _c_and, "or": _c_or, "where": _c_where, "num": float,
+}
+_NUMPY = {
+    "sin": _np.sin, "cos": _np.cos, "tan": _np.tan, "exp": _np.exp, "log": _np.log, "sqrt": _np.sqrt,
+    "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
+    "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
+    "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
+    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
+    "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
+}
 
 
 def _stack(cols, n):
@@ -310,28 +359,25 @@ def _call(fname, groups, scalar, numpy, args, shape):
 
 
 
-def _S_scalar(q, physical):
-    _, _, phi = q
-    _, _ = physical
-    o0 = (_m.cos(phi))
-    o1 = 0.0
-    o2 = (_m.sin(phi))
-    o3 = 0.0
-    o4 = 0.0
-    o5 = 1.0
-    return [o0, o1, o2, o3, o4, o5]
+def _S_statements(_k):
+    """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, physical):
+        _, _, phi = q
+        o0 = (_cos(phi))
+        o2 = (_sin(phi))
+        return [o0, 0.0, o2, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_scalar = _S_statements(_MATH)
+_S_columns = _S_statements(_NUMPY)
 
 
 def _S_numpy(q, physical):
-    phi = q[:, 2]
-    o0 = (_np.cos(phi))
-    o1 = 0.0
-    o2 = (_np.sin(phi))
-    o3 = 0.0
-    o4 = 0.0
-    o5 = 1.0
-    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
-
+    return _stack(_S_columns(q.T, physical.T), q.shape[0])
 
 
 _S_groups = (("q", 3), ("physical", 2), )
@@ -348,19 +394,11 @@ def S(q, physical):
 
     Returns: array of shape (3, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, phi = _u3(q)
-            _, _ = _u2(physical)
-            o0 = (_m.cos(phi))
-            o1 = 0.0
-            o2 = (_m.sin(phi))
-            o3 = 0.0
-            o4 = 0.0
-            o5 = 1.0
             _out = _np.empty(6)
-            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            _pi6(_out, 0, *_S_scalar(_u3(q), _u2(physical)))
             return _out.reshape(3, 2)
     except _RETRY:
         pass
@@ -382,21 +420,22 @@ S.lists = _S_lists
 
 
 
-def _M_bar_scalar(q, physical):
-    _, _, _ = q
-    m, I = physical
-    o1 = 0.0
-    o2 = 0.0
-    return [m, o1, o2, I]
+def _M_bar_statements(_k):
+    """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        m, I = physical
+        return [m, 0.0, 0.0, I]
+
+    return statements
+
+
+_M_bar_scalar = _M_bar_statements(_MATH)
+_M_bar_columns = _M_bar_statements(_NUMPY)
 
 
 def _M_bar_numpy(q, physical):
-    m = physical[:, 0]
-    I = physical[:, 1]
-    o1 = 0.0
-    o2 = 0.0
-    return _stack([m, o1, o2, I], q.shape[0])
-
+    return _stack(_M_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _M_bar_groups = (("q", 3), ("physical", 2), )
@@ -413,15 +452,11 @@ def M_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _M_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _ = _u3(q)
-            m, I = _u2(physical)
-            o1 = 0.0
-            o2 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, m, o1, o2, I)
+            _pi4(_out, 0, *_M_bar_scalar(_u3(q), _u2(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -443,24 +478,21 @@ M_bar.lists = _M_bar_lists
 
 
 
-def _V_bar_scalar(q, q_dot, physical):
-    _, _, _ = q
-    _, _, _ = q_dot
-    _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 0.0
-    return [o0, o1, o2, o3]
+def _V_bar_statements(_k):
+    """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, physical):
+        return [0.0, 0.0, 0.0, 0.0]
+
+    return statements
+
+
+_V_bar_scalar = _V_bar_statements(_MATH)
+_V_bar_columns = _V_bar_statements(_NUMPY)
 
 
 def _V_bar_numpy(q, q_dot, physical):
-    o0 = 0.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 0.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_V_bar_columns(q.T, q_dot.T, physical.T), q.shape[0])
 
 
 _V_bar_groups = (("q", 3), ("q_dot", 3), ("physical", 2), )
@@ -479,21 +511,14 @@ def V_bar(q, q_dot, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _V_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
 
-            _, _, _ = _u3(q)
-            _, _, _ = _u3(q_dot)
-            _, _ = _u2(physical)
-            o0 = 0.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_V_bar_scalar(_u3(q), _u3(q_dot), _u2(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -515,19 +540,21 @@ V_bar.lists = _V_bar_lists
 
 
 
-def _G_bar_scalar(q, physical):
-    _, _, _ = q
-    _, _ = physical
-    o0 = 0.0
-    o1 = 0.0
-    return [o0, o1]
+def _G_bar_statements(_k):
+    """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [0.0, 0.0]
+
+    return statements
+
+
+_G_bar_scalar = _G_bar_statements(_MATH)
+_G_bar_columns = _G_bar_statements(_NUMPY)
 
 
 def _G_bar_numpy(q, physical):
-    o0 = 0.0
-    o1 = 0.0
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_G_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _G_bar_groups = (("q", 3), ("physical", 2), )
@@ -544,15 +571,11 @@ def G_bar(q, physical):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _G_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _ = _u3(q)
-            _, _ = _u2(physical)
-            o0 = 0.0
-            o1 = 0.0
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_G_bar_scalar(_u3(q), _u2(physical)))
             return _out
     except _RETRY:
         pass
@@ -574,23 +597,21 @@ G_bar.lists = _G_bar_lists
 
 
 
-def _B_bar_scalar(q, physical):
-    _, _, _ = q
-    _, _ = physical
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return [o0, o1, o2, o3]
+def _B_bar_statements(_k):
+    """The statements of B_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, physical):
+        return [1.0, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_B_bar_scalar = _B_bar_statements(_MATH)
+_B_bar_columns = _B_bar_statements(_NUMPY)
 
 
 def _B_bar_numpy(q, physical):
-    o0 = 1.0
-    o1 = 0.0
-    o2 = 0.0
-    o3 = 1.0
-    return _stack([o0, o1, o2, o3], q.shape[0])
-
+    return _stack(_B_bar_columns(q.T, physical.T), q.shape[0])
 
 
 _B_bar_groups = (("q", 3), ("physical", 2), )
@@ -607,17 +628,11 @@ def B_bar(q, physical):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _B_bar_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
 
-            _, _, _ = _u3(q)
-            _, _ = _u2(physical)
-            o0 = 1.0
-            o1 = 0.0
-            o2 = 0.0
-            o3 = 1.0
             _out = _np.empty(4)
-            _pi4(_out, 0, o0, o1, o2, o3)
+            _pi4(_out, 0, *_B_bar_scalar(_u3(q), _u2(physical)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -639,24 +654,22 @@ B_bar.lists = _B_bar_lists
 
 
 
-def _regressor_scalar(q, q_dot, nu, nu_dot, design):
-    _, _, _ = q
-    _, _, _ = q_dot
-    _, _ = nu
-    v_dot, w_dot = nu_dot
-    _, _, _, _, _, _ = design
-    o1 = 0.0
-    o2 = 0.0
-    return [v_dot, o1, o2, w_dot]
+def _regressor_statements(_k):
+    """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_dot, nu, nu_dot, design):
+        v_dot, w_dot = nu_dot
+        return [v_dot, 0.0, 0.0, w_dot]
+
+    return statements
+
+
+_regressor_scalar = _regressor_statements(_MATH)
+_regressor_columns = _regressor_statements(_NUMPY)
 
 
 def _regressor_numpy(q, q_dot, nu, nu_dot, design):
-    v_dot = nu_dot[:, 0]
-    w_dot = nu_dot[:, 1]
-    o1 = 0.0
-    o2 = 0.0
-    return _stack([v_dot, o1, o2, w_dot], q.shape[0])
-
+    return _stack(_regressor_columns(q.T, q_dot.T, nu.T, nu_dot.T, design.T), q.shape[0])
 
 
 _regressor_groups = (("q", 3), ("q_dot", 3), ("nu", 2), ("nu_dot", 2), ("design", 6), )
@@ -679,21 +692,14 @@ def regressor(q, q_dot, nu, nu_dot, design):
 
     Returns: array of shape (2, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _regressor_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
 
-            _, _, _ = _u3(q)
-            _, _, _ = _u3(q_dot)
-            _, _ = _u2(nu)
-            v_dot, w_dot = _u2(nu_dot)
-            _, _, _, _, _, _ = _u6(design)
-            o1 = 0.0
-            o2 = 0.0
             _out = _np.empty(4)
-            _pi4(_out, 0, v_dot, o1, o2, w_dot)
+            _pi4(_out, 0, *_regressor_scalar(_u3(q), _u3(q_dot), _u2(nu), _u2(nu_dot), _u6(design)))
             return _out.reshape(2, 2)
     except _RETRY:
         pass
@@ -718,16 +724,22 @@ regressor.lists = _regressor_lists
 
 
 
-def _p_true_scalar(physical):
-    m, I = physical
-    return [m, I]
+def _p_true_statements(_k):
+    """The statements of p_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        m, I = physical
+        return [m, I]
+
+    return statements
+
+
+_p_true_scalar = _p_true_statements(_MATH)
+_p_true_columns = _p_true_statements(_NUMPY)
 
 
 def _p_true_numpy(physical):
-    m = physical[:, 0]
-    I = physical[:, 1]
-    return _stack([m, I], physical.shape[0])
-
+    return _stack(_p_true_columns(physical.T), physical.shape[0])
 
 
 _p_true_groups = (("physical", 2), )
@@ -742,12 +754,11 @@ def p_true(physical):
 
     Returns: array of shape (2,), [p1, p2]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            m, I = _u2(physical)
             _out = _np.empty(2)
-            _pi2(_out, 0, m, I)
+            _pi2(_out, 0, *_p_true_scalar(_u2(physical)))
             return _out
     except _RETRY:
         pass
@@ -769,14 +780,21 @@ p_true.lists = _p_true_lists
 
 
 
-def _theta_true_scalar(physical):
-    _, _ = physical
-    return []
+def _theta_true_statements(_k):
+    """The statements of theta_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        return []
+
+    return statements
+
+
+_theta_true_scalar = _theta_true_statements(_MATH)
+_theta_true_columns = _theta_true_statements(_NUMPY)
 
 
 def _theta_true_numpy(physical):
-    return _stack([], physical.shape[0])
-
+    return _stack(_theta_true_columns(physical.T), physical.shape[0])
 
 
 _theta_true_groups = (("physical", 2), )
@@ -791,12 +809,11 @@ def theta_true(physical):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _ = _u2(physical)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_theta_true_scalar(_u2(physical)))
             return _out
     except _RETRY:
         pass
@@ -821,35 +838,31 @@ theta_true.lists = _theta_true_lists
 
 
 
-def _plant_rhs_scalar(state, tau, physical):
-    _, _, phi, v, w = state
-    F, M_z = tau
-    m, I = physical
-    o0 = (v * (_m.cos(phi)))
-    o1 = (v * (_m.sin(phi)))
-    v12 = _m.sqrt(m)
-    o3 = ((F / v12) / v12)
-    v18 = _m.sqrt(I)
-    o4 = ((M_z / v18) / v18)
-    return [o0, o1, w, o3, o4]
+def _plant_rhs_statements(_k):
+    """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+
+    def statements(state, tau, physical):
+        _, _, phi, v, w = state
+        F, M_z = tau
+        m, I = physical
+        v0 = _sqrt(m)
+        v1 = _sqrt(I)
+        o0 = (v * (_cos(phi)))
+        o1 = (v * (_sin(phi)))
+        o3 = ((F / v0) / v0)
+        o4 = ((M_z / v1) / v1)
+        return [o0, o1, w, o3, o4]
+
+    return statements
+
+
+_plant_rhs_scalar = _plant_rhs_statements(_MATH)
+_plant_rhs_columns = _plant_rhs_statements(_NUMPY)
 
 
 def _plant_rhs_numpy(state, tau, physical):
-    phi = state[:, 2]
-    v = state[:, 3]
-    w = state[:, 4]
-    F = tau[:, 0]
-    M_z = tau[:, 1]
-    m = physical[:, 0]
-    I = physical[:, 1]
-    o0 = (v * (_np.cos(phi)))
-    o1 = (v * (_np.sin(phi)))
-    v12 = _np.sqrt(m)
-    o3 = ((F / v12) / v12)
-    v18 = _np.sqrt(I)
-    o4 = ((M_z / v18) / v18)
-    return _stack([o0, o1, w, o3, o4], state.shape[0])
-
+    return _stack(_plant_rhs_columns(state.T, tau.T, physical.T), state.shape[0])
 
 
 _plant_rhs_groups = (("state", 5), ("tau", 2), ("physical", 2), )
@@ -868,23 +881,14 @@ def plant_rhs(state, tau, physical):
 
     Returns: array of shape (5,)
     """
-    try:  # the fast path: float64 vectors (the statements of _plant_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
 
-            _, _, phi, v, w = _u5(state)
-            F, M_z = _u2(tau)
-            m, I = _u2(physical)
-            o0 = (v * (_m.cos(phi)))
-            o1 = (v * (_m.sin(phi)))
-            v12 = _m.sqrt(m)
-            o3 = ((F / v12) / v12)
-            v18 = _m.sqrt(I)
-            o4 = ((M_z / v18) / v18)
             _out = _np.empty(5)
-            _pi5(_out, 0, o0, o1, w, o3, o4)
+            _pi5(_out, 0, *_plant_rhs_scalar(_u5(state), _u2(tau), _u2(physical)))
             return _out
     except _RETRY:
         pass
@@ -909,36 +913,31 @@ plant_rhs.lists = _plant_rhs_lists
 
 
 
-def _errors_scalar(q, q_r, design):
-    x, y, phi = q
-    x_r, y_r, phi_r = q_r
-    _, _, _, _, _, _ = design
-    v2 = x_r - x
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return [o0, o1, o2]
+def _errors_statements(_k):
+    """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi = q
+        x_r, y_r, phi_r = q_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        o0 = ((v0 * v1) + (v2 * v3))
+        o1 = ((v2 * v1) - (v0 * v3))
+        o2 = (phi_r - phi)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_errors_scalar = _errors_statements(_MATH)
+_errors_columns = _errors_statements(_NUMPY)
 
 
 def _errors_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v2 = x_r - x
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    o0 = ((v2 * v4) + (v8 * v9))
-    o1 = ((v8 * v4) - (v2 * v9))
-    o2 = (phi_r - phi)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_errors_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _errors_groups = (("q", 3), ("q_r", 3), ("design", 6), )
@@ -957,21 +956,11 @@ def errors(q, q_r, design):
 
     Returns: array of shape (3,), [e1, e2, e3]
     """
-    try:  # the fast path: float64 vectors (the statements of _errors_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi = _u3(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _, _, _, _, _ = _u6(design)
-            v2 = x_r - x
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            o0 = ((v2 * v4) + (v8 * v9))
-            o1 = ((v8 * v4) - (v2 * v9))
-            o2 = (phi_r - phi)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_errors_scalar(_u3(q), _u3(q_r), _u6(design)))
             return _out
     except _RETRY:
         pass
@@ -993,42 +982,33 @@ errors.lists = _errors_lists
 
 
 
-def _nu_c_scalar(q, q_r, a_hat, u_r, design):
-    x, y, phi = q
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    K1, K2, K3, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v16 = phi - phi_r
-    o0 = ((K1 * ((v3 * v5) + (v9 * v10))) + (v_r * (_m.cos(v16))))
-    o1 = ((w_r - (K3 * (_m.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
-    return [o0, o1]
+def _nu_c_statements(_k):
+    """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, u_r, design):
+        x, y, phi = q
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        K1, K2, K3, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = phi - phi_r
+        o0 = ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        o1 = ((w_r - (K3 * (_sin(v4)))) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        return [o0, o1]
+
+    return statements
+
+
+_nu_c_scalar = _nu_c_statements(_MATH)
+_nu_c_columns = _nu_c_statements(_NUMPY)
 
 
 def _nu_c_numpy(q, q_r, a_hat, u_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v16 = phi - phi_r
-    o0 = ((K1 * ((v3 * v5) + (v9 * v10))) + (v_r * (_np.cos(v16))))
-    o1 = ((w_r - (K3 * (_np.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_nu_c_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _nu_c_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )
@@ -1051,25 +1031,14 @@ def nu_c(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (2,), [v_c, w_c]
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            x, y, phi = _u3(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            K1, K2, K3, _, _, _ = _u6(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v16 = phi - phi_r
-            o0 = ((K1 * ((v3 * v5) + (v9 * v10))) + (v_r * (_m.cos(v16))))
-            o1 = ((w_r - (K3 * (_m.sin(v16)))) + ((K2 * v_r) * ((v9 * v5) - (v3 * v10))))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(_out, 0, *_nu_c_scalar(_u3(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u6(design)))
             return _out
     except _RETRY:
         pass
@@ -1093,77 +1062,49 @@ nu_c.lists = _nu_c_lists
 
 
 
-def _nu_c_dot_scalar(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi = q
-    x_dot, y_dot, phi_dot = q_dot
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, _, _, _ = design
-    v2 = _m.cos(phi)
-    v5 = _m.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _m.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _m.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v38 = v5 * w_r
-    v42 = v18 * w_r
-    v48 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((((v2 * v5) + (v13 *
-        v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42)))))
-    )
-    v77 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
-        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
-        (v12 * v26)))))
-    )
-    return [v48, v77]
+def _nu_c_dot_statements(_k):
+    """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi = q
+        x_dot, y_dot, phi_dot = q_dot
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, _, _, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = v1 * w_r
+        v11 = v6 * w_r
+        v12 = (
+            (K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((((v0 * v1) + (v4 * v6)) *
+            v_r_dot) + (v_r * (((v6 * v9) + (v4 * v10)) - ((v1 * v5) + (v0 * v11)))))
+        )
+        v13 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v10) - (v6 * v5))))) + ((((v8 * v0)
+            - (v3 * v4)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) +
+            (v3 * v9)))))
+        )
+        return [v12, v13]
+
+    return statements
+
+
+_nu_c_dot_scalar = _nu_c_dot_statements(_MATH)
+_nu_c_dot_columns = _nu_c_dot_statements(_NUMPY)
 
 
 def _nu_c_dot_numpy(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    v2 = _np.cos(phi)
-    v5 = _np.cos(phi_r)
-    v8 = (v_r * v5) - x_dot
-    v12 = x_r - x
-    v13 = _np.sin(phi)
-    v15 = v13 * phi_dot
-    v18 = _np.sin(phi_r)
-    v21 = (v_r * v18) - y_dot
-    v25 = y_r - y
-    v26 = v2 * phi_dot
-    v38 = v5 * w_r
-    v42 = v18 * w_r
-    v48 = (
-        (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((((v2 * v5) + (v13 *
-        v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 * v42)))))
-    )
-    v77 = (
-        (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) + ((((v25 * v2)
-        - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 * v15)) - ((v13 * v8) +
-        (v12 * v26)))))
-    )
-    return _stack([v48, v77], q.shape[0])
-
+    return _stack(_nu_c_dot_columns(q.T, q_dot.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _nu_c_dot_groups = (("q", 3), ("q_dot", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )
@@ -1190,42 +1131,17 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,)
     """
-    try:  # the fast path: float64 vectors (the statements of _nu_c_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi = _u3(q)
-            x_dot, y_dot, phi_dot = _u3(q_dot)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, _, _, _ = _u6(design)
-            v2 = _m.cos(phi)
-            v5 = _m.cos(phi_r)
-            v8 = (v_r * v5) - x_dot
-            v12 = x_r - x
-            v13 = _m.sin(phi)
-            v15 = v13 * phi_dot
-            v18 = _m.sin(phi_r)
-            v21 = (v_r * v18) - y_dot
-            v25 = y_r - y
-            v26 = v2 * phi_dot
-            v38 = v5 * w_r
-            v42 = v18 * w_r
-            v48 = (
-                (K1 * (((v2 * v8) - (v12 * v15)) + ((v13 * v21) + (v25 * v26)))) + ((((v2 * v5) +
-                (v13 * v18)) * v_r_dot) + (v_r * (((v18 * v26) + (v13 * v38)) - ((v5 * v15) + (v2 *
-                v42)))))
-            )
-            v77 = (
-                (w_r_dot - (K3 * (((v5 * v26) - (v13 * v42)) - ((v2 * v38) - (v18 * v15))))) +
-                ((((v25 * v2) - (v12 * v13)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v2 * v21) - (v25 *
-                v15)) - ((v13 * v8) + (v12 * v26)))))
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, v48, v77)
+            _pi2(
+                _out, 0, *_nu_c_dot_scalar(_u3(q), _u3(q_dot), _u3(q_r), _u0(a_hat), _u2(u_r),
+                _u2(u_r_dot), _u6(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1250,29 +1166,28 @@ nu_c_dot.lists = _nu_c_dot_lists
 
 
 
-def _dV1_dq_scalar(q, q_r, design):
-    x, y, phi = q
-    x_r, y_r, phi_r = q_r
-    _, K2, _, _, _, _ = design
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_m.sin((phi - phi_r))) / K2)
-    return [o0, o1, o2]
+def _dV1_dq_statements(_k):
+    """The statements of dV1_dq: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _sin = _k['sin']
+
+    def statements(q, q_r, design):
+        x, y, phi = q
+        x_r, y_r, phi_r = q_r
+        _, K2, _, _, _, _ = design
+        o0 = (x - x_r)
+        o1 = (y - y_r)
+        o2 = ((_sin((phi - phi_r))) / K2)
+        return [o0, o1, o2]
+
+    return statements
+
+
+_dV1_dq_scalar = _dV1_dq_statements(_MATH)
+_dV1_dq_columns = _dV1_dq_statements(_NUMPY)
 
 
 def _dV1_dq_numpy(q, q_r, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 1]
-    o0 = (x - x_r)
-    o1 = (y - y_r)
-    o2 = ((_np.sin((phi - phi_r))) / K2)
-    return _stack([o0, o1, o2], q.shape[0])
-
+    return _stack(_dV1_dq_columns(q.T, q_r.T, design.T), q.shape[0])
 
 
 _dV1_dq_groups = (("q", 3), ("q_r", 3), ("design", 6), )
@@ -1291,17 +1206,11 @@ def dV1_dq(q, q_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _dV1_dq_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
 
-            x, y, phi = _u3(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, K2, _, _, _, _ = _u6(design)
-            o0 = (x - x_r)
-            o1 = (y - y_r)
-            o2 = ((_m.sin((phi - phi_r))) / K2)
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, o2)
+            _pi3(_out, 0, *_dV1_dq_scalar(_u3(q), _u3(q_r), _u6(design)))
             return _out
     except _RETRY:
         pass
@@ -1323,17 +1232,21 @@ dV1_dq.lists = _dV1_dq_lists
 
 
 
-def _a_hat_dot_scalar(q, q_r, a_hat, u_r, design):
-    _, _, _ = q
-    _, _, _ = q_r
-    _, _ = u_r
-    _, _, _, _, _, _ = design
-    return []
+def _a_hat_dot_statements(_k):
+    """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, q_r, a_hat, u_r, design):
+        return []
+
+    return statements
+
+
+_a_hat_dot_scalar = _a_hat_dot_statements(_MATH)
+_a_hat_dot_columns = _a_hat_dot_statements(_NUMPY)
 
 
 def _a_hat_dot_numpy(q, q_r, a_hat, u_r, design):
-    return _stack([], q.shape[0])
-
+    return _stack(_a_hat_dot_columns(q.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _a_hat_dot_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )
@@ -1356,18 +1269,14 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _a_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, _ = _u3(q)
-            _, _, _ = _u3(q_r)
-            _, _ = _u2(u_r)
-            _, _, _, _, _, _ = _u6(design)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_a_hat_dot_scalar(_u3(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u6(design)))
             return _out
     except _RETRY:
         pass
@@ -1392,100 +1301,57 @@ a_hat_dot.lists = _a_hat_dot_lists
 
 
 
-def _tau_scalar(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x, y, phi = q
-    x_dot, y_dot, phi_dot = q_dot
-    v, w = nu
-    x_r, y_r, phi_r = q_r
-    p1_hat, p2_hat = p_hat
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, k_d, _, _ = design
-    v3 = _m.cos(phi)
-    v6 = _m.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _m.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _m.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v34 = (v3 * v6) + (v14 * v19)
-    v39 = v6 * w_r
-    v43 = v19 * w_r
-    v50 = (
-        p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
-        v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
-    )
-    o0 = (
-        ((v50 - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34))))) - ((x - x_r) * v3))
-        - ((y - y_r) * v14)
-    )
-    v83 = (v26 * v3) - (v13 * v14)
-    v87 = K2 * v_r
-    v97 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v83 * (K2 *
-        v_r_dot)) + (v87 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    v102 = (v6 * v14) - (v3 * v19)
-    o1 = (((p2_hat * v97) - (k_d * (w - ((w_r - (K3 * v102)) + (v87 * v83))))) - (v102 / K2))
-    return [o0, o1]
+def _tau_statements(_k):
+    """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
+        x, y, phi = q
+        x_dot, y_dot, phi_dot = q_dot
+        v, w = nu
+        x_r, y_r, phi_r = q_r
+        p1_hat, p2_hat = p_hat
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, k_d, _, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = (v0 * v1) + (v4 * v6)
+        v11 = v1 * w_r
+        v12 = v6 * w_r
+        v13 = (
+            (p1_hat * ((K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((v10 * v_r_dot)
+            + (v_r * (((v6 * v9) + (v4 * v11)) - ((v1 * v5) + (v0 * v12))))))) - (k_d * (v - ((K1 *
+            ((v3 * v0) + (v8 * v4))) + (v_r * v10))))
+        )
+        v14 = (v8 * v0) - (v3 * v4)
+        v15 = K2 * v_r
+        v16 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v12)) - ((v0 * v11) - (v6 * v5))))) + ((v14 * (K2 *
+            v_r_dot)) + (v15 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        )
+        v17 = (v1 * v4) - (v0 * v6)
+        o0 = ((v13 - ((x - x_r) * v0)) - ((y - y_r) * v4))
+        o1 = (((p2_hat * v16) - (k_d * (w - ((w_r - (K3 * v17)) + (v15 * v14))))) - (v17 / K2))
+        return [o0, o1]
+
+    return statements
+
+
+_tau_scalar = _tau_statements(_MATH)
+_tau_columns = _tau_statements(_NUMPY)
 
 
 def _tau_numpy(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    v = nu[:, 0]
-    w = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    p1_hat = p_hat[:, 0]
-    p2_hat = p_hat[:, 1]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    k_d = design[:, 3]
-    v3 = _np.cos(phi)
-    v6 = _np.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _np.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _np.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v34 = (v3 * v6) + (v14 * v19)
-    v39 = v6 * w_r
-    v43 = v19 * w_r
-    v50 = (
-        p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
-        v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
-    )
-    o0 = (
-        ((v50 - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34))))) - ((x - x_r) * v3))
-        - ((y - y_r) * v14)
-    )
-    v83 = (v26 * v3) - (v13 * v14)
-    v87 = K2 * v_r
-    v97 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v83 * (K2 *
-        v_r_dot)) + (v87 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    v102 = (v6 * v14) - (v3 * v19)
-    o1 = (((p2_hat * v97) - (k_d * (w - ((w_r - (K3 * v102)) + (v87 * v83))))) - (v102 / K2))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_tau_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, theta_hat.T, p_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _tau_groups = (("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("theta_hat", 0), ("p_hat", 2), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )
@@ -1518,54 +1384,17 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [F, M_z]
     """
-    try:  # the fast path: float64 vectors (the statements of _tau_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi = _u3(q)
-            x_dot, y_dot, phi_dot = _u3(q_dot)
-            v, w = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            p1_hat, p2_hat = _u2(p_hat)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, k_d, _, _ = _u6(design)
-            v3 = _m.cos(phi)
-            v6 = _m.cos(phi_r)
-            v9 = (v_r * v6) - x_dot
-            v13 = x_r - x
-            v14 = _m.sin(phi)
-            v16 = v14 * phi_dot
-            v19 = _m.sin(phi_r)
-            v22 = (v_r * v19) - y_dot
-            v26 = y_r - y
-            v27 = v3 * phi_dot
-            v34 = (v3 * v6) + (v14 * v19)
-            v39 = v6 * w_r
-            v43 = v19 * w_r
-            v50 = (
-                p1_hat * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
-                v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
-            )
-            o0 = (
-                ((v50 - (k_d * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34))))) - ((x -
-                x_r) * v3)) - ((y - y_r) * v14)
-            )
-            v83 = (v26 * v3) - (v13 * v14)
-            v87 = K2 * v_r
-            v97 = (
-                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v83
-                * (K2 * v_r_dot)) + (v87 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
-                v27)))))
-            )
-            v102 = (v6 * v14) - (v3 * v19)
-            o1 = (
-                ((p2_hat * v97) - (k_d * (w - ((w_r - (K3 * v102)) + (v87 * v83))))) - (v102 / K2)
-            )
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_tau_scalar(_u3(q), _u3(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
+                _u0(theta_hat), _u2(p_hat), _u2(u_r), _u2(u_r_dot), _u6(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1590,18 +1419,21 @@ tau.lists = _tau_lists
 
 
 
-def _theta_hat_dot_scalar(q, nu, q_r, a_hat, u_r, design):
-    _, _, _ = q
-    _, _ = nu
-    _, _, _ = q_r
-    _, _ = u_r
-    _, _, _, _, _, _ = design
-    return []
+def _theta_hat_dot_statements(_k):
+    """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(q, nu, q_r, a_hat, u_r, design):
+        return []
+
+    return statements
+
+
+_theta_hat_dot_scalar = _theta_hat_dot_statements(_MATH)
+_theta_hat_dot_columns = _theta_hat_dot_statements(_NUMPY)
 
 
 def _theta_hat_dot_numpy(q, nu, q_r, a_hat, u_r, design):
-    return _stack([], q.shape[0])
-
+    return _stack(_theta_hat_dot_columns(q.T, nu.T, q_r.T, a_hat.T, u_r.T, design.T), q.shape[0])
 
 
 _theta_hat_dot_groups = (("q", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("design", 6), )
@@ -1626,19 +1458,17 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _theta_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, _ = _u3(q)
-            _, _ = _u2(nu)
-            _, _, _ = _u3(q_r)
-            _, _ = _u2(u_r)
-            _, _, _, _, _, _ = _u6(design)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(
+                _out, 0, *_theta_hat_dot_scalar(_u3(q), _u2(nu), _u3(q_r), _u0(a_hat), _u2(u_r),
+                _u6(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1663,89 +1493,55 @@ theta_hat_dot.lists = _theta_hat_dot_lists
 
 
 
-def _p_hat_dot_scalar(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x, y, phi = q
-    x_dot, y_dot, phi_dot = q_dot
-    v, w = nu
-    x_r, y_r, phi_r = q_r
-    v_r, w_r = u_r
-    v_r_dot, w_r_dot = u_r_dot
-    K1, K2, K3, _, gamma, _ = design
-    v3 = _m.cos(phi)
-    v6 = _m.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _m.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _m.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v34 = (v3 * v6) + (v14 * v19)
-    v39 = v6 * w_r
-    v43 = v19 * w_r
-    v50 = (
-        gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 * v_r_dot)
-        + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
-    )
-    o0 = (-(v50 * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34)))))
-    v75 = (v26 * v3) - (v13 * v14)
-    v79 = K2 * v_r
-    v89 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v75 * (K2 *
-        v_r_dot)) + (v79 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    o1 = (-((gamma * v89) * (w - ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v79 * v75)))))
-    return [o0, o1]
+def _p_hat_dot_statements(_k):
+    """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
+        x, y, phi = q
+        x_dot, y_dot, phi_dot = q_dot
+        v, w = nu
+        x_r, y_r, phi_r = q_r
+        v_r, w_r = u_r
+        v_r_dot, w_r_dot = u_r_dot
+        K1, K2, K3, _, gamma, _ = design
+        v0 = _cos(phi)
+        v1 = _cos(phi_r)
+        v2 = (v_r * v1) - x_dot
+        v3 = x_r - x
+        v4 = _sin(phi)
+        v5 = v4 * phi_dot
+        v6 = _sin(phi_r)
+        v7 = (v_r * v6) - y_dot
+        v8 = y_r - y
+        v9 = v0 * phi_dot
+        v10 = (v0 * v1) + (v4 * v6)
+        v11 = v1 * w_r
+        v12 = v6 * w_r
+        v13 = (
+            (gamma * ((K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((v10 * v_r_dot)
+            + (v_r * (((v6 * v9) + (v4 * v11)) - ((v1 * v5) + (v0 * v12))))))) * (v - ((K1 * ((v3 *
+            v0) + (v8 * v4))) + (v_r * v10)))
+        )
+        v14 = (v8 * v0) - (v3 * v4)
+        v15 = K2 * v_r
+        v16 = (
+            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v12)) - ((v0 * v11) - (v6 * v5))))) + ((v14 * (K2 *
+            v_r_dot)) + (v15 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        )
+        o0 = (-v13)
+        o1 = (-((gamma * v16) * (w - ((w_r - (K3 * ((v1 * v4) - (v0 * v6)))) + (v15 * v14)))))
+        return [o0, o1]
+
+    return statements
+
+
+_p_hat_dot_scalar = _p_hat_dot_statements(_MATH)
+_p_hat_dot_columns = _p_hat_dot_statements(_NUMPY)
 
 
 def _p_hat_dot_numpy(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_dot = q_dot[:, 0]
-    y_dot = q_dot[:, 1]
-    phi_dot = q_dot[:, 2]
-    v = nu[:, 0]
-    w = nu[:, 1]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    v_r_dot = u_r_dot[:, 0]
-    w_r_dot = u_r_dot[:, 1]
-    K1 = design[:, 0]
-    K2 = design[:, 1]
-    K3 = design[:, 2]
-    gamma = design[:, 4]
-    v3 = _np.cos(phi)
-    v6 = _np.cos(phi_r)
-    v9 = (v_r * v6) - x_dot
-    v13 = x_r - x
-    v14 = _np.sin(phi)
-    v16 = v14 * phi_dot
-    v19 = _np.sin(phi_r)
-    v22 = (v_r * v19) - y_dot
-    v26 = y_r - y
-    v27 = v3 * phi_dot
-    v34 = (v3 * v6) + (v14 * v19)
-    v39 = v6 * w_r
-    v43 = v19 * w_r
-    v50 = (
-        gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 * v_r_dot)
-        + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
-    )
-    o0 = (-(v50 * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34)))))
-    v75 = (v26 * v3) - (v13 * v14)
-    v79 = K2 * v_r
-    v89 = (
-        (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v75 * (K2 *
-        v_r_dot)) + (v79 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 * v27)))))
-    )
-    o1 = (-((gamma * v89) * (w - ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v79 * v75)))))
-    return _stack([o0, o1], q.shape[0])
-
+    return _stack(_p_hat_dot_columns(q.T, q_dot.T, nu.T, q_r.T, a_hat.T, u_r.T, u_r_dot.T, design.T), q.shape[0])
 
 
 _p_hat_dot_groups = (("q", 3), ("q_dot", 3), ("nu", 2), ("q_r", 3), ("a_hat", 0), ("u_r", 2), ("u_r_dot", 2), ("design", 6), )
@@ -1774,47 +1570,17 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 
     Returns: array of shape (2,), [p1_hat_dot, p2_hat_dot]
     """
-    try:  # the fast path: float64 vectors (the statements of _p_hat_dot_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
 
-            x, y, phi = _u3(q)
-            x_dot, y_dot, phi_dot = _u3(q_dot)
-            v, w = _u2(nu)
-            x_r, y_r, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            v_r_dot, w_r_dot = _u2(u_r_dot)
-            K1, K2, K3, _, gamma, _ = _u6(design)
-            v3 = _m.cos(phi)
-            v6 = _m.cos(phi_r)
-            v9 = (v_r * v6) - x_dot
-            v13 = x_r - x
-            v14 = _m.sin(phi)
-            v16 = v14 * phi_dot
-            v19 = _m.sin(phi_r)
-            v22 = (v_r * v19) - y_dot
-            v26 = y_r - y
-            v27 = v3 * phi_dot
-            v34 = (v3 * v6) + (v14 * v19)
-            v39 = v6 * w_r
-            v43 = v19 * w_r
-            v50 = (
-                gamma * ((K1 * (((v3 * v9) - (v13 * v16)) + ((v14 * v22) + (v26 * v27)))) + ((v34 *
-                v_r_dot) + (v_r * (((v19 * v27) + (v14 * v39)) - ((v6 * v16) + (v3 * v43))))))
-            )
-            o0 = (-(v50 * (v - ((K1 * ((v13 * v3) + (v26 * v14))) + (v_r * v34)))))
-            v75 = (v26 * v3) - (v13 * v14)
-            v79 = K2 * v_r
-            v89 = (
-                (w_r_dot - (K3 * (((v6 * v27) - (v14 * v43)) - ((v3 * v39) - (v19 * v16))))) + ((v75
-                * (K2 * v_r_dot)) + (v79 * (((v3 * v22) - (v26 * v16)) - ((v14 * v9) + (v13 *
-                v27)))))
-            )
-            o1 = (-((gamma * v89) * (w - ((w_r - (K3 * ((v6 * v14) - (v3 * v19)))) + (v79 * v75)))))
             _out = _np.empty(2)
-            _pi2(_out, 0, o0, o1)
+            _pi2(
+                _out, 0, *_p_hat_dot_scalar(_u3(q), _u3(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
+                _u2(u_r), _u2(u_r_dot), _u6(design))
+            )
             return _out
     except _RETRY:
         pass
@@ -1839,28 +1605,25 @@ p_hat_dot.lists = _p_hat_dot_lists
 
 
 
-def _S_hat_scalar(q, theta_hat, design):
-    _, _, phi = q
-    _, _, _, _, _, _ = design
-    o0 = (_m.cos(phi))
-    o1 = 0.0
-    o2 = (_m.sin(phi))
-    o3 = 0.0
-    o4 = 0.0
-    o5 = 1.0
-    return [o0, o1, o2, o3, o4, o5]
+def _S_hat_statements(_k):
+    """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, theta_hat, design):
+        _, _, phi = q
+        o0 = (_cos(phi))
+        o2 = (_sin(phi))
+        return [o0, 0.0, o2, 0.0, 0.0, 1.0]
+
+    return statements
+
+
+_S_hat_scalar = _S_hat_statements(_MATH)
+_S_hat_columns = _S_hat_statements(_NUMPY)
 
 
 def _S_hat_numpy(q, theta_hat, design):
-    phi = q[:, 2]
-    o0 = (_np.cos(phi))
-    o1 = 0.0
-    o2 = (_np.sin(phi))
-    o3 = 0.0
-    o4 = 0.0
-    o5 = 1.0
-    return _stack([o0, o1, o2, o3, o4, o5], q.shape[0])
-
+    return _stack(_S_hat_columns(q.T, theta_hat.T, design.T), q.shape[0])
 
 
 _S_hat_groups = (("q", 3), ("theta_hat", 0), ("design", 6), )
@@ -1879,22 +1642,14 @@ def S_hat(q, theta_hat, design):
 
     Returns: array of shape (3, 2)
     """
-    try:  # the fast path: float64 vectors (the statements of _S_hat_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
 
-            _, _, phi = _u3(q)
-            _, _, _, _, _, _ = _u6(design)
-            o0 = (_m.cos(phi))
-            o1 = 0.0
-            o2 = (_m.sin(phi))
-            o3 = 0.0
-            o4 = 0.0
-            o5 = 1.0
             _out = _np.empty(6)
-            _pi6(_out, 0, o0, o1, o2, o3, o4, o5)
+            _pi6(_out, 0, *_S_hat_scalar(_u3(q), _u0(theta_hat), _u6(design)))
             return _out.reshape(3, 2)
     except _RETRY:
         pass
@@ -1918,23 +1673,26 @@ S_hat.lists = _S_hat_lists
 
 
 
-def _reference_rhs_scalar(q_r, u_r, design):
-    _, _, phi_r = q_r
-    v_r, w_r = u_r
-    _, _, _, _, _, _ = design
-    o0 = (v_r * (_m.cos(phi_r)))
-    o1 = (v_r * (_m.sin(phi_r)))
-    return [o0, o1, w_r]
+def _reference_rhs_statements(_k):
+    """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q_r, u_r, design):
+        _, _, phi_r = q_r
+        v_r, w_r = u_r
+        o0 = (v_r * (_cos(phi_r)))
+        o1 = (v_r * (_sin(phi_r)))
+        return [o0, o1, w_r]
+
+    return statements
+
+
+_reference_rhs_scalar = _reference_rhs_statements(_MATH)
+_reference_rhs_columns = _reference_rhs_statements(_NUMPY)
 
 
 def _reference_rhs_numpy(q_r, u_r, design):
-    phi_r = q_r[:, 2]
-    v_r = u_r[:, 0]
-    w_r = u_r[:, 1]
-    o0 = (v_r * (_np.cos(phi_r)))
-    o1 = (v_r * (_np.sin(phi_r)))
-    return _stack([o0, o1, w_r], q_r.shape[0])
-
+    return _stack(_reference_rhs_columns(q_r.T, u_r.T, design.T), q_r.shape[0])
 
 
 _reference_rhs_groups = (("q_r", 3), ("u_r", 2), ("design", 6), )
@@ -1953,19 +1711,14 @@ def reference_rhs(q_r, u_r, design):
 
     Returns: array of shape (3,)
     """
-    try:  # the fast path: float64 vectors (the statements of _reference_rhs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
 
-            _, _, phi_r = _u3(q_r)
-            v_r, w_r = _u2(u_r)
-            _, _, _, _, _, _ = _u6(design)
-            o0 = (v_r * (_m.cos(phi_r)))
-            o1 = (v_r * (_m.sin(phi_r)))
             _out = _np.empty(3)
-            _pi3(_out, 0, o0, o1, w_r)
+            _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u6(design)))
             return _out
     except _RETRY:
         pass
@@ -1990,14 +1743,21 @@ reference_rhs.lists = _reference_rhs_lists
 
 
 
-def _a_true_scalar(physical):
-    _, _ = physical
-    return []
+def _a_true_statements(_k):
+    """The statements of a_true: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+
+    def statements(physical):
+        return []
+
+    return statements
+
+
+_a_true_scalar = _a_true_statements(_MATH)
+_a_true_columns = _a_true_statements(_NUMPY)
 
 
 def _a_true_numpy(physical):
-    return _stack([], physical.shape[0])
-
+    return _stack(_a_true_columns(physical.T), physical.shape[0])
 
 
 _a_true_groups = (("physical", 2), )
@@ -2012,12 +1772,11 @@ def a_true(physical):
 
     Returns: array of shape (0,)
     """
-    try:  # the fast path: float64 vectors (the statements of _a_true_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
 
-            _, _ = _u2(physical)
             _out = _np.empty(0)
-            _pi0(_out, 0, )
+            _pi0(_out, 0, *_a_true_scalar(_u2(physical)))
             return _out
     except _RETRY:
         pass
@@ -2039,38 +1798,32 @@ a_true.lists = _a_true_lists
 
 
 
-def _V1_scalar(q, q_r, a_hat, physical, design):
-    x, y, phi = q
-    x_r, y_r, phi_r = q_r
-    _, _ = physical
-    _, K2, _, _, _, _ = design
-    v3 = x_r - x
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) / K2))
-    return [o0]
+def _V1_statements(_k):
+    """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(q, q_r, a_hat, physical, design):
+        x, y, phi = q
+        x_r, y_r, phi_r = q_r
+        _, K2, _, _, _, _ = design
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = ((v0 * v1) + (v2 * v3))
+        v5 = ((v2 * v1) - (v0 * v3))
+        o0 = (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2))
+        return [o0]
+
+    return statements
+
+
+_V1_scalar = _V1_statements(_MATH)
+_V1_columns = _V1_statements(_NUMPY)
 
 
 def _V1_numpy(q, q_r, a_hat, physical, design):
-    x = q[:, 0]
-    y = q[:, 1]
-    phi = q[:, 2]
-    x_r = q_r[:, 0]
-    y_r = q_r[:, 1]
-    phi_r = q_r[:, 2]
-    K2 = design[:, 1]
-    v3 = x_r - x
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v13_ = ((v3 * v5) + (v9 * v10))
-    v18_ = ((v9 * v5) - (v3 * v10))
-    o0 = (((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_np.cos((phi - phi_r)))) / K2))
-    return _stack([o0], q.shape[0])
-
+    return _stack(_V1_columns(q.T, q_r.T, a_hat.T, physical.T, design.T), q.shape[0])
 
 
 _V1_groups = (("q", 3), ("q_r", 3), ("a_hat", 0), ("physical", 2), ("design", 6), )
@@ -2093,28 +1846,14 @@ def V1(q, q_r, a_hat, physical, design):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V1_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if (
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
 
-            x, y, phi = _u3(q)
-            x_r, y_r, phi_r = _u3(q_r)
-            _, _ = _u2(physical)
-            _, K2, _, _, _, _ = _u6(design)
-            v3 = x_r - x
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v13_ = ((v3 * v5) + (v9 * v10))
-            v18_ = ((v9 * v5) - (v3 * v10))
-            o0 = (
-                ((0.5 * (v13_ * v13_)) + (0.5 * (v18_ * v18_))) + ((1.0 - (_m.cos((phi - phi_r)))) /
-                K2)
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, o0)
+            _pi1(_out, 0, *_V1_scalar(_u3(q), _u3(q_r), _u0(a_hat), _u2(physical), _u6(design)))
             return _out
     except _RETRY:
         pass
@@ -2137,147 +1876,85 @@ V1.lists = _V1_lists
 
 
 
-def _closed_loop_rhs_pre(params):
+def _closed_loop_rhs_pre_statements(_k):
     """The parameter-only part of closed_loop_rhs (7 values, see nhcodegen/codegen/hoist.py)."""
-    m, I, _, K2, K3, k_d, gamma, _ = params
-    o0 = (-K3)
-    o1 = (-k_d)
-    o2 = (-(1.0 / K2))
-    o3 = (-gamma)
-    o4 = 0.0
-    o5 = (1.0 / (_m.sqrt(m)))
-    o6 = (1.0 / (_m.sqrt(I)))
-    return (o0, o1, o2, o3, o4, o5, o6)
+    _sqrt = _k['sqrt']
+
+    def statements(params):
+        m, I, _, K2, K3, k_d, gamma, _ = params
+        o0 = (-K3)
+        o1 = (-k_d)
+        o2 = (-(1.0 / K2))
+        o3 = (-gamma)
+        o5 = (1.0 / (_sqrt(m)))
+        o6 = (1.0 / (_sqrt(I)))
+        return [o0, o1, o2, o3, 0.0, o5, o6]
+
+    return statements
 
 
-def _closed_loop_rhs_core(x, ref, params, pre):
-    x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    _, _, K1, K2, _, _, _, _ = params
-    h0, h1, h2, h3, h4, h5, h6 = pre
-    v2 = _m.cos(phi)
-    v3 = v * v2
-    v5 = _m.sin(phi)
-    v6 = v * v5
-    v14 = x_r - x_
-    v18 = y_r - y
-    v24 = _m.cos(phi_r)
-    v26 = _m.sin(phi_r)
-    v28 = (v2 * v24) + (v5 * v26)
-    v31 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v28))
-    v34 = v_r * v24
-    v35 = v34 - v3
-    v37 = v5 * w
-    v40 = v_r * v26
-    v41 = v40 - v6
-    v43 = v2 * w
-    v52 = v24 * w_r
-    v56 = v26 * w_r
-    v62 = (
-        (K1 * (((v2 * v35) - (v14 * v37)) + ((v5 * v41) + (v18 * v43)))) + ((v28 * v_r_dot) + (v_r *
-        (((v26 * v43) + (v5 * v52)) - ((v24 * v37) + (v2 * v56)))))
-    )
-    v72 = ((((h1 * v31) + (p1_hat * v62)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
-    v77 = (v24 * v5) - (v2 * v26)
-    v81 = K2 * v_r
-    v84 = (v18 * v2) - (v14 * v5)
-    v87 = w - ((w_r + (h0 * v77)) + (v81 * v84))
-    v114 = (
-        (w_r_dot + (h0 * (((v24 * v43) - (v5 * v56)) - ((v2 * v52) - (v26 * v37))))) + ((v84 * (K2 *
-        v_r_dot)) + (v81 * (((v2 * v41) - (v18 * v37)) - ((v5 * v35) + (v14 * v43)))))
-    )
-    v121 = (((((h1 * v87) + (h2 * v77)) + (p2_hat * v114)) - (h4 * v72)) * h6) * h6
-    o3 = ((v72 - (h4 * v121)) * h5)
-    o8 = ((h3 * v62) * v31)
-    o9 = ((h3 * v114) * v87)
-    return [v3, v6, w, o3, v121, v34, v40, w_r, o8, o9]
+def _closed_loop_rhs_core_statements(_k):
+    """closed_loop_rhs given its parameter-only part ``pre``."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params, pre):
+        x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        _, _, K1, K2, _, _, _, _ = params
+        h0, h1, h2, h3, h4, h5, h6 = pre
+        v0 = _cos(phi)
+        v1 = v * v0
+        v2 = _sin(phi)
+        v3 = v * v2
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = _cos(phi_r)
+        v7 = _sin(phi_r)
+        v8 = (v0 * v6) + (v2 * v7)
+        v9 = v - ((K1 * ((v4 * v0) + (v5 * v2))) + (v_r * v8))
+        v10 = v_r * v6
+        v11 = v10 - v1
+        v12 = v2 * w
+        v13 = v_r * v7
+        v14 = v13 - v3
+        v15 = v0 * w
+        v16 = v6 * w_r
+        v17 = v7 * w_r
+        v18 = (
+            (K1 * (((v0 * v11) - (v4 * v12)) + ((v2 * v14) + (v5 * v15)))) + ((v8 * v_r_dot) + (v_r
+            * (((v7 * v15) + (v2 * v16)) - ((v6 * v12) + (v0 * v17)))))
+        )
+        v19 = ((((h1 * v9) + (p1_hat * v18)) - ((x_ - x_r) * v0)) - ((y - y_r) * v2)) * h5
+        v20 = (v6 * v2) - (v0 * v7)
+        v21 = K2 * v_r
+        v22 = (v5 * v0) - (v4 * v2)
+        v23 = w - ((w_r + (h0 * v20)) + (v21 * v22))
+        v24 = (
+            (w_r_dot + (h0 * (((v6 * v15) - (v2 * v17)) - ((v0 * v16) - (v7 * v12))))) + ((v22 * (K2
+            * v_r_dot)) + (v21 * (((v0 * v14) - (v5 * v12)) - ((v2 * v11) + (v4 * v15)))))
+        )
+        v25 = (((((h1 * v23) + (h2 * v20)) + (p2_hat * v24)) - (h4 * v19)) * h6) * h6
+        o3 = ((v19 - (h4 * v25)) * h5)
+        o8 = ((h3 * v18) * v9)
+        o9 = ((h3 * v24) * v23)
+        return [v1, v3, w, o3, v25, v10, v13, w_r, o8, o9]
+
+    return statements
+
+
+_closed_loop_rhs_pre = _closed_loop_rhs_pre_statements(_MATH)
+_closed_loop_rhs_core = _closed_loop_rhs_core_statements(_MATH)
+_closed_loop_rhs_pre_columns = _closed_loop_rhs_pre_statements(_NUMPY)
+_closed_loop_rhs_core_columns = _closed_loop_rhs_core_statements(_NUMPY)
 
 
 def _closed_loop_rhs_scalar(x, ref, params):
     return _closed_loop_rhs_core(x, ref, params, _closed_loop_rhs_pre(params))
 
 
-def _closed_loop_rhs_pre_numpy(params):
-    m = params[:, 0]
-    I = params[:, 1]
-    K2 = params[:, 3]
-    K3 = params[:, 4]
-    k_d = params[:, 5]
-    gamma = params[:, 6]
-    o0 = (-K3)
-    o1 = (-k_d)
-    o2 = (-(1.0 / K2))
-    o3 = (-gamma)
-    o4 = 0.0
-    o5 = (1.0 / (_np.sqrt(m)))
-    o6 = (1.0 / (_np.sqrt(I)))
-    return _stack([o0, o1, o2, o3, o4, o5, o6], params.shape[0])
-
-
-def _closed_loop_rhs_core_numpy(x, ref, params, pre):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    v = x[:, 3]
-    w = x[:, 4]
-    x_r = x[:, 5]
-    y_r = x[:, 6]
-    phi_r = x[:, 7]
-    p1_hat = x[:, 8]
-    p2_hat = x[:, 9]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    K1 = params[:, 2]
-    K2 = params[:, 3]
-    h0 = pre[:, 0]
-    h1 = pre[:, 1]
-    h2 = pre[:, 2]
-    h3 = pre[:, 3]
-    h4 = pre[:, 4]
-    h5 = pre[:, 5]
-    h6 = pre[:, 6]
-    v2 = _np.cos(phi)
-    v3 = v * v2
-    v5 = _np.sin(phi)
-    v6 = v * v5
-    v14 = x_r - x_
-    v18 = y_r - y
-    v24 = _np.cos(phi_r)
-    v26 = _np.sin(phi_r)
-    v28 = (v2 * v24) + (v5 * v26)
-    v31 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v28))
-    v34 = v_r * v24
-    v35 = v34 - v3
-    v37 = v5 * w
-    v40 = v_r * v26
-    v41 = v40 - v6
-    v43 = v2 * w
-    v52 = v24 * w_r
-    v56 = v26 * w_r
-    v62 = (
-        (K1 * (((v2 * v35) - (v14 * v37)) + ((v5 * v41) + (v18 * v43)))) + ((v28 * v_r_dot) + (v_r *
-        (((v26 * v43) + (v5 * v52)) - ((v24 * v37) + (v2 * v56)))))
-    )
-    v72 = ((((h1 * v31) + (p1_hat * v62)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
-    v77 = (v24 * v5) - (v2 * v26)
-    v81 = K2 * v_r
-    v84 = (v18 * v2) - (v14 * v5)
-    v87 = w - ((w_r + (h0 * v77)) + (v81 * v84))
-    v114 = (
-        (w_r_dot + (h0 * (((v24 * v43) - (v5 * v56)) - ((v2 * v52) - (v26 * v37))))) + ((v84 * (K2 *
-        v_r_dot)) + (v81 * (((v2 * v41) - (v18 * v37)) - ((v5 * v35) + (v14 * v43)))))
-    )
-    v121 = (((((h1 * v87) + (h2 * v77)) + (p2_hat * v114)) - (h4 * v72)) * h6) * h6
-    o3 = ((v72 - (h4 * v121)) * h5)
-    o8 = ((h3 * v62) * v31)
-    o9 = ((h3 * v114) * v87)
-    return _stack([v3, v6, w, o3, v121, v34, v40, w_r, o8, o9], x.shape[0])
-
-
 def _closed_loop_rhs_numpy(x, ref, params):
-    return _closed_loop_rhs_core_numpy(x, ref, params, _closed_loop_rhs_pre_numpy(params))
+    pre = _closed_loop_rhs_pre_columns(params.T)
+    return _stack(_closed_loop_rhs_core_columns(x.T, ref.T, params.T, pre), x.shape[0])
 
 
 # the last parameter vector's bytes, its values and its parameter-only part (replaced as a whole)
@@ -2307,55 +1984,15 @@ def closed_loop_rhs(x, ref, params):
 
     Returns: array of shape (10,)
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_rhs_core)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
                 memo = _closed_loop_rhs_remember(key)
-            x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = _u10(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            _, _, K1, K2, _, _, _, _ = memo[1]
-            h0, h1, h2, h3, h4, h5, h6 = memo[2]
-            v2 = _m.cos(phi)
-            v3 = v * v2
-            v5 = _m.sin(phi)
-            v6 = v * v5
-            v14 = x_r - x_
-            v18 = y_r - y
-            v24 = _m.cos(phi_r)
-            v26 = _m.sin(phi_r)
-            v28 = (v2 * v24) + (v5 * v26)
-            v31 = v - ((K1 * ((v14 * v2) + (v18 * v5))) + (v_r * v28))
-            v34 = v_r * v24
-            v35 = v34 - v3
-            v37 = v5 * w
-            v40 = v_r * v26
-            v41 = v40 - v6
-            v43 = v2 * w
-            v52 = v24 * w_r
-            v56 = v26 * w_r
-            v62 = (
-                (K1 * (((v2 * v35) - (v14 * v37)) + ((v5 * v41) + (v18 * v43)))) + ((v28 * v_r_dot)
-                + (v_r * (((v26 * v43) + (v5 * v52)) - ((v24 * v37) + (v2 * v56)))))
-            )
-            v72 = ((((h1 * v31) + (p1_hat * v62)) - ((x_ - x_r) * v2)) - ((y - y_r) * v5)) * h5
-            v77 = (v24 * v5) - (v2 * v26)
-            v81 = K2 * v_r
-            v84 = (v18 * v2) - (v14 * v5)
-            v87 = w - ((w_r + (h0 * v77)) + (v81 * v84))
-            v114 = (
-                (w_r_dot + (h0 * (((v24 * v43) - (v5 * v56)) - ((v2 * v52) - (v26 * v37))))) + ((v84
-                * (K2 * v_r_dot)) + (v81 * (((v2 * v41) - (v18 * v37)) - ((v5 * v35) + (v14 *
-                v43)))))
-            )
-            v121 = (((((h1 * v87) + (h2 * v77)) + (p2_hat * v114)) - (h4 * v72)) * h6) * h6
-            o3 = ((v72 - (h4 * v121)) * h5)
-            o8 = ((h3 * v62) * v31)
-            o9 = ((h3 * v114) * v87)
             _out = _np.empty(10)
-            _pi10(_out, 0, v3, v6, w, o3, v121, v34, v40, w_r, o8, o9)
+            _pi10(_out, 0, *_closed_loop_rhs_core(_u10(x), _u4(ref), memo[1], memo[2]))
             return _out
     except _RETRY:
         pass
@@ -2384,119 +2021,67 @@ closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
 
-def _closed_loop_outputs_scalar(x, ref, params):
-    x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
-    v_r, w_r, v_r_dot, w_r_dot = ref
-    m, I, K1, K2, K3, k_d, gamma, _ = params
-    v2 = x_r - x_
-    v4 = _m.cos(phi)
-    v8 = y_r - y
-    v9 = _m.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v23 = _m.cos(phi_r)
-    v24 = v4 * v23
-    v25 = _m.sin(phi_r)
-    v26 = v9 * v25
-    v27 = v24 + v26
-    v29 = (K1 * v11) + (v_r * v27)
-    v35 = (v23 * v9) - (v4 * v25)
-    v39 = K2 * v_r
-    v41 = (w_r - (K3 * v35)) + (v39 * v15)
-    v47 = (v_r * v23) - (v * v4)
-    v50 = v9 * w
-    v55 = (v_r * v25) - (v * v9)
-    v57 = v4 * w
-    v65 = v23 * w_r
-    v69 = v25 * w_r
-    v76 = (
-        p1_hat * ((K1 * (((v4 * v47) - (v2 * v50)) + ((v9 * v55) + (v8 * v57)))) + ((v27 * v_r_dot)
-        + (v_r * (((v25 * v57) + (v9 * v65)) - ((v23 * v50) + (v4 * v69))))))
-    )
-    v78 = v - v29
-    o5 = (((v76 - (k_d * v78)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9))
-    v110 = (
-        (w_r_dot - (K3 * (((v23 * v57) - (v9 * v69)) - ((v4 * v65) - (v25 * v50))))) + ((v15 * (K2 *
-        v_r_dot)) + (v39 * (((v4 * v55) - (v8 * v50)) - ((v9 * v47) + (v2 * v57)))))
-    )
-    v112 = w - v41
-    o6 = (((p2_hat * v110) - (k_d * v112)) - (v35 / K2))
-    v140_ = (p1_hat - m)
-    v142_ = (p2_hat - I)
-    v147 = (
-        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (0.5 * (I *
-        (v112 * v112)))) + (0.5 * (m * (v78 * v78)))) + (((v140_ * v140_) + (v142_ * v142_)) / (2.0
-        * gamma))
-    )
-    return [v11, v15, o2, v29, v41, o5, o6, v147]
+def _closed_loop_outputs_statements(_k):
+    """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
+        v_r, w_r, v_r_dot, w_r_dot = ref
+        m, I, K1, K2, K3, k_d, gamma, _ = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = _cos(phi_r)
+        v7 = v1 * v6
+        v8 = _sin(phi_r)
+        v9 = v3 * v8
+        v10 = v7 + v9
+        v11 = (K1 * v4) + (v_r * v10)
+        v12 = (v6 * v3) - (v1 * v8)
+        v13 = K2 * v_r
+        v14 = (w_r - (K3 * v12)) + (v13 * v5)
+        v15 = (v_r * v6) - (v * v1)
+        v16 = v3 * w
+        v17 = (v_r * v8) - (v * v3)
+        v18 = v1 * w
+        v19 = v6 * w_r
+        v20 = v8 * w_r
+        v21 = v - v11
+        v22 = (
+            (p1_hat * ((K1 * (((v1 * v15) - (v0 * v16)) + ((v3 * v17) + (v2 * v18)))) + ((v10 *
+            v_r_dot) + (v_r * (((v8 * v18) + (v3 * v19)) - ((v6 * v16) + (v1 * v20))))))) - (k_d *
+            v21)
+        )
+        v23 = (
+            (w_r_dot - (K3 * (((v6 * v18) - (v3 * v20)) - ((v1 * v19) - (v8 * v16))))) + ((v5 * (K2
+            * v_r_dot)) + (v13 * (((v1 * v17) - (v2 * v16)) - ((v3 * v15) + (v0 * v18)))))
+        )
+        v24 = w - v14
+        v25 = (p1_hat - m)
+        v26 = (p2_hat - I)
+        v27 = (
+            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + (0.5 * (I *
+            (v24 * v24)))) + (0.5 * (m * (v21 * v21)))) + (((v25 * v25) + (v26 * v26)) / (2.0 *
+            gamma))
+        )
+        o2 = (phi_r - phi)
+        o5 = ((v22 - ((x_ - x_r) * v1)) - ((y - y_r) * v3))
+        o6 = (((p2_hat * v23) - (k_d * v24)) - (v12 / K2))
+        return [v4, v5, o2, v11, v14, o5, o6, v27]
+
+    return statements
+
+
+_closed_loop_outputs_scalar = _closed_loop_outputs_statements(_MATH)
+_closed_loop_outputs_columns = _closed_loop_outputs_statements(_NUMPY)
 
 
 def _closed_loop_outputs_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    v = x[:, 3]
-    w = x[:, 4]
-    x_r = x[:, 5]
-    y_r = x[:, 6]
-    phi_r = x[:, 7]
-    p1_hat = x[:, 8]
-    p2_hat = x[:, 9]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    v_r_dot = ref[:, 2]
-    w_r_dot = ref[:, 3]
-    m = params[:, 0]
-    I = params[:, 1]
-    K1 = params[:, 2]
-    K2 = params[:, 3]
-    K3 = params[:, 4]
-    k_d = params[:, 5]
-    gamma = params[:, 6]
-    v2 = x_r - x_
-    v4 = _np.cos(phi)
-    v8 = y_r - y
-    v9 = _np.sin(phi)
-    v11 = (v2 * v4) + (v8 * v9)
-    v15 = (v8 * v4) - (v2 * v9)
-    o2 = (phi_r - phi)
-    v23 = _np.cos(phi_r)
-    v24 = v4 * v23
-    v25 = _np.sin(phi_r)
-    v26 = v9 * v25
-    v27 = v24 + v26
-    v29 = (K1 * v11) + (v_r * v27)
-    v35 = (v23 * v9) - (v4 * v25)
-    v39 = K2 * v_r
-    v41 = (w_r - (K3 * v35)) + (v39 * v15)
-    v47 = (v_r * v23) - (v * v4)
-    v50 = v9 * w
-    v55 = (v_r * v25) - (v * v9)
-    v57 = v4 * w
-    v65 = v23 * w_r
-    v69 = v25 * w_r
-    v76 = (
-        p1_hat * ((K1 * (((v4 * v47) - (v2 * v50)) + ((v9 * v55) + (v8 * v57)))) + ((v27 * v_r_dot)
-        + (v_r * (((v25 * v57) + (v9 * v65)) - ((v23 * v50) + (v4 * v69))))))
-    )
-    v78 = v - v29
-    o5 = (((v76 - (k_d * v78)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9))
-    v110 = (
-        (w_r_dot - (K3 * (((v23 * v57) - (v9 * v69)) - ((v4 * v65) - (v25 * v50))))) + ((v15 * (K2 *
-        v_r_dot)) + (v39 * (((v4 * v55) - (v8 * v50)) - ((v9 * v47) + (v2 * v57)))))
-    )
-    v112 = w - v41
-    o6 = (((p2_hat * v110) - (k_d * v112)) - (v35 / K2))
-    v140_ = (p1_hat - m)
-    v142_ = (p2_hat - I)
-    v147 = (
-        (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (0.5 * (I *
-        (v112 * v112)))) + (0.5 * (m * (v78 * v78)))) + (((v140_ * v140_) + (v142_ * v142_)) / (2.0
-        * gamma))
-    )
-    return _stack([v11, v15, o2, v29, v41, o5, o6, v147], x.shape[0])
-
+    return _stack(_closed_loop_outputs_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _closed_loop_outputs_groups = (("x", 10), ("ref", 4), ("params", 8), )
@@ -2515,55 +2100,11 @@ def closed_loop_outputs(x, ref, params):
 
     Returns: array of shape (8,), [e1, e2, e3, v_c, w_c, F, M_z, V2]
     """
-    try:  # the fast path: float64 vectors (the statements of _closed_loop_outputs_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = _u10(x)
-            v_r, w_r, v_r_dot, w_r_dot = _u4(ref)
-            m, I, K1, K2, K3, k_d, gamma, _ = _u8(params)
-            v2 = x_r - x_
-            v4 = _m.cos(phi)
-            v8 = y_r - y
-            v9 = _m.sin(phi)
-            v11 = (v2 * v4) + (v8 * v9)
-            v15 = (v8 * v4) - (v2 * v9)
-            o2 = (phi_r - phi)
-            v23 = _m.cos(phi_r)
-            v24 = v4 * v23
-            v25 = _m.sin(phi_r)
-            v26 = v9 * v25
-            v27 = v24 + v26
-            v29 = (K1 * v11) + (v_r * v27)
-            v35 = (v23 * v9) - (v4 * v25)
-            v39 = K2 * v_r
-            v41 = (w_r - (K3 * v35)) + (v39 * v15)
-            v47 = (v_r * v23) - (v * v4)
-            v50 = v9 * w
-            v55 = (v_r * v25) - (v * v9)
-            v57 = v4 * w
-            v65 = v23 * w_r
-            v69 = v25 * w_r
-            v76 = (
-                p1_hat * ((K1 * (((v4 * v47) - (v2 * v50)) + ((v9 * v55) + (v8 * v57)))) + ((v27 *
-                v_r_dot) + (v_r * (((v25 * v57) + (v9 * v65)) - ((v23 * v50) + (v4 * v69))))))
-            )
-            v78 = v - v29
-            o5 = (((v76 - (k_d * v78)) - ((x_ - x_r) * v4)) - ((y - y_r) * v9))
-            v110 = (
-                (w_r_dot - (K3 * (((v23 * v57) - (v9 * v69)) - ((v4 * v65) - (v25 * v50))))) + ((v15
-                * (K2 * v_r_dot)) + (v39 * (((v4 * v55) - (v8 * v50)) - ((v9 * v47) + (v2 * v57)))))
-            )
-            v112 = w - v41
-            o6 = (((p2_hat * v110) - (k_d * v112)) - (v35 / K2))
-            v140_ = (p1_hat - m)
-            v142_ = (p2_hat - I)
-            v147 = (
-                (((((0.5 * (v11 * v11)) + (0.5 * (v15 * v15))) + (((1.0 - v24) - v26) / K2)) + (0.5
-                * (I * (v112 * v112)))) + (0.5 * (m * (v78 * v78)))) + (((v140_ * v140_) + (v142_ *
-                v142_)) / (2.0 * gamma))
-            )
             _out = _np.empty(8)
-            _pi8(_out, 0, v11, v15, o2, v29, v41, o5, o6, v147)
+            _pi8(_out, 0, *_closed_loop_outputs_scalar(_u10(x), _u4(ref), _u8(params)))
             return _out
     except _RETRY:
         pass
@@ -2588,66 +2129,41 @@ closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
 
-def _V2_scalar(x, ref, params):
-    x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
-    v_r, w_r, _, _ = ref
-    m, I, K1, K2, K3, _, gamma, _ = params
-    v3 = x_r - x_
-    v5 = _m.cos(phi)
-    v9 = y_r - y
-    v10 = _m.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _m.cos(v23)
-    v41_ = (w - ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17)))
-    v52_ = (v - ((K1 * v12) + (v_r * v24)))
-    v58_ = (p1_hat - m)
-    v61_ = (p2_hat - I)
-    v66 = (
-        (((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v41_ *
-        v41_)))) + (0.5 * (m * (v52_ * v52_)))) + (((v58_ * v58_) + (v61_ * v61_)) / (2.0 * gamma))
-    )
-    return [v66]
+def _V2_statements(_k):
+    """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
+    _cos, _sin = _k['cos'], _k['sin']
+
+    def statements(x, ref, params):
+        x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
+        v_r, w_r, _, _ = ref
+        m, I, K1, K2, K3, _, gamma, _ = params
+        v0 = x_r - x_
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = (v2 * v1) - (v0 * v3)
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = (w - ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5)))
+        v9 = (v - ((K1 * v4) + (v_r * v7)))
+        v10 = (p1_hat - m)
+        v11 = (p2_hat - I)
+        v12 = (
+            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (0.5 * (I * (v8 *
+            v8)))) + (0.5 * (m * (v9 * v9)))) + (((v10 * v10) + (v11 * v11)) / (2.0 * gamma))
+        )
+        return [v12]
+
+    return statements
+
+
+_V2_scalar = _V2_statements(_MATH)
+_V2_columns = _V2_statements(_NUMPY)
 
 
 def _V2_numpy(x, ref, params):
-    x_ = x[:, 0]
-    y = x[:, 1]
-    phi = x[:, 2]
-    v = x[:, 3]
-    w = x[:, 4]
-    x_r = x[:, 5]
-    y_r = x[:, 6]
-    phi_r = x[:, 7]
-    p1_hat = x[:, 8]
-    p2_hat = x[:, 9]
-    v_r = ref[:, 0]
-    w_r = ref[:, 1]
-    m = params[:, 0]
-    I = params[:, 1]
-    K1 = params[:, 2]
-    K2 = params[:, 3]
-    K3 = params[:, 4]
-    gamma = params[:, 6]
-    v3 = x_r - x_
-    v5 = _np.cos(phi)
-    v9 = y_r - y
-    v10 = _np.sin(phi)
-    v12 = (v3 * v5) + (v9 * v10)
-    v17 = (v9 * v5) - (v3 * v10)
-    v23 = phi - phi_r
-    v24 = _np.cos(v23)
-    v41_ = (w - ((w_r - (K3 * (_np.sin(v23)))) + ((K2 * v_r) * v17)))
-    v52_ = (v - ((K1 * v12) + (v_r * v24)))
-    v58_ = (p1_hat - m)
-    v61_ = (p2_hat - I)
-    v66 = (
-        (((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (0.5 * (I * (v41_ *
-        v41_)))) + (0.5 * (m * (v52_ * v52_)))) + (((v58_ * v58_) + (v61_ * v61_)) / (2.0 * gamma))
-    )
-    return _stack([v66], x.shape[0])
-
+    return _stack(_V2_columns(x.T, ref.T, params.T), x.shape[0])
 
 
 _V2_groups = (("x", 10), ("ref", 4), ("params", 8), )
@@ -2666,31 +2182,11 @@ def V2(x, ref, params):
 
     Returns: array of shape (1,)
     """
-    try:  # the fast path: float64 vectors (the statements of _V2_scalar)
+    try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
 
-            x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = _u10(x)
-            v_r, w_r, _, _ = _u4(ref)
-            m, I, K1, K2, K3, _, gamma, _ = _u8(params)
-            v3 = x_r - x_
-            v5 = _m.cos(phi)
-            v9 = y_r - y
-            v10 = _m.sin(phi)
-            v12 = (v3 * v5) + (v9 * v10)
-            v17 = (v9 * v5) - (v3 * v10)
-            v23 = phi - phi_r
-            v24 = _m.cos(v23)
-            v41_ = (w - ((w_r - (K3 * (_m.sin(v23)))) + ((K2 * v_r) * v17)))
-            v52_ = (v - ((K1 * v12) + (v_r * v24)))
-            v58_ = (p1_hat - m)
-            v61_ = (p2_hat - I)
-            v66 = (
-                (((((0.5 * (v12 * v12)) + (0.5 * (v17 * v17))) + ((1.0 - v24) / K2)) + (0.5 * (I *
-                (v41_ * v41_)))) + (0.5 * (m * (v52_ * v52_)))) + (((v58_ * v58_) + (v61_ * v61_)) /
-                (2.0 * gamma))
-            )
             _out = _np.empty(1)
-            _pi1(_out, 0, v66)
+            _pi1(_out, 0, *_V2_scalar(_u10(x), _u4(ref), _u8(params)))
             return _out
     except _RETRY:
         pass
