@@ -11,6 +11,7 @@ import numpy as np
 
 from nhcodegen.errors import PlantDiverged
 from nhcodegen.runtime.plants.held import held_inputs
+from nhcodegen.runtime.rk4 import rk4_step
 
 
 class ModelPlant:
@@ -44,13 +45,13 @@ class ModelPlant:
         if self._in_c:
             x, _ = self.m.plant_advance(x, tau, p, h, n)
         else:
-            f = self.m.plant_rhs
+            rhs = self.m.plant_rhs
+
+            def f(xs, u):
+                return rhs(xs, u, p)
+
             for _ in range(n):
-                k1 = f(x, tau, p)
-                k2 = f(x + h / 2 * k1, tau, p)
-                k3 = f(x + h / 2 * k2, tau, p)
-                k4 = f(x + h * k3, tau, p)
-                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                x = rk4_step(f, x, h, tau, tau, tau)
         if not np.all(np.isfinite(x)):
             bad = self.m.PLANT_STATE_NAMES[int(np.flatnonzero(~np.isfinite(x))[0])]
             raise PlantDiverged(self._t, f"the model plant's state '{bad}' became non-finite "

@@ -48,6 +48,7 @@ from collections.abc import Callable
 import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError
+from nhcodegen.runtime.rk4 import rk4_step
 from nhcodegen.runtime.sampled.settings import ControlSettings, RobustSettings, bounds_arrays
 
 
@@ -228,15 +229,11 @@ class DigitalController:
             u_r, u_r_dot = self._ref(reference, t)
             x = x + T * self.rates(x, q, q_dot, nu, u_r, u_r_dot)
         else:  # RK4 over the interval, q extrapolated by the measured q_dot, nu held
-            def f(s, xs):
+            def f(xs, s):
                 u_r, u_r_dot = self._ref(reference, t + s)
                 return self.rates(xs, q + s * q_dot, q_dot, nu, u_r, u_r_dot)
 
-            k1 = f(0.0, x)
-            k2 = f(T / 2, x + T / 2 * k1)
-            k3 = f(T / 2, x + T / 2 * k2)
-            k4 = f(T, x + T * k3)
-            x = x + T / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = rk4_step(f, x, T, 0.0, T / 2, T)
         if self._bounds is not None:
             lo, hi = self._bounds
             x[self.n_qr:] = np.clip(x[self.n_qr:], lo, hi)
@@ -284,11 +281,7 @@ class DigitalController:
             n = max(1, int(np.ceil((b - a) / h_max - 1e-9)))
             h = (b - a) / n
             for _ in range(n):
-                k1 = f(x, tau)
-                k2 = f(x + h / 2 * k1, tau)
-                k3 = f(x + h / 2 * k2, tau)
-                k4 = f(x + h * k3, tau)
-                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                x = rk4_step(f, x, h, tau, tau, tau)
         qp, nup = x[:n_q], x[n_q:]
         return qp, nup, self.q_dot_hat(qp, nup, theta_hat) + bias
 

@@ -24,6 +24,7 @@ import numpy as np
 from nhcodegen.errors import InputError, NhcodegenError, ScenarioError, SimulationError
 from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.progress import Progress
+from nhcodegen.runtime.rk4 import rk4_step
 from nhcodegen.runtime.simulation.budget import Budget
 from nhcodegen.runtime.simulation.c_reference import simulate_c
 from nhcodegen.runtime.simulation.reference import check_names, half_step_samples
@@ -155,7 +156,6 @@ def _rk4(rhs, x0, signal_half, dt, n_steps, stride, names, progress, budget: Bud
     x = np.array(x0, dtype=float)
     out = np.empty((n_steps // stride + 1, x.size))
     out[0] = x
-    h = dt / 2
 
     def f(x, u):
         d = rhs(x, u)
@@ -164,13 +164,9 @@ def _rk4(rhs, x0, signal_half, dt, n_steps, stride, names, progress, budget: Bud
     for k in range(n_steps):
         u0, u1, u2 = signal_half[2 * k], signal_half[2 * k + 1], signal_half[2 * k + 2]
         try:
-            k1 = f(x, u0)
-            k2 = f(x + h * k1, u1)
-            k3 = f(x + h * k2, u1)
-            k4 = f(x + dt * k3, u2)
+            x = rk4_step(f, x, dt, u0, u1, u2)
         except (ValueError, ZeroDivisionError, OverflowError) as exc:  # a backend's scalar math
             raise SimulationError(f"the state became non-finite at t = {k * dt:g} s ({exc})") from None
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if (k + 1) % stride == 0:
             _check_finite(x, (k + 1) * dt, names)
             out[(k + 1) // stride] = x
