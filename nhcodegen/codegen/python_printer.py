@@ -21,21 +21,16 @@ from __future__ import annotations
 import keyword
 import re
 
-from nhcodegen.codegen.program import TRUTH_VALUED, Program, use_counts
+from nhcodegen.codegen.program import LIBM, TRUTH_VALUED, Program, use_counts
 
 _INLINE = {
     "ADD": "{0} + {1}", "SUB": "{0} - {1}", "MUL": "{0} * {1}", "DIV": "{0} / {1}", "NEG": "-{0}",
     "SQ": "{0} * {0}", "TWICE": "2.0 * {0}", "INV": "1.0 / {0}", "FABS": "abs({0})",
     "LT": "{0} < {1}", "LE": "{0} <= {1}", "EQ": "{0} == {1}", "NE": "{0} != {1}",
 }
-# the operations that call a kernel of the module's _MATH / _NUMPY tables: the operation -> the kernel
-KERNEL_OF = {
-    "SIN": "sin", "COS": "cos", "TAN": "tan", "EXP": "exp", "LOG": "log", "SQRT": "sqrt", "ASIN": "asin",
-    "ACOS": "acos", "ATAN": "atan", "SINH": "sinh", "COSH": "cosh", "TANH": "tanh", "ASINH": "asinh",
-    "ACOSH": "acosh", "ATANH": "atanh", "EXPM1": "expm1", "LOG1P": "log1p", "FLOOR": "floor", "CEIL": "ceil",
-    "ERF": "erf", "SIGN": "sign", "POW": "pow", "CONSTPOW": "pow", "ATAN2": "atan2", "FMIN": "fmin",
-    "FMAX": "fmax", "FMOD": "fmod", "HYPOT": "hypot", "COPYSIGN": "copysign",
-}
+# the operations that call a kernel of the module's _MATH / _NUMPY tables: the operation -> the kernel,
+# named as the libm function (fabs is Python's abs, which floats and arrays share; sign is C's sign)
+KERNEL_OF = {**{op: fn for op, fn in LIBM.items() if op != "FABS"}, "SIGN": "sign"}
 # the kernels of truth values: not, and, or, C's c ? a : 0 and a truth value as the number 0 or 1
 LOGIC_KERNELS = ("not", "and", "or", "where", "num")
 KERNELS = tuple(sorted({*KERNEL_OF.values(), *LOGIC_KERNELS}))
