@@ -23,6 +23,7 @@ from nhcodegen.spec.module_spec import (
     ModuleSpec,
     Solve,
     TotalDerivative,
+    function_name_clash,
     public_name,
 )
 from nhcodegen.symbolic.derivation import Derivation
@@ -114,6 +115,8 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
             **_declarations(D, C),
         })
         values["DESIGN_DEFAULTS"] = {public_name(k): v for k, v in K.gains.items()}
+    if C is not None:
+        _check_output_names(C.controller, fns, {*constants, *values})
     if D.definitions:
         fns = [_with_definitions(D, f) for f in fns]
     fns = [share_angle_sums(f) for f in fns]
@@ -303,6 +306,20 @@ def _plant_functions(D, group, q, q_dot, nu, nu_dot, tau, physical, design, forw
         bindings=tuple(forward(_col(tau_syms))),
     ))
     return fns
+
+
+def _check_output_names(K, fns: list[FunctionSpec], module_names: set[str]) -> None:
+    """A controller's outputs become functions of their own names: refused (one line, naming the output)
+    where such a function would collide with another or overwrite a name the module or its C defines."""
+    from nhcodegen.errors import ControllerError
+
+    for name in K.outputs:
+        others = [f.name for f in fns if f.name != name]
+        why = function_name_clash(str(name), others, module_names)
+        if why is None and sum(f.name == name for f in fns) > 1:
+            why = "is the name of another generated function"
+        if why is not None:
+            raise ControllerError(f"controller '{K.name}'", f"output '{name}' {why}: rename the output")
 
 
 def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, physical, forward, tau_syms):

@@ -6,6 +6,7 @@ order (an expression, or a linear system solved numerically at run time) and one
 
 from __future__ import annotations
 
+import keyword
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -79,6 +80,36 @@ class FunctionSpec:
     def shape(self) -> tuple[int, int]:
         """(rows, cols) of the output matrix."""
         return self.output.shape
+
+
+# Names every generated module defines besides its functions, and the names the backends derive from a
+# function's name (Python: _<f>_pre, _<f>_core_columns, ...; C: <prefix>_<f>_batch, _sum); a function
+# whose name is taken here or is another function's name plus one of SUFFIXES would overwrite them.
+MODULE_NAMES = frozenset({"ROBOT", "DIGEST", "FILES", "CONTENTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS",
+                          "InputError"})
+C_NAMES = frozenset({"batch", "batch_lanes", "closed_loop_core", "closed_loop_pre", "controller", "controller_init",
+                     "controller_step", "lanes_outputs", "lanes_rhs", "plant_advance", "real", "ref_fn", "rk4_step",
+                     "simulate", "simulate_lanes", "simulate_many", "simulate_ref"})
+C_PREFIXES = ("cs_", "vm_", "real_")
+SUFFIXES = ("pre", "core", "batch", "sum")
+
+
+def function_name_clash(name: str, others: list[str], module_names: set[str]) -> str | None:
+    """Why a function may not be called ``name`` in a module with the functions ``others`` and the
+    module-level names ``module_names`` (its constants and value tables), or None when it may."""
+    if not (name.isascii() and name.isidentifier()) or name.startswith("_") or keyword.iskeyword(name):
+        return "is not a plain identifier (ASCII letters, digits and _, not starting with _, not a keyword)"
+    if name in others:
+        return "is the name of another generated function"
+    if name in MODULE_NAMES or name in module_names:
+        return "is a name the generated module defines"
+    if name in C_NAMES or name.startswith(C_PREFIXES):
+        return "is a name the C library defines"
+    for f in others:
+        for s in SUFFIXES:
+            if name == f"{f}_{s}":
+                return f"would overwrite the '{s}' helper of function '{f}'"
+    return None
 
 
 @dataclass(frozen=True)

@@ -56,3 +56,19 @@ def test_shape_mismatches():
 
 def test_undeclared_symbol_in_nu_c():
     expect(dataclasses.replace(K, nu_c=K.nu_c + sp.Matrix([sp.Symbol("zeta"), 0])), "undeclared symbol(s) zeta")
+
+
+@pytest.mark.parametrize("name, words", [
+    ("tau", "output 'tau' is the name of another generated function"),
+    ("closed_loop_rhs_pre", "output 'closed_loop_rhs_pre' would overwrite the 'pre' helper of function 'closed_loop_rhs'"),
+    ("nu_c_batch", "would overwrite the 'batch' helper of function 'nu_c'"),
+    ("FUNCTIONS", "output 'FUNCTIONS' is a name the generated module defines"),
+    ("STATE_NAMES", "is a name the generated module defines"),
+    ("simulate_many", "output 'simulate_many' is a name the C library defines"),
+    ("_hidden", "is not a plain identifier"),
+    ("my-errors", "is not a plain identifier"),
+])
+def test_an_output_named_like_a_generated_name_is_refused(name, words):
+    """A controller's outputs become functions of their own names: one that would collide is named."""
+    outputs = {**K.outputs, name: K.outputs["errors"]}
+    expect(dataclasses.replace(K, outputs=outputs), f"controller '{K.name}'", words, "rename the output")
