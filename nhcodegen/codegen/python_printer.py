@@ -35,7 +35,7 @@ KERNEL_OF = {**{op: fn for op, fn in LIBM.items() if op != "FABS"}, "SIGN": "sig
 LOGIC_KERNELS = ("not", "and", "or", "where", "num")
 KERNELS = tuple(sorted({*KERNEL_OF.values(), *LOGIC_KERNELS}))
 
-_TEMP = re.compile(r"^[vo]\d+$")
+_TEMP = re.compile(r"^[voh]\d+$")  # temporaries, outputs and the hoisted part (h0 = pre[0])
 _RESERVED = {"abs", "float", "bool", "min", "max", "pre", "self", "statements"}
 LINE = 100  # wrap generated lines longer than this
 

@@ -52,13 +52,10 @@ def _entry_names(f: FunctionSpec) -> list[list[str]]:
 
 
 def statements(cf: ca.Function, argnames: list[str], names: list[list[str]]) -> dict:
-    """What the template needs of one body: its lines (inside ``def statements``) and the line binding
-    the kernels it calls (``_cos, _sin = _k["cos"], _k["sin"]``), or None when it calls none."""
+    """What the template needs of one body: its lines (inside ``def statements``) and the lines binding
+    the kernels it calls (``_cos = _k["cos"]``, one a line), or None when it calls none."""
     lines, kernels = body(program(cf), argnames, names)
-    bind = None
-    if kernels:
-        bind = wrap(f"{', '.join('_' + k for k in kernels)} = {', '.join(f'_k[{k!r}]' for k in kernels)}", " " * 4)
-    return {"lines": lines, "bind": bind}
+    return {"lines": lines, "bind": [f"_{k} = _k[{k!r}]" for k in kernels] or None}
 
 
 def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = None) -> dict:

@@ -154,13 +154,21 @@ def parse_signals(exprs: Mapping[str, str], where: str, constants: Mapping[str, 
     return t, out, tuple(sorted(breaks))
 
 
+def _pow(a, b):
+    """C's pow: numpy takes a scalar exponent 0.5 as sqrt ((-inf) ** 0.5 would be NaN); a full exponent array
+    keeps the elementwise pow."""
+    return np.power(a, np.full(np.broadcast(a, b).shape, b))
+
+
+# C's semantics on arrays (CasADi's C): fmin/fmax ignore a NaN operand, sign keeps -0 and NaN
 _NP = {
     "NEG": np.negative, "SQ": np.square, "TWICE": lambda a: 2.0 * a, "INV": lambda a: 1.0 / a, "SIN": np.sin,
     "COS": np.cos, "TAN": np.tan, "EXP": np.exp, "LOG": np.log, "SQRT": np.sqrt, "ASIN": np.arcsin,
     "ACOS": np.arccos, "ATAN": np.arctan, "SINH": np.sinh, "COSH": np.cosh, "TANH": np.tanh, "FABS": np.abs,
-    "FLOOR": np.floor, "CEIL": np.ceil, "SIGN": np.sign, "NOT": lambda a: np.logical_not(a).astype(float),
-    "ADD": np.add, "SUB": np.subtract, "MUL": np.multiply, "DIV": np.divide, "POW": np.power,
-    "CONSTPOW": np.power, "ATAN2": np.arctan2, "FMIN": np.minimum, "FMAX": np.maximum, "FMOD": np.fmod,
+    "FLOOR": np.floor, "CEIL": np.ceil, "SIGN": lambda a: np.where(a < 0, -1.0, np.where(a > 0, 1.0, a)),
+    "NOT": lambda a: np.logical_not(a).astype(float),
+    "ADD": np.add, "SUB": np.subtract, "MUL": np.multiply, "DIV": np.divide, "POW": _pow,
+    "CONSTPOW": _pow, "ATAN2": np.arctan2, "FMIN": np.fmin, "FMAX": np.fmax, "FMOD": np.fmod,
     "LT": lambda a, b: np.less(a, b).astype(float), "LE": lambda a, b: np.less_equal(a, b).astype(float),
     "EQ": lambda a, b: np.equal(a, b).astype(float), "NE": lambda a, b: np.not_equal(a, b).astype(float),
     "AND": lambda a, b: np.logical_and(a, b).astype(float), "OR": lambda a, b: np.logical_or(a, b).astype(float),
