@@ -2,7 +2,7 @@
 
 Whipple bicycle, the benchmark of Meijaard et al. (2007): plant only, Table 1's parameters.
 
-Model inputs digest: 08415776a9777025
+Model inputs digest: b8a4f9d76af63685
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "holonomic", "plant_rhs", ]
 
 ROBOT = "bicycle"
-DIGEST = "08415776a9777025"
+DIGEST = "b8a4f9d76af63685"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "bicycle.c", "bicycle.h", "bicycle.pc.in", "bicycle_casadi.json", "bicycle_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "585e5f3832469f0f"
+CONTENTS = "741a43dc84d8945a"
 
 ROBOT_NAME = "bicycle"
 
@@ -180,10 +180,9 @@ _p26 = _struct.Struct("26d").pack
 _pi26 = _struct.Struct("26d").pack_into
 
 
-
 def _c_sign(a):
-    """C's sign: -1, 0 or 1, NaN for NaN."""
-    return a if a != a else float((a > 0) - (a < 0))
+    """C's sign: -1 or 1, the argument itself for +0, -0 and NaN."""
+    return -1.0 if a < 0 else (1.0 if a > 0 else a)
 
 
 def _c_fmin(a, b):
@@ -197,11 +196,13 @@ def _c_fmax(a, b):
 
 
 def _c_floor(a):
-    return float(_m.floor(a))
+    """C's floor: a float with the argument's sign (floor(-0.0) is -0.0)."""
+    return _m.copysign(float(_m.floor(a)), a)
 
 
 def _c_ceil(a):
-    return float(_m.ceil(a))
+    """C's ceil: a float with the argument's sign (ceil(-0.5) is -0.0)."""
+    return _m.copysign(float(_m.ceil(a)), a)
 
 
 def _c_not(a):
@@ -225,6 +226,17 @@ def _as_float(a):
     return _np.asarray(a, dtype=float)
 
 
+def _np_sign(a):
+    """C's sign on arrays (numpy's sign gives +0 for -0)."""
+    return _np.where(a < 0, -1.0, _np.where(a > 0, 1.0, a))
+
+
+def _np_pow(a, b):
+    """C's pow on arrays: numpy takes a scalar (or broadcast) exponent 0.5 as sqrt, so that (-inf) ** 0.5
+    would be NaN and (-0) ** 0.5 -0; an exponent array of the full shape keeps the elementwise pow."""
+    return _np.power(a, _np.full(_np.broadcast(a, b).shape, b))
+
+
 # the kernels every function's statements call: math on floats with C's semantics, and numpy on the
 # columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
 _MATH = {
@@ -240,7 +252,7 @@ _NUMPY = {
     "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
     "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
     "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
-    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "sign": _np_sign, "pow": _np_pow, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
     "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
     "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
 }
@@ -301,12 +313,12 @@ def _call(fname, groups, scalar, numpy, args, shape):
     return out if n is not None else out[0]
 
 
-
-
-
 def _S_statements(_k):
     """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _pow, _sin, _sqrt = _k['cos'], _k['pow'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _pow = _k['pow']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(q, physical):
         _, _, psi, phi, theta, delta, _, _ = q
@@ -788,7 +800,6 @@ def S(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(24)
             _pi24(_out, 0, *_S_scalar(_u8(q), _u26(physical)))
             return _out.reshape(8, 3)
@@ -809,12 +820,12 @@ def _S_lists(q, physical):
 S.lists = _S_lists
 
 
-
-
-
 def _M_bar_statements(_k):
     """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _pow, _sin, _sqrt = _k['cos'], _k['pow'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _pow = _k['pow']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(q, physical):
         _, _, psi, phi, theta, delta, _, _ = q
@@ -1691,7 +1702,6 @@ def M_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(9)
             _pi9(_out, 0, *_M_bar_scalar(_u8(q), _u26(physical)))
             return _out.reshape(3, 3)
@@ -1712,12 +1722,12 @@ def _M_bar_lists(q, physical):
 M_bar.lists = _M_bar_lists
 
 
-
-
-
 def _V_bar_statements(_k):
     """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _pow, _sin, _sqrt = _k['cos'], _k['pow'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _pow = _k['pow']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(q, q_dot, physical):
         _, _, psi, phi, theta, delta, _, _ = q
@@ -4868,7 +4878,6 @@ def V_bar(q, q_dot, physical):
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
-
             _out = _np.empty(9)
             _pi9(_out, 0, *_V_bar_scalar(_u8(q), _u8(q_dot), _u26(physical)))
             return _out.reshape(3, 3)
@@ -4889,12 +4898,12 @@ def _V_bar_lists(q, q_dot, physical):
 V_bar.lists = _V_bar_lists
 
 
-
-
-
 def _G_bar_statements(_k):
     """The statements of G_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _pow, _sin, _sqrt = _k['cos'], _k['pow'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _pow = _k['pow']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(q, physical):
         _, _, _, phi, theta, delta, _, _ = q
@@ -5104,7 +5113,6 @@ def G_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(3)
             _pi3(_out, 0, *_G_bar_scalar(_u8(q), _u26(physical)))
             return _out
@@ -5123,9 +5131,6 @@ def _G_bar_lists(q, physical):
 
 
 G_bar.lists = _G_bar_lists
-
-
-
 
 
 def _B_bar_statements(_k):
@@ -5161,7 +5166,6 @@ def B_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(9)
             _pi9(_out, 0, *_B_bar_scalar(_u8(q), _u26(physical)))
             return _out.reshape(3, 3)
@@ -5180,9 +5184,6 @@ def _B_bar_lists(q, physical):
 
 
 B_bar.lists = _B_bar_lists
-
-
-
 
 
 def _regressor_statements(_k):
@@ -5227,7 +5228,6 @@ def regressor(q, q_dot, nu, nu_dot, design):
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(0)
             _pi0(
                 _out, 0, *_regressor_scalar(_u8(q), _u8(q_dot), _u3(nu), _u3(nu_dot), _u26(design))
@@ -5251,9 +5251,6 @@ def _regressor_lists(q, q_dot, nu, nu_dot, design):
 
 
 regressor.lists = _regressor_lists
-
-
-
 
 
 def _p_true_statements(_k):
@@ -5287,7 +5284,6 @@ def p_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(0)
             _pi0(_out, 0, *_p_true_scalar(_u26(physical)))
             return _out
@@ -5306,9 +5302,6 @@ def _p_true_lists(physical):
 
 
 p_true.lists = _p_true_lists
-
-
-
 
 
 def _theta_true_statements(_k):
@@ -5342,7 +5335,6 @@ def theta_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(0)
             _pi0(_out, 0, *_theta_true_scalar(_u26(physical)))
             return _out
@@ -5366,12 +5358,11 @@ def _theta_true_lists(physical):
 theta_true.lists = _theta_true_lists
 
 
-
-
-
 def _holonomic_statements(_k):
     """The statements of holonomic: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(q, physical):
         _, _, _, phi, theta, delta, _, _ = q
@@ -5425,7 +5416,6 @@ def holonomic(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_holonomic_scalar(_u8(q), _u26(physical)))
             return _out
@@ -5449,12 +5439,12 @@ def _holonomic_lists(q, physical):
 holonomic.lists = _holonomic_lists
 
 
-
-
-
 def _plant_rhs_statements(_k):
     """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _pow, _sin, _sqrt = _k['cos'], _k['pow'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _pow = _k['pow']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(state, tau, physical):
         _, _, psi, phi, theta, delta, _, _, phi_rate, delta_rate, theta_R_rate = state
@@ -8901,7 +8891,6 @@ def plant_rhs(state, tau, physical):
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
-
             _out = _np.empty(11)
             _pi11(_out, 0, *_plant_rhs_scalar(_u11(state), _u3(tau), _u26(physical)))
             return _out
@@ -8923,4 +8912,3 @@ def _plant_rhs_lists(state, tau, physical):
 
 
 plant_rhs.lists = _plant_rhs_lists
-

@@ -2,7 +2,7 @@
 
 Potential fields for path planning (Ge & Cui 2000): attractive, classic and new repulsive.
 
-Model inputs digest: bbba529fa354f56c
+Model inputs digest: 137e1b11f5e30019
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "C_PREFIX", "C_REAL", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
 
 ROBOT = "potentials"
-DIGEST = "bbba529fa354f56c"
+DIGEST = "137e1b11f5e30019"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "condition.json", "condition.md", "potentials.c", "potentials.h", "potentials.pc.in", "potentials_casadi.json", "potentials_pymodule.c")
-CONTENTS = "d9f79cc729a1c73c"
+CONTENTS = "b80cd0d8716d6ff1"
 
 Q_NAMES = ("x", "y",)
 
@@ -117,10 +117,9 @@ _p4 = _struct.Struct("4d").pack
 _pi4 = _struct.Struct("4d").pack_into
 
 
-
 def _c_sign(a):
-    """C's sign: -1, 0 or 1, NaN for NaN."""
-    return a if a != a else float((a > 0) - (a < 0))
+    """C's sign: -1 or 1, the argument itself for +0, -0 and NaN."""
+    return -1.0 if a < 0 else (1.0 if a > 0 else a)
 
 
 def _c_fmin(a, b):
@@ -134,11 +133,13 @@ def _c_fmax(a, b):
 
 
 def _c_floor(a):
-    return float(_m.floor(a))
+    """C's floor: a float with the argument's sign (floor(-0.0) is -0.0)."""
+    return _m.copysign(float(_m.floor(a)), a)
 
 
 def _c_ceil(a):
-    return float(_m.ceil(a))
+    """C's ceil: a float with the argument's sign (ceil(-0.5) is -0.0)."""
+    return _m.copysign(float(_m.ceil(a)), a)
 
 
 def _c_not(a):
@@ -162,6 +163,17 @@ def _as_float(a):
     return _np.asarray(a, dtype=float)
 
 
+def _np_sign(a):
+    """C's sign on arrays (numpy's sign gives +0 for -0)."""
+    return _np.where(a < 0, -1.0, _np.where(a > 0, 1.0, a))
+
+
+def _np_pow(a, b):
+    """C's pow on arrays: numpy takes a scalar (or broadcast) exponent 0.5 as sqrt, so that (-inf) ** 0.5
+    would be NaN and (-0) ** 0.5 -0; an exponent array of the full shape keeps the elementwise pow."""
+    return _np.power(a, _np.full(_np.broadcast(a, b).shape, b))
+
+
 # the kernels every function's statements call: math on floats with C's semantics, and numpy on the
 # columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
 _MATH = {
@@ -177,7 +189,7 @@ _NUMPY = {
     "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
     "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
     "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
-    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "sign": _np_sign, "pow": _np_pow, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
     "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
     "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
 }
@@ -238,9 +250,6 @@ def _call(fname, groups, scalar, numpy, args, shape):
     return out if n is not None else out[0]
 
 
-
-
-
 def _rho_circle_statements(_k):
     """The statements of rho_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
     _sqrt = _k['sqrt']
@@ -280,7 +289,6 @@ def rho_circle(q, circle):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is circle.dtype is _F8 and q.ndim == circle.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_rho_circle_scalar(_u2(q), _u3(circle)))
             return _out
@@ -304,12 +312,11 @@ def _rho_circle_lists(q, circle):
 rho_circle.lists = _rho_circle_lists
 
 
-
-
-
 def _rho_wall_statements(_k):
     """The statements of rho_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _not, _sqrt, _where = _k['not'], _k['sqrt'], _k['where']
+    _not = _k['not']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, wall):
         x, y = q
@@ -354,7 +361,6 @@ def rho_wall(q, wall):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is wall.dtype is _F8 and q.ndim == wall.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_rho_wall_scalar(_u2(q), _u4(wall)))
             return _out
@@ -373,9 +379,6 @@ def _rho_wall_lists(q, wall):
 
 
 rho_wall.lists = _rho_wall_lists
-
-
-
 
 
 def _U_att1_statements(_k):
@@ -420,7 +423,6 @@ def U_att1(q, goal, att):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_U_att1_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
@@ -439,9 +441,6 @@ def _U_att1_lists(q, goal, att):
 
 
 U_att1.lists = _U_att1_lists
-
-
-
 
 
 def _F_att1_statements(_k):
@@ -488,7 +487,6 @@ def F_att1(q, goal, att):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_F_att1_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
@@ -507,9 +505,6 @@ def _F_att1_lists(q, goal, att):
 
 
 F_att1.lists = _F_att1_lists
-
-
-
 
 
 def _U_att2_statements(_k):
@@ -553,7 +548,6 @@ def U_att2(q, goal, att):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_U_att2_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
@@ -572,9 +566,6 @@ def _U_att2_lists(q, goal, att):
 
 
 U_att2.lists = _U_att2_lists
-
-
-
 
 
 def _F_att2_statements(_k):
@@ -617,7 +608,6 @@ def F_att2(q, goal, att):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is goal.dtype is att.dtype is _F8 and q.ndim == goal.ndim == att.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_F_att2_scalar(_u2(q), _u2(goal), _u1(att)))
             return _out
@@ -638,12 +628,10 @@ def _F_att2_lists(q, goal, att):
 F_att2.lists = _F_att2_lists
 
 
-
-
-
 def _U_rep_circle_statements(_k):
     """The statements of U_rep_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _sqrt, _where = _k['sqrt'], _k['where']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, circle, rep):
         x, y = q
@@ -685,7 +673,6 @@ def U_rep_circle(q, circle, rep):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is circle.dtype is rep.dtype is _F8 and q.ndim == circle.ndim == rep.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_U_rep_circle_scalar(_u2(q), _u3(circle), _u2(rep)))
             return _out
@@ -709,12 +696,10 @@ def _U_rep_circle_lists(q, circle, rep):
 U_rep_circle.lists = _U_rep_circle_lists
 
 
-
-
-
 def _F_rep_circle_statements(_k):
     """The statements of F_rep_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _sqrt, _where = _k['sqrt'], _k['where']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, circle, rep):
         x, y = q
@@ -760,7 +745,6 @@ def F_rep_circle(q, circle, rep):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is circle.dtype is rep.dtype is _F8 and q.ndim == circle.ndim == rep.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_F_rep_circle_scalar(_u2(q), _u3(circle), _u2(rep)))
             return _out
@@ -784,12 +768,11 @@ def _F_rep_circle_lists(q, circle, rep):
 F_rep_circle.lists = _F_rep_circle_lists
 
 
-
-
-
 def _U_new_circle_statements(_k):
     """The statements of U_new_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _pow, _sqrt, _where = _k['pow'], _k['sqrt'], _k['where']
+    _pow = _k['pow']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, goal, circle, rep_n):
         x, y = q
@@ -842,7 +825,6 @@ def U_new_circle(q, goal, circle, rep_n):
             q.dtype is goal.dtype is circle.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == circle.ndim == rep_n.ndim == 1
         ):
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_U_new_circle_scalar(_u2(q), _u2(goal), _u3(circle), _u3(rep_n)))
             return _out
@@ -866,12 +848,11 @@ def _U_new_circle_lists(q, goal, circle, rep_n):
 U_new_circle.lists = _U_new_circle_lists
 
 
-
-
-
 def _F_new_circle_statements(_k):
     """The statements of F_new_circle: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _pow, _sqrt, _where = _k['pow'], _k['sqrt'], _k['where']
+    _pow = _k['pow']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, goal, circle, rep_n):
         x, y = q
@@ -937,7 +918,6 @@ def F_new_circle(q, goal, circle, rep_n):
             q.dtype is goal.dtype is circle.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == circle.ndim == rep_n.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_F_new_circle_scalar(_u2(q), _u2(goal), _u3(circle), _u3(rep_n)))
             return _out
@@ -961,12 +941,13 @@ def _F_new_circle_lists(q, goal, circle, rep_n):
 F_new_circle.lists = _F_new_circle_lists
 
 
-
-
-
 def _U_rep_wall_statements(_k):
     """The statements of U_rep_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _not, _num, _pow, _sqrt, _where = _k['not'], _k['num'], _k['pow'], _k['sqrt'], _k['where']
+    _not = _k['not']
+    _num = _k['num']
+    _pow = _k['pow']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, wall, rep):
         x, y = q
@@ -1030,7 +1011,6 @@ def U_rep_wall(q, wall, rep):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is wall.dtype is rep.dtype is _F8 and q.ndim == wall.ndim == rep.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_U_rep_wall_scalar(_u2(q), _u4(wall), _u2(rep)))
             return _out
@@ -1054,14 +1034,14 @@ def _U_rep_wall_lists(q, wall, rep):
 U_rep_wall.lists = _U_rep_wall_lists
 
 
-
-
-
 def _F_rep_wall_statements(_k):
     """The statements of F_rep_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    (
-        _not, _num, _or, _pow, _sqrt, _where
-    ) = _k['not'], _k['num'], _k['or'], _k['pow'], _k['sqrt'], _k['where']
+    _not = _k['not']
+    _num = _k['num']
+    _or = _k['or']
+    _pow = _k['pow']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, wall, rep):
         x, y = q
@@ -1135,7 +1115,6 @@ def F_rep_wall(q, wall, rep):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is wall.dtype is rep.dtype is _F8 and q.ndim == wall.ndim == rep.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_F_rep_wall_scalar(_u2(q), _u4(wall), _u2(rep)))
             return _out
@@ -1159,12 +1138,13 @@ def _F_rep_wall_lists(q, wall, rep):
 F_rep_wall.lists = _F_rep_wall_lists
 
 
-
-
-
 def _U_new_wall_statements(_k):
     """The statements of U_new_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _not, _num, _pow, _sqrt, _where = _k['not'], _k['num'], _k['pow'], _k['sqrt'], _k['where']
+    _not = _k['not']
+    _num = _k['num']
+    _pow = _k['pow']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, goal, wall, rep_n):
         x, y = q
@@ -1236,7 +1216,6 @@ def U_new_wall(q, goal, wall, rep_n):
             q.dtype is goal.dtype is wall.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == wall.ndim == rep_n.ndim == 1
         ):
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_U_new_wall_scalar(_u2(q), _u2(goal), _u4(wall), _u3(rep_n)))
             return _out
@@ -1260,14 +1239,14 @@ def _U_new_wall_lists(q, goal, wall, rep_n):
 U_new_wall.lists = _U_new_wall_lists
 
 
-
-
-
 def _F_new_wall_statements(_k):
     """The statements of F_new_wall: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    (
-        _not, _num, _or, _pow, _sqrt, _where
-    ) = _k['not'], _k['num'], _k['or'], _k['pow'], _k['sqrt'], _k['where']
+    _not = _k['not']
+    _num = _k['num']
+    _or = _k['or']
+    _pow = _k['pow']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(q, goal, wall, rep_n):
         x, y = q
@@ -1357,7 +1336,6 @@ def F_new_wall(q, goal, wall, rep_n):
             q.dtype is goal.dtype is wall.dtype is rep_n.dtype is _F8
             and q.ndim == goal.ndim == wall.ndim == rep_n.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_F_new_wall_scalar(_u2(q), _u2(goal), _u4(wall), _u3(rep_n)))
             return _out
@@ -1381,12 +1359,11 @@ def _F_new_wall_lists(q, goal, wall, rep_n):
 F_new_wall.lists = _F_new_wall_lists
 
 
-
-
-
 def _kappa_statements(_k):
     """The statements of kappa: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _and, _pow, _where = _k['and'], _k['pow'], _k['where']
+    _and = _k['and']
+    _pow = _k['pow']
+    _where = _k['where']
 
     def statements(line):
         g, rho0, n = line
@@ -1426,7 +1403,6 @@ def kappa(line):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if line.dtype is _F8 and line.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_kappa_scalar(_u3(line)))
             return _out
@@ -1445,4 +1421,3 @@ def _kappa_lists(line):
 
 
 kappa.lists = _kappa_lists
-

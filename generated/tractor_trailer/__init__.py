@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) towing one on-axle trailer of unknown mass and inertia.
 
-Model inputs digest: a26d619d79d653ad
+Model inputs digest: 0f5841f515767ad6
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "tractor_trailer"
-DIGEST = "a26d619d79d653ad"
+DIGEST = "0f5841f515767ad6"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "tractor_trailer.c", "tractor_trailer.h", "tractor_trailer.pc.in", "tractor_trailer_batch.c", "tractor_trailer_casadi.json", "tractor_trailer_pymodule.c")
-CONTENTS = "9e5e3ffc6bf9de0b"
+CONTENTS = "e82a39892235125b"
 
 ROBOT_NAME = "tractor_trailer"
 
@@ -272,10 +272,9 @@ _p24 = _struct.Struct("24d").pack
 _pi24 = _struct.Struct("24d").pack_into
 
 
-
 def _c_sign(a):
-    """C's sign: -1, 0 or 1, NaN for NaN."""
-    return a if a != a else float((a > 0) - (a < 0))
+    """C's sign: -1 or 1, the argument itself for +0, -0 and NaN."""
+    return -1.0 if a < 0 else (1.0 if a > 0 else a)
 
 
 def _c_fmin(a, b):
@@ -289,11 +288,13 @@ def _c_fmax(a, b):
 
 
 def _c_floor(a):
-    return float(_m.floor(a))
+    """C's floor: a float with the argument's sign (floor(-0.0) is -0.0)."""
+    return _m.copysign(float(_m.floor(a)), a)
 
 
 def _c_ceil(a):
-    return float(_m.ceil(a))
+    """C's ceil: a float with the argument's sign (ceil(-0.5) is -0.0)."""
+    return _m.copysign(float(_m.ceil(a)), a)
 
 
 def _c_not(a):
@@ -317,6 +318,17 @@ def _as_float(a):
     return _np.asarray(a, dtype=float)
 
 
+def _np_sign(a):
+    """C's sign on arrays (numpy's sign gives +0 for -0)."""
+    return _np.where(a < 0, -1.0, _np.where(a > 0, 1.0, a))
+
+
+def _np_pow(a, b):
+    """C's pow on arrays: numpy takes a scalar (or broadcast) exponent 0.5 as sqrt, so that (-inf) ** 0.5
+    would be NaN and (-0) ** 0.5 -0; an exponent array of the full shape keeps the elementwise pow."""
+    return _np.power(a, _np.full(_np.broadcast(a, b).shape, b))
+
+
 # the kernels every function's statements call: math on floats with C's semantics, and numpy on the
 # columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
 _MATH = {
@@ -332,7 +344,7 @@ _NUMPY = {
     "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
     "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
     "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
-    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "sign": _np_sign, "pow": _np_pow, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
     "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
     "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
 }
@@ -393,12 +405,10 @@ def _call(fname, groups, scalar, numpy, args, shape):
     return out if n is not None else out[0]
 
 
-
-
-
 def _S_statements(_k):
     """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, physical):
         _, _, phi, _, _, phi_1 = q
@@ -449,7 +459,6 @@ def S(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(12)
             _pi12(_out, 0, *_S_scalar(_u6(q), _u12(physical)))
             return _out.reshape(6, 2)
@@ -470,12 +479,10 @@ def _S_lists(q, physical):
 S.lists = _S_lists
 
 
-
-
-
 def _M_bar_statements(_k):
     """The statements of M_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, physical):
         _, _, phi, _, _, phi_1 = q
@@ -584,7 +591,6 @@ def M_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_M_bar_scalar(_u6(q), _u12(physical)))
             return _out.reshape(2, 2)
@@ -605,12 +611,10 @@ def _M_bar_lists(q, physical):
 M_bar.lists = _M_bar_lists
 
 
-
-
-
 def _V_bar_statements(_k):
     """The statements of V_bar: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_dot, physical):
         _, _, phi, _, _, phi_1 = q
@@ -780,7 +784,6 @@ def V_bar(q, q_dot, physical):
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_V_bar_scalar(_u6(q), _u6(q_dot), _u12(physical)))
             return _out.reshape(2, 2)
@@ -799,9 +802,6 @@ def _V_bar_lists(q, q_dot, physical):
 
 
 V_bar.lists = _V_bar_lists
-
-
-
 
 
 def _G_bar_statements(_k):
@@ -837,7 +837,6 @@ def G_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_G_bar_scalar(_u6(q), _u12(physical)))
             return _out
@@ -856,9 +855,6 @@ def _G_bar_lists(q, physical):
 
 
 G_bar.lists = _G_bar_lists
-
-
-
 
 
 def _B_bar_statements(_k):
@@ -894,7 +890,6 @@ def B_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_B_bar_scalar(_u6(q), _u12(physical)))
             return _out.reshape(2, 2)
@@ -915,12 +910,10 @@ def _B_bar_lists(q, physical):
 B_bar.lists = _B_bar_lists
 
 
-
-
-
 def _regressor_statements(_k):
     """The statements of regressor: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_dot, nu, nu_dot, design):
         _, _, phi, _, _, phi_1 = q
@@ -1136,7 +1129,6 @@ def regressor(q, q_dot, nu, nu_dot, design):
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(14)
             _pi14(
                 _out, 0, *_regressor_scalar(_u6(q), _u6(q_dot), _u2(nu), _u2(nu_dot), _u11(design))
@@ -1160,9 +1152,6 @@ def _regressor_lists(q, q_dot, nu, nu_dot, design):
 
 
 regressor.lists = _regressor_lists
-
-
-
 
 
 def _p_true_statements(_k):
@@ -1216,7 +1205,6 @@ def p_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(7)
             _pi7(_out, 0, *_p_true_scalar(_u12(physical)))
             return _out
@@ -1235,9 +1223,6 @@ def _p_true_lists(physical):
 
 
 p_true.lists = _p_true_lists
-
-
-
 
 
 def _theta_true_statements(_k):
@@ -1274,7 +1259,6 @@ def theta_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_theta_true_scalar(_u12(physical)))
             return _out
@@ -1298,12 +1282,11 @@ def _theta_true_lists(physical):
 theta_true.lists = _theta_true_lists
 
 
-
-
-
 def _plant_rhs_statements(_k):
     """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(state, tau, physical):
         _, _, phi, _, _, phi_1, nu1, nu2 = state
@@ -1548,7 +1531,6 @@ def plant_rhs(state, tau, physical):
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
-
             _out = _np.empty(8)
             _pi8(_out, 0, *_plant_rhs_scalar(_u8(state), _u2(tau), _u12(physical)))
             return _out
@@ -1572,12 +1554,10 @@ def _plant_rhs_lists(state, tau, physical):
 plant_rhs.lists = _plant_rhs_lists
 
 
-
-
-
 def _errors_statements(_k):
     """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_r, design):
         x, y, phi, _, _, _ = q
@@ -1620,7 +1600,6 @@ def errors(q, q_r, design):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
-
             _out = _np.empty(3)
             _pi3(_out, 0, *_errors_scalar(_u6(q), _u3(q_r), _u11(design)))
             return _out
@@ -1641,12 +1620,10 @@ def _errors_lists(q, q_r, design):
 errors.lists = _errors_lists
 
 
-
-
-
 def _nu_c_statements(_k):
     """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_r, a_hat, u_r, design):
         x, y, phi, _, _, _ = q
@@ -1701,7 +1678,6 @@ def nu_c(q, q_r, a_hat, u_r, design):
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_nu_c_scalar(_u6(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
@@ -1724,12 +1700,11 @@ def _nu_c_lists(q, q_r, a_hat, u_r, design):
 nu_c.lists = _nu_c_lists
 
 
-
-
-
 def _nu_c_dot_statements(_k):
     """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _where = _k['where']
 
     def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
         x, y, phi, _, _, _ = q
@@ -1817,7 +1792,6 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(
                 _out, 0, *_nu_c_dot_scalar(_u6(q), _u6(q_dot), _u3(q_r), _u2(a_hat), _u2(u_r),
@@ -1842,9 +1816,6 @@ def _nu_c_dot_lists(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
 
 nu_c_dot.lists = _nu_c_dot_lists
-
-
-
 
 
 def _dV1_dq_statements(_k):
@@ -1889,7 +1860,6 @@ def dV1_dq(q, q_r, design):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
-
             _out = _np.empty(6)
             _pi6(_out, 0, *_dV1_dq_scalar(_u6(q), _u3(q_r), _u11(design)))
             return _out
@@ -1910,12 +1880,11 @@ def _dV1_dq_lists(q, q_r, design):
 dV1_dq.lists = _dV1_dq_lists
 
 
-
-
-
 def _a_hat_dot_statements(_k):
     """The statements of a_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _where = _k['where']
 
     def statements(q, q_r, a_hat, u_r, design):
         x, y, phi, _, _, _ = q
@@ -1975,7 +1944,6 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_a_hat_dot_scalar(_u6(q), _u3(q_r), _u2(a_hat), _u2(u_r), _u11(design)))
             return _out
@@ -1999,12 +1967,11 @@ def _a_hat_dot_lists(q, q_r, a_hat, u_r, design):
 a_hat_dot.lists = _a_hat_dot_lists
 
 
-
-
-
 def _tau_statements(_k):
     """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _where = _k['where']
 
     def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
         x, y, phi, _, _, phi_1 = q
@@ -2286,7 +2253,6 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(
                 _out, 0, *_tau_scalar(_u6(q), _u6(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
@@ -2313,12 +2279,10 @@ def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
 tau.lists = _tau_lists
 
 
-
-
-
 def _theta_hat_dot_statements(_k):
     """The statements of theta_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, nu, q_r, a_hat, u_r, design):
         x, y, phi, _, _, _ = q
@@ -2382,7 +2346,6 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(4)
             _pi4(
                 _out, 0, *_theta_hat_dot_scalar(_u6(q), _u2(nu), _u3(q_r), _u2(a_hat), _u2(u_r),
@@ -2409,12 +2372,11 @@ def _theta_hat_dot_lists(q, nu, q_r, a_hat, u_r, design):
 theta_hat_dot.lists = _theta_hat_dot_lists
 
 
-
-
-
 def _p_hat_dot_statements(_k):
     """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _where = _k['where']
 
     def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
         x, y, phi, _, _, phi_1 = q
@@ -2687,7 +2649,6 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(7)
             _pi7(
                 _out, 0, *_p_hat_dot_scalar(_u6(q), _u6(q_dot), _u2(nu), _u3(q_r), _u2(a_hat),
@@ -2714,12 +2675,10 @@ def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 p_hat_dot.lists = _p_hat_dot_lists
 
 
-
-
-
 def _S_hat_statements(_k):
     """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, theta_hat, design):
         _, _, phi, _, _, phi_1 = q
@@ -2772,7 +2731,6 @@ def S_hat(q, theta_hat, design):
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(12)
             _pi12(_out, 0, *_S_hat_scalar(_u6(q), _u4(theta_hat), _u11(design)))
             return _out.reshape(6, 2)
@@ -2795,12 +2753,10 @@ def _S_hat_lists(q, theta_hat, design):
 S_hat.lists = _S_hat_lists
 
 
-
-
-
 def _reference_rhs_statements(_k):
     """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q_r, u_r, design):
         _, _, phi_r = q_r
@@ -2841,7 +2797,6 @@ def reference_rhs(q_r, u_r, design):
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(3)
             _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u11(design)))
             return _out
@@ -2863,9 +2818,6 @@ def _reference_rhs_lists(q_r, u_r, design):
 
 
 reference_rhs.lists = _reference_rhs_lists
-
-
-
 
 
 def _a_true_statements(_k):
@@ -2902,7 +2854,6 @@ def a_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_a_true_scalar(_u12(physical)))
             return _out
@@ -2923,12 +2874,10 @@ def _a_true_lists(physical):
 a_true.lists = _a_true_lists
 
 
-
-
-
 def _V1_statements(_k):
     """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_r, a_hat, physical, design):
         x, y, phi, _, _, _ = q
@@ -2986,7 +2935,6 @@ def V1(q, q_r, a_hat, physical, design):
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_V1_scalar(_u6(q), _u3(q_r), _u2(a_hat), _u12(physical), _u11(design)))
             return _out
@@ -3005,9 +2953,6 @@ def _V1_lists(q, q_r, a_hat, physical, design):
 
 
 V1.lists = _V1_lists
-
-
-
 
 
 def _projection_bounds_statements(_k):
@@ -3043,7 +2988,6 @@ def projection_bounds(design):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if design.dtype is _F8 and design.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_projection_bounds_scalar(_u11(design)))
             return _out
@@ -3065,10 +3009,6 @@ def _projection_bounds_lists(design):
 
 
 projection_bounds.lists = _projection_bounds_lists
-
-
-
-
 
 
 def _closed_loop_rhs_pre_statements(_k):
@@ -3185,7 +3125,10 @@ def _closed_loop_rhs_pre_statements(_k):
 
 def _closed_loop_rhs_core_statements(_k):
     """closed_loop_rhs given its parameter-only part ``pre``."""
-    _cos, _sin, _sqrt, _where = _k['cos'], _k['sin'], _k['sqrt'], _k['where']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
+    _where = _k['where']
 
     def statements(x, ref, params, pre):
         (
@@ -3683,7 +3626,6 @@ def closed_loop_rhs(x, ref, params):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
-
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
@@ -3715,12 +3657,11 @@ def _closed_loop_rhs_lists(x, ref, params):
 closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
-
-
-
 def _closed_loop_outputs_statements(_k):
     """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _where = _k['cos'], _k['sin'], _k['where']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _where = _k['where']
 
     def statements(x, ref, params):
         (
@@ -4104,7 +4045,6 @@ def closed_loop_outputs(x, ref, params):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
-
             _out = _np.empty(8)
             _pi8(_out, 0, *_closed_loop_outputs_scalar(_u24(x), _u4(ref), _u21(params)))
             return _out
@@ -4128,12 +4068,10 @@ def _closed_loop_outputs_lists(x, ref, params):
 closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
-
-
-
 def _V2_statements(_k):
     """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(x, ref, params):
         (
@@ -4298,7 +4236,6 @@ def V2(x, ref, params):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_V2_scalar(_u24(x), _u4(ref), _u21(params)))
             return _out
@@ -4317,4 +4254,3 @@ def _V2_lists(x, ref, params):
 
 
 V2.lists = _V2_lists
-

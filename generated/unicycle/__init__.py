@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: c7108b906783b155
+Model inputs digest: 355580d4f0258dc2
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "c7108b906783b155"
+DIGEST = "355580d4f0258dc2"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "577e59d2b404656d"
+CONTENTS = "04c157e3434bec99"
 
 ROBOT_NAME = "unicycle"
 
@@ -235,10 +235,9 @@ _p10 = _struct.Struct("10d").pack
 _pi10 = _struct.Struct("10d").pack_into
 
 
-
 def _c_sign(a):
-    """C's sign: -1, 0 or 1, NaN for NaN."""
-    return a if a != a else float((a > 0) - (a < 0))
+    """C's sign: -1 or 1, the argument itself for +0, -0 and NaN."""
+    return -1.0 if a < 0 else (1.0 if a > 0 else a)
 
 
 def _c_fmin(a, b):
@@ -252,11 +251,13 @@ def _c_fmax(a, b):
 
 
 def _c_floor(a):
-    return float(_m.floor(a))
+    """C's floor: a float with the argument's sign (floor(-0.0) is -0.0)."""
+    return _m.copysign(float(_m.floor(a)), a)
 
 
 def _c_ceil(a):
-    return float(_m.ceil(a))
+    """C's ceil: a float with the argument's sign (ceil(-0.5) is -0.0)."""
+    return _m.copysign(float(_m.ceil(a)), a)
 
 
 def _c_not(a):
@@ -280,6 +281,17 @@ def _as_float(a):
     return _np.asarray(a, dtype=float)
 
 
+def _np_sign(a):
+    """C's sign on arrays (numpy's sign gives +0 for -0)."""
+    return _np.where(a < 0, -1.0, _np.where(a > 0, 1.0, a))
+
+
+def _np_pow(a, b):
+    """C's pow on arrays: numpy takes a scalar (or broadcast) exponent 0.5 as sqrt, so that (-inf) ** 0.5
+    would be NaN and (-0) ** 0.5 -0; an exponent array of the full shape keeps the elementwise pow."""
+    return _np.power(a, _np.full(_np.broadcast(a, b).shape, b))
+
+
 # the kernels every function's statements call: math on floats with C's semantics, and numpy on the
 # columns of a batch (each function's body is written once; _<f>_statements(_MATH or _NUMPY) binds them)
 _MATH = {
@@ -295,7 +307,7 @@ _NUMPY = {
     "asin": _np.arcsin, "acos": _np.arccos, "atan": _np.arctan, "sinh": _np.sinh, "cosh": _np.cosh,
     "tanh": _np.tanh, "asinh": _np.arcsinh, "acosh": _np.arccosh, "atanh": _np.arctanh, "expm1": _np.expm1,
     "log1p": _np.log1p, "floor": _np.floor, "ceil": _np.ceil, "erf": _np.vectorize(_m.erf, otypes=[float]),
-    "sign": _np.sign, "pow": _np.power, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
+    "sign": _np_sign, "pow": _np_pow, "atan2": _np.arctan2, "fmin": _np.fmin, "fmax": _np.fmax,
     "fmod": _np.fmod, "hypot": _np.hypot, "copysign": _np.copysign, "not": _np.logical_not,
     "and": _np.logical_and, "or": _np.logical_or, "where": _np.where, "num": _as_float,
 }
@@ -356,12 +368,10 @@ def _call(fname, groups, scalar, numpy, args, shape):
     return out if n is not None else out[0]
 
 
-
-
-
 def _S_statements(_k):
     """The statements of S: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, physical):
         _, _, phi = q
@@ -396,7 +406,6 @@ def S(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(6)
             _pi6(_out, 0, *_S_scalar(_u3(q), _u2(physical)))
             return _out.reshape(3, 2)
@@ -415,9 +424,6 @@ def _S_lists(q, physical):
 
 
 S.lists = _S_lists
-
-
-
 
 
 def _M_bar_statements(_k):
@@ -454,7 +460,6 @@ def M_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_M_bar_scalar(_u3(q), _u2(physical)))
             return _out.reshape(2, 2)
@@ -473,9 +478,6 @@ def _M_bar_lists(q, physical):
 
 
 M_bar.lists = _M_bar_lists
-
-
-
 
 
 def _V_bar_statements(_k):
@@ -516,7 +518,6 @@ def V_bar(q, q_dot, physical):
             q.dtype is q_dot.dtype is physical.dtype is _F8
             and q.ndim == q_dot.ndim == physical.ndim == 1
         ):
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_V_bar_scalar(_u3(q), _u3(q_dot), _u2(physical)))
             return _out.reshape(2, 2)
@@ -535,9 +536,6 @@ def _V_bar_lists(q, q_dot, physical):
 
 
 V_bar.lists = _V_bar_lists
-
-
-
 
 
 def _G_bar_statements(_k):
@@ -573,7 +571,6 @@ def G_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_G_bar_scalar(_u3(q), _u2(physical)))
             return _out
@@ -592,9 +589,6 @@ def _G_bar_lists(q, physical):
 
 
 G_bar.lists = _G_bar_lists
-
-
-
 
 
 def _B_bar_statements(_k):
@@ -630,7 +624,6 @@ def B_bar(q, physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is physical.dtype is _F8 and q.ndim == physical.ndim == 1:
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_B_bar_scalar(_u3(q), _u2(physical)))
             return _out.reshape(2, 2)
@@ -649,9 +642,6 @@ def _B_bar_lists(q, physical):
 
 
 B_bar.lists = _B_bar_lists
-
-
-
 
 
 def _regressor_statements(_k):
@@ -697,7 +687,6 @@ def regressor(q, q_dot, nu, nu_dot, design):
             q.dtype is q_dot.dtype is nu.dtype is nu_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == nu_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(4)
             _pi4(_out, 0, *_regressor_scalar(_u3(q), _u3(q_dot), _u2(nu), _u2(nu_dot), _u6(design)))
             return _out.reshape(2, 2)
@@ -719,9 +708,6 @@ def _regressor_lists(q, q_dot, nu, nu_dot, design):
 
 
 regressor.lists = _regressor_lists
-
-
-
 
 
 def _p_true_statements(_k):
@@ -756,7 +742,6 @@ def p_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_p_true_scalar(_u2(physical)))
             return _out
@@ -775,9 +760,6 @@ def _p_true_lists(physical):
 
 
 p_true.lists = _p_true_lists
-
-
-
 
 
 def _theta_true_statements(_k):
@@ -811,7 +793,6 @@ def theta_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(0)
             _pi0(_out, 0, *_theta_true_scalar(_u2(physical)))
             return _out
@@ -835,12 +816,11 @@ def _theta_true_lists(physical):
 theta_true.lists = _theta_true_lists
 
 
-
-
-
 def _plant_rhs_statements(_k):
     """The statements of plant_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin, _sqrt = _k['cos'], _k['sin'], _k['sqrt']
+    _cos = _k['cos']
+    _sin = _k['sin']
+    _sqrt = _k['sqrt']
 
     def statements(state, tau, physical):
         _, _, phi, v, w = state
@@ -886,7 +866,6 @@ def plant_rhs(state, tau, physical):
             state.dtype is tau.dtype is physical.dtype is _F8
             and state.ndim == tau.ndim == physical.ndim == 1
         ):
-
             _out = _np.empty(5)
             _pi5(_out, 0, *_plant_rhs_scalar(_u5(state), _u2(tau), _u2(physical)))
             return _out
@@ -910,12 +889,10 @@ def _plant_rhs_lists(state, tau, physical):
 plant_rhs.lists = _plant_rhs_lists
 
 
-
-
-
 def _errors_statements(_k):
     """The statements of errors: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_r, design):
         x, y, phi = q
@@ -958,7 +935,6 @@ def errors(q, q_r, design):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
-
             _out = _np.empty(3)
             _pi3(_out, 0, *_errors_scalar(_u3(q), _u3(q_r), _u6(design)))
             return _out
@@ -979,12 +955,10 @@ def _errors_lists(q, q_r, design):
 errors.lists = _errors_lists
 
 
-
-
-
 def _nu_c_statements(_k):
     """The statements of nu_c: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_r, a_hat, u_r, design):
         x, y, phi = q
@@ -1036,7 +1010,6 @@ def nu_c(q, q_r, a_hat, u_r, design):
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(_out, 0, *_nu_c_scalar(_u3(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u6(design)))
             return _out
@@ -1059,12 +1032,10 @@ def _nu_c_lists(q, q_r, a_hat, u_r, design):
 nu_c.lists = _nu_c_lists
 
 
-
-
-
 def _nu_c_dot_statements(_k):
     """The statements of nu_c_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
         x, y, phi = q
@@ -1136,7 +1107,6 @@ def nu_c_dot(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
             q.dtype is q_dot.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(
                 _out, 0, *_nu_c_dot_scalar(_u3(q), _u3(q_dot), _u3(q_r), _u0(a_hat), _u2(u_r),
@@ -1161,9 +1131,6 @@ def _nu_c_dot_lists(q, q_dot, q_r, a_hat, u_r, u_r_dot, design):
 
 
 nu_c_dot.lists = _nu_c_dot_lists
-
-
-
 
 
 def _dV1_dq_statements(_k):
@@ -1208,7 +1175,6 @@ def dV1_dq(q, q_r, design):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if q.dtype is q_r.dtype is design.dtype is _F8 and q.ndim == q_r.ndim == design.ndim == 1:
-
             _out = _np.empty(3)
             _pi3(_out, 0, *_dV1_dq_scalar(_u3(q), _u3(q_r), _u6(design)))
             return _out
@@ -1227,9 +1193,6 @@ def _dV1_dq_lists(q, q_r, design):
 
 
 dV1_dq.lists = _dV1_dq_lists
-
-
-
 
 
 def _a_hat_dot_statements(_k):
@@ -1274,7 +1237,6 @@ def a_hat_dot(q, q_r, a_hat, u_r, design):
             q.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(0)
             _pi0(_out, 0, *_a_hat_dot_scalar(_u3(q), _u3(q_r), _u0(a_hat), _u2(u_r), _u6(design)))
             return _out
@@ -1298,12 +1260,10 @@ def _a_hat_dot_lists(q, q_r, a_hat, u_r, design):
 a_hat_dot.lists = _a_hat_dot_lists
 
 
-
-
-
 def _tau_statements(_k):
     """The statements of tau: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
         x, y, phi = q
@@ -1389,7 +1349,6 @@ def tau(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design):
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is theta_hat.dtype is p_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == theta_hat.ndim == p_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(
                 _out, 0, *_tau_scalar(_u3(q), _u3(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
@@ -1414,9 +1373,6 @@ def _tau_lists(q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design)
 
 
 tau.lists = _tau_lists
-
-
-
 
 
 def _theta_hat_dot_statements(_k):
@@ -1463,7 +1419,6 @@ def theta_hat_dot(q, nu, q_r, a_hat, u_r, design):
             q.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is design.dtype is _F8
             and q.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(0)
             _pi0(
                 _out, 0, *_theta_hat_dot_scalar(_u3(q), _u2(nu), _u3(q_r), _u0(a_hat), _u2(u_r),
@@ -1490,12 +1445,10 @@ def _theta_hat_dot_lists(q, nu, q_r, a_hat, u_r, design):
 theta_hat_dot.lists = _theta_hat_dot_lists
 
 
-
-
-
 def _p_hat_dot_statements(_k):
     """The statements of p_hat_dot: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
         x, y, phi = q
@@ -1575,7 +1528,6 @@ def p_hat_dot(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
             q.dtype is q_dot.dtype is nu.dtype is q_r.dtype is a_hat.dtype is u_r.dtype is u_r_dot.dtype is design.dtype is _F8
             and q.ndim == q_dot.ndim == nu.ndim == q_r.ndim == a_hat.ndim == u_r.ndim == u_r_dot.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(2)
             _pi2(
                 _out, 0, *_p_hat_dot_scalar(_u3(q), _u3(q_dot), _u2(nu), _u3(q_r), _u0(a_hat),
@@ -1602,12 +1554,10 @@ def _p_hat_dot_lists(q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design):
 p_hat_dot.lists = _p_hat_dot_lists
 
 
-
-
-
 def _S_hat_statements(_k):
     """The statements of S_hat: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, theta_hat, design):
         _, _, phi = q
@@ -1647,7 +1597,6 @@ def S_hat(q, theta_hat, design):
             q.dtype is theta_hat.dtype is design.dtype is _F8
             and q.ndim == theta_hat.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(6)
             _pi6(_out, 0, *_S_hat_scalar(_u3(q), _u0(theta_hat), _u6(design)))
             return _out.reshape(3, 2)
@@ -1670,12 +1619,10 @@ def _S_hat_lists(q, theta_hat, design):
 S_hat.lists = _S_hat_lists
 
 
-
-
-
 def _reference_rhs_statements(_k):
     """The statements of reference_rhs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q_r, u_r, design):
         _, _, phi_r = q_r
@@ -1716,7 +1663,6 @@ def reference_rhs(q_r, u_r, design):
             q_r.dtype is u_r.dtype is design.dtype is _F8
             and q_r.ndim == u_r.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(3)
             _pi3(_out, 0, *_reference_rhs_scalar(_u3(q_r), _u2(u_r), _u6(design)))
             return _out
@@ -1738,9 +1684,6 @@ def _reference_rhs_lists(q_r, u_r, design):
 
 
 reference_rhs.lists = _reference_rhs_lists
-
-
-
 
 
 def _a_true_statements(_k):
@@ -1774,7 +1717,6 @@ def a_true(physical):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if physical.dtype is _F8 and physical.ndim == 1:
-
             _out = _np.empty(0)
             _pi0(_out, 0, *_a_true_scalar(_u2(physical)))
             return _out
@@ -1795,12 +1737,10 @@ def _a_true_lists(physical):
 a_true.lists = _a_true_lists
 
 
-
-
-
 def _V1_statements(_k):
     """The statements of V1: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(q, q_r, a_hat, physical, design):
         x, y, phi = q
@@ -1851,7 +1791,6 @@ def V1(q, q_r, a_hat, physical, design):
             q.dtype is q_r.dtype is a_hat.dtype is physical.dtype is design.dtype is _F8
             and q.ndim == q_r.ndim == a_hat.ndim == physical.ndim == design.ndim == 1
         ):
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_V1_scalar(_u3(q), _u3(q_r), _u0(a_hat), _u2(physical), _u6(design)))
             return _out
@@ -1870,10 +1809,6 @@ def _V1_lists(q, q_r, a_hat, physical, design):
 
 
 V1.lists = _V1_lists
-
-
-
-
 
 
 def _closed_loop_rhs_pre_statements(_k):
@@ -1895,7 +1830,8 @@ def _closed_loop_rhs_pre_statements(_k):
 
 def _closed_loop_rhs_core_statements(_k):
     """closed_loop_rhs given its parameter-only part ``pre``."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(x, ref, params, pre):
         x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
@@ -1986,7 +1922,6 @@ def closed_loop_rhs(x, ref, params):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
-
             key = params.tobytes()
             memo = _closed_loop_rhs_memo[0]
             if key != memo[0]:
@@ -2018,12 +1953,10 @@ def _closed_loop_rhs_lists(x, ref, params):
 closed_loop_rhs.lists = _closed_loop_rhs_lists
 
 
-
-
-
 def _closed_loop_outputs_statements(_k):
     """The statements of closed_loop_outputs: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(x, ref, params):
         x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
@@ -2102,7 +2035,6 @@ def closed_loop_outputs(x, ref, params):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
-
             _out = _np.empty(8)
             _pi8(_out, 0, *_closed_loop_outputs_scalar(_u10(x), _u4(ref), _u8(params)))
             return _out
@@ -2126,12 +2058,10 @@ def _closed_loop_outputs_lists(x, ref, params):
 closed_loop_outputs.lists = _closed_loop_outputs_lists
 
 
-
-
-
 def _V2_statements(_k):
     """The statements of V2: on floats (_k = _MATH) or on the columns of a batch (_k = _NUMPY)."""
-    _cos, _sin = _k['cos'], _k['sin']
+    _cos = _k['cos']
+    _sin = _k['sin']
 
     def statements(x, ref, params):
         x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
@@ -2184,7 +2114,6 @@ def V2(x, ref, params):
     """
     try:  # the fast path: float64 vectors straight into the statements on floats
         if x.dtype is ref.dtype is params.dtype is _F8 and x.ndim == ref.ndim == params.ndim == 1:
-
             _out = _np.empty(1)
             _pi1(_out, 0, *_V2_scalar(_u10(x), _u4(ref), _u8(params)))
             return _out
@@ -2203,4 +2132,3 @@ def _V2_lists(x, ref, params):
 
 
 V2.lists = _V2_lists
-
