@@ -6,8 +6,8 @@ semantics (``_MATH``), or to numpy on the columns of an (N, n) batch (``_NUMPY``
 its arguments (``x, y, phi = q``: a vector's entries, or the rows of a batch's transpose) and returns
 the list of its outputs. Arithmetic is written with operators, which floats and arrays share.
 
-Both perform CasADi's operations in CasADi's order, so on finite inputs the body on floats gives the C
-library's results bit for bit (same libm, no contraction).
+The body performs CasADi's operations in CasADi's order, as the C library does, so on finite inputs
+the body on floats gives the C library's results bit for bit (same libm, no contraction).
 
 IEEE semantics: on arrays numpy follows IEEE arithmetic (x / 0 is inf or NaN, sqrt(-1) is NaN), as C
 does. Plain Python floats raise ZeroDivisionError, ValueError (math domain) or OverflowError instead;
