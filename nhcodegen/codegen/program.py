@@ -37,7 +37,7 @@ LIBM = {
 }
 OPERATIONS = frozenset((*ARITHMETIC, *LOGIC, *LIBM))  # every operation a program may hold
 COMPARISONS = frozenset(("LT", "LE", "EQ", "NE"))
-TRUTH_VALUED = frozenset(("NOT", "LT", "LE", "EQ", "NE", "AND", "OR"))  # results that are 0 or 1
+TRUTH_VALUED = frozenset(LOGIC) - {"IF_ELSE_ZERO"}  # results that are 0 or 1
 
 _FOLD: dict[str, Callable[..., float]] = {  # folding constants: the same IEEE operations as the C
     "ADD": lambda a, b: a + b, "SUB": lambda a, b: a - b, "MUL": lambda a, b: a * b, "NEG": lambda a: -a,

@@ -133,12 +133,20 @@ def body(p: Program, arg_names: list[str], names: list[list[str]] | None = None,
     if names is None:
         names = [[f"{a}_{j}" for j in range(s)] for a, s in zip(arg_names, p.n_in, strict=True)]
     uses = use_counts(p)
+    nodes = p.nodes
     lines: list[str] = []
     kernels: set[str] = set()
     value: dict[int, str] = {}  # node -> the name or expression of its value
-    logic: dict[int, bool] = {}  # node -> a truth value (bool / bool array)
     used: set[tuple[int, ...]] = set()
     n_temp = 0
+    # (not c) ? x : 0 is printed c ? 0 : x (one kernel call) where the negation of the truth value c is
+    # read by that selection only: such negations are not printed at all
+    folded = {n.args[0] for n in nodes if n.op == "IF_ELSE_ZERO" and nodes[n.args[0]].op == "NOT"
+              and uses[n.args[0]] == 1 and nodes[nodes[n.args[0]].args[0]].op in TRUTH_VALUED}
+
+    def logic(k: int) -> bool:
+        """Whether the node is a truth value (a bool / bool array in the printed code)."""
+        return nodes[k].op in TRUTH_VALUED
 
     def temp() -> str:
         nonlocal n_temp
@@ -151,14 +159,15 @@ def body(p: Program, arg_names: list[str], names: list[list[str]] | None = None,
 
     def num(k: int) -> str:
         """The node's value as a number."""
-        return call("num", value[k]) if logic[k] else value[k]
+        return call("num", value[k]) if logic(k) else value[k]
 
     def truth(k: int) -> str:
         """The node's value as a truth value (C: non-zero, NaN included)."""
-        return value[k] if logic[k] else f"({value[k]} != 0)"
+        return value[k] if logic(k) else f"({value[k]} != 0)"
 
-    for k, n in enumerate(p.nodes):
-        logic[k] = n.op in TRUTH_VALUED
+    for k, n in enumerate(nodes):
+        if k in folded:
+            continue
         if n.op == "INPUT":
             used.add(n.args)
             value[k] = names[n.args[0]][n.args[1]]
@@ -169,14 +178,13 @@ def body(p: Program, arg_names: list[str], names: list[list[str]] | None = None,
             continue
         if n.op == "NOT":
             a = n.args[0]
-            expr = call("not", value[a]) if logic[a] else f"{value[a]} == 0.0"
+            expr = call("not", value[a]) if logic(a) else f"{value[a]} == 0.0"
         elif n.op in ("AND", "OR"):
             expr = call(n.op.lower(), truth(n.args[0]), truth(n.args[1]))
         elif n.op == "IF_ELSE_ZERO":
             c = n.args[0]
-            if p.nodes[c].op == "NOT" and logic[p.nodes[c].args[0]] and uses[c] == 1 and value[c].startswith("("):
-                # (not c) ? x : 0 as c ? 0 : x: one kernel call (the negation was inlined here only)
-                expr = call("where", value[p.nodes[c].args[0]], "0.0", num(n.args[1]))
+            if c in folded:
+                expr = call("where", value[nodes[c].args[0]], "0.0", num(n.args[1]))
             else:
                 expr = call("where", truth(c), num(n.args[1]), "0.0")
         else:
@@ -213,7 +221,5 @@ def body(p: Program, arg_names: list[str], names: list[list[str]] | None = None,
             targets = [names[i][j] if (i, j) in used else "_" for j in range(p.n_in[i])]
             head.append(f"{targets[0]}, = {name}" if len(targets) == 1 else f"{', '.join(targets)} = {name}")
     tail = [f"return [{', '.join(outs)}]"]
-    text = "\n".join(lines)  # a negation folded into its selection is no call of _not
-    return ([w for line in head + lines + tail for w in wrap(line, " " * indent)],
-            sorted(k for k in kernels if f"_{k}(" in text))
+    return [w for line in head + lines + tail for w in wrap(line, " " * indent)], sorted(kernels)
 

@@ -314,10 +314,9 @@ def _check_output_names(K, fns: list[FunctionSpec], module_names: set[str]) -> N
     from nhcodegen.errors import ControllerError
 
     for name in K.outputs:
-        others = [f.name for f in fns if f.name != name]
+        others = [f.name for f in fns]
+        others.remove(name)  # the output's own function; a second one of that name is a clash
         why = function_name_clash(str(name), others, module_names)
-        if why is None and sum(f.name == name for f in fns) > 1:
-            why = "is the name of another generated function"
         if why is not None:
             raise ControllerError(f"controller '{K.name}'", f"output '{name}' {why}: rename the output")
 

@@ -1,6 +1,7 @@
 """Each assumption of Theorem III.1 stops a deliberately broken controller description with its name."""
 
 import dataclasses
+import re
 
 import pytest
 import sympy as sp
@@ -72,3 +73,21 @@ def test_an_output_named_like_a_generated_name_is_refused(name, words):
     """A controller's outputs become functions of their own names: one that would collide is named."""
     outputs = {**K.outputs, name: K.outputs["errors"]}
     expect(dataclasses.replace(K, outputs=outputs), f"controller '{K.name}'", words, "rename the output")
+
+
+def test_the_c_names_the_check_knows_are_every_name_the_c_library_defines():
+    """function_name_clash's list of C names against the shipped C: every <prefix>_<name> in the library,
+    its header and its batch file is a function, a function's _batch / _sum, or one the list knows."""
+    from conftest import ROOT
+
+    from nhcodegen.runtime.loader import load
+    from nhcodegen.spec.module_spec import C_NAMES, C_PREFIXES
+
+    for robot in ("diffdrive", "unicycle"):
+        functions = set(load(robot, "python").FUNCTIONS)
+        text = "".join((ROOT / "generated" / robot / f"{robot}{suffix}").read_text()
+                       for suffix in (".c", ".h", "_batch.c"))
+        names = set(re.findall(rf"\b{robot}_([A-Za-z0-9_]+)", text))
+        unknown = {n for n in names if n not in functions and n.removesuffix("_batch") not in functions
+                   and n.removesuffix("_sum") not in functions and n not in C_NAMES and not n.startswith(C_PREFIXES)}
+        assert not unknown, (robot, sorted(unknown))

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from nhcodegen.codegen.hoist import hoist_targets, split
-from nhcodegen.codegen.program import operation_count, program
+from nhcodegen.codegen.program import Program, operation_count, program
 from nhcodegen.codegen.python_printer import LINE, body, local_names, wrap
 from nhcodegen.codegen.templates import render
 from nhcodegen.spec.module_spec import FunctionSpec, ModuleSpec
@@ -51,10 +51,10 @@ def _entry_names(f: FunctionSpec) -> list[list[str]]:
     return [[str(s) for s in g.symbols] for g in f.inputs]
 
 
-def statements(cf: ca.Function, argnames: list[str], names: list[list[str]]) -> dict:
+def statements(prog: Program, argnames: list[str], names: list[list[str]]) -> dict:
     """What the template needs of one body: its lines (inside ``def statements``) and the lines binding
     the kernels it calls (``_cos = _k["cos"]``, one a line), or None when it calls none."""
-    lines, kernels = body(program(cf), argnames, names)
+    lines, kernels = body(prog, argnames, names)
     return {"lines": lines, "bind": [f"_{k} = _k[{k!r}]" for k in kernels] or None}
 
 
@@ -65,6 +65,7 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
     argnames = [g.name for g in f.inputs]
     names = local_names(argnames, _entry_names(f))
     size = rows * cols
+    whole = program(cf)
     ctx = {
         "name": f.name,
         "inputs": f.inputs,
@@ -77,7 +78,7 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
         "equation": f.equation,
         "doc": f.doc + (f" ({f.equation})" if f.equation else ""),
         "returns": _returns(f),
-        "ops": operation_count(program(cf)),
+        "ops": operation_count(whole),
         "reshape": "" if cols == 1 else f".reshape({rows}, {cols})",
         "rows_of": f"{argnames[0]}.shape[0]" if argnames else "1",
         "transposed": ", ".join(f"{a}.T" for a in argnames),
@@ -92,7 +93,7 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
                        f'{ctx["shape"]})', "    ")
     unpacked = [f"_u{g.size}({g.name})" for g in f.inputs]
     if hoist is None:
-        ctx["body"] = statements(cf, argnames, names)
+        ctx["body"] = statements(whole, argnames, names)
         target = f"_{f.name}_scalar"
     else:
         group, pre, core, n_pre = hoist
@@ -101,8 +102,8 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
             "group": group,
             "size": f.inputs[gi].size,
             "n_pre": n_pre,
-            "pre": statements(pre, [group], [names[gi]]),
-            "core": statements(core, [*argnames, "pre"], [*names, [f"h{k}" for k in range(n_pre)]]),
+            "pre": statements(program(pre), [group], [names[gi]]),
+            "core": statements(program(core), [*argnames, "pre"], [*names, [f"h{k}" for k in range(n_pre)]]),
         }
         unpacked = [*("memo[1]" if g.name == group else u for g, u in zip(f.inputs, unpacked, strict=True)), "memo[2]"]
         target = f"_{f.name}_core"
