@@ -30,15 +30,11 @@ def open_library(path: Path, build) -> ctypes.CDLL:
             raise BuildError(f"the compiled library {path} does not load, even rebuilt: {exc}") from None
 
 
-def _load_extension(robot: str):
-    """The compiled CPython extension of a robot (about 1 us per call), or None if it cannot be built."""
+def _import_extension(robot: str, path: Path):
+    """The compiled CPython extension _<robot>_ext at ``path`` (about 1 us per call), or None."""
     import importlib.machinery
     import importlib.util
 
-    try:
-        path = build_extension(generated_dir(robot), robot)
-    except (BuildError, ImportError):
-        return None
     name = f"_{robot}_ext"
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
     spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
@@ -69,15 +65,31 @@ class CModel:
         if getattr(mod, "C_REAL", "double") != "double":
             raise NhcodegenError(f"the C library of '{robot}' computes in {mod.C_REAL}; loading it from Python needs "
                                  "double (derive with --config c.real=double; the float library is for C callers)")
-        self.library_path = build_library(generated_dir(robot), robot, flags)
-        self._lib = open_library(self.library_path, lambda: build_library(generated_dir(robot), robot, flags))
+        # one compile of the robot's functions: the extension includes <robot>.c, so its shared object is
+        # the library too (ctypes opens it); the library alone where the extension cannot be built
+        # (no Python headers) or is not wanted
+        built_extension = False
+
+        def build() -> Path:
+            nonlocal built_extension
+            if extension:
+                try:
+                    path = build_extension(generated_dir(robot), robot, flags)
+                    built_extension = True
+                    return path
+                except (BuildError, ImportError):
+                    pass
+            return build_library(generated_dir(robot), robot, flags)
+
+        self.library_path = build()
+        self._lib = open_library(self.library_path, build)
         for name in dir(mod):
             if name.isupper():
                 setattr(self, name, getattr(mod, name))
         prefix = getattr(mod, "C_PREFIX", robot)  # the library's symbols (codegen.c.prefix, default the module)
         self._ctypes = {name: CFunction(self._lib, prefix, name, groups, shape)
                         for name, (groups, shape, _eq) in mod.FUNCTIONS.items()}
-        ext = _load_extension(robot) if extension else None
+        ext = _import_extension(robot, self.library_path) if built_extension else None
         self._ext = ext
         self.call_interface = "extension" if ext is not None else "ctypes"
         for name, fn in self._ctypes.items():

@@ -82,11 +82,12 @@ def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: 
     return lib
 
 
-def build_extension(src_dir: Path, robot: str,
-                    flags: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-fno-semantic-interposition",
-                                              "-ffp-contract=off")) -> Path:
-    """Build (cached) the CPython extension _<robot>_ext from <robot>_pymodule.c; needs Python's
-    headers and numpy's. Raises BuildError when they or the compiler are missing."""
+def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = None) -> Path:
+    """Build (cached) the CPython extension _<robot>_ext from <robot>_pymodule.c, which includes
+    <robot>.c: one shared object that is both the extension and the scalar library (ctypes opens it
+    too), so the robot's functions are compiled once. ``flags`` None: the scalar library's flags
+    (scalar_flags: -O3 -march=native under the machine's key, else portable). Needs Python's headers
+    and numpy's; raises BuildError when they or the compiler are missing."""
     import sysconfig
 
     import numpy
@@ -99,11 +100,13 @@ def build_extension(src_dir: Path, robot: str,
     if not (Path(inc_py) / "Python.h").exists():
         raise BuildError(f"{robot}: Python's headers are not installed ({inc_py}/Python.h)")
     cc = compiler()
-    all_flags = (*flags, f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
+    tag, chosen = scalar_flags(cc) if flags is None else ("", tuple(flags))
+    all_flags = (*chosen, f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
     sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"]
-    key = build_key(sources, (*all_flags, numpy.__version__, sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
-    lib = cache_root() / f"{robot}-ext-{key}" / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
-    return _cached_build(lib, cc, all_flags, main, f"{robot} extension")
+    key = build_key(sources, (*all_flags, tag, numpy.__version__, sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
+    folder = f"{robot}-ext-{tag + '-' if tag else ''}{key}"
+    lib = cache_root() / folder / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
+    return _cached_build(lib, cc, all_flags, main, f"{robot} C backend")
 
 
 def scalar_flags(cc: str) -> tuple[str, tuple[str, ...]]:

@@ -1,6 +1,7 @@
-"""Every build of generated C keeps a * b + c unfused (-ffp-contract=off), so the library, the extension,
-the batch loops and a compiled reference compute the numbers of the Python backend on any compiler:
-checked with clang (zig cc), which fuses by default wherever the machine has FMA."""
+"""Every build of generated C keeps a * b + c unfused (-ffp-contract=off), so the library (which is the
+extension too: build_extension takes the library's flags), the batch loops and a compiled reference
+compute the numbers of the Python backend on any compiler: checked with clang (zig cc), which fuses by
+default wherever the machine has FMA."""
 
 from __future__ import annotations
 
@@ -42,9 +43,6 @@ def test_no_build_fuses_a_multiply_and_an_add(tmp_path):
     assert native == -(2.0**-60)  # clang fuses under -std=c99 -march=native: the check below can fail
     flag_sets = {"portable": cbuild.DEFAULT_FLAGS, "native": cbuild.SCALAR_NATIVE_FLAGS,
                  "batch": (*cbuild.BATCH_FLAGS, *cbuild.NATIVE_FLAGS)}
-    import inspect
-
-    flag_sets["extension"] = inspect.signature(cbuild.build_extension).parameters["flags"].default
     for name, flags in flag_sets.items():  # -march=native on every one: an FMA target, as on ARM
         kept = tuple(f for f in flags if f != "-mprefer-vector-width=512")
         assert _probe(tmp_path, (*kept, "-march=native"), name) == 0.0, name

@@ -1,0 +1,48 @@
+"""The C backend compiles a robot's functions once: the CPython extension includes <robot>.c, so its
+shared object is the library that ctypes opens too (nhcodegen/runtime/c_model.py, cbuild.build_extension);
+without the extension the library alone is built, and both give the same numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nhcodegen.runtime import cbuild
+from nhcodegen.runtime.c_model import CModel
+
+
+@pytest.fixture(scope="module")
+def both():
+    return CModel("diffdrive"), CModel("diffdrive", extension=False)
+
+
+def test_the_extension_is_the_library(both):
+    ext, lib = both
+    assert ext.call_interface == "extension" and lib.call_interface == "ctypes"
+    assert ext.library_path.name.startswith("_diffdrive_ext") and ext.library_path.suffix == ".so"
+    assert lib.library_path.name == "libdiffdrive.so"
+    assert ext.library_path.parent != lib.library_path.parent
+    # the same flags (the machine's build, or the portable one) for both
+    tag, _flags = cbuild.scalar_flags(cbuild.compiler())
+    assert (tag in ext.library_path.parent.name) and (tag in lib.library_path.parent.name)
+
+
+def test_ctypes_on_the_extension_equals_the_library_alone(both, rng):
+    ext, lib = both
+    for fname, (groups, _shape, _eq) in ext.FUNCTIONS.items():
+        args = [rng.uniform(-1.0, 1.0, s) for _g, s in groups]
+        via_ext, via_ctypes, alone = getattr(ext, fname)(*args), ext._ctypes[fname](*args), getattr(lib, fname)(*args)
+        np.testing.assert_array_equal(via_ext, via_ctypes, err_msg=fname)
+        np.testing.assert_array_equal(via_ctypes, alone, err_msg=fname)
+
+
+def test_a_run_is_the_same_either_way(both):
+    from nhcodegen.runtime.simulation.reference import half_step_samples
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    ext, lib = both
+    sc = load_scenario("fukao2000")
+    n = 2000
+    R = half_step_samples(sc.reference, 0.0, sc.dt, n)
+    np.testing.assert_array_equal(ext.simulate(sc.x0(), R, sc.params(), sc.dt, n, 100),
+                                  lib.simulate(sc.x0(), R, sc.params(), sc.dt, n, 100))
