@@ -13,8 +13,6 @@ from nhcodegen.runtime.simulation.run_figures import pyplot
 
 def animate_plans(sc, results, folder: Path, seconds: float = SECONDS) -> list[Path]:
     """planning.gif: every run's path growing over the potential field of the first 'new' run."""
-    from matplotlib.animation import FuncAnimation
-
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.4))
     x0, x1, y0, y1 = plot_extent(sc, [r.path for r in results])
@@ -28,7 +26,7 @@ def animate_plans(sc, results, folder: Path, seconds: float = SECONDS) -> list[P
     lines = [ax.plot([], [], lw=2, color=f"C{k + 1}", label=r.label)[0] for k, r in enumerate(results)]
     ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x [m]", ylabel="y [m]", title=f"{sc.name}: planning")
     ax.set_aspect("equal")
-    ax.legend(loc="upper right", fontsize="small")
+    legend = ax.legend(loc="upper right", fontsize="small")
     longest = max(len(r.path) for r in results)
     n = max(2, int(seconds * FPS))
 
@@ -37,9 +35,7 @@ def animate_plans(sc, results, folder: Path, seconds: float = SECONDS) -> list[P
         for line, r in zip(lines, results, strict=True):
             P = r.path[: max(1, min(upto, len(r.path)))]
             line.set_data(P[:, 0], P[:, 1])
-        return lines
 
-    anim = FuncAnimation(fig, frame, frames=n, interval=1000 / FPS, blit=False)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return save_animation(anim, fig, folder / "planning.gif", n, "rendering")
+    return save_animation(fig, frame, n, [*lines, legend], folder / "planning.gif", "rendering")

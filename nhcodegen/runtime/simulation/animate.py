@@ -1,5 +1,6 @@
-"""Watching the robot move: an animated GIF (and an MP4 where ffmpeg exists) of a run (matplotlib's
-animation with the pillow writer; planned paths growing over their field: runtime.planner.plan_animation).
+"""Watching the robot move: an animated GIF (and an MP4 where ffmpeg exists) of a run (matplotlib
+figures, the still parts drawn once and the moving ones blitted over them on each frame, written with
+Pillow; planned paths growing over their field: runtime.planner.plan_animation).
 
 The robot is drawn at its declared pose (POSE_NAMES) with the body and wheels its description
 declares (DRAWING, lengths resolved from the run's true parameters), its heading as an arrow, and a
@@ -30,17 +31,53 @@ def _place(shape: np.ndarray, x: float, y: float, heading: float) -> np.ndarray:
     return shape @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
-def save_animation(anim, fig, path: Path, frames: int, label: str) -> list[Path]:
-    """Write ``anim`` to ``path`` (GIF, and an MP4 beside it where ffmpeg exists); returns the files."""
-    from matplotlib.animation import FFMpegWriter, PillowWriter
+def _redrawn(moving) -> list:
+    """The artists to draw on every frame: the moving ones and every still one above the lowest of
+    them in its axes, in the order Axes.draw takes them (its children, stably sorted by zorder)."""
+    out = []
+    for ax in dict.fromkeys(a.axes for a in moving):
+        lo = min(a.get_zorder() for a in moving if a.axes is ax)
+        kids = [a for a in ax.get_children() if a is not ax.patch and (a in moving or a.get_zorder() >= lo)]
+        out += sorted(kids, key=lambda a: a.get_zorder())
+    return out
 
+
+def save_animation(fig, frame, frames: int, moving, path: Path, label: str) -> list[Path]:
+    """Write the animation of ``fig`` to ``path`` (a GIF; an MP4 beside it where ffmpeg exists); returns
+    the files. ``frame(k)`` sets frame k of ``frames`` on the ``moving`` artists (every artist it
+    changes). What lies below them is drawn once; each frame redraws the moving artists and the still
+    ones above them, in the order of a full draw (blitting: the same pixels), and the GIF is written as
+    matplotlib's pillow writer writes it."""
+    from PIL import Image
+
+    moving = _redrawn(moving)
+    fig.set_dpi(DPI)
+    canvas = fig.canvas
+    for a in moving:
+        a.set_animated(True)
+    canvas.draw()  # everything that does not move
+    background = canvas.copy_from_bbox(fig.bbox)
+    size = canvas.get_width_height()
     bar = Progress(frames, enabled=True, label=label, delay=0.0)
-    out = [path]
-    anim.save(path, writer=PillowWriter(fps=FPS), dpi=DPI, progress_callback=lambda i, n: bar(i + 1))
+    images = []
+    for k in range(frames):
+        frame(k)
+        canvas.restore_region(background)
+        for a in moving:
+            fig.draw_artist(a)
+        images.append(Image.frombuffer("RGBA", size, bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1).convert("RGB"))
+        bar(k + 1)
     bar.close()
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / FPS), loop=0)
+    out = [path]
     if shutil.which("ffmpeg"):
+        from matplotlib.animation import FFMpegWriter, FuncAnimation
+
+        for a in moving:
+            a.set_animated(False)
         mp4 = path.with_suffix(".mp4")
-        anim.save(mp4, writer=FFMpegWriter(fps=FPS), dpi=DPI)
+        FuncAnimation(fig, frame, frames=frames, interval=1000 / FPS, blit=False).save(
+            mp4, writer=FFMpegWriter(fps=FPS), dpi=DPI)
         out.append(mp4)
     pyplot().close(fig)
     return out
@@ -48,8 +85,6 @@ def save_animation(anim, fig, path: Path, frames: int, label: str) -> list[Path]
 
 def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     """animation.gif (and .mp4 with ffmpeg) of a run of a robot with a declared planar pose."""
-    from matplotlib.animation import FuncAnimation
-
     from nhcodegen.runtime.loader import load
 
     m = load(res.scenario.module_name, "python")
@@ -97,7 +132,10 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     arrow = ax.annotate("", xy=(0, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "C3", "lw": 2}, zorder=6)
     ax.plot([], [], color="C3", lw=2, label="heading")
     title = ax.set_title("")
-    ax.legend(loc="upper left", fontsize="small")
+    legend = ax.legend(loc="upper left", fontsize="small")
+    moving = [trace, body_patch, *wheel_patches, arrow, title, legend]
+    moving += [a for bar, patch, _tb, tws, _tw in trailer_patches for a in (bar, patch, *tws)]
+    moving += [a for a in (ghost_trace, ghost) if a is not None]
 
     def frame(k: int):
         i = idx[k]
@@ -117,9 +155,7 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
         arrow.set_position((x, y))
         arrow.xy = (x + size * np.cos(h), y + size * np.sin(h))
         title.set_text(f"{res.scenario.name}: t = {res.t[i]:.1f} s")
-        return (trace, body_patch, *wheel_patches, arrow, title)
 
-    anim = FuncAnimation(fig, frame, frames=n, interval=1000 / FPS, blit=False)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return save_animation(anim, fig, folder / "animation.gif", n, "rendering")
+    return save_animation(fig, frame, n, moving, folder / "animation.gif", "rendering")
