@@ -42,22 +42,30 @@ def test_this_run_derives_the_committed_files(results):
     assert stale == [], f"generated/ is stale, run `make derive`: {stale}"
 
 
+def _another_seed() -> int:
+    """A PYTHONHASHSEED other than this process's: 0 (no randomization) under a random seed, else seed + 1."""
+    own = os.environ.get("PYTHONHASHSEED", "random")
+    return 0 if own == "random" else int(own) + 1
+
+
 @pytest.mark.slow
-def test_two_runs_with_different_hash_seeds_are_identical_and_match_committed(tmp_path):
-    """`nhcodegen derive` under two hash seeds gives the same bytes as generated/: a robot with URDF
-    and two controllers (cart), a trailer and the plain potentials module (the other robots are compared
-    with generated/ by test_this_run_derives_the_committed_files)."""
+def test_a_run_under_another_hash_seed_matches_this_one_and_committed(results, tmp_path):
+    """`nhcodegen derive` under a hash seed other than this process's gives the bytes of this run's
+    in-process derivation (conftest.results) and of generated/: a robot with URDF and two controllers
+    (cart), a trailer and the plain potentials module (the other robots are compared with generated/
+    by test_this_run_derives_the_committed_files)."""
     names = ("cart", "tractor_trailer", "potentials")
-    runs = [(_start_derive(tmp_path / d, seed, names), tmp_path / d) for d, seed in (("a", 0), ("b", 4242))]
-    try:  # the two runs side by side
-        a, b = (_files(*run) for run in runs)
+    proc = _start_derive(tmp_path / "a", _another_seed(), names)
+    try:
+        modules = sorted({m for m in MODULES if any(m == n or m.startswith(n + "_") for n in names)})
+        ours = {f"{m}/{name}": text.encode() for m in modules for name, text in results[m].files.items()}
+        a = _files(proc, tmp_path / "a")
     finally:
-        for proc, _ in runs:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-    assert a.keys() == b.keys()
-    assert [k for k in a if a[k] != b[k]] == []
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert modules == ["cart", "cart_fukao", "tractor_trailer"] and set(ours) <= set(a)
+    assert [k for k in ours if ours[k] != a[k]] == []
     committed = _committed({k.split("/")[0] for k in a})
     stale = sorted(set(a) ^ set(committed)) + [k for k in a if k in committed and a[k] != committed[k]]
     assert stale == [], f"generated/ is stale, run `make derive`: {stale}"
