@@ -65,8 +65,8 @@ class CModel:
         if getattr(mod, "C_REAL", "double") != "double":
             raise NhcodegenError(f"the C library of '{robot}' computes in {mod.C_REAL}; loading it from Python needs "
                                  "double (derive with --config c.real=double; the float library is for C callers)")
-        # one compile of the robot's functions: the extension includes <robot>.c, so its shared object is
-        # the library too (ctypes opens it); the library alone where the extension cannot be built
+        # one compile of the robot's functions: the extension links them beside its wrappers, so its shared
+        # object is the library too (ctypes opens it); the library alone where the extension cannot be built
         # (no Python headers) or is not wanted
         built_extension = False
 

@@ -82,12 +82,17 @@ def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: 
     return lib
 
 
+# the extension's wrappers (argument checks, batches, lists): -O2 is as fast as -O3 for them and compiles
+# in half the time; the robot's functions beside them keep the library's flags
+WRAPPER_FLAGS = ("-O2", "-std=c99", "-fPIC", "-fno-semantic-interposition", "-ffp-contract=off")
+
+
 def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = None) -> Path:
-    """Build (cached) the CPython extension _<robot>_ext from <robot>_pymodule.c, which includes
-    <robot>.c: one shared object that is both the extension and the scalar library (ctypes opens it
-    too), so the robot's functions are compiled once. ``flags`` None: the scalar library's flags
-    (scalar_flags: -O3 -march=native under the machine's key, else portable). Needs Python's headers
-    and numpy's; raises BuildError when they or the compiler are missing."""
+    """Build (cached) the CPython extension _<robot>_ext: <robot>_pymodule.c (the wrappers, WRAPPER_FLAGS)
+    and <robot>.c (the functions, with ``flags``; None: the scalar library's, scalar_flags: -O3
+    -march=native under the machine's key, else portable), compiled side by side and linked into one
+    shared object, which is the library too (ctypes opens it): the functions are compiled once. Needs
+    Python's headers and numpy's; raises BuildError when they or the compiler are missing."""
     import sysconfig
 
     import numpy
@@ -101,12 +106,39 @@ def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = N
         raise BuildError(f"{robot}: Python's headers are not installed ({inc_py}/Python.h)")
     cc = compiler()
     tag, chosen = scalar_flags(cc) if flags is None else ("", tuple(flags))
-    all_flags = (*chosen, f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
+    includes = (f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
+    objects = [(main, (*WRAPPER_FLAGS, *includes)), (src_dir / f"{robot}.c", (*(f for f in chosen if f != "-shared"),
+                                                                            f"-I{src_dir}"))]
     sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"]
-    key = build_key(sources, (*all_flags, tag, numpy.__version__, sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
+    key = build_key(sources, (*objects[0][1], "+", *objects[1][1], tag, numpy.__version__,
+                              sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
     folder = f"{robot}-ext-{tag + '-' if tag else ''}{key}"
     lib = cache_root() / folder / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
-    return _cached_build(lib, cc, all_flags, main, f"{robot} C backend")
+    if lib.exists():
+        return lib
+    what = f"{robot} C backend"
+    if sys.stderr.isatty():
+        sys.stderr.write(f"  compiling the {what} (once; cached in {cache_root()})\n")
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(dir=lib.parent))
+    except OSError as exc:
+        raise BuildError(f"{what}: cannot write in the build cache {lib.parent} ({exc.strerror or exc})") from None
+    try:
+        cmds = [[cc, *f, "-c", str(src), "-o", str(work / f"{k}.o")] for k, (src, f) in enumerate(objects)]
+        procs = [subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for cmd in cmds]
+        errors = [(cmd, p.communicate()[1], p.returncode) for cmd, p in zip(cmds, procs, strict=True)]
+        link = [cc, "-shared", "-o", str(work / "ext.so"), *(str(work / f"{k}.o") for k in range(len(objects))), "-lm"]
+        if all(rc == 0 for _c, _e, rc in errors):
+            proc = subprocess.run(link, capture_output=True, text=True)
+            errors.append((link, proc.stderr, proc.returncode))
+        for cmd, err, rc in errors:
+            if rc != 0:
+                raise BuildError(f"{what}: compiling failed:\n{' '.join(cmd)}\n{err.strip()}")
+        os.replace(work / "ext.so", lib)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return lib
 
 
 def scalar_flags(cc: str) -> tuple[str, tuple[str, ...]]:

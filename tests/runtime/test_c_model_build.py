@@ -1,6 +1,6 @@
-"""The C backend compiles a robot's functions once: the CPython extension includes <robot>.c, so its
-shared object is the library that ctypes opens too (nhcodegen/runtime/c_model.py, cbuild.build_extension);
-without the extension the library alone is built, and both give the same numbers."""
+"""The C backend compiles a robot's functions once: the CPython extension links <robot>.c beside its
+wrappers, so its shared object is the library that ctypes opens too (nhcodegen/runtime/c_model.py,
+cbuild.build_extension); without the extension the library alone is built, and both give the same numbers."""
 
 from __future__ import annotations
 
