@@ -431,8 +431,9 @@ def bench_sweep(samples: int, repeats: int) -> None:
                 sys.stdout, sys.stderr = old
 
     sweep_cli()  # builds the batch library once (cached)
-    th, ts, tl, tv = [], [], [], []
+    th, ts, tl, tv, tf, t2 = [], [], [], [], [], []
     c.simulate_many(X0[:1], R, params[:1], dt, n, 10)  # builds the lane library (cached)
+    c.simulate_many(X0[:1], R, params[:1], dt, n, 10, real="float")  # and the float one
     for _ in range(repeats):
         t = time.perf_counter()
         hand()
@@ -446,12 +447,26 @@ def bench_sweep(samples: int, repeats: int) -> None:
         t = time.perf_counter()
         lanes = c.simulate_many(X0, R, params, dt, n, 10)
         tv.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        single = c.simulate_many(X0, R, params, dt, n, 10, real="float")
+        tf.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        c.simulate_many(X0, R, params, dt, n, 10, threads=2)
+        t2.append(time.perf_counter() - t)
     diff = np.abs(lanes["metrics"] - scalar["metrics"]) / np.maximum(1.0, np.abs(scalar["metrics"]))
+    # float against double: RMS and largest |value| of each output, relative to that output's largest over the runs
+    fdiff = max(float((np.abs(single["metrics"][:, :, k] - lanes["metrics"][:, :, k]).max(axis=0)
+                       / np.abs(lanes["metrics"][:, :, k]).max(axis=0)).max()) for k in (0, 1))
     isa = " ".join(native_flags(compiler())) or "portable (no -march=native: scalar loop)"
     base = f"{samples} runs of the scalar hand-written C loop (60 s at 1 ms each)"
     row("4b sweep", base, th, note=f"flags: {' '.join(hand_flags())}")
     row("4b sweep", f"{samples} robots through the lane loop (simulate_many, per-run compute, no start-up)", tv, base,
         target=0.20, note=f"flags: {' '.join(BATCH_FLAGS + NATIVE_FLAGS)}")
+    row("4b sweep", f"{samples} robots through the float lanes (simulate_many(real='float'), 16 per block)", tf, base,
+        target=0.20, note=f"flags: {' '.join(BATCH_FLAGS + NATIVE_FLAGS)} -DNHCODEGEN_REAL=float; RMS and largest "
+        f"|value| of each output within {fdiff:.1e} of the double lanes' (of that output's largest)")
+    row("4b sweep", f"{samples} robots through the double lanes on 2 threads (simulate_many(threads=2))", t2, base,
+        note="both cores: wall time per run")
     row("4b sweep", f"nhcodegen sweep fukao2000 --samples {samples} --workers 1 (8 lanes)", ts, base, target=0.40,
         note=f"batch library built with {isa}; metrics vs the scalar loop: max relative difference {diff.max():.1e}")
     row("4b sweep", f"{samples} robots through the scalar batch loop (simulate_many(lanes=False))", tl, base)

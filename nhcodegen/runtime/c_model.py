@@ -109,7 +109,7 @@ class CModel:
                                    DOUBLE_P, ctypes.c_double, DOUBLE_P, DOUBLE_P, ctypes.POINTER(ctypes.c_long)]
 
     def simulate_many(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 10, hold=None,
-                      bound: float = 1e6, threads: int = 1, lanes: bool = True) -> dict:
+                      bound: float = 1e6, threads: int = 1, lanes: bool = True, real: str = "double") -> dict:
         """n robots (rows of x0 and params) over one reference, metrics computed as the run goes.
 
         Returns ``final`` (n, nx), ``metrics`` (n, n_outputs, 3: RMS, max |.|, last value of each of
@@ -117,12 +117,17 @@ class CModel:
         -k some |x| above ``bound`` at step k). ``threads`` > 1 splits the robots over threads (the C
         loop runs without the GIL). ``lanes``: several robots per instruction (<robot>_simulate_lanes of
         the batch library, W = 8 robots per block) where it is built, else one at a time
-        (<robot>_simulate_many); a robot's results are the same either way to about 1e-13."""
+        (<robot>_simulate_many); a robot's results are the same either way to about 1e-13. ``real``
+        "float": computed in float by the batch library built with -DNHCODEGEN_REAL=float (16 robots per
+        block in the lanes; the arguments rounded to float, the results returned as float64), for sweeps
+        whose metrics need no more than float's 7 digits (raises BuildError where it cannot be built)."""
         nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
         n_steps = check_count(n_steps, "n_steps", "simulate_many")
         dt = check_step(dt, "simulate_many")
         stride = check_count(stride, "stride", "simulate_many", low=1)
         threads = check_count(threads, "threads", "simulate_many", low=1, high=1024)
+        if real not in ("double", "float"):
+            raise InputError(f"simulate_many: real must be 'double' or 'float', got {real!r}")
         x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
         n = x0.shape[0]
         params = np.ascontiguousarray(np.broadcast_to(np.asarray(params, dtype=np.float64), (n, npar)))
@@ -130,6 +135,8 @@ class CModel:
             raise InputError(f"simulate_many: x0 has {x0.shape[1]} columns, expected {nx}")
         ref = check_rows(ref_samples, 2 * n_steps + 1, nr, "simulate_many", "ref_samples")
         hold_a = None if hold is None else check_rows(hold, 1, nx, "simulate_many", "hold").reshape(nx)
+        if real == "float":
+            return self._simulate_many_float(x0, ref, params, dt, n_steps, stride, hold_a, bound, lanes)
         final = np.empty((n, nx))
         metrics = np.empty((n, nout, 3))
         status = np.zeros(n, dtype=np.int64)
@@ -163,6 +170,45 @@ class CModel:
             with ThreadPoolExecutor(threads) as pool:
                 list(pool.map(lambda ab: run(*ab), itertools.pairwise(edges)))
         return {"final": final, "metrics": metrics, "status": status}
+
+    def _simulate_many_float(self, x0, ref, params, dt, n_steps, stride, hold, bound, lanes: bool) -> dict:
+        """simulate_many in float: the float batch library's <robot>_simulate_lanes (or its
+        <robot>_simulate_many with ``lanes`` False), one thread."""
+        lib = self._float_batch_library()
+        prefix = getattr(self._module, "C_PREFIX", self._module.__name__.rsplit(".", 1)[-1])
+        F = ctypes.POINTER(ctypes.c_float)
+        fn = lib[f"{prefix}_simulate_lanes" if lanes else f"{prefix}_simulate_many"]
+        fn.restype = ctypes.c_long
+        fn.argtypes = [ctypes.c_long, F, F, F, ctypes.c_float, ctypes.c_long, ctypes.c_long, F, ctypes.c_float, F, F,
+                       ctypes.POINTER(ctypes.c_long)]
+        n, nx, nout = x0.shape[0], x0.shape[1], len(self.OUTPUT_NAMES)
+        x0f, reff, pf = (np.ascontiguousarray(a, dtype=np.float32) for a in (x0, ref, params))
+        holdf = None if hold is None else np.ascontiguousarray(hold, dtype=np.float32)
+        final = np.empty((n, nx), dtype=np.float32)
+        metrics = np.empty((n, nout, 3), dtype=np.float32)
+        status = np.zeros(n, dtype=np.int64)
+        if n > 0:
+            fn(n, x0f.ctypes.data_as(F), reff.ctypes.data_as(F), pf.ctypes.data_as(F), float(dt), int(n_steps),
+               max(1, int(stride)), None if holdf is None else holdf.ctypes.data_as(F), float(bound),
+               final.ctypes.data_as(F), metrics.ctypes.data_as(F), status.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+        return {"final": final.astype(np.float64), "metrics": metrics.astype(np.float64), "status": status,
+                "lanes": int(lib[f"{prefix}_batch_lanes"]()) if lanes else 1}
+
+    def _float_batch_library(self) -> ctypes.CDLL:
+        """lib<robot>_batch.so computed in float (vectorized for this machine where it can be), cached."""
+        if "_float_batch" not in self.__dict__:
+            robot = self._module.__name__.rsplit(".", 1)[-1]
+            if not hasattr(self, "_sim") or not (generated_dir(robot) / f"{robot}_batch.c").exists():
+                raise BuildError(f"simulate_many: '{robot}' has no batch loops (no closed loop or no {robot}_batch.c)")
+
+            def build():
+                try:
+                    return build_batch(generated_dir(robot), robot, native=True, real="float")
+                except BuildError:  # no -march=native: the plain C99 build, one robot per instruction
+                    return build_batch(generated_dir(robot), robot, native=False, real="float")
+
+            self._float_batch = open_library(build(), build)
+        return self._float_batch
 
     def batch_function(self, name: str):
         """An entry point of lib<robot>_batch.so (generated/<robot>/<robot>_batch.c, see cbuild.build_batch):

@@ -208,8 +208,9 @@ def native_flags(cc: str) -> tuple[str, ...]:
     return NATIVE_FLAGS if _NATIVE_OK[cc] else ()
 
 
-def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
-    """lib<robot>_batch.so from src_dir/<robot>_batch.c (cached).
+def build_batch(src_dir: Path, robot: str, native: bool = True, real: str = "double") -> Path:
+    """lib<robot>_batch.so from src_dir/<robot>_batch.c (cached); ``real`` "float": computed in float
+    (-DNHCODEGEN_REAL=float: 16 robots per block in the lanes), a library of its own.
 
     ``native``: the lane loops vectorized for this machine (BATCH_FLAGS and -march=native, under a key
     that names the machine, so that a shared cache never hands the library to another CPU); raises
@@ -220,18 +221,23 @@ def build_batch(src_dir: Path, robot: str, native: bool = True) -> Path:
     main = src_dir / f"{robot}_batch.c"
     if not main.exists():
         raise BuildError(f"{robot}: no {main.name}; run `make derive`")
+    if real not in ("double", "float"):
+        raise BuildError(f"{robot}: the batch library computes in double or float, not {real!r}")
     cc = compiler()
     if native and os.environ.get("NHCODEGEN_NATIVE", "1") == "0":
         raise BuildError(f"{robot}: no -march=native build (NHCODEGEN_NATIVE=0)")
     flags: tuple[str, ...]
+    precision = () if real == "double" else ("-DNHCODEGEN_REAL=float",)
+    kind = "batch" if real == "double" else "batch-float"
     if native:
-        flags, key = (*BATCH_FLAGS, *NATIVE_FLAGS), build_key([main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"],
-                                                           (*BATCH_FLAGS, *NATIVE_FLAGS, machine_id()), cc)
-        lib = cache_root() / f"{robot}-batch-native-{key}" / f"lib{robot}_batch.so"
+        flags = (*BATCH_FLAGS, *NATIVE_FLAGS, *precision)
+        key = build_key([main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"], (*flags, machine_id()), cc)
+        lib = cache_root() / f"{robot}-{kind}-native-{key}" / f"lib{robot}_batch.so"
     else:
         tag, flags = scalar_flags(cc)
+        flags = (*flags, *precision)
         key = build_key([main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"], (*flags, tag), cc)
-        lib = cache_root() / f"{robot}-batch-{tag + '-' if tag else ''}{key}" / f"lib{robot}_batch.so"
+        lib = cache_root() / f"{robot}-{kind}-{tag + '-' if tag else ''}{key}" / f"lib{robot}_batch.so"
     if native and not lib.exists() and not native_flags(cc):
         raise BuildError(f"{robot}: the compiler '{cc}' has no {' '.join(NATIVE_FLAGS)}")
     return _cached_build(lib, cc, flags, main, f"{robot} batch loops")

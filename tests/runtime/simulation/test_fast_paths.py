@@ -15,7 +15,7 @@ from conftest import MODULES, ROOT
 
 import nhcodegen
 import nhcodegen.runtime.simulation.simulate as simulate_mod
-from nhcodegen.errors import SimulationError
+from nhcodegen.errors import InputError, SimulationError
 from nhcodegen.runtime import cbuild
 from nhcodegen.runtime.simulation import c_reference
 from nhcodegen.runtime.simulation.reference import (
@@ -123,6 +123,46 @@ def test_lanes_record_failures_like_the_scalar_loop():
     np.testing.assert_allclose(b["final"][ok], a["final"][ok], **TOL)
     np.testing.assert_allclose(b["metrics"][ok], a["metrics"][ok], **TOL)
     assert np.isnan(b["final"][2]).any() and not np.isfinite(a["final"][2]).all()
+
+
+@pytest.mark.parametrize("name", ["diffdrive", "tractor_trailer"])
+def test_float_lanes_follow_the_double_ones_to_float_precision(name):
+    """simulate_many(real="float"): the batch library computed in float (16 robots per block where it
+    is vectorized), 19 robots (a full block and a partial one) over 3 s; its RMS and largest values of
+    every output are the double run's to 1e-3 of that output's largest value over the robots, its final
+    states to 1e-3 of their scale; a diverging robot is reported at the step the double run reports it."""
+    mod, X0, P, ref = _problem(name, 19)
+    diverging = name == "diffdrive"
+    if diverging:  # a negative body mass: M_bar is not positive-definite, the state becomes NaN
+        P[4, mod.PARAM_NAMES.index("m_c")] = -30.0
+    dt, n = 0.001, 3000
+    R = half_step_samples(ref, 0.0, dt, n)
+    d = mod.simulate_many(X0, R, P, dt, n, 10)
+    f = mod.simulate_many(X0, R, P, dt, n, 10, real="float")
+    if mod.batch_function("lanes") is not None:
+        assert f["lanes"] == 16
+    assert (d["status"] != 0).sum() == (f["status"] != 0).sum() == int(diverging)
+    if diverging:
+        assert d["status"][4] != 0 and abs(f["status"][4] - d["status"][4]) <= 10
+    ok = d["status"] == 0
+    for k in (0, 1):  # RMS, largest |value|
+        D, F = d["metrics"][ok, :, k], f["metrics"][ok, :, k]
+        assert (np.abs(F - D).max(axis=0) <= 1e-3 * np.abs(D).max(axis=0) + 1e-6).all(), k
+    scale = np.maximum(1.0, np.abs(d["final"][ok]).max(axis=0))
+    assert (np.abs(f["final"][ok] - d["final"][ok]).max(axis=0) <= 1e-3 * scale).all()
+    assert f["final"].dtype == np.float64 and np.abs(f["final"][ok] - X0[ok]).max() > 1e-3
+    # computed in float: every number a float32, and not the double run's
+    assert np.array_equal(f["final"][ok], f["final"][ok].astype(np.float32).astype(np.float64))
+    assert np.abs(f["final"][ok] - d["final"][ok]).max() > 1e-7
+    s = mod.simulate_many(X0[:3], R, P[:3], dt, n, 10, real="float", lanes=False)  # the float scalar loop
+    np.testing.assert_allclose(s["final"], f["final"][:3], rtol=1e-4, atol=1e-5)
+
+
+def test_float_is_the_only_other_precision():
+    mod = nhcodegen.load("diffdrive", "c")
+    with pytest.raises(InputError, match="real must be 'double' or 'float'"):
+        mod.simulate_many(np.zeros((1, len(mod.STATE_NAMES))), np.zeros((3, len(mod.REF_NAMES))),
+                          np.zeros(len(mod.PARAM_NAMES)), 0.01, 1, real="half")
 
 
 def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
