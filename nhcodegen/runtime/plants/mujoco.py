@@ -143,8 +143,10 @@ class MujocoPlant:
                 continue
             lateral = axle / na
             heading = np.array([-lateral[1], lateral[0], 0.0])
-            for c in touching:  # the wheel's material point at each of its contacts
-                v = res[3:] + np.cross(res[:3], points[c] - d.geom_xpos[g])
+            w = res[:3]
+            for c in touching:  # the wheel's material point at each of its contacts: v + w x r
+                r = points[c] - d.geom_xpos[g]
+                v = res[3:] + np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]])
                 s = np.abs([v @ heading, v @ lateral])
                 self._slip_max[k] = np.maximum(self._slip_max[k], s)
                 self._slip_sq[k] += s * s / touching.size
