@@ -30,6 +30,7 @@ def _figure(path: Path, fit: dict, names) -> None:
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle("identification: measured against predicted torques (eq. 8)")
     fig.tight_layout()
+    fig.set_layout_engine(None)  # no second draw in savefig (as run_figures.save_figure)
     fig.savefig(path, dpi=100)
     plt.close(fig)
 

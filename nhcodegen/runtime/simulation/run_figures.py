@@ -30,6 +30,9 @@ def pyplot():
 def save_figure(fig, path: Path) -> Path:
     """Lay out, save at 110 dpi and close ``fig``; returns ``path``."""
     fig.tight_layout()
+    # tight_layout leaves a placeholder layout engine, for which savefig draws the figure once more
+    # before drawing it (the same pixels either way): none, one draw
+    fig.set_layout_engine(None)
     fig.savefig(path, dpi=110)
     pyplot().close(fig)
     return path
