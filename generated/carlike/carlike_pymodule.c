@@ -149,10 +149,26 @@ static PyObject* nhc_to_list(const double* v, Py_ssize_t n) {
   return out;
 }
 
+/* One generated function: its arguments, its output's shape and the library's three entry points
+ * (one call, a batch of rows, the sum over the rows) behind calls of one signature each. The code
+ * below is written once for every function; each function adds only its table and three calls. */
+typedef struct {
+  const char* name;
+  const char* sum_name;
+  Py_ssize_t n_in;
+  const char* const* names;
+  const npy_intp* sizes;
+  npy_intp rows, cols, size;
+  void (*one)(const double* const* in, double* out);
+  void (*batch)(long n, const double* const* in, const long* strides, double* out);
+  void (*sum)(long n, const double* const* in, const long* strides, double* out);
+} nhc_desc;
+
 /* A generated function as a Python object: called like a builtin (vectorcall), with .lists and .sum. */
 typedef struct {
   PyObject_HEAD
   vectorcallfunc vectorcall;
+  const nhc_desc* desc;
   PyObject* name;
   PyObject* doc;
   PyObject* lists;
@@ -191,1001 +207,397 @@ static PyTypeObject nhc_fn_type = {
   .tp_members = nhc_fn_members,
 };
 
+#define NHC_MAX_ARGS 5
+#define NHC_MAX_IN 12
+#define NHC_MAX_OUT 8
+
+/* A function on arrays: one call, or a batch of n rows (the 1-D arguments broadcast). */
+static PyObject* nhc_call(const nhc_desc* d, PyObject* const* args) {
+  PyArrayObject* a[NHC_MAX_ARGS];
+  npy_intp rows[NHC_MAX_ARGS];
+  const double* in[NHC_MAX_ARGS];
+  long strides[NHC_MAX_ARGS];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  for (i = 0; i < d->n_in; ++i) {
+    if (nhc_arg(args[i], d->name, d->names[i], d->sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(nhc_input_error, "%s: argument '%s' has %zd rows, expected %zd like the other batch arguments",
+                     d->name, d->names[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+    in[i] = (const double*)PyArray_DATA(a[i]);
+    strides[i] = rows[i] >= 0 ? (long)d->sizes[i] : 0;
+  }
+  if (n < 0) {
+    npy_intp dims[2] = {d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 1 : 2, dims, NPY_DOUBLE);
+    if (out != NULL) d->one(in, (double*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 2 : 3, dims, NPY_DOUBLE);
+    if (out != NULL) {
+      Py_BEGIN_ALLOW_THREADS
+      d->batch((long)n, in, strides, (double*)PyArray_DATA(out));
+      Py_END_ALLOW_THREADS
+    }
+  }
+  for (i = 0; i < d->n_in; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+static PyObject* nhc_vectorcall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
+  const nhc_desc* d = ((nhc_fn*)self)->desc;
+  PyObject* argv[NHC_MAX_ARGS];
+  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == d->n_in) return nhc_call(d, args);
+  if (nhc_args(d->name, d->names, d->n_in, args, nargsf, kwnames, argv) < 0) return NULL;
+  return nhc_call(d, argv);
+}
+
+/* f.lists: lists of floats in, a flat list out; anything else goes through the array path. ``self`` is
+ * a capsule holding the function's nhc_desc. */
+static PyObject* nhc_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  const nhc_desc* d = (const nhc_desc*)PyCapsule_GetPointer(self, NULL);
+  double buf[NHC_MAX_IN];
+  double out[NHC_MAX_OUT];
+  const double* in[NHC_MAX_ARGS];
+  PyObject *res, *flat, *lst;
+  Py_ssize_t i, at = 0;
+  int plain = 1;
+  if (d == NULL) return NULL;
+  if (nargs != d->n_in) {
+    PyErr_Format(PyExc_TypeError, "%s.lists() takes %zd arguments (%zd given)", d->name, d->n_in, nargs);
+    return NULL;
+  }
+  for (i = 0; i < d->n_in && plain; ++i) {
+    in[i] = buf + at;
+    plain = nhc_list(args[i], d->sizes[i], buf + at) == 0;
+    at += d->sizes[i];
+  }
+  if (plain) {
+    d->one(in, out);
+    return nhc_to_list(out, d->size);
+  }
+  res = nhc_call(d, args);
+  if (res == NULL) return NULL;
+  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
+  Py_DECREF(res);
+  if (flat == NULL) return NULL;
+  lst = PyArray_ToList((PyArrayObject*)flat);
+  Py_DECREF(flat);
+  return lst;
+}
+
+/* f.sum: the sum over the rows of the (N, n) arguments. ``self``: the capsule of the nhc_desc. */
+static PyObject* nhc_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  const nhc_desc* d = (const nhc_desc*)PyCapsule_GetPointer(self, NULL);
+  PyArrayObject* a[NHC_MAX_ARGS];
+  npy_intp rows[NHC_MAX_ARGS];
+  const double* in[NHC_MAX_ARGS];
+  long strides[NHC_MAX_ARGS];
+  npy_intp n = 1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  if (d == NULL) return NULL;
+  if (nargs != d->n_in) {
+    PyErr_Format(PyExc_TypeError, "%s() takes %zd arguments (%zd given)", d->sum_name, d->n_in, nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], d->sum_name, d->names[i], d->sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+    in[i] = (const double*)PyArray_DATA(a[i]);
+    strides[i] = rows[i] >= 0 ? (long)d->sizes[i] : 0;
+  }
+  {
+    npy_intp dims[2] = {d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 1 : 2, dims, NPY_DOUBLE);
+  }
+  if (out != NULL) d->sum((long)n, in, strides, (double*)PyArray_DATA(out));
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
 
 
-
-static const char* names_S[] = { "q", "physical", NULL };
+/* S */
+static const char* const names_S[] = { "q", "physical", NULL };
 static const npy_intp sizes_S[] = { 4, 4, 0 };
-
-/* S on arrays: one call, or a batch of n rows */
-static PyObject* call_S(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "S", names_S[i], sizes_S[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "S: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_S[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 4, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_S((const carlike_real*)PyArray_DATA(a[0]), (const carlike_real*)PyArray_DATA(a[1]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 4, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_S_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_S(const double* const* in, double* out) {
+  (void)in;
+  carlike_S((const carlike_real*)in[0], (const carlike_real*)in[1], (carlike_real*)out);
 }
-
-static PyObject* vc_S(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_S(args);
-  if (nhc_args("S", names_S, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_S(argv);
+static void batch_S(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_S_batch(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
-
-/* S.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_S_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double in1[4];
-  double out[8];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "S.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && 1) {
-    carlike_S(in0, in1, out);
-    return nhc_to_list(out, 8);
-  }
-  res = call_S(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_S(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_S_sum(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
+static const nhc_desc desc_S = {"S", "S_sum", 2, names_S, sizes_S,
+                                4, 2, 8, one_S, batch_S, sum_S};
+static PyMethodDef defs_S[] = {
+  {"S_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "S with lists of floats in and a flat list out"},
+  {"S_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of S over the rows of its (N, n) arguments"}};
 
-static PyObject* py_S_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 4, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "S_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "S_sum", names_S[i], sizes_S[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_S_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_M_bar[] = { "q", "physical", NULL };
+/* M_bar */
+static const char* const names_M_bar[] = { "q", "physical", NULL };
 static const npy_intp sizes_M_bar[] = { 4, 4, 0 };
-
-/* M_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_M_bar(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "M_bar", names_M_bar[i], sizes_M_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "M_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_M_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_M_bar((const carlike_real*)PyArray_DATA(a[0]), (const carlike_real*)PyArray_DATA(a[1]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_M_bar_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_M_bar(const double* const* in, double* out) {
+  (void)in;
+  carlike_M_bar((const carlike_real*)in[0], (const carlike_real*)in[1], (carlike_real*)out);
 }
-
-static PyObject* vc_M_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_M_bar(args);
-  if (nhc_args("M_bar", names_M_bar, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_M_bar(argv);
+static void batch_M_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_M_bar_batch(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
-
-/* M_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_M_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double in1[4];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "M_bar.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && 1) {
-    carlike_M_bar(in0, in1, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_M_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_M_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_M_bar_sum(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
+static const nhc_desc desc_M_bar = {"M_bar", "M_bar_sum", 2, names_M_bar, sizes_M_bar,
+                                2, 2, 4, one_M_bar, batch_M_bar, sum_M_bar};
+static PyMethodDef defs_M_bar[] = {
+  {"M_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "M_bar with lists of floats in and a flat list out"},
+  {"M_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of M_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_M_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "M_bar_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "M_bar_sum", names_M_bar[i], sizes_M_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_M_bar_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_V_bar[] = { "q", "q_dot", "physical", NULL };
+/* V_bar */
+static const char* const names_V_bar[] = { "q", "q_dot", "physical", NULL };
 static const npy_intp sizes_V_bar[] = { 4, 4, 4, 0 };
-
-/* V_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_V_bar(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "V_bar", names_V_bar[i], sizes_V_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "V_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_V_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_V_bar((const carlike_real*)PyArray_DATA(a[0]), (const carlike_real*)PyArray_DATA(a[1]), (const carlike_real*)PyArray_DATA(a[2]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_V_bar_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_V_bar(const double* const* in, double* out) {
+  (void)in;
+  carlike_V_bar((const carlike_real*)in[0], (const carlike_real*)in[1], (const carlike_real*)in[2], (carlike_real*)out);
 }
-
-static PyObject* vc_V_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_V_bar(args);
-  if (nhc_args("V_bar", names_V_bar, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_V_bar(argv);
+static void batch_V_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_V_bar_batch(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (const carlike_real*)in[2], s[2], (carlike_real*)out);
 }
-
-/* V_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_V_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double in1[4];
-  double in2[4];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "V_bar.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 4, in2) == 0 && 1) {
-    carlike_V_bar(in0, in1, in2, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_V_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_V_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_V_bar_sum(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (const carlike_real*)in[2], s[2], (carlike_real*)out);
 }
+static const nhc_desc desc_V_bar = {"V_bar", "V_bar_sum", 3, names_V_bar, sizes_V_bar,
+                                2, 2, 4, one_V_bar, batch_V_bar, sum_V_bar};
+static PyMethodDef defs_V_bar[] = {
+  {"V_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "V_bar with lists of floats in and a flat list out"},
+  {"V_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of V_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_V_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "V_bar_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "V_bar_sum", names_V_bar[i], sizes_V_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_V_bar_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_G_bar[] = { "q", "physical", NULL };
+/* G_bar */
+static const char* const names_G_bar[] = { "q", "physical", NULL };
 static const npy_intp sizes_G_bar[] = { 4, 4, 0 };
-
-/* G_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_G_bar(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "G_bar", names_G_bar[i], sizes_G_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "G_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_G_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_G_bar((const carlike_real*)PyArray_DATA(a[0]), (const carlike_real*)PyArray_DATA(a[1]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_G_bar_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_G_bar(const double* const* in, double* out) {
+  (void)in;
+  carlike_G_bar((const carlike_real*)in[0], (const carlike_real*)in[1], (carlike_real*)out);
 }
-
-static PyObject* vc_G_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_G_bar(args);
-  if (nhc_args("G_bar", names_G_bar, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_G_bar(argv);
+static void batch_G_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_G_bar_batch(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
-
-/* G_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_G_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double in1[4];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "G_bar.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && 1) {
-    carlike_G_bar(in0, in1, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_G_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_G_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_G_bar_sum(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
+static const nhc_desc desc_G_bar = {"G_bar", "G_bar_sum", 2, names_G_bar, sizes_G_bar,
+                                2, 1, 2, one_G_bar, batch_G_bar, sum_G_bar};
+static PyMethodDef defs_G_bar[] = {
+  {"G_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "G_bar with lists of floats in and a flat list out"},
+  {"G_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of G_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_G_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "G_bar_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "G_bar_sum", names_G_bar[i], sizes_G_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_G_bar_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_B_bar[] = { "q", "physical", NULL };
+/* B_bar */
+static const char* const names_B_bar[] = { "q", "physical", NULL };
 static const npy_intp sizes_B_bar[] = { 4, 4, 0 };
-
-/* B_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_B_bar(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "B_bar", names_B_bar[i], sizes_B_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "B_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_B_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_B_bar((const carlike_real*)PyArray_DATA(a[0]), (const carlike_real*)PyArray_DATA(a[1]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_B_bar_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_B_bar(const double* const* in, double* out) {
+  (void)in;
+  carlike_B_bar((const carlike_real*)in[0], (const carlike_real*)in[1], (carlike_real*)out);
 }
-
-static PyObject* vc_B_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_B_bar(args);
-  if (nhc_args("B_bar", names_B_bar, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_B_bar(argv);
+static void batch_B_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_B_bar_batch(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
-
-/* B_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_B_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double in1[4];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "B_bar.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && 1) {
-    carlike_B_bar(in0, in1, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_B_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_B_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_B_bar_sum(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (carlike_real*)out);
 }
+static const nhc_desc desc_B_bar = {"B_bar", "B_bar_sum", 2, names_B_bar, sizes_B_bar,
+                                2, 2, 4, one_B_bar, batch_B_bar, sum_B_bar};
+static PyMethodDef defs_B_bar[] = {
+  {"B_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "B_bar with lists of floats in and a flat list out"},
+  {"B_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of B_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_B_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "B_bar_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "B_bar_sum", names_B_bar[i], sizes_B_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_B_bar_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_regressor[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
+/* regressor */
+static const char* const names_regressor[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
 static const npy_intp sizes_regressor[] = { 4, 4, 2, 2, 0, 0 };
-
-/* regressor on arrays: one call, or a batch of n rows */
-static PyObject* call_regressor(PyObject* const* args) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 5; ++i) {
-    if (nhc_arg(args[i], "regressor", names_regressor[i], sizes_regressor[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "regressor: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_regressor[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 3 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_regressor((const carlike_real*)PyArray_DATA(a[0]), (const carlike_real*)PyArray_DATA(a[1]), (const carlike_real*)PyArray_DATA(a[2]), (const carlike_real*)PyArray_DATA(a[3]), (const carlike_real*)PyArray_DATA(a[4]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 3 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_regressor_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const carlike_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const carlike_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 5; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_regressor(const double* const* in, double* out) {
+  (void)in;
+  carlike_regressor((const carlike_real*)in[0], (const carlike_real*)in[1], (const carlike_real*)in[2], (const carlike_real*)in[3], (const carlike_real*)in[4], (carlike_real*)out);
 }
-
-static PyObject* vc_regressor(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[5];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 5) return call_regressor(args);
-  if (nhc_args("regressor", names_regressor, 5, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_regressor(argv);
+static void batch_regressor(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_regressor_batch(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (const carlike_real*)in[2], s[2], (const carlike_real*)in[3], s[3], (const carlike_real*)in[4], s[4], (carlike_real*)out);
 }
-
-/* regressor.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_regressor_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double in1[4];
-  double in2[2];
-  double in3[2];
-  double in4[1];
-  double out[6];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "regressor.lists() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 2, in3) == 0 && nhc_list(args[4], 0, in4) == 0 && 1) {
-    carlike_regressor(in0, in1, in2, in3, in4, out);
-    return nhc_to_list(out, 6);
-  }
-  res = call_regressor(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_regressor(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_regressor_sum(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (const carlike_real*)in[2], s[2], (const carlike_real*)in[3], s[3], (const carlike_real*)in[4], s[4], (carlike_real*)out);
 }
+static const nhc_desc desc_regressor = {"regressor", "regressor_sum", 5, names_regressor, sizes_regressor,
+                                2, 3, 6, one_regressor, batch_regressor, sum_regressor};
+static PyMethodDef defs_regressor[] = {
+  {"regressor_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "regressor with lists of floats in and a flat list out"},
+  {"regressor_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of regressor over the rows of its (N, n) arguments"}};
 
-static PyObject* py_regressor_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 3 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "regressor_sum() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "regressor_sum", names_regressor[i], sizes_regressor[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_regressor_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const carlike_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const carlike_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const carlike_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_p_true[] = { "physical", NULL };
+/* p_true */
+static const char* const names_p_true[] = { "physical", NULL };
 static const npy_intp sizes_p_true[] = { 4, 0 };
-
-/* p_true on arrays: one call, or a batch of n rows */
-static PyObject* call_p_true(PyObject* const* args) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 1; ++i) {
-    if (nhc_arg(args[i], "p_true", names_p_true[i], sizes_p_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "p_true: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_p_true[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_p_true((const carlike_real*)PyArray_DATA(a[0]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_p_true_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 1; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_p_true(const double* const* in, double* out) {
+  (void)in;
+  carlike_p_true((const carlike_real*)in[0], (carlike_real*)out);
 }
-
-static PyObject* vc_p_true(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[1];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 1) return call_p_true(args);
-  if (nhc_args("p_true", names_p_true, 1, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_p_true(argv);
+static void batch_p_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_p_true_batch(n, (const carlike_real*)in[0], s[0], (carlike_real*)out);
 }
-
-/* p_true.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_p_true_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double out[3];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "p_true.lists() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && 1) {
-    carlike_p_true(in0, out);
-    return nhc_to_list(out, 3);
-  }
-  res = call_p_true(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_p_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_p_true_sum(n, (const carlike_real*)in[0], s[0], (carlike_real*)out);
 }
+static const nhc_desc desc_p_true = {"p_true", "p_true_sum", 1, names_p_true, sizes_p_true,
+                                3, 1, 3, one_p_true, batch_p_true, sum_p_true};
+static PyMethodDef defs_p_true[] = {
+  {"p_true_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "p_true with lists of floats in and a flat list out"},
+  {"p_true_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of p_true over the rows of its (N, n) arguments"}};
 
-static PyObject* py_p_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 3, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "p_true_sum() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "p_true_sum", names_p_true[i], sizes_p_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_p_true_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_theta_true[] = { "physical", NULL };
+/* theta_true */
+static const char* const names_theta_true[] = { "physical", NULL };
 static const npy_intp sizes_theta_true[] = { 4, 0 };
-
-/* theta_true on arrays: one call, or a batch of n rows */
-static PyObject* call_theta_true(PyObject* const* args) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 1; ++i) {
-    if (nhc_arg(args[i], "theta_true", names_theta_true[i], sizes_theta_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "theta_true: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_theta_true[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_theta_true((const carlike_real*)PyArray_DATA(a[0]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_theta_true_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 1; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_theta_true(const double* const* in, double* out) {
+  (void)in;
+  carlike_theta_true((const carlike_real*)in[0], (carlike_real*)out);
 }
-
-static PyObject* vc_theta_true(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[1];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 1) return call_theta_true(args);
-  if (nhc_args("theta_true", names_theta_true, 1, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_theta_true(argv);
+static void batch_theta_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_theta_true_batch(n, (const carlike_real*)in[0], s[0], (carlike_real*)out);
 }
-
-/* theta_true.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_theta_true_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[4];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "theta_true.lists() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 4, in0) == 0 && 1) {
-    carlike_theta_true(in0, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_theta_true(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_theta_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_theta_true_sum(n, (const carlike_real*)in[0], s[0], (carlike_real*)out);
 }
+static const nhc_desc desc_theta_true = {"theta_true", "theta_true_sum", 1, names_theta_true, sizes_theta_true,
+                                1, 1, 1, one_theta_true, batch_theta_true, sum_theta_true};
+static PyMethodDef defs_theta_true[] = {
+  {"theta_true_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "theta_true with lists of floats in and a flat list out"},
+  {"theta_true_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of theta_true over the rows of its (N, n) arguments"}};
 
-static PyObject* py_theta_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "theta_true_sum() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "theta_true_sum", names_theta_true[i], sizes_theta_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_theta_true_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_plant_rhs[] = { "state", "tau", "physical", NULL };
+/* plant_rhs */
+static const char* const names_plant_rhs[] = { "state", "tau", "physical", NULL };
 static const npy_intp sizes_plant_rhs[] = { 6, 2, 4, 0 };
-
-/* plant_rhs on arrays: one call, or a batch of n rows */
-static PyObject* call_plant_rhs(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "plant_rhs", names_plant_rhs[i], sizes_plant_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "plant_rhs: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_plant_rhs[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 6, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      carlike_plant_rhs((const carlike_real*)PyArray_DATA(a[0]), (const carlike_real*)PyArray_DATA(a[1]), (const carlike_real*)PyArray_DATA(a[2]), (carlike_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 6, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      carlike_plant_rhs_batch(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 6 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const carlike_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_plant_rhs(const double* const* in, double* out) {
+  (void)in;
+  carlike_plant_rhs((const carlike_real*)in[0], (const carlike_real*)in[1], (const carlike_real*)in[2], (carlike_real*)out);
 }
-
-static PyObject* vc_plant_rhs(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_plant_rhs(args);
-  if (nhc_args("plant_rhs", names_plant_rhs, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_plant_rhs(argv);
+static void batch_plant_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_plant_rhs_batch(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (const carlike_real*)in[2], s[2], (carlike_real*)out);
 }
-
-/* plant_rhs.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_plant_rhs_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[6];
-  double in1[2];
-  double in2[4];
-  double out[6];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "plant_rhs.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 6, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 4, in2) == 0 && 1) {
-    carlike_plant_rhs(in0, in1, in2, out);
-    return nhc_to_list(out, 6);
-  }
-  res = call_plant_rhs(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_plant_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  carlike_plant_rhs_sum(n, (const carlike_real*)in[0], s[0], (const carlike_real*)in[1], s[1], (const carlike_real*)in[2], s[2], (carlike_real*)out);
 }
+static const nhc_desc desc_plant_rhs = {"plant_rhs", "plant_rhs_sum", 3, names_plant_rhs, sizes_plant_rhs,
+                                6, 1, 6, one_plant_rhs, batch_plant_rhs, sum_plant_rhs};
+static PyMethodDef defs_plant_rhs[] = {
+  {"plant_rhs_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "plant_rhs with lists of floats in and a flat list out"},
+  {"plant_rhs_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of plant_rhs over the rows of its (N, n) arguments"}};
 
-static PyObject* py_plant_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 6, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "plant_rhs_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "plant_rhs_sum", names_plant_rhs[i], sizes_plant_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    carlike_plant_rhs_sum(n, (const carlike_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 6 : 0, (const carlike_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const carlike_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (carlike_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
+/* Every function: its nhc_desc, its two module-level methods (.lists, .sum) and its docstring. */
+static const struct {
+  const nhc_desc* desc;
+  PyMethodDef* defs;
+  const char* doc;
+} nhc_functions[] = {
+  {&desc_S, defs_S, "S(q) spanning the null space of A(q), true parameters (eq. 4)"},
+  {&desc_M_bar, defs_M_bar, "reduced inertia M_bar = S^T M S (eq. 5)"},
+  {&desc_V_bar, defs_V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)"},
+  {&desc_G_bar, defs_G_bar, "reduced gravity G_bar = S^T G (eq. 5)"},
+  {&desc_B_bar, defs_B_bar, "reduced input matrix B_bar = S^T B (eq. 5)"},
+  {&desc_regressor, defs_regressor, "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)"},
+  {&desc_p_true, defs_p_true, "the parameter vector p of eq. (8) from the physical parameters (eq. 8)"},
+  {&desc_theta_true, defs_theta_true, "the kinematic parameters theta of eq. (7) (eq. 7)"},
+  {&desc_plant_rhs, defs_plant_rhs, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)"},
+  {NULL, NULL, NULL}};
 
-
-static PyMethodDef methods[] = {
-  {"S_lists", (PyCFunction)(void (*)(void))py_S_lists, METH_FASTCALL, "S with lists of floats in and a flat list out"},
-  {"S_sum", (PyCFunction)(void (*)(void))py_S_sum, METH_FASTCALL, "the sum of S over the rows of its (N, n) arguments"},
-  {"M_bar_lists", (PyCFunction)(void (*)(void))py_M_bar_lists, METH_FASTCALL, "M_bar with lists of floats in and a flat list out"},
-  {"M_bar_sum", (PyCFunction)(void (*)(void))py_M_bar_sum, METH_FASTCALL, "the sum of M_bar over the rows of its (N, n) arguments"},
-  {"V_bar_lists", (PyCFunction)(void (*)(void))py_V_bar_lists, METH_FASTCALL, "V_bar with lists of floats in and a flat list out"},
-  {"V_bar_sum", (PyCFunction)(void (*)(void))py_V_bar_sum, METH_FASTCALL, "the sum of V_bar over the rows of its (N, n) arguments"},
-  {"G_bar_lists", (PyCFunction)(void (*)(void))py_G_bar_lists, METH_FASTCALL, "G_bar with lists of floats in and a flat list out"},
-  {"G_bar_sum", (PyCFunction)(void (*)(void))py_G_bar_sum, METH_FASTCALL, "the sum of G_bar over the rows of its (N, n) arguments"},
-  {"B_bar_lists", (PyCFunction)(void (*)(void))py_B_bar_lists, METH_FASTCALL, "B_bar with lists of floats in and a flat list out"},
-  {"B_bar_sum", (PyCFunction)(void (*)(void))py_B_bar_sum, METH_FASTCALL, "the sum of B_bar over the rows of its (N, n) arguments"},
-  {"regressor_lists", (PyCFunction)(void (*)(void))py_regressor_lists, METH_FASTCALL, "regressor with lists of floats in and a flat list out"},
-  {"regressor_sum", (PyCFunction)(void (*)(void))py_regressor_sum, METH_FASTCALL, "the sum of regressor over the rows of its (N, n) arguments"},
-  {"p_true_lists", (PyCFunction)(void (*)(void))py_p_true_lists, METH_FASTCALL, "p_true with lists of floats in and a flat list out"},
-  {"p_true_sum", (PyCFunction)(void (*)(void))py_p_true_sum, METH_FASTCALL, "the sum of p_true over the rows of its (N, n) arguments"},
-  {"theta_true_lists", (PyCFunction)(void (*)(void))py_theta_true_lists, METH_FASTCALL, "theta_true with lists of floats in and a flat list out"},
-  {"theta_true_sum", (PyCFunction)(void (*)(void))py_theta_true_sum, METH_FASTCALL, "the sum of theta_true over the rows of its (N, n) arguments"},
-  {"plant_rhs_lists", (PyCFunction)(void (*)(void))py_plant_rhs_lists, METH_FASTCALL, "plant_rhs with lists of floats in and a flat list out"},
-  {"plant_rhs_sum", (PyCFunction)(void (*)(void))py_plant_rhs_sum, METH_FASTCALL, "the sum of plant_rhs over the rows of its (N, n) arguments"},
-  {NULL, NULL, 0, NULL}};
+static PyMethodDef methods[] = { {NULL, NULL, 0, NULL} };
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_carlike_ext", "Generated by nhcodegen.", -1, methods,
                                        NULL, NULL, NULL, NULL};
 
-static int nhc_add(PyObject* m, const char* name, vectorcallfunc vc, const char* doc) {
-  nhc_fn* fn = PyObject_New(nhc_fn, &nhc_fn_type);
-  char key[128];
-  if (fn == NULL) return -1;
-  fn->vectorcall = vc;
-  fn->name = PyUnicode_FromString(name);
+/* The function object of one generated function, and its .lists and .sum, into the module. */
+static int nhc_add(PyObject* m, const nhc_desc* d, PyMethodDef* defs, const char* doc) {
+  nhc_fn* fn;
+  PyObject* cap = PyCapsule_New((void*)d, NULL, NULL);
+  PyObject* modname = PyModule_GetNameObject(m);
+  int k;
+  if (cap == NULL || modname == NULL) {
+    Py_XDECREF(cap);
+    Py_XDECREF(modname);
+    return -1;
+  }
+  fn = PyObject_New(nhc_fn, &nhc_fn_type);
+  if (fn == NULL) {
+    Py_DECREF(cap);
+    Py_DECREF(modname);
+    return -1;
+  }
+  fn->vectorcall = nhc_vectorcall;
+  fn->desc = d;
+  fn->name = PyUnicode_FromString(d->name);
   fn->doc = PyUnicode_FromString(doc);
-  PyOS_snprintf(key, sizeof key, "%s_lists", name);
-  fn->lists = PyObject_GetAttrString(m, key);
-  PyOS_snprintf(key, sizeof key, "%s_sum", name);
-  fn->sum = PyObject_GetAttrString(m, key);
-  if (fn->name == NULL || fn->doc == NULL || fn->lists == NULL || fn->sum == NULL ||
-      PyModule_AddObject(m, name, (PyObject*)fn) < 0) {
+  fn->lists = PyCFunction_NewEx(&defs[0], cap, modname);
+  fn->sum = PyCFunction_NewEx(&defs[1], cap, modname);
+  Py_DECREF(cap);
+  Py_DECREF(modname);
+  if (fn->name == NULL || fn->doc == NULL || fn->lists == NULL || fn->sum == NULL) {
+    Py_DECREF(fn);
+    return -1;
+  }
+  for (k = 0; k < 2; ++k) {  /* the module's <name>_lists and <name>_sum */
+    PyObject* f = k == 0 ? fn->lists : fn->sum;
+    Py_INCREF(f);
+    if (PyModule_AddObject(m, defs[k].ml_name, f) < 0) {
+      Py_DECREF(f);
+      Py_DECREF(fn);
+      return -1;
+    }
+  }
+  if (PyModule_AddObject(m, d->name, (PyObject*)fn) < 0) {
     Py_DECREF(fn);
     return -1;
   }
@@ -1210,15 +622,11 @@ PyMODINIT_FUNC PyInit__carlike_ext(void) {
   if (m == NULL) return NULL;
   Py_INCREF(nhc_input_error);
   if (PyModule_AddObject(m, "InputError", nhc_input_error) < 0) goto fail;
-  if (nhc_add(m, "S", vc_S, "S(q) spanning the null space of A(q), true parameters (eq. 4)") < 0) goto fail;
-  if (nhc_add(m, "M_bar", vc_M_bar, "reduced inertia M_bar = S^T M S (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "V_bar", vc_V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "G_bar", vc_G_bar, "reduced gravity G_bar = S^T G (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "B_bar", vc_B_bar, "reduced input matrix B_bar = S^T B (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "regressor", vc_regressor, "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)") < 0) goto fail;
-  if (nhc_add(m, "p_true", vc_p_true, "the parameter vector p of eq. (8) from the physical parameters (eq. 8)") < 0) goto fail;
-  if (nhc_add(m, "theta_true", vc_theta_true, "the kinematic parameters theta of eq. (7) (eq. 7)") < 0) goto fail;
-  if (nhc_add(m, "plant_rhs", vc_plant_rhs, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)") < 0) goto fail;
+  {
+    int k;
+    for (k = 0; nhc_functions[k].desc != NULL; ++k)
+      if (nhc_add(m, nhc_functions[k].desc, nhc_functions[k].defs, nhc_functions[k].doc) < 0) goto fail;
+  }
   return m;
 fail:
   Py_DECREF(m);

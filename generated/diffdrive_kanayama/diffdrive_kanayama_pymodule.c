@@ -149,10 +149,26 @@ static PyObject* nhc_to_list(const double* v, Py_ssize_t n) {
   return out;
 }
 
+/* One generated function: its arguments, its output's shape and the library's three entry points
+ * (one call, a batch of rows, the sum over the rows) behind calls of one signature each. The code
+ * below is written once for every function; each function adds only its table and three calls. */
+typedef struct {
+  const char* name;
+  const char* sum_name;
+  Py_ssize_t n_in;
+  const char* const* names;
+  const npy_intp* sizes;
+  npy_intp rows, cols, size;
+  void (*one)(const double* const* in, double* out);
+  void (*batch)(long n, const double* const* in, const long* strides, double* out);
+  void (*sum)(long n, const double* const* in, const long* strides, double* out);
+} nhc_desc;
+
 /* A generated function as a Python object: called like a builtin (vectorcall), with .lists and .sum. */
 typedef struct {
   PyObject_HEAD
   vectorcallfunc vectorcall;
+  const nhc_desc* desc;
   PyObject* name;
   PyObject* doc;
   PyObject* lists;
@@ -191,2659 +207,757 @@ static PyTypeObject nhc_fn_type = {
   .tp_members = nhc_fn_members,
 };
 
+#define NHC_MAX_ARGS 10
+#define NHC_MAX_IN 37
+#define NHC_MAX_OUT 17
+
+/* A function on arrays: one call, or a batch of n rows (the 1-D arguments broadcast). */
+static PyObject* nhc_call(const nhc_desc* d, PyObject* const* args) {
+  PyArrayObject* a[NHC_MAX_ARGS];
+  npy_intp rows[NHC_MAX_ARGS];
+  const double* in[NHC_MAX_ARGS];
+  long strides[NHC_MAX_ARGS];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  for (i = 0; i < d->n_in; ++i) {
+    if (nhc_arg(args[i], d->name, d->names[i], d->sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(nhc_input_error, "%s: argument '%s' has %zd rows, expected %zd like the other batch arguments",
+                     d->name, d->names[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+    in[i] = (const double*)PyArray_DATA(a[i]);
+    strides[i] = rows[i] >= 0 ? (long)d->sizes[i] : 0;
+  }
+  if (n < 0) {
+    npy_intp dims[2] = {d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 1 : 2, dims, NPY_DOUBLE);
+    if (out != NULL) d->one(in, (double*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 2 : 3, dims, NPY_DOUBLE);
+    if (out != NULL) {
+      Py_BEGIN_ALLOW_THREADS
+      d->batch((long)n, in, strides, (double*)PyArray_DATA(out));
+      Py_END_ALLOW_THREADS
+    }
+  }
+  for (i = 0; i < d->n_in; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+static PyObject* nhc_vectorcall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
+  const nhc_desc* d = ((nhc_fn*)self)->desc;
+  PyObject* argv[NHC_MAX_ARGS];
+  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == d->n_in) return nhc_call(d, args);
+  if (nhc_args(d->name, d->names, d->n_in, args, nargsf, kwnames, argv) < 0) return NULL;
+  return nhc_call(d, argv);
+}
+
+/* f.lists: lists of floats in, a flat list out; anything else goes through the array path. ``self`` is
+ * a capsule holding the function's nhc_desc. */
+static PyObject* nhc_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  const nhc_desc* d = (const nhc_desc*)PyCapsule_GetPointer(self, NULL);
+  double buf[NHC_MAX_IN];
+  double out[NHC_MAX_OUT];
+  const double* in[NHC_MAX_ARGS];
+  PyObject *res, *flat, *lst;
+  Py_ssize_t i, at = 0;
+  int plain = 1;
+  if (d == NULL) return NULL;
+  if (nargs != d->n_in) {
+    PyErr_Format(PyExc_TypeError, "%s.lists() takes %zd arguments (%zd given)", d->name, d->n_in, nargs);
+    return NULL;
+  }
+  for (i = 0; i < d->n_in && plain; ++i) {
+    in[i] = buf + at;
+    plain = nhc_list(args[i], d->sizes[i], buf + at) == 0;
+    at += d->sizes[i];
+  }
+  if (plain) {
+    d->one(in, out);
+    return nhc_to_list(out, d->size);
+  }
+  res = nhc_call(d, args);
+  if (res == NULL) return NULL;
+  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
+  Py_DECREF(res);
+  if (flat == NULL) return NULL;
+  lst = PyArray_ToList((PyArrayObject*)flat);
+  Py_DECREF(flat);
+  return lst;
+}
+
+/* f.sum: the sum over the rows of the (N, n) arguments. ``self``: the capsule of the nhc_desc. */
+static PyObject* nhc_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  const nhc_desc* d = (const nhc_desc*)PyCapsule_GetPointer(self, NULL);
+  PyArrayObject* a[NHC_MAX_ARGS];
+  npy_intp rows[NHC_MAX_ARGS];
+  const double* in[NHC_MAX_ARGS];
+  long strides[NHC_MAX_ARGS];
+  npy_intp n = 1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  if (d == NULL) return NULL;
+  if (nargs != d->n_in) {
+    PyErr_Format(PyExc_TypeError, "%s() takes %zd arguments (%zd given)", d->sum_name, d->n_in, nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], d->sum_name, d->names[i], d->sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+    in[i] = (const double*)PyArray_DATA(a[i]);
+    strides[i] = rows[i] >= 0 ? (long)d->sizes[i] : 0;
+  }
+  {
+    npy_intp dims[2] = {d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 1 : 2, dims, NPY_DOUBLE);
+  }
+  if (out != NULL) d->sum((long)n, in, strides, (double*)PyArray_DATA(out));
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
 
 
-
-static const char* names_S[] = { "q", "physical", NULL };
+/* S */
+static const char* const names_S[] = { "q", "physical", NULL };
 static const npy_intp sizes_S[] = { 5, 8, 0 };
-
-/* S on arrays: one call, or a batch of n rows */
-static PyObject* call_S(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "S", names_S[i], sizes_S[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "S: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_S[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 5, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_S((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 5, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_S_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_S(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_S((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_S(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_S(args);
-  if (nhc_args("S", names_S, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_S(argv);
+static void batch_S(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_S_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
-
-/* S.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_S_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[8];
-  double out[10];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "S.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 8, in1) == 0 && 1) {
-    diffdrive_kanayama_S(in0, in1, out);
-    return nhc_to_list(out, 10);
-  }
-  res = call_S(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_S(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_S_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_S = {"S", "S_sum", 2, names_S, sizes_S,
+                                5, 2, 10, one_S, batch_S, sum_S};
+static PyMethodDef defs_S[] = {
+  {"S_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "S with lists of floats in and a flat list out"},
+  {"S_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of S over the rows of its (N, n) arguments"}};
 
-static PyObject* py_S_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 5, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "S_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "S_sum", names_S[i], sizes_S[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_S_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_M_bar[] = { "q", "physical", NULL };
+/* M_bar */
+static const char* const names_M_bar[] = { "q", "physical", NULL };
 static const npy_intp sizes_M_bar[] = { 5, 8, 0 };
-
-/* M_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_M_bar(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "M_bar", names_M_bar[i], sizes_M_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "M_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_M_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_M_bar((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_M_bar_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_M_bar(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_M_bar((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_M_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_M_bar(args);
-  if (nhc_args("M_bar", names_M_bar, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_M_bar(argv);
+static void batch_M_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_M_bar_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
-
-/* M_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_M_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[8];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "M_bar.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 8, in1) == 0 && 1) {
-    diffdrive_kanayama_M_bar(in0, in1, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_M_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_M_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_M_bar_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_M_bar = {"M_bar", "M_bar_sum", 2, names_M_bar, sizes_M_bar,
+                                2, 2, 4, one_M_bar, batch_M_bar, sum_M_bar};
+static PyMethodDef defs_M_bar[] = {
+  {"M_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "M_bar with lists of floats in and a flat list out"},
+  {"M_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of M_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_M_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "M_bar_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "M_bar_sum", names_M_bar[i], sizes_M_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_M_bar_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_V_bar[] = { "q", "q_dot", "physical", NULL };
+/* V_bar */
+static const char* const names_V_bar[] = { "q", "q_dot", "physical", NULL };
 static const npy_intp sizes_V_bar[] = { 5, 5, 8, 0 };
-
-/* V_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_V_bar(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "V_bar", names_V_bar[i], sizes_V_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "V_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_V_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_V_bar((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_V_bar_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_V_bar(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_V_bar((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_V_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_V_bar(args);
-  if (nhc_args("V_bar", names_V_bar, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_V_bar(argv);
+static void batch_V_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_V_bar_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* V_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_V_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[5];
-  double in2[8];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "V_bar.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 8, in2) == 0 && 1) {
-    diffdrive_kanayama_V_bar(in0, in1, in2, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_V_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_V_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_V_bar_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_V_bar = {"V_bar", "V_bar_sum", 3, names_V_bar, sizes_V_bar,
+                                2, 2, 4, one_V_bar, batch_V_bar, sum_V_bar};
+static PyMethodDef defs_V_bar[] = {
+  {"V_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "V_bar with lists of floats in and a flat list out"},
+  {"V_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of V_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_V_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "V_bar_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "V_bar_sum", names_V_bar[i], sizes_V_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_V_bar_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_G_bar[] = { "q", "physical", NULL };
+/* G_bar */
+static const char* const names_G_bar[] = { "q", "physical", NULL };
 static const npy_intp sizes_G_bar[] = { 5, 8, 0 };
-
-/* G_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_G_bar(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "G_bar", names_G_bar[i], sizes_G_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "G_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_G_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_G_bar((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_G_bar_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_G_bar(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_G_bar((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_G_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_G_bar(args);
-  if (nhc_args("G_bar", names_G_bar, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_G_bar(argv);
+static void batch_G_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_G_bar_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
-
-/* G_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_G_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[8];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "G_bar.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 8, in1) == 0 && 1) {
-    diffdrive_kanayama_G_bar(in0, in1, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_G_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_G_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_G_bar_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_G_bar = {"G_bar", "G_bar_sum", 2, names_G_bar, sizes_G_bar,
+                                2, 1, 2, one_G_bar, batch_G_bar, sum_G_bar};
+static PyMethodDef defs_G_bar[] = {
+  {"G_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "G_bar with lists of floats in and a flat list out"},
+  {"G_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of G_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_G_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "G_bar_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "G_bar_sum", names_G_bar[i], sizes_G_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_G_bar_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_B_bar[] = { "q", "physical", NULL };
+/* B_bar */
+static const char* const names_B_bar[] = { "q", "physical", NULL };
 static const npy_intp sizes_B_bar[] = { 5, 8, 0 };
-
-/* B_bar on arrays: one call, or a batch of n rows */
-static PyObject* call_B_bar(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "B_bar", names_B_bar[i], sizes_B_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "B_bar: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_B_bar[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_B_bar((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_B_bar_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_B_bar(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_B_bar((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_B_bar(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_B_bar(args);
-  if (nhc_args("B_bar", names_B_bar, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_B_bar(argv);
+static void batch_B_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_B_bar_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
-
-/* B_bar.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_B_bar_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[8];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "B_bar.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 8, in1) == 0 && 1) {
-    diffdrive_kanayama_B_bar(in0, in1, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_B_bar(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_B_bar(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_B_bar_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_B_bar = {"B_bar", "B_bar_sum", 2, names_B_bar, sizes_B_bar,
+                                2, 2, 4, one_B_bar, batch_B_bar, sum_B_bar};
+static PyMethodDef defs_B_bar[] = {
+  {"B_bar_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "B_bar with lists of floats in and a flat list out"},
+  {"B_bar_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of B_bar over the rows of its (N, n) arguments"}};
 
-static PyObject* py_B_bar_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "B_bar_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "B_bar_sum", names_B_bar[i], sizes_B_bar[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_B_bar_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_regressor[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
+/* regressor */
+static const char* const names_regressor[] = { "q", "q_dot", "nu", "nu_dot", "design", NULL };
 static const npy_intp sizes_regressor[] = { 5, 5, 2, 2, 8, 0 };
-
-/* regressor on arrays: one call, or a batch of n rows */
-static PyObject* call_regressor(PyObject* const* args) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 5; ++i) {
-    if (nhc_arg(args[i], "regressor", names_regressor[i], sizes_regressor[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "regressor: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_regressor[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 3 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_regressor((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 3 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_regressor_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 5; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_regressor(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_regressor((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_regressor(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[5];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 5) return call_regressor(args);
-  if (nhc_args("regressor", names_regressor, 5, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_regressor(argv);
+static void batch_regressor(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_regressor_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
-
-/* regressor.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_regressor_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[5];
-  double in2[2];
-  double in3[2];
-  double in4[8];
-  double out[6];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "regressor.lists() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 2, in3) == 0 && nhc_list(args[4], 8, in4) == 0 && 1) {
-    diffdrive_kanayama_regressor(in0, in1, in2, in3, in4, out);
-    return nhc_to_list(out, 6);
-  }
-  res = call_regressor(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_regressor(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_regressor_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_regressor = {"regressor", "regressor_sum", 5, names_regressor, sizes_regressor,
+                                2, 3, 6, one_regressor, batch_regressor, sum_regressor};
+static PyMethodDef defs_regressor[] = {
+  {"regressor_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "regressor with lists of floats in and a flat list out"},
+  {"regressor_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of regressor over the rows of its (N, n) arguments"}};
 
-static PyObject* py_regressor_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 3 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "regressor_sum() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "regressor_sum", names_regressor[i], sizes_regressor[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_regressor_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_p_true[] = { "physical", NULL };
+/* p_true */
+static const char* const names_p_true[] = { "physical", NULL };
 static const npy_intp sizes_p_true[] = { 8, 0 };
-
-/* p_true on arrays: one call, or a batch of n rows */
-static PyObject* call_p_true(PyObject* const* args) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 1; ++i) {
-    if (nhc_arg(args[i], "p_true", names_p_true[i], sizes_p_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "p_true: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_p_true[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_p_true((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_p_true_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 1; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_p_true(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_p_true((const diffdrive_kanayama_real*)in[0], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_p_true(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[1];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 1) return call_p_true(args);
-  if (nhc_args("p_true", names_p_true, 1, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_p_true(argv);
+static void batch_p_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_p_true_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (diffdrive_kanayama_real*)out);
 }
-
-/* p_true.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_p_true_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[8];
-  double out[3];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "p_true.lists() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 8, in0) == 0 && 1) {
-    diffdrive_kanayama_p_true(in0, out);
-    return nhc_to_list(out, 3);
-  }
-  res = call_p_true(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_p_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_p_true_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_p_true = {"p_true", "p_true_sum", 1, names_p_true, sizes_p_true,
+                                3, 1, 3, one_p_true, batch_p_true, sum_p_true};
+static PyMethodDef defs_p_true[] = {
+  {"p_true_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "p_true with lists of floats in and a flat list out"},
+  {"p_true_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of p_true over the rows of its (N, n) arguments"}};
 
-static PyObject* py_p_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 3, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "p_true_sum() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "p_true_sum", names_p_true[i], sizes_p_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_p_true_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_theta_true[] = { "physical", NULL };
+/* theta_true */
+static const char* const names_theta_true[] = { "physical", NULL };
 static const npy_intp sizes_theta_true[] = { 8, 0 };
-
-/* theta_true on arrays: one call, or a batch of n rows */
-static PyObject* call_theta_true(PyObject* const* args) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 1; ++i) {
-    if (nhc_arg(args[i], "theta_true", names_theta_true[i], sizes_theta_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "theta_true: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_theta_true[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 4, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_theta_true((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 4, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_theta_true_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 1; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_theta_true(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_theta_true((const diffdrive_kanayama_real*)in[0], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_theta_true(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[1];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 1) return call_theta_true(args);
-  if (nhc_args("theta_true", names_theta_true, 1, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_theta_true(argv);
+static void batch_theta_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_theta_true_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (diffdrive_kanayama_real*)out);
 }
-
-/* theta_true.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_theta_true_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[8];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "theta_true.lists() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 8, in0) == 0 && 1) {
-    diffdrive_kanayama_theta_true(in0, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_theta_true(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_theta_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_theta_true_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_theta_true = {"theta_true", "theta_true_sum", 1, names_theta_true, sizes_theta_true,
+                                4, 1, 4, one_theta_true, batch_theta_true, sum_theta_true};
+static PyMethodDef defs_theta_true[] = {
+  {"theta_true_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "theta_true with lists of floats in and a flat list out"},
+  {"theta_true_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of theta_true over the rows of its (N, n) arguments"}};
 
-static PyObject* py_theta_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 4, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "theta_true_sum() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "theta_true_sum", names_theta_true[i], sizes_theta_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_theta_true_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_plant_rhs[] = { "state", "tau", "physical", NULL };
+/* plant_rhs */
+static const char* const names_plant_rhs[] = { "state", "tau", "physical", NULL };
 static const npy_intp sizes_plant_rhs[] = { 7, 2, 8, 0 };
-
-/* plant_rhs on arrays: one call, or a batch of n rows */
-static PyObject* call_plant_rhs(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "plant_rhs", names_plant_rhs[i], sizes_plant_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "plant_rhs: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_plant_rhs[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 7, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_plant_rhs((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 7, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_plant_rhs_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 7 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_plant_rhs(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_plant_rhs((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_plant_rhs(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_plant_rhs(args);
-  if (nhc_args("plant_rhs", names_plant_rhs, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_plant_rhs(argv);
+static void batch_plant_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_plant_rhs_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* plant_rhs.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_plant_rhs_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[7];
-  double in1[2];
-  double in2[8];
-  double out[7];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "plant_rhs.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 7, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 8, in2) == 0 && 1) {
-    diffdrive_kanayama_plant_rhs(in0, in1, in2, out);
-    return nhc_to_list(out, 7);
-  }
-  res = call_plant_rhs(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_plant_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_plant_rhs_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_plant_rhs = {"plant_rhs", "plant_rhs_sum", 3, names_plant_rhs, sizes_plant_rhs,
+                                7, 1, 7, one_plant_rhs, batch_plant_rhs, sum_plant_rhs};
+static PyMethodDef defs_plant_rhs[] = {
+  {"plant_rhs_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "plant_rhs with lists of floats in and a flat list out"},
+  {"plant_rhs_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of plant_rhs over the rows of its (N, n) arguments"}};
 
-static PyObject* py_plant_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 7, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "plant_rhs_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "plant_rhs_sum", names_plant_rhs[i], sizes_plant_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_plant_rhs_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 7 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_errors[] = { "q", "q_r", "design", NULL };
+/* errors */
+static const char* const names_errors[] = { "q", "q_r", "design", NULL };
 static const npy_intp sizes_errors[] = { 5, 3, 8, 0 };
-
-/* errors on arrays: one call, or a batch of n rows */
-static PyObject* call_errors(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "errors", names_errors[i], sizes_errors[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "errors: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_errors[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_errors((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_errors_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_errors(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_errors((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_errors(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_errors(args);
-  if (nhc_args("errors", names_errors, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_errors(argv);
+static void batch_errors(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_errors_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* errors.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_errors_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[3];
-  double in2[8];
-  double out[3];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "errors.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && nhc_list(args[2], 8, in2) == 0 && 1) {
-    diffdrive_kanayama_errors(in0, in1, in2, out);
-    return nhc_to_list(out, 3);
-  }
-  res = call_errors(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_errors(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_errors_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_errors = {"errors", "errors_sum", 3, names_errors, sizes_errors,
+                                3, 1, 3, one_errors, batch_errors, sum_errors};
+static PyMethodDef defs_errors[] = {
+  {"errors_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "errors with lists of floats in and a flat list out"},
+  {"errors_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of errors over the rows of its (N, n) arguments"}};
 
-static PyObject* py_errors_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 3, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "errors_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "errors_sum", names_errors[i], sizes_errors[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_errors_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_nu_c[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+/* nu_c */
+static const char* const names_nu_c[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
 static const npy_intp sizes_nu_c[] = { 5, 3, 0, 2, 8, 0 };
-
-/* nu_c on arrays: one call, or a batch of n rows */
-static PyObject* call_nu_c(PyObject* const* args) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 5; ++i) {
-    if (nhc_arg(args[i], "nu_c", names_nu_c[i], sizes_nu_c[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "nu_c: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_nu_c[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_nu_c((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_nu_c_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 5; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_nu_c(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_nu_c((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_nu_c(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[5];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 5) return call_nu_c(args);
-  if (nhc_args("nu_c", names_nu_c, 5, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_nu_c(argv);
+static void batch_nu_c(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_nu_c_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
-
-/* nu_c.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_nu_c_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[3];
-  double in2[1];
-  double in3[2];
-  double in4[8];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "nu_c.lists() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && nhc_list(args[2], 0, in2) == 0 && nhc_list(args[3], 2, in3) == 0 && nhc_list(args[4], 8, in4) == 0 && 1) {
-    diffdrive_kanayama_nu_c(in0, in1, in2, in3, in4, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_nu_c(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_nu_c(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_nu_c_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_nu_c = {"nu_c", "nu_c_sum", 5, names_nu_c, sizes_nu_c,
+                                2, 1, 2, one_nu_c, batch_nu_c, sum_nu_c};
+static PyMethodDef defs_nu_c[] = {
+  {"nu_c_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "nu_c with lists of floats in and a flat list out"},
+  {"nu_c_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of nu_c over the rows of its (N, n) arguments"}};
 
-static PyObject* py_nu_c_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "nu_c_sum() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "nu_c_sum", names_nu_c[i], sizes_nu_c[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_nu_c_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_nu_c_dot[] = { "q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+/* nu_c_dot */
+static const char* const names_nu_c_dot[] = { "q", "q_dot", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
 static const npy_intp sizes_nu_c_dot[] = { 5, 5, 3, 0, 2, 2, 8, 0 };
-
-/* nu_c_dot on arrays: one call, or a batch of n rows */
-static PyObject* call_nu_c_dot(PyObject* const* args) {
-  PyArrayObject* a[7];
-  npy_intp rows[7];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 7; ++i) {
-    if (nhc_arg(args[i], "nu_c_dot", names_nu_c_dot[i], sizes_nu_c_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "nu_c_dot: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_nu_c_dot[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_nu_c_dot((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_nu_c_dot_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 7; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_nu_c_dot(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_nu_c_dot((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (const diffdrive_kanayama_real*)in[5], (const diffdrive_kanayama_real*)in[6], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_nu_c_dot(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[7];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 7) return call_nu_c_dot(args);
-  if (nhc_args("nu_c_dot", names_nu_c_dot, 7, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_nu_c_dot(argv);
+static void batch_nu_c_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_nu_c_dot_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (const diffdrive_kanayama_real*)in[6], s[6], (diffdrive_kanayama_real*)out);
 }
-
-/* nu_c_dot.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_nu_c_dot_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[5];
-  double in2[3];
-  double in3[1];
-  double in4[2];
-  double in5[2];
-  double in6[8];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 7) {
-    PyErr_Format(PyExc_TypeError, "nu_c_dot.lists() takes 7 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 3, in2) == 0 && nhc_list(args[3], 0, in3) == 0 && nhc_list(args[4], 2, in4) == 0 && nhc_list(args[5], 2, in5) == 0 && nhc_list(args[6], 8, in6) == 0 && 1) {
-    diffdrive_kanayama_nu_c_dot(in0, in1, in2, in3, in4, in5, in6, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_nu_c_dot(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_nu_c_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_nu_c_dot_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (const diffdrive_kanayama_real*)in[6], s[6], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_nu_c_dot = {"nu_c_dot", "nu_c_dot_sum", 7, names_nu_c_dot, sizes_nu_c_dot,
+                                2, 1, 2, one_nu_c_dot, batch_nu_c_dot, sum_nu_c_dot};
+static PyMethodDef defs_nu_c_dot[] = {
+  {"nu_c_dot_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "nu_c_dot with lists of floats in and a flat list out"},
+  {"nu_c_dot_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of nu_c_dot over the rows of its (N, n) arguments"}};
 
-static PyObject* py_nu_c_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[7];
-  npy_intp rows[7];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 7) {
-    PyErr_Format(PyExc_TypeError, "nu_c_dot_sum() takes 7 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "nu_c_dot_sum", names_nu_c_dot[i], sizes_nu_c_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_nu_c_dot_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_dV1_dq[] = { "q", "q_r", "design", NULL };
+/* dV1_dq */
+static const char* const names_dV1_dq[] = { "q", "q_r", "design", NULL };
 static const npy_intp sizes_dV1_dq[] = { 5, 3, 8, 0 };
-
-/* dV1_dq on arrays: one call, or a batch of n rows */
-static PyObject* call_dV1_dq(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "dV1_dq", names_dV1_dq[i], sizes_dV1_dq[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "dV1_dq: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_dV1_dq[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 5, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_dV1_dq((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 5, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_dV1_dq_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_dV1_dq(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_dV1_dq((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_dV1_dq(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_dV1_dq(args);
-  if (nhc_args("dV1_dq", names_dV1_dq, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_dV1_dq(argv);
+static void batch_dV1_dq(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_dV1_dq_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* dV1_dq.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_dV1_dq_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[3];
-  double in2[8];
-  double out[5];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "dV1_dq.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && nhc_list(args[2], 8, in2) == 0 && 1) {
-    diffdrive_kanayama_dV1_dq(in0, in1, in2, out);
-    return nhc_to_list(out, 5);
-  }
-  res = call_dV1_dq(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_dV1_dq(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_dV1_dq_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_dV1_dq = {"dV1_dq", "dV1_dq_sum", 3, names_dV1_dq, sizes_dV1_dq,
+                                5, 1, 5, one_dV1_dq, batch_dV1_dq, sum_dV1_dq};
+static PyMethodDef defs_dV1_dq[] = {
+  {"dV1_dq_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "dV1_dq with lists of floats in and a flat list out"},
+  {"dV1_dq_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of dV1_dq over the rows of its (N, n) arguments"}};
 
-static PyObject* py_dV1_dq_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 5, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "dV1_dq_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "dV1_dq_sum", names_dV1_dq[i], sizes_dV1_dq[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_dV1_dq_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_a_hat_dot[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
+/* a_hat_dot */
+static const char* const names_a_hat_dot[] = { "q", "q_r", "a_hat", "u_r", "design", NULL };
 static const npy_intp sizes_a_hat_dot[] = { 5, 3, 0, 2, 8, 0 };
-
-/* a_hat_dot on arrays: one call, or a batch of n rows */
-static PyObject* call_a_hat_dot(PyObject* const* args) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 5; ++i) {
-    if (nhc_arg(args[i], "a_hat_dot", names_a_hat_dot[i], sizes_a_hat_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "a_hat_dot: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_a_hat_dot[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 0, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_a_hat_dot((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 0, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_a_hat_dot_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 5; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_a_hat_dot(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_a_hat_dot((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_a_hat_dot(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[5];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 5) return call_a_hat_dot(args);
-  if (nhc_args("a_hat_dot", names_a_hat_dot, 5, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_a_hat_dot(argv);
+static void batch_a_hat_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_a_hat_dot_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
-
-/* a_hat_dot.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_a_hat_dot_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[3];
-  double in2[1];
-  double in3[2];
-  double in4[8];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "a_hat_dot.lists() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && nhc_list(args[2], 0, in2) == 0 && nhc_list(args[3], 2, in3) == 0 && nhc_list(args[4], 8, in4) == 0 && 1) {
-    diffdrive_kanayama_a_hat_dot(in0, in1, in2, in3, in4, out);
-    return nhc_to_list(out, 0);
-  }
-  res = call_a_hat_dot(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_a_hat_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_a_hat_dot_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_a_hat_dot = {"a_hat_dot", "a_hat_dot_sum", 5, names_a_hat_dot, sizes_a_hat_dot,
+                                0, 1, 0, one_a_hat_dot, batch_a_hat_dot, sum_a_hat_dot};
+static PyMethodDef defs_a_hat_dot[] = {
+  {"a_hat_dot_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "a_hat_dot with lists of floats in and a flat list out"},
+  {"a_hat_dot_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of a_hat_dot over the rows of its (N, n) arguments"}};
 
-static PyObject* py_a_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 0, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "a_hat_dot_sum() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "a_hat_dot_sum", names_a_hat_dot[i], sizes_a_hat_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_a_hat_dot_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_tau[] = { "q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", NULL };
+/* tau */
+static const char* const names_tau[] = { "q", "q_dot", "nu", "q_r", "a_hat", "theta_hat", "p_hat", "u_r", "u_r_dot", "design", NULL };
 static const npy_intp sizes_tau[] = { 5, 5, 2, 3, 0, 4, 3, 2, 2, 8, 0 };
-
-/* tau on arrays: one call, or a batch of n rows */
-static PyObject* call_tau(PyObject* const* args) {
-  PyArrayObject* a[10];
-  npy_intp rows[10];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 10; ++i) {
-    if (nhc_arg(args[i], "tau", names_tau[i], sizes_tau[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "tau: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_tau[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_tau((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), (const diffdrive_kanayama_real*)PyArray_DATA(a[7]), (const diffdrive_kanayama_real*)PyArray_DATA(a[8]), (const diffdrive_kanayama_real*)PyArray_DATA(a[9]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_tau_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 10; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_tau(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_tau((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (const diffdrive_kanayama_real*)in[5], (const diffdrive_kanayama_real*)in[6], (const diffdrive_kanayama_real*)in[7], (const diffdrive_kanayama_real*)in[8], (const diffdrive_kanayama_real*)in[9], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_tau(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[10];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 10) return call_tau(args);
-  if (nhc_args("tau", names_tau, 10, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_tau(argv);
+static void batch_tau(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_tau_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (const diffdrive_kanayama_real*)in[6], s[6], (const diffdrive_kanayama_real*)in[7], s[7], (const diffdrive_kanayama_real*)in[8], s[8], (const diffdrive_kanayama_real*)in[9], s[9], (diffdrive_kanayama_real*)out);
 }
-
-/* tau.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_tau_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[5];
-  double in2[2];
-  double in3[3];
-  double in4[1];
-  double in5[4];
-  double in6[3];
-  double in7[2];
-  double in8[2];
-  double in9[8];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 10) {
-    PyErr_Format(PyExc_TypeError, "tau.lists() takes 10 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && nhc_list(args[4], 0, in4) == 0 && nhc_list(args[5], 4, in5) == 0 && nhc_list(args[6], 3, in6) == 0 && nhc_list(args[7], 2, in7) == 0 && nhc_list(args[8], 2, in8) == 0 && nhc_list(args[9], 8, in9) == 0 && 1) {
-    diffdrive_kanayama_tau(in0, in1, in2, in3, in4, in5, in6, in7, in8, in9, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_tau(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_tau(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_tau_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (const diffdrive_kanayama_real*)in[6], s[6], (const diffdrive_kanayama_real*)in[7], s[7], (const diffdrive_kanayama_real*)in[8], s[8], (const diffdrive_kanayama_real*)in[9], s[9], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_tau = {"tau", "tau_sum", 10, names_tau, sizes_tau,
+                                2, 1, 2, one_tau, batch_tau, sum_tau};
+static PyMethodDef defs_tau[] = {
+  {"tau_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "tau with lists of floats in and a flat list out"},
+  {"tau_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of tau over the rows of its (N, n) arguments"}};
 
-static PyObject* py_tau_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[10];
-  npy_intp rows[10];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 10) {
-    PyErr_Format(PyExc_TypeError, "tau_sum() takes 10 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "tau_sum", names_tau[i], sizes_tau[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_tau_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[8]), rows[8] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[9]), rows[9] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_theta_hat_dot[] = { "q", "nu", "q_r", "a_hat", "u_r", "design", NULL };
+/* theta_hat_dot */
+static const char* const names_theta_hat_dot[] = { "q", "nu", "q_r", "a_hat", "u_r", "design", NULL };
 static const npy_intp sizes_theta_hat_dot[] = { 5, 2, 3, 0, 2, 8, 0 };
-
-/* theta_hat_dot on arrays: one call, or a batch of n rows */
-static PyObject* call_theta_hat_dot(PyObject* const* args) {
-  PyArrayObject* a[6];
-  npy_intp rows[6];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 6; ++i) {
-    if (nhc_arg(args[i], "theta_hat_dot", names_theta_hat_dot[i], sizes_theta_hat_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "theta_hat_dot: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_theta_hat_dot[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 4, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_theta_hat_dot((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 4, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_theta_hat_dot_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 6; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_theta_hat_dot(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_theta_hat_dot((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (const diffdrive_kanayama_real*)in[5], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_theta_hat_dot(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[6];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 6) return call_theta_hat_dot(args);
-  if (nhc_args("theta_hat_dot", names_theta_hat_dot, 6, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_theta_hat_dot(argv);
+static void batch_theta_hat_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_theta_hat_dot_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (diffdrive_kanayama_real*)out);
 }
-
-/* theta_hat_dot.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_theta_hat_dot_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[2];
-  double in2[3];
-  double in3[1];
-  double in4[2];
-  double in5[8];
-  double out[4];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 6) {
-    PyErr_Format(PyExc_TypeError, "theta_hat_dot.lists() takes 6 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 3, in2) == 0 && nhc_list(args[3], 0, in3) == 0 && nhc_list(args[4], 2, in4) == 0 && nhc_list(args[5], 8, in5) == 0 && 1) {
-    diffdrive_kanayama_theta_hat_dot(in0, in1, in2, in3, in4, in5, out);
-    return nhc_to_list(out, 4);
-  }
-  res = call_theta_hat_dot(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_theta_hat_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_theta_hat_dot_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_theta_hat_dot = {"theta_hat_dot", "theta_hat_dot_sum", 6, names_theta_hat_dot, sizes_theta_hat_dot,
+                                4, 1, 4, one_theta_hat_dot, batch_theta_hat_dot, sum_theta_hat_dot};
+static PyMethodDef defs_theta_hat_dot[] = {
+  {"theta_hat_dot_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "theta_hat_dot with lists of floats in and a flat list out"},
+  {"theta_hat_dot_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of theta_hat_dot over the rows of its (N, n) arguments"}};
 
-static PyObject* py_theta_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[6];
-  npy_intp rows[6];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 4, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 6) {
-    PyErr_Format(PyExc_TypeError, "theta_hat_dot_sum() takes 6 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "theta_hat_dot_sum", names_theta_hat_dot[i], sizes_theta_hat_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_theta_hat_dot_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_p_hat_dot[] = { "q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
+/* p_hat_dot */
+static const char* const names_p_hat_dot[] = { "q", "q_dot", "nu", "q_r", "a_hat", "u_r", "u_r_dot", "design", NULL };
 static const npy_intp sizes_p_hat_dot[] = { 5, 5, 2, 3, 0, 2, 2, 8, 0 };
-
-/* p_hat_dot on arrays: one call, or a batch of n rows */
-static PyObject* call_p_hat_dot(PyObject* const* args) {
-  PyArrayObject* a[8];
-  npy_intp rows[8];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 8; ++i) {
-    if (nhc_arg(args[i], "p_hat_dot", names_p_hat_dot[i], sizes_p_hat_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "p_hat_dot: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_p_hat_dot[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_p_hat_dot((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), (const diffdrive_kanayama_real*)PyArray_DATA(a[7]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_p_hat_dot_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 8; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_p_hat_dot(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_p_hat_dot((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (const diffdrive_kanayama_real*)in[5], (const diffdrive_kanayama_real*)in[6], (const diffdrive_kanayama_real*)in[7], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_p_hat_dot(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[8];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 8) return call_p_hat_dot(args);
-  if (nhc_args("p_hat_dot", names_p_hat_dot, 8, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_p_hat_dot(argv);
+static void batch_p_hat_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_p_hat_dot_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (const diffdrive_kanayama_real*)in[6], s[6], (const diffdrive_kanayama_real*)in[7], s[7], (diffdrive_kanayama_real*)out);
 }
-
-/* p_hat_dot.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_p_hat_dot_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[5];
-  double in2[2];
-  double in3[3];
-  double in4[1];
-  double in5[2];
-  double in6[2];
-  double in7[8];
-  double out[3];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 8) {
-    PyErr_Format(PyExc_TypeError, "p_hat_dot.lists() takes 8 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 5, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && nhc_list(args[4], 0, in4) == 0 && nhc_list(args[5], 2, in5) == 0 && nhc_list(args[6], 2, in6) == 0 && nhc_list(args[7], 8, in7) == 0 && 1) {
-    diffdrive_kanayama_p_hat_dot(in0, in1, in2, in3, in4, in5, in6, in7, out);
-    return nhc_to_list(out, 3);
-  }
-  res = call_p_hat_dot(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_p_hat_dot(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_p_hat_dot_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (const diffdrive_kanayama_real*)in[5], s[5], (const diffdrive_kanayama_real*)in[6], s[6], (const diffdrive_kanayama_real*)in[7], s[7], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_p_hat_dot = {"p_hat_dot", "p_hat_dot_sum", 8, names_p_hat_dot, sizes_p_hat_dot,
+                                3, 1, 3, one_p_hat_dot, batch_p_hat_dot, sum_p_hat_dot};
+static PyMethodDef defs_p_hat_dot[] = {
+  {"p_hat_dot_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "p_hat_dot with lists of floats in and a flat list out"},
+  {"p_hat_dot_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of p_hat_dot over the rows of its (N, n) arguments"}};
 
-static PyObject* py_p_hat_dot_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[8];
-  npy_intp rows[8];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 3, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 8) {
-    PyErr_Format(PyExc_TypeError, "p_hat_dot_sum() takes 8 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "p_hat_dot_sum", names_p_hat_dot[i], sizes_p_hat_dot[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_p_hat_dot_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[5]), rows[5] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[6]), rows[6] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[7]), rows[7] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_S_hat[] = { "q", "theta_hat", "design", NULL };
+/* S_hat */
+static const char* const names_S_hat[] = { "q", "theta_hat", "design", NULL };
 static const npy_intp sizes_S_hat[] = { 5, 4, 8, 0 };
-
-/* S_hat on arrays: one call, or a batch of n rows */
-static PyObject* call_S_hat(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "S_hat", names_S_hat[i], sizes_S_hat[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "S_hat: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_S_hat[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 5, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_S_hat((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 5, 2 };
-    out = (PyArrayObject*)PyArray_SimpleNew(3, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_S_hat_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_S_hat(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_S_hat((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_S_hat(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_S_hat(args);
-  if (nhc_args("S_hat", names_S_hat, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_S_hat(argv);
+static void batch_S_hat(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_S_hat_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* S_hat.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_S_hat_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[4];
-  double in2[8];
-  double out[10];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "S_hat.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 8, in2) == 0 && 1) {
-    diffdrive_kanayama_S_hat(in0, in1, in2, out);
-    return nhc_to_list(out, 10);
-  }
-  res = call_S_hat(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_S_hat(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_S_hat_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_S_hat = {"S_hat", "S_hat_sum", 3, names_S_hat, sizes_S_hat,
+                                5, 2, 10, one_S_hat, batch_S_hat, sum_S_hat};
+static PyMethodDef defs_S_hat[] = {
+  {"S_hat_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "S_hat with lists of floats in and a flat list out"},
+  {"S_hat_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of S_hat over the rows of its (N, n) arguments"}};
 
-static PyObject* py_S_hat_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 5, 2 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "S_hat_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "S_hat_sum", names_S_hat[i], sizes_S_hat[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_S_hat_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_reference_rhs[] = { "q_r", "u_r", "design", NULL };
+/* reference_rhs */
+static const char* const names_reference_rhs[] = { "q_r", "u_r", "design", NULL };
 static const npy_intp sizes_reference_rhs[] = { 3, 2, 8, 0 };
-
-/* reference_rhs on arrays: one call, or a batch of n rows */
-static PyObject* call_reference_rhs(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "reference_rhs", names_reference_rhs[i], sizes_reference_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "reference_rhs: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_reference_rhs[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_reference_rhs((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 3, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_reference_rhs_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_reference_rhs(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_reference_rhs((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_reference_rhs(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_reference_rhs(args);
-  if (nhc_args("reference_rhs", names_reference_rhs, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_reference_rhs(argv);
+static void batch_reference_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_reference_rhs_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* reference_rhs.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_reference_rhs_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[3];
-  double in1[2];
-  double in2[8];
-  double out[3];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "reference_rhs.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 3, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 8, in2) == 0 && 1) {
-    diffdrive_kanayama_reference_rhs(in0, in1, in2, out);
-    return nhc_to_list(out, 3);
-  }
-  res = call_reference_rhs(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_reference_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_reference_rhs_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_reference_rhs = {"reference_rhs", "reference_rhs_sum", 3, names_reference_rhs, sizes_reference_rhs,
+                                3, 1, 3, one_reference_rhs, batch_reference_rhs, sum_reference_rhs};
+static PyMethodDef defs_reference_rhs[] = {
+  {"reference_rhs_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "reference_rhs with lists of floats in and a flat list out"},
+  {"reference_rhs_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of reference_rhs over the rows of its (N, n) arguments"}};
 
-static PyObject* py_reference_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 3, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "reference_rhs_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "reference_rhs_sum", names_reference_rhs[i], sizes_reference_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_reference_rhs_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_a_true[] = { "physical", NULL };
+/* a_true */
+static const char* const names_a_true[] = { "physical", NULL };
 static const npy_intp sizes_a_true[] = { 8, 0 };
-
-/* a_true on arrays: one call, or a batch of n rows */
-static PyObject* call_a_true(PyObject* const* args) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 1; ++i) {
-    if (nhc_arg(args[i], "a_true", names_a_true[i], sizes_a_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "a_true: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_a_true[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 0, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_a_true((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 0, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_a_true_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 1; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_a_true(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_a_true((const diffdrive_kanayama_real*)in[0], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_a_true(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[1];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 1) return call_a_true(args);
-  if (nhc_args("a_true", names_a_true, 1, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_a_true(argv);
+static void batch_a_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_a_true_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (diffdrive_kanayama_real*)out);
 }
-
-/* a_true.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_a_true_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[8];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "a_true.lists() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 8, in0) == 0 && 1) {
-    diffdrive_kanayama_a_true(in0, out);
-    return nhc_to_list(out, 0);
-  }
-  res = call_a_true(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_a_true(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_a_true_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_a_true = {"a_true", "a_true_sum", 1, names_a_true, sizes_a_true,
+                                0, 1, 0, one_a_true, batch_a_true, sum_a_true};
+static PyMethodDef defs_a_true[] = {
+  {"a_true_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "a_true with lists of floats in and a flat list out"},
+  {"a_true_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of a_true over the rows of its (N, n) arguments"}};
 
-static PyObject* py_a_true_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 0, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "a_true_sum() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "a_true_sum", names_a_true[i], sizes_a_true[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_a_true_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_V1[] = { "q", "q_r", "a_hat", "physical", "design", NULL };
+/* V1 */
+static const char* const names_V1[] = { "q", "q_r", "a_hat", "physical", "design", NULL };
 static const npy_intp sizes_V1[] = { 5, 3, 0, 8, 8, 0 };
-
-/* V1 on arrays: one call, or a batch of n rows */
-static PyObject* call_V1(PyObject* const* args) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 5; ++i) {
-    if (nhc_arg(args[i], "V1", names_V1[i], sizes_V1[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "V1: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_V1[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_V1((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_V1_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 8 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 5; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_V1(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_V1((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (const diffdrive_kanayama_real*)in[3], (const diffdrive_kanayama_real*)in[4], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_V1(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[5];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 5) return call_V1(args);
-  if (nhc_args("V1", names_V1, 5, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_V1(argv);
+static void batch_V1(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_V1_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
-
-/* V1.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_V1_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[5];
-  double in1[3];
-  double in2[1];
-  double in3[8];
-  double in4[8];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "V1.lists() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 5, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && nhc_list(args[2], 0, in2) == 0 && nhc_list(args[3], 8, in3) == 0 && nhc_list(args[4], 8, in4) == 0 && 1) {
-    diffdrive_kanayama_V1(in0, in1, in2, in3, in4, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_V1(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_V1(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_V1_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (const diffdrive_kanayama_real*)in[3], s[3], (const diffdrive_kanayama_real*)in[4], s[4], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_V1 = {"V1", "V1_sum", 5, names_V1, sizes_V1,
+                                1, 1, 1, one_V1, batch_V1, sum_V1};
+static PyMethodDef defs_V1[] = {
+  {"V1_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "V1 with lists of floats in and a flat list out"},
+  {"V1_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of V1 over the rows of its (N, n) arguments"}};
 
-static PyObject* py_V1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[5];
-  npy_intp rows[5];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 5) {
-    PyErr_Format(PyExc_TypeError, "V1_sum() takes 5 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "V1_sum", names_V1[i], sizes_V1[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_V1_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 5 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 0 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 8 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[4]), rows[4] >= 0 ? 8 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_closed_loop_rhs[] = { "x", "ref", "params", NULL };
+/* closed_loop_rhs */
+static const char* const names_closed_loop_rhs[] = { "x", "ref", "params", NULL };
 static const npy_intp sizes_closed_loop_rhs[] = { 17, 4, 16, 0 };
-
-/* closed_loop_rhs on arrays: one call, or a batch of n rows */
-static PyObject* call_closed_loop_rhs(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "closed_loop_rhs", names_closed_loop_rhs[i], sizes_closed_loop_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "closed_loop_rhs: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_closed_loop_rhs[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 17, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_closed_loop_rhs((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 17, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_closed_loop_rhs_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 17 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 16 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_closed_loop_rhs(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_closed_loop_rhs((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_closed_loop_rhs(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_closed_loop_rhs(args);
-  if (nhc_args("closed_loop_rhs", names_closed_loop_rhs, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_closed_loop_rhs(argv);
+static void batch_closed_loop_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_closed_loop_rhs_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* closed_loop_rhs.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_closed_loop_rhs_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[17];
-  double in1[4];
-  double in2[16];
-  double out[17];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "closed_loop_rhs.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 17, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 16, in2) == 0 && 1) {
-    diffdrive_kanayama_closed_loop_rhs(in0, in1, in2, out);
-    return nhc_to_list(out, 17);
-  }
-  res = call_closed_loop_rhs(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_closed_loop_rhs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_closed_loop_rhs_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_closed_loop_rhs = {"closed_loop_rhs", "closed_loop_rhs_sum", 3, names_closed_loop_rhs, sizes_closed_loop_rhs,
+                                17, 1, 17, one_closed_loop_rhs, batch_closed_loop_rhs, sum_closed_loop_rhs};
+static PyMethodDef defs_closed_loop_rhs[] = {
+  {"closed_loop_rhs_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "closed_loop_rhs with lists of floats in and a flat list out"},
+  {"closed_loop_rhs_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of closed_loop_rhs over the rows of its (N, n) arguments"}};
 
-static PyObject* py_closed_loop_rhs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 17, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "closed_loop_rhs_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "closed_loop_rhs_sum", names_closed_loop_rhs[i], sizes_closed_loop_rhs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_closed_loop_rhs_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 17 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 16 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_closed_loop_outputs[] = { "x", "ref", "params", NULL };
+/* closed_loop_outputs */
+static const char* const names_closed_loop_outputs[] = { "x", "ref", "params", NULL };
 static const npy_intp sizes_closed_loop_outputs[] = { 17, 4, 16, 0 };
-
-/* closed_loop_outputs on arrays: one call, or a batch of n rows */
-static PyObject* call_closed_loop_outputs(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "closed_loop_outputs", names_closed_loop_outputs[i], sizes_closed_loop_outputs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "closed_loop_outputs: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_closed_loop_outputs[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 8, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_closed_loop_outputs((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 8, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_closed_loop_outputs_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 17 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 16 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_closed_loop_outputs(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_closed_loop_outputs((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_closed_loop_outputs(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_closed_loop_outputs(args);
-  if (nhc_args("closed_loop_outputs", names_closed_loop_outputs, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_closed_loop_outputs(argv);
+static void batch_closed_loop_outputs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_closed_loop_outputs_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* closed_loop_outputs.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_closed_loop_outputs_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[17];
-  double in1[4];
-  double in2[16];
-  double out[8];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "closed_loop_outputs.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 17, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 16, in2) == 0 && 1) {
-    diffdrive_kanayama_closed_loop_outputs(in0, in1, in2, out);
-    return nhc_to_list(out, 8);
-  }
-  res = call_closed_loop_outputs(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_closed_loop_outputs(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_closed_loop_outputs_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_closed_loop_outputs = {"closed_loop_outputs", "closed_loop_outputs_sum", 3, names_closed_loop_outputs, sizes_closed_loop_outputs,
+                                8, 1, 8, one_closed_loop_outputs, batch_closed_loop_outputs, sum_closed_loop_outputs};
+static PyMethodDef defs_closed_loop_outputs[] = {
+  {"closed_loop_outputs_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "closed_loop_outputs with lists of floats in and a flat list out"},
+  {"closed_loop_outputs_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of closed_loop_outputs over the rows of its (N, n) arguments"}};
 
-static PyObject* py_closed_loop_outputs_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 8, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "closed_loop_outputs_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "closed_loop_outputs_sum", names_closed_loop_outputs[i], sizes_closed_loop_outputs[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_closed_loop_outputs_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 17 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 16 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_V2[] = { "x", "ref", "params", NULL };
+/* V2 */
+static const char* const names_V2[] = { "x", "ref", "params", NULL };
 static const npy_intp sizes_V2[] = { 17, 4, 16, 0 };
-
-/* V2 on arrays: one call, or a batch of n rows */
-static PyObject* call_V2(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "V2", names_V2[i], sizes_V2[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "V2: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_V2[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      diffdrive_kanayama_V2((const diffdrive_kanayama_real*)PyArray_DATA(a[0]), (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), (diffdrive_kanayama_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      diffdrive_kanayama_V2_batch(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 17 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 16 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_V2(const double* const* in, double* out) {
+  (void)in;
+  diffdrive_kanayama_V2((const diffdrive_kanayama_real*)in[0], (const diffdrive_kanayama_real*)in[1], (const diffdrive_kanayama_real*)in[2], (diffdrive_kanayama_real*)out);
 }
-
-static PyObject* vc_V2(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_V2(args);
-  if (nhc_args("V2", names_V2, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_V2(argv);
+static void batch_V2(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_V2_batch(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
-
-/* V2.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_V2_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[17];
-  double in1[4];
-  double in2[16];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "V2.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 17, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 16, in2) == 0 && 1) {
-    diffdrive_kanayama_V2(in0, in1, in2, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_V2(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_V2(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  diffdrive_kanayama_V2_sum(n, (const diffdrive_kanayama_real*)in[0], s[0], (const diffdrive_kanayama_real*)in[1], s[1], (const diffdrive_kanayama_real*)in[2], s[2], (diffdrive_kanayama_real*)out);
 }
+static const nhc_desc desc_V2 = {"V2", "V2_sum", 3, names_V2, sizes_V2,
+                                1, 1, 1, one_V2, batch_V2, sum_V2};
+static PyMethodDef defs_V2[] = {
+  {"V2_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "V2 with lists of floats in and a flat list out"},
+  {"V2_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of V2 over the rows of its (N, n) arguments"}};
 
-static PyObject* py_V2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "V2_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "V2_sum", names_V2[i], sizes_V2[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    diffdrive_kanayama_V2_sum(n, (const diffdrive_kanayama_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 17 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const diffdrive_kanayama_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 16 : 0, (diffdrive_kanayama_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
+/* Every function: its nhc_desc, its two module-level methods (.lists, .sum) and its docstring. */
+static const struct {
+  const nhc_desc* desc;
+  PyMethodDef* defs;
+  const char* doc;
+} nhc_functions[] = {
+  {&desc_S, defs_S, "S(q) spanning the null space of A(q), true parameters (eq. 4)"},
+  {&desc_M_bar, defs_M_bar, "reduced inertia M_bar = S^T M S (eq. 5)"},
+  {&desc_V_bar, defs_V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)"},
+  {&desc_G_bar, defs_G_bar, "reduced gravity G_bar = S^T G (eq. 5)"},
+  {&desc_B_bar, defs_B_bar, "reduced input matrix B_bar = S^T B (eq. 5)"},
+  {&desc_regressor, defs_regressor, "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)"},
+  {&desc_p_true, defs_p_true, "the parameter vector p of eq. (8) from the physical parameters (eq. 8)"},
+  {&desc_theta_true, defs_theta_true, "the kinematic parameters theta of eq. (7) (eq. 7)"},
+  {&desc_plant_rhs, defs_plant_rhs, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)"},
+  {&desc_errors, defs_errors, "errors of the kinematic controller (eq. 34)"},
+  {&desc_nu_c, defs_nu_c, "the kinematic control nu_c (eq. 35 (Kanayama), nu = N (v, w))"},
+  {&desc_nu_c_dot, defs_nu_c_dot, "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)"},
+  {&desc_dV1_dq, defs_dV1_dq, "gradient of V1 in q (Assumption III.3) (Assumption III.3)"},
+  {&desc_a_hat_dot, defs_a_hat_dot, "update laws of a_hat (eqs. 11, 14)"},
+  {&desc_tau, defs_tau, "the adaptive torque controller (eq. 13)"},
+  {&desc_theta_hat_dot, defs_theta_hat_dot, "update laws of theta_hat (eq. 15)"},
+  {&desc_p_hat_dot, defs_p_hat_dot, "update law of p_hat (eq. 16)"},
+  {&desc_S_hat, defs_S_hat, "S(q, theta_hat): the kinematics with the estimated theta (what a controller may compute q_dot = S_hat nu from) (eq. 7)"},
+  {&desc_reference_rhs, defs_reference_rhs, "kinematics of the reference robot (eq. 33)"},
+  {&desc_a_true, defs_a_true, "the true values a that a_hat estimates (eq. 10)"},
+  {&desc_V1, defs_V1, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 37)"},
+  {&desc_closed_loop_rhs, defs_closed_loop_rhs, "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)"},
+  {&desc_closed_loop_outputs, defs_closed_loop_outputs, "signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)"},
+  {&desc_V2, defs_V2, "Lyapunov function of the closed loop (eq. 17)"},
+  {NULL, NULL, NULL}};
 
-
-static PyMethodDef methods[] = {
-  {"S_lists", (PyCFunction)(void (*)(void))py_S_lists, METH_FASTCALL, "S with lists of floats in and a flat list out"},
-  {"S_sum", (PyCFunction)(void (*)(void))py_S_sum, METH_FASTCALL, "the sum of S over the rows of its (N, n) arguments"},
-  {"M_bar_lists", (PyCFunction)(void (*)(void))py_M_bar_lists, METH_FASTCALL, "M_bar with lists of floats in and a flat list out"},
-  {"M_bar_sum", (PyCFunction)(void (*)(void))py_M_bar_sum, METH_FASTCALL, "the sum of M_bar over the rows of its (N, n) arguments"},
-  {"V_bar_lists", (PyCFunction)(void (*)(void))py_V_bar_lists, METH_FASTCALL, "V_bar with lists of floats in and a flat list out"},
-  {"V_bar_sum", (PyCFunction)(void (*)(void))py_V_bar_sum, METH_FASTCALL, "the sum of V_bar over the rows of its (N, n) arguments"},
-  {"G_bar_lists", (PyCFunction)(void (*)(void))py_G_bar_lists, METH_FASTCALL, "G_bar with lists of floats in and a flat list out"},
-  {"G_bar_sum", (PyCFunction)(void (*)(void))py_G_bar_sum, METH_FASTCALL, "the sum of G_bar over the rows of its (N, n) arguments"},
-  {"B_bar_lists", (PyCFunction)(void (*)(void))py_B_bar_lists, METH_FASTCALL, "B_bar with lists of floats in and a flat list out"},
-  {"B_bar_sum", (PyCFunction)(void (*)(void))py_B_bar_sum, METH_FASTCALL, "the sum of B_bar over the rows of its (N, n) arguments"},
-  {"regressor_lists", (PyCFunction)(void (*)(void))py_regressor_lists, METH_FASTCALL, "regressor with lists of floats in and a flat list out"},
-  {"regressor_sum", (PyCFunction)(void (*)(void))py_regressor_sum, METH_FASTCALL, "the sum of regressor over the rows of its (N, n) arguments"},
-  {"p_true_lists", (PyCFunction)(void (*)(void))py_p_true_lists, METH_FASTCALL, "p_true with lists of floats in and a flat list out"},
-  {"p_true_sum", (PyCFunction)(void (*)(void))py_p_true_sum, METH_FASTCALL, "the sum of p_true over the rows of its (N, n) arguments"},
-  {"theta_true_lists", (PyCFunction)(void (*)(void))py_theta_true_lists, METH_FASTCALL, "theta_true with lists of floats in and a flat list out"},
-  {"theta_true_sum", (PyCFunction)(void (*)(void))py_theta_true_sum, METH_FASTCALL, "the sum of theta_true over the rows of its (N, n) arguments"},
-  {"plant_rhs_lists", (PyCFunction)(void (*)(void))py_plant_rhs_lists, METH_FASTCALL, "plant_rhs with lists of floats in and a flat list out"},
-  {"plant_rhs_sum", (PyCFunction)(void (*)(void))py_plant_rhs_sum, METH_FASTCALL, "the sum of plant_rhs over the rows of its (N, n) arguments"},
-  {"errors_lists", (PyCFunction)(void (*)(void))py_errors_lists, METH_FASTCALL, "errors with lists of floats in and a flat list out"},
-  {"errors_sum", (PyCFunction)(void (*)(void))py_errors_sum, METH_FASTCALL, "the sum of errors over the rows of its (N, n) arguments"},
-  {"nu_c_lists", (PyCFunction)(void (*)(void))py_nu_c_lists, METH_FASTCALL, "nu_c with lists of floats in and a flat list out"},
-  {"nu_c_sum", (PyCFunction)(void (*)(void))py_nu_c_sum, METH_FASTCALL, "the sum of nu_c over the rows of its (N, n) arguments"},
-  {"nu_c_dot_lists", (PyCFunction)(void (*)(void))py_nu_c_dot_lists, METH_FASTCALL, "nu_c_dot with lists of floats in and a flat list out"},
-  {"nu_c_dot_sum", (PyCFunction)(void (*)(void))py_nu_c_dot_sum, METH_FASTCALL, "the sum of nu_c_dot over the rows of its (N, n) arguments"},
-  {"dV1_dq_lists", (PyCFunction)(void (*)(void))py_dV1_dq_lists, METH_FASTCALL, "dV1_dq with lists of floats in and a flat list out"},
-  {"dV1_dq_sum", (PyCFunction)(void (*)(void))py_dV1_dq_sum, METH_FASTCALL, "the sum of dV1_dq over the rows of its (N, n) arguments"},
-  {"a_hat_dot_lists", (PyCFunction)(void (*)(void))py_a_hat_dot_lists, METH_FASTCALL, "a_hat_dot with lists of floats in and a flat list out"},
-  {"a_hat_dot_sum", (PyCFunction)(void (*)(void))py_a_hat_dot_sum, METH_FASTCALL, "the sum of a_hat_dot over the rows of its (N, n) arguments"},
-  {"tau_lists", (PyCFunction)(void (*)(void))py_tau_lists, METH_FASTCALL, "tau with lists of floats in and a flat list out"},
-  {"tau_sum", (PyCFunction)(void (*)(void))py_tau_sum, METH_FASTCALL, "the sum of tau over the rows of its (N, n) arguments"},
-  {"theta_hat_dot_lists", (PyCFunction)(void (*)(void))py_theta_hat_dot_lists, METH_FASTCALL, "theta_hat_dot with lists of floats in and a flat list out"},
-  {"theta_hat_dot_sum", (PyCFunction)(void (*)(void))py_theta_hat_dot_sum, METH_FASTCALL, "the sum of theta_hat_dot over the rows of its (N, n) arguments"},
-  {"p_hat_dot_lists", (PyCFunction)(void (*)(void))py_p_hat_dot_lists, METH_FASTCALL, "p_hat_dot with lists of floats in and a flat list out"},
-  {"p_hat_dot_sum", (PyCFunction)(void (*)(void))py_p_hat_dot_sum, METH_FASTCALL, "the sum of p_hat_dot over the rows of its (N, n) arguments"},
-  {"S_hat_lists", (PyCFunction)(void (*)(void))py_S_hat_lists, METH_FASTCALL, "S_hat with lists of floats in and a flat list out"},
-  {"S_hat_sum", (PyCFunction)(void (*)(void))py_S_hat_sum, METH_FASTCALL, "the sum of S_hat over the rows of its (N, n) arguments"},
-  {"reference_rhs_lists", (PyCFunction)(void (*)(void))py_reference_rhs_lists, METH_FASTCALL, "reference_rhs with lists of floats in and a flat list out"},
-  {"reference_rhs_sum", (PyCFunction)(void (*)(void))py_reference_rhs_sum, METH_FASTCALL, "the sum of reference_rhs over the rows of its (N, n) arguments"},
-  {"a_true_lists", (PyCFunction)(void (*)(void))py_a_true_lists, METH_FASTCALL, "a_true with lists of floats in and a flat list out"},
-  {"a_true_sum", (PyCFunction)(void (*)(void))py_a_true_sum, METH_FASTCALL, "the sum of a_true over the rows of its (N, n) arguments"},
-  {"V1_lists", (PyCFunction)(void (*)(void))py_V1_lists, METH_FASTCALL, "V1 with lists of floats in and a flat list out"},
-  {"V1_sum", (PyCFunction)(void (*)(void))py_V1_sum, METH_FASTCALL, "the sum of V1 over the rows of its (N, n) arguments"},
-  {"closed_loop_rhs_lists", (PyCFunction)(void (*)(void))py_closed_loop_rhs_lists, METH_FASTCALL, "closed_loop_rhs with lists of floats in and a flat list out"},
-  {"closed_loop_rhs_sum", (PyCFunction)(void (*)(void))py_closed_loop_rhs_sum, METH_FASTCALL, "the sum of closed_loop_rhs over the rows of its (N, n) arguments"},
-  {"closed_loop_outputs_lists", (PyCFunction)(void (*)(void))py_closed_loop_outputs_lists, METH_FASTCALL, "closed_loop_outputs with lists of floats in and a flat list out"},
-  {"closed_loop_outputs_sum", (PyCFunction)(void (*)(void))py_closed_loop_outputs_sum, METH_FASTCALL, "the sum of closed_loop_outputs over the rows of its (N, n) arguments"},
-  {"V2_lists", (PyCFunction)(void (*)(void))py_V2_lists, METH_FASTCALL, "V2 with lists of floats in and a flat list out"},
-  {"V2_sum", (PyCFunction)(void (*)(void))py_V2_sum, METH_FASTCALL, "the sum of V2 over the rows of its (N, n) arguments"},
-  {NULL, NULL, 0, NULL}};
+static PyMethodDef methods[] = { {NULL, NULL, 0, NULL} };
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_diffdrive_kanayama_ext", "Generated by nhcodegen.", -1, methods,
                                        NULL, NULL, NULL, NULL};
 
-static int nhc_add(PyObject* m, const char* name, vectorcallfunc vc, const char* doc) {
-  nhc_fn* fn = PyObject_New(nhc_fn, &nhc_fn_type);
-  char key[128];
-  if (fn == NULL) return -1;
-  fn->vectorcall = vc;
-  fn->name = PyUnicode_FromString(name);
+/* The function object of one generated function, and its .lists and .sum, into the module. */
+static int nhc_add(PyObject* m, const nhc_desc* d, PyMethodDef* defs, const char* doc) {
+  nhc_fn* fn;
+  PyObject* cap = PyCapsule_New((void*)d, NULL, NULL);
+  PyObject* modname = PyModule_GetNameObject(m);
+  int k;
+  if (cap == NULL || modname == NULL) {
+    Py_XDECREF(cap);
+    Py_XDECREF(modname);
+    return -1;
+  }
+  fn = PyObject_New(nhc_fn, &nhc_fn_type);
+  if (fn == NULL) {
+    Py_DECREF(cap);
+    Py_DECREF(modname);
+    return -1;
+  }
+  fn->vectorcall = nhc_vectorcall;
+  fn->desc = d;
+  fn->name = PyUnicode_FromString(d->name);
   fn->doc = PyUnicode_FromString(doc);
-  PyOS_snprintf(key, sizeof key, "%s_lists", name);
-  fn->lists = PyObject_GetAttrString(m, key);
-  PyOS_snprintf(key, sizeof key, "%s_sum", name);
-  fn->sum = PyObject_GetAttrString(m, key);
-  if (fn->name == NULL || fn->doc == NULL || fn->lists == NULL || fn->sum == NULL ||
-      PyModule_AddObject(m, name, (PyObject*)fn) < 0) {
+  fn->lists = PyCFunction_NewEx(&defs[0], cap, modname);
+  fn->sum = PyCFunction_NewEx(&defs[1], cap, modname);
+  Py_DECREF(cap);
+  Py_DECREF(modname);
+  if (fn->name == NULL || fn->doc == NULL || fn->lists == NULL || fn->sum == NULL) {
+    Py_DECREF(fn);
+    return -1;
+  }
+  for (k = 0; k < 2; ++k) {  /* the module's <name>_lists and <name>_sum */
+    PyObject* f = k == 0 ? fn->lists : fn->sum;
+    Py_INCREF(f);
+    if (PyModule_AddObject(m, defs[k].ml_name, f) < 0) {
+      Py_DECREF(f);
+      Py_DECREF(fn);
+      return -1;
+    }
+  }
+  if (PyModule_AddObject(m, d->name, (PyObject*)fn) < 0) {
     Py_DECREF(fn);
     return -1;
   }
@@ -2868,30 +982,11 @@ PyMODINIT_FUNC PyInit__diffdrive_kanayama_ext(void) {
   if (m == NULL) return NULL;
   Py_INCREF(nhc_input_error);
   if (PyModule_AddObject(m, "InputError", nhc_input_error) < 0) goto fail;
-  if (nhc_add(m, "S", vc_S, "S(q) spanning the null space of A(q), true parameters (eq. 4)") < 0) goto fail;
-  if (nhc_add(m, "M_bar", vc_M_bar, "reduced inertia M_bar = S^T M S (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "V_bar", vc_V_bar, "reduced Coriolis V_bar = S^T (M S_dot + V S) (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "G_bar", vc_G_bar, "reduced gravity G_bar = S^T G (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "B_bar", vc_B_bar, "reduced input matrix B_bar = S^T B (eq. 5)") < 0) goto fail;
-  if (nhc_add(m, "regressor", vc_regressor, "regressor Y with M_bar nu_dot + V_bar nu + G_bar = Y p (eq. 8)") < 0) goto fail;
-  if (nhc_add(m, "p_true", vc_p_true, "the parameter vector p of eq. (8) from the physical parameters (eq. 8)") < 0) goto fail;
-  if (nhc_add(m, "theta_true", vc_theta_true, "the kinematic parameters theta of eq. (7) (eq. 7)") < 0) goto fail;
-  if (nhc_add(m, "plant_rhs", vc_plant_rhs, "the reduced plant: (q_dot, nu_dot) from (q, nu) and tau (eqs. 4-5)") < 0) goto fail;
-  if (nhc_add(m, "errors", vc_errors, "errors of the kinematic controller (eq. 34)") < 0) goto fail;
-  if (nhc_add(m, "nu_c", vc_nu_c, "the kinematic control nu_c (eq. 35 (Kanayama), nu = N (v, w))") < 0) goto fail;
-  if (nhc_add(m, "nu_c_dot", vc_nu_c_dot, "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws) (Theorem III.1)") < 0) goto fail;
-  if (nhc_add(m, "dV1_dq", vc_dV1_dq, "gradient of V1 in q (Assumption III.3) (Assumption III.3)") < 0) goto fail;
-  if (nhc_add(m, "a_hat_dot", vc_a_hat_dot, "update laws of a_hat (eqs. 11, 14)") < 0) goto fail;
-  if (nhc_add(m, "tau", vc_tau, "the adaptive torque controller (eq. 13)") < 0) goto fail;
-  if (nhc_add(m, "theta_hat_dot", vc_theta_hat_dot, "update laws of theta_hat (eq. 15)") < 0) goto fail;
-  if (nhc_add(m, "p_hat_dot", vc_p_hat_dot, "update law of p_hat (eq. 16)") < 0) goto fail;
-  if (nhc_add(m, "S_hat", vc_S_hat, "S(q, theta_hat): the kinematics with the estimated theta (what a controller may compute q_dot = S_hat nu from) (eq. 7)") < 0) goto fail;
-  if (nhc_add(m, "reference_rhs", vc_reference_rhs, "kinematics of the reference robot (eq. 33)") < 0) goto fail;
-  if (nhc_add(m, "a_true", vc_a_true, "the true values a that a_hat estimates (eq. 10)") < 0) goto fail;
-  if (nhc_add(m, "V1", vc_V1, "Lyapunov function of the kinematic controller (needs the true parameters) (eq. 37)") < 0) goto fail;
-  if (nhc_add(m, "closed_loop_rhs", vc_closed_loop_rhs, "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws (eqs. 4-5, 13-16)") < 0) goto fail;
-  if (nhc_add(m, "closed_loop_outputs", vc_closed_loop_outputs, "signals along the closed loop: the controller's outputs, nu_c, tau and V2 (eqs. 13, 17)") < 0) goto fail;
-  if (nhc_add(m, "V2", vc_V2, "Lyapunov function of the closed loop (eq. 17)") < 0) goto fail;
+  {
+    int k;
+    for (k = 0; nhc_functions[k].desc != NULL; ++k)
+      if (nhc_add(m, nhc_functions[k].desc, nhc_functions[k].defs, nhc_functions[k].doc) < 0) goto fail;
+  }
   return m;
 fail:
   Py_DECREF(m);

@@ -149,10 +149,26 @@ static PyObject* nhc_to_list(const double* v, Py_ssize_t n) {
   return out;
 }
 
+/* One generated function: its arguments, its output's shape and the library's three entry points
+ * (one call, a batch of rows, the sum over the rows) behind calls of one signature each. The code
+ * below is written once for every function; each function adds only its table and three calls. */
+typedef struct {
+  const char* name;
+  const char* sum_name;
+  Py_ssize_t n_in;
+  const char* const* names;
+  const npy_intp* sizes;
+  npy_intp rows, cols, size;
+  void (*one)(const double* const* in, double* out);
+  void (*batch)(long n, const double* const* in, const long* strides, double* out);
+  void (*sum)(long n, const double* const* in, const long* strides, double* out);
+} nhc_desc;
+
 /* A generated function as a Python object: called like a builtin (vectorcall), with .lists and .sum. */
 typedef struct {
   PyObject_HEAD
   vectorcallfunc vectorcall;
+  const nhc_desc* desc;
   PyObject* name;
   PyObject* doc;
   PyObject* lists;
@@ -191,1661 +207,541 @@ static PyTypeObject nhc_fn_type = {
   .tp_members = nhc_fn_members,
 };
 
+#define NHC_MAX_ARGS 4
+#define NHC_MAX_IN 11
+#define NHC_MAX_OUT 2
+
+/* A function on arrays: one call, or a batch of n rows (the 1-D arguments broadcast). */
+static PyObject* nhc_call(const nhc_desc* d, PyObject* const* args) {
+  PyArrayObject* a[NHC_MAX_ARGS];
+  npy_intp rows[NHC_MAX_ARGS];
+  const double* in[NHC_MAX_ARGS];
+  long strides[NHC_MAX_ARGS];
+  npy_intp n = -1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  for (i = 0; i < d->n_in; ++i) {
+    if (nhc_arg(args[i], d->name, d->names[i], d->sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) {
+      if (n >= 0 && rows[i] != n) {
+        PyErr_Format(nhc_input_error, "%s: argument '%s' has %zd rows, expected %zd like the other batch arguments",
+                     d->name, d->names[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
+        for (; i >= 0; --i) Py_DECREF(a[i]);
+        return NULL;
+      }
+      n = rows[i];
+    }
+    in[i] = (const double*)PyArray_DATA(a[i]);
+    strides[i] = rows[i] >= 0 ? (long)d->sizes[i] : 0;
+  }
+  if (n < 0) {
+    npy_intp dims[2] = {d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 1 : 2, dims, NPY_DOUBLE);
+    if (out != NULL) d->one(in, (double*)PyArray_DATA(out));
+  } else {
+    npy_intp dims[3] = {n, d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 2 : 3, dims, NPY_DOUBLE);
+    if (out != NULL) {
+      Py_BEGIN_ALLOW_THREADS
+      d->batch((long)n, in, strides, (double*)PyArray_DATA(out));
+      Py_END_ALLOW_THREADS
+    }
+  }
+  for (i = 0; i < d->n_in; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
+
+static PyObject* nhc_vectorcall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
+  const nhc_desc* d = ((nhc_fn*)self)->desc;
+  PyObject* argv[NHC_MAX_ARGS];
+  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == d->n_in) return nhc_call(d, args);
+  if (nhc_args(d->name, d->names, d->n_in, args, nargsf, kwnames, argv) < 0) return NULL;
+  return nhc_call(d, argv);
+}
+
+/* f.lists: lists of floats in, a flat list out; anything else goes through the array path. ``self`` is
+ * a capsule holding the function's nhc_desc. */
+static PyObject* nhc_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  const nhc_desc* d = (const nhc_desc*)PyCapsule_GetPointer(self, NULL);
+  double buf[NHC_MAX_IN];
+  double out[NHC_MAX_OUT];
+  const double* in[NHC_MAX_ARGS];
+  PyObject *res, *flat, *lst;
+  Py_ssize_t i, at = 0;
+  int plain = 1;
+  if (d == NULL) return NULL;
+  if (nargs != d->n_in) {
+    PyErr_Format(PyExc_TypeError, "%s.lists() takes %zd arguments (%zd given)", d->name, d->n_in, nargs);
+    return NULL;
+  }
+  for (i = 0; i < d->n_in && plain; ++i) {
+    in[i] = buf + at;
+    plain = nhc_list(args[i], d->sizes[i], buf + at) == 0;
+    at += d->sizes[i];
+  }
+  if (plain) {
+    d->one(in, out);
+    return nhc_to_list(out, d->size);
+  }
+  res = nhc_call(d, args);
+  if (res == NULL) return NULL;
+  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
+  Py_DECREF(res);
+  if (flat == NULL) return NULL;
+  lst = PyArray_ToList((PyArrayObject*)flat);
+  Py_DECREF(flat);
+  return lst;
+}
+
+/* f.sum: the sum over the rows of the (N, n) arguments. ``self``: the capsule of the nhc_desc. */
+static PyObject* nhc_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
+  const nhc_desc* d = (const nhc_desc*)PyCapsule_GetPointer(self, NULL);
+  PyArrayObject* a[NHC_MAX_ARGS];
+  npy_intp rows[NHC_MAX_ARGS];
+  const double* in[NHC_MAX_ARGS];
+  long strides[NHC_MAX_ARGS];
+  npy_intp n = 1;
+  PyArrayObject* out;
+  Py_ssize_t i;
+  if (d == NULL) return NULL;
+  if (nargs != d->n_in) {
+    PyErr_Format(PyExc_TypeError, "%s() takes %zd arguments (%zd given)", d->sum_name, d->n_in, nargs);
+    return NULL;
+  }
+  for (i = 0; i < nargs; ++i) {
+    if (nhc_arg(args[i], d->sum_name, d->names[i], d->sizes[i], &a[i], &rows[i]) < 0) {
+      while (--i >= 0) Py_DECREF(a[i]);
+      return NULL;
+    }
+    if (rows[i] >= 0) n = rows[i];
+    in[i] = (const double*)PyArray_DATA(a[i]);
+    strides[i] = rows[i] >= 0 ? (long)d->sizes[i] : 0;
+  }
+  {
+    npy_intp dims[2] = {d->rows, d->cols};
+    out = (PyArrayObject*)PyArray_SimpleNew(d->cols == 1 ? 1 : 2, dims, NPY_DOUBLE);
+  }
+  if (out != NULL) d->sum((long)n, in, strides, (double*)PyArray_DATA(out));
+  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
+  return (PyObject*)out;
+}
 
 
-
-static const char* names_rho_circle[] = { "q", "circle", NULL };
+/* rho_circle */
+static const char* const names_rho_circle[] = { "q", "circle", NULL };
 static const npy_intp sizes_rho_circle[] = { 2, 3, 0 };
-
-/* rho_circle on arrays: one call, or a batch of n rows */
-static PyObject* call_rho_circle(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "rho_circle", names_rho_circle[i], sizes_rho_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "rho_circle: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_rho_circle[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_rho_circle((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_rho_circle_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_rho_circle(const double* const* in, double* out) {
+  (void)in;
+  potentials_rho_circle((const potentials_real*)in[0], (const potentials_real*)in[1], (potentials_real*)out);
 }
-
-static PyObject* vc_rho_circle(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_rho_circle(args);
-  if (nhc_args("rho_circle", names_rho_circle, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_rho_circle(argv);
+static void batch_rho_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_rho_circle_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (potentials_real*)out);
 }
-
-/* rho_circle.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_rho_circle_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[3];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "rho_circle.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && 1) {
-    potentials_rho_circle(in0, in1, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_rho_circle(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_rho_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_rho_circle_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (potentials_real*)out);
 }
+static const nhc_desc desc_rho_circle = {"rho_circle", "rho_circle_sum", 2, names_rho_circle, sizes_rho_circle,
+                                1, 1, 1, one_rho_circle, batch_rho_circle, sum_rho_circle};
+static PyMethodDef defs_rho_circle[] = {
+  {"rho_circle_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "rho_circle with lists of floats in and a flat list out"},
+  {"rho_circle_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of rho_circle over the rows of its (N, n) arguments"}};
 
-static PyObject* py_rho_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "rho_circle_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "rho_circle_sum", names_rho_circle[i], sizes_rho_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_rho_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_rho_wall[] = { "q", "wall", NULL };
+/* rho_wall */
+static const char* const names_rho_wall[] = { "q", "wall", NULL };
 static const npy_intp sizes_rho_wall[] = { 2, 4, 0 };
-
-/* rho_wall on arrays: one call, or a batch of n rows */
-static PyObject* call_rho_wall(PyObject* const* args) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 2; ++i) {
-    if (nhc_arg(args[i], "rho_wall", names_rho_wall[i], sizes_rho_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "rho_wall: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_rho_wall[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_rho_wall((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_rho_wall_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 2; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_rho_wall(const double* const* in, double* out) {
+  (void)in;
+  potentials_rho_wall((const potentials_real*)in[0], (const potentials_real*)in[1], (potentials_real*)out);
 }
-
-static PyObject* vc_rho_wall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[2];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 2) return call_rho_wall(args);
-  if (nhc_args("rho_wall", names_rho_wall, 2, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_rho_wall(argv);
+static void batch_rho_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_rho_wall_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (potentials_real*)out);
 }
-
-/* rho_wall.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_rho_wall_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[4];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "rho_wall.lists() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && 1) {
-    potentials_rho_wall(in0, in1, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_rho_wall(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_rho_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_rho_wall_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (potentials_real*)out);
 }
+static const nhc_desc desc_rho_wall = {"rho_wall", "rho_wall_sum", 2, names_rho_wall, sizes_rho_wall,
+                                1, 1, 1, one_rho_wall, batch_rho_wall, sum_rho_wall};
+static PyMethodDef defs_rho_wall[] = {
+  {"rho_wall_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "rho_wall with lists of floats in and a flat list out"},
+  {"rho_wall_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of rho_wall over the rows of its (N, n) arguments"}};
 
-static PyObject* py_rho_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[2];
-  npy_intp rows[2];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 2) {
-    PyErr_Format(PyExc_TypeError, "rho_wall_sum() takes 2 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "rho_wall_sum", names_rho_wall[i], sizes_rho_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_rho_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_U_att1[] = { "q", "goal", "att", NULL };
+/* U_att1 */
+static const char* const names_U_att1[] = { "q", "goal", "att", NULL };
 static const npy_intp sizes_U_att1[] = { 2, 2, 1, 0 };
-
-/* U_att1 on arrays: one call, or a batch of n rows */
-static PyObject* call_U_att1(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "U_att1", names_U_att1[i], sizes_U_att1[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "U_att1: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_U_att1[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_U_att1((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_U_att1_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_U_att1(const double* const* in, double* out) {
+  (void)in;
+  potentials_U_att1((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_U_att1(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_U_att1(args);
-  if (nhc_args("U_att1", names_U_att1, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_U_att1(argv);
+static void batch_U_att1(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_att1_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* U_att1.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_U_att1_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[1];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_att1.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 1, in2) == 0 && 1) {
-    potentials_U_att1(in0, in1, in2, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_U_att1(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_U_att1(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_att1_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_U_att1 = {"U_att1", "U_att1_sum", 3, names_U_att1, sizes_U_att1,
+                                1, 1, 1, one_U_att1, batch_U_att1, sum_U_att1};
+static PyMethodDef defs_U_att1[] = {
+  {"U_att1_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "U_att1 with lists of floats in and a flat list out"},
+  {"U_att1_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of U_att1 over the rows of its (N, n) arguments"}};
 
-static PyObject* py_U_att1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_att1_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "U_att1_sum", names_U_att1[i], sizes_U_att1[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_U_att1_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_F_att1[] = { "q", "goal", "att", NULL };
+/* F_att1 */
+static const char* const names_F_att1[] = { "q", "goal", "att", NULL };
 static const npy_intp sizes_F_att1[] = { 2, 2, 1, 0 };
-
-/* F_att1 on arrays: one call, or a batch of n rows */
-static PyObject* call_F_att1(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "F_att1", names_F_att1[i], sizes_F_att1[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "F_att1: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_F_att1[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_F_att1((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_F_att1_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_F_att1(const double* const* in, double* out) {
+  (void)in;
+  potentials_F_att1((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_F_att1(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_F_att1(args);
-  if (nhc_args("F_att1", names_F_att1, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_F_att1(argv);
+static void batch_F_att1(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_att1_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* F_att1.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_F_att1_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[1];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_att1.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 1, in2) == 0 && 1) {
-    potentials_F_att1(in0, in1, in2, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_F_att1(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_F_att1(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_att1_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_F_att1 = {"F_att1", "F_att1_sum", 3, names_F_att1, sizes_F_att1,
+                                2, 1, 2, one_F_att1, batch_F_att1, sum_F_att1};
+static PyMethodDef defs_F_att1[] = {
+  {"F_att1_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "F_att1 with lists of floats in and a flat list out"},
+  {"F_att1_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of F_att1 over the rows of its (N, n) arguments"}};
 
-static PyObject* py_F_att1_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_att1_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "F_att1_sum", names_F_att1[i], sizes_F_att1[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_F_att1_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_U_att2[] = { "q", "goal", "att", NULL };
+/* U_att2 */
+static const char* const names_U_att2[] = { "q", "goal", "att", NULL };
 static const npy_intp sizes_U_att2[] = { 2, 2, 1, 0 };
-
-/* U_att2 on arrays: one call, or a batch of n rows */
-static PyObject* call_U_att2(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "U_att2", names_U_att2[i], sizes_U_att2[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "U_att2: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_U_att2[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_U_att2((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_U_att2_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_U_att2(const double* const* in, double* out) {
+  (void)in;
+  potentials_U_att2((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_U_att2(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_U_att2(args);
-  if (nhc_args("U_att2", names_U_att2, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_U_att2(argv);
+static void batch_U_att2(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_att2_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* U_att2.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_U_att2_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[1];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_att2.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 1, in2) == 0 && 1) {
-    potentials_U_att2(in0, in1, in2, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_U_att2(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_U_att2(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_att2_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_U_att2 = {"U_att2", "U_att2_sum", 3, names_U_att2, sizes_U_att2,
+                                1, 1, 1, one_U_att2, batch_U_att2, sum_U_att2};
+static PyMethodDef defs_U_att2[] = {
+  {"U_att2_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "U_att2 with lists of floats in and a flat list out"},
+  {"U_att2_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of U_att2 over the rows of its (N, n) arguments"}};
 
-static PyObject* py_U_att2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_att2_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "U_att2_sum", names_U_att2[i], sizes_U_att2[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_U_att2_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_F_att2[] = { "q", "goal", "att", NULL };
+/* F_att2 */
+static const char* const names_F_att2[] = { "q", "goal", "att", NULL };
 static const npy_intp sizes_F_att2[] = { 2, 2, 1, 0 };
-
-/* F_att2 on arrays: one call, or a batch of n rows */
-static PyObject* call_F_att2(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "F_att2", names_F_att2[i], sizes_F_att2[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "F_att2: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_F_att2[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_F_att2((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_F_att2_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_F_att2(const double* const* in, double* out) {
+  (void)in;
+  potentials_F_att2((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_F_att2(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_F_att2(args);
-  if (nhc_args("F_att2", names_F_att2, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_F_att2(argv);
+static void batch_F_att2(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_att2_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* F_att2.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_F_att2_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[1];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_att2.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 1, in2) == 0 && 1) {
-    potentials_F_att2(in0, in1, in2, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_F_att2(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_F_att2(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_att2_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_F_att2 = {"F_att2", "F_att2_sum", 3, names_F_att2, sizes_F_att2,
+                                2, 1, 2, one_F_att2, batch_F_att2, sum_F_att2};
+static PyMethodDef defs_F_att2[] = {
+  {"F_att2_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "F_att2 with lists of floats in and a flat list out"},
+  {"F_att2_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of F_att2 over the rows of its (N, n) arguments"}};
 
-static PyObject* py_F_att2_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_att2_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "F_att2_sum", names_F_att2[i], sizes_F_att2[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_F_att2_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 1 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_U_rep_circle[] = { "q", "circle", "rep", NULL };
+/* U_rep_circle */
+static const char* const names_U_rep_circle[] = { "q", "circle", "rep", NULL };
 static const npy_intp sizes_U_rep_circle[] = { 2, 3, 2, 0 };
-
-/* U_rep_circle on arrays: one call, or a batch of n rows */
-static PyObject* call_U_rep_circle(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "U_rep_circle", names_U_rep_circle[i], sizes_U_rep_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "U_rep_circle: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_U_rep_circle[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_U_rep_circle((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_U_rep_circle_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_U_rep_circle(const double* const* in, double* out) {
+  (void)in;
+  potentials_U_rep_circle((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_U_rep_circle(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_U_rep_circle(args);
-  if (nhc_args("U_rep_circle", names_U_rep_circle, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_U_rep_circle(argv);
+static void batch_U_rep_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_rep_circle_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* U_rep_circle.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_U_rep_circle_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[3];
-  double in2[2];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_rep_circle.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && 1) {
-    potentials_U_rep_circle(in0, in1, in2, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_U_rep_circle(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_U_rep_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_rep_circle_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_U_rep_circle = {"U_rep_circle", "U_rep_circle_sum", 3, names_U_rep_circle, sizes_U_rep_circle,
+                                1, 1, 1, one_U_rep_circle, batch_U_rep_circle, sum_U_rep_circle};
+static PyMethodDef defs_U_rep_circle[] = {
+  {"U_rep_circle_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "U_rep_circle with lists of floats in and a flat list out"},
+  {"U_rep_circle_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of U_rep_circle over the rows of its (N, n) arguments"}};
 
-static PyObject* py_U_rep_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_rep_circle_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "U_rep_circle_sum", names_U_rep_circle[i], sizes_U_rep_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_U_rep_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_F_rep_circle[] = { "q", "circle", "rep", NULL };
+/* F_rep_circle */
+static const char* const names_F_rep_circle[] = { "q", "circle", "rep", NULL };
 static const npy_intp sizes_F_rep_circle[] = { 2, 3, 2, 0 };
-
-/* F_rep_circle on arrays: one call, or a batch of n rows */
-static PyObject* call_F_rep_circle(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "F_rep_circle", names_F_rep_circle[i], sizes_F_rep_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "F_rep_circle: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_F_rep_circle[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_F_rep_circle((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_F_rep_circle_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_F_rep_circle(const double* const* in, double* out) {
+  (void)in;
+  potentials_F_rep_circle((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_F_rep_circle(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_F_rep_circle(args);
-  if (nhc_args("F_rep_circle", names_F_rep_circle, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_F_rep_circle(argv);
+static void batch_F_rep_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_rep_circle_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* F_rep_circle.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_F_rep_circle_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[3];
-  double in2[2];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_rep_circle.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 3, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && 1) {
-    potentials_F_rep_circle(in0, in1, in2, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_F_rep_circle(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_F_rep_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_rep_circle_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_F_rep_circle = {"F_rep_circle", "F_rep_circle_sum", 3, names_F_rep_circle, sizes_F_rep_circle,
+                                2, 1, 2, one_F_rep_circle, batch_F_rep_circle, sum_F_rep_circle};
+static PyMethodDef defs_F_rep_circle[] = {
+  {"F_rep_circle_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "F_rep_circle with lists of floats in and a flat list out"},
+  {"F_rep_circle_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of F_rep_circle over the rows of its (N, n) arguments"}};
 
-static PyObject* py_F_rep_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_rep_circle_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "F_rep_circle_sum", names_F_rep_circle[i], sizes_F_rep_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_F_rep_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_U_new_circle[] = { "q", "goal", "circle", "rep_n", NULL };
+/* U_new_circle */
+static const char* const names_U_new_circle[] = { "q", "goal", "circle", "rep_n", NULL };
 static const npy_intp sizes_U_new_circle[] = { 2, 2, 3, 3, 0 };
-
-/* U_new_circle on arrays: one call, or a batch of n rows */
-static PyObject* call_U_new_circle(PyObject* const* args) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 4; ++i) {
-    if (nhc_arg(args[i], "U_new_circle", names_U_new_circle[i], sizes_U_new_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "U_new_circle: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_U_new_circle[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_U_new_circle((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (const potentials_real*)PyArray_DATA(a[3]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_U_new_circle_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 4; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_U_new_circle(const double* const* in, double* out) {
+  (void)in;
+  potentials_U_new_circle((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (const potentials_real*)in[3], (potentials_real*)out);
 }
-
-static PyObject* vc_U_new_circle(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[4];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 4) return call_U_new_circle(args);
-  if (nhc_args("U_new_circle", names_U_new_circle, 4, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_U_new_circle(argv);
+static void batch_U_new_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_new_circle_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
-
-/* U_new_circle.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_U_new_circle_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[3];
-  double in3[3];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "U_new_circle.lists() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 3, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && 1) {
-    potentials_U_new_circle(in0, in1, in2, in3, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_U_new_circle(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_U_new_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_new_circle_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
+static const nhc_desc desc_U_new_circle = {"U_new_circle", "U_new_circle_sum", 4, names_U_new_circle, sizes_U_new_circle,
+                                1, 1, 1, one_U_new_circle, batch_U_new_circle, sum_U_new_circle};
+static PyMethodDef defs_U_new_circle[] = {
+  {"U_new_circle_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "U_new_circle with lists of floats in and a flat list out"},
+  {"U_new_circle_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of U_new_circle over the rows of its (N, n) arguments"}};
 
-static PyObject* py_U_new_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "U_new_circle_sum() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "U_new_circle_sum", names_U_new_circle[i], sizes_U_new_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_U_new_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_F_new_circle[] = { "q", "goal", "circle", "rep_n", NULL };
+/* F_new_circle */
+static const char* const names_F_new_circle[] = { "q", "goal", "circle", "rep_n", NULL };
 static const npy_intp sizes_F_new_circle[] = { 2, 2, 3, 3, 0 };
-
-/* F_new_circle on arrays: one call, or a batch of n rows */
-static PyObject* call_F_new_circle(PyObject* const* args) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 4; ++i) {
-    if (nhc_arg(args[i], "F_new_circle", names_F_new_circle[i], sizes_F_new_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "F_new_circle: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_F_new_circle[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_F_new_circle((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (const potentials_real*)PyArray_DATA(a[3]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_F_new_circle_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 4; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_F_new_circle(const double* const* in, double* out) {
+  (void)in;
+  potentials_F_new_circle((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (const potentials_real*)in[3], (potentials_real*)out);
 }
-
-static PyObject* vc_F_new_circle(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[4];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 4) return call_F_new_circle(args);
-  if (nhc_args("F_new_circle", names_F_new_circle, 4, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_F_new_circle(argv);
+static void batch_F_new_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_new_circle_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
-
-/* F_new_circle.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_F_new_circle_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[3];
-  double in3[3];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "F_new_circle.lists() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 3, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && 1) {
-    potentials_F_new_circle(in0, in1, in2, in3, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_F_new_circle(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_F_new_circle(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_new_circle_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
+static const nhc_desc desc_F_new_circle = {"F_new_circle", "F_new_circle_sum", 4, names_F_new_circle, sizes_F_new_circle,
+                                2, 1, 2, one_F_new_circle, batch_F_new_circle, sum_F_new_circle};
+static PyMethodDef defs_F_new_circle[] = {
+  {"F_new_circle_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "F_new_circle with lists of floats in and a flat list out"},
+  {"F_new_circle_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of F_new_circle over the rows of its (N, n) arguments"}};
 
-static PyObject* py_F_new_circle_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "F_new_circle_sum() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "F_new_circle_sum", names_F_new_circle[i], sizes_F_new_circle[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_F_new_circle_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 3 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_U_rep_wall[] = { "q", "wall", "rep", NULL };
+/* U_rep_wall */
+static const char* const names_U_rep_wall[] = { "q", "wall", "rep", NULL };
 static const npy_intp sizes_U_rep_wall[] = { 2, 4, 2, 0 };
-
-/* U_rep_wall on arrays: one call, or a batch of n rows */
-static PyObject* call_U_rep_wall(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "U_rep_wall", names_U_rep_wall[i], sizes_U_rep_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "U_rep_wall: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_U_rep_wall[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_U_rep_wall((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_U_rep_wall_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_U_rep_wall(const double* const* in, double* out) {
+  (void)in;
+  potentials_U_rep_wall((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_U_rep_wall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_U_rep_wall(args);
-  if (nhc_args("U_rep_wall", names_U_rep_wall, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_U_rep_wall(argv);
+static void batch_U_rep_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_rep_wall_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* U_rep_wall.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_U_rep_wall_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[4];
-  double in2[2];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_rep_wall.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && 1) {
-    potentials_U_rep_wall(in0, in1, in2, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_U_rep_wall(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_U_rep_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_rep_wall_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_U_rep_wall = {"U_rep_wall", "U_rep_wall_sum", 3, names_U_rep_wall, sizes_U_rep_wall,
+                                1, 1, 1, one_U_rep_wall, batch_U_rep_wall, sum_U_rep_wall};
+static PyMethodDef defs_U_rep_wall[] = {
+  {"U_rep_wall_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "U_rep_wall with lists of floats in and a flat list out"},
+  {"U_rep_wall_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of U_rep_wall over the rows of its (N, n) arguments"}};
 
-static PyObject* py_U_rep_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "U_rep_wall_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "U_rep_wall_sum", names_U_rep_wall[i], sizes_U_rep_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_U_rep_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_F_rep_wall[] = { "q", "wall", "rep", NULL };
+/* F_rep_wall */
+static const char* const names_F_rep_wall[] = { "q", "wall", "rep", NULL };
 static const npy_intp sizes_F_rep_wall[] = { 2, 4, 2, 0 };
-
-/* F_rep_wall on arrays: one call, or a batch of n rows */
-static PyObject* call_F_rep_wall(PyObject* const* args) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 3; ++i) {
-    if (nhc_arg(args[i], "F_rep_wall", names_F_rep_wall[i], sizes_F_rep_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "F_rep_wall: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_F_rep_wall[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_F_rep_wall((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_F_rep_wall_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 3; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_F_rep_wall(const double* const* in, double* out) {
+  (void)in;
+  potentials_F_rep_wall((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (potentials_real*)out);
 }
-
-static PyObject* vc_F_rep_wall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[3];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 3) return call_F_rep_wall(args);
-  if (nhc_args("F_rep_wall", names_F_rep_wall, 3, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_F_rep_wall(argv);
+static void batch_F_rep_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_rep_wall_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
-
-/* F_rep_wall.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_F_rep_wall_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[4];
-  double in2[2];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_rep_wall.lists() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 4, in1) == 0 && nhc_list(args[2], 2, in2) == 0 && 1) {
-    potentials_F_rep_wall(in0, in1, in2, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_F_rep_wall(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_F_rep_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_rep_wall_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (potentials_real*)out);
 }
+static const nhc_desc desc_F_rep_wall = {"F_rep_wall", "F_rep_wall_sum", 3, names_F_rep_wall, sizes_F_rep_wall,
+                                2, 1, 2, one_F_rep_wall, batch_F_rep_wall, sum_F_rep_wall};
+static PyMethodDef defs_F_rep_wall[] = {
+  {"F_rep_wall_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "F_rep_wall with lists of floats in and a flat list out"},
+  {"F_rep_wall_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of F_rep_wall over the rows of its (N, n) arguments"}};
 
-static PyObject* py_F_rep_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[3];
-  npy_intp rows[3];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 3) {
-    PyErr_Format(PyExc_TypeError, "F_rep_wall_sum() takes 3 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "F_rep_wall_sum", names_F_rep_wall[i], sizes_F_rep_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_F_rep_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 2 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_U_new_wall[] = { "q", "goal", "wall", "rep_n", NULL };
+/* U_new_wall */
+static const char* const names_U_new_wall[] = { "q", "goal", "wall", "rep_n", NULL };
 static const npy_intp sizes_U_new_wall[] = { 2, 2, 4, 3, 0 };
-
-/* U_new_wall on arrays: one call, or a batch of n rows */
-static PyObject* call_U_new_wall(PyObject* const* args) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 4; ++i) {
-    if (nhc_arg(args[i], "U_new_wall", names_U_new_wall[i], sizes_U_new_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "U_new_wall: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_U_new_wall[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_U_new_wall((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (const potentials_real*)PyArray_DATA(a[3]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_U_new_wall_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 4; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_U_new_wall(const double* const* in, double* out) {
+  (void)in;
+  potentials_U_new_wall((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (const potentials_real*)in[3], (potentials_real*)out);
 }
-
-static PyObject* vc_U_new_wall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[4];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 4) return call_U_new_wall(args);
-  if (nhc_args("U_new_wall", names_U_new_wall, 4, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_U_new_wall(argv);
+static void batch_U_new_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_new_wall_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
-
-/* U_new_wall.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_U_new_wall_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[4];
-  double in3[3];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "U_new_wall.lists() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 4, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && 1) {
-    potentials_U_new_wall(in0, in1, in2, in3, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_U_new_wall(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_U_new_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_U_new_wall_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
+static const nhc_desc desc_U_new_wall = {"U_new_wall", "U_new_wall_sum", 4, names_U_new_wall, sizes_U_new_wall,
+                                1, 1, 1, one_U_new_wall, batch_U_new_wall, sum_U_new_wall};
+static PyMethodDef defs_U_new_wall[] = {
+  {"U_new_wall_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "U_new_wall with lists of floats in and a flat list out"},
+  {"U_new_wall_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of U_new_wall over the rows of its (N, n) arguments"}};
 
-static PyObject* py_U_new_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "U_new_wall_sum() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "U_new_wall_sum", names_U_new_wall[i], sizes_U_new_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_U_new_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_F_new_wall[] = { "q", "goal", "wall", "rep_n", NULL };
+/* F_new_wall */
+static const char* const names_F_new_wall[] = { "q", "goal", "wall", "rep_n", NULL };
 static const npy_intp sizes_F_new_wall[] = { 2, 2, 4, 3, 0 };
-
-/* F_new_wall on arrays: one call, or a batch of n rows */
-static PyObject* call_F_new_wall(PyObject* const* args) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 4; ++i) {
-    if (nhc_arg(args[i], "F_new_wall", names_F_new_wall[i], sizes_F_new_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "F_new_wall: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_F_new_wall[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_F_new_wall((const potentials_real*)PyArray_DATA(a[0]), (const potentials_real*)PyArray_DATA(a[1]), (const potentials_real*)PyArray_DATA(a[2]), (const potentials_real*)PyArray_DATA(a[3]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 2, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_F_new_wall_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 4; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_F_new_wall(const double* const* in, double* out) {
+  (void)in;
+  potentials_F_new_wall((const potentials_real*)in[0], (const potentials_real*)in[1], (const potentials_real*)in[2], (const potentials_real*)in[3], (potentials_real*)out);
 }
-
-static PyObject* vc_F_new_wall(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[4];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 4) return call_F_new_wall(args);
-  if (nhc_args("F_new_wall", names_F_new_wall, 4, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_F_new_wall(argv);
+static void batch_F_new_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_new_wall_batch(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
-
-/* F_new_wall.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_F_new_wall_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[2];
-  double in1[2];
-  double in2[4];
-  double in3[3];
-  double out[2];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "F_new_wall.lists() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 2, in0) == 0 && nhc_list(args[1], 2, in1) == 0 && nhc_list(args[2], 4, in2) == 0 && nhc_list(args[3], 3, in3) == 0 && 1) {
-    potentials_F_new_wall(in0, in1, in2, in3, out);
-    return nhc_to_list(out, 2);
-  }
-  res = call_F_new_wall(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_F_new_wall(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_F_new_wall_sum(n, (const potentials_real*)in[0], s[0], (const potentials_real*)in[1], s[1], (const potentials_real*)in[2], s[2], (const potentials_real*)in[3], s[3], (potentials_real*)out);
 }
+static const nhc_desc desc_F_new_wall = {"F_new_wall", "F_new_wall_sum", 4, names_F_new_wall, sizes_F_new_wall,
+                                2, 1, 2, one_F_new_wall, batch_F_new_wall, sum_F_new_wall};
+static PyMethodDef defs_F_new_wall[] = {
+  {"F_new_wall_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "F_new_wall with lists of floats in and a flat list out"},
+  {"F_new_wall_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of F_new_wall over the rows of its (N, n) arguments"}};
 
-static PyObject* py_F_new_wall_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[4];
-  npy_intp rows[4];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 2, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 4) {
-    PyErr_Format(PyExc_TypeError, "F_new_wall_sum() takes 4 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "F_new_wall_sum", names_F_new_wall[i], sizes_F_new_wall[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_F_new_wall_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[1]), rows[1] >= 0 ? 2 : 0, (const potentials_real*)PyArray_DATA(a[2]), rows[2] >= 0 ? 4 : 0, (const potentials_real*)PyArray_DATA(a[3]), rows[3] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
-
-
-
-
-static const char* names_kappa[] = { "line", NULL };
+/* kappa */
+static const char* const names_kappa[] = { "line", NULL };
 static const npy_intp sizes_kappa[] = { 3, 0 };
-
-/* kappa on arrays: one call, or a batch of n rows */
-static PyObject* call_kappa(PyObject* const* args) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = -1;
-  PyArrayObject* out;
-  Py_ssize_t i;
-  for (i = 0; i < 1; ++i) {
-    if (nhc_arg(args[i], "kappa", names_kappa[i], sizes_kappa[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) {
-      if (n >= 0 && rows[i] != n) {
-        PyErr_Format(nhc_input_error, "kappa: argument '%s' has %zd rows, expected %zd like the other batch arguments",
-                     names_kappa[i], (Py_ssize_t)rows[i], (Py_ssize_t)n);
-        for (; i >= 0; --i) Py_DECREF(a[i]);
-        return NULL;
-      }
-      n = rows[i];
-    }
-  }
-  if (n < 0) {
-    npy_intp dims[2] = { 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-    if (out != NULL)
-      potentials_kappa((const potentials_real*)PyArray_DATA(a[0]), (potentials_real*)PyArray_DATA(out));
-  } else {
-    npy_intp dims[3] = {n, 1, 1 };
-    out = (PyArrayObject*)PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (out != NULL) {
-      Py_BEGIN_ALLOW_THREADS
-      potentials_kappa_batch(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-      Py_END_ALLOW_THREADS
-    }
-  }
-  for (i = 0; i < 1; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
+static void one_kappa(const double* const* in, double* out) {
+  (void)in;
+  potentials_kappa((const potentials_real*)in[0], (potentials_real*)out);
 }
-
-static PyObject* vc_kappa(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
-  PyObject* argv[1];
-  (void)self;
-  if (kwnames == NULL && PyVectorcall_NARGS(nargsf) == 1) return call_kappa(args);
-  if (nhc_args("kappa", names_kappa, 1, args, nargsf, kwnames, argv) < 0) return NULL;
-  return call_kappa(argv);
+static void batch_kappa(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_kappa_batch(n, (const potentials_real*)in[0], s[0], (potentials_real*)out);
 }
-
-/* kappa.lists: lists of floats in, a flat list out; anything else goes through the array path */
-static PyObject* py_kappa_lists(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  double in0[3];
-  double out[1];
-  PyObject *res, *flat, *lst;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "kappa.lists() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  if (nhc_list(args[0], 3, in0) == 0 && 1) {
-    potentials_kappa(in0, out);
-    return nhc_to_list(out, 1);
-  }
-  res = call_kappa(args);
-  if (res == NULL) return NULL;
-  flat = PyArray_Ravel((PyArrayObject*)res, NPY_CORDER);
-  Py_DECREF(res);
-  if (flat == NULL) return NULL;
-  lst = PyArray_ToList((PyArrayObject*)flat);
-  Py_DECREF(flat);
-  return lst;
+static void sum_kappa(long n, const double* const* in, const long* s, double* out) {
+  (void)in;
+  (void)s;
+  potentials_kappa_sum(n, (const potentials_real*)in[0], s[0], (potentials_real*)out);
 }
+static const nhc_desc desc_kappa = {"kappa", "kappa_sum", 1, names_kappa, sizes_kappa,
+                                1, 1, 1, one_kappa, batch_kappa, sum_kappa};
+static PyMethodDef defs_kappa[] = {
+  {"kappa_lists", (PyCFunction)(void (*)(void))nhc_lists, METH_FASTCALL, "kappa with lists of floats in and a flat list out"},
+  {"kappa_sum", (PyCFunction)(void (*)(void))nhc_sum, METH_FASTCALL, "the sum of kappa over the rows of its (N, n) arguments"}};
 
-static PyObject* py_kappa_sum(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyArrayObject* a[1];
-  npy_intp rows[1];
-  npy_intp n = 1;
-  npy_intp dims[2] = { 1, 1 };
-  PyArrayObject* out;
-  Py_ssize_t i;
-  (void)self;
-  if (nargs != 1) {
-    PyErr_Format(PyExc_TypeError, "kappa_sum() takes 1 arguments (%zd given)", nargs);
-    return NULL;
-  }
-  for (i = 0; i < nargs; ++i) {
-    if (nhc_arg(args[i], "kappa_sum", names_kappa[i], sizes_kappa[i], &a[i], &rows[i]) < 0) {
-      while (--i >= 0) Py_DECREF(a[i]);
-      return NULL;
-    }
-    if (rows[i] >= 0) n = rows[i];
-  }
-  out = (PyArrayObject*)PyArray_SimpleNew(1, dims, NPY_DOUBLE);
-  if (out != NULL) {
-    potentials_kappa_sum(n, (const potentials_real*)PyArray_DATA(a[0]), rows[0] >= 0 ? 3 : 0, (potentials_real*)PyArray_DATA(out));
-  }
-  for (i = 0; i < nargs; ++i) Py_DECREF(a[i]);
-  return (PyObject*)out;
-}
+/* Every function: its nhc_desc, its two module-level methods (.lists, .sum) and its docstring. */
+static const struct {
+  const nhc_desc* desc;
+  PyMethodDef* defs;
+  const char* doc;
+} nhc_functions[] = {
+  {&desc_rho_circle, defs_rho_circle, "distance to a circle's surface"},
+  {&desc_rho_wall, defs_rho_wall, "distance to a wall segment"},
+  {&desc_U_att1, defs_U_att1, "attractive potential, m = 1 (Ge & Cui eq. 1)"},
+  {&desc_F_att1, defs_F_att1, "attractive force -grad U_att, m = 1 (Ge & Cui eq. 2)"},
+  {&desc_U_att2, defs_U_att2, "attractive potential, m = 2 (Ge & Cui eq. 1)"},
+  {&desc_F_att2, defs_F_att2, "attractive force -grad U_att, m = 2 (Ge & Cui eq. 2)"},
+  {&desc_U_rep_circle, defs_U_rep_circle, "classic repulsive potential of one circle (Ge & Cui eq. 3)"},
+  {&desc_F_rep_circle, defs_F_rep_circle, "classic repulsive force of one circle (-grad of Ge & Cui eq. 3)"},
+  {&desc_U_new_circle, defs_U_new_circle, "new repulsive potential of one circle (vanishes at the goal) (Ge & Cui Sec. III)"},
+  {&desc_F_new_circle, defs_F_new_circle, "new repulsive force of one circle (Ge & Cui Sec. III)"},
+  {&desc_U_rep_wall, defs_U_rep_wall, "classic repulsive potential of one wall (Ge & Cui eq. 3)"},
+  {&desc_F_rep_wall, defs_F_rep_wall, "classic repulsive force of one wall (-grad of Ge & Cui eq. 3)"},
+  {&desc_U_new_wall, defs_U_new_wall, "new repulsive potential of one wall (vanishes at the goal) (Ge & Cui Sec. III)"},
+  {&desc_F_new_wall, defs_F_new_wall, "new repulsive force of one wall (Ge & Cui Sec. III)"},
+  {&desc_kappa, defs_kappa, "sufficient bound: no spurious equilibrium on the obstacle-goal line when xi / eta > kappa (m = 2, point obstacle; our result) (nhcodegen, not Ge & Cui)"},
+  {NULL, NULL, NULL}};
 
-
-static PyMethodDef methods[] = {
-  {"rho_circle_lists", (PyCFunction)(void (*)(void))py_rho_circle_lists, METH_FASTCALL, "rho_circle with lists of floats in and a flat list out"},
-  {"rho_circle_sum", (PyCFunction)(void (*)(void))py_rho_circle_sum, METH_FASTCALL, "the sum of rho_circle over the rows of its (N, n) arguments"},
-  {"rho_wall_lists", (PyCFunction)(void (*)(void))py_rho_wall_lists, METH_FASTCALL, "rho_wall with lists of floats in and a flat list out"},
-  {"rho_wall_sum", (PyCFunction)(void (*)(void))py_rho_wall_sum, METH_FASTCALL, "the sum of rho_wall over the rows of its (N, n) arguments"},
-  {"U_att1_lists", (PyCFunction)(void (*)(void))py_U_att1_lists, METH_FASTCALL, "U_att1 with lists of floats in and a flat list out"},
-  {"U_att1_sum", (PyCFunction)(void (*)(void))py_U_att1_sum, METH_FASTCALL, "the sum of U_att1 over the rows of its (N, n) arguments"},
-  {"F_att1_lists", (PyCFunction)(void (*)(void))py_F_att1_lists, METH_FASTCALL, "F_att1 with lists of floats in and a flat list out"},
-  {"F_att1_sum", (PyCFunction)(void (*)(void))py_F_att1_sum, METH_FASTCALL, "the sum of F_att1 over the rows of its (N, n) arguments"},
-  {"U_att2_lists", (PyCFunction)(void (*)(void))py_U_att2_lists, METH_FASTCALL, "U_att2 with lists of floats in and a flat list out"},
-  {"U_att2_sum", (PyCFunction)(void (*)(void))py_U_att2_sum, METH_FASTCALL, "the sum of U_att2 over the rows of its (N, n) arguments"},
-  {"F_att2_lists", (PyCFunction)(void (*)(void))py_F_att2_lists, METH_FASTCALL, "F_att2 with lists of floats in and a flat list out"},
-  {"F_att2_sum", (PyCFunction)(void (*)(void))py_F_att2_sum, METH_FASTCALL, "the sum of F_att2 over the rows of its (N, n) arguments"},
-  {"U_rep_circle_lists", (PyCFunction)(void (*)(void))py_U_rep_circle_lists, METH_FASTCALL, "U_rep_circle with lists of floats in and a flat list out"},
-  {"U_rep_circle_sum", (PyCFunction)(void (*)(void))py_U_rep_circle_sum, METH_FASTCALL, "the sum of U_rep_circle over the rows of its (N, n) arguments"},
-  {"F_rep_circle_lists", (PyCFunction)(void (*)(void))py_F_rep_circle_lists, METH_FASTCALL, "F_rep_circle with lists of floats in and a flat list out"},
-  {"F_rep_circle_sum", (PyCFunction)(void (*)(void))py_F_rep_circle_sum, METH_FASTCALL, "the sum of F_rep_circle over the rows of its (N, n) arguments"},
-  {"U_new_circle_lists", (PyCFunction)(void (*)(void))py_U_new_circle_lists, METH_FASTCALL, "U_new_circle with lists of floats in and a flat list out"},
-  {"U_new_circle_sum", (PyCFunction)(void (*)(void))py_U_new_circle_sum, METH_FASTCALL, "the sum of U_new_circle over the rows of its (N, n) arguments"},
-  {"F_new_circle_lists", (PyCFunction)(void (*)(void))py_F_new_circle_lists, METH_FASTCALL, "F_new_circle with lists of floats in and a flat list out"},
-  {"F_new_circle_sum", (PyCFunction)(void (*)(void))py_F_new_circle_sum, METH_FASTCALL, "the sum of F_new_circle over the rows of its (N, n) arguments"},
-  {"U_rep_wall_lists", (PyCFunction)(void (*)(void))py_U_rep_wall_lists, METH_FASTCALL, "U_rep_wall with lists of floats in and a flat list out"},
-  {"U_rep_wall_sum", (PyCFunction)(void (*)(void))py_U_rep_wall_sum, METH_FASTCALL, "the sum of U_rep_wall over the rows of its (N, n) arguments"},
-  {"F_rep_wall_lists", (PyCFunction)(void (*)(void))py_F_rep_wall_lists, METH_FASTCALL, "F_rep_wall with lists of floats in and a flat list out"},
-  {"F_rep_wall_sum", (PyCFunction)(void (*)(void))py_F_rep_wall_sum, METH_FASTCALL, "the sum of F_rep_wall over the rows of its (N, n) arguments"},
-  {"U_new_wall_lists", (PyCFunction)(void (*)(void))py_U_new_wall_lists, METH_FASTCALL, "U_new_wall with lists of floats in and a flat list out"},
-  {"U_new_wall_sum", (PyCFunction)(void (*)(void))py_U_new_wall_sum, METH_FASTCALL, "the sum of U_new_wall over the rows of its (N, n) arguments"},
-  {"F_new_wall_lists", (PyCFunction)(void (*)(void))py_F_new_wall_lists, METH_FASTCALL, "F_new_wall with lists of floats in and a flat list out"},
-  {"F_new_wall_sum", (PyCFunction)(void (*)(void))py_F_new_wall_sum, METH_FASTCALL, "the sum of F_new_wall over the rows of its (N, n) arguments"},
-  {"kappa_lists", (PyCFunction)(void (*)(void))py_kappa_lists, METH_FASTCALL, "kappa with lists of floats in and a flat list out"},
-  {"kappa_sum", (PyCFunction)(void (*)(void))py_kappa_sum, METH_FASTCALL, "the sum of kappa over the rows of its (N, n) arguments"},
-  {NULL, NULL, 0, NULL}};
+static PyMethodDef methods[] = { {NULL, NULL, 0, NULL} };
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_potentials_ext", "Generated by nhcodegen.", -1, methods,
                                        NULL, NULL, NULL, NULL};
 
-static int nhc_add(PyObject* m, const char* name, vectorcallfunc vc, const char* doc) {
-  nhc_fn* fn = PyObject_New(nhc_fn, &nhc_fn_type);
-  char key[128];
-  if (fn == NULL) return -1;
-  fn->vectorcall = vc;
-  fn->name = PyUnicode_FromString(name);
+/* The function object of one generated function, and its .lists and .sum, into the module. */
+static int nhc_add(PyObject* m, const nhc_desc* d, PyMethodDef* defs, const char* doc) {
+  nhc_fn* fn;
+  PyObject* cap = PyCapsule_New((void*)d, NULL, NULL);
+  PyObject* modname = PyModule_GetNameObject(m);
+  int k;
+  if (cap == NULL || modname == NULL) {
+    Py_XDECREF(cap);
+    Py_XDECREF(modname);
+    return -1;
+  }
+  fn = PyObject_New(nhc_fn, &nhc_fn_type);
+  if (fn == NULL) {
+    Py_DECREF(cap);
+    Py_DECREF(modname);
+    return -1;
+  }
+  fn->vectorcall = nhc_vectorcall;
+  fn->desc = d;
+  fn->name = PyUnicode_FromString(d->name);
   fn->doc = PyUnicode_FromString(doc);
-  PyOS_snprintf(key, sizeof key, "%s_lists", name);
-  fn->lists = PyObject_GetAttrString(m, key);
-  PyOS_snprintf(key, sizeof key, "%s_sum", name);
-  fn->sum = PyObject_GetAttrString(m, key);
-  if (fn->name == NULL || fn->doc == NULL || fn->lists == NULL || fn->sum == NULL ||
-      PyModule_AddObject(m, name, (PyObject*)fn) < 0) {
+  fn->lists = PyCFunction_NewEx(&defs[0], cap, modname);
+  fn->sum = PyCFunction_NewEx(&defs[1], cap, modname);
+  Py_DECREF(cap);
+  Py_DECREF(modname);
+  if (fn->name == NULL || fn->doc == NULL || fn->lists == NULL || fn->sum == NULL) {
+    Py_DECREF(fn);
+    return -1;
+  }
+  for (k = 0; k < 2; ++k) {  /* the module's <name>_lists and <name>_sum */
+    PyObject* f = k == 0 ? fn->lists : fn->sum;
+    Py_INCREF(f);
+    if (PyModule_AddObject(m, defs[k].ml_name, f) < 0) {
+      Py_DECREF(f);
+      Py_DECREF(fn);
+      return -1;
+    }
+  }
+  if (PyModule_AddObject(m, d->name, (PyObject*)fn) < 0) {
     Py_DECREF(fn);
     return -1;
   }
@@ -1870,21 +766,11 @@ PyMODINIT_FUNC PyInit__potentials_ext(void) {
   if (m == NULL) return NULL;
   Py_INCREF(nhc_input_error);
   if (PyModule_AddObject(m, "InputError", nhc_input_error) < 0) goto fail;
-  if (nhc_add(m, "rho_circle", vc_rho_circle, "distance to a circle's surface") < 0) goto fail;
-  if (nhc_add(m, "rho_wall", vc_rho_wall, "distance to a wall segment") < 0) goto fail;
-  if (nhc_add(m, "U_att1", vc_U_att1, "attractive potential, m = 1 (Ge & Cui eq. 1)") < 0) goto fail;
-  if (nhc_add(m, "F_att1", vc_F_att1, "attractive force -grad U_att, m = 1 (Ge & Cui eq. 2)") < 0) goto fail;
-  if (nhc_add(m, "U_att2", vc_U_att2, "attractive potential, m = 2 (Ge & Cui eq. 1)") < 0) goto fail;
-  if (nhc_add(m, "F_att2", vc_F_att2, "attractive force -grad U_att, m = 2 (Ge & Cui eq. 2)") < 0) goto fail;
-  if (nhc_add(m, "U_rep_circle", vc_U_rep_circle, "classic repulsive potential of one circle (Ge & Cui eq. 3)") < 0) goto fail;
-  if (nhc_add(m, "F_rep_circle", vc_F_rep_circle, "classic repulsive force of one circle (-grad of Ge & Cui eq. 3)") < 0) goto fail;
-  if (nhc_add(m, "U_new_circle", vc_U_new_circle, "new repulsive potential of one circle (vanishes at the goal) (Ge & Cui Sec. III)") < 0) goto fail;
-  if (nhc_add(m, "F_new_circle", vc_F_new_circle, "new repulsive force of one circle (Ge & Cui Sec. III)") < 0) goto fail;
-  if (nhc_add(m, "U_rep_wall", vc_U_rep_wall, "classic repulsive potential of one wall (Ge & Cui eq. 3)") < 0) goto fail;
-  if (nhc_add(m, "F_rep_wall", vc_F_rep_wall, "classic repulsive force of one wall (-grad of Ge & Cui eq. 3)") < 0) goto fail;
-  if (nhc_add(m, "U_new_wall", vc_U_new_wall, "new repulsive potential of one wall (vanishes at the goal) (Ge & Cui Sec. III)") < 0) goto fail;
-  if (nhc_add(m, "F_new_wall", vc_F_new_wall, "new repulsive force of one wall (Ge & Cui Sec. III)") < 0) goto fail;
-  if (nhc_add(m, "kappa", vc_kappa, "sufficient bound: no spurious equilibrium on the obstacle-goal line when xi / eta > kappa (m = 2, point obstacle; our result) (nhcodegen, not Ge & Cui)") < 0) goto fail;
+  {
+    int k;
+    for (k = 0; nhc_functions[k].desc != NULL; ++k)
+      if (nhc_add(m, nhc_functions[k].desc, nhc_functions[k].defs, nhc_functions[k].doc) < 0) goto fail;
+  }
   return m;
 fail:
   Py_DECREF(m);
