@@ -8,6 +8,7 @@ from __future__ import annotations
 import ctypes
 import itertools
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +44,19 @@ def _import_extension(robot: str, path: Path):
     mod = importlib.util.module_from_spec(spec)
     loader.exec_module(mod)
     return mod
+
+
+def _table(a, cols: int, name: str, what: str) -> np.ndarray:
+    """``a`` (one row or an (n, cols) table of real numbers) as a C-contiguous float64 (n, cols) array, or
+    InputError naming the argument of simulate_many."""
+    try:
+        arr = np.asarray(a, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"simulate_many: argument '{name}' must be real numbers") from None
+    if arr.ndim not in (1, 2) or arr.shape[-1] != cols:
+        raise InputError(f"simulate_many: argument '{name}' has shape {arr.shape}, expected ({cols},) or (n, {cols}): "
+                         f"{what} per row")
+    return np.ascontiguousarray(np.atleast_2d(arr))
 
 
 class CModel:
@@ -108,19 +122,30 @@ class CModel:
             self._many.argtypes = [ctypes.c_long, DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_long, ctypes.c_long,
                                    DOUBLE_P, ctypes.c_double, DOUBLE_P, DOUBLE_P, ctypes.POINTER(ctypes.c_long)]
 
+    def _closed_loop(self, fname: str) -> None:
+        """InputError unless this module has the closed loop the RK4 loops integrate."""
+        if not hasattr(self, "_sim"):
+            robot = self._module.__name__.rsplit(".", 1)[-1]
+            raise InputError(f"{fname}: '{robot}' has no closed loop (a robot derived without a controller: its "
+                             "plant is stepped by plant_advance)")
+
     def simulate_many(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 10, hold=None,
                       bound: float = 1e6, threads: int = 1, lanes: bool = True, real: str = "double") -> dict:
         """n robots (rows of x0 and params) over one reference, metrics computed as the run goes.
 
         Returns ``final`` (n, nx), ``metrics`` (n, n_outputs, 3: RMS, max |.|, last value of each of
-        OUTPUT_NAMES, sampled every ``stride`` steps) and ``status`` (n: 0, k > 0 non-finite at step k,
-        -k some |x| above ``bound`` at step k). ``threads`` > 1 splits the robots over threads (the C
-        loop runs without the GIL). ``lanes``: several robots per instruction (<robot>_simulate_lanes of
-        the batch library, W = 8 robots per block) where it is built, else one at a time
-        (<robot>_simulate_many); a robot's results are the same either way to about 1e-13. ``real``
-        "float": computed in float by the batch library built with -DNHCODEGEN_REAL=float (16 robots per
-        block in the lanes; the arguments rounded to float, the results returned as float64), for sweeps
-        whose metrics need no more than float's 7 digits (raises BuildError where it cannot be built)."""
+        OUTPUT_NAMES, sampled every ``stride`` steps), ``status`` (n: 0, k > 0 non-finite at step k,
+        -k some |x| above ``bound`` at step k) and ``lanes`` (the robots per instruction block, 1 for
+        the scalar loop). ``threads`` > 1 splits the robots over threads (the C loop runs without the
+        GIL). ``lanes``: several robots per instruction (<robot>_simulate_lanes of the batch library,
+        W = 8 robots per block) where it is built, else one at a time (<robot>_simulate_many); a
+        robot's results are the same either way to about 1e-13. ``real`` "float": computed in float by
+        the batch library built with -DNHCODEGEN_REAL=float (16 robots per block in the lanes; the
+        arguments rounded to float, ``bound`` at most float's largest, the results returned as
+        float64), for sweeps whose metrics need no more than float's 7 digits (there a robot's results
+        also depend, to float's precision, on whether it ran in a block or in the scalar loop: libmvec's
+        sinf/cosf against libm's)."""
+        self._closed_loop("simulate_many")
         nx, nr, npar, nout = len(self.STATE_NAMES), len(self.REF_NAMES), len(self.PARAM_NAMES), len(self.OUTPUT_NAMES)
         n_steps = check_count(n_steps, "n_steps", "simulate_many")
         dt = check_step(dt, "simulate_many")
@@ -128,20 +153,47 @@ class CModel:
         threads = check_count(threads, "threads", "simulate_many", low=1, high=1024)
         if real not in ("double", "float"):
             raise InputError(f"simulate_many: real must be 'double' or 'float', got {real!r}")
-        x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
+        x0 = _table(x0, nx, "x0", "a state")
         n = x0.shape[0]
-        params = np.ascontiguousarray(np.broadcast_to(np.asarray(params, dtype=np.float64), (n, npar)))
-        if x0.shape[1] != nx:
-            raise InputError(f"simulate_many: x0 has {x0.shape[1]} columns, expected {nx}")
+        params = _table(params, npar, "params", "a parameter vector")
+        if params.shape[0] == 1:
+            params = np.ascontiguousarray(np.broadcast_to(params, (n, npar)))
+        elif params.shape[0] != n:
+            raise InputError(f"simulate_many: argument 'params' has {params.shape[0]} rows, expected 1 or {n} "
+                             "(one per row of x0)")
         ref = check_rows(ref_samples, 2 * n_steps + 1, nr, "simulate_many", "ref_samples")
         hold_a = None if hold is None else check_rows(hold, 1, nx, "simulate_many", "hold").reshape(nx)
+        try:
+            bound = float(bound)
+        except (TypeError, ValueError):
+            raise InputError(f"simulate_many: argument 'bound' must be a number, got {bound!r}") from None
+        P: Any
+        dtype: Any
         if real == "float":
-            return self._simulate_many_float(x0, ref, params, dt, n_steps, stride, hold_a, bound, lanes)
-        final = np.empty((n, nx))
-        metrics = np.empty((n, nout, 3))
+            lib = self._float_batch_library()
+            prefix = getattr(self._module, "C_PREFIX", self._module.__name__.rsplit(".", 1)[-1])
+            P, real_t, dtype = ctypes.POINTER(ctypes.c_float), ctypes.c_float, np.float32
+            fmax = float(np.finfo(np.float32).max)
+            bound = min(bound, fmax) if bound > 0 else bound
+            scalar = lib[f"{prefix}_simulate_many"]
+            vec = lib[f"{prefix}_simulate_lanes"] if lanes else None
+            for fn in (scalar, vec):
+                if fn is not None:
+                    fn.restype = ctypes.c_long
+                    fn.argtypes = [ctypes.c_long, P, P, P, real_t, ctypes.c_long, ctypes.c_long, P, real_t, P, P,
+                                   ctypes.POINTER(ctypes.c_long)]
+            W = int(lib[f"{prefix}_batch_lanes"]()) if lanes else 1
+            with np.errstate(over="ignore"):  # a number beyond float's range becomes inf: its run reports it
+                x0, ref, params = (np.ascontiguousarray(v, dtype=dtype) for v in (x0, ref, params))
+                hold_a = None if hold_a is None else np.ascontiguousarray(hold_a, dtype=dtype)
+        else:
+            P, dtype = DOUBLE_P, np.float64
+            scalar = self._many
+            vec = self.batch_function("lanes") if lanes else None
+            W = vec.lanes if vec is not None else 1
+        final = np.empty((n, nx), dtype=dtype)
+        metrics = np.empty((n, nout, 3), dtype=dtype)
         status = np.zeros(n, dtype=np.int64)
-        vec = self.batch_function("lanes") if lanes else None
-        W = vec.lanes if vec is not None else 1
 
         def run(lo: int, hi: int) -> None:
             # whole blocks of W robots in lanes; a last partial block too unless it holds fewer than W / 3
@@ -150,15 +202,14 @@ class CModel:
             cut = hi - rem if rem * 3 < W else hi
             if vec is not None and cut > lo:
                 one(vec, lo, cut)
-            one(self._many, cut if vec is not None else lo, hi)
+            one(scalar, cut if vec is not None else lo, hi)
 
         def one(fn, lo: int, hi: int) -> None:
             if hi <= lo:
                 return
-            fn(hi - lo, x0[lo:hi].ctypes.data_as(DOUBLE_P), ref.ctypes.data_as(DOUBLE_P),
-               params[lo:hi].ctypes.data_as(DOUBLE_P), float(dt), int(n_steps), max(1, int(stride)),
-               None if hold_a is None else hold_a.ctypes.data_as(DOUBLE_P), float(bound),
-               final[lo:hi].ctypes.data_as(DOUBLE_P), metrics[lo:hi].ctypes.data_as(DOUBLE_P),
+            fn(hi - lo, x0[lo:hi].ctypes.data_as(P), ref.ctypes.data_as(P), params[lo:hi].ctypes.data_as(P),
+               dt, int(n_steps), max(1, int(stride)), None if hold_a is None else hold_a.ctypes.data_as(P), bound,
+               final[lo:hi].ctypes.data_as(P), metrics[lo:hi].ctypes.data_as(P),
                status[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
 
         if threads <= 1 or n < 2:
@@ -169,37 +220,15 @@ class CModel:
             edges = np.linspace(0, n, threads + 1).astype(int)
             with ThreadPoolExecutor(threads) as pool:
                 list(pool.map(lambda ab: run(*ab), itertools.pairwise(edges)))
-        return {"final": final, "metrics": metrics, "status": status}
-
-    def _simulate_many_float(self, x0, ref, params, dt, n_steps, stride, hold, bound, lanes: bool) -> dict:
-        """simulate_many in float: the float batch library's <robot>_simulate_lanes (or its
-        <robot>_simulate_many with ``lanes`` False), one thread."""
-        lib = self._float_batch_library()
-        prefix = getattr(self._module, "C_PREFIX", self._module.__name__.rsplit(".", 1)[-1])
-        F = ctypes.POINTER(ctypes.c_float)
-        fn = lib[f"{prefix}_simulate_lanes" if lanes else f"{prefix}_simulate_many"]
-        fn.restype = ctypes.c_long
-        fn.argtypes = [ctypes.c_long, F, F, F, ctypes.c_float, ctypes.c_long, ctypes.c_long, F, ctypes.c_float, F, F,
-                       ctypes.POINTER(ctypes.c_long)]
-        n, nx, nout = x0.shape[0], x0.shape[1], len(self.OUTPUT_NAMES)
-        x0f, reff, pf = (np.ascontiguousarray(a, dtype=np.float32) for a in (x0, ref, params))
-        holdf = None if hold is None else np.ascontiguousarray(hold, dtype=np.float32)
-        final = np.empty((n, nx), dtype=np.float32)
-        metrics = np.empty((n, nout, 3), dtype=np.float32)
-        status = np.zeros(n, dtype=np.int64)
-        if n > 0:
-            fn(n, x0f.ctypes.data_as(F), reff.ctypes.data_as(F), pf.ctypes.data_as(F), float(dt), int(n_steps),
-               max(1, int(stride)), None if holdf is None else holdf.ctypes.data_as(F), float(bound),
-               final.ctypes.data_as(F), metrics.ctypes.data_as(F), status.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
-        return {"final": final.astype(np.float64), "metrics": metrics.astype(np.float64), "status": status,
-                "lanes": int(lib[f"{prefix}_batch_lanes"]()) if lanes else 1}
+        return {"final": final.astype(np.float64, copy=False), "metrics": metrics.astype(np.float64, copy=False),
+                "status": status, "lanes": W}
 
     def _float_batch_library(self) -> ctypes.CDLL:
         """lib<robot>_batch.so computed in float (vectorized for this machine where it can be), cached."""
         if "_float_batch" not in self.__dict__:
             robot = self._module.__name__.rsplit(".", 1)[-1]
-            if not hasattr(self, "_sim") or not (generated_dir(robot) / f"{robot}_batch.c").exists():
-                raise BuildError(f"simulate_many: '{robot}' has no batch loops (no closed loop or no {robot}_batch.c)")
+            if not (generated_dir(robot) / f"{robot}_batch.c").exists():
+                raise BuildError(f"simulate_many: '{robot}' has no {robot}_batch.c; run `make derive`")
 
             def build():
                 try:
@@ -292,6 +321,7 @@ class CModel:
         """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows).
 
         ``hold``: optional boolean mask of state entries kept at their initial value."""
+        self._closed_loop("simulate")
         nx, nr = len(self.STATE_NAMES), len(self.REF_NAMES)
         n_steps = check_count(n_steps, "n_steps", "simulate")
         dt = check_step(dt, "simulate")

@@ -165,6 +165,46 @@ def test_float_is_the_only_other_precision():
                           np.zeros(len(mod.PARAM_NAMES)), 0.01, 1, real="half")
 
 
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_simulate_many_names_what_is_wrong(real):
+    """Bad tables, bounds and robots without a closed loop are one-line InputErrors, in either precision."""
+    mod = nhcodegen.load("diffdrive", "c")
+    nx, nr, npar = len(mod.STATE_NAMES), len(mod.REF_NAMES), len(mod.PARAM_NAMES)
+    X0, R, P = np.zeros((5, nx)), np.zeros((3, nr)), np.ones((5, npar))
+    cases = [
+        ((X0, R, P[:, :-1]), {}, rf"'params' has shape \(5, {npar - 1}\), expected \({npar},\) or \(n, {npar}\)"),
+        ((X0, R, P[:2]), {}, "'params' has 2 rows, expected 1 or 5"),
+        (("abc", R, P), {}, "'x0' must be real numbers"),
+        ((np.zeros((2, 2, nx)), R, P), {}, rf"'x0' has shape \(2, 2, {nx}\)"),
+        ((X0, R, P), {"bound": "x"}, "'bound' must be a number"),
+    ]
+    for args, kw, message in cases:
+        with pytest.raises(InputError, match=message):
+            mod.simulate_many(*args, 0.01, 1, real=real, **kw)
+    plant = nhcodegen.load("bicycle", "c")
+    for call in (lambda: plant.simulate_many(np.zeros((1, 11)), np.zeros((3, 1)), np.zeros(1), 0.01, 1, real=real),
+                 lambda: plant.simulate(np.zeros(11), np.zeros((3, 1)), np.zeros(1), 0.01, 1)):
+        with pytest.raises(InputError, match="'bicycle' has no closed loop"):
+            call()
+
+
+def test_float_lanes_on_two_threads_and_past_floats_range():
+    mod, X0, P, ref = _problem("diffdrive", 37)
+    dt, n = 0.001, 2000
+    R = half_step_samples(ref, 0.0, dt, n)
+    one = mod.simulate_many(X0, R, P, dt, n, 10, real="float")
+    two = mod.simulate_many(X0, R, P, dt, n, 10, real="float", threads=2)
+    assert not one["status"].any() and not two["status"].any()
+    # the threads split the robots into other blocks: lanes and scalar loop differ to float's precision
+    np.testing.assert_allclose(two["final"], one["final"], rtol=1e-4, atol=1e-4)
+    assert mod.simulate_many(X0, R, P, dt, n, 10, real="float", bound=1e300)["status"].sum() == 0  # bound: float's max
+    X = X0.copy()
+    X[3, 0] = 1e39  # beyond float's range: inf, reported as a non-finite state at the first sample
+    with np.errstate(all="raise"):
+        status = mod.simulate_many(X, R, P, dt, n, 10, real="float")["status"]
+    assert status[3] == 1 and (status != 0).sum() == 1
+
+
 def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
     """Built without libmvec the lane loop computes exactly the scalar loop's numbers: every operation
     of the lane bodies is printed as CasADi prints it (codegen/c_printer.py)."""
