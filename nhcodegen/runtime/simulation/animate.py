@@ -132,8 +132,11 @@ def animate_run(res, folder: Path, seconds: float = SECONDS) -> list[Path]:
     arrow = ax.annotate("", xy=(0, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "C3", "lw": 2}, zorder=6)
     ax.plot([], [], color="C3", lw=2, label="heading")
     title = ax.set_title("")
-    legend = ax.legend(loc="upper left", fontsize="small")
-    moving = [trace, body_patch, *wheel_patches, arrow, title, legend]
+    # the legend below the axes, where the robot never goes (in a corner of the axes it covered the
+    # robot wherever the run passed that corner); it does not move: drawn once with the still parts
+    fig.subplots_adjust(bottom=0.24)
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=3, fontsize="small", frameon=False)
+    moving = [trace, body_patch, *wheel_patches, arrow, title]
     moving += [a for bar, patch, _tb, tws, _tw in trailer_patches for a in (bar, patch, *tws)]
     moving += [a for a in (ghost_trace, ghost) if a is not None]
 
