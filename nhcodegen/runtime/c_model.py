@@ -241,9 +241,14 @@ class CModel:
 
     def batch_function(self, name: str):
         """An entry point of lib<robot>_batch.so (generated/<robot>/<robot>_batch.c, see cbuild.build_batch):
-        "lanes" (<robot>_simulate_lanes, built for this machine) or "ref" (<robot>_simulate_ref, portable);
-        None where the robot has no batch source or it cannot be built. Built on first use, cached."""
+        "lanes" (<robot>_simulate_lanes, built for this machine) or "ref" (<robot>_simulate_ref, with
+        the library's flags: the extension's shared object has it where it was built from the batch
+        source); None where the robot has no batch source or it cannot be built. Built on first use,
+        cached."""
         cache = self.__dict__.setdefault("_batch_fns", {})
+        prefix = getattr(self._module, "C_PREFIX", self._module.__name__.rsplit(".", 1)[-1])
+        if name == "ref" and name not in cache and hasattr(self._lib, f"{prefix}_simulate_ref"):
+            cache[name] = self._ref_function(self._lib[f"{prefix}_simulate_ref"])
         if name not in cache:
             fn = None
             robot = self._module.__name__.rsplit(".", 1)[-1]
@@ -260,12 +265,17 @@ class CModel:
                     fn.restype, fn.argtypes = self._many.restype, self._many.argtypes
                     fn.lanes = int(lib[f"{prefix}_batch_lanes"]())  # type: ignore[attr-defined]
                 elif lib is not None:
-                    fn = lib[f"{prefix}_simulate_ref"]
-                    fn.restype = ctypes.c_long
-                    fn.argtypes = [DOUBLE_P, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, DOUBLE_P, ctypes.c_double,
-                                   ctypes.c_long, ctypes.c_long, DOUBLE_P, DOUBLE_P, DOUBLE_P, DOUBLE_P]
+                    fn = self._ref_function(lib[f"{prefix}_simulate_ref"])
             cache[name] = fn
         return cache[name]
+
+    @staticmethod
+    def _ref_function(fn):
+        """<robot>_simulate_ref with its ctypes signature."""
+        fn.restype = ctypes.c_long
+        fn.argtypes = [DOUBLE_P, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, DOUBLE_P, ctypes.c_double,
+                       ctypes.c_long, ctypes.c_long, DOUBLE_P, DOUBLE_P, DOUBLE_P, DOUBLE_P]
+        return fn
 
     def simulate_ref(self, x0, ref_fn: int, ctx: int | None, params, dt: float, n_steps: int, stride: int = 1,
                      hold=None, t0: float = 0.0):

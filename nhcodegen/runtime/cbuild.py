@@ -89,10 +89,13 @@ WRAPPER_FLAGS = ("-O2", "-std=c99", "-fPIC", "-fno-semantic-interposition", "-ff
 
 def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = None) -> Path:
     """Build (cached) the CPython extension _<robot>_ext: <robot>_pymodule.c (the wrappers, WRAPPER_FLAGS)
-    and <robot>.c (the functions, with ``flags``; None: the scalar library's, scalar_flags: -O3
-    -march=native under the machine's key, else portable), compiled side by side and linked into one
-    shared object, which is the library too (ctypes opens it): the functions are compiled once. Needs
-    Python's headers and numpy's; raises BuildError when they or the compiler are missing."""
+    and the functions, with ``flags`` (None: the scalar library's, scalar_flags: -O3 -march=native under
+    the machine's key, else portable), compiled side by side and linked into one shared object, which
+    is the library too (ctypes opens it): the functions are compiled once. The functions come from
+    <robot>_batch.c where the robot has one (it includes <robot>.c and adds the RK4 loop with a
+    reference callback, <robot>_simulate_ref, so that loop needs no library of its own), else from
+    <robot>.c. Needs Python's headers and numpy's; raises BuildError when they or the compiler are
+    missing."""
     import sysconfig
 
     import numpy
@@ -107,9 +110,10 @@ def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = N
     cc = compiler()
     tag, chosen = scalar_flags(cc) if flags is None else ("", tuple(flags))
     includes = (f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
-    objects = [(main, (*WRAPPER_FLAGS, *includes)), (src_dir / f"{robot}.c", (*(f for f in chosen if f != "-shared"),
-                                                                            f"-I{src_dir}"))]
-    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"]
+    batch = src_dir / f"{robot}_batch.c"
+    functions = batch if batch.exists() else src_dir / f"{robot}.c"
+    objects = [(main, (*WRAPPER_FLAGS, *includes)), (functions, (*(f for f in chosen if f != "-shared"), f"-I{src_dir}"))]
+    sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", *([batch] if batch.exists() else [])]
     key = build_key(sources, (*objects[0][1], "+", *objects[1][1], tag, numpy.__version__,
                               sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
     folder = f"{robot}-ext-{tag + '-' if tag else ''}{key}"

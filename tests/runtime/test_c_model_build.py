@@ -1,8 +1,11 @@
-"""The C backend compiles a robot's functions once: the CPython extension links <robot>.c beside its
-wrappers, so its shared object is the library that ctypes opens too (nhcodegen/runtime/c_model.py,
-cbuild.build_extension); without the extension the library alone is built, and both give the same numbers."""
+"""The C backend compiles a robot's functions once: the CPython extension links <robot>.c (through
+<robot>_batch.c where there is one) beside its wrappers, so its shared object is the library that
+ctypes opens too (nhcodegen/runtime/c_model.py, cbuild.build_extension); without the extension the
+library alone is built, and both give the same numbers."""
 
 from __future__ import annotations
+
+import ctypes
 
 import numpy as np
 import pytest
@@ -46,3 +49,21 @@ def test_a_run_is_the_same_either_way(both):
     R = half_step_samples(sc.reference, 0.0, sc.dt, n)
     np.testing.assert_array_equal(ext.simulate(sc.x0(), R, sc.params(), sc.dt, n, 100),
                                   lib.simulate(sc.x0(), R, sc.params(), sc.dt, n, 100))
+
+
+def test_the_loop_with_a_reference_callback_comes_with_the_extension(both):
+    """The extension is built from <robot>_batch.c where there is one, so <robot>_simulate_ref (the loop
+    a C reference drives) needs no library of its own; the library alone builds that loop apart. The
+    two give the same run."""
+    ext, lib = both
+    assert hasattr(ext._lib, "diffdrive_simulate_ref") and not hasattr(lib._lib, "diffdrive_simulate_ref")
+    assert ctypes.cast(ext.batch_function("ref"), ctypes.c_void_p).value == \
+        ctypes.cast(ext._lib.diffdrive_simulate_ref, ctypes.c_void_p).value
+    from nhcodegen.runtime.simulation import c_reference
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    sc = load_scenario("fukao2000")
+    a = c_reference.simulate_c(ext, sc.reference, sc.x0(), sc.params(), 0.001, 3000, 10, None)
+    b = c_reference.simulate_c(lib, sc.reference, sc.x0(), sc.params(), 0.001, 3000, 10, None)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
