@@ -59,6 +59,15 @@ def _table(a, cols: int, name: str, what: str) -> np.ndarray:
     return np.ascontiguousarray(np.atleast_2d(arr))
 
 
+def _many_signature(fn, real):
+    """<prefix>_simulate_many (or _simulate_lanes, the same contract) with its ctypes signature in the
+    library's number type ``real`` (c_double, or c_float for the float batch library)."""
+    P = ctypes.POINTER(real)
+    fn.restype = ctypes.c_long
+    fn.argtypes = [ctypes.c_long, P, P, P, real, ctypes.c_long, ctypes.c_long, P, real, P, P, ctypes.POINTER(ctypes.c_long)]
+    return fn
+
+
 class CModel:
     """The C backend of one robot, with the Python module's names.
 
@@ -101,6 +110,7 @@ class CModel:
             if name.isupper():
                 setattr(self, name, getattr(mod, name))
         prefix = getattr(mod, "C_PREFIX", robot)  # the library's symbols (codegen.c.prefix, default the module)
+        self._robot, self._prefix = robot, prefix
         self._ctypes = {name: CFunction(self._lib, prefix, name, groups, shape)
                         for name, (groups, shape, _eq) in mod.FUNCTIONS.items()}
         ext = _import_extension(robot, self.library_path) if built_extension else None
@@ -117,16 +127,12 @@ class CModel:
             self._sim = getattr(self._lib, f"{prefix}_simulate")
             self._sim.restype = ctypes.c_long
             self._sim.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_long, ctypes.c_long, DOUBLE_P, DOUBLE_P]
-            self._many = getattr(self._lib, f"{prefix}_simulate_many")
-            self._many.restype = ctypes.c_long
-            self._many.argtypes = [ctypes.c_long, DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_long, ctypes.c_long,
-                                   DOUBLE_P, ctypes.c_double, DOUBLE_P, DOUBLE_P, ctypes.POINTER(ctypes.c_long)]
+            self._many = _many_signature(getattr(self._lib, f"{prefix}_simulate_many"), ctypes.c_double)
 
     def _closed_loop(self, fname: str) -> None:
         """InputError unless this module has the closed loop the RK4 loops integrate."""
         if not hasattr(self, "_sim"):
-            robot = self._module.__name__.rsplit(".", 1)[-1]
-            raise InputError(f"{fname}: '{robot}' has no closed loop (a robot derived without a controller: its "
+            raise InputError(f"{fname}: '{self._robot}' has no closed loop (a robot derived without a controller: its "
                              "plant is stepped by plant_advance)")
 
     def simulate_many(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 10, hold=None,
@@ -171,18 +177,12 @@ class CModel:
         dtype: Any
         if real == "float":
             lib = self._float_batch_library()
-            prefix = getattr(self._module, "C_PREFIX", self._module.__name__.rsplit(".", 1)[-1])
-            P, real_t, dtype = ctypes.POINTER(ctypes.c_float), ctypes.c_float, np.float32
+            P, dtype = ctypes.POINTER(ctypes.c_float), np.float32
             fmax = float(np.finfo(np.float32).max)
             bound = min(bound, fmax) if bound > 0 else bound
-            scalar = lib[f"{prefix}_simulate_many"]
-            vec = lib[f"{prefix}_simulate_lanes"] if lanes else None
-            for fn in (scalar, vec):
-                if fn is not None:
-                    fn.restype = ctypes.c_long
-                    fn.argtypes = [ctypes.c_long, P, P, P, real_t, ctypes.c_long, ctypes.c_long, P, real_t, P, P,
-                                   ctypes.POINTER(ctypes.c_long)]
-            W = int(lib[f"{prefix}_batch_lanes"]()) if lanes else 1
+            scalar = _many_signature(lib[f"{self._prefix}_simulate_many"], ctypes.c_float)
+            vec = _many_signature(lib[f"{self._prefix}_simulate_lanes"], ctypes.c_float) if lanes else None
+            W = int(lib[f"{self._prefix}_batch_lanes"]()) if lanes else 1
             with np.errstate(over="ignore"):  # a number beyond float's range becomes inf: its run reports it
                 x0, ref, params = (np.ascontiguousarray(v, dtype=dtype) for v in (x0, ref, params))
                 hold_a = None if hold_a is None else np.ascontiguousarray(hold_a, dtype=dtype)
@@ -226,7 +226,7 @@ class CModel:
     def _float_batch_library(self) -> ctypes.CDLL:
         """lib<robot>_batch.so computed in float (vectorized for this machine where it can be), cached."""
         if "_float_batch" not in self.__dict__:
-            robot = self._module.__name__.rsplit(".", 1)[-1]
+            robot = self._robot
             if not (generated_dir(robot) / f"{robot}_batch.c").exists():
                 raise BuildError(f"simulate_many: '{robot}' has no {robot}_batch.c; run `make derive`")
 
@@ -246,12 +246,11 @@ class CModel:
         source); None where the robot has no batch source or it cannot be built. Built on first use,
         cached."""
         cache = self.__dict__.setdefault("_batch_fns", {})
-        prefix = getattr(self._module, "C_PREFIX", self._module.__name__.rsplit(".", 1)[-1])
+        robot, prefix = self._robot, self._prefix
         if name == "ref" and name not in cache and hasattr(self._lib, f"{prefix}_simulate_ref"):
             cache[name] = self._ref_function(self._lib[f"{prefix}_simulate_ref"])
         if name not in cache:
             fn = None
-            robot = self._module.__name__.rsplit(".", 1)[-1]
             if hasattr(self, "_sim") and (generated_dir(robot) / f"{robot}_batch.c").exists():
                 try:
                     def build():
@@ -259,10 +258,8 @@ class CModel:
                     lib = open_library(build(), build)
                 except (BuildError, OSError):
                     lib = None
-                prefix = getattr(self._module, "C_PREFIX", robot)
                 if lib is not None and name == "lanes":
-                    fn = lib[f"{prefix}_simulate_lanes"]
-                    fn.restype, fn.argtypes = self._many.restype, self._many.argtypes
+                    fn = _many_signature(lib[f"{prefix}_simulate_lanes"], ctypes.c_double)
                     fn.lanes = int(lib[f"{prefix}_batch_lanes"]())  # type: ignore[attr-defined]
                 elif lib is not None:
                     fn = self._ref_function(lib[f"{prefix}_simulate_ref"])
@@ -360,5 +357,4 @@ class CModel:
         it by one explicit Euler step (see nhcodegen.runtime.c_controller)."""
         from nhcodegen.runtime.c_controller import CController
 
-        return CController(self._lib, getattr(self._module, "C_PREFIX", self._module.ROBOT_NAME), self._module,
-                           design, x0, tau_limit, leakage, adaptation)
+        return CController(self._lib, self._prefix, self._module, design, x0, tau_limit, leakage, adaptation)

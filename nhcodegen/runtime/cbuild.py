@@ -62,23 +62,35 @@ def build_key(sources: list[Path], flags: tuple[str, ...], cc: str) -> str:
 
 
 def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: str) -> Path:
-    """Compile ``main`` into ``lib`` unless it is there; into a temporary file first, then renamed."""
+    """Compile ``main`` into ``lib`` unless it is there (see _cached)."""
+    return _cached(lib, what, lambda out: [[[cc, *flags, "-o", str(out), str(main), "-lm"]]])
+
+
+def _cached(lib: Path, what: str, stages) -> Path:
+    """``lib`` unless it is there: built in a fresh folder beside it, then renamed into place.
+    ``stages(out)`` gives the commands, stage by stage (the commands of a stage run side by side, each
+    writing into the folder of ``out``); the last one writes ``out``. BuildError names the command
+    that failed, with the compiler's message."""
     if lib.exists():
         return lib
     if sys.stderr.isatty():  # the first C run of a robot compiles it: say so, once
         sys.stderr.write(f"  compiling the {what} (once; cached in {cache_root()})\n")
     try:
         lib.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+        work = Path(tempfile.mkdtemp(dir=lib.parent))
     except OSError as exc:
         raise BuildError(f"{what}: cannot write in the build cache {lib.parent} ({exc.strerror or exc})") from None
-    os.close(fd)
-    cmd = [cc, *flags, "-o", tmp, str(main), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        raise BuildError(f"{what}: compiling failed:\n{' '.join(cmd)}\n{proc.stderr.strip()}")
-    os.replace(tmp, lib)
+    out = work / lib.name
+    try:
+        for stage in stages(out):
+            procs = [(cmd, subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+                     for cmd in stage]
+            for cmd, err, rc in [(cmd, p.communicate()[1], p.returncode) for cmd, p in procs]:
+                if rc != 0:
+                    raise BuildError(f"{what}: compiling failed:\n{' '.join(cmd)}\n{err.strip()}")
+        os.replace(out, lib)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     return lib
 
 
@@ -118,31 +130,13 @@ def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = N
                               sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)
     folder = f"{robot}-ext-{tag + '-' if tag else ''}{key}"
     lib = cache_root() / folder / f"_{robot}_ext{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
-    if lib.exists():
-        return lib
-    what = f"{robot} C backend"
-    if sys.stderr.isatty():
-        sys.stderr.write(f"  compiling the {what} (once; cached in {cache_root()})\n")
-    try:
-        lib.parent.mkdir(parents=True, exist_ok=True)
-        work = Path(tempfile.mkdtemp(dir=lib.parent))
-    except OSError as exc:
-        raise BuildError(f"{what}: cannot write in the build cache {lib.parent} ({exc.strerror or exc})") from None
-    try:
-        cmds = [[cc, *f, "-c", str(src), "-o", str(work / f"{k}.o")] for k, (src, f) in enumerate(objects)]
-        procs = [subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for cmd in cmds]
-        errors = [(cmd, p.communicate()[1], p.returncode) for cmd, p in zip(cmds, procs, strict=True)]
-        link = [cc, "-shared", "-o", str(work / "ext.so"), *(str(work / f"{k}.o") for k in range(len(objects))), "-lm"]
-        if all(rc == 0 for _c, _e, rc in errors):
-            proc = subprocess.run(link, capture_output=True, text=True)
-            errors.append((link, proc.stderr, proc.returncode))
-        for cmd, err, rc in errors:
-            if rc != 0:
-                raise BuildError(f"{what}: compiling failed:\n{' '.join(cmd)}\n{err.strip()}")
-        os.replace(work / "ext.so", lib)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    return lib
+
+    def stages(out: Path) -> list[list[list[str]]]:  # the two objects side by side, then the link
+        objs = [out.parent / f"{k}.o" for k in range(len(objects))]
+        return [[[cc, *f, "-c", str(src), "-o", str(o)] for (src, f), o in zip(objects, objs, strict=True)],
+                [[cc, "-shared", "-o", str(out), *map(str, objs), "-lm"]]]
+
+    return _cached(lib, f"{robot} C backend", stages)
 
 
 def scalar_flags(cc: str) -> tuple[str, tuple[str, ...]]:

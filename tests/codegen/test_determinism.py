@@ -8,7 +8,7 @@ import sys
 
 import pytest
 import sympy as sp
-from conftest import MODULES, ROOT
+from conftest import MODULES, ROOT, _owners
 
 from nhcodegen.symbolic.derivation import too_big
 
@@ -33,13 +33,17 @@ def _committed(names=None):
             and (names is None or p.relative_to(ROOT / "generated").parts[0] in names)}
 
 
+def _stale(derived: dict, committed: dict) -> list[str]:
+    """The files that one side has and the other lacks, then those whose bytes differ."""
+    return sorted(set(derived) ^ set(committed)) + [k for k in derived if k in committed and derived[k] != committed[k]]
+
+
 def test_this_run_derives_the_committed_files(results):
     """Every module of every robot, as this test run derived it in-process (conftest.results, under
     this process's hash seed), is byte for byte what generated/ holds: generated/ is not stale."""
     committed = _committed(set(results))
     derived = {f"{m}/{name}": text.encode() for m, res in results.items() for name, text in res.files.items()}
-    stale = sorted(set(derived) ^ set(committed)) + [k for k in derived if k in committed and derived[k] != committed[k]]
-    assert stale == [], f"generated/ is stale, run `make derive`: {stale}"
+    assert _stale(derived, committed) == [], f"generated/ is stale, run `make derive`: {_stale(derived, committed)}"
 
 
 def _another_seed() -> int:
@@ -57,7 +61,7 @@ def test_a_run_under_another_hash_seed_matches_this_one_and_committed(results, t
     names = ("cart", "tractor_trailer", "potentials")
     proc = _start_derive(tmp_path / "a", _another_seed(), names)
     try:
-        modules = sorted({m for m in MODULES if any(m == n or m.startswith(n + "_") for n in names)})
+        modules = sorted(m for m in MODULES if _owners(m)[0] in names)
         ours = {f"{m}/{name}": text.encode() for m in modules for name, text in results[m].files.items()}
         a = _files(proc, tmp_path / "a")
     finally:
@@ -67,8 +71,7 @@ def test_a_run_under_another_hash_seed_matches_this_one_and_committed(results, t
     assert modules == ["cart", "cart_fukao", "tractor_trailer"] and set(ours) <= set(a)
     assert [k for k in ours if ours[k] != a[k]] == []
     committed = _committed({k.split("/")[0] for k in a})
-    stale = sorted(set(a) ^ set(committed)) + [k for k in a if k in committed and a[k] != committed[k]]
-    assert stale == [], f"generated/ is stale, run `make derive`: {stale}"
+    assert _stale(a, committed) == [], f"generated/ is stale, run `make derive`: {_stale(a, committed)}"
 
 
 def test_no_timestamps_in_generated():

@@ -9,6 +9,7 @@ import ctypes
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from nhcodegen.runtime import cbuild
 from nhcodegen.runtime.c_model import CModel
@@ -25,9 +26,12 @@ def test_the_extension_is_the_library(both):
     assert ext.library_path.name.startswith("_diffdrive_ext") and ext.library_path.suffix == ".so"
     assert lib.library_path.name == "libdiffdrive.so"
     assert ext.library_path.parent != lib.library_path.parent
-    # the same flags (the machine's build, or the portable one) for both
+    # the same flags (the machine's build, or the portable one) for both: the cache folders name them
     tag, _flags = cbuild.scalar_flags(cbuild.compiler())
-    assert (tag in ext.library_path.parent.name) and (tag in lib.library_path.parent.name)
+    prefix = f"{tag}-" if tag else ""
+    assert ext.library_path.parent.name.startswith(f"diffdrive-ext-{prefix}")
+    assert lib.library_path.parent.name.startswith(f"diffdrive-{prefix}")
+    assert len(ext.library_path.parent.name) == len(f"diffdrive-ext-{prefix}") + 20  # then the 20-digit key
 
 
 def test_ctypes_on_the_extension_equals_the_library_alone(both, rng):
@@ -67,3 +71,22 @@ def test_the_loop_with_a_reference_callback_comes_with_the_extension(both):
     b = c_reference.simulate_c(lib, sc.reference, sc.x0(), sc.params(), 0.001, 3000, 10, None)
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_a_failed_build_names_its_command_and_leaves_nothing_behind(tmp_path, monkeypatch):
+    """A compile error is a BuildError naming the command and quoting the compiler; the cache keeps no
+    half-built file or work folder (both the one-file build and the extension's two objects and link)."""
+    import shutil
+
+    monkeypatch.setenv("NHCODEGEN_CACHE", str(tmp_path / "cache"))
+    with pytest.raises(cbuild.BuildError, match=r"compiling failed:\n.*broken.*\n.*error"):
+        cbuild.build_source("int broken( { return 0; }\n", "broken")
+    src = tmp_path / "gen"
+    shutil.copytree(ROOT / "generated" / "unicycle", src)
+    (src / "unicycle.c").write_text((src / "unicycle.c").read_text() + "\nint nhc_broken( {\n")
+    with pytest.raises(cbuild.BuildError, match=r"unicycle C backend: compiling failed:\n.*unicycle_batch\.c"):
+        cbuild.build_extension(src, "unicycle")
+    left = [p for p in (tmp_path / "cache").rglob("*") if p.is_file() and p.suffix != ".c"]
+    assert left == [], left
+    assert all(not any(d.iterdir()) for d in (tmp_path / "cache").iterdir() if d.is_dir() and
+               not d.name.startswith("broken-"))
