@@ -81,14 +81,15 @@ def elf_symbols(path: Path) -> tuple[list[str], dict[str, int]]:
     return sorted(undefined), funcs
 
 
-def cross_compile(robot: str, real: str, out: Path, gen: Path = ROOT / "generated") -> Object:
-    """generated/<robot>/<robot>.c for the Cortex-M4F in ``real``; CalledProcessError with the
-    compiler's message when it does not build warning-free."""
+def cross_compile(robot: str, real: str, out: Path, gen: Path = ROOT / "generated", optimize: str = "-Os") -> Object:
+    """generated/<robot>/<robot>.c for the Cortex-M4F in ``real`` (at ``optimize`` instead of FLAGS'
+    -Os); CalledProcessError with the compiler's message when it does not build warning-free."""
     out.mkdir(parents=True, exist_ok=True)
     obj = out / f"{robot}_{real}.o"
     su = obj.with_suffix(".su")
     # -fstack-usage as clang's front end spells it (zig cc 0.17 does not pass the driver flag on)
-    cmd = [*zig_cc(), *TARGET, *FLAGS, "-Xclang", "-stack-usage-file", "-Xclang", str(su),
+    flags = [optimize if f == "-Os" else f for f in FLAGS]
+    cmd = [*zig_cc(), *TARGET, *flags, "-Xclang", "-stack-usage-file", "-Xclang", str(su),
            f"-DNHCODEGEN_REAL={real}", "-c", str(gen / robot / f"{robot}.c"), "-o", str(obj)]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out)
     if proc.returncode != 0:

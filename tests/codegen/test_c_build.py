@@ -13,12 +13,42 @@ STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 MAIN = ROOT / "tests" / "c" / "closed_loop_main.c"
 
 
+# the warnings that need the optimizer's data flow (-Wmaybe-uninitialized, -Warray-bounds, ...) come from
+# the template's code around the bodies (the bodies are straight-line assignments printed by one
+# printer): every template part at -O1 on these, every module's own text under the front end's warnings
+OPTIMIZED = ["diffdrive", "carlike", "potentials"]  # controller object and closed loop; plant only; planner
+
+
+def _strict(src, real, mode, tmp_path):
+    out = ["-fsyntax-only"] if mode == "syntax" else ["-O1", "-c", "-o", str(tmp_path / "x.o")]
+    proc = subprocess.run([CC, *STRICT, f"-DNHCODEGEN_REAL={real}", *out, str(src)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
 @pytest.mark.parametrize("name", [*MODULES, "potentials"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_compile(name, real, tmp_path):
-    src = ROOT / "generated" / name / f"{name}.c"
-    subprocess.run([CC, *STRICT, f"-DNHCODEGEN_REAL={real}", "-O1", "-c", str(src), "-o", str(tmp_path / "x.o")],
-                   check=True, capture_output=True, text=True)
+    _strict(ROOT / "generated" / name / f"{name}.c", real, "syntax", tmp_path)
+
+
+@pytest.mark.parametrize("name", OPTIMIZED)
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_strict_compile_with_the_optimizers_warnings(name, real, tmp_path):
+    _strict(ROOT / "generated" / name / f"{name}.c", real, "optimized", tmp_path)
+
+
+def test_the_strict_checks_can_fail(tmp_path):
+    """Each mode rejects what it is there for: an unused variable (the front end) and a variable read
+    before it is set on one path (the optimizer's data flow, which -fsyntax-only does not see)."""
+    src = tmp_path / "bad.c"
+    src.write_text("double nhc_f(int k, double a);\n"
+                   "double nhc_f(int k, double a) { double x; if (k > 0) x = 2.0 * a; return x + a; }\n")
+    _strict(src, "double", "syntax", tmp_path)
+    with pytest.raises(AssertionError, match="uninitialized"):
+        _strict(src, "double", "optimized", tmp_path)
+    src.write_text("double nhc_g(double x);\ndouble nhc_g(double x) { double y = 2.0 * x; return x; }\n")
+    with pytest.raises(AssertionError, match="unused"):
+        _strict(src, "double", "syntax", tmp_path)
 
 
 def _run(flags, tmp_path, real="double"):

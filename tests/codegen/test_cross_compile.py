@@ -28,7 +28,11 @@ def test_every_library_is_found():
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_cortex_m4f_float_and_double(robot, tmp_path):
     for real in ("float", "double"):
-        obj = embedded.cross_compile(robot, real, tmp_path)
+        # double on this core is soft double, a helper call per operation, which clang takes 25 s
+        # to optimize for the bicycle at -Os; what is checked of it does not need the optimizer (clang's
+        # warnings are the front end's; an unoptimized object keeps every call the source makes) and
+        # the table's sizes are measured at -Os by `make bench`
+        obj = embedded.cross_compile(robot, real, tmp_path, optimize="-Os" if real == "float" else "-O0")
         assert obj.sizes and all(n > 0 for n in obj.sizes.values()), robot
         assert f"{robot}_real_is_{real}" not in obj.undefined
         bad = [s for s in obj.undefined if embedded.FORBIDDEN.match(s)]

@@ -308,18 +308,23 @@ def test_simulate_ref_reports_a_non_finite_state():
         c_reference.simulate_c(nhcodegen.load("diffdrive", "c"), sc.reference, sc.x0(), p, 0.001, 20000, 10, None)
 
 
-SIMD = ("-O3", "-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
+SIMD = ("-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
 
 
-# every robot with the vector build's flags; the plain C99 build differs from it only in the template's
-# macros (no pragmas, libm for the vector functions), the same text for every robot: one robot suffices
-@pytest.mark.parametrize(("name", "flags"), [*((n, SIMD) for n in CLOSED_LOOP), ("diffdrive", ())],
-                         ids=[*(f"simd-{n}" for n in CLOSED_LOOP), "plain-diffdrive"])
+# every robot's source with the vector build's macros and pragmas under the front end's warnings; the
+# optimizer's (its data flow, the vectorizer's) at -O3 on one robot: the loop around the bodies is the
+# template's, the same text for every robot, and the bodies are straight-line assignments. The plain
+# C99 build differs from the vector one only in the template's macros (no pragmas, libm for the vector
+# functions): one robot suffices
+@pytest.mark.parametrize(("name", "flags", "mode"),
+                         [*((n, SIMD, "syntax") for n in CLOSED_LOOP), ("diffdrive", SIMD, "-O3"), ("diffdrive", (), "-O3")],
+                         ids=[*(f"simd-{n}" for n in CLOSED_LOOP), "simd-O3-diffdrive", "plain-O3-diffdrive"])
 @pytest.mark.parametrize("real", ["double", "float"])
-def test_batch_source_compiles_strictly(name, flags, real, tmp_path):
+def test_batch_source_compiles_strictly(name, flags, mode, real, tmp_path):
     import subprocess
 
     src = ROOT / "generated" / name / f"{name}_batch.c"
+    out = ["-fsyntax-only"] if mode == "syntax" else [mode, "-c", "-o", str(tmp_path / "x.o")]
     proc = subprocess.run([cbuild.compiler(), "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", f"-DNHCODEGEN_REAL={real}",
-                           "-O1", *flags, "-c", str(src), "-o", str(tmp_path / "x.o")], capture_output=True, text=True)
+                           *flags, *out, str(src)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
