@@ -30,9 +30,17 @@ class _Hoister:
         self.exprs: list[sp.Expr] = []
         self.symbols: list[sp.Symbol] = []
         self.memo: dict[sp.Expr, sp.Expr] = {}
+        # per subexpression (a tree shares them): whether it is parameter-only, and what it becomes;
+        # sympy recomputes free_symbols over the whole subtree at every access
+        self._only: dict[sp.Basic, bool] = {}
+        self._done: dict[sp.Basic, sp.Basic] = {}
 
     def _param_only(self, e) -> bool:
-        return bool(e.free_symbols) and e.free_symbols <= self.params
+        hit = self._only.get(e)
+        if hit is None:
+            free = e.free_symbols
+            hit = self._only[e] = bool(free) and free <= self.params
+        return hit
 
     def _new(self, e: sp.Expr) -> sp.Symbol:
         hit = self.memo.get(e)
@@ -47,6 +55,12 @@ class _Hoister:
         e = sp.sympify(e)
         if e.is_Atom:
             return e
+        hit = self._done.get(e)
+        if hit is None:
+            hit = self._done[e] = self._hoisted(e)
+        return hit
+
+    def _hoisted(self, e):
         if self._param_only(e) and not isinstance(e, sp.Piecewise | sp.ITE):
             return self._new(e)
         if e.is_Add or e.is_Mul:
