@@ -81,6 +81,16 @@ def test_shipped_scenarios_cover_the_designs():
     assert len(closed) >= 5  # at least five distinct robot/controller pairs
 
 
+# the whole horizon of these runs is a test of its own, which checks more of it than that it completes
+WHOLE_RUN_ELSEWHERE = {"fukao2000_mujoco": "sampled/test_mujoco_paper_run.py",
+                       "fukao2000_noisy": "sampled/test_sampled_runs.py"}
+
+
+def test_the_whole_runs_left_to_other_tests_are_there():
+    for name, where in WHOLE_RUN_ELSEWHERE.items():
+        assert name in SIM and f'"{name}"' in (ROOT / "tests" / "runtime" / where).read_text(), (name, where)
+
+
 @pytest.mark.parametrize("name", SIM)
 def test_every_shipped_scenario_runs_on_both_backends_with_figures(name, tmp_path):
     sc = load_scenario(name)
@@ -99,5 +109,6 @@ def test_every_shipped_scenario_runs_on_both_backends_with_figures(name, tmp_pat
         elif sc.closed_loop:
             assert m["V2"]["max_increase_between_samples"] <= 1e-8 * max(1.0, m["V2"]["initial"])
     np.testing.assert_allclose(out["python"], out["c"], rtol=1e-9, atol=1e-9)
-    full = nhcodegen.simulate(name, backend="c")
-    assert np.all(np.isfinite(full.states)) and full.t[-1] == pytest.approx(sc.t_end)
+    if name not in WHOLE_RUN_ELSEWHERE:
+        full = nhcodegen.simulate(name, backend="c")
+        assert np.all(np.isfinite(full.states)) and full.t[-1] == pytest.approx(sc.t_end)
