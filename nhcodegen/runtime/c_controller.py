@@ -21,7 +21,7 @@ def _vector(name: str, v, size: int) -> np.ndarray:
     a = np.ascontiguousarray(v, dtype=np.float64).reshape(-1)
     if a.size != size:
         raise InputError(f"{name} has {a.size} entries, expected {size}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise InputError(f"{name} contains NaN or inf at index {int(np.flatnonzero(~np.isfinite(a))[0])}")
     return a
 
@@ -75,25 +75,31 @@ class CController:
             raise InputError(f"leakage (σ-modification) must be a finite number >= 0, got {leakage!r}")
         self._struct.leakage = float(leakage)
         self._struct.adaptation = 1 if adaptation else 0
-        self._tau = np.zeros(n["tau"])
         self._p = p
+        # the step's arguments: buffers allocated once, with their pointers (a pointer costs more than the
+        # copy into its buffer), and views of the struct's state arrays
+        self._meas, self._ur, self._urd, self._tau = (np.zeros(k) for k in (2 * n["q"], n["u_r"], n["u_r"], n["tau"]))
+        self._ptrs = tuple(b.ctypes.data_as(p) for b in (self._meas, self._ur, self._urd, self._tau))
+        self._views = [np.ctypeslib.as_array(getattr(self._struct, g))[:n[g]] for g, _ in _LAWS]
+        self._self = ctypes.byref(self._struct)
 
     @property
     def state(self) -> np.ndarray:
         """q_r, a_hat, theta_hat, p_hat as one vector (a copy)."""
-        return np.concatenate([np.array(getattr(self._struct, g)[:self.sizes[g]]) for g, _ in _LAWS])
+        return np.concatenate(self._views)
 
     def step(self, q, q_dot, u_r, u_r_dot, dt: float, *, strict: bool = True) -> np.ndarray:
         """tau for the measurement (q, q_dot) and the reference inputs at this sample; advances the
         controller's state by dt (explicit Euler). InputError when tau or the state is not finite, unless
         ``strict`` is False: then tau is returned as the C step wrote it (a sampled-data loop reports the
         divergence with its time)."""
-        n, p = self.sizes, self._p
-        meas = np.concatenate([_vector("q", q, n["q"]), _vector("q_dot", q_dot, n["q"])])
-        ur, urd = _vector("u_r", u_r, n["u_r"]), _vector("u_r_dot", u_r_dot, n["u_r"])
-        tau = np.empty(n["tau"])
-        rc = self._step(ctypes.byref(self._struct), meas.ctypes.data_as(p), ur.ctypes.data_as(p),
-                        urd.ctypes.data_as(p), float(dt), tau.ctypes.data_as(p))
+        n, nq = self.sizes, self.sizes["q"]
+        self._meas[:nq] = _vector("q", q, nq)
+        self._meas[nq:] = _vector("q_dot", q_dot, nq)
+        self._ur[:] = _vector("u_r", u_r, n["u_r"])
+        self._urd[:] = _vector("u_r_dot", u_r_dot, n["u_r"])
+        meas, ur, urd, tau = self._ptrs
+        rc = self._step(self._self, meas, ur, urd, float(dt), tau)
         if rc != 0 and strict:
             raise InputError("the controller's torque or state is not finite")
-        return tau
+        return self._tau.copy()

@@ -121,7 +121,11 @@ class CModel:
         if "plant_rhs" in mod.FUNCTIONS and hasattr(self._lib, f"{prefix}_plant_advance"):
             self._plant = getattr(self._lib, f"{prefix}_plant_advance")
             self._plant.restype = ctypes.c_long
-            self._plant.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_long, DOUBLE_P]
+            # addresses (ndarray.ctypes.data) rather than typed pointers: half the cost of data_as per call
+            self._plant.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_long,
+                                    ctypes.c_void_p]
+            self._plant_sizes = (("state", len(mod.Q_NAMES) + len(mod.NU_NAMES)), ("tau", len(mod.TAU_NAMES)),
+                                 ("physical", len(mod.PHYSICAL_NAMES)))
             self.plant_advance = self._plant_advance  # only where the library has it
         if "closed_loop_rhs" in mod.FUNCTIONS and hasattr(mod, "STATE_NAMES"):
             self._sim = getattr(self._lib, f"{prefix}_simulate")
@@ -317,11 +321,14 @@ class CModel:
     def _plant_advance(self, state, tau, physical, h: float, n_steps: int) -> tuple[np.ndarray, int]:
         """``n_steps`` RK4 steps of length ``h`` of plant_rhs with ``tau`` held, in C (<prefix>_plant_advance):
         the state after them and 0, or the non-finite state and k, the step it appeared at."""
-        x = np.array(state, dtype=np.float64)
-        tau = np.ascontiguousarray(tau, dtype=np.float64)
-        physical = np.ascontiguousarray(physical, dtype=np.float64)
-        rc = self._plant(x.ctypes.data_as(DOUBLE_P), tau.ctypes.data_as(DOUBLE_P), physical.ctypes.data_as(DOUBLE_P), float(h),
-                         int(n_steps), x.ctypes.data_as(DOUBLE_P))
+        x = np.array(state, dtype=np.float64).reshape(-1)
+        tau = np.ascontiguousarray(tau, dtype=np.float64).reshape(-1)
+        physical = np.ascontiguousarray(physical, dtype=np.float64).reshape(-1)
+        for a, (name, n) in zip((x, tau, physical), self._plant_sizes, strict=True):
+            if a.size != n:
+                raise InputError(f"plant_advance: {name} has {a.size} entries, expected {n}")
+        at = x.ctypes.data
+        rc = self._plant(at, tau.ctypes.data, physical.ctypes.data, float(h), int(n_steps), at)
         return x, -int(rc)
 
     def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None) -> np.ndarray:

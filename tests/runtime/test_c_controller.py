@@ -138,3 +138,18 @@ def test_bad_arguments_are_one_line_errors():
         c.step(np.zeros(5), np.zeros(4), [0.1, 0.0], [0.0, 0.0], DT)
     with pytest.raises(InputError, match="has no C controller object"):
         nhcodegen.load("carlike", "c").controller([], [])
+
+
+def test_each_step_returns_its_own_torque_and_state():
+    """The step's arguments and result go through buffers the object keeps: what it returns is a copy,
+    so a torque kept from one step is not changed by the next, nor by the caller's arrays."""
+    _py, _phys, design, x0, _state = _setup("diffdrive")
+    c = nhcodegen.load("diffdrive", "c").controller(design, x0)
+    q, q_dot = np.zeros(5), np.array([0.2, 0.0, 0.0, 1.0, 1.0])
+    tau1 = c.step(q, q_dot, [0.3, 0.1], [0.0, 0.0], DT)
+    s1 = c.state
+    keep, state_kept = tau1.copy(), s1.copy()
+    q_dot[:] = 5.0  # the caller's array after the call
+    tau2 = c.step(q + 0.01, q_dot, [0.3, 0.1], [0.0, 0.0], DT)
+    assert tau2 is not tau1 and np.array_equal(tau1, keep) and not np.array_equal(tau1, tau2)
+    assert np.array_equal(s1, state_kept) and not np.array_equal(c.state, s1)

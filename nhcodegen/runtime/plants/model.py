@@ -52,7 +52,7 @@ class ModelPlant:
 
             for _ in range(n):
                 x = rk4_step(f, x, h, tau, tau, tau)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             bad = self.m.PLANT_STATE_NAMES[int(np.flatnonzero(~np.isfinite(x))[0])]
             raise PlantDiverged(self._t, f"the model plant's state '{bad}' became non-finite "
                                          f"(inputs {', '.join(f'{v:.3g}' for v in tau)})")

@@ -122,7 +122,7 @@ class MujocoPlant:
             raise PlantDiverged(self._t, f"MuJoCo reported an instability ({what}) within the {duration:g} s after "
                                          f"it, with inputs {', '.join(f'{v:.3g}' for v in tau)} (timestep "
                                          f"{self.spec.timestep:g} s, solref {self.spec.solref[0]:g} s)")
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             raise PlantDiverged(self._t, f"the MuJoCo state became non-finite within the {duration:g} s after it")
 
     def _sample(self) -> None:

@@ -157,7 +157,7 @@ class DigitalController:
     def step(self, t: float, q, nu, reference: Callable) -> np.ndarray:
         """The torque for the measurement (q, nu) taken at ``t``; advances x_c to t + T (see the module doc)."""
         q, nu = np.asarray(q, dtype=float), np.asarray(nu, dtype=float)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(nu))):
+        if not (np.isfinite(q).all() and np.isfinite(nu).all()):
             raise InputError(f"the measurement at t = {t:g} s is not finite")
         q_r, a_hat, theta_hat, p_hat = self._parts(self.x_c)
         q_dot = self.measured_q_dot(q, nu, theta_hat)

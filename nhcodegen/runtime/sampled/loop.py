@@ -67,7 +67,7 @@ def run_sampled(plant: Plant, controller: DigitalController, sensors: Sensors, r
         except (SimulationError, FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
             diverged = f"the controller failed at t = {t:g} s ({exc})"
             break
-        if not np.all(np.isfinite(tau)) or not np.all(np.isfinite(controller.x_c)):
+        if not np.isfinite(tau).all() or not np.isfinite(controller.x_c).all():
             diverged = f"the controller's output became non-finite at t = {t:g} s"
             break
         for key, v in (("t", t), ("q", q), ("nu", nu), ("q_meas", q_m), ("nu_meas", nu_m), ("x_c", x_c),

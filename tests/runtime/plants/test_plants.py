@@ -5,6 +5,7 @@ errors."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -328,3 +329,19 @@ def test_bad_advance_arguments(table):
     with pytest.raises(InputError, match=r"^plant advance: tau needs 2 entries \(tau_r, tau_l\), got 3$"):
         plant.advance([0.1, 0.1, 0.1], 1e-3)
     assert plant.t == 0.0
+
+
+def test_plant_advance_of_the_c_library_checks_its_sizes():
+    """CModel.plant_advance hands three arrays to <prefix>_plant_advance, which reads as many entries as
+    the robot has: an argument of another size is refused before C reads past its end."""
+    from nhcodegen.errors import InputError
+
+    m = load("diffdrive", "c")
+    x, tau = np.zeros(7), np.array([0.1, 0.2])
+    phys = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])
+    after, rc = m.plant_advance(x, tau, phys, 1e-3, 10)
+    assert rc == 0 and after[5] > 0 and np.array_equal(x, np.zeros(7))  # the caller's state is not written
+    for args, what in (((x[:6], tau, phys), "state has 6 entries, expected 7"), ((x, tau[:1], phys), "tau has 1"),
+                       ((x, tau, phys[:-1]), f"physical has {phys.size - 1} entries, expected {phys.size}")):
+        with pytest.raises(InputError, match=rf"^plant_advance: {re.escape(what)}"):
+            m.plant_advance(*args, 1e-3, 10)
