@@ -29,7 +29,7 @@ demo: $(STAMP)
 	$(PYTHON) -m nhcodegen.cli simulate plan_track --out results/plan_track
 
 test: $(STAMP)
-	$(PYTHON) -m pytest -q -n auto --dist loadfile
+	$(PYTHON) -m pytest -q -n auto --dist loadfile --no-loadscope-reorder
 
 bench: $(STAMP)
 	$(PYTHON) benchmarks/run.py

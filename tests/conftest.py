@@ -22,6 +22,53 @@ ROBOTS = [p.stem for p in DESCRIPTIONS if re.search(r"Robot(\.from_urdf)?\(", p.
 MODULES = sorted(p.parent.name for p in (ROOT / "generated").glob("*/derivation.json"))
 
 
+# `make test` hands whole files to two workers (pytest-xdist: --dist loadfile --no-loadscope-reorder) in
+# the order collected. The files that took longest (their seconds in a `--durations=0` run on 2 cores)
+# go first, so that the last ones handed out are short and both workers finish together; xdist's own
+# order (by number of tests) put some of the longest last, and one worker idled while the other ran
+# them. A file not listed keeps its place after these; a stale list costs time, never a test.
+LONGEST_FIRST = (
+    "runtime/test_generic_runtime.py",  # 57 s
+    "control/test_designs.py",  # 44 s
+    "runtime/simulation/test_fast_paths.py",  # 38 s
+    "codegen/test_bad_values.py",  # 35 s
+    "symbolic/test_properties.py",  # 33 s
+    "codegen/test_cross_compile.py",  # 32 s
+    "runtime/sampled/test_sampled_runs.py",  # 32 s
+    "docs/test_guide.py",  # 30 s
+    "codegen/test_determinism.py",  # 27 s
+    "symbolic/test_trailer_oracle.py",  # 26 s
+    "runtime/sampled/test_mujoco_robustness.py",  # 25 s
+    "cli/test_hostile_inputs.py",  # 22 s
+    "codegen/test_cmake_package.py",  # 21 s
+    "symbolic/test_bicycle.py",  # 19 s
+    "codegen/test_fuzz.py",  # 19 s
+    "end_to_end/test_known_dynamics.py",  # 17 s
+    "cli/test_cli.py",  # 16 s
+    "end_to_end/test_own_robot.py",  # 14 s
+    "docs/test_urdf_guide.py",  # 13 s
+    "model/test_urdf.py",  # 13 s
+    "codegen/test_codegen_config.py",  # 13 s
+    "runtime/simulation/test_controller_object.py",  # 12 s
+    "runtime/simulation/test_runtime.py",  # 10 s
+    "codegen/test_c_build.py",  # 10 s
+    "runtime/sampled/test_mujoco_paper_run.py",  # 10 s
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    tests = ROOT / "tests"
+
+    def key(item) -> int:
+        try:
+            return rank.get(Path(item.path).relative_to(tests).as_posix(), len(rank))
+        except ValueError:  # collected from outside tests/
+            return len(rank)
+
+    items.sort(key=key)  # stable: the tests of a file, and the files not listed, keep their order
+
+
 def _derive_robot(name: str) -> dict:
     """pipeline.Result of every generated module of the robot derive/<name>.py (one per controller),
     keyed by module name; one symbolic derivation shared by its controllers."""
