@@ -5,21 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from nhcodegen.runtime.simulation.reference import half_step_samples
+
 
 def rk4_V2(rhs, V2, x0, reference, params, t_end: float, dt: float) -> np.ndarray:
-    """V2 after each of the round(t_end / dt) RK4 steps; ``reference(t)`` gives u_r, u_r_dot at t (the
-    value at a step's end is reused at the next step's start: the same float t). ``reference`` is called
-    once, with every t the loop reaches (accumulated as the loop adds dt) and every midpoint."""
+    """V2 after each of the round(t_end / dt) RK4 steps; ``reference(t)`` gives u_r, u_r_dot at t,
+    evaluated once at every half step (half_step_samples, as the runtime's RK4 loops take it)."""
     n = round(t_end / dt)
-    ends = [0.0]
-    for _ in range(n):
-        ends.append(ends[-1] + dt)
-    ts = np.empty(2 * n + 1)
-    ts[0::2] = ends
-    ts[1::2] = [t + dt / 2 for t in ends[:-1]]
-    R = np.asarray(reference(ts), dtype=float)
+    R = half_step_samples(reference, 0.0, dt, n)
     if R.ndim == 1:  # a constant reference: one row for every t
-        R = np.broadcast_to(R, (len(ts), R.size))
+        R = np.broadcast_to(R, (2 * n + 1, R.size))
     x, out = np.array(x0, float), []
     for k in range(n):
         r0, r1, r2 = R[2 * k], R[2 * k + 1], R[2 * k + 2]

@@ -14,11 +14,9 @@ from nhcodegen.runtime.identification import identify, read_log
 
 
 def _figure(path: Path, fit: dict, names) -> None:
-    import matplotlib
+    from nhcodegen.runtime.simulation.run_figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     k = fit["measured"].shape[1]
     fig, axes = plt.subplots(k, 1, figsize=(8, 2.4 * k), sharex=True, squeeze=False)
     for i in range(k):
@@ -29,10 +27,7 @@ def _figure(path: Path, fit: dict, names) -> None:
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle("identification: measured against predicted torques (eq. 8)")
-    fig.tight_layout()
-    fig.set_layout_engine(None)  # no second draw in savefig (as run_figures.save_figure)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 def identify_command(args: argparse.Namespace) -> int:

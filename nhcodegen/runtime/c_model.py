@@ -180,13 +180,12 @@ class CModel:
         P: Any
         dtype: Any
         if real == "float":
-            lib = self._float_batch_library()
+            scalar, vec, W = self._float_batch()
+            if not lanes:
+                vec, W = None, 1
             P, dtype = ctypes.POINTER(ctypes.c_float), np.float32
             fmax = float(np.finfo(np.float32).max)
             bound = min(bound, fmax) if bound > 0 else bound
-            scalar = _many_signature(lib[f"{self._prefix}_simulate_many"], ctypes.c_float)
-            vec = _many_signature(lib[f"{self._prefix}_simulate_lanes"], ctypes.c_float) if lanes else None
-            W = int(lib[f"{self._prefix}_batch_lanes"]()) if lanes else 1
             with np.errstate(over="ignore"):  # a number beyond float's range becomes inf: its run reports it
                 x0, ref, params = (np.ascontiguousarray(v, dtype=dtype) for v in (x0, ref, params))
                 hold_a = None if hold_a is None else np.ascontiguousarray(hold_a, dtype=dtype)
@@ -227,9 +226,10 @@ class CModel:
         return {"final": final.astype(np.float64, copy=False), "metrics": metrics.astype(np.float64, copy=False),
                 "status": status, "lanes": W}
 
-    def _float_batch_library(self) -> ctypes.CDLL:
-        """lib<robot>_batch.so computed in float (vectorized for this machine where it can be), cached."""
-        if "_float_batch" not in self.__dict__:
+    def _float_batch(self):
+        """The scalar and the lane loop of lib<robot>_batch.so computed in float (vectorized for this
+        machine where it can be) with their signatures, and its lanes per block; built once, cached."""
+        if "_float_batch_fns" not in self.__dict__:
             robot = self._robot
             if not (generated_dir(robot) / f"{robot}_batch.c").exists():
                 raise BuildError(f"simulate_many: '{robot}' has no {robot}_batch.c; run `make derive`")
@@ -240,8 +240,11 @@ class CModel:
                 except BuildError:  # no -march=native: the plain C99 build, one robot per instruction
                     return build_batch(generated_dir(robot), robot, native=False, real="float")
 
-            self._float_batch = open_library(build(), build)
-        return self._float_batch
+            lib = open_library(build(), build)
+            self._float_batch_fns = (_many_signature(lib[f"{self._prefix}_simulate_many"], ctypes.c_float),
+                                     _many_signature(lib[f"{self._prefix}_simulate_lanes"], ctypes.c_float),
+                                     int(lib[f"{self._prefix}_batch_lanes"]()))
+        return self._float_batch_fns
 
     def batch_function(self, name: str):
         """An entry point of lib<robot>_batch.so (generated/<robot>/<robot>_batch.c, see cbuild.build_batch):

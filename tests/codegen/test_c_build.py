@@ -6,10 +6,9 @@ import subprocess
 
 import pytest
 from conftest import MODULES, ROOT
+from strict_c import CC, STRICT, compile_strict
 
-CC = shutil.which("cc") or shutil.which("gcc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
-STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 MAIN = ROOT / "tests" / "c" / "closed_loop_main.c"
 
 
@@ -19,22 +18,16 @@ MAIN = ROOT / "tests" / "c" / "closed_loop_main.c"
 OPTIMIZED = ["diffdrive", "carlike", "potentials"]  # controller object and closed loop; plant only; planner
 
 
-def _strict(src, real, mode, tmp_path):
-    out = ["-fsyntax-only"] if mode == "syntax" else ["-O1", "-c", "-o", str(tmp_path / "x.o")]
-    proc = subprocess.run([CC, *STRICT, f"-DNHCODEGEN_REAL={real}", *out, str(src)], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-
-
 @pytest.mark.parametrize("name", [*MODULES, "potentials"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_compile(name, real, tmp_path):
-    _strict(ROOT / "generated" / name / f"{name}.c", real, "syntax", tmp_path)
+    compile_strict(ROOT / "generated" / name / f"{name}.c", real, "syntax", tmp_path)
 
 
 @pytest.mark.parametrize("name", OPTIMIZED)
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_compile_with_the_optimizers_warnings(name, real, tmp_path):
-    _strict(ROOT / "generated" / name / f"{name}.c", real, "optimized", tmp_path)
+    compile_strict(ROOT / "generated" / name / f"{name}.c", real, "-O1", tmp_path)
 
 
 def test_the_strict_checks_can_fail(tmp_path):
@@ -43,12 +36,12 @@ def test_the_strict_checks_can_fail(tmp_path):
     src = tmp_path / "bad.c"
     src.write_text("double nhc_f(int k, double a);\n"
                    "double nhc_f(int k, double a) { double x; if (k > 0) x = 2.0 * a; return x + a; }\n")
-    _strict(src, "double", "syntax", tmp_path)
+    compile_strict(src, "double", "syntax", tmp_path)
     with pytest.raises(AssertionError, match="uninitialized"):
-        _strict(src, "double", "optimized", tmp_path)
+        compile_strict(src, "double", "-O1", tmp_path)
     src.write_text("double nhc_g(double x);\ndouble nhc_g(double x) { double y = 2.0 * x; return x; }\n")
     with pytest.raises(AssertionError, match="unused"):
-        _strict(src, "double", "syntax", tmp_path)
+        compile_strict(src, "double", "syntax", tmp_path)
 
 
 def _run(flags, tmp_path, real="double"):

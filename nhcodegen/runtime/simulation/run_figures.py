@@ -27,13 +27,13 @@ def pyplot():
     return plt
 
 
-def save_figure(fig, path: Path) -> Path:
-    """Lay out, save at 110 dpi and close ``fig``; returns ``path``."""
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """Lay out, save at ``dpi`` and close ``fig``; returns ``path``."""
     fig.tight_layout()
     # tight_layout leaves a placeholder layout engine, for which savefig draws the figure once more
     # before drawing it (the same pixels either way): none, one draw
     fig.set_layout_engine(None)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     pyplot().close(fig)
     return path
 

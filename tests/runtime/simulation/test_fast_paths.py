@@ -12,6 +12,7 @@ import shutil
 import numpy as np
 import pytest
 from conftest import MODULES, ROOT
+from strict_c import compile_strict
 
 import nhcodegen
 import nhcodegen.runtime.simulation.simulate as simulate_mod
@@ -321,10 +322,4 @@ SIMD = ("-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno
                          ids=[*(f"simd-{n}" for n in CLOSED_LOOP), "simd-O3-diffdrive", "plain-O3-diffdrive"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_batch_source_compiles_strictly(name, flags, mode, real, tmp_path):
-    import subprocess
-
-    src = ROOT / "generated" / name / f"{name}_batch.c"
-    out = ["-fsyntax-only"] if mode == "syntax" else [mode, "-c", "-o", str(tmp_path / "x.o")]
-    proc = subprocess.run([cbuild.compiler(), "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", f"-DNHCODEGEN_REAL={real}",
-                           *flags, *out, str(src)], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
+    compile_strict(ROOT / "generated" / name / f"{name}_batch.c", real, mode, tmp_path, flags)
