@@ -15,30 +15,24 @@ from nhcodegen.runtime.holonomic import drift_metrics
 from nhcodegen.runtime.simulation.reference_conditions import reference_conditions
 
 
-def _segment(t, rows, names, lo, hi, closed=False):
-    # t is sorted (the sample times): the segment is a slice, found by bisection (no mask, no copy); rows
-    # holds one signal per row, so that each reduction runs along contiguous memory
-    i0, i1 = int(np.searchsorted(t, lo, "left")), int(np.searchsorted(t, hi, "right" if closed else "left"))
-    if i1 <= i0:
-        return None
-    seg = rows[:, i0:i1]
-    rms, max_abs = np.sqrt(np.mean(seg * seg, axis=1)), np.max(np.abs(seg), axis=1)
-    return {
-        "rms": {n: float(rms[i]) for i, n in enumerate(names)},
-        "max_abs": {n: float(max_abs[i]) for i, n in enumerate(names)},
-    }
-
-
 def segment_table(res, signals: np.ndarray, names) -> dict[str, dict]:
     """RMS and max |.| of ``signals`` (columns ``names``) over the scenario's metric segments."""
-    t_end = float(res.t[-1])
-    out = {}
-    segs = res.scenario.segments(t_end)
+    t = res.t  # sorted (the sample times): a segment is a slice, found by bisection (no mask, no copy)
+    segs = res.scenario.segments(float(t[-1]))
+    # one signal per row, so that each reduction runs along contiguous memory; the squares and the
+    # magnitudes once for every segment (add.reduce / count is what np.mean computes, to the bit)
     rows = np.ascontiguousarray(np.asarray(signals, dtype=float).T)
+    squares, magnitudes = rows * rows, np.abs(rows)
+    out = {}
     for k, (lo, hi, label) in enumerate(segs):
-        seg = _segment(res.t, rows, names, lo, hi, closed=k == len(segs) - 1)
-        if seg is not None:
-            out[label] = seg
+        closed = k == len(segs) - 1
+        i0, i1 = int(np.searchsorted(t, lo, "left")), int(np.searchsorted(t, hi, "right" if closed else "left"))
+        if i1 <= i0:
+            continue
+        rms = np.sqrt(np.add.reduce(squares[:, i0:i1], axis=1) / (i1 - i0))
+        max_abs = np.maximum.reduce(magnitudes[:, i0:i1], axis=1)
+        out[label] = {"rms": dict(zip(names, rms.tolist(), strict=True)),
+                      "max_abs": dict(zip(names, max_abs.tolist(), strict=True))}
     return out
 
 
@@ -83,9 +77,10 @@ def _with_drift(m: dict, res, model) -> dict:
     return m
 
 
-def projection_checks(model, res) -> dict:
+def projection_checks(model, res, dV2: np.ndarray | None = None) -> dict:
     """Each declared projection: the estimate's minimum against its guaranteed bound, the samples
-    where the projection acts, and V2's largest increase where it does not act."""
+    where the projection acts, and V2's largest increase where it does not act (``dV2``: V2's
+    increments between samples, computed here when not given)."""
     names = getattr(model, "PROJECTION_NAMES", ())
     if not names:
         return {}
@@ -93,7 +88,7 @@ def projection_checks(model, res) -> dict:
     vals = np.asarray(model.projection_bounds(np.array([both[n] for n in model.DESIGN_NAMES]))).ravel()
     k = len(names)
     thresholds, bounds = vals[:k], vals[k:]
-    dV2 = np.diff(res.V2)
+    dV2 = np.diff(res.V2) if dV2 is None else dV2
     out: dict = {}
     inactive_all = np.ones(dV2.size, dtype=bool)
     for i, n in enumerate(names):
@@ -134,7 +129,7 @@ def compute_metrics(res, model) -> dict:
     conditions = reference_conditions(model, res.t, res.reference, res.reference_names)
     if conditions:
         m["reference_conditions"] = conditions
-    proj = projection_checks(model, res)
+    proj = projection_checks(model, res, dV2)
     if proj:
         m["V2"]["max_increase_projection_inactive"] = proj.pop("V2_max_increase_projection_inactive")
         m["projections"] = proj

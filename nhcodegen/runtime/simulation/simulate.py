@@ -69,8 +69,12 @@ class SimulationResult:
 
     @property
     def e(self) -> np.ndarray:
-        """The controller's tracking errors (its declared ERROR_NAMES), one column each."""
-        return np.stack([self.output(n) for n in self.error_names], axis=1) if self.error_names else np.zeros((self.t.size, 0))
+        """The controller's tracking errors (its declared ERROR_NAMES), one column each (a new array,
+        each column contiguous in memory)."""
+        if not self.error_names:
+            return np.zeros((self.t.size, 0))
+        idx = [self.output_names.index(n) for n in self.error_names]
+        return np.asarray(self.outputs).T[idx].T
 
     @property
     def V2(self) -> np.ndarray | None:
