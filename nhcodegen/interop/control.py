@@ -19,15 +19,13 @@ import numpy as np
 from nhcodegen.errors import InputError, NhcodegenError
 from nhcodegen.runtime.loader import load
 
-try:
-    import control
-except ImportError:  # pragma: no cover - exercised only where the extra is missing
-    control = None
-
 
 def _control():
-    if control is None:
-        raise NhcodegenError("python-control is not installed: pip install 'nhcodegen[control]' (control 0.10)")
+    """python-control, imported on first use (its import takes seconds: scipy.signal and more)."""
+    try:
+        import control
+    except ImportError:  # pragma: no cover - exercised only where the extra is missing
+        raise NhcodegenError("python-control is not installed: pip install 'nhcodegen[control]' (control 0.10)") from None
     return control
 
 

@@ -6,13 +6,22 @@ from __future__ import annotations
 
 import itertools
 
-import control  # the optional extra "control", part of dev
 import numpy as np
 import pytest
 
 import nhcodegen
 from nhcodegen.errors import InputError, NhcodegenError
 from nhcodegen.interop.control import linearize, plant_system
+
+
+@pytest.fixture(scope="module")
+def control():
+    """python-control (the optional extra "control", part of dev), imported by the tests that use it:
+    its import takes seconds, and every worker collects this file."""
+    import control
+
+    return control
+
 
 T = np.linspace(0.0, 3.0, 301)
 U = np.vstack([2.0 * np.sin(2.0 * T), 1.5 * np.cos(3.0 * T) - 0.5])  # torques [N m], piecewise linear in T
@@ -46,7 +55,7 @@ def defaults():
 
 
 @pytest.mark.parametrize("backend", ["python", "c"])
-def test_input_output_response_equals_open_loop_rk4(backend, defaults):
+def test_input_output_response_equals_open_loop_rk4(control, backend, defaults):
     sys = plant_system("diffdrive", backend=backend)
     assert sys.ninputs == 2 and sys.nstates == 7 and sys.noutputs == 7
     assert sys.input_labels == ["tau_r", "tau_l"] and sys.state_labels[:3] == ["x", "y", "phi"]
@@ -58,7 +67,7 @@ def test_input_output_response_equals_open_loop_rk4(backend, defaults):
     np.testing.assert_allclose(res.outputs, res.states)
 
 
-def test_parameters_by_name(defaults):
+def test_parameters_by_name(control, defaults):
     """A physical parameter overridden in input_output_response (and at construction) reaches plant_rhs."""
     heavy = {**defaults, "m_c": 45.0, "I_c": 20.0}
     want = rk4_open_loop(np.array(list(heavy.values())))
@@ -70,7 +79,7 @@ def test_parameters_by_name(defaults):
     assert np.max(np.abs(want - rk4_open_loop(np.array(list(defaults.values()))))) > 1e-3
 
 
-def test_linearization_equals_finite_difference(defaults):
+def test_linearization_equals_finite_difference(control, defaults):
     """A, B at a point of the open-loop trajectory against central differences of plant_rhs."""
     m = nhcodegen.load("diffdrive", "python")
     p = np.array(list(defaults.values()))

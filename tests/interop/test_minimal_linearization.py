@@ -4,24 +4,33 @@ says so; minimal=True drops the wheel angles and is controllable, with the same 
 
 from __future__ import annotations
 
-import control
 import numpy as np
 import pytest
 
 from nhcodegen.interop.control import linearize
 
+
+@pytest.fixture(scope="module")
+def control():
+    """python-control (the optional extra "control", part of dev), imported by the tests that use it:
+    its import takes seconds, and every worker collects this file."""
+    import control
+
+    return control
+
+
 R = 0.15  # the wheel radius of the shipped diffdrive
 X0 = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.5 / R, 0.5 / R])  # straight at 0.5 m/s
 
 
-def test_full_linearization_warns_naming_the_uncontrollable_modes():
+def test_full_linearization_warns_naming_the_uncontrollable_modes(control):
     with pytest.warns(UserWarning, match=r"diffdrive: the linearization has controllability rank 5 of 7: 2 "
                                          r"uncontrollable mode\(s\) in "):
         sys = linearize("diffdrive", X0, [0.0, 0.0])
     assert np.linalg.matrix_rank(control.ctrb(sys.A, sys.B)) == 5
 
 
-def test_minimal_linearization_drops_the_wheel_angles_and_is_controllable():
+def test_minimal_linearization_drops_the_wheel_angles_and_is_controllable(control):
     import warnings
 
     with warnings.catch_warnings():
