@@ -111,22 +111,29 @@ def table(out: Path) -> str:
     """docs/embedded.md: per robot and precision the code size and worst-case stack of the functions
     a controller firmware calls, and of the whole object."""
     lines = ["# The generated C on a Cortex-M4F", "",
-             "Written by `make bench` (benchmarks/embedded.py): every generated library compiled by zig cc "
-             f"`{' '.join(TARGET[1:])}` with `{' '.join(FLAGS)}` (and -fstack-usage), in both precisions. Code: bytes of "
-             "Thumb-2 code (the ELF symbol size); stack: the compiler's -fstack-usage figure for the function "
-             "itself (the called library functions' own frames add to the controller step's). In float the "
-             "objects call only float libm functions (sinf, cosf, sqrtf, ...) and no double helper; no "
-             "object calls malloc, printf or file I/O (tests/test_cross_compile.py).", ""]
+             "Written by `make bench` (benchmarks/embedded.py): every generated library `generated/<robot>/<robot>.c` "
+             "compiled, in both precisions, by", "",
+             f"    python -m ziglang cc {' '.join(TARGET)} \\", f"        {' '.join(FLAGS)} \\",
+             "        -DNHCODEGEN_REAL=float -c generated/<robot>/<robot>.c", "",
+             "(and -fstack-usage; the musl target only lends its `math.h`: the object is bare Cortex-M4F code, "
+             "compiled, not linked; a firmware links it with its own libc's libm, e.g. arm-none-eabi-gcc with newlib). "
+             "Code: bytes of Thumb-2 code (the ELF symbol size; in float the symbols carry `_float`, the names "
+             "below are the API); stack: the compiler's -fstack-usage figure for the function itself (the called "
+             "library functions' own frames add to the controller step's). In float the objects call only float "
+             "libm functions (sinf, cosf, sqrtf, ...) and no double helper; no object calls malloc, printf or "
+             "file I/O (tests/codegen/test_cross_compile.py). `<robot>_batch.c` is not for a firmware: it is the "
+             "host's fast loops, and its loop with a reference callback keeps time in double in both precisions.",
+             ""]
     shown = ("tau", "controller_step", "closed_loop_rhs", "rk4_step", "plant_rhs", "M_bar")
     for robot in robots():
         objs = {r: cross_compile(robot, r, out) for r in ("float", "double")}
         lines += [f"## {robot}", "", "| function | code float [B] | stack float [B] | code double [B] | stack double [B] |",
                   "|---|---:|---:|---:|---:|"]
         for name in shown:
-            fn = f"{robot}_{name}"
-            if fn not in objs["float"].sizes:
+            fn, ff = f"{robot}_{name}", f"{robot}_{name}_float"  # a float library's symbols carry _float
+            if ff not in objs["float"].sizes:
                 continue
-            lines.append(f"| `{fn}` | {objs['float'].sizes[fn]} | {objs['float'].stack.get(fn, '?')} | "
+            lines.append(f"| `{fn}` | {objs['float'].sizes[ff]} | {objs['float'].stack.get(ff, '?')} | "
                          f"{objs['double'].sizes[fn]} | {objs['double'].stack.get(fn, '?')} |")
         tot = {r: sum(o.sizes.values()) for r, o in objs.items()}
         worst = {r: max(o.stack.values(), default=0) for r, o in objs.items()}

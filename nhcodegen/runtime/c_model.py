@@ -241,7 +241,8 @@ class CModel:
                     return build_batch(generated_dir(robot), robot, native=False, real="float")
 
             lib = open_library(build(), build)
-            self._float_batch_fns = (_many_signature(lib[f"{self._prefix}_simulate_many"], ctypes.c_float),
+            # the header's functions carry _float in a float library (<robot>.h); the batch file's do not
+            self._float_batch_fns = (_many_signature(lib[f"{self._prefix}_simulate_many_float"], ctypes.c_float),
                                      _many_signature(lib[f"{self._prefix}_simulate_lanes"], ctypes.c_float),
                                      int(lib[f"{self._prefix}_batch_lanes"]()))
         return self._float_batch_fns

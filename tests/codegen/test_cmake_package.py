@@ -65,15 +65,21 @@ def _install(cmake, tmp, *options):
     return prefix
 
 
+# the flags a careful user configures with: the build, the library's probe of libm included, must still
+# give a library and a .pc that link (a -Werror once failed that probe, and libm was dropped silently)
+STRICT = "-DCMAKE_C_FLAGS=-Wall -Wextra -Werror"
+
+
 @pytest.fixture(scope="module")
 def installed(cmake, tmp_path_factory):
     """libdiffdrive with the defaults (static, double) installed into a temporary prefix."""
-    return _install(cmake, tmp_path_factory.mktemp("static"))
+    return _install(cmake, tmp_path_factory.mktemp("static"), STRICT)
 
 
 @pytest.fixture(scope="module")
 def installed_shared_float(cmake, tmp_path_factory):
-    return _install(cmake, tmp_path_factory.mktemp("shared_float"), "-DBUILD_SHARED_LIBS=ON", "-DNHCODEGEN_REAL=float")
+    return _install(cmake, tmp_path_factory.mktemp("shared_float"), "-DBUILD_SHARED_LIBS=ON", "-DNHCODEGEN_REAL=float",
+                    STRICT)
 
 
 @pytest.fixture(scope="module")
@@ -114,6 +120,7 @@ def test_installed_layout(installed):
         assert (lib / "cmake" / "diffdrive" / name).exists(), name
     pc = (lib / "pkgconfig" / "diffdrive.pc").read_text()
     assert "@" not in pc and "prefix=${pcfiledir}/../.." in pc and "-DNHCODEGEN_REAL=double" in pc
+    assert "-ldiffdrive -lm" in pc  # a static library: its consumers link libm (found despite -Werror)
 
 
 def test_find_package_consumer_equals_python(cmake, installed, point, tmp_path):
@@ -172,14 +179,27 @@ def test_pkg_config_after_install_with_prefix(cmake, point, tmp_path):
     np.testing.assert_allclose(got, point[1], rtol=1e-12, atol=1e-12)
 
 
-def test_program_of_the_other_precision_does_not_link(installed, tmp_path):
-    """The header refuses a library of the other precision: a float program against the double library
-    fails to link, naming the symbol of the precision it wants."""
+GC = ("-ffunction-sections", "-fdata-sections", "-Wl,--gc-sections")  # a firmware's usual link
+
+
+@pytest.mark.parametrize("library", ["static double", "shared float"])
+@pytest.mark.parametrize("link", [(), GC], ids=["plain", "gc-sections"])
+def test_program_of_the_other_precision_does_not_link(installed, installed_shared_float, library, link, tmp_path):
+    """The header refuses a library of the other precision: a program built in the other precision fails
+    to link, naming what it lacks: the precision's symbol, or (where the linker drops the sections nothing
+    uses) the functions it calls, which in float carry _float."""
+    prefix, want, other = (installed, "float", "double") if library == "static double" else \
+        (installed_shared_float, "double", "float")
     (tmp_path / "main.c").write_text(CONSUMER_C)
-    flags = [f.replace("-DNHCODEGEN_REAL=double", "-DNHCODEGEN_REAL=float") for f in _pc_flags(installed)]
-    proc = subprocess.run([CC, "-std=c99", str(tmp_path / "main.c"), *flags, "-o", str(tmp_path / "app")],
+    flags = [f.replace(f"-DNHCODEGEN_REAL={other}", f"-DNHCODEGEN_REAL={want}") for f in _pc_flags(prefix)]
+    assert f"-DNHCODEGEN_REAL={want}" in flags
+    proc = subprocess.run([CC, "-std=c99", *link, str(tmp_path / "main.c"), *flags, "-o", str(tmp_path / "app")],
                           capture_output=True, text=True)
-    assert proc.returncode != 0 and "diffdrive_real_is_float" in proc.stderr, proc.stderr
+    assert proc.returncode != 0, proc.stderr
+    called = "diffdrive_closed_loop_rhs_float" if want == "float" else "diffdrive_closed_loop_rhs'"
+    assert f"diffdrive_real_is_{want}" in proc.stderr or called in proc.stderr.replace("`", "'"), proc.stderr
+    if link:
+        assert called in proc.stderr.replace("`", "'"), proc.stderr
 
 
 def test_shared_float_consumer(cmake, installed_shared_float, point, tmp_path):

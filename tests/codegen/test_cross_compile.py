@@ -44,8 +44,11 @@ def test_cortex_m4f_float_and_double(robot, tmp_path):
         else:  # the checks see a double build's double calls (they could not fail otherwise)
             assert any(s in embedded.LIBM or embedded.DOUBLE_HELPER.match(s) for s in obj.undefined) or \
                 robot == "potentials", obj.undefined
+        # in float the library's symbols carry _float (the header maps the names), in double none does
+        suffix = "_float" if real == "float" else ""
+        assert any(n.endswith("_float") for n in obj.sizes) == (real == "float"), sorted(obj.sizes)
         if "controller_step" in " ".join(obj.sizes):
-            assert obj.stack.get(f"{robot}_controller_step", 0) > 0
+            assert obj.stack.get(f"{robot}_controller_step{suffix}", 0) > 0
 
 
 def test_elf_reader_reads_what_it_compiled(tmp_path):
