@@ -238,6 +238,12 @@ def _known_names(module: str) -> set[str]:
     return {"CMakeLists.txt", "derivation.json", "derivation.md", "condition.json", f"{module}_casadi.json"}
 
 
+def _build_products(module: str) -> set[str]:
+    """What the folder's own Makefile builds there (`make -C generated/<module>`, Makefile.j2): replaced
+    with the folder, as `make clean` would remove them (they were built from the sources replaced)."""
+    return {f"lib{module}.so", f"lib{module}.a", f"{module}.o"}
+
+
 def _declared_plant_model(init_text: str) -> set[str]:
     """The MuJoCo model file a derived folder declares (PLANT_MODEL = "<file>" in the text of its
     __init__.py), which derive copied there."""
@@ -252,7 +258,7 @@ def check_replaceable(folder: Path, files: dict[str, str] | None = None) -> None
     is a ModelError naming it, and nothing is written or deleted."""
     folder = Path(folder)
     if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
-        raise ModelError(folder.name, f"--out: {folder} is {'a symbolic link' if folder.is_symlink() else 'a file'}, "
+        raise ModelError(folder.name, f"{folder} is {'a symbolic link' if folder.is_symlink() else 'a file'}, "
                                       "not a folder nhcodegen derived; move it away or choose another --out")
     if not folder.exists():
         return
@@ -262,14 +268,15 @@ def check_replaceable(folder: Path, files: dict[str, str] | None = None) -> None
     except OSError:
         derived = False
     if not derived:
-        raise ModelError(folder.name, f"--out: {folder} exists and is not a folder nhcodegen derived (no __init__.py "
+        raise ModelError(folder.name, f"{folder} exists and is not a folder nhcodegen derived (no __init__.py "
                                       "with its DIGEST); move it away or choose another --out")
     known = set(files) if files is not None else (_known_names(folder.name)
                                                   | _declared_plant_model(init.read_text(errors="replace")))
+    known |= _build_products(folder.name)
     foreign = sorted(p.name for p in folder.iterdir()
                      if p.name not in known and p.name != "__pycache__" and not _written_by_us(p))
     if foreign:
-        raise ModelError(folder.name, f"--out: {folder} holds {foreign[0]!r}, which nhcodegen did not write "
+        raise ModelError(folder.name, f"{folder} holds {foreign[0]!r}, which nhcodegen did not write "
                                       f"({len(foreign)} such file(s)); move them away, derive replaces the folder whole")
 
 

@@ -11,6 +11,7 @@ Classes: 1 paths escape, 2 untrusted code, 3 memory safety (sizes and counts tha
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -172,6 +173,27 @@ def test_derive_does_not_delete_what_it_did_not_write(tmp_path, capsys, case, ma
     before = snapshot(tmp_path)
     one_line(capsys, run_cli(["derive", "--derive-dir", str(d), "--out", str(out), "uni"]), message)
     assert snapshot(tmp_path) == before
+
+
+@pytest.mark.skipif(shutil.which("make") is None or shutil.which("cc") is None, reason="no make or cc")
+def test_derive_replaces_what_the_folders_own_makefile_built(tmp_path, capsys):
+    """`make -C <out>/<robot>` (the folder's Makefile) builds lib<robot>.so, lib<robot>.a and <robot>.o
+    beside the sources; derive replaces them with the folder (built from the sources it replaces), and
+    still refuses a file of one's own beside them."""
+    d = tmp_path / "derive"
+    d.mkdir()
+    (d / "uni.py").write_text(UNI)
+    out = tmp_path / "gen"
+    assert run_cli(["derive", "-q", "--derive-dir", str(d), "--out", str(out), "uni"]) == 0
+    subprocess.run(["make", "-s", "-C", str(out / "uni")], check=True, capture_output=True)
+    built = {"libuni.so", "libuni.a", "uni.o"}
+    assert built <= {p.name for p in (out / "uni").iterdir()}
+    capsys.readouterr()
+    assert run_cli(["derive", "-q", "--derive-dir", str(d), "--out", str(out), "uni"]) == 0
+    assert not built & {p.name for p in (out / "uni").iterdir()}
+    (out / "uni" / "notes.txt").write_text("mine")
+    one_line(capsys, run_cli(["derive", "--derive-dir", str(d), "--out", str(out), "uni"]),
+             f"uni: {out / 'uni'} holds 'notes.txt', which nhcodegen did not write")
 
 
 def test_the_plant_model_a_folder_declares_is_its_own():
