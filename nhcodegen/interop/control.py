@@ -101,8 +101,9 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
         The StateSpace of the deviations from the trajectory through (x0, u0), with the signal
         names of :func:`plant_system` (the kept ones); its attribute ``rate`` holds plant_rhs(x0, u0),
         ``dropped`` the dropped coordinates. Where the result is not controllable, a warning names the
-        states of the uncontrollable directions (``control.lqr`` would otherwise leave those
-        closed-loop eigenvalues where they are without a word).
+        states of the uncontrollable directions (``control.lqr`` on such a system leaves those
+        closed-loop eigenvalues at zero without a word, or fails in its Riccati solver, depending on
+        the point).
     """
     ct = _control()
     m = _plant_model(robot, "python")
