@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -16,6 +17,13 @@ from nhcodegen.errors import SimulationError
 from nhcodegen.runtime.plants.base import Plant
 from nhcodegen.runtime.sampled.digital_controller import DigitalController
 from nhcodegen.runtime.sampled.sensors import Sensors
+
+
+class Clock(Protocol):
+    """What the loop asks of a budget (runtime.simulation.budget.Budget): ``tick(t)`` raises a
+    SimulationError once the run's wall time is spent."""
+
+    def tick(self, t_sim: float, evaluations: int = 0) -> None: ...
 
 
 @dataclass
@@ -37,9 +45,11 @@ class SampledRun:
 
 
 def run_sampled(plant: Plant, controller: DigitalController, sensors: Sensors, reference: Callable,
-                q0, nu0, n_samples: int, progress: Callable[[int], None] | None = None) -> SampledRun:
+                q0, nu0, n_samples: int, progress: Callable[[int], None] | None = None,
+                budget: Clock | None = None) -> SampledRun:
     """``n_samples`` control periods from (q0, nu0); rows 0..n_samples (the last row: the state at the end,
-    with the torque of the final period repeated)."""
+    with the torque of the final period repeated). ``budget``: its wall time is checked every period (a
+    SimulationError naming the time reached when it is spent)."""
     T = controller.control.period
     D = controller.control.delay
     plant.reset(np.asarray(q0, dtype=float), np.asarray(nu0, dtype=float))
@@ -62,6 +72,8 @@ def run_sampled(plant: Plant, controller: DigitalController, sensors: Sensors, r
                            ("sat", rows["sat"][-1] if rows["sat"] else np.zeros(n_tau, bool))):
                 rows[key].append(v)
             break
+        if budget is not None:
+            budget.tick(t)
         try:
             tau = controller.step(t, q_m, nu_m, reference)
         except (SimulationError, FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:

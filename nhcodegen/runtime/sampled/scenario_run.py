@@ -18,7 +18,7 @@ import numpy as np
 from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.plants import make_plant
 from nhcodegen.runtime.sampled.digital_controller import DigitalController
-from nhcodegen.runtime.sampled.loop import TabulatedReference, run_sampled
+from nhcodegen.runtime.sampled.loop import Clock, TabulatedReference, run_sampled
 from nhcodegen.runtime.sampled.sensors import Sensors
 from nhcodegen.runtime.sampled.settings import ControlSettings, RobustSettings, SensorSettings
 
@@ -44,10 +44,14 @@ def sample_count(t_end: float, rate: float, where: str) -> int:
 
 def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarray, *, control: ControlSettings,
                          sensors: SensorSettings, robust: RobustSettings, plant_table: dict | None,
-                         adaptation: bool = True) -> SampledOutcome:
-    """The sampled-data run of Scenario ``sc`` on ``model`` (the loaded module of ``backend``)."""
+                         adaptation: bool = True, budget: Clock | None = None) -> SampledOutcome:
+    """The sampled-data run of Scenario ``sc`` on ``model`` (the loaded module of ``backend``), stopped
+    when ``budget``'s wall time is spent."""
     where = f"scenario {sc.source}"
     n = sample_count(t_end, control.rate, where)
+    if control.delay >= t_end:
+        raise ScenarioError(f"{where}: control.delay ({control.delay:g} s) is not shorter than the run (t_end = "
+                            f"{t_end:g} s): no torque the controller sends would act on the plant")
     T = control.period
     table = dict(plant_table or {})
     if table.get("kind", "model") == "model":
@@ -60,7 +64,8 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
     grid = 1e-3 if abs(T / 1e-3 - round(T / 1e-3)) < 1e-9 and abs(control.delay / 1e-3 - round(control.delay / 1e-3)) < 1e-9 \
         else T
     ref = TabulatedReference(sc.reference, t_end + control.delay + 2 * T, grid)
-    run = run_sampled(plant, ctl, Sensors(sensors, model, T), ref, x0[:n_q], x0[n_q:n_q + n_nu], n)
+    run = run_sampled(plant, ctl, Sensors(sensors, model, T), ref, x0[:n_q], x0[n_q:n_q + n_nu], n,
+                      budget=budget)
     X = np.column_stack([run.q, run.nu, run.x_c])
     R = np.stack([ref(float(t)) for t in run.t])
     with np.errstate(all="ignore"):

@@ -398,7 +398,7 @@ def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
     t0 = time.perf_counter()
     run = run_scenario_sampled(sc, ctx.model, ctx.backend, float(ctx.n_steps * ctx.dt), ctx.params,
                                control=sc.control, sensors=sc.sensors, robust=sc.robust, plant_table=sc.plant,
-                               adaptation=sc.adaptation if adaptation is None else adaptation)
+                               adaptation=sc.adaptation if adaptation is None else adaptation, budget=ctx.budget)
     ctx.bar.close()
     return _result(ctx, run.states, tuple(ctx.model.OUTPUT_NAMES), run.outputs, run.reference,
                    tuple(ctx.model.REF_NAMES), t0, t=run.t, signals=run.signals, extra=run.metrics)

@@ -14,7 +14,9 @@ import pytest
 
 import nhcodegen
 from nhcodegen.cli import main
+from nhcodegen.errors import ScenarioError, SimulationError
 from nhcodegen.runtime.sampled.digital_controller import DigitalController
+from nhcodegen.runtime.simulation.budget import Budget
 from nhcodegen.runtime.simulation.scenario_files import read_toml
 from nhcodegen.runtime.simulation.scenario_schema import from_dict
 
@@ -80,6 +82,20 @@ def test_20_ms_at_100_hz_holds_with_the_predictor_and_diverges_without(backend):
     held = nhcodegen.simulate(paper(robot_params=PERTURBED, control={**base, "compensate": True}), backend=backend)
     assert held.metrics["completed"] and held.metrics["diverged"] is None
     assert np.abs(final(held)).max() < 0.01
+
+
+def test_a_delay_as_long_as_the_run_is_refused():
+    """No torque would reach the plant (and the predictor would integrate the whole delay every period)."""
+    with pytest.raises(ScenarioError, match=r"control.delay \(2 s\) is not shorter than the run \(t_end = 2 s\): no "
+                                            r"torque the controller sends would act on the plant"):
+        nhcodegen.simulate(paper(t_end=2.0, control={"rate": 100.0, "delay": 2.0, "compensate": True}), backend="c")
+
+
+def test_the_wall_time_budget_stops_a_sampled_run():
+    """Budget(max_wall_s=...) bounds the sampled-data loop too: a SimulationError naming the time reached."""
+    slow = paper(t_end=20.0, control={"rate": 100.0, "delay": 0.5, "compensate": True})  # the predictor: seconds
+    with pytest.raises(SimulationError, match=r"the run used its wall-time budget of 0.2 s at t = \d"):
+        nhcodegen.simulate(slow, backend="python", budget=Budget(max_wall_s=0.2))
 
 
 def test_differences_differ_from_the_true_kinematics_and_track(monkeypatch):
