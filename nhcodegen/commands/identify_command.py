@@ -65,7 +65,7 @@ MAX_EXCITATION_S = 600.0  # the longest designed run, s
 
 def _excitation_command(args: argparse.Namespace) -> int:
     """--design-excitation: write DIR/excitation.toml (see excitation.py)."""
-    from nhcodegen.runtime.simulation.excitation import design_excitation, to_toml
+    from nhcodegen.runtime.simulation.excitation import DT, design_excitation, to_toml
 
     if args.tau_max is None:
         raise NhcodegenError("--design-excitation needs --tau-max, the torque limit (largest |tau| of the run)")
@@ -81,4 +81,7 @@ def _excitation_command(args: argparse.Namespace) -> int:
     conds = ", ".join(f"{c.condition_number:.3g}" for c in scored)
     print(f"{len(scored)} candidates, condition numbers {conds}")
     print(f"{scenario['description']} -> {out / 'excitation.toml'}")
+    # identify differentiates the log: samples as fine as the design's step keep that from biasing p
+    print(f"next: nhcodegen simulate {out / 'excitation.toml'} --sample {DT:g} --out <run>, then nhcodegen identify "
+          f"{args.robot} <run>/trajectory.csv --torque sampled")
     return 0

@@ -183,11 +183,21 @@ def test_design_excitation_writes_a_run_within_the_torque_limit_that_identifies_
     scenario = tomllib.loads((tmp_path / "exc" / "excitation.toml").read_text())
     assert f"condition number {min(conds):.3g}" in scenario["description"]
     assert scenario["reference"]["kind"] == "expression" and "sin(2 * pi" in scenario["reference"]["v_r"]
+    assert "nhcodegen simulate exc/excitation.toml --sample 0.002" in proc.stdout.splitlines()[-1]
     proc = cli("simulate", "exc/excitation.toml", "--sample", "0.002", "--out", "run", "--no-figures")
     assert proc.returncode == 0, proc.stderr
     with (tmp_path / "run" / "trajectory.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert max(abs(float(r[k])) for r in rows for k in ("tau_r", "tau_l")) <= 2.0
+    t = np.array([float(r["t"]) for r in rows])
+    tau = np.abs(np.array([[float(r[k]) for k in ("tau_r", "tau_l")] for r in rows])).max(axis=1)
+    assert tau.max() <= 2.0
+    # the reference is faded in from the robot's rest: the limit is used along the run, not by a catch-up
+    # at the first instant (which left the rest of the run at a few % of it)
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    assert np.all(np.asarray(load_scenario(tmp_path / "exc" / "excitation.toml").reference(0.0)) == 0.0)
+    assert tau[t < 0.1].max() < 0.1 * tau.max()
+    assert tau[t > 2.0].max() >= 0.8 * 2.0
     proc = cli("identify", "diffdrive", "run/trajectory.csv", "--torque", "sampled", "--out", "id", "--no-figures")
     assert proc.returncode == 0, proc.stderr
     d = json.loads((tmp_path / "id" / "identified.json").read_text())

@@ -3,7 +3,8 @@
 A candidate is a sum of three sines per signal, frequencies drawn from a grid between 0.05 and 1.5 Hz,
 phases at random (seeded, so the design is deterministic). For a module with a controller the signals
 are the reference inputs u_r (the closed loop tracks them, estimates held at the true values:
-``[adaptation] enabled = false``); for a plant without one they are the torques themselves. Each
+``[adaptation] enabled = false``), faded in over the first RAMP_S seconds from the robot's rest; for a
+plant without one they are the torques themselves. Each
 candidate is simulated, its amplitudes scaled until the largest |tau| of the run lies within the torque
 limit (using 80 to 100 % of it), and scored by the condition number of the stacked regressor along it (columns scaled to unit
 norm, as ``identify`` reports it). The best candidate is written as a scenario, ready for
@@ -21,6 +22,10 @@ from nhcodegen.errors import NhcodegenError
 GRID_HZ = np.arange(0.05, 1.51, 0.05)
 SINES = 3
 DT = 0.002
+# the reference inputs are faded in over this long (at most a quarter of the run): the robot starts at
+# rest, and a reference that does not would make the first instant's catch-up the torque peak that the
+# scaling sees, leaving the rest of the run barely excited
+RAMP_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -32,12 +37,16 @@ class Candidate:
     tau_peak: float
 
 
-def _expressions(names, c_amp, freqs, phases) -> dict[str, str]:
+def _expressions(names, c_amp, freqs, phases, ramp: float = 0.0) -> dict[str, str]:
+    """The multi-sine of every signal as expression text; ``ramp`` > 0: faded in over its first ``ramp``
+    seconds by (1 - cos(pi t / ramp)) / 2, so that it starts at 0 with a zero rate."""
     out = {}
     for i, n in enumerate(names):
         terms = [f"{a:.6g} * sin(2 * pi * {f:.4g} * t + {p:.6g})" for a, f, p in zip(c_amp[i], freqs[i], phases[i],
                                                                                      strict=True)]
         out[n] = " + ".join(terms)
+        if ramp > 0:
+            out[n] = f"piecewise(t < {ramp:g}, (1 - cos(pi * t / {ramp:g})) / 2, 1) * ({out[n]})"
     return out
 
 
@@ -91,6 +100,7 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
     names = list(m.REF_NAMES[: len(m.REF_NAMES) // 2]) if closed else list(m.TAU_NAMES)
     section = "reference" if closed else "inputs"
     base = _base(m, module, t_end)
+    ramp = min(RAMP_S, t_end / 4) if closed else 0.0  # torques of a plant may start at any value
     rng = np.random.default_rng(seed)
     scored: list[Candidate] = []
     for _ in range(candidates):
@@ -99,7 +109,7 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
         amp = np.full((len(names), SINES), (0.3 if closed else tau_max) / SINES)
         cond, peak = float("inf"), 0.0
         for _ in range(6):  # scale until the run uses 80-100 % of the torque limit
-            data = {**base, section: {"kind": "expression", **_expressions(names, amp, freqs, phases)}}
+            data = {**base, section: {"kind": "expression", **_expressions(names, amp, freqs, phases, ramp)}}
             try:
                 res = simulate(from_dict(data, f"{module} excitation"), backend=backend, sample=DT)
             except NhcodegenError:  # e.g. the state became non-finite: too much, back off
@@ -115,7 +125,7 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
         raise NhcodegenError(f"{module}: no candidate stays within --tau-max {tau_max:g}")
     best = min(scored, key=lambda c: c.condition_number)
     scenario = {**base, section: {"kind": "expression", **_expressions(names, best.amplitudes, best.frequencies,
-                                                                       best.phases)}}
+                                                                       best.phases, ramp)}}
     scenario["description"] = (f"multi-sine excitation for identify: condition number {best.condition_number:.3g}, "
                                f"max |tau| {best.tau_peak:.3g} <= {tau_max:g}")
     return scenario, scored
