@@ -16,9 +16,11 @@ scipy.signal.filtfilt), so that noise above HZ does not dominate; the torque is 
 states, so that both sides of the equation see the same filter.
 
 The stacked rows Y p = B_bar tau - Y0 are solved by least squares. Written to DIR/identified.json:
-``{"p": {"p1": {"value", "std"}, ...}, "rank", "condition_number", "samples", "cutoff_hz"}`` (std and the
-condition number null where they are not finite: strict JSON), std from
-the residual variance times diag((A^T A)^-1). The condition number is that of A with its columns scaled
+``{"p": {"p1": {"value", "std"}, ...}, "rank", "condition_number", "samples", "cutoff_hz"}`` (strict JSON:
+the value and std of an entry the log leaves undetermined, below full rank, are null, and so is a
+condition number that is not finite), std from the residual variance times diag((A^T A)^-1), the
+pseudo-inverse below full rank (an entry the log does determine then keeps its value and std). The
+condition number is that of A with its columns scaled
 to unit norm; above CONDITION_LIMIT (or below full rank) the log does not excite every entry, and a
 one-line warning names the entries that cannot be told apart (the largest components of the weakest
 right singular vector). DIR/identified.png plots measured against predicted B_bar tau.
@@ -132,14 +134,21 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
     resid = b - A @ p
     dof = max(A.shape[0] - rank, 1)
     sigma2 = float(resid @ resid) / dof
-    if rank == len(names):
-        cov = sigma2 * np.linalg.inv(As.T @ As) / np.outer(scale, scale)
-        std = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    else:
-        std = np.full(len(names), float("inf"))
+    # the entries the log leaves undetermined: those with a component along a direction it does not
+    # see at all (a singular value at the rank tolerance); every other entry has one value over all
+    # least-squares solutions (its basis vector is in A's row space), and its std from the pseudo-inverse
+    undetermined: set[int] = {int(j) for j in np.flatnonzero(silent)}
+    for sk, v in zip(s, Vt, strict=True):
+        if sk <= tol:
+            a = np.abs(v)
+            undetermined |= {j for j in range(len(names)) if a[j] > 1e-8 * a.max()}
+    gram = As.T @ As
+    cov = sigma2 * (np.linalg.inv(gram) if rank == len(names) else np.linalg.pinv(gram)) / np.outer(scale, scale)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    std[sorted(undetermined)] = float("inf")
     warning = None
     if rank < len(names) or cond > CONDITION_LIMIT:
-        weak: set[int] = {int(j) for j in np.flatnonzero(silent)}
+        weak = set(undetermined)
         for sk, v in zip(s, Vt, strict=True):  # every direction weaker than the limit allows
             if sk <= s[0] / CONDITION_LIMIT:
                 a = np.abs(v)
@@ -148,9 +157,10 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
         warning = (f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
                    f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
     out = {
-        # strict JSON: a std or condition number that is not finite (an entry the log does not excite) is null
-        "p": {n: {"value": float(v), "std": float(e) if np.isfinite(e) else None}
-              for n, v, e in zip(names, p, std, strict=True)},
+        # strict JSON: an entry the log leaves undetermined has null for its value and its std, and a
+        # condition number that is not finite is null
+        "p": {n: {"value": None if j in undetermined else float(v), "std": float(e) if np.isfinite(e) else None}
+              for j, (n, v, e) in enumerate(zip(names, p, std, strict=True))},
         "rank": rank,
         "condition_number": cond if np.isfinite(cond) else None,
         "samples": int(N),

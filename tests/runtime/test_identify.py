@@ -28,12 +28,12 @@ def multisine(t, amplitude=0.3):
     ])
 
 
-def plant_log(m, torque):
+def plant_log(m, torque, x0=None):
     phys = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])
     n = round(T_END / DT)
     t = np.arange(n + 1) * DT
     U = torque(t)
-    x = np.zeros(len(m.PLANT_STATE_NAMES))
+    x = np.zeros(len(m.PLANT_STATE_NAMES)) if x0 is None else np.asarray(x0, dtype=float)
     X = [x]
     h = DT / 2
 
@@ -94,6 +94,45 @@ def test_a_log_that_does_not_turn_names_what_cannot_be_told_apart():
     fit = identify(m, log)
     assert fit["warning"] is not None and "cannot be told apart" in fit["warning"]
     assert "p3" in fit["warning"] and "\n" not in fit["warning"]
+
+
+def test_a_steady_circle_determines_p3_and_leaves_p1_p2_undetermined(tmp_path, capsys):
+    """On a steady circle nu is constant: M_bar's entries p1, p2 multiply nu_dot = 0 and only p3 (the
+    Coriolis entry) is seen. p3 keeps its value and std; p1 and p2 are written as null (not a value
+    p_from could start from), and a scenario that takes p_from must then give p1_hat and p2_hat."""
+    m = load("diffdrive", "python")
+    phys = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 3.0, 2.0])
+
+    def nu_dot(tau):
+        return np.asarray(m.plant_rhs(x0, tau, phys), float).ravel()[5:]
+
+    free = nu_dot(np.zeros(2))  # nu_dot is affine in tau: the torques that hold nu constant
+    tau = np.linalg.solve(np.column_stack([nu_dot(e) - free for e in np.eye(2)]), -free)
+    log, p_true = plant_log(m, lambda t: np.tile(tau, (len(t), 1)), x0)
+    assert np.ptp(log["nu1"]) < 1e-9 and np.ptp(log["phi"]) > 1.0  # a steady circle
+    _write(tmp_path / "circle.csv", log)
+    assert main(["identify", "diffdrive", str(tmp_path / "circle.csv"), "--out", str(tmp_path / "id"),
+                 "--no-figures"]) == 0
+    out, err = capsys.readouterr()
+    assert "p1, p2 cannot be told apart" in err and "p1 = (not identifiable" in out and "p3 = 0.135" in out
+    d = json.loads((tmp_path / "id" / "identified.json").read_text())
+    assert d["rank"] == 1 and d["p"]["p1"] == d["p"]["p2"] == {"value": None, "std": None}
+    assert abs(d["p"]["p3"]["value"] / p_true[2] - 1) < 1e-4 and 0 < d["p"]["p3"]["std"] < 1e-3
+    import tomllib
+
+    from nhcodegen.errors import ScenarioError
+    from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+    from nhcodegen.runtime.simulation.scenario_schema import from_dict
+
+    data = tomllib.loads(shipped_scenarios()["fukao2000"].read_text())
+    data["initial"] = {k: v for k, v in data["initial"].items() if not k.endswith("_hat") or not k.startswith("p")}
+    data["initial"]["p_from"] = "id/identified.json"
+    with pytest.raises(ScenarioError, match=r"leaves p1 undetermined \(its log did not excite it\); set "
+                                            r"initial.p1_hat beside p_from"):
+        from_dict({**data, "initial": dict(data["initial"])}, "t", tmp_path)
+    sc = from_dict({**data, "initial": {**data["initial"], "p1_hat": 0.3, "p2_hat": 0.01}}, "t", tmp_path)
+    assert [sc.initial[f"p{j}_hat"] for j in (1, 2, 3)] == [0.3, 0.01, d["p"]["p3"]["value"]]
 
 
 def test_a_log_that_excites_nothing_writes_strict_json(tmp_path, capsys):

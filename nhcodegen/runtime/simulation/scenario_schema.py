@@ -153,7 +153,7 @@ def _p_from(initial: dict, mod, src: str, base: Path | None) -> dict:
     path = Path(name) if base is None or Path(name).is_absolute() else base / name
     try:
         found = json.loads(path.read_text())["p"]
-        values = {k: float(v["value"]) for k, v in found.items()}
+        values = {k: None if v["value"] is None else float(v["value"]) for k, v in found.items()}
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ScenarioError(f"{where(src)}: key 'initial.p_from': cannot read p from {path} "
                             f"({exc.__class__.__name__})") from None
@@ -162,6 +162,11 @@ def _p_from(initial: dict, mod, src: str, base: Path | None) -> dict:
         raise ScenarioError(f"{where(src)}: key 'initial.p_from': {path} has p = {', '.join(values) or 'none'}, "
                             f"the module's p is {', '.join(names) or 'empty'}")
     for n in names:
+        if values[n] is None:  # the log did not determine it: the scenario must say where it starts
+            if f"{n}_hat" not in initial:
+                raise ScenarioError(f"{where(src)}: key 'initial.p_from': {path} leaves {n} undetermined (its log did "
+                                    f"not excite it); set initial.{n}_hat beside p_from")
+            continue
         if f"{n}_hat" in initial:
             raise ScenarioError(f"{where(src)}: key 'initial.{n}_hat' is set by p_from; remove one of them")
         initial[f"{n}_hat"] = values[n]
