@@ -226,6 +226,12 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
     robot_params = _table(data, "robot_params", mod.PHYSICAL_NAMES, src)
     gains = _table(data, "gains", gains_names, src) if closed else {}
     check_admissible(mod, robot_params, gains, initial, src)
+    # a box given by hand holds the estimate's start too (domain_bounds' half-lines are there to correct a sign)
+    given = adaptation.get("bounds", {}) if isinstance(adaptation.get("bounds"), dict) else {}
+    for name, (lo, hi) in sampled["robust"].bounds.items():
+        if name in given and name in initial and not lo <= initial[name] <= hi:
+            raise ScenarioError(f"{where(src)}: key 'initial.{name}' = {initial[name]:g} is outside its [adaptation] "
+                                f"bounds [{lo:g}, {hi:g}] (the projection would move it at the first sample)")
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{where(src)}: key 'description' must be a string")

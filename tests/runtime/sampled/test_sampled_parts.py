@@ -286,6 +286,24 @@ def test_domain_bounds_project_an_estimate_onto_the_side_its_domains_imply(paper
     assert np.all(p3_off[: len(p3_off) // 2] < 0)
 
 
+def test_a_box_given_by_hand_must_hold_the_estimates_start():
+    """[adaptation] bounds = { p1_hat = [lo, hi] } with p1_hat starting outside: refused, naming both (the
+    projection would move the estimate at the first sample); inside, or by domain_bounds, accepted."""
+    from nhcodegen.runtime.simulation.scenario_files import read_toml
+    from nhcodegen.runtime.simulation.scenario_schema import from_dict
+
+    data, path = read_toml("fukao2000")
+    p1 = data["initial"]["p1_hat"]
+    for box, ok in (([p1 + 0.01, 0.5], False), ([p1 - 0.01, 0.5], True)):
+        d = {**data, "control": {"rate": 100.0}, "adaptation": {"bounds": {"p1_hat": box}}}
+        if ok:
+            from_dict(d, src=path.name, base=path.parent)
+            continue
+        with pytest.raises(ScenarioError, match=rf"key 'initial.p1_hat' = {p1:g} is outside its \[adaptation\] "
+                                                rf"bounds \[{box[0]:g}, 0.5\]"):
+            from_dict(d, src=path.name, base=path.parent)
+
+
 @pytest.mark.parametrize("value, message", [
     ("yes", "key 'adaptation.domain_bounds' must be true or false"),
 ])
