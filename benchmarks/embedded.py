@@ -53,17 +53,19 @@ class Object:
     undefined: list[str]
     sizes: dict[str, int]  # function -> bytes of code
     stack: dict[str, int]  # function -> bytes of stack (-fstack-usage)
+    exported: set[str]  # the functions of global binding (the library's API; static helpers are local)
 
 
-def elf_symbols(path: Path) -> tuple[list[str], dict[str, int]]:
-    """(undefined symbols, {defined function: size}) of a 32-bit little-endian ELF object."""
+def elf_symbols(path: Path) -> tuple[list[str], dict[str, int], set[str]]:
+    """(undefined symbols, {defined function: size}, the defined functions of global binding) of a
+    32-bit little-endian ELF object."""
     data = path.read_bytes()
     if data[:4] != b"\x7fELF" or data[4] != 1 or data[5] != 1:
         raise ValueError(f"{path}: not a 32-bit little-endian ELF object")
     shoff, = struct.unpack_from("<I", data, 0x20)
     shentsize, shnum = struct.unpack_from("<HH", data, 0x2E)
     sections = [struct.unpack_from("<IIIIIIIIII", data, shoff + k * shentsize) for k in range(shnum)]
-    undefined, funcs = [], {}
+    undefined, funcs, exported = [], {}, set()
     for sh in sections:
         if sh[1] != 2:  # SHT_SYMTAB
             continue
@@ -78,7 +80,9 @@ def elf_symbols(path: Path) -> tuple[list[str], dict[str, int]]:
                 undefined.append(name)
             elif info & 0xF == 2:  # STT_FUNC
                 funcs[name] = size
-    return sorted(undefined), funcs
+                if info >> 4 == 1:  # STB_GLOBAL
+                    exported.add(name)
+    return sorted(undefined), funcs, exported
 
 
 def cross_compile(robot: str, real: str, out: Path, gen: Path = ROOT / "generated", optimize: str = "-Os") -> Object:
@@ -94,13 +98,13 @@ def cross_compile(robot: str, real: str, out: Path, gen: Path = ROOT / "generate
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out)
     if proc.returncode != 0:
         raise subprocess.CalledProcessError(proc.returncode, cmd, proc.stdout, proc.stderr)
-    undefined, sizes = elf_symbols(obj)
+    undefined, sizes, exported = elf_symbols(obj)
     stack = {}
     if su.exists():
         for line in su.read_text().splitlines():
             where, n, _kind = line.rsplit("\t", 2)
             stack[where.rsplit(":", 1)[-1]] = int(n)
-    return Object(undefined, sizes, stack)
+    return Object(undefined, sizes, stack, exported)
 
 
 def robots(gen: Path = ROOT / "generated") -> list[str]:

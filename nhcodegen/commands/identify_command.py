@@ -51,7 +51,7 @@ def identify_command(args: argparse.Namespace) -> int:
         if v["value"] is None:
             print(f"  {n} = (not identifiable: the log does not determine it)")
         else:
-            print(f"  {n} = {v['value']:.6g} +- {v['std']:.2g}")
+            print(f"  {n} = {v['value']:.6g} " + ("(std not finite)" if v["std"] is None else f"+- {v['std']:.2g}"))
     r = fit["result"]
     cond = "inf" if r["condition_number"] is None else f"{r['condition_number']:.3g}"
     print(f"rank {r['rank']} of {len(r['p'])}, condition number {cond}, {r['samples']} samples "

@@ -125,7 +125,11 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
     silent = norms <= 1e-8 * (norms.max() if norms.size else 1.0)  # columns the log does not excite at all
     scale = np.where(silent, 1.0, norms)
     As = A / scale
-    _U, s, Vt = np.linalg.svd(As, full_matrices=False)
+    n = len(names)
+    # zero rows up to len(p) (they change neither the singular values nor the row space), so that Vt is
+    # square and its rows past the rank span every direction the log does not see, also for a short log
+    padded = As if As.shape[0] >= n else np.vstack([As, np.zeros((n - As.shape[0], n))])
+    _U, s, Vt = np.linalg.svd(padded, full_matrices=False)
     tol = s[0] * max(As.shape) * np.finfo(float).eps if s.size and s[0] > 0 else 0.0
     rank = int(np.sum(s > tol))
     cond = float(s[0] / s[-1]) if s[-1] > tol else float("inf")
@@ -138,12 +142,12 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
     # see at all (a singular value at the rank tolerance); every other entry has one value over all
     # least-squares solutions (its basis vector is in A's row space), and its std from the pseudo-inverse
     undetermined: set[int] = {int(j) for j in np.flatnonzero(silent)}
-    for sk, v in zip(s, Vt, strict=True):
-        if sk <= tol:
-            a = np.abs(v)
-            undetermined |= {j for j in range(len(names)) if a[j] > 1e-8 * a.max()}
-    gram = As.T @ As
-    cov = sigma2 * (np.linalg.inv(gram) if rank == len(names) else np.linalg.pinv(gram)) / np.outer(scale, scale)
+    if rank < n:
+        undetermined |= {int(j) for j in np.flatnonzero(np.abs(Vt[rank:]).max(axis=0) > 1e-8)}
+    # (A^T A)^+ from the same SVD and the same rank as the solution (at full rank (A^T A)^-1, without
+    # squaring the condition number)
+    Vr = Vt[:rank]
+    cov = sigma2 * (Vr.T / s[:rank] ** 2) @ Vr / np.outer(scale, scale)
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
     std[sorted(undetermined)] = float("inf")
     warning = None

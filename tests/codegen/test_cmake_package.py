@@ -5,6 +5,7 @@ backend's."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -196,10 +197,11 @@ def test_program_of_the_other_precision_does_not_link(installed, installed_share
     proc = subprocess.run([CC, "-std=c99", *link, str(tmp_path / "main.c"), *flags, "-o", str(tmp_path / "app")],
                           capture_output=True, text=True)
     assert proc.returncode != 0, proc.stderr
-    called = "diffdrive_closed_loop_rhs_float" if want == "float" else "diffdrive_closed_loop_rhs'"
-    assert f"diffdrive_real_is_{want}" in proc.stderr or called in proc.stderr.replace("`", "'"), proc.stderr
+    # the symbol the program calls, whole (GNU ld quotes it, lld does not): \b ends it before any _float
+    called = re.compile(r"\bdiffdrive_closed_loop_rhs_float\b" if want == "float" else r"\bdiffdrive_closed_loop_rhs\b")
+    assert f"diffdrive_real_is_{want}" in proc.stderr or called.search(proc.stderr), proc.stderr
     if link:
-        assert called in proc.stderr.replace("`", "'"), proc.stderr
+        assert called.search(proc.stderr), proc.stderr
 
 
 def test_shared_float_consumer(cmake, installed_shared_float, point, tmp_path):

@@ -46,18 +46,24 @@ def test_cortex_m4f_float_and_double(robot, tmp_path):
                 robot == "potentials", obj.undefined
         # in float the library's symbols carry _float (the header maps the names), in double none does
         suffix = "_float" if real == "float" else ""
-        assert any(n.endswith("_float") for n in obj.sizes) == (real == "float"), sorted(obj.sizes)
+        # every function the library exports (static helpers are local) has the suffix in float, none in double
+        renamed = {n.endswith("_float") for n in obj.exported}
+        assert renamed == {real == "float"}, sorted(obj.exported)
         if "controller_step" in " ".join(obj.sizes):
             assert obj.stack.get(f"{robot}_controller_step{suffix}", 0) > 0
 
 
 def test_elf_reader_reads_what_it_compiled(tmp_path):
-    """The symbol reader against a known object: one defined function, one undefined double call."""
+    """The symbol reader against a known object: one exported function beside a static one, one undefined
+    double call."""
     src = tmp_path / "k.c"
-    src.write_text("#include <math.h>\nfloat nhc_k(float x) { return (float)sin((double)x) + 1.0f; }\n")
+    src.write_text("#include <math.h>\nstatic float nhc_h(float x) { return (float)sin((double)x); }\n"
+                   "float nhc_k(float x) { return nhc_h(x) + 1.0f; }\n"
+                   "float nhc_k2(float x) { return nhc_h(2.0f * x); }\n")
     import subprocess
 
     obj = tmp_path / "k.o"
-    subprocess.run([*embedded.zig_cc(), *embedded.TARGET, "-O2", "-c", str(src), "-o", str(obj)], check=True)
-    undefined, funcs = embedded.elf_symbols(obj)
+    subprocess.run([*embedded.zig_cc(), *embedded.TARGET, "-O0", "-c", str(src), "-o", str(obj)], check=True)
+    undefined, funcs, exported = embedded.elf_symbols(obj)
     assert "sin" in undefined and "nhc_k" in funcs and funcs["nhc_k"] > 0
+    assert exported == {"nhc_k", "nhc_k2"} and "nhc_h" in funcs  # -O0 keeps the static one, local

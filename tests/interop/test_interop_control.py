@@ -18,9 +18,7 @@ from nhcodegen.interop.control import linearize, plant_system
 def control():
     """python-control (the optional extra "control", part of dev), imported by the tests that use it:
     its import takes seconds, and every worker collects this file."""
-    import control
-
-    return control
+    return pytest.importorskip("control")
 
 
 T = np.linspace(0.0, 3.0, 301)

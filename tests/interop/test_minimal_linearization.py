@@ -14,9 +14,7 @@ from nhcodegen.interop.control import linearize
 def control():
     """python-control (the optional extra "control", part of dev), imported by the tests that use it:
     its import takes seconds, and every worker collects this file."""
-    import control
-
-    return control
+    return pytest.importorskip("control")
 
 
 R = 0.15  # the wheel radius of the shipped diffdrive

@@ -128,8 +128,8 @@ def test_a_steady_circle_determines_p3_and_leaves_p1_p2_undetermined(tmp_path, c
     data = tomllib.loads(shipped_scenarios()["fukao2000"].read_text())
     data["initial"] = {k: v for k, v in data["initial"].items() if not k.endswith("_hat") or not k.startswith("p")}
     data["initial"]["p_from"] = "id/identified.json"
-    with pytest.raises(ScenarioError, match=r"leaves p1 undetermined \(its log did not excite it\); set "
-                                            r"initial.p1_hat beside p_from"):
+    with pytest.raises(ScenarioError, match=r"leaves p1, p2 undetermined \(its log did not excite them\); set "
+                                            r"initial.p1_hat, initial.p2_hat beside p_from"):
         from_dict({**data, "initial": dict(data["initial"])}, "t", tmp_path)
     sc = from_dict({**data, "initial": {**data["initial"], "p1_hat": 0.3, "p2_hat": 0.01}}, "t", tmp_path)
     assert [sc.initial[f"p{j}_hat"] for j in (1, 2, 3)] == [0.3, 0.01, d["p"]["p3"]["value"]]

@@ -161,11 +161,13 @@ def _p_from(initial: dict, mod, src: str, base: Path | None) -> dict:
     if sorted(values) != sorted(names):
         raise ScenarioError(f"{where(src)}: key 'initial.p_from': {path} has p = {', '.join(values) or 'none'}, "
                             f"the module's p is {', '.join(names) or 'empty'}")
+    missing = [n for n in names if values[n] is None and f"{n}_hat" not in initial]
+    if missing:  # the log did not determine them: the scenario must say where they start
+        raise ScenarioError(f"{where(src)}: key 'initial.p_from': {path} leaves {', '.join(missing)} undetermined (its "
+                            f"log did not excite them); set {', '.join(f'initial.{n}_hat' for n in missing)} beside "
+                            "p_from")
     for n in names:
-        if values[n] is None:  # the log did not determine it: the scenario must say where it starts
-            if f"{n}_hat" not in initial:
-                raise ScenarioError(f"{where(src)}: key 'initial.p_from': {path} leaves {n} undetermined (its log did "
-                                    f"not excite it); set initial.{n}_hat beside p_from")
+        if values[n] is None:
             continue
         if f"{n}_hat" in initial:
             raise ScenarioError(f"{where(src)}: key 'initial.{n}_hat' is set by p_from; remove one of them")

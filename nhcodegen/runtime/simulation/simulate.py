@@ -282,10 +282,11 @@ def _grid(sc: Scenario, method: str, t_end, dt, sample) -> tuple[float, float, f
     stride = round(sample / dt)
     if stride < 1 or abs(stride * dt - sample) > 1e-9 * sample:
         raise ScenarioError(f"scenario {sc.source}: the output interval (--sample, {sample:g} s) must be a multiple "
-                            f"of dt (--dt, {dt:g} s): take another dt or --sample")
+                            f"of dt ({dt:g} s, the scenario's dt or --dt): take another dt or --sample")
     n_steps = round(t_end / dt)
     if abs(n_steps * dt - t_end) > 1e-9 * t_end:
-        raise ScenarioError(f"scenario {sc.source}: t_end ({t_end:g} s) must be a multiple of dt (--dt, {dt:g} s)")
+        raise ScenarioError(f"scenario {sc.source}: t_end ({t_end:g} s) must be a multiple of dt ({dt:g} s, the "
+                            "scenario's dt or --dt)")
     n_steps -= n_steps % stride
     if n_steps < 1:
         raise ScenarioError(f"t_end ({t_end:g} s) is shorter than one output interval ({sample:g} s)")
