@@ -135,6 +135,18 @@ def test_a_steady_circle_determines_p3_and_leaves_p1_p2_undetermined(tmp_path, c
     assert [sc.initial[f"p{j}_hat"] for j in (1, 2, 3)] == [0.3, 0.01, d["p"]["p3"]["value"]]
 
 
+def test_a_log_shorter_than_p_leaves_entries_undetermined():
+    """Three samples of the tractor-trailer: 2 intervals x 2 rows, fewer than its 7 entries of p, so at
+    least 3 of them are undetermined (the directions past the rows' span are looked at too)."""
+    m = load("tractor_trailer", "python")
+    log, _ = plant_log(m, multisine)
+    short = {k: v[:3] for k, v in log.items()}
+    r = identify(m, short)["result"]
+    undetermined = [n for n, v in r["p"].items() if v["value"] is None]
+    assert r["rank"] <= 4 and len(undetermined) >= len(m.P_NAMES) - r["rank"]
+    assert all(v["std"] is None for v in r["p"].values() if v["value"] is None)
+
+
 def test_a_log_that_excites_nothing_writes_strict_json(tmp_path, capsys):
     """No torque, no motion: rank 0; identified.json has null (not Infinity) for the stds and the
     condition number, and the command still ends with its one warning."""
