@@ -83,15 +83,18 @@ class FunctionSpec:
 
 
 # Names every generated module defines besides its functions, and the names the backends derive from a
-# function's name (Python: _<f>_pre, _<f>_core_columns, ...; C: <prefix>_<f>_batch, _sum); a function
+# function's name (Python: _<f>_pre, _<f>_core_columns, ...; C: <prefix>_<f>_batch, _sum, and in float
+# each of them with _float appended); a function
 # whose name is taken here or is another function's name plus one of SUFFIXES would overwrite them.
 MODULE_NAMES = frozenset({"ROBOT", "DIGEST", "FILES", "CONTENTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS",
                           "InputError"})
-C_NAMES = frozenset({"batch", "batch_lanes", "closed_loop_core", "closed_loop_pre", "controller", "controller_init",
-                     "controller_step", "lanes_outputs", "lanes_rhs", "plant_advance", "real", "ref_fn", "rk4_step",
-                     "simulate", "simulate_lanes", "simulate_many", "simulate_ref"})
+# the header's functions of the library beside the generated ones; in float each is also <name>_float
+C_API = ("controller_init", "controller_step", "plant_advance", "rk4_step", "simulate", "simulate_many")
+C_NAMES = frozenset({"batch", "batch_lanes", "closed_loop_core", "closed_loop_pre", "controller", "lanes_outputs",
+                     "lanes_rhs", "real", "ref_fn", "simulate_lanes", "simulate_ref", *C_API,
+                     *(f"{n}_float" for n in C_API)})
 C_PREFIXES = ("cs_", "vm_", "real_")
-SUFFIXES = ("pre", "core", "batch", "sum")
+SUFFIXES = ("pre", "core", "batch", "sum", "float", "batch_float", "sum_float")
 
 
 def function_name_clash(name: str, others: list[str], module_names: set[str]) -> str | None:
@@ -107,6 +110,8 @@ def function_name_clash(name: str, others: list[str], module_names: set[str]) ->
         return "is a name the C library defines"
     for f in others:
         for s in SUFFIXES:
+            if name == f"{f}_{s}" and s.endswith("float"):
+                return f"is the C symbol of function '{f}' in a float build (<prefix>_{f}_{s})"
             if name == f"{f}_{s}":
                 return f"would overwrite the '{s}' helper of function '{f}'"
     return None

@@ -66,6 +66,8 @@ def test_undeclared_symbol_in_nu_c():
     ("FUNCTIONS", "output 'FUNCTIONS' is a name the generated module defines"),
     ("STATE_NAMES", "is a name the generated module defines"),
     ("simulate_many", "output 'simulate_many' is a name the C library defines"),
+    ("simulate_many_float", "output 'simulate_many_float' is a name the C library defines"),
+    ("tau_batch_float", "output 'tau_batch_float' is the C symbol of function 'tau' in a float build"),
     ("_hidden", "is not a plain identifier"),
     ("my-errors", "is not a plain identifier"),
 ])
@@ -77,7 +79,8 @@ def test_an_output_named_like_a_generated_name_is_refused(name, words):
 
 def test_the_c_names_the_check_knows_are_every_name_the_c_library_defines():
     """function_name_clash's list of C names against the shipped C: every <prefix>_<name> in the library,
-    its header and its batch file is a function, a function's _batch / _sum, or one the list knows."""
+    its header and its batch file is a function, a function's _batch / _sum, or one the list knows (and
+    each of them with the _float of a float build)."""
     from conftest import ROOT
 
     from nhcodegen.runtime.loader import load
@@ -88,6 +91,8 @@ def test_the_c_names_the_check_knows_are_every_name_the_c_library_defines():
         text = "".join((ROOT / "generated" / robot / f"{robot}{suffix}").read_text()
                        for suffix in (".c", ".h", "_batch.c"))
         names = set(re.findall(rf"\b{robot}_([A-Za-z0-9_]+)", text))
+        assert any(n.endswith("_float") for n in names)  # the float build's names are read too
+        names = {n.removesuffix("_float") if n.endswith("_float") and n not in C_NAMES else n for n in names}
         unknown = {n for n in names if n not in functions and n.removesuffix("_batch") not in functions
                    and n.removesuffix("_sum") not in functions and n not in C_NAMES and not n.startswith(C_PREFIXES)}
         assert not unknown, (robot, sorted(unknown))
