@@ -320,14 +320,14 @@ def bench_end_to_end(repeats: int) -> None:
     def ours():
         return nhcodegen.simulate("fukao2000", backend="c", method="rk4")
 
-    fast = simulate_mod.simulate_c
+    fast = simulate_mod.has_c_loop
 
     def before():  # the reference sampled in numpy at every half step and handed over as an array
-        simulate_mod.simulate_c = lambda *a, **k: None
+        simulate_mod.has_c_loop = lambda *a, **k: False
         try:
             return ours()
         finally:
-            simulate_mod.simulate_c = fast
+            simulate_mod.has_c_loop = fast
 
     res, old = ours(), before()
     th, tg, tb = [], [], []

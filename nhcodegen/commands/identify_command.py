@@ -84,6 +84,7 @@ def _excitation_command(args: argparse.Namespace) -> int:
     print(f"{len(scored)} candidates, condition numbers {conds}")
     print(f"{scenario['description']} -> {out / 'excitation.toml'}")
     # identify differentiates the log: samples as fine as the design's step keep that from biasing p
-    print(f"next: nhcodegen simulate {out / 'excitation.toml'} --sample {DT:g} --out <run>, then nhcodegen identify "
-          f"{args.robot} <run>/trajectory.csv --torque sampled")
+    run = f"{out}_run"
+    print(f"next: nhcodegen simulate {out / 'excitation.toml'} --sample {DT:g} --out {run} && nhcodegen identify "
+          f"{args.robot} {run}/trajectory.csv --torque sampled")
     return 0

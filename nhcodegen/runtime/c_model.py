@@ -283,11 +283,12 @@ class CModel:
         return fn
 
     def simulate_ref(self, x0, ref_fn: int, ctx: int | None, params, dt: float, n_steps: int, stride: int = 1,
-                     hold=None, t0: float = 0.0):
+                     hold=None, t0: float = 0.0, *, step0: int = 0):
         """The RK4 loop of ``simulate`` with the reference computed in C by the function at address
-        ``ref_fn`` (``int f(double t, double* out, void* ctx)``, REF_NAMES order) at every half step.
-        Returns (states, reference, closed_loop_outputs) at every ``stride``-th step, or None where the
-        batch library is not available."""
+        ``ref_fn`` (``int f(double t, double* out, void* ctx)``, REF_NAMES order) at every half step
+        from ``t0``. Returns (states, reference, closed_loop_outputs) at every ``stride``-th step, or None
+        where the batch library is not available. ``step0``: the number of the first step (a part of a
+        longer run), in the message of a state that became non-finite."""
         fn = self.batch_function("ref")
         if fn is None:
             return None
@@ -306,7 +307,7 @@ class CModel:
         if rc > 0:
             raise InputError("simulate_ref: the C loop refused its arguments (a bad count or buffer)")
         if rc < 0:
-            raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
+            raise SimulationError(f"the state became non-finite at step {step0 - rc} (t = {t0 + -rc * dt:g} s)")
         return out, ref_out, y_out
 
     def casadi(self, name: str):
@@ -335,10 +336,12 @@ class CModel:
         rc = self._plant(at, tau.ctypes.data, physical.ctypes.data, float(h), int(n_steps), at)
         return x, -int(rc)
 
-    def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None) -> np.ndarray:
+    def simulate(self, x0, ref_samples, params, dt: float, n_steps: int, stride: int = 1, hold=None, *,
+                 step0: int = 0) -> np.ndarray:
         """The generated RK4 loop; ``ref_samples`` holds the reference at every half step (2 n + 1 rows).
 
-        ``hold``: optional boolean mask of state entries kept at their initial value."""
+        ``hold``: optional boolean mask of state entries kept at their initial value; ``step0``: the
+        number of the first step (a part of a longer run), in the message of a non-finite state."""
         self._closed_loop("simulate")
         nx, nr = len(self.STATE_NAMES), len(self.REF_NAMES)
         n_steps = check_count(n_steps, "n_steps", "simulate")
@@ -357,7 +360,7 @@ class CModel:
         if rc > 0:
             raise InputError("simulate: the C loop refused its arguments (a bad count or buffer)")
         if rc < 0:
-            raise SimulationError(f"the state became non-finite at step {-rc} (t = {-rc * dt:g} s)")
+            raise SimulationError(f"the state became non-finite at step {step0 - rc} (t = {(step0 - rc) * dt:g} s)")
         return out
 
 

@@ -3,7 +3,9 @@
 A run is refused before it starts when its fixed-step count or the memory for what it stores
 (trajectory, signals, reference samples) is over budget, and stopped with a SimulationError naming
 the simulated time reached when its wall time or (for solve_ivp) its count of right-hand-side
-evaluations runs out. The defaults fit a workstation; pass a Budget to ``simulate`` to change them.
+evaluations runs out (the generated C loop, one call otherwise, then runs in parts with the budget
+checked between them: simulate.py). The defaults fit a workstation; pass a Budget to ``simulate`` to
+change them.
 """
 
 from __future__ import annotations
@@ -44,5 +46,7 @@ class Budget:
         if self._evals > self.max_evaluations:
             raise SimulationError(f"the integrator used its budget of {self.max_evaluations:.3g} right-hand-side "
                                   f"evaluations at t = {t_sim:g} s (a stiff or singular closed loop?)")
-        if time.perf_counter() - self._t0 > self.max_wall_s:
-            raise SimulationError(f"the run used its wall-time budget of {self.max_wall_s:g} s at t = {t_sim:g} s")
+        elapsed = time.perf_counter() - self._t0
+        if elapsed > self.max_wall_s:  # the elapsed time too: setting a long run up may take most of it
+            raise SimulationError(f"the run used its wall-time budget of {self.max_wall_s:g} s at t = {t_sim:g} s "
+                                  f"({elapsed:.2g} s since it started)")

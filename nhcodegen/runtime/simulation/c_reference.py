@@ -152,10 +152,18 @@ def half_step_samples_fast(reference, t0: float, dt: float, n_steps: int) -> np.
     return cr.half_steps(t0, dt, n_steps)
 
 
-def simulate_c(model, reference, x0, params, dt: float, n_steps: int, stride: int, hold):
-    """The generated RK4 loop with the reference in C (<robot>_simulate_ref): (states, reference,
-    closed_loop_outputs) at the stored samples, or None where this path is not available."""
+def has_c_loop(model, reference) -> bool:
+    """Whether simulate_c can run ``reference`` on ``model``: the reference has a C form and the
+    module's batch library its loop with a reference callback."""
+    return compiled(reference) is not None and hasattr(model, "batch_function") and \
+        model.batch_function("ref") is not None
+
+
+def simulate_c(model, reference, x0, params, dt: float, n_steps: int, stride: int, hold, step0: int = 0):
+    """The generated RK4 loop with the reference in C (<robot>_simulate_ref) over steps step0 ..
+    step0 + n_steps: (states, reference, closed_loop_outputs) at the stored samples, or None where this
+    path is not available."""
     cr = compiled(reference)
     if cr is None or not hasattr(model, "simulate_ref"):
         return None
-    return model.simulate_ref(x0, cr.address, None, params, dt, n_steps, stride, hold)
+    return model.simulate_ref(x0, cr.address, None, params, dt, n_steps, stride, hold, step0 * dt, step0=step0)

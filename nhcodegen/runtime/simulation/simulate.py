@@ -26,7 +26,7 @@ from nhcodegen.runtime.loader import load
 from nhcodegen.runtime.progress import Progress
 from nhcodegen.runtime.rk4 import rk4_step
 from nhcodegen.runtime.simulation.budget import Budget
-from nhcodegen.runtime.simulation.c_reference import simulate_c
+from nhcodegen.runtime.simulation.c_reference import has_c_loop, simulate_c
 from nhcodegen.runtime.simulation.reference import check_names, half_step_samples
 from nhcodegen.runtime.simulation.reference_conditions import check_requires
 from nhcodegen.runtime.simulation.scenario import Scenario
@@ -134,6 +134,7 @@ class RunContext:
     bar: Progress
     what: str
     n_ref: int
+    t_end: float  # as given (the continuous paths run n_steps, whole output intervals; the sampled loop this)
 
     def half_steps(self, signal) -> np.ndarray:
         """``signal`` at every RK4 half step (2 n_steps + 1 rows), within the budget."""
@@ -185,14 +186,50 @@ def _rk4(rhs, x0, signal_half, dt, n_steps, stride, names, progress, budget: Bud
 Samples = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]
 
 
+# the generated C loop's speed on the paper's robot (budget.py); a run longer than a twentieth of its
+# wall-time budget at that speed runs in parts, the budget checked between them
+C_STEPS_PER_S = 5e6
+BUDGET_SHARE = 1 / 20
+
+
+def _in_parts(ctx: RunContext, part) -> Samples:
+    """``part(x, k0, m)`` (the samples of steps k0 .. k0 + m from state x) over the whole run: one call
+    when the run is short against the wall-time budget (every run of the default budget: its result to
+    the bit), else parts of whole samples, each about BUDGET_SHARE of the budget at the speed measured
+    on the one before, with the budget checked (and the progress shown) between them."""
+    n, stride = ctx.n_steps, ctx.stride
+    share = ctx.budget.max_wall_s * BUDGET_SHARE
+    if n <= C_STEPS_PER_S * share:
+        return part(ctx.x0, 0, n)
+    parts, x, k0 = [], ctx.x0, 0
+    m = stride * max(1, 2000 // stride)
+    while k0 < n:
+        m = min(m, n - k0)
+        t = time.perf_counter()
+        parts.append(part(x, k0, m))
+        rate = m / max(time.perf_counter() - t, 1e-9)
+        x, k0 = parts[-1][0][-1], k0 + m
+        ctx.bar(k0)
+        ctx.budget.tick(k0 * ctx.dt)
+        m = stride * max(1, int(rate * share) // stride)
+    def joined(i: int) -> np.ndarray:  # the parts' samples, each part's first row its predecessor's last
+        return np.vstack([parts[0][i], *(p[i][1:] for p in parts[1:])])
+
+    return joined(0), joined(1), joined(2) if parts[0][2] is not None else None
+
+
 def _rk4_c(ctx: RunContext) -> Samples:
     """The generated C loop; the reference computed in C inside it where it can be (c_reference.py)."""
-    fast = simulate_c(ctx.model, ctx.sc.reference, ctx.x0, ctx.params, ctx.dt, ctx.n_steps, ctx.stride, ctx.hold)
-    if fast is not None:
-        return fast
-    ref_half = ctx.half_steps(ctx.sc.reference)
-    X = ctx.model.simulate(ctx.x0, ref_half, ctx.params, ctx.dt, ctx.n_steps, ctx.stride, ctx.hold)
-    return X, ref_half[:: 2 * ctx.stride], None
+    model, ref, p, dt, stride, hold = ctx.model, ctx.sc.reference, ctx.params, ctx.dt, ctx.stride, ctx.hold
+    if has_c_loop(model, ref):
+        return _in_parts(ctx, lambda x, k0, m: simulate_c(model, ref, x, p, dt, m, stride, hold, k0))
+    ref_half = ctx.half_steps(ref)
+
+    def part(x, k0, m):
+        X = model.simulate(x, ref_half[2 * k0: 2 * (k0 + m) + 1], p, dt, m, stride, hold, step0=k0)
+        return X, ref_half[2 * k0: 2 * (k0 + m) + 1: 2 * stride], None
+
+    return _in_parts(ctx, part)
 
 
 def _rk4_python(ctx: RunContext) -> Samples:
@@ -323,7 +360,7 @@ def _context(sc: Scenario, backend: str, method: str, t_end, dt, sample, progres
         check_requires(model, sc.reference, 0.5 * dt, 2 * n_steps + 1, f"scenario {sc.source}")
     hold = hold_mask(model, sc.adaptation if adaptation is None else adaptation) if sc.closed_loop else None
     return RunContext(sc, model, backend, method, dt, n_steps, stride, dt * stride * np.arange(n_steps // stride + 1),
-                      x0, params, hold, rtol, atol, budget, Progress(n_steps, progress), what, n_ref)
+                      x0, params, hold, rtol, atol, budget, Progress(n_steps, progress), what, n_ref, t_end)
 
 
 def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: float | None = None,
@@ -354,8 +391,10 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
     try:
         X, R, Y = INTEGRATORS[ctx.method, ctx.backend](ctx)
     except SimulationError as exc:
+        if "non-finite" not in str(exc):  # a budget spent, say: nothing to blame on the reference
+            raise
         blame_reference(sc.reference, tuple(ctx.model.REF_NAMES), ctx.dt, ctx.n_steps, f"scenario {sc.source}")
-        if ctx.method != "rk4" or "non-finite" not in str(exc):
+        if ctx.method != "rk4":
             raise
         # the reference is finite: the closed loop itself diverged, or RK4's step is too long for it
         raise SimulationError(f"{exc}; the reference is finite there: the closed loop diverged, or RK4's step dt = "
@@ -398,7 +437,9 @@ def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
         raise ScenarioError(f"scenario {sc.source}: a [control] table runs the sampled-data loop; method "
                             f"'{ctx.method}' is for the continuous one")
     t0 = time.perf_counter()
-    run = run_scenario_sampled(sc, ctx.model, ctx.backend, float(ctx.n_steps * ctx.dt), ctx.params,
+    # t_end as given: one sample per control period, so the output interval does not cut it (a t_end that is
+    # not a whole number of periods is refused there, not rounded down to --sample's grid)
+    run = run_scenario_sampled(sc, ctx.model, ctx.backend, ctx.t_end, ctx.params,
                                control=sc.control, sensors=sc.sensors, robust=sc.robust, plant_table=sc.plant,
                                adaptation=sc.adaptation if adaptation is None else adaptation, budget=ctx.budget)
     ctx.bar.close()

@@ -91,6 +91,15 @@ def test_a_delay_as_long_as_the_run_is_refused():
         nhcodegen.simulate(paper(t_end=2.0, control={"rate": 100.0, "delay": 2.0, "compensate": True}), backend="c")
 
 
+def test_a_sampled_run_lasts_its_t_end_whatever_the_output_interval():
+    """One sample per control period: t_end is not rounded down to --sample's grid. 1.02 s at 100 Hz runs
+    1.02 s with sample 0.04 s; 1.015 s is not a whole number of periods and is refused, naming it."""
+    res = nhcodegen.simulate(paper(t_end=1.02, control={"rate": 100.0}), backend="c", sample=0.04)
+    assert res.t[-1] == pytest.approx(1.02) and res.t.size == 103
+    with pytest.raises(ScenarioError, match=r"t_end \(1.015 s\) must be a whole number of control periods"):
+        nhcodegen.simulate(paper(t_end=1.015, control={"rate": 100.0}), backend="c")
+
+
 def test_the_wall_time_budget_stops_a_sampled_run():
     """Budget(max_wall_s=...) bounds the sampled-data loop too: a SimulationError naming the time reached."""
     slow = paper(t_end=20.0, control={"rate": 100.0, "delay": 0.5, "compensate": True})  # the predictor: seconds

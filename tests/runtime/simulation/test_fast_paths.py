@@ -284,13 +284,47 @@ def _flat(d, prefix=""):
             yield f"{prefix}{k}", v
 
 
+@pytest.mark.parametrize("reference_in_c", [True, False], ids=["reference-in-c", "sampled-reference"])
+def test_a_c_run_in_parts_equals_the_run_in_one_call(reference_in_c, monkeypatch):
+    """A C run long against its wall-time budget runs in parts (the budget checked between them): the
+    same samples as one call, to the bit on a sampled reference (the same rows of it), and to the
+    rounding of the parts' start times with the reference computed in C."""
+    if not reference_in_c:
+        monkeypatch.setattr(simulate_mod, "has_c_loop", lambda *a, **k: False)
+    one = nhcodegen.simulate("fukao2000", backend="c", t_end=8.0, sample=0.02)
+    calls = []
+    monkeypatch.setattr(simulate_mod, "C_STEPS_PER_S", 1.0)  # every run in parts
+    monkeypatch.setattr(simulate_mod.Budget, "tick", lambda self, t, evaluations=0: calls.append(t))
+    parts = nhcodegen.simulate("fukao2000", backend="c", t_end=8.0, sample=0.02)
+    assert len(calls) >= 2 and calls == sorted(calls) and calls[-1] == pytest.approx(8.0)
+    for a, b in ((one.states, parts.states), (one.outputs, parts.outputs), (one.reference, parts.reference)):
+        assert a.shape == b.shape
+        if reference_in_c:
+            np.testing.assert_allclose(a, b, **TOL)
+        else:
+            np.testing.assert_array_equal(a, b)
+
+
+def test_the_wall_time_budget_stops_a_long_c_run():
+    """Budget(max_wall_s) reaches the C loop: 20000 s of the paper's run (20 million steps, seconds of C)
+    stops with one line naming the time reached."""
+    import time
+
+    from nhcodegen.runtime.simulation.budget import Budget
+
+    t = time.perf_counter()
+    with pytest.raises(SimulationError, match=r"the run used its wall-time budget of 0.3 s at t = \d"):
+        nhcodegen.simulate("fukao2000", backend="c", t_end=20000.0, sample=1.0, budget=Budget(max_wall_s=0.3))
+    assert time.perf_counter() - t < 2.0
+
+
 @pytest.mark.parametrize("case", [{}, {"adaptation": False, "sample": 0.05}, {"dt": 0.002, "t_end": 30.0}],
                          ids=["default", "adaptation-off", "dt-2ms"])
 def test_simulate_with_the_reference_in_c_equals_the_sampled_path(case, monkeypatch):
     kw = {"t_end": 40.0, **case}
     fast = nhcodegen.simulate("fukao2000", backend="c", method="rk4", **kw)
     assert nhcodegen.load("diffdrive", "c").batch_function("ref") is not None
-    monkeypatch.setattr(simulate_mod, "simulate_c", lambda *a, **k: None)
+    monkeypatch.setattr(simulate_mod, "has_c_loop", lambda *a, **k: False)
     slow = nhcodegen.simulate("fukao2000", backend="c", method="rk4", **kw)
     for a, b in ((fast.states, slow.states), (fast.outputs, slow.outputs), (fast.reference, slow.reference)):
         assert a.shape == b.shape
