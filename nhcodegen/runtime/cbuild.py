@@ -3,17 +3,20 @@
 The library is never committed: it is built with the system compiler (``$CC``, default ``cc``) into
 ``$NHCODEGEN_CACHE`` (default ``~/.cache/nhcodegen``) under a key that changes whenever a source, the
 flags or the compiler change. Builds go to a temporary file that is renamed into place, so
-concurrent processes never load a half-written library.
+concurrent processes never load a half-written library; and one process builds a library while the
+others that want it at the same time wait for it (a lock file beside it), so that it is compiled once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from nhcodegen.errors import NhcodegenError
@@ -66,17 +69,61 @@ def _cached_build(lib: Path, cc: str, flags: tuple[str, ...], main: Path, what: 
     return _cached(lib, what, lambda out: [[[cc, *flags, "-o", str(out), str(main), "-lm"]]])
 
 
+LOCK_WAIT_S = 900.0  # the longest a process waits for another's build of the same library, then builds it too
+
+
+@contextlib.contextmanager
+def _build_lock(lib: Path):
+    """Held while ``lib`` is built: a second process that wants the same library waits here (at most
+    LOCK_WAIT_S), then finds it built. Where there is no flock (or the lock file cannot be opened) it
+    holds nothing: both build, and the rename keeps either whole."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX
+        fcntl = None  # type: ignore[assignment]
+    try:
+        fh = open(lib.with_name(lib.name + ".lock"), "w") if fcntl is not None else None
+    except OSError:
+        fh = None
+    if fh is None:
+        yield
+        return
+    try:
+        deadline = time.monotonic() + LOCK_WAIT_S
+        while True:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(0.05)
+        yield
+    finally:
+        fh.close()  # releases the lock
+
+
 def _cached(lib: Path, what: str, stages) -> Path:
-    """``lib`` unless it is there: built in a fresh folder beside it, then renamed into place.
-    ``stages(out)`` gives the commands, stage by stage (the commands of a stage run side by side, each
-    writing into the folder of ``out``); the last one writes ``out``. BuildError names the command
-    that failed, with the compiler's message."""
+    """``lib`` unless it is there: built in a fresh folder beside it, then renamed into place, by one
+    process at a time (_build_lock). ``stages(out)`` gives the commands, stage by stage (the commands
+    of a stage run side by side, each writing into the folder of ``out``); the last one writes ``out``.
+    BuildError names the command that failed, with the compiler's message."""
     if lib.exists():
         return lib
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BuildError(f"{what}: cannot write in the build cache {lib.parent} ({exc.strerror or exc})") from None
+    with _build_lock(lib):
+        if lib.exists():  # built by the process that held the lock
+            return lib
+        return _build(lib, what, stages)
+
+
+def _build(lib: Path, what: str, stages) -> Path:
     if sys.stderr.isatty():  # the first C run of a robot compiles it: say so, once
         sys.stderr.write(f"  compiling the {what} (once; cached in {cache_root()})\n")
     try:
-        lib.parent.mkdir(parents=True, exist_ok=True)
         work = Path(tempfile.mkdtemp(dir=lib.parent))
     except OSError as exc:
         raise BuildError(f"{what}: cannot write in the build cache {lib.parent} ({exc.strerror or exc})") from None

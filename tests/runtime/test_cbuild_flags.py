@@ -48,3 +48,29 @@ def test_no_build_fuses_a_multiply_and_an_add(tmp_path):
         assert _probe(tmp_path, (*kept, "-march=native"), name) == 0.0, name
         without = tuple(f for f in kept if f != "-ffp-contract=off")
         assert _probe(tmp_path, (*without, "-march=native"), f"{name}_fused") != 0.0, name  # the flag is what does it
+
+
+def test_two_processes_wanting_one_library_compile_it_once(tmp_path):
+    """Two processes that want the same library at the same moment: one compiles it (the other waits on
+    the lock beside it, then finds it built), and both load it. The compiler is a wrapper that logs each
+    call and takes a second, so that the two overlap."""
+    import os
+    import shutil
+
+    real = shutil.which("cc") or shutil.which("gcc")
+    if real is None:
+        pytest.skip("no C compiler")
+    log = tmp_path / "calls.log"
+    cc = tmp_path / "slowcc"
+    cc.write_text(f'#!/bin/sh\necho "$@" >> {log}\nsleep 1\nexec {real} "$@"\n')
+    cc.chmod(0o755)
+    code = ("import ctypes, sys; from nhcodegen.runtime import cbuild; "
+            "p = cbuild.build_source('int nhc_seven(void) { return 7; }\\n', 'nhc_lock_probe'); "
+            "print(ctypes.CDLL(str(p)).nhc_seven())")
+    env = {**os.environ, "CC": str(cc), "NHCODEGEN_CACHE": str(tmp_path / "cache")}
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    assert [o.strip() for o, _ in outs] == ["7", "7"]
+    assert len(log.read_text().splitlines()) == 1  # compiled once
