@@ -81,25 +81,28 @@ def _build_lock(lib: Path):
         import fcntl
     except ImportError:  # not POSIX
         fcntl = None  # type: ignore[assignment]
+    path = lib.with_name(lib.name + ".lock")
     try:
-        fh = open(lib.with_name(lib.name + ".lock"), "w") if fcntl is not None else None
+        fh = open(path, "w") if fcntl is not None else None
     except OSError:
         fh = None
     if fh is None:
         yield
         return
+    held = False
     try:
         deadline = time.monotonic() + LOCK_WAIT_S
-        while True:
+        while not held and time.monotonic() <= deadline:
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
+                held = True
             except BlockingIOError:
-                if time.monotonic() > deadline:
-                    break
                 time.sleep(0.05)
         yield
     finally:
+        if held:  # the cache keeps libraries only (a waiter on this file then finds the library, or builds)
+            with contextlib.suppress(OSError):
+                path.unlink()
         fh.close()  # releases the lock
 
 
