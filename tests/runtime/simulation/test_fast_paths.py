@@ -182,10 +182,10 @@ def test_simulate_many_names_what_is_wrong(real):
     for args, kw, message in cases:
         with pytest.raises(InputError, match=message):
             mod.simulate_many(*args, 0.01, 1, real=real, **kw)
-    plant = nhcodegen.load("bicycle", "c")
-    for call in (lambda: plant.simulate_many(np.zeros((1, 11)), np.zeros((3, 1)), np.zeros(1), 0.01, 1, real=real),
-                 lambda: plant.simulate(np.zeros(11), np.zeros((3, 1)), np.zeros(1), 0.01, 1)):
-        with pytest.raises(InputError, match="'bicycle' has no closed loop"):
+    plant = nhcodegen.load("carlike", "c")  # a plant without a controller (a small one: its C builds in a second)
+    for call in (lambda: plant.simulate_many(np.zeros((1, 6)), np.zeros((3, 1)), np.zeros(1), 0.01, 1, real=real),
+                 lambda: plant.simulate(np.zeros(6), np.zeros((3, 1)), np.zeros(1), 0.01, 1)):
+        with pytest.raises(InputError, match="'carlike' has no closed loop"):
             call()
 
 
