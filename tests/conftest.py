@@ -170,6 +170,13 @@ def diffdrive(results):
     return results["diffdrive"]
 
 
+@pytest.fixture(scope="session")
+def python_control():
+    """python-control (the optional extra "control", part of dev), imported by the tests that use it
+    (tests/interop/): its import takes seconds, and every worker collects every file."""
+    return pytest.importorskip("control")
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

@@ -151,13 +151,13 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
     std[sorted(undetermined)] = float("inf")
     warning = None
-    if rank < len(names) or cond > CONDITION_LIMIT:
+    if rank < n or cond > CONDITION_LIMIT:
         weak = set(undetermined)
         for sk, v in zip(s, Vt, strict=True):  # every direction weaker than the limit allows
             if sk <= s[0] / CONDITION_LIMIT:
                 a = np.abs(v)
-                weak |= {j for j in range(len(names)) if a[j] > 0.2 * a.max()}
-        what = f"rank {rank} of {len(names)}" if rank < len(names) else f"condition number {cond:.3g} > {CONDITION_LIMIT:g}"
+                weak |= {j for j in range(n) if a[j] > 0.2 * a.max()}
+        what = f"rank {rank} of {n}" if rank < n else f"condition number {cond:.3g} > {CONDITION_LIMIT:g}"
         warning = (f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
                    f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
     out = {

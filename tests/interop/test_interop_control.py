@@ -13,14 +13,6 @@ import nhcodegen
 from nhcodegen.errors import InputError, NhcodegenError
 from nhcodegen.interop.control import linearize, plant_system
 
-
-@pytest.fixture(scope="module")
-def control():
-    """python-control (the optional extra "control", part of dev), imported by the tests that use it:
-    its import takes seconds, and every worker collects this file."""
-    return pytest.importorskip("control")
-
-
 T = np.linspace(0.0, 3.0, 301)
 U = np.vstack([2.0 * np.sin(2.0 * T), 1.5 * np.cos(3.0 * T) - 0.5])  # torques [N m], piecewise linear in T
 X0 = np.array([0.2, -0.1, 0.3, 0.0, 0.0, 0.5, -0.2])
@@ -53,11 +45,11 @@ def defaults():
 
 
 @pytest.mark.parametrize("backend", ["python", "c"])
-def test_input_output_response_equals_open_loop_rk4(control, backend, defaults):
+def test_input_output_response_equals_open_loop_rk4(python_control, backend, defaults):
     sys = plant_system("diffdrive", backend=backend)
     assert sys.ninputs == 2 and sys.nstates == 7 and sys.noutputs == 7
     assert sys.input_labels == ["tau_r", "tau_l"] and sys.state_labels[:3] == ["x", "y", "phi"]
-    res = control.input_output_response(sys, T, U, X0, solve_ivp_method="DOP853",
+    res = python_control.input_output_response(sys, T, U, X0, solve_ivp_method="DOP853",
                                         solve_ivp_kwargs={"rtol": 1e-12, "atol": 1e-14, "max_step": 0.01})
     want = rk4_open_loop(np.array(list(defaults.values())))
     assert np.max(np.abs(want - X0[:, None])) > 0.5  # the robot really moved
@@ -65,19 +57,19 @@ def test_input_output_response_equals_open_loop_rk4(control, backend, defaults):
     np.testing.assert_allclose(res.outputs, res.states)
 
 
-def test_parameters_by_name(control, defaults):
+def test_parameters_by_name(python_control, defaults):
     """A physical parameter overridden in input_output_response (and at construction) reaches plant_rhs."""
     heavy = {**defaults, "m_c": 45.0, "I_c": 20.0}
     want = rk4_open_loop(np.array(list(heavy.values())))
     kw = {"solve_ivp_method": "DOP853", "solve_ivp_kwargs": {"rtol": 1e-12, "atol": 1e-14, "max_step": 0.01}}
-    res = control.input_output_response(plant_system("diffdrive"), T, U, X0, params={"m_c": 45.0, "I_c": 20.0}, **kw)
+    res = python_control.input_output_response(plant_system("diffdrive"), T, U, X0, params={"m_c": 45.0, "I_c": 20.0}, **kw)
     np.testing.assert_allclose(res.states, want, rtol=0, atol=1e-7)
-    res2 = control.input_output_response(plant_system("diffdrive", physical={"m_c": 45.0, "I_c": 20.0}), T, U, X0, **kw)
+    res2 = python_control.input_output_response(plant_system("diffdrive", physical={"m_c": 45.0, "I_c": 20.0}), T, U, X0, **kw)
     np.testing.assert_allclose(res2.states, want, rtol=0, atol=1e-7)
     assert np.max(np.abs(want - rk4_open_loop(np.array(list(defaults.values()))))) > 1e-3
 
 
-def test_linearization_equals_finite_difference(control, defaults):
+def test_linearization_equals_finite_difference(python_control, defaults):
     """A, B at a point of the open-loop trajectory against central differences of plant_rhs."""
     m = nhcodegen.load("diffdrive", "python")
     p = np.array(list(defaults.values()))
@@ -85,7 +77,7 @@ def test_linearization_equals_finite_difference(control, defaults):
     k = 150
     x0, u0 = traj[:, k], U[:, k]
     lin = linearize("diffdrive", x0, u0)
-    assert isinstance(lin, control.StateSpace) and lin.state_labels == plant_system("diffdrive").state_labels
+    assert isinstance(lin, python_control.StateSpace) and lin.state_labels == plant_system("diffdrive").state_labels
     h = 1e-6
     A = np.column_stack([(m.plant_rhs(x0 + h * e, u0, p) - m.plant_rhs(x0 - h * e, u0, p)) / (2 * h) for e in np.eye(7)])
     B = np.column_stack([(m.plant_rhs(x0, u0 + h * e, p) - m.plant_rhs(x0, u0 - h * e, p)) / (2 * h) for e in np.eye(2)])

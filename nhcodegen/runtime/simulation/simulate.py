@@ -212,6 +212,7 @@ def _in_parts(ctx: RunContext, part) -> Samples:
         ctx.bar(k0)
         ctx.budget.tick(k0 * ctx.dt)
         m = stride * max(1, int(rate * share) // stride)
+
     def joined(i: int) -> np.ndarray:  # the parts' samples, each part's first row its predecessor's last
         return np.vstack([parts[0][i], *(p[i][1:] for p in parts[1:])])
 

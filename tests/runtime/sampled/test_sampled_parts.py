@@ -288,7 +288,8 @@ def test_domain_bounds_project_an_estimate_onto_the_side_its_domains_imply(paper
 
 def test_a_box_given_by_hand_must_hold_the_estimates_start():
     """[adaptation] bounds = { p1_hat = [lo, hi] } with p1_hat starting outside: refused, naming both (the
-    projection would move the estimate at the first sample); inside, or by domain_bounds, accepted."""
+    projection would move the estimate at the first sample); inside, accepted (domain_bounds' half-lines
+    still correct a sign: test_domain_bounds_project_an_estimate_onto_the_side_its_domains_imply)."""
     from nhcodegen.runtime.simulation.scenario_files import read_toml
     from nhcodegen.runtime.simulation.scenario_schema import from_dict
 
