@@ -74,13 +74,13 @@ def test_repulsion_vanishes_outside_rho0_and_sums_over_obstacles():
 @pytest.mark.parametrize("name", [*GNRON, "plan_track"])
 def test_new_total_potential_zero_at_goal_positive_elsewhere(name):
     sc = load_plan_scenario(name)
-    for n in sc.n:
+    X, Y = np.meshgrid(np.linspace(sc.goal[0] - 4, sc.goal[0] + 4, 161), np.linspace(sc.goal[1] - 4, sc.goal[1] + 4, 161))
+    outside = np.array([sc.obstacles.clearance(p) > 1e-3 for p in np.column_stack([X.ravel(), Y.ravel()])])
+    away = np.hypot(X.ravel() - sc.goal[0], Y.ravel() - sc.goal[1]) > 1e-9
+    for n in sc.n:  # the grid and its points outside the obstacles are the same for every n
         pf = sc.field("new", n)
         assert pf.potential(sc.goal) == 0.0
-        X, Y = np.meshgrid(np.linspace(sc.goal[0] - 4, sc.goal[0] + 4, 161), np.linspace(sc.goal[1] - 4, sc.goal[1] + 4, 161))
         U = pf.potential_grid(X, Y)
-        outside = np.array([sc.obstacles.clearance(p) > 1e-3 for p in np.column_stack([X.ravel(), Y.ravel()])])
-        away = np.hypot(X.ravel() - sc.goal[0], Y.ravel() - sc.goal[1]) > 1e-9
         assert np.all(U.ravel()[outside & away] > 0)
 
 
