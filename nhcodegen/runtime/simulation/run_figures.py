@@ -29,6 +29,10 @@ def pyplot():
 
 def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     """Lay out, save at ``dpi`` and close ``fig``; returns ``path``."""
+    # laid out at the dpi it is saved at: the layout pass and the drawing then measure every text at
+    # one resolution, and the drawing finds the layout's measurements in matplotlib's cache (a tenth of
+    # the figures' time)
+    fig.set_dpi(dpi)
     fig.tight_layout()
     # tight_layout leaves a placeholder layout engine, for which savefig draws the figure once more
     # before drawing it (the same pixels either way): none, one draw
