@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.printing.str import StrPrinter
 
 from nhcodegen.errors import ModelError
 from nhcodegen.model.robot import Robot
@@ -281,9 +282,41 @@ def expr_string(e) -> str:
         return sp.sstr(e, order="lex")
 
 
+class _LexPrinter(StrPrinter):
+    """sympy's str printer (terms in lex order) that prints each subexpression once: a derivation's
+    matrices share most of their subexpressions (M_bar, V_bar, Y, the controller's terms), and sorting
+    the terms of each into lex order is most of the printing's time. The text is sympy's own: a
+    subexpression prints alike wherever it stands below the top (only a Float at the top prints
+    differently, its trailing zeros kept, and the top is never looked up)."""
+
+    MEMO_SIZE = 200_000  # subexpressions kept; past it the memo starts again
+
+    def __init__(self) -> None:
+        super().__init__({"order": "lex"})
+        self._memo: dict = {}
+
+    def _print(self, expr, **kwargs) -> str:
+        if kwargs or self._print_level == 0:
+            return super()._print(expr, **kwargs)
+        try:
+            return self._memo[expr]
+        except KeyError:
+            pass
+        except TypeError:  # unhashable
+            return super()._print(expr)
+        text = super()._print(expr)
+        if len(self._memo) >= self.MEMO_SIZE:
+            self._memo.clear()
+        self._memo[expr] = text
+        return text
+
+
+_LEX = _LexPrinter()
+
+
 @functools.lru_cache(maxsize=8192)
 def _sstr(e) -> str:
-    return sp.sstr(e, order="lex")
+    return _LEX.doprint(e)
 
 
 def _printed(e) -> str:
