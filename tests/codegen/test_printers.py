@@ -201,7 +201,13 @@ def test_numpy_interpreter_of_references(op, second):
     f = ca.Function("signals", [t], [ca.vertcat(e, t)])
     ts = np.concatenate([VALUES, [12.0, 20.0]])
     want = np.array(f.map(ts.size)(ts.reshape(1, -1))).T
-    same_on_arrays(Vectorized(f)(ts), want, op)
+    v = Vectorized(f)
+    on_array = v(ts)
+    same_on_arrays(on_array, want, op)
+    one_by_one = np.array([v(x) for x in ts])  # one time at a time: numpy scalars, not arrays
+    nan = np.isnan(on_array)
+    assert np.array_equal(nan, np.isnan(one_by_one)), op
+    assert np.array_equal(on_array[~nan].view(np.int64), one_by_one[~nan].view(np.int64)), op  # bit for bit, -0 too
 
 
 def test_program_refuses_what_no_printer_prints():
