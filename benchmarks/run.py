@@ -176,17 +176,25 @@ def hand_flags() -> tuple[str, ...]:
     return SCALAR_NATIVE_FLAGS if native_flags(compiler()) else ("-O3", "-std=c99", "-fPIC", "-shared")
 
 
+def plain_flags() -> tuple[str, ...]:
+    """-O3 -march=native and nothing else, as a user builds a hand-written loop: GCC's default (GNU C,
+    not ISO) then contracts a * b + c into one fused multiply-add, which the generated code never does."""
+    from nhcodegen.runtime.cbuild import compiler, native_flags
+
+    return ("-O3", "-march=native", "-fPIC", "-shared") if native_flags(compiler()) else ("-O3", "-fPIC", "-shared")
+
+
 def ours_flags() -> str:
     from nhcodegen.runtime.cbuild import compiler, scalar_flags
 
     return " ".join(scalar_flags(compiler())[1])
 
 
-def _compile(src: Path, out: Path, extra=()) -> ctypes.CDLL:
+def _compile(src: Path, out: Path, extra=(), flags: tuple[str, ...] | None = None) -> ctypes.CDLL:
     from nhcodegen.runtime.cbuild import compiler
 
-    subprocess.run([compiler(), *hand_flags(), *extra, "-o", str(out), str(src), "-lm"], check=True,
-                   capture_output=True)
+    subprocess.run([compiler(), *(hand_flags() if flags is None else flags), *extra, "-o", str(out), str(src), "-lm"],
+                   check=True, capture_output=True)
     return ctypes.CDLL(str(out))
 
 
@@ -230,31 +238,39 @@ def bench_run(repeats: int) -> None:
     c = nhcodegen.load("diffdrive", "c")
     tmp = Path(tempfile.mkdtemp())
     hw = _compile(HERE / "handwritten_loop.c", tmp / "hw.so")
+    hw_plain = _compile(HERE / "handwritten_loop.c", tmp / "hw_plain.so", flags=plain_flags())
     P = ctypes.POINTER(ctypes.c_double)
-    hw.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
+    for lib in (hw, hw_plain):
+        lib.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
     out = np.empty((n // 10 + 1, 19))
 
-    def hand():
-        hw.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10,
-                                out.ctypes.data_as(P))
+    def hand(lib=hw):
+        lib.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10,
+                                 out.ctypes.data_as(P))
 
     def gen():
         c.simulate(x0, R, p, dt, n, 10)
 
-    th, tg = [], []
-    for _ in range(repeats):  # interleaved, so that both see the same machine load
+    th, tp, tg = [], [], []
+    for _ in range(repeats):  # interleaved, so that all see the same machine load
         t = time.perf_counter()
         hand()
         th.append(time.perf_counter() - t)
         t = time.perf_counter()
+        hand(hw_plain)
+        tp.append(time.perf_counter() - t)
+        t = time.perf_counter()
         gen()
         tg.append(time.perf_counter() - t)
-    base = "hand-written C RK4 loop"
-    row("3 60 s run", base, th, note=f"flags: {' '.join(hand_flags())}")
+    base, plain = "hand-written C RK4 loop", "hand-written C RK4 loop, plain -O3 -march=native"
+    row("3 60 s run", base, th, note=f"flags: {' '.join(hand_flags())} (the generated library's own)")
+    row("3 60 s run", plain, tp, note=f"flags: {' '.join(plain_flags())} (GCC fuses a * b + c)")
     row("3 60 s run", "generated C simulation loop", tg, base, target=1.0, note=f"flags: {ours_flags()}")
+    row("3 60 s run", "generated C simulation loop, against the plain -O3 -march=native loop", tg, plain, target=1.0)
+    hand()
     ref_out = out.copy()
     gen_out = c.simulate(x0, R, p, dt, n, 10)
-    ROWS[-1]["note"] += f"; max |generated - hand-written| state difference {np.abs(gen_out - ref_out).max():.1e}"
+    ROWS[-2]["note"] += f"; max |generated - hand-written| state difference {np.abs(gen_out - ref_out).max():.1e}"
     # CasADi RK4 + mapaccum, generated to C
     cf = globals().get("_cf")
     if cf is not None:
@@ -309,13 +325,16 @@ def bench_end_to_end(repeats: int) -> None:
     n = round(sc.t_end / dt)
     tmp = Path(tempfile.mkdtemp())
     hw = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e.so")
+    hw_plain = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e_plain.so", flags=plain_flags())
     P = ctypes.POINTER(ctypes.c_double)
-    hw.handwritten_run.restype = ctypes.c_long
-    hw.handwritten_run.argtypes = [P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P]
+    for lib in (hw, hw_plain):
+        lib.handwritten_run.restype = ctypes.c_long
+        lib.handwritten_run.argtypes = [P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P]
     out, m = np.empty((n // 10 + 1, 19)), np.zeros(24)
 
-    def hand():
-        hw.handwritten_run(x0.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10, out.ctypes.data_as(P), m.ctypes.data_as(P))
+    def hand(lib=hw):
+        lib.handwritten_run(x0.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10, out.ctypes.data_as(P),
+                            m.ctypes.data_as(P))
 
     def ours():
         return nhcodegen.simulate("fukao2000", backend="c", method="rk4")
@@ -330,8 +349,11 @@ def bench_end_to_end(repeats: int) -> None:
             simulate_mod.has_c_loop = fast
 
     res, old = ours(), before()
-    th, tg, tb = [], [], []
+    th, tp, tg, tb = [], [], [], []
     for _ in range(repeats):  # interleaved, so that all see the same machine load
+        t = time.perf_counter()
+        hand(hw_plain)
+        tp.append(time.perf_counter() - t)
         t = time.perf_counter()
         hand()
         th.append(time.perf_counter() - t)
@@ -347,9 +369,13 @@ def bench_end_to_end(repeats: int) -> None:
     row("3b end to end", base, th, note=f"flags: {' '.join(hand_flags())}; its state vs ours: max difference "
                                          f"{np.abs(out - res.states).max():.1e}; "
                                          f"segment RMS/max {np.abs(np.array(mine) - m[:18]).max():.1e}")
+    plain = "the same hand-written C, plain -O3 -march=native"
+    row("3b end to end", plain, tp, note=f"flags: {' '.join(plain_flags())} (GCC fuses a * b + c)")
     row("3b end to end", "nhcodegen.simulate('fukao2000', backend='c', method='rk4')", tg, base, target=1.0,
         note=f"flags: {ours_flags()}; reference in C inside the loop; results vs the numpy-sampled path: max difference "
              f"{max(np.abs(res.states - old.states).max(), np.abs(res.outputs - old.outputs).max()):.1e}")
+    row("3b end to end", "nhcodegen.simulate, against the plain -O3 -march=native hand-written C", tg, plain,
+        target=1.0)
     row("3b end to end", "the same with the reference sampled in numpy (the path before)", tb, base)
 
 
