@@ -42,12 +42,21 @@ def _redrawn(moving) -> list:
     return out
 
 
+def gif_frame(image):
+    """A drawn frame (a Pillow image) as the GIF stores it: RGB in a palette of 256 colours, chosen by
+    Pillow's fast octree (its median cut, which the GIF writer takes by default, was most of an
+    animation's time, for the few colours of a plot)."""
+    from PIL import Image
+
+    return image.convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE)
+
+
 def save_animation(fig, frame, frames: int, moving, path: Path, label: str) -> list[Path]:
     """Write the animation of ``fig`` to ``path`` (a GIF; an MP4 beside it where ffmpeg exists); returns
     the files. ``frame(k)`` sets frame k of ``frames`` on the ``moving`` artists (every artist it
     changes). What lies below them is drawn once; each frame redraws the moving artists and the still
     ones above them, in the order of a full draw (blitting: the same pixels), and the GIF is written as
-    matplotlib's pillow writer writes it."""
+    matplotlib's pillow writer writes it, each frame in its palette (gif_frame)."""
     from PIL import Image
 
     moving = _redrawn(moving)
@@ -65,7 +74,7 @@ def save_animation(fig, frame, frames: int, moving, path: Path, label: str) -> l
         canvas.restore_region(background)
         for a in moving:
             fig.draw_artist(a)
-        images.append(Image.frombuffer("RGBA", size, bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1).convert("RGB"))
+        images.append(gif_frame(Image.frombuffer("RGBA", size, bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1)))
         bar(k + 1)
     bar.close()
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / FPS), loop=0)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageSequence
 
-from nhcodegen.runtime.simulation.animate import DPI, save_animation
+from nhcodegen.runtime.simulation.animate import DPI, gif_frame, save_animation
 from nhcodegen.runtime.simulation.run_figures import pyplot
 
 
@@ -50,7 +50,9 @@ def test_blitted_frames_are_the_full_draws(tmp_path):
     fig.set_dpi(DPI)
     for k in range(n):
         frame(k)
-        want = np.asarray(Image.fromarray(_full_draw(fig)).quantize().convert("RGB")).astype(int)
+        full = _full_draw(fig)
+        want = np.asarray(gif_frame(Image.fromarray(full)).convert("RGB")).astype(int)
         assert got[k].shape == want.shape
-        assert np.abs(got[k] - want).max() <= 8, k  # the GIF's palette: a few levels per channel at most
+        assert np.abs(got[k] - want).max() <= 8, k  # the same pixels in the same palette
+        assert np.abs(got[k] - full.astype(int)).max() <= 16, k  # and the palette keeps the picture's colours
     pyplot().close(fig)
