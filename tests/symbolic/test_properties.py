@@ -87,7 +87,9 @@ def test_property_3prime_skew(results, name, rng):
     if D.factored is None:
         Md = D.M_bar.applyfunc(lambda e: time_derivative(e, r.q.q, r.q.dq))
         N = Md - 2 * D.V_bar
-        assert _simplifies_to_zero(D, N + N.T) in (True, None)
+        W = N + N.T  # symmetric: its entries on and above the diagonal are all of it
+        upper = sp.Matrix([W[i, j] for i in range(W.rows) for j in range(i, W.cols)])
+        assert _simplifies_to_zero(D, upper) in (True, None)
     f = _evaluator(D, [D.M_bar, D.V_bar], scale=1.0, seed=2)
     n_q = len(r.q.q)
     h = 1e-6
