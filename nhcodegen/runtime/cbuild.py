@@ -278,7 +278,11 @@ def build_batch(src_dir: Path, robot: str, native: bool = True, real: str = "dou
     precision = () if real == "double" else ("-DNHCODEGEN_REAL=float",)
     kind = "batch" if real == "double" else "batch-float"
     if native:
-        flags = (*BATCH_FLAGS, *NATIVE_FLAGS, *precision)
+        # in double the lane library is loaded for its lane loop alone (CModel.batch_function("lanes")):
+        # -DNHC_LANES_ONLY makes <robot>.c's functions static there, and the compiler leaves out what the
+        # lanes do not call (half the build's time); the float library also serves the float scalar loop
+        lanes_only = ("-DNHC_LANES_ONLY",) if real == "double" else ()
+        flags = (*BATCH_FLAGS, *NATIVE_FLAGS, *precision, *lanes_only)
         key = build_key([main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"], (*flags, machine_id()), cc)
         lib = cache_root() / f"{robot}-{kind}-native-{key}" / f"lib{robot}_batch.so"
     else:

@@ -108,6 +108,19 @@ def test_lanes_equal_the_scalar_batch_loop(name, adaptation):
         assert np.array_equal(b["final"][:, est], X0[:, est])
 
 
+def test_the_lane_library_holds_the_lane_loop_alone():
+    """The lane library is built with -DNHC_LANES_ONLY: <robot>.c's functions are static there and the
+    compiler leaves out those its loops do not call (half the build's time); the loops stay exported."""
+    try:
+        path = cbuild.build_batch(ROOT / "generated" / "diffdrive", "diffdrive", native=True)
+    except cbuild.BuildError as exc:
+        pytest.skip(str(exc))
+    lib = ctypes.CDLL(str(path))
+    assert all(hasattr(lib, f"diffdrive_{n}") for n in ("simulate_lanes", "batch_lanes", "simulate_ref"))
+    left_out = ("closed_loop_rhs", "closed_loop_rhs_batch", "rk4_step", "simulate", "simulate_many")
+    assert not any(hasattr(lib, f"diffdrive_{n}") for n in left_out)
+
+
 def test_lanes_record_failures_like_the_scalar_loop():
     mod, X0, P, ref = _problem("diffdrive", 10, seed=3)
     if mod.batch_function("lanes") is None:
@@ -350,10 +363,12 @@ SIMD = ("-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno
 # optimizer's (its data flow, the vectorizer's) at -O3 on one robot: the loop around the bodies is the
 # template's, the same text for every robot, and the bodies are straight-line assignments. The plain
 # C99 build differs from the vector one only in the template's macros (no pragmas, libm for the vector
-# functions): one robot suffices
+# functions): one robot suffices; so does the lane library's (-DNHC_LANES_ONLY: <robot>.c's functions static)
 @pytest.mark.parametrize(("name", "flags", "mode"),
-                         [*((n, SIMD, "syntax") for n in CLOSED_LOOP), ("diffdrive", SIMD, "-O3"), ("diffdrive", (), "-O3")],
-                         ids=[*(f"simd-{n}" for n in CLOSED_LOOP), "simd-O3-diffdrive", "plain-O3-diffdrive"])
+                         [*((n, SIMD, "syntax") for n in CLOSED_LOOP), ("diffdrive", SIMD, "-O3"), ("diffdrive", (), "-O3"),
+                          ("diffdrive", (*SIMD, "-DNHC_LANES_ONLY"), "-O3")],
+                         ids=[*(f"simd-{n}" for n in CLOSED_LOOP), "simd-O3-diffdrive", "plain-O3-diffdrive",
+                              "lanes-only-O3-diffdrive"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_batch_source_compiles_strictly(name, flags, mode, real, tmp_path):
     compile_strict(ROOT / "generated" / name / f"{name}_batch.c", real, mode, tmp_path, flags)
