@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -312,11 +313,13 @@ class _LexPrinter(StrPrinter):
 
 
 _LEX = _LexPrinter()
+_LEX_LOCK = threading.Lock()  # one printer, with its memo and its depth, for every thread
 
 
 @functools.lru_cache(maxsize=8192)
 def _sstr(e) -> str:
-    return _LEX.doprint(e)
+    with _LEX_LOCK:
+        return _LEX.doprint(e)
 
 
 def _printed(e) -> str:
