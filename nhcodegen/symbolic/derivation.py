@@ -265,9 +265,18 @@ PRINT_BUDGET = 2000
 
 
 def too_big(e) -> bool:
-    """Whether ``e`` has more than PRINT_BUDGET nodes (counted as a tree, stopping at the budget)."""
+    """Whether ``e`` has more than PRINT_BUDGET nodes (counted as a tree, stopping at the budget);
+    memoized, as expr_string is: derivation.json and derivation.md ask it of the same entries."""
     if not isinstance(e, sp.Basic):
         return False
+    try:
+        return _too_big(e)
+    except TypeError:  # unhashable
+        return _too_big.__wrapped__(e)
+
+
+@functools.lru_cache(maxsize=8192)
+def _too_big(e: sp.Basic) -> bool:
     for k, _ in enumerate(sp.preorder_traversal(e)):
         if k >= PRINT_BUDGET:
             return True
@@ -275,8 +284,11 @@ def too_big(e) -> bool:
 
 
 def expr_string(e) -> str:
-    """The printed form (sympy's str, terms in lex order); memoized, since a derivation is printed
-    more than once (its digest, derivation.json, derivation.md)."""
+    """The printed form (sympy's str, terms in lex order); a sympy expression's is memoized, since a
+    derivation is printed more than once (its digest, derivation.json, derivation.md). Anything else
+    (a number, a tuple: equal to others that print differently, True == 1 == 1.0) is printed afresh."""
+    if not isinstance(e, sp.Basic):
+        return sp.sstr(e, order="lex")
     try:
         return _sstr(e)
     except TypeError:  # unhashable
@@ -288,7 +300,8 @@ class _LexPrinter(StrPrinter):
     matrices share most of their subexpressions (M_bar, V_bar, Y, the controller's terms), and sorting
     the terms of each into lex order is most of the printing's time. The text is sympy's own: a
     subexpression prints alike wherever it stands below the top (only a Float at the top prints
-    differently, its trailing zeros kept, and the top is never looked up)."""
+    differently, its trailing zeros kept, and the top is never looked up). Only sympy objects are
+    remembered, by type and value (sympy's hash of a Float includes its precision)."""
 
     MEMO_SIZE = 200_000  # subexpressions kept; past it the memo starts again
 
@@ -297,10 +310,11 @@ class _LexPrinter(StrPrinter):
         self._memo: dict = {}
 
     def _print(self, expr, **kwargs) -> str:
-        if kwargs or self._print_level == 0:
+        if kwargs or self._print_level == 0 or not isinstance(expr, sp.Basic):
             return super()._print(expr, **kwargs)
+        key = (type(expr), expr)
         try:
-            return self._memo[expr]
+            return self._memo[key]
         except KeyError:
             pass
         except TypeError:  # unhashable
@@ -308,7 +322,7 @@ class _LexPrinter(StrPrinter):
         text = super()._print(expr)
         if len(self._memo) >= self.MEMO_SIZE:
             self._memo.clear()
-        self._memo[expr] = text
+        self._memo[key] = text
         return text
 
 
@@ -316,7 +330,7 @@ _LEX = _LexPrinter()
 _LEX_LOCK = threading.Lock()  # one printer, with its memo and its depth, for every thread
 
 
-@functools.lru_cache(maxsize=8192)
+@functools.lru_cache(maxsize=8192, typed=True)
 def _sstr(e) -> str:
     with _LEX_LOCK:
         return _LEX.doprint(e)

@@ -26,6 +26,15 @@ def test_expr_string_is_sympys_str_in_lex_order():
         assert expr_string(e) == sp.sstr(e, order="lex"), e
 
 
+def test_values_that_compare_equal_print_as_each_is():
+    """True == 1 == Integer(1) and 1/3 == Float(1/3) as dictionary keys; each prints as sympy prints it."""
+    x = sp.Symbol("x")
+    for first, then in [(("flag", True), x + 1), (("c", 1 / 3), x + sp.Float(1 / 3)), ((1, 1.0), (1, 1)),
+                        (True, 1), (sp.Float(0.5, 30) + x, sp.Float(0.5) + x)]:
+        for e in (first, then):
+            assert expr_string(e) == sp.sstr(e, order="lex"), e
+
+
 def test_expr_string_from_several_threads():
     exprs = [e + k for k in range(40) for e in _expressions()[:3]]
     want = [sp.sstr(e, order="lex") for e in exprs]
