@@ -210,6 +210,19 @@ def test_numpy_interpreter_of_references(op, second):
     assert np.array_equal(on_array[~nan].view(np.int64), one_by_one[~nan].view(np.int64)), op  # bit for bit, -0 too
 
 
+def test_numpy_interpreter_divides_by_a_condition_at_one_time_as_on_arrays():
+    """1 / (a comparison, a selection, a logical operation, sign): zero there gives inf at one time too,
+    as on arrays (each operation's result at one time is a numpy scalar, never a Python float)."""
+    t = ca.SX.sym("t")
+    for e in [1 / (t < 5), 1 / ca.if_else(t < 5, t, 0), 1 / ca.if_else(t < 5, 0, t), 1 / ca.logic_not(t > 1),
+              1 / ca.logic_and(t > 1, t < 5), 1 / ca.logic_or(t < 1, t > 5), 1 / ca.sign(t - 10), 1 / (t == 3)]:
+        v = Vectorized(ca.Function("f", [t], [e]))
+        ts = np.array([0.0, -0.0, 3.0, 10.0, np.nan, np.inf])
+        on_array = v(ts)
+        assert np.isinf(on_array).any(), e  # a zero divides somewhere: the check can fail
+        assert np.array_equal(on_array, np.array([v(x) for x in ts]), equal_nan=True), e
+
+
 def test_program_refuses_what_no_printer_prints():
     x = ca.SX.sym("x", 2)
     sparse = ca.Function("sparse", [x], [ca.SX(ca.Sparsity.diag(2), ca.vertcat(x[0], x[1]))])

@@ -179,15 +179,18 @@ _NP = {
 
 # the operations above that build arrays, written for one numpy scalar: IEEE arithmetic and comparisons give
 # numpy's numbers (NaN compares false and counts as true in a condition, as in np.where; sign keeps -0 and
-# NaN); the rest of _NP (sin, divide, fmin, ...) takes a scalar as it is
+# NaN), and every result is a numpy scalar, so that what follows (1 / a zero, say) gives inf as on arrays;
+# the rest of _NP (sin, divide, fmin, ...) takes a numpy scalar as it takes an array
+_F = np.float64
+_ONE, _MINUS_ONE, _ZERO = _F(1.0), _F(-1.0), _F(0.0)
 _SCALAR = {
     "NEG": operator.neg, "SQ": lambda a: a * a, "TWICE": lambda a: 2.0 * a, "ADD": operator.add,
     "SUB": operator.sub, "MUL": operator.mul,
-    "SIGN": lambda a: -1.0 if a < 0 else (1.0 if a > 0 else a),
-    "NOT": lambda a: float(not a), "LT": lambda a, b: float(a < b), "LE": lambda a, b: float(a <= b),
-    "EQ": lambda a, b: float(a == b), "NE": lambda a, b: float(a != b),
-    "AND": lambda a, b: float(bool(a) and bool(b)), "OR": lambda a, b: float(bool(a) or bool(b)),
-    "IF_ELSE_ZERO": lambda c, a: a if c != 0 else 0.0,
+    "SIGN": lambda a: _MINUS_ONE if a < 0 else (_ONE if a > 0 else a),
+    "NOT": lambda a: _F(not a), "LT": lambda a, b: _F(a < b), "LE": lambda a, b: _F(a <= b),
+    "EQ": lambda a, b: _F(a == b), "NE": lambda a, b: _F(a != b),
+    "AND": lambda a, b: _F(bool(a) and bool(b)), "OR": lambda a, b: _F(bool(a) or bool(b)),
+    "IF_ELSE_ZERO": lambda c, a: a if c != 0 else _ZERO,
 }
 
 
@@ -220,13 +223,14 @@ class Vectorized:
             else:
                 raise ValueError(f"CasADi operation {n.op} has no numpy translation")
         self.ops, self.scalar_ops = ops, scalar_ops
+        self.scalar_template = [v if v is None else _F(v) for v in self.template]
         self.outputs = sorted(p.outputs.items())
 
     def _at(self, t: float) -> np.ndarray:
         """The outputs at one time: the same operations on numpy scalars (the same numbers as the array
         evaluation's entry at t), without building an array at each of them."""
-        w = self.template.copy()
-        x = np.float64(t)
+        w = self.scalar_template.copy()
+        x = _F(t)
         for k in self.inputs:
             w[k] = x
         with np.errstate(all="ignore"):
