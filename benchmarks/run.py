@@ -184,6 +184,11 @@ def plain_flags() -> tuple[str, ...]:
     return ("-O3", "-march=native", "-fPIC", "-shared") if native_flags(compiler()) else ("-O3", "-fPIC", "-shared")
 
 
+def _plain_label() -> str:
+    """plain_flags() as the rows name them: -O3 -march=native, or -O3 where the compiler has no native flags."""
+    return " ".join(f for f in plain_flags() if f not in ("-fPIC", "-shared"))
+
+
 def ours_flags() -> str:
     from nhcodegen.runtime.cbuild import compiler, scalar_flags
 
@@ -262,11 +267,11 @@ def bench_run(repeats: int) -> None:
         t = time.perf_counter()
         gen()
         tg.append(time.perf_counter() - t)
-    base, plain = "hand-written C RK4 loop", "hand-written C RK4 loop, plain -O3 -march=native"
+    base, plain = "hand-written C RK4 loop", f"hand-written C RK4 loop, plain {_plain_label()}"
     row("3 60 s run", base, th, note=f"flags: {' '.join(hand_flags())} (the generated library's own)")
     row("3 60 s run", plain, tp, note=f"flags: {' '.join(plain_flags())} (GCC fuses a * b + c)")
     row("3 60 s run", "generated C simulation loop", tg, base, target=1.0, note=f"flags: {ours_flags()}")
-    row("3 60 s run", "generated C simulation loop, against the plain -O3 -march=native loop", tg, plain, target=1.0)
+    row("3 60 s run", f"generated C simulation loop, against the plain {_plain_label()} loop", tg, plain, target=1.0)
     hand()
     ref_out = out.copy()
     gen_out = c.simulate(x0, R, p, dt, n, 10)
@@ -369,12 +374,12 @@ def bench_end_to_end(repeats: int) -> None:
     row("3b end to end", base, th, note=f"flags: {' '.join(hand_flags())}; its state vs ours: max difference "
                                          f"{np.abs(out - res.states).max():.1e}; "
                                          f"segment RMS/max {np.abs(np.array(mine) - m[:18]).max():.1e}")
-    plain = "the same hand-written C, plain -O3 -march=native"
+    plain = f"the same hand-written C, plain {_plain_label()}"
     row("3b end to end", plain, tp, note=f"flags: {' '.join(plain_flags())} (GCC fuses a * b + c)")
     row("3b end to end", "nhcodegen.simulate('fukao2000', backend='c', method='rk4')", tg, base, target=1.0,
         note=f"flags: {ours_flags()}; reference in C inside the loop; results vs the numpy-sampled path: max difference "
              f"{max(np.abs(res.states - old.states).max(), np.abs(res.outputs - old.outputs).max()):.1e}")
-    row("3b end to end", "nhcodegen.simulate, against the plain -O3 -march=native hand-written C", tg, plain,
+    row("3b end to end", f"nhcodegen.simulate, against the plain {_plain_label()} hand-written C", tg, plain,
         target=1.0)
     row("3b end to end", "the same with the reference sampled in numpy (the path before)", tb, base)
 

@@ -16,6 +16,8 @@ def rk4_V2(rhs, V2, x0, reference, params, t_end: float, dt: float) -> np.ndarra
     The steps run inside CasADi (one step function, mapaccum over the run): the same arithmetic as an
     RK4 loop in numpy, without a Python call per stage."""
     n = round(t_end / dt)
+    if n == 0:
+        return np.empty(0)
     R = half_step_samples(reference, 0.0, dt, n)
     if R.ndim == 1:  # a constant reference: one row for every t
         R = np.broadcast_to(R, (2 * n + 1, R.size))
