@@ -206,15 +206,16 @@ class Vectorized:
         self.f = f
         p = program(f)
         self.n_out = p.n_out
-        # the work list starts with every constant in place; the input's nodes take t, and only the
-        # operations run at each call (a reference's program is mostly constants: breakpoints, levels)
+        # the work list starts with every constant in place (a numpy scalar: on an array it acts as the
+        # Python float would, at one time it keeps every result a numpy scalar); the input's nodes take t,
+        # and only the operations run at each call (a reference's program is mostly constants)
         self.template: list[Any] = [None] * len(p.nodes)
         self.inputs: list[int] = []
         ops: list[tuple] = []  # (node, numpy function, operands)
         scalar_ops: list[tuple] = []  # the same, with _SCALAR's form where it has one
         for k, n in enumerate(p.nodes):
             if n.op == "CONST":
-                self.template[k] = n.value
+                self.template[k] = _F(n.value)
             elif n.op == "INPUT":
                 self.inputs.append(k)
             elif n.op in _NP:
@@ -223,13 +224,12 @@ class Vectorized:
             else:
                 raise ValueError(f"CasADi operation {n.op} has no numpy translation")
         self.ops, self.scalar_ops = ops, scalar_ops
-        self.scalar_template = [v if v is None else _F(v) for v in self.template]
         self.outputs = sorted(p.outputs.items())
 
     def _at(self, t: float) -> np.ndarray:
         """The outputs at one time: the same operations on numpy scalars (the same numbers as the array
         evaluation's entry at t), without building an array at each of them."""
-        w = self.scalar_template.copy()
+        w = self.template.copy()
         x = _F(t)
         for k in self.inputs:
             w[k] = x
