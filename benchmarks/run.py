@@ -653,6 +653,32 @@ def bench_bicycle(repeats: int) -> None:
     t = fresh(f"from nhcodegen.cli import main; main(['derive', '-q', 'bicycle', '--out', {tmp!r}])", repeats)
     row("7 bicycle", "nhcodegen derive bicycle (derivation, Python + C, files)", t, base, target=1.0,
         note="then each steady_linearization (AD of the generated graph) takes about 0.06 s")
+    # dM/dq of V's Christoffel form (eq. 1): sympy's diff walks each entry as a tree, the Differentiator
+    # differentiates each distinct subexpression once (the same expressions, tests/symbolic/test_differentiate.py)
+    import sympy as sp
+
+    from nhcodegen.model.description import load_description
+    from nhcodegen.symbolic.differentiate import Differentiator
+    from nhcodegen.symbolic.dynamics import mass_matrix
+
+    r = load_description(ROOT / "derive" / "bicycle.py")[0]
+    q = list(r.q.q)
+    M = mass_matrix(r.T, list(r.q.dq), q)
+
+    def timed(f) -> float:
+        sp.core.cache.clear_cache()  # each side starts from sympy's empty cache
+        t0 = time.perf_counter()
+        f()
+        return time.perf_counter() - t0
+
+    base = "sympy Matrix.diff: dM/dq_k of the bicycle's 8x8 M, every k"
+    row("7 bicycle", base, [timed(lambda: [M.diff(v) for v in q]) for _ in range(3)])
+    def memoized() -> None:
+        d = Differentiator()
+        for v in q:
+            d.matrix(M, v)
+
+    row("7 bicycle", "nhcodegen Differentiator: the same dM/dq_k (one memo)", [timed(memoized) for _ in range(3)], base)
 
 
 def print_table() -> None:

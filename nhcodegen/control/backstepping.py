@@ -23,6 +23,7 @@ import sympy as sp
 from nhcodegen.errors import ControllerError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.symbolic.derivation import Derivation
+from nhcodegen.symbolic.differentiate import Differentiator
 from nhcodegen.symbolic.simplify import trig_normal
 
 GAIN_NAMES = ("k_d", "gamma", "lambda_")
@@ -106,7 +107,8 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
 
     # Assumption III.3
     angles = (*r.q.q, *K.q_r)
-    dV1_dq = sp.Matrix([[trig_normal(sp.diff(K.V1, qi), angles) for qi in r.q.q]])
+    d = Differentiator()
+    dV1_dq = sp.Matrix([[trig_normal(d(K.V1, qi), angles) for qi in r.q.q]])
     bad = sorted(str(s) for s in dV1_dq.free_symbols & set(r.unknown))
     if bad:
         raise ControllerError(
@@ -119,7 +121,7 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     def jac(syms, rates):
         if not syms:
             return sp.zeros(n_nu, 1)
-        return nu_c.jacobian(sp.Matrix(list(syms))) * sp.Matrix(rates)
+        return d.jacobian(nu_c, syms) * sp.Matrix(rates)
 
     nu_c_dot = jac(r.q.q, dq) + jac(K.q_r, K.q_r_dot) + jac(K.a_hat, K.T) + jac(K.u_r, K.u_r_dot)
     nu_c_sym = tuple(sp.Symbol(f"{s}_c") for s in r.nu_names)

@@ -40,6 +40,7 @@ from nhcodegen.domains import describe, interval
 from nhcodegen.errors import ControllerError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.symbolic.derivation import Derivation
+from nhcodegen.symbolic.differentiate import Differentiator
 
 N_POINTS = 2000
 RANDOM_POINTS = 3
@@ -180,10 +181,11 @@ def v1_dot(D: Derivation, K: KinematicController) -> sp.Expr:
     """V1_dot along the kinematic closed loop with the true parameters (eq. 12)."""
     r = D.robot
     q_dot = D.S * K.nu_c
-    terms = [sp.diff(K.V1, qi) * qdi for qi, qdi in zip(r.q.q, q_dot, strict=True)]
-    terms += [sp.diff(K.V1, s) * sd for s, sd in zip(K.q_r, K.q_r_dot, strict=True)]
-    terms += [sp.diff(K.V1, s) * sd for s, sd in zip(K.a_hat, K.T, strict=True)]
-    terms += [sp.diff(K.V1, s) * sd for s, sd in zip(K.u_r, K.u_r_dot, strict=True)]
+    d = Differentiator()
+    terms = [d(K.V1, qi) * qdi for qi, qdi in zip(r.q.q, q_dot, strict=True)]
+    terms += [d(K.V1, s) * sd for s, sd in zip(K.q_r, K.q_r_dot, strict=True)]
+    terms += [d(K.V1, s) * sd for s, sd in zip(K.a_hat, K.T, strict=True)]
+    terms += [d(K.V1, s) * sd for s, sd in zip(K.u_r, K.u_r_dot, strict=True)]
     return sp.Add(*terms)
 
 

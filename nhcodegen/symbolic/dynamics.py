@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
+from nhcodegen.symbolic.differentiate import Differentiator
 from nhcodegen.symbolic.simplify import ops_exceed, trig_normal_matrix
 
 #: past this many operations in T (or in M for V), M and V are differentiated without expanding and
@@ -17,11 +18,12 @@ SIZE_BUDGET = 1500
 def _hessian_unexpanded(T: sp.Expr, dq) -> sp.Matrix:
     """M = d^2 T / d q_dot^2 without expanding T, symmetric by construction."""
     n = len(dq)
-    first = [sp.diff(T, v) for v in dq]
+    d = Differentiator()
+    first = [d(T, v) for v in dq]
     M = sp.zeros(n, n)
     for i in range(n):
         for j in range(i, n):
-            M[i, j] = M[j, i] = sp.diff(first[i], dq[j])
+            M[i, j] = M[j, i] = d(first[i], dq[j])
     return M
 
 
@@ -61,7 +63,8 @@ def coriolis_christoffel(M: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.S
     c_ijk = (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) / 2.
     """
     n = len(q)
-    dM = [M.diff(qi) for qi in q]
+    d = Differentiator()  # the entries of M share their subexpressions: each is differentiated once
+    dM = [d.matrix(M, qi) for qi in q]
     if ops_exceed(M, SIZE_BUDGET * n):  # past the budget: sums of derivatives, unexpanded
         return sp.Matrix(n, n, lambda k, j: sp.Add(*[(dM[i][k, j] + dM[j][k, i] - dM[k][i, j]) * dq[i]
                                                       for i in range(n)]) / 2)
@@ -76,14 +79,16 @@ def coriolis_christoffel(M: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.S
 
 def gravity_vector(U: sp.Expr, q: Sequence[sp.Symbol]) -> sp.Matrix:
     """G(q) = dU/dq of eq. (1)."""
-    if ops_exceed(U, SIZE_BUDGET):
-        return sp.Matrix([sp.diff(U, qi) for qi in q])
-    return trig_normal_matrix(sp.Matrix([sp.diff(U, qi) for qi in q]), q, "G")
+    d = Differentiator()
+    G = sp.Matrix([d(U, qi) for qi in q])
+    return G if ops_exceed(U, SIZE_BUDGET) else trig_normal_matrix(G, q, "G")
 
 
-def time_derivative(expr, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]):
-    """d/dt of an expression of q with q_dot kept as measured signals: sum_k d(expr)/dq_k q_dot_k."""
+def time_derivative(expr, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol], d: Differentiator | None = None):
+    """d/dt of an expression of q with q_dot kept as measured signals: sum_k d(expr)/dq_k q_dot_k
+    (``d``: a Differentiator shared by the expressions of one task)."""
+    d = d or Differentiator()
     out = 0
     for qk, dqk in zip(q, dq, strict=True):
-        out = out + sp.diff(expr, qk) * dqk
+        out = out + d(expr, qk) * dqk
     return out

@@ -37,6 +37,7 @@ from sympy.matrices.utilities import dotprodsimp
 
 from nhcodegen.errors import ModelError
 from nhcodegen.spec.module_spec import Binding, TotalDerivative
+from nhcodegen.symbolic.differentiate import Differentiator
 from nhcodegen.symbolic.linear import param_monomials, ring_terms
 from nhcodegen.symbolic.simplify import entry_label, is_zero, ops_exceed, trig_normal_entry
 
@@ -321,6 +322,7 @@ def S_dot_definitions(S_sym: sp.Matrix, q, dq, taken: set[str],
     or in a product such as -S_5_1 r_R cos(psi), is differentiated through its definition; only an
     entry of q and parameters alone is differentiated here, term by term."""
     defined = set(defined)
+    d = Differentiator()
     Sd = sp.zeros(*S_sym.shape)
     syms: list = []
     exprs: list = []
@@ -337,7 +339,7 @@ def S_dot_definitions(S_sym: sp.Matrix, q, dq, taken: set[str],
                 Sd[k, j] = s
             elif e.free_symbols & set(q):
                 # a monomial of q kept explicit: its derivative is short
-                Sd[k, j] = sp.Add(*[sp.diff(e, qk) * dqk for qk, dqk in zip(q, dq, strict=True)])
+                Sd[k, j] = sp.Add(*[d(e, qk) * dqk for qk, dqk in zip(q, dq, strict=True)])
     if not syms:
         return [], Sd
     return [Binding(tuple(syms), TotalDerivative(sp.Matrix(exprs), tuple(q), sp.Matrix(list(dq))))], Sd

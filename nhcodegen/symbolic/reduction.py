@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from nhcodegen.errors import ModelError
+from nhcodegen.symbolic.differentiate import Differentiator
 from nhcodegen.symbolic.dynamics import time_derivative
 from nhcodegen.symbolic.simplify import entry_label, trig_normal_entry, trig_normal_matrix
 
@@ -42,7 +43,8 @@ def null_space_S(A: sp.Matrix, q: Sequence[sp.Symbol], independent: Sequence[int
 
 def S_dot(S: sp.Matrix, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]) -> sp.Matrix:
     """S_dot = sum_k dS/dq_k q_dot_k, with q_dot kept as a measured signal (as in eq. 29)."""
-    return S.applyfunc(lambda e: time_derivative(e, q, dq))
+    d = Differentiator()
+    return S.applyfunc(lambda e: time_derivative(e, q, dq, d))
 
 
 @dataclass(frozen=True)
