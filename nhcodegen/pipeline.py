@@ -334,7 +334,7 @@ def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> 
             files.update(extra(spec))
         results = [Result(None, None, spec, sealed(files))]
     else:
-        robot, controllers, source = load_controllers(path)
+        robot, controllers, source = load_controllers(path, mod)  # the module imported above: run once
         names = module_names(robot, controllers)
         taken = [n for n in names[1:] if (Path(path).parent / f"{n}.py").exists()]
         if taken:

@@ -128,10 +128,11 @@ def module_names(robot: Robot, controllers: list[KinematicController]) -> list[s
     return [robot.name, *(f"{robot.name}_{c.name}" for c in controllers[1:])]
 
 
-def load_controllers(path: Path) -> tuple[Robot, list[KinematicController], str]:
-    """Import derive/<robot>.py; return its ``robot``, all its controllers (default first) and its source text."""
+def load_controllers(path: Path, mod=None) -> tuple[Robot, list[KinematicController], str]:
+    """Import derive/<robot>.py (``mod``: the module import_description already made of it); return its
+    ``robot``, all its controllers (default first) and its source text."""
     path = Path(path)
-    mod = import_description(path)
+    mod = import_description(path) if mod is None else mod
     robot = getattr(mod, "robot", None)
     if not isinstance(robot, Robot):
         raise ModelError(path.stem, f"{path} defines no `robot = Robot(...)`")

@@ -132,6 +132,18 @@ def _derive_uni(tmp_path) -> tuple[Path, Path, str]:
     return d, gen, text
 
 
+def test_derive_runs_a_description_once(tmp_path):
+    """derive executes the user's description file one time (its options and its robot come from that
+    one run), however many controllers it has."""
+    d = tmp_path / "derive"
+    d.mkdir()
+    text = (Path(__file__).resolve().parents[2] / "derive" / "unicycle.py").read_text().replace('name="unicycle"', 'name="uni"')
+    runs = tmp_path / "runs.txt"
+    (d / "uni.py").write_text(text + f"\nwith open({str(runs)!r}, 'a') as _f:\n    _f.write('run\\n')\n")
+    assert main(["derive", "--derive-dir", str(d), "--out", str(tmp_path / "gen"), "-q"]) == 0
+    assert runs.read_text() == "run\n"
+
+
 def test_derive_if_stale_judges_by_digest(tmp_path, capsys):
     d, gen, text = _derive_uni(tmp_path)
     first = (gen / "uni" / "__init__.py").read_text()
