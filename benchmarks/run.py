@@ -673,6 +673,7 @@ def bench_bicycle(repeats: int) -> None:
 
     base = "sympy Matrix.diff: dM/dq_k of the bicycle's 8x8 M, every k"
     row("7 bicycle", base, [timed(lambda: [M.diff(v) for v in q]) for _ in range(3)])
+
     def memoized() -> None:
         d = Differentiator()
         for v in q:

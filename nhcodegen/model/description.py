@@ -15,6 +15,7 @@ import sys
 import threading
 from contextlib import contextmanager
 from pathlib import Path
+from types import ModuleType
 
 from nhcodegen.errors import ModelError
 from nhcodegen.model.controller import KinematicController
@@ -128,7 +129,7 @@ def module_names(robot: Robot, controllers: list[KinematicController]) -> list[s
     return [robot.name, *(f"{robot.name}_{c.name}" for c in controllers[1:])]
 
 
-def load_controllers(path: Path, mod=None) -> tuple[Robot, list[KinematicController], str]:
+def load_controllers(path: Path, mod: ModuleType | None = None) -> tuple[Robot, list[KinematicController], str]:
     """Import derive/<robot>.py (``mod``: the module import_description already made of it); return its
     ``robot``, all its controllers (default first) and its source text."""
     path = Path(path)
