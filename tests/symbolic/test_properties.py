@@ -20,11 +20,57 @@ from nhcodegen.symbolic.dynamics import time_derivative
 SYMBOLIC_OPS = 4000
 
 
+def _trig_polynomial_is_zero(e: sp.Expr) -> bool | None:
+    """Whether ``e`` is identically zero, decided exactly when it is a rational function of symbols and
+    of sin, cos of single symbols (after expand_trig); None for any other expression. With s_a = sin(a),
+    c_a = cos(a), the numerator is a polynomial, and it vanishes for every angle exactly when its
+    remainder modulo the relations s_a**2 + c_a**2 - 1 (a Groebner basis: one per angle, in disjoint
+    variables) is the zero polynomial. On the tractor-trailer's Property 3' this takes 0.5 s where
+    sp.simplify takes 5 to 7."""
+    e = sp.expand_trig(e)
+    angles = set()
+    for f in e.atoms(sp.Function):
+        if not isinstance(f, (sp.sin, sp.cos)) or not f.args[0].is_Symbol:
+            return None
+        angles.add(f.args[0])
+    order = sorted(angles, key=str)
+    s = {a: sp.Dummy(f"s_{a}") for a in order}
+    c = {a: sp.Dummy(f"c_{a}") for a in order}
+    polynomial = e.xreplace({**{sp.sin(a): s[a] for a in order}, **{sp.cos(a): c[a] for a in order}})
+    if polynomial.atoms(sp.Function):  # a function of an angle's sine, say: not a rational function
+        return None
+    numerator = sp.expand(sp.fraction(sp.together(polynomial))[0])
+    if not order or numerator == 0:
+        return numerator == 0
+    _quotients, remainder = sp.reduced(numerator, [s[a] ** 2 + c[a] ** 2 - 1 for a in order],
+                                       *(c[a] for a in order), *(s[a] for a in order))
+    return sp.expand(remainder) == 0
+
+
 def _simplifies_to_zero(D, expr: sp.Matrix) -> bool | None:
-    """True/False from sp.simplify entry by entry; None when ``expr`` is too large to simplify."""
+    """True/False entry by entry, from _trig_polynomial_is_zero where it decides and sp.simplify where it
+    does not; None when ``expr`` is too large to simplify."""
     if D.factored is not None or any(sp.count_ops(e) > SYMBOLIC_OPS for e in expr):
         return None
-    return expr.applyfunc(sp.simplify) == sp.zeros(*expr.shape)
+    for e in expr:
+        zero = _trig_polynomial_is_zero(e)
+        if zero is None:
+            zero = sp.simplify(e) == 0
+        if not zero:
+            return False
+    return True
+
+
+def test_the_exact_zero_test_decides_trig_polynomials_and_can_fail():
+    x, y, m = sp.symbols("x y m", positive=True)
+    assert _trig_polynomial_is_zero(m * (sp.sin(x) ** 2 + sp.cos(x) ** 2) / (1 + m) - m / (1 + m)) is True
+    assert _trig_polynomial_is_zero(sp.sin(x + y) - sp.sin(x) * sp.cos(y) - sp.cos(x) * sp.sin(y)) is True
+    assert _trig_polynomial_is_zero(sp.sin(x) ** 2 - sp.cos(x) ** 2) is False
+    assert _trig_polynomial_is_zero(sp.sin(x) * sp.cos(y) - sp.sin(y) * sp.cos(x)) is False
+    assert _trig_polynomial_is_zero(sp.tan(x) - sp.sin(x) / sp.cos(x)) is None  # left to sp.simplify
+    D = type("D", (), {"factored": None})
+    assert _simplifies_to_zero(D, sp.Matrix([sp.tan(x) - sp.sin(x) / sp.cos(x), 0])) is True
+    assert _simplifies_to_zero(D, sp.Matrix([0, sp.sin(x) - sp.cos(x)])) is False
 
 
 def _evaluator(D, mats, scale: float = 1.0, seed: int = 0):
