@@ -1,6 +1,9 @@
 """docs/guide.md, run exactly as written: its titled blocks become files in a temporary folder, its
 ``sh`` blocks run there in order (one shell, so ``export`` carries over), and the outputs it shows
-(``text`` blocks with a title) are compared with what the commands print."""
+(``text`` blocks with a title) are compared with what the commands print. Section 6 (a URDF) is a
+start of its own: test_urdf_guide.py runs its blocks in a fresh folder, as a URDF user starting there
+does, and this run leaves them out (the two runs were the same commands; a test here checks that the
+section's files are none of the others', so it runs after them as it runs alone)."""
 
 from __future__ import annotations
 
@@ -18,11 +21,22 @@ import pytest
 GUIDE = Path(__file__).resolve().parents[2] / "docs" / "guide.md"
 FENCE = re.compile(r'^```(\w+)(?: title="([^"]+)")?\n(.*?)^```$', re.MULTILINE | re.DOTALL)
 MARK = "@@guide-block@@"
+URDF_SECTION = "## 6. From a URDF"
 
 
-def blocks() -> list[tuple[str, str | None, str]]:
-    """(language, title or None, text) of every fenced block of the guide, in order."""
-    return [(m.group(1), m.group(2), m.group(3)) for m in FENCE.finditer(GUIDE.read_text())]
+def _urdf_span(text: str) -> tuple[int, int]:
+    start = text.index(URDF_SECTION)
+    end = text.find("\n## ", start + len(URDF_SECTION))
+    return start, end if end > 0 else len(text)
+
+
+def blocks(urdf: bool | None = None) -> list[tuple[str, str | None, str]]:
+    """(language, title or None, text) of the fenced blocks of the guide, in order: every block, or
+    only those of section 6 (``urdf=True``), or only those outside it (``urdf=False``)."""
+    text = GUIDE.read_text()
+    start, end = _urdf_span(text)
+    return [(m.group(1), m.group(2), m.group(3)) for m in FENCE.finditer(text)
+            if urdf is None or (start <= m.start() < end) == urdf]
 
 
 def shown(title: str) -> list[str]:
@@ -51,7 +65,7 @@ def guide(tmp_path_factory):
     bindir.mkdir()
     _shim(bindir, "nhcodegen", f'exec "{sys.executable}" -m nhcodegen.cli "$@"')
     _shim(bindir, "python", f'exec "{sys.executable}" "$@"')
-    script = "\n".join(f"echo {MARK}\n{text}" for lang, _, text in blocks() if lang == "sh")
+    script = "\n".join(f"echo {MARK}\n{text}" for lang, _, text in blocks(urdf=False) if lang == "sh")
     env = {k: v for k, v in os.environ.items() if k != "NHCODEGEN_GENERATED"}
     env["PATH"] = f"{bindir}{os.pathsep}{env.get('PATH', '')}"
     proc = subprocess.run(["bash", "-euo", "pipefail", "-c", script], cwd=root, env=env, capture_output=True,
@@ -62,7 +76,7 @@ def guide(tmp_path_factory):
 
 
 def _output_of(outputs: list[str], command: str) -> str:
-    sh = [t for lang, _, t in blocks() if lang == "sh"]
+    sh = [t for lang, _, t in blocks(urdf=False) if lang == "sh"]
     return next(out for text, out in zip(sh, outputs, strict=True) if command in text)
 
 
@@ -70,6 +84,16 @@ def test_the_guide_has_what_the_test_runs():
     kinds = [(lang, title) for lang, title, _ in blocks()]
     assert ("python", "derive/mycart.py") in kinds and ("toml", "mycart_lane.toml") in kinds
     assert sum(lang == "sh" for lang, _ in kinds) >= 3
+
+
+def test_the_urdf_section_writes_files_of_its_own():
+    """Section 6 runs alone (test_urdf_guide.py); in the guide's order it comes after sections 1 to 5
+    in the same folder: none of its files is one of theirs, so it runs there as it runs alone."""
+    mine = {title for lang, title, _ in blocks(urdf=True) if title and lang in ("python", "toml", "xml")}
+    others = {title for lang, title, _ in blocks(urdf=False) if title and lang in ("python", "toml", "xml")}
+    assert "myrover.urdf" in mine and "derive/mycart.py" in others and not mine & others
+    assert sum(lang == "sh" for lang, _, _ in blocks(urdf=True)) == 3
+    assert len(blocks(urdf=True)) + len(blocks(urdf=False)) == len(blocks())
 
 
 def test_every_toml_block_parses():

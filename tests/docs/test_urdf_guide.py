@@ -1,6 +1,6 @@
 """docs/guide.md, section 6 ("From a URDF"), run as written on its own: its titled blocks become files in
 a temporary folder, its sh blocks run there in order, and the outputs it shows are what they print
-(tests/test_guide.py runs the whole guide, this section included)."""
+(test_guide.py runs the rest of the guide, and checks that this section's files are none of theirs)."""
 
 from __future__ import annotations
 
@@ -10,17 +10,11 @@ import subprocess
 import sys
 
 import pytest
-from test_guide import FENCE, GUIDE, MARK, _shim
-
-SECTION = "## 6. From a URDF"
+from test_guide import MARK, _shim, blocks
 
 
 def section_blocks() -> list[tuple[str, str | None, str]]:
-    text = GUIDE.read_text()
-    start = text.index(SECTION)
-    end = text.find("\n## ", start + len(SECTION))
-    part = text[start:end if end > 0 else len(text)]
-    return [(m.group(1), m.group(2), m.group(3)) for m in FENCE.finditer(part)]
+    return blocks(urdf=True)
 
 
 def shown(title: str) -> list[str]:
