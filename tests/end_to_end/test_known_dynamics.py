@@ -3,7 +3,8 @@
 A cart whose body is known and whose load is not derives Y0 (the body) and adapts only the load; a cart
 with nothing unknown derives a computed-torque controller (Theorem III.1 with p empty, no update law).
 Both are written fresh into a temporary folder, derived and simulated on both backends from the
-command line, as a user would."""
+command line, as a user would (without figures: what is checked is in metrics.json and trajectory.csv,
+and the figures of a run are test_generic_runtime.py's)."""
 
 import json
 import os
@@ -128,7 +129,7 @@ def test_fully_known_robot_derives_computed_torque(carts):
 @pytest.mark.parametrize("backend", ["python", "c"])
 def test_tracks_on_both_backends(carts, name, backend):
     root, run = carts
-    proc = run("simulate", f"{name}.toml", "--backend", backend, "--out", f"r_{name}_{backend}")
+    proc = run("simulate", f"{name}.toml", "--backend", backend, "--no-figures", "--out", f"r_{name}_{backend}")
     assert proc.returncode == 0, proc.stderr
     m = json.loads((root / f"r_{name}_{backend}" / "metrics.json").read_text())
     assert abs(m["final"]["lat"]) < 0.05 * 0.3 and abs(m["final"]["lon"]) < 0.05
@@ -140,7 +141,8 @@ def test_backends_agree(carts, name):
     root, run = carts
     for backend in ("python", "c"):
         if not (root / f"r_{name}_{backend}").exists():
-            assert run("simulate", f"{name}.toml", "--backend", backend, "--out", f"r_{name}_{backend}").returncode == 0
+            assert run("simulate", f"{name}.toml", "--backend", backend, "--no-figures",
+                       "--out", f"r_{name}_{backend}").returncode == 0
     a = np.genfromtxt(root / f"r_{name}_python" / "trajectory.csv", delimiter=",", skip_header=1)
     b = np.genfromtxt(root / f"r_{name}_c" / "trajectory.csv", delimiter=",", skip_header=1)
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-8)

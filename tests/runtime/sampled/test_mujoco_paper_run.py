@@ -6,7 +6,7 @@ within an order of magnitude of the continuous run on the model plant (e = 0.002
 
 One 60 s run on the C backend (the whole horizon: the claim is about the final errors), about 20 s
 on an idle core; the every-scenario test runs the same scenario again (its shorter horizon on both
-backends, then the whole run for finiteness)."""
+backends, then the whole run for finiteness, and draws its figures)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ MODEL_PLANT_FINAL = {"e1": 0.0026, "e2": 1.8e-4, "e3": 1.0e-4}  # fukao2000, con
 
 
 def test_paper_run_on_mujoco_tracks_within_ten_times_the_model_plant(tmp_path):
-    assert main(["simulate", "fukao2000_mujoco", "--backend", "c", "--out", str(tmp_path)]) == 0
+    assert main(["simulate", "fukao2000_mujoco", "--backend", "c", "--no-figures", "--out", str(tmp_path)]) == 0
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["plant"] == "mujoco" and m["completed"] and m["diverged"] is None
     assert m["control"]["rate"] == 100.0 and m["control"]["torque_limit"] == [3.0, 3.0]
