@@ -5,11 +5,10 @@ expressions of every node kind (hypothesis); and each distinct subexpression dif
 from __future__ import annotations
 
 import sympy as sp
-from conftest import DESCRIPTIONS, ROBOTS
+from conftest import ROBOTS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nhcodegen.model.description import load_controllers
 from nhcodegen.symbolic.differentiate import Differentiator
 from nhcodegen.symbolic.dynamics import mass_matrix
 
@@ -17,14 +16,9 @@ x, y, z = sp.symbols("x y z")
 f = sp.Function("f")
 
 
-def _robot(name: str):
-    path = next(p for p in DESCRIPTIONS if p.stem == name)
-    return load_controllers(path)[0]
-
-
-def test_every_shipped_robots_energies_and_mass_matrix_differentiate_as_sympy_does():
+def test_every_shipped_robots_energies_and_mass_matrix_differentiate_as_sympy_does(results):
     for name in ROBOTS:
-        r = _robot(name)
+        r = results[name].derivation.robot  # the description as the run's derivation loaded it
         q, dq = list(r.q.q), list(r.q.dq)
         d = Differentiator()  # one memo for the whole robot, as the derivation shares one per matrix
         for v in dq:
