@@ -91,17 +91,38 @@ def test_the_whole_runs_left_to_other_tests_are_there():
         assert name in SIM and f'"{name}"' in (ROOT / "tests" / "runtime" / where).read_text(), (name, where)
 
 
+def _figure_kind(name: str) -> tuple:
+    """What the figures of a run are drawn from, beside its numbers: the generated module (its declared
+    outputs and estimates), whether it adapts, whether it is sampled, and on which plant."""
+    sc = load_scenario(name)
+    return sc.module_name, sc.adaptation, sc.control is not None, (sc.plant or {}).get("kind", "model")
+
+
+# one scenario of each kind of figures draws them (the others' figures are the same code on other numbers;
+# a figure takes a fifth of a second, and 18 scenarios drew 158 of them)
+DRAWN = sorted({_figure_kind(n): n for n in reversed(SIM)}.values())
+
+
+def test_the_figures_are_drawn_for_every_kind_of_run():
+    assert {_figure_kind(n) for n in DRAWN} == {_figure_kind(n) for n in SIM}
+    assert {"fukao2000", "fukao2000_mujoco", "fukao2000_noisy", "tractor_trailer", "carlike_open_loop"} <= set(DRAWN)
+    assert len(DRAWN) < len(SIM)
+
+
 @pytest.mark.parametrize("name", SIM)
 def test_every_shipped_scenario_runs_on_both_backends_with_figures(name, tmp_path):
+    """Both backends on every shipped scenario; the C run draws the figures where its kind of run
+    (_figure_kind) first appears."""
     sc = load_scenario(name)
     t_end = min(sc.t_end, 4.0)  # the Python backend on a shorter horizon; the C one on the whole run below
     out = {}
     for backend in ("python", "c"):  # figures draw the result, whichever backend computed it
         folder = tmp_path / backend
-        figures = [] if backend == "c" else ["--no-figures"]
+        drawn = backend == "c" and name in DRAWN
+        figures = [] if drawn else ["--no-figures"]
         assert main(["simulate", name, "--backend", backend, "--t-end", str(t_end), "--out", str(folder), *figures]) == 0
         figs = {p.name for p in folder.glob("*.png")}
-        assert len(figs) >= 4 if backend == "c" else not figs, figs
+        assert len(figs) >= 4 if drawn else not figs, figs
         m = json.loads((folder / "metrics.json").read_text())
         out[backend] = np.genfromtxt(folder / "trajectory.csv", delimiter=",", skip_header=1)
         if sc.control is not None:  # sampled, measured, late: V2 <= 0 is not claimed; the run completes
