@@ -31,7 +31,9 @@ def test_cortex_m4f_float_and_double(robot, tmp_path):
         # double on this core is soft double, a helper call per operation, which clang takes 25 s
         # to optimize for the bicycle at -Os; what is checked of it does not need the optimizer (clang's
         # warnings are the front end's; an unoptimized object keeps every call the source makes) and
-        # the table's sizes are measured at -Os by `make bench`
+        # the table's sizes are measured at -Os by `make bench`. Float stays at -Os: unoptimized, the musl
+        # math.h lent to this target compiles isfinite's dead double branch (sizeof(x) == sizeof(double)
+        # ? ...) into a float-to-double helper call that no source line makes
         obj = embedded.cross_compile(robot, real, tmp_path, optimize="-Os" if real == "float" else "-O0")
         assert obj.sizes and all(n > 0 for n in obj.sizes.values()), robot
         assert f"{robot}_real_is_{real}" not in obj.undefined
