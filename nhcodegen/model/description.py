@@ -59,16 +59,21 @@ def import_description(path: Path):
     if spec is None or spec.loader is None:
         raise ModelError(path.stem, f"cannot import {path}")
     try:
-        path.read_bytes().decode("utf-8")
+        source = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise ModelError(path.stem, f"cannot read {path} ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
         raise ModelError(path.stem, f"{path} is not UTF-8 text (byte {exc.start}): save it as UTF-8") from None
     mod = importlib.util.module_from_spec(spec)
     sys.path.insert(0, str(path.parent))
+    # the text just read is what runs, compiled here: no bytecode is read or written for it (a cached
+    # one is stale when the file changed within its mtime's second at the same size) and nothing lands
+    # in the user's folder (__pycache__), for the description or for what it imports beside it
+    writes_bytecode = sys.dont_write_bytecode
+    sys.dont_write_bytecode = True
     try:
         with _time_limit(IMPORT_TIME_LIMIT_S):
-            spec.loader.exec_module(mod)
+            exec(compile(source, str(path), "exec"), mod.__dict__)
     except _TimeLimit:
         raise ModelError(path.stem, f"{path}: its code ran for more than {IMPORT_TIME_LIMIT_S:g} s (the time limit "
                                     "of a description; an endless loop?)") from None
@@ -85,6 +90,7 @@ def import_description(path: Path):
     except Exception as exc:  # the description is the user's code: name the file and line, not a traceback
         raise ModelError(path.stem, f"{path}:{_line(exc, path)}: {type(exc).__name__}: {exc}") from None
     finally:
+        sys.dont_write_bytecode = writes_bytecode
         sys.path.remove(str(path.parent))
     return mod
 

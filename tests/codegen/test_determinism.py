@@ -77,6 +77,8 @@ def test_a_run_under_another_hash_seed_matches_this_one_and_committed(results, t
 def test_no_timestamps_in_generated():
     for name in [*MODULES, "potentials"]:
         for p in (ROOT / "generated" / name).iterdir():
+            if p.name == "__pycache__":  # Python's bytecode of the imported module, not a generated file
+                continue
             text = p.read_text()
             # no dates (2026-12-15) or clock times (02:46:14) anywhere in generated files
             assert not re.search(r"\b(19|20)\d\d-\d\d-\d\d\b|\b\d\d:\d\d:\d\d\b", text), p
