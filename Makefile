@@ -28,8 +28,11 @@ demo: $(STAMP)
 	$(PYTHON) -m nhcodegen.cli plan gnron_circle --out results/gnron_circle
 	$(PYTHON) -m nhcodegen.cli simulate plan_track --out results/plan_track
 
+# with Python's default of writing bytecode caches (git ignores __pycache__) whatever the environment
+# sets: the run's 80-odd Python processes then compile the package, the tests and the generated modules
+# once, not each for itself
 test: $(STAMP)
-	$(PYTHON) -m pytest -q -n auto --dist loadfile --no-loadscope-reorder
+	PYTHONDONTWRITEBYTECODE= $(PYTHON) -m pytest -q -n auto --dist loadfile --no-loadscope-reorder
 
 bench: $(STAMP)
 	$(PYTHON) benchmarks/run.py
