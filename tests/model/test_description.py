@@ -13,14 +13,16 @@ from nhcodegen.model.description import import_description
 
 def test_a_rewritten_description_runs_its_new_text_and_leaves_no_bytecode(tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "dont_write_bytecode", False)  # Python's default, whatever the environment says
-    monkeypatch.setattr(sys, "modules", dict(sys.modules))  # the helper's import is this test's alone
     (tmp_path / "helper_nhc.py").write_text("SCALE = 2\n")
     path = tmp_path / "desc_nhc.py"
     path.write_text("import helper_nhc\nVALUE = 11 * helper_nhc.SCALE\n")
     stamp = os.stat(path).st_mtime_ns
-    assert import_description(path).VALUE == 22
-    path.write_text("import helper_nhc\nVALUE = 12 * helper_nhc.SCALE\n")  # same size
-    os.utime(path, ns=(stamp, stamp))  # and the same mtime: a cached bytecode would pass for current
-    assert import_description(path).VALUE == 24
+    try:
+        assert import_description(path).VALUE == 22
+        path.write_text("import helper_nhc\nVALUE = 12 * helper_nhc.SCALE\n")  # same size
+        os.utime(path, ns=(stamp, stamp))  # and the same mtime: a cached bytecode would pass for current
+        assert import_description(path).VALUE == 24
+    finally:
+        sys.modules.pop("helper_nhc", None)  # the helper the description imported beside it
     assert sorted(p.name for p in tmp_path.iterdir()) == ["desc_nhc.py", "helper_nhc.py"]
     assert sys.dont_write_bytecode is False  # given back as it was
