@@ -13,12 +13,8 @@ import pytest
 from test_guide import MARK, _shim, blocks
 
 
-def section_blocks() -> list[tuple[str, str | None, str]]:
-    return blocks(urdf=True)
-
-
 def shown(title: str) -> list[str]:
-    found = [t for lang, ti, t in section_blocks() if lang == "text" and ti == title]
+    found = [t for lang, ti, t in blocks(urdf=True) if lang == "text" and ti == title]
     assert len(found) == 1, title
     return found[0].rstrip("\n").splitlines()
 
@@ -26,14 +22,14 @@ def shown(title: str) -> list[str]:
 @pytest.fixture(scope="module")
 def ran(tmp_path_factory):
     root = tmp_path_factory.mktemp("urdf_guide")
-    for lang, title, text in section_blocks():
+    for lang, title, text in blocks(urdf=True):
         if title and lang in ("python", "toml", "xml"):
             (root / title).parent.mkdir(parents=True, exist_ok=True)
             (root / title).write_text(text)
     bindir = root / ".bin"
     bindir.mkdir()
     _shim(bindir, "nhcodegen", f'exec "{sys.executable}" -m nhcodegen.cli "$@"')
-    sh = [text for lang, _, text in section_blocks() if lang == "sh"]
+    sh = [text for lang, _, text in blocks(urdf=True) if lang == "sh"]
     script = "\n".join(f"echo {MARK}\n{t}" for t in sh)
     env = {k: v for k, v in os.environ.items() if k != "NHCODEGEN_GENERATED"}
     env["PATH"] = f"{bindir}{os.pathsep}{env.get('PATH', '')}"
@@ -48,7 +44,7 @@ def _out(ran, command: str) -> list[str]:
 
 
 def test_the_section_has_its_blocks():
-    kinds = [(lang, title) for lang, title, _ in section_blocks()]
+    kinds = [(lang, title) for lang, title, _ in blocks(urdf=True)]
     assert ("xml", "myrover.urdf") in kinds and ("python", "derive/myrover_adaptive.py") in kinds
     assert ("toml", "myrover_eight.toml") in kinds and sum(lang == "sh" for lang, _ in kinds) == 3
 

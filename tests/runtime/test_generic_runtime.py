@@ -3,6 +3,7 @@ shipped robots appears in the code of nhcodegen/runtime or templates/ (docstring
 give examples); everything specific reaches the runtime through the generated module's declarations
 and the scenario files. And every shipped scenario runs, with figures, on both backends."""
 
+import functools
 import io
 import json
 import tokenize
@@ -98,15 +99,18 @@ def _figure_kind(name: str) -> tuple:
     return sc.module_name, sc.adaptation, sc.control is not None, (sc.plant or {}).get("kind", "model")
 
 
-# one scenario of each kind of figures draws them (the others' figures are the same code on other numbers;
-# a figure takes a fifth of a second, and 18 scenarios drew 158 of them)
-DRAWN = sorted({_figure_kind(n): n for n in reversed(SIM)}.values())
+@functools.cache
+def drawn() -> frozenset[str]:
+    """The first scenario (in SIM's order) of each kind of figures: those draw them (the others' figures
+    are the same code on other numbers; a figure takes a fifth of a second, and 18 scenarios drew 158).
+    Computed when a test first asks, not at collection."""
+    return frozenset({_figure_kind(n): n for n in reversed(SIM)}.values())
 
 
 def test_the_figures_are_drawn_for_every_kind_of_run():
-    assert {_figure_kind(n) for n in DRAWN} == {_figure_kind(n) for n in SIM}
-    assert {"fukao2000", "fukao2000_mujoco", "fukao2000_noisy", "tractor_trailer", "carlike_open_loop"} <= set(DRAWN)
-    assert len(DRAWN) < len(SIM)
+    assert {_figure_kind(n) for n in drawn()} == {_figure_kind(n) for n in SIM}
+    assert {"fukao2000", "fukao2000_mujoco", "fukao2000_noisy", "tractor_trailer", "carlike_open_loop"} <= drawn()
+    assert len(drawn()) < len(SIM)
 
 
 @pytest.mark.parametrize("name", SIM)
@@ -118,11 +122,11 @@ def test_every_shipped_scenario_runs_on_both_backends_with_figures(name, tmp_pat
     out = {}
     for backend in ("python", "c"):  # figures draw the result, whichever backend computed it
         folder = tmp_path / backend
-        drawn = backend == "c" and name in DRAWN
-        figures = [] if drawn else ["--no-figures"]
+        drawn_here = backend == "c" and name in drawn()
+        figures = [] if drawn_here else ["--no-figures"]
         assert main(["simulate", name, "--backend", backend, "--t-end", str(t_end), "--out", str(folder), *figures]) == 0
         figs = {p.name for p in folder.glob("*.png")}
-        assert len(figs) >= 4 if drawn else not figs, figs
+        assert len(figs) >= 4 if drawn_here else not figs, figs
         m = json.loads((folder / "metrics.json").read_text())
         out[backend] = np.genfromtxt(folder / "trajectory.csv", delimiter=",", skip_header=1)
         if sc.control is not None:  # sampled, measured, late: V2 <= 0 is not claimed; the run completes
