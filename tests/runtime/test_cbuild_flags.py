@@ -26,10 +26,15 @@ A, B, C = 1 + 2.0**-30, 1 - 2.0**-30, -1.0  # a * b = 1 - 2^-60 rounds to 1: unf
 
 
 def _probe(tmp_path, flags, name):
+    """The probe compiled by clang (zig cc) with ``flags`` and linked by the system's compiler: zig's own
+    first link of a shared library builds its runtime libraries for this machine (5 s with an empty
+    cache), and the fusing is the compiler's, not the linker's."""
     src = tmp_path / "probe.c"
     src.write_text(PROBE)
-    lib = tmp_path / f"{name}.so"
-    subprocess.run([*embedded.zig_cc(), *flags, "-o", str(lib), str(src)], check=True, capture_output=True)
+    obj, lib = tmp_path / f"{name}.o", tmp_path / f"{name}.so"
+    compile_flags = [f for f in flags if f != "-shared"]
+    subprocess.run([*embedded.zig_cc(), *compile_flags, "-c", "-o", str(obj), str(src)], check=True, capture_output=True)
+    subprocess.run([cbuild.compiler(), "-shared", "-o", str(lib), str(obj)], check=True, capture_output=True)
     f = ctypes.CDLL(str(lib)).nhc_fma_probe
     f.restype, f.argtypes = ctypes.c_double, [ctypes.c_double] * 3
     return f(A, B, C)
