@@ -8,6 +8,7 @@ must go to a layer the importing layer may use (LAYERS), and the graph of module
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -83,15 +84,24 @@ def imports(source: str, module: str, is_package: bool = False) -> set[str]:
 
 
 FILES = sorted(PACKAGE.rglob("*.py"))
-MODULES = {module_name(p) for p in FILES}
-GRAPH = {module_name(p): imports(p.read_text(), module_name(p), p.name == "__init__.py") for p in FILES}
+
+PATHS = {module_name(p): p for p in FILES}
+MODULES = set(PATHS)
+
+
+@functools.cache
+def imports_of(module: str) -> frozenset[str]:
+    """The modules ``module`` imports, parsed from its source when a test first asks (every xdist worker
+    collects this file; one runs its tests)."""
+    path = PATHS[module]
+    return frozenset(imports(path.read_text(), module, path.name == "__init__.py"))
 
 
 def test_the_parser_sees_lazy_and_relative_imports():
     src = "import os\nfrom . import b\n\ndef f():\n    from nhcodegen.runtime.loader import load\n    return load\n"
     assert imports(src, "nhcodegen.runtime.x") == {"os", "nhcodegen.runtime", "nhcodegen.runtime.loader"}
-    assert "nhcodegen.pipeline" in GRAPH["nhcodegen.cli"]  # imported inside cmd_derive
-    assert "nhcodegen.runtime.loader" in GRAPH["nhcodegen"]  # inside load()
+    assert "nhcodegen.pipeline" in imports_of("nhcodegen.cli")  # imported inside cmd_derive
+    assert "nhcodegen.runtime.loader" in imports_of("nhcodegen")  # inside load()
 
 
 def test_every_module_has_a_layer():
@@ -100,10 +110,10 @@ def test_every_module_has_a_layer():
         assert layer(m) != "?", f"{m}: in no layer of tests/test_layering.py's LAYERS: add it there"
 
 
-@pytest.mark.parametrize("module", sorted(GRAPH))
+@pytest.mark.parametrize("module", sorted(MODULES))
 def test_imports_go_down_the_layers(module):
     mine = layer(module)
-    for target in sorted(GRAPH[module]):
+    for target in sorted(imports_of(module)):
         if target.split(".")[0] != "nhcodegen" or target == "nhcodegen.templates":
             continue
         there = layer(target) if target != "nhcodegen" else "facade"
@@ -111,16 +121,16 @@ def test_imports_go_down_the_layers(module):
             f"{module} ({mine}) imports {target} ({there}); {mine} may import only {sorted(LAYERS.get(mine, set()) | {mine})}")
 
 
-@pytest.mark.parametrize("module", sorted(m for m in GRAPH if layer(m) in NO_SYMPY or m in SYMPY_FREE_CODEGEN))
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if layer(m) in NO_SYMPY or m in SYMPY_FREE_CODEGEN))
 def test_the_runtime_side_never_imports_sympy(module):
-    assert "sympy" not in {t.split(".")[0] for t in GRAPH[module]}, f"{module} imports sympy"
-    for target in GRAPH[module]:
+    assert "sympy" not in {t.split(".")[0] for t in imports_of(module)}, f"{module} imports sympy"
+    for target in imports_of(module):
         if target.startswith("nhcodegen.codegen"):
             assert target in SYMPY_FREE_CODEGEN, f"{module} imports {target}, which is not sympy-free"
 
 
 def test_no_import_circle():
-    internal = {m: {t for t in ts if t in MODULES and t != m} for m, ts in GRAPH.items()}
+    internal = {m: {t for t in imports_of(m) if t in MODULES and t != m} for m in sorted(MODULES)}
     state: dict[str, int] = {}
     stack: list[str] = []
 
