@@ -18,7 +18,6 @@ from urdf_files import read as read_urdf
 from nhcodegen.cli import main
 from nhcodegen.errors import ModelError
 from nhcodegen.model import Robot
-from nhcodegen.model.description import load_controllers
 from nhcodegen.symbolic.derivation import derive
 
 sys.path.insert(0, str(ROOT / "derive"))
@@ -40,12 +39,14 @@ PAPER_NAMES = {"m_chassis": "m_c", "xc_chassis": "d", "I_chassis": "I_c", "r_whe
                "m_wheel": "m_w", "Ia_wheel": "I_w", "Id_wheel": "I_m"}
 
 
-def test_the_papers_urdf_derives_the_papers_robot(rng):
-    robot, _, _ = load_controllers(ROOT / "derive" / "diffdrive.py")
+def test_the_papers_urdf_derives_the_papers_robot(results, rng):
+    Dd = results["diffdrive"].derivation  # the run's shared derivation of derive/diffdrive.py
+    assert Dd.factored is None  # expanded, as the URDF's is here
+    robot = Dd.robot
     ur = Robot.from_urdf(uf.PAPER, unknown=list(PAPER_NAMES))  # everything unknown, as derive/diffdrive.py
     assert {str(k): v for k, v in ur.parameters.items()} == {k: robot.parameters[sp.Symbol(v)]
                                                              for k, v in PAPER_NAMES.items()}
-    Du, Dd = derive(ur, factor=False), derive(robot, factor=False)
+    Du = derive(ur, factor=False)
     rename = {sp.Symbol(k): sp.Symbol(v) for k, v in PAPER_NAMES.items()}
     assert list(Du.p) == list(Dd.p)
     for k in Dd.p:  # p of eqs. (52)-(53), the same expressions under the renaming
@@ -57,15 +58,16 @@ def test_the_papers_urdf_derives_the_papers_robot(rng):
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
-def test_an_on_axle_trailer_derives_as_tractor_trailer(tmp_path, rng):
+def test_an_on_axle_trailer_derives_as_tractor_trailer(results, tmp_path, rng):
     path = tmp_path / "towing.urdf"
     path.write_text(uf.trailer())
     found = read_urdf(path)
     ur = found.robot
     assert [str(c) for c in ur.q.q] == ["x", "y", "phi", "right_wheel_joint", "left_wheel_joint", "hitch"]
     assert any("trailer_left_wheel" in n and "free" in n for n in found.notes)
-    tt, _, _ = load_controllers(ROOT / "derive" / "tractor_trailer.py")
-    Du, Dt = derive(ur, factor=False), derive(tt, factor=False)
+    Dt = results["tractor_trailer"].derivation  # the run's shared derivation of derive/tractor_trailer.py
+    assert Dt.factored is None  # expanded, as the URDF's is here
+    tt, Du = Dt.robot, derive(ur, factor=False)
     for _ in range(5):
         qv, nu = rng.uniform(-3, 3, 6), rng.uniform(-2, 2, 2)
         qv[5] = rng.uniform(-1.2, 1.2)  # the hitch angle, relative; tractor_trailer's phi_1 is absolute
