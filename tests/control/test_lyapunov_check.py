@@ -14,15 +14,14 @@ from nhcodegen.control.lyapunov import _identity, check_lyapunov
 from nhcodegen.errors import ControllerError, NhcodegenError
 from nhcodegen.model.description import load_controllers
 from nhcodegen.pipeline import run
-from nhcodegen.symbolic.derivation import derive
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
-def diffdrive_parts():
+def diffdrive_parts(results):
     robot, controllers, source = load_controllers(ROOT / "derive" / "diffdrive.py")
-    return robot, derive(robot), {c.name: c for c in controllers}, source
+    return robot, results["diffdrive"].derivation, {c.name: c for c in controllers}, source
 
 
 def test_every_shipped_controller_passes_and_reports(results):
@@ -115,12 +114,11 @@ def test_a_wrong_declared_W_is_disproved_at_a_point(diffdrive_parts):
         check_lyapunov(D, _broken(K, dissipation=2 * K.dissipation))
 
 
-def test_unicycle_with_a_flipped_heading_gain_is_caught():
-    robot, controllers, _ = load_controllers(ROOT / "derive" / "unicycle.py")
-    K = controllers[0]
+def test_unicycle_with_a_flipped_heading_gain_is_caught(results):
+    K = results["unicycle"].design.controller
     bad = _broken(K, nu_c=sp.Matrix([K.nu_c[0], K.nu_c[1].subs(sp.Symbol("K3"), -sp.Symbol("K3"))]))
     with pytest.raises(ControllerError, match=r"^unicycle: controller 'kanayama': V1_dot"):
-        check_lyapunov(derive(robot), bad)
+        check_lyapunov(results["unicycle"].derivation, bad)
 
 
 def test_deterministic(diffdrive_parts):

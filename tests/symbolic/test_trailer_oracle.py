@@ -74,8 +74,13 @@ def _functions(D):
 @pytest.mark.parametrize("name, N", [("trailers", 2), ("diffdrive", None), ("diffdrive_incline", None)])
 def test_factored_equals_expanded(name, N, results):
     """S, M_bar, V_bar, G_bar, Y p and the plant of both paths agree; p has as many entries (minimal)."""
-    robot = trailer_robot(N) if N is not None else results[name].derivation.robot
-    Dx, Df = derive(robot, factor=False), derive(robot, factor=True)
+    if N is None:  # a shipped robot: its expanded derivation is the run's shared one
+        Dx = results[name].derivation
+        robot = Dx.robot
+    else:
+        robot = trailer_robot(N)
+        Dx = derive(robot, factor=False)
+    Df = derive(robot, factor=True)
     assert Dx.factored is None and Df.factored is not None
     assert len(Df.p) == len(Dx.p)
     fx, ff = _functions(Dx), _functions(Df)
