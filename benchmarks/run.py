@@ -169,11 +169,15 @@ def bench_rhs(repeats: int, n: int) -> None:
 
 # --------------------------------------------------------------------------------------------- 3
 def hand_flags() -> tuple[str, ...]:
-    """The hand-written baselines' flags: -O3 -march=native (the generated library's own build where
-    the compiler has one: cbuild.scalar_flags), so that a ratio compares code, not flags."""
+    """The hand-written baselines' flags: -O3 -march=native with the generated library's other flags
+    (cbuild.SCALAR_NATIVE_FLAGS, which build the library at -O2: measured faster for its bodies) where the
+    compiler has -march=native, so that a ratio compares code against the best optimization level for
+    the hand-written loop (it runs faster at -O3 than at -O2), not a fused multiply-add against none."""
     from nhcodegen.runtime.cbuild import SCALAR_NATIVE_FLAGS, compiler, native_flags
 
-    return SCALAR_NATIVE_FLAGS if native_flags(compiler()) else ("-O3", "-std=c99", "-fPIC", "-shared")
+    if not native_flags(compiler()):
+        return ("-O3", "-std=c99", "-fPIC", "-shared")
+    return ("-O3", *(f for f in SCALAR_NATIVE_FLAGS if not f.startswith("-O")))
 
 
 def plain_flags() -> tuple[str, ...]:
@@ -268,7 +272,7 @@ def bench_run(repeats: int) -> None:
         gen()
         tg.append(time.perf_counter() - t)
     base, plain = "hand-written C RK4 loop", f"hand-written C RK4 loop, plain {_plain_label()}"
-    row("3 60 s run", base, th, note=f"flags: {' '.join(hand_flags())} (the generated library's own)")
+    row("3 60 s run", base, th, note=f"flags: {' '.join(hand_flags())} (the generated library's own, at -O3)")
     row("3 60 s run", plain, tp, note=f"flags: {' '.join(plain_flags())} (GCC fuses a * b + c)")
     row("3 60 s run", "generated C simulation loop", tg, base, target=1.0, note=f"flags: {ours_flags()}")
     row("3 60 s run", f"generated C simulation loop, against the plain {_plain_label()} loop", tg, plain, target=1.0)
@@ -331,8 +335,9 @@ def bench_end_to_end(repeats: int) -> None:
     tmp = Path(tempfile.mkdtemp())
     hw = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e.so")
     hw_plain = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e_plain.so", flags=plain_flags())
+    hw_own = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e_own.so", flags=tuple(ours_flags().split()))
     P = ctypes.POINTER(ctypes.c_double)
-    for lib in (hw, hw_plain):
+    for lib in (hw, hw_plain, hw_own):
         lib.handwritten_run.restype = ctypes.c_long
         lib.handwritten_run.argtypes = [P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P]
     out, m = np.empty((n // 10 + 1, 19)), np.zeros(24)
@@ -354,11 +359,14 @@ def bench_end_to_end(repeats: int) -> None:
             simulate_mod.has_c_loop = fast
 
     res, old = ours(), before()
-    th, tp, tg, tb = [], [], [], []
+    th, tp, to, tg, tb = [], [], [], [], []
     for _ in range(repeats):  # interleaved, so that all see the same machine load
         t = time.perf_counter()
         hand(hw_plain)
         tp.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        hand(hw_own)
+        to.append(time.perf_counter() - t)
         t = time.perf_counter()
         hand()
         th.append(time.perf_counter() - t)
@@ -381,6 +389,9 @@ def bench_end_to_end(repeats: int) -> None:
              f"{max(np.abs(res.states - old.states).max(), np.abs(res.outputs - old.outputs).max()):.1e}")
     row("3b end to end", f"nhcodegen.simulate, against the plain {_plain_label()} hand-written C", tg, plain,
         target=1.0)
+    own = "the same hand-written C, built with the generated library's own flags"
+    row("3b end to end", own, to, note=f"flags: {ours_flags()}")
+    row("3b end to end", "nhcodegen.simulate, against the hand-written C at the library's own flags", tg, own)
     row("3b end to end", "the same with the reference sampled in numpy (the path before)", tb, base)
 
 
