@@ -84,6 +84,7 @@ class MujocoPlant:
         n = len(self.map.wheels)
         self._slip_max = np.zeros((n, 2))
         self._slip_sq = np.zeros((n, 2))
+        self._velocity = np.zeros(6)
         self._samples = 0
         self._residual_max = 0.0
         self._next_sample = 0.0
@@ -126,30 +127,33 @@ class MujocoPlant:
             raise PlantDiverged(self._t, f"the MuJoCo state became non-finite within the {duration:g} s after it")
 
     def _sample(self) -> None:
-        """Slip at each wheel contact and the residual of q_dot = S(q) nu, now."""
+        """Slip at each wheel contact and the residual of q_dot = S(q) nu, now (in floats: a few contacts,
+        where numpy's per-call cost was a fifth of the run)."""
         mj, d = self.mj, self.d
-        res = np.zeros(6)
+        res = self._velocity
         n = d.ncon
         pairs, points = d.contact.geom[:n], d.contact.pos[:n]
         for k, (_, jnt, g) in enumerate(self.map.wheels):
-            touching = np.flatnonzero((pairs[:, 0] == g) | (pairs[:, 1] == g))
-            if touching.size == 0:  # off the ground: no contact to slip at
+            touching = np.flatnonzero((pairs[:, 0] == g) | (pairs[:, 1] == g)).tolist()
+            if not touching:  # off the ground: no contact to slip at
                 continue
-            mujoco.mj_objectVelocity(mj, d, mujoco.mjtObj.mjOBJ_GEOM, g, res, 0)  # (angular, linear), world frame
-            axle = d.xaxis[jnt].copy()
-            axle[2] = 0.0
-            na = np.linalg.norm(axle)
+            ax, ay, _ = d.xaxis[jnt].tolist()  # the axle, flattened onto the ground
+            na = math.hypot(ax, ay)
             if na < 1e-9:
                 continue
-            lateral = axle / na
-            heading = np.array([-lateral[1], lateral[0], 0.0])
-            w = res[:3]
+            lx, ly = ax / na, ay / na  # lateral; the heading is (-ly, lx, 0)
+            mujoco.mj_objectVelocity(mj, d, mujoco.mjtObj.mjOBJ_GEOM, g, res, 0)  # (angular, linear), world frame
+            wx, wy, wz, vx, vy, _ = res.tolist()
+            cx, cy, cz = d.geom_xpos[g].tolist()
+            peak, square = self._slip_max[k], self._slip_sq[k]
             for c in touching:  # the wheel's material point at each of its contacts: v + w x r
-                r = points[c] - d.geom_xpos[g]
-                v = res[3:] + np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]])
-                s = np.abs([v @ heading, v @ lateral])
-                self._slip_max[k] = np.maximum(self._slip_max[k], s)
-                self._slip_sq[k] += s * s / touching.size
+                px, py, pz = points[c].tolist()
+                rx, ry, rz = px - cx, py - cy, pz - cz
+                ux, uy = vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz)
+                along, across = abs(ux * -ly + uy * lx), abs(ux * lx + uy * ly)
+                peak[0], peak[1] = max(peak[0], along), max(peak[1], across)
+                square[0] += along * along / len(touching)
+                square[1] += across * across / len(touching)
         self._samples += 1
         q, nu = self.state()
         q_dot = d.qvel[self.map.qvel]
