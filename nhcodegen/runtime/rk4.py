@@ -24,3 +24,17 @@ def rk4_step(f: Callable[[np.ndarray, Any], np.ndarray], x: np.ndarray, h: float
     k3 = f(x + h / 2 * k2, u_mid)
     k4 = f(x + h * k3, u_end)
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def rk4_step_floats(f: Callable[[list[float], Any], list[float]], x: list[float], h: float,
+                    u_start: Any, u_mid: Any, u_end: Any) -> list[float]:
+    """rk4_step on a list of floats, ``f`` returning lists: the same formula in the same order of
+    operations, so the same bits as rk4_step's numpy arithmetic, without numpy's cost per operation
+    on a handful of entries (the Python backend's model plant, through the generated ``.lists`` calls)."""
+    hh = h / 2
+    k1 = f(x, u_start)
+    k2 = f([a + hh * b for a, b in zip(x, k1, strict=True)], u_mid)
+    k3 = f([a + hh * b for a, b in zip(x, k2, strict=True)], u_mid)
+    k4 = f([a + h * b for a, b in zip(x, k3, strict=True)], u_end)
+    h6 = h / 6
+    return [a + h6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]

@@ -11,7 +11,7 @@ import numpy as np
 
 from nhcodegen.errors import PlantDiverged
 from nhcodegen.runtime.plants.held import held_inputs
-from nhcodegen.runtime.rk4 import rk4_step
+from nhcodegen.runtime.rk4 import rk4_step_floats
 
 
 class ModelPlant:
@@ -44,14 +44,16 @@ class ModelPlant:
         p, x = self.physical, self._x
         if self._in_c:
             x, _ = self.m.plant_advance(x, tau, p, h, n)
-        else:
-            rhs = self.m.plant_rhs
+        else:  # in floats through the generated .lists call: the bits of numpy's RK4, half the time
+            rhs, p_list, tau_list = self.m.plant_rhs.lists, p.tolist(), np.asarray(tau, dtype=float).tolist()
 
             def f(xs, u):
-                return rhs(xs, u, p)
+                return rhs(xs, u, p_list)
 
+            xs = x.tolist()
             for _ in range(n):
-                x = rk4_step(f, x, h, tau, tau, tau)
+                xs = rk4_step_floats(f, xs, h, tau_list, tau_list, tau_list)
+            x = np.array(xs)
         if not np.isfinite(x).all():
             bad = self.m.PLANT_STATE_NAMES[int(np.flatnonzero(~np.isfinite(x))[0])]
             raise PlantDiverged(self._t, f"the model plant's state '{bad}' became non-finite "
