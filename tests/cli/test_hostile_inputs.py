@@ -574,7 +574,9 @@ def test_sigterm_to_a_sweep_ends_its_workers(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "sweep interrupted" in err and "Traceback" not in err
-    time.sleep(1.0)
+    deadline = time.time() + 5  # the workers end within seconds of their parent
+    while time.time() < deadline and any(_alive(k) for k in kids):
+        time.sleep(0.05)
     assert kids and not [k for k in kids if _alive(k)], kids
 
 

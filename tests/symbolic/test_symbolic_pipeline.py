@@ -84,9 +84,9 @@ def test_derive_stops_a_stage_past_its_budget(monkeypatch):
         return slow(*args)
 
     monkeypatch.setattr(derivation, "mass_matrix", mass_matrix)
-    # the unicycle: an explicit S, so the stages before M take a fraction of the budget
-    with pytest.raises(ModelError, match=r"^broken: stage 'M' exceeded its time budget of 3 s"):
-        derive(unicycle(), stage_budget=3)
+    # the unicycle: an explicit S, so the stages before M take a fraction of the budget (0.06 s measured)
+    with pytest.raises(ModelError, match=r"^broken: stage 'M' exceeded its time budget of 1 s"):
+        derive(unicycle(), stage_budget=1)
 
 
 def test_a_failure_inside_a_stage_is_one_line_naming_it(monkeypatch):

@@ -123,5 +123,5 @@ def test_scheduler_without_workers_is_a_bounded_wait(short):
     from nhcodegen.runtime.simulation.sweep import SweepError
 
     with distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None, processes=True) as cluster, \
-            pytest.raises(SweepError, match="the scheduler has no workers \\(waited 1 s\\)"):
-        sweep(short, 2, scheduler=cluster.scheduler_address, connect_timeout=1.0)
+            pytest.raises(SweepError, match=r"the scheduler has no workers \(waited 0\.3 s\)"):
+        sweep(short, 2, scheduler=cluster.scheduler_address, connect_timeout=0.3)
