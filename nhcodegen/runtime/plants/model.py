@@ -44,7 +44,7 @@ class ModelPlant:
         p, x = self.physical, self._x
         if self._in_c:
             x, _ = self.m.plant_advance(x, tau, p, h, n)
-        else:  # in floats through the generated .lists call: the bits of numpy's RK4, half the time
+        else:  # in floats through the generated .lists call: the bits of numpy's RK4, without its cost per operation
             rhs, p_list, tau_list = self.m.plant_rhs.lists, p.tolist(), np.asarray(tau, dtype=float).tolist()
 
             def f(xs, u):
