@@ -1,10 +1,10 @@
 """The classical fourth-order Runge-Kutta step, written once for every Python loop of the runtime.
 
 The simulation's RK4 (the reference sampled at the half steps), the digital controller's states over a
-sampling period and the delay predictor take this step on numpy arrays; the model plant between samples
-takes it on lists of floats (rk4_step_floats, the same operations in the same order: the same bits); the
-C loops take the same step from templates/c/rk4.j2. Same formula, same order of operations: a run in
-Python and in C agree to rounding.
+sampling period and the delay predictor take this step on numpy arrays; the model plant on the Python
+backend takes it on lists of floats (rk4_step_floats: the same operations in the same order, so the
+same bits). The C loops, the C backend's plant among them, take the same step from templates/c/rk4.j2.
+Same formula, same order of operations: a run in Python and in C agree to rounding.
 """
 
 from __future__ import annotations

@@ -29,6 +29,11 @@ _SETTLE = 0.3  # s of standing still at construction: the chassis's height on it
 SAMPLE_PERIOD = 0.01  # s between slip samples (at the end of an interval): 100 Hz, cheap beside the physics
 
 
+def _maximum(a: float, b: float) -> float:
+    """np.maximum of two floats: NaN from either side (Python's max drops a NaN second argument)."""
+    return a if a != a or a >= b else b
+
+
 class MujocoPlant:
     """The MuJoCo model of ``path`` for module ``m`` with the contact settings of ``spec``."""
 
@@ -127,8 +132,8 @@ class MujocoPlant:
             raise PlantDiverged(self._t, f"the MuJoCo state became non-finite within the {duration:g} s after it")
 
     def _sample(self) -> None:
-        """Slip at each wheel contact and the residual of q_dot = S(q) nu, now (in floats: a few contacts,
-        where numpy's per-call cost was a fifth of the run)."""
+        """Slip at each wheel contact and the residual of q_dot = S(q) nu, now: in floats over a few contacts
+        (numpy's cost per call made this a fifth of a run), with numpy's arithmetic, so the same bits."""
         mj, d = self.mj, self.d
         res = self._velocity
         n = d.ncon
@@ -138,7 +143,7 @@ class MujocoPlant:
             if not touching:  # off the ground: no contact to slip at
                 continue
             ax, ay, _ = d.xaxis[jnt].tolist()  # the axle, flattened onto the ground
-            na = math.hypot(ax, ay)
+            na = math.sqrt(ax * ax + ay * ay)  # np.linalg.norm's arithmetic (hypot rounds otherwise)
             if na < 1e-9:
                 continue
             lx, ly = ax / na, ay / na  # lateral; the heading is (-ly, lx, 0)
@@ -151,7 +156,7 @@ class MujocoPlant:
                 rx, ry, rz = px - cx, py - cy, pz - cz
                 ux, uy = vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz)
                 along, across = abs(ux * -ly + uy * lx), abs(ux * lx + uy * ly)
-                peak[0], peak[1] = max(peak[0], along), max(peak[1], across)
+                peak[0], peak[1] = _maximum(peak[0], along), _maximum(peak[1], across)
                 square[0] += along * along / len(touching)
                 square[1] += across * across / len(touching)
         self._samples += 1

@@ -84,6 +84,39 @@ def test_mujoco_open_loop_follows_model_plant_closer_as_contact_stiffens(model_r
     assert errors[0] < 0.02 and errors[2] < 2e-4, errors
 
 
+def _slip_by_numpy(plant) -> np.ndarray:
+    """Each wheel's (longitudinal, lateral) slip at its contacts now, written with numpy: the material point's
+    velocity v + w x r along the wheel's heading and along its axle flattened onto the ground."""
+    import mujoco
+
+    d, out = plant.d, []
+    pairs, points = d.contact.geom[: d.ncon], d.contact.pos[: d.ncon]
+    for _, jnt, g in plant.map.wheels:
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(plant.mj, d, mujoco.mjtObj.mjOBJ_GEOM, g, vel, 0)
+        axle = d.xaxis[jnt].copy()
+        axle[2] = 0.0
+        lateral = axle / np.linalg.norm(axle)
+        heading = np.array([-lateral[1], lateral[0], 0.0])
+        for c in np.flatnonzero((pairs[:, 0] == g) | (pairs[:, 1] == g)):
+            v = vel[3:] + np.cross(vel[:3], points[c] - d.geom_xpos[g])
+            out.append(np.abs([v @ heading, v @ lateral]))
+    return np.array(out)
+
+
+def test_the_slip_sample_is_numpys_arithmetic():
+    """The plant's slip sample (in floats, for speed) gives what the numpy form gives, to the bit, on a
+    state with every wheel on the ground and slipping a little (the soft contact, 0.5 s in)."""
+    plant = run({"kind": "mujoco", "solref": 0.02}, 0.5)
+    want = _slip_by_numpy(plant)
+    assert want.shape == (2, 2) and (want > 0).all()
+    plant._slip_max[:] = 0.0
+    plant._slip_sq[:] = 0.0
+    plant._sample()
+    np.testing.assert_array_equal(plant._slip_max, want)
+    np.testing.assert_array_equal(plant._slip_sq, want * want)
+
+
 def test_mujoco_rolls_by_the_papers_kinematics(mujoco_runs):
     """MuJoCo's chassis velocity is eq. (28) of its wheel rates: v = r (nu1 + nu2)/2, w = r (nu1 - nu2)/(2 b),
     x_dot = v cos(phi), y_dot = v sin(phi) (the no-slip constraint A S = 0 holds along the run)."""
