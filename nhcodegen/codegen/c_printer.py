@@ -79,10 +79,13 @@ def real_constant(macro: str, real: str) -> Callable[[float], str]:
 
 def emit(p: Program, read: Callable[[int, int], str], write: Callable[[int, str], str],
          style: CStyle = CStyle(), indent: str = "  ", temp: str = "t",
-         local: Callable[[int, int], str] | None = None) -> list[str]:
+         local: Callable[[int, int], str] | None = None, temp_name: Callable[[int, int], str] | None = None,
+         zero_unwritten: bool = True) -> list[str]:
     """C statements computing the program: ``read(group, element)`` is the C expression of an input,
-    ``write(element, value)`` the statement storing an output (elements no node writes get 0).
-    Temporaries are ``const <real> t0, t1, ...`` numbered in the order they are computed. With
+    ``write(element, value)`` the statement storing an output (elements no node writes get 0, unless
+    ``zero_unwritten`` is false: a part of a program writes only its own). Temporaries are
+    ``const <real> t0, t1, ...`` numbered in the order they are computed (``temp_name(node, n)``, when
+    given, names the n-th temporary, node k of the program: a part keeps the whole's numbers). With
     ``local(group, element)`` (a C name) every input is read once into that local, right before the
     first operation that needs it: short live ranges, as CasADi's own code reads its inputs (reading
     them all at the top was measured 10-15 % slower in the simulation loop at -O3 -march=native)."""
@@ -110,15 +113,15 @@ def emit(p: Program, read: Callable[[int, int], str], write: Callable[[int, str]
             continue
         lines += [pending.pop(name[a]) for a in dict.fromkeys(n.args) if name[a] in pending]
         expr = _C[n.op].format(*(name[a] for a in n.args), fn=style.fn(LIBM.get(n.op, "")), one=one, two=two)
-        t = f"{temp}{n_temp}"
+        t = temp_name(k, n_temp) if temp_name is not None else f"{temp}{n_temp}"
         n_temp += 1
         lines.append(f"{indent}const {style.real} {t} = {expr};")
         name[k] = t
         # an output is stored as soon as it is computed (as CasADi does): shorter live ranges
         lines += [indent + write(j, t) for j in stores.pop(k, [])]
-    done = {j for js in stores.values() for j in js}
-    for j in range(p.n_out):  # the outputs that are inputs, constants or never written
-        if j in done or j not in p.outputs:
+    unstored = {j for js in stores.values() for j in js}
+    for j in range(p.n_out):  # the outputs that are inputs or constants, and those no node writes
+        if j in unstored or (j not in p.outputs and zero_unwritten):
             node = p.outputs.get(j)
             if node is not None and name[node] in pending:
                 lines.append(pending.pop(name[node]))
@@ -136,7 +139,7 @@ _C_RESERVED = {
 
 def c_local_names(group_names: list[str], entry_names: list[list[str]]) -> list[list[str]]:
     """C identifiers for every input entry: its own name where that is an ASCII identifier no argument,
-    keyword, libm function or temporary (``t12``) already uses; else with trailing underscores, or
+    keyword, libm function or temporary (``t12``, ``lane_t12``) already uses; else with trailing underscores, or
     ``<group>_<index>`` when the name is not an identifier."""
     taken = set(group_names) | _C_RESERVED
     out = []
@@ -144,7 +147,7 @@ def c_local_names(group_names: list[str], entry_names: list[list[str]]) -> list[
         row = []
         for j, n in enumerate(names):
             n = n if n.isascii() and n.isidentifier() and not n.startswith("_") else f"{g}_{j}"
-            while n in taken or re.fullmatch(r"t\d+", n):
+            while n in taken or re.fullmatch(r"(lane_)?t\d+", n):
                 n += "_"
             taken.add(n)
             row.append(n)

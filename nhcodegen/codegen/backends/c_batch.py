@@ -8,6 +8,7 @@ from __future__ import annotations
 import casadi as ca
 
 from nhcodegen.codegen.c_printer import CStyle, c_local_names, emit, real_constant
+from nhcodegen.codegen.lane_schedule import reference_states, schedule
 from nhcodegen.codegen.program import operation_count, program, simplify
 from nhcodegen.codegen.templates import render
 
@@ -23,22 +24,51 @@ def lane_style(prefix: str) -> CStyle:
 
 
 def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, ...], entries: list[list[str]],
-              prefix: str) -> tuple[str, int, list[str]]:
-    """The body of ``for (l = 0; l < NHC_W; ++l)``: every input entry read once under its name where it
-    is first needed (at name[j * NHC_W + l] when it is per lane, at name[j] when shared), the operations with numbered
-    temporaries, output j written to out[j * NHC_W + l]. Returns (C text, operation count, the names of
-    the inputs no operation reads: the template casts them to void, as c_body does)."""
+              prefix: str, shared_states: tuple[int, ...] = ()) -> dict:
+    """The body of a lane function, ``for (l = 0; l < NHC_W; ++l)`` loops cut as codegen/lane_schedule.py
+    says: every input entry read under its name where a loop first needs it (at name[j * NHC_W + l]
+    when it is per lane, at name[j] when shared), the operations with numbered temporaries, output j
+    written to out[j * NHC_W + l], a value a later loop reads stored in lane_t<n>[l]. With
+    ``shared_states`` (entries of input 0, the reference states) the part that depends on them and on
+    input 1 alone is printed twice: once in scalar code over lane 0 (``shared``, the results copied to
+    every lane), once as a loop (``uniform``). Returns the C text of each piece, the declarations of
+    the arrays, the operation count (all and shared) and the names of the inputs no operation reads
+    (the template casts them to void, as c_body does)."""
     prog = simplify(program(f))
     local = c_local_names(list(names), entries)
+    shared = frozenset({(1, j) for j in range(prog.n_in[1])} | {(0, i) for i in shared_states}) if shared_states else frozenset()
+    plan = schedule(prog, shared)
     style = lane_style(prefix)
+    real = style.real
+    stored = [f"lane_t{plan.number[k]}" for k in plan.stored]
+    group = len(names)
 
-    def src(i: int, j: int) -> str:
-        return f"{names[i]}[{j} * NHC_W + l]" if lane_inputs[i] else f"{names[i]}[{j}]"
+    def text(part, lane: bool, indent: str) -> str:
+        def read(i: int, j: int) -> str:
+            if i == group:
+                return f"{stored[j]}[l]"
+            return f"{names[i]}[{j} * NHC_W{' + l' if lane else ''}]" if lane_inputs[i] else f"{names[i]}[{j}]"
 
-    lines = emit(prog, src, lambda j, v: f"out[{j} * NHC_W + l] = {v};", style, indent="    ",
-                 local=lambda i, j: local[i][j])
+        def write(j: int, v: str) -> str:
+            target = f"out[{j} * NHC_W + l]" if j < prog.n_out else f"{stored[j - prog.n_out]}[l]"
+            return f"{target} = {v};" if lane else f"for (l = 0; l < NHC_W; ++l) {target} = {v};"
+
+        return "\n".join(emit(part.program, read, write, style if lane else scalar, indent=indent,
+                              local=lambda i, j: f"t{plan.number[plan.stored[j]]}" if i == group else local[i][j],
+                              temp_name=lambda k, n: f"t{plan.number[part.whole[k]]}", zero_unwritten=False))
+
+    scalar = CStyle(real=real, fn=lambda name: f"nhc_{name}", const=style.const)
     used = {n.args[0] for n in prog.nodes if n.op == "INPUT"}
-    return "\n".join(lines), operation_count(prog), [g for i, g in enumerate(names) if i not in used]
+    arrays = [f"  {real} " + ", ".join(f"{a}[NHC_W]" for a in stored[i:i + 6]) + ";" for i in range(0, len(stored), 6)]
+    return {
+        "arrays": "\n".join(arrays),
+        "shared": text(plan.shared, False, "    ") if plan.shared else "",
+        "uniform": text(plan.shared, True, "      ") if plan.shared else "",
+        "shared_ops": operation_count(plan.shared.program) if plan.shared else 0,
+        "loops": [text(q, True, "    ") for q in plan.loops],
+        "ops": operation_count(prog),
+        "unused": [g for i, g in enumerate(names) if i not in used],
+    }
 
 
 def render_batch(common: dict, rhs: ca.Function, outputs: ca.Function, n_pre: int,
@@ -50,10 +80,13 @@ def render_batch(common: dict, rhs: ca.Function, outputs: ca.Function, n_pre: in
     n_in = rhs.n_in()
     rhs_names = ("x", "ref", "params", "pre")[:n_in]
     rhs_lanes = (True, False, True, True)[:n_in]
-    rhs_body, rhs_ops, rhs_unused = lane_body(rhs, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix)
-    out_body, out_ops, out_unused = lane_body(outputs, (True, False, True), ("x", "ref", "params"), out_entries, prefix)
+    states = reference_states(simplify(program(rhs)))
+    state_names = [rhs_entries[0][i] for i in states]
+    rhs_fn = lane_body(rhs, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix, states)
+    out_fn = lane_body(outputs, (True, False, True), ("x", "ref", "params"), out_entries, prefix, states)
+    if "pre" not in rhs_names:  # the unhoisted closed loop: the argument is there, unread
+        rhs_fn["unused"].append("pre")
     return render(
         "c", "batch.c.j2", **common, lanes=LANES, n_pre=max(1, n_pre), vector_math=VECTOR_MATH,
-        rhs={"name": rhs.name(), "body": rhs_body, "ops": rhs_ops, "unused": [g for g in rhs_unused if g != "pre"]},
-        outputs={"body": out_body, "ops": out_ops, "unused": out_unused},
+        rhs={"name": rhs.name(), **rhs_fn}, outputs=out_fn, reference_states=states, reference_state_names=state_names,
     )

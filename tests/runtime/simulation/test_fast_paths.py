@@ -100,7 +100,10 @@ def test_lanes_equal_the_scalar_batch_loop(name, adaptation):
     a = mod.simulate_many(X0, R, P, dt, n, 7, hold, lanes=False)
     b = mod.simulate_many(X0, R, P, dt, n, 7, hold, lanes=True)
     assert np.array_equal(a["status"], b["status"]) and not a["status"].any()
-    np.testing.assert_allclose(b["metrics"], a["metrics"], **TOL)
+    # libmvec's sin/cos are a few ulps from libm's: each output's metrics to 1e-12 of its largest
+    # |value| (diffdrive_curved's tau_r reaches 7e3 and ends at 0.03: its last value differs by 7e-12)
+    scale = np.maximum(1.0, a["metrics"][:, :, 1].max(axis=0))[None, :, None]
+    assert (np.abs(b["metrics"] - a["metrics"]) <= TOL["atol"] * scale + TOL["rtol"] * np.abs(a["metrics"])).all()
     np.testing.assert_allclose(b["final"], a["final"], **TOL)
     assert np.abs(a["final"] - X0).max() > 1e-3  # the robots moved
     if not adaptation:
@@ -233,16 +236,40 @@ def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
     mod.__dict__.setdefault("_batch_fns", {})
     saved = mod._batch_fns.get("lanes", "unset")
     mod._batch_fns["lanes"] = fn
+    X1 = X0.copy()
+    X1[3, mod.STATE_NAMES.index("phi_r")] += 0.1  # the first block's lanes no longer share the reference states
     try:
         R = half_step_samples(ref, 0.0, 0.002, 600)
-        a = mod.simulate_many(X0, R, P, 0.002, 600, 10, lanes=False)
-        b = mod.simulate_many(X0, R, P, 0.002, 600, 10, lanes=True)
+        runs = [(mod.simulate_many(X, R, P, 0.002, 600, 10, lanes=False), mod.simulate_many(X, R, P, 0.002, 600, 10))
+                for X in (X0, X1)]
     finally:
         if saved == "unset":
             del mod._batch_fns["lanes"]
         else:
             mod._batch_fns["lanes"] = saved
-    assert np.array_equal(a["metrics"], b["metrics"]) and np.array_equal(a["final"], b["final"])
+    for a, b in runs:  # the reference states shared (the first block of X0, the partial one) and not (X1's first)
+        assert np.array_equal(a["metrics"], b["metrics"]) and np.array_equal(a["final"], b["final"])
+    assert not np.array_equal(runs[0][0]["final"][3], runs[1][0]["final"][3])
+
+
+def test_lanes_share_the_reference_states_computed_with_libm():
+    """A block whose robots start from the same reference pose computes what depends on it alone once,
+    in scalar code with libm (nhcodegen/codegen/lane_schedule.py): its reference states come out bit for bit
+    the scalar loop's, while a block whose lanes start apart computes them lane by lane (libmvec's
+    vector sin/cos where the build has it) and still agrees with the scalar loop."""
+    mod, X0, P, ref = _problem("diffdrive", 16, seed=2)
+    if mod.batch_function("lanes") is None:
+        pytest.skip("no -march=native build here")
+    rs = [mod.STATE_NAMES.index(s) for s in ("x_r", "y_r", "phi_r")]
+    X0[8:, rs[2]] += np.linspace(0.0, 0.05, 8)  # the second block: 8 reference headings
+    dt, n = 0.001, 3000
+    R = half_step_samples(ref, 0.0, dt, n)
+    a = mod.simulate_many(X0, R, P, dt, n, 10, lanes=False)
+    b = mod.simulate_many(X0, R, P, dt, n, 10)
+    assert np.array_equal(b["final"][:8][:, rs], a["final"][:8][:, rs])  # shared: libm's cos and sin
+    assert (b["final"][:8][:, rs] == b["final"][0, rs]).all()
+    np.testing.assert_allclose(b["final"], a["final"], **TOL)
+    assert len({tuple(r) for r in b["final"][8:][:, rs]}) == 8  # the headings kept apart
 
 
 # ------------------------------------------------------------------------------------ the reference in C
