@@ -440,7 +440,7 @@ def bench_sweep(samples: int, repeats: int) -> None:
     instruction) against N runs of the scalar hand-written loop, and the scalar batch loop."""
     import nhcodegen
     from nhcodegen.cli import main as cli
-    from nhcodegen.runtime.cbuild import BATCH_FLAGS, NATIVE_FLAGS, compiler, native_flags
+    from nhcodegen.runtime.cbuild import NATIVE_FLAGS, batch_flags, compiler, native_flags
     from nhcodegen.runtime.simulation.reference import half_step_samples
     from nhcodegen.runtime.simulation.scenario_schema import load_scenario
     from nhcodegen.runtime.simulation.sweep import draw_parameters
@@ -503,9 +503,9 @@ def bench_sweep(samples: int, repeats: int) -> None:
     base = f"{samples} runs of the scalar hand-written C loop (60 s at 1 ms each)"
     row("4b sweep", base, th, note=f"flags: {' '.join(hand_flags())}")
     row("4b sweep", f"{samples} robots through the lane loop (simulate_many, per-run compute, no start-up)", tv, base,
-        target=0.20, note=f"flags: {' '.join(BATCH_FLAGS + NATIVE_FLAGS)}")
+        target=0.20, note=f"flags: {' '.join(batch_flags(compiler()) + NATIVE_FLAGS)}")
     row("4b sweep", f"{samples} robots through the float lanes (simulate_many(real='float'), 16 per block)", tf, base,
-        target=0.20, note=f"flags: {' '.join(BATCH_FLAGS + NATIVE_FLAGS)} -DNHCODEGEN_REAL=float; RMS and largest "
+        target=0.20, note=f"flags: {' '.join(batch_flags(compiler()) + NATIVE_FLAGS)} -DNHCODEGEN_REAL=float; RMS and largest "
         f"|value| of each output within {fdiff:.1e} of the double lanes' (of that output's largest)")
     row("4b sweep", f"{samples} robots through the double lanes on 2 threads (simulate_many(threads=2))", t2, base,
         note="both cores: wall time per run")

@@ -220,6 +220,13 @@ def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] | None = Non
 BATCH_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-ffp-contract=off",
                "-fopenmp-simd", "-DNHC_SIMD_PRAGMAS", "-DNHC_LIBMVEC", "-fno-math-errno", "-fno-trapping-math")
 NATIVE_FLAGS = ("-march=native", "-mprefer-vector-width=512")
+# GCC's, for the lane loops: instructions scheduled before register allocation, with an eye on register
+# pressure (off by default on x86), so that the hundreds of live vectors of the arithmetic loop spill less.
+# The same operations in the same order. fukao2000's 200-robot sweep ran 6 % faster, the tractor-trailer's
+# lanes 16 % (benchmarks/run.py --only 4; tests/runtime/simulation/test_fast_paths.py's problems); clang
+# ignores the flags with a warning and zig's clang refuses them, so they go to GCC alone (batch_flags)
+GCC_BATCH_FLAGS = ("-fschedule-insns", "-fsched-pressure")
+_IS_GCC: dict[str, bool] = {}
 # the scalar library: -O2 for this machine, without the batch's preference for 512-bit vectors (measured
 # slower around libm's scalar sin/cos); unfused (-ffp-contract=off), so results equal the portable build's.
 # -O2, not -O3: on the generated straight-line bodies -O3's loop passes find nothing to do and its extra
@@ -260,11 +267,28 @@ def native_flags(cc: str) -> tuple[str, ...]:
     return NATIVE_FLAGS if _NATIVE_OK[cc] else ()
 
 
+def is_gcc(cc: str) -> bool:
+    """Whether ``cc`` is GCC (it defines __GNUC__ and not __clang__), asked once per compiler."""
+    if cc not in _IS_GCC:
+        try:
+            proc = subprocess.run([cc, "-dM", "-E", "-x", "c", os.devnull], capture_output=True, text=True, timeout=60)
+            macros = proc.stdout if proc.returncode == 0 else ""
+        except (OSError, subprocess.TimeoutExpired):
+            macros = ""
+        _IS_GCC[cc] = "__GNUC__" in macros and "__clang__" not in macros
+    return _IS_GCC[cc]
+
+
+def batch_flags(cc: str) -> tuple[str, ...]:
+    """BATCH_FLAGS, and GCC_BATCH_FLAGS where ``cc`` is GCC: the flags of the vectorized lane library."""
+    return (*BATCH_FLAGS, *GCC_BATCH_FLAGS) if is_gcc(cc) else BATCH_FLAGS
+
+
 def build_batch(src_dir: Path, robot: str, native: bool = True, real: str = "double") -> Path:
     """lib<robot>_batch.so from src_dir/<robot>_batch.c (cached); ``real`` "float": computed in float
     (-DNHCODEGEN_REAL=float: 16 robots per block in the lanes), a library of its own.
 
-    ``native``: the lane loops vectorized for this machine (BATCH_FLAGS and -march=native, under a key
+    ``native``: the lane loops vectorized for this machine (batch_flags and -march=native, under a key
     that names the machine, so that a shared cache never hands the library to another CPU); raises
     BuildError where the compiler has no -march=native. Otherwise the flags of the scalar library
     (scalar_flags: -O2 -march=native under the machine's key, else portable), for the scalar loop with
@@ -286,7 +310,7 @@ def build_batch(src_dir: Path, robot: str, native: bool = True, real: str = "dou
         # -DNHC_LANES_ONLY makes <robot>.c's functions static there, and the compiler leaves out what the
         # lanes do not call (half the build's time); the float library also serves the float scalar loop
         lanes_only = ("-DNHC_LANES_ONLY",) if real == "double" else ()
-        flags = (*BATCH_FLAGS, *NATIVE_FLAGS, *precision, *lanes_only)
+        flags = (*batch_flags(cc), *NATIVE_FLAGS, *precision, *lanes_only)
         key = build_key([main, src_dir / f"{robot}.c", src_dir / f"{robot}.h"], (*flags, machine_id()), cc)
         lib = cache_root() / f"{robot}-{kind}-native-{key}" / f"lib{robot}_batch.so"
     else:

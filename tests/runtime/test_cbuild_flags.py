@@ -79,3 +79,24 @@ def test_two_processes_wanting_one_library_compile_it_once(tmp_path):
     assert all(p.returncode == 0 for p in procs), outs
     assert [o.strip() for o, _ in outs] == ["7", "7"]
     assert len(log.read_text().splitlines()) == 1  # compiled once
+
+
+def test_gccs_scheduling_flags_go_to_gcc_alone(tmp_path):
+    """The lane library's -fschedule-insns -fsched-pressure (cbuild.GCC_BATCH_FLAGS) are given to GCC
+    only: zig's clang refuses them (checked here), clang warns."""
+    import shutil
+
+    gcc = shutil.which("gcc")
+    if gcc is not None:
+        assert cbuild.is_gcc(gcc) and cbuild.batch_flags(gcc)[-2:] == cbuild.GCC_BATCH_FLAGS
+    if WHY is not None:
+        pytest.skip(WHY)
+    zcc = tmp_path / "zigcc"
+    zcc.write_text(f'#!/bin/sh\nexec {" ".join(embedded.zig_cc())} "$@"\n')
+    zcc.chmod(0o755)
+    assert not cbuild.is_gcc(str(zcc)) and cbuild.batch_flags(str(zcc)) == cbuild.BATCH_FLAGS
+    src = tmp_path / "t.c"
+    src.write_text("int nhc_probe(void) { return 0; }\n")
+    refused = subprocess.run([str(zcc), *cbuild.GCC_BATCH_FLAGS, "-c", "-o", str(tmp_path / "t.o"), str(src)],
+                             capture_output=True, text=True)
+    assert refused.returncode != 0  # why they are not given to every compiler

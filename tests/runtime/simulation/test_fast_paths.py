@@ -224,9 +224,10 @@ def test_float_lanes_on_two_threads_and_past_floats_range():
 
 def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
     """Built without libmvec the lane loop computes exactly the scalar loop's numbers: every operation
-    of the lane bodies is printed as CasADi prints it (codegen/c_printer.py)."""
+    of the lane bodies is printed as CasADi prints it (codegen/c_printer.py), and GCC's scheduling flags
+    (cbuild.GCC_BATCH_FLAGS, where the compiler is GCC) move instructions, not roundings."""
     d = ROOT / "generated" / "diffdrive"
-    flags = tuple(f for f in cbuild.BATCH_FLAGS if f != "-DNHC_LIBMVEC")
+    flags = tuple(f for f in cbuild.batch_flags(cbuild.compiler()) if f != "-DNHC_LIBMVEC")
     lib = ctypes.CDLL(str(cbuild._cached_build(tmp_path / "libexact.so", cbuild.compiler(), flags, d / "diffdrive_batch.c",
                                                "exact")))
     mod, X0, P, ref = _problem("diffdrive", 9, seed=5)
