@@ -24,16 +24,18 @@ def lane_style(prefix: str) -> CStyle:
 
 
 def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, ...], entries: list[list[str]],
-              prefix: str, shared_states: tuple[int, ...] = ()) -> dict:
+              prefix: str, shared_states: tuple[int, ...] = (), record: bool = False) -> dict:
     """The body of a lane function, ``for (l = 0; l < NHC_W; ++l)`` loops cut as codegen/lane_schedule.py
     says: every input entry read under its name where a loop first needs it (at name[j * NHC_W + l]
     when it is per lane, at name[j] when shared), the operations with numbered temporaries, output j
     written to out[j * NHC_W + l], a value a later loop reads stored in lane_t<n>[l]. With
     ``shared_states`` (entries of input 0, the reference states) the part that depends on them and on
     input 1 alone is printed twice: once in scalar code over lane 0 (``shared``, the results copied to
-    every lane), once as a loop (``uniform``). Returns the C text of each piece, the declarations of
-    the arrays, the operation count (all and shared) and the names of the inputs no operation reads
-    (the template casts them to void, as c_body does)."""
+    every lane), once as a loop (``uniform``); with ``record`` the scalar code also writes the values it
+    hands on (``exports``: its outputs, then what later loops read) to row[e] when ``row`` is not NULL,
+    and ``replay`` reads them back from row instead of computing them. Returns the C text of each
+    piece, the declarations of the arrays, the operation count (all and shared) and the names of the
+    inputs no operation reads (the template casts them to void, as c_body does)."""
     prog = simplify(program(f))
     local = c_local_names(list(names), entries)
     shared = frozenset({(1, j) for j in range(prog.n_in[1])} | {(0, i) for i in shared_states}) if shared_states else frozenset()
@@ -50,19 +52,46 @@ def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, .
             return f"{names[i]}[{j} * NHC_W{' + l' if lane else ''}]" if lane_inputs[i] else f"{names[i]}[{j}]"
 
         def write(j: int, v: str) -> str:
-            target = f"out[{j} * NHC_W + l]" if j < prog.n_out else f"{stored[j - prog.n_out]}[l]"
-            return f"{target} = {v};" if lane else f"for (l = 0; l < NHC_W; ++l) {target} = {v};"
+            if lane:
+                return f"{target(j)} = {v};"
+            keep = f"\n{indent}if (row) row[{exports[j]}] = {v};" if record and j in first else ""
+            return f"for (l = 0; l < NHC_W; ++l) {target(j)} = {v};{keep}"
 
         return "\n".join(emit(part.program, read, write, style if lane else scalar, indent=indent,
                               local=lambda i, j: f"t{plan.number[plan.stored[j]]}" if i == group else local[i][j],
                               temp_name=lambda k, n: f"t{plan.number[part.whole[k]]}", zero_unwritten=False))
 
+    def target(j: int) -> str:
+        return f"out[{j} * NHC_W + l]" if j < prog.n_out else f"{stored[j - prog.n_out]}[l]"
+
+    def replay(part, indent: str) -> str:
+        lines, named = [], set()
+        for j, e in exports.items():
+            t = f"t{plan.number[part.whole[part.program.outputs[j]]]}"
+            if t not in named:
+                named.add(t)
+                lines.append(f"{indent}const {real} {t} = row[{e}];")
+            lines.append(f"{indent}for (l = 0; l < NHC_W; ++l) {target(j)} = {t};")
+        return "\n".join(lines)
+
+    exports: dict[int, int] = {}  # output of the shared part -> its value's entry in row (one a value)
+    first: set[int] = set()  # the outputs that record their value
+    entry: dict[int, int] = {}
+    shared_outputs = plan.shared.program.outputs if plan.shared else {}
+    for j in sorted(shared_outputs):
+        node = shared_outputs[j]
+        if node not in entry:
+            entry[node] = len(entry)
+            first.add(j)
+        exports[j] = entry[node]
     scalar = CStyle(real=real, fn=lambda name: f"nhc_{name}", const=style.const)
     used = {n.args[0] for n in prog.nodes if n.op == "INPUT"}
     arrays = [f"  {real} " + ", ".join(f"{a}[NHC_W]" for a in stored[i:i + 6]) + ";" for i in range(0, len(stored), 6)]
     return {
         "arrays": "\n".join(arrays),
         "shared": text(plan.shared, False, "    ") if plan.shared else "",
+        "replay": replay(plan.shared, "    ") if plan.shared and record else "",
+        "exports": len(entry),
         "uniform": text(plan.shared, True, "      ") if plan.shared else "",
         "shared_ops": operation_count(plan.shared.program) if plan.shared else 0,
         "loops": [text(q, True, "    ") for q in plan.loops],
@@ -82,8 +111,9 @@ def render_batch(common: dict, rhs: ca.Function, outputs: ca.Function, n_pre: in
     rhs_lanes = (True, False, True, True)[:n_in]
     states = reference_states(simplify(program(rhs)))
     state_names = [rhs_entries[0][i] for i in states]
-    rhs_fn = lane_body(rhs, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix, states)
+    rhs_fn = lane_body(rhs, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix, states, record=True)
     out_fn = lane_body(outputs, (True, False, True), ("x", "ref", "params"), out_entries, prefix, states)
+    rhs_fn["record_args"] = True  # its row and replay arguments (outputs has none)
     if "pre" not in rhs_names:  # the unhoisted closed loop: the argument is there, unread
         rhs_fn["unused"].append("pre")
     return render(

@@ -255,22 +255,33 @@ def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
 
 def test_lanes_share_the_reference_states_computed_with_libm():
     """A block whose robots start from the same reference pose computes what depends on it alone once,
-    in scalar code with libm (nhcodegen/codegen/lane_schedule.py): its reference states come out bit for bit
-    the scalar loop's, while a block whose lanes start apart computes them lane by lane (libmvec's
-    vector sin/cos where the build has it) and still agrees with the scalar loop."""
-    mod, X0, P, ref = _problem("diffdrive", 16, seed=2)
+    in scalar code with libm (nhcodegen/codegen/lane_schedule.py), and a later block from the same pose
+    reads those values back from the table the first one recorded: their reference states come out bit
+    for bit the scalar loop's. A block whose lanes start apart computes them lane by lane (libmvec's
+    vector sin/cos where the build has it); a block sharing another pose computes its own. The first
+    block fails early here (a negative mass), so the table is recorded in part and the next block
+    replays that part and records the rest."""
+    mod, X0, P, ref = _problem("diffdrive", 40, seed=2)
     if mod.batch_function("lanes") is None:
         pytest.skip("no -march=native build here")
     rs = [mod.STATE_NAMES.index(s) for s in ("x_r", "y_r", "phi_r")]
-    X0[8:, rs[2]] += np.linspace(0.0, 0.05, 8)  # the second block: 8 reference headings
+    P[:8, mod.PARAM_NAMES.index("m_c")] = -30.0  # block 0: every robot diverges
+    X0[16:24, rs[2]] += np.linspace(0.0, 0.05, 8)  # block 2: 8 reference headings
+    X0[24:32, rs[2]] += 0.1  # block 3: another shared pose; blocks 1 and 4: block 0's
     dt, n = 0.001, 3000
     R = half_step_samples(ref, 0.0, dt, n)
     a = mod.simulate_many(X0, R, P, dt, n, 10, lanes=False)
     b = mod.simulate_many(X0, R, P, dt, n, 10)
-    assert np.array_equal(b["final"][:8][:, rs], a["final"][:8][:, rs])  # shared: libm's cos and sin
-    assert (b["final"][:8][:, rs] == b["final"][0, rs]).all()
-    np.testing.assert_allclose(b["final"], a["final"], **TOL)
-    assert len({tuple(r) for r in b["final"][8:][:, rs]}) == 8  # the headings kept apart
+    assert (a["status"][:8] != 0).all() and not a["status"][8:].any()
+    assert np.array_equal(a["status"], b["status"])
+    assert max(a["status"][:8]) < n // 2  # block 0 stopped early: its table holds part of the run
+    for block in (1, 3, 4):  # shared: libm's cos and sin, computed (3) or read back (1, 4) and extended (1)
+        rows = slice(8 * block, 8 * block + 8)
+        assert np.array_equal(b["final"][rows][:, rs], a["final"][rows][:, rs]), block
+        assert (b["final"][rows][:, rs] == b["final"][8 * block, rs]).all()
+    assert not np.array_equal(b["final"][24, rs], b["final"][8, rs])
+    np.testing.assert_allclose(b["final"][8:], a["final"][8:], **TOL)
+    assert len({tuple(r) for r in b["final"][16:24][:, rs]}) == 8  # the headings kept apart
 
 
 # ------------------------------------------------------------------------------------ the reference in C
