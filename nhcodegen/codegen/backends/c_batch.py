@@ -44,6 +44,17 @@ def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, .
     real = style.real
     stored = [f"lane_t{plan.number[k]}" for k in plan.stored]
     group = len(names)
+    exports: dict[int, int] = {}  # output of the shared part -> its value's entry in row (one a value)
+    first: set[int] = set()  # the outputs that record their value
+    entry: dict[int, int] = {}
+    shared_outputs = plan.shared.program.outputs if plan.shared else {}
+    for j in sorted(shared_outputs):
+        node = shared_outputs[j]
+        if node not in entry:
+            entry[node] = len(entry)
+            first.add(j)
+        exports[j] = entry[node]
+    scalar = CStyle(real=real, fn=lambda name: f"nhc_{name}", const=style.const)
 
     def text(part, lane: bool, indent: str) -> str:
         def read(i: int, j: int) -> str:
@@ -74,17 +85,6 @@ def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, .
             lines.append(f"{indent}for (l = 0; l < NHC_W; ++l) {target(j)} = {t};")
         return "\n".join(lines)
 
-    exports: dict[int, int] = {}  # output of the shared part -> its value's entry in row (one a value)
-    first: set[int] = set()  # the outputs that record their value
-    entry: dict[int, int] = {}
-    shared_outputs = plan.shared.program.outputs if plan.shared else {}
-    for j in sorted(shared_outputs):
-        node = shared_outputs[j]
-        if node not in entry:
-            entry[node] = len(entry)
-            first.add(j)
-        exports[j] = entry[node]
-    scalar = CStyle(real=real, fn=lambda name: f"nhc_{name}", const=style.const)
     used = {n.args[0] for n in prog.nodes if n.op == "INPUT"}
     arrays = [f"  {real} " + ", ".join(f"{a}[NHC_W]" for a in stored[i:i + 6]) + ";" for i in range(0, len(stored), 6)]
     return {
