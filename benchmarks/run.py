@@ -199,6 +199,15 @@ def ours_flags() -> str:
     return " ".join(scalar_flags(compiler())[1])
 
 
+def expert_loop(tmp: Path):
+    """expert_simulate of handwritten_expert.c (the stronger hand-written baseline), built with plain
+    -O3 -march=native (its fastest), its ctypes signature set."""
+    P = ctypes.POINTER(ctypes.c_double)
+    fn = _compile(HERE / "handwritten_expert.c", tmp / "expert.so", flags=plain_flags()).expert_simulate
+    fn.restype, fn.argtypes = ctypes.c_long, [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
+    return fn
+
+
 def _compile(src: Path, out: Path, extra=(), flags: tuple[str, ...] | None = None) -> ctypes.CDLL:
     from nhcodegen.runtime.cbuild import compiler
 
@@ -248,6 +257,7 @@ def bench_run(repeats: int) -> None:
     tmp = Path(tempfile.mkdtemp())
     hw = _compile(HERE / "handwritten_loop.c", tmp / "hw.so")
     hw_plain = _compile(HERE / "handwritten_loop.c", tmp / "hw_plain.so", flags=plain_flags())
+    ex = expert_loop(tmp)
     P = ctypes.POINTER(ctypes.c_double)
     for lib in (hw, hw_plain):
         lib.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
@@ -257,29 +267,35 @@ def bench_run(repeats: int) -> None:
         lib.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10,
                                  out.ctypes.data_as(P))
 
+    def expert():
+        ex(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10, out.ctypes.data_as(P))
+
     def gen():
         c.simulate(x0, R, p, dt, n, 10)
 
-    th, tp, tg = [], [], []
+    th, tp, tx, tg = [], [], [], []
     for _ in range(repeats):  # interleaved, so that all see the same machine load
-        t = time.perf_counter()
-        hand()
-        th.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        hand(hw_plain)
-        tp.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        gen()
-        tg.append(time.perf_counter() - t)
+        for fn, times in ((hand, th), (lambda: hand(hw_plain), tp), (expert, tx), (gen, tg)):
+            t = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t)
     base, plain = "hand-written C RK4 loop", f"hand-written C RK4 loop, plain {_plain_label()}"
+    stronger = "the restructured hand-written C RK4 loop (handwritten_expert.c)"
     row("3 60 s run", base, th, note=f"flags: {' '.join(hand_flags())} (the generated library's own, at -O3)")
     row("3 60 s run", plain, tp, note=f"flags: {' '.join(plain_flags())} (GCC fuses a * b + c)")
+    row("3 60 s run", stronger, tx, note=f"flags: {' '.join(plain_flags())}; sum/difference coordinates, sin and cos "
+        "rotated between RK4 stages")
     row("3 60 s run", "generated C simulation loop", tg, base, target=1.0, note=f"flags: {ours_flags()}")
     row("3 60 s run", f"generated C simulation loop, against the plain {_plain_label()} loop", tg, plain, target=1.0)
+    row("3 60 s run", "generated C simulation loop, against the restructured hand-written loop", tg, stronger,
+        target=1.0)
+    expert()
+    ex_out = out.copy()
     hand()
     ref_out = out.copy()
     gen_out = c.simulate(x0, R, p, dt, n, 10)
-    ROWS[-2]["note"] += f"; max |generated - hand-written| state difference {np.abs(gen_out - ref_out).max():.1e}"
+    ROWS[-3]["note"] += f"; max |generated - hand-written| state difference {np.abs(gen_out - ref_out).max():.1e}"
+    ROWS[-1]["note"] = f"max |generated - restructured| state difference {np.abs(gen_out - ex_out).max():.1e}"
     # CasADi RK4 + mapaccum, generated to C
     cf = globals().get("_cf")
     if cf is not None:
@@ -453,15 +469,22 @@ def bench_sweep(samples: int, repeats: int) -> None:
     hw = _compile(HERE / "handwritten_loop.c", tmp / "hw_sweep.so")
     P = ctypes.POINTER(ctypes.c_double)
     hw.handwritten_simulate.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
+    ex = expert_loop(tmp)
     out = np.empty((n // 10 + 1, 19))
     params = draw_parameters(sc, samples)
     c = nhcodegen.load("diffdrive", "c")
     X0 = np.tile(x0, (samples, 1))
+    ex_final = np.empty((samples, 19))
 
     def hand():
         for k in range(samples):
             hw.handwritten_simulate(x0.ctypes.data_as(P), R.ctypes.data_as(P), params[k].ctypes.data_as(P), dt, n, 10,
                                     out.ctypes.data_as(P))
+
+    def expert():
+        for k in range(samples):
+            ex(x0.ctypes.data_as(P), R.ctypes.data_as(P), params[k].ctypes.data_as(P), dt, n, 10, out.ctypes.data_as(P))
+            ex_final[k] = out[-1]
 
     def sweep_cli():
         with open(os.devnull, "w") as devnull:
@@ -473,13 +496,16 @@ def bench_sweep(samples: int, repeats: int) -> None:
                 sys.stdout, sys.stderr = old
 
     sweep_cli()  # builds the batch library once (cached)
-    th, ts, tl, tv, tf, t2 = [], [], [], [], [], []
+    th, tx, ts, tl, tv, tf, t2 = [], [], [], [], [], [], []
     c.simulate_many(X0[:1], R, params[:1], dt, n, 10)  # builds the lane library (cached)
     c.simulate_many(X0[:1], R, params[:1], dt, n, 10, real="float")  # and the float one
     for _ in range(repeats):
         t = time.perf_counter()
         hand()
         th.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        expert()
+        tx.append(time.perf_counter() - t)
         t = time.perf_counter()
         sweep_cli()
         ts.append(time.perf_counter() - t)
@@ -512,6 +538,14 @@ def bench_sweep(samples: int, repeats: int) -> None:
     row("4b sweep", f"nhcodegen sweep fukao2000 --samples {samples} --workers 1 (8 lanes)", ts, base, target=0.40,
         note=f"batch library built with {isa}; metrics vs the scalar loop: max relative difference {diff.max():.1e}")
     row("4b sweep", f"{samples} robots through the scalar batch loop (simulate_many(lanes=False))", tl, base)
+    stronger = f"{samples} runs of the restructured hand-written C loop (handwritten_expert.c)"
+    row("4b sweep", stronger, tx, note=f"flags: {' '.join(plain_flags())}; final states within "
+        f"{float(np.abs(ex_final - scalar['final']).max() / np.abs(scalar['final']).max()):.1e} of the scalar batch "
+        "loop's (of the largest)")
+    row("4b sweep", f"{samples} robots through the lane loop, against the restructured hand-written loop", tv, stronger,
+        target=0.20)
+    row("4b sweep", f"{samples} robots through the float lanes, against the restructured hand-written loop", tf,
+        stronger, target=0.20)
 
 
 # --------------------------------------------------------------------------------------------- 5

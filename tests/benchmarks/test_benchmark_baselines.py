@@ -60,6 +60,33 @@ def test_handwritten_c_loop_matches_generated_loop(tmp_path):
     np.testing.assert_allclose(out, gen, atol=1e-10)
 
 
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_restructured_c_loop_matches_the_generated_loop(tmp_path):
+    """handwritten_expert.c, the stronger baseline, computes the same closed loop by other means (sum and
+    difference coordinates, sin and cos rotated between the RK4 stages): the paper's run and two robots
+    of a sweep agree with the generated loop at every stored sample (its rotations round differently)."""
+    from nhcodegen.runtime.simulation.sweep import draw_parameters
+
+    lib = tmp_path / "expert.so"
+    subprocess.run(["cc", "-O2", "-march=native", "-fPIC", "-shared", "-o", str(lib),
+                    str(ROOT / "benchmarks" / "handwritten_expert.c"), "-lm"], check=True)
+    fn = ctypes.CDLL(str(lib)).expert_simulate
+    P = ctypes.POINTER(ctypes.c_double)
+    fn.restype, fn.argtypes = ctypes.c_long, [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P]
+    sc = load_scenario("fukao2000")
+    n = 30000  # 30 s: the straight, the S-bend and the projection's activity (a2_hat near delta)
+    R = half_step_samples(sc.reference, 0.0, 1e-3, n)
+    x0 = sc.x0()
+    c = nhcodegen.load("diffdrive", "c")
+    for p in (sc.params(), *draw_parameters(sc, 2, seed=4)):
+        p = np.ascontiguousarray(p)
+        out = np.empty((n // 10 + 1, 19))
+        assert fn(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), 1e-3, n, 10, out.ctypes.data_as(P)) == 0
+        gen = c.simulate(x0, R, p, 1e-3, n, 10)
+        np.testing.assert_allclose(out, gen, rtol=0, atol=1e-9 * np.abs(gen).max())
+        assert np.abs(out - gen).max() > 0  # computed otherwise, not copied
+
+
 @pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "benchmarks").glob("*.py")))
 def test_every_name_a_benchmark_imports_from_nhcodegen_exists(script):
     """`make bench` is not run by the tests (it takes many minutes); its imports of nhcodegen, lazy ones
