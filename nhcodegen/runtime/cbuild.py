@@ -155,7 +155,8 @@ def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = N
     the machine's key, else portable), compiled side by side and linked into one shared object, which
     is the library too (ctypes opens it): the functions are compiled once. The functions come from
     <robot>_batch.c where the robot has one (it includes <robot>.c and adds the RK4 loop with a
-    reference callback, <robot>_simulate_ref, so that loop needs no library of its own), else from
+    reference callback, <robot>_simulate_ref, so that loop needs no library of its own; its lane loops
+    are left out, -DNHC_REF_ONLY), else from
     <robot>.c. Needs Python's headers and numpy's; raises BuildError when they or the compiler are
     missing."""
     import sysconfig
@@ -174,7 +175,11 @@ def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = N
     includes = (f"-I{inc_py}", f"-I{numpy.get_include()}", f"-I{src_dir}")
     batch = src_dir / f"{robot}_batch.c"
     functions = batch if batch.exists() else src_dir / f"{robot}.c"
-    objects = [(main, (*WRAPPER_FLAGS, *includes)), (functions, (*(f for f in chosen if f != "-shared"), f"-I{src_dir}"))]
+    # the extension serves <robot>_simulate_ref from <robot>_batch.c, not its lane loops (the lane library
+    # does, built for this machine): -DNHC_REF_ONLY leaves them out (0.1-1 s less per robot)
+    ref_only = ("-DNHC_REF_ONLY",) if batch.exists() else ()
+    objects = [(main, (*WRAPPER_FLAGS, *includes)),
+               (functions, (*(f for f in chosen if f != "-shared"), *ref_only, f"-I{src_dir}"))]
     sources = [main, src_dir / f"{robot}.c", src_dir / f"{robot}.h", *([batch] if batch.exists() else [])]
     key = build_key(sources, (*objects[0][1], "+", *objects[1][1], tag, numpy.__version__,
                               sysconfig.get_config_var("EXT_SUFFIX") or ""), cc)

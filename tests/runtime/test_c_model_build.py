@@ -58,9 +58,11 @@ def test_a_run_is_the_same_either_way(both):
 def test_the_loop_with_a_reference_callback_comes_with_the_extension(both):
     """The extension is built from <robot>_batch.c where there is one, so <robot>_simulate_ref (the loop
     a C reference drives) needs no library of its own; the library alone builds that loop apart. The
-    two give the same run."""
+    two give the same run. The extension leaves the lane loops out (-DNHC_REF_ONLY): the lane library,
+    built for this machine, has them."""
     ext, lib = both
     assert hasattr(ext._lib, "diffdrive_simulate_ref") and not hasattr(lib._lib, "diffdrive_simulate_ref")
+    assert not hasattr(ext._lib, "diffdrive_simulate_lanes") and not hasattr(ext._lib, "diffdrive_batch_lanes")
     assert ctypes.cast(ext.batch_function("ref"), ctypes.c_void_p).value == \
         ctypes.cast(ext._lib.diffdrive_simulate_ref, ctypes.c_void_p).value
     from nhcodegen.runtime.simulation import c_reference
