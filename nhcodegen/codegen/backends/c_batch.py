@@ -9,7 +9,7 @@ import casadi as ca
 
 from nhcodegen.codegen.c_printer import CStyle, c_local_names, emit, real_constant
 from nhcodegen.codegen.lane_schedule import reference_states, schedule
-from nhcodegen.codegen.program import operation_count, program, simplify
+from nhcodegen.codegen.program import Program, operation_count, program, simplify
 from nhcodegen.codegen.templates import render
 
 LANES = {"double": 8, "float": 16}  # one AVX-512 register of each type; AVX2 runs two vectors per block
@@ -23,20 +23,21 @@ def lane_style(prefix: str) -> CStyle:
                   const=real_constant("NHC_K", real))
 
 
-def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, ...], entries: list[list[str]],
+def lane_body(prog: Program, lane_inputs: tuple[bool, ...], names: tuple[str, ...], entries: list[list[str]],
               prefix: str, shared_states: tuple[int, ...] = (), record: bool = False) -> dict:
-    """The body of a lane function, ``for (l = 0; l < NHC_W; ++l)`` loops cut as codegen/lane_schedule.py
-    says: every input entry read under its name where a loop first needs it (at name[j * NHC_W + l]
-    when it is per lane, at name[j] when shared), the operations with numbered temporaries, output j
-    written to out[j * NHC_W + l], a value a later loop reads stored in lane_t<n>[l]. With
+    """The body of a lane function (``prog``: its simplified program), ``for (l = 0; l < NHC_W; ++l)``
+    loops cut as codegen/lane_schedule.py says: every input entry read under its name where a loop first
+    needs it (at name[j * NHC_W + l] when it is per lane, at name[j] when shared), the operations with
+    numbered temporaries, output j written to out[j * NHC_W + l], a value a later loop reads stored in
+    lane_t<n>[l]. With
     ``shared_states`` (entries of input 0, the reference states) the part that depends on them and on
     input 1 alone is printed twice: once in scalar code over lane 0 (``shared``, the results copied to
     every lane), once as a loop (``uniform``); with ``record`` the scalar code also writes the values it
     hands on (``exports``: its outputs, then what later loops read) to row[e] when ``row`` is not NULL,
     and ``replay`` reads them back from row instead of computing them. Returns the C text of each
     piece, the declarations of the arrays, the operation count (all and shared) and the names of the
-    inputs no operation reads (the template casts them to void, as c_body does)."""
-    prog = simplify(program(f))
+    inputs no operation reads (the template casts them to void, as c_body does); ``record``: the function
+    has the arguments ``row`` and ``replay``."""
     local = c_local_names(list(names), entries)
     shared = frozenset({(1, j) for j in range(prog.n_in[1])} | {(0, i) for i in shared_states}) if shared_states else frozenset()
     plan = schedule(prog, shared)
@@ -92,6 +93,7 @@ def lane_body(f: ca.Function, lane_inputs: tuple[bool, ...], names: tuple[str, .
         "shared": text(plan.shared, False, "    ") if plan.shared else "",
         "replay": replay(plan.shared, "    ") if plan.shared and record else "",
         "exports": len(entry),
+        "record": record,
         "uniform": text(plan.shared, True, "      ") if plan.shared else "",
         "shared_ops": operation_count(plan.shared.program) if plan.shared else 0,
         "loops": [text(q, True, "    ") for q in plan.loops],
@@ -109,11 +111,12 @@ def render_batch(common: dict, rhs: ca.Function, outputs: ca.Function, n_pre: in
     n_in = rhs.n_in()
     rhs_names = ("x", "ref", "params", "pre")[:n_in]
     rhs_lanes = (True, False, True, True)[:n_in]
-    states = reference_states(simplify(program(rhs)))
+    rhs_prog = simplify(program(rhs))
+    states = reference_states(rhs_prog)
     state_names = [rhs_entries[0][i] for i in states]
-    rhs_fn = lane_body(rhs, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix, states, record=True)
-    out_fn = lane_body(outputs, (True, False, True), ("x", "ref", "params"), out_entries, prefix, states)
-    rhs_fn["record_args"] = True  # its row and replay arguments (outputs has none)
+    rhs_fn = lane_body(rhs_prog, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix, states, record=True)
+    out_fn = lane_body(simplify(program(outputs)), (True, False, True), ("x", "ref", "params"), out_entries, prefix,
+                       states)
     if "pre" not in rhs_names:  # the unhoisted closed loop: the argument is there, unread
         rhs_fn["unused"].append("pre")
     return render(
