@@ -241,7 +241,7 @@ def _known_names(module: str) -> set[str]:
 def _build_products(module: str) -> set[str]:
     """What the folder's own Makefile builds there (`make -C generated/<module>`, Makefile.j2): replaced
     with the folder, as `make clean` would remove them (they were built from the sources replaced)."""
-    return {f"lib{module}.so", f"lib{module}.a", f"{module}.o"}
+    return {f"lib{module}.so", f"lib{module}.a", f"{module}.o", f"{module}.real"}
 
 
 def _declared_plant_model(init_text: str) -> set[str]:
