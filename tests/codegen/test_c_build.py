@@ -21,7 +21,13 @@ OPTIMIZED = ["diffdrive", "carlike", "potentials"]  # controller object and clos
 @pytest.mark.parametrize("name", [*MODULES, "potentials"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_compile(name, real, tmp_path):
-    compile_strict(ROOT / "generated" / name / f"{name}.c", real, "syntax", tmp_path)
+    """Warning-free also under the conversion warnings an embedded build turns on (-Wconversion: no
+    implicit long -> real or real -> int; -Wdouble-promotion: nothing computed in double in float)."""
+    conversions = ["-Wconversion", "-Wdouble-promotion", "-Wfloat-conversion"]
+    compile_strict(ROOT / "generated" / name / f"{name}.c", real, "syntax", tmp_path, flags=conversions)
+    batch = ROOT / "generated" / name / f"{name}_batch.c"
+    if batch.exists():
+        compile_strict(batch, real, "syntax", tmp_path, flags=conversions)
 
 
 @pytest.mark.parametrize("name", OPTIMIZED)
@@ -78,6 +84,21 @@ def test_standalone_makefile(tmp_path):
     shutil.copytree(ROOT / "generated" / "diffdrive", d, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
     subprocess.run(["make", "-s"], cwd=d, check=True, capture_output=True)
     assert (d / "libdiffdrive.so").exists() and (d / "libdiffdrive.a").exists()
+    assert "diffdrive_real_is_double" in _symbols(d / "libdiffdrive.a")
+    # another precision rebuilds (the products depend on diffdrive.real); the same one does nothing
+    subprocess.run(["make", "-s", "NHCODEGEN_REAL=float"], cwd=d, check=True, capture_output=True)
+    assert "diffdrive_real_is_float" in _symbols(d / "libdiffdrive.a")
+    assert "diffdrive_real_is_double" not in _symbols(d / "libdiffdrive.a")
+    built = {p: p.stat().st_mtime_ns for p in (d / "libdiffdrive.a", d / "libdiffdrive.so", d / "diffdrive.o")}
+    subprocess.run(["make", "-s", "NHCODEGEN_REAL=float"], cwd=d, check=True, capture_output=True)
+    assert {p: p.stat().st_mtime_ns for p in built} == built
+
+
+def _symbols(lib) -> str:
+    nm = shutil.which("nm")
+    if nm is None:
+        pytest.skip("no nm")
+    return subprocess.run([nm, str(lib)], check=True, capture_output=True, text=True).stdout
 
 
 @pytest.mark.parametrize("real, lanes", [("double", 8), ("float", 16)])
@@ -95,3 +116,16 @@ def test_the_batch_library_has_16_float_lanes_and_builds_strict(real, lanes, tmp
                            f"-I{d}", str(probe), "-lm", "-o", str(exe)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.strip() == str(lanes)
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_the_non_finite_checks_hold_under_fast_math(real, tmp_path):
+    """A firmware built with -ffast-math (which lets the compiler fold isfinite to true) still gets 1 from
+    controller_step on a NaN measurement and -1 from simulate on a NaN state: the library reads the bits."""
+    d = ROOT / "generated" / "diffdrive"
+    exe = tmp_path / "nan"
+    proc = subprocess.run([CC, "-O2", "-ffast-math", "-std=c99", f"-DNHCODEGEN_REAL={real}", f"-I{d}",
+                           str(ROOT / "tests" / "c" / "fast_math_nan.c"), str(d / "diffdrive.c"), "-lm", "-o", str(exe)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split() == ["0", "1", "-1"]

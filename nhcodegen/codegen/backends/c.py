@@ -113,7 +113,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
             "body": body,
             "ops": ops,
             "returns": (f"[{', '.join(f.output_names)}]" if f.output_names
-                        else (f"{rows} x {cols}, row-major" if cols > 1 else f"{rows} entries")),
+                        else (f"{rows} x {cols}, row-major" if cols > 1 else f"{rows} {'entry' if rows == 1 else 'entries'}")),
         })
     has_cl = spec.closed_loop is not None
     hoist = None
