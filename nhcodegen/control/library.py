@@ -32,6 +32,7 @@ import sympy as sp
 from nhcodegen.errors import ControllerError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.robot import Robot
+from nhcodegen.symbolic.checks import check_constraints
 from nhcodegen.symbolic.reduction import null_space_S
 
 __all__ = ["LAWS", "UnicycleMap", "by_name", "curved", "kanayama", "paper", "samson", "scheduled", "unicycle_map"]
@@ -67,6 +68,7 @@ def unicycle_map(robot: Robot, law: str = "library") -> UnicycleMap:
     if robot.S is not None:
         S = robot.S
     else:
+        check_constraints(robot)  # dependent rows of A(q) say so, before the null space is sought
         S = null_space_S(robot.A, q, [q.index(c) for c in robot.independent_velocities or ()], robot.name)
     x, y, phi = robot.pose
     c, s = sp.cos(phi), sp.sin(phi)

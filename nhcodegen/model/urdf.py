@@ -135,6 +135,7 @@ class _Reader:
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
         self.where = self.path.name
+        self.no_axis: set[str] = set()  # joints without <axis>: URDF's default 1 0 0 is taken
         try:
             text = self.path.read_text()
         except OSError as exc:
@@ -243,10 +244,24 @@ class _Reader:
             raise UrdfError(self.where, f"joint '{name}' needs <parent link=...> and <child link=...>")
         xyz, R = self._origin(el, f"joint '{name}'")
         a = el.find("axis")
+        if a is None:
+            self.no_axis.add(name)
         axis = self._floats(a.get("xyz") if a is not None else None, 3, f"joint '{name}' axis", "1 0 0")
         if np.linalg.norm(axis) == 0:
             raise UrdfError(self.where, f"joint '{name}' has the zero axis")
         return _Joint(name, jtype, p.get("link"), c.get("link"), xyz, R, axis / np.linalg.norm(axis))
+
+
+def _no_axis(rd: _Reader, joints) -> str:
+    """The end of an error about joint axes when some of ``joints`` have no <axis> (URDF then takes
+    1 0 0, the x axis of the joint's frame, which a wheel's axle seldom is): empty otherwise."""
+    missing = [j for j in dict.fromkeys(joints) if j in rd.no_axis]
+    if not missing:
+        return ""
+    names = ", ".join(f"'{j}'" for j in missing)
+    which = f"joints {names} have" if len(missing) > 1 else f"joint {names} has"
+    return (f"; {which} no <axis>, so URDF's default 1 0 0 (the joint frame's x) was taken: give each wheel joint its "
+            "<axis xyz=...>")
 
 
 @dataclass
@@ -388,7 +403,8 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                 visit(child, j.child, np.eye(3), np.zeros(3))
             else:
                 raise UrdfError(where, f"joint '{j.name}': its axis is {math.degrees(tilt):.1f} deg from horizontal, "
-                                       "neither a wheel (horizontal) nor an articulation (vertical)")
+                                       "neither a wheel (horizontal) nor an articulation (vertical)"
+                                       f"{_no_axis(rd, [j.name])}")
 
     root = _Body(sanitize(rd.root))
     bodies[root.name] = root
@@ -409,7 +425,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
     for w in driven[1:]:
         if np.linalg.norm(np.cross(w.axis, driven[0].axis)) > AXIS_TOL:
             raise UrdfError(where, f"the axes of wheels '{driven[0].joint}' and '{w.joint}' are not parallel: a "
-                                   "differential drive needs one axle direction")
+                                   f"differential drive needs one axle direction{_no_axis(rd, [driven[0].joint, w.joint])}")
     return _build(rd, bodies, wheels, arts, notes, name, unknown)
 
 
@@ -426,6 +442,9 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
             kinds.append(kind)
             if kind in ("cylinder", "sphere") and "radius" in attrs:
                 if kind == "cylinder" and abs(abs(float(np.dot(Rc[:, 2], axis_local))) - 1) > AXIS_TOL:
+                    if j.name in rd.no_axis:
+                        raise UrdfError(where, f"wheel '{j.name}': its collision cylinder's axis is not its joint's "
+                                               f"axis{_no_axis(rd, [j.name])}")
                     raise UrdfError(where, f"wheel '{j.name}': its collision cylinder's axis is not its joint's "
                                            f"axis; give --wheel-radius {j.name}=R")
                 radius = rd._floats(attrs["radius"], 1, f"link '{j.child}' {kind} radius", "")[0]
@@ -575,7 +594,8 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
     n, m = len(qnames), A.rows
     if n - m != len(driven):
         raise UrdfError(where, f"the wheels leave {n - m} degree(s) of freedom for {len(driven)} driven wheel(s) "
-                               "(skid steering or a blocked axle is not a rolling robot; name wheels passive)")
+                               "(skid steering or a blocked axle is not a rolling robot; name wheels passive)"
+                               f"{_no_axis(rd, [w.joint for w in wheels])}")
     B = sp.zeros(n, len(driven))
     for k, jn in enumerate(wnames):
         B[qnames.index(jn), k] = 1

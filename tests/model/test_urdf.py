@@ -217,6 +217,10 @@ ERRORS = [
                       uf.wheel("left", 0.25)), [], "only mesh collisions"),
     ("not_parallel", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25, axis="1 0 0")), [],
      "are not parallel"),
+    # a wheel joint without <axis> (URDF's default 1 0 0): the message says so, whichever check meets it
+    ("no_axis_one", uf.DIFF.replace('<axis xyz="0 1 0"/>', "", 1), [],
+     "joint 'wheel_right_joint' has no <axis>, so URDF's default 1 0 0"),
+    ("no_axis_both", uf.DIFF.replace('<axis xyz="0 1 0"/>', ""), [], "no <axis>, so URDF's default 1 0 0"),
     ("floating", uf.robot(uf.link("world"), uf.joint("float", "floating", "world", "chassis"), uf.CHASSIS,
                           uf.wheel("right", -0.25), uf.wheel("left", 0.25)), [], "is floating"),
     ("planar", uf.robot(uf.link("world"), uf.joint("plane", "planar", "world", "chassis"), uf.CHASSIS,

@@ -28,6 +28,18 @@ def test_A_rank_deficient():
     expect(diffdrive(A=A), "A(q) has rank 2, expected 3")
 
 
+def test_A_rank_deficient_meets_a_library_controller_first():
+    """A description's library controller (derive/diffdrive.py's) looks for S before the derivation
+    runs: dependent rows of A(q) say so there too, not "choose other independent velocities"."""
+    from nhcodegen.control import library
+
+    A = dd.A.copy()
+    A[2, :] = A[1, :]
+    robot = diffdrive(A=A, pose=dd.robot.pose)
+    with pytest.raises(ModelError, match=r"^broken: A\(q\) has rank 2, expected 3"):
+        library.paper(robot)
+
+
 def test_explicit_S_not_in_null_space():
     S = uni.S.copy()
     S[2, 1] = 0
