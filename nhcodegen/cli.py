@@ -206,6 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--tau-max", type=float, default=None, help="torque limit for --design-excitation")
     i.add_argument("--t-end", type=float, default=40.0, help="length of the designed run in s (default: 40)")
     i.add_argument("--candidates", type=int, default=8, help="multi-sines tried by --design-excitation (default: 8)")
+    i.add_argument("--dt", type=float, default=None, metavar="S",
+                   help="step of the designed run in s (default: 0.002; smaller for a stiff closed loop)")
     i.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("plan", help="plan paths with the classic and the new potentials (Ge & Cui 2000)",
@@ -228,7 +230,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--workers", type=int, default=2, help="local worker processes (default: 2; 1 runs in-process)")
     w.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a dask.distributed cluster, e.g. tcp://127.0.0.1:8786")
-    w.add_argument("--chunk", type=int, default=32, help="runs per task (default: 32, a multiple of the batch loop's 8 lanes)")
+    w.add_argument("--chunk", type=int, default=32,
+                   help="runs per task (default: 32; any count works, a multiple of the batch loop's lanes, "
+                        "8 in double, fills every block)")
     w.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="how long to wait for the --scheduler and its first worker (default: 10)")
     w.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_sweep); while the "

@@ -38,6 +38,8 @@ def identify_command(args: argparse.Namespace) -> int:
         return _excitation_command(args)
     if args.log is None:
         raise NhcodegenError("identify needs LOG.csv (or --design-excitation to propose a run)")
+    if args.dt is not None:
+        raise NhcodegenError("--dt goes with --design-excitation (a log's own times set the fit's steps)")
     model = load(args.robot, "python")
     names = [*model.PLANT_STATE_NAMES, *model.TAU_NAMES]
     log = read_log(Path(args.log), names)
@@ -76,7 +78,12 @@ def _excitation_command(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.t_end) and 0 < args.t_end <= MAX_EXCITATION_S):
         raise NhcodegenError(f"--t-end {args.t_end:g}: the designed run must last more than 0 and at most "
                              f"{MAX_EXCITATION_S:g} s")
-    scenario, scored = design_excitation(args.robot, args.tau_max, t_end=args.t_end, candidates=args.candidates)
+    dt = DT if args.dt is None else args.dt
+    if not (math.isfinite(dt) and 0 < dt <= args.t_end / 10):
+        raise NhcodegenError(f"--dt {dt:g}: the designed run's step must be more than 0 and at most a tenth of "
+                             f"--t-end ({args.t_end:g} s)")
+    scenario, scored = design_excitation(args.robot, args.tau_max, t_end=args.t_end, candidates=args.candidates,
+                                         dt=dt)
     out = Path(args.out) if args.out else Path("results") / f"{args.robot}_excitation"
     out.mkdir(parents=True, exist_ok=True)
     (out / "excitation.toml").write_text(to_toml(scenario))
@@ -85,6 +92,6 @@ def _excitation_command(args: argparse.Namespace) -> int:
     print(f"{scenario['description']} -> {out / 'excitation.toml'}")
     # identify differentiates the log: samples as fine as the design's step keep that from biasing p
     run = f"{out}_run"
-    print(f"next: nhcodegen simulate {out / 'excitation.toml'} --sample {DT:g} --out {run} && nhcodegen identify "
+    print(f"next: nhcodegen simulate {out / 'excitation.toml'} --sample {dt:g} --out {run} && nhcodegen identify "
           f"{args.robot} {run}/trajectory.csv --torque sampled")
     return 0

@@ -89,8 +89,9 @@ def generated_module(robot: str) -> ModuleType:
     except ModuleNotFoundError as exc:
         if exc.name in (f"generated.{robot}", "generated"):
             where = ", ".join(str(p) for p in pkg.__path__)
-            raise NhcodegenError(f"no generated robot '{robot}' in {where} (run `make derive`; is derive/{robot}.py "
-                                 "there? folders of your own go in NHCODEGEN_GENERATED)") from None
+            raise NhcodegenError(f"no generated robot '{robot}' in {where} (derive it: `nhcodegen derive --derive-dir DIR "
+                                 f"--out FOLDER {robot}` from DIR/{robot}.py, or `--urdf FILE --name {robot}`, then set "
+                                 "NHCODEGEN_GENERATED=FOLDER; in a clone, `make derive` derives derive/*.py)") from None
         raise
     _report_shadowing(robot, mod)
     if not isinstance(getattr(mod, "DIGEST", None), str) or not hasattr(mod, "FUNCTIONS"):

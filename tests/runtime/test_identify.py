@@ -256,3 +256,28 @@ def test_design_excitation_writes_a_run_within_the_torque_limit_that_identifies_
     p_true = np.ravel(m.p_true(np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])))
     got = np.array([d["p"][n]["value"] for n in m.P_NAMES])
     assert np.max(np.abs(got / p_true - 1)) < 1e-3
+
+
+def test_design_excitation_says_when_the_loop_is_too_stiff_for_its_step(tmp_path):
+    """A closed loop that RK4 cannot follow at the design's step fails at every amplitude: the error
+    quotes the failure and names --dt, instead of blaming the torque limit; a smaller --dt then works."""
+    from nhcodegen.runtime.simulation.excitation import design_excitation
+
+    with pytest.raises(NhcodegenError) as info:
+        design_excitation("diffdrive", 2.0, t_end=20.0, candidates=1, dt=0.5)
+    msg = str(info.value)
+    assert msg.startswith("diffdrive: no candidate stays within --tau-max 2; 6 of the 6 runs at dt = 0.5 s failed")
+    assert "give a smaller --dt" in msg and "the last with: the state became non-finite" in msg and "\n" not in msg
+    scenario, scored = design_excitation("diffdrive", 2.0, t_end=4.0, candidates=1, dt=0.004)
+    assert scenario["dt"] == 0.004 and len(scored) == 1 and scored[0].tau_peak <= 2.0
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--design-excitation", "--tau-max", "2", "--dt", "0"], "--dt 0: the designed run's step must be more than 0"),
+    (["--design-excitation", "--tau-max", "2", "--t-end", "1", "--dt", "0.5"], "at most a tenth of --t-end (1 s)"),
+    (["log.csv", "--dt", "0.01"], "--dt goes with --design-excitation"),
+])
+def test_identify_refuses_a_bad_dt_in_one_line(args, message, capsys):
+    assert main(["identify", "diffdrive", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err

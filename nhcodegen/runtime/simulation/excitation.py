@@ -21,7 +21,7 @@ from nhcodegen.errors import NhcodegenError
 
 GRID_HZ = np.arange(0.05, 1.51, 0.05)
 SINES = 3
-DT = 0.002
+DT = 0.002  # the designed run's step, s (default of --dt)
 # the reference inputs are faded in over this long (at most a quarter of the run): the robot starts at
 # rest, and a reference that does not would make the first instant's catch-up the torque peak that the
 # scaling sees, leaving the rest of the run barely excited
@@ -50,9 +50,9 @@ def _expressions(names, c_amp, freqs, phases, ramp: float = 0.0) -> dict[str, st
     return out
 
 
-def _base(m, robot: str, t_end: float) -> dict:
+def _base(m, robot: str, t_end: float, dt: float) -> dict:
     phys = {n: float(v) for n, v in m.PHYSICAL_DEFAULTS.items()}
-    data: dict = {"name": f"{robot}_excitation", "robot": m.ROBOT_NAME, "t_end": t_end, "dt": DT}
+    data: dict = {"name": f"{robot}_excitation", "robot": m.ROBOT_NAME, "t_end": t_end, "dt": dt}
     if robot != m.ROBOT_NAME and getattr(m, "CONTROLLER", ""):
         data["controller"] = m.CONTROLLER
     data["robot_params"] = phys
@@ -85,8 +85,10 @@ def _condition(m, res) -> tuple[float, float]:
 
 
 def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candidates: int = 8, seed: int = 0,
-                      backend: str = "c") -> tuple[dict, list[Candidate]]:
-    """The scenario (as a dict) of the best of ``candidates`` multi-sines, and every candidate scored."""
+                      backend: str = "c", dt: float = DT) -> tuple[dict, list[Candidate]]:
+    """The scenario (as a dict) of the best of ``candidates`` multi-sines, each run at step ``dt``, and
+    every candidate scored. When none stays within the limit and runs failed, the error quotes the last
+    failure (a loop too stiff for ``dt`` fails at every amplitude: a smaller --dt is the remedy)."""
     from nhcodegen.runtime.loader import load
     from nhcodegen.runtime.simulation.scenario_schema import from_dict
     from nhcodegen.runtime.simulation.simulate import simulate
@@ -99,10 +101,11 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
     closed = hasattr(m, "STATE_NAMES")
     names = list(m.REF_NAMES[: len(m.REF_NAMES) // 2]) if closed else list(m.TAU_NAMES)
     section = "reference" if closed else "inputs"
-    base = _base(m, module, t_end)
+    base = _base(m, module, t_end, dt)
     ramp = min(RAMP_S, t_end / 4) if closed else 0.0  # torques of a plant may start at any value
     rng = np.random.default_rng(seed)
     scored: list[Candidate] = []
+    runs, failed, last_failure = 0, 0, ""
     for _ in range(candidates):
         freqs = np.array([np.sort(rng.choice(GRID_HZ, SINES, replace=False)) for _ in names])
         phases = rng.uniform(0, 2 * np.pi, (len(names), SINES))
@@ -110,10 +113,12 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
         cond, peak = float("inf"), 0.0
         for _ in range(6):  # scale until the run uses 80-100 % of the torque limit
             data = {**base, section: {"kind": "expression", **_expressions(names, amp, freqs, phases, ramp)}}
+            runs += 1
             try:
-                res = simulate(from_dict(data, f"{module} excitation"), backend=backend, sample=DT)
-            except NhcodegenError:  # e.g. the state became non-finite: too much, back off
+                res = simulate(from_dict(data, f"{module} excitation"), backend=backend, sample=dt)
+            except NhcodegenError as exc:  # e.g. the state became non-finite: too much, back off
                 amp, peak = amp / 2, float("inf")
+                failed, last_failure = failed + 1, str(exc)
                 continue
             cond, peak = _condition(m, res)
             if 0.8 * tau_max <= peak <= tau_max:
@@ -121,6 +126,10 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
             amp = amp * 0.95 * tau_max / peak
         if peak <= tau_max:
             scored.append(Candidate(amp, freqs, phases, cond, peak))
+    if not scored and failed:
+        raise NhcodegenError(f"{module}: no candidate stays within --tau-max {tau_max:g}; {failed} of the {runs} runs at "
+                             f"dt = {dt:g} s failed (a loop too stiff for the step fails at every amplitude: give a "
+                             f"smaller --dt), the last with: {last_failure}")
     if not scored:
         raise NhcodegenError(f"{module}: no candidate stays within --tau-max {tau_max:g}")
     best = min(scored, key=lambda c: c.condition_number)

@@ -310,8 +310,11 @@ def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: s
         for name, v in values.items():
             rule = domains.get(name)
             if rule and not in_domain(v, rule):
+                controller = str(getattr(mod, "CONTROLLER", ""))
+                owner = (f"controller '{controller}' of {mod.ROBOT_NAME}" if section == "gains" and controller
+                         else mod.ROBOT_NAME)
                 raise ScenarioError(f"{where(src)}: key '{section}.{name}' = {v:g} must be {describe(rule)} "
-                                    f"(the domain {mod.ROBOT_NAME} declares)")
+                                    f"(the domain {owner} declares)")
     _check_true_parameters(mod, robot_params, src)
     names = getattr(mod, "PROJECTION_NAMES", ())
     if names:
