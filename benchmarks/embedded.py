@@ -127,6 +127,18 @@ def table(out: Path) -> str:
              "libm functions (sinf, cosf, sqrtf, ...) and no double helper; no object calls malloc, printf or "
              "file I/O (tests/codegen/test_cross_compile.py). `<robot>_batch.c` is not for a firmware: it is the "
              "host's fast loops, and its loop with a reference callback keeps time in double in both precisions.",
+             "",
+             "For a firmware build:", "",
+             "- `-ffast-math` is safe for the checks: the library tests finiteness on the bits, which the compiler "
+             "cannot fold as it folds `isfinite` under `-ffinite-math-only`, so `<robot>_controller_step` still "
+             "returns 1 on a non-finite τ or state (tests/codegen/test_c_build.py); it changes the arithmetic, "
+             "though (results then differ from the Python backend's in the last bits);",
+             "- a float and a double build install under the same names (`lib<robot>.a`, `<robot>.pc`, ...): "
+             "install each precision into a prefix of its own;",
+             "- in float the controller object integrates q_r in absolute coordinates: far from the origin a "
+             "float's spacing is no longer small against one tick's increment (at 28 m it is 1.9e-6 m, against "
+             "5e-4 m per tick at 1 kHz). `examples/c_control_loop` (100 Hz, 60 s) ends 2.64 mm from the "
+             "reference in double and 2.73 mm in float.",
              ""]
     shown = ("tau", "controller_step", "closed_loop_rhs", "rk4_step", "plant_rhs", "M_bar")
     for robot in robots():
