@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libbicycle.so libbicycle.a
 
-libbicycle.so: bicycle.c bicycle.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+bicycle.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libbicycle.so: bicycle.c bicycle.h bicycle.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ bicycle.c -lm
 
-bicycle.o: bicycle.c bicycle.h
+bicycle.o: bicycle.c bicycle.h bicycle.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ bicycle.c
 
 libbicycle.a: bicycle.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libbicycle.so libbicycle.a bicycle.o
+	rm -f libbicycle.so libbicycle.a bicycle.o bicycle.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

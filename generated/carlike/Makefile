@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libcarlike.so libcarlike.a
 
-libcarlike.so: carlike.c carlike.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+carlike.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libcarlike.so: carlike.c carlike.h carlike.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ carlike.c -lm
 
-carlike.o: carlike.c carlike.h
+carlike.o: carlike.c carlike.h carlike.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ carlike.c
 
 libcarlike.a: carlike.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libcarlike.so libcarlike.a carlike.o
+	rm -f libcarlike.so libcarlike.a carlike.o carlike.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

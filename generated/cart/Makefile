@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libcart.so libcart.a
 
-libcart.so: cart.c cart.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+cart.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libcart.so: cart.c cart.h cart.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ cart.c -lm
 
-cart.o: cart.c cart.h
+cart.o: cart.c cart.h cart.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ cart.c
 
 libcart.a: cart.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libcart.so libcart.a cart.o
+	rm -f libcart.so libcart.a cart.o cart.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libcart_fukao.so libcart_fukao.a
 
-libcart_fukao.so: cart_fukao.c cart_fukao.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+cart_fukao.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libcart_fukao.so: cart_fukao.c cart_fukao.h cart_fukao.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ cart_fukao.c -lm
 
-cart_fukao.o: cart_fukao.c cart_fukao.h
+cart_fukao.o: cart_fukao.c cart_fukao.h cart_fukao.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ cart_fukao.c
 
 libcart_fukao.a: cart_fukao.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libcart_fukao.so libcart_fukao.a cart_fukao.o
+	rm -f libcart_fukao.so libcart_fukao.a cart_fukao.o cart_fukao.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

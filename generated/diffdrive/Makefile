@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libdiffdrive.so libdiffdrive.a
 
-libdiffdrive.so: diffdrive.c diffdrive.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+diffdrive.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libdiffdrive.so: diffdrive.c diffdrive.h diffdrive.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive.c -lm
 
-diffdrive.o: diffdrive.c diffdrive.h
+diffdrive.o: diffdrive.c diffdrive.h diffdrive.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ diffdrive.c
 
 libdiffdrive.a: diffdrive.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libdiffdrive.so libdiffdrive.a diffdrive.o
+	rm -f libdiffdrive.so libdiffdrive.a diffdrive.o diffdrive.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

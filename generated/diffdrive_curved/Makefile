@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libdiffdrive_curved.so libdiffdrive_curved.a
 
-libdiffdrive_curved.so: diffdrive_curved.c diffdrive_curved.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+diffdrive_curved.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libdiffdrive_curved.so: diffdrive_curved.c diffdrive_curved.h diffdrive_curved.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_curved.c -lm
 
-diffdrive_curved.o: diffdrive_curved.c diffdrive_curved.h
+diffdrive_curved.o: diffdrive_curved.c diffdrive_curved.h diffdrive_curved.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ diffdrive_curved.c
 
 libdiffdrive_curved.a: diffdrive_curved.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libdiffdrive_curved.so libdiffdrive_curved.a diffdrive_curved.o
+	rm -f libdiffdrive_curved.so libdiffdrive_curved.a diffdrive_curved.o diffdrive_curved.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

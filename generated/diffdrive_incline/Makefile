@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libdiffdrive_incline.so libdiffdrive_incline.a
 
-libdiffdrive_incline.so: diffdrive_incline.c diffdrive_incline.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+diffdrive_incline.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libdiffdrive_incline.so: diffdrive_incline.c diffdrive_incline.h diffdrive_incline.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_incline.c -lm
 
-diffdrive_incline.o: diffdrive_incline.c diffdrive_incline.h
+diffdrive_incline.o: diffdrive_incline.c diffdrive_incline.h diffdrive_incline.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ diffdrive_incline.c
 
 libdiffdrive_incline.a: diffdrive_incline.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libdiffdrive_incline.so libdiffdrive_incline.a diffdrive_incline.o
+	rm -f libdiffdrive_incline.so libdiffdrive_incline.a diffdrive_incline.o diffdrive_incline.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

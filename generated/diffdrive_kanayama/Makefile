@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libdiffdrive_kanayama.so libdiffdrive_kanayama.a
 
-libdiffdrive_kanayama.so: diffdrive_kanayama.c diffdrive_kanayama.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+diffdrive_kanayama.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libdiffdrive_kanayama.so: diffdrive_kanayama.c diffdrive_kanayama.h diffdrive_kanayama.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_kanayama.c -lm
 
-diffdrive_kanayama.o: diffdrive_kanayama.c diffdrive_kanayama.h
+diffdrive_kanayama.o: diffdrive_kanayama.c diffdrive_kanayama.h diffdrive_kanayama.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ diffdrive_kanayama.c
 
 libdiffdrive_kanayama.a: diffdrive_kanayama.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libdiffdrive_kanayama.so libdiffdrive_kanayama.a diffdrive_kanayama.o
+	rm -f libdiffdrive_kanayama.so libdiffdrive_kanayama.a diffdrive_kanayama.o diffdrive_kanayama.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

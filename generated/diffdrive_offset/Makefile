@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libdiffdrive_offset.so libdiffdrive_offset.a
 
-libdiffdrive_offset.so: diffdrive_offset.c diffdrive_offset.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+diffdrive_offset.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libdiffdrive_offset.so: diffdrive_offset.c diffdrive_offset.h diffdrive_offset.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_offset.c -lm
 
-diffdrive_offset.o: diffdrive_offset.c diffdrive_offset.h
+diffdrive_offset.o: diffdrive_offset.c diffdrive_offset.h diffdrive_offset.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ diffdrive_offset.c
 
 libdiffdrive_offset.a: diffdrive_offset.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libdiffdrive_offset.so libdiffdrive_offset.a diffdrive_offset.o
+	rm -f libdiffdrive_offset.so libdiffdrive_offset.a diffdrive_offset.o diffdrive_offset.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libdiffdrive_scheduled.so libdiffdrive_scheduled.a
 
-libdiffdrive_scheduled.so: diffdrive_scheduled.c diffdrive_scheduled.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+diffdrive_scheduled.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libdiffdrive_scheduled.so: diffdrive_scheduled.c diffdrive_scheduled.h diffdrive_scheduled.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_scheduled.c -lm
 
-diffdrive_scheduled.o: diffdrive_scheduled.c diffdrive_scheduled.h
+diffdrive_scheduled.o: diffdrive_scheduled.c diffdrive_scheduled.h diffdrive_scheduled.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ diffdrive_scheduled.c
 
 libdiffdrive_scheduled.a: diffdrive_scheduled.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libdiffdrive_scheduled.so libdiffdrive_scheduled.a diffdrive_scheduled.o
+	rm -f libdiffdrive_scheduled.so libdiffdrive_scheduled.a diffdrive_scheduled.o diffdrive_scheduled.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libpotentials.so libpotentials.a
 
-libpotentials.so: potentials.c potentials.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+potentials.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libpotentials.so: potentials.c potentials.h potentials.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ potentials.c -lm
 
-potentials.o: potentials.c potentials.h
+potentials.o: potentials.c potentials.h potentials.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ potentials.c
 
 libpotentials.a: potentials.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libpotentials.so libpotentials.a potentials.o
+	rm -f libpotentials.so libpotentials.a potentials.o potentials.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libtractor_trailer.so libtractor_trailer.a
 
-libtractor_trailer.so: tractor_trailer.c tractor_trailer.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+tractor_trailer.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libtractor_trailer.so: tractor_trailer.c tractor_trailer.h tractor_trailer.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ tractor_trailer.c -lm
 
-tractor_trailer.o: tractor_trailer.c tractor_trailer.h
+tractor_trailer.o: tractor_trailer.c tractor_trailer.h tractor_trailer.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ tractor_trailer.c
 
 libtractor_trailer.a: tractor_trailer.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libtractor_trailer.so libtractor_trailer.a tractor_trailer.o
+	rm -f libtractor_trailer.so libtractor_trailer.a tractor_trailer.o tractor_trailer.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE

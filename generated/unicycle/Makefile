@@ -7,16 +7,24 @@ NHCODEGEN_REAL ?= double
 
 all: libunicycle.so libunicycle.a
 
-libunicycle.so: unicycle.c unicycle.h
+# the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
+# `make NHCODEGEN_REAL=float` after a double build rebuilds everything
+unicycle.real: FORCE
+	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+
+libunicycle.so: unicycle.c unicycle.h unicycle.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ unicycle.c -lm
 
-unicycle.o: unicycle.c unicycle.h
+unicycle.o: unicycle.c unicycle.h unicycle.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -c -o $@ unicycle.c
 
 libunicycle.a: unicycle.o
+	rm -f $@
 	$(AR) rcs $@ $^
 
 clean:
-	rm -f libunicycle.so libunicycle.a unicycle.o
+	rm -f libunicycle.so libunicycle.a unicycle.o unicycle.real
 
-.PHONY: all clean
+FORCE:
+
+.PHONY: all clean FORCE
