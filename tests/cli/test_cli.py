@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -101,12 +102,15 @@ def test_derive_unknown_robot(capsys):
 def test_diverging_run_is_one_line(tmp_path, capsys):
     p = tmp_path / "neg.toml"
     p.write_text(BASE.replace("K1 = 5.0 ", "K1 = 1e6 "))  # in its domain, but far too stiff for RK4 at 1 ms
+    where = {}
     for backend in ("c", "python"):
         out = tmp_path / f"o_{backend}"
         assert main(["simulate", str(p), "--backend", backend, "--no-figures", "--out", str(out)]) == 2
         err = capsys.readouterr().err
-        assert "the state became non-finite" in err and len(err.strip().splitlines()) == 1, err
+        assert "the state became non-finite at step" in err and len(err.strip().splitlines()) == 1, err
         assert not out.exists()
+        where[backend] = re.search(r"non-finite at step \d+ \(t = [^;)]* s", err).group(0)
+    assert where["c"] == where["python"]  # the same divergence in the same words on both backends
 
 
 def test_version_and_list(capsys):

@@ -171,9 +171,9 @@ def _rk4(rhs, x0, signal_half, dt, n_steps, stride, names, progress, budget: Bud
         try:
             x = rk4_step(f, x, dt, u0, u1, u2)
         except (ValueError, ZeroDivisionError, OverflowError) as exc:  # a backend's scalar math
-            raise SimulationError(f"the state became non-finite at t = {k * dt:g} s ({exc})") from None
+            raise SimulationError(f"the state became non-finite at step {k + 1} (t = {(k + 1) * dt:g} s; {exc})") from None
         if (k + 1) % stride == 0:
-            _check_finite(x, (k + 1) * dt, names)
+            _check_finite(x, k + 1, dt, names)
             out[(k + 1) // stride] = x
         if k % 500 == 0:
             progress(k)
@@ -495,7 +495,10 @@ def _open_loop(ctx: RunContext):
     return sol.y.T, np.asarray(inputs(t_samples))[:, :n_tau]
 
 
-def _check_finite(x, t, names) -> None:
+def _check_finite(x, step: int, dt: float, names) -> None:
+    """The C loop's message for a state non-finite at ``step`` (the same words on both backends), and the
+    first entry that is."""
     if not np.all(np.isfinite(x)):
         bad = int(np.flatnonzero(~np.isfinite(x))[0])
-        raise SimulationError(f"the state became non-finite at t = {t:g} s (index {bad}, {names[bad]})")
+        raise SimulationError(f"the state became non-finite at step {step} (t = {step * dt:g} s; first at "
+                              f"entry {bad}, {names[bad]})")
