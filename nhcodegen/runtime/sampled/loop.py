@@ -25,6 +25,8 @@ class Clock(Protocol):
 
     def tick(self, t_sim: float, evaluations: int = 0) -> None: ...
 
+    def check_plan(self, n_steps: int, n_bytes: int, what: str, remedy: str = "") -> None: ...
+
 
 @dataclass
 class SampledRun:
@@ -100,6 +102,8 @@ def run_sampled(plant: Plant, controller: DigitalController, sensors: Sensors, r
             break
         if progress is not None and k % 100 == 0:
             progress(k)
+    if not rows["t"]:  # nothing ran: the controller failed at the first sample
+        raise SimulationError(f"{diverged}: the run stopped at its first sample")
     arr = {k2: np.array(v) for k2, v in rows.items()}
     return SampledRun(arr["t"], arr["q"], arr["nu"], arr["q_meas"], arr["nu_meas"], arr["x_c"], arr["tau_cmd"],
                       arr["tau"], arr["sat"], diverged, plant.diagnostics())

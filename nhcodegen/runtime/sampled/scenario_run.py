@@ -44,9 +44,11 @@ def sample_count(t_end: float, rate: float, where: str) -> int:
 
 def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarray, *, control: ControlSettings,
                          sensors: SensorSettings, robust: RobustSettings, plant_table: dict | None,
-                         adaptation: bool = True, budget: Clock | None = None) -> SampledOutcome:
-    """The sampled-data run of Scenario ``sc`` on ``model`` (the loaded module of ``backend``), stopped
-    when ``budget``'s wall time is spent."""
+                         adaptation: bool = True, budget: Clock | None = None, dt: float | None = None) -> SampledOutcome:
+    """The sampled-data run of Scenario ``sc`` on ``model`` (the loaded module of ``backend``), refused
+    before it starts when its control periods, its plant's steps or what it stores are over ``budget``,
+    and stopped when ``budget``'s wall time is spent. ``dt``: the model plant's step (default the
+    scenario's dt; never longer than a control period)."""
     where = f"scenario {sc.source}"
     n = sample_count(t_end, control.rate, where)
     if control.delay >= t_end:
@@ -55,14 +57,25 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
     T = control.period
     table = dict(plant_table or {})
     if table.get("kind", "model") == "model":
-        table.setdefault("timestep", min(float(sc.dt), T))
+        table.setdefault("timestep", min(float(sc.dt if dt is None else dt), T))
+    grid = 1e-3 if abs(T / 1e-3 - round(T / 1e-3)) < 1e-9 and abs(control.delay / 1e-3 - round(control.delay / 1e-3)) < 1e-9 \
+        else T
+    if budget is not None:
+        plant_step = float(table.get("timestep", T))
+        n_ref = len(model.REF_NAMES)
+        width = 2 * (len(model.Q_NAMES) + len(model.NU_NAMES)) + len(sc.state_names) + 4 * len(model.TAU_NAMES)
+        # per row: the loop's 9 small arrays (their values, and about 120 bytes of each object) until they
+        # are stacked (twice the values then), the outputs and the reference; then the reference table
+        per_row = 16 * width + 9 * 120 + 8 * (len(model.OUTPUT_NAMES) + n_ref)
+        stored = (n + 1) * per_row + 8 * ((t_end + control.delay) / grid + 3) * n_ref
+        budget.check_plan(max(n, math.ceil(t_end / plant_step - 1e-9)), int(stored),
+                          f"{where} ({n:.3g} control periods of {T:g} s over {t_end:g} s, the plant at "
+                          f"{plant_step:g} s)", remedy="lower control.rate")
     plant = make_plant(sc.module_name, table, backend=backend, base_dir=Path.cwd(), physical=sc.robot_params,
                        src=sc.source)
     x0 = sc.x0()
     n_q, n_nu = len(model.Q_NAMES), len(model.NU_NAMES)
     ctl = DigitalController(model, sc.design(), x0[n_q + n_nu:], control, robust, adaptation)
-    grid = 1e-3 if abs(T / 1e-3 - round(T / 1e-3)) < 1e-9 and abs(control.delay / 1e-3 - round(control.delay / 1e-3)) < 1e-9 \
-        else T
     ref = TabulatedReference(sc.reference, t_end + control.delay + 2 * T, grid)
     run = run_sampled(plant, ctl, Sensors(sensors, model, T), ref, x0[:n_q], x0[n_q:n_q + n_nu], n,
                       budget=budget)

@@ -30,15 +30,16 @@ class Budget:
         self._t0, self._evals = time.perf_counter(), 0
         return self
 
-    def check_plan(self, n_steps: int, n_bytes: int, what: str) -> None:
-        """Refuse a run before allocating anything when it is over the step or memory budget."""
+    def check_plan(self, n_steps: int, n_bytes: int, what: str, remedy: str = "") -> None:
+        """Refuse a run before allocating anything when it is over the step or memory budget; ``remedy``:
+        what to change instead of the continuous run's dt and --sample (a sampled run's control rate)."""
         if n_steps > self.max_steps:
-            raise ScenarioError(f"{what} needs {n_steps:.3g} RK4 steps, more than the budget of {self.max_steps:.3g} "
-                                "(shorten t_end, raise dt, or pass a larger Budget(max_steps=...))")
+            raise ScenarioError(f"{what} needs {n_steps:.3g} steps, more than the budget of {self.max_steps:.3g} "
+                                f"({remedy or 'raise dt'}, shorten t_end, or pass a larger Budget(max_steps=...))")
         if n_bytes > self.max_memory_bytes:
             raise ScenarioError(f"{what} would store {n_bytes / 2**30:.3g} GiB, more than the budget of "
-                                f"{self.max_memory_bytes / 2**30:.3g} GiB (raise --sample, shorten t_end, or pass a "
-                                "larger Budget(max_memory_bytes=...))")
+                                f"{self.max_memory_bytes / 2**30:.3g} GiB ({remedy or 'raise --sample'}, shorten t_end, or "
+                                "pass a larger Budget(max_memory_bytes=...))")
 
     def tick(self, t_sim: float, evaluations: int = 0) -> None:
         """Count ``evaluations`` and stop the run when a budget is spent; ``t_sim`` is the time reached."""

@@ -308,6 +308,8 @@ def _grid(sc: Scenario, method: str, t_end, dt, sample) -> tuple[float, float, f
     t_end = _check_positive(sc.t_end if t_end is None else t_end, "t_end (--t-end)")
     dt = _check_positive(sc.dt if dt is None else dt, "dt (--dt)")
     sample = _check_positive(sample, "sample (--sample)")
+    if sc.control is not None:  # the sampled loop stores one row per control period: --sample does not apply
+        sample = dt
     if dt > sample * (1 + 1e-12) and method == "rk4":
         raise ScenarioError(f"dt ({dt:g} s) is larger than the output interval (--sample, {sample:g} s): "
                             "take a smaller dt or a larger sample")
@@ -442,7 +444,8 @@ def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
     # not a whole number of periods is refused there, not rounded down to --sample's grid)
     run = run_scenario_sampled(sc, ctx.model, ctx.backend, ctx.t_end, ctx.params,
                                control=sc.control, sensors=sc.sensors, robust=sc.robust, plant_table=sc.plant,
-                               adaptation=sc.adaptation if adaptation is None else adaptation, budget=ctx.budget)
+                               adaptation=sc.adaptation if adaptation is None else adaptation, budget=ctx.budget,
+                               dt=ctx.dt)
     ctx.bar.close()
     return _result(ctx, run.states, tuple(ctx.model.OUTPUT_NAMES), run.outputs, run.reference,
                    tuple(ctx.model.REF_NAMES), t0, t=run.t, signals=run.signals, extra=run.metrics)
