@@ -89,7 +89,7 @@ class DigitalController:
         self._q_dot_lp: np.ndarray | None = None
         self._ahead = False
         self._q_r0 = self.q_r.copy()
-        self._q_r_now: tuple[np.ndarray, float] | None = None
+        self._q_r_now: tuple[np.ndarray, int] | None = None
         self._c = self._c_object()
         self.runs_on = "c_controller_object" if self._c is not None else "generated_functions"
 
@@ -295,13 +295,19 @@ class DigitalController:
         return q_r
 
     def reported_q_r(self, t: float, reference) -> np.ndarray:
-        """q_r at t (the controller's q_r is at t + D when it compensates): for the true errors in metrics."""
+        """q_r at t, for the true errors in metrics. The controller's own q_r, except when it compensates
+        (its q_r is then at t + D): then q_r from q_r(0) by the controller's own scheme, one Euler step
+        (eq. 33) per control period, so that the errors are measured against the path an uncompensated
+        run reports (the same path as D -> 0), not one integrated more finely."""
         if not self._ahead:
             return self.q_r.copy()
         if self._q_r_now is None:
-            self._q_r_now = (self._q_r0.copy(), 0.0)
-        q_r, t0 = self._q_r_now
-        if t > t0:
-            q_r = self._reference_over(q_r, t0, t - t0, reference)
-            self._q_r_now = (q_r, t)
+            self._q_r_now = (self._q_r0.copy(), 0)
+        q_r, k = self._q_r_now
+        T = self.control.period
+        while k < round(t / T):  # the samples are at k T
+            u_r, _ = self._ref(reference, k * T)
+            q_r = q_r + T * np.asarray(self.m.reference_rhs(q_r, u_r, self.design)).ravel()
+            k += 1
+        self._q_r_now = (q_r, k)
         return q_r.copy()
