@@ -9,6 +9,8 @@ in Python runs the code that would run on the robot.
 from __future__ import annotations
 
 import ctypes
+import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -24,6 +26,20 @@ def _vector(name: str, v, size: int) -> np.ndarray:
     if not np.isfinite(a).all():
         raise InputError(f"{name} contains NaN or inf at index {int(np.flatnonzero(~np.isfinite(a))[0])}")
     return a
+
+
+def _named(name: str, v, names) -> object:
+    """``v`` as a vector in the order of ``names`` when it is a mapping of them (as Scenario.design()
+    gives), else ``v`` itself; InputError naming what is missing or unknown."""
+    if not isinstance(v, Mapping):
+        return v
+    missing = [n for n in names if n not in v]
+    extra = sorted(str(k) for k in v if k not in set(names))
+    if missing or extra:
+        raise InputError(f"{name}: " + "; ".join(
+            ([f"missing {', '.join(missing)}"] if missing else []) + ([f"unknown {', '.join(extra)}"] if extra else []))
+            + f" (expected {', '.join(names)})")
+    return [v[n] for n in names]
 
 
 def layout(module) -> dict[str, int]:
@@ -63,11 +79,14 @@ class CController:
         self._step = getattr(lib, f"{prefix}_controller_step")
         self._step.argtypes = [ctypes.c_void_p, p, p, p, d, p]
         self._step.restype = ctypes.c_int
-        design = _vector("design", design, n["design"])
+        design = _vector("design", _named("design", design, tuple(module.DESIGN_NAMES)), n["design"])
         x0 = _vector("x0 (q_r, a_hat, theta_hat, p_hat)", x0, self.n_state)
         self._init(ctypes.byref(self._struct), design.ctypes.data_as(p), x0.ctypes.data_as(p))
         if tau_limit is not None:
-            lim = _vector("tau_limit", np.broadcast_to(np.asarray(tau_limit, dtype=float), (n["tau"],)), n["tau"])
+            lim = np.asarray(tau_limit, dtype=float).reshape(-1)
+            if lim.size not in (1, n["tau"]):
+                raise InputError(f"tau_limit has {lim.size} entries, expected 1 or {n['tau']} (one per input)")
+            lim = _vector("tau_limit", np.broadcast_to(lim, (n["tau"],)), n["tau"])
             if np.any(lim < 0):
                 raise InputError("tau_limit must be >= 0 (0: no limit)")
             self._struct.tau_limit[:n["tau"]] = list(lim)
@@ -94,6 +113,8 @@ class CController:
         ``strict`` is False: then tau is returned as the C step wrote it (a sampled-data loop reports the
         divergence with its time)."""
         n, nq = self.sizes, self.sizes["q"]
+        if not (isinstance(dt, (int, float, np.floating, np.integer)) and math.isfinite(dt) and dt > 0):
+            raise InputError(f"dt must be a finite number of seconds > 0, got {dt!r} (the controller is not advanced)")
         self._meas[:nq] = _vector("q", q, nq)
         self._meas[nq:] = _vector("q_dot", q_dot, nq)
         self._ur[:] = _vector("u_r", u_r, n["u_r"])

@@ -138,6 +138,28 @@ def test_bad_arguments_are_one_line_errors():
         c.step(np.zeros(5), np.zeros(4), [0.1, 0.0], [0.0, 0.0], DT)
     with pytest.raises(InputError, match="has no C controller object"):
         nhcodegen.load("carlike", "c").controller([], [])
+    with pytest.raises(InputError, match=r"tau_limit has 3 entries, expected 1 or 2"):
+        m.controller(design, x0, tau_limit=[1.0, 2.0, 3.0])
+    for dt in (0.0, -DT, float("nan"), float("inf")):
+        before = c.state
+        with pytest.raises(InputError, match="dt must be a finite number of seconds > 0"):
+            c.step(np.zeros(5), np.zeros(5), [0.1, 0.0], [0.0, 0.0], dt)
+        np.testing.assert_array_equal(c.state, before)  # refused before the C step: nothing advanced
+
+
+def test_the_design_may_be_given_by_name():
+    """design as the mapping a scenario gives (Scenario.design()), in any order; names missing or
+    unknown are named."""
+    _py, _phys, design, x0, _state = _setup("diffdrive")
+    m = nhcodegen.load("diffdrive", "c")
+    names = m.DESIGN_NAMES
+    by_name = dict(reversed(list(zip(names, design, strict=True))))
+    a, b = m.controller(design, x0), m.controller(by_name, x0)
+    q, q_dot = np.zeros(5), np.array([0.2, 0.0, 0.0, 1.0, 1.0])
+    np.testing.assert_array_equal(a.step(q, q_dot, [0.3, 0.1], [0.0, 0.0], DT), b.step(q, q_dot, [0.3, 0.1], [0.0, 0.0], DT))
+    np.testing.assert_array_equal(a.state, b.state)
+    with pytest.raises(InputError, match=f"design: missing {names[0]}; unknown K9"):
+        m.controller({**{k: v for k, v in by_name.items() if k != names[0]}, "K9": 1.0}, x0)
 
 
 def test_each_step_returns_its_own_torque_and_state():

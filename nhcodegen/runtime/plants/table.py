@@ -58,12 +58,12 @@ def plant_spec(table: dict | None, src: str = "<object>") -> PlantSpec:
     model = table.get("model")
     if model is not None and (not isinstance(model, str) or Path(model).suffix not in (".xml", ".urdf")):
         raise ScenarioError(f"{where}: key 'plant.model' must name an MJCF (.xml) or URDF (.urdf) file, got {model!r}")
-    solref = _solref(table.get("solref", list(MUJOCO_SOLREF)), timestep, where)
+    solref = _solref(table.get("solref", list(MUJOCO_SOLREF)), timestep, where, tuple(table))
     friction = number(table.get("friction", MUJOCO_FRICTION), "plant.friction", where, positive=True)
     return PlantSpec(kind, timestep, model, solref, friction)
 
 
-def _solref(value, timestep: float, where: str) -> tuple[float, float]:
+def _solref(value, timestep: float, where: str, given_keys=()) -> tuple[float, float]:
     """[time constant, damping ratio] (a number: the time constant, damping ratio 1)."""
     if isinstance(value, int | float) and not isinstance(value, bool):
         value = [value, 1.0]
@@ -73,6 +73,10 @@ def _solref(value, timestep: float, where: str) -> tuple[float, float]:
     tc = number(value[0], "plant.solref[0]", where, positive=True)
     ratio = number(value[1], "plant.solref[1]", where, positive=True)
     if tc < 2 * timestep:  # MuJoCo would silently raise it to 2 timesteps
-        raise ScenarioError(f"{where}: key 'plant.solref': the contact time constant {tc:g} s is below two "
-                            f"timesteps (2 x {timestep:g} s), which MuJoCo cannot resolve")
+        if "solref" in given_keys:
+            raise ScenarioError(f"{where}: key 'plant.solref': the contact time constant {tc:g} s is below two "
+                                f"timesteps (2 x {timestep:g} s), which MuJoCo cannot resolve")
+        raise ScenarioError(f"{where}: key 'plant.timestep' = {timestep:g} s is too long for the default contact time "
+                            f"constant (plant.solref, {tc:g} s): MuJoCo needs at least two timesteps in it (a shorter "
+                            "timestep, or a longer plant.solref)")
     return (tc, ratio)

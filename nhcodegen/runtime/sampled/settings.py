@@ -28,6 +28,7 @@ CONTROL_KEYS = ("rate", "delay", "torque_limit", "anti_windup", "compensate", "i
                 "q_dot_filter", "q_dot_blend")
 Q_DOT_BLENDS = ("lowpass", "complementary")
 Q_DOT_SOURCES = ("differences", "estimated")
+MAX_ENCODER_COUNTS = 2**40  # counts per revolution: beyond this an encoder is exact in double anyway
 SENSOR_KEYS = ("encoder_counts", "encoders", "rate_filter", "noise", "seed")
 ADAPTATION_KEYS = ("enabled", "leakage", "leakage_to", "dead_zone", "bounds", "domain_bounds")
 # the box an estimate is projected onto when [adaptation] domain_bounds = true: the half-line that its true
@@ -136,6 +137,9 @@ def control_settings(spec, mod, where: str) -> ControlSettings | None:
         raise ScenarioError(f"{where}: key 'control.q_dot_blend' must be one of {', '.join(Q_DOT_BLENDS)}, got {blend!r}")
     if "q_dot_blend" in spec and q_dot_filter <= 0:
         raise ScenarioError(f"{where}: key 'control.q_dot_blend' needs a filter (control.q_dot_filter > 0)")
+    if q_dot == "estimated" and q_dot_filter > 0:
+        raise ScenarioError(f"{where}: key 'control.q_dot_filter' filters q_dot by differences; with "
+                            "control.q_dot = \"estimated\" (S(q, theta_hat) nu) it would be ignored: remove one")
     compensate = _flag(spec, "compensate", "control", where)
     if compensate and delay == 0:
         raise ScenarioError(f"{where}: key 'control.compensate' needs a delay (control.delay > 0)")
@@ -152,7 +156,8 @@ def sensor_settings(spec, mod, where: str) -> SensorSettings:
     spec = _table(spec, "sensors", SENSOR_KEYS, where)
     counts = None
     if "encoder_counts" in spec:
-        counts = int(number(spec["encoder_counts"], "sensors.encoder_counts", where, integer=True, low=1))
+        counts = int(number(spec["encoder_counts"], "sensors.encoder_counts", where, integer=True, low=1,
+                            high=MAX_ENCODER_COUNTS))
     q_names = tuple(mod.Q_NAMES)
     default = tuple(q_names[i] for i in mod.NU_INDEX)
     encoders = spec.get("encoders", list(default))
@@ -161,10 +166,24 @@ def sensor_settings(spec, mod, where: str) -> SensorSettings:
     for e in encoders:
         if e not in q_names:
             raise ScenarioError(f"{where}: key 'sensors.encoders': '{e}' is not a coordinate{suggest(e, q_names)}")
+    units = getattr(mod, "UNITS", {})
+    for e in encoders:
+        if units.get(e, "rad") != "rad":
+            raise ScenarioError(f"{where}: key 'sensors.encoders': '{e}' is in {units[e]}, not an angle: an encoder "
+                                "counts the revolutions of an angle")
+    twice = sorted({e for e in encoders if encoders.count(e) > 1})
+    if twice:
+        raise ScenarioError(f"{where}: key 'sensors.encoders' names {', '.join(twice)} twice")
+    if "encoders" in spec and counts is None:
+        raise ScenarioError(f"{where}: key 'sensors.encoders' needs sensors.encoder_counts (the counts per revolution); "
+                            "without it the angles are exact and the list would be ignored")
     if counts is not None and not encoders:
         raise ScenarioError(f"{where}: key 'sensors.encoder_counts': name the coordinates with encoders "
                             "(sensors.encoders); this robot's nu are not rates of coordinates")
     rate_filter = number(spec.get("rate_filter", 0.0), "sensors.rate_filter", where, nonnegative=True)
+    if rate_filter > 0 and counts is None:
+        raise ScenarioError(f"{where}: key 'sensors.rate_filter' filters the encoders' differenced rates: it needs "
+                            "sensors.encoder_counts (without encoders the rates are measured, and it would be ignored)")
     noise_spec = spec.get("noise", {})
     if not isinstance(noise_spec, dict):
         raise ScenarioError(f"{where}: key 'sensors.noise' must be a table of name = std")

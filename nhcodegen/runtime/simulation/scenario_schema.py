@@ -204,6 +204,10 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
     if set(adaptation) & robust_keys and sampled["control"] is None:
         key = sorted(set(adaptation) & robust_keys)[0]
         raise ScenarioError(f"{where(src)}: key 'adaptation.{key}' is for sampled-data runs: give a [control] table")
+    held_with = sorted(set(adaptation) & (robust_keys - {"bounds", "domain_bounds"}))
+    if adaptation.get("enabled", True) is False and held_with:
+        raise ScenarioError(f"{where(src)}: key 'adaptation.{held_with[0]}' modifies the update laws, which "
+                            "adaptation.enabled = false turns off: remove one")
     for key, need in (("gains", closed), ("reference", closed), ("inputs", not closed)):
         if key in data and not need:
             what = "has no controller" if closed is False else "has a controller"

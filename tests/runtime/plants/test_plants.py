@@ -266,6 +266,7 @@ def _bare_model(tmp_path: Path, drop: str) -> None:
     ({"kind": "mujoco", "timestep": 0}, r"key 'plant.timestep' must be positive, got 0"),
     ({"kind": "mujoco", "timstep": 1e-4}, r"unknown key 'plant.timstep' \(did you mean 'timestep'\?\)"),
     ({"kind": "mujoco", "solref": 0.0001}, r"key 'plant.solref': the contact time constant 0.0001 s is below two timesteps"),
+    ({"kind": "mujoco", "timestep": 0.05}, r"key 'plant.timestep' = 0.05 s is too long for the default contact time constant"),
     ({"kind": "mujoco", "solref": [0.001]}, r"key 'plant.solref' must be a time constant \(s\) or \[time constant"),
     ({"kind": "mujoco", "solref": [0.001, -1]}, r"key 'plant.solref\[1\]' must be positive"),
     ({"kind": "mujoco", "friction": -2}, r"key 'plant.friction' must be positive, got -2"),

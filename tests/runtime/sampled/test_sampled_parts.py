@@ -217,6 +217,13 @@ def test_leakage_and_bounds(paper, rng):
     ({"leakage": {"q_hat": 1.0}}, "adaptation", "unknown key 'adaptation.leakage.q_hat'"),
     ({"bounds": {"p1_hat": [1.0, 0.0]}}, "adaptation", "needs lo < hi"),
     ({"dead_zone": -1.0}, "adaptation", "key 'adaptation.dead_zone' must not be negative"),
+    # contradictions that ran silently (a hostile tester): each names what would be ignored
+    ({"rate": 100, "q_dot": "estimated", "q_dot_filter": 0.05}, "control", "it would be ignored: remove one"),
+    ({"encoders": ["theta_r"]}, "sensors", "key 'sensors.encoders' needs sensors.encoder_counts"),
+    ({"rate_filter": 0.05}, "sensors", "key 'sensors.rate_filter' filters the encoders' differenced rates"),
+    ({"encoder_counts": 4096, "encoders": ["theta_r", "theta_r"]}, "sensors", "names theta_r twice"),
+    ({"encoder_counts": 4096, "encoders": ["x"]}, "sensors", "'x' is in m, not an angle"),
+    ({"encoder_counts": 1e300}, "sensors", "key 'sensors.encoder_counts' must be at most"),
 ])
 def test_bad_tables_are_one_line_errors(table, section, message):
     m = load("diffdrive", "python")
