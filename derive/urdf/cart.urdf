@@ -86,7 +86,7 @@
   <link name="wheel_left_link">
     <inertial>
       <mass value="0.5"/>
-      <inertia ixx="0.0004" ixy="0" ixz="0" iyy="0.0004" iyz="0" izz="0.0009"/>
+      <inertia ixx="0.00046" ixy="0" ixz="0" iyy="0.00046" iyz="0" izz="0.0009"/>
     </inertial>
     <collision><geometry><cylinder radius="0.06" length="0.04"/></geometry></collision>
   </link>
@@ -99,7 +99,7 @@
   <link name="wheel_right_link">
     <inertial>
       <mass value="0.5"/>
-      <inertia ixx="0.0004" ixy="0" ixz="0" iyy="0.0004" iyz="0" izz="0.0009"/>
+      <inertia ixx="0.00046" ixy="0" ixz="0" iyy="0.00046" iyz="0" izz="0.0009"/>
     </inertial>
     <collision><geometry><cylinder radius="0.06" length="0.04"/></geometry></collision>
   </link>

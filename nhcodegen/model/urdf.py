@@ -252,6 +252,22 @@ class _Reader:
         return _Joint(name, jtype, p.get("link"), c.get("link"), xyz, R, axis / np.linalg.norm(axis))
 
 
+def _impossible_inertias(rd: _Reader) -> list[str]:
+    """A note for each link whose inertia no rigid body has: a principal moment above the sum of the other
+    two (ixx + iyy < izz for a diagonal one) or below zero. The derivation still uses it as written,
+    but a physics engine refuses the file (MuJoCo: "inertia must satisfy A + B >= C")."""
+    notes = []
+    for name, link in rd.links.items():
+        if link.inertial is None or link.inertial.mass <= 0:
+            continue
+        lam = np.linalg.eigvalsh(0.5 * (link.inertial.inertia + link.inertial.inertia.T))
+        tol = 1e-9 * max(float(np.abs(lam).max()), 1e-300)
+        if lam[0] < -tol or lam[2] > lam[0] + lam[1] + tol:
+            notes.append(f"link '{name}': its inertia's principal moments {', '.join(f'{v:.3g}' for v in lam)} break "
+                         "A + B >= C: no rigid body has them (used as written; MuJoCo refuses such a file)")
+    return notes
+
+
 def _no_axis(rd: _Reader, joints) -> str:
     """The end of an error about joint axes when some of ``joints`` have no <axis> (URDF then takes
     1 0 0, the x axis of the joint's frame, which a wheel's axle seldom is): empty otherwise."""
@@ -326,7 +342,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
     for jn in [*passive, *wheel_radius]:
         if jn not in rd.joints:
             raise UrdfError(where, f"no joint '{jn}' in the file (joints: {', '.join(rd.joints) or 'none'})")
-    notes: list[str] = []
+    notes: list[str] = [*_impossible_inertias(rd)]
     tilted: list[tuple[str, float, str]] = []
     bodies: dict[str, _Body] = {}
     wheels: list[_Wheel] = []

@@ -177,6 +177,18 @@ def test_near_horizontal_axes_are_accepted_with_one_line(tmp_path):
     assert not [n for n in read_urdf(_exact(uf.CART, tmp_path)).notes if "taken as horizontal" in n]
 
 
+def test_an_inertia_no_rigid_body_has_is_noted(tmp_path):
+    """A principal moment above the sum of the other two (MuJoCo refuses the file): one note naming the
+    link; the shipped files have none."""
+    path = tmp_path / "thin.urdf"
+    path.write_text(uf.DIFF.replace(uf.inertial(0.5, 0.002, 0.004, 0.002), uf.inertial(0.5, 0.001, 0.004, 0.001), 1))
+    notes = [n for n in read_urdf(path).notes if "A + B >= C" in n]
+    assert len(notes) == 1 and notes[0].startswith("link 'wheel_right': its inertia's principal moments 0.001, 0.001, "
+                                                   "0.004 break A + B >= C"), notes
+    for shipped in (uf.PAPER, uf.CART):
+        assert not [n for n in read_urdf(shipped).notes if "A + B >= C" in n]
+
+
 def test_a_passive_caster_adds_mass_and_no_constraint(tmp_path):
     caster = [uf.link("swivel", uf.inertial(0.1, 1e-4, 1e-4, 1e-4)),
               uf.joint("swivel_joint", "continuous", "chassis", "swivel", "0.4 0 0", axis="0 0 1"),
