@@ -22,3 +22,14 @@ def test_figure_eight_on_both_backends(scenario, final):
         assert all(p["holds"] for p in m["projections"].values())
     py = nhcodegen.simulate(scenario, backend="python", t_end=3.0)
     np.testing.assert_allclose(py.states, c.states[: len(py.states)], rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("scenario", ["cart_figure8", "cart_figure8_paper"])
+def test_the_true_robot_is_the_urdfs(scenario):
+    """The scenarios' [robot_params] say they are cart.urdf's values: the derived module's defaults (read
+    from the URDF at derive time), so that a change of the file reaches the runs."""
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    sc = load_scenario(scenario)
+    m = nhcodegen.load(sc.module_name)
+    assert sc.robot_params == pytest.approx(dict(m.PHYSICAL_DEFAULTS), rel=1e-12)
