@@ -17,6 +17,7 @@ import numpy as np
 
 from nhcodegen.errors import ScenarioError
 from nhcodegen.runtime.plants import make_plant
+from nhcodegen.runtime.plants.table import MUJOCO_TIMESTEP
 from nhcodegen.runtime.sampled.digital_controller import DigitalController
 from nhcodegen.runtime.sampled.loop import Clock, TabulatedReference, run_sampled
 from nhcodegen.runtime.sampled.sensors import Sensors
@@ -61,7 +62,7 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
     grid = 1e-3 if abs(T / 1e-3 - round(T / 1e-3)) < 1e-9 and abs(control.delay / 1e-3 - round(control.delay / 1e-3)) < 1e-9 \
         else T
     if budget is not None:
-        plant_step = float(table.get("timestep", T))
+        plant_step = float(table.get("timestep", MUJOCO_TIMESTEP if table.get("kind") == "mujoco" else T))
         n_ref = len(model.REF_NAMES)
         width = 2 * (len(model.Q_NAMES) + len(model.NU_NAMES)) + len(sc.state_names) + 4 * len(model.TAU_NAMES)
         # per row: the loop's 9 small arrays (their values, and about 120 bytes of each object) until they
