@@ -9,6 +9,7 @@ import math
 import sys
 from pathlib import Path
 
+from nhcodegen.commands.output_files import OutputError, absolute_output
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.identification import identify, read_log
 
@@ -30,6 +31,19 @@ def _figure(path: Path, fit: dict, names) -> None:
     save_figure(fig, path, dpi=100)
 
 
+def _output_folder(out: Path) -> Path:
+    """``out`` made (its files are written into it beside what it holds); OutputError when it is a file
+    or cannot be made."""
+    path = absolute_output(out)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"--out {out} is an existing file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"--out {out}: cannot create it ({exc.strerror or exc})") from None
+    return path
+
+
 def identify_command(args: argparse.Namespace) -> int:
     """The CLI: load the module, read the log, fit, write identified.json and identified.png."""
     from nhcodegen.runtime.loader import load
@@ -45,7 +59,7 @@ def identify_command(args: argparse.Namespace) -> int:
     log = read_log(Path(args.log), names)
     fit = identify(model, log, args.cutoff, args.torque)
     out = Path(args.out) if args.out else Path("results") / f"{args.robot}_identified"
-    out.mkdir(parents=True, exist_ok=True)
+    _output_folder(out)
     (out / "identified.json").write_text(json.dumps(fit["result"], indent=2, allow_nan=False) + "\n")
     if not args.no_figures:
         _figure(out / "identified.png", fit, list(model.NU_NAMES))
@@ -82,10 +96,14 @@ def _excitation_command(args: argparse.Namespace) -> int:
     if not (math.isfinite(dt) and 0 < dt <= args.t_end / 10):
         raise NhcodegenError(f"--dt {dt:g}: the designed run's step must be more than 0 and at most a tenth of "
                              f"--t-end ({args.t_end:g} s)")
+    if abs(args.t_end / dt - round(args.t_end / dt)) > 1e-9 * (args.t_end / dt):
+        raise NhcodegenError(f"--dt {dt:g}: --t-end ({args.t_end:g} s) must be a whole number of steps")
+    out = Path(args.out) if args.out else Path("results") / f"{args.robot}_excitation"
+    if absolute_output(out).exists() and not absolute_output(out).is_dir():  # before the candidates' runs
+        raise OutputError(f"--out {out} is an existing file, not a folder")
     scenario, scored = design_excitation(args.robot, args.tau_max, t_end=args.t_end, candidates=args.candidates,
                                          dt=dt)
-    out = Path(args.out) if args.out else Path("results") / f"{args.robot}_excitation"
-    out.mkdir(parents=True, exist_ok=True)
+    _output_folder(out)
     (out / "excitation.toml").write_text(to_toml(scenario))
     conds = ", ".join(f"{c.condition_number:.3g}" for c in scored)
     print(f"{len(scored)} candidates, condition numbers {conds}")

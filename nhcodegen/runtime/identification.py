@@ -52,6 +52,9 @@ def read_log(path: Path, names: list[str]) -> dict[str, np.ndarray]:
     missing = [n for n in ["t", *names] if n not in head]
     if missing:
         raise NhcodegenError(f"log {path}: missing column(s) {', '.join(missing)} (needs t, {', '.join(names)})")
+    twice = [n for n in ["t", *names] if head.count(n) > 1]
+    if twice:
+        raise NhcodegenError(f"log {path}: column '{twice[0]}' appears {head.count(twice[0])} times; which one is meant?")
     out = {}
     for n in ["t", *names]:
         j = head.index(n)
@@ -69,10 +72,19 @@ def read_log(path: Path, names: list[str]) -> dict[str, np.ndarray]:
 
 
 def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float) -> np.ndarray:
-    """Zero-phase 4th-order Butterworth low-pass along axis 0 (filtfilt) at ``cutoff`` Hz."""
+    """Zero-phase 4th-order Butterworth low-pass along axis 0 (filtfilt) at ``cutoff`` Hz. The filter
+    assumes equal steps: a log whose steps differ (beyond the rounding of its written times) is refused,
+    naming the first uneven row, rather than filtered as if it were uniform."""
     from scipy.signal import butter, filtfilt
 
-    fs = 1.0 / float(np.median(np.diff(t)))
+    steps = np.diff(t)
+    h = float(np.median(steps))
+    uneven = np.flatnonzero(np.abs(steps - h) > 1e-6 * h)
+    if uneven.size:
+        k = int(uneven[0])
+        raise NhcodegenError(f"--cutoff needs a log sampled at equal steps: the step before row {k + 3} is "
+                             f"{steps[k]:g} s, against the log's {h:g} s (resample the log, or leave --cutoff out)")
+    fs = 1.0 / h
     if not 0 < cutoff < fs / 2:
         raise NhcodegenError(f"--cutoff must lie in (0, {fs / 2:g}) Hz, the Nyquist frequency of the log")
     b, a = butter(4, cutoff / (fs / 2))
@@ -93,7 +105,7 @@ def regression_rows(model, log: dict, cutoff: float | None = None, torque: str =
     q = np.column_stack([log[n] for n in q_names])
     nu = np.column_stack([log[n] for n in nu_names])
     tau = np.column_stack([log[n] for n in tau_names])
-    if cutoff:
+    if cutoff is not None:
         q, nu, tau = (lowpass(x, t, cutoff) for x in (q, nu, tau))
     dt = np.diff(t)[:, None]
     q_mid, nu_mid = (q[1:] + q[:-1]) / 2, (nu[1:] + nu[:-1]) / 2

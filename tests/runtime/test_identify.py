@@ -276,8 +276,36 @@ def test_design_excitation_says_when_the_loop_is_too_stiff_for_its_step(tmp_path
     (["--design-excitation", "--tau-max", "2", "--dt", "0"], "--dt 0: the designed run's step must be more than 0"),
     (["--design-excitation", "--tau-max", "2", "--t-end", "1", "--dt", "0.5"], "at most a tenth of --t-end (1 s)"),
     (["log.csv", "--dt", "0.01"], "--dt goes with --design-excitation"),
+    (["--design-excitation", "--tau-max", "2", "--dt", "0.003"], "--t-end (40 s) must be a whole number of steps"),
 ])
 def test_identify_refuses_a_bad_dt_in_one_line(args, message, capsys):
     assert main(["identify", "diffdrive", *args]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_logs_the_fit_would_misread_are_refused(tmp_path, diffdrive_log, capsys):
+    """Found by a hostile tester: a column given twice (the first was taken silently), --cutoff on a log
+    of unequal steps (the filter assumes equal ones: p came out 20 % low with a confident std), --cutoff 0
+    (taken as no filter while recorded as 0 Hz), and --out naming a file (a traceback)."""
+    (tmp_path / "twice.csv").write_text("t,x,x\n0,1,5\n1,2,5\n2,3,5\n3,4,5\n")
+    with pytest.raises(NhcodegenError, match="column 'x' appears 2 times"):
+        read_log(tmp_path / "twice.csv", ["x"])
+    m, log, _ = diffdrive_log
+    keep = np.arange(len(log["t"])) % 3 != 2  # every third sample dropped: steps of DT and 2 DT
+    uneven = {k: v[keep] for k, v in log.items()}
+    with pytest.raises(NhcodegenError, match=r"--cutoff needs a log sampled at equal steps: the step before row 4 is "
+                                             r"0.008 s, against the log's 0.004 s"):
+        identify(m, uneven, 5.0)
+    identify(m, uneven, None)  # without the filter unequal steps are fine
+    with pytest.raises(NhcodegenError, match=r"--cutoff must lie in \(0, "):
+        identify(m, log, 0.0)
+    _write(tmp_path / "log.csv", log)
+    (tmp_path / "afile").write_text("x")
+    assert main(["identify", "diffdrive", str(tmp_path / "log.csv"), "--out", str(tmp_path / "afile"),
+                 "--no-figures"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("is an existing file, not a folder") and len(err.splitlines()) == 1
+    assert main(["identify", "diffdrive", "--design-excitation", "--tau-max", "2", "--out",
+                 str(tmp_path / "afile")]) == 2
+    assert capsys.readouterr().err.strip().endswith("is an existing file, not a folder")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nhcodegen.errors import NhcodegenError
+from nhcodegen.errors import NhcodegenError, SimulationError
 
 GRID_HZ = np.arange(0.05, 1.51, 0.05)
 SINES = 3
@@ -116,7 +116,7 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
             runs += 1
             try:
                 res = simulate(from_dict(data, f"{module} excitation"), backend=backend, sample=dt)
-            except NhcodegenError as exc:  # e.g. the state became non-finite: too much, back off
+            except SimulationError as exc:  # the state became non-finite: too much, back off (a bad scenario is raised)
                 amp, peak = amp / 2, float("inf")
                 failed, last_failure = failed + 1, str(exc)
                 continue
