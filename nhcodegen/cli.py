@@ -232,7 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on a dask.distributed cluster, e.g. tcp://127.0.0.1:8786")
     w.add_argument("--chunk", type=int, default=32,
                    help="runs per task (default: 32; any count works, a multiple of the batch loop's lanes, "
-                        "8 in double, fills every block)")
+                        "8 in double, fills every block; results agree across counts to about 1e-12, as the "
+                        "lanes' vector sin and cos do with libm's)")
     w.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="how long to wait for the --scheduler and its first worker (default: 10)")
     w.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_sweep); while the "

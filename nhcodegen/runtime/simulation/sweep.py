@@ -176,6 +176,11 @@ def _rows(sc: Scenario, params: np.ndarray, outs: list[dict], names, first: int 
             row[f"max_abs_{s}"] = float(metrics[j, i, 1])
             row[f"final_{s}"] = float(metrics[j, i, 2])
         row["final_V2"] = float(metrics[j, out_names.index("V2"), 2])
+        if st != 0:  # a failed run's metrics cover only its samples before the failure: none is reported,
+            # and max_abs is inf (it blew up), so that no filter on the columns takes it for a good run
+            for s in mod.ERROR_NAMES:
+                row[f"rms_{s}"], row[f"max_abs_{s}"], row[f"final_{s}"] = math.nan, math.inf, math.nan
+            row["final_V2"] = math.nan
         rows.append(row)
     return rows
 

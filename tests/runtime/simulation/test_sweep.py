@@ -36,6 +36,9 @@ def test_failed_runs_are_recorded_not_fatal(short):
     assert status[4] == "failed" and res.rows[4]["reason"]
     assert [s for i, s in enumerate(status) if i not in (2, 4)] == ["ok"] * 4
     assert res.summary()["failed"] == 2
+    for j in (2, 4):  # a failed run reports no metrics, and a max |e| no filter takes for a good run
+        row = res.rows[j]
+        assert row["max_abs_e1"] == np.inf and np.isnan(row["rms_e1"]) and np.isnan(row["final_V2"])
 
 
 def test_serial_pool_and_dask_agree_run_for_run(short):
