@@ -296,18 +296,20 @@ class DigitalController:
 
     def reported_q_r(self, t: float, reference) -> np.ndarray:
         """q_r at t, for the true errors in metrics. The controller's own q_r, except when it compensates
-        (its q_r is then at t + D): then q_r from q_r(0) by the controller's own scheme, one Euler step
-        (eq. 33) per control period, so that the errors are measured against the path an uncompensated
-        run reports (the same path as D -> 0), not one integrated more finely."""
+        (its q_r is then at t + D): then q_r from q_r(0) by the controller's own scheme, one step of its
+        integrator (Euler or RK4 of eq. 33) per control period, so that the errors are measured against the
+        path an uncompensated run reports (the same path as D -> 0), not one integrated more finely."""
         if not self._ahead:
             return self.q_r.copy()
         if self._q_r_now is None:
             self._q_r_now = (self._q_r0.copy(), 0)
         q_r, k = self._q_r_now
         T = self.control.period
-        while k < round(t / T):  # the samples are at k T
-            u_r, _ = self._ref(reference, k * T)
-            q_r = q_r + T * np.asarray(self.m.reference_rhs(q_r, u_r, self.design)).ravel()
+        def rate(x, s):  # eq. (33) at k T + s
+            return np.asarray(self.m.reference_rhs(x, self._ref(reference, k * T + s)[0], self.design)).ravel()
+
+        while k < round(t / T):  # the samples are at k T; the controller's integrator (q_r's rate is its own)
+            q_r = q_r + T * rate(q_r, 0.0) if self.control.integrator == "euler" else rk4_step(rate, q_r, T, 0.0, T / 2, T)
             k += 1
         self._q_r_now = (q_r, k)
         return q_r.copy()

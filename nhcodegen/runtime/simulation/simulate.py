@@ -344,7 +344,9 @@ def _context(sc: Scenario, backend: str, method: str, t_end, dt, sample, progres
     n_ref = len(model.REF_NAMES) if sc.closed_loop else 2 * len(model.TAU_NAMES)
     what = f"scenario {sc.source} ({t_end:g} s at dt = {dt:g} s, samples every {sample:g} s)"
     # what every path stores; the paths that sample the reference at each half step check that too
-    budget.check_plan(n_steps if method == "rk4" else 0, 8 * (n_steps // stride + 1) * (width + n_ref), what)
+    # (a sampled run stores one row per control period: its own plan, runtime/sampled/scenario_run.py, counts them)
+    budget.check_plan(n_steps if method == "rk4" else 0,
+                      0 if sc.control is not None else 8 * (n_steps // stride + 1) * (width + n_ref), what)
     x0, params = sc.x0(), sc.params()
     signal = sc.reference if sc.closed_loop else sc.inputs
     check_names(signal, model.REF_NAMES[: len(model.REF_NAMES) // 2] if sc.closed_loop else model.TAU_NAMES,

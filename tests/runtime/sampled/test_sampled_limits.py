@@ -59,3 +59,15 @@ def test_adaptation_off_with_robust_laws_is_refused(tmp_path, capsys):
     p = _scenario(tmp_path, NOISY.replace("[adaptation]\n", "[adaptation]\nenabled = false\n"))
     err = one_line(capsys, main(["simulate", str(p), "--no-figures", "--out", str(tmp_path / "o")]))
     assert "key 'adaptation.leakage' modifies the update laws, which adaptation.enabled = false turns off" in err
+
+
+def test_a_fine_plant_step_is_charged_for_the_rows_a_sampled_run_stores():
+    """One row per control period, not per plant step: the continuous run's memory estimate (a row per
+    step) refused a 2 us model-plant step (a reviewer); here a budget between the two."""
+    import nhcodegen
+    from nhcodegen.runtime.simulation.budget import Budget
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    sc = load_scenario(ROOT / "nhcodegen" / "scenarios" / "fukao2000_noisy.toml")
+    res = nhcodegen.simulate(sc, backend="c", t_end=2.0, dt=1e-4, budget=Budget(max_memory_bytes=2_000_000))
+    assert res.metrics["completed"] and res.t.size == 101

@@ -84,13 +84,15 @@ def test_20_ms_at_100_hz_holds_with_the_predictor_and_diverges_without(backend):
     assert np.abs(final(held)).max() < 0.01
 
 
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_the_predictors_errors_are_taken_against_the_uncompensated_runs_reference(backend):
+def test_the_predictors_errors_are_taken_against_the_uncompensated_runs_reference(backend, integrator):
     """With compensate, q_r runs a delay ahead and the reported q_r(t) is integrated apart: by the
-    controller's scheme (one Euler step per period), so that a vanishing delay reports the uncompensated
+    controller's scheme (one step of its integrator per period), so that a vanishing delay reports the uncompensated
     run's errors (it reported e1 4.9e-3 against 2.6e-3 when that q_r was integrated at 1 ms)."""
-    plain = nhcodegen.simulate(paper(control={"rate": 100.0}), backend=backend)
-    tiny = nhcodegen.simulate(paper(control={"rate": 100.0, "delay": 1e-13, "compensate": True}), backend=backend)
+    base = {"rate": 100.0, "integrator": integrator}
+    plain = nhcodegen.simulate(paper(control=base), backend=backend)
+    tiny = nhcodegen.simulate(paper(control={**base, "delay": 1e-13, "compensate": True}), backend=backend)
     np.testing.assert_allclose(final(tiny), final(plain), rtol=1e-9, atol=1e-12)
     i = plain.state_names.index("x_r")
     np.testing.assert_allclose(tiny.states[:, i], plain.states[:, i], rtol=1e-12)
