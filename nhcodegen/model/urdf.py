@@ -244,7 +244,7 @@ class _Reader:
             raise UrdfError(self.where, f"joint '{name}' needs <parent link=...> and <child link=...>")
         xyz, R = self._origin(el, f"joint '{name}'")
         a = el.find("axis")
-        if a is None:
+        if a is None or a.get("xyz") is None:
             self.no_axis.add(name)
         axis = self._floats(a.get("xyz") if a is not None else None, 3, f"joint '{name}' axis", "1 0 0")
         if np.linalg.norm(axis) == 0:

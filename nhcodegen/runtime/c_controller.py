@@ -113,7 +113,7 @@ class CController:
         ``strict`` is False: then tau is returned as the C step wrote it (a sampled-data loop reports the
         divergence with its time)."""
         n, nq = self.sizes, self.sizes["q"]
-        if not (isinstance(dt, (int, float, np.floating, np.integer)) and math.isfinite(dt) and dt > 0):
+        if isinstance(dt, bool) or not (isinstance(dt, (int, float, np.floating, np.integer)) and math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a finite number of seconds > 0, got {dt!r} (the controller is not advanced)")
         self._meas[:nq] = _vector("q", q, nq)
         self._meas[nq:] = _vector("q_dot", q_dot, nq)

@@ -11,7 +11,7 @@ from conftest import MODULES, ROOT
 # a comment ending in "N operation(s) */", then one function definition up to its closing brace
 COUNTED = re.compile(r"/\* ([^\n]*?): (\d+) operations? \*/\n\w+ int (\w+)\(.*?\n\}\n", re.S)
 TEMPORARY = re.compile(r"_real t\d+ = ")
-HOISTED = re.compile(r": pre \((\d+) operations, the parameters' part\) then core \((\d+)\) \*/\n\w+ int (\w+)\(")
+HOISTED = re.compile(r": pre \((\d+) operations?, the parameters' part\) then core \((\d+)\) \*/\n\w+ int (\w+)\(")
 
 
 def _body(src: str, signature: str) -> str:
