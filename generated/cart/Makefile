@@ -10,7 +10,7 @@ all: libcart.so libcart.a
 # the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
 # `make NHCODEGEN_REAL=float` after a double build rebuilds everything
 cart.real: FORCE
-	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+	@test "$$(cat $@ 2>/dev/null)" = '$(NHCODEGEN_REAL)' || echo '$(NHCODEGEN_REAL)' > $@
 
 libcart.so: cart.c cart.h cart.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ cart.c -lm

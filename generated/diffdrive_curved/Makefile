@@ -10,7 +10,7 @@ all: libdiffdrive_curved.so libdiffdrive_curved.a
 # the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
 # `make NHCODEGEN_REAL=float` after a double build rebuilds everything
 diffdrive_curved.real: FORCE
-	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+	@test "$$(cat $@ 2>/dev/null)" = '$(NHCODEGEN_REAL)' || echo '$(NHCODEGEN_REAL)' > $@
 
 libdiffdrive_curved.so: diffdrive_curved.c diffdrive_curved.h diffdrive_curved.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_curved.c -lm

@@ -10,7 +10,7 @@ all: libdiffdrive_kanayama.so libdiffdrive_kanayama.a
 # the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
 # `make NHCODEGEN_REAL=float` after a double build rebuilds everything
 diffdrive_kanayama.real: FORCE
-	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+	@test "$$(cat $@ 2>/dev/null)" = '$(NHCODEGEN_REAL)' || echo '$(NHCODEGEN_REAL)' > $@
 
 libdiffdrive_kanayama.so: diffdrive_kanayama.c diffdrive_kanayama.h diffdrive_kanayama.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_kanayama.c -lm

@@ -10,7 +10,7 @@ all: libdiffdrive_scheduled.so libdiffdrive_scheduled.a
 # the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
 # `make NHCODEGEN_REAL=float` after a double build rebuilds everything
 diffdrive_scheduled.real: FORCE
-	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+	@test "$$(cat $@ 2>/dev/null)" = '$(NHCODEGEN_REAL)' || echo '$(NHCODEGEN_REAL)' > $@
 
 libdiffdrive_scheduled.so: diffdrive_scheduled.c diffdrive_scheduled.h diffdrive_scheduled.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ diffdrive_scheduled.c -lm

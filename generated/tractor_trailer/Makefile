@@ -10,7 +10,7 @@ all: libtractor_trailer.so libtractor_trailer.a
 # the precision the products were built in: rewritten when NHCODEGEN_REAL changes, so that
 # `make NHCODEGEN_REAL=float` after a double build rebuilds everything
 tractor_trailer.real: FORCE
-	@echo '$(NHCODEGEN_REAL)' | cmp -s - $@ || echo '$(NHCODEGEN_REAL)' > $@
+	@test "$$(cat $@ 2>/dev/null)" = '$(NHCODEGEN_REAL)' || echo '$(NHCODEGEN_REAL)' > $@
 
 libtractor_trailer.so: tractor_trailer.c tractor_trailer.h tractor_trailer.real
 	$(CC) $(CFLAGS) -DNHCODEGEN_REAL=$(NHCODEGEN_REAL) -fPIC -shared -o $@ tractor_trailer.c -lm
