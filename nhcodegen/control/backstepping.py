@@ -71,7 +71,9 @@ def _check_symbols(name: str, expr, allowed: set, robot) -> None:
             f"{name} contains the unknown parameter(s) {', '.join(unknown)}; the controller cannot use them "
             "(Assumption III.1)",
         )
-    raise ControllerError(robot.name, f"{name} contains undeclared symbol(s) {', '.join(sorted(map(str, extra)))}")
+    raise ControllerError(robot.name, f"{name} contains undeclared symbol(s) {', '.join(sorted(map(str, extra)))} (a "
+                                      "gain needs its value in the controller's gains, a parameter its value in the "
+                                      "robot's parameters)")
 
 
 def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
@@ -86,6 +88,13 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
         raise ControllerError(r.name, "the controller design needs the expanded derivation: derive(robot, factor=False)")
     n_nu = len(r.nu)
     dq = sp.Matrix(r.q.dq)
+    taken = {str(s): what for what, syms in (("a physical parameter of the robot", r.parameters), ("a coordinate", r.q.q),
+                                              ("a reference state", K.q_r), ("an estimate", K.a_hat),
+                                              ("a reference input", K.u_r)) for s in syms}
+    for g in K.gains:
+        if str(g) in taken:  # the generated design vector would carry the parameter's value, not the gain's
+            raise ControllerError(r.name, f"controller '{K.name}': gain '{g}' is also {taken[str(g)]}; give the gain a "
+                                          "name of its own")
     gains = {str(g): g for g in K.gains}
     for g in GAIN_NAMES:
         if g not in gains:

@@ -103,6 +103,11 @@ class KinematicController:
         theorem = ("k_d", "gamma", "lambda")
         given = {k: v for k, v in given.items() if k not in theorem or k in public.values()}
         states = [str(v) for v in (*self.q_r, *self.a_hat)]  # e.g. a filter state of the reference in [0, 1]
+        used = {str(s) for e in (*self.nu_c, *self.T, self.V1) for s in sp.sympify(e).free_symbols}
+        for k in given:
+            if k not in public.values() and k not in states and k in used:
+                raise ControllerError(f"controller '{self.name}'", f"'{k}' has a domain but no value in gains: give "
+                                                                 f"gains={{{k}: ...}} (its default)")
         self.domains = check_domains(given, [*public.values(), *states], f"controller '{self.name}'")
         from nhcodegen.domains import describe, in_domain
 

@@ -189,6 +189,9 @@ class Robot:
         self.holonomic = self._holonomic_rows()
         self.parameters = {sp.Symbol(str(k)): float(v) for k, v in dict(self.parameters).items()}
         self.unknown = tuple(sp.Symbol(str(u)) for u in self.unknown)
+        twice = sorted({str(u) for u in self.unknown if self.unknown.count(u) > 1})
+        if twice:
+            raise ModelError(self.name, f"unknown names {', '.join(twice)} twice")
         for u in self.unknown:
             if u not in self.parameters:
                 raise ModelError(self.name, f"unknown parameter '{u}' is not among the parameters")

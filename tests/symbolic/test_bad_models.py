@@ -40,6 +40,10 @@ def test_A_rank_deficient_meets_a_library_controller_first():
         library.paper(robot)
 
 
+def test_an_unknown_named_twice():
+    expect(lambda: diffdrive(unknown=[*dd.robot.unknown, dd.robot.unknown[0]]), f"unknown names {dd.robot.unknown[0]} twice")
+
+
 def test_explicit_S_not_in_null_space():
     S = uni.S.copy()
     S[2, 1] = 0

@@ -1,0 +1,49 @@
+"""A controller's gains are its own names: a gain named like a physical parameter (the generated design
+vector then carried the parameter's true value, unknown or not, and the gain's default was lost) or a
+coordinate is refused, and a domain given to a symbol that has no value in the gains names that."""
+
+import pytest
+import sympy as sp
+
+from nhcodegen.control.backstepping import backstepping
+from nhcodegen.errors import ControllerError
+from nhcodegen.model import Coordinates, KinematicController, Robot
+from nhcodegen.symbolic.derivation import derive
+
+q = Coordinates("xs ys phi")
+xs, ys, phi = q.q
+m, I, L = sp.symbols("m I L")
+c, s = sp.cos(phi), sp.sin(phi)
+ROBOT = Robot(name="offset", q=q, pose=(xs, ys, phi), A=sp.Matrix([[s, -c, L]]),
+              T=m / 2 * ((q.dq[0] + L * s * q.dq[2]) ** 2 + (q.dq[1] - L * c * q.dq[2]) ** 2) + I / 2 * q.dq[2] ** 2, U=0,
+              B=sp.Matrix([[c, 0], [s, 0], [0, 1]]), S=sp.Matrix([[c, -L * s], [s, L * c], [0, 1]]),
+              parameters={m: 8.0, I: 0.6, L: 0.25}, unknown=[m, I], nu_names=("v", "w"), input_names=("F", "Mz"))
+x_r, y_r, u1, u2 = sp.symbols("x_r y_r u1 u2")
+K, k_d, gamma, lambda_ = sp.symbols("K k_d gamma lambda_")
+E = sp.Matrix([x_r - xs, y_r - ys])
+RINV = sp.Matrix([[c, s], [-s / L, c / L]])
+
+
+def point(gain, **kw):
+    return KinematicController(name="point", q_r=(x_r, y_r), q_r_dot=sp.Matrix([u1, u2]), u_r=(u1, u2), a_hat=(), a=(),
+                               nu_c=RINV * (sp.Matrix([u1, u2]) + gain * E), T=sp.zeros(0, 1), V1=(E[0]**2 + E[1]**2) / 2,
+                               gains={K: 1.0, k_d: 5.0, gamma: 1.0, lambda_: 1.0, **kw.pop("extra", {})}, **kw)
+
+
+@pytest.mark.parametrize(("symbol", "what"), [(m, "a physical parameter of the robot"),
+                                              (L, "a physical parameter of the robot"), (xs, "a coordinate")])
+def test_a_gain_named_like_a_parameter_or_coordinate_is_refused(symbol, what):
+    D = derive(ROBOT, factor=False)
+    with pytest.raises(ControllerError, match=rf"controller 'point': gain '{symbol}' is also {what}; give the gain a name"):
+        backstepping(D, point(K * symbol, extra={symbol: 3.0}))
+
+
+def test_the_design_with_gains_of_their_own_goes_through():
+    C = backstepping(derive(ROBOT, factor=False), point(K))
+    assert [str(d) for d in C.design] == ["L", "K", "k_d", "gamma", "lambda_"]
+
+
+def test_a_domain_for_a_symbol_without_a_value_says_so():
+    Kx = sp.Symbol("Kx")
+    with pytest.raises(ControllerError, match=r"'Kx' has a domain but no value in gains: give gains=\{Kx: \.\.\.\}"):
+        point(Kx, domains={Kx: "positive"})
