@@ -244,9 +244,18 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    """A warning as the command prints it: one line, no source location (it is the user's input at fault)."""
+    text = str(message)
+    return f"nhcodegen: warning: {text.removeprefix('nhcodegen: ')}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default: sys.argv); an NhcodegenError becomes one line on stderr and
-    exit status 2. Returns the exit status."""
+    exit status 2, a warning one line too. Returns the exit status."""
+    import warnings
+
+    warnings.formatwarning = _one_line_warning
     ap = build_parser()
     args = ap.parse_args(argv)
     try:

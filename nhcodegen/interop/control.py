@@ -129,7 +129,7 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
         idx = [k for k in range(len(states)) if k not in drop]
         dropped = [states[k] for k in drop]
         A, B, states = A[np.ix_(idx, idx)], B[idx], [states[k] for k in idx]
-    _warn_uncontrollable(robot, A, B, states)
+    _warn_uncontrollable(robot, A, B, states, minimal)
     n = len(states)
     sys = ct.ss(A, B, np.eye(n), np.zeros((n, len(m.TAU_NAMES))), inputs=list(m.TAU_NAMES), states=states,
                 outputs=states, name=f"{robot}_linearized")
@@ -138,8 +138,9 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
     return sys
 
 
-def _warn_uncontrollable(robot: str, A, B, states) -> None:
-    """A warning naming the states of the directions [B, AB, ...] misses, if any."""
+def _warn_uncontrollable(robot: str, A, B, states, minimal: bool = False) -> None:
+    """A warning naming the states of the directions [B, AB, ...] misses, if any; the remedy it names
+    depends on whether the repeated coordinates are already dropped (``minimal``)."""
     import warnings
 
     from nhcodegen.runtime.linearization import uncontrollable_directions
@@ -150,5 +151,8 @@ def _warn_uncontrollable(robot: str, A, B, states) -> None:
     names = sorted({states[int(np.argmax(np.abs(w)))] for w in W}
                    | {states[k] for w in W for k in np.flatnonzero(np.abs(w) > 0.1)})
     warnings.warn(f"{robot}: the linearization has controllability rank {A.shape[0] - W.shape[0]} of {A.shape[0]}: "
-                  f"{W.shape[0]} uncontrollable mode(s) in {', '.join(names)} (linearize(..., minimal=True) drops "
-                  "coordinates that repeat others)", stacklevel=3)
+                  f"{W.shape[0]} uncontrollable mode(s) in {', '.join(names)} "
+                  + ("(in the minimal coordinates: at rest a nonholonomic robot is not controllable to first order, "
+                     "and a coordinate kept with keep= may repeat others)" if minimal
+                     else "(linearize(..., minimal=True) drops coordinates that repeat others)"),
+                  stacklevel=3)

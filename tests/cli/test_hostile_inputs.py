@@ -279,6 +279,10 @@ def test_a_generated_package_in_the_current_folder_is_reported(tmp_path):
                            "--t-end", "0.1", "--no-figures", "--out", str(tmp_path / "o")],
                           capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert "generated.diffdrive is imported from" in proc.stderr, proc.stderr
+    # the command's warnings are one line each, without Python's file:line and source line
+    warned = [ln for ln in proc.stderr.splitlines() if "imported from" in ln]
+    assert warned and all(ln.startswith("nhcodegen: warning: ") for ln in warned), proc.stderr
+    assert "UserWarning" not in proc.stderr and "generated_module(robot)" not in proc.stderr, proc.stderr
 
 
 def _cli_in(folder: Path, *argv: str) -> subprocess.CompletedProcess:

@@ -40,6 +40,7 @@ def test_minimal_linearization_drops_the_wheel_angles_and_is_controllable(python
 
 
 def test_keep_holds_a_coordinate():
-    with pytest.warns(UserWarning, match="rank 5 of 6"):
+    with pytest.warns(UserWarning, match="rank 5 of 6.*in the minimal coordinates") as got:
         sys = linearize("diffdrive", X0, [0.0, 0.0], minimal=True, keep=("x", "y", "phi", "theta_l"))
+    assert "minimal=True) drops" not in str(got[0].message)  # it does not suggest the option in use
     assert "theta_l" in sys.state_labels and sys.dropped == ("theta_r",)
