@@ -9,7 +9,7 @@ import math
 import sys
 from pathlib import Path
 
-from nhcodegen.commands.output_files import OutputError, absolute_output
+from nhcodegen.commands.output_files import OutputError, not_a_file
 from nhcodegen.errors import NhcodegenError
 from nhcodegen.runtime.identification import identify, read_log
 
@@ -34,9 +34,7 @@ def _figure(path: Path, fit: dict, names) -> None:
 def _output_folder(out: Path) -> Path:
     """``out`` made (its files are written into it beside what it holds); OutputError when it is a file
     or cannot be made."""
-    path = absolute_output(out)
-    if path.exists() and not path.is_dir():
-        raise OutputError(f"--out {out} is an existing file, not a folder")
+    path = not_a_file(out)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -99,8 +97,7 @@ def _excitation_command(args: argparse.Namespace) -> int:
     if abs(args.t_end / dt - round(args.t_end / dt)) > 1e-9 * (args.t_end / dt):
         raise NhcodegenError(f"--dt {dt:g}: --t-end ({args.t_end:g} s) must be a whole number of steps")
     out = Path(args.out) if args.out else Path("results") / f"{args.robot}_excitation"
-    if absolute_output(out).exists() and not absolute_output(out).is_dir():  # before the candidates' runs
-        raise OutputError(f"--out {out} is an existing file, not a folder")
+    not_a_file(out)  # before the candidates' runs
     scenario, scored = design_excitation(args.robot, args.tau_max, t_end=args.t_end, candidates=args.candidates,
                                          dt=dt)
     _output_folder(out)

@@ -66,6 +66,14 @@ def absolute_output(out, what: str = "--out") -> Path:
     return path
 
 
+def not_a_file(out) -> Path:
+    """``out`` made absolute (absolute_output), or an OutputError when it names an existing file."""
+    path = absolute_output(out)
+    if path.exists() and not path.is_dir() and not path.is_symlink():
+        raise OutputError(f"--out {path} is an existing file, not a folder")
+    return path
+
+
 def check_output(out) -> Path:
     """The absolute output folder, or an OutputError naming what is wrong with it."""
     if out is None or str(out).strip() == "":
@@ -73,8 +81,7 @@ def check_output(out) -> Path:
     out = absolute_output(out)
     if out.is_symlink():
         raise OutputError(f"--out {out} is a symbolic link; name the folder itself (nhcodegen replaces --out whole)")
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"--out {out} is an existing file, not a folder")
+    not_a_file(out)
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():
         raise OutputError(f"--out {out} is not empty and was not written by nhcodegen; choose a new or empty folder")
     if out.is_dir() and (out / MARKER).is_file():

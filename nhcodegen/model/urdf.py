@@ -458,11 +458,9 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
             kinds.append(kind)
             if kind in ("cylinder", "sphere") and "radius" in attrs:
                 if kind == "cylinder" and abs(abs(float(np.dot(Rc[:, 2], axis_local))) - 1) > AXIS_TOL:
-                    if j.name in rd.no_axis:
-                        raise UrdfError(where, f"wheel '{j.name}': its collision cylinder's axis is not its joint's "
-                                               f"axis{_no_axis(rd, [j.name])}")
+                    hint = _no_axis(rd, [j.name]) or f"; give --wheel-radius {j.name}=R"  # the axis first
                     raise UrdfError(where, f"wheel '{j.name}': its collision cylinder's axis is not its joint's "
-                                           f"axis; give --wheel-radius {j.name}=R")
+                                           f"axis{hint}")
                 radius = rd._floats(attrs["radius"], 1, f"link '{j.child}' {kind} radius", "")[0]
                 break
         if radius is None:

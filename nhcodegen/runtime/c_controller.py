@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import ctypes
 import math
-from collections.abc import Mapping
 
 import numpy as np
 
 from nhcodegen.errors import InputError
+from nhcodegen.runtime.scenario_values import by_name
 
 _LAWS = (("q_r", "reference_rhs"), ("a_hat", "a_hat_dot"), ("theta_hat", "theta_hat_dot"), ("p_hat", "p_hat_dot"))
 
@@ -26,20 +26,6 @@ def _vector(name: str, v, size: int) -> np.ndarray:
     if not np.isfinite(a).all():
         raise InputError(f"{name} contains NaN or inf at index {int(np.flatnonzero(~np.isfinite(a))[0])}")
     return a
-
-
-def _named(name: str, v, names) -> object:
-    """``v`` as a vector in the order of ``names`` when it is a mapping of them (as Scenario.design()
-    gives), else ``v`` itself; InputError naming what is missing or unknown."""
-    if not isinstance(v, Mapping):
-        return v
-    missing = [n for n in names if n not in v]
-    extra = sorted(str(k) for k in v if k not in set(names))
-    if missing or extra:
-        raise InputError(f"{name}: " + "; ".join(
-            ([f"missing {', '.join(missing)}"] if missing else []) + ([f"unknown {', '.join(extra)}"] if extra else []))
-            + f" (expected {', '.join(names)})")
-    return [v[n] for n in names]
 
 
 def layout(module) -> dict[str, int]:
@@ -79,7 +65,7 @@ class CController:
         self._step = getattr(lib, f"{prefix}_controller_step")
         self._step.argtypes = [ctypes.c_void_p, p, p, p, d, p]
         self._step.restype = ctypes.c_int
-        design = _vector("design", _named("design", design, tuple(module.DESIGN_NAMES)), n["design"])
+        design = _vector("design", by_name("design", design, tuple(module.DESIGN_NAMES)), n["design"])
         x0 = _vector("x0 (q_r, a_hat, theta_hat, p_hat)", x0, self.n_state)
         self._init(ctypes.byref(self._struct), design.ctypes.data_as(p), x0.ctypes.data_as(p))
         if tau_limit is not None:

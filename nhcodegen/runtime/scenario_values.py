@@ -1,11 +1,26 @@
 """The validators of values read from scenario and planning files (numbers, table keys): every bad
-value ends in one line naming the file, the key and the rule."""
+value ends in one line naming the file, the key and the rule; and of vectors given by name."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
-from nhcodegen.errors import ScenarioError
+from nhcodegen.errors import InputError, ScenarioError
+
+
+def by_name(what: str, values, names) -> object:
+    """``values`` in the order of ``names`` when it is a mapping of them (as Scenario.design() gives the
+    design), else ``values`` itself; InputError naming what is missing or unknown."""
+    if not isinstance(values, Mapping):
+        return values
+    missing = [n for n in names if n not in values]
+    extra = sorted(str(k) for k in values if k not in set(names))
+    if missing or extra:
+        raise InputError(f"{what} " + "; ".join(([f"lacks {', '.join(repr(n) for n in missing)}"] if missing else [])
+                                                + ([f"has unknown {', '.join(extra)}"] if extra else []))
+                         + f" (expected {', '.join(names)})")
+    return [values[n] for n in names]
 
 
 def number(value, key: str, where: str, *, positive: bool = False, nonnegative: bool = False, integer: bool = False,

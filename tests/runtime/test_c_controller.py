@@ -158,7 +158,7 @@ def test_the_design_may_be_given_by_name():
     q, q_dot = np.zeros(5), np.array([0.2, 0.0, 0.0, 1.0, 1.0])
     np.testing.assert_array_equal(a.step(q, q_dot, [0.3, 0.1], [0.0, 0.0], DT), b.step(q, q_dot, [0.3, 0.1], [0.0, 0.0], DT))
     np.testing.assert_array_equal(a.state, b.state)
-    with pytest.raises(InputError, match=f"design: missing {names[0]}; unknown K9"):
+    with pytest.raises(InputError, match=f"design lacks '{names[0]}'; has unknown K9"):
         m.controller({**{k: v for k, v in by_name.items() if k != names[0]}, "K9": 1.0}, x0)
 
 

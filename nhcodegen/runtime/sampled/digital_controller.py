@@ -50,6 +50,7 @@ import numpy as np
 from nhcodegen.errors import InputError, NhcodegenError
 from nhcodegen.runtime.rk4 import rk4_step
 from nhcodegen.runtime.sampled.settings import ControlSettings, RobustSettings, bounds_arrays
+from nhcodegen.runtime.scenario_values import by_name
 
 
 class DigitalController:
@@ -63,8 +64,7 @@ class DigitalController:
         self.m = mod
         self.control = control
         self.robust = robust or RobustSettings()
-        self.design = np.asarray([design[n] for n in mod.DESIGN_NAMES] if isinstance(design, dict) else design,
-                                 dtype=float)
+        self.design = np.asarray(by_name("design", design, tuple(mod.DESIGN_NAMES)), dtype=float)
         self.x_c = np.asarray(x_c0, dtype=float).copy()
         groups = mod.STATE_GROUPS
         self.n_qr = len(groups["q_r"])

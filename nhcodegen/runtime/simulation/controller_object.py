@@ -13,6 +13,7 @@ import numpy as np
 
 from nhcodegen.errors import InputError
 from nhcodegen.runtime.loader import load
+from nhcodegen.runtime.scenario_values import by_name
 
 
 def _finite(name: str, v) -> np.ndarray:
@@ -31,12 +32,7 @@ class AdaptiveController:
 
     def __init__(self, robot: str, design, q_r0, estimates0, backend: str = "c", adaptation: bool = True) -> None:
         self.m = m = load(robot, backend)
-        if isinstance(design, dict):
-            missing = [n for n in m.DESIGN_NAMES if n not in design]
-            if missing:
-                raise InputError(f"design lacks '{missing[0]}' (DESIGN_NAMES: known parameters and gains)")
-            design = [design[n] for n in m.DESIGN_NAMES]
-        self.design = _finite("design", design)
+        self.design = _finite("design", by_name("design", design, tuple(m.DESIGN_NAMES)))
         self.q_r = _finite("q_r0", q_r0).copy()
         est = [estimates0[n] for n in m.ESTIMATE_NAMES] if isinstance(estimates0, dict) else estimates0
         est = _finite("estimates0", est)
