@@ -70,8 +70,8 @@ def identify_command(args: argparse.Namespace) -> int:
     cond = "inf" if r["condition_number"] is None else f"{r['condition_number']:.3g}"
     print(f"rank {r['rank']} of {len(r['p'])}, condition number {cond}, {r['samples']} samples "
           f"-> {out / 'identified.json'}")
-    if fit["warning"]:
-        print(f"warning: {fit['warning']}", file=sys.stderr)
+    for w in fit["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
     return 0
 
 

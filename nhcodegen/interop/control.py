@@ -18,6 +18,7 @@ import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError
 from nhcodegen.runtime.loader import load
+from nhcodegen.runtime.scenario_values import physical_values
 
 
 def _control():
@@ -37,19 +38,7 @@ def _plant_model(robot: str, backend: str):
 
 
 def _physical(m, robot: str, physical) -> dict[str, float]:
-    values = dict(m.PHYSICAL_DEFAULTS)
-    if physical is None:
-        return values
-    if isinstance(physical, dict):
-        unknown = [k for k in physical if k not in values]
-        if unknown:
-            raise InputError(f"{robot}: no physical parameter '{unknown[0]}' (PHYSICAL_NAMES: {', '.join(values)})")
-        values.update({k: float(v) for k, v in physical.items()})
-        return values
-    arr = np.asarray(physical, dtype=float).ravel()
-    if arr.size != len(values):
-        raise InputError(f"{robot}: physical has {arr.size} entries, expected {len(values)} ({', '.join(values)})")
-    return dict(zip(values, arr.tolist(), strict=True))
+    return physical_values(m, robot, physical)
 
 
 def plant_system(robot: str, physical=None, backend: str = "python", name: str | None = None):
@@ -95,7 +84,7 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
         minimal: in the robot's minimal coordinates: coordinates that only integrate what others
             integrate already are dropped (the paper's robot's wheel angles beside x and phi:
             :func:`nhcodegen.runtime.linearization.redundant_coordinates`), never the pose or ``keep``.
-        keep: coordinate names never dropped (default: POSE_NAMES).
+        keep: coordinate names (Q_NAMES) never dropped, besides the pose (POSE_NAMES); only with ``minimal``.
 
     Returns:
         The StateSpace of the deviations from the trajectory through (x0, u0), with the signal
@@ -115,6 +104,17 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
         raise InputError(f"{robot}: x0 has {x0.size} entries, expected {len(states)} ({', '.join(states)})")
     if u0.size != len(m.TAU_NAMES):
         raise InputError(f"{robot}: u0 has {u0.size} entries, expected {len(m.TAU_NAMES)} ({', '.join(m.TAU_NAMES)})")
+    for what, v, names in (("x0", x0, states), ("u0", u0, m.TAU_NAMES)):
+        bad = np.flatnonzero(~np.isfinite(v))
+        if bad.size:
+            raise InputError(f"{robot}: {what} entry '{names[bad[0]]}' is not a finite number ({v[bad[0]]})")
+    if keep is not None and not minimal:
+        raise InputError(f"{robot}: keep= names the coordinates minimal=True must not drop; without minimal nothing is dropped")
+    if keep is not None:
+        keep = tuple(keep)
+        unknown = [str(k) for k in keep if k not in m.Q_NAMES]
+        if unknown:
+            raise InputError(f"{robot}: keep names '{unknown[0]}', not a coordinate (Q_NAMES: {', '.join(m.Q_NAMES)})")
     f = m.casadi("plant_rhs")
     x, u = ca.SX.sym("x", len(states)), ca.SX.sym("u", len(m.TAU_NAMES))
     out = f(x, u, p)
@@ -124,12 +124,11 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
     if minimal:
         from nhcodegen.runtime.linearization import redundant_coordinates
 
-        keep = tuple(m.POSE_NAMES) if keep is None else tuple(keep)
-        drop = redundant_coordinates(A, B, states, len(m.Q_NAMES), keep)
+        drop = redundant_coordinates(A, B, states, len(m.Q_NAMES), (*m.POSE_NAMES, *(keep or ())))
         idx = [k for k in range(len(states)) if k not in drop]
         dropped = [states[k] for k in drop]
         A, B, states = A[np.ix_(idx, idx)], B[idx], [states[k] for k in idx]
-    _warn_uncontrollable(robot, A, B, states, minimal)
+    _warn_uncontrollable(robot, A, B, states, minimal, at_rest=not np.any(x0[len(m.Q_NAMES):]))
     n = len(states)
     sys = ct.ss(A, B, np.eye(n), np.zeros((n, len(m.TAU_NAMES))), inputs=list(m.TAU_NAMES), states=states,
                 outputs=states, name=f"{robot}_linearized")
@@ -138,7 +137,7 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
     return sys
 
 
-def _warn_uncontrollable(robot: str, A, B, states, minimal: bool = False) -> None:
+def _warn_uncontrollable(robot: str, A, B, states, minimal: bool = False, at_rest: bool = False) -> None:
     """A warning naming the states of the directions [B, AB, ...] misses, if any; the remedy it names
     depends on whether the repeated coordinates are already dropped (``minimal``)."""
     import warnings
@@ -152,7 +151,8 @@ def _warn_uncontrollable(robot: str, A, B, states, minimal: bool = False) -> Non
                    | {states[k] for w in W for k in np.flatnonzero(np.abs(w) > 0.1)})
     warnings.warn(f"{robot}: the linearization has controllability rank {A.shape[0] - W.shape[0]} of {A.shape[0]}: "
                   f"{W.shape[0]} uncontrollable mode(s) in {', '.join(names)} "
-                  + ("(in the minimal coordinates: at rest a nonholonomic robot is not controllable to first order, "
-                     "and a coordinate kept with keep= may repeat others)" if minimal
+                  + ("(in the minimal coordinates: " + ("at rest a nonholonomic robot is not controllable to first order"
+                                                        if at_rest else "not controllable to first order at this point")
+                     + ", and a coordinate kept with keep= may repeat others)" if minimal
                      else "(linearize(..., minimal=True) drops coordinates that repeat others)"),
                   stacklevel=3)

@@ -16,14 +16,18 @@ scipy.signal.filtfilt), so that noise above HZ does not dominate; the torque is 
 states, so that both sides of the equation see the same filter.
 
 The stacked rows Y p = B_bar tau - Y0 are solved by least squares. Written to DIR/identified.json:
-``{"p": {"p1": {"value", "std"}, ...}, "rank", "condition_number", "samples", "cutoff_hz"}`` (strict JSON:
+``{"p": {"p1": {"value", "std"}, ...}, "rank", "condition_number", "samples", "relative_residual", "cutoff_hz"}`` (strict JSON:
 the value and std of an entry the log leaves undetermined, below full rank, are null, and so is a
 condition number that is not finite), std from the residual variance times diag((A^T A)^-1), the
 pseudo-inverse below full rank (an entry the log does determine then keeps its value and std). The
 condition number is that of A with its columns scaled
 to unit norm; above CONDITION_LIMIT (or below full rank) the log does not excite every entry, and a
 one-line warning names the entries that cannot be told apart (the largest components of the weakest
-right singular vector). DIR/identified.png plots measured against predicted B_bar tau.
+right singular vector). A determined fit can still be wrong where its std says nothing (noise in nu biases
+least squares): one-line warnings name a relative residual above RESIDUAL_LIMIT, an entry of the opposite
+sign to p at the description's parameters, a log whose q and nu disagree through q_dot = S(q) nu (eq. 4,
+KINEMATICS_LIMIT; units, other runs, noise) and a step GAP_LIMIT times the median.
+DIR/identified.png plots measured against predicted B_bar tau.
 """
 
 from __future__ import annotations
@@ -37,37 +41,52 @@ from nhcodegen.errors import NhcodegenError
 
 #: a condition number (columns scaled to unit norm) above which entries of p are reported as not told apart
 CONDITION_LIMIT = 1e4
+#: the fit's relative residual |b - A p| / |b| above which the identified values are reported as unreliable
+RESIDUAL_LIMIT = 0.3
+#: the relative disagreement of a coordinate's differences with S(q) nu above which the log is reported
+KINEMATICS_LIMIT = 0.1
+#: a step longer than this many times the log's median step is reported (a gap in the log)
+GAP_LIMIT = 10.0
 
 
 def read_log(path: Path, names: list[str]) -> dict[str, np.ndarray]:
-    """The columns ``t`` and ``names`` of a CSV log as float arrays; one-line errors for what is missing."""
+    """The columns ``t`` and ``names`` of a CSV log as float arrays; one-line errors for what is missing,
+    naming the file's line. Blank lines are skipped; a byte-order mark (as spreadsheets write) is read."""
     try:
-        with path.open(newline="") as fh:
-            rows = list(csv.reader(fh))
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            reader = csv.reader(fh)
+            rows = [(reader.line_num, r) for r in reader if any(c.strip() for c in r)]
     except OSError as exc:
         raise NhcodegenError(f"log {path}: cannot read ({exc.strerror})") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise NhcodegenError(f"log {path}: not a CSV text file ({exc})") from None
     if len(rows) < 4:
         raise NhcodegenError(f"log {path}: needs a header and at least 3 samples")
-    head = [h.strip() for h in rows[0]]
+    head = [h.strip() for h in rows[0][1]]
     missing = [n for n in ["t", *names] if n not in head]
     if missing:
         raise NhcodegenError(f"log {path}: missing column(s) {', '.join(missing)} (needs t, {', '.join(names)})")
     twice = [n for n in ["t", *names] if head.count(n) > 1]
     if twice:
         raise NhcodegenError(f"log {path}: column '{twice[0]}' appears {head.count(twice[0])} times; which one is meant?")
+    line = np.array([k for k, _ in rows[1:]])
     out = {}
     for n in ["t", *names]:
         j = head.index(n)
-        try:
-            col = np.array([float(r[j]) for r in rows[1:]])
-        except (ValueError, IndexError):
-            raise NhcodegenError(f"log {path}: column '{n}' has an entry that is not a number") from None
+        col = np.empty(len(rows) - 1)
+        for i, (k, r) in enumerate(rows[1:]):
+            try:
+                col[i] = float(r[j])
+            except (ValueError, IndexError):
+                got = "no entry" if j >= len(r) else f"{r[j]!r}"
+                raise NhcodegenError(f"log {path}: column '{n}' has an entry that is not a number (line {k}: "
+                                     f"{got})") from None
         if not np.all(np.isfinite(col)):
-            raise NhcodegenError(f"log {path}: column '{n}' has a non-finite entry (row {int(np.argmin(np.isfinite(col))) + 2})")
+            raise NhcodegenError(f"log {path}: column '{n}' has a non-finite entry (line {line[np.argmin(np.isfinite(col))]})")
         out[n] = col
     dt = np.diff(out["t"])
     if np.any(dt <= 0):
-        raise NhcodegenError(f"log {path}: t must increase (row {int(np.argmax(dt <= 0)) + 3})")
+        raise NhcodegenError(f"log {path}: t must increase (line {line[int(np.argmax(dt <= 0)) + 1]})")
     return out
 
 
@@ -88,6 +107,10 @@ def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float) -> np.ndarray:
     if not 0 < cutoff < fs / 2:
         raise NhcodegenError(f"--cutoff must lie in (0, {fs / 2:g}) Hz, the Nyquist frequency of the log")
     b, a = butter(4, cutoff / (fs / 2))
+    pad = 3 * max(len(a), len(b))  # filtfilt's default padding: the log must be longer
+    if len(t) <= pad:
+        raise NhcodegenError(f"--cutoff needs a log of at least {pad + 1} samples (the filter runs both ways over "
+                             f"{pad} padded samples), the log has {len(t)}; leave --cutoff out")
     return filtfilt(b, a, x, axis=0)
 
 
@@ -126,9 +149,70 @@ def regression_rows(model, log: dict, cutoff: float | None = None, torque: str =
     return Y.reshape(N * len(nu_names), -1), rhs.reshape(-1), N
 
 
+def kinematic_mismatch(model, log: dict, cutoff: float | None = None) -> dict[str, float]:
+    """Per coordinate, |dq/dt - S(q) nu| / max(|dq/dt|, |S(q) nu|) over the log (the differences of its q
+    against its own nu through the kinematics, eq. 4, at the description's parameters), after the same
+    filter as the fit; coordinates that hardly move in either form are left out. A log in other units
+    (angles in degrees, t in ms) or with q and nu from different runs fails it by far."""
+    t = log["t"]
+    q = np.column_stack([log[n] for n in model.Q_NAMES])
+    nu = np.column_stack([log[n] for n in model.NU_NAMES])
+    if cutoff is not None:
+        q, nu = lowpass(q, t, cutoff), lowpass(nu, t, cutoff)
+    dt = np.diff(t)[:, None]
+    N = len(dt)
+    physical = np.broadcast_to(np.array([dict(model.PHYSICAL_DEFAULTS)[n] for n in model.PHYSICAL_NAMES]),
+                               (N, len(model.PHYSICAL_NAMES)))
+    S = np.asarray(model.S((q[1:] + q[:-1]) / 2, physical)).reshape(N, len(model.Q_NAMES), len(model.NU_NAMES))
+    predicted = np.einsum("nij,nj->ni", S, (nu[1:] + nu[:-1]) / 2)
+    measured = np.diff(q, axis=0) / dt
+    out = {}
+    for k, name in enumerate(model.Q_NAMES):
+        size = max(float(np.linalg.norm(measured[:, k])), float(np.linalg.norm(predicted[:, k])))
+        if size > 1e-9 * np.sqrt(N):
+            out[name] = float(np.linalg.norm(measured[:, k] - predicted[:, k])) / size
+    return out
+
+
+def _plausibility(model, log: dict, cutoff, p, names, A, b, undetermined) -> list[str]:
+    """Warnings about a fit that is determined but not to be trusted: a large residual, a sign opposite to
+    the description's own values of p, a log whose q and nu disagree, a gap between samples."""
+    robot = model.ROBOT_NAME
+    out = []
+    rel = float(np.linalg.norm(b - A @ p)) / max(float(np.linalg.norm(b)), 1e-300)
+    if rel > RESIDUAL_LIMIT:
+        out.append(f"{robot}: the fit leaves {rel:.0%} of B_bar tau unexplained (relative residual {rel:.3g}): "
+                   "noise in the differenced rates biases least squares (try --cutoff), or the log is not of this "
+                   "model; the values and their std are not to be trusted")
+    nominal = np.asarray(model.p_true(np.array([dict(model.PHYSICAL_DEFAULTS)[n] for n in model.PHYSICAL_NAMES])),
+                         dtype=float).ravel()
+    flipped = [j for j in range(len(names)) if j not in undetermined and nominal[j] != 0.0
+               and np.sign(p[j]) == -np.sign(nominal[j])]
+    if flipped:
+        out.append(f"{robot}: " + ", ".join(f"{names[j]} = {p[j]:.4g}" for j in flipped)
+                   + ": opposite in sign to what the description's parameters give ("
+                   + ", ".join(f"{names[j]} = {nominal[j]:.4g}" for j in flipped)
+                   + "): noise in the rates (try --cutoff), or a log of another model or in other units")
+    bad = {n: r for n, r in kinematic_mismatch(model, log, cutoff).items() if r > KINEMATICS_LIMIT}
+    if bad:
+        worst = max(bad, key=lambda n: bad[n])
+        out.append(f"{robot}: the log's q and nu disagree: the differences of {', '.join(bad)} depart from S(q) nu "
+                   f"(eq. 4) by up to {bad[worst]:.0%} ({worst}); check the units (t in s, angles in rad) and that "
+                   "q and nu come from the same run, or filter noisy positions with --cutoff")
+    steps = np.diff(log["t"])
+    h = float(np.median(steps))
+    if cutoff is None and steps.max() > GAP_LIMIT * h:
+        k = int(np.argmax(steps))
+        out.append(f"{robot}: the log has a gap: the step before row {k + 3} is {steps[k]:g} s, "
+                   f"{steps[k] / h:.0f} times its median {h:g} s (the fit takes it as one interval; split the log "
+                   "there or resample it)")
+    return out
+
+
 def identify(model, log: dict, cutoff: float | None = None, torque: str = "held") -> dict:
-    """Least squares for p (module doc); returns the identified.json object plus 'warning' (or None)
-    and the fit (measured, predicted) for the figure."""
+    """Least squares for p (module doc); returns the identified.json object plus 'warnings' (one line
+    each: entries the log cannot tell apart, then :func:`_plausibility`) and the fit (measured,
+    predicted) for the figure."""
     A, b, N = regression_rows(model, log, cutoff, torque)
     names = list(model.P_NAMES)
     if not names:
@@ -162,7 +246,7 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
     cov = sigma2 * (Vr.T / s[:rank] ** 2) @ Vr / np.outer(scale, scale)
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
     std[sorted(undetermined)] = float("inf")
-    warning = None
+    warnings = []
     if rank < n or cond > CONDITION_LIMIT:
         weak = set(undetermined)
         for sk, v in zip(s, Vt, strict=True):  # every direction weaker than the limit allows
@@ -170,8 +254,10 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
                 a = np.abs(v)
                 weak |= {j for j in range(n) if a[j] > 0.2 * a.max()}
         what = f"rank {rank} of {n}" if rank < n else f"condition number {cond:.3g} > {CONDITION_LIMIT:g}"
-        warning = (f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
-                   f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
+        warnings.append(f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
+                        f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
+    warnings += _plausibility(model, log, cutoff, p, names, A, b, undetermined)
+    rel = float(np.linalg.norm(resid)) / max(float(np.linalg.norm(b)), 1e-300)
     out = {
         # strict JSON: an entry the log leaves undetermined has null for its value and its std, and a
         # condition number that is not finite is null
@@ -180,9 +266,10 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
         "rank": rank,
         "condition_number": cond if np.isfinite(cond) else None,
         "samples": int(N),
+        "relative_residual": rel,
         "cutoff_hz": cutoff,
         "torque": torque,
         "robot": model.ROBOT_NAME,
     }
-    return {"result": out, "warning": warning, "measured": b.reshape(N, -1), "predicted": (A @ p).reshape(N, -1),
+    return {"result": out, "warnings": warnings, "measured": b.reshape(N, -1), "predicted": (A @ p).reshape(N, -1),
             "t": log["t"][:-1] + np.diff(log["t"]) / 2}

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nhcodegen.errors import InputError, NhcodegenError
+from nhcodegen.runtime.scenario_values import physical_values
 
 
 @dataclass(frozen=True)
@@ -86,12 +87,7 @@ def steady_linearization(robot: str, x0, u0=None, physical=None, tol: float = 1e
     ca, m = _model_functions(robot)
     qn, nun, taun = tuple(m.Q_NAMES), tuple(m.NU_NAMES), tuple(m.TAU_NAMES)
     nq, nnu = len(qn), len(nun)
-    values = dict(m.PHYSICAL_DEFAULTS)
-    if physical:
-        bad = [k for k in physical if k not in values]
-        if bad:
-            raise InputError(f"{robot}: no physical parameter '{bad[0]}' (PHYSICAL_NAMES: {', '.join(values)})")
-        values.update({k: float(v) for k, v in physical.items()})
+    values = physical_values(m, robot, physical)
     p = np.array([values[k] for k in m.PHYSICAL_NAMES], dtype=float)
     x0 = np.asarray(x0, dtype=float).ravel()
     u0 = np.zeros(len(taun)) if u0 is None else np.asarray(u0, dtype=float).ravel()
@@ -230,13 +226,31 @@ def redundant_coordinates(J: np.ndarray, B: np.ndarray, names, nq: int, keep=(),
 
 
 def uncontrollable_directions(A: np.ndarray, B: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """An orthonormal basis (rows) of the directions the controllability matrix [B, AB, ...] misses."""
+    """An orthonormal basis (rows) of the directions the controllable subspace of (A, B) misses.
+
+    The subspace is built as in the controllability staircase form (Van Dooren): an orthonormal basis
+    of range(B), then at each step the part of A times the newest directions orthogonal to all found
+    so far, with a singular value counted as a new direction when above ``tol`` times max(1, |A|, |B|).
+    Unlike the rank of [B, AB, ..., A^(n-1) B], whose columns grow like |A|^k (the bicycle at 5 m/s:
+    4.7e8, and real directions of 0.03 counted as zero), every test is at the scale of A and B."""
     n = A.shape[0]
-    blocks, Mk = [], B
-    for _ in range(n):
-        blocks.append(Mk)
-        Mk = A @ Mk
-    C = np.hstack(blocks) if blocks else np.zeros((n, 0))
-    U, s, _ = np.linalg.svd(C)
-    rank = int((s > tol * max(1.0, float(s.max(initial=0.0)))).sum())
-    return U[:, rank:].T
+    scale = tol * max(1.0, float(np.linalg.norm(A, 2)) if n else 0.0,
+                      float(np.linalg.norm(B, 2)) if B.size else 0.0)
+
+    def new_directions(M: np.ndarray, basis: np.ndarray) -> np.ndarray:
+        for _ in range(2):  # Gram-Schmidt twice: orthogonal to working precision
+            M = M - basis @ (basis.T @ M)
+        if M.size == 0:
+            return np.zeros((n, 0))
+        U, s, _ = np.linalg.svd(M, full_matrices=False)
+        return U[:, : int((s > scale).sum())]
+
+    basis = new_directions(B, np.zeros((n, 0)))
+    newest = basis
+    while newest.shape[1] and basis.shape[1] < n:
+        newest = new_directions(A @ newest, basis)
+        basis = np.hstack([basis, newest])
+    if basis.shape[1] >= n:
+        return np.zeros((0, n))
+    U, _, _ = np.linalg.svd(basis, full_matrices=True)
+    return U[:, basis.shape[1]:].T

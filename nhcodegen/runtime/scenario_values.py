@@ -60,3 +60,39 @@ def check_keys(table: dict, allowed, section: str, where: str) -> None:
     for k in table:
         if k not in allowed:
             raise ScenarioError(f"{where}: unknown key '{section}.{k}'{suggest(k, allowed)}")
+
+
+def physical_values(mod, robot: str, physical) -> dict[str, float]:
+    """The physical parameters of the generated module ``mod``: PHYSICAL_DEFAULTS updated by ``physical``
+    (None, a mapping by name, or a vector in PHYSICAL_NAMES order); each value a finite number inside the
+    domain the description declares (DOMAINS), else one InputError or ScenarioError naming it."""
+    from nhcodegen.domains import describe, in_domain
+
+    values = {k: float(v) for k, v in dict(mod.PHYSICAL_DEFAULTS).items()}
+    if physical is None:
+        return values
+    if isinstance(physical, Mapping):
+        unknown = [str(k) for k in physical if k not in values]
+        if unknown:
+            raise InputError(f"{robot}: no physical parameter '{unknown[0]}'{suggest(unknown[0], values)} "
+                             f"(PHYSICAL_NAMES: {', '.join(values)})")
+        given = dict(physical)
+    else:
+        try:
+            entries = list(physical)
+        except TypeError:
+            raise InputError(f"{robot}: physical must be a dict by name or a vector in PHYSICAL_NAMES order, "
+                             f"got {physical!r}") from None
+        if len(entries) != len(values):
+            raise InputError(f"{robot}: physical has {len(entries)} entries, expected {len(values)} ({', '.join(values)})")
+        given = dict(zip(values, entries, strict=True))
+    domains = dict(getattr(mod, "DOMAINS", {}))
+    for k, v in given.items():
+        v = v.item() if hasattr(v, "item") and not isinstance(v, int | float) else v
+        x = number(v, k, f"{robot}: physical")
+        rule = domains.get(k)
+        if rule and not in_domain(x, rule):
+            raise ScenarioError(f"{robot}: physical: key '{k}' = {x:g} must be {describe(rule)} "
+                                f"(the domain {robot} declares)")
+        values[k] = x
+    return values

@@ -69,7 +69,7 @@ def test_noise_free_log_recovers_p(diffdrive_log):
     fit = identify(m, log)
     assert np.max(np.abs(_values(fit) / p_true - 1)) < 1e-6
     r = fit["result"]
-    assert r["rank"] == 3 and r["samples"] == len(log["t"]) - 1 and fit["warning"] is None
+    assert r["rank"] == 3 and r["samples"] == len(log["t"]) - 1 and fit["warnings"] == []
 
 
 def test_encoder_log_within_five_percent(diffdrive_log):
@@ -92,8 +92,8 @@ def test_a_log_that_does_not_turn_names_what_cannot_be_told_apart():
     m = load("diffdrive", "python")
     log, _ = plant_log(m, lambda t: np.column_stack([0.3 * np.sin(2 * np.pi * 0.2 * t)] * 2))
     fit = identify(m, log)
-    assert fit["warning"] is not None and "cannot be told apart" in fit["warning"]
-    assert "p3" in fit["warning"] and "\n" not in fit["warning"]
+    assert len(fit["warnings"]) == 1 and "cannot be told apart" in fit["warnings"][0]
+    assert "p3" in fit["warnings"][0] and "\n" not in fit["warnings"][0]
 
 
 def test_a_steady_circle_determines_p3_and_leaves_p1_p2_undetermined(tmp_path, capsys):
@@ -309,3 +309,77 @@ def test_logs_the_fit_would_misread_are_refused(tmp_path, diffdrive_log, capsys)
     assert main(["identify", "diffdrive", "--design-excitation", "--tau-max", "2", "--out",
                  str(tmp_path / "afile")]) == 2
     assert capsys.readouterr().err.strip().endswith("is an existing file, not a folder")
+
+
+def test_noise_in_the_rates_is_not_reported_as_a_confident_fit(diffdrive_log):
+    """White noise on nu (0.05 rad/s on wheel rates of a few rad/s, differenced at 4 ms): least squares is
+    biased (errors in variables) and its std does not say so; the fit warns instead of printing confident
+    wrong values, and with --cutoff it is both right and quiet."""
+    m, log, p_true = diffdrive_log
+    rng = np.random.default_rng(7)
+    noisy = dict(log)
+    for n in m.NU_NAMES:
+        noisy[n] = log[n] + rng.normal(0.0, 0.05, log[n].shape)
+    fit = identify(m, noisy)
+    assert np.max(np.abs(_values(fit) / p_true - 1)) > 0.2  # the bias the warning is about
+    assert any("unexplained" in w for w in fit["warnings"]), fit["warnings"]
+    good = identify(m, noisy, cutoff=2.0)
+    assert np.max(np.abs(_values(good) / p_true - 1)) < 0.05 and good["warnings"] == [], good["warnings"]
+
+
+@pytest.mark.parametrize(("change", "worst"), [
+    (lambda log: {**log, "phi": np.degrees(log["phi"])}, "phi"),     # an angle in degrees
+    (lambda log: {**log, "t": 1000.0 * log["t"]}, None),              # t in ms
+])
+def test_a_log_in_other_units_is_reported(diffdrive_log, change, worst):
+    m, log, _ = diffdrive_log
+    fit = identify(m, change(log))
+    kin = [w for w in fit["warnings"] if "q and nu disagree" in w]
+    assert len(kin) == 1 and "check the units" in kin[0], fit["warnings"]
+    if worst:
+        assert worst in kin[0].split("the differences of ")[1].split(" depart")[0]
+
+
+def test_kinematic_mismatch_is_round_off_on_a_clean_log(diffdrive_log):
+    from nhcodegen.runtime.identification import kinematic_mismatch
+
+    m, log, _ = diffdrive_log
+    mismatch = kinematic_mismatch(m, log)
+    assert set(mismatch) == set(m.Q_NAMES) and max(mismatch.values()) < 1e-4  # O(dt^2) midpoint differences
+
+
+def test_a_sign_opposite_to_the_descriptions_is_reported(diffdrive_log):
+    """p3 of the paper's robot is a positive inertia; a log whose torque columns are swapped turns the robot
+    the other way than the torques say, and the fit gives p3 < 0."""
+    m, log, _ = diffdrive_log
+    swapped = {**log, "tau_r": log["tau_l"], "tau_l": log["tau_r"]}
+    fit = identify(m, swapped)
+    assert any("opposite in sign" in w and "p3 = " in w for w in fit["warnings"]), fit["warnings"]
+
+
+def test_a_gap_in_the_log_is_reported(diffdrive_log):
+    m, log, _ = diffdrive_log
+    keep = np.r_[0:1000, 1500:len(log["t"])]
+    fit = identify(m, {k: v[keep] for k, v in log.items()})
+    assert any("the log has a gap: the step before row 1002 is 2.004 s" in w for w in fit["warnings"]), fit["warnings"]
+
+
+def test_reading_a_log_names_the_line_skips_blank_lines_and_reads_a_byte_order_mark(tmp_path):
+    names = ["a"]
+    good = tmp_path / "good.csv"
+    good.write_text("\ufefft,a\n0,1\n\n1,2\n2,3\n3,4\n", encoding="utf-8")
+    log = read_log(good, names)
+    assert log["t"].tolist() == [0, 1, 2, 3] and log["a"].tolist() == [1, 2, 3, 4]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,a\n0,1\n\n1,x\n2,3\n3,4\n")
+    with pytest.raises(NhcodegenError, match=r"column 'a' has an entry that is not a number \(line 4: 'x'\)"):
+        read_log(bad, names)
+    bad.write_text("t,a\n0,1\n1\n2,3\n3,4\n")
+    with pytest.raises(NhcodegenError, match=r"\(line 3: no entry\)"):
+        read_log(bad, names)
+
+
+def test_cutoff_on_a_short_log_is_one_line(diffdrive_log):
+    m, log, _ = diffdrive_log
+    with pytest.raises(NhcodegenError, match=r"--cutoff needs a log of at least 16 samples .* the log has 8"):
+        identify(m, {k: v[:8] for k, v in log.items()}, cutoff=2.0)

@@ -66,14 +66,15 @@ def _identify(tmp_path: Path, log: dict, *extra: str) -> np.ndarray:
     return np.array([v["value"] for v in d["p"].values()])
 
 
-def test_identify_recovers_p_from_a_mujoco_log_within_2_percent(mujoco_log, tmp_path):
+def test_identify_recovers_p_from_a_mujoco_log_within_2_percent(mujoco_log, tmp_path, capsys):
     m, log, p_true, diag = mujoco_log
     assert diag["plant"] == "mujoco" and diag["no_slip_residual_max"] < 1e-3  # the wheels rolled
     err = np.abs(_identify(tmp_path, log) / p_true - 1)
     assert np.all(err < 0.02), dict(zip(m.P_NAMES, err, strict=True))
+    assert "warning" not in capsys.readouterr().err  # another engine's log: q and nu agree, the fit explains it
 
 
-def test_identify_from_mujoco_encoder_readings_within_5_percent(mujoco_log, tmp_path):
+def test_identify_from_mujoco_encoder_readings_within_5_percent(mujoco_log, tmp_path, capsys):
     """Wheel angles floored to 4096 counts per revolution, wheel rates their backward differences."""
     m, log, p_true, _ = mujoco_log
     count = 2 * np.pi / COUNTS
@@ -84,5 +85,8 @@ def test_identify_from_mujoco_encoder_readings_within_5_percent(mujoco_log, tmp_
     assert np.max(np.abs(enc["nu1"] - log["nu1"])) > 0.1  # the differences are coarse: 1 count in 4 ms = 0.38 rad/s
     err = np.abs(_identify(tmp_path, enc, "--cutoff", "2") / p_true - 1)
     assert np.all(err < 0.05), dict(zip(m.P_NAMES, err, strict=True))
+    assert "warning" not in capsys.readouterr().err
     raw = np.abs(_identify(tmp_path / "raw", enc) / p_true - 1)  # without the filter the differences dominate
     assert np.max(raw) > 0.5
+    said = capsys.readouterr().err  # and the fit says it is not to be trusted
+    assert "unexplained" in said and "opposite in sign" in said, said
