@@ -16,11 +16,11 @@ from nhcodegen.errors import Interrupted, NhcodegenError
 
 def cmd_derive(args: argparse.Namespace) -> int:
     """`nhcodegen derive`: derive the robots of ``args.derive_dir`` into ``args.out``; prints p and theta per robot. Returns 0."""
-    from nhcodegen.commands.output_files import absolute_output
+    from nhcodegen.commands.output_files import not_a_file
     from nhcodegen.pipeline import derive_all
 
     t0 = time.perf_counter()
-    absolute_output(args.out, "derive --out")
+    not_a_file(args.out, "derive --out")  # before the derivation, not after it
     if args.urdf is not None:
         results = _derive_urdf(args)
     else:

@@ -66,11 +66,17 @@ def absolute_output(out, what: str = "--out") -> Path:
     return path
 
 
-def not_a_file(out) -> Path:
-    """``out`` made absolute (absolute_output), or an OutputError when it names an existing file."""
-    path = absolute_output(out)
+def not_a_file(out, what: str = "--out") -> Path:
+    """``out`` made absolute (absolute_output), or an OutputError when it, or the nearest of its parents
+    that exists, is a file (no folder can be made there)."""
+    path = absolute_output(out, what)
     if path.exists() and not path.is_dir() and not path.is_symlink():
-        raise OutputError(f"--out {path} is an existing file, not a folder")
+        raise OutputError(f"{what} {path} is an existing file, not a folder")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if parent.exists() and not parent.is_dir():
+        raise OutputError(f"{what} {path}: {parent} is a file, so no folder can be made under it")
     return path
 
 

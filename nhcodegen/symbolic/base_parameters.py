@@ -206,13 +206,14 @@ def _motions(robot, S_of_q, n_points: int, seed: int) -> list[np.ndarray]:
 
 
 def rank_along_motions(robot, S: sp.Matrix, Y: sp.Matrix, *, n_points: int = N_POINTS,
-                       seed: int = SEED + 1) -> tuple[int, list[int]]:
+                       seed: int = SEED + 1, values=None) -> tuple[int, list[int]]:
     """The numerical rank of Y stacked along motions (q_dot = S nu) and the columns (0-based) that
-    are in the span of earlier ones there; rank == Y.cols when p is identifiable from motions."""
+    are in the span of earlier ones there; rank == Y.cols when p is identifiable from motions. The
+    parameters take their values in the description (or ``values``, a mapping of them)."""
     if Y.cols == 0:
         return 0, []
     r = robot
-    values = {k: sp.Float(v) for k, v in r.parameters.items()}
+    values = {k: sp.Float(v) for k, v in (r.parameters if values is None else values).items()}
     S_f = sp.lambdify([list(r.q.q)], S.xreplace(values), "numpy")
     f = sp.lambdify([[*r.q.q, *r.q.dq, *r.nu, *r.nu_dot]], Y.xreplace(values), "numpy")
     return rank_of_samples(robot, lambda q: np.asarray(S_f(q), dtype=float), f, Y.shape, n_points=n_points,

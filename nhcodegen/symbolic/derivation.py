@@ -177,8 +177,27 @@ def _checked_rank(robot: Robot, S: sp.Matrix, reg: Regressor, rank_of=None) -> R
     if rank != len(reg.p):
         names = ", ".join(reg.names[k] for k in dependent)
         raise ModelError(robot.name, f"the regressor has rank {rank} along motions (q_dot = S nu) for {len(reg.p)} "
-                                     f"parameters: {names} cannot be told apart from the others by any motion")
+                                     f"parameters: {names} cannot be told apart from the others by any motion"
+                                     + _zero_known_hint(robot, S, reg))
     return dataclasses.replace(reg, rank=rank)
+
+
+def _zero_known_hint(robot: Robot, S: sp.Matrix, reg: Regressor) -> str:
+    """The known parameters at value 0 that make a full-rank p lose rank, as a clause of the rank error:
+    p is folded for every value of the known parameters, and a known 0 can remove the one term that
+    tells two entries apart (a point mass at a known offset h = 0 is a mass on the axle)."""
+    unknown = set(robot.unknown)
+    zero = [k for k, v in robot.parameters.items() if k not in unknown and float(v) == 0.0]
+    if not zero:
+        return ""
+    moved = dict(robot.parameters)
+    moved.update({k: 0.5 + 0.1 * i for i, k in enumerate(zero)})
+    rank, _ = rank_along_motions(robot, S, reg.Y, values=moved)
+    if rank != len(reg.p):
+        return ""
+    said = ", ".join(f"{k} = 0" for k in zero)
+    return (f", at the known value(s) {said} (at other values every entry is told apart): write the description with "
+            f"{'that term' if len(zero) == 1 else 'those terms'} left out (substitute {said} in it) instead of a known 0")
 
 
 def _checked_rank_factored(robot: Robot, S_sym: sp.Matrix, defs, reg: Regressor) -> Regressor:

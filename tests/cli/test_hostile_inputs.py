@@ -940,3 +940,20 @@ def test_the_catalogue_is_past_300():
             + len(BIG_PLANS) + 1 + 4 + len(TRACE_CLI) + len(SAMPLED) + len(DESCRIPTIONS) + 1 + len(CONFIG_TRACE)
             + len(API_IDS) + 2 + len(PLAN_SILENT) + 1 + 2 * len(VAGUE) + 2 + len(SILENT))
     assert here + 246 > 300, here
+
+
+@pytest.mark.parametrize("target", ["afile", "afile/sub"])
+def test_derive_out_on_a_file_is_refused_before_deriving(tmp_path, capsys, monkeypatch, target):
+    """`derive --out` naming a file (or a folder under one) is one line before any derivation, as simulate's
+    and sweep's --out are (it was a FileExistsError traceback once every robot had been derived)."""
+    import nhcodegen.pipeline
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("derived before checking --out")
+
+    monkeypatch.setattr(nhcodegen.pipeline, "derive_all", must_not_run)
+    (tmp_path / "afile").write_text("mine\n")
+    before = snapshot(tmp_path)
+    err = one_line(capsys, run_cli(["derive", "-q", "unicycle", "--out", str(tmp_path / target)]), "derive --out ")
+    assert "is an existing file" in err or "is a file, so no folder can be made under it" in err
+    assert snapshot(tmp_path) == before

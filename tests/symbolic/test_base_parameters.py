@@ -143,3 +143,31 @@ def test_a_dependence_through_the_sine_of_a_sum_of_angles_is_confirmed():
                     xd * sp.sin(phi + beta) + h * xd]])
     assert bp._exact_combination(robot, Y, [0], 1) == {0: h}
     assert bp._exact_combination(robot, Y, [0], 2) is None  # sin(phi + beta) + h is no multiple of column 1
+
+
+def _offset_mass(h: float):
+    """A cart (x, y, th; forward speed and turn rate) with an unknown mass on its axle, an unknown point mass
+    m2 at a known distance h ahead and an unknown yaw inertia J: at h != 0 the term m2 h th_dot v of V_bar
+    tells m2 apart (3 base parameters); at h = 0 it vanishes and m2 is a mass on the axle."""
+    from nhcodegen.model import Coordinates, Robot
+
+    q = Coordinates("X Y th")
+    X, Y, th = q.q
+    Xd, Yd, thd = q.dq
+    mass, m2, J, hh = sp.symbols("mass m2 J h")
+    c, s = sp.cos(th), sp.sin(th)
+    S = sp.Matrix([[c, 0], [s, 0], [0, 1]])
+    T = mass / 2 * (Xd**2 + Yd**2) + m2 / 2 * ((Xd - hh * s * thd)**2 + (Yd + hh * c * thd)**2) + J / 2 * thd**2
+    return Robot(name="offset_mass", q=q, pose=(X, Y, th), A=sp.Matrix([[s, -c, 0]]), T=T, U=0, B=S,
+                 parameters={mass: 12.0, m2: 3.0, J: 0.8, hh: h}, unknown=[mass, m2, J], S=S,
+                 nu_names=("v", "w"), input_names=("push", "twist"))
+
+
+def test_a_known_parameter_at_zero_that_removes_a_term_is_named():
+    from nhcodegen.errors import ModelError
+
+    assert len(derive(_offset_mass(0.4), factor=False).p) == 3
+    with pytest.raises(ModelError, match=r"rank 2 along motions .* for 3 parameters: p2 cannot be told apart from the "
+                                         r"others by any motion, at the known value\(s\) h = 0 \(at other values every "
+                                         r"entry is told apart\): write the description with that term left out"):
+        derive(_offset_mass(0.0), factor=False)

@@ -65,7 +65,7 @@ def draw_parameters(sc: Scenario, samples: int, seed: int | None = None) -> np.n
     for k, name in enumerate(mod.PHYSICAL_NAMES):
         if name not in unknown and name not in ranges:
             continue
-        lo, hi = ranges.get(name, (base[k] * (1 - rel), base[k] * (1 + rel)))
+        lo, hi = sorted(ranges.get(name, (base[k] * (1 - rel), base[k] * (1 + rel))))  # a negative nominal too
         rule = domains.get(name)
         if rule and not (in_domain(min(lo, hi), rule) and in_domain(max(lo, hi), rule)):
             raise ScenarioError(f"scenario {sc.source}: the sweep draws '{name}' in [{min(lo, hi):g}, {max(lo, hi):g}], "
@@ -245,6 +245,12 @@ def prepare(scenario, samples: int | None, seed: int | None = None, chunk: int =
     sc = load_scenario(scenario)
     if not sc.closed_loop:
         raise SweepError(f"sweep: '{sc.module_name}' has no controller; a sweep runs the closed loop")
+    if sc.control is not None:
+        tables = ["[control]", *(["[sensors]"] if sc.sensors != type(sc.sensors)() else []),
+                  *(["[plant]"] if sc.plant is not None else []), *(["robust [adaptation] keys"] if sc.robust.active else [])]
+        raise SweepError(f"sweep: scenario {sc.source} has {', '.join(tables)}: a sweep runs the continuous closed loop "
+                         "of the derived model (the C lanes), not the sampled-data loop they set up; run those with "
+                         "`nhcodegen simulate`, or sweep a copy of the scenario without them")
     n_steps = round(sc.t_end / sc.dt)  # the reference checked at every half step, as simulate() does
     check_requires(sc.module(), sc.reference, 0.5 * sc.dt, 2 * n_steps + 1, f"scenario {sc.source}")
     npar = len(sc.module().PARAM_NAMES)

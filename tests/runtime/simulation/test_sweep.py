@@ -128,3 +128,25 @@ def test_scheduler_without_workers_is_a_bounded_wait(short):
     with distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None, processes=True) as cluster, \
             pytest.raises(SweepError, match=r"the scheduler has no workers \(waited 0\.3 s\)"):
         sweep(short, 2, scheduler=cluster.scheduler_address, connect_timeout=0.3)
+
+
+def test_a_negative_nominal_is_drawn_within_its_band():
+    """cart_figure8's centre of mass is behind the axle (xc_base_link < 0): +-30 % of it is the band
+    [1.3 x, 0.7 x], not an empty one (numpy's uniform refused high < low with a traceback)."""
+    sc = load_scenario("cart_figure8").with_(t_end=2.0)
+    names = list(sc.module().PARAM_NAMES)
+    k = names.index("xc_base_link")
+    base = sc.params()[k]
+    assert base < 0
+    draws = draw_parameters(sc, 50, seed=2)[:, k]
+    assert np.all((draws >= 1.3 * base) & (draws <= 0.7 * base)) and draws.std() > 0.05 * abs(base)
+    res = sweep(sc, 4, workers=1, seed=2)
+    assert [r["status"] for r in res.rows] == ["ok"] * 4
+
+
+def test_a_sampled_data_scenario_is_refused_not_run_in_continuous_time(capsys):
+    """A sweep runs the continuous closed loop in the C lanes; a scenario with [control] (and [sensors],
+    [plant]) would have its sampled-data loop silently replaced, so it is refused, naming the tables."""
+    assert main(["sweep", "fukao2000_mujoco", "--samples", "2", "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "has [control]" in err and "[plant]" in err and "nhcodegen simulate" in err and "\n" not in err, err
