@@ -123,7 +123,8 @@ def _adaptive_map(robot: Robot, law: str) -> UnicycleMap:
     um = unicycle_map(robot, law)
     if um.a is None:
         raise _fail(robot, law, f"nu = N (v, w) with N = {sp.sstr(um.N.tolist())}: the adaptive laws need each column of N "
-                                "to be one parameter expression times a constant vector (a1 n_v, a2 n_w)")
+                                "to be one parameter expression times a constant vector (a1 n_v, a2 n_w), as two wheels "
+                                "of one radius give; the laws without a_hat (kanayama, samson) take this robot")
     return um
 
 

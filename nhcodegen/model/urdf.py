@@ -48,6 +48,7 @@ from nhcodegen.errors import ModelError
 AXIS_TOL = 1e-2  # rad: an axis this close to horizontal (vertical) is taken as horizontal (vertical)
 EXACT = 1e-12  # rad: a tilt below this is rounding (rpy = -pi/2 written to 16 digits), not worth a note
 ZERO = 1e-12  # offsets below this (m) are structural zeros, not parameters
+GROUND_TOL = 1e-3  # m: driven wheels whose lowest points differ by more than this do not stand on one plane
 
 
 XACRO = "run xacro first (xacro FILE > robot.urdf)"
@@ -114,10 +115,23 @@ class _Body:
         return self.inertia_origin - self.mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
 
 
-def _rpy(rpy: Sequence[float] | np.ndarray) -> np.ndarray:
-    """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp_, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+def _cos_sin(angle: float) -> tuple[float, float, float]:
+    """(cos, sin, how far the angle was moved): exact 0 and +-1 for an angle within AXIS_TOL of a multiple of
+    pi/2 (a file's 1.5707963267948966 or 1.57 means a quarter turn: math.cos of it leaves 6e-17, and 1.57
+    8e-4 rad, which tilt axles, part a mirror pair and put round-off into A(q)); else math.cos, math.sin."""
+    k = round(angle / (math.pi / 2))
+    off = abs(angle - k * math.pi / 2)
+    if off <= AXIS_TOL:
+        return ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[k % 4] + (off,)
+    return math.cos(angle), math.sin(angle), 0.0
+
+
+def _rpy(rpy: Sequence[float] | np.ndarray, moved: list[float] | None = None) -> np.ndarray:
+    """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll), each angle within AXIS_TOL of a
+    quarter turn taken as one (_cos_sin); ``moved`` collects how far."""
+    (cr, sr, dr), (cp, sp_, dp), (cy, sy, dy) = (_cos_sin(float(a)) for a in rpy)
+    if moved is not None:
+        moved += [d for d in (dr, dp, dy) if d > EXACT]
     return np.array([[cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr],
                      [sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr],
                      [-sp_, cp * sr, cp * cr]])
@@ -135,6 +149,8 @@ class _Reader:
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
         self.where = self.path.name
+        self.quarter_turns: list[tuple[str, float]] = []  # origins whose rpy angles were taken as quarter turns
+        self.limits: dict[str, tuple[float, float]] = {}  # revolute joints' <limit lower upper>
         self.no_axis: set[str] = set()  # joints without <axis>: URDF's default 1 0 0 is taken
         try:
             text = self.path.read_text()
@@ -197,16 +213,20 @@ class _Reader:
         try:
             vals = [float(x) for x in (text if text is not None else default).split()]
         except ValueError:
-            raise UrdfError(self.where, f"{where}: {text!r} is not {n} numbers") from None
+            raise UrdfError(self.where, f"{where}: {text!r} is not {'a number' if n == 1 else f'{n} numbers'}") from None
         if len(vals) != n or not all(math.isfinite(v) for v in vals):
-            raise UrdfError(self.where, f"{where}: {text!r} is not {n} finite numbers")
+            raise UrdfError(self.where, f"{where}: {text!r} is not {'a finite number' if n == 1 else f'{n} finite numbers'}")
         return np.array(vals)
 
     def _origin(self, el, where: str) -> tuple[np.ndarray, np.ndarray]:
         o = el.find("origin")
         xyz = self._floats(o.get("xyz") if o is not None else None, 3, f"{where} origin xyz", "0 0 0")
         rpy = self._floats(o.get("rpy") if o is not None else None, 3, f"{where} origin rpy", "0 0 0")
-        return xyz, _rpy(rpy)
+        moved: list[float] = []
+        R = _rpy(rpy, moved)
+        if moved:
+            self.quarter_turns.append((where, max(moved)))
+        return xyz, R
 
     def _inertial(self, el, name: str) -> _Inertial | None:
         i = el.find("inertial")
@@ -249,6 +269,11 @@ class _Reader:
         axis = self._floats(a.get("xyz") if a is not None else None, 3, f"joint '{name}' axis", "1 0 0")
         if np.linalg.norm(axis) == 0:
             raise UrdfError(self.where, f"joint '{name}' has the zero axis")
+        lim = el.find("limit")
+        if jtype == "revolute" and lim is not None and (lim.get("lower") is not None or lim.get("upper") is not None):
+            lo = self._floats(lim.get("lower"), 1, f"joint '{name}' limit lower", "0")[0]
+            hi = self._floats(lim.get("upper"), 1, f"joint '{name}' limit upper", "0")[0]
+            self.limits[name] = (float(lo), float(hi))
         return _Joint(name, jtype, p.get("link"), c.get("link"), xyz, R, axis / np.linalg.norm(axis))
 
 
@@ -405,6 +430,19 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                 if tilt > EXACT:
                     tilted.append((j.name, tilt, "horizontal"))
                 a = np.array([a[0], a[1], 0.0]) / math.hypot(a[0], a[1])
+                k = int(np.argmax(np.abs(a[:2])))  # the body axis the axle lies along: +-y (or +-x)
+                off = math.asin(min(1.0, abs(a[1 - k])))
+                if off > AXIS_TOL:
+                    frame = body.links[0] if body.links else j.parent
+                    raise UrdfError(where, f"joint '{j.name}': its axle lies {math.degrees(off):.1f} deg off the y axis "
+                                           f"of link '{frame}''s frame: the pose frame's x axis must point "
+                                           "the way the robot drives (rotate that link's frame, or add a root link "
+                                           "whose x axis points forward)")
+                if off > EXACT:
+                    tilted.append((j.name, off, "along the body's axes"))
+                sign = math.copysign(1.0, float(a[k]))
+                a = np.zeros(3)
+                a[k] = sign
                 wheels.append(_wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where))
             elif math.pi / 2 - tilt <= AXIS_TOL:  # an articulated body about a vertical axis
                 if abs(Rj[2, 2]) < 1 - AXIS_TOL:
@@ -425,15 +463,22 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
     root = _Body(sanitize(rd.root))
     bodies[root.name] = root
     visit(root, rd.root, np.eye(3), np.zeros(3))
-    for way in ("horizontal", "vertical"):  # one line each: published files write rpy="-1.57 0 0"
+    limited = [j for j in [*(w.joint for w in wheels), *(a.joint for a in arts)] if j in rd.limits]
+    if limited:
+        notes.append(f"revolute {', '.join(f'{j} [{rd.limits[j][0]:g}, {rd.limits[j][1]:g}] rad' for j in limited)} "
+                     "taken as continuous: the model has no joint limits (and the MuJoCo plant drops them)")
+    if rd.quarter_turns:  # one line: published files write rpy="-1.57 0 0"
+        notes.append(f"rpy angles of {', '.join(w for w, _ in rd.quarter_turns)} taken as multiples of pi/2 (off by up "
+                     f"to {max(d for _, d in rd.quarter_turns):.1e} rad; tolerance {AXIS_TOL:g} rad)")
+    for way in ("horizontal", "vertical", "along the body's axes"):
         some = [t for t in tilted if t[2] == way]
         if some:
             notes.append(f"axes of {', '.join(t[0] for t in some)} taken as {way} (off by up to "
                          f"{max(t[1] for t in some):.1e} rad; tolerance {AXIS_TOL:g} rad)")
     for b in bodies.values():
         if b.mass <= 0:
-            raise UrdfError(where, f"link '{b.links[0]}' has no <inertial> (nor any link fixed to it): "
-                                   f"body '{b.name}' needs a mass")
+            raise UrdfError(where, f"link '{b.links[0]}' has no mass (no <inertial>, or mass 0; nor any link fixed "
+                                   f"to it): body '{b.name}' needs a mass")
     driven = [w for w in wheels if w.driven]
     if not driven:
         raise UrdfError(where, "no wheel found: no continuous or revolute joint with a horizontal axis on the root "
@@ -471,8 +516,8 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
     if radius is not None and not radius > 0:
         raise UrdfError(where, f"wheel '{j.name}': radius {radius:g} must be positive")
     if wb.mass <= 0 and driven:
-        raise UrdfError(where, f"link '{j.child}' has no <inertial>: the driven wheel '{j.name}' needs a mass and "
-                               "an axial inertia")
+        raise UrdfError(where, f"link '{j.child}' has no mass (no <inertial>, or mass 0): the driven wheel '{j.name}' "
+                               "needs a mass and an axial inertia")
     if wb.mass > 0:
         if np.linalg.norm(wb.com) > 1e-6:
             raise UrdfError(where, f"link '{j.child}': the wheel's centre of mass is {np.linalg.norm(wb.com):.3g} m "
@@ -555,25 +600,56 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
         notes.append(f"body {label}: links {', '.join(b.links)}; mass {b.mass:.6g} kg, centre of mass "
                      f"({c[0]:.6g}, {c[1]:.6g}) m, yaw inertia {Ic[2, 2]:.6g} kg m^2")
 
-    # driven wheels: a mirror pair shares its parameters
+    # driven wheels: all on the ground, which the pose frame's z = const plane is parallel to
+    ground = [(w, float(w.p[2]) - float(w.radius)) for w in driven]  # type: ignore[arg-type]
+    low, high = min(ground, key=lambda g: g[1]), max(ground, key=lambda g: g[1])
+    if high[1] - low[1] > GROUND_TOL:
+        def said(g):
+            return f"'{g[0].joint}' (centre at z = {float(g[0].p[2]):g} m, radius {g[0].radius:g} m)"
+        raise UrdfError(where, f"the driven wheels do not stand on one ground plane: wheel {said(high)} touches it "
+                               f"{high[1] - low[1]:.3g} m above wheel {said(low)}; check the radii and the joint origins")
+    # a mirror pair shares its parameters: the geometry when the centres mirror each other, the radius,
+    # mass and inertias where they are equal too (and a note says what is not shared, and why)
     shared = None
     if len(driven) == 2:
         w1, w2 = driven
-        same = (w1.radius == w2.radius and math.isclose(w1.mass, w2.mass) and math.isclose(w1.Ia, w2.Ia)
-                and math.isclose(w1.Id, w2.Id) and math.isclose(w1.p[0], w2.p[0], abs_tol=1e-9)
-                and math.isclose(w1.p[1], -w2.p[1], abs_tol=1e-9) and abs(w1.p[1]) > ZERO)
-        if same:
+        mirrored = (math.isclose(w1.p[0], w2.p[0], abs_tol=1e-9) and math.isclose(w1.p[1], -w2.p[1], abs_tol=1e-9)
+                    and abs(w1.p[1]) > ZERO)
+        if mirrored:
+            same_r = w1.radius == w2.radius
+            same_body = math.isclose(w1.mass, w2.mass) and math.isclose(w1.Ia, w2.Ia) and math.isclose(w1.Id, w2.Id)
             js, ls = _stem(w1.joint, w2.joint), _stem(rd.joints[w1.joint].child, rd.joints[w2.joint].child)
-            r = param(f"r_{js}", w1.radius, "m", "positive", zero_ok=False)  # type: ignore[arg-type]
+            radii = ([param(f"r_{js}", w1.radius, "m", "positive", zero_ok=False)] * 2 if same_r else  # type: ignore[arg-type]
+                     [param(f"r_{sanitize(w.joint)}", w.radius, "m", "positive", zero_ok=False) for w in driven])  # type: ignore[arg-type]
             bb = param(f"b_{js}", abs(w1.p[1]), "m", "positive", zero_ok=False)
             xw = param(f"x_{js}", w1.p[0], "m")
-            mw = param(f"m_{ls}", w1.mass, "kg", "nonnegative", zero_ok=False)
-            Ia = param(f"Ia_{ls}", w1.Ia, "kg m^2", "positive", zero_ok=False)
-            Id = param(f"Id_{ls}", w1.Id, "kg m^2", "nonnegative")
-            shared = [(r, xw, bb if w.p[1] > 0 else -bb, mw, Ia, Id) for w in driven]
-            default_unknown += [s for s in (mw, Ia, Id) if isinstance(s, sp.Symbol)]
-            notes.append(f"wheels {w1.joint}, {w2.joint}: a mirror pair (radius {w1.radius:g} m, half track "
-                         f"{abs(w1.p[1]):g} m), parameters r_{js}, b_{js}, m_{ls}, Ia_{ls}, Id_{ls}")
+            if same_body:
+                inertial = [(param(f"m_{ls}", w1.mass, "kg", "nonnegative", zero_ok=False),
+                             param(f"Ia_{ls}", w1.Ia, "kg m^2", "positive", zero_ok=False),
+                             param(f"Id_{ls}", w1.Id, "kg m^2", "nonnegative"))] * 2
+            else:
+                links = [sanitize(rd.joints[w.joint].child) for w in driven]
+                inertial = [(param(f"m_{lk}", w.mass, "kg", "nonnegative", zero_ok=False),
+                             param(f"Ia_{lk}", w.Ia, "kg m^2", "positive", zero_ok=False),
+                             param(f"Id_{lk}", w.Id, "kg m^2", "nonnegative"))
+                            for w, lk in zip(driven, links, strict=True)]
+            shared = [(r, xw, bb if w.p[1] > 0 else -bb, *mi) for w, r, mi in zip(driven, radii, inertial, strict=True)]
+            for mi in (inertial[:1] if same_body else inertial):
+                default_unknown += [s for s in mi if isinstance(s, sp.Symbol)]
+            names = list(dict.fromkeys(str(s) for row in shared for s in (row[0], bb, xw, *row[3:])
+                                       if isinstance(s, sp.Symbol)))
+            if same_r and same_body:
+                notes.append(f"wheels {w1.joint}, {w2.joint}: a mirror pair (radius {w1.radius:g} m, half track "
+                             f"{abs(w1.p[1]):g} m), parameters {', '.join(names)}")
+            else:
+                differ = [*([f"radii {w1.radius:g} and {w2.radius:g} m"] if not same_r else []),
+                          *([f"masses or inertias ({w1.mass:g} and {w2.mass:g} kg; about the axle {w1.Ia:g} and "
+                             f"{w2.Ia:g}, a diameter {w1.Id:g} and {w2.Id:g} kg m^2)"] if not same_body else [])]
+                notes.append(f"wheels {w1.joint}, {w2.joint}: mirrored on one axle (half track {abs(w1.p[1]):g} m) but "
+                             f"their {' and '.join(differ)} differ, so each has its own; parameters {', '.join(names)}")
+        else:
+            notes.append(f"wheels {w1.joint}, {w2.joint}: not a mirror pair (centres at x = {w1.p[0]:g}, {w2.p[0]:g} m "
+                         f"and y = {w1.p[1]:g}, {w2.p[1]:g} m), so each has its own parameters")
     if shared is None:
         shared = []
         for w in driven:

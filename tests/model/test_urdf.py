@@ -171,10 +171,51 @@ def test_merging_fixed_links_by_the_parallel_axis_theorem():
 
 
 def test_near_horizontal_axes_are_accepted_with_one_line(tmp_path):
+    """The cart's wheels are mounted with rpy="-1.57 0 0", as published files write it: a quarter turn to 8e-4
+    rad, taken as one (exactly: no 1e-17 leftovers of cos(pi/2) in A(q)), said in one line."""
     notes = read_urdf(uf.CART).notes
-    tilted = [n for n in notes if "taken as horizontal" in n]
-    assert len(tilted) == 1 and "\n" not in tilted[0] and "8.0e-04" in tilted[0]
-    assert not [n for n in read_urdf(_exact(uf.CART, tmp_path)).notes if "taken as horizontal" in n]
+    turned = [n for n in notes if "taken as multiples of pi/2" in n]
+    assert len(turned) == 1 and "\n" not in turned[0] and "8.0e-04" in turned[0]
+    assert not [n for n in notes if "taken as horizontal" in n]  # exact once the quarter turn is
+    assert not [n for n in read_urdf(_exact(uf.CART, tmp_path)).notes if "pi/2" in n or "horizontal" in n]
+
+
+def _mounted(tmp_path, yaw: str):
+    """A two-wheeled robot whose body hangs under base_footprint by a fixed joint turned by ``yaw`` (the
+    wheels then sit on the body's x axis, the body's y axis forward)."""
+    wheel = ('<joint name="{n}" type="continuous"><parent link="body"/><child link="{n}_link"/>'
+             '<origin xyz="{x} 0 0" rpy="0 1.5707963267948966 0"/><axis xyz="0 0 -1"/></joint>'
+             '<link name="{n}_link"><inertial><mass value="0.3"/><inertia ixx="0.00025" ixy="0" ixz="0" iyy="0.00025" '
+             'iyz="0" izz="0.0004"/></inertial><collision><geometry><cylinder radius="0.05" length="0.03"/></geometry>'
+             '</collision></link>')
+    text = ('<?xml version="1.0"?><robot name="mounted"><link name="base_footprint"/>'
+            '<joint name="mount" type="fixed"><parent link="base_footprint"/><child link="body"/>'
+            f'<origin xyz="0 0 0.05" rpy="0 0 {yaw}"/></joint>'
+            '<link name="body"><inertial><origin xyz="0 -0.05 0.05"/><mass value="5.0"/>'
+            '<inertia ixx="0.03" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.06"/></inertial></link>'
+            + wheel.format(n="wl", x=-0.15) + wheel.format(n="wr", x=0.15) + "</robot>")
+    path = tmp_path / f"mounted_{yaw}.urdf"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("yaw", ["1.5707963267948966", "1.57"])
+def test_a_quarter_turn_on_a_fixed_joint_is_exact(tmp_path, yaw):
+    """cos(pi/2) = 6e-17 in floating point put a sideways velocity of 6e-17 r into the pose point (kanayama
+    refused it) and parted the mirror pair; 1.57 left 8e-4 and a Float the linear form could not read."""
+    found = read_urdf(_mounted(tmp_path, yaw))
+    robot = found.robot
+    assert any("a mirror pair" in n for n in found.notes), found.notes
+    assert not any(isinstance(a, sp.Float) for a in robot.A.atoms(sp.Number)), robot.A
+    D = derive(robot)
+    assert len(D.p) == 3
+    assert [sp.simplify(e) for e in robot.A * D.S] == [0] * (robot.A.rows * D.S.cols)
+
+
+def test_an_axle_off_the_body_axes_is_refused_naming_the_angle(tmp_path):
+    with pytest.raises(ModelError, match=r"joint 'wl': its axle lies 17\.2 deg off the y axis of link 'base_footprint''s "
+                                        r"frame: the pose frame's x axis must point the way the robot drives"):
+        read_urdf(_mounted(tmp_path, "0.3"))
 
 
 def test_an_inertia_no_rigid_body_has_is_noted(tmp_path):
@@ -238,9 +279,12 @@ ERRORS = [
     ("planar", uf.robot(uf.link("world"), uf.joint("plane", "planar", "world", "chassis"), uf.CHASSIS,
                         uf.wheel("right", -0.25), uf.wheel("left", 0.25)), [], "is planar"),
     ("no_inertial_wheel", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, with_inertial=False), uf.wheel("left", 0.25)),
-     [], "link 'wheel_right' has no <inertial>"),
+     [], "link 'wheel_right' has no mass (no <inertial>, or mass 0)"),
     ("no_inertial_body", uf.robot(uf.link("chassis"), uf.wheel("right", -0.25), uf.wheel("left", 0.25)), [],
-     "link 'chassis' has no <inertial>"),
+     "link 'chassis' has no mass (no <inertial>, or mass 0"),
+    ("wheels_off_one_plane", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25, radius=0.12)), [],
+     "the driven wheels do not stand on one ground plane: wheel 'wheel_right_joint' (centre at z = 0.1 m, radius 0.1 m) "
+     "touches it 0.02 m above wheel 'wheel_left_joint'"),
     ("skid_steer", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25),
                             uf.wheel("rear_right", -0.25, x=-0.4), uf.wheel("rear_left", 0.25, x=-0.4)), [],
      "degree(s) of freedom"),
@@ -333,3 +377,30 @@ def test_a_namespace_and_a_commented_xacro_include_are_not_xacro(tmp_path):
 def test_urdf_options_need_urdf(capsys):
     assert main(["derive", "--controllers", "kanayama", "--out", "/nonexistent/never"]) == 2
     assert "--controllers goes with --urdf FILE" in capsys.readouterr().err
+
+
+def test_wheels_of_two_radii_on_one_axle_share_the_geometry_and_derive(tmp_path):
+    """Mirrored on the axle, 0.12 m and 0.1 m wheels (the larger one's centre 2 cm higher: one ground plane):
+    b and x shared, a radius each; p is minimal (rank = len(p)) where separate geometry for each wheel left
+    a p no motion could tell apart."""
+    left = uf.wheel("left", 0.25, radius=0.12).replace('xyz="0.0 0.25 0.1"', 'xyz="0.0 0.25 0.12"')
+    assert 'xyz="0.0 0.25 0.12"' in left
+    path = tmp_path / "two_radii.urdf"
+    path.write_text(uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), left))
+    found = read_urdf(path)
+    note = next(n for n in found.notes if "mirrored on one axle" in n)
+    assert "radii 0.1 and 0.12 m differ" in note and "r_wheel_right_joint" in note and "r_wheel_left_joint" in note
+    P = {str(k): v for k, v in found.robot.parameters.items()}
+    assert P["r_wheel_right_joint"] == 0.1 and P["r_wheel_left_joint"] == 0.12 and P["b_wheel_joint"] == 0.25
+    D = derive(found.robot)
+    assert D.regressor.rank == len(D.p)
+
+
+def test_a_revolute_wheel_with_limits_is_taken_as_continuous_with_a_note(tmp_path):
+    text = uf.DIFF.replace('name="wheel_right_joint" type="continuous"', 'name="wheel_right_joint" type="revolute"')
+    text = text.replace('<axis xyz="0 1 0"/></joint>', '<axis xyz="0 1 0"/><limit lower="-3.14" upper="3.14" effort="5" '
+                                                      'velocity="10"/></joint>', 1)
+    path = tmp_path / "limited.urdf"
+    path.write_text(text)
+    found = read_urdf(path)
+    assert any("taken as continuous" in n and "[-3.14, 3.14] rad" in n for n in found.notes), found.notes

@@ -66,7 +66,25 @@ def make_plant(module, table: dict | None, *, backend: str, base_dir: Path, phys
     from nhcodegen.runtime.plants.mujoco import MujocoPlant
     from nhcodegen.runtime.plants.mujoco_model import model_file
 
-    return MujocoPlant(m, phys, spec, model_file(m, spec.model, Path(base_dir), src), src)
+    path = model_file(m, spec.model, Path(base_dir), src)
+    _warn_unfollowed(m, phys, path, src)
+    return MujocoPlant(m, phys, spec, path, src)
+
+
+def _warn_unfollowed(m, phys: np.ndarray, path: Path, src: str) -> None:
+    """One warning line when the true parameters differ from the module's nominal ones: the MuJoCo plant's
+    masses and lengths are its model file's, so a changed [robot_params] changes what the run reports as
+    true (V2, the estimates' targets), not the robot that runs."""
+    import warnings
+
+    nominal = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES], dtype=float)
+    moved = [(n, float(v), float(w)) for n, v, w in zip(m.PHYSICAL_NAMES, phys, nominal, strict=True)
+             if not np.isclose(v, w, rtol=1e-12, atol=0.0)]
+    if moved:
+        said = ", ".join(f"{n} = {v:g} (the module's {w:g})" for n, v, w in moved[:4]) + (" ..." if len(moved) > 4 else "")
+        warnings.warn(f"scenario {src}: the MuJoCo plant takes its masses and lengths from {path.name}, not from "
+                      f"[robot_params]: {said} change only what the run reports as true (V2, the estimates' "
+                      f"targets); edit {path.name} to change the robot", stacklevel=3)
 
 
 def _physical(m, physical, src: str) -> np.ndarray:

@@ -6,8 +6,9 @@ robot ships in its generated folder. Joints are matched to the module's coordina
 chassis's height) are free. Inputs map to actuators named after TAU_NAMES or, without those, to the
 joint each input drives, read from the module's own B_bar = S^T B and S (an input that acts on one
 coordinate j has B_bar's column proportional to S's row j). Wheels are the geoms of the bodies that
-carry a driven or rolling joint and touch the ground; every other geom off the ground (a caster) is
-made frictionless. Contact settings of the ``[plant]`` table apply to every geom.
+carry a driven or rolling joint among Q_NAMES, or a hinge of their own below such a body (a trailer's
+wheel); every other colliding geom (a caster merged as passive) is made frictionless. Contact settings
+of the ``[plant]`` table apply to every geom.
 """
 
 from __future__ import annotations
@@ -56,8 +57,10 @@ def load_model(path: Path, m, src: str):
             mj = _on_the_ground(spec, mj, m)
         return mj
     except (ValueError, mujoco.FatalError) as exc:  # MuJoCo's parse and compile errors
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ScenarioError(f"scenario {src}: plant model {path.name}: {first}") from None
+        text = "; ".join(line.strip() for line in str(exc).strip().splitlines() if line.strip()) or type(exc).__name__
+        hint = (" (MuJoCo does not resolve package:// paths: write the mesh paths relative to the URDF, or give "
+                "[plant] model an MJCF file)" if "package:/" in text else "")
+        raise ScenarioError(f"scenario {src}: plant model {path.name}: {text}{hint}") from None
 
 
 def _planar_base(spec, m, path: Path, src: str) -> None:
@@ -87,14 +90,74 @@ def _planar_base(spec, m, path: Path, src: str) -> None:
     for body in [root, *_descendants(root)]:  # names for the geoms (the slip report's keys)
         for k, g in enumerate(body.geoms):
             g.name = g.name or (body.name if k == 0 else f"{body.name}_{k}")
-    for body in _descendants(root):
-        if any(j.type == mujoco.mjtJoint.mjJNT_HINGE and j.name in m.Q_NAMES for j in body.joints):
-            for g in body.geoms:
-                if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER:
-                    g.type = mujoco.mjtGeom.mjGEOM_SPHERE
-                    g.size = [g.size[0], 0, 0]
-                    g.pos = [0, 0, 0]
-                    g.quat = [1, 0, 0, 0]
+    radii = _driven_radii(m)
+    for body, joint in _wheel_bodies(root, m):
+        if joint.name in m.Q_NAMES:
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE  # a wheel turns without end (a URDF revolute's limits)
+        for g in body.geoms:
+            if g.type == mujoco.mjtGeom.mjGEOM_SPHERE or not g.contype | g.conaffinity:
+                continue
+            if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                radius = g.size[0]
+            elif joint.name in radii:  # a mesh (or box) wheel: the radius the description was derived with
+                radius = radii[joint.name]
+            else:
+                raise ScenarioError(f"scenario {src}: plant model {path.name}: the collision geometry of wheel "
+                                    f"'{body.name}' is a {_geom_kind(g)}, and the module gives no radius for joint "
+                                    f"'{joint.name}'; give that link a cylinder or sphere collision")
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.size = [radius, 0, 0]
+            g.pos = [0, 0, 0]
+            g.quat = [1, 0, 0, 0]
+
+
+def _geom_kind(g) -> str:
+    import mujoco
+
+    return {int(mujoco.mjtGeom.mjGEOM_MESH): "mesh", int(mujoco.mjtGeom.mjGEOM_BOX): "box",
+            int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule"}.get(int(g.type), "shape other than a cylinder")
+
+
+def _driven_radii(m) -> dict[str, float]:
+    """Each driven wheel's radius by joint name, as the description has it: a URDF robot's r_<joint>, or the
+    radius DRAWING gives the k-th driven wheel (the coordinates after the pose, in TAU_NAMES order)."""
+    defaults = dict(getattr(m, "PHYSICAL_DEFAULTS", {}))
+    wheels = list(dict(getattr(m, "DRAWING", {}) or {}).get("wheels", ()))
+    names = [c for c in m.Q_NAMES if c not in set(getattr(m, "POSE_NAMES", ()))][: len(m.TAU_NAMES)]
+    out = {}
+    for k, c in enumerate(names):
+        if f"r_{c}" in defaults:
+            out[c] = float(defaults[f"r_{c}"])
+        elif k < len(wheels) and len(wheels) == len(names) and len(wheels[k]) > 2:
+            r = wheels[k][2]  # a number, or the name of a parameter
+            r = defaults.get(r) if isinstance(r, str) else r
+            if isinstance(r, int | float) and r > 0:
+                out[c] = float(r)
+    return out
+
+
+def _wheel_bodies(root, m) -> list:
+    """(body, joint) of every wheel: a body on a hinge among Q_NAMES (a driven wheel, or an articulated
+    body's own hinge, whose geoms are off the ground), and a body on a hinge of its own below such a body
+    (a trailer's or a swivelling caster's wheel: the description lets it roll without sliding along its
+    axle). A caster the description took as passive hangs on the root body and keeps no friction."""
+    import mujoco
+
+    hinge = mujoco.mjtJoint.mjJNT_HINGE
+    out = []
+
+    def walk(body, under: bool) -> None:
+        for b in body.bodies:
+            own = next((j for j in b.joints if j.type == hinge and j.name in m.Q_NAMES), None)
+            free = next((j for j in b.joints if j.type == hinge and j.name not in m.Q_NAMES), None)
+            if own is not None:
+                out.append((b, own))
+            elif free is not None and under:
+                out.append((b, free))
+            walk(b, under or own is not None)
+
+    walk(root, False)
+    return out
 
 
 def _descendants(body) -> list:
@@ -169,15 +232,25 @@ def joint_mapping(mj, m, physical: np.ndarray, src: str) -> Mapping:
     ground = next((g for g in range(mj.ngeom) if int(mj.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE)), -1)
     pose = set(getattr(m, "POSE_NAMES", ()))
     hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
-    rolling = {c for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == hinge}
-    wheels = []
-    for k, c in enumerate(m.Q_NAMES):
-        if c not in rolling:
+    rolling = [(c, int(jid[k])) for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == hinge]
+    # and the hinges below them that no coordinate names: a trailer's or a swivelling caster's wheels
+    below = {int(mj.jnt_bodyid[j]) for _, j in rolling}
+    for j in range(mj.njnt):
+        if names[j] in m.Q_NAMES or int(mj.jnt_type[j]) != hinge:
             continue
-        body = mj.jnt_bodyid[jid[k]]
+        b = int(mj.jnt_bodyid[j])
+        parents = []
+        while b > 0:
+            b = int(mj.body_parentid[b])
+            parents.append(b)
+        if below & set(parents):
+            rolling.append((names[j], j))
+    wheels = []
+    for c, j in rolling:
+        body = mj.jnt_bodyid[j]
         for g in range(mj.ngeom):
             if mj.geom_bodyid[g] == body and mj.geom_contype[g] | mj.geom_conaffinity[g]:
-                wheels.append((c, int(jid[k]), g))
+                wheels.append((c, j, g))
     return Mapping(mj.jnt_qposadr[jid].copy(), mj.jnt_dofadr[jid].copy(), jid, actuators,
                    np.array([mj.jnt_dofadr[jid[k]] for k in dofs], dtype=int), gains, wheels, ground)
 

@@ -209,6 +209,88 @@ def test_mujoco_from_urdf_is_the_shipped_mjcf(tmp_path):
     assert set(plants[1].diagnostics()["slip"]) == {"wheel_r", "wheel_l"}
 
 
+def _run_urdf(tmp_path, name: str, text: str):
+    (tmp_path / name).write_text(text)
+    p = make_plant("diffdrive", {"kind": "mujoco", "model": name}, backend="python", base_dir=tmp_path)
+    p.reset(np.zeros(5), np.array([1.0, 0.5]))
+    for k in range(1000):
+        p.advance(torque(k * DT), DT)
+    return p
+
+
+@pytest.mark.parametrize("change", ["box wheels", "a revolute wheel with limits"])
+def test_mujoco_from_urdf_makes_every_wheel_a_sphere_and_unlimited(tmp_path, change):
+    """A wheel whose collision is a box (or a mesh) becomes a sphere of the radius the module was derived with
+    (it was left a box: 0.08 m of lateral slip a run), and a revolute wheel's limits are dropped (MuJoCo held
+    the wheel at them and the robot spun in place): both run as the cylinder wheels do."""
+    import mujoco
+
+    cylinder = '<geometry><cylinder radius="0.15" length="0.05"/></geometry>'
+    if change == "box wheels":
+        text = URDF.replace(cylinder, '<geometry><box size="0.3 0.3 0.05"/></geometry>')
+    else:
+        text = URDF.replace('<joint name="theta_l" type="continuous">', '<joint name="theta_l" type="revolute">').replace(
+            '<origin xyz="0 0.75 0"/><axis xyz="0 1 0"/></joint>',
+            '<origin xyz="0 0.75 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="9" velocity="9"/></joint>')
+    assert text != URDF
+    ref, got = _run_urdf(tmp_path, "dd.urdf", URDF), _run_urdf(tmp_path, "changed.urdf", text)
+    mj = got.mj
+    for name in ("wheel_r", "wheel_l"):
+        g = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, name)
+        assert int(mj.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_SPHERE) and mj.geom_size[g][0] == 0.15
+    assert not mj.jnt_limited.any()
+    (q0, nu0), (q1, nu1) = ref.state(), got.state()
+    assert abs(q1[4]) > 1.4  # past the limit of 1 rad the file gives
+    np.testing.assert_allclose(q1, q0, atol=1e-9)
+    np.testing.assert_allclose(nu1, nu0, atol=1e-9)
+
+
+def test_a_package_uri_gets_a_hint(tmp_path):
+    text = URDF.replace('<geometry><sphere radius="0.05"/></geometry>',
+                        '<geometry><mesh filename="package://mybot/meshes/caster.stl"/></geometry>')
+    (tmp_path / "pkg.urdf").write_text(text)
+    with pytest.raises(ScenarioError, match="MuJoCo does not resolve package:// paths: write the mesh paths relative"):
+        make_plant("diffdrive", {"kind": "mujoco", "model": "pkg.urdf"}, backend="python", base_dir=tmp_path)
+
+
+TRAILER_MJCF = """\
+<mujoco><worldbody><geom name="ground" type="plane" size="0 0 1"/>
+  <body name="base"><joint name="x" type="slide" axis="1 0 0"/><joint name="y" type="slide" axis="0 1 0"/>
+    <joint name="phi" type="hinge" axis="0 0 1"/><inertial pos="0 0 0" mass="10" diaginertia="1 1 1"/>
+    <body name="wr" pos="0 -0.3 0.1"><joint name="theta_r" type="hinge" axis="0 1 0"/>
+      <geom name="wr" type="sphere" size="0.1" mass="1"/></body>
+    <body name="wl" pos="0 0.3 0.1"><joint name="theta_l" type="hinge" axis="0 1 0"/>
+      <geom name="wl" type="sphere" size="0.1" mass="1"/></body>
+    <body name="caster" pos="0.4 0 0.05"><joint name="caster_spin" type="hinge" axis="0 1 0"/>
+      <geom name="caster" type="sphere" size="0.05" mass="0.1"/></body>
+    <body name="trailer" pos="-0.3 0 0.1"><joint name="hitch" type="hinge" axis="0 0 1"/>
+      <geom name="bar" type="capsule" fromto="0 0 0 -0.6 0 0" size="0.02" contype="0" conaffinity="0" mass="1"/>
+      <body name="tw" pos="-0.6 0 0"><joint name="trailer_wheel" type="hinge" axis="0 1 0"/>
+        <geom name="tw" type="sphere" size="0.1" mass="0.5"/></body></body>
+  </body></worldbody>
+  <actuator><motor name="tau_r" joint="theta_r"/><motor name="tau_l" joint="theta_l"/></actuator></mujoco>
+"""
+
+
+def test_a_trailers_free_wheel_rolls_on_friction_and_a_caster_does_not(tmp_path):
+    """A hinge no coordinate names, below a body on a coordinate's hinge (a trailer's wheel, a swivelling
+    caster's wheel), is a wheel: the description lets it roll, not slide along its axle, so it gets the
+    wheels' friction and its slip is reported; one on the root body (a caster the description merged as
+    passive) stays frictionless."""
+    from types import SimpleNamespace
+
+    import mujoco
+
+    from nhcodegen.runtime.plants.mujoco_model import joint_mapping
+
+    mj = mujoco.MjModel.from_xml_string(TRAILER_MJCF)
+    m = SimpleNamespace(Q_NAMES=("x", "y", "phi", "theta_r", "theta_l", "hitch"), POSE_NAMES=("x", "y", "phi"),
+                        TAU_NAMES=("tau_r", "tau_l"), ROBOT="fake")
+    wheels = joint_mapping(mj, m, np.zeros(0), "t.toml").wheels
+    named = {mj.geom(g).name: c for c, _, g in wheels}
+    assert named == {"wr": "theta_r", "wl": "theta_l", "tw": "trailer_wheel"}
+
+
 def test_mujoco_reset_starts_from_q0_and_nu0():
     plant = make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=HERE)
     q0, nu0 = np.array([1.0, -2.0, 0.5, 0.3, -0.2]), np.array([2.0, 1.0])
@@ -379,3 +461,17 @@ def test_plant_advance_of_the_c_library_checks_its_sizes():
                        ((x, tau, phys[:-1]), f"physical has {phys.size - 1} entries, expected {phys.size}")):
         with pytest.raises(InputError, match=rf"^plant_advance: {re.escape(what)}"):
             m.plant_advance(*args, 1e-3, 10)
+
+
+def test_robot_params_the_mujoco_plant_cannot_follow_are_said(tmp_path):
+    import warnings
+
+    m = load("diffdrive", "python")
+    nominal = dict(m.PHYSICAL_DEFAULTS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=tmp_path, physical=nominal)
+    heavy = {**nominal, "m_c": 2 * nominal["m_c"]}
+    with pytest.warns(UserWarning, match=r"takes its masses and lengths from .*, not from \[robot_params\]: m_c = 60 "
+                                         r"\(the module's 30\) change only what the run reports as true"):
+        make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=tmp_path, physical=heavy)
