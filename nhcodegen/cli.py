@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -30,7 +31,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
         results = derive_all(Path(args.derive_dir), Path(args.out), args.robots or None, if_stale=args.if_stale,
                              config=args.config)
     if args.if_stale and not results:
-        print(f"generated/ is up to date (the digests in {args.out}/ match derive/ and the toolchain)")
+        print(f"{args.out}/ is up to date (its digests match {args.derive_dir}/ and the toolchain)")
     for res in results:
         D = res.derivation
         if D is None:
@@ -258,8 +259,12 @@ def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _one_line_warning
     ap = build_parser()
     args = ap.parse_args(argv)
+    previous = _on_sigterm()
     try:
         return int(args.func(args) or 0)
+    except _Terminated:  # kill (SIGTERM): the staging folders cleaned up as for Ctrl-C, status 128 + 15
+        print("nhcodegen: terminated", file=sys.stderr)
+        return 143
     except BrokenPipeError:  # `nhcodegen ... | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
@@ -275,6 +280,32 @@ def main(argv: list[str] | None = None) -> int:
         for line in msg[1:]:
             print(f"  {line}", file=sys.stderr)
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` runs (staging folders removed)."""
+
+
+def _on_sigterm():
+    """SIGTERM raises _Terminated (in the main thread only); returns the handler it replaced, or None."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    pid = os.getpid()
+
+    def handler(signum, frame):
+        if os.getpid() != pid:  # a forked worker (a sweep's pool): die as the default handler does
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise _Terminated()
+
+    return signal.signal(signal.SIGTERM, handler)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from nhcodegen.codegen.backends.python import PythonConfig, render_python
 from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
 from nhcodegen.control.lyapunov import check_lyapunov
-from nhcodegen.errors import ModelError
+from nhcodegen.errors import ModelError, NhcodegenError
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.description import import_description, load_controllers, load_description, module_names, with_plant_model
 from nhcodegen.model.robot import Robot
@@ -281,26 +281,34 @@ def check_replaceable(folder: Path, files: dict[str, str] | None = None) -> None
 
 
 def write_atomic(folder: Path, files: dict[str, str]) -> None:
-    """Replace ``folder`` by exactly ``files``, all or nothing."""
+    """Replace ``folder`` by exactly ``files``, all or nothing: an error (a read-only file system, say) leaves
+    the folder as it was and raises one line."""
     folder = Path(folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    except OSError as exc:
+        raise NhcodegenError(f"cannot write {folder} ({exc.strerror or exc}); nothing was written") from None
+    old = None
     try:
         tmp.chmod(0o755)
         for name, text in sorted(files.items()):
             (tmp / name).write_text(text)
-        old = None
         if folder.exists():
             old = folder.with_name(f".{folder.name}.old")
             if old.exists():
                 shutil.rmtree(old)
             os.replace(folder, old)
         os.replace(tmp, folder)
-        if old is not None:
-            shutil.rmtree(old)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None and old.exists() and not folder.exists():
+            os.replace(old, folder)  # the previous files back in place
+        if isinstance(exc, OSError):
+            raise NhcodegenError(f"cannot write {folder} ({exc.strerror or exc}); it is as it was") from None
         raise
+    if old is not None:
+        shutil.rmtree(old)
 
 
 def derive_file(path: Path, out_root: Path, config: list[str] | None = None) -> list[Result]:

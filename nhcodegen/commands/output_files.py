@@ -88,6 +88,9 @@ def check_output(out) -> Path:
     if out.is_symlink():
         raise OutputError(f"--out {out} is a symbolic link; name the folder itself (nhcodegen replaces --out whole)")
     not_a_file(out)
+    if out.is_dir() and os.path.ismount(out):
+        raise OutputError(f"--out {out} is a mount point: nhcodegen replaces --out whole, by renames; name a folder "
+                          "inside it")
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():
         raise OutputError(f"--out {out} is not empty and was not written by nhcodegen; choose a new or empty folder")
     if out.is_dir() and (out / MARKER).is_file():
@@ -150,13 +153,18 @@ def install(folder, out) -> None:
     old = None
     if out.exists():
         old = out.with_name(f".{out.name}.nhcodegen-old-{os.getpid()}")
-        os.replace(out, old)
+        try:
+            os.replace(out, old)
+        except OSError as exc:
+            raise OutputError(f"--out {out}: cannot move the previous results aside to replace them "
+                              f"({exc.strerror or exc}); nothing was changed") from None
     try:
         os.replace(folder, out)
-    except OSError:
+    except OSError as exc:
         if old is not None:
             os.replace(old, out)
-        raise
+        raise OutputError(f"--out {out}: cannot put the new results in place ({exc.strerror or exc}); the previous "
+                          "ones are as they were") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 

@@ -76,6 +76,23 @@ def _check_symbols(name: str, expr, allowed: set, robot) -> None:
                                       "robot's parameters)")
 
 
+def _check_design_names(r, K: KinematicController, theta_hat, p_hat, nu_c_sym, nu_c_dot_sym) -> None:
+    """A physical parameter or gain named like a symbol of the design (a reference state or input, its rate,
+    an estimate, nu_c): it would be one symbol, the generated code reading the parameter where the design
+    means the state (p1_hat as a parameter drove a run 12 m off), so it is refused, naming both."""
+    roles: dict[str, str] = {}
+    for role, syms in (("a reference state", K.q_r), ("a reference input", K.u_r), ("a rate of a reference input", K.u_r_dot),
+                       ("an estimate", (*K.a_hat, *(s for col in theta_hat for s in col), *p_hat)),
+                       ("a name the design gives nu_c", (*nu_c_sym, *nu_c_dot_sym))):
+        for s in syms:
+            roles.setdefault(str(s), role)
+    for what, names in (("physical parameter", list(r.parameters)), ("gain", list(K.gains))):
+        for s in names:
+            if str(s) in roles:
+                raise ControllerError(r.name, f"controller '{K.name}': the {what} '{s}' has the name of "
+                                              f"{roles[str(s)]}; give the {what} a name of its own")
+
+
 def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     """Theorem III.1 for the derivation ``D`` and kinematic controller ``K``: dV1/dq, the exact total
     derivative of nu_c, Y_c, tau of (13), the laws (15)-(16) and V2 of (17), as a ControlDesign.
@@ -95,6 +112,9 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
         if str(g) in taken:  # the generated design vector would carry the parameter's value, not the gain's
             raise ControllerError(r.name, f"controller '{K.name}': gain '{g}' is also {taken[str(g)]}; give the gain a "
                                           "name of its own")
+    _check_design_names(r, K, [[sp.Symbol(f"{nm}_hat") for nm in col] for col in D.kinematic.names],
+                        [sp.Symbol(f"{nm}_hat") for nm in D.regressor.names],
+                        [sp.Symbol(f"{s}_c") for s in r.nu_names], [sp.Symbol(f"{s}_c_dot") for s in r.nu_names])
     gains = {str(g): g for g in K.gains}
     for g in GAIN_NAMES:
         if g not in gains:

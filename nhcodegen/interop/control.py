@@ -108,7 +108,9 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
         bad = np.flatnonzero(~np.isfinite(v))
         if bad.size:
             raise InputError(f"{robot}: {what} entry '{names[bad[0]]}' is not a finite number ({v[bad[0]]})")
-    if keep is not None and not minimal:
+    if isinstance(keep, str):
+        keep = (keep,)
+    if keep and not minimal:
         raise InputError(f"{robot}: keep= names the coordinates minimal=True must not drop; without minimal nothing is dropped")
     if keep is not None:
         keep = tuple(keep)

@@ -238,6 +238,7 @@ class Robot:
             if not self.plant_model.endswith((".xml", ".urdf")):
                 raise ModelError(self.name, f"plant_model must be an MJCF (.xml) or URDF (.urdf) file, got "
                                             f"{self.plant_model!r}")
+        self._check_names_distinct()
         self.domains = check_domains(self.domains, self.parameters, self.name)
         self.drawing = _check_drawing(self.drawing, {str(p) for p in self.parameters}, self.name,
                                       {str(c) for c in self.q.q})
@@ -255,6 +256,23 @@ class Robot:
             stray = sorted(str(s) for s in sp.sympify(obj).free_symbols - known_syms)
             if stray:
                 raise ModelError(self.name, f"{label} contains undeclared symbol(s) {', '.join(stray)}")
+
+    def _check_names_distinct(self) -> None:
+        """Every name one thing: a parameter named like a coordinate, a rate, an entry of nu or an input
+        (or two of those alike) would be one symbol in the derivation, and the generated code would read
+        the parameter's value where the state is meant (both backends agreeing on the wrong result)."""
+        roles: dict[str, str] = {}
+        for role, names in (("a coordinate", [str(c) for c in self.q.q]),
+                            ("a rate of a coordinate", [str(c) for c in self.q.dq]),
+                            ("an entry of nu", list(self.nu_names)),
+                            ("a rate of nu", [f"{v}_dot" for v in self.nu_names]),
+                            ("an input", list(self.input_names)),
+                            ("a parameter", [str(k) for k in self.parameters])):
+            for n in names:
+                if n in roles:
+                    raise ModelError(self.name, f"'{n}' names both {roles[n]} and {role}: give the "
+                                                f"{role.split(' ', 1)[1]} a name of its own")
+                roles[n] = role
 
     def _holonomic_rows(self) -> tuple[sp.Expr, ...]:
         """The holonomic constraints f(q), each checked; their gradients appended to A."""

@@ -430,14 +430,14 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                 if tilt > EXACT:
                     tilted.append((j.name, tilt, "horizontal"))
                 a = np.array([a[0], a[1], 0.0]) / math.hypot(a[0], a[1])
-                k = int(np.argmax(np.abs(a[:2])))  # the body axis the axle lies along: +-y (or +-x)
-                off = math.asin(min(1.0, abs(a[1 - k])))
+                k = 1  # the axle lies along the body's y axis: its x axis points the way the robot drives
+                off = math.asin(min(1.0, abs(a[0])))
                 if off > AXIS_TOL:
                     frame = body.links[0] if body.links else j.parent
                     raise UrdfError(where, f"joint '{j.name}': its axle lies {math.degrees(off):.1f} deg off the y axis "
                                            f"of link '{frame}''s frame: the pose frame's x axis must point "
                                            "the way the robot drives (rotate that link's frame, or add a root link "
-                                           "whose x axis points forward)")
+                                           f"whose x axis points forward){_no_axis(rd, [j.name])}")
                 if off > EXACT:
                     tilted.append((j.name, off, "along the body's axes"))
                 sign = math.copysign(1.0, float(a[k]))
@@ -483,10 +483,6 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
     if not driven:
         raise UrdfError(where, "no wheel found: no continuous or revolute joint with a horizontal axis on the root "
                                f"link '{rd.root}' (or the links fixed to it)")
-    for w in driven[1:]:
-        if np.linalg.norm(np.cross(w.axis, driven[0].axis)) > AXIS_TOL:
-            raise UrdfError(where, f"the axes of wheels '{driven[0].joint}' and '{w.joint}' are not parallel: a "
-                                   f"differential drive needs one axle direction{_no_axis(rd, [driven[0].joint, w.joint])}")
     return _build(rd, bodies, wheels, arts, notes, name, unknown)
 
 

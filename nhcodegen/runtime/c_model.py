@@ -307,7 +307,7 @@ class CModel:
         if rc > 0:
             raise InputError("simulate_ref: the C loop refused its arguments (a bad count or buffer)")
         if rc < 0:
-            raise SimulationError(f"the state became non-finite at step {step0 - rc} (t = {t0 + -rc * dt:g} s)")
+            raise SimulationError(self._non_finite(out[-rc // stride], step0 - rc, t0 + -rc * dt))
         return out, ref_out, y_out
 
     def casadi(self, name: str):
@@ -360,8 +360,15 @@ class CModel:
         if rc > 0:
             raise InputError("simulate: the C loop refused its arguments (a bad count or buffer)")
         if rc < 0:
-            raise SimulationError(f"the state became non-finite at step {step0 - rc} (t = {(step0 - rc) * dt:g} s)")
+            raise SimulationError(self._non_finite(out[-rc // stride], step0 - rc, (step0 - rc) * dt))
         return out
+
+    def _non_finite(self, x: np.ndarray, step: int, t: float) -> str:
+        """The message of a state non-finite at ``step`` (the C loop wrote it as its last row): the words
+        of the Python loop, with the first entry that is."""
+        bad = np.flatnonzero(~np.isfinite(x))
+        where = f"; first at entry {int(bad[0])}, {self.STATE_NAMES[int(bad[0])]}" if bad.size else ""
+        return f"the state became non-finite at step {step} (t = {t:g} s{where})"
 
 
     def controller(self, design, x0, tau_limit=None, leakage: float = 0.0, adaptation: bool = True):

@@ -49,6 +49,18 @@ KINEMATICS_LIMIT = 0.1
 GAP_LIMIT = 10.0
 
 
+class LogData(dict):
+    """The columns of a log by name, and ``lines``: the file's line of each sample (blank lines skipped)."""
+
+    lines: np.ndarray | None = None
+
+
+def _line(log, k: int) -> int:
+    """The file line of sample k of ``log`` (its header line 1 and no blank lines where unknown)."""
+    lines = getattr(log, "lines", None)
+    return int(lines[k]) if lines is not None else k + 2
+
+
 def read_log(path: Path, names: list[str]) -> dict[str, np.ndarray]:
     """The columns ``t`` and ``names`` of a CSV log as float arrays; one-line errors for what is missing,
     naming the file's line. Blank lines are skipped; a byte-order mark (as spreadsheets write) is read."""
@@ -87,10 +99,12 @@ def read_log(path: Path, names: list[str]) -> dict[str, np.ndarray]:
     dt = np.diff(out["t"])
     if np.any(dt <= 0):
         raise NhcodegenError(f"log {path}: t must increase (line {line[int(np.argmax(dt <= 0)) + 1]})")
-    return out
+    log = LogData(out)
+    log.lines = line
+    return log
 
 
-def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float) -> np.ndarray:
+def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float, log=None) -> np.ndarray:
     """Zero-phase 4th-order Butterworth low-pass along axis 0 (filtfilt) at ``cutoff`` Hz. The filter
     assumes equal steps: a log whose steps differ (beyond the rounding of its written times) is refused,
     naming the first uneven row, rather than filtered as if it were uniform."""
@@ -101,7 +115,7 @@ def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float) -> np.ndarray:
     uneven = np.flatnonzero(np.abs(steps - h) > 1e-6 * h)
     if uneven.size:
         k = int(uneven[0])
-        raise NhcodegenError(f"--cutoff needs a log sampled at equal steps: the step before row {k + 3} is "
+        raise NhcodegenError(f"--cutoff needs a log sampled at equal steps: the step before line {_line(log, k + 1)} is "
                              f"{steps[k]:g} s, against the log's {h:g} s (resample the log, or leave --cutoff out)")
     fs = 1.0 / h
     if not 0 < cutoff < fs / 2:
@@ -117,19 +131,27 @@ def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float) -> np.ndarray:
 TORQUE_KINDS = ("held", "sampled")
 
 
+def _coordinates(model, log: dict) -> np.ndarray:
+    """q from the log, the angles (UNITS "rad") unwrapped: an encoder log kept mod 2 pi jumps by 2 pi
+    where the angle wraps, and a difference across the jump is no rate."""
+    units = dict(getattr(model, "UNITS", {}))
+    cols = [log[n] for n in model.Q_NAMES]
+    return np.column_stack([np.unwrap(c) if units.get(n) == "rad" else c for n, c in zip(model.Q_NAMES, cols, strict=True)])
+
+
 def regression_rows(model, log: dict, cutoff: float | None = None, torque: str = "held"):
     """A (rows, len(p)) and b (rows,) with A p = b: Y at the interval midpoints and B_bar tau - Y0;
     ``torque``: "held" (tau[k] acts over the interval) or "sampled" (samples of a continuous torque, such
     as the trajectory.csv of `nhcodegen simulate`: the interval's mean (tau[k] + tau[k+1]) / 2)."""
     if torque not in TORQUE_KINDS:
         raise NhcodegenError(f"--torque must be one of {', '.join(TORQUE_KINDS)}, got {torque!r}")
-    q_names, nu_names, tau_names = list(model.Q_NAMES), list(model.NU_NAMES), list(model.TAU_NAMES)
+    nu_names, tau_names = list(model.NU_NAMES), list(model.TAU_NAMES)
     t = log["t"]
-    q = np.column_stack([log[n] for n in q_names])
+    q = _coordinates(model, log)
     nu = np.column_stack([log[n] for n in nu_names])
     tau = np.column_stack([log[n] for n in tau_names])
     if cutoff is not None:
-        q, nu, tau = (lowpass(x, t, cutoff) for x in (q, nu, tau))
+        q, nu, tau = (lowpass(x, t, cutoff, log) for x in (q, nu, tau))
     dt = np.diff(t)[:, None]
     q_mid, nu_mid = (q[1:] + q[:-1]) / 2, (nu[1:] + nu[:-1]) / 2
     q_dot, nu_dot = np.diff(q, axis=0) / dt, np.diff(nu, axis=0) / dt
@@ -155,10 +177,10 @@ def kinematic_mismatch(model, log: dict, cutoff: float | None = None) -> dict[st
     filter as the fit; coordinates that hardly move in either form are left out. A log in other units
     (angles in degrees, t in ms) or with q and nu from different runs fails it by far."""
     t = log["t"]
-    q = np.column_stack([log[n] for n in model.Q_NAMES])
+    q = _coordinates(model, log)
     nu = np.column_stack([log[n] for n in model.NU_NAMES])
     if cutoff is not None:
-        q, nu = lowpass(q, t, cutoff), lowpass(nu, t, cutoff)
+        q, nu = lowpass(q, t, cutoff, log), lowpass(nu, t, cutoff, log)
     dt = np.diff(t)[:, None]
     N = len(dt)
     physical = np.broadcast_to(np.array([dict(model.PHYSICAL_DEFAULTS)[n] for n in model.PHYSICAL_NAMES]),
@@ -174,7 +196,7 @@ def kinematic_mismatch(model, log: dict, cutoff: float | None = None) -> dict[st
     return out
 
 
-def _plausibility(model, log: dict, cutoff, p, names, A, b, undetermined) -> list[str]:
+def _plausibility(model, log: dict, cutoff, p, std, names, A, b, undetermined) -> list[str]:
     """Warnings about a fit that is determined but not to be trusted: a large residual, a sign opposite to
     the description's own values of p, a log whose q and nu disagree, a gap between samples."""
     robot = model.ROBOT_NAME
@@ -187,7 +209,7 @@ def _plausibility(model, log: dict, cutoff, p, names, A, b, undetermined) -> lis
     nominal = np.asarray(model.p_true(np.array([dict(model.PHYSICAL_DEFAULTS)[n] for n in model.PHYSICAL_NAMES])),
                          dtype=float).ravel()
     flipped = [j for j in range(len(names)) if j not in undetermined and nominal[j] != 0.0
-               and np.sign(p[j]) == -np.sign(nominal[j])]
+               and np.sign(p[j]) == -np.sign(nominal[j]) and abs(p[j]) > 3.0 * std[j]]  # not within noise of 0
     if flipped:
         out.append(f"{robot}: " + ", ".join(f"{names[j]} = {p[j]:.4g}" for j in flipped)
                    + ": opposite in sign to what the description's parameters give ("
@@ -203,7 +225,7 @@ def _plausibility(model, log: dict, cutoff, p, names, A, b, undetermined) -> lis
     h = float(np.median(steps))
     if cutoff is None and steps.max() > GAP_LIMIT * h:
         k = int(np.argmax(steps))
-        out.append(f"{robot}: the log has a gap: the step before row {k + 3} is {steps[k]:g} s, "
+        out.append(f"{robot}: the log has a gap: the step before line {_line(log, k + 1)} is {steps[k]:g} s, "
                    f"{steps[k] / h:.0f} times its median {h:g} s (the fit takes it as one interval; split the log "
                    "there or resample it)")
     return out
@@ -256,7 +278,7 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
         what = f"rank {rank} of {n}" if rank < n else f"condition number {cond:.3g} > {CONDITION_LIMIT:g}"
         warnings.append(f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
                         f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
-    warnings += _plausibility(model, log, cutoff, p, names, A, b, undetermined)
+    warnings += _plausibility(model, log, cutoff, p, std, names, A, b, undetermined)
     rel = float(np.linalg.norm(resid)) / max(float(np.linalg.norm(b)), 1e-300)
     out = {
         # strict JSON: an entry the log leaves undetermined has null for its value and its std, and a

@@ -230,14 +230,15 @@ def uncontrollable_directions(A: np.ndarray, B: np.ndarray, tol: float = 1e-9) -
 
     The subspace is built as in the controllability staircase form (Van Dooren): an orthonormal basis
     of range(B), then at each step the part of A times the newest directions orthogonal to all found
-    so far, with a singular value counted as a new direction when above ``tol`` times max(1, |A|, |B|).
+    so far, with a singular value counted as a new direction when above ``tol`` times max(1, |B|) for
+    range(B) and max(1, |A|) for A's steps (A acts on unit vectors).
     Unlike the rank of [B, AB, ..., A^(n-1) B], whose columns grow like |A|^k (the bicycle at 5 m/s:
     4.7e8, and real directions of 0.03 counted as zero), every test is at the scale of A and B."""
     n = A.shape[0]
-    scale = tol * max(1.0, float(np.linalg.norm(A, 2)) if n else 0.0,
-                      float(np.linalg.norm(B, 2)) if B.size else 0.0)
+    scale_A = tol * max(1.0, float(np.linalg.norm(A, 2)) if n else 0.0)
+    scale_B = tol * max(1.0, float(np.linalg.norm(B, 2)) if B.size else 0.0)
 
-    def new_directions(M: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    def new_directions(M: np.ndarray, basis: np.ndarray, scale: float) -> np.ndarray:
         for _ in range(2):  # Gram-Schmidt twice: orthogonal to working precision
             M = M - basis @ (basis.T @ M)
         if M.size == 0:
@@ -245,10 +246,10 @@ def uncontrollable_directions(A: np.ndarray, B: np.ndarray, tol: float = 1e-9) -
         U, s, _ = np.linalg.svd(M, full_matrices=False)
         return U[:, : int((s > scale).sum())]
 
-    basis = new_directions(B, np.zeros((n, 0)))
+    basis = new_directions(B, np.zeros((n, 0)), scale_B)  # range(B) at the scale of B
     newest = basis
     while newest.shape[1] and basis.shape[1] < n:
-        newest = new_directions(A @ newest, basis)
+        newest = new_directions(A @ newest, basis, scale_A)  # A times unit directions: at the scale of A
         basis = np.hstack([basis, newest])
     if basis.shape[1] >= n:
         return np.zeros((0, n))

@@ -64,8 +64,11 @@ def check_keys(table: dict, allowed, section: str, where: str) -> None:
 
 def physical_values(mod, robot: str, physical) -> dict[str, float]:
     """The physical parameters of the generated module ``mod``: PHYSICAL_DEFAULTS updated by ``physical``
-    (None, a mapping by name, or a vector in PHYSICAL_NAMES order); each value a finite number inside the
-    domain the description declares (DOMAINS), else one InputError or ScenarioError naming it."""
+    (None, a mapping by name, or a vector in PHYSICAL_NAMES order, of anything float() takes: numpy and
+    sympy numbers, "0.75"); each value finite and inside the domain the description declares (DOMAINS),
+    else one InputError naming it."""
+    import numpy as np
+
     from nhcodegen.domains import describe, in_domain
 
     values = {k: float(v) for k, v in dict(mod.PHYSICAL_DEFAULTS).items()}
@@ -79,7 +82,7 @@ def physical_values(mod, robot: str, physical) -> dict[str, float]:
         given = dict(physical)
     else:
         try:
-            entries = list(physical)
+            entries = list(np.asarray(physical, dtype=object).ravel())
         except TypeError:
             raise InputError(f"{robot}: physical must be a dict by name or a vector in PHYSICAL_NAMES order, "
                              f"got {physical!r}") from None
@@ -88,11 +91,15 @@ def physical_values(mod, robot: str, physical) -> dict[str, float]:
         given = dict(zip(values, entries, strict=True))
     domains = dict(getattr(mod, "DOMAINS", {}))
     for k, v in given.items():
-        v = v.item() if hasattr(v, "item") and not isinstance(v, int | float) else v
-        x = number(v, k, f"{robot}: physical")
+        try:
+            x = float(v)
+        except (TypeError, ValueError, OverflowError):
+            raise InputError(f"{robot}: physical parameter '{k}' must be a number, got {v!r}") from None
+        if not math.isfinite(x):
+            raise InputError(f"{robot}: physical parameter '{k}' is not a finite number ({x})")
         rule = domains.get(k)
         if rule and not in_domain(x, rule):
-            raise ScenarioError(f"{robot}: physical: key '{k}' = {x:g} must be {describe(rule)} "
-                                f"(the domain {robot} declares)")
+            raise InputError(f"{robot}: physical parameter '{k}' = {x:g} must be {describe(rule)} "
+                             f"(the domain {robot} declares)")
         values[k] = x
     return values

@@ -190,10 +190,13 @@ def _zero_known_hint(robot: Robot, S: sp.Matrix, reg: Regressor) -> str:
     zero = [k for k, v in robot.parameters.items() if k not in unknown and float(v) == 0.0]
     if not zero:
         return ""
-    moved = dict(robot.parameters)
-    moved.update({k: 0.5 + 0.1 * i for i, k in enumerate(zero)})
-    rank, _ = rank_along_motions(robot, S, reg.Y, values=moved)
-    if rank != len(reg.p):
+    def restores(keys) -> bool:
+        moved = {**robot.parameters, **{k: 0.5 + 0.1 * i for i, k in enumerate(keys)}}
+        return rank_along_motions(robot, S, reg.Y, values=moved)[0] == len(reg.p)
+
+    alone = [k for k in zero if restores([k])]  # each that is enough by itself, else all of them together
+    zero = alone or (zero if restores(zero) else [])
+    if not zero:
         return ""
     said = ", ".join(f"{k} = 0" for k in zero)
     return (f", at the known value(s) {said} (at other values every entry is told apart): write the description with "

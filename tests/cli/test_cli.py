@@ -109,8 +109,9 @@ def test_diverging_run_is_one_line(tmp_path, capsys):
         err = capsys.readouterr().err
         assert "the state became non-finite at step" in err and len(err.strip().splitlines()) == 1, err
         assert not out.exists()
-        where[backend] = re.search(r"non-finite at step \d+ \(t = [^;)]* s", err).group(0)
-    assert where["c"] == where["python"]  # the same divergence in the same words on both backends
+        assert err.startswith(f"nhcodegen: error: scenario {p.name}: the state became"), err  # names the scenario
+        where[backend] = re.search(r"non-finite at step \d+ \(t = [^)]* s; first at entry \d+, \w+\)", err).group(0)
+    assert where["c"] == where["python"]  # the same divergence in the same words on both backends, entry included
 
 
 def test_version_and_list(capsys):

@@ -909,15 +909,35 @@ VAGUE = [
 ]
 
 
+@pytest.mark.parametrize("method", ["rk4", "solve_ivp"])
 @pytest.mark.parametrize("backend", ["c", "python"])
 @pytest.mark.parametrize("case, v, w, message", VAGUE, ids=[c[0] for c in VAGUE])
-def test_a_bad_reference_is_named_with_its_time(tmp_path, capsys, backend, case, v, w, message):
+def test_a_bad_reference_is_named_with_its_time(tmp_path, capsys, backend, method, case, v, w, message):
+    """On both integrators: solve_ivp, given log(t), shrank its step at t = 0 until its budget of rhs
+    evaluations was spent (minutes), then said 't = nan'; it is checked on the RK4 grid first."""
     p = tmp_path / "bad.toml"
     p.write_text(ref(f'[reference]\nkind = "expression"\nv_r = "{v}"\nw_r = "{w}"'))
     out = tmp_path / "out"
-    one_line(capsys, run_cli(["simulate", str(p), "--backend", backend, "--t-end", "10", "--no-figures", "--out",
-                              str(out)]), message)
+    one_line(capsys, run_cli(["simulate", str(p), "--backend", backend, "--method", method, "--t-end", "10",
+                              "--no-figures", "--out", str(out)]), message)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("method", ["rk4", "solve_ivp"])
+def test_a_plants_undefined_input_is_named(tmp_path, capsys, method):
+    """A plant-only scenario's [inputs] expression undefined at some time names the input (it said 'the state
+    became non-finite at step 10', or under solve_ivp 'Required step size is less than spacing')."""
+    from nhcodegen.runtime.loader import load
+
+    p = tmp_path / "open.toml"
+    text = (ROOT / "nhcodegen" / "scenarios" / "carlike_open_loop.toml").read_text()
+    assert "[inputs]" in text
+    head, _, _ = text.partition("[inputs]")
+    m = load("carlike", "python")
+    exprs = "\n".join(f'{n} = "{"log(t - 1)" if k == 0 else "0.0"}"' for k, n in enumerate(m.TAU_NAMES))
+    p.write_text(head + f'[inputs]\nkind = "expression"\n{exprs}\n')
+    one_line(capsys, run_cli(["simulate", str(p), "--method", method, "--t-end", "3", "--no-figures", "--out",
+                              str(tmp_path / "out")]), f"the input '{m.TAU_NAMES[0]}' is nan at t = 0 s")
 
 
 @pytest.mark.parametrize("backend", ["c", "python"])
@@ -957,3 +977,71 @@ def test_derive_out_on_a_file_is_refused_before_deriving(tmp_path, capsys, monke
     err = one_line(capsys, run_cli(["derive", "-q", "unicycle", "--out", str(tmp_path / target)]), "derive --out ")
     assert "is an existing file" in err or "is a file, so no folder can be made under it" in err
     assert snapshot(tmp_path) == before
+
+
+def test_sigterm_during_simulate_leaves_no_staging_folder(tmp_path):
+    """`kill` (SIGTERM) mid-run: one line, status 143, and the staging folder beside --out removed, as Ctrl-C
+    does (it was left behind, 1.2 MB of half-written figures, and never cleaned up)."""
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "nhcodegen.cli", "simulate", "fukao2000", "--backend", "python",
+                             "--t-end", "60", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not any(p.name.startswith(".run.nhcodegen-") for p in tmp_path.iterdir()):
+        time.sleep(0.05)
+    assert any(p.name.startswith(".run.nhcodegen-") for p in tmp_path.iterdir()), "the run never started staging"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and err.strip().splitlines()[-1] == "nhcodegen: terminated", err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_that_cannot_be_moved_aside_is_one_line_and_left_as_it_was(tmp_path, monkeypatch):
+    """install() renames the previous results aside; where that fails (a mount point: EBUSY) it says so in
+    one line and changes nothing (it was an OSError traceback)."""
+    import errno
+
+    from nhcodegen.commands import output_files
+
+    out, new = tmp_path / "out", tmp_path / "new"
+    out.mkdir()
+    (out / output_files.MARKER).write_text("written by nhcodegen\n")
+    new.mkdir()
+    (new / "a.csv").write_text("1\n")
+    real = os.replace
+
+    def busy(src, dst):
+        if Path(src) == out:
+            raise OSError(errno.EBUSY, "Device or resource busy")
+        return real(src, dst)
+
+    monkeypatch.setattr(output_files.os, "replace", busy)
+    with pytest.raises(output_files.OutputError, match="cannot move the previous results aside to replace them "
+                                                       r"\(Device or resource busy\); nothing was changed"):
+        output_files.install(new, out)
+    assert sorted(p.name for p in out.iterdir()) == [output_files.MARKER]
+
+
+def test_derive_into_a_folder_it_cannot_write_restores_the_previous_files(tmp_path, monkeypatch):
+    import errno
+
+    import nhcodegen.pipeline as pipeline
+    from nhcodegen.errors import NhcodegenError
+
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    (folder / "old.txt").write_text("previous\n")
+    real = os.replace
+
+    def refuse_second(src, dst):  # the new files cannot be put in place; the old ones can be moved back
+        if Path(dst) == folder and Path(src).name != ".robot.old":
+            raise OSError(errno.EROFS, "Read-only file system")
+        return real(src, dst)
+
+    monkeypatch.setattr(pipeline.os, "replace", refuse_second)
+    with pytest.raises(NhcodegenError, match=r"cannot write .*robot \(Read-only file system\); it is as it was"):
+        pipeline.write_atomic(folder, {"new.txt": "x\n"})
+    assert [p.name for p in tmp_path.iterdir()] == ["robot"] and (folder / "old.txt").read_text() == "previous\n"

@@ -47,3 +47,41 @@ def test_a_domain_for_a_symbol_without_a_value_says_so():
     Kx = sp.Symbol("Kx")
     with pytest.raises(ControllerError, match=r"'Kx' has a domain but no value in gains: give gains=\{Kx: \.\.\.\}"):
         point(Kx, domains={Kx: "positive"})
+
+
+@pytest.mark.parametrize(("name", "what"), [("xs", "'xs' names both a coordinate and a parameter"),
+                                            ("phi_dot", "'phi_dot' names both a rate of a coordinate and a parameter"),
+                                            ("v", "'v' names both an entry of nu and a parameter"),
+                                            ("w_dot", "'w_dot' names both a rate of nu and a parameter"),
+                                            ("F", "'F' names both an input and a parameter")])
+def test_a_parameter_named_like_a_signal_of_the_robot_is_refused(name, what):
+    """A parameter named like a coordinate, a rate, an entry of nu or an input was one symbol with it: the
+    generated code read the parameter's value where the state was meant, on both backends alike."""
+    from nhcodegen.errors import ModelError
+
+    with pytest.raises(ModelError, match=rf"{what}: give the parameter a name of its own"):
+        Robot(name="offset", q=q, pose=(xs, ys, phi), A=ROBOT.A, T=ROBOT.T, U=0, B=ROBOT.B, S=ROBOT.S,
+              parameters={m: 8.0, I: 0.6, L: 0.25, sp.Symbol(name): 0.1}, unknown=[m, I], nu_names=("v", "w"),
+              input_names=("F", "Mz"))
+
+
+@pytest.mark.parametrize(("name", "what"), [("x_r", "reference state"), ("u1", "reference input"),
+                                            ("u1_dot", "rate of a reference input")])
+def test_a_parameter_named_like_a_symbol_of_the_design_is_refused(name, what):
+    sym = sp.Symbol(name)
+    robot = Robot(name="offset", q=q, pose=(xs, ys, phi), A=ROBOT.A, T=ROBOT.T, U=0, B=ROBOT.B, S=ROBOT.S,
+                  parameters={m: 8.0, I: 0.6, L: 0.25, sym: 0.1}, unknown=[m, I], nu_names=("v", "w"),
+                  input_names=("F", "Mz"))
+    D = derive(robot, factor=False)
+    with pytest.raises(ControllerError, match=rf"controller 'point': the physical parameter '{name}' has the name of a "
+                                              rf"{what}; give the physical parameter a name of its own"):
+        backstepping(D, point(K))
+
+
+def test_a_parameter_named_like_an_estimate_is_refused():
+    robot = Robot(name="offset", q=q, pose=(xs, ys, phi), A=ROBOT.A, T=ROBOT.T, U=0, B=ROBOT.B, S=ROBOT.S,
+                  parameters={m: 8.0, I: 0.6, L: 0.25, sp.Symbol("p1_hat"): 0.1}, unknown=[m, I], nu_names=("v", "w"),
+                  input_names=("F", "Mz"))
+    D = derive(robot, factor=False)
+    with pytest.raises(ControllerError, match="the physical parameter 'p1_hat' has the name of an estimate"):
+        backstepping(D, point(K))

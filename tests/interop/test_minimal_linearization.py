@@ -92,10 +92,10 @@ def test_the_warning_counts_what_pbh_counts_and_says_at_rest_only_at_rest():
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"x0": [0.3, -0.2, np.nan, 0, 0, 1, 1]}, "x0 entry 'phi' is not a finite number"),
     ({"u0": [np.nan, 0.0]}, "u0 entry 'tau_r' is not a finite number"),
-    ({"physical": {"m_c": np.nan}}, "key 'm_c' is not a finite number"),
-    ({"physical": {"m_c": -30.0}}, "key 'm_c' = -30 must be positive"),
-    ({"physical": {"r": 0.0}}, "key 'r' = 0 must be positive"),
-    ({"physical": {"m_c": "abc"}}, "key 'm_c' must be a number, got 'abc'"),
+    ({"physical": {"m_c": np.nan}}, "physical parameter 'm_c' is not a finite number"),
+    ({"physical": {"m_c": -30.0}}, "physical parameter 'm_c' = -30 must be positive"),
+    ({"physical": {"r": 0.0}}, "physical parameter 'r' = 0 must be positive"),
+    ({"physical": {"m_c": "abc"}}, "physical parameter 'm_c' must be a number, got 'abc'"),
     ({"physical": {"mc": 3.0}}, "no physical parameter 'mc' \\(did you mean 'm_c'\\?\\)"),
     ({"minimal": True, "keep": ["nosuch"]}, "keep names 'nosuch', not a coordinate"),
     ({"keep": ["theta_l"]}, "keep= names the coordinates minimal=True must not drop"),
@@ -108,11 +108,39 @@ def test_bad_points_and_parameters_are_named(kwargs, message):
         linearize("diffdrive", args.pop("x0"), args.pop("u0"), **args)
 
 
+def test_physical_takes_what_float_takes():
+    """sympy and numpy numbers, a (1, n) row, "0.75": what float() reads is read (as before the checks)."""
+    import sympy as sp
+
+    from nhcodegen.runtime.loader import load
+    from nhcodegen.runtime.scenario_values import physical_values
+
+    m = load("diffdrive", "python")
+    row = np.array([[m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES]])
+    assert physical_values(m, "diffdrive", row) == dict(m.PHYSICAL_DEFAULTS)
+    got = physical_values(m, "diffdrive", {"b": sp.Float(0.75), "m_c": np.float32(30.0), "r": "0.15"})
+    assert (got["b"], got["m_c"], got["r"]) == (0.75, 30.0, 0.15)
+
+
 def test_plant_system_checks_its_parameters(python_control):
     from nhcodegen.errors import NhcodegenError
     from nhcodegen.interop.control import plant_system
 
-    with pytest.raises(NhcodegenError, match="key 'm_c' = -30 must be positive"):
+    with pytest.raises(NhcodegenError, match="physical parameter 'm_c' = -30 must be positive"):
         plant_system("diffdrive", physical={"m_c": -30.0})
     with pytest.raises(NhcodegenError, match="physical has 2 entries"):
         plant_system("diffdrive", physical=[1.0, 2.0])
+
+
+@pytest.mark.parametrize(("A", "B"), [
+    ([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1e10]]),   # a large input gain
+    ([[0.0, 1e6], [0.0, 0.0]], [[0.0], [1e-4]]),   # a small input gain, a stiff coupling
+])
+def test_the_staircase_tests_b_and_a_each_at_its_own_scale(A, B):
+    """Both pairs are controllable (det [B, AB] = -1e20 and -1e4, not 0); one threshold for B's and A's steps
+    took a direction as missing."""
+    from nhcodegen.runtime.linearization import uncontrollable_directions
+
+    A, B = np.array(A), np.array(B)
+    assert np.linalg.det(np.hstack([B, A @ B])) != 0.0
+    assert uncontrollable_directions(A, B).shape[0] == 0

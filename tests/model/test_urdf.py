@@ -213,7 +213,7 @@ def test_a_quarter_turn_on_a_fixed_joint_is_exact(tmp_path, yaw):
 
 
 def test_an_axle_off_the_body_axes_is_refused_naming_the_angle(tmp_path):
-    with pytest.raises(ModelError, match=r"joint 'wl': its axle lies 17\.2 deg off the y axis of link 'base_footprint''s "
+    with pytest.raises(ModelError, match=r"joint 'wl': its axle lies 72\.8 deg off the y axis of link 'base_footprint''s "
                                         r"frame: the pose frame's x axis must point the way the robot drives"):
         read_urdf(_mounted(tmp_path, "0.3"))
 
@@ -268,8 +268,9 @@ ERRORS = [
                            uf.wheel("left", 0.25)), [], "no cylinder or sphere collision"),
     ("mesh", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25, collision='<mesh filename="w.stl"/>'),
                       uf.wheel("left", 0.25)), [], "only mesh collisions"),
-    ("not_parallel", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25, axis="1 0 0")), [],
-     "are not parallel"),
+    ("axle_along_x", uf.robot(uf.CHASSIS, uf.wheel("right", -0.25), uf.wheel("left", 0.25, axis="1 0 0")), [],
+     "joint 'wheel_left_joint': its axle lies 90.0 deg off the y axis of link 'chassis''s frame: the pose frame's x "
+     "axis must point the way the robot drives"),
     # a wheel joint without <axis> (URDF's default 1 0 0): the message says so, whichever check meets it
     ("no_axis_one", uf.DIFF.replace('<axis xyz="0 1 0"/>', "", 1), [],
      "joint 'wheel_right_joint' has no <axis>, so URDF's default 1 0 0"),

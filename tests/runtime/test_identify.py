@@ -294,7 +294,7 @@ def test_logs_the_fit_would_misread_are_refused(tmp_path, diffdrive_log, capsys)
     m, log, _ = diffdrive_log
     keep = np.arange(len(log["t"])) % 3 != 2  # every third sample dropped: steps of DT and 2 DT
     uneven = {k: v[keep] for k, v in log.items()}
-    with pytest.raises(NhcodegenError, match=r"--cutoff needs a log sampled at equal steps: the step before row 4 is "
+    with pytest.raises(NhcodegenError, match=r"--cutoff needs a log sampled at equal steps: the step before line 4 is "
                                              r"0.008 s, against the log's 0.004 s"):
         identify(m, uneven, 5.0)
     identify(m, uneven, None)  # without the filter unequal steps are fine
@@ -361,7 +361,7 @@ def test_a_gap_in_the_log_is_reported(diffdrive_log):
     m, log, _ = diffdrive_log
     keep = np.r_[0:1000, 1500:len(log["t"])]
     fit = identify(m, {k: v[keep] for k, v in log.items()})
-    assert any("the log has a gap: the step before row 1002 is 2.004 s" in w for w in fit["warnings"]), fit["warnings"]
+    assert any("the log has a gap: the step before line 1002 is 2.004 s" in w for w in fit["warnings"]), fit["warnings"]
 
 
 def test_reading_a_log_names_the_line_skips_blank_lines_and_reads_a_byte_order_mark(tmp_path):
@@ -383,3 +383,31 @@ def test_cutoff_on_a_short_log_is_one_line(diffdrive_log):
     m, log, _ = diffdrive_log
     with pytest.raises(NhcodegenError, match=r"--cutoff needs a log of at least 16 samples .* the log has 8"):
         identify(m, {k: v[:8] for k, v in log.items()}, cutoff=2.0)
+
+
+def test_angles_kept_mod_2_pi_are_unwrapped(diffdrive_log):
+    """Encoder logs often store the wheel angles (and the heading) mod 2 pi: every wrap was a 2 pi / dt
+    'rate' in the differences; the fit and the kinematic check unwrap angles (UNITS "rad") first."""
+    m, log, p_true = diffdrive_log
+    wrapped = dict(log)
+    for n in ("phi", "theta_r", "theta_l"):
+        wrapped[n] = np.mod(log[n] + np.pi, 2 * np.pi) - np.pi
+    assert max(np.abs(np.diff(wrapped[n])).max() for n in ("theta_r", "theta_l")) > 6  # it does wrap
+    fit = identify(m, wrapped)
+    assert fit["warnings"] == [] and np.max(np.abs(_values(fit) / p_true - 1)) < 1e-6
+
+
+def test_a_sign_within_noise_of_zero_is_not_reported():
+    """An entry whose value is within three std of 0 may come out of either sign: no warning for it."""
+    from nhcodegen.runtime.identification import _plausibility
+
+    m = load("diffdrive", "python")
+    nominal = np.asarray(m.p_true(np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])), float).ravel()
+    p = nominal.copy()
+    p[2] = -0.01 * abs(nominal[2])
+    A, b = np.eye(3), p.copy()
+    log = {"t": np.arange(4.0), **{n: np.zeros(4) for n in (*m.Q_NAMES, *m.NU_NAMES)}}
+    quiet = _plausibility(m, log, None, p, np.array([0.0, 0.0, abs(p[2])]), list(m.P_NAMES), A, b, set())
+    assert not [w for w in quiet if "opposite in sign" in w]
+    loud = _plausibility(m, log, None, p, np.zeros(3), list(m.P_NAMES), A, b, set())
+    assert [w for w in loud if "opposite in sign" in w and "p3 = " in w]

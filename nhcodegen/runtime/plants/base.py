@@ -74,7 +74,7 @@ def make_plant(module, table: dict | None, *, backend: str, base_dir: Path, phys
 def _warn_unfollowed(m, phys: np.ndarray, path: Path, src: str) -> None:
     """One warning line when the true parameters differ from the module's nominal ones: the MuJoCo plant's
     masses and lengths are its model file's, so a changed [robot_params] changes what the run reports as
-    true (V2, the estimates' targets), not the robot that runs."""
+    true (V2, the estimates' targets) and the map of nu to the joints (S, B_bar), not the robot's bodies."""
     import warnings
 
     nominal = np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES], dtype=float)
@@ -83,8 +83,9 @@ def _warn_unfollowed(m, phys: np.ndarray, path: Path, src: str) -> None:
     if moved:
         said = ", ".join(f"{n} = {v:g} (the module's {w:g})" for n, v, w in moved[:4]) + (" ..." if len(moved) > 4 else "")
         warnings.warn(f"scenario {src}: the MuJoCo plant takes its masses and lengths from {path.name}, not from "
-                      f"[robot_params]: {said} change only what the run reports as true (V2, the estimates' "
-                      f"targets); edit {path.name} to change the robot", stacklevel=3)
+                      f"[robot_params]: {said} leave the simulated robot as the file has it (they set what the run "
+                      f"reports as true, V2 and the estimates' targets, and how nu maps to the joints); edit "
+                      f"{path.name} to change the robot", stacklevel=3)
 
 
 def _physical(m, physical, src: str) -> np.ndarray:

@@ -91,9 +91,12 @@ def _planar_base(spec, m, path: Path, src: str) -> None:
         for k, g in enumerate(body.geoms):
             g.name = g.name or (body.name if k == 0 else f"{body.name}_{k}")
     radii = _driven_radii(m)
-    for body, joint in _wheel_bodies(root, m):
-        if joint.name in m.Q_NAMES:
-            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE  # a wheel turns without end (a URDF revolute's limits)
+    horizontal = _horizontal_hinges(spec)
+    for body in _descendants(root):  # the model has no joint limits: a URDF revolute's are dropped
+        for j in body.joints:
+            if j.type == mujoco.mjtJoint.mjJNT_HINGE and (j.name in m.Q_NAMES or j.name in horizontal):
+                j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    for body, joint in _wheel_bodies(root, m, horizontal):
         for g in body.geoms:
             if g.type == mujoco.mjtGeom.mjGEOM_SPHERE or not g.contype | g.conaffinity:
                 continue
@@ -136,11 +139,23 @@ def _driven_radii(m) -> dict[str, float]:
     return out
 
 
-def _wheel_bodies(root, m) -> list:
-    """(body, joint) of every wheel: a body on a hinge among Q_NAMES (a driven wheel, or an articulated
-    body's own hinge, whose geoms are off the ground), and a body on a hinge of its own below such a body
-    (a trailer's or a swivelling caster's wheel: the description lets it roll without sliding along its
-    axle). A caster the description took as passive hangs on the root body and keeps no friction."""
+def _horizontal_hinges(spec) -> set[str]:
+    """The names of the hinge joints whose axis is horizontal at q = 0 (a wheel's axle, not a trailer's
+    or a swivel's vertical hinge), from a compile of the model as it stands."""
+    import mujoco
+
+    mj = spec.compile()
+    d = mujoco.MjData(mj)
+    mujoco.mj_forward(mj, d)
+    hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
+    return {mj.joint(j).name for j in range(mj.njnt) if int(mj.jnt_type[j]) == hinge and abs(d.xaxis[j][2]) < 0.5}
+
+
+def _wheel_bodies(root, m, horizontal: set[str]) -> list:
+    """(body, joint) of every wheel, a body on a horizontal hinge: one among Q_NAMES (a driven wheel), or
+    one of its own below a body on a vertical hinge among Q_NAMES (a trailer's or a swivelling caster's
+    wheel: the description lets it roll without sliding along its axle). A caster the description took
+    as passive hangs on the root body and keeps no friction; a trailer's own body is no wheel."""
     import mujoco
 
     hinge = mujoco.mjtJoint.mjJNT_HINGE
@@ -148,13 +163,11 @@ def _wheel_bodies(root, m) -> list:
 
     def walk(body, under: bool) -> None:
         for b in body.bodies:
-            own = next((j for j in b.joints if j.type == hinge and j.name in m.Q_NAMES), None)
-            free = next((j for j in b.joints if j.type == hinge and j.name not in m.Q_NAMES), None)
-            if own is not None:
-                out.append((b, own))
-            elif free is not None and under:
-                out.append((b, free))
-            walk(b, under or own is not None)
+            axle = next((j for j in b.joints if j.type == hinge and j.name in horizontal), None)
+            articulated = any(j.type == hinge and j.name in m.Q_NAMES and j.name not in horizontal for j in b.joints)
+            if axle is not None and (axle.name in m.Q_NAMES or under):
+                out.append((b, axle))
+            walk(b, under or articulated)
 
     walk(root, False)
     return out
@@ -232,11 +245,15 @@ def joint_mapping(mj, m, physical: np.ndarray, src: str) -> Mapping:
     ground = next((g for g in range(mj.ngeom) if int(mj.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE)), -1)
     pose = set(getattr(m, "POSE_NAMES", ()))
     hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
-    rolling = [(c, int(jid[k])) for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == hinge]
-    # and the hinges below them that no coordinate names: a trailer's or a swivelling caster's wheels
-    below = {int(mj.jnt_bodyid[j]) for _, j in rolling}
+    d = mujoco.MjData(mj)
+    mujoco.mj_forward(mj, d)
+    level = [abs(d.xaxis[j][2]) < 0.5 for j in range(mj.njnt)]  # an axle, not a trailer's or swivel's hinge
+    hinges = [(c, int(jid[k])) for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == hinge]
+    rolling = [(c, j) for c, j in hinges if level[j]]
+    # and the axles below an articulated body that no coordinate names: a trailer's or a swivelling caster's wheels
+    below = {int(mj.jnt_bodyid[j]) for _, j in hinges if not level[j]}
     for j in range(mj.njnt):
-        if names[j] in m.Q_NAMES or int(mj.jnt_type[j]) != hinge:
+        if names[j] in m.Q_NAMES or int(mj.jnt_type[j]) != hinge or not level[j]:
             continue
         b = int(mj.jnt_bodyid[j])
         parents = []

@@ -118,7 +118,7 @@ def design_excitation(module: str, tau_max: float, *, t_end: float = 40.0, candi
                 res = simulate(from_dict(data, f"{module} excitation"), backend=backend, sample=dt)
             except SimulationError as exc:  # the state became non-finite: too much, back off (a bad scenario is raised)
                 amp, peak = amp / 2, float("inf")
-                failed, last_failure = failed + 1, str(exc)
+                failed, last_failure = failed + 1, str(exc).removeprefix(f"scenario {module} excitation: ")
                 continue
             cond, peak = _condition(m, res)
             if 0.8 * tau_max <= peak <= tau_max:

@@ -258,6 +258,9 @@ def _solve_ivp(ctx: RunContext) -> Samples:
         f = rhs_f(x, reference(t), params)
         return f if keep is None else f * keep
 
+    # an undefined reference first, on the RK4 grid: solve_ivp would shrink its step there until its budget is spent
+    blame_reference(reference, tuple(ctx.model.REF_NAMES), ctx.dt, ctx.n_steps, f"scenario {ctx.sc.source}",
+                    after="solve_ivp cannot step over it")
     every = list(getattr(reference, "breakpoints", ()))
     if len(every) > MAX_SOLVE_IVP_BREAKPOINTS:  # each rhs call walks every branch; each breakpoint restarts it
         raise SimulationError(f"method 'solve_ivp' evaluates the whole reference at each of its steps: "
@@ -402,7 +405,8 @@ def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: f
         if ctx.method != "rk4":
             raise
         # the reference is finite: the closed loop itself diverged, or RK4's step is too long for it
-        raise SimulationError(f"{exc}; the reference is finite there: the closed loop diverged, or RK4's step dt = "
+        raise SimulationError(f"scenario {sc.source}: {exc}; the reference is finite there: the closed loop diverged, "
+                              f"or RK4's step dt = "
                               f"{ctx.dt:g} s is too long for these gains and this robot's inertia (try a smaller dt "
                               "or smaller gains)") from None
     ctx.bar.close()
@@ -453,10 +457,12 @@ def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
                    tuple(ctx.model.REF_NAMES), t0, t=run.t, signals=run.signals, extra=run.metrics)
 
 
-def blame_reference(reference, names: tuple, dt: float, n_steps: int, where: str) -> None:
-    """After a run became non-finite: the first half step t = k dt / 2 where the reference itself is
-    NaN or inf (e.g. 1/(t - 1), sqrt(t - 1), log(t)) raises a SimulationError naming the reference
-    input and the time; returns when the reference is finite throughout (the closed loop diverged)."""
+def blame_reference(reference, names: tuple, dt: float, n_steps: int, where: str, what: str = "reference input",
+                    after: str = "the state became non-finite after it") -> None:
+    """After a run became non-finite (or before solve_ivp, which would spend its budget on it): the first
+    half step t = k dt / 2 where the reference (or a plant's inputs, ``what``) is NaN or inf (e.g.
+    1/(t - 1), sqrt(t - 1), log(t)) raises a SimulationError naming the input and the time; returns when
+    it is finite throughout (the closed loop diverged)."""
     block = 1 << 16
     for lo in range(0, 2 * n_steps + 1, block):
         t = 0.5 * dt * np.arange(lo, min(2 * n_steps + 1, lo + block))
@@ -469,8 +475,8 @@ def blame_reference(reference, names: tuple, dt: float, n_steps: int, where: str
         if bad.any():
             i, j = (int(a[0]) for a in np.nonzero(bad))
             name = names[j] if j < len(names) else f"entry {j}"
-            raise SimulationError(f"{where}: the reference input '{name}' is {vals[i, j]} at t = {t[i]:g} s (the "
-                                  "reference is undefined or overflows there; the state became non-finite after it)")
+            raise SimulationError(f"{where}: the {what} '{name}' is {vals[i, j]} at t = {t[i]:g} s (its expression is "
+                                  f"undefined or overflows there; {after})")
 
 
 def _open_loop(ctx: RunContext):
@@ -479,6 +485,8 @@ def _open_loop(ctx: RunContext):
     model, inputs, params = ctx.model, ctx.sc.inputs, ctx.params
     n_tau = len(model.TAU_NAMES)
     rhs = model.plant_rhs
+    blame_reference(inputs, tuple(model.TAU_NAMES), ctx.dt, ctx.n_steps, f"scenario {ctx.sc.source}", what="input",
+                    after="the plant cannot be driven through it")
     if ctx.method == "rk4":
         U = ctx.half_steps(inputs)[:, :n_tau]
         with np.errstate(all="ignore"):

@@ -473,5 +473,37 @@ def test_robot_params_the_mujoco_plant_cannot_follow_are_said(tmp_path):
         make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=tmp_path, physical=nominal)
     heavy = {**nominal, "m_c": 2 * nominal["m_c"]}
     with pytest.warns(UserWarning, match=r"takes its masses and lengths from .*, not from \[robot_params\]: m_c = 60 "
-                                         r"\(the module's 30\) change only what the run reports as true"):
+                                         r"\(the module's 30\) leave the simulated robot as the file has it"):
         make_plant("diffdrive", {"kind": "mujoco"}, backend="python", base_dir=tmp_path, physical=heavy)
+
+
+def test_a_urdf_trailer_keeps_its_body_and_rolls_on_its_wheels(tmp_path):
+    """The paper's robot towing an on-axle trailer, from a URDF (tests/urdf_files.py, joints renamed to the
+    shipped tractor_trailer's coordinates), the trailer's body a box and one wheel revolute with limits: the
+    hitch's body is no wheel (its box stays a box), the trailer's wheels are (spheres, friction, unlimited)."""
+    import sys
+
+    import mujoco
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    import urdf_files as uf
+
+    text = (uf.trailer().replace('"right_wheel_joint"', '"theta_r"').replace('"left_wheel_joint"', '"theta_l"')
+            .replace('joint name="hitch"', 'joint name="phi_1"')
+            .replace('<link name="trailer">', '<link name="trailer"><collision><origin xyz="-0.5 0 0.1"/><geometry>'
+                     '<box size="1.2 0.6 0.1"/></geometry></collision>', 1)
+            .replace('name="trailer_left_wheel_joint" type="continuous"', 'name="trailer_left_wheel_joint" type="revolute"'))
+    text = text.replace('<child link="trailer_left_wheel"/>', '<child link="trailer_left_wheel"/><limit lower="-1" '
+                        'upper="1" effort="1" velocity="1"/>')
+    (tmp_path / "towing.urdf").write_text(text)
+    p = make_plant("tractor_trailer", {"kind": "mujoco", "model": "towing.urdf"}, backend="python", base_dir=tmp_path)
+    mj = p.mj
+    kind = {mj.geom(g).name: int(mj.geom_type[g]) for g in range(mj.ngeom)}
+    assert kind["trailer"] == int(mujoco.mjtGeom.mjGEOM_BOX)
+    assert kind["trailer_left_wheel"] == kind["trailer_right_wheel"] == int(mujoco.mjtGeom.mjGEOM_SPHERE)
+    assert not mj.jnt_limited.any()
+    rolling = {mj.geom(g).name for _, _, g in p.map.wheels}
+    assert rolling == {"right_wheel", "left_wheel", "trailer_left_wheel", "trailer_right_wheel"}, rolling
+    for g in range(mj.ngeom):
+        if mj.geom(g).name == "trailer":
+            assert mj.geom_friction[g][0] == 0.0  # off the ground: no wheel
