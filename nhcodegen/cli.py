@@ -159,7 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--if-stale", action="store_true",
                    help="skip robots whose generated files carry the digest of their description and this toolchain")
     d.add_argument("--urdf", default=None, metavar="FILE",
-                   help="derive the wheeled robot of a URDF file instead of derive/*.py (xacro expanded first)")
+                   help="derive the wheeled robot of a URDF file instead of derive/*.py (plain URDF: run xacro first)")
     d.add_argument("--name", default=None, help="with --urdf: the robot's name (default: the file's <robot name>)")
     d.add_argument("--unknown", default=None, metavar="NAME,...",
                    help="with --urdf: the parameters unknown to the controller (default: every mass, centre of "

@@ -77,20 +77,32 @@ def _check_symbols(name: str, expr, allowed: set, robot) -> None:
 
 
 def _check_design_names(r, K: KinematicController, theta_hat, p_hat, nu_c_sym, nu_c_dot_sym) -> None:
-    """A physical parameter or gain named like a symbol of the design (a reference state or input, its rate,
-    an estimate, nu_c): it would be one symbol, the generated code reading the parameter where the design
-    means the state (p1_hat as a parameter drove a run 12 m off), so it is refused, naming both."""
-    roles: dict[str, str] = {}
-    for role, syms in (("a reference state", K.q_r), ("a reference input", K.u_r), ("a rate of a reference input", K.u_r_dot),
-                       ("an estimate", (*K.a_hat, *(s for col in theta_hat for s in col), *p_hat)),
-                       ("a name the design gives nu_c", (*nu_c_sym, *nu_c_dot_sym))):
-        for s in syms:
-            roles.setdefault(str(s), role)
-    for what, names in (("physical parameter", list(r.parameters)), ("gain", list(K.gains))):
-        for s in names:
-            if str(s) in roles:
-                raise ControllerError(r.name, f"controller '{K.name}': the {what} '{s}' has the name of "
-                                              f"{roles[str(s)]}; give the {what} a name of its own")
+    """Every name of the design one thing, as the generated code and the scenario files name them (a
+    trailing underscore dropped: k and k_ are one name): a parameter, gain, entry of nu or reference input
+    named like another symbol of the design (a reference state or input, its rate, an estimate, nu_c, an
+    output) would be one symbol with it, the generated code reading one where the design means the other
+    (p1_hat as a parameter drove a run 12 m off; nu named like the reference inputs drove the reference
+    robot with the wheel rates), so it is refused, naming both."""
+    from nhcodegen.spec.module_spec import public_name
+
+    outputs = [n for names, _ in K.outputs.values() for n in names]
+    entries = (("a coordinate", r.q.q), ("a rate of a coordinate", r.q.dq), ("an entry of nu", r.nu),
+               ("a rate of nu", r.nu_dot), ("an input", r.input_names), ("a physical parameter", r.parameters),
+               ("a gain", K.gains), ("a reference state", K.q_r), ("a reference input", K.u_r),
+               ("a rate of a reference input", K.u_r_dot),
+               ("an estimate", (*K.a_hat, *(s for col in theta_hat for s in col), *p_hat)),
+               ("a name the design gives nu_c", (*nu_c_sym, *nu_c_dot_sym)),
+               ("an output of the controller", outputs), ("the closed loop's output V2", ("V2",)))
+    seen: dict[str, tuple[str, str]] = {}  # public name -> (role, the name as given)
+    for role, names in entries:
+        for given in dict.fromkeys(str(x) for x in names):
+            name = public_name(given)
+            if name in seen and seen[name] != (role, given):
+                first, was = seen[name]
+                what = (f"'{given}' names both {first} and {role}" if was == given else
+                        f"'{was}' ({first}) and '{given}' ({role}) are one name once a trailing '_' is dropped")
+                raise ControllerError(r.name, f"controller '{K.name}': {what}; rename one of them")
+            seen.setdefault(name, (role, given))
 
 
 def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:

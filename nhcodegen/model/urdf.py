@@ -493,6 +493,14 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
     driven = body.name == sanitize(rd.root)
     axis_local = j.axis  # in the wheel's (the joint's) frame
     radius = wheel_radius.get(j.name)
+    if radius is not None:  # given: it must be the radius the wheel's own cylinder or sphere has, if any
+        for kind, attrs, _, _ in rd.links[j.child].collisions:
+            if kind in ("cylinder", "sphere") and "radius" in attrs:
+                own = float(rd._floats(attrs["radius"], 1, f"link '{j.child}' {kind} radius", "")[0])
+                if abs(own - radius) > 1e-9 * max(own, radius):
+                    raise UrdfError(where, f"--wheel-radius {j.name}={radius:g} disagrees with the collision {kind} of "
+                                           f"'{j.child}' (radius {own:g}): the MuJoCo plant rolls on that one; give "
+                                           "--wheel-radius only for a wheel without a cylinder or sphere, or fix the file")
     if radius is None and driven:  # a free wheel's radius does not enter the model
         kinds = []
         for kind, attrs, _, Rc in rd.links[j.child].collisions:
@@ -674,10 +682,15 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
         Pw = Pb + _rot(thb) * sp.Matrix([_num(w.p[0]), _num(w.p[1])])
         ax = _rot(thb) * sp.Matrix([_num(w.axis[0]), _num(w.axis[1])])
         rows.append(sp.Matrix([[ax.dot(Pw.applyfunc(rate)).expand()]]))
-        notes.append(f"wheel {w.joint}: free (on {w.body}), no sliding along its axle; spin inertia left out")
+        notes.append(f"wheel {w.joint}: free (on {w.body}), no sliding along its axle; its spin inertia ({w.Ia:g} kg m^2 "
+                     "about the axle) left out, which a physics engine keeps")
     A_full = sp.Matrix([[sp.trigsimp(row[0].coeff(dq[v])) for v in q] for row in rows])
     A = _independent_rows(A_full, q, params)
     n, m = len(qnames), A.rows
+    if n - m > len(driven):
+        raise UrdfError(where, f"the wheels leave {n - m} degree(s) of freedom for {len(driven)} driven wheel(s): a "
+                               "motion no input drives (a driven wheel named --passive, or one wheel short?)"
+                               f"{_no_axis(rd, [w.joint for w in wheels])}")
     if n - m != len(driven):
         raise UrdfError(where, f"the wheels leave {n - m} degree(s) of freedom for {len(driven)} driven wheel(s) "
                                "(skid steering or a blocked axle is not a rolling robot; name wheels passive)"

@@ -353,3 +353,17 @@ def test_the_catalogue_is_large():
 
 def test_a_description_file_with_a_robot_keeps_the_template_honest():
     assert ROBOT_FILE in UNI and textwrap.dedent(UNI) == UNI
+
+
+def test_a_signal_named_e_given_later_is_not_eulers_number():
+    """v = "0.1 * e" with a signal e given after v read Euler's e, silently; t cannot name a signal; a
+    constant's refusal says why."""
+    from nhcodegen.errors import ScenarioError
+    from nhcodegen.runtime.simulation.expression import parse_signals
+
+    with pytest.raises(ScenarioError, match=r"'e' is a signal given after this one: a signal may use only those before it"):
+        parse_signals({"v": "0.3 + 0.1 * e", "e": "sin(t)"}, "reference")
+    _, out, _ = parse_signals({"e": "sin(t)", "v": "0.3 + 0.1 * e"}, "reference")
+    assert set(out) == {"e", "v"}
+    with pytest.raises(ScenarioError, match=r"reference.t: a signal named 't' cannot be given as an expression"):
+        parse_signals({"t": "1.0"}, "reference")

@@ -73,8 +73,8 @@ def test_a_parameter_named_like_a_symbol_of_the_design_is_refused(name, what):
                   parameters={m: 8.0, I: 0.6, L: 0.25, sym: 0.1}, unknown=[m, I], nu_names=("v", "w"),
                   input_names=("F", "Mz"))
     D = derive(robot, factor=False)
-    with pytest.raises(ControllerError, match=rf"controller 'point': the physical parameter '{name}' has the name of a "
-                                              rf"{what}; give the physical parameter a name of its own"):
+    with pytest.raises(ControllerError, match=rf"controller 'point': '{name}' names both a physical parameter and a "
+                                              rf"{what}; rename one of them"):
         backstepping(D, point(K))
 
 
@@ -83,5 +83,32 @@ def test_a_parameter_named_like_an_estimate_is_refused():
                   parameters={m: 8.0, I: 0.6, L: 0.25, sp.Symbol("p1_hat"): 0.1}, unknown=[m, I], nu_names=("v", "w"),
                   input_names=("F", "Mz"))
     D = derive(robot, factor=False)
-    with pytest.raises(ControllerError, match="the physical parameter 'p1_hat' has the name of an estimate"):
+    with pytest.raises(ControllerError, match="'p1_hat' names both a physical parameter and an estimate"):
         backstepping(D, point(K))
+
+
+def _renamed(**kw):
+    """point() with its reference inputs, outputs or gains renamed."""
+    u = kw.pop("u", (u1, u2))
+    gains = kw.pop("gains", {K: 1.0, k_d: 5.0, gamma: 1.0, lambda_: 1.0})
+    return KinematicController(name="point", q_r=(x_r, y_r), q_r_dot=sp.Matrix(list(u)), u_r=u, a_hat=(), a=(),
+                               nu_c=RINV * (sp.Matrix(list(u)) + K * E), T=sp.zeros(0, 1), V1=(E[0]**2 + E[1]**2) / 2,
+                               gains=gains, **kw)
+
+
+@pytest.mark.parametrize(("kw", "message"), [
+    ({"u": sp.symbols("v w")}, "'v' names both an entry of nu and a reference input"),
+    ({"u": (u1, sp.Symbol("p1_hat"))}, "'p1_hat' names both a reference input and an estimate"),
+    ({"outputs": {"tracking": (("e1", "V2"), E)}}, "'V2' names both an output of the controller and the closed loop's"),
+    ({"outputs": {"tracking": (("xs", "e2"), E)}}, "'xs' names both a coordinate and an output of the controller"),
+    ({"outputs": {"tracking": (("e1", "F"), E)}}, "'F' names both an input and an output of the controller"),
+    ({"gains": {K: 1.0, sp.Symbol("K_"): 2.0, k_d: 5.0, gamma: 1.0, lambda_: 1.0}},
+     "'K' \\(a gain\\) and 'K_' \\(a gain\\) are one name once a trailing '_' is dropped"),
+    ({"gains": {K: 1.0, sp.Symbol("v"): 2.0, k_d: 5.0, gamma: 1.0, lambda_: 1.0}}, "'v' names both an entry of nu and a gain"),
+])
+def test_every_name_of_the_design_is_one_thing(kw, message):
+    """nu named like the reference inputs drove the reference robot by the wheel rates (closed_loop_rhs off by
+    614); an output named V2 made the summary report e2 as V2; two gains k, k_ became one column."""
+    D = derive(ROBOT, factor=False)
+    with pytest.raises(ControllerError, match=rf"controller 'point': {message}.*rename one of them"):
+        backstepping(D, _renamed(**kw))

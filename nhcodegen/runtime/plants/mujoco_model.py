@@ -109,6 +109,7 @@ def _planar_base(spec, m, path: Path, src: str) -> None:
                                     f"'{body.name}' is a {_geom_kind(g)}, and the module gives no radius for joint "
                                     f"'{joint.name}'; give that link a cylinder or sphere collision")
             g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.meshname = ""  # else MuJoCo sizes the sphere from the mesh, not from the radius
             g.size = [radius, 0, 0]
             g.pos = [0, 0, 0]
             g.quat = [1, 0, 0, 0]

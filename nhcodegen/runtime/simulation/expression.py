@@ -44,8 +44,8 @@ _CMP = {ast.Lt: lambda a, b: a < b, ast.LtE: lambda a, b: a <= b, ast.Gt: lambda
 
 
 class _Parser:
-    def __init__(self, text: str, names: Mapping[str, object], t: ca.SX, where: str) -> None:
-        self.text, self.names, self.t, self.where = text, names, t, where
+    def __init__(self, text: str, names: Mapping[str, object], t: ca.SX, where: str, later: tuple[str, ...] = ()) -> None:
+        self.text, self.names, self.t, self.where, self.later = text, names, t, where, later
         self.breakpoints: set[float] = set()
 
     def fail(self, node, message: str) -> NoReturn:
@@ -69,6 +69,9 @@ class _Parser:
                 return self.t
             if node.id in self.names:
                 return self.names[node.id]
+            if node.id in self.later:  # not Euler's e for a signal named e that comes later
+                self.fail(node, f"'{node.id}' is a signal given after this one: a signal may use only those before it "
+                                f"(reorder, or write it out)")
             if node.id in CONSTANTS:
                 return ca.SX(CONSTANTS[node.id])
             known = ", ".join(["t", *CONSTANTS, *self.names])
@@ -136,7 +139,11 @@ def parse_signals(exprs: Mapping[str, str], where: str, constants: Mapping[str, 
     names: dict[str, object] = {k: ca.SX(float(v)) for k, v in (constants or {}).items()}
     out: dict[str, ca.SX] = {}
     breaks: set[float] = set()
-    for name, text in exprs.items():
+    if "t" in exprs:
+        raise ScenarioError(f"{where}.t: a signal named 't' cannot be given as an expression (t is time in every "
+                            "expression); rename it in the description")
+    order = list(exprs)
+    for i, (name, text) in enumerate(exprs.items()):
         key = f"{where}.{name}"
         if not isinstance(text, str | int | float) or isinstance(text, bool):
             raise ScenarioError(f"{key}: must be an expression of t in quotes, got {text!r}")
@@ -147,7 +154,7 @@ def parse_signals(exprs: Mapping[str, str], where: str, constants: Mapping[str, 
             tree = ast.parse(text.strip(), mode="eval")
         except SyntaxError as exc:
             raise ScenarioError(f"{key}: not a valid expression ({exc.msg}) in {text!r}") from None
-        p = _Parser(text, names, t, key)
+        p = _Parser(text, names, t, key, tuple(order[i + 1:]))
         value = p(tree)
         out[name] = value
         names[name] = value

@@ -69,7 +69,9 @@ def _expressions(spec: dict, names, section: str, src: str) -> ExpressionReferen
         raise ScenarioError(f"{where(src)}: key '{section}.constants' must be a table of name = number")
     for k in consts:
         if not str(k).isidentifier() or k in names or k in ("t", "pi", "e"):
-            raise ScenarioError(f"{where(src)}: key '{section}.constants.{k}' is not a usable name")
+            why = ("is an input" if k in names else "is time" if k == "t" else "is a constant already" if k in ("pi", "e")
+                   else "is not an identifier")
+            raise ScenarioError(f"{where(src)}: key '{section}.constants.{k}' is not a usable name (it {why})")
     constants = {k: number(v, f"{section}.constants.{k}", where(src)) for k, v in consts.items()}
     missing = [n for n in names if n not in spec]
     if missing:

@@ -218,7 +218,25 @@ def _run_urdf(tmp_path, name: str, text: str):
     return p
 
 
-@pytest.mark.parametrize("change", ["box wheels", "a revolute wheel with limits"])
+def _cylinder_stl(path, radius: float, length: float, n: int = 24) -> None:
+    """A closed cylinder about z as a binary STL (MuJoCo reads binary STL only)."""
+    import struct
+
+    ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = [(radius * np.cos(a), radius * np.sin(a)) for a in ang]
+    tris = []
+    for k in range(n):
+        (x0, y0), (x1, y1) = ring[k], ring[(k + 1) % n]
+        lo, hi = -length / 2, length / 2
+        tris += [((x0, y0, lo), (x1, y1, lo), (x1, y1, hi)), ((x0, y0, lo), (x1, y1, hi), (x0, y0, hi)),
+                 ((0, 0, hi), (x0, y0, hi), (x1, y1, hi)), ((0, 0, lo), (x1, y1, lo), (x0, y0, lo))]
+    with open(path, "wb") as fh:
+        fh.write(b"\0" * 80 + struct.pack("<I", len(tris)))
+        for tri in tris:
+            fh.write(struct.pack("<3f", 0, 0, 0) + b"".join(struct.pack("<3f", *v) for v in tri) + b"\0\0")
+
+
+@pytest.mark.parametrize("change", ["box wheels", "mesh wheels", "a revolute wheel with limits"])
 def test_mujoco_from_urdf_makes_every_wheel_a_sphere_and_unlimited(tmp_path, change):
     """A wheel whose collision is a box (or a mesh) becomes a sphere of the radius the module was derived with
     (it was left a box: 0.08 m of lateral slip a run), and a revolute wheel's limits are dropped (MuJoCo held
@@ -228,6 +246,9 @@ def test_mujoco_from_urdf_makes_every_wheel_a_sphere_and_unlimited(tmp_path, cha
     cylinder = '<geometry><cylinder radius="0.15" length="0.05"/></geometry>'
     if change == "box wheels":
         text = URDF.replace(cylinder, '<geometry><box size="0.3 0.3 0.05"/></geometry>')
+    elif change == "mesh wheels":  # a mesh of another size: the sphere takes the module's radius, not the mesh's
+        _cylinder_stl(tmp_path / "wheel.stl", 0.1, 0.05)
+        text = URDF.replace(cylinder, '<geometry><mesh filename="wheel.stl"/></geometry>')
     else:
         text = URDF.replace('<joint name="theta_l" type="continuous">', '<joint name="theta_l" type="revolute">').replace(
             '<origin xyz="0 0.75 0"/><axis xyz="0 1 0"/></joint>',
