@@ -77,6 +77,10 @@ def summary(res: SimulationResult, out: Path) -> str:
     est = ", ".join(f"{k} {v['final']:.4g} ({v['true']:.4g})" for k, v in m["estimates"].items())
     lines.append(f"  estimates (true)  {est}")
     lines += [f"  note: {n}" for n in m.get("reference_conditions", {}).get("notes", ())]
+    past = m.get("segments_past_end", ())
+    if past:
+        lines.append(f"  note: [metrics] segment boundaries at {', '.join(f'{b:g}' for b in past)} s lie at or past the "
+                     f"run's end ({m['t_end']:g} s): those segments are left out, with their labels")
     lines.append(f"  written to {out}/")
     return "\n".join(lines)
 

@@ -223,3 +223,14 @@ def test_ctrl_c_is_one_line_and_status_130(monkeypatch, capsys):
     monkeypatch.setattr(cli, "cmd_simulate", interrupted)
     assert cli.main(["simulate", "fukao2000"]) == 130
     assert capsys.readouterr().err == "nhcodegen: interrupted\n"
+
+
+def test_segments_past_a_shortened_run_are_said(tmp_path, capsys):
+    """fukao2000's [metrics] segments end at 25 and 35 s; a 12 s run reports one segment and says why the
+    others, with their labels, are missing (they were dropped without a word)."""
+    out = tmp_path / "short"
+    assert main(["simulate", "fukao2000", "--t-end", "12", "--no-figures", "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "note: [metrics] segment boundaries at 25, 35 s lie at or past the run's end (12 s)" in said
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["segments_past_end"] == [25.0, 35.0] and len(m["segments"]) == 1

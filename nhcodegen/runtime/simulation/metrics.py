@@ -118,6 +118,7 @@ def compute_metrics(res, model) -> dict:
         "final": {n: float(e[-1, i]) for i, n in enumerate(names)},
         "initial": {n: float(e[0, i]) for i, n in enumerate(names)},
         "segments": segment_table(res, e, names),
+        "segments_past_end": [float(b) for b in res.scenario.metrics["segments"] if b >= float(res.t[-1])],
         "estimates": {n: {"final": float(final[res.state_names.index(n)]), "true": truth[n]} for n in truth},
         "V2": {
             "initial": float(V2[0]),

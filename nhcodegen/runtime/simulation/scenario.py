@@ -75,15 +75,21 @@ class Scenario:
         return tuple(m.STATE_NAMES) if self.closed_loop else tuple(m.PLANT_STATE_NAMES)
 
     def x0(self) -> np.ndarray:
-        """The initial state in the order of state_names."""
-        return np.array([self.initial[n] for n in self.state_names], dtype=float)
+        """The initial state in the order of state_names (an InputError naming a missing or unknown entry,
+        as the TOML path refuses them, where a Scenario is built or changed in code)."""
+        from nhcodegen.runtime.scenario_values import by_name
+
+        return np.array(by_name(f"scenario {self.source}: initial", dict(self.initial), tuple(self.state_names)),
+                        dtype=float)
 
     def params(self) -> np.ndarray:
         """The closed loop's params (PARAM_NAMES), or the plant's physical parameters."""
         m = self.module()
+        from nhcodegen.runtime.scenario_values import by_name
+
         both = {**self.robot_params, **self.gains}
         names = m.PARAM_NAMES if self.closed_loop else m.PHYSICAL_NAMES
-        return np.array([both[n] for n in names], dtype=float)
+        return np.array(by_name(f"scenario {self.source}: robot_params and gains", both, tuple(names)), dtype=float)
 
     def design(self) -> dict[str, float]:
         """What the controller may know: the known physical parameters and the gains (DESIGN_NAMES)."""
