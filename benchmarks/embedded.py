@@ -132,13 +132,16 @@ def table(out: Path) -> str:
              "- `-ffast-math` is safe for the checks: the library tests finiteness on the bits, which the compiler "
              "cannot fold as it folds `isfinite` under `-ffinite-math-only`, so `<robot>_controller_step` still "
              "returns 1 on a non-finite τ or state (tests/codegen/test_c_build.py); it changes the arithmetic, "
-             "though (results then differ from the Python backend's in the last bits);",
+             "though (results then differ from the Python backend's in the last bits), and in float it undoes the "
+             "compensated sum below;",
              "- a float and a double build install under the same names (`lib<robot>.a`, `<robot>.pc`, ...): "
              "install each precision into a prefix of its own;",
-             "- in float the controller object integrates q_r in absolute coordinates: far from the origin a "
-             "float's spacing is no longer small against one tick's increment (at 28 m it is 1.9e-6 m, against "
-             "5e-4 m per tick at 1 kHz). `examples/c_control_loop` (100 Hz, 60 s) ends 2.64 mm from the "
-             "reference in double and 2.73 mm in float.",
+             "- in float the controller object integrates q_r in absolute coordinates, where a float's spacing is "
+             "not small against one tick's increment (at 2 m it is 2.4e-7 m, against 4e-4 m per tick at 1 kHz), so "
+             "it sums each of its states compensated (Kahan's way): 60 s at 1 kHz on a 2 m circle end within 1e-6 m "
+             "of the double build, where the plain float sum drifted 1.1 cm (tests/codegen/test_c_build.py). "
+             "`examples/c_control_loop` (100 Hz, 60 s) ends 2.64 mm from the reference in double and 2.75 mm in "
+             "float.",
              ""]
     shown = ("tau", "controller_step", "closed_loop_rhs", "rk4_step", "plant_rhs", "M_bar")
     for robot in robots():

@@ -64,7 +64,8 @@ def summary(res: SimulationResult, out: Path) -> str:
     if m["final"]:
         lines.append(f"  final errors      {_fmt(m['final'], units)}")
     for seg, v in m["segments"].items():
-        lines.append(f"  RMS on {seg:<9}  " + ", ".join(f"{k} = {x:.4f}" for k, x in v["rms"].items()))
+        lines.append(f"  RMS on {seg:<9}  " + ", ".join(f"{k} = {x:.4f}" if abs(x) < 1e4 else f"{k} = {x:.3e}"
+                                                    for k, x in v["rms"].items()))
     lines.append(f"  V2                {m['V2']['initial']:.4g} -> {m['V2']['final']:.4g}, "
                  f"largest increase between samples {m['V2']['max_increase_between_samples']:.2e}"
                  + (f" at t = {m['V2']['max_increase_at_t']:g} s" + (

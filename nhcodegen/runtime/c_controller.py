@@ -55,7 +55,7 @@ class CController:
         class Struct(ctypes.Structure):
             _fields_ = [("design", arr(n["design"])), *((g, arr(n[g])) for g, _ in _LAWS),
                         ("estimate0", arr(n_est)), ("tau_limit", arr(n["tau"])), ("leakage", d),
-                        ("adaptation", ctypes.c_int)]
+                        ("adaptation", ctypes.c_int), ("compensation", arr(n["q_r"] + n_est))]
 
         self._struct = Struct()
         p = ctypes.POINTER(d)

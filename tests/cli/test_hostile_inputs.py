@@ -1045,3 +1045,14 @@ def test_derive_into_a_folder_it_cannot_write_restores_the_previous_files(tmp_pa
     with pytest.raises(NhcodegenError, match=r"cannot write .*robot \(Read-only file system\); it is as it was"):
         pipeline.write_atomic(folder, {"new.txt": "x\n"})
     assert [p.name for p in tmp_path.iterdir()] == ["robot"] and (folder / "old.txt").read_text() == "previous\n"
+
+
+@pytest.mark.parametrize("case, v, w, message", VAGUE[:3], ids=[c[0] for c in VAGUE[:3]])
+def test_a_bad_reference_of_a_sampled_run_is_named_with_its_time(tmp_path, capsys, case, v, w, message):
+    """With [control] it said "the controller's output became non-finite at t = 0 s", naming neither the
+    scenario nor the reference."""
+    p = tmp_path / "bad.toml"
+    p.write_text(ref(f'[reference]\nkind = "expression"\nv_r = "{v}"\nw_r = "{w}"') + "\n[control]\nrate = 100.0\n")
+    err = one_line(capsys, run_cli(["simulate", str(p), "--t-end", "10", "--no-figures", "--out", str(tmp_path / "o")]),
+                   message)
+    assert "scenario bad.toml" in err and "the controller cannot follow it" in err

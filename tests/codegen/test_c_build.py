@@ -4,6 +4,7 @@ under AddressSanitizer and UndefinedBehaviorSanitizer."""
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
 from conftest import MODULES, ROOT
 from strict_c import CC, STRICT, compile_strict
@@ -129,3 +130,23 @@ def test_the_non_finite_checks_hold_under_fast_math(real, tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split() == ["0", "1", "-1"]
+
+
+def test_the_controller_refuses_bad_calls_and_sums_float_states_compensated(tmp_path):
+    """controller_init/step and plant_advance return 2 (1 for plant_advance) on a NULL pointer, a dt that is
+    not > 0 or a negative leakage, and leave the struct alone (dt = -1e-3 ran the controller backwards, and
+    NULL crashed); and a float build integrates q_r with a compensated sum: 60 s at 1 kHz on a circle end
+    within 1e-6 m of the double build (the plain float sum, which -ffast-math restores, drifted 1.1 cm)."""
+    d = ROOT / "generated" / "diffdrive"
+    out = {}
+    for real in ("double", "float"):
+        exe = tmp_path / f"api_{real}"
+        proc = subprocess.run([CC, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-DNHCODEGEN_REAL={real}", f"-I{d}",
+                               str(ROOT / "tests" / "c" / "controller_api.c"), str(d / "diffdrive.c"), "-lm", "-o", str(exe)],
+                              capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        out[real] = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.splitlines()
+        assert out[real][:2] == ["2 2", "2 2 2 2 2 1"], out[real]
+    dbl, flt = (np.array([float(v) for v in out[r][2].split()]) for r in ("double", "float"))
+    assert np.all(np.abs(dbl) < 2e-4)  # explicit Euler's own error on the circle
+    assert np.max(np.abs(flt - dbl)) < 2e-6, (flt, dbl)

@@ -259,8 +259,7 @@ def _solve_ivp(ctx: RunContext) -> Samples:
         return f if keep is None else f * keep
 
     # an undefined reference first, on the RK4 grid: solve_ivp would shrink its step there until its budget is spent
-    blame_reference(reference, tuple(ctx.model.REF_NAMES), ctx.dt, ctx.n_steps, f"scenario {ctx.sc.source}",
-                    after="solve_ivp cannot step over it")
+    _reference_first(ctx, reference, tuple(ctx.model.REF_NAMES), "reference input", "solve_ivp cannot step over it")
     every = list(getattr(reference, "breakpoints", ()))
     if len(every) > MAX_SOLVE_IVP_BREAKPOINTS:  # each rhs call walks every branch; each breakpoint restarts it
         raise SimulationError(f"method 'solve_ivp' evaluates the whole reference at each of its steps: "
@@ -445,6 +444,8 @@ def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
     if ctx.method != "rk4":
         raise ScenarioError(f"scenario {sc.source}: a [control] table runs the sampled-data loop; method "
                             f"'{ctx.method}' is for the continuous one")
+    # an undefined reference named by input and time, as the continuous run does (not "the controller's output")
+    _reference_first(ctx, sc.reference, tuple(ctx.model.REF_NAMES), "reference input", "the controller cannot follow it")
     t0 = time.perf_counter()
     # t_end as given: one sample per control period, so the output interval does not cut it (a t_end that is
     # not a whole number of periods is refused there, not rounded down to --sample's grid)
@@ -455,6 +456,17 @@ def _sampled(ctx: RunContext, adaptation: bool | None) -> SimulationResult:
     ctx.bar.close()
     return _result(ctx, run.states, tuple(ctx.model.OUTPUT_NAMES), run.outputs, run.reference,
                    tuple(ctx.model.REF_NAMES), t0, t=run.t, signals=run.signals, extra=run.metrics)
+
+
+#: the most RK4 steps whose half steps a reference is checked at before a run (a longer run is refused by its
+#: budget, or meets the reference in its own checks)
+CHECK_FIRST_MAX_STEPS = 5_000_000
+
+
+def _reference_first(ctx: RunContext, signal, names: tuple, what: str, after: str) -> None:
+    """blame_reference before a run whose integrator would not name an undefined signal itself."""
+    if ctx.n_steps <= CHECK_FIRST_MAX_STEPS:
+        blame_reference(signal, names, ctx.dt, ctx.n_steps, f"scenario {ctx.sc.source}", what=what, after=after)
 
 
 def blame_reference(reference, names: tuple, dt: float, n_steps: int, where: str, what: str = "reference input",
@@ -485,8 +497,7 @@ def _open_loop(ctx: RunContext):
     model, inputs, params = ctx.model, ctx.sc.inputs, ctx.params
     n_tau = len(model.TAU_NAMES)
     rhs = model.plant_rhs
-    blame_reference(inputs, tuple(model.TAU_NAMES), ctx.dt, ctx.n_steps, f"scenario {ctx.sc.source}", what="input",
-                    after="the plant cannot be driven through it")
+    _reference_first(ctx, inputs, tuple(model.TAU_NAMES), "input", "the plant cannot be driven through it")
     if ctx.method == "rk4":
         U = ctx.half_steps(inputs)[:, :n_tau]
         with np.errstate(all="ignore"):
