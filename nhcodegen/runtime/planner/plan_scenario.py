@@ -34,6 +34,7 @@ Every bad value gives a ScenarioError naming the key.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -175,6 +176,13 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
         tolerance=number(data["tolerance"], "tolerance", f"scenario {src}", positive=True), max_iterations=iters, window=window,
         source=src,
     )
+    distance = math.hypot(sc.goal[0] - sc.start[0], sc.goal[1] - sc.start[1])
+    if sc.tolerance >= distance:
+        raise _err(src, f"key 'tolerance' = {sc.tolerance:g} m is not below the start's distance to the goal "
+                        f"({distance:.4g} m): the start would count as reached, with no path")
+    if sc.step > distance:
+        raise _err(src, f"key 'step' = {sc.step:g} m is longer than the start's distance to the goal ({distance:.4g} m): "
+                        "the descent would jump past the goal and the obstacles; take a small fraction of it")
     work = iters * (len(obs) + 1 if isinstance(obs, list) else 1) * len(sc.runs())
     if work > MAX_WORK:
         raise _err(src, f"key 'max_iterations' = {iters} with {len(obs or [])} obstacles and {len(sc.runs())} runs is "

@@ -67,8 +67,13 @@ def plan_and_track(sc: PlanScenario, backend: str = "c", sample: float = 0.01) -
     initial = dict(base.initial)
     for names in (mod.POSE_NAMES, mod.REF_POSE_NAMES):
         initial.update(zip(names, start.values(), strict=True))
-    t_end = math.ceil((ref.duration + SETTLE) / sample) * sample
-    tsc = base.with_(name=f"{sc.name}_track", reference=ref, initial=initial, t_end=t_end)
+    if base.control is not None:  # a sampled-data tracking scenario: a whole number of its control periods
+        t_end = math.ceil((ref.duration + SETTLE) * base.control.rate - 1e-9) / base.control.rate
+    else:
+        t_end = math.ceil((ref.duration + SETTLE) / sample) * sample
+    # one metric segment over the whole run: the tracking scenario's own segments belong to its reference
+    tsc = base.with_(name=f"{sc.name}_track", reference=ref, initial=initial, t_end=t_end,
+                     metrics={"segments": (), "labels": ()}, figures={"shade": ()})
     res = simulate(tsc, backend=backend, sample=sample)
     px, py = mod.POSE_NAMES[:2]
     final = float(np.hypot(res.state(px)[-1] - sc.goal[0], res.state(py)[-1] - sc.goal[1]))

@@ -232,6 +232,9 @@ BAD = [
     (BASE.replace("m = 2 ", "m = 3 "), "key 'm' must be 1 or 2"),
     (BASE.replace("radius = 1.0", "radius = -1.0"), "key 'obstacles[0].radius' must be positive"),
     (BASE.replace("step = 0.05", "stp = 0.05"), "unknown key 'stp' (did you mean 'step'?)"),
+    # a tolerance or step as large as the trip: "reached" with no path, or a path bouncing 100 m for an 8 m trip
+    (BASE.replace("tolerance = ", "tolerance = 100.0 #"), "key 'tolerance' = 100 m is not below the start's distance"),
+    (BASE.replace("step = 0.05", "step = 1e6"), "key 'step' = 1e+06 m is longer than the start's distance to the goal"),
 ]
 
 
@@ -245,3 +248,19 @@ def test_bad_planning_input(tmp_path, capsys, text, message):
     assert message in err, err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_plan_then_track_with_a_sampled_data_scenario(tmp_path):
+    """A [track] scenario with [control] (fukao2000_noisy, 50 Hz): the tracking run lasts a whole number of
+    control periods (it was refused: 't_end (36.61 s) must be a whole number of control periods', a time the
+    user never set), and reports one segment over the run, not the tracking scenario's own labels."""
+    from nhcodegen.runtime.planner.track import plan_and_track
+
+    path = tmp_path / "pt.toml"
+    text = (ROOT / "nhcodegen" / "scenarios" / "plan_track.toml").read_text()
+    assert 'scenario = "fukao2000"' in text
+    path.write_text(text.replace('scenario = "fukao2000"', 'scenario = "fukao2000_noisy"'))
+    pt = plan_and_track(load_plan_scenario(str(path)))
+    rate = pt.simulation.scenario.control.rate
+    assert abs(pt.simulation.t[-1] * rate - round(pt.simulation.t[-1] * rate)) < 1e-6
+    assert list(pt.simulation.metrics["segments"]) == [f"[0, {pt.simulation.t[-1]:g}]"]
