@@ -177,10 +177,10 @@ def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
         source=src,
     )
     distance = math.hypot(sc.goal[0] - sc.start[0], sc.goal[1] - sc.start[1])
-    if sc.tolerance >= distance:
+    if 0 < distance <= sc.tolerance:  # (a start at the goal is refused below, as such)
         raise _err(src, f"key 'tolerance' = {sc.tolerance:g} m is not below the start's distance to the goal "
                         f"({distance:.4g} m): the start would count as reached, with no path")
-    if sc.step > distance:
+    if 0 < distance < sc.step:
         raise _err(src, f"key 'step' = {sc.step:g} m is longer than the start's distance to the goal ({distance:.4g} m): "
                         "the descent would jump past the goal and the obstacles; take a small fraction of it")
     work = iters * (len(obs) + 1 if isinstance(obs, list) else 1) * len(sc.runs())
