@@ -93,6 +93,12 @@ def simulate_command(args) -> int:
     out = check_output(args.out if args.out is not None else default_output(sc.name))
     kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
               progress=True)
+    control = getattr(sc, "control", None)
+    if args.sample is not None and control is not None:
+        import warnings
+
+        warnings.warn(f"scenario {sc.source}: --sample {args.sample:g} is left aside: a [control] run writes one "
+                      f"row per control period (1/{control.rate:g} s)", stacklevel=2)
     res = simulate(sc, **kw)
     table = ""
     with staged_output(out) as tmp:

@@ -234,3 +234,11 @@ def test_segments_past_a_shortened_run_are_said(tmp_path, capsys):
     assert "note: [metrics] segment boundaries at 25, 35 s lie at or past the run's end (12 s)" in said
     m = json.loads((out / "metrics.json").read_text())
     assert m["segments_past_end"] == [25.0, 35.0] and len(m["segments"]) == 1
+
+
+def test_sample_under_control_is_said(tmp_path):
+    out = tmp_path / "s"
+    with pytest.warns(UserWarning, match=r"--sample 0.5 is left aside: a \[control\] run writes one row per control "
+                                         r"period \(1/50 s\)"):
+        assert main(["simulate", "fukao2000_noisy", "--t-end", "2", "--sample", "0.5", "--no-figures", "--out",
+                     str(out)]) == 0

@@ -238,6 +238,8 @@ def from_dict(data: dict, src: str = "<dict>", base: Path | None = None) -> Scen
         if name in given and name in initial and not lo <= initial[name] <= hi:
             raise ScenarioError(f"{where(src)}: key 'initial.{name}' = {initial[name]:g} is outside its [adaptation] "
                                 f"bounds [{lo:g}, {hi:g}] (the projection would move it at the first sample)")
+    if given and closed:
+        _warn_bounds_exclude_truth(mod, robot_params, sampled["robust"].bounds, given, src)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{where(src)}: key 'description' must be a string")
@@ -285,6 +287,21 @@ def sampled_tables(data: dict, mod, closed: bool, src: str, base: Path | None = 
     return {"control": control, "sensors": sensor_settings(data.get("sensors"), mod, w) if closed else SensorSettings(),
             "robust": robust_settings(data.get("adaptation", {}), mod, w) if closed else RobustSettings(),
             "plant": dict(plant) if plant is not None else None}
+
+
+def _warn_bounds_exclude_truth(mod, robot_params: dict, bounds: dict, given, src: str) -> None:
+    """One warning line per box given by hand that leaves out the estimate's true value (a, theta, p of
+    [robot_params]): the projection then keeps the estimate from it, and its guarantee does not hold."""
+    import warnings
+
+    from nhcodegen.runtime.simulation.metrics import true_estimates
+
+    truth = true_estimates(mod, np.array([robot_params[n] for n in mod.PHYSICAL_NAMES]))
+    for name, (lo, hi) in bounds.items():
+        if name in given and name in truth and not lo <= truth[name] <= hi:
+            warnings.warn(f"{where(src)}: the [adaptation] bounds of {name}, [{lo:g}, {hi:g}], leave out its true value "
+                          f"{truth[name]:.6g} (of [robot_params]): the projection keeps the estimate from it, and its "
+                          "guarantee needs the box to hold the truth", stacklevel=2)
 
 
 def _check_true_parameters(mod, robot_params: dict, src: str) -> None:

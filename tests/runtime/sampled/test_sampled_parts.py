@@ -319,3 +319,24 @@ def test_bad_domain_bounds(value, message):
     mod = load("diffdrive", "python")
     with pytest.raises(ScenarioError, match=message):
         robust_settings({"domain_bounds": value}, mod, "scenario x")
+
+
+def test_a_box_that_leaves_out_the_true_value_is_said():
+    """[adaptation] bounds = { p1_hat = [lo, hi] } below fukao2000's true p1 = 0.3795: accepted (the start is
+    inside) with one warning naming the estimate, the box and the true value; a box holding it is quiet."""
+    import warnings
+
+    from nhcodegen.runtime.simulation.scenario_files import read_toml
+    from nhcodegen.runtime.simulation.scenario_schema import from_dict
+
+    data, path = read_toml("fukao2000")
+    p1 = data["initial"]["p1_hat"]
+    assert p1 < 0.3
+    d = {**data, "control": {"rate": 100.0}, "adaptation": {"bounds": {"p1_hat": [p1 - 0.01, 0.3]}}}
+    with pytest.warns(UserWarning, match=r"the \[adaptation\] bounds of p1_hat, \[.*, 0.3\], leave out its true value "
+                                         r"0.3795"):
+        from_dict(d, src=path.name, base=path.parent)
+    d["adaptation"] = {"bounds": {"p1_hat": [p1 - 0.01, 0.5]}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        from_dict(d, src=path.name, base=path.parent)
