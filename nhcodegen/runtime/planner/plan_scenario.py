@@ -137,6 +137,9 @@ MAX_WORK = 500_000_000  # iterations x (obstacles + 1) x runs: distance evaluati
 def from_dict(data: dict, src: str = "<dict>") -> PlanScenario:
     """A PlanScenario from parsed TOML; ScenarioError naming the key that is missing, unknown or invalid,
     or the key whose amount of work is over its budget (MAX_ITERATIONS, MAX_OBSTACLES, MAX_WORK)."""
+    if "kind" not in data and "robot" in data:
+        raise _err(src, "a simulation scenario (it names a robot) where a planning one (kind = \"plan\") is needed: "
+                        "run it with `nhcodegen simulate`")
     for k in data:
         if k not in KEYS:
             raise _err(src, f"unknown key '{k}'{suggest(k, KEYS)}")

@@ -51,6 +51,10 @@ def plan_and_track(sc: PlanScenario, backend: str = "c", sample: float = 0.01) -
     plans = run_plans(sc, backend)
     want = [p for p in plans if p.info["kind"] == tr["potential"] and (tr["potential"] == "classic" or p.info["n"] == tr["n"])]
     if not want:
+        kinds = sorted({p.info["kind"] for p in plans})
+        if tr["potential"] not in kinds:
+            raise ScenarioError(f"scenario {sc.source}: key 'track.potential' = {tr['potential']!r} is not among the "
+                                f"planned potentials ({', '.join(kinds)}: key 'potentials')")
         raise ScenarioError(f"scenario {sc.source}: key 'track.n' ({tr['n']:g}) is not among the planned n")
     chosen = want[0]
     if chosen.outcome != "reached":

@@ -29,10 +29,15 @@ class PathReference:
         from scipy.interpolate import splev, splprep
 
         P = np.asarray(path, dtype=float)
-        if P.ndim != 2 or P.shape[1] != 2 or len(P) < 6:
-            raise InputError("path reference: the path needs at least 6 points [x, y]")
+        if P.ndim != 2 or P.shape[1] != 2:
+            raise InputError("path reference: the path must be a list of points [x, y]")
         if not np.all(np.isfinite(P)):
             raise InputError("path reference: the path contains NaN or inf")
+        if len(P) >= 2 and float(np.hypot(*np.diff(P, axis=0).T).sum()) <= 1e-6:
+            raise InputError(f"path reference: the path has no length (its {len(P)} points coincide to 1e-6 m): "
+                             "nothing to follow")
+        if len(P) < 6:
+            raise InputError("path reference: the path needs at least 6 points [x, y]")
         seg = np.hypot(*np.diff(P, axis=0).T)
         P = P[np.concatenate([[True], seg > 1e-9])]
         seg = np.hypot(*np.diff(P, axis=0).T)

@@ -349,6 +349,9 @@ def check_admissible(mod, robot_params: dict, gains: dict, initial: dict, src: s
 
 
 def _check_keys_top(data: dict, src: str) -> None:
+    if data.get("kind") == "plan":
+        raise ScenarioError(f"{where(src)}: a planning scenario (kind = \"plan\") where a simulation scenario (a robot, "
+                            "its controller and a reference) is needed")
     for k in data:
         if k not in TOP_KEYS:
             raise ScenarioError(f"{where(src)}: unknown key '{k}'{suggest(k, TOP_KEYS)}")

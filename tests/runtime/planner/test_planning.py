@@ -264,3 +264,30 @@ def test_plan_then_track_with_a_sampled_data_scenario(tmp_path):
     rate = pt.simulation.scenario.control.rate
     assert abs(pt.simulation.t[-1] * rate - round(pt.simulation.t[-1] * rate)) < 1e-6
     assert list(pt.simulation.metrics["segments"]) == [f"[0, {pt.simulation.t[-1]:g}]"]
+
+
+def test_a_track_potential_that_was_not_planned_is_named(tmp_path):
+    from nhcodegen.errors import ScenarioError
+    from nhcodegen.runtime.planner.track import plan_and_track
+
+    path = tmp_path / "pt.toml"
+    text = (ROOT / "nhcodegen" / "scenarios" / "plan_track.toml").read_text()
+    assert 'potentials = ["classic", "new"]' in text
+    assert 'potential = "new"' in text
+    path.write_text(text.replace('potentials = ["classic", "new"]', 'potentials = ["new"]').replace(
+        'potential = "new"', 'potential = "classic"', 1))
+    with pytest.raises(ScenarioError, match=r"key 'track.potential' = 'classic' is not among the planned potentials "
+                                            r"\(new: key 'potentials'\)"):
+        plan_and_track(load_plan_scenario(str(path)))
+
+
+def test_a_scenario_of_the_other_kind_is_named(tmp_path, capsys):
+    """`plan` on a simulation scenario said "unknown key 'robot'"; a planning file as [track] scenario said
+    "unknown key 'kind'"."""
+    assert main(["plan", "fukao2000", "--out", str(tmp_path / "p")]) == 2
+    assert "a simulation scenario (it names a robot) where a planning one" in capsys.readouterr().err
+    from nhcodegen.errors import ScenarioError
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    with pytest.raises(ScenarioError, match=r"a planning scenario \(kind = \"plan\"\) where a simulation scenario"):
+        load_scenario("gnron_circle")
