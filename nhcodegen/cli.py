@@ -181,7 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--method", choices=("rk4", "solve_ivp"), default="rk4", help="integrator (default: rk4)")
     s.add_argument("--t-end", type=float, default=None, help="horizon in s (default: the scenario's)")
     s.add_argument("--dt", type=float, default=None, help="RK4 step in s (default: the scenario's)")
-    s.add_argument("--sample", type=float, default=0.01, help="output interval in s (default: 0.01)")
+    s.add_argument("--sample", type=float, default=None, help="output interval in s (default: 0.01; a [control] run "
+                   "writes one row per control period)")
     s.add_argument("--out", default=None, help="output folder (default: results/<scenario name>)")
     s.add_argument("--no-figures", action="store_true", help="skip the figures")
     s.add_argument("--animate", action="store_true",

@@ -47,7 +47,7 @@ def plan_track_command(args) -> int:
 
     sc = load_plan_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else default_output(sc.name))
-    pt = plan_and_track(sc, backend=args.backend, sample=args.sample)
+    pt = plan_and_track(sc, backend=args.backend, sample=0.01 if args.sample is None else args.sample)
     with staged_output(out) as tmp:
         write_path(pt.tracked_plan.path, tmp / "planned_path.csv")
         pt.simulation.to_csv(tmp / "trajectory.csv")

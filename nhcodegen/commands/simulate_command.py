@@ -91,8 +91,8 @@ def simulate_command(args) -> int:
     comparison.md with --compare) into the output folder, print the summary. Returns 0."""
     sc = load_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else default_output(sc.name))
-    kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt, sample=args.sample,
-              progress=True)
+    kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt,
+              sample=0.01 if args.sample is None else args.sample, progress=True)
     control = getattr(sc, "control", None)
     if args.sample is not None and control is not None:
         import warnings
