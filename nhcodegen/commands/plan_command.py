@@ -44,10 +44,11 @@ def plan_track_command(args) -> int:
     from nhcodegen.runtime.planner.plan_figures import plot_plan_track, plot_plans
     from nhcodegen.runtime.planner.plan_scenario import load_plan_scenario
     from nhcodegen.runtime.planner.track import plan_and_track
+    from nhcodegen.runtime.simulation.simulate import DEFAULT_SAMPLE
 
     sc = load_plan_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else default_output(sc.name))
-    pt = plan_and_track(sc, backend=args.backend, sample=0.01 if args.sample is None else args.sample)
+    pt = plan_and_track(sc, backend=args.backend, sample=DEFAULT_SAMPLE if args.sample is None else args.sample)
     with staged_output(out) as tmp:
         write_path(pt.tracked_plan.path, tmp / "planned_path.csv")
         pt.simulation.to_csv(tmp / "trajectory.csv")

@@ -10,7 +10,7 @@ from nhcodegen.commands.output_files import check_output, default_output, staged
 from nhcodegen.runtime.simulation.metrics import segment_table, true_estimates
 from nhcodegen.runtime.simulation.scenario import Scenario
 from nhcodegen.runtime.simulation.scenario_schema import load_scenario
-from nhcodegen.runtime.simulation.simulate import SimulationResult, simulate
+from nhcodegen.runtime.simulation.simulate import DEFAULT_SAMPLE, SimulationResult, simulate
 
 COMPARE_LABELS = ("(a) exact parameters, adaptation off", "(b) wrong parameters, adaptation off", "(c) adaptive")
 
@@ -92,7 +92,7 @@ def simulate_command(args) -> int:
     sc = load_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else default_output(sc.name))
     kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt,
-              sample=0.01 if args.sample is None else args.sample, progress=True)
+              sample=DEFAULT_SAMPLE if args.sample is None else args.sample, progress=True)
     control = getattr(sc, "control", None)
     if args.sample is not None and control is not None:
         import warnings

@@ -99,9 +99,16 @@ def _check_design_names(r, K: KinematicController, theta_hat, p_hat, nu_c_sym, n
             name = public_name(given)
             if name in seen and seen[name] != (role, given):
                 first, was = seen[name]
-                what = (f"'{given}' names both {first} and {role}" if was == given else
-                        f"'{was}' ({first}) and '{given}' ({role}) are one name once a trailing '_' is dropped")
-                raise ControllerError(r.name, f"controller '{K.name}': {what}; rename one of them")
+                if was != given:
+                    what = (f"'{was}' ({first}) and '{given}' ({role}) are one name once a trailing '_' is dropped; "
+                            "rename one of them")
+                elif "a gain" in (first, role):  # the design vector would carry the other's value, not the gain's
+                    other = role if first == "a gain" else first
+                    what = (f"gain '{given}' is also {other}{' of the robot' if other == 'a physical parameter' else ''}; "
+                            "give the gain a name of its own")
+                else:
+                    what = f"'{given}' names both {first} and {role}; rename one of them"
+                raise ControllerError(r.name, f"controller '{K.name}': {what}")
             seen.setdefault(name, (role, given))
 
 
@@ -117,13 +124,6 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
         raise ControllerError(r.name, "the controller design needs the expanded derivation: derive(robot, factor=False)")
     n_nu = len(r.nu)
     dq = sp.Matrix(r.q.dq)
-    taken = {str(s): what for what, syms in (("a physical parameter of the robot", r.parameters), ("a coordinate", r.q.q),
-                                              ("a reference state", K.q_r), ("an estimate", K.a_hat),
-                                              ("a reference input", K.u_r)) for s in syms}
-    for g in K.gains:
-        if str(g) in taken:  # the generated design vector would carry the parameter's value, not the gain's
-            raise ControllerError(r.name, f"controller '{K.name}': gain '{g}' is also {taken[str(g)]}; give the gain a "
-                                          "name of its own")
     _check_design_names(r, K, [[sp.Symbol(f"{nm}_hat") for nm in col] for col in D.kinematic.names],
                         [sp.Symbol(f"{nm}_hat") for nm in D.regressor.names],
                         [sp.Symbol(f"{s}_c") for s in r.nu_names], [sp.Symbol(f"{s}_c_dot") for s in r.nu_names])

@@ -37,10 +37,6 @@ def _plant_model(robot: str, backend: str):
     return m
 
 
-def _physical(m, robot: str, physical) -> dict[str, float]:
-    return physical_values(m, robot, physical)
-
-
 def plant_system(robot: str, physical=None, backend: str = "python", name: str | None = None):
     """The plant of ``robot`` as a ``control.NonlinearIOSystem`` (eqs. 4-5).
 
@@ -57,7 +53,7 @@ def plant_system(robot: str, physical=None, backend: str = "python", name: str |
     """
     ct = _control()
     m = _plant_model(robot, backend)
-    params = _physical(m, robot, physical)
+    params = physical_values(m, robot, physical)
     order = tuple(m.PHYSICAL_NAMES)
     rhs = m.plant_rhs
 
@@ -96,7 +92,7 @@ def linearize(robot: str, x0, u0, physical=None, minimal: bool = False, keep=Non
     """
     ct = _control()
     m = _plant_model(robot, "python")
-    p = np.array(list(_physical(m, robot, physical).values()))
+    p = np.array(list(physical_values(m, robot, physical).values()))
     states = [*m.Q_NAMES, *m.NU_NAMES]
     x0 = np.asarray(x0, dtype=float).ravel()
     u0 = np.asarray(u0, dtype=float).ravel()

@@ -430,8 +430,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                 if tilt > EXACT:
                     tilted.append((j.name, tilt, "horizontal"))
                 a = np.array([a[0], a[1], 0.0]) / math.hypot(a[0], a[1])
-                k = 1  # the axle lies along the body's y axis: its x axis points the way the robot drives
-                off = math.asin(min(1.0, abs(a[0])))
+                off = math.asin(min(1.0, abs(a[0])))  # from the body's y axis (its x points the way it drives)
                 if off > AXIS_TOL:
                     frame = body.links[0] if body.links else j.parent
                     raise UrdfError(where, f"joint '{j.name}': its axle lies {math.degrees(off):.1f} deg off the y axis "
@@ -440,9 +439,7 @@ def read_urdf(path: str | Path, *, name: str | None = None, unknown: Sequence[st
                                            f"whose x axis points forward){_no_axis(rd, [j.name])}")
                 if off > EXACT:
                     tilted.append((j.name, off, "along the body's axes"))
-                sign = math.copysign(1.0, float(a[k]))
-                a = np.zeros(3)
-                a[k] = sign
+                a = np.array([0.0, math.copysign(1.0, float(a[1])), 0.0])
                 wheels.append(_wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where))
             elif math.pi / 2 - tilt <= AXIS_TOL:  # an articulated body about a vertical axis
                 if abs(Rj[2, 2]) < 1 - AXIS_TOL:
@@ -493,25 +490,22 @@ def _wheel(rd, j, body, Rj, pj, a, wheel_radius, passive, merge, where) -> _Whee
     driven = body.name == sanitize(rd.root)
     axis_local = j.axis  # in the wheel's (the joint's) frame
     radius = wheel_radius.get(j.name)
-    if radius is not None:  # given: it must be the radius the wheel's own cylinder or sphere has, if any
-        for kind, attrs, _, _ in rd.links[j.child].collisions:
-            if kind in ("cylinder", "sphere") and "radius" in attrs:
-                own = float(rd._floats(attrs["radius"], 1, f"link '{j.child}' {kind} radius", "")[0])
-                if abs(own - radius) > 1e-9 * max(own, radius):
-                    raise UrdfError(where, f"--wheel-radius {j.name}={radius:g} disagrees with the collision {kind} of "
-                                           f"'{j.child}' (radius {own:g}): the MuJoCo plant rolls on that one; give "
-                                           "--wheel-radius only for a wheel without a cylinder or sphere, or fix the file")
+    kinds = [kind for kind, _, _, _ in rd.links[j.child].collisions]
+    # the wheel's own radius: its first cylinder or sphere collision's
+    own = next(((kind, attrs, Rc) for kind, attrs, _, Rc in rd.links[j.child].collisions
+                if kind in ("cylinder", "sphere") and "radius" in attrs), None)
+    own_kind = own[0] if own is not None else ""
+    own_radius = None if own is None else float(rd._floats(own[1]["radius"], 1, f"link '{j.child}' {own_kind} radius", "")[0])
+    if radius is not None and own_radius is not None and abs(own_radius - radius) > 1e-9 * max(own_radius, radius):
+        raise UrdfError(where, f"--wheel-radius {j.name}={radius:g} disagrees with the collision {own_kind} of "
+                               f"'{j.child}' (radius {own_radius:g}): the MuJoCo plant rolls on that one; give "
+                               "--wheel-radius only for a wheel without a cylinder or sphere, or fix the file")
     if radius is None and driven:  # a free wheel's radius does not enter the model
-        kinds = []
-        for kind, attrs, _, Rc in rd.links[j.child].collisions:
-            kinds.append(kind)
-            if kind in ("cylinder", "sphere") and "radius" in attrs:
-                if kind == "cylinder" and abs(abs(float(np.dot(Rc[:, 2], axis_local))) - 1) > AXIS_TOL:
-                    hint = _no_axis(rd, [j.name]) or f"; give --wheel-radius {j.name}=R"  # the axis first
-                    raise UrdfError(where, f"wheel '{j.name}': its collision cylinder's axis is not its joint's "
-                                           f"axis{hint}")
-                radius = rd._floats(attrs["radius"], 1, f"link '{j.child}' {kind} radius", "")[0]
-                break
+        if own is not None:
+            if own_kind == "cylinder" and abs(abs(float(np.dot(own[2][:, 2], axis_local))) - 1) > AXIS_TOL:
+                hint = _no_axis(rd, [j.name]) or f"; give --wheel-radius {j.name}=R"  # the axis first
+                raise UrdfError(where, f"wheel '{j.name}': its collision cylinder's axis is not its joint's axis{hint}")
+            radius = own_radius
         if radius is None:
             what = "only mesh collisions" if kinds and all(k == "mesh" for k in kinds) else (
                 "no cylinder or sphere collision" if kinds else "no collision geometry")
@@ -612,6 +606,12 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
             return f"'{g[0].joint}' (centre at z = {float(g[0].p[2]):g} m, radius {g[0].radius:g} m)"
         raise UrdfError(where, f"the driven wheels do not stand on one ground plane: wheel {said(high)} touches it "
                                f"{high[1] - low[1]:.3g} m above wheel {said(low)}; check the radii and the joint origins")
+    def wheel_inertial(stem: str, w: _Wheel) -> tuple:
+        """A driven wheel's m_<stem>, Ia_<stem> (about the axle), Id_<stem> (about a diameter)."""
+        return (param(f"m_{stem}", w.mass, "kg", "nonnegative", zero_ok=False),
+                param(f"Ia_{stem}", w.Ia, "kg m^2", "positive", zero_ok=False),
+                param(f"Id_{stem}", w.Id, "kg m^2", "nonnegative"))
+
     # a mirror pair shares its parameters: the geometry when the centres mirror each other, the radius,
     # mass and inertias where they are equal too (and a note says what is not shared, and why)
     shared = None
@@ -627,16 +627,8 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
                      [param(f"r_{sanitize(w.joint)}", w.radius, "m", "positive", zero_ok=False) for w in driven])  # type: ignore[arg-type]
             bb = param(f"b_{js}", abs(w1.p[1]), "m", "positive", zero_ok=False)
             xw = param(f"x_{js}", w1.p[0], "m")
-            if same_body:
-                inertial = [(param(f"m_{ls}", w1.mass, "kg", "nonnegative", zero_ok=False),
-                             param(f"Ia_{ls}", w1.Ia, "kg m^2", "positive", zero_ok=False),
-                             param(f"Id_{ls}", w1.Id, "kg m^2", "nonnegative"))] * 2
-            else:
-                links = [sanitize(rd.joints[w.joint].child) for w in driven]
-                inertial = [(param(f"m_{lk}", w.mass, "kg", "nonnegative", zero_ok=False),
-                             param(f"Ia_{lk}", w.Ia, "kg m^2", "positive", zero_ok=False),
-                             param(f"Id_{lk}", w.Id, "kg m^2", "nonnegative"))
-                            for w, lk in zip(driven, links, strict=True)]
+            inertial = ([wheel_inertial(ls, w1)] * 2 if same_body else
+                        [wheel_inertial(sanitize(rd.joints[w.joint].child), w) for w in driven])
             shared = [(r, xw, bb if w.p[1] > 0 else -bb, *mi) for w, r, mi in zip(driven, radii, inertial, strict=True)]
             for mi in (inertial[:1] if same_body else inertial):
                 default_unknown += [s for s in mi if isinstance(s, sp.Symbol)]
@@ -659,10 +651,7 @@ def _build(rd, bodies, wheels, arts, notes, name, unknown) -> UrdfDescription:
         for w in driven:
             j, lk = sanitize(w.joint), sanitize(rd.joints[w.joint].child)
             shared.append((param(f"r_{j}", w.radius, "m", "positive", zero_ok=False),  # type: ignore[arg-type]
-                           param(f"x_{j}", w.p[0], "m"), param(f"y_{j}", w.p[1], "m"),
-                           param(f"m_{lk}", w.mass, "kg", "nonnegative", zero_ok=False),
-                           param(f"Ia_{lk}", w.Ia, "kg m^2", "positive", zero_ok=False),
-                           param(f"Id_{lk}", w.Id, "kg m^2", "nonnegative")))
+                           param(f"x_{j}", w.p[0], "m"), param(f"y_{j}", w.p[1], "m"), *wheel_inertial(lk, w)))
             default_unknown += [s for s in shared[-1][3:] if isinstance(s, sp.Symbol)]
     rows: list[sp.Matrix] = []
     P0, th0 = pose[root_name]

@@ -107,7 +107,7 @@ def read_log(path: Path, names: list[str]) -> dict[str, np.ndarray]:
 def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float, log=None) -> np.ndarray:
     """Zero-phase 4th-order Butterworth low-pass along axis 0 (filtfilt) at ``cutoff`` Hz. The filter
     assumes equal steps: a log whose steps differ (beyond the rounding of its written times) is refused,
-    naming the first uneven row, rather than filtered as if it were uniform."""
+    naming the file line of the first uneven step (``log``'s lines), rather than filtered as if it were uniform."""
     from scipy.signal import butter, filtfilt
 
     steps = np.diff(t)
@@ -129,6 +129,12 @@ def lowpass(x: np.ndarray, t: np.ndarray, cutoff: float, log=None) -> np.ndarray
 
 
 TORQUE_KINDS = ("held", "sampled")
+
+
+def _nominal_physical(model) -> np.ndarray:
+    """The description's physical parameters (PHYSICAL_DEFAULTS), in PHYSICAL_NAMES order."""
+    defaults = dict(model.PHYSICAL_DEFAULTS)
+    return np.array([defaults[n] for n in model.PHYSICAL_NAMES], dtype=float)
 
 
 def _coordinates(model, log: dict) -> np.ndarray:
@@ -158,7 +164,7 @@ def regression_rows(model, log: dict, cutoff: float | None = None, torque: str =
     phys_defaults = dict(model.PHYSICAL_DEFAULTS)
     design_defaults = dict(getattr(model, "DESIGN_DEFAULTS", {}))
     design = np.array([phys_defaults.get(n, design_defaults.get(n, 0.0)) for n in model.DESIGN_NAMES])
-    physical = np.array([phys_defaults[n] for n in model.PHYSICAL_NAMES])
+    physical = _nominal_physical(model)
     N = len(dt)
     D = np.broadcast_to(design, (N, len(design)))
     P = np.broadcast_to(physical, (N, len(physical)))
@@ -183,8 +189,7 @@ def kinematic_mismatch(model, log: dict, cutoff: float | None = None) -> dict[st
         q, nu = lowpass(q, t, cutoff, log), lowpass(nu, t, cutoff, log)
     dt = np.diff(t)[:, None]
     N = len(dt)
-    physical = np.broadcast_to(np.array([dict(model.PHYSICAL_DEFAULTS)[n] for n in model.PHYSICAL_NAMES]),
-                               (N, len(model.PHYSICAL_NAMES)))
+    physical = np.broadcast_to(_nominal_physical(model), (N, len(model.PHYSICAL_NAMES)))
     S = np.asarray(model.S((q[1:] + q[:-1]) / 2, physical)).reshape(N, len(model.Q_NAMES), len(model.NU_NAMES))
     predicted = np.einsum("nij,nj->ni", S, (nu[1:] + nu[:-1]) / 2)
     measured = np.diff(q, axis=0) / dt
@@ -196,18 +201,16 @@ def kinematic_mismatch(model, log: dict, cutoff: float | None = None) -> dict[st
     return out
 
 
-def _plausibility(model, log: dict, cutoff, p, std, names, A, b, undetermined) -> list[str]:
-    """Warnings about a fit that is determined but not to be trusted: a large residual, a sign opposite to
-    the description's own values of p, a log whose q and nu disagree, a gap between samples."""
+def _plausibility(model, log: dict, cutoff, p, std, names, rel: float, undetermined) -> list[str]:
+    """Warnings about a fit that is determined but not to be trusted: a large relative residual ``rel``, a
+    sign opposite to the description's own values of p, a log whose q and nu disagree, a gap between samples."""
     robot = model.ROBOT_NAME
     out = []
-    rel = float(np.linalg.norm(b - A @ p)) / max(float(np.linalg.norm(b)), 1e-300)
     if rel > RESIDUAL_LIMIT:
         out.append(f"{robot}: the fit leaves {rel:.0%} of B_bar tau unexplained (relative residual {rel:.3g}): "
                    "noise in the differenced rates biases least squares (try --cutoff), or the log is not of this "
                    "model; the values and their std are not to be trusted")
-    nominal = np.asarray(model.p_true(np.array([dict(model.PHYSICAL_DEFAULTS)[n] for n in model.PHYSICAL_NAMES])),
-                         dtype=float).ravel()
+    nominal = np.asarray(model.p_true(_nominal_physical(model)), dtype=float).ravel()
     flipped = [j for j in range(len(names)) if j not in undetermined and nominal[j] != 0.0
                and np.sign(p[j]) == -np.sign(nominal[j]) and abs(p[j]) > 3.0 * std[j]]  # not within noise of 0
     if flipped:
@@ -278,8 +281,8 @@ def identify(model, log: dict, cutoff: float | None = None, torque: str = "held"
         what = f"rank {rank} of {n}" if rank < n else f"condition number {cond:.3g} > {CONDITION_LIMIT:g}"
         warnings.append(f"{model.ROBOT_NAME}: the log does not excite every entry of p ({what}): "
                         f"{', '.join(names[j] for j in sorted(weak))} cannot be told apart")
-    warnings += _plausibility(model, log, cutoff, p, std, names, A, b, undetermined)
     rel = float(np.linalg.norm(resid)) / max(float(np.linalg.norm(b)), 1e-300)
+    warnings += _plausibility(model, log, cutoff, p, std, names, rel, undetermined)
     out = {
         # strict JSON: an entry the log leaves undetermined has null for its value and its std, and a
         # condition number that is not finite is null

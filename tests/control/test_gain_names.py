@@ -104,7 +104,6 @@ def _renamed(**kw):
     ({"outputs": {"tracking": (("e1", "F"), E)}}, "'F' names both an input and an output of the controller"),
     ({"gains": {K: 1.0, sp.Symbol("K_"): 2.0, k_d: 5.0, gamma: 1.0, lambda_: 1.0}},
      "'K' \\(a gain\\) and 'K_' \\(a gain\\) are one name once a trailing '_' is dropped"),
-    ({"gains": {K: 1.0, sp.Symbol("v"): 2.0, k_d: 5.0, gamma: 1.0, lambda_: 1.0}}, "'v' names both an entry of nu and a gain"),
 ])
 def test_every_name_of_the_design_is_one_thing(kw, message):
     """nu named like the reference inputs drove the reference robot by the wheel rates (closed_loop_rhs off by
@@ -112,3 +111,10 @@ def test_every_name_of_the_design_is_one_thing(kw, message):
     D = derive(ROBOT, factor=False)
     with pytest.raises(ControllerError, match=rf"controller 'point': {message}.*rename one of them"):
         backstepping(D, _renamed(**kw))
+
+
+def test_a_gain_named_like_an_entry_of_nu_is_refused():
+    D = derive(ROBOT, factor=False)
+    gains = {K: 1.0, sp.Symbol("v"): 2.0, k_d: 5.0, gamma: 1.0, lambda_: 1.0}
+    with pytest.raises(ControllerError, match="controller 'point': gain 'v' is also an entry of nu; give the gain a name"):
+        backstepping(D, _renamed(gains=gains))

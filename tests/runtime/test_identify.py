@@ -405,9 +405,8 @@ def test_a_sign_within_noise_of_zero_is_not_reported():
     nominal = np.asarray(m.p_true(np.array([m.PHYSICAL_DEFAULTS[n] for n in m.PHYSICAL_NAMES])), float).ravel()
     p = nominal.copy()
     p[2] = -0.01 * abs(nominal[2])
-    A, b = np.eye(3), p.copy()
     log = {"t": np.arange(4.0), **{n: np.zeros(4) for n in (*m.Q_NAMES, *m.NU_NAMES)}}
-    quiet = _plausibility(m, log, None, p, np.array([0.0, 0.0, abs(p[2])]), list(m.P_NAMES), A, b, set())
+    quiet = _plausibility(m, log, None, p, np.array([0.0, 0.0, abs(p[2])]), list(m.P_NAMES), 0.0, set())
     assert not [w for w in quiet if "opposite in sign" in w]
-    loud = _plausibility(m, log, None, p, np.zeros(3), list(m.P_NAMES), A, b, set())
+    loud = _plausibility(m, log, None, p, np.zeros(3), list(m.P_NAMES), 0.0, set())
     assert [w for w in loud if "opposite in sign" in w and "p3 = " in w]

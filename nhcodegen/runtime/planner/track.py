@@ -15,7 +15,7 @@ from nhcodegen.runtime.planner.plan_scenario import PlanScenario, run_plans
 from nhcodegen.runtime.planner.planner import PlanResult
 from nhcodegen.runtime.simulation.path_reference import PathReference
 from nhcodegen.runtime.simulation.scenario_schema import load_scenario
-from nhcodegen.runtime.simulation.simulate import SimulationResult, simulate
+from nhcodegen.runtime.simulation.simulate import DEFAULT_SAMPLE, SimulationResult, simulate
 
 SETTLE = 10.0  # s of simulation after the reference has stopped at the goal
 
@@ -42,7 +42,7 @@ class PlanTrackResult:
         }
 
 
-def plan_and_track(sc: PlanScenario, backend: str = "c", sample: float = 0.01) -> PlanTrackResult:
+def plan_and_track(sc: PlanScenario, backend: str = "c", sample: float = DEFAULT_SAMPLE) -> PlanTrackResult:
     """Plan (run_plans), turn the chosen path into a time-parameterized reference and simulate the [track]
     scenario's controller on it; returns a PlanTrackResult."""
     if sc.track is None:

@@ -91,12 +91,17 @@ def _planar_base(spec, m, path: Path, src: str) -> None:
         for k, g in enumerate(body.geoms):
             g.name = g.name or (body.name if k == 0 else f"{body.name}_{k}")
     radii = _driven_radii(m)
-    horizontal = _horizontal_hinges(spec)
+    mj = spec.compile()  # the model as it stands: which hinges are axles, and which of those are wheels
+    horizontal = _level_hinges(mj)
+    wheels = {mj.joint(j).name for _, j in wheel_joints(mj, m)}
     for body in _descendants(root):  # the model has no joint limits: a URDF revolute's are dropped
         for j in body.joints:
             if j.type == mujoco.mjtJoint.mjJNT_HINGE and (j.name in m.Q_NAMES or j.name in horizontal):
                 j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-    for body, joint in _wheel_bodies(root, m, horizontal):
+    for body in _descendants(root):
+        joint = next((j for j in body.joints if j.name in wheels), None)
+        if joint is None:
+            continue
         for g in body.geoms:
             if g.type == mujoco.mjtGeom.mjGEOM_SPHERE or not g.contype | g.conaffinity:
                 continue
@@ -140,38 +145,41 @@ def _driven_radii(m) -> dict[str, float]:
     return out
 
 
-def _horizontal_hinges(spec) -> set[str]:
-    """The names of the hinge joints whose axis is horizontal at q = 0 (a wheel's axle, not a trailer's
-    or a swivel's vertical hinge), from a compile of the model as it stands."""
+def _level_hinges(mj) -> set[str]:
+    """The names of the hinge joints whose axis is horizontal at q = 0: axles, not a trailer's or a
+    swivel's vertical hinge."""
     import mujoco
 
-    mj = spec.compile()
     d = mujoco.MjData(mj)
     mujoco.mj_forward(mj, d)
     hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
     return {mj.joint(j).name for j in range(mj.njnt) if int(mj.jnt_type[j]) == hinge and abs(d.xaxis[j][2]) < 0.5}
 
 
-def _wheel_bodies(root, m, horizontal: set[str]) -> list:
-    """(body, joint) of every wheel, a body on a horizontal hinge: one among Q_NAMES (a driven wheel), or
-    one of its own below a body on a vertical hinge among Q_NAMES (a trailer's or a swivelling caster's
-    wheel: the description lets it roll without sliding along its axle). A caster the description took
-    as passive hangs on the root body and keeps no friction; a trailer's own body is no wheel."""
+def wheel_joints(mj, m) -> list[tuple[str, int]]:
+    """(name, joint id) of every wheel's axle: a horizontal hinge among Q_NAMES (a driven wheel; in Q_NAMES
+    order), then one no coordinate names below a body on a vertical hinge among Q_NAMES (a trailer's or a
+    swivelling caster's wheel: the description lets it roll without sliding along its axle). A caster the
+    description took as passive hangs on the root body: it is no wheel, and keeps no friction."""
     import mujoco
 
-    hinge = mujoco.mjtJoint.mjJNT_HINGE
-    out = []
-
-    def walk(body, under: bool) -> None:
-        for b in body.bodies:
-            axle = next((j for j in b.joints if j.type == hinge and j.name in horizontal), None)
-            articulated = any(j.type == hinge and j.name in m.Q_NAMES and j.name not in horizontal for j in b.joints)
-            if axle is not None and (axle.name in m.Q_NAMES or under):
-                out.append((b, axle))
-            walk(b, under or articulated)
-
-    walk(root, False)
-    return out
+    names = [mj.joint(j).name for j in range(mj.njnt)]
+    level = _level_hinges(mj)
+    hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
+    pose = set(getattr(m, "POSE_NAMES", ()))
+    driven = [(c, names.index(c)) for c in m.Q_NAMES if c not in pose and c in level and c in names]
+    articulated = {int(mj.jnt_bodyid[j]) for j in range(mj.njnt) if int(mj.jnt_type[j]) == hinge
+                   and names[j] in m.Q_NAMES and names[j] not in pose and names[j] not in level}
+    free = []
+    for j in range(mj.njnt):
+        if names[j] in m.Q_NAMES or names[j] not in level:
+            continue
+        b = int(mj.jnt_bodyid[j])
+        while b > 0 and b not in articulated:
+            b = int(mj.body_parentid[b])
+        if b > 0 and int(mj.jnt_bodyid[j]) != b:  # an articulated body above it (not its own)
+            free.append((names[j], j))
+    return [*driven, *free]
 
 
 def _descendants(body) -> list:
@@ -244,27 +252,8 @@ def joint_mapping(mj, m, physical: np.ndarray, src: str) -> Mapping:
         actuators = np.array([acts.index(t) for t in m.TAU_NAMES])
     dofs, gains = _driven(m, physical, src) if actuators is None else ([], np.zeros(0))
     ground = next((g for g in range(mj.ngeom) if int(mj.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE)), -1)
-    pose = set(getattr(m, "POSE_NAMES", ()))
-    hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
-    d = mujoco.MjData(mj)
-    mujoco.mj_forward(mj, d)
-    level = [abs(d.xaxis[j][2]) < 0.5 for j in range(mj.njnt)]  # an axle, not a trailer's or swivel's hinge
-    hinges = [(c, int(jid[k])) for k, c in enumerate(m.Q_NAMES) if c not in pose and int(mj.jnt_type[jid[k]]) == hinge]
-    rolling = [(c, j) for c, j in hinges if level[j]]
-    # and the axles below an articulated body that no coordinate names: a trailer's or a swivelling caster's wheels
-    below = {int(mj.jnt_bodyid[j]) for _, j in hinges if not level[j]}
-    for j in range(mj.njnt):
-        if names[j] in m.Q_NAMES or int(mj.jnt_type[j]) != hinge or not level[j]:
-            continue
-        b = int(mj.jnt_bodyid[j])
-        parents = []
-        while b > 0:
-            b = int(mj.body_parentid[b])
-            parents.append(b)
-        if below & set(parents):
-            rolling.append((names[j], j))
     wheels = []
-    for c, j in rolling:
+    for c, j in wheel_joints(mj, m):
         body = mj.jnt_bodyid[j]
         for g in range(mj.ngeom):
             if mj.geom_bodyid[g] == body and mj.geom_contype[g] | mj.geom_conaffinity[g]:

@@ -63,13 +63,15 @@ def _sampled(spec: dict, names, section: str, src: str, base: Path | None):
 
 
 def _expressions(spec: dict, names, section: str, src: str) -> ExpressionReference:
+    from nhcodegen.runtime.simulation.expression import CONSTANTS  # (casadi: not at import time)
+
     check_keys(spec, {"kind", "constants", *names}, section, where(src))
     consts = spec.get("constants", {})
     if not isinstance(consts, dict):
         raise ScenarioError(f"{where(src)}: key '{section}.constants' must be a table of name = number")
     for k in consts:
-        if not str(k).isidentifier() or k in names or k in ("t", "pi", "e"):
-            why = ("is an input" if k in names else "is time" if k == "t" else "is a constant already" if k in ("pi", "e")
+        if not str(k).isidentifier() or k in names or k == "t" or k in CONSTANTS:
+            why = ("is an input" if k in names else "is time" if k == "t" else "is a constant already" if k in CONSTANTS
                    else "is not an identifier")
             raise ScenarioError(f"{where(src)}: key '{section}.constants.{k}' is not a usable name (it {why})")
     constants = {k: number(v, f"{section}.constants.{k}", where(src)) for k, v in consts.items()}

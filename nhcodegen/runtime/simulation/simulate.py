@@ -290,6 +290,7 @@ INTEGRATORS: dict[tuple[str, str], Callable[[RunContext], Samples]] = {
 }
 
 
+DEFAULT_SAMPLE = 0.01  # s: the output interval of a continuous run when none is given (--sample, sample=)
 MAX_STEPS_RATIO = 1e15  # t_end / dt and sample / dt beyond this cannot be counted in steps
 
 
@@ -371,7 +372,7 @@ def _context(sc: Scenario, backend: str, method: str, t_end, dt, sample, progres
 
 
 def simulate(scenario, backend: str = "python", method: str = "rk4", *, t_end: float | None = None,
-             dt: float | None = None, sample: float = 0.01, progress: bool = False, rtol: float = 1e-10,
+             dt: float | None = None, sample: float = DEFAULT_SAMPLE, progress: bool = False, rtol: float = 1e-10,
              atol: float = 1e-10, adaptation: bool | None = None, budget: Budget | None = None) -> SimulationResult:
     """Run ``scenario`` and return a SimulationResult with the trajectory, the signals and the metrics.
 

@@ -67,8 +67,8 @@ def draw_parameters(sc: Scenario, samples: int, seed: int | None = None) -> np.n
             continue
         lo, hi = sorted(ranges.get(name, (base[k] * (1 - rel), base[k] * (1 + rel))))  # a negative nominal too
         rule = domains.get(name)
-        if rule and not (in_domain(min(lo, hi), rule) and in_domain(max(lo, hi), rule)):
-            raise ScenarioError(f"scenario {sc.source}: the sweep draws '{name}' in [{min(lo, hi):g}, {max(lo, hi):g}], "
+        if rule and not (in_domain(lo, rule) and in_domain(hi, rule)):
+            raise ScenarioError(f"scenario {sc.source}: the sweep draws '{name}' in [{lo:g}, {hi:g}], "
                                 f"which leaves its domain ({describe(rule)})")
         P[:, k] = rng.uniform(lo, hi, samples) if hi != lo else lo
     return P
