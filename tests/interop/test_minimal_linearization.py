@@ -76,8 +76,7 @@ def test_the_bicycle_at_5_m_s_is_controllable_and_not_warned(python_control):
 def test_the_warning_counts_what_pbh_counts_and_says_at_rest_only_at_rest():
     from nhcodegen.runtime.linearization import uncontrollable_directions
 
-    full = None
-    with pytest.warns(UserWarning) as got:
+    with pytest.warns(UserWarning):
         full = linearize("diffdrive", X0, [0.0, 0.0])
     assert uncontrollable_directions(full.A, full.B).shape[0] == _pbh_rank_deficit(full.A, full.B) == 2
     with pytest.warns(UserWarning) as got:
