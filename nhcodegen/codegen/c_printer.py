@@ -162,7 +162,12 @@ def c_body(f: ca.Function, groups: list[str], entries: list[list[str]], style: C
     into a local under its name (``entries``, made C identifiers by c_local_names) where it is first
     needed, each output stored as soon as it is computed. Returns (lines, operation count). Arguments
     no operation reads are cast to void."""
-    prog = program(f)
+    return c_program_body(program(f), groups, entries, style, indent)
+
+
+def c_program_body(prog: Program, groups: list[str], entries: list[list[str]], style: CStyle,
+                   indent: str = "  ") -> tuple[list[str], int]:
+    """c_body of a program (one rewritten from a function's, e.g. by ``program.trig_as_inputs``)."""
     names = c_local_names(groups, entries)
     used = sorted({n.args for n in prog.nodes if n.op == "INPUT"})
     lines: list[str] = [f"{indent}(void){g};" for i, g in enumerate(groups) if not any(u[0] == i for u in used)]

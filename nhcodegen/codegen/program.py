@@ -121,6 +121,35 @@ def use_counts(p: Program) -> list[int]:
     return uses
 
 
+def angle_inputs(p: Program, group: int = 0) -> tuple[int, ...]:
+    """The entries e of input ``group`` whose cosine or sine the program takes (COS or SIN of the input
+    itself, not of an expression of it), sorted."""
+    found = set()
+    for n in p.nodes:
+        if n.op in ("COS", "SIN"):
+            a = p.nodes[n.args[0]]
+            if a.op == "INPUT" and a.args[0] == group:
+                found.add(a.args[1])
+    return tuple(sorted(found))
+
+
+def trig_as_inputs(p: Program, angles: tuple[int, ...], group: int = 0) -> Program:
+    """``p`` with cos and sin of the entries ``angles`` of input ``group`` read from a new last input group
+    instead of computed: cos of angles[j] is its element 2 j, sin element 2 j + 1. Every other node keeps
+    its place and operation, so the program computes what p computes from those values (the simulation
+    loops pass them rotated between RK4 stages, templates/c/library.c.j2)."""
+    new = len(p.n_in)
+    slot = {a: j for j, a in enumerate(angles)}
+    nodes = []
+    for n in p.nodes:
+        a = p.nodes[n.args[0]] if n.op in ("COS", "SIN") else None
+        if a is not None and a.op == "INPUT" and a.args[0] == group and a.args[1] in slot:
+            nodes.append(Node("INPUT", (new, 2 * slot[a.args[1]] + (n.op == "SIN"))))
+        else:
+            nodes.append(n)
+    return Program(nodes, dict(p.outputs), p.n_out, (*p.n_in, 2 * len(angles)))
+
+
 def comparisons_with_input(p: Program, group: int = 0, element: int = 0) -> list[float]:
     """The constants c of every comparison of the input (group, element) with a constant (t < c, ...)."""
     out = set()

@@ -167,7 +167,8 @@ def test_casadi_backend():
 
 def test_c_backend_compiles_and_computes_what_casadi_computes(tmp_path):
     """The printed C library and batch loop build warning-free and compute CasADi's values: the
-    functions bit for bit, toy_simulate as an RK4 of CasADi's rhs, the lanes as the scalar loop."""
+    functions bit for bit, toy_simulate as an RK4 of CasADi's rhs, the lanes as the scalar loop (up to
+    the scalar loop's cos and sin rotated between the RK4 stages: a few ulps)."""
     for name, text in render_c(SPEC, FUNCS, CConfig()).items():
         (tmp_path / name).write_text(text)
     lib = tmp_path / "libtoy_batch.so"
@@ -209,7 +210,7 @@ def test_c_backend_compiles_and_computes_what_casadi_computes(tmp_path):
     for j in range(n):
         one = np.zeros((2, 2))
         assert c.toy_simulate(x0s[j], refs, ps[j], dt, n_steps, n_steps, None, one) == 0
-        assert np.array_equal(final[j], one[-1]), j
+        assert np.allclose(final[j], one[-1], rtol=1e-14, atol=1e-14), j
 
 
 def test_render_c_refuses_a_closed_loop_of_another_shape():

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 import casadi as ca
 
 from nhcodegen.codegen.backends.c_batch import render_batch
-from nhcodegen.codegen.c_printer import CStyle, c_body, real_constant
+from nhcodegen.codegen.c_printer import CStyle, c_body, c_program_body, real_constant
 from nhcodegen.codegen.hoist import split
-from nhcodegen.codegen.program import LIBM
+from nhcodegen.codegen.program import LIBM, Program, angle_inputs, program, trig_as_inputs
 from nhcodegen.codegen.templates import render
 from nhcodegen.spec.module_spec import ModuleSpec
 from nhcodegen.version import __version__
@@ -50,6 +50,15 @@ def c_style(prefix: str) -> CStyle:
 def _body(f: ca.Function, groups: list[str], entries: list[list[str]], style: CStyle) -> tuple[str, int]:
     lines, ops = c_body(f, groups, entries, style)
     return "\n".join(lines), ops
+
+
+def _core_program(core: ca.Function) -> tuple[Program, tuple[int, ...]]:
+    """The hoisted closed loop's program with cos and sin of its angles (the state entries it takes
+    them of) read from its input trig, and those entries: the RK4 loops compute them once a step and
+    rotate them between the stages (templates/c/library.c.j2, nhc_rotate)."""
+    prog = program(core)
+    angles = angle_inputs(prog)
+    return (trig_as_inputs(prog, angles) if angles else prog), angles
 
 
 CONTROLLER_LAWS = (("q_r", "reference_rhs"), ("a_hat", "a_hat_dot"), ("theta_hat", "theta_hat_dot"),
@@ -127,10 +136,14 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         pre_names = [f"pre_{k}" for k in range(n_pre)]
         params_group = next(g for g in rhs_groups if g.name == cl0.params)
         pre_body, pre_ops = _body(pre, [cl0.params], [list(params_group.names)], style)
-        core_body, core_ops = _body(core, [g.name for g in rhs_groups] + ["pre"],
-                                    [list(g.names) for g in rhs_groups] + [pre_names], style)
+        core_prog, angles = _core_program(core)
+        x_names = list(rhs_groups[0].names)
+        trig_group = (["trig"], [[f"{fn}_{x_names[a]}" for a in angles for fn in ("cos", "sin")]]) if angles else ([], [])
+        lines, core_ops = c_program_body(core_prog, [g.name for g in rhs_groups] + ["pre", *trig_group[0]],
+                                         [list(g.names) for g in rhs_groups] + [pre_names, *trig_group[1]], style)
         hoist = {"n_pre": max(1, n_pre), "pre_body": pre_body, "pre_ops": pre_ops,
-                 "core_body": core_body, "core_ops": core_ops}
+                 "core_body": "\n".join(lines), "core_ops": core_ops,
+                 "angles": [{"index": a, "name": x_names[a], "slot": 2 * j} for j, a in enumerate(angles)]}
     common = dict(
         controller=controller_layout(spec),
         robot=spec.robot,
@@ -172,6 +185,7 @@ def render_c(spec: ModuleSpec, funcs: dict[str, ca.Function], config: CConfig = 
         n_pre_in = core.numel_in(3) if core is not None else 0
         rhs_entries = [list(g.names) for g in spec.function(cl.rhs).inputs] + [[f"pre_{k}" for k in range(n_pre_in)]]
         out_entries = [list(g.names) for g in spec.function(cl.outputs).inputs]
+        # the lanes compute cos and sin at every stage: libmvec's vector calls cost about what the rotation does
         files[f"{spec.robot}_batch.c"] = render_batch(common, core if core is not None else funcs[cl.rhs], funcs[cl.outputs],
                                                      n_pre if hoist else 0, rhs_entries, out_entries)
     return files

@@ -222,45 +222,64 @@ def test_float_lanes_on_two_threads_and_past_floats_range():
     assert status[3] == 1 and (status != 0).sum() == 1
 
 
-def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
-    """Built without libmvec the lane loop computes exactly the scalar loop's numbers: every operation
-    of the lane bodies is printed as CasADi prints it (codegen/c_printer.py), and GCC's scheduling flags
-    (cbuild.GCC_BATCH_FLAGS, where the compiler is GCC) move instructions, not roundings."""
-    d = ROOT / "generated" / "diffdrive"
-    flags = tuple(f for f in cbuild.batch_flags(cbuild.compiler()) if f != "-DNHC_LIBMVEC")
-    lib = ctypes.CDLL(str(cbuild._cached_build(tmp_path / "libexact.so", cbuild.compiler(), flags, d / "diffdrive_batch.c",
-                                               "exact")))
-    mod, X0, P, ref = _problem("diffdrive", 9, seed=5)
-    fn = lib.diffdrive_simulate_lanes
+def _exact_library(tmp_path, name: str = "diffdrive", libmvec: bool = False) -> ctypes.CDLL:
+    """<name>_batch.c (which includes <name>.c: the scalar loops and the lanes in one library) built with
+    -DNHC_EXACT_TRIG, the scalar loops computing cos and sin at every RK4 stage instead of rotating them,
+    and without libmvec unless asked."""
+    d = ROOT / "generated" / name
+    flags = tuple(f for f in cbuild.batch_flags(cbuild.compiler()) if libmvec or f != "-DNHC_LIBMVEC")
+    return ctypes.CDLL(str(cbuild._cached_build(tmp_path / f"lib{name}_exact.so", cbuild.compiler(),
+                                                (*flags, "-DNHC_EXACT_TRIG"), d / f"{name}_batch.c", "exact")))
+
+
+def _runs_with(mod, fn, lanes: int, run):
+    """run() with mod's lane function replaced by ``fn`` (the simulate_many contract)."""
     fn.restype, fn.argtypes = mod._many.restype, mod._many.argtypes
-    fn.lanes = lib.diffdrive_batch_lanes()
+    fn.lanes = lanes
     mod.__dict__.setdefault("_batch_fns", {})
     saved = mod._batch_fns.get("lanes", "unset")
     mod._batch_fns["lanes"] = fn
-    X1 = X0.copy()
-    X1[3, mod.STATE_NAMES.index("phi_r")] += 0.1  # the first block's lanes no longer share the reference states
     try:
-        R = half_step_samples(ref, 0.0, 0.002, 600)
-        runs = [(mod.simulate_many(X, R, P, 0.002, 600, 10, lanes=False), mod.simulate_many(X, R, P, 0.002, 600, 10))
-                for X in (X0, X1)]
+        return run()
     finally:
         if saved == "unset":
             del mod._batch_fns["lanes"]
         else:
             mod._batch_fns["lanes"] = saved
-    for a, b in runs:  # the reference states shared (the first block of X0, the partial one) and not (X1's first)
+
+
+def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
+    """Built without libmvec the lane loop computes exactly the numbers of the scalar loop with cos and
+    sin at every stage (-DNHC_EXACT_TRIG): every operation of the lane bodies is printed as CasADi prints
+    it (codegen/c_printer.py), and GCC's scheduling flags (cbuild.GCC_BATCH_FLAGS, where the compiler is
+    GCC) move instructions, not roundings. The scalar loop as built, cos and sin rotated between the
+    stages, differs from it (the rotation is on) by a few ulps."""
+    lib = _exact_library(tmp_path)
+    mod, X0, P, ref = _problem("diffdrive", 9, seed=5)
+    X1 = X0.copy()
+    X1[3, mod.STATE_NAMES.index("phi_r")] += 0.1  # the first block's lanes no longer share the reference states
+    R = half_step_samples(ref, 0.0, 0.002, 600)
+    lanes = lib.diffdrive_batch_lanes()
+    runs = [(_runs_with(mod, lib.diffdrive_simulate_many, lanes, lambda X=X: mod.simulate_many(X, R, P, 0.002, 600, 10)),
+             _runs_with(mod, lib.diffdrive_simulate_lanes, lanes, lambda X=X: mod.simulate_many(X, R, P, 0.002, 600, 10)),
+             mod.simulate_many(X, R, P, 0.002, 600, 10, lanes=False))
+            for X in (X0, X1)]
+    for a, b, rotated in runs:  # the reference states shared (the first block of X0, the partial one) and not (X1's first)
         assert np.array_equal(a["metrics"], b["metrics"]) and np.array_equal(a["final"], b["final"])
+        assert not np.array_equal(rotated["final"], a["final"])
+        np.testing.assert_allclose(rotated["final"], a["final"], rtol=1e-11, atol=1e-11)
     assert not np.array_equal(runs[0][0]["final"][3], runs[1][0]["final"][3])
 
 
-def test_lanes_share_the_reference_states_computed_with_libm():
+def test_lanes_share_the_reference_states_computed_with_libm(tmp_path):
     """A block whose robots start from the same reference pose computes what depends on it alone once,
     in scalar code with libm (nhcodegen/codegen/lane_schedule.py), and a later block from the same pose
     reads those values back from the table the first one recorded: their reference states come out bit
     for bit the scalar loop's. A block whose lanes start apart computes them lane by lane (libmvec's
     vector sin/cos where the build has it); a block sharing another pose computes its own. The first
     block fails early here (a negative mass), so the table is recorded in part and the next block
-    replays that part and records the rest."""
+    replays that part and records the rest. (The scalar loop compared is the one with cos and sin
+    computed at every stage, -DNHC_EXACT_TRIG: the shared part computes them so.)"""
     mod, X0, P, ref = _problem("diffdrive", 40, seed=2)
     if mod.batch_function("lanes") is None:
         pytest.skip("no -march=native build here")
@@ -270,7 +289,8 @@ def test_lanes_share_the_reference_states_computed_with_libm():
     X0[24:32, rs[2]] += 0.1  # block 3: another shared pose; blocks 1 and 4: block 0's
     dt, n = 0.001, 3000
     R = half_step_samples(ref, 0.0, dt, n)
-    a = mod.simulate_many(X0, R, P, dt, n, 10, lanes=False)
+    lib = _exact_library(tmp_path)  # the scalar loop with libm's cos and sin at every stage, as the shared part's
+    a = _runs_with(mod, lib.diffdrive_simulate_many, 8, lambda: mod.simulate_many(X0, R, P, dt, n, 10))
     b = mod.simulate_many(X0, R, P, dt, n, 10)
     assert (a["status"][:8] != 0).all() and not a["status"][8:].any()
     assert np.array_equal(a["status"], b["status"])
