@@ -38,6 +38,7 @@ LIBM = {
 OPERATIONS = frozenset((*ARITHMETIC, *LOGIC, *LIBM))  # every operation a program may hold
 COMPARISONS = frozenset(("LT", "LE", "EQ", "NE"))
 TRUTH_VALUED = frozenset(LOGIC) - {"IF_ELSE_ZERO"}  # results that are 0 or 1
+COMMUTATIVE = frozenset(("ADD", "MUL", "EQ", "NE", "AND", "OR"))
 
 _FOLD: dict[str, Callable[..., float]] = {  # folding constants: the same IEEE operations as the C
     "ADD": lambda a, b: a + b, "SUB": lambda a, b: a - b, "MUL": lambda a, b: a * b, "NEG": lambda a: -a,
@@ -76,11 +77,20 @@ def _dense(f: ca.Function) -> None:
         raise ValueError(f"program: the output of {f.name()} is sparse; the printers need a dense output")
 
 
+def operation_key(op: str, args) -> tuple[str, tuple[int, ...]]:
+    """What identifies an operation's value: the operation and its operands, those of a commutative
+    operation in ascending order (the node keeps the order of its first occurrence)."""
+    return op, tuple(sorted(args)) if op in COMMUTATIVE else tuple(args)
+
+
 def program(f: ca.Function) -> Program:
-    """The single-assignment form of an SX function with one dense output (CasADi's registers renamed)."""
+    """The single-assignment form of an SX function with one dense output (CasADi's registers renamed),
+    each operation on the same operands once (a * b and b * a: IEEE addition and multiplication commute
+    exactly, so nothing a printer computes changes)."""
     _dense(f)
     nodes: list[Node] = []
     reg: dict[int, int] = {}
+    computed: dict[tuple, int] = {}
     outputs: dict[int, int] = {}
     for k in range(f.n_instructions()):
         op = _OP[f.instruction_id(k)]
@@ -98,7 +108,12 @@ def program(f: ca.Function) -> Program:
             outputs[outs[1]] = reg[ins[0]]
             continue
         elif op in OPERATIONS:
+            key = operation_key(op, [reg[i] for i in ins])
+            if key in computed:  # CasADi's CSE keeps a * b and b * a apart: one node for both
+                reg[outs[0]] = computed[key]
+                continue
             nodes.append(Node(op, tuple(reg[i] for i in ins)))
+            computed[key] = len(nodes) - 1
         else:
             raise ValueError(f"program: CasADi operation {op} of {f.name()} has no printer here")
         reg[outs[0]] = len(nodes) - 1
@@ -193,9 +208,11 @@ def decide_on_interval(lo: float, hi: float, group: int = 0, element: int = 0) -
 
 def simplify(p: Program, rule: Callable | None = None) -> Program:
     """Fold constants and decided comparisons (``rule``), select the known branch of IF_ELSE_ZERO,
-    drop additions of zero, and remove the nodes no output reads."""
+    drop additions of zero, compute an operation once where CasADi's CSE left it twice (a * b and
+    b * a: IEEE addition and multiplication commute exactly), and remove the nodes no output reads."""
     nodes: list[Node] = []
     index: dict[int, int] = {}
+    computed: dict[tuple, int] = {}
 
     def const(v: float) -> int:
         nodes.append(Node("CONST", (), v))
@@ -228,8 +245,13 @@ def simplify(p: Program, rule: Callable | None = None) -> Program:
         if n.op == "SUB" and known[1] == 0.0:
             index[k] = args[0]
             continue
+        key = operation_key(n.op, args)
+        seen = computed.get(key)
+        if seen is not None:  # the same operation on the same values (in either order): computed once
+            index[k] = seen
+            continue
         nodes.append(Node(n.op, tuple(args), n.value))
-        index[k] = len(nodes) - 1
+        index[k] = computed[key] = len(nodes) - 1
     outputs = {j: index[i] for j, i in p.outputs.items()}
     # dead-code elimination, renumbering in order
     live = set(outputs.values())
