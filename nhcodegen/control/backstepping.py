@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from nhcodegen.control.chain import check_chain
 from nhcodegen.errors import ControllerError
-from nhcodegen.model.controller import KinematicController
+from nhcodegen.model.controller import ErrorChain, KinematicController
 from nhcodegen.symbolic.derivation import Derivation
 from nhcodegen.symbolic.differentiate import Differentiator
 from nhcodegen.symbolic.simplify import trig_normal
@@ -48,6 +49,7 @@ class ControlDesign:
     theta_hat_dot: sp.Matrix  # flat, in terms of nu, nu_c_sym
     p_hat_dot: sp.Matrix  # in terms of nu, nu_c_sym, nu_c_dot_sym
     V2: sp.Expr  # in terms of nu, nu_c_sym and the true parameters
+    chain: ErrorChain | None = None  # the controller's error chain where it holds for nu_c (and T)
 
     @property
     def theta_hat_flat(self) -> tuple[sp.Symbol, ...]:
@@ -145,6 +147,7 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     _check_symbols("the update law T", K.T, allowed, r)
     _check_symbols("q_r_dot", K.q_r_dot, set(K.q_r) | set(K.u_r) | set(K.gains) | set(r.known), r)
     _check_symbols("V1", K.V1, allowed | set(r.parameters), r)
+    chain = check_chain(r, K, allowed)  # the part of K.chain that holds for K
 
     # Assumption III.3
     angles = (*r.q.q, *K.q_r)
@@ -199,5 +202,5 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     return ControlDesign(
         derivation=D, controller=K, k_d=k_d, gamma=gamma, lam=lam, theta_hat=theta_hat, p_hat=p_hat,
         nu_c_sym=nu_c_sym, nu_c_dot_sym=nu_c_dot_sym, dV1_dq=dV1_dq, nu_c_dot=nu_c_dot, Y_c=Y_c,
-        S_hat=S_hat, tau_pre=tau_pre, theta_hat_dot=theta_hat_dot, p_hat_dot=p_hat_dot, V2=V2,
+        S_hat=S_hat, tau_pre=tau_pre, theta_hat_dot=theta_hat_dot, p_hat_dot=p_hat_dot, V2=V2, chain=chain,
     )

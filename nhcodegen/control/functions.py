@@ -334,10 +334,21 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
     u_r = group("u_r", K.u_r, "reference inputs")
     u_r_dot = group("u_r_dot", K.u_r_dot, "time derivatives of the reference inputs")
 
-    b_nu_c = Binding(C.nu_c_sym, K.nu_c)
-    # nu_c_dot: the same total derivative as C.nu_c_dot, evaluated by the chain rule in the graph
-    rates = sp.Matrix.vstack(_col(r.q.dq), K.q_r_dot, K.T if K.a_hat else sp.zeros(0, 1), _col(K.u_r_dot))
-    b_nu_c_dot = Binding(C.nu_c_dot_sym, TotalDerivative(K.nu_c, (*r.q.q, *K.q_r, *K.a_hat, *K.u_r), rates))
+    # nu_c_dot: the same total derivative as C.nu_c_dot, evaluated by the chain rule in the graph; through
+    # the controller's error chain where it has one (z bound first, z_dot in closed form: fewer operations)
+    chain = C.chain
+    T = chain.T if chain is not None and chain.T is not None else K.T  # as the graph evaluates it
+    rates = sp.Matrix.vstack(_col(r.q.dq), K.q_r_dot, T if K.a_hat else sp.zeros(0, 1), _col(K.u_r_dot))
+    wrt = (*r.q.q, *K.q_r, *K.a_hat, *K.u_r)
+    z_b: tuple[Binding, ...] = ()
+    if chain is not None:
+        z_b = (Binding(chain.symbols, chain.values),)
+        b_nu_c = Binding(C.nu_c_sym, chain.nu_c)
+        total = TotalDerivative(chain.nu_c, (*chain.symbols, *wrt), sp.Matrix.vstack(chain.rates, rates))
+    else:
+        b_nu_c = Binding(C.nu_c_sym, K.nu_c)
+        total = TotalDerivative(K.nu_c, wrt, rates)
+    b_nu_c_dot = Binding(C.nu_c_dot_sym, total)
     identity_B = D.B_bar == sp.eye(D.B_bar.rows)
     b_tau = Binding(tau_syms, C.tau_pre if identity_B else Solve(D.B_bar, C.tau_pre))
     tau_col = _col(tau_syms)
@@ -353,7 +364,7 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
                      output_names=tuple(str(s) for s in C.nu_c_sym)),
         FunctionSpec("nu_c_dot", (q, q_dot, q_r, a_hat, u_r, u_r_dot, design), _col(C.nu_c_dot_sym),
                      "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws)",
-                     "Theorem III.1", bindings=(b_nu_c_dot,)),
+                     "Theorem III.1", bindings=(*z_b, b_nu_c_dot)),
         FunctionSpec("dV1_dq", (q, q_r, design), C.dV1_dq.T, "gradient of V1 in q (Assumption III.3)",
                      eq.get("dV1_dq", "Assumption III.3")),
         FunctionSpec("a_hat_dot", ctl_in, K.T, "update laws of a_hat", eq.get("a_hat_dot", "eqs. 11, 14"),
@@ -361,16 +372,16 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
         FunctionSpec(
             "tau", (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design), tau_col,
             "the adaptive torque controller", eq.get("tau", "eq. 13"),
-            bindings=(b_nu_c, b_nu_c_dot, b_tau), output_names=tuple(r.input_names),
+            bindings=(*z_b, b_nu_c, b_nu_c_dot, b_tau), output_names=tuple(r.input_names),
         ),
         FunctionSpec(
             "theta_hat_dot", (q, nu, q_r, a_hat, u_r, design), C.theta_hat_dot,
-            "update laws of theta_hat", eq.get("theta_hat_dot", "eq. 15"), bindings=(b_nu_c,),
+            "update laws of theta_hat", eq.get("theta_hat_dot", "eq. 15"), bindings=(*z_b, b_nu_c),
             output_names=tuple(f"{s}_dot" for s in C.theta_hat_flat),
         ),
         FunctionSpec(
             "p_hat_dot", (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design), C.p_hat_dot,
-            "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(b_nu_c, b_nu_c_dot),
+            "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(*z_b, b_nu_c, b_nu_c_dot),
             output_names=tuple(f"{s}_dot" for s in C.p_hat),
         ),
         FunctionSpec("S_hat", (q, theta_hat, design), C.S_hat, "S(q, theta_hat): the kinematics with the estimated theta "
@@ -399,25 +410,27 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
             eq.get("projection_bounds", "eq. 11"),
             output_names=(*(f"{n}_threshold" for n in names), *(f"{n}_bound" for n in names)),
         ))
-    return fns + _closed_loop_functions(D, C, group, forward, (b_nu_c, b_nu_c_dot, b_tau), tau_syms)
+    return fns + _closed_loop_functions(D, C, group, forward, (z_b, b_nu_c, b_nu_c_dot, b_tau), tau_syms)
 
 
 def _closed_loop_functions(D, C: ControlDesign, group, forward, controller_bindings, tau_syms) -> list[FunctionSpec]:
     """The fused closed loop (plant with the true parameters, reference robot, controller and update laws,
     eqs. 4-5, 13-16), its signals (the controller's outputs, nu_c, tau, V2) and V2 of eq. (17)."""
     r, K = D.robot, C.controller
-    b_nu_c, b_nu_c_dot, b_tau = controller_bindings
+    z_b, b_nu_c, b_nu_c_dot, b_tau = controller_bindings
     tau_col = _col(tau_syms)
     fns: list[FunctionSpec] = []
     x = group("x", _state(D, C), "closed-loop state")
     ref = group("ref", (*K.u_r, *K.u_r_dot), "reference inputs and their time derivatives")
     params = group("params", _params(D, C), "true physical parameters, then the design parameters")
     nu_dot_syms = forward(tau_col)[1].symbols
+    chain = C.chain
+    T = chain.T if chain is not None and chain.T is not None else K.T  # in the chain's z, bound by z_b
     rhs = sp.Matrix.vstack(
-        _col(r.q.dq), _col(nu_dot_syms), K.q_r_dot, K.T, C.theta_hat_dot, C.p_hat_dot,
+        _col(r.q.dq), _col(nu_dot_syms), K.q_r_dot, T, C.theta_hat_dot, C.p_hat_dot,
     )
     fwd = forward(tau_col)
-    cl_bind = (fwd[0], b_nu_c, b_nu_c_dot, b_tau, fwd[1])
+    cl_bind = (fwd[0], *z_b, b_nu_c, b_nu_c_dot, b_tau, fwd[1])
     fns.append(FunctionSpec(
         "closed_loop_rhs", (x, ref, params), rhs,
         "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws",
@@ -428,10 +441,10 @@ def _closed_loop_functions(D, C: ControlDesign, group, forward, controller_bindi
     fns.append(FunctionSpec(
         "closed_loop_outputs", (x, ref, params), out,
         "signals along the closed loop: the controller's outputs, nu_c, tau and V2", "eqs. 13, 17",
-        bindings=cl_bind[:4], output_names=_output_names(D, C),
+        bindings=cl_bind[:-1], output_names=_output_names(D, C),
     ))
     fns.append(FunctionSpec(
         "V2", (x, ref, params), sp.Matrix([C.V2]), "Lyapunov function of the closed loop", "eq. 17",
-        bindings=(b_nu_c,),
+        bindings=(*z_b, b_nu_c),
     ))
     return fns

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from nhcodegen.errors import ControllerError
-from nhcodegen.model.controller import KinematicController
+from nhcodegen.model.controller import ErrorChain, KinematicController
 from nhcodegen.model.robot import Robot
 from nhcodegen.symbolic.checks import check_constraints
 from nhcodegen.symbolic.reduction import null_space_S
@@ -96,7 +96,18 @@ def unicycle_map(robot: Robot, law: str = "library") -> UnicycleMap:
 
 
 class _Frame:
-    """The symbols every law shares: the reference robot (eq. 33), the errors (eq. 34), the gains."""
+    """The symbols every law shares: the reference robot (eq. 33), the errors (eq. 34), the gains.
+
+    A law is written in the error symbols ``E`` (e1, e2, e3 as symbols); :meth:`controller` puts the
+    errors' expressions ``e`` into every expression the controller states and hands nu_c, written in
+    the symbols, to the generated nu_c_dot as an :class:`ErrorChain` through the error dynamics
+    (Kanayama et al. 1990) of a pose that moves as a unicycle, exact for any q_dot:
+
+        e1_dot = w e2 - v + v_r cos e3,   e2_dot = -w e1 + v_r sin e3 - v_lat,   e3_dot = w_r - w,
+
+    with v = cos(phi) x_dot + sin(phi) y_dot, v_lat = -sin(phi) x_dot + cos(phi) y_dot, w = phi_dot
+    (v_lat is 0 along q_dot = S(q) nu, which unicycle_map checked), and d cos e3 = -sin e3 de3,
+    d sin e3 = cos e3 de3."""
 
     def __init__(self, robot: Robot) -> None:
         x, y, phi = robot.pose  # type: ignore[misc]  # unicycle_map checked it
@@ -107,6 +118,38 @@ class _Frame:
             [self.x_r - x, self.y_r - y, self.phi_r - phi])
         self.q_r_dot = sp.Matrix([self.v_r * sp.cos(self.phi_r), self.v_r * sp.sin(self.phi_r), self.w_r])
         self.a1_hat, self.a2_hat = sp.symbols("a1_hat a2_hat")
+        self.E = sp.symbols("_e1 _e2 _e3")  # underscored: apart from every name of a robot or a law
+        self._cs = sp.symbols("_cos_e3 _sin_e3")
+        q = list(robot.q.q)
+        x_dot, y_dot, w = (robot.q.dq[q.index(v)] for v in (x, y, phi))
+        v, v_lat = c * x_dot + s * y_dot, -s * x_dot + c * y_dot
+        E1, E2, _ = self.E
+        # cos e3 and sin e3 as the symbols' values in sympy's sign: sin(phi_r - phi) is -sin(phi - phi_r),
+        # the symbol stands for sin(phi - phi_r) and sin e3 for its negative, as in every other
+        # expression of the law (so that the generated graph computes it once)
+        self._trig: dict[sp.Expr, sp.Expr] = {}
+        signs, values = [], []
+        for f, z in zip((sp.cos, sp.sin), self._cs, strict=True):
+            val = f(self.e[2])
+            signs.append(-1 if val.could_extract_minus_sign() else 1)
+            values.append(signs[-1] * val)
+            self._trig[f(self.E[2])] = signs[-1] * z
+        C3, S3 = self._trig[sp.cos(self.E[2])], self._trig[sp.sin(self.E[2])]  # cos e3, sin e3 in the symbols
+        e3_dot = self.w_r - w
+        self._rates = sp.Matrix([w * E2 + self.v_r * C3 - v, -w * E1 + self.v_r * S3 - v_lat, e3_dot,
+                                 -signs[0] * S3 * e3_dot, signs[1] * C3 * e3_dot])
+        self._values = sp.Matrix([*self.e, *values])
+
+    def controller(self, **fields) -> KinematicController:
+        """The KinematicController of ``fields`` written in the error symbols E: the errors' expressions
+        put into nu_c, T, V1 and dissipation, and nu_c and T in E (cos e3, sin e3 as symbols) as the chain."""
+        sub = dict(zip(self.E, self.e, strict=True))
+        in_E = {k: sp.Matrix(fields[k]).xreplace(self._trig) for k in ("nu_c", "T")}
+        for k in ("nu_c", "T", "V1", "dissipation"):
+            if fields.get(k) is not None:
+                fields[k] = fields[k].xreplace(sub)
+        chain = ErrorChain((*self.E, *self._cs), self._values, self._rates, in_E["nu_c"], in_E["T"])
+        return KinematicController(chain=chain, **fields)
 
 
 def _gains(defaults: dict[str, float], given: Mapping | None, robot: Robot, law: str) -> dict[sp.Symbol, float]:
@@ -165,7 +208,7 @@ def paper(robot: Robot, *, gains: Mapping | None = None, name: str = "fukao", de
     V1 of eq. (44), W of eq. (38). Converges when v_r stays positive and w_r tends to zero (Thm. IV.1)."""
     um = _adaptive_map(robot, name)
     F = _Frame(robot)
-    e1, e2, e3 = F.e
+    e1, e2, e3 = F.E
     a1_hat, a2_hat, v_r, w_r = F.a1_hat, F.a2_hat, F.v_r, F.w_r
     K1, K2, K3, gamma1, gamma2, delta = sp.symbols("K1 K2 K3 gamma1 gamma2 delta")
     v_f = v_r * sp.cos(e3) + K1 * e1  # eq. (35)
@@ -173,7 +216,7 @@ def paper(robot: Robot, *, gains: Mapping | None = None, name: str = "fukao", de
     a1, a2 = um.a  # type: ignore[misc]  # eq. (40)
     f0 = gamma2 * w_f * sp.sin(e3) / K2
     projection = sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0**2 + 1), True))  # eq. (47)
-    return KinematicController(
+    return F.controller(
         name=name, description=description, pose=(F.x_r, F.y_r, F.phi_r), q_r=(F.x_r, F.y_r, F.phi_r),
         q_r_dot=F.q_r_dot, u_r=(v_r, w_r), a_hat=(a1_hat, a2_hat), a=(a1, a2),
         nu_c=_N_hat(um, a1_hat, a2_hat) * sp.Matrix([v_f, w_f]),  # eq. (41)
@@ -202,13 +245,13 @@ def kanayama(robot: Robot, *, gains: Mapping | None = None, name: str = "kanayam
     unknown parameters in N); V1 of eq. (37), W of eq. (38)."""
     um = unicycle_map(robot, name)
     F = _Frame(robot)
-    e1, e2, e3 = F.e
+    e1, e2, e3 = F.E
     v_r, w_r = F.v_r, F.w_r
     K1, K2, K3 = sp.symbols("K1 K2 K3")
     N_n, nominal, assumes, doms, units = _known_kinematics(robot, um)
     v_c = v_r * sp.cos(e3) + K1 * e1  # eq. (35)
     w_c = w_r + v_r * K2 * e2 + K3 * sp.sin(e3)
-    return KinematicController(
+    return F.controller(
         name=name, description=description, pose=(F.x_r, F.y_r, F.phi_r), q_r=(F.x_r, F.y_r, F.phi_r),
         q_r_dot=F.q_r_dot, u_r=(v_r, w_r), a_hat=(), a=(), nu_c=_nu_known(N_n, v_c, w_c), T=sp.zeros(0, 1),
         V1=(e1**2 + e2**2) / 2 + (1 - sp.cos(e3)) / K2,  # eq. (37)
@@ -230,14 +273,14 @@ def samson(robot: Robot, *, gains: Mapping | None = None, name: str = "samson",
     V1 = (e1^2 + e2^2)/2 + e3^2/(2 K2) and V1_dot = -W, W = K1 e1^2 + (K3/K2) e3^2 (e3 not wrapped)."""
     um = unicycle_map(robot, name)
     F = _Frame(robot)
-    e1, e2, e3 = F.e
+    e1, e2, e3 = F.E
     v_r, w_r = F.v_r, F.w_r
     K1, K2, K3 = sp.symbols("K1 K2 K3")
     N_n, nominal, assumes, doms, units = _known_kinematics(robot, um)
     sinc = sp.Piecewise((1 - e3**2 / 6 + e3**4 / 120, e3**2 < SINC_TAYLOR), (sp.sin(e3) / e3, True))
     v_c = v_r * sp.cos(e3) + K1 * e1
     w_c = w_r + K2 * v_r * e2 * sinc + K3 * e3
-    return KinematicController(
+    return F.controller(
         name=name, description=description, pose=(F.x_r, F.y_r, F.phi_r), q_r=(F.x_r, F.y_r, F.phi_r),
         q_r_dot=F.q_r_dot, u_r=(v_r, w_r), a_hat=(), a=(), nu_c=_nu_known(N_n, v_c, w_c), T=sp.zeros(0, 1),
         V1=(e1**2 + e2**2) / 2 + e3**2 / (2 * K2),
@@ -275,7 +318,7 @@ def curved(robot: Robot, *, gains: Mapping | None = None, name: str = "curved",
     # errors vanish as fast as a2_hat learns (README, "What converging on curves costs, measured").
     um = _adaptive_map(robot, name)
     F = _Frame(robot)
-    e1, e2, e3 = F.e
+    e1, e2, e3 = F.E
     a1_hat, a2_hat, v_r, w_r = F.a1_hat, F.a2_hat, F.v_r, F.w_r
     K1, K2, K3, K4, gamma1, gamma2 = sp.symbols("K1 K2 K3 K4 gamma1 gamma2")
     a1, a2 = um.a  # type: ignore[misc]
@@ -286,7 +329,7 @@ def curved(robot: Robot, *, gains: Mapping | None = None, name: str = "curved",
     z_half = e3 / 2 + atan_e2  # (e3 - alpha)/2
     w_c = w_r - alpha_p * v_r * sp.sin(e3) + K2 * v_r * e2 * sp.cos(e3 / 2 - atan_e2) + 2 * K3 * sp.sin(z_half)
     A_c = v_r * sp.cos(e3) + 2 / K2 * sp.sin(z_half) * alpha_p * w_c
-    return KinematicController(
+    return F.controller(
         name=name, description=description, pose=(F.x_r, F.y_r, F.phi_r), q_r=(F.x_r, F.y_r, F.phi_r),
         q_r_dot=F.q_r_dot, u_r=(v_r, w_r), a_hat=(a1_hat, a2_hat), a=(a1, a2),
         nu_c=_N_hat(um, a1_hat, a2_hat) * sp.Matrix([A_c, w_c]) + K1 * e1 * n_v,
@@ -334,7 +377,7 @@ def scheduled(robot: Robot, *, gains: Mapping | None = None, name: str = "schedu
     # w_r(0)^2 / (w_r(0)^2 + omega_0^2): 0 for the paper's reference.
     um = _adaptive_map(robot, name)
     F = _Frame(robot)
-    e1, e2, e3 = F.e
+    e1, e2, e3 = F.E
     a1_hat, a2_hat, v_r, w_r = F.a1_hat, F.a2_hat, F.v_r, F.w_r
     K1, K2, K3, K4, K5, gamma1, gamma2, delta = sp.symbols("K1 K2 K3 K4 K5 gamma1 gamma2 delta")
     k_sigma, omega_0, sigma = sp.symbols("k_sigma omega_0 sigma")
@@ -352,7 +395,7 @@ def scheduled(robot: Robot, *, gains: Mapping | None = None, name: str = "schedu
     v_fs = v_r * sp.cos(e3) + sp.sin(z_s) / K2 * alpha_e2 * w_fs + K1 * e1 / (1 + K5 * sigma)
     f0_s = gamma2 * (1 - alpha_e2 * e1) * w_fs * sp.sin(z_s) / K2
     projection = sp.Piecewise((0, a2_hat > delta), ((1 - a2_hat / delta) ** 2 * (f0_s**2 + 1), True))  # eq. (47)
-    return KinematicController(
+    return F.controller(
         name=name, description=description, pose=(F.x_r, F.y_r, F.phi_r), q_r=(F.x_r, F.y_r, F.phi_r, sigma),
         q_r_dot=sp.Matrix.vstack(F.q_r_dot, sp.Matrix([sigma_dot])), u_r=(v_r, w_r), a_hat=(a1_hat, a2_hat),
         a=(a1, a2), nu_c=_N_hat(um, a1_hat, a2_hat) * sp.Matrix([v_fs, w_fs]),  # eq. (41)

@@ -1,6 +1,6 @@
 """The user's description of a robot and of its kinematic controller."""
 
-from nhcodegen.model.controller import KinematicController
+from nhcodegen.model.controller import ErrorChain, KinematicController
 from nhcodegen.model.robot import Coordinates, Robot
 
-__all__ = ["Coordinates", "KinematicController", "Robot"]
+__all__ = ["Coordinates", "ErrorChain", "KinematicController", "Robot"]

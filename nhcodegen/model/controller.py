@@ -46,6 +46,12 @@ u_r or their derivatives ``<u>_dot``), declared in the generated module and chec
   {w_r: "zero", v_r: "positive"} for Theorem IV.1. A run whose reference does not satisfy it near its
   end (runtime/simulation/conditions.py says how "eventually" is judged) gets a note in its metrics and
   on the command line (not an error: the loop stays stable, the errors need not vanish).
+
+How nu_c_dot is evaluated (optional): ``chain``, an :class:`ErrorChain`, writes nu_c through
+intermediate coordinates z (e.g. the errors of eq. 34 and cos, sin of e3) whose time derivative is
+known in a short closed form (the error dynamics). The generated nu_c_dot then applies the chain rule
+through z, (d nu_c / d z) z_dot + the rest, instead of through the expressions of z in q and q_r: the
+same exact derivative in fewer operations. ``make derive`` checks both claims at random points.
 """
 
 from __future__ import annotations
@@ -56,6 +62,30 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from nhcodegen.errors import ControllerError
+
+
+@dataclass(frozen=True)
+class ErrorChain:
+    """nu_c = ``nu_c``(z, q, q_r, a_hat, u_r) with z = ``values``(q, q_r) bound to ``symbols``, and
+    ``rates`` = dz/dt in z, q, q_dot, q_r and u_r: the exact chain rule (d z / d q) q_dot + (d z / d q_r)
+    q_r_dot for any q_dot, with the controller's q_r_dot. Symbols of z should not be names of the
+    robot or the controller (a leading underscore keeps them apart)."""
+
+    symbols: tuple[sp.Symbol, ...]
+    values: sp.Matrix
+    rates: sp.Matrix
+    nu_c: sp.Matrix
+    T: sp.Matrix | None = None  # the update laws in z too: the closed loop then shares their terms with nu_c
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "symbols", tuple(self.symbols))
+        for name in ("values", "rates", "nu_c", "T"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, sp.Matrix(getattr(self, name)))
+        n = len(self.symbols)
+        if self.values.shape != (n, 1) or self.rates.shape != (n, 1):
+            raise ControllerError("the error chain", f"{n} symbols need {n} values and {n} rates, got "
+                                  f"{self.values.rows} and {self.rates.rows}")
 
 
 @dataclass
@@ -83,6 +113,7 @@ class KinematicController:
     admissible: Mapping[sp.Symbol, tuple[float, float]] = field(default_factory=dict)
     requires: Mapping[sp.Symbol, object] = field(default_factory=dict)
     converges_if: Mapping[sp.Symbol, object] = field(default_factory=dict)
+    chain: ErrorChain | None = None
 
     def __post_init__(self) -> None:
         if not str(self.name).isidentifier():

@@ -225,9 +225,21 @@ def bind(conv: Converter, binding: Binding) -> None:
         A, b = conv.matrix(v.A), conv.matrix(v.b)
         val = cholesky_solve(A, b) if v.spd else ca.solve(A, b)
     elif isinstance(v, TotalDerivative):
-        ex = ca.reshape(conv.matrix(v.expr), -1, 1)
-        arg = ca.vertcat(*(conv.env[s] for s in v.wrt))
+        # a symbol of wrt bound to an expression (an error chain's z) is a fresh SX symbol while expr is
+        # differentiated (a converter of its own, so that the shared memo keeps the bound values), and
+        # its value is put in afterwards: the partial derivatives at fixed z, as the chain rule wants
+        env, fresh, bound = dict(conv.env), [], []
+        for s in v.wrt:
+            if not conv.env[s].is_symbolic():
+                env[s] = ca.SX.sym(str(s))
+                fresh.append(env[s])
+                bound.append(conv.env[s])
+        local = Converter(env) if fresh else conv
+        ex = ca.reshape(local.matrix(v.expr), -1, 1)
+        arg = ca.vertcat(*(env[s] for s in v.wrt))
         val = ca.jtimes(ex, arg, ca.reshape(conv.matrix(v.rates), -1, 1))
+        if fresh:
+            val = ca.substitute(val, ca.vertcat(*fresh), ca.vertcat(*bound))
     else:
         val = ca.reshape(conv.matrix(sp.Matrix(v)), -1, 1)
     if val.numel() != len(binding.symbols):
