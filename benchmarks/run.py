@@ -170,9 +170,8 @@ def bench_rhs(repeats: int, n: int) -> None:
 # --------------------------------------------------------------------------------------------- 3
 def hand_flags() -> tuple[str, ...]:
     """The hand-written baselines' flags: -O3 -march=native with the generated library's other flags
-    (cbuild.SCALAR_NATIVE_FLAGS, which build the library at -O2: measured faster for its bodies) where the
-    compiler has -march=native, so that a ratio compares code against the best optimization level for
-    the hand-written loop (it runs faster at -O3 than at -O2), not a fused multiply-add against none."""
+    (cbuild.SCALAR_NATIVE_FLAGS, -O3 too) where the compiler has -march=native, so that a ratio compares
+    code against code at the same optimization level, not a fused multiply-add against none."""
     from nhcodegen.runtime.cbuild import SCALAR_NATIVE_FLAGS, compiler, native_flags
 
     if not native_flags(compiler()):

@@ -151,7 +151,7 @@ WRAPPER_FLAGS = ("-O2", "-std=c99", "-fPIC", "-fno-semantic-interposition", "-ff
 
 def build_extension(src_dir: Path, robot: str, flags: tuple[str, ...] | None = None) -> Path:
     """Build (cached) the CPython extension _<robot>_ext: <robot>_pymodule.c (the wrappers, WRAPPER_FLAGS)
-    and the functions, with ``flags`` (None: the scalar library's, scalar_flags: -O2 -march=native under
+    and the functions, with ``flags`` (None: the scalar library's, scalar_flags: -O3 -march=native under
     the machine's key, else portable), compiled side by side and linked into one shared object, which
     is the library too (ctypes opens it): the functions are compiled once. The functions come from
     <robot>_batch.c where the robot has one (it includes <robot>.c and adds the RK4 loop with a
@@ -205,7 +205,7 @@ def scalar_flags(cc: str) -> tuple[str, tuple[str, ...]]:
 
 def build_library(src_dir: Path, robot: str, flags: tuple[str, ...] | None = None, extra: tuple[str, ...] = ()) -> Path:
     """Return the path of lib<robot>.so built from src_dir/<robot>.c (cached); ``flags`` None: the
-    machine's -O2 -march=native build where there is one, else the portable one (scalar_flags)."""
+    machine's -O3 -march=native build where there is one, else the portable one (scalar_flags)."""
     src_dir = Path(src_dir)
     main = src_dir / f"{robot}.c"
     if not main.exists():
@@ -232,13 +232,12 @@ NATIVE_FLAGS = ("-march=native", "-mprefer-vector-width=512")
 # ignores the flags with a warning and zig's clang refuses them, so they go to GCC alone (batch_flags)
 GCC_BATCH_FLAGS = ("-fschedule-insns", "-fsched-pressure")
 _IS_GCC: dict[str, bool] = {}
-# the scalar library: -O2 for this machine, without the batch's preference for 512-bit vectors (measured
+# the scalar library: -O3 for this machine, without the batch's preference for 512-bit vectors (measured
 # slower around libm's scalar sin/cos); unfused (-ffp-contract=off), so results equal the portable build's.
-# -O2, not -O3: on the generated straight-line bodies -O3's loop passes find nothing to do and its extra
-# scheduling and unrolling around the RK4 loop cost time; fukao2000's 60 s C loop ran 4-8 % faster at -O2
-# (benchmarks/run.py --only 3, each level timed in turn against the same -O3 hand-written loop), and
-# the translation units compile in 10-40 % less time (the bicycle's: 12.3 s against 14 s)
-SCALAR_NATIVE_FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-ffp-contract=off",
+# -O3 since the loops rotate cos and sin between RK4 stages: fukao2000's 60 s C loop ran 4 % faster than
+# at -O2 (40 interleaved runs of each; -O2 had been 4-8 % faster when every stage called libm), for
+# 30 % more compile time (the paper robot's library: 1.1 s against 0.8 s)
+SCALAR_NATIVE_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-ffp-contract=off",
                        "-march=native")
 _NATIVE_OK: dict[str, bool] = {}
 
@@ -296,7 +295,7 @@ def build_batch(src_dir: Path, robot: str, native: bool = True, real: str = "dou
     ``native``: the lane loops vectorized for this machine (batch_flags and -march=native, under a key
     that names the machine, so that a shared cache never hands the library to another CPU); raises
     BuildError where the compiler has no -march=native. Otherwise the flags of the scalar library
-    (scalar_flags: -O2 -march=native under the machine's key, else portable), for the scalar loop with
+    (scalar_flags: -O3 -march=native under the machine's key, else portable), for the scalar loop with
     a reference callback."""
     src_dir = Path(src_dir)
     main = src_dir / f"{robot}_batch.c"

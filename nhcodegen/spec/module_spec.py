@@ -92,7 +92,7 @@ MODULE_NAMES = frozenset({"ROBOT", "DIGEST", "FILES", "CONTENTS", "UNITS", "FUNC
 C_API = ("controller_init", "controller_step", "plant_advance", "rk4_step", "simulate", "simulate_many")
 C_NAMES = frozenset({"batch", "batch_lanes", "closed_loop_core", "closed_loop_pre", "controller", "lanes_outputs",
                      "lanes_rhs", "real", "ref_fn", "reference_states", "simulate_lanes", "simulate_ref", "trig_exact",
-                     "trig_rotated", *C_API,
+                     "trig_rotated", "trig_step", *C_API,
                      *(f"{n}_float" for n in C_API)})
 C_PREFIXES = ("cs_", "vm_", "real_")
 SUFFIXES = ("pre", "core", "batch", "sum", "float", "batch_float", "sum_float")

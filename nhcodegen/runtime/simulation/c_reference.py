@@ -5,7 +5,7 @@ A reference given as expressions of t (ExpressionReference, the paper's among th
 becomes C (nhcodegen.codegen.c_printer), specialised on every interval between the breakpoints of its
 piecewise parts: there each comparison of t with a constant is decided, so only the active branch is
 computed, exactly as the branchless expression would give it (exactly at a breakpoint the whole
-expression is evaluated). The library is built with the scalar library's flags (-O2 -march=native
+expression is evaluated). The library is built with the scalar library's flags (-O3 -march=native
 where the compiler takes it), cached by cbuild under a hash of its text and flags, and exports
 
     int nhc_ref(double t, double* out, void* ctx)          the callback of <robot>_simulate_ref
@@ -91,7 +91,7 @@ class CReference:
     def __init__(self, source: str, n_out: int) -> None:
         self.source = source
         self.n_out = n_out
-        tag, flags = scalar_flags(compiler())  # the scalar library's flags: -O2 -march=native where it can
+        tag, flags = scalar_flags(compiler())  # the scalar library's flags: -O3 -march=native where it can
         self.path = build_source(source, "nhc_reference", flags, tag)
         self._lib = ctypes.CDLL(str(self.path))
         self._eval = self._lib.nhc_ref
