@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: dbaa8b0c8f944dcc
+Model inputs digest: 4275c76d98ae2b63
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart"
-DIGEST = "dbaa8b0c8f944dcc"
+DIGEST = "4275c76d98ae2b63"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart.c", "cart.h", "cart.pc.in", "cart_batch.c", "cart_casadi.json", "cart_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "c28b61fc607e2dd1"
+CONTENTS = "8dac96113b9dc04a"
 
 ROBOT_NAME = "cart"
 
@@ -204,19 +204,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 77,
     "errors": 11,
     "nu_c": 27,
-    "nu_c_dot": 67,
+    "nu_c_dot": 48,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 142,
+    "tau": 115,
     "theta_hat_dot": 0,
-    "p_hat_dot": 126,
+    "p_hat_dot": 99,
     "S_hat": 9,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 245,
-    "closed_loop_outputs": 241,
-    "V2": 113,
+    "closed_loop_rhs": 225,
+    "closed_loop_outputs": 213,
+    "V2": 112,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -1155,31 +1155,25 @@ def _nu_c_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
-        v11 = v1 * w_r
-        v12 = v6 * w_r
-        v13 = (
-            (((v0 * v1) + (v4 * v6)) * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v11)) - ((v1 * v5) +
-            (v0 * v12))))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = y_r - y
+        v3 = _cos(phi)
+        v4 = x_r - x
+        v5 = _sin(phi)
+        v6 = (v2 * v3) - (v4 * v5)
+        v7 = _sin(v0)
+        v8 = w_r - phi_dot
+        v9 = (
+            (K1 * ((((v1 * v_r) + (v6 * phi_dot)) - (x_dot * v3)) - (y_dot * v5))) + ((v_r * (v7 *
+            v8)) + (v1 * v_r_dot))
         )
-        v14 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v12)) - ((v0 * v11) - (v6 * v5))))) + ((((v8 * v0)
-            - (v3 * v4)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) +
-            (v3 * v9)))))
+        v10 = (
+            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v8))) + ((v_r * (K2 * ((((x_dot * v5) - (((v4 *
+            v3) + (v2 * v5)) * phi_dot)) - (v7 * v_r)) - (y_dot * v3)))) + ((K2 * v6) * v_r_dot)))
         )
-        v15 = b_wheel_joint * v14
-        o0 = (((v10 + v13) - v15) / r_wheel_joint)
-        o1 = (((v10 + v15) + v13) / r_wheel_joint)
+        o0 = ((v9 - v10) / r_wheel_joint)
+        o1 = ((v9 + v10) / r_wheel_joint)
         return [o0, o1]
 
     return statements
@@ -1389,54 +1383,50 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         r_wheel_joint, b_wheel_joint, K1, K2, K3, k_d, _, _ = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
-        v11 = (v0 * v1) + (v4 * v6)
-        v12 = v1 * w_r
-        v13 = v6 * w_r
-        v14 = (v11 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v13))))
-        v15 = (v8 * v0) - (v3 * v4)
-        v16 = K2 * v_r
-        v17 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v13)) - ((v0 * v12) - (v6 * v5))))) + ((v15 * (K2 *
-            v_r_dot)) + (v16 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = y_r - y
+        v4 = _cos(phi)
+        v5 = x_r - x
+        v6 = _sin(phi)
+        v7 = (v3 * v4) - (v5 * v6)
+        v8 = _sin(v0)
+        v9 = w_r - phi_dot
+        v10 = (
+            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
+            (v1 * v_r_dot))
         )
-        v18 = b_wheel_joint * v17
-        v19 = ((v10 + v14) - v18) / r_wheel_joint
-        v20 = r_wheel_joint * r_wheel_joint
-        v21 = b_wheel_joint * b_wheel_joint
-        v22 = (v19 * v20) / v21
-        v23 = ((v10 + v18) + v14) / r_wheel_joint
-        v24 = (v23 * v20) / v21
-        v25 = K1 * ((v3 * v0) + (v8 * v4))
-        v26 = v_r * v11
-        v27 = (v1 * v4) - (v0 * v6)
-        v28 = b_wheel_joint * ((w_r - (K3 * v27)) + (v16 * v15))
-        v29 = ((v25 + v26) - v28) / r_wheel_joint
-        v30 = 0.5 * ((r_wheel_joint * (x - x_r)) * v0)
-        v31 = 0.5 * ((r_wheel_joint * (y - y_r)) * v4)
-        v32 = (r_wheel_joint * v27) / ((2.0 * K2) * b_wheel_joint)
-        v33 = ((v25 + v28) + v26) / r_wheel_joint
-        v34 = (
-            (((((((v19 * p1_hat) + (p2_hat * (v22 - v24))) - (k_d * (nu_wheel_left_joint - v29))) -
-            v30) - v31) + (((v19 * p3_hat) * v20) / b_wheel_joint)) + v32) + ((((v33 * p4_hat) *
-            phi_dot) * v20) / b_wheel_joint)
+        v11 = (v5 * v4) + (v3 * v6)
+        v12 = K2 * v7
+        v13 = (
+            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 *
+            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
         )
-        v35 = (
-            (((((((v23 * p1_hat) + (p2_hat * (v24 - v22))) - (k_d * (nu_wheel_right_joint - v33))) -
-            v30) - v31) - (((v23 * p3_hat) * v20) / b_wheel_joint)) - v32) - ((((v29 * p4_hat) *
-            phi_dot) * v20) / b_wheel_joint)
+        v14 = (v10 - v13) / r_wheel_joint
+        v15 = r_wheel_joint * r_wheel_joint
+        v16 = b_wheel_joint * b_wheel_joint
+        v17 = (v14 * v15) / v16
+        v18 = (v10 + v13) / r_wheel_joint
+        v19 = (v18 * v15) / v16
+        v20 = (K1 * v11) + v2
+        v21 = b_wheel_joint * ((w_r - (K3 * v8)) + (v12 * v_r))
+        v22 = (v20 - v21) / r_wheel_joint
+        v23 = 0.5 * ((r_wheel_joint * (x - x_r)) * v4)
+        v24 = 0.5 * ((r_wheel_joint * (y - y_r)) * v6)
+        v25 = (r_wheel_joint * v8) / ((2.0 * K2) * b_wheel_joint)
+        v26 = (v20 + v21) / r_wheel_joint
+        v27 = (
+            (((((((v14 * p1_hat) + (p2_hat * (v17 - v19))) - (k_d * (nu_wheel_left_joint - v22))) -
+            v23) - v24) + (((v14 * p3_hat) * v15) / b_wheel_joint)) + v25) + ((((v26 * p4_hat) *
+            phi_dot) * v15) / b_wheel_joint)
         )
-        return [v34, v35]
+        v28 = (
+            (((((((v18 * p1_hat) + (p2_hat * (v19 - v17))) - (k_d * (nu_wheel_right_joint - v26))) -
+            v23) - v24) - (((v18 * p3_hat) * v15) / b_wheel_joint)) - v25) - ((((v22 * p4_hat) *
+            phi_dot) * v15) / b_wheel_joint)
+        )
+        return [v27, v28]
 
     return statements
 
@@ -1593,49 +1583,46 @@ def _p_hat_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         r_wheel_joint, b_wheel_joint, K1, K2, K3, _, gamma, _ = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
-        v11 = (v0 * v1) + (v4 * v6)
-        v12 = v1 * w_r
-        v13 = v6 * w_r
-        v14 = (v11 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v13))))
-        v15 = (v8 * v0) - (v3 * v4)
-        v16 = K2 * v_r
-        v17 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v13)) - ((v0 * v12) - (v6 * v5))))) + ((v15 * (K2 *
-            v_r_dot)) + (v16 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = y_r - y
+        v4 = _cos(phi)
+        v5 = x_r - x
+        v6 = _sin(phi)
+        v7 = (v3 * v4) - (v5 * v6)
+        v8 = _sin(v0)
+        v9 = w_r - phi_dot
+        v10 = (
+            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
+            (v1 * v_r_dot))
         )
-        v18 = b_wheel_joint * v17
-        v19 = ((v10 + v14) - v18) / r_wheel_joint
-        v20 = gamma * v19
-        v21 = K1 * ((v3 * v0) + (v8 * v4))
-        v22 = v_r * v11
-        v23 = b_wheel_joint * ((w_r - (K3 * ((v1 * v4) - (v0 * v6)))) + (v16 * v15))
-        v24 = ((v21 + v22) - v23) / r_wheel_joint
-        v25 = nu_wheel_left_joint - v24
-        v26 = ((v10 + v18) + v14) / r_wheel_joint
-        v27 = gamma * v26
-        v28 = ((v21 + v23) + v22) / r_wheel_joint
-        v29 = nu_wheel_right_joint - v28
-        v30 = r_wheel_joint * r_wheel_joint
-        v31 = b_wheel_joint * b_wheel_joint
-        v32 = (v19 * v30) / v31
-        v33 = (v26 * v30) / v31
-        o0 = (-((v20 * v25) + (v27 * v29)))
-        o1 = (-(((gamma * v25) * (v32 - v33)) + ((gamma * v29) * (v33 - v32))))
-        o2 = ((((v27 * v30) * v29) / b_wheel_joint) - (((v20 * v30) * v25) / b_wheel_joint))
+        v11 = (v5 * v4) + (v3 * v6)
+        v12 = K2 * v7
+        v13 = (
+            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 *
+            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
+        )
+        v14 = (v10 - v13) / r_wheel_joint
+        v15 = gamma * v14
+        v16 = (K1 * v11) + v2
+        v17 = b_wheel_joint * ((w_r - (K3 * v8)) + (v12 * v_r))
+        v18 = (v16 - v17) / r_wheel_joint
+        v19 = nu_wheel_left_joint - v18
+        v20 = (v10 + v13) / r_wheel_joint
+        v21 = gamma * v20
+        v22 = (v16 + v17) / r_wheel_joint
+        v23 = nu_wheel_right_joint - v22
+        v24 = r_wheel_joint * r_wheel_joint
+        v25 = b_wheel_joint * b_wheel_joint
+        v26 = (v14 * v24) / v25
+        v27 = (v20 * v24) / v25
+        o0 = (-((v15 * v19) + (v21 * v23)))
+        o1 = (-(((gamma * v19) * (v26 - v27)) + ((gamma * v23) * (v27 - v26))))
+        o2 = ((((v21 * v24) * v23) / b_wheel_joint) - (((v15 * v24) * v19) / b_wheel_joint))
         o3 = (
-            (((((gamma * v24) * phi_dot) * v30) * v29) / b_wheel_joint) - (((((gamma * v28) *
-            phi_dot) * v30) * v25) / b_wheel_joint)
+            (((((gamma * v18) * phi_dot) * v24) * v23) / b_wheel_joint) - (((((gamma * v22) *
+            phi_dot) * v24) * v19) / b_wheel_joint)
         )
         return [o0, o1, o2, o3]
 
@@ -1976,55 +1963,44 @@ def _closed_loop_rhs_pre_statements(_k):
             m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
             m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, gamma, _
         ) = params
-        v0 = 2.0 * b_wheel_joint
-        v1 = r_wheel_joint * r_wheel_joint
-        v2 = b_wheel_joint * b_wheel_joint
-        v3 = (2.0 * K2) * b_wheel_joint
-        v4 = 0.25 * (m_base_link * v1)
-        v5 = 2.0 * v2
-        v6 = 4.0 * v2
-        v7 = xc_base_link * xc_base_link
-        v8 = yc_base_link * yc_base_link
-        v9 = m_wheel_link * v1
-        v10 = (Id_wheel_link * v1) / v5
-        v11 = (I_base_link * v1) / v6
-        v12 = ((m_base_link * v1) * v7) / v6
-        v13 = ((m_base_link * v1) * v8) / v6
-        v14 = (
-            _sqrt((((((((Ia_wheel_link + v9) + v4) + v10) + v11) + (((m_base_link * yc_base_link) *
-            v1) / v0)) + v12) + v13))
-        )
-        v15 = (
-            ((((v4 - ((Id_wheel_link * v1) / v5)) - ((I_base_link * v1) / v6)) - (((m_base_link *
-            v1) * v7) / v6)) - (((m_base_link * v1) * v8) / v6)) / v14
-        )
-        o0 = (0.5 * r_wheel_joint)
-        o1 = (r_wheel_joint / v0)
-        o2 = (-(r_wheel_joint / v0))
+        v0 = 0.5 * r_wheel_joint
+        v1 = 2.0 * b_wheel_joint
+        v2 = r_wheel_joint / v1
+        v3 = r_wheel_joint * r_wheel_joint
+        v4 = b_wheel_joint * b_wheel_joint
+        v5 = v3 / v4
+        v6 = v3 / b_wheel_joint
+        v7 = r_wheel_joint / ((2.0 * K2) * b_wheel_joint)
+        v8 = ((m_base_link * xc_base_link) * v3) / v1
+        v9 = (gamma * v3) / b_wheel_joint
+        v10 = m_base_link * v3
+        v11 = 0.25 * v10
+        v12 = (Id_wheel_link * v3) / (2.0 * v4)
+        v13 = 4.0 * v4
+        v14 = (I_base_link * v3) / v13
+        v15 = (v10 * (xc_base_link * xc_base_link)) / v13
+        v16 = (v10 * (yc_base_link * yc_base_link)) / v13
+        v17 = (((Ia_wheel_link + (m_wheel_link * v3)) + v11) + v12) + v14
+        v18 = ((m_base_link * yc_base_link) * v3) / v1
+        v19 = _sqrt((((v17 + v18) + v15) + v16))
+        v20 = ((((v11 - v12) - v14) - v15) - v16) / v19
+        o2 = (-v2)
         o3 = (-K3)
         o4 = (-b_wheel_joint)
         o5 = (1.0 / r_wheel_joint)
-        o6 = (v1 / v2)
-        o7 = (-(v1 / v2))
+        o7 = (-v5)
         o8 = (-k_d)
-        o9 = (-(0.5 * r_wheel_joint))
-        o10 = (v1 / b_wheel_joint)
-        o11 = (r_wheel_joint / v3)
-        o12 = (-(v1 / b_wheel_joint))
-        o13 = (-(r_wheel_joint / v3))
-        o14 = (((m_base_link * xc_base_link) * v1) / v0)
-        o15 = (-(((m_base_link * xc_base_link) * v1) / v0))
+        o9 = (-v0)
+        o12 = (-v6)
+        o13 = (-v7)
+        o15 = (-v8)
         o16 = (-gamma)
-        o17 = ((gamma * v1) / b_wheel_joint)
-        o18 = (-((gamma * v1) / b_wheel_joint))
-        o20 = (1.0 / v14)
-        o21 = (
-            1.0 / (_sqrt(((((((((Ia_wheel_link + v9) + v4) + v10) + v11) - (((m_base_link *
-            yc_base_link) * v1) / v0)) + v12) + v13) - (v15 * v15))))
-        )
+        o18 = (-v9)
+        o20 = (1.0 / v19)
+        o21 = (1.0 / (_sqrt(((((v17 - v18) + v15) + v16) - (v20 * v20)))))
         return [
-            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
-            v15, o20, o21
+            v0, v2, o2, o3, o4, o5, v5, o7, o8, o9, v6, v7, o12, o13, v8, o15, o16, v9, o18, v20,
+            o20, o21
         ]
 
     return statements
@@ -2058,55 +2034,53 @@ def _closed_loop_rhs_core_statements(_k):
         v9 = (v7 * v4) - (v1 * v8)
         v10 = x_r - x_
         v11 = y_r - y
-        v12 = K1 * ((v10 * v1) + (v11 * v4))
-        v13 = K2 * v_r
-        v14 = (v11 * v1) - (v10 * v4)
-        v15 = (w_r + (h3 * v9)) + (v13 * v14)
-        v16 = (v1 * v7) + (v4 * v8)
-        v17 = v_r * v16
-        v18 = h5 * ((v12 + (h4 * v15)) + v17)
-        v19 = nu_wheel_left_joint - v18
-        v20 = v_r * v7
-        v21 = v20 - v3
-        v22 = v4 * v6
-        v23 = v_r * v8
-        v24 = v23 - v5
-        v25 = v1 * v6
-        v26 = K1 * (((v1 * v21) - (v10 * v22)) + ((v4 * v24) + (v11 * v25)))
-        v27 = v8 * w_r
-        v28 = v7 * w_r
-        v29 = (
-            (w_r_dot + (h3 * (((v7 * v25) - (v4 * v27)) - ((v1 * v28) - (v8 * v22))))) + ((v14 * (K2
-            * v_r_dot)) + (v13 * (((v1 * v24) - (v11 * v22)) - ((v4 * v21) + (v10 * v25)))))
+        v12 = (v10 * v1) + (v11 * v4)
+        v13 = (v1 * v7) + (v4 * v8)
+        v14 = v13 * v_r
+        v15 = (K1 * v12) + v14
+        v16 = (v11 * v1) - (v10 * v4)
+        v17 = K2 * v16
+        v18 = (w_r + (h3 * v9)) + (v17 * v_r)
+        v19 = h5 * (v15 + (h4 * v18))
+        v20 = nu_wheel_left_joint - v19
+        v21 = w_r - v6
+        v22 = (
+            (K1 * (((v14 + (v16 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r * (v9 * v21)) + (v13 *
+            v_r_dot))
         )
-        v30 = (v16 * v_r_dot) + (v_r * (((v8 * v25) + (v4 * v28)) - ((v7 * v22) + (v1 * v27))))
-        v31 = h5 * ((v26 + (h4 * v29)) + v30)
-        v32 = h5 * ((v26 + (b_wheel_joint * v29)) + v30)
-        v33 = (h6 * v31) + (h7 * v32)
-        v34 = (h9 * (x_ - x_r)) * v1
-        v35 = (h9 * (y - y_r)) * v4
-        v36 = h5 * ((v12 + (b_wheel_joint * v15)) + v17)
-        v37 = (
-            ((((((((h11 * v9) + (h8 * v19)) + (v31 * p1_hat)) + (p2_hat * v33)) + ((h10 * v31) *
-            p3_hat)) + v34) + v35) + (((h10 * v36) * p4_hat) * v6)) + ((h14 * nu_wheel_right_joint)
+        v23 = (
+            (w_r_dot - (h3 * (v13 * v21))) + ((v_r * (K2 * ((((v3 * v4) - (v12 * v6)) - (v9 * v_r))
+            - (v5 * v1)))) + (v17 * v_r_dot))
+        )
+        v24 = h5 * (v22 + (h4 * v23))
+        v25 = h5 * (v22 + (b_wheel_joint * v23))
+        v26 = (h6 * v24) + (h7 * v25)
+        v27 = (h9 * (x_ - x_r)) * v1
+        v28 = (h9 * (y - y_r)) * v4
+        v29 = h5 * (v15 + (b_wheel_joint * v18))
+        v30 = (
+            ((((((((h11 * v9) + (h8 * v20)) + (v24 * p1_hat)) + (p2_hat * v26)) + ((h10 * v24) *
+            p3_hat)) + v27) + v28) + (((h10 * v29) * p4_hat) * v6)) + ((h14 * nu_wheel_right_joint)
             * v6)
         )
-        v38 = v37 * h20
-        v39 = nu_wheel_right_joint - v36
-        v40 = (h6 * v32) + (h7 * v31)
-        v41 = (
-            ((((((((h13 * v9) + (h8 * v39)) + (v32 * p1_hat)) + (p2_hat * v40)) + ((h12 * v32) *
-            p3_hat)) + v34) + v35) + (((h12 * v18) * p4_hat) * v6)) + ((h15 * nu_wheel_left_joint) *
+        v31 = v30 * h20
+        v32 = nu_wheel_right_joint - v29
+        v33 = (h6 * v25) + (h7 * v24)
+        v34 = (
+            ((((((((h13 * v9) + (h8 * v32)) + (v25 * p1_hat)) + (p2_hat * v33)) + ((h12 * v25) *
+            p3_hat)) + v27) + v28) + (((h12 * v19) * p4_hat) * v6)) + ((h15 * nu_wheel_left_joint) *
             v6)
         )
-        v42 = ((v41 - (h19 * v38)) * h21) * h21
-        o5 = ((v38 - (h19 * v42)) * h20)
-        o10 = (((h16 * v31) * v19) + ((h16 * v32) * v39))
-        o11 = (((h16 * v19) * v33) + ((h16 * v39) * v40))
-        o12 = (((h17 * v32) * v39) + ((h18 * v31) * v19))
-        o13 = ((((h17 * v18) * v6) * v39) + (((h18 * v36) * v6) * v19))
+        v35 = ((v34 - (h19 * v31)) * h21) * h21
+        o5 = ((v31 - (h19 * v35)) * h20)
+        o7 = (v_r * v7)
+        o8 = (v_r * v8)
+        o10 = (((h16 * v24) * v20) + ((h16 * v25) * v32))
+        o11 = (((h16 * v20) * v26) + ((h16 * v32) * v33))
+        o12 = (((h17 * v25) * v32) + ((h18 * v24) * v20))
+        o13 = ((((h17 * v19) * v6) * v32) + (((h18 * v29) * v6) * v20))
         return [
-            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v42, v20, v23, w_r, o10, o11,
+            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v35, o7, o8, w_r, o10, o11,
             o12, o13
         ]
 
@@ -2209,85 +2183,80 @@ def _closed_loop_outputs_statements(_k):
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
-        v6 = K1 * v4
-        v7 = _cos(phi_r)
-        v8 = v1 * v7
-        v9 = _sin(phi_r)
-        v10 = v3 * v9
-        v11 = v8 + v10
-        v12 = v_r * v11
-        v13 = (v7 * v3) - (v1 * v9)
-        v14 = K2 * v_r
-        v15 = b_wheel_joint * ((w_r - (K3 * v13)) + (v14 * v5))
-        v16 = ((v6 + v12) - v15) / r_wheel_joint
-        v17 = ((v6 + v15) + v12) / r_wheel_joint
-        v18 = nu_wheel_left_joint * r_wheel_joint
-        v19 = nu_wheel_right_joint * r_wheel_joint
-        v20 = (v_r * v7) - ((0.5 * (v18 * v1)) + (0.5 * (v19 * v1)))
-        v21 = 2.0 * b_wheel_joint
-        v22 = (v19 / v21) - (v18 / v21)
-        v23 = v3 * v22
-        v24 = (v_r * v9) - ((0.5 * (v18 * v3)) + (0.5 * (v19 * v3)))
-        v25 = v1 * v22
-        v26 = K1 * (((v1 * v20) - (v0 * v23)) + ((v3 * v24) + (v2 * v25)))
-        v27 = v7 * w_r
-        v28 = v9 * w_r
-        v29 = (v11 * v_r_dot) + (v_r * (((v9 * v25) + (v3 * v27)) - ((v7 * v23) + (v1 * v28))))
-        v30 = (
-            (w_r_dot - (K3 * (((v7 * v25) - (v3 * v28)) - ((v1 * v27) - (v9 * v23))))) + ((v5 * (K2
-            * v_r_dot)) + (v14 * (((v1 * v24) - (v2 * v23)) - ((v3 * v20) + (v0 * v25)))))
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = v7 * v_r
+        v9 = (K1 * v4) + v8
+        v10 = _sin(v6)
+        v11 = K2 * v5
+        v12 = b_wheel_joint * ((w_r - (K3 * v10)) + (v11 * v_r))
+        v13 = (v9 - v12) / r_wheel_joint
+        v14 = (v9 + v12) / r_wheel_joint
+        v15 = nu_wheel_right_joint * r_wheel_joint
+        v16 = 2.0 * b_wheel_joint
+        v17 = nu_wheel_left_joint * r_wheel_joint
+        v18 = (v15 / v16) - (v17 / v16)
+        v19 = (0.5 * (v17 * v1)) + (0.5 * (v15 * v1))
+        v20 = (0.5 * (v17 * v3)) + (0.5 * (v15 * v3))
+        v21 = w_r - v18
+        v22 = (
+            (K1 * (((v8 + (v5 * v18)) - (v19 * v1)) - (v20 * v3))) + ((v_r * (v10 * v21)) + (v7 *
+            v_r_dot))
         )
-        v31 = b_wheel_joint * v30
-        v32 = ((v26 + v29) - v31) / r_wheel_joint
-        v33 = r_wheel_joint * r_wheel_joint
-        v34 = b_wheel_joint * b_wheel_joint
-        v35 = (v32 * v33) / v34
-        v36 = ((v26 + v31) + v29) / r_wheel_joint
-        v37 = (v36 * v33) / v34
-        v38 = nu_wheel_left_joint - v16
-        v39 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
-        v40 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
-        v41 = (r_wheel_joint * v13) / ((2.0 * K2) * b_wheel_joint)
-        v42 = (
-            (((((((v32 * p1_hat) + (p2_hat * (v35 - v37))) - (k_d * v38)) - v39) - v40) + (((v32 *
-            p3_hat) * v33) / b_wheel_joint)) + v41) + ((((v17 * p4_hat) * v22) * v33) /
+        v23 = (
+            b_wheel_joint * ((w_r_dot + (K3 * (v7 * v21))) + ((v_r * (K2 * ((((v19 * v3) - (v4 *
+            v18)) - (v10 * v_r)) - (v20 * v1)))) + (v11 * v_r_dot)))
+        )
+        v24 = (v22 - v23) / r_wheel_joint
+        v25 = r_wheel_joint * r_wheel_joint
+        v26 = b_wheel_joint * b_wheel_joint
+        v27 = (v24 * v25) / v26
+        v28 = (v22 + v23) / r_wheel_joint
+        v29 = (v28 * v25) / v26
+        v30 = nu_wheel_left_joint - v13
+        v31 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
+        v32 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
+        v33 = (r_wheel_joint * v10) / ((2.0 * K2) * b_wheel_joint)
+        v34 = (
+            (((((((v24 * p1_hat) + (p2_hat * (v27 - v29))) - (k_d * v30)) - v31) - v32) + (((v24 *
+            p3_hat) * v25) / b_wheel_joint)) + v33) + ((((v14 * p4_hat) * v18) * v25) /
             b_wheel_joint)
         )
-        v43 = nu_wheel_right_joint - v17
-        v44 = (
-            (((((((v36 * p1_hat) + (p2_hat * (v37 - v35))) - (k_d * v43)) - v39) - v40) - (((v36 *
-            p3_hat) * v33) / b_wheel_joint)) - v41) - ((((v16 * p4_hat) * v22) * v33) /
+        v35 = nu_wheel_right_joint - v14
+        v36 = (
+            (((((((v28 * p1_hat) + (p2_hat * (v29 - v27))) - (k_d * v35)) - v31) - v32) - (((v28 *
+            p3_hat) * v25) / b_wheel_joint)) - v33) - ((((v13 * p4_hat) * v18) * v25) /
             b_wheel_joint)
         )
-        v45 = xc_base_link * xc_base_link
-        v46 = yc_base_link * yc_base_link
-        v47 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v45)) +
-            (m_base_link * v46)) - (m_base_link * v34)))
+        v37 = xc_base_link * xc_base_link
+        v38 = yc_base_link * yc_base_link
+        v39 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
+            (m_base_link * v38)) - (m_base_link * v26)))
         )
-        v48 = m_base_link * yc_base_link
-        v49 = (p3_hat - (0.5 * v48))
-        v50 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-        v51 = m_wheel_link * v33
-        v52 = m_base_link * v33
-        v53 = (((p1_hat - Ia_wheel_link) - v51) - (0.5 * v52))
-        v54 = 0.25 * v52
-        v55 = (Id_wheel_link * v33) / (2.0 * v34)
-        v56 = 4.0 * v34
-        v57 = (I_base_link * v33) / v56
-        v58 = (((Ia_wheel_link + v51) + v54) + v55) + v57
-        v59 = (v48 * v33) / v21
-        v60 = (v52 * v45) / v56
-        v61 = (v52 * v46) / v56
-        v62 = (((v54 - v55) - v57) - v60) - v61
-        v63 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v8) - v10) / K2)) + (((((v47 * v47)
-            + (v49 * v49)) + (v50 * v50)) + (v53 * v53)) / (2.0 * gamma))) + (0.5 * (v38 * ((v38 *
-            (((v58 + v59) + v60) + v61)) + (v43 * v62))))
+        v40 = m_base_link * yc_base_link
+        v41 = (p3_hat - (0.5 * v40))
+        v42 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v43 = m_wheel_link * v25
+        v44 = m_base_link * v25
+        v45 = (((p1_hat - Ia_wheel_link) - v43) - (0.5 * v44))
+        v46 = 0.25 * v44
+        v47 = (Id_wheel_link * v25) / (2.0 * v26)
+        v48 = 4.0 * v26
+        v49 = (I_base_link * v25) / v48
+        v50 = (((Ia_wheel_link + v43) + v46) + v47) + v49
+        v51 = (v40 * v25) / v16
+        v52 = (v44 * v37) / v48
+        v53 = (v44 * v38) / v48
+        v54 = (((v46 - v47) - v49) - v52) - v53
+        v55 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v39 * v39) + (v41
+            * v41)) + (v42 * v42)) + (v45 * v45)) / (2.0 * gamma))) + (0.5 * (v30 * ((v30 * (((v50 +
+            v51) + v52) + v53)) + (v35 * v54))))
         )
         o2 = (phi_r - phi)
-        o7 = (v63 + (0.5 * (v43 * ((v38 * v62) + (v43 * (((v58 - v59) + v60) + v61))))))
-        return [v4, v5, o2, v16, v17, v42, v44, o7]
+        o7 = (v55 + (0.5 * (v35 * ((v30 * v54) + (v35 * (((v50 - v51) + v52) + v53))))))
+        return [v4, v5, o2, v13, v14, v34, v36, o7]
 
     return statements
 
@@ -2378,26 +2347,25 @@ def _V2_statements(_k):
         v16 = m_wheel_link * v15
         v17 = m_base_link * v15
         v18 = (((p1_hat - Ia_wheel_link) - v16) - (0.5 * v17))
-        v19 = K1 * v4
-        v20 = v_r * v7
-        v21 = b_wheel_joint * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
-        v22 = nu_wheel_left_joint - (((v19 + v20) - v21) / r_wheel_joint)
-        v23 = 0.25 * v17
-        v24 = (Id_wheel_link * v15) / (2.0 * v10)
-        v25 = 4.0 * v10
-        v26 = (I_base_link * v15) / v25
-        v27 = (((Ia_wheel_link + v16) + v23) + v24) + v26
-        v28 = (v12 * v15) / (2.0 * b_wheel_joint)
-        v29 = (v17 * v8) / v25
-        v30 = (v17 * v9) / v25
-        v31 = nu_wheel_right_joint - (((v19 + v21) + v20) / r_wheel_joint)
-        v32 = (((v23 - v24) - v26) - v29) - v30
-        v33 = (
+        v19 = (K1 * v4) + (v7 * v_r)
+        v20 = b_wheel_joint * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
+        v21 = nu_wheel_left_joint - ((v19 - v20) / r_wheel_joint)
+        v22 = 0.25 * v17
+        v23 = (Id_wheel_link * v15) / (2.0 * v10)
+        v24 = 4.0 * v10
+        v25 = (I_base_link * v15) / v24
+        v26 = (((Ia_wheel_link + v16) + v22) + v23) + v25
+        v27 = (v12 * v15) / (2.0 * b_wheel_joint)
+        v28 = (v17 * v8) / v24
+        v29 = (v17 * v9) / v24
+        v30 = nu_wheel_right_joint - ((v19 + v20) / r_wheel_joint)
+        v31 = (((v22 - v23) - v25) - v28) - v29
+        v32 = (
             ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v11 * v11) + (v13
-            * v13)) + (v14 * v14)) + (v18 * v18)) / (2.0 * gamma))) + (0.5 * (v22 * ((v22 * (((v27 +
-            v28) + v29) + v30)) + (v31 * v32))))
+            * v13)) + (v14 * v14)) + (v18 * v18)) / (2.0 * gamma))) + (0.5 * (v21 * ((v21 * (((v26 +
+            v27) + v28) + v29)) + (v30 * v31))))
         )
-        o0 = (v33 + (0.5 * (v31 * ((v22 * v32) + (v31 * (((v27 - v28) + v29) + v30))))))
+        o0 = (v32 + (0.5 * (v30 * ((v21 * v31) + (v30 * (((v26 - v27) + v28) + v29))))))
         return [o0]
 
     return statements

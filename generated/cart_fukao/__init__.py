@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: dbaa8b0c8f944dcc
+Model inputs digest: 4275c76d98ae2b63
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "dbaa8b0c8f944dcc"
+DIGEST = "4275c76d98ae2b63"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart_fukao.c", "cart_fukao.h", "cart_fukao.pc.in", "cart_fukao_batch.c", "cart_fukao_casadi.json", "cart_fukao_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "e3c7504e5b8b894b"
+CONTENTS = "6daeef6bfdf9b591"
 
 ROBOT_NAME = "cart"
 
@@ -208,19 +208,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 77,
     "errors": 11,
     "nu_c": 25,
-    "nu_c_dot": 103,
+    "nu_c_dot": 78,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 163,
+    "tau": 138,
     "theta_hat_dot": 0,
-    "p_hat_dot": 147,
+    "p_hat_dot": 122,
     "S_hat": 9,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 266,
-    "closed_loop_outputs": 276,
+    "closed_loop_rhs": 248,
+    "closed_loop_outputs": 250,
     "V2": 125,
 }
 
@@ -1172,37 +1172,28 @@ def _nu_c_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
-        )
-        o0 = (v15 - v22)
-        o1 = (v15 + v22)
+        o0 = (v12 - v16)
+        o1 = (v12 + v16)
         return [o0, o1]
 
     return statements
@@ -1441,59 +1432,50 @@ def _tau_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
+        v17 = v12 - v16
+        v18 = r_wheel_joint * r_wheel_joint
+        v19 = b_wheel_joint * b_wheel_joint
+        v20 = (v17 * v18) / v19
+        v21 = v12 + v16
+        v22 = (v21 * v18) / v19
+        v23 = a1_hat * v8
+        v24 = a2_hat * v14
+        v25 = v23 - v24
+        v26 = 0.5 * ((r_wheel_joint * (x - x_r)) * v1)
+        v27 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
+        v28 = (r_wheel_joint * v10) / ((2.0 * K2) * b_wheel_joint)
+        v29 = v23 + v24
+        v30 = (
+            (((((((v17 * p1_hat) + (p2_hat * (v20 - v22))) - (k_d * (nu_wheel_left_joint - v25))) -
+            v26) - v27) + (((v17 * p3_hat) * v18) / b_wheel_joint)) + v28) + ((((v29 * p4_hat) *
+            phi_dot) * v18) / b_wheel_joint)
         )
-        v23 = v15 - v22
-        v24 = r_wheel_joint * r_wheel_joint
-        v25 = b_wheel_joint * b_wheel_joint
-        v26 = (v23 * v24) / v25
-        v27 = v15 + v22
-        v28 = (v27 * v24) / v25
-        v29 = a1_hat * v8
-        v30 = a2_hat * v19
-        v31 = v29 - v30
-        v32 = 0.5 * ((r_wheel_joint * (x - x_r)) * v1)
-        v33 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
-        v34 = (r_wheel_joint * v16) / ((2.0 * K2) * b_wheel_joint)
-        v35 = v29 + v30
-        v36 = (
-            (((((((v23 * p1_hat) + (p2_hat * (v26 - v28))) - (k_d * (nu_wheel_left_joint - v31))) -
-            v32) - v33) + (((v23 * p3_hat) * v24) / b_wheel_joint)) + v34) + ((((v35 * p4_hat) *
-            phi_dot) * v24) / b_wheel_joint)
+        v31 = (
+            (((((((v21 * p1_hat) + (p2_hat * (v22 - v20))) - (k_d * (nu_wheel_right_joint - v29))) -
+            v26) - v27) - (((v21 * p3_hat) * v18) / b_wheel_joint)) - v28) - ((((v25 * p4_hat) *
+            phi_dot) * v18) / b_wheel_joint)
         )
-        v37 = (
-            (((((((v27 * p1_hat) + (p2_hat * (v28 - v26))) - (k_d * (nu_wheel_right_joint - v35))) -
-            v32) - v33) - (((v27 * p3_hat) * v24) / b_wheel_joint)) - v34) - ((((v31 * p4_hat) *
-            phi_dot) * v24) / b_wheel_joint)
-        )
-        return [v36, v37]
+        return [v30, v31]
 
     return statements
 
@@ -1657,55 +1639,46 @@ def _p_hat_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
-        )
-        v23 = v15 - v22
+        v17 = v12 - v16
+        v18 = gamma * v17
+        v19 = a1_hat * v8
+        v20 = a2_hat * v14
+        v21 = v19 - v20
+        v22 = nu_wheel_left_joint - v21
+        v23 = v12 + v16
         v24 = gamma * v23
-        v25 = a1_hat * v8
-        v26 = a2_hat * v19
-        v27 = v25 - v26
-        v28 = nu_wheel_left_joint - v27
-        v29 = v15 + v22
-        v30 = gamma * v29
-        v31 = v25 + v26
-        v32 = nu_wheel_right_joint - v31
-        v33 = r_wheel_joint * r_wheel_joint
-        v34 = b_wheel_joint * b_wheel_joint
-        v35 = (v23 * v33) / v34
-        v36 = (v29 * v33) / v34
-        o0 = (-((v24 * v28) + (v30 * v32)))
-        o1 = (-(((gamma * v28) * (v35 - v36)) + ((gamma * v32) * (v36 - v35))))
-        o2 = ((((v30 * v33) * v32) / b_wheel_joint) - (((v24 * v33) * v28) / b_wheel_joint))
+        v25 = v19 + v20
+        v26 = nu_wheel_right_joint - v25
+        v27 = r_wheel_joint * r_wheel_joint
+        v28 = b_wheel_joint * b_wheel_joint
+        v29 = (v17 * v27) / v28
+        v30 = (v23 * v27) / v28
+        o0 = (-((v18 * v22) + (v24 * v26)))
+        o1 = (-(((gamma * v22) * (v29 - v30)) + ((gamma * v26) * (v30 - v29))))
+        o2 = ((((v24 * v27) * v26) / b_wheel_joint) - (((v18 * v27) * v22) / b_wheel_joint))
         o3 = (
-            (((((gamma * v27) * phi_dot) * v33) * v32) / b_wheel_joint) - (((((gamma * v31) *
-            phi_dot) * v33) * v28) / b_wheel_joint)
+            (((((gamma * v21) * phi_dot) * v27) * v26) / b_wheel_joint) - (((((gamma * v25) *
+            phi_dot) * v27) * v22) / b_wheel_joint)
         )
         return [o0, o1, o2, o3]
 
@@ -2113,56 +2086,45 @@ def _closed_loop_rhs_pre_statements(_k):
             m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
             m_wheel_link, Ia_wheel_link, Id_wheel_link, _, K2, K3, k_d, _, gamma2, gamma, _, delta
         ) = params
-        v0 = 2.0 * b_wheel_joint
-        v1 = r_wheel_joint * r_wheel_joint
-        v2 = b_wheel_joint * b_wheel_joint
-        v3 = (2.0 * K2) * b_wheel_joint
-        v4 = 0.25 * (m_base_link * v1)
-        v5 = 2.0 * v2
-        v6 = 4.0 * v2
-        v7 = xc_base_link * xc_base_link
-        v8 = yc_base_link * yc_base_link
-        v9 = m_wheel_link * v1
-        v10 = (Id_wheel_link * v1) / v5
-        v11 = (I_base_link * v1) / v6
-        v12 = ((m_base_link * v1) * v7) / v6
-        v13 = ((m_base_link * v1) * v8) / v6
-        v14 = (
-            _sqrt((((((((Ia_wheel_link + v9) + v4) + v10) + v11) + (((m_base_link * yc_base_link) *
-            v1) / v0)) + v12) + v13))
-        )
-        v15 = (
-            ((((v4 - ((Id_wheel_link * v1) / v5)) - ((I_base_link * v1) / v6)) - (((m_base_link *
-            v1) * v7) / v6)) - (((m_base_link * v1) * v8) / v6)) / v14
-        )
-        o0 = (0.5 * r_wheel_joint)
-        o1 = (r_wheel_joint / v0)
-        o2 = (-(r_wheel_joint / v0))
+        v0 = 0.5 * r_wheel_joint
+        v1 = 2.0 * b_wheel_joint
+        v2 = r_wheel_joint / v1
+        v3 = r_wheel_joint * r_wheel_joint
+        v4 = b_wheel_joint * b_wheel_joint
+        v5 = v3 / v4
+        v6 = v3 / b_wheel_joint
+        v7 = r_wheel_joint / ((2.0 * K2) * b_wheel_joint)
+        v8 = ((m_base_link * xc_base_link) * v3) / v1
+        v9 = (gamma * v3) / b_wheel_joint
+        v10 = m_base_link * v3
+        v11 = 0.25 * v10
+        v12 = (Id_wheel_link * v3) / (2.0 * v4)
+        v13 = 4.0 * v4
+        v14 = (I_base_link * v3) / v13
+        v15 = (v10 * (xc_base_link * xc_base_link)) / v13
+        v16 = (v10 * (yc_base_link * yc_base_link)) / v13
+        v17 = (((Ia_wheel_link + (m_wheel_link * v3)) + v11) + v12) + v14
+        v18 = ((m_base_link * yc_base_link) * v3) / v1
+        v19 = _sqrt((((v17 + v18) + v15) + v16))
+        v20 = ((((v11 - v12) - v14) - v15) - v16) / v19
+        o2 = (-v2)
         o3 = (-K3)
         o4 = (-(gamma2 / K2))
         o5 = (-(1.0 / delta))
         o6 = ((gamma2 * gamma2) / (K2 * K2))
-        o7 = (v1 / v2)
-        o8 = (-(v1 / v2))
+        o8 = (-v5)
         o9 = (-k_d)
-        o10 = (-(0.5 * r_wheel_joint))
-        o11 = (v1 / b_wheel_joint)
-        o12 = (r_wheel_joint / v3)
-        o13 = (-(v1 / b_wheel_joint))
-        o14 = (-(r_wheel_joint / v3))
-        o15 = (((m_base_link * xc_base_link) * v1) / v0)
-        o16 = (-(((m_base_link * xc_base_link) * v1) / v0))
+        o10 = (-v0)
+        o13 = (-v6)
+        o14 = (-v7)
+        o16 = (-v8)
         o17 = (-gamma)
-        o18 = ((gamma * v1) / b_wheel_joint)
-        o19 = (-((gamma * v1) / b_wheel_joint))
-        o21 = (1.0 / v14)
-        o22 = (
-            1.0 / (_sqrt(((((((((Ia_wheel_link + v9) + v4) + v10) + v11) - (((m_base_link *
-            yc_base_link) * v1) / v0)) + v12) + v13) - (v15 * v15))))
-        )
+        o19 = (-v9)
+        o21 = (1.0 / v19)
+        o22 = (1.0 / (_sqrt(((((v17 - v18) + v15) + v16) - (v20 * v20)))))
         return [
-            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
-            o19, v15, o21, o22
+            v0, v2, o2, o3, o4, o5, o6, v5, o8, o9, o10, v6, v7, o13, o14, v8, o16, o17, v9, o19,
+            v20, o21, o22
         ]
 
     return statements
@@ -2199,65 +2161,59 @@ def _closed_loop_rhs_core_statements(_k):
         v11 = y_r - y
         v12 = (v10 * v1) + (v11 * v4)
         v13 = (v1 * v7) + (v4 * v8)
-        v14 = (K1 * v12) + (v_r * v13)
-        v15 = a1_hat * v14
-        v16 = K2 * v_r
+        v14 = v13 * v_r
+        v15 = (K1 * v12) + v14
+        v16 = a1_hat * v15
         v17 = (v11 * v1) - (v10 * v4)
-        v18 = (w_r + (h3 * v9)) + (v16 * v17)
-        v19 = a2_hat * v18
-        v20 = v15 - v19
-        v21 = nu_wheel_left_joint - v20
-        v22 = (gamma1 * v14) * v12
-        v23 = v_r * v7
-        v24 = v23 - v3
-        v25 = v4 * v6
-        v26 = v_r * v8
-        v27 = v26 - v5
-        v28 = v1 * v6
-        v29 = v7 * w_r
-        v30 = v8 * w_r
-        v31 = (
-            a1_hat * ((K1 * (((v1 * v24) - (v10 * v25)) + ((v4 * v27) + (v11 * v28)))) + ((v13 *
-            v_r_dot) + (v_r * (((v8 * v28) + (v4 * v29)) - ((v7 * v25) + (v1 * v30))))))
+        v18 = K2 * v17
+        v19 = (w_r + (h3 * v9)) + (v18 * v_r)
+        v20 = a2_hat * v19
+        v21 = v16 - v20
+        v22 = nu_wheel_left_joint - v21
+        v23 = (v12 * gamma1) * v15
+        v24 = w_r - v6
+        v25 = (
+            (v15 * v23) + (a1_hat * ((K1 * (((v14 + (v17 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r *
+            (v9 * v24)) + (v13 * v_r_dot))))
         )
-        v32 = (v14 * v22) + v31
-        v33 = (1.0 + (h5 * a2_hat))
-        v34 = (
-            ((h4 * v9) * v18) + (_where((delta < a2_hat), 0.0, ((v33 * v33) * (1.0 + ((h6 * (v9 *
-            v9)) * (v18 * v18))))))
+        v26 = (1.0 + (h5 * a2_hat))
+        v27 = (
+            ((h4 * v9) * v19) + (_where((delta < a2_hat), 0.0, ((v26 * v26) * (1.0 + ((h6 * (v9 *
+            v9)) * (v19 * v19))))))
         )
+        v28 = (
+            (v19 * v27) + (a2_hat * ((w_r_dot - (h3 * (v13 * v24))) + ((v_r * (K2 * ((((v3 * v4) -
+            (v12 * v6)) - (v9 * v_r)) - (v5 * v1)))) + (v18 * v_r_dot))))
+        )
+        v29 = v25 - v28
+        v30 = v25 + v28
+        v31 = (h7 * v29) + (h8 * v30)
+        v32 = (h10 * (x_ - x_r)) * v1
+        v33 = (h10 * (y - y_r)) * v4
+        v34 = v16 + v20
         v35 = (
-            (w_r_dot + (h3 * (((v7 * v28) - (v4 * v30)) - ((v1 * v29) - (v8 * v25))))) + ((v17 * (K2
-            * v_r_dot)) + (v16 * (((v1 * v27) - (v11 * v25)) - ((v4 * v24) + (v10 * v28)))))
-        )
-        v36 = (v18 * v34) + (a2_hat * v35)
-        v37 = v32 - v36
-        v38 = v32 + v36
-        v39 = (h7 * v37) + (h8 * v38)
-        v40 = (h10 * (x_ - x_r)) * v1
-        v41 = (h10 * (y - y_r)) * v4
-        v42 = v15 + v19
-        v43 = (
-            ((((((((h12 * v9) + (h9 * v21)) + (v37 * p1_hat)) + (p2_hat * v39)) + v40) + v41) +
-            ((h11 * v37) * p3_hat)) + (((h11 * v42) * p4_hat) * v6)) + ((h15 * nu_wheel_right_joint)
+            ((((((((h12 * v9) + (h9 * v22)) + (v29 * p1_hat)) + (p2_hat * v31)) + v32) + v33) +
+            ((h11 * v29) * p3_hat)) + (((h11 * v34) * p4_hat) * v6)) + ((h15 * nu_wheel_right_joint)
             * v6)
         )
-        v44 = v43 * h21
-        v45 = nu_wheel_right_joint - v42
-        v46 = (h7 * v38) + (h8 * v37)
-        v47 = (
-            ((((((((h14 * v9) + (h9 * v45)) + (v38 * p1_hat)) + (p2_hat * v46)) + v40) + v41) +
-            ((h13 * v38) * p3_hat)) + (((h13 * v20) * p4_hat) * v6)) + ((h16 * nu_wheel_left_joint)
+        v36 = v35 * h21
+        v37 = nu_wheel_right_joint - v34
+        v38 = (h7 * v30) + (h8 * v29)
+        v39 = (
+            ((((((((h14 * v9) + (h9 * v37)) + (v30 * p1_hat)) + (p2_hat * v38)) + v32) + v33) +
+            ((h13 * v30) * p3_hat)) + (((h13 * v21) * p4_hat) * v6)) + ((h16 * nu_wheel_left_joint)
             * v6)
         )
-        v48 = ((v47 - (h20 * v44)) * h22) * h22
-        o5 = ((v44 - (h20 * v48)) * h21)
-        o12 = (((h17 * v37) * v21) + ((h17 * v38) * v45))
-        o13 = (((h17 * v21) * v39) + ((h17 * v45) * v46))
-        o14 = (((h18 * v38) * v45) + ((h19 * v37) * v21))
-        o15 = ((((h18 * v20) * v6) * v45) + (((h19 * v42) * v6) * v21))
+        v40 = ((v39 - (h20 * v36)) * h22) * h22
+        o5 = ((v36 - (h20 * v40)) * h21)
+        o7 = (v_r * v7)
+        o8 = (v_r * v8)
+        o12 = (((h17 * v29) * v22) + ((h17 * v30) * v37))
+        o13 = (((h17 * v22) * v31) + ((h17 * v37) * v38))
+        o14 = (((h18 * v30) * v37) + ((h19 * v29) * v22))
+        o15 = ((((h18 * v21) * v6) * v37) + (((h19 * v34) * v6) * v22))
         return [
-            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v48, v23, v26, w_r, v22, v34,
+            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v40, o7, o8, w_r, v23, v27,
             o12, o13, o14, o15
         ]
 
@@ -2362,100 +2318,91 @@ def _closed_loop_outputs_statements(_k):
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
-        v6 = _cos(phi_r)
-        v7 = v1 * v6
-        v8 = _sin(phi_r)
-        v9 = v3 * v8
-        v10 = v7 + v9
-        v11 = (K1 * v4) + (v_r * v10)
-        v12 = a1_hat * v11
-        v13 = (v6 * v3) - (v1 * v8)
-        v14 = K2 * v_r
-        v15 = (w_r - (K3 * v13)) + (v14 * v5)
-        v16 = a2_hat * v15
-        v17 = v12 - v16
-        v18 = v12 + v16
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = v7 * v_r
+        v9 = (K1 * v4) + v8
+        v10 = a1_hat * v9
+        v11 = _sin(v6)
+        v12 = K2 * v5
+        v13 = (w_r - (K3 * v11)) + (v12 * v_r)
+        v14 = a2_hat * v13
+        v15 = v10 - v14
+        v16 = v10 + v14
+        v17 = nu_wheel_right_joint * r_wheel_joint
+        v18 = 2.0 * b_wheel_joint
         v19 = nu_wheel_left_joint * r_wheel_joint
-        v20 = nu_wheel_right_joint * r_wheel_joint
-        v21 = (v_r * v6) - ((0.5 * (v19 * v1)) + (0.5 * (v20 * v1)))
-        v22 = 2.0 * b_wheel_joint
-        v23 = (v20 / v22) - (v19 / v22)
-        v24 = v3 * v23
-        v25 = (v_r * v8) - ((0.5 * (v19 * v3)) + (0.5 * (v20 * v3)))
-        v26 = v1 * v23
-        v27 = v6 * w_r
-        v28 = v8 * w_r
-        v29 = (
-            (v11 * ((gamma1 * v11) * v4)) + (a1_hat * ((K1 * (((v1 * v21) - (v0 * v24)) + ((v3 *
-            v25) + (v2 * v26)))) + ((v10 * v_r_dot) + (v_r * (((v8 * v26) + (v3 * v27)) - ((v6 *
-            v24) + (v1 * v28)))))))
+        v20 = (v17 / v18) - (v19 / v18)
+        v21 = (0.5 * (v19 * v1)) + (0.5 * (v17 * v1))
+        v22 = (0.5 * (v19 * v3)) + (0.5 * (v17 * v3))
+        v23 = w_r - v20
+        v24 = (
+            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * (((v8 + (v5 * v20)) - (v21 * v1)) - (v22
+            * v3))) + ((v_r * (v11 * v23)) + (v7 * v_r_dot))))
         )
-        v30 = (1.0 - (a2_hat / delta))
-        v31 = (
-            (w_r_dot - (K3 * (((v6 * v26) - (v3 * v28)) - ((v1 * v27) - (v8 * v24))))) + ((v5 * (K2
-            * v_r_dot)) + (v14 * (((v1 * v25) - (v2 * v24)) - ((v3 * v21) + (v0 * v26)))))
+        v25 = (1.0 - (a2_hat / delta))
+        v26 = (
+            (v13 * ((_where((delta < a2_hat), 0.0, ((v25 * v25) * (1.0 + ((((v11 * v11) * (gamma2 *
+            gamma2)) * (v13 * v13)) / (K2 * K2)))))) - (((v11 * gamma2) * v13) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v7 * v23))) + ((v_r * (K2 * ((((v21 * v3) - (v4 * v20)) - (v11 *
+            v_r)) - (v22 * v1)))) + (v12 * v_r_dot))))
         )
-        v32 = (
-            (v15 * ((_where((delta < a2_hat), 0.0, ((v30 * v30) * (1.0 + ((((gamma2 * gamma2) * (v13
-            * v13)) * (v15 * v15)) / (K2 * K2)))))) - (((gamma2 * v13) * v15) / K2))) + (a2_hat *
-            v31)
-        )
-        v33 = v29 - v32
-        v34 = r_wheel_joint * r_wheel_joint
-        v35 = b_wheel_joint * b_wheel_joint
-        v36 = (v33 * v34) / v35
-        v37 = v29 + v32
-        v38 = (v37 * v34) / v35
-        v39 = nu_wheel_left_joint - v17
-        v40 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
-        v41 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
-        v42 = (r_wheel_joint * v13) / ((2.0 * K2) * b_wheel_joint)
-        v43 = (
-            (((((((v33 * p1_hat) + (p2_hat * (v36 - v38))) - (k_d * v39)) - v40) - v41) + (((v33 *
-            p3_hat) * v34) / b_wheel_joint)) + v42) + ((((v18 * p4_hat) * v23) * v34) /
+        v27 = v24 - v26
+        v28 = r_wheel_joint * r_wheel_joint
+        v29 = b_wheel_joint * b_wheel_joint
+        v30 = (v27 * v28) / v29
+        v31 = v24 + v26
+        v32 = (v31 * v28) / v29
+        v33 = nu_wheel_left_joint - v15
+        v34 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
+        v35 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
+        v36 = (r_wheel_joint * v11) / ((2.0 * K2) * b_wheel_joint)
+        v37 = (
+            (((((((v27 * p1_hat) + (p2_hat * (v30 - v32))) - (k_d * v33)) - v34) - v35) + (((v27 *
+            p3_hat) * v28) / b_wheel_joint)) + v36) + ((((v16 * p4_hat) * v20) * v28) /
             b_wheel_joint)
         )
-        v44 = nu_wheel_right_joint - v18
-        v45 = (
-            (((((((v37 * p1_hat) + (p2_hat * (v38 - v36))) - (k_d * v44)) - v40) - v41) - (((v37 *
-            p3_hat) * v34) / b_wheel_joint)) - v42) - ((((v17 * p4_hat) * v23) * v34) /
+        v38 = nu_wheel_right_joint - v16
+        v39 = (
+            (((((((v31 * p1_hat) + (p2_hat * (v32 - v30))) - (k_d * v38)) - v34) - v35) - (((v31 *
+            p3_hat) * v28) / b_wheel_joint)) - v36) - ((((v15 * p4_hat) * v20) * v28) /
             b_wheel_joint)
         )
-        v46 = xc_base_link * xc_base_link
-        v47 = yc_base_link * yc_base_link
-        v48 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v46)) +
-            (m_base_link * v47)) - (m_base_link * v35)))
+        v40 = xc_base_link * xc_base_link
+        v41 = yc_base_link * yc_base_link
+        v42 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v40)) +
+            (m_base_link * v41)) - (m_base_link * v29)))
         )
-        v49 = m_base_link * yc_base_link
-        v50 = (p3_hat - (0.5 * v49))
-        v51 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-        v52 = m_wheel_link * v34
-        v53 = m_base_link * v34
-        v54 = (((p1_hat - Ia_wheel_link) - v52) - (0.5 * v53))
-        v55 = 0.25 * v53
-        v56 = (Id_wheel_link * v34) / (2.0 * v35)
-        v57 = 4.0 * v35
-        v58 = (I_base_link * v34) / v57
-        v59 = (((Ia_wheel_link + v52) + v55) + v56) + v58
-        v60 = (v49 * v34) / v22
-        v61 = (v53 * v46) / v57
-        v62 = (v53 * v47) / v57
-        v63 = (((v55 - v56) - v58) - v61) - v62
-        v64 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + (((((v48 * v48)
-            + (v50 * v50)) + (v51 * v51)) + (v54 * v54)) / (2.0 * gamma))) + (0.5 * (v39 * ((v39 *
-            (((v59 + v60) + v61) + v62)) + (v44 * v63))))
+        v43 = m_base_link * yc_base_link
+        v44 = (p3_hat - (0.5 * v43))
+        v45 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v46 = m_wheel_link * v28
+        v47 = m_base_link * v28
+        v48 = (((p1_hat - Ia_wheel_link) - v46) - (0.5 * v47))
+        v49 = 0.25 * v47
+        v50 = (Id_wheel_link * v28) / (2.0 * v29)
+        v51 = 4.0 * v29
+        v52 = (I_base_link * v28) / v51
+        v53 = (((Ia_wheel_link + v46) + v49) + v50) + v52
+        v54 = (v43 * v28) / v18
+        v55 = (v47 * v40) / v51
+        v56 = (v47 * v41) / v51
+        v57 = (((v49 - v50) - v52) - v55) - v56
+        v58 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v42 * v42) + (v44
+            * v44)) + (v45 * v45)) + (v48 * v48)) / (2.0 * gamma))) + (0.5 * (v33 * ((v33 * (((v53 +
+            v54) + v55) + v56)) + (v38 * v57))))
         )
-        v65 = (a1_hat - (1.0 / r_wheel_joint))
-        v66 = (a2_hat - (b_wheel_joint / r_wheel_joint))
-        v67 = (
-            ((v64 + (0.5 * (v44 * ((v39 * v63) + (v44 * (((v59 - v60) + v61) + v62)))))) +
-            ((r_wheel_joint * (v65 * v65)) / (2.0 * gamma1))) + ((r_wheel_joint * (v66 * v66)) /
-            (v22 * gamma2))
+        v59 = (a1_hat - (1.0 / r_wheel_joint))
+        v60 = (a2_hat - (b_wheel_joint / r_wheel_joint))
+        v61 = (
+            ((v58 + (0.5 * (v38 * ((v33 * v57) + (v38 * (((v53 - v54) + v55) + v56)))))) +
+            ((r_wheel_joint * (v59 * v59)) / (2.0 * gamma1))) + ((r_wheel_joint * (v60 * v60)) /
+            (v18 * gamma2))
         )
         o2 = (phi_r - phi)
-        return [v4, v5, o2, v17, v18, v43, v45, v67]
+        return [v4, v5, o2, v15, v16, v37, v39, v61]
 
     return statements
 
@@ -2546,8 +2493,8 @@ def _V2_statements(_k):
         v16 = m_wheel_link * v15
         v17 = m_base_link * v15
         v18 = (((p1_hat - Ia_wheel_link) - v16) - (0.5 * v17))
-        v19 = a1_hat * ((K1 * v4) + (v_r * v7))
-        v20 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v19 = a1_hat * ((K1 * v4) + (v7 * v_r))
+        v20 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
         v21 = nu_wheel_left_joint - (v19 - v20)
         v22 = 0.25 * v17
         v23 = (Id_wheel_link * v15) / (2.0 * v10)

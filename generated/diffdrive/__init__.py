@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 403fbec3f4ec3847
+Model inputs digest: 31b197a41cacf9a8
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive"
-DIGEST = "403fbec3f4ec3847"
+DIGEST = "31b197a41cacf9a8"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.c", "diffdrive.h", "diffdrive.pc.in", "diffdrive.xml", "diffdrive_batch.c", "diffdrive_casadi.json", "diffdrive_pymodule.c")
-CONTENTS = "a349fcecfece8de6"
+CONTENTS = "296558b7e9a47691"
 
 ROBOT_NAME = "diffdrive"
 
@@ -206,19 +206,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 65,
     "errors": 11,
     "nu_c": 25,
-    "nu_c_dot": 103,
+    "nu_c_dot": 78,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 145,
+    "tau": 120,
     "theta_hat_dot": 41,
-    "p_hat_dot": 126,
+    "p_hat_dot": 101,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 237,
-    "closed_loop_outputs": 271,
+    "closed_loop_rhs": 219,
+    "closed_loop_outputs": 245,
     "V2": 136,
 }
 
@@ -1133,37 +1133,28 @@ def _nu_c_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
-        )
-        o0 = (v15 + v22)
-        o1 = (v15 - v22)
+        o0 = (v12 + v16)
+        o1 = (v12 - v16)
         return [o0, o1]
 
     return statements
@@ -1403,54 +1394,45 @@ def _tau_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
+        v17 = v12 + v16
+        v18 = v12 - v16
+        v19 = a1_hat * v8
+        v20 = a2_hat * v14
+        v21 = v19 + v20
+        v22 = v19 - v20
+        v23 = x - x_r
+        v24 = y - y_r
+        v25 = (
+            ((((((v17 * p1_hat) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) + ((v22 * p3_hat) *
+            phi_dot)) - ((theta11_hat * v23) * v1)) - ((theta11_hat * v24) * v3)) - ((theta12_hat *
+            v10) / K2)
         )
-        v23 = v15 + v22
-        v24 = v15 - v22
-        v25 = a1_hat * v8
-        v26 = a2_hat * v19
-        v27 = v25 + v26
-        v28 = v25 - v26
-        v29 = x - x_r
-        v30 = y - y_r
-        v31 = (
-            ((((((v23 * p1_hat) + (v24 * p2_hat)) - (k_d * (nu1 - v27))) + ((v28 * p3_hat) *
-            phi_dot)) - ((theta11_hat * v29) * v1)) - ((theta11_hat * v30) * v3)) - ((theta12_hat *
-            v16) / K2)
-        )
-        v32 = (
-            ((((((v23 * p2_hat) + (v24 * p1_hat)) - (k_d * (nu2 - v28))) + ((theta22_hat * v16) /
-            K2)) - ((v27 * p3_hat) * phi_dot)) - ((theta21_hat * v29) * v1)) - ((theta21_hat * v30)
+        v26 = (
+            ((((((v17 * p2_hat) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) + ((theta22_hat * v10) /
+            K2)) - ((v21 * p3_hat) * phi_dot)) - ((theta21_hat * v23) * v1)) - ((theta21_hat * v24)
             * v3)
         )
-        return [v31, v32]
+        return [v25, v26]
 
     return statements
 
@@ -1541,9 +1523,9 @@ def _theta_hat_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = phi - phi_r
-        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + ((_cos(v4)) * v_r))
         v6 = _sin(v4)
-        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
         v8 = lambda_ * (nu1 - (v5 + v7))
         v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
         v10 = lambda_ * (nu2 - (v5 - v7))
@@ -1637,46 +1619,37 @@ def _p_hat_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
-        )
-        v23 = gamma * (v15 + v22)
-        v24 = a1_hat * v8
-        v25 = a2_hat * v19
-        v26 = v24 + v25
-        v27 = nu1 - v26
-        v28 = gamma * (v15 - v22)
-        v29 = v24 - v25
-        v30 = nu2 - v29
-        o0 = (-((v23 * v27) + (v28 * v30)))
-        o1 = (-((v23 * v30) + (v28 * v27)))
-        o2 = ((((gamma * v26) * phi_dot) * v30) - (((gamma * v29) * phi_dot) * v27))
+        v17 = gamma * (v12 + v16)
+        v18 = a1_hat * v8
+        v19 = a2_hat * v14
+        v20 = v18 + v19
+        v21 = nu1 - v20
+        v22 = gamma * (v12 - v16)
+        v23 = v18 - v19
+        v24 = nu2 - v23
+        o0 = (-((v17 * v21) + (v22 * v24)))
+        o1 = (-((v17 * v24) + (v22 * v21)))
+        o2 = ((((gamma * v20) * phi_dot) * v24) - (((gamma * v23) * phi_dot) * v21))
         return [o0, o1, o2]
 
     return statements
@@ -2083,36 +2056,34 @@ def _closed_loop_rhs_pre_statements(_k):
     def statements(params):
         b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, _, gamma2, gamma, lambda_, delta = params
         v0 = 2.0 * b
-        v1 = 1.0 / K2
-        v2 = r * r
-        v3 = 0.25 * (m_c * v2)
-        v4 = b * b
-        v5 = 2.0 * v4
-        v6 = 4.0 * v4
-        v7 = d * d
-        v8 = (
-            ((((I_w + (m_w * v2)) + v3) + ((I_m * v2) / v5)) + ((I_c * v2) / v6)) + (((m_c * v7) *
-            v2) / v6)
-        )
-        v9 = _sqrt(v8)
-        v10 = (((v3 - ((I_m * v2) / v5)) - ((I_c * v2) / v6)) - (((m_c * v7) * v2) / v6)) / v9
+        v1 = r / v0
+        v2 = 1.0 / K2
+        v3 = r * r
+        v4 = ((d * m_c) * v3) / v0
+        v5 = lambda_ / K2
+        v6 = 0.25 * (m_c * v3)
+        v7 = b * b
+        v8 = (I_m * v3) / (2.0 * v7)
+        v9 = 4.0 * v7
+        v10 = (I_c * v3) / v9
+        v11 = ((m_c * (d * d)) * v3) / v9
+        v12 = ((((I_w + (m_w * v3)) + v6) + v8) + v10) + v11
+        v13 = _sqrt(v12)
+        v14 = (((v6 - v8) - v10) - v11) / v13
         o0 = (0.5 * r)
-        o1 = (r / v0)
-        o2 = (-(r / v0))
+        o2 = (-v1)
         o3 = (-K3)
         o4 = (-(gamma2 / K2))
         o5 = (-(1.0 / delta))
         o6 = ((gamma2 * gamma2) / (K2 * K2))
         o7 = (-k_d)
-        o8 = (-v1)
-        o10 = (-(((d * m_c) * v2) / v0))
-        o11 = (((d * m_c) * v2) / v0)
-        o12 = (lambda_ / K2)
-        o13 = (-(lambda_ / K2))
+        o8 = (-v2)
+        o10 = (-v4)
+        o13 = (-v5)
         o14 = (-gamma)
-        o16 = (1.0 / v9)
-        o17 = (1.0 / (_sqrt((v8 - (v10 * v10)))))
-        return [o0, o1, o2, o3, o4, o5, o6, o7, o8, v1, o10, o11, o12, o13, o14, v10, o16, o17]
+        o16 = (1.0 / v13)
+        o17 = (1.0 / (_sqrt((v12 - (v14 * v14)))))
+        return [o0, v1, o2, o3, o4, o5, o6, o7, o8, v2, o10, v4, v5, o13, o14, v14, o16, o17]
 
     return statements
 
@@ -2144,69 +2115,62 @@ def _closed_loop_rhs_core_statements(_k):
         v10 = _cos(phi_r)
         v11 = _sin(phi_r)
         v12 = (v1 * v10) + (v4 * v11)
-        v13 = (K1 * v9) + (v_r * v12)
-        v14 = a1_hat * v13
-        v15 = (v10 * v4) - (v1 * v11)
-        v16 = K2 * v_r
+        v13 = v12 * v_r
+        v14 = (K1 * v9) + v13
+        v15 = a1_hat * v14
+        v16 = (v10 * v4) - (v1 * v11)
         v17 = (v8 * v1) - (v7 * v4)
-        v18 = (w_r + (h3 * v15)) + (v16 * v17)
-        v19 = a2_hat * v18
-        v20 = v14 + v19
-        v21 = nu1 - v20
-        v22 = (gamma1 * v13) * v9
-        v23 = v_r * v10
-        v24 = v23 - v3
-        v25 = v4 * v6
-        v26 = v_r * v11
-        v27 = v26 - v5
-        v28 = v1 * v6
-        v29 = v10 * w_r
-        v30 = v11 * w_r
-        v31 = (
-            a1_hat * ((K1 * (((v1 * v24) - (v7 * v25)) + ((v4 * v27) + (v8 * v28)))) + ((v12 *
-            v_r_dot) + (v_r * (((v11 * v28) + (v4 * v29)) - ((v10 * v25) + (v1 * v30))))))
+        v18 = K2 * v17
+        v19 = (w_r + (h3 * v16)) + (v18 * v_r)
+        v20 = a2_hat * v19
+        v21 = v15 + v20
+        v22 = nu1 - v21
+        v23 = (v9 * gamma1) * v14
+        v24 = w_r - v6
+        v25 = (
+            (v14 * v23) + (a1_hat * ((K1 * (((v13 + (v17 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r *
+            (v16 * v24)) + (v12 * v_r_dot))))
         )
-        v32 = (v13 * v22) + v31
-        v33 = (1.0 + (h5 * a2_hat))
+        v26 = (1.0 + (h5 * a2_hat))
+        v27 = (
+            ((h4 * v16) * v19) + (_where((delta < a2_hat), 0.0, ((v26 * v26) * (1.0 + ((h6 * (v16 *
+            v16)) * (v19 * v19))))))
+        )
+        v28 = (
+            (v19 * v27) + (a2_hat * ((w_r_dot - (h3 * (v12 * v24))) + ((v_r * (K2 * ((((v3 * v4) -
+            (v9 * v6)) - (v16 * v_r)) - (v5 * v1)))) + (v18 * v_r_dot))))
+        )
+        v29 = v25 + v28
+        v30 = v25 - v28
+        v31 = v15 - v20
+        v32 = x_ - x_r
+        v33 = y - y_r
         v34 = (
-            ((h4 * v15) * v18) + (_where((delta < a2_hat), 0.0, ((v33 * v33) * (1.0 + ((h6 * (v15 *
-            v15)) * (v18 * v18))))))
+            ((((((h7 * v22) + (v29 * p1_hat)) + (v30 * p2_hat)) + ((h8 * theta12_hat) * v16)) +
+            ((v31 * p3_hat) * v6)) - ((theta11_hat * v32) * v1)) - ((theta11_hat * v33) * v4)
         )
-        v35 = (
-            (w_r_dot + (h3 * (((v10 * v28) - (v4 * v30)) - ((v1 * v29) - (v11 * v25))))) + ((v17 *
-            (K2 * v_r_dot)) + (v16 * (((v1 * v27) - (v8 * v25)) - ((v4 * v24) + (v7 * v28)))))
+        v35 = (v34 + ((h10 * nu2) * v6)) * h16
+        v36 = nu2 - v31
+        v37 = (
+            ((((((h7 * v36) + (v29 * p2_hat)) + (v30 * p1_hat)) + ((h9 * theta22_hat) * v16)) -
+            ((v21 * p3_hat) * v6)) - ((theta21_hat * v32) * v1)) - ((theta21_hat * v33) * v4)
         )
-        v36 = (v18 * v34) + (a2_hat * v35)
-        v37 = v32 + v36
-        v38 = v32 - v36
-        v39 = v14 - v19
-        v40 = x_ - x_r
-        v41 = y - y_r
-        v42 = (
-            ((((((h7 * v21) + (v37 * p1_hat)) + (v38 * p2_hat)) + ((h8 * theta12_hat) * v15)) +
-            ((v39 * p3_hat) * v6)) - ((theta11_hat * v40) * v1)) - ((theta11_hat * v41) * v4)
-        )
-        v43 = (v42 + ((h10 * nu2) * v6)) * h16
-        v44 = nu2 - v39
-        v45 = (
-            ((((((h7 * v44) + (v37 * p2_hat)) + (v38 * p1_hat)) + ((h9 * theta22_hat) * v15)) -
-            ((v20 * p3_hat) * v6)) - ((theta21_hat * v40) * v1)) - ((theta21_hat * v41) * v4)
-        )
-        v46 = (((v45 + ((h11 * nu1) * v6)) - (h15 * v43)) * h17) * h17
-        v47 = (v40 * v1) + (v41 * v4)
-        v48 = h14 * v37
-        v49 = h14 * v38
-        o5 = ((v43 - (h15 * v46)) * h16)
-        o12 = ((lambda_ * v21) * v47)
-        o13 = ((h12 * v21) * v15)
-        o14 = ((lambda_ * v44) * v47)
-        o15 = ((h13 * v44) * v15)
-        o16 = ((v48 * v21) + (v49 * v44))
-        o17 = ((v48 * v44) + (v49 * v21))
-        o18 = ((((h14 * v39) * v6) * v21) + (((gamma * v20) * v6) * v44))
+        v38 = (((v37 + ((h11 * nu1) * v6)) - (h15 * v35)) * h17) * h17
+        v39 = (v32 * v1) + (v33 * v4)
+        v40 = h14 * v29
+        v41 = h14 * v30
+        o5 = ((v35 - (h15 * v38)) * h16)
+        o7 = (v_r * v10)
+        o8 = (v_r * v11)
+        o12 = ((lambda_ * v22) * v39)
+        o13 = ((h12 * v22) * v16)
+        o14 = ((lambda_ * v36) * v39)
+        o15 = ((h13 * v36) * v16)
+        o16 = ((v40 * v22) + (v41 * v36))
+        o17 = ((v40 * v36) + (v41 * v22))
+        o18 = ((((h14 * v31) * v6) * v22) + (((gamma * v21) * v6) * v36))
         return [
-            v3, v5, v6, nu1, nu2, o5, v46, v23, v26, w_r, v22, v34, o12, o13, o14, o15, o16, o17,
-            o18
+            v3, v5, v6, nu1, nu2, o5, v38, o7, o8, w_r, v23, v27, o12, o13, o14, o15, o16, o17, o18
         ]
 
     return statements
@@ -2308,97 +2272,88 @@ def _closed_loop_outputs_statements(_k):
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
-        v6 = _cos(phi_r)
-        v7 = v1 * v6
-        v8 = _sin(phi_r)
-        v9 = v3 * v8
-        v10 = v7 + v9
-        v11 = (K1 * v4) + (v_r * v10)
-        v12 = a1_hat * v11
-        v13 = (v6 * v3) - (v1 * v8)
-        v14 = K2 * v_r
-        v15 = (w_r - (K3 * v13)) + (v14 * v5)
-        v16 = a2_hat * v15
-        v17 = v12 + v16
-        v18 = v12 - v16
-        v19 = nu1 * r
-        v20 = nu2 * r
-        v21 = (v_r * v6) - ((0.5 * (v19 * v1)) + (0.5 * (v20 * v1)))
-        v22 = 2.0 * b
-        v23 = (v19 / v22) - (v20 / v22)
-        v24 = v3 * v23
-        v25 = (v_r * v8) - ((0.5 * (v19 * v3)) + (0.5 * (v20 * v3)))
-        v26 = v1 * v23
-        v27 = v6 * w_r
-        v28 = v8 * w_r
-        v29 = (
-            (v11 * ((gamma1 * v11) * v4)) + (a1_hat * ((K1 * (((v1 * v21) - (v0 * v24)) + ((v3 *
-            v25) + (v2 * v26)))) + ((v10 * v_r_dot) + (v_r * (((v8 * v26) + (v3 * v27)) - ((v6 *
-            v24) + (v1 * v28)))))))
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = v7 * v_r
+        v9 = (K1 * v4) + v8
+        v10 = a1_hat * v9
+        v11 = _sin(v6)
+        v12 = K2 * v5
+        v13 = (w_r - (K3 * v11)) + (v12 * v_r)
+        v14 = a2_hat * v13
+        v15 = v10 + v14
+        v16 = v10 - v14
+        v17 = nu1 * r
+        v18 = 2.0 * b
+        v19 = nu2 * r
+        v20 = (v17 / v18) - (v19 / v18)
+        v21 = (0.5 * (v17 * v1)) + (0.5 * (v19 * v1))
+        v22 = (0.5 * (v17 * v3)) + (0.5 * (v19 * v3))
+        v23 = w_r - v20
+        v24 = (
+            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * (((v8 + (v5 * v20)) - (v21 * v1)) - (v22
+            * v3))) + ((v_r * (v11 * v23)) + (v7 * v_r_dot))))
         )
-        v30 = (1.0 - (a2_hat / delta))
-        v31 = (
-            (w_r_dot - (K3 * (((v6 * v26) - (v3 * v28)) - ((v1 * v27) - (v8 * v24))))) + ((v5 * (K2
-            * v_r_dot)) + (v14 * (((v1 * v25) - (v2 * v24)) - ((v3 * v21) + (v0 * v26)))))
+        v25 = (1.0 - (a2_hat / delta))
+        v26 = (
+            (v13 * ((_where((delta < a2_hat), 0.0, ((v25 * v25) * (1.0 + ((((v11 * v11) * (gamma2 *
+            gamma2)) * (v13 * v13)) / (K2 * K2)))))) - (((v11 * gamma2) * v13) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v7 * v23))) + ((v_r * (K2 * ((((v21 * v3) - (v4 * v20)) - (v11 *
+            v_r)) - (v22 * v1)))) + (v12 * v_r_dot))))
         )
+        v27 = v24 + v26
+        v28 = v24 - v26
+        v29 = nu1 - v15
+        v30 = x_ - x_r
+        v31 = y - y_r
         v32 = (
-            (v15 * ((_where((delta < a2_hat), 0.0, ((v30 * v30) * (1.0 + ((((gamma2 * gamma2) * (v13
-            * v13)) * (v15 * v15)) / (K2 * K2)))))) - (((gamma2 * v13) * v15) / K2))) + (a2_hat *
-            v31)
+            ((((((v27 * p1_hat) + (v28 * p2_hat)) - (k_d * v29)) + ((v16 * p3_hat) * v20)) -
+            ((theta11_hat * v30) * v1)) - ((theta11_hat * v31) * v3)) - ((theta12_hat * v11) / K2)
         )
-        v33 = v29 + v32
-        v34 = v29 - v32
-        v35 = nu1 - v17
-        v36 = x_ - x_r
-        v37 = y - y_r
-        v38 = (
-            ((((((v33 * p1_hat) + (v34 * p2_hat)) - (k_d * v35)) + ((v18 * p3_hat) * v23)) -
-            ((theta11_hat * v36) * v1)) - ((theta11_hat * v37) * v3)) - ((theta12_hat * v13) / K2)
+        v33 = nu2 - v16
+        v34 = (
+            ((((((v27 * p2_hat) + (v28 * p1_hat)) - (k_d * v33)) + ((theta22_hat * v11) / K2)) -
+            ((v15 * p3_hat) * v20)) - ((theta21_hat * v30) * v1)) - ((theta21_hat * v31) * v3)
         )
-        v39 = nu2 - v18
-        v40 = (
-            ((((((v33 * p2_hat) + (v34 * p1_hat)) - (k_d * v39)) + ((theta22_hat * v13) / K2)) -
-            ((v17 * p3_hat) * v23)) - ((theta21_hat * v36) * v1)) - ((theta21_hat * v37) * v3)
+        v35 = r * r
+        v36 = I_c * v35
+        v37 = b * b
+        v38 = m_c * v37
+        v39 = m_c * (d * d)
+        v40 = v39 * v35
+        v41 = 4.0 * v37
+        v42 = (
+            p1_hat - ((((((v36 + ((2.0 * I_m) * v35)) + ((4.0 * I_w) * v37)) + (v38 * v35)) + v40) +
+            (((4.0 * m_w) * v37) * v35)) / v41)
         )
-        v41 = r * r
-        v42 = I_c * v41
-        v43 = b * b
-        v44 = m_c * v43
-        v45 = m_c * (d * d)
-        v46 = v45 * v41
-        v47 = 4.0 * v43
-        v48 = (
-            p1_hat - ((((((v42 + ((2.0 * I_m) * v41)) + ((4.0 * I_w) * v43)) + (v44 * v41)) + v46) +
-            (((4.0 * m_w) * v43) * v41)) / v47)
+        v43 = (p2_hat - ((v35 * (((((-2.0) * I_m) - I_c) + v38) - v39)) / v41))
+        v44 = (p3_hat - (((d * m_c) * v35) / v18))
+        v45 = 0.5 * r
+        v46 = (theta11_hat - v45)
+        v47 = r / v18
+        v48 = (theta12_hat - v47)
+        v49 = (theta21_hat - v45)
+        v50 = (theta22_hat - v47)
+        v51 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v42 * v42) + (v43 *
+            v43)) + (v44 * v44)) / (2.0 * gamma))) + (((((v46 * v46) + (v48 * v48)) + (v49 * v49)) +
+            (v50 * v50)) / (2.0 * lambda_))
         )
-        v49 = (p2_hat - ((v41 * (((((-2.0) * I_m) - I_c) + v44) - v45)) / v47))
-        v50 = (p3_hat - (((d * m_c) * v41) / v22))
-        v51 = 0.5 * r
-        v52 = (theta11_hat - v51)
-        v53 = r / v22
-        v54 = (theta12_hat - v53)
-        v55 = (theta21_hat - v51)
-        v56 = (theta22_hat - v53)
-        v57 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + ((((v48 * v48) +
-            (v49 * v49)) + (v50 * v50)) / (2.0 * gamma))) + (((((v52 * v52) + (v54 * v54)) + (v55 *
-            v55)) + (v56 * v56)) / (2.0 * lambda_))
-        )
-        v58 = 0.25 * (m_c * v41)
-        v59 = (I_m * v41) / (2.0 * v43)
-        v60 = v42 / v47
-        v61 = v46 / v47
-        v62 = ((((I_w + (m_w * v41)) + v58) + v59) + v60) + v61
-        v63 = ((v58 - v59) - v60) - v61
-        v64 = (a1_hat - (1.0 / r))
-        v65 = (a2_hat - (b / r))
-        v66 = (
-            (((v57 + (0.5 * (v35 * ((v35 * v62) + (v39 * v63))))) + (0.5 * (v39 * ((v35 * v63) +
-            (v39 * v62))))) + ((r * (v64 * v64)) / (2.0 * gamma1))) + ((r * (v65 * v65)) / (v22 *
+        v52 = 0.25 * (m_c * v35)
+        v53 = (I_m * v35) / (2.0 * v37)
+        v54 = v36 / v41
+        v55 = v40 / v41
+        v56 = ((((I_w + (m_w * v35)) + v52) + v53) + v54) + v55
+        v57 = ((v52 - v53) - v54) - v55
+        v58 = (a1_hat - (1.0 / r))
+        v59 = (a2_hat - (b / r))
+        v60 = (
+            (((v51 + (0.5 * (v29 * ((v29 * v56) + (v33 * v57))))) + (0.5 * (v33 * ((v29 * v57) +
+            (v33 * v56))))) + ((r * (v58 * v58)) / (2.0 * gamma1))) + ((r * (v59 * v59)) / (v18 *
             gamma2))
         )
         o2 = (phi_r - phi)
-        return [v4, v5, o2, v17, v18, v38, v40, v66]
+        return [v4, v5, o2, v15, v16, v32, v34, v60]
 
     return statements
 
@@ -2497,8 +2452,8 @@ def _V2_statements(_k):
             v16)) + (v18 * v18)) / (2.0 * gamma))) + (((((v20 * v20) + (v22 * v22)) + (v23 * v23)) +
             (v24 * v24)) / (2.0 * lambda_))
         )
-        v26 = a1_hat * ((K1 * v4) + (v_r * v7))
-        v27 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v26 = a1_hat * ((K1 * v4) + (v7 * v_r))
+        v27 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
         v28 = nu1 - (v26 + v27)
         v29 = 0.25 * (m_c * v8)
         v30 = (I_m * v8) / (2.0 * v10)

@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.
 
-Model inputs digest: 13310cbb62a78b60
+Model inputs digest: 25eb9117b675bcfd
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
-DIGEST = "13310cbb62a78b60"
+DIGEST = "25eb9117b675bcfd"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive_incline.c", "diffdrive_incline.h", "diffdrive_incline.pc.in", "diffdrive_incline_batch.c", "diffdrive_incline_casadi.json", "diffdrive_incline_pymodule.c")
-CONTENTS = "e3919c075f654bd9"
+CONTENTS = "e9d5c5ec40daae36"
 
 ROBOT_NAME = "diffdrive_incline"
 
@@ -210,19 +210,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 87,
     "errors": 11,
     "nu_c": 25,
-    "nu_c_dot": 103,
+    "nu_c_dot": 78,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 156,
+    "tau": 131,
     "theta_hat_dot": 41,
-    "p_hat_dot": 141,
+    "p_hat_dot": 116,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 283,
-    "closed_loop_outputs": 294,
+    "closed_loop_rhs": 265,
+    "closed_loop_outputs": 268,
     "V2": 148,
 }
 
@@ -1165,37 +1165,28 @@ def _nu_c_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
-        )
-        o0 = (v15 + v22)
-        o1 = (v15 - v22)
+        o0 = (v12 + v16)
+        o1 = (v12 - v16)
         return [o0, o1]
 
     return statements
@@ -1435,58 +1426,49 @@ def _tau_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
+        v17 = v12 + v16
+        v18 = v12 - v16
+        v19 = a1_hat * v8
+        v20 = a2_hat * v14
+        v21 = v19 + v20
+        v22 = v19 - v20
+        v23 = x - x_r
+        v24 = y - y_r
+        v25 = (
+            ((((((v17 * p1_hat) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) + ((v22 * p3_hat) *
+            phi_dot)) - ((theta11_hat * v23) * v1)) - ((theta11_hat * v24) * v3)) - ((theta12_hat *
+            v10) / K2)
         )
-        v23 = v15 + v22
-        v24 = v15 - v22
-        v25 = a1_hat * v8
-        v26 = a2_hat * v19
-        v27 = v25 + v26
-        v28 = v25 - v26
-        v29 = x - x_r
-        v30 = y - y_r
-        v31 = (
-            ((((((v23 * p1_hat) + (v24 * p2_hat)) - (k_d * (nu1 - v27))) + ((v28 * p3_hat) *
-            phi_dot)) - ((theta11_hat * v29) * v1)) - ((theta11_hat * v30) * v3)) - ((theta12_hat *
-            v16) / K2)
-        )
-        v32 = _sin(alpha)
-        v33 = ((g * p4_hat) * v32) * v3
-        v34 = ((g * p5_hat) * v1) * v32
-        v35 = (
-            ((((((v23 * p2_hat) + (v24 * p1_hat)) - (k_d * (nu2 - v28))) + ((theta22_hat * v16) /
-            K2)) - ((v27 * p3_hat) * phi_dot)) - ((theta21_hat * v29) * v1)) - ((theta21_hat * v30)
+        v26 = _sin(alpha)
+        v27 = ((g * p4_hat) * v26) * v3
+        v28 = ((g * p5_hat) * v1) * v26
+        v29 = (
+            ((((((v17 * p2_hat) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) + ((theta22_hat * v10) /
+            K2)) - ((v21 * p3_hat) * phi_dot)) - ((theta21_hat * v23) * v1)) - ((theta21_hat * v24)
             * v3)
         )
-        o0 = ((v31 + v33) + v34)
-        o1 = ((v35 + v34) - v33)
+        o0 = ((v25 + v27) + v28)
+        o1 = ((v29 + v28) - v27)
         return [o0, o1]
 
     return statements
@@ -1578,9 +1560,9 @@ def _theta_hat_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = phi - phi_r
-        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + (v_r * (_cos(v4))))
+        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + ((_cos(v4)) * v_r))
         v6 = _sin(v4)
-        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
+        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
         v8 = lambda_ * (nu1 - (v5 + v7))
         v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
         v10 = lambda_ * (nu2 - (v5 - v7))
@@ -1674,52 +1656,43 @@ def _p_hat_dot_statements(_k):
         v2 = y_r - y
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
-        v5 = _cos(phi_r)
-        v6 = _sin(phi_r)
-        v7 = (v1 * v5) + (v3 * v6)
-        v8 = (K1 * v4) + (v_r * v7)
-        v9 = (v_r * v5) - x_dot
-        v10 = v3 * phi_dot
-        v11 = (v_r * v6) - y_dot
-        v12 = v1 * phi_dot
-        v13 = v5 * w_r
-        v14 = v6 * w_r
-        v15 = (
-            (v8 * ((gamma1 * v8) * v4)) + (a1_hat * ((K1 * (((v1 * v9) - (v0 * v10)) + ((v3 * v11) +
-            (v2 * v12)))) + ((v7 * v_r_dot) + (v_r * (((v6 * v12) + (v3 * v13)) - ((v5 * v10) + (v1
-            * v14)))))))
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (K1 * v4) + v7
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _sin(v5)
+        v11 = w_r - phi_dot
+        v12 = (
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
+            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
-        v16 = (v5 * v3) - (v1 * v6)
-        v17 = K2 * v_r
-        v18 = (v2 * v1) - (v0 * v3)
-        v19 = (w_r - (K3 * v16)) + (v17 * v18)
-        v20 = (1.0 - (a2_hat / delta))
-        v21 = (
-            (w_r_dot - (K3 * (((v5 * v12) - (v3 * v14)) - ((v1 * v13) - (v6 * v10))))) + ((v18 * (K2
-            * v_r_dot)) + (v17 * (((v1 * v11) - (v2 * v10)) - ((v3 * v9) + (v0 * v12)))))
+        v13 = K2 * v9
+        v14 = (w_r - (K3 * v10)) + (v13 * v_r)
+        v15 = (1.0 - (a2_hat / delta))
+        v16 = (
+            (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
+            gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
+            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
         )
-        v22 = (
-            (v19 * ((_where((delta < a2_hat), 0.0, ((v20 * v20) * (1.0 + ((((gamma2 * gamma2) * (v16
-            * v16)) * (v19 * v19)) / (K2 * K2)))))) - (((gamma2 * v16) * v19) / K2))) + (a2_hat *
-            v21)
-        )
-        v23 = gamma * (v15 + v22)
-        v24 = a1_hat * v8
-        v25 = a2_hat * v19
-        v26 = v24 + v25
-        v27 = nu1 - v26
-        v28 = gamma * (v15 - v22)
-        v29 = v24 - v25
-        v30 = nu2 - v29
-        v31 = g * gamma
-        v32 = v31 * v30
-        v33 = _sin(alpha)
-        v34 = v31 * v27
-        o0 = (-((v23 * v27) + (v28 * v30)))
-        o1 = (-((v23 * v30) + (v28 * v27)))
-        o2 = ((((gamma * v26) * phi_dot) * v30) - (((gamma * v29) * phi_dot) * v27))
-        o3 = (((v32 * v33) * v3) - ((v34 * v33) * v3))
-        o4 = (-(((v34 * v1) * v33) + ((v32 * v1) * v33)))
+        v17 = gamma * (v12 + v16)
+        v18 = a1_hat * v8
+        v19 = a2_hat * v14
+        v20 = v18 + v19
+        v21 = nu1 - v20
+        v22 = gamma * (v12 - v16)
+        v23 = v18 - v19
+        v24 = nu2 - v23
+        v25 = g * gamma
+        v26 = v25 * v24
+        v27 = _sin(alpha)
+        v28 = v25 * v21
+        o0 = (-((v17 * v21) + (v22 * v24)))
+        o1 = (-((v17 * v24) + (v22 * v21)))
+        o2 = ((((gamma * v20) * phi_dot) * v24) - (((gamma * v23) * phi_dot) * v21))
+        o3 = (((v26 * v27) * v3) - ((v28 * v27) * v3))
+        o4 = (-(((v28 * v1) * v27) + ((v26 * v1) * v27)))
         return [o0, o1, o2, o3, o4]
 
     return statements
@@ -2130,47 +2103,45 @@ def _closed_loop_rhs_pre_statements(_k):
             delta
         ) = params
         v0 = 2.0 * b
-        v1 = 1.0 / K2
-        v2 = _sin(alpha)
-        v3 = r * r
-        v4 = 0.25 * (m_c * v3)
-        v5 = b * b
-        v6 = 2.0 * v5
-        v7 = 4.0 * v5
-        v8 = d * d
-        v9 = (
-            ((((I_w + (m_w * v3)) + v4) + ((I_m * v3) / v6)) + ((I_c * v3) / v7)) + (((m_c * v8) *
-            v3) / v7)
-        )
-        v10 = _sqrt(v9)
-        v11 = (((v4 - ((I_m * v3) / v6)) - ((I_c * v3) / v7)) - (((m_c * v8) * v3) / v7)) / v10
+        v1 = r / v0
+        v2 = 1.0 / K2
+        v3 = _sin(alpha)
+        v4 = g * v3
+        v5 = r * r
+        v6 = ((d * m_c) * v5) / v0
+        v7 = ((((d * g) * m_c) * r) * v3) / v0
+        v8 = lambda_ / K2
+        v9 = (g * gamma) * v3
+        v10 = 0.25 * (m_c * v5)
+        v11 = b * b
+        v12 = (I_m * v5) / (2.0 * v11)
+        v13 = 4.0 * v11
+        v14 = (I_c * v5) / v13
+        v15 = ((m_c * (d * d)) * v5) / v13
+        v16 = ((((I_w + (m_w * v5)) + v10) + v12) + v14) + v15
+        v17 = _sqrt(v16)
+        v18 = (((v10 - v12) - v14) - v15) / v17
         o0 = (0.5 * r)
-        o1 = (r / v0)
-        o2 = (-(r / v0))
+        o2 = (-v1)
         o3 = (-K3)
         o4 = (-(gamma2 / K2))
         o5 = (-(1.0 / delta))
         o6 = ((gamma2 * gamma2) / (K2 * K2))
         o7 = (-k_d)
-        o8 = (-v1)
-        o9 = (g * v2)
-        o11 = (-(g * v2))
-        o12 = (-(((g * m_w) * r) * v2))
-        o13 = (-(0.5 * (((g * m_c) * r) * v2)))
-        o14 = (-(((d * m_c) * v3) / v0))
-        o15 = (((((d * g) * m_c) * r) * v2) / v0)
-        o16 = (((d * m_c) * v3) / v0)
-        o17 = (-(((((d * g) * m_c) * r) * v2) / v0))
-        o18 = (lambda_ / K2)
-        o19 = (-(lambda_ / K2))
+        o8 = (-v2)
+        o11 = (-v4)
+        o12 = (-(((g * m_w) * r) * v3))
+        o13 = (-(0.5 * (((g * m_c) * r) * v3)))
+        o14 = (-v6)
+        o17 = (-v7)
+        o19 = (-v8)
         o20 = (-gamma)
-        o21 = ((g * gamma) * v2)
-        o22 = (-((g * gamma) * v2))
-        o24 = (1.0 / v10)
-        o25 = (1.0 / (_sqrt((v9 - (v11 * v11)))))
+        o22 = (-v9)
+        o24 = (1.0 / v17)
+        o25 = (1.0 / (_sqrt((v16 - (v18 * v18)))))
         return [
-            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, v1, o11, o12, o13, o14, o15, o16, o17, o18, o19,
-            o20, o21, o22, v11, o24, o25
+            o0, v1, o2, o3, o4, o5, o6, o7, o8, v4, v2, o11, o12, o13, o14, v7, v6, o17, v8, o19,
+            o20, v9, o22, v18, o24, o25
         ]
 
     return statements
@@ -2206,81 +2177,75 @@ def _closed_loop_rhs_core_statements(_k):
         v10 = _cos(phi_r)
         v11 = _sin(phi_r)
         v12 = (v1 * v10) + (v4 * v11)
-        v13 = (K1 * v9) + (v_r * v12)
-        v14 = a1_hat * v13
-        v15 = (v10 * v4) - (v1 * v11)
-        v16 = K2 * v_r
+        v13 = v12 * v_r
+        v14 = (K1 * v9) + v13
+        v15 = a1_hat * v14
+        v16 = (v10 * v4) - (v1 * v11)
         v17 = (v8 * v1) - (v7 * v4)
-        v18 = (w_r + (h3 * v15)) + (v16 * v17)
-        v19 = a2_hat * v18
-        v20 = v14 + v19
-        v21 = nu1 - v20
-        v22 = (gamma1 * v13) * v9
-        v23 = v_r * v10
-        v24 = v23 - v3
-        v25 = v4 * v6
-        v26 = v_r * v11
-        v27 = v26 - v5
-        v28 = v1 * v6
-        v29 = v10 * w_r
-        v30 = v11 * w_r
-        v31 = (
-            a1_hat * ((K1 * (((v1 * v24) - (v7 * v25)) + ((v4 * v27) + (v8 * v28)))) + ((v12 *
-            v_r_dot) + (v_r * (((v11 * v28) + (v4 * v29)) - ((v10 * v25) + (v1 * v30))))))
+        v18 = K2 * v17
+        v19 = (w_r + (h3 * v16)) + (v18 * v_r)
+        v20 = a2_hat * v19
+        v21 = v15 + v20
+        v22 = nu1 - v21
+        v23 = (v9 * gamma1) * v14
+        v24 = w_r - v6
+        v25 = (
+            (v14 * v23) + (a1_hat * ((K1 * (((v13 + (v17 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r *
+            (v16 * v24)) + (v12 * v_r_dot))))
         )
-        v32 = (v13 * v22) + v31
-        v33 = (1.0 + (h5 * a2_hat))
+        v26 = (1.0 + (h5 * a2_hat))
+        v27 = (
+            ((h4 * v16) * v19) + (_where((delta < a2_hat), 0.0, ((v26 * v26) * (1.0 + ((h6 * (v16 *
+            v16)) * (v19 * v19))))))
+        )
+        v28 = (
+            (v19 * v27) + (a2_hat * ((w_r_dot - (h3 * (v12 * v24))) + ((v_r * (K2 * ((((v3 * v4) -
+            (v9 * v6)) - (v16 * v_r)) - (v5 * v1)))) + (v18 * v_r_dot))))
+        )
+        v29 = v25 + v28
+        v30 = v25 - v28
+        v31 = (h9 * p5_hat) * v1
+        v32 = v15 - v20
+        v33 = x_ - x_r
         v34 = (
-            ((h4 * v15) * v18) + (_where((delta < a2_hat), 0.0, ((v33 * v33) * (1.0 + ((h6 * (v15 *
-            v15)) * (v18 * v18))))))
+            (((((((h7 * v22) + (v29 * p1_hat)) + (v30 * p2_hat)) + ((h8 * theta12_hat) * v16)) +
+            ((h9 * p4_hat) * v4)) + v31) + ((v32 * p3_hat) * v6)) - ((theta11_hat * v33) * v1)
         )
-        v35 = (
-            (w_r_dot + (h3 * (((v10 * v28) - (v4 * v30)) - ((v1 * v29) - (v11 * v25))))) + ((v17 *
-            (K2 * v_r_dot)) + (v16 * (((v1 * v27) - (v8 * v25)) - ((v4 * v24) + (v7 * v28)))))
-        )
-        v36 = (v18 * v34) + (a2_hat * v35)
-        v37 = v32 + v36
-        v38 = v32 - v36
-        v39 = (h9 * p5_hat) * v1
-        v40 = v14 - v19
-        v41 = x_ - x_r
-        v42 = (
-            (((((((h7 * v21) + (v37 * p1_hat)) + (v38 * p2_hat)) + ((h8 * theta12_hat) * v15)) +
-            ((h9 * p4_hat) * v4)) + v39) + ((v40 * p3_hat) * v6)) - ((theta11_hat * v41) * v1)
-        )
-        v43 = y - y_r
-        v44 = h12 * v1
-        v45 = h13 * v1
-        v46 = (
-            (((((v42 - ((theta11_hat * v43) * v4)) + v44) + v45) + (h15 * v4)) + ((h14 * nu2) * v6))
+        v35 = y - y_r
+        v36 = h12 * v1
+        v37 = h13 * v1
+        v38 = (
+            (((((v34 - ((theta11_hat * v35) * v4)) + v36) + v37) + (h15 * v4)) + ((h14 * nu2) * v6))
             * h24
         )
-        v47 = nu2 - v40
-        v48 = (
-            (((((((h7 * v47) + (v37 * p2_hat)) + (v38 * p1_hat)) + ((h10 * theta22_hat) * v15)) +
-            ((h11 * p4_hat) * v4)) + v39) - ((v20 * p3_hat) * v6)) - ((theta21_hat * v41) * v1)
+        v39 = nu2 - v32
+        v40 = (
+            (((((((h7 * v39) + (v29 * p2_hat)) + (v30 * p1_hat)) + ((h10 * theta22_hat) * v16)) +
+            ((h11 * p4_hat) * v4)) + v31) - ((v21 * p3_hat) * v6)) - ((theta21_hat * v33) * v1)
         )
-        v49 = (
-            (((((((v48 - ((theta21_hat * v43) * v4)) + v44) + v45) + (h17 * v4)) + ((h16 * nu1) *
-            v6)) - (h23 * v46)) * h25) * h25
+        v41 = (
+            (((((((v40 - ((theta21_hat * v35) * v4)) + v36) + v37) + (h17 * v4)) + ((h16 * nu1) *
+            v6)) - (h23 * v38)) * h25) * h25
         )
-        v50 = (v41 * v1) + (v43 * v4)
-        v51 = h20 * v37
-        v52 = h20 * v38
-        v53 = h22 * v21
-        o5 = ((v46 - (h23 * v49)) * h24)
-        o12 = ((lambda_ * v21) * v50)
-        o13 = ((h18 * v21) * v15)
-        o14 = ((lambda_ * v47) * v50)
-        o15 = ((h19 * v47) * v15)
-        o16 = ((v51 * v21) + (v52 * v47))
-        o17 = ((v51 * v47) + (v52 * v21))
-        o18 = ((((h20 * v40) * v6) * v21) + (((gamma * v20) * v6) * v47))
-        o19 = (((h21 * v47) * v4) + (v53 * v4))
-        o20 = ((v53 * v1) + ((h22 * v47) * v1))
+        v42 = (v33 * v1) + (v35 * v4)
+        v43 = h20 * v29
+        v44 = h20 * v30
+        v45 = h22 * v22
+        o5 = ((v38 - (h23 * v41)) * h24)
+        o7 = (v_r * v10)
+        o8 = (v_r * v11)
+        o12 = ((lambda_ * v22) * v42)
+        o13 = ((h18 * v22) * v16)
+        o14 = ((lambda_ * v39) * v42)
+        o15 = ((h19 * v39) * v16)
+        o16 = ((v43 * v22) + (v44 * v39))
+        o17 = ((v43 * v39) + (v44 * v22))
+        o18 = ((((h20 * v32) * v6) * v22) + (((gamma * v21) * v6) * v39))
+        o19 = (((h21 * v39) * v4) + (v45 * v4))
+        o20 = ((v45 * v1) + ((h22 * v39) * v1))
         return [
-            v3, v5, v6, nu1, nu2, o5, v49, v23, v26, w_r, v22, v34, o12, o13, o14, o15, o16, o17,
-            o18, o19, o20
+            v3, v5, v6, nu1, nu2, o5, v41, o7, o8, w_r, v23, v27, o12, o13, o14, o15, o16, o17, o18,
+            o19, o20
         ]
 
     return statements
@@ -2383,105 +2348,96 @@ def _closed_loop_outputs_statements(_k):
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
-        v6 = _cos(phi_r)
-        v7 = v1 * v6
-        v8 = _sin(phi_r)
-        v9 = v3 * v8
-        v10 = v7 + v9
-        v11 = (K1 * v4) + (v_r * v10)
-        v12 = a1_hat * v11
-        v13 = (v6 * v3) - (v1 * v8)
-        v14 = K2 * v_r
-        v15 = (w_r - (K3 * v13)) + (v14 * v5)
-        v16 = a2_hat * v15
-        v17 = v12 + v16
-        v18 = v12 - v16
-        v19 = nu1 * r
-        v20 = nu2 * r
-        v21 = (v_r * v6) - ((0.5 * (v19 * v1)) + (0.5 * (v20 * v1)))
-        v22 = 2.0 * b
-        v23 = (v19 / v22) - (v20 / v22)
-        v24 = v3 * v23
-        v25 = (v_r * v8) - ((0.5 * (v19 * v3)) + (0.5 * (v20 * v3)))
-        v26 = v1 * v23
-        v27 = v6 * w_r
-        v28 = v8 * w_r
-        v29 = (
-            (v11 * ((gamma1 * v11) * v4)) + (a1_hat * ((K1 * (((v1 * v21) - (v0 * v24)) + ((v3 *
-            v25) + (v2 * v26)))) + ((v10 * v_r_dot) + (v_r * (((v8 * v26) + (v3 * v27)) - ((v6 *
-            v24) + (v1 * v28)))))))
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = v7 * v_r
+        v9 = (K1 * v4) + v8
+        v10 = a1_hat * v9
+        v11 = _sin(v6)
+        v12 = K2 * v5
+        v13 = (w_r - (K3 * v11)) + (v12 * v_r)
+        v14 = a2_hat * v13
+        v15 = v10 + v14
+        v16 = v10 - v14
+        v17 = nu1 * r
+        v18 = 2.0 * b
+        v19 = nu2 * r
+        v20 = (v17 / v18) - (v19 / v18)
+        v21 = (0.5 * (v17 * v1)) + (0.5 * (v19 * v1))
+        v22 = (0.5 * (v17 * v3)) + (0.5 * (v19 * v3))
+        v23 = w_r - v20
+        v24 = (
+            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * (((v8 + (v5 * v20)) - (v21 * v1)) - (v22
+            * v3))) + ((v_r * (v11 * v23)) + (v7 * v_r_dot))))
         )
-        v30 = (1.0 - (a2_hat / delta))
-        v31 = (
-            (w_r_dot - (K3 * (((v6 * v26) - (v3 * v28)) - ((v1 * v27) - (v8 * v24))))) + ((v5 * (K2
-            * v_r_dot)) + (v14 * (((v1 * v25) - (v2 * v24)) - ((v3 * v21) + (v0 * v26)))))
+        v25 = (1.0 - (a2_hat / delta))
+        v26 = (
+            (v13 * ((_where((delta < a2_hat), 0.0, ((v25 * v25) * (1.0 + ((((v11 * v11) * (gamma2 *
+            gamma2)) * (v13 * v13)) / (K2 * K2)))))) - (((v11 * gamma2) * v13) / K2))) + (a2_hat *
+            ((w_r_dot + (K3 * (v7 * v23))) + ((v_r * (K2 * ((((v21 * v3) - (v4 * v20)) - (v11 *
+            v_r)) - (v22 * v1)))) + (v12 * v_r_dot))))
         )
+        v27 = v24 + v26
+        v28 = v24 - v26
+        v29 = nu1 - v15
+        v30 = x_ - x_r
+        v31 = y - y_r
         v32 = (
-            (v15 * ((_where((delta < a2_hat), 0.0, ((v30 * v30) * (1.0 + ((((gamma2 * gamma2) * (v13
-            * v13)) * (v15 * v15)) / (K2 * K2)))))) - (((gamma2 * v13) * v15) / K2))) + (a2_hat *
-            v31)
+            ((((((v27 * p1_hat) + (v28 * p2_hat)) - (k_d * v29)) + ((v16 * p3_hat) * v20)) -
+            ((theta11_hat * v30) * v1)) - ((theta11_hat * v31) * v3)) - ((theta12_hat * v11) / K2)
         )
-        v33 = v29 + v32
-        v34 = v29 - v32
-        v35 = nu1 - v17
-        v36 = x_ - x_r
-        v37 = y - y_r
-        v38 = (
-            ((((((v33 * p1_hat) + (v34 * p2_hat)) - (k_d * v35)) + ((v18 * p3_hat) * v23)) -
-            ((theta11_hat * v36) * v1)) - ((theta11_hat * v37) * v3)) - ((theta12_hat * v13) / K2)
+        v33 = _sin(alpha)
+        v34 = ((g * p4_hat) * v33) * v3
+        v35 = ((g * p5_hat) * v1) * v33
+        v36 = nu2 - v16
+        v37 = (
+            ((((((v27 * p2_hat) + (v28 * p1_hat)) - (k_d * v36)) + ((theta22_hat * v11) / K2)) -
+            ((v15 * p3_hat) * v20)) - ((theta21_hat * v30) * v1)) - ((theta21_hat * v31) * v3)
         )
-        v39 = _sin(alpha)
-        v40 = ((g * p4_hat) * v39) * v3
-        v41 = ((g * p5_hat) * v1) * v39
-        v42 = nu2 - v18
-        v43 = (
-            ((((((v33 * p2_hat) + (v34 * p1_hat)) - (k_d * v42)) + ((theta22_hat * v13) / K2)) -
-            ((v17 * p3_hat) * v23)) - ((theta21_hat * v36) * v1)) - ((theta21_hat * v37) * v3)
+        v38 = r * r
+        v39 = I_c * v38
+        v40 = b * b
+        v41 = m_c * v40
+        v42 = m_c * (d * d)
+        v43 = v42 * v38
+        v44 = 4.0 * v40
+        v45 = (
+            p1_hat - ((((((v39 + ((2.0 * I_m) * v38)) + ((4.0 * I_w) * v40)) + (v41 * v38)) + v43) +
+            (((4.0 * m_w) * v40) * v38)) / v44)
         )
-        v44 = r * r
-        v45 = I_c * v44
-        v46 = b * b
-        v47 = m_c * v46
-        v48 = m_c * (d * d)
-        v49 = v48 * v44
-        v50 = 4.0 * v46
-        v51 = (
-            p1_hat - ((((((v45 + ((2.0 * I_m) * v44)) + ((4.0 * I_w) * v46)) + (v47 * v44)) + v49) +
-            (((4.0 * m_w) * v46) * v44)) / v50)
-        )
-        v52 = (p2_hat - ((v44 * (((((-2.0) * I_m) - I_c) + v47) - v48)) / v50))
-        v53 = d * m_c
-        v54 = (p3_hat - ((v53 * v44) / v22))
-        v55 = (p4_hat + ((v53 * r) / v22))
-        v56 = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+        v46 = (p2_hat - ((v38 * (((((-2.0) * I_m) - I_c) + v41) - v42)) / v44))
+        v47 = d * m_c
+        v48 = (p3_hat - ((v47 * v38) / v18))
+        v49 = (p4_hat + ((v47 * r) / v18))
+        v50 = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+        v51 = 0.5 * r
+        v52 = (theta11_hat - v51)
+        v53 = r / v18
+        v54 = (theta12_hat - v53)
+        v55 = (theta21_hat - v51)
+        v56 = (theta22_hat - v53)
         v57 = (
-            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + ((((((v51 * v51)
-            + (v52 * v52)) + (v54 * v54)) + (v55 * v55)) + (v56 * v56)) / (2.0 * gamma))
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((v45 * v45) + (v46
+            * v46)) + (v48 * v48)) + (v49 * v49)) + (v50 * v50)) / (2.0 * gamma))) + (((((v52 * v52)
+            + (v54 * v54)) + (v55 * v55)) + (v56 * v56)) / (2.0 * lambda_))
         )
-        v58 = 0.5 * r
-        v59 = (theta11_hat - v58)
-        v60 = r / v22
-        v61 = (theta12_hat - v60)
-        v62 = (theta21_hat - v58)
-        v63 = (theta22_hat - v60)
-        v64 = 0.25 * (m_c * v44)
-        v65 = (I_m * v44) / (2.0 * v46)
-        v66 = v45 / v50
-        v67 = v49 / v50
-        v68 = ((((I_w + (m_w * v44)) + v64) + v65) + v66) + v67
-        v69 = ((v64 - v65) - v66) - v67
-        v70 = (
-            ((v57 + (((((v59 * v59) + (v61 * v61)) + (v62 * v62)) + (v63 * v63)) / (2.0 * lambda_)))
-            + (0.5 * (v35 * ((v35 * v68) + (v42 * v69))))) + (0.5 * (v42 * ((v35 * v69) + (v42 *
-            v68))))
+        v58 = 0.25 * (m_c * v38)
+        v59 = (I_m * v38) / (2.0 * v40)
+        v60 = v39 / v44
+        v61 = v43 / v44
+        v62 = ((((I_w + (m_w * v38)) + v58) + v59) + v60) + v61
+        v63 = ((v58 - v59) - v60) - v61
+        v64 = (a1_hat - (1.0 / r))
+        v65 = (a2_hat - (b / r))
+        v66 = (
+            (((v57 + (0.5 * (v29 * ((v29 * v62) + (v36 * v63))))) + (0.5 * (v36 * ((v29 * v63) +
+            (v36 * v62))))) + ((r * (v64 * v64)) / (2.0 * gamma1))) + ((r * (v65 * v65)) / (v18 *
+            gamma2))
         )
-        v71 = (a1_hat - (1.0 / r))
-        v72 = (a2_hat - (b / r))
         o2 = (phi_r - phi)
-        o5 = ((v38 + v40) + v41)
-        o6 = ((v43 + v41) - v40)
-        o7 = ((v70 + ((r * (v71 * v71)) / (2.0 * gamma1))) + ((r * (v72 * v72)) / (v22 * gamma2)))
-        return [v4, v5, o2, v17, v18, o5, o6, o7]
+        o5 = ((v32 + v34) + v35)
+        o6 = ((v37 + v35) - v34)
+        return [v4, v5, o2, v15, v16, o5, o6, v66]
 
     return statements
 
@@ -2585,8 +2541,8 @@ def _V2_statements(_k):
             * v16)) + (v19 * v19)) + (v20 * v20)) + (v21 * v21)) / (2.0 * gamma))) + (((((v23 * v23)
             + (v25 * v25)) + (v26 * v26)) + (v27 * v27)) / (2.0 * lambda_))
         )
-        v29 = a1_hat * ((K1 * v4) + (v_r * v7))
-        v30 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
+        v29 = a1_hat * ((K1 * v4) + (v7 * v_r))
+        v30 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
         v31 = nu1 - (v29 + v30)
         v32 = 0.25 * (m_c * v8)
         v33 = (I_m * v8) / (2.0 * v10)

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 403fbec3f4ec3847
+Model inputs digest: 31b197a41cacf9a8
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "403fbec3f4ec3847"
+DIGEST = "31b197a41cacf9a8"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_kanayama.c", "diffdrive_kanayama.h", "diffdrive_kanayama.pc.in", "diffdrive_kanayama_batch.c", "diffdrive_kanayama_casadi.json", "diffdrive_kanayama_pymodule.c")
-CONTENTS = "8a7813fd95de5b3c"
+CONTENTS = "536baf4c6fe9a744"
 
 ROBOT_NAME = "diffdrive"
 
@@ -206,19 +206,19 @@ OPERATION_COUNTS = {
     "plant_rhs": 65,
     "errors": 11,
     "nu_c": 27,
-    "nu_c_dot": 67,
+    "nu_c_dot": 48,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 124,
-    "theta_hat_dot": 43,
-    "p_hat_dot": 105,
+    "tau": 97,
+    "theta_hat_dot": 42,
+    "p_hat_dot": 78,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 216,
-    "closed_loop_outputs": 236,
-    "V2": 124,
+    "closed_loop_rhs": 196,
+    "closed_loop_outputs": 208,
+    "V2": 123,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -1125,31 +1125,25 @@ def _nu_c_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, _, _, _, r_n, b_n = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
-        v11 = v6 * w_r
-        v12 = v1 * w_r
-        v13 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v12) - (v6 * v5))))) + ((((v8 * v0)
-            - (v3 * v4)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) +
-            (v3 * v9)))))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = y_r - y
+        v3 = _cos(phi)
+        v4 = x_r - x
+        v5 = _sin(phi)
+        v6 = (v2 * v3) - (v4 * v5)
+        v7 = _sin(v0)
+        v8 = w_r - phi_dot
+        v9 = (
+            (K1 * ((((v1 * v_r) + (v6 * phi_dot)) - (x_dot * v3)) - (y_dot * v5))) + ((v_r * (v7 *
+            v8)) + (v1 * v_r_dot))
         )
-        v14 = b_n * v13
-        v15 = (
-            (((v0 * v1) + (v4 * v6)) * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) +
-            (v0 * v11))))
+        v10 = (
+            b_n * ((w_r_dot + (K3 * (v1 * v8))) + ((v_r * (K2 * ((((x_dot * v5) - (((v4 * v3) + (v2
+            * v5)) * phi_dot)) - (v7 * v_r)) - (y_dot * v3)))) + ((K2 * v6) * v_r_dot)))
         )
-        o0 = (((v10 + v14) + v15) / r_n)
-        o1 = (((v10 + v15) - v14) / r_n)
+        o0 = ((v9 + v10) / r_n)
+        o1 = ((v9 - v10) / r_n)
         return [o0, o1]
 
     return statements
@@ -1360,49 +1354,45 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, k_d, _, _, r_n, b_n = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
-        v11 = v6 * w_r
-        v12 = v1 * w_r
-        v13 = (v8 * v0) - (v3 * v4)
-        v14 = K2 * v_r
-        v15 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v12) - (v6 * v5))))) + ((v13 * (K2 *
-            v_r_dot)) + (v14 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = y_r - y
+        v4 = _cos(phi)
+        v5 = x_r - x
+        v6 = _sin(phi)
+        v7 = (v3 * v4) - (v5 * v6)
+        v8 = _sin(v0)
+        v9 = w_r - phi_dot
+        v10 = (
+            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
+            (v1 * v_r_dot))
         )
-        v16 = b_n * v15
-        v17 = (v0 * v1) + (v4 * v6)
-        v18 = (v17 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v11))))
-        v19 = ((v10 + v16) + v18) / r_n
-        v20 = ((v10 + v18) - v16) / r_n
-        v21 = K1 * ((v3 * v0) + (v8 * v4))
-        v22 = (v1 * v4) - (v0 * v6)
-        v23 = b_n * ((w_r - (K3 * v22)) + (v14 * v13))
-        v24 = v_r * v17
-        v25 = ((v21 + v23) + v24) / r_n
-        v26 = ((v21 + v24) - v23) / r_n
-        v27 = x - x_r
-        v28 = y - y_r
-        v29 = (
-            ((((((v19 * p1_hat) + (v20 * p2_hat)) - (k_d * (nu1 - v25))) + ((v26 * p3_hat) *
-            phi_dot)) - ((theta11_hat * v27) * v0)) - ((theta11_hat * v28) * v4)) - ((theta12_hat *
-            v22) / K2)
+        v11 = (v5 * v4) + (v3 * v6)
+        v12 = K2 * v7
+        v13 = (
+            b_n * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 * phi_dot)) -
+            (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
         )
-        v30 = (
-            ((((((v19 * p2_hat) + (v20 * p1_hat)) - (k_d * (nu2 - v26))) + ((theta22_hat * v22) /
-            K2)) - ((v25 * p3_hat) * phi_dot)) - ((theta21_hat * v27) * v0)) - ((theta21_hat * v28)
-            * v4)
+        v14 = (v10 + v13) / r_n
+        v15 = (v10 - v13) / r_n
+        v16 = (K1 * v11) + v2
+        v17 = b_n * ((w_r - (K3 * v8)) + (v12 * v_r))
+        v18 = (v16 + v17) / r_n
+        v19 = (v16 - v17) / r_n
+        v20 = x - x_r
+        v21 = y - y_r
+        v22 = (
+            ((((((v14 * p1_hat) + (v15 * p2_hat)) - (k_d * (nu1 - v18))) + ((v19 * p3_hat) *
+            phi_dot)) - ((theta11_hat * v20) * v4)) - ((theta11_hat * v21) * v6)) - ((theta12_hat *
+            v8) / K2)
         )
-        return [v29, v30]
+        v23 = (
+            ((((((v14 * p2_hat) + (v15 * p1_hat)) - (k_d * (nu2 - v19))) + ((theta22_hat * v8) /
+            K2)) - ((v18 * p3_hat) * phi_dot)) - ((theta21_hat * v20) * v4)) - ((theta21_hat * v21)
+            * v6)
+        )
+        return [v22, v23]
 
     return statements
 
@@ -1491,18 +1481,17 @@ def _theta_hat_dot_statements(_k):
         v1 = _cos(phi)
         v2 = y_r - y
         v3 = _sin(phi)
-        v4 = K1 * ((v0 * v1) + (v2 * v3))
-        v5 = phi - phi_r
-        v6 = _sin(v5)
-        v7 = b_n * ((w_r - (K3 * v6)) + ((K2 * v_r) * ((v2 * v1) - (v0 * v3))))
-        v8 = v_r * (_cos(v5))
-        v9 = lambda_ * (nu1 - (((v4 + v7) + v8) / r_n))
-        v10 = ((x - x_r) * v1) + ((y - y_r) * v3)
-        v11 = lambda_ * (nu2 - (((v4 + v8) - v7) / r_n))
-        o0 = (v9 * v10)
-        o1 = ((v9 * v6) / K2)
-        o2 = (v11 * v10)
-        o3 = (-((v11 * v6) / K2))
+        v4 = phi - phi_r
+        v5 = (K1 * ((v0 * v1) + (v2 * v3))) + ((_cos(v4)) * v_r)
+        v6 = _sin(v4)
+        v7 = b_n * ((w_r - (K3 * v6)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
+        v8 = lambda_ * (nu1 - ((v5 + v7) / r_n))
+        v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
+        v10 = lambda_ * (nu2 - ((v5 - v7) / r_n))
+        o0 = (v8 * v9)
+        o1 = ((v8 * v6) / K2)
+        o2 = (v10 * v9)
+        o3 = (-((v10 * v6) / K2))
         return [o0, o1, o2, o3]
 
     return statements
@@ -1582,40 +1571,37 @@ def _p_hat_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, _, gamma, _, r_n, b_n = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))
-        v11 = v6 * w_r
-        v12 = v1 * w_r
-        v13 = (v8 * v0) - (v3 * v4)
-        v14 = K2 * v_r
-        v15 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v12) - (v6 * v5))))) + ((v13 * (K2 *
-            v_r_dot)) + (v14 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = y_r - y
+        v4 = _cos(phi)
+        v5 = x_r - x
+        v6 = _sin(phi)
+        v7 = (v3 * v4) - (v5 * v6)
+        v8 = _sin(v0)
+        v9 = w_r - phi_dot
+        v10 = (
+            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
+            (v1 * v_r_dot))
         )
-        v16 = b_n * v15
-        v17 = (v0 * v1) + (v4 * v6)
-        v18 = (v17 * v_r_dot) + (v_r * (((v6 * v9) + (v4 * v12)) - ((v1 * v5) + (v0 * v11))))
-        v19 = gamma * (((v10 + v16) + v18) / r_n)
-        v20 = K1 * ((v3 * v0) + (v8 * v4))
-        v21 = b_n * ((w_r - (K3 * ((v1 * v4) - (v0 * v6)))) + (v14 * v13))
-        v22 = v_r * v17
-        v23 = ((v20 + v21) + v22) / r_n
-        v24 = nu1 - v23
-        v25 = gamma * (((v10 + v18) - v16) / r_n)
-        v26 = ((v20 + v22) - v21) / r_n
-        v27 = nu2 - v26
-        o0 = (-((v19 * v24) + (v25 * v27)))
-        o1 = (-((v19 * v27) + (v25 * v24)))
-        o2 = ((((gamma * v23) * phi_dot) * v27) - (((gamma * v26) * phi_dot) * v24))
+        v11 = (v5 * v4) + (v3 * v6)
+        v12 = K2 * v7
+        v13 = (
+            b_n * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 * phi_dot)) -
+            (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
+        )
+        v14 = gamma * ((v10 + v13) / r_n)
+        v15 = (K1 * v11) + v2
+        v16 = b_n * ((w_r - (K3 * v8)) + (v12 * v_r))
+        v17 = (v15 + v16) / r_n
+        v18 = nu1 - v17
+        v19 = gamma * ((v10 - v13) / r_n)
+        v20 = (v15 - v16) / r_n
+        v21 = nu2 - v20
+        o0 = (-((v14 * v18) + (v19 * v21)))
+        o1 = (-((v14 * v21) + (v19 * v18)))
+        o2 = ((((gamma * v17) * phi_dot) * v21) - (((gamma * v20) * phi_dot) * v18))
         return [o0, o1, o2]
 
     return statements
@@ -1956,35 +1942,33 @@ def _closed_loop_rhs_pre_statements(_k):
     def statements(params):
         b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
         v0 = 2.0 * b
-        v1 = 1.0 / K2
-        v2 = r * r
-        v3 = 0.25 * (m_c * v2)
-        v4 = b * b
-        v5 = 2.0 * v4
-        v6 = 4.0 * v4
-        v7 = d * d
-        v8 = (
-            ((((I_w + (m_w * v2)) + v3) + ((I_m * v2) / v5)) + ((I_c * v2) / v6)) + (((m_c * v7) *
-            v2) / v6)
-        )
-        v9 = _sqrt(v8)
-        v10 = (((v3 - ((I_m * v2) / v5)) - ((I_c * v2) / v6)) - (((m_c * v7) * v2) / v6)) / v9
+        v1 = r / v0
+        v2 = 1.0 / K2
+        v3 = r * r
+        v4 = ((d * m_c) * v3) / v0
+        v5 = lambda_ / K2
+        v6 = 0.25 * (m_c * v3)
+        v7 = b * b
+        v8 = (I_m * v3) / (2.0 * v7)
+        v9 = 4.0 * v7
+        v10 = (I_c * v3) / v9
+        v11 = ((m_c * (d * d)) * v3) / v9
+        v12 = ((((I_w + (m_w * v3)) + v6) + v8) + v10) + v11
+        v13 = _sqrt(v12)
+        v14 = (((v6 - v8) - v10) - v11) / v13
         o0 = (0.5 * r)
-        o1 = (r / v0)
-        o2 = (-(r / v0))
+        o2 = (-v1)
         o3 = (-K3)
         o4 = (1.0 / r_n)
         o5 = (-b_n)
         o6 = (-k_d)
-        o7 = (-v1)
-        o9 = (-(((d * m_c) * v2) / v0))
-        o10 = (((d * m_c) * v2) / v0)
-        o11 = (lambda_ / K2)
-        o12 = (-(lambda_ / K2))
+        o7 = (-v2)
+        o9 = (-v4)
+        o12 = (-v5)
         o13 = (-gamma)
-        o15 = (1.0 / v9)
-        o16 = (1.0 / (_sqrt((v8 - (v10 * v10)))))
-        return [o0, o1, o2, o3, o4, o5, o6, o7, v1, o9, o10, o11, o12, o13, v10, o15, o16]
+        o15 = (1.0 / v13)
+        o16 = (1.0 / (_sqrt((v12 - (v14 * v14)))))
+        return [o0, v1, o2, o3, o4, o5, o6, o7, v2, o9, v4, v5, o12, o13, v14, o15, o16]
 
     return statements
 
@@ -2011,59 +1995,57 @@ def _closed_loop_rhs_core_statements(_k):
         v6 = (h1 * nu1) + (h2 * nu2)
         v7 = x_r - x_
         v8 = y_r - y
-        v9 = K1 * ((v7 * v1) + (v8 * v4))
+        v9 = (v7 * v1) + (v8 * v4)
         v10 = _cos(phi_r)
         v11 = _sin(phi_r)
-        v12 = (v10 * v4) - (v1 * v11)
-        v13 = K2 * v_r
-        v14 = (v8 * v1) - (v7 * v4)
-        v15 = (w_r + (h3 * v12)) + (v13 * v14)
-        v16 = (v1 * v10) + (v4 * v11)
-        v17 = v_r * v16
-        v18 = h4 * ((v9 + (b_n * v15)) + v17)
-        v19 = nu1 - v18
-        v20 = v_r * v10
-        v21 = v20 - v3
-        v22 = v4 * v6
-        v23 = v_r * v11
-        v24 = v23 - v5
-        v25 = v1 * v6
-        v26 = K1 * (((v1 * v21) - (v7 * v22)) + ((v4 * v24) + (v8 * v25)))
-        v27 = v11 * w_r
-        v28 = v10 * w_r
+        v12 = (v1 * v10) + (v4 * v11)
+        v13 = v12 * v_r
+        v14 = (K1 * v9) + v13
+        v15 = (v10 * v4) - (v1 * v11)
+        v16 = (v8 * v1) - (v7 * v4)
+        v17 = K2 * v16
+        v18 = (w_r + (h3 * v15)) + (v17 * v_r)
+        v19 = h4 * (v14 + (b_n * v18))
+        v20 = nu1 - v19
+        v21 = w_r - v6
+        v22 = (
+            (K1 * (((v13 + (v16 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r * (v15 * v21)) + (v12 *
+            v_r_dot))
+        )
+        v23 = (
+            (w_r_dot - (h3 * (v12 * v21))) + ((v_r * (K2 * ((((v3 * v4) - (v9 * v6)) - (v15 * v_r))
+            - (v5 * v1)))) + (v17 * v_r_dot))
+        )
+        v24 = h4 * (v22 + (b_n * v23))
+        v25 = h4 * (v22 + (h5 * v23))
+        v26 = h4 * (v14 + (h5 * v18))
+        v27 = x_ - x_r
+        v28 = y - y_r
         v29 = (
-            (w_r_dot + (h3 * (((v10 * v25) - (v4 * v27)) - ((v1 * v28) - (v11 * v22))))) + ((v14 *
-            (K2 * v_r_dot)) + (v13 * (((v1 * v24) - (v8 * v22)) - ((v4 * v21) + (v7 * v25)))))
+            ((((((h6 * v20) + (v24 * p1_hat)) + (v25 * p2_hat)) + ((h7 * theta12_hat) * v15)) +
+            ((v26 * p3_hat) * v6)) - ((theta11_hat * v27) * v1)) - ((theta11_hat * v28) * v4)
         )
-        v30 = (v16 * v_r_dot) + (v_r * (((v11 * v25) + (v4 * v28)) - ((v10 * v22) + (v1 * v27))))
-        v31 = h4 * ((v26 + (b_n * v29)) + v30)
-        v32 = h4 * ((v26 + (h5 * v29)) + v30)
-        v33 = h4 * ((v9 + (h5 * v15)) + v17)
-        v34 = x_ - x_r
-        v35 = y - y_r
-        v36 = (
-            ((((((h6 * v19) + (v31 * p1_hat)) + (v32 * p2_hat)) + ((h7 * theta12_hat) * v12)) +
-            ((v33 * p3_hat) * v6)) - ((theta11_hat * v34) * v1)) - ((theta11_hat * v35) * v4)
+        v30 = (v29 + ((h9 * nu2) * v6)) * h15
+        v31 = nu2 - v26
+        v32 = (
+            ((((((h6 * v31) + (v24 * p2_hat)) + (v25 * p1_hat)) + ((h8 * theta22_hat) * v15)) -
+            ((v19 * p3_hat) * v6)) - ((theta21_hat * v27) * v1)) - ((theta21_hat * v28) * v4)
         )
-        v37 = (v36 + ((h9 * nu2) * v6)) * h15
-        v38 = nu2 - v33
-        v39 = (
-            ((((((h6 * v38) + (v31 * p2_hat)) + (v32 * p1_hat)) + ((h8 * theta22_hat) * v12)) -
-            ((v18 * p3_hat) * v6)) - ((theta21_hat * v34) * v1)) - ((theta21_hat * v35) * v4)
-        )
-        v40 = (((v39 + ((h10 * nu1) * v6)) - (h14 * v37)) * h16) * h16
-        v41 = (v34 * v1) + (v35 * v4)
-        v42 = h13 * v31
-        v43 = h13 * v32
-        o5 = ((v37 - (h14 * v40)) * h15)
-        o10 = ((lambda_ * v19) * v41)
-        o11 = ((h11 * v19) * v12)
-        o12 = ((lambda_ * v38) * v41)
-        o13 = ((h12 * v38) * v12)
-        o14 = ((v42 * v19) + (v43 * v38))
-        o15 = ((v42 * v38) + (v43 * v19))
-        o16 = ((((h13 * v33) * v6) * v19) + (((gamma * v18) * v6) * v38))
-        return [v3, v5, v6, nu1, nu2, o5, v40, v20, v23, w_r, o10, o11, o12, o13, o14, o15, o16]
+        v33 = (((v32 + ((h10 * nu1) * v6)) - (h14 * v30)) * h16) * h16
+        v34 = (v27 * v1) + (v28 * v4)
+        v35 = h13 * v24
+        v36 = h13 * v25
+        o5 = ((v30 - (h14 * v33)) * h15)
+        o7 = (v_r * v10)
+        o8 = (v_r * v11)
+        o10 = ((lambda_ * v20) * v34)
+        o11 = ((h11 * v20) * v15)
+        o12 = ((lambda_ * v31) * v34)
+        o13 = ((h12 * v31) * v15)
+        o14 = ((v35 * v20) + (v36 * v31))
+        o15 = ((v35 * v31) + (v36 * v20))
+        o16 = ((((h13 * v26) * v6) * v20) + (((gamma * v19) * v6) * v31))
+        return [v3, v5, v6, nu1, nu2, o5, v33, o7, o8, w_r, o10, o11, o12, o13, o14, o15, o16]
 
     return statements
 
@@ -2161,85 +2143,80 @@ def _closed_loop_outputs_statements(_k):
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
-        v6 = K1 * v4
-        v7 = _cos(phi_r)
-        v8 = _sin(phi_r)
-        v9 = (v7 * v3) - (v1 * v8)
-        v10 = K2 * v_r
-        v11 = b_n * ((w_r - (K3 * v9)) + (v10 * v5))
-        v12 = v1 * v7
-        v13 = v3 * v8
-        v14 = v12 + v13
-        v15 = v_r * v14
-        v16 = ((v6 + v11) + v15) / r_n
-        v17 = ((v6 + v15) - v11) / r_n
-        v18 = nu1 * r
-        v19 = nu2 * r
-        v20 = (v_r * v7) - ((0.5 * (v18 * v1)) + (0.5 * (v19 * v1)))
-        v21 = 2.0 * b
-        v22 = (v18 / v21) - (v19 / v21)
-        v23 = v3 * v22
-        v24 = (v_r * v8) - ((0.5 * (v18 * v3)) + (0.5 * (v19 * v3)))
-        v25 = v1 * v22
-        v26 = K1 * (((v1 * v20) - (v0 * v23)) + ((v3 * v24) + (v2 * v25)))
-        v27 = v8 * w_r
-        v28 = v7 * w_r
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = v7 * v_r
+        v9 = (K1 * v4) + v8
+        v10 = _sin(v6)
+        v11 = K2 * v5
+        v12 = b_n * ((w_r - (K3 * v10)) + (v11 * v_r))
+        v13 = (v9 + v12) / r_n
+        v14 = (v9 - v12) / r_n
+        v15 = nu1 * r
+        v16 = 2.0 * b
+        v17 = nu2 * r
+        v18 = (v15 / v16) - (v17 / v16)
+        v19 = (0.5 * (v15 * v1)) + (0.5 * (v17 * v1))
+        v20 = (0.5 * (v15 * v3)) + (0.5 * (v17 * v3))
+        v21 = w_r - v18
+        v22 = (
+            (K1 * (((v8 + (v5 * v18)) - (v19 * v1)) - (v20 * v3))) + ((v_r * (v10 * v21)) + (v7 *
+            v_r_dot))
+        )
+        v23 = (
+            b_n * ((w_r_dot + (K3 * (v7 * v21))) + ((v_r * (K2 * ((((v19 * v3) - (v4 * v18)) - (v10
+            * v_r)) - (v20 * v1)))) + (v11 * v_r_dot)))
+        )
+        v24 = (v22 + v23) / r_n
+        v25 = (v22 - v23) / r_n
+        v26 = nu1 - v13
+        v27 = x_ - x_r
+        v28 = y - y_r
         v29 = (
-            (w_r_dot - (K3 * (((v7 * v25) - (v3 * v27)) - ((v1 * v28) - (v8 * v23))))) + ((v5 * (K2
-            * v_r_dot)) + (v10 * (((v1 * v24) - (v2 * v23)) - ((v3 * v20) + (v0 * v25)))))
+            ((((((v24 * p1_hat) + (v25 * p2_hat)) - (k_d * v26)) + ((v14 * p3_hat) * v18)) -
+            ((theta11_hat * v27) * v1)) - ((theta11_hat * v28) * v3)) - ((theta12_hat * v10) / K2)
         )
-        v30 = b_n * v29
-        v31 = (v14 * v_r_dot) + (v_r * (((v8 * v25) + (v3 * v28)) - ((v7 * v23) + (v1 * v27))))
-        v32 = ((v26 + v30) + v31) / r_n
-        v33 = ((v26 + v31) - v30) / r_n
-        v34 = nu1 - v16
-        v35 = x_ - x_r
-        v36 = y - y_r
-        v37 = (
-            ((((((v32 * p1_hat) + (v33 * p2_hat)) - (k_d * v34)) + ((v17 * p3_hat) * v22)) -
-            ((theta11_hat * v35) * v1)) - ((theta11_hat * v36) * v3)) - ((theta12_hat * v9) / K2)
+        v30 = nu2 - v14
+        v31 = (
+            ((((((v24 * p2_hat) + (v25 * p1_hat)) - (k_d * v30)) + ((theta22_hat * v10) / K2)) -
+            ((v13 * p3_hat) * v18)) - ((theta21_hat * v27) * v1)) - ((theta21_hat * v28) * v3)
         )
-        v38 = nu2 - v17
+        v32 = r * r
+        v33 = I_c * v32
+        v34 = b * b
+        v35 = m_c * v34
+        v36 = m_c * (d * d)
+        v37 = v36 * v32
+        v38 = 4.0 * v34
         v39 = (
-            ((((((v32 * p2_hat) + (v33 * p1_hat)) - (k_d * v38)) + ((theta22_hat * v9) / K2)) -
-            ((v16 * p3_hat) * v22)) - ((theta21_hat * v35) * v1)) - ((theta21_hat * v36) * v3)
+            p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v34)) + (v35 * v32)) + v37) +
+            (((4.0 * m_w) * v34) * v32)) / v38)
         )
-        v40 = r * r
-        v41 = I_c * v40
-        v42 = b * b
-        v43 = m_c * v42
-        v44 = m_c * (d * d)
-        v45 = v44 * v40
-        v46 = 4.0 * v42
-        v47 = (
-            p1_hat - ((((((v41 + ((2.0 * I_m) * v40)) + ((4.0 * I_w) * v42)) + (v43 * v40)) + v45) +
-            (((4.0 * m_w) * v42) * v40)) / v46)
+        v40 = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v35) - v36)) / v38))
+        v41 = (p3_hat - (((d * m_c) * v32) / v16))
+        v42 = 0.5 * r
+        v43 = (theta11_hat - v42)
+        v44 = r / v16
+        v45 = (theta12_hat - v44)
+        v46 = (theta21_hat - v42)
+        v47 = (theta22_hat - v44)
+        v48 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v39 * v39) + (v40 *
+            v40)) + (v41 * v41)) / (2.0 * gamma))) + (((((v43 * v43) + (v45 * v45)) + (v46 * v46)) +
+            (v47 * v47)) / (2.0 * lambda_))
         )
-        v48 = (p2_hat - ((v40 * (((((-2.0) * I_m) - I_c) + v43) - v44)) / v46))
-        v49 = (p3_hat - (((d * m_c) * v40) / v21))
-        v50 = 0.5 * r
-        v51 = (theta11_hat - v50)
-        v52 = r / v21
-        v53 = (theta12_hat - v52)
-        v54 = (theta21_hat - v50)
-        v55 = (theta22_hat - v52)
-        v56 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v12) - v13) / K2)) + ((((v47 * v47)
-            + (v48 * v48)) + (v49 * v49)) / (2.0 * gamma))) + (((((v51 * v51) + (v53 * v53)) + (v54
-            * v54)) + (v55 * v55)) / (2.0 * lambda_))
-        )
-        v57 = 0.25 * (m_c * v40)
-        v58 = (I_m * v40) / (2.0 * v42)
-        v59 = v41 / v46
-        v60 = v45 / v46
-        v61 = ((((I_w + (m_w * v40)) + v57) + v58) + v59) + v60
-        v62 = ((v57 - v58) - v59) - v60
+        v49 = 0.25 * (m_c * v32)
+        v50 = (I_m * v32) / (2.0 * v34)
+        v51 = v33 / v38
+        v52 = v37 / v38
+        v53 = ((((I_w + (m_w * v32)) + v49) + v50) + v51) + v52
+        v54 = ((v49 - v50) - v51) - v52
         o2 = (phi_r - phi)
         o7 = (
-            (v56 + (0.5 * (v34 * ((v34 * v61) + (v38 * v62))))) + (0.5 * (v38 * ((v34 * v62) + (v38
-            * v61))))
+            (v48 + (0.5 * (v26 * ((v26 * v53) + (v30 * v54))))) + (0.5 * (v30 * ((v26 * v54) + (v30
+            * v53))))
         )
-        return [v4, v5, o2, v16, v17, v37, v39, o7]
+        return [v4, v5, o2, v13, v14, v29, v31, o7]
 
     return statements
 
@@ -2338,20 +2315,19 @@ def _V2_statements(_k):
             v16)) + (v18 * v18)) / (2.0 * gamma))) + (((((v20 * v20) + (v22 * v22)) + (v23 * v23)) +
             (v24 * v24)) / (2.0 * lambda_))
         )
-        v26 = K1 * v4
-        v27 = b_n * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5))
-        v28 = v_r * v7
-        v29 = nu1 - (((v26 + v27) + v28) / r_n)
-        v30 = 0.25 * (m_c * v8)
-        v31 = (I_m * v8) / (2.0 * v10)
-        v32 = v9 / v14
-        v33 = v13 / v14
-        v34 = ((((I_w + (m_w * v8)) + v30) + v31) + v32) + v33
-        v35 = nu2 - (((v26 + v28) - v27) / r_n)
-        v36 = ((v30 - v31) - v32) - v33
+        v26 = (K1 * v4) + (v7 * v_r)
+        v27 = b_n * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
+        v28 = nu1 - ((v26 + v27) / r_n)
+        v29 = 0.25 * (m_c * v8)
+        v30 = (I_m * v8) / (2.0 * v10)
+        v31 = v9 / v14
+        v32 = v13 / v14
+        v33 = ((((I_w + (m_w * v8)) + v29) + v30) + v31) + v32
+        v34 = nu2 - ((v26 - v27) / r_n)
+        v35 = ((v29 - v30) - v31) - v32
         o0 = (
-            (v25 + (0.5 * (v29 * ((v29 * v34) + (v35 * v36))))) + (0.5 * (v35 * ((v29 * v36) + (v35
-            * v34))))
+            (v25 + (0.5 * (v28 * ((v28 * v33) + (v34 * v35))))) + (0.5 * (v34 * ((v28 * v35) + (v34
+            * v33))))
         )
         return [o0]
 

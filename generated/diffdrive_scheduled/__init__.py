@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 403fbec3f4ec3847
+Model inputs digest: 31b197a41cacf9a8
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_scheduled"
-DIGEST = "403fbec3f4ec3847"
+DIGEST = "31b197a41cacf9a8"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_scheduled.c", "diffdrive_scheduled.h", "diffdrive_scheduled.pc.in", "diffdrive_scheduled_batch.c", "diffdrive_scheduled_casadi.json", "diffdrive_scheduled_pymodule.c")
-CONTENTS = "d0e2edecfea82cce"
+CONTENTS = "4d16e53b27af251d"
 
 ROBOT_NAME = "diffdrive"
 
@@ -213,20 +213,20 @@ OPERATION_COUNTS = {
     "plant_rhs": 65,
     "errors": 11,
     "nu_c": 75,
-    "nu_c_dot": 245,
+    "nu_c_dot": 218,
     "dV1_dq": 380,
     "a_hat_dot": 99,
-    "tau": 645,
-    "theta_hat_dot": 448,
-    "p_hat_dot": 268,
+    "tau": 626,
+    "theta_hat_dot": 454,
+    "p_hat_dot": 241,
     "S_hat": 7,
     "reference_rhs": 10,
     "a_true": 2,
     "V1": 40,
     "projection_bounds": 1,
-    "closed_loop_rhs": 739,
-    "closed_loop_outputs": 768,
-    "V2": 186,
+    "closed_loop_rhs": 727,
+    "closed_loop_outputs": 750,
+    "V2": 190,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -1155,98 +1155,90 @@ def _nu_c_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, _, _, delta = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = _sin(phi)
-        v3 = _sin(phi_r)
-        v4 = (v0 * v1) + (v2 * v3)
-        v5 = x_r - x
-        v6 = y_r - y
-        v7 = (v5 * v0) + (v6 * v2)
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = x_r - x
+        v4 = _cos(phi)
+        v5 = y_r - y
+        v6 = _sin(phi)
+        v7 = (v3 * v4) + (v5 * v6)
         v8 = 1.0 + (K5 * sigma)
         v9 = (K1 * v7) / v8
         v10 = (-2.0) * K4
         v11 = v10 * sigma
-        v12 = K4 * sigma
-        v13 = (v6 * v0) - (v5 * v2)
-        v14 = v12 * v13
-        v15 = _atan(v14)
-        v16 = 2.0 * v15
-        v17 = (phi_r - phi) + v16
-        v18 = _sin(v17)
-        v19 = K2 * v_r
-        v20 = v19 * v13
-        v21 = _sin(v16)
-        v22 = ((0.5 * phi_r) - (0.5 * phi)) + v15
-        v23 = _sin(v22)
-        v24 = _cos(v22)
-        v25 = (v21 * v23) / v24
-        v26 = _cos(v16)
-        v27 = v25 + v26
-        v28 = v11 * v_r
-        v29 = (v1 * v2) - (v0 * v3)
-        v30 = K4 * K4
-        v31 = v30 * (sigma * sigma)
-        v32 = v13 * v13
-        v33 = 1.0 + (v31 * v32)
-        v34 = (v28 * v29) / v33
-        v35 = 2.0 * K4
-        v36 = v35 * k_sigma
-        v37 = w_r * w_r
-        v38 = (omega_0 * omega_0) + v37
-        v39 = v37 / v38
-        v40 = v39 - sigma
-        v41 = v36 * v40
-        v42 = (v41 * v13) / v33
-        v43 = (((w_r + (K3 * v18)) + (v20 * v27)) + v34) + v42
-        v44 = v11 * v43
-        v45 = K2 * v33
-        v46 = (v44 * v18) / v45
-        v47 = ((v_r * v4) + v9) + v46
-        v48 = v0 * phi_dot
-        v49 = v1 * w_r
-        v50 = v2 * phi_dot
-        v51 = v3 * w_r
-        v52 = (v_r * v1) - x_dot
-        v53 = (v_r * v3) - y_dot
-        v54 = k_sigma * v40
-        v55 = (
-            ((v4 * v_r_dot) + (v_r * (((v3 * v48) + (v2 * v49)) - ((v1 * v50) + (v0 * v51))))) +
-            (((K1 * (((v0 * v52) - (v5 * v50)) + ((v2 * v53) + (v6 * v48)))) / v8) - ((v9 / v8) *
-            (K5 * v54)))
+        v12 = phi_r - phi
+        v13 = (v5 * v4) - (v3 * v6)
+        v14 = K4 * v13
+        v15 = v14 * sigma
+        v16 = _atan(v15)
+        v17 = 2.0 * v16
+        v18 = v12 + v17
+        v19 = _sin(v18)
+        v20 = K2 * v13
+        v21 = v20 * v_r
+        v22 = _sin(v17)
+        v23 = (0.5 * v12) + v16
+        v24 = _sin(v23)
+        v25 = _cos(v23)
+        v26 = (v22 * v24) / v25
+        v27 = _cos(v17)
+        v28 = v26 + v27
+        v29 = _sin(v0)
+        v30 = v10 * v29
+        v31 = v30 * sigma
+        v32 = K4 * K4
+        v33 = v32 * (v13 * v13)
+        v34 = sigma * sigma
+        v35 = 1.0 + (v33 * v34)
+        v36 = (v31 * v_r) / v35
+        v37 = 2.0 * K4
+        v38 = (v37 * v13) * k_sigma
+        v39 = w_r * w_r
+        v40 = (omega_0 * omega_0) + v39
+        v41 = v39 / v40
+        v42 = v41 - sigma
+        v43 = (v38 * v42) / v35
+        v44 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v43
+        v45 = v11 * v44
+        v46 = K2 * v35
+        v47 = (v45 * v19) / v46
+        v48 = (v2 + v9) + v47
+        v49 = w_r - phi_dot
+        v50 = k_sigma * v42
+        v51 = (((x_dot * v6) - (v7 * phi_dot)) - (v29 * v_r)) - (y_dot * v4)
+        v52 = ((sigma * (K4 * v51)) + (v14 * v50)) / (1.0 + (v15 * v15))
+        v53 = 2.0 * v52
+        v54 = (_cos(v18)) * (v49 + v53)
+        v55 = (0.5 * v49) + v52
+        v56 = (
+            (w_r_dot + (K3 * v54)) + ((v28 * ((v_r * (K2 * v51)) + (v20 * v_r_dot))) + (v21 *
+            (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
+            (v22 * v53))))
         )
-        v56 = v10 * v54
-        v57 = ((v0 * v53) - (v6 * v50)) - ((v2 * v52) + (v5 * v48))
-        v58 = ((v13 * (K4 * v54)) + (v12 * v57)) / (1.0 + (v14 * v14))
-        v59 = 2.0 * v58
-        v60 = (_cos(v17)) * ((w_r - phi_dot) + v59)
-        v61 = ((0.5 * w_r) - (0.5 * phi_dot)) + v58
-        v62 = (
-            (w_r_dot + (K3 * v60)) + ((v27 * ((v13 * (K2 * v_r_dot)) + (v19 * v57))) + (v20 *
-            (((((v23 * (v26 * v59)) + (v21 * (v24 * v61))) / v24) + ((v25 / v24) * (v23 * v61))) -
-            (v21 * v59))))
+        v57 = (v34 * (v32 * ((2.0 * v13) * v51))) + (v33 * ((2.0 * sigma) * v50))
+        v58 = (2.0 * w_r) * w_r_dot
+        v59 = (
+            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
+            - ((v36 / v35) * v57))) + ((((v42 * (k_sigma * (v37 * v51))) + (v38 * (((v58 / v40) -
+            ((v41 / v40) * v58)) - v50))) / v35) - ((v43 / v35) * v57))
         )
-        v63 = (v32 * (v30 * ((2.0 * sigma) * v54))) + (v31 * ((2.0 * v13) * v57))
-        v64 = (2.0 * w_r) * w_r_dot
-        v65 = (
-            (v62 + ((((v29 * ((v_r * v56) + (v11 * v_r_dot))) + (v28 * (((v1 * v48) - (v2 * v51)) -
-            ((v0 * v49) - (v3 * v50))))) / v33) - ((v34 / v33) * v63))) + ((((v13 * (v36 * (((v64 /
-            v38) - ((v39 / v38) * v64)) - v54))) + (v41 * v57)) / v33) - ((v42 / v33) * v63))
+        v60 = (
+            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * (((v2 + (v13 * phi_dot)) - (x_dot *
+            v4)) - (y_dot * v6))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 *
+            v50)) + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
         )
-        v66 = (
-            (v47 * ((gamma1 * v7) * v47)) + (a1_hat * (v55 + ((((v18 * ((v43 * v56) + (v11 * v65)))
-            + (v44 * v60)) / v45) - ((v46 / v45) * (K2 * v63)))))
-        )
-        v67 = 1.0 + (((v35 * sigma) * v7) / v33)
-        v68 = (1.0 - (a2_hat / delta))
-        v69 = (
-            ((((gamma2 * v67) * v43) * v18) / K2) + (_where((delta < a2_hat), 0.0, ((v68 * v68) *
-            (1.0 + (((((gamma2 * gamma2) * (v67 * v67)) * (v43 * v43)) * (v18 * v18)) / (K2 *
+        v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
+        v62 = 1.0 + (((v37 * v7) * sigma) / v35)
+        v63 = (1.0 - (a2_hat / delta))
+        v64 = (
+            ((((gamma2 * v62) * v44) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v63 * v63) *
+            (1.0 + (((((gamma2 * gamma2) * (v62 * v62)) * (v44 * v44)) * (v19 * v19)) / (K2 *
             K2))))))
         )
-        v70 = (v43 * v69) + (a2_hat * v65)
-        o0 = (v66 + v70)
-        o1 = (v66 - v70)
+        v65 = (v44 * v64) + (a2_hat * v59)
+        o0 = (v61 + v65)
+        o1 = (v61 - v65)
         return [o0, o1]
 
     return statements
@@ -1612,220 +1604,213 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2, _, _, delta = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = _sin(phi)
-        v3 = _sin(phi_r)
-        v4 = (v0 * v1) + (v2 * v3)
-        v5 = x_r - x
-        v6 = y_r - y
-        v7 = (v5 * v0) + (v6 * v2)
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = x_r - x
+        v4 = _cos(phi)
+        v5 = y_r - y
+        v6 = _sin(phi)
+        v7 = (v3 * v4) + (v5 * v6)
         v8 = 1.0 + (K5 * sigma)
         v9 = (K1 * v7) / v8
         v10 = (-2.0) * K4
         v11 = v10 * sigma
-        v12 = K4 * sigma
-        v13 = (v6 * v0) - (v5 * v2)
-        v14 = v12 * v13
-        v15 = _atan(v14)
-        v16 = 2.0 * v15
-        v17 = (phi_r - phi) + v16
-        v18 = _sin(v17)
-        v19 = K2 * v_r
-        v20 = v19 * v13
-        v21 = _sin(v16)
-        v22 = ((0.5 * phi_r) - (0.5 * phi)) + v15
-        v23 = _sin(v22)
-        v24 = _cos(v22)
-        v25 = (v21 * v23) / v24
-        v26 = _cos(v16)
-        v27 = v25 + v26
-        v28 = v11 * v_r
-        v29 = (v1 * v2) - (v0 * v3)
-        v30 = K4 * K4
-        v31 = sigma * sigma
-        v32 = v30 * v31
-        v33 = v13 * v13
-        v34 = 1.0 + (v32 * v33)
-        v35 = (v28 * v29) / v34
-        v36 = 2.0 * K4
-        v37 = v36 * k_sigma
-        v38 = w_r * w_r
-        v39 = (omega_0 * omega_0) + v38
-        v40 = v38 / v39
-        v41 = v40 - sigma
-        v42 = v37 * v41
-        v43 = (v42 * v13) / v34
-        v44 = (((w_r + (K3 * v18)) + (v20 * v27)) + v35) + v43
+        v12 = phi_r - phi
+        v13 = (v5 * v4) - (v3 * v6)
+        v14 = K4 * v13
+        v15 = v14 * sigma
+        v16 = _atan(v15)
+        v17 = 2.0 * v16
+        v18 = v12 + v17
+        v19 = _sin(v18)
+        v20 = K2 * v13
+        v21 = v20 * v_r
+        v22 = _sin(v17)
+        v23 = (0.5 * v12) + v16
+        v24 = _sin(v23)
+        v25 = _cos(v23)
+        v26 = (v22 * v24) / v25
+        v27 = _cos(v17)
+        v28 = v26 + v27
+        v29 = _sin(v0)
+        v30 = v10 * v29
+        v31 = v30 * sigma
+        v32 = K4 * K4
+        v33 = v32 * (v13 * v13)
+        v34 = sigma * sigma
+        v35 = 1.0 + (v33 * v34)
+        v36 = (v31 * v_r) / v35
+        v37 = 2.0 * K4
+        v38 = (v37 * v13) * k_sigma
+        v39 = w_r * w_r
+        v40 = (omega_0 * omega_0) + v39
+        v41 = v39 / v40
+        v42 = v41 - sigma
+        v43 = (v38 * v42) / v35
+        v44 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v43
         v45 = v11 * v44
-        v46 = K2 * v34
-        v47 = (v45 * v18) / v46
-        v48 = ((v_r * v4) + v9) + v47
-        v49 = v0 * phi_dot
-        v50 = v1 * w_r
-        v51 = v2 * phi_dot
-        v52 = v3 * w_r
-        v53 = (v_r * v1) - x_dot
-        v54 = (v_r * v3) - y_dot
-        v55 = k_sigma * v41
+        v46 = K2 * v35
+        v47 = (v45 * v19) / v46
+        v48 = (v2 + v9) + v47
+        v49 = w_r - phi_dot
+        v50 = k_sigma * v42
+        v51 = (((x_dot * v6) - (v7 * phi_dot)) - (v29 * v_r)) - (y_dot * v4)
+        v52 = ((sigma * (K4 * v51)) + (v14 * v50)) / (1.0 + (v15 * v15))
+        v53 = 2.0 * v52
+        v54 = (_cos(v18)) * (v49 + v53)
+        v55 = (0.5 * v49) + v52
         v56 = (
-            ((v4 * v_r_dot) + (v_r * (((v3 * v49) + (v2 * v50)) - ((v1 * v51) + (v0 * v52))))) +
-            (((K1 * (((v0 * v53) - (v5 * v51)) + ((v2 * v54) + (v6 * v49)))) / v8) - ((v9 / v8) *
-            (K5 * v55)))
+            (w_r_dot + (K3 * v54)) + ((v28 * ((v_r * (K2 * v51)) + (v20 * v_r_dot))) + (v21 *
+            (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
+            (v22 * v53))))
         )
-        v57 = v10 * v55
-        v58 = ((v0 * v54) - (v6 * v51)) - ((v2 * v53) + (v5 * v49))
-        v59 = ((v13 * (K4 * v55)) + (v12 * v58)) / (1.0 + (v14 * v14))
-        v60 = 2.0 * v59
-        v61 = (_cos(v17)) * ((w_r - phi_dot) + v60)
-        v62 = ((0.5 * w_r) - (0.5 * phi_dot)) + v59
-        v63 = (
-            (w_r_dot + (K3 * v61)) + ((v27 * ((v13 * (K2 * v_r_dot)) + (v19 * v58))) + (v20 *
-            (((((v23 * (v26 * v60)) + (v21 * (v24 * v62))) / v24) + ((v25 / v24) * (v23 * v62))) -
-            (v21 * v60))))
+        v57 = (v34 * (v32 * ((2.0 * v13) * v51))) + (v33 * ((2.0 * sigma) * v50))
+        v58 = (2.0 * w_r) * w_r_dot
+        v59 = (
+            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
+            - ((v36 / v35) * v57))) + ((((v42 * (k_sigma * (v37 * v51))) + (v38 * (((v58 / v40) -
+            ((v41 / v40) * v58)) - v50))) / v35) - ((v43 / v35) * v57))
         )
-        v64 = (v33 * (v30 * ((2.0 * sigma) * v55))) + (v32 * ((2.0 * v13) * v58))
-        v65 = (2.0 * w_r) * w_r_dot
-        v66 = (
-            (v63 + ((((v29 * ((v_r * v57) + (v11 * v_r_dot))) + (v28 * (((v1 * v49) - (v2 * v52)) -
-            ((v0 * v50) - (v3 * v51))))) / v34) - ((v35 / v34) * v64))) + ((((v13 * (v37 * (((v65 /
-            v39) - ((v40 / v39) * v65)) - v55))) + (v42 * v58)) / v34) - ((v43 / v34) * v64))
+        v60 = (
+            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * (((v2 + (v13 * phi_dot)) - (x_dot *
+            v4)) - (y_dot * v6))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 *
+            v50)) + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
         )
-        v67 = (
-            (v48 * ((gamma1 * v7) * v48)) + (a1_hat * (v56 + ((((v18 * ((v44 * v57) + (v11 * v66)))
-            + (v45 * v61)) / v46) - ((v47 / v46) * (K2 * v64)))))
-        )
-        v68 = v36 * sigma
-        v69 = 1.0 + ((v68 * v7) / v34)
-        v70 = (1.0 - (a2_hat / delta))
-        v71 = (
-            ((((gamma2 * v69) * v44) * v18) / K2) + (_where((delta < a2_hat), 0.0, ((v70 * v70) *
-            (1.0 + (((((gamma2 * gamma2) * (v69 * v69)) * (v44 * v44)) * (v18 * v18)) / (K2 *
+        v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
+        v62 = 1.0 + (((v37 * v7) * sigma) / v35)
+        v63 = (1.0 - (a2_hat / delta))
+        v64 = (
+            ((((gamma2 * v62) * v44) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v63 * v63) *
+            (1.0 + (((((gamma2 * gamma2) * (v62 * v62)) * (v44 * v44)) * (v19 * v19)) / (K2 *
             K2))))))
         )
-        v72 = (v44 * v71) + (a2_hat * v66)
-        v73 = v67 + v72
-        v74 = v67 - v72
-        v75 = a1_hat * v48
-        v76 = a2_hat * v44
-        v77 = v75 + v76
-        v78 = v75 - v76
-        v79 = x * x
-        v80 = v32 * v79
-        v81 = x_r * x_r
-        v82 = v32 * v81
-        v83 = y * y
-        v84 = v0 * v0
-        v85 = y_r * y_r
+        v65 = (v44 * v64) + (a2_hat * v59)
+        v66 = v61 + v65
+        v67 = v61 - v65
+        v68 = a1_hat * v48
+        v69 = a2_hat * v44
+        v70 = v68 + v69
+        v71 = v68 - v69
+        v72 = v32 * v34
+        v73 = x * x
+        v74 = v72 * v73
+        v75 = _sin((v12 + (2.0 * (_atan(((K4 * sigma) * v13))))))
+        v76 = x_r * x_r
+        v77 = v72 * v76
+        v78 = y * y
+        v79 = v4 * v4
+        v80 = y_r * y_r
+        v81 = (
+            ((((((v74 * v75) + (v77 * v75)) + (((v72 * v78) * v79) * v75)) + (((v72 * v80) * v79) *
+            v75)) - ((v74 * v79) * v75)) - ((v77 * v79) * v75)) + (((v11 * x) * v4) * v75)
+        )
+        v82 = (-2.0) * x
+        v83 = v37 * sigma
+        v84 = (
+            ((((v81 + (((v11 * y) * v6) * v75)) + ((((v82 * x_r) * v32) * v34) * v75)) + (((v83 *
+            x_r) * v4) * v75)) + (((v83 * y_r) * v6) * v75)) + (((((((-2.0) * y) * y_r) * v32) *
+            v34) * v79) * v75)
+        )
+        v85 = 2.0 * x
         v86 = (
-            ((((((v80 * v18) + (v82 * v18)) + (((v32 * v83) * v84) * v18)) + (((v32 * v85) * v84) *
-            v18)) - ((v80 * v84) * v18)) - ((v82 * v84) * v18)) + (((v11 * x) * v0) * v18)
+            ((v84 + (((((v85 * x_r) * v32) * v34) * v79) * v75)) + ((((((v82 * y) * v32) * v34) *
+            v4) * v6) * v75)) + ((((((((-2.0) * x_r) * y_r) * v32) * v34) * v4) * v6) * v75)
         )
-        v87 = (-2.0) * x
-        v88 = (
-            ((((v86 + (((v11 * y) * v2) * v18)) + ((((v87 * x_r) * v30) * v31) * v18)) + (((v68 *
-            x_r) * v0) * v18)) + (((v68 * y_r) * v2) * v18)) + (((((((-2.0) * y) * y_r) * v30) *
-            v31) * v84) * v18)
+        v87 = (
+            ((v86 + ((((((v85 * y_r) * v32) * v34) * v4) * v6) * v75)) + (((((((2.0 * x_r) * y) *
+            v32) * v34) * v4) * v6) * v75)) + v75
         )
-        v89 = 2.0 * x
-        v90 = (
-            ((v88 + (((((v89 * x_r) * v30) * v31) * v84) * v18)) + ((((((v87 * y) * v30) * v31) *
-            v0) * v2) * v18)) + ((((((((-2.0) * x_r) * y_r) * v30) * v31) * v0) * v2) * v18)
+        v88 = (K2 * v32) * v34
+        v89 = v88 * v73
+        v90 = v88 * v76
+        v91 = 2.0 * K2
+        v92 = v91 * x
+        v93 = v92 * x_r
+        v94 = (-2.0) * K2
+        v95 = v94 * x
+        v96 = v95 * x_r
+        v97 = v91 * y
+        v98 = (
+            (((((((v89 * v79) - ((K2 + v89) + v90)) + (v90 * v79)) - ((v88 * v78) * v79)) - ((v88 *
+            v80) * v79)) + ((v93 * v32) * v34)) + (((v96 * v32) * v34) * v79)) + ((((v97 * y_r) *
+            v32) * v34) * v79)
         )
-        v91 = (
-            ((v90 + ((((((v89 * y_r) * v30) * v31) * v0) * v2) * v18)) + (((((((2.0 * x_r) * y) *
-            v30) * v31) * v0) * v2) * v18)) + v18
-        )
-        v92 = (K2 * v30) * v31
-        v93 = v92 * v79
-        v94 = v92 * v81
-        v95 = 2.0 * K2
-        v96 = v95 * x
-        v97 = v96 * x_r
-        v98 = (-2.0) * K2
-        v99 = v98 * x
-        v100 = v99 * x_r
-        v101 = v95 * y
+        v99 = v94 * x_r
+        v100 = v99 * y
+        v101 = v92 * y
         v102 = (
-            (((((((v93 * v84) - ((K2 + v93) + v94)) + (v94 * v84)) - ((v92 * v83) * v84)) - ((v92 *
-            v85) * v84)) + ((v97 * v30) * v31)) + (((v100 * v30) * v31) * v84)) + ((((v101 * y_r) *
-            v30) * v31) * v84)
+            (((v98 + (((((v95 * y_r) * v32) * v34) * v4) * v6)) + ((((v100 * v32) * v34) * v4) *
+            v6)) + ((((v101 * v32) * v34) * v4) * v6)) + ((((((v91 * x_r) * y_r) * v32) * v34) * v4)
+            * v6)
         )
-        v103 = v98 * x_r
-        v104 = v103 * y
-        v105 = v96 * y
-        v106 = (
-            (((v102 + (((((v99 * y_r) * v30) * v31) * v0) * v2)) + ((((v104 * v30) * v31) * v0) *
-            v2)) + ((((v105 * v30) * v31) * v0) * v2)) + ((((((v95 * x_r) * y_r) * v30) * v31) * v0)
-            * v2)
+        v103 = K2 * x_r
+        v104 = K2 * x
+        v105 = v88 * (x_r * v76)
+        v106 = v88 * (x * v73)
+        v107 = (-3.0) * K2
+        v108 = 3.0 * K2
+        v109 = (
+            (((((((v103 - v104) + v105) - v106) + ((v11 * v6) * v75)) + (v106 * v79)) - (v105 *
+            v79)) + ((((v107 * x) * v32) * v34) * v76)) + ((((v108 * x_r) * v32) * v34) * v73)
         )
-        v107 = K2 * x_r
-        v108 = K2 * x
-        v109 = v92 * (x_r * v81)
-        v110 = v92 * (x * v79)
-        v111 = (-3.0) * K2
-        v112 = 3.0 * K2
-        v113 = (
-            (((((((v107 - v108) + v109) - v110) + ((v11 * v2) * v18)) + (v110 * v84)) - (v109 *
-            v84)) + ((((v111 * x) * v30) * v31) * v81)) + ((((v112 * x_r) * v30) * v31) * v79)
+        v110 = (v103 * v32) * v34
+        v111 = (v104 * v32) * v34
+        v112 = (
+            (((((v109 + ((v110 * v78) * v79)) + ((v110 * v80) * v79)) - ((v111 * v78) * v79)) -
+            ((v111 * v80) * v79)) + (((((v107 * x_r) * v32) * v34) * v73) * v79)) + (((((v108 * x) *
+            v32) * v34) * v76) * v79)
         )
-        v114 = (v107 * v30) * v31
-        v115 = (v108 * v30) * v31
-        v116 = (
-            (((((v113 + ((v114 * v83) * v84)) + ((v114 * v85) * v84)) - ((v115 * v83) * v84)) -
-            ((v115 * v85) * v84)) + (((((v111 * x_r) * v30) * v31) * v79) * v84)) + (((((v112 * x) *
-            v30) * v31) * v81) * v84)
+        v113 = ((v94 * y_r) * v32) * v34
+        v114 = (v97 * v32) * v34
+        v115 = (
+            ((((v112 + ((((v100 * y_r) * v32) * v34) * v79)) + (((v113 * v73) * v4) * v6)) + (((v113
+            * v76) * v4) * v6)) + ((((v101 * y_r) * v32) * v34) * v79)) + (((v114 * v73) * v4) * v6)
         )
-        v117 = ((v98 * y_r) * v30) * v31
-        v118 = (v101 * v30) * v31
-        v119 = (
-            ((((v116 + ((((v104 * y_r) * v30) * v31) * v84)) + (((v117 * v79) * v0) * v2)) + (((v117
-            * v81) * v0) * v2)) + ((((v105 * y_r) * v30) * v31) * v84)) + (((v118 * v79) * v0) * v2)
+        v116 = ((-4.0) * K2) * x
+        v117 = 4.0 * K2
+        v118 = (
+            ((v115 + (((v114 * v76) * v4) * v6)) + ((((((v116 * x_r) * y) * v32) * v34) * v4) * v6))
+            + (((((((v117 * x) * x_r) * y_r) * v32) * v34) * v4) * v6)
         )
-        v120 = ((-4.0) * K2) * x
-        v121 = 4.0 * K2
-        v122 = (
-            ((v119 + (((v118 * v81) * v0) * v2)) + ((((((v120 * x_r) * y) * v30) * v31) * v0) * v2))
-            + (((((((v121 * x) * x_r) * y_r) * v30) * v31) * v0) * v2)
+        v119 = K2 * y_r
+        v120 = K2 * y
+        v121 = (v119 * v32) * v34
+        v122 = v121 * v73
+        v123 = v121 * v76
+        v124 = (v120 * v32) * v34
+        v125 = v124 * v73
+        v126 = v124 * v76
+        v127 = (
+            (((((((((v119 - v120) + ((v83 * v4) * v75)) + v122) + v123) + ((v88 * (y_r * v80)) *
+            v79)) - v125) - v126) - ((v88 * (y * v78)) * v79)) + (v125 * v79)) + (v126 * v79)
         )
-        v123 = K2 * y_r
-        v124 = K2 * y
-        v125 = (v123 * v30) * v31
-        v126 = v125 * v79
-        v127 = v125 * v81
-        v128 = (v124 * v30) * v31
-        v129 = v128 * v79
-        v130 = v128 * v81
+        v128 = (
+            (((((v127 - (v122 * v79)) - (v123 * v79)) + (((((v107 * y) * v32) * v34) * v80) * v79))
+            + (((v96 * y_r) * v32) * v34)) + (((v93 * y) * v32) * v34)) + (((((v108 * y_r) * v32) *
+            v34) * v78) * v79)
+        )
+        v129 = (v99 * v32) * v34
+        v130 = (v92 * v32) * v34
         v131 = (
-            (((((((((v123 - v124) + ((v68 * v0) * v18)) + v126) + v127) + ((v92 * (y_r * v85)) *
-            v84)) - v129) - v130) - ((v92 * (y * v83)) * v84)) + (v129 * v84)) + (v130 * v84)
+            ((((v128 + ((((v96 * y) * v32) * v34) * v79)) + (((v129 * v78) * v4) * v6)) + (((v129 *
+            v80) * v4) * v6)) + ((((v93 * y_r) * v32) * v34) * v79)) + (((v130 * v78) * v4) * v6)
         )
         v132 = (
-            (((((v131 - (v126 * v84)) - (v127 * v84)) + (((((v111 * y) * v30) * v31) * v85) * v84))
-            + (((v100 * y_r) * v30) * v31)) + (((v97 * y) * v30) * v31)) + (((((v112 * y_r) * v30) *
-            v31) * v83) * v84)
+            ((v131 + (((v130 * v80) * v4) * v6)) + ((((((v116 * y) * y_r) * v32) * v34) * v4) * v6))
+            + (((((((v117 * x_r) * y) * y_r) * v32) * v34) * v4) * v6)
         )
-        v133 = (v103 * v30) * v31
-        v134 = (v96 * v30) * v31
-        v135 = (
-            ((((v132 + ((((v100 * y) * v30) * v31) * v84)) + (((v133 * v83) * v0) * v2)) + (((v133 *
-            v85) * v0) * v2)) + ((((v97 * y_r) * v30) * v31) * v84)) + (((v134 * v83) * v0) * v2)
+        v133 = (
+            ((((((v66 * p1_hat) + (v67 * p2_hat)) - (k_d * (nu1 - v70))) + ((v71 * p3_hat) *
+            phi_dot)) - ((theta12_hat * v87) / v102)) - (((theta11_hat * v118) * v4) / v102)) -
+            (((theta11_hat * v132) * v6) / v102)
         )
-        v136 = (
-            ((v135 + (((v134 * v85) * v0) * v2)) + ((((((v120 * y) * y_r) * v30) * v31) * v0) * v2))
-            + (((((((v121 * x_r) * y) * y_r) * v30) * v31) * v0) * v2)
+        v134 = (
+            ((((((v66 * p2_hat) + (v67 * p1_hat)) - (k_d * (nu2 - v71))) + ((theta22_hat * v87) /
+            v102)) - ((v70 * p3_hat) * phi_dot)) - (((theta21_hat * v118) * v4) / v102)) -
+            (((theta21_hat * v132) * v6) / v102)
         )
-        v137 = (
-            ((((((v73 * p1_hat) + (v74 * p2_hat)) - (k_d * (nu1 - v77))) + ((v78 * p3_hat) *
-            phi_dot)) - ((theta12_hat * v91) / v106)) - (((theta11_hat * v122) * v0) / v106)) -
-            (((theta11_hat * v136) * v2) / v106)
-        )
-        v138 = (
-            ((((((v73 * p2_hat) + (v74 * p1_hat)) - (k_d * (nu2 - v78))) + ((theta22_hat * v91) /
-            v106)) - ((v77 * p3_hat) * phi_dot)) - (((theta21_hat * v122) * v0) / v106)) -
-            (((theta21_hat * v136) * v2) / v106)
-        )
-        return [v137, v138]
+        return [v133, v134]
 
     return statements
 
@@ -1917,134 +1902,139 @@ def _theta_hat_dot_statements(_k):
         v2 = _cos(phi)
         v3 = y_r - y
         v4 = _sin(phi)
-        v5 = ((-2.0) * K4) * sigma
-        v6 = (v3 * v2) - (v1 * v4)
-        v7 = _atan(((K4 * sigma) * v6))
-        v8 = 2.0 * v7
-        v9 = _sin(((phi_r - phi) + v8))
-        v10 = ((0.5 * phi_r) - (0.5 * phi)) + v7
-        v11 = K4 * K4
-        v12 = sigma * sigma
-        v13 = v11 * v12
-        v14 = 1.0 + (v13 * (v6 * v6))
-        v15 = 2.0 * K4
-        v16 = w_r * w_r
-        v17 = (
-            (((w_r + (K3 * v9)) + (((K2 * v_r) * v6) * ((((_sin(v8)) * (_sin(v10))) / (_cos(v10))) +
-            (_cos(v8))))) + (((v5 * v_r) * (_sin(v0))) / v14)) + ((((v15 * k_sigma) * ((v16 /
-            ((omega_0 * omega_0) + v16)) - sigma)) * v6) / v14)
-        )
+        v5 = (-2.0) * K4
+        v6 = v5 * sigma
+        v7 = phi_r - phi
+        v8 = (v3 * v2) - (v1 * v4)
+        v9 = _atan(((K4 * v8) * sigma))
+        v10 = 2.0 * v9
+        v11 = _sin((v7 + v10))
+        v12 = (0.5 * v7) + v9
+        v13 = K4 * K4
+        v14 = sigma * sigma
+        v15 = 1.0 + ((v13 * (v8 * v8)) * v14)
+        v16 = 2.0 * K4
+        v17 = w_r * w_r
         v18 = (
-            a1_hat * (((v_r * (_cos(v0))) + ((K1 * ((v1 * v2) + (v3 * v4))) / (1.0 + (K5 * sigma))))
-            + (((v5 * v17) * v9) / (K2 * v14)))
+            (((w_r + (K3 * v11)) + (((K2 * v8) * v_r) * ((((_sin(v10)) * (_sin(v12))) / (_cos(v12)))
+            + (_cos(v10))))) + ((((v5 * (_sin(v0))) * sigma) * v_r) / v15)) + ((((v16 * v8) *
+            k_sigma) * ((v17 / ((omega_0 * omega_0) + v17)) - sigma)) / v15)
         )
-        v19 = a2_hat * v17
-        v20 = lambda_ * (nu1 - (v18 + v19))
-        v21 = K2 * x_r
-        v22 = K2 * x
-        v23 = (K2 * v11) * v12
-        v24 = x_r * x_r
-        v25 = v23 * (x_r * v24)
-        v26 = x * x
-        v27 = v23 * (x * v26)
-        v28 = v2 * v2
-        v29 = (-3.0) * K2
-        v30 = 3.0 * K2
-        v31 = (v21 * v11) * v12
-        v32 = y * y
-        v33 = (
-            ((((((((v21 - v22) + v25) - v27) + ((v5 * v4) * v9)) + (v27 * v28)) - (v25 * v28)) +
-            ((((v29 * x) * v11) * v12) * v24)) + ((((v30 * x_r) * v11) * v12) * v26)) + ((v31 * v32)
-            * v28)
+        v19 = (
+            a1_hat * ((((_cos(v0)) * v_r) + ((K1 * ((v1 * v2) + (v3 * v4))) / (1.0 + (K5 * sigma))))
+            + (((v6 * v18) * v11) / (K2 * v15)))
         )
-        v34 = y_r * y_r
-        v35 = (v22 * v11) * v12
-        v36 = (
-            ((((v33 + ((v31 * v34) * v28)) - ((v35 * v32) * v28)) - ((v35 * v34) * v28)) + (((((v29
-            * x_r) * v11) * v12) * v26) * v28)) + (((((v30 * x) * v11) * v12) * v24) * v28)
+        v20 = a2_hat * v18
+        v21 = lambda_ * (nu1 - (v19 + v20))
+        v22 = K2 * x_r
+        v23 = K2 * x
+        v24 = (K2 * v13) * v14
+        v25 = x_r * x_r
+        v26 = v24 * (x_r * v25)
+        v27 = x * x
+        v28 = v24 * (x * v27)
+        v29 = _sin((v7 + (2.0 * (_atan(((K4 * sigma) * v8))))))
+        v30 = v2 * v2
+        v31 = (-3.0) * K2
+        v32 = 3.0 * K2
+        v33 = (v22 * v13) * v14
+        v34 = y * y
+        v35 = (
+            ((((((((v22 - v23) + v26) - v28) + ((v6 * v4) * v29)) + (v28 * v30)) - (v26 * v30)) +
+            ((((v31 * x) * v13) * v14) * v25)) + ((((v32 * x_r) * v13) * v14) * v27)) + ((v33 * v34)
+            * v30)
         )
-        v37 = (-2.0) * K2
-        v38 = v37 * x_r
-        v39 = v38 * y
-        v40 = ((v37 * y_r) * v11) * v12
-        v41 = 2.0 * K2
-        v42 = v41 * x
-        v43 = v42 * y
-        v44 = v41 * y
-        v45 = (v44 * v11) * v12
-        v46 = (
-            ((((v36 + ((((v39 * y_r) * v11) * v12) * v28)) + (((v40 * v26) * v2) * v4)) + (((v40 *
-            v24) * v2) * v4)) + ((((v43 * y_r) * v11) * v12) * v28)) + (((v45 * v26) * v2) * v4)
+        v36 = y_r * y_r
+        v37 = (v23 * v13) * v14
+        v38 = (
+            ((((v35 + ((v33 * v36) * v30)) - ((v37 * v34) * v30)) - ((v37 * v36) * v30)) + (((((v31
+            * x_r) * v13) * v14) * v27) * v30)) + (((((v32 * x) * v13) * v14) * v25) * v30)
         )
-        v47 = ((-4.0) * K2) * x
-        v48 = 4.0 * K2
-        v49 = v23 * v26
-        v50 = v23 * v24
-        v51 = v42 * x_r
-        v52 = v37 * x
-        v53 = v52 * x_r
-        v54 = (
-            (((((((v49 * v28) - ((K2 + v49) + v50)) + (v50 * v28)) - ((v23 * v32) * v28)) - ((v23 *
-            v34) * v28)) + ((v51 * v11) * v12)) + (((v53 * v11) * v12) * v28)) + ((((v44 * y_r) *
-            v11) * v12) * v28)
+        v39 = (-2.0) * K2
+        v40 = v39 * x_r
+        v41 = v40 * y
+        v42 = ((v39 * y_r) * v13) * v14
+        v43 = 2.0 * K2
+        v44 = v43 * x
+        v45 = v44 * y
+        v46 = v43 * y
+        v47 = (v46 * v13) * v14
+        v48 = (
+            ((((v38 + ((((v41 * y_r) * v13) * v14) * v30)) + (((v42 * v27) * v2) * v4)) + (((v42 *
+            v25) * v2) * v4)) + ((((v45 * y_r) * v13) * v14) * v30)) + (((v47 * v27) * v2) * v4)
         )
-        v55 = (
-            (((v54 + (((((v52 * y_r) * v11) * v12) * v2) * v4)) + ((((v39 * v11) * v12) * v2) * v4))
-            + ((((v43 * v11) * v12) * v2) * v4)) + ((((((v41 * x_r) * y_r) * v11) * v12) * v2) * v4)
+        v49 = ((-4.0) * K2) * x
+        v50 = 4.0 * K2
+        v51 = v24 * v27
+        v52 = v24 * v25
+        v53 = v44 * x_r
+        v54 = v39 * x
+        v55 = v54 * x_r
+        v56 = (
+            (((((((v51 * v30) - ((K2 + v51) + v52)) + (v52 * v30)) - ((v24 * v34) * v30)) - ((v24 *
+            v36) * v30)) + ((v53 * v13) * v14)) + (((v55 * v13) * v14) * v30)) + ((((v46 * y_r) *
+            v13) * v14) * v30)
         )
-        v56 = K2 * y_r
-        v57 = K2 * y
-        v58 = v15 * sigma
-        v59 = (v56 * v11) * v12
-        v60 = v59 * v26
-        v61 = v59 * v24
-        v62 = (v57 * v11) * v12
-        v63 = v62 * v26
-        v64 = v62 * v24
-        v65 = (
-            ((((((((((v56 - v57) + ((v58 * v2) * v9)) + v60) + v61) + ((v23 * (y_r * v34)) * v28)) -
-            v63) - v64) - ((v23 * (y * v32)) * v28)) + (v63 * v28)) + (v64 * v28)) - (v60 * v28)
+        v57 = (
+            (((v56 + (((((v54 * y_r) * v13) * v14) * v2) * v4)) + ((((v41 * v13) * v14) * v2) * v4))
+            + ((((v45 * v13) * v14) * v2) * v4)) + ((((((v43 * x_r) * y_r) * v13) * v14) * v2) * v4)
         )
-        v66 = (
-            ((((v65 - (v61 * v28)) + (((((v29 * y) * v11) * v12) * v34) * v28)) + (((v53 * y_r) *
-            v11) * v12)) + (((v51 * y) * v11) * v12)) + (((((v30 * y_r) * v11) * v12) * v32) * v28)
+        v58 = K2 * y_r
+        v59 = K2 * y
+        v60 = v16 * sigma
+        v61 = (v58 * v13) * v14
+        v62 = v61 * v27
+        v63 = v61 * v25
+        v64 = (v59 * v13) * v14
+        v65 = v64 * v27
+        v66 = v64 * v25
+        v67 = (
+            ((((((((((v58 - v59) + ((v60 * v2) * v29)) + v62) + v63) + ((v24 * (y_r * v36)) * v30))
+            - v65) - v66) - ((v24 * (y * v34)) * v30)) + (v65 * v30)) + (v66 * v30)) - (v62 * v30)
         )
-        v67 = (v38 * v11) * v12
-        v68 = (v42 * v11) * v12
-        v69 = (
-            ((((v66 + ((((v53 * y) * v11) * v12) * v28)) + (((v67 * v32) * v2) * v4)) + (((v67 *
-            v34) * v2) * v4)) + ((((v51 * y_r) * v11) * v12) * v28)) + (((v68 * v32) * v2) * v4)
+        v68 = (
+            ((((v67 - (v63 * v30)) + (((((v31 * y) * v13) * v14) * v36) * v30)) + (((v55 * y_r) *
+            v13) * v14)) + (((v53 * y) * v13) * v14)) + (((((v32 * y_r) * v13) * v14) * v34) * v30)
         )
-        v70 = (
-            (((((v46 + (((v45 * v24) * v2) * v4)) + ((((((v47 * x_r) * y) * v11) * v12) * v2) * v4))
-            + (((((((v48 * x) * x_r) * y_r) * v11) * v12) * v2) * v4)) * v2) / v55) + (((((v69 +
-            (((v68 * v34) * v2) * v4)) + ((((((v47 * y) * y_r) * v11) * v12) * v2) * v4)) +
-            (((((((v48 * x_r) * y) * y_r) * v11) * v12) * v2) * v4)) * v4) / v55)
+        v69 = (v40 * v13) * v14
+        v70 = (v44 * v13) * v14
+        v71 = (
+            ((((v68 + ((((v55 * y) * v13) * v14) * v30)) + (((v69 * v34) * v2) * v4)) + (((v69 *
+            v36) * v2) * v4)) + ((((v53 * y_r) * v13) * v14) * v30)) + (((v70 * v34) * v2) * v4)
         )
-        v71 = v13 * v26
-        v72 = v13 * v24
-        v73 = (
-            (((((((v71 * v9) + (v72 * v9)) + (((v13 * v32) * v28) * v9)) + (((v13 * v34) * v28) *
-            v9)) - ((v71 * v28) * v9)) - ((v72 * v28) * v9)) + (((v5 * x) * v2) * v9)) + (((v5 * y)
-            * v4) * v9)
+        v72 = (
+            (((((v48 + (((v47 * v25) * v2) * v4)) + ((((((v49 * x_r) * y) * v13) * v14) * v2) * v4))
+            + (((((((v50 * x) * x_r) * y_r) * v13) * v14) * v2) * v4)) * v2) / v57) + (((((v71 +
+            (((v70 * v36) * v2) * v4)) + ((((((v49 * y) * y_r) * v13) * v14) * v2) * v4)) +
+            (((((((v50 * x_r) * y) * y_r) * v13) * v14) * v2) * v4)) * v4) / v57)
         )
-        v74 = (-2.0) * x
-        v75 = 2.0 * x
+        v73 = v13 * v14
+        v74 = v73 * v27
+        v75 = v73 * v25
         v76 = (
-            ((((v73 + ((((v74 * x_r) * v11) * v12) * v9)) + (((v58 * x_r) * v2) * v9)) + (((v58 *
-            y_r) * v4) * v9)) + (((((((-2.0) * y) * y_r) * v11) * v12) * v28) * v9)) + (((((v75 *
-            x_r) * v11) * v12) * v28) * v9)
+            ((((((v74 * v29) + (v75 * v29)) + (((v73 * v34) * v30) * v29)) + (((v73 * v36) * v30) *
+            v29)) - ((v74 * v30) * v29)) - ((v75 * v30) * v29)) + (((v6 * x) * v2) * v29)
         )
-        v77 = (
-            ((v76 + ((((((v74 * y) * v11) * v12) * v2) * v4) * v9)) + ((((((((-2.0) * x_r) * y_r) *
-            v11) * v12) * v2) * v4) * v9)) + ((((((v75 * y_r) * v11) * v12) * v2) * v4) * v9)
+        v77 = (-2.0) * x
+        v78 = (
+            ((((v76 + (((v6 * y) * v4) * v29)) + ((((v77 * x_r) * v13) * v14) * v29)) + (((v60 *
+            x_r) * v2) * v29)) + (((v60 * y_r) * v4) * v29)) + (((((((-2.0) * y) * y_r) * v13) *
+            v14) * v30) * v29)
         )
-        v78 = (v77 + (((((((2.0 * x_r) * y) * v11) * v12) * v2) * v4) * v9)) + v9
-        v79 = lambda_ * (nu2 - (v18 - v19))
-        o0 = (v20 * v70)
-        o1 = ((v20 * v78) / v55)
-        o2 = (v79 * v70)
-        o3 = (-((v79 * v78) / v55))
+        v79 = 2.0 * x
+        v80 = (
+            ((v78 + (((((v79 * x_r) * v13) * v14) * v30) * v29)) + ((((((v77 * y) * v13) * v14) *
+            v2) * v4) * v29)) + ((((((((-2.0) * x_r) * y_r) * v13) * v14) * v2) * v4) * v29)
+        )
+        v81 = (
+            ((v80 + ((((((v79 * y_r) * v13) * v14) * v2) * v4) * v29)) + (((((((2.0 * x_r) * y) *
+            v13) * v14) * v2) * v4) * v29)) + v29
+        )
+        v82 = lambda_ * (nu2 - (v19 - v20))
+        o0 = (v21 * v72)
+        o1 = ((v21 * v81) / v57)
+        o2 = (v82 * v72)
+        o3 = (-((v82 * v81) / v57))
         return [o0, o1, o2, o3]
 
     return statements
@@ -2127,107 +2117,99 @@ def _p_hat_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, K4, K5, k_sigma, omega_0, _, gamma1, gamma2, gamma, _, delta = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = _sin(phi)
-        v3 = _sin(phi_r)
-        v4 = (v0 * v1) + (v2 * v3)
-        v5 = x_r - x
-        v6 = y_r - y
-        v7 = (v5 * v0) + (v6 * v2)
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = x_r - x
+        v4 = _cos(phi)
+        v5 = y_r - y
+        v6 = _sin(phi)
+        v7 = (v3 * v4) + (v5 * v6)
         v8 = 1.0 + (K5 * sigma)
         v9 = (K1 * v7) / v8
         v10 = (-2.0) * K4
         v11 = v10 * sigma
-        v12 = K4 * sigma
-        v13 = (v6 * v0) - (v5 * v2)
-        v14 = v12 * v13
-        v15 = _atan(v14)
-        v16 = 2.0 * v15
-        v17 = (phi_r - phi) + v16
-        v18 = _sin(v17)
-        v19 = K2 * v_r
-        v20 = v19 * v13
-        v21 = _sin(v16)
-        v22 = ((0.5 * phi_r) - (0.5 * phi)) + v15
-        v23 = _sin(v22)
-        v24 = _cos(v22)
-        v25 = (v21 * v23) / v24
-        v26 = _cos(v16)
-        v27 = v25 + v26
-        v28 = v11 * v_r
-        v29 = (v1 * v2) - (v0 * v3)
-        v30 = K4 * K4
-        v31 = v30 * (sigma * sigma)
-        v32 = v13 * v13
-        v33 = 1.0 + (v31 * v32)
-        v34 = (v28 * v29) / v33
-        v35 = 2.0 * K4
-        v36 = v35 * k_sigma
-        v37 = w_r * w_r
-        v38 = (omega_0 * omega_0) + v37
-        v39 = v37 / v38
-        v40 = v39 - sigma
-        v41 = v36 * v40
-        v42 = (v41 * v13) / v33
-        v43 = (((w_r + (K3 * v18)) + (v20 * v27)) + v34) + v42
-        v44 = v11 * v43
-        v45 = K2 * v33
-        v46 = (v44 * v18) / v45
-        v47 = ((v_r * v4) + v9) + v46
-        v48 = v0 * phi_dot
-        v49 = v1 * w_r
-        v50 = v2 * phi_dot
-        v51 = v3 * w_r
-        v52 = (v_r * v1) - x_dot
-        v53 = (v_r * v3) - y_dot
-        v54 = k_sigma * v40
-        v55 = (
-            ((v4 * v_r_dot) + (v_r * (((v3 * v48) + (v2 * v49)) - ((v1 * v50) + (v0 * v51))))) +
-            (((K1 * (((v0 * v52) - (v5 * v50)) + ((v2 * v53) + (v6 * v48)))) / v8) - ((v9 / v8) *
-            (K5 * v54)))
+        v12 = phi_r - phi
+        v13 = (v5 * v4) - (v3 * v6)
+        v14 = K4 * v13
+        v15 = v14 * sigma
+        v16 = _atan(v15)
+        v17 = 2.0 * v16
+        v18 = v12 + v17
+        v19 = _sin(v18)
+        v20 = K2 * v13
+        v21 = v20 * v_r
+        v22 = _sin(v17)
+        v23 = (0.5 * v12) + v16
+        v24 = _sin(v23)
+        v25 = _cos(v23)
+        v26 = (v22 * v24) / v25
+        v27 = _cos(v17)
+        v28 = v26 + v27
+        v29 = _sin(v0)
+        v30 = v10 * v29
+        v31 = v30 * sigma
+        v32 = K4 * K4
+        v33 = v32 * (v13 * v13)
+        v34 = sigma * sigma
+        v35 = 1.0 + (v33 * v34)
+        v36 = (v31 * v_r) / v35
+        v37 = 2.0 * K4
+        v38 = (v37 * v13) * k_sigma
+        v39 = w_r * w_r
+        v40 = (omega_0 * omega_0) + v39
+        v41 = v39 / v40
+        v42 = v41 - sigma
+        v43 = (v38 * v42) / v35
+        v44 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v43
+        v45 = v11 * v44
+        v46 = K2 * v35
+        v47 = (v45 * v19) / v46
+        v48 = (v2 + v9) + v47
+        v49 = w_r - phi_dot
+        v50 = k_sigma * v42
+        v51 = (((x_dot * v6) - (v7 * phi_dot)) - (v29 * v_r)) - (y_dot * v4)
+        v52 = ((sigma * (K4 * v51)) + (v14 * v50)) / (1.0 + (v15 * v15))
+        v53 = 2.0 * v52
+        v54 = (_cos(v18)) * (v49 + v53)
+        v55 = (0.5 * v49) + v52
+        v56 = (
+            (w_r_dot + (K3 * v54)) + ((v28 * ((v_r * (K2 * v51)) + (v20 * v_r_dot))) + (v21 *
+            (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
+            (v22 * v53))))
         )
-        v56 = v10 * v54
-        v57 = ((v0 * v53) - (v6 * v50)) - ((v2 * v52) + (v5 * v48))
-        v58 = ((v13 * (K4 * v54)) + (v12 * v57)) / (1.0 + (v14 * v14))
-        v59 = 2.0 * v58
-        v60 = (_cos(v17)) * ((w_r - phi_dot) + v59)
-        v61 = ((0.5 * w_r) - (0.5 * phi_dot)) + v58
-        v62 = (
-            (w_r_dot + (K3 * v60)) + ((v27 * ((v13 * (K2 * v_r_dot)) + (v19 * v57))) + (v20 *
-            (((((v23 * (v26 * v59)) + (v21 * (v24 * v61))) / v24) + ((v25 / v24) * (v23 * v61))) -
-            (v21 * v59))))
+        v57 = (v34 * (v32 * ((2.0 * v13) * v51))) + (v33 * ((2.0 * sigma) * v50))
+        v58 = (2.0 * w_r) * w_r_dot
+        v59 = (
+            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
+            - ((v36 / v35) * v57))) + ((((v42 * (k_sigma * (v37 * v51))) + (v38 * (((v58 / v40) -
+            ((v41 / v40) * v58)) - v50))) / v35) - ((v43 / v35) * v57))
         )
-        v63 = (v32 * (v30 * ((2.0 * sigma) * v54))) + (v31 * ((2.0 * v13) * v57))
-        v64 = (2.0 * w_r) * w_r_dot
-        v65 = (
-            (v62 + ((((v29 * ((v_r * v56) + (v11 * v_r_dot))) + (v28 * (((v1 * v48) - (v2 * v51)) -
-            ((v0 * v49) - (v3 * v50))))) / v33) - ((v34 / v33) * v63))) + ((((v13 * (v36 * (((v64 /
-            v38) - ((v39 / v38) * v64)) - v54))) + (v41 * v57)) / v33) - ((v42 / v33) * v63))
+        v60 = (
+            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * (((v2 + (v13 * phi_dot)) - (x_dot *
+            v4)) - (y_dot * v6))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 *
+            v50)) + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
         )
-        v66 = (
-            (v47 * ((gamma1 * v7) * v47)) + (a1_hat * (v55 + ((((v18 * ((v43 * v56) + (v11 * v65)))
-            + (v44 * v60)) / v45) - ((v46 / v45) * (K2 * v63)))))
-        )
-        v67 = 1.0 + (((v35 * sigma) * v7) / v33)
-        v68 = (1.0 - (a2_hat / delta))
-        v69 = (
-            ((((gamma2 * v67) * v43) * v18) / K2) + (_where((delta < a2_hat), 0.0, ((v68 * v68) *
-            (1.0 + (((((gamma2 * gamma2) * (v67 * v67)) * (v43 * v43)) * (v18 * v18)) / (K2 *
+        v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
+        v62 = 1.0 + (((v37 * v7) * sigma) / v35)
+        v63 = (1.0 - (a2_hat / delta))
+        v64 = (
+            ((((gamma2 * v62) * v44) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v63 * v63) *
+            (1.0 + (((((gamma2 * gamma2) * (v62 * v62)) * (v44 * v44)) * (v19 * v19)) / (K2 *
             K2))))))
         )
-        v70 = (v43 * v69) + (a2_hat * v65)
-        v71 = gamma * (v66 + v70)
-        v72 = a1_hat * v47
-        v73 = a2_hat * v43
-        v74 = v72 + v73
-        v75 = nu1 - v74
-        v76 = gamma * (v66 - v70)
-        v77 = v72 - v73
-        v78 = nu2 - v77
-        o0 = (-((v71 * v75) + (v76 * v78)))
-        o1 = (-((v71 * v78) + (v76 * v75)))
-        o2 = ((((gamma * v74) * phi_dot) * v78) - (((gamma * v77) * phi_dot) * v75))
+        v65 = (v44 * v64) + (a2_hat * v59)
+        v66 = gamma * (v61 + v65)
+        v67 = a1_hat * v48
+        v68 = a2_hat * v44
+        v69 = v67 + v68
+        v70 = nu1 - v69
+        v71 = gamma * (v61 - v65)
+        v72 = v67 - v68
+        v73 = nu2 - v72
+        o0 = (-((v66 * v70) + (v71 * v73)))
+        o1 = (-((v66 * v73) + (v71 * v70)))
+        o2 = ((((gamma * v69) * phi_dot) * v73) - (((gamma * v72) * phi_dot) * v70))
         return [o0, o1, o2]
 
     return statements
@@ -2642,52 +2624,50 @@ def _closed_loop_rhs_pre_statements(_k):
             gamma, lambda_, delta
         ) = params
         v0 = 2.0 * b
-        v1 = K4 * K4
-        v2 = r * r
-        v3 = 0.25 * (m_c * v2)
-        v4 = b * b
-        v5 = 2.0 * v4
-        v6 = 4.0 * v4
-        v7 = d * d
-        v8 = (
-            ((((I_w + (m_w * v2)) + v3) + ((I_m * v2) / v5)) + ((I_c * v2) / v6)) + (((m_c * v7) *
-            v2) / v6)
-        )
-        v9 = _sqrt(v8)
-        v10 = (((v3 - ((I_m * v2) / v5)) - ((I_c * v2) / v6)) - (((m_c * v7) * v2) / v6)) / v9
+        v1 = r / v0
+        v2 = K4 * K4
+        v3 = (-2.0) * K4
+        v4 = 2.0 * K4
+        v5 = K2 * v2
+        v6 = r * r
+        v7 = ((d * m_c) * v6) / v0
+        v8 = 0.25 * (m_c * v6)
+        v9 = b * b
+        v10 = (I_m * v6) / (2.0 * v9)
+        v11 = 4.0 * v9
+        v12 = (I_c * v6) / v11
+        v13 = ((m_c * (d * d)) * v6) / v11
+        v14 = ((((I_w + (m_w * v6)) + v8) + v10) + v12) + v13
+        v15 = _sqrt(v14)
+        v16 = (((v8 - v10) - v12) - v13) / v15
         o0 = (0.5 * r)
-        o1 = (r / v0)
-        o2 = (-(r / v0))
-        o4 = ((-2.0) * K4)
+        o2 = (-v1)
         o5 = (omega_0 * omega_0)
-        o6 = ((2.0 * K4) * k_sigma)
-        o7 = (((-2.0) * K4) / K2)
-        o8 = (2.0 * K4)
+        o6 = (v4 * k_sigma)
+        o7 = (v3 / K2)
         o9 = (gamma2 / K2)
         o10 = (-(1.0 / delta))
         o11 = ((gamma2 * gamma2) / (K2 * K2))
         o12 = (-k_d)
-        o13 = (-(K2 * v1))
-        o14 = (K2 * v1)
-        o15 = ((2.0 * K2) * v1)
-        o16 = (((-2.0) * K2) * v1)
+        o13 = (-v5)
+        o15 = ((2.0 * K2) * v2)
+        o16 = (((-2.0) * K2) * v2)
         o17 = (-K2)
-        o18 = (-v1)
-        o19 = ((-2.0) * v1)
-        o20 = (2.0 * v1)
-        o21 = (((-3.0) * K2) * v1)
-        o22 = ((3.0 * K2) * v1)
-        o23 = (((-4.0) * K2) * v1)
-        o24 = ((4.0 * K2) * v1)
-        o25 = (-(((d * m_c) * v2) / v0))
-        o26 = (((d * m_c) * v2) / v0)
+        o18 = (-v2)
+        o19 = ((-2.0) * v2)
+        o20 = (2.0 * v2)
+        o21 = (((-3.0) * K2) * v2)
+        o22 = ((3.0 * K2) * v2)
+        o23 = (((-4.0) * K2) * v2)
+        o24 = ((4.0 * K2) * v2)
+        o25 = (-v7)
         o27 = (-lambda_)
         o28 = (-gamma)
-        o30 = (1.0 / v9)
-        o31 = (1.0 / (_sqrt((v8 - (v10 * v10)))))
+        o30 = (1.0 / v15)
+        o31 = (1.0 / (_sqrt((v14 - (v16 * v16)))))
         return [
-            o0, o1, o2, v1, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15, o16, o17, o18,
-            o19, o20, o21, o22, o23, o24, o25, o26, o27, o28, v10, o30, o31
+            o0, v1, o2, v2, v3, o5, o6, o7, v4, o9, o10, o11, o12, o13, v5, o15, o16, o17, o18, o19,
+            o20, o21, o22, o23, o24, o25, v7, o27, o28, v16, o30, o31
         ]
 
     return statements
@@ -2724,213 +2704,208 @@ def _closed_loop_rhs_core_statements(_k):
         v7 = _cos(phi_r)
         v8 = _sin(phi_r)
         v9 = (v1 * v7) + (v4 * v8)
-        v10 = x_r - x_
-        v11 = y_r - y
-        v12 = (v10 * v1) + (v11 * v4)
-        v13 = 1.0 + (K5 * sigma)
-        v14 = (K1 * v12) / v13
-        v15 = h7 * sigma
-        v16 = K4 * sigma
-        v17 = (v11 * v1) - (v10 * v4)
-        v18 = v16 * v17
-        v19 = _atan(v18)
-        v20 = 2.0 * v19
-        v21 = (phi_r - phi) + v20
-        v22 = _sin(v21)
-        v23 = K2 * v_r
-        v24 = v23 * v17
-        v25 = _sin(v20)
-        v26 = ((0.5 * phi_r) - (0.5 * phi)) + v19
-        v27 = _sin(v26)
-        v28 = _cos(v26)
-        v29 = (v25 * v27) / v28
-        v30 = _cos(v20)
-        v31 = v29 + v30
-        v32 = w_r * w_r
-        v33 = h5 + v32
-        v34 = v32 / v33
-        v35 = v34 - sigma
-        v36 = h6 * v35
-        v37 = sigma * sigma
-        v38 = h3 * v37
-        v39 = v17 * v17
-        v40 = 1.0 + (v38 * v39)
-        v41 = (v36 * v17) / v40
-        v42 = h4 * sigma
-        v43 = v42 * v_r
-        v44 = (v7 * v4) - (v1 * v8)
-        v45 = (v43 * v44) / v40
-        v46 = (((w_r + (K3 * v22)) + (v24 * v31)) + v41) + v45
-        v47 = v15 * v46
-        v48 = (v47 * v22) / v40
-        v49 = ((v_r * v9) + v14) + v48
-        v50 = a1_hat * v49
-        v51 = a2_hat * v46
-        v52 = v50 + v51
-        v53 = nu1 - v52
-        v54 = (gamma1 * v12) * v49
-        v55 = v1 * v6
-        v56 = v7 * w_r
-        v57 = v4 * v6
-        v58 = v8 * w_r
-        v59 = v_r * v7
-        v60 = v59 - v3
-        v61 = v_r * v8
-        v62 = v61 - v5
-        v63 = k_sigma * v35
-        v64 = (
-            ((v9 * v_r_dot) + (v_r * (((v8 * v55) + (v4 * v56)) - ((v7 * v57) + (v1 * v58))))) +
-            (((K1 * (((v1 * v60) - (v10 * v57)) + ((v4 * v62) + (v11 * v55)))) / v13) - ((v14 / v13)
-            * (K5 * v63)))
+        v10 = v9 * v_r
+        v11 = x_r - x_
+        v12 = y_r - y
+        v13 = (v11 * v1) + (v12 * v4)
+        v14 = 1.0 + (K5 * sigma)
+        v15 = (K1 * v13) / v14
+        v16 = h7 * sigma
+        v17 = phi_r - phi
+        v18 = (v12 * v1) - (v11 * v4)
+        v19 = K4 * v18
+        v20 = v19 * sigma
+        v21 = _atan(v20)
+        v22 = 2.0 * v21
+        v23 = v17 + v22
+        v24 = _sin(v23)
+        v25 = K2 * v18
+        v26 = v25 * v_r
+        v27 = _sin(v22)
+        v28 = (0.5 * v17) + v21
+        v29 = _sin(v28)
+        v30 = _cos(v28)
+        v31 = (v27 * v29) / v30
+        v32 = _cos(v22)
+        v33 = v31 + v32
+        v34 = v18 * h6
+        v35 = w_r * w_r
+        v36 = h5 + v35
+        v37 = v35 / v36
+        v38 = v37 - sigma
+        v39 = h3 * (v18 * v18)
+        v40 = sigma * sigma
+        v41 = 1.0 + (v39 * v40)
+        v42 = (v34 * v38) / v41
+        v43 = (v7 * v4) - (v1 * v8)
+        v44 = h4 * v43
+        v45 = v44 * sigma
+        v46 = (v45 * v_r) / v41
+        v47 = (((w_r + (K3 * v24)) + (v26 * v33)) + v42) + v46
+        v48 = v16 * v47
+        v49 = (v48 * v24) / v41
+        v50 = (v10 + v15) + v49
+        v51 = a1_hat * v50
+        v52 = a2_hat * v47
+        v53 = v51 + v52
+        v54 = nu1 - v53
+        v55 = (v13 * gamma1) * v50
+        v56 = w_r - v6
+        v57 = k_sigma * v38
+        v58 = (((v3 * v4) - (v13 * v6)) - (v43 * v_r)) - (v5 * v1)
+        v59 = ((sigma * (K4 * v58)) + (v19 * v57)) / (1.0 + (v20 * v20))
+        v60 = 2.0 * v59
+        v61 = (_cos(v23)) * (v56 + v60)
+        v62 = (0.5 * v56) + v59
+        v63 = (
+            (w_r_dot + (K3 * v61)) + ((v33 * ((v_r * (K2 * v58)) + (v25 * v_r_dot))) + (v26 *
+            (((((v29 * (v32 * v60)) + (v27 * (v30 * v62))) / v30) + ((v31 / v30) * (v29 * v62))) -
+            (v27 * v60))))
         )
-        v65 = ((v1 * v62) - (v11 * v57)) - ((v4 * v60) + (v10 * v55))
-        v66 = ((v17 * (K4 * v63)) + (v16 * v65)) / (1.0 + (v18 * v18))
-        v67 = 2.0 * v66
-        v68 = (_cos(v21)) * ((w_r - v6) + v67)
-        v69 = ((0.5 * w_r) - (0.5 * v6)) + v66
-        v70 = (
-            (w_r_dot + (K3 * v68)) + ((v31 * ((v17 * (K2 * v_r_dot)) + (v23 * v65))) + (v24 *
-            (((((v27 * (v30 * v67)) + (v25 * (v28 * v69))) / v28) + ((v29 / v28) * (v27 * v69))) -
-            (v25 * v67))))
+        v64 = (2.0 * w_r) * w_r_dot
+        v65 = (v40 * (h3 * ((2.0 * v18) * v58))) + (v39 * ((2.0 * sigma) * v57))
+        v66 = (
+            (v63 + ((((v38 * (h6 * v58)) + (v34 * (((v64 / v36) - ((v37 / v36) * v64)) - v57))) /
+            v41) - ((v42 / v41) * v65))) + ((((v_r * ((v44 * v57) - (sigma * (h4 * (v9 * v56))))) +
+            (v45 * v_r_dot)) / v41) - ((v46 / v41) * v65))
         )
-        v71 = (2.0 * w_r) * w_r_dot
-        v72 = (v39 * (h3 * ((2.0 * sigma) * v63))) + (v38 * ((2.0 * v17) * v65))
-        v73 = (
-            (v70 + ((((v17 * (h6 * (((v71 / v33) - ((v34 / v33) * v71)) - v63))) + (v36 * v65)) /
-            v40) - ((v41 / v40) * v72))) + ((((v44 * ((v_r * (h4 * v63)) + (v42 * v_r_dot))) + (v43
-            * (((v7 * v55) - (v4 * v58)) - ((v1 * v56) - (v8 * v57))))) / v40) - ((v45 / v40) *
-            v72))
+        v67 = (
+            (((v_r * (v43 * v56)) + (v9 * v_r_dot)) + (((K1 * (((v10 + (v18 * v6)) - (v3 * v1)) -
+            (v5 * v4))) / v14) - ((v15 / v14) * (K5 * v57)))) + ((((v24 * ((v47 * (h7 * v57)) + (v16
+            * v66))) + (v48 * v61)) / v41) - ((v49 / v41) * v65))
         )
-        v74 = (
-            (v49 * v54) + (a1_hat * (v64 + ((((v22 * ((v46 * (h7 * v63)) + (v15 * v73))) + (v47 *
-            v68)) / v40) - ((v48 / v40) * v72))))
+        v68 = (v50 * v55) + (a1_hat * v67)
+        v69 = 1.0 + (((v13 * h8) * sigma) / v41)
+        v70 = (1.0 + (h10 * a2_hat))
+        v71 = (
+            (((h9 * v69) * v47) * v24) + (_where((delta < a2_hat), 0.0, ((v70 * v70) * (1.0 + (((h11
+            * (v69 * v69)) * (v47 * v47)) * (v24 * v24))))))
         )
-        v75 = h8 * sigma
-        v76 = 1.0 + ((v75 * v12) / v40)
-        v77 = (1.0 + (h10 * a2_hat))
-        v78 = (
-            (((h9 * v76) * v46) * v22) + (_where((delta < a2_hat), 0.0, ((v77 * v77) * (1.0 + (((h11
-            * (v76 * v76)) * (v46 * v46)) * (v22 * v22))))))
+        v72 = (v47 * v71) + (a2_hat * v66)
+        v73 = v68 + v72
+        v74 = v68 - v72
+        v75 = v51 - v52
+        v76 = h3 * v40
+        v77 = x_ * x_
+        v78 = _sin((v17 + (2.0 * (_atan(((K4 * sigma) * v18))))))
+        v79 = x_r * x_r
+        v80 = h18 * v40
+        v81 = v1 * v1
+        v82 = h19 * x_
+        v83 = y * y
+        v84 = (
+            ((((((v76 * v77) * v78) + ((v76 * v79) * v78)) + (((v80 * v77) * v81) * v78)) + (((v80 *
+            v79) * v81) * v78)) + (((v82 * x_r) * v40) * v78)) + (((v76 * v83) * v81) * v78)
         )
-        v79 = (v46 * v78) + (a2_hat * v73)
-        v80 = v74 + v79
-        v81 = v74 - v79
-        v82 = v50 - v51
-        v83 = x_ * x_
-        v84 = x_r * x_r
-        v85 = h18 * v37
-        v86 = v1 * v1
-        v87 = h19 * x_
-        v88 = y * y
-        v89 = (
-            ((((((v38 * v83) * v22) + ((v38 * v84) * v22)) + (((v85 * v83) * v86) * v22)) + (((v85 *
-            v84) * v86) * v22)) + (((v87 * x_r) * v37) * v22)) + (((v38 * v88) * v86) * v22)
+        v85 = y_r * y_r
+        v86 = h4 * sigma
+        v87 = h8 * sigma
+        v88 = (
+            (((((v84 + (((v76 * v85) * v81) * v78)) + (((v86 * x_) * v1) * v78)) + (((v86 * y) * v4)
+            * v78)) + (((v87 * x_r) * v1) * v78)) + (((v87 * y_r) * v4) * v78)) + (((((h19 * y) *
+            y_r) * v40) * v81) * v78)
         )
-        v90 = y_r * y_r
-        v91 = (
-            (((((v89 + (((v38 * v90) * v86) * v22)) + (((v42 * x_) * v1) * v22)) + (((v42 * y) * v4)
-            * v22)) + (((v75 * x_r) * v1) * v22)) + (((v75 * y_r) * v4) * v22)) + (((((h19 * y) *
-            y_r) * v37) * v86) * v22)
+        v89 = h20 * x_
+        v90 = (
+            (((v88 + ((((v89 * x_r) * v40) * v81) * v78)) + (((((v82 * y) * v40) * v1) * v4) * v78))
+            + ((((((h19 * x_r) * y_r) * v40) * v1) * v4) * v78)) + (((((v89 * y_r) * v40) * v1) *
+            v4) * v78)
         )
-        v92 = h20 * x_
-        v93 = (
-            (((v91 + ((((v92 * x_r) * v37) * v86) * v22)) + (((((v87 * y) * v37) * v1) * v4) * v22))
-            + ((((((h19 * x_r) * y_r) * v37) * v1) * v4) * v22)) + (((((v92 * y_r) * v37) * v1) *
-            v4) * v22)
+        v91 = (v90 + ((((((h20 * x_r) * y) * v40) * v1) * v4) * v78)) + v78
+        v92 = h13 * v40
+        v93 = h14 * v40
+        v94 = h15 * x_
+        v95 = v94 * x_r
+        v96 = h15 * y
+        v97 = (
+            (((((((h17 + (v92 * v77)) + (v92 * v79)) + ((v92 * v83) * v81)) + ((v92 * v85) * v81)) +
+            ((v93 * v77) * v81)) + ((v93 * v79) * v81)) + (v95 * v40)) + (((v96 * y_r) * v40) * v81)
         )
-        v94 = (v93 + ((((((h20 * x_r) * y) * v37) * v1) * v4) * v22)) + v22
-        v95 = h13 * v37
-        v96 = h14 * v37
-        v97 = h15 * x_
-        v98 = v97 * x_r
-        v99 = h15 * y
-        v100 = (
-            (((((((h17 + (v95 * v83)) + (v95 * v84)) + ((v95 * v88) * v86)) + ((v95 * v90) * v86)) +
-            ((v96 * v83) * v86)) + ((v96 * v84) * v86)) + (v98 * v37)) + (((v99 * y_r) * v37) * v86)
+        v98 = h16 * x_
+        v99 = v98 * x_r
+        v100 = v94 * y
+        v101 = h16 * x_r
+        v102 = v101 * y
+        v103 = (
+            ((((v97 + ((v99 * v40) * v81)) + (((v100 * v40) * v1) * v4)) + (((((h15 * x_r) * y_r) *
+            v40) * v1) * v4)) + ((((v98 * y_r) * v40) * v1) * v4)) + (((v102 * v40) * v1) * v4)
         )
-        v101 = h16 * x_
-        v102 = v101 * x_r
-        v103 = v97 * y
-        v104 = h16 * x_r
-        v105 = v104 * y
+        v104 = x_ * v77
+        v105 = x_r * v79
         v106 = (
-            ((((v100 + ((v102 * v37) * v86)) + (((v103 * v37) * v1) * v4)) + (((((h15 * x_r) * y_r)
-            * v37) * v1) * v4)) + ((((v101 * y_r) * v37) * v1) * v4)) + (((v105 * v37) * v1) * v4)
+            (((((((K2 * x_r) + (h17 * x_)) + (v92 * v104)) + (v93 * v105)) + ((v92 * v105) * v81)) +
+            ((v93 * v104) * v81)) + (((h21 * x_) * v40) * v79)) + (((h22 * x_r) * v40) * v77)
         )
-        v107 = x_ * v83
-        v108 = x_r * v84
+        v107 = (h13 * x_) * v40
+        v108 = (h14 * x_r) * v40
         v109 = (
-            (((((((K2 * x_r) + (h17 * x_)) + (v95 * v107)) + (v96 * v108)) + ((v95 * v108) * v86)) +
-            ((v96 * v107) * v86)) + (((h21 * x_) * v37) * v84)) + (((h22 * x_r) * v37) * v83)
+            (((((v106 + ((v86 * v4) * v78)) + ((v107 * v83) * v81)) + ((v107 * v85) * v81)) + ((v108
+            * v83) * v81)) + ((v108 * v85) * v81)) + ((((h21 * x_r) * v40) * v77) * v81)
         )
-        v110 = (h13 * x_) * v37
-        v111 = (h14 * x_r) * v37
-        v112 = (
-            (((((v109 + ((v42 * v4) * v22)) + ((v110 * v88) * v86)) + ((v110 * v90) * v86)) + ((v111
-            * v88) * v86)) + ((v111 * v90) * v86)) + ((((h21 * x_r) * v37) * v83) * v86)
+        v110 = v96 * v40
+        v111 = (
+            ((((v109 + ((((h22 * x_) * v40) * v79) * v81)) + (((v100 * y_r) * v40) * v81)) + (((v110
+            * v77) * v1) * v4)) + (((v110 * v79) * v1) * v4)) + (((v102 * y_r) * v40) * v81)
         )
-        v113 = v99 * v37
+        v112 = (h16 * y_r) * v40
+        v113 = h23 * x_
         v114 = (
-            ((((v112 + ((((h22 * x_) * v37) * v84) * v86)) + (((v103 * y_r) * v37) * v86)) + (((v113
-            * v83) * v1) * v4)) + (((v113 * v84) * v1) * v4)) + (((v105 * y_r) * v37) * v86)
+            (((v111 + (((v112 * v77) * v1) * v4)) + (((v112 * v79) * v1) * v4)) + (((((v113 * x_r) *
+            y) * v40) * v1) * v4)) + ((((((h24 * x_) * x_r) * y_r) * v40) * v1) * v4)
         )
-        v115 = (h16 * y_r) * v37
-        v116 = h23 * x_
+        v115 = (h13 * y) * v40
+        v116 = (h14 * y_r) * v40
         v117 = (
-            (((v114 + (((v115 * v83) * v1) * v4)) + (((v115 * v84) * v1) * v4)) + (((((v116 * x_r) *
-            y) * v37) * v1) * v4)) + ((((((h24 * x_) * x_r) * y_r) * v37) * v1) * v4)
+            ((((((((K2 * y_r) + (h17 * y)) + (v115 * v77)) + (v115 * v79)) + ((v92 * (y * v83)) *
+            v81)) + (v116 * v77)) + (v116 * v79)) + ((v93 * (y_r * v85)) * v81)) + ((v87 * v1) *
+            v78)
         )
-        v118 = (h13 * y) * v37
-        v119 = (h14 * y_r) * v37
+        v118 = (h13 * y_r) * v40
+        v119 = (h14 * y) * v40
         v120 = (
-            ((((((((K2 * y_r) + (h17 * y)) + (v118 * v83)) + (v118 * v84)) + ((v95 * (y * v88)) *
-            v86)) + (v119 * v83)) + (v119 * v84)) + ((v96 * (y_r * v90)) * v86)) + ((v75 * v1) *
-            v22)
+            ((((((v117 + ((v118 * v77) * v81)) + ((v118 * v79) * v81)) + ((v119 * v77) * v81)) +
+            ((v119 * v79) * v81)) + ((v95 * y) * v40)) + ((v99 * y_r) * v40)) + ((((h21 * y) * v40)
+            * v85) * v81)
         )
-        v121 = (h13 * y_r) * v37
-        v122 = (h14 * y) * v37
-        v123 = (
-            ((((((v120 + ((v121 * v83) * v86)) + ((v121 * v84) * v86)) + ((v122 * v83) * v86)) +
-            ((v122 * v84) * v86)) + ((v98 * y) * v37)) + ((v102 * y_r) * v37)) + ((((h21 * y) * v37)
-            * v90) * v86)
+        v121 = v94 * v40
+        v122 = (
+            ((((v120 + ((((h22 * y_r) * v40) * v83) * v81)) + (((v95 * y_r) * v40) * v81)) + (((v121
+            * v83) * v1) * v4)) + (((v121 * v85) * v1) * v4)) + (((v99 * y) * v40) * v81)
         )
-        v124 = v97 * v37
+        v123 = v101 * v40
+        v124 = (
+            (((v122 + (((v123 * v83) * v1) * v4)) + (((v123 * v85) * v1) * v4)) + (((((v113 * y) *
+            y_r) * v40) * v1) * v4)) + ((((((h24 * x_r) * y) * y_r) * v40) * v1) * v4)
+        )
         v125 = (
-            ((((v123 + ((((h22 * y_r) * v37) * v88) * v86)) + (((v98 * y_r) * v37) * v86)) + (((v124
-            * v88) * v1) * v4)) + (((v124 * v90) * v1) * v4)) + (((v102 * y) * v37) * v86)
+            ((((((h12 * v54) + (v73 * p1_hat)) + (v74 * p2_hat)) + ((v75 * p3_hat) * v6)) -
+            ((theta12_hat * v91) / v103)) - (((theta11_hat * v114) * v1) / v103)) - (((theta11_hat *
+            v124) * v4) / v103)
         )
-        v126 = v104 * v37
-        v127 = (
-            (((v125 + (((v126 * v88) * v1) * v4)) + (((v126 * v90) * v1) * v4)) + (((((v116 * y) *
-            y_r) * v37) * v1) * v4)) + ((((((h24 * x_r) * y) * y_r) * v37) * v1) * v4)
-        )
+        v126 = (v125 + ((h25 * nu2) * v6)) * h30
+        v127 = nu2 - v75
         v128 = (
-            ((((((h12 * v53) + (v80 * p1_hat)) + (v81 * p2_hat)) + ((v82 * p3_hat) * v6)) -
-            ((theta12_hat * v94) / v106)) - (((theta11_hat * v117) * v1) / v106)) - (((theta11_hat *
-            v127) * v4) / v106)
+            ((((((h12 * v127) + (v73 * p2_hat)) + (v74 * p1_hat)) + ((theta22_hat * v91) / v103)) -
+            ((v53 * p3_hat) * v6)) - (((theta21_hat * v114) * v1) / v103)) - (((theta21_hat * v124)
+            * v4) / v103)
         )
-        v129 = (v128 + ((h25 * nu2) * v6)) * h30
-        v130 = nu2 - v82
-        v131 = (
-            ((((((h12 * v130) + (v80 * p2_hat)) + (v81 * p1_hat)) + ((theta22_hat * v94) / v106)) -
-            ((v52 * p3_hat) * v6)) - (((theta21_hat * v117) * v1) / v106)) - (((theta21_hat * v127)
-            * v4) / v106)
-        )
-        v132 = (((v131 + ((h26 * nu1) * v6)) - (h29 * v129)) * h31) * h31
-        v133 = lambda_ * v53
-        v134 = ((v117 * v1) / v106) + ((v127 * v4) / v106)
-        v135 = h28 * v80
-        v136 = h28 * v81
-        o5 = ((v129 - (h29 * v132)) * h30)
-        o13 = (v133 * v134)
-        o14 = ((v133 * v94) / v106)
-        o15 = ((lambda_ * v130) * v134)
-        o16 = (((h27 * v130) * v94) / v106)
-        o17 = ((v135 * v53) + (v136 * v130))
-        o18 = ((v135 * v130) + (v136 * v53))
-        o19 = ((((h28 * v82) * v6) * v53) + (((gamma * v52) * v6) * v130))
+        v129 = (((v128 + ((h26 * nu1) * v6)) - (h29 * v126)) * h31) * h31
+        v130 = lambda_ * v54
+        v131 = ((v114 * v1) / v103) + ((v124 * v4) / v103)
+        v132 = h28 * v73
+        v133 = h28 * v74
+        o5 = ((v126 - (h29 * v129)) * h30)
+        o7 = (v_r * v7)
+        o8 = (v_r * v8)
+        o13 = (v130 * v131)
+        o14 = ((v130 * v91) / v103)
+        o15 = ((lambda_ * v127) * v131)
+        o16 = (((h27 * v127) * v91) / v103)
+        o17 = ((v132 * v54) + (v133 * v127))
+        o18 = ((v132 * v127) + (v133 * v54))
+        o19 = ((((h28 * v75) * v6) * v54) + (((gamma * v53) * v6) * v127))
         return [
-            v3, v5, v6, nu1, nu2, o5, v132, v59, v61, w_r, v63, v54, v78, o13, o14, o15, o16, o17,
+            v3, v5, v6, nu1, nu2, o5, v129, o7, o8, w_r, v57, v55, v71, o13, o14, o15, o16, o17,
             o18, o19
         ]
 
@@ -3036,49 +3011,49 @@ def _closed_loop_outputs_statements(_k):
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
         v6 = phi_r - phi
-        v7 = _cos(phi_r)
-        v8 = _sin(phi_r)
-        v9 = (v1 * v7) + (v3 * v8)
+        v7 = phi - phi_r
+        v8 = _cos(v7)
+        v9 = v8 * v_r
         v10 = 1.0 + (K5 * sigma)
         v11 = (K1 * v4) / v10
         v12 = (-2.0) * K4
         v13 = v12 * sigma
-        v14 = K4 * sigma
-        v15 = v14 * v5
+        v14 = K4 * v5
+        v15 = v14 * sigma
         v16 = _atan(v15)
         v17 = 2.0 * v16
         v18 = v6 + v17
         v19 = _sin(v18)
-        v20 = K2 * v_r
-        v21 = v20 * v5
+        v20 = K2 * v5
+        v21 = v20 * v_r
         v22 = _sin(v17)
-        v23 = ((0.5 * phi_r) - (0.5 * phi)) + v16
+        v23 = (0.5 * v6) + v16
         v24 = _sin(v23)
         v25 = _cos(v23)
         v26 = (v22 * v24) / v25
         v27 = _cos(v17)
         v28 = v26 + v27
-        v29 = v13 * v_r
-        v30 = (v7 * v3) - (v1 * v8)
-        v31 = K4 * K4
-        v32 = sigma * sigma
-        v33 = v31 * v32
-        v34 = v5 * v5
-        v35 = 1.0 + (v33 * v34)
-        v36 = (v29 * v30) / v35
-        v37 = 2.0 * K4
-        v38 = v37 * k_sigma
-        v39 = w_r * w_r
-        v40 = (omega_0 * omega_0) + v39
-        v41 = v39 / v40
-        v42 = v41 - sigma
-        v43 = v38 * v42
-        v44 = (v43 * v5) / v35
-        v45 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v44
+        v29 = _sin(v7)
+        v30 = v12 * v29
+        v31 = v30 * sigma
+        v32 = K4 * K4
+        v33 = v5 * v5
+        v34 = v32 * v33
+        v35 = sigma * sigma
+        v36 = 1.0 + (v34 * v35)
+        v37 = (v31 * v_r) / v36
+        v38 = 2.0 * K4
+        v39 = (v38 * v5) * k_sigma
+        v40 = w_r * w_r
+        v41 = (omega_0 * omega_0) + v40
+        v42 = v40 / v41
+        v43 = v42 - sigma
+        v44 = (v39 * v43) / v36
+        v45 = (((w_r + (K3 * v19)) + (v21 * v28)) + v37) + v44
         v46 = v13 * v45
-        v47 = K2 * v35
+        v47 = K2 * v36
         v48 = (v46 * v19) / v47
-        v49 = ((v_r * v9) + v11) + v48
+        v49 = (v9 + v11) + v48
         v50 = a1_hat * v49
         v51 = a2_hat * v45
         v52 = v50 + v51
@@ -3087,207 +3062,202 @@ def _closed_loop_outputs_statements(_k):
         v55 = 2.0 * b
         v56 = nu2 * r
         v57 = (v54 / v55) - (v56 / v55)
-        v58 = v1 * v57
-        v59 = v7 * w_r
-        v60 = v3 * v57
-        v61 = v8 * w_r
-        v62 = (v_r * v7) - ((0.5 * (v54 * v1)) + (0.5 * (v56 * v1)))
-        v63 = (v_r * v8) - ((0.5 * (v54 * v3)) + (0.5 * (v56 * v3)))
-        v64 = k_sigma * v42
-        v65 = (
-            ((v9 * v_r_dot) + (v_r * (((v8 * v58) + (v3 * v59)) - ((v7 * v60) + (v1 * v61))))) +
-            (((K1 * (((v1 * v62) - (v0 * v60)) + ((v3 * v63) + (v2 * v58)))) / v10) - ((v11 / v10) *
-            (K5 * v64)))
+        v58 = w_r - v57
+        v59 = (0.5 * (v54 * v1)) + (0.5 * (v56 * v1))
+        v60 = (0.5 * (v54 * v3)) + (0.5 * (v56 * v3))
+        v61 = k_sigma * v43
+        v62 = (((v59 * v3) - (v4 * v57)) - (v29 * v_r)) - (v60 * v1)
+        v63 = ((sigma * (K4 * v62)) + (v14 * v61)) / (1.0 + (v15 * v15))
+        v64 = 2.0 * v63
+        v65 = (_cos(v18)) * (v58 + v64)
+        v66 = (0.5 * v58) + v63
+        v67 = (
+            (w_r_dot + (K3 * v65)) + ((v28 * ((v_r * (K2 * v62)) + (v20 * v_r_dot))) + (v21 *
+            (((((v24 * (v27 * v64)) + (v22 * (v25 * v66))) / v25) + ((v26 / v25) * (v24 * v66))) -
+            (v22 * v64))))
         )
-        v66 = v12 * v64
-        v67 = _cos(v18)
-        v68 = ((v1 * v63) - (v2 * v60)) - ((v3 * v62) + (v0 * v58))
-        v69 = ((v5 * (K4 * v64)) + (v14 * v68)) / (1.0 + (v15 * v15))
-        v70 = 2.0 * v69
-        v71 = v67 * ((w_r - v57) + v70)
-        v72 = ((0.5 * w_r) - (0.5 * v57)) + v69
-        v73 = (
-            (w_r_dot + (K3 * v71)) + ((v28 * ((v5 * (K2 * v_r_dot)) + (v20 * v68))) + (v21 *
-            (((((v24 * (v27 * v70)) + (v22 * (v25 * v72))) / v25) + ((v26 / v25) * (v24 * v72))) -
-            (v22 * v70))))
+        v68 = (v35 * (v32 * ((2.0 * v5) * v62))) + (v34 * ((2.0 * sigma) * v61))
+        v69 = (2.0 * w_r) * w_r_dot
+        v70 = (
+            (v67 + ((((v_r * ((v30 * v61) - (sigma * (v12 * (v8 * v58))))) + (v31 * v_r_dot)) / v36)
+            - ((v37 / v36) * v68))) + ((((v43 * (k_sigma * (v38 * v62))) + (v39 * (((v69 / v41) -
+            ((v42 / v41) * v69)) - v61))) / v36) - ((v44 / v36) * v68))
         )
-        v74 = (v34 * (v31 * ((2.0 * sigma) * v64))) + (v33 * ((2.0 * v5) * v68))
-        v75 = (2.0 * w_r) * w_r_dot
-        v76 = (
-            (v73 + ((((v30 * ((v_r * v66) + (v13 * v_r_dot))) + (v29 * (((v7 * v58) - (v3 * v61)) -
-            ((v1 * v59) - (v8 * v60))))) / v35) - ((v36 / v35) * v74))) + ((((v5 * (v38 * (((v75 /
-            v40) - ((v41 / v40) * v75)) - v64))) + (v43 * v68)) / v35) - ((v44 / v35) * v74))
+        v71 = (
+            (((v_r * (v29 * v58)) + (v8 * v_r_dot)) + (((K1 * (((v9 + (v5 * v57)) - (v59 * v1)) -
+            (v60 * v3))) / v10) - ((v11 / v10) * (K5 * v61)))) + ((((v19 * ((v45 * (v12 * v61)) +
+            (v13 * v70))) + (v46 * v65)) / v47) - ((v48 / v47) * (K2 * v68)))
         )
-        v77 = (
-            (v49 * ((gamma1 * v4) * v49)) + (a1_hat * (v65 + ((((v19 * ((v45 * v66) + (v13 * v76)))
-            + (v46 * v71)) / v47) - ((v48 / v47) * (K2 * v74)))))
-        )
-        v78 = v37 * sigma
-        v79 = 1.0 + ((v78 * v4) / v35)
-        v80 = (1.0 - (a2_hat / delta))
-        v81 = (
-            ((((gamma2 * v79) * v45) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v80 * v80) *
-            (1.0 + (((((gamma2 * gamma2) * (v79 * v79)) * (v45 * v45)) * (v19 * v19)) / (K2 *
+        v72 = (v49 * ((v4 * gamma1) * v49)) + (a1_hat * v71)
+        v73 = 1.0 + (((v38 * v4) * sigma) / v36)
+        v74 = (1.0 - (a2_hat / delta))
+        v75 = (
+            ((((gamma2 * v73) * v45) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v74 * v74) *
+            (1.0 + (((((gamma2 * gamma2) * (v73 * v73)) * (v45 * v45)) * (v19 * v19)) / (K2 *
             K2))))))
         )
-        v82 = (v45 * v81) + (a2_hat * v76)
-        v83 = v77 + v82
-        v84 = v77 - v82
-        v85 = nu1 - v52
-        v86 = x_ * x_
-        v87 = v33 * v86
-        v88 = x_r * x_r
-        v89 = v33 * v88
-        v90 = y * y
-        v91 = v1 * v1
-        v92 = y_r * y_r
+        v76 = (v45 * v75) + (a2_hat * v70)
+        v77 = v72 + v76
+        v78 = v72 - v76
+        v79 = nu1 - v52
+        v80 = v32 * v35
+        v81 = x_ * x_
+        v82 = v80 * v81
+        v83 = v6 + (2.0 * (_atan(((K4 * sigma) * v5))))
+        v84 = _sin(v83)
+        v85 = x_r * x_r
+        v86 = v80 * v85
+        v87 = y * y
+        v88 = v1 * v1
+        v89 = y_r * y_r
+        v90 = (
+            ((((((v82 * v84) + (v86 * v84)) + (((v80 * v87) * v88) * v84)) + (((v80 * v89) * v88) *
+            v84)) - ((v82 * v88) * v84)) - ((v86 * v88) * v84)) + (((v13 * x_) * v1) * v84)
+        )
+        v91 = (-2.0) * x_
+        v92 = v38 * sigma
         v93 = (
-            ((((((v87 * v19) + (v89 * v19)) + (((v33 * v90) * v91) * v19)) + (((v33 * v92) * v91) *
-            v19)) - ((v87 * v91) * v19)) - ((v89 * v91) * v19)) + (((v13 * x_) * v1) * v19)
+            ((((v90 + (((v13 * y) * v3) * v84)) + ((((v91 * x_r) * v32) * v35) * v84)) + (((v92 *
+            x_r) * v1) * v84)) + (((v92 * y_r) * v3) * v84)) + (((((((-2.0) * y) * y_r) * v32) *
+            v35) * v88) * v84)
         )
-        v94 = (-2.0) * x_
+        v94 = 2.0 * x_
         v95 = (
-            ((((v93 + (((v13 * y) * v3) * v19)) + ((((v94 * x_r) * v31) * v32) * v19)) + (((v78 *
-            x_r) * v1) * v19)) + (((v78 * y_r) * v3) * v19)) + (((((((-2.0) * y) * y_r) * v31) *
-            v32) * v91) * v19)
+            ((v93 + (((((v94 * x_r) * v32) * v35) * v88) * v84)) + ((((((v91 * y) * v32) * v35) *
+            v1) * v3) * v84)) + ((((((((-2.0) * x_r) * y_r) * v32) * v35) * v1) * v3) * v84)
         )
-        v96 = 2.0 * x_
-        v97 = (
-            ((v95 + (((((v96 * x_r) * v31) * v32) * v91) * v19)) + ((((((v94 * y) * v31) * v32) *
-            v1) * v3) * v19)) + ((((((((-2.0) * x_r) * y_r) * v31) * v32) * v1) * v3) * v19)
+        v96 = (
+            ((v95 + ((((((v94 * y_r) * v32) * v35) * v1) * v3) * v84)) + (((((((2.0 * x_r) * y) *
+            v32) * v35) * v1) * v3) * v84)) + v84
         )
-        v98 = (
-            ((v97 + ((((((v96 * y_r) * v31) * v32) * v1) * v3) * v19)) + (((((((2.0 * x_r) * y) *
-            v31) * v32) * v1) * v3) * v19)) + v19
+        v97 = (K2 * v32) * v35
+        v98 = v97 * v81
+        v99 = v97 * v85
+        v100 = 2.0 * K2
+        v101 = v100 * x_
+        v102 = v101 * x_r
+        v103 = (-2.0) * K2
+        v104 = v103 * x_
+        v105 = v104 * x_r
+        v106 = v100 * y
+        v107 = (
+            (((((((v98 * v88) - ((K2 + v98) + v99)) + (v99 * v88)) - ((v97 * v87) * v88)) - ((v97 *
+            v89) * v88)) + ((v102 * v32) * v35)) + (((v105 * v32) * v35) * v88)) + ((((v106 * y_r) *
+            v32) * v35) * v88)
         )
-        v99 = (K2 * v31) * v32
-        v100 = v99 * v86
-        v101 = v99 * v88
-        v102 = 2.0 * K2
-        v103 = v102 * x_
-        v104 = v103 * x_r
-        v105 = (-2.0) * K2
-        v106 = v105 * x_
-        v107 = v106 * x_r
-        v108 = v102 * y
-        v109 = (
-            (((((((v100 * v91) - ((K2 + v100) + v101)) + (v101 * v91)) - ((v99 * v90) * v91)) -
-            ((v99 * v92) * v91)) + ((v104 * v31) * v32)) + (((v107 * v31) * v32) * v91)) + ((((v108
-            * y_r) * v31) * v32) * v91)
-        )
-        v110 = v105 * x_r
-        v111 = v110 * y
-        v112 = v103 * y
-        v113 = (
-            (((v109 + (((((v106 * y_r) * v31) * v32) * v1) * v3)) + ((((v111 * v31) * v32) * v1) *
-            v3)) + ((((v112 * v31) * v32) * v1) * v3)) + ((((((v102 * x_r) * y_r) * v31) * v32) *
+        v108 = v103 * x_r
+        v109 = v108 * y
+        v110 = v101 * y
+        v111 = (
+            (((v107 + (((((v104 * y_r) * v32) * v35) * v1) * v3)) + ((((v109 * v32) * v35) * v1) *
+            v3)) + ((((v110 * v32) * v35) * v1) * v3)) + ((((((v100 * x_r) * y_r) * v32) * v35) *
             v1) * v3)
         )
-        v114 = K2 * x_r
-        v115 = K2 * x_
-        v116 = v99 * (x_r * v88)
-        v117 = v99 * (x_ * v86)
-        v118 = (-3.0) * K2
-        v119 = 3.0 * K2
-        v120 = (
-            (((((((v114 - v115) + v116) - v117) + ((v13 * v3) * v19)) + (v117 * v91)) - (v116 *
-            v91)) + ((((v118 * x_) * v31) * v32) * v88)) + ((((v119 * x_r) * v31) * v32) * v86)
+        v112 = K2 * x_r
+        v113 = K2 * x_
+        v114 = v97 * (x_r * v85)
+        v115 = v97 * (x_ * v81)
+        v116 = (-3.0) * K2
+        v117 = 3.0 * K2
+        v118 = (
+            (((((((v112 - v113) + v114) - v115) + ((v13 * v3) * v84)) + (v115 * v88)) - (v114 *
+            v88)) + ((((v116 * x_) * v32) * v35) * v85)) + ((((v117 * x_r) * v32) * v35) * v81)
         )
-        v121 = (v114 * v31) * v32
-        v122 = (v115 * v31) * v32
-        v123 = (
-            (((((v120 + ((v121 * v90) * v91)) + ((v121 * v92) * v91)) - ((v122 * v90) * v91)) -
-            ((v122 * v92) * v91)) + (((((v118 * x_r) * v31) * v32) * v86) * v91)) + (((((v119 * x_)
-            * v31) * v32) * v88) * v91)
+        v119 = (v112 * v32) * v35
+        v120 = (v113 * v32) * v35
+        v121 = (
+            (((((v118 + ((v119 * v87) * v88)) + ((v119 * v89) * v88)) - ((v120 * v87) * v88)) -
+            ((v120 * v89) * v88)) + (((((v116 * x_r) * v32) * v35) * v81) * v88)) + (((((v117 * x_)
+            * v32) * v35) * v85) * v88)
         )
-        v124 = ((v105 * y_r) * v31) * v32
-        v125 = (v108 * v31) * v32
-        v126 = (
-            ((((v123 + ((((v111 * y_r) * v31) * v32) * v91)) + (((v124 * v86) * v1) * v3)) + (((v124
-            * v88) * v1) * v3)) + ((((v112 * y_r) * v31) * v32) * v91)) + (((v125 * v86) * v1) * v3)
+        v122 = ((v103 * y_r) * v32) * v35
+        v123 = (v106 * v32) * v35
+        v124 = (
+            ((((v121 + ((((v109 * y_r) * v32) * v35) * v88)) + (((v122 * v81) * v1) * v3)) + (((v122
+            * v85) * v1) * v3)) + ((((v110 * y_r) * v32) * v35) * v88)) + (((v123 * v81) * v1) * v3)
         )
-        v127 = ((-4.0) * K2) * x_
-        v128 = 4.0 * K2
-        v129 = (
-            ((v126 + (((v125 * v88) * v1) * v3)) + ((((((v127 * x_r) * y) * v31) * v32) * v1) * v3))
-            + (((((((v128 * x_) * x_r) * y_r) * v31) * v32) * v1) * v3)
+        v125 = ((-4.0) * K2) * x_
+        v126 = 4.0 * K2
+        v127 = (
+            ((v124 + (((v123 * v85) * v1) * v3)) + ((((((v125 * x_r) * y) * v32) * v35) * v1) * v3))
+            + (((((((v126 * x_) * x_r) * y_r) * v32) * v35) * v1) * v3)
         )
-        v130 = K2 * y_r
-        v131 = K2 * y
-        v132 = (v130 * v31) * v32
-        v133 = v132 * v86
-        v134 = v132 * v88
-        v135 = (v131 * v31) * v32
-        v136 = v135 * v86
-        v137 = v135 * v88
-        v138 = (
-            (((((((((v130 - v131) + ((v78 * v1) * v19)) + v133) + v134) + ((v99 * (y_r * v92)) *
-            v91)) - v136) - v137) - ((v99 * (y * v90)) * v91)) + (v136 * v91)) + (v137 * v91)
+        v128 = K2 * y_r
+        v129 = K2 * y
+        v130 = (v128 * v32) * v35
+        v131 = v130 * v81
+        v132 = v130 * v85
+        v133 = (v129 * v32) * v35
+        v134 = v133 * v81
+        v135 = v133 * v85
+        v136 = (
+            (((((((((v128 - v129) + ((v92 * v1) * v84)) + v131) + v132) + ((v97 * (y_r * v89)) *
+            v88)) - v134) - v135) - ((v97 * (y * v87)) * v88)) + (v134 * v88)) + (v135 * v88)
         )
-        v139 = (
-            (((((v138 - (v133 * v91)) - (v134 * v91)) + (((((v118 * y) * v31) * v32) * v92) * v91))
-            + (((v107 * y_r) * v31) * v32)) + (((v104 * y) * v31) * v32)) + (((((v119 * y_r) * v31)
-            * v32) * v90) * v91)
+        v137 = (
+            (((((v136 - (v131 * v88)) - (v132 * v88)) + (((((v116 * y) * v32) * v35) * v89) * v88))
+            + (((v105 * y_r) * v32) * v35)) + (((v102 * y) * v32) * v35)) + (((((v117 * y_r) * v32)
+            * v35) * v87) * v88)
         )
-        v140 = (v110 * v31) * v32
-        v141 = (v103 * v31) * v32
+        v138 = (v108 * v32) * v35
+        v139 = (v101 * v32) * v35
+        v140 = (
+            ((((v137 + ((((v105 * y) * v32) * v35) * v88)) + (((v138 * v87) * v1) * v3)) + (((v138 *
+            v89) * v1) * v3)) + ((((v102 * y_r) * v32) * v35) * v88)) + (((v139 * v87) * v1) * v3)
+        )
+        v141 = (
+            ((v140 + (((v139 * v89) * v1) * v3)) + ((((((v125 * y) * y_r) * v32) * v35) * v1) * v3))
+            + (((((((v126 * x_r) * y) * y_r) * v32) * v35) * v1) * v3)
+        )
         v142 = (
-            ((((v139 + ((((v107 * y) * v31) * v32) * v91)) + (((v140 * v90) * v1) * v3)) + (((v140 *
-            v92) * v1) * v3)) + ((((v104 * y_r) * v31) * v32) * v91)) + (((v141 * v90) * v1) * v3)
+            ((((((v77 * p1_hat) + (v78 * p2_hat)) - (k_d * v79)) + ((v53 * p3_hat) * v57)) -
+            ((theta12_hat * v96) / v111)) - (((theta11_hat * v127) * v1) / v111)) - (((theta11_hat *
+            v141) * v3) / v111)
         )
-        v143 = (
-            ((v142 + (((v141 * v92) * v1) * v3)) + ((((((v127 * y) * y_r) * v31) * v32) * v1) * v3))
-            + (((((((v128 * x_r) * y) * y_r) * v31) * v32) * v1) * v3)
-        )
+        v143 = nu2 - v53
         v144 = (
-            ((((((v83 * p1_hat) + (v84 * p2_hat)) - (k_d * v85)) + ((v53 * p3_hat) * v57)) -
-            ((theta12_hat * v98) / v113)) - (((theta11_hat * v129) * v1) / v113)) - (((theta11_hat *
-            v143) * v3) / v113)
+            ((((((v77 * p2_hat) + (v78 * p1_hat)) - (k_d * v143)) + ((theta22_hat * v96) / v111)) -
+            ((v52 * p3_hat) * v57)) - (((theta21_hat * v127) * v1) / v111)) - (((theta21_hat * v141)
+            * v3) / v111)
         )
-        v145 = nu2 - v53
-        v146 = (
-            ((((((v83 * p2_hat) + (v84 * p1_hat)) - (k_d * v145)) + ((theta22_hat * v98) / v113)) -
-            ((v52 * p3_hat) * v57)) - (((theta21_hat * v129) * v1) / v113)) - (((theta21_hat * v143)
-            * v3) / v113)
+        v145 = r * r
+        v146 = I_c * v145
+        v147 = b * b
+        v148 = m_c * v147
+        v149 = m_c * (d * d)
+        v150 = v149 * v145
+        v151 = 4.0 * v147
+        v152 = (
+            p1_hat - ((((((v146 + ((2.0 * I_m) * v145)) + ((4.0 * I_w) * v147)) + (v148 * v145)) +
+            v150) + (((4.0 * m_w) * v147) * v145)) / v151)
         )
-        v147 = r * r
-        v148 = I_c * v147
-        v149 = b * b
-        v150 = m_c * v149
-        v151 = m_c * (d * d)
-        v152 = v151 * v147
-        v153 = 4.0 * v149
-        v154 = (
-            p1_hat - ((((((v148 + ((2.0 * I_m) * v147)) + ((4.0 * I_w) * v149)) + (v150 * v147)) +
-            v152) + (((4.0 * m_w) * v149) * v147)) / v153)
+        v153 = (p2_hat - ((v145 * (((((-2.0) * I_m) - I_c) + v148) - v149)) / v151))
+        v154 = (p3_hat - (((d * m_c) * v145) / v55))
+        v155 = 0.5 * r
+        v156 = (theta11_hat - v155)
+        v157 = r / v55
+        v158 = (theta12_hat - v157)
+        v159 = (theta21_hat - v155)
+        v160 = (theta22_hat - v157)
+        v161 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * v33)) + ((1.0 - (_cos(v83))) / K2)) + ((((v152 * v152) +
+            (v153 * v153)) + (v154 * v154)) / (2.0 * gamma))) + (((((v156 * v156) + (v158 * v158)) +
+            (v159 * v159)) + (v160 * v160)) / (2.0 * lambda_))
         )
-        v155 = (p2_hat - ((v147 * (((((-2.0) * I_m) - I_c) + v150) - v151)) / v153))
-        v156 = (p3_hat - (((d * m_c) * v147) / v55))
-        v157 = 0.5 * r
-        v158 = (theta11_hat - v157)
-        v159 = r / v55
-        v160 = (theta12_hat - v159)
-        v161 = (theta21_hat - v157)
-        v162 = (theta22_hat - v159)
-        v163 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * v34)) + ((1.0 - v67) / K2)) + ((((v154 * v154) + (v155 *
-            v155)) + (v156 * v156)) / (2.0 * gamma))) + (((((v158 * v158) + (v160 * v160)) + (v161 *
-            v161)) + (v162 * v162)) / (2.0 * lambda_))
-        )
-        v164 = 0.25 * (m_c * v147)
-        v165 = (I_m * v147) / (2.0 * v149)
-        v166 = v148 / v153
-        v167 = v152 / v153
-        v168 = ((((I_w + (m_w * v147)) + v164) + v165) + v166) + v167
-        v169 = ((v164 - v165) - v166) - v167
-        v170 = (a1_hat - (1.0 / r))
-        v171 = (a2_hat - (b / r))
-        v172 = (
-            (((v163 + (0.5 * (v85 * ((v85 * v168) + (v145 * v169))))) + (0.5 * (v145 * ((v85 * v169)
-            + (v145 * v168))))) + ((r * (v170 * v170)) / (2.0 * gamma1))) + ((r * (v171 * v171)) /
+        v162 = 0.25 * (m_c * v145)
+        v163 = (I_m * v145) / (2.0 * v147)
+        v164 = v146 / v151
+        v165 = v150 / v151
+        v166 = ((((I_w + (m_w * v145)) + v162) + v163) + v164) + v165
+        v167 = ((v162 - v163) - v164) - v165
+        v168 = (a1_hat - (1.0 / r))
+        v169 = (a2_hat - (b / r))
+        v170 = (
+            (((v161 + (0.5 * (v79 * ((v79 * v166) + (v143 * v167))))) + (0.5 * (v143 * ((v79 * v167)
+            + (v143 * v166))))) + ((r * (v168 * v168)) / (2.0 * gamma1))) + ((r * (v169 * v169)) /
             (v55 * gamma2))
         )
-        return [v4, v5, v6, v52, v53, v144, v146, v172]
+        return [v4, v5, v6, v52, v53, v142, v144, v170]
 
     return statements
 
@@ -3364,66 +3334,66 @@ def _V2_statements(_k):
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
         v6 = v5 * v5
-        v7 = _atan(((K4 * sigma) * v5))
-        v8 = 2.0 * v7
-        v9 = (phi_r - phi) + v8
-        v10 = r * r
-        v11 = I_c * v10
-        v12 = b * b
-        v13 = m_c * v12
-        v14 = m_c * (d * d)
-        v15 = v14 * v10
-        v16 = 4.0 * v12
-        v17 = (
-            p1_hat - ((((((v11 + ((2.0 * I_m) * v10)) + ((4.0 * I_w) * v12)) + (v13 * v10)) + v15) +
-            (((4.0 * m_w) * v12) * v10)) / v16)
+        v7 = phi_r - phi
+        v8 = r * r
+        v9 = I_c * v8
+        v10 = b * b
+        v11 = m_c * v10
+        v12 = m_c * (d * d)
+        v13 = v12 * v8
+        v14 = 4.0 * v10
+        v15 = (
+            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
+            (((4.0 * m_w) * v10) * v8)) / v14)
         )
-        v18 = (p2_hat - ((v10 * (((((-2.0) * I_m) - I_c) + v13) - v14)) / v16))
-        v19 = 2.0 * b
-        v20 = (p3_hat - (((d * m_c) * v10) / v19))
-        v21 = 0.5 * r
-        v22 = (theta11_hat - v21)
-        v23 = r / v19
-        v24 = (theta12_hat - v23)
-        v25 = (theta21_hat - v21)
-        v26 = (theta22_hat - v23)
-        v27 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * v6)) + ((1.0 - (_cos(v9))) / K2)) + ((((v17 * v17) + (v18
-            * v18)) + (v20 * v20)) / (2.0 * gamma))) + (((((v22 * v22) + (v24 * v24)) + (v25 * v25))
-            + (v26 * v26)) / (2.0 * lambda_))
+        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v17 = 2.0 * b
+        v18 = (p3_hat - (((d * m_c) * v8) / v17))
+        v19 = (
+            (((0.5 * (v4 * v4)) + (0.5 * v6)) + ((1.0 - (_cos((v7 + (2.0 * (_atan(((K4 * sigma) *
+            v5)))))))) / K2)) + ((((v15 * v15) + (v16 * v16)) + (v18 * v18)) / (2.0 * gamma))
         )
-        v28 = phi - phi_r
-        v29 = ((-2.0) * K4) * sigma
-        v30 = _sin(v9)
-        v31 = ((0.5 * phi_r) - (0.5 * phi)) + v7
-        v32 = 1.0 + (((K4 * K4) * (sigma * sigma)) * v6)
+        v20 = 0.5 * r
+        v21 = (theta11_hat - v20)
+        v22 = r / v17
+        v23 = (theta12_hat - v22)
+        v24 = (theta21_hat - v20)
+        v25 = (theta22_hat - v22)
+        v26 = phi - phi_r
+        v27 = (-2.0) * K4
+        v28 = _atan(((K4 * v5) * sigma))
+        v29 = 2.0 * v28
+        v30 = _sin((v7 + v29))
+        v31 = (0.5 * v7) + v28
+        v32 = 1.0 + (((K4 * K4) * v6) * (sigma * sigma))
         v33 = w_r * w_r
         v34 = (
-            (((w_r + (K3 * v30)) + (((K2 * v_r) * v5) * ((((_sin(v8)) * (_sin(v31))) / (_cos(v31)))
-            + (_cos(v8))))) + (((v29 * v_r) * (_sin(v28))) / v32)) + (((((2.0 * K4) * k_sigma) *
-            ((v33 / ((omega_0 * omega_0) + v33)) - sigma)) * v5) / v32)
+            (((w_r + (K3 * v30)) + (((K2 * v5) * v_r) * ((((_sin(v29)) * (_sin(v31))) / (_cos(v31)))
+            + (_cos(v29))))) + ((((v27 * (_sin(v26))) * sigma) * v_r) / v32)) + (((((2.0 * K4) * v5)
+            * k_sigma) * ((v33 / ((omega_0 * omega_0) + v33)) - sigma)) / v32)
         )
         v35 = (
-            a1_hat * (((v_r * (_cos(v28))) + ((K1 * v4) / (1.0 + (K5 * sigma)))) + (((v29 * v34) *
-            v30) / (K2 * v32)))
+            a1_hat * ((((_cos(v26)) * v_r) + ((K1 * v4) / (1.0 + (K5 * sigma)))) + ((((v27 * sigma)
+            * v34) * v30) / (K2 * v32)))
         )
         v36 = a2_hat * v34
         v37 = nu1 - (v35 + v36)
-        v38 = 0.25 * (m_c * v10)
-        v39 = (I_m * v10) / (2.0 * v12)
-        v40 = v11 / v16
-        v41 = v15 / v16
-        v42 = ((((I_w + (m_w * v10)) + v38) + v39) + v40) + v41
+        v38 = 0.25 * (m_c * v8)
+        v39 = (I_m * v8) / (2.0 * v10)
+        v40 = v9 / v14
+        v41 = v13 / v14
+        v42 = ((((I_w + (m_w * v8)) + v38) + v39) + v40) + v41
         v43 = nu2 - (v35 - v36)
         v44 = ((v38 - v39) - v40) - v41
-        v45 = (a1_hat - (1.0 / r))
-        v46 = (a2_hat - (b / r))
-        v47 = (
-            (((v27 + (0.5 * (v37 * ((v37 * v42) + (v43 * v44))))) + (0.5 * (v43 * ((v37 * v44) +
-            (v43 * v42))))) + ((r * (v45 * v45)) / (2.0 * gamma1))) + ((r * (v46 * v46)) / (v19 *
-            gamma2))
+        v45 = (
+            ((v19 + (((((v21 * v21) + (v23 * v23)) + (v24 * v24)) + (v25 * v25)) / (2.0 * lambda_)))
+            + (0.5 * (v37 * ((v37 * v42) + (v43 * v44))))) + (0.5 * (v43 * ((v37 * v44) + (v43 *
+            v42))))
         )
-        return [v47]
+        v46 = (a1_hat - (1.0 / r))
+        v47 = (a2_hat - (b / r))
+        o0 = ((v45 + ((r * (v46 * v46)) / (2.0 * gamma1))) + ((r * (v47 * v47)) / (v17 * gamma2)))
+        return [o0]
 
     return statements
 

@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 8d16af6a43c394ce
+Model inputs digest: fdc494e312ee2fb3
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "8d16af6a43c394ce"
+DIGEST = "fdc494e312ee2fb3"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "1620b4c2f34e2730"
+CONTENTS = "ffea3d6653185a51"
 
 ROBOT_NAME = "unicycle"
 
@@ -188,18 +188,18 @@ OPERATION_COUNTS = {
     "plant_rhs": 10,
     "errors": 11,
     "nu_c": 21,
-    "nu_c_dot": 61,
+    "nu_c_dot": 43,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 90,
+    "tau": 65,
     "theta_hat_dot": 0,
-    "p_hat_dot": 82,
+    "p_hat_dot": 57,
     "S_hat": 2,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 104,
-    "closed_loop_outputs": 118,
+    "closed_loop_rhs": 86,
+    "closed_loop_outputs": 92,
     "V2": 47,
 }
 
@@ -1044,28 +1044,24 @@ def _nu_c_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, _, _, _ = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = v1 * w_r
-        v11 = v6 * w_r
-        v12 = (
-            (K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((((v0 * v1) + (v4 * v6)) *
-            v_r_dot) + (v_r * (((v6 * v9) + (v4 * v10)) - ((v1 * v5) + (v0 * v11)))))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = y_r - y
+        v3 = _cos(phi)
+        v4 = x_r - x
+        v5 = _sin(phi)
+        v6 = (v2 * v3) - (v4 * v5)
+        v7 = _sin(v0)
+        v8 = w_r - phi_dot
+        o0 = (
+            (K1 * ((((v1 * v_r) + (v6 * phi_dot)) - (x_dot * v3)) - (y_dot * v5))) + ((v_r * (v7 *
+            v8)) + (v1 * v_r_dot))
         )
-        v13 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v11)) - ((v0 * v10) - (v6 * v5))))) + ((((v8 * v0)
-            - (v3 * v4)) * (K2 * v_r_dot)) + ((K2 * v_r) * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) +
-            (v3 * v9)))))
+        o1 = (
+            (w_r_dot + (K3 * (v1 * v8))) + ((v_r * (K2 * ((((x_dot * v5) - (((v4 * v3) + (v2 * v5))
+            * phi_dot)) - (v7 * v_r)) - (y_dot * v3)))) + ((K2 * v6) * v_r_dot))
         )
-        return [v12, v13]
+        return [o0, o1]
 
     return statements
 
@@ -1274,33 +1270,29 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, k_d, _, _ = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = (v0 * v1) + (v4 * v6)
-        v11 = v1 * w_r
-        v12 = v6 * w_r
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = y_r - y
+        v4 = _cos(phi)
+        v5 = x_r - x
+        v6 = _sin(phi)
+        v7 = (v3 * v4) - (v5 * v6)
+        v8 = _sin(v0)
+        v9 = w_r - phi_dot
+        v10 = (v5 * v4) + (v3 * v6)
+        v11 = (
+            ((p1_hat * ((K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8
+            * v9)) + (v1 * v_r_dot)))) - (k_d * (v - ((K1 * v10) + v2)))) - ((x - x_r) * v4)
+        )
+        v12 = K2 * v7
         v13 = (
-            (p1_hat * ((K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((v10 * v_r_dot)
-            + (v_r * (((v6 * v9) + (v4 * v11)) - ((v1 * v5) + (v0 * v12))))))) - (k_d * (v - ((K1 *
-            ((v3 * v0) + (v8 * v4))) + (v_r * v10))))
+            (p2_hat * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v10 *
+            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))) - (k_d * (w - ((w_r - (K3
+            * v8)) + (v12 * v_r))))
         )
-        v14 = (v8 * v0) - (v3 * v4)
-        v15 = K2 * v_r
-        v16 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v12)) - ((v0 * v11) - (v6 * v5))))) + ((v14 * (K2 *
-            v_r_dot)) + (v15 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
-        )
-        v17 = (v1 * v4) - (v0 * v6)
-        o0 = ((v13 - ((x - x_r) * v0)) - ((y - y_r) * v4))
-        o1 = (((p2_hat * v16) - (k_d * (w - ((w_r - (K3 * v17)) + (v15 * v14))))) - (v17 / K2))
+        o0 = (v11 - ((y - y_r) * v6))
+        o1 = (v13 - (v8 / K2))
         return [o0, o1]
 
     return statements
@@ -1458,32 +1450,28 @@ def _p_hat_dot_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, _, gamma, _ = design
-        v0 = _cos(phi)
-        v1 = _cos(phi_r)
-        v2 = (v_r * v1) - x_dot
-        v3 = x_r - x
-        v4 = _sin(phi)
-        v5 = v4 * phi_dot
-        v6 = _sin(phi_r)
-        v7 = (v_r * v6) - y_dot
-        v8 = y_r - y
-        v9 = v0 * phi_dot
-        v10 = (v0 * v1) + (v4 * v6)
-        v11 = v1 * w_r
-        v12 = v6 * w_r
-        v13 = (
-            (gamma * ((K1 * (((v0 * v2) - (v3 * v5)) + ((v4 * v7) + (v8 * v9)))) + ((v10 * v_r_dot)
-            + (v_r * (((v6 * v9) + (v4 * v11)) - ((v1 * v5) + (v0 * v12))))))) * (v - ((K1 * ((v3 *
-            v0) + (v8 * v4))) + (v_r * v10)))
+        v0 = phi - phi_r
+        v1 = _cos(v0)
+        v2 = v1 * v_r
+        v3 = y_r - y
+        v4 = _cos(phi)
+        v5 = x_r - x
+        v6 = _sin(phi)
+        v7 = (v3 * v4) - (v5 * v6)
+        v8 = _sin(v0)
+        v9 = w_r - phi_dot
+        v10 = (v5 * v4) + (v3 * v6)
+        v11 = K2 * v7
+        v12 = (
+            (gamma * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v10 *
+            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v11 * v_r_dot)))) * (w - ((w_r - (K3 * v8))
+            + (v11 * v_r)))
         )
-        v14 = (v8 * v0) - (v3 * v4)
-        v15 = K2 * v_r
-        v16 = (
-            (w_r_dot - (K3 * (((v1 * v9) - (v4 * v12)) - ((v0 * v11) - (v6 * v5))))) + ((v14 * (K2 *
-            v_r_dot)) + (v15 * (((v0 * v7) - (v8 * v5)) - ((v4 * v2) + (v3 * v9)))))
+        o0 = (
+            -((gamma * ((K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8
+            * v9)) + (v1 * v_r_dot)))) * (v - ((K1 * v10) + v2)))
         )
-        o0 = (-v13)
-        o1 = (-((gamma * v16) * (w - ((w_r - (K3 * ((v1 * v4) - (v0 * v6)))) + (v15 * v14)))))
+        o1 = (-v12)
         return [o0, o1]
 
     return statements
@@ -1844,36 +1832,33 @@ def _closed_loop_rhs_core_statements(_k):
         v3 = v * v2
         v4 = x_r - x_
         v5 = y_r - y
-        v6 = _cos(phi_r)
-        v7 = _sin(phi_r)
-        v8 = (v0 * v6) + (v2 * v7)
-        v9 = v - ((K1 * ((v4 * v0) + (v5 * v2))) + (v_r * v8))
-        v10 = v_r * v6
-        v11 = v10 - v1
-        v12 = v2 * w
-        v13 = v_r * v7
-        v14 = v13 - v3
-        v15 = v0 * w
-        v16 = v6 * w_r
-        v17 = v7 * w_r
-        v18 = (
-            (K1 * (((v0 * v11) - (v4 * v12)) + ((v2 * v14) + (v5 * v15)))) + ((v8 * v_r_dot) + (v_r
-            * (((v7 * v15) + (v2 * v16)) - ((v6 * v12) + (v0 * v17)))))
+        v6 = (v4 * v0) + (v5 * v2)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v0 * v7) + (v2 * v8)
+        v10 = v9 * v_r
+        v11 = v - ((K1 * v6) + v10)
+        v12 = (v5 * v0) - (v4 * v2)
+        v13 = (v7 * v2) - (v0 * v8)
+        v14 = w_r - w
+        v15 = (
+            (K1 * (((v10 + (v12 * w)) - (v1 * v0)) - (v3 * v2))) + ((v_r * (v13 * v14)) + (v9 *
+            v_r_dot))
         )
-        v19 = ((((h1 * v9) + (p1_hat * v18)) - ((x_ - x_r) * v0)) - ((y - y_r) * v2)) * h5
-        v20 = (v6 * v2) - (v0 * v7)
-        v21 = K2 * v_r
-        v22 = (v5 * v0) - (v4 * v2)
-        v23 = w - ((w_r + (h0 * v20)) + (v21 * v22))
-        v24 = (
-            (w_r_dot + (h0 * (((v6 * v15) - (v2 * v17)) - ((v0 * v16) - (v7 * v12))))) + ((v22 * (K2
-            * v_r_dot)) + (v21 * (((v0 * v14) - (v5 * v12)) - ((v2 * v11) + (v4 * v15)))))
+        v16 = ((((h1 * v11) + (p1_hat * v15)) - ((x_ - x_r) * v0)) - ((y - y_r) * v2)) * h5
+        v17 = K2 * v12
+        v18 = w - ((w_r + (h0 * v13)) + (v17 * v_r))
+        v19 = (
+            (w_r_dot - (h0 * (v9 * v14))) + ((v_r * (K2 * ((((v1 * v2) - (v6 * w)) - (v13 * v_r)) -
+            (v3 * v0)))) + (v17 * v_r_dot))
         )
-        v25 = (((((h1 * v23) + (h2 * v20)) + (p2_hat * v24)) - (h4 * v19)) * h6) * h6
-        o3 = ((v19 - (h4 * v25)) * h5)
-        o8 = ((h3 * v18) * v9)
-        o9 = ((h3 * v24) * v23)
-        return [v1, v3, w, o3, v25, v10, v13, w_r, o8, o9]
+        v20 = (((((h1 * v18) + (h2 * v13)) + (p2_hat * v19)) - (h4 * v16)) * h6) * h6
+        o3 = ((v16 - (h4 * v20)) * h5)
+        o5 = (v_r * v7)
+        o6 = (v_r * v8)
+        o8 = ((h3 * v15) * v11)
+        o9 = ((h3 * v19) * v18)
+        return [v1, v3, w, o3, v20, o5, o6, w_r, o8, o9]
 
     return statements
 
@@ -1968,43 +1953,34 @@ def _closed_loop_outputs_statements(_k):
         v3 = _sin(phi)
         v4 = (v0 * v1) + (v2 * v3)
         v5 = (v2 * v1) - (v0 * v3)
-        v6 = _cos(phi_r)
-        v7 = v1 * v6
-        v8 = _sin(phi_r)
-        v9 = v3 * v8
-        v10 = v7 + v9
-        v11 = (K1 * v4) + (v_r * v10)
-        v12 = (v6 * v3) - (v1 * v8)
-        v13 = K2 * v_r
-        v14 = (w_r - (K3 * v12)) + (v13 * v5)
-        v15 = (v_r * v6) - (v * v1)
-        v16 = v3 * w
-        v17 = (v_r * v8) - (v * v3)
-        v18 = v1 * w
-        v19 = v6 * w_r
-        v20 = v8 * w_r
-        v21 = v - v11
+        v6 = phi - phi_r
+        v7 = _cos(v6)
+        v8 = v7 * v_r
+        v9 = (K1 * v4) + v8
+        v10 = _sin(v6)
+        v11 = K2 * v5
+        v12 = (w_r - (K3 * v10)) + (v11 * v_r)
+        v13 = v * v1
+        v14 = v * v3
+        v15 = w_r - w
+        v16 = v - v9
+        v17 = (
+            (((p1_hat * ((K1 * (((v8 + (v5 * w)) - (v13 * v1)) - (v14 * v3))) + ((v_r * (v10 * v15))
+            + (v7 * v_r_dot)))) - (k_d * v16)) - ((x_ - x_r) * v1)) - ((y - y_r) * v3)
+        )
+        v18 = w - v12
+        v19 = (
+            ((p2_hat * ((w_r_dot + (K3 * (v7 * v15))) + ((v_r * (K2 * ((((v13 * v3) - (v4 * w)) -
+            (v10 * v_r)) - (v14 * v1)))) + (v11 * v_r_dot)))) - (k_d * v18)) - (v10 / K2)
+        )
+        v20 = (p1_hat - m)
+        v21 = (p2_hat - I)
         v22 = (
-            (p1_hat * ((K1 * (((v1 * v15) - (v0 * v16)) + ((v3 * v17) + (v2 * v18)))) + ((v10 *
-            v_r_dot) + (v_r * (((v8 * v18) + (v3 * v19)) - ((v6 * v16) + (v1 * v20))))))) - (k_d *
-            v21)
-        )
-        v23 = (
-            (w_r_dot - (K3 * (((v6 * v18) - (v3 * v20)) - ((v1 * v19) - (v8 * v16))))) + ((v5 * (K2
-            * v_r_dot)) + (v13 * (((v1 * v17) - (v2 * v16)) - ((v3 * v15) + (v0 * v18)))))
-        )
-        v24 = w - v14
-        v25 = (p1_hat - m)
-        v26 = (p2_hat - I)
-        v27 = (
-            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) - v9) / K2)) + (0.5 * (I *
-            (v24 * v24)))) + (0.5 * (m * (v21 * v21)))) + (((v25 * v25) + (v26 * v26)) / (2.0 *
-            gamma))
+            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (0.5 * (I * (v18 *
+            v18)))) + (0.5 * (m * (v16 * v16)))) + (((v20 * v20) + (v21 * v21)) / (2.0 * gamma))
         )
         o2 = (phi_r - phi)
-        o5 = ((v22 - ((x_ - x_r) * v1)) - ((y - y_r) * v3))
-        o6 = (((p2_hat * v23) - (k_d * v24)) - (v12 / K2))
-        return [v4, v5, o2, v11, v14, o5, o6, v27]
+        return [v4, v5, o2, v9, v12, v17, v19, v22]
 
     return statements
 
@@ -2075,8 +2051,8 @@ def _V2_statements(_k):
         v5 = (v2 * v1) - (v0 * v3)
         v6 = phi - phi_r
         v7 = _cos(v6)
-        v8 = (w - ((w_r - (K3 * (_sin(v6)))) + ((K2 * v_r) * v5)))
-        v9 = (v - ((K1 * v4) + (v_r * v7)))
+        v8 = (w - ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r)))
+        v9 = (v - ((K1 * v4) + (v7 * v_r)))
         v10 = (p1_hat - m)
         v11 = (p2_hat - I)
         v12 = (
