@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from nhcodegen.control.chain import check_chain
+from nhcodegen.control.chain import along, check_chain
 from nhcodegen.errors import ControllerError
 from nhcodegen.model.controller import ErrorChain, KinematicController
 from nhcodegen.symbolic.derivation import Derivation
@@ -49,7 +49,20 @@ class ControlDesign:
     theta_hat_dot: sp.Matrix  # flat, in terms of nu, nu_c_sym
     p_hat_dot: sp.Matrix  # in terms of nu, nu_c_sym, nu_c_dot_sym
     V2: sp.Expr  # in terms of nu, nu_c_sym and the true parameters
-    chain: ErrorChain | None = None  # the controller's error chain where it holds for nu_c (and T)
+    chain: ErrorChain | None = None  # the controller's error chain where it holds for nu_c (and T, V1)
+    tau_pre_z: sp.Matrix | None = None  # tau_pre with dV1/dq S_hat through the chain (in its z)
+    theta_hat_dot_z: sp.Matrix | None = None  # theta_hat_dot likewise
+    z_of: tuple = ()  # (tau_pre, theta_hat_dot) that the two are of: a design changed since uses its own
+
+    def in_graph(self, name: str) -> sp.Matrix:
+        """tau_pre or theta_hat_dot as the generated graph evaluates it: the form through the chain's z
+        (its z bound first) where there is one and the design's own is still the one it was made of."""
+        own = getattr(self, name)
+        z_form = getattr(self, f"{name}_z")
+        made_of = dict(zip(("tau_pre", "theta_hat_dot"), self.z_of)).get(name)
+        if z_form is not None and made_of is not None and (made_of is own or made_of == own):
+            return z_form
+        return own
 
     @property
     def theta_hat_flat(self) -> tuple[sp.Symbol, ...]:
@@ -187,6 +200,14 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
         for sig in kin.sigma[i]:
             th_dot.append(lam * (dV1_dq * sig)[0, 0] * nu_tilde[i])
     theta_hat_dot = sp.Matrix(th_dot) if th_dot else sp.zeros(0, 1)
+    # the same two laws through the chain's z (what the generated graph evaluates, z bound first)
+    tau_pre_z = theta_hat_dot_z = None
+    if chain is not None and chain.V1 is not None:
+        dV1_S = sp.Matrix([along(chain, r, S_hat.col(j)) for j in range(S_hat.cols)])
+        tau_pre_z = -k_d * nu_tilde + Y_c * p_col + Y0_c - dV1_S
+        th_z = [lam * along(chain, r, sp.Matrix(sig)) * nu_tilde[i]
+                for i in range(len(kin.sigma)) for sig in kin.sigma[i]]
+        theta_hat_dot_z = sp.Matrix(th_z) if th_z else sp.zeros(0, 1)
     p_hat_dot = -gamma * Y_c.T * nu_tilde
 
     # V2 of (17), with the true p and theta as expressions of the physical parameters
@@ -203,4 +224,5 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
         derivation=D, controller=K, k_d=k_d, gamma=gamma, lam=lam, theta_hat=theta_hat, p_hat=p_hat,
         nu_c_sym=nu_c_sym, nu_c_dot_sym=nu_c_dot_sym, dV1_dq=dV1_dq, nu_c_dot=nu_c_dot, Y_c=Y_c,
         S_hat=S_hat, tau_pre=tau_pre, theta_hat_dot=theta_hat_dot, p_hat_dot=p_hat_dot, V2=V2, chain=chain,
+        tau_pre_z=tau_pre_z, theta_hat_dot_z=theta_hat_dot_z, z_of=(tau_pre, theta_hat_dot),
     )

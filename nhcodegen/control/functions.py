@@ -12,6 +12,7 @@ from pathlib import Path
 import sympy as sp
 
 from nhcodegen.control.backstepping import ControlDesign
+from nhcodegen.control.chain import on_the_loop
 from nhcodegen.domains import interval
 from nhcodegen.spec.angle_sums import share_angle_sums
 from nhcodegen.spec.digests import inputs_digest
@@ -72,7 +73,7 @@ def module_spec(D: Derivation, C: ControlDesign | None = None, source: str = "",
         """q_dot = S nu (eq. 4); nu_dot from M_bar nu_dot = B_bar tau - V_bar nu - G_bar (eq. 5), solved."""
         solve = Binding(nu_dot_syms, Solve(M_bar, B_bar * tau_v - V_bar * nu_v - G_bar, spd=True))
         if F is None:
-            return [Binding(r.q.dq, D.S * nu_v), solve]
+            return [Binding(r.q.dq, (D.S * nu_v).applyfunc(sp.factor_terms)), solve]  # r cos(phi) (nu1 + nu2) / 2
         # factored: S's definitions, q_dot = S nu, then S_dot's (along that q_dot), then the solve
         pre = _needed(D.definitions, [F.S_sym])
         post = _needed(D.definitions, [M_bar, V_bar], pre)
@@ -341,16 +342,20 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
     rates = sp.Matrix.vstack(_col(r.q.dq), K.q_r_dot, T if K.a_hat else sp.zeros(0, 1), _col(K.u_r_dot))
     wrt = (*r.q.q, *K.q_r, *K.a_hat, *K.u_r)
     z_b: tuple[Binding, ...] = ()
+    u_b: tuple[Binding, ...] = ()  # the velocity symbols of the chain's rates, bound before nu_c_dot
     if chain is not None:
         z_b = (Binding(chain.symbols, chain.values),)
+        if chain.velocity:
+            u_b = (Binding(chain.velocity, chain.velocity_values),)
         b_nu_c = Binding(C.nu_c_sym, chain.nu_c)
         total = TotalDerivative(chain.nu_c, (*chain.symbols, *wrt), sp.Matrix.vstack(chain.rates, rates))
     else:
         b_nu_c = Binding(C.nu_c_sym, K.nu_c)
         total = TotalDerivative(K.nu_c, wrt, rates)
-    b_nu_c_dot = Binding(C.nu_c_dot_sym, total)
+    dot_b = (*u_b, Binding(C.nu_c_dot_sym, total))
     identity_B = D.B_bar == sp.eye(D.B_bar.rows)
-    b_tau = Binding(tau_syms, C.tau_pre if identity_B else Solve(D.B_bar, C.tau_pre))
+    tau_pre = C.in_graph("tau_pre")  # z_b binds the chain's z before it
+    b_tau = Binding(tau_syms, tau_pre if identity_B else Solve(D.B_bar, tau_pre))
     tau_col = _col(tau_syms)
     fns: list[FunctionSpec] = []
     for name, (names, expr) in K.outputs.items():
@@ -364,7 +369,7 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
                      output_names=tuple(str(s) for s in C.nu_c_sym)),
         FunctionSpec("nu_c_dot", (q, q_dot, q_r, a_hat, u_r, u_r_dot, design), _col(C.nu_c_dot_sym),
                      "exact total derivative of nu_c (q_dot measured, reference kinematics, update laws)",
-                     "Theorem III.1", bindings=(*z_b, b_nu_c_dot)),
+                     "Theorem III.1", bindings=(*z_b, *dot_b)),
         FunctionSpec("dV1_dq", (q, q_r, design), C.dV1_dq.T, "gradient of V1 in q (Assumption III.3)",
                      eq.get("dV1_dq", "Assumption III.3")),
         FunctionSpec("a_hat_dot", ctl_in, K.T, "update laws of a_hat", eq.get("a_hat_dot", "eqs. 11, 14"),
@@ -372,16 +377,16 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
         FunctionSpec(
             "tau", (q, q_dot, nu, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, design), tau_col,
             "the adaptive torque controller", eq.get("tau", "eq. 13"),
-            bindings=(*z_b, b_nu_c, b_nu_c_dot, b_tau), output_names=tuple(r.input_names),
+            bindings=(*z_b, b_nu_c, *dot_b, b_tau), output_names=tuple(r.input_names),
         ),
         FunctionSpec(
-            "theta_hat_dot", (q, nu, q_r, a_hat, u_r, design), C.theta_hat_dot,
+            "theta_hat_dot", (q, nu, q_r, a_hat, u_r, design), C.in_graph("theta_hat_dot"),
             "update laws of theta_hat", eq.get("theta_hat_dot", "eq. 15"), bindings=(*z_b, b_nu_c),
             output_names=tuple(f"{s}_dot" for s in C.theta_hat_flat),
         ),
         FunctionSpec(
             "p_hat_dot", (q, q_dot, nu, q_r, a_hat, u_r, u_r_dot, design), C.p_hat_dot,
-            "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(*z_b, b_nu_c, b_nu_c_dot),
+            "update law of p_hat", eq.get("p_hat_dot", "eq. 16"), bindings=(*z_b, b_nu_c, *dot_b),
             output_names=tuple(f"{s}_dot" for s in C.p_hat),
         ),
         FunctionSpec("S_hat", (q, theta_hat, design), C.S_hat, "S(q, theta_hat): the kinematics with the estimated theta "
@@ -410,14 +415,14 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
             eq.get("projection_bounds", "eq. 11"),
             output_names=(*(f"{n}_threshold" for n in names), *(f"{n}_bound" for n in names)),
         ))
-    return fns + _closed_loop_functions(D, C, group, forward, (z_b, b_nu_c, b_nu_c_dot, b_tau), tau_syms)
+    return fns + _closed_loop_functions(D, C, group, forward, (z_b, b_nu_c, dot_b, b_tau), tau_syms)
 
 
 def _closed_loop_functions(D, C: ControlDesign, group, forward, controller_bindings, tau_syms) -> list[FunctionSpec]:
     """The fused closed loop (plant with the true parameters, reference robot, controller and update laws,
     eqs. 4-5, 13-16), its signals (the controller's outputs, nu_c, tau, V2) and V2 of eq. (17)."""
     r, K = D.robot, C.controller
-    z_b, b_nu_c, b_nu_c_dot, b_tau = controller_bindings
+    z_b, b_nu_c, dot_b, b_tau = controller_bindings
     tau_col = _col(tau_syms)
     fns: list[FunctionSpec] = []
     x = group("x", _state(D, C), "closed-loop state")
@@ -426,11 +431,13 @@ def _closed_loop_functions(D, C: ControlDesign, group, forward, controller_bindi
     nu_dot_syms = forward(tau_col)[1].symbols
     chain = C.chain
     T = chain.T if chain is not None and chain.T is not None else K.T  # in the chain's z, bound by z_b
+    if chain is not None and chain.velocity and D.factored is None:  # along q_dot = S nu, simplified
+        dot_b = (Binding(chain.velocity, on_the_loop(chain, r, D.S, r.nu)), dot_b[-1])
     rhs = sp.Matrix.vstack(
-        _col(r.q.dq), _col(nu_dot_syms), K.q_r_dot, T, C.theta_hat_dot, C.p_hat_dot,
+        _col(r.q.dq), _col(nu_dot_syms), K.q_r_dot, T, C.in_graph("theta_hat_dot"), C.p_hat_dot,
     )
     fwd = forward(tau_col)
-    cl_bind = (fwd[0], *z_b, b_nu_c, b_nu_c_dot, b_tau, fwd[1])
+    cl_bind = (fwd[0], *z_b, b_nu_c, *dot_b, b_tau, fwd[1])
     fns.append(FunctionSpec(
         "closed_loop_rhs", (x, ref, params), rhs,
         "the whole closed loop: plant with the true parameters, reference robot, controller and all update laws",

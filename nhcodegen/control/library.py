@@ -121,8 +121,10 @@ class _Frame:
         self.E = sp.symbols("_e1 _e2 _e3")  # underscored: apart from every name of a robot or a law
         self._cs = sp.symbols("_cos_e3 _sin_e3")
         q = list(robot.q.q)
-        x_dot, y_dot, w = (robot.q.dq[q.index(v)] for v in (x, y, phi))
-        v, v_lat = c * x_dot + s * y_dot, -s * x_dot + c * y_dot
+        x_dot, y_dot, phi_dot = (robot.q.dq[q.index(v)] for v in (x, y, phi))
+        self._velocity = sp.symbols("_v _v_lat")  # the pose's forward and sideways rates
+        self._velocity_values = sp.Matrix([c * x_dot + s * y_dot, -s * x_dot + c * y_dot])
+        (v, v_lat), w = self._velocity, phi_dot
         E1, E2, _ = self.E
         # cos e3 and sin e3 as the symbols' values in sympy's sign: sin(phi_r - phi) is -sin(phi - phi_r),
         # the symbol stands for sin(phi - phi_r) and sin e3 for its negative, as in every other
@@ -142,13 +144,15 @@ class _Frame:
 
     def controller(self, **fields) -> KinematicController:
         """The KinematicController of ``fields`` written in the error symbols E: the errors' expressions
-        put into nu_c, T, V1 and dissipation, and nu_c and T in E (cos e3, sin e3 as symbols) as the chain."""
+        put into nu_c, T, V1 and dissipation, and nu_c, T and V1 in E (cos e3, sin e3 as symbols) as the chain."""
         sub = dict(zip(self.E, self.e, strict=True))
         in_E = {k: sp.Matrix(fields[k]).xreplace(self._trig) for k in ("nu_c", "T")}
+        V1_E = sp.sympify(fields["V1"]).xreplace(self._trig)
         for k in ("nu_c", "T", "V1", "dissipation"):
             if fields.get(k) is not None:
                 fields[k] = fields[k].xreplace(sub)
-        chain = ErrorChain((*self.E, *self._cs), self._values, self._rates, in_E["nu_c"], in_E["T"])
+        chain = ErrorChain((*self.E, *self._cs), self._values, self._rates, in_E["nu_c"], in_E["T"], V1_E,
+                           self._velocity, self._velocity_values)
         return KinematicController(chain=chain, **fields)
 
 

@@ -76,12 +76,31 @@ class ErrorChain:
     rates: sp.Matrix
     nu_c: sp.Matrix
     T: sp.Matrix | None = None  # the update laws in z too: the closed loop then shares their terms with nu_c
+    V1: sp.Expr | None = None  # V1 in z: dV1/dq S_hat of eqs. (13), (15) through z's rates
+    # symbols the rates may use for expressions linear in q_dot (a pose's forward, sideways and turn
+    # rates), bound to ``velocity_values`` before them; along the closed loop's q_dot = S(q) nu the
+    # values are put in the trig normal form (the sideways rate of a unicycle's pose is then 0)
+    velocity: tuple[sp.Symbol, ...] = ()
+    velocity_values: sp.Matrix | None = None
+
+    def full_rates(self) -> sp.Matrix:
+        """The rates with the velocity symbols' values put in: in z, q, q_dot, q_r and u_r."""
+        if self.velocity_values is None:
+            return self.rates
+        return self.rates.xreplace(dict(zip(self.velocity, self.velocity_values, strict=True)))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "symbols", tuple(self.symbols))
         for name in ("values", "rates", "nu_c", "T"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, sp.Matrix(getattr(self, name)))
+        if self.V1 is not None:
+            object.__setattr__(self, "V1", sp.sympify(self.V1))
+        object.__setattr__(self, "velocity", tuple(self.velocity))
+        if self.velocity_values is not None:
+            object.__setattr__(self, "velocity_values", sp.Matrix(self.velocity_values))
+        if len(self.velocity) != (self.velocity_values.rows if self.velocity_values is not None else 0):
+            raise ControllerError("the error chain", f"{len(self.velocity)} velocity symbols need as many values")
         n = len(self.symbols)
         if self.values.shape != (n, 1) or self.rates.shape != (n, 1):
             raise ControllerError("the error chain", f"{n} symbols need {n} values and {n} rates, got "

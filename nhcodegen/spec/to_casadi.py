@@ -32,6 +32,7 @@ class Converter:
     def __init__(self, env: dict[sp.Symbol, ca.SX]) -> None:
         self.env = dict(env)
         self.memo: dict = {}
+        self.bound: set[sp.Symbol] = set()  # the symbols of bindings (bind), not inputs
 
     def __call__(self, e) -> ca.SX:
         e = sp.sympify(e)
@@ -230,7 +231,7 @@ def bind(conv: Converter, binding: Binding) -> None:
         # its value is put in afterwards: the partial derivatives at fixed z, as the chain rule wants
         env, fresh, bound = dict(conv.env), [], []
         for s in v.wrt:
-            if not conv.env[s].is_symbolic():
+            if s in conv.bound or not conv.env[s].is_symbolic():  # a binding's symbol, even one bound to an input
                 env[s] = ca.SX.sym(str(s))
                 fresh.append(env[s])
                 bound.append(conv.env[s])
@@ -246,6 +247,7 @@ def bind(conv: Converter, binding: Binding) -> None:
         raise ValueError(f"binding of {len(binding.symbols)} symbols to {val.numel()} values")
     for k, s in enumerate(binding.symbols):
         conv.env[s] = val[k]
+        conv.bound.add(s)
 
 
 def casadi_function(spec: FunctionSpec, name: str | None = None) -> ca.Function:

@@ -132,6 +132,37 @@ def test_the_non_finite_checks_hold_under_fast_math(real, tmp_path):
     assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split() == ["0", "1", "-1"]
 
 
+def test_the_simulation_loop_under_fast_math_follows_the_plain_build(tmp_path):
+    """-ffast-math (the embedded guide says it changes results in the last bits) on the loops that keep
+    cos and sin of an unchanged angle between steps: the paper's first 20 s (a straight reference, so the
+    reference heading's values are kept) end within 1e-8 of the plain build's. A NaN sentinel for "not
+    computed yet" fails this: -ffinite-math-only compares a NaN as equal, and the loop ran on cos = sin = 0."""
+    import ctypes
+
+    from nhcodegen.runtime.simulation.reference import half_step_samples
+    from nhcodegen.runtime.simulation.scenario_schema import load_scenario
+
+    d = ROOT / "generated" / "diffdrive"
+    sc = load_scenario("fukao2000")
+    x0, p, dt, n = sc.x0(), sc.params(), sc.dt, 20000
+    R = np.ascontiguousarray(half_step_samples(sc.reference, 0.0, dt, n))
+    P = ctypes.POINTER(ctypes.c_double)
+    finals = []
+    for tag, extra in (("plain", []), ("fast", ["-ffast-math"])):
+        lib = tmp_path / f"lib{tag}.so"
+        subprocess.run([CC, "-O2", *extra, "-std=c99", "-shared", "-fPIC", f"-I{d}", str(d / "diffdrive.c"), "-lm",
+                        "-o", str(lib)], check=True, capture_output=True)
+        fn = ctypes.CDLL(str(lib)).diffdrive_simulate
+        fn.restype = ctypes.c_long
+        fn.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_void_p, P]
+        out = np.empty((n // 1000 + 1, 19))
+        assert fn(x0.ctypes.data_as(P), R.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 1000, None,
+                  out.ctypes.data_as(P)) == 0
+        finals.append(out[-1].copy())
+    assert np.abs(finals[0][7:10] - x0[7:10]).max() > 1.0  # the reference robot moved
+    np.testing.assert_allclose(finals[1], finals[0], rtol=1e-8, atol=1e-8)
+
+
 def test_the_controller_refuses_bad_calls_and_sums_float_states_compensated(tmp_path):
     """controller_init/step and plant_advance return 2 (1 for plant_advance) on a NULL pointer, a dt that is
     not > 0 or a negative leakage, and leave the struct alone (dt = -1e-3 ran the controller backwards, and

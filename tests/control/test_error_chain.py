@@ -52,7 +52,7 @@ def test_each_law_has_the_error_dynamics_as_its_chain(law):
         return trig_normal(sp.expand(sp.expand_trig(e)), angles) == 0
 
     for i in range(len(chain.symbols)):
-        assert zero(chain.rates[i].xreplace(values) - chain_rule[i]), i
+        assert zero(chain.full_rates()[i].xreplace(values) - chain_rule[i]), i
     for mine, law_form in ((chain.nu_c, K.nu_c), (chain.T, K.T)):
         assert all(zero(a - b) for a, b in zip(mine.xreplace(values), law_form, strict=True))
     check_chain(robot, K, _allowed(robot, K))  # and the derive-time check accepts it
@@ -77,7 +77,7 @@ def test_wrong_error_dynamics_are_refused_and_a_stale_chain_is_not_used():
         check_chain(robot, dataclasses.replace(K, chain=named), allowed)
 
 
-@pytest.mark.parametrize("law", ["paper", "kanayama"])
+@pytest.mark.parametrize("law", sorted(library.LAWS))
 def test_closed_loop_through_the_chain_equals_the_one_without(law):
     robot = _robot("diffdrive")
     K = library.LAWS[law](robot)
@@ -98,3 +98,24 @@ def test_closed_loop_through_the_chain_equals_the_one_without(law):
     ops = {tag: g.n_instructions() for tag, g in f.items()}
     assert ops["chain"] < ops["plain"], ops
     assert isinstance(f["chain"], ca.Function)
+
+
+def test_a_chain_coordinate_bound_to_a_coordinate_itself():
+    """z = phi (a chain symbol whose value is an input of the function): differentiated as a symbol of its
+    own, not as phi twice, and the closed loop is the one without the chain."""
+    robot = _robot("diffdrive")
+    K = library.paper(robot)
+    chain = K.chain
+    phi, phi_dot = robot.pose[2], robot.q.dq[list(robot.q.q).index(robot.pose[2])]
+    z = sp.Symbol("_phi")
+    extra = dataclasses.replace(chain, symbols=(*chain.symbols, z), values=chain.values.col_join(sp.Matrix([phi])),
+                                rates=chain.rates.col_join(sp.Matrix([phi_dot])),
+                                nu_c=chain.nu_c + sp.Matrix([z - phi, 0]))
+    D = derive(robot, factor=False)
+    f = {tag: casadi_function(module_spec(D, backstepping(D, k), "").function("closed_loop_rhs"))
+         for tag, k in (("z = phi", dataclasses.replace(K, chain=extra)), ("plain", dataclasses.replace(K, chain=None)))}
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        args = [rng.uniform(0.2, 2.0, f["plain"].numel_in(i)) for i in range(f["plain"].n_in())]
+        np.testing.assert_allclose(np.array(f["z = phi"](*args)).ravel(), np.array(f["plain"](*args)).ravel(),
+                                   rtol=1e-12, atol=1e-12)
