@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 4275c76d98ae2b63
+Model inputs digest: 1e0ccdf8266f701f
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart"
-DIGEST = "4275c76d98ae2b63"
+DIGEST = "1e0ccdf8266f701f"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart.c", "cart.h", "cart.pc.in", "cart_batch.c", "cart_casadi.json", "cart_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "8dac96113b9dc04a"
+CONTENTS = "caa4469cad692607"
 
 ROBOT_NAME = "cart"
 
@@ -201,21 +201,21 @@ OPERATION_COUNTS = {
     "regressor": 18,
     "p_true": 23,
     "theta_true": 0,
-    "plant_rhs": 77,
+    "plant_rhs": 71,
     "errors": 11,
     "nu_c": 27,
     "nu_c_dot": 48,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 115,
+    "tau": 107,
     "theta_hat_dot": 0,
     "p_hat_dot": 99,
     "S_hat": 9,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 225,
-    "closed_loop_outputs": 213,
+    "closed_loop_rhs": 205,
+    "closed_loop_outputs": 189,
     "V2": 112,
 }
 
@@ -909,38 +909,35 @@ def _plant_rhs_statements(_k):
             m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
             m_wheel_link, Ia_wheel_link, Id_wheel_link
         ) = physical
-        v0 = nu_wheel_left_joint * r_wheel_joint
-        v1 = _cos(phi)
-        v2 = nu_wheel_right_joint * r_wheel_joint
-        v3 = _sin(phi)
-        v4 = 2.0 * b_wheel_joint
-        v5 = (v2 / v4) - (v0 / v4)
-        v6 = r_wheel_joint * r_wheel_joint
-        v7 = m_base_link * v6
-        v8 = 0.25 * v7
-        v9 = b_wheel_joint * b_wheel_joint
-        v10 = (Id_wheel_link * v6) / (2.0 * v9)
-        v11 = 4.0 * v9
-        v12 = (I_base_link * v6) / v11
-        v13 = (((Ia_wheel_link + (m_wheel_link * v6)) + v8) + v10) + v12
-        v14 = ((m_base_link * yc_base_link) * v6) / v4
-        v15 = (v7 * (xc_base_link * xc_base_link)) / v11
-        v16 = (v7 * (yc_base_link * yc_base_link)) / v11
-        v17 = _sqrt((((v13 + v14) + v15) + v16))
+        v0 = r_wheel_joint * (nu_wheel_left_joint + nu_wheel_right_joint)
+        v1 = 2.0 * b_wheel_joint
+        v2 = (r_wheel_joint * (nu_wheel_right_joint - nu_wheel_left_joint)) / v1
+        v3 = r_wheel_joint * r_wheel_joint
+        v4 = m_base_link * v3
+        v5 = 0.25 * v4
+        v6 = b_wheel_joint * b_wheel_joint
+        v7 = (Id_wheel_link * v3) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_base_link * v3) / v8
+        v10 = (((Ia_wheel_link + (m_wheel_link * v3)) + v5) + v7) + v9
+        v11 = ((m_base_link * yc_base_link) * v3) / v1
+        v12 = (v4 * (xc_base_link * xc_base_link)) / v8
+        v13 = (v4 * (yc_base_link * yc_base_link)) / v8
+        v14 = _sqrt((((v10 + v11) + v12) + v13))
+        v15 = (
+            (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v2) * xc_base_link) *
+            v3) / v1)) / v14
+        )
+        v16 = ((((v5 - v7) - v9) - v12) - v13) / v14
+        v17 = _sqrt(((((v10 - v11) + v12) + v13) - (v16 * v16)))
         v18 = (
-            (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v5) * xc_base_link) *
-            v6) / v4)) / v17
+            (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v2) * xc_base_link)
+            * v3) / v1)) - (v16 * v15)) / v17) / v17
         )
-        v19 = ((((v8 - v10) - v12) - v15) - v16) / v17
-        v20 = _sqrt(((((v13 - v14) + v15) + v16) - (v19 * v19)))
-        v21 = (
-            (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v5) * xc_base_link)
-            * v6) / v4)) - (v19 * v18)) / v20) / v20
-        )
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o5 = ((v18 - (v19 * v21)) / v17)
-        return [o0, o1, v5, nu_wheel_left_joint, nu_wheel_right_joint, o5, v21]
+        o0 = (0.5 * (v0 * (_cos(phi))))
+        o1 = (0.5 * (v0 * (_sin(phi))))
+        o5 = ((v15 - (v16 * v18)) / v14)
+        return [o0, o1, v2, nu_wheel_left_joint, nu_wheel_right_joint, o5, v18]
 
     return statements
 
@@ -1157,20 +1154,20 @@ def _nu_c_dot_statements(_k):
         r_wheel_joint, b_wheel_joint, K1, K2, K3, _, _, _ = design
         v0 = phi - phi_r
         v1 = _cos(v0)
-        v2 = y_r - y
-        v3 = _cos(phi)
-        v4 = x_r - x
-        v5 = _sin(phi)
-        v6 = (v2 * v3) - (v4 * v5)
+        v2 = _cos(phi)
+        v3 = _sin(phi)
+        v4 = y_r - y
+        v5 = x_r - x
+        v6 = (v4 * v2) - (v5 * v3)
         v7 = _sin(v0)
         v8 = w_r - phi_dot
         v9 = (
-            (K1 * ((((v1 * v_r) + (v6 * phi_dot)) - (x_dot * v3)) - (y_dot * v5))) + ((v_r * (v7 *
+            (K1 * (((v1 * v_r) - ((x_dot * v2) + (y_dot * v3))) + (v6 * phi_dot))) + ((v_r * (v7 *
             v8)) + (v1 * v_r_dot))
         )
         v10 = (
-            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v8))) + ((v_r * (K2 * ((((x_dot * v5) - (((v4 *
-            v3) + (v2 * v5)) * phi_dot)) - (v7 * v_r)) - (y_dot * v3)))) + ((K2 * v6) * v_r_dot)))
+            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v8))) + (((K2 * v6) * v_r_dot) - (v_r * (K2 *
+            ((((y_dot * v2) - (x_dot * v3)) + (((v5 * v2) + (v4 * v3)) * phi_dot)) + (v7 * v_r))))))
         )
         o0 = ((v9 - v10) / r_wheel_joint)
         o1 = ((v9 + v10) / r_wheel_joint)
@@ -1386,22 +1383,22 @@ def _tau_statements(_k):
         v0 = phi - phi_r
         v1 = _cos(v0)
         v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
+        v3 = _cos(phi)
+        v4 = _sin(phi)
+        v5 = y_r - y
+        v6 = x_r - x
+        v7 = (v5 * v3) - (v6 * v4)
         v8 = _sin(v0)
         v9 = w_r - phi_dot
         v10 = (
-            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
+            (K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v_r * (v8 * v9)) +
             (v1 * v_r_dot))
         )
-        v11 = (v5 * v4) + (v3 * v6)
-        v12 = K2 * v7
+        v11 = K2 * v7
+        v12 = (v6 * v3) + (v5 * v4)
         v13 = (
-            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 *
-            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
+            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v9))) + ((v11 * v_r_dot) - (v_r * (K2 *
+            ((((y_dot * v3) - (x_dot * v4)) + (v12 * phi_dot)) + (v8 * v_r))))))
         )
         v14 = (v10 - v13) / r_wheel_joint
         v15 = r_wheel_joint * r_wheel_joint
@@ -1409,24 +1406,22 @@ def _tau_statements(_k):
         v17 = (v14 * v15) / v16
         v18 = (v10 + v13) / r_wheel_joint
         v19 = (v18 * v15) / v16
-        v20 = (K1 * v11) + v2
-        v21 = b_wheel_joint * ((w_r - (K3 * v8)) + (v12 * v_r))
-        v22 = (v20 - v21) / r_wheel_joint
-        v23 = 0.5 * ((r_wheel_joint * (x - x_r)) * v4)
-        v24 = 0.5 * ((r_wheel_joint * (y - y_r)) * v6)
-        v25 = (r_wheel_joint * v8) / ((2.0 * K2) * b_wheel_joint)
-        v26 = (v20 + v21) / r_wheel_joint
-        v27 = (
-            (((((((v14 * p1_hat) + (p2_hat * (v17 - v19))) - (k_d * (nu_wheel_left_joint - v22))) -
-            v23) - v24) + (((v14 * p3_hat) * v15) / b_wheel_joint)) + v25) + ((((v26 * p4_hat) *
-            phi_dot) * v15) / b_wheel_joint)
+        v20 = v8 / (K2 * b_wheel_joint)
+        v21 = (K1 * v12) + v2
+        v22 = b_wheel_joint * ((w_r - (K3 * v8)) + (v11 * v_r))
+        v23 = (v21 - v22) / r_wheel_joint
+        v24 = (
+            ((((v14 * p1_hat) + (p2_hat * (v17 - v19))) + (0.5 * (r_wheel_joint * (v12 + v20)))) -
+            (k_d * (nu_wheel_left_joint - v23))) + (((v14 * p3_hat) * v15) / b_wheel_joint)
         )
-        v28 = (
-            (((((((v18 * p1_hat) + (p2_hat * (v19 - v17))) - (k_d * (nu_wheel_right_joint - v26))) -
-            v23) - v24) - (((v18 * p3_hat) * v15) / b_wheel_joint)) - v25) - ((((v22 * p4_hat) *
-            phi_dot) * v15) / b_wheel_joint)
+        v25 = (v21 + v22) / r_wheel_joint
+        v26 = (
+            ((((v18 * p1_hat) + (p2_hat * (v19 - v17))) - (k_d * (nu_wheel_right_joint - v25))) -
+            (0.5 * (r_wheel_joint * (v20 - v12)))) - (((v18 * p3_hat) * v15) / b_wheel_joint)
         )
-        return [v27, v28]
+        o0 = (v24 + ((((v25 * p4_hat) * phi_dot) * v15) / b_wheel_joint))
+        o1 = (v26 - ((((v23 * p4_hat) * phi_dot) * v15) / b_wheel_joint))
+        return [o0, o1]
 
     return statements
 
@@ -1586,27 +1581,27 @@ def _p_hat_dot_statements(_k):
         v0 = phi - phi_r
         v1 = _cos(v0)
         v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
+        v3 = _cos(phi)
+        v4 = _sin(phi)
+        v5 = y_r - y
+        v6 = x_r - x
+        v7 = (v5 * v3) - (v6 * v4)
         v8 = _sin(v0)
         v9 = w_r - phi_dot
         v10 = (
-            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
+            (K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v_r * (v8 * v9)) +
             (v1 * v_r_dot))
         )
-        v11 = (v5 * v4) + (v3 * v6)
-        v12 = K2 * v7
+        v11 = K2 * v7
+        v12 = (v6 * v3) + (v5 * v4)
         v13 = (
-            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 *
-            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
+            b_wheel_joint * ((w_r_dot + (K3 * (v1 * v9))) + ((v11 * v_r_dot) - (v_r * (K2 *
+            ((((y_dot * v3) - (x_dot * v4)) + (v12 * phi_dot)) + (v8 * v_r))))))
         )
         v14 = (v10 - v13) / r_wheel_joint
         v15 = gamma * v14
-        v16 = (K1 * v11) + v2
-        v17 = b_wheel_joint * ((w_r - (K3 * v8)) + (v12 * v_r))
+        v16 = (K1 * v12) + v2
+        v17 = b_wheel_joint * ((w_r - (K3 * v8)) + (v11 * v_r))
         v18 = (v16 - v17) / r_wheel_joint
         v19 = nu_wheel_left_joint - v18
         v20 = (v10 + v13) / r_wheel_joint
@@ -1955,7 +1950,7 @@ V1.lists = _V1_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (22 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (20 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -1965,42 +1960,39 @@ def _closed_loop_rhs_pre_statements(_k):
         ) = params
         v0 = 0.5 * r_wheel_joint
         v1 = 2.0 * b_wheel_joint
-        v2 = r_wheel_joint / v1
-        v3 = r_wheel_joint * r_wheel_joint
-        v4 = b_wheel_joint * b_wheel_joint
-        v5 = v3 / v4
-        v6 = v3 / b_wheel_joint
-        v7 = r_wheel_joint / ((2.0 * K2) * b_wheel_joint)
-        v8 = ((m_base_link * xc_base_link) * v3) / v1
-        v9 = (gamma * v3) / b_wheel_joint
-        v10 = m_base_link * v3
-        v11 = 0.25 * v10
-        v12 = (Id_wheel_link * v3) / (2.0 * v4)
-        v13 = 4.0 * v4
-        v14 = (I_base_link * v3) / v13
-        v15 = (v10 * (xc_base_link * xc_base_link)) / v13
-        v16 = (v10 * (yc_base_link * yc_base_link)) / v13
-        v17 = (((Ia_wheel_link + (m_wheel_link * v3)) + v11) + v12) + v14
-        v18 = ((m_base_link * yc_base_link) * v3) / v1
-        v19 = _sqrt((((v17 + v18) + v15) + v16))
-        v20 = ((((v11 - v12) - v14) - v15) - v16) / v19
-        o2 = (-v2)
-        o3 = (-K3)
-        o4 = (-b_wheel_joint)
-        o5 = (1.0 / r_wheel_joint)
-        o7 = (-v5)
+        v2 = r_wheel_joint * r_wheel_joint
+        v3 = b_wheel_joint * b_wheel_joint
+        v4 = v2 / v3
+        v5 = v2 / b_wheel_joint
+        v6 = ((m_base_link * xc_base_link) * v2) / v1
+        v7 = (gamma * v2) / b_wheel_joint
+        v8 = m_base_link * v2
+        v9 = 0.25 * v8
+        v10 = (Id_wheel_link * v2) / (2.0 * v3)
+        v11 = 4.0 * v3
+        v12 = (I_base_link * v2) / v11
+        v13 = (v8 * (xc_base_link * xc_base_link)) / v11
+        v14 = (v8 * (yc_base_link * yc_base_link)) / v11
+        v15 = (((Ia_wheel_link + (m_wheel_link * v2)) + v9) + v10) + v12
+        v16 = ((m_base_link * yc_base_link) * v2) / v1
+        v17 = _sqrt((((v15 + v16) + v13) + v14))
+        v18 = ((((v9 - v10) - v12) - v13) - v14) / v17
+        o1 = (r_wheel_joint / v1)
+        o2 = (-K3)
+        o3 = (-b_wheel_joint)
+        o4 = (1.0 / r_wheel_joint)
+        o6 = (-v4)
+        o7 = (1.0 / (K2 * b_wheel_joint))
         o8 = (-k_d)
-        o9 = (-v0)
-        o12 = (-v6)
-        o13 = (-v7)
-        o15 = (-v8)
-        o16 = (-gamma)
-        o18 = (-v9)
-        o20 = (1.0 / v19)
-        o21 = (1.0 / (_sqrt(((((v17 - v18) + v15) + v16) - (v20 * v20)))))
+        o10 = (-v0)
+        o11 = (-v5)
+        o13 = (-v6)
+        o14 = (-gamma)
+        o16 = (-v7)
+        o18 = (1.0 / v17)
+        o19 = (1.0 / (_sqrt(((((v15 - v16) + v13) + v14) - (v18 * v18)))))
         return [
-            v0, v2, o2, o3, o4, o5, v5, o7, o8, o9, v6, v7, o12, o13, v8, o15, o16, v9, o18, v20,
-            o20, o21
+            v0, o1, o2, o3, o4, v4, o6, o7, o8, v5, o10, o11, v6, o13, o14, v7, o16, v18, o18, o19
         ]
 
     return statements
@@ -2019,68 +2011,60 @@ def _closed_loop_rhs_core_statements(_k):
         v_r, w_r, v_r_dot, w_r_dot = ref
         _, _, _, _, _, b_wheel_joint, _, _, _, K1, K2, _, _, _, _ = params
         (
-            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20, h21
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19
         ) = pre
-        v0 = h0 * nu_wheel_left_joint
+        v0 = h0 * (nu_wheel_left_joint + nu_wheel_right_joint)
         v1 = _cos(phi)
-        v2 = h0 * nu_wheel_right_joint
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
+        v2 = _sin(phi)
+        v3 = h1 * (nu_wheel_right_joint - nu_wheel_left_joint)
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = (v4 * v1) + (v5 * v2)
         v7 = _cos(phi_r)
         v8 = _sin(phi_r)
-        v9 = (v7 * v4) - (v1 * v8)
-        v10 = x_r - x_
-        v11 = y_r - y
-        v12 = (v10 * v1) + (v11 * v4)
-        v13 = (v1 * v7) + (v4 * v8)
-        v14 = v13 * v_r
-        v15 = (K1 * v12) + v14
-        v16 = (v11 * v1) - (v10 * v4)
-        v17 = K2 * v16
-        v18 = (w_r + (h3 * v9)) + (v17 * v_r)
-        v19 = h5 * (v15 + (h4 * v18))
-        v20 = nu_wheel_left_joint - v19
-        v21 = w_r - v6
-        v22 = (
-            (K1 * (((v14 + (v16 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r * (v9 * v21)) + (v13 *
-            v_r_dot))
+        v9 = (v7 * v2) - (v1 * v8)
+        v10 = h7 * v9
+        v11 = (v1 * v7) + (v2 * v8)
+        v12 = v11 * v_r
+        v13 = (K1 * v6) + v12
+        v14 = (v5 * v1) - (v4 * v2)
+        v15 = K2 * v14
+        v16 = (w_r + (h2 * v9)) + (v15 * v_r)
+        v17 = h4 * (v13 + (h3 * v16))
+        v18 = nu_wheel_left_joint - v17
+        v19 = w_r - v3
+        v20 = (K1 * ((v12 - v0) + (v14 * v3))) + ((v_r * (v9 * v19)) + (v11 * v_r_dot))
+        v21 = (
+            (w_r_dot - (h2 * (v11 * v19))) + ((v15 * v_r_dot) - (v_r * (K2 * ((v6 * v3) + (v9 *
+            v_r)))))
         )
-        v23 = (
-            (w_r_dot - (h3 * (v13 * v21))) + ((v_r * (K2 * ((((v3 * v4) - (v12 * v6)) - (v9 * v_r))
-            - (v5 * v1)))) + (v17 * v_r_dot))
+        v22 = h4 * (v20 + (h3 * v21))
+        v23 = h4 * (v20 + (b_wheel_joint * v21))
+        v24 = (h5 * v22) + (h6 * v23)
+        v25 = h4 * (v13 + (b_wheel_joint * v16))
+        v26 = (
+            ((((((h0 * (v6 + v10)) + (h8 * v18)) + (v22 * p1_hat)) + (p2_hat * v24)) + ((h9 * v22) *
+            p3_hat)) + (((h9 * v25) * p4_hat) * v3)) + ((h12 * nu_wheel_right_joint) * v3)
         )
-        v24 = h5 * (v22 + (h4 * v23))
-        v25 = h5 * (v22 + (b_wheel_joint * v23))
-        v26 = (h6 * v24) + (h7 * v25)
-        v27 = (h9 * (x_ - x_r)) * v1
-        v28 = (h9 * (y - y_r)) * v4
-        v29 = h5 * (v15 + (b_wheel_joint * v18))
+        v27 = v26 * h18
+        v28 = nu_wheel_right_joint - v25
+        v29 = (h5 * v23) + (h6 * v22)
         v30 = (
-            ((((((((h11 * v9) + (h8 * v20)) + (v24 * p1_hat)) + (p2_hat * v26)) + ((h10 * v24) *
-            p3_hat)) + v27) + v28) + (((h10 * v29) * p4_hat) * v6)) + ((h14 * nu_wheel_right_joint)
-            * v6)
+            ((((((h10 * (v10 - v6)) + (h8 * v28)) + (v23 * p1_hat)) + (p2_hat * v29)) + ((h11 * v23)
+            * p3_hat)) + (((h11 * v17) * p4_hat) * v3)) + ((h13 * nu_wheel_left_joint) * v3)
         )
-        v31 = v30 * h20
-        v32 = nu_wheel_right_joint - v29
-        v33 = (h6 * v25) + (h7 * v24)
-        v34 = (
-            ((((((((h13 * v9) + (h8 * v32)) + (v25 * p1_hat)) + (p2_hat * v33)) + ((h12 * v25) *
-            p3_hat)) + v27) + v28) + (((h12 * v19) * p4_hat) * v6)) + ((h15 * nu_wheel_left_joint) *
-            v6)
-        )
-        v35 = ((v34 - (h19 * v31)) * h21) * h21
-        o5 = ((v31 - (h19 * v35)) * h20)
+        v31 = ((v30 - (h17 * v27)) * h19) * h19
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o5 = ((v27 - (h17 * v31)) * h18)
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o10 = (((h16 * v24) * v20) + ((h16 * v25) * v32))
-        o11 = (((h16 * v20) * v26) + ((h16 * v32) * v33))
-        o12 = (((h17 * v25) * v32) + ((h18 * v24) * v20))
-        o13 = ((((h17 * v19) * v6) * v32) + (((h18 * v29) * v6) * v20))
+        o10 = (((h14 * v22) * v18) + ((h14 * v23) * v28))
+        o11 = (((h14 * v18) * v24) + ((h14 * v28) * v29))
+        o12 = (((h15 * v23) * v28) + ((h16 * v22) * v18))
+        o13 = ((((h15 * v17) * v3) * v28) + (((h16 * v25) * v3) * v18))
         return [
-            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v35, o7, o8, w_r, o10, o11,
+            o0, o1, v3, nu_wheel_left_joint, nu_wheel_right_joint, o5, v31, o7, o8, w_r, o10, o11,
             o12, o13
         ]
 
@@ -2192,71 +2176,65 @@ def _closed_loop_outputs_statements(_k):
         v12 = b_wheel_joint * ((w_r - (K3 * v10)) + (v11 * v_r))
         v13 = (v9 - v12) / r_wheel_joint
         v14 = (v9 + v12) / r_wheel_joint
-        v15 = nu_wheel_right_joint * r_wheel_joint
-        v16 = 2.0 * b_wheel_joint
-        v17 = nu_wheel_left_joint * r_wheel_joint
-        v18 = (v15 / v16) - (v17 / v16)
-        v19 = (0.5 * (v17 * v1)) + (0.5 * (v15 * v1))
-        v20 = (0.5 * (v17 * v3)) + (0.5 * (v15 * v3))
-        v21 = w_r - v18
-        v22 = (
-            (K1 * (((v8 + (v5 * v18)) - (v19 * v1)) - (v20 * v3))) + ((v_r * (v10 * v21)) + (v7 *
-            v_r_dot))
+        v15 = 2.0 * b_wheel_joint
+        v16 = (r_wheel_joint * (nu_wheel_right_joint - nu_wheel_left_joint)) / v15
+        v17 = w_r - v16
+        v18 = (
+            (K1 * ((v8 - (0.5 * (r_wheel_joint * (nu_wheel_left_joint + nu_wheel_right_joint)))) +
+            (v5 * v16))) + ((v_r * (v10 * v17)) + (v7 * v_r_dot))
         )
-        v23 = (
-            b_wheel_joint * ((w_r_dot + (K3 * (v7 * v21))) + ((v_r * (K2 * ((((v19 * v3) - (v4 *
-            v18)) - (v10 * v_r)) - (v20 * v1)))) + (v11 * v_r_dot)))
+        v19 = (
+            b_wheel_joint * ((w_r_dot + (K3 * (v7 * v17))) + ((v11 * v_r_dot) - (v_r * (K2 * ((v4 *
+            v16) + (v10 * v_r))))))
         )
-        v24 = (v22 - v23) / r_wheel_joint
-        v25 = r_wheel_joint * r_wheel_joint
-        v26 = b_wheel_joint * b_wheel_joint
-        v27 = (v24 * v25) / v26
-        v28 = (v22 + v23) / r_wheel_joint
-        v29 = (v28 * v25) / v26
-        v30 = nu_wheel_left_joint - v13
-        v31 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
-        v32 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
-        v33 = (r_wheel_joint * v10) / ((2.0 * K2) * b_wheel_joint)
-        v34 = (
-            (((((((v24 * p1_hat) + (p2_hat * (v27 - v29))) - (k_d * v30)) - v31) - v32) + (((v24 *
-            p3_hat) * v25) / b_wheel_joint)) + v33) + ((((v14 * p4_hat) * v18) * v25) /
-            b_wheel_joint)
+        v20 = (v18 - v19) / r_wheel_joint
+        v21 = r_wheel_joint * r_wheel_joint
+        v22 = b_wheel_joint * b_wheel_joint
+        v23 = (v20 * v21) / v22
+        v24 = (v18 + v19) / r_wheel_joint
+        v25 = (v24 * v21) / v22
+        v26 = v10 / (K2 * b_wheel_joint)
+        v27 = nu_wheel_left_joint - v13
+        v28 = (
+            (((((v20 * p1_hat) + (p2_hat * (v23 - v25))) + (0.5 * (r_wheel_joint * (v4 + v26)))) -
+            (k_d * v27)) + (((v20 * p3_hat) * v21) / b_wheel_joint)) + ((((v14 * p4_hat) * v16) *
+            v21) / b_wheel_joint)
         )
-        v35 = nu_wheel_right_joint - v14
-        v36 = (
-            (((((((v28 * p1_hat) + (p2_hat * (v29 - v27))) - (k_d * v35)) - v31) - v32) - (((v28 *
-            p3_hat) * v25) / b_wheel_joint)) - v33) - ((((v13 * p4_hat) * v18) * v25) /
-            b_wheel_joint)
+        v29 = nu_wheel_right_joint - v14
+        v30 = (
+            (((((v24 * p1_hat) + (p2_hat * (v25 - v23))) - (k_d * v29)) - (0.5 * (r_wheel_joint *
+            (v26 - v4)))) - (((v24 * p3_hat) * v21) / b_wheel_joint)) - ((((v13 * p4_hat) * v16) *
+            v21) / b_wheel_joint)
         )
-        v37 = xc_base_link * xc_base_link
-        v38 = yc_base_link * yc_base_link
-        v39 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v37)) +
-            (m_base_link * v38)) - (m_base_link * v26)))
+        v31 = xc_base_link * xc_base_link
+        v32 = yc_base_link * yc_base_link
+        v33 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v31)) +
+            (m_base_link * v32)) - (m_base_link * v22)))
         )
-        v40 = m_base_link * yc_base_link
-        v41 = (p3_hat - (0.5 * v40))
-        v42 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-        v43 = m_wheel_link * v25
-        v44 = m_base_link * v25
-        v45 = (((p1_hat - Ia_wheel_link) - v43) - (0.5 * v44))
-        v46 = 0.25 * v44
-        v47 = (Id_wheel_link * v25) / (2.0 * v26)
-        v48 = 4.0 * v26
-        v49 = (I_base_link * v25) / v48
-        v50 = (((Ia_wheel_link + v43) + v46) + v47) + v49
-        v51 = (v40 * v25) / v16
-        v52 = (v44 * v37) / v48
-        v53 = (v44 * v38) / v48
-        v54 = (((v46 - v47) - v49) - v52) - v53
-        v55 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v39 * v39) + (v41
-            * v41)) + (v42 * v42)) + (v45 * v45)) / (2.0 * gamma))) + (0.5 * (v30 * ((v30 * (((v50 +
-            v51) + v52) + v53)) + (v35 * v54))))
+        v34 = m_base_link * yc_base_link
+        v35 = (p3_hat - (0.5 * v34))
+        v36 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v37 = m_wheel_link * v21
+        v38 = m_base_link * v21
+        v39 = (((p1_hat - Ia_wheel_link) - v37) - (0.5 * v38))
+        v40 = 0.25 * v38
+        v41 = (Id_wheel_link * v21) / (2.0 * v22)
+        v42 = 4.0 * v22
+        v43 = (I_base_link * v21) / v42
+        v44 = (((Ia_wheel_link + v37) + v40) + v41) + v43
+        v45 = (v34 * v21) / v15
+        v46 = (v38 * v31) / v42
+        v47 = (v38 * v32) / v42
+        v48 = (((v40 - v41) - v43) - v46) - v47
+        v49 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v33 * v33) + (v35
+            * v35)) + (v36 * v36)) + (v39 * v39)) / (2.0 * gamma))) + (0.5 * (v27 * ((v27 * (((v44 +
+            v45) + v46) + v47)) + (v29 * v48))))
         )
         o2 = (phi_r - phi)
-        o7 = (v55 + (0.5 * (v35 * ((v30 * v54) + (v35 * (((v50 - v51) + v52) + v53))))))
-        return [v4, v5, o2, v13, v14, v34, v36, o7]
+        o7 = (v49 + (0.5 * (v29 * ((v27 * v48) + (v29 * (((v44 - v45) + v46) + v47))))))
+        return [v4, v5, o2, v13, v14, v28, v30, o7]
 
     return statements
 

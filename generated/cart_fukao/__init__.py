@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 4275c76d98ae2b63
+Model inputs digest: 1e0ccdf8266f701f
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "4275c76d98ae2b63"
+DIGEST = "1e0ccdf8266f701f"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart_fukao.c", "cart_fukao.h", "cart_fukao.pc.in", "cart_fukao_batch.c", "cart_fukao_casadi.json", "cart_fukao_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "6daeef6bfdf9b591"
+CONTENTS = "0a01377641f39d2f"
 
 ROBOT_NAME = "cart"
 
@@ -205,13 +205,13 @@ OPERATION_COUNTS = {
     "regressor": 18,
     "p_true": 23,
     "theta_true": 0,
-    "plant_rhs": 77,
+    "plant_rhs": 71,
     "errors": 11,
     "nu_c": 25,
     "nu_c_dot": 78,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 138,
+    "tau": 130,
     "theta_hat_dot": 0,
     "p_hat_dot": 122,
     "S_hat": 9,
@@ -219,8 +219,8 @@ OPERATION_COUNTS = {
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 248,
-    "closed_loop_outputs": 250,
+    "closed_loop_rhs": 228,
+    "closed_loop_outputs": 226,
     "V2": 125,
 }
 
@@ -919,38 +919,35 @@ def _plant_rhs_statements(_k):
             m_base_link, xc_base_link, yc_base_link, I_base_link, r_wheel_joint, b_wheel_joint,
             m_wheel_link, Ia_wheel_link, Id_wheel_link
         ) = physical
-        v0 = nu_wheel_left_joint * r_wheel_joint
-        v1 = _cos(phi)
-        v2 = nu_wheel_right_joint * r_wheel_joint
-        v3 = _sin(phi)
-        v4 = 2.0 * b_wheel_joint
-        v5 = (v2 / v4) - (v0 / v4)
-        v6 = r_wheel_joint * r_wheel_joint
-        v7 = m_base_link * v6
-        v8 = 0.25 * v7
-        v9 = b_wheel_joint * b_wheel_joint
-        v10 = (Id_wheel_link * v6) / (2.0 * v9)
-        v11 = 4.0 * v9
-        v12 = (I_base_link * v6) / v11
-        v13 = (((Ia_wheel_link + (m_wheel_link * v6)) + v8) + v10) + v12
-        v14 = ((m_base_link * yc_base_link) * v6) / v4
-        v15 = (v7 * (xc_base_link * xc_base_link)) / v11
-        v16 = (v7 * (yc_base_link * yc_base_link)) / v11
-        v17 = _sqrt((((v13 + v14) + v15) + v16))
+        v0 = r_wheel_joint * (nu_wheel_left_joint + nu_wheel_right_joint)
+        v1 = 2.0 * b_wheel_joint
+        v2 = (r_wheel_joint * (nu_wheel_right_joint - nu_wheel_left_joint)) / v1
+        v3 = r_wheel_joint * r_wheel_joint
+        v4 = m_base_link * v3
+        v5 = 0.25 * v4
+        v6 = b_wheel_joint * b_wheel_joint
+        v7 = (Id_wheel_link * v3) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_base_link * v3) / v8
+        v10 = (((Ia_wheel_link + (m_wheel_link * v3)) + v5) + v7) + v9
+        v11 = ((m_base_link * yc_base_link) * v3) / v1
+        v12 = (v4 * (xc_base_link * xc_base_link)) / v8
+        v13 = (v4 * (yc_base_link * yc_base_link)) / v8
+        v14 = _sqrt((((v10 + v11) + v12) + v13))
+        v15 = (
+            (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v2) * xc_base_link) *
+            v3) / v1)) / v14
+        )
+        v16 = ((((v5 - v7) - v9) - v12) - v13) / v14
+        v17 = _sqrt(((((v10 - v11) + v12) + v13) - (v16 * v16)))
         v18 = (
-            (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v5) * xc_base_link) *
-            v6) / v4)) / v17
+            (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v2) * xc_base_link)
+            * v3) / v1)) - (v16 * v15)) / v17) / v17
         )
-        v19 = ((((v8 - v10) - v12) - v15) - v16) / v17
-        v20 = _sqrt(((((v13 - v14) + v15) + v16) - (v19 * v19)))
-        v21 = (
-            (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v5) * xc_base_link)
-            * v6) / v4)) - (v19 * v18)) / v20) / v20
-        )
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o5 = ((v18 - (v19 * v21)) / v17)
-        return [o0, o1, v5, nu_wheel_left_joint, nu_wheel_right_joint, o5, v21]
+        o0 = (0.5 * (v0 * (_cos(phi))))
+        o1 = (0.5 * (v0 * (_sin(phi))))
+        o5 = ((v15 - (v16 * v18)) / v14)
+        return [o0, o1, v2, nu_wheel_left_joint, nu_wheel_right_joint, o5, v18]
 
     return statements
 
@@ -1180,8 +1177,8 @@ def _nu_c_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1189,8 +1186,8 @@ def _nu_c_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         o0 = (v12 - v16)
         o1 = (v12 + v16)
@@ -1440,8 +1437,8 @@ def _tau_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1449,8 +1446,8 @@ def _tau_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = v12 - v16
         v18 = r_wheel_joint * r_wheel_joint
@@ -1458,24 +1455,22 @@ def _tau_statements(_k):
         v20 = (v17 * v18) / v19
         v21 = v12 + v16
         v22 = (v21 * v18) / v19
-        v23 = a1_hat * v8
-        v24 = a2_hat * v14
-        v25 = v23 - v24
-        v26 = 0.5 * ((r_wheel_joint * (x - x_r)) * v1)
-        v27 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
-        v28 = (r_wheel_joint * v10) / ((2.0 * K2) * b_wheel_joint)
-        v29 = v23 + v24
-        v30 = (
-            (((((((v17 * p1_hat) + (p2_hat * (v20 - v22))) - (k_d * (nu_wheel_left_joint - v25))) -
-            v26) - v27) + (((v17 * p3_hat) * v18) / b_wheel_joint)) + v28) + ((((v29 * p4_hat) *
-            phi_dot) * v18) / b_wheel_joint)
+        v23 = v10 / (K2 * b_wheel_joint)
+        v24 = a1_hat * v8
+        v25 = a2_hat * v14
+        v26 = v24 - v25
+        v27 = (
+            ((((v17 * p1_hat) + (p2_hat * (v20 - v22))) + (0.5 * (r_wheel_joint * (v4 + v23)))) -
+            (k_d * (nu_wheel_left_joint - v26))) + (((v17 * p3_hat) * v18) / b_wheel_joint)
         )
-        v31 = (
-            (((((((v21 * p1_hat) + (p2_hat * (v22 - v20))) - (k_d * (nu_wheel_right_joint - v29))) -
-            v26) - v27) - (((v21 * p3_hat) * v18) / b_wheel_joint)) - v28) - ((((v25 * p4_hat) *
-            phi_dot) * v18) / b_wheel_joint)
+        v28 = v24 + v25
+        v29 = (
+            ((((v21 * p1_hat) + (p2_hat * (v22 - v20))) - (k_d * (nu_wheel_right_joint - v28))) -
+            (0.5 * (r_wheel_joint * (v23 - v4)))) - (((v21 * p3_hat) * v18) / b_wheel_joint)
         )
-        return [v30, v31]
+        o0 = (v27 + ((((v28 * p4_hat) * phi_dot) * v18) / b_wheel_joint))
+        o1 = (v29 - ((((v26 * p4_hat) * phi_dot) * v18) / b_wheel_joint))
+        return [o0, o1]
 
     return statements
 
@@ -1647,8 +1642,8 @@ def _p_hat_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1656,8 +1651,8 @@ def _p_hat_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = v12 - v16
         v18 = gamma * v17
@@ -2078,7 +2073,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (23 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (21 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -2088,43 +2083,41 @@ def _closed_loop_rhs_pre_statements(_k):
         ) = params
         v0 = 0.5 * r_wheel_joint
         v1 = 2.0 * b_wheel_joint
-        v2 = r_wheel_joint / v1
-        v3 = r_wheel_joint * r_wheel_joint
-        v4 = b_wheel_joint * b_wheel_joint
-        v5 = v3 / v4
-        v6 = v3 / b_wheel_joint
-        v7 = r_wheel_joint / ((2.0 * K2) * b_wheel_joint)
-        v8 = ((m_base_link * xc_base_link) * v3) / v1
-        v9 = (gamma * v3) / b_wheel_joint
-        v10 = m_base_link * v3
-        v11 = 0.25 * v10
-        v12 = (Id_wheel_link * v3) / (2.0 * v4)
-        v13 = 4.0 * v4
-        v14 = (I_base_link * v3) / v13
-        v15 = (v10 * (xc_base_link * xc_base_link)) / v13
-        v16 = (v10 * (yc_base_link * yc_base_link)) / v13
-        v17 = (((Ia_wheel_link + (m_wheel_link * v3)) + v11) + v12) + v14
-        v18 = ((m_base_link * yc_base_link) * v3) / v1
-        v19 = _sqrt((((v17 + v18) + v15) + v16))
-        v20 = ((((v11 - v12) - v14) - v15) - v16) / v19
-        o2 = (-v2)
-        o3 = (-K3)
-        o4 = (-(gamma2 / K2))
-        o5 = (-(1.0 / delta))
-        o6 = ((gamma2 * gamma2) / (K2 * K2))
-        o8 = (-v5)
+        v2 = r_wheel_joint * r_wheel_joint
+        v3 = b_wheel_joint * b_wheel_joint
+        v4 = v2 / v3
+        v5 = v2 / b_wheel_joint
+        v6 = ((m_base_link * xc_base_link) * v2) / v1
+        v7 = (gamma * v2) / b_wheel_joint
+        v8 = m_base_link * v2
+        v9 = 0.25 * v8
+        v10 = (Id_wheel_link * v2) / (2.0 * v3)
+        v11 = 4.0 * v3
+        v12 = (I_base_link * v2) / v11
+        v13 = (v8 * (xc_base_link * xc_base_link)) / v11
+        v14 = (v8 * (yc_base_link * yc_base_link)) / v11
+        v15 = (((Ia_wheel_link + (m_wheel_link * v2)) + v9) + v10) + v12
+        v16 = ((m_base_link * yc_base_link) * v2) / v1
+        v17 = _sqrt((((v15 + v16) + v13) + v14))
+        v18 = ((((v9 - v10) - v12) - v13) - v14) / v17
+        o1 = (r_wheel_joint / v1)
+        o2 = (-K3)
+        o3 = (-(gamma2 / K2))
+        o4 = (-(1.0 / delta))
+        o5 = ((gamma2 * gamma2) / (K2 * K2))
+        o7 = (-v4)
+        o8 = (1.0 / (K2 * b_wheel_joint))
         o9 = (-k_d)
-        o10 = (-v0)
-        o13 = (-v6)
-        o14 = (-v7)
-        o16 = (-v8)
-        o17 = (-gamma)
-        o19 = (-v9)
-        o21 = (1.0 / v19)
-        o22 = (1.0 / (_sqrt(((((v17 - v18) + v15) + v16) - (v20 * v20)))))
+        o11 = (-v0)
+        o12 = (-v5)
+        o14 = (-v6)
+        o15 = (-gamma)
+        o17 = (-v7)
+        o19 = (1.0 / v17)
+        o20 = (1.0 / (_sqrt(((((v15 - v16) + v13) + v14) - (v18 * v18)))))
         return [
-            v0, v2, o2, o3, o4, o5, o6, v5, o8, o9, o10, v6, v7, o13, o14, v8, o16, o17, v9, o19,
-            v20, o21, o22
+            v0, o1, o2, o3, o4, o5, v4, o7, o8, o9, v5, o11, o12, v6, o14, o15, v7, o17, v18, o19,
+            o20
         ]
 
     return statements
@@ -2145,75 +2138,71 @@ def _closed_loop_rhs_core_statements(_k):
         _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, _, _, delta = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20, h21, h22
+            h19, h20
         ) = pre
-        v0 = h0 * nu_wheel_left_joint
+        v0 = h0 * (nu_wheel_left_joint + nu_wheel_right_joint)
         v1 = _cos(phi)
-        v2 = h0 * nu_wheel_right_joint
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu_wheel_right_joint) + (h2 * nu_wheel_left_joint)
+        v2 = _sin(phi)
+        v3 = h1 * (nu_wheel_right_joint - nu_wheel_left_joint)
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = (v4 * v1) + (v5 * v2)
         v7 = _cos(phi_r)
         v8 = _sin(phi_r)
-        v9 = (v7 * v4) - (v1 * v8)
-        v10 = x_r - x_
-        v11 = y_r - y
-        v12 = (v10 * v1) + (v11 * v4)
-        v13 = (v1 * v7) + (v4 * v8)
-        v14 = v13 * v_r
-        v15 = (K1 * v12) + v14
-        v16 = a1_hat * v15
-        v17 = (v11 * v1) - (v10 * v4)
-        v18 = K2 * v17
-        v19 = (w_r + (h3 * v9)) + (v18 * v_r)
-        v20 = a2_hat * v19
-        v21 = v16 - v20
-        v22 = nu_wheel_left_joint - v21
-        v23 = (v12 * gamma1) * v15
-        v24 = w_r - v6
+        v9 = (v7 * v2) - (v1 * v8)
+        v10 = h8 * v9
+        v11 = (v1 * v7) + (v2 * v8)
+        v12 = v11 * v_r
+        v13 = (K1 * v6) + v12
+        v14 = a1_hat * v13
+        v15 = (v5 * v1) - (v4 * v2)
+        v16 = K2 * v15
+        v17 = (w_r + (h2 * v9)) + (v16 * v_r)
+        v18 = a2_hat * v17
+        v19 = v14 - v18
+        v20 = nu_wheel_left_joint - v19
+        v21 = (v6 * gamma1) * v13
+        v22 = w_r - v3
+        v23 = (
+            (v13 * v21) + (a1_hat * ((K1 * ((v12 - v0) + (v15 * v3))) + ((v_r * (v9 * v22)) + (v11 *
+            v_r_dot))))
+        )
+        v24 = (1.0 + (h4 * a2_hat))
         v25 = (
-            (v15 * v23) + (a1_hat * ((K1 * (((v14 + (v17 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r *
-            (v9 * v24)) + (v13 * v_r_dot))))
+            ((h3 * v9) * v17) + (_where((delta < a2_hat), 0.0, ((v24 * v24) * (1.0 + ((h5 * (v9 *
+            v9)) * (v17 * v17))))))
         )
-        v26 = (1.0 + (h5 * a2_hat))
-        v27 = (
-            ((h4 * v9) * v19) + (_where((delta < a2_hat), 0.0, ((v26 * v26) * (1.0 + ((h6 * (v9 *
-            v9)) * (v19 * v19))))))
+        v26 = (
+            (v17 * v25) + (a2_hat * ((w_r_dot - (h2 * (v11 * v22))) + ((v16 * v_r_dot) - (v_r * (K2
+            * ((v6 * v3) + (v9 * v_r)))))))
         )
-        v28 = (
-            (v19 * v27) + (a2_hat * ((w_r_dot - (h3 * (v13 * v24))) + ((v_r * (K2 * ((((v3 * v4) -
-            (v12 * v6)) - (v9 * v_r)) - (v5 * v1)))) + (v18 * v_r_dot))))
+        v27 = v23 - v26
+        v28 = v23 + v26
+        v29 = (h6 * v27) + (h7 * v28)
+        v30 = v14 + v18
+        v31 = (
+            ((((((h0 * (v6 + v10)) + (h9 * v20)) + (v27 * p1_hat)) + (p2_hat * v29)) + ((h10 * v27)
+            * p3_hat)) + (((h10 * v30) * p4_hat) * v3)) + ((h13 * nu_wheel_right_joint) * v3)
         )
-        v29 = v25 - v28
-        v30 = v25 + v28
-        v31 = (h7 * v29) + (h8 * v30)
-        v32 = (h10 * (x_ - x_r)) * v1
-        v33 = (h10 * (y - y_r)) * v4
-        v34 = v16 + v20
+        v32 = v31 * h19
+        v33 = nu_wheel_right_joint - v30
+        v34 = (h6 * v28) + (h7 * v27)
         v35 = (
-            ((((((((h12 * v9) + (h9 * v22)) + (v29 * p1_hat)) + (p2_hat * v31)) + v32) + v33) +
-            ((h11 * v29) * p3_hat)) + (((h11 * v34) * p4_hat) * v6)) + ((h15 * nu_wheel_right_joint)
-            * v6)
+            ((((((h11 * (v10 - v6)) + (h9 * v33)) + (v28 * p1_hat)) + (p2_hat * v34)) + ((h12 * v28)
+            * p3_hat)) + (((h12 * v19) * p4_hat) * v3)) + ((h14 * nu_wheel_left_joint) * v3)
         )
-        v36 = v35 * h21
-        v37 = nu_wheel_right_joint - v34
-        v38 = (h7 * v30) + (h8 * v29)
-        v39 = (
-            ((((((((h14 * v9) + (h9 * v37)) + (v30 * p1_hat)) + (p2_hat * v38)) + v32) + v33) +
-            ((h13 * v30) * p3_hat)) + (((h13 * v21) * p4_hat) * v6)) + ((h16 * nu_wheel_left_joint)
-            * v6)
-        )
-        v40 = ((v39 - (h20 * v36)) * h22) * h22
-        o5 = ((v36 - (h20 * v40)) * h21)
+        v36 = ((v35 - (h18 * v32)) * h20) * h20
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o5 = ((v32 - (h18 * v36)) * h19)
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o12 = (((h17 * v29) * v22) + ((h17 * v30) * v37))
-        o13 = (((h17 * v22) * v31) + ((h17 * v37) * v38))
-        o14 = (((h18 * v30) * v37) + ((h19 * v29) * v22))
-        o15 = ((((h18 * v21) * v6) * v37) + (((h19 * v34) * v6) * v22))
+        o12 = (((h15 * v27) * v20) + ((h15 * v28) * v33))
+        o13 = (((h15 * v20) * v29) + ((h15 * v33) * v34))
+        o14 = (((h16 * v28) * v33) + ((h17 * v27) * v20))
+        o15 = ((((h16 * v19) * v3) * v33) + (((h17 * v30) * v3) * v20))
         return [
-            v3, v5, v6, nu_wheel_left_joint, nu_wheel_right_joint, o5, v40, o7, o8, w_r, v23, v27,
+            o0, o1, v3, nu_wheel_left_joint, nu_wheel_right_joint, o5, v36, o7, o8, w_r, v21, v25,
             o12, o13, o14, o15
         ]
 
@@ -2329,80 +2318,75 @@ def _closed_loop_outputs_statements(_k):
         v14 = a2_hat * v13
         v15 = v10 - v14
         v16 = v10 + v14
-        v17 = nu_wheel_right_joint * r_wheel_joint
-        v18 = 2.0 * b_wheel_joint
-        v19 = nu_wheel_left_joint * r_wheel_joint
-        v20 = (v17 / v18) - (v19 / v18)
-        v21 = (0.5 * (v19 * v1)) + (0.5 * (v17 * v1))
-        v22 = (0.5 * (v19 * v3)) + (0.5 * (v17 * v3))
-        v23 = w_r - v20
-        v24 = (
-            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * (((v8 + (v5 * v20)) - (v21 * v1)) - (v22
-            * v3))) + ((v_r * (v11 * v23)) + (v7 * v_r_dot))))
+        v17 = 2.0 * b_wheel_joint
+        v18 = (r_wheel_joint * (nu_wheel_right_joint - nu_wheel_left_joint)) / v17
+        v19 = w_r - v18
+        v20 = (
+            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * ((v8 - (0.5 * (r_wheel_joint *
+            (nu_wheel_left_joint + nu_wheel_right_joint)))) + (v5 * v18))) + ((v_r * (v11 * v19)) +
+            (v7 * v_r_dot))))
         )
-        v25 = (1.0 - (a2_hat / delta))
-        v26 = (
-            (v13 * ((_where((delta < a2_hat), 0.0, ((v25 * v25) * (1.0 + ((((v11 * v11) * (gamma2 *
+        v21 = (1.0 - (a2_hat / delta))
+        v22 = (
+            (v13 * ((_where((delta < a2_hat), 0.0, ((v21 * v21) * (1.0 + ((((v11 * v11) * (gamma2 *
             gamma2)) * (v13 * v13)) / (K2 * K2)))))) - (((v11 * gamma2) * v13) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v7 * v23))) + ((v_r * (K2 * ((((v21 * v3) - (v4 * v20)) - (v11 *
-            v_r)) - (v22 * v1)))) + (v12 * v_r_dot))))
+            ((w_r_dot + (K3 * (v7 * v19))) + ((v12 * v_r_dot) - (v_r * (K2 * ((v4 * v18) + (v11 *
+            v_r)))))))
         )
-        v27 = v24 - v26
-        v28 = r_wheel_joint * r_wheel_joint
-        v29 = b_wheel_joint * b_wheel_joint
-        v30 = (v27 * v28) / v29
-        v31 = v24 + v26
-        v32 = (v31 * v28) / v29
-        v33 = nu_wheel_left_joint - v15
-        v34 = 0.5 * ((r_wheel_joint * (x_ - x_r)) * v1)
-        v35 = 0.5 * ((r_wheel_joint * (y - y_r)) * v3)
-        v36 = (r_wheel_joint * v11) / ((2.0 * K2) * b_wheel_joint)
-        v37 = (
-            (((((((v27 * p1_hat) + (p2_hat * (v30 - v32))) - (k_d * v33)) - v34) - v35) + (((v27 *
-            p3_hat) * v28) / b_wheel_joint)) + v36) + ((((v16 * p4_hat) * v20) * v28) /
-            b_wheel_joint)
+        v23 = v20 - v22
+        v24 = r_wheel_joint * r_wheel_joint
+        v25 = b_wheel_joint * b_wheel_joint
+        v26 = (v23 * v24) / v25
+        v27 = v20 + v22
+        v28 = (v27 * v24) / v25
+        v29 = v11 / (K2 * b_wheel_joint)
+        v30 = nu_wheel_left_joint - v15
+        v31 = (
+            (((((v23 * p1_hat) + (p2_hat * (v26 - v28))) + (0.5 * (r_wheel_joint * (v4 + v29)))) -
+            (k_d * v30)) + (((v23 * p3_hat) * v24) / b_wheel_joint)) + ((((v16 * p4_hat) * v18) *
+            v24) / b_wheel_joint)
         )
-        v38 = nu_wheel_right_joint - v16
-        v39 = (
-            (((((((v31 * p1_hat) + (p2_hat * (v32 - v30))) - (k_d * v38)) - v34) - v35) - (((v31 *
-            p3_hat) * v28) / b_wheel_joint)) - v36) - ((((v15 * p4_hat) * v20) * v28) /
-            b_wheel_joint)
+        v32 = nu_wheel_right_joint - v16
+        v33 = (
+            (((((v27 * p1_hat) + (p2_hat * (v28 - v26))) - (k_d * v32)) - (0.5 * (r_wheel_joint *
+            (v29 - v4)))) - (((v27 * p3_hat) * v24) / b_wheel_joint)) - ((((v15 * p4_hat) * v18) *
+            v24) / b_wheel_joint)
         )
-        v40 = xc_base_link * xc_base_link
-        v41 = yc_base_link * yc_base_link
-        v42 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v40)) +
-            (m_base_link * v41)) - (m_base_link * v29)))
+        v34 = xc_base_link * xc_base_link
+        v35 = yc_base_link * yc_base_link
+        v36 = (
+            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v34)) +
+            (m_base_link * v35)) - (m_base_link * v25)))
         )
-        v43 = m_base_link * yc_base_link
-        v44 = (p3_hat - (0.5 * v43))
-        v45 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
-        v46 = m_wheel_link * v28
-        v47 = m_base_link * v28
-        v48 = (((p1_hat - Ia_wheel_link) - v46) - (0.5 * v47))
-        v49 = 0.25 * v47
-        v50 = (Id_wheel_link * v28) / (2.0 * v29)
-        v51 = 4.0 * v29
-        v52 = (I_base_link * v28) / v51
-        v53 = (((Ia_wheel_link + v46) + v49) + v50) + v52
-        v54 = (v43 * v28) / v18
-        v55 = (v47 * v40) / v51
-        v56 = (v47 * v41) / v51
-        v57 = (((v49 - v50) - v52) - v55) - v56
-        v58 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v42 * v42) + (v44
-            * v44)) + (v45 * v45)) + (v48 * v48)) / (2.0 * gamma))) + (0.5 * (v33 * ((v33 * (((v53 +
-            v54) + v55) + v56)) + (v38 * v57))))
+        v37 = m_base_link * yc_base_link
+        v38 = (p3_hat - (0.5 * v37))
+        v39 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
+        v40 = m_wheel_link * v24
+        v41 = m_base_link * v24
+        v42 = (((p1_hat - Ia_wheel_link) - v40) - (0.5 * v41))
+        v43 = 0.25 * v41
+        v44 = (Id_wheel_link * v24) / (2.0 * v25)
+        v45 = 4.0 * v25
+        v46 = (I_base_link * v24) / v45
+        v47 = (((Ia_wheel_link + v40) + v43) + v44) + v46
+        v48 = (v37 * v24) / v17
+        v49 = (v41 * v34) / v45
+        v50 = (v41 * v35) / v45
+        v51 = (((v43 - v44) - v46) - v49) - v50
+        v52 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v36 * v36) + (v38
+            * v38)) + (v39 * v39)) + (v42 * v42)) / (2.0 * gamma))) + (0.5 * (v30 * ((v30 * (((v47 +
+            v48) + v49) + v50)) + (v32 * v51))))
         )
-        v59 = (a1_hat - (1.0 / r_wheel_joint))
-        v60 = (a2_hat - (b_wheel_joint / r_wheel_joint))
-        v61 = (
-            ((v58 + (0.5 * (v38 * ((v33 * v57) + (v38 * (((v53 - v54) + v55) + v56)))))) +
-            ((r_wheel_joint * (v59 * v59)) / (2.0 * gamma1))) + ((r_wheel_joint * (v60 * v60)) /
-            (v18 * gamma2))
+        v53 = (a1_hat - (1.0 / r_wheel_joint))
+        v54 = (a2_hat - (b_wheel_joint / r_wheel_joint))
+        v55 = (
+            ((v52 + (0.5 * (v32 * ((v30 * v51) + (v32 * (((v47 - v48) + v49) + v50)))))) +
+            ((r_wheel_joint * (v53 * v53)) / (2.0 * gamma1))) + ((r_wheel_joint * (v54 * v54)) /
+            (v17 * gamma2))
         )
         o2 = (phi_r - phi)
-        return [v4, v5, o2, v15, v16, v37, v39, v61]
+        return [v4, v5, o2, v15, v16, v31, v33, v55]
 
     return statements
 

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 31b197a41cacf9a8
+Model inputs digest: 6be0a6ee1715a60b
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive"
-DIGEST = "31b197a41cacf9a8"
+DIGEST = "6be0a6ee1715a60b"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.c", "diffdrive.h", "diffdrive.pc.in", "diffdrive.xml", "diffdrive_batch.c", "diffdrive_casadi.json", "diffdrive_pymodule.c")
-CONTENTS = "296558b7e9a47691"
+CONTENTS = "39b97ef07c324486"
 
 ROBOT_NAME = "diffdrive"
 
@@ -203,22 +203,22 @@ OPERATION_COUNTS = {
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 65,
+    "plant_rhs": 59,
     "errors": 11,
     "nu_c": 25,
     "nu_c_dot": 78,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 120,
-    "theta_hat_dot": 41,
+    "tau": 110,
+    "theta_hat_dot": 38,
     "p_hat_dot": 101,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 219,
-    "closed_loop_outputs": 245,
+    "closed_loop_rhs": 196,
+    "closed_loop_outputs": 219,
     "V2": 136,
 }
 
@@ -888,30 +888,27 @@ def _plant_rhs_statements(_k):
         _, _, phi, _, _, nu1, nu2 = state
         tau_r, tau_l = tau
         b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-        v0 = nu1 * r
-        v1 = _cos(phi)
-        v2 = nu2 * r
-        v3 = _sin(phi)
-        v4 = 2.0 * b
-        v5 = (v0 / v4) - (v2 / v4)
-        v6 = d * m_c
-        v7 = r * r
-        v8 = 0.25 * (m_c * v7)
-        v9 = b * b
-        v10 = (I_m * v7) / (2.0 * v9)
-        v11 = 4.0 * v9
-        v12 = (I_c * v7) / v11
-        v13 = ((m_c * (d * d)) * v7) / v11
-        v14 = ((((I_w + (m_w * v7)) + v8) + v10) + v12) + v13
-        v15 = _sqrt(v14)
-        v16 = (tau_r - ((((v6 * nu2) * v5) * v7) / v4)) / v15
-        v17 = (((v8 - v10) - v12) - v13) / v15
-        v18 = _sqrt((v14 - (v17 * v17)))
-        v19 = (((tau_l + ((((v6 * nu1) * v5) * v7) / v4)) - (v17 * v16)) / v18) / v18
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o5 = ((v16 - (v17 * v19)) / v15)
-        return [o0, o1, v5, nu1, nu2, o5, v19]
+        v0 = r * (nu1 + nu2)
+        v1 = 2.0 * b
+        v2 = (r * (nu1 - nu2)) / v1
+        v3 = d * m_c
+        v4 = r * r
+        v5 = 0.25 * (m_c * v4)
+        v6 = b * b
+        v7 = (I_m * v4) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_c * v4) / v8
+        v10 = ((m_c * (d * d)) * v4) / v8
+        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
+        v12 = _sqrt(v11)
+        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
+        v14 = (((v5 - v7) - v9) - v10) / v12
+        v15 = _sqrt((v11 - (v14 * v14)))
+        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        o0 = (0.5 * (v0 * (_cos(phi))))
+        o1 = (0.5 * (v0 * (_sin(phi))))
+        o5 = ((v13 - (v14 * v16)) / v12)
+        return [o0, o1, v2, nu1, nu2, o5, v16]
 
     return statements
 
@@ -1141,8 +1138,8 @@ def _nu_c_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1150,8 +1147,8 @@ def _nu_c_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         o0 = (v12 + v16)
         o1 = (v12 - v16)
@@ -1402,8 +1399,8 @@ def _tau_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1411,8 +1408,8 @@ def _tau_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = v12 + v16
         v18 = v12 - v16
@@ -1420,19 +1417,15 @@ def _tau_statements(_k):
         v20 = a2_hat * v14
         v21 = v19 + v20
         v22 = v19 - v20
-        v23 = x - x_r
-        v24 = y - y_r
-        v25 = (
-            ((((((v17 * p1_hat) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) + ((v22 * p3_hat) *
-            phi_dot)) - ((theta11_hat * v23) * v1)) - ((theta11_hat * v24) * v3)) - ((theta12_hat *
-            v10) / K2)
+        o0 = (
+            (((((v4 * theta11_hat) + (v17 * p1_hat)) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) +
+            ((v22 * p3_hat) * phi_dot)) - ((v10 * theta12_hat) / K2)
         )
-        v26 = (
-            ((((((v17 * p2_hat) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) + ((theta22_hat * v10) /
-            K2)) - ((v21 * p3_hat) * phi_dot)) - ((theta21_hat * v23) * v1)) - ((theta21_hat * v24)
-            * v3)
+        o1 = (
+            (((((v4 * theta21_hat) + (v17 * p2_hat)) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) +
+            ((v10 * theta22_hat) / K2)) - ((v21 * p3_hat) * phi_dot)
         )
-        return [v25, v26]
+        return [o0, o1]
 
     return statements
 
@@ -1522,17 +1515,19 @@ def _theta_hat_dot_statements(_k):
         v1 = _cos(phi)
         v2 = y_r - y
         v3 = _sin(phi)
-        v4 = phi - phi_r
-        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + ((_cos(v4)) * v_r))
-        v6 = _sin(v4)
-        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
-        v8 = lambda_ * (nu1 - (v5 + v7))
-        v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
-        v10 = lambda_ * (nu2 - (v5 - v7))
-        o0 = (v8 * v9)
-        o1 = ((v8 * v6) / K2)
-        o2 = (v10 * v9)
-        o3 = (-((v10 * v6) / K2))
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = v4 * lambda_
+        v6 = phi - phi_r
+        v7 = a1_hat * ((K1 * v4) + ((_cos(v6)) * v_r))
+        v8 = _sin(v6)
+        v9 = a2_hat * ((w_r - (K3 * v8)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
+        v10 = nu1 - (v7 + v9)
+        v11 = v8 * lambda_
+        v12 = nu2 - (v7 - v9)
+        o0 = (-(v5 * v10))
+        o1 = ((v11 * v10) / K2)
+        o2 = (-(v5 * v12))
+        o3 = (-((v11 * v12) / K2))
         return [o0, o1, o2, o3]
 
     return statements
@@ -1627,8 +1622,8 @@ def _p_hat_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1636,8 +1631,8 @@ def _p_hat_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = gamma * (v12 + v16)
         v18 = a1_hat * v8
@@ -2056,34 +2051,34 @@ def _closed_loop_rhs_pre_statements(_k):
     def statements(params):
         b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, _, gamma2, gamma, lambda_, delta = params
         v0 = 2.0 * b
-        v1 = r / v0
-        v2 = 1.0 / K2
-        v3 = r * r
-        v4 = ((d * m_c) * v3) / v0
-        v5 = lambda_ / K2
-        v6 = 0.25 * (m_c * v3)
-        v7 = b * b
-        v8 = (I_m * v3) / (2.0 * v7)
-        v9 = 4.0 * v7
-        v10 = (I_c * v3) / v9
-        v11 = ((m_c * (d * d)) * v3) / v9
-        v12 = ((((I_w + (m_w * v3)) + v6) + v8) + v10) + v11
-        v13 = _sqrt(v12)
-        v14 = (((v6 - v8) - v10) - v11) / v13
+        v1 = 1.0 / K2
+        v2 = r * r
+        v3 = ((d * m_c) * v2) / v0
+        v4 = lambda_ / K2
+        v5 = 0.25 * (m_c * v2)
+        v6 = b * b
+        v7 = (I_m * v2) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_c * v2) / v8
+        v10 = ((m_c * (d * d)) * v2) / v8
+        v11 = ((((I_w + (m_w * v2)) + v5) + v7) + v9) + v10
+        v12 = _sqrt(v11)
+        v13 = (((v5 - v7) - v9) - v10) / v12
         o0 = (0.5 * r)
-        o2 = (-v1)
-        o3 = (-K3)
-        o4 = (-(gamma2 / K2))
-        o5 = (-(1.0 / delta))
-        o6 = ((gamma2 * gamma2) / (K2 * K2))
-        o7 = (-k_d)
-        o8 = (-v2)
-        o10 = (-v4)
-        o13 = (-v5)
+        o1 = (r / v0)
+        o2 = (-K3)
+        o3 = (-(gamma2 / K2))
+        o4 = (-(1.0 / delta))
+        o5 = ((gamma2 * gamma2) / (K2 * K2))
+        o6 = (-k_d)
+        o7 = (-v1)
+        o9 = (-v3)
+        o11 = (-lambda_)
+        o13 = (-v4)
         o14 = (-gamma)
-        o16 = (1.0 / v13)
-        o17 = (1.0 / (_sqrt((v12 - (v14 * v14)))))
-        return [o0, v1, o2, o3, o4, o5, o6, o7, o8, v2, o10, v4, v5, o13, o14, v14, o16, o17]
+        o16 = (1.0 / v12)
+        o17 = (1.0 / (_sqrt((v11 - (v13 * v13)))))
+        return [o0, o1, o2, o3, o4, o5, o6, o7, v1, o9, v3, o11, v4, o13, o14, v13, o16, o17]
 
     return statements
 
@@ -2100,77 +2095,73 @@ def _closed_loop_rhs_core_statements(_k):
             theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
-        _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
+        _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, _, delta = params
         h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17 = pre
-        v0 = h0 * nu1
+        v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = h0 * nu2
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu1) + (h2 * nu2)
-        v7 = x_r - x_
-        v8 = y_r - y
-        v9 = (v7 * v1) + (v8 * v4)
-        v10 = _cos(phi_r)
-        v11 = _sin(phi_r)
-        v12 = (v1 * v10) + (v4 * v11)
-        v13 = v12 * v_r
-        v14 = (K1 * v9) + v13
-        v15 = a1_hat * v14
-        v16 = (v10 * v4) - (v1 * v11)
-        v17 = (v8 * v1) - (v7 * v4)
-        v18 = K2 * v17
-        v19 = (w_r + (h3 * v16)) + (v18 * v_r)
-        v20 = a2_hat * v19
-        v21 = v15 + v20
-        v22 = nu1 - v21
-        v23 = (v9 * gamma1) * v14
-        v24 = w_r - v6
+        v2 = _sin(phi)
+        v3 = h1 * (nu1 - nu2)
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = (v4 * v1) + (v5 * v2)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v1 * v7) + (v2 * v8)
+        v10 = v9 * v_r
+        v11 = (K1 * v6) + v10
+        v12 = a1_hat * v11
+        v13 = (v7 * v2) - (v1 * v8)
+        v14 = (v5 * v1) - (v4 * v2)
+        v15 = K2 * v14
+        v16 = (w_r + (h2 * v13)) + (v15 * v_r)
+        v17 = a2_hat * v16
+        v18 = v12 + v17
+        v19 = nu1 - v18
+        v20 = (v6 * gamma1) * v11
+        v21 = w_r - v3
+        v22 = (
+            (v11 * v20) + (a1_hat * ((K1 * ((v10 - v0) + (v14 * v3))) + ((v_r * (v13 * v21)) + (v9 *
+            v_r_dot))))
+        )
+        v23 = (1.0 + (h4 * a2_hat))
+        v24 = (
+            ((h3 * v13) * v16) + (_where((delta < a2_hat), 0.0, ((v23 * v23) * (1.0 + ((h5 * (v13 *
+            v13)) * (v16 * v16))))))
+        )
         v25 = (
-            (v14 * v23) + (a1_hat * ((K1 * (((v13 + (v17 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r *
-            (v16 * v24)) + (v12 * v_r_dot))))
+            (v16 * v24) + (a2_hat * ((w_r_dot - (h2 * (v9 * v21))) + ((v15 * v_r_dot) - (v_r * (K2 *
+            ((v6 * v3) + (v13 * v_r)))))))
         )
-        v26 = (1.0 + (h5 * a2_hat))
-        v27 = (
-            ((h4 * v16) * v19) + (_where((delta < a2_hat), 0.0, ((v26 * v26) * (1.0 + ((h6 * (v16 *
-            v16)) * (v19 * v19))))))
+        v26 = v22 + v25
+        v27 = v22 - v25
+        v28 = v12 - v17
+        v29 = (
+            (((((((v6 * theta11_hat) + (h6 * v19)) + (v26 * p1_hat)) + (v27 * p2_hat)) + ((h7 * v13)
+            * theta12_hat)) + ((v28 * p3_hat) * v3)) + ((h9 * nu2) * v3)) * h16
         )
-        v28 = (
-            (v19 * v27) + (a2_hat * ((w_r_dot - (h3 * (v12 * v24))) + ((v_r * (K2 * ((((v3 * v4) -
-            (v9 * v6)) - (v16 * v_r)) - (v5 * v1)))) + (v18 * v_r_dot))))
+        v30 = nu2 - v28
+        v31 = (
+            (((((((v6 * theta21_hat) + (h6 * v30)) + (v26 * p2_hat)) + (v27 * p1_hat)) + ((h8 * v13)
+            * theta22_hat)) - ((v18 * p3_hat) * v3)) + ((h10 * nu1) * v3)) - (h15 * v29)
         )
-        v29 = v25 + v28
-        v30 = v25 - v28
-        v31 = v15 - v20
-        v32 = x_ - x_r
-        v33 = y - y_r
-        v34 = (
-            ((((((h7 * v22) + (v29 * p1_hat)) + (v30 * p2_hat)) + ((h8 * theta12_hat) * v16)) +
-            ((v31 * p3_hat) * v6)) - ((theta11_hat * v32) * v1)) - ((theta11_hat * v33) * v4)
-        )
-        v35 = (v34 + ((h10 * nu2) * v6)) * h16
-        v36 = nu2 - v31
-        v37 = (
-            ((((((h7 * v36) + (v29 * p2_hat)) + (v30 * p1_hat)) + ((h9 * theta22_hat) * v16)) -
-            ((v21 * p3_hat) * v6)) - ((theta21_hat * v32) * v1)) - ((theta21_hat * v33) * v4)
-        )
-        v38 = (((v37 + ((h11 * nu1) * v6)) - (h15 * v35)) * h17) * h17
-        v39 = (v32 * v1) + (v33 * v4)
-        v40 = h14 * v29
-        v41 = h14 * v30
-        o5 = ((v35 - (h15 * v38)) * h16)
-        o7 = (v_r * v10)
-        o8 = (v_r * v11)
-        o12 = ((lambda_ * v22) * v39)
-        o13 = ((h12 * v22) * v16)
-        o14 = ((lambda_ * v36) * v39)
-        o15 = ((h13 * v36) * v16)
-        o16 = ((v40 * v22) + (v41 * v36))
-        o17 = ((v40 * v36) + (v41 * v22))
-        o18 = ((((h14 * v31) * v6) * v22) + (((gamma * v21) * v6) * v36))
+        v32 = (v31 * h17) * h17
+        v33 = v6 * h11
+        v34 = h14 * v26
+        v35 = h14 * v27
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o5 = ((v29 - (h15 * v32)) * h16)
+        o7 = (v_r * v7)
+        o8 = (v_r * v8)
+        o12 = (v33 * v19)
+        o13 = ((h12 * v13) * v19)
+        o14 = (v33 * v30)
+        o15 = ((h13 * v13) * v30)
+        o16 = ((v34 * v19) + (v35 * v30))
+        o17 = ((v34 * v30) + (v35 * v19))
+        o18 = ((((h14 * v28) * v3) * v19) + (((gamma * v18) * v3) * v30))
         return [
-            v3, v5, v6, nu1, nu2, o5, v38, o7, o8, w_r, v23, v27, o12, o13, o14, o15, o16, o17, o18
+            o0, o1, v3, nu1, nu2, o5, v32, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18
         ]
 
     return statements
@@ -2283,77 +2274,71 @@ def _closed_loop_outputs_statements(_k):
         v14 = a2_hat * v13
         v15 = v10 + v14
         v16 = v10 - v14
-        v17 = nu1 * r
-        v18 = 2.0 * b
-        v19 = nu2 * r
-        v20 = (v17 / v18) - (v19 / v18)
-        v21 = (0.5 * (v17 * v1)) + (0.5 * (v19 * v1))
-        v22 = (0.5 * (v17 * v3)) + (0.5 * (v19 * v3))
-        v23 = w_r - v20
-        v24 = (
-            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * (((v8 + (v5 * v20)) - (v21 * v1)) - (v22
-            * v3))) + ((v_r * (v11 * v23)) + (v7 * v_r_dot))))
+        v17 = 2.0 * b
+        v18 = (r * (nu1 - nu2)) / v17
+        v19 = w_r - v18
+        v20 = (
+            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * ((v8 - (0.5 * (r * (nu1 + nu2)))) + (v5 *
+            v18))) + ((v_r * (v11 * v19)) + (v7 * v_r_dot))))
         )
-        v25 = (1.0 - (a2_hat / delta))
-        v26 = (
-            (v13 * ((_where((delta < a2_hat), 0.0, ((v25 * v25) * (1.0 + ((((v11 * v11) * (gamma2 *
+        v21 = (1.0 - (a2_hat / delta))
+        v22 = (
+            (v13 * ((_where((delta < a2_hat), 0.0, ((v21 * v21) * (1.0 + ((((v11 * v11) * (gamma2 *
             gamma2)) * (v13 * v13)) / (K2 * K2)))))) - (((v11 * gamma2) * v13) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v7 * v23))) + ((v_r * (K2 * ((((v21 * v3) - (v4 * v20)) - (v11 *
-            v_r)) - (v22 * v1)))) + (v12 * v_r_dot))))
+            ((w_r_dot + (K3 * (v7 * v19))) + ((v12 * v_r_dot) - (v_r * (K2 * ((v4 * v18) + (v11 *
+            v_r)))))))
         )
-        v27 = v24 + v26
-        v28 = v24 - v26
-        v29 = nu1 - v15
-        v30 = x_ - x_r
-        v31 = y - y_r
-        v32 = (
-            ((((((v27 * p1_hat) + (v28 * p2_hat)) - (k_d * v29)) + ((v16 * p3_hat) * v20)) -
-            ((theta11_hat * v30) * v1)) - ((theta11_hat * v31) * v3)) - ((theta12_hat * v11) / K2)
-        )
-        v33 = nu2 - v16
+        v23 = v20 + v22
+        v24 = v20 - v22
+        v25 = nu1 - v15
+        v26 = nu2 - v16
+        v27 = r * r
+        v28 = I_c * v27
+        v29 = b * b
+        v30 = m_c * v29
+        v31 = m_c * (d * d)
+        v32 = v31 * v27
+        v33 = 4.0 * v29
         v34 = (
-            ((((((v27 * p2_hat) + (v28 * p1_hat)) - (k_d * v33)) + ((theta22_hat * v11) / K2)) -
-            ((v15 * p3_hat) * v20)) - ((theta21_hat * v30) * v1)) - ((theta21_hat * v31) * v3)
+            p1_hat - ((((((v28 + ((2.0 * I_m) * v27)) + ((4.0 * I_w) * v29)) + (v30 * v27)) + v32) +
+            (((4.0 * m_w) * v29) * v27)) / v33)
         )
-        v35 = r * r
-        v36 = I_c * v35
-        v37 = b * b
-        v38 = m_c * v37
-        v39 = m_c * (d * d)
-        v40 = v39 * v35
-        v41 = 4.0 * v37
-        v42 = (
-            p1_hat - ((((((v36 + ((2.0 * I_m) * v35)) + ((4.0 * I_w) * v37)) + (v38 * v35)) + v40) +
-            (((4.0 * m_w) * v37) * v35)) / v41)
+        v35 = (p2_hat - ((v27 * (((((-2.0) * I_m) - I_c) + v30) - v31)) / v33))
+        v36 = (p3_hat - (((d * m_c) * v27) / v17))
+        v37 = 0.5 * r
+        v38 = (theta11_hat - v37)
+        v39 = r / v17
+        v40 = (theta12_hat - v39)
+        v41 = (theta21_hat - v37)
+        v42 = (theta22_hat - v39)
+        v43 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v34 * v34) + (v35 *
+            v35)) + (v36 * v36)) / (2.0 * gamma))) + (((((v38 * v38) + (v40 * v40)) + (v41 * v41)) +
+            (v42 * v42)) / (2.0 * lambda_))
         )
-        v43 = (p2_hat - ((v35 * (((((-2.0) * I_m) - I_c) + v38) - v39)) / v41))
-        v44 = (p3_hat - (((d * m_c) * v35) / v18))
-        v45 = 0.5 * r
-        v46 = (theta11_hat - v45)
-        v47 = r / v18
-        v48 = (theta12_hat - v47)
-        v49 = (theta21_hat - v45)
-        v50 = (theta22_hat - v47)
-        v51 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v42 * v42) + (v43 *
-            v43)) + (v44 * v44)) / (2.0 * gamma))) + (((((v46 * v46) + (v48 * v48)) + (v49 * v49)) +
-            (v50 * v50)) / (2.0 * lambda_))
-        )
-        v52 = 0.25 * (m_c * v35)
-        v53 = (I_m * v35) / (2.0 * v37)
-        v54 = v36 / v41
-        v55 = v40 / v41
-        v56 = ((((I_w + (m_w * v35)) + v52) + v53) + v54) + v55
-        v57 = ((v52 - v53) - v54) - v55
-        v58 = (a1_hat - (1.0 / r))
-        v59 = (a2_hat - (b / r))
-        v60 = (
-            (((v51 + (0.5 * (v29 * ((v29 * v56) + (v33 * v57))))) + (0.5 * (v33 * ((v29 * v57) +
-            (v33 * v56))))) + ((r * (v58 * v58)) / (2.0 * gamma1))) + ((r * (v59 * v59)) / (v18 *
+        v44 = 0.25 * (m_c * v27)
+        v45 = (I_m * v27) / (2.0 * v29)
+        v46 = v28 / v33
+        v47 = v32 / v33
+        v48 = ((((I_w + (m_w * v27)) + v44) + v45) + v46) + v47
+        v49 = ((v44 - v45) - v46) - v47
+        v50 = (a1_hat - (1.0 / r))
+        v51 = (a2_hat - (b / r))
+        v52 = (
+            (((v43 + (0.5 * (v25 * ((v25 * v48) + (v26 * v49))))) + (0.5 * (v26 * ((v25 * v49) +
+            (v26 * v48))))) + ((r * (v50 * v50)) / (2.0 * gamma1))) + ((r * (v51 * v51)) / (v17 *
             gamma2))
         )
         o2 = (phi_r - phi)
-        return [v4, v5, o2, v15, v16, v32, v34, v60]
+        o5 = (
+            (((((v4 * theta11_hat) + (v23 * p1_hat)) + (v24 * p2_hat)) - (k_d * v25)) + ((v16 *
+            p3_hat) * v18)) - ((v11 * theta12_hat) / K2)
+        )
+        o6 = (
+            (((((v4 * theta21_hat) + (v23 * p2_hat)) + (v24 * p1_hat)) - (k_d * v26)) + ((v11 *
+            theta22_hat) / K2)) - ((v15 * p3_hat) * v18)
+        )
+        return [v4, v5, o2, v15, v16, o5, o6, v52]
 
     return statements
 

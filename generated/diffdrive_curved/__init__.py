@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 31b197a41cacf9a8
+Model inputs digest: 6be0a6ee1715a60b
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_curved"
-DIGEST = "31b197a41cacf9a8"
+DIGEST = "6be0a6ee1715a60b"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_curved.c", "diffdrive_curved.h", "diffdrive_curved.pc.in", "diffdrive_curved_batch.c", "diffdrive_curved_casadi.json", "diffdrive_curved_pymodule.c")
-CONTENTS = "fedfa836cfe10c6f"
+CONTENTS = "16428ae425d7d6dd"
 
 ROBOT_NAME = "diffdrive"
 
@@ -202,21 +202,21 @@ OPERATION_COUNTS = {
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 65,
+    "plant_rhs": 59,
     "errors": 11,
     "nu_c": 52,
     "nu_c_dot": 127,
     "dV1_dq": 342,
     "a_hat_dot": 57,
-    "tau": 501,
-    "theta_hat_dot": 394,
+    "tau": 174,
+    "theta_hat_dot": 71,
     "p_hat_dot": 152,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 41,
-    "closed_loop_rhs": 602,
-    "closed_loop_outputs": 626,
+    "closed_loop_rhs": 264,
+    "closed_loop_outputs": 287,
     "V2": 166,
 }
 
@@ -886,30 +886,27 @@ def _plant_rhs_statements(_k):
         _, _, phi, _, _, nu1, nu2 = state
         tau_r, tau_l = tau
         b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-        v0 = nu1 * r
-        v1 = _cos(phi)
-        v2 = nu2 * r
-        v3 = _sin(phi)
-        v4 = 2.0 * b
-        v5 = (v0 / v4) - (v2 / v4)
-        v6 = d * m_c
-        v7 = r * r
-        v8 = 0.25 * (m_c * v7)
-        v9 = b * b
-        v10 = (I_m * v7) / (2.0 * v9)
-        v11 = 4.0 * v9
-        v12 = (I_c * v7) / v11
-        v13 = ((m_c * (d * d)) * v7) / v11
-        v14 = ((((I_w + (m_w * v7)) + v8) + v10) + v12) + v13
-        v15 = _sqrt(v14)
-        v16 = (tau_r - ((((v6 * nu2) * v5) * v7) / v4)) / v15
-        v17 = (((v8 - v10) - v12) - v13) / v15
-        v18 = _sqrt((v14 - (v17 * v17)))
-        v19 = (((tau_l + ((((v6 * nu1) * v5) * v7) / v4)) - (v17 * v16)) / v18) / v18
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o5 = ((v16 - (v17 * v19)) / v15)
-        return [o0, o1, v5, nu1, nu2, o5, v19]
+        v0 = r * (nu1 + nu2)
+        v1 = 2.0 * b
+        v2 = (r * (nu1 - nu2)) / v1
+        v3 = d * m_c
+        v4 = r * r
+        v5 = 0.25 * (m_c * v4)
+        v6 = b * b
+        v7 = (I_m * v4) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_c * v4) / v8
+        v10 = ((m_c * (d * d)) * v4) / v8
+        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
+        v12 = _sqrt(v11)
+        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
+        v14 = (((v5 - v7) - v9) - v10) / v12
+        v15 = _sqrt((v11 - (v14 * v14)))
+        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        o0 = (0.5 * (v0 * (_cos(phi))))
+        o1 = (0.5 * (v0 * (_sin(phi))))
+        o5 = ((v13 - (v14 * v16)) / v12)
+        return [o0, o1, v2, nu1, nu2, o5, v16]
 
     return statements
 
@@ -1143,11 +1140,11 @@ def _nu_c_dot_statements(_k):
         v0 = phi - phi_r
         v1 = _cos(v0)
         v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
+        v3 = _cos(phi)
+        v4 = _sin(phi)
+        v5 = y_r - y
+        v6 = x_r - x
+        v7 = (v5 * v3) - (v6 * v4)
         v8 = (-4.0) * K4
         v9 = 2.0 * K3
         v10 = 0.5 * (phi_r - phi)
@@ -1170,22 +1167,22 @@ def _nu_c_dot_statements(_k):
         v27 = K2 * v23
         v28 = (v26 * v14) / v27
         v29 = v2 + v28
-        v30 = (v5 * v4) + (v3 * v6)
+        v30 = (v6 * v3) + (v5 * v4)
         v31 = w_r - phi_dot
         v32 = 0.5 * v31
-        v33 = (((x_dot * v6) - (v30 * phi_dot)) - (v20 * v_r)) - (y_dot * v4)
+        v33 = (((y_dot * v3) - (x_dot * v4)) + (v30 * phi_dot)) + (v20 * v_r)
         v34 = (K4 * v33) / (1.0 + (v11 * v11))
-        v35 = (_cos(v13)) * (v32 + v34)
+        v35 = (_cos(v13)) * (v32 - v34)
         v36 = v22 * ((2.0 * v7) * v33)
         v37 = (
-            ((w_r_dot + (v9 * v35)) + ((v18 * ((v_r * (K2 * v33)) + (v15 * v_r_dot))) - (v16 *
-            ((_sin(v17)) * (v32 - v34))))) + ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23)
-            - ((v24 / v23) * v36))
+            ((w_r_dot + (v9 * v35)) + ((v18 * ((v15 * v_r_dot) - (v_r * (K2 * v33)))) - (v16 *
+            ((_sin(v17)) * (v32 + v34))))) + ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23)
+            + ((v24 / v23) * v36))
         )
         v38 = (
-            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v29 * ((v30 * gamma1)
+            (K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v29 * ((v30 * gamma1)
             * v29)) + (a1_hat * (((v_r * (v20 * v31)) + (v1 * v_r_dot)) + ((((v14 * (v8 * v37)) +
-            (v26 * v35)) / v27) - ((v28 / v27) * (K2 * v36))))))
+            (v26 * v35)) / v27) + ((v28 / v27) * (K2 * v36))))))
         )
         v39 = (
             (v25 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v30) / v23))) * v25) * v14) / K2)) +
@@ -1534,173 +1531,74 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, K4, k_d, gamma1, gamma2, _, _ = design
-        v0 = phi - phi_r
-        v1 = _cos(v0)
-        v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
-        v8 = (-4.0) * K4
-        v9 = 2.0 * K3
-        v10 = 0.5 * (phi_r - phi)
-        v11 = K4 * v7
-        v12 = _atan(v11)
-        v13 = v10 + v12
-        v14 = _sin(v13)
-        v15 = K2 * v7
-        v16 = v15 * v_r
-        v17 = v10 - v12
-        v18 = _cos(v17)
-        v19 = (-2.0) * K4
-        v20 = _sin(v0)
-        v21 = v19 * v20
-        v22 = K4 * K4
-        v23 = 1.0 + (v22 * (v7 * v7))
-        v24 = (v21 * v_r) / v23
-        v25 = ((w_r + (v9 * v14)) + (v16 * v18)) + v24
-        v26 = v8 * v25
-        v27 = K2 * v23
-        v28 = (v26 * v14) / v27
-        v29 = v2 + v28
-        v30 = (v5 * v4) + (v3 * v6)
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (v2 * v1) - (v0 * v3)
+        v9 = (-4.0) * K4
+        v10 = 2.0 * K3
+        v11 = 0.5 * (phi_r - phi)
+        v12 = K4 * v8
+        v13 = _atan(v12)
+        v14 = v11 + v13
+        v15 = _sin(v14)
+        v16 = K2 * v8
+        v17 = v16 * v_r
+        v18 = v11 - v13
+        v19 = _cos(v18)
+        v20 = (-2.0) * K4
+        v21 = _sin(v5)
+        v22 = v20 * v21
+        v23 = K4 * K4
+        v24 = 1.0 + (v23 * (v8 * v8))
+        v25 = (v22 * v_r) / v24
+        v26 = ((w_r + (v10 * v15)) + (v17 * v19)) + v25
+        v27 = v9 * v26
+        v28 = K2 * v24
+        v29 = (v27 * v15) / v28
+        v30 = v7 + v29
         v31 = w_r - phi_dot
         v32 = 0.5 * v31
-        v33 = (((x_dot * v6) - (v30 * phi_dot)) - (v20 * v_r)) - (y_dot * v4)
-        v34 = (K4 * v33) / (1.0 + (v11 * v11))
-        v35 = (_cos(v13)) * (v32 + v34)
-        v36 = v22 * ((2.0 * v7) * v33)
+        v33 = (((y_dot * v1) - (x_dot * v3)) + (v4 * phi_dot)) + (v21 * v_r)
+        v34 = (K4 * v33) / (1.0 + (v12 * v12))
+        v35 = (_cos(v14)) * (v32 - v34)
+        v36 = v23 * ((2.0 * v8) * v33)
         v37 = (
-            ((w_r_dot + (v9 * v35)) + ((v18 * ((v_r * (K2 * v33)) + (v15 * v_r_dot))) - (v16 *
-            ((_sin(v17)) * (v32 - v34))))) + ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23)
-            - ((v24 / v23) * v36))
+            ((w_r_dot + (v10 * v35)) + ((v19 * ((v16 * v_r_dot) - (v_r * (K2 * v33)))) - (v17 *
+            ((_sin(v18)) * (v32 + v34))))) + ((((v22 * v_r_dot) - (v_r * (v20 * (v6 * v31)))) / v24)
+            + ((v25 / v24) * v36))
         )
         v38 = (
-            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v29 * ((v30 * gamma1)
-            * v29)) + (a1_hat * (((v_r * (v20 * v31)) + (v1 * v_r_dot)) + ((((v14 * (v8 * v37)) +
-            (v26 * v35)) / v27) - ((v28 / v27) * (K2 * v36))))))
+            (K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) + (v8 * phi_dot))) + ((v30 * ((v4 * gamma1)
+            * v30)) + (a1_hat * (((v_r * (v21 * v31)) + (v6 * v_r_dot)) + ((((v15 * (v9 * v37)) +
+            (v27 * v35)) / v28) + ((v29 / v28) * (K2 * v36))))))
         )
         v39 = (
-            (v25 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v30) / v23))) * v25) * v14) / K2)) +
+            (v26 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v4) / v24))) * v26) * v15) / K2)) +
             (a2_hat * v37)
         )
         v40 = v38 + v39
         v41 = v38 - v39
-        v42 = (K1 * v30) + (a1_hat * v29)
-        v43 = a2_hat * v25
+        v42 = (K1 * v4) + (a1_hat * v30)
+        v43 = a2_hat * v26
         v44 = v42 + v43
         v45 = v42 - v43
-        v46 = _sin((((0.5 * phi_r) - (0.5 * phi)) + v12))
-        v47 = 2.0 * v22
-        v48 = x * x
-        v49 = x_r * x_r
-        v50 = (-4.0) * x
-        v51 = (-2.0) * v22
-        v52 = v4 * v4
-        v53 = (
-            ((((((2.0 * v46) + ((v47 * v48) * v46)) + ((v47 * v49) * v46)) + (((v8 * x) * v4) *
-            v46)) + (((v8 * y) * v6) * v46)) + (((v50 * x_r) * v22) * v46)) + (((v51 * v48) * v52) *
-            v46)
+        v46 = (
+            ((((((v4 * theta11_hat) + (v40 * p1_hat)) + (v41 * p2_hat)) - (k_d * (nu1 - v44))) +
+            ((v45 * p3_hat) * phi_dot)) + (((2.0 * theta12_hat) * v15) / K2)) + (((((4.0 * K4) * v4)
+            * theta12_hat) * v15) / v28)
         )
-        v54 = y * y
-        v55 = y_r * y_r
-        v56 = 4.0 * K4
-        v57 = (
-            (((((v53 + (((v51 * v49) * v52) * v46)) + (((v47 * v54) * v52) * v46)) + (((v47 * v55) *
-            v52) * v46)) + (((v56 * x_r) * v4) * v46)) + (((v56 * y_r) * v6) * v46)) + ((((((-4.0) *
-            y) * y_r) * v22) * v52) * v46)
+        v47 = (
+            ((((((v4 * theta21_hat) + (v40 * p2_hat)) + (v41 * p1_hat)) - (k_d * (nu2 - v45))) -
+            ((v44 * p3_hat) * phi_dot)) + ((((-2.0) * theta22_hat) * v15) / K2)) + ((((v9 * v4) *
+            theta22_hat) * v15) / v28)
         )
-        v58 = 4.0 * x
-        v59 = (
-            (((v57 + ((((v58 * x_r) * v22) * v52) * v46)) + (((((v50 * y) * v22) * v4) * v6) * v46))
-            + (((((((-4.0) * x_r) * y_r) * v22) * v4) * v6) * v46)) + (((((v58 * y_r) * v22) * v4) *
-            v6) * v46)
-        )
-        v60 = v59 + ((((((4.0 * x_r) * y) * v22) * v4) * v6) * v46)
-        v61 = K2 * v22
-        v62 = v61 * v48
-        v63 = v61 * v49
-        v64 = 2.0 * K2
-        v65 = v64 * x
-        v66 = v65 * x_r
-        v67 = (-2.0) * K2
-        v68 = v67 * x
-        v69 = v68 * x_r
-        v70 = v64 * y
-        v71 = (
-            (((((((v62 * v52) - ((K2 + v62) + v63)) + (v63 * v52)) - ((v61 * v54) * v52)) - ((v61 *
-            v55) * v52)) + (v66 * v22)) + ((v69 * v22) * v52)) + (((v70 * y_r) * v22) * v52)
-        )
-        v72 = v67 * x_r
-        v73 = v72 * y
-        v74 = v65 * y
-        v75 = (
-            (((v71 + ((((v68 * y_r) * v22) * v4) * v6)) + (((v73 * v22) * v4) * v6)) + (((v74 * v22)
-            * v4) * v6)) + (((((v64 * x_r) * y_r) * v22) * v4) * v6)
-        )
-        v76 = K2 * x_r
-        v77 = K2 * x
-        v78 = v61 * (x_r * v49)
-        v79 = v61 * (x * v48)
-        v80 = (-3.0) * K2
-        v81 = 3.0 * K2
-        v82 = v76 * v22
-        v83 = (
-            ((((((((v76 - v77) + v78) - v79) + ((v8 * v6) * v46)) + (v79 * v52)) - (v78 * v52)) +
-            (((v80 * x) * v22) * v49)) + (((v81 * x_r) * v22) * v48)) + ((v82 * v54) * v52)
-        )
-        v84 = v77 * v22
-        v85 = (
-            (((((v83 + ((v82 * v55) * v52)) - ((v84 * v54) * v52)) - ((v84 * v55) * v52)) + ((((v80
-            * x_r) * v22) * v48) * v52)) + ((((v81 * x) * v22) * v49) * v52)) + (((v73 * y_r) * v22)
-            * v52)
-        )
-        v86 = (v67 * y_r) * v22
-        v87 = v70 * v22
-        v88 = ((-4.0) * K2) * x
-        v89 = (
-            (((((v85 + (((v86 * v48) * v4) * v6)) + (((v86 * v49) * v4) * v6)) + (((v74 * y_r) *
-            v22) * v52)) + (((v87 * v48) * v4) * v6)) + (((v87 * v49) * v4) * v6)) + (((((v88 * x_r)
-            * y) * v22) * v4) * v6)
-        )
-        v90 = 4.0 * K2
-        v91 = v89 + ((((((v90 * x) * x_r) * y_r) * v22) * v4) * v6)
-        v92 = K2 * y_r
-        v93 = K2 * y
-        v94 = v92 * v22
-        v95 = v94 * v48
-        v96 = v94 * v49
-        v97 = v93 * v22
-        v98 = v97 * v48
-        v99 = v97 * v49
-        v100 = (
-            ((((((((((v92 - v93) + ((v56 * v4) * v46)) + v95) + v96) + ((v61 * (y_r * v55)) * v52))
-            - v98) - v99) - ((v61 * (y * v54)) * v52)) + (v98 * v52)) + (v99 * v52)) - (v95 * v52)
-        )
-        v101 = (
-            (((((v100 - (v96 * v52)) + ((((v80 * y) * v22) * v55) * v52)) + ((v69 * y_r) * v22)) +
-            ((v66 * y) * v22)) + ((((v81 * y_r) * v22) * v54) * v52)) + (((v69 * y) * v22) * v52)
-        )
-        v102 = v72 * v22
-        v103 = v65 * v22
-        v104 = (
-            (((((v101 + (((v102 * v54) * v4) * v6)) + (((v102 * v55) * v4) * v6)) + (((v66 * y_r) *
-            v22) * v52)) + (((v103 * v54) * v4) * v6)) + (((v103 * v55) * v4) * v6)) + (((((v88 * y)
-            * y_r) * v22) * v4) * v6)
-        )
-        v105 = v104 + ((((((v90 * x_r) * y) * y_r) * v22) * v4) * v6)
-        v106 = (
-            ((((((v40 * p1_hat) + (v41 * p2_hat)) - (k_d * (nu1 - v44))) + ((v45 * p3_hat) *
-            phi_dot)) - ((theta12_hat * v60) / v75)) - (((theta11_hat * v91) * v4) / v75)) -
-            (((theta11_hat * v105) * v6) / v75)
-        )
-        v107 = (
-            ((((((v40 * p2_hat) + (v41 * p1_hat)) - (k_d * (nu2 - v45))) + ((theta22_hat * v60) /
-            v75)) - ((v44 * p3_hat) * phi_dot)) - (((theta21_hat * v91) * v4) / v75)) -
-            (((theta21_hat * v105) * v6) / v75)
-        )
-        return [v106, v107]
+        return [v46, v47]
 
     return statements
 
@@ -1791,130 +1689,30 @@ def _theta_hat_dot_statements(_k):
         v1 = _cos(phi)
         v2 = y_r - y
         v3 = _sin(phi)
-        v4 = phi - phi_r
-        v5 = (-4.0) * K4
-        v6 = 0.5 * (phi_r - phi)
-        v7 = (v2 * v1) - (v0 * v3)
-        v8 = _atan((K4 * v7))
-        v9 = _sin((v6 + v8))
-        v10 = K4 * K4
-        v11 = 1.0 + (v10 * (v7 * v7))
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = v4 * lambda_
+        v6 = phi - phi_r
+        v7 = 0.5 * (phi_r - phi)
+        v8 = (v2 * v1) - (v0 * v3)
+        v9 = _atan((K4 * v8))
+        v10 = _sin((v7 + v9))
+        v11 = 1.0 + ((K4 * K4) * (v8 * v8))
         v12 = (
-            ((w_r + ((2.0 * K3) * v9)) + (((K2 * v7) * v_r) * (_cos((v6 - v8))))) + (((((-2.0) * K4)
-            * (_sin(v4))) * v_r) / v11)
+            ((w_r + ((2.0 * K3) * v10)) + (((K2 * v8) * v_r) * (_cos((v7 - v9))))) + (((((-2.0) *
+            K4) * (_sin(v6))) * v_r) / v11)
         )
         v13 = (
-            (K1 * ((v0 * v1) + (v2 * v3))) + (a1_hat * (((_cos(v4)) * v_r) + (((v5 * v12) * v9) /
-            (K2 * v11))))
+            (K1 * v4) + (a1_hat * (((_cos(v6)) * v_r) + (((((-4.0) * K4) * v12) * v10) / (K2 *
+            v11))))
         )
         v14 = a2_hat * v12
-        v15 = lambda_ * (nu1 - (v13 + v14))
-        v16 = K2 * x_r
-        v17 = K2 * x
-        v18 = K2 * v10
-        v19 = x_r * x_r
-        v20 = v18 * (x_r * v19)
-        v21 = x * x
-        v22 = v18 * (x * v21)
-        v23 = _sin((((0.5 * phi_r) - (0.5 * phi)) + v8))
-        v24 = v1 * v1
-        v25 = (-3.0) * K2
-        v26 = 3.0 * K2
-        v27 = v16 * v10
-        v28 = y * y
-        v29 = (
-            ((((((((v16 - v17) + v20) - v22) + ((v5 * v3) * v23)) + (v22 * v24)) - (v20 * v24)) +
-            (((v25 * x) * v10) * v19)) + (((v26 * x_r) * v10) * v21)) + ((v27 * v28) * v24)
-        )
-        v30 = y_r * y_r
-        v31 = v17 * v10
-        v32 = (-2.0) * K2
-        v33 = v32 * x_r
-        v34 = v33 * y
-        v35 = (
-            (((((v29 + ((v27 * v30) * v24)) - ((v31 * v28) * v24)) - ((v31 * v30) * v24)) + ((((v25
-            * x_r) * v10) * v21) * v24)) + ((((v26 * x) * v10) * v19) * v24)) + (((v34 * y_r) * v10)
-            * v24)
-        )
-        v36 = (v32 * y_r) * v10
-        v37 = 2.0 * K2
-        v38 = v37 * x
-        v39 = v38 * y
-        v40 = v37 * y
-        v41 = v40 * v10
-        v42 = ((-4.0) * K2) * x
-        v43 = (
-            (((((v35 + (((v36 * v21) * v1) * v3)) + (((v36 * v19) * v1) * v3)) + (((v39 * y_r) *
-            v10) * v24)) + (((v41 * v21) * v1) * v3)) + (((v41 * v19) * v1) * v3)) + (((((v42 * x_r)
-            * y) * v10) * v1) * v3)
-        )
-        v44 = 4.0 * K2
-        v45 = v18 * v21
-        v46 = v18 * v19
-        v47 = v38 * x_r
-        v48 = v32 * x
-        v49 = v48 * x_r
-        v50 = (
-            (((((((v45 * v24) - ((K2 + v45) + v46)) + (v46 * v24)) - ((v18 * v28) * v24)) - ((v18 *
-            v30) * v24)) + (v47 * v10)) + ((v49 * v10) * v24)) + (((v40 * y_r) * v10) * v24)
-        )
-        v51 = (
-            (((v50 + ((((v48 * y_r) * v10) * v1) * v3)) + (((v34 * v10) * v1) * v3)) + (((v39 * v10)
-            * v1) * v3)) + (((((v37 * x_r) * y_r) * v10) * v1) * v3)
-        )
-        v52 = K2 * y_r
-        v53 = K2 * y
-        v54 = 4.0 * K4
-        v55 = v52 * v10
-        v56 = v55 * v21
-        v57 = v55 * v19
-        v58 = v53 * v10
-        v59 = v58 * v21
-        v60 = v58 * v19
-        v61 = (
-            ((((((((((v52 - v53) + ((v54 * v1) * v23)) + v56) + v57) + ((v18 * (y_r * v30)) * v24))
-            - v59) - v60) - ((v18 * (y * v28)) * v24)) + (v59 * v24)) + (v60 * v24)) - (v56 * v24)
-        )
-        v62 = (
-            (((((v61 - (v57 * v24)) + ((((v25 * y) * v10) * v30) * v24)) + ((v49 * y_r) * v10)) +
-            ((v47 * y) * v10)) + ((((v26 * y_r) * v10) * v28) * v24)) + (((v49 * y) * v10) * v24)
-        )
-        v63 = v33 * v10
-        v64 = v38 * v10
-        v65 = (
-            (((((v62 + (((v63 * v28) * v1) * v3)) + (((v63 * v30) * v1) * v3)) + (((v47 * y_r) *
-            v10) * v24)) + (((v64 * v28) * v1) * v3)) + (((v64 * v30) * v1) * v3)) + (((((v42 * y) *
-            y_r) * v10) * v1) * v3)
-        )
-        v66 = (
-            (((v43 + ((((((v44 * x) * x_r) * y_r) * v10) * v1) * v3)) * v1) / v51) + (((v65 +
-            ((((((v44 * x_r) * y) * y_r) * v10) * v1) * v3)) * v3) / v51)
-        )
-        v67 = 2.0 * v10
-        v68 = (-4.0) * x
-        v69 = (-2.0) * v10
-        v70 = (
-            ((((((2.0 * v23) + ((v67 * v21) * v23)) + ((v67 * v19) * v23)) + (((v5 * x) * v1) *
-            v23)) + (((v5 * y) * v3) * v23)) + (((v68 * x_r) * v10) * v23)) + (((v69 * v21) * v24) *
-            v23)
-        )
-        v71 = (
-            (((((v70 + (((v69 * v19) * v24) * v23)) + (((v67 * v28) * v24) * v23)) + (((v67 * v30) *
-            v24) * v23)) + (((v54 * x_r) * v1) * v23)) + (((v54 * y_r) * v3) * v23)) + ((((((-4.0) *
-            y) * y_r) * v10) * v24) * v23)
-        )
-        v72 = 4.0 * x
-        v73 = (
-            (((v71 + ((((v72 * x_r) * v10) * v24) * v23)) + (((((v68 * y) * v10) * v1) * v3) * v23))
-            + (((((((-4.0) * x_r) * y_r) * v10) * v1) * v3) * v23)) + (((((v72 * y_r) * v10) * v1) *
-            v3) * v23)
-        )
-        v74 = v73 + ((((((4.0 * x_r) * y) * v10) * v1) * v3) * v23)
-        v75 = lambda_ * (nu2 - (v13 - v14))
-        o0 = (v15 * v66)
-        o1 = ((v15 * v74) / v51)
-        o2 = (v75 * v66)
-        o3 = (-((v75 * v74) / v51))
+        v15 = nu1 - (v13 + v14)
+        v16 = 1.0 + (((2.0 * K4) * v4) / v11)
+        v17 = nu2 - (v13 - v14)
+        o0 = (-(v5 * v15))
+        o1 = ((((((-2.0) * lambda_) * v16) * v15) * v10) / K2)
+        o2 = (-(v5 * v17))
+        o3 = (((((2.0 * lambda_) * v16) * v17) * v10) / K2)
         return [o0, o1, o2, o3]
 
     return statements
@@ -1999,11 +1797,11 @@ def _p_hat_dot_statements(_k):
         v0 = phi - phi_r
         v1 = _cos(v0)
         v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
+        v3 = _cos(phi)
+        v4 = _sin(phi)
+        v5 = y_r - y
+        v6 = x_r - x
+        v7 = (v5 * v3) - (v6 * v4)
         v8 = (-4.0) * K4
         v9 = 2.0 * K3
         v10 = 0.5 * (phi_r - phi)
@@ -2026,22 +1824,22 @@ def _p_hat_dot_statements(_k):
         v27 = K2 * v23
         v28 = (v26 * v14) / v27
         v29 = v2 + v28
-        v30 = (v5 * v4) + (v3 * v6)
+        v30 = (v6 * v3) + (v5 * v4)
         v31 = w_r - phi_dot
         v32 = 0.5 * v31
-        v33 = (((x_dot * v6) - (v30 * phi_dot)) - (v20 * v_r)) - (y_dot * v4)
+        v33 = (((y_dot * v3) - (x_dot * v4)) + (v30 * phi_dot)) + (v20 * v_r)
         v34 = (K4 * v33) / (1.0 + (v11 * v11))
-        v35 = (_cos(v13)) * (v32 + v34)
+        v35 = (_cos(v13)) * (v32 - v34)
         v36 = v22 * ((2.0 * v7) * v33)
         v37 = (
-            ((w_r_dot + (v9 * v35)) + ((v18 * ((v_r * (K2 * v33)) + (v15 * v_r_dot))) - (v16 *
-            ((_sin(v17)) * (v32 - v34))))) + ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23)
-            - ((v24 / v23) * v36))
+            ((w_r_dot + (v9 * v35)) + ((v18 * ((v15 * v_r_dot) - (v_r * (K2 * v33)))) - (v16 *
+            ((_sin(v17)) * (v32 + v34))))) + ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23)
+            + ((v24 / v23) * v36))
         )
         v38 = (
-            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v29 * ((v30 * gamma1)
+            (K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v29 * ((v30 * gamma1)
             * v29)) + (a1_hat * (((v_r * (v20 * v31)) + (v1 * v_r_dot)) + ((((v14 * (v8 * v37)) +
-            (v26 * v35)) / v27) - ((v28 / v27) * (K2 * v36))))))
+            (v26 * v35)) / v27) + ((v28 / v27) * (K2 * v36))))))
         )
         v39 = (
             (v25 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v30) / v23))) * v25) * v14) / K2)) +
@@ -2404,56 +2202,45 @@ V1.lists = _V1_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (32 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (21 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
         b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, K4, k_d, _, gamma2, gamma, lambda_ = params
         v0 = 2.0 * b
-        v1 = r / v0
-        v2 = K4 * K4
-        v3 = (-4.0) * K4
-        v4 = K2 * v2
-        v5 = r * r
-        v6 = ((d * m_c) * v5) / v0
-        v7 = 0.25 * (m_c * v5)
-        v8 = b * b
-        v9 = (I_m * v5) / (2.0 * v8)
-        v10 = 4.0 * v8
-        v11 = (I_c * v5) / v10
-        v12 = ((m_c * (d * d)) * v5) / v10
-        v13 = ((((I_w + (m_w * v5)) + v7) + v9) + v11) + v12
-        v14 = _sqrt(v13)
-        v15 = (((v7 - v9) - v11) - v12) / v14
+        v1 = r * r
+        v2 = ((d * m_c) * v1) / v0
+        v3 = 0.25 * (m_c * v1)
+        v4 = b * b
+        v5 = (I_m * v1) / (2.0 * v4)
+        v6 = 4.0 * v4
+        v7 = (I_c * v1) / v6
+        v8 = ((m_c * (d * d)) * v1) / v6
+        v9 = ((((I_w + (m_w * v1)) + v3) + v5) + v7) + v8
+        v10 = _sqrt(v9)
+        v11 = (((v3 - v5) - v7) - v8) / v10
         o0 = (0.5 * r)
-        o2 = (-v1)
-        o4 = (2.0 * K3)
-        o5 = ((-2.0) * K4)
-        o6 = (v3 / K2)
-        o7 = (2.0 * K4)
-        o8 = ((2.0 * gamma2) / K2)
-        o9 = (-k_d)
-        o10 = (-v4)
-        o12 = ((2.0 * K2) * v2)
-        o13 = (((-2.0) * K2) * v2)
-        o14 = (-K2)
-        o15 = (2.0 * v2)
-        o17 = ((-4.0) * v2)
-        o18 = ((-2.0) * v2)
-        o19 = (4.0 * K4)
-        o20 = (4.0 * v2)
-        o21 = (((-3.0) * K2) * v2)
-        o22 = ((3.0 * K2) * v2)
-        o23 = (((-4.0) * K2) * v2)
-        o24 = ((4.0 * K2) * v2)
-        o25 = (-v6)
-        o27 = (-lambda_)
-        o28 = (-gamma)
-        o30 = (1.0 / v14)
-        o31 = (1.0 / (_sqrt((v13 - (v15 * v15)))))
+        o1 = (r / v0)
+        o2 = (K4 * K4)
+        o3 = (2.0 * K3)
+        o4 = ((-2.0) * K4)
+        o5 = (((-4.0) * K4) / K2)
+        o6 = (2.0 * K4)
+        o7 = ((2.0 * gamma2) / K2)
+        o8 = (-k_d)
+        o9 = (2.0 / K2)
+        o10 = ((4.0 * K4) / K2)
+        o11 = ((-2.0) / K2)
+        o12 = (-v2)
+        o14 = (-lambda_)
+        o15 = (((-2.0) * lambda_) / K2)
+        o16 = ((2.0 * lambda_) / K2)
+        o17 = (-gamma)
+        o19 = (1.0 / v10)
+        o20 = (1.0 / (_sqrt((v9 - (v11 * v11)))))
         return [
-            o0, v1, o2, v2, o4, o5, o6, o7, o8, o9, o10, v4, o12, o13, o14, o15, v3, o17, o18, o19,
-            o20, o21, o22, o23, o24, o25, v6, o27, o28, v15, o30, o31
+            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, v2, o14, o15, o16, o17, v11, o19,
+            o20
         ]
 
     return statements
@@ -2471,176 +2258,96 @@ def _closed_loop_rhs_core_statements(_k):
             theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
-        _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, lambda_ = params
+        _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, _ = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
+            h19, h20
         ) = pre
-        v0 = h0 * nu1
+        v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = h0 * nu2
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu1) + (h2 * nu2)
-        v7 = x_r - x_
-        v8 = y_r - y
-        v9 = (v7 * v1) + (v8 * v4)
-        v10 = _cos(phi_r)
-        v11 = _sin(phi_r)
-        v12 = (v1 * v10) + (v4 * v11)
-        v13 = v12 * v_r
-        v14 = 0.5 * (phi_r - phi)
-        v15 = (v8 * v1) - (v7 * v4)
-        v16 = K4 * v15
-        v17 = _atan(v16)
-        v18 = v14 + v17
-        v19 = _sin(v18)
-        v20 = K2 * v15
-        v21 = v20 * v_r
-        v22 = v14 - v17
-        v23 = _cos(v22)
-        v24 = (v10 * v4) - (v1 * v11)
-        v25 = h5 * v24
-        v26 = 1.0 + (h3 * (v15 * v15))
-        v27 = (v25 * v_r) / v26
-        v28 = ((w_r + (h4 * v19)) + (v21 * v23)) + v27
-        v29 = h6 * v28
-        v30 = (v29 * v19) / v26
-        v31 = v13 + v30
-        v32 = (K1 * v9) + (a1_hat * v31)
-        v33 = a2_hat * v28
-        v34 = v32 + v33
-        v35 = nu1 - v34
-        v36 = (v9 * gamma1) * v31
-        v37 = w_r - v6
-        v38 = 0.5 * v37
-        v39 = (((v3 * v4) - (v9 * v6)) - (v24 * v_r)) - (v5 * v1)
-        v40 = (K4 * v39) / (1.0 + (v16 * v16))
-        v41 = (_cos(v18)) * (v38 + v40)
-        v42 = h3 * ((2.0 * v15) * v39)
-        v43 = (
-            ((w_r_dot + (h4 * v41)) + ((v23 * ((v_r * (K2 * v39)) + (v20 * v_r_dot))) - (v21 *
-            ((_sin(v22)) * (v38 - v40))))) + ((((v25 * v_r_dot) - (v_r * (h5 * (v12 * v37)))) / v26)
-            - ((v27 / v26) * v42))
+        v2 = _sin(phi)
+        v3 = h1 * (nu1 - nu2)
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = (v4 * v1) + (v5 * v2)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v1 * v7) + (v2 * v8)
+        v10 = v9 * v_r
+        v11 = 0.5 * (phi_r - phi)
+        v12 = (v5 * v1) - (v4 * v2)
+        v13 = K4 * v12
+        v14 = _atan(v13)
+        v15 = v11 + v14
+        v16 = _sin(v15)
+        v17 = K2 * v12
+        v18 = v17 * v_r
+        v19 = v11 - v14
+        v20 = _cos(v19)
+        v21 = (v7 * v2) - (v1 * v8)
+        v22 = h4 * v21
+        v23 = 1.0 + (h2 * (v12 * v12))
+        v24 = (v22 * v_r) / v23
+        v25 = ((w_r + (h3 * v16)) + (v18 * v20)) + v24
+        v26 = h5 * v25
+        v27 = (v26 * v16) / v23
+        v28 = v10 + v27
+        v29 = (K1 * v6) + (a1_hat * v28)
+        v30 = a2_hat * v25
+        v31 = v29 + v30
+        v32 = nu1 - v31
+        v33 = (v6 * gamma1) * v28
+        v34 = w_r - v3
+        v35 = 0.5 * v34
+        v36 = (v6 * v3) + (v21 * v_r)
+        v37 = (K4 * v36) / (1.0 + (v13 * v13))
+        v38 = (_cos(v15)) * (v35 - v37)
+        v39 = h2 * ((2.0 * v12) * v36)
+        v40 = (
+            ((w_r_dot + (h3 * v38)) + ((v20 * ((v17 * v_r_dot) - (v_r * (K2 * v36)))) - (v18 *
+            ((_sin(v19)) * (v35 + v37))))) + ((((v22 * v_r_dot) - (v_r * (h4 * (v9 * v34)))) / v23)
+            + ((v24 / v23) * v39))
         )
-        v44 = (
-            (K1 * (((v13 + (v15 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v31 * v36) + (a1_hat * (((v_r
-            * (v24 * v37)) + (v12 * v_r_dot)) + ((((v19 * (h6 * v43)) + (v29 * v41)) / v26) - ((v30
-            / v26) * v42)))))
+        v41 = (
+            (K1 * ((v10 - v0) + (v12 * v3))) + ((v28 * v33) + (a1_hat * (((v_r * (v21 * v34)) + (v9
+            * v_r_dot)) + ((((v16 * (h5 * v40)) + (v26 * v38)) / v23) + ((v27 / v23) * v39)))))
         )
-        v45 = ((h8 * (1.0 + ((v9 * h7) / v26))) * v28) * v19
-        v46 = (v28 * v45) + (a2_hat * v43)
-        v47 = v44 + v46
-        v48 = v44 - v46
-        v49 = v32 - v33
-        v50 = _sin((((0.5 * phi_r) - (0.5 * phi)) + v17))
-        v51 = x_ * x_
-        v52 = x_r * x_r
-        v53 = y * y
-        v54 = v1 * v1
-        v55 = y_r * y_r
-        v56 = (
-            ((((((2.0 * v50) + ((h15 * v51) * v50)) + ((h15 * v52) * v50)) + (((h15 * v53) * v54) *
-            v50)) + (((h15 * v55) * v54) * v50)) + (((h16 * x_) * v1) * v50)) + (((h16 * y) * v4) *
-            v50)
+        v42 = 1.0 + ((v6 * h6) / v23)
+        v43 = ((h7 * v42) * v25) * v16
+        v44 = (v25 * v43) + (a2_hat * v40)
+        v45 = v41 + v44
+        v46 = v41 - v44
+        v47 = v29 - v30
+        v48 = (
+            ((((((v6 * theta11_hat) + (h8 * v32)) + (v45 * p1_hat)) + (v46 * p2_hat)) + ((h9 *
+            theta12_hat) * v16)) + ((v47 * p3_hat) * v3)) + ((((v6 * h10) * theta12_hat) * v16) /
+            v23)
         )
-        v57 = h17 * x_
-        v58 = (
-            (((((v56 + ((v57 * x_r) * v50)) + (((h18 * v51) * v54) * v50)) + (((h18 * v52) * v54) *
-            v50)) + (((h19 * x_r) * v1) * v50)) + (((h19 * y_r) * v4) * v50)) + ((((h17 * y) * y_r)
-            * v54) * v50)
+        v49 = (v48 + ((h12 * nu2) * v3)) * h19
+        v50 = nu2 - v47
+        v51 = (
+            ((((((v6 * theta21_hat) + (h8 * v50)) + (v45 * p2_hat)) + (v46 * p1_hat)) + ((h11 *
+            theta22_hat) * v16)) - ((v31 * p3_hat) * v3)) + ((((v6 * h5) * theta22_hat) * v16) /
+            v23)
         )
-        v59 = h20 * x_
-        v60 = (
-            ((((v58 + (((v59 * x_r) * v54) * v50)) + ((((v57 * y) * v1) * v4) * v50)) + (((((h17 *
-            x_r) * y_r) * v1) * v4) * v50)) + ((((v59 * y_r) * v1) * v4) * v50)) + (((((h20 * x_r) *
-            y) * v1) * v4) * v50)
-        )
-        v61 = h12 * x_
-        v62 = v61 * x_r
-        v63 = h12 * y
-        v64 = (
-            (((((((h14 + (h10 * v51)) + (h10 * v52)) + ((h10 * v53) * v54)) + ((h10 * v55) * v54)) +
-            ((h11 * v51) * v54)) + ((h11 * v52) * v54)) + v62) + ((v63 * y_r) * v54)
-        )
-        v65 = h13 * x_
-        v66 = v65 * x_r
-        v67 = v61 * y
-        v68 = h13 * x_r
-        v69 = v68 * y
-        v70 = (
-            ((((v64 + (v66 * v54)) + ((v67 * v1) * v4)) + ((((h12 * x_r) * y_r) * v1) * v4)) +
-            (((v65 * y_r) * v1) * v4)) + ((v69 * v1) * v4)
-        )
-        v71 = x_ * v51
-        v72 = x_r * v52
-        v73 = (
-            ((((((((K2 * x_r) + (h10 * v71)) + (h11 * v72)) + (h14 * x_)) + ((h10 * v72) * v54)) +
-            ((h11 * v71) * v54)) + ((h16 * v4) * v50)) + ((h21 * x_) * v52)) + ((h22 * x_r) * v51)
-        )
-        v74 = h10 * x_
-        v75 = h11 * x_r
-        v76 = (
-            ((((((v73 + ((v74 * v53) * v54)) + ((v74 * v55) * v54)) + ((v75 * v53) * v54)) + ((v75 *
-            v55) * v54)) + (((h21 * x_r) * v51) * v54)) + (((h22 * x_) * v52) * v54)) + ((v67 * y_r)
-            * v54)
-        )
-        v77 = h13 * y_r
-        v78 = h23 * x_
-        v79 = (
-            (((((v76 + (((v63 * v51) * v1) * v4)) + (((v63 * v52) * v1) * v4)) + ((v69 * y_r) *
-            v54)) + (((v77 * v51) * v1) * v4)) + (((v77 * v52) * v1) * v4)) + ((((v78 * x_r) * y) *
-            v1) * v4)
-        )
-        v80 = v79 + (((((h24 * x_) * x_r) * y_r) * v1) * v4)
-        v81 = h10 * y
-        v82 = h11 * y_r
-        v83 = (
-            ((((((((K2 * y_r) + (h14 * y)) + (v81 * v51)) + (v81 * v52)) + ((h10 * (y * v53)) *
-            v54)) + (v82 * v51)) + (v82 * v52)) + ((h11 * (y_r * v55)) * v54)) + ((h19 * v1) * v50)
-        )
-        v84 = h10 * y_r
-        v85 = h11 * y
-        v86 = (
-            (((((((v83 + ((v84 * v51) * v54)) + ((v84 * v52) * v54)) + ((v85 * v51) * v54)) + ((v85
-            * v52) * v54)) + (v62 * y)) + (v66 * y_r)) + (((h21 * y) * v55) * v54)) + (((h22 * y_r)
-            * v53) * v54)
-        )
-        v87 = (
-            (((((v86 + ((v62 * y_r) * v54)) + (((v61 * v53) * v1) * v4)) + (((v61 * v55) * v1) *
-            v4)) + ((v66 * y) * v54)) + (((v68 * v53) * v1) * v4)) + (((v68 * v55) * v1) * v4)
-        )
-        v88 = (v87 + ((((v78 * y) * y_r) * v1) * v4)) + (((((h24 * x_r) * y) * y_r) * v1) * v4)
-        v89 = (
-            ((((((h9 * v35) + (v47 * p1_hat)) + (v48 * p2_hat)) + ((v49 * p3_hat) * v6)) -
-            ((theta12_hat * v60) / v70)) - (((theta11_hat * v80) * v1) / v70)) - (((theta11_hat *
-            v88) * v4) / v70)
-        )
-        v90 = (v89 + ((h25 * nu2) * v6)) * h30
-        v91 = nu2 - v49
-        v92 = (
-            ((((((h9 * v91) + (v47 * p2_hat)) + (v48 * p1_hat)) + ((theta22_hat * v60) / v70)) -
-            ((v34 * p3_hat) * v6)) - (((theta21_hat * v80) * v1) / v70)) - (((theta21_hat * v88) *
-            v4) / v70)
-        )
-        v93 = (((v92 + ((h26 * nu1) * v6)) - (h29 * v90)) * h31) * h31
-        v94 = lambda_ * v35
-        v95 = ((v80 * v1) / v70) + ((v88 * v4) / v70)
-        v96 = h28 * v47
-        v97 = h28 * v48
-        o5 = ((v90 - (h29 * v93)) * h30)
-        o7 = (v_r * v10)
-        o8 = (v_r * v11)
-        o12 = (v94 * v95)
-        o13 = ((v94 * v60) / v70)
-        o14 = ((lambda_ * v91) * v95)
-        o15 = (((h27 * v91) * v60) / v70)
-        o16 = ((v96 * v35) + (v97 * v91))
-        o17 = ((v96 * v91) + (v97 * v35))
-        o18 = ((((h28 * v49) * v6) * v35) + (((gamma * v34) * v6) * v91))
+        v52 = (((v51 + ((h13 * nu1) * v3)) - (h18 * v49)) * h20) * h20
+        v53 = v6 * h14
+        v54 = h17 * v45
+        v55 = h17 * v46
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o5 = ((v49 - (h18 * v52)) * h19)
+        o7 = (v_r * v7)
+        o8 = (v_r * v8)
+        o12 = (v53 * v32)
+        o13 = (((h15 * v42) * v32) * v16)
+        o14 = (v53 * v50)
+        o15 = (((h16 * v42) * v50) * v16)
+        o16 = ((v54 * v32) + (v55 * v50))
+        o17 = ((v54 * v50) + (v55 * v32))
+        o18 = ((((h17 * v47) * v3) * v32) + (((gamma * v31) * v3) * v50))
         return [
-            v3, v5, v6, nu1, nu2, o5, v93, o7, o8, w_r, v36, v45, o12, o13, o14, o15, o16, o17, o18
+            o0, o1, v3, nu1, nu2, o5, v52, o7, o8, w_r, v33, v43, o12, o13, o14, o15, o16, o17, o18
         ]
 
     return statements
@@ -2773,185 +2480,80 @@ def _closed_loop_outputs_statements(_k):
         v34 = a2_hat * v28
         v35 = v33 + v34
         v36 = v33 - v34
-        v37 = nu1 * r
-        v38 = 2.0 * b
-        v39 = nu2 * r
-        v40 = (v37 / v38) - (v39 / v38)
-        v41 = (0.5 * (v37 * v1)) + (0.5 * (v39 * v1))
-        v42 = (0.5 * (v37 * v3)) + (0.5 * (v39 * v3))
-        v43 = w_r - v40
-        v44 = 0.5 * v43
-        v45 = (((v41 * v3) - (v4 * v40)) - (v22 * v_r)) - (v42 * v1)
-        v46 = (K4 * v45) / (1.0 + (v13 * v13))
-        v47 = (_cos(v15)) * (v44 + v46)
-        v48 = v24 * ((2.0 * v5) * v45)
-        v49 = (
-            ((w_r_dot + (v11 * v47)) + ((v20 * ((v_r * (K2 * v45)) + (v17 * v_r_dot))) - (v18 *
-            ((_sin(v19)) * (v44 - v46))))) + ((((v23 * v_r_dot) - (v_r * (v21 * (v8 * v43)))) / v26)
-            - ((v27 / v26) * v48))
+        v37 = 2.0 * b
+        v38 = (r * (nu1 - nu2)) / v37
+        v39 = w_r - v38
+        v40 = 0.5 * v39
+        v41 = (v4 * v38) + (v22 * v_r)
+        v42 = (K4 * v41) / (1.0 + (v13 * v13))
+        v43 = (_cos(v15)) * (v40 - v42)
+        v44 = v24 * ((2.0 * v5) * v41)
+        v45 = (
+            ((w_r_dot + (v11 * v43)) + ((v20 * ((v17 * v_r_dot) - (v_r * (K2 * v41)))) - (v18 *
+            ((_sin(v19)) * (v40 + v42))))) + ((((v23 * v_r_dot) - (v_r * (v21 * (v8 * v39)))) / v26)
+            + ((v27 / v26) * v44))
         )
-        v50 = (
-            (K1 * (((v9 + (v5 * v40)) - (v41 * v1)) - (v42 * v3))) + ((v32 * ((v4 * gamma1) * v32))
-            + (a1_hat * (((v_r * (v22 * v43)) + (v8 * v_r_dot)) + ((((v16 * (v10 * v49)) + (v29 *
-            v47)) / v30) - ((v31 / v30) * (K2 * v48))))))
+        v46 = (
+            (K1 * ((v9 - (0.5 * (r * (nu1 + nu2)))) + (v5 * v38))) + ((v32 * ((v4 * gamma1) * v32))
+            + (a1_hat * (((v_r * (v22 * v39)) + (v8 * v_r_dot)) + ((((v16 * (v10 * v45)) + (v29 *
+            v43)) / v30) + ((v31 / v30) * (K2 * v44))))))
         )
-        v51 = (
+        v47 = (
             (v28 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v4) / v26))) * v28) * v16) / K2)) +
-            (a2_hat * v49)
+            (a2_hat * v45)
         )
-        v52 = v50 + v51
-        v53 = v50 - v51
-        v54 = nu1 - v35
-        v55 = ((0.5 * phi_r) - (0.5 * phi)) + v14
-        v56 = _sin(v55)
-        v57 = 2.0 * v24
-        v58 = x_ * x_
-        v59 = x_r * x_r
-        v60 = (-4.0) * x_
-        v61 = (-2.0) * v24
-        v62 = v1 * v1
-        v63 = (
-            ((((((2.0 * v56) + ((v57 * v58) * v56)) + ((v57 * v59) * v56)) + (((v10 * x_) * v1) *
-            v56)) + (((v10 * y) * v3) * v56)) + (((v60 * x_r) * v24) * v56)) + (((v61 * v58) * v62)
-            * v56)
+        v48 = v46 + v47
+        v49 = v46 - v47
+        v50 = nu1 - v35
+        v51 = (
+            ((((((v4 * theta11_hat) + (v48 * p1_hat)) + (v49 * p2_hat)) - (k_d * v50)) + ((v36 *
+            p3_hat) * v38)) + (((2.0 * theta12_hat) * v16) / K2)) + (((((4.0 * K4) * v4) *
+            theta12_hat) * v16) / v30)
         )
-        v64 = y * y
-        v65 = y_r * y_r
-        v66 = 4.0 * K4
-        v67 = (
-            (((((v63 + (((v61 * v59) * v62) * v56)) + (((v57 * v64) * v62) * v56)) + (((v57 * v65) *
-            v62) * v56)) + (((v66 * x_r) * v1) * v56)) + (((v66 * y_r) * v3) * v56)) + ((((((-4.0) *
-            y) * y_r) * v24) * v62) * v56)
+        v52 = nu2 - v36
+        v53 = (
+            ((((((v4 * theta21_hat) + (v48 * p2_hat)) + (v49 * p1_hat)) - (k_d * v52)) - ((v35 *
+            p3_hat) * v38)) + ((((-2.0) * theta22_hat) * v16) / K2)) + ((((v10 * v4) * theta22_hat)
+            * v16) / v30)
         )
-        v68 = 4.0 * x_
-        v69 = (
-            (((v67 + ((((v68 * x_r) * v24) * v62) * v56)) + (((((v60 * y) * v24) * v1) * v3) * v56))
-            + (((((((-4.0) * x_r) * y_r) * v24) * v1) * v3) * v56)) + (((((v68 * y_r) * v24) * v1) *
-            v3) * v56)
+        v54 = r * r
+        v55 = I_c * v54
+        v56 = b * b
+        v57 = m_c * v56
+        v58 = m_c * (d * d)
+        v59 = v58 * v54
+        v60 = 4.0 * v56
+        v61 = (
+            p1_hat - ((((((v55 + ((2.0 * I_m) * v54)) + ((4.0 * I_w) * v56)) + (v57 * v54)) + v59) +
+            (((4.0 * m_w) * v56) * v54)) / v60)
         )
-        v70 = v69 + ((((((4.0 * x_r) * y) * v24) * v1) * v3) * v56)
-        v71 = K2 * v24
-        v72 = v71 * v58
-        v73 = v71 * v59
-        v74 = 2.0 * K2
-        v75 = v74 * x_
-        v76 = v75 * x_r
-        v77 = (-2.0) * K2
-        v78 = v77 * x_
-        v79 = v78 * x_r
-        v80 = v74 * y
-        v81 = (
-            (((((((v72 * v62) - ((K2 + v72) + v73)) + (v73 * v62)) - ((v71 * v64) * v62)) - ((v71 *
-            v65) * v62)) + (v76 * v24)) + ((v79 * v24) * v62)) + (((v80 * y_r) * v24) * v62)
+        v62 = (p2_hat - ((v54 * (((((-2.0) * I_m) - I_c) + v57) - v58)) / v60))
+        v63 = (p3_hat - (((d * m_c) * v54) / v37))
+        v64 = (
+            (((0.5 * (v4 * v4)) + (0.5 * v25)) + ((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) - (0.5 *
+            phi)) + v14))))) / K2)) + ((((v61 * v61) + (v62 * v62)) + (v63 * v63)) / (2.0 * gamma))
         )
-        v82 = v77 * x_r
-        v83 = v82 * y
-        v84 = v75 * y
-        v85 = (
-            (((v81 + ((((v78 * y_r) * v24) * v1) * v3)) + (((v83 * v24) * v1) * v3)) + (((v84 * v24)
-            * v1) * v3)) + (((((v74 * x_r) * y_r) * v24) * v1) * v3)
+        v65 = 0.5 * r
+        v66 = (theta11_hat - v65)
+        v67 = r / v37
+        v68 = (theta12_hat - v67)
+        v69 = (theta21_hat - v65)
+        v70 = (theta22_hat - v67)
+        v71 = 0.25 * (m_c * v54)
+        v72 = (I_m * v54) / (2.0 * v56)
+        v73 = v55 / v60
+        v74 = v59 / v60
+        v75 = ((((I_w + (m_w * v54)) + v71) + v72) + v73) + v74
+        v76 = ((v71 - v72) - v73) - v74
+        v77 = (
+            ((v64 + (((((v66 * v66) + (v68 * v68)) + (v69 * v69)) + (v70 * v70)) / (2.0 * lambda_)))
+            + (0.5 * (v50 * ((v50 * v75) + (v52 * v76))))) + (0.5 * (v52 * ((v50 * v76) + (v52 *
+            v75))))
         )
-        v86 = K2 * x_r
-        v87 = K2 * x_
-        v88 = v71 * (x_r * v59)
-        v89 = v71 * (x_ * v58)
-        v90 = (-3.0) * K2
-        v91 = 3.0 * K2
-        v92 = v86 * v24
-        v93 = (
-            ((((((((v86 - v87) + v88) - v89) + ((v10 * v3) * v56)) + (v89 * v62)) - (v88 * v62)) +
-            (((v90 * x_) * v24) * v59)) + (((v91 * x_r) * v24) * v58)) + ((v92 * v64) * v62)
-        )
-        v94 = v87 * v24
-        v95 = (
-            (((((v93 + ((v92 * v65) * v62)) - ((v94 * v64) * v62)) - ((v94 * v65) * v62)) + ((((v90
-            * x_r) * v24) * v58) * v62)) + ((((v91 * x_) * v24) * v59) * v62)) + (((v83 * y_r) *
-            v24) * v62)
-        )
-        v96 = (v77 * y_r) * v24
-        v97 = v80 * v24
-        v98 = ((-4.0) * K2) * x_
-        v99 = (
-            (((((v95 + (((v96 * v58) * v1) * v3)) + (((v96 * v59) * v1) * v3)) + (((v84 * y_r) *
-            v24) * v62)) + (((v97 * v58) * v1) * v3)) + (((v97 * v59) * v1) * v3)) + (((((v98 * x_r)
-            * y) * v24) * v1) * v3)
-        )
-        v100 = 4.0 * K2
-        v101 = v99 + ((((((v100 * x_) * x_r) * y_r) * v24) * v1) * v3)
-        v102 = K2 * y_r
-        v103 = K2 * y
-        v104 = v102 * v24
-        v105 = v104 * v58
-        v106 = v104 * v59
-        v107 = v103 * v24
-        v108 = v107 * v58
-        v109 = v107 * v59
-        v110 = (
-            (((((((((v102 - v103) + ((v66 * v1) * v56)) + v105) + v106) + ((v71 * (y_r * v65)) *
-            v62)) - v108) - v109) - ((v71 * (y * v64)) * v62)) + (v108 * v62)) + (v109 * v62)
-        )
-        v111 = (
-            ((((((v110 - (v105 * v62)) - (v106 * v62)) + ((((v90 * y) * v24) * v65) * v62)) + ((v79
-            * y_r) * v24)) + ((v76 * y) * v24)) + ((((v91 * y_r) * v24) * v64) * v62)) + (((v79 * y)
-            * v24) * v62)
-        )
-        v112 = v82 * v24
-        v113 = v75 * v24
-        v114 = (
-            (((((v111 + (((v112 * v64) * v1) * v3)) + (((v112 * v65) * v1) * v3)) + (((v76 * y_r) *
-            v24) * v62)) + (((v113 * v64) * v1) * v3)) + (((v113 * v65) * v1) * v3)) + (((((v98 * y)
-            * y_r) * v24) * v1) * v3)
-        )
-        v115 = v114 + ((((((v100 * x_r) * y) * y_r) * v24) * v1) * v3)
-        v116 = (
-            ((((((v52 * p1_hat) + (v53 * p2_hat)) - (k_d * v54)) + ((v36 * p3_hat) * v40)) -
-            ((theta12_hat * v70) / v85)) - (((theta11_hat * v101) * v1) / v85)) - (((theta11_hat *
-            v115) * v3) / v85)
-        )
-        v117 = nu2 - v36
-        v118 = (
-            ((((((v52 * p2_hat) + (v53 * p1_hat)) - (k_d * v117)) + ((theta22_hat * v70) / v85)) -
-            ((v35 * p3_hat) * v40)) - (((theta21_hat * v101) * v1) / v85)) - (((theta21_hat * v115)
-            * v3) / v85)
-        )
-        v119 = r * r
-        v120 = I_c * v119
-        v121 = b * b
-        v122 = m_c * v121
-        v123 = m_c * (d * d)
-        v124 = v123 * v119
-        v125 = 4.0 * v121
-        v126 = (
-            p1_hat - ((((((v120 + ((2.0 * I_m) * v119)) + ((4.0 * I_w) * v121)) + (v122 * v119)) +
-            v124) + (((4.0 * m_w) * v121) * v119)) / v125)
-        )
-        v127 = (p2_hat - ((v119 * (((((-2.0) * I_m) - I_c) + v122) - v123)) / v125))
-        v128 = (p3_hat - (((d * m_c) * v119) / v38))
-        v129 = 0.5 * r
-        v130 = (theta11_hat - v129)
-        v131 = r / v38
-        v132 = (theta12_hat - v131)
-        v133 = (theta21_hat - v129)
-        v134 = (theta22_hat - v131)
-        v135 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * v25)) + ((4.0 + ((-4.0) * (_cos(v55)))) / K2)) + ((((v126
-            * v126) + (v127 * v127)) + (v128 * v128)) / (2.0 * gamma))) + (((((v130 * v130) + (v132
-            * v132)) + (v133 * v133)) + (v134 * v134)) / (2.0 * lambda_))
-        )
-        v136 = 0.25 * (m_c * v119)
-        v137 = (I_m * v119) / (2.0 * v121)
-        v138 = v120 / v125
-        v139 = v124 / v125
-        v140 = ((((I_w + (m_w * v119)) + v136) + v137) + v138) + v139
-        v141 = ((v136 - v137) - v138) - v139
-        v142 = (a1_hat - (1.0 / r))
-        v143 = (a2_hat - (b / r))
-        v144 = (
-            (((v135 + (0.5 * (v54 * ((v54 * v140) + (v117 * v141))))) + (0.5 * (v117 * ((v54 * v141)
-            + (v117 * v140))))) + ((r * (v142 * v142)) / (2.0 * gamma1))) + ((r * (v143 * v143)) /
-            (v38 * gamma2))
-        )
-        return [v4, v5, v6, v35, v36, v116, v118, v144]
+        v78 = (a1_hat - (1.0 / r))
+        v79 = (a2_hat - (b / r))
+        o7 = ((v77 + ((r * (v78 * v78)) / (2.0 * gamma1))) + ((r * (v79 * v79)) / (v37 * gamma2)))
+        return [v4, v5, v6, v35, v36, v51, v53, o7]
 
     return statements
 

@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.
 
-Model inputs digest: 25eb9117b675bcfd
+Model inputs digest: 57bf032d02c37143
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
-DIGEST = "25eb9117b675bcfd"
+DIGEST = "57bf032d02c37143"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive_incline.c", "diffdrive_incline.h", "diffdrive_incline.pc.in", "diffdrive_incline_batch.c", "diffdrive_incline_casadi.json", "diffdrive_incline_pymodule.c")
-CONTENTS = "e9d5c5ec40daae36"
+CONTENTS = "a111bb80394f5bbd"
 
 ROBOT_NAME = "diffdrive_incline"
 
@@ -207,22 +207,22 @@ OPERATION_COUNTS = {
     "regressor": 11,
     "p_true": 39,
     "theta_true": 3,
-    "plant_rhs": 87,
+    "plant_rhs": 81,
     "errors": 11,
     "nu_c": 25,
     "nu_c_dot": 78,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 131,
-    "theta_hat_dot": 41,
+    "tau": 121,
+    "theta_hat_dot": 38,
     "p_hat_dot": 116,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 265,
-    "closed_loop_outputs": 268,
+    "closed_loop_rhs": 242,
+    "closed_loop_outputs": 242,
     "V2": 148,
 }
 
@@ -913,37 +913,36 @@ def _plant_rhs_statements(_k):
         _, _, phi, _, _, nu1, nu2 = state
         tau_r, tau_l = tau
         b, d, r, m_c, m_w, I_c, I_w, I_m, g, alpha = physical
-        v0 = nu1 * r
+        v0 = r * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = nu2 * r
-        v3 = _sin(phi)
-        v4 = 2.0 * b
-        v5 = (v0 / v4) - (v2 / v4)
-        v6 = _sin(alpha)
-        v7 = (((g * m_w) * r) * v1) * v6
-        v8 = 0.5 * ((((g * m_c) * r) * v1) * v6)
-        v9 = d * m_c
-        v10 = r * r
-        v11 = (((((d * g) * m_c) * r) * v6) * v3) / v4
-        v12 = 0.25 * (m_c * v10)
-        v13 = b * b
-        v14 = (I_m * v10) / (2.0 * v13)
-        v15 = 4.0 * v13
-        v16 = (I_c * v10) / v15
-        v17 = ((m_c * (d * d)) * v10) / v15
-        v18 = ((((I_w + (m_w * v10)) + v12) + v14) + v16) + v17
-        v19 = _sqrt(v18)
-        v20 = ((((tau_r - v7) - v8) - ((((v9 * nu2) * v5) * v10) / v4)) + v11) / v19
-        v21 = (((v12 - v14) - v16) - v17) / v19
-        v22 = _sqrt((v18 - (v21 * v21)))
-        v23 = (
-            ((((((tau_l - v7) - v8) + ((((v9 * nu1) * v5) * v10) / v4)) - v11) - (v21 * v20)) / v22)
-            / v22
+        v2 = _sin(phi)
+        v3 = 2.0 * b
+        v4 = (r * (nu1 - nu2)) / v3
+        v5 = _sin(alpha)
+        v6 = (((g * m_w) * r) * v1) * v5
+        v7 = 0.5 * ((((g * m_c) * r) * v1) * v5)
+        v8 = d * m_c
+        v9 = r * r
+        v10 = (((((d * g) * m_c) * r) * v5) * v2) / v3
+        v11 = 0.25 * (m_c * v9)
+        v12 = b * b
+        v13 = (I_m * v9) / (2.0 * v12)
+        v14 = 4.0 * v12
+        v15 = (I_c * v9) / v14
+        v16 = ((m_c * (d * d)) * v9) / v14
+        v17 = ((((I_w + (m_w * v9)) + v11) + v13) + v15) + v16
+        v18 = _sqrt(v17)
+        v19 = ((((tau_r - v6) - v7) - ((((v8 * nu2) * v4) * v9) / v3)) + v10) / v18
+        v20 = (((v11 - v13) - v15) - v16) / v18
+        v21 = _sqrt((v17 - (v20 * v20)))
+        v22 = (
+            ((((((tau_l - v6) - v7) + ((((v8 * nu1) * v4) * v9) / v3)) - v10) - (v20 * v19)) / v21)
+            / v21
         )
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o5 = ((v20 - (v21 * v23)) / v19)
-        return [o0, o1, v5, nu1, nu2, o5, v23]
+        o0 = (0.5 * (v0 * v1))
+        o1 = (0.5 * (v0 * v2))
+        o5 = ((v19 - (v20 * v22)) / v18)
+        return [o0, o1, v4, nu1, nu2, o5, v22]
 
     return statements
 
@@ -1173,8 +1172,8 @@ def _nu_c_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1182,8 +1181,8 @@ def _nu_c_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         o0 = (v12 + v16)
         o1 = (v12 - v16)
@@ -1434,8 +1433,8 @@ def _tau_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1443,8 +1442,8 @@ def _tau_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = v12 + v16
         v18 = v12 - v16
@@ -1452,23 +1451,17 @@ def _tau_statements(_k):
         v20 = a2_hat * v14
         v21 = v19 + v20
         v22 = v19 - v20
-        v23 = x - x_r
-        v24 = y - y_r
-        v25 = (
-            ((((((v17 * p1_hat) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) + ((v22 * p3_hat) *
-            phi_dot)) - ((theta11_hat * v23) * v1)) - ((theta11_hat * v24) * v3)) - ((theta12_hat *
-            v10) / K2)
+        v23 = _sin(alpha)
+        v24 = ((g * p4_hat) * v23) * v3
+        v25 = ((g * p5_hat) * v1) * v23
+        o0 = (
+            (((((((v4 * theta11_hat) + (v17 * p1_hat)) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) +
+            ((v22 * p3_hat) * phi_dot)) - ((v10 * theta12_hat) / K2)) + v24) + v25
         )
-        v26 = _sin(alpha)
-        v27 = ((g * p4_hat) * v26) * v3
-        v28 = ((g * p5_hat) * v1) * v26
-        v29 = (
-            ((((((v17 * p2_hat) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) + ((theta22_hat * v10) /
-            K2)) - ((v21 * p3_hat) * phi_dot)) - ((theta21_hat * v23) * v1)) - ((theta21_hat * v24)
-            * v3)
+        o1 = (
+            (((((((v4 * theta21_hat) + (v17 * p2_hat)) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) +
+            ((v10 * theta22_hat) / K2)) - ((v21 * p3_hat) * phi_dot)) + v25) - v24
         )
-        o0 = ((v25 + v27) + v28)
-        o1 = ((v29 + v28) - v27)
         return [o0, o1]
 
     return statements
@@ -1559,17 +1552,19 @@ def _theta_hat_dot_statements(_k):
         v1 = _cos(phi)
         v2 = y_r - y
         v3 = _sin(phi)
-        v4 = phi - phi_r
-        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + ((_cos(v4)) * v_r))
-        v6 = _sin(v4)
-        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
-        v8 = lambda_ * (nu1 - (v5 + v7))
-        v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
-        v10 = lambda_ * (nu2 - (v5 - v7))
-        o0 = (v8 * v9)
-        o1 = ((v8 * v6) / K2)
-        o2 = (v10 * v9)
-        o3 = (-((v10 * v6) / K2))
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = v4 * lambda_
+        v6 = phi - phi_r
+        v7 = a1_hat * ((K1 * v4) + ((_cos(v6)) * v_r))
+        v8 = _sin(v6)
+        v9 = a2_hat * ((w_r - (K3 * v8)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
+        v10 = nu1 - (v7 + v9)
+        v11 = v8 * lambda_
+        v12 = nu2 - (v7 - v9)
+        o0 = (-(v5 * v10))
+        o1 = ((v11 * v10) / K2)
+        o2 = (-(v5 * v12))
+        o3 = (-((v11 * v12) / K2))
         return [o0, o1, o2, o3]
 
     return statements
@@ -1664,8 +1659,8 @@ def _p_hat_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1673,8 +1668,8 @@ def _p_hat_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = gamma * (v12 + v16)
         v18 = a1_hat * v8
@@ -2103,45 +2098,45 @@ def _closed_loop_rhs_pre_statements(_k):
             delta
         ) = params
         v0 = 2.0 * b
-        v1 = r / v0
-        v2 = 1.0 / K2
-        v3 = _sin(alpha)
-        v4 = g * v3
-        v5 = r * r
-        v6 = ((d * m_c) * v5) / v0
-        v7 = ((((d * g) * m_c) * r) * v3) / v0
-        v8 = lambda_ / K2
-        v9 = (g * gamma) * v3
-        v10 = 0.25 * (m_c * v5)
-        v11 = b * b
-        v12 = (I_m * v5) / (2.0 * v11)
-        v13 = 4.0 * v11
-        v14 = (I_c * v5) / v13
-        v15 = ((m_c * (d * d)) * v5) / v13
-        v16 = ((((I_w + (m_w * v5)) + v10) + v12) + v14) + v15
-        v17 = _sqrt(v16)
-        v18 = (((v10 - v12) - v14) - v15) / v17
+        v1 = 1.0 / K2
+        v2 = _sin(alpha)
+        v3 = g * v2
+        v4 = r * r
+        v5 = ((d * m_c) * v4) / v0
+        v6 = ((((d * g) * m_c) * r) * v2) / v0
+        v7 = lambda_ / K2
+        v8 = (g * gamma) * v2
+        v9 = 0.25 * (m_c * v4)
+        v10 = b * b
+        v11 = (I_m * v4) / (2.0 * v10)
+        v12 = 4.0 * v10
+        v13 = (I_c * v4) / v12
+        v14 = ((m_c * (d * d)) * v4) / v12
+        v15 = ((((I_w + (m_w * v4)) + v9) + v11) + v13) + v14
+        v16 = _sqrt(v15)
+        v17 = (((v9 - v11) - v13) - v14) / v16
         o0 = (0.5 * r)
-        o2 = (-v1)
-        o3 = (-K3)
-        o4 = (-(gamma2 / K2))
-        o5 = (-(1.0 / delta))
-        o6 = ((gamma2 * gamma2) / (K2 * K2))
-        o7 = (-k_d)
-        o8 = (-v2)
-        o11 = (-v4)
-        o12 = (-(((g * m_w) * r) * v3))
-        o13 = (-(0.5 * (((g * m_c) * r) * v3)))
-        o14 = (-v6)
-        o17 = (-v7)
-        o19 = (-v8)
+        o1 = (r / v0)
+        o2 = (-K3)
+        o3 = (-(gamma2 / K2))
+        o4 = (-(1.0 / delta))
+        o5 = ((gamma2 * gamma2) / (K2 * K2))
+        o6 = (-k_d)
+        o7 = (-v1)
+        o10 = (-v3)
+        o11 = (-(((g * m_w) * r) * v2))
+        o12 = (-(0.5 * (((g * m_c) * r) * v2)))
+        o13 = (-v5)
+        o16 = (-v6)
+        o17 = (-lambda_)
+        o19 = (-v7)
         o20 = (-gamma)
-        o22 = (-v9)
-        o24 = (1.0 / v17)
-        o25 = (1.0 / (_sqrt((v16 - (v18 * v18)))))
+        o22 = (-v8)
+        o24 = (1.0 / v16)
+        o25 = (1.0 / (_sqrt((v15 - (v17 * v17)))))
         return [
-            o0, v1, o2, o3, o4, o5, o6, o7, o8, v4, v2, o11, o12, o13, o14, v7, v6, o17, v8, o19,
-            o20, v9, o22, v18, o24, o25
+            o0, o1, o2, o3, o4, o5, o6, o7, v3, v1, o10, o11, o12, o13, v6, v5, o16, o17, v7, o19,
+            o20, v8, o22, v17, o24, o25
         ]
 
     return statements
@@ -2159,92 +2154,83 @@ def _closed_loop_rhs_core_statements(_k):
             theta21_hat, theta22_hat, p1_hat, p2_hat, p3_hat, p4_hat, p5_hat
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
-        _, _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
+        _, _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, _, delta = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
             h19, h20, h21, h22, h23, h24, h25
         ) = pre
-        v0 = h0 * nu1
+        v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = h0 * nu2
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu1) + (h2 * nu2)
-        v7 = x_r - x_
-        v8 = y_r - y
-        v9 = (v7 * v1) + (v8 * v4)
-        v10 = _cos(phi_r)
-        v11 = _sin(phi_r)
-        v12 = (v1 * v10) + (v4 * v11)
-        v13 = v12 * v_r
-        v14 = (K1 * v9) + v13
-        v15 = a1_hat * v14
-        v16 = (v10 * v4) - (v1 * v11)
-        v17 = (v8 * v1) - (v7 * v4)
-        v18 = K2 * v17
-        v19 = (w_r + (h3 * v16)) + (v18 * v_r)
-        v20 = a2_hat * v19
-        v21 = v15 + v20
-        v22 = nu1 - v21
-        v23 = (v9 * gamma1) * v14
-        v24 = w_r - v6
+        v2 = _sin(phi)
+        v3 = h1 * (nu1 - nu2)
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = (v4 * v1) + (v5 * v2)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v1 * v7) + (v2 * v8)
+        v10 = v9 * v_r
+        v11 = (K1 * v6) + v10
+        v12 = a1_hat * v11
+        v13 = (v7 * v2) - (v1 * v8)
+        v14 = (v5 * v1) - (v4 * v2)
+        v15 = K2 * v14
+        v16 = (w_r + (h2 * v13)) + (v15 * v_r)
+        v17 = a2_hat * v16
+        v18 = v12 + v17
+        v19 = nu1 - v18
+        v20 = (v6 * gamma1) * v11
+        v21 = w_r - v3
+        v22 = (
+            (v11 * v20) + (a1_hat * ((K1 * ((v10 - v0) + (v14 * v3))) + ((v_r * (v13 * v21)) + (v9 *
+            v_r_dot))))
+        )
+        v23 = (1.0 + (h4 * a2_hat))
+        v24 = (
+            ((h3 * v13) * v16) + (_where((delta < a2_hat), 0.0, ((v23 * v23) * (1.0 + ((h5 * (v13 *
+            v13)) * (v16 * v16))))))
+        )
         v25 = (
-            (v14 * v23) + (a1_hat * ((K1 * (((v13 + (v17 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r *
-            (v16 * v24)) + (v12 * v_r_dot))))
+            (v16 * v24) + (a2_hat * ((w_r_dot - (h2 * (v9 * v21))) + ((v15 * v_r_dot) - (v_r * (K2 *
+            ((v6 * v3) + (v13 * v_r)))))))
         )
-        v26 = (1.0 + (h5 * a2_hat))
-        v27 = (
-            ((h4 * v16) * v19) + (_where((delta < a2_hat), 0.0, ((v26 * v26) * (1.0 + ((h6 * (v16 *
-            v16)) * (v19 * v19))))))
+        v26 = v22 + v25
+        v27 = v22 - v25
+        v28 = (h8 * p5_hat) * v1
+        v29 = v12 - v17
+        v30 = h11 * v1
+        v31 = (
+            ((((((((v6 * theta11_hat) + (h6 * v19)) + (v26 * p1_hat)) + (v27 * p2_hat)) + ((h7 *
+            v13) * theta12_hat)) + ((h8 * p4_hat) * v2)) + v28) + ((v29 * p3_hat) * v3)) + v30
         )
-        v28 = (
-            (v19 * v27) + (a2_hat * ((w_r_dot - (h3 * (v12 * v24))) + ((v_r * (K2 * ((((v3 * v4) -
-            (v9 * v6)) - (v16 * v_r)) - (v5 * v1)))) + (v18 * v_r_dot))))
+        v32 = h12 * v1
+        v33 = (((v31 + v32) + (h14 * v2)) + ((h13 * nu2) * v3)) * h24
+        v34 = nu2 - v29
+        v35 = (
+            ((((((((v6 * theta21_hat) + (h6 * v34)) + (v26 * p2_hat)) + (v27 * p1_hat)) + ((h10 *
+            p4_hat) * v2)) + v28) + ((h9 * v13) * theta22_hat)) - ((v18 * p3_hat) * v3)) + v30
         )
-        v29 = v25 + v28
-        v30 = v25 - v28
-        v31 = (h9 * p5_hat) * v1
-        v32 = v15 - v20
-        v33 = x_ - x_r
-        v34 = (
-            (((((((h7 * v22) + (v29 * p1_hat)) + (v30 * p2_hat)) + ((h8 * theta12_hat) * v16)) +
-            ((h9 * p4_hat) * v4)) + v31) + ((v32 * p3_hat) * v6)) - ((theta11_hat * v33) * v1)
-        )
-        v35 = y - y_r
-        v36 = h12 * v1
-        v37 = h13 * v1
-        v38 = (
-            (((((v34 - ((theta11_hat * v35) * v4)) + v36) + v37) + (h15 * v4)) + ((h14 * nu2) * v6))
-            * h24
-        )
-        v39 = nu2 - v32
-        v40 = (
-            (((((((h7 * v39) + (v29 * p2_hat)) + (v30 * p1_hat)) + ((h10 * theta22_hat) * v16)) +
-            ((h11 * p4_hat) * v4)) + v31) - ((v21 * p3_hat) * v6)) - ((theta21_hat * v33) * v1)
-        )
-        v41 = (
-            (((((((v40 - ((theta21_hat * v35) * v4)) + v36) + v37) + (h17 * v4)) + ((h16 * nu1) *
-            v6)) - (h23 * v38)) * h25) * h25
-        )
-        v42 = (v33 * v1) + (v35 * v4)
-        v43 = h20 * v29
-        v44 = h20 * v30
-        v45 = h22 * v22
-        o5 = ((v38 - (h23 * v41)) * h24)
-        o7 = (v_r * v10)
-        o8 = (v_r * v11)
-        o12 = ((lambda_ * v22) * v42)
-        o13 = ((h18 * v22) * v16)
-        o14 = ((lambda_ * v39) * v42)
-        o15 = ((h19 * v39) * v16)
-        o16 = ((v43 * v22) + (v44 * v39))
-        o17 = ((v43 * v39) + (v44 * v22))
-        o18 = ((((h20 * v32) * v6) * v22) + (((gamma * v21) * v6) * v39))
-        o19 = (((h21 * v39) * v4) + (v45 * v4))
-        o20 = ((v45 * v1) + ((h22 * v39) * v1))
+        v36 = (((((v35 + v32) + (h16 * v2)) + ((h15 * nu1) * v3)) - (h23 * v33)) * h25) * h25
+        v37 = v6 * h17
+        v38 = h20 * v26
+        v39 = h20 * v27
+        v40 = h22 * v19
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o5 = ((v33 - (h23 * v36)) * h24)
+        o7 = (v_r * v7)
+        o8 = (v_r * v8)
+        o12 = (v37 * v19)
+        o13 = ((h18 * v13) * v19)
+        o14 = (v37 * v34)
+        o15 = ((h19 * v13) * v34)
+        o16 = ((v38 * v19) + (v39 * v34))
+        o17 = ((v38 * v34) + (v39 * v19))
+        o18 = ((((h20 * v29) * v3) * v19) + (((gamma * v18) * v3) * v34))
+        o19 = (((h21 * v34) * v2) + (v40 * v2))
+        o20 = ((v40 * v1) + ((h22 * v34) * v1))
         return [
-            v3, v5, v6, nu1, nu2, o5, v41, o7, o8, w_r, v23, v27, o12, o13, o14, o15, o16, o17, o18,
+            o0, o1, v3, nu1, nu2, o5, v36, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18,
             o19, o20
         ]
 
@@ -2359,85 +2345,77 @@ def _closed_loop_outputs_statements(_k):
         v14 = a2_hat * v13
         v15 = v10 + v14
         v16 = v10 - v14
-        v17 = nu1 * r
-        v18 = 2.0 * b
-        v19 = nu2 * r
-        v20 = (v17 / v18) - (v19 / v18)
-        v21 = (0.5 * (v17 * v1)) + (0.5 * (v19 * v1))
-        v22 = (0.5 * (v17 * v3)) + (0.5 * (v19 * v3))
-        v23 = w_r - v20
-        v24 = (
-            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * (((v8 + (v5 * v20)) - (v21 * v1)) - (v22
-            * v3))) + ((v_r * (v11 * v23)) + (v7 * v_r_dot))))
+        v17 = 2.0 * b
+        v18 = (r * (nu1 - nu2)) / v17
+        v19 = w_r - v18
+        v20 = (
+            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * ((v8 - (0.5 * (r * (nu1 + nu2)))) + (v5 *
+            v18))) + ((v_r * (v11 * v19)) + (v7 * v_r_dot))))
         )
-        v25 = (1.0 - (a2_hat / delta))
-        v26 = (
-            (v13 * ((_where((delta < a2_hat), 0.0, ((v25 * v25) * (1.0 + ((((v11 * v11) * (gamma2 *
+        v21 = (1.0 - (a2_hat / delta))
+        v22 = (
+            (v13 * ((_where((delta < a2_hat), 0.0, ((v21 * v21) * (1.0 + ((((v11 * v11) * (gamma2 *
             gamma2)) * (v13 * v13)) / (K2 * K2)))))) - (((v11 * gamma2) * v13) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v7 * v23))) + ((v_r * (K2 * ((((v21 * v3) - (v4 * v20)) - (v11 *
-            v_r)) - (v22 * v1)))) + (v12 * v_r_dot))))
+            ((w_r_dot + (K3 * (v7 * v19))) + ((v12 * v_r_dot) - (v_r * (K2 * ((v4 * v18) + (v11 *
+            v_r)))))))
         )
-        v27 = v24 + v26
-        v28 = v24 - v26
-        v29 = nu1 - v15
-        v30 = x_ - x_r
-        v31 = y - y_r
-        v32 = (
-            ((((((v27 * p1_hat) + (v28 * p2_hat)) - (k_d * v29)) + ((v16 * p3_hat) * v20)) -
-            ((theta11_hat * v30) * v1)) - ((theta11_hat * v31) * v3)) - ((theta12_hat * v11) / K2)
-        )
-        v33 = _sin(alpha)
-        v34 = ((g * p4_hat) * v33) * v3
-        v35 = ((g * p5_hat) * v1) * v33
-        v36 = nu2 - v16
+        v23 = v20 + v22
+        v24 = v20 - v22
+        v25 = nu1 - v15
+        v26 = _sin(alpha)
+        v27 = ((g * p4_hat) * v26) * v3
+        v28 = ((g * p5_hat) * v1) * v26
+        v29 = nu2 - v16
+        v30 = r * r
+        v31 = I_c * v30
+        v32 = b * b
+        v33 = m_c * v32
+        v34 = m_c * (d * d)
+        v35 = v34 * v30
+        v36 = 4.0 * v32
         v37 = (
-            ((((((v27 * p2_hat) + (v28 * p1_hat)) - (k_d * v36)) + ((theta22_hat * v11) / K2)) -
-            ((v15 * p3_hat) * v20)) - ((theta21_hat * v30) * v1)) - ((theta21_hat * v31) * v3)
+            p1_hat - ((((((v31 + ((2.0 * I_m) * v30)) + ((4.0 * I_w) * v32)) + (v33 * v30)) + v35) +
+            (((4.0 * m_w) * v32) * v30)) / v36)
         )
-        v38 = r * r
-        v39 = I_c * v38
-        v40 = b * b
-        v41 = m_c * v40
-        v42 = m_c * (d * d)
-        v43 = v42 * v38
-        v44 = 4.0 * v40
-        v45 = (
-            p1_hat - ((((((v39 + ((2.0 * I_m) * v38)) + ((4.0 * I_w) * v40)) + (v41 * v38)) + v43) +
-            (((4.0 * m_w) * v40) * v38)) / v44)
+        v38 = (p2_hat - ((v30 * (((((-2.0) * I_m) - I_c) + v33) - v34)) / v36))
+        v39 = d * m_c
+        v40 = (p3_hat - ((v39 * v30) / v17))
+        v41 = (p4_hat + ((v39 * r) / v17))
+        v42 = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
+        v43 = 0.5 * r
+        v44 = (theta11_hat - v43)
+        v45 = r / v17
+        v46 = (theta12_hat - v45)
+        v47 = (theta21_hat - v43)
+        v48 = (theta22_hat - v45)
+        v49 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((v37 * v37) + (v38
+            * v38)) + (v40 * v40)) + (v41 * v41)) + (v42 * v42)) / (2.0 * gamma))) + (((((v44 * v44)
+            + (v46 * v46)) + (v47 * v47)) + (v48 * v48)) / (2.0 * lambda_))
         )
-        v46 = (p2_hat - ((v38 * (((((-2.0) * I_m) - I_c) + v41) - v42)) / v44))
-        v47 = d * m_c
-        v48 = (p3_hat - ((v47 * v38) / v18))
-        v49 = (p4_hat + ((v47 * r) / v18))
-        v50 = (p5_hat - (0.5 * (r * (m_c + (2.0 * m_w)))))
-        v51 = 0.5 * r
-        v52 = (theta11_hat - v51)
-        v53 = r / v18
-        v54 = (theta12_hat - v53)
-        v55 = (theta21_hat - v51)
-        v56 = (theta22_hat - v53)
-        v57 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((v45 * v45) + (v46
-            * v46)) + (v48 * v48)) + (v49 * v49)) + (v50 * v50)) / (2.0 * gamma))) + (((((v52 * v52)
-            + (v54 * v54)) + (v55 * v55)) + (v56 * v56)) / (2.0 * lambda_))
-        )
-        v58 = 0.25 * (m_c * v38)
-        v59 = (I_m * v38) / (2.0 * v40)
-        v60 = v39 / v44
-        v61 = v43 / v44
-        v62 = ((((I_w + (m_w * v38)) + v58) + v59) + v60) + v61
-        v63 = ((v58 - v59) - v60) - v61
-        v64 = (a1_hat - (1.0 / r))
-        v65 = (a2_hat - (b / r))
-        v66 = (
-            (((v57 + (0.5 * (v29 * ((v29 * v62) + (v36 * v63))))) + (0.5 * (v36 * ((v29 * v63) +
-            (v36 * v62))))) + ((r * (v64 * v64)) / (2.0 * gamma1))) + ((r * (v65 * v65)) / (v18 *
+        v50 = 0.25 * (m_c * v30)
+        v51 = (I_m * v30) / (2.0 * v32)
+        v52 = v31 / v36
+        v53 = v35 / v36
+        v54 = ((((I_w + (m_w * v30)) + v50) + v51) + v52) + v53
+        v55 = ((v50 - v51) - v52) - v53
+        v56 = (a1_hat - (1.0 / r))
+        v57 = (a2_hat - (b / r))
+        v58 = (
+            (((v49 + (0.5 * (v25 * ((v25 * v54) + (v29 * v55))))) + (0.5 * (v29 * ((v25 * v55) +
+            (v29 * v54))))) + ((r * (v56 * v56)) / (2.0 * gamma1))) + ((r * (v57 * v57)) / (v17 *
             gamma2))
         )
         o2 = (phi_r - phi)
-        o5 = ((v32 + v34) + v35)
-        o6 = ((v37 + v35) - v34)
-        return [v4, v5, o2, v15, v16, o5, o6, v66]
+        o5 = (
+            (((((((v4 * theta11_hat) + (v23 * p1_hat)) + (v24 * p2_hat)) - (k_d * v25)) + ((v16 *
+            p3_hat) * v18)) - ((v11 * theta12_hat) / K2)) + v27) + v28
+        )
+        o6 = (
+            (((((((v4 * theta21_hat) + (v23 * p2_hat)) + (v24 * p1_hat)) - (k_d * v29)) + ((v11 *
+            theta22_hat) / K2)) - ((v15 * p3_hat) * v18)) + v28) - v27
+        )
+        return [v4, v5, o2, v15, v16, o5, o6, v58]
 
     return statements
 

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 31b197a41cacf9a8
+Model inputs digest: 6be0a6ee1715a60b
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "31b197a41cacf9a8"
+DIGEST = "6be0a6ee1715a60b"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_kanayama.c", "diffdrive_kanayama.h", "diffdrive_kanayama.pc.in", "diffdrive_kanayama_batch.c", "diffdrive_kanayama_casadi.json", "diffdrive_kanayama_pymodule.c")
-CONTENTS = "536baf4c6fe9a744"
+CONTENTS = "5856e18d538a1d80"
 
 ROBOT_NAME = "diffdrive"
 
@@ -203,21 +203,21 @@ OPERATION_COUNTS = {
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 65,
+    "plant_rhs": 59,
     "errors": 11,
     "nu_c": 27,
     "nu_c_dot": 48,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 97,
-    "theta_hat_dot": 42,
+    "tau": 87,
+    "theta_hat_dot": 39,
     "p_hat_dot": 78,
     "S_hat": 7,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 196,
-    "closed_loop_outputs": 208,
+    "closed_loop_rhs": 173,
+    "closed_loop_outputs": 182,
     "V2": 123,
 }
 
@@ -887,30 +887,27 @@ def _plant_rhs_statements(_k):
         _, _, phi, _, _, nu1, nu2 = state
         tau_r, tau_l = tau
         b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-        v0 = nu1 * r
-        v1 = _cos(phi)
-        v2 = nu2 * r
-        v3 = _sin(phi)
-        v4 = 2.0 * b
-        v5 = (v0 / v4) - (v2 / v4)
-        v6 = d * m_c
-        v7 = r * r
-        v8 = 0.25 * (m_c * v7)
-        v9 = b * b
-        v10 = (I_m * v7) / (2.0 * v9)
-        v11 = 4.0 * v9
-        v12 = (I_c * v7) / v11
-        v13 = ((m_c * (d * d)) * v7) / v11
-        v14 = ((((I_w + (m_w * v7)) + v8) + v10) + v12) + v13
-        v15 = _sqrt(v14)
-        v16 = (tau_r - ((((v6 * nu2) * v5) * v7) / v4)) / v15
-        v17 = (((v8 - v10) - v12) - v13) / v15
-        v18 = _sqrt((v14 - (v17 * v17)))
-        v19 = (((tau_l + ((((v6 * nu1) * v5) * v7) / v4)) - (v17 * v16)) / v18) / v18
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o5 = ((v16 - (v17 * v19)) / v15)
-        return [o0, o1, v5, nu1, nu2, o5, v19]
+        v0 = r * (nu1 + nu2)
+        v1 = 2.0 * b
+        v2 = (r * (nu1 - nu2)) / v1
+        v3 = d * m_c
+        v4 = r * r
+        v5 = 0.25 * (m_c * v4)
+        v6 = b * b
+        v7 = (I_m * v4) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_c * v4) / v8
+        v10 = ((m_c * (d * d)) * v4) / v8
+        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
+        v12 = _sqrt(v11)
+        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
+        v14 = (((v5 - v7) - v9) - v10) / v12
+        v15 = _sqrt((v11 - (v14 * v14)))
+        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        o0 = (0.5 * (v0 * (_cos(phi))))
+        o1 = (0.5 * (v0 * (_sin(phi))))
+        o5 = ((v13 - (v14 * v16)) / v12)
+        return [o0, o1, v2, nu1, nu2, o5, v16]
 
     return statements
 
@@ -1127,20 +1124,20 @@ def _nu_c_dot_statements(_k):
         K1, K2, K3, _, _, _, r_n, b_n = design
         v0 = phi - phi_r
         v1 = _cos(v0)
-        v2 = y_r - y
-        v3 = _cos(phi)
-        v4 = x_r - x
-        v5 = _sin(phi)
-        v6 = (v2 * v3) - (v4 * v5)
+        v2 = _cos(phi)
+        v3 = _sin(phi)
+        v4 = y_r - y
+        v5 = x_r - x
+        v6 = (v4 * v2) - (v5 * v3)
         v7 = _sin(v0)
         v8 = w_r - phi_dot
         v9 = (
-            (K1 * ((((v1 * v_r) + (v6 * phi_dot)) - (x_dot * v3)) - (y_dot * v5))) + ((v_r * (v7 *
+            (K1 * (((v1 * v_r) - ((x_dot * v2) + (y_dot * v3))) + (v6 * phi_dot))) + ((v_r * (v7 *
             v8)) + (v1 * v_r_dot))
         )
         v10 = (
-            b_n * ((w_r_dot + (K3 * (v1 * v8))) + ((v_r * (K2 * ((((x_dot * v5) - (((v4 * v3) + (v2
-            * v5)) * phi_dot)) - (v7 * v_r)) - (y_dot * v3)))) + ((K2 * v6) * v_r_dot)))
+            b_n * ((w_r_dot + (K3 * (v1 * v8))) + (((K2 * v6) * v_r_dot) - (v_r * (K2 * ((((y_dot *
+            v2) - (x_dot * v3)) + (((v5 * v2) + (v4 * v3)) * phi_dot)) + (v7 * v_r))))))
         )
         o0 = ((v9 + v10) / r_n)
         o1 = ((v9 - v10) / r_n)
@@ -1354,45 +1351,41 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, k_d, _, _, r_n, b_n = design
-        v0 = phi - phi_r
-        v1 = _cos(v0)
-        v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
-        v8 = _sin(v0)
-        v9 = w_r - phi_dot
-        v10 = (
-            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
-            (v1 * v_r_dot))
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (v2 * v1) - (v0 * v3)
+        v9 = _sin(v5)
+        v10 = w_r - phi_dot
+        v11 = (
+            (K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) + (v8 * phi_dot))) + ((v_r * (v9 * v10)) +
+            (v6 * v_r_dot))
         )
-        v11 = (v5 * v4) + (v3 * v6)
-        v12 = K2 * v7
+        v12 = K2 * v8
         v13 = (
-            b_n * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 * phi_dot)) -
-            (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
+            b_n * ((w_r_dot + (K3 * (v6 * v10))) + ((v12 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v9 * v_r))))))
         )
-        v14 = (v10 + v13) / r_n
-        v15 = (v10 - v13) / r_n
-        v16 = (K1 * v11) + v2
-        v17 = b_n * ((w_r - (K3 * v8)) + (v12 * v_r))
+        v14 = (v11 + v13) / r_n
+        v15 = (v11 - v13) / r_n
+        v16 = (K1 * v4) + v7
+        v17 = b_n * ((w_r - (K3 * v9)) + (v12 * v_r))
         v18 = (v16 + v17) / r_n
         v19 = (v16 - v17) / r_n
-        v20 = x - x_r
-        v21 = y - y_r
-        v22 = (
-            ((((((v14 * p1_hat) + (v15 * p2_hat)) - (k_d * (nu1 - v18))) + ((v19 * p3_hat) *
-            phi_dot)) - ((theta11_hat * v20) * v4)) - ((theta11_hat * v21) * v6)) - ((theta12_hat *
-            v8) / K2)
+        o0 = (
+            (((((v4 * theta11_hat) + (v14 * p1_hat)) + (v15 * p2_hat)) - (k_d * (nu1 - v18))) +
+            ((v19 * p3_hat) * phi_dot)) - ((v9 * theta12_hat) / K2)
         )
-        v23 = (
-            ((((((v14 * p2_hat) + (v15 * p1_hat)) - (k_d * (nu2 - v19))) + ((theta22_hat * v8) /
-            K2)) - ((v18 * p3_hat) * phi_dot)) - ((theta21_hat * v20) * v4)) - ((theta21_hat * v21)
-            * v6)
+        o1 = (
+            (((((v4 * theta21_hat) + (v14 * p2_hat)) + (v15 * p1_hat)) - (k_d * (nu2 - v19))) + ((v9
+            * theta22_hat) / K2)) - ((v18 * p3_hat) * phi_dot)
         )
-        return [v22, v23]
+        return [o0, o1]
 
     return statements
 
@@ -1481,17 +1474,19 @@ def _theta_hat_dot_statements(_k):
         v1 = _cos(phi)
         v2 = y_r - y
         v3 = _sin(phi)
-        v4 = phi - phi_r
-        v5 = (K1 * ((v0 * v1) + (v2 * v3))) + ((_cos(v4)) * v_r)
-        v6 = _sin(v4)
-        v7 = b_n * ((w_r - (K3 * v6)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
-        v8 = lambda_ * (nu1 - ((v5 + v7) / r_n))
-        v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
-        v10 = lambda_ * (nu2 - ((v5 - v7) / r_n))
-        o0 = (v8 * v9)
-        o1 = ((v8 * v6) / K2)
-        o2 = (v10 * v9)
-        o3 = (-((v10 * v6) / K2))
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = v4 * lambda_
+        v6 = phi - phi_r
+        v7 = (K1 * v4) + ((_cos(v6)) * v_r)
+        v8 = _sin(v6)
+        v9 = b_n * ((w_r - (K3 * v8)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
+        v10 = nu1 - ((v7 + v9) / r_n)
+        v11 = v8 * lambda_
+        v12 = nu2 - ((v7 - v9) / r_n)
+        o0 = (-(v5 * v10))
+        o1 = ((v11 * v10) / K2)
+        o2 = (-(v5 * v12))
+        o3 = (-((v11 * v12) / K2))
         return [o0, o1, o2, o3]
 
     return statements
@@ -1574,26 +1569,26 @@ def _p_hat_dot_statements(_k):
         v0 = phi - phi_r
         v1 = _cos(v0)
         v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
+        v3 = _cos(phi)
+        v4 = _sin(phi)
+        v5 = y_r - y
+        v6 = x_r - x
+        v7 = (v5 * v3) - (v6 * v4)
         v8 = _sin(v0)
         v9 = w_r - phi_dot
         v10 = (
-            (K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8 * v9)) +
+            (K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v_r * (v8 * v9)) +
             (v1 * v_r_dot))
         )
-        v11 = (v5 * v4) + (v3 * v6)
-        v12 = K2 * v7
+        v11 = K2 * v7
+        v12 = (v6 * v3) + (v5 * v4)
         v13 = (
-            b_n * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v11 * phi_dot)) -
-            (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))
+            b_n * ((w_r_dot + (K3 * (v1 * v9))) + ((v11 * v_r_dot) - (v_r * (K2 * ((((y_dot * v3) -
+            (x_dot * v4)) + (v12 * phi_dot)) + (v8 * v_r))))))
         )
         v14 = gamma * ((v10 + v13) / r_n)
-        v15 = (K1 * v11) + v2
-        v16 = b_n * ((w_r - (K3 * v8)) + (v12 * v_r))
+        v15 = (K1 * v12) + v2
+        v16 = b_n * ((w_r - (K3 * v8)) + (v11 * v_r))
         v17 = (v15 + v16) / r_n
         v18 = nu1 - v17
         v19 = gamma * ((v10 - v13) / r_n)
@@ -1942,33 +1937,33 @@ def _closed_loop_rhs_pre_statements(_k):
     def statements(params):
         b, d, r, m_c, m_w, I_c, I_w, I_m, _, K2, K3, k_d, gamma, lambda_, r_n, b_n = params
         v0 = 2.0 * b
-        v1 = r / v0
-        v2 = 1.0 / K2
-        v3 = r * r
-        v4 = ((d * m_c) * v3) / v0
-        v5 = lambda_ / K2
-        v6 = 0.25 * (m_c * v3)
-        v7 = b * b
-        v8 = (I_m * v3) / (2.0 * v7)
-        v9 = 4.0 * v7
-        v10 = (I_c * v3) / v9
-        v11 = ((m_c * (d * d)) * v3) / v9
-        v12 = ((((I_w + (m_w * v3)) + v6) + v8) + v10) + v11
-        v13 = _sqrt(v12)
-        v14 = (((v6 - v8) - v10) - v11) / v13
+        v1 = 1.0 / K2
+        v2 = r * r
+        v3 = ((d * m_c) * v2) / v0
+        v4 = lambda_ / K2
+        v5 = 0.25 * (m_c * v2)
+        v6 = b * b
+        v7 = (I_m * v2) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_c * v2) / v8
+        v10 = ((m_c * (d * d)) * v2) / v8
+        v11 = ((((I_w + (m_w * v2)) + v5) + v7) + v9) + v10
+        v12 = _sqrt(v11)
+        v13 = (((v5 - v7) - v9) - v10) / v12
         o0 = (0.5 * r)
-        o2 = (-v1)
-        o3 = (-K3)
-        o4 = (1.0 / r_n)
-        o5 = (-b_n)
-        o6 = (-k_d)
-        o7 = (-v2)
-        o9 = (-v4)
-        o12 = (-v5)
+        o1 = (r / v0)
+        o2 = (-K3)
+        o3 = (1.0 / r_n)
+        o4 = (-b_n)
+        o5 = (-k_d)
+        o6 = (-v1)
+        o8 = (-v3)
+        o10 = (-lambda_)
+        o12 = (-v4)
         o13 = (-gamma)
-        o15 = (1.0 / v13)
-        o16 = (1.0 / (_sqrt((v12 - (v14 * v14)))))
-        return [o0, v1, o2, o3, o4, o5, o6, o7, v2, o9, v4, v5, o12, o13, v14, o15, o16]
+        o15 = (1.0 / v12)
+        o16 = (1.0 / (_sqrt((v11 - (v13 * v13)))))
+        return [o0, o1, o2, o3, o4, o5, o6, v1, o8, v3, o10, v4, o12, o13, v13, o15, o16]
 
     return statements
 
@@ -1984,68 +1979,61 @@ def _closed_loop_rhs_core_statements(_k):
             theta22_hat, p1_hat, p2_hat, p3_hat
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
-        _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, lambda_, _, b_n = params
+        _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, _, _, b_n = params
         h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16 = pre
-        v0 = h0 * nu1
+        v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = h0 * nu2
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu1) + (h2 * nu2)
-        v7 = x_r - x_
-        v8 = y_r - y
-        v9 = (v7 * v1) + (v8 * v4)
-        v10 = _cos(phi_r)
-        v11 = _sin(phi_r)
-        v12 = (v1 * v10) + (v4 * v11)
-        v13 = v12 * v_r
-        v14 = (K1 * v9) + v13
-        v15 = (v10 * v4) - (v1 * v11)
-        v16 = (v8 * v1) - (v7 * v4)
-        v17 = K2 * v16
-        v18 = (w_r + (h3 * v15)) + (v17 * v_r)
-        v19 = h4 * (v14 + (b_n * v18))
-        v20 = nu1 - v19
-        v21 = w_r - v6
-        v22 = (
-            (K1 * (((v13 + (v16 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r * (v15 * v21)) + (v12 *
-            v_r_dot))
+        v2 = _sin(phi)
+        v3 = h1 * (nu1 - nu2)
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = (v4 * v1) + (v5 * v2)
+        v7 = _cos(phi_r)
+        v8 = _sin(phi_r)
+        v9 = (v1 * v7) + (v2 * v8)
+        v10 = v9 * v_r
+        v11 = (K1 * v6) + v10
+        v12 = (v7 * v2) - (v1 * v8)
+        v13 = (v5 * v1) - (v4 * v2)
+        v14 = K2 * v13
+        v15 = (w_r + (h2 * v12)) + (v14 * v_r)
+        v16 = h3 * (v11 + (b_n * v15))
+        v17 = nu1 - v16
+        v18 = w_r - v3
+        v19 = (K1 * ((v10 - v0) + (v13 * v3))) + ((v_r * (v12 * v18)) + (v9 * v_r_dot))
+        v20 = (
+            (w_r_dot - (h2 * (v9 * v18))) + ((v14 * v_r_dot) - (v_r * (K2 * ((v6 * v3) + (v12 *
+            v_r)))))
         )
-        v23 = (
-            (w_r_dot - (h3 * (v12 * v21))) + ((v_r * (K2 * ((((v3 * v4) - (v9 * v6)) - (v15 * v_r))
-            - (v5 * v1)))) + (v17 * v_r_dot))
+        v21 = h3 * (v19 + (b_n * v20))
+        v22 = h3 * (v19 + (h4 * v20))
+        v23 = h3 * (v11 + (h4 * v15))
+        v24 = (
+            (((((((v6 * theta11_hat) + (h5 * v17)) + (v21 * p1_hat)) + (v22 * p2_hat)) + ((h6 * v12)
+            * theta12_hat)) + ((v23 * p3_hat) * v3)) + ((h8 * nu2) * v3)) * h15
         )
-        v24 = h4 * (v22 + (b_n * v23))
-        v25 = h4 * (v22 + (h5 * v23))
-        v26 = h4 * (v14 + (h5 * v18))
-        v27 = x_ - x_r
-        v28 = y - y_r
-        v29 = (
-            ((((((h6 * v20) + (v24 * p1_hat)) + (v25 * p2_hat)) + ((h7 * theta12_hat) * v15)) +
-            ((v26 * p3_hat) * v6)) - ((theta11_hat * v27) * v1)) - ((theta11_hat * v28) * v4)
+        v25 = nu2 - v23
+        v26 = (
+            (((((((v6 * theta21_hat) + (h5 * v25)) + (v21 * p2_hat)) + (v22 * p1_hat)) + ((h7 * v12)
+            * theta22_hat)) - ((v16 * p3_hat) * v3)) + ((h9 * nu1) * v3)) - (h14 * v24)
         )
-        v30 = (v29 + ((h9 * nu2) * v6)) * h15
-        v31 = nu2 - v26
-        v32 = (
-            ((((((h6 * v31) + (v24 * p2_hat)) + (v25 * p1_hat)) + ((h8 * theta22_hat) * v15)) -
-            ((v19 * p3_hat) * v6)) - ((theta21_hat * v27) * v1)) - ((theta21_hat * v28) * v4)
-        )
-        v33 = (((v32 + ((h10 * nu1) * v6)) - (h14 * v30)) * h16) * h16
-        v34 = (v27 * v1) + (v28 * v4)
-        v35 = h13 * v24
-        v36 = h13 * v25
-        o5 = ((v30 - (h14 * v33)) * h15)
-        o7 = (v_r * v10)
-        o8 = (v_r * v11)
-        o10 = ((lambda_ * v20) * v34)
-        o11 = ((h11 * v20) * v15)
-        o12 = ((lambda_ * v31) * v34)
-        o13 = ((h12 * v31) * v15)
-        o14 = ((v35 * v20) + (v36 * v31))
-        o15 = ((v35 * v31) + (v36 * v20))
-        o16 = ((((h13 * v26) * v6) * v20) + (((gamma * v19) * v6) * v31))
-        return [v3, v5, v6, nu1, nu2, o5, v33, o7, o8, w_r, o10, o11, o12, o13, o14, o15, o16]
+        v27 = (v26 * h16) * h16
+        v28 = v6 * h10
+        v29 = h13 * v21
+        v30 = h13 * v22
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o5 = ((v24 - (h14 * v27)) * h15)
+        o7 = (v_r * v7)
+        o8 = (v_r * v8)
+        o10 = (v28 * v17)
+        o11 = ((h11 * v12) * v17)
+        o12 = (v28 * v25)
+        o13 = ((h12 * v12) * v25)
+        o14 = ((v29 * v17) + (v30 * v25))
+        o15 = ((v29 * v25) + (v30 * v17))
+        o16 = ((((h13 * v23) * v3) * v17) + (((gamma * v16) * v3) * v25))
+        return [o0, o1, v3, nu1, nu2, o5, v27, o7, o8, w_r, o10, o11, o12, o13, o14, o15, o16]
 
     return statements
 
@@ -2152,71 +2140,65 @@ def _closed_loop_outputs_statements(_k):
         v12 = b_n * ((w_r - (K3 * v10)) + (v11 * v_r))
         v13 = (v9 + v12) / r_n
         v14 = (v9 - v12) / r_n
-        v15 = nu1 * r
-        v16 = 2.0 * b
-        v17 = nu2 * r
-        v18 = (v15 / v16) - (v17 / v16)
-        v19 = (0.5 * (v15 * v1)) + (0.5 * (v17 * v1))
-        v20 = (0.5 * (v15 * v3)) + (0.5 * (v17 * v3))
-        v21 = w_r - v18
-        v22 = (
-            (K1 * (((v8 + (v5 * v18)) - (v19 * v1)) - (v20 * v3))) + ((v_r * (v10 * v21)) + (v7 *
+        v15 = 2.0 * b
+        v16 = (r * (nu1 - nu2)) / v15
+        v17 = w_r - v16
+        v18 = (
+            (K1 * ((v8 - (0.5 * (r * (nu1 + nu2)))) + (v5 * v16))) + ((v_r * (v10 * v17)) + (v7 *
             v_r_dot))
         )
-        v23 = (
-            b_n * ((w_r_dot + (K3 * (v7 * v21))) + ((v_r * (K2 * ((((v19 * v3) - (v4 * v18)) - (v10
-            * v_r)) - (v20 * v1)))) + (v11 * v_r_dot)))
+        v19 = (
+            b_n * ((w_r_dot + (K3 * (v7 * v17))) + ((v11 * v_r_dot) - (v_r * (K2 * ((v4 * v16) +
+            (v10 * v_r))))))
         )
-        v24 = (v22 + v23) / r_n
-        v25 = (v22 - v23) / r_n
-        v26 = nu1 - v13
-        v27 = x_ - x_r
-        v28 = y - y_r
-        v29 = (
-            ((((((v24 * p1_hat) + (v25 * p2_hat)) - (k_d * v26)) + ((v14 * p3_hat) * v18)) -
-            ((theta11_hat * v27) * v1)) - ((theta11_hat * v28) * v3)) - ((theta12_hat * v10) / K2)
-        )
-        v30 = nu2 - v14
+        v20 = (v18 + v19) / r_n
+        v21 = (v18 - v19) / r_n
+        v22 = nu1 - v13
+        v23 = nu2 - v14
+        v24 = r * r
+        v25 = I_c * v24
+        v26 = b * b
+        v27 = m_c * v26
+        v28 = m_c * (d * d)
+        v29 = v28 * v24
+        v30 = 4.0 * v26
         v31 = (
-            ((((((v24 * p2_hat) + (v25 * p1_hat)) - (k_d * v30)) + ((theta22_hat * v10) / K2)) -
-            ((v13 * p3_hat) * v18)) - ((theta21_hat * v27) * v1)) - ((theta21_hat * v28) * v3)
+            p1_hat - ((((((v25 + ((2.0 * I_m) * v24)) + ((4.0 * I_w) * v26)) + (v27 * v24)) + v29) +
+            (((4.0 * m_w) * v26) * v24)) / v30)
         )
-        v32 = r * r
-        v33 = I_c * v32
-        v34 = b * b
-        v35 = m_c * v34
-        v36 = m_c * (d * d)
-        v37 = v36 * v32
-        v38 = 4.0 * v34
-        v39 = (
-            p1_hat - ((((((v33 + ((2.0 * I_m) * v32)) + ((4.0 * I_w) * v34)) + (v35 * v32)) + v37) +
-            (((4.0 * m_w) * v34) * v32)) / v38)
+        v32 = (p2_hat - ((v24 * (((((-2.0) * I_m) - I_c) + v27) - v28)) / v30))
+        v33 = (p3_hat - (((d * m_c) * v24) / v15))
+        v34 = 0.5 * r
+        v35 = (theta11_hat - v34)
+        v36 = r / v15
+        v37 = (theta12_hat - v36)
+        v38 = (theta21_hat - v34)
+        v39 = (theta22_hat - v36)
+        v40 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v31 * v31) + (v32 *
+            v32)) + (v33 * v33)) / (2.0 * gamma))) + (((((v35 * v35) + (v37 * v37)) + (v38 * v38)) +
+            (v39 * v39)) / (2.0 * lambda_))
         )
-        v40 = (p2_hat - ((v32 * (((((-2.0) * I_m) - I_c) + v35) - v36)) / v38))
-        v41 = (p3_hat - (((d * m_c) * v32) / v16))
-        v42 = 0.5 * r
-        v43 = (theta11_hat - v42)
-        v44 = r / v16
-        v45 = (theta12_hat - v44)
-        v46 = (theta21_hat - v42)
-        v47 = (theta22_hat - v44)
-        v48 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v39 * v39) + (v40 *
-            v40)) + (v41 * v41)) / (2.0 * gamma))) + (((((v43 * v43) + (v45 * v45)) + (v46 * v46)) +
-            (v47 * v47)) / (2.0 * lambda_))
-        )
-        v49 = 0.25 * (m_c * v32)
-        v50 = (I_m * v32) / (2.0 * v34)
-        v51 = v33 / v38
-        v52 = v37 / v38
-        v53 = ((((I_w + (m_w * v32)) + v49) + v50) + v51) + v52
-        v54 = ((v49 - v50) - v51) - v52
+        v41 = 0.25 * (m_c * v24)
+        v42 = (I_m * v24) / (2.0 * v26)
+        v43 = v25 / v30
+        v44 = v29 / v30
+        v45 = ((((I_w + (m_w * v24)) + v41) + v42) + v43) + v44
+        v46 = ((v41 - v42) - v43) - v44
         o2 = (phi_r - phi)
-        o7 = (
-            (v48 + (0.5 * (v26 * ((v26 * v53) + (v30 * v54))))) + (0.5 * (v30 * ((v26 * v54) + (v30
-            * v53))))
+        o5 = (
+            (((((v4 * theta11_hat) + (v20 * p1_hat)) + (v21 * p2_hat)) - (k_d * v22)) + ((v14 *
+            p3_hat) * v16)) - ((v10 * theta12_hat) / K2)
         )
-        return [v4, v5, o2, v13, v14, v29, v31, o7]
+        o6 = (
+            (((((v4 * theta21_hat) + (v20 * p2_hat)) + (v21 * p1_hat)) - (k_d * v23)) + ((v10 *
+            theta22_hat) / K2)) - ((v13 * p3_hat) * v16)
+        )
+        o7 = (
+            (v40 + (0.5 * (v22 * ((v22 * v45) + (v23 * v46))))) + (0.5 * (v23 * ((v22 * v46) + (v23
+            * v45))))
+        )
+        return [v4, v5, o2, v13, v14, o5, o6, o7]
 
     return statements
 

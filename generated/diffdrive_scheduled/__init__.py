@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 31b197a41cacf9a8
+Model inputs digest: 6be0a6ee1715a60b
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_scheduled"
-DIGEST = "31b197a41cacf9a8"
+DIGEST = "6be0a6ee1715a60b"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_scheduled.c", "diffdrive_scheduled.h", "diffdrive_scheduled.pc.in", "diffdrive_scheduled_batch.c", "diffdrive_scheduled_casadi.json", "diffdrive_scheduled_pymodule.c")
-CONTENTS = "4d16e53b27af251d"
+CONTENTS = "36547b90f5199032"
 
 ROBOT_NAME = "diffdrive"
 
@@ -210,22 +210,22 @@ OPERATION_COUNTS = {
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 65,
+    "plant_rhs": 59,
     "errors": 11,
     "nu_c": 75,
     "nu_c_dot": 218,
     "dV1_dq": 380,
     "a_hat_dot": 99,
-    "tau": 626,
-    "theta_hat_dot": 454,
+    "tau": 260,
+    "theta_hat_dot": 93,
     "p_hat_dot": 241,
     "S_hat": 7,
     "reference_rhs": 10,
     "a_true": 2,
     "V1": 40,
     "projection_bounds": 1,
-    "closed_loop_rhs": 727,
-    "closed_loop_outputs": 750,
+    "closed_loop_rhs": 348,
+    "closed_loop_outputs": 373,
     "V2": 190,
 }
 
@@ -897,30 +897,27 @@ def _plant_rhs_statements(_k):
         _, _, phi, _, _, nu1, nu2 = state
         tau_r, tau_l = tau
         b, d, r, m_c, m_w, I_c, I_w, I_m = physical
-        v0 = nu1 * r
-        v1 = _cos(phi)
-        v2 = nu2 * r
-        v3 = _sin(phi)
-        v4 = 2.0 * b
-        v5 = (v0 / v4) - (v2 / v4)
-        v6 = d * m_c
-        v7 = r * r
-        v8 = 0.25 * (m_c * v7)
-        v9 = b * b
-        v10 = (I_m * v7) / (2.0 * v9)
-        v11 = 4.0 * v9
-        v12 = (I_c * v7) / v11
-        v13 = ((m_c * (d * d)) * v7) / v11
-        v14 = ((((I_w + (m_w * v7)) + v8) + v10) + v12) + v13
-        v15 = _sqrt(v14)
-        v16 = (tau_r - ((((v6 * nu2) * v5) * v7) / v4)) / v15
-        v17 = (((v8 - v10) - v12) - v13) / v15
-        v18 = _sqrt((v14 - (v17 * v17)))
-        v19 = (((tau_l + ((((v6 * nu1) * v5) * v7) / v4)) - (v17 * v16)) / v18) / v18
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o5 = ((v16 - (v17 * v19)) / v15)
-        return [o0, o1, v5, nu1, nu2, o5, v19]
+        v0 = r * (nu1 + nu2)
+        v1 = 2.0 * b
+        v2 = (r * (nu1 - nu2)) / v1
+        v3 = d * m_c
+        v4 = r * r
+        v5 = 0.25 * (m_c * v4)
+        v6 = b * b
+        v7 = (I_m * v4) / (2.0 * v6)
+        v8 = 4.0 * v6
+        v9 = (I_c * v4) / v8
+        v10 = ((m_c * (d * d)) * v4) / v8
+        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
+        v12 = _sqrt(v11)
+        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
+        v14 = (((v5 - v7) - v9) - v10) / v12
+        v15 = _sqrt((v11 - (v14 * v14)))
+        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        o0 = (0.5 * (v0 * (_cos(phi))))
+        o1 = (0.5 * (v0 * (_sin(phi))))
+        o5 = ((v13 - (v14 * v16)) / v12)
+        return [o0, o1, v2, nu1, nu2, o5, v16]
 
     return statements
 
@@ -1206,27 +1203,27 @@ def _nu_c_dot_statements(_k):
         v48 = (v2 + v9) + v47
         v49 = w_r - phi_dot
         v50 = k_sigma * v42
-        v51 = (((x_dot * v6) - (v7 * phi_dot)) - (v29 * v_r)) - (y_dot * v4)
-        v52 = ((sigma * (K4 * v51)) + (v14 * v50)) / (1.0 + (v15 * v15))
+        v51 = (((y_dot * v4) - (x_dot * v6)) + (v7 * phi_dot)) + (v29 * v_r)
+        v52 = ((v14 * v50) - (sigma * (K4 * v51))) / (1.0 + (v15 * v15))
         v53 = 2.0 * v52
         v54 = (_cos(v18)) * (v49 + v53)
         v55 = (0.5 * v49) + v52
         v56 = (
-            (w_r_dot + (K3 * v54)) + ((v28 * ((v_r * (K2 * v51)) + (v20 * v_r_dot))) + (v21 *
+            (w_r_dot + (K3 * v54)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 *
             (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
             (v22 * v53))))
         )
-        v57 = (v34 * (v32 * ((2.0 * v13) * v51))) + (v33 * ((2.0 * sigma) * v50))
+        v57 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
         v58 = (2.0 * w_r) * w_r_dot
         v59 = (
             (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
-            - ((v36 / v35) * v57))) + ((((v42 * (k_sigma * (v37 * v51))) + (v38 * (((v58 / v40) -
-            ((v41 / v40) * v58)) - v50))) / v35) - ((v43 / v35) * v57))
+            - ((v36 / v35) * v57))) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50)) - (v42
+            * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v57))
         )
         v60 = (
-            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * (((v2 + (v13 * phi_dot)) - (x_dot *
-            v4)) - (y_dot * v6))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 *
-            v50)) + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
+            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * ((v2 - ((x_dot * v4) + (y_dot * v6)))
+            + (v13 * phi_dot))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 * v50))
+            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
         )
         v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
         v62 = 1.0 + (((v37 * v7) * sigma) / v35)
@@ -1604,20 +1601,20 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, K4, K5, k_sigma, omega_0, k_d, gamma1, gamma2, _, _, delta = design
-        v0 = phi - phi_r
-        v1 = _cos(v0)
-        v2 = v1 * v_r
-        v3 = x_r - x
-        v4 = _cos(phi)
-        v5 = y_r - y
-        v6 = _sin(phi)
-        v7 = (v3 * v4) + (v5 * v6)
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
         v8 = 1.0 + (K5 * sigma)
-        v9 = (K1 * v7) / v8
+        v9 = (K1 * v4) / v8
         v10 = (-2.0) * K4
         v11 = v10 * sigma
         v12 = phi_r - phi
-        v13 = (v5 * v4) - (v3 * v6)
+        v13 = (v2 * v1) - (v0 * v3)
         v14 = K4 * v13
         v15 = v14 * sigma
         v16 = _atan(v15)
@@ -1633,7 +1630,7 @@ def _tau_statements(_k):
         v26 = (v22 * v24) / v25
         v27 = _cos(v17)
         v28 = v26 + v27
-        v29 = _sin(v0)
+        v29 = _sin(v5)
         v30 = v10 * v29
         v31 = v30 * sigma
         v32 = K4 * K4
@@ -1652,165 +1649,58 @@ def _tau_statements(_k):
         v45 = v11 * v44
         v46 = K2 * v35
         v47 = (v45 * v19) / v46
-        v48 = (v2 + v9) + v47
+        v48 = (v7 + v9) + v47
         v49 = w_r - phi_dot
         v50 = k_sigma * v42
-        v51 = (((x_dot * v6) - (v7 * phi_dot)) - (v29 * v_r)) - (y_dot * v4)
-        v52 = ((sigma * (K4 * v51)) + (v14 * v50)) / (1.0 + (v15 * v15))
+        v51 = (((y_dot * v1) - (x_dot * v3)) + (v4 * phi_dot)) + (v29 * v_r)
+        v52 = ((v14 * v50) - (sigma * (K4 * v51))) / (1.0 + (v15 * v15))
         v53 = 2.0 * v52
         v54 = (_cos(v18)) * (v49 + v53)
         v55 = (0.5 * v49) + v52
         v56 = (
-            (w_r_dot + (K3 * v54)) + ((v28 * ((v_r * (K2 * v51)) + (v20 * v_r_dot))) + (v21 *
+            (w_r_dot + (K3 * v54)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 *
             (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
             (v22 * v53))))
         )
-        v57 = (v34 * (v32 * ((2.0 * v13) * v51))) + (v33 * ((2.0 * sigma) * v50))
+        v57 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
         v58 = (2.0 * w_r) * w_r_dot
         v59 = (
-            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
-            - ((v36 / v35) * v57))) + ((((v42 * (k_sigma * (v37 * v51))) + (v38 * (((v58 / v40) -
-            ((v41 / v40) * v58)) - v50))) / v35) - ((v43 / v35) * v57))
+            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v6 * v49))))) + (v31 * v_r_dot)) / v35)
+            - ((v36 / v35) * v57))) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50)) - (v42
+            * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v57))
         )
         v60 = (
-            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * (((v2 + (v13 * phi_dot)) - (x_dot *
-            v4)) - (y_dot * v6))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 *
-            v50)) + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
+            (((v_r * (v29 * v49)) + (v6 * v_r_dot)) + (((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3)))
+            + (v13 * phi_dot))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 * v50))
+            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
         )
-        v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
-        v62 = 1.0 + (((v37 * v7) * sigma) / v35)
-        v63 = (1.0 - (a2_hat / delta))
-        v64 = (
-            ((((gamma2 * v62) * v44) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v63 * v63) *
-            (1.0 + (((((gamma2 * gamma2) * (v62 * v62)) * (v44 * v44)) * (v19 * v19)) / (K2 *
+        v61 = (v48 * ((v4 * gamma1) * v48)) + (a1_hat * v60)
+        v62 = (v37 * v4) * sigma
+        v63 = 1.0 + (v62 / v35)
+        v64 = (1.0 - (a2_hat / delta))
+        v65 = (
+            ((((gamma2 * v63) * v44) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v64 * v64) *
+            (1.0 + (((((gamma2 * gamma2) * (v63 * v63)) * (v44 * v44)) * (v19 * v19)) / (K2 *
             K2))))))
         )
-        v65 = (v44 * v64) + (a2_hat * v59)
-        v66 = v61 + v65
-        v67 = v61 - v65
-        v68 = a1_hat * v48
-        v69 = a2_hat * v44
-        v70 = v68 + v69
-        v71 = v68 - v69
-        v72 = v32 * v34
-        v73 = x * x
-        v74 = v72 * v73
-        v75 = _sin((v12 + (2.0 * (_atan(((K4 * sigma) * v13))))))
-        v76 = x_r * x_r
-        v77 = v72 * v76
-        v78 = y * y
-        v79 = v4 * v4
-        v80 = y_r * y_r
-        v81 = (
-            ((((((v74 * v75) + (v77 * v75)) + (((v72 * v78) * v79) * v75)) + (((v72 * v80) * v79) *
-            v75)) - ((v74 * v79) * v75)) - ((v77 * v79) * v75)) + (((v11 * x) * v4) * v75)
+        v66 = (v44 * v65) + (a2_hat * v59)
+        v67 = v61 + v66
+        v68 = v61 - v66
+        v69 = a1_hat * v48
+        v70 = a2_hat * v44
+        v71 = v69 + v70
+        v72 = v69 - v70
+        v73 = (
+            ((((((v4 * theta11_hat) + (v67 * p1_hat)) + (v68 * p2_hat)) - (k_d * (nu1 - v71))) +
+            ((v72 * p3_hat) * phi_dot)) + ((theta12_hat * v19) / K2)) + (((v62 * theta12_hat) * v19)
+            / v46)
         )
-        v82 = (-2.0) * x
-        v83 = v37 * sigma
-        v84 = (
-            ((((v81 + (((v11 * y) * v6) * v75)) + ((((v82 * x_r) * v32) * v34) * v75)) + (((v83 *
-            x_r) * v4) * v75)) + (((v83 * y_r) * v6) * v75)) + (((((((-2.0) * y) * y_r) * v32) *
-            v34) * v79) * v75)
+        v74 = (
+            ((((((v4 * theta21_hat) + (v67 * p2_hat)) + (v68 * p1_hat)) - (k_d * (nu2 - v72))) -
+            ((v71 * p3_hat) * phi_dot)) - ((theta22_hat * v19) / K2)) + (((((v10 * v4) * sigma) *
+            theta22_hat) * v19) / v46)
         )
-        v85 = 2.0 * x
-        v86 = (
-            ((v84 + (((((v85 * x_r) * v32) * v34) * v79) * v75)) + ((((((v82 * y) * v32) * v34) *
-            v4) * v6) * v75)) + ((((((((-2.0) * x_r) * y_r) * v32) * v34) * v4) * v6) * v75)
-        )
-        v87 = (
-            ((v86 + ((((((v85 * y_r) * v32) * v34) * v4) * v6) * v75)) + (((((((2.0 * x_r) * y) *
-            v32) * v34) * v4) * v6) * v75)) + v75
-        )
-        v88 = (K2 * v32) * v34
-        v89 = v88 * v73
-        v90 = v88 * v76
-        v91 = 2.0 * K2
-        v92 = v91 * x
-        v93 = v92 * x_r
-        v94 = (-2.0) * K2
-        v95 = v94 * x
-        v96 = v95 * x_r
-        v97 = v91 * y
-        v98 = (
-            (((((((v89 * v79) - ((K2 + v89) + v90)) + (v90 * v79)) - ((v88 * v78) * v79)) - ((v88 *
-            v80) * v79)) + ((v93 * v32) * v34)) + (((v96 * v32) * v34) * v79)) + ((((v97 * y_r) *
-            v32) * v34) * v79)
-        )
-        v99 = v94 * x_r
-        v100 = v99 * y
-        v101 = v92 * y
-        v102 = (
-            (((v98 + (((((v95 * y_r) * v32) * v34) * v4) * v6)) + ((((v100 * v32) * v34) * v4) *
-            v6)) + ((((v101 * v32) * v34) * v4) * v6)) + ((((((v91 * x_r) * y_r) * v32) * v34) * v4)
-            * v6)
-        )
-        v103 = K2 * x_r
-        v104 = K2 * x
-        v105 = v88 * (x_r * v76)
-        v106 = v88 * (x * v73)
-        v107 = (-3.0) * K2
-        v108 = 3.0 * K2
-        v109 = (
-            (((((((v103 - v104) + v105) - v106) + ((v11 * v6) * v75)) + (v106 * v79)) - (v105 *
-            v79)) + ((((v107 * x) * v32) * v34) * v76)) + ((((v108 * x_r) * v32) * v34) * v73)
-        )
-        v110 = (v103 * v32) * v34
-        v111 = (v104 * v32) * v34
-        v112 = (
-            (((((v109 + ((v110 * v78) * v79)) + ((v110 * v80) * v79)) - ((v111 * v78) * v79)) -
-            ((v111 * v80) * v79)) + (((((v107 * x_r) * v32) * v34) * v73) * v79)) + (((((v108 * x) *
-            v32) * v34) * v76) * v79)
-        )
-        v113 = ((v94 * y_r) * v32) * v34
-        v114 = (v97 * v32) * v34
-        v115 = (
-            ((((v112 + ((((v100 * y_r) * v32) * v34) * v79)) + (((v113 * v73) * v4) * v6)) + (((v113
-            * v76) * v4) * v6)) + ((((v101 * y_r) * v32) * v34) * v79)) + (((v114 * v73) * v4) * v6)
-        )
-        v116 = ((-4.0) * K2) * x
-        v117 = 4.0 * K2
-        v118 = (
-            ((v115 + (((v114 * v76) * v4) * v6)) + ((((((v116 * x_r) * y) * v32) * v34) * v4) * v6))
-            + (((((((v117 * x) * x_r) * y_r) * v32) * v34) * v4) * v6)
-        )
-        v119 = K2 * y_r
-        v120 = K2 * y
-        v121 = (v119 * v32) * v34
-        v122 = v121 * v73
-        v123 = v121 * v76
-        v124 = (v120 * v32) * v34
-        v125 = v124 * v73
-        v126 = v124 * v76
-        v127 = (
-            (((((((((v119 - v120) + ((v83 * v4) * v75)) + v122) + v123) + ((v88 * (y_r * v80)) *
-            v79)) - v125) - v126) - ((v88 * (y * v78)) * v79)) + (v125 * v79)) + (v126 * v79)
-        )
-        v128 = (
-            (((((v127 - (v122 * v79)) - (v123 * v79)) + (((((v107 * y) * v32) * v34) * v80) * v79))
-            + (((v96 * y_r) * v32) * v34)) + (((v93 * y) * v32) * v34)) + (((((v108 * y_r) * v32) *
-            v34) * v78) * v79)
-        )
-        v129 = (v99 * v32) * v34
-        v130 = (v92 * v32) * v34
-        v131 = (
-            ((((v128 + ((((v96 * y) * v32) * v34) * v79)) + (((v129 * v78) * v4) * v6)) + (((v129 *
-            v80) * v4) * v6)) + ((((v93 * y_r) * v32) * v34) * v79)) + (((v130 * v78) * v4) * v6)
-        )
-        v132 = (
-            ((v131 + (((v130 * v80) * v4) * v6)) + ((((((v116 * y) * y_r) * v32) * v34) * v4) * v6))
-            + (((((((v117 * x_r) * y) * y_r) * v32) * v34) * v4) * v6)
-        )
-        v133 = (
-            ((((((v66 * p1_hat) + (v67 * p2_hat)) - (k_d * (nu1 - v70))) + ((v71 * p3_hat) *
-            phi_dot)) - ((theta12_hat * v87) / v102)) - (((theta11_hat * v118) * v4) / v102)) -
-            (((theta11_hat * v132) * v6) / v102)
-        )
-        v134 = (
-            ((((((v66 * p2_hat) + (v67 * p1_hat)) - (k_d * (nu2 - v71))) + ((theta22_hat * v87) /
-            v102)) - ((v70 * p3_hat) * phi_dot)) - (((theta21_hat * v118) * v4) / v102)) -
-            (((theta21_hat * v132) * v6) / v102)
-        )
-        return [v133, v134]
+        return [v73, v74]
 
     return statements
 
@@ -1897,144 +1787,40 @@ def _theta_hat_dot_statements(_k):
         a1_hat, a2_hat = a_hat
         v_r, w_r = u_r
         K1, K2, K3, K4, K5, k_sigma, omega_0, _, _, _, _, lambda_, _ = design
-        v0 = phi - phi_r
-        v1 = x_r - x
-        v2 = _cos(phi)
-        v3 = y_r - y
-        v4 = _sin(phi)
-        v5 = (-2.0) * K4
-        v6 = v5 * sigma
-        v7 = phi_r - phi
-        v8 = (v3 * v2) - (v1 * v4)
-        v9 = _atan(((K4 * v8) * sigma))
-        v10 = 2.0 * v9
-        v11 = _sin((v7 + v10))
-        v12 = (0.5 * v7) + v9
-        v13 = K4 * K4
-        v14 = sigma * sigma
-        v15 = 1.0 + ((v13 * (v8 * v8)) * v14)
-        v16 = 2.0 * K4
-        v17 = w_r * w_r
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = v4 * lambda_
+        v6 = phi - phi_r
+        v7 = (-2.0) * K4
+        v8 = phi_r - phi
+        v9 = (v2 * v1) - (v0 * v3)
+        v10 = _atan(((K4 * v9) * sigma))
+        v11 = 2.0 * v10
+        v12 = _sin((v8 + v11))
+        v13 = (0.5 * v8) + v10
+        v14 = 1.0 + (((K4 * K4) * (v9 * v9)) * (sigma * sigma))
+        v15 = 2.0 * K4
+        v16 = w_r * w_r
+        v17 = (
+            (((w_r + (K3 * v12)) + (((K2 * v9) * v_r) * ((((_sin(v11)) * (_sin(v13))) / (_cos(v13)))
+            + (_cos(v11))))) + ((((v7 * (_sin(v6))) * sigma) * v_r) / v14)) + ((((v15 * v9) *
+            k_sigma) * ((v16 / ((omega_0 * omega_0) + v16)) - sigma)) / v14)
+        )
         v18 = (
-            (((w_r + (K3 * v11)) + (((K2 * v8) * v_r) * ((((_sin(v10)) * (_sin(v12))) / (_cos(v12)))
-            + (_cos(v10))))) + ((((v5 * (_sin(v0))) * sigma) * v_r) / v15)) + ((((v16 * v8) *
-            k_sigma) * ((v17 / ((omega_0 * omega_0) + v17)) - sigma)) / v15)
+            a1_hat * ((((_cos(v6)) * v_r) + ((K1 * v4) / (1.0 + (K5 * sigma)))) + ((((v7 * sigma) *
+            v17) * v12) / (K2 * v14)))
         )
-        v19 = (
-            a1_hat * ((((_cos(v0)) * v_r) + ((K1 * ((v1 * v2) + (v3 * v4))) / (1.0 + (K5 * sigma))))
-            + (((v6 * v18) * v11) / (K2 * v15)))
-        )
-        v20 = a2_hat * v18
-        v21 = lambda_ * (nu1 - (v19 + v20))
-        v22 = K2 * x_r
-        v23 = K2 * x
-        v24 = (K2 * v13) * v14
-        v25 = x_r * x_r
-        v26 = v24 * (x_r * v25)
-        v27 = x * x
-        v28 = v24 * (x * v27)
-        v29 = _sin((v7 + (2.0 * (_atan(((K4 * sigma) * v8))))))
-        v30 = v2 * v2
-        v31 = (-3.0) * K2
-        v32 = 3.0 * K2
-        v33 = (v22 * v13) * v14
-        v34 = y * y
-        v35 = (
-            ((((((((v22 - v23) + v26) - v28) + ((v6 * v4) * v29)) + (v28 * v30)) - (v26 * v30)) +
-            ((((v31 * x) * v13) * v14) * v25)) + ((((v32 * x_r) * v13) * v14) * v27)) + ((v33 * v34)
-            * v30)
-        )
-        v36 = y_r * y_r
-        v37 = (v23 * v13) * v14
-        v38 = (
-            ((((v35 + ((v33 * v36) * v30)) - ((v37 * v34) * v30)) - ((v37 * v36) * v30)) + (((((v31
-            * x_r) * v13) * v14) * v27) * v30)) + (((((v32 * x) * v13) * v14) * v25) * v30)
-        )
-        v39 = (-2.0) * K2
-        v40 = v39 * x_r
-        v41 = v40 * y
-        v42 = ((v39 * y_r) * v13) * v14
-        v43 = 2.0 * K2
-        v44 = v43 * x
-        v45 = v44 * y
-        v46 = v43 * y
-        v47 = (v46 * v13) * v14
-        v48 = (
-            ((((v38 + ((((v41 * y_r) * v13) * v14) * v30)) + (((v42 * v27) * v2) * v4)) + (((v42 *
-            v25) * v2) * v4)) + ((((v45 * y_r) * v13) * v14) * v30)) + (((v47 * v27) * v2) * v4)
-        )
-        v49 = ((-4.0) * K2) * x
-        v50 = 4.0 * K2
-        v51 = v24 * v27
-        v52 = v24 * v25
-        v53 = v44 * x_r
-        v54 = v39 * x
-        v55 = v54 * x_r
-        v56 = (
-            (((((((v51 * v30) - ((K2 + v51) + v52)) + (v52 * v30)) - ((v24 * v34) * v30)) - ((v24 *
-            v36) * v30)) + ((v53 * v13) * v14)) + (((v55 * v13) * v14) * v30)) + ((((v46 * y_r) *
-            v13) * v14) * v30)
-        )
-        v57 = (
-            (((v56 + (((((v54 * y_r) * v13) * v14) * v2) * v4)) + ((((v41 * v13) * v14) * v2) * v4))
-            + ((((v45 * v13) * v14) * v2) * v4)) + ((((((v43 * x_r) * y_r) * v13) * v14) * v2) * v4)
-        )
-        v58 = K2 * y_r
-        v59 = K2 * y
-        v60 = v16 * sigma
-        v61 = (v58 * v13) * v14
-        v62 = v61 * v27
-        v63 = v61 * v25
-        v64 = (v59 * v13) * v14
-        v65 = v64 * v27
-        v66 = v64 * v25
-        v67 = (
-            ((((((((((v58 - v59) + ((v60 * v2) * v29)) + v62) + v63) + ((v24 * (y_r * v36)) * v30))
-            - v65) - v66) - ((v24 * (y * v34)) * v30)) + (v65 * v30)) + (v66 * v30)) - (v62 * v30)
-        )
-        v68 = (
-            ((((v67 - (v63 * v30)) + (((((v31 * y) * v13) * v14) * v36) * v30)) + (((v55 * y_r) *
-            v13) * v14)) + (((v53 * y) * v13) * v14)) + (((((v32 * y_r) * v13) * v14) * v34) * v30)
-        )
-        v69 = (v40 * v13) * v14
-        v70 = (v44 * v13) * v14
-        v71 = (
-            ((((v68 + ((((v55 * y) * v13) * v14) * v30)) + (((v69 * v34) * v2) * v4)) + (((v69 *
-            v36) * v2) * v4)) + ((((v53 * y_r) * v13) * v14) * v30)) + (((v70 * v34) * v2) * v4)
-        )
-        v72 = (
-            (((((v48 + (((v47 * v25) * v2) * v4)) + ((((((v49 * x_r) * y) * v13) * v14) * v2) * v4))
-            + (((((((v50 * x) * x_r) * y_r) * v13) * v14) * v2) * v4)) * v2) / v57) + (((((v71 +
-            (((v70 * v36) * v2) * v4)) + ((((((v49 * y) * y_r) * v13) * v14) * v2) * v4)) +
-            (((((((v50 * x_r) * y) * y_r) * v13) * v14) * v2) * v4)) * v4) / v57)
-        )
-        v73 = v13 * v14
-        v74 = v73 * v27
-        v75 = v73 * v25
-        v76 = (
-            ((((((v74 * v29) + (v75 * v29)) + (((v73 * v34) * v30) * v29)) + (((v73 * v36) * v30) *
-            v29)) - ((v74 * v30) * v29)) - ((v75 * v30) * v29)) + (((v6 * x) * v2) * v29)
-        )
-        v77 = (-2.0) * x
-        v78 = (
-            ((((v76 + (((v6 * y) * v4) * v29)) + ((((v77 * x_r) * v13) * v14) * v29)) + (((v60 *
-            x_r) * v2) * v29)) + (((v60 * y_r) * v4) * v29)) + (((((((-2.0) * y) * y_r) * v13) *
-            v14) * v30) * v29)
-        )
-        v79 = 2.0 * x
-        v80 = (
-            ((v78 + (((((v79 * x_r) * v13) * v14) * v30) * v29)) + ((((((v77 * y) * v13) * v14) *
-            v2) * v4) * v29)) + ((((((((-2.0) * x_r) * y_r) * v13) * v14) * v2) * v4) * v29)
-        )
-        v81 = (
-            ((v80 + ((((((v79 * y_r) * v13) * v14) * v2) * v4) * v29)) + (((((((2.0 * x_r) * y) *
-            v13) * v14) * v2) * v4) * v29)) + v29
-        )
-        v82 = lambda_ * (nu2 - (v19 - v20))
-        o0 = (v21 * v72)
-        o1 = ((v21 * v81) / v57)
-        o2 = (v82 * v72)
-        o3 = (-((v82 * v81) / v57))
+        v19 = a2_hat * v17
+        v20 = nu1 - (v18 + v19)
+        v21 = lambda_ * (1.0 + (((v15 * v4) * sigma) / v14))
+        v22 = nu2 - (v18 - v19)
+        o0 = (-(v5 * v20))
+        o1 = (-(((v21 * v20) * v12) / K2))
+        o2 = (-(v5 * v22))
+        o3 = (((v21 * v22) * v12) / K2)
         return [o0, o1, o2, o3]
 
     return statements
@@ -2168,27 +1954,27 @@ def _p_hat_dot_statements(_k):
         v48 = (v2 + v9) + v47
         v49 = w_r - phi_dot
         v50 = k_sigma * v42
-        v51 = (((x_dot * v6) - (v7 * phi_dot)) - (v29 * v_r)) - (y_dot * v4)
-        v52 = ((sigma * (K4 * v51)) + (v14 * v50)) / (1.0 + (v15 * v15))
+        v51 = (((y_dot * v4) - (x_dot * v6)) + (v7 * phi_dot)) + (v29 * v_r)
+        v52 = ((v14 * v50) - (sigma * (K4 * v51))) / (1.0 + (v15 * v15))
         v53 = 2.0 * v52
         v54 = (_cos(v18)) * (v49 + v53)
         v55 = (0.5 * v49) + v52
         v56 = (
-            (w_r_dot + (K3 * v54)) + ((v28 * ((v_r * (K2 * v51)) + (v20 * v_r_dot))) + (v21 *
+            (w_r_dot + (K3 * v54)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 *
             (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
             (v22 * v53))))
         )
-        v57 = (v34 * (v32 * ((2.0 * v13) * v51))) + (v33 * ((2.0 * sigma) * v50))
+        v57 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
         v58 = (2.0 * w_r) * w_r_dot
         v59 = (
             (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
-            - ((v36 / v35) * v57))) + ((((v42 * (k_sigma * (v37 * v51))) + (v38 * (((v58 / v40) -
-            ((v41 / v40) * v58)) - v50))) / v35) - ((v43 / v35) * v57))
+            - ((v36 / v35) * v57))) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50)) - (v42
+            * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v57))
         )
         v60 = (
-            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * (((v2 + (v13 * phi_dot)) - (x_dot *
-            v4)) - (y_dot * v6))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 *
-            v50)) + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
+            (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * ((v2 - ((x_dot * v4) + (y_dot * v6)))
+            + (v13 * phi_dot))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 * v50))
+            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
         )
         v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
         v62 = 1.0 + (((v37 * v7) * sigma) / v35)
@@ -2615,7 +2401,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (32 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (24 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -2624,50 +2410,42 @@ def _closed_loop_rhs_pre_statements(_k):
             gamma, lambda_, delta
         ) = params
         v0 = 2.0 * b
-        v1 = r / v0
-        v2 = K4 * K4
-        v3 = (-2.0) * K4
-        v4 = 2.0 * K4
-        v5 = K2 * v2
-        v6 = r * r
-        v7 = ((d * m_c) * v6) / v0
-        v8 = 0.25 * (m_c * v6)
-        v9 = b * b
-        v10 = (I_m * v6) / (2.0 * v9)
-        v11 = 4.0 * v9
-        v12 = (I_c * v6) / v11
-        v13 = ((m_c * (d * d)) * v6) / v11
-        v14 = ((((I_w + (m_w * v6)) + v8) + v10) + v12) + v13
-        v15 = _sqrt(v14)
-        v16 = (((v8 - v10) - v12) - v13) / v15
+        v1 = (-2.0) * K4
+        v2 = 2.0 * K4
+        v3 = 1.0 / K2
+        v4 = r * r
+        v5 = ((d * m_c) * v4) / v0
+        v6 = lambda_ / K2
+        v7 = 0.25 * (m_c * v4)
+        v8 = b * b
+        v9 = (I_m * v4) / (2.0 * v8)
+        v10 = 4.0 * v8
+        v11 = (I_c * v4) / v10
+        v12 = ((m_c * (d * d)) * v4) / v10
+        v13 = ((((I_w + (m_w * v4)) + v7) + v9) + v11) + v12
+        v14 = _sqrt(v13)
+        v15 = (((v7 - v9) - v11) - v12) / v14
         o0 = (0.5 * r)
-        o2 = (-v1)
-        o5 = (omega_0 * omega_0)
-        o6 = (v4 * k_sigma)
-        o7 = (v3 / K2)
-        o9 = (gamma2 / K2)
-        o10 = (-(1.0 / delta))
-        o11 = ((gamma2 * gamma2) / (K2 * K2))
-        o12 = (-k_d)
-        o13 = (-v5)
-        o15 = ((2.0 * K2) * v2)
-        o16 = (((-2.0) * K2) * v2)
-        o17 = (-K2)
-        o18 = (-v2)
-        o19 = ((-2.0) * v2)
-        o20 = (2.0 * v2)
-        o21 = (((-3.0) * K2) * v2)
-        o22 = ((3.0 * K2) * v2)
-        o23 = (((-4.0) * K2) * v2)
-        o24 = ((4.0 * K2) * v2)
-        o25 = (-v7)
-        o27 = (-lambda_)
-        o28 = (-gamma)
-        o30 = (1.0 / v15)
-        o31 = (1.0 / (_sqrt((v14 - (v16 * v16)))))
+        o1 = (r / v0)
+        o2 = (K4 * K4)
+        o4 = (omega_0 * omega_0)
+        o5 = (v2 * k_sigma)
+        o6 = (v1 / K2)
+        o8 = (gamma2 / K2)
+        o9 = (-(1.0 / delta))
+        o10 = ((gamma2 * gamma2) / (K2 * K2))
+        o11 = (-k_d)
+        o13 = (v2 / K2)
+        o14 = (-v3)
+        o15 = (-v5)
+        o17 = (-lambda_)
+        o18 = (-v6)
+        o20 = (-gamma)
+        o22 = (1.0 / v14)
+        o23 = (1.0 / (_sqrt((v13 - (v15 * v15)))))
         return [
-            o0, v1, o2, v2, v3, o5, o6, o7, v4, o9, o10, o11, o12, o13, v5, o15, o16, o17, o18, o19,
-            o20, o21, o22, o23, o24, o25, v7, o27, o28, v16, o30, o31
+            o0, o1, o2, v1, o4, o5, o6, v2, o8, o9, o10, o11, v3, o13, o14, o15, v5, o17, o18, v6,
+            o20, v15, o22, o23
         ]
 
     return statements
@@ -2687,226 +2465,131 @@ def _closed_loop_rhs_core_statements(_k):
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
         (
-            _, _, _, _, _, _, _, _, K1, K2, K3, K4, K5, k_sigma, _, _, gamma1, _, gamma, lambda_,
-            delta
+            _, _, _, _, _, _, _, _, K1, K2, K3, K4, K5, k_sigma, _, _, gamma1, _, gamma, _, delta
         ) = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31
+            h19, h20, h21, h22, h23
         ) = pre
-        v0 = h0 * nu1
+        v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = h0 * nu2
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu1) + (h2 * nu2)
+        v2 = _sin(phi)
+        v3 = h1 * (nu1 - nu2)
+        v4 = x_r - x_
+        v5 = y_r - y
+        v6 = (v4 * v1) + (v5 * v2)
         v7 = _cos(phi_r)
         v8 = _sin(phi_r)
-        v9 = (v1 * v7) + (v4 * v8)
+        v9 = (v1 * v7) + (v2 * v8)
         v10 = v9 * v_r
-        v11 = x_r - x_
-        v12 = y_r - y
-        v13 = (v11 * v1) + (v12 * v4)
-        v14 = 1.0 + (K5 * sigma)
-        v15 = (K1 * v13) / v14
-        v16 = h7 * sigma
-        v17 = phi_r - phi
-        v18 = (v12 * v1) - (v11 * v4)
-        v19 = K4 * v18
-        v20 = v19 * sigma
-        v21 = _atan(v20)
-        v22 = 2.0 * v21
-        v23 = v17 + v22
-        v24 = _sin(v23)
-        v25 = K2 * v18
-        v26 = v25 * v_r
-        v27 = _sin(v22)
-        v28 = (0.5 * v17) + v21
-        v29 = _sin(v28)
-        v30 = _cos(v28)
-        v31 = (v27 * v29) / v30
-        v32 = _cos(v22)
-        v33 = v31 + v32
-        v34 = v18 * h6
-        v35 = w_r * w_r
-        v36 = h5 + v35
-        v37 = v35 / v36
-        v38 = v37 - sigma
-        v39 = h3 * (v18 * v18)
-        v40 = sigma * sigma
-        v41 = 1.0 + (v39 * v40)
-        v42 = (v34 * v38) / v41
-        v43 = (v7 * v4) - (v1 * v8)
-        v44 = h4 * v43
-        v45 = v44 * sigma
-        v46 = (v45 * v_r) / v41
-        v47 = (((w_r + (K3 * v24)) + (v26 * v33)) + v42) + v46
-        v48 = v16 * v47
-        v49 = (v48 * v24) / v41
-        v50 = (v10 + v15) + v49
-        v51 = a1_hat * v50
-        v52 = a2_hat * v47
-        v53 = v51 + v52
-        v54 = nu1 - v53
-        v55 = (v13 * gamma1) * v50
-        v56 = w_r - v6
-        v57 = k_sigma * v38
-        v58 = (((v3 * v4) - (v13 * v6)) - (v43 * v_r)) - (v5 * v1)
-        v59 = ((sigma * (K4 * v58)) + (v19 * v57)) / (1.0 + (v20 * v20))
-        v60 = 2.0 * v59
-        v61 = (_cos(v23)) * (v56 + v60)
-        v62 = (0.5 * v56) + v59
+        v11 = 1.0 + (K5 * sigma)
+        v12 = (K1 * v6) / v11
+        v13 = h6 * sigma
+        v14 = phi_r - phi
+        v15 = (v5 * v1) - (v4 * v2)
+        v16 = K4 * v15
+        v17 = v16 * sigma
+        v18 = _atan(v17)
+        v19 = 2.0 * v18
+        v20 = v14 + v19
+        v21 = _sin(v20)
+        v22 = K2 * v15
+        v23 = v22 * v_r
+        v24 = _sin(v19)
+        v25 = (0.5 * v14) + v18
+        v26 = _sin(v25)
+        v27 = _cos(v25)
+        v28 = (v24 * v26) / v27
+        v29 = _cos(v19)
+        v30 = v28 + v29
+        v31 = v15 * h5
+        v32 = w_r * w_r
+        v33 = h4 + v32
+        v34 = v32 / v33
+        v35 = v34 - sigma
+        v36 = h2 * (v15 * v15)
+        v37 = sigma * sigma
+        v38 = 1.0 + (v36 * v37)
+        v39 = (v31 * v35) / v38
+        v40 = (v7 * v2) - (v1 * v8)
+        v41 = h3 * v40
+        v42 = v41 * sigma
+        v43 = (v42 * v_r) / v38
+        v44 = (((w_r + (K3 * v21)) + (v23 * v30)) + v39) + v43
+        v45 = v13 * v44
+        v46 = (v45 * v21) / v38
+        v47 = (v10 + v12) + v46
+        v48 = a1_hat * v47
+        v49 = a2_hat * v44
+        v50 = v48 + v49
+        v51 = nu1 - v50
+        v52 = (v6 * gamma1) * v47
+        v53 = w_r - v3
+        v54 = k_sigma * v35
+        v55 = (v6 * v3) + (v40 * v_r)
+        v56 = ((v16 * v54) - (sigma * (K4 * v55))) / (1.0 + (v17 * v17))
+        v57 = 2.0 * v56
+        v58 = (_cos(v20)) * (v53 + v57)
+        v59 = (0.5 * v53) + v56
+        v60 = (
+            (w_r_dot + (K3 * v58)) + ((v30 * ((v22 * v_r_dot) - (v_r * (K2 * v55)))) + (v23 *
+            (((((v26 * (v29 * v57)) + (v24 * (v27 * v59))) / v27) + ((v28 / v27) * (v26 * v59))) -
+            (v24 * v57))))
+        )
+        v61 = (2.0 * w_r) * w_r_dot
+        v62 = (v36 * ((2.0 * sigma) * v54)) - (v37 * (h2 * ((2.0 * v15) * v55)))
         v63 = (
-            (w_r_dot + (K3 * v61)) + ((v33 * ((v_r * (K2 * v58)) + (v25 * v_r_dot))) + (v26 *
-            (((((v29 * (v32 * v60)) + (v27 * (v30 * v62))) / v30) + ((v31 / v30) * (v29 * v62))) -
-            (v27 * v60))))
+            (v60 + ((((v31 * (((v61 / v33) - ((v34 / v33) * v61)) - v54)) - (v35 * (h5 * v55))) /
+            v38) - ((v39 / v38) * v62))) + ((((v_r * ((v41 * v54) - (sigma * (h3 * (v9 * v53))))) +
+            (v42 * v_r_dot)) / v38) - ((v43 / v38) * v62))
         )
-        v64 = (2.0 * w_r) * w_r_dot
-        v65 = (v40 * (h3 * ((2.0 * v18) * v58))) + (v39 * ((2.0 * sigma) * v57))
-        v66 = (
-            (v63 + ((((v38 * (h6 * v58)) + (v34 * (((v64 / v36) - ((v37 / v36) * v64)) - v57))) /
-            v41) - ((v42 / v41) * v65))) + ((((v_r * ((v44 * v57) - (sigma * (h4 * (v9 * v56))))) +
-            (v45 * v_r_dot)) / v41) - ((v46 / v41) * v65))
+        v64 = (
+            (((v_r * (v40 * v53)) + (v9 * v_r_dot)) + (((K1 * ((v10 - v0) + (v15 * v3))) / v11) -
+            ((v12 / v11) * (K5 * v54)))) + ((((v21 * ((v44 * (h6 * v54)) + (v13 * v63))) + (v45 *
+            v58)) / v38) - ((v46 / v38) * v62))
         )
-        v67 = (
-            (((v_r * (v43 * v56)) + (v9 * v_r_dot)) + (((K1 * (((v10 + (v18 * v6)) - (v3 * v1)) -
-            (v5 * v4))) / v14) - ((v15 / v14) * (K5 * v57)))) + ((((v24 * ((v47 * (h7 * v57)) + (v16
-            * v66))) + (v48 * v61)) / v41) - ((v49 / v41) * v65))
+        v65 = (v47 * v52) + (a1_hat * v64)
+        v66 = 1.0 + (((v6 * h7) * sigma) / v38)
+        v67 = (1.0 + (h9 * a2_hat))
+        v68 = (
+            (((h8 * v66) * v44) * v21) + (_where((delta < a2_hat), 0.0, ((v67 * v67) * (1.0 + (((h10
+            * (v66 * v66)) * (v44 * v44)) * (v21 * v21))))))
         )
-        v68 = (v50 * v55) + (a1_hat * v67)
-        v69 = 1.0 + (((v13 * h8) * sigma) / v41)
-        v70 = (1.0 + (h10 * a2_hat))
-        v71 = (
-            (((h9 * v69) * v47) * v24) + (_where((delta < a2_hat), 0.0, ((v70 * v70) * (1.0 + (((h11
-            * (v69 * v69)) * (v47 * v47)) * (v24 * v24))))))
+        v69 = (v44 * v68) + (a2_hat * v63)
+        v70 = v65 + v69
+        v71 = v65 - v69
+        v72 = v48 - v49
+        v73 = (
+            ((((((v6 * theta11_hat) + (h11 * v51)) + (v70 * p1_hat)) + (v71 * p2_hat)) + ((h12 *
+            theta12_hat) * v21)) + ((v72 * p3_hat) * v3)) + (((((v6 * h13) * sigma) * theta12_hat) *
+            v21) / v38)
         )
-        v72 = (v47 * v71) + (a2_hat * v66)
-        v73 = v68 + v72
-        v74 = v68 - v72
-        v75 = v51 - v52
-        v76 = h3 * v40
-        v77 = x_ * x_
-        v78 = _sin((v17 + (2.0 * (_atan(((K4 * sigma) * v18))))))
-        v79 = x_r * x_r
-        v80 = h18 * v40
-        v81 = v1 * v1
-        v82 = h19 * x_
-        v83 = y * y
-        v84 = (
-            ((((((v76 * v77) * v78) + ((v76 * v79) * v78)) + (((v80 * v77) * v81) * v78)) + (((v80 *
-            v79) * v81) * v78)) + (((v82 * x_r) * v40) * v78)) + (((v76 * v83) * v81) * v78)
+        v74 = (v73 + ((h15 * nu2) * v3)) * h22
+        v75 = nu2 - v72
+        v76 = (
+            ((((((v6 * theta21_hat) + (h11 * v75)) + (v70 * p2_hat)) + (v71 * p1_hat)) + ((h14 *
+            theta22_hat) * v21)) - ((v50 * p3_hat) * v3)) + (((((v6 * h6) * sigma) * theta22_hat) *
+            v21) / v38)
         )
-        v85 = y_r * y_r
-        v86 = h4 * sigma
-        v87 = h8 * sigma
-        v88 = (
-            (((((v84 + (((v76 * v85) * v81) * v78)) + (((v86 * x_) * v1) * v78)) + (((v86 * y) * v4)
-            * v78)) + (((v87 * x_r) * v1) * v78)) + (((v87 * y_r) * v4) * v78)) + (((((h19 * y) *
-            y_r) * v40) * v81) * v78)
-        )
-        v89 = h20 * x_
-        v90 = (
-            (((v88 + ((((v89 * x_r) * v40) * v81) * v78)) + (((((v82 * y) * v40) * v1) * v4) * v78))
-            + ((((((h19 * x_r) * y_r) * v40) * v1) * v4) * v78)) + (((((v89 * y_r) * v40) * v1) *
-            v4) * v78)
-        )
-        v91 = (v90 + ((((((h20 * x_r) * y) * v40) * v1) * v4) * v78)) + v78
-        v92 = h13 * v40
-        v93 = h14 * v40
-        v94 = h15 * x_
-        v95 = v94 * x_r
-        v96 = h15 * y
-        v97 = (
-            (((((((h17 + (v92 * v77)) + (v92 * v79)) + ((v92 * v83) * v81)) + ((v92 * v85) * v81)) +
-            ((v93 * v77) * v81)) + ((v93 * v79) * v81)) + (v95 * v40)) + (((v96 * y_r) * v40) * v81)
-        )
-        v98 = h16 * x_
-        v99 = v98 * x_r
-        v100 = v94 * y
-        v101 = h16 * x_r
-        v102 = v101 * y
-        v103 = (
-            ((((v97 + ((v99 * v40) * v81)) + (((v100 * v40) * v1) * v4)) + (((((h15 * x_r) * y_r) *
-            v40) * v1) * v4)) + ((((v98 * y_r) * v40) * v1) * v4)) + (((v102 * v40) * v1) * v4)
-        )
-        v104 = x_ * v77
-        v105 = x_r * v79
-        v106 = (
-            (((((((K2 * x_r) + (h17 * x_)) + (v92 * v104)) + (v93 * v105)) + ((v92 * v105) * v81)) +
-            ((v93 * v104) * v81)) + (((h21 * x_) * v40) * v79)) + (((h22 * x_r) * v40) * v77)
-        )
-        v107 = (h13 * x_) * v40
-        v108 = (h14 * x_r) * v40
-        v109 = (
-            (((((v106 + ((v86 * v4) * v78)) + ((v107 * v83) * v81)) + ((v107 * v85) * v81)) + ((v108
-            * v83) * v81)) + ((v108 * v85) * v81)) + ((((h21 * x_r) * v40) * v77) * v81)
-        )
-        v110 = v96 * v40
-        v111 = (
-            ((((v109 + ((((h22 * x_) * v40) * v79) * v81)) + (((v100 * y_r) * v40) * v81)) + (((v110
-            * v77) * v1) * v4)) + (((v110 * v79) * v1) * v4)) + (((v102 * y_r) * v40) * v81)
-        )
-        v112 = (h16 * y_r) * v40
-        v113 = h23 * x_
-        v114 = (
-            (((v111 + (((v112 * v77) * v1) * v4)) + (((v112 * v79) * v1) * v4)) + (((((v113 * x_r) *
-            y) * v40) * v1) * v4)) + ((((((h24 * x_) * x_r) * y_r) * v40) * v1) * v4)
-        )
-        v115 = (h13 * y) * v40
-        v116 = (h14 * y_r) * v40
-        v117 = (
-            ((((((((K2 * y_r) + (h17 * y)) + (v115 * v77)) + (v115 * v79)) + ((v92 * (y * v83)) *
-            v81)) + (v116 * v77)) + (v116 * v79)) + ((v93 * (y_r * v85)) * v81)) + ((v87 * v1) *
-            v78)
-        )
-        v118 = (h13 * y_r) * v40
-        v119 = (h14 * y) * v40
-        v120 = (
-            ((((((v117 + ((v118 * v77) * v81)) + ((v118 * v79) * v81)) + ((v119 * v77) * v81)) +
-            ((v119 * v79) * v81)) + ((v95 * y) * v40)) + ((v99 * y_r) * v40)) + ((((h21 * y) * v40)
-            * v85) * v81)
-        )
-        v121 = v94 * v40
-        v122 = (
-            ((((v120 + ((((h22 * y_r) * v40) * v83) * v81)) + (((v95 * y_r) * v40) * v81)) + (((v121
-            * v83) * v1) * v4)) + (((v121 * v85) * v1) * v4)) + (((v99 * y) * v40) * v81)
-        )
-        v123 = v101 * v40
-        v124 = (
-            (((v122 + (((v123 * v83) * v1) * v4)) + (((v123 * v85) * v1) * v4)) + (((((v113 * y) *
-            y_r) * v40) * v1) * v4)) + ((((((h24 * x_r) * y) * y_r) * v40) * v1) * v4)
-        )
-        v125 = (
-            ((((((h12 * v54) + (v73 * p1_hat)) + (v74 * p2_hat)) + ((v75 * p3_hat) * v6)) -
-            ((theta12_hat * v91) / v103)) - (((theta11_hat * v114) * v1) / v103)) - (((theta11_hat *
-            v124) * v4) / v103)
-        )
-        v126 = (v125 + ((h25 * nu2) * v6)) * h30
-        v127 = nu2 - v75
-        v128 = (
-            ((((((h12 * v127) + (v73 * p2_hat)) + (v74 * p1_hat)) + ((theta22_hat * v91) / v103)) -
-            ((v53 * p3_hat) * v6)) - (((theta21_hat * v114) * v1) / v103)) - (((theta21_hat * v124)
-            * v4) / v103)
-        )
-        v129 = (((v128 + ((h26 * nu1) * v6)) - (h29 * v126)) * h31) * h31
-        v130 = lambda_ * v54
-        v131 = ((v114 * v1) / v103) + ((v124 * v4) / v103)
-        v132 = h28 * v73
-        v133 = h28 * v74
-        o5 = ((v126 - (h29 * v129)) * h30)
+        v77 = (((v76 + ((h16 * nu1) * v3)) - (h21 * v74)) * h23) * h23
+        v78 = v6 * h17
+        v79 = h20 * v70
+        v80 = h20 * v71
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o5 = ((v74 - (h21 * v77)) * h22)
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o13 = (v130 * v131)
-        o14 = ((v130 * v91) / v103)
-        o15 = ((lambda_ * v127) * v131)
-        o16 = (((h27 * v127) * v91) / v103)
-        o17 = ((v132 * v54) + (v133 * v127))
-        o18 = ((v132 * v127) + (v133 * v54))
-        o19 = ((((h28 * v75) * v6) * v54) + (((gamma * v53) * v6) * v127))
+        o13 = (v78 * v51)
+        o14 = (((h18 * v66) * v51) * v21)
+        o15 = (v78 * v75)
+        o16 = (((h19 * v66) * v75) * v21)
+        o17 = ((v79 * v51) + (v80 * v75))
+        o18 = ((v79 * v75) + (v80 * v51))
+        o19 = ((((h20 * v72) * v3) * v51) + (((gamma * v50) * v3) * v75))
         return [
-            v3, v5, v6, nu1, nu2, o5, v129, o7, o8, w_r, v57, v55, v71, o13, o14, o15, o16, o17,
-            o18, o19
+            o0, o1, v3, nu1, nu2, o5, v77, o7, o8, w_r, v54, v52, v68, o13, o14, o15, o16, o17, o18,
+            o19
         ]
 
     return statements
@@ -3058,206 +2741,95 @@ def _closed_loop_outputs_statements(_k):
         v51 = a2_hat * v45
         v52 = v50 + v51
         v53 = v50 - v51
-        v54 = nu1 * r
-        v55 = 2.0 * b
-        v56 = nu2 * r
-        v57 = (v54 / v55) - (v56 / v55)
-        v58 = w_r - v57
-        v59 = (0.5 * (v54 * v1)) + (0.5 * (v56 * v1))
-        v60 = (0.5 * (v54 * v3)) + (0.5 * (v56 * v3))
-        v61 = k_sigma * v43
-        v62 = (((v59 * v3) - (v4 * v57)) - (v29 * v_r)) - (v60 * v1)
-        v63 = ((sigma * (K4 * v62)) + (v14 * v61)) / (1.0 + (v15 * v15))
-        v64 = 2.0 * v63
-        v65 = (_cos(v18)) * (v58 + v64)
-        v66 = (0.5 * v58) + v63
+        v54 = 2.0 * b
+        v55 = (r * (nu1 - nu2)) / v54
+        v56 = w_r - v55
+        v57 = k_sigma * v43
+        v58 = (v4 * v55) + (v29 * v_r)
+        v59 = ((v14 * v57) - (sigma * (K4 * v58))) / (1.0 + (v15 * v15))
+        v60 = 2.0 * v59
+        v61 = (_cos(v18)) * (v56 + v60)
+        v62 = (0.5 * v56) + v59
+        v63 = (
+            (w_r_dot + (K3 * v61)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v58)))) + (v21 *
+            (((((v24 * (v27 * v60)) + (v22 * (v25 * v62))) / v25) + ((v26 / v25) * (v24 * v62))) -
+            (v22 * v60))))
+        )
+        v64 = (v34 * ((2.0 * sigma) * v57)) - (v35 * (v32 * ((2.0 * v5) * v58)))
+        v65 = (2.0 * w_r) * w_r_dot
+        v66 = (
+            (v63 + ((((v_r * ((v30 * v57) - (sigma * (v12 * (v8 * v56))))) + (v31 * v_r_dot)) / v36)
+            - ((v37 / v36) * v64))) + ((((v39 * (((v65 / v41) - ((v42 / v41) * v65)) - v57)) - (v43
+            * (k_sigma * (v38 * v58)))) / v36) - ((v44 / v36) * v64))
+        )
         v67 = (
-            (w_r_dot + (K3 * v65)) + ((v28 * ((v_r * (K2 * v62)) + (v20 * v_r_dot))) + (v21 *
-            (((((v24 * (v27 * v64)) + (v22 * (v25 * v66))) / v25) + ((v26 / v25) * (v24 * v66))) -
-            (v22 * v64))))
+            (((v_r * (v29 * v56)) + (v8 * v_r_dot)) + (((K1 * ((v9 - (0.5 * (r * (nu1 + nu2)))) +
+            (v5 * v55))) / v10) - ((v11 / v10) * (K5 * v57)))) + ((((v19 * ((v45 * (v12 * v57)) +
+            (v13 * v66))) + (v46 * v61)) / v47) - ((v48 / v47) * (K2 * v64)))
         )
-        v68 = (v35 * (v32 * ((2.0 * v5) * v62))) + (v34 * ((2.0 * sigma) * v61))
-        v69 = (2.0 * w_r) * w_r_dot
-        v70 = (
-            (v67 + ((((v_r * ((v30 * v61) - (sigma * (v12 * (v8 * v58))))) + (v31 * v_r_dot)) / v36)
-            - ((v37 / v36) * v68))) + ((((v43 * (k_sigma * (v38 * v62))) + (v39 * (((v69 / v41) -
-            ((v42 / v41) * v69)) - v61))) / v36) - ((v44 / v36) * v68))
-        )
-        v71 = (
-            (((v_r * (v29 * v58)) + (v8 * v_r_dot)) + (((K1 * (((v9 + (v5 * v57)) - (v59 * v1)) -
-            (v60 * v3))) / v10) - ((v11 / v10) * (K5 * v61)))) + ((((v19 * ((v45 * (v12 * v61)) +
-            (v13 * v70))) + (v46 * v65)) / v47) - ((v48 / v47) * (K2 * v68)))
-        )
-        v72 = (v49 * ((v4 * gamma1) * v49)) + (a1_hat * v71)
-        v73 = 1.0 + (((v38 * v4) * sigma) / v36)
-        v74 = (1.0 - (a2_hat / delta))
-        v75 = (
-            ((((gamma2 * v73) * v45) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v74 * v74) *
-            (1.0 + (((((gamma2 * gamma2) * (v73 * v73)) * (v45 * v45)) * (v19 * v19)) / (K2 *
+        v68 = (v49 * ((v4 * gamma1) * v49)) + (a1_hat * v67)
+        v69 = (v38 * v4) * sigma
+        v70 = 1.0 + (v69 / v36)
+        v71 = (1.0 - (a2_hat / delta))
+        v72 = (
+            ((((gamma2 * v70) * v45) * v19) / K2) + (_where((delta < a2_hat), 0.0, ((v71 * v71) *
+            (1.0 + (((((gamma2 * gamma2) * (v70 * v70)) * (v45 * v45)) * (v19 * v19)) / (K2 *
             K2))))))
         )
-        v76 = (v45 * v75) + (a2_hat * v70)
-        v77 = v72 + v76
-        v78 = v72 - v76
-        v79 = nu1 - v52
-        v80 = v32 * v35
-        v81 = x_ * x_
-        v82 = v80 * v81
-        v83 = v6 + (2.0 * (_atan(((K4 * sigma) * v5))))
-        v84 = _sin(v83)
-        v85 = x_r * x_r
-        v86 = v80 * v85
-        v87 = y * y
-        v88 = v1 * v1
-        v89 = y_r * y_r
+        v73 = (v45 * v72) + (a2_hat * v66)
+        v74 = v68 + v73
+        v75 = v68 - v73
+        v76 = nu1 - v52
+        v77 = (
+            ((((((v4 * theta11_hat) + (v74 * p1_hat)) + (v75 * p2_hat)) - (k_d * v76)) + ((v53 *
+            p3_hat) * v55)) + ((theta12_hat * v19) / K2)) + (((v69 * theta12_hat) * v19) / v47)
+        )
+        v78 = nu2 - v53
+        v79 = (
+            ((((((v4 * theta21_hat) + (v74 * p2_hat)) + (v75 * p1_hat)) - (k_d * v78)) - ((v52 *
+            p3_hat) * v55)) - ((theta22_hat * v19) / K2)) + (((((v12 * v4) * sigma) * theta22_hat) *
+            v19) / v47)
+        )
+        v80 = r * r
+        v81 = I_c * v80
+        v82 = b * b
+        v83 = m_c * v82
+        v84 = m_c * (d * d)
+        v85 = v84 * v80
+        v86 = 4.0 * v82
+        v87 = (
+            p1_hat - ((((((v81 + ((2.0 * I_m) * v80)) + ((4.0 * I_w) * v82)) + (v83 * v80)) + v85) +
+            (((4.0 * m_w) * v82) * v80)) / v86)
+        )
+        v88 = (p2_hat - ((v80 * (((((-2.0) * I_m) - I_c) + v83) - v84)) / v86))
+        v89 = (p3_hat - (((d * m_c) * v80) / v54))
         v90 = (
-            ((((((v82 * v84) + (v86 * v84)) + (((v80 * v87) * v88) * v84)) + (((v80 * v89) * v88) *
-            v84)) - ((v82 * v88) * v84)) - ((v86 * v88) * v84)) + (((v13 * x_) * v1) * v84)
+            (((0.5 * (v4 * v4)) + (0.5 * v33)) + ((1.0 - (_cos((v6 + (2.0 * (_atan(((K4 * sigma) *
+            v5)))))))) / K2)) + ((((v87 * v87) + (v88 * v88)) + (v89 * v89)) / (2.0 * gamma))
         )
-        v91 = (-2.0) * x_
-        v92 = v38 * sigma
-        v93 = (
-            ((((v90 + (((v13 * y) * v3) * v84)) + ((((v91 * x_r) * v32) * v35) * v84)) + (((v92 *
-            x_r) * v1) * v84)) + (((v92 * y_r) * v3) * v84)) + (((((((-2.0) * y) * y_r) * v32) *
-            v35) * v88) * v84)
+        v91 = 0.5 * r
+        v92 = (theta11_hat - v91)
+        v93 = r / v54
+        v94 = (theta12_hat - v93)
+        v95 = (theta21_hat - v91)
+        v96 = (theta22_hat - v93)
+        v97 = 0.25 * (m_c * v80)
+        v98 = (I_m * v80) / (2.0 * v82)
+        v99 = v81 / v86
+        v100 = v85 / v86
+        v101 = ((((I_w + (m_w * v80)) + v97) + v98) + v99) + v100
+        v102 = ((v97 - v98) - v99) - v100
+        v103 = (
+            ((v90 + (((((v92 * v92) + (v94 * v94)) + (v95 * v95)) + (v96 * v96)) / (2.0 * lambda_)))
+            + (0.5 * (v76 * ((v76 * v101) + (v78 * v102))))) + (0.5 * (v78 * ((v76 * v102) + (v78 *
+            v101))))
         )
-        v94 = 2.0 * x_
-        v95 = (
-            ((v93 + (((((v94 * x_r) * v32) * v35) * v88) * v84)) + ((((((v91 * y) * v32) * v35) *
-            v1) * v3) * v84)) + ((((((((-2.0) * x_r) * y_r) * v32) * v35) * v1) * v3) * v84)
+        v104 = (a1_hat - (1.0 / r))
+        v105 = (a2_hat - (b / r))
+        o7 = (
+            (v103 + ((r * (v104 * v104)) / (2.0 * gamma1))) + ((r * (v105 * v105)) / (v54 * gamma2))
         )
-        v96 = (
-            ((v95 + ((((((v94 * y_r) * v32) * v35) * v1) * v3) * v84)) + (((((((2.0 * x_r) * y) *
-            v32) * v35) * v1) * v3) * v84)) + v84
-        )
-        v97 = (K2 * v32) * v35
-        v98 = v97 * v81
-        v99 = v97 * v85
-        v100 = 2.0 * K2
-        v101 = v100 * x_
-        v102 = v101 * x_r
-        v103 = (-2.0) * K2
-        v104 = v103 * x_
-        v105 = v104 * x_r
-        v106 = v100 * y
-        v107 = (
-            (((((((v98 * v88) - ((K2 + v98) + v99)) + (v99 * v88)) - ((v97 * v87) * v88)) - ((v97 *
-            v89) * v88)) + ((v102 * v32) * v35)) + (((v105 * v32) * v35) * v88)) + ((((v106 * y_r) *
-            v32) * v35) * v88)
-        )
-        v108 = v103 * x_r
-        v109 = v108 * y
-        v110 = v101 * y
-        v111 = (
-            (((v107 + (((((v104 * y_r) * v32) * v35) * v1) * v3)) + ((((v109 * v32) * v35) * v1) *
-            v3)) + ((((v110 * v32) * v35) * v1) * v3)) + ((((((v100 * x_r) * y_r) * v32) * v35) *
-            v1) * v3)
-        )
-        v112 = K2 * x_r
-        v113 = K2 * x_
-        v114 = v97 * (x_r * v85)
-        v115 = v97 * (x_ * v81)
-        v116 = (-3.0) * K2
-        v117 = 3.0 * K2
-        v118 = (
-            (((((((v112 - v113) + v114) - v115) + ((v13 * v3) * v84)) + (v115 * v88)) - (v114 *
-            v88)) + ((((v116 * x_) * v32) * v35) * v85)) + ((((v117 * x_r) * v32) * v35) * v81)
-        )
-        v119 = (v112 * v32) * v35
-        v120 = (v113 * v32) * v35
-        v121 = (
-            (((((v118 + ((v119 * v87) * v88)) + ((v119 * v89) * v88)) - ((v120 * v87) * v88)) -
-            ((v120 * v89) * v88)) + (((((v116 * x_r) * v32) * v35) * v81) * v88)) + (((((v117 * x_)
-            * v32) * v35) * v85) * v88)
-        )
-        v122 = ((v103 * y_r) * v32) * v35
-        v123 = (v106 * v32) * v35
-        v124 = (
-            ((((v121 + ((((v109 * y_r) * v32) * v35) * v88)) + (((v122 * v81) * v1) * v3)) + (((v122
-            * v85) * v1) * v3)) + ((((v110 * y_r) * v32) * v35) * v88)) + (((v123 * v81) * v1) * v3)
-        )
-        v125 = ((-4.0) * K2) * x_
-        v126 = 4.0 * K2
-        v127 = (
-            ((v124 + (((v123 * v85) * v1) * v3)) + ((((((v125 * x_r) * y) * v32) * v35) * v1) * v3))
-            + (((((((v126 * x_) * x_r) * y_r) * v32) * v35) * v1) * v3)
-        )
-        v128 = K2 * y_r
-        v129 = K2 * y
-        v130 = (v128 * v32) * v35
-        v131 = v130 * v81
-        v132 = v130 * v85
-        v133 = (v129 * v32) * v35
-        v134 = v133 * v81
-        v135 = v133 * v85
-        v136 = (
-            (((((((((v128 - v129) + ((v92 * v1) * v84)) + v131) + v132) + ((v97 * (y_r * v89)) *
-            v88)) - v134) - v135) - ((v97 * (y * v87)) * v88)) + (v134 * v88)) + (v135 * v88)
-        )
-        v137 = (
-            (((((v136 - (v131 * v88)) - (v132 * v88)) + (((((v116 * y) * v32) * v35) * v89) * v88))
-            + (((v105 * y_r) * v32) * v35)) + (((v102 * y) * v32) * v35)) + (((((v117 * y_r) * v32)
-            * v35) * v87) * v88)
-        )
-        v138 = (v108 * v32) * v35
-        v139 = (v101 * v32) * v35
-        v140 = (
-            ((((v137 + ((((v105 * y) * v32) * v35) * v88)) + (((v138 * v87) * v1) * v3)) + (((v138 *
-            v89) * v1) * v3)) + ((((v102 * y_r) * v32) * v35) * v88)) + (((v139 * v87) * v1) * v3)
-        )
-        v141 = (
-            ((v140 + (((v139 * v89) * v1) * v3)) + ((((((v125 * y) * y_r) * v32) * v35) * v1) * v3))
-            + (((((((v126 * x_r) * y) * y_r) * v32) * v35) * v1) * v3)
-        )
-        v142 = (
-            ((((((v77 * p1_hat) + (v78 * p2_hat)) - (k_d * v79)) + ((v53 * p3_hat) * v57)) -
-            ((theta12_hat * v96) / v111)) - (((theta11_hat * v127) * v1) / v111)) - (((theta11_hat *
-            v141) * v3) / v111)
-        )
-        v143 = nu2 - v53
-        v144 = (
-            ((((((v77 * p2_hat) + (v78 * p1_hat)) - (k_d * v143)) + ((theta22_hat * v96) / v111)) -
-            ((v52 * p3_hat) * v57)) - (((theta21_hat * v127) * v1) / v111)) - (((theta21_hat * v141)
-            * v3) / v111)
-        )
-        v145 = r * r
-        v146 = I_c * v145
-        v147 = b * b
-        v148 = m_c * v147
-        v149 = m_c * (d * d)
-        v150 = v149 * v145
-        v151 = 4.0 * v147
-        v152 = (
-            p1_hat - ((((((v146 + ((2.0 * I_m) * v145)) + ((4.0 * I_w) * v147)) + (v148 * v145)) +
-            v150) + (((4.0 * m_w) * v147) * v145)) / v151)
-        )
-        v153 = (p2_hat - ((v145 * (((((-2.0) * I_m) - I_c) + v148) - v149)) / v151))
-        v154 = (p3_hat - (((d * m_c) * v145) / v55))
-        v155 = 0.5 * r
-        v156 = (theta11_hat - v155)
-        v157 = r / v55
-        v158 = (theta12_hat - v157)
-        v159 = (theta21_hat - v155)
-        v160 = (theta22_hat - v157)
-        v161 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * v33)) + ((1.0 - (_cos(v83))) / K2)) + ((((v152 * v152) +
-            (v153 * v153)) + (v154 * v154)) / (2.0 * gamma))) + (((((v156 * v156) + (v158 * v158)) +
-            (v159 * v159)) + (v160 * v160)) / (2.0 * lambda_))
-        )
-        v162 = 0.25 * (m_c * v145)
-        v163 = (I_m * v145) / (2.0 * v147)
-        v164 = v146 / v151
-        v165 = v150 / v151
-        v166 = ((((I_w + (m_w * v145)) + v162) + v163) + v164) + v165
-        v167 = ((v162 - v163) - v164) - v165
-        v168 = (a1_hat - (1.0 / r))
-        v169 = (a2_hat - (b / r))
-        v170 = (
-            (((v161 + (0.5 * (v79 * ((v79 * v166) + (v143 * v167))))) + (0.5 * (v143 * ((v79 * v167)
-            + (v143 * v166))))) + ((r * (v168 * v168)) / (2.0 * gamma1))) + ((r * (v169 * v169)) /
-            (v55 * gamma2))
-        )
-        return [v4, v5, v6, v52, v53, v142, v144, v170]
+        return [v4, v5, v6, v52, v53, v77, v79, o7]
 
     return statements
 

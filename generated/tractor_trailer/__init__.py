@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) towing one on-axle trailer of unknown mass and inertia.
 
-Model inputs digest: 423cbb3b749e4dce
+Model inputs digest: d0e137326b3bab41
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "tractor_trailer"
-DIGEST = "423cbb3b749e4dce"
+DIGEST = "d0e137326b3bab41"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "tractor_trailer.c", "tractor_trailer.h", "tractor_trailer.pc.in", "tractor_trailer_batch.c", "tractor_trailer_casadi.json", "tractor_trailer_pymodule.c")
-CONTENTS = "e10caaa0f5c923e1"
+CONTENTS = "949314025864dfc7"
 
 ROBOT_NAME = "tractor_trailer"
 
@@ -212,22 +212,22 @@ OPERATION_COUNTS = {
     "regressor": 494,
     "p_true": 52,
     "theta_true": 3,
-    "plant_rhs": 605,
+    "plant_rhs": 595,
     "errors": 11,
     "nu_c": 25,
     "nu_c_dot": 78,
     "dV1_dq": 5,
     "a_hat_dot": 42,
-    "tau": 626,
-    "theta_hat_dot": 41,
+    "tau": 616,
+    "theta_hat_dot": 38,
     "p_hat_dot": 610,
     "S_hat": 27,
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 1276,
-    "closed_loop_outputs": 948,
+    "closed_loop_rhs": 1249,
+    "closed_loop_outputs": 918,
     "V2": 317,
 }
 
@@ -1292,212 +1292,206 @@ def _plant_rhs_statements(_k):
         _, _, phi, _, _, phi_1, nu1, nu2 = state
         tau_r, tau_l = tau
         b, d, r, m_c, m_w, I_c, I_w, I_m, m_t, I_t, h, L = physical
-        v0 = nu1 * r
+        v0 = r * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = nu2 * r
-        v3 = _sin(phi)
-        v4 = 2.0 * b
-        v5 = (v0 / v4) - (v2 / v4)
-        v6 = _cos(phi_1)
-        v7 = 2.0 * L
-        v8 = _sin(phi_1)
-        v9 = (((r * v6) * v3) / v7) - (((r * v1) * v8) / v7)
-        v10 = h * r
-        v11 = v7 * b
-        v12 = ((v10 * v1) * v6) / v11
-        v13 = ((v10 * v3) * v8) / v11
-        v14 = (nu1 * ((v9 - v12) - v13)) + (nu2 * ((v9 + v12) + v13))
-        v15 = h * m_t
-        v16 = r * r
-        v17 = (v15 * v5) * v16
-        v18 = 4.0 * b
-        v19 = v17 / v18
-        v20 = (v15 * v14) * v16
-        v21 = v20 / v18
-        v22 = m_t * v14
-        v23 = v22 * v16
-        v24 = 0.25 * ((v23 * v1) * v3)
-        v25 = m_t * v5
-        v26 = v25 * v16
-        v27 = 0.25 * ((v26 * v6) * v8)
-        v28 = 0.25 * ((v23 * v6) * v8)
-        v29 = 0.25 * ((v26 * v1) * v3)
-        v30 = v1 * v1
-        v31 = v20 * v30
-        v32 = v31 / v4
-        v33 = v6 * v6
-        v34 = (v20 * v33) / v4
-        v35 = 0.5 * (((v23 * v33) * v1) * v3)
-        v36 = 0.5 * (((v26 * v30) * v6) * v8)
-        v37 = v17 * v30
-        v38 = v37 / v4
-        v39 = (v17 * v33) / v4
-        v40 = 0.5 * (((v23 * v30) * v6) * v8)
-        v41 = 0.5 * (((v26 * v33) * v1) * v3)
-        v42 = I_t * h
-        v43 = (v42 * v5) * v16
-        v44 = L * L
-        v45 = v18 * v44
-        v46 = v43 / v45
-        v47 = I_t * v14
-        v48 = v47 * v16
-        v49 = 4.0 * v44
-        v50 = ((v48 * v6) * v8) / v49
-        v51 = I_t * v5
-        v52 = v51 * v16
-        v53 = ((v52 * v1) * v3) / v49
-        v54 = (v42 * v14) * v16
-        v55 = v54 / v45
-        v56 = ((v48 * v1) * v3) / v49
-        v57 = ((v52 * v6) * v8) / v49
-        v58 = (v37 * v33) / b
-        v59 = (
-            (((((((((((((((((v19 - ((v21 + v24) + v27)) + v28) + v29) + v32) + v34) + v35) + v36) -
-            v38) - v39) - v40) - v41) - v46) - v50) - v53) + v55) + v56) + v57) + v58
+        v2 = _sin(phi)
+        v3 = 2.0 * b
+        v4 = (r * (nu1 - nu2)) / v3
+        v5 = _cos(phi_1)
+        v6 = _sin(phi_1)
+        v7 = (v5 * v2) - (v1 * v6)
+        v8 = ((h * v1) * v5) / b
+        v9 = ((h * v2) * v6) / b
+        v10 = (r * ((nu1 * ((v7 - v8) - v9)) + (nu2 * ((v7 + v8) + v9)))) / (2.0 * L)
+        v11 = h * m_t
+        v12 = r * r
+        v13 = (v11 * v4) * v12
+        v14 = 4.0 * b
+        v15 = v13 / v14
+        v16 = (v11 * v10) * v12
+        v17 = v16 / v14
+        v18 = m_t * v10
+        v19 = v18 * v12
+        v20 = 0.25 * ((v19 * v1) * v2)
+        v21 = m_t * v4
+        v22 = v21 * v12
+        v23 = 0.25 * ((v22 * v5) * v6)
+        v24 = 0.25 * ((v19 * v5) * v6)
+        v25 = 0.25 * ((v22 * v1) * v2)
+        v26 = v1 * v1
+        v27 = v16 * v26
+        v28 = v27 / v3
+        v29 = v5 * v5
+        v30 = (v16 * v29) / v3
+        v31 = 0.5 * (((v19 * v29) * v1) * v2)
+        v32 = 0.5 * (((v22 * v26) * v5) * v6)
+        v33 = v13 * v26
+        v34 = v33 / v3
+        v35 = (v13 * v29) / v3
+        v36 = 0.5 * (((v19 * v26) * v5) * v6)
+        v37 = 0.5 * (((v22 * v29) * v1) * v2)
+        v38 = I_t * h
+        v39 = (v38 * v4) * v12
+        v40 = L * L
+        v41 = v14 * v40
+        v42 = v39 / v41
+        v43 = I_t * v10
+        v44 = v43 * v12
+        v45 = 4.0 * v40
+        v46 = ((v44 * v5) * v6) / v45
+        v47 = I_t * v4
+        v48 = v47 * v12
+        v49 = ((v48 * v1) * v2) / v45
+        v50 = (v38 * v10) * v12
+        v51 = v50 / v41
+        v52 = ((v44 * v1) * v2) / v45
+        v53 = ((v48 * v5) * v6) / v45
+        v54 = (v33 * v29) / b
+        v55 = (
+            (((((((((((((((((v15 - ((v17 + v20) + v23)) + v24) + v25) + v28) + v30) + v31) + v32) -
+            v34) - v35) - v36) - v37) - v42) - v46) - v49) + v51) + v52) + v53) + v54
         )
-        v60 = v43 * v30
-        v61 = v4 * v44
-        v62 = v60 / v61
-        v63 = (v43 * v33) / v61
-        v64 = 2.0 * v44
-        v65 = (((v48 * v30) * v6) * v8) / v64
-        v66 = (((v52 * v33) * v1) * v3) / v64
-        v67 = (v31 * v33) / b
-        v68 = v54 * v30
-        v69 = v68 / v61
-        v70 = (v54 * v33) / v61
-        v71 = (((v48 * v33) * v1) * v3) / v64
-        v72 = (((v52 * v30) * v6) * v8) / v64
-        v73 = h * h
-        v74 = (v22 * v73) * v16
-        v75 = b * b
-        v76 = 4.0 * v75
-        v77 = ((v74 * v6) * v8) / v76
-        v78 = (v25 * v73) * v16
-        v79 = ((v78 * v1) * v3) / v76
-        v80 = ((v74 * v1) * v3) / v76
-        v81 = ((v78 * v6) * v8) / v76
-        v82 = b * v44
-        v83 = (v68 * v33) / v82
-        v84 = 2.0 * v75
-        v85 = (((v74 * v30) * v6) * v8) / v84
-        v86 = (((v78 * v33) * v1) * v3) / v84
-        v87 = (v60 * v33) / v82
-        v88 = (((v74 * v33) * v1) * v3) / v84
-        v89 = (((v78 * v30) * v6) * v8) / v84
-        v90 = (v47 * v73) * v16
-        v91 = v49 * v75
-        v92 = ((v90 * v1) * v3) / v91
-        v93 = (
-            (((((((((((((((((((v59 + v62) + v63) + v65) + v66) - v67) - v69) - v70) - v71) - v72) -
-            v77) - v79) + v80) + v81) + v83) + v85) + v86) - v87) - v88) - v89) - v92
+        v56 = v39 * v26
+        v57 = v3 * v40
+        v58 = v56 / v57
+        v59 = (v39 * v29) / v57
+        v60 = 2.0 * v40
+        v61 = (((v44 * v26) * v5) * v6) / v60
+        v62 = (((v48 * v29) * v1) * v2) / v60
+        v63 = (v27 * v29) / b
+        v64 = v50 * v26
+        v65 = v64 / v57
+        v66 = (v50 * v29) / v57
+        v67 = (((v44 * v29) * v1) * v2) / v60
+        v68 = (((v48 * v26) * v5) * v6) / v60
+        v69 = h * h
+        v70 = (v18 * v69) * v12
+        v71 = b * b
+        v72 = 4.0 * v71
+        v73 = ((v70 * v5) * v6) / v72
+        v74 = (v21 * v69) * v12
+        v75 = ((v74 * v1) * v2) / v72
+        v76 = ((v70 * v1) * v2) / v72
+        v77 = ((v74 * v5) * v6) / v72
+        v78 = b * v40
+        v79 = (v64 * v29) / v78
+        v80 = 2.0 * v71
+        v81 = (((v70 * v26) * v5) * v6) / v80
+        v82 = (((v74 * v29) * v1) * v2) / v80
+        v83 = (v56 * v29) / v78
+        v84 = (((v70 * v29) * v1) * v2) / v80
+        v85 = (((v74 * v26) * v5) * v6) / v80
+        v86 = (v43 * v69) * v12
+        v87 = v45 * v71
+        v88 = ((v86 * v1) * v2) / v87
+        v89 = (
+            (((((((((((((((((((v55 + v58) + v59) + v61) + v62) - v63) - v65) - v66) - v67) - v68) -
+            v73) - v75) + v76) + v77) + v79) + v81) + v82) - v83) - v84) - v85) - v88
         )
-        v94 = (v51 * v73) * v16
-        v95 = ((v94 * v6) * v8) / v91
-        v96 = ((v90 * v6) * v8) / v91
-        v97 = ((v94 * v1) * v3) / v91
-        v98 = ((((v17 * v1) * v6) * v3) * v8) / b
-        v99 = v64 * v75
-        v100 = (((v90 * v33) * v1) * v3) / v99
-        v101 = (((v94 * v30) * v6) * v8) / v99
-        v102 = ((((v20 * v1) * v6) * v3) * v8) / b
-        v103 = (((v90 * v30) * v6) * v8) / v99
-        v104 = (((v94 * v33) * v1) * v3) / v99
-        v105 = ((((v54 * v1) * v6) * v3) * v8) / v82
-        v106 = ((((v43 * v1) * v6) * v3) * v8) / v82
-        v107 = (((d * m_c) * v5) * v16) / v4
-        v108 = (
-            (((((((((((((((((((v107 - v19) - v24) - v27) + v21) + v28) + v29) + v35) + v36) - v40) -
-            v41) - v46) - v50) - v53) + v55) + v56) + v57) + v65) + v66) - v71) - v72
+        v90 = (v47 * v69) * v12
+        v91 = ((v90 * v5) * v6) / v87
+        v92 = ((v86 * v5) * v6) / v87
+        v93 = ((v90 * v1) * v2) / v87
+        v94 = ((((v13 * v1) * v5) * v2) * v6) / b
+        v95 = v60 * v71
+        v96 = (((v86 * v29) * v1) * v2) / v95
+        v97 = (((v90 * v26) * v5) * v6) / v95
+        v98 = ((((v16 * v1) * v5) * v2) * v6) / b
+        v99 = (((v86 * v26) * v5) * v6) / v95
+        v100 = (((v90 * v29) * v1) * v2) / v95
+        v101 = ((((v50 * v1) * v5) * v2) * v6) / v78
+        v102 = ((((v39 * v1) * v5) * v2) * v6) / v78
+        v103 = (((d * m_c) * v4) * v12) / v3
+        v104 = (
+            (((((((((((((((((((v103 - v15) - v20) - v23) + v17) + v24) + v25) + v31) + v32) - v36) -
+            v37) - v42) - v46) - v49) + v51) + v52) + v53) + v61) + v62) - v67) - v68
         )
-        v109 = (
-            (tau_r - (nu1 * (((((((((((v93 - v95) + v96) + v97) + v98) + v100) + v101) - v102) -
-            v103) - v104) + v105) - v106))) - (nu2 * ((((((((((((((((v108 - v80) - v81) + v77) +
-            v79) + v88) + v89) - v85) - v86) - v96) - v97) + v92) + v95) + v103) + v104) - v100) -
-            v101))
+        v105 = (
+            (tau_r - (nu1 * (((((((((((v89 - v91) + v92) + v93) + v94) + v96) + v97) - v98) - v99) -
+            v100) + v101) - v102))) - (nu2 * ((((((((((((((((v104 - v76) - v77) + v73) + v75) + v84)
+            + v85) - v81) - v82) - v92) - v93) + v88) + v91) + v99) + v100) - v96) - v97))
         )
-        v110 = 0.25 * (m_c * v16)
-        v111 = m_t * v16
-        v112 = 0.25 * v111
-        v113 = (I_m * v16) / v84
-        v114 = v111 * v30
-        v115 = 0.25 * v114
-        v116 = 0.25 * (v111 * v33)
-        v117 = (I_c * v16) / v76
-        v118 = 0.5 * (v114 * v33)
-        v119 = I_t * v16
-        v120 = v119 * v30
-        v121 = v120 / v49
-        v122 = (v119 * v33) / v49
-        v123 = ((m_c * (d * d)) * v16) / v76
-        v124 = (v120 * v33) / v64
-        v125 = (I_t * v73) * v16
-        v126 = v125 / v91
-        v127 = (m_t * v73) * v16
-        v128 = v127 * v30
-        v129 = v128 / v76
-        v130 = (v127 * v33) / v76
-        v131 = (
-            ((((((((((((((I_w + (m_w * v16)) + v110) + v112) + v113) - v115) - v116) + v117) + v118)
-            + v121) + v122) + v123) - v124) + v126) + v129) + v130
+        v106 = 0.25 * (m_c * v12)
+        v107 = m_t * v12
+        v108 = 0.25 * v107
+        v109 = (I_m * v12) / v80
+        v110 = v107 * v26
+        v111 = 0.25 * v110
+        v112 = 0.25 * (v107 * v29)
+        v113 = (I_c * v12) / v72
+        v114 = 0.5 * (v110 * v29)
+        v115 = I_t * v12
+        v116 = v115 * v26
+        v117 = v116 / v45
+        v118 = (v115 * v29) / v45
+        v119 = ((m_c * (d * d)) * v12) / v72
+        v120 = (v116 * v29) / v60
+        v121 = (I_t * v69) * v12
+        v122 = v121 / v87
+        v123 = (m_t * v69) * v12
+        v124 = v123 * v26
+        v125 = v124 / v72
+        v126 = (v123 * v29) / v72
+        v127 = (
+            ((((((((((((((I_w + (m_w * v12)) + v106) + v108) + v109) - v111) - v112) + v113) + v114)
+            + v117) + v118) + v119) - v120) + v122) + v125) + v126
         )
-        v132 = v15 * v16
-        v133 = ((v132 * v6) * v8) / v4
-        v134 = 0.5 * ((((v111 * v1) * v6) * v3) * v8)
-        v135 = ((v132 * v1) * v3) / v4
-        v136 = (v128 * v33) / v84
-        v137 = v125 * v30
-        v138 = v137 / v91
-        v139 = (v125 * v33) / v91
-        v140 = (((v132 * v33) * v1) * v3) / b
-        v141 = v42 * v16
-        v142 = ((v141 * v1) * v3) / v61
-        v143 = (v137 * v33) / v99
-        v144 = (((v132 * v30) * v6) * v8) / b
-        v145 = ((v141 * v6) * v8) / v61
-        v146 = ((((v119 * v1) * v6) * v3) * v8) / v64
-        v147 = (((v141 * v30) * v6) * v8) / v82
-        v148 = (((v141 * v33) * v1) * v3) / v82
-        v149 = ((((v127 * v1) * v6) * v3) * v8) / v84
-        v150 = ((((v125 * v1) * v6) * v3) * v8) / v99
+        v128 = v11 * v12
+        v129 = ((v128 * v5) * v6) / v3
+        v130 = 0.5 * ((((v107 * v1) * v5) * v2) * v6)
+        v131 = ((v128 * v1) * v2) / v3
+        v132 = (v124 * v29) / v80
+        v133 = v121 * v26
+        v134 = v133 / v87
+        v135 = (v121 * v29) / v87
+        v136 = (((v128 * v29) * v1) * v2) / b
+        v137 = v38 * v12
+        v138 = ((v137 * v1) * v2) / v57
+        v139 = (v133 * v29) / v95
+        v140 = (((v128 * v26) * v5) * v6) / b
+        v141 = ((v137 * v5) * v6) / v57
+        v142 = ((((v115 * v1) * v5) * v2) * v6) / v60
+        v143 = (((v137 * v26) * v5) * v6) / v78
+        v144 = (((v137 * v29) * v1) * v2) / v78
+        v145 = ((((v123 * v1) * v5) * v2) * v6) / v80
+        v146 = ((((v121 * v1) * v5) * v2) * v6) / v95
+        v147 = (
+            _sqrt(((((((((((((((((v127 + v129) + v130) - v131) - v132) - v134) - v135) + v136) +
+            v138) + v139) - v140) - v141) - v142) + v143) - v144) - v145) + v146))
+        )
+        v148 = v105 / v147
+        v149 = (
+            (((((((((((((((((v106 + v108) - v109) - v113) - v111) - v112) + v114) - v119) + v117) +
+            v118) - v120) - v122) - v125) - v126) + v132) + v130) + v134) + v135) - v139
+        )
+        v150 = (((v149 - v142) + v145) - v146) / v147
         v151 = (
-            _sqrt(((((((((((((((((v131 + v133) + v134) - v135) - v136) - v138) - v139) + v140) +
-            v142) + v143) - v144) - v145) - v146) + v147) - v148) - v149) + v150))
+            ((((((((((((((((v15 - (((v103 + v17) + v20) + v23)) + v24) + v25) + v31) + v32) - v36) -
+            v37) - v51) - v46) - v49) + v42) + v52) + v53) + v61) + v62) - v67) - v68
         )
-        v152 = v109 / v151
+        v152 = (
+            (((((((((((((((((v17 - ((v15 + v20) + v23)) + v24) + v25) + v34) + v35) + v31) + v32) -
+            v28) - v30) - v36) - v37) - v51) - v46) - v49) + v42) + v52) + v53) + v63
+        )
         v153 = (
-            (((((((((((((((((v110 + v112) - v113) - v117) - v115) - v116) + v118) - v123) + v121) +
-            v122) - v124) - v126) - v129) - v130) + v136) + v134) + v138) + v139) - v143
+            (((((((((((((((((((v152 + v65) + v66) + v61) + v62) - v54) - v58) - v59) - v67) - v68) -
+            v73) - v75) + v76) + v77) + v83) + v81) + v82) - v79) - v84) - v85) - v88
         )
-        v154 = (((v153 - v146) + v149) - v150) / v151
+        v154 = (
+            (tau_l - (nu1 * ((((((((((((((((v151 - v76) - v77) + v73) + v75) + v84) + v85) - v81) -
+            v82) - v92) - v93) + v88) + v91) + v99) + v100) - v96) - v97))) - (nu2 * (((((((((((v153
+            - v91) + v92) + v93) + v98) + v96) + v97) - v94) - v99) - v100) + v102) - v101))
+        )
         v155 = (
-            ((((((((((((((((v19 - (((v107 + v21) + v24) + v27)) + v28) + v29) + v35) + v36) - v40) -
-            v41) - v55) - v50) - v53) + v46) + v56) + v57) + v65) + v66) - v71) - v72
+            ((((((((((((((((v127 + v131) + v130) - v129) - v132) - v134) - v135) + v140) + v141) +
+            v139) - v136) - v138) - v142) + v144) - v143) - v145) + v146) - (v150 * v150)
         )
-        v156 = (
-            (((((((((((((((((v21 - ((v19 + v24) + v27)) + v28) + v29) + v38) + v39) + v35) + v36) -
-            v32) - v34) - v40) - v41) - v55) - v50) - v53) + v46) + v56) + v57) + v67
-        )
-        v157 = (
-            (((((((((((((((((((v156 + v69) + v70) + v65) + v66) - v58) - v62) - v63) - v71) - v72) -
-            v77) - v79) + v80) + v81) + v87) + v85) + v86) - v83) - v88) - v89) - v92
-        )
-        v158 = (
-            (tau_l - (nu1 * ((((((((((((((((v155 - v80) - v81) + v77) + v79) + v88) + v89) - v85) -
-            v86) - v96) - v97) + v92) + v95) + v103) + v104) - v100) - v101))) - (nu2 *
-            (((((((((((v157 - v95) + v96) + v97) + v102) + v100) + v101) - v98) - v103) - v104) +
-            v106) - v105))
-        )
-        v159 = (
-            ((((((((((((((((v131 + v135) + v134) - v133) - v136) - v138) - v139) + v144) + v145) +
-            v143) - v140) - v142) - v146) + v148) - v147) - v149) + v150) - (v154 * v154)
-        )
-        v160 = _sqrt(v159)
-        v161 = ((v158 - (v154 * v152)) / v160) / v160
-        o0 = ((0.5 * (v0 * v1)) + (0.5 * (v2 * v1)))
-        o1 = ((0.5 * (v0 * v3)) + (0.5 * (v2 * v3)))
-        o6 = ((v152 - (v154 * v161)) / v151)
-        return [o0, o1, v5, nu1, nu2, v14, o6, v161]
+        v156 = _sqrt(v155)
+        v157 = ((v154 - (v150 * v148)) / v156) / v156
+        o0 = (0.5 * (v0 * v1))
+        o1 = (0.5 * (v0 * v2))
+        o6 = ((v148 - (v150 * v157)) / v147)
+        return [o0, o1, v4, nu1, nu2, v10, o6, v157]
 
     return statements
 
@@ -1727,8 +1721,8 @@ def _nu_c_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1736,8 +1730,8 @@ def _nu_c_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         o0 = (v12 + v16)
         o1 = (v12 - v16)
@@ -1988,8 +1982,8 @@ def _tau_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -1997,8 +1991,8 @@ def _tau_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = v12 + v16
         v18 = v12 - v16
@@ -2120,9 +2114,10 @@ def _tau_statements(_k):
         v107 = (((v100 * v1) * v27) * v3) * v40
         v108 = (((v104 * v1) * v27) * v3) * v40
         v109 = (
-            ((((v17 * p1_hat) + (v18 * p6_hat)) + (p2_hat * ((v73 + ((((v76 * v25) * v27) * v40) /
-            v21)) + ((((v78 * v28) * v1) * v3) / v21)))) + v84) + (p4_hat * ((((((((((((v91 + v92) +
-            v93) + v95) - v96) - v97) - v98) + v101) + v102) + v105) + v106) + v107) + v108))
+            (((((v4 * theta11_hat) + (v17 * p1_hat)) + (v18 * p6_hat)) + (p2_hat * ((v73 + ((((v76 *
+            v25) * v27) * v40) / v21)) + ((((v78 * v28) * v1) * v3) / v21)))) + v84) + (p4_hat *
+            ((((((((((((v91 + v92) + v93) + v95) - v96) - v97) - v98) + v101) + v102) + v105) +
+            v106) + v107) + v108))
         )
         v110 = 2.0 * v21
         v111 = v86 / v110
@@ -2134,61 +2129,56 @@ def _tau_statements(_k):
             (v96 / v21)) - (v97 / v21)) - (v98 / v21)) + (v101 / v21)) + (v102 / v21)) + (v105 /
             v21)
         )
-        v116 = x - x_r
-        v117 = y - y_r
+        v116 = v79 * v19
+        v117 = (2.0 * v18) * v19
         v118 = (
-            ((((v109 + (p5_hat * (((v115 + (v106 / v21)) + (v107 / v21)) + (v108 / v21)))) - (k_d *
-            (nu1 - v37))) + ((v45 * p7_hat) * phi_dot)) - ((theta11_hat * v116) * v1)) -
-            ((theta11_hat * v117) * v3)
+            (((((((((((((v24 - v22) + v30) + v31) - v26) - v29) + (((v116 * v25) * v28) / v21)) +
+            (((v117 * v25) * v28) / v21)) + v52) + v53) + v54) + v56) - v41) - v44) - v48
         )
-        v119 = v79 * v19
-        v120 = (2.0 * v18) * v19
-        v121 = (
-            (((((((((((((v24 - v22) + v30) + v31) - v26) - v29) + (((v119 * v25) * v28) / v21)) +
-            (((v120 * v25) * v28) / v21)) + v52) + v53) + v54) + v56) - v41) - v44) - v48
-        )
-        v122 = (
-            ((((v121 - v51) + ((((v59 * v28) * v1) * v3) / v21)) + ((((v61 * v25) * v27) * v40) /
-            v21)) + (((((v119 * v1) * v27) * v3) * v40) / v21)) + ((((v64 * v25) * v27) * v40) /
+        v119 = (
+            ((((v118 - v51) + ((((v59 * v28) * v1) * v3) / v21)) + ((((v61 * v25) * v27) * v40) /
+            v21)) + (((((v116 * v1) * v27) * v3) * v40) / v21)) + ((((v64 * v25) * v27) * v40) /
             v21)
         )
-        v123 = (
-            ((((v122 + ((((v66 * v28) * v1) * v3) / v21)) + ((((v70 * v25) * v27) * v40) / v21)) +
+        v120 = (
+            ((((v119 + ((((v66 * v28) * v1) * v3) / v21)) + ((((v70 * v25) * v27) * v40) / v21)) +
             ((((v72 * v28) * v1) * v3) / v21)) + ((((v76 * v28) * v1) * v3) / v21)) + ((((v78 * v25)
             * v27) * v40) / v21)
         )
-        v124 = v90 * v25
-        v125 = v90 * v28
-        v126 = h * v18
-        v127 = (v126 * v27) * v40
-        v128 = v88 * v25
-        v129 = v88 * v28
-        v130 = (v126 * v1) * v3
-        v131 = (v99 * v45) * phi_1_dot
+        v121 = v90 * v25
+        v122 = v90 * v28
+        v123 = h * v18
+        v124 = (v123 * v27) * v40
+        v125 = v88 * v25
+        v126 = v88 * v28
+        v127 = (v123 * v1) * v3
+        v128 = (v99 * v45) * phi_1_dot
+        v129 = (v128 * v25) * v28
+        v130 = (((v99 * v18) * v25) * v27) * v40
+        v131 = (v103 * v45) * phi_dot
         v132 = (v131 * v25) * v28
-        v133 = (((v99 * v18) * v25) * v27) * v40
-        v134 = (v103 * v45) * phi_dot
-        v135 = (v134 * v25) * v28
-        v136 = (((v103 * v18) * v28) * v1) * v3
-        v137 = (((v131 * v1) * v27) * v3) * v40
-        v138 = (((v134 * v1) * v27) * v3) * v40
-        v139 = (
-            ((((v17 * p6_hat) + (v18 * p1_hat)) + (p2_hat * (v123 + (((((v120 * v1) * v27) * v3) *
-            v40) / v21)))) + v84) + (p4_hat * ((((((((((((v91 + v124) + v125) + v127) - v128) -
-            v129) - v130) + v132) + v133) + v135) + v136) + v137) + v138))
+        v133 = (((v103 * v18) * v28) * v1) * v3
+        v134 = (((v128 * v1) * v27) * v3) * v40
+        v135 = (((v131 * v1) * v27) * v3) * v40
+        v136 = (
+            (((((v4 * theta21_hat) + (v17 * p6_hat)) + (v18 * p1_hat)) + (p2_hat * (v120 + (((((v117
+            * v1) * v27) * v3) * v40) / v21)))) + v84) + (p4_hat * ((((((((((((v91 + v121) + v122) +
+            v124) - v125) - v126) - v127) + v129) + v130) + v132) + v133) + v134) + v135))
         )
-        v140 = (
-            ((((((((((v113 + v114) - v111) - v112) + (v124 / v21)) + (v125 / v21)) + (v127 / v21)) -
-            (v128 / v21)) - (v129 / v21)) - (v130 / v21)) + (v132 / v21)) + (v133 / v21)
+        v137 = (
+            ((((((((((v113 + v114) - v111) - v112) + (v121 / v21)) + (v122 / v21)) + (v124 / v21)) -
+            (v125 / v21)) - (v126 / v21)) - (v127 / v21)) + (v129 / v21)) + (v130 / v21)
         )
-        v141 = (
-            (((v139 + (p5_hat * ((((v140 + (v135 / v21)) + (v136 / v21)) + (v137 / v21)) + (v138 /
-            v21)))) - (k_d * (nu2 - v45))) + ((theta22_hat * v10) / K2)) - ((v37 * p7_hat) *
+        v138 = (
+            (((v136 + (p5_hat * ((((v137 + (v132 / v21)) + (v133 / v21)) + (v134 / v21)) + (v135 /
+            v21)))) - (k_d * (nu2 - v45))) + ((v10 * theta22_hat) / K2)) - ((v37 * p7_hat) *
             phi_dot)
         )
-        o0 = (v118 - ((theta12_hat * v10) / K2))
-        o1 = ((v141 - ((theta21_hat * v116) * v1)) - ((theta21_hat * v117) * v3))
-        return [o0, o1]
+        o0 = (
+            (((v109 + (p5_hat * (((v115 + (v106 / v21)) + (v107 / v21)) + (v108 / v21)))) - (k_d *
+            (nu1 - v37))) + ((v45 * p7_hat) * phi_dot)) - ((v10 * theta12_hat) / K2)
+        )
+        return [o0, v138]
 
     return statements
 
@@ -2278,17 +2268,19 @@ def _theta_hat_dot_statements(_k):
         v1 = _cos(phi)
         v2 = y_r - y
         v3 = _sin(phi)
-        v4 = phi - phi_r
-        v5 = a1_hat * ((K1 * ((v0 * v1) + (v2 * v3))) + ((_cos(v4)) * v_r))
-        v6 = _sin(v4)
-        v7 = a2_hat * ((w_r - (K3 * v6)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
-        v8 = lambda_ * (nu1 - (v5 + v7))
-        v9 = ((x - x_r) * v1) + ((y - y_r) * v3)
-        v10 = lambda_ * (nu2 - (v5 - v7))
-        o0 = (v8 * v9)
-        o1 = ((v8 * v6) / K2)
-        o2 = (v10 * v9)
-        o3 = (-((v10 * v6) / K2))
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = v4 * lambda_
+        v6 = phi - phi_r
+        v7 = a1_hat * ((K1 * v4) + ((_cos(v6)) * v_r))
+        v8 = _sin(v6)
+        v9 = a2_hat * ((w_r - (K3 * v8)) + ((K2 * ((v2 * v1) - (v0 * v3))) * v_r))
+        v10 = nu1 - (v7 + v9)
+        v11 = v8 * lambda_
+        v12 = nu2 - (v7 - v9)
+        o0 = (-(v5 * v10))
+        o1 = ((v11 * v10) / K2)
+        o2 = (-(v5 * v12))
+        o3 = (-((v11 * v12) / K2))
         return [o0, o1, o2, o3]
 
     return statements
@@ -2383,8 +2375,8 @@ def _p_hat_dot_statements(_k):
         v10 = _sin(v5)
         v11 = w_r - phi_dot
         v12 = (
-            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * (((v7 + (v9 * phi_dot)) - (x_dot * v1)) -
-            (y_dot * v3))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
+            (v8 * ((v4 * gamma1) * v8)) + (a1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) +
+            (v9 * phi_dot))) + ((v_r * (v10 * v11)) + (v6 * v_r_dot))))
         )
         v13 = K2 * v9
         v14 = (w_r - (K3 * v10)) + (v13 * v_r)
@@ -2392,8 +2384,8 @@ def _p_hat_dot_statements(_k):
         v16 = (
             (v14 * ((_where((delta < a2_hat), 0.0, ((v15 * v15) * (1.0 + ((((v10 * v10) * (gamma2 *
             gamma2)) * (v14 * v14)) / (K2 * K2)))))) - (((v10 * gamma2) * v14) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v6 * v11))) + ((v_r * (K2 * ((((x_dot * v3) - (v4 * phi_dot)) - (v10
-            * v_r)) - (y_dot * v1)))) + (v13 * v_r_dot))))
+            ((w_r_dot + (K3 * (v6 * v11))) + ((v13 * v_r_dot) - (v_r * (K2 * ((((y_dot * v1) -
+            (x_dot * v3)) + (v4 * phi_dot)) + (v10 * v_r)))))))
         )
         v17 = v12 + v16
         v18 = gamma * v17
@@ -2986,7 +2978,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (68 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (67 values, see nhcodegen/codegen/hoist.py)."""
 
     def statements(params):
         (
@@ -2994,99 +2986,97 @@ def _closed_loop_rhs_pre_statements(_k):
             lambda_, delta
         ) = params
         v0 = 2.0 * b
-        v1 = r / v0
-        v2 = 2.0 * L
-        v3 = r / v2
-        v4 = (h * r) / (v2 * b)
-        v5 = h * h
-        v6 = L * L
-        v7 = v5 / v6
-        v8 = 1.0 / v6
-        v9 = 0.5 * h
-        v10 = (-2.0) * h
-        v11 = 2.0 * h
-        v12 = 2.0 * v6
-        v13 = h / v12
-        v14 = h / v6
-        v15 = 1.0 / K2
-        v16 = r * r
-        v17 = m_t * v16
-        v18 = 0.25 * v17
-        v19 = 0.5 * v17
-        v20 = I_t * v16
-        v21 = 4.0 * v6
-        v22 = v20 / v21
-        v23 = v20 / v12
-        v24 = (m_t * v5) * v16
-        v25 = b * b
-        v26 = 4.0 * v25
-        v27 = v24 / v26
-        v28 = (h * m_t) * v16
-        v29 = v28 / v0
-        v30 = 2.0 * v25
-        v31 = v24 / v30
-        v32 = (I_t * v5) * v16
-        v33 = v32 / (v21 * v25)
-        v34 = v28 / b
-        v35 = (I_t * h) * v16
-        v36 = v35 / (v0 * v6)
-        v37 = v32 / (v12 * v25)
-        v38 = v35 / (b * v6)
-        v39 = 0.25 * (m_c * v16)
-        v40 = (I_m * v16) / v30
-        v41 = (I_c * v16) / v26
-        v42 = ((m_c * (d * d)) * v16) / v26
-        v43 = 4.0 * b
-        v44 = v28 / v43
-        v45 = v35 / (v43 * v6)
-        v46 = ((d * m_c) * v16) / v0
-        v47 = lambda_ / K2
+        v1 = h / b
+        v2 = h * h
+        v3 = L * L
+        v4 = v2 / v3
+        v5 = 1.0 / v3
+        v6 = 0.5 * h
+        v7 = (-2.0) * h
+        v8 = 2.0 * h
+        v9 = 2.0 * v3
+        v10 = h / v9
+        v11 = h / v3
+        v12 = 1.0 / K2
+        v13 = r * r
+        v14 = m_t * v13
+        v15 = 0.25 * v14
+        v16 = 0.5 * v14
+        v17 = I_t * v13
+        v18 = 4.0 * v3
+        v19 = v17 / v18
+        v20 = v17 / v9
+        v21 = (m_t * v2) * v13
+        v22 = b * b
+        v23 = 4.0 * v22
+        v24 = v21 / v23
+        v25 = (h * m_t) * v13
+        v26 = v25 / v0
+        v27 = 2.0 * v22
+        v28 = v21 / v27
+        v29 = (I_t * v2) * v13
+        v30 = v29 / (v18 * v22)
+        v31 = v25 / b
+        v32 = (I_t * h) * v13
+        v33 = v32 / (v0 * v3)
+        v34 = v29 / (v9 * v22)
+        v35 = v32 / (b * v3)
+        v36 = 0.25 * (m_c * v13)
+        v37 = (I_m * v13) / v27
+        v38 = (I_c * v13) / v23
+        v39 = ((m_c * (d * d)) * v13) / v23
+        v40 = 4.0 * b
+        v41 = v25 / v40
+        v42 = v32 / (v40 * v3)
+        v43 = ((d * m_c) * v13) / v0
+        v44 = lambda_ / K2
         o0 = (0.5 * r)
+        o1 = (r / v0)
         o2 = (-v1)
-        o4 = (-v3)
-        o5 = (-v4)
-        o7 = (-K3)
-        o8 = (-(gamma2 / K2))
-        o9 = (-(1.0 / delta))
-        o10 = ((gamma2 * gamma2) / (K2 * K2))
-        o12 = (-v7)
-        o13 = (((-2.0) * v5) / v6)
-        o14 = ((2.0 * v5) / v6)
-        o16 = ((-2.0) / v6)
-        o17 = (-v8)
-        o18 = (2.0 / v6)
-        o20 = (-v9)
-        o21 = (-h)
-        o25 = (-v13)
-        o27 = (-v14)
-        o28 = (v10 / v6)
-        o29 = (v11 / v6)
-        o30 = (-k_d)
+        o4 = (r / (2.0 * L))
+        o5 = (-K3)
+        o6 = (-(gamma2 / K2))
+        o7 = (-(1.0 / delta))
+        o8 = ((gamma2 * gamma2) / (K2 * K2))
+        o10 = (-v4)
+        o11 = (((-2.0) * v2) / v3)
+        o12 = ((2.0 * v2) / v3)
+        o14 = ((-2.0) / v3)
+        o15 = (-v5)
+        o16 = (2.0 / v3)
+        o18 = (-v6)
+        o19 = (-h)
+        o23 = (-v10)
+        o25 = (-v11)
+        o26 = (v7 / v3)
+        o27 = (v8 / v3)
+        o28 = (-k_d)
+        o29 = (-v12)
         o31 = (-v15)
-        o33 = (-v18)
-        o36 = (-v23)
-        o39 = (-v29)
-        o40 = (-v31)
-        o41 = (-v33)
-        o45 = (-v34)
-        o46 = (-v36)
-        o48 = (-v38)
-        o49 = (((((((I_w + (m_w * v16)) + v39) + v18) + v40) + v41) + v42) + v33)
-        o50 = (-v27)
-        o53 = (-v37)
-        o54 = (((((v39 + v18) - v40) - v41) - v42) - v33)
-        o55 = (-v44)
+        o34 = (-v20)
+        o37 = (-v26)
+        o38 = (-v28)
+        o39 = (-v30)
+        o43 = (-v31)
+        o44 = (-v33)
+        o46 = (-v35)
+        o47 = (((((((I_w + (m_w * v13)) + v36) + v15) + v37) + v38) + v39) + v30)
+        o48 = (-v24)
+        o51 = (-v34)
+        o52 = (((((v36 + v15) - v37) - v38) - v39) - v30)
+        o53 = (-v41)
+        o56 = (-v16)
+        o57 = (-v42)
         o58 = (-v19)
-        o59 = (-v45)
-        o60 = (-v22)
-        o64 = (-v46)
-        o66 = (-v47)
-        o67 = (-gamma)
+        o62 = (-v43)
+        o63 = (-lambda_)
+        o65 = (-v44)
+        o66 = (-gamma)
         return [
-            o0, v1, o2, v3, o4, o5, v4, o7, o8, o9, o10, v7, o12, o13, o14, v8, o16, o17, o18, v9,
-            o20, o21, v10, v11, v13, o25, v14, o27, o28, o29, o30, o31, v15, o33, v19, v22, o36,
-            v27, v29, o39, o40, o41, v34, v36, v37, o45, o46, v38, o48, o49, o50, v31, v33, o53,
-            o54, o55, v44, v18, o58, o59, o60, v45, v23, v46, o64, v47, o66, o67
+            o0, o1, o2, v1, o4, o5, o6, o7, o8, v4, o10, o11, o12, v5, o14, o15, o16, v6, o18, o19,
+            v7, v8, v10, o23, v11, o25, o26, o27, o28, o29, v12, o31, v16, v19, o34, v24, v26, o37,
+            o38, o39, v31, v33, v34, o43, o44, v35, o46, o47, o48, v28, v30, o51, o52, o53, v41,
+            v15, o56, o57, o58, v42, v20, v43, o62, o63, v44, o65, o66
         ]
 
     return statements
@@ -3106,440 +3096,431 @@ def _closed_loop_rhs_core_statements(_k):
             p7_hat
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
-        _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, lambda_, delta = params
+        _, _, _, _, _, _, _, _, _, _, h, _, K1, K2, _, _, gamma1, _, gamma, _, delta = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
             h19, h20, h21, h22, h23, h24, h25, h26, h27, h28, h29, h30, h31, h32, h33, h34, h35,
             h36, h37, h38, h39, h40, h41, h42, h43, h44, h45, h46, h47, h48, h49, h50, h51, h52,
-            h53, h54, h55, h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66, h67
+            h53, h54, h55, h56, h57, h58, h59, h60, h61, h62, h63, h64, h65, h66
         ) = pre
-        v0 = h0 * nu1
+        v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
-        v2 = h0 * nu2
-        v3 = (v0 * v1) + (v2 * v1)
-        v4 = _sin(phi)
-        v5 = (v0 * v4) + (v2 * v4)
-        v6 = (h1 * nu1) + (h2 * nu2)
-        v7 = _cos(phi_1)
-        v8 = _sin(phi_1)
-        v9 = ((h3 * v7) * v4) + ((h4 * v1) * v8)
-        v10 = (
-            (nu1 * ((v9 + ((h5 * v1) * v7)) + ((h5 * v4) * v8))) + (nu2 * ((v9 + ((h6 * v1) * v7)) +
-            ((h6 * v4) * v8)))
+        v2 = _sin(phi)
+        v3 = h1 * (nu1 - nu2)
+        v4 = _cos(phi_1)
+        v5 = _sin(phi_1)
+        v6 = (v4 * v2) - (v1 * v5)
+        v7 = (
+            h4 * ((nu1 * ((v6 + ((h2 * v1) * v4)) + ((h2 * v2) * v5))) + (nu2 * ((v6 + ((h3 * v1) *
+            v4)) + ((h3 * v2) * v5))))
         )
-        v11 = x_r - x_
-        v12 = y_r - y
-        v13 = (v11 * v1) + (v12 * v4)
-        v14 = _cos(phi_r)
-        v15 = _sin(phi_r)
-        v16 = (v1 * v14) + (v4 * v15)
-        v17 = v16 * v_r
-        v18 = (K1 * v13) + v17
-        v19 = a1_hat * v18
-        v20 = (v14 * v4) - (v1 * v15)
-        v21 = (v12 * v1) - (v11 * v4)
-        v22 = K2 * v21
-        v23 = (w_r + (h7 * v20)) + (v22 * v_r)
-        v24 = a2_hat * v23
-        v25 = v19 + v24
-        v26 = nu1 - v25
-        v27 = (v13 * gamma1) * v18
-        v28 = w_r - v6
+        v8 = x_r - x_
+        v9 = y_r - y
+        v10 = (v8 * v1) + (v9 * v2)
+        v11 = _cos(phi_r)
+        v12 = _sin(phi_r)
+        v13 = (v1 * v11) + (v2 * v12)
+        v14 = v13 * v_r
+        v15 = (K1 * v10) + v14
+        v16 = a1_hat * v15
+        v17 = (v11 * v2) - (v1 * v12)
+        v18 = (v9 * v1) - (v8 * v2)
+        v19 = K2 * v18
+        v20 = (w_r + (h5 * v17)) + (v19 * v_r)
+        v21 = a2_hat * v20
+        v22 = v16 + v21
+        v23 = nu1 - v22
+        v24 = (v10 * gamma1) * v15
+        v25 = w_r - v3
+        v26 = (
+            (v15 * v24) + (a1_hat * ((K1 * ((v14 - v0) + (v18 * v3))) + ((v_r * (v17 * v25)) + (v13
+            * v_r_dot))))
+        )
+        v27 = (1.0 + (h7 * a2_hat))
+        v28 = (
+            ((h6 * v17) * v20) + (_where((delta < a2_hat), 0.0, ((v27 * v27) * (1.0 + ((h8 * (v17 *
+            v17)) * (v20 * v20))))))
+        )
         v29 = (
-            (v18 * v27) + (a1_hat * ((K1 * (((v17 + (v21 * v6)) - (v3 * v1)) - (v5 * v4))) + ((v_r *
-            (v20 * v28)) + (v16 * v_r_dot))))
+            (v20 * v28) + (a2_hat * ((w_r_dot - (h5 * (v13 * v25))) + ((v19 * v_r_dot) - (v_r * (K2
+            * ((v10 * v3) + (v17 * v_r)))))))
         )
-        v30 = (1.0 + (h9 * a2_hat))
-        v31 = (
-            ((h8 * v20) * v23) + (_where((delta < a2_hat), 0.0, ((v30 * v30) * (1.0 + ((h10 * (v20 *
-            v20)) * (v23 * v23))))))
+        v30 = v26 + v29
+        v31 = v26 - v29
+        v32 = h10 * v31
+        v33 = h9 * v30
+        v34 = h10 * v30
+        v35 = v1 * v1
+        v36 = v4 * v4
+        v37 = h9 * v31
+        v38 = h11 * v31
+        v39 = h12 * v30
+        v40 = h10 * v22
+        v41 = v40 * v7
+        v42 = v40 * v3
+        v43 = (
+            ((((((((v32 + v33) + (v34 * v35)) + (v34 * v36)) + (v37 * v35)) + (v37 * v36)) + ((v38 *
+            v35) * v36)) + ((v39 * v35) * v36)) + ((v41 * v1) * v2)) + ((v42 * v4) * v5)
         )
-        v32 = (
-            (v23 * v31) + (a2_hat * ((w_r_dot - (h7 * (v16 * v28))) + ((v_r * (K2 * ((((v3 * v4) -
-            (v13 * v6)) - (v20 * v_r)) - (v5 * v1)))) + (v22 * v_r_dot))))
+        v44 = v16 - v21
+        v45 = h10 * v44
+        v46 = v45 * v7
+        v47 = v45 * v3
+        v48 = h9 * v22
+        v49 = v48 * v7
+        v50 = v48 * v3
+        v51 = h9 * v44
+        v52 = v51 * v7
+        v53 = v51 * v3
+        v54 = h11 * v22
+        v55 = v54 * v7
+        v56 = (
+            ((((((v43 + ((v46 * v4) * v5)) + ((v47 * v1) * v2)) + ((v49 * v4) * v5)) + ((v50 * v1) *
+            v2)) + ((v52 * v1) * v2)) + ((v53 * v4) * v5)) + (((v55 * v35) * v4) * v5)
         )
-        v33 = v29 + v32
-        v34 = v29 - v32
-        v35 = h11 * v33
-        v36 = h12 * v34
-        v37 = h11 * v34
-        v38 = v1 * v1
-        v39 = v7 * v7
-        v40 = h12 * v33
-        v41 = h13 * v34
-        v42 = h14 * v33
-        v43 = h11 * v25
-        v44 = v43 * v10
-        v45 = v43 * v6
-        v46 = (
-            ((((((((v35 + v36) + (v37 * v38)) + (v37 * v39)) + (v40 * v38)) + (v40 * v39)) + ((v41 *
-            v38) * v39)) + ((v42 * v38) * v39)) + ((v44 * v7) * v8)) + ((v45 * v1) * v4)
+        v57 = v54 * v3
+        v58 = h11 * v44
+        v59 = v58 * v7
+        v60 = v58 * v3
+        v61 = h12 * v22
+        v62 = v61 * v7
+        v63 = v61 * v3
+        v64 = (
+            (((((v56 + (((v57 * v36) * v1) * v2)) + (((v59 * v36) * v1) * v2)) + (((v60 * v35) * v4)
+            * v5)) + ((((v38 * v1) * v4) * v2) * v5)) + (((v62 * v36) * v1) * v2)) + (((v63 * v35) *
+            v4) * v5)
         )
-        v47 = v19 - v24
-        v48 = h11 * v47
-        v49 = v48 * v10
-        v50 = v48 * v6
-        v51 = h12 * v25
-        v52 = v51 * v10
-        v53 = v51 * v6
-        v54 = h12 * v47
-        v55 = v54 * v10
-        v56 = v54 * v6
-        v57 = h13 * v25
-        v58 = v57 * v10
-        v59 = (
-            ((((((v46 + ((v49 * v1) * v4)) + ((v50 * v7) * v8)) + ((v52 * v1) * v4)) + ((v53 * v7) *
-            v8)) + ((v55 * v7) * v8)) + ((v56 * v1) * v4)) + (((v58 * v38) * v7) * v8)
+        v65 = h12 * v44
+        v66 = v65 * v7
+        v67 = v65 * v3
+        v68 = (
+            ((v64 + ((((v39 * v1) * v4) * v2) * v5)) + (((v66 * v35) * v4) * v5)) + (((v67 * v36) *
+            v1) * v2)
         )
-        v60 = v57 * v6
-        v61 = h13 * v47
-        v62 = v61 * v10
-        v63 = v61 * v6
-        v64 = h14 * v25
-        v65 = v64 * v10
-        v66 = v64 * v6
-        v67 = (
-            (((((v59 + (((v60 * v39) * v1) * v4)) + (((v62 * v39) * v1) * v4)) + (((v63 * v38) * v7)
-            * v8)) + ((((v41 * v1) * v7) * v4) * v8)) + (((v65 * v39) * v1) * v4)) + (((v66 * v38) *
-            v7) * v8)
+        v69 = h13 * v30
+        v70 = h13 * v31
+        v71 = h14 * v30
+        v72 = h14 * v31
+        v73 = h13 * v22
+        v74 = (
+            (((((((v69 * v35) + (v69 * v36)) + (v70 * v35)) + (v70 * v36)) + ((v71 * v35) * v36)) +
+            ((v72 * v35) * v36)) + (((v73 * v7) * v1) * v2)) + (((v73 * v3) * v4) * v5)
         )
-        v68 = h14 * v47
-        v69 = v68 * v10
-        v70 = v68 * v6
-        v71 = (
-            ((v67 + ((((v42 * v1) * v7) * v4) * v8)) + (((v69 * v38) * v7) * v8)) + (((v70 * v39) *
-            v1) * v4)
+        v75 = h13 * v44
+        v76 = h15 * v22
+        v77 = h15 * v44
+        v78 = (
+            (((((v74 + (((v75 * v7) * v1) * v2)) + (((v75 * v3) * v4) * v5)) + (((v76 * v7) * v4) *
+            v5)) + (((v76 * v3) * v1) * v2)) + (((v77 * v7) * v4) * v5)) + (((v77 * v3) * v1) * v2)
         )
-        v72 = h15 * v33
-        v73 = h15 * v34
-        v74 = h16 * v33
-        v75 = h16 * v34
-        v76 = h15 * v25
-        v77 = (
-            (((((((v72 * v38) + (v72 * v39)) + (v73 * v38)) + (v73 * v39)) + ((v74 * v38) * v39)) +
-            ((v75 * v38) * v39)) + (((v76 * v10) * v1) * v4)) + (((v76 * v6) * v7) * v8)
-        )
-        v78 = h15 * v47
-        v79 = h17 * v25
-        v80 = h17 * v47
+        v79 = h14 * v22
+        v80 = h14 * v44
         v81 = (
-            (((((v77 + (((v78 * v10) * v1) * v4)) + (((v78 * v6) * v7) * v8)) + (((v79 * v10) * v7)
-            * v8)) + (((v79 * v6) * v1) * v4)) + (((v80 * v10) * v7) * v8)) + (((v80 * v6) * v1) *
-            v4)
+            ((((v78 + ((((v79 * v7) * v36) * v1) * v2)) + ((((v79 * v3) * v35) * v4) * v5)) +
+            ((((v71 * v1) * v4) * v2) * v5)) + ((((v80 * v7) * v36) * v1) * v2)) + ((((v80 * v3) *
+            v35) * v4) * v5)
         )
-        v82 = h16 * v25
-        v83 = h16 * v47
+        v82 = h16 * v22
+        v83 = h16 * v44
         v84 = (
-            ((((v81 + ((((v82 * v10) * v39) * v1) * v4)) + ((((v82 * v6) * v38) * v7) * v8)) +
-            ((((v74 * v1) * v7) * v4) * v8)) + ((((v83 * v10) * v39) * v1) * v4)) + ((((v83 * v6) *
-            v38) * v7) * v8)
+            ((((v81 + ((((v72 * v1) * v4) * v2) * v5)) + ((((v82 * v7) * v35) * v4) * v5)) + ((((v82
+            * v3) * v36) * v1) * v2)) + ((((v83 * v7) * v35) * v4) * v5)) + ((((v83 * v3) * v36) *
+            v1) * v2)
         )
-        v85 = h18 * v25
-        v86 = h18 * v47
-        v87 = (
-            ((((v84 + ((((v75 * v1) * v7) * v4) * v8)) + ((((v85 * v10) * v38) * v7) * v8)) +
-            ((((v85 * v6) * v39) * v1) * v4)) + ((((v86 * v10) * v38) * v7) * v8)) + ((((v86 * v6) *
-            v39) * v1) * v4)
+        v85 = p3_hat * v84
+        v86 = ((((h17 * v22) * v7) + ((h17 * v44) * v3)) + ((h18 * v22) * v3)) + ((h18 * v44) * v7)
+        v87 = (h19 * v22) * v7
+        v88 = (h * v22) * v3
+        v89 = (h20 * v22) * v3
+        v90 = (
+            (((((((v86 + (v87 * v35)) + (v87 * v36)) + (((h19 * v30) * v4) * v5)) + (v88 * v35)) +
+            (v88 * v36)) + (((h * v30) * v1) * v2)) + ((v89 * v35) * v36)) + ((((h20 * v30) * v36) *
+            v1) * v2)
         )
-        v88 = p3_hat * v87
-        v89 = (
-            ((((h19 * v25) * v10) + ((h19 * v47) * v6)) + ((h20 * v25) * v6)) + ((h20 * v47) * v10)
+        v91 = (h21 * v22) * v7
+        v92 = (
+            (((v90 + ((v91 * v35) * v36)) + ((((h21 * v30) * v35) * v4) * v5)) + ((((v89 * v1) * v4)
+            * v2) * v5)) + ((((v91 * v1) * v4) * v2) * v5)
         )
-        v90 = (h21 * v25) * v10
-        v91 = (h * v25) * v6
-        v92 = (h22 * v25) * v6
-        v93 = (
-            (((((((v89 + (v90 * v38)) + (v90 * v39)) + (((h21 * v33) * v7) * v8)) + (v91 * v38)) +
-            (v91 * v39)) + (((h * v33) * v1) * v4)) + ((v92 * v38) * v39)) + ((((h22 * v33) * v39) *
-            v1) * v4)
+        v93 = h22 * v22
+        v94 = h22 * v44
+        v95 = h23 * v22
+        v96 = h23 * v44
+        v97 = (h24 * v22) * v3
+        v98 = (h25 * v22) * v7
+        v99 = (
+            (((((((((v93 * v7) + (v94 * v7)) + (v95 * v3)) + (v96 * v3)) + (v97 * v35)) + (v97 *
+            v36)) + (((h24 * v30) * v1) * v2)) + (v98 * v35)) + (v98 * v36)) + (((h25 * v30) * v4) *
+            v5)
         )
-        v94 = (h23 * v25) * v10
-        v95 = (
-            (((v93 + ((v94 * v38) * v39)) + ((((h23 * v33) * v38) * v7) * v8)) + ((((v92 * v1) * v7)
-            * v4) * v8)) + ((((v94 * v1) * v7) * v4) * v8)
-        )
-        v96 = h24 * v25
-        v97 = h24 * v47
-        v98 = h25 * v25
-        v99 = h25 * v47
-        v100 = (h26 * v25) * v6
-        v101 = (h27 * v25) * v10
+        v100 = (h26 * v22) * v3
+        v101 = (h27 * v22) * v7
         v102 = (
-            (((((((((v96 * v10) + (v97 * v10)) + (v98 * v6)) + (v99 * v6)) + (v100 * v38)) + (v100 *
-            v39)) + (((h26 * v33) * v1) * v4)) + (v101 * v38)) + (v101 * v39)) + (((h27 * v33) * v7)
-            * v8)
+            ((((v99 + ((v100 * v35) * v36)) + ((((h26 * v30) * v36) * v1) * v2)) + ((v101 * v35) *
+            v36)) + ((((h27 * v30) * v35) * v4) * v5)) + ((((v100 * v1) * v4) * v2) * v5)
         )
-        v103 = (h28 * v25) * v6
-        v104 = (h29 * v25) * v10
-        v105 = (
-            ((((v102 + ((v103 * v38) * v39)) + ((((h28 * v33) * v39) * v1) * v4)) + ((v104 * v38) *
-            v39)) + ((((h29 * v33) * v38) * v7) * v8)) + ((((v103 * v1) * v7) * v4) * v8)
+        v103 = v102 + ((((v101 * v1) * v4) * v2) * v5)
+        v104 = (
+            ((((((((v10 * theta11_hat) + (h28 * v23)) + (v30 * p1_hat)) + (v31 * p6_hat)) + (p2_hat
+            * v68)) + v85) + (p4_hat * v92)) + (p5_hat * v103)) + ((h29 * v17) * theta12_hat)
         )
-        v106 = v105 + ((((v104 * v1) * v7) * v4) * v8)
-        v107 = (
-            ((((((((h30 * v26) + (v33 * p1_hat)) + (v34 * p6_hat)) + (p2_hat * v71)) + v88) +
-            (p4_hat * v95)) + (p5_hat * v106)) + ((h31 * theta12_hat) * v20)) + ((v47 * p7_hat) *
-            v6)
+        v105 = (h53 * v7) + (h54 * v3)
+        v106 = h57 * v3
+        v107 = h59 * v7
+        v108 = h36 * v7
+        v109 = h37 * v3
+        v110 = h41 * v3
+        v111 = h44 * v7
+        v112 = ((h31 * v7) * v1) * v2
+        v113 = (
+            ((((((((((v105 + v106) + v107) + (v108 * v35)) + (v108 * v36)) + (v109 * v35)) + (v109 *
+            v36)) + (v110 * v35)) + (v110 * v36)) + (v111 * v35)) + (v111 * v36)) + v112
         )
-        v108 = x_ - x_r
-        v109 = y - y_r
-        v110 = (h55 * v10) + (h56 * v6)
-        v111 = h59 * v6
-        v112 = h61 * v10
-        v113 = h38 * v10
-        v114 = h39 * v6
-        v115 = h43 * v6
-        v116 = h46 * v10
-        v117 = ((h33 * v10) * v1) * v4
-        v118 = (
-            ((((((((((v110 + v111) + v112) + (v113 * v38)) + (v113 * v39)) + (v114 * v38)) + (v114 *
-            v39)) + (v115 * v38)) + (v115 * v39)) + (v116 * v38)) + (v116 * v39)) + v117
+        v114 = ((h31 * v3) * v4) * v5
+        v115 = ((h33 * v7) * v1) * v2
+        v116 = ((h33 * v3) * v4) * v5
+        v117 = h35 * v7
+        v118 = (v117 * v1) * v2
+        v119 = h35 * v3
+        v120 = (v119 * v4) * v5
+        v121 = h39 * v7
+        v122 = (v121 * v1) * v2
+        v123 = h39 * v3
+        v124 = (v123 * v4) * v5
+        v125 = h40 * v3
+        v126 = h43 * v7
+        v127 = h45 * v7
+        v128 = h46 * v3
+        v129 = (
+            ((((((((((v113 + v114) + v115) + v116) + v118) + v120) + v122) + v124) + ((v125 * v35) *
+            v36)) + ((v126 * v35) * v36)) + ((v127 * v35) * v36)) + ((v128 * v35) * v36)
         )
-        v119 = ((h33 * v6) * v7) * v8
-        v120 = ((h35 * v10) * v1) * v4
-        v121 = ((h35 * v6) * v7) * v8
-        v122 = h37 * v10
-        v123 = (v122 * v1) * v4
-        v124 = h37 * v6
-        v125 = (v124 * v7) * v8
-        v126 = h41 * v10
-        v127 = (v126 * v1) * v4
-        v128 = h41 * v6
-        v129 = (v128 * v7) * v8
-        v130 = h42 * v6
-        v131 = h45 * v10
-        v132 = h47 * v10
-        v133 = h48 * v6
-        v134 = (
-            ((((((((((v118 + v119) + v120) + v121) + v123) + v125) + v127) + v129) + ((v130 * v38) *
-            v39)) + ((v131 * v38) * v39)) + ((v132 * v38) * v39)) + ((v133 * v38) * v39)
+        v130 = h48 * v7
+        v131 = (v130 * v4) * v5
+        v132 = h48 * v3
+        v133 = (v132 * v1) * v2
+        v134 = h50 * v7
+        v135 = (v134 * v4) * v5
+        v136 = h50 * v3
+        v137 = (v136 * v1) * v2
+        v138 = ((h55 * v7) * v4) * v5
+        v139 = ((h55 * v3) * v1) * v2
+        v140 = ((h58 * v7) * v4) * v5
+        v141 = ((h58 * v3) * v1) * v2
+        v142 = (((h32 * v7) * v36) * v1) * v2
+        v143 = (((h32 * v3) * v35) * v4) * v5
+        v144 = (((h34 * v7) * v36) * v1) * v2
+        v145 = (((h34 * v3) * v35) * v4) * v5
+        v146 = h38 * v7
+        v147 = ((v146 * v36) * v1) * v2
+        v148 = h38 * v3
+        v149 = ((v148 * v35) * v4) * v5
+        v150 = h42 * v7
+        v151 = ((v150 * v36) * v1) * v2
+        v152 = h42 * v3
+        v153 = ((v152 * v35) * v4) * v5
+        v154 = h49 * v7
+        v155 = ((v154 * v35) * v4) * v5
+        v156 = h49 * v3
+        v157 = ((v156 * v36) * v1) * v2
+        v158 = (
+            (((((((((((((((((v129 + v131) + v133) + v135) + v137) + v138) + v139) + v140) + v141) +
+            v142) + v143) + v144) + v145) + v147) + v149) + v151) + v153) + v155) + v157
         )
-        v135 = h50 * v10
-        v136 = (v135 * v7) * v8
-        v137 = h50 * v6
-        v138 = (v137 * v1) * v4
-        v139 = h52 * v10
-        v140 = (v139 * v7) * v8
-        v141 = h52 * v6
-        v142 = (v141 * v1) * v4
-        v143 = ((h57 * v10) * v7) * v8
-        v144 = ((h57 * v6) * v1) * v4
-        v145 = ((h60 * v10) * v7) * v8
-        v146 = ((h60 * v6) * v1) * v4
-        v147 = (((h34 * v10) * v39) * v1) * v4
-        v148 = (((h34 * v6) * v38) * v7) * v8
-        v149 = (((h36 * v10) * v39) * v1) * v4
-        v150 = (((h36 * v6) * v38) * v7) * v8
-        v151 = h40 * v10
-        v152 = ((v151 * v39) * v1) * v4
-        v153 = h40 * v6
-        v154 = ((v153 * v38) * v7) * v8
-        v155 = h44 * v10
-        v156 = ((v155 * v39) * v1) * v4
-        v157 = h44 * v6
-        v158 = ((v157 * v38) * v7) * v8
-        v159 = h51 * v10
-        v160 = ((v159 * v38) * v7) * v8
-        v161 = h51 * v6
-        v162 = ((v161 * v39) * v1) * v4
-        v163 = (
-            (((((((((((((((((v134 + v136) + v138) + v140) + v142) + v143) + v144) + v145) + v146) +
-            v147) + v148) + v149) + v150) + v152) + v154) + v156) + v158) + v160) + v162
+        v159 = h51 * v7
+        v160 = ((v159 * v35) * v4) * v5
+        v161 = h51 * v3
+        v162 = ((v161 * v36) * v1) * v2
+        v163 = (((h56 * v7) * v35) * v4) * v5
+        v164 = (((h56 * v3) * v36) * v1) * v2
+        v165 = (((h60 * v7) * v35) * v4) * v5
+        v166 = (((h60 * v3) * v36) * v1) * v2
+        v167 = (
+            ((((((((v158 + v160) + v162) + v163) + v164) + v165) + v166) + ((((v125 * v1) * v4) *
+            v2) * v5)) + ((((v126 * v1) * v4) * v2) * v5)) + ((((v127 * v1) * v4) * v2) * v5)
         )
-        v164 = h53 * v10
-        v165 = ((v164 * v38) * v7) * v8
-        v166 = h53 * v6
-        v167 = ((v166 * v39) * v1) * v4
-        v168 = (((h58 * v10) * v38) * v7) * v8
-        v169 = (((h58 * v6) * v39) * v1) * v4
-        v170 = (((h62 * v10) * v38) * v7) * v8
-        v171 = (((h62 * v6) * v39) * v1) * v4
-        v172 = (
-            ((((((((v163 + v165) + v167) + v168) + v169) + v170) + v171) + ((((v130 * v1) * v7) *
-            v4) * v8)) + ((((v131 * v1) * v7) * v4) * v8)) + ((((v132 * v1) * v7) * v4) * v8)
+        v168 = (h53 * v3) + (h54 * v7)
+        v169 = (v117 * v4) * v5
+        v170 = (v119 * v1) * v2
+        v171 = (v121 * v4) * v5
+        v172 = (v123 * v1) * v2
+        v173 = (v130 * v1) * v2
+        v174 = (v132 * v4) * v5
+        v175 = (v134 * v1) * v2
+        v176 = (v136 * v4) * v5
+        v177 = (
+            ((((((((((((((((v168 + v106) + v107) + (h61 * v3)) + v112) + v114) + v115) + v116) +
+            v169) + v170) + v171) + v172) + v173) + v174) + v175) + v176) + v138) + v139
         )
-        v173 = (h55 * v6) + (h56 * v10)
-        v174 = (v122 * v7) * v8
-        v175 = (v124 * v1) * v4
-        v176 = (v126 * v7) * v8
-        v177 = (v128 * v1) * v4
-        v178 = (v135 * v1) * v4
-        v179 = (v137 * v7) * v8
-        v180 = (v139 * v1) * v4
-        v181 = (v141 * v7) * v8
-        v182 = (
-            ((((((((((((((((v173 + v111) + v112) + (h63 * v6)) + v117) + v119) + v120) + v121) +
-            v174) + v175) + v176) + v177) + v178) + v179) + v180) + v181) + v143) + v144
+        v178 = ((v146 * v35) * v4) * v5
+        v179 = ((v148 * v36) * v1) * v2
+        v180 = ((v150 * v35) * v4) * v5
+        v181 = ((v152 * v36) * v1) * v2
+        v182 = ((v154 * v36) * v1) * v2
+        v183 = ((v156 * v35) * v4) * v5
+        v184 = ((v159 * v36) * v1) * v2
+        v185 = ((v161 * v35) * v4) * v5
+        v186 = (
+            (((((((((((((((((v177 + v140) + v141) + v142) + v143) + v144) + v145) + v178) + v179) +
+            v180) + v181) + v182) + v183) + v184) + v185) + v163) + v164) + v165) + v166
         )
-        v183 = ((v151 * v38) * v7) * v8
-        v184 = ((v153 * v39) * v1) * v4
-        v185 = ((v155 * v38) * v7) * v8
-        v186 = ((v157 * v39) * v1) * v4
-        v187 = ((v159 * v39) * v1) * v4
-        v188 = ((v161 * v38) * v7) * v8
-        v189 = ((v164 * v39) * v1) * v4
-        v190 = ((v166 * v38) * v7) * v8
-        v191 = (
-            (((((((((((((((((v182 + v145) + v146) + v147) + v148) + v149) + v150) + v183) + v184) +
-            v185) + v186) + v187) + v188) + v189) + v190) + v168) + v169) + v170) + v171
+        v187 = h31 * v35
+        v188 = h31 * v36
+        v189 = h33 * v35
+        v190 = h33 * v36
+        v191 = (h32 * v35) * v36
+        v192 = (h34 * v35) * v36
+        v193 = (
+            (((((((((h47 + v187) + v188) + v189) + v190) + (h35 * v35)) + (h35 * v36)) + (h39 *
+            v35)) + (h39 * v36)) + v191) + v192
         )
-        v192 = h33 * v38
-        v193 = h33 * v39
-        v194 = h35 * v38
-        v195 = h35 * v39
-        v196 = (h34 * v38) * v39
-        v197 = (h36 * v38) * v39
-        v198 = (
-            (((((((((h49 + v192) + v193) + v194) + v195) + (h37 * v38)) + (h37 * v39)) + (h41 *
-            v38)) + (h41 * v39)) + v196) + v197
+        v194 = (h38 * v35) * v36
+        v195 = (h42 * v35) * v36
+        v196 = (
+            (((((((v193 + ((h36 * v4) * v5)) + ((h37 * v1) * v2)) + v194) + ((h41 * v1) * v2)) +
+            v195) + ((h44 * v4) * v5)) + (((h40 * v36) * v1) * v2)) + (((h43 * v35) * v4) * v5)
         )
-        v199 = (h40 * v38) * v39
-        v200 = (h44 * v38) * v39
+        v197 = (((h32 * v1) * v4) * v2) * v5
+        v198 = (((h34 * v1) * v4) * v2) * v5
+        v199 = (((h38 * v1) * v4) * v2) * v5
+        v200 = (((h42 * v1) * v4) * v2) * v5
         v201 = (
-            (((((((v198 + ((h38 * v7) * v8)) + ((h39 * v1) * v4)) + v199) + ((h43 * v1) * v4)) +
-            v200) + ((h46 * v7) * v8)) + (((h42 * v39) * v1) * v4)) + (((h45 * v38) * v7) * v8)
+            _sqrt(((((((v196 + (((h45 * v35) * v4) * v5)) + (((h46 * v36) * v1) * v2)) + v197) +
+            v198) + v199) + v200))
         )
-        v202 = (((h34 * v1) * v7) * v4) * v8
-        v203 = (((h36 * v1) * v7) * v4) * v8
-        v204 = (((h40 * v1) * v7) * v4) * v8
-        v205 = (((h44 * v1) * v7) * v4) * v8
-        v206 = (
-            _sqrt(((((((v201 + (((h47 * v38) * v7) * v8)) + (((h48 * v39) * v1) * v4)) + v202) +
-            v203) + v204) + v205))
+        v202 = (
+            (((v104 + ((v44 * p7_hat) * v3)) - (nu1 * (v167 + ((((v128 * v1) * v4) * v2) * v5)))) -
+            (nu2 * v186)) / v201
         )
-        v207 = (
-            ((((v107 - ((theta11_hat * v108) * v1)) - ((theta11_hat * v109) * v4)) - (nu1 * (v172 +
-            ((((v133 * v1) * v7) * v4) * v8)))) - (nu2 * v191)) / v206
+        v203 = (
+            (((((((((((h52 + v187) + v188) + v189) + v190) + (h48 * v35)) + (h48 * v36)) + (h50 *
+            v35)) + (h50 * v36)) + v191) + v192) + ((h49 * v35) * v36)) + ((h51 * v35) * v36)
         )
+        v204 = (
+            ((((v203 + v197) + v198) + ((((h49 * v1) * v4) * v2) * v5)) + ((((h51 * v1) * v4) * v2)
+            * v5)) / v201
+        )
+        v205 = nu2 - v44
+        v206 = h11 * v30
+        v207 = h12 * v31
         v208 = (
-            (((((((((((h54 + v192) + v193) + v194) + v195) + (h50 * v38)) + (h50 * v39)) + (h52 *
-            v38)) + (h52 * v39)) + v196) + v197) + ((h51 * v38) * v39)) + ((h53 * v38) * v39)
+            ((((((((v34 + v37) + (v32 * v35)) + (v32 * v36)) + (v33 * v35)) + (v33 * v36)) + ((v206
+            * v35) * v36)) + ((v207 * v35) * v36)) + ((v41 * v4) * v5)) + ((v42 * v1) * v2)
         )
         v209 = (
-            ((((v208 + v202) + v203) + ((((h51 * v1) * v7) * v4) * v8)) + ((((h53 * v1) * v7) * v4)
-            * v8)) / v206
+            ((((((v208 + ((v46 * v1) * v2)) + ((v47 * v4) * v5)) + ((v49 * v1) * v2)) + ((v50 * v4)
+            * v5)) + ((v52 * v4) * v5)) + ((v53 * v1) * v2)) + (((v55 * v36) * v1) * v2)
         )
-        v210 = nu2 - v47
-        v211 = h13 * v33
-        v212 = h14 * v34
-        v213 = (
-            ((((((((v37 + v40) + (v35 * v38)) + (v35 * v39)) + (v36 * v38)) + (v36 * v39)) + ((v211
-            * v38) * v39)) + ((v212 * v38) * v39)) + ((v44 * v1) * v4)) + ((v45 * v7) * v8)
+        v210 = (
+            (((((v209 + (((v57 * v35) * v4) * v5)) + ((((v206 * v1) * v4) * v2) * v5)) + (((v59 *
+            v35) * v4) * v5)) + (((v60 * v36) * v1) * v2)) + (((v62 * v35) * v4) * v5)) + (((v63 *
+            v36) * v1) * v2)
         )
-        v214 = (
-            ((((((v213 + ((v49 * v7) * v8)) + ((v50 * v1) * v4)) + ((v52 * v7) * v8)) + ((v53 * v1)
-            * v4)) + ((v55 * v1) * v4)) + ((v56 * v7) * v8)) + (((v58 * v39) * v1) * v4)
+        v211 = (
+            ((v210 + (((v66 * v36) * v1) * v2)) + (((v67 * v35) * v4) * v5)) + ((((v207 * v1) * v4)
+            * v2) * v5)
         )
+        v212 = (h19 * v44) * v3
+        v213 = (h * v44) * v7
+        v214 = (h20 * v44) * v7
         v215 = (
-            (((((v214 + (((v60 * v38) * v7) * v8)) + ((((v211 * v1) * v7) * v4) * v8)) + (((v62 *
-            v38) * v7) * v8)) + (((v63 * v39) * v1) * v4)) + (((v65 * v38) * v7) * v8)) + (((v66 *
-            v39) * v1) * v4)
+            (((((((v86 + (v212 * v35)) + (v212 * v36)) + (((h19 * v31) * v1) * v2)) + (v213 * v35))
+            + (v213 * v36)) + (((h * v31) * v4) * v5)) + ((v214 * v35) * v36)) + ((((h20 * v31) *
+            v35) * v4) * v5)
         )
-        v216 = (
-            ((v215 + (((v69 * v39) * v1) * v4)) + (((v70 * v38) * v7) * v8)) + ((((v212 * v1) * v7)
-            * v4) * v8)
+        v216 = (h21 * v44) * v3
+        v217 = (
+            (((v215 + ((v216 * v35) * v36)) + ((((h21 * v31) * v36) * v1) * v2)) + ((((v214 * v1) *
+            v4) * v2) * v5)) + ((((v216 * v1) * v4) * v2) * v5)
         )
-        v217 = (h21 * v47) * v6
-        v218 = (h * v47) * v10
-        v219 = (h22 * v47) * v10
+        v218 = (h24 * v44) * v7
+        v219 = (h25 * v44) * v3
         v220 = (
-            (((((((v89 + (v217 * v38)) + (v217 * v39)) + (((h21 * v34) * v1) * v4)) + (v218 * v38))
-            + (v218 * v39)) + (((h * v34) * v7) * v8)) + ((v219 * v38) * v39)) + ((((h22 * v34) *
-            v38) * v7) * v8)
+            (((((((((v93 * v3) + (v94 * v3)) + (v95 * v7)) + (v96 * v7)) + (v218 * v35)) + (v218 *
+            v36)) + (((h24 * v31) * v4) * v5)) + (v219 * v35)) + (v219 * v36)) + (((h25 * v31) * v1)
+            * v2)
         )
-        v221 = (h23 * v47) * v6
-        v222 = (
-            (((v220 + ((v221 * v38) * v39)) + ((((h23 * v34) * v39) * v1) * v4)) + ((((v219 * v1) *
-            v7) * v4) * v8)) + ((((v221 * v1) * v7) * v4) * v8)
+        v221 = (h26 * v44) * v7
+        v222 = (h27 * v44) * v3
+        v223 = (
+            ((((v220 + ((v221 * v35) * v36)) + ((((h26 * v31) * v35) * v4) * v5)) + ((v222 * v35) *
+            v36)) + ((((h27 * v31) * v36) * v1) * v2)) + ((((v221 * v1) * v4) * v2) * v5)
         )
-        v223 = (h26 * v47) * v10
-        v224 = (h27 * v47) * v6
+        v224 = v223 + ((((v222 * v1) * v4) * v2) * v5)
         v225 = (
-            (((((((((v96 * v6) + (v97 * v6)) + (v98 * v10)) + (v99 * v10)) + (v223 * v38)) + (v223 *
-            v39)) + (((h26 * v34) * v7) * v8)) + (v224 * v38)) + (v224 * v39)) + (((h27 * v34) * v1)
-            * v4)
+            ((((((((v10 * theta21_hat) + (h28 * v205)) + (v30 * p6_hat)) + (v31 * p1_hat)) + (p2_hat
+            * v211)) + v85) + (p4_hat * v217)) + (p5_hat * v224)) + ((h30 * v17) * theta22_hat)
         )
-        v226 = (h28 * v47) * v10
-        v227 = (h29 * v47) * v6
+        v226 = h57 * v7
+        v227 = h59 * v3
         v228 = (
-            ((((v225 + ((v226 * v38) * v39)) + ((((h28 * v34) * v38) * v7) * v8)) + ((v227 * v38) *
-            v39)) + ((((h29 * v34) * v39) * v1) * v4)) + ((((v226 * v1) * v7) * v4) * v8)
+            ((((((((((((((((v105 + v226) + v227) + (h62 * v3)) + v112) + v114) + v115) + v116) +
+            v169) + v170) + v171) + v172) + v173) + v174) + v175) + v176) + v138) + v139
         )
-        v229 = v228 + ((((v227 * v1) * v7) * v4) * v8)
-        v230 = (
-            ((((((((h30 * v210) + (v33 * p6_hat)) + (v34 * p1_hat)) + (p2_hat * v216)) + v88) +
-            (p4_hat * v222)) + (p5_hat * v229)) + ((h32 * theta22_hat) * v20)) - ((v25 * p7_hat) *
-            v6)
+        v229 = (
+            (((((((((((((((((v228 + v140) + v141) + v142) + v143) + v144) + v145) + v178) + v179) +
+            v180) + v181) + v182) + v183) + v184) + v185) + v163) + v164) + v165) + v166
         )
-        v231 = h59 * v10
-        v232 = h61 * v6
-        v233 = (
-            ((((((((((((((((v110 + v231) + v232) + (h64 * v6)) + v117) + v119) + v120) + v121) +
-            v174) + v175) + v176) + v177) + v178) + v179) + v180) + v181) + v143) + v144
-        )
+        v230 = h36 * v3
+        v231 = h37 * v7
+        v232 = h41 * v7
+        v233 = h44 * v3
         v234 = (
-            (((((((((((((((((v233 + v145) + v146) + v147) + v148) + v149) + v150) + v183) + v184) +
-            v185) + v186) + v187) + v188) + v189) + v190) + v168) + v169) + v170) + v171
+            ((((((((((v168 + v226) + v227) + (v230 * v35)) + (v230 * v36)) + (v231 * v35)) + (v231 *
+            v36)) + (v232 * v35)) + (v232 * v36)) + (v233 * v35)) + (v233 * v36)) + v112
         )
-        v235 = h38 * v6
-        v236 = h39 * v10
-        v237 = h43 * v10
-        v238 = h46 * v6
+        v235 = h40 * v7
+        v236 = h43 * v3
+        v237 = h45 * v3
+        v238 = h46 * v7
         v239 = (
-            ((((((((((v173 + v231) + v232) + (v235 * v38)) + (v235 * v39)) + (v236 * v38)) + (v236 *
-            v39)) + (v237 * v38)) + (v237 * v39)) + (v238 * v38)) + (v238 * v39)) + v117
+            ((((((((((v234 + v114) + v115) + v116) + v118) + v120) + v122) + v124) + ((v235 * v35) *
+            v36)) + ((v236 * v35) * v36)) + ((v237 * v35) * v36)) + ((v238 * v35) * v36)
         )
-        v240 = h42 * v10
-        v241 = h45 * v6
-        v242 = h47 * v6
-        v243 = h48 * v10
+        v240 = (
+            (((((((((((((((((v239 + v131) + v133) + v135) + v137) + v138) + v139) + v140) + v141) +
+            v142) + v143) + v144) + v145) + v147) + v149) + v151) + v153) + v155) + v157
+        )
+        v241 = (
+            ((((((((v240 + v160) + v162) + v163) + v164) + v165) + v166) + ((((v235 * v1) * v4) *
+            v2) * v5)) + ((((v236 * v1) * v4) * v2) * v5)) + ((((v237 * v1) * v4) * v2) * v5)
+        )
+        v242 = (
+            (((((((v193 + ((h36 * v1) * v2)) + ((h37 * v4) * v5)) + v194) + ((h41 * v4) * v5)) +
+            v195) + ((h44 * v1) * v2)) + (((h40 * v35) * v4) * v5)) + (((h43 * v36) * v1) * v2)
+        )
+        v243 = (
+            _sqrt((((((((v242 + (((h45 * v36) * v1) * v2)) + (((h46 * v35) * v4) * v5)) + v197) +
+            v198) + v199) + v200) - (v204 * v204)))
+        )
         v244 = (
-            ((((((((((v239 + v119) + v120) + v121) + v123) + v125) + v127) + v129) + ((v240 * v38) *
-            v39)) + ((v241 * v38) * v39)) + ((v242 * v38) * v39)) + ((v243 * v38) * v39)
+            (((((v225 - ((v22 * p7_hat) * v3)) - (nu1 * v229)) - (nu2 * (v241 + ((((v238 * v1) * v4)
+            * v2) * v5)))) - (v204 * v202)) / v243) / v243
         )
-        v245 = (
-            (((((((((((((((((v244 + v136) + v138) + v140) + v142) + v143) + v144) + v145) + v146) +
-            v147) + v148) + v149) + v150) + v152) + v154) + v156) + v158) + v160) + v162
-        )
-        v246 = (
-            ((((((((v245 + v165) + v167) + v168) + v169) + v170) + v171) + ((((v240 * v1) * v7) *
-            v4) * v8)) + ((((v241 * v1) * v7) * v4) * v8)) + ((((v242 * v1) * v7) * v4) * v8)
-        )
-        v247 = (
-            (((((((v198 + ((h38 * v1) * v4)) + ((h39 * v7) * v8)) + v199) + ((h43 * v7) * v8)) +
-            v200) + ((h46 * v1) * v4)) + (((h42 * v38) * v7) * v8)) + (((h45 * v39) * v1) * v4)
-        )
-        v248 = (
-            _sqrt((((((((v247 + (((h47 * v39) * v1) * v4)) + (((h48 * v38) * v7) * v8)) + v202) +
-            v203) + v204) + v205) - (v209 * v209)))
-        )
-        v249 = (
-            (((((v230 - ((theta21_hat * v108) * v1)) - ((theta21_hat * v109) * v4)) - (nu1 * v234))
-            - (nu2 * (v246 + ((((v243 * v1) * v7) * v4) * v8)))) - (v209 * v207)) / v248
-        )
-        v250 = v249 / v248
-        v251 = (v108 * v1) + (v109 * v4)
-        v252 = h67 * v33
-        v253 = h67 * v34
-        v254 = h67 * v26
-        v255 = h67 * v210
-        o6 = ((v207 - (v209 * v250)) / v206)
-        o8 = (v_r * v14)
-        o9 = (v_r * v15)
-        o13 = ((lambda_ * v26) * v251)
-        o14 = ((h65 * v26) * v20)
-        o15 = ((lambda_ * v210) * v251)
-        o16 = ((h66 * v210) * v20)
-        o17 = ((v252 * v26) + (v253 * v210))
-        o18 = ((v254 * v71) + (v255 * v216))
-        o19 = ((v254 * v87) + (v255 * v87))
-        o20 = ((v254 * v95) + (v255 * v222))
-        o21 = ((v254 * v106) + (v255 * v229))
-        o22 = ((v252 * v210) + (v253 * v26))
-        o23 = ((((h67 * v47) * v6) * v26) + (((gamma * v25) * v6) * v210))
+        v245 = v10 * h63
+        v246 = h66 * v30
+        v247 = h66 * v31
+        v248 = h66 * v23
+        v249 = h66 * v205
+        o0 = (v0 * v1)
+        o1 = (v0 * v2)
+        o6 = ((v202 - (v204 * v244)) / v201)
+        o8 = (v_r * v11)
+        o9 = (v_r * v12)
+        o13 = (v245 * v23)
+        o14 = ((h64 * v17) * v23)
+        o15 = (v245 * v205)
+        o16 = ((h65 * v17) * v205)
+        o17 = ((v246 * v23) + (v247 * v205))
+        o18 = ((v248 * v68) + (v249 * v211))
+        o19 = ((v248 * v84) + (v249 * v84))
+        o20 = ((v248 * v92) + (v249 * v217))
+        o21 = ((v248 * v103) + (v249 * v224))
+        o22 = ((v246 * v205) + (v247 * v23))
+        o23 = ((((h66 * v44) * v3) * v23) + (((gamma * v22) * v3) * v205))
         return [
-            v3, v5, v6, nu1, nu2, v10, o6, v250, o8, o9, w_r, v27, v31, o13, o14, o15, o16, o17,
-            o18, o19, o20, o21, o22, o23
+            o0, o1, v3, nu1, nu2, v7, o6, v244, o8, o9, w_r, v24, v28, o13, o14, o15, o16, o17, o18,
+            o19, o20, o21, o22, o23
         ]
 
     return statements
@@ -3654,320 +3635,310 @@ def _closed_loop_outputs_statements(_k):
         v14 = a2_hat * v13
         v15 = v10 + v14
         v16 = v10 - v14
-        v17 = nu1 * r
-        v18 = 2.0 * b
-        v19 = nu2 * r
-        v20 = (v17 / v18) - (v19 / v18)
-        v21 = (0.5 * (v17 * v1)) + (0.5 * (v19 * v1))
-        v22 = (0.5 * (v17 * v3)) + (0.5 * (v19 * v3))
-        v23 = w_r - v20
-        v24 = (
-            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * (((v8 + (v5 * v20)) - (v21 * v1)) - (v22
-            * v3))) + ((v_r * (v11 * v23)) + (v7 * v_r_dot))))
+        v17 = 2.0 * b
+        v18 = (r * (nu1 - nu2)) / v17
+        v19 = w_r - v18
+        v20 = (
+            (v9 * ((v4 * gamma1) * v9)) + (a1_hat * ((K1 * ((v8 - (0.5 * (r * (nu1 + nu2)))) + (v5 *
+            v18))) + ((v_r * (v11 * v19)) + (v7 * v_r_dot))))
         )
-        v25 = (1.0 - (a2_hat / delta))
-        v26 = (
-            (v13 * ((_where((delta < a2_hat), 0.0, ((v25 * v25) * (1.0 + ((((v11 * v11) * (gamma2 *
+        v21 = (1.0 - (a2_hat / delta))
+        v22 = (
+            (v13 * ((_where((delta < a2_hat), 0.0, ((v21 * v21) * (1.0 + ((((v11 * v11) * (gamma2 *
             gamma2)) * (v13 * v13)) / (K2 * K2)))))) - (((v11 * gamma2) * v13) / K2))) + (a2_hat *
-            ((w_r_dot + (K3 * (v7 * v23))) + ((v_r * (K2 * ((((v21 * v3) - (v4 * v20)) - (v11 *
-            v_r)) - (v22 * v1)))) + (v12 * v_r_dot))))
+            ((w_r_dot + (K3 * (v7 * v19))) + ((v12 * v_r_dot) - (v_r * (K2 * ((v4 * v18) + (v11 *
+            v_r)))))))
         )
-        v27 = v24 + v26
-        v28 = v24 - v26
-        v29 = h * h
-        v30 = v27 * v29
-        v31 = L * L
-        v32 = v30 / v31
-        v33 = v28 * v29
-        v34 = v33 / v31
-        v35 = v1 * v1
-        v36 = (v33 * v35) / v31
-        v37 = _cos(phi_1)
-        v38 = v37 * v37
-        v39 = (v33 * v38) / v31
-        v40 = (v30 * v35) / v31
-        v41 = (v30 * v38) / v31
-        v42 = (-2.0) * v28
-        v43 = v42 * v29
-        v44 = (2.0 * v27) * v29
-        v45 = 2.0 * L
-        v46 = _sin(phi_1)
-        v47 = (((r * v37) * v3) / v45) - (((r * v1) * v46) / v45)
-        v48 = h * r
-        v49 = v45 * b
-        v50 = ((v48 * v1) * v37) / v49
-        v51 = ((v48 * v3) * v46) / v49
-        v52 = (nu1 * ((v47 - v50) - v51)) + (nu2 * ((v47 + v50) + v51))
-        v53 = v15 * v52
-        v54 = v53 * v29
-        v55 = ((v54 * v37) * v46) / v31
-        v56 = v15 * v20
-        v57 = v56 * v29
-        v58 = ((v57 * v1) * v3) / v31
-        v59 = v16 * v52
-        v60 = v59 * v29
-        v61 = ((v60 * v1) * v3) / v31
-        v62 = v16 * v20
-        v63 = v62 * v29
-        v64 = ((v63 * v37) * v46) / v31
-        v65 = ((v54 * v1) * v3) / v31
-        v66 = ((v57 * v37) * v46) / v31
-        v67 = ((v60 * v37) * v46) / v31
-        v68 = (
-            (((((((((((((v32 - v34) + v36) + v39) - v40) - v41) + (((v43 * v35) * v38) / v31)) +
-            (((v44 * v35) * v38) / v31)) + v55) + v58) + v61) + v64) - v65) - v66) - v67
+        v23 = v20 + v22
+        v24 = v20 - v22
+        v25 = h * h
+        v26 = v23 * v25
+        v27 = L * L
+        v28 = v26 / v27
+        v29 = v24 * v25
+        v30 = v29 / v27
+        v31 = v1 * v1
+        v32 = (v29 * v31) / v27
+        v33 = _cos(phi_1)
+        v34 = v33 * v33
+        v35 = (v29 * v34) / v27
+        v36 = (v26 * v31) / v27
+        v37 = (v26 * v34) / v27
+        v38 = (-2.0) * v24
+        v39 = v38 * v25
+        v40 = (2.0 * v23) * v25
+        v41 = _sin(phi_1)
+        v42 = (v33 * v3) - (v1 * v41)
+        v43 = ((h * v1) * v33) / b
+        v44 = ((h * v3) * v41) / b
+        v45 = (r * ((nu1 * ((v42 - v43) - v44)) + (nu2 * ((v42 + v43) + v44)))) / (2.0 * L)
+        v46 = v15 * v45
+        v47 = v46 * v25
+        v48 = ((v47 * v33) * v41) / v27
+        v49 = v15 * v18
+        v50 = v49 * v25
+        v51 = ((v50 * v1) * v3) / v27
+        v52 = v16 * v45
+        v53 = v52 * v25
+        v54 = ((v53 * v1) * v3) / v27
+        v55 = v16 * v18
+        v56 = v55 * v25
+        v57 = ((v56 * v33) * v41) / v27
+        v58 = ((v47 * v1) * v3) / v27
+        v59 = ((v50 * v33) * v41) / v27
+        v60 = ((v53 * v33) * v41) / v27
+        v61 = (
+            (((((((((((((v28 - v30) + v32) + v35) - v36) - v37) + (((v39 * v31) * v34) / v27)) +
+            (((v40 * v31) * v34) / v27)) + v48) + v51) + v54) + v57) - v58) - v59) - v60
         )
-        v69 = ((v63 * v1) * v3) / v31
-        v70 = (-2.0) * v15
-        v71 = v70 * v52
-        v72 = v71 * v29
-        v73 = v70 * v20
-        v74 = v73 * v29
-        v75 = (-2.0) * v16
-        v76 = v75 * v52
-        v77 = v76 * v29
-        v78 = v75 * v20
-        v79 = v78 * v29
-        v80 = (
-            ((((v68 - v69) + ((((v72 * v35) * v37) * v46) / v31)) + ((((v74 * v38) * v1) * v3) /
-            v31)) + ((((v77 * v38) * v1) * v3) / v31)) + ((((v79 * v35) * v37) * v46) / v31)
+        v62 = ((v56 * v1) * v3) / v27
+        v63 = (-2.0) * v15
+        v64 = v63 * v45
+        v65 = v64 * v25
+        v66 = v63 * v18
+        v67 = v66 * v25
+        v68 = (-2.0) * v16
+        v69 = v68 * v45
+        v70 = v69 * v25
+        v71 = v68 * v18
+        v72 = v71 * v25
+        v73 = (
+            ((((v61 - v62) + ((((v65 * v31) * v33) * v41) / v27)) + ((((v67 * v34) * v1) * v3) /
+            v27)) + ((((v70 * v34) * v1) * v3) / v27)) + ((((v72 * v31) * v33) * v41) / v27)
         )
-        v81 = 2.0 * v15
-        v82 = v81 * v52
-        v83 = v82 * v29
-        v84 = v81 * v20
-        v85 = v84 * v29
+        v74 = 2.0 * v15
+        v75 = v74 * v45
+        v76 = v75 * v25
+        v77 = v74 * v18
+        v78 = v77 * v25
+        v79 = (
+            (((v73 + (((((v39 * v1) * v33) * v3) * v41) / v27)) + ((((v76 * v34) * v1) * v3) / v27))
+            + ((((v78 * v31) * v33) * v41) / v27)) + (((((v40 * v1) * v33) * v3) * v41) / v27)
+        )
+        v80 = 2.0 * v16
+        v81 = v80 * v45
+        v82 = v81 * v25
+        v83 = v80 * v18
+        v84 = v83 * v25
+        v85 = (-2.0) * v23
         v86 = (
-            (((v80 + (((((v43 * v1) * v37) * v3) * v46) / v31)) + ((((v83 * v38) * v1) * v3) / v31))
-            + ((((v85 * v35) * v37) * v46) / v31)) + (((((v44 * v1) * v37) * v3) * v46) / v31)
+            (((((((v23 * v31) / v27) + ((v23 * v34) / v27)) + ((v24 * v31) / v27)) + ((v24 * v34) /
+            v27)) + (((v85 * v31) * v34) / v27)) + (((v38 * v31) * v34) / v27)) + (((v46 * v1) * v3)
+            / v27)
         )
-        v87 = 2.0 * v16
-        v88 = v87 * v52
-        v89 = v88 * v29
-        v90 = v87 * v20
-        v91 = v90 * v29
-        v92 = (-2.0) * v27
-        v93 = (
-            (((((((v27 * v35) / v31) + ((v27 * v38) / v31)) + ((v28 * v35) / v31)) + ((v28 * v38) /
-            v31)) + (((v92 * v35) * v38) / v31)) + (((v42 * v35) * v38) / v31)) + (((v53 * v1) * v3)
-            / v31)
+        v87 = (
+            (((((v86 + (((v49 * v33) * v41) / v27)) + (((v52 * v1) * v3) / v27)) + (((v55 * v33) *
+            v41) / v27)) - (((v46 * v33) * v41) / v27)) - (((v49 * v1) * v3) / v27)) - (((v52 * v33)
+            * v41) / v27)
         )
-        v94 = (
-            (((((v93 + (((v56 * v37) * v46) / v31)) + (((v59 * v1) * v3) / v31)) + (((v62 * v37) *
-            v46) / v31)) - (((v53 * v37) * v46) / v31)) - (((v56 * v1) * v3) / v31)) - (((v59 * v37)
-            * v46) / v31)
+        v88 = (
+            ((((v87 - (((v55 * v1) * v3) / v27)) + ((((v64 * v34) * v1) * v3) / v27)) + ((((v66 *
+            v31) * v33) * v41) / v27)) + (((((v85 * v1) * v33) * v3) * v41) / v27)) + ((((v69 * v34)
+            * v1) * v3) / v27)
         )
-        v95 = (
-            ((((v94 - (((v62 * v1) * v3) / v31)) + ((((v71 * v38) * v1) * v3) / v31)) + ((((v73 *
-            v35) * v37) * v46) / v31)) + (((((v92 * v1) * v37) * v3) * v46) / v31)) + ((((v76 * v38)
-            * v1) * v3) / v31)
+        v89 = (
+            (((v88 + ((((v71 * v31) * v33) * v41) / v27)) + (((((v38 * v1) * v33) * v3) * v41) /
+            v27)) + ((((v75 * v31) * v33) * v41) / v27)) + ((((v77 * v34) * v1) * v3) / v27)
         )
-        v96 = (
-            (((v95 + ((((v78 * v35) * v37) * v46) / v31)) + (((((v42 * v1) * v37) * v3) * v46) /
-            v31)) + ((((v82 * v35) * v37) * v46) / v31)) + ((((v84 * v38) * v1) * v3) / v31)
+        v90 = (
+            p3_hat * ((v89 + ((((v81 * v31) * v33) * v41) / v27)) + ((((v83 * v34) * v1) * v3) /
+            v27))
         )
-        v97 = (
-            p3_hat * ((v96 + ((((v88 * v35) * v37) * v46) / v31)) + ((((v90 * v38) * v1) * v3) /
-            v31))
+        v91 = h * v15
+        v92 = v91 * v45
+        v93 = h * v16
+        v94 = v93 * v18
+        v95 = v91 * v18
+        v96 = v93 * v45
+        v97 = (((0.5 * v92) + (0.5 * v94)) - (0.5 * v95)) - (0.5 * v96)
+        v98 = v95 * v31
+        v99 = v95 * v34
+        v100 = h * v23
+        v101 = (v100 * v1) * v3
+        v102 = v92 * v31
+        v103 = v92 * v34
+        v104 = (v100 * v33) * v41
+        v105 = (-2.0) * h
+        v106 = (v105 * v15) * v18
+        v107 = (v106 * v31) * v34
+        v108 = (((v105 * v23) * v34) * v1) * v3
+        v109 = 2.0 * h
+        v110 = (v109 * v15) * v45
+        v111 = (v110 * v31) * v34
+        v112 = (((v109 * v23) * v31) * v33) * v41
+        v113 = (((v106 * v1) * v33) * v3) * v41
+        v114 = (((v110 * v1) * v33) * v3) * v41
+        v115 = (
+            (((((v4 * theta11_hat) + (v23 * p1_hat)) + (v24 * p6_hat)) + (p2_hat * ((v79 + ((((v82 *
+            v31) * v33) * v41) / v27)) + ((((v84 * v34) * v1) * v3) / v27)))) + v90) + (p4_hat *
+            ((((((((((((v97 + v98) + v99) + v101) - v102) - v103) - v104) + v107) + v108) + v111) +
+            v112) + v113) + v114))
         )
-        v98 = h * v15
-        v99 = v98 * v52
-        v100 = h * v16
-        v101 = v100 * v20
-        v102 = v98 * v20
-        v103 = v100 * v52
-        v104 = (((0.5 * v99) + (0.5 * v101)) - (0.5 * v102)) - (0.5 * v103)
-        v105 = v102 * v35
-        v106 = v102 * v38
-        v107 = h * v27
-        v108 = (v107 * v1) * v3
-        v109 = v99 * v35
-        v110 = v99 * v38
-        v111 = (v107 * v37) * v46
-        v112 = (-2.0) * h
-        v113 = (v112 * v15) * v20
-        v114 = (v113 * v35) * v38
-        v115 = (((v112 * v27) * v38) * v1) * v3
-        v116 = 2.0 * h
-        v117 = (v116 * v15) * v52
-        v118 = (v117 * v35) * v38
-        v119 = (((v116 * v27) * v35) * v37) * v46
-        v120 = (((v113 * v1) * v37) * v3) * v46
-        v121 = (((v117 * v1) * v37) * v3) * v46
-        v122 = (
-            ((((v27 * p1_hat) + (v28 * p6_hat)) + (p2_hat * ((v86 + ((((v89 * v35) * v37) * v46) /
-            v31)) + ((((v91 * v38) * v1) * v3) / v31)))) + v97) + (p4_hat * ((((((((((((v104 + v105)
-            + v106) + v108) - v109) - v110) - v111) + v114) + v115) + v118) + v119) + v120) + v121))
+        v116 = 2.0 * v27
+        v117 = v92 / v116
+        v118 = v96 / v116
+        v119 = v95 / v116
+        v120 = v94 / v116
+        v121 = (
+            ((((((((((v117 + v118) - v119) - v120) + (v98 / v27)) + (v99 / v27)) + (v101 / v27)) -
+            (v102 / v27)) - (v103 / v27)) - (v104 / v27)) + (v107 / v27)) + (v108 / v27)
         )
-        v123 = 2.0 * v31
-        v124 = v99 / v123
-        v125 = v103 / v123
-        v126 = v102 / v123
-        v127 = v101 / v123
+        v122 = nu1 - v15
+        v123 = (
+            (((v115 + (p5_hat * ((((v121 + (v111 / v27)) + (v112 / v27)) + (v113 / v27)) + (v114 /
+            v27)))) - (k_d * v122)) + ((v16 * p7_hat) * v18)) - ((v11 * theta12_hat) / K2)
+        )
+        v124 = v85 * v25
+        v125 = (2.0 * v24) * v25
+        v126 = (
+            (((((((((((((v30 - v28) + v36) + v37) - v32) - v35) + (((v124 * v31) * v34) / v27)) +
+            (((v125 * v31) * v34) / v27)) + v58) + v59) + v60) + v62) - v48) - v51) - v54
+        )
+        v127 = (
+            ((((v126 - v57) + ((((v65 * v34) * v1) * v3) / v27)) + ((((v67 * v31) * v33) * v41) /
+            v27)) + (((((v124 * v1) * v33) * v3) * v41) / v27)) + ((((v70 * v31) * v33) * v41) /
+            v27)
+        )
         v128 = (
-            ((((((((((v124 + v125) - v126) - v127) + (v105 / v31)) + (v106 / v31)) + (v108 / v31)) -
-            (v109 / v31)) - (v110 / v31)) - (v111 / v31)) + (v114 / v31)) + (v115 / v31)
+            ((((v127 + ((((v72 * v34) * v1) * v3) / v27)) + ((((v76 * v31) * v33) * v41) / v27)) +
+            ((((v78 * v34) * v1) * v3) / v27)) + ((((v82 * v34) * v1) * v3) / v27)) + ((((v84 * v31)
+            * v33) * v41) / v27)
         )
-        v129 = nu1 - v15
-        v130 = x_ - x_r
-        v131 = (
-            (((v122 + (p5_hat * ((((v128 + (v118 / v31)) + (v119 / v31)) + (v120 / v31)) + (v121 /
-            v31)))) - (k_d * v129)) + ((v16 * p7_hat) * v20)) - ((theta11_hat * v130) * v1)
+        v129 = v96 * v31
+        v130 = v96 * v34
+        v131 = h * v24
+        v132 = (v131 * v33) * v41
+        v133 = v94 * v31
+        v134 = v94 * v34
+        v135 = (v131 * v1) * v3
+        v136 = (v105 * v16) * v45
+        v137 = (v136 * v31) * v34
+        v138 = (((v105 * v24) * v31) * v33) * v41
+        v139 = (v109 * v16) * v18
+        v140 = (v139 * v31) * v34
+        v141 = (((v109 * v24) * v34) * v1) * v3
+        v142 = (((v136 * v1) * v33) * v3) * v41
+        v143 = (((v139 * v1) * v33) * v3) * v41
+        v144 = (
+            (((((v4 * theta21_hat) + (v23 * p6_hat)) + (v24 * p1_hat)) + (p2_hat * (v128 + (((((v125
+            * v1) * v33) * v3) * v41) / v27)))) + v90) + (p4_hat * ((((((((((((v97 + v129) + v130) +
+            v132) - v133) - v134) - v135) + v137) + v138) + v140) + v141) + v142) + v143))
         )
-        v132 = y - y_r
-        v133 = v92 * v29
-        v134 = (2.0 * v28) * v29
-        v135 = (
-            (((((((((((((v34 - v32) + v40) + v41) - v36) - v39) + (((v133 * v35) * v38) / v31)) +
-            (((v134 * v35) * v38) / v31)) + v65) + v66) + v67) + v69) - v55) - v58) - v61
+        v145 = (
+            ((((((((((v119 + v120) - v117) - v118) + (v129 / v27)) + (v130 / v27)) + (v132 / v27)) -
+            (v133 / v27)) - (v134 / v27)) - (v135 / v27)) + (v137 / v27)) + (v138 / v27)
         )
-        v136 = (
-            ((((v135 - v64) + ((((v72 * v38) * v1) * v3) / v31)) + ((((v74 * v35) * v37) * v46) /
-            v31)) + (((((v133 * v1) * v37) * v3) * v46) / v31)) + ((((v77 * v35) * v37) * v46) /
-            v31)
+        v146 = nu2 - v16
+        v147 = (
+            (((v144 + (p5_hat * ((((v145 + (v140 / v27)) + (v141 / v27)) + (v142 / v27)) + (v143 /
+            v27)))) - (k_d * v146)) + ((v11 * theta22_hat) / K2)) - ((v15 * p7_hat) * v18)
         )
-        v137 = (
-            ((((v136 + ((((v79 * v38) * v1) * v3) / v31)) + ((((v83 * v35) * v37) * v46) / v31)) +
-            ((((v85 * v38) * v1) * v3) / v31)) + ((((v89 * v38) * v1) * v3) / v31)) + ((((v91 * v35)
-            * v37) * v46) / v31)
+        v148 = r * r
+        v149 = I_c * v148
+        v150 = b * b
+        v151 = m_c * v150
+        v152 = m_c * (d * d)
+        v153 = v152 * v148
+        v154 = m_t * v150
+        v155 = m_t * v25
+        v156 = v155 * v148
+        v157 = 4.0 * v150
+        v158 = (
+            p1_hat - ((((((((v149 + ((2.0 * I_m) * v148)) + ((4.0 * I_w) * v150)) + (v151 * v148)) +
+            v153) + (v154 * v148)) + v156) + (((4.0 * m_w) * v150) * v148)) / v157)
         )
-        v138 = v103 * v35
-        v139 = v103 * v38
-        v140 = h * v28
-        v141 = (v140 * v37) * v46
-        v142 = v101 * v35
-        v143 = v101 * v38
-        v144 = (v140 * v1) * v3
-        v145 = (v112 * v16) * v52
-        v146 = (v145 * v35) * v38
-        v147 = (((v112 * v28) * v35) * v37) * v46
-        v148 = (v116 * v16) * v20
-        v149 = (v148 * v35) * v38
-        v150 = (((v116 * v28) * v38) * v1) * v3
-        v151 = (((v145 * v1) * v37) * v3) * v46
-        v152 = (((v148 * v1) * v37) * v3) * v46
-        v153 = (
-            ((((v27 * p6_hat) + (v28 * p1_hat)) + (p2_hat * (v137 + (((((v134 * v1) * v37) * v3) *
-            v46) / v31)))) + v97) + (p4_hat * ((((((((((((v104 + v138) + v139) + v141) - v142) -
-            v143) - v144) + v146) + v147) + v149) + v150) + v151) + v152))
+        v159 = v148 * (I_t - (m_t * v27))
+        v160 = (p2_hat - (v159 / v157))
+        v161 = (p3_hat - (0.25 * v159))
+        v162 = m_t * v148
+        v163 = (p4_hat + (v162 / v17))
+        v164 = I_t * v148
+        v165 = (p5_hat - (v164 / v17))
+        v166 = (
+            p6_hat - ((v148 * (((((((-2.0) * I_m) - I_c) + v151) + v154) - v152) - v155)) / v157)
         )
-        v154 = (
-            ((((((((((v126 + v127) - v124) - v125) + (v138 / v31)) + (v139 / v31)) + (v141 / v31)) -
-            (v142 / v31)) - (v143 / v31)) - (v144 / v31)) + (v146 / v31)) + (v147 / v31)
+        v167 = (p7_hat - (((d * m_c) * v148) / v17))
+        v168 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((((v158 * v158) +
+            (v160 * v160)) + (v161 * v161)) + (v163 * v163)) + (v165 * v165)) + (v166 * v166)) +
+            (v167 * v167)) / (2.0 * gamma))
         )
-        v155 = nu2 - v16
-        v156 = (
-            (((v153 + (p5_hat * ((((v154 + (v149 / v31)) + (v150 / v31)) + (v151 / v31)) + (v152 /
-            v31)))) - (k_d * v155)) + ((theta22_hat * v11) / K2)) - ((v15 * p7_hat) * v20)
+        v169 = 0.5 * r
+        v170 = (theta11_hat - v169)
+        v171 = r / v17
+        v172 = (theta12_hat - v171)
+        v173 = (theta21_hat - v169)
+        v174 = (theta22_hat - v171)
+        v175 = 0.25 * (m_c * v148)
+        v176 = 0.25 * v162
+        v177 = 2.0 * v150
+        v178 = (I_m * v148) / v177
+        v179 = v162 * v31
+        v180 = 0.25 * v179
+        v181 = 0.25 * (v162 * v34)
+        v182 = v149 / v157
+        v183 = 0.5 * (v179 * v34)
+        v184 = v164 * v31
+        v185 = 4.0 * v27
+        v186 = v184 / v185
+        v187 = (v164 * v34) / v185
+        v188 = v153 / v157
+        v189 = (v184 * v34) / v116
+        v190 = (I_t * v25) * v148
+        v191 = v185 * v150
+        v192 = v190 / v191
+        v193 = v156 * v31
+        v194 = v193 / v157
+        v195 = (v156 * v34) / v157
+        v196 = (
+            ((((((((((((((I_w + (m_w * v148)) + v175) + v176) + v178) - v180) - v181) + v182) +
+            v183) + v186) + v187) + v188) - v189) + v192) + v194) + v195
         )
-        v157 = r * r
-        v158 = I_c * v157
-        v159 = b * b
-        v160 = m_c * v159
-        v161 = m_c * (d * d)
-        v162 = v161 * v157
-        v163 = m_t * v159
-        v164 = m_t * v29
-        v165 = v164 * v157
-        v166 = 4.0 * v159
-        v167 = (
-            p1_hat - ((((((((v158 + ((2.0 * I_m) * v157)) + ((4.0 * I_w) * v159)) + (v160 * v157)) +
-            v162) + (v163 * v157)) + v165) + (((4.0 * m_w) * v159) * v157)) / v166)
+        v197 = (h * m_t) * v148
+        v198 = ((v197 * v33) * v41) / v17
+        v199 = 0.5 * ((((v162 * v1) * v33) * v3) * v41)
+        v200 = ((v197 * v1) * v3) / v17
+        v201 = (v193 * v34) / v177
+        v202 = v190 * v31
+        v203 = v202 / v191
+        v204 = (v190 * v34) / v191
+        v205 = (((v197 * v34) * v1) * v3) / b
+        v206 = (I_t * h) * v148
+        v207 = v17 * v27
+        v208 = ((v206 * v1) * v3) / v207
+        v209 = v116 * v150
+        v210 = (v202 * v34) / v209
+        v211 = (((v197 * v31) * v33) * v41) / b
+        v212 = ((v206 * v33) * v41) / v207
+        v213 = ((((v164 * v1) * v33) * v3) * v41) / v116
+        v214 = b * v27
+        v215 = (((v206 * v31) * v33) * v41) / v214
+        v216 = (((v206 * v34) * v1) * v3) / v214
+        v217 = ((((v156 * v1) * v33) * v3) * v41) / v177
+        v218 = ((((v190 * v1) * v33) * v3) * v41) / v209
+        v219 = (
+            (((((((((((((((((v175 + v176) - v178) - v182) - v180) - v181) + v183) - v188) + v186) +
+            v187) - v189) - v192) - v194) - v195) + v201) + v199) + v203) + v204) - v210
         )
-        v168 = v157 * (I_t - (m_t * v31))
-        v169 = (p2_hat - (v168 / v166))
-        v170 = (p3_hat - (0.25 * v168))
-        v171 = m_t * v157
-        v172 = (p4_hat + (v171 / v18))
-        v173 = I_t * v157
-        v174 = (p5_hat - (v173 / v18))
-        v175 = (
-            p6_hat - ((v157 * (((((((-2.0) * I_m) - I_c) + v160) + v163) - v161) - v164)) / v166)
+        v220 = ((v219 - v213) + v217) - v218
+        v221 = (
+            (v122 * ((((((((((((((((v196 + v198) + v199) - v200) - v201) - v203) - v204) + v205) +
+            v208) + v210) - v211) - v212) - v213) + v215) - v216) - v217) + v218)) + (v146 * v220)
         )
-        v176 = (p7_hat - (((d * m_c) * v157) / v18))
-        v177 = (
-            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((((v167 * v167) +
-            (v169 * v169)) + (v170 * v170)) + (v172 * v172)) + (v174 * v174)) + (v175 * v175)) +
-            (v176 * v176)) / (2.0 * gamma))
+        v222 = (
+            (v122 * v220) + (v146 * ((((((((((((((((v196 + v200) + v199) - v198) - v201) - v203) -
+            v204) + v211) + v212) + v210) - v205) - v208) - v213) + v216) - v215) - v217) + v218))
         )
-        v178 = 0.5 * r
-        v179 = (theta11_hat - v178)
-        v180 = r / v18
-        v181 = (theta12_hat - v180)
-        v182 = (theta21_hat - v178)
-        v183 = (theta22_hat - v180)
-        v184 = 0.25 * (m_c * v157)
-        v185 = 0.25 * v171
-        v186 = 2.0 * v159
-        v187 = (I_m * v157) / v186
-        v188 = v171 * v35
-        v189 = 0.25 * v188
-        v190 = 0.25 * (v171 * v38)
-        v191 = v158 / v166
-        v192 = 0.5 * (v188 * v38)
-        v193 = v173 * v35
-        v194 = 4.0 * v31
-        v195 = v193 / v194
-        v196 = (v173 * v38) / v194
-        v197 = v162 / v166
-        v198 = (v193 * v38) / v123
-        v199 = (I_t * v29) * v157
-        v200 = v194 * v159
-        v201 = v199 / v200
-        v202 = v165 * v35
-        v203 = v202 / v166
-        v204 = (v165 * v38) / v166
-        v205 = (
-            ((((((((((((((I_w + (m_w * v157)) + v184) + v185) + v187) - v189) - v190) + v191) +
-            v192) + v195) + v196) + v197) - v198) + v201) + v203) + v204
-        )
-        v206 = (h * m_t) * v157
-        v207 = ((v206 * v37) * v46) / v18
-        v208 = 0.5 * ((((v171 * v1) * v37) * v3) * v46)
-        v209 = ((v206 * v1) * v3) / v18
-        v210 = (v202 * v38) / v186
-        v211 = v199 * v35
-        v212 = v211 / v200
-        v213 = (v199 * v38) / v200
-        v214 = (((v206 * v38) * v1) * v3) / b
-        v215 = (I_t * h) * v157
-        v216 = v18 * v31
-        v217 = ((v215 * v1) * v3) / v216
-        v218 = v123 * v159
-        v219 = (v211 * v38) / v218
-        v220 = (((v206 * v35) * v37) * v46) / b
-        v221 = ((v215 * v37) * v46) / v216
-        v222 = ((((v173 * v1) * v37) * v3) * v46) / v123
-        v223 = b * v31
-        v224 = (((v215 * v35) * v37) * v46) / v223
-        v225 = (((v215 * v38) * v1) * v3) / v223
-        v226 = ((((v165 * v1) * v37) * v3) * v46) / v186
-        v227 = ((((v199 * v1) * v37) * v3) * v46) / v218
-        v228 = (
-            (((((((((((((((((v184 + v185) - v187) - v191) - v189) - v190) + v192) - v197) + v195) +
-            v196) - v198) - v201) - v203) - v204) + v210) + v208) + v212) + v213) - v219
-        )
-        v229 = ((v228 - v222) + v226) - v227
-        v230 = (
-            (v129 * ((((((((((((((((v205 + v207) + v208) - v209) - v210) - v212) - v213) + v214) +
-            v217) + v219) - v220) - v221) - v222) + v224) - v225) - v226) + v227)) + (v155 * v229)
-        )
-        v231 = (
-            (v129 * v229) + (v155 * ((((((((((((((((v205 + v209) + v208) - v207) - v210) - v212) -
-            v213) + v220) + v221) + v219) - v214) - v217) - v222) + v225) - v224) - v226) + v227))
-        )
-        v232 = (a1_hat - (1.0 / r))
-        v233 = (
-            (((v177 + (((((v179 * v179) + (v181 * v181)) + (v182 * v182)) + (v183 * v183)) / (2.0 *
-            lambda_))) + (0.5 * (v129 * v230))) + (0.5 * (v155 * v231))) + ((r * (v232 * v232)) /
+        v223 = (a1_hat - (1.0 / r))
+        v224 = (
+            (((v168 + (((((v170 * v170) + (v172 * v172)) + (v173 * v173)) + (v174 * v174)) / (2.0 *
+            lambda_))) + (0.5 * (v122 * v221))) + (0.5 * (v146 * v222))) + ((r * (v223 * v223)) /
             (2.0 * gamma1))
         )
-        v234 = (a2_hat - (b / r))
+        v225 = (a2_hat - (b / r))
         o2 = (phi_r - phi)
-        o5 = ((v131 - ((theta11_hat * v132) * v3)) - ((theta12_hat * v11) / K2))
-        o6 = ((v156 - ((theta21_hat * v130) * v1)) - ((theta21_hat * v132) * v3))
-        o7 = (v233 + ((r * (v234 * v234)) / (v18 * gamma2)))
-        return [v4, v5, o2, v15, v16, o5, o6, o7]
+        o7 = (v224 + ((r * (v225 * v225)) / (v17 * gamma2)))
+        return [v4, v5, o2, v15, v16, v123, v147, o7]
 
     return statements
 

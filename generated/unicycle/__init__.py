@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: fdc494e312ee2fb3
+Model inputs digest: c1b1edd770704214
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "fdc494e312ee2fb3"
+DIGEST = "c1b1edd770704214"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "ffea3d6653185a51"
+CONTENTS = "b4b1dd90db3bc852"
 
 ROBOT_NAME = "unicycle"
 
@@ -191,15 +191,15 @@ OPERATION_COUNTS = {
     "nu_c_dot": 43,
     "dV1_dq": 5,
     "a_hat_dot": 0,
-    "tau": 65,
+    "tau": 60,
     "theta_hat_dot": 0,
     "p_hat_dot": 57,
     "S_hat": 2,
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 86,
-    "closed_loop_outputs": 92,
+    "closed_loop_rhs": 74,
+    "closed_loop_outputs": 78,
     "V2": 47,
 }
 
@@ -1046,20 +1046,20 @@ def _nu_c_dot_statements(_k):
         K1, K2, K3, _, _, _ = design
         v0 = phi - phi_r
         v1 = _cos(v0)
-        v2 = y_r - y
-        v3 = _cos(phi)
-        v4 = x_r - x
-        v5 = _sin(phi)
-        v6 = (v2 * v3) - (v4 * v5)
+        v2 = _cos(phi)
+        v3 = _sin(phi)
+        v4 = y_r - y
+        v5 = x_r - x
+        v6 = (v4 * v2) - (v5 * v3)
         v7 = _sin(v0)
         v8 = w_r - phi_dot
         o0 = (
-            (K1 * ((((v1 * v_r) + (v6 * phi_dot)) - (x_dot * v3)) - (y_dot * v5))) + ((v_r * (v7 *
+            (K1 * (((v1 * v_r) - ((x_dot * v2) + (y_dot * v3))) + (v6 * phi_dot))) + ((v_r * (v7 *
             v8)) + (v1 * v_r_dot))
         )
         o1 = (
-            (w_r_dot + (K3 * (v1 * v8))) + ((v_r * (K2 * ((((x_dot * v5) - (((v4 * v3) + (v2 * v5))
-            * phi_dot)) - (v7 * v_r)) - (y_dot * v3)))) + ((K2 * v6) * v_r_dot))
+            (w_r_dot + (K3 * (v1 * v8))) + (((K2 * v6) * v_r_dot) - (v_r * (K2 * ((((y_dot * v2) -
+            (x_dot * v3)) + (((v5 * v2) + (v4 * v3)) * phi_dot)) + (v7 * v_r)))))
         )
         return [o0, o1]
 
@@ -1270,30 +1270,28 @@ def _tau_statements(_k):
         v_r, w_r = u_r
         v_r_dot, w_r_dot = u_r_dot
         K1, K2, K3, k_d, _, _ = design
-        v0 = phi - phi_r
-        v1 = _cos(v0)
-        v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
-        v8 = _sin(v0)
-        v9 = w_r - phi_dot
-        v10 = (v5 * v4) + (v3 * v6)
-        v11 = (
-            ((p1_hat * ((K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8
-            * v9)) + (v1 * v_r_dot)))) - (k_d * (v - ((K1 * v10) + v2)))) - ((x - x_r) * v4)
+        v0 = x_r - x
+        v1 = _cos(phi)
+        v2 = y_r - y
+        v3 = _sin(phi)
+        v4 = (v0 * v1) + (v2 * v3)
+        v5 = phi - phi_r
+        v6 = _cos(v5)
+        v7 = v6 * v_r
+        v8 = (v2 * v1) - (v0 * v3)
+        v9 = _sin(v5)
+        v10 = w_r - phi_dot
+        v11 = K2 * v8
+        v12 = (
+            ((p2_hat * ((w_r_dot + (K3 * (v6 * v10))) + ((v11 * v_r_dot) - (v_r * (K2 * ((((y_dot *
+            v1) - (x_dot * v3)) + (v4 * phi_dot)) + (v9 * v_r))))))) - (v9 / K2)) - (k_d * (w -
+            ((w_r - (K3 * v9)) + (v11 * v_r))))
         )
-        v12 = K2 * v7
-        v13 = (
-            (p2_hat * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v10 *
-            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v12 * v_r_dot)))) - (k_d * (w - ((w_r - (K3
-            * v8)) + (v12 * v_r))))
+        o0 = (
+            (v4 + (p1_hat * ((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) + (v8 * phi_dot))) + ((v_r
+            * (v9 * v10)) + (v6 * v_r_dot))))) - (k_d * (v - ((K1 * v4) + v7)))
         )
-        o0 = (v11 - ((y - y_r) * v6))
-        o1 = (v13 - (v8 / K2))
-        return [o0, o1]
+        return [o0, v12]
 
     return statements
 
@@ -1453,22 +1451,22 @@ def _p_hat_dot_statements(_k):
         v0 = phi - phi_r
         v1 = _cos(v0)
         v2 = v1 * v_r
-        v3 = y_r - y
-        v4 = _cos(phi)
-        v5 = x_r - x
-        v6 = _sin(phi)
-        v7 = (v3 * v4) - (v5 * v6)
+        v3 = _cos(phi)
+        v4 = _sin(phi)
+        v5 = y_r - y
+        v6 = x_r - x
+        v7 = (v5 * v3) - (v6 * v4)
         v8 = _sin(v0)
         v9 = w_r - phi_dot
-        v10 = (v5 * v4) + (v3 * v6)
+        v10 = (v6 * v3) + (v5 * v4)
         v11 = K2 * v7
         v12 = (
-            (gamma * ((w_r_dot + (K3 * (v1 * v9))) + ((v_r * (K2 * ((((x_dot * v6) - (v10 *
-            phi_dot)) - (v8 * v_r)) - (y_dot * v4)))) + (v11 * v_r_dot)))) * (w - ((w_r - (K3 * v8))
-            + (v11 * v_r)))
+            (gamma * ((w_r_dot + (K3 * (v1 * v9))) + ((v11 * v_r_dot) - (v_r * (K2 * ((((y_dot * v3)
+            - (x_dot * v4)) + (v10 * phi_dot)) + (v8 * v_r))))))) * (w - ((w_r - (K3 * v8)) + (v11 *
+            v_r)))
         )
         o0 = (
-            -((gamma * ((K1 * (((v2 + (v7 * phi_dot)) - (x_dot * v4)) - (y_dot * v6))) + ((v_r * (v8
+            -((gamma * ((K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v_r * (v8
             * v9)) + (v1 * v_r_dot)))) * (v - ((K1 * v10) + v2)))
         )
         o1 = (-v12)
@@ -1827,38 +1825,35 @@ def _closed_loop_rhs_core_statements(_k):
         _, _, K1, K2, _, _, _, _ = params
         h0, h1, h2, h3, h4, h5, h6 = pre
         v0 = _cos(phi)
-        v1 = v * v0
-        v2 = _sin(phi)
-        v3 = v * v2
-        v4 = x_r - x_
-        v5 = y_r - y
-        v6 = (v4 * v0) + (v5 * v2)
-        v7 = _cos(phi_r)
-        v8 = _sin(phi_r)
-        v9 = (v0 * v7) + (v2 * v8)
-        v10 = v9 * v_r
-        v11 = v - ((K1 * v6) + v10)
-        v12 = (v5 * v0) - (v4 * v2)
-        v13 = (v7 * v2) - (v0 * v8)
-        v14 = w_r - w
-        v15 = (
-            (K1 * (((v10 + (v12 * w)) - (v1 * v0)) - (v3 * v2))) + ((v_r * (v13 * v14)) + (v9 *
-            v_r_dot))
+        v1 = _sin(phi)
+        v2 = x_r - x_
+        v3 = y_r - y
+        v4 = (v2 * v0) + (v3 * v1)
+        v5 = _cos(phi_r)
+        v6 = _sin(phi_r)
+        v7 = (v0 * v5) + (v1 * v6)
+        v8 = v7 * v_r
+        v9 = v - ((K1 * v4) + v8)
+        v10 = (v3 * v0) - (v2 * v1)
+        v11 = (v5 * v1) - (v0 * v6)
+        v12 = w_r - w
+        v13 = (K1 * ((v8 - v) + (v10 * w))) + ((v_r * (v11 * v12)) + (v7 * v_r_dot))
+        v14 = ((v4 + (h1 * v9)) + (p1_hat * v13)) * h5
+        v15 = K2 * v10
+        v16 = w - ((w_r + (h0 * v11)) + (v15 * v_r))
+        v17 = (
+            (w_r_dot - (h0 * (v7 * v12))) + ((v15 * v_r_dot) - (v_r * (K2 * ((v4 * w) + (v11 *
+            v_r)))))
         )
-        v16 = ((((h1 * v11) + (p1_hat * v15)) - ((x_ - x_r) * v0)) - ((y - y_r) * v2)) * h5
-        v17 = K2 * v12
-        v18 = w - ((w_r + (h0 * v13)) + (v17 * v_r))
-        v19 = (
-            (w_r_dot - (h0 * (v9 * v14))) + ((v_r * (K2 * ((((v1 * v2) - (v6 * w)) - (v13 * v_r)) -
-            (v3 * v0)))) + (v17 * v_r_dot))
-        )
-        v20 = (((((h1 * v18) + (h2 * v13)) + (p2_hat * v19)) - (h4 * v16)) * h6) * h6
-        o3 = ((v16 - (h4 * v20)) * h5)
-        o5 = (v_r * v7)
-        o6 = (v_r * v8)
-        o8 = ((h3 * v15) * v11)
-        o9 = ((h3 * v19) * v18)
-        return [v1, v3, w, o3, v20, o5, o6, w_r, o8, o9]
+        v18 = (((((h1 * v16) + (h2 * v11)) + (p2_hat * v17)) - (h4 * v14)) * h6) * h6
+        o0 = (v * v0)
+        o1 = (v * v1)
+        o3 = ((v14 - (h4 * v18)) * h5)
+        o5 = (v_r * v5)
+        o6 = (v_r * v6)
+        o8 = ((h3 * v13) * v9)
+        o9 = ((h3 * v17) * v16)
+        return [o0, o1, w, o3, v18, o5, o6, w_r, o8, o9]
 
     return statements
 
@@ -1960,27 +1955,25 @@ def _closed_loop_outputs_statements(_k):
         v10 = _sin(v6)
         v11 = K2 * v5
         v12 = (w_r - (K3 * v10)) + (v11 * v_r)
-        v13 = v * v1
-        v14 = v * v3
-        v15 = w_r - w
-        v16 = v - v9
-        v17 = (
-            (((p1_hat * ((K1 * (((v8 + (v5 * w)) - (v13 * v1)) - (v14 * v3))) + ((v_r * (v10 * v15))
-            + (v7 * v_r_dot)))) - (k_d * v16)) - ((x_ - x_r) * v1)) - ((y - y_r) * v3)
-        )
-        v18 = w - v12
-        v19 = (
-            ((p2_hat * ((w_r_dot + (K3 * (v7 * v15))) + ((v_r * (K2 * ((((v13 * v3) - (v4 * w)) -
-            (v10 * v_r)) - (v14 * v1)))) + (v11 * v_r_dot)))) - (k_d * v18)) - (v10 / K2)
-        )
-        v20 = (p1_hat - m)
-        v21 = (p2_hat - I)
-        v22 = (
-            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (0.5 * (I * (v18 *
-            v18)))) + (0.5 * (m * (v16 * v16)))) + (((v20 * v20) + (v21 * v21)) / (2.0 * gamma))
+        v13 = w_r - w
+        v14 = v - v9
+        v15 = w - v12
+        v16 = (p1_hat - m)
+        v17 = (p2_hat - I)
+        v18 = (
+            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (0.5 * (I * (v15 *
+            v15)))) + (0.5 * (m * (v14 * v14)))) + (((v16 * v16) + (v17 * v17)) / (2.0 * gamma))
         )
         o2 = (phi_r - phi)
-        return [v4, v5, o2, v9, v12, v17, v19, v22]
+        o5 = (
+            (v4 + (p1_hat * ((K1 * ((v8 - v) + (v5 * w))) + ((v_r * (v10 * v13)) + (v7 *
+            v_r_dot))))) - (k_d * v14)
+        )
+        o6 = (
+            ((p2_hat * ((w_r_dot + (K3 * (v7 * v13))) + ((v11 * v_r_dot) - (v_r * (K2 * ((v4 * w) +
+            (v10 * v_r))))))) - (v10 / K2)) - (k_d * v15)
+        )
+        return [v4, v5, o2, v9, v12, o5, o6, v18]
 
     return statements
 
