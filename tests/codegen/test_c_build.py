@@ -149,9 +149,12 @@ def test_the_simulation_loop_under_fast_math_follows_the_plain_build(tmp_path):
     P = ctypes.POINTER(ctypes.c_double)
     finals = []
     for tag, extra in (("plain", []), ("fast", ["-ffast-math"])):
-        lib = tmp_path / f"lib{tag}.so"
-        subprocess.run([CC, "-O2", *extra, "-std=c99", "-shared", "-fPIC", f"-I{d}", str(d / "diffdrive.c"), "-lm",
-                        "-o", str(lib)], check=True, capture_output=True)
+        lib, obj = tmp_path / f"lib{tag}.so", tmp_path / f"{tag}.o"
+        # compiled with the flag, linked without it: GCC links -ffast-math's startup code (flush denormals
+        # to zero for the whole process) only into what it links with the flag, and this is pytest's process
+        subprocess.run([CC, "-O2", *extra, "-std=c99", "-fPIC", f"-I{d}", "-c", str(d / "diffdrive.c"), "-o", str(obj)],
+                       check=True, capture_output=True)
+        subprocess.run([CC, "-shared", str(obj), "-lm", "-o", str(lib)], check=True, capture_output=True)
         fn = ctypes.CDLL(str(lib)).diffdrive_simulate
         fn.restype = ctypes.c_long
         fn.argtypes = [P, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_void_p, P]
