@@ -5,17 +5,16 @@ depends on them alone (M_bar, r / 2b, 1 / K2, the Cholesky factor of M_bar, ...)
 step. ``split(spec, group)`` rewrites a FunctionSpec into
 
     pre(params) -> h            every maximal parameter-only subexpression (reciprocals included,
-                                so that the loop multiplies instead of dividing), and the Cholesky
-                                factor (with the inverse of its diagonal) of any parameter-only
-                                matrix that a binding solves with
+                                so that the loop multiplies instead of dividing), and the inverse of
+                                any parameter-only matrix that a binding solves with (from its
+                                Cholesky factor: the solve is then a product, two operations deep
+                                where the substitutions were 4 n: the loop's critical path)
     core(x, ..., params, h)     the rest, which the generated simulation loop calls
 
 with core(x, ..., params, pre(params)) equal to the original function.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import casadi as ca
 import sympy as sp
@@ -94,7 +93,8 @@ def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Functio
             new_bindings.append(Binding(b.symbols, sp.Matrix(v).applyfunc(H)))
     output = spec.output.applyfunc(H)
 
-    # pre(params): the hoisted expressions, then L and 1/diag(L) of every factored matrix
+    # pre(params): the hoisted expressions, then the inverse (row by row) of every factored matrix,
+    # column j the Cholesky solve of e_j
     p_sym = ca.SX.sym(group.name, group.size)
     conv = Converter({s: p_sym[k] for k, s in enumerate(group.symbols)})
     pre_vals = [conv(e) for e in H.exprs]
@@ -102,9 +102,9 @@ def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Functio
     for _, A in factored:
         L, inv = cholesky_factor(conv.matrix(A))
         n = A.rows
-        vals = [L[i][j] for i in range(n) for j in range(i)] + inv
+        cols = [cholesky_substitute(L, inv, [1.0 if i == j else 0.0 for i in range(n)]) for j in range(n)]
         factors.append((len(pre_vals), n))
-        pre_vals += vals
+        pre_vals += [cols[j][i] for i in range(n) for j in range(n)]
     n_pre = len(pre_vals)
     pre = ca.Function(f"{prefix}_cs_{spec.name}_pre", [p_sym], [ca.densify(ca.vertcat(*pre_vals)) if pre_vals
                                                                  else ca.SX(0, 1)], [group.name], ["pre"])
@@ -134,17 +134,13 @@ def split(spec: FunctionSpec, param_group: str, prefix: str) -> tuple[ca.Functio
 
 
 def _solve_with_factor(conv: Converter, b: Binding, h: ca.SX, start: int, n: int) -> None:
-    """x with L L^T x = rhs, L and 1/diag(L) read from the precomputed vector h."""
-    k = start
-    L: list[list[Any]] = [[None] * n for _ in range(n)]
-    for i in range(n):
-        for j in range(i):
-            L[i][j] = h[k]
-            k += 1
-    inv = [h[k + i] for i in range(n)]
-    x = cholesky_substitute(L, inv, conv.matrix(b.value.b))  # type: ignore[union-attr]  # only Solve bindings come here
-    for s_, v in zip(b.symbols, x, strict=True):
-        conv.env[s_] = v
+    """x = A^-1 rhs, A^-1 read (row by row) from the precomputed vector h."""
+    rhs = conv.matrix(b.value.b)  # type: ignore[union-attr]  # only Solve bindings come here
+    for i, s_ in enumerate(b.symbols):
+        acc = h[start + i * n] * rhs[0]
+        for j in range(1, n):
+            acc = acc + h[start + i * n + j] * rhs[j]
+        conv.env[s_] = acc
 
 
 def hoist_targets(spec) -> list[tuple[str, str]]:

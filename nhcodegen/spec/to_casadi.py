@@ -73,10 +73,9 @@ class Converter:
 
     def _add(self, e: sp.Add) -> ca.SX:
         args = [self(a) for a in e.args]
-        acc = args[0]
-        for a in args[1:]:
-            acc = acc + a
-        return acc
+        while len(args) > 1:  # pairwise: a sum of n terms log2(n) additions deep, not n - 1
+            args = [args[i] + args[i + 1] if i + 1 < len(args) else args[i] for i in range(0, len(args), 2)]
+        return args[0]
 
     def _mul(self, e: sp.Mul) -> ca.SX:
         # a / d is computed as a * (1 / d), with 1 / d converted once per distinct d: repeated
