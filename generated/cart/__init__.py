@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 85b7f5418f2881e5
+Model inputs digest: 64f6e5e4afc07cd2
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart"
-DIGEST = "85b7f5418f2881e5"
+DIGEST = "64f6e5e4afc07cd2"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart.c", "cart.h", "cart.pc.in", "cart_batch.c", "cart_casadi.json", "cart_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "1f40668128cbed8e"
+CONTENTS = "39deced8f748fe65"
 
 ROBOT_NAME = "cart"
 
@@ -467,16 +467,17 @@ def _M_bar_statements(_k):
         v2 = 0.25 * v1
         v3 = b_wheel_joint * b_wheel_joint
         v4 = (Id_wheel_link * v0) / (2.0 * v3)
-        v5 = 4.0 * v3
-        v6 = (I_base_link * v0) / v5
-        v7 = (((Ia_wheel_link + (m_wheel_link * v0)) + v2) + v4) + v6
+        v5 = (Ia_wheel_link + (m_wheel_link * v0)) + (v2 + v4)
+        v6 = 4.0 * v3
+        v7 = (I_base_link * v0) / v6
         v8 = ((m_base_link * yc_base_link) * v0) / (2.0 * b_wheel_joint)
-        v9 = (v1 * (xc_base_link * xc_base_link)) / v5
-        v10 = (v1 * (yc_base_link * yc_base_link)) / v5
-        v11 = (((v2 - v4) - v6) - v9) - v10
-        o0 = (((v7 + v8) + v9) + v10)
-        o3 = (((v7 - v8) + v9) + v10)
-        return [o0, v11, v11, o3]
+        v9 = (v1 * (xc_base_link * xc_base_link)) / v6
+        v10 = (v1 * (yc_base_link * yc_base_link)) / v6
+        v11 = v9 + v10
+        v12 = ((v2 - v4) - (v7 + v9)) - v10
+        o0 = (v5 + ((v7 + v8) + v11))
+        o3 = (v5 + ((v7 - v8) + v11))
+        return [o0, v12, v12, o3]
 
     return statements
 
@@ -787,8 +788,8 @@ def _p_true_statements(_k):
         ) = physical
         v0 = r_wheel_joint * r_wheel_joint
         v1 = (
-            (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link)))
-            + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+            ((I_base_link + (2.0 * Id_wheel_link)) + ((m_base_link * (xc_base_link * xc_base_link))
+            + (m_base_link * (yc_base_link * yc_base_link)))) - (m_base_link * (b_wheel_joint *
             b_wheel_joint))
         )
         o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v0))) + (m_wheel_link * v0))
@@ -917,27 +918,28 @@ def _plant_rhs_statements(_k):
         v5 = 0.25 * v4
         v6 = b_wheel_joint * b_wheel_joint
         v7 = (Id_wheel_link * v3) / (2.0 * v6)
-        v8 = 4.0 * v6
-        v9 = (I_base_link * v3) / v8
-        v10 = (((Ia_wheel_link + (m_wheel_link * v3)) + v5) + v7) + v9
+        v8 = (Ia_wheel_link + (m_wheel_link * v3)) + (v5 + v7)
+        v9 = 4.0 * v6
+        v10 = (I_base_link * v3) / v9
         v11 = ((m_base_link * yc_base_link) * v3) / v1
-        v12 = (v4 * (xc_base_link * xc_base_link)) / v8
-        v13 = (v4 * (yc_base_link * yc_base_link)) / v8
-        v14 = _sqrt((((v10 + v11) + v12) + v13))
-        v15 = (
+        v12 = (v4 * (xc_base_link * xc_base_link)) / v9
+        v13 = (v4 * (yc_base_link * yc_base_link)) / v9
+        v14 = v12 + v13
+        v15 = _sqrt((v8 + ((v10 + v11) + v14)))
+        v16 = (
             (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v2) * xc_base_link) *
-            v3) / v1)) / v14
+            v3) / v1)) / v15
         )
-        v16 = ((((v5 - v7) - v9) - v12) - v13) / v14
-        v17 = _sqrt(((((v10 - v11) + v12) + v13) - (v16 * v16)))
-        v18 = (
+        v17 = (((v5 - v7) - (v10 + v12)) - v13) / v15
+        v18 = _sqrt(((v8 + ((v10 - v11) + v14)) - (v17 * v17)))
+        v19 = (
             (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v2) * xc_base_link)
-            * v3) / v1)) - (v16 * v15)) / v17) / v17
+            * v3) / v1)) - (v17 * v16)) / v18) / v18
         )
         o0 = (0.5 * (v0 * (_cos(phi))))
         o1 = (0.5 * (v0 * (_sin(phi))))
-        o5 = ((v15 - (v16 * v18)) / v14)
-        return [o0, o1, v2, nu_wheel_left_joint, nu_wheel_right_joint, o5, v18]
+        o5 = ((v16 - (v17 * v19)) / v15)
+        return [o0, o1, v2, nu_wheel_left_joint, nu_wheel_right_joint, o5, v19]
 
     return statements
 
@@ -1410,18 +1412,18 @@ def _tau_statements(_k):
         v21 = (K1 * v12) + v2
         v22 = b_wheel_joint * ((w_r - (K3 * v8)) + (v11 * v_r))
         v23 = (v21 - v22) / r_wheel_joint
-        v24 = (
-            ((((v14 * p1_hat) + (p2_hat * (v17 - v19))) + (0.5 * (r_wheel_joint * (v12 + v20)))) -
-            (k_d * (nu_wheel_left_joint - v23))) + (((v14 * p3_hat) * v15) / b_wheel_joint)
+        v24 = (v21 + v22) / r_wheel_joint
+        v25 = (
+            (((v14 * p1_hat) + (p2_hat * (v17 - v19))) + ((0.5 * (r_wheel_joint * (v12 + v20))) -
+            (k_d * (nu_wheel_left_joint - v23)))) + ((((v14 * p3_hat) * v15) / b_wheel_joint) +
+            ((((v24 * p4_hat) * phi_dot) * v15) / b_wheel_joint))
         )
-        v25 = (v21 + v22) / r_wheel_joint
         v26 = (
-            ((((v18 * p1_hat) + (p2_hat * (v19 - v17))) - (k_d * (nu_wheel_right_joint - v25))) -
-            (0.5 * (r_wheel_joint * (v20 - v12)))) - (((v18 * p3_hat) * v15) / b_wheel_joint)
+            (((v18 * p1_hat) + (p2_hat * (v19 - v17))) - ((k_d * (nu_wheel_right_joint - v24)) +
+            (0.5 * (r_wheel_joint * (v20 - v12))))) - ((((v18 * p3_hat) * v15) / b_wheel_joint) +
+            ((((v23 * p4_hat) * phi_dot) * v15) / b_wheel_joint))
         )
-        o0 = (v24 + ((((v25 * p4_hat) * phi_dot) * v15) / b_wheel_joint))
-        o1 = (v26 - ((((v23 * p4_hat) * phi_dot) * v15) / b_wheel_joint))
-        return [o0, o1]
+        return [v25, v26]
 
     return statements
 
@@ -1950,7 +1952,7 @@ V1.lists = _V1_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (20 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (21 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -1969,14 +1971,19 @@ def _closed_loop_rhs_pre_statements(_k):
         v8 = m_base_link * v2
         v9 = 0.25 * v8
         v10 = (Id_wheel_link * v2) / (2.0 * v3)
-        v11 = 4.0 * v3
-        v12 = (I_base_link * v2) / v11
-        v13 = (v8 * (xc_base_link * xc_base_link)) / v11
-        v14 = (v8 * (yc_base_link * yc_base_link)) / v11
-        v15 = (((Ia_wheel_link + (m_wheel_link * v2)) + v9) + v10) + v12
-        v16 = ((m_base_link * yc_base_link) * v2) / v1
-        v17 = _sqrt((((v15 + v16) + v13) + v14))
-        v18 = ((((v9 - v10) - v12) - v13) - v14) / v17
+        v11 = (Ia_wheel_link + (m_wheel_link * v2)) + (v9 + v10)
+        v12 = 4.0 * v3
+        v13 = (I_base_link * v2) / v12
+        v14 = ((m_base_link * yc_base_link) * v2) / v1
+        v15 = (v8 * (xc_base_link * xc_base_link)) / v12
+        v16 = (v8 * (yc_base_link * yc_base_link)) / v12
+        v17 = v15 + v16
+        v18 = _sqrt((v11 + ((v13 + v14) + v17)))
+        v19 = (((v9 - v10) - (v13 + v15)) - v16) / v18
+        v20 = _sqrt(((v11 + ((v13 - v14) + v17)) - (v19 * v19)))
+        v21 = ((v19 / v18) / v20) / v20
+        v22 = (1.0 / v20)
+        v23 = v22 * v22
         o1 = (r_wheel_joint / v1)
         o2 = (-K3)
         o3 = (-b_wheel_joint)
@@ -1989,10 +1996,12 @@ def _closed_loop_rhs_pre_statements(_k):
         o13 = (-v6)
         o14 = (-gamma)
         o16 = (-v7)
-        o18 = (1.0 / v17)
-        o19 = (1.0 / (_sqrt(((((v15 - v16) + v13) + v14) - (v18 * v18)))))
+        o17 = (((1.0 / v18) + (v19 * v21)) / v18)
+        o18 = (-((v19 * v23) / v18))
+        o19 = (-v21)
         return [
-            v0, o1, o2, o3, o4, v4, o6, o7, o8, v5, o10, o11, v6, o13, o14, v7, o16, v18, o18, o19
+            v0, o1, o2, o3, o4, v4, o6, o7, o8, v5, o10, o11, v6, o13, o14, v7, o16, o17, o18, o19,
+            v23
         ]
 
     return statements
@@ -2011,7 +2020,8 @@ def _closed_loop_rhs_core_statements(_k):
         v_r, w_r, v_r_dot, w_r_dot = ref
         _, _, _, _, _, b_wheel_joint, _, _, _, K1, K2, _, _, _, _ = params
         (
-            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18, h19
+            h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
+            h19, h20
         ) = pre
         v0 = h0 * (nu_wheel_left_joint + nu_wheel_right_joint)
         v1 = _cos(phi)
@@ -2043,28 +2053,27 @@ def _closed_loop_rhs_core_statements(_k):
         v24 = (h5 * v22) + (h6 * v23)
         v25 = h4 * (v13 + (b_wheel_joint * v16))
         v26 = (
-            ((((((h0 * (v6 + v10)) + (h8 * v18)) + (v22 * p1_hat)) + (p2_hat * v24)) + ((h9 * v22) *
-            p3_hat)) + (((h9 * v25) * p4_hat) * v3)) + ((h12 * nu_wheel_right_joint) * v3)
+            ((((h0 * (v6 + v10)) + (h8 * v18)) + ((v22 * p1_hat) + (p2_hat * v24))) + (((h9 * v22) *
+            p3_hat) + (((h9 * v25) * p4_hat) * v3))) + ((h12 * nu_wheel_right_joint) * v3)
         )
-        v27 = v26 * h18
-        v28 = nu_wheel_right_joint - v25
-        v29 = (h5 * v23) + (h6 * v22)
-        v30 = (
-            ((((((h10 * (v10 - v6)) + (h8 * v28)) + (v23 * p1_hat)) + (p2_hat * v29)) + ((h11 * v23)
-            * p3_hat)) + (((h11 * v17) * p4_hat) * v3)) + ((h13 * nu_wheel_left_joint) * v3)
+        v27 = nu_wheel_right_joint - v25
+        v28 = (h5 * v23) + (h6 * v22)
+        v29 = (
+            ((((h10 * (v10 - v6)) + (h8 * v27)) + ((v23 * p1_hat) + (p2_hat * v28))) + (((h11 * v23)
+            * p3_hat) + (((h11 * v17) * p4_hat) * v3))) + ((h13 * nu_wheel_left_joint) * v3)
         )
-        v31 = ((v30 - (h17 * v27)) * h19) * h19
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v27 - (h17 * v31)) * h18)
+        o5 = ((h17 * v26) + (h18 * v29))
+        o6 = ((h19 * v26) + (h20 * v29))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o10 = (((h14 * v22) * v18) + ((h14 * v23) * v28))
-        o11 = (((h14 * v18) * v24) + ((h14 * v28) * v29))
-        o12 = (((h15 * v23) * v28) + ((h16 * v22) * v18))
-        o13 = ((((h15 * v17) * v3) * v28) + (((h16 * v25) * v3) * v18))
+        o10 = (((h14 * v22) * v18) + ((h14 * v23) * v27))
+        o11 = (((h14 * v18) * v24) + ((h14 * v27) * v28))
+        o12 = (((h15 * v23) * v27) + ((h16 * v22) * v18))
+        o13 = ((((h15 * v17) * v3) * v27) + (((h16 * v25) * v3) * v18))
         return [
-            o0, o1, v3, nu_wheel_left_joint, nu_wheel_right_joint, o5, v31, o7, o8, w_r, o10, o11,
+            o0, o1, v3, nu_wheel_left_joint, nu_wheel_right_joint, o5, o6, o7, o8, w_r, o10, o11,
             o12, o13
         ]
 
@@ -2196,45 +2205,46 @@ def _closed_loop_outputs_statements(_k):
         v26 = v10 / (K2 * b_wheel_joint)
         v27 = nu_wheel_left_joint - v13
         v28 = (
-            (((((v20 * p1_hat) + (p2_hat * (v23 - v25))) + (0.5 * (r_wheel_joint * (v4 + v26)))) -
-            (k_d * v27)) + (((v20 * p3_hat) * v21) / b_wheel_joint)) + ((((v14 * p4_hat) * v16) *
-            v21) / b_wheel_joint)
+            (((v20 * p1_hat) + (p2_hat * (v23 - v25))) + ((0.5 * (r_wheel_joint * (v4 + v26))) -
+            (k_d * v27))) + ((((v20 * p3_hat) * v21) / b_wheel_joint) + ((((v14 * p4_hat) * v16) *
+            v21) / b_wheel_joint))
         )
         v29 = nu_wheel_right_joint - v14
         v30 = (
-            (((((v24 * p1_hat) + (p2_hat * (v25 - v23))) - (k_d * v29)) - (0.5 * (r_wheel_joint *
-            (v26 - v4)))) - (((v24 * p3_hat) * v21) / b_wheel_joint)) - ((((v13 * p4_hat) * v16) *
-            v21) / b_wheel_joint)
+            (((v24 * p1_hat) + (p2_hat * (v25 - v23))) - ((k_d * v29) + (0.5 * (r_wheel_joint * (v26
+            - v4))))) - ((((v24 * p3_hat) * v21) / b_wheel_joint) + ((((v13 * p4_hat) * v16) * v21)
+            / b_wheel_joint))
         )
         v31 = xc_base_link * xc_base_link
         v32 = yc_base_link * yc_base_link
         v33 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v31)) +
-            (m_base_link * v32)) - (m_base_link * v22)))
+            p2_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + ((m_base_link * v31) +
+            (m_base_link * v32))) - (m_base_link * v22)))
         )
         v34 = m_base_link * yc_base_link
         v35 = (p3_hat - (0.5 * v34))
         v36 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
         v37 = m_wheel_link * v21
         v38 = m_base_link * v21
-        v39 = (((p1_hat - Ia_wheel_link) - v37) - (0.5 * v38))
+        v39 = ((p1_hat - Ia_wheel_link) - (v37 + (0.5 * v38)))
         v40 = 0.25 * v38
         v41 = (Id_wheel_link * v21) / (2.0 * v22)
-        v42 = 4.0 * v22
-        v43 = (I_base_link * v21) / v42
-        v44 = (((Ia_wheel_link + v37) + v40) + v41) + v43
+        v42 = (Ia_wheel_link + v37) + (v40 + v41)
+        v43 = 4.0 * v22
+        v44 = (I_base_link * v21) / v43
         v45 = (v34 * v21) / v15
-        v46 = (v38 * v31) / v42
-        v47 = (v38 * v32) / v42
-        v48 = (((v40 - v41) - v43) - v46) - v47
-        v49 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v33 * v33) + (v35
-            * v35)) + (v36 * v36)) + (v39 * v39)) / (2.0 * gamma))) + (0.5 * (v27 * ((v27 * (((v44 +
-            v45) + v46) + v47)) + (v29 * v48))))
+        v46 = (v38 * v31) / v43
+        v47 = (v38 * v32) / v43
+        v48 = v46 + v47
+        v49 = ((v40 - v41) - (v44 + v46)) - v47
+        v50 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v33 * v33) + (v35 *
+            v35)) + ((v36 * v36) + (v39 * v39))) / (2.0 * gamma)))) + ((0.5 * (v27 * ((v27 * (v42 +
+            ((v44 + v45) + v48))) + (v29 * v49)))) + (0.5 * (v29 * ((v27 * v49) + (v29 * (v42 +
+            ((v44 - v45) + v48)))))))
         )
         o2 = (phi_r - phi)
-        o7 = (v49 + (0.5 * (v29 * ((v27 * v48) + (v29 * (((v44 - v45) + v46) + v47))))))
-        return [v4, v5, o2, v13, v14, v28, v30, o7]
+        return [v4, v5, o2, v13, v14, v28, v30, v50]
 
     return statements
 
@@ -2315,8 +2325,8 @@ def _V2_statements(_k):
         v9 = yc_base_link * yc_base_link
         v10 = b_wheel_joint * b_wheel_joint
         v11 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v8)) +
-            (m_base_link * v9)) - (m_base_link * v10)))
+            p2_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + ((m_base_link * v8) +
+            (m_base_link * v9))) - (m_base_link * v10)))
         )
         v12 = m_base_link * yc_base_link
         v13 = (p3_hat - (0.5 * v12))
@@ -2324,27 +2334,28 @@ def _V2_statements(_k):
         v15 = r_wheel_joint * r_wheel_joint
         v16 = m_wheel_link * v15
         v17 = m_base_link * v15
-        v18 = (((p1_hat - Ia_wheel_link) - v16) - (0.5 * v17))
+        v18 = ((p1_hat - Ia_wheel_link) - (v16 + (0.5 * v17)))
         v19 = (K1 * v4) + (v7 * v_r)
         v20 = b_wheel_joint * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
         v21 = nu_wheel_left_joint - ((v19 - v20) / r_wheel_joint)
         v22 = 0.25 * v17
         v23 = (Id_wheel_link * v15) / (2.0 * v10)
-        v24 = 4.0 * v10
-        v25 = (I_base_link * v15) / v24
-        v26 = (((Ia_wheel_link + v16) + v22) + v23) + v25
+        v24 = (Ia_wheel_link + v16) + (v22 + v23)
+        v25 = 4.0 * v10
+        v26 = (I_base_link * v15) / v25
         v27 = (v12 * v15) / (2.0 * b_wheel_joint)
-        v28 = (v17 * v8) / v24
-        v29 = (v17 * v9) / v24
-        v30 = nu_wheel_right_joint - ((v19 + v20) / r_wheel_joint)
-        v31 = (((v22 - v23) - v25) - v28) - v29
-        v32 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v11 * v11) + (v13
-            * v13)) + (v14 * v14)) + (v18 * v18)) / (2.0 * gamma))) + (0.5 * (v21 * ((v21 * (((v26 +
-            v27) + v28) + v29)) + (v30 * v31))))
+        v28 = (v17 * v8) / v25
+        v29 = (v17 * v9) / v25
+        v30 = v28 + v29
+        v31 = nu_wheel_right_joint - ((v19 + v20) / r_wheel_joint)
+        v32 = ((v22 - v23) - (v26 + v28)) - v29
+        v33 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v11 * v11) + (v13 *
+            v13)) + ((v14 * v14) + (v18 * v18))) / (2.0 * gamma)))) + ((0.5 * (v21 * ((v21 * (v24 +
+            ((v26 + v27) + v30))) + (v31 * v32)))) + (0.5 * (v31 * ((v21 * v32) + (v31 * (v24 +
+            ((v26 - v27) + v30)))))))
         )
-        o0 = (v32 + (0.5 * (v30 * ((v21 * v31) + (v30 * (((v26 - v27) + v28) + v29))))))
-        return [o0]
+        return [v33]
 
     return statements
 

@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 85b7f5418f2881e5
+Model inputs digest: 64f6e5e4afc07cd2
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "85b7f5418f2881e5"
+DIGEST = "64f6e5e4afc07cd2"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart_fukao.c", "cart_fukao.h", "cart_fukao.pc.in", "cart_fukao_batch.c", "cart_fukao_casadi.json", "cart_fukao_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "c8b079243f8a02ad"
+CONTENTS = "750a703a01e8989f"
 
 ROBOT_NAME = "cart"
 
@@ -475,16 +475,17 @@ def _M_bar_statements(_k):
         v2 = 0.25 * v1
         v3 = b_wheel_joint * b_wheel_joint
         v4 = (Id_wheel_link * v0) / (2.0 * v3)
-        v5 = 4.0 * v3
-        v6 = (I_base_link * v0) / v5
-        v7 = (((Ia_wheel_link + (m_wheel_link * v0)) + v2) + v4) + v6
+        v5 = (Ia_wheel_link + (m_wheel_link * v0)) + (v2 + v4)
+        v6 = 4.0 * v3
+        v7 = (I_base_link * v0) / v6
         v8 = ((m_base_link * yc_base_link) * v0) / (2.0 * b_wheel_joint)
-        v9 = (v1 * (xc_base_link * xc_base_link)) / v5
-        v10 = (v1 * (yc_base_link * yc_base_link)) / v5
-        v11 = (((v2 - v4) - v6) - v9) - v10
-        o0 = (((v7 + v8) + v9) + v10)
-        o3 = (((v7 - v8) + v9) + v10)
-        return [o0, v11, v11, o3]
+        v9 = (v1 * (xc_base_link * xc_base_link)) / v6
+        v10 = (v1 * (yc_base_link * yc_base_link)) / v6
+        v11 = v9 + v10
+        v12 = ((v2 - v4) - (v7 + v9)) - v10
+        o0 = (v5 + ((v7 + v8) + v11))
+        o3 = (v5 + ((v7 - v8) + v11))
+        return [o0, v12, v12, o3]
 
     return statements
 
@@ -797,8 +798,8 @@ def _p_true_statements(_k):
         ) = physical
         v0 = r_wheel_joint * r_wheel_joint
         v1 = (
-            (((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * (xc_base_link * xc_base_link)))
-            + (m_base_link * (yc_base_link * yc_base_link))) - (m_base_link * (b_wheel_joint *
+            ((I_base_link + (2.0 * Id_wheel_link)) + ((m_base_link * (xc_base_link * xc_base_link))
+            + (m_base_link * (yc_base_link * yc_base_link)))) - (m_base_link * (b_wheel_joint *
             b_wheel_joint))
         )
         o0 = ((Ia_wheel_link + (0.5 * (m_base_link * v0))) + (m_wheel_link * v0))
@@ -927,27 +928,28 @@ def _plant_rhs_statements(_k):
         v5 = 0.25 * v4
         v6 = b_wheel_joint * b_wheel_joint
         v7 = (Id_wheel_link * v3) / (2.0 * v6)
-        v8 = 4.0 * v6
-        v9 = (I_base_link * v3) / v8
-        v10 = (((Ia_wheel_link + (m_wheel_link * v3)) + v5) + v7) + v9
+        v8 = (Ia_wheel_link + (m_wheel_link * v3)) + (v5 + v7)
+        v9 = 4.0 * v6
+        v10 = (I_base_link * v3) / v9
         v11 = ((m_base_link * yc_base_link) * v3) / v1
-        v12 = (v4 * (xc_base_link * xc_base_link)) / v8
-        v13 = (v4 * (yc_base_link * yc_base_link)) / v8
-        v14 = _sqrt((((v10 + v11) + v12) + v13))
-        v15 = (
+        v12 = (v4 * (xc_base_link * xc_base_link)) / v9
+        v13 = (v4 * (yc_base_link * yc_base_link)) / v9
+        v14 = v12 + v13
+        v15 = _sqrt((v8 + ((v10 + v11) + v14)))
+        v16 = (
             (tau_wheel_left_joint + (((((m_base_link * nu_wheel_right_joint) * v2) * xc_base_link) *
-            v3) / v1)) / v14
+            v3) / v1)) / v15
         )
-        v16 = ((((v5 - v7) - v9) - v12) - v13) / v14
-        v17 = _sqrt(((((v10 - v11) + v12) + v13) - (v16 * v16)))
-        v18 = (
+        v17 = (((v5 - v7) - (v10 + v12)) - v13) / v15
+        v18 = _sqrt(((v8 + ((v10 - v11) + v14)) - (v17 * v17)))
+        v19 = (
             (((tau_wheel_right_joint - (((((m_base_link * nu_wheel_left_joint) * v2) * xc_base_link)
-            * v3) / v1)) - (v16 * v15)) / v17) / v17
+            * v3) / v1)) - (v17 * v16)) / v18) / v18
         )
         o0 = (0.5 * (v0 * (_cos(phi))))
         o1 = (0.5 * (v0 * (_sin(phi))))
-        o5 = ((v15 - (v16 * v18)) / v14)
-        return [o0, o1, v2, nu_wheel_left_joint, nu_wheel_right_joint, o5, v18]
+        o5 = ((v16 - (v17 * v19)) / v15)
+        return [o0, o1, v2, nu_wheel_left_joint, nu_wheel_right_joint, o5, v19]
 
     return statements
 
@@ -1459,18 +1461,18 @@ def _tau_statements(_k):
         v24 = a1_hat * v8
         v25 = a2_hat * v14
         v26 = v24 - v25
-        v27 = (
-            ((((v17 * p1_hat) + (p2_hat * (v20 - v22))) + (0.5 * (r_wheel_joint * (v4 + v23)))) -
-            (k_d * (nu_wheel_left_joint - v26))) + (((v17 * p3_hat) * v18) / b_wheel_joint)
+        v27 = v24 + v25
+        v28 = (
+            (((v17 * p1_hat) + (p2_hat * (v20 - v22))) + ((0.5 * (r_wheel_joint * (v4 + v23))) -
+            (k_d * (nu_wheel_left_joint - v26)))) + ((((v17 * p3_hat) * v18) / b_wheel_joint) +
+            ((((v27 * p4_hat) * phi_dot) * v18) / b_wheel_joint))
         )
-        v28 = v24 + v25
         v29 = (
-            ((((v21 * p1_hat) + (p2_hat * (v22 - v20))) - (k_d * (nu_wheel_right_joint - v28))) -
-            (0.5 * (r_wheel_joint * (v23 - v4)))) - (((v21 * p3_hat) * v18) / b_wheel_joint)
+            (((v21 * p1_hat) + (p2_hat * (v22 - v20))) - ((k_d * (nu_wheel_right_joint - v27)) +
+            (0.5 * (r_wheel_joint * (v23 - v4))))) - ((((v21 * p3_hat) * v18) / b_wheel_joint) +
+            ((((v26 * p4_hat) * phi_dot) * v18) / b_wheel_joint))
         )
-        o0 = (v27 + ((((v28 * p4_hat) * phi_dot) * v18) / b_wheel_joint))
-        o1 = (v29 - ((((v26 * p4_hat) * phi_dot) * v18) / b_wheel_joint))
-        return [o0, o1]
+        return [v28, v29]
 
     return statements
 
@@ -1954,9 +1956,9 @@ def _V1_statements(_k):
         v6 = (a1_hat - (1.0 / r_wheel_joint))
         v7 = (a2_hat - (b_wheel_joint / r_wheel_joint))
         v8 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2)) +
-            ((r_wheel_joint * (v6 * v6)) / (2.0 * gamma1))) + ((r_wheel_joint * (v7 * v7)) / ((2.0 *
-            b_wheel_joint) * gamma2))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - (_cos((phi - phi_r)))) / K2) +
+            ((r_wheel_joint * (v6 * v6)) / (2.0 * gamma1)))) + ((r_wheel_joint * (v7 * v7)) / ((2.0
+            * b_wheel_joint) * gamma2))
         )
         return [v8]
 
@@ -2073,7 +2075,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (21 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (22 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -2092,14 +2094,19 @@ def _closed_loop_rhs_pre_statements(_k):
         v8 = m_base_link * v2
         v9 = 0.25 * v8
         v10 = (Id_wheel_link * v2) / (2.0 * v3)
-        v11 = 4.0 * v3
-        v12 = (I_base_link * v2) / v11
-        v13 = (v8 * (xc_base_link * xc_base_link)) / v11
-        v14 = (v8 * (yc_base_link * yc_base_link)) / v11
-        v15 = (((Ia_wheel_link + (m_wheel_link * v2)) + v9) + v10) + v12
-        v16 = ((m_base_link * yc_base_link) * v2) / v1
-        v17 = _sqrt((((v15 + v16) + v13) + v14))
-        v18 = ((((v9 - v10) - v12) - v13) - v14) / v17
+        v11 = (Ia_wheel_link + (m_wheel_link * v2)) + (v9 + v10)
+        v12 = 4.0 * v3
+        v13 = (I_base_link * v2) / v12
+        v14 = ((m_base_link * yc_base_link) * v2) / v1
+        v15 = (v8 * (xc_base_link * xc_base_link)) / v12
+        v16 = (v8 * (yc_base_link * yc_base_link)) / v12
+        v17 = v15 + v16
+        v18 = _sqrt((v11 + ((v13 + v14) + v17)))
+        v19 = (((v9 - v10) - (v13 + v15)) - v16) / v18
+        v20 = _sqrt(((v11 + ((v13 - v14) + v17)) - (v19 * v19)))
+        v21 = ((v19 / v18) / v20) / v20
+        v22 = (1.0 / v20)
+        v23 = v22 * v22
         o1 = (r_wheel_joint / v1)
         o2 = (-K3)
         o3 = (-(gamma2 / K2))
@@ -2113,11 +2120,12 @@ def _closed_loop_rhs_pre_statements(_k):
         o14 = (-v6)
         o15 = (-gamma)
         o17 = (-v7)
-        o19 = (1.0 / v17)
-        o20 = (1.0 / (_sqrt(((((v15 - v16) + v13) + v14) - (v18 * v18)))))
+        o18 = (((1.0 / v18) + (v19 * v21)) / v18)
+        o19 = (-((v19 * v23) / v18))
+        o20 = (-v21)
         return [
-            v0, o1, o2, o3, o4, o5, v4, o7, o8, o9, v5, o11, o12, v6, o14, o15, v7, o17, v18, o19,
-            o20
+            v0, o1, o2, o3, o4, o5, v4, o7, o8, o9, v5, o11, o12, v6, o14, o15, v7, o17, o18, o19,
+            o20, v23
         ]
 
     return statements
@@ -2138,7 +2146,7 @@ def _closed_loop_rhs_core_statements(_k):
         _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, _, _, delta = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20
+            h19, h20, h21
         ) = pre
         v0 = h0 * (nu_wheel_left_joint + nu_wheel_right_joint)
         v1 = _cos(phi)
@@ -2181,28 +2189,27 @@ def _closed_loop_rhs_core_statements(_k):
         v29 = (h6 * v27) + (h7 * v28)
         v30 = v14 + v18
         v31 = (
-            ((((((h0 * (v6 + v10)) + (h9 * v20)) + (v27 * p1_hat)) + (p2_hat * v29)) + ((h10 * v27)
-            * p3_hat)) + (((h10 * v30) * p4_hat) * v3)) + ((h13 * nu_wheel_right_joint) * v3)
+            ((((h0 * (v6 + v10)) + (h9 * v20)) + ((v27 * p1_hat) + (p2_hat * v29))) + (((h10 * v27)
+            * p3_hat) + (((h10 * v30) * p4_hat) * v3))) + ((h13 * nu_wheel_right_joint) * v3)
         )
-        v32 = v31 * h19
-        v33 = nu_wheel_right_joint - v30
-        v34 = (h6 * v28) + (h7 * v27)
-        v35 = (
-            ((((((h11 * (v10 - v6)) + (h9 * v33)) + (v28 * p1_hat)) + (p2_hat * v34)) + ((h12 * v28)
-            * p3_hat)) + (((h12 * v19) * p4_hat) * v3)) + ((h14 * nu_wheel_left_joint) * v3)
+        v32 = nu_wheel_right_joint - v30
+        v33 = (h6 * v28) + (h7 * v27)
+        v34 = (
+            ((((h11 * (v10 - v6)) + (h9 * v32)) + ((v28 * p1_hat) + (p2_hat * v33))) + (((h12 * v28)
+            * p3_hat) + (((h12 * v19) * p4_hat) * v3))) + ((h14 * nu_wheel_left_joint) * v3)
         )
-        v36 = ((v35 - (h18 * v32)) * h20) * h20
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v32 - (h18 * v36)) * h19)
+        o5 = ((h18 * v31) + (h19 * v34))
+        o6 = ((h20 * v31) + (h21 * v34))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o12 = (((h15 * v27) * v20) + ((h15 * v28) * v33))
-        o13 = (((h15 * v20) * v29) + ((h15 * v33) * v34))
-        o14 = (((h16 * v28) * v33) + ((h17 * v27) * v20))
-        o15 = ((((h16 * v19) * v3) * v33) + (((h17 * v30) * v3) * v20))
+        o12 = (((h15 * v27) * v20) + ((h15 * v28) * v32))
+        o13 = (((h15 * v20) * v29) + ((h15 * v32) * v33))
+        o14 = (((h16 * v28) * v32) + ((h17 * v27) * v20))
+        o15 = ((((h16 * v19) * v3) * v32) + (((h17 * v30) * v3) * v20))
         return [
-            o0, o1, v3, nu_wheel_left_joint, nu_wheel_right_joint, o5, v36, o7, o8, w_r, v21, v25,
+            o0, o1, v3, nu_wheel_left_joint, nu_wheel_right_joint, o5, o6, o7, o8, w_r, v21, v25,
             o12, o13, o14, o15
         ]
 
@@ -2342,51 +2349,51 @@ def _closed_loop_outputs_statements(_k):
         v29 = v11 / (K2 * b_wheel_joint)
         v30 = nu_wheel_left_joint - v15
         v31 = (
-            (((((v23 * p1_hat) + (p2_hat * (v26 - v28))) + (0.5 * (r_wheel_joint * (v4 + v29)))) -
-            (k_d * v30)) + (((v23 * p3_hat) * v24) / b_wheel_joint)) + ((((v16 * p4_hat) * v18) *
-            v24) / b_wheel_joint)
+            (((v23 * p1_hat) + (p2_hat * (v26 - v28))) + ((0.5 * (r_wheel_joint * (v4 + v29))) -
+            (k_d * v30))) + ((((v23 * p3_hat) * v24) / b_wheel_joint) + ((((v16 * p4_hat) * v18) *
+            v24) / b_wheel_joint))
         )
         v32 = nu_wheel_right_joint - v16
         v33 = (
-            (((((v27 * p1_hat) + (p2_hat * (v28 - v26))) - (k_d * v32)) - (0.5 * (r_wheel_joint *
-            (v29 - v4)))) - (((v27 * p3_hat) * v24) / b_wheel_joint)) - ((((v15 * p4_hat) * v18) *
-            v24) / b_wheel_joint)
+            (((v27 * p1_hat) + (p2_hat * (v28 - v26))) - ((k_d * v32) + (0.5 * (r_wheel_joint * (v29
+            - v4))))) - ((((v27 * p3_hat) * v24) / b_wheel_joint) + ((((v15 * p4_hat) * v18) * v24)
+            / b_wheel_joint))
         )
         v34 = xc_base_link * xc_base_link
         v35 = yc_base_link * yc_base_link
         v36 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v34)) +
-            (m_base_link * v35)) - (m_base_link * v25)))
+            p2_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + ((m_base_link * v34) +
+            (m_base_link * v35))) - (m_base_link * v25)))
         )
         v37 = m_base_link * yc_base_link
         v38 = (p3_hat - (0.5 * v37))
         v39 = (p4_hat + (0.5 * (m_base_link * xc_base_link)))
         v40 = m_wheel_link * v24
         v41 = m_base_link * v24
-        v42 = (((p1_hat - Ia_wheel_link) - v40) - (0.5 * v41))
+        v42 = ((p1_hat - Ia_wheel_link) - (v40 + (0.5 * v41)))
         v43 = 0.25 * v41
         v44 = (Id_wheel_link * v24) / (2.0 * v25)
-        v45 = 4.0 * v25
-        v46 = (I_base_link * v24) / v45
-        v47 = (((Ia_wheel_link + v40) + v43) + v44) + v46
+        v45 = (Ia_wheel_link + v40) + (v43 + v44)
+        v46 = 4.0 * v25
+        v47 = (I_base_link * v24) / v46
         v48 = (v37 * v24) / v17
-        v49 = (v41 * v34) / v45
-        v50 = (v41 * v35) / v45
-        v51 = (((v43 - v44) - v46) - v49) - v50
-        v52 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v36 * v36) + (v38
-            * v38)) + (v39 * v39)) + (v42 * v42)) / (2.0 * gamma))) + (0.5 * (v30 * ((v30 * (((v47 +
-            v48) + v49) + v50)) + (v32 * v51))))
-        )
+        v49 = (v41 * v34) / v46
+        v50 = (v41 * v35) / v46
+        v51 = v49 + v50
+        v52 = ((v43 - v44) - (v47 + v49)) - v50
         v53 = (a1_hat - (1.0 / r_wheel_joint))
         v54 = (a2_hat - (b_wheel_joint / r_wheel_joint))
         v55 = (
-            ((v52 + (0.5 * (v32 * ((v30 * v51) + (v32 * (((v47 - v48) + v49) + v50)))))) +
-            ((r_wheel_joint * (v53 * v53)) / (2.0 * gamma1))) + ((r_wheel_joint * (v54 * v54)) /
-            (v17 * gamma2))
+            ((0.5 * (v30 * ((v30 * (v45 + ((v47 + v48) + v51))) + (v32 * v52)))) + (0.5 * (v32 *
+            ((v30 * v52) + (v32 * (v45 + ((v47 - v48) + v51))))))) + (((r_wheel_joint * (v53 * v53))
+            / (2.0 * gamma1)) + ((r_wheel_joint * (v54 * v54)) / (v17 * gamma2)))
         )
         o2 = (phi_r - phi)
-        return [v4, v5, o2, v15, v16, v31, v33, v55]
+        o7 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v36 * v36) + (v38 *
+            v38)) + ((v39 * v39) + (v42 * v42))) / (2.0 * gamma)))) + v55
+        )
+        return [v4, v5, o2, v15, v16, v31, v33, o7]
 
     return statements
 
@@ -2467,8 +2474,8 @@ def _V2_statements(_k):
         v9 = yc_base_link * yc_base_link
         v10 = b_wheel_joint * b_wheel_joint
         v11 = (
-            p2_hat - (0.25 * ((((I_base_link + (2.0 * Id_wheel_link)) + (m_base_link * v8)) +
-            (m_base_link * v9)) - (m_base_link * v10)))
+            p2_hat - (0.25 * (((I_base_link + (2.0 * Id_wheel_link)) + ((m_base_link * v8) +
+            (m_base_link * v9))) - (m_base_link * v10)))
         )
         v12 = m_base_link * yc_base_link
         v13 = (p3_hat - (0.5 * v12))
@@ -2476,34 +2483,34 @@ def _V2_statements(_k):
         v15 = r_wheel_joint * r_wheel_joint
         v16 = m_wheel_link * v15
         v17 = m_base_link * v15
-        v18 = (((p1_hat - Ia_wheel_link) - v16) - (0.5 * v17))
+        v18 = ((p1_hat - Ia_wheel_link) - (v16 + (0.5 * v17)))
         v19 = a1_hat * ((K1 * v4) + (v7 * v_r))
         v20 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
         v21 = nu_wheel_left_joint - (v19 - v20)
         v22 = 0.25 * v17
         v23 = (Id_wheel_link * v15) / (2.0 * v10)
-        v24 = 4.0 * v10
-        v25 = (I_base_link * v15) / v24
-        v26 = (((Ia_wheel_link + v16) + v22) + v23) + v25
+        v24 = (Ia_wheel_link + v16) + (v22 + v23)
+        v25 = 4.0 * v10
+        v26 = (I_base_link * v15) / v25
         v27 = 2.0 * b_wheel_joint
         v28 = (v12 * v15) / v27
-        v29 = (v17 * v8) / v24
-        v30 = (v17 * v9) / v24
-        v31 = nu_wheel_right_joint - (v19 + v20)
-        v32 = (((v22 - v23) - v25) - v29) - v30
-        v33 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v11 * v11) + (v13
-            * v13)) + (v14 * v14)) + (v18 * v18)) / (2.0 * gamma))) + (0.5 * (v21 * ((v21 * (((v26 +
-            v28) + v29) + v30)) + (v31 * v32))))
-        )
+        v29 = (v17 * v8) / v25
+        v30 = (v17 * v9) / v25
+        v31 = v29 + v30
+        v32 = nu_wheel_right_joint - (v19 + v20)
+        v33 = ((v22 - v23) - (v26 + v29)) - v30
         v34 = (a1_hat - (1.0 / r_wheel_joint))
         v35 = (a2_hat - (b_wheel_joint / r_wheel_joint))
         v36 = (
-            ((v33 + (0.5 * (v31 * ((v21 * v32) + (v31 * (((v26 - v28) + v29) + v30)))))) +
-            ((r_wheel_joint * (v34 * v34)) / (2.0 * gamma1))) + ((r_wheel_joint * (v35 * v35)) /
-            (v27 * gamma2))
+            ((0.5 * (v21 * ((v21 * (v24 + ((v26 + v28) + v31))) + (v32 * v33)))) + (0.5 * (v32 *
+            ((v21 * v33) + (v32 * (v24 + ((v26 - v28) + v31))))))) + (((r_wheel_joint * (v34 * v34))
+            / (2.0 * gamma1)) + ((r_wheel_joint * (v35 * v35)) / (v27 * gamma2)))
         )
-        return [v36]
+        o0 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v11 * v11) + (v13 *
+            v13)) + ((v14 * v14) + (v18 * v18))) / (2.0 * gamma)))) + v36
+        )
+        return [o0]
 
     return statements
 

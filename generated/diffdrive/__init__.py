@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 435849ae24e5705d
+Model inputs digest: 1c2cc0e5396b607c
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive"
-DIGEST = "435849ae24e5705d"
+DIGEST = "1c2cc0e5396b607c"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.c", "diffdrive.h", "diffdrive.pc.in", "diffdrive.xml", "diffdrive_batch.c", "diffdrive_casadi.json", "diffdrive_pymodule.c")
-CONTENTS = "829fe29b6076e8ea"
+CONTENTS = "3f3c9e85b29aa266"
 
 ROBOT_NAME = "diffdrive"
 
@@ -196,14 +196,14 @@ FUNCTIONS = {
 
 OPERATION_COUNTS = {
     "S": 9,
-    "M_bar": 23,
+    "M_bar": 22,
     "V_bar": 7,
     "G_bar": 0,
     "B_bar": 0,
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 59,
+    "plant_rhs": 58,
     "errors": 11,
     "nu_c": 25,
     "nu_c_dot": 78,
@@ -217,9 +217,9 @@ OPERATION_COUNTS = {
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 196,
-    "closed_loop_outputs": 219,
-    "V2": 136,
+    "closed_loop_rhs": 195,
+    "closed_loop_outputs": 218,
+    "V2": 135,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -467,11 +467,10 @@ def _M_bar_statements(_k):
         v2 = b * b
         v3 = (I_m * v0) / (2.0 * v2)
         v4 = 4.0 * v2
-        v5 = (I_c * v0) / v4
-        v6 = ((m_c * (d * d)) * v0) / v4
-        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
-        v8 = ((v1 - v3) - v5) - v6
-        return [v7, v8, v8, v7]
+        v5 = ((I_c * v0) / v4) + (((m_c * (d * d)) * v0) / v4)
+        v6 = ((I_w + (m_w * v0)) + (v1 + v3)) + v5
+        v7 = (v1 - v3) - v5
+        return [v6, v7, v7, v6]
 
     return statements
 
@@ -769,10 +768,10 @@ def _p_true_statements(_k):
         v3 = m_c * (d * d)
         v4 = 4.0 * v1
         o0 = (
-            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
-            (((4.0 * m_w) * v1) * v0)) / v4
+            ((((I_c * v0) + ((2.0 * I_m) * v0)) + (((4.0 * I_w) * v1) + (v2 * v0))) + ((v3 * v0) +
+            (((4.0 * m_w) * v1) * v0))) / v4
         )
-        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o1 = ((v0 * ((((-2.0) * I_m) - I_c) + (v2 - v3))) / v4)
         o2 = (((d * m_c) * v0) / (2.0 * b))
         return [o0, o1, o2]
 
@@ -897,18 +896,17 @@ def _plant_rhs_statements(_k):
         v6 = b * b
         v7 = (I_m * v4) / (2.0 * v6)
         v8 = 4.0 * v6
-        v9 = (I_c * v4) / v8
-        v10 = ((m_c * (d * d)) * v4) / v8
-        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
-        v12 = _sqrt(v11)
-        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
-        v14 = (((v5 - v7) - v9) - v10) / v12
-        v15 = _sqrt((v11 - (v14 * v14)))
-        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        v9 = ((I_c * v4) / v8) + (((m_c * (d * d)) * v4) / v8)
+        v10 = ((I_w + (m_w * v4)) + (v5 + v7)) + v9
+        v11 = _sqrt(v10)
+        v12 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v11
+        v13 = ((v5 - v7) - v9) / v11
+        v14 = _sqrt((v10 - (v13 * v13)))
+        v15 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v13 * v12)) / v14) / v14
         o0 = (0.5 * (v0 * (_cos(phi))))
         o1 = (0.5 * (v0 * (_sin(phi))))
-        o5 = ((v13 - (v14 * v16)) / v12)
-        return [o0, o1, v2, nu1, nu2, o5, v16]
+        o5 = ((v12 - (v13 * v15)) / v11)
+        return [o0, o1, v2, nu1, nu2, o5, v15]
 
     return statements
 
@@ -1418,12 +1416,12 @@ def _tau_statements(_k):
         v21 = v19 + v20
         v22 = v19 - v20
         o0 = (
-            (((((v4 * theta11_hat) + (v17 * p1_hat)) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) +
-            ((v22 * p3_hat) * phi_dot)) - ((v10 * theta12_hat) / K2)
+            (((v4 * theta11_hat) + (v17 * p1_hat)) + ((v18 * p2_hat) - (k_d * (nu1 - v21)))) +
+            (((v22 * p3_hat) * phi_dot) - ((v10 * theta12_hat) / K2))
         )
         o1 = (
-            (((((v4 * theta21_hat) + (v17 * p2_hat)) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) +
-            ((v10 * theta22_hat) / K2)) - ((v21 * p3_hat) * phi_dot)
+            (((v4 * theta21_hat) + (v17 * p2_hat)) + ((v18 * p1_hat) - (k_d * (nu2 - v22)))) +
+            (((v10 * theta22_hat) / K2) - ((v21 * p3_hat) * phi_dot))
         )
         return [o0, o1]
 
@@ -1927,8 +1925,8 @@ def _V1_statements(_k):
         v6 = (a1_hat - (1.0 / r))
         v7 = (a2_hat - (b / r))
         v8 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2)) + ((r
-            * (v6 * v6)) / (2.0 * gamma1))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - (_cos((phi - phi_r)))) / K2) + ((r *
+            (v6 * v6)) / (2.0 * gamma1)))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
         )
         return [v8]
 
@@ -2045,7 +2043,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (18 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (19 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -2059,11 +2057,14 @@ def _closed_loop_rhs_pre_statements(_k):
         v6 = b * b
         v7 = (I_m * v2) / (2.0 * v6)
         v8 = 4.0 * v6
-        v9 = (I_c * v2) / v8
-        v10 = ((m_c * (d * d)) * v2) / v8
-        v11 = ((((I_w + (m_w * v2)) + v5) + v7) + v9) + v10
-        v12 = _sqrt(v11)
-        v13 = (((v5 - v7) - v9) - v10) / v12
+        v9 = ((I_c * v2) / v8) + (((m_c * (d * d)) * v2) / v8)
+        v10 = ((I_w + (m_w * v2)) + (v5 + v7)) + v9
+        v11 = _sqrt(v10)
+        v12 = ((v5 - v7) - v9) / v11
+        v13 = _sqrt((v10 - (v12 * v12)))
+        v14 = ((v12 / v11) / v13) / v13
+        v15 = (1.0 / v13)
+        v16 = v15 * v15
         o0 = (0.5 * r)
         o1 = (r / v0)
         o2 = (-K3)
@@ -2076,9 +2077,10 @@ def _closed_loop_rhs_pre_statements(_k):
         o11 = (-lambda_)
         o13 = (-v4)
         o14 = (-gamma)
-        o16 = (1.0 / v12)
-        o17 = (1.0 / (_sqrt((v11 - (v13 * v13)))))
-        return [o0, o1, o2, o3, o4, o5, o6, o7, v1, o9, v3, o11, v4, o13, o14, v13, o16, o17]
+        o15 = (((1.0 / v11) + (v12 * v14)) / v11)
+        o16 = (-((v12 * v16) / v11))
+        o17 = (-v14)
+        return [o0, o1, o2, o3, o4, o5, o6, o7, v1, o9, v3, o11, v4, o13, o14, o15, o16, o17, v16]
 
     return statements
 
@@ -2096,7 +2098,7 @@ def _closed_loop_rhs_core_statements(_k):
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
         _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, _, delta = params
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17 = pre
+        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18 = pre
         v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
         v2 = _sin(phi)
@@ -2136,32 +2138,32 @@ def _closed_loop_rhs_core_statements(_k):
         v27 = v22 - v25
         v28 = v12 - v17
         v29 = (
-            (((((((v6 * theta11_hat) + (h6 * v19)) + (v26 * p1_hat)) + (v27 * p2_hat)) + ((h7 * v13)
-            * theta12_hat)) + ((v28 * p3_hat) * v3)) + ((h9 * nu2) * v3)) * h16
+            ((((v6 * theta11_hat) + (h6 * v19)) + ((v26 * p1_hat) + (v27 * p2_hat))) + (((h7 * v13)
+            * theta12_hat) + ((v28 * p3_hat) * v3))) + ((h9 * nu2) * v3)
         )
         v30 = nu2 - v28
         v31 = (
-            (((((((v6 * theta21_hat) + (h6 * v30)) + (v26 * p2_hat)) + (v27 * p1_hat)) + ((h8 * v13)
-            * theta22_hat)) - ((v18 * p3_hat) * v3)) + ((h10 * nu1) * v3)) - (h15 * v29)
+            ((((v6 * theta21_hat) + (h6 * v30)) + ((v26 * p2_hat) + (v27 * p1_hat))) + (((h8 * v13)
+            * theta22_hat) - ((v18 * p3_hat) * v3))) + ((h10 * nu1) * v3)
         )
-        v32 = (v31 * h17) * h17
-        v33 = v6 * h11
-        v34 = h14 * v26
-        v35 = h14 * v27
+        v32 = v6 * h11
+        v33 = h14 * v26
+        v34 = h14 * v27
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v29 - (h15 * v32)) * h16)
+        o5 = ((h15 * v29) + (h16 * v31))
+        o6 = ((h17 * v29) + (h18 * v31))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o12 = (v33 * v19)
+        o12 = (v32 * v19)
         o13 = ((h12 * v13) * v19)
-        o14 = (v33 * v30)
+        o14 = (v32 * v30)
         o15 = ((h13 * v13) * v30)
-        o16 = ((v34 * v19) + (v35 * v30))
-        o17 = ((v34 * v30) + (v35 * v19))
+        o16 = ((v33 * v19) + (v34 * v30))
+        o17 = ((v33 * v30) + (v34 * v19))
         o18 = ((((h14 * v28) * v3) * v19) + (((gamma * v18) * v3) * v30))
         return [
-            o0, o1, v3, nu1, nu2, o5, v32, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18
+            o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18
         ]
 
     return statements
@@ -2300,10 +2302,10 @@ def _closed_loop_outputs_statements(_k):
         v32 = v31 * v27
         v33 = 4.0 * v29
         v34 = (
-            p1_hat - ((((((v28 + ((2.0 * I_m) * v27)) + ((4.0 * I_w) * v29)) + (v30 * v27)) + v32) +
-            (((4.0 * m_w) * v29) * v27)) / v33)
+            p1_hat - ((((v28 + ((2.0 * I_m) * v27)) + (((4.0 * I_w) * v29) + (v30 * v27))) + (v32 +
+            (((4.0 * m_w) * v29) * v27))) / v33)
         )
-        v35 = (p2_hat - ((v27 * (((((-2.0) * I_m) - I_c) + v30) - v31)) / v33))
+        v35 = (p2_hat - ((v27 * ((((-2.0) * I_m) - I_c) + (v30 - v31))) / v33))
         v36 = (p3_hat - (((d * m_c) * v27) / v17))
         v37 = 0.5 * r
         v38 = (theta11_hat - v37)
@@ -2311,34 +2313,32 @@ def _closed_loop_outputs_statements(_k):
         v40 = (theta12_hat - v39)
         v41 = (theta21_hat - v37)
         v42 = (theta22_hat - v39)
-        v43 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v34 * v34) + (v35 *
-            v35)) + (v36 * v36)) / (2.0 * gamma))) + (((((v38 * v38) + (v40 * v40)) + (v41 * v41)) +
-            (v42 * v42)) / (2.0 * lambda_))
+        v43 = 0.25 * (m_c * v27)
+        v44 = (I_m * v27) / (2.0 * v29)
+        v45 = (v28 / v33) + (v32 / v33)
+        v46 = ((I_w + (m_w * v27)) + (v43 + v44)) + v45
+        v47 = (v43 - v44) - v45
+        v48 = (a1_hat - (1.0 / r))
+        v49 = (
+            (((((v38 * v38) + (v40 * v40)) + ((v41 * v41) + (v42 * v42))) / (2.0 * lambda_)) + (0.5
+            * (v25 * ((v25 * v46) + (v26 * v47))))) + ((0.5 * (v26 * ((v25 * v47) + (v26 * v46)))) +
+            ((r * (v48 * v48)) / (2.0 * gamma1)))
         )
-        v44 = 0.25 * (m_c * v27)
-        v45 = (I_m * v27) / (2.0 * v29)
-        v46 = v28 / v33
-        v47 = v32 / v33
-        v48 = ((((I_w + (m_w * v27)) + v44) + v45) + v46) + v47
-        v49 = ((v44 - v45) - v46) - v47
-        v50 = (a1_hat - (1.0 / r))
-        v51 = (a2_hat - (b / r))
-        v52 = (
-            (((v43 + (0.5 * (v25 * ((v25 * v48) + (v26 * v49))))) + (0.5 * (v26 * ((v25 * v49) +
-            (v26 * v48))))) + ((r * (v50 * v50)) / (2.0 * gamma1))) + ((r * (v51 * v51)) / (v17 *
-            gamma2))
+        v50 = (a2_hat - (b / r))
+        v51 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v34 * v34) + (v35 *
+            v35)) + (v36 * v36)) / (2.0 * gamma)))) + v49) + ((r * (v50 * v50)) / (v17 * gamma2))
         )
         o2 = (phi_r - phi)
         o5 = (
-            (((((v4 * theta11_hat) + (v23 * p1_hat)) + (v24 * p2_hat)) - (k_d * v25)) + ((v16 *
-            p3_hat) * v18)) - ((v11 * theta12_hat) / K2)
+            (((v4 * theta11_hat) + (v23 * p1_hat)) + ((v24 * p2_hat) - (k_d * v25))) + (((v16 *
+            p3_hat) * v18) - ((v11 * theta12_hat) / K2))
         )
         o6 = (
-            (((((v4 * theta21_hat) + (v23 * p2_hat)) + (v24 * p1_hat)) - (k_d * v26)) + ((v11 *
-            theta22_hat) / K2)) - ((v15 * p3_hat) * v18)
+            (((v4 * theta21_hat) + (v23 * p2_hat)) + ((v24 * p1_hat) - (k_d * v26))) + (((v11 *
+            theta22_hat) / K2) - ((v15 * p3_hat) * v18))
         )
-        return [v4, v5, o2, v15, v16, o5, o6, v52]
+        return [v4, v5, o2, v15, v16, o5, o6, v51]
 
     return statements
 
@@ -2420,10 +2420,10 @@ def _V2_statements(_k):
         v13 = v12 * v8
         v14 = 4.0 * v10
         v15 = (
-            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
-            (((4.0 * m_w) * v10) * v8)) / v14)
+            p1_hat - ((((v9 + ((2.0 * I_m) * v8)) + (((4.0 * I_w) * v10) + (v11 * v8))) + (v13 +
+            (((4.0 * m_w) * v10) * v8))) / v14)
         )
-        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v16 = (p2_hat - ((v8 * ((((-2.0) * I_m) - I_c) + (v11 - v12))) / v14))
         v17 = 2.0 * b
         v18 = (p3_hat - (((d * m_c) * v8) / v17))
         v19 = 0.5 * r
@@ -2432,29 +2432,27 @@ def _V2_statements(_k):
         v22 = (theta12_hat - v21)
         v23 = (theta21_hat - v19)
         v24 = (theta22_hat - v21)
-        v25 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v15 * v15) + (v16 *
-            v16)) + (v18 * v18)) / (2.0 * gamma))) + (((((v20 * v20) + (v22 * v22)) + (v23 * v23)) +
-            (v24 * v24)) / (2.0 * lambda_))
+        v25 = a1_hat * ((K1 * v4) + (v7 * v_r))
+        v26 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
+        v27 = nu1 - (v25 + v26)
+        v28 = 0.25 * (m_c * v8)
+        v29 = (I_m * v8) / (2.0 * v10)
+        v30 = (v9 / v14) + (v13 / v14)
+        v31 = ((I_w + (m_w * v8)) + (v28 + v29)) + v30
+        v32 = nu2 - (v25 - v26)
+        v33 = (v28 - v29) - v30
+        v34 = (a1_hat - (1.0 / r))
+        v35 = (
+            (((((v20 * v20) + (v22 * v22)) + ((v23 * v23) + (v24 * v24))) / (2.0 * lambda_)) + (0.5
+            * (v27 * ((v27 * v31) + (v32 * v33))))) + ((0.5 * (v32 * ((v27 * v33) + (v32 * v31)))) +
+            ((r * (v34 * v34)) / (2.0 * gamma1)))
         )
-        v26 = a1_hat * ((K1 * v4) + (v7 * v_r))
-        v27 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
-        v28 = nu1 - (v26 + v27)
-        v29 = 0.25 * (m_c * v8)
-        v30 = (I_m * v8) / (2.0 * v10)
-        v31 = v9 / v14
-        v32 = v13 / v14
-        v33 = ((((I_w + (m_w * v8)) + v29) + v30) + v31) + v32
-        v34 = nu2 - (v26 - v27)
-        v35 = ((v29 - v30) - v31) - v32
-        v36 = (a1_hat - (1.0 / r))
-        v37 = (a2_hat - (b / r))
-        v38 = (
-            (((v25 + (0.5 * (v28 * ((v28 * v33) + (v34 * v35))))) + (0.5 * (v34 * ((v28 * v35) +
-            (v34 * v33))))) + ((r * (v36 * v36)) / (2.0 * gamma1))) + ((r * (v37 * v37)) / (v17 *
-            gamma2))
+        v36 = (a2_hat - (b / r))
+        v37 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v15 * v15) + (v16 *
+            v16)) + (v18 * v18)) / (2.0 * gamma)))) + v35) + ((r * (v36 * v36)) / (v17 * gamma2))
         )
-        return [v38]
+        return [v37]
 
     return statements
 

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 435849ae24e5705d
+Model inputs digest: 1c2cc0e5396b607c
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_curved"
-DIGEST = "435849ae24e5705d"
+DIGEST = "1c2cc0e5396b607c"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_curved.c", "diffdrive_curved.h", "diffdrive_curved.pc.in", "diffdrive_curved_batch.c", "diffdrive_curved_casadi.json", "diffdrive_curved_pymodule.c")
-CONTENTS = "30941ebb881ad038"
+CONTENTS = "6242ec28b2704304"
 
 ROBOT_NAME = "diffdrive"
 
@@ -195,14 +195,14 @@ FUNCTIONS = {
 
 OPERATION_COUNTS = {
     "S": 9,
-    "M_bar": 23,
+    "M_bar": 22,
     "V_bar": 7,
     "G_bar": 0,
     "B_bar": 0,
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 59,
+    "plant_rhs": 58,
     "errors": 11,
     "nu_c": 52,
     "nu_c_dot": 127,
@@ -215,9 +215,9 @@ OPERATION_COUNTS = {
     "reference_rhs": 4,
     "a_true": 2,
     "V1": 41,
-    "closed_loop_rhs": 264,
-    "closed_loop_outputs": 287,
-    "V2": 166,
+    "closed_loop_rhs": 263,
+    "closed_loop_outputs": 286,
+    "V2": 165,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -465,11 +465,10 @@ def _M_bar_statements(_k):
         v2 = b * b
         v3 = (I_m * v0) / (2.0 * v2)
         v4 = 4.0 * v2
-        v5 = (I_c * v0) / v4
-        v6 = ((m_c * (d * d)) * v0) / v4
-        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
-        v8 = ((v1 - v3) - v5) - v6
-        return [v7, v8, v8, v7]
+        v5 = ((I_c * v0) / v4) + (((m_c * (d * d)) * v0) / v4)
+        v6 = ((I_w + (m_w * v0)) + (v1 + v3)) + v5
+        v7 = (v1 - v3) - v5
+        return [v6, v7, v7, v6]
 
     return statements
 
@@ -767,10 +766,10 @@ def _p_true_statements(_k):
         v3 = m_c * (d * d)
         v4 = 4.0 * v1
         o0 = (
-            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
-            (((4.0 * m_w) * v1) * v0)) / v4
+            ((((I_c * v0) + ((2.0 * I_m) * v0)) + (((4.0 * I_w) * v1) + (v2 * v0))) + ((v3 * v0) +
+            (((4.0 * m_w) * v1) * v0))) / v4
         )
-        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o1 = ((v0 * ((((-2.0) * I_m) - I_c) + (v2 - v3))) / v4)
         o2 = (((d * m_c) * v0) / (2.0 * b))
         return [o0, o1, o2]
 
@@ -895,18 +894,17 @@ def _plant_rhs_statements(_k):
         v6 = b * b
         v7 = (I_m * v4) / (2.0 * v6)
         v8 = 4.0 * v6
-        v9 = (I_c * v4) / v8
-        v10 = ((m_c * (d * d)) * v4) / v8
-        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
-        v12 = _sqrt(v11)
-        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
-        v14 = (((v5 - v7) - v9) - v10) / v12
-        v15 = _sqrt((v11 - (v14 * v14)))
-        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        v9 = ((I_c * v4) / v8) + (((m_c * (d * d)) * v4) / v8)
+        v10 = ((I_w + (m_w * v4)) + (v5 + v7)) + v9
+        v11 = _sqrt(v10)
+        v12 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v11
+        v13 = ((v5 - v7) - v9) / v11
+        v14 = _sqrt((v10 - (v13 * v13)))
+        v15 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v13 * v12)) / v14) / v14
         o0 = (0.5 * (v0 * (_cos(phi))))
         o1 = (0.5 * (v0 * (_sin(phi))))
-        o5 = ((v13 - (v14 * v16)) / v12)
-        return [o0, o1, v2, nu1, nu2, o5, v16]
+        o5 = ((v12 - (v13 * v15)) / v11)
+        return [o0, o1, v2, nu1, nu2, o5, v15]
 
     return statements
 
@@ -1053,8 +1051,8 @@ def _nu_c_statements(_k):
         v9 = _sin(((v5 - v6) + v8))
         v10 = 1.0 + ((K4 * K4) * (v7 * v7))
         v11 = (
-            ((w_r + ((2.0 * K3) * v9)) + (((K2 * v_r) * v7) * (_cos(((v6 - v5) + v8))))) +
-            (((((-2.0) * K4) * v_r) * (_sin(v4))) / v10)
+            (w_r + ((2.0 * K3) * v9)) + ((((K2 * v_r) * v7) * (_cos(((v6 - v5) + v8)))) + (((((-2.0)
+            * K4) * v_r) * (_sin(v4))) / v10))
         )
         v12 = (
             (K1 * ((v0 * v1) + (v2 * v3))) + (a1_hat * ((v_r * (_cos(v4))) + (((((-4.0) * K4) * v11)
@@ -1162,7 +1160,7 @@ def _nu_c_dot_statements(_k):
         v22 = K4 * K4
         v23 = 1.0 + (v22 * (v7 * v7))
         v24 = (v21 * v_r) / v23
-        v25 = ((w_r + (v9 * v14)) + (v16 * v18)) + v24
+        v25 = (w_r + (v9 * v14)) + ((v16 * v18) + v24)
         v26 = v8 * v25
         v27 = K2 * v23
         v28 = (v26 * v14) / v27
@@ -1175,21 +1173,21 @@ def _nu_c_dot_statements(_k):
         v35 = (_cos(v13)) * (v32 - v34)
         v36 = v22 * ((2.0 * v7) * v33)
         v37 = (
-            ((w_r_dot + (v9 * v35)) + ((v18 * ((v15 * v_r_dot) - (v_r * (K2 * v33)))) - (v16 *
-            ((_sin(v17)) * (v32 + v34))))) + ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23)
-            + ((v24 / v23) * v36))
+            ((v18 * ((v15 * v_r_dot) - (v_r * (K2 * v33)))) - (v16 * ((_sin(v17)) * (v32 + v34)))) +
+            ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23) + ((v24 / v23) * v36))
         )
-        v38 = (
+        v38 = (w_r_dot + (v9 * v35)) + v37
+        v39 = (
             (K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v29 * ((v30 * gamma1)
-            * v29)) + (a1_hat * (((v_r * (v20 * v31)) + (v1 * v_r_dot)) + ((((v14 * (v8 * v37)) +
+            * v29)) + (a1_hat * (((v_r * (v20 * v31)) + (v1 * v_r_dot)) + ((((v14 * (v8 * v38)) +
             (v26 * v35)) / v27) + ((v28 / v27) * (K2 * v36))))))
         )
-        v39 = (
+        v40 = (
             (v25 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v30) / v23))) * v25) * v14) / K2)) +
-            (a2_hat * v37)
+            (a2_hat * v38)
         )
-        o0 = (v38 + v39)
-        o1 = (v38 - v39)
+        o0 = (v39 + v40)
+        o1 = (v39 - v40)
         return [o0, o1]
 
     return statements
@@ -1289,90 +1287,91 @@ def _dV1_dq_statements(_k):
         v15 = v0 * v2
         v16 = y * y
         v17 = y_r * y_r
-        v18 = (
-            (((((((((v0 - v1) + v5) - v7) + ((v8 * v9) * v11)) + (v7 * v12)) - (v5 * v12)) + (((v13
-            * x) * v2) * v4)) + (((v14 * x_r) * v2) * v6)) + ((v15 * v16) * v12)) + ((v15 * v17) *
-            v12)
+        v18 = v1 * v2
+        v19 = (-2.0) * K2
+        v20 = v19 * x_r
+        v21 = v20 * y
+        v22 = (
+            (((((v14 * x_r) * v2) * v6) + ((v15 * v16) * v12)) + (((v15 * v17) * v12) - ((v18 * v16)
+            * v12))) + ((((((v13 * x_r) * v2) * v6) * v12) - ((v18 * v17) * v12)) + (((((v14 * x) *
+            v2) * v4) * v12) + (((v21 * y_r) * v2) * v12)))
         )
-        v19 = v1 * v2
-        v20 = (-2.0) * K2
-        v21 = v20 * x_r
-        v22 = v21 * y
-        v23 = (v20 * y_r) * v2
-        v24 = (
-            (((((v18 - ((v19 * v16) * v12)) - ((v19 * v17) * v12)) + ((((v13 * x_r) * v2) * v6) *
-            v12)) + ((((v14 * x) * v2) * v4) * v12)) + (((v22 * y_r) * v2) * v12)) + (((v23 * v6) *
-            v10) * v9)
-        )
-        v25 = 2.0 * K2
-        v26 = v25 * x
-        v27 = v26 * y
-        v28 = v25 * y
-        v29 = v28 * v2
-        v30 = ((-4.0) * K2) * x
+        v23 = (v19 * y_r) * v2
+        v24 = 2.0 * K2
+        v25 = v24 * x
+        v26 = v25 * y
+        v27 = v24 * y
+        v28 = v27 * v2
+        v29 = ((-4.0) * K2) * x
+        v30 = 4.0 * K2
         v31 = (
-            ((((v24 + (((v23 * v4) * v10) * v9)) + (((v27 * y_r) * v2) * v12)) + (((v29 * v6) * v10)
-            * v9)) + (((v29 * v4) * v10) * v9)) + (((((v30 * x_r) * y) * v2) * v10) * v9)
+            (((((v23 * v6) * v10) * v9) + (((v23 * v4) * v10) * v9)) + ((((v26 * y_r) * v2) * v12) +
+            (((v28 * v6) * v10) * v9))) + (((((v28 * v4) * v10) * v9) + (((((v29 * x_r) * y) * v2) *
+            v10) * v9)) + ((((((v30 * x) * x_r) * y_r) * v2) * v10) * v9))
         )
-        v32 = 4.0 * K2
-        v33 = v3 * v6
-        v34 = v3 * v4
-        v35 = v26 * x_r
-        v36 = v20 * x
-        v37 = v36 * x_r
+        v32 = v3 * v6
+        v33 = v3 * v4
+        v34 = v25 * x_r
+        v35 = v19 * x
+        v36 = v35 * x_r
+        v37 = (
+            ((((v36 * v2) * v12) + (((v27 * y_r) * v2) * v12)) + (((((v35 * y_r) * v2) * v10) * v9)
+            + (((v21 * v2) * v10) * v9))) + ((((v26 * v2) * v10) * v9) + (((((v24 * x_r) * y_r) *
+            v2) * v10) * v9))
+        )
         v38 = (
-            (((((((v33 * v12) - ((K2 + v33) + v34)) + (v34 * v12)) - ((v3 * v16) * v12)) - ((v3 *
-            v17) * v12)) + (v35 * v2)) + ((v37 * v2) * v12)) + (((v28 * y_r) * v2) * v12)
+            ((((v32 * v12) - v33) - (K2 + v32)) + (((v33 * v12) - ((v3 * v16) * v12)) + ((v34 * v2)
+            - ((v3 * v17) * v12)))) + v37
         )
-        v39 = (
-            (((v38 + ((((v36 * y_r) * v2) * v10) * v9)) + (((v22 * v2) * v10) * v9)) + (((v27 * v2)
-            * v10) * v9)) + (((((v25 * x_r) * y_r) * v2) * v10) * v9)
+        v39 = K2 * y_r
+        v40 = K2 * y
+        v41 = 4.0 * K4
+        v42 = v39 * v2
+        v43 = v42 * v6
+        v44 = v42 * v4
+        v45 = v40 * v2
+        v46 = v45 * v6
+        v47 = v45 * v4
+        v48 = (
+            (((v46 * v12) - ((v3 * (y * v16)) * v12)) + ((v47 * v12) - (v43 * v12))) + ((((((v13 *
+            y) * v2) * v17) * v12) - (v44 * v12)) + (((v36 * y_r) * v2) + ((v34 * y) * v2)))
         )
-        v40 = K2 * y_r
-        v41 = K2 * y
-        v42 = 4.0 * K4
-        v43 = v40 * v2
-        v44 = v43 * v6
-        v45 = v43 * v4
-        v46 = v41 * v2
-        v47 = v46 * v6
-        v48 = v46 * v4
-        v49 = (
-            ((((((((((v40 - v41) + ((v42 * v10) * v11)) + v44) + v45) + ((v3 * (y_r * v17)) * v12))
-            - v47) - v48) - ((v3 * (y * v16)) * v12)) + (v47 * v12)) + (v48 * v12)) - (v44 * v12)
+        v49 = v20 * v2
+        v50 = v25 * v2
+        v51 = (
+            ((((((v14 * y_r) * v2) * v16) * v12) + (((v36 * y) * v2) * v12)) + ((((v49 * v16) * v10)
+            * v9) + (((v49 * v17) * v10) * v9))) + (((((v34 * y_r) * v2) * v12) + (((v50 * v16) *
+            v10) * v9)) + ((((v50 * v17) * v10) * v9) + (((((v29 * y) * y_r) * v2) * v10) * v9)))
         )
-        v50 = (
-            (((((v49 - (v45 * v12)) + ((((v13 * y) * v2) * v17) * v12)) + ((v37 * y_r) * v2)) +
-            ((v35 * y) * v2)) + ((((v14 * y_r) * v2) * v16) * v12)) + (((v37 * y) * v2) * v12)
+        v52 = (
+            ((((v39 - v40) + (((v41 * v10) * v11) + v43)) + ((v44 + ((v3 * (y_r * v17)) * v12)) -
+            (v46 + v47))) + v48) + (v51 + ((((((v30 * x_r) * y) * y_r) * v2) * v10) * v9))
         )
-        v51 = v21 * v2
-        v52 = v26 * v2
-        v53 = (
-            (((((v50 + (((v51 * v16) * v10) * v9)) + (((v51 * v17) * v10) * v9)) + (((v35 * y_r) *
-            v2) * v12)) + (((v52 * v16) * v10) * v9)) + (((v52 * v17) * v10) * v9)) + (((((v30 * y)
-            * y_r) * v2) * v10) * v9)
+        v53 = 2.0 * v2
+        v54 = (-4.0) * x
+        v55 = (-2.0) * v2
+        v56 = (
+            (((2.0 * v11) + ((v53 * v6) * v11)) + (((v53 * v4) * v11) + (((v8 * x) * v10) * v11))) +
+            (((((v8 * y) * v9) * v11) + (((v54 * x_r) * v2) * v11)) + ((((v55 * v6) * v12) * v11) +
+            (((v55 * v4) * v12) * v11)))
         )
-        v54 = 2.0 * v2
-        v55 = (-4.0) * x
-        v56 = (-2.0) * v2
-        v57 = (
-            ((((((2.0 * v11) + ((v54 * v6) * v11)) + ((v54 * v4) * v11)) + (((v8 * x) * v10) * v11))
-            + (((v8 * y) * v9) * v11)) + (((v55 * x_r) * v2) * v11)) + (((v56 * v6) * v12) * v11)
-        )
+        v57 = 4.0 * x
         v58 = (
-            (((((v57 + (((v56 * v4) * v12) * v11)) + (((v54 * v16) * v12) * v11)) + (((v54 * v17) *
-            v12) * v11)) + (((v42 * x_r) * v10) * v11)) + (((v42 * y_r) * v9) * v11)) + ((((((-4.0)
-            * y) * y_r) * v2) * v12) * v11)
+            (((((((-4.0) * y) * y_r) * v2) * v12) * v11) + ((((v57 * x_r) * v2) * v12) * v11)) +
+            ((((((v54 * y) * v2) * v10) * v9) * v11) + (((((((-4.0) * x_r) * y_r) * v2) * v10) * v9)
+            * v11))
         )
-        v59 = 4.0 * x
-        v60 = (
-            (((v58 + ((((v59 * x_r) * v2) * v12) * v11)) + (((((v55 * y) * v2) * v10) * v9) * v11))
-            + (((((((-4.0) * x_r) * y_r) * v2) * v10) * v9) * v11)) + (((((v59 * y_r) * v2) * v10) *
-            v9) * v11)
+        v59 = (
+            (v56 + ((((((v53 * v16) * v12) * v11) + (((v53 * v17) * v12) * v11)) + ((((v41 * x_r) *
+            v10) * v11) + (((v41 * y_r) * v9) * v11))) + v58)) + ((((((v57 * y_r) * v2) * v10) * v9)
+            * v11) + ((((((4.0 * x_r) * y) * v2) * v10) * v9) * v11))
         )
-        o0 = ((v31 + ((((((v32 * x) * x_r) * y_r) * v2) * v10) * v9)) / v39)
-        o1 = ((v53 + ((((((v32 * x_r) * y) * y_r) * v2) * v10) * v9)) / v39)
-        o2 = ((v60 + ((((((4.0 * x_r) * y) * v2) * v10) * v9) * v11)) / v39)
+        o0 = (
+            (((((v0 - v1) + (v5 - v7)) + ((((v8 * v9) * v11) + (v7 * v12)) + ((((v13 * x) * v2) *
+            v4) - (v5 * v12)))) + v22) + v31) / v38
+        )
+        o1 = (v52 / v38)
+        o2 = (v59 / v38)
         return [o0, o1, o2, 0.0, 0.0]
 
     return statements
@@ -1447,8 +1446,8 @@ def _a_hat_dot_statements(_k):
         v9 = _sin(((v1 - v2) + v8))
         v10 = 1.0 + ((K4 * K4) * (v7 * v7))
         v11 = (
-            ((w_r + ((2.0 * K3) * v9)) + (((K2 * v_r) * v7) * (_cos(((v2 - v1) + v8))))) +
-            (((((-2.0) * K4) * v_r) * (_sin(v0))) / v10)
+            (w_r + ((2.0 * K3) * v9)) + ((((K2 * v_r) * v7) * (_cos(((v2 - v1) + v8)))) + (((((-2.0)
+            * K4) * v_r) * (_sin(v0))) / v10))
         )
         v12 = (v5 * v4) + (v3 * v6)
         o0 = ((gamma1 * ((v_r * (_cos(v0))) + (((((-4.0) * K4) * v11) * v9) / (K2 * v10)))) * v12)
@@ -1557,7 +1556,7 @@ def _tau_statements(_k):
         v23 = K4 * K4
         v24 = 1.0 + (v23 * (v8 * v8))
         v25 = (v22 * v_r) / v24
-        v26 = ((w_r + (v10 * v15)) + (v17 * v19)) + v25
+        v26 = (w_r + (v10 * v15)) + ((v17 * v19) + v25)
         v27 = v9 * v26
         v28 = K2 * v24
         v29 = (v27 * v15) / v28
@@ -1569,36 +1568,36 @@ def _tau_statements(_k):
         v35 = (_cos(v14)) * (v32 - v34)
         v36 = v23 * ((2.0 * v8) * v33)
         v37 = (
-            ((w_r_dot + (v10 * v35)) + ((v19 * ((v16 * v_r_dot) - (v_r * (K2 * v33)))) - (v17 *
-            ((_sin(v18)) * (v32 + v34))))) + ((((v22 * v_r_dot) - (v_r * (v20 * (v6 * v31)))) / v24)
-            + ((v25 / v24) * v36))
+            ((v19 * ((v16 * v_r_dot) - (v_r * (K2 * v33)))) - (v17 * ((_sin(v18)) * (v32 + v34)))) +
+            ((((v22 * v_r_dot) - (v_r * (v20 * (v6 * v31)))) / v24) + ((v25 / v24) * v36))
         )
-        v38 = (
+        v38 = (w_r_dot + (v10 * v35)) + v37
+        v39 = (
             (K1 * ((v7 - ((x_dot * v1) + (y_dot * v3))) + (v8 * phi_dot))) + ((v30 * ((v4 * gamma1)
-            * v30)) + (a1_hat * (((v_r * (v21 * v31)) + (v6 * v_r_dot)) + ((((v15 * (v9 * v37)) +
+            * v30)) + (a1_hat * (((v_r * (v21 * v31)) + (v6 * v_r_dot)) + ((((v15 * (v9 * v38)) +
             (v27 * v35)) / v28) + ((v29 / v28) * (K2 * v36))))))
         )
-        v39 = (
+        v40 = (
             (v26 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v4) / v24))) * v26) * v15) / K2)) +
-            (a2_hat * v37)
+            (a2_hat * v38)
         )
-        v40 = v38 + v39
-        v41 = v38 - v39
-        v42 = (K1 * v4) + (a1_hat * v30)
-        v43 = a2_hat * v26
-        v44 = v42 + v43
-        v45 = v42 - v43
-        v46 = (
-            ((((((v4 * theta11_hat) + (v40 * p1_hat)) + (v41 * p2_hat)) - (k_d * (nu1 - v44))) +
-            ((v45 * p3_hat) * phi_dot)) + (((2.0 * theta12_hat) * v15) / K2)) + (((((4.0 * K4) * v4)
-            * theta12_hat) * v15) / v28)
-        )
+        v41 = v39 + v40
+        v42 = v39 - v40
+        v43 = (K1 * v4) + (a1_hat * v30)
+        v44 = a2_hat * v26
+        v45 = v43 + v44
+        v46 = v43 - v44
         v47 = (
-            ((((((v4 * theta21_hat) + (v40 * p2_hat)) + (v41 * p1_hat)) - (k_d * (nu2 - v45))) -
-            ((v44 * p3_hat) * phi_dot)) + ((((-2.0) * theta22_hat) * v15) / K2)) + ((((v9 * v4) *
-            theta22_hat) * v15) / v28)
+            (((v4 * theta11_hat) + (v41 * p1_hat)) + ((v42 * p2_hat) - (k_d * (nu1 - v45)))) +
+            ((((v46 * p3_hat) * phi_dot) + (((2.0 * theta12_hat) * v15) / K2)) + (((((4.0 * K4) *
+            v4) * theta12_hat) * v15) / v28))
         )
-        return [v46, v47]
+        v48 = (
+            (((v4 * theta21_hat) + (v41 * p2_hat)) + ((v42 * p1_hat) - (k_d * (nu2 - v46)))) +
+            ((((((-2.0) * theta22_hat) * v15) / K2) - ((v45 * p3_hat) * phi_dot)) + ((((v9 * v4) *
+            theta22_hat) * v15) / v28))
+        )
+        return [v47, v48]
 
     return statements
 
@@ -1698,8 +1697,8 @@ def _theta_hat_dot_statements(_k):
         v10 = _sin((v7 + v9))
         v11 = 1.0 + ((K4 * K4) * (v8 * v8))
         v12 = (
-            ((w_r + ((2.0 * K3) * v10)) + (((K2 * v8) * v_r) * (_cos((v7 - v9))))) + (((((-2.0) *
-            K4) * (_sin(v6))) * v_r) / v11)
+            (w_r + ((2.0 * K3) * v10)) + ((((K2 * v8) * v_r) * (_cos((v7 - v9)))) + (((((-2.0) * K4)
+            * (_sin(v6))) * v_r) / v11))
         )
         v13 = (
             (K1 * v4) + (a1_hat * (((_cos(v6)) * v_r) + (((((-4.0) * K4) * v12) * v10) / (K2 *
@@ -1819,7 +1818,7 @@ def _p_hat_dot_statements(_k):
         v22 = K4 * K4
         v23 = 1.0 + (v22 * (v7 * v7))
         v24 = (v21 * v_r) / v23
-        v25 = ((w_r + (v9 * v14)) + (v16 * v18)) + v24
+        v25 = (w_r + (v9 * v14)) + ((v16 * v18) + v24)
         v26 = v8 * v25
         v27 = K2 * v23
         v28 = (v26 * v14) / v27
@@ -1832,30 +1831,30 @@ def _p_hat_dot_statements(_k):
         v35 = (_cos(v13)) * (v32 - v34)
         v36 = v22 * ((2.0 * v7) * v33)
         v37 = (
-            ((w_r_dot + (v9 * v35)) + ((v18 * ((v15 * v_r_dot) - (v_r * (K2 * v33)))) - (v16 *
-            ((_sin(v17)) * (v32 + v34))))) + ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23)
-            + ((v24 / v23) * v36))
+            ((v18 * ((v15 * v_r_dot) - (v_r * (K2 * v33)))) - (v16 * ((_sin(v17)) * (v32 + v34)))) +
+            ((((v21 * v_r_dot) - (v_r * (v19 * (v1 * v31)))) / v23) + ((v24 / v23) * v36))
         )
-        v38 = (
+        v38 = (w_r_dot + (v9 * v35)) + v37
+        v39 = (
             (K1 * ((v2 - ((x_dot * v3) + (y_dot * v4))) + (v7 * phi_dot))) + ((v29 * ((v30 * gamma1)
-            * v29)) + (a1_hat * (((v_r * (v20 * v31)) + (v1 * v_r_dot)) + ((((v14 * (v8 * v37)) +
+            * v29)) + (a1_hat * (((v_r * (v20 * v31)) + (v1 * v_r_dot)) + ((((v14 * (v8 * v38)) +
             (v26 * v35)) / v27) + ((v28 / v27) * (K2 * v36))))))
         )
-        v39 = (
+        v40 = (
             (v25 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v30) / v23))) * v25) * v14) / K2)) +
-            (a2_hat * v37)
+            (a2_hat * v38)
         )
-        v40 = gamma * (v38 + v39)
-        v41 = (K1 * v30) + (a1_hat * v29)
-        v42 = a2_hat * v25
-        v43 = v41 + v42
-        v44 = nu1 - v43
-        v45 = gamma * (v38 - v39)
-        v46 = v41 - v42
-        v47 = nu2 - v46
-        o0 = (-((v40 * v44) + (v45 * v47)))
-        o1 = (-((v40 * v47) + (v45 * v44)))
-        o2 = ((((gamma * v43) * phi_dot) * v47) - (((gamma * v46) * phi_dot) * v44))
+        v41 = gamma * (v39 + v40)
+        v42 = (K1 * v30) + (a1_hat * v29)
+        v43 = a2_hat * v25
+        v44 = v42 + v43
+        v45 = nu1 - v44
+        v46 = gamma * (v39 - v40)
+        v47 = v42 - v43
+        v48 = nu2 - v47
+        o0 = (-((v41 * v45) + (v46 * v48)))
+        o1 = (-((v41 * v48) + (v46 * v45)))
+        o2 = ((((gamma * v44) * phi_dot) * v48) - (((gamma * v47) * phi_dot) * v45))
         return [o0, o1, o2]
 
     return statements
@@ -2138,8 +2137,8 @@ def _V1_statements(_k):
         v5 = (v2 * v1) - (v0 * v3)
         v6 = (a1_hat - (1.0 / r))
         v7 = (
-            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) -
-            (0.5 * phi)) + (_atan((K4 * v5)))))))) / K2)) + ((r * (v6 * v6)) / (2.0 * gamma1))
+            ((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) -
+            (0.5 * phi)) + (_atan((K4 * v5)))))))) / K2) + ((r * (v6 * v6)) / (2.0 * gamma1)))
         )
         v8 = (a2_hat - (b / r))
         o0 = (v7 + ((r * (v8 * v8)) / ((2.0 * b) * gamma2)))
@@ -2202,7 +2201,7 @@ V1.lists = _V1_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (21 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (22 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -2214,11 +2213,14 @@ def _closed_loop_rhs_pre_statements(_k):
         v4 = b * b
         v5 = (I_m * v1) / (2.0 * v4)
         v6 = 4.0 * v4
-        v7 = (I_c * v1) / v6
-        v8 = ((m_c * (d * d)) * v1) / v6
-        v9 = ((((I_w + (m_w * v1)) + v3) + v5) + v7) + v8
-        v10 = _sqrt(v9)
-        v11 = (((v3 - v5) - v7) - v8) / v10
+        v7 = ((I_c * v1) / v6) + (((m_c * (d * d)) * v1) / v6)
+        v8 = ((I_w + (m_w * v1)) + (v3 + v5)) + v7
+        v9 = _sqrt(v8)
+        v10 = ((v3 - v5) - v7) / v9
+        v11 = _sqrt((v8 - (v10 * v10)))
+        v12 = ((v10 / v9) / v11) / v11
+        v13 = (1.0 / v11)
+        v14 = v13 * v13
         o0 = (0.5 * r)
         o1 = (r / v0)
         o2 = (K4 * K4)
@@ -2236,11 +2238,12 @@ def _closed_loop_rhs_pre_statements(_k):
         o15 = (((-2.0) * lambda_) / K2)
         o16 = ((2.0 * lambda_) / K2)
         o17 = (-gamma)
-        o19 = (1.0 / v10)
-        o20 = (1.0 / (_sqrt((v9 - (v11 * v11)))))
+        o18 = (((1.0 / v9) + (v10 * v12)) / v9)
+        o19 = (-((v10 * v14) / v9))
+        o20 = (-v12)
         return [
-            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, v2, o14, o15, o16, o17, v11, o19,
-            o20
+            o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, v2, o14, o15, o16, o17, o18, o19,
+            o20, v14
         ]
 
     return statements
@@ -2261,7 +2264,7 @@ def _closed_loop_rhs_core_statements(_k):
         _, _, _, _, _, _, _, _, K1, K2, _, K4, _, gamma1, _, gamma, _ = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20
+            h19, h20, h21
         ) = pre
         v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
@@ -2288,7 +2291,7 @@ def _closed_loop_rhs_core_statements(_k):
         v22 = h4 * v21
         v23 = 1.0 + (h2 * (v12 * v12))
         v24 = (v22 * v_r) / v23
-        v25 = ((w_r + (h3 * v16)) + (v18 * v20)) + v24
+        v25 = (w_r + (h3 * v16)) + ((v18 * v20) + v24)
         v26 = h5 * v25
         v27 = (v26 * v16) / v23
         v28 = v10 + v27
@@ -2304,50 +2307,51 @@ def _closed_loop_rhs_core_statements(_k):
         v38 = (_cos(v15)) * (v35 - v37)
         v39 = h2 * ((2.0 * v12) * v36)
         v40 = (
-            ((w_r_dot + (h3 * v38)) + ((v20 * ((v17 * v_r_dot) - (v_r * (K2 * v36)))) - (v18 *
-            ((_sin(v19)) * (v35 + v37))))) + ((((v22 * v_r_dot) - (v_r * (h4 * (v9 * v34)))) / v23)
-            + ((v24 / v23) * v39))
+            ((v20 * ((v17 * v_r_dot) - (v_r * (K2 * v36)))) - (v18 * ((_sin(v19)) * (v35 + v37)))) +
+            ((((v22 * v_r_dot) - (v_r * (h4 * (v9 * v34)))) / v23) + ((v24 / v23) * v39))
         )
-        v41 = (
+        v41 = (w_r_dot + (h3 * v38)) + v40
+        v42 = (
             (K1 * ((v10 - v0) + (v12 * v3))) + ((v28 * v33) + (a1_hat * (((v_r * (v21 * v34)) + (v9
-            * v_r_dot)) + ((((v16 * (h5 * v40)) + (v26 * v38)) / v23) + ((v27 / v23) * v39)))))
+            * v_r_dot)) + ((((v16 * (h5 * v41)) + (v26 * v38)) / v23) + ((v27 / v23) * v39)))))
         )
-        v42 = 1.0 + ((v6 * h6) / v23)
-        v43 = ((h7 * v42) * v25) * v16
-        v44 = (v25 * v43) + (a2_hat * v40)
-        v45 = v41 + v44
-        v46 = v41 - v44
-        v47 = v29 - v30
-        v48 = (
-            ((((((v6 * theta11_hat) + (h8 * v32)) + (v45 * p1_hat)) + (v46 * p2_hat)) + ((h9 *
-            theta12_hat) * v16)) + ((v47 * p3_hat) * v3)) + ((((v6 * h10) * theta12_hat) * v16) /
-            v23)
+        v43 = 1.0 + ((v6 * h6) / v23)
+        v44 = ((h7 * v43) * v25) * v16
+        v45 = (v25 * v44) + (a2_hat * v41)
+        v46 = v42 + v45
+        v47 = v42 - v45
+        v48 = v29 - v30
+        v49 = (
+            (((v6 * theta11_hat) + (h8 * v32)) + ((v46 * p1_hat) + (v47 * p2_hat))) + ((((h9 *
+            theta12_hat) * v16) + ((v48 * p3_hat) * v3)) + ((((v6 * h10) * theta12_hat) * v16) /
+            v23))
         )
-        v49 = (v48 + ((h12 * nu2) * v3)) * h19
-        v50 = nu2 - v47
-        v51 = (
-            ((((((v6 * theta21_hat) + (h8 * v50)) + (v45 * p2_hat)) + (v46 * p1_hat)) + ((h11 *
-            theta22_hat) * v16)) - ((v31 * p3_hat) * v3)) + ((((v6 * h5) * theta22_hat) * v16) /
-            v23)
+        v50 = v49 + ((h12 * nu2) * v3)
+        v51 = nu2 - v48
+        v52 = (
+            (((v6 * theta21_hat) + (h8 * v51)) + ((v46 * p2_hat) + (v47 * p1_hat))) + ((((h11 *
+            theta22_hat) * v16) - ((v31 * p3_hat) * v3)) + ((((v6 * h5) * theta22_hat) * v16) /
+            v23))
         )
-        v52 = (((v51 + ((h13 * nu1) * v3)) - (h18 * v49)) * h20) * h20
-        v53 = v6 * h14
-        v54 = h17 * v45
+        v53 = v52 + ((h13 * nu1) * v3)
+        v54 = v6 * h14
         v55 = h17 * v46
+        v56 = h17 * v47
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v49 - (h18 * v52)) * h19)
+        o5 = ((h18 * v50) + (h19 * v53))
+        o6 = ((h20 * v50) + (h21 * v53))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o12 = (v53 * v32)
-        o13 = (((h15 * v42) * v32) * v16)
-        o14 = (v53 * v50)
-        o15 = (((h16 * v42) * v50) * v16)
-        o16 = ((v54 * v32) + (v55 * v50))
-        o17 = ((v54 * v50) + (v55 * v32))
-        o18 = ((((h17 * v47) * v3) * v32) + (((gamma * v31) * v3) * v50))
+        o12 = (v54 * v32)
+        o13 = (((h15 * v43) * v32) * v16)
+        o14 = (v54 * v51)
+        o15 = (((h16 * v43) * v51) * v16)
+        o16 = ((v55 * v32) + (v56 * v51))
+        o17 = ((v55 * v51) + (v56 * v32))
+        o18 = ((((h17 * v48) * v3) * v32) + (((gamma * v31) * v3) * v51))
         return [
-            o0, o1, v3, nu1, nu2, o5, v52, o7, o8, w_r, v33, v43, o12, o13, o14, o15, o16, o17, o18
+            o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, v33, v44, o12, o13, o14, o15, o16, o17, o18
         ]
 
     return statements
@@ -2471,7 +2475,7 @@ def _closed_loop_outputs_statements(_k):
         v25 = v5 * v5
         v26 = 1.0 + (v24 * v25)
         v27 = (v23 * v_r) / v26
-        v28 = ((w_r + (v11 * v16)) + (v18 * v20)) + v27
+        v28 = (w_r + (v11 * v16)) + ((v18 * v20) + v27)
         v29 = v10 * v28
         v30 = K2 * v26
         v31 = (v29 * v16) / v30
@@ -2489,71 +2493,70 @@ def _closed_loop_outputs_statements(_k):
         v43 = (_cos(v15)) * (v40 - v42)
         v44 = v24 * ((2.0 * v5) * v41)
         v45 = (
-            ((w_r_dot + (v11 * v43)) + ((v20 * ((v17 * v_r_dot) - (v_r * (K2 * v41)))) - (v18 *
-            ((_sin(v19)) * (v40 + v42))))) + ((((v23 * v_r_dot) - (v_r * (v21 * (v8 * v39)))) / v26)
-            + ((v27 / v26) * v44))
+            ((v20 * ((v17 * v_r_dot) - (v_r * (K2 * v41)))) - (v18 * ((_sin(v19)) * (v40 + v42)))) +
+            ((((v23 * v_r_dot) - (v_r * (v21 * (v8 * v39)))) / v26) + ((v27 / v26) * v44))
         )
-        v46 = (
+        v46 = (w_r_dot + (v11 * v43)) + v45
+        v47 = (
             (K1 * ((v9 - (0.5 * (r * (nu1 + nu2)))) + (v5 * v38))) + ((v32 * ((v4 * gamma1) * v32))
-            + (a1_hat * (((v_r * (v22 * v39)) + (v8 * v_r_dot)) + ((((v16 * (v10 * v45)) + (v29 *
+            + (a1_hat * (((v_r * (v22 * v39)) + (v8 * v_r_dot)) + ((((v16 * (v10 * v46)) + (v29 *
             v43)) / v30) + ((v31 / v30) * (K2 * v44))))))
         )
-        v47 = (
+        v48 = (
             (v28 * (((((2.0 * gamma2) * (1.0 + (((2.0 * K4) * v4) / v26))) * v28) * v16) / K2)) +
-            (a2_hat * v45)
+            (a2_hat * v46)
         )
-        v48 = v46 + v47
-        v49 = v46 - v47
-        v50 = nu1 - v35
-        v51 = (
-            ((((((v4 * theta11_hat) + (v48 * p1_hat)) + (v49 * p2_hat)) - (k_d * v50)) + ((v36 *
-            p3_hat) * v38)) + (((2.0 * theta12_hat) * v16) / K2)) + (((((4.0 * K4) * v4) *
-            theta12_hat) * v16) / v30)
+        v49 = v47 + v48
+        v50 = v47 - v48
+        v51 = nu1 - v35
+        v52 = (
+            (((v4 * theta11_hat) + (v49 * p1_hat)) + ((v50 * p2_hat) - (k_d * v51))) + ((((v36 *
+            p3_hat) * v38) + (((2.0 * theta12_hat) * v16) / K2)) + (((((4.0 * K4) * v4) *
+            theta12_hat) * v16) / v30))
         )
-        v52 = nu2 - v36
-        v53 = (
-            ((((((v4 * theta21_hat) + (v48 * p2_hat)) + (v49 * p1_hat)) - (k_d * v52)) - ((v35 *
-            p3_hat) * v38)) + ((((-2.0) * theta22_hat) * v16) / K2)) + ((((v10 * v4) * theta22_hat)
-            * v16) / v30)
+        v53 = nu2 - v36
+        v54 = (
+            (((v4 * theta21_hat) + (v49 * p2_hat)) + ((v50 * p1_hat) - (k_d * v53))) + ((((((-2.0) *
+            theta22_hat) * v16) / K2) - ((v35 * p3_hat) * v38)) + ((((v10 * v4) * theta22_hat) *
+            v16) / v30))
         )
-        v54 = r * r
-        v55 = I_c * v54
-        v56 = b * b
-        v57 = m_c * v56
-        v58 = m_c * (d * d)
-        v59 = v58 * v54
-        v60 = 4.0 * v56
-        v61 = (
-            p1_hat - ((((((v55 + ((2.0 * I_m) * v54)) + ((4.0 * I_w) * v56)) + (v57 * v54)) + v59) +
-            (((4.0 * m_w) * v56) * v54)) / v60)
+        v55 = r * r
+        v56 = I_c * v55
+        v57 = b * b
+        v58 = m_c * v57
+        v59 = m_c * (d * d)
+        v60 = v59 * v55
+        v61 = 4.0 * v57
+        v62 = (
+            p1_hat - ((((v56 + ((2.0 * I_m) * v55)) + (((4.0 * I_w) * v57) + (v58 * v55))) + (v60 +
+            (((4.0 * m_w) * v57) * v55))) / v61)
         )
-        v62 = (p2_hat - ((v54 * (((((-2.0) * I_m) - I_c) + v57) - v58)) / v60))
-        v63 = (p3_hat - (((d * m_c) * v54) / v37))
-        v64 = (
-            (((0.5 * (v4 * v4)) + (0.5 * v25)) + ((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) - (0.5 *
-            phi)) + v14))))) / K2)) + ((((v61 * v61) + (v62 * v62)) + (v63 * v63)) / (2.0 * gamma))
+        v63 = (p2_hat - ((v55 * ((((-2.0) * I_m) - I_c) + (v58 - v59))) / v61))
+        v64 = (p3_hat - (((d * m_c) * v55) / v37))
+        v65 = (
+            ((0.5 * (v4 * v4)) + (0.5 * v25)) + (((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) - (0.5 *
+            phi)) + v14))))) / K2) + ((((v62 * v62) + (v63 * v63)) + (v64 * v64)) / (2.0 * gamma)))
         )
-        v65 = 0.5 * r
-        v66 = (theta11_hat - v65)
-        v67 = r / v37
-        v68 = (theta12_hat - v67)
-        v69 = (theta21_hat - v65)
-        v70 = (theta22_hat - v67)
-        v71 = 0.25 * (m_c * v54)
-        v72 = (I_m * v54) / (2.0 * v56)
-        v73 = v55 / v60
-        v74 = v59 / v60
-        v75 = ((((I_w + (m_w * v54)) + v71) + v72) + v73) + v74
-        v76 = ((v71 - v72) - v73) - v74
-        v77 = (
-            ((v64 + (((((v66 * v66) + (v68 * v68)) + (v69 * v69)) + (v70 * v70)) / (2.0 * lambda_)))
-            + (0.5 * (v50 * ((v50 * v75) + (v52 * v76))))) + (0.5 * (v52 * ((v50 * v76) + (v52 *
-            v75))))
+        v66 = 0.5 * r
+        v67 = (theta11_hat - v66)
+        v68 = r / v37
+        v69 = (theta12_hat - v68)
+        v70 = (theta21_hat - v66)
+        v71 = (theta22_hat - v68)
+        v72 = 0.25 * (m_c * v55)
+        v73 = (I_m * v55) / (2.0 * v57)
+        v74 = (v56 / v61) + (v60 / v61)
+        v75 = ((I_w + (m_w * v55)) + (v72 + v73)) + v74
+        v76 = (v72 - v73) - v74
+        v77 = (a1_hat - (1.0 / r))
+        v78 = (
+            (((((v67 * v67) + (v69 * v69)) + ((v70 * v70) + (v71 * v71))) / (2.0 * lambda_)) + (0.5
+            * (v51 * ((v51 * v75) + (v53 * v76))))) + ((0.5 * (v53 * ((v51 * v76) + (v53 * v75)))) +
+            ((r * (v77 * v77)) / (2.0 * gamma1)))
         )
-        v78 = (a1_hat - (1.0 / r))
         v79 = (a2_hat - (b / r))
-        o7 = ((v77 + ((r * (v78 * v78)) / (2.0 * gamma1))) + ((r * (v79 * v79)) / (v37 * gamma2)))
-        return [v4, v5, v6, v35, v36, v51, v53, o7]
+        o7 = ((v65 + v78) + ((r * (v79 * v79)) / (v37 * gamma2)))
+        return [v4, v5, v6, v35, v36, v52, v54, o7]
 
     return statements
 
@@ -2636,15 +2639,15 @@ def _V2_statements(_k):
         v13 = v12 * v8
         v14 = 4.0 * v10
         v15 = (
-            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
-            (((4.0 * m_w) * v10) * v8)) / v14)
+            p1_hat - ((((v9 + ((2.0 * I_m) * v8)) + (((4.0 * I_w) * v10) + (v11 * v8))) + (v13 +
+            (((4.0 * m_w) * v10) * v8))) / v14)
         )
-        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v16 = (p2_hat - ((v8 * ((((-2.0) * I_m) - I_c) + (v11 - v12))) / v14))
         v17 = 2.0 * b
         v18 = (p3_hat - (((d * m_c) * v8) / v17))
         v19 = (
-            (((0.5 * (v4 * v4)) + (0.5 * v6)) + ((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) - (0.5 *
-            phi)) + v7))))) / K2)) + ((((v15 * v15) + (v16 * v16)) + (v18 * v18)) / (2.0 * gamma))
+            ((0.5 * (v4 * v4)) + (0.5 * v6)) + (((4.0 + ((-4.0) * (_cos((((0.5 * phi_r) - (0.5 *
+            phi)) + v7))))) / K2) + ((((v15 * v15) + (v16 * v16)) + (v18 * v18)) / (2.0 * gamma)))
         )
         v20 = 0.5 * r
         v21 = (theta11_hat - v20)
@@ -2657,8 +2660,8 @@ def _V2_statements(_k):
         v28 = _sin((v27 + v7))
         v29 = 1.0 + ((K4 * K4) * v6)
         v30 = (
-            ((w_r + ((2.0 * K3) * v28)) + (((K2 * v5) * v_r) * (_cos((v27 - v7))))) + (((((-2.0) *
-            K4) * (_sin(v26))) * v_r) / v29)
+            (w_r + ((2.0 * K3) * v28)) + ((((K2 * v5) * v_r) * (_cos((v27 - v7)))) + (((((-2.0) *
+            K4) * (_sin(v26))) * v_r) / v29))
         )
         v31 = (
             (K1 * v4) + (a1_hat * (((_cos(v26)) * v_r) + (((((-4.0) * K4) * v30) * v28) / (K2 *
@@ -2668,19 +2671,18 @@ def _V2_statements(_k):
         v33 = nu1 - (v31 + v32)
         v34 = 0.25 * (m_c * v8)
         v35 = (I_m * v8) / (2.0 * v10)
-        v36 = v9 / v14
-        v37 = v13 / v14
-        v38 = ((((I_w + (m_w * v8)) + v34) + v35) + v36) + v37
-        v39 = nu2 - (v31 - v32)
-        v40 = ((v34 - v35) - v36) - v37
+        v36 = (v9 / v14) + (v13 / v14)
+        v37 = ((I_w + (m_w * v8)) + (v34 + v35)) + v36
+        v38 = nu2 - (v31 - v32)
+        v39 = (v34 - v35) - v36
+        v40 = (a1_hat - (1.0 / r))
         v41 = (
-            ((v19 + (((((v21 * v21) + (v23 * v23)) + (v24 * v24)) + (v25 * v25)) / (2.0 * lambda_)))
-            + (0.5 * (v33 * ((v33 * v38) + (v39 * v40))))) + (0.5 * (v39 * ((v33 * v40) + (v39 *
-            v38))))
+            (((((v21 * v21) + (v23 * v23)) + ((v24 * v24) + (v25 * v25))) / (2.0 * lambda_)) + (0.5
+            * (v33 * ((v33 * v37) + (v38 * v39))))) + ((0.5 * (v38 * ((v33 * v39) + (v38 * v37)))) +
+            ((r * (v40 * v40)) / (2.0 * gamma1)))
         )
-        v42 = (a1_hat - (1.0 / r))
-        v43 = (a2_hat - (b / r))
-        o0 = ((v41 + ((r * (v42 * v42)) / (2.0 * gamma1))) + ((r * (v43 * v43)) / (v17 * gamma2)))
+        v42 = (a2_hat - (b / r))
+        o0 = ((v19 + v41) + ((r * (v42 * v42)) / (v17 * gamma2)))
         return [o0]
 
     return statements

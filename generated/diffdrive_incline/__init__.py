@@ -2,7 +2,7 @@
 
 Two-wheeled robot of Fukao et al. (2000) on a plane inclined by a known angle alpha.
 
-Model inputs digest: 3f0fa34df4a6c743
+Model inputs digest: 39efadc9252d242a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_incline"
-DIGEST = "3f0fa34df4a6c743"
+DIGEST = "39efadc9252d242a"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive_incline.c", "diffdrive_incline.h", "diffdrive_incline.pc.in", "diffdrive_incline_batch.c", "diffdrive_incline_casadi.json", "diffdrive_incline_pymodule.c")
-CONTENTS = "1d8d2cdf49433d28"
+CONTENTS = "b6d071f58ae21799"
 
 ROBOT_NAME = "diffdrive_incline"
 
@@ -200,14 +200,14 @@ FUNCTIONS = {
 
 OPERATION_COUNTS = {
     "S": 9,
-    "M_bar": 23,
+    "M_bar": 22,
     "V_bar": 7,
     "G_bar": 22,
     "B_bar": 0,
     "regressor": 11,
     "p_true": 39,
     "theta_true": 3,
-    "plant_rhs": 81,
+    "plant_rhs": 80,
     "errors": 11,
     "nu_c": 25,
     "nu_c_dot": 78,
@@ -221,9 +221,9 @@ OPERATION_COUNTS = {
     "a_true": 2,
     "V1": 35,
     "projection_bounds": 1,
-    "closed_loop_rhs": 242,
-    "closed_loop_outputs": 242,
-    "V2": 148,
+    "closed_loop_rhs": 241,
+    "closed_loop_outputs": 241,
+    "V2": 147,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -468,11 +468,10 @@ def _M_bar_statements(_k):
         v2 = b * b
         v3 = (I_m * v0) / (2.0 * v2)
         v4 = 4.0 * v2
-        v5 = (I_c * v0) / v4
-        v6 = ((m_c * (d * d)) * v0) / v4
-        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
-        v8 = ((v1 - v3) - v5) - v6
-        return [v7, v8, v8, v7]
+        v5 = ((I_c * v0) / v4) + (((m_c * (d * d)) * v0) / v4)
+        v6 = ((I_w + (m_w * v0)) + (v1 + v3)) + v5
+        v7 = (v1 - v3) - v5
+        return [v6, v7, v7, v6]
 
     return statements
 
@@ -792,10 +791,10 @@ def _p_true_statements(_k):
         v5 = d * m_c
         v6 = 2.0 * b
         o0 = (
-            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
-            (((4.0 * m_w) * v1) * v0)) / v4
+            ((((I_c * v0) + ((2.0 * I_m) * v0)) + (((4.0 * I_w) * v1) + (v2 * v0))) + ((v3 * v0) +
+            (((4.0 * m_w) * v1) * v0))) / v4
         )
-        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o1 = ((v0 * ((((-2.0) * I_m) - I_c) + (v2 - v3))) / v4)
         o2 = ((v5 * v0) / v6)
         o3 = (-((v5 * r) / v6))
         o4 = (0.5 * (r * (m_c + (2.0 * m_w))))
@@ -928,21 +927,20 @@ def _plant_rhs_statements(_k):
         v12 = b * b
         v13 = (I_m * v9) / (2.0 * v12)
         v14 = 4.0 * v12
-        v15 = (I_c * v9) / v14
-        v16 = ((m_c * (d * d)) * v9) / v14
-        v17 = ((((I_w + (m_w * v9)) + v11) + v13) + v15) + v16
-        v18 = _sqrt(v17)
-        v19 = ((((tau_r - v6) - v7) - ((((v8 * nu2) * v4) * v9) / v3)) + v10) / v18
-        v20 = (((v11 - v13) - v15) - v16) / v18
-        v21 = _sqrt((v17 - (v20 * v20)))
-        v22 = (
-            ((((((tau_l - v6) - v7) + ((((v8 * nu1) * v4) * v9) / v3)) - v10) - (v20 * v19)) / v21)
-            / v21
+        v15 = ((I_c * v9) / v14) + (((m_c * (d * d)) * v9) / v14)
+        v16 = ((I_w + (m_w * v9)) + (v11 + v13)) + v15
+        v17 = _sqrt(v16)
+        v18 = (((tau_r - v6) - (v7 + ((((v8 * nu2) * v4) * v9) / v3))) + v10) / v17
+        v19 = ((v11 - v13) - v15) / v17
+        v20 = _sqrt((v16 - (v19 * v19)))
+        v21 = (
+            (((((tau_l - v6) + (((((v8 * nu1) * v4) * v9) / v3) - v7)) - v10) - (v19 * v18)) / v20)
+            / v20
         )
         o0 = (0.5 * (v0 * v1))
         o1 = (0.5 * (v0 * v2))
-        o5 = ((v19 - (v20 * v22)) / v18)
-        return [o0, o1, v4, nu1, nu2, o5, v22]
+        o5 = ((v18 - (v19 * v21)) / v17)
+        return [o0, o1, v4, nu1, nu2, o5, v21]
 
     return statements
 
@@ -1455,12 +1453,12 @@ def _tau_statements(_k):
         v24 = ((g * p4_hat) * v23) * v3
         v25 = ((g * p5_hat) * v1) * v23
         o0 = (
-            (((((((v4 * theta11_hat) + (v17 * p1_hat)) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) +
-            ((v22 * p3_hat) * phi_dot)) - ((v10 * theta12_hat) / K2)) + v24) + v25
+            (((v4 * theta11_hat) + (v17 * p1_hat)) + ((v18 * p2_hat) - (k_d * (nu1 - v21)))) +
+            ((((v22 * p3_hat) * phi_dot) - ((v10 * theta12_hat) / K2)) + (v24 + v25))
         )
         o1 = (
-            (((((((v4 * theta21_hat) + (v17 * p2_hat)) + (v18 * p1_hat)) - (k_d * (nu2 - v22))) +
-            ((v10 * theta22_hat) / K2)) - ((v21 * p3_hat) * phi_dot)) + v25) - v24
+            (((v4 * theta21_hat) + (v17 * p2_hat)) + ((v18 * p1_hat) - (k_d * (nu2 - v22)))) +
+            ((((v10 * theta22_hat) / K2) - ((v21 * p3_hat) * phi_dot)) + (v25 - v24))
         )
         return [o0, o1]
 
@@ -1970,8 +1968,8 @@ def _V1_statements(_k):
         v6 = (a1_hat - (1.0 / r))
         v7 = (a2_hat - (b / r))
         v8 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2)) + ((r
-            * (v6 * v6)) / (2.0 * gamma1))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - (_cos((phi - phi_r)))) / K2) + ((r *
+            (v6 * v6)) / (2.0 * gamma1)))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
         )
         return [v8]
 
@@ -2088,7 +2086,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (26 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (27 values, see nhcodegen/codegen/hoist.py)."""
     _sin = _k['sin']
     _sqrt = _k['sqrt']
 
@@ -2110,11 +2108,14 @@ def _closed_loop_rhs_pre_statements(_k):
         v10 = b * b
         v11 = (I_m * v4) / (2.0 * v10)
         v12 = 4.0 * v10
-        v13 = (I_c * v4) / v12
-        v14 = ((m_c * (d * d)) * v4) / v12
-        v15 = ((((I_w + (m_w * v4)) + v9) + v11) + v13) + v14
-        v16 = _sqrt(v15)
-        v17 = (((v9 - v11) - v13) - v14) / v16
+        v13 = ((I_c * v4) / v12) + (((m_c * (d * d)) * v4) / v12)
+        v14 = ((I_w + (m_w * v4)) + (v9 + v11)) + v13
+        v15 = _sqrt(v14)
+        v16 = ((v9 - v11) - v13) / v15
+        v17 = _sqrt((v14 - (v16 * v16)))
+        v18 = ((v16 / v15) / v17) / v17
+        v19 = (1.0 / v17)
+        v20 = v19 * v19
         o0 = (0.5 * r)
         o1 = (r / v0)
         o2 = (-K3)
@@ -2132,11 +2133,12 @@ def _closed_loop_rhs_pre_statements(_k):
         o19 = (-v7)
         o20 = (-gamma)
         o22 = (-v8)
-        o24 = (1.0 / v16)
-        o25 = (1.0 / (_sqrt((v15 - (v17 * v17)))))
+        o23 = (((1.0 / v15) + (v16 * v18)) / v15)
+        o24 = (-((v16 * v20) / v15))
+        o25 = (-v18)
         return [
             o0, o1, o2, o3, o4, o5, o6, o7, v3, v1, o10, o11, o12, o13, v6, v5, o16, o17, v7, o19,
-            o20, v8, o22, v17, o24, o25
+            o20, v8, o22, o23, o24, o25, v20
         ]
 
     return statements
@@ -2157,7 +2159,7 @@ def _closed_loop_rhs_core_statements(_k):
         _, _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, _, delta = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20, h21, h22, h23, h24, h25
+            h19, h20, h21, h22, h23, h24, h25, h26
         ) = pre
         v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
@@ -2200,24 +2202,25 @@ def _closed_loop_rhs_core_statements(_k):
         v29 = v12 - v17
         v30 = h11 * v1
         v31 = (
-            ((((((((v6 * theta11_hat) + (h6 * v19)) + (v26 * p1_hat)) + (v27 * p2_hat)) + ((h7 *
-            v13) * theta12_hat)) + ((h8 * p4_hat) * v2)) + v28) + ((v29 * p3_hat) * v3)) + v30
+            ((((v6 * theta11_hat) + (h6 * v19)) + ((v26 * p1_hat) + (v27 * p2_hat))) + ((((h7 * v13)
+            * theta12_hat) + ((h8 * p4_hat) * v2)) + (v28 + ((v29 * p3_hat) * v3)))) + v30
         )
         v32 = h12 * v1
-        v33 = (((v31 + v32) + (h14 * v2)) + ((h13 * nu2) * v3)) * h24
+        v33 = (v31 + (v32 + (h14 * v2))) + ((h13 * nu2) * v3)
         v34 = nu2 - v29
         v35 = (
-            ((((((((v6 * theta21_hat) + (h6 * v34)) + (v26 * p2_hat)) + (v27 * p1_hat)) + ((h10 *
-            p4_hat) * v2)) + v28) + ((h9 * v13) * theta22_hat)) - ((v18 * p3_hat) * v3)) + v30
+            ((((v6 * theta21_hat) + (h6 * v34)) + ((v26 * p2_hat) + (v27 * p1_hat))) + ((((h10 *
+            p4_hat) * v2) + v28) + (((h9 * v13) * theta22_hat) - ((v18 * p3_hat) * v3)))) + v30
         )
-        v36 = (((((v35 + v32) + (h16 * v2)) + ((h15 * nu1) * v3)) - (h23 * v33)) * h25) * h25
+        v36 = (v35 + (v32 + (h16 * v2))) + ((h15 * nu1) * v3)
         v37 = v6 * h17
         v38 = h20 * v26
         v39 = h20 * v27
         v40 = h22 * v19
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v33 - (h23 * v36)) * h24)
+        o5 = ((h23 * v33) + (h24 * v36))
+        o6 = ((h25 * v33) + (h26 * v36))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
         o12 = (v37 * v19)
@@ -2230,7 +2233,7 @@ def _closed_loop_rhs_core_statements(_k):
         o19 = (((h21 * v34) * v2) + (v40 * v2))
         o20 = ((v40 * v1) + ((h22 * v34) * v1))
         return [
-            o0, o1, v3, nu1, nu2, o5, v36, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18,
+            o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18,
             o19, o20
         ]
 
@@ -2374,10 +2377,10 @@ def _closed_loop_outputs_statements(_k):
         v35 = v34 * v30
         v36 = 4.0 * v32
         v37 = (
-            p1_hat - ((((((v31 + ((2.0 * I_m) * v30)) + ((4.0 * I_w) * v32)) + (v33 * v30)) + v35) +
-            (((4.0 * m_w) * v32) * v30)) / v36)
+            p1_hat - ((((v31 + ((2.0 * I_m) * v30)) + (((4.0 * I_w) * v32) + (v33 * v30))) + (v35 +
+            (((4.0 * m_w) * v32) * v30))) / v36)
         )
-        v38 = (p2_hat - ((v30 * (((((-2.0) * I_m) - I_c) + v33) - v34)) / v36))
+        v38 = (p2_hat - ((v30 * ((((-2.0) * I_m) - I_c) + (v33 - v34))) / v36))
         v39 = d * m_c
         v40 = (p3_hat - ((v39 * v30) / v17))
         v41 = (p4_hat + ((v39 * r) / v17))
@@ -2388,34 +2391,33 @@ def _closed_loop_outputs_statements(_k):
         v46 = (theta12_hat - v45)
         v47 = (theta21_hat - v43)
         v48 = (theta22_hat - v45)
-        v49 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((v37 * v37) + (v38
-            * v38)) + (v40 * v40)) + (v41 * v41)) + (v42 * v42)) / (2.0 * gamma))) + (((((v44 * v44)
-            + (v46 * v46)) + (v47 * v47)) + (v48 * v48)) / (2.0 * lambda_))
+        v49 = 0.25 * (m_c * v30)
+        v50 = (I_m * v30) / (2.0 * v32)
+        v51 = (v31 / v36) + (v35 / v36)
+        v52 = ((I_w + (m_w * v30)) + (v49 + v50)) + v51
+        v53 = (v49 - v50) - v51
+        v54 = (a1_hat - (1.0 / r))
+        v55 = (
+            (((((v44 * v44) + (v46 * v46)) + ((v47 * v47) + (v48 * v48))) / (2.0 * lambda_)) + (0.5
+            * (v25 * ((v25 * v52) + (v29 * v53))))) + ((0.5 * (v29 * ((v25 * v53) + (v29 * v52)))) +
+            ((r * (v54 * v54)) / (2.0 * gamma1)))
         )
-        v50 = 0.25 * (m_c * v30)
-        v51 = (I_m * v30) / (2.0 * v32)
-        v52 = v31 / v36
-        v53 = v35 / v36
-        v54 = ((((I_w + (m_w * v30)) + v50) + v51) + v52) + v53
-        v55 = ((v50 - v51) - v52) - v53
-        v56 = (a1_hat - (1.0 / r))
+        v56 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + (((((v37 * v37) + (v38 *
+            v38)) + ((v40 * v40) + (v41 * v41))) + (v42 * v42)) / (2.0 * gamma)))) + v55
+        )
         v57 = (a2_hat - (b / r))
-        v58 = (
-            (((v49 + (0.5 * (v25 * ((v25 * v54) + (v29 * v55))))) + (0.5 * (v29 * ((v25 * v55) +
-            (v29 * v54))))) + ((r * (v56 * v56)) / (2.0 * gamma1))) + ((r * (v57 * v57)) / (v17 *
-            gamma2))
-        )
         o2 = (phi_r - phi)
         o5 = (
-            (((((((v4 * theta11_hat) + (v23 * p1_hat)) + (v24 * p2_hat)) - (k_d * v25)) + ((v16 *
-            p3_hat) * v18)) - ((v11 * theta12_hat) / K2)) + v27) + v28
+            (((v4 * theta11_hat) + (v23 * p1_hat)) + ((v24 * p2_hat) - (k_d * v25))) + ((((v16 *
+            p3_hat) * v18) - ((v11 * theta12_hat) / K2)) + (v27 + v28))
         )
         o6 = (
-            (((((((v4 * theta21_hat) + (v23 * p2_hat)) + (v24 * p1_hat)) - (k_d * v29)) + ((v11 *
-            theta22_hat) / K2)) - ((v15 * p3_hat) * v18)) + v28) - v27
+            (((v4 * theta21_hat) + (v23 * p2_hat)) + ((v24 * p1_hat) - (k_d * v29))) + ((((v11 *
+            theta22_hat) / K2) - ((v15 * p3_hat) * v18)) + (v28 - v27))
         )
-        return [v4, v5, o2, v15, v16, o5, o6, v58]
+        o7 = (v56 + ((r * (v57 * v57)) / (v17 * gamma2)))
+        return [v4, v5, o2, v15, v16, o5, o6, o7]
 
     return statements
 
@@ -2499,10 +2501,10 @@ def _V2_statements(_k):
         v13 = v12 * v8
         v14 = 4.0 * v10
         v15 = (
-            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
-            (((4.0 * m_w) * v10) * v8)) / v14)
+            p1_hat - ((((v9 + ((2.0 * I_m) * v8)) + (((4.0 * I_w) * v10) + (v11 * v8))) + (v13 +
+            (((4.0 * m_w) * v10) * v8))) / v14)
         )
-        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v16 = (p2_hat - ((v8 * ((((-2.0) * I_m) - I_c) + (v11 - v12))) / v14))
         v17 = d * m_c
         v18 = 2.0 * b
         v19 = (p3_hat - ((v17 * v8) / v18))
@@ -2514,29 +2516,28 @@ def _V2_statements(_k):
         v25 = (theta12_hat - v24)
         v26 = (theta21_hat - v22)
         v27 = (theta22_hat - v24)
-        v28 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((((v15 * v15) + (v16
-            * v16)) + (v19 * v19)) + (v20 * v20)) + (v21 * v21)) / (2.0 * gamma))) + (((((v23 * v23)
-            + (v25 * v25)) + (v26 * v26)) + (v27 * v27)) / (2.0 * lambda_))
+        v28 = a1_hat * ((K1 * v4) + (v7 * v_r))
+        v29 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
+        v30 = nu1 - (v28 + v29)
+        v31 = 0.25 * (m_c * v8)
+        v32 = (I_m * v8) / (2.0 * v10)
+        v33 = (v9 / v14) + (v13 / v14)
+        v34 = ((I_w + (m_w * v8)) + (v31 + v32)) + v33
+        v35 = nu2 - (v28 - v29)
+        v36 = (v31 - v32) - v33
+        v37 = (a1_hat - (1.0 / r))
+        v38 = (
+            (((((v23 * v23) + (v25 * v25)) + ((v26 * v26) + (v27 * v27))) / (2.0 * lambda_)) + (0.5
+            * (v30 * ((v30 * v34) + (v35 * v36))))) + ((0.5 * (v35 * ((v30 * v36) + (v35 * v34)))) +
+            ((r * (v37 * v37)) / (2.0 * gamma1)))
         )
-        v29 = a1_hat * ((K1 * v4) + (v7 * v_r))
-        v30 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
-        v31 = nu1 - (v29 + v30)
-        v32 = 0.25 * (m_c * v8)
-        v33 = (I_m * v8) / (2.0 * v10)
-        v34 = v9 / v14
-        v35 = v13 / v14
-        v36 = ((((I_w + (m_w * v8)) + v32) + v33) + v34) + v35
-        v37 = nu2 - (v29 - v30)
-        v38 = ((v32 - v33) - v34) - v35
-        v39 = (a1_hat - (1.0 / r))
+        v39 = (
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + (((((v15 * v15) + (v16 *
+            v16)) + ((v19 * v19) + (v20 * v20))) + (v21 * v21)) / (2.0 * gamma)))) + v38
+        )
         v40 = (a2_hat - (b / r))
-        v41 = (
-            (((v28 + (0.5 * (v31 * ((v31 * v36) + (v37 * v38))))) + (0.5 * (v37 * ((v31 * v38) +
-            (v37 * v36))))) + ((r * (v39 * v39)) / (2.0 * gamma1))) + ((r * (v40 * v40)) / (v18 *
-            gamma2))
-        )
-        return [v41]
+        o0 = (v39 + ((r * (v40 * v40)) / (v18 * gamma2)))
+        return [o0]
 
     return statements
 

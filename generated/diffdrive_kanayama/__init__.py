@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 435849ae24e5705d
+Model inputs digest: 1c2cc0e5396b607c
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "435849ae24e5705d"
+DIGEST = "1c2cc0e5396b607c"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_kanayama.c", "diffdrive_kanayama.h", "diffdrive_kanayama.pc.in", "diffdrive_kanayama_batch.c", "diffdrive_kanayama_casadi.json", "diffdrive_kanayama_pymodule.c")
-CONTENTS = "505e0d6b6f1702ff"
+CONTENTS = "d82c78b59fdb8c12"
 
 ROBOT_NAME = "diffdrive"
 
@@ -196,14 +196,14 @@ FUNCTIONS = {
 
 OPERATION_COUNTS = {
     "S": 9,
-    "M_bar": 23,
+    "M_bar": 22,
     "V_bar": 7,
     "G_bar": 0,
     "B_bar": 0,
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 59,
+    "plant_rhs": 58,
     "errors": 11,
     "nu_c": 27,
     "nu_c_dot": 48,
@@ -216,9 +216,9 @@ OPERATION_COUNTS = {
     "reference_rhs": 4,
     "a_true": 0,
     "V1": 20,
-    "closed_loop_rhs": 173,
-    "closed_loop_outputs": 182,
-    "V2": 123,
+    "closed_loop_rhs": 172,
+    "closed_loop_outputs": 181,
+    "V2": 122,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -466,11 +466,10 @@ def _M_bar_statements(_k):
         v2 = b * b
         v3 = (I_m * v0) / (2.0 * v2)
         v4 = 4.0 * v2
-        v5 = (I_c * v0) / v4
-        v6 = ((m_c * (d * d)) * v0) / v4
-        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
-        v8 = ((v1 - v3) - v5) - v6
-        return [v7, v8, v8, v7]
+        v5 = ((I_c * v0) / v4) + (((m_c * (d * d)) * v0) / v4)
+        v6 = ((I_w + (m_w * v0)) + (v1 + v3)) + v5
+        v7 = (v1 - v3) - v5
+        return [v6, v7, v7, v6]
 
     return statements
 
@@ -768,10 +767,10 @@ def _p_true_statements(_k):
         v3 = m_c * (d * d)
         v4 = 4.0 * v1
         o0 = (
-            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
-            (((4.0 * m_w) * v1) * v0)) / v4
+            ((((I_c * v0) + ((2.0 * I_m) * v0)) + (((4.0 * I_w) * v1) + (v2 * v0))) + ((v3 * v0) +
+            (((4.0 * m_w) * v1) * v0))) / v4
         )
-        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o1 = ((v0 * ((((-2.0) * I_m) - I_c) + (v2 - v3))) / v4)
         o2 = (((d * m_c) * v0) / (2.0 * b))
         return [o0, o1, o2]
 
@@ -896,18 +895,17 @@ def _plant_rhs_statements(_k):
         v6 = b * b
         v7 = (I_m * v4) / (2.0 * v6)
         v8 = 4.0 * v6
-        v9 = (I_c * v4) / v8
-        v10 = ((m_c * (d * d)) * v4) / v8
-        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
-        v12 = _sqrt(v11)
-        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
-        v14 = (((v5 - v7) - v9) - v10) / v12
-        v15 = _sqrt((v11 - (v14 * v14)))
-        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        v9 = ((I_c * v4) / v8) + (((m_c * (d * d)) * v4) / v8)
+        v10 = ((I_w + (m_w * v4)) + (v5 + v7)) + v9
+        v11 = _sqrt(v10)
+        v12 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v11
+        v13 = ((v5 - v7) - v9) / v11
+        v14 = _sqrt((v10 - (v13 * v13)))
+        v15 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v13 * v12)) / v14) / v14
         o0 = (0.5 * (v0 * (_cos(phi))))
         o1 = (0.5 * (v0 * (_sin(phi))))
-        o5 = ((v13 - (v14 * v16)) / v12)
-        return [o0, o1, v2, nu1, nu2, o5, v16]
+        o5 = ((v12 - (v13 * v15)) / v11)
+        return [o0, o1, v2, nu1, nu2, o5, v15]
 
     return statements
 
@@ -1378,12 +1376,12 @@ def _tau_statements(_k):
         v18 = (v16 + v17) / r_n
         v19 = (v16 - v17) / r_n
         o0 = (
-            (((((v4 * theta11_hat) + (v14 * p1_hat)) + (v15 * p2_hat)) - (k_d * (nu1 - v18))) +
-            ((v19 * p3_hat) * phi_dot)) - ((v9 * theta12_hat) / K2)
+            (((v4 * theta11_hat) + (v14 * p1_hat)) + ((v15 * p2_hat) - (k_d * (nu1 - v18)))) +
+            (((v19 * p3_hat) * phi_dot) - ((v9 * theta12_hat) / K2))
         )
         o1 = (
-            (((((v4 * theta21_hat) + (v14 * p2_hat)) + (v15 * p1_hat)) - (k_d * (nu2 - v19))) + ((v9
-            * theta22_hat) / K2)) - ((v18 * p3_hat) * phi_dot)
+            (((v4 * theta21_hat) + (v14 * p2_hat)) + ((v15 * p1_hat) - (k_d * (nu2 - v19)))) + (((v9
+            * theta22_hat) / K2) - ((v18 * p3_hat) * phi_dot))
         )
         return [o0, o1]
 
@@ -1931,7 +1929,7 @@ V1.lists = _V1_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (17 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (18 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -1945,11 +1943,14 @@ def _closed_loop_rhs_pre_statements(_k):
         v6 = b * b
         v7 = (I_m * v2) / (2.0 * v6)
         v8 = 4.0 * v6
-        v9 = (I_c * v2) / v8
-        v10 = ((m_c * (d * d)) * v2) / v8
-        v11 = ((((I_w + (m_w * v2)) + v5) + v7) + v9) + v10
-        v12 = _sqrt(v11)
-        v13 = (((v5 - v7) - v9) - v10) / v12
+        v9 = ((I_c * v2) / v8) + (((m_c * (d * d)) * v2) / v8)
+        v10 = ((I_w + (m_w * v2)) + (v5 + v7)) + v9
+        v11 = _sqrt(v10)
+        v12 = ((v5 - v7) - v9) / v11
+        v13 = _sqrt((v10 - (v12 * v12)))
+        v14 = ((v12 / v11) / v13) / v13
+        v15 = (1.0 / v13)
+        v16 = v15 * v15
         o0 = (0.5 * r)
         o1 = (r / v0)
         o2 = (-K3)
@@ -1961,9 +1962,10 @@ def _closed_loop_rhs_pre_statements(_k):
         o10 = (-lambda_)
         o12 = (-v4)
         o13 = (-gamma)
-        o15 = (1.0 / v12)
-        o16 = (1.0 / (_sqrt((v11 - (v13 * v13)))))
-        return [o0, o1, o2, o3, o4, o5, o6, v1, o8, v3, o10, v4, o12, o13, v13, o15, o16]
+        o14 = (((1.0 / v11) + (v12 * v14)) / v11)
+        o15 = (-((v12 * v16) / v11))
+        o16 = (-v14)
+        return [o0, o1, o2, o3, o4, o5, o6, v1, o8, v3, o10, v4, o12, o13, o14, o15, o16, v16]
 
     return statements
 
@@ -1980,7 +1982,7 @@ def _closed_loop_rhs_core_statements(_k):
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
         _, _, _, _, _, _, _, _, K1, K2, _, _, gamma, _, _, b_n = params
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16 = pre
+        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17 = pre
         v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
         v2 = _sin(phi)
@@ -2009,31 +2011,31 @@ def _closed_loop_rhs_core_statements(_k):
         v22 = h3 * (v19 + (h4 * v20))
         v23 = h3 * (v11 + (h4 * v15))
         v24 = (
-            (((((((v6 * theta11_hat) + (h5 * v17)) + (v21 * p1_hat)) + (v22 * p2_hat)) + ((h6 * v12)
-            * theta12_hat)) + ((v23 * p3_hat) * v3)) + ((h8 * nu2) * v3)) * h15
+            ((((v6 * theta11_hat) + (h5 * v17)) + ((v21 * p1_hat) + (v22 * p2_hat))) + (((h6 * v12)
+            * theta12_hat) + ((v23 * p3_hat) * v3))) + ((h8 * nu2) * v3)
         )
         v25 = nu2 - v23
         v26 = (
-            (((((((v6 * theta21_hat) + (h5 * v25)) + (v21 * p2_hat)) + (v22 * p1_hat)) + ((h7 * v12)
-            * theta22_hat)) - ((v16 * p3_hat) * v3)) + ((h9 * nu1) * v3)) - (h14 * v24)
+            ((((v6 * theta21_hat) + (h5 * v25)) + ((v21 * p2_hat) + (v22 * p1_hat))) + (((h7 * v12)
+            * theta22_hat) - ((v16 * p3_hat) * v3))) + ((h9 * nu1) * v3)
         )
-        v27 = (v26 * h16) * h16
-        v28 = v6 * h10
-        v29 = h13 * v21
-        v30 = h13 * v22
+        v27 = v6 * h10
+        v28 = h13 * v21
+        v29 = h13 * v22
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v24 - (h14 * v27)) * h15)
+        o5 = ((h14 * v24) + (h15 * v26))
+        o6 = ((h16 * v24) + (h17 * v26))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o10 = (v28 * v17)
+        o10 = (v27 * v17)
         o11 = ((h11 * v12) * v17)
-        o12 = (v28 * v25)
+        o12 = (v27 * v25)
         o13 = ((h12 * v12) * v25)
-        o14 = ((v29 * v17) + (v30 * v25))
-        o15 = ((v29 * v25) + (v30 * v17))
+        o14 = ((v28 * v17) + (v29 * v25))
+        o15 = ((v28 * v25) + (v29 * v17))
         o16 = ((((h13 * v23) * v3) * v17) + (((gamma * v16) * v3) * v25))
-        return [o0, o1, v3, nu1, nu2, o5, v27, o7, o8, w_r, o10, o11, o12, o13, o14, o15, o16]
+        return [o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, o10, o11, o12, o13, o14, o15, o16]
 
     return statements
 
@@ -2163,10 +2165,10 @@ def _closed_loop_outputs_statements(_k):
         v29 = v28 * v24
         v30 = 4.0 * v26
         v31 = (
-            p1_hat - ((((((v25 + ((2.0 * I_m) * v24)) + ((4.0 * I_w) * v26)) + (v27 * v24)) + v29) +
-            (((4.0 * m_w) * v26) * v24)) / v30)
+            p1_hat - ((((v25 + ((2.0 * I_m) * v24)) + (((4.0 * I_w) * v26) + (v27 * v24))) + (v29 +
+            (((4.0 * m_w) * v26) * v24))) / v30)
         )
-        v32 = (p2_hat - ((v24 * (((((-2.0) * I_m) - I_c) + v27) - v28)) / v30))
+        v32 = (p2_hat - ((v24 * ((((-2.0) * I_m) - I_c) + (v27 - v28))) / v30))
         v33 = (p3_hat - (((d * m_c) * v24) / v15))
         v34 = 0.5 * r
         v35 = (theta11_hat - v34)
@@ -2174,29 +2176,27 @@ def _closed_loop_outputs_statements(_k):
         v37 = (theta12_hat - v36)
         v38 = (theta21_hat - v34)
         v39 = (theta22_hat - v36)
-        v40 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v31 * v31) + (v32 *
-            v32)) + (v33 * v33)) / (2.0 * gamma))) + (((((v35 * v35) + (v37 * v37)) + (v38 * v38)) +
-            (v39 * v39)) / (2.0 * lambda_))
+        v40 = 0.25 * (m_c * v24)
+        v41 = (I_m * v24) / (2.0 * v26)
+        v42 = (v25 / v30) + (v29 / v30)
+        v43 = ((I_w + (m_w * v24)) + (v40 + v41)) + v42
+        v44 = (v40 - v41) - v42
+        v45 = (
+            (((((v35 * v35) + (v37 * v37)) + ((v38 * v38) + (v39 * v39))) / (2.0 * lambda_)) + (0.5
+            * (v22 * ((v22 * v43) + (v23 * v44))))) + (0.5 * (v23 * ((v22 * v44) + (v23 * v43))))
         )
-        v41 = 0.25 * (m_c * v24)
-        v42 = (I_m * v24) / (2.0 * v26)
-        v43 = v25 / v30
-        v44 = v29 / v30
-        v45 = ((((I_w + (m_w * v24)) + v41) + v42) + v43) + v44
-        v46 = ((v41 - v42) - v43) - v44
         o2 = (phi_r - phi)
         o5 = (
-            (((((v4 * theta11_hat) + (v20 * p1_hat)) + (v21 * p2_hat)) - (k_d * v22)) + ((v14 *
-            p3_hat) * v16)) - ((v10 * theta12_hat) / K2)
+            (((v4 * theta11_hat) + (v20 * p1_hat)) + ((v21 * p2_hat) - (k_d * v22))) + (((v14 *
+            p3_hat) * v16) - ((v10 * theta12_hat) / K2))
         )
         o6 = (
-            (((((v4 * theta21_hat) + (v20 * p2_hat)) + (v21 * p1_hat)) - (k_d * v23)) + ((v10 *
-            theta22_hat) / K2)) - ((v13 * p3_hat) * v16)
+            (((v4 * theta21_hat) + (v20 * p2_hat)) + ((v21 * p1_hat) - (k_d * v23))) + (((v10 *
+            theta22_hat) / K2) - ((v13 * p3_hat) * v16))
         )
         o7 = (
-            (v40 + (0.5 * (v22 * ((v22 * v45) + (v23 * v46))))) + (0.5 * (v23 * ((v22 * v46) + (v23
-            * v45))))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v31 * v31) + (v32 *
+            v32)) + (v33 * v33)) / (2.0 * gamma)))) + v45
         )
         return [v4, v5, o2, v13, v14, o5, o6, o7]
 
@@ -2280,10 +2280,10 @@ def _V2_statements(_k):
         v13 = v12 * v8
         v14 = 4.0 * v10
         v15 = (
-            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
-            (((4.0 * m_w) * v10) * v8)) / v14)
+            p1_hat - ((((v9 + ((2.0 * I_m) * v8)) + (((4.0 * I_w) * v10) + (v11 * v8))) + (v13 +
+            (((4.0 * m_w) * v10) * v8))) / v14)
         )
-        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v16 = (p2_hat - ((v8 * ((((-2.0) * I_m) - I_c) + (v11 - v12))) / v14))
         v17 = 2.0 * b
         v18 = (p3_hat - (((d * m_c) * v8) / v17))
         v19 = 0.5 * r
@@ -2292,24 +2292,22 @@ def _V2_statements(_k):
         v22 = (theta12_hat - v21)
         v23 = (theta21_hat - v19)
         v24 = (theta22_hat - v21)
-        v25 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + ((((v15 * v15) + (v16 *
-            v16)) + (v18 * v18)) / (2.0 * gamma))) + (((((v20 * v20) + (v22 * v22)) + (v23 * v23)) +
-            (v24 * v24)) / (2.0 * lambda_))
+        v25 = (K1 * v4) + (v7 * v_r)
+        v26 = b_n * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
+        v27 = nu1 - ((v25 + v26) / r_n)
+        v28 = 0.25 * (m_c * v8)
+        v29 = (I_m * v8) / (2.0 * v10)
+        v30 = (v9 / v14) + (v13 / v14)
+        v31 = ((I_w + (m_w * v8)) + (v28 + v29)) + v30
+        v32 = nu2 - ((v25 - v26) / r_n)
+        v33 = (v28 - v29) - v30
+        v34 = (
+            (((((v20 * v20) + (v22 * v22)) + ((v23 * v23) + (v24 * v24))) / (2.0 * lambda_)) + (0.5
+            * (v27 * ((v27 * v31) + (v32 * v33))))) + (0.5 * (v32 * ((v27 * v33) + (v32 * v31))))
         )
-        v26 = (K1 * v4) + (v7 * v_r)
-        v27 = b_n * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
-        v28 = nu1 - ((v26 + v27) / r_n)
-        v29 = 0.25 * (m_c * v8)
-        v30 = (I_m * v8) / (2.0 * v10)
-        v31 = v9 / v14
-        v32 = v13 / v14
-        v33 = ((((I_w + (m_w * v8)) + v29) + v30) + v31) + v32
-        v34 = nu2 - ((v26 - v27) / r_n)
-        v35 = ((v29 - v30) - v31) - v32
         o0 = (
-            (v25 + (0.5 * (v28 * ((v28 * v33) + (v34 * v35))))) + (0.5 * (v34 * ((v28 * v35) + (v34
-            * v33))))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v15 * v15) + (v16 *
+            v16)) + (v18 * v18)) / (2.0 * gamma)))) + v34
         )
         return [o0]
 

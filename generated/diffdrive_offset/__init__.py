@@ -2,7 +2,7 @@
 
 Two-wheeled robot whose centre of mass is offset ahead of and beside the axle midpoint.
 
-Model inputs digest: 1078eb7e52409f37
+Model inputs digest: e8d43b42b74ff59b
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_offset"
-DIGEST = "1078eb7e52409f37"
+DIGEST = "e8d43b42b74ff59b"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive_offset.c", "diffdrive_offset.h", "diffdrive_offset.pc.in", "diffdrive_offset_batch.c", "diffdrive_offset_casadi.json", "diffdrive_offset_pymodule.c")
-CONTENTS = "85890c78acf4a2c6"
+CONTENTS = "d38a0f9809b56e9b"
 
 ROBOT_NAME = "diffdrive_offset"
 
@@ -203,7 +203,7 @@ OPERATION_COUNTS = {
     "G_bar": 0,
     "B_bar": 0,
     "regressor": 3,
-    "p_true": 47,
+    "p_true": 49,
     "theta_true": 3,
     "plant_rhs": 72,
     "errors": 11,
@@ -220,8 +220,8 @@ OPERATION_COUNTS = {
     "V1": 35,
     "projection_bounds": 1,
     "closed_loop_rhs": 209,
-    "closed_loop_outputs": 247,
-    "V2": 164,
+    "closed_loop_outputs": 249,
+    "V2": 166,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -465,16 +465,17 @@ def _M_bar_statements(_k):
         v1 = 0.25 * (m_c * v0)
         v2 = b * b
         v3 = (I_m * v0) / (2.0 * v2)
-        v4 = 4.0 * v2
-        v5 = (I_c * v0) / v4
-        v6 = (((I_w + (m_w * v0)) + v1) + v3) + v5
+        v4 = (I_w + (m_w * v0)) + (v1 + v3)
+        v5 = 4.0 * v2
+        v6 = (I_c * v0) / v5
         v7 = ((d_y * m_c) * v0) / (2.0 * b)
-        v8 = ((m_c * (d_x * d_x)) * v0) / v4
-        v9 = ((m_c * (d_y * d_y)) * v0) / v4
-        v10 = (((v1 - v3) - v5) - v8) - v9
-        o0 = (((v6 - v7) + v8) + v9)
-        o3 = (((v6 + v7) + v8) + v9)
-        return [o0, v10, v10, o3]
+        v8 = ((m_c * (d_x * d_x)) * v0) / v5
+        v9 = ((m_c * (d_y * d_y)) * v0) / v5
+        v10 = v8 + v9
+        v11 = ((v1 - v3) - (v6 + v8)) - v9
+        o0 = (v4 + ((v6 - v7) + v10))
+        o3 = (v4 + ((v6 + v7) + v10))
+        return [o0, v11, v11, o3]
 
     return statements
 
@@ -769,18 +770,17 @@ def _p_true_statements(_k):
         v0 = r * r
         v1 = b * b
         v2 = m_c * v1
-        v3 = m_c * (d_x * d_x)
-        v4 = m_c * (d_y * d_y)
-        v5 = (
-            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
-            (v4 * v0)) + (((4.0 * m_w) * v1) * v0)
-        )
-        v6 = 4.0 * v1
-        v7 = 2.0 * b
-        o0 = ((v5 + (((((-2.0) * b) * d_y) * m_c) * v0)) / v6)
-        o1 = ((v0 * ((((((-2.0) * I_m) - I_c) + v2) - v3) - v4)) / v6)
-        o2 = (((d_x * m_c) * v0) / v7)
-        o3 = ((v5 + (((v7 * d_y) * m_c) * v0)) / v6)
+        v3 = ((I_c * v0) + ((2.0 * I_m) * v0)) + (((4.0 * I_w) * v1) + (v2 * v0))
+        v4 = m_c * (d_x * d_x)
+        v5 = m_c * (d_y * d_y)
+        v6 = (v4 * v0) + (v5 * v0)
+        v7 = ((4.0 * m_w) * v1) * v0
+        v8 = 4.0 * v1
+        v9 = 2.0 * b
+        o0 = ((v3 + (v6 + (v7 + (((((-2.0) * b) * d_y) * m_c) * v0)))) / v8)
+        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + (v2 - v4)) - v5)) / v8)
+        o2 = (((d_x * m_c) * v0) / v9)
+        o3 = ((v3 + (v6 + (v7 + (((v9 * d_y) * m_c) * v0)))) / v8)
         return [o0, o1, o2, o3]
 
     return statements
@@ -903,21 +903,22 @@ def _plant_rhs_statements(_k):
         v5 = 0.25 * (m_c * v4)
         v6 = b * b
         v7 = (I_m * v4) / (2.0 * v6)
-        v8 = 4.0 * v6
-        v9 = (I_c * v4) / v8
-        v10 = (((I_w + (m_w * v4)) + v5) + v7) + v9
+        v8 = (I_w + (m_w * v4)) + (v5 + v7)
+        v9 = 4.0 * v6
+        v10 = (I_c * v4) / v9
         v11 = ((d_y * m_c) * v4) / v1
-        v12 = ((m_c * (d_x * d_x)) * v4) / v8
-        v13 = ((m_c * (d_y * d_y)) * v4) / v8
-        v14 = _sqrt((((v10 - v11) + v12) + v13))
-        v15 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v14
-        v16 = ((((v5 - v7) - v9) - v12) - v13) / v14
-        v17 = _sqrt(((((v10 + v11) + v12) + v13) - (v16 * v16)))
-        v18 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v16 * v15)) / v17) / v17
+        v12 = ((m_c * (d_x * d_x)) * v4) / v9
+        v13 = ((m_c * (d_y * d_y)) * v4) / v9
+        v14 = v12 + v13
+        v15 = _sqrt((v8 + ((v10 - v11) + v14)))
+        v16 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v15
+        v17 = (((v5 - v7) - (v10 + v12)) - v13) / v15
+        v18 = _sqrt(((v8 + ((v10 + v11) + v14)) - (v17 * v17)))
+        v19 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v17 * v16)) / v18) / v18
         o0 = (0.5 * (v0 * (_cos(phi))))
         o1 = (0.5 * (v0 * (_sin(phi))))
-        o5 = ((v15 - (v16 * v18)) / v14)
-        return [o0, o1, v2, nu1, nu2, o5, v18]
+        o5 = ((v16 - (v17 * v19)) / v15)
+        return [o0, o1, v2, nu1, nu2, o5, v19]
 
     return statements
 
@@ -1427,12 +1428,12 @@ def _tau_statements(_k):
         v21 = v19 + v20
         v22 = v19 - v20
         o0 = (
-            (((((v4 * theta11_hat) + (v17 * p1_hat)) + (v18 * p2_hat)) - (k_d * (nu1 - v21))) +
-            ((v22 * p3_hat) * phi_dot)) - ((v10 * theta12_hat) / K2)
+            (((v4 * theta11_hat) + (v17 * p1_hat)) + ((v18 * p2_hat) - (k_d * (nu1 - v21)))) +
+            (((v22 * p3_hat) * phi_dot) - ((v10 * theta12_hat) / K2))
         )
         o1 = (
-            (((((v4 * theta21_hat) + (v17 * p2_hat)) + (v18 * p4_hat)) - (k_d * (nu2 - v22))) +
-            ((v10 * theta22_hat) / K2)) - ((v21 * p3_hat) * phi_dot)
+            (((v4 * theta21_hat) + (v17 * p2_hat)) + ((v18 * p4_hat) - (k_d * (nu2 - v22)))) +
+            (((v10 * theta22_hat) / K2) - ((v21 * p3_hat) * phi_dot))
         )
         return [o0, o1]
 
@@ -1937,8 +1938,8 @@ def _V1_statements(_k):
         v6 = (a1_hat - (1.0 / r))
         v7 = (a2_hat - (b / r))
         v8 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos((phi - phi_r)))) / K2)) + ((r
-            * (v6 * v6)) / (2.0 * gamma1))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - (_cos((phi - phi_r)))) / K2) + ((r *
+            (v6 * v6)) / (2.0 * gamma1)))) + ((r * (v7 * v7)) / ((2.0 * b) * gamma2))
         )
         return [v8]
 
@@ -2055,7 +2056,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (18 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (19 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -2071,14 +2072,19 @@ def _closed_loop_rhs_pre_statements(_k):
         v5 = 0.25 * (m_c * v2)
         v6 = b * b
         v7 = (I_m * v2) / (2.0 * v6)
-        v8 = 4.0 * v6
-        v9 = (I_c * v2) / v8
-        v10 = ((m_c * (d_x * d_x)) * v2) / v8
-        v11 = ((m_c * (d_y * d_y)) * v2) / v8
-        v12 = (((I_w + (m_w * v2)) + v5) + v7) + v9
-        v13 = ((d_y * m_c) * v2) / v0
-        v14 = _sqrt((((v12 - v13) + v10) + v11))
-        v15 = ((((v5 - v7) - v9) - v10) - v11) / v14
+        v8 = (I_w + (m_w * v2)) + (v5 + v7)
+        v9 = 4.0 * v6
+        v10 = (I_c * v2) / v9
+        v11 = ((d_y * m_c) * v2) / v0
+        v12 = ((m_c * (d_x * d_x)) * v2) / v9
+        v13 = ((m_c * (d_y * d_y)) * v2) / v9
+        v14 = v12 + v13
+        v15 = _sqrt((v8 + ((v10 - v11) + v14)))
+        v16 = (((v5 - v7) - (v10 + v12)) - v13) / v15
+        v17 = _sqrt(((v8 + ((v10 + v11) + v14)) - (v16 * v16)))
+        v18 = ((v16 / v15) / v17) / v17
+        v19 = (1.0 / v17)
+        v20 = v19 * v19
         o0 = (0.5 * r)
         o1 = (r / v0)
         o2 = (-K3)
@@ -2091,9 +2097,10 @@ def _closed_loop_rhs_pre_statements(_k):
         o11 = (-lambda_)
         o13 = (-v4)
         o14 = (-gamma)
-        o16 = (1.0 / v14)
-        o17 = (1.0 / (_sqrt(((((v12 + v13) + v10) + v11) - (v15 * v15)))))
-        return [o0, o1, o2, o3, o4, o5, o6, o7, v1, o9, v3, o11, v4, o13, o14, v15, o16, o17]
+        o15 = (((1.0 / v15) + (v16 * v18)) / v15)
+        o16 = (-((v16 * v20) / v15))
+        o17 = (-v18)
+        return [o0, o1, o2, o3, o4, o5, o6, o7, v1, o9, v3, o11, v4, o13, o14, o15, o16, o17, v20]
 
     return statements
 
@@ -2111,7 +2118,7 @@ def _closed_loop_rhs_core_statements(_k):
         ) = x
         v_r, w_r, v_r_dot, w_r_dot = ref
         _, _, _, _, _, _, _, _, _, K1, K2, _, _, gamma1, _, gamma, _, delta = params
-        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17 = pre
+        h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18 = pre
         v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
         v2 = _sin(phi)
@@ -2151,33 +2158,33 @@ def _closed_loop_rhs_core_statements(_k):
         v27 = v22 - v25
         v28 = v12 - v17
         v29 = (
-            (((((((v6 * theta11_hat) + (h6 * v19)) + (v26 * p1_hat)) + (v27 * p2_hat)) + ((h7 * v13)
-            * theta12_hat)) + ((v28 * p3_hat) * v3)) + ((h9 * nu2) * v3)) * h16
+            ((((v6 * theta11_hat) + (h6 * v19)) + ((v26 * p1_hat) + (v27 * p2_hat))) + (((h7 * v13)
+            * theta12_hat) + ((v28 * p3_hat) * v3))) + ((h9 * nu2) * v3)
         )
         v30 = nu2 - v28
         v31 = (
-            (((((((v6 * theta21_hat) + (h6 * v30)) + (v26 * p2_hat)) + (v27 * p4_hat)) + ((h8 * v13)
-            * theta22_hat)) - ((v18 * p3_hat) * v3)) + ((h10 * nu1) * v3)) - (h15 * v29)
+            ((((v6 * theta21_hat) + (h6 * v30)) + ((v26 * p2_hat) + (v27 * p4_hat))) + (((h8 * v13)
+            * theta22_hat) - ((v18 * p3_hat) * v3))) + ((h10 * nu1) * v3)
         )
-        v32 = (v31 * h17) * h17
-        v33 = v6 * h11
-        v34 = h14 * v26
-        v35 = h14 * v27
+        v32 = v6 * h11
+        v33 = h14 * v26
+        v34 = h14 * v27
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v29 - (h15 * v32)) * h16)
+        o5 = ((h15 * v29) + (h16 * v31))
+        o6 = ((h17 * v29) + (h18 * v31))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o12 = (v33 * v19)
+        o12 = (v32 * v19)
         o13 = ((h12 * v13) * v19)
-        o14 = (v33 * v30)
+        o14 = (v32 * v30)
         o15 = ((h13 * v13) * v30)
-        o16 = (v34 * v19)
-        o17 = ((v34 * v30) + (v35 * v19))
+        o16 = (v33 * v19)
+        o17 = ((v33 * v30) + (v34 * v19))
         o18 = ((((h14 * v28) * v3) * v19) + (((gamma * v18) * v3) * v30))
-        o19 = (v35 * v30)
+        o19 = (v34 * v30)
         return [
-            o0, o1, v3, nu1, nu2, o5, v32, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18,
+            o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, v20, v24, o12, o13, o14, o15, o16, o17, o18,
             o19
         ]
 
@@ -2314,56 +2321,55 @@ def _closed_loop_outputs_statements(_k):
         v28 = I_c * v27
         v29 = b * b
         v30 = m_c * v29
-        v31 = m_c * (d_x * d_x)
-        v32 = v31 * v27
-        v33 = m_c * (d_y * d_y)
-        v34 = v33 * v27
-        v35 = (
-            (((((v28 + ((2.0 * I_m) * v27)) + ((4.0 * I_w) * v29)) + (v30 * v27)) + v32) + v34) +
-            (((4.0 * m_w) * v29) * v27)
+        v31 = (v28 + ((2.0 * I_m) * v27)) + (((4.0 * I_w) * v29) + (v30 * v27))
+        v32 = m_c * (d_x * d_x)
+        v33 = v32 * v27
+        v34 = m_c * (d_y * d_y)
+        v35 = v34 * v27
+        v36 = v33 + v35
+        v37 = ((4.0 * m_w) * v29) * v27
+        v38 = 4.0 * v29
+        v39 = (p1_hat - ((v31 + (v36 + (v37 + (((((-2.0) * b) * d_y) * m_c) * v27)))) / v38))
+        v40 = (p2_hat - ((v27 * (((((-2.0) * I_m) - I_c) + (v30 - v32)) - v34)) / v38))
+        v41 = (p3_hat - (((d_x * m_c) * v27) / v17))
+        v42 = (p4_hat - ((v31 + (v36 + (v37 + (((v17 * d_y) * m_c) * v27)))) / v38))
+        v43 = 0.5 * r
+        v44 = (theta11_hat - v43)
+        v45 = r / v17
+        v46 = (theta12_hat - v45)
+        v47 = (theta21_hat - v43)
+        v48 = (theta22_hat - v45)
+        v49 = 0.25 * (m_c * v27)
+        v50 = (I_m * v27) / (2.0 * v29)
+        v51 = (I_w + (m_w * v27)) + (v49 + v50)
+        v52 = v28 / v38
+        v53 = ((d_y * m_c) * v27) / v17
+        v54 = v33 / v38
+        v55 = v35 / v38
+        v56 = v54 + v55
+        v57 = ((v49 - v50) - (v52 + v54)) - v55
+        v58 = (a1_hat - (1.0 / r))
+        v59 = (
+            (((((v44 * v44) + (v46 * v46)) + ((v47 * v47) + (v48 * v48))) / (2.0 * lambda_)) + (0.5
+            * (v25 * ((v25 * (v51 + ((v52 - v53) + v56))) + (v26 * v57))))) + ((0.5 * (v26 * ((v25 *
+            v57) + (v26 * (v51 + ((v52 + v53) + v56)))))) + ((r * (v58 * v58)) / (2.0 * gamma1)))
         )
-        v36 = 4.0 * v29
-        v37 = (p1_hat - ((v35 + (((((-2.0) * b) * d_y) * m_c) * v27)) / v36))
-        v38 = (p2_hat - ((v27 * ((((((-2.0) * I_m) - I_c) + v30) - v31) - v33)) / v36))
-        v39 = (p3_hat - (((d_x * m_c) * v27) / v17))
-        v40 = (p4_hat - ((v35 + (((v17 * d_y) * m_c) * v27)) / v36))
-        v41 = 0.5 * r
-        v42 = (theta11_hat - v41)
-        v43 = r / v17
-        v44 = (theta12_hat - v43)
-        v45 = (theta21_hat - v41)
-        v46 = (theta22_hat - v43)
-        v47 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v37 * v37) + (v38
-            * v38)) + (v39 * v39)) + (v40 * v40)) / (2.0 * gamma))) + (((((v42 * v42) + (v44 * v44))
-            + (v45 * v45)) + (v46 * v46)) / (2.0 * lambda_))
+        v60 = (a2_hat - (b / r))
+        v61 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v39 * v39) + (v40 *
+            v40)) + ((v41 * v41) + (v42 * v42))) / (2.0 * gamma)))) + v59) + ((r * (v60 * v60)) /
+            (v17 * gamma2))
         )
-        v48 = 0.25 * (m_c * v27)
-        v49 = (I_m * v27) / (2.0 * v29)
-        v50 = v28 / v36
-        v51 = (((I_w + (m_w * v27)) + v48) + v49) + v50
-        v52 = ((d_y * m_c) * v27) / v17
-        v53 = v32 / v36
-        v54 = v34 / v36
-        v55 = (((v48 - v49) - v50) - v53) - v54
-        v56 = (a1_hat - (1.0 / r))
-        v57 = (
-            ((v47 + (0.5 * (v25 * ((v25 * (((v51 - v52) + v53) + v54)) + (v26 * v55))))) + (0.5 *
-            (v26 * ((v25 * v55) + (v26 * (((v51 + v52) + v53) + v54)))))) + ((r * (v56 * v56)) /
-            (2.0 * gamma1))
-        )
-        v58 = (a2_hat - (b / r))
         o2 = (phi_r - phi)
         o5 = (
-            (((((v4 * theta11_hat) + (v23 * p1_hat)) + (v24 * p2_hat)) - (k_d * v25)) + ((v16 *
-            p3_hat) * v18)) - ((v11 * theta12_hat) / K2)
+            (((v4 * theta11_hat) + (v23 * p1_hat)) + ((v24 * p2_hat) - (k_d * v25))) + (((v16 *
+            p3_hat) * v18) - ((v11 * theta12_hat) / K2))
         )
         o6 = (
-            (((((v4 * theta21_hat) + (v23 * p2_hat)) + (v24 * p4_hat)) - (k_d * v26)) + ((v11 *
-            theta22_hat) / K2)) - ((v15 * p3_hat) * v18)
+            (((v4 * theta21_hat) + (v23 * p2_hat)) + ((v24 * p4_hat) - (k_d * v26))) + (((v11 *
+            theta22_hat) / K2) - ((v15 * p3_hat) * v18))
         )
-        o7 = (v57 + ((r * (v58 * v58)) / (v17 * gamma2)))
-        return [v4, v5, o2, v15, v16, o5, o6, o7]
+        return [v4, v5, o2, v15, v16, o5, o6, v61]
 
     return statements
 
@@ -2444,52 +2450,51 @@ def _V2_statements(_k):
         v9 = I_c * v8
         v10 = b * b
         v11 = m_c * v10
-        v12 = m_c * (d_x * d_x)
-        v13 = v12 * v8
-        v14 = m_c * (d_y * d_y)
-        v15 = v14 * v8
-        v16 = (
-            (((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) + v15) +
-            (((4.0 * m_w) * v10) * v8)
+        v12 = (v9 + ((2.0 * I_m) * v8)) + (((4.0 * I_w) * v10) + (v11 * v8))
+        v13 = m_c * (d_x * d_x)
+        v14 = v13 * v8
+        v15 = m_c * (d_y * d_y)
+        v16 = v15 * v8
+        v17 = v14 + v16
+        v18 = ((4.0 * m_w) * v10) * v8
+        v19 = 4.0 * v10
+        v20 = (p1_hat - ((v12 + (v17 + (v18 + (((((-2.0) * b) * d_y) * m_c) * v8)))) / v19))
+        v21 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + (v11 - v13)) - v15)) / v19))
+        v22 = 2.0 * b
+        v23 = (p3_hat - (((d_x * m_c) * v8) / v22))
+        v24 = (p4_hat - ((v12 + (v17 + (v18 + (((v22 * d_y) * m_c) * v8)))) / v19))
+        v25 = 0.5 * r
+        v26 = (theta11_hat - v25)
+        v27 = r / v22
+        v28 = (theta12_hat - v27)
+        v29 = (theta21_hat - v25)
+        v30 = (theta22_hat - v27)
+        v31 = a1_hat * ((K1 * v4) + (v7 * v_r))
+        v32 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
+        v33 = nu1 - (v31 + v32)
+        v34 = 0.25 * (m_c * v8)
+        v35 = (I_m * v8) / (2.0 * v10)
+        v36 = (I_w + (m_w * v8)) + (v34 + v35)
+        v37 = v9 / v19
+        v38 = ((d_y * m_c) * v8) / v22
+        v39 = v14 / v19
+        v40 = v16 / v19
+        v41 = v39 + v40
+        v42 = nu2 - (v31 - v32)
+        v43 = ((v34 - v35) - (v37 + v39)) - v40
+        v44 = (a1_hat - (1.0 / r))
+        v45 = (
+            (((((v26 * v26) + (v28 * v28)) + ((v29 * v29) + (v30 * v30))) / (2.0 * lambda_)) + (0.5
+            * (v33 * ((v33 * (v36 + ((v37 - v38) + v41))) + (v42 * v43))))) + ((0.5 * (v42 * ((v33 *
+            v43) + (v42 * (v36 + ((v37 + v38) + v41)))))) + ((r * (v44 * v44)) / (2.0 * gamma1)))
         )
-        v17 = 4.0 * v10
-        v18 = (p1_hat - ((v16 + (((((-2.0) * b) * d_y) * m_c) * v8)) / v17))
-        v19 = (p2_hat - ((v8 * ((((((-2.0) * I_m) - I_c) + v11) - v12) - v14)) / v17))
-        v20 = 2.0 * b
-        v21 = (p3_hat - (((d_x * m_c) * v8) / v20))
-        v22 = (p4_hat - ((v16 + (((v20 * d_y) * m_c) * v8)) / v17))
-        v23 = 0.5 * r
-        v24 = (theta11_hat - v23)
-        v25 = r / v20
-        v26 = (theta12_hat - v25)
-        v27 = (theta21_hat - v23)
-        v28 = (theta22_hat - v25)
-        v29 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (((((v18 * v18) + (v19
-            * v19)) + (v21 * v21)) + (v22 * v22)) / (2.0 * gamma))) + (((((v24 * v24) + (v26 * v26))
-            + (v27 * v27)) + (v28 * v28)) / (2.0 * lambda_))
+        v46 = (a2_hat - (b / r))
+        v47 = (
+            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + ((((v20 * v20) + (v21 *
+            v21)) + ((v23 * v23) + (v24 * v24))) / (2.0 * gamma)))) + v45) + ((r * (v46 * v46)) /
+            (v22 * gamma2))
         )
-        v30 = a1_hat * ((K1 * v4) + (v7 * v_r))
-        v31 = a2_hat * ((w_r - (K3 * (_sin(v6)))) + ((K2 * v5) * v_r))
-        v32 = nu1 - (v30 + v31)
-        v33 = 0.25 * (m_c * v8)
-        v34 = (I_m * v8) / (2.0 * v10)
-        v35 = v9 / v17
-        v36 = (((I_w + (m_w * v8)) + v33) + v34) + v35
-        v37 = ((d_y * m_c) * v8) / v20
-        v38 = v13 / v17
-        v39 = v15 / v17
-        v40 = nu2 - (v30 - v31)
-        v41 = (((v33 - v34) - v35) - v38) - v39
-        v42 = (a1_hat - (1.0 / r))
-        v43 = (
-            ((v29 + (0.5 * (v32 * ((v32 * (((v36 - v37) + v38) + v39)) + (v40 * v41))))) + (0.5 *
-            (v40 * ((v32 * v41) + (v40 * (((v36 + v37) + v38) + v39)))))) + ((r * (v42 * v42)) /
-            (2.0 * gamma1))
-        )
-        v44 = (a2_hat - (b / r))
-        o0 = (v43 + ((r * (v44 * v44)) / (v20 * gamma2)))
-        return [o0]
+        return [v47]
 
     return statements
 

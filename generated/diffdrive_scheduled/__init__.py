@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 435849ae24e5705d
+Model inputs digest: 1c2cc0e5396b607c
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_scheduled"
-DIGEST = "435849ae24e5705d"
+DIGEST = "1c2cc0e5396b607c"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_scheduled.c", "diffdrive_scheduled.h", "diffdrive_scheduled.pc.in", "diffdrive_scheduled_batch.c", "diffdrive_scheduled_casadi.json", "diffdrive_scheduled_pymodule.c")
-CONTENTS = "7fe8a62147c37112"
+CONTENTS = "41e6b9a686220a22"
 
 ROBOT_NAME = "diffdrive"
 
@@ -203,14 +203,14 @@ FUNCTIONS = {
 
 OPERATION_COUNTS = {
     "S": 9,
-    "M_bar": 23,
+    "M_bar": 22,
     "V_bar": 7,
     "G_bar": 0,
     "B_bar": 0,
     "regressor": 3,
     "p_true": 32,
     "theta_true": 3,
-    "plant_rhs": 59,
+    "plant_rhs": 58,
     "errors": 11,
     "nu_c": 75,
     "nu_c_dot": 218,
@@ -224,9 +224,9 @@ OPERATION_COUNTS = {
     "a_true": 2,
     "V1": 40,
     "projection_bounds": 1,
-    "closed_loop_rhs": 348,
-    "closed_loop_outputs": 373,
-    "V2": 190,
+    "closed_loop_rhs": 347,
+    "closed_loop_outputs": 372,
+    "V2": 189,
 }
 
 _F8 = _np.dtype(_np.float64)
@@ -474,11 +474,10 @@ def _M_bar_statements(_k):
         v2 = b * b
         v3 = (I_m * v0) / (2.0 * v2)
         v4 = 4.0 * v2
-        v5 = (I_c * v0) / v4
-        v6 = ((m_c * (d * d)) * v0) / v4
-        v7 = ((((I_w + (m_w * v0)) + v1) + v3) + v5) + v6
-        v8 = ((v1 - v3) - v5) - v6
-        return [v7, v8, v8, v7]
+        v5 = ((I_c * v0) / v4) + (((m_c * (d * d)) * v0) / v4)
+        v6 = ((I_w + (m_w * v0)) + (v1 + v3)) + v5
+        v7 = (v1 - v3) - v5
+        return [v6, v7, v7, v6]
 
     return statements
 
@@ -778,10 +777,10 @@ def _p_true_statements(_k):
         v3 = m_c * (d * d)
         v4 = 4.0 * v1
         o0 = (
-            ((((((I_c * v0) + ((2.0 * I_m) * v0)) + ((4.0 * I_w) * v1)) + (v2 * v0)) + (v3 * v0)) +
-            (((4.0 * m_w) * v1) * v0)) / v4
+            ((((I_c * v0) + ((2.0 * I_m) * v0)) + (((4.0 * I_w) * v1) + (v2 * v0))) + ((v3 * v0) +
+            (((4.0 * m_w) * v1) * v0))) / v4
         )
-        o1 = ((v0 * (((((-2.0) * I_m) - I_c) + v2) - v3)) / v4)
+        o1 = ((v0 * ((((-2.0) * I_m) - I_c) + (v2 - v3))) / v4)
         o2 = (((d * m_c) * v0) / (2.0 * b))
         return [o0, o1, o2]
 
@@ -906,18 +905,17 @@ def _plant_rhs_statements(_k):
         v6 = b * b
         v7 = (I_m * v4) / (2.0 * v6)
         v8 = 4.0 * v6
-        v9 = (I_c * v4) / v8
-        v10 = ((m_c * (d * d)) * v4) / v8
-        v11 = ((((I_w + (m_w * v4)) + v5) + v7) + v9) + v10
-        v12 = _sqrt(v11)
-        v13 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v12
-        v14 = (((v5 - v7) - v9) - v10) / v12
-        v15 = _sqrt((v11 - (v14 * v14)))
-        v16 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v14 * v13)) / v15) / v15
+        v9 = ((I_c * v4) / v8) + (((m_c * (d * d)) * v4) / v8)
+        v10 = ((I_w + (m_w * v4)) + (v5 + v7)) + v9
+        v11 = _sqrt(v10)
+        v12 = (tau_r - ((((v3 * nu2) * v2) * v4) / v1)) / v11
+        v13 = ((v5 - v7) - v9) / v11
+        v14 = _sqrt((v10 - (v13 * v13)))
+        v15 = (((tau_l + ((((v3 * nu1) * v2) * v4) / v1)) - (v13 * v12)) / v14) / v14
         o0 = (0.5 * (v0 * (_cos(phi))))
         o1 = (0.5 * (v0 * (_sin(phi))))
-        o5 = ((v13 - (v14 * v16)) / v12)
-        return [o0, o1, v2, nu1, nu2, o5, v16]
+        o5 = ((v12 - (v13 * v15)) / v11)
+        return [o0, o1, v2, nu1, nu2, o5, v15]
 
     return statements
 
@@ -1066,8 +1064,8 @@ def _nu_c_statements(_k):
         v11 = 1.0 + (((K4 * K4) * (sigma * sigma)) * (v6 * v6))
         v12 = w_r * w_r
         v13 = (
-            (((w_r + (K3 * v9)) + (((K2 * v_r) * v6) * ((((_sin(v8)) * (_sin(v10))) / (_cos(v10))) +
-            (_cos(v8))))) + (((v5 * v_r) * (_sin(v0))) / v11)) + (((((2.0 * K4) * k_sigma) * ((v12 /
+            ((w_r + (K3 * v9)) + ((((K2 * v_r) * v6) * ((((_sin(v8)) * (_sin(v10))) / (_cos(v10))) +
+            (_cos(v8)))) + (((v5 * v_r) * (_sin(v0))) / v11))) + (((((2.0 * K4) * k_sigma) * ((v12 /
             ((omega_0 * omega_0) + v12)) - sigma)) * v6) / v11)
         )
         v14 = (
@@ -1196,7 +1194,7 @@ def _nu_c_dot_statements(_k):
         v41 = v39 / v40
         v42 = v41 - sigma
         v43 = (v38 * v42) / v35
-        v44 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v43
+        v44 = ((w_r + (K3 * v19)) + ((v21 * v28) + v36)) + v43
         v45 = v11 * v44
         v46 = K2 * v35
         v47 = (v45 * v19) / v46
@@ -1208,22 +1206,21 @@ def _nu_c_dot_statements(_k):
         v53 = 2.0 * v52
         v54 = (_cos(v18)) * (v49 + v53)
         v55 = (0.5 * v49) + v52
-        v56 = (
-            (w_r_dot + (K3 * v54)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 *
-            (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
-            (v22 * v53))))
+        v56 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
+        v57 = (
+            ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 * (((((v24 * (v27 * v53)) + (v22
+            * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) - (v22 * v53)))) + ((((v_r * ((v30
+            * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35) - ((v36 / v35) * v56))
         )
-        v57 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
         v58 = (2.0 * w_r) * w_r_dot
         v59 = (
-            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
-            - ((v36 / v35) * v57))) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50)) - (v42
-            * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v57))
+            ((w_r_dot + (K3 * v54)) + v57) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50))
+            - (v42 * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v56))
         )
         v60 = (
             (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * ((v2 - ((x_dot * v4) + (y_dot * v6)))
             + (v13 * phi_dot))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 * v50))
-            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
+            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v56)))
         )
         v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
         v62 = 1.0 + (((v37 * v7) * sigma) / v35)
@@ -1335,98 +1332,95 @@ def _dV1_dq_statements(_k):
         v15 = 3.0 * K2
         v16 = (v0 * v2) * v3
         v17 = y * y
-        v18 = (
-            ((((((((v0 - v1) + v6) - v8) + ((v9 * v10) * v12)) + (v8 * v13)) - (v6 * v13)) + ((((v14
-            * x) * v2) * v3) * v5)) + ((((v15 * x_r) * v2) * v3) * v7)) + ((v16 * v17) * v13)
+        v18 = y_r * y_r
+        v19 = (v1 * v2) * v3
+        v20 = (-2.0) * K2
+        v21 = v20 * x_r
+        v22 = v21 * y
+        v23 = (
+            ((((((v15 * x_r) * v2) * v3) * v7) + ((v16 * v17) * v13)) + (((v16 * v18) * v13) - ((v19
+            * v17) * v13))) + (((((((v14 * x_r) * v2) * v3) * v7) * v13) - ((v19 * v18) * v13)) +
+            ((((((v15 * x) * v2) * v3) * v5) * v13) + ((((v22 * y_r) * v2) * v3) * v13)))
         )
-        v19 = y_r * y_r
-        v20 = (v1 * v2) * v3
-        v21 = (
-            ((((v18 + ((v16 * v19) * v13)) - ((v20 * v17) * v13)) - ((v20 * v19) * v13)) + (((((v14
-            * x_r) * v2) * v3) * v7) * v13)) + (((((v15 * x) * v2) * v3) * v5) * v13)
+        v24 = ((v20 * y_r) * v2) * v3
+        v25 = 2.0 * K2
+        v26 = v25 * x
+        v27 = v26 * y
+        v28 = v25 * y
+        v29 = (v28 * v2) * v3
+        v30 = ((-4.0) * K2) * x
+        v31 = 4.0 * K2
+        v32 = (
+            (((((v24 * v7) * v11) * v10) + (((v24 * v5) * v11) * v10)) + (((((v27 * y_r) * v2) * v3)
+            * v13) + (((v29 * v7) * v11) * v10))) + (((((v29 * v5) * v11) * v10) + ((((((v30 * x_r)
+            * y) * v2) * v3) * v11) * v10)) + (((((((v31 * x) * x_r) * y_r) * v2) * v3) * v11) *
+            v10))
         )
-        v22 = (-2.0) * K2
-        v23 = v22 * x_r
-        v24 = v23 * y
-        v25 = ((v22 * y_r) * v2) * v3
-        v26 = 2.0 * K2
-        v27 = v26 * x
-        v28 = v27 * y
-        v29 = v26 * y
-        v30 = (v29 * v2) * v3
-        v31 = (
-            ((((v21 + ((((v24 * y_r) * v2) * v3) * v13)) + (((v25 * v7) * v11) * v10)) + (((v25 *
-            v5) * v11) * v10)) + ((((v28 * y_r) * v2) * v3) * v13)) + (((v30 * v7) * v11) * v10)
+        v33 = v4 * v7
+        v34 = v4 * v5
+        v35 = v26 * x_r
+        v36 = v20 * x
+        v37 = v36 * x_r
+        v38 = (
+            (((((v37 * v2) * v3) * v13) + ((((v28 * y_r) * v2) * v3) * v13)) + ((((((v36 * y_r) *
+            v2) * v3) * v11) * v10) + ((((v22 * v2) * v3) * v11) * v10))) + (((((v27 * v2) * v3) *
+            v11) * v10) + ((((((v25 * x_r) * y_r) * v2) * v3) * v11) * v10))
         )
-        v32 = ((-4.0) * K2) * x
-        v33 = 4.0 * K2
-        v34 = v4 * v7
-        v35 = v4 * v5
-        v36 = v27 * x_r
-        v37 = v22 * x
-        v38 = v37 * x_r
         v39 = (
-            (((((((v34 * v13) - ((K2 + v34) + v35)) + (v35 * v13)) - ((v4 * v17) * v13)) - ((v4 *
-            v19) * v13)) + ((v36 * v2) * v3)) + (((v38 * v2) * v3) * v13)) + ((((v29 * y_r) * v2) *
-            v3) * v13)
+            ((((v33 * v13) - v34) - (K2 + v33)) + (((v34 * v13) - ((v4 * v17) * v13)) + (((v35 * v2)
+            * v3) - ((v4 * v18) * v13)))) + v38
         )
-        v40 = (
-            (((v39 + (((((v37 * y_r) * v2) * v3) * v11) * v10)) + ((((v24 * v2) * v3) * v11) * v10))
-            + ((((v28 * v2) * v3) * v11) * v10)) + ((((((v26 * x_r) * y_r) * v2) * v3) * v11) * v10)
+        v40 = K2 * y_r
+        v41 = K2 * y
+        v42 = (2.0 * K4) * sigma
+        v43 = (v40 * v2) * v3
+        v44 = v43 * v7
+        v45 = v43 * v5
+        v46 = (v41 * v2) * v3
+        v47 = v46 * v7
+        v48 = v46 * v5
+        v49 = (
+            (((v47 * v13) - ((v4 * (y * v17)) * v13)) + ((v48 * v13) - (v44 * v13))) + (((((((v14 *
+            y) * v2) * v3) * v18) * v13) - (v45 * v13)) + ((((v37 * y_r) * v2) * v3) + (((v35 * y) *
+            v2) * v3)))
         )
-        v41 = K2 * y_r
-        v42 = K2 * y
-        v43 = (2.0 * K4) * sigma
-        v44 = (v41 * v2) * v3
-        v45 = v44 * v7
-        v46 = v44 * v5
-        v47 = (v42 * v2) * v3
-        v48 = v47 * v7
-        v49 = v47 * v5
-        v50 = (
-            ((((((((((v41 - v42) + ((v43 * v11) * v12)) + v45) + v46) + ((v4 * (y_r * v19)) * v13))
-            - v48) - v49) - ((v4 * (y * v17)) * v13)) + (v48 * v13)) + (v49 * v13)) - (v45 * v13)
+        v50 = (v21 * v2) * v3
+        v51 = (v26 * v2) * v3
+        v52 = (
+            (((((((v15 * y_r) * v2) * v3) * v17) * v13) + ((((v37 * y) * v2) * v3) * v13)) + ((((v50
+            * v17) * v11) * v10) + (((v50 * v18) * v11) * v10))) + ((((((v35 * y_r) * v2) * v3) *
+            v13) + (((v51 * v17) * v11) * v10)) + ((((v51 * v18) * v11) * v10) + ((((((v30 * y) *
+            y_r) * v2) * v3) * v11) * v10)))
         )
-        v51 = (
-            ((((v50 - (v46 * v13)) + (((((v14 * y) * v2) * v3) * v19) * v13)) + (((v38 * y_r) * v2)
-            * v3)) + (((v36 * y) * v2) * v3)) + (((((v15 * y_r) * v2) * v3) * v17) * v13)
+        v53 = (
+            ((((v40 - v41) + (((v42 * v11) * v12) + v44)) + ((v45 + ((v4 * (y_r * v18)) * v13)) -
+            (v47 + v48))) + v49) + (v52 + (((((((v31 * x_r) * y) * y_r) * v2) * v3) * v11) * v10))
         )
-        v52 = (v23 * v2) * v3
-        v53 = (v27 * v2) * v3
-        v54 = (
-            ((((v51 + ((((v38 * y) * v2) * v3) * v13)) + (((v52 * v17) * v11) * v10)) + (((v52 *
-            v19) * v11) * v10)) + ((((v36 * y_r) * v2) * v3) * v13)) + (((v53 * v17) * v11) * v10)
+        v54 = v2 * v3
+        v55 = v54 * v7
+        v56 = v54 * v5
+        v57 = (
+            (((v55 * v12) + (v56 * v12)) + ((((v54 * v17) * v13) * v12) + (((v54 * v18) * v13) *
+            v12))) + (((((v9 * x) * v11) * v12) + (((v9 * y) * v10) * v12)) - (((v55 * v13) * v12) +
+            ((v56 * v13) * v12)))
         )
-        v55 = v2 * v3
-        v56 = v55 * v7
-        v57 = v55 * v5
-        v58 = (
-            ((((((v56 * v12) + (v57 * v12)) + (((v55 * v17) * v13) * v12)) + (((v55 * v19) * v13) *
-            v12)) - ((v56 * v13) * v12)) - ((v57 * v13) * v12)) + (((v9 * x) * v11) * v12)
-        )
-        v59 = (-2.0) * x
+        v58 = (-2.0) * x
+        v59 = 2.0 * x
         v60 = (
-            ((((v58 + (((v9 * y) * v10) * v12)) + ((((v59 * x_r) * v2) * v3) * v12)) + (((v43 * x_r)
-            * v11) * v12)) + (((v43 * y_r) * v10) * v12)) + (((((((-2.0) * y) * y_r) * v2) * v3) *
-            v13) * v12)
+            ((((((v59 * x_r) * v2) * v3) * v13) * v12) + ((((((v58 * y) * v2) * v3) * v11) * v10) *
+            v12)) + (((((((((-2.0) * x_r) * y_r) * v2) * v3) * v11) * v10) * v12) + ((((((v59 * y_r)
+            * v2) * v3) * v11) * v10) * v12))
         )
-        v61 = 2.0 * x
-        v62 = (
-            ((v60 + (((((v61 * x_r) * v2) * v3) * v13) * v12)) + ((((((v59 * y) * v2) * v3) * v11) *
-            v10) * v12)) + ((((((((-2.0) * x_r) * y_r) * v2) * v3) * v11) * v10) * v12)
+        v61 = (
+            v57 + (((((((v58 * x_r) * v2) * v3) * v12) + (((v42 * x_r) * v11) * v12)) + ((((v42 *
+            y_r) * v10) * v12) + (((((((-2.0) * y) * y_r) * v2) * v3) * v13) * v12))) + v60)
         )
         o0 = (
-            (((v31 + (((v30 * v5) * v11) * v10)) + ((((((v32 * x_r) * y) * v2) * v3) * v11) * v10))
-            + (((((((v33 * x) * x_r) * y_r) * v2) * v3) * v11) * v10)) / v40
+            (((((v0 - v1) + (v6 - v8)) + ((((v9 * v10) * v12) + (v8 * v13)) + (((((v14 * x) * v2) *
+            v3) * v5) - (v6 * v13)))) + v23) + v32) / v39
         )
-        o1 = (
-            (((v54 + (((v53 * v19) * v11) * v10)) + ((((((v32 * y) * y_r) * v2) * v3) * v11) * v10))
-            + (((((((v33 * x_r) * y) * y_r) * v2) * v3) * v11) * v10)) / v40
-        )
-        o2 = (
-            (((v62 + ((((((v61 * y_r) * v2) * v3) * v11) * v10) * v12)) + (((((((2.0 * x_r) * y) *
-            v2) * v3) * v11) * v10) * v12)) + v12) / v40
-        )
+        o1 = (v53 / v39)
+        o2 = ((v61 + ((((((((2.0 * x_r) * y) * v2) * v3) * v11) * v10) * v12) + v12)) / v39)
         return [o0, o1, o2, 0.0, 0.0]
 
     return statements
@@ -1507,8 +1501,8 @@ def _a_hat_dot_statements(_k):
         v13 = 2.0 * K4
         v14 = w_r * w_r
         v15 = (
-            (((w_r + (K3 * v10)) + (((K2 * v_r) * v7) * ((((_sin(v9)) * (_sin(v11))) / (_cos(v11)))
-            + (_cos(v9))))) + (((v6 * v_r) * (_sin(v5))) / v12)) + ((((v13 * k_sigma) * ((v14 /
+            ((w_r + (K3 * v10)) + ((((K2 * v_r) * v7) * ((((_sin(v9)) * (_sin(v11))) / (_cos(v11)))
+            + (_cos(v9)))) + (((v6 * v_r) * (_sin(v5))) / v12))) + ((((v13 * k_sigma) * ((v14 /
             ((omega_0 * omega_0) + v14)) - sigma)) * v7) / v12)
         )
         v16 = 1.0 + (((v13 * sigma) * v4) / v12)
@@ -1645,7 +1639,7 @@ def _tau_statements(_k):
         v41 = v39 / v40
         v42 = v41 - sigma
         v43 = (v38 * v42) / v35
-        v44 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v43
+        v44 = ((w_r + (K3 * v19)) + ((v21 * v28) + v36)) + v43
         v45 = v11 * v44
         v46 = K2 * v35
         v47 = (v45 * v19) / v46
@@ -1657,22 +1651,21 @@ def _tau_statements(_k):
         v53 = 2.0 * v52
         v54 = (_cos(v18)) * (v49 + v53)
         v55 = (0.5 * v49) + v52
-        v56 = (
-            (w_r_dot + (K3 * v54)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 *
-            (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
-            (v22 * v53))))
+        v56 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
+        v57 = (
+            ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 * (((((v24 * (v27 * v53)) + (v22
+            * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) - (v22 * v53)))) + ((((v_r * ((v30
+            * v50) - (sigma * (v10 * (v6 * v49))))) + (v31 * v_r_dot)) / v35) - ((v36 / v35) * v56))
         )
-        v57 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
         v58 = (2.0 * w_r) * w_r_dot
         v59 = (
-            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v6 * v49))))) + (v31 * v_r_dot)) / v35)
-            - ((v36 / v35) * v57))) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50)) - (v42
-            * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v57))
+            ((w_r_dot + (K3 * v54)) + v57) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50))
+            - (v42 * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v56))
         )
         v60 = (
             (((v_r * (v29 * v49)) + (v6 * v_r_dot)) + (((K1 * ((v7 - ((x_dot * v1) + (y_dot * v3)))
             + (v13 * phi_dot))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 * v50))
-            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
+            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v56)))
         )
         v61 = (v48 * ((v4 * gamma1) * v48)) + (a1_hat * v60)
         v62 = (v37 * v4) * sigma
@@ -1691,14 +1684,14 @@ def _tau_statements(_k):
         v71 = v69 + v70
         v72 = v69 - v70
         v73 = (
-            ((((((v4 * theta11_hat) + (v67 * p1_hat)) + (v68 * p2_hat)) - (k_d * (nu1 - v71))) +
-            ((v72 * p3_hat) * phi_dot)) + ((theta12_hat * v19) / K2)) + (((v62 * theta12_hat) * v19)
-            / v46)
+            (((v4 * theta11_hat) + (v67 * p1_hat)) + ((v68 * p2_hat) - (k_d * (nu1 - v71)))) +
+            ((((v72 * p3_hat) * phi_dot) + ((theta12_hat * v19) / K2)) + (((v62 * theta12_hat) *
+            v19) / v46))
         )
         v74 = (
-            ((((((v4 * theta21_hat) + (v67 * p2_hat)) + (v68 * p1_hat)) - (k_d * (nu2 - v72))) -
-            ((v71 * p3_hat) * phi_dot)) - ((theta22_hat * v19) / K2)) + (((((v10 * v4) * sigma) *
-            theta22_hat) * v19) / v46)
+            (((v4 * theta21_hat) + (v67 * p2_hat)) + ((v68 * p1_hat) - (k_d * (nu2 - v72)))) +
+            ((((((v10 * v4) * sigma) * theta22_hat) * v19) / v46) - (((v71 * p3_hat) * phi_dot) +
+            ((theta22_hat * v19) / K2)))
         )
         return [v73, v74]
 
@@ -1805,8 +1798,8 @@ def _theta_hat_dot_statements(_k):
         v15 = 2.0 * K4
         v16 = w_r * w_r
         v17 = (
-            (((w_r + (K3 * v12)) + (((K2 * v9) * v_r) * ((((_sin(v11)) * (_sin(v13))) / (_cos(v13)))
-            + (_cos(v11))))) + ((((v7 * (_sin(v6))) * sigma) * v_r) / v14)) + ((((v15 * v9) *
+            ((w_r + (K3 * v12)) + ((((K2 * v9) * v_r) * ((((_sin(v11)) * (_sin(v13))) / (_cos(v13)))
+            + (_cos(v11)))) + ((((v7 * (_sin(v6))) * sigma) * v_r) / v14))) + ((((v15 * v9) *
             k_sigma) * ((v16 / ((omega_0 * omega_0) + v16)) - sigma)) / v14)
         )
         v18 = (
@@ -1947,7 +1940,7 @@ def _p_hat_dot_statements(_k):
         v41 = v39 / v40
         v42 = v41 - sigma
         v43 = (v38 * v42) / v35
-        v44 = (((w_r + (K3 * v19)) + (v21 * v28)) + v36) + v43
+        v44 = ((w_r + (K3 * v19)) + ((v21 * v28) + v36)) + v43
         v45 = v11 * v44
         v46 = K2 * v35
         v47 = (v45 * v19) / v46
@@ -1959,22 +1952,21 @@ def _p_hat_dot_statements(_k):
         v53 = 2.0 * v52
         v54 = (_cos(v18)) * (v49 + v53)
         v55 = (0.5 * v49) + v52
-        v56 = (
-            (w_r_dot + (K3 * v54)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 *
-            (((((v24 * (v27 * v53)) + (v22 * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) -
-            (v22 * v53))))
+        v56 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
+        v57 = (
+            ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v51)))) + (v21 * (((((v24 * (v27 * v53)) + (v22
+            * (v25 * v55))) / v25) + ((v26 / v25) * (v24 * v55))) - (v22 * v53)))) + ((((v_r * ((v30
+            * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35) - ((v36 / v35) * v56))
         )
-        v57 = (v33 * ((2.0 * sigma) * v50)) - (v34 * (v32 * ((2.0 * v13) * v51)))
         v58 = (2.0 * w_r) * w_r_dot
         v59 = (
-            (v56 + ((((v_r * ((v30 * v50) - (sigma * (v10 * (v1 * v49))))) + (v31 * v_r_dot)) / v35)
-            - ((v36 / v35) * v57))) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50)) - (v42
-            * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v57))
+            ((w_r_dot + (K3 * v54)) + v57) + ((((v38 * (((v58 / v40) - ((v41 / v40) * v58)) - v50))
+            - (v42 * (k_sigma * (v37 * v51)))) / v35) - ((v43 / v35) * v56))
         )
         v60 = (
             (((v_r * (v29 * v49)) + (v1 * v_r_dot)) + (((K1 * ((v2 - ((x_dot * v4) + (y_dot * v6)))
             + (v13 * phi_dot))) / v8) - ((v9 / v8) * (K5 * v50)))) + ((((v19 * ((v44 * (v10 * v50))
-            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v57)))
+            + (v11 * v59))) + (v45 * v54)) / v46) - ((v47 / v46) * (K2 * v56)))
         )
         v61 = (v48 * ((v7 * gamma1) * v48)) + (a1_hat * v60)
         v62 = 1.0 + (((v37 * v7) * sigma) / v35)
@@ -2282,8 +2274,8 @@ def _V1_statements(_k):
         v6 = (a1_hat - (1.0 / r))
         v7 = (a2_hat - (b / r))
         v8 = (
-            ((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - (_cos(((phi_r - phi) + (2.0 *
-            (_atan(((K4 * sigma) * v5)))))))) / K2)) + ((r * (v6 * v6)) / (2.0 * gamma1))) + ((r *
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - (_cos(((phi_r - phi) + (2.0 *
+            (_atan(((K4 * sigma) * v5)))))))) / K2) + ((r * (v6 * v6)) / (2.0 * gamma1)))) + ((r *
             (v7 * v7)) / ((2.0 * b) * gamma2))
         )
         return [v8]
@@ -2401,7 +2393,7 @@ projection_bounds.lists = _projection_bounds_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (24 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (25 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
@@ -2420,11 +2412,14 @@ def _closed_loop_rhs_pre_statements(_k):
         v8 = b * b
         v9 = (I_m * v4) / (2.0 * v8)
         v10 = 4.0 * v8
-        v11 = (I_c * v4) / v10
-        v12 = ((m_c * (d * d)) * v4) / v10
-        v13 = ((((I_w + (m_w * v4)) + v7) + v9) + v11) + v12
-        v14 = _sqrt(v13)
-        v15 = (((v7 - v9) - v11) - v12) / v14
+        v11 = ((I_c * v4) / v10) + (((m_c * (d * d)) * v4) / v10)
+        v12 = ((I_w + (m_w * v4)) + (v7 + v9)) + v11
+        v13 = _sqrt(v12)
+        v14 = ((v7 - v9) - v11) / v13
+        v15 = _sqrt((v12 - (v14 * v14)))
+        v16 = ((v14 / v13) / v15) / v15
+        v17 = (1.0 / v15)
+        v18 = v17 * v17
         o0 = (0.5 * r)
         o1 = (r / v0)
         o2 = (K4 * K4)
@@ -2441,11 +2436,12 @@ def _closed_loop_rhs_pre_statements(_k):
         o17 = (-lambda_)
         o18 = (-v6)
         o20 = (-gamma)
-        o22 = (1.0 / v14)
-        o23 = (1.0 / (_sqrt((v13 - (v15 * v15)))))
+        o21 = (((1.0 / v13) + (v14 * v16)) / v13)
+        o22 = (-((v14 * v18) / v13))
+        o23 = (-v16)
         return [
             o0, o1, o2, v1, o4, o5, o6, v2, o8, o9, o10, o11, v3, o13, o14, o15, v5, o17, o18, v6,
-            o20, v15, o22, o23
+            o20, o21, o22, o23, v18
         ]
 
     return statements
@@ -2469,7 +2465,7 @@ def _closed_loop_rhs_core_statements(_k):
         ) = params
         (
             h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16, h17, h18,
-            h19, h20, h21, h22, h23
+            h19, h20, h21, h22, h23, h24
         ) = pre
         v0 = h0 * (nu1 + nu2)
         v1 = _cos(phi)
@@ -2515,7 +2511,7 @@ def _closed_loop_rhs_core_statements(_k):
         v41 = h3 * v40
         v42 = v41 * sigma
         v43 = (v42 * v_r) / v38
-        v44 = (((w_r + (K3 * v21)) + (v23 * v30)) + v39) + v43
+        v44 = ((w_r + (K3 * v21)) + ((v23 * v30) + v39)) + v43
         v45 = v13 * v44
         v46 = (v45 * v21) / v38
         v47 = (v10 + v12) + v46
@@ -2531,22 +2527,22 @@ def _closed_loop_rhs_core_statements(_k):
         v57 = 2.0 * v56
         v58 = (_cos(v20)) * (v53 + v57)
         v59 = (0.5 * v53) + v56
-        v60 = (
-            (w_r_dot + (K3 * v58)) + ((v30 * ((v22 * v_r_dot) - (v_r * (K2 * v55)))) + (v23 *
-            (((((v26 * (v29 * v57)) + (v24 * (v27 * v59))) / v27) + ((v28 / v27) * (v26 * v59))) -
-            (v24 * v57))))
+        v60 = (2.0 * w_r) * w_r_dot
+        v61 = (v36 * ((2.0 * sigma) * v54)) - (v37 * (h2 * ((2.0 * v15) * v55)))
+        v62 = (
+            ((v30 * ((v22 * v_r_dot) - (v_r * (K2 * v55)))) + (v23 * (((((v26 * (v29 * v57)) + (v24
+            * (v27 * v59))) / v27) + ((v28 / v27) * (v26 * v59))) - (v24 * v57)))) + ((((v31 *
+            (((v60 / v33) - ((v34 / v33) * v60)) - v54)) - (v35 * (h5 * v55))) / v38) - ((v39 / v38)
+            * v61))
         )
-        v61 = (2.0 * w_r) * w_r_dot
-        v62 = (v36 * ((2.0 * sigma) * v54)) - (v37 * (h2 * ((2.0 * v15) * v55)))
         v63 = (
-            (v60 + ((((v31 * (((v61 / v33) - ((v34 / v33) * v61)) - v54)) - (v35 * (h5 * v55))) /
-            v38) - ((v39 / v38) * v62))) + ((((v_r * ((v41 * v54) - (sigma * (h3 * (v9 * v53))))) +
-            (v42 * v_r_dot)) / v38) - ((v43 / v38) * v62))
+            ((w_r_dot + (K3 * v58)) + v62) + ((((v_r * ((v41 * v54) - (sigma * (h3 * (v9 * v53)))))
+            + (v42 * v_r_dot)) / v38) - ((v43 / v38) * v61))
         )
         v64 = (
             (((v_r * (v40 * v53)) + (v9 * v_r_dot)) + (((K1 * ((v10 - v0) + (v15 * v3))) / v11) -
             ((v12 / v11) * (K5 * v54)))) + ((((v21 * ((v44 * (h6 * v54)) + (v13 * v63))) + (v45 *
-            v58)) / v38) - ((v46 / v38) * v62))
+            v58)) / v38) - ((v46 / v38) * v61))
         )
         v65 = (v47 * v52) + (a1_hat * v64)
         v66 = 1.0 + (((v6 * h7) * sigma) / v38)
@@ -2560,24 +2556,25 @@ def _closed_loop_rhs_core_statements(_k):
         v71 = v65 - v69
         v72 = v48 - v49
         v73 = (
-            ((((((v6 * theta11_hat) + (h11 * v51)) + (v70 * p1_hat)) + (v71 * p2_hat)) + ((h12 *
-            theta12_hat) * v21)) + ((v72 * p3_hat) * v3)) + (((((v6 * h13) * sigma) * theta12_hat) *
-            v21) / v38)
+            (((v6 * theta11_hat) + (h11 * v51)) + ((v70 * p1_hat) + (v71 * p2_hat))) + ((((h12 *
+            theta12_hat) * v21) + ((v72 * p3_hat) * v3)) + (((((v6 * h13) * sigma) * theta12_hat) *
+            v21) / v38))
         )
-        v74 = (v73 + ((h15 * nu2) * v3)) * h22
+        v74 = v73 + ((h15 * nu2) * v3)
         v75 = nu2 - v72
         v76 = (
-            ((((((v6 * theta21_hat) + (h11 * v75)) + (v70 * p2_hat)) + (v71 * p1_hat)) + ((h14 *
-            theta22_hat) * v21)) - ((v50 * p3_hat) * v3)) + (((((v6 * h6) * sigma) * theta22_hat) *
-            v21) / v38)
+            (((v6 * theta21_hat) + (h11 * v75)) + ((v70 * p2_hat) + (v71 * p1_hat))) + ((((h14 *
+            theta22_hat) * v21) - ((v50 * p3_hat) * v3)) + (((((v6 * h6) * sigma) * theta22_hat) *
+            v21) / v38))
         )
-        v77 = (((v76 + ((h16 * nu1) * v3)) - (h21 * v74)) * h23) * h23
+        v77 = v76 + ((h16 * nu1) * v3)
         v78 = v6 * h17
         v79 = h20 * v70
         v80 = h20 * v71
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((v74 - (h21 * v77)) * h22)
+        o5 = ((h21 * v74) + (h22 * v77))
+        o6 = ((h23 * v74) + (h24 * v77))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
         o13 = (v78 * v51)
@@ -2588,7 +2585,7 @@ def _closed_loop_rhs_core_statements(_k):
         o18 = ((v79 * v75) + (v80 * v51))
         o19 = ((((h20 * v72) * v3) * v51) + (((gamma * v50) * v3) * v75))
         return [
-            o0, o1, v3, nu1, nu2, o5, v77, o7, o8, w_r, v54, v52, v68, o13, o14, o15, o16, o17, o18,
+            o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, v54, v52, v68, o13, o14, o15, o16, o17, o18,
             o19
         ]
 
@@ -2732,7 +2729,7 @@ def _closed_loop_outputs_statements(_k):
         v42 = v40 / v41
         v43 = v42 - sigma
         v44 = (v39 * v43) / v36
-        v45 = (((w_r + (K3 * v19)) + (v21 * v28)) + v37) + v44
+        v45 = ((w_r + (K3 * v19)) + ((v21 * v28) + v37)) + v44
         v46 = v13 * v45
         v47 = K2 * v36
         v48 = (v46 * v19) / v47
@@ -2750,22 +2747,21 @@ def _closed_loop_outputs_statements(_k):
         v60 = 2.0 * v59
         v61 = (_cos(v18)) * (v56 + v60)
         v62 = (0.5 * v56) + v59
-        v63 = (
-            (w_r_dot + (K3 * v61)) + ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v58)))) + (v21 *
-            (((((v24 * (v27 * v60)) + (v22 * (v25 * v62))) / v25) + ((v26 / v25) * (v24 * v62))) -
-            (v22 * v60))))
+        v63 = (v34 * ((2.0 * sigma) * v57)) - (v35 * (v32 * ((2.0 * v5) * v58)))
+        v64 = (
+            ((v28 * ((v20 * v_r_dot) - (v_r * (K2 * v58)))) + (v21 * (((((v24 * (v27 * v60)) + (v22
+            * (v25 * v62))) / v25) + ((v26 / v25) * (v24 * v62))) - (v22 * v60)))) + ((((v_r * ((v30
+            * v57) - (sigma * (v12 * (v8 * v56))))) + (v31 * v_r_dot)) / v36) - ((v37 / v36) * v63))
         )
-        v64 = (v34 * ((2.0 * sigma) * v57)) - (v35 * (v32 * ((2.0 * v5) * v58)))
         v65 = (2.0 * w_r) * w_r_dot
         v66 = (
-            (v63 + ((((v_r * ((v30 * v57) - (sigma * (v12 * (v8 * v56))))) + (v31 * v_r_dot)) / v36)
-            - ((v37 / v36) * v64))) + ((((v39 * (((v65 / v41) - ((v42 / v41) * v65)) - v57)) - (v43
-            * (k_sigma * (v38 * v58)))) / v36) - ((v44 / v36) * v64))
+            ((w_r_dot + (K3 * v61)) + v64) + ((((v39 * (((v65 / v41) - ((v42 / v41) * v65)) - v57))
+            - (v43 * (k_sigma * (v38 * v58)))) / v36) - ((v44 / v36) * v63))
         )
         v67 = (
             (((v_r * (v29 * v56)) + (v8 * v_r_dot)) + (((K1 * ((v9 - (0.5 * (r * (nu1 + nu2)))) +
             (v5 * v55))) / v10) - ((v11 / v10) * (K5 * v57)))) + ((((v19 * ((v45 * (v12 * v57)) +
-            (v13 * v66))) + (v46 * v61)) / v47) - ((v48 / v47) * (K2 * v64)))
+            (v13 * v66))) + (v46 * v61)) / v47) - ((v48 / v47) * (K2 * v63)))
         )
         v68 = (v49 * ((v4 * gamma1) * v49)) + (a1_hat * v67)
         v69 = (v38 * v4) * sigma
@@ -2781,14 +2777,14 @@ def _closed_loop_outputs_statements(_k):
         v75 = v68 - v73
         v76 = nu1 - v52
         v77 = (
-            ((((((v4 * theta11_hat) + (v74 * p1_hat)) + (v75 * p2_hat)) - (k_d * v76)) + ((v53 *
-            p3_hat) * v55)) + ((theta12_hat * v19) / K2)) + (((v69 * theta12_hat) * v19) / v47)
+            (((v4 * theta11_hat) + (v74 * p1_hat)) + ((v75 * p2_hat) - (k_d * v76))) + ((((v53 *
+            p3_hat) * v55) + ((theta12_hat * v19) / K2)) + (((v69 * theta12_hat) * v19) / v47))
         )
         v78 = nu2 - v53
         v79 = (
-            ((((((v4 * theta21_hat) + (v74 * p2_hat)) + (v75 * p1_hat)) - (k_d * v78)) - ((v52 *
-            p3_hat) * v55)) - ((theta22_hat * v19) / K2)) + (((((v12 * v4) * sigma) * theta22_hat) *
-            v19) / v47)
+            (((v4 * theta21_hat) + (v74 * p2_hat)) + ((v75 * p1_hat) - (k_d * v78))) + ((((((v12 *
+            v4) * sigma) * theta22_hat) * v19) / v47) - (((v52 * p3_hat) * v55) + ((theta22_hat *
+            v19) / K2)))
         )
         v80 = r * r
         v81 = I_c * v80
@@ -2798,14 +2794,14 @@ def _closed_loop_outputs_statements(_k):
         v85 = v84 * v80
         v86 = 4.0 * v82
         v87 = (
-            p1_hat - ((((((v81 + ((2.0 * I_m) * v80)) + ((4.0 * I_w) * v82)) + (v83 * v80)) + v85) +
-            (((4.0 * m_w) * v82) * v80)) / v86)
+            p1_hat - ((((v81 + ((2.0 * I_m) * v80)) + (((4.0 * I_w) * v82) + (v83 * v80))) + (v85 +
+            (((4.0 * m_w) * v82) * v80))) / v86)
         )
-        v88 = (p2_hat - ((v80 * (((((-2.0) * I_m) - I_c) + v83) - v84)) / v86))
+        v88 = (p2_hat - ((v80 * ((((-2.0) * I_m) - I_c) + (v83 - v84))) / v86))
         v89 = (p3_hat - (((d * m_c) * v80) / v54))
         v90 = (
-            (((0.5 * (v4 * v4)) + (0.5 * v33)) + ((1.0 - (_cos((v6 + (2.0 * (_atan(((K4 * sigma) *
-            v5)))))))) / K2)) + ((((v87 * v87) + (v88 * v88)) + (v89 * v89)) / (2.0 * gamma))
+            ((0.5 * (v4 * v4)) + (0.5 * v33)) + (((1.0 - (_cos((v6 + (2.0 * (_atan(((K4 * sigma) *
+            v5)))))))) / K2) + ((((v87 * v87) + (v88 * v88)) + (v89 * v89)) / (2.0 * gamma)))
         )
         v91 = 0.5 * r
         v92 = (theta11_hat - v91)
@@ -2815,20 +2811,17 @@ def _closed_loop_outputs_statements(_k):
         v96 = (theta22_hat - v93)
         v97 = 0.25 * (m_c * v80)
         v98 = (I_m * v80) / (2.0 * v82)
-        v99 = v81 / v86
-        v100 = v85 / v86
-        v101 = ((((I_w + (m_w * v80)) + v97) + v98) + v99) + v100
-        v102 = ((v97 - v98) - v99) - v100
+        v99 = (v81 / v86) + (v85 / v86)
+        v100 = ((I_w + (m_w * v80)) + (v97 + v98)) + v99
+        v101 = (v97 - v98) - v99
+        v102 = (a1_hat - (1.0 / r))
         v103 = (
-            ((v90 + (((((v92 * v92) + (v94 * v94)) + (v95 * v95)) + (v96 * v96)) / (2.0 * lambda_)))
-            + (0.5 * (v76 * ((v76 * v101) + (v78 * v102))))) + (0.5 * (v78 * ((v76 * v102) + (v78 *
-            v101))))
+            (((((v92 * v92) + (v94 * v94)) + ((v95 * v95) + (v96 * v96))) / (2.0 * lambda_)) + (0.5
+            * (v76 * ((v76 * v100) + (v78 * v101))))) + ((0.5 * (v78 * ((v76 * v101) + (v78 *
+            v100)))) + ((r * (v102 * v102)) / (2.0 * gamma1)))
         )
-        v104 = (a1_hat - (1.0 / r))
-        v105 = (a2_hat - (b / r))
-        o7 = (
-            (v103 + ((r * (v104 * v104)) / (2.0 * gamma1))) + ((r * (v105 * v105)) / (v54 * gamma2))
-        )
+        v104 = (a2_hat - (b / r))
+        o7 = ((v90 + v103) + ((r * (v104 * v104)) / (v54 * gamma2)))
         return [v4, v5, v6, v52, v53, v77, v79, o7]
 
     return statements
@@ -2915,15 +2908,15 @@ def _V2_statements(_k):
         v13 = v12 * v8
         v14 = 4.0 * v10
         v15 = (
-            p1_hat - ((((((v9 + ((2.0 * I_m) * v8)) + ((4.0 * I_w) * v10)) + (v11 * v8)) + v13) +
-            (((4.0 * m_w) * v10) * v8)) / v14)
+            p1_hat - ((((v9 + ((2.0 * I_m) * v8)) + (((4.0 * I_w) * v10) + (v11 * v8))) + (v13 +
+            (((4.0 * m_w) * v10) * v8))) / v14)
         )
-        v16 = (p2_hat - ((v8 * (((((-2.0) * I_m) - I_c) + v11) - v12)) / v14))
+        v16 = (p2_hat - ((v8 * ((((-2.0) * I_m) - I_c) + (v11 - v12))) / v14))
         v17 = 2.0 * b
         v18 = (p3_hat - (((d * m_c) * v8) / v17))
         v19 = (
-            (((0.5 * (v4 * v4)) + (0.5 * v6)) + ((1.0 - (_cos((v7 + (2.0 * (_atan(((K4 * sigma) *
-            v5)))))))) / K2)) + ((((v15 * v15) + (v16 * v16)) + (v18 * v18)) / (2.0 * gamma))
+            ((0.5 * (v4 * v4)) + (0.5 * v6)) + (((1.0 - (_cos((v7 + (2.0 * (_atan(((K4 * sigma) *
+            v5)))))))) / K2) + ((((v15 * v15) + (v16 * v16)) + (v18 * v18)) / (2.0 * gamma)))
         )
         v20 = 0.5 * r
         v21 = (theta11_hat - v20)
@@ -2940,8 +2933,8 @@ def _V2_statements(_k):
         v32 = 1.0 + (((K4 * K4) * v6) * (sigma * sigma))
         v33 = w_r * w_r
         v34 = (
-            (((w_r + (K3 * v30)) + (((K2 * v5) * v_r) * ((((_sin(v29)) * (_sin(v31))) / (_cos(v31)))
-            + (_cos(v29))))) + ((((v27 * (_sin(v26))) * sigma) * v_r) / v32)) + (((((2.0 * K4) * v5)
+            ((w_r + (K3 * v30)) + ((((K2 * v5) * v_r) * ((((_sin(v29)) * (_sin(v31))) / (_cos(v31)))
+            + (_cos(v29)))) + ((((v27 * (_sin(v26))) * sigma) * v_r) / v32))) + (((((2.0 * K4) * v5)
             * k_sigma) * ((v33 / ((omega_0 * omega_0) + v33)) - sigma)) / v32)
         )
         v35 = (
@@ -2952,19 +2945,18 @@ def _V2_statements(_k):
         v37 = nu1 - (v35 + v36)
         v38 = 0.25 * (m_c * v8)
         v39 = (I_m * v8) / (2.0 * v10)
-        v40 = v9 / v14
-        v41 = v13 / v14
-        v42 = ((((I_w + (m_w * v8)) + v38) + v39) + v40) + v41
-        v43 = nu2 - (v35 - v36)
-        v44 = ((v38 - v39) - v40) - v41
+        v40 = (v9 / v14) + (v13 / v14)
+        v41 = ((I_w + (m_w * v8)) + (v38 + v39)) + v40
+        v42 = nu2 - (v35 - v36)
+        v43 = (v38 - v39) - v40
+        v44 = (a1_hat - (1.0 / r))
         v45 = (
-            ((v19 + (((((v21 * v21) + (v23 * v23)) + (v24 * v24)) + (v25 * v25)) / (2.0 * lambda_)))
-            + (0.5 * (v37 * ((v37 * v42) + (v43 * v44))))) + (0.5 * (v43 * ((v37 * v44) + (v43 *
-            v42))))
+            (((((v21 * v21) + (v23 * v23)) + ((v24 * v24) + (v25 * v25))) / (2.0 * lambda_)) + (0.5
+            * (v37 * ((v37 * v41) + (v42 * v43))))) + ((0.5 * (v42 * ((v37 * v43) + (v42 * v41)))) +
+            ((r * (v44 * v44)) / (2.0 * gamma1)))
         )
-        v46 = (a1_hat - (1.0 / r))
-        v47 = (a2_hat - (b / r))
-        o0 = ((v45 + ((r * (v46 * v46)) / (2.0 * gamma1))) + ((r * (v47 * v47)) / (v17 * gamma2)))
+        v46 = (a2_hat - (b / r))
+        o0 = ((v19 + v45) + ((r * (v46 * v46)) / (v17 * gamma2)))
         return [o0]
 
     return statements

@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 4bf1092e3b2f78b5
+Model inputs digest: 2de90a3215019c99
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "4bf1092e3b2f78b5"
+DIGEST = "2de90a3215019c99"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "c34ee40f8f94107b"
+CONTENTS = "7b095daa3e391797"
 
 ROBOT_NAME = "unicycle"
 
@@ -1798,18 +1798,20 @@ V1.lists = _V1_lists
 
 
 def _closed_loop_rhs_pre_statements(_k):
-    """The parameter-only part of closed_loop_rhs (7 values, see nhcodegen/codegen/hoist.py)."""
+    """The parameter-only part of closed_loop_rhs (8 values, see nhcodegen/codegen/hoist.py)."""
     _sqrt = _k['sqrt']
 
     def statements(params):
         m, I, _, K2, K3, k_d, gamma, _ = params
+        v0 = (1.0 / (_sqrt(m)))
+        v1 = (1.0 / (_sqrt(I)))
         o0 = (-K3)
         o1 = (-k_d)
         o2 = (-(1.0 / K2))
         o3 = (-gamma)
-        o5 = (1.0 / (_sqrt(m)))
-        o6 = (1.0 / (_sqrt(I)))
-        return [o0, o1, o2, o3, 0.0, o5, o6]
+        o4 = (v0 * v0)
+        o7 = (v1 * v1)
+        return [o0, o1, o2, o3, o4, 0.0, 0.0, o7]
 
     return statements
 
@@ -1823,7 +1825,7 @@ def _closed_loop_rhs_core_statements(_k):
         x_, y, phi, v, w, x_r, y_r, phi_r, p1_hat, p2_hat = x
         v_r, w_r, v_r_dot, w_r_dot = ref
         _, _, K1, K2, _, _, _, _ = params
-        h0, h1, h2, h3, h4, h5, h6 = pre
+        h0, h1, h2, h3, h4, h5, h6, h7 = pre
         v0 = _cos(phi)
         v1 = _sin(phi)
         v2 = x_r - x_
@@ -1838,22 +1840,23 @@ def _closed_loop_rhs_core_statements(_k):
         v11 = (v5 * v1) - (v0 * v6)
         v12 = w_r - w
         v13 = (K1 * ((v8 - v) + (v10 * w))) + ((v_r * (v11 * v12)) + (v7 * v_r_dot))
-        v14 = ((v4 + (h1 * v9)) + (p1_hat * v13)) * h5
+        v14 = (v4 + (h1 * v9)) + (p1_hat * v13)
         v15 = K2 * v10
         v16 = w - ((w_r + (h0 * v11)) + (v15 * v_r))
         v17 = (
             (w_r_dot - (h0 * (v7 * v12))) + ((v15 * v_r_dot) - (v_r * (K2 * ((v4 * w) + (v11 *
             v_r)))))
         )
-        v18 = (((((h1 * v16) + (h2 * v11)) + (p2_hat * v17)) - (h4 * v14)) * h6) * h6
+        v18 = ((h1 * v16) + (h2 * v11)) + (p2_hat * v17)
         o0 = (v * v0)
         o1 = (v * v1)
-        o3 = ((v14 - (h4 * v18)) * h5)
+        o3 = ((h4 * v14) + (h5 * v18))
+        o4 = ((h6 * v14) + (h7 * v18))
         o5 = (v_r * v5)
         o6 = (v_r * v6)
         o8 = ((h3 * v13) * v9)
         o9 = ((h3 * v17) * v16)
-        return [o0, o1, w, o3, v18, o5, o6, w_r, o8, o9]
+        return [o0, o1, w, o3, o4, o5, o6, w_r, o8, o9]
 
     return statements
 
@@ -1961,8 +1964,8 @@ def _closed_loop_outputs_statements(_k):
         v16 = (p1_hat - m)
         v17 = (p2_hat - I)
         v18 = (
-            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (0.5 * (I * (v15 *
-            v15)))) + (0.5 * (m * (v14 * v14)))) + (((v16 * v16) + (v17 * v17)) / (2.0 * gamma))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + (0.5 * (I * (v15 *
+            v15))))) + ((0.5 * (m * (v14 * v14))) + (((v16 * v16) + (v17 * v17)) / (2.0 * gamma)))
         )
         o2 = (phi_r - phi)
         o5 = (
@@ -2049,8 +2052,8 @@ def _V2_statements(_k):
         v10 = (p1_hat - m)
         v11 = (p2_hat - I)
         v12 = (
-            (((((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + ((1.0 - v7) / K2)) + (0.5 * (I * (v8 *
-            v8)))) + (0.5 * (m * (v9 * v9)))) + (((v10 * v10) + (v11 * v11)) / (2.0 * gamma))
+            (((0.5 * (v4 * v4)) + (0.5 * (v5 * v5))) + (((1.0 - v7) / K2) + (0.5 * (I * (v8 *
+            v8))))) + ((0.5 * (m * (v9 * v9))) + (((v10 * v10) + (v11 * v11)) / (2.0 * gamma)))
         )
         return [v12]
 
