@@ -83,10 +83,13 @@ def operation_key(op: str, args) -> tuple[str, tuple[int, ...]]:
     return op, tuple(sorted(args)) if op in COMMUTATIVE else tuple(args)
 
 
-def program(f: ca.Function) -> Program:
+def program(f: ca.Function, by_arrival: bool = False) -> Program:
     """The single-assignment form of an SX function with one dense output (CasADi's registers renamed),
     each operation on the same operands once (a * b and b * a: IEEE addition and multiplication commute
-    exactly, so nothing a printer computes changes)."""
+    exactly, so nothing a printer computes changes); ``by_arrival``: its sums reordered by
+    sums_by_arrival (the hoisted closed loop of the simulation loops: there the order is speed, and
+    elsewhere each function computes CasADi's own order, so that CasADi's evaluation of it agrees to the
+    last bits even where a model's sums cancel, as the bicycle's do)."""
     _dense(f)
     nodes: list[Node] = []
     reg: dict[int, int] = {}
@@ -117,7 +120,69 @@ def program(f: ca.Function) -> Program:
         else:
             raise ValueError(f"program: CasADi operation {op} of {f.name()} has no printer here")
         reg[outs[0]] = len(nodes) - 1
-    return Program(nodes, outputs, f.nnz_out(0) if f.n_out() else 0, tuple(f.nnz_in(i) for i in range(f.n_in())))
+    p = Program(nodes, outputs, f.nnz_out(0) if f.n_out() else 0, tuple(f.nnz_in(i) for i in range(f.n_in())))
+    return sums_by_arrival(p) if by_arrival else p
+
+
+# latencies (in additions) for ordering a sum's terms: what a loop that runs one program after another
+# waits for is the longest chain of dependent operations, not their number
+_LATENCY = {"DIV": 3.5, "SQRT": 4.5, "INV": 3.5, **{op: 10.0 for op in LIBM if op not in ("FABS", "SQRT")}}
+
+
+def sums_by_arrival(p: Program) -> Program:
+    """``p`` with every sum of three or more terms (a tree of additions whose inner results nothing else
+    reads) added in the order its terms become available: the two earliest first, then each next one
+    (a Huffman merge on the depth of the longest dependency chain), so that a term computed late waits
+    for one addition instead of a chain of them. The same number of operations; the terms are added in
+    another order, so the result differs from left to right by rounding (every printer reads this
+    program, so all backends still compute the same numbers). Subtractions are left where they are:
+    merging them too (a - b kept a - b) found the same depth and ran 2 % slower on fukao2000's loop."""
+    uses = use_counts(p)
+    sums = ("ADD",)  # the code below also merges ("ADD", "SUB") with signs
+    absorbed = {a for n in p.nodes if n.op in sums for a in n.args if p.nodes[a].op in sums and uses[a] == 1}
+    if not absorbed:
+        return p
+
+    def terms(k: int) -> list[tuple[int, int]]:  # (node, sign) of the sum rooted at k, left to right
+        out, stack = [], [(k, 1)]
+        while stack:
+            j, sign = stack.pop()
+            n = p.nodes[j]
+            if j == k or j in absorbed:
+                a, b = n.args
+                stack += [(b, -sign if n.op == "SUB" else sign), (a, sign)]
+            else:
+                out.append((j, sign))
+        return out
+
+    nodes: list[Node] = []
+    index: dict[int, int] = {}
+    depth: list[float] = []
+    for k, n in enumerate(p.nodes):
+        if k in absorbed:
+            continue
+        if n.op in sums and any(a in absorbed for a in n.args):
+            # (depth, node, sign): merging keeps a positive term to the end (the sum's first term is
+            # positive, and a positive one merged with any term gives a positive one)
+            heap = sorted((depth[index[t]], index[t], sign) for t, sign in terms(k))
+            while len(heap) > 1:
+                (da, a, sa), (db, b, sb) = heap[0], heap[1]
+                if sa == sb:
+                    nodes.append(Node("ADD", (a, b)))
+                elif sa > 0:
+                    nodes.append(Node("SUB", (a, b)))
+                else:
+                    nodes.append(Node("SUB", (b, a)))
+                depth.append(max(da, db) + 1.0)
+                heap = sorted([*heap[2:], (depth[-1], len(nodes) - 1, sa if sa == sb else 1)])
+            index[k] = heap[0][1]
+            continue
+        args = tuple(index[a] for a in n.args) if n.op not in ("INPUT", "CONST") else n.args
+        nodes.append(Node(n.op, args, n.value))
+        depth.append(0.0 if n.op in ("INPUT", "CONST") else
+                     max((depth[a] for a in args), default=0.0) + _LATENCY.get(n.op, 1.0))
+        index[k] = len(nodes) - 1
+    return Program(nodes, {j: index[i] for j, i in p.outputs.items()}, p.n_out, p.n_in)
 
 
 def operation_count(p: Program) -> int:

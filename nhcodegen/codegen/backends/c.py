@@ -56,7 +56,7 @@ def _core_program(core: ca.Function) -> tuple[Program, tuple[int, ...]]:
     """The hoisted closed loop's program with cos and sin of its angles (the state entries it takes
     them of) read from its input trig, and those entries: the RK4 loops compute them once a step and
     rotate them between the stages (templates/c/library.c.j2, nhc_rotate)."""
-    prog = program(core)
+    prog = program(core, by_arrival=True)
     angles = angle_inputs(prog)
     return (trig_as_inputs(prog, angles) if angles else prog), angles
 

@@ -111,7 +111,7 @@ def render_batch(common: dict, rhs: ca.Function, outputs: ca.Function, n_pre: in
     n_in = rhs.n_in()
     rhs_names = ("x", "ref", "params", "pre")[:n_in]
     rhs_lanes = (True, False, True, True)[:n_in]
-    rhs_prog = simplify(program(rhs))
+    rhs_prog = simplify(program(rhs, by_arrival=n_in == 4))  # the hoisted core: sums by arrival, as <robot>.c's
     states = reference_states(rhs_prog)
     state_names = [rhs_entries[0][i] for i in states]
     rhs_fn = lane_body(rhs_prog, rhs_lanes, rhs_names, rhs_entries[:n_in], prefix, states, record=True)

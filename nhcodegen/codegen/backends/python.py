@@ -103,7 +103,7 @@ def function_context(f: FunctionSpec, cf: ca.Function, hoist: tuple | None = Non
             "size": f.inputs[gi].size,
             "n_pre": n_pre,
             "pre": statements(program(pre), [group], [names[gi]]),
-            "core": statements(program(core), [*argnames, "pre"], [*names, [f"h{k}" for k in range(n_pre)]]),
+            "core": statements(program(core, by_arrival=True), [*argnames, "pre"], [*names, [f"h{k}" for k in range(n_pre)]]),
         }
         unpacked = [*("memo[1]" if g.name == group else u for g, u in zip(f.inputs, unpacked, strict=True)), "memo[2]"]
         target = f"_{f.name}_core"
