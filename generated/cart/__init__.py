@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 64f6e5e4afc07cd2
+Model inputs digest: 477d5d4042f4dabe
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart"
-DIGEST = "64f6e5e4afc07cd2"
+DIGEST = "477d5d4042f4dabe"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart.c", "cart.h", "cart.pc.in", "cart_batch.c", "cart_casadi.json", "cart_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "39deced8f748fe65"
+CONTENTS = "7a66143b052fb15b"
 
 ROBOT_NAME = "cart"
 
@@ -2039,11 +2039,11 @@ def _closed_loop_rhs_core_statements(_k):
         v13 = (K1 * v6) + v12
         v14 = (v5 * v1) - (v4 * v2)
         v15 = K2 * v14
-        v16 = (w_r + (h2 * v9)) + (v15 * v_r)
+        v16 = (v15 * v_r) + (w_r + (h2 * v9))
         v17 = h4 * (v13 + (h3 * v16))
         v18 = nu_wheel_left_joint - v17
         v19 = w_r - v3
-        v20 = (K1 * ((v12 - v0) + (v14 * v3))) + ((v_r * (v9 * v19)) + (v11 * v_r_dot))
+        v20 = ((v11 * v_r_dot) + (v_r * (v9 * v19))) + (K1 * ((v12 - v0) + (v14 * v3)))
         v21 = (
             (w_r_dot - (h2 * (v11 * v19))) + ((v15 * v_r_dot) - (v_r * (K2 * ((v6 * v3) + (v9 *
             v_r)))))
@@ -2053,14 +2053,14 @@ def _closed_loop_rhs_core_statements(_k):
         v24 = (h5 * v22) + (h6 * v23)
         v25 = h4 * (v13 + (b_wheel_joint * v16))
         v26 = (
-            ((((h0 * (v6 + v10)) + (h8 * v18)) + ((v22 * p1_hat) + (p2_hat * v24))) + (((h9 * v22) *
-            p3_hat) + (((h9 * v25) * p4_hat) * v3))) + ((h12 * nu_wheel_right_joint) * v3)
+            (p2_hat * v24) + (((h9 * v22) * p3_hat) + ((v22 * p1_hat) + ((((h9 * v25) * p4_hat) *
+            v3) + ((((h12 * nu_wheel_right_joint) * v3) + (h0 * (v6 + v10))) + (h8 * v18)))))
         )
         v27 = nu_wheel_right_joint - v25
         v28 = (h5 * v23) + (h6 * v22)
         v29 = (
-            ((((h10 * (v10 - v6)) + (h8 * v27)) + ((v23 * p1_hat) + (p2_hat * v28))) + (((h11 * v23)
-            * p3_hat) + (((h11 * v17) * p4_hat) * v3))) + ((h13 * nu_wheel_left_joint) * v3)
+            (p2_hat * v28) + (((h11 * v23) * p3_hat) + ((v23 * p1_hat) + ((((h11 * v17) * p4_hat) *
+            v3) + ((((h13 * nu_wheel_left_joint) * v3) + (h10 * (v10 - v6))) + (h8 * v27)))))
         )
         o0 = (v0 * v1)
         o1 = (v0 * v2)

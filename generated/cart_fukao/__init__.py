@@ -2,7 +2,7 @@
 
 From cart.urdf (URDF robot 'cart').
 
-Model inputs digest: 64f6e5e4afc07cd2
+Model inputs digest: 477d5d4042f4dabe
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "cart_fukao"
-DIGEST = "64f6e5e4afc07cd2"
+DIGEST = "477d5d4042f4dabe"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "cart_fukao.c", "cart_fukao.h", "cart_fukao.pc.in", "cart_fukao_batch.c", "cart_fukao_casadi.json", "cart_fukao_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "750a703a01e8989f"
+CONTENTS = "361ef1363b1ac6a8"
 
 ROBOT_NAME = "cart"
 
@@ -2165,15 +2165,15 @@ def _closed_loop_rhs_core_statements(_k):
         v14 = a1_hat * v13
         v15 = (v5 * v1) - (v4 * v2)
         v16 = K2 * v15
-        v17 = (w_r + (h2 * v9)) + (v16 * v_r)
+        v17 = (v16 * v_r) + (w_r + (h2 * v9))
         v18 = a2_hat * v17
         v19 = v14 - v18
         v20 = nu_wheel_left_joint - v19
         v21 = (v6 * gamma1) * v13
         v22 = w_r - v3
         v23 = (
-            (v13 * v21) + (a1_hat * ((K1 * ((v12 - v0) + (v15 * v3))) + ((v_r * (v9 * v22)) + (v11 *
-            v_r_dot))))
+            (v13 * v21) + (a1_hat * (((v11 * v_r_dot) + (v_r * (v9 * v22))) + (K1 * ((v12 - v0) +
+            (v15 * v3)))))
         )
         v24 = (1.0 + (h4 * a2_hat))
         v25 = (
@@ -2189,14 +2189,14 @@ def _closed_loop_rhs_core_statements(_k):
         v29 = (h6 * v27) + (h7 * v28)
         v30 = v14 + v18
         v31 = (
-            ((((h0 * (v6 + v10)) + (h9 * v20)) + ((v27 * p1_hat) + (p2_hat * v29))) + (((h10 * v27)
-            * p3_hat) + (((h10 * v30) * p4_hat) * v3))) + ((h13 * nu_wheel_right_joint) * v3)
+            (p2_hat * v29) + (((h10 * v27) * p3_hat) + (((((h10 * v30) * p4_hat) * v3) + ((((h13 *
+            nu_wheel_right_joint) * v3) + (h0 * (v6 + v10))) + (h9 * v20))) + (v27 * p1_hat)))
         )
         v32 = nu_wheel_right_joint - v30
         v33 = (h6 * v28) + (h7 * v27)
         v34 = (
-            ((((h11 * (v10 - v6)) + (h9 * v32)) + ((v28 * p1_hat) + (p2_hat * v33))) + (((h12 * v28)
-            * p3_hat) + (((h12 * v19) * p4_hat) * v3))) + ((h14 * nu_wheel_left_joint) * v3)
+            (p2_hat * v33) + (((h12 * v28) * p3_hat) + (((((h12 * v19) * p4_hat) * v3) + ((((h14 *
+            nu_wheel_left_joint) * v3) + (h11 * (v10 - v6))) + (h9 * v32))) + (v28 * p1_hat)))
         )
         o0 = (v0 * v1)
         o1 = (v0 * v2)

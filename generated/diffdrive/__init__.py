@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 1c2cc0e5396b607c
+Model inputs digest: ad6c5313b87a047a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive"
-DIGEST = "1c2cc0e5396b607c"
+DIGEST = "ad6c5313b87a047a"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.c", "diffdrive.h", "diffdrive.pc.in", "diffdrive.xml", "diffdrive_batch.c", "diffdrive_casadi.json", "diffdrive_pymodule.c")
-CONTENTS = "3f3c9e85b29aa266"
+CONTENTS = "1213ab403cc45a6f"
 
 ROBOT_NAME = "diffdrive"
 
@@ -2115,15 +2115,15 @@ def _closed_loop_rhs_core_statements(_k):
         v13 = (v7 * v2) - (v1 * v8)
         v14 = (v5 * v1) - (v4 * v2)
         v15 = K2 * v14
-        v16 = (w_r + (h2 * v13)) + (v15 * v_r)
+        v16 = (v15 * v_r) + (w_r + (h2 * v13))
         v17 = a2_hat * v16
         v18 = v12 + v17
         v19 = nu1 - v18
         v20 = (v6 * gamma1) * v11
         v21 = w_r - v3
         v22 = (
-            (v11 * v20) + (a1_hat * ((K1 * ((v10 - v0) + (v14 * v3))) + ((v_r * (v13 * v21)) + (v9 *
-            v_r_dot))))
+            (v11 * v20) + (a1_hat * (((v9 * v_r_dot) + (v_r * (v13 * v21))) + (K1 * ((v10 - v0) +
+            (v14 * v3)))))
         )
         v23 = (1.0 + (h4 * a2_hat))
         v24 = (
@@ -2138,13 +2138,13 @@ def _closed_loop_rhs_core_statements(_k):
         v27 = v22 - v25
         v28 = v12 - v17
         v29 = (
-            ((((v6 * theta11_hat) + (h6 * v19)) + ((v26 * p1_hat) + (v27 * p2_hat))) + (((h7 * v13)
-            * theta12_hat) + ((v28 * p3_hat) * v3))) + ((h9 * nu2) * v3)
+            (v27 * p2_hat) + ((((v28 * p3_hat) * v3) + ((((h7 * v13) * theta12_hat) + (((h9 * nu2) *
+            v3) + (v6 * theta11_hat))) + (h6 * v19))) + (v26 * p1_hat))
         )
         v30 = nu2 - v28
         v31 = (
-            ((((v6 * theta21_hat) + (h6 * v30)) + ((v26 * p2_hat) + (v27 * p1_hat))) + (((h8 * v13)
-            * theta22_hat) - ((v18 * p3_hat) * v3))) + ((h10 * nu1) * v3)
+            (v27 * p1_hat) + (((((h8 * v13) * theta22_hat) - ((v18 * p3_hat) * v3)) + ((((h10 * nu1)
+            * v3) + (v6 * theta21_hat)) + (h6 * v30))) + (v26 * p2_hat))
         )
         v32 = v6 * h11
         v33 = h14 * v26

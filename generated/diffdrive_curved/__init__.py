@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 1c2cc0e5396b607c
+Model inputs digest: ad6c5313b87a047a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_curved"
-DIGEST = "1c2cc0e5396b607c"
+DIGEST = "ad6c5313b87a047a"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_curved.c", "diffdrive_curved.h", "diffdrive_curved.pc.in", "diffdrive_curved_batch.c", "diffdrive_curved_casadi.json", "diffdrive_curved_pymodule.c")
-CONTENTS = "6242ec28b2704304"
+CONTENTS = "146c7934cbad11ee"
 
 ROBOT_NAME = "diffdrive"
 
@@ -2291,7 +2291,7 @@ def _closed_loop_rhs_core_statements(_k):
         v22 = h4 * v21
         v23 = 1.0 + (h2 * (v12 * v12))
         v24 = (v22 * v_r) / v23
-        v25 = (w_r + (h3 * v16)) + ((v18 * v20) + v24)
+        v25 = (v18 * v20) + ((w_r + v24) + (h3 * v16))
         v26 = h5 * v25
         v27 = (v26 * v16) / v23
         v28 = v10 + v27
@@ -2308,50 +2308,50 @@ def _closed_loop_rhs_core_statements(_k):
         v39 = h2 * ((2.0 * v12) * v36)
         v40 = (
             ((v20 * ((v17 * v_r_dot) - (v_r * (K2 * v36)))) - (v18 * ((_sin(v19)) * (v35 + v37)))) +
-            ((((v22 * v_r_dot) - (v_r * (h4 * (v9 * v34)))) / v23) + ((v24 / v23) * v39))
+            (((w_r_dot + (((v22 * v_r_dot) - (v_r * (h4 * (v9 * v34)))) / v23)) + ((v24 / v23) *
+            v39)) + (h3 * v38))
         )
-        v41 = (w_r_dot + (h3 * v38)) + v40
-        v42 = (
-            (K1 * ((v10 - v0) + (v12 * v3))) + ((v28 * v33) + (a1_hat * (((v_r * (v21 * v34)) + (v9
-            * v_r_dot)) + ((((v16 * (h5 * v41)) + (v26 * v38)) / v23) + ((v27 / v23) * v39)))))
+        v41 = (
+            ((K1 * ((v10 - v0) + (v12 * v3))) + (v28 * v33)) + (a1_hat * ((((v9 * v_r_dot) + (v_r *
+            (v21 * v34))) + (((v16 * (h5 * v40)) + (v26 * v38)) / v23)) + ((v27 / v23) * v39)))
         )
-        v43 = 1.0 + ((v6 * h6) / v23)
-        v44 = ((h7 * v43) * v25) * v16
-        v45 = (v25 * v44) + (a2_hat * v41)
-        v46 = v42 + v45
-        v47 = v42 - v45
-        v48 = v29 - v30
-        v49 = (
-            (((v6 * theta11_hat) + (h8 * v32)) + ((v46 * p1_hat) + (v47 * p2_hat))) + ((((h9 *
-            theta12_hat) * v16) + ((v48 * p3_hat) * v3)) + ((((v6 * h10) * theta12_hat) * v16) /
-            v23))
+        v42 = 1.0 + ((v6 * h6) / v23)
+        v43 = ((h7 * v42) * v25) * v16
+        v44 = (v25 * v43) + (a2_hat * v40)
+        v45 = v41 + v44
+        v46 = v41 - v44
+        v47 = v29 - v30
+        v48 = (
+            (((v47 * p3_hat) * v3) + ((((((h12 * nu2) * v3) + (v6 * theta11_hat)) + ((h9 *
+            theta12_hat) * v16)) + ((((v6 * h10) * theta12_hat) * v16) / v23)) + (h8 * v32))) + (v45
+            * p1_hat)
         )
-        v50 = v49 + ((h12 * nu2) * v3)
-        v51 = nu2 - v48
-        v52 = (
-            (((v6 * theta21_hat) + (h8 * v51)) + ((v46 * p2_hat) + (v47 * p1_hat))) + ((((h11 *
-            theta22_hat) * v16) - ((v31 * p3_hat) * v3)) + ((((v6 * h5) * theta22_hat) * v16) /
-            v23))
+        v49 = (v46 * p2_hat) + v48
+        v50 = nu2 - v47
+        v51 = (
+            ((((h11 * theta22_hat) * v16) - ((v31 * p3_hat) * v3)) + (((((h13 * nu1) * v3) + (v6 *
+            theta21_hat)) + ((((v6 * h5) * theta22_hat) * v16) / v23)) + (h8 * v50))) + (v45 *
+            p2_hat)
         )
-        v53 = v52 + ((h13 * nu1) * v3)
-        v54 = v6 * h14
+        v52 = (v46 * p1_hat) + v51
+        v53 = v6 * h14
+        v54 = h17 * v45
         v55 = h17 * v46
-        v56 = h17 * v47
         o0 = (v0 * v1)
         o1 = (v0 * v2)
-        o5 = ((h18 * v50) + (h19 * v53))
-        o6 = ((h20 * v50) + (h21 * v53))
+        o5 = ((h18 * v49) + (h19 * v52))
+        o6 = ((h20 * v49) + (h21 * v52))
         o7 = (v_r * v7)
         o8 = (v_r * v8)
-        o12 = (v54 * v32)
-        o13 = (((h15 * v43) * v32) * v16)
-        o14 = (v54 * v51)
-        o15 = (((h16 * v43) * v51) * v16)
-        o16 = ((v55 * v32) + (v56 * v51))
-        o17 = ((v55 * v51) + (v56 * v32))
-        o18 = ((((h17 * v48) * v3) * v32) + (((gamma * v31) * v3) * v51))
+        o12 = (v53 * v32)
+        o13 = (((h15 * v42) * v32) * v16)
+        o14 = (v53 * v50)
+        o15 = (((h16 * v42) * v50) * v16)
+        o16 = ((v54 * v32) + (v55 * v50))
+        o17 = ((v54 * v50) + (v55 * v32))
+        o18 = ((((h17 * v47) * v3) * v32) + (((gamma * v31) * v3) * v50))
         return [
-            o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, v33, v44, o12, o13, o14, o15, o16, o17, o18
+            o0, o1, v3, nu1, nu2, o5, o6, o7, o8, w_r, v33, v43, o12, o13, o14, o15, o16, o17, o18
         ]
 
     return statements

@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 1c2cc0e5396b607c
+Model inputs digest: ad6c5313b87a047a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_kanayama"
-DIGEST = "1c2cc0e5396b607c"
+DIGEST = "ad6c5313b87a047a"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_kanayama.c", "diffdrive_kanayama.h", "diffdrive_kanayama.pc.in", "diffdrive_kanayama_batch.c", "diffdrive_kanayama_casadi.json", "diffdrive_kanayama_pymodule.c")
-CONTENTS = "d82c78b59fdb8c12"
+CONTENTS = "10f871acb9bbc648"
 
 ROBOT_NAME = "diffdrive"
 
@@ -1998,11 +1998,11 @@ def _closed_loop_rhs_core_statements(_k):
         v12 = (v7 * v2) - (v1 * v8)
         v13 = (v5 * v1) - (v4 * v2)
         v14 = K2 * v13
-        v15 = (w_r + (h2 * v12)) + (v14 * v_r)
+        v15 = (v14 * v_r) + (w_r + (h2 * v12))
         v16 = h3 * (v11 + (b_n * v15))
         v17 = nu1 - v16
         v18 = w_r - v3
-        v19 = (K1 * ((v10 - v0) + (v13 * v3))) + ((v_r * (v12 * v18)) + (v9 * v_r_dot))
+        v19 = ((v9 * v_r_dot) + (v_r * (v12 * v18))) + (K1 * ((v10 - v0) + (v13 * v3)))
         v20 = (
             (w_r_dot - (h2 * (v9 * v18))) + ((v14 * v_r_dot) - (v_r * (K2 * ((v6 * v3) + (v12 *
             v_r)))))
@@ -2011,13 +2011,13 @@ def _closed_loop_rhs_core_statements(_k):
         v22 = h3 * (v19 + (h4 * v20))
         v23 = h3 * (v11 + (h4 * v15))
         v24 = (
-            ((((v6 * theta11_hat) + (h5 * v17)) + ((v21 * p1_hat) + (v22 * p2_hat))) + (((h6 * v12)
-            * theta12_hat) + ((v23 * p3_hat) * v3))) + ((h8 * nu2) * v3)
+            (((v23 * p3_hat) * v3) + ((((h6 * v12) * theta12_hat) + (((h8 * nu2) * v3) + (v6 *
+            theta11_hat))) + (h5 * v17))) + ((v21 * p1_hat) + (v22 * p2_hat))
         )
         v25 = nu2 - v23
         v26 = (
-            ((((v6 * theta21_hat) + (h5 * v25)) + ((v21 * p2_hat) + (v22 * p1_hat))) + (((h7 * v12)
-            * theta22_hat) - ((v16 * p3_hat) * v3))) + ((h9 * nu1) * v3)
+            ((((h7 * v12) * theta22_hat) - ((v16 * p3_hat) * v3)) + ((((h9 * nu1) * v3) + (v6 *
+            theta21_hat)) + (h5 * v25))) + ((v21 * p2_hat) + (v22 * p1_hat))
         )
         v27 = v6 * h10
         v28 = h13 * v21

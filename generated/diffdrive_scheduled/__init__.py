@@ -2,7 +2,7 @@
 
 Mobile robot with two actuated wheels, Fukao et al. (2000) Section IV.
 
-Model inputs digest: 1c2cc0e5396b607c
+Model inputs digest: ad6c5313b87a047a
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "projection_bounds", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "diffdrive_scheduled"
-DIGEST = "1c2cc0e5396b607c"
+DIGEST = "ad6c5313b87a047a"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "diffdrive.xml", "diffdrive_scheduled.c", "diffdrive_scheduled.h", "diffdrive_scheduled.pc.in", "diffdrive_scheduled_batch.c", "diffdrive_scheduled_casadi.json", "diffdrive_scheduled_pymodule.c")
-CONTENTS = "41e6b9a686220a22"
+CONTENTS = "b1c8fd37e56f4bfb"
 
 ROBOT_NAME = "diffdrive"
 
@@ -2511,7 +2511,7 @@ def _closed_loop_rhs_core_statements(_k):
         v41 = h3 * v40
         v42 = v41 * sigma
         v43 = (v42 * v_r) / v38
-        v44 = ((w_r + (K3 * v21)) + ((v23 * v30) + v39)) + v43
+        v44 = ((v43 + (w_r + v39)) + (K3 * v21)) + (v23 * v30)
         v45 = v13 * v44
         v46 = (v45 * v21) / v38
         v47 = (v10 + v12) + v46
@@ -2530,17 +2530,17 @@ def _closed_loop_rhs_core_statements(_k):
         v60 = (2.0 * w_r) * w_r_dot
         v61 = (v36 * ((2.0 * sigma) * v54)) - (v37 * (h2 * ((2.0 * v15) * v55)))
         v62 = (
-            ((v30 * ((v22 * v_r_dot) - (v_r * (K2 * v55)))) + (v23 * (((((v26 * (v29 * v57)) + (v24
-            * (v27 * v59))) / v27) + ((v28 / v27) * (v26 * v59))) - (v24 * v57)))) + ((((v31 *
-            (((v60 / v33) - ((v34 / v33) * v60)) - v54)) - (v35 * (h5 * v55))) / v38) - ((v39 / v38)
-            * v61))
+            ((((v_r * ((v41 * v54) - (sigma * (h3 * (v9 * v53))))) + (v42 * v_r_dot)) / v38) - ((v43
+            / v38) * v61)) + (w_r_dot + ((((v31 * (((v60 / v33) - ((v34 / v33) * v60)) - v54)) -
+            (v35 * (h5 * v55))) / v38) - ((v39 / v38) * v61)))
         )
         v63 = (
-            ((w_r_dot + (K3 * v58)) + v62) + ((((v_r * ((v41 * v54) - (sigma * (h3 * (v9 * v53)))))
-            + (v42 * v_r_dot)) / v38) - ((v43 / v38) * v61))
+            ((v62 + (K3 * v58)) + (v30 * ((v22 * v_r_dot) - (v_r * (K2 * v55))))) + (v23 * (((((v26
+            * (v29 * v57)) + (v24 * (v27 * v59))) / v27) + ((v28 / v27) * (v26 * v59))) - (v24 *
+            v57)))
         )
         v64 = (
-            (((v_r * (v40 * v53)) + (v9 * v_r_dot)) + (((K1 * ((v10 - v0) + (v15 * v3))) / v11) -
+            (((v9 * v_r_dot) + (v_r * (v40 * v53))) + (((K1 * ((v10 - v0) + (v15 * v3))) / v11) -
             ((v12 / v11) * (K5 * v54)))) + ((((v21 * ((v44 * (h6 * v54)) + (v13 * v63))) + (v45 *
             v58)) / v38) - ((v46 / v38) * v61))
         )
@@ -2556,18 +2556,17 @@ def _closed_loop_rhs_core_statements(_k):
         v71 = v65 - v69
         v72 = v48 - v49
         v73 = (
-            (((v6 * theta11_hat) + (h11 * v51)) + ((v70 * p1_hat) + (v71 * p2_hat))) + ((((h12 *
-            theta12_hat) * v21) + ((v72 * p3_hat) * v3)) + (((((v6 * h13) * sigma) * theta12_hat) *
-            v21) / v38))
+            ((v72 * p3_hat) * v3) + ((((((h15 * nu2) * v3) + (v6 * theta11_hat)) + ((h12 *
+            theta12_hat) * v21)) + (((((v6 * h13) * sigma) * theta12_hat) * v21) / v38)) + (h11 *
+            v51))
         )
-        v74 = v73 + ((h15 * nu2) * v3)
+        v74 = (v71 * p2_hat) + (v73 + (v70 * p1_hat))
         v75 = nu2 - v72
         v76 = (
-            (((v6 * theta21_hat) + (h11 * v75)) + ((v70 * p2_hat) + (v71 * p1_hat))) + ((((h14 *
-            theta22_hat) * v21) - ((v50 * p3_hat) * v3)) + (((((v6 * h6) * sigma) * theta22_hat) *
-            v21) / v38))
+            (((h14 * theta22_hat) * v21) - ((v50 * p3_hat) * v3)) + (((((h16 * nu1) * v3) + (v6 *
+            theta21_hat)) + (((((v6 * h6) * sigma) * theta22_hat) * v21) / v38)) + (h11 * v75))
         )
-        v77 = v76 + ((h16 * nu1) * v3)
+        v77 = (v71 * p1_hat) + (v76 + (v70 * p2_hat))
         v78 = v6 * h17
         v79 = h20 * v70
         v80 = h20 * v71

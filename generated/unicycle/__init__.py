@@ -2,7 +2,7 @@
 
 Unicycle with a forward force and a yaw torque; mass and inertia unknown.
 
-Model inputs digest: 2de90a3215019c99
+Model inputs digest: 21ad0bdc7e017c0d
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "STATE_NAMES", "REF_NAMES", "PARAM_NAMES", "A_NAMES", "ESTIMATE_NAMES", "OUTPUT_NAMES", "ESTIMATE_SIGNS", "OUTPUT_GROUPS", "ERROR_NAMES", "STATE_GROUPS", "REF_POSE_NAMES", "REF_UNICYCLE", "EQUATIONS", "CONTROLLER_DESCRIPTION", "PROJECTION_NAMES", "REFERENCE_REQUIRES", "REFERENCE_CONVERGES_IF", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "DESIGN_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "plant_rhs", "errors", "nu_c", "nu_c_dot", "dV1_dq", "a_hat_dot", "tau", "theta_hat_dot", "p_hat_dot", "S_hat", "reference_rhs", "a_true", "V1", "closed_loop_rhs", "closed_loop_outputs", "V2", ]
 
 ROBOT = "unicycle"
-DIGEST = "2de90a3215019c99"
+DIGEST = "21ad0bdc7e017c0d"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "derivation.json", "derivation.md", "unicycle.c", "unicycle.h", "unicycle.pc.in", "unicycle_batch.c", "unicycle_casadi.json", "unicycle_pymodule.c")
-CONTENTS = "7b095daa3e391797"
+CONTENTS = "7815f36f2bfb1199"
 
 ROBOT_NAME = "unicycle"
 
@@ -1839,15 +1839,15 @@ def _closed_loop_rhs_core_statements(_k):
         v10 = (v3 * v0) - (v2 * v1)
         v11 = (v5 * v1) - (v0 * v6)
         v12 = w_r - w
-        v13 = (K1 * ((v8 - v) + (v10 * w))) + ((v_r * (v11 * v12)) + (v7 * v_r_dot))
+        v13 = ((v7 * v_r_dot) + (v_r * (v11 * v12))) + (K1 * ((v8 - v) + (v10 * w)))
         v14 = (v4 + (h1 * v9)) + (p1_hat * v13)
         v15 = K2 * v10
-        v16 = w - ((w_r + (h0 * v11)) + (v15 * v_r))
+        v16 = w - ((v15 * v_r) + (w_r + (h0 * v11)))
         v17 = (
             (w_r_dot - (h0 * (v7 * v12))) + ((v15 * v_r_dot) - (v_r * (K2 * ((v4 * w) + (v11 *
             v_r)))))
         )
-        v18 = ((h1 * v16) + (h2 * v11)) + (p2_hat * v17)
+        v18 = ((h2 * v11) + (h1 * v16)) + (p2_hat * v17)
         o0 = (v * v0)
         o1 = (v * v1)
         o3 = ((h4 * v14) + (h5 * v18))
