@@ -170,13 +170,13 @@ def bench_rhs(repeats: int, n: int) -> None:
 # --------------------------------------------------------------------------------------------- 3
 def hand_flags() -> tuple[str, ...]:
     """The hand-written baselines' flags: -O3 -march=native with the generated library's other flags
-    (cbuild.SCALAR_NATIVE_FLAGS, -O3 too) where the compiler has -march=native, so that a ratio compares
+    (cbuild.scalar_flags, -O3 too) where the compiler has -march=native, so that a ratio compares
     code against code at the same optimization level, not a fused multiply-add against none."""
-    from nhcodegen.runtime.cbuild import SCALAR_NATIVE_FLAGS, compiler, native_flags
+    from nhcodegen.runtime.cbuild import compiler, native_flags, scalar_flags
 
     if not native_flags(compiler()):
         return ("-O3", "-std=c99", "-fPIC", "-shared")
-    return ("-O3", *(f for f in SCALAR_NATIVE_FLAGS if not f.startswith("-O")))
+    return ("-O3", *(f for f in scalar_flags(compiler())[1] if not f.startswith("-O")))
 
 
 def plain_flags() -> tuple[str, ...]:

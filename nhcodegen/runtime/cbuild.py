@@ -199,7 +199,7 @@ def scalar_flags(cc: str) -> tuple[str, tuple[str, ...]]:
     where the compiler takes -march=native and $NHCODEGEN_NATIVE is not 0 (then the cache key names
     this machine: ("native-<machine id>", flags)), else the portable DEFAULT_FLAGS ("", flags)."""
     if native_flags(cc):
-        return f"native-{machine_id()}", SCALAR_NATIVE_FLAGS
+        return f"native-{machine_id()}", (*SCALAR_NATIVE_FLAGS, *GCC_SCALAR_FLAGS) if is_gcc(cc) else SCALAR_NATIVE_FLAGS
     return "", DEFAULT_FLAGS
 
 
@@ -239,6 +239,12 @@ _IS_GCC: dict[str, bool] = {}
 # 30 % more compile time (the paper robot's library: 1.1 s against 0.8 s)
 SCALAR_NATIVE_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-interposition", "-ffp-contract=off",
                        "-march=native")
+# GCC's, for the scalar library: no straight-line (SLP) vectorization. GCC 12 pairs the rotation's
+# c * ch - s * sh and s * ch + c * sh into one vfmaddsub under -march=native despite -ffp-contract=off,
+# so the native loop's states differed from the portable build's by an ulp (1410 of 2000 random
+# rk4_step calls; 0 without it, tests/runtime/test_cbuild_flags.py); and fukao2000's loop runs 3 %
+# faster without it. The loop vectorizer (the RK4 stages' element-wise loops) is kept
+GCC_SCALAR_FLAGS = ("-fno-tree-slp-vectorize",)
 _NATIVE_OK: dict[str, bool] = {}
 
 

@@ -55,6 +55,39 @@ def test_no_build_fuses_a_multiply_and_an_add(tmp_path):
         assert _probe(tmp_path, (*without, "-march=native"), f"{name}_fused") != 0.0, name  # the flag is what does it
 
 
+def test_the_native_library_computes_the_portable_ones_numbers(tmp_path):
+    """The scalar library at its native flags (-march=native, an FMA target) and at the portable ones:
+    rk4_step, whose rotation of cos and sin GCC 12's straight-line vectorizer fused into a vfmaddsub
+    despite -ffp-contract=off (GCC_SCALAR_FLAGS turns it off), gives the same bits at random points."""
+    import numpy as np
+
+    cc = cbuild.compiler()
+    tag, native = cbuild.scalar_flags(cc)
+    if not tag:
+        pytest.skip("the compiler has no -march=native: the scalar library is the portable one")
+    d = ROOT / "generated" / "diffdrive"
+    P = ctypes.POINTER(ctypes.c_double)
+    libs = []
+    for name, flags in (("native", native), ("portable", cbuild.DEFAULT_FLAGS)):
+        lib = tmp_path / f"lib{name}.so"
+        subprocess.run([cc, *flags, f"-I{d}", "-o", str(lib), str(d / "diffdrive.c"), "-lm"], check=True,
+                       capture_output=True)
+        libs.append(ctypes.CDLL(str(lib)).diffdrive_rk4_step)
+    rng = np.random.default_rng(0)
+    params = np.concatenate([[0.15, 0.05, 0.05, 10.0, 1.0, 0.5, 0.01, 0.005], rng.uniform(1.0, 5.0, 9)])
+    params[16] = 0.5
+    for _ in range(300):
+        x = rng.uniform(-2, 2, 19)
+        refs = [rng.uniform(-1, 1, 4) for _ in range(3)]
+        outs = []
+        for f in libs:
+            xn = np.empty(19)
+            f(x.ctypes.data_as(P), *(r.ctypes.data_as(P) for r in refs), params.ctypes.data_as(P), ctypes.c_double(1e-3),
+              None, xn.ctypes.data_as(P))
+            outs.append(xn)
+        np.testing.assert_array_equal(outs[0], outs[1])
+
+
 def test_two_processes_wanting_one_library_compile_it_once(tmp_path):
     """Two processes that want the same library at the same moment: one compiles it (the other waits on
     the lock beside it, then finds it built), and both load it. The compiler is a wrapper that logs each
