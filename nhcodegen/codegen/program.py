@@ -138,21 +138,18 @@ def sums_by_arrival(p: Program) -> Program:
     program, so all backends still compute the same numbers). Subtractions are left where they are:
     merging them too (a - b kept a - b) found the same depth and ran 2 % slower on fukao2000's loop."""
     uses = use_counts(p)
-    sums = ("ADD",)  # the code below also merges ("ADD", "SUB") with signs
-    absorbed = {a for n in p.nodes if n.op in sums for a in n.args if p.nodes[a].op in sums and uses[a] == 1}
+    absorbed = {a for n in p.nodes if n.op == "ADD" for a in n.args if p.nodes[a].op == "ADD" and uses[a] == 1}
     if not absorbed:
         return p
 
-    def terms(k: int) -> list[tuple[int, int]]:  # (node, sign) of the sum rooted at k, left to right
-        out, stack = [], [(k, 1)]
+    def terms(k: int) -> list[int]:  # the summands of the sum rooted at k
+        out, stack = [], [k]
         while stack:
-            j, sign = stack.pop()
-            n = p.nodes[j]
+            j = stack.pop()
             if j == k or j in absorbed:
-                a, b = n.args
-                stack += [(b, -sign if n.op == "SUB" else sign), (a, sign)]
+                stack += reversed(p.nodes[j].args)
             else:
-                out.append((j, sign))
+                out.append(j)
         return out
 
     nodes: list[Node] = []
@@ -161,20 +158,13 @@ def sums_by_arrival(p: Program) -> Program:
     for k, n in enumerate(p.nodes):
         if k in absorbed:
             continue
-        if n.op in sums and any(a in absorbed for a in n.args):
-            # (depth, node, sign): merging keeps a positive term to the end (the sum's first term is
-            # positive, and a positive one merged with any term gives a positive one)
-            heap = sorted((depth[index[t]], index[t], sign) for t, sign in terms(k))
+        if n.op == "ADD" and any(a in absorbed for a in n.args):
+            heap = sorted((depth[index[t]], index[t]) for t in terms(k))  # (depth, node): the earliest first
             while len(heap) > 1:
-                (da, a, sa), (db, b, sb) = heap[0], heap[1]
-                if sa == sb:
-                    nodes.append(Node("ADD", (a, b)))
-                elif sa > 0:
-                    nodes.append(Node("SUB", (a, b)))
-                else:
-                    nodes.append(Node("SUB", (b, a)))
+                (da, a), (db, b) = heap[0], heap[1]
+                nodes.append(Node("ADD", (a, b)))
                 depth.append(max(da, db) + 1.0)
-                heap = sorted([*heap[2:], (depth[-1], len(nodes) - 1, sa if sa == sb else 1)])
+                heap = sorted([*heap[2:], (depth[-1], len(nodes) - 1)])
             index[k] = heap[0][1]
             continue
         args = tuple(index[a] for a in n.args) if n.op not in ("INPUT", "CONST") else n.args

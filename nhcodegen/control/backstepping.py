@@ -55,8 +55,11 @@ class ControlDesign:
     z_of: tuple = ()  # (tau_pre, theta_hat_dot) that the two are of: a design changed since uses its own
 
     def in_graph(self, name: str) -> sp.Matrix:
-        """tau_pre or theta_hat_dot as the generated graph evaluates it: the form through the chain's z
-        (its z bound first) where there is one and the design's own is still the one it was made of."""
+        """tau_pre, theta_hat_dot or the update laws T as the generated graph evaluates them: the form
+        through the chain's z (its z bound first) where there is one and the design's own is still the
+        one it was made of (check_chain compared the chain's T with the controller's)."""
+        if name == "T":
+            return self.chain.T if self.chain is not None and self.chain.T is not None else self.controller.T
         own = getattr(self, name)
         z_form = getattr(self, f"{name}_z")
         made_of = dict(zip(("tau_pre", "theta_hat_dot"), self.z_of)).get(name)
@@ -193,21 +196,18 @@ def backstepping(D: Derivation, K: KinematicController) -> ControlDesign:
     S_hat = kin.S_of(theta_hat)
     nu_tilde = sp.Matrix(r.nu) - sp.Matrix(nu_c_sym)
     p_col = sp.Matrix(p_hat) if p_hat else sp.zeros(0, 1)
-    tau_pre = -k_d * nu_tilde + Y_c * p_col + Y0_c - (dV1_dq * S_hat).T
 
-    th_dot = []
-    for i in range(len(kin.sigma)):
-        for sig in kin.sigma[i]:
-            th_dot.append(lam * (dV1_dq * sig)[0, 0] * nu_tilde[i])
-    theta_hat_dot = sp.Matrix(th_dot) if th_dot else sp.zeros(0, 1)
+    def laws(dV1_along):
+        """tau of eq. (13) (times B_bar) and theta_hat_dot of eq. (15), with dV1_along(w) = dV1/dq w."""
+        tau = -k_d * nu_tilde + Y_c * p_col + Y0_c - sp.Matrix([dV1_along(S_hat.col(j)) for j in range(S_hat.cols)])
+        th = [lam * dV1_along(sp.Matrix(sig)) * nu_tilde[i] for i in range(len(kin.sigma)) for sig in kin.sigma[i]]
+        return tau, sp.Matrix(th) if th else sp.zeros(0, 1)
+
+    tau_pre, theta_hat_dot = laws(lambda w: (dV1_dq * w)[0, 0])
     # the same two laws through the chain's z (what the generated graph evaluates, z bound first)
     tau_pre_z = theta_hat_dot_z = None
     if chain is not None and chain.V1 is not None:
-        dV1_S = sp.Matrix([along(chain, r, S_hat.col(j)) for j in range(S_hat.cols)])
-        tau_pre_z = -k_d * nu_tilde + Y_c * p_col + Y0_c - dV1_S
-        th_z = [lam * along(chain, r, sp.Matrix(sig)) * nu_tilde[i]
-                for i in range(len(kin.sigma)) for sig in kin.sigma[i]]
-        theta_hat_dot_z = sp.Matrix(th_z) if th_z else sp.zeros(0, 1)
+        tau_pre_z, theta_hat_dot_z = laws(lambda w: along(chain, r, w))
     p_hat_dot = -gamma * Y_c.T * nu_tilde
 
     # V2 of (17), with the true p and theta as expressions of the physical parameters

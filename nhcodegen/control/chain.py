@@ -1,10 +1,10 @@
 """The check of a controller's error chain (model/controller.py, ErrorChain) before nu_c_dot uses it.
 
-A chain claims these identities: nu_c = g(z(q, q_r), ...), T likewise where the chain gives T, and
+A chain claims these identities: nu_c = g(z(q, q_r), ...), T and V1 likewise where the chain gives them, and
 z_dot = (d z / d q) q_dot + (d z / d q_r) q_r_dot for any q_dot. The generated nu_c_dot (Theorem
 III.1's exact total derivative of nu_c) and the closed loop rely on them, so ``make derive`` evaluates
 each side at random points (seeded, so derive stays deterministic): rates that differ anywhere by more
-than rounding are refused; a chain whose nu_c or T is no longer the law's (a law changed after its
+than rounding are refused; a chain whose nu_c, T or V1 is no longer the law's (a law changed after its
 chain was written) is not used for them.
 """
 
@@ -35,7 +35,7 @@ def _differs(a: sp.Expr, b: sp.Expr, point: dict) -> tuple[float, float] | None:
 def check_chain(robot, K: KinematicController, allowed: set) -> ErrorChain | None:
     """The part of ``K.chain`` that holds for ``K``: None where the chain's nu_c is not the law's (a
     controller changed after the chain was written, e.g. by dataclasses.replace: the chain rule then
-    goes through the expressions, as without a chain), its T dropped where T is not the law's. Raise a
+    goes through the expressions, as without a chain), its T or V1 dropped where it is not the law's. Raise a
     ControllerError naming the entry where the rates are not the chain rule of the values (a wrong
     claim about the robot's motion, whatever the law), or where a symbol clashes or is undeclared."""
     chain = K.chain
@@ -60,8 +60,9 @@ def check_chain(robot, K: KinematicController, allowed: set) -> ErrorChain | Non
     rng = random.Random(0)
     free = sorted((allowed | set(robot.q.dq) | set(robot.parameters)) - z, key=str)  # V1 has the true a
     points = [{s: sp.Float(rng.uniform(0.2, 1.3), 30) for s in free} for _ in range(POINTS)]
+    rates = chain.full_rates().xreplace(values)
     for point in points:
-        for i, (a, b) in enumerate(zip(chain.full_rates().xreplace(values), chain_rule, strict=True)):
+        for i, (a, b) in enumerate(zip(rates, chain_rule, strict=True)):
             found = _differs(a, b, point)
             if found:
                 raise ControllerError(robot.name, f"{where}'s rates[{i}] is {found[0]:.6g} where the chain rule "
@@ -70,7 +71,8 @@ def check_chain(robot, K: KinematicController, allowed: set) -> ErrorChain | Non
     def holds(mine: sp.Matrix | None, law: sp.Matrix) -> bool:
         if mine is None or mine.shape != law.shape:
             return False
-        return not any(_differs(a, b, pt) for pt in points for a, b in zip(mine.xreplace(values), law, strict=True))
+        pairs = list(zip(mine.xreplace(values), law, strict=True))
+        return not any(_differs(a, b, pt) for pt in points for a, b in pairs)
 
     if not holds(chain.nu_c, K.nu_c):
         return None

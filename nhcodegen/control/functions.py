@@ -338,7 +338,7 @@ def _controller_functions(D, C: ControlDesign, group, q, q_dot, nu, design, phys
     # nu_c_dot: the same total derivative as C.nu_c_dot, evaluated by the chain rule in the graph; through
     # the controller's error chain where it has one (z bound first, z_dot in closed form: fewer operations)
     chain = C.chain
-    T = chain.T if chain is not None and chain.T is not None else K.T  # as the graph evaluates it
+    T = C.in_graph("T")
     rates = sp.Matrix.vstack(_col(r.q.dq), K.q_r_dot, T if K.a_hat else sp.zeros(0, 1), _col(K.u_r_dot))
     wrt = (*r.q.q, *K.q_r, *K.a_hat, *K.u_r)
     z_b: tuple[Binding, ...] = ()
@@ -430,11 +430,10 @@ def _closed_loop_functions(D, C: ControlDesign, group, forward, controller_bindi
     params = group("params", _params(D, C), "true physical parameters, then the design parameters")
     nu_dot_syms = forward(tau_col)[1].symbols
     chain = C.chain
-    T = chain.T if chain is not None and chain.T is not None else K.T  # in the chain's z, bound by z_b
     if chain is not None and chain.velocity and D.factored is None:  # along q_dot = S nu, simplified
         dot_b = (Binding(chain.velocity, on_the_loop(chain, r, D.S, r.nu)), dot_b[-1])
     rhs = sp.Matrix.vstack(
-        _col(r.q.dq), _col(nu_dot_syms), K.q_r_dot, T, C.in_graph("theta_hat_dot"), C.p_hat_dot,
+        _col(r.q.dq), _col(nu_dot_syms), K.q_r_dot, C.in_graph("T"), C.in_graph("theta_hat_dot"), C.p_hat_dot,
     )
     fwd = forward(tau_col)
     cl_bind = (fwd[0], *z_b, b_nu_c, *dot_b, b_tau, fwd[1])

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
@@ -93,11 +92,11 @@ def test_closed_loop_through_the_chain_equals_the_one_without(law):
         args = [rng.uniform(0.2, 2.0, n) for n in sizes]
         a = np.array(f["chain"](*args)).ravel()
         b = np.array(f["plain"](*args)).ravel()
+        assert np.isfinite(a).all()  # a NaN in both would pass the comparison below
         worst = max(worst, float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1.0))))
     assert worst < 1e-12, worst
     ops = {tag: g.n_instructions() for tag, g in f.items()}
     assert ops["chain"] < ops["plain"], ops
-    assert isinstance(f["chain"], ca.Function)
 
 
 def test_a_chain_coordinate_bound_to_a_coordinate_itself():
