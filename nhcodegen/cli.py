@@ -1,6 +1,7 @@
 """The ``nhcodegen`` command line: derive, simulate (and more as the project grows).
 
-Errors the user can fix end with one line on stderr naming what is wrong, and exit status 2.
+Errors the user can fix end with one line on stderr naming what is wrong, and exit status 2; a
+sampled-data run that diverged is written, and exits with status 1.
 """
 
 from __future__ import annotations

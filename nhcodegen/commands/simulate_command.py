@@ -88,7 +88,8 @@ def summary(res: SimulationResult, out: Path) -> str:
 
 def simulate_command(args) -> int:
     """`nhcodegen simulate`: run the scenario, write trajectory.csv, metrics.json and the figures (and
-    comparison.md with --compare) into the output folder, print the summary. Returns 0."""
+    comparison.md with --compare) into the output folder, print the summary. Returns 0, or 1 when a
+    sampled-data run diverged (what it ran up to there is written, and one line on stderr says so)."""
     sc = load_scenario(args.scenario)
     out = check_output(args.out if args.out is not None else default_output(sc.name))
     kw = dict(backend=args.backend, method=args.method, t_end=args.t_end, dt=args.dt,
@@ -124,4 +125,11 @@ def simulate_command(args) -> int:
     print(summary(res, out))
     if args.compare:
         print("\nWhat adaptation buys (RMS errors):\n" + table)
+    diverged = res.metrics.get("diverged") if "plant" in res.metrics else None
+    if diverged:  # the run is kept (it shows how it blew up), but a script must not take it for a success
+        import sys
+
+        print(f"nhcodegen: error: scenario {sc.source}: {diverged}; the run stopped there, and what it ran is "
+              f"written to {out}/", file=sys.stderr)
+        return 1
     return 0

@@ -174,3 +174,21 @@ def _toml_of(name: str) -> str:
     from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
 
     return shipped_scenarios()[name].read_text()
+
+
+def test_a_diverged_run_is_written_and_exits_1(tmp_path, capsys):
+    """A sampled run that blows up (20 ms at 100 Hz without the predictor, the perturbed robot) keeps what it
+    ran, and the command says so on stderr with exit status 1, so that a script does not take it for a success."""
+    sc_path = tmp_path / "s.toml"
+    text = _toml_of("fukao2000").replace("t_end = 60.0", "t_end = 40.0")
+    for line in ("d = 0.3 ", "m_c = 30.0 ", "I_c = 15.625 "):
+        key = line.split()[0]
+        assert line in text
+        text = text.replace(line, f"{key} = {PERTURBED[key]!r} ", 1)
+    sc_path.write_text(text + "\n[control]\nrate = 100.0\ndelay = 0.02\n")
+    assert main(["simulate", str(sc_path), "--backend", "c", "--no-figures", "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("nhcodegen: error: scenario s.toml: ") and "at t = 2" in err[0], err
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert m["diverged"] and not m["completed"]
+    assert (tmp_path / "out" / "trajectory.csv").stat().st_size > 0
