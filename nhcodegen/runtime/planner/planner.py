@@ -9,7 +9,10 @@ not). Outcomes:
 - ``stalled``: no progress towards the goal for ``window`` steps while staying within a few steps of
   one point (a local minimum or a spurious equilibrium); ``stalled_at`` is that point;
 - ``oscillating``: no progress for ``window`` steps while still moving over a wider region;
-- ``max_iterations``: none of the above within the iteration limit.
+- ``max_iterations``: none of the above within the iteration limit, the distance still improving
+  in its last steps. A limit shorter than ``window`` still classes a run: one that has made no
+  progress for half the limit (at least 10 steps) when it ends is ``stalled`` or ``oscillating`` by
+  the same spread rule, over those steps.
 """
 
 from __future__ import annotations
@@ -100,13 +103,12 @@ def plan(pf: PotentialField, start, *, step: float, tolerance: float, max_iterat
         if d_new < best - 1e-3 * tolerance:
             best, best_at = d_new, k
         elif k - best_at >= window:
-            recent = np.array(path[-window:])
-            spread = float(np.max(np.linalg.norm(recent - recent.mean(axis=0), axis=1)))
-            if spread <= 3 * step:
-                outcome, stalled_at = "stalled", recent.mean(axis=0).tolist()
-            else:
-                outcome = "oscillating"
+            outcome, stalled_at = _no_progress(path[-window:], step)
             break
+    else:  # the limit: a run that stopped improving long enough before it is classed as above
+        stale = max_iterations - best_at
+        if stale >= max(10, min(window, max_iterations // 2)):
+            outcome, stalled_at = _no_progress(path[-stale:], step)
     P = np.array(path)
     clear = min(pf.obstacles.clearance(p) for p in P) if len(P) else np.inf
     return PlanResult(
@@ -114,3 +116,13 @@ def plan(pf: PotentialField, start, *, step: float, tolerance: float, max_iterat
         force_evaluations=pf.evaluations - evals0, min_clearance=float(clear), wall_time=time.perf_counter() - t0,
         stalled_at=stalled_at, label=label,
     )
+
+
+def _no_progress(recent: list[np.ndarray], step: float) -> tuple[str, list[float] | None]:
+    """A run that made no progress over the points ``recent``: ``stalled`` at their mean when they stay
+    within 3 steps of it, else ``oscillating``."""
+    pts = np.array(recent)
+    spread = float(np.max(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
+    if spread <= 3 * step:
+        return "stalled", pts.mean(axis=0).tolist()
+    return "oscillating", None

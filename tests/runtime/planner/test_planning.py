@@ -171,7 +171,16 @@ def test_outcomes_oscillating_and_max_iterations():
 
     r = plan(Swirl(), [1.0, 0.0], step=0.05, tolerance=0.01, max_iterations=5000, window=300)
     assert r.outcome == "oscillating"
+    # a limit shorter than the window still classes a run that has stopped improving
+    short = plan(Swirl(), [1.0, 0.0], step=0.05, tolerance=0.01, max_iterations=120, window=300)
+    assert short.outcome == "oscillating" and short.iterations == 120
     sc = load_plan_scenario("gnron_circle")
+    strong = dataclasses.replace(sc, eta=1.0)  # the spurious equilibrium of test_condition_predicts_...
+    full = plan(strong.field("new", 0.5), sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=sc.max_iterations)
+    assert full.outcome == "stalled"  # by its window of 200 steps without progress
+    cut = plan(strong.field("new", 0.5), sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=full.iterations,
+               window=10**6)  # the same path, ended by the limit: stalled there too, at the same point
+    assert cut.outcome == "stalled" and cut.stalled_at == full.stalled_at
     r = plan(sc.field("new", 2.0), sc.start, step=sc.step, tolerance=sc.tolerance, max_iterations=10)
     assert r.outcome == "max_iterations" and r.iterations == 10
 
