@@ -456,7 +456,13 @@ def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None, 
     if only:
         missing = [o for o in only if not (Path(derive_dir) / f"{o}.py").exists()]
         if missing:
-            raise ModelError(missing[0], f"no description {Path(derive_dir) / (missing[0] + '.py')}")
+            import difflib
+
+            names = [p.stem for p in paths]
+            close = difflib.get_close_matches(missing[0], names, n=1, cutoff=0.5)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise ModelError(missing[0], f"no description {Path(derive_dir) / (missing[0] + '.py')} ({hint}the "
+                                         f"descriptions there: {', '.join(names)})")
         paths = [p for p in paths if p.stem in only]
     if if_stale:
         paths = [p for p in paths if not is_fresh(p, out_root)]

@@ -96,7 +96,10 @@ def test_console_script_installed():
 
 def test_derive_unknown_robot(capsys):
     assert main(["derive", "nosuch"]) == 2
-    assert "no description" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "no description" in err and "the descriptions there: bicycle, carlike" in err and "did you mean" not in err
+    assert main(["derive", "diffdrvie"]) == 2  # misspelled: the closest name offered
+    assert "(did you mean 'diffdrive'? the descriptions there: " in capsys.readouterr().err
 
 
 def test_diverging_run_is_one_line(tmp_path, capsys):
