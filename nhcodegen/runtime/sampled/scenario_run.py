@@ -22,6 +22,7 @@ from nhcodegen.runtime.sampled.digital_controller import DigitalController
 from nhcodegen.runtime.sampled.loop import Clock, TabulatedReference, run_sampled
 from nhcodegen.runtime.sampled.sensors import Sensors
 from nhcodegen.runtime.sampled.settings import ControlSettings, RobustSettings, SensorSettings
+from nhcodegen.runtime.sampled.stability import velocity_loop
 
 
 @dataclass
@@ -78,6 +79,17 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
     n_q, n_nu = len(model.Q_NAMES), len(model.NU_NAMES)
     ctl = DigitalController(model, sc.design(), x0[n_q + n_nu:], control, robust, adaptation)
     ref = TabulatedReference(sc.reference, t_end + control.delay + 2 * T, grid)
+    physical = np.array([sc.robot_params.get(k, model.PHYSICAL_DEFAULTS[k]) for k in model.PHYSICAL_NAMES], dtype=float)
+    loop = velocity_loop(model, ctl, physical, x0[:n_q], x0[n_q:n_q + n_nu], ref, T, control.delay, control.compensate)
+    if not loop["holds"]:
+        import warnings
+
+        m = loop["delay_periods"]
+        late = f" with the torque {m} period{'s' if m > 1 else ''} late" if m else ""
+        warnings.warn(f"{where}: at {control.rate:g} Hz the torque law's velocity loop is unstable under the hold: "
+                      f"T M_bar^-1 k_d reaches {loop['gain']:.3g} at the start (stable below {loop['bound']:.3g}{late}); "
+                      f"raise control.rate above {loop['rate_needed']:.3g} Hz{', shorten the delay' if m else ''} or lower "
+                      f"k_d (a torque limit only turns it into chattering at the limit)", stacklevel=3)
     run = run_sampled(plant, ctl, Sensors(sensors, model, T), ref, x0[:n_q], x0[n_q:n_q + n_nu], n,
                       budget=budget)
     X = np.column_stack([run.q, run.nu, run.x_c])
@@ -100,7 +112,8 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
         "control": {"rate": control.rate, "delay": control.delay,
                     "torque_limit": list(control.torque_limit) if control.torque_limit else None,
                     "anti_windup": control.anti_windup, "compensate": control.compensate,
-                    "integrator": control.integrator, "q_dot": control.q_dot, "runs_on": ctl.runs_on},
+                    "integrator": control.integrator, "q_dot": control.q_dot, "runs_on": ctl.runs_on,
+                    "velocity_loop": loop},
         "sensors": {"encoder_counts": sensors.encoder_counts, "encoders": list(sensors.encoders),
                     "rate_filter": sensors.rate_filter, "noise": dict(sensors.noise), "seed": sensors.seed},
         "robust_adaptation": {"leakage": list(robust.leakage) if robust.leakage else None,

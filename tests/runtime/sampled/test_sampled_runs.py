@@ -192,3 +192,43 @@ def test_a_diverged_run_is_written_and_exits_1(tmp_path, capsys):
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m["diverged"] and not m["completed"]
     assert (tmp_path / "out" / "trajectory.csv").stat().st_size > 0
+
+
+@pytest.mark.parametrize(("delay", "k_d_holds", "k_d_fails"), [(0.0, 68.0, 76.0), (0.01, 35.0, 40.0)])
+def test_the_velocity_loop_check_draws_the_line_where_the_run_diverges(delay, k_d_holds, k_d_fails):
+    """The check before a sampled run (runtime/sampled/stability.py): T M_bar^-1 k_d below 2 held, below 1 one
+    period late. On the paper's robot at 100 Hz (lambda_min(M_bar) = 0.365) the line falls between k_d = 68
+    (1.86) and 76 (2.08) without delay, between 35 (0.96) and 40 (1.09) with 10 ms: the first runs 5 s without
+    a warning, the second gets one line naming the rate that would hold and diverges."""
+    import warnings
+
+    control = {"rate": 100.0, "delay": delay}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ok = nhcodegen.simulate(paper(t_end=5.0, gains={"k_d": k_d_holds}, control=control), backend="c")
+    loop = ok.metrics["control"]["velocity_loop"]
+    assert loop["holds"] and loop["delay_periods"] == (1 if delay else 0)
+    assert 0.8 * loop["bound"] < loop["gain"] < loop["bound"] == pytest.approx(1.0 if delay else 2.0)
+    assert ok.metrics["completed"] and np.abs(final(ok)).max() < 0.5
+    with pytest.warns(UserWarning, match=r"at 100 Hz the torque law's velocity loop is unstable under the hold: "
+                                         r"T M_bar\^-1 k_d reaches [\d.]+ at the start \(stable below [\d.]+.*raise "
+                                         r"control.rate above [\d.]+ Hz"):
+        bad = nhcodegen.simulate(paper(t_end=5.0, gains={"k_d": k_d_fails}, control=control), backend="c")
+    assert not bad.metrics["control"]["velocity_loop"]["holds"] and bad.metrics["diverged"]
+    rate = bad.metrics["control"]["velocity_loop"]["rate_needed"]
+    assert rate == pytest.approx(k_d_fails / 0.365 / 2, rel=0.05)  # k_d / lambda_min(M_bar) / 2
+
+
+def test_the_velocity_loop_check_holds_for_every_shipped_sampled_scenario():
+    """No shipped sampled-data scenario starts with an unstable velocity loop (a warning would be an error here)."""
+    import warnings
+
+    from nhcodegen.runtime.simulation.scenario_files import shipped_scenarios
+
+    names = [n for n, p in shipped_scenarios().items() if "[control]" in p.read_text()]
+    assert "fukao2000_mujoco" in names
+    for name in names:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            res = nhcodegen.simulate(name, backend="c", t_end=1.0)
+        assert res.metrics["control"]["velocity_loop"]["holds"], name
