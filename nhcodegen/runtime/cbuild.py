@@ -243,8 +243,11 @@ SCALAR_NATIVE_FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-fno-semantic-int
 # c * ch - s * sh and s * ch + c * sh into one vfmaddsub under -march=native despite -ffp-contract=off,
 # so the native loop's states differed from the portable build's by an ulp (1410 of 2000 random
 # rk4_step calls; 0 without it, tests/runtime/test_cbuild_flags.py); and fukao2000's loop runs 3 %
-# faster without it. The loop vectorizer (the RK4 stages' element-wise loops) is kept
-GCC_SCALAR_FLAGS = ("-fno-tree-slp-vectorize",)
+# faster without it. The loop vectorizer (the RK4 stages' element-wise loops) is kept. And, as for the
+# lanes, instructions scheduled before register allocation with an eye on register pressure: the same
+# operations in the same order, fukao2000's 60 s loop 3.5 % faster (40 interleaved runs of each), 17 % more
+# compile time (the tractor-trailer's library: 2.1 s against 1.8 s)
+GCC_SCALAR_FLAGS = ("-fno-tree-slp-vectorize", "-fschedule-insns", "-fsched-pressure")
 _NATIVE_OK: dict[str, bool] = {}
 
 

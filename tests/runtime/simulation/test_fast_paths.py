@@ -272,8 +272,8 @@ def test_lane_code_is_casadis_arithmetic_bit_for_bit(tmp_path):
 
 
 def test_rotated_cos_and_sin_fall_back_to_libm_for_large_increments(tmp_path):
-    """A fast turn on a coarse step: the heading advances by 0.13 rad a step, so the last stage (dt k)
-    takes libm's branch of nhc_rotate and the half steps (dt/2 k) the series'; the rotated loop stays
+    """A fast turn on a coarse step: the heading advances by 0.013 rad a step, so the last stage (dt k)
+    takes libm's branch of nhc_rotate (|h| >= 0.01) and the half steps (dt/2 k) the series'; the rotated loop stays
     within a few ulps of the one computing cos and sin at every stage. Every entry but the poses is held,
     so that the coarse step stays stable."""
     lib = _exact_library(tmp_path)
@@ -283,7 +283,7 @@ def test_rotated_cos_and_sin_fall_back_to_libm_for_large_increments(tmp_path):
     poses = [mod.STATE_NAMES.index(s) for s in ("x", "y", "phi", "x_r", "y_r", "phi_r")]
     hold = np.ones(len(mod.STATE_NAMES))
     hold[poses] = 0.0
-    dt, n = 0.05, 40
+    dt, n = 0.005, 400
     R = np.ascontiguousarray(half_step_samples(ref, 0.0, dt, n))
     rotated = mod.simulate(x0, R, P[0], dt, n, 1, hold)
     exact = np.zeros_like(rotated)
@@ -293,7 +293,7 @@ def test_rotated_cos_and_sin_fall_back_to_libm_for_large_increments(tmp_path):
     fn.argtypes = [vec, vec, vec, ctypes.c_double, ctypes.c_long, ctypes.c_long, vec, vec]
     assert fn(x0, R, np.ascontiguousarray(P[0]), dt, n, 1, hold, exact) == 0
     turn = np.abs(np.diff(rotated[:, poses[2]]))
-    assert 0.1 < turn.min() and turn.max() < 0.2  # dt k_phi above 0.1, dt/2 k_phi below
+    assert 0.01 < turn.min() and turn.max() < 0.02  # dt k_phi above 0.01, dt/2 k_phi below
     assert not np.array_equal(rotated, exact)
     np.testing.assert_allclose(rotated, exact, rtol=1e-12, atol=1e-12)
 
