@@ -117,34 +117,77 @@ static double lyapunov(const double* x, const double* ref, const double* p, doub
          + (dt11 * dt11 + dt12 * dt12 + dt21 * dt21 + dt22 * dt22) / (2 * lam);
 }
 
+/* The metrics of handwritten_run, accumulated sample by sample (see its comment). */
+typedef struct {
+  double sq[3][3], mx[3][3], V2_prev, V2_first, dmax, dmax_in, a2min;
+  long cnt[3], active, rows;
+  int prev_inactive;
+} metrics_t;
+
+static void metrics_start(metrics_t* M) {
+  int i, j;
+  for (i = 0; i < 3; ++i) {
+    M->cnt[i] = 0;
+    for (j = 0; j < 3; ++j) M->sq[i][j] = M->mx[i][j] = 0;
+  }
+  M->V2_prev = M->V2_first = 0;
+  M->dmax = M->dmax_in = -INFINITY;
+  M->a2min = INFINITY;
+  M->active = M->rows = 0;
+  M->prev_inactive = 0;
+}
+
+static void metrics_sample(metrics_t* M, const double* x, const double* r, const double* p, double t) {
+  double e[3];
+  const double V2 = lyapunov(x, r, p, e), delta = p[16];
+  const int sg = t < 25.0 ? 0 : (t < 35.0 ? 1 : 2), inactive = x[11] > delta;
+  int i;
+  for (i = 0; i < 3; ++i) {
+    M->sq[sg][i] += e[i] * e[i];
+    if (fabs(e[i]) > M->mx[sg][i]) M->mx[sg][i] = fabs(e[i]);
+  }
+  ++M->cnt[sg];
+  if (M->rows > 0) {
+    if (V2 - M->V2_prev > M->dmax) M->dmax = V2 - M->V2_prev;
+    if (inactive && M->prev_inactive && V2 - M->V2_prev > M->dmax_in) M->dmax_in = V2 - M->V2_prev;
+  } else {
+    M->V2_first = V2;
+  }
+  if (x[11] < M->a2min) M->a2min = x[11];
+  if (!inactive) ++M->active;
+  M->V2_prev = V2;
+  M->prev_inactive = inactive;
+  ++M->rows;
+}
+
+static long metrics_end(const metrics_t* M, double* metrics) {
+  int k, i;
+  for (k = 0; k < 3; ++k)
+    for (i = 0; i < 3; ++i) {
+      metrics[3 * k + i] = M->cnt[k] ? sqrt(M->sq[k][i] / M->cnt[k]) : 0;
+      metrics[9 + 3 * k + i] = M->mx[k][i];
+    }
+  metrics[18] = M->V2_first;
+  metrics[19] = M->V2_prev;
+  metrics[20] = M->dmax;
+  metrics[21] = M->dmax_in;
+  metrics[22] = M->a2min;
+  metrics[23] = (double)M->active;
+  return M->rows;
+}
+
 long handwritten_run(const double* x0, const double* p, double dt, long n_steps, long stride, double* out,
                      double* metrics) {
-  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX], r0[4], rm[4], r1[4], e[3];
-  double sq[3][3] = {{0}}, mx[3][3] = {{0}}, V2_prev = 0, V2_first = 0, dmax = -INFINITY, dmax_in = -INFINITY, a2min = INFINITY;
-  long cnt[3] = {0, 0, 0}, active = 0, k, row = 0;
-  const double delta = p[16], seg1 = 25.0, seg2 = 35.0;
-  int i, prev_inactive = 0;
+  double x[NX], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX], r0[4], rm[4], r1[4];
+  metrics_t M;
+  long k, row = 0;
+  int i;
+  metrics_start(&M);
   for (i = 0; i < NX; ++i) x[i] = out[i] = x0[i];
   paper_ref(0.0, r0);
   for (k = 0; k <= n_steps; ++k) {
     if (k % stride == 0) {
-      const double t = dt * (double)k, V2 = lyapunov(x, r0, p, e);
-      const int sg = t < seg1 ? 0 : (t < seg2 ? 1 : 2), inactive = x[11] > delta;
-      for (i = 0; i < 3; ++i) {
-        sq[sg][i] += e[i] * e[i];
-        if (fabs(e[i]) > mx[sg][i]) mx[sg][i] = fabs(e[i]);
-      }
-      ++cnt[sg];
-      if (row > 0) {
-        if (V2 - V2_prev > dmax) dmax = V2 - V2_prev;
-        if (inactive && prev_inactive && V2 - V2_prev > dmax_in) dmax_in = V2 - V2_prev;
-      } else {
-        V2_first = V2;
-      }
-      if (x[11] < a2min) a2min = x[11];
-      if (!inactive) ++active;
-      V2_prev = V2;
-      prev_inactive = inactive;
+      metrics_sample(&M, x, r0, p, dt * (double)k);
       for (i = 0; i < NX; ++i) out[row * NX + i] = x[i];
       ++row;
     }
@@ -161,16 +204,24 @@ long handwritten_run(const double* x0, const double* p, double dt, long n_steps,
     for (i = 0; i < NX; ++i) x[i] += dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     for (i = 0; i < 4; ++i) r0[i] = r1[i];
   }
-  for (k = 0; k < 3; ++k)
-    for (i = 0; i < 3; ++i) {
-      metrics[3 * k + i] = cnt[k] ? sqrt(sq[k][i] / cnt[k]) : 0;
-      metrics[9 + 3 * k + i] = mx[k][i];
-    }
-  metrics[18] = V2_first;
-  metrics[19] = V2_prev;
-  metrics[20] = dmax;
-  metrics[21] = dmax_in;
-  metrics[22] = a2min;
-  metrics[23] = (double)active;
-  return row;
+  return metrics_end(&M, metrics);
+}
+
+/* The same experiment around another hand-written loop with handwritten_simulate's contract (the
+ * restructured one, expert_simulate of handwritten_expert.c, linked beside this file): the paper's
+ * reference sampled at every half step into ref (2 n_steps + 1 rows of 4; the caller's buffer), the
+ * loop, then the same metrics over its stored rows. Returns the rows, or -1 where the loop failed. */
+typedef long (*loop_fn)(const double* x0, const double* ref, const double* p, double dt, long n_steps, long stride,
+                        double* out);
+
+long handwritten_run_with(loop_fn loop, const double* x0, const double* p, double dt, long n_steps, long stride,
+                          double* ref, double* out, double* metrics) {
+  metrics_t M;
+  long j, row;
+  for (j = 0; j <= 2 * n_steps; ++j) paper_ref(dt / 2 * (double)j, ref + 4 * j);
+  if (loop(x0, ref, p, dt, n_steps, stride, out) != 0) return -1;
+  metrics_start(&M);
+  for (row = 0; row * stride <= n_steps; ++row) metrics_sample(&M, out + row * NX, ref + 8 * row * stride, p,
+                                                               dt * (double)(row * stride));
+  return metrics_end(&M, metrics);
 }

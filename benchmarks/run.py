@@ -342,6 +342,7 @@ def bench_end_to_end(repeats: int) -> None:
     written by hand in C (handwritten_run: the paper's reference, the loop, the same metrics)."""
     import nhcodegen
     import nhcodegen.runtime.simulation.simulate as simulate_mod
+    from nhcodegen.runtime.cbuild import compiler
     from nhcodegen.runtime.simulation.scenario_schema import load_scenario
 
     sc = load_scenario("fukao2000")
@@ -351,15 +352,29 @@ def bench_end_to_end(repeats: int) -> None:
     hw = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e.so")
     hw_plain = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e_plain.so", flags=plain_flags())
     hw_own = _compile(HERE / "handwritten_loop.c", tmp / "hw_e2e_own.so", flags=tuple(ours_flags().split()))
+    # the restructured loop (handwritten_expert.c) inside the same experiment, both files in one library
+    both = tmp / "hw_e2e_expert.so"
+    subprocess.run([compiler(), *plain_flags(), "-o", str(both), str(HERE / "handwritten_loop.c"),
+                    str(HERE / "handwritten_expert.c"), "-lm"], check=True, capture_output=True)
+    hx = ctypes.CDLL(str(both))
     P = ctypes.POINTER(ctypes.c_double)
     for lib in (hw, hw_plain, hw_own):
         lib.handwritten_run.restype = ctypes.c_long
         lib.handwritten_run.argtypes = [P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P]
-    out, m = np.empty((n // 10 + 1, 19)), np.zeros(24)
+    hx.handwritten_run_with.restype = ctypes.c_long
+    hx.handwritten_run_with.argtypes = [ctypes.c_void_p, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P, P]
+    expert_fn = ctypes.cast(hx.expert_simulate, ctypes.c_void_p).value
+    out, m, mx = np.empty((n // 10 + 1, 19)), np.zeros(24), np.zeros(24)
+    ref_buf, out_x = np.empty((2 * n + 1, 4)), np.empty((n // 10 + 1, 19))
 
     def hand(lib=hw):
         lib.handwritten_run(x0.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10, out.ctypes.data_as(P),
                             m.ctypes.data_as(P))
+
+    def hand_expert():
+        rows = hx.handwritten_run_with(expert_fn, x0.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10,
+                                       ref_buf.ctypes.data_as(P), out_x.ctypes.data_as(P), mx.ctypes.data_as(P))
+        assert rows == n // 10 + 1, rows
 
     def ours():
         return nhcodegen.simulate("fukao2000", backend="c", method="rk4")
@@ -374,8 +389,11 @@ def bench_end_to_end(repeats: int) -> None:
             simulate_mod.has_c_loop = fast
 
     res, old = ours(), before()
-    th, tp, to, tg, tb = [], [], [], [], []
+    th, tp, to, tg, tb, tx = [], [], [], [], [], []
     for _ in range(repeats):  # interleaved, so that all see the same machine load
+        t = time.perf_counter()
+        hand_expert()
+        tx.append(time.perf_counter() - t)
         t = time.perf_counter()
         hand(hw_plain)
         tp.append(time.perf_counter() - t)
@@ -408,6 +426,12 @@ def bench_end_to_end(repeats: int) -> None:
     row("3b end to end", own, to, note=f"flags: {ours_flags()}")
     row("3b end to end", "nhcodegen.simulate, against the hand-written C at the library's own flags", tg, own)
     row("3b end to end", "the same with the reference sampled in numpy (the path before)", tb, base)
+    stronger = "the restructured hand-written loop (handwritten_expert.c) in the same experiment"
+    mine_x = np.abs(np.array(mine) - mx[:18]).max()
+    row("3b end to end", stronger, tx, note=f"flags: {' '.join(plain_flags())}; handwritten_run_with(expert_simulate): "
+        f"the reference sampled first, then the loop, then the metrics; segment RMS/max vs ours {mine_x:.1e}")
+    row("3b end to end", "nhcodegen.simulate, against the restructured hand-written experiment", tg, stronger,
+        target=1.0)
 
 
 # --------------------------------------------------------------------------------------------- 4

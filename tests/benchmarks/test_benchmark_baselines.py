@@ -108,3 +108,37 @@ def test_every_name_a_benchmark_imports_from_nhcodegen_exists(script):
 
         assert list(inspect.signature(simulate._rk4).parameters)[:9] == [
             "rhs", "x0", "signal_half", "dt", "n_steps", "stride", "names", "progress", "budget"]
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_both_hand_written_experiments_report_the_generated_runs_metrics(tmp_path):
+    """The end-to-end baselines of `make bench` (section 3b): handwritten_run (reference, loop and metrics in
+    one pass) and handwritten_run_with(expert_simulate) (the reference sampled, the restructured loop, then
+    the metrics) give the segment RMS and max |e| of nhcodegen.simulate's fukao2000 run, and V2 at both ends."""
+    lib = tmp_path / "both.so"
+    subprocess.run(["cc", "-O2", "-fPIC", "-shared", "-o", str(lib), str(ROOT / "benchmarks" / "handwritten_loop.c"),
+                    str(ROOT / "benchmarks" / "handwritten_expert.c"), "-lm"], check=True)
+    hw = ctypes.CDLL(str(lib))
+    P = ctypes.POINTER(ctypes.c_double)
+    hw.handwritten_run.restype = hw.handwritten_run_with.restype = ctypes.c_long
+    hw.handwritten_run.argtypes = [P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P]
+    hw.handwritten_run_with.argtypes = [ctypes.c_void_p, P, P, ctypes.c_double, ctypes.c_long, ctypes.c_long, P, P, P]
+    sc = load_scenario("fukao2000")
+    x0, p, dt = sc.x0(), sc.params(), sc.dt
+    n = round(sc.t_end / dt)
+    res = nhcodegen.simulate("fukao2000", backend="c")
+    seg = res.metrics["segments"]
+    mine = np.array([seg[k][w][e] for w in ("rms", "max_abs") for k in seg for e in res.error_names])
+    out, m = np.empty((n // 10 + 1, 19)), np.zeros(24)
+    assert hw.handwritten_run(x0.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10, out.ctypes.data_as(P),
+                              m.ctypes.data_as(P)) == n // 10 + 1
+    ref, out2, m2 = np.empty((2 * n + 1, 4)), np.empty((n // 10 + 1, 19)), np.zeros(24)
+    expert = ctypes.cast(hw.expert_simulate, ctypes.c_void_p).value
+    assert hw.handwritten_run_with(expert, x0.ctypes.data_as(P), p.ctypes.data_as(P), dt, n, 10, ref.ctypes.data_as(P),
+                                   out2.ctypes.data_as(P), m2.ctypes.data_as(P)) == n // 10 + 1
+    np.testing.assert_allclose(ref, half_step_samples(sc.reference, 0.0, dt, n), rtol=0, atol=1e-15)
+    for metrics in (m, m2):
+        np.testing.assert_allclose(metrics[:18], mine, rtol=1e-8, atol=1e-12)
+        assert metrics[18] == pytest.approx(res.metrics["V2"]["initial"], rel=1e-9)
+        assert metrics[19] == pytest.approx(res.metrics["V2"]["final"], rel=1e-6)
+    assert not np.array_equal(m, m2)  # two loops, two roundings
