@@ -10,9 +10,9 @@ not). Outcomes:
   one point (a local minimum or a spurious equilibrium); ``stalled_at`` is that point;
 - ``oscillating``: no progress for ``window`` steps while still moving over a wider region;
 - ``max_iterations``: none of the above within the iteration limit, the distance still improving
-  in its last steps. A limit shorter than ``window`` still classes a run: one that has made no
-  progress for half the limit (at least 10 steps) when it ends is ``stalled`` or ``oscillating`` by
-  the same spread rule, over those steps.
+  in its last steps. At the limit a run that has made no progress for min(window, limit / 2) steps
+  (at least 10), as one whose limit is shorter than ``window`` can be, is ``stalled`` or
+  ``oscillating`` by the same spread rule, over those steps.
 """
 
 from __future__ import annotations

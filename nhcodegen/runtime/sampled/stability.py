@@ -1,16 +1,32 @@
 """A necessary condition of a sampled-data run, checked before it starts: the velocity loop of the
 torque law (eq. 13) under a zero-order hold.
 
-Theorem III.1's law feeds the velocity error z = nu - nu_c back through k_d: to first order near a
-state, M_bar z' = -K z with K = -B_bar d(tau)/d(nu) (k_d I for the law as derived: B_bar tau = ... -
-k_d z). Held over a control period T and sent m = ceil(D / T) periods late (no delay, or the predictor:
-m = 0), the error of sample k + 1 is z_k - T M_bar^-1 K z_(k-m). For every eigenvalue a of
-T M_bar^-1 K the roots of s^(m+1) - s^m + a must then lie inside the unit circle (for real a: 0 < a < 2
-without delay, a < 1 one period late, a < 2 sin(pi / (2 (2 m + 1))) in general). The continuous-time
-loop is stable for any k_d; the sampled one is not once T k_d / lambda_min(M_bar) reaches 2, which a
-light robot (a small M_bar) meets at ordinary rates. The condition says nothing of the slower
-kinematic loop: it is necessary, not sufficient. d(tau)/d(nu) is taken by central differences of the
-generated tau at the run's start (q_dot as the controller estimates it from nu, Ŝ(q) nu)."""
+The law feeds the velocity error z = nu - nu_c back (B_bar tau = ... - k_d z for the law as derived):
+to first order near a state, M_bar z' = -K z with K = -B_bar d(tau)/d(nu), the derivative taken as the
+controller sees nu: through nu itself and through the part of its q_dot that follows nu at once (all of
+it with ``q_dot = "estimated"`` or the complementary blend, S_hat(q) nu; only the entries that are nu,
+NU_INDEX, with differences, whose other entries lag a period and are held here). A torque computed at
+t_k reaches the plant D = (j + rho) T later (runtime/sampled/loop.py applies it exactly then; no delay,
+or the predictor: D = 0), so over the period [t_k, t_k+1] the plant feels z_(k-j-1) for rho T, then
+z_(k-j): z_(k+1) = z_k - a ((1 - rho) z_(k-j) + rho z_(k-j-1)) for each eigenvalue a of T M_bar^-1 K,
+stable while every root of s^(j+2) - s^(j+1) + a ((1 - rho) s + rho) lies inside the unit circle. For
+real a that is a < 2 without delay, a < 1 one whole period late; with a fixed delay and a rising rate
+the bound tends to lambda D < pi / 2, so past that no rate holds. The continuous-time loop is stable
+for any k_d; the sampled one is not once T k_d / lambda_min(M_bar) reaches 2, which a light robot (a
+small M_bar) meets at ordinary rates. The condition says nothing of the slower kinematic loop: it is
+necessary, not sufficient. d(tau)/d(nu) is taken by central differences of the generated tau at the
+run's start.
+
+Second, without the delay: the velocity loop together with the controller's own states (q_r and the
+estimates, advanced by explicit Euler once a period). Linearized at the start, with q frozen, s = (nu,
+x_c) moves by s' = G s (G by central differences of the model plant's nu' under tau(nu, x_c) and of the
+update laws), and one period of the hold and the Euler step is s + T G s. A mode mu of G that is stable
+(Re mu < 0) stays so only while |1 + T mu| < 1, that is above the rate |mu|^2 / (2 |Re mu|): an
+estimate law whose coupling to nu is strong at the start (a large regressor: the curved law's start in
+curved_circle, p_hat moving at 2e4 per s) makes a fast, lightly damped oscillation that a 1 kHz hold
+turns into a divergence. The start is a transient, not an equilibrium: where that coupling fades within
+a few periods a run can survive a rate below the one named (curved_circle needs 46 kHz by this count,
+survives its first second at 20 kHz and diverges at 5 kHz)."""
 
 from __future__ import annotations
 
@@ -18,37 +34,163 @@ import math
 
 import numpy as np
 
+MAX_RATE = 1e6  # Hz: the highest rate the advice considers
+
+
+def _polynomial(a: complex, j: int, rho: float) -> list[complex]:
+    """The coefficients of s^(j+2) - s^(j+1) + a ((1 - rho) s + rho), highest power first."""
+    c = [complex(1.0), complex(-1.0), *([0j] * (j + 1))]  # s^(j+2) - s^(j+1): j + 3 coefficients
+    c[-2] += a * (1.0 - rho)
+    c[-1] += a * rho
+    return c
+
+
+def holds(lam: np.ndarray, period: float, delay: float) -> bool:
+    """Whether z_(k+1) = z_k - a ((1 - rho) z_(k-j) + rho z_(k-j-1)) is stable for every a = period * lam
+    (the module doc), with delay = (j + rho) period. Eigenvalues that are zero to rounding (inputs that
+    act on fewer directions than nu has) are left out: the loop does not feed back along them."""
+    lam = np.asarray(lam)
+    if not np.all(np.isfinite(lam)):
+        return False
+    big = float(np.max(np.abs(lam))) if lam.size else 0.0
+    steps = delay / period
+    j = math.floor(steps + 1e-9)
+    rho = max(0.0, steps - j) if abs(steps - round(steps)) > 1e-9 else 0.0
+    for a in period * lam:
+        if abs(a) <= 1e-12 * big * period:
+            continue
+        if not np.all(np.abs(np.roots(_polynomial(complex(a), j, rho))) < 1.0):
+            return False
+    return True
+
+
+def _real_bound(period: float, delay: float) -> float:
+    """The largest real a = period * lam the condition admits for this period and delay (bisection)."""
+    lo, hi = 0.0, 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if holds(np.array([mid / period]), period, delay):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _rate_that_holds(lam: np.ndarray, rate: float, delay: float) -> float | None:
+    """The lowest rate above ``rate`` (2 % steps, then bisected to 0.1 %) at which the condition holds
+    with the same delay, None where none does: where the delayed continuous loop z' = -lam z(t - delay)
+    is unstable itself (Re lam <= 0, or |lam| delay >= pi / 2 - |arg lam|), which no rate mends, or up to
+    MAX_RATE and 400 periods of delay."""
+    lam = np.asarray(lam)
+    big = float(np.max(np.abs(lam))) if lam.size else 0.0
+    for x in lam:
+        if abs(x) <= 1e-12 * big:
+            continue
+        if x.real <= 0 or abs(x) * delay >= math.pi / 2 - abs(math.atan2(x.imag, x.real)):
+            return None
+    f = rate
+    while f < MAX_RATE and delay * f <= 400:
+        g = f * 1.02
+        if holds(lam, 1.0 / g, delay):
+            lo, hi = f, g
+            while hi / lo > 1.001:
+                mid = math.sqrt(lo * hi)
+                lo, hi = (lo, mid) if holds(lam, 1.0 / mid, delay) else (mid, hi)
+            return hi
+        f = g
+    return None
+
 
 def velocity_loop(model, ctl, physical: np.ndarray, q, nu, reference, period: float, delay: float,
-                  compensate: bool) -> dict:
+                  compensate: bool, q_dot: str = "differences", blend: str = "lowpass",
+                  q_dot_filter: float = 0.0) -> dict:
     """The check of the module doc at the state (q, nu) and the controller ``ctl``'s (a DigitalController)
-    own state at t = 0, with the true parameters ``physical`` (PHYSICAL_NAMES order). Returns
-    ``{"gain": largest |a|, "delay_periods": m, "bound": the bound on a real a for that m, "holds": bool,
-    "rate_needed": the rate in Hz above which the loop would hold without delay}``."""
+    own state at t = 0, with the true parameters ``physical`` (PHYSICAL_NAMES order); ``q_dot``, ``blend``
+    and ``q_dot_filter``: the controller's settings of the same names (which part of q_dot follows nu at
+    once). Returns ``{"gain": the largest |a|, "delay_periods": delay / period (0 with the predictor),
+    "bound": the largest real a that holds at this rate and delay, "holds": bool (None where M_bar is
+    singular or tau not finite there: no verdict), "rate_needed": the lowest rate that would hold with the
+    same delay (None where none up to MAX_RATE does; the rate itself where it holds)}``."""
     q, nu = np.asarray(q, dtype=float), np.asarray(nu, dtype=float)
     q_r, a_hat, theta_hat, p_hat = ctl._parts(ctl.x_c)
     u_r, u_r_dot = ctl._ref(reference, 0.0)
+    D = 0.0 if compensate else max(0.0, float(delay))
+    q_dot0 = np.asarray(ctl.q_dot_hat(q, nu, theta_hat), dtype=float).ravel()
+    instant = q_dot == "estimated" or (blend == "complementary" and q_dot_filter > 0)
+    idx = list(getattr(model, "NU_INDEX", ()))
 
     def tau(v):
-        q_dot = np.asarray(ctl.q_dot_hat(q, v, theta_hat), dtype=float).ravel()
-        return np.asarray(model.tau(q, q_dot, v, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, ctl.design),
+        if instant:
+            qd = np.asarray(ctl.q_dot_hat(q, v, theta_hat), dtype=float).ravel()
+        else:  # differences: the entries that are nu follow it, the others lag a period (held here)
+            qd = q_dot0.copy()
+            if idx:
+                qd[idx] = v
+        return np.asarray(model.tau(q, qd, v, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, ctl.design),
                           dtype=float).ravel()
 
+    none = {"gain": None, "delay_periods": D / period, "bound": _real_bound(period, D), "holds": None,
+            "rate_needed": None}
     n = nu.size
     J = np.empty((len(model.TAU_NAMES), n))
-    for j in range(n):
-        h = 1e-6 * max(1.0, abs(nu[j]))
+    for k in range(n):
+        h = 1e-6 * max(1.0, abs(nu[k]))
         e = np.zeros(n)
-        e[j] = h
-        J[:, j] = (tau(nu + e) - tau(nu - e)) / (2 * h)
+        e[k] = h
+        J[:, k] = (tau(nu + e) - tau(nu - e)) / (2 * h)
     M = np.asarray(model.M_bar(q, physical), dtype=float).reshape(n, n)
     B = np.asarray(model.B_bar(q, physical), dtype=float).reshape(n, -1)
-    lam = np.linalg.eigvals(np.linalg.solve(M, -B @ J))
-    m = 0 if compensate or delay <= 0 else math.ceil(delay / period - 1e-9)
-    holds = bool(np.all(np.isfinite(lam)))
-    for a in period * lam:
-        roots = np.roots([1.0, -1.0, *([0.0] * max(0, m - 1)), a] if m > 0 else [1.0, a - 1.0])
-        holds = holds and bool(np.all(np.abs(roots) < 1.0))
-    largest = float(np.max(np.abs(lam))) if lam.size else 0.0
-    return {"gain": period * largest, "delay_periods": m, "bound": 2.0 * math.sin(math.pi / (2 * (2 * m + 1))),
-            "holds": holds, "rate_needed": largest / 2.0}
+    if not (np.all(np.isfinite(J)) and np.all(np.isfinite(M)) and np.all(np.isfinite(B))):
+        return none
+    try:
+        lam = np.linalg.eigvals(np.linalg.solve(M, -B @ J))
+    except np.linalg.LinAlgError:
+        return none
+    ok = holds(lam, period, D)
+    rate = 1.0 / period
+    return {"gain": period * float(np.max(np.abs(lam))) if lam.size else 0.0, "delay_periods": D / period,
+            "bound": none["bound"], "holds": ok, "rate_needed": rate if ok else _rate_that_holds(lam, rate, D)}
+
+
+def with_estimates(model, ctl, physical: np.ndarray, q, nu, reference, period: float, q_dot: str = "differences",
+                   blend: str = "lowpass", q_dot_filter: float = 0.0) -> dict:
+    """The second check of the module doc (explicit Euler of the controller's states, no delay): ``{"holds":
+    bool (None: no verdict, G not finite), "rate_needed": the lowest rate at which every stable mode stays
+    stable, "mode": [Re, Im] of the mode that needs it (None where no mode does)}``."""
+    q, nu = np.asarray(q, dtype=float), np.asarray(nu, dtype=float)
+    n_q, n_nu = q.size, nu.size
+    u_r, u_r_dot = ctl._ref(reference, 0.0)
+    instant = q_dot == "estimated" or (blend == "complementary" and q_dot_filter > 0)
+    idx = list(getattr(model, "NU_INDEX", ()))
+    q_dot0 = np.asarray(ctl.q_dot_hat(q, nu, ctl._parts(ctl.x_c)[2]), dtype=float).ravel()
+
+    def rates(s):
+        v, x_c = s[:n_nu], s[n_nu:]
+        q_r, a_hat, theta_hat, p_hat = ctl._parts(x_c)
+        if instant:
+            qd = np.asarray(ctl.q_dot_hat(q, v, theta_hat), dtype=float).ravel()
+        else:
+            qd = q_dot0.copy()
+            if idx:
+                qd[idx] = v
+        tau = np.asarray(model.tau(q, qd, v, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, ctl.design),
+                         dtype=float).ravel()
+        nu_dot = np.asarray(model.plant_rhs(np.concatenate([q, v]), tau, physical), dtype=float).ravel()[n_q:]
+        return np.concatenate([nu_dot, np.asarray(ctl.rates(x_c, q, qd, v, u_r, u_r_dot), dtype=float).ravel()])
+
+    s0 = np.concatenate([nu, ctl.x_c])
+    G = np.empty((s0.size, s0.size))
+    for k in range(s0.size):
+        h = 1e-6 * max(1.0, abs(s0[k]))
+        e = np.zeros(s0.size)
+        e[k] = h
+        G[:, k] = (rates(s0 + e) - rates(s0 - e)) / (2 * h)
+    if not np.all(np.isfinite(G)):
+        return {"holds": None, "rate_needed": None, "mode": None}
+    mu = np.linalg.eigvals(G)
+    big = float(np.max(np.abs(mu))) if mu.size else 0.0
+    need, mode = 0.0, None
+    for x in mu:
+        if abs(x) > 1e-9 * big and x.real < 0 and abs(x) ** 2 / (2 * -x.real) > need:
+            need, mode = abs(x) ** 2 / (2 * -x.real), [float(x.real), float(x.imag)]
+    return {"holds": bool(need < 1.0 / period), "rate_needed": float(need) if mode else None, "mode": mode}

@@ -8,6 +8,7 @@ tracking, 4096-count encoders with a 3 N m limit, and noise with delay held by t
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -207,16 +208,79 @@ def test_the_velocity_loop_check_draws_the_line_where_the_run_diverges(delay, k_
         warnings.simplefilter("error")
         ok = nhcodegen.simulate(paper(t_end=5.0, gains={"k_d": k_d_holds}, control=control), backend="c")
     loop = ok.metrics["control"]["velocity_loop"]
-    assert loop["holds"] and loop["delay_periods"] == (1 if delay else 0)
+    assert loop["holds"] and loop["delay_periods"] == (1 if delay else 0) and loop["with_estimates"]["holds"]
     assert 0.8 * loop["bound"] < loop["gain"] < loop["bound"] == pytest.approx(1.0 if delay else 2.0)
     assert ok.metrics["completed"] and np.abs(final(ok)).max() < 0.5
-    with pytest.warns(UserWarning, match=r"at 100 Hz the torque law's velocity loop is unstable under the hold: "
-                                         r"T M_bar\^-1 k_d reaches [\d.]+ at the start \(stable below [\d.]+.*raise "
-                                         r"control.rate above [\d.]+ Hz"):
+    with pytest.warns(UserWarning, match=r"at 100 Hz the torque law's velocity loop is unstable under the hold: its "
+                                         r"gain T M_bar\^-1 B_bar dtau/dnu .* reaches [\d.]+ at the start, stable "
+                                         r"below [\d.]+.*raise control.rate above [\d.]+ Hz"):
         bad = nhcodegen.simulate(paper(t_end=5.0, gains={"k_d": k_d_fails}, control=control), backend="c")
-    assert not bad.metrics["control"]["velocity_loop"]["holds"] and bad.metrics["diverged"]
-    rate = bad.metrics["control"]["velocity_loop"]["rate_needed"]
-    assert rate == pytest.approx(k_d_fails / 0.365 / 2, rel=0.05)  # k_d / lambda_min(M_bar) / 2
+    loop = bad.metrics["control"]["velocity_loop"]
+    assert not loop["holds"] and bad.metrics["diverged"]
+    if not delay:
+        assert loop["rate_needed"] == pytest.approx(k_d_fails / 0.365 / 2, rel=0.05)  # k_d / lambda_min(M_bar) / 2
+    # the rate it names holds: 10 % above it the same run completes without a word
+    faster = {**control, "rate": float(10 * math.ceil(1.1 * loop["rate_needed"] / 10))}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = nhcodegen.simulate(paper(t_end=5.0, gains={"k_d": k_d_fails}, control=faster), backend="c")
+    assert res.metrics["completed"] and res.metrics["control"]["velocity_loop"]["holds"]
+
+
+def test_the_velocity_loop_check_models_a_late_torque_as_the_loop_applies_it():
+    """A torque reaches the plant exactly `delay` after its sample (runtime/sampled/loop.py): 5 ms at 100 Hz
+    is half a period, whose bound stays 2 (the whole-period count would say 1 and warn), and the run at
+    T M_bar^-1 k_d = 1.92 completes; where the delay alone is too long for the gain (lambda D >= pi / 2) no
+    rate mends it, and the warning says so instead of naming one."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        half = nhcodegen.simulate(paper(t_end=5.0, gains={"k_d": 70.0}, control={"rate": 100.0, "delay": 0.005}),
+                                  backend="c")
+    loop = half.metrics["control"]["velocity_loop"]
+    assert loop["holds"] and loop["delay_periods"] == pytest.approx(0.5) and loop["bound"] == pytest.approx(2.0)
+    assert 1.9 < loop["gain"] < 2.0 and half.metrics["completed"]
+    with pytest.warns(UserWarning, match=r"stable below 1 with the torque 1 period late; no rate mends it with this "
+                                         r"delay: shorten the delay \(or set control.compensate\), or lower k_d"):
+        late = nhcodegen.simulate(paper(t_end=5.0, gains={"k_d": 76.0}, control={"rate": 100.0, "delay": 0.01}),
+                                  backend="c")
+    assert late.metrics["control"]["velocity_loop"]["rate_needed"] is None and late.metrics["diverged"]
+
+
+def test_the_stability_condition_itself():
+    """holds(): the real bounds 2, 1 and 2 sin(pi / 10) for 0, 1 and 2 whole periods of delay, 2 for half a
+    period; an eigenvalue that is zero (an input acting on fewer directions than nu has) neither fails nor
+    passes the check; a complex pair is stable while |1 + T lam| < 1."""
+    from nhcodegen.runtime.sampled.stability import _real_bound, holds
+
+    T = 0.01
+    for delay, bound in ((0.0, 2.0), (0.005, 2.0), (0.01, 1.0), (0.02, 2 * math.sin(math.pi / 10))):
+        assert _real_bound(T, delay) == pytest.approx(bound, rel=1e-9), delay
+        assert holds(np.array([0.99 * bound / T]), T, delay) and not holds(np.array([1.01 * bound / T]), T, delay)
+    assert holds(np.array([0.0, 150.0]), T, 0.0)  # the zero eigenvalue is neutral
+    assert not holds(np.array([0.0, 250.0]), T, 0.0)
+    lam = np.array([50 + 60j, 50 - 60j])  # |1 - T lam|^2 = 0.25 + 0.36 < 1
+    assert holds(lam, T, 0.0) and not holds(2.0 * lam, T, 0.0)  # 0 + 1.44 > 1
+    assert not holds(np.array([np.nan]), T, 0.0)
+
+
+def test_a_violent_start_is_caught_with_the_update_laws():
+    """curved_circle's start (the curved law, p_hat moving at 2e4 per s at t = 0) passes the velocity loop's
+    check at 1 kHz but not the second one, the velocity loop with the update laws under the controller's
+    Euler step: the warning names the lightly damped mode and the rate it needs, and the run diverges within
+    13 ms."""
+    data, path = read_toml("curved_circle")
+    data = {**data, "t_end": 0.05, "control": {"rate": 1000.0}}
+    with pytest.warns(UserWarning, match=r"at 1000 Hz the held torque and the controller's Euler step cannot follow "
+                                         r"the start: the velocity loop with the update laws has a mode at [\d.]+ "
+                                         r"rad/s damped at [\d.]+/s, stable under the hold above [\d.e+]+ Hz"):
+        res = nhcodegen.simulate(from_dict(data, src=path.name, base=path.parent), backend="c")
+    loop = res.metrics["control"]["velocity_loop"]
+    assert loop["holds"] and loop["with_estimates"]["holds"] is False
+    assert loop["with_estimates"]["rate_needed"] > 2e4 and res.metrics["diverged"]
+    re, im = loop["with_estimates"]["mode"]
+    assert re < 0 and abs(im) > 100 * -re  # lightly damped
 
 
 def test_the_velocity_loop_check_holds_for_every_shipped_sampled_scenario():
