@@ -7,6 +7,15 @@ Every message names the model (or scenario) and the offending item, so that a us
 from __future__ import annotations
 
 
+def closest(name: str, options) -> str | None:
+    """The option nearest to a misspelled ``name`` (difflib's ratio at least 0.5), or None: what the
+    "did you mean" of a message offers."""
+    import difflib
+
+    close = difflib.get_close_matches(name, sorted(options), n=1, cutoff=0.5)
+    return close[0] if close else None
+
+
 class NhcodegenError(Exception):
     """Base class of every error the toolchain raises on purpose."""
 

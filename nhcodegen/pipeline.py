@@ -21,7 +21,7 @@ from nhcodegen.codegen.backends.python import PythonConfig, render_python
 from nhcodegen.control.backstepping import ControlDesign, backstepping
 from nhcodegen.control.functions import module_spec
 from nhcodegen.control.lyapunov import check_lyapunov
-from nhcodegen.errors import ModelError, NhcodegenError
+from nhcodegen.errors import ModelError, NhcodegenError, closest
 from nhcodegen.model.controller import KinematicController
 from nhcodegen.model.description import import_description, load_controllers, load_description, module_names, with_plant_model
 from nhcodegen.model.robot import Robot
@@ -456,11 +456,9 @@ def derive_all(derive_dir: Path, out_root: Path, only: list[str] | None = None, 
     if only:
         missing = [o for o in only if not (Path(derive_dir) / f"{o}.py").exists()]
         if missing:
-            import difflib
-
             names = [p.stem for p in paths]
-            close = difflib.get_close_matches(missing[0], names, n=1, cutoff=0.5)
-            hint = f"did you mean '{close[0]}'? " if close else ""
+            close = closest(missing[0], names)
+            hint = f"did you mean '{close}'? " if close else ""
             raise ModelError(missing[0], f"no description {Path(derive_dir) / (missing[0] + '.py')} ({hint}the "
                                          f"descriptions there: {', '.join(names)})")
         paths = [p for p in paths if p.stem in only]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from nhcodegen.errors import InputError, ScenarioError
+from nhcodegen.errors import InputError, ScenarioError, closest
 
 
 def by_name(what: str, values, names) -> object:
@@ -49,10 +49,8 @@ def number(value, key: str, where: str, *, positive: bool = False, nonnegative: 
 
 def suggest(key: str, options) -> str:
     """' (did you mean 'x'?)' for a misspelled key, or ''."""
-    import difflib
-
-    close = difflib.get_close_matches(key, sorted(options), n=1, cutoff=0.5)
-    return f" (did you mean '{close[0]}'?)" if close else ""
+    close = closest(key, options)
+    return f" (did you mean '{close}'?)" if close else ""
 
 
 def check_keys(table: dict, allowed, section: str, where: str) -> None:

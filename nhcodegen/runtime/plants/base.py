@@ -24,6 +24,7 @@ class Plant(Protocol):
     """The true robot behind a controller (see the module's docstring)."""
 
     kind: str  # "model" | "mujoco"
+    physical: np.ndarray  # the true parameters (PHYSICAL_NAMES order) it was made with
 
     def reset(self, q0: np.ndarray, nu0: np.ndarray) -> None:
         """Start over at time 0 from q0 (Q_NAMES) and nu0 (NU_NAMES)."""

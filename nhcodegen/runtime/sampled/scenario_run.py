@@ -22,7 +22,7 @@ from nhcodegen.runtime.sampled.digital_controller import DigitalController
 from nhcodegen.runtime.sampled.loop import Clock, TabulatedReference, run_sampled
 from nhcodegen.runtime.sampled.sensors import Sensors
 from nhcodegen.runtime.sampled.settings import ControlSettings, RobustSettings, SensorSettings
-from nhcodegen.runtime.sampled.stability import velocity_loop, with_estimates
+from nhcodegen.runtime.sampled.stability import check_start
 
 
 @dataclass
@@ -79,32 +79,7 @@ def run_scenario_sampled(sc, model, backend: str, t_end: float, params: np.ndarr
     n_q, n_nu = len(model.Q_NAMES), len(model.NU_NAMES)
     ctl = DigitalController(model, sc.design(), x0[n_q + n_nu:], control, robust, adaptation)
     ref = TabulatedReference(sc.reference, t_end + control.delay + 2 * T, grid)
-    physical = np.array([sc.robot_params.get(k, model.PHYSICAL_DEFAULTS[k]) for k in model.PHYSICAL_NAMES], dtype=float)
-    loop = velocity_loop(model, ctl, physical, x0[:n_q], x0[n_q:n_q + n_nu], ref, T, control.delay, control.compensate,
-                         control.q_dot, control.q_dot_blend, control.q_dot_filter)
-    if loop["holds"] is False:
-        import warnings
-
-        late = (f" with the torque {loop['delay_periods']:.3g} period{'' if loop['delay_periods'] == 1 else 's'} late"
-                if loop["delay_periods"] else "")
-        fix = (f"raise control.rate above {loop['rate_needed']:.3g} Hz" if loop["rate_needed"] else
-               "no rate mends it with this delay: shorten the delay (or set control.compensate)")
-        warnings.warn(f"{where}: at {control.rate:g} Hz the torque law's velocity loop is unstable under the hold: its "
-                      f"gain T M_bar^-1 B_bar dtau/dnu (T k_d / M_bar for the law as derived) reaches {loop['gain']:.3g} "
-                      f"at the start, stable below {loop['bound']:.3g}{late}; {fix}, or lower k_d", stacklevel=3)
-    if control.integrator == "euler":
-        joint = with_estimates(model, ctl, physical, x0[:n_q], x0[n_q:n_q + n_nu], ref, T, control.q_dot,
-                               control.q_dot_blend, control.q_dot_filter)
-        loop["with_estimates"] = joint
-        if joint["holds"] is False and loop["holds"] is not False:
-            import warnings
-
-            re, im = joint["mode"]
-            warnings.warn(f"{where}: at {control.rate:g} Hz the held torque and the controller's Euler step cannot follow "
-                          f"the start: the velocity loop with the update laws has a mode at {abs(complex(re, im)):.3g} "
-                          f"rad/s damped at {-re:.3g}/s, stable under the hold above {joint['rate_needed']:.3g} Hz; raise "
-                          f"control.rate, lower the adaptation gains or k_d, or start nearer the reference (the start is "
-                          f"a transient: a run may outlive it)", stacklevel=3)
+    loop = check_start(model, ctl, plant.physical, x0[:n_q], x0[n_q:n_q + n_nu], ref, control, where)
     run = run_sampled(plant, ctl, Sensors(sensors, model, T), ref, x0[:n_q], x0[n_q:n_q + n_nu], n,
                       budget=budget)
     X = np.column_stack([run.q, run.nu, run.x_c])

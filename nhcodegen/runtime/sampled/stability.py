@@ -101,43 +101,58 @@ def _rate_that_holds(lam: np.ndarray, rate: float, delay: float) -> float | None
     return None
 
 
-def velocity_loop(model, ctl, physical: np.ndarray, q, nu, reference, period: float, delay: float,
-                  compensate: bool, q_dot: str = "differences", blend: str = "lowpass",
-                  q_dot_filter: float = 0.0) -> dict:
+def _q_dot_of(model, ctl, q: np.ndarray, nu: np.ndarray, settings):
+    """q_dot(v, theta_hat) as the controller's measurement follows nu = v at once (the module doc): all
+    of S_hat(q) v with ``q_dot = "estimated"`` or the complementary blend; with differences only the
+    entries that are nu (NU_INDEX), the others held at S_hat(q) nu of the start."""
+    instant = settings.q_dot == "estimated" or (settings.q_dot_blend == "complementary" and settings.q_dot_filter > 0)
+    idx = list(getattr(model, "NU_INDEX", ()))
+    held = np.asarray(ctl.q_dot_hat(q, nu, ctl._parts(ctl.x_c)[2]), dtype=float).ravel()
+
+    def q_dot(v, theta_hat):
+        if instant:
+            return np.asarray(ctl.q_dot_hat(q, v, theta_hat), dtype=float).ravel()
+        out = held.copy()
+        if idx:
+            out[idx] = v
+        return out
+
+    return q_dot
+
+
+def _jacobian(f, x0: np.ndarray) -> np.ndarray:
+    """d f / d x at x0 by central differences (step 1e-6 max(1, |x_k|))."""
+    cols = []
+    for k in range(x0.size):
+        e = np.zeros(x0.size)
+        e[k] = 1e-6 * max(1.0, abs(x0[k]))
+        cols.append((f(x0 + e) - f(x0 - e)) / (2 * e[k]))
+    return np.column_stack(cols) if cols else np.zeros((0, 0))
+
+
+def velocity_loop(model, ctl, physical: np.ndarray, q, nu, reference, settings) -> dict:
     """The check of the module doc at the state (q, nu) and the controller ``ctl``'s (a DigitalController)
-    own state at t = 0, with the true parameters ``physical`` (PHYSICAL_NAMES order); ``q_dot``, ``blend``
-    and ``q_dot_filter``: the controller's settings of the same names (which part of q_dot follows nu at
-    once). Returns ``{"gain": the largest |a|, "delay_periods": delay / period (0 with the predictor),
+    own state at t = 0, with the true parameters ``physical`` (PHYSICAL_NAMES order) and the controller's
+    ``settings`` (ControlSettings: period, delay, compensate, and which part of q_dot follows nu).
+    Returns ``{"gain": the largest |a|, "delay_periods": delay / period (0 with the predictor),
     "bound": the largest real a that holds at this rate and delay, "holds": bool (None where M_bar is
     singular or tau not finite there: no verdict), "rate_needed": the lowest rate that would hold with the
     same delay (None where none up to MAX_RATE does; the rate itself where it holds)}``."""
     q, nu = np.asarray(q, dtype=float), np.asarray(nu, dtype=float)
+    period = settings.period
     q_r, a_hat, theta_hat, p_hat = ctl._parts(ctl.x_c)
     u_r, u_r_dot = ctl._ref(reference, 0.0)
-    D = 0.0 if compensate else max(0.0, float(delay))
-    q_dot0 = np.asarray(ctl.q_dot_hat(q, nu, theta_hat), dtype=float).ravel()
-    instant = q_dot == "estimated" or (blend == "complementary" and q_dot_filter > 0)
-    idx = list(getattr(model, "NU_INDEX", ()))
+    D = 0.0 if settings.compensate else max(0.0, float(settings.delay))
+    q_dot = _q_dot_of(model, ctl, q, nu, settings)
 
     def tau(v):
-        if instant:
-            qd = np.asarray(ctl.q_dot_hat(q, v, theta_hat), dtype=float).ravel()
-        else:  # differences: the entries that are nu follow it, the others lag a period (held here)
-            qd = q_dot0.copy()
-            if idx:
-                qd[idx] = v
-        return np.asarray(model.tau(q, qd, v, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, ctl.design),
+        return np.asarray(model.tau(q, q_dot(v, theta_hat), v, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, ctl.design),
                           dtype=float).ravel()
 
     none = {"gain": None, "delay_periods": D / period, "bound": _real_bound(period, D), "holds": None,
             "rate_needed": None}
     n = nu.size
-    J = np.empty((len(model.TAU_NAMES), n))
-    for k in range(n):
-        h = 1e-6 * max(1.0, abs(nu[k]))
-        e = np.zeros(n)
-        e[k] = h
-        J[:, k] = (tau(nu + e) - tau(nu - e)) / (2 * h)
+    J = _jacobian(tau, nu)
     M = np.asarray(model.M_bar(q, physical), dtype=float).reshape(n, n)
     B = np.asarray(model.B_bar(q, physical), dtype=float).reshape(n, -1)
     if not (np.all(np.isfinite(J)) and np.all(np.isfinite(M)) and np.all(np.isfinite(B))):
@@ -152,39 +167,25 @@ def velocity_loop(model, ctl, physical: np.ndarray, q, nu, reference, period: fl
             "bound": none["bound"], "holds": ok, "rate_needed": rate if ok else _rate_that_holds(lam, rate, D)}
 
 
-def with_estimates(model, ctl, physical: np.ndarray, q, nu, reference, period: float, q_dot: str = "differences",
-                   blend: str = "lowpass", q_dot_filter: float = 0.0) -> dict:
+def with_estimates(model, ctl, physical: np.ndarray, q, nu, reference, settings) -> dict:
     """The second check of the module doc (explicit Euler of the controller's states, no delay): ``{"holds":
     bool (None: no verdict, G not finite), "rate_needed": the lowest rate at which every stable mode stays
     stable, "mode": [Re, Im] of the mode that needs it (None where no mode does)}``."""
     q, nu = np.asarray(q, dtype=float), np.asarray(nu, dtype=float)
     n_q, n_nu = q.size, nu.size
     u_r, u_r_dot = ctl._ref(reference, 0.0)
-    instant = q_dot == "estimated" or (blend == "complementary" and q_dot_filter > 0)
-    idx = list(getattr(model, "NU_INDEX", ()))
-    q_dot0 = np.asarray(ctl.q_dot_hat(q, nu, ctl._parts(ctl.x_c)[2]), dtype=float).ravel()
+    q_dot = _q_dot_of(model, ctl, q, nu, settings)
 
     def rates(s):
         v, x_c = s[:n_nu], s[n_nu:]
         q_r, a_hat, theta_hat, p_hat = ctl._parts(x_c)
-        if instant:
-            qd = np.asarray(ctl.q_dot_hat(q, v, theta_hat), dtype=float).ravel()
-        else:
-            qd = q_dot0.copy()
-            if idx:
-                qd[idx] = v
+        qd = q_dot(v, theta_hat)
         tau = np.asarray(model.tau(q, qd, v, q_r, a_hat, theta_hat, p_hat, u_r, u_r_dot, ctl.design),
                          dtype=float).ravel()
         nu_dot = np.asarray(model.plant_rhs(np.concatenate([q, v]), tau, physical), dtype=float).ravel()[n_q:]
         return np.concatenate([nu_dot, np.asarray(ctl.rates(x_c, q, qd, v, u_r, u_r_dot), dtype=float).ravel()])
 
-    s0 = np.concatenate([nu, ctl.x_c])
-    G = np.empty((s0.size, s0.size))
-    for k in range(s0.size):
-        h = 1e-6 * max(1.0, abs(s0[k]))
-        e = np.zeros(s0.size)
-        e[k] = h
-        G[:, k] = (rates(s0 + e) - rates(s0 - e)) / (2 * h)
+    G = _jacobian(rates, np.concatenate([nu, ctl.x_c]))
     if not np.all(np.isfinite(G)):
         return {"holds": None, "rate_needed": None, "mode": None}
     mu = np.linalg.eigvals(G)
@@ -193,4 +194,32 @@ def with_estimates(model, ctl, physical: np.ndarray, q, nu, reference, period: f
     for x in mu:
         if abs(x) > 1e-9 * big and x.real < 0 and abs(x) ** 2 / (2 * -x.real) > need:
             need, mode = abs(x) ** 2 / (2 * -x.real), [float(x.real), float(x.imag)]
-    return {"holds": bool(need < 1.0 / period), "rate_needed": float(need) if mode else None, "mode": mode}
+    return {"holds": bool(need < 1.0 / settings.period), "rate_needed": float(need) if mode else None, "mode": mode}
+
+
+def check_start(model, ctl, physical: np.ndarray, q, nu, reference, settings, where: str) -> dict:
+    """Both checks before a sampled run (the second with the Euler integrator only), one warning line for
+    the first that fails; returns what metrics.json records as ``control.velocity_loop`` (the first's
+    result, the second's under ``with_estimates``)."""
+    import warnings
+
+    loop = velocity_loop(model, ctl, physical, q, nu, reference, settings)
+    rate = 1.0 / settings.period
+    if loop["holds"] is False:
+        m = loop["delay_periods"]
+        late = f" with the torque {m:.3g} period{'' if m == 1 else 's'} late" if m else ""
+        fix = (f"raise control.rate above {loop['rate_needed']:.3g} Hz" if loop["rate_needed"] else
+               "no rate mends it with this delay: shorten the delay (or set control.compensate)")
+        warnings.warn(f"{where}: at {rate:g} Hz the torque law's velocity loop is unstable under the hold: its "
+                      f"gain T M_bar^-1 B_bar dtau/dnu (T k_d / M_bar for the law as derived) reaches {loop['gain']:.3g} "
+                      f"at the start, stable below {loop['bound']:.3g}{late}; {fix}, or lower k_d", stacklevel=4)
+    if settings.integrator == "euler":
+        joint = loop["with_estimates"] = with_estimates(model, ctl, physical, q, nu, reference, settings)
+        if joint["holds"] is False and loop["holds"] is not False:
+            re, im = joint["mode"]
+            warnings.warn(f"{where}: at {rate:g} Hz the held torque and the controller's Euler step cannot follow "
+                          f"the start: the velocity loop with the update laws has a mode at {abs(complex(re, im)):.3g} "
+                          f"rad/s damped at {-re:.3g}/s, stable under the hold above {joint['rate_needed']:.3g} Hz; raise "
+                          f"control.rate, lower the adaptation gains or k_d, or start nearer the reference (the start is "
+                          f"a transient: a run may outlive it)", stacklevel=4)
+    return loop
