@@ -2,7 +2,7 @@
 
 Whipple bicycle, the benchmark of Meijaard et al. (2007): plant only, Table 1's parameters.
 
-Model inputs digest: 1e761b8f235d73e7
+Model inputs digest: 3c8cad5a08e418e4
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["ROBOT_NAME", "CONTROLLER", "CONTROLLERS", "POSE_NAMES", "DRAWING", "PLANT_MODEL", "PLANT_STATE_NAMES", "DOMAINS", "Q_NAMES", "NU_NAMES", "TAU_NAMES", "PHYSICAL_NAMES", "UNKNOWN_NAMES", "DESIGN_NAMES", "P_NAMES", "THETA_NAMES", "NU_INDEX", "C_PREFIX", "C_REAL", "PHYSICAL_DEFAULTS", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "S", "M_bar", "V_bar", "G_bar", "B_bar", "regressor", "p_true", "theta_true", "holonomic", "plant_rhs", ]
 
 ROBOT = "bicycle"
-DIGEST = "1e761b8f235d73e7"
+DIGEST = "3c8cad5a08e418e4"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "bicycle.c", "bicycle.h", "bicycle.pc.in", "bicycle_casadi.json", "bicycle_pymodule.c", "derivation.json", "derivation.md")
-CONTENTS = "2d3802894dc970bb"
+CONTENTS = "b250ed6d3bd72149"
 
 ROBOT_NAME = "bicycle"
 

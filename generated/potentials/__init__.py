@@ -2,7 +2,7 @@
 
 Potential fields for path planning (Ge & Cui 2000): attractive, classic and new repulsive.
 
-Model inputs digest: d77f5894378bb83f
+Model inputs digest: 7473e21766e3684f
 
 Every function takes flat float64 vectors in the order given in its docstring and also accepts
 batches: inputs of shape (N, n) (1-D inputs are broadcast; N = 0 gives an empty result) give outputs
@@ -33,11 +33,11 @@ except ImportError:  # the module used on its own, without nhcodegen
 __all__ = ["Q_NAMES", "GOAL_NAMES", "CIRCLE_NAMES", "WALL_NAMES", "C_PREFIX", "C_REAL", "UNITS", "FUNCTIONS", "OPERATION_COUNTS", "InputError", "rho_circle", "rho_wall", "U_att1", "F_att1", "U_att2", "F_att2", "U_rep_circle", "F_rep_circle", "U_new_circle", "F_new_circle", "U_rep_wall", "F_rep_wall", "U_new_wall", "F_new_wall", "kappa", ]
 
 ROBOT = "potentials"
-DIGEST = "d77f5894378bb83f"
+DIGEST = "7473e21766e3684f"
 # the files derive wrote into this folder and a sha256 of their text (this line's value left empty):
 # `derive --if-stale` derives again a folder whose files were edited by hand or lost
 FILES = ("CMakeLists.txt", "Makefile", "__init__.py", "condition.json", "condition.md", "potentials.c", "potentials.h", "potentials.pc.in", "potentials_casadi.json", "potentials_pymodule.c")
-CONTENTS = "afadc13c435af9b1"
+CONTENTS = "5f6c657788ea732f"
 
 Q_NAMES = ("x", "y",)
 
